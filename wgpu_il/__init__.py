@@ -1,0 +1,22 @@
+"""wgpu_il: one-bounce indirect illumination from Reflective Shadow Maps with ray-traced
+indirect shadows (after Gruen & Thibieroz, GDC 2010), on WebGPU through wgpu-py."""
+
+from .errors import DeviceLimitError, PoolOverflowError, SceneError, SettingsError, WgpuIlError
+from .scene import Camera, DirectionalLight, Material, Mesh, Scene, SpotLight
+
+__version__ = "0.1.0"
+
+
+def load_scene(path_or_name, **kw):
+    """Load a glTF 2.0 (.gltf/.glb) or OBJ file, or a built-in scene by name."""
+    from .loaders import load_scene as _load
+
+    return _load(path_or_name, **kw)
+
+
+def __getattr__(name):  # the GPU side is imported lazily so that scene tools work without wgpu
+    if name in ("Renderer", "Frame", "RenderSettings"):
+        from . import renderer
+
+        return getattr(renderer, name)
+    raise AttributeError(name)

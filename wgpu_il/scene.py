@@ -1,0 +1,279 @@
+"""The scene model: meshes with world transforms, materials, cameras and punctual lights.
+
+Conventions follow glTF 2.0: metres, right-handed, +Y up; a camera looks down its local −Z with
++Y up; a light shines down its local −Z. Colours are linear RGB. Spot intensity is in candela
+(W/sr per unit of RGB), directional intensity in lux (W/m²).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .errors import SceneError
+
+
+def _vec3(v, what) -> np.ndarray:
+    a = np.asarray(v, dtype=np.float64).reshape(-1)
+    if a.shape != (3,) or not np.all(np.isfinite(a)):
+        raise SceneError(f"{what} must be 3 finite numbers, got {v!r}")
+    return a
+
+
+def _normalized(v, what) -> np.ndarray:
+    a = _vec3(v, what)
+    n = np.linalg.norm(a)
+    if n < 1e-12:
+        raise SceneError(f"{what} must not be the zero vector")
+    return a / n
+
+
+@dataclass
+class Material:
+    name: str = "default"
+    #: linear RGBA factor (glTF baseColorFactor), multiplied with the texture
+    base_color: np.ndarray = field(default_factory=lambda: np.ones(4, np.float32))
+    #: H×W×4 uint8 image, sRGB-encoded (glTF baseColorTexture), or None
+    texture: np.ndarray | None = None
+    #: glTF doubleSided: False means back faces are culled
+    double_sided: bool = False
+
+    def __post_init__(self):
+        c = np.asarray(self.base_color, np.float32).reshape(-1)
+        if c.shape == (3,):
+            c = np.append(c, np.float32(1.0))
+        if c.shape != (4,) or not np.all(np.isfinite(c)) or np.any(c < 0):
+            raise SceneError(f"material {self.name!r}: base colour must be 3 or 4 non-negative numbers")
+        self.base_color = c
+        if self.texture is not None:
+            t = np.asarray(self.texture)
+            if t.ndim == 2:
+                t = np.stack([t, t, t, np.full_like(t, 255)], axis=-1)
+            if t.ndim != 3 or t.shape[2] not in (3, 4) or t.dtype != np.uint8:
+                raise SceneError(f"material {self.name!r}: texture must be an H×W×3/4 uint8 image")
+            if t.shape[2] == 3:
+                t = np.concatenate([t, np.full(t.shape[:2] + (1,), 255, np.uint8)], axis=-1)
+            self.texture = np.ascontiguousarray(t)
+
+
+@dataclass
+class Mesh:
+    """A triangle mesh in object space plus the node transform that places it in the world."""
+
+    name: str
+    positions: np.ndarray  # (N, 3) float32, object space
+    indices: np.ndarray  # (M, 3) uint32
+    material: int = 0  # index into Scene.materials
+    normals: np.ndarray | None = None  # (N, 3) float32; computed (area-weighted) when None
+    uvs: np.ndarray | None = None  # (N, 2) float32 (glTF TEXCOORD_0: origin top-left)
+    transform: np.ndarray = field(default_factory=lambda: np.eye(4))  # world from object
+
+    def __post_init__(self):
+        self.positions = np.ascontiguousarray(self.positions, np.float32).reshape(-1, 3)
+        self.indices = np.ascontiguousarray(self.indices, np.uint32).reshape(-1, 3)
+        n = len(self.positions)
+        if len(self.indices) and int(self.indices.max()) >= n:
+            raise SceneError(f"mesh {self.name!r}: an index refers past its {n} vertices")
+        if not np.all(np.isfinite(self.positions)):
+            raise SceneError(f"mesh {self.name!r}: positions contain NaN or infinity")
+        if self.normals is None:
+            self.normals = vertex_normals(self.positions, self.indices)
+        self.normals = np.ascontiguousarray(self.normals, np.float32).reshape(-1, 3)
+        if self.uvs is None:
+            self.uvs = np.zeros((n, 2), np.float32)
+        self.uvs = np.ascontiguousarray(self.uvs, np.float32).reshape(-1, 2)
+        if len(self.normals) != n or len(self.uvs) != n:
+            raise SceneError(f"mesh {self.name!r}: normals/uvs must have one entry per vertex")
+        self.transform = np.asarray(self.transform, np.float64).reshape(4, 4)
+
+    @property
+    def triangle_count(self) -> int:
+        return len(self.indices)
+
+    def world_positions(self) -> np.ndarray:
+        p = self.positions.astype(np.float64) @ self.transform[:3, :3].T + self.transform[:3, 3]
+        return p.astype(np.float32)
+
+    def world_normals(self) -> np.ndarray:
+        normal_matrix = np.linalg.inv(self.transform[:3, :3]).T
+        n = self.normals.astype(np.float64) @ normal_matrix.T
+        n /= np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-30)
+        return n.astype(np.float32)
+
+    def flips_winding(self) -> bool:
+        """A mirroring transform turns counter-clockwise front faces clockwise (glTF 3.7.4)."""
+        return bool(np.linalg.det(self.transform[:3, :3]) < 0)
+
+
+def vertex_normals(positions: np.ndarray, indices: np.ndarray) -> np.ndarray:
+    """Area-weighted vertex normals; vertices of degenerate triangles get +Y."""
+    p = positions.astype(np.float64)
+    normals = np.zeros_like(p)
+    if len(indices):
+        a, b, c = (p[indices[:, k]] for k in range(3))
+        face = np.cross(b - a, c - a)  # length = 2 × area: the area weighting
+        for k in range(3):
+            np.add.at(normals, indices[:, k], face)
+    length = np.linalg.norm(normals, axis=1, keepdims=True)
+    normals = np.where(length > 1e-30, normals / np.maximum(length, 1e-30), [0.0, 1.0, 0.0])
+    return normals.astype(np.float32)
+
+
+def look_at_matrix(eye, target, up=(0.0, 1.0, 0.0)) -> np.ndarray:
+    """World-from-local matrix of an object at `eye` whose −Z axis points at `target`."""
+    eye = _vec3(eye, "eye")
+    forward = _normalized(np.asarray(target, float) - eye, "look direction (target − eye)")
+    up = _normalized(up, "up")
+    if abs(float(np.dot(forward, up))) > 0.999:  # looking along up: pick another up
+        up = np.array([0.0, 0.0, -1.0]) if abs(forward[2]) < 0.9 else np.array([1.0, 0.0, 0.0])
+    right = np.cross(forward, up)
+    right /= np.linalg.norm(right)
+    true_up = np.cross(right, forward)
+    m = np.eye(4)
+    m[:3, 0], m[:3, 1], m[:3, 2], m[:3, 3] = right, true_up, -forward, eye
+    return m
+
+
+@dataclass
+class Camera:
+    """A perspective camera (glTF `perspective`)."""
+
+    world_from_camera: np.ndarray = field(default_factory=lambda: np.eye(4))
+    yfov: float = math.radians(45.0)  # vertical field of view, radians
+    aspect: float | None = None  # None: the output image's aspect
+    znear: float = 0.01
+    zfar: float | None = None  # None: infinite far plane (glTF allows it)
+
+    def __post_init__(self):
+        self.world_from_camera = np.asarray(self.world_from_camera, np.float64).reshape(4, 4)
+        if not (0.0 < self.yfov < math.pi):
+            raise SceneError(f"camera yfov must be in (0, π) radians, got {self.yfov}")
+        if not self.znear > 0:
+            raise SceneError(f"camera znear must be > 0, got {self.znear}")
+        if self.zfar is not None and not self.zfar > self.znear:
+            raise SceneError(f"camera zfar ({self.zfar}) must exceed znear ({self.znear})")
+        if self.aspect is not None and not self.aspect > 0:
+            raise SceneError(f"camera aspect must be > 0, got {self.aspect}")
+
+    @classmethod
+    def look_at(cls, eye, target, up=(0, 1, 0), yfov_degrees=45.0, **kw) -> "Camera":
+        return cls(look_at_matrix(eye, target, up), math.radians(yfov_degrees), **kw)
+
+    @property
+    def position(self) -> np.ndarray:
+        return self.world_from_camera[:3, 3].copy()
+
+    @property
+    def forward(self) -> np.ndarray:
+        f = -self.world_from_camera[:3, 2]
+        return f / np.linalg.norm(f)
+
+
+@dataclass
+class SpotLight:
+    """glTF KHR_lights_punctual spot light; cone angles in radians, 0 ≤ inner < outer ≤ π/2."""
+
+    position: np.ndarray
+    direction: np.ndarray
+    color: np.ndarray = field(default_factory=lambda: np.ones(3))
+    intensity: float = 1.0  # candela
+    inner_cone_angle: float = 0.0
+    outer_cone_angle: float = math.pi / 4
+    range: float | None = None
+    name: str = "spot"
+
+    def __post_init__(self):
+        self.position = _vec3(self.position, "spot light position")
+        self.direction = _normalized(self.direction, "spot light direction")
+        self.color = _vec3(self.color, "light colour")
+        if np.any(self.color < 0) or not (self.intensity >= 0 and math.isfinite(self.intensity)):
+            raise SceneError("light colour and intensity must be non-negative")
+        if not (0.0 <= self.inner_cone_angle < self.outer_cone_angle <= math.pi / 2):
+            raise SceneError(
+                "spot cone angles must satisfy 0 ≤ inner < outer ≤ π/2 (glTF), got "
+                f"inner={self.inner_cone_angle:.4g}, outer={self.outer_cone_angle:.4g} rad")
+        if self.outer_cone_angle > math.radians(85.0):
+            # The RSM is a perspective projection of the outer cone: beyond ~85° its texels
+            # stretch without bound and the RSM loses all resolution at the centre.
+            raise SceneError("spot outer cone angle above 85° cannot be captured by one shadow map")
+
+    @classmethod
+    def look_at(cls, position, target, **kw) -> "SpotLight":
+        p = _vec3(position, "spot light position")
+        return cls(p, np.asarray(target, float) - p, **kw)
+
+    @property
+    def radiant_color(self) -> np.ndarray:
+        return self.color * self.intensity
+
+
+@dataclass
+class DirectionalLight:
+    """glTF KHR_lights_punctual directional light; `direction` is where the light travels."""
+
+    direction: np.ndarray
+    color: np.ndarray = field(default_factory=lambda: np.ones(3))
+    intensity: float = 1.0  # lux
+    name: str = "sun"
+
+    def __post_init__(self):
+        self.direction = _normalized(self.direction, "directional light direction")
+        self.color = _vec3(self.color, "light colour")
+        if np.any(self.color < 0) or not (self.intensity >= 0 and math.isfinite(self.intensity)):
+            raise SceneError("light colour and intensity must be non-negative")
+
+    @property
+    def radiant_color(self) -> np.ndarray:
+        return self.color * self.intensity
+
+
+Light = SpotLight | DirectionalLight
+
+
+@dataclass
+class Scene:
+    meshes: list[Mesh] = field(default_factory=list)
+    materials: list[Material] = field(default_factory=lambda: [Material()])
+    cameras: list[Camera] = field(default_factory=list)
+    lights: list[Light] = field(default_factory=list)
+    name: str = "scene"
+
+    def __post_init__(self):
+        for m in self.meshes:
+            if not 0 <= m.material < len(self.materials):
+                raise SceneError(f"mesh {m.name!r} refers to material {m.material}, "
+                                 f"but the scene has {len(self.materials)}")
+
+    @property
+    def camera(self) -> Camera | None:
+        return self.cameras[0] if self.cameras else None
+
+    @property
+    def light(self) -> Light | None:
+        return self.lights[0] if self.lights else None
+
+    @property
+    def triangle_count(self) -> int:
+        return sum(m.triangle_count for m in self.meshes)
+
+    def bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        """World-space axis-aligned bounds (lo, hi) of all meshes."""
+        if not self.meshes or self.triangle_count == 0:
+            raise SceneError(f"scene {self.name!r} has no triangles")
+        pts = np.concatenate([m.world_positions() for m in self.meshes if len(m.positions)])
+        return pts.min(axis=0).astype(np.float64), pts.max(axis=0).astype(np.float64)
+
+    def mesh(self, name: str) -> Mesh:
+        for m in self.meshes:
+            if m.name == name:
+                return m
+        raise SceneError(f"scene {self.name!r} has no mesh named {name!r}; "
+                         f"it has {[m.name for m in self.meshes]}")
+
+    def copy(self) -> "Scene":
+        return dataclasses.replace(
+            self, meshes=[dataclasses.replace(m, transform=m.transform.copy()) for m in self.meshes],
+            cameras=list(self.cameras), lights=list(self.lights))
