@@ -1,0 +1,112 @@
+"""GPU device setup, in one place.
+
+We ask for a Vulkan adapter explicitly: lavapipe's OpenGL adapter lacks features we need, and
+Vulkan is what both lavapipe (CI) and real GPUs offer. `WGPU_IL_ADAPTER=<substring>` picks an
+adapter by name (case-insensitive); `WGPU_IL_BACKEND=any` allows non-Vulkan backends.
+"""
+
+from __future__ import annotations
+
+import functools
+import os
+from dataclasses import dataclass
+
+from .errors import DeviceLimitError
+
+ADAPTER_ENV = "WGPU_IL_ADAPTER"
+BACKEND_ENV = "WGPU_IL_BACKEND"
+
+#: Features used when the adapter has them. Timestamps give per-pass GPU times; without them
+#: Frame.timings is empty. float32-filterable lets the viewer sample rgba32float debug views.
+OPTIONAL_FEATURES = ("timestamp-query", "float32-filterable")
+
+#: Limits we take at the adapter's maximum rather than WebGPU's defaults: the G-buffer and the
+#: RSM write three rgba32float targets (48 bytes/sample, default limit 32); node pools and
+#: geometry want large storage buffers.
+ADAPTER_LIMITS = (
+    "max-color-attachment-bytes-per-sample",
+    "max-storage-buffer-binding-size",
+    "max-buffer-size",
+    "max-texture-dimension-2d",
+    "max-compute-workgroup-storage-size",
+    "max-compute-invocations-per-workgroup",
+    "max-storage-buffers-per-shader-stage",
+    "max-storage-textures-per-shader-stage",
+    "max-sampled-textures-per-shader-stage",
+    "max-compute-workgroups-per-dimension",
+)
+
+
+@dataclass
+class Gpu:
+    adapter: object
+    device: object
+    info: dict
+    features: frozenset
+    limits: dict
+
+    @property
+    def name(self) -> str:
+        return f"{self.info.get('device', '?')} ({self.info.get('backend_type', '?')})"
+
+    @property
+    def has_timestamps(self) -> bool:
+        return "timestamp-query" in self.features
+
+    def limit(self, key: str) -> int:
+        return int(self.limits[key])
+
+    def check_texture_size(self, width: int, height: int, what: str) -> None:
+        top = self.limit("max-texture-dimension-2d")
+        if width > top or height > top:
+            raise DeviceLimitError(
+                f"{what} {width}×{height} exceeds this GPU's texture limit of {top}×{top} "
+                f"({self.name})")
+
+
+def _pick_adapter(wgpu):
+    adapters = wgpu.gpu.enumerate_adapters_sync()
+    wanted = os.environ.get(ADAPTER_ENV, "").strip().lower()
+    backend = os.environ.get(BACKEND_ENV, "vulkan").strip().lower()
+    candidates = [a for a in adapters
+                  if backend == "any" or a.info.get("backend_type", "").lower() == backend]
+    described = ", ".join(f"{a.info.get('device')} ({a.info.get('backend_type')})" for a in adapters)
+    if wanted:
+        candidates = [a for a in candidates if wanted in a.info.get("device", "").lower()
+                      or wanted in a.info.get("description", "").lower()]
+        if not candidates:
+            raise DeviceLimitError(f"no adapter matches {ADAPTER_ENV}={wanted!r} "
+                                   f"(backend {backend}); available: {described or 'none'}")
+    if not candidates:
+        raise DeviceLimitError(
+            f"no {backend} GPU adapter found (available: {described or 'none'}). On Debian/Ubuntu "
+            "without a GPU install lavapipe: apt-get install mesa-vulkan-drivers")
+    # Prefer real GPUs over CPU rasterisers; stable order otherwise.
+    rank = {"DiscreteGPU": 0, "IntegratedGPU": 1, "VirtualGPU": 2, "CPU": 3}
+    return min(candidates, key=lambda a: rank.get(a.info.get("adapter_type"), 4))
+
+
+@functools.cache
+def get_gpu() -> Gpu:
+    """The process-wide GPU: adapter, device, enabled features and limits."""
+    import wgpu
+
+    adapter = _pick_adapter(wgpu)
+    features = [f for f in OPTIONAL_FEATURES if f in adapter.features]
+    limits = {k: adapter.limits[k] for k in ADAPTER_LIMITS if k in adapter.limits}
+    device = adapter.request_device_sync(
+        label="wgpu_il", required_features=features, required_limits=limits)
+    return Gpu(adapter, device, dict(adapter.info), frozenset(device.features), dict(device.limits))
+
+
+def describe(gpu: Gpu | None = None) -> str:
+    """Human-readable adapter report for `wgpu-il info`."""
+    gpu = gpu or get_gpu()
+    lines = [f"adapter:  {gpu.info.get('device')}",
+             f"vendor:   {gpu.info.get('vendor')} ({gpu.info.get('adapter_type')})",
+             f"backend:  {gpu.info.get('backend_type')}",
+             f"driver:   {gpu.info.get('description')}",
+             f"features: {', '.join(sorted(gpu.features))}",
+             "limits:"]
+    lines += [f"  {k}: {v}" for k, v in sorted(gpu.limits.items())]
+    return "\n".join(lines)

@@ -1,0 +1,139 @@
+"""Small helpers shared by the passes: pipelines, textures, dispatch sizes, read-back, timers."""
+
+from __future__ import annotations
+
+import numpy as np
+import wgpu
+
+from . import shaders
+from .errors import DeviceLimitError
+
+TEXTURE_RW = (wgpu.TextureUsage.TEXTURE_BINDING | wgpu.TextureUsage.STORAGE_BINDING
+              | wgpu.TextureUsage.COPY_SRC | wgpu.TextureUsage.COPY_DST)
+TARGET_RW = (wgpu.TextureUsage.TEXTURE_BINDING | wgpu.TextureUsage.RENDER_ATTACHMENT
+             | wgpu.TextureUsage.COPY_SRC | wgpu.TextureUsage.COPY_DST)
+
+# Bytes per texel and numpy read-back layout of the formats we use.
+FORMATS = {
+    "rgba32float": (16, np.float32, 4),
+    "rgba8unorm": (4, np.uint8, 4),
+    "depth32float": (4, np.float32, 1),
+    "r32uint": (4, np.uint32, 1),
+    "r32float": (4, np.float32, 1),
+}
+
+
+def shader_module(device, name: str):
+    return device.create_shader_module(label=name, code=shaders.load(name))
+
+
+def compute_pipeline(device, name: str, **constants):
+    return device.create_compute_pipeline(
+        label=name, layout="auto",
+        compute={"module": shader_module(device, name), "entry_point": "main",
+                 "constants": {k: float(v) for k, v in constants.items()}})
+
+
+def bind_group(device, pipeline, resources, group: int = 0):
+    """Bind `resources` (binding index order) to the pipeline's auto layout."""
+    entries = []
+    for i, r in enumerate(resources):
+        if isinstance(r, wgpu.GPUBuffer):
+            r = {"buffer": r, "offset": 0, "size": r.size}
+        elif isinstance(r, wgpu.GPUTexture):
+            r = r.create_view()
+        entries.append({"binding": i, "resource": r})
+    return device.create_bind_group(layout=pipeline.get_bind_group_layout(group), entries=entries)
+
+
+def workgroups(gpu, n: int, size: int) -> int:
+    count = -(-n // size)
+    top = gpu.limit("max-compute-workgroups-per-dimension")
+    if count > top:
+        raise DeviceLimitError(f"{count} workgroups exceed this GPU's {top} per dispatch dimension")
+    return count
+
+
+def uniform_buffer(device, struct, label: str):
+    return device.create_buffer(label=label, size=struct.size,
+                                usage=wgpu.BufferUsage.UNIFORM | wgpu.BufferUsage.COPY_DST)
+
+
+def texture(device, name: str, size, fmt: str, usage=TEXTURE_RW):
+    return device.create_texture(label=name, size=(size[0], size[1], 1), format=fmt, usage=usage)
+
+
+def read_textures(device, textures: dict) -> dict[str, np.ndarray]:
+    """Copy every texture to a mapped buffer in one submission; returns H×W×C numpy arrays."""
+    encoder = device.create_command_encoder(label="readback")
+    staged = {}
+    for name, tex in textures.items():
+        texel, dtype, channels = FORMATS[tex.format]
+        w, h = tex.size[0], tex.size[1]
+        row = -(-w * texel // 256) * 256  # texture-to-buffer copies need 256-byte rows
+        buf = device.create_buffer(size=row * h, usage=wgpu.BufferUsage.COPY_DST | wgpu.BufferUsage.MAP_READ)
+        src = {"texture": tex, "mip_level": 0, "origin": (0, 0, 0)}
+        if tex.format.startswith("depth"):
+            src["aspect"] = "depth-only"
+        encoder.copy_texture_to_buffer(src, {"buffer": buf, "offset": 0, "bytes_per_row": row,
+                                             "rows_per_image": h}, (w, h, 1))
+        staged[name] = (buf, row, w, h, texel, dtype, channels)
+    device.queue.submit([encoder.finish()])
+    out = {}
+    for name, (buf, row, w, h, texel, dtype, channels) in staged.items():
+        buf.map_sync(wgpu.MapMode.READ)
+        raw = np.frombuffer(buf.read_mapped(), np.uint8).reshape(h, row)[:, : w * texel]
+        out[name] = np.ascontiguousarray(raw).view(dtype).reshape(h, w, channels).copy()
+        buf.unmap()
+        buf.destroy()
+    return out
+
+
+def read_buffer(device, buffer, dtype=np.uint32) -> np.ndarray:
+    return np.frombuffer(device.queue.read_buffer(buffer), dtype).copy()
+
+
+class GpuTimer:
+    """Per-pass GPU time from timestamp queries (beginning and end of each pass)."""
+
+    MAX_PASSES = 32
+
+    def __init__(self, gpu):
+        self.enabled = gpu.has_timestamps
+        self.device = gpu.device
+        self.names: list[str] = []
+        if self.enabled:
+            n = 2 * self.MAX_PASSES
+            self.query_set = self.device.create_query_set(type=wgpu.QueryType.timestamp, count=n)
+            self.resolved = self.device.create_buffer(
+                size=8 * n, usage=wgpu.BufferUsage.QUERY_RESOLVE | wgpu.BufferUsage.COPY_SRC)
+
+    def begin_frame(self):
+        self.names = []
+
+    def writes(self, name: str):
+        """timestamp_writes for the next pass, or None without timestamp support."""
+        if not self.enabled:
+            return None
+        i = len(self.names)
+        if i >= self.MAX_PASSES:
+            raise RuntimeError("too many timed passes in one frame")
+        self.names.append(name)
+        return {"query_set": self.query_set, "beginning_of_pass_write_index": 2 * i,
+                "end_of_pass_write_index": 2 * i + 1}
+
+    def resolve(self, encoder):
+        if self.enabled and self.names:
+            encoder.resolve_query_set(self.query_set, 0, 2 * len(self.names), self.resolved, 0)
+
+    def read(self) -> dict[str, float]:
+        """Milliseconds per pass (summed when a name repeats) plus 'frame': first start to last end."""
+        if not self.enabled or not self.names:
+            return {}
+        ticks = np.frombuffer(self.device.queue.read_buffer(self.resolved, 0, 16 * len(self.names)),
+                              np.uint64).astype(np.int64).reshape(-1, 2)
+        out: dict[str, float] = {}
+        for name, (start, end) in zip(self.names, ticks):
+            out[name] = out.get(name, 0.0) + max(int(end - start), 0) * 1e-6  # ns → ms
+        out["frame"] = max(int(ticks[:, 1].max() - ticks[:, 0].min()), 0) * 1e-6
+        return out

@@ -1,0 +1,115 @@
+"""Uniform layouts, defined once.
+
+Each `Struct` lists its fields with WGSL types; from that one list we derive both the numpy
+structured dtype (with WGSL's alignment rules, so offsets match byte for byte) and the WGSL
+struct declaration that shaders receive through `#include <layouts>`. Host and shader therefore
+cannot drift apart.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+# WGSL type -> (alignment, size, numpy base type, element shape); WGSL spec §13.4 "Memory layout".
+_TYPES = {
+    "f32": (4, 4, np.float32, ()),
+    "u32": (4, 4, np.uint32, ()),
+    "i32": (4, 4, np.int32, ()),
+    "vec2f": (8, 8, np.float32, (2,)),
+    "vec2u": (8, 8, np.uint32, (2,)),
+    "vec4f": (16, 16, np.float32, (4,)),
+    "vec4u": (16, 16, np.uint32, (4,)),
+    "vec4i": (16, 16, np.int32, (4,)),
+    "mat4x4f": (16, 64, np.float32, (4, 4)),  # column-major: numpy row i holds column i
+}
+
+
+class Struct:
+    def __init__(self, name: str, fields: list[tuple[str, str]]):
+        self.name = name
+        self.fields = fields
+        names, formats, offsets = [], [], []
+        offset, align = 0, 1
+        for field, wgsl_type in fields:
+            a, size, base, shape = _TYPES[wgsl_type]  # KeyError: type not supported here
+            offset = -(-offset // a) * a
+            names.append(field)
+            formats.append((base, shape) if shape else base)
+            offsets.append(offset)
+            offset += size
+            align = max(align, a)
+        self.size = -(-offset // align) * align
+        self.dtype = np.dtype({"names": names, "formats": formats, "offsets": offsets,
+                               "itemsize": self.size})
+
+    @property
+    def wgsl(self) -> str:
+        body = "".join(f"    {f}: {t},\n" for f, t in self.fields)
+        return f"struct {self.name} {{\n{body}}}\n"
+
+    def pack(self, **values) -> np.ndarray:
+        """One struct instance as bytes-ready numpy; every field must be given."""
+        missing = set(self.dtype.names) - set(values)
+        extra = set(values) - set(self.dtype.names)
+        if missing or extra:
+            raise KeyError(f"{self.name}: missing {sorted(missing)}, unknown {sorted(extra)}")
+        a = np.zeros(1, self.dtype)
+        for k, v in values.items():
+            v = np.asarray(v)
+            if _TYPES[dict(self.fields)[k]][3] == (4, 4):
+                v = v.T  # numpy matrices are row-major; WGSL stores columns
+            a[k] = v
+        return a
+
+
+def mat4(m) -> np.ndarray:
+    return np.asarray(m, np.float64).reshape(4, 4)
+
+
+CAMERA = Struct("CameraUniforms", [
+    ("clip_from_world", "mat4x4f"),
+    ("world_from_clip", "mat4x4f"),
+    ("eye", "vec4f"),          # xyz camera position
+    ("viewport", "vec4f"),     # width, height, 1/width, 1/height of the full-res target
+])
+
+LIGHT = Struct("LightUniforms", [
+    ("clip_from_world", "mat4x4f"),  # the light's (RSM / shadow map) projection
+    ("position", "vec4f"),       # xyz; w = 1 for a spot light, 0 for a directional one
+    ("direction", "vec4f"),      # xyz: unit direction the light travels along (its axis)
+    ("radiant", "vec4f"),        # rgb = colour × intensity (cd for spots, lux for directional)
+    ("cone", "vec4f"),           # cos(inner), cos(outer), glTF scale 1/max(1e-3, cos i − cos o), tan(fov/2)
+    ("rsm", "vec4f"),            # R, 1/R, texel side a (spot: on the image plane at distance 1;
+                                 # directional: metres), texel area a² (sr at the axis / m²)
+    ("shadow", "vec4f"),         # normal offset (texels), constant depth bias, PCF radius (texels), unused
+])
+
+MATERIAL = Struct("MaterialUniforms", [
+    ("base_color", "vec4f"),     # linear RGBA factor
+    ("flags", "vec4u"),          # x: 1 when a base colour texture is bound
+])
+
+IL_PARAMS = Struct("IndirectParams", [
+    ("size", "vec4u"),           # low-res width, height; full-res width, height
+    ("scale", "vec4f"),          # full-res pixels per low-res pixel (x, y), d_min², unused
+])
+
+UPSAMPLE_PARAMS = Struct("UpsampleParams", [
+    ("size", "vec4u"),           # low-res width, height; full-res width, height
+    ("weights", "vec4f"),        # normal power, depth sharpness (1/relative depth), min weight, unused
+])
+
+COMPOSITE_PARAMS = Struct("CompositeParams", [
+    ("flags", "vec4u"),          # x: indirect on, y: blocked IL subtracted
+])
+
+TONEMAP_PARAMS = Struct("TonemapParams", [
+    ("exposure", "vec4f"),       # x: linear scale = 2^EV, y: operator id
+])
+
+ALL = [CAMERA, LIGHT, MATERIAL, IL_PARAMS, UPSAMPLE_PARAMS, COMPOSITE_PARAMS, TONEMAP_PARAMS]
+
+
+def wgsl_declarations() -> str:
+    return "// Generated from wgpu_il/layouts.py: edit there, not here.\n" + "\n".join(
+        s.wgsl for s in ALL)

@@ -1,0 +1,799 @@
+"""Loading scenes: glTF 2.0 (.gltf / .glb), Wavefront OBJ (+MTL) and the built-in scenes.
+
+The glTF reader is our own (json + struct + numpy) rather than trimesh's so that every way a
+file can be broken ends in a `SceneError` that names the file and says what is wrong, and so
+that we read exactly what the renderer needs: triangles, node transforms, base colours,
+cameras and KHR_lights_punctual lights.
+
+Also here: the CLI's camera/light spec parsers and `require_camera_and_light`.
+"""
+
+from __future__ import annotations
+
+import base64
+import binascii
+import io
+import json
+import math
+import os
+import struct
+import urllib.parse
+import warnings
+from pathlib import Path
+
+import numpy as np
+
+from .errors import SceneError, SettingsError
+from .scene import Camera, DirectionalLight, Material, Mesh, Scene, SpotLight
+
+CAMERA_SPEC = "EX,EY,EZ:TX,TY,TZ[:YFOV_DEG]"
+SPOT_SPEC = "spot:PX,PY,PZ:TX,TY,TZ:CANDELA[:OUTER_DEG[:INNER_DEG]]"
+DIRECTIONAL_SPEC = "directional:DX,DY,DZ:LUX"
+
+SCENE_SUFFIXES = (".gltf", ".glb", ".obj")
+
+
+# ----------------------------------------------------------------------------- entry points
+
+
+def load_scene(path_or_name, camera: Camera | None = None, light=None) -> Scene:
+    """Load a scene file (.gltf, .glb, .obj) or a built-in scene (see `builtins.BUILTIN_SCENES`).
+
+    `camera` / `light`, when given, go first in `scene.cameras` / `scene.lights`, so they are
+    the ones `scene.camera` / `scene.light` return; the file's own follow them.
+    """
+    if camera is not None and not isinstance(camera, Camera):
+        raise SettingsError(f"camera must be a Camera, got {type(camera).__name__}")
+    if light is not None and not isinstance(light, (SpotLight, DirectionalLight)):
+        raise SettingsError(f"light must be a SpotLight or DirectionalLight, got {type(light).__name__}")
+
+    scene = _load(path_or_name, light_given=light is not None)
+    if camera is not None:
+        scene.cameras.insert(0, camera)
+    if light is not None:
+        scene.lights.insert(0, light)
+    return scene
+
+
+def _load(path_or_name, light_given: bool) -> Scene:
+    from .builtins import BUILTIN_SCENES
+
+    path = Path(path_or_name)
+    # A real file wins over a built-in of the same name: the user asked for that file.
+    if isinstance(path_or_name, str) and path_or_name in BUILTIN_SCENES and not path.exists():
+        return BUILTIN_SCENES[path_or_name]()
+    if not path.exists():
+        raise SceneError(f"scene file '{path}' does not exist "
+                         f"(built-in scenes: {', '.join(sorted(BUILTIN_SCENES))})")
+    if not path.is_file():
+        raise SceneError(f"scene file '{path}' is not a regular file")
+    suffix = path.suffix.lower()
+    if suffix in (".gltf", ".glb"):
+        return _GltfReader(path).load(light_given)
+    if suffix == ".obj":
+        return _load_obj(path)
+    raise SceneError(f"scene file '{path}' has an unknown extension '{path.suffix}': "
+                     f"expected one of {', '.join(SCENE_SUFFIXES)}")
+
+
+def require_camera_and_light(scene: Scene):
+    """Return (camera, light), or raise SceneError saying what to pass for whichever is missing."""
+    problems = []
+    if scene.camera is None:
+        problems.append(
+            f"scene '{scene.name}' has no camera: add a perspective camera to the file, or pass "
+            f"camera=Camera.look_at(...) (CLI: --camera {CAMERA_SPEC})")
+    if scene.light is None:
+        problems.append(
+            f"scene '{scene.name}' has no spot or directional light: add a KHR_lights_punctual "
+            f"spot/directional light to the file, or pass light=SpotLight.look_at(...) / "
+            f"DirectionalLight(...) (CLI: --light {SPOT_SPEC} or --light {DIRECTIONAL_SPEC})")
+    if problems:
+        raise SceneError("; ".join(problems))
+    return scene.camera, scene.light
+
+
+# ----------------------------------------------------------------------------- CLI specs
+
+
+def _floats(text: str, n: int | None, spec: str, whole: str) -> list[float]:
+    try:
+        values = [float(t) for t in text.split(",")]
+    except ValueError:
+        values = []
+    if not values or (n is not None and len(values) != n) or not all(map(math.isfinite, values)):
+        what = f"{n} comma-separated numbers" if n else "a number"
+        raise SettingsError(f"{whole!r}: expected {what} where it says {text!r}; format: {spec}")
+    return values
+
+
+def parse_camera_spec(text: str) -> Camera:
+    """`EX,EY,EZ:TX,TY,TZ[:YFOV_DEG]` -> Camera at eye E looking at target T (yfov default 45°)."""
+    parts = str(text).split(":")
+    if len(parts) not in (2, 3):
+        raise SettingsError(f"camera {text!r} is not of the form {CAMERA_SPEC} (e.g. 0,1,3:0,0.5,0:40)")
+    eye = _floats(parts[0], 3, CAMERA_SPEC, text)
+    target = _floats(parts[1], 3, CAMERA_SPEC, text)
+    yfov = _floats(parts[2], 1, CAMERA_SPEC, text)[0] if len(parts) == 3 else 45.0
+    if not 0.0 < yfov < 180.0:
+        raise SettingsError(f"camera {text!r}: YFOV_DEG must be in (0, 180), got {yfov:g}")
+    try:
+        return Camera.look_at(eye, target, yfov_degrees=yfov)
+    except SceneError as e:  # e.g. eye == target: the user's spec is at fault, not a file
+        raise SettingsError(f"camera {text!r}: {e}") from e
+
+
+def parse_light_spec(text: str):
+    """`spot:PX,PY,PZ:TX,TY,TZ:CANDELA[:OUTER_DEG[:INNER_DEG]]` or `directional:DX,DY,DZ:LUX`."""
+    parts = str(text).split(":")
+    kind = parts[0].strip().lower()
+    try:
+        if kind == "spot" and 4 <= len(parts) <= 6:
+            pos = _floats(parts[1], 3, SPOT_SPEC, text)
+            target = _floats(parts[2], 3, SPOT_SPEC, text)
+            candela = _floats(parts[3], 1, SPOT_SPEC, text)[0]
+            outer = _floats(parts[4], 1, SPOT_SPEC, text)[0] if len(parts) > 4 else 45.0
+            inner = _floats(parts[5], 1, SPOT_SPEC, text)[0] if len(parts) > 5 else 0.0
+            return SpotLight.look_at(pos, target, intensity=candela,
+                                     outer_cone_angle=math.radians(outer),
+                                     inner_cone_angle=math.radians(inner))
+        if kind == "directional" and len(parts) == 3:
+            direction = _floats(parts[1], 3, DIRECTIONAL_SPEC, text)
+            lux = _floats(parts[2], 1, DIRECTIONAL_SPEC, text)[0]
+            return DirectionalLight(direction, intensity=lux)
+    except SceneError as e:  # bad cone angles, zero direction, negative intensity ...
+        raise SettingsError(f"light {text!r}: {e}") from e
+    raise SettingsError(f"light {text!r} is not of the form {SPOT_SPEC} or {DIRECTIONAL_SPEC}")
+
+
+# ----------------------------------------------------------------------------- small helpers
+
+
+def _unique_name(base: str, used: set) -> str:
+    name, k = base, 2
+    while name in used:
+        name, k = f"{base}_{k}", k + 1
+    used.add(name)
+    return name
+
+
+def _rigid(m: np.ndarray) -> np.ndarray:
+    """`m` with scale (and shear) removed: the nearest rotation (polar decomposition), same
+    translation. Cameras and lights must not be scaled, but files do it anyway."""
+    u, _, vt = np.linalg.svd(m[:3, :3])
+    if np.linalg.det(u @ vt) < 0:  # a mirror: take the nearest proper rotation instead
+        u[:, -1] *= -1
+    out = np.eye(4)
+    out[:3, :3] = u @ vt
+    out[:3, 3] = m[:3, 3]
+    return out
+
+
+def _quat_matrix(q) -> np.ndarray:
+    x, y, z, w = q
+    return np.array([
+        [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+        [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+        [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
+    ])
+
+
+def _decode_image(data: bytes, where: str) -> np.ndarray:
+    from PIL import Image
+
+    try:
+        with Image.open(io.BytesIO(data)) as im:
+            return np.array(im.convert("RGBA"), dtype=np.uint8)
+    except Exception as e:  # PIL raises many types (UnidentifiedImageError, OSError, ...)
+        raise SceneError(f"{where} could not be decoded as an image (PNG/JPEG): {e}") from e
+
+
+def _resolve_inside(folder: Path, uri: str, where: str) -> Path:
+    """Resolve a relative URI against the scene's folder, refusing anything that leaves it: a
+    scene is data, and must not make us read (and maybe upload or echo) arbitrary files."""
+    parsed = urllib.parse.urlsplit(uri)
+    if len(parsed.scheme) > 1:  # one letter would be a Windows drive, handled as absolute below
+        raise SceneError(f"{where} has URI {uri!r} with scheme '{parsed.scheme}:'; only data: URIs "
+                         "and relative paths inside the scene's folder are allowed")
+    rel = urllib.parse.unquote(uri)
+    if os.path.isabs(rel) or rel.startswith(("/", "\\")) or (len(rel) > 1 and rel[1] == ":"):
+        raise SceneError(f"{where} refers to the absolute path {rel!r}; refusing: external files "
+                         "must be given relative to the scene's folder")
+    root = folder.resolve()
+    target = (root / rel).resolve()
+    if not target.is_relative_to(root):
+        raise SceneError(f"{where} refers to {rel!r}, which resolves outside the scene's folder "
+                         f"({root}); refusing to read files outside it")
+    if not target.is_file():
+        raise SceneError(f"{where} refers to {rel!r}, which does not exist (looked for {target})")
+    return target
+
+
+def _decode_data_uri(uri: str, where: str) -> bytes:
+    header, sep, payload = uri.partition(",")
+    if not sep or not header.endswith(";base64"):
+        raise SceneError(f"{where} has a data: URI that is not base64-encoded; only "
+                         "'data:<type>;base64,...' is supported")
+    try:
+        return base64.b64decode(payload, validate=True)
+    except (binascii.Error, ValueError) as e:
+        raise SceneError(f"{where} has a data: URI with invalid base64: {e}") from e
+
+
+# ----------------------------------------------------------------------------- glTF
+
+_COMPONENT_DTYPES = {5120: "<i1", 5121: "<u1", 5122: "<i2", 5123: "<u2", 5125: "<u4", 5126: "<f4"}
+_TYPE_COMPONENTS = {"SCALAR": 1, "VEC2": 2, "VEC3": 3, "VEC4": 4, "MAT2": 4, "MAT3": 9, "MAT4": 16}
+# Normalized integers map to [0, 1] / [-1, 1] (glTF 3.11): signed ones clamp the extra value.
+_NORMALIZE_DIVISOR = {5120: 127.0, 5121: 255.0, 5122: 32767.0, 5123: 65535.0, 5125: 4294967295.0}
+_MODE_NAMES = {0: "POINTS", 1: "LINES", 2: "LINE_LOOP", 3: "LINE_STRIP", 4: "TRIANGLES",
+               5: "TRIANGLE_STRIP", 6: "TRIANGLE_FAN"}
+# KHR_mesh_quantization only allows integer attribute types, which the accessor reader handles.
+_SUPPORTED_REQUIRED_EXTENSIONS = {"KHR_lights_punctual", "KHR_mesh_quantization"}
+
+_GLB_MAGIC = b"glTF"
+_CHUNK_JSON = 0x4E4F534A
+_CHUNK_BIN = 0x004E4942
+
+
+class _GltfReader:
+    def __init__(self, path: Path):
+        self.path = path
+        self.folder = path.parent
+        self.bin_chunk: bytes | None = None
+        raw = self._read_bytes()
+        is_glb = path.suffix.lower() == ".glb" or raw[:4] == _GLB_MAGIC
+        json_bytes = self._split_glb(raw) if is_glb else raw
+        self.doc = self._parse_json(json_bytes)
+        self._check_asset()
+        self._buffers: dict[int, memoryview] = {}
+        self._accessors: dict[int, np.ndarray] = {}
+        self._images: dict[int, np.ndarray] = {}
+
+    # --- errors and JSON access
+
+    def error(self, message: str) -> SceneError:
+        return SceneError(f"{self.path.name}: {message} (in {self.path})")
+
+    def _list(self, key: str) -> list:
+        value = self.doc.get(key, [])
+        if not isinstance(value, list):
+            raise self.error(f"top-level '{key}' must be an array")
+        return value
+
+    def _item(self, key: str, index, what: str) -> dict:
+        items = self._list(key)
+        if not isinstance(index, int) or isinstance(index, bool) or not 0 <= index < len(items):
+            raise self.error(f"{what} refers to {key}[{index!r}], but the file has {len(items)}")
+        item = items[index]
+        if not isinstance(item, dict):
+            raise self.error(f"{key}[{index}] must be a JSON object")
+        return item
+
+    # --- container
+
+    def _read_bytes(self) -> bytes:
+        try:
+            return self.path.read_bytes()
+        except OSError as e:
+            raise self.error(f"cannot be read: {e.strerror}") from e
+
+    def _split_glb(self, raw: bytes) -> bytes:
+        """Return the JSON chunk; keep the BIN chunk (if any) for buffer 0 (glTF 4.4)."""
+        if len(raw) < 20 or raw[:4] != _GLB_MAGIC:
+            raise self.error("is not a valid GLB file: it does not start with the 'glTF' magic "
+                             "and a 12-byte header")
+        version, length = struct.unpack_from("<II", raw, 4)
+        if version != 2:
+            raise self.error(f"invalid GLB header: container version {version}; only glTF 2.0 "
+                             "(version 2) is supported")
+        if length > len(raw):
+            raise self.error(f"invalid GLB header: it declares {length} bytes but the file has "
+                             f"{len(raw)} (truncated?)")
+        chunks, offset = [], 12
+        while offset + 8 <= length:
+            chunk_length, chunk_type = struct.unpack_from("<II", raw, offset)
+            start, end = offset + 8, offset + 8 + chunk_length
+            if end > length:
+                raise self.error(f"invalid GLB chunk at byte {offset}: its length {chunk_length} "
+                                 f"runs past the end of the file ({length} bytes)")
+            chunks.append((chunk_type, raw[start:end]))
+            offset = end + (-end % 4)  # chunks are 4-byte aligned
+        if not chunks or chunks[0][0] != _CHUNK_JSON:
+            raise self.error("invalid GLB chunks: the first chunk must be the JSON chunk")
+        if len(chunks) > 1 and chunks[1][0] == _CHUNK_BIN:
+            self.bin_chunk = chunks[1][1]
+        # The JSON chunk is padded with spaces; some writers wrongly pad with NULs.
+        return chunks[0][1].rstrip(b"\x00 ")
+
+    def _parse_json(self, data: bytes) -> dict:
+        try:
+            text = data.decode("utf-8-sig")
+        except UnicodeDecodeError as e:
+            raise self.error(f"malformed JSON: not UTF-8 at byte {e.start}") from e
+        try:
+            doc = json.loads(text)
+        except json.JSONDecodeError as e:
+            raise self.error(f"malformed JSON at line {e.lineno}, column {e.colno}: {e.msg}") from e
+        if not isinstance(doc, dict):
+            raise self.error("malformed glTF: the top level must be a JSON object")
+        return doc
+
+    def _check_asset(self):
+        asset = self.doc.get("asset")
+        version = asset.get("version") if isinstance(asset, dict) else None
+        if not isinstance(version, str):
+            raise self.error("has no asset.version; is it a glTF file?")
+        if version.split(".")[0] != "2":
+            raise self.error(f"has glTF asset.version {version!r}; only glTF 2.x is supported "
+                             "(convert glTF 1.0 files with e.g. Blender or gltf-pipeline)")
+        for ext in self.doc.get("extensionsRequired", []):
+            if ext not in _SUPPORTED_REQUIRED_EXTENSIONS:
+                raise self.error(f"requires the glTF extension {ext}, which is not supported")
+
+    # --- buffers, views, accessors
+
+    def buffer(self, index) -> memoryview:
+        if index in self._buffers:
+            return self._buffers[index]
+        buf = self._item("buffers", index, "a bufferView")
+        where = f"buffers[{index}]"
+        uri = buf.get("uri")
+        if uri is None:
+            if index != 0 or self.bin_chunk is None:
+                raise self.error(f"{where} has no uri, and only buffer 0 of a .glb file may use "
+                                 "the GLB BIN chunk")
+            data = self.bin_chunk
+        elif uri.startswith("data:"):
+            data = _decode_data_uri(uri, self._where(where))
+        else:
+            data = _resolve_inside(self.folder, uri, self._where(where)).read_bytes()
+        length = buf.get("byteLength")
+        if not isinstance(length, int) or length < 0:
+            raise self.error(f"{where} has no valid byteLength")
+        if len(data) < length:
+            raise self.error(f"{where} declares byteLength {length} but holds only {len(data)} "
+                             "bytes (truncated?)")
+        self._buffers[index] = view = memoryview(data)[:length]
+        return view
+
+    def _where(self, what: str) -> str:
+        return f"{self.path.name}: {what}"
+
+    def buffer_view(self, index, what: str) -> tuple[memoryview, int | None]:
+        bv = self._item("bufferViews", index, what)
+        data = self.buffer(bv.get("buffer"))
+        offset, length = bv.get("byteOffset", 0), bv.get("byteLength")
+        if not isinstance(length, int) or not isinstance(offset, int) or offset < 0 or length < 0:
+            raise self.error(f"bufferViews[{index}] needs non-negative integer byteOffset/byteLength")
+        if offset + length > len(data):
+            raise self.error(f"bufferViews[{index}] (bytes {offset}..{offset + length}) is out of "
+                             f"range of buffers[{bv.get('buffer')}] ({len(data)} bytes)")
+        stride = bv.get("byteStride")
+        if stride is not None and (not isinstance(stride, int) or not 4 <= stride <= 252):
+            raise self.error(f"bufferViews[{index}] has invalid byteStride {stride!r} (4..252)")
+        return data[offset:offset + length], stride
+
+    def _elements(self, view_index, offset, dtype, ncomp, count, what, allow_stride=True):
+        """Read `count` elements of `ncomp` components from a bufferView, honouring byteStride."""
+        data, stride = self.buffer_view(view_index, what)
+        if not allow_stride:
+            stride = None  # sparse index/value views are tightly packed by definition
+        itemsize = dtype.itemsize
+        element = itemsize * ncomp
+        stride = stride or element
+        if stride < element:
+            raise self.error(f"{what}: byteStride {stride} is smaller than one element ({element} bytes)")
+        if offset % itemsize:
+            raise self.error(f"{what}: byteOffset {offset} is not a multiple of the component size")
+        end = offset + stride * (count - 1) + element if count else offset
+        if end > len(data):
+            raise self.error(f"{what} is out of range of bufferViews[{view_index}]: {count} elements "
+                             f"from byte {offset} end at byte {end}, but the view has {len(data)}")
+        if count == 0:
+            return np.zeros((0, ncomp), dtype)
+        return np.ndarray((count, ncomp), dtype, buffer=data, offset=offset,
+                          strides=(stride, itemsize)).copy()
+
+    def accessor(self, index, what: str, *, as_float: bool = True) -> np.ndarray:
+        """(count, components) array: float32 (normalized if the accessor says so) or raw ints."""
+        key = (index, as_float)
+        if key in self._accessors:
+            return self._accessors[key]
+        acc = self._item("accessors", index, what)
+        what = f"accessors[{index}] ({what})"
+        ctype, atype, count = acc.get("componentType"), acc.get("type"), acc.get("count")
+        if ctype not in _COMPONENT_DTYPES or atype not in _TYPE_COMPONENTS:
+            raise self.error(f"{what} has unknown componentType {ctype!r} or type {atype!r}")
+        if not isinstance(count, int) or count < 0:
+            raise self.error(f"{what} has an invalid count {count!r}")
+        dtype, ncomp = np.dtype(_COMPONENT_DTYPES[ctype]), _TYPE_COMPONENTS[atype]
+        if atype.startswith("MAT") and dtype.itemsize < 4:
+            raise self.error(f"{what}: {atype} of 1- or 2-byte components (column padding) "
+                             "is not supported")
+        if "bufferView" in acc:
+            values = self._elements(acc["bufferView"], acc.get("byteOffset", 0), dtype, ncomp,
+                                    count, what)
+        else:  # glTF 3.6.2.4: no bufferView means all zeros (typically overridden by sparse)
+            values = np.zeros((count, ncomp), dtype)
+        if "sparse" in acc:
+            self._apply_sparse(acc["sparse"], values, dtype, ncomp, what)
+        if as_float:
+            values = values.astype(np.float32)
+            if acc.get("normalized") and ctype != 5126:
+                values = np.maximum(values / np.float32(_NORMALIZE_DIVISOR[ctype]), -1.0)
+        self._accessors[key] = values
+        return values
+
+    def _apply_sparse(self, sparse, values, dtype, ncomp, what):
+        n = sparse.get("count")
+        idx, val = sparse.get("indices") or {}, sparse.get("values") or {}
+        index_dtype = _COMPONENT_DTYPES.get(idx.get("componentType"))
+        if not isinstance(n, int) or n < 1 or index_dtype not in ("<u1", "<u2", "<u4"):
+            raise self.error(f"{what} has a malformed sparse section")
+        where = f"{what} sparse"
+        indices = self._elements(idx.get("bufferView"), idx.get("byteOffset", 0),
+                                 np.dtype(index_dtype), 1, n, f"{where} indices", False)[:, 0]
+        replacement = self._elements(val.get("bufferView"), val.get("byteOffset", 0), dtype,
+                                     ncomp, n, f"{where} values", False)
+        if len(indices) and int(indices.max()) >= len(values):
+            raise self.error(f"{where} indices exceed the accessor's count {len(values)}")
+        values[indices.astype(np.int64)] = replacement
+
+    # --- images and materials
+
+    def image(self, index, what: str) -> np.ndarray:
+        if index in self._images:
+            return self._images[index]
+        img = self._item("images", index, what)
+        where = self._where(f"images[{index}]")
+        if "bufferView" in img:
+            data, _ = self.buffer_view(img["bufferView"], f"images[{index}]")
+            data = bytes(data)
+        elif isinstance(img.get("uri"), str):
+            uri = img["uri"]
+            data = (_decode_data_uri(uri, where) if uri.startswith("data:")
+                    else _resolve_inside(self.folder, uri, where).read_bytes())
+        else:
+            raise self.error(f"images[{index}] has neither a uri nor a bufferView")
+        self._images[index] = pixels = _decode_image(data, where)
+        return pixels
+
+    def _texture_image(self, tex_index, what: str) -> np.ndarray | None:
+        tex = self._item("textures", tex_index, what)
+        source = tex.get("source")
+        if source is None:  # e.g. EXT_texture_webp keeps its source in the extension
+            source = next((e.get("source") for e in tex.get("extensions", {}).values()
+                           if isinstance(e, dict) and "source" in e), None)
+        if source is None:
+            warnings.warn(f"{self.path.name}: textures[{tex_index}] has no image source; ignored")
+            return None
+        return self.image(source, f"textures[{tex_index}]")
+
+    def material(self, index: int) -> Material:
+        mat = self._item("materials", index, "a primitive")
+        pbr = mat.get("pbrMetallicRoughness", {})
+        # Read straight from the JSON: the factor is a float, never quantized.
+        factor = pbr.get("baseColorFactor", [1.0, 1.0, 1.0, 1.0])
+        if (not isinstance(factor, list) or len(factor) != 4
+                or not all(isinstance(c, (int, float)) for c in factor)):
+            raise self.error(f"materials[{index}].baseColorFactor must be 4 numbers")
+        texture = None
+        if "baseColorTexture" in pbr:
+            texture = self._texture_image(pbr["baseColorTexture"].get("index"),
+                                          f"materials[{index}].baseColorTexture")
+        try:
+            return Material(name=mat.get("name") or f"material{index}", base_color=factor,
+                            texture=texture, double_sided=bool(mat.get("doubleSided", False)))
+        except SceneError as e:
+            raise self.error(str(e)) from e
+
+    def _uv_set(self, material_index) -> int:
+        """Which TEXCOORD_n the base colour texture reads (glTF textureInfo.texCoord)."""
+        if material_index is None:
+            return 0
+        pbr = self._item("materials", material_index, "a primitive").get("pbrMetallicRoughness", {})
+        return int(pbr.get("baseColorTexture", {}).get("texCoord", 0))
+
+    # --- nodes
+
+    def _local_matrix(self, node: dict, index: int) -> np.ndarray:
+        try:
+            if "matrix" in node:
+                m = np.asarray(node["matrix"], np.float64)
+                if m.shape != (16,):
+                    raise ValueError("matrix must have 16 numbers")
+                return m.reshape(4, 4).T  # glTF stores matrices column-major
+            t = np.asarray(node.get("translation", [0, 0, 0]), np.float64).reshape(3)
+            q = np.asarray(node.get("rotation", [0, 0, 0, 1]), np.float64).reshape(4)
+            s = np.asarray(node.get("scale", [1, 1, 1]), np.float64).reshape(3)
+        except (ValueError, TypeError) as e:
+            raise self.error(f"nodes[{index}] has a malformed transform: {e}") from e
+        norm = np.linalg.norm(q)
+        if not norm > 1e-12:
+            raise self.error(f"nodes[{index}].rotation is not a unit quaternion")
+        m = np.eye(4)
+        m[:3, :3] = _quat_matrix(q / norm) * s  # columns scaled: R @ diag(s)
+        m[:3, 3] = t
+        return m
+
+    def _root_nodes(self) -> list[int]:
+        scenes = self._list("scenes")
+        if scenes:
+            index = self.doc.get("scene", 0)
+            return list(self._item("scenes", index, "the default 'scene'").get("nodes", []))
+        # No scenes: every node that is nobody's child is a root.
+        children = {c for n in self._list("nodes") for c in n.get("children", [])}
+        return [i for i in range(len(self._list("nodes"))) if i not in children]
+
+    def walk(self):
+        """Yield (node index, node, world matrix) depth-first, in document order."""
+        stack = [(i, np.eye(4)) for i in reversed(self._root_nodes())]
+        seen = set()
+        while stack:
+            index, parent = stack.pop()
+            node = self._item("nodes", index, "a scene or node")
+            if index in seen:
+                raise self.error(f"nodes[{index}] is reached twice: the node hierarchy has a cycle "
+                                 "or a node with two parents")
+            seen.add(index)
+            world = parent @ self._local_matrix(node, index)
+            yield index, node, world
+            stack.extend((c, world) for c in reversed(node.get("children", [])))
+
+    # --- meshes
+
+    def primitive_mesh(self, node, mesh_index, prim_index, prim, world, name, default_mat):
+        """One Mesh for a triangle primitive, or None (with a warning) for anything else."""
+        what = f"meshes[{mesh_index}].primitives[{prim_index}]"
+        mode = prim.get("mode", 4)
+        if mode != 4:
+            warnings.warn(f"{self.path.name}: {what} has mode {mode} "
+                          f"({_MODE_NAMES.get(mode, 'unknown')}); only TRIANGLES are rendered: skipped")
+            return None
+        attributes = prim.get("attributes", {})
+        if "POSITION" not in attributes:
+            warnings.warn(f"{self.path.name}: {what} has no POSITION attribute: skipped")
+            return None
+        positions = self._vertex_attribute(attributes, "POSITION", 3, what)
+        n = len(positions)
+        if "indices" in prim:
+            indices = self.accessor(prim["indices"], f"{what}.indices", as_float=False).reshape(-1)
+            if indices.dtype.kind != "u":
+                raise self.error(f"{what}.indices must be unsigned integers")
+        else:  # non-indexed: every three consecutive vertices form a triangle
+            indices = np.arange(n, dtype=np.uint32)
+        if len(indices) % 3:
+            raise self.error(f"{what} has {len(indices)} indices, not a multiple of 3")
+        if len(indices) and int(indices.max()) >= n:
+            raise self.error(f"{what}: an index refers past its {n} vertices")
+        material = prim.get("material")
+        if material is None:
+            material = default_mat()
+        elif not isinstance(material, int) or not 0 <= material < len(self._list("materials")):
+            raise self.error(f"{what} refers to material {material!r}, but the file has "
+                             f"{len(self._list('materials'))}")
+        uv_key = f"TEXCOORD_{self._uv_set(prim.get('material'))}"
+        try:
+            return Mesh(name=name, positions=positions, indices=indices, material=material,
+                        normals=self._vertex_attribute(attributes, "NORMAL", 3, what, n),
+                        uvs=self._vertex_attribute(attributes, uv_key, 2, what, n),
+                        transform=world)
+        except SceneError as e:
+            raise self.error(str(e)) from e
+
+    def _vertex_attribute(self, attributes, key, ncomp, what, count=None):
+        if key not in attributes:
+            return None
+        values = self.accessor(attributes[key], f"{what} {key}")
+        if values.shape[1] != ncomp:
+            raise self.error(f"{what} {key} must have {ncomp} components, has {values.shape[1]}")
+        if count is not None and len(values) != count:
+            raise self.error(f"{what} {key} has {len(values)} entries for {count} vertices")
+        return values
+
+    # --- cameras and lights
+
+    def camera(self, node_index, cam_index, world) -> Camera | None:
+        cam = self._item("cameras", cam_index, f"nodes[{node_index}]")
+        if cam.get("type") != "perspective":
+            warnings.warn(f"{self.path.name}: cameras[{cam_index}] is {cam.get('type')!r}; only "
+                          "perspective cameras are supported: skipped")
+            return None
+        p = cam.get("perspective", {})
+        try:
+            return Camera(world_from_camera=_rigid(world), yfov=float(p["yfov"]),
+                          aspect=p.get("aspectRatio"), znear=float(p["znear"]), zfar=p.get("zfar"))
+        except KeyError as e:
+            raise self.error(f"cameras[{cam_index}].perspective has no {e.args[0]}") from e
+        except (SceneError, TypeError, ValueError) as e:
+            raise self.error(f"cameras[{cam_index}]: {e}") from e
+
+    def _light_defs(self) -> list:
+        lights = self.doc.get("extensions", {}).get("KHR_lights_punctual", {}).get("lights", [])
+        for i, light in enumerate(lights):
+            kind = light.get("type") if isinstance(light, dict) else None
+            if kind not in ("spot", "directional", "point"):
+                raise self.error(f"KHR_lights_punctual light {i} has unsupported type {kind!r} "
+                                 "(supported: spot, directional; point only with --light)")
+        return lights
+
+    def light(self, light_def, light_index, world):
+        """SpotLight / DirectionalLight placed by the node; 'point' is returned as the string."""
+        kind = light_def["type"]
+        if kind == "point":
+            return "point"
+        rigid = _rigid(world)
+        direction = -rigid[:3, 2]  # a light shines down its local −Z
+        common = dict(color=light_def.get("color", [1.0, 1.0, 1.0]),
+                      intensity=float(light_def.get("intensity", 1.0)),
+                      name=light_def.get("name") or f"light{light_index}")
+        try:
+            if kind == "directional":
+                return DirectionalLight(direction, **common)
+            spot = light_def.get("spot", {})
+            return SpotLight(rigid[:3, 3], direction, range=light_def.get("range"),
+                             inner_cone_angle=float(spot.get("innerConeAngle", 0.0)),
+                             outer_cone_angle=float(spot.get("outerConeAngle", math.pi / 4)),
+                             **common)
+        except (SceneError, TypeError, ValueError) as e:
+            raise self.error(f"KHR_lights_punctual light {light_index}: {e}") from e
+
+    # --- assembly
+
+    def load(self, light_given: bool) -> Scene:
+        materials = [self.material(i) for i in range(len(self._list("materials")))]
+        default_index = []
+
+        def default_material() -> int:  # appended once, only if some primitive needs it
+            if not default_index:
+                materials.append(Material(name="default"))  # white, single-sided (glTF default)
+                default_index.append(len(materials) - 1)
+            return default_index[0]
+
+        light_defs = self._light_defs()
+        meshes, cameras, lights, used = [], [], [], set()
+        skipped = points = 0
+        for index, node, world in self.walk():
+            if "mesh" in node:
+                mesh = self._item("meshes", node["mesh"], f"nodes[{index}]")
+                prims = mesh.get("primitives", [])
+                base = node.get("name") or mesh.get("name") or f"mesh{node['mesh']}"
+                for k, prim in enumerate(prims):
+                    name = _unique_name(base if len(prims) == 1 else f"{base}.{k}", used)
+                    m = self.primitive_mesh(node, node["mesh"], k, prim, world, name, default_material)
+                    if m is None:
+                        skipped += 1
+                    else:
+                        meshes.append(m)
+            if "camera" in node:
+                cam = self.camera(index, node["camera"], world)
+                if cam is not None:
+                    cameras.append(cam)
+            light_ref = node.get("extensions", {}).get("KHR_lights_punctual", {}).get("light")
+            if light_ref is not None:
+                if not isinstance(light_ref, int) or not 0 <= light_ref < len(light_defs):
+                    raise self.error(f"nodes[{index}] refers to KHR_lights_punctual light "
+                                     f"{light_ref!r}, but the file defines {len(light_defs)}")
+                light = self.light(light_defs[light_ref], light_ref, world)
+                if light == "point":
+                    points += 1
+                else:
+                    lights.append(light)
+        if not meshes:
+            detail = f" ({skipped} non-triangle primitives skipped)" if skipped else ""
+            raise self.error(f"contains no triangle meshes{detail}")
+        self._check_points(points, bool(lights), light_given)
+        return Scene(meshes=meshes, materials=materials, cameras=cameras, lights=lights,
+                     name=self.path.name)
+
+    def _check_points(self, points: int, have_other: bool, light_given: bool):
+        if not points:
+            return
+        if not have_other and not light_given:
+            raise self.error(
+                "point lights are not supported: the RSM needs a spot or directional light; pass "
+                f"--light {SPOT_SPEC} or --light {DIRECTIONAL_SPEC} (API: light=...)")
+        warnings.warn(f"{self.path.name}: {points} point light(s) skipped: the RSM needs a spot "
+                      "or directional light")
+
+
+# ----------------------------------------------------------------------------- OBJ
+
+
+def _mtl_files(obj_path: Path, text: str) -> list[Path]:
+    """The .mtl files an OBJ names with `mtllib`, refusing any outside the OBJ's folder."""
+    files = []
+    for line in text.splitlines():
+        if line.startswith("mtllib"):
+            name = line[len("mtllib"):].strip()
+            if not name:
+                continue
+            where = f"{obj_path.name}: mtllib"
+            try:
+                files.append(_resolve_inside(obj_path.parent, name, where))
+            except SceneError as e:
+                if "does not exist" not in str(e):
+                    raise
+                warnings.warn(f"{e}; its materials will be white")
+    return files
+
+
+def _parse_mtl_colours(files: list[Path]) -> dict[str, list[float]]:
+    """name -> [Kd r, g, b, d] read as floats: trimesh rounds Kd to 8 bits, we want it exact."""
+    colours: dict[str, list[float]] = {}
+    current = None
+    for f in files:
+        for line in f.read_text(errors="replace").splitlines():
+            words = line.split()
+            if not words:
+                continue
+            try:
+                if words[0] == "newmtl" and len(words) > 1:
+                    current = " ".join(words[1:])
+                    colours[current] = [1.0, 1.0, 1.0, 1.0]
+                elif words[0] == "Kd" and current is not None and len(words) >= 4:
+                    colours[current][:3] = [float(w) for w in words[1:4]]
+                elif words[0] == "d" and current is not None and len(words) >= 2:
+                    colours[current][3] = float(words[1])
+            except ValueError as e:
+                raise SceneError(f"{f.name}: malformed line {line.strip()!r}: {e}") from e
+    return colours
+
+
+def _obj_material(tm_material, colours, materials, by_name) -> int:
+    name = getattr(tm_material, "name", None) if tm_material is not None else None
+    key = name or "default"
+    if key in by_name:
+        return by_name[key]
+    if name in colours:
+        base = colours[name]
+    elif tm_material is not None and getattr(tm_material, "diffuse", None) is not None:
+        base = np.asarray(tm_material.diffuse, np.float32) / 255.0  # only the 8-bit copy exists
+    else:
+        base = [1.0, 1.0, 1.0, 1.0]
+    image = getattr(tm_material, "image", None)
+    texture = np.array(image.convert("RGBA"), np.uint8) if image is not None else None
+    # OBJ has no face-culling convention, and real-world OBJ files often mix windings:
+    # culling back faces would punch holes into them, so OBJ materials are double-sided.
+    materials.append(Material(name=key, base_color=base, texture=texture, double_sided=True))
+    by_name[key] = len(materials) - 1
+    return by_name[key]
+
+
+def _load_obj(path: Path) -> Scene:
+    import trimesh  # imported here: it is slow to import and only OBJ files need it
+
+    text = path.read_text(errors="replace")
+    colours = _parse_mtl_colours(_mtl_files(path, text))
+    # trimesh computes normals when a file has none; keep ours (area-weighted) in that case,
+    # and the file's own when it has `vn` lines.
+    has_normals = any(line.startswith("vn ") for line in text.splitlines())
+    try:
+        tm = trimesh.load(str(path), force="scene", process=False)
+    except Exception as e:  # trimesh raises assorted errors for broken files
+        raise SceneError(f"{path.name}: could not be parsed as OBJ: {e} (in {path})") from e
+
+    materials, by_name, meshes, used = [], {}, [], set()
+    for node in tm.graph.nodes_geometry:
+        transform, geom_name = tm.graph[node]
+        geom = tm.geometry[geom_name]
+        if not len(geom.faces):
+            continue
+        visual = geom.visual
+        uv = getattr(visual, "uv", None)
+        if uv is not None and len(uv) == len(geom.vertices):
+            uv = np.column_stack([uv[:, 0], 1.0 - uv[:, 1]])  # OBJ v goes up, glTF's goes down
+        else:
+            uv = None
+        try:
+            meshes.append(Mesh(
+                name=_unique_name(str(geom_name), used), positions=geom.vertices,
+                indices=geom.faces, normals=geom.vertex_normals if has_normals else None, uvs=uv,
+                material=_obj_material(getattr(visual, "material", None), colours, materials, by_name),
+                transform=transform))
+        except SceneError as e:
+            raise SceneError(f"{path.name}: {e} (in {path})") from e
+    if not meshes:
+        raise SceneError(f"{path.name}: contains no faces (in {path})")
+    return Scene(meshes=meshes, materials=materials, name=path.name)

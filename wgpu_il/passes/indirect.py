@@ -1,0 +1,35 @@
+"""Pass 3, indirect light: one-bounce irradiance gathered from RSM texels (VPLs) at a fraction
+of the output resolution, with the smooth nine-block kernel, the naive four-kernel blend, or
+every texel (the reference)."""
+
+from __future__ import annotations
+
+from .. import gpu as g
+from ..layouts import IL_PARAMS
+from .base import ComputePass, Output
+
+IL_MODES = {"kernel": 0, "naive4": 1, "full": 2}
+
+
+class IndirectLightPass(ComputePass):
+    name = "indirect"
+    shader = "indirect.wgsl"
+    outputs = (Output("il.lowres", "rgba32float", "il"),)
+
+    def __init__(self, gpu, mode: str, kernel_size: int):
+        super().__init__(gpu, IL_MODE=IL_MODES[mode], KERNEL_SIZE=kernel_size)
+        self.mode, self.kernel_size = mode, kernel_size
+        self.params = g.uniform_buffer(self.device, IL_PARAMS, "indirect params")
+
+    def vpl_evaluations_per_pixel(self, rsm_size: int) -> int:
+        return {"kernel": (self.kernel_size + 1) ** 2, "naive4": 4 * self.kernel_size ** 2,
+                "full": rsm_size ** 2}[self.mode]
+
+    def record(self, encoder, timer, t, light_buffer, low_size, full_size, d_min):
+        scale = (full_size[0] / low_size[0], full_size[1] / low_size[1])
+        self.device.queue.write_buffer(self.params, 0, IL_PARAMS.pack(
+            size=[*low_size, *full_size], scale=[round(scale[0]), round(scale[1]), d_min ** 2, 0]))
+        bg = self.bind(t.generation(), [
+            light_buffer, self.params, t["gbuffer.position"], t["gbuffer.normal"],
+            t["rsm.position"], t["rsm.normal"], t["rsm.flux"], t["il.lowres"]])
+        self.dispatch(encoder, timer, bg, *low_size)

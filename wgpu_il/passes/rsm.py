@@ -1,0 +1,33 @@
+"""Pass 2, reflective shadow map: rasterise from the light into position, normal, reflected flux
+and depth. Its depth is also the direct light's shadow map."""
+
+from __future__ import annotations
+
+from .base import Output, scene_pipelines
+
+
+class RsmPass:
+    name = "rsm"
+    outputs = (
+        Output("rsm.position", "rgba32float", "rsm", render_target=True),
+        Output("rsm.normal", "rgba32float", "rsm", render_target=True),
+        Output("rsm.flux", "rgba32float", "rsm", render_target=True),
+        Output("rsm.depth", "depth32float", "rsm", render_target=True),
+    )
+
+    def __init__(self, gpu, frame_bgl, material_bgl):
+        self.device = gpu.device
+        self.pipelines = scene_pipelines(self.device, "rsm.wgsl", ["rgba32float"] * 3,
+                                         [frame_bgl, material_bgl], "rsm")
+
+    def record(self, encoder, timer, textures, light_bind_group, gpu_scene):
+        colour = [{"view": textures[o.name], "load_op": "clear", "store_op": "store",
+                   "clear_value": (0, 0, 0, 0)} for o in self.outputs[:3]]
+        rp = encoder.begin_render_pass(
+            label=self.name, color_attachments=colour,
+            depth_stencil_attachment={"view": textures["rsm.depth"], "depth_clear_value": 1.0,
+                                      "depth_load_op": "clear", "depth_store_op": "store"},
+            timestamp_writes=timer.writes(self.name))
+        rp.set_bind_group(0, light_bind_group)
+        gpu_scene.draw(rp, self.pipelines)
+        rp.end()

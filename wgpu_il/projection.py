@@ -1,0 +1,85 @@
+"""Camera and light projections (WebGPU clip space: x, y ∈ [−1, 1] with +y up, z ∈ [0, 1])."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from .scene import Camera, DirectionalLight, SpotLight, look_at_matrix
+
+
+def perspective(yfov: float, aspect: float, znear: float, zfar: float | None) -> np.ndarray:
+    f = 1.0 / math.tan(yfov / 2)
+    m = np.zeros((4, 4))
+    m[0, 0], m[1, 1], m[3, 2] = f / aspect, f, -1.0
+    if zfar is None:  # infinite far plane: the limit of the matrix below as zfar → ∞
+        m[2, 2], m[2, 3] = -1.0, -znear
+    else:
+        m[2, 2], m[2, 3] = zfar / (znear - zfar), znear * zfar / (znear - zfar)
+    return m
+
+
+def orthographic(half_width: float, half_height: float, znear: float, zfar: float) -> np.ndarray:
+    m = np.eye(4)
+    m[0, 0], m[1, 1] = 1.0 / half_width, 1.0 / half_height
+    m[2, 2], m[2, 3] = -1.0 / (zfar - znear), -znear / (zfar - znear)
+    return m
+
+
+def camera_clip_from_world(camera: Camera, aspect: float) -> np.ndarray:
+    view = np.linalg.inv(camera.world_from_camera)
+    return perspective(camera.yfov, aspect, camera.znear, camera.zfar) @ view
+
+
+def _box_corners(lo, hi) -> np.ndarray:
+    return np.array([[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2])])
+
+
+@dataclass
+class LightProjection:
+    """The RSM's projection and the per-texel measures PIPELINE.md defines."""
+
+    clip_from_world: np.ndarray
+    resolution: int
+    texel_side: float  # spot: on the image plane at distance 1; directional: metres
+    tan_half_fov: float  # spot only (0 for directional)
+
+    @property
+    def texel_area(self) -> float:  # a²: sr at the axis (spot) or m² (directional)
+        return self.texel_side ** 2
+
+
+def light_projection(light, bounds, resolution: int) -> LightProjection:
+    lo, hi = (np.asarray(b, float) for b in bounds)
+    corners = _box_corners(lo, hi)
+    if isinstance(light, SpotLight):
+        # The RSM's field of view covers exactly the outer cone (PIPELINE.md).
+        world_from_light = look_at_matrix(light.position, light.position + light.direction)
+        view = np.linalg.inv(world_from_light)
+        depth = -(corners @ view[:3, :3].T + view[:3, 3])[:, 2]
+        zfar = max(float(depth.max()) * 1.01, 1e-3)
+        # Near plane: a thousandth of the far distance keeps depth32float precise enough for
+        # shadows and clips nothing that a light placed on a surface can see.
+        znear = zfar * 1e-3
+        tan_half = math.tan(light.outer_cone_angle)
+        proj = perspective(2 * light.outer_cone_angle, 1.0, znear, zfar)
+        return LightProjection(proj @ view, resolution, 2 * tan_half / resolution, tan_half)
+    if isinstance(light, DirectionalLight):
+        centre = (lo + hi) / 2
+        radius = max(float(np.linalg.norm(hi - lo)) / 2, 1e-3)
+        eye = centre - light.direction * radius * 2
+        view = np.linalg.inv(look_at_matrix(eye, centre))
+        local = corners @ view[:3, :3].T + view[:3, 3]
+        # Square texels: one half-extent for both axes, fitted to the scene's box; a 1% margin
+        # keeps the outermost triangles off the map's border.
+        mid = (local[:, :2].max(0) + local[:, :2].min(0)) / 2
+        half = float((local[:, :2].max(0) - local[:, :2].min(0)).max()) / 2 * 1.01
+        shift = np.eye(4)
+        shift[:2, 3] = -mid
+        znear = max(float(-local[:, 2].max()) - 0.01 * radius, 1e-4)
+        zfar = float(-local[:, 2].min()) + 0.01 * radius
+        proj = orthographic(half, half, znear, zfar) @ shift
+        return LightProjection(proj @ view, resolution, 2 * half / resolution, 0.0)
+    raise TypeError(f"unsupported light {type(light).__name__}")

@@ -1,0 +1,230 @@
+"""The renderer: owns the passes and the frame's textures, and records one frame in the order of
+PIPELINE.md's frame table (`_record_frame`)."""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from . import gpu as g
+from .device import get_gpu
+from .errors import SceneError
+from .gpu_scene import GpuScene, frame_uniform_layout, material_layout
+from .layouts import CAMERA, LIGHT
+from .passes.base import Output, Textures
+from .passes.composite import CompositePass
+from .passes.direct import DirectLightPass
+from .passes.gbuffer import GBufferPass
+from .passes.indirect import IndirectLightPass
+from .passes.rsm import RsmPass
+from .passes.tonemap import TonemapPass
+from .passes.upsample import BilateralUpsamplePass
+from .projection import camera_clip_from_world, light_projection
+from .scene import Camera, DirectionalLight, Scene, SpotLight
+from .settings import RenderSettings
+
+#: normal offset of the shadow lookup, in shadow-map texels (direct.wgsl scales it by slope)
+SHADOW_NORMAL_OFFSET = 1.5
+#: blocked IL texture used by the composite when indirect shadows are off (never read then)
+BLOCKED_PLACEHOLDER = Output("shadow.blocked", "rgba32float", "full")
+
+
+@dataclass
+class Frame:
+    """One rendered frame: linear radiance, the display image, named buffers and GPU timings."""
+
+    color: np.ndarray  # H×W×3 float32 linear radiance, W/(sr·m²) per unit RGB
+    image: np.ndarray  # H×W×3 uint8 sRGB
+    buffers: dict[str, np.ndarray] = field(default_factory=dict)
+    timings: dict[str, float] = field(default_factory=dict)  # pass → GPU ms; empty if unsupported
+    stats: dict[str, float] = field(default_factory=dict)
+    cpu_ms: float = 0.0
+
+
+class Renderer:
+    def __init__(self, width: int = 640, height: int = 512, **settings):
+        self.gpu = get_gpu()
+        self.device = self.gpu.device
+        self.settings = RenderSettings(width=width, height=height, **settings)
+        self._check_limits(self.settings)
+        d = self.device
+        self.frame_bgl = frame_uniform_layout(d)
+        self.material_bgl = material_layout(d)
+        self.camera_buffer = g.uniform_buffer(d, CAMERA, "camera")
+        self.light_buffer = g.uniform_buffer(d, LIGHT, "light")
+        self.camera_bind_group = self._uniform_bind_group(self.camera_buffer)
+        self.light_bind_group = self._uniform_bind_group(self.light_buffer)
+        self.textures = Textures(d)
+        self.timer = g.GpuTimer(self.gpu)
+        self.gbuffer = GBufferPass(self.gpu, self.frame_bgl, self.material_bgl)
+        self.rsm = RsmPass(self.gpu, self.frame_bgl, self.material_bgl)
+        self.composite = CompositePass(self.gpu)
+        self.tonemap = TonemapPass(self.gpu)
+        self.il_upsample = BilateralUpsamplePass(self.gpu, "upsample", "il.lowres", "il.upsampled")
+        self._direct: dict[int, DirectLightPass] = {}
+        self._indirect: dict[tuple, IndirectLightPass] = {}
+        self._scene_cache: tuple | None = None
+
+    # -- configuration -------------------------------------------------------------------------
+
+    def configure(self, **changes):
+        """Change settings between frames (validated; textures follow on the next render)."""
+        new = self.settings.replace(**changes)
+        self._check_limits(new)
+        self.settings = new
+
+    def resize(self, width: int, height: int):
+        self.configure(width=width, height=height)
+
+    def _check_limits(self, s: RenderSettings):
+        self.gpu.check_texture_size(s.width, s.height, "image size")
+        self.gpu.check_texture_size(s.rsm_size, s.rsm_size, "RSM size")
+
+    def _uniform_bind_group(self, buffer):
+        return self.device.create_bind_group(layout=self.frame_bgl, entries=[
+            {"binding": 0, "resource": {"buffer": buffer, "offset": 0, "size": buffer.size}}])
+
+    def _direct_pass(self) -> DirectLightPass:
+        r = self.settings.pcf_radius
+        if r not in self._direct:
+            self._direct[r] = DirectLightPass(self.gpu, r)
+        return self._direct[r]
+
+    def _indirect_pass(self) -> IndirectLightPass:
+        key = (self.settings.il, self.settings.kernel)
+        if key not in self._indirect:
+            self._indirect[key] = IndirectLightPass(self.gpu, *key)
+        return self._indirect[key]
+
+    # -- scene ---------------------------------------------------------------------------------
+
+    def upload(self, scene: Scene) -> GpuScene:
+        """The scene's GPU copy; geometry is re-uploaded only when meshes or transforms change."""
+        key = tuple((id(m), id(m.positions), m.transform.tobytes()) for m in scene.meshes)
+        if self._scene_cache and self._scene_cache[0] is scene:
+            gpu_scene, old_key = self._scene_cache[1], self._scene_cache[2]
+            if key != old_key:
+                gpu_scene.upload_geometry(scene)
+        else:
+            gpu_scene = GpuScene(self.gpu, scene, self.material_bgl)
+        self._scene_cache = (scene, gpu_scene, key)
+        return gpu_scene
+
+    # -- the frame -----------------------------------------------------------------------------
+
+    def render(self, scene: Scene, camera: Camera | None = None, light=None,
+               buffers="all") -> Frame:
+        """Render one frame. `buffers`: "all" reads every intermediate buffer back into
+        Frame.buffers, a list names the ones wanted, () none (fastest: benchmarks, viewer)."""
+        camera = camera or scene.camera
+        light = light or scene.light
+        if camera is None:
+            raise SceneError(f"scene {scene.name!r} has no camera: pass camera=Camera.look_at(...) "
+                             "(CLI: --camera EX,EY,EZ:TX,TY,TZ[:YFOV_DEG])")
+        if light is None:
+            raise SceneError(f"scene {scene.name!r} has no light: pass light=SpotLight(...) or "
+                             "DirectionalLight(...) (CLI: --light spot:PX,PY,PZ:TX,TY,TZ:CANDELA)")
+        if not isinstance(light, (SpotLight, DirectionalLight)):
+            raise SceneError(f"unsupported light type {type(light).__name__}")
+        s = self.settings
+        t0 = time.perf_counter()
+        gpu_scene = self.upload(scene)
+        full, low, rsm = (s.width, s.height), s.il_size, (s.rsm_size, s.rsm_size)
+        passes = self._active_passes()
+        outputs = [o for p in passes for o in p.outputs] + [BLOCKED_PLACEHOLDER]
+        self.textures.ensure(outputs, {"full": full, "il": low, "rsm": rsm})
+        projection = self._write_uniforms(camera, light, gpu_scene)
+        if s.poison:
+            self._poison(o.name for p in passes for o in p.outputs)
+        encoder = self.device.create_command_encoder(label="frame")
+        self._record_frame(encoder, gpu_scene, full, low)
+        self.device.queue.submit([encoder.finish()])
+        cpu_ms = (time.perf_counter() - t0) * 1e3
+        names = self._readback_names(passes, buffers)
+        data = g.read_textures(self.device, {n: self.textures.texture(n) for n in names})
+        timings = self.timer.read()
+        hdr = data.pop("hdr")
+        display = data.pop("display")
+        if buffers == "all" or "hdr" in buffers:
+            data["hdr"] = hdr
+        stats = {"pixels": full[0] * full[1], "triangles": gpu_scene.triangle_count,
+                 "rsm_texels": rsm[0] * rsm[1], "rsm_texel_side": projection.texel_side}
+        if s.il != "off":
+            per_pixel = self._indirect_pass().vpl_evaluations_per_pixel(s.rsm_size)
+            stats["il_pixels"] = low[0] * low[1]
+            stats["vpl_evaluations"] = low[0] * low[1] * per_pixel
+        return Frame(color=hdr[..., :3].copy(), image=display[..., :3].copy(), buffers=data,
+                     timings=timings, stats=stats, cpu_ms=cpu_ms)
+
+    def _active_passes(self):
+        passes = [self.gbuffer, self.rsm, self._direct_pass()]
+        if self.settings.il != "off":
+            passes += [self._indirect_pass(), self.il_upsample]
+        else:
+            passes += [self.il_upsample]  # allocated (and cleared) so the composite can bind it
+        return passes + [self.composite, self.tonemap]
+
+    def _record_frame(self, encoder, gpu_scene, full, low):
+        """The frame, in PIPELINE.md's order."""
+        s, t = self.settings, self.textures
+        self.timer.begin_frame()
+        # 1. G-buffer from the camera
+        self.gbuffer.record(encoder, self.timer, t, self.camera_bind_group, gpu_scene)
+        # 2. RSM from the light (its depth is the shadow map)
+        self.rsm.record(encoder, self.timer, t, self.light_bind_group, gpu_scene)
+        # Direct light needs only the G-buffer and the shadow map
+        self._direct_pass().record(encoder, self.timer, t, self.light_buffer, full)
+        if s.il != "off":
+            # 3. indirect light at low resolution, 4. bilateral upsampling
+            self._indirect_pass().record(encoder, self.timer, t, self.light_buffer, low, full, s.d_min)
+            self.il_upsample.record(encoder, self.timer, t, self.camera_buffer, low, full)
+        # 8. composite, 9. tonemap
+        self.composite.record(encoder, self.timer, t, full, s.il != "off", False)
+        self.tonemap.record(encoder, self.timer, t, full, s.exposure, s.tonemap)
+        self.timer.resolve(encoder)
+
+    def _readback_names(self, passes, buffers):
+        produced = [o.name for p in passes for o in p.outputs
+                    if not (o.name.startswith("il.") and self.settings.il == "off")]
+        if buffers == "all":
+            wanted = produced
+        else:
+            wanted = list(buffers)
+            unknown = [n for n in wanted if n not in produced]
+            if unknown:
+                raise SceneError(f"unknown buffer(s) {unknown}; this frame has {produced}")
+        return list(dict.fromkeys(wanted + ["hdr", "display"]))
+
+    def _write_uniforms(self, camera: Camera, light, gpu_scene):
+        s = self.settings
+        clip = camera_clip_from_world(camera, s.width / s.height)
+        self.device.queue.write_buffer(self.camera_buffer, 0, CAMERA.pack(
+            clip_from_world=clip, world_from_clip=np.linalg.inv(clip),
+            eye=[*camera.position, 1.0], viewport=[s.width, s.height, 1 / s.width, 1 / s.height]))
+        proj = light_projection(light, gpu_scene.bounds, s.rsm_size)
+        if isinstance(light, SpotLight):
+            cos_i, cos_o = np.cos(light.inner_cone_angle), np.cos(light.outer_cone_angle)
+            position, cone = [*light.position, 1.0], [cos_i, cos_o, 1 / max(1e-3, cos_i - cos_o),
+                                                      proj.tan_half_fov]
+        else:
+            position, cone = [0.0, 0.0, 0.0, 0.0], [1.0, 0.0, 1.0, 0.0]
+        self.device.queue.write_buffer(self.light_buffer, 0, LIGHT.pack(
+            clip_from_world=proj.clip_from_world, position=position,
+            direction=[*light.direction, 0.0], radiant=[*light.radiant_color, 0.0], cone=cone,
+            rsm=[s.rsm_size, 1 / s.rsm_size, proj.texel_side, proj.texel_area],
+            shadow=[SHADOW_NORMAL_OFFSET, 0.0, 1.0, 0.0]))
+        return proj
+
+    def _poison(self, names):
+        for name in names:
+            tex = self.textures.texture(name)
+            spec = self.textures.specs[name]
+            if spec.render_target:
+                continue  # cleared by their render pass anyway
+            texel, dtype, channels = g.FORMATS[tex.format]
+            w, h = tex.size[0], tex.size[1]
+            fill = np.full((h, w, channels), np.nan if dtype == np.float32 else 0xAB, dtype)
+            self.device.queue.write_texture({"texture": tex}, fill,
+                                            {"bytes_per_row": w * texel, "rows_per_image": h}, (w, h, 1))

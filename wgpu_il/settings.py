@@ -1,0 +1,84 @@
+"""Render settings: every option a user can set, its default, its range, and why."""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+
+from .errors import SettingsError
+
+IL_MODES = ("kernel", "naive4", "full", "off")
+IL_SCALES = (1.0, 0.5, 0.25)
+TONEMAPS = ("aces", "reinhard", "clamp")
+SHADOW_MODES = ("off",)
+
+
+@dataclass
+class RenderSettings:
+    width: int = 640
+    height: int = 512
+    #: exposure in stops (EV): the linear image is scaled by 2^exposure before tonemapping
+    exposure: float = 0.0
+    tonemap: str = "aces"
+    #: RSM resolution R (R×R texels); 256 as in the talk
+    rsm_size: int = 256
+    #: PCF radius r: (2r+1)² bilinear comparison taps in the direct-light shadow lookup
+    pcf_radius: int = 1
+    #: indirect light: "kernel" (nine-block smooth K×K), "naive4", "full" (every RSM texel), "off"
+    il: str = "kernel"
+    #: K, the kernel's side in RSM texels (odd); the talk's 15×15
+    kernel: int = 15
+    #: indirect-light resolution as a fraction of the output (the talk: ½)
+    il_scale: float = 0.5
+    #: VPL singularity clamp in metres: E_j uses max(d², d_min²). 1 cm keeps receivers next to a
+    #: VPL (contact creases, a wall meeting the lit floor) from spiking while biasing transfer
+    #: only within a few centimetres; set 0 for the unclamped sum.
+    d_min: float = 0.01
+    #: indirect shadows structure ("off" until a structure is selected)
+    shadows: str = "off"
+    #: fill every compute output with NaN before each frame, so unwritten texels show up (tests)
+    poison: bool = False
+
+    def __post_init__(self):
+        self.validate()
+
+    def replace(self, **changes) -> "RenderSettings":
+        unknown = set(changes) - {f.name for f in dataclasses.fields(self)}
+        if unknown:
+            raise SettingsError(f"unknown setting(s) {sorted(unknown)}; known: "
+                                f"{[f.name for f in dataclasses.fields(self)]}")
+        return dataclasses.replace(self, **changes)
+
+    def validate(self):
+        def choice(name, options):
+            if getattr(self, name) not in options:
+                raise SettingsError(f"{name} must be one of {list(options)}, got {getattr(self, name)!r}")
+
+        for name in ("width", "height", "rsm_size", "kernel", "pcf_radius"):
+            v = getattr(self, name)
+            if not isinstance(v, int) or isinstance(v, bool):
+                raise SettingsError(f"{name} must be an integer, got {v!r}")
+        if self.width < 1 or self.height < 1:
+            raise SettingsError(f"image size must be at least 1×1, got {self.width}×{self.height}")
+        choice("il", IL_MODES)
+        choice("tonemap", TONEMAPS)
+        choice("shadows", SHADOW_MODES)
+        if self.il_scale not in IL_SCALES:
+            raise SettingsError(f"il_scale must be one of {list(IL_SCALES)}, got {self.il_scale!r}")
+        if self.rsm_size < 8:
+            raise SettingsError(f"rsm_size must be at least 8, got {self.rsm_size}")
+        if self.kernel < 1 or self.kernel % 2 == 0:
+            raise SettingsError(f"kernel size K must be odd and ≥ 1, got {self.kernel}")
+        if self.kernel > self.rsm_size:
+            raise SettingsError(f"kernel size K={self.kernel} exceeds the RSM size {self.rsm_size}")
+        if not 0 <= self.pcf_radius <= 4:
+            raise SettingsError(f"pcf_radius must be in 0..4, got {self.pcf_radius}")
+        if not (self.d_min >= 0 and self.d_min < 1e3):
+            raise SettingsError(f"d_min must be ≥ 0 metres, got {self.d_min}")
+        if not -40 <= self.exposure <= 40:
+            raise SettingsError(f"exposure must be within ±40 EV, got {self.exposure}")
+
+    @property
+    def il_size(self) -> tuple[int, int]:
+        step = round(1 / self.il_scale)
+        return (-(-self.width // step), -(-self.height // step))

@@ -1,0 +1,41 @@
+// Shared material binding (group 1) for the passes that rasterise the scene: G-buffer and RSM.
+
+@group(1) @binding(0) var<uniform> material: MaterialUniforms;
+@group(1) @binding(1) var base_color_texture: texture_2d<f32>;  // rgba8unorm-srgb: reads linear
+@group(1) @binding(2) var base_color_sampler: sampler;
+
+// Linear albedo ρ = baseColorFactor × baseColorTexture (glTF metallic-roughness, diffuse only).
+fn material_albedo(uv: vec2f) -> vec3f {
+    // Sampled unconditionally (a 1×1 white texture stands in) so the sample stays in uniform
+    // control flow, as WGSL requires for implicit-derivative sampling.
+    let texel = textureSample(base_color_texture, base_color_sampler, uv).rgb;
+    return material.base_color.rgb * select(vec3f(1.0), texel, material.flags.x == 1u);
+}
+
+struct VertexIn {
+    @location(0) position: vec3f,   // world space: transforms are applied on upload
+    @location(1) normal: vec3f,
+    @location(2) uv: vec2f,
+}
+
+struct Varyings {
+    @builtin(position) clip: vec4f,
+    @location(0) world: vec3f,
+    @location(1) normal: vec3f,
+    @location(2) uv: vec2f,
+}
+
+fn make_varyings(v: VertexIn, clip_from_world: mat4x4f) -> Varyings {
+    var out: Varyings;
+    out.clip = clip_from_world * vec4f(v.position, 1.0);
+    out.world = v.position;
+    out.normal = v.normal;
+    out.uv = v.uv;
+    return out;
+}
+
+// Double-sided surfaces are seen from both sides; their normal faces the viewer (glTF 3.9.2).
+fn facing_normal(n: vec3f, front_facing: bool) -> vec3f {
+    let unit = normalize(n);
+    return select(-unit, unit, front_facing);
+}

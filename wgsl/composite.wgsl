@@ -1,0 +1,33 @@
+// Composite: direct + ρ/π · (IL − blocked IL), clamped at 0, in linear HDR radiance.
+#include <layouts>
+#include "common/lighting.wgsl"
+
+override WORKGROUP: u32 = 8;
+
+@group(0) @binding(0) var<uniform> params: CompositeParams;
+@group(0) @binding(1) var gbuffer_albedo: texture_2d<f32>;
+@group(0) @binding(2) var direct: texture_2d<f32>;
+@group(0) @binding(3) var il_irradiance: texture_2d<f32>;
+@group(0) @binding(4) var blocked_irradiance: texture_2d<f32>;
+@group(0) @binding(5) var indirect_out: texture_storage_2d<rgba32float, write>;
+@group(0) @binding(6) var hdr_out: texture_storage_2d<rgba32float, write>;
+
+@compute @workgroup_size(WORKGROUP, WORKGROUP)
+fn main(@builtin(global_invocation_id) id: vec3u) {
+    let size = textureDimensions(hdr_out);
+    if (id.x >= size.x || id.y >= size.y) {
+        return;
+    }
+    let pixel = vec2i(id.xy);
+    let albedo = textureLoad(gbuffer_albedo, pixel, 0).rgb;
+    var irradiance = vec3f(0.0);
+    if (params.flags.x == 1u) {
+        irradiance = textureLoad(il_irradiance, pixel, 0).rgb;
+        if (params.flags.y == 1u) {
+            irradiance -= textureLoad(blocked_irradiance, pixel, 0).rgb;
+        }
+    }
+    let indirect = albedo / PI * max(irradiance, vec3f(0.0));
+    textureStore(indirect_out, pixel, vec4f(indirect, 1.0));
+    textureStore(hdr_out, pixel, vec4f(textureLoad(direct, pixel, 0).rgb + indirect, 1.0));
+}

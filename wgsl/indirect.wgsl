@@ -1,0 +1,85 @@
+// Indirect light: irradiance at each low-res pixel, gathered from RSM texels acting as VPLs.
+#include <layouts>
+#include "common/lighting.wgsl"
+#include "common/rsm_kernel.wgsl"
+
+override WORKGROUP: u32 = 8;
+
+@group(0) @binding(0) var<uniform> light: LightUniforms;
+@group(0) @binding(1) var<uniform> params: IndirectParams;
+@group(0) @binding(2) var gbuffer_position: texture_2d<f32>;
+@group(0) @binding(3) var gbuffer_normal: texture_2d<f32>;
+@group(0) @binding(4) var rsm_position: texture_2d<f32>;
+@group(0) @binding(5) var rsm_normal: texture_2d<f32>;
+@group(0) @binding(6) var rsm_flux: texture_2d<f32>;
+@group(0) @binding(7) var il_out: texture_storage_2d<rgba32float, write>;
+
+// Contribution of RSM texel t (zero outside the map or where the light saw no surface).
+fn vpl(x: vec3f, n: vec3f, t: vec2i) -> vec3f {
+    let r = i32(light.rsm.x);
+    if (any(t < vec2i(0)) || any(t >= vec2i(r))) {
+        return vec3f(0.0);
+    }
+    let xj = textureLoad(rsm_position, t, 0);
+    if (xj.w == 0.0) {
+        return vec3f(0.0);
+    }
+    let nj = textureLoad(rsm_normal, t, 0).xyz;
+    let phi = textureLoad(rsm_flux, t, 0).rgb;
+    return vpl_irradiance(x, n, xj.xyz, nj, phi, params.scale.z);
+}
+
+@compute @workgroup_size(WORKGROUP, WORKGROUP)
+fn main(@builtin(global_invocation_id) id: vec3u) {
+    if (id.x >= params.size.x || id.y >= params.size.y) {
+        return;
+    }
+    let full = receiver_pixel(id.xy, params.scale.xy, params.size.zw);
+    let position = textureLoad(gbuffer_position, full, 0);
+    if (position.w == 0.0) {
+        textureStore(il_out, vec2i(id.xy), vec4f(0.0));  // background
+        return;
+    }
+    let x = position.xyz;
+    let n = textureLoad(gbuffer_normal, full, 0).xyz;
+    var irradiance = vec3f(0.0);
+    if (IL_MODE == IL_FULL) {
+        // Reference: every texel. Two nested loops of R iterations each, because lavapipe stops a
+        // single WGSL loop after 65,535 iterations (R ≤ 16,384 by the texture limit).
+        let r = i32(light.rsm.x);
+        for (var ty = 0; ty < r; ty++) {
+            for (var tx = 0; tx < r; tx++) {
+                irradiance += vpl(x, n, vec2i(tx, ty));
+            }
+        }
+    } else {
+        let k = kernel_anchor(light, x);
+        if (k.valid) {
+            if (IL_MODE == IL_KERNEL) {
+                // Nine-block form: each of the (K+1)² texels once, with separable weights
+                // wx·wy where the first/last column (row) weighs (1 − s) / s and inner ones 1.
+                for (var j = 0; j <= i32(KERNEL_SIZE); j++) {
+                    let wy = nine_block_weight(j, k.sub.y);
+                    for (var i = 0; i <= i32(KERNEL_SIZE); i++) {
+                        let w = nine_block_weight(i, k.sub.x) * wy;
+                        irradiance += w * vpl(x, n, k.origin + vec2i(i, j));
+                    }
+                }
+            } else {
+                // naive4: four K×K kernels centred on t0..t3, blended bilinearly (4·K² VPLs).
+                for (var c = 0; c < 4; c++) {
+                    let corner = vec2i(c & 1, c >> 1u);
+                    let w = bilinear_weight(corner, k.sub);
+                    var kernel_sum = vec3f(0.0);
+                    for (var j = 0; j < i32(KERNEL_SIZE); j++) {
+                        for (var i = 0; i < i32(KERNEL_SIZE); i++) {
+                            kernel_sum += vpl(x, n, k.origin + corner + vec2i(i, j));
+                        }
+                    }
+                    irradiance += w * kernel_sum;
+                }
+            }
+        }
+    }
+    textureStore(il_out, vec2i(id.xy), vec4f(irradiance, 1.0));
+}

@@ -1,0 +1,85 @@
+// Bilateral upsampling of a low-res irradiance buffer, weighted by depth and normal similarity.
+#include <layouts>
+
+override WORKGROUP: u32 = 8;
+
+@group(0) @binding(0) var<uniform> camera: CameraUniforms;
+@group(0) @binding(1) var<uniform> params: UpsampleParams;
+@group(0) @binding(2) var gbuffer_position: texture_2d<f32>;
+@group(0) @binding(3) var gbuffer_normal: texture_2d<f32>;
+@group(0) @binding(4) var lowres: texture_2d<f32>;
+@group(0) @binding(5) var upsampled_out: texture_storage_2d<rgba32float, write>;
+
+// Full-res pixel that low-res pixel q sampled (same rule as receiver_pixel in rsm_kernel.wgsl).
+fn sample_pixel(q: vec2i, scale: vec2f) -> vec2i {
+    let p = vec2i(floor((vec2f(q) + 0.5) * scale));
+    return min(p, vec2i(params.size.zw) - 1);
+}
+
+// Similarity of the low-res sample q to the receiver (x, n, depth): Sloan et al. 2007 weigh
+// neighbours by normal agreement and depth agreement; 0 for background samples.
+fn similarity(q: vec2i, scale: vec2f, n: vec3f, depth: f32) -> f32 {
+    let p = sample_pixel(q, scale);
+    let position = textureLoad(gbuffer_position, p, 0);
+    if (position.w == 0.0) {
+        return 0.0;
+    }
+    let nq = textureLoad(gbuffer_normal, p, 0).xyz;
+    let dq = distance(position.xyz, camera.eye.xyz);
+    let normal_w = pow(max(dot(n, nq), 0.0), params.weights.x);
+    let depth_w = max(0.0, 1.0 - abs(dq - depth) / depth * params.weights.y);
+    return normal_w * depth_w;
+}
+
+@compute @workgroup_size(WORKGROUP, WORKGROUP)
+fn main(@builtin(global_invocation_id) id: vec3u) {
+    let size = params.size.zw;
+    if (id.x >= size.x || id.y >= size.y) {
+        return;
+    }
+    let pixel = vec2i(id.xy);
+    let position = textureLoad(gbuffer_position, pixel, 0);
+    if (position.w == 0.0) {
+        textureStore(upsampled_out, pixel, vec4f(0.0));
+        return;
+    }
+    let n = textureLoad(gbuffer_normal, pixel, 0).xyz;
+    let depth = distance(position.xyz, camera.eye.xyz);
+    let scale = vec2f(size) / vec2f(params.size.xy);
+    let scale_i = vec2f(ceil(scale - 1e-4));  // the integer ratio the low-res size came from
+    // Continuous low-res coordinate of this pixel's centre, relative to sample centres.
+    let c = (vec2f(pixel) + 0.5 - (floor(0.5 * scale_i) + 0.5)) / scale_i;
+    let q0 = vec2i(floor(c));
+    let f = c - floor(c);
+    let low_max = vec2i(params.size.xy) - 1;
+    var sum = vec3f(0.0);
+    var weight = 0.0;
+    for (var k = 0; k < 4; k++) {
+        let corner = vec2i(k & 1, k >> 1u);
+        let q = clamp(q0 + corner, vec2i(0), low_max);
+        let b = select(1.0 - f.x, f.x, corner.x == 1) * select(1.0 - f.y, f.y, corner.y == 1);
+        let w = b * similarity(q, scale_i, n, depth);
+        sum += w * textureLoad(lowres, q, 0).rgb;
+        weight += w;
+    }
+    if (weight < params.weights.z) {
+        // Fallback: no bilinear neighbour resembles this pixel (a silhouette or a thin feature).
+        // Take the most similar sample of the surrounding 4×4 low-res block instead, so light
+        // from the other side of the discontinuity never bleeds in; if none is similar at all,
+        // the pixel gets no indirect light rather than a wrong one.
+        var best = 0.0;
+        sum = vec3f(0.0);
+        for (var dy = -1; dy <= 2; dy++) {
+            for (var dx = -1; dx <= 2; dx++) {
+                let q = clamp(q0 + vec2i(dx, dy), vec2i(0), low_max);
+                let s = similarity(q, scale_i, n, depth);
+                if (s > best) {
+                    best = s;
+                    sum = textureLoad(lowres, q, 0).rgb;
+                }
+            }
+        }
+        weight = 1.0;
+    }
+    textureStore(upsampled_out, pixel, vec4f(sum / weight, 1.0));
+}
