@@ -1,0 +1,39 @@
+#!/usr/bin/env bash
+# One-step setup for a fresh Debian/Ubuntu machine, then an action:
+#   bash setup.sh render [ARGS...]   install, then `wgpu-il render ARGS` (default: cornell → cornell.png)
+#   bash setup.sh test [PYTEST ARGS...]   install (with test extras and Xvfb), then run the tests
+# Installs lavapipe (mesa-vulkan-drivers) only when no Vulkan driver is present, so a machine
+# with a real GPU keeps using it. Python packages go into ./.venv.
+set -euo pipefail
+cd "$(dirname "$0")"
+action=${1:-render}
+shift || true
+
+as_root() { if [ "$(id -u)" = 0 ]; then "$@"; elif command -v sudo >/dev/null; then sudo "$@"; else
+  echo "setup.sh: need root (or sudo) to install: $*" >&2; return 1; fi; }
+
+need_debs=()
+has_vulkan_icd() { ls /usr/share/vulkan/icd.d/*.json /etc/vulkan/icd.d/*.json >/dev/null 2>&1; }
+has_vulkan_icd || need_debs+=(mesa-vulkan-drivers)
+ldconfig -p 2>/dev/null | grep -q libvulkan.so.1 || need_debs+=(libvulkan1)
+python3 -c 'import venv, ensurepip' 2>/dev/null || need_debs+=(python3-venv)
+if [ "$action" = test ]; then command -v Xvfb >/dev/null || need_debs+=(xvfb); fi
+if [ ${#need_debs[@]} -gt 0 ]; then
+  echo "setup.sh: installing ${need_debs[*]}"
+  as_root apt-get update -qq
+  DEBIAN_FRONTEND=noninteractive as_root apt-get install -y -qq --no-install-recommends "${need_debs[@]}" >/dev/null
+fi
+
+if [ ! -x .venv/bin/python ]; then python3 -m venv .venv; fi
+extras=""
+[ "$action" = test ] && extras="[test]"
+.venv/bin/python -m pip install -q --disable-pip-version-check -e ".${extras}"
+# The adapter's name tells at a glance whether this ran on a GPU or on lavapipe.
+export XDG_RUNTIME_DIR=${XDG_RUNTIME_DIR:-$(mktemp -d)}
+
+case "$action" in
+  render) exec .venv/bin/wgpu-il render "$@" ;;
+  test)   .venv/bin/wgpu-il info | head -n 3
+          exec .venv/bin/python -m pytest "$@" ;;
+  *) echo "usage: bash setup.sh {render|test} [ARGS...]" >&2; exit 2 ;;
+esac

@@ -1,0 +1,142 @@
+"""Foundation: adapter, G-buffer exactness, direct-light radiometry and shadows (issue 2)."""
+
+import math
+
+import numpy as np
+import pytest
+
+from conftest import box_mesh
+
+
+def expected_spot_radiance(light, albedo, x, n):
+    """ρ/π · c·I · f(α) · max(0, n·l) / r², glTF cone falloff, as PIPELINE.md states it."""
+    v = light.position - x
+    r2 = np.sum(v * v, -1)
+    l = v / np.sqrt(r2)[..., None]
+    cos_alpha = np.sum(-l * light.direction, -1)
+    ci, co = math.cos(light.inner_cone_angle), math.cos(light.outer_cone_angle)
+    scale = 1 / max(1e-3, ci - co)
+    f = np.clip(cos_alpha * scale - co * scale, 0, 1) ** 2
+    cos_theta = np.maximum(np.sum(n * l, -1), 0)
+    return albedo / math.pi * light.radiant_color * (f * cos_theta / r2)[..., None]
+
+
+def test_vulkan_adapter(gpu):
+    assert gpu.info["backend_type"] == "Vulkan", gpu.info
+    assert "timestamp-query" in gpu.features or gpu.info["adapter_type"] != "CPU"
+
+
+def test_gbuffer_matches_camera_rays(spot_over_plane):
+    from wgpu_il import Renderer
+    from wgpu_il.projection import camera_clip_from_world
+
+    w, h = 64, 48
+    frame = Renderer(w, h, il="off").render(spot_over_plane)
+    pos = frame.buffers["gbuffer.position"]
+    assert np.all(pos[..., 3] == 1)  # the plane fills the view
+    # Cast each pixel centre's ray through the inverse projection; intersect it with y = 0.
+    inv = np.linalg.inv(camera_clip_from_world(spot_over_plane.camera, w / h))
+    px, py = np.meshgrid(np.arange(w) + 0.5, np.arange(h) + 0.5)
+    ndc = np.stack([px / w * 2 - 1, 1 - py / h * 2], -1)
+    near = np.concatenate([ndc, np.zeros_like(ndc[..., :1]), np.ones_like(ndc[..., :1])], -1) @ inv.T
+    far = np.concatenate([ndc, np.full_like(ndc[..., :1], 0.5), np.ones_like(ndc[..., :1])], -1) @ inv.T
+    a, b = near[..., :3] / near[..., 3:], far[..., :3] / far[..., 3:]
+    t = a[..., 1] / (a[..., 1] - b[..., 1])
+    hit = a + t[..., None] * (b - a)
+    np.testing.assert_allclose(pos[..., :3], hit, atol=2e-5 * 4)  # float32 at ~4 m range
+    np.testing.assert_allclose(frame.buffers["gbuffer.normal"][..., :3].reshape(-1, 3), np.tile([0, 1, 0], (w * h, 1)), atol=1e-6)
+    np.testing.assert_array_equal(frame.buffers["gbuffer.albedo"][..., :3], 0.5)
+
+
+def test_spot_radiance_on_plane(spot_over_plane):
+    from wgpu_il import Renderer
+
+    scene = spot_over_plane
+    frame = Renderer(96, 96, il="off", poison=True).render(scene)
+    direct = frame.buffers["direct"][..., :3]
+    assert not np.isnan(direct).any(), "unwritten texels"
+    x = frame.buffers["gbuffer.position"][..., :3].astype(np.float64)
+    expected = expected_spot_radiance(scene.light, 0.5, x, np.array([0, 1, 0]))
+    lit = expected[..., 0] > 0.02 * expected[..., 0].max()
+    assert lit.sum() > 1000
+    rel = np.abs(direct - expected)[lit] / expected[lit]
+    assert rel.max() < 0.01, f"max relative error {rel.max():.4f}"
+    # Outside the outer cone: exactly zero.
+    d = x - scene.light.position
+    cos_alpha = -d[..., 1] / np.linalg.norm(d, axis=-1)
+    outside = cos_alpha < math.cos(scene.light.outer_cone_angle) - 1e-4
+    assert outside.sum() > 100
+    assert np.all(direct[outside] == 0)
+    # The falloff region (between the cones) is where the glTF t² curve matters: check it too.
+    ramp = (cos_alpha < math.cos(scene.light.inner_cone_angle) - 0.01) & (cos_alpha > math.cos(scene.light.outer_cone_angle) + 0.01)
+    assert ramp.sum() > 200
+    np.testing.assert_allclose(direct[ramp], expected[ramp], rtol=0.01, atol=1e-6)
+    # Composite with IL off: the HDR colour is the direct light.
+    np.testing.assert_allclose(frame.color, direct, rtol=1e-6)
+
+
+def _inside_convex(points, hull, margin):
+    """Signed test: True where points lie inside the counter-clockwise convex polygon by more than margin."""
+    inside = np.ones(points.shape[:-1], bool)
+    for a, b in zip(hull, np.roll(hull, -1, axis=0)):
+        edge = b - a
+        normal = np.array([edge[1], -edge[0]]) / np.linalg.norm(edge)  # outward for CCW
+        inside &= (points - a) @ normal < -margin
+    return inside
+
+
+def _cross2(a, b):
+    return a[0] * b[1] - a[1] * b[0]
+
+
+def _convex_hull(pts):
+    pts = sorted(map(tuple, pts))
+    def half(seq):
+        out = []
+        for p in seq:
+            while len(out) >= 2 and _cross2(np.subtract(out[-1], out[-2]), np.subtract(p, out[-2])) <= 0:
+                out.pop()
+            out.append(p)
+        return out[:-1]
+    return np.array(half(pts) + half(pts[::-1]))
+
+
+def test_box_shadow_region(spot_over_plane):
+    from wgpu_il import Renderer
+
+    from wgpu_il import Camera
+
+    scene = spot_over_plane
+    lo, hi = np.array([0.6, 0.0, -0.2]), np.array([0.9, 0.5, 0.2])
+    scene.meshes.append(box_mesh(lo, hi))
+    # Look straight down at the shadow, which falls beyond the box (away from the light).
+    scene.cameras = [Camera.look_at((1.2, 3, 0.001), (1.2, 0, 0), up=(0, 0, -1), yfov_degrees=50)]
+    frame = Renderer(128, 128, il="off").render(scene)
+    x = frame.buffers["gbuffer.position"][..., :3].astype(np.float64)
+    on_floor = np.abs(x[..., 1]) < 1e-4
+    unshadowed = expected_spot_radiance(scene.light, 0.5, x, np.array([0, 1, 0]))[..., 0]
+    direct = frame.buffers["direct"][..., 0]
+    # Shadow of a box from a point light: hull of the corners projected onto the floor from the light.
+    corners = np.array([[a, b, c] for a in (lo[0], hi[0]) for b in (lo[1], hi[1]) for c in (lo[2], hi[2])])
+    p = scene.light.position
+    t = p[1] / (p[1] - corners[:, 1])
+    proj = (p + t[:, None] * (corners - p))[:, [0, 2]]
+    hull = _convex_hull(proj)
+    xz = x[..., [0, 2]]
+    margin = 0.03  # PCF blurs about a texel or two around the edge (~1 cm here)
+    dark = on_floor & _inside_convex(xz, hull, margin)
+    outside_hull = ~_inside_convex(xz, hull, -margin)
+    lit = on_floor & outside_hull & (unshadowed > 0.05 * unshadowed.max())
+    assert dark.sum() > 50 and lit.sum() > 500
+    assert np.all(direct[dark] < 1e-3 * unshadowed.max()), "light inside the predicted shadow"
+    rel = np.abs(direct[lit] - unshadowed[lit]) / unshadowed[lit]
+    assert rel.max() < 0.01, f"lit floor deviates by {rel.max():.4f} (shadow acne or leak)"
+
+
+def test_poison_leaves_no_unwritten_texels(spot_over_plane):
+    from wgpu_il import Renderer
+
+    frame = Renderer(40, 30, poison=True).render(spot_over_plane)
+    for name, data in frame.buffers.items():
+        if data.dtype == np.float32:
+            assert not np.isnan(data).any(), f"{name} has unwritten texels"

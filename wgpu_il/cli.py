@@ -1,0 +1,137 @@
+"""The `wgpu-il` command line: info, render, export-scene."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+from .errors import WgpuIlError
+from .settings import IL_MODES, IL_SCALES, TONEMAPS, RenderSettings
+
+DEFAULTS = RenderSettings()
+
+
+def _add_render_options(p: argparse.ArgumentParser):
+    p.add_argument("--width", type=int, default=DEFAULTS.width, help="image width in pixels (default %(default)s)")
+    p.add_argument("--height", type=int, default=DEFAULTS.height, help="image height in pixels (default %(default)s)")
+    p.add_argument("--exposure", type=float, default=DEFAULTS.exposure,
+                   help="exposure in stops: the linear image is scaled by 2^EV before tonemapping (default %(default)s)")
+    p.add_argument("--tonemap", choices=TONEMAPS, default=DEFAULTS.tonemap, help="display operator (default %(default)s)")
+    p.add_argument("--il", choices=IL_MODES, default=DEFAULTS.il,
+                   help="indirect light: nine-block smooth kernel, the naive four-kernel blend, every RSM texel, or none (default %(default)s)")
+    p.add_argument("--kernel", type=int, default=DEFAULTS.kernel, help="kernel side K in RSM texels, odd (default %(default)s)")
+    p.add_argument("--rsm-size", type=int, default=DEFAULTS.rsm_size, help="RSM resolution R (R×R texels, default %(default)s)")
+    p.add_argument("--il-scale", type=float, choices=IL_SCALES, default=DEFAULTS.il_scale,
+                   help="indirect-light resolution as a fraction of the image (default %(default)s)")
+    p.add_argument("--d-min", type=float, default=DEFAULTS.d_min,
+                   help="VPL distance clamp in metres (default %(default)s)")
+    p.add_argument("--pcf", type=int, default=DEFAULTS.pcf_radius,
+                   help="PCF radius r for direct shadows: (2r+1)² taps (default %(default)s)")
+    p.add_argument("--camera", metavar="EX,EY,EZ:TX,TY,TZ[:YFOV_DEG]",
+                   help="camera at E looking at T (overrides the scene's)")
+    p.add_argument("--light", metavar="SPEC",
+                   help="spot:PX,PY,PZ:TX,TY,TZ:CANDELA[:OUTER_DEG[:INNER_DEG]] or "
+                        "directional:DX,DY,DZ:LUX (overrides the scene's)")
+
+
+def _settings(args) -> dict:
+    return dict(exposure=args.exposure, tonemap=args.tonemap, il=args.il, kernel=args.kernel,
+                rsm_size=args.rsm_size, il_scale=args.il_scale, d_min=args.d_min,
+                pcf_radius=args.pcf)
+
+
+def _load(args):
+    from .loaders import load_scene, parse_camera_spec, parse_light_spec, require_camera_and_light
+
+    camera = parse_camera_spec(args.camera) if args.camera else None
+    light = parse_light_spec(args.light) if args.light else None
+    scene = load_scene(args.scene, camera=camera, light=light)
+    require_camera_and_light(scene)
+    return scene
+
+
+def cmd_info(args):
+    from .device import describe
+
+    print(describe())
+
+
+def cmd_render(args):
+    from . import io
+    from .renderer import Renderer
+    from .views import debug_view
+
+    name = Path(args.scene).stem if Path(args.scene).suffix else args.scene
+    out = io.check_output_path(args.output or f"{name}.png")
+    scene = _load(args)
+    t0 = time.perf_counter()
+    renderer = Renderer(args.width, args.height, **_settings(args))
+    t1 = time.perf_counter()
+    frame = renderer.render(scene, buffers=[args.buffer] if args.buffer else ())
+    t2 = time.perf_counter()
+    if args.buffer:
+        data = frame.buffers[args.buffer]
+        io.save(out, debug_view(args.buffer, data, args.exposure) if out.suffix.lower() == ".png" else data)
+        what = f"buffer {args.buffer}"
+    else:
+        io.save(out, frame.image if out.suffix.lower() == ".png" else frame.color)
+        what = "sRGB image" if out.suffix.lower() == ".png" else "linear radiance (float32)"
+    gpu_ms = frame.timings.get("frame")
+    gpu = f"{gpu_ms:.2f} ms GPU, " if gpu_ms is not None else ""
+    print(f"wrote {out} ({what}, {args.width}×{args.height}, {scene.triangle_count} triangles) — "
+          f"frame {gpu}{(t2 - t1) * 1e3:.0f} ms wall (+{(t1 - t0) * 1e3:.0f} ms setup) "
+          f"on {renderer.gpu.name}")
+
+
+def cmd_export(args):
+    from .builtins import BUILTIN_SCENES
+    from .gltf_export import export_gltf
+
+    if args.name not in BUILTIN_SCENES:
+        raise WgpuIlError(f"unknown built-in scene {args.name!r}; built-ins: {sorted(BUILTIN_SCENES)}")
+    scene = BUILTIN_SCENES[args.name]()
+    export_gltf(scene, args.output)
+    print(f"wrote {args.output} ({scene.triangle_count} triangles, {len(scene.lights)} light(s), "
+          f"{len(scene.cameras)} camera(s))")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="wgpu-il", description="One-bounce indirect illumination from Reflective Shadow "
+        "Maps with indirect shadows, on WebGPU. Set WGPU_IL_ADAPTER=<name> to pick a GPU.")
+    sub = parser.add_subparsers(dest="command", required=True)
+    p = sub.add_parser("info", help="print the GPU adapter, backend, features and limits")
+    p.set_defaults(func=cmd_info)
+    p = sub.add_parser("render", help="render a scene to an image or buffer file")
+    p.add_argument("scene", nargs="?", default="cornell",
+                   help="a .gltf/.glb/.obj file or a built-in scene: cornell, occluder (default %(default)s)")
+    p.add_argument("-o", "--output", help="output file; .png (sRGB), .exr or .npy (linear float32). "
+                   "Default: SCENE.png")
+    p.add_argument("--buffer", metavar="NAME",
+                   help="write an intermediate buffer instead, e.g. gbuffer.normal, rsm.flux, il.lowres, direct")
+    _add_render_options(p)
+    p.set_defaults(func=cmd_render)
+    p = sub.add_parser("export-scene", help="write a built-in scene as standard glTF")
+    p.add_argument("name", help="built-in scene: cornell, occluder")
+    p.add_argument("output", help="output .gltf or .glb file")
+    p.set_defaults(func=cmd_export)
+    return parser
+
+
+def main(argv=None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        args.func(args)
+    except WgpuIlError as e:
+        print(f"wgpu-il: error: {e}", file=sys.stderr)
+        return 1
+    except KeyboardInterrupt:
+        print("wgpu-il: interrupted", file=sys.stderr)
+        return 130
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

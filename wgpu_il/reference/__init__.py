@@ -1,0 +1,1 @@
+"""Deliberately simple numpy mirrors of the GPU passes, for tests and for readers."""
