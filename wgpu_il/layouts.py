@@ -91,7 +91,7 @@ MATERIAL = Struct("MaterialUniforms", [
 
 IL_PARAMS = Struct("IndirectParams", [
     ("size", "vec4u"),           # low-res width, height; full-res width, height
-    ("scale", "vec4f"),          # full-res pixels per low-res pixel (x, y), d_min², unused
+    ("scale", "vec4f"),          # full-res pixels per low-res pixel (x, y), d_min², VPL map side
 ])
 
 UPSAMPLE_PARAMS = Struct("UpsampleParams", [

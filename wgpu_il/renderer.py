@@ -21,6 +21,7 @@ from .passes.indirect import IndirectLightPass
 from .passes.rsm import RsmPass
 from .passes.tonemap import TonemapPass
 from .passes.upsample import BilateralUpsamplePass
+from .passes.vpl_map import VplMapPass
 from .projection import camera_clip_from_world, light_projection
 from .scene import Camera, DirectionalLight, Scene, SpotLight
 from .settings import RenderSettings
@@ -65,6 +66,7 @@ class Renderer:
         self.il_upsample = BilateralUpsamplePass(self.gpu, "upsample", "il.lowres", "il.upsampled")
         self._direct: dict[int, DirectLightPass] = {}
         self._indirect: dict[tuple, IndirectLightPass] = {}
+        self._vpl_map: dict[int, VplMapPass] = {}
         self._scene_cache: tuple | None = None
 
     # -- configuration -------------------------------------------------------------------------
@@ -97,6 +99,21 @@ class Renderer:
         if key not in self._indirect:
             self._indirect[key] = IndirectLightPass(self.gpu, *key)
         return self._indirect[key]
+
+    def _vpl_map_pass(self) -> VplMapPass | None:
+        """The RSM-merging pass when the kernel gathers from a coarser level, else None."""
+        s = self.settings
+        if s.il not in ("kernel", "naive4") or s.vpl_level == 0:
+            return None
+        if s.vpl_level not in self._vpl_map:
+            self._vpl_map[s.vpl_level] = VplMapPass(self.gpu, s.vpl_level)
+        return self._vpl_map[s.vpl_level]
+
+    def vpl_source(self) -> tuple[str, int]:
+        """Texture prefix and side of the VPLs the IL (and blocked-IL) kernels gather."""
+        if self._vpl_map_pass() is None:
+            return "rsm", self.settings.rsm_size
+        return "vpl", self.settings.vpl_size
 
     # -- scene ---------------------------------------------------------------------------------
 
@@ -134,7 +151,8 @@ class Renderer:
         full, low, rsm = (s.width, s.height), s.il_size, (s.rsm_size, s.rsm_size)
         passes = self._active_passes()
         outputs = [o for p in passes for o in p.outputs] + [BLOCKED_PLACEHOLDER]
-        self.textures.ensure(outputs, {"full": full, "il": low, "rsm": rsm})
+        vpl = (s.vpl_size, s.vpl_size)
+        self.textures.ensure(outputs, {"full": full, "il": low, "rsm": rsm, "vpl": vpl})
         projection = self._write_uniforms(camera, light, gpu_scene)
         if s.poison:
             self._poison(o.name for p in passes for o in p.outputs)
@@ -152,7 +170,7 @@ class Renderer:
         stats = {"pixels": full[0] * full[1], "triangles": gpu_scene.triangle_count,
                  "rsm_texels": rsm[0] * rsm[1], "rsm_texel_side": projection.texel_side}
         if s.il != "off":
-            per_pixel = self._indirect_pass().vpl_evaluations_per_pixel(s.rsm_size)
+            per_pixel = self._indirect_pass().vpl_evaluations_per_pixel(self.vpl_source()[1])
             stats["il_pixels"] = low[0] * low[1]
             stats["vpl_evaluations"] = low[0] * low[1] * per_pixel
         return Frame(color=hdr[..., :3].copy(), image=display[..., :3].copy(), buffers=data,
@@ -160,6 +178,8 @@ class Renderer:
 
     def _active_passes(self):
         passes = [self.gbuffer, self.rsm, self._direct_pass()]
+        if self._vpl_map_pass() is not None:
+            passes.append(self._vpl_map_pass())
         if self.settings.il != "off":
             passes += [self._indirect_pass(), self.il_upsample]
         else:
@@ -176,9 +196,13 @@ class Renderer:
         self.rsm.record(encoder, self.timer, t, self.light_bind_group, gpu_scene)
         # Direct light needs only the G-buffer and the shadow map
         self._direct_pass().record(encoder, self.timer, t, self.light_buffer, full)
+        if self._vpl_map_pass() is not None:
+            # 2b. merge RSM texels into the coarser VPL map the kernel gathers from
+            self._vpl_map_pass().record(encoder, self.timer, t, (s.vpl_size, s.vpl_size))
         if s.il != "off":
             # 3. indirect light at low resolution, 4. bilateral upsampling
-            self._indirect_pass().record(encoder, self.timer, t, self.light_buffer, low, full, s.d_min)
+            self._indirect_pass().record(encoder, self.timer, t, self.light_buffer, low, full,
+                                         s.d_min, self.vpl_source())
             self.il_upsample.record(encoder, self.timer, t, self.camera_buffer, low, full)
         # 8. composite, 9. tonemap
         self.composite.record(encoder, self.timer, t, full, s.il != "off", False)

@@ -28,12 +28,19 @@ class RenderSettings:
     il: str = "kernel"
     #: K, the kernel's side in RSM texels (odd); the talk's 15×15
     kernel: int = 15
+    #: RSM level the kernel gathers from: each VPL merges 2^L×2^L RSM texels (flux summed).
+    #: At L = 2 a 256² RSM gives a 64² VPL map, so the 15×15 kernel spans a quarter of the
+    #: light's view and walls, boxes and floor exchange light; L = 0 gathers raw RSM texels,
+    #: which at R = 256 reaches only ~6% of the view (light barely leaves its own surface).
+    #: L = 3 reaches further but its 64×-flux VPLs show as blotches near receivers.
+    vpl_level: int = 2
     #: indirect-light resolution as a fraction of the output (the talk: ½)
     il_scale: float = 0.5
-    #: VPL singularity clamp in metres: E_j uses max(d², d_min²). 1 cm keeps receivers next to a
-    #: VPL (contact creases, a wall meeting the lit floor) from spiking while biasing transfer
-    #: only within a few centimetres; set 0 for the unclamped sum.
-    d_min: float = 0.01
+    #: VPL singularity clamp in metres: E_j uses max(d², d_min²). 5 cm is about the spacing of
+    #: merged VPLs on the Cornell floor at the default level (4 texels × ~7 mm): closer than
+    #: that, one VPL stands for a patch rather than a point and 1/d² would blow up into a bright
+    #: blotch. It biases transfer only within a few centimetres; 0 gives the unclamped sum.
+    d_min: float = 0.05
     #: indirect shadows structure ("off" until a structure is selected)
     shadows: str = "off"
     #: fill every compute output with NaN before each frame, so unwritten texels show up (tests)
@@ -54,7 +61,7 @@ class RenderSettings:
             if getattr(self, name) not in options:
                 raise SettingsError(f"{name} must be one of {list(options)}, got {getattr(self, name)!r}")
 
-        for name in ("width", "height", "rsm_size", "kernel", "pcf_radius"):
+        for name in ("width", "height", "rsm_size", "kernel", "pcf_radius", "vpl_level"):
             v = getattr(self, name)
             if not isinstance(v, int) or isinstance(v, bool):
                 raise SettingsError(f"{name} must be an integer, got {v!r}")
@@ -71,12 +78,23 @@ class RenderSettings:
             raise SettingsError(f"kernel size K must be odd and ≥ 1, got {self.kernel}")
         if self.kernel > self.rsm_size:
             raise SettingsError(f"kernel size K={self.kernel} exceeds the RSM size {self.rsm_size}")
+        if self.vpl_level < 0 or self.rsm_size % (1 << self.vpl_level):
+            raise SettingsError(f"vpl_level {self.vpl_level} must be ≥ 0 and 2^level must divide "
+                                f"rsm_size {self.rsm_size}")
+        if self.il in ("kernel", "naive4") and self.kernel > self.vpl_size:
+            raise SettingsError(
+                f"kernel size K={self.kernel} exceeds the VPL map ({self.vpl_size}² texels = "
+                f"rsm_size {self.rsm_size} / 2^vpl_level {self.vpl_level}); lower vpl_level or K")
         if not 0 <= self.pcf_radius <= 4:
             raise SettingsError(f"pcf_radius must be in 0..4, got {self.pcf_radius}")
         if not (self.d_min >= 0 and self.d_min < 1e3):
             raise SettingsError(f"d_min must be ≥ 0 metres, got {self.d_min}")
         if not -40 <= self.exposure <= 40:
             raise SettingsError(f"exposure must be within ±40 EV, got {self.exposure}")
+
+    @property
+    def vpl_size(self) -> int:
+        return self.rsm_size >> self.vpl_level
 
     @property
     def il_size(self) -> tuple[int, int]:

@@ -9,14 +9,15 @@ override WORKGROUP: u32 = 8;
 @group(0) @binding(1) var<uniform> params: IndirectParams;
 @group(0) @binding(2) var gbuffer_position: texture_2d<f32>;
 @group(0) @binding(3) var gbuffer_normal: texture_2d<f32>;
+// The VPLs: the RSM itself, or a merged level of it (vpl_downsample.wgsl); "full" uses the RSM.
 @group(0) @binding(4) var rsm_position: texture_2d<f32>;
 @group(0) @binding(5) var rsm_normal: texture_2d<f32>;
 @group(0) @binding(6) var rsm_flux: texture_2d<f32>;
 @group(0) @binding(7) var il_out: texture_storage_2d<rgba32float, write>;
 
-// Contribution of RSM texel t (zero outside the map or where the light saw no surface).
+// Contribution of VPL-map texel t (zero outside the map or where the light saw no surface).
 fn vpl(x: vec3f, n: vec3f, t: vec2i) -> vec3f {
-    let r = i32(light.rsm.x);
+    let r = i32(params.scale.w);
     if (any(t < vec2i(0)) || any(t >= vec2i(r))) {
         return vec3f(0.0);
     }
@@ -46,14 +47,14 @@ fn main(@builtin(global_invocation_id) id: vec3u) {
     if (IL_MODE == IL_FULL) {
         // Reference: every texel. Two nested loops of R iterations each, because lavapipe stops a
         // single WGSL loop after 65,535 iterations (R ≤ 16,384 by the texture limit).
-        let r = i32(light.rsm.x);
+        let r = i32(params.scale.w);
         for (var ty = 0; ty < r; ty++) {
             for (var tx = 0; tx < r; tx++) {
                 irradiance += vpl(x, n, vec2i(tx, ty));
             }
         }
     } else {
-        let k = kernel_anchor(light, x);
+        let k = kernel_anchor(light.clip_from_world, params.scale.w, x);
         if (k.valid) {
             if (IL_MODE == IL_KERNEL) {
                 // Nine-block form: each of the (K+1)² texels once, with separable weights

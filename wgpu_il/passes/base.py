@@ -87,7 +87,8 @@ class ComputePass:
         cp.end()
 
 
-def scene_pipelines(device, shader: str, targets: list[str], layouts, label: str):
+def scene_pipelines(device, shader: str, targets: list[str], layouts, label: str,
+                    depth_bias_slope_scale: float = 0.0):
     """Rasterisation pipelines for the scene: {double_sided: pipeline}. Single-sided glTF
     surfaces are culled from behind; double-sided ones are drawn from both sides."""
     module = g.shader_module(device, shader)
@@ -101,7 +102,8 @@ def scene_pipelines(device, shader: str, targets: list[str], layouts, label: str
             primitive={"topology": "triangle-list", "front_face": "ccw",
                        "cull_mode": "none" if double_sided else "back"},
             depth_stencil={"format": "depth32float", "depth_write_enabled": True,
-                           "depth_compare": "less"},
+                           "depth_compare": "less",
+                           "depth_bias_slope_scale": depth_bias_slope_scale},
             fragment={"module": module, "entry_point": "fs_main",
                       "targets": [{"format": f} for f in targets]},
         )

@@ -22,14 +22,17 @@ class IndirectLightPass(ComputePass):
         self.params = g.uniform_buffer(self.device, IL_PARAMS, "indirect params")
 
     def vpl_evaluations_per_pixel(self, rsm_size: int) -> int:
+        """VPLs evaluated per receiver (texels outside the map or empty are counted too)."""
         return {"kernel": (self.kernel_size + 1) ** 2, "naive4": 4 * self.kernel_size ** 2,
                 "full": rsm_size ** 2}[self.mode]
 
-    def record(self, encoder, timer, t, light_buffer, low_size, full_size, d_min):
+    def record(self, encoder, timer, t, light_buffer, low_size, full_size, d_min, vpls):
+        """`vpls`: (prefix, side) of the VPL source, ("rsm", R) or ("vpl", R / 2^L)."""
+        prefix, side = vpls
         scale = (full_size[0] / low_size[0], full_size[1] / low_size[1])
         self.device.queue.write_buffer(self.params, 0, IL_PARAMS.pack(
-            size=[*low_size, *full_size], scale=[round(scale[0]), round(scale[1]), d_min ** 2, 0]))
-        bg = self.bind(t.generation(), [
+            size=[*low_size, *full_size], scale=[round(scale[0]), round(scale[1]), d_min ** 2, side]))
+        bg = self.bind((t.generation(), prefix), [
             light_buffer, self.params, t["gbuffer.position"], t["gbuffer.normal"],
-            t["rsm.position"], t["rsm.normal"], t["rsm.flux"], t["il.lowres"]])
+            t[f"{prefix}.position"], t[f"{prefix}.normal"], t[f"{prefix}.flux"], t["il.lowres"]])
         self.dispatch(encoder, timer, bg, *low_size)

@@ -6,6 +6,12 @@ from __future__ import annotations
 from .base import Output, scene_pipelines
 
 
+#: Slope-scaled depth bias of the shadow map, in depth slopes per texel: PCF compares a receiver
+#: against texels up to ~2 texels away (3×3 taps of 2×2 bilinear), where a sloped surface's own
+#: depth differs by up to ~2 slopes; without it, walls lit at grazing angles show acne stripes.
+SLOPE_BIAS = 2.5
+
+
 class RsmPass:
     name = "rsm"
     outputs = (
@@ -18,7 +24,8 @@ class RsmPass:
     def __init__(self, gpu, frame_bgl, material_bgl):
         self.device = gpu.device
         self.pipelines = scene_pipelines(self.device, "rsm.wgsl", ["rgba32float"] * 3,
-                                         [frame_bgl, material_bgl], "rsm")
+                                         [frame_bgl, material_bgl], "rsm",
+                                         depth_bias_slope_scale=SLOPE_BIAS)
 
     def record(self, encoder, timer, textures, light_bind_group, gpu_scene):
         colour = [{"view": textures[o.name], "load_op": "clear", "store_op": "store",

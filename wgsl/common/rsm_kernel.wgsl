@@ -21,13 +21,14 @@ struct KernelAnchor {
     valid: bool,    // false when the receiver does not project into the light's view
 }
 
-// Project x into RSM texel space; t0 = (tx, ty) is the texel centre to its upper left.
-fn kernel_anchor(light: LightUniforms, x: vec3f) -> KernelAnchor {
+// Project x into the texel space of a map_size² VPL map (the RSM or a merged level of it);
+// t0 = (tx, ty) is the texel centre to its upper left.
+fn kernel_anchor(clip_from_world: mat4x4f, map_size: f32, x: vec3f) -> KernelAnchor {
     var a: KernelAnchor;
-    let clip = light.clip_from_world * vec4f(x, 1.0);
+    let clip = clip_from_world * vec4f(x, 1.0);
     a.valid = clip.w > 0.0;
     let ndc = clip.xy / max(clip.w, 1e-20);
-    let texel = vec2f(ndc.x * 0.5 + 0.5, 0.5 - ndc.y * 0.5) * light.rsm.x - 0.5;
+    let texel = vec2f(ndc.x * 0.5 + 0.5, 0.5 - ndc.y * 0.5) * map_size - 0.5;
     let t0 = floor(texel);
     a.sub = texel - t0;
     a.origin = vec2i(t0) - vec2i(i32(KERNEL_SIZE - 1u) / 2);

@@ -1,0 +1,64 @@
+// VPL map: merge each 2^L×2^L block of RSM texels into one VPL (summed flux, flux-weighted
+// position and normal), so a K×K kernel spans 2^L times more of the light's view.
+#include <layouts>
+
+override WORKGROUP: u32 = 8;
+override LEVEL: u32 = 3u;
+
+@group(0) @binding(0) var rsm_position: texture_2d<f32>;
+@group(0) @binding(1) var rsm_normal: texture_2d<f32>;
+@group(0) @binding(2) var rsm_flux: texture_2d<f32>;
+@group(0) @binding(3) var vpl_position: texture_storage_2d<rgba32float, write>;
+@group(0) @binding(4) var vpl_normal: texture_storage_2d<rgba32float, write>;
+@group(0) @binding(5) var vpl_flux: texture_storage_2d<rgba32float, write>;
+
+@compute @workgroup_size(WORKGROUP, WORKGROUP)
+fn main(@builtin(global_invocation_id) id: vec3u) {
+    let size = textureDimensions(vpl_flux);
+    if (id.x >= size.x || id.y >= size.y) {
+        return;
+    }
+    let block = 1 << LEVEL;
+    let base = vec2i(id.xy) * block;
+    var flux = vec3f(0.0);
+    var weighted_position = vec3f(0.0);
+    var weighted_normal = vec3f(0.0);
+    var weight = 0.0;
+    var plain_position = vec3f(0.0);
+    var covered = 0.0;
+    for (var y = 0; y < block; y++) {
+        for (var x = 0; x < block; x++) {
+            let t = base + vec2i(x, y);
+            let p = textureLoad(rsm_position, t, 0);
+            if (p.w == 0.0) {
+                continue;
+            }
+            let phi = textureLoad(rsm_flux, t, 0).rgb;
+            // Weigh by the flux's luminance so the merged VPL sits where its light comes from.
+            let w = dot(phi, vec3f(0.2126, 0.7152, 0.0722));
+            flux += phi;
+            weighted_position += w * p.xyz;
+            weighted_normal += w * textureLoad(rsm_normal, t, 0).xyz;
+            weight += w;
+            plain_position += p.xyz;
+            covered += 1.0;
+        }
+    }
+    let out = vec2i(id.xy);
+    if (covered == 0.0) {
+        textureStore(vpl_position, out, vec4f(0.0));
+        textureStore(vpl_normal, out, vec4f(0.0));
+        textureStore(vpl_flux, out, vec4f(0.0));
+        return;
+    }
+    var position = plain_position / covered;
+    var normal = vec3f(0.0, 0.0, 0.0);
+    if (weight > 0.0) {
+        position = weighted_position / weight;
+        let len = length(weighted_normal);
+        normal = select(vec3f(0.0), weighted_normal / len, len > 0.0);
+    }
+    textureStore(vpl_position, out, vec4f(position, 1.0));
+    textureStore(vpl_normal, out, vec4f(normal, 0.0));
+    textureStore(vpl_flux, out, vec4f(flux, 1.0));
+}
