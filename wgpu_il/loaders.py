@@ -69,7 +69,16 @@ def _load(path_or_name, light_given: bool) -> Scene:
         raise SceneError(f"scene file '{path}' is not a regular file")
     suffix = path.suffix.lower()
     if suffix in (".gltf", ".glb"):
-        return _GltfReader(path).load(light_given)
+        reader = None
+        try:
+            reader = _GltfReader(path)
+            return reader.load(light_given)
+        except (TypeError, AttributeError, KeyError, IndexError, ValueError) as e:
+            # Valid JSON of the wrong shape (a string where an object belongs, ...): the
+            # checks above cover the likely mistakes, this keeps the rest a SceneError too.
+            raise SceneError(f"{path.name}: malformed glTF while reading "
+                             f"{reader.context if reader else 'the file'}: "
+                             f"{type(e).__name__}: {e} (in {path})") from e
     if suffix == ".obj":
         return _load_obj(path)
     raise SceneError(f"scene file '{path}' has an unknown extension '{path.suffix}': "
@@ -238,6 +247,7 @@ _CHUNK_BIN = 0x004E4942
 
 class _GltfReader:
     def __init__(self, path: Path):
+        self.context = "the file"  # what is being read, for errors no check anticipates
         self.path = path
         self.folder = path.parent
         self.bin_chunk: bytes | None = None
@@ -247,7 +257,7 @@ class _GltfReader:
         self.doc = self._parse_json(json_bytes)
         self._check_asset()
         self._buffers: dict[int, memoryview] = {}
-        self._accessors: dict[int, np.ndarray] = {}
+        self._accessors: dict[tuple[int, bool], np.ndarray] = {}
         self._images: dict[int, np.ndarray] = {}
 
     # --- errors and JSON access
@@ -339,6 +349,8 @@ class _GltfReader:
         buf = self._item("buffers", index, "a bufferView")
         where = f"buffers[{index}]"
         uri = buf.get("uri")
+        if uri is not None and not isinstance(uri, str):
+            raise self.error(f"{where}.uri must be a string")
         if uri is None:
             if index != 0 or self.bin_chunk is None:
                 raise self.error(f"{where} has no uri, and only buffer 0 of a .glb file may use "
@@ -384,8 +396,9 @@ class _GltfReader:
         stride = stride or element
         if stride < element:
             raise self.error(f"{what}: byteStride {stride} is smaller than one element ({element} bytes)")
-        if offset % itemsize:
-            raise self.error(f"{what}: byteOffset {offset} is not a multiple of the component size")
+        if not isinstance(offset, int) or offset < 0:
+            raise self.error(f"{what} has an invalid byteOffset {offset!r}")
+        # Misaligned offsets break the spec but not numpy, so such files are still read.
         end = offset + stride * (count - 1) + element if count else offset
         if end > len(data):
             raise self.error(f"{what} is out of range of bufferViews[{view_index}]: {count} elements "
@@ -501,14 +514,16 @@ class _GltfReader:
         try:
             if "matrix" in node:
                 m = np.asarray(node["matrix"], np.float64)
-                if m.shape != (16,):
-                    raise ValueError("matrix must have 16 numbers")
+                if m.shape != (16,) or not np.all(np.isfinite(m)):
+                    raise ValueError("matrix must have 16 finite numbers")
                 return m.reshape(4, 4).T  # glTF stores matrices column-major
             t = np.asarray(node.get("translation", [0, 0, 0]), np.float64).reshape(3)
             q = np.asarray(node.get("rotation", [0, 0, 0, 1]), np.float64).reshape(4)
             s = np.asarray(node.get("scale", [1, 1, 1]), np.float64).reshape(3)
         except (ValueError, TypeError) as e:
             raise self.error(f"nodes[{index}] has a malformed transform: {e}") from e
+        if not (np.all(np.isfinite(t)) and np.all(np.isfinite(q)) and np.all(np.isfinite(s))):
+            raise self.error(f"nodes[{index}] has a non-finite translation, rotation or scale")
         norm = np.linalg.norm(q)
         if not norm > 1e-12:
             raise self.error(f"nodes[{index}].rotation is not a unit quaternion")
@@ -543,7 +558,7 @@ class _GltfReader:
 
     # --- meshes
 
-    def primitive_mesh(self, node, mesh_index, prim_index, prim, world, name, default_mat):
+    def primitive_mesh(self, mesh_index, prim_index, prim, world, name, default_mat):
         """One Mesh for a triangle primitive, or None (with a warning) for anything else."""
         what = f"meshes[{mesh_index}].primitives[{prim_index}]"
         mode = prim.get("mode", 4)
@@ -619,10 +634,10 @@ class _GltfReader:
         return lights
 
     def light(self, light_def, light_index, world):
-        """SpotLight / DirectionalLight placed by the node; 'point' is returned as the string."""
+        """SpotLight / DirectionalLight placed by the node; None for a point light."""
         kind = light_def["type"]
         if kind == "point":
-            return "point"
+            return None
         rigid = _rigid(world)
         direction = -rigid[:3, 2]  # a light shines down its local −Z
         common = dict(color=light_def.get("color", [1.0, 1.0, 1.0]),
@@ -642,7 +657,10 @@ class _GltfReader:
     # --- assembly
 
     def load(self, light_given: bool) -> Scene:
-        materials = [self.material(i) for i in range(len(self._list("materials")))]
+        materials = []
+        for i in range(len(self._list("materials"))):
+            self.context = f"materials[{i}]"
+            materials.append(self.material(i))
         default_index = []
 
         def default_material() -> int:  # appended once, only if some primitive needs it
@@ -655,13 +673,14 @@ class _GltfReader:
         meshes, cameras, lights, used = [], [], [], set()
         skipped = points = 0
         for index, node, world in self.walk():
+            self.context = f"nodes[{index}]"
             if "mesh" in node:
                 mesh = self._item("meshes", node["mesh"], f"nodes[{index}]")
                 prims = mesh.get("primitives", [])
                 base = node.get("name") or mesh.get("name") or f"mesh{node['mesh']}"
                 for k, prim in enumerate(prims):
                     name = _unique_name(base if len(prims) == 1 else f"{base}.{k}", used)
-                    m = self.primitive_mesh(node, node["mesh"], k, prim, world, name, default_material)
+                    m = self.primitive_mesh(node["mesh"], k, prim, world, name, default_material)
                     if m is None:
                         skipped += 1
                     else:
@@ -676,7 +695,7 @@ class _GltfReader:
                     raise self.error(f"nodes[{index}] refers to KHR_lights_punctual light "
                                      f"{light_ref!r}, but the file defines {len(light_defs)}")
                 light = self.light(light_defs[light_ref], light_ref, world)
-                if light == "point":
+                if light is None:
                     points += 1
                 else:
                     lights.append(light)
@@ -701,26 +720,35 @@ class _GltfReader:
 # ----------------------------------------------------------------------------- OBJ
 
 
+def _obj_side_file(obj_path: Path, name: str, what: str) -> Path | None:
+    """A file an OBJ/MTL refers to (mtllib, map_Kd), inside the OBJ's folder; None (with a
+    warning) when it is missing, since OBJ viewers render such files anyway."""
+    try:
+        return _resolve_inside(obj_path.parent, name, f"{obj_path.name}: {what}")
+    except SceneError as e:
+        if "does not exist" not in str(e):
+            raise  # escaping the folder is refused, not tolerated
+        warnings.warn(str(e))
+        return None
+
+
 def _mtl_files(obj_path: Path, text: str) -> list[Path]:
     """The .mtl files an OBJ names with `mtllib`, refusing any outside the OBJ's folder."""
     files = []
     for line in text.splitlines():
-        if line.startswith("mtllib"):
-            name = line[len("mtllib"):].strip()
-            if not name:
-                continue
-            where = f"{obj_path.name}: mtllib"
-            try:
-                files.append(_resolve_inside(obj_path.parent, name, where))
-            except SceneError as e:
-                if "does not exist" not in str(e):
-                    raise
-                warnings.warn(f"{e}; its materials will be white")
+        words = line.split()
+        if not words or words[0] != "mtllib" or len(words) < 2:
+            continue
+        whole = line.strip()[len("mtllib"):].strip()
+        # `mtllib a.mtl b.mtl` lists several files; a single name may also contain spaces.
+        names = [whole] if len(words) == 2 or (obj_path.parent / whole).is_file() else words[1:]
+        files += [f for f in (_obj_side_file(obj_path, n, "mtllib") for n in names) if f]
     return files
 
 
-def _parse_mtl_colours(files: list[Path]) -> dict[str, list[float]]:
-    """name -> [Kd r, g, b, d] read as floats: trimesh rounds Kd to 8 bits, we want it exact."""
+def _parse_mtl_colours(obj_path: Path, files: list[Path]) -> dict[str, list[float]]:
+    """name -> [Kd r, g, b, d] read as floats: trimesh rounds Kd to 8 bits, we want it exact.
+    Texture maps are only checked here (that they stay inside the folder); trimesh loads them."""
     colours: dict[str, list[float]] = {}
     current = None
     for f in files:
@@ -736,6 +764,8 @@ def _parse_mtl_colours(files: list[Path]) -> dict[str, list[float]]:
                     colours[current][:3] = [float(w) for w in words[1:4]]
                 elif words[0] == "d" and current is not None and len(words) >= 2:
                     colours[current][3] = float(words[1])
+                elif words[0].startswith("map_") and len(words) > 1:
+                    _obj_side_file(obj_path, words[-1], f"{f.name} {words[0]}")
             except ValueError as e:
                 raise SceneError(f"{f.name}: malformed line {line.strip()!r}: {e}") from e
     return colours
@@ -765,7 +795,7 @@ def _load_obj(path: Path) -> Scene:
     import trimesh  # imported here: it is slow to import and only OBJ files need it
 
     text = path.read_text(errors="replace")
-    colours = _parse_mtl_colours(_mtl_files(path, text))
+    colours = _parse_mtl_colours(path, _mtl_files(path, text))
     # trimesh computes normals when a file has none; keep ours (area-weighted) in that case,
     # and the file's own when it has `vn` lines.
     has_normals = any(line.startswith("vn ") for line in text.splitlines())
@@ -778,7 +808,7 @@ def _load_obj(path: Path) -> Scene:
     for node in tm.graph.nodes_geometry:
         transform, geom_name = tm.graph[node]
         geom = tm.geometry[geom_name]
-        if not len(geom.faces):
+        if len(getattr(geom, "faces", ())) == 0:  # points / lines (trimesh Path) draw nothing
             continue
         visual = geom.visual
         uv = getattr(visual, "uv", None)

@@ -1,0 +1,217 @@
+"""Writing a Scene as a standard glTF 2.0 file (.gltf with an embedded buffer, or .glb).
+
+The output is meant for other tools as much as for `load_scene`: materials are written as
+non-metallic (glTF's default metallicFactor is 1, which would turn our diffuse albedo into a
+black metal in any PBR viewer), lights use KHR_lights_punctual, and every node carries its
+transform as a `matrix`.
+"""
+
+from __future__ import annotations
+
+import base64
+import io
+import json
+import os
+import secrets
+import struct
+from pathlib import Path
+
+import numpy as np
+
+from .errors import SceneError
+from .scene import Camera, DirectionalLight, Scene, SpotLight, look_at_matrix
+
+_FLOAT, _UINT32 = 5126, 5125
+_ARRAY_BUFFER, _ELEMENT_ARRAY_BUFFER = 34962, 34963
+
+
+def export_gltf(scene: Scene, path) -> Path:
+    """Write `scene` to `path` (.gltf: JSON with a base64 buffer; .glb: binary) atomically."""
+    path = Path(path)
+    suffix = path.suffix.lower()
+    if suffix not in (".gltf", ".glb"):
+        raise SceneError(f"cannot export to '{path}': the file name must end in .gltf or .glb")
+    doc, blob = _GltfBuilder(scene).build()
+    if suffix == ".glb":
+        data = _glb_bytes(doc, blob)
+    else:
+        if blob:
+            doc["buffers"][0]["uri"] = ("data:application/octet-stream;base64,"
+                                        + base64.b64encode(blob).decode("ascii"))
+        data = json.dumps(doc, separators=(",", ":")).encode("utf-8")
+    _write_atomically(path, data)
+    return path
+
+
+def _gltf_matrix(m: np.ndarray) -> list[float]:
+    return [float(v) for v in np.asarray(m, np.float64).T.reshape(-1)]  # column-major
+
+
+class _GltfBuilder:
+    """Collects the JSON arrays and one binary buffer; `build()` returns (doc, bytes)."""
+
+    def __init__(self, scene: Scene):
+        self.scene = scene
+        self.blob = bytearray()
+        self.doc = {"asset": {"version": "2.0", "generator": "wgpu_il.gltf_export"},
+                    "scene": 0, "scenes": [{"name": scene.name, "nodes": []}], "nodes": [],
+                    "bufferViews": [], "accessors": []}
+
+    def build(self):
+        self._materials()
+        for mesh in self.scene.meshes:
+            self._mesh(mesh)
+        for i, cam in enumerate(self.scene.cameras):
+            self._camera(i, cam)
+        if self.scene.lights:
+            self._lights()
+        if self.blob:
+            self.doc["buffers"] = [{"byteLength": len(self.blob)}]
+        # glTF forbids empty arrays: drop whatever stayed empty.
+        doc = {k: v for k, v in self.doc.items() if v != []}
+        return doc, bytes(self.blob)
+
+    # --- binary data
+
+    def _view(self, data: bytes, target: int | None = None) -> int:
+        self.blob += b"\0" * (-len(self.blob) % 4)  # float32/uint32 accessors need 4-byte alignment
+        view = {"buffer": 0, "byteOffset": len(self.blob), "byteLength": len(data)}
+        if target is not None:
+            view["target"] = target
+        self.blob += data
+        self.doc["bufferViews"].append(view)
+        return len(self.doc["bufferViews"]) - 1
+
+    def _accessor(self, array: np.ndarray, component: int, kind: str, target: int,
+                  min_max: bool = False) -> int:
+        dtype = np.float32 if component == _FLOAT else np.uint32
+        a = np.ascontiguousarray(array, dtype)
+        acc = {"bufferView": self._view(a.astype(a.dtype.newbyteorder("<")).tobytes(), target),
+               "componentType": component, "count": len(a), "type": kind}
+        if min_max:  # required for POSITION (glTF 3.7.2.1)
+            acc["min"] = [float(v) for v in a.min(axis=0)]
+            acc["max"] = [float(v) for v in a.max(axis=0)]
+        self.doc["accessors"].append(acc)
+        return len(self.doc["accessors"]) - 1
+
+    def _node(self, node: dict) -> int:
+        self.doc["nodes"].append(node)
+        index = len(self.doc["nodes"]) - 1
+        self.doc["scenes"][0]["nodes"].append(index)
+        return index
+
+    # --- content
+
+    def _materials(self):
+        self.doc["materials"], self.doc["textures"], self.doc["images"] = [], [], []
+        for mat in self.scene.materials:
+            pbr = {"baseColorFactor": [float(c) for c in mat.base_color],
+                   "metallicFactor": 0.0, "roughnessFactor": 1.0}
+            if mat.texture is not None:
+                pbr["baseColorTexture"] = {"index": self._texture(mat.texture)}
+            self.doc["materials"].append({"name": mat.name, "pbrMetallicRoughness": pbr,
+                                          "doubleSided": bool(mat.double_sided)})
+
+    def _texture(self, pixels: np.ndarray) -> int:
+        from PIL import Image
+
+        png = io.BytesIO()
+        Image.fromarray(np.ascontiguousarray(pixels), "RGBA").save(png, "PNG")
+        self.doc["images"].append({"bufferView": self._view(png.getvalue()), "mimeType": "image/png"})
+        self.doc["textures"].append({"source": len(self.doc["images"]) - 1})
+        return len(self.doc["textures"]) - 1
+
+    def _mesh(self, mesh):
+        if mesh.triangle_count == 0:
+            return  # glTF accessors must have count ≥ 1; an empty mesh draws nothing anyway
+        normals = mesh.normals.astype(np.float64)
+        length = np.linalg.norm(normals, axis=1, keepdims=True)
+        # glTF requires unit normals; zero ones (degenerate input) become +Y.
+        normals = np.where(length > 1e-12, normals / np.maximum(length, 1e-12), [0.0, 1.0, 0.0])
+        attributes = {
+            "POSITION": self._accessor(mesh.positions, _FLOAT, "VEC3", _ARRAY_BUFFER, min_max=True),
+            "NORMAL": self._accessor(normals, _FLOAT, "VEC3", _ARRAY_BUFFER)}
+        if np.any(mesh.uvs) or self.scene.materials[mesh.material].texture is not None:
+            attributes["TEXCOORD_0"] = self._accessor(mesh.uvs, _FLOAT, "VEC2", _ARRAY_BUFFER)
+        primitive = {"attributes": attributes, "mode": 4, "material": mesh.material,
+                     "indices": self._accessor(mesh.indices.reshape(-1), _UINT32, "SCALAR",
+                                               _ELEMENT_ARRAY_BUFFER)}
+        self.doc.setdefault("meshes", []).append({"name": mesh.name, "primitives": [primitive]})
+        self._node({"name": mesh.name, "mesh": len(self.doc["meshes"]) - 1,
+                    "matrix": _gltf_matrix(mesh.transform)})
+
+    def _camera(self, index: int, cam: Camera):
+        perspective = {"yfov": float(cam.yfov), "znear": float(cam.znear)}
+        if cam.aspect is not None:
+            perspective["aspectRatio"] = float(cam.aspect)
+        if cam.zfar is not None:
+            perspective["zfar"] = float(cam.zfar)
+        self.doc.setdefault("cameras", []).append(
+            {"name": f"camera{index}", "type": "perspective", "perspective": perspective})
+        # world_from_camera already maps local −Z to the view direction (glTF's convention).
+        self._node({"name": f"camera{index}", "camera": index,
+                    "matrix": _gltf_matrix(cam.world_from_camera)})
+
+    def _lights(self):
+        defs = []
+        for i, light in enumerate(self.scene.lights):
+            d = {"name": light.name, "color": [float(c) for c in light.color],
+                 "intensity": float(light.intensity)}
+            if isinstance(light, SpotLight):
+                d["type"] = "spot"
+                d["spot"] = {"innerConeAngle": float(light.inner_cone_angle),
+                             "outerConeAngle": float(light.outer_cone_angle)}
+                if light.range is not None:
+                    d["range"] = float(light.range)
+                origin = light.position
+            elif isinstance(light, DirectionalLight):
+                d["type"] = "directional"
+                origin = np.zeros(3)  # a directional light's position is irrelevant
+            else:
+                raise SceneError(f"cannot export light {i} of type {type(light).__name__}")
+            defs.append(d)
+            # The node's rotation maps local −Z (where glTF lights shine) to the direction.
+            matrix = look_at_matrix(origin, origin + light.direction)
+            self._node({"name": light.name, "matrix": _gltf_matrix(matrix),
+                        "extensions": {"KHR_lights_punctual": {"light": i}}})
+        self.doc["extensions"] = {"KHR_lights_punctual": {"lights": defs}}
+        self.doc["extensionsUsed"] = ["KHR_lights_punctual"]
+
+
+def _glb_bytes(doc: dict, blob: bytes) -> bytes:
+    """GLB container (glTF 4.4): header, JSON chunk (space-padded), BIN chunk (zero-padded)."""
+    js = json.dumps(doc, separators=(",", ":")).encode("utf-8")
+    js += b" " * (-len(js) % 4)
+    chunks = struct.pack("<II", len(js), 0x4E4F534A) + js
+    if blob:
+        blob = blob + b"\0" * (-len(blob) % 4)
+        chunks += struct.pack("<II", len(blob), 0x004E4942) + blob
+    return struct.pack("<4sII", b"glTF", 2, 12 + len(chunks)) + chunks
+
+
+def _write_atomically(path: Path, data: bytes):
+    """Write to a temporary file in the same folder, then rename it over `path`: readers see the
+    old file or the new one, never half of one, and a failure leaves no stray file behind."""
+    if path.is_dir():
+        raise SceneError(f"cannot export to '{path}': it is a directory")
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.{secrets.token_hex(4)}.tmp")
+    try:
+        # os.open (not mkstemp) so the file gets the usual umask-based permissions, not 0600.
+        fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666)
+    except OSError as e:
+        raise SceneError(f"cannot export to '{path}': {e.strerror} "
+                         f"(folder '{path.parent}')") from e
+    try:
+        with os.fdopen(fd, "wb") as f:
+            f.write(data)
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, path)
+    except BaseException as e:
+        try:
+            os.unlink(tmp)
+        except OSError:
+            pass
+        if isinstance(e, OSError):
+            raise SceneError(f"cannot export to '{path}': {e.strerror or e}") from e
+        raise
