@@ -140,3 +140,38 @@ def test_poison_leaves_no_unwritten_texels(spot_over_plane):
     for name, data in frame.buffers.items():
         if data.dtype == np.float32:
             assert not np.isnan(data).any(), f"{name} has unwritten texels"
+
+
+def test_renderer_reused_across_scenes_and_sizes(spot_over_plane):
+    """One renderer, two scenes, two sizes: each frame equals a fresh renderer's frame."""
+    import wgpu_il
+    from wgpu_il import Renderer
+
+    cornell = wgpu_il.load_scene("cornell")
+    settings = dict(rsm_size=64, kernel=5, vpl_level=1)
+    shared = Renderer(40, 30, **settings)
+    a1 = shared.render(cornell, buffers=()).color
+    b1 = shared.render(spot_over_plane, buffers=()).color
+    shared.resize(24, 20)
+    c1 = shared.render(cornell, buffers=()).color
+    assert c1.shape == (20, 24, 3)
+    shared.resize(40, 30)
+    np.testing.assert_array_equal(shared.render(cornell, buffers=()).color, a1)
+    np.testing.assert_array_equal(Renderer(40, 30, **settings).render(spot_over_plane, buffers=()).color, b1)
+    np.testing.assert_array_equal(Renderer(24, 20, **settings).render(cornell, buffers=()).color, c1)
+
+
+def test_directional_light_radiance():
+    """A directional light of E lux on a plane: L = ρ/π·E·cosθ everywhere it is unshadowed."""
+    from conftest import plane_mesh
+    from wgpu_il import Camera, DirectionalLight, Material, Renderer, Scene
+
+    d = np.array([0.3, -1.0, 0.2])
+    light = DirectionalLight(direction=d, intensity=3.0, color=[1.0, 0.5, 0.25])
+    scene = Scene([plane_mesh(half=2)], [Material("grey", [0.6, 0.6, 0.6, 1])],
+                  [Camera.look_at((0, 3, 0.001), (0, 0, 0), up=(0, 0, -1), yfov_degrees=40)], [light])
+    frame = Renderer(48, 48, il="off").render(scene)
+    cos_theta = -d[1] / np.linalg.norm(d)
+    expected = 0.6 / math.pi * 3.0 * np.array([1.0, 0.5, 0.25]) * cos_theta
+    direct = frame.buffers["direct"][..., :3].reshape(-1, 3)
+    np.testing.assert_allclose(direct, np.tile(expected, (len(direct), 1)), rtol=1e-4)
