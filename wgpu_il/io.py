@@ -27,8 +27,11 @@ def atomic_path(path: Path):
     except OSError as e:
         raise WgpuIlError(f"cannot write {path}: {e.strerror}") from None
     os.close(fd)
+    umask = os.umask(0)
+    os.umask(umask)
     try:
         yield Path(tmp)
+        os.chmod(tmp, 0o666 & ~umask)  # mkstemp makes 0600; give the file the usual mode
         os.replace(tmp, path)
     except OSError as e:
         raise WgpuIlError(f"cannot write {path}: {e.strerror or e}") from None

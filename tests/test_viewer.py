@@ -1,0 +1,534 @@
+"""The interactive viewer (issue 7): synthetic input on rendercanvas's offscreen canvas changes
+the picture the way the events say; the glfw window opens on lavapipe under Xvfb, renders,
+takes a screenshot and closes cleanly; the examples run."""
+
+import argparse
+import dataclasses
+import importlib.util
+import math
+import os
+import select
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+pytest.importorskip("rendercanvas", reason="the viewer needs the 'view' extra (rendercanvas)")
+
+from rendercanvas.offscreen import OffscreenRenderCanvas  # noqa: E402
+
+from wgpu_il import settings as settings_module  # noqa: E402
+from wgpu_il.viewer import grid_setting, grid_value, occupancy_mosaic  # noqa: E402
+from wgpu_il.views import debug_view  # noqa: E402
+
+ROOT = Path(__file__).resolve().parent.parent
+W, H = 64, 48
+#: small and fast: a 64² RSM, 16² VPL map, 5×5 kernel
+BASE = dict(rsm_size=64, kernel=5, il="kernel", il_scale=0.5, vpl_level=2, shadows="off",
+            exposure=0.0, tonemap="aces")
+
+
+@pytest.fixture(scope="module")
+def renderer():
+    from wgpu_il.renderer import Renderer
+
+    return Renderer(W, H, **BASE)
+
+
+@pytest.fixture
+def make_viewer(renderer, tmp_path):
+    """Viewer on a fresh offscreen canvas, sharing one Renderer (pipelines compile once) that is
+    put back to BASE first."""
+    from wgpu_il.settings import RenderSettings
+    from wgpu_il.viewer import Viewer
+
+    home = dataclasses.asdict(RenderSettings(width=W, height=H, **BASE))
+
+    def make(scene="cornell", size=(W, H), hud="off", **options):
+        renderer.configure(**home)
+        canvas = OffscreenRenderCanvas(size=size)
+        options.setdefault("render_scale", 1.0)
+        viewer = Viewer(canvas, scene, renderer=renderer, hud=hud, screenshot_dir=tmp_path, **options)
+        return viewer, canvas
+
+    return make
+
+
+def shot(canvas) -> np.ndarray:
+    return np.asarray(canvas.draw())[..., :3].copy()
+
+
+def key(viewer, name, *modifiers):
+    viewer.handle_event({"event_type": "key_down", "key": name, "modifiers": modifiers})
+    viewer.handle_event({"event_type": "key_up", "key": name, "modifiers": modifiers})
+
+
+def drag(viewer, start, end, button=1, modifiers=(), steps=4):
+    (x0, y0), (x1, y1) = start, end
+    ev = {"button": button, "buttons": (button,), "modifiers": modifiers}
+    viewer.handle_event({"event_type": "pointer_down", "x": x0, "y": y0, **ev})
+    for k in range(1, steps + 1):
+        t = k / steps
+        viewer.handle_event({"event_type": "pointer_move", "x": x0 + t * (x1 - x0),
+                             "y": y0 + t * (y1 - y0), **ev, "button": 0})
+    viewer.handle_event({"event_type": "pointer_up", "x": x1, "y": y1, "button": button,
+                         "buttons": (), "modifiers": modifiers})
+
+
+def changed_fraction(a, b) -> float:
+    return float(np.mean(np.any(a != b, axis=-1)))
+
+
+# ----------------------------------------------------------------------------- camera
+
+
+def test_first_frame_is_the_scene_camera_image(make_viewer, renderer):
+    viewer, canvas = make_viewer()
+    image = shot(canvas)
+    assert image.shape == (H, W, 3)
+    reference = renderer.render(viewer.scene, buffers=()).image
+    np.testing.assert_array_equal(image, reference)  # the blit copies the bytes exactly
+    np.testing.assert_array_equal(image, viewer.last_image)
+
+
+def test_drag_orbits_on_a_sphere_around_the_target(make_viewer):
+    viewer, canvas = make_viewer()
+    before = shot(canvas)
+    cam = viewer.camera_ctl
+    target, eye = cam.target.copy(), cam.eye.copy()
+    radius = np.linalg.norm(eye - target)
+    drag(viewer, (20, 24), (44, 16))
+    after = shot(canvas)
+    np.testing.assert_allclose(cam.target, target, atol=1e-12)  # the target stays
+    assert np.linalg.norm(cam.eye - target) == pytest.approx(radius, rel=1e-9)  # on the sphere
+    assert np.linalg.norm(cam.eye - eye) > 0.1 * radius
+    # dragging right swings the eye to the left of where it was (the scene turns right)
+    assert np.dot(cam.eye - eye, viewer.scene.camera.world_from_camera[:3, 0]) < 0
+    # the renderer got that camera, looking at the target
+    used = cam.camera()
+    np.testing.assert_allclose(used.position, cam.eye, atol=1e-9)
+    np.testing.assert_allclose(used.forward, (target - cam.eye) / radius, atol=1e-9)
+    assert changed_fraction(before, after) > 0.3
+    key(viewer, "r")  # reset: exactly the scene's camera again
+    assert viewer.camera_ctl.camera() is viewer.scene.camera
+    np.testing.assert_array_equal(shot(canvas), before)
+
+
+def test_pan_and_wheel_zoom(make_viewer):
+    viewer, canvas = make_viewer()
+    before = shot(canvas)
+    cam = viewer.camera_ctl
+    forward, target, distance = cam.forward.copy(), cam.target.copy(), cam.distance
+    drag(viewer, (32, 24), (40, 24), button=2)  # right-drag pans
+    np.testing.assert_allclose(cam.forward, forward, atol=1e-9)  # no rotation
+    moved = cam.target - target
+    # dragging right moves the camera left, by the target-depth size of 8 pixels
+    expected = 8 * cam.metres_per_pixel(H)
+    assert np.dot(moved, cam.right) == pytest.approx(-expected, rel=1e-6)
+    assert changed_fraction(before, shot(canvas)) > 0.1
+    drag(viewer, (40, 24), (40, 32), modifiers=("Shift",))  # Shift-drag pans too (up)
+    assert np.dot(cam.target - target, cam.up) == pytest.approx(expected, rel=1e-6)
+    viewer.handle_event({"event_type": "wheel", "dx": 0, "dy": -100, "x": 32, "y": 24,
+                         "buttons": (), "modifiers": ()})  # one notch away from the user: closer
+    assert cam.distance == pytest.approx(distance / 1.15)
+
+
+def test_fly_mode_moves_with_wasd_and_looks_with_the_mouse(make_viewer):
+    viewer, canvas = make_viewer()
+    shot(canvas)
+    cam = viewer.camera_ctl
+    key(viewer, "f")
+    assert cam.fly
+    eye, forward = cam.eye.copy(), cam.forward.copy()
+    viewer.handle_event({"event_type": "key_down", "key": "w", "modifiers": ()})
+    viewer.update(0.05)
+    viewer.handle_event({"event_type": "key_up", "key": "w", "modifiers": ()})
+    viewer.update(0.05)  # released: no more motion
+    np.testing.assert_allclose(cam.eye - eye, forward * cam.fly_speed * 0.05, atol=1e-9)
+    eye = cam.eye.copy()
+    drag(viewer, (32, 24), (40, 24))  # looks around: the eye stays
+    np.testing.assert_allclose(cam.eye, eye, atol=1e-9)
+    assert np.dot(cam.forward, forward) < 0.9999
+    shot(canvas)
+    key(viewer, "f")
+    assert not cam.fly
+
+
+# ----------------------------------------------------------------------------- light
+
+
+def test_light_follows_drag_and_keys(make_viewer):
+    viewer, canvas = make_viewer()
+    before = shot(canvas)
+    home = viewer.scene.light
+    drag(viewer, (32, 24), (44, 24), modifiers=("Control",))  # Ctrl-drag aims
+    light = viewer.light_ctl.light()
+    np.testing.assert_allclose(light.position, home.position)
+    # the spot swings toward screen right: the direction gains the camera's right
+    right = viewer.camera_ctl.right
+    assert np.dot(light.direction, right) > 0.02
+    assert changed_fraction(before, shot(canvas)) > 0.05
+
+    key(viewer, "R", "Shift")  # reset the light
+    assert viewer.light_ctl.light() is home
+    key(viewer, "ArrowRight")  # one arrow press: 5 degrees
+    d = viewer.light_ctl.light().direction
+    assert math.degrees(math.acos(np.clip(np.dot(d, home.direction), -1, 1))) == pytest.approx(5, abs=1e-6)
+    key(viewer, "R", "Shift")
+
+    drag(viewer, (32, 24), (36, 24), modifiers=("Alt",))  # Alt-drag moves it, same direction
+    light = viewer.light_ctl.light()
+    np.testing.assert_allclose(light.direction, home.direction, atol=1e-12)
+    assert np.dot(light.position - home.position, right) > 0
+    key(viewer, "PageUp")
+    assert viewer.light_ctl.light().position[1] > light.position[1]
+    key(viewer, "R", "Shift")
+
+    key(viewer, "]")  # wider cone
+    assert viewer.light_ctl.light().outer_cone_angle == pytest.approx(home.outer_cone_angle + math.radians(2.5))
+    key(viewer, "[")
+    assert viewer.light_ctl.light().outer_cone_angle == pytest.approx(home.outer_cone_angle)
+
+    shot(canvas)
+    dim = viewer.last_frame.color
+    key(viewer, ".")  # a quarter stop brighter: the linear image scales by 2^(1/4)
+    shot(canvas)
+    bright = viewer.last_frame.color
+    lit = dim > 1e-3
+    assert lit.mean() > 0.3
+    np.testing.assert_allclose(bright[lit] / dim[lit], 2 ** 0.25, rtol=1e-4)
+
+
+# ----------------------------------------------------------------------------- settings
+
+
+def test_key_toggles_indirect_light(make_viewer, renderer):
+    viewer, canvas = make_viewer()
+    with_il = shot(canvas)
+    color_il = viewer.last_frame.color
+    key(viewer, "i")
+    assert renderer.settings.il == "off"
+    without = shot(canvas)
+    color_direct = viewer.last_frame.color
+    assert changed_fraction(with_il, without) > 0.2
+    # without IL the image is the direct light; with it, the direct light plus a non-negative bounce
+    direct = renderer.render(viewer.scene, camera=viewer.camera_ctl.camera(),
+                             light=viewer.light_ctl.light(), buffers=["direct"]).buffers["direct"]
+    np.testing.assert_allclose(color_direct, direct[..., :3], rtol=1e-6, atol=1e-7)
+    assert np.all(color_il >= color_direct - 1e-6)
+    assert np.mean(np.any(color_il > color_direct + 1e-4, axis=-1)) > 0.3
+    key(viewer, "i")  # back on, in the mode it had
+    assert renderer.settings.il == "kernel"
+    np.testing.assert_array_equal(shot(canvas), with_il)
+
+
+def test_settings_keys_change_the_renderer(make_viewer, renderer):
+    viewer, canvas = make_viewer()
+    shot(canvas)
+    key(viewer, "k")
+    assert renderer.settings.kernel == 7
+    key(viewer, "K", "Shift")
+    assert renderer.settings.kernel == 5
+    for _ in range(8):  # the 16² VPL map stops the kernel at 15: refused, said, unchanged
+        key(viewer, "k")
+    assert renderer.settings.kernel == 15 and "exceeds" in viewer.status
+    key(viewer, "l")
+    assert renderer.settings.il_scale == 0.25
+    key(viewer, "m")
+    assert renderer.settings.il == "naive4"
+    key(viewer, "=")
+    key(viewer, "=")
+    assert renderer.settings.exposure == 1.0
+    key(viewer, "t")
+    assert renderer.settings.tonemap == "reinhard"
+    image = shot(canvas)
+    assert image.shape == (H, W, 3) and viewer.last_frame.stats["il_pixels"] == (W // 4) * (H // 4)
+    if settings_module.SHADOW_MODES == ("off",):
+        key(viewer, "x")
+        assert renderer.settings.shadows == "off" and "no indirect-shadow structure" in viewer.status
+    elif grid_setting(renderer.settings):
+        n = grid_value(renderer)
+        key(viewer, "g")
+        assert grid_value(renderer) == 2 * n
+        key(viewer, "G", "Shift")
+        assert grid_value(renderer) == n
+
+
+def test_indirect_shadows_toggle_changes_only_the_shadowed_pixels(make_viewer, renderer):
+    structures = [m for m in settings_module.SHADOW_MODES if m != "off"]
+    if not structures:
+        pytest.skip("no indirect-shadow structure in wgpu_il.settings.SHADOW_MODES yet")
+    # every VPL of a 32² RSM ("full"): the blocker's indirect shadow on the floor is strong
+    viewer, canvas = make_viewer("occluder", il="full", rsm_size=32, vpl_level=0)
+    unshadowed_image = shot(canvas)
+    unshadowed = viewer.last_frame.color
+    key(viewer, "x")
+    assert renderer.settings.shadows == structures[0]
+    shadowed_image = shot(canvas)
+    shadowed = viewer.last_frame.color
+    changed = np.any(unshadowed_image != shadowed_image, axis=-1)
+    assert 0.02 < changed.mean() < 0.9, changed.mean()  # some pixels lose bounce light, not all
+    assert np.all(shadowed <= unshadowed + 1e-5)  # blocking light never adds any
+    # exactly the pixels with blocked indirect light changed
+    blocked = renderer.render(viewer.scene, buffers=["shadow.blocked"]).buffers["shadow.blocked"]
+    assert np.all(np.any(blocked[..., :3] > 0, axis=-1)[changed])
+    assert "segments" in " ".join(viewer.hud_lines())
+    views = viewer.available_views()
+    assert "shadow.blocked" in views
+    if structures[0] == "grid":
+        assert "grid.occupancy" in views
+        viewer.set_view("grid.occupancy")
+        image = shot(canvas)
+        counts = viewer.last_frame.buffers["grid.occupancy"]
+        assert counts.ndim == 3 and counts.max() > 0
+        np.testing.assert_array_equal(viewer.last_image, occupancy_mosaic(counts))
+        assert image.std() > 5
+    if len(structures) > 1:
+        key(viewer, "n")
+        assert renderer.settings.shadows == structures[1]
+    key(viewer, "x")
+    assert renderer.settings.shadows == "off"
+    np.testing.assert_array_equal(shot(canvas), viewer.last_frame.image)
+
+
+# ----------------------------------------------------------------------------- debug views
+
+
+def test_view_key_cycles_through_the_buffers(make_viewer, renderer):
+    viewer, canvas = make_viewer()
+    shot(canvas)
+    views = viewer.available_views()
+    for name in ("gbuffer.position", "gbuffer.normal", "gbuffer.albedo", "rsm.position",
+                 "rsm.normal", "rsm.flux", "direct", "il.lowres", "il.upsampled"):
+        assert name in views
+    exposure = renderer.settings.exposure
+    for expected in views[1:]:
+        key(viewer, "v")
+        assert viewer.view == expected
+        image = shot(canvas)
+        buffer = viewer.last_frame.buffers[expected]
+        picture = debug_view(expected, buffer, exposure)
+        np.testing.assert_array_equal(viewer.last_image, picture)
+        assert set(viewer.last_frame.buffers) == {expected}  # only the shown buffer is read back
+        if picture.shape[:2] == (H, W):
+            np.testing.assert_array_equal(image, picture)
+        elif expected == "il.lowres":  # half resolution, shown nearest-upscaled over the canvas
+            np.testing.assert_array_equal(image[::2, ::2], picture)
+        elif expected.startswith("rsm."):  # square: letterboxed, centred, grey bars
+            bar = (W - H) // 2
+            assert np.all(image[:, : bar - 1] == image[0, 0]) and np.all(image[:, W - bar + 1:] == image[0, 0])
+            np.testing.assert_array_equal(image[::6, bar:W - bar:6], picture[::8, ::8])
+    key(viewer, "v")
+    assert viewer.view == "final"
+    key(viewer, "V", "Shift")
+    assert viewer.view == views[-1]
+    # a view the settings do not produce falls back to the final image, and says so
+    viewer.set_view("il.lowres")
+    key(viewer, "i")
+    np.testing.assert_array_equal(shot(canvas), viewer.last_frame.image)
+    assert viewer.last_view == "final" and "not produced" in " ".join(viewer.hud_lines())
+
+
+def test_screenshot_key_writes_png_and_exr(make_viewer, tmp_path):
+    import imageio.v3 as iio
+    import OpenEXR
+
+    viewer, canvas = make_viewer()
+    shot(canvas)
+    key(viewer, "p")
+    png, exr = tmp_path / "cornell-final-000.png", tmp_path / "cornell-final-000.exr"
+    assert png.is_file() and exr.is_file()
+    picture = iio.imread(png)
+    np.testing.assert_array_equal(picture, viewer.last_image)
+    assert picture.std() > 10 and len(np.unique(picture.reshape(-1, 3), axis=0)) > 50  # not blank
+    with OpenEXR.File(str(exr)) as f:
+        rgb = f.channels()["RGB"].pixels
+    np.testing.assert_array_equal(rgb, viewer.last_frame.color)
+    key(viewer, "v")
+    key(viewer, "v")  # gbuffer.normal: its EXR holds the raw normals
+    shot(canvas)
+    key(viewer, "F12")
+    with OpenEXR.File(str(tmp_path / "cornell-gbuffer-normal-000.exr")) as f:
+        normals = f.channels()["RGBA"].pixels
+    np.testing.assert_array_equal(normals, viewer.last_frame.buffers["gbuffer.normal"])
+    key(viewer, "p")  # never overwrites
+    assert (tmp_path / "cornell-gbuffer-normal-001.png").is_file()
+
+
+# ----------------------------------------------------------------------------- window, HUD
+
+
+def test_resize_and_render_scale(make_viewer, renderer):
+    viewer, canvas = make_viewer()
+    shot(canvas)
+    canvas.set_physical_size(80, 60)
+    image = shot(canvas)
+    assert image.shape == (60, 80, 3) and (renderer.settings.width, renderer.settings.height) == (80, 60)
+    viewer.render_scale = 0.5
+    image = shot(canvas)
+    assert (renderer.settings.width, renderer.settings.height) == (40, 30)
+    np.testing.assert_array_equal(image[::2, ::2], viewer.last_image)
+
+
+def test_text_hud_and_escape(make_viewer):
+    viewer, canvas = make_viewer(size=(160, 120), hud="text")
+    image = shot(canvas)
+    assert viewer.hud == "text"
+    top_left, bottom_right = (slice(0, 40), slice(0, 40)), (slice(110, 120), slice(140, 160))
+    assert np.any(image[top_left] != viewer.last_image[top_left])  # text over the picture
+    np.testing.assert_array_equal(image[bottom_right], viewer.last_image[bottom_right])
+    assert any("FPS" in line for line in viewer.hud_lines())
+    key(viewer, "h")
+    np.testing.assert_array_equal(shot(canvas), viewer.last_image)
+    key(viewer, "h")
+    viewer.render_scale = 0.5  # the text goes on at the canvas's resolution, over the upscaled image
+    image = shot(canvas)
+    assert viewer.last_image.shape == (60, 80, 3) and image.shape == (120, 160, 3)
+    np.testing.assert_array_equal(image[bottom_right], np.repeat(np.repeat(
+        viewer.last_image, 2, 0), 2, 1)[bottom_right])
+    key(viewer, "Escape")
+    assert viewer.closed and canvas.get_closed()
+
+
+def test_imgui_panel(make_viewer):
+    pytest.importorskip("imgui_bundle", reason="the imgui HUD needs imgui-bundle")
+    viewer, canvas = make_viewer(size=(240, 180), hud="imgui")
+    shot(canvas)  # imgui lays a new window out on its first frame and draws it from the second
+    image = shot(canvas)
+    panel, outside = (slice(10, 60), slice(10, 120)), (slice(170, 180), slice(200, 240))
+    assert np.mean(image[panel] != viewer.last_image[panel]) > 0.2
+    np.testing.assert_array_equal(image[outside], viewer.last_image[outside])
+    key(viewer, "h")
+    np.testing.assert_array_equal(shot(canvas), viewer.last_image)
+    key(viewer, "q")
+    assert canvas.get_closed()
+
+
+def test_scene_without_camera_or_light_gets_defaults():
+    from conftest import box_mesh, plane_mesh
+
+    from wgpu_il import Scene
+    from wgpu_il.viewer import Viewer
+
+    scene = Scene([plane_mesh(half=1.0), box_mesh((-0.2, 0, -0.2), (0.2, 0.4, 0.2))], name="bare")
+    viewer = Viewer(None, scene, size=(W, H), render_scale=1.0, **BASE)  # headless
+    image = viewer.draw()
+    assert image.shape == (H, W, 3) and image.std() > 5 and viewer.hud == "off"
+
+
+@pytest.fixture(scope="module")
+def x_display():
+    """An X display: $DISPLAY, or an Xvfb started here."""
+    if os.environ.get("DISPLAY"):
+        yield os.environ["DISPLAY"]
+        return
+    xvfb = shutil.which("Xvfb")
+    if xvfb is None:
+        pytest.skip("no DISPLAY and no Xvfb on PATH: install xvfb (apt-get install xvfb) to run the window test")
+    read_end, write_end = os.pipe()
+    proc = subprocess.Popen([xvfb, "-displayfd", str(write_end), "-screen", "0", "320x240x24",
+                             "-nolisten", "tcp"], pass_fds=(write_end,),
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    os.close(write_end)
+    try:
+        ready, _, _ = select.select([read_end], [], [], 20)
+        number = os.read(read_end, 64).decode().strip() if ready else ""
+        if not number:
+            pytest.fail("Xvfb did not report a display number within 20 s")
+        yield f":{number}"
+    finally:
+        os.close(read_end)
+        proc.terminate()
+        proc.wait(10)
+
+
+def test_window_under_xvfb(x_display, tmp_path):
+    """`wgpu-il view`'s window: glfw on lavapipe, 12 frames with the imgui HUD, then the
+    screenshot key and Escape arrive through the canvas's event queue; a clean exit."""
+    pytest.importorskip("glfw", reason="the window test needs glfw")
+    env = {k: v for k, v in os.environ.items() if k != "WAYLAND_DISPLAY"}
+    env.update(DISPLAY=x_display, PYTHONPATH=os.pathsep.join([str(ROOT), env.get("PYTHONPATH", "")]))
+    env.setdefault("XDG_RUNTIME_DIR", "/tmp")
+    hud = "imgui" if importlib.util.find_spec("imgui_bundle") else "text"
+    proc = subprocess.run(
+        [sys.executable, "-m", "wgpu_il.viewer", "cornell", "--width", "96", "--height", "72",
+         "--rsm-size", "64", "--kernel", "5", "--scale", "1", "--hud", hud, "--frames", "12",
+         "--screenshot", "--screenshot-dir", str(tmp_path)],
+        env=env, capture_output=True, text=True, timeout=120, cwd=tmp_path)
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    # rendercanvas logs (and survives) exceptions in event handlers and draws: there must be none
+    for sign in ("Traceback", "Draw error", "Present init error", "Present finish error",
+                 "Error during handling"):
+        assert sign not in proc.stderr, proc.stderr
+    assert "12 frames" in proc.stdout, proc.stdout
+    import imageio.v3 as iio
+
+    picture = iio.imread(tmp_path / "cornell-final-000.png")
+    assert picture.shape == (72, 96, 3)
+    assert picture.std() > 10 and len(np.unique(picture.reshape(-1, 3), axis=0)) > 50  # not blank
+    assert (tmp_path / "cornell-final-000.exr").stat().st_size > 0
+    assert not list(tmp_path.glob("imgui.ini"))  # the panel keeps no settings file
+
+
+# ----------------------------------------------------------------------------- CLI, examples
+
+
+def test_view_subcommand_parser(capsys):
+    from wgpu_il.viewer import add_view_parser, cmd_view
+
+    parser = argparse.ArgumentParser(prog="wgpu-il")
+    add_view_parser(parser.add_subparsers(dest="command"))
+    args = parser.parse_args(["view", "occluder", "--frames", "3", "--hud", "text", "--il", "full"])
+    assert args.func is cmd_view and args.scene == "occluder" and args.frames == 3 and args.il == "full"
+    assert parser.parse_args(["view"]).scene == "cornell"
+    with pytest.raises(SystemExit):
+        parser.parse_args(["view", "--help"])
+    text = capsys.readouterr().out
+    for word in ("orbit", "screenshot", "debug view", "indirect shadows", "--frames"):
+        assert word in text
+
+
+def _load_example(name):
+    spec = importlib.util.spec_from_file_location(f"example_{name}", ROOT / "examples" / f"{name}.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_example_offscreen(tmp_path):
+    import imageio.v3 as iio
+
+    example = _load_example("offscreen")
+    frame = example.main(tmp_path / "cornell.png", 48, 40)
+    picture = iio.imread(tmp_path / "cornell.png")
+    assert picture.shape == (40, 48, 3)
+    np.testing.assert_array_equal(picture, frame.image)
+    assert frame.color.dtype == np.float32 and frame.color.max() > 0.1
+
+
+def test_example_viewer_setup(renderer):
+    example = _load_example("viewer")
+    canvas = OffscreenRenderCanvas(size=(W, H))
+    viewer = example.setup(canvas, "cornell", renderer=renderer, hud="off", render_scale=1.0, **BASE)
+    first = shot(canvas)
+    np.testing.assert_array_equal(first, viewer.last_image)
+    drag(viewer, (10, 10), (30, 20))
+    assert changed_fraction(first, shot(canvas)) > 0.2
+    key(viewer, "v")
+    np.testing.assert_array_equal(shot(canvas), debug_view("gbuffer.position",
+                                                           viewer.last_frame.buffers["gbuffer.position"]))
+
+
+def test_view_without_a_display_says_what_to_do(monkeypatch, capsys):
+    from wgpu_il.viewer import main
+
+    if not sys.platform.startswith("linux"):
+        pytest.skip("the display check is for Linux")
+    monkeypatch.delenv("DISPLAY", raising=False)
+    monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
+    assert main(["cornell", "--frames", "1"]) == 1
+    err = capsys.readouterr().err
+    assert "no display" in err and "Xvfb" in err and "Traceback" not in err
