@@ -5,10 +5,16 @@
 
 @group(0) @binding(0) var<uniform> light: LightUniforms;
 
+// Slope-scaled depth bias of the shadow map, in depth slopes per texel (passes/rsm.py says why).
+override SLOPE_BIAS: f32 = 2.5;
+// The largest depth below 1 (the clear value, which the "less" depth test never passes).
+const BELOW_ONE: f32 = 0.99999994;
+
 struct RsmOut {
     @location(0) position: vec4f,  // w = 1 where a surface was drawn (cleared to 0)
     @location(1) normal: vec4f,
     @location(2) flux: vec4f,      // rgb: Φ_j in W (per unit RGB)
+    @builtin(frag_depth) depth: f32,
 }
 
 @vertex
@@ -19,6 +25,14 @@ fn vs_main(v: VertexIn) -> Varyings {
 @fragment
 fn fs_main(in: Varyings, @builtin(front_facing) front_facing: bool) -> RsmOut {
     let albedo = material_albedo(in.uv);
+    // The rasteriser's slope-scaled bias (m = max |∂z/∂x|, |∂z/∂y|), kept in front of the far
+    // plane: the light's far plane hugs the scene, and the far ends of sloped surfaces (the
+    // bottoms of walls under a spot, a floor's far side under a tilted light) would otherwise be
+    // biased past 1 and dropped by the depth test, flux and shadow-map depth with them. A
+    // clamped depth still lies behind the surface, so the shadow test is unchanged there.
+    let z = in.clip.z;
+    let slope = max(abs(dpdx(z)), abs(dpdy(z)));
+    let depth = min(z + SLOPE_BIAS * slope, max(z, BELOW_ONE));
     // The fragment sits on its texel's central ray, so the direction light → fragment is the
     // texel direction: cos β (solid-angle term) and cos α (cone falloff) are the same angle.
     let s = sample_light(light, in.world);
@@ -34,5 +48,6 @@ fn fs_main(in: Varyings, @builtin(front_facing) front_facing: bool) -> RsmOut {
     out.position = vec4f(in.world, 1.0);
     out.normal = vec4f(facing_normal(in.normal, front_facing), 0.0);
     out.flux = vec4f(flux, 1.0);
+    out.depth = depth;
     return out;
 }

@@ -88,9 +88,10 @@ class ComputePass:
 
 
 def scene_pipelines(device, shader: str, targets: list[str], layouts, label: str,
-                    depth_bias_slope_scale: float = 0.0):
+                    depth_bias_slope_scale: float = 0.0, constants: dict | None = None):
     """Rasterisation pipelines for the scene: {double_sided: pipeline}. Single-sided glTF
-    surfaces are culled from behind; double-sided ones are drawn from both sides."""
+    surfaces are culled from behind; double-sided ones are drawn from both sides.
+    `constants`: WGSL override constants of the fragment stage."""
     module = g.shader_module(device, shader)
     layout = device.create_pipeline_layout(bind_group_layouts=layouts)
     pipelines = {}
@@ -105,6 +106,7 @@ def scene_pipelines(device, shader: str, targets: list[str], layouts, label: str
                            "depth_compare": "less",
                            "depth_bias_slope_scale": depth_bias_slope_scale},
             fragment={"module": module, "entry_point": "fs_main",
-                      "targets": [{"format": f} for f in targets]},
+                      "targets": [{"format": f} for f in targets],
+                      "constants": {k: float(v) for k, v in (constants or {}).items()}},
         )
     return pipelines

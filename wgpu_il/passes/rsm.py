@@ -9,6 +9,9 @@ from .base import Output, scene_pipelines
 #: Slope-scaled depth bias of the shadow map, in depth slopes per texel: PCF compares a receiver
 #: against texels up to ~2 texels away (3×3 taps of 2×2 bilinear), where a sloped surface's own
 #: depth differs by up to ~2 slopes; without it, walls lit at grazing angles show acne stripes.
+#: rsm.wgsl adds it to the fragment depth itself (not the rasteriser's depth bias) so that it can
+#: stop short of the far plane: the light's far plane hugs the scene, and a bias pushed past
+#: depth 1 makes the depth test drop the far ends of sloped surfaces, VPL flux and all.
 SLOPE_BIAS = 2.5
 
 
@@ -25,7 +28,7 @@ class RsmPass:
         self.device = gpu.device
         self.pipelines = scene_pipelines(self.device, "rsm.wgsl", ["rgba32float"] * 3,
                                          [frame_bgl, material_bgl], "rsm",
-                                         depth_bias_slope_scale=SLOPE_BIAS)
+                                         constants={"SLOPE_BIAS": SLOPE_BIAS})
 
     def record(self, encoder, timer, textures, light_bind_group, gpu_scene):
         colour = [{"view": textures[o.name], "load_op": "clear", "store_op": "store",
