@@ -92,6 +92,8 @@ MATERIAL = Struct("MaterialUniforms", [
 IL_PARAMS = Struct("IndirectParams", [
     ("size", "vec4u"),           # low-res width, height; full-res width, height
     ("scale", "vec4f"),          # full-res pixels per low-res pixel (x, y), d_min², VPL map side
+    ("rows", "vec4u"),           # full mode: VPL rows [x, y) of this chunk; z = 1 on the first
+                                 # chunk, w = 1 on the last (kernel modes: one chunk, 0 0 1 1)
 ])
 
 UPSAMPLE_PARAMS = Struct("UpsampleParams", [
@@ -107,7 +109,29 @@ TONEMAP_PARAMS = Struct("TonemapParams", [
     ("exposure", "vec4f"),       # x: linear scale = 2^EV, y: operator id
 ])
 
-ALL = [CAMERA, LIGHT, MATERIAL, IL_PARAMS, UPSAMPLE_PARAMS, COMPOSITE_PARAMS, TONEMAP_PARAMS]
+GRID_PARAMS = Struct("GridParams", [
+    ("origin", "vec4f"),         # xyz: min corner of the grid box (m); w: endpoint offset along
+                                 # the normals against self-shadowing (m)
+    ("cell", "vec4f"),           # xyz: cell size (m); w: unused
+    ("inv_cell", "vec4f"),       # xyz: 1 / cell size; w: unused
+    ("dims", "vec4u"),           # x: N (cells per axis), y: node capacity, z: blocker triangles,
+                                 # w: unused (2D dispatches rebuild linear indices from num_workgroups)
+    ("walk", "vec4u"),           # x: outer list-walk iterations, ceil(capacity / LIST_CHUNK) + 1;
+                                 # y: blocker range count; z: big-triangle capacity; w: unused
+])
+
+BLOCKED_PARAMS = Struct("BlockedParams", [
+    ("vpls", "vec4u"),           # x: VPLs per pixel, y: VPLs per chunk, z: chunks, w: VPL row
+                                 # length (K+1 for the kernel, R for the full RSM)
+])
+
+BLUR_PARAMS = Struct("BlurParams", [
+    ("size", "vec4u"),           # low-res width, height; full-res width, height
+    ("weights", "vec4f"),        # normal power, depth sharpness, min weight, spatial σ (low-res texels)
+])
+
+ALL = [CAMERA, LIGHT, MATERIAL, IL_PARAMS, UPSAMPLE_PARAMS, COMPOSITE_PARAMS, TONEMAP_PARAMS,
+       GRID_PARAMS, BLOCKED_PARAMS, BLUR_PARAMS]
 
 
 def wgsl_declarations() -> str:

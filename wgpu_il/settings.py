@@ -10,7 +10,10 @@ from .errors import SettingsError
 IL_MODES = ("kernel", "naive4", "full", "off")
 IL_SCALES = (1.0, 0.5, 0.25)
 TONEMAPS = ("aces", "reinhard", "clamp")
-SHADOW_MODES = ("off",)
+#: indirect-shadow structures: "grid" (world-space 3D grid of triangle lists) and "brute" (every
+#: segment against every blocker triangle: the reference). A tuple so later structures append.
+SHADOW_MODES = ("off", "grid", "brute")
+SHADOW_SCALES = (1.0, 0.5, 0.25)
 
 
 @dataclass
@@ -41,8 +44,20 @@ class RenderSettings:
     #: that, one VPL stands for a patch rather than a point and 1/d² would blow up into a bright
     #: blotch. It biases transfer only within a few centimetres; 0 gives the unclamped sum.
     d_min: float = 0.05
-    #: indirect shadows structure ("off" until a structure is selected)
+    #: indirect shadows: "off", "grid" (3D grid of triangle lists) or "brute" (reference)
     shadows: str = "off"
+    #: grid cells per axis N (N³ cells); None: 64 on a GPU, 32 on a CPU adapter (lavapipe), where
+    #: the build and the traversal cost CPU time per cell
+    grid: int | None = None
+    #: blocked-IL resolution as a fraction of the output: ¼ as in the talk (the blocked IL is
+    #: smooth, and segments are the frame's dominant cost)
+    shadow_scale: float = 0.25
+    #: grid node pool size to start from; None sizes it from the triangles' bounding boxes. It
+    #: grows on overflow either way (tests force a tiny pool to exercise that)
+    node_capacity: int | None = None
+    #: names of the meshes that cast indirect shadows (only they are inserted and traced, and the
+    #: grid box fits them); None: every mesh
+    shadow_blockers: tuple[str, ...] | None = None
     #: fill every compute output with NaN before each frame, so unwritten texels show up (tests)
     poison: bool = False
 
@@ -91,6 +106,24 @@ class RenderSettings:
             raise SettingsError(f"d_min must be ≥ 0 metres, got {self.d_min}")
         if not -40 <= self.exposure <= 40:
             raise SettingsError(f"exposure must be within ±40 EV, got {self.exposure}")
+        if self.shadow_scale not in SHADOW_SCALES:
+            raise SettingsError(f"shadow_scale must be one of {list(SHADOW_SCALES)}, "
+                                f"got {self.shadow_scale!r}")
+        for name, low, high in (("grid", 1, 1024), ("node_capacity", 1, 1 << 32)):
+            v = getattr(self, name)
+            if v is not None and (not isinstance(v, int) or isinstance(v, bool) or not low <= v <= high):
+                raise SettingsError(f"{name} must be None or an integer in {low}..{high}, got {v!r}")
+        if self.shadow_blockers is not None and (
+                isinstance(self.shadow_blockers, str) or not self.shadow_blockers
+                or not all(isinstance(b, str) for b in self.shadow_blockers)):
+            raise SettingsError("shadow_blockers must be None or a non-empty list of mesh names, "
+                                f"got {self.shadow_blockers!r}")
+
+    @property
+    def shadow_size(self) -> tuple[int, int]:
+        """Blocked-IL resolution (the same rounding as il_size)."""
+        step = round(1 / self.shadow_scale)
+        return (-(-self.width // step), -(-self.height // step))
 
     @property
     def vpl_size(self) -> int:

@@ -1,0 +1,230 @@
+"""Indirect shadows in the frame (issue 5): the blocked IL against a numpy Σ with brute-force
+visibility, the occluder scene's shadow, dynamic blockers, pool growth, blockers, stats."""
+
+import numpy as np
+import pytest
+
+from wgpu_il.builtins import OCCLUDER_CLEAR_REGION, OCCLUDER_SHADOW_REGION, make_cornell, make_occluder
+
+
+def receivers(frame, settings):
+    """G-buffer position/normal at the full-res pixel each blocked-IL pixel samples
+    (receiver_pixel in rsm_kernel.wgsl), flattened, with the foreground mask."""
+    low, full = settings.shadow_size, (settings.width, settings.height)
+    step = round(1 / settings.shadow_scale)
+    qy, qx = np.mgrid[0:low[1], 0:low[0]]
+    px = np.minimum(np.floor((qx + 0.5) * step).astype(int), full[0] - 1)
+    py = np.minimum(np.floor((qy + 0.5) * step).astype(int), full[1] - 1)
+    pos = frame.buffers["gbuffer.position"][py, px]
+    nor = frame.buffers["gbuffer.normal"][py, px]
+    fg = pos[..., 3] > 0
+    return pos[fg][:, :3], nor[fg][:, :3], fg
+
+
+@pytest.mark.parametrize("il,rsm,shadows", [("kernel", 32, "grid"), ("kernel", 32, "brute"),
+                                            ("full", 16, "grid")])
+def test_unblurred_blocked_il_matches_numpy(il, rsm, shadows):
+    """shadow.blocked_lowres = Σ_j w_j·E_j·[segment j blocked], with the IL pass's kernel weights
+    and numpy brute-force visibility: exact up to float32, except segments that graze an edge
+    (either answer is right: bounded by their contribution)."""
+    from wgpu_il import Renderer
+    from wgpu_il.passes.blocked import EPS_T
+    from wgpu_il.projection import light_projection
+    from wgpu_il.reference.visibility import blocked_il
+
+    scene = make_cornell()
+    r = Renderer(48, 40, il=il, rsm_size=rsm, kernel=7, vpl_level=0, shadows=shadows, grid=8,
+                 shadow_scale=0.5, d_min=0.01)
+    f = r.render(scene)
+    s = r.settings
+    x, n, fg = receivers(f, s)
+    gpu_scene = r.upload(scene)
+    clip = light_projection(scene.light, gpu_scene.bounds, s.rsm_size).clip_from_world
+    prefix, _ = r.vpl_source()
+    ref = blocked_il(x, n, f.buffers[f"{prefix}.position"], f.buffers[f"{prefix}.normal"],
+                     f.buffers[f"{prefix}.flux"], gpu_scene.world_positions,
+                     gpu_scene.world_triangles, mode=il, light_clip=clip, kernel=s.kernel,
+                     d_min=s.d_min, offset=f.stats["shadow_offset"], eps_t=EPS_T)
+    gpu = f.buffers["shadow.blocked_lowres"][fg]
+    ok = ~ref["near_texel_edge"]  # anchors within 1e-3 texels of an edge may round differently
+    assert ok.mean() > 0.95
+    np.testing.assert_array_equal(gpu[ok, 3], ref["segments"][ok])  # segments traced per pixel
+    assert f.stats["segments_traced"] == gpu[:, 3].sum()
+    err = np.abs(gpu[ok, :3] - ref["blocked"][ok])
+    allowed = ref["ambiguous"][ok] + 1e-4 * (ref["blocked"][ok] + ref["ambiguous"][ok]) + 1e-7
+    assert np.all(err <= allowed), f"max excess {np.max(err - allowed):.3g}"
+    blocked_px = (ref["blocked"][ok] > 0).any(-1).sum()
+    print(f"{il}/{shadows}: {ref['segment_count']} segments, {ref['grazing_segments']} grazing, "
+          f"{blocked_px} pixels with blocked VPLs, Σ blocked GPU {gpu[:, :3].sum():.5f} / "
+          f"numpy {ref['blocked'].sum():.5f} (+{ref['ambiguous'].sum():.5f} grazing)")
+    assert blocked_px > 20  # the test sees real shadows
+    exact = ~(ref["ambiguous"][ok] > 0).any(-1)
+    assert exact.mean() > 0.9, "too few pixels free of grazing segments for a meaningful test"
+    assert ref["grazing_segments"] <= 0.05 * ref["segment_count"]
+
+
+def region_mask(frame, region):
+    x = frame.buffers["gbuffer.position"]
+    x0, x1, z0, z1 = region
+    return ((x[..., 3] > 0) & (np.abs(x[..., 1]) < 1e-3) & (x[..., 0] > x0) & (x[..., 0] < x1)
+            & (x[..., 2] > z0) & (x[..., 2] < z1))
+
+
+OCCLUDER = dict(il="full", rsm_size=32, grid=16)  # full: the floor is behind the spot's RSM
+SIZE = (128, 104)
+
+
+def region_radiance(frame, region):
+    m = region_mask(frame, region)
+    assert m.sum() > 30, f"region {region} covers only {m.sum()} pixels"
+    return frame.color[m].mean(axis=0)
+
+
+@pytest.fixture(scope="module")
+def occluder_off():
+    from wgpu_il import Renderer
+
+    return Renderer(*SIZE, shadows="off", **OCCLUDER).render(make_occluder())
+
+
+def test_occluder_shows_the_indirect_shadow(occluder_off):
+    from wgpu_il import Renderer
+
+    on = Renderer(*SIZE, shadows="grid", **OCCLUDER).render(make_occluder())
+    shadow = region_radiance(on, OCCLUDER_SHADOW_REGION) / region_radiance(occluder_off, OCCLUDER_SHADOW_REGION)
+    clear = region_radiance(on, OCCLUDER_CLEAR_REGION) / region_radiance(occluder_off, OCCLUDER_CLEAR_REGION)
+    print(f"occluder: shadow region keeps {shadow[0]:.4f} of its radiance, clear region {clear[0]:.6f}")
+    assert np.all(shadow < 0.5), "no clear indirect shadow behind the blocker"
+    assert np.all(np.abs(clear - 1) < 0.01), "the clear region changed"
+    assert on.stats["grid_nodes"] > 0 and on.stats["segments_traced"] > 0
+
+
+def test_moving_the_blocker_moves_the_shadow(occluder_off):
+    """The grid is rebuilt every frame: move the blocker 0.8 m along +x between two renders."""
+    from wgpu_il import Renderer
+
+    scene = make_occluder()
+    r = Renderer(*SIZE, shadows="grid", **OCCLUDER)
+    before = r.render(scene)
+    blocker = next(m for m in scene.meshes if m.name == "blocker")
+    moved = blocker.transform.copy()
+    moved[0, 3] += 0.8
+    blocker.transform = moved
+    after = r.render(scene)
+    behind_new = (0.6, 1.0, -0.1, 0.2)  # behind the blocker's new place, seen from the wall
+    old = [region_radiance(f, OCCLUDER_SHADOW_REGION)[0] / region_radiance(occluder_off, OCCLUDER_SHADOW_REGION)[0]
+           for f in (before, after)]
+    new = [region_radiance(f, behind_new)[0] / region_radiance(occluder_off, behind_new)[0]
+           for f in (before, after)]
+    print(f"old shadow region: {old[0]:.3f} → {old[1]:.3f}; new: {new[0]:.3f} → {new[1]:.3f}")
+    assert old[0] < 0.5 and old[1] > 0.95
+    assert new[0] > 0.95 and new[1] < 0.5
+
+
+def test_tiny_node_pool_grows_to_the_same_result():
+    """A 16-node pool overflows; the pool grows (×1.25 of the count) and the frame is rebuilt:
+    bit-identical to the frame with an estimated pool."""
+    from wgpu_il import Renderer
+
+    scene = make_occluder()
+    normal = Renderer(48, 40, shadows="grid", **OCCLUDER).render(scene)
+    tiny = Renderer(48, 40, shadows="grid", node_capacity=16, **OCCLUDER).render(scene)
+    assert tiny.stats["grid_rebuilds"] >= 1 and normal.stats["grid_rebuilds"] == 0
+    assert tiny.stats["grid_capacity"] >= 1.25 * tiny.stats["grid_nodes"] > 16
+    assert tiny.stats["grid_nodes"] == normal.stats["grid_nodes"]
+    for name in ("shadow.blocked_lowres", "shadow.blocked", "hdr"):
+        np.testing.assert_array_equal(tiny.buffers[name], normal.buffers[name], err_msg=name)
+
+
+def test_pool_beyond_the_device_limit_raises():
+    from wgpu_il import Renderer
+    from wgpu_il.errors import PoolOverflowError
+
+    r = Renderer(48, 40, shadows="grid", node_capacity=16, **OCCLUDER)
+    from wgpu_il.errors import DeviceLimitError
+
+    r.grid_pass.storage_limit = 64 * 1024
+    r.configure(grid=64)  # 64³ × 4 = 1 MiB head buffer: beyond the limit
+    with pytest.raises(DeviceLimitError, match="lower `grid`"):
+        r.render(make_occluder(), buffers=())
+    r.configure(grid=8)
+    r.grid_pass.storage_limit = 4 * 8 ** 3  # the 8³ head buffer fits exactly, 256 nodes do not
+    with pytest.raises(PoolOverflowError, match=r"(?s)26 blocker triangles in a 8³ grid need \d+ "
+                                                r"list nodes.*2048 bytes.*lower `grid`"):
+        r.render(make_occluder(), buffers=())
+
+
+def test_shadow_blockers_restrict_the_grid(occluder_off):
+    from wgpu_il import Renderer
+    from wgpu_il.errors import SceneError
+
+    scene = make_occluder()
+    only = Renderer(*SIZE, shadows="grid", shadow_blockers=["blocker"], **OCCLUDER)
+    f = only.render(scene, buffers=["gbuffer.position", "shadow.blocked_lowres"])
+    box_lo = only.grid_pass.setup.origin
+    box_hi = box_lo + only.grid_pass.setup.cell * only.grid_pass.setup.n
+    np.testing.assert_allclose(box_lo, [-0.3, 0.0, -0.225], atol=2e-3)  # the blocker's box
+    np.testing.assert_allclose(box_hi, [0.3, 0.8, -0.175], atol=2e-3)
+    assert f.stats["grid_nodes"] > 0
+    keep = region_radiance(f, OCCLUDER_SHADOW_REGION) / region_radiance(occluder_off, OCCLUDER_SHADOW_REGION)
+    assert np.all(keep < 0.5)
+    wall = Renderer(*SIZE, shadows="grid", shadow_blockers=["wall", "floor"], **OCCLUDER)
+    f = wall.render(scene, buffers=["gbuffer.position"])
+    keep = region_radiance(f, OCCLUDER_SHADOW_REGION) / region_radiance(occluder_off, OCCLUDER_SHADOW_REGION)
+    assert np.all(keep > 0.99), "only the blocker shadows that region"
+    with pytest.raises(SceneError, match="not meshes"):
+        Renderer(48, 40, shadows="grid", shadow_blockers=["nope"], **OCCLUDER).render(scene)
+
+
+def test_frame_buffers_timings_and_stats():
+    from wgpu_il import Renderer
+
+    r = Renderer(48, 40, shadows="grid", poison=True, **OCCLUDER)
+    f = r.render(make_occluder())
+    for name in ("shadow.blocked_lowres", "shadow.blocked"):
+        assert not np.isnan(f.buffers[name]).any(), f"{name} has unwritten texels"
+    assert f.buffers["shadow.blocked_lowres"].shape == (10, 12, 4)  # ¼ of 48×40
+    occupancy = f.buffers["grid.occupancy"]
+    assert occupancy.shape == (16, 16, 16) and occupancy.dtype == np.uint32
+    assert occupancy.sum() == f.stats["grid_nodes"]
+    assert f.stats["segments_traced"] == f.buffers["shadow.blocked_lowres"][..., 3].sum() > 0
+    assert f.stats["max_dda_steps"] <= 3 * 16 - 2
+    if r.gpu.has_timestamps:
+        assert {"grid_build", "blocked", "blocked_blur"} <= set(f.timings)
+    g = r.render(make_occluder(), buffers=["grid.occupancy"])
+    assert set(g.buffers) == {"grid.occupancy"}
+    np.testing.assert_array_equal(g.buffers["grid.occupancy"], occupancy)
+    off = Renderer(48, 40, **OCCLUDER).render(make_occluder())
+    assert not any(k.startswith(("shadow.", "grid.")) for k in off.buffers)
+
+
+def test_brute_mode_splits_vpls_when_the_driver_cuts_loops():
+    """brute force with 2,034 triangles: 64 segments × 2,034 tests exceed lavapipe's 65,535 loop
+    iterations per invocation; the pass notices, gives each invocation fewer VPLs and retraces.
+    The result equals the grid's."""
+    from wgpu_il import Mesh, Renderer
+
+    scene = make_cornell()
+    k = np.arange(2000)
+    corner = np.c_[(k % 50) * 0.01 - 0.25, np.full(2000, -0.05), (k // 50) * 0.01 - 0.2]
+    tris = corner[:, None, :] + np.array([[0, 0, 0], [0.004, 0, 0], [0, 0, 0.004]])[None]
+    scene.meshes.append(Mesh("under_floor", tris.reshape(-1, 3), np.arange(6000).reshape(-1, 3)))
+    settings = dict(il="kernel", rsm_size=32, kernel=7, vpl_level=0, grid=8, shadow_scale=0.5)
+    brute = Renderer(48, 40, shadows="brute", **settings).render(scene)
+    grid = Renderer(48, 40, shadows="grid", **settings).render(scene)
+    np.testing.assert_array_equal(brute.buffers["shadow.blocked_lowres"],
+                                  grid.buffers["shadow.blocked_lowres"])
+    print(f"brute: VPLs per invocation {brute.stats['vpl_chunk']} after "
+          f"{brute.stats['blocked_retraces']} retraces")
+    if Renderer(8, 8).gpu.info.get("adapter_type") == "CPU":
+        assert brute.stats["blocked_retraces"] >= 1 and brute.stats["vpl_chunk"] < 64
+
+
+def test_cli_shadow_options(tmp_path):
+    from wgpu_il.cli import main
+
+    out = tmp_path / "occ.png"
+    assert main(["render", "occluder", "--width", "32", "--height", "24", "--rsm-size", "16",
+                 "--il", "full", "--shadows", "grid", "--grid", "8", "--shadow-scale", "0.5",
+                 "-o", str(out)]) == 0
+    assert out.stat().st_size > 0

@@ -1,0 +1,35 @@
+"""Pass 7, blocked IL blur + upsampling: a bilateral (depth + normal weighted) Gaussian blur of the
+low-res blocked irradiance, evaluated directly at full resolution (`shadow.blocked`), which the
+composite subtracts from the upsampled IL."""
+
+from __future__ import annotations
+
+from .. import gpu as g
+from ..layouts import BLUR_PARAMS
+from .base import ComputePass, Output
+from .upsample import DEPTH_SHARPNESS, MIN_WEIGHT, NORMAL_POWER
+
+#: window radius in low-res samples (5×5 taps): covers ±2σ of the Gaussian below
+RADIUS = 2
+#: spatial σ in low-res samples: one sample smooths the VPL-by-VPL steps of the blocked sum while
+#: keeping the shadow's extent (at ¼ resolution σ is 4 output pixels)
+SIGMA = 1.0
+
+
+class BlockedBlurPass(ComputePass):
+    name = "blocked_blur"
+    shader = "blocked_blur.wgsl"
+    outputs = (Output("shadow.blocked", "rgba32float", "full"),)
+
+    def __init__(self, gpu):
+        super().__init__(gpu, RADIUS=RADIUS)
+        self.params = g.uniform_buffer(self.device, BLUR_PARAMS, "blocked blur params")
+
+    def record(self, encoder, timer, t, camera_buffer, low_size, full_size):
+        # Same depth/normal weights as the IL upsampling, so both stop at the same edges.
+        self.device.queue.write_buffer(self.params, 0, BLUR_PARAMS.pack(
+            size=[*low_size, *full_size], weights=[NORMAL_POWER, DEPTH_SHARPNESS, MIN_WEIGHT, SIGMA]))
+        bg = self.bind(t.generation(), [
+            camera_buffer, self.params, t["gbuffer.position"], t["gbuffer.normal"],
+            t["shadow.blocked_lowres"], t["shadow.blocked"]])
+        self.dispatch(encoder, timer, bg, *full_size)

@@ -1,0 +1,201 @@
+"""Numpy references for indirect shadows (float64, written independently of the WGSL):
+
+- `voxelize`: the (cell, triangle) pairs of a grid, by an exact separating-axis test per
+  candidate cell, with each pair's separation margin so tests can tell rounding from bugs;
+- `segment_hits`: brute-force segment/triangle visibility with a grazing margin per segment;
+- `blocked_il`: Σ of the blocked VPL contributions of every low-res pixel, from read-back
+  G-buffer and RSM buffers, with the kernel's weights (PIPELINE.md "The smooth kernel").
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+# ----------------------------------------------------------------------------- voxelisation
+
+
+def _axes(tri: np.ndarray) -> np.ndarray:
+    """The 13 candidate separating axes of triangles (M, 3, 3) against an axis-aligned box:
+    (M, 13, 3) — the box's 3 face normals, the triangle normal, the 9 cross products of the box
+    axes with the triangle edges."""
+    m = len(tri)
+    edges = np.stack([tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 1], tri[:, 0] - tri[:, 2]], 1)
+    normal = np.cross(edges[:, 0], edges[:, 1])
+    box = np.broadcast_to(np.eye(3), (m, 3, 3))
+    crosses = np.cross(box[:, :, None, :], edges[:, None, :, :]).reshape(m, 9, 3)
+    return np.concatenate([box, normal[:, None], crosses], axis=1)
+
+
+def triangle_box_separation(tri: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+    """Signed separation of triangles (M, 3, 3) from boxes [lo, hi] (M, 3): the largest gap
+    between their projections over the 13 axes, in metres (> 0 separated, ≤ 0 overlapping or
+    touching). Zero-length axes (parallel edges) separate nothing and are skipped."""
+    axes = _axes(tri)  # (M, 13, 3)
+    length = np.linalg.norm(axes, axis=-1)
+    centre, half = (lo + hi) / 2, (hi - lo) / 2
+    # Unnormalised axes: for coordinates on a binary grid every product here is exact, so a
+    # triangle touching a cell face gives a gap of exactly 0; the length only scales the result.
+    proj = np.einsum("mak,mvk->mav", axes, tri - centre[:, None, :])  # (M, 13, 3 vertices)
+    radius = np.einsum("mak,mk->ma", np.abs(axes), half)
+    gap = np.maximum(proj.min(-1) - radius, -radius - proj.max(-1))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        gap = np.where(length > 0, gap / length, -np.inf)
+    return gap.max(axis=1)
+
+
+def voxelize(points: np.ndarray, triangles: np.ndarray, origin, cell, n: int, tri_ids=None):
+    """(cells, triangle ids, margins) of every candidate (cell, triangle) pair within one cell of
+    a triangle's bounding box, with margin = the separation from triangle_box_separation in units
+    of the smallest cell side; a pair is in the grid when margin ≤ 0. cell = (z·N + y)·N + x."""
+    origin, cell = np.asarray(origin, np.float64), np.asarray(cell, np.float64)
+    tri_ids = np.arange(len(triangles)) if tri_ids is None else np.asarray(tri_ids)
+    v = np.asarray(points, np.float64)[np.asarray(triangles)[tri_ids]]  # (T, 3, 3)
+    a = np.clip(np.floor((v.min(1) - origin) / cell).astype(np.int64) - 1, 0, n - 1)
+    b = np.clip(np.floor((v.max(1) - origin) / cell).astype(np.int64) + 1, 0, n - 1)
+    cells_out, tris_out, margins_out = [], [], []
+    for t in range(len(tri_ids)):
+        xs, ys, zs = (np.arange(a[t, k], b[t, k] + 1) for k in range(3))
+        z, y, x = np.meshgrid(zs, ys, xs, indexing="ij")
+        c = np.stack([x.ravel(), y.ravel(), z.ravel()], -1)
+        lo = origin + c * cell
+        hi = origin + (c + 1) * cell
+        gap = triangle_box_separation(np.broadcast_to(v[t], (len(c), 3, 3)), lo, hi)
+        cells_out.append((c[:, 2] * n + c[:, 1]) * n + c[:, 0])
+        tris_out.append(np.full(len(c), tri_ids[t]))
+        margins_out.append(gap / cell.min())
+    return (np.concatenate(cells_out), np.concatenate(tris_out), np.concatenate(margins_out))
+
+
+# ----------------------------------------------------------------------------- visibility
+
+
+def segment_hits(p0: np.ndarray, p1: np.ndarray, tris: np.ndarray, eps_t: float = 1e-4,
+                 edge_tol: float = 2e-5, t_tol: float = 2e-5, chunk: int = 2048):
+    """Brute force: does segment p0 → p1 (S, 3) hit any triangle (T, 3, 3) at a parameter
+    t ∈ (eps_t, 1 − eps_t)? Returns (hit (S,) bool, graze (S,) float).
+
+    graze measures how far the segment is from a decision boundary, normalised so that below 1
+    float32 may decide either way: over all triangles, the smaller of (a) the distance of a
+    plane crossing within the span to the triangle's boundary, in units of edge_tol metres, and
+    (b) for a crossing on (or within edge_tol of) the triangle, the distance of its parameter t
+    to eps_t or 1 − eps_t, in units of t_tol. The defaults are ~100 float32 ulps of a metre-sized
+    scene (Möller–Trumbore's u, v, t carry a few ulps of error)."""
+    p0, p1, tris = (np.asarray(a, np.float64) for a in (p0, p1, tris))
+    hit = np.zeros(len(p0), bool)
+    graze = np.full(len(p0), np.inf)
+    v0, e1, e2 = tris[:, 0], tris[:, 1] - tris[:, 0], tris[:, 2] - tris[:, 0]
+    normal = np.cross(e1, e2)
+    nn = np.sum(normal * normal, -1)  # |n|² = (2·area)²
+    area2 = np.sqrt(nn)
+    # heights: distance from the edge line where a barycentric is 0 to where it is 1
+    with np.errstate(divide="ignore", invalid="ignore"):
+        heights = area2[:, None] / np.stack([np.linalg.norm(e2, axis=-1), np.linalg.norm(e1, axis=-1),
+                                             np.linalg.norm(e2 - e1, axis=-1)], -1)
+    for s in range(0, len(p0), chunk):
+        o, d = p0[s:s + chunk, None, :], (p1 - p0)[s:s + chunk, None, :]
+        length = np.linalg.norm(d[:, 0], axis=-1)[:, None]
+        # Plane crossing and barycentrics (the textbook plane form rather than Möller–Trumbore).
+        denom = np.einsum("sk,tk->st", d[:, 0], normal)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            t = np.einsum("tk,stk->st", normal, v0[None] - o) / denom
+            x = o + t[..., None] * d - v0[None]
+            u = np.einsum("stk,tk->st", np.cross(x, e2[None]), normal) / nn
+            v = np.einsum("stk,tk->st", np.cross(e1[None], x), normal) / nn
+            w = 1 - u - v
+            valid = (denom != 0) & np.isfinite(t) & (nn > 0)
+            inside = valid & (u >= 0) & (v >= 0) & (w >= 0)
+            hit[s:s + chunk] = np.any(inside & (t > eps_t) & (t < 1 - eps_t), axis=1)
+            # signed distance of the crossing to the triangle's boundary: |min| of the three
+            # edge distances (inside: the nearest edge; outside: the most violated edge)
+            edge = np.abs(np.minimum(np.minimum(u * heights[None, :, 0], v * heights[None, :, 1]),
+                                     w * heights[None, :, 2]))
+            ends = np.minimum(np.abs(t - eps_t), np.abs(t - (1 - eps_t))) / t_tol
+            near_span = valid & (t > eps_t - t_tol) & (t < 1 - eps_t + t_tol)
+            near_triangle = valid & (inside | (edge < edge_tol))
+            margin = np.minimum(np.where(near_span, edge / edge_tol, np.inf),
+                                np.where(near_triangle, ends, np.inf))
+        graze[s:s + chunk] = margin.min(axis=1)
+    return hit, graze
+
+
+# ----------------------------------------------------------------------------- blocked IL
+
+
+def vpl_irradiance(x, n, xj, nj, phi, d_min):
+    """PIPELINE.md: E = Φ/π · max(0, nj·ω) · max(0, −n·ω) / max(d², d_min²), ω = (x − xj)/d."""
+    v = x - xj
+    d2 = np.sum(v * v, -1)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        w = v / np.sqrt(d2)[..., None]
+    g = np.maximum(0, np.sum(nj * w, -1)) * np.maximum(0, -np.sum(n * w, -1)) / np.maximum(d2, d_min ** 2)
+    g = np.where(d2 > 0, g, 0.0)
+    return phi * (g / np.pi)[..., None]
+
+
+def kernel_texels(light_clip, x, rsm_size: int, kernel: int):
+    """Per receiver x (P, 3): the union's (K+1)² texels (P, (K+1)², 2) as (tx, ty), their
+    nine-block weights (P, (K+1)²), the sub-texel position (P, 2) and validity (P,)."""
+    clip = np.c_[x, np.ones(len(x))] @ np.asarray(light_clip, np.float64).T
+    valid = clip[:, 3] > 0
+    ndc = clip[:, :2] / np.maximum(clip[:, 3:4], 1e-20)
+    texel = np.stack([ndc[:, 0] * 0.5 + 0.5, 0.5 - ndc[:, 1] * 0.5], -1) * rsm_size - 0.5
+    texel = np.where(valid[:, None] & np.isfinite(texel), texel, 0.0)  # behind the light: no VPLs
+    t0 = np.floor(texel)
+    sub = texel - t0
+    origin = t0.astype(np.int64) - (kernel - 1) // 2
+    j, i = np.meshgrid(np.arange(kernel + 1), np.arange(kernel + 1), indexing="ij")
+    ij = np.stack([i.ravel(), j.ravel()], -1)  # row-major over (j, i)
+
+    def weight(k, s):  # first column (row) 1 − s, last s, inner 1
+        return np.where(k == 0, 1 - s, np.where(k == kernel, s, 1.0))
+
+    w = weight(ij[None, :, 0], sub[:, None, 0]) * weight(ij[None, :, 1], sub[:, None, 1])
+    return origin[:, None, :] + ij[None], w, sub, valid
+
+
+def blocked_il(receivers, normals, rsm_position, rsm_normal, rsm_flux, points, triangles, *,
+               mode: str, light_clip=None, kernel: int = 15, d_min: float = 0.01,
+               offset: float = 0.0, eps_t: float = 1e-4):
+    """Σ_j w_j·E_j·[segment j blocked] for receivers (P, 3) with normals (P, 3), VPLs from the
+    read-back RSM (R, R, 4) textures, blockers = all `triangles` of `points`.
+
+    Returns a dict: "blocked" (P, 3) with grazing segments counted as unblocked, "ambiguous"
+    (P, 3) the contribution of grazing segments (segment_hits' graze < 1: either answer is
+    right in float32), "segments" (P,) VPLs with a non-zero
+    contribution, "near_texel_edge" (P,) receivers whose RSM projection lies within 1e-3 texels
+    of a texel boundary (the GPU's kernel anchor may then differ by one texel)."""
+    receivers, normals = np.asarray(receivers, np.float64), np.asarray(normals, np.float64)
+    rsm = len(rsm_position)
+    tris = np.asarray(points, np.float64)[np.asarray(triangles)]
+    p = len(receivers)
+    if mode == "full":
+        ty, tx = np.meshgrid(np.arange(rsm), np.arange(rsm), indexing="ij")
+        texels = np.broadcast_to(np.stack([tx.ravel(), ty.ravel()], -1), (p, rsm * rsm, 2))
+        weights = np.ones((p, rsm * rsm))
+        near = np.zeros(p, bool)
+    else:
+        texels, weights, sub, valid = kernel_texels(light_clip, receivers, rsm, kernel)
+        weights = np.where(valid[:, None], weights, 0.0)
+        near = valid & np.any(np.minimum(sub, 1 - sub) < 1e-3, axis=-1)
+    inside = np.all((texels >= 0) & (texels < rsm), axis=-1)
+    tc = np.clip(texels, 0, rsm - 1)
+    xj = rsm_position[tc[..., 1], tc[..., 0]].astype(np.float64)
+    nj = rsm_normal[tc[..., 1], tc[..., 0], :3].astype(np.float64)
+    phi = rsm_flux[tc[..., 1], tc[..., 0], :3].astype(np.float64)
+    present = inside & (xj[..., 3] != 0)
+    e = weights[..., None] * vpl_irradiance(receivers[:, None], normals[:, None], xj[..., :3],
+                                            nj, phi, d_min)
+    e = np.where(present[..., None], e, 0.0)
+    traced = np.any(e > 0, axis=-1)
+    pi, vi = np.nonzero(traced)
+    a = receivers[pi] + offset * normals[pi]
+    b = xj[pi, vi, :3] + offset * nj[pi, vi]
+    hit, graze = segment_hits(a, b, tris, eps_t)
+    sure = hit & (graze >= 1)
+    unsure = graze < 1
+    blocked = np.zeros((p, 3))
+    ambiguous = np.zeros((p, 3))
+    np.add.at(blocked, pi[sure], e[pi[sure], vi[sure]])
+    np.add.at(ambiguous, pi[unsure], e[pi[unsure], vi[unsure]])
+    return {"blocked": blocked, "ambiguous": ambiguous, "segments": traced.sum(axis=1),
+            "near_texel_edge": near, "segment_count": len(pi), "grazing_segments": int(unsure.sum())}

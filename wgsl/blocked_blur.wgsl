@@ -1,0 +1,88 @@
+// Blocked IL: combined bilateral blur and upsampling to full resolution. Each full-res pixel
+// gathers a (2·RADIUS+1)² window of low-res samples around its position, weighted by a spatial
+// Gaussian and by depth and normal similarity (the weights of upsample.wgsl, after Sloan et al.
+// 2007), so the blur smooths the VPL-by-VPL steps of the blocked sum without crossing edges.
+#include <layouts>
+
+override WORKGROUP: u32 = 8;
+// Window radius in low-res samples: 2 gives 5×5 taps, ±2σ of the default σ = 1 (BlurParams).
+override RADIUS: i32 = 2;
+
+@group(0) @binding(0) var<uniform> camera: CameraUniforms;
+@group(0) @binding(1) var<uniform> params: BlurParams;
+@group(0) @binding(2) var gbuffer_position: texture_2d<f32>;
+@group(0) @binding(3) var gbuffer_normal: texture_2d<f32>;
+@group(0) @binding(4) var lowres: texture_2d<f32>;
+@group(0) @binding(5) var blurred_out: texture_storage_2d<rgba32float, write>;
+
+// Full-res pixel that low-res sample q was computed for (receiver_pixel in rsm_kernel.wgsl).
+fn sample_pixel(q: vec2i, scale: vec2f) -> vec2i {
+    let p = vec2i(floor((vec2f(q) + 0.5) * scale));
+    return min(p, vec2i(params.size.zw) - 1);
+}
+
+// Depth and normal agreement of sample q with the receiver (n, depth); 0 for background.
+fn similarity(q: vec2i, scale: vec2f, n: vec3f, depth: f32) -> f32 {
+    let p = sample_pixel(q, scale);
+    let position = textureLoad(gbuffer_position, p, 0);
+    if (position.w == 0.0) {
+        return 0.0;
+    }
+    let nq = textureLoad(gbuffer_normal, p, 0).xyz;
+    let dq = distance(position.xyz, camera.eye.xyz);
+    let normal_w = pow(max(dot(n, nq), 0.0), params.weights.x);
+    let depth_w = max(0.0, 1.0 - abs(dq - depth) / depth * params.weights.y);
+    return normal_w * depth_w;
+}
+
+@compute @workgroup_size(WORKGROUP, WORKGROUP)
+fn main(@builtin(global_invocation_id) id: vec3u) {
+    let size = params.size.zw;
+    if (id.x >= size.x || id.y >= size.y) {
+        return;
+    }
+    let pixel = vec2i(id.xy);
+    let position = textureLoad(gbuffer_position, pixel, 0);
+    if (position.w == 0.0) {
+        textureStore(blurred_out, pixel, vec4f(0.0));
+        return;
+    }
+    let n = textureLoad(gbuffer_normal, pixel, 0).xyz;
+    let depth = distance(position.xyz, camera.eye.xyz);
+    let scale = vec2f(size) / vec2f(params.size.xy);
+    let scale_i = vec2f(ceil(scale - 1e-4));  // the integer ratio the low-res size came from
+    // This pixel's centre in low-res sample coordinates (sample q sits at q).
+    let c = (vec2f(pixel) + 0.5 - (floor(0.5 * scale_i) + 0.5)) / scale_i;
+    let centre = vec2i(floor(c + 0.5));
+    let low_max = vec2i(params.size.xy) - 1;
+    let inv_two_sigma2 = 0.5 / (params.weights.w * params.weights.w);
+    var sum = vec3f(0.0);
+    var weight = 0.0;
+    var best = 0.0;
+    var best_value = vec3f(0.0);
+    for (var dy = -RADIUS; dy <= RADIUS; dy++) {
+        for (var dx = -RADIUS; dx <= RADIUS; dx++) {
+            let q = centre + vec2i(dx, dy);
+            if (any(q < vec2i(0)) || any(q > low_max)) {
+                continue;
+            }
+            let s = similarity(q, scale_i, n, depth);
+            let value = textureLoad(lowres, q, 0).rgb;
+            let r = vec2f(q) - c;
+            let w = exp(-dot(r, r) * inv_two_sigma2) * s;
+            sum += w * value;
+            weight += w;
+            if (s > best) {
+                best = s;
+                best_value = value;
+            }
+        }
+    }
+    if (weight < params.weights.z) {
+        // No neighbour resembles this pixel (a silhouette, a thin feature): take the most similar
+        // sample of the window; none similar at all: nothing is subtracted.
+        sum = best_value;
+        weight = 1.0;
+    }
+    textureStore(blurred_out, pixel, vec4f(sum / weight, 1.0));
+}

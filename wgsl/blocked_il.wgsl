@@ -1,0 +1,148 @@
+// Blocked indirect light: for each low-res pixel, the irradiance of the kernel's VPLs whose segment
+// to the receiver is blocked by a triangle (PIPELINE.md "Indirect shadows"). Same receiver, kernel
+// anchor and per-VPL weights as the IL pass, so IL − blocked = Σ_j w_j·E_j·V_j exactly.
+//
+// Entry points, in one compute pass:
+//   trace    one invocation per (pixel, chunk of VPLs): dispatch z is the chunk. Spreading a
+//            pixel's VPLs over several invocations bounds each invocation's loop work (lavapipe
+//            stops an invocation's loops after 65,535 iterations in total) and adds parallelism.
+//            Writes the chunk's partial sum (rgb, segments traced) to `partial`.
+//   resolve  one invocation per pixel: Σ over chunks → blocked_out (rgb, alpha = segments traced).
+#include <layouts>
+#include "common/lighting.wgsl"
+#include "common/rsm_kernel.wgsl"
+#include "common/grid_trace.wgsl"
+
+override WORKGROUP: u32 = 8;
+override BRUTE: u32 = 0u;  // 1: test every blocker triangle (the reference), 0: walk the grid
+
+@group(0) @binding(0) var<uniform> light: LightUniforms;
+@group(0) @binding(1) var<uniform> params: IndirectParams;
+@group(0) @binding(2) var<uniform> blocked: BlockedParams;
+@group(0) @binding(3) var<uniform> grid: GridParams;
+@group(0) @binding(4) var gbuffer_position: texture_2d<f32>;
+@group(0) @binding(5) var gbuffer_normal: texture_2d<f32>;
+// The VPLs: the same textures the IL pass binds (renderer.vpl_source()).
+@group(0) @binding(6) var rsm_position: texture_2d<f32>;
+@group(0) @binding(7) var rsm_normal: texture_2d<f32>;
+@group(0) @binding(8) var rsm_flux: texture_2d<f32>;
+@group(0) @binding(9) var<storage, read> positions: array<f32>;
+@group(0) @binding(10) var<storage, read> indices: array<u32>;
+@group(0) @binding(11) var<storage, read> grid_head: array<u32>;
+@group(0) @binding(12) var<storage, read> grid_nodes: array<vec2u>;
+@group(0) @binding(13) var<storage, read> blocker_ranges: array<vec2u>;
+@group(0) @binding(14) var<storage, read_write> partial: array<vec4f>;
+// stats: [0] segments traced (low word), [1] high word, [2] most DDA steps of one segment,
+// [3] most triangles tested for one segment, [4] invocations whose loops were cut short
+@group(0) @binding(15) var<storage, read_write> stats: array<atomic<u32>, 8>;
+@group(0) @binding(16) var blocked_out: texture_storage_2d<rgba32float, write>;
+@group(0) @binding(17) var<storage, read> grid_vertices: array<vec4f>;
+
+struct Vpl {
+    irradiance: vec3f,
+    position: vec3f,
+    normal: vec3f,
+}
+
+// The IL pass's `vpl`, also returning where the VPL is (zero irradiance: no VPL). The VPL map
+// (the RSM or a merged level of it, as the IL pass gathers) is params.scale.w texels on a side.
+fn load_vpl(x: vec3f, n: vec3f, t: vec2i) -> Vpl {
+    var v = Vpl(vec3f(0.0), vec3f(0.0), vec3f(0.0));
+    let r = i32(params.scale.w);
+    if (any(t < vec2i(0)) || any(t >= vec2i(r))) {
+        return v;
+    }
+    let xj = textureLoad(rsm_position, t, 0);
+    if (xj.w == 0.0) {
+        return v;
+    }
+    v.position = xj.xyz;
+    v.normal = textureLoad(rsm_normal, t, 0).xyz;
+    let phi = textureLoad(rsm_flux, t, 0).rgb;
+    v.irradiance = vpl_irradiance(x, n, v.position, v.normal, phi, params.scale.z);
+    return v;
+}
+
+fn trace_segment(p0: vec3f, p1: vec3f) -> Trace {
+    if (BRUTE == 1u) {
+        return trace_brute(p0, p1);
+    }
+    return trace_grid(p0, p1);
+}
+
+@compute @workgroup_size(WORKGROUP, WORKGROUP, 1)
+fn trace(@builtin(global_invocation_id) id: vec3u) {
+    if (id.x >= params.size.x || id.y >= params.size.y) {
+        return;
+    }
+    let out_index = (id.z * params.size.y + id.y) * params.size.x + id.x;
+    let full = receiver_pixel(id.xy, params.scale.xy, params.size.zw);
+    let position = textureLoad(gbuffer_position, full, 0);
+    if (position.w == 0.0) {
+        partial[out_index] = vec4f(0.0);  // background
+        return;
+    }
+    let x = position.xyz;
+    let n = textureLoad(gbuffer_normal, full, 0).xyz;
+    let k = kernel_anchor(light.clip_from_world, params.scale.w, x);
+    var sum = vec3f(0.0);
+    var segments = 0u;
+    var most_steps = 0u;
+    var most_visits = 0u;
+    var complete = true;
+    let offset = grid.origin.w;
+    let receiver = x + offset * n;  // lifted off its own surface
+    let first = id.z * blocked.vpls.y;
+    let last = min(first + blocked.vpls.y, blocked.vpls.x);
+    var v = first;
+    if (IL_MODE == IL_FULL || k.valid) {
+        for (; v < last; v++) {
+            let ij = vec2i(i32(v % blocked.vpls.w), i32(v / blocked.vpls.w));
+            var texel = ij;
+            var w = 1.0;  // full: every texel weighs 1
+            if (IL_MODE != IL_FULL) {
+                // kernel (and naive4, whose per-texel weights sum to the same): nine-block weights
+                texel = k.origin + ij;
+                w = nine_block_weight(ij.x, k.sub.x) * nine_block_weight(ij.y, k.sub.y);
+            }
+            let vpl = load_vpl(x, n, texel);
+            let e = w * vpl.irradiance;
+            if (all(e == vec3f(0.0))) {
+                continue;  // no contribution: nothing to block
+            }
+            segments++;
+            let tr = trace_segment(receiver, vpl.position + offset * vpl.normal);
+            most_steps = max(most_steps, tr.steps);
+            most_visits = max(most_visits, tr.visits);
+            complete = complete && tr.complete;
+            if (tr.blocked) {
+                sum += e;
+            }
+        }
+        complete = complete && v == last;
+    }
+    partial[out_index] = vec4f(sum, f32(segments));
+    if (segments > 0u) {
+        let old = atomicAdd(&stats[0], segments);
+        if (old + segments < old) {
+            atomicAdd(&stats[1], 1u);  // carry: the count is 64-bit
+        }
+        atomicMax(&stats[2], most_steps);
+        atomicMax(&stats[3], most_visits);
+    }
+    if (!complete) {
+        atomicAdd(&stats[4], 1u);
+    }
+}
+
+@compute @workgroup_size(WORKGROUP, WORKGROUP, 1)
+fn resolve(@builtin(global_invocation_id) id: vec3u) {
+    if (id.x >= params.size.x || id.y >= params.size.y) {
+        return;
+    }
+    var sum = vec4f(0.0);
+    for (var c = 0u; c < blocked.vpls.z; c++) {
+        sum += partial[(c * params.size.y + id.y) * params.size.x + id.x];
+    }
+    textureStore(blocked_out, vec2i(id.xy), sum);
+}

@@ -1,0 +1,224 @@
+// Grid build (PIPELINE.md "Indirect shadows: 3D grid of triangle lists"): every frame, insert each
+// blocker triangle into the per-cell linked list of every cell of the world-space N³ grid it
+// overlaps (exact triangle/box separating-axis test, Akenine-Möller 2001).
+//
+// Entry points, dispatched in this order inside one compute pass:
+//   clear       one invocation per cell: head = END; counters reset
+//   insert      one invocation per blocker triangle: loops over the cells of its bounding box;
+//               triangles covering more than BIG_CELLS cells are queued instead
+//   prepare_big one invocation: indirect dispatch arguments for insert_big
+//   insert_big  one invocation per (queued triangle, row of its cells along x)
+//
+// Splitting big triangles into rows keeps every invocation's loop work small: lavapipe stops a
+// shader invocation's loops after 65,535 iterations in total (all loops together, nesting does
+// not help), and on a GPU one thread walking 262,144 cells would serialise the build.
+#include <layouts>
+
+override WORKGROUP: u32 = 64;
+// Triangles whose bounding box covers more cells than this go to the row-per-invocation path.
+// Each insertion is a chain of two dependent atomics (~1 µs of latency on a GPU), so one thread
+// must not insert thousands of nodes: at 4096 a Cornell floor took 14 ms on an H100 in a single
+// thread. 64 (4³) keeps every thread's chain short (≤ 64, or ≤ N cells per row), the typical
+// 1–8-cell triangle on the one-dispatch path, and lavapipe far below its 65,535-iteration budget.
+override BIG_CELLS: u32 = 64u;
+// Cell-range padding in cells: the bounding box is widened by this much before flooring so a
+// vertex exactly on a cell face also selects the neighbour it touches (the SAT test decides);
+// 1e-4 cells is far above f32 rounding of (x − origin)/cell for N ≤ 1024.
+override CELL_PAD: f32 = 1e-4;
+
+const END: u32 = 0xffffffffu;
+const NODES_FULL: u32 = 1u;   // state[1] bit: the node pool was too small (host grows it)
+const BIG_FULL: u32 = 2u;     // state[1] bit: more big triangles than the queue holds
+
+@group(0) @binding(0) var<uniform> grid: GridParams;
+@group(0) @binding(1) var<storage, read> positions: array<f32>;
+@group(0) @binding(2) var<storage, read> indices: array<u32>;
+@group(0) @binding(3) var<storage, read> blocker_ranges: array<vec2u>;  // (first triangle, count)
+@group(0) @binding(4) var<storage, read_write> head: array<atomic<u32>>;
+@group(0) @binding(5) var<storage, read_write> nodes: array<vec2u>;      // (triangle, next)
+// state: [0] node counter (keeps counting past the capacity: the host's growth target),
+// [1] overflow bits, [2] big triangles queued, [3] most cell rows of a queued triangle
+@group(0) @binding(6) var<storage, read_write> state: array<atomic<u32>, 4>;
+@group(0) @binding(7) var<storage, read_write> big: array<u32>;
+// The blocker triangles' vertices, 3 per triangle (by global triangle index), for the trace.
+@group(0) @binding(8) var<storage, read_write> packed: array<vec4f>;
+// Indirect dispatch arguments of insert_big (x, y, z): a group of its own, bound only for
+// prepare_big, because a dispatch may not read a buffer as INDIRECT while it is bound as storage.
+@group(1) @binding(0) var<storage, read_write> big_args: array<u32, 4>;
+
+struct Triangle {
+    a: vec3f,
+    b: vec3f,
+    c: vec3f,
+}
+
+fn vertex(i: u32) -> vec3f {
+    return vec3f(positions[3u * i], positions[3u * i + 1u], positions[3u * i + 2u]);
+}
+
+fn load_triangle(t: u32) -> Triangle {
+    return Triangle(vertex(indices[3u * t]), vertex(indices[3u * t + 1u]), vertex(indices[3u * t + 2u]));
+}
+
+// The i-th blocker triangle: ranges list the chosen meshes' triangles (one range = all meshes).
+fn blocker_triangle(i: u32) -> u32 {
+    var rest = i;
+    for (var r = 0u; r < grid.walk.y; r++) {
+        let range = blocker_ranges[r];
+        if (rest < range.y) {
+            return range.x + rest;
+        }
+        rest -= range.y;
+    }
+    return END;
+}
+
+struct CellRange {
+    lo: vec3i,
+    hi: vec3i,
+}
+
+// Cells the triangle's bounding box touches, clamped to the grid.
+fn cell_range(t: Triangle) -> CellRange {
+    let top = f32(grid.dims.x) - 1.0;
+    let a = (min(min(t.a, t.b), t.c) - grid.origin.xyz) * grid.inv_cell.xyz - CELL_PAD;
+    let b = (max(max(t.a, t.b), t.c) - grid.origin.xyz) * grid.inv_cell.xyz + CELL_PAD;
+    return CellRange(vec3i(clamp(floor(a), vec3f(0.0), vec3f(top))),
+                     vec3i(clamp(floor(b), vec3f(0.0), vec3f(top))));
+}
+
+// Does axis `axis` separate the triangle (vertices relative to the box centre) from the box of
+// half size h? Touching counts as overlap, so insertion is conservative.
+fn separated(axis: vec3f, v0: vec3f, v1: vec3f, v2: vec3f, h: vec3f) -> bool {
+    let p0 = dot(axis, v0);
+    let p1 = dot(axis, v1);
+    let p2 = dot(axis, v2);
+    let r = dot(h, abs(axis));
+    return min(p0, min(p1, p2)) > r || max(p0, max(p1, p2)) < -r;
+}
+
+// Akenine-Möller's triangle/box overlap: 3 box normals, the triangle normal, 9 edge cross products.
+fn triangle_overlaps_box(t: Triangle, centre: vec3f, h: vec3f) -> bool {
+    let v0 = t.a - centre;
+    let v1 = t.b - centre;
+    let v2 = t.c - centre;
+    if (any(min(v0, min(v1, v2)) > h) || any(max(v0, max(v1, v2)) < -h)) {
+        return false;
+    }
+    let e0 = v1 - v0;
+    let e1 = v2 - v1;
+    let e2 = v0 - v2;
+    let n = cross(e0, e1);
+    if (abs(dot(n, v0)) > dot(h, abs(n))) {
+        return false;
+    }
+    // axes x̂ × e, ŷ × e, ẑ × e for each edge e, written out (no loop: no iteration budget used)
+    return !(separated(vec3f(0.0, -e0.z, e0.y), v0, v1, v2, h)
+          || separated(vec3f(e0.z, 0.0, -e0.x), v0, v1, v2, h)
+          || separated(vec3f(-e0.y, e0.x, 0.0), v0, v1, v2, h)
+          || separated(vec3f(0.0, -e1.z, e1.y), v0, v1, v2, h)
+          || separated(vec3f(e1.z, 0.0, -e1.x), v0, v1, v2, h)
+          || separated(vec3f(-e1.y, e1.x, 0.0), v0, v1, v2, h)
+          || separated(vec3f(0.0, -e2.z, e2.y), v0, v1, v2, h)
+          || separated(vec3f(e2.z, 0.0, -e2.x), v0, v1, v2, h)
+          || separated(vec3f(-e2.y, e2.x, 0.0), v0, v1, v2, h));
+}
+
+fn cell_index(c: vec3i) -> u32 {
+    let n = grid.dims.x;
+    return (u32(c.z) * n + u32(c.y)) * n + u32(c.x);
+}
+
+// Test cell c and, on overlap, push triangle `tri` onto its list.
+fn insert_if_overlapping(t: Triangle, tri: u32, c: vec3i) {
+    let h = 0.5 * grid.cell.xyz;
+    let centre = grid.origin.xyz + (vec3f(c) + 0.5) * grid.cell.xyz;
+    if (!triangle_overlaps_box(t, centre, h)) {
+        return;
+    }
+    let i = atomicAdd(&state[0], 1u);
+    if (i < grid.dims.y) {
+        nodes[i] = vec2u(tri, atomicExchange(&head[cell_index(c)], i));
+    } else {
+        atomicOr(&state[1], NODES_FULL);
+    }
+}
+
+// Linear invocation index of a 1D problem dispatched as a 2D grid of workgroups (beyond 65,535
+// workgroups in x the host spreads the dispatch over y).
+fn linear_index(id: vec3u, groups: vec3u) -> u32 {
+    return id.x + id.y * groups.x * WORKGROUP;
+}
+
+@compute @workgroup_size(WORKGROUP)
+fn clear(@builtin(global_invocation_id) id: vec3u, @builtin(num_workgroups) groups: vec3u) {
+    let i = linear_index(id, groups);
+    let n = grid.dims.x;
+    if (i < n * n * n) {
+        atomicStore(&head[i], END);
+    }
+    if (i == 0u) {
+        atomicStore(&state[0], 0u);
+        atomicStore(&state[1], 0u);
+        atomicStore(&state[2], 0u);
+        atomicStore(&state[3], 0u);
+    }
+}
+
+@compute @workgroup_size(WORKGROUP)
+fn insert(@builtin(global_invocation_id) id: vec3u, @builtin(num_workgroups) groups: vec3u) {
+    let i = linear_index(id, groups);
+    if (i >= grid.dims.z) {
+        return;
+    }
+    let tri = blocker_triangle(i);
+    let t = load_triangle(tri);
+    packed[3u * tri] = vec4f(t.a, 0.0);
+    packed[3u * tri + 1u] = vec4f(t.b, 0.0);
+    packed[3u * tri + 2u] = vec4f(t.c, 0.0);
+    let r = cell_range(t);
+    let n = r.hi - r.lo + 1;
+    if (u32(n.x) * u32(n.y) * u32(n.z) > BIG_CELLS) {
+        let slot = atomicAdd(&state[2], 1u);
+        if (slot < grid.walk.z) {
+            big[slot] = tri;
+            atomicMax(&state[3], u32(n.y) * u32(n.z));
+        } else {
+            atomicOr(&state[1], BIG_FULL);
+        }
+        return;
+    }
+    // Three nested per-axis loops: at most BIG_CELLS cells in all.
+    for (var z = r.lo.z; z <= r.hi.z; z++) {
+        for (var y = r.lo.y; y <= r.hi.y; y++) {
+            for (var x = r.lo.x; x <= r.hi.x; x++) {
+                insert_if_overlapping(t, tri, vec3i(x, y, z));
+            }
+        }
+    }
+}
+
+@compute @workgroup_size(1)
+fn prepare_big() {
+    // one invocation per cell row of the queued triangle with the most rows (≤ N²)
+    big_args[0] = (atomicLoad(&state[3]) + WORKGROUP - 1u) / WORKGROUP;
+    big_args[1] = min(atomicLoad(&state[2]), grid.walk.z);
+    big_args[2] = 1u;
+}
+
+@compute @workgroup_size(WORKGROUP)
+fn insert_big(@builtin(global_invocation_id) id: vec3u) {
+    let tri = big[id.y];
+    let t = load_triangle(tri);
+    let r = cell_range(t);
+    let n = r.hi - r.lo + 1;
+    let row = id.x;
+    if (row >= u32(n.y) * u32(n.z)) {
+        return;
+    }
+    let y = r.lo.y + i32(row % u32(n.y));
+    let z = r.lo.z + i32(row / u32(n.y));
+    for (var x = r.lo.x; x <= r.hi.x; x++) {  // at most N iterations
+        insert_if_overlapping(t, tri, vec3i(x, y, z));
+    }
+}
