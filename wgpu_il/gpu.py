@@ -96,7 +96,7 @@ def read_buffer(device, buffer, dtype=np.uint32) -> np.ndarray:
 class GpuTimer:
     """Per-pass GPU time from timestamp queries (beginning and end of each pass)."""
 
-    MAX_PASSES = 32
+    MAX_PASSES = 256  # the full IL gather alone may take R²/16384 chunked dispatches
 
     def __init__(self, gpu):
         self.enabled = gpu.has_timestamps

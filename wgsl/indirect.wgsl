@@ -14,6 +14,8 @@ override WORKGROUP: u32 = 8;
 @group(0) @binding(5) var rsm_normal: texture_2d<f32>;
 @group(0) @binding(6) var rsm_flux: texture_2d<f32>;
 @group(0) @binding(7) var il_out: texture_storage_2d<rgba32float, write>;
+// Running sum of the full gather across its chunks (one vec4 per low-res pixel).
+@group(0) @binding(8) var<storage, read_write> partial_sum: array<vec4f>;
 
 // Contribution of VPL-map texel t (zero outside the map or where the light saw no surface).
 fn vpl(x: vec3f, n: vec3f, t: vec2i) -> vec3f {
@@ -38,20 +40,32 @@ fn main(@builtin(global_invocation_id) id: vec3u) {
     let full = receiver_pixel(id.xy, params.scale.xy, params.size.zw);
     let position = textureLoad(gbuffer_position, full, 0);
     if (position.w == 0.0) {
-        textureStore(il_out, vec2i(id.xy), vec4f(0.0));  // background
+        // Background: 0 in every chunk, so it may be stored unconditionally. (A store nested in
+        // `if (params.rows.w == 1u)` here makes lavapipe (Mesa 22.3) leak ~300 KB of host
+        // memory per dispatch: see benchmarks/temporal_stability.md.)
+        textureStore(il_out, vec2i(id.xy), vec4f(0.0));
         return;
     }
     let x = position.xyz;
     let n = textureLoad(gbuffer_normal, full, 0).xyz;
     var irradiance = vec3f(0.0);
     if (IL_MODE == IL_FULL) {
-        // Reference: every texel. Two nested loops of R iterations each, because lavapipe stops a
-        // single WGSL loop after 65,535 iterations (R ≤ 16,384 by the texture limit).
+        // Reference: every texel, a band of rows per dispatch. Lavapipe ends an invocation's
+        // loops after 65,535 iterations in all, so the host splits the R² texels into chunks of
+        // at most FULL_GATHER_CHUNK (passes/indirect.py) and this sum runs across dispatches.
         let r = i32(params.scale.w);
-        for (var ty = 0; ty < r; ty++) {
+        for (var ty = i32(params.rows.x); ty < i32(params.rows.y); ty++) {
             for (var tx = 0; tx < r; tx++) {
                 irradiance += vpl(x, n, vec2i(tx, ty));
             }
+        }
+        let index = id.y * params.size.x + id.x;
+        if (params.rows.z == 0u) {
+            irradiance += partial_sum[index].rgb;
+        }
+        if (params.rows.w == 0u) {
+            partial_sum[index] = vec4f(irradiance, 1.0);
+            return;
         }
     } else {
         let k = kernel_anchor(light.clip_from_world, params.scale.w, x);

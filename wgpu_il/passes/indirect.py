@@ -6,11 +6,19 @@ from __future__ import annotations
 
 import math
 
+import wgpu
+
 from .. import gpu as g
 from ..layouts import IL_PARAMS
 from .base import ComputePass, Output
 
 IL_MODES = {"kernel": 0, "naive4": 1, "full": 2}
+
+#: VPLs one invocation of the full gather evaluates per dispatch: lavapipe stops an invocation's
+#: loops after 65,535 iterations in all (counted across loops), so R² texels (65,536 at R = 256)
+#: are summed over ceil(R² / chunk) dispatches, each a band of whole RSM rows. A quarter of the
+#: limit leaves room for the loops around it; on GPUs the extra dispatches cost microseconds.
+FULL_GATHER_CHUNK = 16384
 
 
 def receiver_step(low_size, full_size) -> tuple[int, int]:
@@ -29,7 +37,16 @@ class IndirectLightPass(ComputePass):
     def __init__(self, gpu, mode: str, kernel_size: int):
         super().__init__(gpu, IL_MODE=IL_MODES[mode], KERNEL_SIZE=kernel_size)
         self.mode, self.kernel_size = mode, kernel_size
-        self.params = g.uniform_buffer(self.device, IL_PARAMS, "indirect params")
+        # One uniform buffer per chunk: writes to a single buffer would all land before the
+        # submission runs, so every dispatch would see the last chunk's rows.
+        self.chunk_params: list = []
+        self.partial_sum = None
+
+    def row_chunks(self, side: int) -> list[tuple[int, int]]:
+        if self.mode != "full":
+            return [(0, 0)]
+        rows = max(1, FULL_GATHER_CHUNK // side)
+        return [(r, min(r + rows, side)) for r in range(0, side, rows)]
 
     def vpl_evaluations_per_pixel(self, rsm_size: int) -> int:
         """VPLs evaluated per receiver (texels outside the map or empty are counted too)."""
@@ -40,9 +57,24 @@ class IndirectLightPass(ComputePass):
         """`vpls`: (prefix, side) of the VPL source, ("rsm", R) or ("vpl", R / 2^L)."""
         prefix, side = vpls
         step = receiver_step(low_size, full_size)
-        self.device.queue.write_buffer(self.params, 0, IL_PARAMS.pack(
-            size=[*low_size, *full_size], scale=[*step, d_min ** 2, side]))
-        bg = self.bind((t.generation(), prefix), [
-            light_buffer, self.params, t["gbuffer.position"], t["gbuffer.normal"],
-            t[f"{prefix}.position"], t[f"{prefix}.normal"], t[f"{prefix}.flux"], t["il.lowres"]])
-        self.dispatch(encoder, timer, bg, *low_size)
+        chunks = self.row_chunks(side)
+        pixels = low_size[0] * low_size[1]
+        if self.partial_sum is None or self.partial_sum.size < 16 * pixels:
+            self.partial_sum = self.device.create_buffer(
+                label="indirect partial sum", size=16 * pixels, usage=wgpu.BufferUsage.STORAGE)
+            self._bind_key = None
+        while len(self.chunk_params) < len(chunks):
+            self.chunk_params.append(g.uniform_buffer(self.device, IL_PARAMS, "indirect params"))
+            self._bind_key = None
+        key = (t.generation(), prefix, len(chunks))
+        if key != self._bind_key:
+            self._groups = [g.bind_group(self.device, self.pipeline, [
+                light_buffer, params, t["gbuffer.position"], t["gbuffer.normal"],
+                t[f"{prefix}.position"], t[f"{prefix}.normal"], t[f"{prefix}.flux"],
+                t["il.lowres"], self.partial_sum]) for params in self.chunk_params[:len(chunks)]]
+            self._bind_key = key
+        for i, (begin, end) in enumerate(chunks):
+            self.device.queue.write_buffer(self.chunk_params[i], 0, IL_PARAMS.pack(
+                size=[*low_size, *full_size], scale=[*step, d_min ** 2, side],
+                rows=[begin, end, int(i == 0), int(i == len(chunks) - 1)]))
+            self.dispatch(encoder, timer, self._groups[i], *low_size)
