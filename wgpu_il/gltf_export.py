@@ -59,12 +59,20 @@ class _GltfBuilder:
 
     def build(self):
         self._materials()
+        # Loaded glTF scenes keep their node hierarchy: write it (same node indices, so the
+        # animations' channels stay valid), with what hangs on each node.
+        self._attached: dict[int, tuple[int, np.ndarray]] = {}  # id(obj) → (node, node world)
+        if self.scene.nodes:
+            self._hierarchy()
         for mesh in self.scene.meshes:
-            self._mesh(mesh)
+            if id(mesh) not in self._attached:
+                self._mesh(mesh)
         for i, cam in enumerate(self.scene.cameras):
             self._camera(i, cam)
         if self.scene.lights:
             self._lights()
+        if self.scene.animations:
+            self._animations()
         if self.blob:
             self.doc["buffers"] = [{"byteLength": len(self.blob)}]
         # glTF forbids empty arrays: drop whatever stayed empty.
@@ -94,11 +102,26 @@ class _GltfBuilder:
         self.doc["accessors"].append(acc)
         return len(self.doc["accessors"]) - 1
 
-    def _node(self, node: dict) -> int:
+    def _node(self, node: dict, parent: int | None = None) -> int:
+        """Add a node: a root of the scene, or a child of `parent`."""
         self.doc["nodes"].append(node)
         index = len(self.doc["nodes"]) - 1
-        self.doc["scenes"][0]["nodes"].append(index)
+        if parent is None:
+            self.doc["scenes"][0]["nodes"].append(index)
+        else:
+            self.doc["nodes"][parent].setdefault("children", []).append(index)
         return index
+
+    def _attach(self, obj, node: dict) -> int:
+        """A node for `obj`: a root, or (for objects of the hierarchy) a child of its node with
+        the local matrix that keeps its world pose."""
+        pose = np.asarray(node.pop("world"), np.float64)
+        if id(obj) not in self._attached:
+            return self._node(node)
+        parent, world = self._attached[id(obj)]
+        local = np.linalg.inv(world) @ pose
+        node["matrix"] = _gltf_matrix(local)
+        return self._node(node, parent)
 
     # --- content
 
@@ -122,8 +145,16 @@ class _GltfBuilder:
         return len(self.doc["textures"]) - 1
 
     def _mesh(self, mesh):
+        primitive = self._primitive(mesh)
+        if primitive is None:
+            return
+        self.doc.setdefault("meshes", []).append({"name": mesh.name, "primitives": [primitive]})
+        self._node({"name": mesh.name, "mesh": len(self.doc["meshes"]) - 1,
+                    "matrix": _gltf_matrix(mesh.transform)})
+
+    def _primitive(self, mesh) -> dict | None:
         if mesh.triangle_count == 0:
-            return  # glTF accessors must have count ≥ 1; an empty mesh draws nothing anyway
+            return None  # glTF accessors must have count ≥ 1; an empty mesh draws nothing anyway
         normals = mesh.normals.astype(np.float64)
         length = np.linalg.norm(normals, axis=1, keepdims=True)
         # glTF requires unit normals; zero ones (degenerate input) become +Y.
@@ -133,12 +164,74 @@ class _GltfBuilder:
             "NORMAL": self._accessor(normals, _FLOAT, "VEC3", _ARRAY_BUFFER)}
         if np.any(mesh.uvs) or self.scene.materials[mesh.material].texture is not None:
             attributes["TEXCOORD_0"] = self._accessor(mesh.uvs, _FLOAT, "VEC2", _ARRAY_BUFFER)
-        primitive = {"attributes": attributes, "mode": 4, "material": mesh.material,
-                     "indices": self._accessor(mesh.indices.reshape(-1), _UINT32, "SCALAR",
-                                               _ELEMENT_ARRAY_BUFFER)}
+        return {"attributes": attributes, "mode": 4, "material": mesh.material,
+                "indices": self._accessor(mesh.indices.reshape(-1), _UINT32, "SCALAR",
+                                          _ELEMENT_ARRAY_BUFFER)}
+
+    def _hierarchy(self):
+        """scene.nodes as glTF nodes 0..n−1 (TRS or matrix, children); a node's meshes whose
+        transform is the node's world matrix become its glTF mesh (one primitive each), any
+        other mesh, camera or light a child node (written later, by _mesh/_camera/_lights)."""
+        from .animation import world_matrices
+
+        nodes = self.scene.nodes
+        worlds = world_matrices(nodes)
+        for i, n in enumerate(nodes):
+            node = {"name": n.name}
+            if n.matrix is not None:
+                node["matrix"] = _gltf_matrix(n.matrix)
+            else:
+                for key, default in (("translation", [0, 0, 0]), ("rotation", [0, 0, 0, 1]),
+                                     ("scale", [1, 1, 1])):
+                    value = [float(v) for v in getattr(n, key)]
+                    if value != default:
+                        node[key] = value
+            if n.children:
+                node["children"] = [int(c) for c in n.children]
+            self.doc["nodes"].append(node)
+        for i, n in enumerate(nodes):
+            if n.parent is None:
+                self.doc["scenes"][0]["nodes"].append(i)
+        for i, (n, world) in enumerate(zip(nodes, worlds)):
+            own = [m for m in n.meshes if np.allclose(m.transform, world, rtol=0, atol=1e-9)]
+            primitives = [p for p in map(self._primitive, own) if p is not None]
+            if primitives:
+                self.doc.setdefault("meshes", []).append({"name": n.name, "primitives": primitives})
+                self.doc["nodes"][i]["mesh"] = len(self.doc["meshes"]) - 1
+            for obj in n.meshes + n.cameras + n.lights:
+                self._attached[id(obj)] = (i, world)
+            for m in n.meshes:  # moved off its node (set_transform): a child with its offset
+                if not any(m is o for o in own):
+                    self._child_mesh(m)
+
+    def _child_mesh(self, mesh):
+        primitive = self._primitive(mesh)
+        if primitive is None:
+            return
         self.doc.setdefault("meshes", []).append({"name": mesh.name, "primitives": [primitive]})
-        self._node({"name": mesh.name, "mesh": len(self.doc["meshes"]) - 1,
-                    "matrix": _gltf_matrix(mesh.transform)})
+        self._attach(mesh, {"name": mesh.name, "mesh": len(self.doc["meshes"]) - 1,
+                            "world": mesh.transform})
+
+    def _animations(self):
+        out = []
+        for anim in self.scene.animations:
+            samplers, index, channels = [], {}, []
+            for ch in anim.channels:
+                if id(ch.sampler) not in index:
+                    s = ch.sampler
+                    values = s.output.reshape(-1, s.output.shape[-1])  # CUBICSPLINE: 3 per key
+                    kind = {3: "VEC3", 4: "VEC4"}[values.shape[1]]
+                    samplers.append({"input": self._accessor(s.input.reshape(-1, 1), _FLOAT,
+                                                             "SCALAR", None, min_max=True),
+                                     "output": self._accessor(values, _FLOAT, kind, None),
+                                     "interpolation": s.interpolation})
+                    index[id(ch.sampler)] = len(samplers) - 1
+                channels.append({"sampler": index[id(ch.sampler)],
+                                 "target": {"node": int(ch.node), "path": ch.path}})
+            if channels:
+                out.append({"name": anim.name, "samplers": samplers, "channels": channels})
+        if out:
+            self.doc["animations"] = out
 
     def _camera(self, index: int, cam: Camera):
         perspective = {"yfov": float(cam.yfov), "znear": float(cam.znear)}
@@ -149,8 +242,9 @@ class _GltfBuilder:
         self.doc.setdefault("cameras", []).append(
             {"name": f"camera{index}", "type": "perspective", "perspective": perspective})
         # world_from_camera already maps local −Z to the view direction (glTF's convention).
-        self._node({"name": f"camera{index}", "camera": index,
-                    "matrix": _gltf_matrix(cam.world_from_camera)})
+        self._attach(cam, {"name": f"camera{index}", "camera": index,
+                           "matrix": _gltf_matrix(cam.world_from_camera),
+                           "world": cam.world_from_camera})
 
     def _lights(self):
         defs = []
@@ -172,8 +266,9 @@ class _GltfBuilder:
             defs.append(d)
             # The node's rotation maps local −Z (where glTF lights shine) to the direction.
             matrix = look_at_matrix(origin, origin + light.direction)
-            self._node({"name": light.name, "matrix": _gltf_matrix(matrix),
-                        "extensions": {"KHR_lights_punctual": {"light": i}}})
+            self._attach(light, {"name": light.name, "matrix": _gltf_matrix(matrix),
+                                 "world": matrix,
+                                 "extensions": {"KHR_lights_punctual": {"light": i}}})
         self.doc["extensions"] = {"KHR_lights_punctual": {"lights": defs}}
         self.doc["extensionsUsed"] = ["KHR_lights_punctual"]
 

@@ -7,6 +7,7 @@ counter-clockwise front-face convention holds on the GPU.
 
 from __future__ import annotations
 
+import time
 from dataclasses import dataclass
 
 import numpy as np
@@ -46,16 +47,44 @@ class Draw:
     double_sided: bool
 
 
+@dataclass
+class MeshRange:
+    """Where one mesh lives in the shared buffers (vertices and triangles, not bytes)."""
+
+    first_vertex: int
+    vertex_count: int
+    first_triangle: int
+    triangle_count: int
+
+
+def _mesh_triangles(mesh, base: int) -> np.ndarray:
+    tri = mesh.indices.astype(np.int64) + base
+    return tri[:, [0, 2, 1]] if mesh.flips_winding() else tri
+
+
+def world_attributes(mesh) -> tuple[np.ndarray, np.ndarray]:
+    """World-space float32 positions and unit normals of `mesh` (what Mesh.world_positions /
+    world_normals give, with fewer temporaries: this runs for every moved mesh every frame).
+    Both the full upload and the per-mesh update use it, so a mesh moved back to where it was
+    gets bit-identical vertices."""
+    m = np.asarray(mesh.transform, np.float64)
+    positions = mesh.positions @ m[:3, :3].T  # float32 @ float64: computed in float64
+    positions += m[:3, 3]
+    normals = mesh.normals @ np.linalg.inv(m[:3, :3])  # (M⁻¹)ᵀ applied to row vectors
+    length = np.sqrt(np.einsum("ij,ij->i", normals, normals))
+    normals *= (1.0 / np.maximum(length, 1e-30))[:, None]
+    return positions.astype(np.float32), normals.astype(np.float32)
+
+
 def world_geometry(scene: Scene):
     """Concatenated world-space positions, normals, uvs, triangle indices and per-mesh ranges."""
     positions, normals, uvs, triangles, draws = [], [], [], [], []
     base = first = 0
     for mesh in scene.meshes:
-        tri = mesh.indices.astype(np.int64) + base
-        if mesh.flips_winding():
-            tri = tri[:, [0, 2, 1]]
-        positions.append(mesh.world_positions())
-        normals.append(mesh.world_normals())
+        tri = _mesh_triangles(mesh, base)
+        p, n = world_attributes(mesh)
+        positions.append(p)
+        normals.append(n)
         uvs.append(mesh.uvs)
         triangles.append(tri)
         material = scene.materials[mesh.material]
@@ -68,7 +97,37 @@ def world_geometry(scene: Scene):
             np.concatenate(triangles).astype(np.uint32), draws)
 
 
+def _structure_key(scene: Scene) -> tuple:
+    """What forces a full re-upload: the mesh list, their arrays (by identity) or materials.
+    Arrays are compared by identity: assign new arrays to a Mesh rather than editing them in
+    place (or call `GpuScene.upload_geometry`)."""
+    return tuple((id(m), id(m.positions), id(m.normals), id(m.uvs), id(m.indices),
+                  len(m.positions), len(m.indices), m.material,
+                  scene.materials[m.material].double_sided) for m in scene.meshes)
+
+
+@dataclass
+class UploadStats:
+    """What the last `sync` / `upload_geometry` sent to the GPU."""
+
+    full: bool = False  # True: every buffer was (re)written
+    meshes: int = 0  # meshes whose vertex ranges were written
+    bytes: int = 0
+    cpu_ms: float = 0.0  # CPU time: world-space transform plus the queue writes
+
+
 class GpuScene:
+    """World-space geometry of a Scene in four shared buffers (positions, normals, uvs,
+    indices), one contiguous range per mesh.
+
+    `sync(scene)` brings the buffers up to date between frames: meshes whose `transform`
+    changed are transformed on the CPU and written into their own ranges with
+    `queue.write_buffer` (the buffers, and any bind group on them, stay); a change of the mesh
+    list, of a mesh's arrays (by identity) or of its material rebuilds everything, reusing
+    the buffers when the sizes match. `version` increases with every geometry change, so a
+    pass that derives data from the geometry (a grid, a BVH) knows when to rebuild it.
+    """
+
     def __init__(self, gpu, scene: Scene, material_bgl):
         self.gpu = gpu
         self.device = device = gpu.device
@@ -77,9 +136,59 @@ class GpuScene:
                                              address_mode_u="repeat", address_mode_v="repeat")
         self._white = self._upload_texture(np.full((1, 1, 4), 255, np.uint8), "white")
         self.materials = [self._material(m) for m in scene.materials]
+        self.positions = self.normals = self.uvs = self.indices = None
+        self.version = 0
+        self.last_upload = UploadStats()
         self.upload_geometry(scene)
 
+    # -- keeping the GPU copy current ----------------------------------------------------------
+
+    def sync(self, scene: Scene) -> list[int]:
+        """Upload what changed since the last call; returns the indices of the meshes written
+        (empty when nothing changed)."""
+        if _structure_key(scene) != self._structure:
+            self.upload_geometry(scene)
+            return list(range(len(scene.meshes)))
+        changed = [i for i, m in enumerate(scene.meshes)
+                   if np.asarray(m.transform).tobytes() != self._transforms[i]]
+        if changed:
+            self.update_meshes(scene, changed)
+        else:
+            self.last_upload = UploadStats()
+        return changed
+
+    def update_meshes(self, scene: Scene, changed) -> None:
+        """Re-transform the meshes `changed` (indices into scene.meshes) and write only their
+        vertex ranges (and, when a transform starts or stops mirroring, their index range)."""
+        t0 = time.perf_counter()
+        queue, nbytes = self.device.queue, 0
+        for i in changed:
+            mesh, r = scene.meshes[i], self.ranges[i]
+            self._transforms[i] = np.asarray(mesh.transform).tobytes()
+            if r.vertex_count == 0:
+                continue
+            positions, normals = world_attributes(mesh)
+            queue.write_buffer(self.positions, r.first_vertex * 12, positions)
+            queue.write_buffer(self.normals, r.first_vertex * 12, normals)
+            nbytes += positions.nbytes + normals.nbytes
+            self.world_positions[r.first_vertex:r.first_vertex + r.vertex_count] = positions
+            self._mesh_bounds[i] = (positions.min(axis=0), positions.max(axis=0))
+            flipped = mesh.flips_winding()
+            if flipped != self._flipped[i] and r.triangle_count:
+                tri = np.ascontiguousarray(_mesh_triangles(mesh, r.first_vertex), np.uint32)
+                queue.write_buffer(self.indices, r.first_triangle * 12, tri)
+                self.world_triangles[r.first_triangle:r.first_triangle + r.triangle_count] = tri
+                nbytes += tri.nbytes
+            self._flipped[i] = flipped
+        self._update_bounds()
+        self.version += 1
+        self.last_upload = UploadStats(False, len(changed), nbytes,
+                                       (time.perf_counter() - t0) * 1e3)
+
     def upload_geometry(self, scene: Scene):
+        """Write every mesh: into the existing buffers when their sizes still fit exactly,
+        else into new ones."""
+        t0 = time.perf_counter()
         positions, normals, uvs, triangles, self.draws = world_geometry(scene)
         top = self.gpu.limit("max-storage-buffer-binding-size")
         if triangles.nbytes > top or positions.nbytes > top:
@@ -87,19 +196,49 @@ class GpuScene:
                 f"scene {scene.name!r}: {len(triangles)} triangles need "
                 f"{max(triangles.nbytes, positions.nbytes) >> 20} MiB buffers, beyond this GPU's "
                 f"{top >> 20} MiB storage binding limit")
-        usage = wgpu.BufferUsage.VERTEX | wgpu.BufferUsage.STORAGE | wgpu.BufferUsage.COPY_DST
-        d = self.device
-        self.positions = d.create_buffer_with_data(label="positions", data=positions, usage=usage)
-        self.normals = d.create_buffer_with_data(label="normals", data=normals, usage=usage)
-        self.uvs = d.create_buffer_with_data(label="uvs", data=uvs, usage=usage)
-        self.indices = d.create_buffer_with_data(
-            label="indices", data=triangles,
-            usage=wgpu.BufferUsage.INDEX | wgpu.BufferUsage.STORAGE | wgpu.BufferUsage.COPY_DST)
+        reuse = (self.positions is not None and self.positions.size == positions.nbytes
+                 and self.indices.size == triangles.nbytes)
+        if reuse:
+            queue = self.device.queue
+            for buffer, data in ((self.positions, positions), (self.normals, normals),
+                                 (self.uvs, uvs), (self.indices, triangles)):
+                queue.write_buffer(buffer, 0, data)
+        else:
+            # COPY_DST: moved meshes are written in place; COPY_SRC: tests and tools read back
+            copy = wgpu.BufferUsage.COPY_DST | wgpu.BufferUsage.COPY_SRC
+            usage = wgpu.BufferUsage.VERTEX | wgpu.BufferUsage.STORAGE | copy
+            d = self.device
+            self.positions = d.create_buffer_with_data(label="positions", data=positions, usage=usage)
+            self.normals = d.create_buffer_with_data(label="normals", data=normals, usage=usage)
+            self.uvs = d.create_buffer_with_data(label="uvs", data=uvs, usage=usage)
+            self.indices = d.create_buffer_with_data(
+                label="indices", data=triangles,
+                usage=wgpu.BufferUsage.INDEX | wgpu.BufferUsage.STORAGE | copy)
         self.triangle_count = len(triangles)
         self.vertex_count = len(positions)
         self.world_positions = positions  # kept for the CPU references and the grid's bounds
         self.world_triangles = triangles
-        lo, hi = positions.min(axis=0), positions.max(axis=0)
+        self.ranges, vertex, triangle = [], 0, 0
+        for m in scene.meshes:
+            self.ranges.append(MeshRange(vertex, len(m.positions), triangle, len(m.indices)))
+            vertex, triangle = vertex + len(m.positions), triangle + len(m.indices)
+        self._structure = _structure_key(scene)
+        self._transforms = [np.asarray(m.transform).tobytes() for m in scene.meshes]
+        self._flipped = [m.flips_winding() for m in scene.meshes]
+        self._mesh_bounds = [
+            (positions[r.first_vertex:r.first_vertex + r.vertex_count].min(axis=0),
+             positions[r.first_vertex:r.first_vertex + r.vertex_count].max(axis=0))
+            if r.vertex_count else None for r in self.ranges]
+        self._update_bounds()
+        self.version += 1
+        nbytes = positions.nbytes + normals.nbytes + uvs.nbytes + triangles.nbytes
+        self.last_upload = UploadStats(True, len(scene.meshes), nbytes,
+                                       (time.perf_counter() - t0) * 1e3)
+
+    def _update_bounds(self):
+        boxes = [b for b in self._mesh_bounds if b is not None]
+        lo = np.min([b[0] for b in boxes], axis=0)
+        hi = np.max([b[1] for b in boxes], axis=0)
         self.bounds = (lo.astype(np.float64), hi.astype(np.float64))
 
     def _upload_texture(self, image: np.ndarray, label: str):

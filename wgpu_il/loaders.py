@@ -56,12 +56,15 @@ def load_scene(path_or_name, camera: Camera | None = None, light=None) -> Scene:
 
 
 def _load(path_or_name, light_given: bool) -> Scene:
-    from .builtins import BUILTIN_SCENES
+    from .builtins import BUILTIN_SCENES, builtin_scene
 
     path = Path(path_or_name)
     # A real file wins over a built-in of the same name: the user asked for that file.
-    if isinstance(path_or_name, str) and path_or_name in BUILTIN_SCENES and not path.exists():
-        return BUILTIN_SCENES[path_or_name]()
+    # Built-ins may take a parameter: "atrium:4" is the atrium at detail 4.
+    if isinstance(path_or_name, str) and not path.exists():
+        scene = builtin_scene(path_or_name)
+        if scene is not None:
+            return scene
     if not path.exists():
         raise SceneError(f"scene file '{path}' does not exist "
                          f"(built-in scenes: {', '.join(sorted(BUILTIN_SCENES))})")
@@ -672,8 +675,10 @@ class _GltfReader:
         light_defs = self._light_defs()
         meshes, cameras, lights, used = [], [], [], set()
         skipped = points = 0
+        attached = {}  # node index → the meshes, cameras, lights made for it (animation.py)
         for index, node, world in self.walk():
             self.context = f"nodes[{index}]"
+            counts = len(meshes), len(cameras), len(lights)
             if "mesh" in node:
                 mesh = self._item("meshes", node["mesh"], f"nodes[{index}]")
                 prims = mesh.get("primitives", [])
@@ -699,12 +704,17 @@ class _GltfReader:
                     points += 1
                 else:
                     lights.append(light)
+            attached[index] = meshes[counts[0]:] + cameras[counts[1]:] + lights[counts[2]:]
         if not meshes:
             detail = f" ({skipped} non-triangle primitives skipped)" if skipped else ""
             raise self.error(f"contains no triangle meshes{detail}")
         self._check_points(points, bool(lights), light_given)
-        return Scene(meshes=meshes, materials=materials, cameras=cameras, lights=lights,
-                     name=self.path.name)
+        scene = Scene(meshes=meshes, materials=materials, cameras=cameras, lights=lights,
+                      name=self.path.name)
+        from .animation import read_gltf  # the node hierarchy and animations, for evaluate(t)
+
+        scene.nodes, scene.animations = read_gltf(self, attached)
+        return scene
 
     def _check_points(self, points: int, have_other: bool, light_given: bool):
         if not points:

@@ -10,13 +10,16 @@ import numpy as np
 
 from . import gpu as g
 from .device import get_gpu
-from .errors import SceneError
+from .errors import PoolOverflowError, SceneError
 from .gpu_scene import GpuScene, frame_uniform_layout, material_layout
 from .layouts import CAMERA, LIGHT
 from .passes.base import Output, Textures
+from .passes.blocked import BlockedLightPass
+from .passes.blocked_blur import BlockedBlurPass
 from .passes.composite import CompositePass
 from .passes.direct import DirectLightPass
 from .passes.gbuffer import GBufferPass
+from .passes.grid import GridPass
 from .passes.indirect import IndirectLightPass
 from .passes.rsm import RsmPass
 from .passes.tonemap import TonemapPass
@@ -30,6 +33,9 @@ from .settings import RenderSettings
 SHADOW_NORMAL_OFFSET = 1.5
 #: blocked IL texture used by the composite when indirect shadows are off (never read then)
 BLOCKED_PLACEHOLDER = Output("shadow.blocked", "rgba32float", "full")
+#: frames re-recorded at most per render for indirect shadows: one grid pool growth (to 1.25×
+#: the nodes counted) plus up to three VPL-chunk splits (64 → 16 → 4 → 1) always suffice
+MAX_SHADOW_REBUILDS = 8
 
 
 @dataclass
@@ -67,6 +73,9 @@ class Renderer:
         self._direct: dict[int, DirectLightPass] = {}
         self._indirect: dict[tuple, IndirectLightPass] = {}
         self._vpl_map: dict[int, VplMapPass] = {}
+        self._blocked: dict[tuple, BlockedLightPass] = {}
+        self._grid_pass: GridPass | None = None
+        self._blocked_blur: BlockedBlurPass | None = None
         self._scene_cache: tuple | None = None
 
     # -- configuration -------------------------------------------------------------------------
@@ -109,6 +118,63 @@ class Renderer:
             self._vpl_map[s.vpl_level] = VplMapPass(self.gpu, s.vpl_level)
         return self._vpl_map[s.vpl_level]
 
+    # -- indirect shadows ----------------------------------------------------------------------
+
+    def shadows_on(self) -> bool:
+        """Indirect shadows are traced (they need indirect light to subtract from)."""
+        return self.settings.shadows != "off" and self.settings.il != "off"
+
+    def grid_size(self) -> int:
+        """N: the `grid` setting, or 64 on a GPU / 32 on a CPU adapter (lavapipe)."""
+        if self.settings.grid is not None:
+            return self.settings.grid
+        return 32 if self.gpu.info.get("adapter_type") == "CPU" else 64
+
+    @property
+    def grid_pass(self) -> GridPass:
+        """The grid build (also holds the blocker ranges and the trace's parameters)."""
+        if self._grid_pass is None:
+            self._grid_pass = GridPass(self.gpu)
+        return self._grid_pass
+
+    def _blocked_pass(self) -> BlockedLightPass:
+        key = (self.settings.il, self.settings.kernel, self.settings.shadows)
+        if key not in self._blocked:
+            self._blocked[key] = BlockedLightPass(self.gpu, *key)
+        return self._blocked[key]
+
+    def _blocked_blur_pass(self) -> BlockedBlurPass:
+        if self._blocked_blur is None:
+            self._blocked_blur = BlockedBlurPass(self.gpu)
+        return self._blocked_blur
+
+    def _finish_shadows(self, gpu_scene, full, low) -> dict:
+        """After the frame's submit: read the grid's node counter and the blocked pass's loop
+        checks (tiny read-backs). On a pool overflow grow the pool, on loops cut short by the
+        driver give each invocation fewer VPLs; then re-record the frame. Never a silently
+        wrong image: what cannot be fixed raises (PoolOverflowError, DeviceLimitError)."""
+        s, blocked = self.settings, self._blocked_pass()
+        for _ in range(MAX_SHADOW_REBUILDS):
+            if s.shadows != "grid" or self.grid_pass.check():
+                st = blocked.read_stats()
+                if blocked.check(st):
+                    break
+            encoder = self.device.create_command_encoder(label="frame (rebuilt)")
+            self._record_frame(encoder, gpu_scene, full, low)
+            self.device.queue.submit([encoder.finish()])
+        else:
+            raise PoolOverflowError(f"indirect shadows still incomplete after "
+                                    f"{MAX_SHADOW_REBUILDS} rebuilds of the frame")
+        grid = self.grid_pass
+        stats = {"segments_traced": st["segments"], "shadow_pixels": s.shadow_size[0] * s.shadow_size[1],
+                 "shadow_offset": grid.setup.offset, "max_dda_steps": st["max_steps"],
+                 "max_triangle_tests": st["max_visits"], "vpl_chunk": blocked.chunk,
+                 "blocked_retraces": blocked.retraces}
+        if s.shadows == "grid":
+            stats.update(grid_nodes=grid.last_state["nodes"], grid_capacity=grid.capacity,
+                         grid_rebuilds=grid.rebuilds, grid=grid.setup.n)
+        return stats
+
     def vpl_source(self) -> tuple[str, int]:
         """Texture prefix and side of the VPLs the IL (and blocked-IL) kernels gather."""
         if self._vpl_map_pass() is None:
@@ -118,15 +184,14 @@ class Renderer:
     # -- scene ---------------------------------------------------------------------------------
 
     def upload(self, scene: Scene) -> GpuScene:
-        """The scene's GPU copy; geometry is re-uploaded only when meshes or transforms change."""
-        key = tuple((id(m), id(m.positions), m.transform.tobytes()) for m in scene.meshes)
+        """The scene's GPU copy; only meshes whose transform changed since the last frame are
+        re-uploaded, into their own buffer ranges (GpuScene.sync: `last_upload`, `version`)."""
         if self._scene_cache and self._scene_cache[0] is scene:
-            gpu_scene, old_key = self._scene_cache[1], self._scene_cache[2]
-            if key != old_key:
-                gpu_scene.upload_geometry(scene)
+            gpu_scene = self._scene_cache[1]
+            gpu_scene.sync(scene)
         else:
             gpu_scene = GpuScene(self.gpu, scene, self.material_bgl)
-        self._scene_cache = (scene, gpu_scene, key)
+        self._scene_cache = (scene, gpu_scene, gpu_scene.version)
         return gpu_scene
 
     # -- the frame -----------------------------------------------------------------------------
@@ -152,14 +217,24 @@ class Renderer:
         passes = self._active_passes()
         outputs = [o for p in passes for o in p.outputs] + [BLOCKED_PLACEHOLDER]
         vpl = (s.vpl_size, s.vpl_size)
-        self.textures.ensure(outputs, {"full": full, "il": low, "rsm": rsm, "vpl": vpl})
+        self.textures.ensure(outputs, {"full": full, "il": low, "rsm": rsm, "vpl": vpl,
+                                       "shadow": s.shadow_size})
         projection = self._write_uniforms(camera, light, gpu_scene)
+        if self.shadows_on():
+            self.grid_pass.prepare(scene, gpu_scene, self.grid_size(), s.shadow_blockers,
+                                   s.node_capacity)
         if s.poison:
             self._poison(o.name for p in passes for o in p.outputs)
         encoder = self.device.create_command_encoder(label="frame")
         self._record_frame(encoder, gpu_scene, full, low)
         self.device.queue.submit([encoder.finish()])
+        shadow_stats = self._finish_shadows(gpu_scene, full, low) if self.shadows_on() else {}
         cpu_ms = (time.perf_counter() - t0) * 1e3
+        # grid.occupancy (triangles per cell, N×N×N [z, y, x]) is walked from the grid's lists
+        occupancy = self.shadows_on() and s.shadows == "grid" and (
+            buffers == "all" or "grid.occupancy" in buffers)
+        if occupancy and buffers != "all":
+            buffers = [b for b in buffers if b != "grid.occupancy"]
         names = self._readback_names(passes, buffers)
         data = g.read_textures(self.device, {n: self.textures.texture(n) for n in names})
         timings = self.timer.read()
@@ -167,12 +242,15 @@ class Renderer:
         display = data.pop("display")
         if buffers == "all" or "hdr" in buffers:
             data["hdr"] = hdr
+        if occupancy:
+            data["grid.occupancy"] = self.grid_pass.occupancy()
         stats = {"pixels": full[0] * full[1], "triangles": gpu_scene.triangle_count,
                  "rsm_texels": rsm[0] * rsm[1], "rsm_texel_side": projection.texel_side}
         if s.il != "off":
             per_pixel = self._indirect_pass().vpl_evaluations_per_pixel(self.vpl_source()[1])
             stats["il_pixels"] = low[0] * low[1]
             stats["vpl_evaluations"] = low[0] * low[1] * per_pixel
+        stats.update(shadow_stats)
         return Frame(color=hdr[..., :3].copy(), image=display[..., :3].copy(), buffers=data,
                      timings=timings, stats=stats, cpu_ms=cpu_ms)
 
@@ -184,6 +262,8 @@ class Renderer:
             passes += [self._indirect_pass(), self.il_upsample]
         else:
             passes += [self.il_upsample]  # allocated (and cleared) so the composite can bind it
+        if self.shadows_on():
+            passes += [self._blocked_pass(), self._blocked_blur_pass()]
         return passes + [self.composite, self.tonemap]
 
     def _record_frame(self, encoder, gpu_scene, full, low):
@@ -204,8 +284,17 @@ class Renderer:
             self._indirect_pass().record(encoder, self.timer, t, self.light_buffer, low, full,
                                          s.d_min, self.vpl_source())
             self.il_upsample.record(encoder, self.timer, t, self.camera_buffer, low, full)
+        if self.shadows_on():
+            # 5. grid of triangle lists (the reference "brute" traces every triangle instead),
+            # 6. blocked IL at low resolution, 7. its bilateral blur + upsampling
+            if s.shadows == "grid":
+                self.grid_pass.record(encoder, self.timer)
+            self._blocked_pass().record(encoder, self.timer, t, self.light_buffer, self.grid_pass,
+                                        s.shadow_size, full, s.d_min, self.vpl_source())
+            self._blocked_blur_pass().record(encoder, self.timer, t, self.camera_buffer,
+                                             s.shadow_size, full)
         # 8. composite, 9. tonemap
-        self.composite.record(encoder, self.timer, t, full, s.il != "off", False)
+        self.composite.record(encoder, self.timer, t, full, s.il != "off", self.shadows_on())
         self.tonemap.record(encoder, self.timer, t, full, s.exposure, s.tonemap)
         self.timer.resolve(encoder)
 

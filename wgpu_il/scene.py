@@ -240,6 +240,10 @@ class Scene:
     cameras: list[Camera] = field(default_factory=list)
     lights: list[Light] = field(default_factory=list)
     name: str = "scene"
+    #: the node hierarchy of a loaded glTF file (`animation.Node`), empty for scenes built in code
+    nodes: list = field(default_factory=list)
+    #: glTF animations (`animation.Animation`), played with `evaluate(t)`
+    animations: list = field(default_factory=list)
 
     def __post_init__(self):
         for m in self.meshes:
@@ -274,6 +278,59 @@ class Scene:
                          f"it has {[m.name for m in self.meshes]}")
 
     def copy(self) -> "Scene":
-        return dataclasses.replace(
-            self, meshes=[dataclasses.replace(m, transform=m.transform.copy()) for m in self.meshes],
-            cameras=list(self.cameras), lights=list(self.lights))
+        """A copy that can be moved independently: new meshes (sharing the vertex arrays),
+        cameras, lights and nodes; materials and animations are shared."""
+        meshes = [dataclasses.replace(m, transform=m.transform.copy()) for m in self.meshes]
+        cameras = [dataclasses.replace(c, world_from_camera=c.world_from_camera.copy())
+                   for c in self.cameras]
+        lights = [dataclasses.replace(light) for light in self.lights]
+        new = {id(a): b for a, b in zip(self.meshes + self.cameras + self.lights,
+                                        meshes + cameras + lights)}
+        nodes = [n.remapped(new) for n in self.nodes]
+        return dataclasses.replace(self, meshes=meshes, cameras=cameras, lights=lights,
+                                   nodes=nodes, animations=list(self.animations))
+
+    # -- moving things between frames (see also Renderer.render(camera=, light=)) ---------------
+
+    def set_transform(self, mesh_name: str, matrix) -> Mesh:
+        """Place mesh `mesh_name` in the world with the 4×4 world-from-object `matrix`. The
+        next render re-uploads only this mesh's vertices. Returns the mesh."""
+        m = np.array(matrix, np.float64)
+        if m.shape != (4, 4) or not np.all(np.isfinite(m)):
+            raise SceneError(f"transform of mesh {mesh_name!r} must be a finite 4×4 matrix")
+        if abs(np.linalg.det(m[:3, :3])) < 1e-12:
+            raise SceneError(f"transform of mesh {mesh_name!r} is singular (zero scale)")
+        mesh = self.mesh(mesh_name)
+        mesh.transform = m
+        return mesh
+
+    def node(self, name: str):
+        """The glTF node named `name` (see `nodes`)."""
+        for n in self.nodes:
+            if n.name == name:
+                return n
+        raise SceneError(f"scene {self.name!r} has no node named {name!r}; "
+                         f"it has {[n.name for n in self.nodes]}")
+
+    def set_node_transform(self, name: str, matrix=None, *, translation=None, rotation=None,
+                           scale=None):
+        """Set a node's local transform (a 4×4 `matrix`, or any of translation, rotation as an
+        x, y, z, w quaternion, scale) and move every mesh, camera and light below it."""
+        from .animation import set_node_transform
+
+        set_node_transform(self, name, matrix, translation=translation, rotation=rotation,
+                           scale=scale)
+
+    def animation(self, name_or_index):
+        """An animation by name or index."""
+        from .animation import find_animation
+
+        return find_animation(self, name_or_index)
+
+    def evaluate(self, t: float, animation=None, loop: bool = False):
+        """Pose the scene at time `t` seconds: animated nodes take their sampled translation,
+        rotation and scale, and meshes, cameras and lights attached to nodes follow.
+        `animation`: a name, an index, an Animation, or None for all animations at once."""
+        from .animation import evaluate
+
+        evaluate(self, t, animation, loop)

@@ -18,10 +18,11 @@ fn shadow_visibility(x: vec3f, n: vec3f, to_light: vec3f) -> f32 {
     let resolution = light.rsm.x;
     // Normal offset: push the lookup point off the surface by about one shadow-map texel's world
     // size (which grows with distance for a perspective map) so a surface does not shadow itself.
-    var texel_world = light.rsm.z;
-    if (light.position.w != 0.0) {
-        texel_world = light.rsm.z * max(dot(x - light.position.xyz, light.direction.xyz), 0.0);
-    }
+    // (a select, not `var` + `if`: that form makes lavapipe (Mesa 22.3) leak ~190 KB of host
+    // memory per dispatch and run the pass 7× slower)
+    let texel_world = select(
+        light.rsm.z, light.rsm.z * max(dot(x - light.position.xyz, light.direction.xyz), 0.0),
+        light.position.w != 0.0);
     let slope = 1.0 - max(dot(n, to_light), 0.0);
     let p = x + n * (texel_world * light.shadow.x * (0.25 + slope));
     let clip = light.clip_from_world * vec4f(p, 1.0);

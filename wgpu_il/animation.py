@@ -1,0 +1,442 @@
+"""glTF node hierarchy and node animations, played by time.
+
+A loaded glTF scene keeps its nodes (`Scene.nodes`: local translation / rotation / scale or
+matrix, parent, and the meshes, cameras and lights the node carries) and its animations
+(`Scene.animations`). `evaluate(scene, t)` samples every channel at `t` seconds, recomposes
+the world matrices down the hierarchy and moves what hangs on the nodes: mesh transforms
+(re-uploaded per changed mesh by the renderer), camera poses and light positions/directions.
+
+Interpolation follows glTF 2.0 (3.11 and Appendix C): STEP holds a key's value until the
+next key; LINEAR interpolates translation and scale linearly and rotation by spherical linear
+interpolation along the shorter arc; CUBICSPLINE is the Hermite spline through the keys with
+the file's in/out tangents (scaled by the key interval), rotations normalised afterwards.
+Before the first key a channel holds the first value, after the last the last one (or, with
+`loop=True`, time wraps over the animation's [start, end]). Morph-target `weights` channels
+are not supported (the renderer has no morph targets): they are skipped with a warning.
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .errors import SceneError
+from .scene import SpotLight
+
+INTERPOLATIONS = ("LINEAR", "STEP", "CUBICSPLINE")
+PATHS = {"translation": 3, "rotation": 4, "scale": 3}
+
+
+# ----------------------------------------------------------------------------- math
+
+
+def quat_matrix(q) -> np.ndarray:
+    """3×3 rotation of the unit quaternion (x, y, z, w) (same formula as the loader's)."""
+    from .loaders import _quat_matrix
+
+    return _quat_matrix(q)
+
+
+def matrix_quat(r: np.ndarray) -> np.ndarray:
+    """Unit quaternion (x, y, z, w) of a 3×3 rotation matrix (Shepperd's method)."""
+    m = np.asarray(r, np.float64)
+    trace = m[0, 0] + m[1, 1] + m[2, 2]
+    if trace > 0:
+        s = 2.0 * math.sqrt(trace + 1.0)
+        q = [(m[2, 1] - m[1, 2]) / s, (m[0, 2] - m[2, 0]) / s, (m[1, 0] - m[0, 1]) / s, 0.25 * s]
+    elif m[0, 0] > m[1, 1] and m[0, 0] > m[2, 2]:
+        s = 2.0 * math.sqrt(1.0 + m[0, 0] - m[1, 1] - m[2, 2])
+        q = [0.25 * s, (m[0, 1] + m[1, 0]) / s, (m[0, 2] + m[2, 0]) / s, (m[2, 1] - m[1, 2]) / s]
+    elif m[1, 1] > m[2, 2]:
+        s = 2.0 * math.sqrt(1.0 + m[1, 1] - m[0, 0] - m[2, 2])
+        q = [(m[0, 1] + m[1, 0]) / s, 0.25 * s, (m[1, 2] + m[2, 1]) / s, (m[0, 2] - m[2, 0]) / s]
+    else:
+        s = 2.0 * math.sqrt(1.0 + m[2, 2] - m[0, 0] - m[1, 1])
+        q = [(m[0, 2] + m[2, 0]) / s, (m[1, 2] + m[2, 1]) / s, 0.25 * s, (m[1, 0] - m[0, 1]) / s]
+    q = np.asarray(q)
+    return q / np.linalg.norm(q)
+
+
+def slerp(a, b, u: float) -> np.ndarray:
+    """Spherical linear interpolation of unit quaternions along the shorter arc (glTF C.3)."""
+    a, b = np.asarray(a, np.float64), np.asarray(b, np.float64)
+    d = float(np.dot(a, b))
+    if d < 0.0:  # q and −q are the same rotation: take the shorter way round
+        b, d = -b, -d
+    if d > 0.9995:  # nearly parallel: sin θ → 0, linear is exact to ~1e-7
+        q = a + u * (b - a)
+        return q / np.linalg.norm(q)
+    theta = math.acos(min(d, 1.0))
+    s = math.sin(theta)
+    return (math.sin((1.0 - u) * theta) * a + math.sin(u * theta) * b) / s
+
+
+def trs_matrix(translation, rotation, scale) -> np.ndarray:
+    """T · R · S as the glTF loader composes it."""
+    q = np.asarray(rotation, np.float64)
+    m = np.eye(4)
+    m[:3, :3] = quat_matrix(q / np.linalg.norm(q)) * np.asarray(scale, np.float64)
+    m[:3, 3] = translation
+    return m
+
+
+def decompose(matrix) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(translation, rotation, scale) of an affine matrix (shear is dropped)."""
+    m = np.asarray(matrix, np.float64)
+    scale = np.linalg.norm(m[:3, :3], axis=0)
+    r = m[:3, :3] / np.where(scale > 1e-30, scale, 1.0)
+    if np.linalg.det(r) < 0:  # a mirror: put the sign into the scale
+        scale[0], r[:, 0] = -scale[0], -r[:, 0]
+    u, _, vt = np.linalg.svd(r)  # nearest rotation, in case of shear
+    return m[:3, 3].copy(), matrix_quat(u @ vt), scale
+
+
+def _rigid(m):
+    from .loaders import _rigid as rigid
+
+    return rigid(m)
+
+
+# ----------------------------------------------------------------------------- nodes
+
+
+@dataclass
+class Node:
+    """A glTF node: its local transform and what hangs on it."""
+
+    name: str
+    translation: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    rotation: np.ndarray = field(default_factory=lambda: np.array([0.0, 0.0, 0.0, 1.0]))
+    scale: np.ndarray = field(default_factory=lambda: np.ones(3))
+    #: the file's `matrix`, when it gave one instead of TRS (used as is unless animated)
+    matrix: np.ndarray | None = None
+    parent: int | None = None  # index into Scene.nodes
+    children: list[int] = field(default_factory=list)
+    meshes: list = field(default_factory=list)  # Mesh objects of this node's primitives
+    cameras: list = field(default_factory=list)
+    lights: list = field(default_factory=list)
+    #: the current animated values (path → value) set by `evaluate`
+    pose: dict = field(default_factory=dict)
+
+    def local_matrix(self, pose: dict | None = None) -> np.ndarray:
+        pose = self.pose if pose is None else pose
+        if self.matrix is not None and not pose:
+            return self.matrix.copy()
+        if self.matrix is not None:
+            t, r, s = decompose(self.matrix)
+        else:
+            t, r, s = self.translation, self.rotation, self.scale
+        return trs_matrix(pose.get("translation", t), pose.get("rotation", r),
+                          pose.get("scale", s))
+
+    def remapped(self, new: dict) -> "Node":
+        """A copy whose meshes/cameras/lights are replaced through `new` (id → object)."""
+        return Node(self.name, self.translation.copy(), self.rotation.copy(), self.scale.copy(),
+                    None if self.matrix is None else self.matrix.copy(), self.parent,
+                    list(self.children), [new.get(id(m), m) for m in self.meshes],
+                    [new.get(id(c), c) for c in self.cameras],
+                    [new.get(id(li), li) for li in self.lights], dict(self.pose))
+
+
+def world_matrices(nodes: list[Node]) -> list[np.ndarray]:
+    """World matrix of every node (parent's world · local), as the loader composes them."""
+    world: list[np.ndarray | None] = [None] * len(nodes)
+
+    def resolve(i):
+        chain = []
+        while i is not None and world[i] is None:
+            chain.append(i)
+            i = nodes[i].parent
+        parent = np.eye(4) if i is None else world[i]
+        for j in reversed(chain):
+            parent = world[j] = parent @ nodes[j].local_matrix()
+        return world
+
+    for i in range(len(nodes)):
+        if world[i] is None:
+            resolve(i)
+    return world
+
+
+def apply_nodes(scene) -> None:
+    """Move every mesh, camera and light attached to a node to its node's current world pose."""
+    for node, world in zip(scene.nodes, world_matrices(scene.nodes)):
+        for mesh in node.meshes:
+            if mesh.transform.shape != (4, 4) or not np.array_equal(mesh.transform, world):
+                mesh.transform = world.copy()
+        if node.cameras or node.lights:
+            rigid = _rigid(world)
+            for cam in node.cameras:
+                cam.world_from_camera = rigid.copy()
+            direction = -rigid[:3, 2] / np.linalg.norm(rigid[:3, 2])
+            for light in node.lights:
+                light.direction = direction.copy()
+                if isinstance(light, SpotLight):
+                    light.position = rigid[:3, 3].copy()
+
+
+def set_node_transform(scene, name, matrix=None, *, translation=None, rotation=None, scale=None):
+    node = scene.node(name)
+    if matrix is not None:
+        if translation is not None or rotation is not None or scale is not None:
+            raise SceneError("give either a matrix or translation/rotation/scale, not both")
+        m = np.array(matrix, np.float64)
+        if m.shape != (4, 4) or not np.all(np.isfinite(m)):
+            raise SceneError(f"transform of node {name!r} must be a finite 4×4 matrix")
+        node.translation, node.rotation, node.scale = decompose(m)
+        node.matrix = m
+    else:
+        if node.matrix is not None:  # switch to TRS, starting from the matrix's
+            node.translation, node.rotation, node.scale = decompose(node.matrix)
+            node.matrix = None
+        for value, key in ((translation, "translation"), (rotation, "rotation"), (scale, "scale")):
+            if value is not None:
+                v = np.array(value, np.float64).reshape(-1)
+                if v.shape != (PATHS[key],) or not np.all(np.isfinite(v)):
+                    raise SceneError(f"node {name!r}: {key} must be {PATHS[key]} finite numbers")
+                if key == "rotation":
+                    if not np.linalg.norm(v) > 1e-12:
+                        raise SceneError(f"node {name!r}: rotation must be a non-zero quaternion")
+                    v = v / np.linalg.norm(v)
+                setattr(node, key, v)
+    apply_nodes(scene)
+
+
+# ----------------------------------------------------------------------------- animations
+
+
+@dataclass
+class Sampler:
+    input: np.ndarray  # (K,) key times, seconds, strictly increasing
+    output: np.ndarray  # (K, C) values, or (K, 3, C) in-tangent/value/out-tangent (CUBICSPLINE)
+    interpolation: str = "LINEAR"
+
+    def __post_init__(self):
+        self.input = np.asarray(self.input, np.float64).reshape(-1)
+        self.output = np.asarray(self.output, np.float64)
+        if self.interpolation not in INTERPOLATIONS:
+            raise SceneError(f"unknown interpolation {self.interpolation!r}; "
+                             f"glTF has {list(INTERPOLATIONS)}")
+        k = len(self.input)
+        if k == 0 or not np.all(np.isfinite(self.input)) or np.any(np.diff(self.input) <= 0):
+            raise SceneError("animation key times must be finite, strictly increasing and at "
+                             "least one")
+        if self.interpolation == "CUBICSPLINE":
+            if self.output.ndim == 2 and len(self.output) == 3 * k:
+                self.output = self.output.reshape(k, 3, -1)
+            if self.output.shape[:2] != (k, 3):
+                raise SceneError(f"CUBICSPLINE sampler needs 3 outputs (in-tangent, value, "
+                                 f"out-tangent) per key: {k} keys, {len(self.output)} outputs")
+        elif self.output.ndim != 2 or len(self.output) != k:
+            raise SceneError(f"{self.interpolation} sampler has {len(self.output)} outputs for "
+                             f"{k} key times")
+        if not np.all(np.isfinite(self.output)):
+            raise SceneError("animation values must be finite")
+
+    @property
+    def components(self) -> int:
+        return self.output.shape[-1]
+
+    def sample(self, t: float, rotation: bool = False) -> np.ndarray:
+        ts = self.input
+        values = self.output[:, 1] if self.interpolation == "CUBICSPLINE" else self.output
+        if len(ts) == 1 or t <= ts[0]:
+            v = values[0]
+        elif t >= ts[-1]:
+            v = values[-1]
+        else:
+            k = int(np.searchsorted(ts, t, side="right")) - 1  # ts[k] <= t < ts[k+1]
+            dt = ts[k + 1] - ts[k]
+            u = (t - ts[k]) / dt
+            if self.interpolation == "STEP":
+                v = values[k]
+            elif self.interpolation == "LINEAR":
+                v = slerp(values[k], values[k + 1], u) if rotation else \
+                    (1.0 - u) * values[k] + u * values[k + 1]
+            else:  # Hermite with tangents b_k (out of k) and a_{k+1} (into k+1), glTF C.4
+                u2, u3 = u * u, u * u * u
+                v = ((2 * u3 - 3 * u2 + 1) * values[k] + (u3 - 2 * u2 + u) * dt * self.output[k, 2]
+                     + (-2 * u3 + 3 * u2) * values[k + 1] + (u3 - u2) * dt * self.output[k + 1, 0])
+        v = np.array(v, np.float64)
+        if rotation:
+            n = np.linalg.norm(v)
+            v = v / n if n > 1e-12 else np.array([0.0, 0.0, 0.0, 1.0])
+        return v
+
+
+@dataclass
+class Channel:
+    node: int  # index into Scene.nodes
+    path: str  # "translation", "rotation" or "scale"
+    sampler: Sampler
+
+    def __post_init__(self):
+        if self.path not in PATHS:
+            raise SceneError(f"animation channel path {self.path!r} is not one of {list(PATHS)}")
+        if self.sampler.components != PATHS[self.path]:
+            raise SceneError(f"a {self.path} channel needs {PATHS[self.path]} components per "
+                             f"value, its sampler has {self.sampler.components}")
+
+    def sample(self, t: float) -> np.ndarray:
+        return self.sampler.sample(t, rotation=self.path == "rotation")
+
+
+@dataclass
+class Animation:
+    name: str
+    channels: list[Channel] = field(default_factory=list)
+
+    @property
+    def start(self) -> float:
+        return min((float(c.sampler.input[0]) for c in self.channels), default=0.0)
+
+    @property
+    def end(self) -> float:
+        return max((float(c.sampler.input[-1]) for c in self.channels), default=0.0)
+
+    @property
+    def duration(self) -> float:
+        return self.end - self.start
+
+    def pose(self, t: float, loop: bool = False) -> dict[int, dict[str, np.ndarray]]:
+        """node → {path: value} at time t."""
+        if loop and self.duration > 0:
+            t = self.start + (t - self.start) % self.duration
+        out: dict[int, dict[str, np.ndarray]] = {}
+        for c in self.channels:
+            out.setdefault(c.node, {})[c.path] = c.sample(t)
+        return out
+
+    def apply(self, scene, t: float, loop: bool = False) -> None:
+        evaluate(scene, t, self, loop)
+
+
+def find_animation(scene, which) -> Animation:
+    if isinstance(which, Animation):
+        return which
+    if isinstance(which, int) and not isinstance(which, bool):
+        if 0 <= which < len(scene.animations):
+            return scene.animations[which]
+        raise SceneError(f"scene {scene.name!r} has {len(scene.animations)} animation(s); "
+                         f"there is no animation {which}")
+    for a in scene.animations:
+        if a.name == which:
+            return a
+    raise SceneError(f"scene {scene.name!r} has no animation named {which!r}; it has "
+                     f"{[a.name for a in scene.animations] or 'none'}")
+
+
+def evaluate(scene, t: float, animation=None, loop: bool = False) -> None:
+    """Pose `scene` at time `t`: `animation` (name, index or Animation), or all of them."""
+    anims = scene.animations if animation is None else [find_animation(scene, animation)]
+    if not math.isfinite(t):
+        raise SceneError(f"animation time must be finite, got {t}")
+    for node in scene.nodes:
+        node.pose = {}
+    for anim in anims:  # later animations win where two target the same node and path
+        for index, values in anim.pose(t, loop).items():
+            scene.nodes[index].pose.update(values)
+    apply_nodes(scene)
+
+
+def duration(scene, animation=None) -> float:
+    """End time of `animation` (or of the latest of all), seconds; 0 without animations."""
+    anims = scene.animations if animation is None else [find_animation(scene, animation)]
+    return max((a.end for a in anims), default=0.0)
+
+
+# ----------------------------------------------------------------------------- glTF reading
+
+
+def read_gltf(reader, attached: dict[int, list]) -> tuple[list[Node], list[Animation]]:
+    """Nodes and animations of the glTF file `reader` (a loaders._GltfReader) has open.
+    `attached`: node index → the Mesh/Camera/Light objects the loader made for it, for every
+    node of the scene's hierarchy (the ones the loader walked)."""
+    from .scene import Camera, Mesh
+
+    docs = reader._list("nodes")
+    walked = set(attached)
+    nodes = []
+    for i, nd in enumerate(docs):
+        name = nd.get("name") if isinstance(nd, dict) else None
+        node = Node(name if isinstance(name, str) and name else f"node{i}")
+        if i in walked:  # validated by the loader's walk
+            node.children = list(nd.get("children", []))
+            if "matrix" in nd:
+                node.matrix = reader._local_matrix(nd, i)
+            else:
+                node.translation = np.asarray(nd.get("translation", [0, 0, 0]), np.float64).reshape(3)
+                # kept as written (normalised when used), so the world matrices come out
+                # bit-identical to the loader's and a first evaluate uploads nothing
+                node.rotation = np.asarray(nd.get("rotation", [0, 0, 0, 1]), np.float64).reshape(4)
+                node.scale = np.asarray(nd.get("scale", [1, 1, 1]), np.float64).reshape(3)
+            for obj in attached.get(i, ()):
+                kind = node.meshes if isinstance(obj, Mesh) else (
+                    node.cameras if isinstance(obj, Camera) else node.lights)
+                kind.append(obj)
+        nodes.append(node)
+    for i in walked:
+        for c in nodes[i].children:
+            nodes[c].parent = i
+    animations = []
+    for a_index, anim in enumerate(reader._list("animations")):
+        reader.context = f"animations[{a_index}]"
+        animations.append(_read_animation(reader, a_index, anim, len(nodes)))
+    return nodes, animations
+
+
+def _read_animation(reader, a_index, anim, node_count) -> Animation:
+    where = f"animations[{a_index}]"
+    if not isinstance(anim, dict):
+        raise reader.error(f"{where} must be a JSON object")
+    samplers_doc = anim.get("samplers", [])
+    samplers: dict[int, Sampler] = {}
+
+    def sampler(s_index) -> Sampler:
+        if s_index in samplers:
+            return samplers[s_index]
+        if not isinstance(s_index, int) or not 0 <= s_index < len(samplers_doc):
+            raise reader.error(f"{where} has a channel with sampler {s_index!r}, but "
+                               f"{len(samplers_doc)} sampler(s)")
+        s = samplers_doc[s_index]
+        what = f"{where}.samplers[{s_index}]"
+        interpolation = s.get("interpolation", "LINEAR")
+        if interpolation not in INTERPOLATIONS:
+            raise reader.error(f"{what} has interpolation {interpolation!r}; glTF allows "
+                               f"{list(INTERPOLATIONS)}")
+        times = reader.accessor(s.get("input"), f"{what}.input")
+        if times.shape[1:] != (1,):
+            raise reader.error(f"{what}.input must be a SCALAR accessor of key times")
+        values = reader.accessor(s.get("output"), f"{what}.output")
+        try:
+            samplers[s_index] = Sampler(times[:, 0], values, interpolation)
+        except SceneError as e:
+            raise reader.error(f"{what}: {e}") from e
+        return samplers[s_index]
+
+    channels = []
+    for c_index, ch in enumerate(anim.get("channels", [])):
+        target = ch.get("target", {})
+        node, path = target.get("node"), target.get("path")
+        what = f"{where}.channels[{c_index}]"
+        if path == "weights":
+            warnings.warn(f"{reader.path.name}: {what} animates morph-target weights, which are "
+                          "not supported: skipped")
+            continue
+        if node is None:  # e.g. KHR_animation_pointer: the target lives in an extension
+            warnings.warn(f"{reader.path.name}: {what} has no target node: skipped")
+            continue
+        if not isinstance(node, int) or not 0 <= node < node_count:
+            raise reader.error(f"{what} targets nodes[{node!r}], but the file has {node_count}")
+        if path not in PATHS:
+            raise reader.error(f"{what} has target path {path!r}; expected one of "
+                               f"{list(PATHS) + ['weights']}")
+        try:
+            channels.append(Channel(node, path, sampler(ch.get("sampler"))))
+        except SceneError as e:
+            raise reader.error(f"{what}: {e}") from e
+    name = anim.get("name")
+    return Animation(name if isinstance(name, str) and name else f"animation{a_index}", channels)
