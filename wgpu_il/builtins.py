@@ -1,7 +1,8 @@
-"""Built-in test scenes, in metres, +Y up: `cornell` and `occluder`.
+"""Built-in scenes, in metres, +Y up: `cornell`, `occluder` and the procedural `atrium`
+(`atrium:DETAIL`, ~10k to ≥1M triangles, see atrium.py).
 
-Both are small enough (< 200 triangles) to check by hand and by brute-force ray casting in
-the tests. Closed geometry (boxes) has outward normals and counter-clockwise front faces and is
+The first two are small enough (< 200 triangles) to check by hand and by brute-force ray
+casting in the tests. Closed geometry (boxes) has outward normals and counter-clockwise front faces and is
 single-sided; open panels face where the camera and light are.
 """
 
@@ -161,4 +162,35 @@ def make_occluder() -> Scene:
                  name="occluder")
 
 
-BUILTIN_SCENES = {"cornell": make_cornell, "occluder": make_occluder}
+# ----------------------------------------------------------------------------- atrium
+
+
+def make_atrium(detail: int = 1, blocker_offset: float = 0.0) -> Scene:
+    """The procedural Sponza-like courtyard of `atrium.py`, ~10k triangles at detail 1 and
+    ≥ 1M at detail 16; as a built-in name, "atrium:N" is detail N."""
+    from .atrium import make_atrium as make
+
+    return make(detail, blocker_offset)
+
+
+BUILTIN_SCENES = {"cornell": make_cornell, "occluder": make_occluder, "atrium": make_atrium}
+#: built-ins that take an integer parameter as "NAME:N" (the atrium's detail)
+PARAMETRIC_SCENES = ("atrium",)
+
+
+def builtin_scene(spec: str) -> Scene | None:
+    """The built-in scene `spec` names ("cornell", "atrium", "atrium:4"), or None if it names
+    none; a malformed parameter of a built-in raises SceneError."""
+    from .errors import SceneError
+
+    name, sep, arg = spec.partition(":")
+    if name not in BUILTIN_SCENES or (sep and name not in PARAMETRIC_SCENES):
+        return None
+    if not sep:
+        return BUILTIN_SCENES[name]()
+    try:
+        value = int(arg)
+    except ValueError:
+        raise SceneError(f"built-in scene {spec!r}: the parameter after ':' must be an integer "
+                         f"(e.g. {name}:4)") from None
+    return BUILTIN_SCENES[name](value)

@@ -8,7 +8,7 @@ import time
 from pathlib import Path
 
 from .errors import WgpuIlError
-from .settings import IL_MODES, IL_SCALES, TONEMAPS, RenderSettings
+from .settings import IL_MODES, IL_SCALES, SHADOW_MODES, SHADOW_SCALES, TONEMAPS, RenderSettings
 
 DEFAULTS = RenderSettings()
 
@@ -29,6 +29,15 @@ def _add_render_options(p: argparse.ArgumentParser):
                    help="VPL distance clamp in metres (default %(default)s)")
     p.add_argument("--pcf", type=int, default=DEFAULTS.pcf_radius,
                    help="PCF radius r for direct shadows: (2r+1)² taps (default %(default)s)")
+    p.add_argument("--shadows", choices=SHADOW_MODES, default=DEFAULTS.shadows,
+                   help="indirect shadows: a 3D grid of triangle lists, every triangle per segment "
+                        "(the reference), or none (default %(default)s)")
+    p.add_argument("--grid", type=int, default=DEFAULTS.grid, metavar="N",
+                   help="indirect-shadow grid cells per axis (default: 64 on a GPU, 32 on lavapipe)")
+    p.add_argument("--shadow-scale", type=float, choices=SHADOW_SCALES, default=DEFAULTS.shadow_scale,
+                   help="blocked-IL resolution as a fraction of the image (default %(default)s)")
+    p.add_argument("--shadow-blockers", metavar="MESH[,MESH...]",
+                   help="only these meshes cast indirect shadows (default: all)")
     p.add_argument("--camera", metavar="EX,EY,EZ:TX,TY,TZ[:YFOV_DEG]",
                    help="camera at E looking at T (overrides the scene's)")
     p.add_argument("--light", metavar="SPEC",
@@ -39,7 +48,9 @@ def _add_render_options(p: argparse.ArgumentParser):
 def _settings(args) -> dict:
     return dict(exposure=args.exposure, tonemap=args.tonemap, il=args.il, kernel=args.kernel,
                 rsm_size=args.rsm_size, il_scale=args.il_scale, d_min=args.d_min,
-                pcf_radius=args.pcf)
+                pcf_radius=args.pcf, shadows=args.shadows, grid=args.grid,
+                shadow_scale=args.shadow_scale,
+                shadow_blockers=args.shadow_blockers.split(",") if args.shadow_blockers else None)
 
 
 def _load(args):
@@ -89,9 +100,11 @@ def cmd_export(args):
     from .builtins import BUILTIN_SCENES
     from .gltf_export import export_gltf
 
-    if args.name not in BUILTIN_SCENES:
+    from .builtins import builtin_scene
+
+    if args.name.split(":")[0] not in BUILTIN_SCENES:
         raise WgpuIlError(f"unknown built-in scene {args.name!r}; built-ins: {sorted(BUILTIN_SCENES)}")
-    scene = BUILTIN_SCENES[args.name]()
+    scene = builtin_scene(args.name)
     export_gltf(scene, args.output)
     print(f"wrote {args.output} ({scene.triangle_count} triangles, {len(scene.lights)} light(s), "
           f"{len(scene.cameras)} camera(s))")
@@ -117,6 +130,13 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("name", help="built-in scene: cornell, occluder")
     p.add_argument("output", help="output .gltf or .glb file")
     p.set_defaults(func=cmd_export)
+    from . import bench
+    from .animate import add_animate_parser
+    from .viewer import add_view_parser
+
+    bench.add_bench_parser(sub)
+    add_view_parser(sub)
+    add_animate_parser(sub)
     return parser
 
 
