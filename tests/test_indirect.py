@@ -636,3 +636,31 @@ def test_cornell_colour_bleeding(tmp_path):
           f"without (radiance {off[face].max():.3g}); lit floor R/G {neutral:.2f}")
     assert abs(neutral - 1) < 0.1
     assert ratios["on"] > 1.5 and ratios["on"] > ratios["off"] + 0.5
+
+
+def test_full_gather_beyond_the_loop_budget():
+    """R = 256 is 65,536 VPLs per receiver: more loop iterations than lavapipe lets one
+    invocation run, so the full gather is split into row bands (FULL_GATHER_CHUNK) summed
+    across dispatches. The sum must still cover every texel: compare with numpy."""
+    import wgpu_il
+    from wgpu_il import Renderer
+    from wgpu_il.passes.indirect import FULL_GATHER_CHUNK
+    from wgpu_il.reference import indirect as ref
+
+    r = 256
+    assert r * r > 65535 and r * r > FULL_GATHER_CHUNK
+    scene = wgpu_il.load_scene("cornell")
+    renderer = Renderer(12, 10, il="full", rsm_size=r, il_scale=1.0, d_min=0.05, poison=True)
+    frame = renderer.render(scene)
+    b = frame.buffers
+    vpls = (b["rsm.position"], b["rsm.normal"], b["rsm.flux"])
+    from wgpu_il.projection import light_projection
+
+    clip = light_projection(scene.light, renderer.upload(scene).bounds, r).clip_from_world
+    expected = ref.gather("full", b["gbuffer.position"], b["gbuffer.normal"], vpls, clip, 1, 0.05)
+    got = b["il.lowres"][..., :3]
+    assert not np.isnan(got).any()
+    lit = expected.max(-1) > 1e-6
+    assert lit.sum() > 20
+    rel = np.abs(got - expected)[lit] / np.maximum(expected[lit], 1e-12)
+    assert rel.max() < 1e-4, f"max relative error {rel.max():.2e}: VPL rows missed?"
