@@ -6,6 +6,10 @@ from .scene import Camera, DirectionalLight, Material, Mesh, Scene, SpotLight
 
 __version__ = "0.1.0"
 
+__all__ = ["Camera", "DirectionalLight", "Material", "Mesh", "Scene", "SpotLight", "load_scene",
+           "Renderer", "Frame", "RenderSettings", "WgpuIlError", "SceneError", "SettingsError",
+           "DeviceLimitError", "PoolOverflowError"]
+
 
 def load_scene(path_or_name, **kw):
     """Load a glTF 2.0 (.gltf/.glb) or OBJ file, or a built-in scene by name."""
@@ -15,8 +19,12 @@ def load_scene(path_or_name, **kw):
 
 
 def __getattr__(name):  # the GPU side is imported lazily so that scene tools work without wgpu
-    if name in ("Renderer", "Frame", "RenderSettings"):
+    if name in ("Renderer", "Frame"):
         from . import renderer
 
         return getattr(renderer, name)
+    if name == "RenderSettings":
+        from .settings import RenderSettings
+
+        return RenderSettings
     raise AttributeError(name)

@@ -141,7 +141,11 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv=None) -> int:
-    args = build_parser().parse_args(argv)
+    return run_parsed(build_parser().parse_args(argv))
+
+
+def run_parsed(args) -> int:
+    """Run a parsed subcommand: our errors print one line and exit 1, Ctrl-C exits 130."""
     try:
         args.func(args)
     except WgpuIlError as e:

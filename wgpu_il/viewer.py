@@ -1230,14 +1230,9 @@ def main(argv=None) -> int:
     parser = argparse.ArgumentParser(prog="wgpu-il")
     add_view_parser(parser.add_subparsers(dest="command", required=True))
     args = parser.parse_args(["view", *(sys.argv[1:] if argv is None else argv)])
-    try:
-        args.func(args)
-    except WgpuIlError as e:
-        print(f"wgpu-il: error: {e}", file=sys.stderr)
-        return 1
-    except KeyboardInterrupt:
-        return 130
-    return 0
+    from .cli import run_parsed
+
+    return run_parsed(args)
 
 
 if __name__ == "__main__":

@@ -3,6 +3,7 @@
 // Gaussian and by depth and normal similarity (the weights of upsample.wgsl, after Sloan et al.
 // 2007), so the blur smooths the VPL-by-VPL steps of the blocked sum without crossing edges.
 #include <layouts>
+#include "common/bilateral.wgsl"
 
 override WORKGROUP: u32 = 8;
 // Window radius in low-res samples: 2 gives 5×5 taps, ±2σ of the default σ = 1 (BlurParams).
@@ -14,26 +15,6 @@ override RADIUS: i32 = 2;
 @group(0) @binding(3) var gbuffer_normal: texture_2d<f32>;
 @group(0) @binding(4) var lowres: texture_2d<f32>;
 @group(0) @binding(5) var blurred_out: texture_storage_2d<rgba32float, write>;
-
-// Full-res pixel that low-res sample q was computed for (receiver_pixel in rsm_kernel.wgsl).
-fn sample_pixel(q: vec2i, scale: vec2f) -> vec2i {
-    let p = vec2i(floor((vec2f(q) + 0.5) * scale));
-    return min(p, vec2i(params.size.zw) - 1);
-}
-
-// Depth and normal agreement of sample q with the receiver (n, depth); 0 for background.
-fn similarity(q: vec2i, scale: vec2f, n: vec3f, depth: f32) -> f32 {
-    let p = sample_pixel(q, scale);
-    let position = textureLoad(gbuffer_position, p, 0);
-    if (position.w == 0.0) {
-        return 0.0;
-    }
-    let nq = textureLoad(gbuffer_normal, p, 0).xyz;
-    let dq = distance(position.xyz, camera.eye.xyz);
-    let normal_w = pow(max(dot(n, nq), 0.0), params.weights.x);
-    let depth_w = max(0.0, 1.0 - abs(dq - depth) / depth * params.weights.y);
-    return normal_w * depth_w;
-}
 
 @compute @workgroup_size(WORKGROUP, WORKGROUP)
 fn main(@builtin(global_invocation_id) id: vec3u) {

@@ -93,7 +93,6 @@ def segment_hits(p0: np.ndarray, p1: np.ndarray, tris: np.ndarray, eps_t: float 
                                              np.linalg.norm(e2 - e1, axis=-1)], -1)
     for s in range(0, len(p0), chunk):
         o, d = p0[s:s + chunk, None, :], (p1 - p0)[s:s + chunk, None, :]
-        length = np.linalg.norm(d[:, 0], axis=-1)[:, None]
         # Plane crossing and barycentrics (the textbook plane form rather than Möller–Trumbore).
         denom = np.einsum("sk,tk->st", d[:, 0], normal)
         with np.errstate(divide="ignore", invalid="ignore"):
