@@ -13,7 +13,11 @@ as_root() { if [ "$(id -u)" = 0 ]; then "$@"; elif command -v sudo >/dev/null; t
   echo "setup.sh: need root (or sudo) to install: $*" >&2; return 1; fi; }
 
 need_debs=()
-has_vulkan_icd() { ls /usr/share/vulkan/icd.d/*.json /etc/vulkan/icd.d/*.json >/dev/null 2>&1; }
+has_vulkan_icd() {  # any Vulkan driver manifest in the standard places
+  local f
+  for f in /usr/share/vulkan/icd.d/*.json /etc/vulkan/icd.d/*.json; do [ -e "$f" ] && return 0; done
+  return 1
+}
 has_vulkan_icd || need_debs+=(mesa-vulkan-drivers)
 ldconfig -p 2>/dev/null | grep -q libvulkan.so.1 || need_debs+=(libvulkan1)
 python3 -c 'import venv, ensurepip' 2>/dev/null || need_debs+=(python3-venv)
