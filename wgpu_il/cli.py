@@ -30,10 +30,21 @@ def _add_render_options(p: argparse.ArgumentParser):
     p.add_argument("--pcf", type=int, default=DEFAULTS.pcf_radius,
                    help="PCF radius r for direct shadows: (2r+1)² taps (default %(default)s)")
     p.add_argument("--shadows", choices=SHADOW_MODES, default=DEFAULTS.shadows,
-                   help="indirect shadows: a 3D grid of triangle lists, every triangle per segment "
-                        "(the reference), or none (default %(default)s)")
+                   help="indirect shadows: a 3D grid of triangle lists, a light-space 2D map of "
+                        "triangle lists (plain or depth-bucketed), an occupancy-only grid "
+                        "(approximate), every triangle per segment (the reference), or none "
+                        "(default %(default)s; docs/SHADOW_STRUCTURES.md compares them)")
     p.add_argument("--grid", type=int, default=DEFAULTS.grid, metavar="N",
                    help="indirect-shadow grid cells per axis (default: 64 on a GPU, 32 on lavapipe)")
+    p.add_argument("--lightmap-size", type=int, default=DEFAULTS.lightmap_size, metavar="S",
+                   help="light-map texels per side for --shadows lightmap[-buckets] (default: 256 "
+                        "on a GPU, 128 on lavapipe)")
+    p.add_argument("--lightmap-buckets", type=int, default=DEFAULTS.lightmap_buckets, metavar="B",
+                   help="depth buckets per light-map texel for --shadows lightmap-buckets "
+                        "(default %(default)s)")
+    p.add_argument("--occupancy-skip", type=int, default=DEFAULTS.occupancy_skip, metavar="K",
+                   help="--shadows occupancy: grid cells ignored at each end of a segment "
+                        "(default %(default)s)")
     p.add_argument("--shadow-scale", type=float, choices=SHADOW_SCALES, default=DEFAULTS.shadow_scale,
                    help="blocked-IL resolution as a fraction of the image (default %(default)s)")
     p.add_argument("--shadow-blockers", metavar="MESH[,MESH...]",
@@ -49,7 +60,8 @@ def _settings(args) -> dict:
     return dict(exposure=args.exposure, tonemap=args.tonemap, il=args.il, kernel=args.kernel,
                 rsm_size=args.rsm_size, il_scale=args.il_scale, d_min=args.d_min,
                 pcf_radius=args.pcf, shadows=args.shadows, grid=args.grid,
-                shadow_scale=args.shadow_scale,
+                lightmap_size=args.lightmap_size, lightmap_buckets=args.lightmap_buckets,
+                occupancy_skip=args.occupancy_skip, shadow_scale=args.shadow_scale,
                 shadow_blockers=args.shadow_blockers.split(",") if args.shadow_blockers else None)
 
 
@@ -69,10 +81,25 @@ def cmd_info(args):
     print(describe())
 
 
+def _buffer_picture(name: str, data, exposure: float):
+    """The PNG of a buffer: views.debug_view, except the shadow structures' list counts — the
+    grid's N×N×N volume as the viewer's slice mosaic, the light map's S×S map as a log heat map
+    (black: empty)."""
+    import numpy as np
+
+    from .viewer import picture
+    from .views import heat, to_uint8
+
+    if data.ndim == 2:
+        top = float(data.max())
+        return to_uint8(heat(np.log1p(data.astype(np.float64)) / np.log1p(top) if top > 0
+                             else np.zeros(data.shape)))
+    return picture(name, data, exposure)
+
+
 def cmd_render(args):
     from . import io
     from .renderer import Renderer
-    from .views import debug_view
 
     name = Path(args.scene).stem if Path(args.scene).suffix else args.scene
     out = io.check_output_path(args.output or f"{name}.png")
@@ -84,7 +111,8 @@ def cmd_render(args):
     t2 = time.perf_counter()
     if args.buffer:
         data = frame.buffers[args.buffer]
-        io.save(out, debug_view(args.buffer, data, args.exposure) if out.suffix.lower() == ".png" else data)
+        io.save(out, _buffer_picture(args.buffer, data, args.exposure)
+                if out.suffix.lower() == ".png" else data)
         what = f"buffer {args.buffer}"
     else:
         io.save(out, frame.image if out.suffix.lower() == ".png" else frame.color)
@@ -132,9 +160,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=cmd_export)
     from . import bench
     from .animate import add_animate_parser
+    from .compare import add_compare_parser
     from .viewer import add_view_parser
 
     bench.add_bench_parser(sub)
+    add_compare_parser(sub)
     add_view_parser(sub)
     add_animate_parser(sub)
     return parser

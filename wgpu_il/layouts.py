@@ -117,7 +117,23 @@ GRID_PARAMS = Struct("GridParams", [
     ("dims", "vec4u"),           # x: N (cells per axis), y: node capacity, z: blocker triangles,
                                  # w: unused (2D dispatches rebuild linear indices from num_workgroups)
     ("walk", "vec4u"),           # x: outer list-walk iterations, ceil(capacity / LIST_CHUNK) + 1;
-                                 # y: blocker range count; z: big-triangle capacity; w: unused
+                                 # y: blocker range count; z: big-triangle capacity; w: occupancy
+                                 # grid only: cells ignored at each end of a segment (else 0)
+])
+
+LIGHTMAP_PARAMS = Struct("LightmapParams", [
+    ("clip_from_world", "mat4x4f"),  # the light's projection (LIGHT.clip_from_world): the map is
+                                     # its NDC square, S×S texels, texel (0, 0) at NDC (−1, +1)
+    ("dims", "vec4u"),           # x: S (texels per side), y: B (depth buckets per texel), z: node
+                                 # capacity, w: blocker triangles
+    ("walk", "vec4u"),           # x: outer list-walk iterations; y: blocker range count; z: big-
+                                 # triangle capacity; w: 1 when the near region is on (spot light)
+    ("depth", "vec4f"),          # light-space depth of a world point p: dot(xyz, p) + w (spot:
+                                 # clip w, metres along the axis; directional: clip z)
+    ("buckets", "vec4f"),        # x: depth where bucket 0 starts, y: buckets per depth unit,
+                                 # z: bucket-range padding (buckets), w: unused
+    ("near", "vec4f"),           # x: clip w where the near region ends (m), y: its margin (m),
+                                 # z: texel padding of the footprint test (texels), w: unused
 ])
 
 BLOCKED_PARAMS = Struct("BlockedParams", [
@@ -131,7 +147,7 @@ BLUR_PARAMS = Struct("BlurParams", [
 ])
 
 ALL = [CAMERA, LIGHT, MATERIAL, IL_PARAMS, UPSAMPLE_PARAMS, COMPOSITE_PARAMS, TONEMAP_PARAMS,
-       GRID_PARAMS, BLOCKED_PARAMS, BLUR_PARAMS]
+       GRID_PARAMS, BLOCKED_PARAMS, BLUR_PARAMS, LIGHTMAP_PARAMS]
 
 
 def wgsl_declarations() -> str:

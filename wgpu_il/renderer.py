@@ -21,6 +21,8 @@ from .passes.direct import DirectLightPass
 from .passes.gbuffer import GBufferPass
 from .passes.grid import GridPass
 from .passes.indirect import IndirectLightPass
+from .passes.lightmap import LightmapPass
+from .passes.occupancy import OccupancyPass
 from .passes.rsm import RsmPass
 from .passes.tonemap import TonemapPass
 from .passes.upsample import BilateralUpsamplePass
@@ -36,6 +38,11 @@ BLOCKED_PLACEHOLDER = Output("shadow.blocked", "rgba32float", "full")
 #: frames re-recorded at most per render for indirect shadows: one grid pool growth (to 1.25×
 #: the nodes counted) plus up to three VPL-chunk splits (64 → 16 → 4 → 1) always suffice
 MAX_SHADOW_REBUILDS = 8
+#: the debug view of each shadow structure in Frame.buffers, read from its buffers (not a texture):
+#: grid.occupancy (N×N×N [z, y, x] uint32: triangles per cell; occupancy grid: 0/1 per cell),
+#: lightmap.occupancy (S×S [y, x] uint32: list entries per texel, all buckets)
+STRUCTURE_BUFFERS = {"grid": "grid.occupancy", "occupancy": "grid.occupancy",
+                     "lightmap": "lightmap.occupancy", "lightmap-buckets": "lightmap.occupancy"}
 
 
 @dataclass
@@ -75,6 +82,8 @@ class Renderer:
         self._vpl_map: dict[int, VplMapPass] = {}
         self._blocked: dict[tuple, BlockedLightPass] = {}
         self._grid_pass: GridPass | None = None
+        self._lightmap_pass: LightmapPass | None = None
+        self._occupancy_pass: OccupancyPass | None = None
         self._blocked_blur: BlockedBlurPass | None = None
         self._scene_cache: tuple | None = None
 
@@ -137,6 +146,75 @@ class Renderer:
             self._grid_pass = GridPass(self.gpu)
         return self._grid_pass
 
+    def lightmap_size(self) -> int:
+        """S: the `lightmap_size` setting, or 256 on a GPU / 128 on a CPU adapter (lavapipe)."""
+        if self.settings.lightmap_size is not None:
+            return self.settings.lightmap_size
+        return 128 if self.gpu.info.get("adapter_type") == "CPU" else 256
+
+    @property
+    def lightmap_pass(self) -> LightmapPass:
+        """The light-map build (shadows="lightmap" and "lightmap-buckets")."""
+        if self._lightmap_pass is None:
+            self._lightmap_pass = LightmapPass(self.gpu)
+        return self._lightmap_pass
+
+    @property
+    def occupancy_pass(self) -> OccupancyPass:
+        """The occupancy-grid build (shadows="occupancy")."""
+        if self._occupancy_pass is None:
+            self._occupancy_pass = OccupancyPass(self.gpu)
+        return self._occupancy_pass
+
+    def shadow_structure(self):
+        """The pass that builds this frame's indirect-shadow structure (grid, light map or
+        occupancy grid); None for "brute", which tests every blocker triangle."""
+        mode = self.settings.shadows
+        if mode == "grid":
+            return self.grid_pass
+        if mode in ("lightmap", "lightmap-buckets"):
+            return self.lightmap_pass
+        if mode == "occupancy":
+            return self.occupancy_pass
+        return None
+
+    def _trace_structure(self):
+        """What the blocked-IL pass binds: the built structure, or for "brute" the grid pass
+        (only its blocker ranges and endpoint lift are read)."""
+        return self.shadow_structure() or self.grid_pass
+
+    def _prepare_shadows(self, scene, gpu_scene, light, projection):
+        s = self.settings
+        if s.shadows in ("grid", "brute"):
+            self.grid_pass.prepare(scene, gpu_scene, self.grid_size(), s.shadow_blockers,
+                                   s.node_capacity)
+        elif s.shadows == "occupancy":
+            self.occupancy_pass.prepare(scene, gpu_scene, self.grid_size(), s.shadow_blockers,
+                                        s.occupancy_skip)
+        else:
+            buckets = s.lightmap_buckets if s.shadows == "lightmap-buckets" else 1
+            self.lightmap_pass.prepare(scene, gpu_scene, self.lightmap_size(), buckets, projection,
+                                       isinstance(light, SpotLight), s.shadow_blockers,
+                                       s.node_capacity)
+
+    def _structure_stats(self) -> dict:
+        s = self.settings
+        if s.shadows == "grid":
+            grid = self.grid_pass
+            return dict(grid_nodes=grid.last_state["nodes"], grid_capacity=grid.capacity,
+                        grid_rebuilds=grid.rebuilds, grid=grid.setup.n)
+        if s.shadows in ("lightmap", "lightmap-buckets"):
+            lm = self.lightmap_pass
+            return dict(lightmap_nodes=lm.last_state["nodes"], lightmap_capacity=lm.capacity,
+                        lightmap_rebuilds=lm.rebuilds, lightmap_size=lm.setup.size,
+                        lightmap_buckets=lm.setup.buckets, lightmap_texel_pad=lm.setup.texel_pad,
+                        lightmap_near_depth=lm.setup.w_near)
+        if s.shadows == "occupancy":
+            occ = self.occupancy_pass
+            return dict(occupied_cells=occ.last_state["occupied"], grid=occ.setup.n,
+                        occupancy_skip=occ.skip)
+        return {}
+
     def _blocked_pass(self) -> BlockedLightPass:
         key = (self.settings.il, self.settings.kernel, self.settings.shadows)
         if key not in self._blocked:
@@ -155,7 +233,8 @@ class Renderer:
         wrong image: what cannot be fixed raises (PoolOverflowError, DeviceLimitError)."""
         s, blocked = self.settings, self._blocked_pass()
         for _ in range(MAX_SHADOW_REBUILDS):
-            if s.shadows != "grid" or self.grid_pass.check():
+            structure = self.shadow_structure()
+            if structure is None or structure.check():
                 st = blocked.read_stats()
                 if blocked.check(st):
                     break
@@ -165,14 +244,12 @@ class Renderer:
         else:
             raise PoolOverflowError(f"indirect shadows still incomplete after "
                                     f"{MAX_SHADOW_REBUILDS} rebuilds of the frame")
-        grid = self.grid_pass
         stats = {"segments_traced": st["segments"], "shadow_pixels": s.shadow_size[0] * s.shadow_size[1],
-                 "shadow_offset": grid.setup.offset, "max_dda_steps": st["max_steps"],
+                 "shadow_offset": self._trace_structure().setup.offset,
+                 "max_dda_steps": st["max_steps"],
                  "max_triangle_tests": st["max_visits"], "vpl_chunk": blocked.chunk,
                  "blocked_retraces": blocked.retraces}
-        if s.shadows == "grid":
-            stats.update(grid_nodes=grid.last_state["nodes"], grid_capacity=grid.capacity,
-                         grid_rebuilds=grid.rebuilds, grid=grid.setup.n)
+        stats.update(self._structure_stats())
         return stats
 
     def vpl_source(self) -> tuple[str, int]:
@@ -221,8 +298,7 @@ class Renderer:
                                        "shadow": s.shadow_size})
         projection = self._write_uniforms(camera, light, gpu_scene)
         if self.shadows_on():
-            self.grid_pass.prepare(scene, gpu_scene, self.grid_size(), s.shadow_blockers,
-                                   s.node_capacity)
+            self._prepare_shadows(scene, gpu_scene, light, projection)
         if s.poison:
             self._poison(o.name for p in passes for o in p.outputs)
         encoder = self.device.create_command_encoder(label="frame")
@@ -230,11 +306,11 @@ class Renderer:
         self.device.queue.submit([encoder.finish()])
         shadow_stats = self._finish_shadows(gpu_scene, full, low) if self.shadows_on() else {}
         cpu_ms = (time.perf_counter() - t0) * 1e3
-        # grid.occupancy (triangles per cell, N×N×N [z, y, x]) is walked from the grid's lists
-        occupancy = self.shadows_on() and s.shadows == "grid" and (
-            buffers == "all" or "grid.occupancy" in buffers)
+        # the structure's debug view (STRUCTURE_BUFFERS) is read from its buffers
+        debug = STRUCTURE_BUFFERS.get(s.shadows) if self.shadows_on() else None
+        occupancy = debug is not None and (buffers == "all" or debug in buffers)
         if occupancy and buffers != "all":
-            buffers = [b for b in buffers if b != "grid.occupancy"]
+            buffers = [b for b in buffers if b != debug]
         names = self._readback_names(passes, buffers)
         data = g.read_textures(self.device, {n: self.textures.texture(n) for n in names})
         timings = self.timer.read()
@@ -243,7 +319,7 @@ class Renderer:
         if buffers == "all" or "hdr" in buffers:
             data["hdr"] = hdr
         if occupancy:
-            data["grid.occupancy"] = self.grid_pass.occupancy()
+            data[debug] = self.shadow_structure().occupancy()
         stats = {"pixels": full[0] * full[1], "triangles": gpu_scene.triangle_count,
                  "rsm_texels": rsm[0] * rsm[1], "rsm_texel_side": projection.texel_side}
         if s.il != "off":
@@ -285,12 +361,15 @@ class Renderer:
                                          s.d_min, self.vpl_source())
             self.il_upsample.record(encoder, self.timer, t, self.camera_buffer, low, full)
         if self.shadows_on():
-            # 5. grid of triangle lists (the reference "brute" traces every triangle instead),
-            # 6. blocked IL at low resolution, 7. its bilateral blur + upsampling
-            if s.shadows == "grid":
-                self.grid_pass.record(encoder, self.timer)
-            self._blocked_pass().record(encoder, self.timer, t, self.light_buffer, self.grid_pass,
-                                        s.shadow_size, full, s.d_min, self.vpl_source())
+            # 5. the shadow structure: grid of triangle lists, light map or occupancy grid (the
+            # reference "brute" traces every triangle instead), 6. blocked IL at low resolution,
+            # 7. its bilateral blur + upsampling
+            structure = self.shadow_structure()
+            if structure is not None:
+                structure.record(encoder, self.timer)
+            self._blocked_pass().record(encoder, self.timer, t, self.light_buffer,
+                                        self._trace_structure(), s.shadow_size, full, s.d_min,
+                                        self.vpl_source())
             self._blocked_blur_pass().record(encoder, self.timer, t, self.camera_buffer,
                                              s.shadow_size, full)
         # 8. composite, 9. tonemap

@@ -10,9 +10,12 @@ from .errors import SettingsError
 IL_MODES = ("kernel", "naive4", "full", "off")
 IL_SCALES = (1.0, 0.5, 0.25)
 TONEMAPS = ("aces", "reinhard", "clamp")
-#: indirect-shadow structures: "grid" (world-space 3D grid of triangle lists) and "brute" (every
-#: segment against every blocker triangle: the reference). A tuple so later structures append.
-SHADOW_MODES = ("off", "grid", "brute")
+#: indirect-shadow structures: "grid" (world-space 3D grid of triangle lists), "lightmap" (2D map
+#: of triangle lists in the light's projection), "lightmap-buckets" (the same, each texel's list
+#: split into light-space depth buckets), "occupancy" (the 3D grid with one bit per cell, no
+#: triangle tests: approximate) and "brute" (every segment against every blocker triangle: the
+#: reference). docs/SHADOW_STRUCTURES.md compares them.
+SHADOW_MODES = ("off", "grid", "lightmap", "lightmap-buckets", "occupancy", "brute")
 SHADOW_SCALES = (1.0, 0.5, 0.25)
 
 
@@ -44,7 +47,7 @@ class RenderSettings:
     #: that, one VPL stands for a patch rather than a point and 1/d² would blow up into a bright
     #: blotch. It biases transfer only within a few centimetres; 0 gives the unclamped sum.
     d_min: float = 0.05
-    #: indirect shadows: "off", "grid" (3D grid of triangle lists) or "brute" (reference)
+    #: indirect shadows: "off" or one of SHADOW_MODES' structures ("brute": the reference)
     shadows: str = "off"
     #: grid cells per axis N (N³ cells); None: 64 on a GPU, 32 on a CPU adapter (lavapipe), where
     #: the build and the traversal cost CPU time per cell
@@ -52,9 +55,18 @@ class RenderSettings:
     #: blocked-IL resolution as a fraction of the output: ¼ as in the talk (the blocked IL is
     #: smooth, and segments are the frame's dominant cost)
     shadow_scale: float = 0.25
-    #: grid node pool size to start from; None sizes it from the triangles' bounding boxes. It
-    #: grows on overflow either way (tests force a tiny pool to exercise that)
+    #: node pool size of the grid's or the light map's lists to start from; None sizes it from
+    #: the triangles' bounding boxes. It grows on overflow either way (tests force a tiny pool)
     node_capacity: int | None = None
+    #: light map texels per side S (S×S, over the light's projection) for shadows="lightmap" and
+    #: "lightmap-buckets"; None: 256 on a GPU (the RSM's default size), 128 on a CPU adapter
+    lightmap_size: int | None = None
+    #: light-space depth buckets per light-map texel for shadows="lightmap-buckets" (1..16)
+    lightmap_buckets: int = 4
+    #: shadows="occupancy": cells ignored at each end of a segment that starts (ends) inside the
+    #: grid, so that the receiver's and the VPL's own surfaces do not block it (0 blocks nearly
+    #: everything: the first cell always holds the receiver's surface)
+    occupancy_skip: int = 1
     #: names of the meshes that cast indirect shadows (only they are inserted and traced, and the
     #: grid box fits them); None: every mesh
     shadow_blockers: tuple[str, ...] | None = None
@@ -109,10 +121,15 @@ class RenderSettings:
         if self.shadow_scale not in SHADOW_SCALES:
             raise SettingsError(f"shadow_scale must be one of {list(SHADOW_SCALES)}, "
                                 f"got {self.shadow_scale!r}")
-        for name, low, high in (("grid", 1, 1024), ("node_capacity", 1, 1 << 32)):
+        for name, low, high in (("grid", 1, 1024), ("node_capacity", 1, 1 << 32),
+                                ("lightmap_size", 8, 2048)):
             v = getattr(self, name)
             if v is not None and (not isinstance(v, int) or isinstance(v, bool) or not low <= v <= high):
                 raise SettingsError(f"{name} must be None or an integer in {low}..{high}, got {v!r}")
+        for name, low, high in (("lightmap_buckets", 1, 16), ("occupancy_skip", 0, 16)):
+            v = getattr(self, name)
+            if not isinstance(v, int) or isinstance(v, bool) or not low <= v <= high:
+                raise SettingsError(f"{name} must be an integer in {low}..{high}, got {v!r}")
         if self.shadow_blockers is not None and (
                 isinstance(self.shadow_blockers, str) or not self.shadow_blockers
                 or not all(isinstance(b, str) for b in self.shadow_blockers)):

@@ -12,9 +12,15 @@
 #include "common/lighting.wgsl"
 #include "common/rsm_kernel.wgsl"
 #include "common/grid_trace.wgsl"
+#include "common/lightmap_trace.wgsl"
+#include "common/occupancy_trace.wgsl"
 
 override WORKGROUP: u32 = 8;
-override BRUTE: u32 = 0u;  // 1: test every blocker triangle (the reference), 0: walk the grid
+// 0: walk the grid, 1: test every blocker triangle (the reference), 2: walk the light map
+// (lightmap and lightmap-buckets), 3: walk the occupancy grid. Bindings 11, 12, 17 hold the
+// structure's lists, nodes and packed vertices, binding 3 its GridParams (endpoint lift, blocker
+// ranges, list-walk bound), binding 18 the light map's parameters (unused by the others).
+override STRUCTURE: u32 = 0u;
 
 @group(0) @binding(0) var<uniform> light: LightUniforms;
 @group(0) @binding(1) var<uniform> params: IndirectParams;
@@ -37,6 +43,7 @@ override BRUTE: u32 = 0u;  // 1: test every blocker triangle (the reference), 0:
 @group(0) @binding(15) var<storage, read_write> stats: array<atomic<u32>, 8>;
 @group(0) @binding(16) var blocked_out: texture_storage_2d<rgba32float, write>;
 @group(0) @binding(17) var<storage, read> grid_vertices: array<vec4f>;
+@group(0) @binding(18) var<uniform> lightmap: LightmapParams;
 
 struct Vpl {
     irradiance: vec3f,
@@ -64,8 +71,14 @@ fn load_vpl(x: vec3f, n: vec3f, t: vec2i) -> Vpl {
 }
 
 fn trace_segment(p0: vec3f, p1: vec3f) -> Trace {
-    if (BRUTE == 1u) {
+    if (STRUCTURE == 1u) {
         return trace_brute(p0, p1);
+    }
+    if (STRUCTURE == 2u) {
+        return trace_lightmap(p0, p1);
+    }
+    if (STRUCTURE == 3u) {
+        return trace_occupancy(p0, p1);
     }
     return trace_grid(p0, p1);
 }

@@ -14,7 +14,7 @@ import wgpu
 
 from .. import gpu as g
 from ..errors import DeviceLimitError
-from ..layouts import BLOCKED_PARAMS, IL_PARAMS
+from ..layouts import BLOCKED_PARAMS, IL_PARAMS, LIGHTMAP_PARAMS
 from .indirect import receiver_step
 from .base import Output
 from .grid import LIST_CHUNK, entry_pipelines, explicit_layout, layout_bind_group
@@ -34,6 +34,9 @@ VPL_CHUNK = 64
 #: are lifted off their surfaces along the normals already (GridParams origin.w); this only
 #: rejects the surfaces themselves where the lift is lost to rounding (0.1 mm on a 1 m segment)
 EPS_T = 1e-4
+#: the trace each shadow mode runs (blocked_il.wgsl's STRUCTURE); "lightmap-buckets" is the light
+#: map with B > 1 (a uniform, not a pipeline constant)
+STRUCTURES = {"grid": 0, "brute": 1, "lightmap": 2, "lightmap-buckets": 2, "occupancy": 3}
 
 
 class BlockedLightPass:
@@ -41,19 +44,22 @@ class BlockedLightPass:
     outputs = (Output("shadow.blocked_lowres", "rgba32float", "shadow"),)
 
     def __init__(self, gpu, il_mode: str, kernel_size: int, structure: str):
-        if structure not in ("grid", "brute"):
-            raise ValueError(f"blocked IL structure must be grid or brute, got {structure!r}")
+        if structure not in STRUCTURES:
+            raise ValueError(f"blocked IL structure must be one of {list(STRUCTURES)}, "
+                             f"got {structure!r}")
         self.gpu = gpu
         self.device = d = gpu.device
         self.mode, self.kernel_size, self.structure = il_mode, kernel_size, structure
         self.layout = explicit_layout(d, ["uniform"] * 4 + ["texture"] * 5 + ["read"] * 5
-                                      + ["rw", "rw", "storage-rgba32float", "read"])
+                                      + ["rw", "rw", "storage-rgba32float", "read", "uniform"])
         self.pipelines = entry_pipelines(
             d, "blocked_il.wgsl", self.layout, ["trace", "resolve"], WORKGROUP=WORKGROUP,
-            IL_MODE=IL_MODES[il_mode], KERNEL_SIZE=kernel_size, BRUTE=int(structure == "brute"),
+            IL_MODE=IL_MODES[il_mode], KERNEL_SIZE=kernel_size, STRUCTURE=STRUCTURES[structure],
             LIST_CHUNK=LIST_CHUNK, EPS_T=EPS_T)
         self.il_params = g.uniform_buffer(d, IL_PARAMS, "blocked IL params")
         self.params = g.uniform_buffer(d, BLOCKED_PARAMS, "blocked params")
+        #: bound as the light-map parameters for structures that have none (grid, brute)
+        self._no_map_params = g.uniform_buffer(d, LIGHTMAP_PARAMS, "blocked (no light map)")
         self.stats = d.create_buffer(label="blocked stats", size=32, usage=wgpu.BufferUsage.STORAGE
                                      | wgpu.BufferUsage.COPY_SRC | wgpu.BufferUsage.COPY_DST)
         self.storage_limit = gpu.limit("max-storage-buffer-binding-size")
@@ -99,14 +105,16 @@ class BlockedLightPass:
             self.partial = d.create_buffer(label="blocked partial sums", size=size,
                                            usage=wgpu.BufferUsage.STORAGE)
         grid_pass.write_params()
-        key = (t.generation(), grid_pass.generation, id(self.partial), prefix)
+        map_params = getattr(grid_pass, "map_params", self._no_map_params)
+        key = (t.generation(), grid_pass.generation, id(self.partial), prefix, id(map_params))
         if key != self._bind_key:
             self._bind_group = layout_bind_group(d, self.layout, [
                 light_buffer, self.il_params, self.params, grid_pass.params,
                 t["gbuffer.position"], t["gbuffer.normal"],
                 t[f"{prefix}.position"], t[f"{prefix}.normal"], t[f"{prefix}.flux"],
                 *grid_pass._geometry, grid_pass.head, grid_pass.nodes, grid_pass.ranges,
-                self.partial, self.stats, t["shadow.blocked_lowres"], grid_pass.packed])
+                self.partial, self.stats, t["shadow.blocked_lowres"], grid_pass.packed,
+                map_params])
             self._bind_key = key
         encoder.clear_buffer(self.stats, 0, self.stats.size)
         gx = g.workgroups(self.gpu, low_size[0], WORKGROUP)
@@ -142,7 +150,12 @@ class BlockedLightPass:
                 f"blocked IL ({self.structure}): {stats['truncated']} invocations were cut short "
                 f"by the GPU driver's loop-iteration limit even with one VPL each (a segment "
                 f"tested up to {stats['max_visits']} triangles in {stats['max_steps']} cells). "
-                "Use shadows='grid' rather than 'brute', a finer `grid`, or fewer shadow_blockers")
+                + {"brute": "Use shadows='grid' rather than 'brute', or fewer shadow_blockers",
+                   "lightmap": "Use a finer lightmap_size, shadows='lightmap-buckets' or 'grid', "
+                               "or fewer shadow_blockers",
+                   "lightmap-buckets": "Use a finer lightmap_size, more lightmap_buckets, or "
+                                       "shadows='grid', or fewer shadow_blockers"}.get(
+                    self.structure, "Use a finer `grid`, or fewer shadow_blockers"))
         self.chunk = max(1, self.chunk // 4)
         self.retraces += 1
         return False

@@ -1,0 +1,446 @@
+"""`wgpu-il compare-shadows`: the indirect-shadow structures side by side (issue 6), as one
+markdown table (+ JSON) — docs/SHADOW_STRUCTURES.md holds the figures and what they recommend.
+
+    wgpu-il compare-shadows [SCENE...] [--size 1280x1024] [--structures grid,lightmap,...]
+                            [--kernel 15] [--rsm-size 256] [--il kernel]
+                            [--scene-set SCENE:NAME=VALUE ...] [--set NAME=VALUE ...]
+                            [--frames 5] [--warmup 2] [--repeat 5]
+                            [--out results/shadow_structures.json] [--markdown PATH.md]
+
+SCENE defaults to cornell, occluder and atrium:5 (119,916 triangles; see bench.py for the
+spellings, e.g. atrium@100k). The occluder gathers with il="full" from a 64² RSM by default
+(SCENE_SETTINGS): its floor lies outside the spot's view, which the kernel gather cannot reach,
+and a full gather of a 256² RSM would trace 65,536 segments per pixel.
+
+Per scene, every structure (and "off", the baseline) gets a fresh Renderer: `warmup` frames
+(pipelines, uploads, pool growth, VPL-chunk splits), then `frames` timed frames (buffers=()).
+Measured per structure:
+
+- build ms, trace ms (GPU): median over the timed frames of the timestamp queries of the build
+  pass (grid_build / lightmap_build / occupancy_build) and of the blocked-IL pass ("blocked").
+  CPU drivers (lavapipe) run work asynchronously to their timestamps; those figures are then
+  unreliable and the wall-clock ones below are the ones to read;
+- build ms, trace ms (wall): the build pass alone and the blocked-IL pass alone, each recorded
+  into its own command buffer after the timed frames (the frame's textures in place), submitted
+  and waited for `repeat` times; median, less the median of an empty submission's round trip;
+- frame Δ ms (wall): median wall time of a whole render() minus that of shadows="off";
+- segments/s: segments traced per frame / trace time (GPU timestamps on a GPU, the isolated wall
+  time on a CPU adapter; the table says which);
+- structure MiB: the bytes of the GPU buffers the structure pass owns (lists/bits, node pool,
+  state, queues, packed vertices, parameters); brute force owns none;
+- rel. RMSE: ‖c − c_ref‖ / ‖c_ref‖ over the final linear HDR frame (all pixels, RGB), c_ref the
+  "brute" frame. Where brute force cannot run (a CPU driver's 65,535-iteration loop limit with
+  more blocker triangles than that) the reference is "grid" — exact up to grazing segments, as
+  its tests show — and the table says so.
+
+The JSON (schema "wgpu_il.compare-shadows/1") holds every figure, the host and device, and the
+settings of each run; both files are written atomically after every scene.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import datetime
+import gc
+import math
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from .errors import DeviceLimitError, SettingsError, WgpuIlError
+
+SCHEMA = "wgpu_il.compare-shadows/1"
+SCENES = ("cornell", "occluder", "atrium:5")
+STRUCTURES = ("grid", "lightmap", "lightmap-buckets", "occupancy", "brute")
+#: per-scene settings applied after --il/--rsm-size/--set and before --scene-set: the occluder's
+#: floor lies outside the spot's view, so only the full gather lights it (and shows its indirect
+#: shadow); 64² VPLs keep that gather (every VPL for every pixel) affordable
+SCENE_SETTINGS = {"occluder": {"il": "full", "rsm_size": 64}}
+BUILD_PASSES = ("grid_build", "lightmap_build", "occupancy_build")
+TRACE_PASS = "blocked"
+#: a brute-force segment loops over every blocker triangle: past this many, a driver that stops
+#: an invocation's loops after 65,535 iterations (lavapipe) cannot run it
+CPU_LOOP_LIMIT = 65535
+
+
+class _NoTimer:
+    def writes(self, name):
+        return None
+
+
+def _median(values):
+    v = [x for x in values if x is not None]
+    return float(np.median(v)) if v else None
+
+
+def structure_bytes(renderer) -> int:
+    """Bytes of the GPU buffers owned by the renderer's current shadow structure (0: none)."""
+    import wgpu
+
+    structure = renderer.shadow_structure()
+    if structure is None:
+        return 0
+    if hasattr(structure, "memory_bytes"):
+        return int(structure.memory_bytes())
+    return sum(int(b.size) for b in vars(structure).values() if isinstance(b, wgpu.GPUBuffer))
+
+
+def relative_rmse(color: np.ndarray, reference: np.ndarray) -> float:
+    c, r = np.asarray(color, np.float64), np.asarray(reference, np.float64)
+    denom = math.sqrt(float(np.mean(r * r)))
+    return math.sqrt(float(np.mean((c - r) ** 2))) / denom if denom > 0 else float("nan")
+
+
+def _round_trip(device, buffer) -> float:
+    """Wall ms of an empty submission followed by a read-back of `buffer` (the sync used)."""
+    t = time.perf_counter()
+    device.queue.submit([device.create_command_encoder().finish()])
+    device.queue.read_buffer(buffer, 0, 4)
+    return (time.perf_counter() - t) * 1e3
+
+
+def _isolated(device, record, sync_buffer, repeat: int) -> float:
+    times = []
+    for _ in range(repeat):
+        encoder = device.create_command_encoder()
+        record(encoder)
+        t = time.perf_counter()
+        device.queue.submit([encoder.finish()])
+        device.queue.read_buffer(sync_buffer, 0, 4)
+        times.append((time.perf_counter() - t) * 1e3)
+    return float(np.median(times))
+
+
+def measure_structure(scene, mode: str, settings: dict, frames: int, warmup: int,
+                      repeat: int) -> dict:
+    """Render `scene` with shadows=`mode` and measure it (see the module docstring)."""
+    from .renderer import Renderer
+
+    kw = dict(settings)
+    width, height = kw.pop("width"), kw.pop("height")
+    renderer = Renderer(width, height, shadows=mode, **kw)
+    try:
+        for _ in range(warmup):
+            renderer.render(scene, buffers=())
+        wall, timings, frame = [], [], None
+        for _ in range(frames):
+            t = time.perf_counter()
+            frame = renderer.render(scene, buffers=())
+            wall.append((time.perf_counter() - t) * 1e3)
+            timings.append(dict(frame.timings))
+        out = {"structure": mode, "wall_ms": _median(wall), "frame_gpu_ms": _median(
+            t.get("frame") for t in timings), "stats": _plain(frame.stats),
+            "color": frame.color, "settings": dataclasses.asdict(renderer.settings)}
+        if mode == "off":
+            return out
+        d = renderer.device
+        s = renderer.settings
+        structure = renderer.shadow_structure()
+        blocked = renderer._blocked_pass()
+        build_name = structure.name if structure is not None else None
+        out["build_gpu_ms"] = _median(t.get(build_name) for t in timings) if build_name else 0.0
+        out["trace_gpu_ms"] = _median(t.get(TRACE_PASS) for t in timings)
+        overhead = float(np.median([_round_trip(d, blocked.stats) for _ in range(repeat)]))
+        if structure is not None:
+            raw = _isolated(d, lambda e: structure.record(e, _NoTimer()), structure.state, repeat)
+            out["build_wall_ms"] = max(raw - overhead, 0.0)
+        else:
+            out["build_wall_ms"] = 0.0
+        full = (s.width, s.height)
+        bound = (renderer.textures, renderer.light_buffer, renderer._trace_structure())
+        vpls = renderer.vpl_source()
+
+        def record_trace(encoder):
+            blocked.record(encoder, _NoTimer(), *bound, s.shadow_size, full, s.d_min, vpls)
+
+        raw = _isolated(d, record_trace, blocked.stats, repeat)
+        out["trace_wall_ms"] = max(raw - overhead, 0.0)
+        out["round_trip_ms"] = overhead
+        out["segments"] = int(frame.stats.get("segments_traced", 0))
+        out["memory_bytes"] = structure_bytes(renderer)
+        return out
+    finally:
+        for tex in list(renderer.textures.textures.values()):
+            tex.destroy()
+        del renderer
+        gc.collect()
+
+
+def _plain(stats: dict) -> dict:
+    from .bench import _jsonable
+
+    return _jsonable(dict(stats))
+
+
+def brute_feasible(gpu, triangles: int) -> tuple[bool, str]:
+    if gpu.info.get("adapter_type") == "CPU" and triangles > CPU_LOOP_LIMIT - 4096:
+        return False, (f"brute force tests each segment against all {triangles:,} blocker "
+                       f"triangles, beyond this CPU driver's {CPU_LOOP_LIMIT:,} loop iterations "
+                       "per shader invocation")
+    return True, ""
+
+
+def compare_scene(spec: str, settings: dict, structures, frames, warmup, repeat, log=print) -> dict:
+    """Every structure on one scene: the rows of the table for it."""
+    from .bench import resolve_scene_spec
+    from .device import get_gpu
+    from .loaders import load_scene
+
+    gpu = get_gpu()
+    scene = load_scene(resolve_scene_spec(spec))
+    log(f"{spec}: {scene.triangle_count:,} triangles, settings {settings}")
+    off = measure_structure(scene, "off", settings, frames, warmup, repeat)
+    log(f"  off: frame {off['wall_ms']:.1f} ms wall")
+    results, skipped = {}, {}
+    for mode in structures:
+        if mode == "brute":
+            ok, why = brute_feasible(gpu, scene.triangle_count)
+            if not ok:
+                skipped[mode] = why
+                log(f"  brute: skipped ({why})")
+                continue
+        t0 = time.perf_counter()
+        try:
+            r = measure_structure(scene, mode, settings, frames, warmup, repeat)
+        except (WgpuIlError, DeviceLimitError) as e:
+            skipped[mode] = str(e)
+            log(f"  {mode}: failed ({e})")
+            continue
+        r["frame_delta_ms"] = r["wall_ms"] - off["wall_ms"]
+        results[mode] = r
+        log(f"  {mode}: build {r['build_wall_ms']:.2f} ms, trace {r['trace_wall_ms']:.2f} ms wall, "
+            f"frame Δ {r['frame_delta_ms']:.1f} ms, {r['segments']:,} segments "
+            f"({time.perf_counter() - t0:.1f} s)")
+    reference = "brute" if "brute" in results else ("grid" if "grid" in results else None)
+    rows = []
+    timestamps = bool(gpu.has_timestamps) and gpu.info.get("adapter_type") != "CPU"
+    for mode in structures:
+        if mode not in results:
+            rows.append({"structure": mode, "skipped": skipped.get(mode, "not run")})
+            continue
+        r = results[mode]
+        trace_ms = r["trace_gpu_ms"] if timestamps and r["trace_gpu_ms"] else r["trace_wall_ms"]
+        row = {k: v for k, v in r.items() if k != "color"}
+        row["rel_rmse"] = (relative_rmse(r["color"], results[reference]["color"])
+                           if reference else None)
+        row["segments_per_s"] = r["segments"] / (trace_ms * 1e-3) if trace_ms else None
+        row["segments_per_s_from"] = "gpu" if timestamps and r["trace_gpu_ms"] else "wall"
+        rows.append(row)
+    return {"scene_spec": spec, "scene": scene.name, "triangles": int(scene.triangle_count),
+            "settings": {k: v for k, v in off["settings"].items() if k != "shadows"},
+            "off": {k: v for k, v in off.items() if k not in ("color", "settings")},
+            "reference": reference, "reference_note": skipped.get("brute", ""), "rows": rows}
+
+
+def _fmt(v, digits=2, scale=1.0):
+    if v is None or (isinstance(v, float) and not math.isfinite(v)):
+        return "–"
+    return f"{v * scale:.{digits}f}"
+
+
+def _fmt_rmse(v) -> str:
+    if v is None or not math.isfinite(v):
+        return "–"
+    if v == 0:
+        return "0"
+    return f"{v:.1e}" if v < 1e-4 else f"{v:.4f}"
+
+
+def markdown_table(doc: dict) -> list[str]:
+    dev = doc["device"]
+    cpu = dev.get("adapter_type") == "CPU"
+    lines = [f"Device: {dev.get('adapter')} ({dev.get('backend')}, {dev.get('adapter_type')}); "
+             f"{doc['options']['width']}×{doc['options']['height']}, {doc['options']['frames']} "
+             f"timed frames after {doc['options']['warmup']} warm-up, isolated passes "
+             f"×{doc['options']['repeat']}; command: `{' '.join(doc['command'])}`.", ""]
+    lines += ["| scene | structure | build ms GPU | trace ms GPU | build ms wall | trace ms wall "
+              "| frame Δ ms wall | segments | Msegments/s | structure MiB | rel. RMSE |",
+              "|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|"]
+    for sc in doc["scenes"]:
+        name = f"{sc['scene_spec']} ({sc['triangles']:,} tris, il={sc['settings']['il']})"
+        for row in sc["rows"]:
+            if "skipped" in row:
+                lines.append(f"| {name} | {row['structure']} | – | – | – | – | – | – | – | – | "
+                             f"skipped¹ |")
+                continue
+            ref = "" if sc["reference"] == "brute" else f" (vs {sc['reference']})"
+            rmse = "ref." if row["structure"] == sc["reference"] else _fmt_rmse(row["rel_rmse"]) + ref
+            lines.append(
+                f"| {name} | {row['structure']} | {_fmt(row['build_gpu_ms'])} | "
+                f"{_fmt(row['trace_gpu_ms'])} | {_fmt(row['build_wall_ms'])} | "
+                f"{_fmt(row['trace_wall_ms'])} | {_fmt(row['frame_delta_ms'], 1)} | "
+                f"{row['segments']:,} | {_fmt(row['segments_per_s'], 2, 1e-6)}"
+                f"{'' if row['segments_per_s_from'] == 'gpu' else '²'} | "
+                f"{_fmt(row['memory_bytes'], 3, 1 / 2 ** 20)} | {rmse} |")
+    lines.append("")
+    skipped = [(sc["scene_spec"], r["structure"], r["skipped"]) for sc in doc["scenes"]
+               for r in sc["rows"] if "skipped" in r]
+    for spec, mode, why in skipped:
+        lines.append(f"¹ {spec}, {mode}: {why}" + (
+            "; rel. RMSE there is against `grid`." if mode == "brute" else "."))
+    lines.append("² segments/s from the isolated wall-clock trace time"
+                 + (" (a CPU driver: its per-pass timestamps are unreliable)." if cpu else "."))
+    lines.append("")
+    lines.append("Baseline (shadows off), frame wall ms: " + ", ".join(
+        f"{sc['scene_spec']} {sc['off']['wall_ms']:.1f}" for sc in doc["scenes"]) + ".")
+    return lines
+
+
+def run_compare(scenes, width, height, structures, settings, scene_settings, frames, warmup,
+                repeat, out, markdown, command, log=print) -> dict:
+    from .bench import device_info, git_revision, host_info, write_json
+    from .device import get_gpu
+    from .io import atomic_path
+    from .settings import RenderSettings
+
+    gpu = get_gpu()
+    for spec in scenes:  # validate every configuration before the first frame
+        RenderSettings(width=width, height=height, **{**settings, **scene_settings.get(spec, {}),
+                                                      "shadows": "grid"})
+    doc = {"schema": SCHEMA,
+           "created": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
+           "command": list(command), "git": git_revision(), "host": host_info(),
+           "device": device_info(gpu),
+           "options": {"scenes": list(scenes), "width": width, "height": height,
+                       "structures": list(structures), "settings": settings,
+                       "scene_settings": scene_settings, "frames": frames, "warmup": warmup,
+                       "repeat": repeat},
+           "scenes": []}
+    for spec in scenes:
+        kw = {"width": width, "height": height, **settings, **scene_settings.get(spec, {})}
+        doc["scenes"].append(compare_scene(spec, kw, structures, frames, warmup, repeat, log))
+        doc["host"]["load_average_end"] = host_info().get("load_average")
+        write_json(doc, out)
+        if markdown:
+            Path(markdown).parent.mkdir(parents=True, exist_ok=True)
+            with atomic_path(Path(markdown)) as tmp:
+                tmp.write_text("\n".join(["# Indirect-shadow structures compared", ""]
+                                         + markdown_table(doc)) + "\n", encoding="utf-8")
+    return doc
+
+
+def parse_assignment(text: str, option: str) -> tuple[str, object]:
+    """`NAME=VALUE` → (field, value typed by the RenderSettings field's annotation)."""
+    from .bench import _typed
+    from .settings import RenderSettings
+
+    fields = {f.name: f for f in dataclasses.fields(RenderSettings)}
+    name, sep, value = text.partition("=")
+    name = name.strip().replace("-", "_")
+    if not sep or not value:
+        raise SettingsError(f"{option} {text!r}: expected NAME=VALUE")
+    if name not in fields or name in ("width", "height", "shadows"):
+        raise SettingsError(f"{option}: {name!r} is not a setting this command varies; known: "
+                            f"{sorted(set(fields) - {'width', 'height', 'shadows'})}")
+    annotation = fields[name].type
+    if not isinstance(annotation, str):
+        annotation = getattr(annotation, "__name__", str(annotation))
+    return name, _typed(value.strip(), annotation, name)
+
+
+def _parse_scene_set(items) -> dict:
+    out: dict[str, dict] = {}
+    for item in items:
+        spec, sep, rest = item.rpartition(":")  # the scene spec may hold a colon (atrium:5)
+        if not sep or not spec:
+            raise SettingsError(f"--scene-set {item!r}: expected SCENE:NAME=VALUE")
+        name, value = parse_assignment(rest, "--scene-set")
+        out.setdefault(spec, {})[name] = value
+    return out
+
+
+def cmd_compare(args):
+    from .bench import parse_sizes
+
+    sizes = parse_sizes(args.size)
+    if len(sizes) != 1:
+        raise SettingsError("--size: one WIDTHxHEIGHT")
+    (width, height), = sizes
+    structures = [s.strip() for s in args.structures.split(",") if s.strip()]
+    from . import settings as settings_module
+
+    unknown = [s for s in structures if s not in settings_module.SHADOW_MODES or s == "off"]
+    if unknown:
+        raise SettingsError(f"--structures: unknown {unknown}; this build has "
+                            f"{[m for m in settings_module.SHADOW_MODES if m != 'off']}")
+    settings = {"kernel": args.kernel, "rsm_size": args.rsm_size, "il": args.il}
+    settings.update(parse_assignment(item, "--set") for item in args.set)
+    scene_settings = {k: dict(v) for k, v in SCENE_SETTINGS.items()}
+    for spec, values in _parse_scene_set(args.scene_set).items():
+        scene_settings.setdefault(spec, {}).update(values)
+    scenes = list(args.scenes) or list(SCENES)
+    out = Path(args.out)
+    if out.suffix.lower() != ".json":
+        raise SettingsError(f"--out {out}: the results file must end in .json")
+    markdown = Path(args.markdown) if args.markdown else out.with_suffix(".md")
+    command = ["wgpu-il", "compare-shadows", *scenes, "--size", args.size,
+               "--structures", args.structures, "--kernel", str(args.kernel),
+               "--rsm-size", str(args.rsm_size), "--il", args.il,
+               *(a for s in args.scene_set for a in ("--scene-set", s)),
+               *(a for s in args.set for a in ("--set", s)), "--frames", str(args.frames),
+               "--warmup", str(args.warmup), "--repeat", str(args.repeat), "--out", str(out)]
+    t0 = time.perf_counter()
+    doc = run_compare(scenes, width, height, structures, settings, scene_settings, args.frames,
+                      args.warmup, args.repeat, out, markdown, command)
+    print("\n".join(markdown_table(doc)))
+    print(f"wrote {out} and {markdown} ({time.perf_counter() - t0:.0f} s on "
+          f"{doc['device']['adapter']})")
+
+
+def add_compare_parser(subparsers) -> argparse.ArgumentParser:
+    """Register `compare-shadows` on the CLI's subparsers (handler: `cmd_compare`, args.func)."""
+    from .settings import RenderSettings
+
+    defaults = RenderSettings()
+    p = subparsers.add_parser(
+        "compare-shadows", help="compare the indirect-shadow structures (build, trace, memory, "
+        "image error against brute force) in one markdown table + JSON",
+        description="For each scene and structure: build and trace time (GPU timestamps and "
+        "isolated wall clock), frame time over shadows off, segments/s, structure memory and "
+        "the final frame's relative RMSE against brute force.")
+    p.add_argument("scenes", nargs="*", metavar="SCENE",
+                   help=f"scenes (default: {' '.join(SCENES)}); as for `bench`")
+    p.add_argument("--size", default="1280x1024", help="WIDTHxHEIGHT (default %(default)s)")
+    p.add_argument("--structures", default=",".join(STRUCTURES),
+                   help="comma-separated shadow modes (default %(default)s)")
+    p.add_argument("--kernel", type=int, default=defaults.kernel, help="K (default %(default)s)")
+    p.add_argument("--rsm-size", type=int, default=defaults.rsm_size, help="R (default %(default)s)")
+    p.add_argument("--il", default=defaults.il, help="IL mode (default %(default)s; the occluder "
+                   "uses full with a 64² RSM unless --scene-set says otherwise)")
+    p.add_argument("--scene-set", action="append", default=[], metavar="SCENE:NAME=VALUE",
+                   help="a setting for one scene, e.g. occluder:rsm_size=32 (repeatable)")
+    p.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
+                   help="any other render setting for every run, e.g. grid=64 (repeatable)")
+    p.add_argument("--frames", type=int, default=5, help="timed frames (default %(default)s)")
+    p.add_argument("--warmup", type=int, default=2, help="untimed frames first (default %(default)s)")
+    p.add_argument("--repeat", type=int, default=5,
+                   help="isolated submissions per pass (default %(default)s)")
+    p.add_argument("--out", default="results/shadow_structures.json",
+                   help="results file (.json; default %(default)s)")
+    p.add_argument("--markdown", help="table file (default: --out with .md)")
+    p.set_defaults(func=cmd_compare)
+    return p
+
+
+def main(argv=None) -> int:
+    """`python -m wgpu_il.compare ARGS` = `wgpu-il compare-shadows ARGS`."""
+    parser = argparse.ArgumentParser(prog="wgpu-il")
+    sub = parser.add_subparsers(dest="command", required=True)
+    add_compare_parser(sub)
+    args = parser.parse_args(["compare-shadows", *(sys.argv[1:] if argv is None else argv)])
+    try:
+        args.func(args)
+    except WgpuIlError as e:
+        print(f"wgpu-il: error: {e}", file=sys.stderr)
+        return 1
+    except KeyboardInterrupt:
+        print("wgpu-il: interrupted", file=sys.stderr)
+        return 130
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

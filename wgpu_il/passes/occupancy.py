@@ -1,0 +1,183 @@
+"""Pass 5, occupancy-grid build (shadows="occupancy"): the world-space N³ grid of the grid pass,
+but one bit per cell — set when any blocker triangle overlaps the cell (the grid's exact,
+conservative triangle/box test) — and no lists: the trace only walks cells
+(common/occupancy_trace.wgsl) and calls a segment blocked when it crosses an occupied cell that
+is not among the `occupancy_skip` cells at either end that lies inside the grid.
+
+Approximate by design (PIPELINE.md "Variants"; docs/SHADOW_STRUCTURES.md states the bias): it
+over-blocks (a cell is occupied as soon as a triangle touches it, wherever the segment crosses
+it) and under-blocks only where the blocker lies in an ignored end cell. No node pool, so no
+pool overflow; only the big-triangle queue can overflow (PoolOverflowError, as for the grid).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import wgpu
+
+from .. import gpu as g
+from ..errors import DeviceLimitError, PoolOverflowError
+from ..layouts import GRID_PARAMS, LIGHTMAP_PARAMS
+from .grid import (
+    BIG_CAPACITY,
+    BIG_CELLS,
+    SHADOW_OFFSET,
+    WORKGROUP,
+    GridSetup,
+    blocker_bounds,
+    blocker_ranges,
+    dispatch_2d,
+    entry_pipelines,
+    explicit_layout,
+    grid_box,
+    layout_bind_group,
+)
+
+BIG_FULL = 2
+
+
+class OccupancyPass:
+    name = "occupancy_build"
+    outputs = ()
+
+    def __init__(self, gpu, storage_limit: int | None = None, big_cells: int = BIG_CELLS):
+        self.gpu = gpu
+        self.device = d = gpu.device
+        self.storage_limit = storage_limit or gpu.limit("max-storage-buffer-binding-size")
+        self.max_groups = gpu.limit("max-compute-workgroups-per-dimension")
+        self.layout = explicit_layout(d, ["uniform", "read", "read", "read", "rw", "rw", "rw"])
+        self.args_layout = explicit_layout(d, ["rw"])
+        main, args = [self.layout], [self.layout, self.args_layout]
+        self.pipelines = entry_pipelines(
+            d, "occupancy_build.wgsl", {"clear": main, "insert": main, "prepare_big": args,
+                                        "insert_big": main},
+            ["clear", "insert", "prepare_big", "insert_big"], WORKGROUP=WORKGROUP,
+            BIG_CELLS=big_cells)
+        self.big_cells = big_cells
+        storage = wgpu.BufferUsage.STORAGE | wgpu.BufferUsage.COPY_SRC | wgpu.BufferUsage.COPY_DST
+        self.params = g.uniform_buffer(d, GRID_PARAMS, "occupancy params")
+        #: bound to the blocked-IL pass's light-map slot, unused by the occupancy trace
+        self.map_params = g.uniform_buffer(d, LIGHTMAP_PARAMS, "occupancy (unused map params)")
+        self.state = d.create_buffer(label="occupancy state", size=16, usage=storage)
+        #: big-triangle queue: one slot per blocker triangle, at most BIG_CAPACITY (configure)
+        self.big = d.create_buffer(label="occupancy big triangles", size=4, usage=storage)
+        self.big_capacity = 1
+        self.big_args = d.create_buffer(label="occupancy big dispatch", size=16,
+                                        usage=storage | wgpu.BufferUsage.INDIRECT)
+        # The trace's node and packed-vertex slots: the occupancy trace reads neither.
+        self.nodes = d.create_buffer(label="occupancy (no nodes)", size=16, usage=storage)
+        self.packed = d.create_buffer(label="occupancy (no vertices)", size=48, usage=storage)
+        self._args_group = layout_bind_group(d, self.args_layout, [self.big_args])
+        self.head = self.ranges = None  # head: the occupancy bits
+        self.setup: GridSetup | None = None
+        self.skip = 1
+        self.capacity = 0
+        self.rebuilds = 0
+        self.last_state: dict | None = None
+        self._geometry = None
+        self._bind_group = None
+        self._bind_key = None
+
+    def prepare(self, scene, gpu_scene, n: int, blockers=None, skip: int = 1):
+        """Resolve the grid box (the grid pass's: the blockers' padded bounds) for this frame."""
+        chosen = None if blockers is None else tuple(blockers)
+        ranges = blocker_ranges(scene, gpu_scene, blockers)
+        if blockers is None:
+            box_points = np.array(gpu_scene.bounds)
+        else:
+            box_points = blocker_bounds(scene, gpu_scene, chosen, ranges)
+        origin, cell = grid_box(box_points, n)
+        lo, hi = gpu_scene.bounds
+        offset = SHADOW_OFFSET * float(np.linalg.norm(np.asarray(hi) - np.asarray(lo)))
+        self.configure(gpu_scene.positions, gpu_scene.indices,
+                       GridSetup(n, origin, cell, ranges, offset, int(ranges[:, 1].sum()), 0),
+                       skip)
+
+    def configure(self, positions, indices, setup: GridSetup, skip: int = 1):
+        n = setup.n
+        if not 1 <= n <= 1024:
+            raise DeviceLimitError(f"grid N={n} out of range 1..1024")
+        bits_bytes = 4 * -(-n ** 3 // 32)
+        if bits_bytes > self.storage_limit:
+            raise DeviceLimitError(
+                f"occupancy grid N={n} needs {bits_bytes >> 20} MiB of bits, beyond this GPU's "
+                f"{self.storage_limit >> 20} MiB storage binding limit: lower `grid`")
+        storage = wgpu.BufferUsage.STORAGE | wgpu.BufferUsage.COPY_SRC | wgpu.BufferUsage.COPY_DST
+        if self.head is None or self.head.size != bits_bytes:
+            self.head = self.device.create_buffer(label="occupancy bits", size=bits_bytes,
+                                                  usage=storage)
+        if self.setup is None or not np.array_equal(self.setup.ranges, setup.ranges):
+            self.ranges = self.device.create_buffer_with_data(
+                label="occupancy blocker ranges", data=np.ascontiguousarray(setup.ranges, np.uint32),
+                usage=wgpu.BufferUsage.STORAGE)
+        big = max(1, min(BIG_CAPACITY, setup.triangles))
+        if big != self.big_capacity:
+            self.big.destroy()
+            self.big = self.device.create_buffer(label=f"{self.name} big triangles", size=4 * big,
+                                                 usage=storage)
+            self.big_capacity = big
+        self._geometry = (positions, indices)
+        self.setup = setup
+        self.skip = int(skip)
+
+    @property
+    def generation(self):
+        return (id(self.head), id(self.ranges), id(self.params), *(id(b) for b in self._geometry))
+
+    def write_params(self):
+        s = self.setup
+        self.device.queue.write_buffer(self.params, 0, GRID_PARAMS.pack(
+            origin=[*s.origin, s.offset], cell=[*s.cell, 0.0], inv_cell=[*(1.0 / s.cell), 0.0],
+            dims=[s.n, 0, s.triangles, 0], walk=[1, len(s.ranges), self.big_capacity, self.skip]))
+
+    def record(self, encoder, timer):
+        self.write_params()
+        s = self.setup
+        key = self.generation + (id(self.state), id(self.big))
+        if key != self._bind_key:
+            self._bind_group = layout_bind_group(self.device, self.layout, [
+                self.params, *self._geometry, self.ranges, self.head, self.state, self.big])
+            self._bind_key = key
+        p = self.pipelines
+        cp = encoder.begin_compute_pass(label=self.name, timestamp_writes=timer.writes(self.name))
+        cp.set_bind_group(0, self._bind_group)
+        cp.set_pipeline(p["clear"])
+        cp.dispatch_workgroups(*dispatch_2d(self.gpu, -(-s.n ** 3 // 32), WORKGROUP,
+                                            self.max_groups), 1)
+        cp.set_pipeline(p["insert"])
+        cp.dispatch_workgroups(*dispatch_2d(self.gpu, s.triangles, WORKGROUP, self.max_groups), 1)
+        cp.set_pipeline(p["prepare_big"])
+        cp.set_bind_group(1, self._args_group)
+        cp.dispatch_workgroups(1, 1, 1)
+        cp.set_pipeline(p["insert_big"])
+        cp.dispatch_workgroups_indirect(self.big_args, 0)
+        cp.end()
+
+    def read_state(self) -> dict:
+        occupied, overflow, big, rows = g.read_buffer(self.device, self.state)
+        return {"occupied": int(occupied), "overflow": int(overflow), "big": int(big),
+                "big_rows": int(rows)}
+
+    def check(self) -> bool:
+        """After a frame: True (no pool to grow); PoolOverflowError when the big-triangle queue
+        overflowed."""
+        st = self.last_state = self.read_state()
+        if st["overflow"] & BIG_FULL:
+            s = self.setup
+            raise PoolOverflowError(
+                f"occupancy build: {st['big']} triangles each cover more than {self.big_cells} "
+                f"cells of the {s.n}³ grid; at most {BIG_CAPACITY} such triangles per frame: "
+                f"lower `grid` (N={s.n}) or restrict `shadow_blockers`")
+        return True
+
+    def occupancy(self) -> np.ndarray:
+        """`grid.occupancy` of the occupancy grid: 1 where a cell is occupied, N×N×N uint32
+        [z, y, x]."""
+        n = self.setup.n
+        words = g.read_buffer(self.device, self.head)
+        flags = (words[:, None] >> np.arange(32, dtype=np.uint32)[None]) & 1
+        return flags.reshape(-1)[:n ** 3].astype(np.uint32).reshape(n, n, n)
+
+    def memory_bytes(self) -> int:
+        return sum(int(b.size) for b in (self.head, self.state, self.big, self.big_args,
+                                         self.ranges, self.params) if b is not None)

@@ -1,0 +1,193 @@
+// Occupancy-grid build (PIPELINE.md "Variants": occupancy-only grid): the world-space N³ grid of
+// the triangle-list grid, but one bit per cell (set when any blocker triangle overlaps the cell)
+// instead of a list: no node pool, no per-triangle tests in the trace.
+//
+// Same conservative insertion as grid_build.wgsl (exact triangle/box separating-axis test,
+// Akenine-Möller 2001, touching counts; the functions below mirror it line for line), the same
+// split of big triangles into one cell row per invocation, and the same GridParams.
+//
+// Entry points, in this order inside one compute pass:
+//   clear       one invocation per 32-cell word: bits = 0; counters reset
+//   insert      one invocation per blocker triangle; big triangles are queued
+//   prepare_big one invocation: indirect dispatch arguments for insert_big
+//   insert_big  one invocation per (queued triangle, row of its cells along x)
+#include <layouts>
+
+override WORKGROUP: u32 = 64;
+override BIG_CELLS: u32 = 64u;
+override CELL_PAD: f32 = 1e-4;
+
+const END: u32 = 0xffffffffu;
+const BIG_FULL: u32 = 2u;
+
+@group(0) @binding(0) var<uniform> grid: GridParams;
+@group(0) @binding(1) var<storage, read> positions: array<f32>;
+@group(0) @binding(2) var<storage, read> indices: array<u32>;
+@group(0) @binding(3) var<storage, read> blocker_ranges: array<vec2u>;
+// bit c & 31 of word c >> 5: cell c = (z·N + y)·N + x is occupied
+@group(0) @binding(4) var<storage, read_write> bits: array<atomic<u32>>;
+// state: [0] occupied cells, [1] overflow bits, [2] big triangles queued, [3] most cell rows
+@group(0) @binding(5) var<storage, read_write> state: array<atomic<u32>, 4>;
+@group(0) @binding(6) var<storage, read_write> big: array<u32>;
+@group(1) @binding(0) var<storage, read_write> big_args: array<u32, 4>;
+
+struct Triangle {
+    a: vec3f,
+    b: vec3f,
+    c: vec3f,
+}
+
+fn vertex(i: u32) -> vec3f {
+    return vec3f(positions[3u * i], positions[3u * i + 1u], positions[3u * i + 2u]);
+}
+
+fn load_triangle(t: u32) -> Triangle {
+    return Triangle(vertex(indices[3u * t]), vertex(indices[3u * t + 1u]), vertex(indices[3u * t + 2u]));
+}
+
+fn blocker_triangle(i: u32) -> u32 {
+    var rest = i;
+    for (var r = 0u; r < grid.walk.y; r++) {
+        let range = blocker_ranges[r];
+        if (rest < range.y) {
+            return range.x + rest;
+        }
+        rest -= range.y;
+    }
+    return END;
+}
+
+struct CellRange {
+    lo: vec3i,
+    hi: vec3i,
+}
+
+fn cell_range(t: Triangle) -> CellRange {
+    let top = f32(grid.dims.x) - 1.0;
+    let a = (min(min(t.a, t.b), t.c) - grid.origin.xyz) * grid.inv_cell.xyz - CELL_PAD;
+    let b = (max(max(t.a, t.b), t.c) - grid.origin.xyz) * grid.inv_cell.xyz + CELL_PAD;
+    return CellRange(vec3i(clamp(floor(a), vec3f(0.0), vec3f(top))),
+                     vec3i(clamp(floor(b), vec3f(0.0), vec3f(top))));
+}
+
+fn separated(axis: vec3f, v0: vec3f, v1: vec3f, v2: vec3f, h: vec3f) -> bool {
+    let p0 = dot(axis, v0);
+    let p1 = dot(axis, v1);
+    let p2 = dot(axis, v2);
+    let r = dot(h, abs(axis));
+    return min(p0, min(p1, p2)) > r || max(p0, max(p1, p2)) < -r;
+}
+
+fn triangle_overlaps_box(t: Triangle, centre: vec3f, h: vec3f) -> bool {
+    let v0 = t.a - centre;
+    let v1 = t.b - centre;
+    let v2 = t.c - centre;
+    if (any(min(v0, min(v1, v2)) > h) || any(max(v0, max(v1, v2)) < -h)) {
+        return false;
+    }
+    let e0 = v1 - v0;
+    let e1 = v2 - v1;
+    let e2 = v0 - v2;
+    let n = cross(e0, e1);
+    if (abs(dot(n, v0)) > dot(h, abs(n))) {
+        return false;
+    }
+    return !(separated(vec3f(0.0, -e0.z, e0.y), v0, v1, v2, h)
+          || separated(vec3f(e0.z, 0.0, -e0.x), v0, v1, v2, h)
+          || separated(vec3f(-e0.y, e0.x, 0.0), v0, v1, v2, h)
+          || separated(vec3f(0.0, -e1.z, e1.y), v0, v1, v2, h)
+          || separated(vec3f(e1.z, 0.0, -e1.x), v0, v1, v2, h)
+          || separated(vec3f(-e1.y, e1.x, 0.0), v0, v1, v2, h)
+          || separated(vec3f(0.0, -e2.z, e2.y), v0, v1, v2, h)
+          || separated(vec3f(e2.z, 0.0, -e2.x), v0, v1, v2, h)
+          || separated(vec3f(-e2.y, e2.x, 0.0), v0, v1, v2, h));
+}
+
+fn mark_if_overlapping(t: Triangle, c: vec3i) {
+    let n = grid.dims.x;
+    let i = (u32(c.z) * n + u32(c.y)) * n + u32(c.x);
+    let bit = 1u << (i & 31u);
+    if ((atomicLoad(&bits[i >> 5u]) & bit) != 0u) {
+        return;  // already occupied: no test needed
+    }
+    let h = 0.5 * grid.cell.xyz;
+    let centre = grid.origin.xyz + (vec3f(c) + 0.5) * grid.cell.xyz;
+    if (!triangle_overlaps_box(t, centre, h)) {
+        return;
+    }
+    if ((atomicOr(&bits[i >> 5u], bit) & bit) == 0u) {
+        atomicAdd(&state[0], 1u);  // this invocation occupied the cell
+    }
+}
+
+fn linear_index(id: vec3u, groups: vec3u) -> u32 {
+    return id.x + id.y * groups.x * WORKGROUP;
+}
+
+@compute @workgroup_size(WORKGROUP)
+fn clear(@builtin(global_invocation_id) id: vec3u, @builtin(num_workgroups) groups: vec3u) {
+    let i = linear_index(id, groups);
+    let n = grid.dims.x;
+    if (i < (n * n * n + 31u) / 32u) {
+        atomicStore(&bits[i], 0u);
+    }
+    if (i == 0u) {
+        atomicStore(&state[0], 0u);
+        atomicStore(&state[1], 0u);
+        atomicStore(&state[2], 0u);
+        atomicStore(&state[3], 0u);
+    }
+}
+
+@compute @workgroup_size(WORKGROUP)
+fn insert(@builtin(global_invocation_id) id: vec3u, @builtin(num_workgroups) groups: vec3u) {
+    let i = linear_index(id, groups);
+    if (i >= grid.dims.z) {
+        return;
+    }
+    let tri = blocker_triangle(i);
+    let t = load_triangle(tri);
+    let r = cell_range(t);
+    let n = r.hi - r.lo + 1;
+    if (u32(n.x) * u32(n.y) * u32(n.z) > BIG_CELLS) {
+        let slot = atomicAdd(&state[2], 1u);
+        if (slot < grid.walk.z) {
+            big[slot] = tri;
+            atomicMax(&state[3], u32(n.y) * u32(n.z));
+        } else {
+            atomicOr(&state[1], BIG_FULL);
+        }
+        return;
+    }
+    for (var z = r.lo.z; z <= r.hi.z; z++) {
+        for (var y = r.lo.y; y <= r.hi.y; y++) {
+            for (var x = r.lo.x; x <= r.hi.x; x++) {
+                mark_if_overlapping(t, vec3i(x, y, z));
+            }
+        }
+    }
+}
+
+@compute @workgroup_size(1)
+fn prepare_big() {
+    big_args[0] = (atomicLoad(&state[3]) + WORKGROUP - 1u) / WORKGROUP;
+    big_args[1] = min(atomicLoad(&state[2]), grid.walk.z);
+    big_args[2] = 1u;
+}
+
+@compute @workgroup_size(WORKGROUP)
+fn insert_big(@builtin(global_invocation_id) id: vec3u) {
+    let tri = big[id.y];
+    let t = load_triangle(tri);
+    let r = cell_range(t);
+    let n = r.hi - r.lo + 1;
+    let row = id.x;
+    if (row >= u32(n.y) * u32(n.z)) {
+        return;
+    }
+    let y = r.lo.y + i32(row % u32(n.y));
+    let z = r.lo.z + i32(row / u32(n.y));
+    for (var x = r.lo.x; x <= r.hi.x; x++) {
+        mark_if_overlapping(t, vec3i(x, y, z));
+    }
+}
