@@ -431,15 +431,9 @@ def main(argv=None) -> int:
     sub = parser.add_subparsers(dest="command", required=True)
     add_compare_parser(sub)
     args = parser.parse_args(["compare-shadows", *(sys.argv[1:] if argv is None else argv)])
-    try:
-        args.func(args)
-    except WgpuIlError as e:
-        print(f"wgpu-il: error: {e}", file=sys.stderr)
-        return 1
-    except KeyboardInterrupt:
-        print("wgpu-il: interrupted", file=sys.stderr)
-        return 130
-    return 0
+    from .cli import run_parsed
+
+    return run_parsed(args)
 
 
 if __name__ == "__main__":
