@@ -304,8 +304,10 @@ class Renderer:
         encoder = self.device.create_command_encoder(label="frame")
         self._record_frame(encoder, gpu_scene, full, low)
         self.device.queue.submit([encoder.finish()])
-        shadow_stats = self._finish_shadows(gpu_scene, full, low) if self.shadows_on() else {}
+        # CPU time of uploading and encoding the frame; it excludes the waits that follow
+        # (the shadow passes' counter read-back, the buffer read-back)
         cpu_ms = (time.perf_counter() - t0) * 1e3
+        shadow_stats = self._finish_shadows(gpu_scene, full, low) if self.shadows_on() else {}
         # the structure's debug view (STRUCTURE_BUFFERS) is read from its buffers
         debug = STRUCTURE_BUFFERS.get(s.shadows) if self.shadows_on() else None
         occupancy = debug is not None and (buffers == "all" or debug in buffers)
