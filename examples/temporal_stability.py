@@ -95,6 +95,9 @@ def measure(scene_name: str, settings: dict, frames: int = 24, step_degrees: flo
 CASES = [
     # (label, scene, settings, buffers)
     ("cornell, kernel K=15 L=2 R=256 (defaults)", "cornell", {}, ("indirect",)),
+    ("cornell, defaults + temporal filter α=0.8", "cornell", {"temporal": 0.8}, ("indirect",)),
+    ("cornell, defaults + grid shadows + temporal α=0.8", "cornell",
+     {"temporal": 0.8, "shadows": "grid"}, ("indirect",)),
     ("cornell, kernel K=15 L=0 R=256", "cornell", {"vpl_level": 0}, ("indirect",)),
     ("cornell, full gather R=64", "cornell", {"il": "full", "rsm_size": 64}, ("indirect",)),
 ]

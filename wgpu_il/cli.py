@@ -49,6 +49,9 @@ def _add_render_options(p: argparse.ArgumentParser):
                    help="blocked-IL resolution as a fraction of the image (default %(default)s)")
     p.add_argument("--shadow-blockers", metavar="MESH[,MESH...]",
                    help="only these meshes cast indirect shadows (default: all)")
+    p.add_argument("--temporal", type=float, default=DEFAULTS.temporal, metavar="ALPHA",
+                   help="weight of the reprojected history in the indirect light, 0 = off; "
+                        "0.8 cuts the kernel's flicker under a moving light (default %(default)s)")
     p.add_argument("--camera", metavar="EX,EY,EZ:TX,TY,TZ[:YFOV_DEG]",
                    help="camera at E looking at T (overrides the scene's)")
     p.add_argument("--light", metavar="SPEC",
@@ -59,7 +62,7 @@ def _add_render_options(p: argparse.ArgumentParser):
 def _settings(args) -> dict:
     return dict(exposure=args.exposure, tonemap=args.tonemap, il=args.il, kernel=args.kernel,
                 rsm_size=args.rsm_size, il_scale=args.il_scale, d_min=args.d_min,
-                pcf_radius=args.pcf, shadows=args.shadows, grid=args.grid,
+                pcf_radius=args.pcf, temporal=args.temporal, shadows=args.shadows, grid=args.grid,
                 lightmap_size=args.lightmap_size, lightmap_buckets=args.lightmap_buckets,
                 occupancy_skip=args.occupancy_skip, shadow_scale=args.shadow_scale,
                 shadow_blockers=args.shadow_blockers.split(",") if args.shadow_blockers else None)

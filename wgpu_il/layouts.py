@@ -105,6 +105,13 @@ COMPOSITE_PARAMS = Struct("CompositeParams", [
     ("flags", "vec4u"),          # x: indirect on, y: blocked IL subtracted
 ])
 
+TEMPORAL_PARAMS = Struct("TemporalParams", [
+    ("previous_clip_from_world", "mat4x4f"),  # last frame's camera projection
+    ("eye", "vec4f"),            # xyz: this frame's camera position
+    ("flags", "vec4u"),          # x: history valid, y: blocked IL to subtract
+    ("weights", "vec4f"),        # x: history weight α, y: position tolerance (× eye distance)
+])
+
 TONEMAP_PARAMS = Struct("TonemapParams", [
     ("exposure", "vec4f"),       # x: linear scale = 2^EV, y: operator id
 ])
@@ -146,7 +153,8 @@ BLUR_PARAMS = Struct("BlurParams", [
     ("weights", "vec4f"),        # normal power, depth sharpness, min weight, spatial σ (low-res texels)
 ])
 
-ALL = [CAMERA, LIGHT, MATERIAL, IL_PARAMS, UPSAMPLE_PARAMS, COMPOSITE_PARAMS, TONEMAP_PARAMS,
+ALL = [CAMERA, LIGHT, MATERIAL, IL_PARAMS, UPSAMPLE_PARAMS, COMPOSITE_PARAMS, TEMPORAL_PARAMS,
+       TONEMAP_PARAMS,
        GRID_PARAMS, BLOCKED_PARAMS, BLUR_PARAMS, LIGHTMAP_PARAMS]
 
 

@@ -24,6 +24,7 @@ from .passes.indirect import IndirectLightPass
 from .passes.lightmap import LightmapPass
 from .passes.occupancy import OccupancyPass
 from .passes.rsm import RsmPass
+from .passes.temporal import TemporalFilterPass
 from .passes.tonemap import TonemapPass
 from .passes.upsample import BilateralUpsamplePass
 from .passes.vpl_map import VplMapPass
@@ -77,6 +78,8 @@ class Renderer:
         self.composite = CompositePass(self.gpu)
         self.tonemap = TonemapPass(self.gpu)
         self.il_upsample = BilateralUpsamplePass(self.gpu, "upsample", "il.lowres", "il.upsampled")
+        self.temporal = TemporalFilterPass(self.gpu)
+        self._history = None  # (key, previous clip_from_world) of the frame the history holds
         self._direct: dict[int, DirectLightPass] = {}
         self._indirect: dict[tuple, IndirectLightPass] = {}
         self._vpl_map: dict[int, VplMapPass] = {}
@@ -299,8 +302,10 @@ class Renderer:
         projection = self._write_uniforms(camera, light, gpu_scene)
         if self.shadows_on():
             self._prepare_shadows(scene, gpu_scene, light, projection)
+        self._prepare_history(scene, camera)
         if s.poison:
-            self._poison(o.name for p in passes for o in p.outputs)
+            self._poison(o.name for p in passes for o in p.outputs
+                         if not o.name.startswith("temporal."))
         encoder = self.device.create_command_encoder(label="frame")
         self._record_frame(encoder, gpu_scene, full, low)
         self.device.queue.submit([encoder.finish()])
@@ -332,6 +337,23 @@ class Renderer:
         return Frame(color=hdr[..., :3].copy(), image=display[..., :3].copy(), buffers=data,
                      timings=timings, stats=stats, cpu_ms=cpu_ms)
 
+    def temporal_on(self) -> bool:
+        return self.settings.temporal > 0 and self.settings.il != "off"
+
+    def reset_history(self):
+        """Forget the temporal filter's history (the next frame starts from its own IL)."""
+        self._history = None
+
+    def _prepare_history(self, scene, camera):
+        """Is last frame's history usable? Not after a change of scene, size or settings
+        (the textures may be new, or the light they hold came from other settings)."""
+        clip = camera_clip_from_world(camera, self.settings.width / self.settings.height)
+        key = (id(scene), self.textures.generation(), self.settings)
+        valid = self._history is not None and self._history[0] == key
+        previous = self._history[1] if valid else clip
+        self._temporal_state = (valid, previous, camera.position)
+        self._history = (key, clip) if self.temporal_on() else None
+
     def _active_passes(self):
         passes = [self.gbuffer, self.rsm, self._direct_pass()]
         if self._vpl_map_pass() is not None:
@@ -342,6 +364,8 @@ class Renderer:
             passes += [self.il_upsample]  # allocated (and cleared) so the composite can bind it
         if self.shadows_on():
             passes += [self._blocked_pass(), self._blocked_blur_pass()]
+        if self.temporal_on():
+            passes.append(self.temporal)
         return passes + [self.composite, self.tonemap]
 
     def _record_frame(self, encoder, gpu_scene, full, low):
@@ -374,14 +398,24 @@ class Renderer:
                                         self.vpl_source())
             self._blocked_blur_pass().record(encoder, self.timer, t, self.camera_buffer,
                                              s.shadow_size, full)
-        # 8. composite, 9. tonemap
-        self.composite.record(encoder, self.timer, t, full, s.il != "off", self.shadows_on())
+        if self.temporal_on():
+            # 7b. blend the net IL with last frame's, reprojected (optional)
+            valid, previous_clip, eye = self._temporal_state
+            self.temporal.record(encoder, self.timer, t, full, s.temporal, valid, previous_clip,
+                                 eye, self.shadows_on())
+            self.composite.record(encoder, self.timer, t, full, True, False, "il.temporal")
+            self.temporal.keep_history(encoder, t, full)
+        else:
+            # 8. composite
+            self.composite.record(encoder, self.timer, t, full, s.il != "off", self.shadows_on())
+        # 9. tonemap
         self.tonemap.record(encoder, self.timer, t, full, s.exposure, s.tonemap)
         self.timer.resolve(encoder)
 
     def _readback_names(self, passes, buffers):
         produced = [o.name for p in passes for o in p.outputs
-                    if not (o.name.startswith("il.") and self.settings.il == "off")]
+                    if not (o.name.startswith("il.") and self.settings.il == "off")
+                    and not o.name.startswith("temporal.")]  # history: internal scratch
         if buffers == "all":
             wanted = produced
         else:

@@ -70,6 +70,10 @@ class RenderSettings:
     #: names of the meshes that cast indirect shadows (only they are inserted and traced, and the
     #: grid box fits them); None: every mesh
     shadow_blockers: tuple[str, ...] | None = None
+    #: weight α of the reprojected history in the net indirect irradiance, 0 = off. The kernel
+    #: gather flickers as the light moves; α = 0.8 lowers that noise to ~47 % at the price of
+    #: lag (old light fades as α^frames). History resets when settings, size or scene change.
+    temporal: float = 0.0
     #: fill every compute output with NaN before each frame, so unwritten texels show up (tests)
     poison: bool = False
 
@@ -116,6 +120,8 @@ class RenderSettings:
             raise SettingsError(f"pcf_radius must be in 0..4, got {self.pcf_radius}")
         if not (self.d_min >= 0 and self.d_min < 1e3):
             raise SettingsError(f"d_min must be ≥ 0 metres, got {self.d_min}")
+        if not (isinstance(self.temporal, (int, float)) and 0 <= self.temporal < 1):
+            raise SettingsError(f"temporal (history weight) must be in [0, 1), got {self.temporal!r}")
         if not -40 <= self.exposure <= 40:
             raise SettingsError(f"exposure must be within ±40 EV, got {self.exposure}")
         if self.shadow_scale not in SHADOW_SCALES:

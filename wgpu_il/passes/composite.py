@@ -16,10 +16,13 @@ class CompositePass(ComputePass):
         super().__init__(gpu)
         self.params = g.uniform_buffer(self.device, COMPOSITE_PARAMS, "composite params")
 
-    def record(self, encoder, timer, t, size, indirect_on: bool, shadows_on: bool):
+    def record(self, encoder, timer, t, size, indirect_on: bool, shadows_on: bool,
+               irradiance: str = "il.upsampled"):
+        """`irradiance`: the IL buffer to shade with; "il.temporal" already has the blocked
+        IL subtracted, so pass shadows_on=False with it."""
         self.device.queue.write_buffer(self.params, 0, COMPOSITE_PARAMS.pack(
             flags=[int(indirect_on), int(shadows_on), 0, 0]))
-        bg = self.bind(t.generation(), [
-            self.params, t["gbuffer.albedo"], t["direct"], t["il.upsampled"],
+        bg = self.bind((t.generation(), irradiance), [
+            self.params, t["gbuffer.albedo"], t["direct"], t[irradiance],
             t["shadow.blocked"], t["indirect"], t["hdr"]])
         self.dispatch(encoder, timer, bg, *size)
