@@ -532,3 +532,21 @@ def test_view_without_a_display_says_what_to_do(monkeypatch, capsys):
     assert main(["cornell", "--frames", "1"]) == 1
     err = capsys.readouterr().err
     assert "no display" in err and "Xvfb" in err and "Traceback" not in err
+
+
+def test_every_listed_buffer_renders_as_a_picture():
+    """Renderer.buffer_names() is what the viewer cycles through: each must read back and map
+    to an H×W×3 picture, for every shadow structure (2D and 3D debug views included)."""
+    import wgpu_il
+    from wgpu_il import Renderer
+    from wgpu_il.settings import SHADOW_MODES
+    from wgpu_il.viewer import picture
+
+    scene = wgpu_il.load_scene("cornell")
+    for mode in SHADOW_MODES:
+        r = Renderer(24, 16, rsm_size=32, kernel=3, vpl_level=0, shadows=mode, grid=8, temporal=0.5)
+        names = r.buffer_names()
+        frame = r.render(scene, buffers=names)
+        for name in names:
+            img = picture(name, frame.buffers[name])
+            assert img.ndim == 3 and img.shape[2] == 3 and img.dtype == np.uint8, (mode, name, img.shape)

@@ -325,6 +325,8 @@ class Renderer:
         display = data.pop("display")
         if buffers == "all" or "hdr" in buffers:
             data["hdr"] = hdr
+        if buffers == "all" or "display" in buffers:
+            data["display"] = display
         if occupancy:
             data[debug] = self.shadow_structure().occupancy()
         stats = {"pixels": full[0] * full[1], "triangles": gpu_scene.triangle_count,
@@ -412,10 +414,20 @@ class Renderer:
         self.tonemap.record(encoder, self.timer, t, full, s.exposure, s.tonemap)
         self.timer.resolve(encoder)
 
+    def _texture_buffer_names(self, passes) -> list[str]:
+        return list(dict.fromkeys(
+            o.name for p in passes for o in p.outputs
+            if not (o.name.startswith("il.") and self.settings.il == "off")
+            and not o.name.startswith("temporal.")))  # history: internal scratch
+
+    def buffer_names(self) -> list[str]:
+        """Every name `render(buffers=[...])` accepts with the current settings."""
+        names = self._texture_buffer_names(self._active_passes())
+        debug = STRUCTURE_BUFFERS.get(self.settings.shadows) if self.shadows_on() else None
+        return names + ([debug] if debug else [])
+
     def _readback_names(self, passes, buffers):
-        produced = [o.name for p in passes for o in p.outputs
-                    if not (o.name.startswith("il.") and self.settings.il == "off")
-                    and not o.name.startswith("temporal.")]  # history: internal scratch
+        produced = self._texture_buffer_names(passes)
         if buffers == "all":
             wanted = produced
         else:

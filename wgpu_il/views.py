@@ -21,7 +21,10 @@ def heat(v: np.ndarray) -> np.ndarray:
 
 
 def debug_view(name: str, array: np.ndarray, exposure_ev: float = 0.0) -> np.ndarray:
-    """H×W×3 uint8 picture of buffer `name`."""
+    """H×W×3 uint8 picture of buffer `name` (H×W×C, or H×W for one channel such as the
+    light map's per-texel list lengths)."""
+    if array.ndim == 2:
+        array = array[..., None]
     a = np.nan_to_num(np.asarray(array, np.float64))
     kind = name.rsplit(".", 1)[-1]
     if array.dtype == np.uint8:
