@@ -1,6 +1,11 @@
 """Indirect shadows in the frame (issue 5): the blocked IL against a numpy Σ with brute-force
 visibility, the occluder scene's shadow, dynamic blockers, pool growth, blockers, stats."""
 
+import os
+import subprocess
+import sys
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -228,3 +233,50 @@ def test_cli_shadow_options(tmp_path):
                  "--il", "full", "--shadows", "grid", "--grid", "8", "--shadow-scale", "0.5",
                  "-o", str(out)]) == 0
     assert out.stat().st_size > 0
+
+
+#: renders FRAMES frames of the Cornell box with each shadow structure named after a warm-up and
+#: prints the growth of the process's resident memory (VmRSS) over them, in bytes; the renderers
+#: stay alive, so that memory they free cannot hide a later structure's leak
+_RSS_CHILD = """
+import gc, sys
+from wgpu_il import Renderer
+from wgpu_il.builtins import make_cornell
+
+def rss():
+    with open("/proc/self/status") as f:
+        return next(int(l.split()[1]) * 1024 for l in f if l.startswith("VmRSS:"))
+
+frames, scene, renderers = int(sys.argv[1]), make_cornell(), []
+for shadows in sys.argv[2:]:
+    r = Renderer(32, 24, rsm_size=32, kernel=3, vpl_level=0, shadows=shadows, grid=8)
+    renderers.append(r)
+    for _ in range(10):  # pipelines, pools and allocators settle
+        r.render(scene, buffers=())
+    gc.collect()
+    before = rss()
+    for _ in range(frames):
+        r.render(scene, buffers=())
+    gc.collect()
+    print(shadows, rss() - before)
+"""
+
+
+@pytest.mark.skipif(not os.path.exists("/proc/self/status"), reason="reads VmRSS from /proc")
+def test_shadow_structures_do_not_leak_host_memory():
+    """Repeated frames keep host memory flat. Lavapipe (Mesa 22.3) inlines uniform values into a
+    fresh copy of a pipeline at every dispatch, never freeing the old one, when a loop exit or
+    branch depends on uniforms alone and inlining them changes the shader enough (see the
+    comments in grid_trace.wgsl, occupancy_trace.wgsl, lightmap_build.wgsl): that leaked
+    ~370-450 KB per frame with each of these structures, ~30 MB over these frames. Measured in a
+    fresh process: one that freed memory before (other tests) hides part of a leak in its heap."""
+    frames = 80
+    out = subprocess.run([sys.executable, "-c", _RSS_CHILD, str(frames), "grid", "occupancy",
+                          "lightmap"], capture_output=True, text=True, timeout=120,
+                         check=False, cwd=Path(__file__).resolve().parents[1])
+    assert out.returncode == 0, out.stderr[-3000:]
+    grown = {name: int(b) for name, b in (line.split() for line in out.stdout.splitlines())}
+    print({name: f"+{b >> 10} KiB" for name, b in grown.items()}, f"over {frames} frames")
+    assert len(grown) == 3
+    leaking = {name: f"{b / 2**20:.1f} MiB" for name, b in grown.items() if b >= 8 << 20}
+    assert not leaking, f"host memory grew over {frames} frames: {leaking}"

@@ -119,11 +119,16 @@ fn footprint(tri: u32) -> Footprint {
                             light_point(vertex(indices[3u * tri + 2u])));
     var poly: array<vec4f, 4>;
     var n = 0u;
-    f.near = false;
-    if (lightmap.walk.w == 1u) {
-        let w_near = lightmap.near.x;
-        let w_clip = w_near - lightmap.near.y;
-        f.near = min(v[0].z, min(v[1].z, v[2].z)) < w_near + lightmap.near.y;
+    let spot = lightmap.walk.w == 1u;
+    let w_near = lightmap.near.x;
+    let w_clip = w_near - lightmap.near.y;
+    f.near = spot && min(v[0].z, min(v[1].z, v[2].z)) < w_near + lightmap.near.y;
+    // Clipped only where a vertex lies behind the clip plane (otherwise the clip returns the
+    // triangle itself): a branch on the uniform `spot` alone, together with the one in
+    // texel_buckets, makes lavapipe (Mesa 22.3) inline the uniforms and compile insert_big anew
+    // at every dispatch, never freeing the old one (~440 KB of host memory per frame with
+    // shadows="lightmap").
+    if (spot && !all(vec3f(v[0].z, v[1].z, v[2].z) >= vec3f(w_clip))) {
         // Sutherland–Hodgman against the plane w = w_clip: at most 4 vertices
         for (var k = 0u; k < 3u; k++) {
             let a = v[k];
@@ -168,7 +173,6 @@ fn footprint(tri: u32) -> Footprint {
     let r0 = v[0].xyz;
     let r1 = v[1].xyz;
     let r2 = v[2].xyz;
-    let spot = lightmap.walk.w == 1u;
     let rhs = select(vec3f(v[0].w, v[1].w, v[2].w), vec3f(1.0), spot);
     let c12 = cross(r1, r2);
     let det = dot(r0, c12);
@@ -195,9 +199,6 @@ fn bucket_range(d_lo: f32, d_hi: f32) -> vec2u {
 // its plane's depth range at the square's corners, padded by PLANE_TOLERANCE of the terms' size
 // against the fit's rounding, within the triangle's own range.
 fn texel_buckets(f: Footprint, lo: vec2f, hi: vec2f) -> vec2u {
-    if (lightmap.dims.y == 1u) {
-        return vec2u(0u);
-    }
     var d_lo = f.depth_lo;
     var d_hi = f.depth_hi;
     if (f.plane_ok) {
@@ -226,7 +227,9 @@ fn texel_buckets(f: Footprint, lo: vec2f, hi: vec2f) -> vec2u {
             d_hi = b;
         }
     }
-    return bucket_range(d_lo, d_hi);
+    // B = 1: bucket 0, chosen by a select rather than an early return on the uniform (see the
+    // lavapipe leak in footprint)
+    return select(bucket_range(d_lo, d_hi), vec2u(0u), lightmap.dims.y == 1u);
 }
 
 // Does edge (a → b)'s normal separate the polygon (vertices relative to the box centre) from the

@@ -82,7 +82,11 @@ fn walk_cell(cell: u32, o: vec3f, d: vec3f, recent: ptr<function, vec4u>) -> Cel
     var w = CellWalk(false, false, 0u);
     var node = grid_head[cell];
     // A list never holds more nodes than the pool: grid.walk.x · LIST_CHUNK ≥ capacity.
-    for (var outer = 0u; outer < grid.walk.x; outer++) {
+    // The outer loop ends on `!w.complete` as well, not on the uniform bound alone: a loop that
+    // ends on `i < uniform` makes lavapipe (Mesa 22.3) inline that uniform and compile the
+    // pipeline anew at every dispatch, never freeing the old one (~430 KB of host memory per
+    // frame with shadows="grid"). Same iterations and result as breaking on completion.
+    for (var outer = 0u; outer < grid.walk.x && !w.complete; outer++) {
         for (var k = 0u; k < LIST_CHUNK; k++) {
             if (node == TRACE_END) {
                 break;
@@ -99,10 +103,7 @@ fn walk_cell(cell: u32, o: vec3f, d: vec3f, recent: ptr<function, vec4u>) -> Cel
                 break;
             }
         }
-        if (w.hit || node == TRACE_END) {
-            w.complete = true;
-            break;
-        }
+        w.complete = w.hit || node == TRACE_END;
     }
     return w;
 }

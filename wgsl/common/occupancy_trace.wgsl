@@ -52,7 +52,11 @@ fn trace_occupancy(p0: vec3f, p1: vec3f) -> Trace {
     var pending = 0u;
     let keep = (2u << skip_last) - 1u;
     var done = false;
-    for (var s = 0u; s < 3u * n; s++) {
+    // The loop also ends on `!done`, and leaving the grid sets `done` without a break: a loop that
+    // ends on `s < uniform` alone makes lavapipe (Mesa 22.3) inline the uniform and compile the
+    // pipeline anew at every dispatch, never freeing the old one (~370 KB of host memory per
+    // frame with shadows="occupancy"). Same steps and result as the break.
+    for (var s = 0u; s < 3u * n && !done; s++) {
         tr.steps++;
         var bit = 0u;
         if (s >= skip_first && occupied(cell)) {
@@ -76,10 +80,7 @@ fn trace_occupancy(p0: vec3f, p1: vec3f) -> Trace {
             axis = 1;
         }
         cell[axis] += step[axis];
-        if (cell[axis] < 0 || cell[axis] >= i32(n)) {
-            done = true;
-            break;
-        }
+        done = cell[axis] < 0 || cell[axis] >= i32(n);  // left the grid (t_max is unused after)
         t_max[axis] += t_delta[axis];
     }
     // The walk ended: if the segment's end lies inside the grid, its last skip_last cells are
