@@ -249,7 +249,9 @@ def rss():
 
 frames, scene, renderers = int(sys.argv[1]), make_cornell(), []
 for shadows in sys.argv[2:]:
-    r = Renderer(32, 24, rsm_size=32, kernel=3, vpl_level=0, shadows=shadows, grid=8)
+    # "il-full": no shadows but the chunked full IL gather, which leaked the same way
+    il = dict(il="full", il_scale=1.0) if shadows == "il-full" else dict(shadows=shadows)
+    r = Renderer(32, 24, rsm_size=32, kernel=3, vpl_level=0, grid=8, **il)
     renderers.append(r)
     for _ in range(10):  # pipelines, pools and allocators settle
         r.render(scene, buffers=())
@@ -272,11 +274,11 @@ def test_shadow_structures_do_not_leak_host_memory():
     fresh process: one that freed memory before (other tests) hides part of a leak in its heap."""
     frames = 80
     out = subprocess.run([sys.executable, "-c", _RSS_CHILD, str(frames), "grid", "occupancy",
-                          "lightmap"], capture_output=True, text=True, timeout=120,
+                          "lightmap", "il-full"], capture_output=True, text=True, timeout=120,
                          check=False, cwd=Path(__file__).resolve().parents[1])
     assert out.returncode == 0, out.stderr[-3000:]
     grown = {name: int(b) for name, b in (line.split() for line in out.stdout.splitlines())}
     print({name: f"+{b >> 10} KiB" for name, b in grown.items()}, f"over {frames} frames")
-    assert len(grown) == 3
+    assert len(grown) == 4
     leaking = {name: f"{b / 2**20:.1f} MiB" for name, b in grown.items() if b >= 8 << 20}
     assert not leaking, f"host memory grew over {frames} frames: {leaking}"

@@ -53,20 +53,24 @@ fn main(@builtin(global_invocation_id) id: vec3u) {
         // Reference: every texel, a band of rows per dispatch. Lavapipe ends an invocation's
         // loops after 65,535 iterations in all, so the host splits the R² texels into chunks of
         // at most FULL_GATHER_CHUNK (passes/indirect.py) and this sum runs across dispatches.
-        let r = i32(params.scale.w);
-        for (var ty = i32(params.rows.x); ty < i32(params.rows.y); ty++) {
+        // Mesa 22.3's lavapipe recompiles (and never frees) a copy of the pipeline at every
+        // dispatch for loops and ifs whose conditions depend on uniforms alone (~240 KB of host
+        // memory per frame here). `opaque_zero` (0: position.w is 1 for every receiver that
+        // gets here) ties the loop bounds to per-invocation data, and the chunk bookkeeping
+        // uses select() and unconditional stores instead of uniform ifs; the sums are the same.
+        let opaque_zero = i32(min(position.w, 0.0));
+        let r = i32(params.scale.w) + opaque_zero;
+        let row_end = i32(params.rows.y) + opaque_zero;
+        for (var ty = i32(params.rows.x); ty < row_end; ty++) {
             for (var tx = 0; tx < r; tx++) {
                 irradiance += vpl(x, n, vec2i(tx, ty));
             }
         }
         let index = id.y * params.size.x + id.x;
-        if (params.rows.z == 0u) {
-            irradiance += partial_sum[index].rgb;
-        }
-        if (params.rows.w == 0u) {
-            partial_sum[index] = vec4f(irradiance, 1.0);
-            return;
-        }
+        // Earlier chunks' sum (the first chunk starts from 0). Every chunk stores its running
+        // sum in partial_sum and in il_out; the last chunk's store is the one that remains.
+        irradiance += select(vec3f(0.0), partial_sum[index].rgb, params.rows.z == 0u);
+        partial_sum[index] = vec4f(irradiance, 1.0);
     } else {
         let k = kernel_anchor(light.clip_from_world, params.scale.w, x);
         if (k.valid) {
