@@ -13,6 +13,7 @@
 // shader invocation's loops after 65,535 iterations in total (all loops together, nesting does
 // not help), and on a GPU one thread walking 262,144 cells would serialise the build.
 #include <layouts>
+#include "common/grid_cells.wgsl"
 
 override WORKGROUP: u32 = 64;
 // Triangles whose bounding box covers more cells than this go to the row-per-invocation path.
@@ -45,84 +46,6 @@ const BIG_FULL: u32 = 2u;     // state[1] bit: more big triangles than the queue
 // Indirect dispatch arguments of insert_big (x, y, z): a group of its own, bound only for
 // prepare_big, because a dispatch may not read a buffer as INDIRECT while it is bound as storage.
 @group(1) @binding(0) var<storage, read_write> big_args: array<u32, 4>;
-
-struct Triangle {
-    a: vec3f,
-    b: vec3f,
-    c: vec3f,
-}
-
-fn vertex(i: u32) -> vec3f {
-    return vec3f(positions[3u * i], positions[3u * i + 1u], positions[3u * i + 2u]);
-}
-
-fn load_triangle(t: u32) -> Triangle {
-    return Triangle(vertex(indices[3u * t]), vertex(indices[3u * t + 1u]), vertex(indices[3u * t + 2u]));
-}
-
-// The i-th blocker triangle: ranges list the chosen meshes' triangles (one range = all meshes).
-fn blocker_triangle(i: u32) -> u32 {
-    var rest = i;
-    for (var r = 0u; r < grid.walk.y; r++) {
-        let range = blocker_ranges[r];
-        if (rest < range.y) {
-            return range.x + rest;
-        }
-        rest -= range.y;
-    }
-    return END;
-}
-
-struct CellRange {
-    lo: vec3i,
-    hi: vec3i,
-}
-
-// Cells the triangle's bounding box touches, clamped to the grid.
-fn cell_range(t: Triangle) -> CellRange {
-    let top = f32(grid.dims.x) - 1.0;
-    let a = (min(min(t.a, t.b), t.c) - grid.origin.xyz) * grid.inv_cell.xyz - CELL_PAD;
-    let b = (max(max(t.a, t.b), t.c) - grid.origin.xyz) * grid.inv_cell.xyz + CELL_PAD;
-    return CellRange(vec3i(clamp(floor(a), vec3f(0.0), vec3f(top))),
-                     vec3i(clamp(floor(b), vec3f(0.0), vec3f(top))));
-}
-
-// Does axis `axis` separate the triangle (vertices relative to the box centre) from the box of
-// half size h? Touching counts as overlap, so insertion is conservative.
-fn separated(axis: vec3f, v0: vec3f, v1: vec3f, v2: vec3f, h: vec3f) -> bool {
-    let p0 = dot(axis, v0);
-    let p1 = dot(axis, v1);
-    let p2 = dot(axis, v2);
-    let r = dot(h, abs(axis));
-    return min(p0, min(p1, p2)) > r || max(p0, max(p1, p2)) < -r;
-}
-
-// Akenine-Möller's triangle/box overlap: 3 box normals, the triangle normal, 9 edge cross products.
-fn triangle_overlaps_box(t: Triangle, centre: vec3f, h: vec3f) -> bool {
-    let v0 = t.a - centre;
-    let v1 = t.b - centre;
-    let v2 = t.c - centre;
-    if (any(min(v0, min(v1, v2)) > h) || any(max(v0, max(v1, v2)) < -h)) {
-        return false;
-    }
-    let e0 = v1 - v0;
-    let e1 = v2 - v1;
-    let e2 = v0 - v2;
-    let n = cross(e0, e1);
-    if (abs(dot(n, v0)) > dot(h, abs(n))) {
-        return false;
-    }
-    // axes x̂ × e, ŷ × e, ẑ × e for each edge e, written out (no loop: no iteration budget used)
-    return !(separated(vec3f(0.0, -e0.z, e0.y), v0, v1, v2, h)
-          || separated(vec3f(e0.z, 0.0, -e0.x), v0, v1, v2, h)
-          || separated(vec3f(-e0.y, e0.x, 0.0), v0, v1, v2, h)
-          || separated(vec3f(0.0, -e1.z, e1.y), v0, v1, v2, h)
-          || separated(vec3f(e1.z, 0.0, -e1.x), v0, v1, v2, h)
-          || separated(vec3f(-e1.y, e1.x, 0.0), v0, v1, v2, h)
-          || separated(vec3f(0.0, -e2.z, e2.y), v0, v1, v2, h)
-          || separated(vec3f(e2.z, 0.0, -e2.x), v0, v1, v2, h)
-          || separated(vec3f(-e2.y, e2.x, 0.0), v0, v1, v2, h));
-}
 
 fn cell_index(c: vec3i) -> u32 {
     let n = grid.dims.x;
