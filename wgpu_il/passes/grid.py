@@ -118,6 +118,27 @@ def dispatch_2d(gpu, count: int, workgroup: int, max_groups: int | None = None):
     return x, y
 
 
+def record_list_build(encoder, timer, build, clear_items: int, triangles: int):
+    """Record a blocker-structure build (grid, light map, occupancy grid) as one timed compute
+    pass of four stages: clear `clear_items` list heads or flag words, insert every blocker
+    triangle, then queue the big triangles and insert them a row per invocation through an
+    indirect dispatch. `build` has `pipelines`, `_bind_group`, `_args_group`, `big_args`,
+    `gpu`, `max_groups` and `name`."""
+    p, gpu = build.pipelines, build.gpu
+    cp = encoder.begin_compute_pass(label=build.name, timestamp_writes=timer.writes(build.name))
+    cp.set_bind_group(0, build._bind_group)
+    cp.set_pipeline(p["clear"])
+    cp.dispatch_workgroups(*dispatch_2d(gpu, clear_items, WORKGROUP, build.max_groups), 1)
+    cp.set_pipeline(p["insert"])
+    cp.dispatch_workgroups(*dispatch_2d(gpu, triangles, WORKGROUP, build.max_groups), 1)
+    cp.set_pipeline(p["prepare_big"])
+    cp.set_bind_group(1, build._args_group)  # the indirect arguments, bound for this stage only
+    cp.dispatch_workgroups(1, 1, 1)
+    cp.set_pipeline(p["insert_big"])
+    cp.dispatch_workgroups_indirect(build.big_args, 0)
+    cp.end()
+
+
 @dataclass
 class GridSetup:
     """What one build covers: resolved from the scene and settings by `GridPass.prepare`."""
@@ -342,19 +363,7 @@ class GridPass:
                 self.params, *self._geometry, self.ranges, self.head, self.nodes, self.state,
                 self.big, self.packed])
             self._bind_key = key
-        p = self.pipelines
-        cp = encoder.begin_compute_pass(label=self.name, timestamp_writes=timer.writes(self.name))
-        cp.set_bind_group(0, self._bind_group)
-        cp.set_pipeline(p["clear"])
-        cp.dispatch_workgroups(*dispatch_2d(self.gpu, s.n ** 3, WORKGROUP, self.max_groups), 1)
-        cp.set_pipeline(p["insert"])
-        cp.dispatch_workgroups(*dispatch_2d(self.gpu, s.triangles, WORKGROUP, self.max_groups), 1)
-        cp.set_pipeline(p["prepare_big"])
-        cp.set_bind_group(1, self._args_group)
-        cp.dispatch_workgroups(1, 1, 1)
-        cp.set_pipeline(p["insert_big"])
-        cp.dispatch_workgroups_indirect(self.big_args, 0)
-        cp.end()
+        record_list_build(encoder, timer, self, s.n ** 3, s.triangles)
 
     def read_state(self) -> dict:
         counter, overflow, big, rows = g.read_buffer(self.device, self.state)

@@ -52,6 +52,7 @@ from .grid import (
     entry_pipelines,
     explicit_layout,
     layout_bind_group,
+    record_list_build,
 )
 
 NODES_FULL, BIG_FULL = 1, 2  # state[1] bits, as in lightmap_build.wgsl
@@ -384,19 +385,7 @@ class LightmapPass:
                 self.map_params, *self._geometry, self.ranges, self.head, self.nodes, self.state,
                 self.big, self.packed])
             self._bind_key = key
-        p = self.pipelines
-        cp = encoder.begin_compute_pass(label=self.name, timestamp_writes=timer.writes(self.name))
-        cp.set_bind_group(0, self._bind_group)
-        cp.set_pipeline(p["clear"])
-        cp.dispatch_workgroups(*dispatch_2d(self.gpu, s.lists, WORKGROUP, self.max_groups), 1)
-        cp.set_pipeline(p["insert"])
-        cp.dispatch_workgroups(*dispatch_2d(self.gpu, s.triangles, WORKGROUP, self.max_groups), 1)
-        cp.set_pipeline(p["prepare_big"])
-        cp.set_bind_group(1, self._args_group)
-        cp.dispatch_workgroups(1, 1, 1)
-        cp.set_pipeline(p["insert_big"])
-        cp.dispatch_workgroups_indirect(self.big_args, 0)
-        cp.end()
+        record_list_build(encoder, timer, self, s.lists, s.triangles)
 
     def read_state(self) -> dict:
         counter, overflow, big, rows = g.read_buffer(self.device, self.state)

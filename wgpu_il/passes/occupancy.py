@@ -26,11 +26,11 @@ from .grid import (
     GridSetup,
     blocker_bounds,
     blocker_ranges,
-    dispatch_2d,
     entry_pipelines,
     explicit_layout,
     grid_box,
     layout_bind_group,
+    record_list_build,
 )
 
 BIG_FULL = 2
@@ -138,20 +138,8 @@ class OccupancyPass:
             self._bind_group = layout_bind_group(self.device, self.layout, [
                 self.params, *self._geometry, self.ranges, self.head, self.state, self.big])
             self._bind_key = key
-        p = self.pipelines
-        cp = encoder.begin_compute_pass(label=self.name, timestamp_writes=timer.writes(self.name))
-        cp.set_bind_group(0, self._bind_group)
-        cp.set_pipeline(p["clear"])
-        cp.dispatch_workgroups(*dispatch_2d(self.gpu, -(-s.n ** 3 // 32), WORKGROUP,
-                                            self.max_groups), 1)
-        cp.set_pipeline(p["insert"])
-        cp.dispatch_workgroups(*dispatch_2d(self.gpu, s.triangles, WORKGROUP, self.max_groups), 1)
-        cp.set_pipeline(p["prepare_big"])
-        cp.set_bind_group(1, self._args_group)
-        cp.dispatch_workgroups(1, 1, 1)
-        cp.set_pipeline(p["insert_big"])
-        cp.dispatch_workgroups_indirect(self.big_args, 0)
-        cp.end()
+        # one clear invocation per 32-bit word of cell flags
+        record_list_build(encoder, timer, self, -(-s.n ** 3 // 32), s.triangles)
 
     def read_state(self) -> dict:
         occupied, overflow, big, rows = g.read_buffer(self.device, self.state)
