@@ -139,7 +139,7 @@ def test_segments_per_second_from_the_trace_pass(monkeypatch):
             self.settings = RenderSettings(width=width, height=height, **kw)
             self.textures = FakeTextures()
 
-        def render(self, scene, buffers=()):
+        def render(self, scene, buffers=(), read_image=True):
             img = np.zeros((2, 2, 3), np.float32)
             return Frame(img, img.astype(np.uint8), timings={"indirect": 2.0, "blocked": 4.0, "frame": 8.0},
                          stats={"vpl_evaluations": 1000, "segments_traced": 2000}, cpu_ms=1.0)

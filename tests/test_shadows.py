@@ -282,3 +282,41 @@ def test_shadow_structures_do_not_leak_host_memory():
     assert len(grown) == 4
     leaking = {name: f"{b / 2**20:.1f} MiB" for name, b in grown.items() if b >= 8 << 20}
     assert not leaking, f"host memory grew over {frames} frames: {leaking}"
+
+
+def test_automatic_grid_size_follows_the_blocker_triangle_count():
+    """N ≈ 1.5·∛T within 8…128 (8…32 on a CPU adapter); the renderer uses it when grid=None, the
+    setting otherwise, and 64/32 for the occupancy grid (its accuracy, not its speed)."""
+    from wgpu_il import Renderer
+    from wgpu_il.passes.grid import auto_grid_size
+
+    assert auto_grid_size(0) == auto_grid_size(34) == 8
+    assert auto_grid_size(81_388) == 65 and auto_grid_size(1_025_260) == 128
+    assert auto_grid_size(81_388, cpu=True) == 32
+    sizes = [auto_grid_size(t) for t in (10, 1e3, 1e4, 1e5, 1e6, 1e7)]
+    assert sizes == sorted(sizes)
+    scene = make_occluder()
+    settings = {k: v for k, v in OCCLUDER.items() if k != "grid"}
+    auto = Renderer(48, 40, shadows="grid", **settings)
+    auto.render(scene, buffers=())
+    assert auto.grid_size() == auto_grid_size(scene.triangle_count, cpu=True) == 8
+    assert auto.grid_pass.setup.n == 8
+    blockers = Renderer(48, 40, shadows="grid", shadow_blockers=["blocker"], **settings)
+    blockers.render(scene, buffers=())
+    assert blockers.grid_size() == 8
+    fixed = Renderer(48, 40, shadows="grid", grid=12, **settings)
+    fixed.render(scene, buffers=())
+    assert fixed.grid_pass.setup.n == 12
+    assert Renderer(48, 40, shadows="occupancy", **settings).grid_size() == 32
+
+
+def test_render_without_image_readback_keeps_timings_and_stats():
+    """read_image=False (the benchmarks' frames): no image, the same stats, timings still read."""
+    from wgpu_il import Renderer
+
+    r = Renderer(48, 40, shadows="grid", **OCCLUDER)
+    full = r.render(make_occluder(), buffers=())
+    bare = r.render(make_occluder(), buffers=(), read_image=False)
+    assert bare.color is None and bare.image is None and bare.buffers == {}
+    assert bare.stats == full.stats and bare.stats["segments_traced"] > 0
+    assert set(bare.timings) == set(full.timings)

@@ -18,15 +18,19 @@ mode, off included) or `on` (every mode but off). `--set` sweeps any other Rende
 All configurations are validated before the first frame; an invalid one raises SettingsError.
 
 Each configuration gets a fresh Renderer; it renders `warmup` frames (pipelines, uploads,
-caches), then `frames` timed frames with `buffers=()` (only the final image is read back).
+caches), and goes on warming up until WARMUP_MIN_S have passed, then renders `frames` timed
+frames with `buffers=()` and `read_image=False`: nothing is read back but the timestamps (and
+the shadow passes' counters). Reading back a 1280×1024 float image takes longer than the frame
+on a fast GPU, and a GPU idle that long between frames drops its clocks: on an H200 the same
+passes then read up to 3.3× slower, at random, from one configuration to the next.
 
 Measured per configuration
 --------------------------
 - GPU time per pass and for the whole frame (timestamp queries; `Frame.timings`, ms): median,
   p10, p90, min, max, mean over the timed frames; FPS = 1000 / median frame GPU ms.
 - CPU ms per frame: `Frame.cpu_ms`, the Python side of recording and submitting the frame.
-- wall ms per frame: the whole `render()` call, including the wait for the GPU and reading back
-  the display image (wall FPS = 1000 / median wall ms).
+- wall ms per frame: the whole `render(read_image=False)` call, including the wait for the GPU
+  (wall FPS = 1000 / median wall ms).
 - VPL evaluations/s of the IL pass: stats["vpl_evaluations"] / (median "indirect" GPU s).
 - traced segments/s of the indirect-shadow pass, when the frame's stats have "segments_traced":
   segments / (median GPU s of the trace pass: the first of SHADOW_TRACE_PASSES present, else the
@@ -118,6 +122,9 @@ SCHEMA = "wgpu_il.bench/1"
 DEFAULT_SIZES = "640x512,1280x1024,1920x1080"
 DEFAULT_FRAMES = 20
 DEFAULT_WARMUP = 3
+#: warm-up goes on (past `warmup` frames) until this long has passed, so that a GPU has
+#: raised its clocks before the timed frames
+WARMUP_MIN_S = 0.5
 DEFAULTS = RenderSettings()
 
 #: The talk's reported figures (Gruen & Thibieroz, "OIT and Indirect Illumination using DX11
@@ -429,14 +436,17 @@ def measure(scene, scene_spec: str, kw: dict, frames: int, warmup: int, tick=lam
     renderer = Renderer(width, height, **kw)
     setup_ms = (time.perf_counter() - t0) * 1e3
     try:
+        t_warm = time.perf_counter()
         for _ in range(warmup):
-            renderer.render(scene, buffers=())
+            renderer.render(scene, buffers=(), read_image=False)
             tick()
+        while warmup > 0 and time.perf_counter() - t_warm < WARMUP_MIN_S:
+            renderer.render(scene, buffers=(), read_image=False)
         timings, cpu, wall, mem, diag = [], [], [], [], []
         frame = None
         for _ in range(frames):
             t = time.perf_counter()
-            frame = renderer.render(scene, buffers=())
+            frame = renderer.render(scene, buffers=(), read_image=False)
             wall.append((time.perf_counter() - t) * 1e3)
             timings.append(dict(frame.timings))
             cpu.append(frame.cpu_ms)

@@ -35,7 +35,8 @@ def _add_render_options(p: argparse.ArgumentParser):
                         "(approximate), every triangle per segment (the reference), or none "
                         "(default %(default)s; docs/SHADOW_STRUCTURES.md compares them)")
     p.add_argument("--grid", type=int, default=DEFAULTS.grid, metavar="N",
-                   help="indirect-shadow grid cells per axis (default: 64 on a GPU, 32 on lavapipe)")
+                   help="indirect-shadow grid cells per axis (default: automatic, 1.5·∛(blocker "
+                        "triangles) within 8…128, 8…32 on lavapipe; occupancy: 64, 32 on lavapipe)")
     p.add_argument("--lightmap-size", type=int, default=DEFAULTS.lightmap_size, metavar="S",
                    help="light-map texels per side for --shadows lightmap[-buckets] (default: 256 "
                         "on a GPU, 128 on lavapipe)")

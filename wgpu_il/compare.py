@@ -50,6 +50,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .bench import WARMUP_MIN_S
 from .errors import DeviceLimitError, SettingsError, WgpuIlError
 
 SCHEMA = "wgpu_il.compare-shadows/1"
@@ -123,17 +124,23 @@ def measure_structure(scene, mode: str, settings: dict, frames: int, warmup: int
     width, height = kw.pop("width"), kw.pop("height")
     renderer = Renderer(width, height, shadows=mode, **kw)
     try:
+        t_warm = time.perf_counter()
         for _ in range(warmup):
-            renderer.render(scene, buffers=())
+            renderer.render(scene, buffers=(), read_image=False)
+        while warmup > 0 and time.perf_counter() - t_warm < WARMUP_MIN_S:
+            renderer.render(scene, buffers=(), read_image=False)
         wall, timings, frame = [], [], None
         for _ in range(frames):
             t = time.perf_counter()
-            frame = renderer.render(scene, buffers=())
+            # no image read-back while timing: it would leave the GPU idle long enough to lower
+            # its clocks (bench.py's docstring)
+            frame = renderer.render(scene, buffers=(), read_image=False)
             wall.append((time.perf_counter() - t) * 1e3)
             timings.append(dict(frame.timings))
+        color = renderer.render(scene, buffers=()).color  # the image error's frame
         out = {"structure": mode, "wall_ms": _median(wall), "frame_gpu_ms": _median(
             t.get("frame") for t in timings), "stats": _plain(frame.stats),
-            "color": frame.color, "settings": dataclasses.asdict(renderer.settings)}
+            "color": color, "settings": dataclasses.asdict(renderer.settings)}
         if mode == "off":
             return out
         d = renderer.device

@@ -19,7 +19,7 @@ from .passes.blocked_blur import BlockedBlurPass
 from .passes.composite import CompositePass
 from .passes.direct import DirectLightPass
 from .passes.gbuffer import GBufferPass
-from .passes.grid import GridPass
+from .passes.grid import GridPass, auto_grid_size, blocker_ranges
 from .passes.indirect import IndirectLightPass
 from .passes.lightmap import LightmapPass
 from .passes.occupancy import OccupancyPass
@@ -50,8 +50,8 @@ STRUCTURE_BUFFERS = {"grid": "grid.occupancy", "occupancy": "grid.occupancy",
 class Frame:
     """One rendered frame: linear radiance, the display image, named buffers and GPU timings."""
 
-    color: np.ndarray  # H×W×3 float32 linear radiance, W/(sr·m²) per unit RGB
-    image: np.ndarray  # H×W×3 uint8 sRGB
+    color: np.ndarray | None  # H×W×3 float32 linear radiance, W/(sr·m²) per unit RGB
+    image: np.ndarray | None  # H×W×3 uint8 sRGB (both None from render(read_image=False))
     buffers: dict[str, np.ndarray] = field(default_factory=dict)
     timings: dict[str, float] = field(default_factory=dict)  # pass → GPU ms; empty if unsupported
     stats: dict[str, float] = field(default_factory=dict)
@@ -85,6 +85,7 @@ class Renderer:
         self._vpl_map: dict[int, VplMapPass] = {}
         self._blocked: dict[tuple, BlockedLightPass] = {}
         self._grid_pass: GridPass | None = None
+        self._blocker_triangles = 0  # of the last frame with shadows="grid"/"brute" (auto N)
         self._lightmap_pass: LightmapPass | None = None
         self._occupancy_pass: OccupancyPass | None = None
         self._blocked_blur: BlockedBlurPass | None = None
@@ -136,11 +137,19 @@ class Renderer:
         """Indirect shadows are traced (they need indirect light to subtract from)."""
         return self.settings.shadows != "off" and self.settings.il != "off"
 
-    def grid_size(self) -> int:
-        """N: the `grid` setting, or 64 on a GPU / 32 on a CPU adapter (lavapipe)."""
+    def grid_size(self, blocker_triangles: int | None = None) -> int:
+        """N: the `grid` setting; else for the occupancy grid 64 on a GPU / 32 on a CPU adapter
+        (lavapipe); else for the triangle-list grid `auto_grid_size` of the blocker triangle
+        count (given, or that of the last frame; before any frame, of 0)."""
         if self.settings.grid is not None:
             return self.settings.grid
-        return 32 if self.gpu.info.get("adapter_type") == "CPU" else 64
+        cpu = self.gpu.info.get("adapter_type") == "CPU"
+        if self.settings.shadows == "occupancy":
+            # its answer is only as fine as its cells: N sets the accuracy, not the speed
+            return 32 if cpu else 64
+        if blocker_triangles is None:
+            blocker_triangles = self._blocker_triangles
+        return auto_grid_size(blocker_triangles, cpu)
 
     @property
     def grid_pass(self) -> GridPass:
@@ -189,6 +198,8 @@ class Renderer:
     def _prepare_shadows(self, scene, gpu_scene, light, projection):
         s = self.settings
         if s.shadows in ("grid", "brute"):
+            self._blocker_triangles = int(
+                blocker_ranges(scene, gpu_scene, s.shadow_blockers)[:, 1].sum())
             self.grid_pass.prepare(scene, gpu_scene, self.grid_size(), s.shadow_blockers,
                                    s.node_capacity)
         elif s.shadows == "occupancy":
@@ -277,9 +288,12 @@ class Renderer:
     # -- the frame -----------------------------------------------------------------------------
 
     def render(self, scene: Scene, camera: Camera | None = None, light=None,
-               buffers="all") -> Frame:
+               buffers="all", read_image: bool = True) -> Frame:
         """Render one frame. `buffers`: "all" reads every intermediate buffer back into
-        Frame.buffers, a list names the ones wanted, () none (fastest: benchmarks, viewer)."""
+        Frame.buffers, a list names the ones wanted, () none (fastest: benchmarks, viewer).
+        `read_image=False` skips reading back the frame itself too (Frame.color and .image are
+        None): benchmarks use it, since a 1280×1024 float read-back takes longer than the frame
+        and a GPU left idle that long lowers its clocks, which skews the timings."""
         camera = camera or scene.camera
         light = light or scene.light
         if camera is None:
@@ -318,14 +332,14 @@ class Renderer:
         occupancy = debug is not None and (buffers == "all" or debug in buffers)
         if occupancy and buffers != "all":
             buffers = [b for b in buffers if b != debug]
-        names = self._readback_names(passes, buffers)
+        names = self._readback_names(passes, buffers, read_image)
         data = g.read_textures(self.device, {n: self.textures.texture(n) for n in names})
         timings = self.timer.read()
-        hdr = data.pop("hdr")
-        display = data.pop("display")
-        if buffers == "all" or "hdr" in buffers:
+        hdr = data.pop("hdr", None)
+        display = data.pop("display", None)
+        if hdr is not None and (buffers == "all" or "hdr" in buffers):
             data["hdr"] = hdr
-        if buffers == "all" or "display" in buffers:
+        if display is not None and (buffers == "all" or "display" in buffers):
             data["display"] = display
         if occupancy:
             data[debug] = self.shadow_structure().occupancy()
@@ -336,7 +350,8 @@ class Renderer:
             stats["il_pixels"] = low[0] * low[1]
             stats["vpl_evaluations"] = low[0] * low[1] * per_pixel
         stats.update(shadow_stats)
-        return Frame(color=hdr[..., :3].copy(), image=display[..., :3].copy(), buffers=data,
+        return Frame(color=None if hdr is None else hdr[..., :3].copy(),
+                     image=None if display is None else display[..., :3].copy(), buffers=data,
                      timings=timings, stats=stats, cpu_ms=cpu_ms)
 
     def temporal_on(self) -> bool:
@@ -426,7 +441,7 @@ class Renderer:
         debug = STRUCTURE_BUFFERS.get(self.settings.shadows) if self.shadows_on() else None
         return names + ([debug] if debug else [])
 
-    def _readback_names(self, passes, buffers):
+    def _readback_names(self, passes, buffers, read_image=True):
         produced = self._texture_buffer_names(passes)
         if buffers == "all":
             wanted = produced
@@ -435,7 +450,7 @@ class Renderer:
             unknown = [n for n in wanted if n not in produced]
             if unknown:
                 raise SceneError(f"unknown buffer(s) {unknown}; this frame has {produced}")
-        return list(dict.fromkeys(wanted + ["hdr", "display"]))
+        return list(dict.fromkeys(wanted + (["hdr", "display"] if read_image else [])))
 
     def _write_uniforms(self, camera: Camera, light, gpu_scene):
         s = self.settings

@@ -49,8 +49,10 @@ class RenderSettings:
     d_min: float = 0.05
     #: indirect shadows: "off" or one of SHADOW_MODES' structures ("brute": the reference)
     shadows: str = "off"
-    #: grid cells per axis N (N³ cells); None: 64 on a GPU, 32 on a CPU adapter (lavapipe), where
-    #: the build and the traversal cost CPU time per cell
+    #: grid cells per axis N (N³ cells); None: automatic. The triangle-list grid takes
+    #: N ≈ 1.5·∛(blocker triangles), 8…128 (8…32 on a CPU adapter such as lavapipe), where a
+    #: segment's cell steps and triangle tests cost about the same (passes/grid.py,
+    #: auto_grid_size); the occupancy grid takes 64 on a GPU, 32 on a CPU adapter
     grid: int | None = None
     #: blocked-IL resolution as a fraction of the output: ¼ as in the talk (the blocked IL is
     #: smooth, and segments are the frame's dominant cost)

@@ -83,26 +83,25 @@ fn trace_segment(p0: vec3f, p1: vec3f) -> Trace {
     return trace_grid(p0, p1);
 }
 
-@compute @workgroup_size(WORKGROUP, WORKGROUP, 1)
-fn trace(@builtin(global_invocation_id) id: vec3u) {
-    if (id.x >= params.size.x || id.y >= params.size.y) {
-        return;
-    }
-    let out_index = (id.z * params.size.y + id.y) * params.size.x + id.x;
+struct PixelTrace {
+    sum: vec3f,        // the blocked VPLs' irradiance
+    segments: u32,
+    most_steps: u32,
+    most_visits: u32,
+    complete: bool,
+}
+
+// One pixel's chunk of VPLs (the body of `trace`).
+fn trace_pixel(id: vec3u) -> PixelTrace {
+    var r = PixelTrace(vec3f(0.0), 0u, 0u, 0u, true);
     let full = receiver_pixel(id.xy, params.scale.xy, params.size.zw);
     let position = textureLoad(gbuffer_position, full, 0);
     if (position.w == 0.0) {
-        partial[out_index] = vec4f(0.0);  // background
-        return;
+        return r;  // background
     }
     let x = position.xyz;
     let n = textureLoad(gbuffer_normal, full, 0).xyz;
     let k = kernel_anchor(light.clip_from_world, params.scale.w, x);
-    var sum = vec3f(0.0);
-    var segments = 0u;
-    var most_steps = 0u;
-    var most_visits = 0u;
-    var complete = true;
     let offset = grid.origin.w;
     let receiver = x + offset * n;  // lifted off its own surface
     let first = id.z * blocked.vpls.y;
@@ -123,28 +122,65 @@ fn trace(@builtin(global_invocation_id) id: vec3u) {
             if (all(e == vec3f(0.0))) {
                 continue;  // no contribution: nothing to block
             }
-            segments++;
+            r.segments++;
             let tr = trace_segment(receiver, vpl.position + offset * vpl.normal);
-            most_steps = max(most_steps, tr.steps);
-            most_visits = max(most_visits, tr.visits);
-            complete = complete && tr.complete;
+            r.most_steps = max(r.most_steps, tr.steps);
+            r.most_visits = max(r.most_visits, tr.visits);
+            r.complete = r.complete && tr.complete;
             if (tr.blocked) {
-                sum += e;
+                r.sum += e;
             }
         }
-        complete = complete && v == last;
+        r.complete = r.complete && v == last;
     }
-    partial[out_index] = vec4f(sum, f32(segments));
-    if (segments > 0u) {
-        let old = atomicAdd(&stats[0], segments);
-        if (old + segments < old) {
-            atomicAdd(&stats[1], 1u);  // carry: the count is 64-bit
+    return r;
+}
+
+// The workgroup's share of `stats`, gathered here first: one global atomic per workgroup and
+// counter instead of one per invocation (hundreds of thousands, all on the same few words).
+var<workgroup> wg_segments: atomic<u32>;
+var<workgroup> wg_most_steps: atomic<u32>;
+var<workgroup> wg_most_visits: atomic<u32>;
+var<workgroup> wg_incomplete: atomic<u32>;
+
+@compute @workgroup_size(WORKGROUP, WORKGROUP, 1)
+fn trace(@builtin(global_invocation_id) id: vec3u, @builtin(local_invocation_index) local: u32) {
+    // Zeroed here, not trusted to start at 0: lavapipe's workgroup memory held garbage.
+    if (local == 0u) {
+        atomicStore(&wg_segments, 0u);
+        atomicStore(&wg_most_steps, 0u);
+        atomicStore(&wg_most_visits, 0u);
+        atomicStore(&wg_incomplete, 0u);
+    }
+    workgroupBarrier();
+    // No early return: every invocation must reach the barrier below.
+    if (id.x < params.size.x && id.y < params.size.y) {
+        let r = trace_pixel(id);
+        partial[(id.z * params.size.y + id.y) * params.size.x + id.x] = vec4f(r.sum, f32(r.segments));
+        if (r.segments > 0u) {
+            atomicAdd(&wg_segments, r.segments);  // ≤ 64 × 65,536: no overflow
+            atomicMax(&wg_most_steps, r.most_steps);
+            atomicMax(&wg_most_visits, r.most_visits);
         }
-        atomicMax(&stats[2], most_steps);
-        atomicMax(&stats[3], most_visits);
+        if (!r.complete) {
+            atomicAdd(&wg_incomplete, 1u);
+        }
     }
-    if (!complete) {
-        atomicAdd(&stats[4], 1u);
+    workgroupBarrier();
+    if (local == 0u) {
+        let segments = atomicLoad(&wg_segments);
+        if (segments > 0u) {
+            let old = atomicAdd(&stats[0], segments);
+            if (old + segments < old) {
+                atomicAdd(&stats[1], 1u);  // carry: the count is 64-bit
+            }
+            atomicMax(&stats[2], atomicLoad(&wg_most_steps));
+            atomicMax(&stats[3], atomicLoad(&wg_most_visits));
+        }
+        let incomplete = atomicLoad(&wg_incomplete);
+        if (incomplete > 0u) {
+            atomicAdd(&stats[4], incomplete);
+        }
     }
 }
 

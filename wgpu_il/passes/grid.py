@@ -42,6 +42,15 @@ BOX_PAD = 1e-3
 #: diagonal: 5e-4 is 3 mm in the 5.9 m occluder scene and 0.5 mm in the Cornell box: far above
 #: f32 rounding of positions (~1e-7 of the scene) and below any gap between real surfaces
 SHADOW_OFFSET = 5e-4
+#: automatic grid size N ≈ AUTO_GRID_PER_CBRT·∛T for T blocker triangles. A segment's cost is
+#: about a·N cell steps plus b·T/N² triangle tests (surfaces fill ~N² of the N³ cells), which is
+#: least at N ∝ ∛T. The factor is fitted on an H200 (1280×1024, K = 15): the atrium's 81k
+#: triangles traced fastest at N = 64 of 8…128 (∛T = 43), the Cornell box (34) and the occluder
+#: (26) at N = 8, the smallest tried (benchmarks/results/gpu-shadow-development.md)
+AUTO_GRID_PER_CBRT = 1.5
+AUTO_GRID_MIN = 8
+#: CPU drivers (lavapipe) pay host memory and time per cell: 32 at most there
+AUTO_GRID_MAX, AUTO_GRID_MAX_CPU = 128, 32
 #: pool growth on overflow: 25% more than the nodes this frame needed, so a scene that changes
 #: slightly does not overflow again on the next frame
 GROWTH = 1.25
@@ -149,6 +158,12 @@ class GridSetup:
     offset: float          # endpoint lift in metres
     triangles: int         # blocker triangle count
     estimate: int          # node count estimate (upper bound from bounding boxes)
+
+
+def auto_grid_size(blocker_triangles: int, cpu: bool = False) -> int:
+    """The grid's N when the `grid` setting is None (see AUTO_GRID_PER_CBRT)."""
+    n = round(AUTO_GRID_PER_CBRT * max(blocker_triangles, 0) ** (1 / 3))
+    return int(min(max(n, AUTO_GRID_MIN), AUTO_GRID_MAX_CPU if cpu else AUTO_GRID_MAX))
 
 
 def blocker_ranges(scene, gpu_scene, blockers) -> np.ndarray:
