@@ -4,6 +4,7 @@
 #
 #   bash benchmarks/gpu_session.sh OUTDIR [PREFIX]
 #
+# PREFIX defaults to the GPU's model: h100, h200, or the adapter's name in lower case.
 # Each step has its own time cap, so one slow step cannot cost the others; a step that fails
 # or runs out of time is logged and the next one runs. Results (JSON) go to OUTDIR/PREFIX-*.json,
 # the log to OUTDIR/PREFIX-log.txt. Copy them into benchmarks/results/ and rebuild the report:
@@ -11,8 +12,11 @@
 set -uo pipefail
 cd "$(dirname "$0")/.."
 OUTDIR=${1:?usage: gpu_session.sh OUTDIR [PREFIX]}
-P=${2:-h100}
 PY=${PYTHON:-python3}
+P=${2:-$($PY -c 'import re; from wgpu_il.device import get_gpu
+name = get_gpu().info.get("device", "gpu").lower()
+model = re.search(r"\b(h100|h200|a100|l40s?)\b", name)
+print(model.group(1) if model else re.sub(r"[^a-z0-9]+", "-", name).strip("-"))' 2>/dev/null)}
 B="$PY -m wgpu_il.bench"
 LOG="$OUTDIR/$P-log.txt"
 mkdir -p "$OUTDIR"
@@ -26,8 +30,8 @@ step() {  # step SECONDS COMMAND...: run with a cap, log how it went
 }
 
 $PY -m wgpu_il info 2>&1 | tee -a "$LOG"
-# why the first pass of a frame reads slow on a GPU (per-submission start cost?)
-step 60 bash -c "$PY benchmarks/first_pass_probe.py --frames 20 > $OUTDIR/$P-probe.json"
+# what a full-screen raster costs by render-target format, against compute writes
+step 60 bash -c "$PY benchmarks/raster_probe.py > $OUTDIR/$P-raster.json"
 # cost vs resolution and vs triangle count (K = 15), shadows off and with the default grid
 step 200 $B cornell occluder atrium@10k atrium@100k atrium@1M --sizes 640x512,1280x1024,1920x1080 \
   --kernel 15 --shadows off,grid --frames 20 --warmup 3 --out "$OUTDIR/$P-scenes.json"
@@ -36,7 +40,7 @@ step 90 $B cornell atrium@100k --sizes 1280x1024 --kernel 5,9,21 --shadows off,g
   --frames 20 --warmup 3 --out "$OUTDIR/$P-kernels.json"
 # indirect shadows: grid resolution N
 step 90 $B cornell occluder atrium@100k --sizes 1280x1024 --kernel 15 --shadows grid \
-  --set grid=8,16,32,64,128 --frames 20 --warmup 3 --out "$OUTDIR/$P-grid-n.json"
+  --set grid=4,8,16,32,64,128 --frames 20 --warmup 3 --out "$OUTDIR/$P-grid-n.json"
 # issue 6: the structures side by side (brute force on 120k triangles is slow: fewer frames)
 step 100 $PY -m wgpu_il compare-shadows cornell occluder --size 1280x1024 \
   --out "$OUTDIR/$P-structures-small.json" --markdown /tmp/structures-small.md

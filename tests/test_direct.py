@@ -44,7 +44,8 @@ def test_gbuffer_matches_camera_rays(spot_over_plane):
     hit = a + t[..., None] * (b - a)
     np.testing.assert_allclose(pos[..., :3], hit, atol=2e-5 * 4)  # float32 at ~4 m range
     np.testing.assert_allclose(frame.buffers["gbuffer.normal"][..., :3].reshape(-1, 3), np.tile([0, 1, 0], (w * h, 1)), atol=1e-6)
-    np.testing.assert_array_equal(frame.buffers["gbuffer.albedo"][..., :3], 0.5)
+    # 16-bit unorm in the packed G-buffer (common/gbuffer_packing.wgsl): within half a step
+    np.testing.assert_allclose(frame.buffers["gbuffer.albedo"][..., :3], 0.5, rtol=0, atol=0.5 / 65535)
 
 
 def test_spot_radiance_on_plane(spot_over_plane):

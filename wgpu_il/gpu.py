@@ -19,6 +19,7 @@ FORMATS = {
     "rgba8unorm": (4, np.uint8, 4),
     "depth32float": (4, np.float32, 1),
     "r32uint": (4, np.uint32, 1),
+    "rgba32uint": (16, np.uint32, 4),
     "r32float": (4, np.float32, 1),
 }
 

@@ -71,6 +71,11 @@ CAMERA = Struct("CameraUniforms", [
     ("world_from_clip", "mat4x4f"),
     ("eye", "vec4f"),          # xyz camera position
     ("viewport", "vec4f"),     # width, height, 1/width, 1/height of the full-res target
+    # the pixel ray at NDC (x, y) is ∝ ray_forward + x·ray_right + y·ray_up (xyz; w = 0): the
+    # camera's axes, scaled by the half-extents of the image plane at distance 1
+    ("ray_right", "vec4f"),
+    ("ray_up", "vec4f"),
+    ("ray_forward", "vec4f"),
 ])
 
 LIGHT = Struct("LightUniforms", [

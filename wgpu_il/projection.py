@@ -33,6 +33,16 @@ def camera_clip_from_world(camera: Camera, aspect: float) -> np.ndarray:
     return perspective(camera.yfov, aspect, camera.znear, camera.zfar) @ view
 
 
+def camera_ray_basis(camera: Camera, aspect: float) -> dict[str, list[float]]:
+    """CameraUniforms' ray_right/ray_up/ray_forward: the ray through NDC (x, y) is
+    ∝ forward + x·right + y·up, exactly the rays of camera_clip_from_world's projection; built
+    from the camera's axes, not by unprojecting, which loses digits to cancellation near the eye."""
+    axes = np.asarray(camera.world_from_camera, float)[:3, :3]
+    tan_y = math.tan(camera.yfov / 2)
+    return {"ray_right": [*(axes[:, 0] * tan_y * aspect), 0.0], "ray_up": [*(axes[:, 1] * tan_y), 0.0],
+            "ray_forward": [*(-axes[:, 2]), 0.0]}
+
+
 def _box_corners(lo, hi) -> np.ndarray:
     return np.array([[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2])])
 

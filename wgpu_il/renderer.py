@@ -28,7 +28,7 @@ from .passes.temporal import TemporalFilterPass
 from .passes.tonemap import TonemapPass
 from .passes.upsample import BilateralUpsamplePass
 from .passes.vpl_map import VplMapPass
-from .projection import camera_clip_from_world, light_projection
+from .projection import camera_clip_from_world, camera_ray_basis, light_projection
 from .scene import Camera, DirectionalLight, Scene, SpotLight
 from .settings import RenderSettings
 
@@ -390,7 +390,8 @@ class Renderer:
         s, t = self.settings, self.textures
         self.timer.begin_frame()
         # 1. G-buffer from the camera
-        self.gbuffer.record(encoder, self.timer, t, self.camera_bind_group, gpu_scene)
+        self.gbuffer.record(encoder, self.timer, t, self.camera_bind_group, self.camera_buffer,
+                            gpu_scene, full)
         # 2. RSM from the light (its depth is the shadow map)
         self.rsm.record(encoder, self.timer, t, self.light_bind_group, gpu_scene)
         # Direct light needs only the G-buffer and the shadow map
@@ -457,7 +458,8 @@ class Renderer:
         clip = camera_clip_from_world(camera, s.width / s.height)
         self.device.queue.write_buffer(self.camera_buffer, 0, CAMERA.pack(
             clip_from_world=clip, world_from_clip=np.linalg.inv(clip),
-            eye=[*camera.position, 1.0], viewport=[s.width, s.height, 1 / s.width, 1 / s.height]))
+            eye=[*camera.position, 1.0], viewport=[s.width, s.height, 1 / s.width, 1 / s.height],
+            **camera_ray_basis(camera, s.width / s.height)))
         proj = light_projection(light, gpu_scene.bounds, s.rsm_size)
         if isinstance(light, SpotLight):
             cos_i, cos_o = np.cos(light.inner_cone_angle), np.cos(light.outer_cone_angle)

@@ -1,14 +1,13 @@
-// G-buffer: world position, world normal and albedo of the surface seen through each pixel.
+// G-buffer raster: depth plus one packed texel per pixel (ray distance, normal, albedo).
+//
+// Three rgba32float targets cost the H100/H200 ~1.8 ns a pixel in rasterisation, where these
+// compute GPUs have few graphics units (benchmarks/raster_probe.py); one rgba32uint target and a
+// compute pass that unpacks it (gbuffer_unpack.wgsl) write the same G-buffer for less.
 #include <layouts>
 #include "common/material.wgsl"
+#include "common/gbuffer_packing.wgsl"
 
 @group(0) @binding(0) var<uniform> camera: CameraUniforms;
-
-struct GBufferOut {
-    @location(0) position: vec4f,  // w = 1 where a surface was drawn (cleared to 0)
-    @location(1) normal: vec4f,
-    @location(2) albedo: vec4f,
-}
 
 @vertex
 fn vs_main(v: VertexIn) -> Varyings {
@@ -16,10 +15,7 @@ fn vs_main(v: VertexIn) -> Varyings {
 }
 
 @fragment
-fn fs_main(in: Varyings, @builtin(front_facing) front_facing: bool) -> GBufferOut {
-    var out: GBufferOut;
-    out.position = vec4f(in.world, 1.0);
-    out.normal = vec4f(facing_normal(in.normal, front_facing), 0.0);
-    out.albedo = vec4f(material_albedo(in.uv), 1.0);
-    return out;
+fn fs_main(in: Varyings, @builtin(front_facing) front_facing: bool) -> @location(0) vec4u {
+    return pack_gbuffer(distance(in.world, camera.eye.xyz), facing_normal(in.normal, front_facing),
+                        material_albedo(in.uv));
 }
