@@ -318,5 +318,13 @@ def test_render_without_image_readback_keeps_timings_and_stats():
     full = r.render(make_occluder(), buffers=())
     bare = r.render(make_occluder(), buffers=(), read_image=False)
     assert bare.color is None and bare.image is None and bare.buffers == {}
-    assert bare.stats == full.stats and bare.stats["segments_traced"] > 0
+    # the grid's lists come in atomic-insertion order, so where a walk stops (and how many
+    # triangles it tested) may differ from frame to frame; the rest is the same
+    vary = ("mean_triangle_tests", "max_triangle_tests")
+    assert ({k: v for k, v in bare.stats.items() if k not in vary}
+            == {k: v for k, v in full.stats.items() if k not in vary})
+    st = bare.stats
+    assert st["segments_traced"] > 0
+    assert 1 <= st["mean_dda_steps"] <= st["max_dda_steps"]
+    assert 0 < st["mean_triangle_tests"] <= st["max_triangle_tests"]
     assert set(bare.timings) == set(full.timings)

@@ -261,7 +261,11 @@ class Renderer:
         stats = {"segments_traced": st["segments"], "shadow_pixels": s.shadow_size[0] * s.shadow_size[1],
                  "shadow_offset": self._trace_structure().setup.offset,
                  "max_dda_steps": st["max_steps"],
-                 "max_triangle_tests": st["max_visits"], "vpl_chunk": blocked.chunk,
+                 "max_triangle_tests": st["max_visits"],
+                 # per traced segment, on average: where the trace's time goes
+                 "mean_dda_steps": st["steps"] / max(st["segments"], 1),
+                 "mean_triangle_tests": st["visits"] / max(st["segments"], 1),
+                 "vpl_chunk": blocked.chunk,
                  "blocked_retraces": blocked.retraces}
         stats.update(self._structure_stats())
         return stats

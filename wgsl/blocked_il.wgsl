@@ -39,8 +39,9 @@ override STRUCTURE: u32 = 0u;
 @group(0) @binding(13) var<storage, read> blocker_ranges: array<vec2u>;
 @group(0) @binding(14) var<storage, read_write> partial: array<vec4f>;
 // stats: [0] segments traced (low word), [1] high word, [2] most DDA steps of one segment,
-// [3] most triangles tested for one segment, [4] invocations whose loops were cut short
-@group(0) @binding(15) var<storage, read_write> stats: array<atomic<u32>, 8>;
+// [3] most triangles tested for one segment, [4] invocations whose loops were cut short,
+// [5] [6] DDA steps in all (low, high word), [7] [8] triangle tests in all (low, high word)
+@group(0) @binding(15) var<storage, read_write> stats: array<atomic<u32>, 12>;
 @group(0) @binding(16) var blocked_out: texture_storage_2d<rgba32float, write>;
 @group(0) @binding(17) var<storage, read> grid_vertices: array<vec4f>;
 @group(0) @binding(18) var<uniform> lightmap: LightmapParams;
@@ -88,12 +89,14 @@ struct PixelTrace {
     segments: u32,
     most_steps: u32,
     most_visits: u32,
+    steps: u32,        // in all: ≤ 65,535 loop iterations per invocation bound both
+    visits: u32,
     complete: bool,
 }
 
 // One pixel's chunk of VPLs (the body of `trace`).
 fn trace_pixel(id: vec3u) -> PixelTrace {
-    var r = PixelTrace(vec3f(0.0), 0u, 0u, 0u, true);
+    var r = PixelTrace(vec3f(0.0), 0u, 0u, 0u, 0u, 0u, true);
     let full = receiver_pixel(id.xy, params.scale.xy, params.size.zw);
     let position = textureLoad(gbuffer_position, full, 0);
     if (position.w == 0.0) {
@@ -126,6 +129,8 @@ fn trace_pixel(id: vec3u) -> PixelTrace {
             let tr = trace_segment(receiver, vpl.position + offset * vpl.normal);
             r.most_steps = max(r.most_steps, tr.steps);
             r.most_visits = max(r.most_visits, tr.visits);
+            r.steps += tr.steps;
+            r.visits += tr.visits;
             r.complete = r.complete && tr.complete;
             if (tr.blocked) {
                 r.sum += e;
@@ -142,6 +147,20 @@ var<workgroup> wg_segments: atomic<u32>;
 var<workgroup> wg_most_steps: atomic<u32>;
 var<workgroup> wg_most_visits: atomic<u32>;
 var<workgroup> wg_incomplete: atomic<u32>;
+var<workgroup> wg_totals: array<atomic<u32>, 4>;  // steps, visits: (low, high word) each
+
+// counter[0..1] += value as one 64-bit number (low word, high word)
+fn add_wide_workgroup(i: u32, value: u32) {
+    let old = atomicAdd(&wg_totals[i], value);
+    if (old + value < old) {
+        atomicAdd(&wg_totals[i + 1u], 1u);
+    }
+}
+
+fn add_wide_global(i: u32, low: u32, high: u32) {
+    let old = atomicAdd(&stats[i], low);
+    atomicAdd(&stats[i + 1u], high + select(0u, 1u, old + low < old));
+}
 
 @compute @workgroup_size(WORKGROUP, WORKGROUP, 1)
 fn trace(@builtin(global_invocation_id) id: vec3u, @builtin(local_invocation_index) local: u32) {
@@ -151,6 +170,9 @@ fn trace(@builtin(global_invocation_id) id: vec3u, @builtin(local_invocation_ind
         atomicStore(&wg_most_steps, 0u);
         atomicStore(&wg_most_visits, 0u);
         atomicStore(&wg_incomplete, 0u);
+        for (var i = 0u; i < 4u; i++) {
+            atomicStore(&wg_totals[i], 0u);
+        }
     }
     workgroupBarrier();
     // No early return: every invocation must reach the barrier below.
@@ -161,6 +183,8 @@ fn trace(@builtin(global_invocation_id) id: vec3u, @builtin(local_invocation_ind
             atomicAdd(&wg_segments, r.segments);  // ≤ 64 × 65,536: no overflow
             atomicMax(&wg_most_steps, r.most_steps);
             atomicMax(&wg_most_visits, r.most_visits);
+            add_wide_workgroup(0u, r.steps);
+            add_wide_workgroup(2u, r.visits);
         }
         if (!r.complete) {
             atomicAdd(&wg_incomplete, 1u);
@@ -176,6 +200,8 @@ fn trace(@builtin(global_invocation_id) id: vec3u, @builtin(local_invocation_ind
             }
             atomicMax(&stats[2], atomicLoad(&wg_most_steps));
             atomicMax(&stats[3], atomicLoad(&wg_most_visits));
+            add_wide_global(5u, atomicLoad(&wg_totals[0]), atomicLoad(&wg_totals[1]));
+            add_wide_global(7u, atomicLoad(&wg_totals[2]), atomicLoad(&wg_totals[3]));
         }
         let incomplete = atomicLoad(&wg_incomplete);
         if (incomplete > 0u) {

@@ -60,7 +60,7 @@ class BlockedLightPass:
         self.params = g.uniform_buffer(d, BLOCKED_PARAMS, "blocked params")
         #: bound as the light-map parameters for structures that have none (grid, brute)
         self._no_map_params = g.uniform_buffer(d, LIGHTMAP_PARAMS, "blocked (no light map)")
-        self.stats = d.create_buffer(label="blocked stats", size=32, usage=wgpu.BufferUsage.STORAGE
+        self.stats = d.create_buffer(label="blocked stats", size=48, usage=wgpu.BufferUsage.STORAGE
                                      | wgpu.BufferUsage.COPY_SRC | wgpu.BufferUsage.COPY_DST)
         self.storage_limit = gpu.limit("max-storage-buffer-binding-size")
         self.chunk = VPL_CHUNK
@@ -128,9 +128,9 @@ class BlockedLightPass:
         cp.end()
 
     def read_stats(self) -> dict:
-        lo, hi, steps, visits, truncated = g.read_buffer(self.device, self.stats)[:5]
-        return {"segments": int(lo) + (int(hi) << 32), "max_steps": int(steps),
-                "max_visits": int(visits), "truncated": int(truncated)}
+        w = [int(x) for x in g.read_buffer(self.device, self.stats)]
+        return {"segments": w[0] + (w[1] << 32), "max_steps": w[2], "max_visits": w[3],
+                "truncated": w[4], "steps": w[5] + (w[6] << 32), "visits": w[7] + (w[8] << 32)}
 
     def check(self, stats: dict) -> bool:
         """True when every invocation's loops ran to a real exit. Otherwise (a driver limit on
