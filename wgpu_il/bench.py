@@ -923,7 +923,13 @@ def _sweep_panels(rows, x_field, panel_fields, fixed_fields):
     out = []
     for key, rs in panels.items():
         for f in fixed_fields:
+            # hold f at the value with the widest sweep of x (ties: the preferred or commonest
+            # value), so that one configuration measured at another size cannot hide a sweep
             ref = _reference(rs, f)
+            widest = max(len({r[x_field] for r in rs if r[f] == v}) for v in {r[f] for r in rs})
+            if len({r[x_field] for r in rs if r[f] == ref}) < widest:
+                ref = _reference([r for r in rs if len({q[x_field] for q in rs if q[f] == r[f]})
+                                  == widest], f)
             rs = [r for r in rs if r[f] == ref]
         xs = {}
         for r in rs:
