@@ -33,6 +33,8 @@ status=0
 "$PY" -m wgpu_il.bench $SCENES --sizes "$SIZES" --kernel "$KERNELS" --shadows "$SHADOWS" \
   --rsm-size "$RSM" --frames "$FRAMES" --warmup "$WARMUP" \
   --out "benchmarks/results/$NAME.json" || status=$?
-# the report covers every device's results (a failed configuration is listed, not fatal)
-"$PY" -m wgpu_il.bench --report benchmarks/results/*.json --report-dir benchmarks
+# the report covers every device's bench results (a failed configuration is listed, not fatal);
+# results/ also holds compare-shadows tables and probe output, which are not bench results
+mapfile -t RESULTS < <(grep -l '"schema": "wgpu_il.bench/' benchmarks/results/*.json)
+"$PY" -m wgpu_il.bench --report "${RESULTS[@]}" --report-dir benchmarks
 exit $status
