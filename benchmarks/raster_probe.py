@@ -24,6 +24,7 @@ RENDER_VARIANTS = {  # name → colour formats (each with a depth32float attachm
     "r32uint": ["r32uint"],
     "rgba8unorm x1": ["rgba8unorm"],
     "rgba32float x1": ["rgba32float"],
+    "rgba32uint x1 (packed G-buffer)": ["rgba32uint"],
     # a packed G-buffer: distance along the camera ray, normal, albedo
     "r32float + rgba16float + rgba8unorm": ["r32float", "rgba16float", "rgba8unorm"],
     "rgba16float x3": ["rgba16float"] * 3,
@@ -129,10 +130,11 @@ def main(argv=None):
                       "targets": [{"format": f} for f in formats]} if formats else None)
         views = [t.create_view() for t in targets]
 
-        def record(encoder, ts, draw=True):
+        def record(encoder, ts, draw=True, load=False):
             rp = encoder.begin_render_pass(
-                color_attachments=[{"view": v, "load_op": "clear", "store_op": "store",
-                                    "clear_value": (0, 0, 0, 0)} for v in views],
+                color_attachments=[{"view": v, "load_op": "load" if load else "clear",
+                                    "store_op": "store", "clear_value": (0, 0, 0, 0)}
+                                   for v in views],
                 depth_stencil_attachment={"view": depth.create_view(), "depth_clear_value": 1.0,
                                           "depth_load_op": "clear", "depth_store_op": "store"},
                 timestamp_writes=ts)
@@ -143,6 +145,8 @@ def main(argv=None):
 
         result["ms"][name] = timed(record)
         result["ms"][name + ", clear only"] = timed(lambda e, ts: record(e, ts, draw=False))
+        if formats:  # colour loaded, not cleared (depth still cleared): the G-buffer's way
+            result["ms"][name + ", colour loaded"] = timed(lambda e, ts: record(e, ts, load=True))
     for name, formats in COMPUTE_VARIANTS.items():
         module = device.create_shader_module(code=compute_shader(formats))
         targets = [device.create_texture(size=size, format=f, usage=usage) for f in formats]

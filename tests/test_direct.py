@@ -175,3 +175,25 @@ def test_directional_light_radiance():
     expected = 0.6 / math.pi * 3.0 * np.array([1.0, 0.5, 0.25]) * cos_theta
     direct = frame.buffers["direct"][..., :3].reshape(-1, 3)
     np.testing.assert_allclose(direct, np.tile(expected, (len(direct), 1)), rtol=1e-4)
+
+
+def test_gbuffer_background_ignores_stale_and_poisoned_texels(spot_over_plane):
+    """The packed G-buffer target is not cleared (passes/gbuffer.py): after a frame that filled
+    it, and with poison on, pixels where nothing is drawn must still read as "no surface"."""
+    from wgpu_il import Renderer
+    from wgpu_il.scene import Camera
+
+    r = Renderer(40, 32, il="off", poison=True)
+    filled = r.render(spot_over_plane, buffers=["gbuffer.position"])
+    assert np.all(filled.buffers["gbuffer.position"][..., 3] == 1)
+    # half the view above the horizon: the plane's edge is far away, the top rows see nothing
+    sideways = Camera.look_at((0, 0.5, 0), (0, 0.5, -1), yfov_degrees=60)
+    frame = r.render(spot_over_plane, camera=sideways)
+    b = frame.buffers
+    sky = b["gbuffer.depth"][..., 0] >= 1.0
+    assert 0 < sky.sum() < sky.size
+    for name in ("gbuffer.position", "gbuffer.normal", "gbuffer.albedo"):
+        assert np.all(b[name][sky] == 0), name
+    assert np.all(b["gbuffer.position"][~sky][:, 3] == 1)
+    np.testing.assert_allclose(b["gbuffer.position"][~sky][:, 1], 0, atol=1e-5)  # on the plane
+    assert np.all(frame.color[sky] == 0)

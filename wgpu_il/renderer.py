@@ -322,6 +322,7 @@ class Renderer:
             self._prepare_shadows(scene, gpu_scene, light, projection)
         self._prepare_history(scene, camera)
         if s.poison:
+            # not the temporal history, which carries last frame's light over
             self._poison(o.name for p in passes for o in p.outputs
                          if not o.name.startswith("temporal."))
         encoder = self.device.create_command_encoder(label="frame")
@@ -438,7 +439,7 @@ class Renderer:
         return list(dict.fromkeys(
             o.name for p in passes for o in p.outputs
             if not (o.name.startswith("il.") and self.settings.il == "off")
-            and not o.name.startswith("temporal.")))  # history: internal scratch
+            and not o.scratch))
 
     def buffer_names(self) -> list[str]:
         """Every name `render(buffers=[...])` accepts with the current settings."""

@@ -16,6 +16,9 @@ class Output:
     format: str
     size: str     # which resolution: "full", "il" (indirect light), "rsm", "shadow" (blocked IL)
     render_target: bool = False  # written by rasterisation rather than by a compute shader
+    #: internal state, not a buffer of the frame: never read back into Frame.buffers (the
+    #: temporal history carries over frames, the packed G-buffer is stale where nothing is drawn)
+    scratch: bool = False
 
 
 class Textures:

@@ -22,14 +22,15 @@ class GBufferUnpackPass(ComputePass):
 
     def record(self, encoder, timer, t, camera_buffer, size):
         bg = self.bind(t.generation(), [camera_buffer, t["gbuffer.packed"],
-                                        *(t[o.name] for o in self.outputs)])
+                                        *(t[o.name] for o in self.outputs), t["gbuffer.depth"]])
         self.dispatch(encoder, timer, bg, *size)
 
 
 class GBufferPass:
     name = "gbuffer"
     outputs = (
-        Output("gbuffer.packed", "rgba32uint", "full", render_target=True),
+        # stale where nothing is drawn (it is not cleared): scratch, not a frame buffer
+        Output("gbuffer.packed", "rgba32uint", "full", render_target=True, scratch=True),
         Output("gbuffer.depth", "depth32float", "full", render_target=True),
         *GBufferUnpackPass.outputs,
     )
@@ -41,11 +42,13 @@ class GBufferPass:
         self.unpack = GBufferUnpackPass(gpu)
 
     def record(self, encoder, timer, textures, camera_bind_group, camera_buffer, gpu_scene, size):
-        # Cleared to 0: the packed texel's "drawn" flag is 0 where no surface was rasterised.
+        # The packed target is loaded, not cleared: on the H100 a clear of it took as long as
+        # drawing it (raster_probe.py). The unpack pass takes "no surface" from the depth
+        # buffer, which is cleared, and ignores the stale texels there.
         rp = encoder.begin_render_pass(
             label=self.name,
-            color_attachments=[{"view": textures["gbuffer.packed"], "load_op": "clear",
-                                "store_op": "store", "clear_value": (0, 0, 0, 0)}],
+            color_attachments=[{"view": textures["gbuffer.packed"], "load_op": "load",
+                                "store_op": "store"}],
             depth_stencil_attachment={"view": textures["gbuffer.depth"], "depth_clear_value": 1.0,
                                       "depth_load_op": "clear", "depth_store_op": "store"},
             timestamp_writes=timer.writes(self.name))

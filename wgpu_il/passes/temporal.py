@@ -21,8 +21,8 @@ class TemporalFilterPass(ComputePass):
     name = "temporal"
     shader = "temporal.wgsl"
     outputs = (Output("il.temporal", "rgba32float", "full"),
-               Output("temporal.history", "rgba32float", "full"),
-               Output("temporal.history_position", "rgba32float", "full"))
+               Output("temporal.history", "rgba32float", "full", scratch=True),
+               Output("temporal.history_position", "rgba32float", "full", scratch=True))
 
     def __init__(self, gpu):
         super().__init__(gpu)

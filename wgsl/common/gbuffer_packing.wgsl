@@ -5,8 +5,8 @@
 //      (6.1e-5 measured over 4,000 random normals, tests/test_gbuffer_packing.py),
 //      axis-aligned normals exact
 //   z  albedo r, g as 16-bit unorm (within one step, 1.5e-5: drivers round ties either way)
-//   w  albedo b as 16-bit unorm, and 0xffff in the high half: "a surface was drawn" (the target
-//      is cleared to 0)
+//   w  albedo b as 16-bit unorm, and 0xffff in the high half: "a surface was drawn" (the G-buffer
+//      pass does not clear its target and reads the depth buffer for that; tests use the flag)
 
 fn octahedral_encode(n: vec3f) -> vec2f {
     let p = n.xy / (abs(n.x) + abs(n.y) + abs(n.z));
