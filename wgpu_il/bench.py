@@ -854,7 +854,15 @@ def _talk_section(rows) -> list[str]:
     groups = {}
     for r in rows:
         groups.setdefault((r["device"], r["scene_spec"]), []).append(r)
+    from .settings import RenderSettings
+
+    defaults = dataclasses.asdict(RenderSettings())
+
+    def changed(r):  # settings off their defaults: a sweep's other points (grid=4, …) come last
+        return sum(defaults.get(k, v) != v for k, v in r["other"])
+
     for (device, spec), rs in groups.items():
+        rs = sorted(rs, key=changed)  # stable: the order of the files within equals
         base = [r for r in rs if r["shadows"] == "off" and dict(r["other"]).get("il") != "off"]
         shadowed = [r for r in rs if r["shadows"] != "off"]
         near, exact = _nearest(base or rs, t["width"], t["height"], t["kernel"])
