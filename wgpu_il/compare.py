@@ -288,8 +288,11 @@ def markdown_table(doc: dict) -> list[str]:
     for spec, mode, why in skipped:
         lines.append(f"¹ {spec}, {mode}: {why}" + (
             "; rel. RMSE there is against `grid`." if mode == "brute" else "."))
-    lines.append("² segments/s from the isolated wall-clock trace time"
-                 + (" (a CPU driver: its per-pass timestamps are unreliable)." if cpu else "."))
+    if any(r.get("segments_per_s_from") == "wall" for sc in doc["scenes"] for r in sc["rows"]):
+        lines.append("² segments/s from the isolated wall-clock trace time"
+                     + (" (a CPU driver: its per-pass timestamps are unreliable)." if cpu else "."))
+    else:
+        lines.append("segments/s from the trace pass's GPU timestamps.")
     lines.append("")
     lines.append("Baseline (shadows off), frame wall ms: " + ", ".join(
         f"{sc['scene_spec']} {sc['off']['wall_ms']:.1f}" for sc in doc["scenes"]) + ".")
