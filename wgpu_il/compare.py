@@ -13,7 +13,9 @@ spellings, e.g. atrium@100k). The occluder gathers with il="full" from a 64² RS
 and a full gather of a 256² RSM would trace 65,536 segments per pixel.
 
 Per scene, every structure (and "off", the baseline) gets a fresh Renderer: `warmup` frames
-(pipelines, uploads, pool growth, VPL-chunk splits), then `frames` timed frames (buffers=()).
+(pipelines, uploads, pool growth, VPL-chunk splits; at least bench.WARMUP_MIN_S), then `frames`
+timed frames (buffers=(), read_image=False: see bench.py), then one frame with the image for the
+image error.
 Measured per structure:
 
 - build ms, trace ms (GPU): median over the timed frames of the timestamp queries of the build
