@@ -9,7 +9,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+import wgpu_il
 from wgpu_il.builtins import OCCLUDER_CLEAR_REGION, OCCLUDER_SHADOW_REGION, make_cornell, make_occluder
+from wgpu_il.errors import SceneError
 
 
 def receivers(frame, settings):
@@ -308,6 +310,14 @@ def test_automatic_grid_size_follows_the_blocker_triangle_count():
     fixed.render(scene, buffers=())
     assert fixed.grid_pass.setup.n == 12
     assert Renderer(48, 40, shadows="occupancy", **settings).grid_size() == 32
+    # more blocker triangles, a finer grid (capped at 32 on a CPU adapter); the count is the
+    # blockers', not the scene's: the columns hold 5,376 of atrium:1's 9,580 triangles
+    atrium = wgpu_il.load_scene("atrium:1")
+    for blockers, triangles, n in ((None, 9580, 32), (["columns_0", "columns_1"], 5376, 26)):
+        r = Renderer(48, 40, shadows="grid", shadow_blockers=blockers)
+        r.render(atrium, buffers=(), read_image=False)
+        assert r.grid_pass.setup.triangles == triangles
+        assert r.grid_pass.setup.n == n == auto_grid_size(triangles, cpu=True) == r.grid_size()
 
 
 def test_render_without_image_readback_keeps_timings_and_stats():
@@ -327,4 +337,8 @@ def test_render_without_image_readback_keeps_timings_and_stats():
     assert st["segments_traced"] > 0
     assert 1 <= st["mean_dda_steps"] <= st["max_dda_steps"]
     assert 0 < st["mean_triangle_tests"] <= st["max_triangle_tests"]
+    every = r.render(make_occluder(), buffers="all", read_image=False)
+    assert every.color is None and "hdr" not in every.buffers and "gbuffer.normal" in every.buffers
+    with pytest.raises(SceneError, match="read_image=False"):
+        r.render(make_occluder(), buffers=["display"], read_image=False)
     assert set(bare.timings) == set(full.timings)

@@ -516,7 +516,8 @@ def git_revision(root: Path | None = None) -> dict:
         return {"revision": "unknown", "dirty": None}
     relevant = ("wgpu_il/", "wgsl/", "pyproject.toml")
     # only code counts: results files being rewritten by this very run do not make it dirty
-    dirty = any(line[3:].startswith(relevant) for line in status)
+    # (a rename reads "R  old -> new": either side counts)
+    dirty = any(path.startswith(relevant) for line in status for path in line[3:].split(" -> "))
     return {"revision": sha + ("-dirty" if dirty else ""), "dirty": dirty}
 
 
@@ -854,9 +855,7 @@ def _talk_section(rows) -> list[str]:
     groups = {}
     for r in rows:
         groups.setdefault((r["device"], r["scene_spec"]), []).append(r)
-    from .settings import RenderSettings
-
-    defaults = dataclasses.asdict(RenderSettings())
+    defaults = dataclasses.asdict(DEFAULTS)
 
     def changed(r):  # settings off their defaults: a sweep's other points (grid=4, …) come last
         return sum(defaults.get(k, v) != v for k, v in r["other"])

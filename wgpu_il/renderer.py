@@ -338,6 +338,10 @@ class Renderer:
         if occupancy and buffers != "all":
             buffers = [b for b in buffers if b != debug]
         names = self._readback_names(passes, buffers, read_image)
+        if not names and not self.timer.enabled and not self.shadows_on():
+            # nothing is read back that would wait for the frame: wait for it here, so that a
+            # render() call still ends with the frame done (benchmarks time it)
+            self.device.queue.on_submitted_work_done_sync()
         data = g.read_textures(self.device, {n: self.textures.texture(n) for n in names})
         timings = self.timer.read()
         hdr = data.pop("hdr", None)
@@ -449,14 +453,18 @@ class Renderer:
 
     def _readback_names(self, passes, buffers, read_image=True):
         produced = self._texture_buffer_names(passes)
+        image = ["hdr", "display"]
         if buffers == "all":
-            wanted = produced
+            wanted = [n for n in produced if read_image or n not in image]
         else:
             wanted = list(buffers)
             unknown = [n for n in wanted if n not in produced]
             if unknown:
                 raise SceneError(f"unknown buffer(s) {unknown}; this frame has {produced}")
-        return list(dict.fromkeys(wanted + (["hdr", "display"] if read_image else [])))
+            if not read_image and any(n in image for n in wanted):
+                raise SceneError("buffers 'hdr' and 'display' are the image itself: "
+                                 "render(read_image=False) does not read them back")
+        return list(dict.fromkeys(wanted + (image if read_image else [])))
 
     def _write_uniforms(self, camera: Camera, light, gpu_scene):
         s = self.settings
@@ -483,10 +491,11 @@ class Renderer:
         for name in names:
             tex = self.textures.texture(name)
             spec = self.textures.specs[name]
-            if spec.render_target:
+            if spec.render_target and not spec.loaded:
                 continue  # cleared by their render pass anyway
             texel, dtype, channels = g.FORMATS[tex.format]
             w, h = tex.size[0], tex.size[1]
-            fill = np.full((h, w, channels), np.nan if dtype == np.float32 else 0xAB, dtype)
+            garbage = {np.float32: np.nan, np.uint32: 0xABABABAB}.get(dtype, 0xAB)
+            fill = np.full((h, w, channels), garbage, dtype)
             self.device.queue.write_texture({"texture": tex}, fill,
                                             {"bytes_per_row": w * texel, "rows_per_image": h}, (w, h, 1))

@@ -89,14 +89,20 @@ struct PixelTrace {
     segments: u32,
     most_steps: u32,
     most_visits: u32,
-    steps: u32,        // in all: ≤ 65,535 loop iterations per invocation bound both
-    visits: u32,
+    steps: vec2u,      // in all, as 64-bit (low, high) words: a chunk of thousands of VPLs
+    visits: vec2u,     // against brute force on a million triangles passes 2³²
     complete: bool,
+}
+
+// a + b for a 64-bit a = (low, high)
+fn add_wide(a: vec2u, b: u32) -> vec2u {
+    let low = a.x + b;
+    return vec2u(low, a.y + select(0u, 1u, low < b));
 }
 
 // One pixel's chunk of VPLs (the body of `trace`).
 fn trace_pixel(id: vec3u) -> PixelTrace {
-    var r = PixelTrace(vec3f(0.0), 0u, 0u, 0u, 0u, 0u, true);
+    var r = PixelTrace(vec3f(0.0), 0u, 0u, 0u, vec2u(0u), vec2u(0u), true);
     let full = receiver_pixel(id.xy, params.scale.xy, params.size.zw);
     let position = textureLoad(gbuffer_position, full, 0);
     if (position.w == 0.0) {
@@ -129,8 +135,8 @@ fn trace_pixel(id: vec3u) -> PixelTrace {
             let tr = trace_segment(receiver, vpl.position + offset * vpl.normal);
             r.most_steps = max(r.most_steps, tr.steps);
             r.most_visits = max(r.most_visits, tr.visits);
-            r.steps += tr.steps;
-            r.visits += tr.visits;
+            r.steps = add_wide(r.steps, tr.steps);
+            r.visits = add_wide(r.visits, tr.visits);
             r.complete = r.complete && tr.complete;
             if (tr.blocked) {
                 r.sum += e;
@@ -149,11 +155,12 @@ var<workgroup> wg_most_visits: atomic<u32>;
 var<workgroup> wg_incomplete: atomic<u32>;
 var<workgroup> wg_totals: array<atomic<u32>, 4>;  // steps, visits: (low, high word) each
 
-// counter[0..1] += value as one 64-bit number (low word, high word)
-fn add_wide_workgroup(i: u32, value: u32) {
-    let old = atomicAdd(&wg_totals[i], value);
-    if (old + value < old) {
-        atomicAdd(&wg_totals[i + 1u], 1u);
+// wg_totals[i..i+1] += value, both 64-bit (low word, high word)
+fn add_wide_workgroup(i: u32, value: vec2u) {
+    let old = atomicAdd(&wg_totals[i], value.x);
+    let carry = select(0u, 1u, old + value.x < old);
+    if (value.y + carry > 0u) {
+        atomicAdd(&wg_totals[i + 1u], value.y + carry);
     }
 }
 

@@ -19,6 +19,9 @@ class Output:
     #: internal state, not a buffer of the frame: never read back into Frame.buffers (the
     #: temporal history carries over frames, the packed G-buffer is stale where nothing is drawn)
     scratch: bool = False
+    #: a render target its pass loads and draws over rather than clears: poison mode fills it
+    #: too (cleared targets need no poison), so that stale texels are seen to be ignored
+    loaded: bool = False
 
 
 class Textures:

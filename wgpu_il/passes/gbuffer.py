@@ -30,7 +30,8 @@ class GBufferPass:
     name = "gbuffer"
     outputs = (
         # stale where nothing is drawn (it is not cleared): scratch, not a frame buffer
-        Output("gbuffer.packed", "rgba32uint", "full", render_target=True, scratch=True),
+        Output("gbuffer.packed", "rgba32uint", "full", render_target=True, scratch=True,
+               loaded=True),
         Output("gbuffer.depth", "depth32float", "full", render_target=True),
         *GBufferUnpackPass.outputs,
     )
