@@ -127,25 +127,179 @@ def dispatch_2d(gpu, count: int, workgroup: int, max_groups: int | None = None):
     return x, y
 
 
-def record_list_build(encoder, timer, build, clear_items: int, triangles: int):
-    """Record a blocker-structure build (grid, light map, occupancy grid) as one timed compute
-    pass of four stages: clear `clear_items` list heads or flag words, insert every blocker
-    triangle, then queue the big triangles and insert them a row per invocation through an
-    indirect dispatch. `build` has `pipelines`, `_bind_group`, `_args_group`, `big_args`,
-    `gpu`, `max_groups` and `name`."""
-    p, gpu = build.pipelines, build.gpu
-    cp = encoder.begin_compute_pass(label=build.name, timestamp_writes=timer.writes(build.name))
-    cp.set_bind_group(0, build._bind_group)
-    cp.set_pipeline(p["clear"])
-    cp.dispatch_workgroups(*dispatch_2d(gpu, clear_items, WORKGROUP, build.max_groups), 1)
-    cp.set_pipeline(p["insert"])
-    cp.dispatch_workgroups(*dispatch_2d(gpu, triangles, WORKGROUP, build.max_groups), 1)
-    cp.set_pipeline(p["prepare_big"])
-    cp.set_bind_group(1, build._args_group)  # the indirect arguments, bound for this stage only
-    cp.dispatch_workgroups(1, 1, 1)
-    cp.set_pipeline(p["insert_big"])
-    cp.dispatch_workgroups_indirect(build.big_args, 0)
-    cp.end()
+#: what the structure builds' buffers are bound and read back as
+STORAGE_RW = wgpu.BufferUsage.STORAGE | wgpu.BufferUsage.COPY_SRC | wgpu.BufferUsage.COPY_DST
+
+
+class StructureBuild:
+    """What the grid, light-map and occupancy builds share: one shader whose entry points
+    clear, insert, prepare_big and insert_big are bound to one layout (a uniform, three
+    read-only buffers, then read-write ones) and recorded by `record_build`; a state block
+    [count, overflow bits, big triangles, big rows]; the big-triangle queue and its indirect
+    dispatch; the blocker-range buffer."""
+
+    name = ""   # the timed pass
+    label = ""  # buffer labels
+    count_name = "nodes"  # what state[0] counts
+
+    def __init__(self, gpu, shader: str, read_write: int, storage_limit: int | None, **constants):
+        self.gpu = gpu
+        self.device = d = gpu.device
+        #: the largest buffer a shader may bind; tests lower it to provoke PoolOverflowError
+        self.storage_limit = storage_limit or gpu.limit("max-storage-buffer-binding-size")
+        #: workgroups per dispatch dimension (tests lower it to exercise the 2D dispatch)
+        self.max_groups = gpu.limit("max-compute-workgroups-per-dimension")
+        self.layout = explicit_layout(d, ["uniform", "read", "read", "read"] + ["rw"] * read_write)
+        self.args_layout = explicit_layout(d, ["rw"])
+        main, args = [self.layout], [self.layout, self.args_layout]
+        self.pipelines = entry_pipelines(
+            d, shader, {"clear": main, "insert": main, "prepare_big": args, "insert_big": main},
+            ["clear", "insert", "prepare_big", "insert_big"], WORKGROUP=WORKGROUP, **constants)
+        self.state = d.create_buffer(label=f"{self.label} state", size=16, usage=STORAGE_RW)
+        self.big_args = d.create_buffer(label=f"{self.label} big dispatch", size=16,
+                                        usage=STORAGE_RW | wgpu.BufferUsage.INDIRECT)
+        self._args_group = layout_bind_group(d, self.args_layout, [self.big_args])
+        self.big, self.big_capacity = None, 0
+        self.head = self.ranges = None
+        self.setup = None
+        self.rebuilds = 0  # pool growths since this pass was made
+        self.last_state: dict | None = None  # read_state() of the last check()
+        self._geometry = None  # (positions, indices) buffers bound
+        self._bind_group = None
+        self._bind_key = None
+
+    def _size_big_queue(self, capacity: int):
+        """The big-triangle queue, `capacity` slots (1 … BIG_CAPACITY)."""
+        capacity = max(1, min(BIG_CAPACITY, capacity))
+        if capacity != self.big_capacity:
+            if self.big is not None:
+                self.big.destroy()
+            self.big = self.device.create_buffer(label=f"{self.label} big triangles",
+                                                 size=4 * capacity, usage=STORAGE_RW)
+            self.big_capacity = capacity
+
+    def _set_ranges(self, ranges: np.ndarray):
+        if self.setup is None or not np.array_equal(self.setup.ranges, ranges):
+            self.ranges = self.device.create_buffer_with_data(
+                label=f"{self.label} blocker ranges", data=np.ascontiguousarray(ranges, np.uint32),
+                usage=wgpu.BufferUsage.STORAGE)
+
+    def _bind(self, key, resources):
+        if key != self._bind_key:
+            self._bind_group = layout_bind_group(self.device, self.layout, resources)
+            self._bind_key = key
+
+    def record_build(self, encoder, timer, clear_items: int, triangles: int):
+        """Record the build as one timed compute pass of four stages: clear `clear_items` list
+        heads or flag words, insert every blocker triangle, then queue the big triangles and
+        insert them a row per invocation through an indirect dispatch."""
+        p, gpu = self.pipelines, self.gpu
+        cp = encoder.begin_compute_pass(label=self.name, timestamp_writes=timer.writes(self.name))
+        cp.set_bind_group(0, self._bind_group)
+        cp.set_pipeline(p["clear"])
+        cp.dispatch_workgroups(*dispatch_2d(gpu, clear_items, WORKGROUP, self.max_groups), 1)
+        cp.set_pipeline(p["insert"])
+        cp.dispatch_workgroups(*dispatch_2d(gpu, triangles, WORKGROUP, self.max_groups), 1)
+        cp.set_pipeline(p["prepare_big"])
+        cp.set_bind_group(1, self._args_group)  # the indirect arguments, bound for this stage only
+        cp.dispatch_workgroups(1, 1, 1)
+        cp.set_pipeline(p["insert_big"])
+        cp.dispatch_workgroups_indirect(self.big_args, 0)
+        cp.end()
+
+    def read_state(self) -> dict:
+        count, overflow, big, rows = g.read_buffer(self.device, self.state)
+        return {self.count_name: int(count), "overflow": int(overflow), "big": int(big),
+                "big_rows": int(rows)}
+
+
+class ListStructureBuild(StructureBuild):
+    """A structure of triangle linked lists in a node pool (the grid, the light map): the pool,
+    its sizing from an estimate or the `node_capacity` setting, its growth on overflow, the
+    packed vertices the trace tests, and the lists walked on the CPU."""
+
+    def __init__(self, gpu, shader: str, read_write: int, storage_limit: int | None, **constants):
+        super().__init__(gpu, shader, read_write, storage_limit, **constants)
+        self.nodes = self.packed = None
+        self.capacity = 0
+        self._requested = _UNSET  # node_capacity setting the pool was last started from
+
+    def _set_packed(self, indices, too_big: str):
+        """The packed vertices (3 vec4f per triangle of the index buffer) the build writes."""
+        triangles = indices.size // 12
+        packed_bytes = 48 * triangles
+        if packed_bytes > self.storage_limit:
+            raise DeviceLimitError(
+                f"{self.label}: {triangles} triangles need a {packed_bytes >> 20} MiB packed vertex "
+                f"buffer, beyond this GPU's {self.storage_limit >> 20} MiB storage binding limit: "
+                + too_big)
+        if self.packed is None or self.packed.size != max(packed_bytes, 48):
+            self.packed = self.device.create_buffer(label=f"{self.label} packed vertices",
+                                                    size=max(packed_bytes, 48), usage=STORAGE_RW)
+
+    def _configured(self, positions, indices, setup):
+        self._geometry = (positions, indices)
+        self.setup = setup
+        if self._requested is None or self._requested is _UNSET:  # auto: grow to the estimate
+            self._allocate(max(self.capacity, self._auto_nodes()))
+
+    def reserve(self, node_capacity: int | None):
+        """Apply the `node_capacity` setting: an int (re)starts the pool at that size (it still
+        grows on overflow); None sizes it from the estimate."""
+        if self._requested is _UNSET or node_capacity != self._requested:
+            self._requested = node_capacity
+            self._allocate(self._auto_nodes() if node_capacity is None else node_capacity)
+
+    def _auto_nodes(self) -> int:
+        return max(MIN_NODES, min(self.setup.estimate, AUTO_MAX_NODES))
+
+    def _allocate(self, nodes: int):
+        # an estimate beyond the limit: try the limit
+        nodes = min(max(1, int(nodes)), self.storage_limit // NODE_BYTES)
+        if nodes != self.capacity:
+            if self.nodes is not None:
+                self.nodes.destroy()
+            self.nodes = self.device.create_buffer(
+                label=f"{self.label} nodes", size=NODE_BYTES * nodes,
+                usage=wgpu.BufferUsage.STORAGE | wgpu.BufferUsage.COPY_SRC)
+            self.capacity = nodes
+
+    def _grow_on_overflow(self, st: dict, too_big) -> bool:
+        """check()'s pool step: True when the lists were complete; else grow the pool to
+        GROWTH × what was needed (the caller rebuilds) and return False, or raise
+        PoolOverflowError(too_big(needed, limit_nodes)) beyond the binding limit."""
+        if not st["overflow"] & NODES_FULL:
+            return True
+        needed = st["nodes"]
+        limit_nodes = self.storage_limit // NODE_BYTES
+        if needed > limit_nodes:
+            raise PoolOverflowError(too_big(needed, limit_nodes))
+        self._allocate(min(math.ceil(needed * GROWTH), limit_nodes))
+        self.rebuilds += 1
+        return False
+
+    def read_lists(self):
+        """Every (list, triangle) pair, by walking the lists on the CPU: (lists, triangles)
+        int64 arrays (the list index: the subclass's cell or texel numbering)."""
+        head = g.read_buffer(self.device, self.head).astype(np.int64)
+        nodes = g.read_buffer(self.device, self.nodes).reshape(-1, 2).astype(np.int64)
+        used = min(self.read_state()["nodes"], self.capacity)
+        lists = np.nonzero(head != END)[0]
+        cur = head[lists]
+        out_lists, out_tris = [], []
+        for _ in range(used + 1):  # a list holds at most `used` nodes
+            if cur.size == 0:
+                break
+            out_lists.append(lists)
+            out_tris.append(nodes[cur, 0])
+            nxt = nodes[cur, 1]
+            keep = nxt != END
+            lists, cur = lists[keep], nxt[keep]
+        else:
+            raise RuntimeError(f"{self.label} lists do not terminate: corrupted links")
+        if not out_lists:
+            return np.zeros(0, np.int64), np.zeros(0, np.int64)
+        return np.concatenate(out_lists), np.concatenate(out_tris)
 
 
 @dataclass
@@ -224,43 +378,16 @@ def estimate_nodes(points: np.ndarray, triangles: np.ndarray, origin, cell, n: i
     return int(np.prod(b - a + 1, axis=1).sum())
 
 
-class GridPass:
+class GridPass(ListStructureBuild):
     name = "grid_build"
+    label = "grid"
     outputs = ()  # buffers, not textures: read through read_lists() / occupancy()
 
     def __init__(self, gpu, storage_limit: int | None = None, big_cells: int = BIG_CELLS):
-        self.gpu = gpu
-        self.device = d = gpu.device
-        #: the largest buffer a shader may bind; tests lower it to provoke PoolOverflowError
-        self.storage_limit = storage_limit or gpu.limit("max-storage-buffer-binding-size")
-        #: workgroups per dispatch dimension (tests lower it to exercise the 2D dispatch)
-        self.max_groups = gpu.limit("max-compute-workgroups-per-dimension")
-        self.layout = explicit_layout(d, ["uniform", "read", "read", "read", "rw", "rw", "rw",
-                                          "rw", "rw"])
-        self.args_layout = explicit_layout(d, ["rw"])
-        main, args = [self.layout], [self.layout, self.args_layout]
-        self.pipelines = entry_pipelines(
-            d, "grid_build.wgsl", {"clear": main, "insert": main, "prepare_big": args,
-                                   "insert_big": main},
-            ["clear", "insert", "prepare_big", "insert_big"], WORKGROUP=WORKGROUP,
-            BIG_CELLS=big_cells)
+        super().__init__(gpu, "grid_build.wgsl", 5, storage_limit, BIG_CELLS=big_cells)
         self.big_cells = big_cells
-        storage = wgpu.BufferUsage.STORAGE | wgpu.BufferUsage.COPY_SRC | wgpu.BufferUsage.COPY_DST
-        self.params = g.uniform_buffer(d, GRID_PARAMS, "grid params")
-        self.state = d.create_buffer(label="grid state", size=16, usage=storage)
-        self.big = d.create_buffer(label="grid big triangles", size=4 * BIG_CAPACITY, usage=storage)
-        self.big_args = d.create_buffer(label="grid big dispatch", size=16,
-                                        usage=storage | wgpu.BufferUsage.INDIRECT)
-        self._args_group = layout_bind_group(d, self.args_layout, [self.big_args])
-        self.head = self.nodes = self.ranges = self.packed = None
-        self.capacity = 0
-        self.setup: GridSetup | None = None
-        self.rebuilds = 0  # pool growths since this pass was made
-        self.last_state: dict | None = None  # read_state() of the last check()
-        self._geometry = None  # (positions, indices) buffers bound
-        self._requested = _UNSET  # node_capacity setting the pool was last started from
-        self._bind_group = None
-        self._bind_key = None
+        self.params = g.uniform_buffer(self.device, GRID_PARAMS, "grid params")
+        self._size_big_queue(BIG_CAPACITY)  # fixed: 256 KiB
         self._setup_key = None
         self._structure_key = None
 
@@ -308,51 +435,12 @@ class GridPass:
                 f"grid N={n} needs a {head_bytes >> 20} MiB head buffer ({n}³ cells × 4 bytes), "
                 f"beyond this GPU's {self.storage_limit >> 20} MiB storage binding limit: "
                 f"lower `grid` (N ≤ {int((self.storage_limit // 4) ** (1 / 3))})")
-        storage = wgpu.BufferUsage.STORAGE | wgpu.BufferUsage.COPY_SRC | wgpu.BufferUsage.COPY_DST
         if self.head is None or self.head.size != head_bytes:
-            self.head = self.device.create_buffer(label="grid head", size=head_bytes, usage=storage)
-        if self.setup is None or not np.array_equal(self.setup.ranges, setup.ranges):
-            self.ranges = self.device.create_buffer_with_data(
-                label="grid blocker ranges", data=np.ascontiguousarray(setup.ranges, np.uint32),
-                usage=wgpu.BufferUsage.STORAGE)
-        packed_bytes = 48 * (indices.size // 12)  # 3 vec4f per triangle of the index buffer
-        if packed_bytes > self.storage_limit:
-            raise DeviceLimitError(
-                f"grid: {indices.size // 12} triangles need a {packed_bytes >> 20} MiB packed vertex "
-                f"buffer, beyond this GPU's {self.storage_limit >> 20} MiB storage binding limit: "
-                "use shadows='brute' or fewer triangles")
-        if self.packed is None or self.packed.size != packed_bytes:
-            self.packed = self.device.create_buffer(label="grid packed vertices",
-                                                    size=max(packed_bytes, 48), usage=storage)
-        self._geometry = (positions, indices)
-        self.setup = setup
-        if self._requested is None or self._requested is _UNSET:  # auto: grow to the estimate
-            self._allocate(max(self.capacity, self._auto_nodes()))
-
-    def reserve(self, node_capacity: int | None):
-        """Apply the `node_capacity` setting: an int (re)starts the pool at that size (it still
-        grows on overflow); None sizes it from the estimate."""
-        if self._requested is _UNSET or node_capacity != self._requested:
-            self._requested = node_capacity
-            if node_capacity is None:
-                self._allocate(self._auto_nodes())
-            else:
-                self._allocate(node_capacity)
-
-    def _auto_nodes(self) -> int:
-        return max(MIN_NODES, min(self.setup.estimate, AUTO_MAX_NODES))
-
-    def _allocate(self, nodes: int):
-        nodes = max(1, int(nodes))
-        limit_nodes = self.storage_limit // NODE_BYTES
-        nodes = min(nodes, limit_nodes)  # an estimate beyond the limit: try the limit
-        if nodes != self.capacity:
-            if self.nodes is not None:
-                self.nodes.destroy()
-            self.nodes = self.device.create_buffer(
-                label="grid nodes", size=NODE_BYTES * nodes,
-                usage=wgpu.BufferUsage.STORAGE | wgpu.BufferUsage.COPY_SRC)
-            self.capacity = nodes
+            self.head = self.device.create_buffer(label="grid head", size=head_bytes,
+                                                  usage=STORAGE_RW)
+        self._set_ranges(setup.ranges)
+        self._set_packed(indices, "use shadows='brute' or fewer triangles")
+        self._configured(positions, indices, setup)
 
     @property
     def generation(self):
@@ -365,25 +453,17 @@ class GridPass:
         self.device.queue.write_buffer(self.params, 0, GRID_PARAMS.pack(
             origin=[*s.origin, s.offset], cell=[*s.cell, 0.0], inv_cell=[*(1.0 / s.cell), 0.0],
             dims=[s.n, self.capacity, s.triangles, 0],
-            walk=[-(-self.capacity // LIST_CHUNK) + 1, len(s.ranges), BIG_CAPACITY, 0]))
+            walk=[-(-self.capacity // LIST_CHUNK) + 1, len(s.ranges), self.big_capacity, 0]))
 
     # -- the build -------------------------------------------------------------------------------
 
     def record(self, encoder, timer):
         self.write_params()
         s = self.setup
-        key = self.generation + (id(self.state),)
-        if key != self._bind_key:
-            self._bind_group = layout_bind_group(self.device, self.layout, [
-                self.params, *self._geometry, self.ranges, self.head, self.nodes, self.state,
-                self.big, self.packed])
-            self._bind_key = key
-        record_list_build(encoder, timer, self, s.n ** 3, s.triangles)
-
-    def read_state(self) -> dict:
-        counter, overflow, big, rows = g.read_buffer(self.device, self.state)
-        return {"nodes": int(counter), "overflow": int(overflow), "big": int(big),
-                "big_rows": int(rows)}
+        self._bind(self.generation + (id(self.state),), [
+            self.params, *self._geometry, self.ranges, self.head, self.nodes, self.state,
+            self.big, self.packed])
+        self.record_build(encoder, timer, s.n ** 3, s.triangles)
 
     def check(self) -> bool:
         """After a frame: True when the grid was complete. On node overflow grows the pool (the
@@ -395,48 +475,17 @@ class GridPass:
                 f"grid build: {st['big']} triangles each cover more than {self.big_cells} cells of the "
                 f"{s.n}³ grid; at most {BIG_CAPACITY} such triangles per frame: lower `grid` "
                 f"(N={s.n}) or restrict `shadow_blockers`")
-        if not st["overflow"] & NODES_FULL:
-            return True
-        needed = st["nodes"]
-        grown = math.ceil(needed * GROWTH)
-        limit_nodes = self.storage_limit // NODE_BYTES
-        if needed > limit_nodes:
-            raise PoolOverflowError(
-                f"grid build: {s.triangles} blocker triangles in a {s.n}³ grid need {needed} list "
-                f"nodes ({needed * NODE_BYTES >> 20} MiB), beyond this GPU's storage binding limit "
-                f"of {self.storage_limit} bytes ({limit_nodes} nodes; the pool held "
-                f"{self.capacity}): lower `grid` (N={s.n}) or restrict `shadow_blockers`")
-        self._allocate(min(grown, limit_nodes))
-        self.rebuilds += 1
-        return False
+        return self._grow_on_overflow(st, lambda needed, limit_nodes: (
+            f"grid build: {s.triangles} blocker triangles in a {s.n}³ grid need {needed} list "
+            f"nodes ({needed * NODE_BYTES >> 20} MiB), beyond this GPU's storage binding limit "
+            f"of {self.storage_limit} bytes ({limit_nodes} nodes; the pool held "
+            f"{self.capacity}): lower `grid` (N={s.n}) or restrict `shadow_blockers`"))
 
     # -- read-back -------------------------------------------------------------------------------
 
-    def read_lists(self):
-        """Every (cell, triangle) pair in the lists, by walking them on the CPU:
-        (cells, triangles) int64 arrays; cell = (z·N + y)·N + x."""
-        head = g.read_buffer(self.device, self.head).astype(np.int64)
-        nodes = g.read_buffer(self.device, self.nodes).reshape(-1, 2).astype(np.int64)
-        used = min(self.read_state()["nodes"], self.capacity)
-        cells = np.nonzero(head != END)[0]
-        cur = head[cells]
-        out_cells, out_tris = [], []
-        for _ in range(used + 1):  # a list holds at most `used` nodes
-            if cur.size == 0:
-                break
-            out_cells.append(cells)
-            out_tris.append(nodes[cur, 0])
-            nxt = nodes[cur, 1]
-            keep = nxt != END
-            cells, cur = cells[keep], nxt[keep]
-        else:
-            raise RuntimeError("grid lists do not terminate: corrupted links")
-        if not out_cells:
-            return np.zeros(0, np.int64), np.zeros(0, np.int64)
-        return np.concatenate(out_cells), np.concatenate(out_tris)
-
     def occupancy(self) -> np.ndarray:
-        """Triangles per cell, N×N×N uint32 indexed [z, y, x]."""
+        """Triangles per cell, N×N×N uint32 indexed [z, y, x] (read_lists' list index is the
+        cell, (z·N + y)·N + x)."""
         n = self.setup.n
         cells, _ = self.read_lists()
         return np.bincount(cells, minlength=n ** 3).astype(np.uint32).reshape(n, n, n)

@@ -36,23 +36,19 @@ from .. import gpu as g
 from ..errors import DeviceLimitError, PoolOverflowError
 from ..layouts import GRID_PARAMS, LIGHTMAP_PARAMS
 from .grid import (
-    _UNSET,
-    AUTO_MAX_NODES,
     BIG_CAPACITY,
-    END,
-    GROWTH,
     LIST_CHUNK,
-    MIN_NODES,
     NODE_BYTES,
     SHADOW_OFFSET,
+    STORAGE_RW,
     WORKGROUP,
+    ListStructureBuild,
     blocker_bounds,
     blocker_ranges,
     dispatch_2d,
     entry_pipelines,
     explicit_layout,
     layout_bind_group,
-    record_list_build,
 )
 
 NODES_FULL, BIG_FULL = 1, 2  # state[1] bits, as in lightmap_build.wgsl
@@ -222,46 +218,19 @@ def estimate_nodes(points, triangles, setup: LightmapSetup) -> int:
     return int((texels * (b_hi - b_lo + 1) * inside).sum() + near.sum())
 
 
-class LightmapPass:
+class LightmapPass(ListStructureBuild):
     name = "lightmap_build"
+    label = "lightmap"
     outputs = ()  # buffers: read through read_lists() / occupancy()
 
     def __init__(self, gpu, storage_limit: int | None = None, big_texels: int = BIG_TEXELS):
-        self.gpu = gpu
-        self.device = d = gpu.device
-        #: the largest buffer a shader may bind; tests lower it to provoke PoolOverflowError
-        self.storage_limit = storage_limit or gpu.limit("max-storage-buffer-binding-size")
-        self.max_groups = gpu.limit("max-compute-workgroups-per-dimension")
-        self.layout = explicit_layout(d, ["uniform", "read", "read", "read", "rw", "rw", "rw",
-                                          "rw", "rw"])
-        self.args_layout = explicit_layout(d, ["rw"])
-        main, args = [self.layout], [self.layout, self.args_layout]
-        self.pipelines = entry_pipelines(
-            d, "lightmap_build.wgsl", {"clear": main, "insert": main, "prepare_big": args,
-                                       "insert_big": main},
-            ["clear", "insert", "prepare_big", "insert_big"], WORKGROUP=WORKGROUP,
-            BIG_TEXELS=big_texels)
+        super().__init__(gpu, "lightmap_build.wgsl", 5, storage_limit, BIG_TEXELS=big_texels)
         self.big_texels = big_texels
-        storage = wgpu.BufferUsage.STORAGE | wgpu.BufferUsage.COPY_SRC | wgpu.BufferUsage.COPY_DST
         #: GridParams of the shared segment code (endpoint lift, blocker ranges, list-walk bound)
-        self.params = g.uniform_buffer(d, GRID_PARAMS, "lightmap grid params")
-        self.map_params = g.uniform_buffer(d, LIGHTMAP_PARAMS, "lightmap params")
-        self.state = d.create_buffer(label="lightmap state", size=16, usage=storage)
+        self.params = g.uniform_buffer(self.device, GRID_PARAMS, "lightmap grid params")
+        self.map_params = g.uniform_buffer(self.device, LIGHTMAP_PARAMS, "lightmap params")
         #: big-triangle queue: one slot per blocker triangle, at most BIG_CAPACITY (configure)
-        self.big = d.create_buffer(label="lightmap big triangles", size=4, usage=storage)
-        self.big_capacity = 1
-        self.big_args = d.create_buffer(label="lightmap big dispatch", size=16,
-                                        usage=storage | wgpu.BufferUsage.INDIRECT)
-        self._args_group = layout_bind_group(d, self.args_layout, [self.big_args])
-        self.head = self.nodes = self.ranges = self.packed = None
-        self.capacity = 0
-        self.setup: LightmapSetup | None = None
-        self.rebuilds = 0
-        self.last_state: dict | None = None
-        self._geometry = None
-        self._requested = _UNSET
-        self._bind_group = None
-        self._bind_key = None
+        self._size_big_queue(1)
         self._structure_key = None
 
     # -- configuration ---------------------------------------------------------------------------
@@ -308,52 +277,13 @@ class LightmapPass:
                 f"light map {s}² × {b} buckets needs a {head_bytes >> 20} MiB head buffer, beyond "
                 f"this GPU's {self.storage_limit >> 20} MiB storage binding limit: lower "
                 "lightmap_size or lightmap_buckets")
-        storage = wgpu.BufferUsage.STORAGE | wgpu.BufferUsage.COPY_SRC | wgpu.BufferUsage.COPY_DST
         if self.head is None or self.head.size != head_bytes:
             self.head = self.device.create_buffer(label="lightmap head", size=head_bytes,
-                                                  usage=storage)
-        if self.setup is None or not np.array_equal(self.setup.ranges, setup.ranges):
-            self.ranges = self.device.create_buffer_with_data(
-                label="lightmap blocker ranges",
-                data=np.ascontiguousarray(setup.ranges, np.uint32), usage=wgpu.BufferUsage.STORAGE)
-        packed_bytes = 48 * (indices.size // 12)
-        if packed_bytes > self.storage_limit:
-            raise DeviceLimitError(
-                f"light map: {indices.size // 12} triangles need a {packed_bytes >> 20} MiB packed "
-                f"vertex buffer, beyond this GPU's {self.storage_limit >> 20} MiB storage binding "
-                "limit: use fewer triangles or shadow_blockers")
-        if self.packed is None or self.packed.size != max(packed_bytes, 48):
-            self.packed = self.device.create_buffer(label="lightmap packed vertices",
-                                                    size=max(packed_bytes, 48), usage=storage)
-        big = max(1, min(BIG_CAPACITY, setup.triangles))
-        if big != self.big_capacity:
-            self.big.destroy()
-            self.big = self.device.create_buffer(label=f"{self.name} big triangles", size=4 * big,
-                                                 usage=storage)
-            self.big_capacity = big
-        self._geometry = (positions, indices)
-        self.setup = setup
-        if self._requested is None or self._requested is _UNSET:
-            self._allocate(max(self.capacity, self._auto_nodes()))
-
-    def reserve(self, node_capacity: int | None):
-        """Apply the `node_capacity` setting (as GridPass.reserve)."""
-        if self._requested is _UNSET or node_capacity != self._requested:
-            self._requested = node_capacity
-            self._allocate(self._auto_nodes() if node_capacity is None else node_capacity)
-
-    def _auto_nodes(self) -> int:
-        return max(MIN_NODES, min(self.setup.estimate, AUTO_MAX_NODES))
-
-    def _allocate(self, nodes: int):
-        nodes = min(max(1, int(nodes)), self.storage_limit // NODE_BYTES)
-        if nodes != self.capacity:
-            if self.nodes is not None:
-                self.nodes.destroy()
-            self.nodes = self.device.create_buffer(
-                label="lightmap nodes", size=NODE_BYTES * nodes,
-                usage=wgpu.BufferUsage.STORAGE | wgpu.BufferUsage.COPY_SRC)
-            self.capacity = nodes
+                                                  usage=STORAGE_RW)
+        self._set_ranges(setup.ranges)
+        self._set_packed(indices, "use fewer triangles or shadow_blockers")
+        self._size_big_queue(setup.triangles)
+        self._configured(positions, indices, setup)
 
     @property
     def generation(self):
@@ -379,18 +309,10 @@ class LightmapPass:
     def record(self, encoder, timer):
         self.write_params()
         s = self.setup
-        key = self.generation + (id(self.state), id(self.big))
-        if key != self._bind_key:
-            self._bind_group = layout_bind_group(self.device, self.layout, [
-                self.map_params, *self._geometry, self.ranges, self.head, self.nodes, self.state,
-                self.big, self.packed])
-            self._bind_key = key
-        record_list_build(encoder, timer, self, s.lists, s.triangles)
-
-    def read_state(self) -> dict:
-        counter, overflow, big, rows = g.read_buffer(self.device, self.state)
-        return {"nodes": int(counter), "overflow": int(overflow), "big": int(big),
-                "big_rows": int(rows)}
+        self._bind(self.generation + (id(self.state), id(self.big)), [
+            self.map_params, *self._geometry, self.ranges, self.head, self.nodes, self.state,
+            self.big, self.packed])
+        self.record_build(encoder, timer, s.lists, s.triangles)
 
     def check(self) -> bool:
         """After a frame: True when the map was complete. On node overflow grows the pool (the
@@ -402,48 +324,19 @@ class LightmapPass:
                 f"light map build: {st['big']} triangles each cover more than {self.big_texels} "
                 f"texels of the {s.size}² map; at most {BIG_CAPACITY} such triangles per frame: "
                 "lower lightmap_size or restrict `shadow_blockers`")
-        if not st["overflow"] & NODES_FULL:
-            return True
-        needed = st["nodes"]
-        limit_nodes = self.storage_limit // NODE_BYTES
-        if needed > limit_nodes:
-            raise PoolOverflowError(
-                f"light map build: {s.triangles} blocker triangles in a {s.size}² map with "
-                f"{s.buckets} bucket(s) need {needed} list nodes ({needed * NODE_BYTES >> 20} MiB), "
-                f"beyond this GPU's storage binding limit of {self.storage_limit} bytes "
-                f"({limit_nodes} nodes; the pool held {self.capacity}): lower lightmap_size or "
-                "lightmap_buckets, or restrict `shadow_blockers`")
-        self._allocate(min(math.ceil(needed * GROWTH), limit_nodes))
-        self.rebuilds += 1
-        return False
+        return self._grow_on_overflow(st, lambda needed, limit_nodes: (
+            f"light map build: {s.triangles} blocker triangles in a {s.size}² map with "
+            f"{s.buckets} bucket(s) need {needed} list nodes ({needed * NODE_BYTES >> 20} MiB), "
+            f"beyond this GPU's storage binding limit of {self.storage_limit} bytes "
+            f"({limit_nodes} nodes; the pool held {self.capacity}): lower lightmap_size or "
+            "lightmap_buckets, or restrict `shadow_blockers`"))
 
     # -- read-back -------------------------------------------------------------------------------
 
-    def read_lists(self):
-        """Every (list, triangle) pair, walked on the CPU: list = (y·S + x)·B + bucket for the
-        texel lists, S·S·B for the near list. (lists, triangles) int64 arrays."""
-        head = g.read_buffer(self.device, self.head).astype(np.int64)
-        nodes = g.read_buffer(self.device, self.nodes).reshape(-1, 2).astype(np.int64)
-        used = min(self.read_state()["nodes"], self.capacity)
-        lists = np.nonzero(head != END)[0]
-        cur = head[lists]
-        out_lists, out_tris = [], []
-        for _ in range(used + 1):
-            if cur.size == 0:
-                break
-            out_lists.append(lists)
-            out_tris.append(nodes[cur, 0])
-            nxt = nodes[cur, 1]
-            keep = nxt != END
-            lists, cur = lists[keep], nxt[keep]
-        else:
-            raise RuntimeError("light map lists do not terminate: corrupted links")
-        if not out_lists:
-            return np.zeros(0, np.int64), np.zeros(0, np.int64)
-        return np.concatenate(out_lists), np.concatenate(out_tris)
-
     def occupancy(self) -> np.ndarray:
-        """`lightmap.occupancy`: list entries per texel (all buckets), S×S uint32 [y, x]."""
+        """`lightmap.occupancy`: list entries per texel (all buckets), S×S uint32 [y, x].
+        read_lists' list index is (y·S + x)·B + bucket for the texel lists, S·S·B for the
+        near list."""
         s = self.setup
         lists, _ = self.read_lists()
         texel = lists[lists < s.size * s.size * s.buckets] // s.buckets

@@ -13,7 +13,6 @@ pool overflow; only the big-triangle queue can overflow (PoolOverflowError, as f
 from __future__ import annotations
 
 import numpy as np
-import wgpu
 
 from .. import gpu as g
 from ..errors import DeviceLimitError, PoolOverflowError
@@ -22,61 +21,37 @@ from .grid import (
     BIG_CAPACITY,
     BIG_CELLS,
     SHADOW_OFFSET,
-    WORKGROUP,
+    STORAGE_RW,
     GridSetup,
+    StructureBuild,
     blocker_bounds,
     blocker_ranges,
-    entry_pipelines,
-    explicit_layout,
     grid_box,
-    layout_bind_group,
-    record_list_build,
 )
 
 BIG_FULL = 2
 
 
-class OccupancyPass:
+class OccupancyPass(StructureBuild):
     name = "occupancy_build"
+    label = "occupancy"
+    count_name = "occupied"  # cells newly flagged
     outputs = ()
 
     def __init__(self, gpu, storage_limit: int | None = None, big_cells: int = BIG_CELLS):
-        self.gpu = gpu
-        self.device = d = gpu.device
-        self.storage_limit = storage_limit or gpu.limit("max-storage-buffer-binding-size")
-        self.max_groups = gpu.limit("max-compute-workgroups-per-dimension")
-        self.layout = explicit_layout(d, ["uniform", "read", "read", "read", "rw", "rw", "rw"])
-        self.args_layout = explicit_layout(d, ["rw"])
-        main, args = [self.layout], [self.layout, self.args_layout]
-        self.pipelines = entry_pipelines(
-            d, "occupancy_build.wgsl", {"clear": main, "insert": main, "prepare_big": args,
-                                        "insert_big": main},
-            ["clear", "insert", "prepare_big", "insert_big"], WORKGROUP=WORKGROUP,
-            BIG_CELLS=big_cells)
+        super().__init__(gpu, "occupancy_build.wgsl", 3, storage_limit, BIG_CELLS=big_cells)
         self.big_cells = big_cells
-        storage = wgpu.BufferUsage.STORAGE | wgpu.BufferUsage.COPY_SRC | wgpu.BufferUsage.COPY_DST
+        d = self.device
         self.params = g.uniform_buffer(d, GRID_PARAMS, "occupancy params")
         #: bound to the blocked-IL pass's light-map slot, unused by the occupancy trace
         self.map_params = g.uniform_buffer(d, LIGHTMAP_PARAMS, "occupancy (unused map params)")
-        self.state = d.create_buffer(label="occupancy state", size=16, usage=storage)
         #: big-triangle queue: one slot per blocker triangle, at most BIG_CAPACITY (configure)
-        self.big = d.create_buffer(label="occupancy big triangles", size=4, usage=storage)
-        self.big_capacity = 1
-        self.big_args = d.create_buffer(label="occupancy big dispatch", size=16,
-                                        usage=storage | wgpu.BufferUsage.INDIRECT)
+        self._size_big_queue(1)
         # The trace's node and packed-vertex slots: the occupancy trace reads neither.
-        self.nodes = d.create_buffer(label="occupancy (no nodes)", size=16, usage=storage)
-        self.packed = d.create_buffer(label="occupancy (no vertices)", size=48, usage=storage)
-        self._args_group = layout_bind_group(d, self.args_layout, [self.big_args])
-        self.head = self.ranges = None  # head: the occupancy bits
-        self.setup: GridSetup | None = None
+        self.nodes = d.create_buffer(label="occupancy (no nodes)", size=16, usage=STORAGE_RW)
+        self.packed = d.create_buffer(label="occupancy (no vertices)", size=48, usage=STORAGE_RW)
         self.skip = 1
         self.capacity = 0
-        self.rebuilds = 0
-        self.last_state: dict | None = None
-        self._geometry = None
-        self._bind_group = None
-        self._bind_key = None
 
     def prepare(self, scene, gpu_scene, n: int, blockers=None, skip: int = 1):
         """Resolve the grid box (the grid pass's: the blockers' padded bounds) for this frame."""
@@ -102,20 +77,11 @@ class OccupancyPass:
             raise DeviceLimitError(
                 f"occupancy grid N={n} needs {bits_bytes >> 20} MiB of bits, beyond this GPU's "
                 f"{self.storage_limit >> 20} MiB storage binding limit: lower `grid`")
-        storage = wgpu.BufferUsage.STORAGE | wgpu.BufferUsage.COPY_SRC | wgpu.BufferUsage.COPY_DST
         if self.head is None or self.head.size != bits_bytes:
             self.head = self.device.create_buffer(label="occupancy bits", size=bits_bytes,
-                                                  usage=storage)
-        if self.setup is None or not np.array_equal(self.setup.ranges, setup.ranges):
-            self.ranges = self.device.create_buffer_with_data(
-                label="occupancy blocker ranges", data=np.ascontiguousarray(setup.ranges, np.uint32),
-                usage=wgpu.BufferUsage.STORAGE)
-        big = max(1, min(BIG_CAPACITY, setup.triangles))
-        if big != self.big_capacity:
-            self.big.destroy()
-            self.big = self.device.create_buffer(label=f"{self.name} big triangles", size=4 * big,
-                                                 usage=storage)
-            self.big_capacity = big
+                                                  usage=STORAGE_RW)
+        self._set_ranges(setup.ranges)
+        self._size_big_queue(setup.triangles)
         self._geometry = (positions, indices)
         self.setup = setup
         self.skip = int(skip)
@@ -133,18 +99,10 @@ class OccupancyPass:
     def record(self, encoder, timer):
         self.write_params()
         s = self.setup
-        key = self.generation + (id(self.state), id(self.big))
-        if key != self._bind_key:
-            self._bind_group = layout_bind_group(self.device, self.layout, [
-                self.params, *self._geometry, self.ranges, self.head, self.state, self.big])
-            self._bind_key = key
+        self._bind(self.generation + (id(self.state), id(self.big)), [
+            self.params, *self._geometry, self.ranges, self.head, self.state, self.big])
         # one clear invocation per 32-bit word of cell flags
-        record_list_build(encoder, timer, self, -(-s.n ** 3 // 32), s.triangles)
-
-    def read_state(self) -> dict:
-        occupied, overflow, big, rows = g.read_buffer(self.device, self.state)
-        return {"occupied": int(occupied), "overflow": int(overflow), "big": int(big),
-                "big_rows": int(rows)}
+        self.record_build(encoder, timer, -(-s.n ** 3 // 32), s.triangles)
 
     def check(self) -> bool:
         """After a frame: True (no pool to grow); PoolOverflowError when the big-triangle queue
