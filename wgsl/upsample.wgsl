@@ -25,10 +25,8 @@ fn main(@builtin(global_invocation_id) id: vec3u) {
     }
     let n = textureLoad(gbuffer_normal, pixel, 0).xyz;
     let depth = distance(position.xyz, camera.eye.xyz);
-    let scale = vec2f(size) / vec2f(params.size.xy);
-    let scale_i = vec2f(ceil(scale - 1e-4));  // the integer ratio the low-res size came from
-    // Continuous low-res coordinate of this pixel's centre, relative to sample centres.
-    let c = (vec2f(pixel) + 0.5 - (floor(0.5 * scale_i) + 0.5)) / scale_i;
+    let scale_i = lowres_ratio();
+    let c = lowres_position(pixel, scale_i);
     let q0 = vec2i(floor(c));
     let f = c - floor(c);
     let low_max = vec2i(params.size.xy) - 1;

@@ -2,6 +2,17 @@
 // 2007). The including shader declares `camera`, `params` (with .size = low w, h, full w, h and
 // .weights = normal power, depth sharpness, ...), `gbuffer_position` and `gbuffer_normal`.
 
+// The integer ratio full / low-res size that the low-res size came from (params.size).
+fn lowres_ratio() -> vec2f {
+    return vec2f(ceil(vec2f(params.size.zw) / vec2f(params.size.xy) - 1e-4));
+}
+
+// Full-res pixel p's centre in low-res sample coordinates (sample q sits at q): the inverse of
+// sample_pixel, so that upsampler and blur agree with where the low-res samples were taken.
+fn lowres_position(p: vec2i, ratio: vec2f) -> vec2f {
+    return (vec2f(p) + 0.5 - (floor(0.5 * ratio) + 0.5)) / ratio;
+}
+
 // Full-res pixel that low-res pixel q sampled (same rule as receiver_pixel in rsm_kernel.wgsl).
 fn sample_pixel(q: vec2i, scale: vec2f) -> vec2i {
     let p = vec2i(floor((vec2f(q) + 0.5) * scale));
