@@ -14,6 +14,7 @@
 // not help), and on a GPU one thread walking 262,144 cells would serialise the build.
 #include <layouts>
 #include "common/grid_cells.wgsl"
+#include "common/structure_build.wgsl"
 
 override WORKGROUP: u32 = 64;
 // Triangles whose bounding box covers more cells than this go to the row-per-invocation path.
@@ -28,8 +29,6 @@ override BIG_CELLS: u32 = 64u;
 override CELL_PAD: f32 = 1e-4;
 
 const END: u32 = 0xffffffffu;
-const NODES_FULL: u32 = 1u;   // state[1] bit: the node pool was too small (host grows it)
-const BIG_FULL: u32 = 2u;     // state[1] bit: more big triangles than the queue holds
 
 @group(0) @binding(0) var<uniform> grid: GridParams;
 @group(0) @binding(1) var<storage, read> positions: array<f32>;
@@ -67,12 +66,6 @@ fn insert_if_overlapping(t: Triangle, tri: u32, c: vec3i) {
     }
 }
 
-// Linear invocation index of a 1D problem dispatched as a 2D grid of workgroups (beyond 65,535
-// workgroups in x the host spreads the dispatch over y).
-fn linear_index(id: vec3u, groups: vec3u) -> u32 {
-    return id.x + id.y * groups.x * WORKGROUP;
-}
-
 @compute @workgroup_size(WORKGROUP)
 fn clear(@builtin(global_invocation_id) id: vec3u, @builtin(num_workgroups) groups: vec3u) {
     let i = linear_index(id, groups);
@@ -81,10 +74,7 @@ fn clear(@builtin(global_invocation_id) id: vec3u, @builtin(num_workgroups) grou
         atomicStore(&head[i], END);
     }
     if (i == 0u) {
-        atomicStore(&state[0], 0u);
-        atomicStore(&state[1], 0u);
-        atomicStore(&state[2], 0u);
-        atomicStore(&state[3], 0u);
+        reset_state();
     }
 }
 
@@ -102,13 +92,7 @@ fn insert(@builtin(global_invocation_id) id: vec3u, @builtin(num_workgroups) gro
     let r = cell_range(t);
     let n = r.hi - r.lo + 1;
     if (u32(n.x) * u32(n.y) * u32(n.z) > BIG_CELLS) {
-        let slot = atomicAdd(&state[2], 1u);
-        if (slot < grid.walk.z) {
-            big[slot] = tri;
-            atomicMax(&state[3], u32(n.y) * u32(n.z));
-        } else {
-            atomicOr(&state[1], BIG_FULL);
-        }
+        queue_big(tri, u32(n.y) * u32(n.z), grid.walk.z);
         return;
     }
     // Three nested per-axis loops: at most BIG_CELLS cells in all.
@@ -124,9 +108,7 @@ fn insert(@builtin(global_invocation_id) id: vec3u, @builtin(num_workgroups) gro
 @compute @workgroup_size(1)
 fn prepare_big() {
     // one invocation per cell row of the queued triangle with the most rows (≤ N²)
-    big_args[0] = (atomicLoad(&state[3]) + WORKGROUP - 1u) / WORKGROUP;
-    big_args[1] = min(atomicLoad(&state[2]), grid.walk.z);
-    big_args[2] = 1u;
+    write_big_args(grid.walk.z);
 }
 
 @compute @workgroup_size(WORKGROUP)

@@ -35,6 +35,7 @@
 // unrolled): lavapipe stops an invocation's loops after 65,535 iterations in total, and a row
 // costs S·(1 + B) ≤ 2048·17 of them (settings limit S ≤ 2048, B ≤ 16).
 #include <layouts>
+#include "common/structure_build.wgsl"
 
 override WORKGROUP: u32 = 64;
 // Triangles whose texel bounds hold more texels than this go to the row-per-invocation path
@@ -47,8 +48,6 @@ override PLANE_CONDITION: f32 = 1e-4;
 override PLANE_TOLERANCE: f32 = 1e-2;
 
 const END: u32 = 0xffffffffu;
-const NODES_FULL: u32 = 1u;   // state[1] bit: the node pool was too small (host grows it)
-const BIG_FULL: u32 = 2u;     // state[1] bit: more big triangles than the queue holds
 
 @group(0) @binding(0) var<uniform> lightmap: LightmapParams;
 @group(0) @binding(1) var<storage, read> positions: array<f32>;
@@ -299,10 +298,6 @@ fn insert_if_overlapping(f: Footprint, tri: u32, texel: vec2i) {
     }
 }
 
-fn linear_index(id: vec3u, groups: vec3u) -> u32 {
-    return id.x + id.y * groups.x * WORKGROUP;
-}
-
 @compute @workgroup_size(WORKGROUP)
 fn clear(@builtin(global_invocation_id) id: vec3u, @builtin(num_workgroups) groups: vec3u) {
     let i = linear_index(id, groups);
@@ -311,10 +306,7 @@ fn clear(@builtin(global_invocation_id) id: vec3u, @builtin(num_workgroups) grou
         atomicStore(&head[i], END);
     }
     if (i == 0u) {
-        atomicStore(&state[0], 0u);
-        atomicStore(&state[1], 0u);
-        atomicStore(&state[2], 0u);
-        atomicStore(&state[3], 0u);
+        reset_state();
     }
 }
 
@@ -338,13 +330,7 @@ fn insert(@builtin(global_invocation_id) id: vec3u, @builtin(num_workgroups) gro
     }
     let n = f.texel_hi - f.texel_lo + 1;
     if (u32(n.x) * u32(n.y) > BIG_TEXELS) {
-        let slot = atomicAdd(&state[2], 1u);
-        if (slot < lightmap.walk.z) {
-            big[slot] = tri;
-            atomicMax(&state[3], u32(n.y));
-        } else {
-            atomicOr(&state[1], BIG_FULL);
-        }
+        queue_big(tri, u32(n.y), lightmap.walk.z);
         return;
     }
     for (var y = f.texel_lo.y; y <= f.texel_hi.y; y++) {  // at most BIG_TEXELS texels in all
@@ -357,9 +343,7 @@ fn insert(@builtin(global_invocation_id) id: vec3u, @builtin(num_workgroups) gro
 @compute @workgroup_size(1)
 fn prepare_big() {
     // one invocation per texel row of the queued triangle with the most rows (≤ S)
-    big_args[0] = (atomicLoad(&state[3]) + WORKGROUP - 1u) / WORKGROUP;
-    big_args[1] = min(atomicLoad(&state[2]), lightmap.walk.z);
-    big_args[2] = 1u;
+    write_big_args(lightmap.walk.z);
 }
 
 @compute @workgroup_size(WORKGROUP)

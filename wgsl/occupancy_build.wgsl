@@ -13,13 +13,13 @@
 //   insert_big  one invocation per (queued triangle, row of its cells along x)
 #include <layouts>
 #include "common/grid_cells.wgsl"
+#include "common/structure_build.wgsl"
 
 override WORKGROUP: u32 = 64;
 override BIG_CELLS: u32 = 64u;
 override CELL_PAD: f32 = 1e-4;
 
 const END: u32 = 0xffffffffu;
-const BIG_FULL: u32 = 2u;
 
 @group(0) @binding(0) var<uniform> grid: GridParams;
 @group(0) @binding(1) var<storage, read> positions: array<f32>;
@@ -49,10 +49,6 @@ fn mark_if_overlapping(t: Triangle, c: vec3i) {
     }
 }
 
-fn linear_index(id: vec3u, groups: vec3u) -> u32 {
-    return id.x + id.y * groups.x * WORKGROUP;
-}
-
 @compute @workgroup_size(WORKGROUP)
 fn clear(@builtin(global_invocation_id) id: vec3u, @builtin(num_workgroups) groups: vec3u) {
     let i = linear_index(id, groups);
@@ -61,10 +57,7 @@ fn clear(@builtin(global_invocation_id) id: vec3u, @builtin(num_workgroups) grou
         atomicStore(&bits[i], 0u);
     }
     if (i == 0u) {
-        atomicStore(&state[0], 0u);
-        atomicStore(&state[1], 0u);
-        atomicStore(&state[2], 0u);
-        atomicStore(&state[3], 0u);
+        reset_state();
     }
 }
 
@@ -79,13 +72,7 @@ fn insert(@builtin(global_invocation_id) id: vec3u, @builtin(num_workgroups) gro
     let r = cell_range(t);
     let n = r.hi - r.lo + 1;
     if (u32(n.x) * u32(n.y) * u32(n.z) > BIG_CELLS) {
-        let slot = atomicAdd(&state[2], 1u);
-        if (slot < grid.walk.z) {
-            big[slot] = tri;
-            atomicMax(&state[3], u32(n.y) * u32(n.z));
-        } else {
-            atomicOr(&state[1], BIG_FULL);
-        }
+        queue_big(tri, u32(n.y) * u32(n.z), grid.walk.z);
         return;
     }
     for (var z = r.lo.z; z <= r.hi.z; z++) {
@@ -99,9 +86,7 @@ fn insert(@builtin(global_invocation_id) id: vec3u, @builtin(num_workgroups) gro
 
 @compute @workgroup_size(1)
 fn prepare_big() {
-    big_args[0] = (atomicLoad(&state[3]) + WORKGROUP - 1u) / WORKGROUP;
-    big_args[1] = min(atomicLoad(&state[2]), grid.walk.z);
-    big_args[2] = 1u;
+    write_big_args(grid.walk.z);
 }
 
 @compute @workgroup_size(WORKGROUP)
