@@ -172,7 +172,8 @@ def test_traversal_matches_brute_force(gpu, seed, count, n):
     brute-force loop over every triangle does (same Möller–Trumbore), and both agree with a
     float64 numpy reference except for segments grazing a decision boundary (segment_hits:
     within 2e-5 m of an edge or 2e-5 of the t cut-offs)."""
-    from wgpu_il.passes.grid import grid_box, trace_segments
+    from wgpu_il.passes.blocked import trace_segments
+    from wgpu_il.passes.grid import grid_box
     from wgpu_il.reference.visibility import segment_hits
 
     rng = np.random.default_rng(seed)
@@ -192,11 +193,11 @@ def test_traversal_matches_brute_force(gpu, seed, count, n):
     through = np.concatenate([pick[:300, 1] + 0.5 * (pick[:300, 2] - pick[:300, 1]), pick[300:, 2]])
     p1[800:1400] = 2 * through - p0[800:1400]
     r = trace_segments(grid, p0, p1)
-    assert r["grid_complete"].all() and r["brute_complete"].all()
+    assert r["structure_complete"].all() and r["brute_complete"].all()
     assert r["steps"].max() <= 3 * n - 2, "DDA took more steps than a segment can cross cells"
-    grid_vs_brute = int((r["grid"] != r["brute"]).sum())
+    grid_vs_brute = int((r["structure"] != r["brute"]).sum())
     hit, graze = segment_hits(p0, p1, tris)
-    disagree = r["grid"] != hit
+    disagree = r["structure"] != hit
     on_purpose = np.zeros(segs, bool)
     on_purpose[800:1400] = True
     print(f"seed {seed}: {segs} segments, {int(hit.sum())} blocked; grid≠GPU brute: "
@@ -213,7 +214,8 @@ def test_traversal_matches_brute_force(gpu, seed, count, n):
 def test_driver_loop_limit_is_detected(gpu):
     """A segment tested against 70,000 triangles: on lavapipe the loops are cut short after
     65,535 iterations; the trace must then say it is incomplete instead of answering 'clear'."""
-    from wgpu_il.passes.grid import grid_box, trace_segments
+    from wgpu_il.passes.blocked import trace_segments
+    from wgpu_il.passes.grid import grid_box
 
     count = 70_000
     base = np.array([[0.0, 0.0, 0.0], [0.01, 0.0, 0.0], [0.0, 0.01, 0.0]])
@@ -223,7 +225,7 @@ def test_driver_loop_limit_is_detected(gpu):
     grid, *_ = build(gpu, tris, 4, origin, cell)
     p0 = np.array([[5.0, 5.0, 1.0]], np.float32)  # far from every triangle
     r = trace_segments(grid, p0, p0 + np.float32(0.1))
-    assert not r["brute"][0] and not r["grid"][0]
+    assert not r["brute"][0] and not r["structure"][0]
     if gpu.info.get("adapter_type") == "CPU":
         assert not r["brute_complete"][0], "lavapipe's loop limit went unnoticed"
     else:

@@ -207,7 +207,7 @@ def test_traversal_matches_brute_force(gpu, buckets):
     every triangle does (GPU brute force, same Möller–Trumbore), and both agree with a float64
     reference except for segments grazing a decision boundary (segment_hits: within 2e-5 m of
     an edge or 2e-5 of the t cut-offs), which are counted and reported."""
-    from wgpu_il.passes.lightmap import trace_segments
+    from wgpu_il.passes.blocked import trace_segments
     from wgpu_il.reference.visibility import segment_hits
 
     total = 0
@@ -240,7 +240,7 @@ def test_traversal_matches_brute_force(gpu, buckets):
 
 def test_buckets_test_fewer_triangles(gpu):
     """The point of the buckets: the same answers with fewer triangle tests per segment."""
-    from wgpu_il.passes.lightmap import trace_segments
+    from wgpu_il.passes.blocked import trace_segments
 
     rng = np.random.default_rng(60)
     tris = random_scene(rng, 300)
@@ -315,7 +315,7 @@ def check_occupancy(occ, p0, p1, tris):
     in a cell the walk does not ignore is blocked. Ignored: the first `skip` cells of the walk when
     p0 lies in the grid, the last `skip` when p1 does (ordered cells of the exact segment).
     Returns (violations that are not grazing, grazing ones, over-blocked, not blocked by brute)."""
-    from wgpu_il.passes.lightmap import trace_segments
+    from wgpu_il.passes.blocked import trace_segments
     from wgpu_il.reference.lightmap import segment_cells, segment_hit_params
     from wgpu_il.reference.visibility import segment_hits
 

@@ -10,14 +10,22 @@ is their sum, read from a 64-bit counter.
 
 from __future__ import annotations
 
+import numpy as np
 import wgpu
 
 from .. import gpu as g
 from ..errors import DeviceLimitError
 from ..layouts import BLOCKED_PARAMS, IL_PARAMS, LIGHTMAP_PARAMS
-from .indirect import receiver_step
 from .base import Output
-from .grid import LIST_CHUNK, entry_pipelines, explicit_layout, layout_bind_group
+from .grid import (
+    LIST_CHUNK,
+    dispatch_2d,
+    entry_pipelines,
+    explicit_layout,
+    layout_bind_group,
+)
+from .grid import WORKGROUP as LINEAR_WORKGROUP
+from .indirect import receiver_step
 
 #: naive4's per-texel weights (four bilinearly blended K×K kernels) sum to the nine-block ones,
 #: so the blocked pass weighs both the same way
@@ -159,3 +167,40 @@ class BlockedLightPass:
         self.chunk = max(1, self.chunk // 4)
         self.retraces += 1
         return False
+
+
+def trace_segments(structure, p0, p1) -> dict:
+    """Debug/test entry (wgsl/structure_trace_test.wgsl): trace segments p0 → p1 (S, 3) through
+    a built GridPass, LightmapPass or OccupancyPass and against every blocker triangle, with the
+    blocked-IL pass's own trace code. Returns per segment: `structure` / `brute` (blocked),
+    `structure_complete` / `brute_complete` (every loop reached a real exit), `steps` (cells or
+    texels walked) and `visits` (triangles the structure's walk tested)."""
+    d = structure.device
+    layout = explicit_layout(d, ["uniform"] + ["read"] * 6 + ["rw", "read", "uniform"])
+    pipeline = entry_pipelines(d, "structure_trace_test.wgsl", layout, ["main"],
+                               WORKGROUP=LINEAR_WORKGROUP, LIST_CHUNK=LIST_CHUNK, EPS_T=EPS_T,
+                               STRUCTURE=STRUCTURES[structure.label])["main"]
+    segments = np.zeros((len(p0), 2, 4), np.float32)
+    segments[:, 0, :3], segments[:, 1, :3] = p0, p1
+    seg_buf = d.create_buffer_with_data(data=segments, usage=wgpu.BufferUsage.STORAGE)
+    results = d.create_buffer(size=16 * len(p0),
+                              usage=wgpu.BufferUsage.STORAGE | wgpu.BufferUsage.COPY_SRC)
+    structure.write_params()
+    map_params = getattr(structure, "map_params", None)
+    if map_params is None:
+        map_params = g.uniform_buffer(d, LIGHTMAP_PARAMS, "trace test (no light map)")
+    bg = layout_bind_group(d, layout, [structure.params, *structure._geometry, structure.head,
+                                       structure.nodes, structure.ranges, seg_buf, results,
+                                       structure.packed, map_params])
+    encoder = d.create_command_encoder(label="trace segments")
+    cp = encoder.begin_compute_pass()
+    cp.set_pipeline(pipeline)
+    cp.set_bind_group(0, bg)
+    cp.dispatch_workgroups(*dispatch_2d(structure.gpu, len(p0), LINEAR_WORKGROUP,
+                                        structure.max_groups), 1)
+    cp.end()
+    d.queue.submit([encoder.finish()])
+    r = g.read_buffer(d, results).reshape(-1, 4)
+    return {"structure": (r[:, 0] & 1) == 1, "structure_complete": (r[:, 0] & 2) == 2,
+            "brute": (r[:, 1] & 1) == 1, "brute_complete": (r[:, 1] & 2) == 2,
+            "steps": r[:, 2], "visits": r[:, 3]}

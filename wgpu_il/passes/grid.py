@@ -490,35 +490,3 @@ class GridPass(ListStructureBuild):
         cells, _ = self.read_lists()
         return np.bincount(cells, minlength=n ** 3).astype(np.uint32).reshape(n, n, n)
 
-
-def trace_segments(grid_pass: GridPass, p0: np.ndarray, p1: np.ndarray) -> dict[str, np.ndarray]:
-    """Debug/test entry (wgsl/grid_trace_test.wgsl): trace segments p0 → p1 (S, 3) through the
-    built grid and against every blocker triangle with the blocked-IL pass's own trace code.
-    Returns per segment: grid / brute (blocked), grid_complete / brute_complete (every loop
-    reached a real exit), steps (DDA cells) and visits (triangles the grid walk tested)."""
-    d = grid_pass.device
-    layout = explicit_layout(d, ["uniform"] + ["read"] * 6 + ["rw", "read"])
-    from .blocked import EPS_T
-
-    pipeline = entry_pipelines(d, "grid_trace_test.wgsl", layout, ["main"], WORKGROUP=WORKGROUP,
-                               LIST_CHUNK=LIST_CHUNK, EPS_T=EPS_T)["main"]
-    segments = np.zeros((len(p0), 2, 4), np.float32)
-    segments[:, 0, :3], segments[:, 1, :3] = p0, p1
-    seg_buf = d.create_buffer_with_data(data=segments, usage=wgpu.BufferUsage.STORAGE)
-    results = d.create_buffer(size=16 * len(p0),
-                              usage=wgpu.BufferUsage.STORAGE | wgpu.BufferUsage.COPY_SRC)
-    grid_pass.write_params()
-    bg = layout_bind_group(d, layout, [grid_pass.params, *grid_pass._geometry, grid_pass.head,
-                                       grid_pass.nodes, grid_pass.ranges, seg_buf, results,
-                                       grid_pass.packed])
-    encoder = d.create_command_encoder(label="trace segments")
-    cp = encoder.begin_compute_pass()
-    cp.set_pipeline(pipeline)
-    cp.set_bind_group(0, bg)
-    cp.dispatch_workgroups(*dispatch_2d(grid_pass.gpu, len(p0), WORKGROUP, grid_pass.max_groups), 1)
-    cp.end()
-    d.queue.submit([encoder.finish()])
-    r = g.read_buffer(d, results).reshape(-1, 4)
-    return {"grid": (r[:, 0] & 1) == 1, "grid_complete": (r[:, 0] & 2) == 2,
-            "brute": (r[:, 1] & 1) == 1, "brute_complete": (r[:, 1] & 2) == 2,
-            "steps": r[:, 2], "visits": r[:, 3]}

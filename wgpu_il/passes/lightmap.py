@@ -30,7 +30,6 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-import wgpu
 
 from .. import gpu as g
 from ..errors import DeviceLimitError, PoolOverflowError
@@ -41,14 +40,9 @@ from .grid import (
     NODE_BYTES,
     SHADOW_OFFSET,
     STORAGE_RW,
-    WORKGROUP,
     ListStructureBuild,
     blocker_bounds,
     blocker_ranges,
-    dispatch_2d,
-    entry_pipelines,
-    explicit_layout,
-    layout_bind_group,
 )
 
 NODES_FULL, BIG_FULL = 1, 2  # state[1] bits, as in lightmap_build.wgsl
@@ -353,37 +347,3 @@ class LightmapPass(ListStructureBuild):
                                          self.big_args, self.packed, self.ranges, self.params,
                                          self.map_params) if b is not None)
 
-
-def trace_segments(structure, p0: np.ndarray, p1: np.ndarray) -> dict[str, np.ndarray]:
-    """Debug/test entry (wgsl/shadow_trace_test.wgsl): trace segments p0 → p1 (S, 3) through a
-    built LightmapPass or OccupancyPass and against every blocker triangle, with the blocked-IL
-    pass's own code. Returns per segment: `structure` / `brute` (blocked), `structure_complete` /
-    `brute_complete`, `steps` (texels or cells walked), `visits` (triangles tested)."""
-    from .blocked import EPS_T
-    from .occupancy import OccupancyPass
-
-    d = structure.device
-    layout = explicit_layout(d, ["uniform"] + ["read"] * 6 + ["rw", "read", "uniform"])
-    kind = 3 if isinstance(structure, OccupancyPass) else 2
-    pipeline = entry_pipelines(d, "shadow_trace_test.wgsl", layout, ["main"], WORKGROUP=WORKGROUP,
-                               LIST_CHUNK=LIST_CHUNK, EPS_T=EPS_T, STRUCTURE=kind)["main"]
-    segments = np.zeros((len(p0), 2, 4), np.float32)
-    segments[:, 0, :3], segments[:, 1, :3] = p0, p1
-    seg_buf = d.create_buffer_with_data(data=segments, usage=wgpu.BufferUsage.STORAGE)
-    results = d.create_buffer(size=16 * len(p0),
-                              usage=wgpu.BufferUsage.STORAGE | wgpu.BufferUsage.COPY_SRC)
-    structure.write_params()
-    bg = layout_bind_group(d, layout, [structure.params, *structure._geometry, structure.head,
-                                       structure.nodes, structure.ranges, seg_buf, results,
-                                       structure.packed, structure.map_params])
-    encoder = d.create_command_encoder(label="trace segments")
-    cp = encoder.begin_compute_pass()
-    cp.set_pipeline(pipeline)
-    cp.set_bind_group(0, bg)
-    cp.dispatch_workgroups(*dispatch_2d(structure.gpu, len(p0), WORKGROUP, structure.max_groups), 1)
-    cp.end()
-    d.queue.submit([encoder.finish()])
-    r = g.read_buffer(d, results).reshape(-1, 4)
-    return {"structure": (r[:, 0] & 1) == 1, "structure_complete": (r[:, 0] & 2) == 2,
-            "brute": (r[:, 1] & 1) == 1, "brute_complete": (r[:, 1] & 2) == 2,
-            "steps": r[:, 2], "visits": r[:, 3]}

@@ -5,7 +5,6 @@ from __future__ import annotations
 
 from .base import Output, scene_pipelines
 
-
 #: Slope-scaled depth bias of the shadow map, in depth slopes per texel: PCF compares a receiver
 #: against texels up to ~2 texels away (3×3 taps of 2×2 bilinear), where a sloped surface's own
 #: depth differs by up to ~2 slopes; without it, walls lit at grazing angles show acne stripes.

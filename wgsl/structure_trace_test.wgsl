@@ -1,13 +1,13 @@
-// Debug entry point for the tests: trace a buffer of segments through the light map (STRUCTURE
-// 2) or the occupancy grid (3), and against every blocker triangle, with the same code the
-// blocked-IL pass uses (common/lightmap_trace.wgsl, common/occupancy_trace.wgsl).
+// Debug entry point for the tests: trace a buffer of segments through a built structure (the
+// blocked-IL pass's STRUCTURE: 0 grid, 2 light map, 3 occupancy grid) and against every blocker
+// triangle, with the code the blocked-IL pass uses (common/*_trace.wgsl).
 #include <layouts>
 #include "common/grid_trace.wgsl"
 #include "common/lightmap_trace.wgsl"
 #include "common/occupancy_trace.wgsl"
 
 override WORKGROUP: u32 = 64;
-override STRUCTURE: u32 = 2u;
+override STRUCTURE: u32 = 0u;
 
 @group(0) @binding(0) var<uniform> grid: GridParams;
 @group(0) @binding(1) var<storage, read> positions: array<f32>;
@@ -20,7 +20,7 @@ override STRUCTURE: u32 = 2u;
 // triangles tested by the structure's walk
 @group(0) @binding(7) var<storage, read_write> results: array<vec4u>;
 @group(0) @binding(8) var<storage, read> grid_vertices: array<vec4f>;
-@group(0) @binding(9) var<uniform> lightmap: LightmapParams;
+@group(0) @binding(9) var<uniform> lightmap: LightmapParams;  // the light map's; zeros otherwise
 
 fn bits(t: Trace) -> u32 {
     return u32(t.blocked) | (u32(t.complete) << 1u);
@@ -37,8 +37,10 @@ fn main(@builtin(global_invocation_id) id: vec3u, @builtin(num_workgroups) group
     var s: Trace;
     if (STRUCTURE == 3u) {
         s = trace_occupancy(p0, p1);
-    } else {
+    } else if (STRUCTURE == 2u) {
         s = trace_lightmap(p0, p1);
+    } else {
+        s = trace_grid(p0, p1);
     }
     let b = trace_brute(p0, p1);
     results[i] = vec4u(bits(s), bits(b), s.steps, s.visits);
