@@ -29,7 +29,7 @@ import numpy as np
 
 def region_masks(scene_name: str, position: np.ndarray) -> dict[str, np.ndarray]:
     """Pixel masks of static surfaces, from a G-buffer position image (H×W×4)."""
-    from wgpu_il.builtins import CORNELL_SIZE, OCCLUDER_CLEAR_REGION, OCCLUDER_SHADOW_REGION
+    from wgpu_il.scenes.builtins import CORNELL_SIZE, OCCLUDER_CLEAR_REGION, OCCLUDER_SHADOW_REGION
 
     p, covered = position[..., :3], position[..., 3] > 0
     x, y, z = p[..., 0], p[..., 1], p[..., 2]

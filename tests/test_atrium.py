@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from wgpu_il import SceneError, load_scene
-from wgpu_il.atrium import MAX_DETAIL, atrium_for_triangles, atrium_triangle_count, make_atrium
+from wgpu_il.scenes.atrium import MAX_DETAIL, atrium_for_triangles, atrium_triangle_count, make_atrium
 
 CLOSED = ("columns_0", "columns_1", "arcades_0", "arcades_1", "slabs", "walls", "blocker")
 
@@ -99,7 +99,7 @@ def test_builtin_names():
 
 @pytest.mark.parametrize("suffix", [".glb", ".gltf"])
 def test_gltf_round_trip(tmp_path, suffix):
-    from wgpu_il.gltf_export import export_gltf
+    from wgpu_il.scenes.export import export_gltf
 
     scene = make_atrium(2, blocker_offset=0.5)
     back = load_scene(export_gltf(scene, tmp_path / f"atrium{suffix}"))

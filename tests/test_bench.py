@@ -9,7 +9,7 @@ import os
 import numpy as np
 import pytest
 
-from wgpu_il import bench
+from wgpu_il.bench import run as bench
 from wgpu_il.errors import SettingsError, WgpuIlError
 
 TINY = ["--sizes", "32x24", "--kernel", "3", "--rsm-size", "32", "--frames", "2", "--warmup", "1"]

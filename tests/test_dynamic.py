@@ -14,9 +14,9 @@ import numpy as np
 import pytest
 
 from wgpu_il import animate
-from wgpu_il.builtins import OCCLUDER_CLEAR_REGION, OCCLUDER_SHADOW_REGION
+from wgpu_il.scenes.builtins import OCCLUDER_CLEAR_REGION, OCCLUDER_SHADOW_REGION
 from wgpu_il.errors import SceneError, SettingsError
-from wgpu_il.loaders import load_scene
+from wgpu_il.scenes.gltf import load_scene
 from wgpu_il.scene import Camera, SpotLight
 
 TINY = ["--width", "32", "--height", "24", "--rsm-size", "32", "--kernel", "3"]
@@ -337,7 +337,7 @@ def test_animation_file_errors(tmp_path):
 
 
 def test_animated_gltf_exports_and_reloads(tmp_path):
-    from wgpu_il.gltf_export import export_gltf
+    from wgpu_il.scenes.export import export_gltf
 
     scene = load_scene(_write_animated_gltf(tmp_path / "anim.gltf"))
     back = load_scene(export_gltf(scene, tmp_path / "again.glb"))

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 import wgpu
 
-from wgpu_il.builtins import make_cornell, make_occluder
+from wgpu_il.scenes.builtins import make_cornell, make_occluder
 
 
 class NoTimer:
@@ -471,7 +471,7 @@ def test_occupancy_in_the_frame():
     from test_shadows import OCCLUDER, SIZE, region_radiance
 
     from wgpu_il import Renderer
-    from wgpu_il.builtins import OCCLUDER_SHADOW_REGION
+    from wgpu_il.scenes.builtins import OCCLUDER_SHADOW_REGION
 
     off = Renderer(*SIZE, shadows="off", **OCCLUDER).render(make_occluder(), buffers=["gbuffer.position"])
     f = Renderer(*SIZE, shadows="occupancy", **OCCLUDER).render(make_occluder())
@@ -542,7 +542,7 @@ def test_compare_shadows_writes_table(tmp_path):
     exact structures at zero error against brute force, occupancy above it; JSON and markdown."""
     import json
 
-    from wgpu_il.compare import main
+    from wgpu_il.bench.compare import main
 
     out = tmp_path / "cmp.json"
     assert main(["cornell", "--size", "32x24", "--kernel", "3", "--rsm-size", "16", "--frames", "1",

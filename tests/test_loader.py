@@ -15,11 +15,11 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from wgpu_il.builtins import (BUILTIN_SCENES, OCCLUDER_CLEAR_REGION, OCCLUDER_SHADOW_REGION,
+from wgpu_il.scenes.builtins import (BUILTIN_SCENES, OCCLUDER_CLEAR_REGION, OCCLUDER_SHADOW_REGION,
                               OCCLUDER_WALL_CENTRE, make_cornell, make_occluder)
 from wgpu_il.errors import SceneError, SettingsError
-from wgpu_il.gltf_export import export_gltf
-from wgpu_il.loaders import (load_scene, parse_camera_spec, parse_light_spec,
+from wgpu_il.scenes.export import export_gltf
+from wgpu_il.scenes.gltf import (load_scene, parse_camera_spec, parse_light_spec,
                              require_camera_and_light)
 from wgpu_il.scene import Camera, DirectionalLight, Material, Mesh, Scene, SpotLight
 

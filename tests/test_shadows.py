@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 import wgpu_il
-from wgpu_il.builtins import OCCLUDER_CLEAR_REGION, OCCLUDER_SHADOW_REGION, make_cornell, make_occluder
+from wgpu_il.scenes.builtins import OCCLUDER_CLEAR_REGION, OCCLUDER_SHADOW_REGION, make_cornell, make_occluder
 from wgpu_il.errors import SceneError
 
 
@@ -243,7 +243,7 @@ def test_cli_shadow_options(tmp_path):
 _RSS_CHILD = """
 import gc, sys
 from wgpu_il import Renderer
-from wgpu_il.builtins import make_cornell
+from wgpu_il.scenes.builtins import make_cornell
 
 def rss():
     with open("/proc/self/status") as f:

@@ -326,8 +326,8 @@ def render_sequence(scene, output: str, renderer, frames: int | None = None, fps
     DEFAULT_FRAMES without animations). `camera` / `light` override the scene's (they still
     orbit and sweep). On KeyboardInterrupt the output is left as the module docstring says and
     a KeyboardInterrupt is raised again, its message saying what was kept."""
-    from .animation import duration as anim_duration, find_animation
-    from .loaders import require_camera_and_light
+    from .scenes.animation import duration as anim_duration, find_animation
+    from .scenes.gltf import require_camera_and_light
 
     if not (fps > 0 and math.isfinite(fps)):
         raise SettingsError(f"fps must be a positive number, got {fps}")
@@ -392,7 +392,7 @@ def render_sequence(scene, output: str, renderer, frames: int | None = None, fps
 
 def add_animate_parser(subparsers) -> argparse.ArgumentParser:
     """Add the `animate` command to the `wgpu-il` sub-command parsers."""
-    from .cli import _add_render_options
+    from .cli.parser import _add_render_options
 
     p = subparsers.add_parser(
         "animate", help="render a frame sequence or video: glTF animations, camera orbit, "
@@ -436,7 +436,7 @@ def add_animate_parser(subparsers) -> argparse.ArgumentParser:
 
 
 def cmd_animate(args):
-    from .cli import _load, _settings
+    from .cli.parser import _load, _settings
     from .renderer import Renderer
 
     if args.frames is not None and args.frames < 1:
@@ -466,7 +466,7 @@ def main(argv=None) -> int:
     sub = parser.add_subparsers(dest="command", required=True)
     add_animate_parser(sub)
     args = parser.parse_args(argv)
-    from .cli import run_parsed
+    from .cli.parser import run_parsed
 
     return run_parsed(args)
 

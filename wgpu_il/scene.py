@@ -316,14 +316,14 @@ class Scene:
                            scale=None):
         """Set a node's local transform (a 4×4 `matrix`, or any of translation, rotation as an
         x, y, z, w quaternion, scale) and move every mesh, camera and light below it."""
-        from .animation import set_node_transform
+        from .scenes.animation import set_node_transform
 
         set_node_transform(self, name, matrix, translation=translation, rotation=rotation,
                            scale=scale)
 
     def animation(self, name_or_index):
         """An animation by name or index."""
-        from .animation import find_animation
+        from .scenes.animation import find_animation
 
         return find_animation(self, name_or_index)
 
@@ -331,6 +331,6 @@ class Scene:
         """Pose the scene at time `t` seconds: animated nodes take their sampled translation,
         rotation and scale, and meshes, cameras and lights attached to nodes follow.
         `animation`: a name, an index, an Animation, or None for all animations at once."""
-        from .animation import evaluate
+        from .scenes.animation import evaluate
 
         evaluate(self, t, animation, loop)

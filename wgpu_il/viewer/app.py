@@ -32,10 +32,10 @@ from pathlib import Path
 
 import numpy as np
 
-from . import settings as settings_module
-from .errors import WgpuIlError
-from .scene import Camera, Scene, SpotLight
-from .views import debug_view
+from .. import settings as settings_module
+from ..errors import WgpuIlError
+from ..scene import Camera, Scene, SpotLight
+from ..views import debug_view
 
 # ----------------------------------------------------------------------------- constants
 
@@ -200,7 +200,7 @@ def occupancy_mosaic(counts: np.ndarray) -> np.ndarray:
     """Triangles per cell as a heat map (log scale, black = empty): one tile per horizontal
     layer y (bottom layer first, left to right, top to bottom), each seen from above with +X to
     the right and +Z down; tiles separated by grey lines."""
-    from .views import heat, to_uint8
+    from ..views import heat, to_uint8
 
     nz, ny, nx = counts.shape
     c = np.asarray(counts, np.float64)
@@ -425,7 +425,7 @@ class Viewer:
 
     def __init__(self, canvas=None, scene="cornell", *, size=(640, 480), renderer=None, hud="auto",
                  render_scale=None, screenshot_dir=".", **settings):
-        from .renderer import Renderer
+        from ..renderer import Renderer
 
         self.scene = _as_scene(scene)
         self.canvas = canvas
@@ -829,7 +829,7 @@ class Viewer:
     def screenshot(self, stem: str | Path | None = None) -> tuple[Path, Path]:
         """Write STEM.png (the view's display image, no HUD) and STEM.exr (its linear data:
         radiance for the final image, the raw buffer for a debug view)."""
-        from . import io
+        from .. import io
 
         if self.last_frame is None:
             raise WgpuIlError("nothing drawn yet: no screenshot")
@@ -1016,7 +1016,7 @@ class _Presenter:
     def __init__(self, device, canvas):
         import wgpu
 
-        from . import gpu as g
+        from .. import gpu as g
 
         self.wgpu = wgpu
         self.device = device
@@ -1121,7 +1121,7 @@ def _as_scene(scene) -> Scene:
     """A Scene from a Scene, a file path or a built-in name; a missing camera or light gets a
     default one (the viewer is for exploring: it frames what is there and lights it)."""
     if not isinstance(scene, Scene):
-        from .loaders import load_scene
+        from ..scenes.gltf import load_scene
 
         scene = load_scene(scene)
     if scene.camera is None or scene.light is None:
@@ -1179,7 +1179,7 @@ def run_window(scene="cornell", width: int = 640, height: int = 512, *, frames: 
 
 def add_view_parser(subparsers) -> argparse.ArgumentParser:
     """Add `view [SCENE]` to the `wgpu-il` command line (subparsers of cli.build_parser)."""
-    from .cli import _add_render_options
+    from ..cli.parser import _add_render_options
 
     keys = "\n".join(f"  {k:<24} {what}" for k, what in key_help())
     p = subparsers.add_parser(
@@ -1208,8 +1208,8 @@ def add_view_parser(subparsers) -> argparse.ArgumentParser:
 
 
 def cmd_view(args):
-    from . import cli
-    from .loaders import parse_camera_spec, parse_light_spec
+    from ..cli import parser as cli
+    from ..scenes.gltf import parse_camera_spec, parse_light_spec
 
     settings = cli._settings(args)
     if getattr(args, "shadows", None):
@@ -1218,7 +1218,7 @@ def cmd_view(args):
         raise WgpuIlError(f"--frames must be at least 1, got {args.frames}")
     camera = parse_camera_spec(args.camera) if args.camera else None
     light = parse_light_spec(args.light) if args.light else None
-    from .loaders import load_scene
+    from ..scenes.gltf import load_scene
 
     scene = load_scene(args.scene, camera=camera, light=light)
     run_window(scene, args.width, args.height, frames=args.frames, screenshot=args.screenshot,
@@ -1230,7 +1230,7 @@ def main(argv=None) -> int:
     parser = argparse.ArgumentParser(prog="wgpu-il")
     add_view_parser(parser.add_subparsers(dest="command", required=True))
     args = parser.parse_args(["view", *(sys.argv[1:] if argv is None else argv)])
-    from .cli import run_parsed
+    from ..cli.parser import run_parsed
 
     return run_parsed(args)
 

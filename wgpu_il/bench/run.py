@@ -114,9 +114,9 @@ import sys
 import time
 from pathlib import Path
 
-from . import settings as settings_module
-from .errors import SettingsError, WgpuIlError
-from .settings import RenderSettings
+from .. import settings as settings_module
+from ..errors import SettingsError, WgpuIlError
+from ..settings import RenderSettings
 
 SCHEMA = "wgpu_il.bench/1"
 DEFAULT_SIZES = "640x512,1280x1024,1920x1080"
@@ -284,7 +284,7 @@ def resolve_scene_spec(spec: str) -> str:
         return spec
     if name != "atrium":
         raise SettingsError(f"scene {spec!r}: a triangle target (@N) applies only to the atrium")
-    from .atrium import atrium_for_triangles
+    from ..scenes.atrium import atrium_for_triangles
 
     return f"atrium:{atrium_for_triangles(parse_count(target))}"
 
@@ -428,7 +428,7 @@ def _trace_pass(names) -> str | None:
 
 def measure(scene, scene_spec: str, kw: dict, frames: int, warmup: int, tick=lambda: None) -> dict:
     """Warm up, render `frames` timed frames of `scene` with settings `kw`, return one result."""
-    from .renderer import Renderer
+    from ..renderer import Renderer
 
     kw = dict(kw)
     width, height = kw.pop("width"), kw.pop("height")
@@ -526,7 +526,7 @@ def host_info() -> dict:
 
     import wgpu
 
-    from . import __version__
+    from .. import __version__
 
     try:
         from wgpu.backends import wgpu_native
@@ -572,7 +572,7 @@ def _jsonable(v):
 
 def write_json(doc: dict, path) -> Path:
     """Write `doc` to `path` atomically (a temporary file beside it, then os.replace)."""
-    from .io import atomic_path
+    from ..io import atomic_path
 
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
@@ -633,8 +633,8 @@ def _label(spec: str, kw: dict) -> str:
 def run_bench(options: BenchOptions, out=None, command=None, log=print) -> dict:
     """Run every configuration of `options`; returns the results document (and writes it to
     `out` after every configuration when given). Failed configurations carry "error"."""
-    from .device import get_gpu
-    from .loaders import load_scene
+    from ..device import get_gpu
+    from ..scenes.gltf import load_scene
 
     configs = options.configurations()
     gpu = get_gpu()
@@ -1068,7 +1068,7 @@ def make_report(paths, out_dir=None, log=print) -> Path:
         md += ["## Plots", "", "No sweep in these results has two or more resolutions, kernel "
                "sizes or triangle counts with everything else fixed, so there is nothing to plot.", ""]
     path = out_dir / "REPORT.md"
-    from .io import atomic_path
+    from ..io import atomic_path
 
     with atomic_path(path) as tmp:
         tmp.write_text("\n".join(md) + "\n", encoding="utf-8")
@@ -1160,7 +1160,7 @@ def main(argv=None) -> int:
     sub = parser.add_subparsers(dest="command", required=True)
     add_bench_parser(sub)
     args = parser.parse_args(["bench", *(sys.argv[1:] if argv is None else argv)])
-    from .cli import run_parsed
+    from ..cli.parser import run_parsed
 
     return run_parsed(args)
 

@@ -23,8 +23,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .errors import SceneError
-from .scene import SpotLight
+from ..errors import SceneError
+from ..scene import SpotLight
 
 INTERPOLATIONS = ("LINEAR", "STEP", "CUBICSPLINE")
 PATHS = {"translation": 3, "rotation": 4, "scale": 3}
@@ -35,7 +35,7 @@ PATHS = {"translation": 3, "rotation": 4, "scale": 3}
 
 def quat_matrix(q) -> np.ndarray:
     """3×3 rotation of the unit quaternion (x, y, z, w) (same formula as the loader's)."""
-    from .loaders import _quat_matrix
+    from .gltf import _quat_matrix
 
     return _quat_matrix(q)
 
@@ -95,7 +95,7 @@ def decompose(matrix) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 
 
 def _rigid(m):
-    from .loaders import _rigid as rigid
+    from .gltf import _rigid as rigid
 
     return rigid(m)
 
@@ -355,7 +355,7 @@ def read_gltf(reader, attached: dict[int, list]) -> tuple[list[Node], list[Anima
     """Nodes and animations of the glTF file `reader` (a loaders._GltfReader) has open.
     `attached`: node index → the Mesh/Camera/Light objects the loader made for it, for every
     node of the scene's hierarchy (the ones the loader walked)."""
-    from .scene import Camera, Mesh
+    from ..scene import Camera, Mesh
 
     docs = reader._list("nodes")
     walked = set(attached)

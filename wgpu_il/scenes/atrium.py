@@ -43,8 +43,8 @@ import math
 
 import numpy as np
 
-from .errors import SceneError
-from .scene import Camera, Material, Mesh, Scene, SpotLight
+from ..errors import SceneError
+from ..scene import Camera, Material, Mesh, Scene, SpotLight
 
 # ----------------------------------------------------------------------------- dimensions
 

@@ -23,8 +23,8 @@ from pathlib import Path
 
 import numpy as np
 
-from .errors import SceneError, SettingsError
-from .scene import Camera, DirectionalLight, Material, Mesh, Scene, SpotLight
+from ..errors import SceneError, SettingsError
+from ..scene import Camera, DirectionalLight, Material, Mesh, Scene, SpotLight
 
 CAMERA_SPEC = "EX,EY,EZ:TX,TY,TZ[:YFOV_DEG]"
 SPOT_SPEC = "spot:PX,PY,PZ:TX,TY,TZ:CANDELA[:OUTER_DEG[:INNER_DEG]]"

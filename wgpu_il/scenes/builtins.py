@@ -12,7 +12,7 @@ import math
 
 import numpy as np
 
-from .scene import Camera, Material, Mesh, Scene, SpotLight
+from ..scene import Camera, Material, Mesh, Scene, SpotLight
 
 # ----------------------------------------------------------------------------- geometry helpers
 
@@ -181,7 +181,7 @@ PARAMETRIC_SCENES = ("atrium",)
 def builtin_scene(spec: str) -> Scene | None:
     """The built-in scene `spec` names ("cornell", "atrium", "atrium:4"), or None if it names
     none; a malformed parameter of a built-in raises SceneError."""
-    from .errors import SceneError
+    from ..errors import SceneError
 
     name, sep, arg = spec.partition(":")
     if name not in BUILTIN_SCENES or (sep and name not in PARAMETRIC_SCENES):

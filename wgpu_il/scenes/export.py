@@ -18,8 +18,8 @@ from pathlib import Path
 
 import numpy as np
 
-from .errors import SceneError
-from .scene import Camera, DirectionalLight, Scene, SpotLight, look_at_matrix
+from ..errors import SceneError
+from ..scene import Camera, DirectionalLight, Scene, SpotLight, look_at_matrix
 
 _FLOAT, _UINT32 = 5126, 5125
 _ARRAY_BUFFER, _ELEMENT_ARRAY_BUFFER = 34962, 34963

@@ -7,8 +7,8 @@ import sys
 import time
 from pathlib import Path
 
-from .errors import WgpuIlError
-from .settings import IL_MODES, IL_SCALES, SHADOW_MODES, SHADOW_SCALES, TONEMAPS, RenderSettings
+from ..errors import WgpuIlError
+from ..settings import IL_MODES, IL_SCALES, SHADOW_MODES, SHADOW_SCALES, TONEMAPS, RenderSettings
 
 DEFAULTS = RenderSettings()
 
@@ -70,7 +70,7 @@ def _settings(args) -> dict:
 
 
 def _load(args):
-    from .loaders import load_scene, parse_camera_spec, parse_light_spec, require_camera_and_light
+    from ..scenes.gltf import load_scene, parse_camera_spec, parse_light_spec, require_camera_and_light
 
     camera = parse_camera_spec(args.camera) if args.camera else None
     light = parse_light_spec(args.light) if args.light else None
@@ -80,7 +80,7 @@ def _load(args):
 
 
 def cmd_info(args):
-    from .device import describe
+    from ..device import describe
 
     print(describe())
 
@@ -91,8 +91,8 @@ def _buffer_picture(name: str, data, exposure: float):
     (black: empty)."""
     import numpy as np
 
-    from .viewer import picture
-    from .views import heat, to_uint8
+    from ..viewer.app import picture
+    from ..views import heat, to_uint8
 
     if data.ndim == 2:
         top = float(data.max())
@@ -102,8 +102,8 @@ def _buffer_picture(name: str, data, exposure: float):
 
 
 def cmd_render(args):
-    from . import io
-    from .renderer import Renderer
+    from .. import io
+    from ..renderer import Renderer
 
     name = Path(args.scene).stem if Path(args.scene).suffix else args.scene
     out = io.check_output_path(args.output or f"{name}.png")
@@ -129,10 +129,10 @@ def cmd_render(args):
 
 
 def cmd_export(args):
-    from .builtins import BUILTIN_SCENES
-    from .gltf_export import export_gltf
+    from ..scenes.builtins import BUILTIN_SCENES
+    from ..scenes.export import export_gltf
 
-    from .builtins import builtin_scene
+    from ..scenes.builtins import builtin_scene
 
     if args.name.split(":")[0] not in BUILTIN_SCENES:
         raise WgpuIlError(f"unknown built-in scene {args.name!r}; built-ins: {sorted(BUILTIN_SCENES)}")
@@ -162,10 +162,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("name", help="built-in scene: cornell, occluder")
     p.add_argument("output", help="output .gltf or .glb file")
     p.set_defaults(func=cmd_export)
-    from . import bench
-    from .animate import add_animate_parser
-    from .compare import add_compare_parser
-    from .viewer import add_view_parser
+    from ..bench import run as bench
+    from ..animate import add_animate_parser
+    from ..bench.compare import add_compare_parser
+    from ..viewer.app import add_view_parser
 
     bench.add_bench_parser(sub)
     add_compare_parser(sub)

@@ -52,8 +52,8 @@ from pathlib import Path
 
 import numpy as np
 
-from .bench import WARMUP_MIN_S
-from .errors import DeviceLimitError, SettingsError, WgpuIlError
+from .run import WARMUP_MIN_S
+from ..errors import DeviceLimitError, SettingsError, WgpuIlError
 
 SCHEMA = "wgpu_il.compare-shadows/1"
 SCENES = ("cornell", "occluder", "atrium:5")
@@ -120,7 +120,7 @@ def _isolated(device, record, sync_buffer, repeat: int) -> float:
 def measure_structure(scene, mode: str, settings: dict, frames: int, warmup: int,
                       repeat: int) -> dict:
     """Render `scene` with shadows=`mode` and measure it (see the module docstring)."""
-    from .renderer import Renderer
+    from ..renderer import Renderer
 
     kw = dict(settings)
     width, height = kw.pop("width"), kw.pop("height")
@@ -179,7 +179,7 @@ def measure_structure(scene, mode: str, settings: dict, frames: int, warmup: int
 
 
 def _plain(stats: dict) -> dict:
-    from .bench import _jsonable
+    from .run import _jsonable
 
     return _jsonable(dict(stats))
 
@@ -194,9 +194,9 @@ def brute_feasible(gpu, triangles: int) -> tuple[bool, str]:
 
 def compare_scene(spec: str, settings: dict, structures, frames, warmup, repeat, log=print) -> dict:
     """Every structure on one scene: the rows of the table for it."""
-    from .bench import resolve_scene_spec
-    from .device import get_gpu
-    from .loaders import load_scene
+    from .run import resolve_scene_spec
+    from ..device import get_gpu
+    from ..scenes.gltf import load_scene
 
     gpu = get_gpu()
     scene = load_scene(resolve_scene_spec(spec))
@@ -303,10 +303,10 @@ def markdown_table(doc: dict) -> list[str]:
 
 def run_compare(scenes, width, height, structures, settings, scene_settings, frames, warmup,
                 repeat, out, markdown, command, log=print) -> dict:
-    from .bench import device_info, git_revision, host_info, write_json
-    from .device import get_gpu
-    from .io import atomic_path
-    from .settings import RenderSettings
+    from .run import device_info, git_revision, host_info, write_json
+    from ..device import get_gpu
+    from ..io import atomic_path
+    from ..settings import RenderSettings
 
     gpu = get_gpu()
     for spec in scenes:  # validate every configuration before the first frame
@@ -336,8 +336,8 @@ def run_compare(scenes, width, height, structures, settings, scene_settings, fra
 
 def parse_assignment(text: str, option: str) -> tuple[str, object]:
     """`NAME=VALUE` → (field, value typed by the RenderSettings field's annotation)."""
-    from .bench import _typed
-    from .settings import RenderSettings
+    from .run import _typed
+    from ..settings import RenderSettings
 
     fields = {f.name: f for f in dataclasses.fields(RenderSettings)}
     name, sep, value = text.partition("=")
@@ -365,14 +365,14 @@ def _parse_scene_set(items) -> dict:
 
 
 def cmd_compare(args):
-    from .bench import parse_sizes
+    from .run import parse_sizes
 
     sizes = parse_sizes(args.size)
     if len(sizes) != 1:
         raise SettingsError("--size: one WIDTHxHEIGHT")
     (width, height), = sizes
     structures = [s.strip() for s in args.structures.split(",") if s.strip()]
-    from . import settings as settings_module
+    from .. import settings as settings_module
 
     unknown = [s for s in structures if s not in settings_module.SHADOW_MODES or s == "off"]
     if unknown:
@@ -404,7 +404,7 @@ def cmd_compare(args):
 
 def add_compare_parser(subparsers) -> argparse.ArgumentParser:
     """Register `compare-shadows` on the CLI's subparsers (handler: `cmd_compare`, args.func)."""
-    from .settings import RenderSettings
+    from ..settings import RenderSettings
 
     defaults = RenderSettings()
     p = subparsers.add_parser(
@@ -443,7 +443,7 @@ def main(argv=None) -> int:
     sub = parser.add_subparsers(dest="command", required=True)
     add_compare_parser(sub)
     args = parser.parse_args(["compare-shadows", *(sys.argv[1:] if argv is None else argv)])
-    from .cli import run_parsed
+    from ..cli.parser import run_parsed
 
     return run_parsed(args)
 

@@ -1,0 +1,7 @@
+"""`python -m wgpu_il.viewer [SCENE] [OPTIONS]` = `wgpu-il view`."""
+
+import sys
+
+from .app import main
+
+sys.exit(main())
