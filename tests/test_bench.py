@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 
 from wgpu_il.bench import run as bench
+from wgpu_il.cli import bench as bench_cli
 from wgpu_il.errors import SettingsError, WgpuIlError
 
 TINY = ["--sizes", "32x24", "--kernel", "3", "--rsm-size", "32", "--frames", "2", "--warmup", "1"]
@@ -33,7 +34,7 @@ def _cli_has_bench() -> bool:
 def _local_parser():
     parser = argparse.ArgumentParser(prog="wgpu-il")
     sub = parser.add_subparsers(dest="command", required=True)
-    bench.add_bench_parser(sub)
+    bench_cli.add_parser(sub)
     return parser
 
 
@@ -65,7 +66,7 @@ def results(tmp_path_factory, gpu):
 def test_parser_registration():
     parser = _local_parser()
     args = parser.parse_args(["bench", "cornell", "atrium:2", "--kernel", "5,9"])
-    assert args.func is bench.cmd_bench
+    assert args.func is bench_cli.run
     assert args.scenes == ["cornell", "atrium:2"] and args.kernel == "5,9"
     assert args.sizes == "640x512,1280x1024,1920x1080"
     args = parser.parse_args(["bench", "--report", "a.json", "b.json", "--report-dir", "out"])
@@ -205,7 +206,7 @@ def test_invalid_options(tmp_path, capsys, argv, message):
     assert "error" in err and message in err, err
     assert not (tmp_path / "r.json").exists()
     with pytest.raises(SettingsError):
-        bench.cmd_bench(_local_parser().parse_args(args + argv))
+        bench_cli.run(_local_parser().parse_args(args + argv))
 
 
 def test_unknown_scene(tmp_path, capsys):

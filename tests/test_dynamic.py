@@ -14,6 +14,7 @@ import numpy as np
 import pytest
 
 from wgpu_il import animate
+from wgpu_il.cli import animate as animate_cli
 from wgpu_il.scenes.builtins import OCCLUDER_CLEAR_REGION, OCCLUDER_SHADOW_REGION
 from wgpu_il.errors import SceneError, SettingsError
 from wgpu_il.scenes.gltf import load_scene
@@ -357,7 +358,7 @@ def test_animated_gltf_exports_and_reloads(tmp_path):
 
 
 def run_animate(capsys, *argv):
-    code = animate.main(["animate", *argv])
+    code = animate_cli.main(list(argv))
     out, err = capsys.readouterr()
     return code, out, err
 
@@ -453,7 +454,7 @@ def test_animate_parser_hooks_into_a_cli(capsys):
     import argparse
 
     parser = argparse.ArgumentParser(prog="wgpu-il")
-    animate.add_animate_parser(parser.add_subparsers(dest="command"))
+    animate_cli.add_parser(parser.add_subparsers(dest="command"))
     args = parser.parse_args(["animate", "occluder", "-o", "x.mp4", "--frames", "3", "--orbit",
                               "--light-sweep", "--animation", "a", "--width", "8", "--il", "off"])
     assert args.frames == 3 and args.orbit and args.light_sweep and args.il == "off"

@@ -542,7 +542,7 @@ def test_compare_shadows_writes_table(tmp_path):
     exact structures at zero error against brute force, occupancy above it; JSON and markdown."""
     import json
 
-    from wgpu_il.bench.compare import main
+    from wgpu_il.cli.compare_shadows import main
 
     out = tmp_path / "cmp.json"
     assert main(["cornell", "--size", "32x24", "--kernel", "3", "--rsm-size", "16", "--frames", "1",

@@ -21,7 +21,8 @@ pytest.importorskip("rendercanvas", reason="the viewer needs the 'view' extra (r
 from rendercanvas.offscreen import OffscreenRenderCanvas  # noqa: E402
 
 from wgpu_il import settings as settings_module  # noqa: E402
-from wgpu_il.viewer.app import grid_setting, grid_value, occupancy_mosaic  # noqa: E402
+from wgpu_il.viewer.app import grid_setting, grid_value
+from wgpu_il.views import occupancy_mosaic  # noqa: E402
 from wgpu_il.views import debug_view  # noqa: E402
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -477,7 +478,8 @@ def test_window_under_xvfb(x_display, tmp_path):
 
 
 def test_view_subcommand_parser(capsys):
-    from wgpu_il.viewer.app import add_view_parser, cmd_view
+    from wgpu_il.cli.view import add_parser as add_view_parser
+    from wgpu_il.cli.view import run as cmd_view
 
     parser = argparse.ArgumentParser(prog="wgpu-il")
     add_view_parser(parser.add_subparsers(dest="command"))
@@ -523,7 +525,7 @@ def test_example_viewer_setup(renderer):
 
 
 def test_view_without_a_display_says_what_to_do(monkeypatch, capsys):
-    from wgpu_il.viewer.app import main
+    from wgpu_il.cli.view import main
 
     if not sys.platform.startswith("linux"):
         pytest.skip("the display check is for Linux")
@@ -540,7 +542,7 @@ def test_every_listed_buffer_renders_as_a_picture():
     import wgpu_il
     from wgpu_il import Renderer
     from wgpu_il.settings import SHADOW_MODES
-    from wgpu_il.viewer.app import picture
+    from wgpu_il.views import picture
 
     scene = wgpu_il.load_scene("cornell")
     for mode in SHADOW_MODES:

@@ -1,4 +1,10 @@
-"""Render settings: every option a user can set, its default, its range, and why."""
+"""Render settings: every option a user can set, its default, its range, and why.
+
+Each setting is typed once, here: `setting(default, help=..., flag=..., choices=..., metavar=...)`
+puts its command-line help, flag and allowed values on the dataclass field, and the command line
+(wgpu_il/cli/options.py), the viewer's settings panel and the benchmark's sweeps read them from
+there (`fields()`, `choices()`). A field without `flag` is not a command-line option.
+"""
 
 from __future__ import annotations
 
@@ -6,6 +12,21 @@ import dataclasses
 from dataclasses import dataclass
 
 from .errors import SettingsError
+
+
+def setting(default, *, help: str | None = None, flag: str | None = None, choices=None,
+            metavar: str | None = None, parse=None):
+    """A RenderSettings field with its command-line metadata: `help` (argparse help, may use
+    %(default)s), `flag` (e.g. "--kernel"; None: not on the command line), `choices` (the
+    allowed values, also checked by validate), `metavar`, and `parse` (text → value, when the
+    field's type is not int, float or str)."""
+    metadata = {"help": help, "flag": flag, "choices": None if choices is None else tuple(choices),
+                "metavar": metavar, "parse": parse}
+    return dataclasses.field(default=default, metadata=metadata)
+
+
+def _names(text: str) -> list[str]:
+    return text.split(",")
 
 IL_MODES = ("kernel", "naive4", "full", "off")
 IL_SCALES = (1.0, 0.5, 0.25)
@@ -21,19 +42,25 @@ SHADOW_SCALES = (1.0, 0.5, 0.25)
 
 @dataclass
 class RenderSettings:
-    width: int = 640
-    height: int = 512
+    width: int = setting(640, flag="--width", help="image width in pixels (default %(default)s)")
+    height: int = setting(512, flag="--height", help="image height in pixels (default %(default)s)")
     #: exposure in stops (EV): the linear image is scaled by 2^exposure before tonemapping
-    exposure: float = 0.0
-    tonemap: str = "aces"
+    exposure: float = setting(
+        0.0, flag="--exposure",
+        help="exposure in stops: the linear image is scaled by 2^EV before tonemapping (default %(default)s)")
+    tonemap: str = setting("aces", flag="--tonemap", choices=TONEMAPS,
+                          help="display operator (default %(default)s)")
     #: RSM resolution R (R×R texels); 256 as in the talk
-    rsm_size: int = 256
+    rsm_size: int = setting(256, flag="--rsm-size", help="RSM resolution R (R×R texels, default %(default)s)")
     #: PCF radius r: (2r+1)² bilinear comparison taps in the direct-light shadow lookup
-    pcf_radius: int = 1
+    pcf_radius: int = setting(
+        1, flag="--pcf", help="PCF radius r for direct shadows: (2r+1)² taps (default %(default)s)")
     #: indirect light: "kernel" (nine-block smooth K×K), "naive4", "full" (every RSM texel), "off"
-    il: str = "kernel"
+    il: str = setting("kernel", flag="--il", choices=IL_MODES,
+                     help="indirect light: nine-block smooth kernel, the naive four-kernel blend, "
+                          "every RSM texel, or none (default %(default)s)")
     #: K, the kernel's side in RSM texels (odd); the talk's 15×15
-    kernel: int = 15
+    kernel: int = setting(15, flag="--kernel", help="kernel side K in RSM texels, odd (default %(default)s)")
     #: RSM level the kernel gathers from: each VPL merges 2^L×2^L RSM texels (flux summed).
     #: At L = 2 a 256² RSM gives a 64² VPL map, so the 15×15 kernel spans a quarter of the
     #: light's view and walls, boxes and floor exchange light; L = 0 gathers raw RSM texels,
@@ -41,41 +68,64 @@ class RenderSettings:
     #: L = 3 reaches further but its 64×-flux VPLs show as blotches near receivers.
     vpl_level: int = 2
     #: indirect-light resolution as a fraction of the output (the talk: ½)
-    il_scale: float = 0.5
+    il_scale: float = setting(0.5, flag="--il-scale", choices=IL_SCALES,
+                              help="indirect-light resolution as a fraction of the image (default %(default)s)")
     #: VPL singularity clamp in metres: E_j uses max(d², d_min²). 5 cm is about the spacing of
     #: merged VPLs on the Cornell floor at the default level (4 texels × ~7 mm): closer than
     #: that, one VPL stands for a patch rather than a point and 1/d² would blow up into a bright
     #: blotch. It biases transfer only within a few centimetres; 0 gives the unclamped sum.
-    d_min: float = 0.05
+    d_min: float = setting(0.05, flag="--d-min", help="VPL distance clamp in metres (default %(default)s)")
     #: indirect shadows: "off" or one of SHADOW_MODES' structures ("brute": the reference)
-    shadows: str = "off"
+    shadows: str = setting(
+        "off", flag="--shadows", choices=SHADOW_MODES,
+        help="indirect shadows: a 3D grid of triangle lists, a light-space 2D map of triangle lists "
+             "(plain or depth-bucketed), an occupancy-only grid (approximate), every triangle per "
+             "segment (the reference), or none (default %(default)s; docs/SHADOW_STRUCTURES.md "
+             "compares them)")
     #: grid cells per axis N (N³ cells); None: automatic. The triangle-list grid takes
     #: N ≈ 1.5·∛(blocker triangles), 8…128 (8…32 on a CPU adapter such as lavapipe), where a
     #: segment's cell steps and triangle tests cost about the same (passes/grid.py,
     #: auto_grid_size); the occupancy grid takes 64 on a GPU, 32 on a CPU adapter
-    grid: int | None = None
+    grid: int | None = setting(
+        None, flag="--grid", metavar="N",
+        help="indirect-shadow grid cells per axis (default: automatic, 1.5·∛(blocker triangles) within "
+             "8…128, 8…32 on lavapipe; occupancy: 64, 32 on lavapipe)")
     #: blocked-IL resolution as a fraction of the output: ¼ as in the talk (the blocked IL is
     #: smooth, and segments are the frame's dominant cost)
-    shadow_scale: float = 0.25
+    shadow_scale: float = setting(
+        0.25, flag="--shadow-scale", choices=SHADOW_SCALES,
+        help="blocked-IL resolution as a fraction of the image (default %(default)s)")
     #: node pool size of the grid's or the light map's lists to start from; None sizes it from
     #: the triangles' bounding boxes. It grows on overflow either way (tests force a tiny pool)
     node_capacity: int | None = None
     #: light map texels per side S (S×S, over the light's projection) for shadows="lightmap" and
     #: "lightmap-buckets"; None: 256 on a GPU (the RSM's default size), 128 on a CPU adapter
-    lightmap_size: int | None = None
+    lightmap_size: int | None = setting(
+        None, flag="--lightmap-size", metavar="S",
+        help="light-map texels per side for --shadows lightmap[-buckets] (default: 256 on a GPU, "
+             "128 on lavapipe)")
     #: light-space depth buckets per light-map texel for shadows="lightmap-buckets" (1..16)
-    lightmap_buckets: int = 4
+    lightmap_buckets: int = setting(
+        4, flag="--lightmap-buckets", metavar="B",
+        help="depth buckets per light-map texel for --shadows lightmap-buckets (default %(default)s)")
     #: shadows="occupancy": cells ignored at each end of a segment that starts (ends) inside the
     #: grid, so that the receiver's and the VPL's own surfaces do not block it (0 blocks nearly
     #: everything: the first cell always holds the receiver's surface)
-    occupancy_skip: int = 1
+    occupancy_skip: int = setting(
+        1, flag="--occupancy-skip", metavar="K",
+        help="--shadows occupancy: grid cells ignored at each end of a segment (default %(default)s)")
     #: names of the meshes that cast indirect shadows (only they are inserted and traced, and the
     #: grid box fits them); None: every mesh
-    shadow_blockers: tuple[str, ...] | None = None
+    shadow_blockers: tuple[str, ...] | None = setting(
+        None, flag="--shadow-blockers", metavar="MESH[,MESH...]", parse=_names,
+        help="only these meshes cast indirect shadows (default: all)")
     #: weight α of the reprojected history in the net indirect irradiance, 0 = off. The kernel
     #: gather flickers as the light moves; α = 0.8 lowers that noise to ~47 % at the price of
     #: lag (old light fades as α^frames). History resets when settings, size or scene change.
-    temporal: float = 0.0
+    temporal: float = setting(
+        0.0, flag="--temporal", metavar="ALPHA",
+        help="weight of the reprojected history in the indirect light, 0 = off; 0.8 cuts the "
+             "kernel's flicker under a moving light (default %(default)s)")
     #: fill every compute output with NaN before each frame, so unwritten texels show up (tests)
     poison: bool = False
 
@@ -100,11 +150,8 @@ class RenderSettings:
                 raise SettingsError(f"{name} must be an integer, got {v!r}")
         if self.width < 1 or self.height < 1:
             raise SettingsError(f"image size must be at least 1×1, got {self.width}×{self.height}")
-        choice("il", IL_MODES)
-        choice("tonemap", TONEMAPS)
-        choice("shadows", SHADOW_MODES)
-        if self.il_scale not in IL_SCALES:
-            raise SettingsError(f"il_scale must be one of {list(IL_SCALES)}, got {self.il_scale!r}")
+        for name in ("il", "tonemap", "shadows", "il_scale"):
+            choice(name, choices(name))
         if self.rsm_size < 8:
             raise SettingsError(f"rsm_size must be at least 8, got {self.rsm_size}")
         if self.kernel < 1 or self.kernel % 2 == 0:
@@ -126,9 +173,7 @@ class RenderSettings:
             raise SettingsError(f"temporal (history weight) must be in [0, 1), got {self.temporal!r}")
         if not -40 <= self.exposure <= 40:
             raise SettingsError(f"exposure must be within ±40 EV, got {self.exposure}")
-        if self.shadow_scale not in SHADOW_SCALES:
-            raise SettingsError(f"shadow_scale must be one of {list(SHADOW_SCALES)}, "
-                                f"got {self.shadow_scale!r}")
+        choice("shadow_scale", choices("shadow_scale"))
         for name, low, high in (("grid", 1, 1024), ("node_capacity", 1, 1 << 32),
                                 ("lightmap_size", 8, 2048)):
             v = getattr(self, name)
@@ -158,3 +203,21 @@ class RenderSettings:
     def il_size(self) -> tuple[int, int]:
         step = round(1 / self.il_scale)
         return (-(-self.width // step), -(-self.height // step))
+
+
+def fields() -> tuple[dataclasses.Field, ...]:
+    """RenderSettings' fields, each with its metadata (help, flag, choices, metavar, parse)."""
+    return dataclasses.fields(RenderSettings)
+
+
+def field(name: str) -> dataclasses.Field:
+    """The RenderSettings field `name` (SettingsError naming the known ones if there is none)."""
+    for f in fields():
+        if f.name == name:
+            return f
+    raise SettingsError(f"unknown setting {name!r}; known: {[f.name for f in fields()]}")
+
+
+def choices(name: str) -> tuple | None:
+    """The values setting `name` allows, or None if it is not a choice among fixed values."""
+    return field(name).metadata.get("choices")

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 
@@ -52,3 +54,29 @@ def debug_view(name: str, array: np.ndarray, exposure_ev: float = 0.0) -> np.nda
     positive = rgb[rgb > 0]
     scale = np.percentile(positive, 99) if positive.size else 1.0
     return to_uint8(srgb_encode(rgb / max(scale, 1e-30)))
+
+
+def picture(name: str, array: np.ndarray, exposure_ev: float = 0.0) -> np.ndarray:
+    """The H×W×3 uint8 picture of a buffer: `views.debug_view`, except for 3D cell-count
+    volumes (grid.occupancy, N×N×N [z, y, x]), shown as a mosaic of their horizontal slices."""
+    if "occupancy" in name and array.ndim == 3 and array.shape[-1] not in (1, 3, 4):
+        return occupancy_mosaic(array)
+    return debug_view(name, array, exposure_ev)
+
+
+def occupancy_mosaic(counts: np.ndarray) -> np.ndarray:
+    """Triangles per cell as a heat map (log scale, black = empty): one tile per horizontal
+    layer y (bottom layer first, left to right, top to bottom), each seen from above with +X to
+    the right and +Z down; tiles separated by grey lines."""
+    nz, ny, nx = counts.shape
+    c = np.asarray(counts, np.float64)
+    top = float(c.max())
+    v = np.log1p(c) / math.log1p(top) if top > 0 else c
+    cols = math.ceil(math.sqrt(ny))
+    rows = math.ceil(ny / cols)
+    out = np.full((rows * (nz + 1) + 1, cols * (nx + 1) + 1, 3), 0.2)
+    for y in range(ny):
+        r, q = divmod(y, cols)
+        y0, x0 = 1 + r * (nz + 1), 1 + q * (nx + 1)
+        out[y0:y0 + nz, x0:x0 + nx] = heat(v[:, y, :])
+    return to_uint8(out)

@@ -1,5 +1,6 @@
 """The `wgpu-il` command line (the console script's entry point is `wgpu_il.cli:main`)."""
 
-from .parser import build_parser, main, run_parsed
+from .common import run_parsed
+from .parser import build_parser, main
 
 __all__ = ["build_parser", "main", "run_parsed"]

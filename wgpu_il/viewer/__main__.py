@@ -2,6 +2,6 @@
 
 import sys
 
-from .app import main
+from ..cli.view import main
 
 sys.exit(main())

@@ -35,7 +35,7 @@ import numpy as np
 from .. import settings as settings_module
 from ..errors import WgpuIlError
 from ..scene import Camera, Scene, SpotLight
-from ..views import debug_view
+from ..views import picture
 
 # ----------------------------------------------------------------------------- constants
 
@@ -186,34 +186,6 @@ def produced_buffers(renderer) -> list[str]:
     if shadows_traced(renderer) and renderer.settings.shadows == "grid":
         names.append("grid.occupancy")  # read from the grid's lists, not a texture
     return names
-
-
-def picture(name: str, array: np.ndarray, exposure_ev: float = 0.0) -> np.ndarray:
-    """The H×W×3 uint8 picture of a buffer: `views.debug_view`, except for 3D cell-count
-    volumes (grid.occupancy, N×N×N [z, y, x]), shown as a mosaic of their horizontal slices."""
-    if "occupancy" in name and array.ndim == 3 and array.shape[-1] not in (1, 3, 4):
-        return occupancy_mosaic(array)
-    return debug_view(name, array, exposure_ev)
-
-
-def occupancy_mosaic(counts: np.ndarray) -> np.ndarray:
-    """Triangles per cell as a heat map (log scale, black = empty): one tile per horizontal
-    layer y (bottom layer first, left to right, top to bottom), each seen from above with +X to
-    the right and +Z down; tiles separated by grey lines."""
-    from ..views import heat, to_uint8
-
-    nz, ny, nx = counts.shape
-    c = np.asarray(counts, np.float64)
-    top = float(c.max())
-    v = np.log1p(c) / math.log1p(top) if top > 0 else c
-    cols = math.ceil(math.sqrt(ny))
-    rows = math.ceil(ny / cols)
-    out = np.full((rows * (nz + 1) + 1, cols * (nx + 1) + 1, 3), 0.2)
-    for y in range(ny):
-        r, q = divmod(y, cols)
-        y0, x0 = 1 + r * (nz + 1), 1 + q * (nx + 1)
-        out[y0:y0 + nz, x0:x0 + nx] = heat(v[:, y, :])
-    return to_uint8(out)
 
 
 def default_camera(scene: Scene) -> Camera:
@@ -1175,65 +1147,3 @@ def run_window(scene="cornell", width: int = 640, height: int = 512, *, frames: 
     print(f"wgpu-il view: {viewer.frames} frames in {elapsed:.1f} s "
           f"({viewer.frames / max(elapsed, 1e-9):.1f} FPS) on {viewer.gpu.name}{shots}")
     return viewer
-
-
-def add_view_parser(subparsers) -> argparse.ArgumentParser:
-    """Add `view [SCENE]` to the `wgpu-il` command line (subparsers of cli.build_parser)."""
-    from ..cli.parser import _add_render_options
-
-    keys = "\n".join(f"  {k:<24} {what}" for k, what in key_help())
-    p = subparsers.add_parser(
-        "view", help="explore a scene in a window: camera, light, settings, debug views, GPU timings",
-        description="Open the interactive viewer (rendercanvas + glfw; on Linux without a screen "
-                    "run it under Xvfb).", epilog="keys and mouse:\n" + keys,
-        formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("scene", nargs="?", default="cornell",
-                   help="a .gltf/.glb/.obj file or a built-in scene (default %(default)s)")
-    _add_render_options(p)  # --width/--height are the window's size here
-    if "--shadows" not in p._option_string_actions:  # cli may offer it itself one day
-        p.add_argument("--shadows", choices=settings_module.SHADOW_MODES, default=None,
-                       help="indirect-shadow structure (default: the settings' default)")
-    p.add_argument("--scale", type=float, default=None,
-                   help="render resolution as a fraction of the window "
-                        "(default: 0.5 on a CPU adapter such as lavapipe, else 1)")
-    p.add_argument("--hud", choices=("auto", "imgui", "text", "off"), default="auto",
-                   help="HUD: an imgui panel with controls, text drawn into the image, or none "
-                        "(default: imgui when imgui-bundle is installed)")
-    p.add_argument("--screenshot-dir", default=".", help="where screenshots go (default: .)")
-    p.add_argument("--frames", type=int, default=None, help="close after N frames (tests, CI)")
-    p.add_argument("--screenshot", action="store_true",
-                   help="with --frames: take a screenshot before closing")
-    p.set_defaults(func=cmd_view)
-    return p
-
-
-def cmd_view(args):
-    from ..cli import parser as cli
-    from ..scenes.gltf import parse_camera_spec, parse_light_spec
-
-    settings = cli._settings(args)
-    if getattr(args, "shadows", None):
-        settings["shadows"] = args.shadows
-    if args.frames is not None and args.frames < 1:
-        raise WgpuIlError(f"--frames must be at least 1, got {args.frames}")
-    camera = parse_camera_spec(args.camera) if args.camera else None
-    light = parse_light_spec(args.light) if args.light else None
-    from ..scenes.gltf import load_scene
-
-    scene = load_scene(args.scene, camera=camera, light=light)
-    run_window(scene, args.width, args.height, frames=args.frames, screenshot=args.screenshot,
-               hud=args.hud, render_scale=args.scale, screenshot_dir=args.screenshot_dir, **settings)
-
-
-def main(argv=None) -> int:
-    """`python -m wgpu_il.viewer [SCENE] [OPTIONS]`: the same as `wgpu-il view`."""
-    parser = argparse.ArgumentParser(prog="wgpu-il")
-    add_view_parser(parser.add_subparsers(dest="command", required=True))
-    args = parser.parse_args(["view", *(sys.argv[1:] if argv is None else argv)])
-    from ..cli.parser import run_parsed
-
-    return run_parsed(args)
-
-
-if __name__ == "__main__":
-    sys.exit(main())

@@ -1,0 +1,85 @@
+"""`wgpu-il animate`: a frame sequence or video of a scene's glTF animations, a camera orbit and
+a light sweep (wgpu_il/animate.py renders and writes it)."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+from ..animate import DEFAULT_FRAMES
+from ..errors import SettingsError
+from .common import load_scene_from_args, run_alone
+from .options import add_render_options, settings_from_args
+
+
+def add_parser(subparsers) -> argparse.ArgumentParser:
+    """Add the `animate` command to the `wgpu-il` sub-command parsers."""
+    p = subparsers.add_parser(
+        "animate", help="render a frame sequence or video: glTF animations, camera orbit, "
+        "light sweep", description="Render a sequence of frames of SCENE: its glTF animations "
+        "(if any), optionally orbiting the camera and sweeping the light. Ctrl-C keeps the "
+        "completed frames; a video is finalised with the frames rendered so far.")
+    p.add_argument("scene", nargs="?", default="cornell",
+                   help="a .gltf/.glb/.obj file or a built-in scene (default %(default)s)")
+    p.add_argument("-o", "--output", required=True,
+                   help="out.mp4 (needs imageio-ffmpeg), out.gif, or numbered frames such as "
+                        "frames/%%04d.png (sRGB) or frames/%%04d.exr (linear radiance)")
+    p.add_argument("--frames", type=int,
+                   help=f"number of frames (default: the animation's length at --fps, or "
+                        f"{DEFAULT_FRAMES} without animations)")
+    p.add_argument("--fps", type=float, default=24.0,
+                   help="frames per second: of the video, and the animation time step 1/FPS "
+                        "(default %(default)s)")
+    p.add_argument("--start", type=float, default=0.0,
+                   help="animation time of the first frame, seconds (default %(default)s)")
+    p.add_argument("--loop", action="store_true",
+                   help="wrap animation time over the animation's length instead of holding the "
+                        "last pose")
+    p.add_argument("--animation", metavar="NAME",
+                   help="play only this glTF animation (default: all of them at once)")
+    p.add_argument("--orbit", action="store_true",
+                   help="circle the camera about the vertical axis through what it looks at")
+    p.add_argument("--orbit-degrees", type=float, default=360.0,
+                   help="orbit angle over the whole sequence (default %(default)s: a loop)")
+    p.add_argument("--light-sweep", action="store_true",
+                   help="swing the light's direction across the view during the sequence")
+    p.add_argument("--sweep-degrees", type=float, default=30.0,
+                   help="total swing of --light-sweep, centred on the light's own direction "
+                        "(default %(default)s)")
+    p.add_argument("--linear", action="store_true",
+                   help="write linear float radiance frames (needs an .exr or .npy frame pattern)")
+    p.add_argument("--quality", type=float, default=8.0,
+                   help="mp4 quality, 0 (smallest) to 10 (best) (default %(default)s)")
+    add_render_options(p)
+    p.set_defaults(func=run)
+    return p
+
+
+def run(args):
+    from ..animate import open_output, render_sequence
+    from ..renderer import Renderer
+
+    if args.frames is not None and args.frames < 1:
+        raise SettingsError(f"--frames must be at least 1, got {args.frames}")
+    open_output(args.output, args.fps, args.linear, args.quality)  # fail fast: name, ffmpeg
+    scene = load_scene_from_args(args)
+    renderer = Renderer(args.width, args.height, **settings_from_args(args))
+    animation = args.animation
+    try:
+        result = render_sequence(
+            scene, args.output, renderer, args.frames, args.fps, start=args.start,
+            animation=animation, loop=args.loop, orbit=args.orbit,
+            orbit_degrees=args.orbit_degrees, light_sweep=args.light_sweep,
+            sweep_degrees=args.sweep_degrees, linear=args.linear, quality=args.quality)
+    except KeyboardInterrupt as e:
+        print(f"wgpu-il: {e}" if str(e) else "wgpu-il: interrupted", file=sys.stderr)
+        raise
+    ms = result.seconds * 1e3 / max(result.frames, 1)
+    print(f"wrote {result.description}, {args.width}×{args.height} at {args.fps:g} fps, "
+          f"{scene.triangle_count} triangles — {result.seconds:.1f} s ({ms:.0f} ms/frame) on "
+          f"{renderer.gpu.name}")
+
+
+def main(argv=None) -> int:
+    """`wgpu-il animate ARGS` on its own."""
+    return run_alone(add_parser, "animate", argv)

@@ -1,0 +1,40 @@
+"""What the subcommands share: the error wrapper, scene loading from --camera/--light, and a
+standalone `main` for `python -m` entry points."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+from ..errors import WgpuIlError
+
+
+def run_parsed(args) -> int:
+    """Run a parsed subcommand: our errors print one line and exit 1, Ctrl-C exits 130."""
+    try:
+        args.func(args)
+    except WgpuIlError as e:
+        print(f"wgpu-il: error: {e}", file=sys.stderr)
+        return 1
+    except KeyboardInterrupt:
+        print("wgpu-il: interrupted", file=sys.stderr)
+        return 130
+    return 0
+
+
+def run_alone(add_parser, command: str, argv=None) -> int:
+    """`wgpu-il COMMAND ARGV` with only this subcommand registered (for `python -m ...`)."""
+    parser = argparse.ArgumentParser(prog="wgpu-il")
+    add_parser(parser.add_subparsers(dest="command", required=True))
+    return run_parsed(parser.parse_args([command, *(sys.argv[1:] if argv is None else argv)]))
+
+
+def load_scene_from_args(args):
+    """args.scene with --camera/--light applied; SceneError unless it has a camera and a light."""
+    from ..scenes.gltf import load_scene, parse_camera_spec, parse_light_spec, require_camera_and_light
+
+    camera = parse_camera_spec(args.camera) if args.camera else None
+    light = parse_light_spec(args.light) if args.light else None
+    scene = load_scene(args.scene, camera=camera, light=light)
+    require_camera_and_light(scene)
+    return scene

@@ -1,0 +1,115 @@
+"""`wgpu-il compare-shadows`: the indirect-shadow structures side by side (wgpu_il/bench/compare.py
+documents every column)."""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import time
+from pathlib import Path
+
+from .. import settings as settings_module
+from ..bench.compare import SCENE_SETTINGS, SCENES, STRUCTURES, markdown_table, run_compare
+from ..bench.run import _typed, parse_sizes
+from ..errors import SettingsError
+from ..settings import RenderSettings
+from .common import run_alone
+
+
+def parse_assignment(text: str, option: str) -> tuple[str, object]:
+    """`NAME=VALUE` → (field, value typed by the RenderSettings field's annotation)."""
+    fields = {f.name: f for f in dataclasses.fields(RenderSettings)}
+    name, sep, value = text.partition("=")
+    name = name.strip().replace("-", "_")
+    if not sep or not value:
+        raise SettingsError(f"{option} {text!r}: expected NAME=VALUE")
+    if name not in fields or name in ("width", "height", "shadows"):
+        raise SettingsError(f"{option}: {name!r} is not a setting this command varies; known: "
+                            f"{sorted(set(fields) - {'width', 'height', 'shadows'})}")
+    annotation = fields[name].type
+    if not isinstance(annotation, str):
+        annotation = getattr(annotation, "__name__", str(annotation))
+    return name, _typed(value.strip(), annotation, name)
+
+
+def _parse_scene_set(items) -> dict:
+    out: dict[str, dict] = {}
+    for item in items:
+        spec, sep, rest = item.rpartition(":")  # the scene spec may hold a colon (atrium:5)
+        if not sep or not spec:
+            raise SettingsError(f"--scene-set {item!r}: expected SCENE:NAME=VALUE")
+        name, value = parse_assignment(rest, "--scene-set")
+        out.setdefault(spec, {})[name] = value
+    return out
+
+
+def run(args):
+    sizes = parse_sizes(args.size)
+    if len(sizes) != 1:
+        raise SettingsError("--size: one WIDTHxHEIGHT")
+    (width, height), = sizes
+    structures = [s.strip() for s in args.structures.split(",") if s.strip()]
+    unknown = [s for s in structures if s not in settings_module.SHADOW_MODES or s == "off"]
+    if unknown:
+        raise SettingsError(f"--structures: unknown {unknown}; this build has "
+                            f"{[m for m in settings_module.SHADOW_MODES if m != 'off']}")
+    settings = {"kernel": args.kernel, "rsm_size": args.rsm_size, "il": args.il}
+    settings.update(parse_assignment(item, "--set") for item in args.set)
+    scene_settings = {k: dict(v) for k, v in SCENE_SETTINGS.items()}
+    for spec, values in _parse_scene_set(args.scene_set).items():
+        scene_settings.setdefault(spec, {}).update(values)
+    scenes = list(args.scenes) or list(SCENES)
+    out = Path(args.out)
+    if out.suffix.lower() != ".json":
+        raise SettingsError(f"--out {out}: the results file must end in .json")
+    markdown = Path(args.markdown) if args.markdown else out.with_suffix(".md")
+    command = ["wgpu-il", "compare-shadows", *scenes, "--size", args.size,
+               "--structures", args.structures, "--kernel", str(args.kernel),
+               "--rsm-size", str(args.rsm_size), "--il", args.il,
+               *(a for s in args.scene_set for a in ("--scene-set", s)),
+               *(a for s in args.set for a in ("--set", s)), "--frames", str(args.frames),
+               "--warmup", str(args.warmup), "--repeat", str(args.repeat), "--out", str(out)]
+    t0 = time.perf_counter()
+    doc = run_compare(scenes, width, height, structures, settings, scene_settings, args.frames,
+                      args.warmup, args.repeat, out, markdown, command)
+    print("\n".join(markdown_table(doc)))
+    print(f"wrote {out} and {markdown} ({time.perf_counter() - t0:.0f} s on "
+          f"{doc['device']['adapter']})")
+
+
+def add_parser(subparsers) -> argparse.ArgumentParser:
+    """Register `compare-shadows` on the CLI's subparsers (handler: `run`, args.func)."""
+    defaults = RenderSettings()
+    p = subparsers.add_parser(
+        "compare-shadows", help="compare the indirect-shadow structures (build, trace, memory, "
+        "image error against brute force) in one markdown table + JSON",
+        description="For each scene and structure: build and trace time (GPU timestamps and "
+        "isolated wall clock), frame time over shadows off, segments/s, structure memory and "
+        "the final frame's relative RMSE against brute force.")
+    p.add_argument("scenes", nargs="*", metavar="SCENE",
+                   help=f"scenes (default: {' '.join(SCENES)}); as for `bench`")
+    p.add_argument("--size", default="1280x1024", help="WIDTHxHEIGHT (default %(default)s)")
+    p.add_argument("--structures", default=",".join(STRUCTURES),
+                   help="comma-separated shadow modes (default %(default)s)")
+    p.add_argument("--kernel", type=int, default=defaults.kernel, help="K (default %(default)s)")
+    p.add_argument("--rsm-size", type=int, default=defaults.rsm_size, help="R (default %(default)s)")
+    p.add_argument("--il", default=defaults.il, help="IL mode (default %(default)s; the occluder "
+                   "uses full with a 64² RSM unless --scene-set says otherwise)")
+    p.add_argument("--scene-set", action="append", default=[], metavar="SCENE:NAME=VALUE",
+                   help="a setting for one scene, e.g. occluder:rsm_size=32 (repeatable)")
+    p.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
+                   help="any other render setting for every run, e.g. grid=64 (repeatable)")
+    p.add_argument("--frames", type=int, default=5, help="timed frames (default %(default)s)")
+    p.add_argument("--warmup", type=int, default=2, help="untimed frames first (default %(default)s)")
+    p.add_argument("--repeat", type=int, default=5,
+                   help="isolated submissions per pass (default %(default)s)")
+    p.add_argument("--out", default="results/shadow_structures.json",
+                   help="results file (.json; default %(default)s)")
+    p.add_argument("--markdown", help="table file (default: --out with .md)")
+    p.set_defaults(func=run)
+    return p
+
+
+def main(argv=None) -> int:
+    """`python -m wgpu_il.bench.compare ARGS` = `wgpu-il compare-shadows ARGS`."""
+    return run_alone(add_parser, "compare-shadows", argv)

@@ -1,0 +1,25 @@
+"""`wgpu-il export-scene NAME OUT`: a built-in scene as standard glTF."""
+
+from __future__ import annotations
+
+from ..errors import WgpuIlError
+
+
+def add_parser(subparsers):
+    p = subparsers.add_parser("export-scene", help="write a built-in scene as standard glTF")
+    p.add_argument("name", help="built-in scene: cornell, occluder")
+    p.add_argument("output", help="output .gltf or .glb file")
+    p.set_defaults(func=run)
+    return p
+
+
+def run(args):
+    from ..scenes.builtins import BUILTIN_SCENES, builtin_scene
+    from ..scenes.export import export_gltf
+
+    if args.name.split(":")[0] not in BUILTIN_SCENES:
+        raise WgpuIlError(f"unknown built-in scene {args.name!r}; built-ins: {sorted(BUILTIN_SCENES)}")
+    scene = builtin_scene(args.name)
+    export_gltf(scene, args.output)
+    print(f"wrote {args.output} ({scene.triangle_count} triangles, {len(scene.lights)} light(s), "
+          f"{len(scene.cameras)} camera(s))")

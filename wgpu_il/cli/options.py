@@ -1,0 +1,56 @@
+"""Command-line options generated from RenderSettings' field metadata (wgpu_il/settings.py):
+each setting with a `flag` becomes one option, with its help, choices, metavar and type, so a
+new setting reaches `render`, `view` and `animate` by being declared once."""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+
+from .. import settings as settings_module
+
+#: settings that are not keyword arguments of Renderer(width, height, **settings)
+SIZE_SETTINGS = ("width", "height")
+
+
+def _value_type(f: dataclasses.Field):
+    """The text → value conversion of field `f`: its `parse`, or int/float/str from its
+    default or (for optional fields) its annotation."""
+    if f.metadata.get("parse"):
+        return f.metadata["parse"]
+    if f.default is not None and not isinstance(f.default, bool):
+        return type(f.default)
+    annotation = f.type if isinstance(f.type, str) else getattr(f.type, "__name__", str(f.type))
+    for kind in (int, float):
+        if kind.__name__ in annotation:
+            return kind
+    return str
+
+
+def command_line_settings() -> list[dataclasses.Field]:
+    """The RenderSettings fields that are command-line options (those with a `flag`)."""
+    return [f for f in settings_module.fields() if f.metadata.get("flag")]
+
+
+def add_render_options(parser: argparse.ArgumentParser, exclude=()):
+    """One option per command-line setting (its flag, help, choices, metavar; the dataclass
+    default), stored under the field's name, plus --camera and --light."""
+    for f in command_line_settings():
+        if f.name in exclude:
+            continue
+        meta = f.metadata
+        parser.add_argument(meta["flag"], dest=f.name, type=_value_type(f), default=f.default,
+                            choices=meta.get("choices"), metavar=meta.get("metavar"),
+                            help=meta.get("help"))
+    parser.add_argument("--camera", metavar="EX,EY,EZ:TX,TY,TZ[:YFOV_DEG]",
+                        help="camera at E looking at T (overrides the scene's)")
+    parser.add_argument("--light", metavar="SPEC",
+                        help="spot:PX,PY,PZ:TX,TY,TZ:CANDELA[:OUTER_DEG[:INNER_DEG]] or "
+                             "directional:DX,DY,DZ:LUX (overrides the scene's)")
+
+
+def settings_from_args(args) -> dict:
+    """The Renderer keyword arguments the parsed options give (every command-line setting but
+    width and height, which Renderer takes as its first two arguments)."""
+    return {f.name: getattr(args, f.name) for f in command_line_settings()
+            if f.name not in SIZE_SETTINGS and hasattr(args, f.name)}

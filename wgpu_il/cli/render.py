@@ -1,0 +1,63 @@
+"""`wgpu-il render [SCENE] [-o OUT]`: one frame to an image, a linear radiance file or a buffer."""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+from .common import load_scene_from_args
+from .options import add_render_options, settings_from_args
+
+
+def add_parser(subparsers):
+    p = subparsers.add_parser("render", help="render a scene to an image or buffer file")
+    p.add_argument("scene", nargs="?", default="cornell",
+                   help="a .gltf/.glb/.obj file or a built-in scene: cornell, occluder (default %(default)s)")
+    p.add_argument("-o", "--output", help="output file; .png (sRGB), .exr or .npy (linear float32). "
+                   "Default: SCENE.png")
+    p.add_argument("--buffer", metavar="NAME",
+                   help="write an intermediate buffer instead, e.g. gbuffer.normal, rsm.flux, il.lowres, direct")
+    add_render_options(p)
+    p.set_defaults(func=run)
+    return p
+
+
+def buffer_picture(name: str, data, exposure: float):
+    """The PNG of a buffer: views.picture, except the light map's S×S list counts, shown as a
+    log heat map (black: empty)."""
+    import numpy as np
+
+    from ..views import heat, picture, to_uint8
+
+    if data.ndim == 2:
+        top = float(data.max())
+        return to_uint8(heat(np.log1p(data.astype(np.float64)) / np.log1p(top) if top > 0
+                             else np.zeros(data.shape)))
+    return picture(name, data, exposure)
+
+
+def run(args):
+    from .. import io
+    from ..renderer import Renderer
+
+    name = Path(args.scene).stem if Path(args.scene).suffix else args.scene
+    out = io.check_output_path(args.output or f"{name}.png")
+    scene = load_scene_from_args(args)
+    t0 = time.perf_counter()
+    renderer = Renderer(args.width, args.height, **settings_from_args(args))
+    t1 = time.perf_counter()
+    frame = renderer.render(scene, buffers=[args.buffer] if args.buffer else ())
+    t2 = time.perf_counter()
+    if args.buffer:
+        data = frame.buffers[args.buffer]
+        io.save(out, buffer_picture(args.buffer, data, args.exposure)
+                if out.suffix.lower() == ".png" else data)
+        what = f"buffer {args.buffer}"
+    else:
+        io.save(out, frame.image if out.suffix.lower() == ".png" else frame.color)
+        what = "sRGB image" if out.suffix.lower() == ".png" else "linear radiance (float32)"
+    gpu_ms = frame.timings.get("frame")
+    gpu = f"{gpu_ms:.2f} ms GPU, " if gpu_ms is not None else ""
+    print(f"wrote {out} ({what}, {args.width}×{args.height}, {scene.triangle_count} triangles) — "
+          f"frame {gpu}{(t2 - t1) * 1e3:.0f} ms wall (+{(t1 - t0) * 1e3:.0f} ms setup) "
+          f"on {renderer.gpu.name}")

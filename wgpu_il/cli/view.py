@@ -1,0 +1,55 @@
+"""`wgpu-il view [SCENE]`: the interactive viewer (wgpu_il/viewer/)."""
+
+from __future__ import annotations
+
+import argparse
+
+from ..errors import WgpuIlError
+from .common import run_alone
+from .options import add_render_options, settings_from_args
+
+
+def add_parser(subparsers) -> argparse.ArgumentParser:
+    """Add `view [SCENE]` to the `wgpu-il` command line (subparsers of cli.build_parser)."""
+    from ..viewer.app import key_help
+
+    keys = "\n".join(f"  {k:<24} {what}" for k, what in key_help())
+    p = subparsers.add_parser(
+        "view", help="explore a scene in a window: camera, light, settings, debug views, GPU timings",
+        description="Open the interactive viewer (rendercanvas + glfw; on Linux without a screen "
+                    "run it under Xvfb).", epilog="keys and mouse:\n" + keys,
+        formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("scene", nargs="?", default="cornell",
+                   help="a .gltf/.glb/.obj file or a built-in scene (default %(default)s)")
+    add_render_options(p)  # --width/--height are the window's size here
+    p.add_argument("--scale", type=float, default=None,
+                   help="render resolution as a fraction of the window "
+                        "(default: 0.5 on a CPU adapter such as lavapipe, else 1)")
+    p.add_argument("--hud", choices=("auto", "imgui", "text", "off"), default="auto",
+                   help="HUD: an imgui panel with controls, text drawn into the image, or none "
+                        "(default: imgui when imgui-bundle is installed)")
+    p.add_argument("--screenshot-dir", default=".", help="where screenshots go (default: .)")
+    p.add_argument("--frames", type=int, default=None, help="close after N frames (tests, CI)")
+    p.add_argument("--screenshot", action="store_true",
+                   help="with --frames: take a screenshot before closing")
+    p.set_defaults(func=run)
+    return p
+
+
+def run(args):
+    from ..scenes.gltf import load_scene, parse_camera_spec, parse_light_spec
+    from ..viewer.app import run_window
+
+    if args.frames is not None and args.frames < 1:
+        raise WgpuIlError(f"--frames must be at least 1, got {args.frames}")
+    camera = parse_camera_spec(args.camera) if args.camera else None
+    light = parse_light_spec(args.light) if args.light else None
+    scene = load_scene(args.scene, camera=camera, light=light)
+    run_window(scene, args.width, args.height, frames=args.frames, screenshot=args.screenshot,
+               hud=args.hud, render_scale=args.scale, screenshot_dir=args.screenshot_dir,
+               **settings_from_args(args))
+
+
+def main(argv=None) -> int:
+    """`python -m wgpu_il.viewer [SCENE] [OPTIONS]`: the same as `wgpu-il view`."""
+    return run_alone(add_parser, "view", argv)
