@@ -17,7 +17,7 @@ from wgpu_il import animate
 from wgpu_il.cli import animate as animate_cli
 from wgpu_il.scenes.builtins import OCCLUDER_CLEAR_REGION, OCCLUDER_SHADOW_REGION
 from wgpu_il.errors import SceneError, SettingsError
-from wgpu_il.scenes.gltf import load_scene
+from wgpu_il.scenes.load import load_scene
 from wgpu_il.scene import Camera, SpotLight
 
 TINY = ["--width", "32", "--height", "24", "--rsm-size", "32", "--kernel", "3"]

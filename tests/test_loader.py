@@ -19,8 +19,8 @@ from wgpu_il.scenes.builtins import (BUILTIN_SCENES, OCCLUDER_CLEAR_REGION, OCCL
                               OCCLUDER_WALL_CENTRE, make_cornell, make_occluder)
 from wgpu_il.errors import SceneError, SettingsError
 from wgpu_il.scenes.export import export_gltf
-from wgpu_il.scenes.gltf import (load_scene, parse_camera_spec, parse_light_spec,
-                             require_camera_and_light)
+from wgpu_il.scenes.load import (load_scene, parse_camera_spec, parse_light_spec,
+                              require_camera_and_light)
 from wgpu_il.scene import Camera, DirectionalLight, Material, Mesh, Scene, SpotLight
 
 S2 = math.sqrt(0.5)

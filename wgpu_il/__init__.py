@@ -13,7 +13,7 @@ __all__ = ["Camera", "DirectionalLight", "Material", "Mesh", "Scene", "SpotLight
 
 def load_scene(path_or_name, **kw):
     """Load a glTF 2.0 (.gltf/.glb) or OBJ file, or a built-in scene by name."""
-    from .scenes.gltf import load_scene as _load
+    from .scenes.load import load_scene as _load
 
     return _load(path_or_name, **kw)
 

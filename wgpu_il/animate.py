@@ -27,7 +27,6 @@ written. The command then exits with status 130.
 
 from __future__ import annotations
 
-import argparse
 import dataclasses
 import math
 import os
@@ -327,7 +326,7 @@ def render_sequence(scene, output: str, renderer, frames: int | None = None, fps
     orbit and sweep). On KeyboardInterrupt the output is left as the module docstring says and
     a KeyboardInterrupt is raised again, its message saying what was kept."""
     from .scenes.animation import duration as anim_duration, find_animation
-    from .scenes.gltf import require_camera_and_light
+    from .scenes.load import require_camera_and_light
 
     if not (fps > 0 and math.isfinite(fps)):
         raise SettingsError(f"fps must be a positive number, got {fps}")

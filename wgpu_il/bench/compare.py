@@ -41,19 +41,17 @@ settings of each run; both files are written atomically after every scene.
 
 from __future__ import annotations
 
-import argparse
 import dataclasses
 import datetime
 import gc
 import math
-import sys
 import time
 from pathlib import Path
 
 import numpy as np
 
 from .run import WARMUP_MIN_S
-from ..errors import DeviceLimitError, SettingsError, WgpuIlError
+from ..errors import DeviceLimitError, WgpuIlError
 
 SCHEMA = "wgpu_il.compare-shadows/1"
 SCENES = ("cornell", "occluder", "atrium:5")
@@ -196,7 +194,7 @@ def compare_scene(spec: str, settings: dict, structures, frames, warmup, repeat,
     """Every structure on one scene: the rows of the table for it."""
     from .run import resolve_scene_spec
     from ..device import get_gpu
-    from ..scenes.gltf import load_scene
+    from ..scenes.load import load_scene
 
     gpu = get_gpu()
     scene = load_scene(resolve_scene_spec(spec))

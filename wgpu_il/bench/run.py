@@ -99,7 +99,6 @@ matplotlib (plots) and tqdm (progress bar) are optional: `pip install 'wgpu_il[b
 
 from __future__ import annotations
 
-import argparse
 import dataclasses
 import datetime
 import gc
@@ -634,7 +633,7 @@ def run_bench(options: BenchOptions, out=None, command=None, log=print) -> dict:
     """Run every configuration of `options`; returns the results document (and writes it to
     `out` after every configuration when given). Failed configurations carry "error"."""
     from ..device import get_gpu
-    from ..scenes.gltf import load_scene
+    from ..scenes.load import load_scene
 
     configs = options.configurations()
     gpu = get_gpu()

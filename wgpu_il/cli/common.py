@@ -31,7 +31,7 @@ def run_alone(add_parser, command: str, argv=None) -> int:
 
 def load_scene_from_args(args):
     """args.scene with --camera/--light applied; SceneError unless it has a camera and a light."""
-    from ..scenes.gltf import load_scene, parse_camera_spec, parse_light_spec, require_camera_and_light
+    from ..scenes.load import load_scene, parse_camera_spec, parse_light_spec, require_camera_and_light
 
     camera = parse_camera_spec(args.camera) if args.camera else None
     light = parse_light_spec(args.light) if args.light else None

@@ -37,7 +37,7 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
 
 
 def run(args):
-    from ..scenes.gltf import load_scene, parse_camera_spec, parse_light_spec
+    from ..scenes.load import load_scene, parse_camera_spec, parse_light_spec
     from ..viewer.app import run_window
 
     if args.frames is not None and args.frames < 1:

@@ -24,80 +24,10 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..errors import SceneError
-from ..scene import SpotLight
+from .transforms import decompose, rigid, slerp, trs_matrix
 
 INTERPOLATIONS = ("LINEAR", "STEP", "CUBICSPLINE")
 PATHS = {"translation": 3, "rotation": 4, "scale": 3}
-
-
-# ----------------------------------------------------------------------------- math
-
-
-def quat_matrix(q) -> np.ndarray:
-    """3×3 rotation of the unit quaternion (x, y, z, w) (same formula as the loader's)."""
-    from .gltf import _quat_matrix
-
-    return _quat_matrix(q)
-
-
-def matrix_quat(r: np.ndarray) -> np.ndarray:
-    """Unit quaternion (x, y, z, w) of a 3×3 rotation matrix (Shepperd's method)."""
-    m = np.asarray(r, np.float64)
-    trace = m[0, 0] + m[1, 1] + m[2, 2]
-    if trace > 0:
-        s = 2.0 * math.sqrt(trace + 1.0)
-        q = [(m[2, 1] - m[1, 2]) / s, (m[0, 2] - m[2, 0]) / s, (m[1, 0] - m[0, 1]) / s, 0.25 * s]
-    elif m[0, 0] > m[1, 1] and m[0, 0] > m[2, 2]:
-        s = 2.0 * math.sqrt(1.0 + m[0, 0] - m[1, 1] - m[2, 2])
-        q = [0.25 * s, (m[0, 1] + m[1, 0]) / s, (m[0, 2] + m[2, 0]) / s, (m[2, 1] - m[1, 2]) / s]
-    elif m[1, 1] > m[2, 2]:
-        s = 2.0 * math.sqrt(1.0 + m[1, 1] - m[0, 0] - m[2, 2])
-        q = [(m[0, 1] + m[1, 0]) / s, 0.25 * s, (m[1, 2] + m[2, 1]) / s, (m[0, 2] - m[2, 0]) / s]
-    else:
-        s = 2.0 * math.sqrt(1.0 + m[2, 2] - m[0, 0] - m[1, 1])
-        q = [(m[0, 2] + m[2, 0]) / s, (m[1, 2] + m[2, 1]) / s, 0.25 * s, (m[1, 0] - m[0, 1]) / s]
-    q = np.asarray(q)
-    return q / np.linalg.norm(q)
-
-
-def slerp(a, b, u: float) -> np.ndarray:
-    """Spherical linear interpolation of unit quaternions along the shorter arc (glTF C.3)."""
-    a, b = np.asarray(a, np.float64), np.asarray(b, np.float64)
-    d = float(np.dot(a, b))
-    if d < 0.0:  # q and −q are the same rotation: take the shorter way round
-        b, d = -b, -d
-    if d > 0.9995:  # nearly parallel: sin θ → 0, linear is exact to ~1e-7
-        q = a + u * (b - a)
-        return q / np.linalg.norm(q)
-    theta = math.acos(min(d, 1.0))
-    s = math.sin(theta)
-    return (math.sin((1.0 - u) * theta) * a + math.sin(u * theta) * b) / s
-
-
-def trs_matrix(translation, rotation, scale) -> np.ndarray:
-    """T · R · S as the glTF loader composes it."""
-    q = np.asarray(rotation, np.float64)
-    m = np.eye(4)
-    m[:3, :3] = quat_matrix(q / np.linalg.norm(q)) * np.asarray(scale, np.float64)
-    m[:3, 3] = translation
-    return m
-
-
-def decompose(matrix) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(translation, rotation, scale) of an affine matrix (shear is dropped)."""
-    m = np.asarray(matrix, np.float64)
-    scale = np.linalg.norm(m[:3, :3], axis=0)
-    r = m[:3, :3] / np.where(scale > 1e-30, scale, 1.0)
-    if np.linalg.det(r) < 0:  # a mirror: put the sign into the scale
-        scale[0], r[:, 0] = -scale[0], -r[:, 0]
-    u, _, vt = np.linalg.svd(r)  # nearest rotation, in case of shear
-    return m[:3, 3].copy(), matrix_quat(u @ vt), scale
-
-
-def _rigid(m):
-    from .gltf import _rigid as rigid
-
-    return rigid(m)
 
 
 # ----------------------------------------------------------------------------- nodes
@@ -168,14 +98,14 @@ def apply_nodes(scene) -> None:
             if mesh.transform.shape != (4, 4) or not np.array_equal(mesh.transform, world):
                 mesh.transform = world.copy()
         if node.cameras or node.lights:
-            rigid = _rigid(world)
+            pose = rigid(world)
             for cam in node.cameras:
-                cam.world_from_camera = rigid.copy()
-            direction = -rigid[:3, 2] / np.linalg.norm(rigid[:3, 2])
+                cam.world_from_camera = pose.copy()
+            direction = -pose[:3, 2] / np.linalg.norm(pose[:3, 2])
             for light in node.lights:
                 light.direction = direction.copy()
-                if isinstance(light, SpotLight):
-                    light.position = rigid[:3, 3].copy()
+                if hasattr(light, "position"):  # a spot light; a directional one has none
+                    light.position = pose[:3, 3].copy()
 
 
 def set_node_transform(scene, name, matrix=None, *, translation=None, rotation=None, scale=None):
@@ -352,12 +282,10 @@ def duration(scene, animation=None) -> float:
 
 
 def read_gltf(reader, attached: dict[int, list]) -> tuple[list[Node], list[Animation]]:
-    """Nodes and animations of the glTF file `reader` (a loaders._GltfReader) has open.
-    `attached`: node index → the Mesh/Camera/Light objects the loader made for it, for every
-    node of the scene's hierarchy (the ones the loader walked)."""
-    from ..scene import Camera, Mesh
-
-    docs = reader._list("nodes")
+    """Nodes and animations of the glTF file `reader` (a gltf.GltfReader) has open.
+    `attached`: node index → (meshes, cameras, lights) the loader made for it, for every node
+    of the scene's hierarchy (the ones the loader walked)."""
+    docs = reader.entries("nodes")
     walked = set(attached)
     nodes = []
     for i, nd in enumerate(docs):
@@ -366,23 +294,23 @@ def read_gltf(reader, attached: dict[int, list]) -> tuple[list[Node], list[Anima
         if i in walked:  # validated by the loader's walk
             node.children = list(nd.get("children", []))
             if "matrix" in nd:
-                node.matrix = reader._local_matrix(nd, i)
+                node.matrix = reader.local_matrix(nd, i)
             else:
                 node.translation = np.asarray(nd.get("translation", [0, 0, 0]), np.float64).reshape(3)
                 # kept as written (normalised when used), so the world matrices come out
                 # bit-identical to the loader's and a first evaluate uploads nothing
                 node.rotation = np.asarray(nd.get("rotation", [0, 0, 0, 1]), np.float64).reshape(4)
                 node.scale = np.asarray(nd.get("scale", [1, 1, 1]), np.float64).reshape(3)
-            for obj in attached.get(i, ()):
-                kind = node.meshes if isinstance(obj, Mesh) else (
-                    node.cameras if isinstance(obj, Camera) else node.lights)
-                kind.append(obj)
+            meshes, cameras, lights = attached.get(i, ((), (), ()))
+            node.meshes += meshes
+            node.cameras += cameras
+            node.lights += lights
         nodes.append(node)
     for i in walked:
         for c in nodes[i].children:
             nodes[c].parent = i
     animations = []
-    for a_index, anim in enumerate(reader._list("animations")):
+    for a_index, anim in enumerate(reader.entries("animations")):
         reader.context = f"animations[{a_index}]"
         animations.append(_read_animation(reader, a_index, anim, len(nodes)))
     return nodes, animations

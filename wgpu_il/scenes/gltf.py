@@ -1,11 +1,9 @@
-"""Loading scenes: glTF 2.0 (.gltf / .glb), Wavefront OBJ (+MTL) and the built-in scenes.
+"""glTF 2.0 (.gltf / .glb) scenes.
 
 The glTF reader is our own (json + struct + numpy) rather than trimesh's so that every way a
 file can be broken ends in a `SceneError` that names the file and says what is wrong, and so
 that we read exactly what the renderer needs: triangles, node transforms, base colours,
 cameras and KHR_lights_punctual lights.
-
-Also here: the CLI's camera/light spec parsers and `require_camera_and_light`.
 """
 
 from __future__ import annotations
@@ -15,180 +13,17 @@ import binascii
 import io
 import json
 import math
-import os
 import struct
-import urllib.parse
 import warnings
 from pathlib import Path
 
 import numpy as np
 
-from ..errors import SceneError, SettingsError
+from ..errors import SceneError
 from ..scene import Camera, DirectionalLight, Material, Mesh, Scene, SpotLight
-
-CAMERA_SPEC = "EX,EY,EZ:TX,TY,TZ[:YFOV_DEG]"
-SPOT_SPEC = "spot:PX,PY,PZ:TX,TY,TZ:CANDELA[:OUTER_DEG[:INNER_DEG]]"
-DIRECTIONAL_SPEC = "directional:DX,DY,DZ:LUX"
-
-SCENE_SUFFIXES = (".gltf", ".glb", ".obj")
-
-
-# ----------------------------------------------------------------------------- entry points
-
-
-def load_scene(path_or_name, camera: Camera | None = None, light=None) -> Scene:
-    """Load a scene file (.gltf, .glb, .obj) or a built-in scene (see `builtins.BUILTIN_SCENES`).
-
-    `camera` / `light`, when given, go first in `scene.cameras` / `scene.lights`, so they are
-    the ones `scene.camera` / `scene.light` return; the file's own follow them.
-    """
-    if camera is not None and not isinstance(camera, Camera):
-        raise SettingsError(f"camera must be a Camera, got {type(camera).__name__}")
-    if light is not None and not isinstance(light, (SpotLight, DirectionalLight)):
-        raise SettingsError(f"light must be a SpotLight or DirectionalLight, got {type(light).__name__}")
-
-    scene = _load(path_or_name, light_given=light is not None)
-    if camera is not None:
-        scene.cameras.insert(0, camera)
-    if light is not None:
-        scene.lights.insert(0, light)
-    return scene
-
-
-def _load(path_or_name, light_given: bool) -> Scene:
-    from .builtins import BUILTIN_SCENES, builtin_scene
-
-    path = Path(path_or_name)
-    # A real file wins over a built-in of the same name: the user asked for that file.
-    # Built-ins may take a parameter: "atrium:4" is the atrium at detail 4.
-    if isinstance(path_or_name, str) and not path.exists():
-        scene = builtin_scene(path_or_name)
-        if scene is not None:
-            return scene
-    if not path.exists():
-        raise SceneError(f"scene file '{path}' does not exist "
-                         f"(built-in scenes: {', '.join(sorted(BUILTIN_SCENES))})")
-    if not path.is_file():
-        raise SceneError(f"scene file '{path}' is not a regular file")
-    suffix = path.suffix.lower()
-    if suffix in (".gltf", ".glb"):
-        reader = None
-        try:
-            reader = _GltfReader(path)
-            return reader.load(light_given)
-        except (TypeError, AttributeError, KeyError, IndexError, ValueError) as e:
-            # Valid JSON of the wrong shape (a string where an object belongs, ...): the
-            # checks above cover the likely mistakes, this keeps the rest a SceneError too.
-            raise SceneError(f"{path.name}: malformed glTF while reading "
-                             f"{reader.context if reader else 'the file'}: "
-                             f"{type(e).__name__}: {e} (in {path})") from e
-    if suffix == ".obj":
-        return _load_obj(path)
-    raise SceneError(f"scene file '{path}' has an unknown extension '{path.suffix}': "
-                     f"expected one of {', '.join(SCENE_SUFFIXES)}")
-
-
-def require_camera_and_light(scene: Scene):
-    """Return (camera, light), or raise SceneError saying what to pass for whichever is missing."""
-    problems = []
-    if scene.camera is None:
-        problems.append(
-            f"scene '{scene.name}' has no camera: add a perspective camera to the file, or pass "
-            f"camera=Camera.look_at(...) (CLI: --camera {CAMERA_SPEC})")
-    if scene.light is None:
-        problems.append(
-            f"scene '{scene.name}' has no spot or directional light: add a KHR_lights_punctual "
-            f"spot/directional light to the file, or pass light=SpotLight.look_at(...) / "
-            f"DirectionalLight(...) (CLI: --light {SPOT_SPEC} or --light {DIRECTIONAL_SPEC})")
-    if problems:
-        raise SceneError("; ".join(problems))
-    return scene.camera, scene.light
-
-
-# ----------------------------------------------------------------------------- CLI specs
-
-
-def _floats(text: str, n: int | None, spec: str, whole: str) -> list[float]:
-    try:
-        values = [float(t) for t in text.split(",")]
-    except ValueError:
-        values = []
-    if not values or (n is not None and len(values) != n) or not all(map(math.isfinite, values)):
-        what = f"{n} comma-separated numbers" if n else "a number"
-        raise SettingsError(f"{whole!r}: expected {what} where it says {text!r}; format: {spec}")
-    return values
-
-
-def parse_camera_spec(text: str) -> Camera:
-    """`EX,EY,EZ:TX,TY,TZ[:YFOV_DEG]` -> Camera at eye E looking at target T (yfov default 45°)."""
-    parts = str(text).split(":")
-    if len(parts) not in (2, 3):
-        raise SettingsError(f"camera {text!r} is not of the form {CAMERA_SPEC} (e.g. 0,1,3:0,0.5,0:40)")
-    eye = _floats(parts[0], 3, CAMERA_SPEC, text)
-    target = _floats(parts[1], 3, CAMERA_SPEC, text)
-    yfov = _floats(parts[2], 1, CAMERA_SPEC, text)[0] if len(parts) == 3 else 45.0
-    if not 0.0 < yfov < 180.0:
-        raise SettingsError(f"camera {text!r}: YFOV_DEG must be in (0, 180), got {yfov:g}")
-    try:
-        return Camera.look_at(eye, target, yfov_degrees=yfov)
-    except SceneError as e:  # e.g. eye == target: the user's spec is at fault, not a file
-        raise SettingsError(f"camera {text!r}: {e}") from e
-
-
-def parse_light_spec(text: str):
-    """`spot:PX,PY,PZ:TX,TY,TZ:CANDELA[:OUTER_DEG[:INNER_DEG]]` or `directional:DX,DY,DZ:LUX`."""
-    parts = str(text).split(":")
-    kind = parts[0].strip().lower()
-    try:
-        if kind == "spot" and 4 <= len(parts) <= 6:
-            pos = _floats(parts[1], 3, SPOT_SPEC, text)
-            target = _floats(parts[2], 3, SPOT_SPEC, text)
-            candela = _floats(parts[3], 1, SPOT_SPEC, text)[0]
-            outer = _floats(parts[4], 1, SPOT_SPEC, text)[0] if len(parts) > 4 else 45.0
-            inner = _floats(parts[5], 1, SPOT_SPEC, text)[0] if len(parts) > 5 else 0.0
-            return SpotLight.look_at(pos, target, intensity=candela,
-                                     outer_cone_angle=math.radians(outer),
-                                     inner_cone_angle=math.radians(inner))
-        if kind == "directional" and len(parts) == 3:
-            direction = _floats(parts[1], 3, DIRECTIONAL_SPEC, text)
-            lux = _floats(parts[2], 1, DIRECTIONAL_SPEC, text)[0]
-            return DirectionalLight(direction, intensity=lux)
-    except SceneError as e:  # bad cone angles, zero direction, negative intensity ...
-        raise SettingsError(f"light {text!r}: {e}") from e
-    raise SettingsError(f"light {text!r} is not of the form {SPOT_SPEC} or {DIRECTIONAL_SPEC}")
-
-
-# ----------------------------------------------------------------------------- small helpers
-
-
-def _unique_name(base: str, used: set) -> str:
-    name, k = base, 2
-    while name in used:
-        name, k = f"{base}_{k}", k + 1
-    used.add(name)
-    return name
-
-
-def _rigid(m: np.ndarray) -> np.ndarray:
-    """`m` with scale (and shear) removed: the nearest rotation (polar decomposition), same
-    translation. Cameras and lights must not be scaled, but files do it anyway."""
-    u, _, vt = np.linalg.svd(m[:3, :3])
-    if np.linalg.det(u @ vt) < 0:  # a mirror: take the nearest proper rotation instead
-        u[:, -1] *= -1
-    out = np.eye(4)
-    out[:3, :3] = u @ vt
-    out[:3, 3] = m[:3, 3]
-    return out
-
-
-def _quat_matrix(q) -> np.ndarray:
-    x, y, z, w = q
-    return np.array([
-        [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
-        [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
-        [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
-    ])
-
+from .files import resolve_inside, unique_name
+from .specs import DIRECTIONAL_SPEC, SPOT_SPEC
+from .transforms import quat_matrix, rigid
 
 def _decode_image(data: bytes, where: str) -> np.ndarray:
     from PIL import Image
@@ -198,27 +33,6 @@ def _decode_image(data: bytes, where: str) -> np.ndarray:
             return np.array(im.convert("RGBA"), dtype=np.uint8)
     except Exception as e:  # PIL raises many types (UnidentifiedImageError, OSError, ...)
         raise SceneError(f"{where} could not be decoded as an image (PNG/JPEG): {e}") from e
-
-
-def _resolve_inside(folder: Path, uri: str, where: str) -> Path:
-    """Resolve a relative URI against the scene's folder, refusing anything that leaves it: a
-    scene is data, and must not make us read (and maybe upload or echo) arbitrary files."""
-    parsed = urllib.parse.urlsplit(uri)
-    if len(parsed.scheme) > 1:  # one letter would be a Windows drive, handled as absolute below
-        raise SceneError(f"{where} has URI {uri!r} with scheme '{parsed.scheme}:'; only data: URIs "
-                         "and relative paths inside the scene's folder are allowed")
-    rel = urllib.parse.unquote(uri)
-    if os.path.isabs(rel) or rel.startswith(("/", "\\")) or (len(rel) > 1 and rel[1] == ":"):
-        raise SceneError(f"{where} refers to the absolute path {rel!r}; refusing: external files "
-                         "must be given relative to the scene's folder")
-    root = folder.resolve()
-    target = (root / rel).resolve()
-    if not target.is_relative_to(root):
-        raise SceneError(f"{where} refers to {rel!r}, which resolves outside the scene's folder "
-                         f"({root}); refusing to read files outside it")
-    if not target.is_file():
-        raise SceneError(f"{where} refers to {rel!r}, which does not exist (looked for {target})")
-    return target
 
 
 def _decode_data_uri(uri: str, where: str) -> bytes:
@@ -248,7 +62,7 @@ _CHUNK_JSON = 0x4E4F534A
 _CHUNK_BIN = 0x004E4942
 
 
-class _GltfReader:
+class GltfReader:
     def __init__(self, path: Path):
         self.context = "the file"  # what is being read, for errors no check anticipates
         self.path = path
@@ -268,14 +82,14 @@ class _GltfReader:
     def error(self, message: str) -> SceneError:
         return SceneError(f"{self.path.name}: {message} (in {self.path})")
 
-    def _list(self, key: str) -> list:
+    def entries(self, key: str) -> list:
         value = self.doc.get(key, [])
         if not isinstance(value, list):
             raise self.error(f"top-level '{key}' must be an array")
         return value
 
     def _item(self, key: str, index, what: str) -> dict:
-        items = self._list(key)
+        items = self.entries(key)
         if not isinstance(index, int) or isinstance(index, bool) or not 0 <= index < len(items):
             raise self.error(f"{what} refers to {key}[{index!r}], but the file has {len(items)}")
         item = items[index]
@@ -362,7 +176,7 @@ class _GltfReader:
         elif uri.startswith("data:"):
             data = _decode_data_uri(uri, self._where(where))
         else:
-            data = _resolve_inside(self.folder, uri, self._where(where)).read_bytes()
+            data = resolve_inside(self.folder, uri, self._where(where)).read_bytes()
         length = buf.get("byteLength")
         if not isinstance(length, int) or length < 0:
             raise self.error(f"{where} has no valid byteLength")
@@ -469,7 +283,7 @@ class _GltfReader:
         elif isinstance(img.get("uri"), str):
             uri = img["uri"]
             data = (_decode_data_uri(uri, where) if uri.startswith("data:")
-                    else _resolve_inside(self.folder, uri, where).read_bytes())
+                    else resolve_inside(self.folder, uri, where).read_bytes())
         else:
             raise self.error(f"images[{index}] has neither a uri nor a bufferView")
         self._images[index] = pixels = _decode_image(data, where)
@@ -513,7 +327,7 @@ class _GltfReader:
 
     # --- nodes
 
-    def _local_matrix(self, node: dict, index: int) -> np.ndarray:
+    def local_matrix(self, node: dict, index: int) -> np.ndarray:
         try:
             if "matrix" in node:
                 m = np.asarray(node["matrix"], np.float64)
@@ -531,18 +345,18 @@ class _GltfReader:
         if not norm > 1e-12:
             raise self.error(f"nodes[{index}].rotation is not a unit quaternion")
         m = np.eye(4)
-        m[:3, :3] = _quat_matrix(q / norm) * s  # columns scaled: R @ diag(s)
+        m[:3, :3] = quat_matrix(q / norm) * s  # columns scaled: R @ diag(s)
         m[:3, 3] = t
         return m
 
     def _root_nodes(self) -> list[int]:
-        scenes = self._list("scenes")
+        scenes = self.entries("scenes")
         if scenes:
             index = self.doc.get("scene", 0)
             return list(self._item("scenes", index, "the default 'scene'").get("nodes", []))
         # No scenes: every node that is nobody's child is a root.
-        children = {c for n in self._list("nodes") for c in n.get("children", [])}
-        return [i for i in range(len(self._list("nodes"))) if i not in children]
+        children = {c for n in self.entries("nodes") for c in n.get("children", [])}
+        return [i for i in range(len(self.entries("nodes"))) if i not in children]
 
     def walk(self):
         """Yield (node index, node, world matrix) depth-first, in document order."""
@@ -555,7 +369,7 @@ class _GltfReader:
                 raise self.error(f"nodes[{index}] is reached twice: the node hierarchy has a cycle "
                                  "or a node with two parents")
             seen.add(index)
-            world = parent @ self._local_matrix(node, index)
+            world = parent @ self.local_matrix(node, index)
             yield index, node, world
             stack.extend((c, world) for c in reversed(node.get("children", [])))
 
@@ -588,9 +402,9 @@ class _GltfReader:
         material = prim.get("material")
         if material is None:
             material = default_mat()
-        elif not isinstance(material, int) or not 0 <= material < len(self._list("materials")):
+        elif not isinstance(material, int) or not 0 <= material < len(self.entries("materials")):
             raise self.error(f"{what} refers to material {material!r}, but the file has "
-                             f"{len(self._list('materials'))}")
+                             f"{len(self.entries('materials'))}")
         uv_key = f"TEXCOORD_{self._uv_set(prim.get('material'))}"
         try:
             return Mesh(name=name, positions=positions, indices=indices, material=material,
@@ -620,7 +434,7 @@ class _GltfReader:
             return None
         p = cam.get("perspective", {})
         try:
-            return Camera(world_from_camera=_rigid(world), yfov=float(p["yfov"]),
+            return Camera(world_from_camera=rigid(world), yfov=float(p["yfov"]),
                           aspect=p.get("aspectRatio"), znear=float(p["znear"]), zfar=p.get("zfar"))
         except KeyError as e:
             raise self.error(f"cameras[{cam_index}].perspective has no {e.args[0]}") from e
@@ -641,8 +455,8 @@ class _GltfReader:
         kind = light_def["type"]
         if kind == "point":
             return None
-        rigid = _rigid(world)
-        direction = -rigid[:3, 2]  # a light shines down its local −Z
+        pose = rigid(world)
+        direction = -pose[:3, 2]  # a light shines down its local −Z
         common = dict(color=light_def.get("color", [1.0, 1.0, 1.0]),
                       intensity=float(light_def.get("intensity", 1.0)),
                       name=light_def.get("name") or f"light{light_index}")
@@ -650,7 +464,7 @@ class _GltfReader:
             if kind == "directional":
                 return DirectionalLight(direction, **common)
             spot = light_def.get("spot", {})
-            return SpotLight(rigid[:3, 3], direction, range=light_def.get("range"),
+            return SpotLight(pose[:3, 3], direction, range=light_def.get("range"),
                              inner_cone_angle=float(spot.get("innerConeAngle", 0.0)),
                              outer_cone_angle=float(spot.get("outerConeAngle", math.pi / 4)),
                              **common)
@@ -661,7 +475,7 @@ class _GltfReader:
 
     def load(self, light_given: bool) -> Scene:
         materials = []
-        for i in range(len(self._list("materials"))):
+        for i in range(len(self.entries("materials"))):
             self.context = f"materials[{i}]"
             materials.append(self.material(i))
         default_index = []
@@ -675,7 +489,7 @@ class _GltfReader:
         light_defs = self._light_defs()
         meshes, cameras, lights, used = [], [], [], set()
         skipped = points = 0
-        attached = {}  # node index → the meshes, cameras, lights made for it (animation.py)
+        attached = {}  # node index → (meshes, cameras, lights) made for it (animation.py)
         for index, node, world in self.walk():
             self.context = f"nodes[{index}]"
             counts = len(meshes), len(cameras), len(lights)
@@ -684,7 +498,7 @@ class _GltfReader:
                 prims = mesh.get("primitives", [])
                 base = node.get("name") or mesh.get("name") or f"mesh{node['mesh']}"
                 for k, prim in enumerate(prims):
-                    name = _unique_name(base if len(prims) == 1 else f"{base}.{k}", used)
+                    name = unique_name(base if len(prims) == 1 else f"{base}.{k}", used)
                     m = self.primitive_mesh(node["mesh"], k, prim, world, name, default_material)
                     if m is None:
                         skipped += 1
@@ -704,7 +518,7 @@ class _GltfReader:
                     points += 1
                 else:
                     lights.append(light)
-            attached[index] = meshes[counts[0]:] + cameras[counts[1]:] + lights[counts[2]:]
+            attached[index] = (meshes[counts[0]:], cameras[counts[1]:], lights[counts[2]:])
         if not meshes:
             detail = f" ({skipped} non-triangle primitives skipped)" if skipped else ""
             raise self.error(f"contains no triangle meshes{detail}")
@@ -727,113 +541,16 @@ class _GltfReader:
                       "or directional light")
 
 
-# ----------------------------------------------------------------------------- OBJ
-
-
-def _obj_side_file(obj_path: Path, name: str, what: str) -> Path | None:
-    """A file an OBJ/MTL refers to (mtllib, map_Kd), inside the OBJ's folder; None (with a
-    warning) when it is missing, since OBJ viewers render such files anyway."""
+def load_gltf(path: Path, light_given: bool) -> Scene:
+    """The scene in the glTF file `path` (SceneError naming the file for anything malformed).
+    `light_given`: the caller brings its own light, so a file without one is fine."""
+    reader = None
     try:
-        return _resolve_inside(obj_path.parent, name, f"{obj_path.name}: {what}")
-    except SceneError as e:
-        if "does not exist" not in str(e):
-            raise  # escaping the folder is refused, not tolerated
-        warnings.warn(str(e))
-        return None
-
-
-def _mtl_files(obj_path: Path, text: str) -> list[Path]:
-    """The .mtl files an OBJ names with `mtllib`, refusing any outside the OBJ's folder."""
-    files = []
-    for line in text.splitlines():
-        words = line.split()
-        if not words or words[0] != "mtllib" or len(words) < 2:
-            continue
-        whole = line.strip()[len("mtllib"):].strip()
-        # `mtllib a.mtl b.mtl` lists several files; a single name may also contain spaces.
-        names = [whole] if len(words) == 2 or (obj_path.parent / whole).is_file() else words[1:]
-        files += [f for f in (_obj_side_file(obj_path, n, "mtllib") for n in names) if f]
-    return files
-
-
-def _parse_mtl_colours(obj_path: Path, files: list[Path]) -> dict[str, list[float]]:
-    """name -> [Kd r, g, b, d] read as floats: trimesh rounds Kd to 8 bits, we want it exact.
-    Texture maps are only checked here (that they stay inside the folder); trimesh loads them."""
-    colours: dict[str, list[float]] = {}
-    current = None
-    for f in files:
-        for line in f.read_text(errors="replace").splitlines():
-            words = line.split()
-            if not words:
-                continue
-            try:
-                if words[0] == "newmtl" and len(words) > 1:
-                    current = " ".join(words[1:])
-                    colours[current] = [1.0, 1.0, 1.0, 1.0]
-                elif words[0] == "Kd" and current is not None and len(words) >= 4:
-                    colours[current][:3] = [float(w) for w in words[1:4]]
-                elif words[0] == "d" and current is not None and len(words) >= 2:
-                    colours[current][3] = float(words[1])
-                elif words[0].startswith("map_") and len(words) > 1:
-                    _obj_side_file(obj_path, words[-1], f"{f.name} {words[0]}")
-            except ValueError as e:
-                raise SceneError(f"{f.name}: malformed line {line.strip()!r}: {e}") from e
-    return colours
-
-
-def _obj_material(tm_material, colours, materials, by_name) -> int:
-    name = getattr(tm_material, "name", None) if tm_material is not None else None
-    key = name or "default"
-    if key in by_name:
-        return by_name[key]
-    if name in colours:
-        base = colours[name]
-    elif tm_material is not None and getattr(tm_material, "diffuse", None) is not None:
-        base = np.asarray(tm_material.diffuse, np.float32) / 255.0  # only the 8-bit copy exists
-    else:
-        base = [1.0, 1.0, 1.0, 1.0]
-    image = getattr(tm_material, "image", None)
-    texture = np.array(image.convert("RGBA"), np.uint8) if image is not None else None
-    # OBJ has no face-culling convention, and real-world OBJ files often mix windings:
-    # culling back faces would punch holes into them, so OBJ materials are double-sided.
-    materials.append(Material(name=key, base_color=base, texture=texture, double_sided=True))
-    by_name[key] = len(materials) - 1
-    return by_name[key]
-
-
-def _load_obj(path: Path) -> Scene:
-    import trimesh  # imported here: it is slow to import and only OBJ files need it
-
-    text = path.read_text(errors="replace")
-    colours = _parse_mtl_colours(path, _mtl_files(path, text))
-    # trimesh computes normals when a file has none; keep ours (area-weighted) in that case,
-    # and the file's own when it has `vn` lines.
-    has_normals = any(line.startswith("vn ") for line in text.splitlines())
-    try:
-        tm = trimesh.load(str(path), force="scene", process=False)
-    except Exception as e:  # trimesh raises assorted errors for broken files
-        raise SceneError(f"{path.name}: could not be parsed as OBJ: {e} (in {path})") from e
-
-    materials, by_name, meshes, used = [], {}, [], set()
-    for node in tm.graph.nodes_geometry:
-        transform, geom_name = tm.graph[node]
-        geom = tm.geometry[geom_name]
-        if len(getattr(geom, "faces", ())) == 0:  # points / lines (trimesh Path) draw nothing
-            continue
-        visual = geom.visual
-        uv = getattr(visual, "uv", None)
-        if uv is not None and len(uv) == len(geom.vertices):
-            uv = np.column_stack([uv[:, 0], 1.0 - uv[:, 1]])  # OBJ v goes up, glTF's goes down
-        else:
-            uv = None
-        try:
-            meshes.append(Mesh(
-                name=_unique_name(str(geom_name), used), positions=geom.vertices,
-                indices=geom.faces, normals=geom.vertex_normals if has_normals else None, uvs=uv,
-                material=_obj_material(getattr(visual, "material", None), colours, materials, by_name),
-                transform=transform))
-        except SceneError as e:
-            raise SceneError(f"{path.name}: {e} (in {path})") from e
-    if not meshes:
-        raise SceneError(f"{path.name}: contains no faces (in {path})")
-    return Scene(meshes=meshes, materials=materials, name=path.name)
+        reader = GltfReader(path)
+        return reader.load(light_given)
+    except (TypeError, AttributeError, KeyError, IndexError, ValueError) as e:
+        # Valid JSON of the wrong shape (a string where an object belongs, ...): the
+        # checks above cover the likely mistakes, this keeps the rest a SceneError too.
+        raise SceneError(f"{path.name}: malformed glTF while reading "
+                         f"{reader.context if reader else 'the file'}: "
+                         f"{type(e).__name__}: {e} (in {path})") from e

@@ -22,7 +22,6 @@ works without the `view` extra.
 
 from __future__ import annotations
 
-import argparse
 import dataclasses
 import math
 import os
@@ -1093,7 +1092,7 @@ def _as_scene(scene) -> Scene:
     """A Scene from a Scene, a file path or a built-in name; a missing camera or light gets a
     default one (the viewer is for exploring: it frames what is there and lights it)."""
     if not isinstance(scene, Scene):
-        from ..scenes.gltf import load_scene
+        from ..scenes.load import load_scene
 
         scene = load_scene(scene)
     if scene.camera is None or scene.light is None:

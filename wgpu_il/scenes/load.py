@@ -1,0 +1,76 @@
+"""Loading a scene: a glTF 2.0 (.gltf / .glb) or Wavefront OBJ (+MTL) file, or a built-in scene
+by name; and `require_camera_and_light` for callers that render it."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from ..errors import SceneError, SettingsError
+from ..scene import Camera, DirectionalLight, Scene, SpotLight
+from .builtins import BUILTIN_SCENES, builtin_scene
+from .gltf import load_gltf
+from .obj import load_obj
+from .specs import CAMERA_SPEC, DIRECTIONAL_SPEC, SPOT_SPEC, parse_camera_spec, parse_light_spec
+
+__all__ = ["SCENE_SUFFIXES", "load_scene", "parse_camera_spec", "parse_light_spec",
+           "require_camera_and_light"]
+
+SCENE_SUFFIXES = (".gltf", ".glb", ".obj")
+
+
+def load_scene(path_or_name, camera: Camera | None = None, light=None) -> Scene:
+    """Load a scene file (.gltf, .glb, .obj) or a built-in scene (see `builtins.BUILTIN_SCENES`).
+
+    `camera` / `light`, when given, go first in `scene.cameras` / `scene.lights`, so they are
+    the ones `scene.camera` / `scene.light` return; the file's own follow them.
+    """
+    if camera is not None and not isinstance(camera, Camera):
+        raise SettingsError(f"camera must be a Camera, got {type(camera).__name__}")
+    if light is not None and not isinstance(light, (SpotLight, DirectionalLight)):
+        raise SettingsError(f"light must be a SpotLight or DirectionalLight, got {type(light).__name__}")
+
+    scene = _load(path_or_name, light_given=light is not None)
+    if camera is not None:
+        scene.cameras.insert(0, camera)
+    if light is not None:
+        scene.lights.insert(0, light)
+    return scene
+
+
+def _load(path_or_name, light_given: bool) -> Scene:
+    path = Path(path_or_name)
+    # A real file wins over a built-in of the same name: the user asked for that file.
+    # Built-ins may take a parameter: "atrium:4" is the atrium at detail 4.
+    if isinstance(path_or_name, str) and not path.exists():
+        scene = builtin_scene(path_or_name)
+        if scene is not None:
+            return scene
+    if not path.exists():
+        raise SceneError(f"scene file '{path}' does not exist "
+                         f"(built-in scenes: {', '.join(sorted(BUILTIN_SCENES))})")
+    if not path.is_file():
+        raise SceneError(f"scene file '{path}' is not a regular file")
+    suffix = path.suffix.lower()
+    if suffix in (".gltf", ".glb"):
+        return load_gltf(path, light_given)
+    if suffix == ".obj":
+        return load_obj(path)
+    raise SceneError(f"scene file '{path}' has an unknown extension '{path.suffix}': "
+                     f"expected one of {', '.join(SCENE_SUFFIXES)}")
+
+
+def require_camera_and_light(scene: Scene):
+    """Return (camera, light), or raise SceneError saying what to pass for whichever is missing."""
+    problems = []
+    if scene.camera is None:
+        problems.append(
+            f"scene '{scene.name}' has no camera: add a perspective camera to the file, or pass "
+            f"camera=Camera.look_at(...) (CLI: --camera {CAMERA_SPEC})")
+    if scene.light is None:
+        problems.append(
+            f"scene '{scene.name}' has no spot or directional light: add a KHR_lights_punctual "
+            f"spot/directional light to the file, or pass light=SpotLight.look_at(...) / "
+            f"DirectionalLight(...) (CLI: --light {SPOT_SPEC} or --light {DIRECTIONAL_SPEC})")
+    if problems:
+        raise SceneError("; ".join(problems))
+    return scene.camera, scene.light

@@ -1,0 +1,121 @@
+"""Wavefront OBJ (+MTL) scenes, through trimesh, with the MTL colours read by us."""
+
+from __future__ import annotations
+
+import warnings
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import SceneError
+from ..scene import Material, Mesh, Scene
+from .files import resolve_inside, unique_name
+
+
+def _obj_side_file(obj_path: Path, name: str, what: str) -> Path | None:
+    """A file an OBJ/MTL refers to (mtllib, map_Kd), inside the OBJ's folder; None (with a
+    warning) when it is missing, since OBJ viewers render such files anyway."""
+    try:
+        return resolve_inside(obj_path.parent, name, f"{obj_path.name}: {what}")
+    except SceneError as e:
+        if "does not exist" not in str(e):
+            raise  # escaping the folder is refused, not tolerated
+        warnings.warn(str(e))
+        return None
+
+
+def _mtl_files(obj_path: Path, text: str) -> list[Path]:
+    """The .mtl files an OBJ names with `mtllib`, refusing any outside the OBJ's folder."""
+    files = []
+    for line in text.splitlines():
+        words = line.split()
+        if not words or words[0] != "mtllib" or len(words) < 2:
+            continue
+        whole = line.strip()[len("mtllib"):].strip()
+        # `mtllib a.mtl b.mtl` lists several files; a single name may also contain spaces.
+        names = [whole] if len(words) == 2 or (obj_path.parent / whole).is_file() else words[1:]
+        files += [f for f in (_obj_side_file(obj_path, n, "mtllib") for n in names) if f]
+    return files
+
+
+def _parse_mtl_colours(obj_path: Path, files: list[Path]) -> dict[str, list[float]]:
+    """name -> [Kd r, g, b, d] read as floats: trimesh rounds Kd to 8 bits, we want it exact.
+    Texture maps are only checked here (that they stay inside the folder); trimesh loads them."""
+    colours: dict[str, list[float]] = {}
+    current = None
+    for f in files:
+        for line in f.read_text(errors="replace").splitlines():
+            words = line.split()
+            if not words:
+                continue
+            try:
+                if words[0] == "newmtl" and len(words) > 1:
+                    current = " ".join(words[1:])
+                    colours[current] = [1.0, 1.0, 1.0, 1.0]
+                elif words[0] == "Kd" and current is not None and len(words) >= 4:
+                    colours[current][:3] = [float(w) for w in words[1:4]]
+                elif words[0] == "d" and current is not None and len(words) >= 2:
+                    colours[current][3] = float(words[1])
+                elif words[0].startswith("map_") and len(words) > 1:
+                    _obj_side_file(obj_path, words[-1], f"{f.name} {words[0]}")
+            except ValueError as e:
+                raise SceneError(f"{f.name}: malformed line {line.strip()!r}: {e}") from e
+    return colours
+
+
+def _obj_material(tm_material, colours, materials, by_name) -> int:
+    name = getattr(tm_material, "name", None) if tm_material is not None else None
+    key = name or "default"
+    if key in by_name:
+        return by_name[key]
+    if name in colours:
+        base = colours[name]
+    elif tm_material is not None and getattr(tm_material, "diffuse", None) is not None:
+        base = np.asarray(tm_material.diffuse, np.float32) / 255.0  # only the 8-bit copy exists
+    else:
+        base = [1.0, 1.0, 1.0, 1.0]
+    image = getattr(tm_material, "image", None)
+    texture = np.array(image.convert("RGBA"), np.uint8) if image is not None else None
+    # OBJ has no face-culling convention, and real-world OBJ files often mix windings:
+    # culling back faces would punch holes into them, so OBJ materials are double-sided.
+    materials.append(Material(name=key, base_color=base, texture=texture, double_sided=True))
+    by_name[key] = len(materials) - 1
+    return by_name[key]
+
+
+def load_obj(path: Path) -> Scene:
+    import trimesh  # imported here: it is slow to import and only OBJ files need it
+
+    text = path.read_text(errors="replace")
+    colours = _parse_mtl_colours(path, _mtl_files(path, text))
+    # trimesh computes normals when a file has none; keep ours (area-weighted) in that case,
+    # and the file's own when it has `vn` lines.
+    has_normals = any(line.startswith("vn ") for line in text.splitlines())
+    try:
+        tm = trimesh.load(str(path), force="scene", process=False)
+    except Exception as e:  # trimesh raises assorted errors for broken files
+        raise SceneError(f"{path.name}: could not be parsed as OBJ: {e} (in {path})") from e
+
+    materials, by_name, meshes, used = [], {}, [], set()
+    for node in tm.graph.nodes_geometry:
+        transform, geom_name = tm.graph[node]
+        geom = tm.geometry[geom_name]
+        if len(getattr(geom, "faces", ())) == 0:  # points / lines (trimesh Path) draw nothing
+            continue
+        visual = geom.visual
+        uv = getattr(visual, "uv", None)
+        if uv is not None and len(uv) == len(geom.vertices):
+            uv = np.column_stack([uv[:, 0], 1.0 - uv[:, 1]])  # OBJ v goes up, glTF's goes down
+        else:
+            uv = None
+        try:
+            meshes.append(Mesh(
+                name=unique_name(str(geom_name), used), positions=geom.vertices,
+                indices=geom.faces, normals=geom.vertex_normals if has_normals else None, uvs=uv,
+                material=_obj_material(getattr(visual, "material", None), colours, materials, by_name),
+                transform=transform))
+        except SceneError as e:
+            raise SceneError(f"{path.name}: {e} (in {path})") from e
+    if not meshes:
+        raise SceneError(f"{path.name}: contains no faces (in {path})")
+    return Scene(meshes=meshes, materials=materials, name=path.name)

@@ -1,0 +1,84 @@
+"""Rigid and TRS transforms and unit quaternions (x, y, z, w), shared by the glTF reader, its
+animations and the exporter."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+
+def quat_matrix(q) -> np.ndarray:
+    """3×3 rotation of the unit quaternion (x, y, z, w)."""
+    x, y, z, w = q
+    return np.array([
+        [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+        [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+        [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
+    ])
+
+
+def matrix_quat(r: np.ndarray) -> np.ndarray:
+    """Unit quaternion (x, y, z, w) of a 3×3 rotation matrix (Shepperd's method)."""
+    m = np.asarray(r, np.float64)
+    trace = m[0, 0] + m[1, 1] + m[2, 2]
+    if trace > 0:
+        s = 2.0 * math.sqrt(trace + 1.0)
+        q = [(m[2, 1] - m[1, 2]) / s, (m[0, 2] - m[2, 0]) / s, (m[1, 0] - m[0, 1]) / s, 0.25 * s]
+    elif m[0, 0] > m[1, 1] and m[0, 0] > m[2, 2]:
+        s = 2.0 * math.sqrt(1.0 + m[0, 0] - m[1, 1] - m[2, 2])
+        q = [0.25 * s, (m[0, 1] + m[1, 0]) / s, (m[0, 2] + m[2, 0]) / s, (m[2, 1] - m[1, 2]) / s]
+    elif m[1, 1] > m[2, 2]:
+        s = 2.0 * math.sqrt(1.0 + m[1, 1] - m[0, 0] - m[2, 2])
+        q = [(m[0, 1] + m[1, 0]) / s, 0.25 * s, (m[1, 2] + m[2, 1]) / s, (m[0, 2] - m[2, 0]) / s]
+    else:
+        s = 2.0 * math.sqrt(1.0 + m[2, 2] - m[0, 0] - m[1, 1])
+        q = [(m[0, 2] + m[2, 0]) / s, (m[1, 2] + m[2, 1]) / s, 0.25 * s, (m[1, 0] - m[0, 1]) / s]
+    q = np.asarray(q)
+    return q / np.linalg.norm(q)
+
+
+def slerp(a, b, u: float) -> np.ndarray:
+    """Spherical linear interpolation of unit quaternions along the shorter arc (glTF C.3)."""
+    a, b = np.asarray(a, np.float64), np.asarray(b, np.float64)
+    d = float(np.dot(a, b))
+    if d < 0.0:  # q and −q are the same rotation: take the shorter way round
+        b, d = -b, -d
+    if d > 0.9995:  # nearly parallel: sin θ → 0, linear is exact to ~1e-7
+        q = a + u * (b - a)
+        return q / np.linalg.norm(q)
+    theta = math.acos(min(d, 1.0))
+    s = math.sin(theta)
+    return (math.sin((1.0 - u) * theta) * a + math.sin(u * theta) * b) / s
+
+
+def trs_matrix(translation, rotation, scale) -> np.ndarray:
+    """T · R · S as the glTF loader composes it."""
+    q = np.asarray(rotation, np.float64)
+    m = np.eye(4)
+    m[:3, :3] = quat_matrix(q / np.linalg.norm(q)) * np.asarray(scale, np.float64)
+    m[:3, 3] = translation
+    return m
+
+
+def decompose(matrix) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(translation, rotation, scale) of an affine matrix (shear is dropped)."""
+    m = np.asarray(matrix, np.float64)
+    scale = np.linalg.norm(m[:3, :3], axis=0)
+    r = m[:3, :3] / np.where(scale > 1e-30, scale, 1.0)
+    if np.linalg.det(r) < 0:  # a mirror: put the sign into the scale
+        scale[0], r[:, 0] = -scale[0], -r[:, 0]
+    u, _, vt = np.linalg.svd(r)  # nearest rotation, in case of shear
+    return m[:3, 3].copy(), matrix_quat(u @ vt), scale
+
+
+def rigid(m: np.ndarray) -> np.ndarray:
+    """`m` with scale (and shear) removed: the nearest rotation (polar decomposition), same
+    translation. Cameras and lights must not be scaled, but files do it anyway."""
+    u, _, vt = np.linalg.svd(m[:3, :3])
+    if np.linalg.det(u @ vt) < 0:  # a mirror: take the nearest proper rotation instead
+        u[:, -1] *= -1
+    out = np.eye(4)
+    out[:3, :3] = u @ vt
+    out[:3, 3] = m[:3, 3]
+    return out
