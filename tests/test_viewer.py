@@ -21,7 +21,7 @@ pytest.importorskip("rendercanvas", reason="the viewer needs the 'view' extra (r
 from rendercanvas.offscreen import OffscreenRenderCanvas  # noqa: E402
 
 from wgpu_il import settings as settings_module  # noqa: E402
-from wgpu_il.viewer.app import grid_setting, grid_value
+from wgpu_il.viewer.state import GRID_SETTING, UNSHOWN_SETTINGS, grid_value, setting_choices  # noqa: E402
 from wgpu_il.views import occupancy_mosaic  # noqa: E402
 from wgpu_il.views import debug_view  # noqa: E402
 
@@ -250,7 +250,7 @@ def test_settings_keys_change_the_renderer(make_viewer, renderer):
     if settings_module.SHADOW_MODES == ("off",):
         key(viewer, "x")
         assert renderer.settings.shadows == "off" and "no indirect-shadow structure" in viewer.status
-    elif grid_setting(renderer.settings):
+    else:
         n = grid_value(renderer)
         key(viewer, "g")
         assert grid_value(renderer) == 2 * n
@@ -552,3 +552,14 @@ def test_every_listed_buffer_renders_as_a_picture():
         for name in names:
             img = picture(name, frame.buffers[name])
             assert img.ndim == 3 and img.shape[2] == 3 and img.dtype == np.uint8, (mode, name, img.shape)
+
+
+def test_viewer_names_real_settings():
+    """The viewer reads setting names and choices from RenderSettings' fields, not guesses: every
+    name it uses is a field, and the choices it cycles are the fields' metadata."""
+    fields = {f.name: f for f in settings_module.fields()}
+    assert GRID_SETTING in fields and fields[GRID_SETTING].metadata["flag"] == "--grid"
+    assert set(UNSHOWN_SETTINGS) <= set(fields)
+    assert setting_choices("shadows") == settings_module.SHADOW_MODES
+    assert setting_choices("shadow_scale") == settings_module.SHADOW_SCALES
+    assert setting_choices("kernel") is None

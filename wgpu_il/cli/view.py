@@ -11,7 +11,7 @@ from .options import add_render_options, settings_from_args
 
 def add_parser(subparsers) -> argparse.ArgumentParser:
     """Add `view [SCENE]` to the `wgpu-il` command line (subparsers of cli.build_parser)."""
-    from ..viewer.app import key_help
+    from ..viewer.controls import key_help
 
     keys = "\n".join(f"  {k:<24} {what}" for k, what in key_help())
     p = subparsers.add_parser(
@@ -38,7 +38,7 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
 
 def run(args):
     from ..scenes.load import load_scene, parse_camera_spec, parse_light_spec
-    from ..viewer.app import run_window
+    from ..viewer.window import run_window
 
     if args.frames is not None and args.frames < 1:
         raise WgpuIlError(f"--frames must be at least 1, got {args.frames}")

@@ -1,0 +1,52 @@
+"""The viewer in a glfw window (`wgpu-il view`)."""
+
+from __future__ import annotations
+
+import os
+import sys
+import time
+
+from ..errors import WgpuIlError
+from .app import Viewer
+from .controls import as_scene
+
+
+def _glfw_backend():
+    try:
+        from rendercanvas.glfw import RenderCanvas, loop
+    except ImportError as e:
+        raise WgpuIlError(f"the viewer window needs rendercanvas and glfw ({e}): "
+                          "pip install 'wgpu_il[view]'") from None
+    return RenderCanvas, loop
+
+
+def run_window(scene="cornell", width: int = 640, height: int = 512, *, frames: int | None = None,
+               screenshot: bool = False, **viewer_options) -> Viewer:
+    """Open the viewer in a glfw window and run until it is closed (Escape, Q, the window's close
+    button) or, with `frames`, until that many frames are drawn: then the screenshot key (if
+    `screenshot`) and Escape go through the canvas's event queue like real key presses."""
+    if sys.platform.startswith("linux") and not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
+        raise WgpuIlError("no display (neither DISPLAY nor WAYLAND_DISPLAY is set): run the viewer "
+                          "on a desktop, or under Xvfb (xvfb-run wgpu-il view); "
+                          "`wgpu-il render` works without one")
+    RenderCanvas, loop = _glfw_backend()
+    scene = as_scene(scene)
+    canvas = RenderCanvas(size=(width, height), title=f"wgpu-il view: {scene.name} ($fps FPS)",
+                          update_mode="continuous", max_fps=60, vsync=False)
+    viewer = Viewer(canvas, scene, **viewer_options)
+    if frames is not None:
+        def draw_counted():
+            viewer.draw()
+            if viewer.frames == frames:
+                if screenshot:
+                    canvas.submit_event({"event_type": "key_down", "key": "p", "modifiers": ()})
+                canvas.submit_event({"event_type": "key_down", "key": "Escape", "modifiers": ()})
+
+        canvas.request_draw(draw_counted)
+    start = time.perf_counter()
+    loop.run()
+    elapsed = time.perf_counter() - start
+    shots = "".join(f", saved {p}" for p in viewer.screenshots)
+    print(f"wgpu-il view: {viewer.frames} frames in {elapsed:.1f} s "
+          f"({viewer.frames / max(elapsed, 1e-9):.1f} FPS) on {viewer.gpu.name}{shots}")
+    return viewer
