@@ -9,7 +9,7 @@ import os
 import numpy as np
 import pytest
 
-from wgpu_il.bench import run as bench
+from wgpu_il.bench import memory, options, report, run
 from wgpu_il.cli import bench as bench_cli
 from wgpu_il.errors import SettingsError, WgpuIlError
 
@@ -77,7 +77,7 @@ def test_json_has_every_field(results, capsys):
     path, doc = results
     for key in TOP_FIELDS:
         assert key in doc, key
-    assert doc["schema"] == bench.SCHEMA
+    assert doc["schema"] == report.SCHEMA
     assert doc["device"]["adapter"] and doc["device"]["backend"] == "Vulkan"
     assert "driver" in doc["device"] and doc["device"]["timestamps"] is True
     assert doc["git"]["revision"] != ""
@@ -118,7 +118,7 @@ def test_memory_count_matches_the_texture_registry(gpu):
     r = Renderer(32, 24, rsm_size=32, kernel=3)
     scene = load_scene("cornell")
     r.render(scene, buffers=())
-    mem = bench.renderer_gpu_memory(r)
+    mem = memory.renderer_gpu_memory(r)
     expected = sum(t.size[0] * t.size[1] * FORMATS[t.format][0] for t in r.textures.textures.values()
                    if t.format in FORMATS)
     assert mem["textures_bytes"] >= expected > 0
@@ -148,37 +148,35 @@ def test_segments_per_second_from_the_trace_pass(monkeypatch):
     monkeypatch.setattr(renderer_module, "Renderer", FakeRenderer)
     from wgpu_il import load_scene
 
-    r = bench.measure(load_scene("cornell"), "cornell", dict(width=8, height=8, rsm_size=32, kernel=3),
+    r = run.measure(load_scene("cornell"), "cornell", dict(width=8, height=8, rsm_size=32, kernel=3),
                       frames=3, warmup=0)
     assert r["fps"] == pytest.approx(125.0)
     assert r["vpl_evaluations_per_s"] == pytest.approx(1000 / 2e-3)
     assert r["segments_pass"] == "blocked"
     assert r["segments_traced_per_s"] == pytest.approx(2000 / 4e-3)
-    assert bench._trace_pass(["gbuffer", "grid_build", "shadow_blur", "trace_segments"]) == "trace_segments"
+    assert run.trace_pass(["gbuffer", "grid_build", "shadow_blur", "trace_segments"]) == "trace_segments"
 
 
-def test_shadow_modes_are_read_at_run_time(monkeypatch):
+def test_shadow_modes_are_the_settings_choices():
     from wgpu_il import settings
 
-    assert bench.parse_shadows("all") == list(settings.SHADOW_MODES)
-    assert bench.parse_shadows("off") == ["off"]
+    assert options.parse_shadows("all") == list(settings.SHADOW_MODES) == list(settings.choices("shadows"))
+    assert options.parse_shadows("off") == ["off"]
     with pytest.raises(SettingsError, match="unknown mode"):
-        bench.parse_shadows("bogus")
-    monkeypatch.setattr(settings, "SHADOW_MODES", ("off", "grid", "lightmap"))
-    assert bench.parse_shadows("on") == ["grid", "lightmap"]
-    assert bench.parse_shadows("off,all") == ["off", "grid", "lightmap"]
-    monkeypatch.setattr(settings, "SHADOW_MODES", ("off",))
+        options.parse_shadows("bogus")
+    assert options.parse_shadows("on", ("off", "grid", "lightmap")) == ["grid", "lightmap"]
+    assert options.parse_shadows("off,all", ("off", "grid", "lightmap")) == ["off", "grid", "lightmap"]
     with pytest.raises(SettingsError, match="no indirect-shadow mode"):
-        bench.parse_shadows("on")
+        options.parse_shadows("on", ("off",))
 
 
 def test_option_parsing():
-    assert bench.parse_sizes("640x512, 1280x1024") == [(640, 512), (1280, 1024)]
-    assert bench.parse_count("100k") == 1e5 and bench.parse_count("1M") == 1e6
-    assert bench.resolve_scene_spec("atrium@1M") == "atrium:16"
-    assert bench.resolve_scene_spec("cornell") == "cornell"
-    assert bench.parse_set(["pcf_radius=0,2", "d_min=0.01"]) == {"pcf_radius": [0, 2], "d_min": [0.01]}
-    configs = bench.BenchOptions(scenes=["cornell"], sizes=[(32, 24), (64, 48)], kernels=[3, 5],
+    assert options.parse_sizes("640x512, 1280x1024") == [(640, 512), (1280, 1024)]
+    assert options.parse_count("100k") == 1e5 and options.parse_count("1M") == 1e6
+    assert options.resolve_scene_spec("atrium@1M") == "atrium:16"
+    assert options.resolve_scene_spec("cornell") == "cornell"
+    assert options.parse_set(["pcf_radius=0,2", "d_min=0.01"]) == {"pcf_radius": [0, 2], "d_min": [0.01]}
+    configs = options.BenchOptions(scenes=["cornell"], sizes=[(32, 24), (64, 48)], kernels=[3, 5],
                                  rsm_sizes=[32], extra={"pcf_radius": [0, 1]}).configurations()
     assert len(configs) == 8
     assert configs[0] == ("cornell", dict(width=32, height=24, kernel=3, shadows="off", rsm_size=32,
@@ -240,10 +238,10 @@ def _sample_results():
                     "vpl_evaluations_per_s": w * h / 4 * (k + 1) ** 2 / (passes["indirect"]["median"] / 1e3),
                     "segments_traced_per_s": None, "segments_pass": None,
                     "gpu_memory": {"peak_bytes": 2**24, "textures_bytes": 2**23, "buffers_bytes": 2**23,
-                                   "wgpu_resource_mem_bytes": None, "method": bench.MEMORY_METHOD}})
+                                   "wgpu_resource_mem_bytes": None, "method": memory.MEMORY_METHOD}})
     results.append({"scene": "cornell", "scene_spec": "cornell", "triangles": 34, "width": 1920,
                     "height": 1080, "settings": {}, "frames": 5, "warmup": 1, "error": "out of memory"})
-    return {"schema": bench.SCHEMA, "created": "2026-12-14T00:00:00+00:00", "command": ["wgpu-il", "bench"],
+    return {"schema": report.SCHEMA, "created": "2026-12-14T00:00:00+00:00", "command": ["wgpu-il", "bench"],
             "git": {"revision": "abc123", "dirty": False}, "host": {"python": "3.11", "wgpu": "0.32.0"},
             "device": {"adapter": "Sample GPU", "backend": "Vulkan", "driver": "1.0"},
             "options": {"frames": 5, "warmup": 1}, "results": results}
@@ -272,8 +270,8 @@ def test_report_table_and_plots(tmp_path, capsys):
 
 def test_report_of_a_real_run(results, tmp_path):
     path, _ = results
-    report = bench.make_report([path], tmp_path, log=lambda *a: None)
-    md = report.read_text()
+    written = report.make_report([path], tmp_path, log=lambda *a: None)
+    md = written.read_text()
     assert "cornell" in md and "atrium@10k" in md and "(nearest measured)" in md
     assert "nothing to plot" in md  # one size, one kernel: the data supports no plot
 
@@ -303,4 +301,4 @@ def test_missing_matplotlib_says_how_to_install(monkeypatch, tmp_path):
     sample.write_text(json.dumps(_sample_results()))
     monkeypatch.setattr(builtins, "__import__", no_matplotlib)
     with pytest.raises(WgpuIlError, match=r"pip install 'wgpu_il\[bench\]'"):
-        bench.make_report([sample], tmp_path / "r")
+        report.make_report([sample], tmp_path / "r")

@@ -7,15 +7,15 @@ markdown table (+ JSON) — docs/SHADOW_STRUCTURES.md holds the figures and what
                             [--frames 5] [--warmup 2] [--repeat 5]
                             [--out results/shadow_structures.json] [--markdown PATH.md]
 
-SCENE defaults to cornell, occluder and atrium:5 (119,916 triangles; see bench.py for the
+SCENE defaults to cornell, occluder and atrium:5 (119,916 triangles; see bench/run.py for the
 spellings, e.g. atrium@100k). The occluder gathers with il="full" from a 64² RSM by default
 (SCENE_SETTINGS): its floor lies outside the spot's view, which the kernel gather cannot reach,
 and a full gather of a 256² RSM would trace 65,536 segments per pixel.
 
 Per scene, every structure (and "off", the baseline) gets a fresh Renderer: `warmup` frames
-(pipelines, uploads, pool growth, VPL-chunk splits; at least bench.WARMUP_MIN_S), then `frames`
-timed frames (buffers=(), read_image=False: see bench.py), then one frame with the image for the
-image error.
+(pipelines, uploads, pool growth, VPL-chunk splits; at least measure.WARMUP_MIN_S), then
+`frames` timed frames (buffers=(), read_image=False: see measure.py; the loop is bench's),
+then one frame with the image for the image error.
 Measured per structure:
 
 - build ms, trace ms (GPU): median over the timed frames of the timestamp queries of the build
@@ -43,15 +43,17 @@ from __future__ import annotations
 
 import dataclasses
 import datetime
-import gc
 import math
 import time
 from pathlib import Path
 
 import numpy as np
 
-from .run import WARMUP_MIN_S
 from ..errors import DeviceLimitError, WgpuIlError
+from ..settings import RenderSettings
+from .measure import median, renderer_for, timed_frames
+from .options import resolve_scene_spec
+from .provenance import device_info, git_revision, host_info, jsonable, write_json
 
 SCHEMA = "wgpu_il.compare-shadows/1"
 SCENES = ("cornell", "occluder", "atrium:5")
@@ -70,11 +72,6 @@ CPU_LOOP_LIMIT = 65535
 class _NoTimer:
     def writes(self, name):
         return None
-
-
-def _median(values):
-    v = [x for x in values if x is not None]
-    return float(np.median(v)) if v else None
 
 
 def structure_bytes(renderer) -> int:
@@ -118,29 +115,14 @@ def _isolated(device, record, sync_buffer, repeat: int) -> float:
 def measure_structure(scene, mode: str, settings: dict, frames: int, warmup: int,
                       repeat: int) -> dict:
     """Render `scene` with shadows=`mode` and measure it (see the module docstring)."""
-    from ..renderer import Renderer
-
-    kw = dict(settings)
-    width, height = kw.pop("width"), kw.pop("height")
-    renderer = Renderer(width, height, shadows=mode, **kw)
-    try:
-        t_warm = time.perf_counter()
-        for _ in range(warmup):
-            renderer.render(scene, buffers=(), read_image=False)
-        while warmup > 0 and time.perf_counter() - t_warm < WARMUP_MIN_S:
-            renderer.render(scene, buffers=(), read_image=False)
-        wall, timings, frame = [], [], None
-        for _ in range(frames):
-            t = time.perf_counter()
-            # no image read-back while timing: it would leave the GPU idle long enough to lower
-            # its clocks (bench.py's docstring)
-            frame = renderer.render(scene, buffers=(), read_image=False)
-            wall.append((time.perf_counter() - t) * 1e3)
-            timings.append(dict(frame.timings))
+    with renderer_for({**settings, "shadows": mode}) as (renderer, _):
+        series = timed_frames(renderer, scene, frames, warmup)
+        timings, frame = series.timings, series.last
         color = renderer.render(scene, buffers=()).color  # the image error's frame
-        out = {"structure": mode, "wall_ms": _median(wall), "frame_gpu_ms": _median(
-            t.get("frame") for t in timings), "stats": _plain(frame.stats),
-            "color": color, "settings": dataclasses.asdict(renderer.settings)}
+        out = {"structure": mode, "wall_ms": median(series.wall_ms),
+               "frame_gpu_ms": median(t.get("frame") for t in timings),
+               "stats": jsonable(dict(frame.stats)), "color": color,
+               "settings": dataclasses.asdict(renderer.settings)}
         if mode == "off":
             return out
         d = renderer.device
@@ -148,8 +130,8 @@ def measure_structure(scene, mode: str, settings: dict, frames: int, warmup: int
         structure = renderer.shadow_structure()
         blocked = renderer._blocked_pass()
         build_name = structure.name if structure is not None else None
-        out["build_gpu_ms"] = _median(t.get(build_name) for t in timings) if build_name else 0.0
-        out["trace_gpu_ms"] = _median(t.get(TRACE_PASS) for t in timings)
+        out["build_gpu_ms"] = median(t.get(build_name) for t in timings) if build_name else 0.0
+        out["trace_gpu_ms"] = median(t.get(TRACE_PASS) for t in timings)
         overhead = float(np.median([_round_trip(d, blocked.stats) for _ in range(repeat)]))
         if structure is not None:
             raw = _isolated(d, lambda e: structure.record(e, _NoTimer()), structure.state, repeat)
@@ -169,17 +151,6 @@ def measure_structure(scene, mode: str, settings: dict, frames: int, warmup: int
         out["segments"] = int(frame.stats.get("segments_traced", 0))
         out["memory_bytes"] = structure_bytes(renderer)
         return out
-    finally:
-        for tex in list(renderer.textures.textures.values()):
-            tex.destroy()
-        del renderer
-        gc.collect()
-
-
-def _plain(stats: dict) -> dict:
-    from .run import _jsonable
-
-    return _jsonable(dict(stats))
 
 
 def brute_feasible(gpu, triangles: int) -> tuple[bool, str]:
@@ -192,7 +163,6 @@ def brute_feasible(gpu, triangles: int) -> tuple[bool, str]:
 
 def compare_scene(spec: str, settings: dict, structures, frames, warmup, repeat, log=print) -> dict:
     """Every structure on one scene: the rows of the table for it."""
-    from .run import resolve_scene_spec
     from ..device import get_gpu
     from ..scenes.load import load_scene
 
@@ -301,10 +271,8 @@ def markdown_table(doc: dict) -> list[str]:
 
 def run_compare(scenes, width, height, structures, settings, scene_settings, frames, warmup,
                 repeat, out, markdown, command, log=print) -> dict:
-    from .run import device_info, git_revision, host_info, write_json
     from ..device import get_gpu
     from ..io import atomic_path
-    from ..settings import RenderSettings
 
     gpu = get_gpu()
     for spec in scenes:  # validate every configuration before the first frame

@@ -8,9 +8,11 @@ import datetime
 from pathlib import Path
 
 from .. import settings as settings_module
-from ..bench.run import (DEFAULT_FRAMES, DEFAULT_SIZES, DEFAULT_WARMUP, DEFAULTS, BenchOptions, _items,
-                         make_report, parse_floats, parse_ints, parse_set, parse_shadows, parse_sizes,
-                         run_bench, write_json)
+from ..bench.options import (DEFAULT_FRAMES, DEFAULT_SIZES, DEFAULT_WARMUP, DEFAULTS, BenchOptions,
+                             parse_floats, parse_ints, parse_set, parse_shadows, parse_sizes, split_items)
+from ..bench.provenance import write_json
+from ..bench.report import make_report
+from ..bench.run import run_bench
 from ..errors import SettingsError, WgpuIlError
 from .common import run_alone
 
@@ -22,7 +24,7 @@ def options_from_args(args) -> BenchOptions:
         kernels=parse_ints(args.kernel, "--kernel"),
         shadows=parse_shadows(args.shadows),
         rsm_sizes=parse_ints(args.rsm_size, "--rsm-size"),
-        il=_items(args.il, "--il"),
+        il=split_items(args.il, "--il"),
         il_scales=parse_floats(args.il_scale, "--il-scale"),
         extra=parse_set(args.set),
         frames=args.frames, warmup=args.warmup)
@@ -72,7 +74,7 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     p.add_argument("--kernel", default=str(DEFAULTS.kernel), help="kernel sizes K, odd (default %(default)s)")
     p.add_argument("--shadows", default="off",
                    help="indirect-shadow modes, 'all' or 'on' (default %(default)s; this build: "
-                   f"{', '.join(settings_module.SHADOW_MODES)})")
+                   f"{', '.join(settings_module.choices('shadows'))})")
     p.add_argument("--rsm-size", default=str(DEFAULTS.rsm_size), help="RSM sizes R (default %(default)s)")
     p.add_argument("--il", default=DEFAULTS.il, help="IL modes (default %(default)s)")
     p.add_argument("--il-scale", default=str(DEFAULTS.il_scale), help="IL resolution scales (default %(default)s)")

@@ -10,7 +10,7 @@ from pathlib import Path
 
 from .. import settings as settings_module
 from ..bench.compare import SCENE_SETTINGS, SCENES, STRUCTURES, markdown_table, run_compare
-from ..bench.run import _typed, parse_sizes
+from ..bench.options import parse_sizes, parse_value
 from ..errors import SettingsError
 from ..settings import RenderSettings
 from .common import run_alone
@@ -29,7 +29,7 @@ def parse_assignment(text: str, option: str) -> tuple[str, object]:
     annotation = fields[name].type
     if not isinstance(annotation, str):
         annotation = getattr(annotation, "__name__", str(annotation))
-    return name, _typed(value.strip(), annotation, name)
+    return name, parse_value(value.strip(), annotation, name)
 
 
 def _parse_scene_set(items) -> dict:
@@ -49,10 +49,10 @@ def run(args):
         raise SettingsError("--size: one WIDTHxHEIGHT")
     (width, height), = sizes
     structures = [s.strip() for s in args.structures.split(",") if s.strip()]
-    unknown = [s for s in structures if s not in settings_module.SHADOW_MODES or s == "off"]
+    known = [m for m in settings_module.choices("shadows") if m != "off"]
+    unknown = [s for s in structures if s not in known]
     if unknown:
-        raise SettingsError(f"--structures: unknown {unknown}; this build has "
-                            f"{[m for m in settings_module.SHADOW_MODES if m != 'off']}")
+        raise SettingsError(f"--structures: unknown {unknown}; this build has {known}")
     settings = {"kernel": args.kernel, "rsm_size": args.rsm_size, "il": args.il}
     settings.update(parse_assignment(item, "--set") for item in args.set)
     scene_settings = {k: dict(v) for k, v in SCENE_SETTINGS.items()}
