@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # One-step setup for a fresh Debian/Ubuntu machine, then an action:
 #   bash setup.sh render [ARGS...]   install, then `wgpu-il render ARGS` (default: cornell → cornell.png)
-#   bash setup.sh test [PYTEST ARGS...]   install (with test extras and Xvfb), then run the tests
+#   bash setup.sh test [PYTEST ARGS...]   install (with test extras and Xvfb), then `ruff check .` and the tests
 # Installs lavapipe (mesa-vulkan-drivers) only when no Vulkan driver is present, so a machine
 # with a real GPU keeps using it. Python packages go into ./.venv.
 set -euo pipefail
@@ -38,6 +38,7 @@ export XDG_RUNTIME_DIR=${XDG_RUNTIME_DIR:-$(mktemp -d)}
 case "$action" in
   render) exec .venv/bin/wgpu-il render "$@" ;;
   test)   .venv/bin/wgpu-il info | head -n 3
+          .venv/bin/ruff check .  # lint first ([tool.ruff] in pyproject.toml): a failure stops here
           exec .venv/bin/python -m pytest "$@" ;;
   *) echo "usage: bash setup.sh {render|test} [ARGS...]" >&2; exit 2 ;;
 esac

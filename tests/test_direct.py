@@ -11,12 +11,12 @@ def expected_spot_radiance(light, albedo, x, n):
     """ρ/π · c·I · f(α) · max(0, n·l) / r², glTF cone falloff, as PIPELINE.md states it."""
     v = light.position - x
     r2 = np.sum(v * v, -1)
-    l = v / np.sqrt(r2)[..., None]
-    cos_alpha = np.sum(-l * light.direction, -1)
+    to_light = v / np.sqrt(r2)[..., None]
+    cos_alpha = np.sum(-to_light * light.direction, -1)
     ci, co = math.cos(light.inner_cone_angle), math.cos(light.outer_cone_angle)
     scale = 1 / max(1e-3, ci - co)
     f = np.clip(cos_alpha * scale - co * scale, 0, 1) ** 2
-    cos_theta = np.maximum(np.sum(n * l, -1), 0)
+    cos_theta = np.maximum(np.sum(n * to_light, -1), 0)
     return albedo / math.pi * light.radiant_color * (f * cos_theta / r2)[..., None]
 
 
@@ -43,7 +43,8 @@ def test_gbuffer_matches_camera_rays(spot_over_plane):
     t = a[..., 1] / (a[..., 1] - b[..., 1])
     hit = a + t[..., None] * (b - a)
     np.testing.assert_allclose(pos[..., :3], hit, atol=2e-5 * 4)  # float32 at ~4 m range
-    np.testing.assert_allclose(frame.buffers["gbuffer.normal"][..., :3].reshape(-1, 3), np.tile([0, 1, 0], (w * h, 1)), atol=1e-6)
+    np.testing.assert_allclose(frame.buffers["gbuffer.normal"][..., :3].reshape(-1, 3),
+                               np.tile([0, 1, 0], (w * h, 1)), atol=1e-6)
     # 16-bit unorm in the packed G-buffer (common/gbuffer_packing.wgsl): within half a step
     np.testing.assert_allclose(frame.buffers["gbuffer.albedo"][..., :3], 0.5, rtol=0, atol=0.5 / 65535)
 
@@ -68,7 +69,8 @@ def test_spot_radiance_on_plane(spot_over_plane):
     assert outside.sum() > 100
     assert np.all(direct[outside] == 0)
     # The falloff region (between the cones) is where the glTF t² curve matters: check it too.
-    ramp = (cos_alpha < math.cos(scene.light.inner_cone_angle) - 0.01) & (cos_alpha > math.cos(scene.light.outer_cone_angle) + 0.01)
+    ramp = ((cos_alpha < math.cos(scene.light.inner_cone_angle) - 0.01)
+            & (cos_alpha > math.cos(scene.light.outer_cone_angle) + 0.01))
     assert ramp.sum() > 200
     np.testing.assert_allclose(direct[ramp], expected[ramp], rtol=0.01, atol=1e-6)
     # Composite with IL off: the HDR colour is the direct light.
@@ -102,9 +104,7 @@ def _convex_hull(pts):
 
 
 def test_box_shadow_region(spot_over_plane):
-    from wgpu_il import Renderer
-
-    from wgpu_il import Camera
+    from wgpu_il import Camera, Renderer
 
     scene = spot_over_plane
     lo, hi = np.array([0.6, 0.0, -0.2]), np.array([0.9, 0.5, 0.2])
@@ -163,8 +163,9 @@ def test_renderer_reused_across_scenes_and_sizes(spot_over_plane):
 
 def test_directional_light_radiance():
     """A directional light of E lux on a plane: L = ρ/π·E·cosθ everywhere it is unshadowed."""
-    from conftest import plane_mesh
     from wgpu_il import Camera, DirectionalLight, Material, Renderer, Scene
+
+    from conftest import plane_mesh
 
     d = np.array([0.3, -1.0, 0.2])
     light = DirectionalLight(direction=d, intensity=3.0, color=[1.0, 0.5, 0.25])

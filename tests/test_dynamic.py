@@ -15,10 +15,10 @@ import pytest
 
 from wgpu_il import animate
 from wgpu_il.cli import animate as animate_cli
-from wgpu_il.scenes.builtins import OCCLUDER_CLEAR_REGION, OCCLUDER_SHADOW_REGION
 from wgpu_il.errors import SceneError, SettingsError
-from wgpu_il.scenes.load import load_scene
 from wgpu_il.scene import Camera, SpotLight
+from wgpu_il.scenes.builtins import OCCLUDER_CLEAR_REGION, OCCLUDER_SHADOW_REGION
+from wgpu_il.scenes.load import load_scene
 
 TINY = ["--width", "32", "--height", "24", "--rsm-size", "32", "--kernel", "3"]
 
@@ -154,8 +154,8 @@ def test_sync_writes_only_the_changed_ranges(gpu):
     GPU buffers equal a fresh full upload; a mirroring transform rewrites that mesh's indices;
     a new mesh list re-uploads everything."""
     import wgpu
-    from wgpu_il.gpu_scene import GpuScene, world_geometry
-    from wgpu_il.gpu_scene import material_layout
+
+    from wgpu_il.gpu_scene import GpuScene, material_layout, world_geometry
 
     scene = load_scene("cornell")
     gs = GpuScene(gpu, scene, material_layout(gpu.device))

@@ -11,9 +11,9 @@ import os
 import numpy as np
 import pytest
 
-from conftest import box_mesh, plane_mesh
 from wgpu_il.reference import indirect as ref
 
+from conftest import box_mesh, plane_mesh
 
 # ----------------------------------------------------------------------------- helpers
 

@@ -484,9 +484,10 @@ def test_occupancy_in_the_frame():
     print(f"occluder shadow region keeps {keep[0]:.3f} (occupancy) vs {keep_grid[0]:.3f} (grid)")
     assert np.all(keep <= keep_grid + 1e-6)
     # blocked IL over-blocks: never less blocked light than the exact structure per pixel
-    exact = Renderer(48, 40, shadows="grid", **OCCLUDER).render(make_occluder(), buffers=["shadow.blocked_lowres"])
-    approx = Renderer(48, 40, shadows="occupancy", **OCCLUDER).render(make_occluder(), buffers=["shadow.blocked_lowres"])
-    assert approx.buffers["shadow.blocked_lowres"][..., :3].sum() >= exact.buffers["shadow.blocked_lowres"][..., :3].sum()
+    lowres = ["shadow.blocked_lowres"]
+    exact = Renderer(48, 40, shadows="grid", **OCCLUDER).render(make_occluder(), buffers=lowres)
+    approx = Renderer(48, 40, shadows="occupancy", **OCCLUDER).render(make_occluder(), buffers=lowres)
+    assert approx.buffers[lowres[0]][..., :3].sum() >= exact.buffers[lowres[0]][..., :3].sum()
 
 
 def test_structures_follow_a_moving_blocker():
@@ -538,7 +539,7 @@ def test_cli_structures(tmp_path):
 
 
 def test_compare_shadows_writes_table(tmp_path):
-    """`wgpu-il compare-shadows` (wgpu_il.compare) on a tiny Cornell box: one row per structure,
+    """`wgpu-il compare-shadows` (wgpu_il.bench.compare) on a tiny Cornell box: one row per structure,
     exact structures at zero error against brute force, occupancy above it; JSON and markdown."""
     import json
 

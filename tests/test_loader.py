@@ -15,13 +15,18 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from wgpu_il.scenes.builtins import (BUILTIN_SCENES, OCCLUDER_CLEAR_REGION, OCCLUDER_SHADOW_REGION,
-                              OCCLUDER_WALL_CENTRE, make_cornell, make_occluder)
 from wgpu_il.errors import SceneError, SettingsError
-from wgpu_il.scenes.export import export_gltf
-from wgpu_il.scenes.load import (load_scene, parse_camera_spec, parse_light_spec,
-                              require_camera_and_light)
 from wgpu_il.scene import Camera, DirectionalLight, Material, Mesh, Scene, SpotLight
+from wgpu_il.scenes.builtins import (
+    BUILTIN_SCENES,
+    OCCLUDER_CLEAR_REGION,
+    OCCLUDER_SHADOW_REGION,
+    OCCLUDER_WALL_CENTRE,
+    make_cornell,
+    make_occluder,
+)
+from wgpu_il.scenes.export import export_gltf
+from wgpu_il.scenes.load import load_scene, parse_camera_spec, parse_light_spec, require_camera_and_light
 
 S2 = math.sqrt(0.5)
 DTYPES = {5120: np.int8, 5121: np.uint8, 5122: np.int16, 5123: np.uint16, 5125: np.uint32,

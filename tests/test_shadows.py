@@ -10,8 +10,8 @@ import numpy as np
 import pytest
 
 import wgpu_il
-from wgpu_il.scenes.builtins import OCCLUDER_CLEAR_REGION, OCCLUDER_SHADOW_REGION, make_cornell, make_occluder
 from wgpu_il.errors import SceneError
+from wgpu_il.scenes.builtins import OCCLUDER_CLEAR_REGION, OCCLUDER_SHADOW_REGION, make_cornell, make_occluder
 
 
 def receivers(frame, settings):

@@ -22,8 +22,7 @@ from rendercanvas.offscreen import OffscreenRenderCanvas  # noqa: E402
 
 from wgpu_il import settings as settings_module  # noqa: E402
 from wgpu_il.viewer.state import GRID_SETTING, UNSHOWN_SETTINGS, grid_value, setting_choices  # noqa: E402
-from wgpu_il.views import occupancy_mosaic  # noqa: E402
-from wgpu_il.views import debug_view  # noqa: E402
+from wgpu_il.views import debug_view, occupancy_mosaic  # noqa: E402
 
 ROOT = Path(__file__).resolve().parent.parent
 W, H = 64, 48
@@ -409,10 +408,10 @@ def test_imgui_panel(make_viewer):
 
 
 def test_scene_without_camera_or_light_gets_defaults():
-    from conftest import box_mesh, plane_mesh
-
     from wgpu_il import Scene
     from wgpu_il.viewer import Viewer
+
+    from conftest import box_mesh, plane_mesh
 
     scene = Scene([plane_mesh(half=1.0), box_mesh((-0.2, 0, -0.2), (0.2, 0.4, 0.2))], name="bare")
     viewer = Viewer(None, scene, size=(W, H), render_scale=1.0, **BASE)  # headless

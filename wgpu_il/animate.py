@@ -325,7 +325,8 @@ def render_sequence(scene, output: str, renderer, frames: int | None = None, fps
     DEFAULT_FRAMES without animations). `camera` / `light` override the scene's (they still
     orbit and sweep). On KeyboardInterrupt the output is left as the module docstring says and
     a KeyboardInterrupt is raised again, its message saying what was kept."""
-    from .scenes.animation import duration as anim_duration, find_animation
+    from .scenes.animation import duration as anim_duration
+    from .scenes.animation import find_animation
     from .scenes.load import require_camera_and_light
 
     if not (fps > 0 and math.isfinite(fps)):

@@ -159,7 +159,7 @@ class Camera:
             raise SceneError(f"camera aspect must be > 0, got {self.aspect}")
 
     @classmethod
-    def look_at(cls, eye, target, up=(0, 1, 0), yfov_degrees=45.0, **kw) -> "Camera":
+    def look_at(cls, eye, target, up=(0, 1, 0), yfov_degrees=45.0, **kw) -> Camera:
         return cls(look_at_matrix(eye, target, up), math.radians(yfov_degrees), **kw)
 
     @property
@@ -201,7 +201,7 @@ class SpotLight:
             raise SceneError("spot outer cone angle above 85° cannot be captured by one shadow map")
 
     @classmethod
-    def look_at(cls, position, target, **kw) -> "SpotLight":
+    def look_at(cls, position, target, **kw) -> SpotLight:
         p = _vec3(position, "spot light position")
         return cls(p, np.asarray(target, float) - p, **kw)
 
@@ -277,7 +277,7 @@ class Scene:
         raise SceneError(f"scene {self.name!r} has no mesh named {name!r}; "
                          f"it has {[m.name for m in self.meshes]}")
 
-    def copy(self) -> "Scene":
+    def copy(self) -> Scene:
         """A copy that can be moved independently: new meshes (sharing the vertex arrays),
         cameras, lights and nodes; materials and animations are shared."""
         meshes = [dataclasses.replace(m, transform=m.transform.copy()) for m in self.meshes]

@@ -132,7 +132,7 @@ class RenderSettings:
     def __post_init__(self):
         self.validate()
 
-    def replace(self, **changes) -> "RenderSettings":
+    def replace(self, **changes) -> RenderSettings:
         unknown = set(changes) - {f.name for f in dataclasses.fields(self)}
         if unknown:
             raise SettingsError(f"unknown setting(s) {sorted(unknown)}; known: "

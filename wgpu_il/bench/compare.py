@@ -279,7 +279,7 @@ def run_compare(scenes, width, height, structures, settings, scene_settings, fra
         RenderSettings(width=width, height=height, **{**settings, **scene_settings.get(spec, {}),
                                                       "shadows": "grid"})
     doc = {"schema": SCHEMA,
-           "created": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
+           "created": datetime.datetime.now(datetime.UTC).isoformat(timespec="seconds"),
            "command": list(command), "git": git_revision(), "host": host_info(),
            "device": device_info(gpu),
            "options": {"scenes": list(scenes), "width": width, "height": height,

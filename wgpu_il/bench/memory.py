@@ -2,9 +2,6 @@
 
 from __future__ import annotations
 
-
-
-
 #: bytes per texel of texture formats, for the memory count
 TEXEL_BYTES = {
     "r8unorm": 1, "r8snorm": 1, "r8uint": 1, "r8sint": 1, "stencil8": 1,

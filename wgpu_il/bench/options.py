@@ -11,7 +11,6 @@ from .. import settings as settings_module
 from ..errors import SettingsError
 from ..settings import RenderSettings
 
-
 DEFAULT_SIZES = "640x512,1280x1024,1920x1080"
 DEFAULT_FRAMES = 20
 DEFAULT_WARMUP = 3

@@ -35,7 +35,6 @@ def git_revision(root: Path | None = None) -> dict:
 
 def host_info() -> dict:
     import numpy
-
     import wgpu
 
     from .. import __version__

@@ -11,7 +11,6 @@ from pathlib import Path
 from ..errors import SettingsError, WgpuIlError
 from ..settings import RenderSettings
 
-
 SCHEMA = "wgpu_il.bench/1"
 #: The talk's reported figures (Gruen & Thibieroz, "OIT and Indirect Illumination using DX11
 #: Linked Lists", GDC 2010; AMD Radeon HD 5970, 1280×1024, 15×15 kernel).

@@ -230,7 +230,7 @@ def run_bench(options: BenchOptions, out=None, command=None, log=print) -> dict:
             raise SettingsError(f"bench: scene {spec!r} needs a camera and a light")
     doc = {
         "schema": SCHEMA,
-        "created": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
+        "created": datetime.datetime.now(datetime.UTC).isoformat(timespec="seconds"),
         "command": list(command) if command is not None else ["wgpu-il", "bench"],
         "git": git_revision(), "host": host_info(), "device": device_info(gpu),
         "options": {"scenes": options.scenes, "sizes": [list(s) for s in options.sizes],

@@ -8,8 +8,19 @@ import datetime
 from pathlib import Path
 
 from .. import settings as settings_module
-from ..bench.options import (DEFAULT_FRAMES, DEFAULT_SIZES, DEFAULT_WARMUP, DEFAULTS, BenchOptions,
-                             parse_floats, parse_ints, parse_set, parse_shadows, parse_sizes, split_items)
+from ..bench.options import (
+    DEFAULT_FRAMES,
+    DEFAULT_SIZES,
+    DEFAULT_WARMUP,
+    DEFAULTS,
+    BenchOptions,
+    parse_floats,
+    parse_ints,
+    parse_set,
+    parse_shadows,
+    parse_sizes,
+    split_items,
+)
 from ..bench.provenance import write_json
 from ..bench.report import make_report
 from ..bench.run import run_bench
@@ -80,7 +91,8 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     p.add_argument("--il-scale", default=str(DEFAULTS.il_scale), help="IL resolution scales (default %(default)s)")
     p.add_argument("--set", action="append", default=[], metavar="NAME=V1[,V2...]",
                    help="sweep any other render setting, e.g. --set pcf_radius=0,2 (repeatable)")
-    p.add_argument("--frames", type=int, default=DEFAULT_FRAMES, help="timed frames per configuration (default %(default)s)")
+    p.add_argument("--frames", type=int, default=DEFAULT_FRAMES,
+                   help="timed frames per configuration (default %(default)s)")
     p.add_argument("--warmup", type=int, default=DEFAULT_WARMUP, help="untimed frames first (default %(default)s)")
     p.add_argument("--out", help="results file (.json); default results/bench-DATE-TIME.json")
     p.add_argument("--report", nargs="+", metavar="RESULTS.json",

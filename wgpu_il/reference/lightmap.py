@@ -140,7 +140,9 @@ def lightmap_footprint(points, triangles, clip_from_world, size: int, w_near: fl
                 if r is not None:
                     ranges[k] = r
         texel_depth.append(ranges)
-    cat = (lambda a, dt: np.concatenate(a) if a else np.zeros(0, dt))
+    def cat(a, dt):
+        return np.concatenate(a) if a else np.zeros(0, dt)
+
     return {"texel": cat(texels, np.int64), "triangle": cat(tri_ids, np.int64),
             "margin": cat(margins, np.float64), "near_w": near_w, "depth": depth_range,
             "texel_depth": np.concatenate(texel_depth) if texel_depth else np.zeros((0, 2))}

@@ -62,7 +62,7 @@ class Node:
         return trs_matrix(pose.get("translation", t), pose.get("rotation", r),
                           pose.get("scale", s))
 
-    def remapped(self, new: dict) -> "Node":
+    def remapped(self, new: dict) -> Node:
         """A copy whose meshes/cameras/lights are replaced through `new` (id → object)."""
         return Node(self.name, self.translation.copy(), self.rotation.copy(), self.scale.copy(),
                     None if self.matrix is None else self.matrix.copy(), self.parent,

@@ -176,7 +176,7 @@ class _GltfBuilder:
 
         nodes = self.scene.nodes
         worlds = world_matrices(nodes)
-        for i, n in enumerate(nodes):
+        for n in nodes:
             node = {"name": n.name}
             if n.matrix is not None:
                 node["matrix"] = _gltf_matrix(n.matrix)

@@ -25,6 +25,7 @@ from .files import resolve_inside, unique_name
 from .specs import DIRECTIONAL_SPEC, SPOT_SPEC
 from .transforms import quat_matrix, rigid
 
+
 def _decode_image(data: bytes, where: str) -> np.ndarray:
     from PIL import Image
 

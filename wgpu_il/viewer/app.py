@@ -3,9 +3,10 @@ structures, see every buffer and the per-pass GPU timings.
 
 `Viewer` holds the scene, a `Renderer`, a camera controller (`OrbitCamera`: orbit, pan, zoom,
 fly) and a light controller (`LightController`: aim, move, cone, intensity), both in
-controls.py, the current debug view (state.py) and the HUD (hud.py). Its logic runs without a window: `handle_event` takes rendercanvas event dicts
-(the field names of rendercanvas 2.7: `event_type`, `x`, `y`, `button`, `buttons`, `modifiers`,
-`dx`, `dy`, `key`, `width`, `height`, `pixel_ratio`), and `draw()` renders with the Renderer,
+controls.py, the current debug view (state.py) and the HUD (hud.py). Its logic runs without
+a window: `handle_event` takes rendercanvas event dicts (the field names of rendercanvas 2.7:
+`event_type`, `x`, `y`, `button`, `buttons`, `modifiers`, `dx`, `dy`, `key`, `width`, `height`,
+`pixel_ratio`), and `draw()` renders with the Renderer,
 reading back only the buffer the current view shows. With a canvas, `draw()` then uploads the
 view's 8-bit image into a texture and blits it onto the canvas (presentation.py), and the HUD
 (imgui-bundle through `wgpu.utils.imgui`, or text drawn into the image with Pillow) goes on top.
@@ -29,13 +30,39 @@ import numpy as np
 
 from ..errors import WgpuIlError
 from ..views import picture
-from .controls import (AIM_RADIANS_PER_PIXEL, ARROWS, BINDINGS, CONE_STEP, EXPOSURE_STEP, FLY_KEYS,
-                       HOLD_DELAY, INTENSITY_STEP, KEY_AIM_RATE, KEY_AIM_STEP, KEY_MOVE_RATE, KEY_MOVE_STEP,
-                       MAX_DT, VERTICAL_KEYS, ZOOM_PER_NOTCH, LightController, OrbitCamera, as_scene, unit)
+from .controls import (
+    AIM_RADIANS_PER_PIXEL,
+    ARROWS,
+    BINDINGS,
+    CONE_STEP,
+    EXPOSURE_STEP,
+    FLY_KEYS,
+    HOLD_DELAY,
+    INTENSITY_STEP,
+    KEY_AIM_RATE,
+    KEY_AIM_STEP,
+    KEY_MOVE_RATE,
+    KEY_MOVE_STEP,
+    MAX_DT,
+    VERTICAL_KEYS,
+    ZOOM_PER_NOTCH,
+    LightController,
+    OrbitCamera,
+    as_scene,
+    unit,
+)
 from .hud import draw_text_hud, hud_lines, imgui_panel
 from .presentation import Presenter
-from .state import (EXTRA_VIEW_PREFIXES, GRID_SETTING, HIDDEN_BUFFERS, VIEW_ORDER, grid_value,
-                    produced_buffers, setting_choices, shadow_structures)
+from .state import (
+    EXTRA_VIEW_PREFIXES,
+    GRID_SETTING,
+    HIDDEN_BUFFERS,
+    VIEW_ORDER,
+    grid_value,
+    produced_buffers,
+    setting_choices,
+    shadow_structures,
+)
 
 
 class Viewer:
