@@ -126,3 +126,13 @@ def test_modules_are_short():
     long = {str(p.relative_to(PACKAGE.parent)): n for p in modules().values()
             if (n := len(p.read_text(encoding="utf-8").splitlines())) > MAX_LINES}
     assert long == {}, f"modules over {MAX_LINES} lines: {long}"
+
+
+def test_subcommands_do_not_import_the_command_line_main():
+    """Subcommand modules share cli/common.py and cli/options.py, never the module that builds
+    the whole parser (cli/parser.py, re-exported by the package): that import made the cycle
+    cli ↔ animate/viewer/compare/bench."""
+    main_modules = {"wgpu_il.cli", "wgpu_il.cli.parser"}
+    bad = [f"{m} imports {t}" for m, targets in graph().items()
+           if m not in main_modules and m != "wgpu_il.__main__" for t in targets if t in main_modules]
+    assert bad == []

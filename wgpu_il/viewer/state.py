@@ -38,28 +38,16 @@ def shadow_structures() -> list[str]:
     return [m for m in setting_choices("shadows") if m != "off"]
 
 
-def grid_value(renderer) -> int | None:
+def grid_value(renderer) -> int:
     """The grid resolution in effect (the renderer resolves an automatic one)."""
-    value = getattr(renderer.settings, GRID_SETTING)
-    if value is None and callable(getattr(renderer, "grid_size", None)):
-        value = renderer.grid_size()
-    return value
+    return renderer.grid_size()
 
 
 def shadows_traced(renderer) -> bool:
-    on = getattr(renderer, "shadows_on", None)
-    return bool(on()) if callable(on) else renderer.settings.shadows != "off"
+    return renderer.shadows_on()
 
 
 def produced_buffers(renderer) -> list[str]:
     """Names of the buffers the renderer's current settings produce (what `render(buffers=[...])`
     accepts)."""
-    public = getattr(renderer, "buffer_names", None)
-    if callable(public):
-        return list(public())
-    il_off = renderer.settings.il == "off"
-    names = list(dict.fromkeys(o.name for p in renderer._active_passes() for o in p.outputs
-                               if not (o.name.startswith("il.") and il_off)))
-    if shadows_traced(renderer) and renderer.settings.shadows == "grid":
-        names.append("grid.occupancy")  # read from the grid's lists, not a texture
-    return names
+    return list(renderer.buffer_names())
