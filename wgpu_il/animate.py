@@ -1,4 +1,5 @@
-"""`wgpu-il animate`: render a sequence of frames to a video (mp4, gif) or numbered images.
+"""`wgpu-il animate` (its options: wgpu_il/cli/animate.py): render a sequence of frames to a video
+(mp4, gif) or numbered images.
 
 What moves, per frame i of N at time t = start + i / fps:
 - glTF animations (`Scene.animations`, all at once or `--animation NAME`), sampled at t;
