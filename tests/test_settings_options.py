@@ -69,11 +69,18 @@ def test_a_new_setting_reaches_the_command_line_by_being_declared(monkeypatch):
         bounce_gain: float = setting(1.0, flag="--bounce-gain", metavar="G",
                                      help="scale of the indirect light (default %(default)s)")
         mode: str = setting("a", flag="--mode", choices=("a", "b"), help="a mode")
+        # choices known only at run time (a registry): a function, read when the parser is built
+        structure: str = setting("x", flag="--structure", choices=lambda: registry, help="one of them")
         internal: int = 3  # no flag: not on the command line
 
+    registry = ["x", "y"]
     monkeypatch.setattr(settings_module, "fields", lambda: dataclasses.fields(Extended))
-    args = parser().parse_args(["--bounce-gain", "2", "--mode", "b"])
+    args = parser().parse_args(["--bounce-gain", "2", "--mode", "b", "--structure", "y"])
     kw = settings_from_args(args)
-    assert kw["bounce_gain"] == 2.0 and kw["mode"] == "b" and "internal" not in kw
+    assert kw["bounce_gain"] == 2.0 and kw["mode"] == "b" and kw["structure"] == "y"
+    assert "internal" not in kw
     with pytest.raises(SystemExit):
         parser().parse_args(["--mode", "c"])
+    registry.append("z")  # registered later: a valid choice of the next parser
+    assert parser().parse_args(["--structure", "z"]).structure == "z"
+    assert settings_module.choices("structure") == ("x", "y", "z")

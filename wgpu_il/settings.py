@@ -18,10 +18,12 @@ def setting(default, *, help: str | None = None, flag: str | None = None, choice
             metavar: str | None = None, parse=None):
     """A RenderSettings field with its command-line metadata: `help` (argparse help, may use
     %(default)s), `flag` (e.g. "--kernel"; None: not on the command line), `choices` (the
-    allowed values, also checked by validate), `metavar`, and `parse` (text → value, when the
+    allowed values, also checked by validate; a function returning them when they are only
+    known at run time, e.g. from a registry), `metavar`, and `parse` (text → value, when the
     field's type is not int, float or str)."""
-    metadata = {"help": help, "flag": flag, "choices": None if choices is None else tuple(choices),
-                "metavar": metavar, "parse": parse}
+    if choices is not None and not callable(choices):
+        choices = tuple(choices)
+    metadata = {"help": help, "flag": flag, "choices": choices, "metavar": metavar, "parse": parse}
     return dataclasses.field(default=default, metadata=metadata)
 
 
@@ -219,5 +221,7 @@ def field(name: str) -> dataclasses.Field:
 
 
 def choices(name: str) -> tuple | None:
-    """The values setting `name` allows, or None if it is not a choice among fixed values."""
-    return field(name).metadata.get("choices")
+    """The values setting `name` allows (now, for choices given as a function), or None if it is
+    not a choice among fixed values."""
+    allowed = field(name).metadata.get("choices")
+    return tuple(allowed()) if callable(allowed) else allowed

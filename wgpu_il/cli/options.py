@@ -27,6 +27,11 @@ def _value_type(f: dataclasses.Field):
     return str
 
 
+def _choices(f: dataclasses.Field):
+    allowed = f.metadata.get("choices")
+    return tuple(allowed()) if callable(allowed) else allowed
+
+
 def command_line_settings() -> list[dataclasses.Field]:
     """The RenderSettings fields that are command-line options (those with a `flag`)."""
     return [f for f in settings_module.fields() if f.metadata.get("flag")]
@@ -40,7 +45,7 @@ def add_render_options(parser: argparse.ArgumentParser, exclude=()):
             continue
         meta = f.metadata
         parser.add_argument(meta["flag"], dest=f.name, type=_value_type(f), default=f.default,
-                            choices=meta.get("choices"), metavar=meta.get("metavar"),
+                            choices=_choices(f), metavar=meta.get("metavar"),
                             help=meta.get("help"))
     parser.add_argument("--camera", metavar="EX,EY,EZ:TX,TY,TZ[:YFOV_DEG]",
                         help="camera at E looking at T (overrides the scene's)")
