@@ -37,7 +37,7 @@ export XDG_RUNTIME_DIR=${XDG_RUNTIME_DIR:-$(mktemp -d)}
 
 case "$action" in
   render) exec .venv/bin/wgpu-il render "$@" ;;
-  test)   .venv/bin/wgpu-il info | head -n 3
+  test)   .venv/bin/wgpu-il info | sed -n 1,3p  # sed reads it all: no broken pipe
           .venv/bin/ruff check .  # lint first ([tool.ruff] in pyproject.toml): a failure stops here
           exec .venv/bin/python -m pytest "$@" ;;
   *) echo "usage: bash setup.sh {render|test} [ARGS...]" >&2; exit 2 ;;
