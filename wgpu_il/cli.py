@@ -164,6 +164,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=cmd_export)
     from . import bench
     from .animate import add_animate_parser
+    from .batch.cli import add_batch_parser
     from .compare import add_compare_parser
     from .viewer import add_view_parser
 
@@ -171,6 +172,7 @@ def build_parser() -> argparse.ArgumentParser:
     add_compare_parser(sub)
     add_view_parser(sub)
     add_animate_parser(sub)
+    add_batch_parser(sub)
     return parser
 
 

@@ -2,7 +2,10 @@
 
 We ask for a Vulkan adapter explicitly: lavapipe's OpenGL adapter lacks features we need, and
 Vulkan is what both lavapipe (CI) and real GPUs offer. `WGPU_IL_ADAPTER=<substring>` picks an
-adapter by name (case-insensitive); `WGPU_IL_BACKEND=any` allows non-Vulkan backends.
+adapter by name (case-insensitive); `WGPU_IL_ADAPTER_INDEX=<i>` picks the i-th of the matching
+adapters (GPUs before CPU rasterisers, else in Vulkan's order): several identical GPUs share one
+name, so a process per GPU (wgpu_il.batch) needs the index. `WGPU_IL_BACKEND=any` allows
+non-Vulkan backends.
 """
 
 from __future__ import annotations
@@ -14,6 +17,7 @@ from dataclasses import dataclass
 from .errors import DeviceLimitError
 
 ADAPTER_ENV = "WGPU_IL_ADAPTER"
+ADAPTER_INDEX_ENV = "WGPU_IL_ADAPTER_INDEX"
 BACKEND_ENV = "WGPU_IL_BACKEND"
 
 #: Features used when the adapter has them. Timestamps give per-pass GPU times; without them
@@ -64,7 +68,11 @@ class Gpu:
                 f"({self.name})")
 
 
-def _pick_adapter(wgpu):
+def candidate_adapters(wgpu=None) -> list:
+    """The adapters WGPU_IL_BACKEND and WGPU_IL_ADAPTER allow, real GPUs first (a stable sort:
+    Vulkan's enumeration order otherwise); WGPU_IL_ADAPTER_INDEX indexes this list."""
+    if wgpu is None:
+        import wgpu
     adapters = wgpu.gpu.enumerate_adapters_sync()
     wanted = os.environ.get(ADAPTER_ENV, "").strip().lower()
     backend = os.environ.get(BACKEND_ENV, "vulkan").strip().lower()
@@ -83,7 +91,19 @@ def _pick_adapter(wgpu):
             "without a GPU install lavapipe: apt-get install mesa-vulkan-drivers")
     # Prefer real GPUs over CPU rasterisers; stable order otherwise.
     rank = {"DiscreteGPU": 0, "IntegratedGPU": 1, "VirtualGPU": 2, "CPU": 3}
-    return min(candidates, key=lambda a: rank.get(a.info.get("adapter_type"), 4))
+    return sorted(candidates, key=lambda a: rank.get(a.info.get("adapter_type"), 4))
+
+
+def _pick_adapter(wgpu):
+    candidates = candidate_adapters(wgpu)
+    index = os.environ.get(ADAPTER_INDEX_ENV, "").strip()
+    if not index:
+        return candidates[0]
+    if not index.isdigit() or int(index) >= len(candidates):
+        names = ", ".join(f"{i}: {a.info.get('device')}" for i, a in enumerate(candidates))
+        raise DeviceLimitError(f"{ADAPTER_INDEX_ENV}={index!r} must be an adapter index "
+                               f"0..{len(candidates) - 1} ({names})")
+    return candidates[int(index)]
 
 
 @functools.cache

@@ -1,0 +1,43 @@
+"""`wgpu-il batch SPEC --out DIR`: the batch renderer's subcommand."""
+
+from __future__ import annotations
+
+import argparse
+
+from ..errors import WgpuIlError
+
+
+def add_batch_parser(sub) -> argparse.ArgumentParser:
+    p = sub.add_parser(
+        "batch", help="render a job spec (scenes × cameras × lights × setting sweeps) into a "
+        "dataset folder with a manifest; resumable", description=(
+            "Render every job of SPEC (JSON, or YAML with PyYAML) into DIR: one file per output "
+            "per job and DIR/manifest.jsonl. A rerun skips finished jobs. docs/BATCH.md "
+            "describes the spec."))
+    p.add_argument("spec", help="job spec file (.json, .yaml); see examples/batch_cornell.json")
+    p.add_argument("--out", required=True, metavar="DIR", help="dataset folder (made if missing)")
+    p.add_argument("--workers", type=int, metavar="N",
+                   help="worker processes (or Ray actors without GPUs), each with its own "
+                        "Renderer and adapter (default: one per GPU, 1 on lavapipe)")
+    p.add_argument("--ray", nargs="?", const="", default=None, metavar="ADDRESS",
+                   help="run the workers as Ray actors (num_gpus=1 each on GPUs) on the cluster "
+                        "at ADDRESS (e.g. 10.0.0.1:6379 or auto), or on a Ray instance started "
+                        "here when no address is given (needs wgpu_il[distributed])")
+    p.add_argument("--limit", type=int, metavar="K", help="render at most K of the pending jobs")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.set_defaults(func=cmd_batch)
+    return p
+
+
+def cmd_batch(args):
+    from .run import run_batch
+
+    result = run_batch(args.spec, args.out, workers=args.workers, ray=args.ray is not None,
+                       ray_address=args.ray or None, progress=not args.no_progress,
+                       limit=args.limit)
+    print(f"batch: {result.done} rendered, {result.skipped} already done, {result.failed} failed "
+          f"of {result.total} jobs in {result.seconds:.1f} s ({result.jobs_per_second:.2f} jobs/s) "
+          f"→ {args.out}")
+    if result.failed:
+        raise WgpuIlError(f"{result.failed} job(s) failed, first: {result.errors[0]} "
+                          f"(all errors in {args.out}/manifest.jsonl; a rerun retries them)")

@@ -1,0 +1,215 @@
+"""Where the batch's workers run: in this process, in local worker processes (one per GPU by
+default), or as Ray actors. Every engine calls `on_record(record)` in the main process for each
+job as it ends; only the main process writes the manifest.
+
+Each local worker or actor owns one Renderer on one adapter chosen by index
+(WGPU_IL_ADAPTER_INDEX): Vulkan enumerates every physical device whatever CUDA_VISIBLE_DEVICES
+says, so an environment that hides CUDA devices does not keep two Vulkan processes off one GPU.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import multiprocessing
+import os
+import queue
+import signal
+import sys
+from pathlib import Path
+
+from ..errors import WgpuIlError
+from .worker import Worker
+
+#: jobs queued per worker ahead of the one it renders (keeps a worker busy between results)
+IN_FLIGHT_PER_WORKER = 2
+#: replacement workers started after crashes (a segfault in a driver) before giving up
+MAX_RESTARTS = 4
+
+
+def gpu_adapter_count() -> int:
+    """Real GPU adapters among those WGPU_IL_BACKEND/WGPU_IL_ADAPTER allow (0 on lavapipe)."""
+    from ..device import candidate_adapters
+
+    return sum(a.info.get("adapter_type") != "CPU" for a in candidate_adapters())
+
+
+def default_workers() -> int:
+    return max(1, gpu_adapter_count())
+
+
+def _failed(job, error: str) -> dict:
+    return {"job": job.id, "index": job.index, "key": job.key, "status": "failed",
+            "error": error, "files": {}, "timings": {}, "device": None}
+
+
+# -- in this process ---------------------------------------------------------------------------
+
+
+def run_inline(jobs, out_dir, base_dir, on_record, adapter_index=None):
+    """One worker in this process: no start-up cost, the default on a single adapter."""
+    worker = Worker(out_dir, base_dir, adapter_index)
+    for job in jobs:
+        on_record(worker.run(job))
+
+
+# -- local worker processes --------------------------------------------------------------------
+
+
+def _die_with_parent():
+    """Linux: SIGKILL this worker when the batch process dies, even by SIGKILL, so no orphan
+    keeps writing into a folder that a resumed batch is filling."""
+    if sys.platform.startswith("linux"):
+        try:
+            libc = ctypes.CDLL(None, use_errno=True)
+            libc.prctl(1, signal.SIGKILL)  # PR_SET_PDEATHSIG
+        except (OSError, AttributeError):
+            pass
+
+
+def _worker_main(out_dir, base_dir, adapter_index, tasks, results):
+    _die_with_parent()
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the batch process's to handle
+    worker = Worker(out_dir, base_dir, adapter_index)
+    while True:
+        job = tasks.get()
+        if job is None:
+            return
+        results.put(("start", job.index, os.getpid()))
+        results.put(("record", job.index, worker.run(job)))
+
+
+def run_processes(jobs, out_dir, base_dir, on_record, workers: int, adapter_indices=None):
+    """`workers` processes, worker i on adapter adapter_indices[i] (default: i modulo the GPU
+    count, or no index on a machine without GPUs). A worker that dies takes only its current
+    job with it (recorded as failed); a replacement starts on the same adapter."""
+    if adapter_indices is None:
+        gpus = gpu_adapter_count()
+        adapter_indices = [i % gpus for i in range(workers)] if gpus else [None] * workers
+    ctx = multiprocessing.get_context("spawn")  # never fork a process that may hold a device
+    tasks, results = ctx.Queue(), ctx.Queue()
+    by_index = {job.index: job for job in jobs}
+    processes: dict[int, tuple] = {}  # pid → (process, adapter index)
+    running: dict[int, int] = {}  # pid → job index it started
+    restarts = 0
+
+    def start(adapter_index):
+        p = ctx.Process(target=_worker_main, args=(str(out_dir), str(base_dir), adapter_index,
+                                                   tasks, results), daemon=True)
+        p.start()
+        processes[p.pid] = (p, adapter_index)
+
+    try:
+        for index in adapter_indices:
+            start(index)
+        for job in jobs:
+            tasks.put(job)
+        for _ in processes:
+            tasks.put(None)
+        remaining = set(by_index)
+        while remaining:
+            try:
+                kind, index, payload = results.get(timeout=1.0)
+            except queue.Empty:
+                for pid, (p, adapter_index) in list(processes.items()):
+                    if p.is_alive() or p.exitcode == 0:
+                        continue
+                    del processes[pid]
+                    lost = running.pop(pid, None)
+                    if lost is not None and lost in remaining:
+                        remaining.discard(lost)
+                        on_record(_failed(by_index[lost], f"worker process died (exit code "
+                                                          f"{p.exitcode}) while rendering it"))
+                    if restarts < MAX_RESTARTS and remaining:
+                        restarts += 1
+                        start(adapter_index)
+                        tasks.put(None)
+                if not any(p.is_alive() for p, _ in processes.values()) and remaining:
+                    for index in sorted(remaining):
+                        on_record(_failed(by_index[index], "every worker process died"))
+                    return
+                continue
+            if kind == "start":
+                running[payload] = index
+            elif index in remaining:
+                remaining.discard(index)
+                running = {pid: i for pid, i in running.items() if i != index}
+                on_record(payload)
+    finally:
+        for p, _ in processes.values():
+            if p.is_alive():
+                p.terminate()
+        for p, _ in processes.values():
+            p.join(5)
+
+
+# -- Ray -------------------------------------------------------------------------------------
+
+
+class RayWorker:
+    """A Worker as a Ray actor. With num_gpus=1 Ray hands it one GPU id of its node (and sets
+    CUDA_VISIBLE_DEVICES to it, which Vulkan ignores): that id is the adapter index."""
+
+    def __init__(self, out_dir, base_dir, use_gpu: bool):
+        import ray
+
+        index = None
+        if use_gpu:
+            ids = ray.get_gpu_ids()
+            index = int(ids[0]) if ids else None
+        self.worker = Worker(out_dir, base_dir, index)
+
+    def run(self, job):
+        return self.worker.run(job)
+
+
+def run_ray(jobs, out_dir, base_dir, on_record, address: str | None = None,
+            workers: int | None = None):
+    """The jobs on Ray actors: on the cluster at `address`, or on a Ray instance started here.
+    One actor per GPU of the cluster (num_gpus=1 each) or, without GPUs (lavapipe), `workers`
+    actors (default 1) with num_gpus=0. Actors write the files themselves, so on several machines
+    DIR must be shared storage mounted at the same path."""
+    try:
+        import ray
+    except ImportError:
+        raise WgpuIlError("--ray needs Ray: pip install 'wgpu_il[distributed]'") from None
+    started_here = not ray.is_initialized()
+    if started_here:
+        try:
+            if address:
+                ray.init(address=address, log_to_driver=False)
+            else:
+                ray.init(include_dashboard=False, log_to_driver=False,
+                         num_cpus=max(os.cpu_count() or 1, workers or 1))
+        except ConnectionError as e:
+            raise WgpuIlError(f"cannot reach the Ray cluster at {address}: {e}; start it with "
+                              "`ray start --head` or leave the address out") from None
+    try:
+        gpus = int(ray.cluster_resources().get("GPU", 0))
+        use_gpu = gpus > 0
+        count = workers or (gpus if use_gpu else 1)
+        actor_class = ray.remote(num_gpus=1 if use_gpu else 0, num_cpus=1)(RayWorker)
+        actors = [actor_class.remote(str(Path(out_dir).resolve()), str(Path(base_dir).resolve()),
+                                     use_gpu) for _ in range(count)]
+        pending = list(reversed(jobs))
+        in_flight = {}  # object ref → (actor, job)
+
+        def submit(actor):
+            if pending:
+                job = pending.pop()
+                in_flight[actor.run.remote(job)] = (actor, job)
+
+        for actor in actors:
+            for _ in range(IN_FLIGHT_PER_WORKER):
+                submit(actor)
+        while in_flight:
+            done, _ = ray.wait(list(in_flight), num_returns=1)
+            actor, job = in_flight.pop(done[0])
+            try:
+                record = ray.get(done[0])
+            except ray.exceptions.RayError as e:
+                record = _failed(job, f"Ray: {type(e).__name__}: {str(e).splitlines()[0]}")
+            on_record(record)
+            submit(actor)
+    finally:
+        if started_here:
+            ray.shutdown()

@@ -1,0 +1,103 @@
+"""DIR/manifest.jsonl: one JSON line per finished (or failed) job, appended as jobs end.
+
+Only the batch's main process writes it, one line per `os.write` on an O_APPEND descriptor, so
+a kill leaves at most one cut-off last line; reading skips such a line and a resumed batch first
+rewrites the file without it (atomically). The last record of a job id wins.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+from pathlib import Path
+
+from .. import io
+from .spec import Job
+
+MANIFEST = "manifest.jsonl"
+REVISION_ENV = "WGPU_IL_REVISION"
+
+
+def read_records(path: Path) -> tuple[list[dict], int]:
+    """The manifest's records in file order, and the number of unreadable (cut-off) lines."""
+    if not path.is_file():
+        return [], 0
+    records, bad = [], 0
+    for line in path.read_text(errors="replace").splitlines():
+        if not line.strip():
+            continue
+        try:
+            record = json.loads(line)
+        except json.JSONDecodeError:
+            bad += 1
+            continue
+        if isinstance(record, dict) and "job" in record:
+            records.append(record)
+        else:
+            bad += 1
+    return records, bad
+
+
+def latest_by_job(records: list[dict]) -> dict[str, dict]:
+    latest = {}
+    for record in records:
+        latest[record["job"]] = record
+    return latest
+
+
+def is_complete(job: Job, record: dict | None, out_dir: Path) -> bool:
+    """The job is done: its last record says so for the same job key (what it renders), and
+    every file it lists is there with the recorded size."""
+    if not record or record.get("status") != "done" or record.get("key") != job.key:
+        return False
+    files = record.get("files") or {}
+    if sorted(files) != sorted(o.filename for o in job.outputs):
+        return False
+    folder = Path(out_dir) / job.id
+    for name, info in files.items():
+        path = folder / name
+        if not path.is_file() or path.stat().st_size != info.get("bytes"):
+            return False
+    return True
+
+
+class Manifest:
+    def __init__(self, out_dir: Path):
+        self.path = Path(out_dir) / MANIFEST
+        records, bad = read_records(self.path)
+        if bad:
+            # a kill cut the last line short: keep the whole ones, atomically
+            with io.atomic_path(self.path) as tmp:
+                Path(tmp).write_text("".join(json.dumps(r) + "\n" for r in records))
+        self.records = latest_by_job(records)
+        self.dropped_lines = bad
+        self._fd = None
+
+    def append(self, record: dict):
+        if self._fd is None:
+            self._fd = os.open(self.path, os.O_WRONLY | os.O_APPEND | os.O_CREAT, 0o666)
+        os.write(self._fd, (json.dumps(record) + "\n").encode())
+        self.records[record["job"]] = record
+
+    def close(self):
+        if self._fd is not None:
+            os.close(self._fd)
+            self._fd = None
+
+
+def revision() -> str:
+    """WGPU_IL_REVISION, else `git describe` of the source tree, else the package version."""
+    if os.environ.get(REVISION_ENV):
+        return os.environ[REVISION_ENV]
+    root = Path(__file__).resolve().parents[2]
+    try:
+        out = subprocess.run(["git", "describe", "--always", "--dirty", "--tags"], cwd=root,
+                             capture_output=True, text=True, timeout=10)
+        if out.returncode == 0 and out.stdout.strip():
+            return out.stdout.strip()
+    except (OSError, subprocess.SubprocessError):
+        pass
+    from .. import __version__
+
+    return f"wgpu_il {__version__}"

@@ -1,0 +1,113 @@
+"""`run_batch`: a spec's jobs into a dataset folder, resumably.
+
+    DIR/<job id>/<output>.<ext>   one file per output, written whole or not at all
+    DIR/manifest.jsonl            one line per job: what was rendered, its files, timings,
+                                  device, revision, status and error
+
+A rerun skips the jobs whose last record is "done" for the same job key with every file present
+at its recorded size; failed and unfinished jobs are rendered again.
+"""
+
+from __future__ import annotations
+
+import platform
+import signal
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from ..errors import WgpuIlError
+from . import engines
+from .manifest import Manifest, is_complete, revision
+from .spec import expand_jobs, load_spec
+from .worker import remove_stale_temporaries
+
+
+@dataclass
+class BatchResult:
+    total: int
+    skipped: int  # already complete before this run
+    done: int = 0
+    failed: int = 0
+    errors: list[str] = field(default_factory=list)  # "job id: error", in the order they ended
+    seconds: float = 0.0
+
+    @property
+    def jobs_per_second(self) -> float:
+        return (self.done + self.failed) / self.seconds if self.seconds > 0 else 0.0
+
+
+def _sigterm_as_interrupt(signum, frame):
+    raise KeyboardInterrupt
+
+
+def run_batch(spec_path, out_dir, workers: int | None = None, ray: bool = False,
+              ray_address: str | None = None, progress: bool = True, limit: int | None = None,
+              adapter_indices: list[int] | None = None) -> BatchResult:
+    """Render the spec's jobs that are not complete in `out_dir`. `workers`: local worker
+    processes (default one per GPU, 1 on lavapipe; 1 renders in this process). `ray`: Ray
+    actors instead, on `ray_address` or a Ray instance started here. `limit`: render at most
+    this many of the pending jobs (benchmarks, tests)."""
+    spec_path = Path(spec_path)
+    spec = load_spec(spec_path)
+    jobs = expand_jobs(spec)
+    out_dir = Path(out_dir)
+    if out_dir.exists() and not out_dir.is_dir():
+        raise WgpuIlError(f"--out {out_dir} is a file; give a folder for the dataset")
+    out_dir.mkdir(parents=True, exist_ok=True)
+    manifest = Manifest(out_dir)
+    pending = [j for j in jobs if not is_complete(j, manifest.records.get(j.id), out_dir)]
+    result = BatchResult(total=len(jobs), skipped=len(jobs) - len(pending))
+    for job in pending:
+        remove_stale_temporaries(out_dir, job)
+    if limit is not None:
+        pending = pending[:limit]
+    if workers is not None and workers < 1:
+        raise WgpuIlError(f"--workers must be at least 1, got {workers}")
+
+    from tqdm import tqdm
+
+    rev, host = revision(), platform.node()
+    by_id = {job.id: job for job in pending}
+    bar = tqdm(total=result.total, initial=result.skipped, unit="job", disable=not progress,
+               dynamic_ncols=True, desc="batch")
+
+    def on_record(record: dict):
+        job = by_id[record["job"]]
+        full = {**job.describe(), "key": job.key, "status": record["status"],
+                "error": record.get("error"), "files": record.get("files", {}),
+                "timings": record.get("timings", {}), "device": record.get("device"),
+                "adapter_index": record.get("adapter_index"),
+                "worker": record.get("worker", host), "revision": rev,
+                "finished": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())}
+        manifest.append(full)
+        if record["status"] == "done":
+            result.done += 1
+        else:
+            result.failed += 1
+            result.errors.append(f"{job.id}: {record.get('error')}")
+            bar.write(f"wgpu-il batch: job {job.id} failed: {record.get('error')}")
+        bar.set_postfix(failed=result.failed, refresh=False)
+        bar.update(1)
+
+    previous = signal.signal(signal.SIGTERM, _sigterm_as_interrupt)
+    t0 = time.perf_counter()
+    try:
+        if not pending:
+            pass
+        elif ray:
+            engines.run_ray(pending, out_dir, spec.base_dir, on_record, ray_address, workers)
+        else:
+            count = workers if workers is not None else engines.default_workers()
+            count = min(count, len(pending))
+            if count == 1 and adapter_indices is None:
+                engines.run_inline(pending, out_dir, spec.base_dir, on_record)
+            else:
+                engines.run_processes(pending, out_dir, spec.base_dir, on_record, count,
+                                      adapter_indices)
+    finally:
+        result.seconds = time.perf_counter() - t0
+        signal.signal(signal.SIGTERM, previous)
+        bar.close()
+        manifest.close()
+    return result

@@ -1,0 +1,222 @@
+"""Camera and light samplers of a batch spec, and the explicit entries' checks.
+
+Each sampler draws from the numpy generator it is handed (spec.py seeds it from (seed, scene
+index, stream, entry, sample) alone) and returns a plain JSON dict, the same form as an explicit
+entry, so the manifest records exactly what was rendered and a worker rebuilds the camera or
+light from it (`make_camera`, `make_light`):
+
+  orbit  camera on a sphere around the centre of the scene's bounds, looking at the centre
+  spot   spot light at a uniform point inside the (shrunk) bounds, aimed at another uniform point
+  sun    directional light from an elevation/azimuth range
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..errors import SceneError
+from ..scene import Camera, DirectionalLight, SpotLight
+
+#: generator streams, so cameras and lights of the same index draw different numbers
+CAMERA_STREAM, LIGHT_STREAM = 1, 2
+
+
+class SamplerError(ValueError):
+    """A sampler or explicit entry is malformed (spec.py prefixes where it is)."""
+
+
+def _range(entry: dict, key: str, default, low=-math.inf, high=math.inf) -> tuple[float, float]:
+    """A number or a [lo, hi] pair, within [low, high]."""
+    v = entry.get(key, default)
+    pair = v if isinstance(v, list) else [v, v]
+    if (len(pair) != 2 or not all(isinstance(x, (int, float)) and not isinstance(x, bool)
+                                  for x in pair)):
+        raise SamplerError(f"{key!r} must be a number or a [low, high] pair, got {v!r}")
+    a, b = float(pair[0]), float(pair[1])
+    if not (low <= a <= b <= high):
+        raise SamplerError(f"{key!r} = {v!r} must satisfy {low:g} ≤ low ≤ high ≤ {high:g}")
+    return a, b
+
+
+def _uniform(rng, pair) -> float:
+    a, b = pair
+    # always draw, so that a fixed value does not shift the draws that follow
+    return float(a + (b - a) * rng.random())
+
+
+def _vec(entry, key, default=None) -> list[float]:
+    v = entry.get(key, default)
+    if (not isinstance(v, list) or len(v) != 3
+            or not all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in v)):
+        raise SamplerError(f"{key!r} must be a list of 3 numbers, got {v!r}")
+    return [float(x) for x in v]
+
+
+def _only(entry: dict, keys: tuple, what: str):
+    unknown = sorted(set(entry) - set(keys))
+    if unknown:
+        raise SamplerError(f"unknown key(s) {unknown} for {what}; known: {list(keys)}")
+
+
+def _count(entry) -> int:
+    n = entry.get("count", 1)
+    if not isinstance(n, int) or isinstance(n, bool) or not 1 <= n <= 100_000:
+        raise SamplerError(f"'count' must be an integer in 1..100000, got {n!r}")
+    return n
+
+
+def _points(lo, hi, margin, rng) -> np.ndarray:
+    extent = hi - lo
+    a, b = lo + margin * extent, hi - margin * extent
+    return a + (b - a) * rng.random(3)
+
+
+@dataclass(frozen=True)
+class Sampler:
+    count: int
+
+    def draw(self, rng, bounds) -> dict:
+        raise NotImplementedError
+
+
+@dataclass(frozen=True)
+class OrbitCameras(Sampler):
+    distance: tuple  # in units of the bounds' half diagonal, from the bounds' centre
+    azimuth_deg: tuple  # around +Y; 0 looks from +Z towards −Z
+    elevation_deg: tuple  # above the centre's horizontal plane
+    yfov_deg: tuple
+    KEYS = ("sampler", "count", "distance", "azimuth_deg", "elevation_deg", "yfov_deg")
+
+    @classmethod
+    def from_spec(cls, e):
+        _only(e, cls.KEYS, "the orbit sampler")
+        return cls(_count(e), _range(e, "distance", [1.6, 2.2], 1e-3), _range(e, "azimuth_deg", [0, 360]),
+                   _range(e, "elevation_deg", [10, 40], -89, 89), _range(e, "yfov_deg", 45, 1, 170))
+
+    def draw(self, rng, bounds) -> dict:
+        lo, hi = bounds
+        centre = 0.5 * (lo + hi)
+        radius = max(0.5 * float(np.linalg.norm(hi - lo)), 1e-6)
+        d = _uniform(rng, self.distance) * radius
+        az = math.radians(_uniform(rng, self.azimuth_deg))
+        el = math.radians(_uniform(rng, self.elevation_deg))
+        yfov = _uniform(rng, self.yfov_deg)
+        offset = d * np.array([math.cos(el) * math.sin(az), math.sin(el), math.cos(el) * math.cos(az)])
+        return {"eye": (centre + offset).tolist(), "target": centre.tolist(), "yfov_deg": yfov}
+
+
+@dataclass(frozen=True)
+class SpotLights(Sampler):
+    intensity: tuple  # candela
+    outer_deg: tuple
+    inner_fraction: float  # inner cone angle = fraction × outer
+    margin: float  # fraction of the bounds' extent kept free at each side for the position
+    KEYS = ("sampler", "count", "intensity", "outer_deg", "inner_fraction", "margin")
+
+    @classmethod
+    def from_spec(cls, e):
+        _only(e, cls.KEYS, "the spot sampler")
+        fraction = _range(e, "inner_fraction", 0.7, 0, 0.99)[0]
+        margin = _range(e, "margin", 0.1, 0, 0.45)[0]
+        return cls(_count(e), _range(e, "intensity", [20, 60], 0), _range(e, "outer_deg", [35, 55], 1, 85),
+                   fraction, margin)
+
+    def draw(self, rng, bounds) -> dict:
+        lo, hi = bounds
+        position = _points(lo, hi, self.margin, rng)
+        target = _points(lo, hi, 0.0, rng)
+        while np.linalg.norm(target - position) < 1e-3 * np.linalg.norm(hi - lo):
+            target = _points(lo, hi, 0.0, rng)  # the same point: aim elsewhere (never in practice)
+        outer = _uniform(rng, self.outer_deg)
+        return {"type": "spot", "position": position.tolist(), "target": target.tolist(),
+                "intensity": _uniform(rng, self.intensity), "outer_deg": outer,
+                "inner_deg": self.inner_fraction * outer}
+
+
+@dataclass(frozen=True)
+class SunLights(Sampler):
+    lux: tuple
+    elevation_deg: tuple  # of the sun above the horizon
+    azimuth_deg: tuple
+    KEYS = ("sampler", "count", "lux", "elevation_deg", "azimuth_deg")
+
+    @classmethod
+    def from_spec(cls, e):
+        _only(e, cls.KEYS, "the sun sampler")
+        return cls(_count(e), _range(e, "lux", [2, 6], 0), _range(e, "elevation_deg", [25, 75], 1, 90),
+                   _range(e, "azimuth_deg", [0, 360]))
+
+    def draw(self, rng, bounds) -> dict:
+        lux = _uniform(rng, self.lux)
+        el = math.radians(_uniform(rng, self.elevation_deg))
+        az = math.radians(_uniform(rng, self.azimuth_deg))
+        towards_sun = [math.cos(el) * math.sin(az), math.sin(el), math.cos(el) * math.cos(az)]
+        return {"type": "directional", "direction": [-c for c in towards_sun], "lux": lux}
+
+
+CAMERA_SAMPLERS = {"orbit": OrbitCameras}
+LIGHT_SAMPLERS = {"spot": SpotLights, "sun": SunLights}
+
+CAMERA_KEYS = ("eye", "target", "yfov_deg")
+SPOT_KEYS = ("type", "position", "target", "intensity", "outer_deg", "inner_deg", "color")
+SUN_KEYS = ("type", "direction", "lux", "color")
+
+
+def check_camera(entry: dict) -> dict:
+    """An explicit camera {"eye": [..], "target": [..], "yfov_deg": 45}, normalised and checked."""
+    _only(entry, CAMERA_KEYS, "a camera (or give \"sampler\": \"orbit\")")
+    camera = {"eye": _vec(entry, "eye"), "target": _vec(entry, "target"),
+              "yfov_deg": _range(entry, "yfov_deg", 45.0, 1, 170)[0]}
+    try:
+        make_camera(camera)
+    except SceneError as e:
+        raise SamplerError(str(e)) from None
+    return camera
+
+
+def check_light(entry: dict) -> dict:
+    """An explicit spot {"type": "spot", "position", "target", "intensity" (cd), "outer_deg",
+    "inner_deg"} or sun {"type": "directional", "direction", "lux"}, normalised and checked."""
+    kind = entry.get("type")
+    if kind == "spot":
+        _only(entry, SPOT_KEYS, "a spot light")
+        light = {"type": "spot", "position": _vec(entry, "position"), "target": _vec(entry, "target"),
+                 "intensity": _range(entry, "intensity", 40.0, 0)[0],
+                 "outer_deg": _range(entry, "outer_deg", 45.0, 1, 85)[0],
+                 "inner_deg": _range(entry, "inner_deg", 0.0, 0, 85)[0]}
+    elif kind == "directional":
+        _only(entry, SUN_KEYS, "a directional light")
+        light = {"type": "directional", "direction": _vec(entry, "direction"),
+                 "lux": _range(entry, "lux", 3.0, 0)[0]}
+    else:
+        raise SamplerError(f"a light needs \"type\": \"spot\" or \"directional\" (or \"sampler\": "
+                           f"\"spot\"/\"sun\"), got type {kind!r}")
+    if "color" in entry:
+        light["color"] = _vec(entry, "color")
+    try:
+        make_light(light)
+    except SceneError as e:
+        raise SamplerError(str(e)) from None
+    return light
+
+
+def make_camera(c: dict) -> Camera | None:
+    """The Camera of a job's camera dict; None for {"scene": true} (the scene's own)."""
+    if c.get("scene"):
+        return None
+    return Camera.look_at(c["eye"], c["target"], yfov_degrees=c["yfov_deg"])
+
+
+def make_light(light: dict):
+    """The SpotLight/DirectionalLight of a job's light dict; None for the scene's own."""
+    if light.get("scene"):
+        return None
+    colour = light.get("color", [1.0, 1.0, 1.0])
+    if light["type"] == "spot":
+        return SpotLight.look_at(light["position"], light["target"], intensity=light["intensity"],
+                                 outer_cone_angle=math.radians(light["outer_deg"]),
+                                 inner_cone_angle=math.radians(light["inner_deg"]), color=colour)
+    return DirectionalLight(light["direction"], intensity=light["lux"], color=colour)

@@ -1,0 +1,297 @@
+"""The batch job spec: parsing, validation and its expansion into jobs.
+
+A spec (JSON, or YAML when PyYAML is installed) names scenes, cameras, lights, settings, sweeps
+and outputs; the batch is their cartesian product
+
+    jobs = scenes × cameras × lights × sweep combinations
+
+in that order (the job index runs fastest over the sweep). Cameras and lights are explicit
+entries or samplers (samplers.py) whose draws depend on (seed, scene index, entry, sample) only,
+so the same spec gives the same jobs whatever the worker count or order, and every setting
+value of a sweep sees the same camera and light. See docs/BATCH.md for the format.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import itertools
+import json
+import re
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import SettingsError, WgpuIlError
+from ..settings import RenderSettings
+from . import samplers
+
+
+class SpecError(SettingsError):
+    """The batch spec is malformed: the message names the key and what to write instead."""
+
+
+TOP_KEYS = ("seed", "scenes", "cameras", "lights", "settings", "sweep", "outputs", "name")
+#: output name → (what it is, the file formats it may be written as; the first is the default)
+IMAGE_OUTPUTS = {"image": ("tonemapped sRGB image", ("png",)),
+                 "color": ("linear radiance, float32", ("exr", "npy"))}
+AOV_FORMATS = ("npy", "exr")
+_NAME = re.compile(r"^[A-Za-z0-9_.\-]+$")
+
+
+@dataclass(frozen=True)
+class Output:
+    name: str  # "image", "color" or a renderer buffer name (Renderer.buffer_names())
+    format: str  # png, exr, npy
+
+    @property
+    def filename(self) -> str:
+        return f"{self.name}.{self.format}"
+
+    @property
+    def is_buffer(self) -> bool:
+        return self.name not in IMAGE_OUTPUTS
+
+
+@dataclass
+class Job:
+    """One render: everything a worker needs, as plain JSON values (the manifest records them)."""
+
+    index: int
+    id: str
+    scene: str
+    seed: int
+    camera: dict  # {"eye", "target", "yfov_deg"} or {"scene": true}
+    light: dict  # {"type": "spot", ...} / {"type": "directional", ...} / {"scene": true}
+    settings: dict  # RenderSettings fields (width and height included)
+    outputs: list[Output] = field(default_factory=list)
+
+    def describe(self) -> dict:
+        return {"job": self.id, "index": self.index, "scene": self.scene, "seed": self.seed,
+                "camera": self.camera, "light": self.light, "settings": self.settings,
+                "outputs": [o.filename for o in self.outputs]}
+
+    @property
+    def key(self) -> str:
+        """Hash of what the job renders: a resumed batch redoes a job whose key changed."""
+        text = json.dumps(self.describe(), sort_keys=True)
+        return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+
+@dataclass
+class BatchSpec:
+    seed: int
+    scenes: list[str]
+    cameras: list  # entries: explicit dicts, sampler dicts or "scene"
+    lights: list
+    settings: dict
+    sweep: dict[str, list]
+    outputs: list[Output]
+    base_dir: Path  # relative scene paths are relative to the spec file
+
+    def sweep_combinations(self) -> list[dict]:
+        keys = list(self.sweep)
+        return [dict(zip(keys, values)) for values in itertools.product(*self.sweep.values())]
+
+
+# -- parsing ---------------------------------------------------------------------------------
+
+
+def load_spec(path) -> BatchSpec:
+    """Read and validate a spec file (.json, or .yaml/.yml with PyYAML)."""
+    path = Path(path)
+    if not path.is_file():
+        raise SpecError(f"batch spec {path} does not exist")
+    text = path.read_text()
+    if path.suffix.lower() in (".yaml", ".yml"):
+        try:
+            import yaml
+        except ImportError:
+            raise SpecError(f"{path}: YAML specs need PyYAML (pip install pyyaml), or write the "
+                            "spec as JSON") from None
+        try:
+            data = yaml.safe_load(text)
+        except yaml.YAMLError as e:
+            mark = getattr(e, "problem_mark", None)
+            where = f" at line {mark.line + 1}" if mark else ""
+            raise SpecError(f"{path}: not valid YAML{where}: {getattr(e, 'problem', e)}") from None
+    else:
+        try:
+            data = json.loads(text)
+        except json.JSONDecodeError as e:
+            raise SpecError(f"{path}: not valid JSON at line {e.lineno} column {e.colno}: {e.msg}") from None
+    return parse_spec(data, base_dir=path.parent)
+
+
+def parse_spec(data, base_dir=".") -> BatchSpec:
+    if not isinstance(data, dict):
+        raise SpecError("a batch spec is a mapping with keys 'scenes', 'cameras', 'lights', "
+                        "'outputs' (and optionally 'seed', 'settings', 'sweep')")
+    unknown = sorted(set(data) - set(TOP_KEYS))
+    if unknown:
+        raise SpecError(f"unknown spec key(s) {unknown}; known: {list(TOP_KEYS)}")
+    seed = data.get("seed", 0)
+    if not isinstance(seed, int) or isinstance(seed, bool) or seed < 0:
+        raise SpecError(f"'seed' must be a non-negative integer, got {seed!r}")
+    scenes = data.get("scenes")
+    if isinstance(scenes, str):
+        scenes = [scenes]
+    if not isinstance(scenes, list) or not scenes or not all(isinstance(s, str) and s for s in scenes):
+        raise SpecError("'scenes' must be a non-empty list of built-in scene names or file paths, "
+                        f"e.g. [\"cornell\"]; got {scenes!r}")
+    cameras = _entries(data.get("cameras", ["scene"]), "cameras", samplers.CAMERA_SAMPLERS,
+                       samplers.check_camera)
+    lights = _entries(data.get("lights", ["scene"]), "lights", samplers.LIGHT_SAMPLERS,
+                      samplers.check_light)
+    settings = data.get("settings", {})
+    if not isinstance(settings, dict):
+        raise SpecError(f"'settings' must be a mapping of RenderSettings fields, got {settings!r}")
+    sweep = data.get("sweep", {})
+    if not isinstance(sweep, dict):
+        raise SpecError(f"'sweep' must map setting names to lists of values, got {sweep!r}")
+    for key, values in sweep.items():
+        if not isinstance(values, list) or not values:
+            raise SpecError(f"sweep {key!r} must be a non-empty list of values, got {values!r}")
+        if key in settings:
+            raise SpecError(f"setting {key!r} is both in 'settings' and in 'sweep': keep one")
+    spec = BatchSpec(seed=seed, scenes=scenes, cameras=cameras, lights=lights,
+                     settings=dict(settings), sweep=dict(sweep),
+                     outputs=_outputs(data.get("outputs")), base_dir=Path(base_dir))
+    for combo in spec.sweep_combinations():
+        resolved_settings(spec.settings, combo)  # every combination must be valid settings
+    return spec
+
+
+def _entries(value, what, sampler_kinds, check_explicit) -> list:
+    if isinstance(value, (dict, str)):
+        value = [value]
+    if not isinstance(value, list) or not value:
+        raise SpecError(f"'{what}' must be a non-empty list of entries (explicit, sampler or "
+                        f"\"scene\"), got {value!r}")
+    entries = []
+    for i, entry in enumerate(value):
+        where = f"{what}[{i}]"
+        if entry == "scene":
+            entries.append("scene")
+        elif isinstance(entry, dict) and "sampler" in entry:
+            kind = entry["sampler"]
+            if kind not in sampler_kinds:
+                raise SpecError(f"{where}: unknown sampler {kind!r}; {what} samplers: "
+                                f"{sorted(sampler_kinds)}")
+            try:
+                entries.append(sampler_kinds[kind].from_spec(entry))
+            except samplers.SamplerError as e:
+                raise SpecError(f"{where}: {e}") from None
+        elif isinstance(entry, dict):
+            try:
+                entries.append(check_explicit(entry))
+            except samplers.SamplerError as e:
+                raise SpecError(f"{where}: {e}") from None
+        else:
+            raise SpecError(f"{where} must be a mapping or \"scene\", got {entry!r}")
+    return entries
+
+
+def _outputs(value) -> list[Output]:
+    if not isinstance(value, list) or not value:
+        raise SpecError("'outputs' must be a non-empty list, e.g. [\"image\", \"color:exr\", "
+                        f"\"gbuffer.normal\"]; got {value!r}")
+    outputs = []
+    for entry in value:
+        if not isinstance(entry, str) or not entry:
+            raise SpecError(f"output {entry!r} must be a string NAME or NAME:FORMAT")
+        name, _, fmt = entry.partition(":")
+        if not _NAME.match(name):
+            raise SpecError(f"output {entry!r}: names are letters, digits, '.', '_' and '-'")
+        formats = IMAGE_OUTPUTS[name][1] if name in IMAGE_OUTPUTS else AOV_FORMATS
+        fmt = fmt or formats[0]
+        if fmt not in formats:
+            raise SpecError(f"output {entry!r}: {name} can be written as {', '.join(formats)}")
+        outputs.append(Output(name, fmt))
+    names = [o.filename for o in outputs]
+    if len(set(names)) != len(names):
+        raise SpecError(f"outputs list a file twice: {names}")
+    return outputs
+
+
+def resolved_settings(base: dict, combo: dict) -> dict:
+    """The RenderSettings fields of one sweep combination, validated (one-line errors)."""
+    merged = {**base, **combo}
+    known = {f.name for f in dataclasses.fields(RenderSettings)}
+    unknown = sorted(set(merged) - known)
+    if unknown:
+        raise SpecError(f"unknown setting(s) {unknown}; RenderSettings has {sorted(known)}")
+    if isinstance(merged.get("shadow_blockers"), list):
+        merged["shadow_blockers"] = tuple(merged["shadow_blockers"])
+    try:
+        settings = RenderSettings(**merged)
+    except WgpuIlError as e:
+        raise SpecError(f"settings {combo or base}: {e}") from None
+    fields = dataclasses.asdict(settings)
+    if fields["shadow_blockers"] is not None:
+        fields["shadow_blockers"] = list(fields["shadow_blockers"])
+    return fields
+
+
+# -- expansion -------------------------------------------------------------------------------
+
+
+def scene_label(scene: str) -> str:
+    """A file-name-safe label of a scene reference: the built-in's name or the file's stem."""
+    label = Path(scene).stem if Path(scene).suffix else scene
+    return re.sub(r"[^A-Za-z0-9_\-]+", "-", label).strip("-") or "scene"
+
+
+def load_job_scene(scene: str, base_dir: Path):
+    """Load a scene by name or path (relative paths: from the spec's folder)."""
+    from ..loaders import load_scene
+
+    path = Path(scene)
+    if path.suffix and not path.is_absolute():
+        path = base_dir / path
+    return load_scene(str(path) if path.suffix else scene)
+
+
+def expand_jobs(spec: BatchSpec) -> list[Job]:
+    """Every job of the batch, in index order. Loads each scene once (CPU only) for its bounds,
+    which the samplers need."""
+    combos = spec.sweep_combinations()
+    jobs = []
+    for scene_index, scene_ref in enumerate(spec.scenes):
+        scene = load_job_scene(scene_ref, spec.base_dir)
+        lo, hi = scene.bounds()
+        bounds = (np.asarray(lo, np.float64), np.asarray(hi, np.float64))
+        cameras = _realise(spec.cameras, spec.seed, scene_index, samplers.CAMERA_STREAM, bounds)
+        lights = _realise(spec.lights, spec.seed, scene_index, samplers.LIGHT_STREAM, bounds)
+        if any(c == {"scene": True} for c in cameras) and scene.camera is None:
+            raise SpecError(f"scene {scene_ref!r} has no camera of its own: give 'cameras' "
+                            "explicitly or through the orbit sampler")
+        if any(light == {"scene": True} for light in lights) and scene.light is None:
+            raise SpecError(f"scene {scene_ref!r} has no light of its own: give 'lights' "
+                            "explicitly or through the spot/sun samplers")
+        label = scene_label(scene_ref)
+        for (ci, camera), (li, light), (si, combo) in itertools.product(
+                enumerate(cameras), enumerate(lights), enumerate(combos)):
+            index = len(jobs)
+            jobs.append(Job(index=index, id=f"{index:05d}_{label}_c{ci}_l{li}_s{si}",
+                            scene=scene_ref, seed=spec.seed, camera=camera, light=light,
+                            settings=resolved_settings(spec.settings, combo),
+                            outputs=list(spec.outputs)))
+    return jobs
+
+
+def _realise(entries, seed, scene_index, stream, bounds) -> list[dict]:
+    """Explicit entries as they are; each sampler entry expanded into its `count` draws, draw j
+    of entry e from the generator of (seed, scene index, stream, e, j) alone."""
+    out = []
+    for e, entry in enumerate(entries):
+        if entry == "scene":
+            out.append({"scene": True})
+        elif isinstance(entry, samplers.Sampler):
+            for j in range(entry.count):
+                rng = np.random.default_rng([seed, scene_index, stream, e, j])
+                out.append(entry.draw(rng, bounds))
+        else:
+            out.append(entry)
+    return out
