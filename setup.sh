@@ -29,7 +29,8 @@ if [ ${#need_debs[@]} -gt 0 ]; then
 fi
 
 if [ ! -x .venv/bin/python ]; then python3 -m venv .venv; fi
-extras=""
+# [view] adds the viewer's imgui panel (the window itself is a core dependency)
+extras="[view]"
 [ "$action" = test ] && extras="[test]"
 .venv/bin/python -m pip install -q --disable-pip-version-check -e ".${extras}"
 # The adapter's name tells at a glance whether this ran on a GPU or on lavapipe.

@@ -57,6 +57,14 @@ class Frame:
     stats: dict[str, float] = field(default_factory=dict)
     cpu_ms: float = 0.0
 
+    def _repr_png_(self) -> bytes | None:
+        """Jupyter shows a Frame as its display image (PNG bytes; None without an image)."""
+        if self.image is None:
+            return None
+        import imageio.v3 as iio
+
+        return iio.imwrite("<bytes>", self.image, extension=".png")
+
 
 class Renderer:
     def __init__(self, width: int = 640, height: int = 512, **settings):

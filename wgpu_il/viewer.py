@@ -1141,7 +1141,7 @@ def _glfw_backend():
         from rendercanvas.glfw import RenderCanvas, loop
     except ImportError as e:
         raise WgpuIlError(f"the viewer window needs rendercanvas and glfw ({e}): "
-                          "pip install 'wgpu_il[view]'") from None
+                          "they are dependencies of wgpu_il: reinstall it (pip install wgpu_il)") from None
     return RenderCanvas, loop
 
 

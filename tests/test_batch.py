@@ -1,0 +1,363 @@
+"""The batch renderer (issue 17): spec parsing and one-line errors for bad specs, deterministic
+samplers, a small batch whose files equal single renders, resume after a kill, failed jobs
+recorded while the batch goes on, and the engines (in-process, worker processes, Ray) writing
+the same bytes."""
+
+import hashlib
+import json
+import math
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from wgpu_il.batch import SpecError, expand_jobs, load_spec, parse_spec
+from wgpu_il.batch.manifest import read_records
+from wgpu_il.batch.run import run_batch
+from wgpu_il.cli import main
+
+ROOT = Path(__file__).resolve().parent.parent
+#: small and fast on lavapipe: 64² image, 64² RSM, 16² VPL map, 5×5 kernel
+SMALL = {"width": 64, "height": 64, "rsm_size": 64, "kernel": 5}
+ORBIT = {"sampler": "orbit", "count": 2, "distance": [1.9, 2.3], "azimuth_deg": [-25, 25],
+         "elevation_deg": [0, 20], "yfov_deg": 42}
+SPOTS = {"sampler": "spot", "count": 2, "intensity": [0.8, 2.0], "outer_deg": [40, 60]}
+
+
+def six_jobs(**changes) -> dict:
+    """2 orbit cameras × (the scene's light + 2 random spots) = 6 jobs: image + 2 AOVs."""
+    spec = {"seed": 3, "scenes": ["cornell"], "cameras": [ORBIT], "lights": ["scene", SPOTS],
+            "settings": dict(SMALL), "outputs": ["image", "gbuffer.normal", "direct"]}
+    spec.update(changes)
+    return spec
+
+
+def write_spec(folder: Path, spec: dict, name="spec.json") -> Path:
+    path = folder / name
+    path.write_text(json.dumps(spec))
+    return path
+
+
+def tree_digest(folder: Path) -> dict:
+    """sha256 of every output file (not the manifest, whose timings differ)."""
+    return {str(p.relative_to(folder)): hashlib.sha256(p.read_bytes()).hexdigest()
+            for p in sorted(folder.rglob("*")) if p.is_file() and p.name != "manifest.jsonl"}
+
+
+# ----------------------------------------------------------------------------- spec, samplers
+
+
+def test_example_spec_expands_to_the_cartesian_product():
+    spec = load_spec(ROOT / "examples" / "batch_cornell.json")
+    jobs = expand_jobs(spec)
+    # 1 scene × 2 orbit cameras × (scene light + 2 spots) × shadows off/grid
+    assert len(jobs) == 12
+    assert [j.index for j in jobs] == list(range(12))
+    assert jobs[0].id == "00000_cornell_c0_l0_s0" and jobs[11].id == "00011_cornell_c1_l2_s1"
+    assert [j.settings["shadows"] for j in jobs[:4]] == ["off", "grid", "off", "grid"]
+    assert jobs[0].light == {"scene": True} and jobs[2].light["type"] == "spot"
+    # a sweep's settings see the same camera and light
+    assert jobs[0].camera == jobs[1].camera and jobs[2].light == jobs[3].light
+    assert len({j.key for j in jobs}) == 12
+    assert [o.filename for o in jobs[0].outputs] == [
+        "image.png", "color.exr", "gbuffer.normal.npy", "direct.npy", "il.upsampled.npy"]
+
+
+def test_samplers_are_deterministic_and_independent_of_the_rest_of_the_spec():
+    spec = {"seed": 11, "scenes": ["cornell"], "outputs": ["image"], "settings": SMALL,
+            "cameras": [dict(ORBIT, count=3)],
+            "lights": [dict(SPOTS, count=3), {"sampler": "sun", "count": 2}]}
+    a = expand_jobs(parse_spec(spec))
+    b = expand_jobs(parse_spec(json.loads(json.dumps(spec))))
+    assert [j.describe() for j in a] == [j.describe() for j in b]
+    # the draws of one entry depend on (seed, scene, entry, sample) only: more spots, a sweep or
+    # another camera count leave the existing draws as they were
+    more = expand_jobs(parse_spec({**spec, "lights": [dict(SPOTS, count=5), spec["lights"][1]],
+                                   "sweep": {"exposure": [0, 1]}}))
+    spots_a = [j.light for j in a[:3]]
+    spots_more = [j.light for j in more[:10:2]]
+    assert spots_more[:3] == spots_a
+    other_seed = expand_jobs(parse_spec({**spec, "seed": 12}))
+    assert other_seed[0].camera != a[0].camera and other_seed[0].light != a[0].light
+
+
+def test_sampled_cameras_and_lights_lie_where_the_spec_says():
+    from wgpu_il import load_scene
+
+    spec = {"seed": 5, "scenes": ["cornell"], "outputs": ["image"],
+            "cameras": [dict(ORBIT, count=40)],
+            "lights": [dict(SPOTS, count=20, margin=0.1),
+                       {"sampler": "sun", "count": 20, "elevation_deg": [30, 60], "lux": [2, 4]}]}
+    jobs = expand_jobs(parse_spec(spec))
+    lo, hi = load_scene("cornell").bounds()
+    centre, radius = (lo + hi) / 2, np.linalg.norm(hi - lo) / 2
+    cameras = {json.dumps(j.camera): j.camera for j in jobs}.values()
+    assert len(cameras) == 40
+    for c in cameras:
+        offset = np.array(c["eye"]) - centre
+        d = np.linalg.norm(offset)
+        assert 1.9 * radius - 1e-9 <= d <= 2.3 * radius + 1e-9
+        assert np.allclose(c["target"], centre)
+        elevation = math.degrees(math.asin(offset[1] / d))
+        azimuth = math.degrees(math.atan2(offset[0], offset[2]))
+        assert -1e-9 <= elevation <= 20 + 1e-9 and -25 - 1e-9 <= azimuth <= 25 + 1e-9
+    lights = list({json.dumps(j.light): j.light for j in jobs}.values())
+    spots = [light for light in lights if light["type"] == "spot"]
+    suns = [light for light in lights if light["type"] == "directional"]
+    assert len(spots) == 20 and len(suns) == 20
+    shrunk_lo, shrunk_hi = lo + 0.1 * (hi - lo), hi - 0.1 * (hi - lo)
+    for s in spots:
+        assert np.all(np.array(s["position"]) >= shrunk_lo) and np.all(np.array(s["position"]) <= shrunk_hi)
+        assert np.all(np.array(s["target"]) >= lo) and np.all(np.array(s["target"]) <= hi)
+        assert 0.8 <= s["intensity"] <= 2.0 and 40 <= s["outer_deg"] <= 60
+        assert s["inner_deg"] == pytest.approx(0.7 * s["outer_deg"])
+    for s in suns:
+        d = np.array(s["direction"])
+        assert np.linalg.norm(d) == pytest.approx(1.0)
+        assert 30 - 1e-9 <= math.degrees(math.asin(-d[1])) <= 60 + 1e-9  # travels downwards
+        assert 2 <= s["lux"] <= 4
+    # the draws are spread out, not stuck: positions cover most of the shrunk box
+    positions = np.array([s["position"] for s in spots])
+    assert np.all(positions.max(0) - positions.min(0) > 0.4 * (shrunk_hi - shrunk_lo))
+
+
+BAD_SPECS = [
+    ([], "is a mapping"),
+    ({"scenes": [], "outputs": ["image"]}, "'scenes' must be a non-empty list"),
+    ({"scenes": ["cornell"], "outputs": ["image"], "colour": 1}, "unknown spec key(s) ['colour']"),
+    ({"scenes": ["cornell"]}, "'outputs' must be a non-empty list"),
+    ({"scenes": ["cornell"], "outputs": ["image:exr"]}, "image can be written as png"),
+    ({"scenes": ["cornell"], "outputs": ["direct:jpg"]}, "direct can be written as npy, exr"),
+    ({"scenes": ["cornell"], "outputs": ["image", "image"]}, "outputs list a file twice"),
+    ({"scenes": ["cornell"], "outputs": ["image"], "seed": -1}, "'seed' must be a non-negative integer"),
+    ({"scenes": ["cornell"], "outputs": ["image"], "cameras": [{"sampler": "spiral"}]},
+     "cameras[0]: unknown sampler 'spiral'"),
+    ({"scenes": ["cornell"], "outputs": ["image"], "cameras": [{"sampler": "orbit", "count": 0}]},
+     "cameras[0]: 'count' must be an integer in 1..100000"),
+    ({"scenes": ["cornell"], "outputs": ["image"],
+      "cameras": [{"sampler": "orbit", "distance": [3, 1]}]}, "cameras[0]: 'distance'"),
+    ({"scenes": ["cornell"], "outputs": ["image"], "cameras": [{"eye": [0, 1, 2], "target": [0, 1, 2]}]},
+     "cameras[0]: look direction"),
+    ({"scenes": ["cornell"], "outputs": ["image"], "cameras": [{"eye": [0, 1], "target": [0, 0, 0]}]},
+     "cameras[0]: 'eye' must be a list of 3 numbers"),
+    ({"scenes": ["cornell"], "outputs": ["image"], "lights": [{"type": "area"}]},
+     "lights[0]: a light needs \"type\""),
+    ({"scenes": ["cornell"], "outputs": ["image"],
+      "lights": [{"type": "spot", "position": [0, 1, 0], "target": [0, 0, 0], "outer_deg": 89}]},
+     "lights[0]: 'outer_deg'"),
+    ({"scenes": ["cornell"], "outputs": ["image"], "lights": [{"sampler": "sun", "lux": -1}]},
+     "lights[0]: 'lux'"),
+    ({"scenes": ["cornell"], "outputs": ["image"], "settings": {"kernal": 5}},
+     "unknown setting(s) ['kernal']"),
+    ({"scenes": ["cornell"], "outputs": ["image"], "sweep": {"kernel": [5, 4]}},
+     "settings {'kernel': 4}: kernel size K must be odd"),
+    ({"scenes": ["cornell"], "outputs": ["image"], "sweep": {"kernel": []}},
+     "sweep 'kernel' must be a non-empty list"),
+    ({"scenes": ["cornell"], "outputs": ["image"], "settings": {"kernel": 5}, "sweep": {"kernel": [3]}},
+     "both in 'settings' and in 'sweep'"),
+]
+
+
+@pytest.mark.parametrize("spec, message", BAD_SPECS, ids=[m for _, m in BAD_SPECS])
+def test_bad_spec_is_one_line_error(spec, message, tmp_path, capsys):
+    with pytest.raises(SpecError) as e:
+        parse_spec(spec)
+    assert message in str(e.value) and "\n" not in str(e.value)
+    code = main(["batch", str(write_spec(tmp_path, spec)), "--out", str(tmp_path / "out")])
+    err = capsys.readouterr().err
+    assert code == 1 and message in err and "Traceback" not in err and len(err.strip().splitlines()) == 1
+
+
+def test_bad_spec_files_are_one_line_errors(tmp_path, capsys):
+    (tmp_path / "broken.json").write_text('{"scenes": ["cornell"],\n "outputs": [image]}')
+    cases = [(tmp_path / "broken.json", "not valid JSON at line 2"),
+             (tmp_path / "missing.json", "does not exist"),
+             (write_spec(tmp_path, {"scenes": ["nosuch.glb"], "outputs": ["image"]}, "s.json"),
+              "nosuch.glb")]
+    for path, message in cases:
+        code = main(["batch", str(path), "--out", str(tmp_path / "out"), "--no-progress"])
+        err = capsys.readouterr().err
+        assert code == 1 and message in err and "Traceback" not in err, err
+        assert len(err.strip().splitlines()) == 1, err
+
+
+def test_yaml_spec_equals_json_spec(tmp_path):
+    yaml = pytest.importorskip("yaml")
+    (tmp_path / "s.yaml").write_text(yaml.safe_dump(six_jobs()))
+    from_yaml = expand_jobs(load_spec(tmp_path / "s.yaml"))
+    from_json = expand_jobs(load_spec(write_spec(tmp_path, six_jobs())))
+    assert [j.describe() for j in from_yaml] == [j.describe() for j in from_json]
+
+
+# ----------------------------------------------------------------------------- rendering
+
+
+def test_six_job_batch_equals_single_renders(tmp_path):
+    """6 jobs at 64² (image + 2 AOVs): every file is what Renderer.render gives for the job's
+    camera, light and settings, and the manifest says so."""
+    import imageio.v3 as iio
+
+    from wgpu_il import load_scene
+    from wgpu_il.batch.samplers import make_camera, make_light
+    from wgpu_il.renderer import Renderer
+
+    out = tmp_path / "out"
+    result = run_batch(write_spec(tmp_path, six_jobs()), out, progress=False)
+    assert (result.total, result.done, result.failed, result.skipped) == (6, 6, 0, 0)
+    records, bad = read_records(out / "manifest.jsonl")
+    assert bad == 0 and len(records) == 6
+    renderer = Renderer(**SMALL)
+    scene = load_scene("cornell")
+    images = []
+    for record in records:
+        assert record["status"] == "done" and record["error"] is None
+        assert record["revision"] and "llvmpipe" in record["device"]
+        assert record["timings"]["render_ms"] > 0 and record["settings"]["width"] == 64
+        assert sorted(record["files"]) == ["direct.npy", "gbuffer.normal.npy", "image.png"]
+        folder = out / record["job"]
+        frame = renderer.render(scene, camera=make_camera(record["camera"]),
+                                light=make_light(record["light"]), buffers=["gbuffer.normal", "direct"])
+        image = iio.imread(folder / "image.png")
+        np.testing.assert_array_equal(image, frame.image)
+        np.testing.assert_array_equal(np.load(folder / "gbuffer.normal.npy"), frame.buffers["gbuffer.normal"])
+        np.testing.assert_array_equal(np.load(folder / "direct.npy"), frame.buffers["direct"])
+        for name, info in record["files"].items():
+            data = (folder / name).read_bytes()
+            assert info == {"bytes": len(data), "sha256": hashlib.sha256(data).hexdigest()}
+        images.append(image)
+    assert len({im.tobytes() for im in images}) == 6  # six different views or lights
+    assert sum(im.std() > 5 for im in images) >= 4  # most are lit (random spots can miss)
+    again = run_batch(write_spec(tmp_path, six_jobs()), out, progress=False)
+    assert (again.done, again.skipped) == (0, 6)
+
+
+def test_failed_job_is_recorded_and_the_batch_goes_on(tmp_path, capsys):
+    """shadow.blocked exists only with indirect shadows on: the 'off' jobs fail, one line each
+    in the manifest, the 'grid' jobs render; the command exits 1 with one line; a rerun retries
+    the failed jobs only."""
+    spec = six_jobs(lights=["scene"], outputs=["image", "shadow.blocked"],
+                    sweep={"shadows": ["off", "grid"]})
+    path, out = write_spec(tmp_path, spec), tmp_path / "out"
+    code = main(["batch", str(path), "--out", str(out), "--no-progress"])
+    captured = capsys.readouterr()
+    assert code == 1 and "2 job(s) failed" in captured.err and "Traceback" not in captured.err
+    assert "batch: 2 rendered, 0 already done, 2 failed of 4 jobs" in captured.out
+    records, _ = read_records(out / "manifest.jsonl")
+    by_status = {r["job"]: r for r in records}
+    failed = [r for r in records if r["status"] == "failed"]
+    assert [r["settings"]["shadows"] for r in failed] == ["off", "off"]
+    for r in failed:
+        assert "shadow.blocked" in r["error"] and "not produced" in r["error"] and "\n" not in r["error"]
+        assert r["files"] == {} and not (out / r["job"] / "image.png").exists()
+    done = [r for r in records if r["status"] == "done"]
+    assert len(done) == 2 and all((out / r["job"] / "shadow.blocked.npy").is_file() for r in done)
+    mtimes = {r["job"]: (out / r["job"] / "image.png").stat().st_mtime_ns for r in done}
+    rerun = run_batch(path, out, progress=False)
+    assert (rerun.skipped, rerun.done, rerun.failed) == (2, 0, 2)
+    assert mtimes == {j: (out / j / "image.png").stat().st_mtime_ns for j in mtimes}
+    assert len(by_status) == 4
+
+
+def test_resume_after_a_kill_redoes_nothing_and_leaves_no_partial_files(tmp_path):
+    """A batch in a subprocess is SIGKILLed after k jobs; the files it left are whole; a rerun
+    renders only the rest, leaves the finished jobs' files untouched, and ends with the same
+    files as an uninterrupted batch."""
+    spec = six_jobs(cameras=[dict(ORBIT, count=4)], lights=["scene", dict(SPOTS, count=3)])
+    path, out = write_spec(tmp_path, spec), tmp_path / "out"
+    total, k = 16, 5
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(ROOT), os.environ.get("PYTHONPATH", "")])}
+    proc = subprocess.Popen([sys.executable, "-m", "wgpu_il", "batch", str(path), "--out", str(out),
+                             "--no-progress"], env=env, stdout=subprocess.DEVNULL,
+                            stderr=subprocess.DEVNULL)
+    manifest = out / "manifest.jsonl"
+    deadline = time.monotonic() + 120
+    while time.monotonic() < deadline and proc.poll() is None:
+        if manifest.is_file() and len(manifest.read_text().splitlines()) >= k:
+            break
+        time.sleep(0.01)
+    proc.send_signal(signal.SIGKILL)
+    proc.wait(30)
+    finished, _ = read_records(manifest)
+    assert k <= len(finished) < total, "the kill should land mid-batch"
+    # whatever the kill left visible is whole
+    for p in out.rglob("*"):
+        if p.is_file() and not p.name.startswith(".") and p.suffix == ".npy":
+            assert np.load(p).shape[:2] == (64, 64)
+        elif p.is_file() and p.suffix == ".png" and not p.name.startswith("."):
+            import imageio.v3 as iio
+
+            assert iio.imread(p).shape == (64, 64, 3)
+    # and a kill in the middle of a write leaves these two behind: a cut-off manifest line and
+    # a temporary file (simulated, since the real kill rarely lands exactly there)
+    pending = sorted(set(f"{i:05d}" for i in range(total)) - {r["job"][:5] for r in finished})
+    stale_job = next(j for j in expand_jobs(load_spec(path)) if j.id[:5] == pending[0])
+    (out / stale_job.id).mkdir(exist_ok=True)
+    (out / stale_job.id / ".image.png.kx81a2z0.png").write_bytes(b"\x89PNG cut off")
+    with open(manifest, "a") as f:
+        f.write('{"job": "00099_cut", "sta')
+    before = {r["job"]: (out / r["job"] / "image.png").stat().st_mtime_ns for r in finished}
+    result = run_batch(path, out, progress=False)
+    assert result.skipped == len(finished) and result.done == total - len(finished)
+    assert result.failed == 0
+    assert before == {j: (out / j / "image.png").stat().st_mtime_ns for j in before}  # not redone
+    records, bad = read_records(manifest)
+    assert bad == 0 and len(records) == total and len({r["job"] for r in records}) == total
+    assert not [p for p in out.rglob(".*")], "temporary files left behind"
+    uninterrupted = tmp_path / "straight"
+    run_batch(path, uninterrupted, progress=False)
+    assert tree_digest(out) == tree_digest(uninterrupted)
+
+
+def test_worker_processes_and_ray_write_the_same_bytes_as_one_renderer(tmp_path):
+    """The same spec and seed give bit-identical files from the in-process engine, two local
+    worker processes and Ray actors on a local Ray instance (lavapipe, num_gpus=0)."""
+    spec = write_spec(tmp_path, six_jobs(outputs=["image", "color:exr", "gbuffer.normal"],
+                                         sweep={"shadows": ["off", "grid"]}, lights=["scene"]))
+    run_batch(spec, tmp_path / "inline", workers=1, progress=False)
+    expected = tree_digest(tmp_path / "inline")
+    assert len(expected) == 4 * 3
+    processes = run_batch(spec, tmp_path / "processes", workers=2, progress=False)
+    assert processes.done == 4
+    assert tree_digest(tmp_path / "processes") == expected
+    records, _ = read_records(tmp_path / "processes" / "manifest.jsonl")
+    assert len({r["worker"] for r in records}) == 2  # both workers rendered
+    ray = pytest.importorskip("ray", reason="the Ray engine needs wgpu_il[distributed]")
+    ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
+    try:
+        on_ray = run_batch(spec, tmp_path / "ray", ray=True, workers=2, progress=False)
+    finally:
+        ray.shutdown()
+    assert on_ray.done == 4 and on_ray.failed == 0
+    assert tree_digest(tmp_path / "ray") == expected
+
+
+# ----------------------------------------------------------------------------- adapter, Jupyter
+
+
+def test_adapter_index_picks_an_adapter_or_says_which_exist(tmp_path):
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(ROOT), os.environ.get("PYTHONPATH", "")])}
+    ok = subprocess.run([sys.executable, "-m", "wgpu_il", "info"], capture_output=True, text=True,
+                        env={**env, "WGPU_IL_ADAPTER_INDEX": "0"}, timeout=60)
+    assert ok.returncode == 0 and "adapter:" in ok.stdout
+    bad = subprocess.run([sys.executable, "-m", "wgpu_il", "info"], capture_output=True, text=True,
+                         env={**env, "WGPU_IL_ADAPTER_INDEX": "7"}, timeout=60)
+    assert bad.returncode == 1 and "WGPU_IL_ADAPTER_INDEX='7' must be an adapter index 0.." in bad.stderr
+    assert "Traceback" not in bad.stderr and len(bad.stderr.strip().splitlines()) == 1
+
+
+def test_frame_shows_as_png_in_jupyter():
+    import imageio.v3 as iio
+
+    import wgpu_il
+    from wgpu_il.renderer import Frame, Renderer
+
+    frame = Renderer(**SMALL).render(wgpu_il.load_scene("cornell"), buffers=())
+    png = frame._repr_png_()
+    assert png[:8] == b"\x89PNG\r\n\x1a\n"
+    np.testing.assert_array_equal(iio.imread(png), frame.image)
+    assert Frame(color=None, image=None)._repr_png_() is None
