@@ -1,0 +1,66 @@
+"""One install for everything a user expects (issue 17): the viewer window's dependencies are
+core requirements, so `wgpu-il view` opens a window after the default install, with or without
+the [view] extra's imgui panel."""
+
+import importlib.metadata
+import os
+import re
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def core_requirements() -> set[str]:
+    """Names of the installed wgpu_il's requirements that no extra guards."""
+    names = set()
+    for requirement in importlib.metadata.requires("wgpu_il") or []:
+        if "extra ==" in requirement:
+            continue
+        names.add(re.split(r"[\s<>=!~;\[]", requirement, maxsplit=1)[0].lower().replace("_", "-"))
+    return names
+
+
+def test_window_and_progress_bar_dependencies_are_core():
+    core = core_requirements()
+    assert {"wgpu", "rendercanvas", "glfw", "tqdm"} <= core, core
+    assert "imgui-bundle" not in core and "ray" not in core  # the HUD panel and Ray are extras
+
+
+def test_default_install_opens_the_viewer_window(tmp_path):
+    """`wgpu-il view` under Xvfb with imgui-bundle made unimportable (what a plain
+    `pip install wgpu_il` has): the window opens, draws 6 frames with the text HUD, takes the
+    screenshot and closes with status 0."""
+    display = os.environ.get("DISPLAY")
+    command = []
+    if not display:
+        if shutil.which("xvfb-run") is None:
+            pytest.skip("no DISPLAY and no xvfb-run: install xvfb (bash setup.sh test does)")
+        command = ["xvfb-run", "-a", "-s", "-screen 0 320x240x24 -nolisten tcp"]
+    blocker = tmp_path / "no_imgui"
+    blocker.mkdir()
+    # sitecustomize runs at start-up: imgui_bundle then raises ImportError like a missing package
+    (blocker / "sitecustomize.py").write_text("import sys\nsys.modules['imgui_bundle'] = None\n")
+    script = Path(sys.executable).parent / "wgpu-il"  # the console script setup.sh installs
+    entry = [str(script)] if script.is_file() else [sys.executable, "-m", "wgpu_il"]
+    env = {k: v for k, v in os.environ.items() if k != "WAYLAND_DISPLAY"}
+    env["PYTHONPATH"] = os.pathsep.join([str(blocker), str(ROOT), env.get("PYTHONPATH", "")])
+    env.setdefault("XDG_RUNTIME_DIR", "/tmp")
+    proc = subprocess.run(
+        command + entry + ["view", "cornell", "--width", "96", "--height", "72", "--rsm-size", "64",
+                           "--kernel", "5", "--scale", "1", "--frames", "6", "--screenshot",
+                           "--screenshot-dir", str(tmp_path)],
+        env=env, capture_output=True, text=True, timeout=180, cwd=tmp_path)
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    assert "Traceback" not in proc.stderr and "needs rendercanvas" not in proc.stderr, proc.stderr
+    assert "6 frames" in proc.stdout, proc.stdout
+    import imageio.v3 as iio
+
+    picture = iio.imread(tmp_path / "cornell-final-000.png")
+    assert picture.shape == (72, 96, 3)
+    assert picture.std() > 10 and len(np.unique(picture.reshape(-1, 3), axis=0)) > 50  # not blank
