@@ -155,6 +155,9 @@ class RayWorker:
         index = None
         if use_gpu:
             ids = ray.get_gpu_ids()
+            if ids and not str(ids[0]).isdigit():
+                raise WgpuIlError(f"Ray gave this actor GPU id {ids[0]!r}, not an index: start "
+                                  "Ray with CUDA_VISIBLE_DEVICES unset or set to indices")
             index = int(ids[0]) if ids else None
         self.worker = Worker(out_dir, base_dir, index)
 
