@@ -40,7 +40,7 @@ from wgpu_il.batch.run import run_batch  # noqa: E402
 
 def digest(folder: Path) -> dict:
     return {str(p.relative_to(folder)): hashlib.sha256(p.read_bytes()).hexdigest()
-            for p in sorted(folder.rglob("*")) if p.is_file() and p.name != "manifest.jsonl"}
+            for p in sorted(folder.rglob("*")) if p.is_file() and p.name not in ("manifest.jsonl", "manifest.lock")}
 
 
 def single_renderer(spec_path: Path, repeats: int = 1) -> dict:
@@ -85,7 +85,7 @@ def kill_and_resume(spec_path: Path, folder: Path, reference: dict) -> dict:
     killed_after = time.perf_counter() - t0
     finished, cut_lines = read_records(manifest)
     visible = [p for p in folder.rglob("*") if p.is_file() and not p.name.startswith(".")
-               and p.name != "manifest.jsonl"]
+               and p.name not in ("manifest.jsonl", "manifest.lock")]
     temporaries = [p for p in folder.rglob(".*")]
     broken = []
     import imageio.v3 as iio

@@ -23,7 +23,7 @@ def probe(**env_changes) -> dict:
     for key, value in env_changes.items():
         if value is None:
             env.pop(key)
-    out = subprocess.run([sys.executable, "-c", PROBE], env=env, capture_output=True, text=True,
+    out = subprocess.run([sys.executable, "-c", PROBE], env=env, capture_output=True, text=True, check=False,
                          timeout=120)
     return json.loads(out.stdout.strip().splitlines()[-1]) if out.returncode == 0 else {"error": out.stderr[-300:]}
 

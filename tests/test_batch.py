@@ -46,7 +46,7 @@ def write_spec(folder: Path, spec: dict, name="spec.json") -> Path:
 def tree_digest(folder: Path) -> dict:
     """sha256 of every output file (not the manifest, whose timings differ)."""
     return {str(p.relative_to(folder)): hashlib.sha256(p.read_bytes()).hexdigest()
-            for p in sorted(folder.rglob("*")) if p.is_file() and p.name != "manifest.jsonl"}
+            for p in sorted(folder.rglob("*")) if p.is_file() and p.name not in ("manifest.jsonl", "manifest.lock")}
 
 
 # ----------------------------------------------------------------------------- spec, samplers
@@ -294,7 +294,7 @@ def test_resume_after_a_kill_redoes_nothing_and_leaves_no_partial_files(tmp_path
             assert iio.imread(p).shape == (64, 64, 3)
     # and a kill in the middle of a write leaves these two behind: a cut-off manifest line and
     # a temporary file (simulated, since the real kill rarely lands exactly there)
-    pending = sorted(set(f"{i:05d}" for i in range(total)) - {r["job"][:5] for r in finished})
+    pending = sorted({f"{i:05d}" for i in range(total)} - {r["job"][:5] for r in finished})
     stale_job = next(j for j in expand_jobs(load_spec(path)) if j.id[:5] == pending[0])
     (out / stale_job.id).mkdir(exist_ok=True)
     (out / stale_job.id / ".image.png.kx81a2z0.png").write_bytes(b"\x89PNG cut off")
@@ -336,15 +336,28 @@ def test_worker_processes_and_ray_write_the_same_bytes_as_one_renderer(tmp_path)
     assert tree_digest(tmp_path / "ray") == expected
 
 
+def test_a_second_batch_on_the_same_folder_is_refused(tmp_path, capsys):
+    import fcntl
+
+    out = tmp_path / "out"
+    out.mkdir()
+    with open(out / "manifest.lock", "a") as held:
+        fcntl.flock(held, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        code = main(["batch", str(write_spec(tmp_path, six_jobs())), "--out", str(out), "--no-progress"])
+    err = capsys.readouterr().err
+    assert code == 1 and "another wgpu-il batch is writing" in err and "Traceback" not in err
+    assert not (out / "manifest.jsonl").exists()
+
+
 # ----------------------------------------------------------------------------- adapter, Jupyter
 
 
 def test_adapter_index_picks_an_adapter_or_says_which_exist(tmp_path):
     env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(ROOT), os.environ.get("PYTHONPATH", "")])}
-    ok = subprocess.run([sys.executable, "-m", "wgpu_il", "info"], capture_output=True, text=True,
+    ok = subprocess.run([sys.executable, "-m", "wgpu_il", "info"], capture_output=True, text=True, check=False,
                         env={**env, "WGPU_IL_ADAPTER_INDEX": "0"}, timeout=60)
     assert ok.returncode == 0 and "adapter:" in ok.stdout
-    bad = subprocess.run([sys.executable, "-m", "wgpu_il", "info"], capture_output=True, text=True,
+    bad = subprocess.run([sys.executable, "-m", "wgpu_il", "info"], capture_output=True, text=True, check=False,
                          env={**env, "WGPU_IL_ADAPTER_INDEX": "7"}, timeout=60)
     assert bad.returncode == 1 and "WGPU_IL_ADAPTER_INDEX='7' must be an adapter index 0.." in bad.stderr
     assert "Traceback" not in bad.stderr and len(bad.stderr.strip().splitlines()) == 1

@@ -55,7 +55,7 @@ def test_default_install_opens_the_viewer_window(tmp_path):
         command + entry + ["view", "cornell", "--width", "96", "--height", "72", "--rsm-size", "64",
                            "--kernel", "5", "--scale", "1", "--frames", "6", "--screenshot",
                            "--screenshot-dir", str(tmp_path)],
-        env=env, capture_output=True, text=True, timeout=180, cwd=tmp_path)
+        env=env, capture_output=True, text=True, timeout=180, cwd=tmp_path, check=False)
     assert proc.returncode == 0, proc.stdout + proc.stderr
     assert "Traceback" not in proc.stderr and "needs rendercanvas" not in proc.stderr, proc.stderr
     assert "6 frames" in proc.stdout, proc.stdout

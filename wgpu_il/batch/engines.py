@@ -189,7 +189,9 @@ def run_ray(jobs, out_dir, base_dir, on_record, address: str | None = None,
     try:
         gpus = int(ray.cluster_resources().get("GPU", 0))
         use_gpu = gpus > 0
-        count = workers or (gpus if use_gpu else 1)
+        # with GPUs, one actor per GPU at most: an actor with num_gpus=1 beyond that would
+        # wait for a free GPU forever
+        count = min(workers or gpus, gpus) if use_gpu else (workers or 1)
         actor_class = ray.remote(num_gpus=1 if use_gpu else 0, num_cpus=1)(RayWorker)
         actors = [actor_class.remote(str(Path(out_dir).resolve()), str(Path(base_dir).resolve()),
                                      use_gpu) for _ in range(count)]

@@ -92,7 +92,7 @@ def revision() -> str:
         return os.environ[REVISION_ENV]
     root = Path(__file__).resolve().parents[2]
     try:
-        out = subprocess.run(["git", "describe", "--always", "--dirty", "--tags"], cwd=root,
+        out = subprocess.run(["git", "describe", "--always", "--dirty", "--tags"], cwd=root, check=False,
                              capture_output=True, text=True, timeout=10)
         if out.returncode == 0 and out.stdout.strip():
             return out.stdout.strip()

@@ -22,6 +22,8 @@ from .manifest import Manifest, is_complete, revision
 from .spec import expand_jobs, load_spec
 from .worker import remove_stale_temporaries
 
+LOCK = "manifest.lock"
+
 
 @dataclass
 class BatchResult:
@@ -55,6 +57,16 @@ def run_batch(spec_path, out_dir, workers: int | None = None, ray: bool = False,
     if out_dir.exists() and not out_dir.is_dir():
         raise WgpuIlError(f"--out {out_dir} is a file; give a folder for the dataset")
     out_dir.mkdir(parents=True, exist_ok=True)
+    lock = _lock(out_dir)
+    try:
+        return _run_locked(spec, jobs, out_dir, workers, ray, ray_address, progress, limit,
+                           adapter_indices)
+    finally:
+        lock.close()
+
+
+def _run_locked(spec, jobs, out_dir, workers, ray, ray_address, progress, limit,
+                adapter_indices) -> BatchResult:
     manifest = Manifest(out_dir)
     pending = [j for j in jobs if not is_complete(j, manifest.records.get(j.id), out_dir)]
     result = BatchResult(total=len(jobs), skipped=len(jobs) - len(pending))
@@ -111,3 +123,18 @@ def run_batch(spec_path, out_dir, workers: int | None = None, ray: bool = False,
         bar.close()
         manifest.close()
     return result
+
+
+def _lock(out_dir: Path):
+    """An exclusive lock on DIR/manifest.lock for the batch's lifetime (the kernel drops it when
+    the process dies): two batches filling one folder would redo and overwrite each other."""
+    import fcntl
+
+    handle = open(out_dir / LOCK, "a")  # noqa: SIM115 — held open until the batch ends
+    try:
+        fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except OSError:
+        handle.close()
+        raise WgpuIlError(f"another wgpu-il batch is writing {out_dir} (it holds "
+                          f"{out_dir / LOCK}); wait for it or use another --out") from None
+    return handle
