@@ -128,7 +128,8 @@ def main(argv=None):
               "created": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
               "revision": revision(), "spec": str(spec_path.relative_to(ROOT)),
               "jobs": len(jobs), "settings": jobs[0].settings,
-              "outputs": [o.filename for o in jobs[0].outputs], "cpu_count": os.cpu_count()}
+              "outputs": [o.filename for o in jobs[0].outputs], "cpu_count": os.cpu_count(),
+              "load_average_1min": os.getloadavg()[0]}
     result["single_renderer"] = single_renderer(spec_path)
     result["device"] = result["single_renderer"]["device"]
     print(f"single renderer: {result['single_renderer']['frames_per_second']:.2f} frames/s "
@@ -187,6 +188,11 @@ def markdown(r: dict) -> str:
                      f"{b['jobs_per_second'] / s['frames_per_second']:.2f} | "
                      f"{', '.join(f'{x:.1f}' for x in b['worker_first_job_seconds'])} | "
                      f"{b['steady_job_ms_median']:.0f} |")
+    lines += ["", f"The machine's 1-minute load average at the start: {r.get('load_average_1min', '?')} "
+              f"on {r['cpu_count']} cores (shared). The single renderer's first frame includes "
+              "opening the device; the in-process batch then reuses that device, so its first "
+              "job is short. A worker process opens its own device and compiles its own "
+              "pipelines: on lavapipe that start-up costs more than the whole batch."]
     k = r.get("kill_and_resume")
     if k:
         lines += ["", "## Kill and resume (the issue's lavapipe target)", "",
