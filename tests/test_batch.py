@@ -336,6 +336,14 @@ def test_worker_processes_and_ray_write_the_same_bytes_as_one_renderer(tmp_path)
     assert tree_digest(tmp_path / "ray") == expected
 
 
+def test_ray_engine_without_ray_says_what_to_install(tmp_path, capsys, monkeypatch):
+    monkeypatch.setitem(sys.modules, "ray", None)  # as if Ray were not installed
+    code = main(["batch", str(write_spec(tmp_path, six_jobs())), "--out", str(tmp_path / "o"),
+                 "--ray", "--no-progress"])
+    err = capsys.readouterr().err
+    assert code == 1 and "pip install 'wgpu_il[distributed]'" in err and "Traceback" not in err
+
+
 def test_a_second_batch_on_the_same_folder_is_refused(tmp_path, capsys):
     import fcntl
 
