@@ -5,11 +5,11 @@ from __future__ import annotations
 import argparse
 import sys
 
-from . import animate, bench, compare_shadows, export_scene, info, render, view
+from . import animate, batch, bench, compare_shadows, export_scene, info, render, view
 from .common import run_parsed
 
 #: in `wgpu-il --help` order
-SUBCOMMANDS = (info, render, export_scene, bench, compare_shadows, view, animate)
+SUBCOMMANDS = (info, render, export_scene, bench, compare_shadows, view, animate, batch)
 
 
 def build_parser() -> argparse.ArgumentParser:
