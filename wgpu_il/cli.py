@@ -171,6 +171,9 @@ def build_parser() -> argparse.ArgumentParser:
     add_compare_parser(sub)
     add_view_parser(sub)
     add_animate_parser(sub)
+    from .fidelity.cli import add_reference_parsers  # reference, compare-reference
+
+    add_reference_parsers(sub, _add_render_options, _settings)
     return parser
 
 

@@ -1,0 +1,244 @@
+"""Path-traced references (issue 13, part 4): Mitsuba follows our conventions (analytic spot
+over a plane, directional light, one-bounce integral, textures, double-sided surfaces, camera
+rays), and the renderer's fidelity against the committed references of the built-in scenes does
+not slip back (that part needs only the committed files, not Mitsuba)."""
+
+import math
+
+import numpy as np
+import pytest
+
+from conftest import plane_mesh
+
+from wgpu_il.fidelity import compare as fc
+from wgpu_il.fidelity.reference import (NO_MESH, Reference, check_reference_matches, edge_free,
+                                        load_reference)
+
+
+def _mitsuba():
+    from wgpu_il.fidelity.mitsuba_scene import ReferenceUnavailable, import_mitsuba
+
+    try:
+        return import_mitsuba()
+    except ReferenceUnavailable as e:
+        pytest.skip(f"Mitsuba reference renderer unavailable ({e})")
+
+
+def _render(scene, width, height, spp=2):
+    _mitsuba()
+    from wgpu_il.fidelity.reference import render_reference
+
+    return render_reference(scene, width, height, spp)
+
+
+def gltf_spot_radiance(light, albedo, x, n):
+    """ρ/π · c·I · f(α) · max(0, n·l) / r², glTF falloff (PIPELINE.md), computed here."""
+    v = light.position - x
+    r2 = np.sum(v * v, -1)
+    l = v / np.sqrt(r2)[..., None]
+    cos_alpha = np.sum(-l * light.direction, -1)
+    ci, co = math.cos(light.inner_cone_angle), math.cos(light.outer_cone_angle)
+    scale = 1 / max(1e-3, ci - co)
+    f = np.clip(cos_alpha * scale - co * scale, 0, 1) ** 2
+    return np.asarray(albedo) / math.pi * light.radiant_color * (
+        f * np.maximum(np.sum(n * l, -1), 0) / r2)[..., None]
+
+
+def mitsuba_spot_radiance(light, albedo, x, n):
+    """The same with Mitsuba's built-in `spot` falloff (linear in the angle between the cones):
+    what a reference made with it would show instead."""
+    v = light.position - x
+    r2 = np.sum(v * v, -1)
+    l = v / np.sqrt(r2)[..., None]
+    angle = np.arccos(np.clip(np.sum(-l * light.direction, -1), -1, 1))
+    ramp = (light.outer_cone_angle - angle) / (light.outer_cone_angle - light.inner_cone_angle)
+    f = np.where(angle <= light.inner_cone_angle, 1.0, np.clip(ramp, 0, 1))
+    return np.asarray(albedo) / math.pi * light.radiant_color * (
+        f * np.maximum(np.sum(n * l, -1), 0) / r2)[..., None]
+
+
+# ----------------------------------------------------------------------------- Mitsuba conventions
+
+
+@pytest.mark.parametrize("double_sided", [False, True], ids=["single-sided", "double-sided-from-behind"])
+def test_reference_spot_over_plane_is_analytic(spot_over_plane, double_sided):
+    """L = ρ/π·I·f(α)·cosθ/r² at every pixel centre, f the glTF falloff, not Mitsuba's own;
+    a double-sided plane lit and seen from behind its normal shades the same."""
+    scene = spot_over_plane
+    if double_sided:
+        flipped = plane_mesh()
+        flipped.indices = flipped.indices[:, ::-1].copy()
+        flipped.normals = -flipped.normals
+        scene.meshes = [flipped]
+        scene.materials[0].double_sided = True
+    ref = _render(scene, 48, 40)
+    # the plane fills the view; Embree may let a ray through the diagonal edge now and then
+    hit = ref.mesh != NO_MESH
+    assert hit.mean() > 0.99
+    x = ref.position.astype(np.float64)[hit]
+    expected = gltf_spot_radiance(scene.light, 0.5, x, np.array([0.0, 1.0, 0.0]))
+    peak = expected.max()
+    assert peak > 0.1 and (expected[..., 0] == 0).any()  # the view spans the cone's edge
+    np.testing.assert_allclose(ref.direct[hit], expected, rtol=2e-4, atol=2e-5 * peak)
+    mitsuba_own = mitsuba_spot_radiance(scene.light, 0.5, x, np.array([0.0, 1.0, 0.0]))
+    assert np.abs(mitsuba_own - expected).max() > 0.05 * peak  # the test tells them apart
+    assert np.abs(ref.indirect).max() < 1e-6  # a plane cannot light itself
+
+
+def test_reference_directional_light_is_analytic(spot_over_plane):
+    """Lux read as W/m²: L = ρ/π·c·E·cosθ."""
+    from wgpu_il import DirectionalLight
+
+    scene = spot_over_plane
+    sun = DirectionalLight(direction=[0.3, -1.0, 0.2], color=[1.0, 0.9, 0.7], intensity=3.0)
+    scene.lights = [sun]
+    ref = _render(scene, 24, 24)
+    expected = 0.5 / math.pi * sun.radiant_color * float(-sun.direction[1])
+    np.testing.assert_allclose(ref.direct, np.broadcast_to(expected, ref.direct.shape), rtol=1e-5)
+
+
+def _quad(name, corners, normal, material):
+    from wgpu_il import Mesh
+
+    return Mesh(name, positions=corners, indices=[[0, 1, 2], [0, 2, 3]], material=material,
+                normals=np.tile(normal, (4, 1)))
+
+
+def test_reference_one_bounce_matches_numeric_integral():
+    """Indirect = exactly one diffuse bounce: a wall lit only by a spot-lit floor receives
+    L = ρ_w/π ∫ L_floor cosθ_floor cosθ_wall / r² dA (integrated here on a 250² grid), and
+    the floor, which sees only the unlit wall, receives none."""
+    from wgpu_il import Camera, Material, Scene, SpotLight
+
+    floor = _quad("floor", [[-1, 0, -1], [-1, 0, 1], [1, 0, 1], [1, 0, -1]], [0, 1, 0], 0)
+    wall = _quad("wall", [[1, 0, -1], [1, 0, 1], [1, 1, 1], [1, 1, -1]], [-1, 0, 0], 1)
+    # a 40° cone from 1 m up lights a disk of radius 0.84 on the floor and none of the wall
+    light = SpotLight([0, 1, 0], [0, -1, 0], intensity=10.0, inner_cone_angle=math.radians(30),
+                      outer_cone_angle=math.radians(40))
+    camera = Camera.look_at((-0.6, 0.5, 0.0), (1.0, 0.5, 0.0), yfov_degrees=40)
+    rho_floor, rho_wall = 0.6, 0.5
+    scene = Scene([floor, wall], [Material("floor", [rho_floor] * 3),
+                                  Material("wall", [rho_wall] * 3)], [camera], [light])
+    ref = _render(scene, 32, 32, spp=512)
+    on_wall = ref.valid & (ref.mesh == 1)
+    on_floor = ref.valid & (ref.mesh == 0)
+    assert on_wall.sum() > 300 and on_floor.sum() > 20
+    assert np.abs(ref.direct[on_wall]).max() == 0  # the wall is outside the cone
+
+    n = 250
+    u = (np.arange(n) + 0.5) / n * 2 - 1
+    fx, fz = np.meshgrid(u, u)
+    y = np.stack([fx, np.zeros_like(fx), fz], -1).reshape(-1, 3)
+    floor_radiance = gltf_spot_radiance(light, rho_floor, y, np.array([0.0, 1.0, 0.0]))[:, 0]
+    keep = floor_radiance > 0
+    y, floor_radiance, area = y[keep], floor_radiance[keep], (2 / n) ** 2
+    p = ref.position[on_wall].astype(np.float64)
+    v = p[:, None, :] - y[None, :, :]  # floor → wall
+    r2 = np.sum(v * v, -1)
+    cos_floor = v[..., 1] / np.sqrt(r2)
+    cos_wall = v[..., 0] / np.sqrt(r2)  # wall normal −X: cos = −n·(−v̂) = v̂_x
+    irradiance = np.sum(floor_radiance * cos_floor * cos_wall / r2, -1) * area
+    expected = rho_wall / math.pi * irradiance
+    got = ref.indirect[on_wall][:, 0].astype(np.float64)
+    noise = ref.info["indirect_noise_rel_rmse"]
+    assert noise < 0.03
+    error = np.sqrt(np.mean((got - expected) ** 2) / np.mean(expected ** 2))
+    assert error < 3 * noise + 0.004, (error, noise)
+    assert abs(got.sum() / expected.sum() - 1) < 0.005
+    assert np.abs(ref.indirect[on_floor]).max() < 1e-6
+
+
+def test_reference_texture_and_camera_match_renderer(spot_over_plane):
+    """Base-colour texture (sRGB decode × factor, bilinear, repeat, glTF uv origin top-left)
+    and camera (pixel centres, yfov, aspect, orientation) exactly as our renderer: the
+    reference's direct light and hit positions equal the G-buffer's on a non-square image."""
+    from wgpu_il import Renderer
+
+    scene = spot_over_plane
+    mesh = scene.meshes[0]
+    mesh.uvs = np.array([[0, 0], [3, 0], [3, 3], [0, 3]], np.float32)  # repeats 3×
+    texture = np.array([[[255, 40, 40, 255], [40, 255, 40, 255], [40, 40, 255, 255]],
+                        [[250, 250, 20, 255], [20, 20, 20, 255], [200, 120, 250, 255]]], np.uint8)
+    scene.materials[0].texture = texture
+    scene.materials[0].base_color = np.array([0.9, 0.8, 1.0, 1.0], np.float32)
+    scene.light.outer_cone_angle = math.radians(80)  # light the whole view
+    w, h = 56, 40
+    ref = _render(scene, w, h)
+    frame = Renderer(w, h, il="off").render(scene, buffers=["direct", "gbuffer.position"])
+    ours = frame.buffers["direct"][..., :3]
+    position = frame.buffers["gbuffer.position"][..., :3]
+    valid = ref.valid
+    np.testing.assert_allclose(position[valid], ref.position[valid], atol=4e-3)  # float16 file
+    # The GPU's bilinear weights have 8 bits of sub-texel precision (lavapipe, as Vulkan's
+    # minimum-plus): up to 1/512 of the contrast between neighbouring texels, 6e-4 of the peak
+    # measured here; a flipped uv axis, a missing sRGB decode or factor, or nearest filtering
+    # would be off by tens of percent
+    np.testing.assert_allclose(ours[valid], ref.direct[valid], rtol=0, atol=1.5e-3 * ours.max())
+    assert ours[valid].std() > 0.2 * ours[valid].mean()  # the texture shows
+
+
+# ----------------------------------------------------------------------------- measures
+
+
+def _toy_reference(h=9, w=12):
+    mesh = np.zeros((h, w), np.uint8)
+    mesh[:, w // 2:] = 1
+    normal = np.tile([0.0, 0.0, 1.0], (h, w, 1))
+    position = np.zeros((h, w, 3))
+    position[..., 0], position[..., 1] = np.meshgrid(np.arange(w), np.arange(h))
+    position[..., 2] = -5.0
+    valid = edge_free(mesh, normal, position, np.zeros(3))
+    rng = np.random.default_rng(3)
+    return Reference(direct=rng.random((h, w, 3), np.float32), indirect=rng.random((h, w, 3), np.float32),
+                     mesh=mesh, position=position.astype(np.float32), valid=valid,
+                     info={"scene": "toy", "indirect_noise_rel_rmse": 0.0})
+
+
+def test_edge_mask_drops_pixels_next_to_another_mesh_or_plane():
+    ref = _toy_reference()
+    w = ref.valid.shape[1]
+    assert not ref.valid[:, w // 2 - 1: w // 2 + 1].any()  # both sides of the mesh boundary
+    assert ref.valid[:, : w // 2 - 1].all() and ref.valid[:, w // 2 + 1:].all()
+    mesh = np.zeros((5, 5), np.uint8)
+    mesh[0, 0] = NO_MESH  # background: an edge for its neighbours
+    position = np.zeros((5, 5, 3))
+    position[..., 2] = -1.0
+    position[4, 4, 2] = -1.5  # a step off the plane
+    valid = edge_free(mesh, np.tile([0.0, 0.0, 1.0], (5, 5, 1)), position, np.zeros(3))
+    assert not valid[:2, :2].any() and not valid[3:, 3:].any() and valid[2, 2]
+
+
+def test_measures_of_exact_and_scaled_images():
+    ref = _toy_reference()
+    exact = fc.measure(ref.direct, ref.indirect, ref)
+    assert exact["direct_rel_rmse"] == 0 and exact["indirect_rel_rmse"] == 0
+    assert all(abs(v - 1) < 1e-6 for v in exact["indirect_share"].values())
+    half = fc.measure(ref.direct * 1.25, ref.indirect * 0.5, ref)
+    assert abs(half["direct_rel_rmse"] - 0.25) < 1e-6 and abs(half["indirect_rel_rmse"] - 0.5) < 1e-6
+    assert set(half["indirect_share"]) == {"whole", "top", "middle", "bottom"}
+    assert all(abs(v - 0.5) < 1e-6 for v in half["indirect_share"].values())
+    # thirds partition the rows; shares weigh by energy
+    top = ref.indirect.copy()
+    top[3:] = 0
+    shares = fc.measure(ref.direct, top, ref)["indirect_share"]
+    assert abs(shares["top"] - 1) < 1e-6 and shares["middle"] == 0 and shares["bottom"] == 0
+
+
+# ----------------------------------------------------------------------------- committed references
+
+def test_committed_references_match_the_builtin_scenes():
+    from wgpu_il.builtins import builtin_scene
+
+    for name in ("cornell", "occluder"):
+        ref = load_reference(name)
+        check_reference_matches(ref, builtin_scene(name))
+        assert ref.size == (256, 256) and ref.info["spp"] >= 1024
+        assert ref.info["indirect_noise_rel_rmse"] < 0.05
+        assert 0.5 < ref.valid.mean() < 1
+        assert ref.info["single_sided_back_faces_seen"] == 0
+        assert np.isfinite(ref.direct).all() and np.isfinite(ref.indirect).all()
+        assert ref.indirect[ref.valid].sum() > 0.05 * ref.direct[ref.valid].sum()
+    moved = builtin_scene("cornell")
+    moved.lights[0].intensity *= 1.01
+    with pytest.raises(Exception, match="another version"):
+        check_reference_matches(load_reference("cornell"), moved)

@@ -1,0 +1,124 @@
+"""`wgpu-il reference` and `wgpu-il compare-reference`:
+
+    wgpu-il reference SCENE [-o DIR] [--spp N] [--size WxH] [--seed S] [--variant V]
+    wgpu-il compare-reference SCENE [--reference PATH.npz] [--json] [render options...]
+
+`reference` path-traces SCENE's direct and one-bounce indirect light with Mitsuba 3 (the
+`[reference]` extra) into DIR/NAME.npz + NAME.json. `compare-reference` renders SCENE at the
+reference's size with the given options and prints the relative RMSE of the direct and
+indirect light and the indirect energy share per region (compare.py says what they mean).
+Built-in scenes find their committed reference without --reference (and without Mitsuba).
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+
+from ..errors import SettingsError
+from .reference import DEFAULT_SEED, DEFAULT_SIZE, DEFAULT_SPP
+
+
+def _size(text: str) -> tuple[int, int]:
+    try:
+        w, h = (int(v) for v in text.lower().split("x"))
+    except ValueError:
+        raise SettingsError(f"--size {text!r}: expected WxH, e.g. 256x256") from None
+    if not (3 <= w <= 8192 and 3 <= h <= 8192):
+        raise SettingsError(f"--size {text!r}: width and height must be in 3..8192")
+    return w, h
+
+
+def _scene_name(spec: str) -> str:
+    path = Path(spec)
+    return path.stem if path.suffix else spec.replace(":", "_")
+
+
+def _load(args):
+    from ..loaders import load_scene, parse_camera_spec, parse_light_spec, require_camera_and_light
+
+    camera = parse_camera_spec(args.camera) if args.camera else None
+    light = parse_light_spec(args.light) if args.light else None
+    scene = load_scene(args.scene, camera=camera, light=light)
+    require_camera_and_light(scene)
+    return scene
+
+
+def cmd_reference(args):
+    from .reference import render_reference, save_reference
+
+    width, height = _size(args.size)
+    if args.spp < 2:
+        raise SettingsError(f"--spp must be at least 2, got {args.spp}")
+    folder = Path(args.output)
+    if not folder.is_dir():
+        raise SettingsError(f"-o {folder}: no such folder (it must exist)")
+    scene = _load(args)
+    name = _scene_name(args.scene)
+
+    def progress(done, spp, seconds):
+        eta = seconds / done * (spp - done)
+        print(f"\r{name}: {done}/{spp} spp, {seconds:.0f} s (~{eta:.0f} s left)", end="",
+              file=sys.stderr, flush=True)
+
+    ref = render_reference(scene, width, height, args.spp, args.seed, args.variant,
+                           progress=None if args.quiet else progress)
+    if not args.quiet:
+        print(file=sys.stderr)
+    npz, meta = save_reference(ref, folder, name)
+    info = ref.info
+    print(f"wrote {npz} and {meta}: {width}×{height}, {info['spp']} spp ({info['variant']}, "
+          f"Mitsuba {info['mitsuba']}) in {info['seconds']:.0f} s; indirect noise "
+          f"(rel. RMSE) {info['indirect_noise_rel_rmse']:.4f}")
+
+
+def cmd_compare_reference(args, settings_from_args):
+    from .compare import compare, format_result
+    from .reference import load_reference
+
+    scene = _load(args)
+    ref = load_reference(args.reference or _scene_name(args.scene))
+    width, height = ref.size
+    if (args.width, args.height) not in ((None, None), (width, height)):
+        raise SettingsError(f"--width/--height {args.width}×{args.height}: the reference is "
+                            f"{width}×{height}; leave them out or make a reference of that size")
+    result = compare(scene, ref, **settings_from_args(args))
+    if args.json:
+        print(json.dumps(result, indent=1))
+    else:
+        print(f"{scene.name} at {width}×{height} against the reference "
+              f"({ref.info.get('spp')} spp, {ref.info.get('variant')}):")
+        print(format_result(result))
+
+
+def add_reference_parsers(sub, add_render_options, settings_from_args):
+    """Add `reference` and `compare-reference` to the CLI's subparsers. `add_render_options`
+    and `settings_from_args` are the CLI's own (render options → Renderer settings)."""
+    p = sub.add_parser("reference", help="path-trace the direct and one-bounce indirect ground "
+                       "truth of a scene with Mitsuba 3 (needs the [reference] extra)")
+    p.add_argument("scene", help="a .gltf/.glb/.obj file or a built-in scene: cornell, occluder")
+    p.add_argument("-o", "--output", default=".", metavar="DIR",
+                   help="folder for NAME.npz and NAME.json (default: the current folder)")
+    p.add_argument("--spp", type=int, default=DEFAULT_SPP,
+                   help="indirect samples per pixel, rounded up to whole wavefronts (default %(default)s)")
+    p.add_argument("--size", default=f"{DEFAULT_SIZE[0]}x{DEFAULT_SIZE[1]}", metavar="WxH",
+                   help="image size (default %(default)s)")
+    p.add_argument("--seed", type=int, default=DEFAULT_SEED, help="random seed (default %(default)s)")
+    p.add_argument("--variant", help="Mitsuba variant (default: llvm_ad_rgb, else cuda_ad_rgb)")
+    p.add_argument("--camera", metavar="EX,EY,EZ:TX,TY,TZ[:YFOV_DEG]",
+                   help="camera at E looking at T (overrides the scene's)")
+    p.add_argument("--light", metavar="SPEC", help="light spec as for `render` (overrides the scene's)")
+    p.add_argument("-q", "--quiet", action="store_true", help="no progress on stderr")
+    p.set_defaults(func=cmd_reference)
+
+    p = sub.add_parser("compare-reference", help="measure a render against a scene's "
+                       "path-traced reference: rel. RMSE and indirect energy share per region")
+    p.add_argument("scene", help="a scene file or a built-in scene: cornell, occluder")
+    p.add_argument("--reference", metavar="PATH.npz",
+                   help="the reference (default: the committed one of a built-in scene)")
+    p.add_argument("--json", action="store_true", help="print the figures as JSON")
+    add_render_options(p)
+    # the image size is the reference's: --width/--height only to say the same
+    p.set_defaults(width=None, height=None,
+                   func=lambda args: cmd_compare_reference(args, settings_from_args))

@@ -1,0 +1,330 @@
+"""Path-traced references: the direct light and the exact one-bounce diffuse indirect light of
+a scene, at our renderer's pixel centres, from Mitsuba 3 (`mitsuba_scene`).
+
+What is traced (Mitsuba's `path` integrator, driven with our own camera rays):
+
+- direct = `max_depth` 2 (camera → surface → light). With a delta light and pixel-centre rays
+  every sample of it is the same: one sample is the exact answer (`render_reference` checks
+  that two differently seeded samples agree);
+- indirect = `max_depth` 3 minus direct, sample by sample: exactly the paths
+  camera → x1 → x2 → light, one diffuse bounce between the light and the camera (Russian
+  roulette starts at depth 5, so it never cuts these paths).
+
+The indirect estimate is the mean of two independent halves (even and odd sample chunks); their
+difference measures the reference's own noise: `noise` = ‖A − B‖ / (2‖(A + B)/2‖) is the
+relative RMSE of the full-spp estimate, since the difference of two halves has twice the
+variance of one half and each half twice that of the whole.
+
+A reference is stored as NAME.npz (float16 radiance, masks; compressed) + NAME.json (how it was
+made: spp, seed, variant, versions, timings, noise, and a fingerprint of the scene so that a
+reference of a scene that has since changed is refused rather than silently compared).
+"""
+
+from __future__ import annotations
+
+import datetime
+import hashlib
+import json
+import math
+import time
+from dataclasses import dataclass, field
+from importlib import resources
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import WgpuIlError
+from ..io import atomic_path
+from ..scene import DirectionalLight, Scene, SpotLight
+
+SCHEMA = "wgpu_il.reference/1"
+#: samples per pixel of the committed built-in references (see references/*.json for the time)
+DEFAULT_SPP = 4096
+DEFAULT_SIZE = (256, 256)
+DEFAULT_SEED = 1
+#: rays per wavefront: 4 M lanes of the path integrator take ~1 GB in the LLVM backend
+WAVEFRONT_LANES = 1 << 23
+#: an edge pixel is one whose 3×3 neighbourhood sees another mesh, another plane (normals apart
+#: by more than ~2.6°) or nothing: there the rasteriser's coverage and a pixel-centre ray may
+#: disagree, and one pixel's error is not the renderer's fidelity
+EDGE_NORMAL_COS = 0.999
+#: a neighbour more than this fraction of the pixel's distance off the pixel's plane is a step
+EDGE_PLANE_TOLERANCE = 0.01
+NO_MESH = 255
+#: Mitsuba sampler: correlated multi-jittered stratifies each pixel's wavefront of samples in
+#: every 2D dimension (the bounce direction above all). At 256 spp on the Cornell box it gives
+#: the indirect light a relative noise of X where the independent sampler gives 0.148
+SAMPLER = "multijitter"
+
+
+class ReferenceError(WgpuIlError):
+    """A reference file is missing, malformed or made for another scene or size."""
+
+
+@dataclass
+class Reference:
+    """Ground truth at W×H pixel centres. Radiance in W/(sr·m²) per unit RGB."""
+
+    direct: np.ndarray  # H×W×3 float32
+    indirect: np.ndarray  # H×W×3 float32: exactly one diffuse bounce
+    mesh: np.ndarray  # H×W uint8: index into scene.meshes of the surface seen, NO_MESH: none
+    position: np.ndarray  # H×W×3 float32: world position seen (0 where nothing)
+    valid: np.ndarray  # H×W bool: a surface, and no edge in the 3×3 neighbourhood
+    info: dict = field(default_factory=dict)  # the JSON: settings, versions, noise, fingerprint
+
+    @property
+    def size(self) -> tuple[int, int]:
+        return self.direct.shape[1], self.direct.shape[0]
+
+
+# ----------------------------------------------------------------------------- scene identity
+
+
+def scene_fingerprint(scene: Scene, light=None, camera=None) -> str:
+    """SHA-256 over everything that changes the image: world-space geometry (positions,
+    normals, uvs, triangles), materials, the light and the camera. Names do not count."""
+    from ..gpu_scene import world_attributes
+
+    h = hashlib.sha256()
+
+    def add(a):
+        h.update(np.ascontiguousarray(a).tobytes())
+
+    for mesh in scene.meshes:
+        p, n = world_attributes(mesh)
+        add(np.round(p.astype(np.float64), 6))
+        add(np.round(n.astype(np.float64), 6))
+        add(mesh.uvs)
+        add(mesh.indices)
+        add(np.int64([mesh.material, mesh.flips_winding()]))
+    for m in scene.materials:
+        add(np.round(m.base_color.astype(np.float64), 6))
+        add(np.int64([m.double_sided]))
+        if m.texture is not None:
+            add(m.texture)
+    light = light or scene.light
+    if isinstance(light, SpotLight):
+        add(np.round(np.concatenate([light.position, light.direction, light.radiant_color,
+                                     [light.inner_cone_angle, light.outer_cone_angle]]), 6))
+    elif isinstance(light, DirectionalLight):
+        add(np.round(np.concatenate([light.direction, light.radiant_color]), 6))
+    camera = camera or scene.camera
+    if camera is not None:
+        add(np.round(np.concatenate([camera.world_from_camera.ravel(),
+                                     [camera.yfov, camera.znear, camera.zfar or 0.0]]), 6))
+    return h.hexdigest()
+
+
+# ----------------------------------------------------------------------------- rendering
+
+
+def edge_free(mesh: np.ndarray, normal: np.ndarray, position: np.ndarray,
+              eye: np.ndarray) -> np.ndarray:
+    """H×W bool: the pixel sees a surface, and so does each of its 8 neighbours (inside the
+    image), on the same mesh and the same plane."""
+    h, w = mesh.shape
+    valid = mesh != NO_MESH
+    distance = np.linalg.norm(position - eye, axis=-1)
+    ok = valid.copy()
+    for dy in (-1, 0, 1):
+        for dx in (-1, 0, 1):
+            if dx == 0 and dy == 0:
+                continue
+            ys, yd = slice(max(dy, 0), h + min(dy, 0)), slice(max(-dy, 0), h + min(-dy, 0))
+            xs, xd = slice(max(dx, 0), w + min(dx, 0)), slice(max(-dx, 0), w + min(-dx, 0))
+            # neighbour (y + dy, x + dx) of the pixel (y, x), where both are inside the image
+            same = ((mesh[ys, xs] == mesh[yd, xd])
+                    & (np.einsum("ijk,ijk->ij", normal[ys, xs], normal[yd, xd]) > EDGE_NORMAL_COS))
+            off_plane = np.abs(np.einsum("ijk,ijk->ij", position[ys, xs] - position[yd, xd],
+                                         normal[yd, xd]))
+            same &= off_plane < EDGE_PLANE_TOLERANCE * distance[yd, xd]
+            ok[yd, xd] &= same & valid[ys, xs]
+    return ok
+
+
+def _to_numpy(value, n: int, channels: int) -> np.ndarray:
+    return np.stack([np.asarray(value[k], np.float32) for k in range(channels)], -1).reshape(n, channels)
+
+
+def _primary(mi, scene_mi, scene, camera, width, height):
+    """Mesh index, geometric normal, position and back-face flag of each pixel-centre hit."""
+    from .mitsuba_scene import camera_rays, mesh_id
+
+    ray = camera_rays(mi, camera, width, height)
+    si = scene_mi.ray_intersect(ray)
+    n = width * height
+    hit = np.asarray(si.is_valid(), bool)
+    index = np.full(n, NO_MESH, np.uint8)
+    ids = {mesh_id(i): i for i in range(len(scene.meshes))}
+    for shape in scene_mi.shapes():
+        mask = np.asarray(si.shape == mi.ShapePtr(shape), bool) & hit
+        index[mask] = ids[shape.id()]
+    normal = _to_numpy(si.n, n, 3)
+    position = np.where(hit[:, None], _to_numpy(si.p, n, 3), 0.0).astype(np.float32)
+    direction = _to_numpy(ray.d, n, 3)
+    back = hit & (np.einsum("ij,ij->i", normal, direction) > 0)
+    # the normal facing the camera, as the G-buffer's (for the edge test's planes)
+    normal = np.where(back[:, None], -normal, normal) * hit[:, None]
+    return (index.reshape(height, width), normal.reshape(height, width, 3),
+            position.reshape(height, width, 3), back.reshape(height, width))
+
+
+def wavefront_spp(spp: int, pixels: int) -> int:
+    """Samples per pixel in one wavefront: a square (the multi-jittered sampler stratifies n×n),
+    at most WAVEFRONT_LANES rays and half of spp."""
+    n = max(1, math.isqrt(max(1, min(spp // 2, WAVEFRONT_LANES // pixels))))
+    return n * n
+
+
+def _trace(mi, dr, scene_mi, camera, width, height, max_depth, spp, seed):
+    """Sum over `spp` samples per pixel of the path integrator's radiance (H×W×3 float64)."""
+    from .mitsuba_scene import camera_rays
+
+    integrator = mi.load_dict({"type": "path", "max_depth": max_depth, "hide_emitters": True})
+    sampler = mi.load_dict({"type": SAMPLER, "sample_count": spp})
+    if spp > 1:
+        sampler.set_samples_per_wavefront(spp)  # each pixel's spp rays are one stratified set
+    sampler.seed(seed, width * height * spp)
+    ray = camera_rays(mi, camera, width, height, repeat=spp)
+    radiance, _, _ = integrator.sample(scene_mi, sampler, mi.RayDifferential3f(ray), None, True)
+    total = dr.block_sum(radiance, spp) if spp > 1 else radiance
+    return _to_numpy(total, width * height, 3).astype(np.float64).reshape(height, width, 3)
+
+
+def render_reference(scene: Scene, width: int = DEFAULT_SIZE[0], height: int = DEFAULT_SIZE[1],
+                     spp: int = DEFAULT_SPP, seed: int = DEFAULT_SEED, variant: str | None = None,
+                     progress=None) -> Reference:
+    """Trace the reference of `scene` (its first camera and light) at width×height pixel centres
+    with `spp` indirect samples per pixel. `progress(done_spp, spp, seconds)` is called after
+    each wavefront."""
+    import drjit as dr
+
+    from .mitsuba_scene import import_mitsuba, mitsuba_scene
+
+    if spp < 2:
+        raise ReferenceError(f"spp must be ≥ 2 (two halves estimate the noise), got {spp}")
+    if width < 3 or height < 3:
+        raise ReferenceError(f"reference size must be at least 3×3, got {width}×{height}")
+    camera, light = scene.camera, scene.light
+    if camera is None or light is None:
+        raise ReferenceError(f"scene {scene.name!r} needs a camera and a light for a reference")
+    mi = import_mitsuba(variant)
+    t0 = time.perf_counter()
+    scene_mi = mitsuba_scene(mi, scene, light)
+    mesh, normal, position, back = _primary(mi, scene_mi, scene, camera, width, height)
+    single_sided_back = int(sum(
+        np.count_nonzero(back & (mesh == i)) for i, m in enumerate(scene.meshes)
+        if not scene.materials[m.material].double_sided))
+
+    direct = _trace(mi, dr, scene_mi, camera, width, height, 2, 1, seed)
+    check = _trace(mi, dr, scene_mi, camera, width, height, 2, 1, seed + 7919)
+    spread = float(np.abs(direct - check).max())
+    if spread > 1e-5 * max(float(direct.max()), 1e-30):
+        raise ReferenceError(f"direct light differs between samples by {spread:.3g}: the "
+                             "reference assumes a delta light and pixel-centre rays")
+
+    chunk = wavefront_spp(spp, width * height)
+    per_half = -(-spp // (2 * chunk))  # wavefronts per half: spp rounds up to 2·per_half·chunk
+    spp = 2 * per_half * chunk
+    halves = [np.zeros((height, width, 3)), np.zeros((height, width, 3))]
+    for k in range(2 * per_half):
+        # alternate wavefronts fill half A and half B: two independent estimates
+        total = _trace(mi, dr, scene_mi, camera, width, height, 3, chunk, seed * 1_000_003 + 1 + k)
+        halves[k % 2] += total - chunk * direct
+        if progress is not None:
+            progress((k + 1) * chunk, spp, time.perf_counter() - t0)
+    counts = (per_half * chunk,) * 2
+    a, b = (halves[i] / counts[i] for i in (0, 1))
+    indirect = (a + b) / 2
+    seconds = time.perf_counter() - t0
+
+    valid = edge_free(mesh, normal, position, camera.position)
+    noise = _relative(a - b, indirect, valid) / 2
+    info = {
+        "schema": SCHEMA, "scene": scene.name, "fingerprint": scene_fingerprint(scene),
+        "width": width, "height": height, "spp": spp, "seed": seed,
+        "variant": mi.variant(), "mitsuba": mi.__version__, "drjit": dr.__version__,
+        "integrator": "path: direct = max_depth 2 (1 sample: deterministic), "
+                      "indirect = max_depth 3 minus direct",
+        "camera_rays": "pixel centres, no anti-aliasing",
+        "spot_falloff": "glTF KHR_lights_punctual (Python emitter plugin gltf_spot)",
+        "seconds": round(seconds, 1), "wavefront_spp": chunk,
+        "indirect_noise_rel_rmse": round(noise, 5),
+        "indirect_noise_rel_rmse_half_vs_half": round(2 * noise, 5),
+        "valid_pixels": int(valid.sum()),
+        "single_sided_back_faces_seen": single_sided_back,
+        "created": datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%dT%H:%M:%SZ"),
+    }
+    return Reference(direct=direct.astype(np.float32), indirect=indirect.astype(np.float32),
+                     mesh=mesh, position=position, valid=valid, info=info)
+
+
+def _relative(difference: np.ndarray, reference: np.ndarray, valid: np.ndarray) -> float:
+    norm = float(np.sqrt(np.sum(reference[valid] ** 2)))
+    return float(np.sqrt(np.sum(difference[valid] ** 2))) / norm if norm > 0 else 0.0
+
+
+# ----------------------------------------------------------------------------- files
+
+#: the arrays of NAME.npz and how they are stored (float16 radiance: 3 significant digits,
+#: an order of magnitude below the references' own noise)
+_STORED = {"direct": np.float16, "indirect": np.float16, "position": np.float16,
+           "mesh": np.uint8, "valid": np.bool_}
+
+
+def save_reference(ref: Reference, folder, name: str | None = None) -> tuple[Path, Path]:
+    """Write folder/NAME.npz and folder/NAME.json (each whole or not at all)."""
+    folder = Path(folder)
+    name = name or ref.info.get("scene", "scene")
+    npz, meta = folder / f"{name}.npz", folder / f"{name}.json"
+    with atomic_path(npz) as tmp:
+        with open(tmp, "wb") as f:
+            np.savez_compressed(f, **{k: getattr(ref, k).astype(t) for k, t in _STORED.items()})
+    with atomic_path(meta) as tmp:
+        tmp.write_text(json.dumps(ref.info, indent=1) + "\n")
+    return npz, meta
+
+
+def builtin_reference_path(name: str):
+    """The packaged reference NAME.npz (a Traversable; may not exist)."""
+    return resources.files("wgpu_il.fidelity") / "references" / f"{name}.npz"
+
+
+def load_reference(path_or_name) -> Reference:
+    """A reference from NAME.npz (+ NAME.json beside it), or a built-in scene's by name."""
+    text = str(path_or_name)
+    if text.endswith(".npz") or "/" in text or Path(text).is_dir():
+        path = Path(text)
+        npz = path if path.suffix == ".npz" else path / f"{path.name}.npz"
+        if path.is_dir():
+            raise ReferenceError(f"{path} is a folder: name the reference's .npz file in it")
+        npz_file, json_file = npz, npz.with_suffix(".json")
+    else:
+        npz_file = builtin_reference_path(text)
+        json_file = resources.files("wgpu_il.fidelity") / "references" / f"{text}.json"
+    if not npz_file.is_file() or not json_file.is_file():
+        raise ReferenceError(
+            f"no reference {path_or_name!r} ({npz_file} and its .json); make one with "
+            f"`wgpu-il reference SCENE -o DIR` (needs the [reference] extra)")
+    try:
+        with npz_file.open("rb") as f, np.load(f) as data:
+            arrays = {k: np.asarray(data[k]) for k in _STORED}
+        info = json.loads(json_file.read_text())
+    except (OSError, ValueError, KeyError) as e:
+        raise ReferenceError(f"reference {npz_file} is unreadable or incomplete: {e}") from None
+    if info.get("schema") != SCHEMA:
+        raise ReferenceError(f"reference {json_file}: schema {info.get('schema')!r}, expected {SCHEMA!r}")
+    return Reference(direct=arrays["direct"].astype(np.float32),
+                     indirect=arrays["indirect"].astype(np.float32), mesh=arrays["mesh"],
+                     position=arrays["position"].astype(np.float32),
+                     valid=arrays["valid"].astype(bool), info=info)
+
+
+def check_reference_matches(ref: Reference, scene: Scene):
+    """Raise ReferenceError unless `ref` was made of this very scene (geometry, materials,
+    light, camera): a stale reference must not pass for ground truth."""
+    if ref.info.get("fingerprint") != scene_fingerprint(scene):
+        raise ReferenceError(
+            f"reference {ref.info.get('scene')!r} was made of another version of scene "
+            f"{scene.name!r} (geometry, materials, light or camera differ): regenerate it with "
+            f"`wgpu-il reference {scene.name} -o DIR`")
