@@ -28,6 +28,22 @@ if [ ${#need_debs[@]} -gt 0 ]; then
   DEBIAN_FRONTEND=noninteractive as_root apt-get install -y -qq --no-install-recommends "${need_debs[@]}" >/dev/null
 fi
 
+has_libllvm16() {  # libLLVM >= 16, named as wgpu_il/fidelity/mitsuba_scene.py looks for it
+  local f
+  for f in /usr/lib/*/libLLVM-1[6-9].so* /usr/lib/*/libLLVM-[2-9][0-9].so* \
+           /usr/lib/*/libLLVM.so.1[6-9]* /usr/lib/*/libLLVM.so.[2-9][0-9]*; do
+    [ -e "$f" ] && return 0
+  done
+  return 1
+}
+if [ "$action" = test ] && ! has_libllvm16; then
+  # Mitsuba's llvm_ad_rgb variant (tests/test_fidelity.py: the path-traced reference's
+  # conventions) needs libLLVM >= 16, and Debian 12's Mesa brings 15. Without it those tests skip.
+  for v in 19 18 17 16; do
+    DEBIAN_FRONTEND=noninteractive as_root apt-get install -y -qq --no-install-recommends "libllvm$v" >/dev/null 2>&1 && break
+  done || echo "setup.sh: no libLLVM >= 16 package found: the Mitsuba reference tests will skip"
+fi
+
 if [ ! -x .venv/bin/python ]; then python3 -m venv .venv; fi
 extras=""
 [ "$action" = test ] && extras="[test]"

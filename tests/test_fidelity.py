@@ -3,6 +3,7 @@ over a plane, directional light, one-bounce integral, textures, double-sided sur
 rays), and the renderer's fidelity against the committed references of the built-in scenes does
 not slip back (that part needs only the committed files, not Mitsuba)."""
 
+import json
 import math
 
 import numpy as np
@@ -242,3 +243,48 @@ def test_committed_references_match_the_builtin_scenes():
     moved.lights[0].intensity *= 1.01
     with pytest.raises(Exception, match="another version"):
         check_reference_matches(load_reference("cornell"), moved)
+
+
+def _cli(capsys, *argv):
+    from wgpu_il.cli import main
+
+    code = main(list(argv))
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+def test_cli_reference_round_trip(tmp_path, capsys):
+    """`wgpu-il reference` writes NAME.npz + NAME.json that `compare-reference --reference`
+    reads; with the IL off our indirect share is 0 and the direct light matches."""
+    _mitsuba()
+    code, out, err = _cli(capsys, "reference", "cornell", "-o", str(tmp_path), "--spp", "2",
+                          "--size", "24x20", "-q")
+    assert code == 0, err
+    assert (tmp_path / "cornell.npz").is_file() and (tmp_path / "cornell.json").is_file()
+    info = json.loads((tmp_path / "cornell.json").read_text())
+    assert info["width"] == 24 and info["height"] == 20 and info["spp"] >= 2
+    code, out, err = _cli(capsys, "compare-reference", "cornell", "--reference",
+                          str(tmp_path / "cornell.npz"), "--il", "off", "--json")
+    assert code == 0, err
+    result = json.loads(out)
+    assert result["indirect_share"]["whole"] == 0 and result["indirect_rel_rmse"] == 1
+    assert result["direct_rel_rmse"] < 0.5
+
+
+def test_cli_compare_reference_with_the_committed_one(capsys):
+    code, out, err = _cli(capsys, "compare-reference", "cornell", "--il", "off")
+    assert code == 0, err
+    assert "direct   rel. RMSE" in out and "ceiling 0.0 %" in out
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["compare-reference", "cornell", "--width", "100"], "the reference is 256×256"),
+    (["compare-reference", "occluder", "--light", "spot:0,1,0:0,0,0:10"], "another version"),
+    (["compare-reference", "cornell", "--reference", "/nonexistent/x.npz"], "no reference"),
+    (["reference", "cornell", "--spp", "1"], "--spp must be at least 2"),
+    (["reference", "cornell", "--size", "2x2"], "--size"),
+    (["reference", "cornell", "-o", "/nonexistent/folder"], "no such folder"),
+])
+def test_cli_reference_errors_are_one_line(capsys, argv, message):
+    code, out, err = _cli(capsys, *argv)
+    assert code == 1 and message in err and err.count("\n") == 1 and "Traceback" not in err, err
