@@ -288,3 +288,57 @@ def test_cli_compare_reference_with_the_committed_one(capsys):
 def test_cli_reference_errors_are_one_line(capsys, argv, message):
     code, out, err = _cli(capsys, *argv)
     assert code == 1 and message in err and err.count("\n") == 1 and "Traceback" not in err, err
+
+
+#: The renderer's fidelity against the committed references (docs/FIDELITY.md's table),
+#: measured on lavapipe at 256². A figure that slips back by more than MARGIN fails: rel. RMSEs
+#: may not grow, energy shares may not move further from 100 %. After an improvement, tighten
+#: the figures here (and rerun examples/fidelity_table.py).
+RECORDED = {
+    ("cornell", "kernel"): {"direct_rel_rmse": 0.092, "indirect_rel_rmse": 0.9093, "whole": 0.1875,
+                            "top": 0.0, "middle": 0.1989, "bottom": 0.6712, "ceiling": 0.0},
+    ("cornell", "full-grid"): {"direct_rel_rmse": 0.1339, "indirect_rel_rmse": 0.1143,
+                               "whole": 0.965, "top": 0.9953, "middle": 0.9753, "bottom": 0.8708,
+                               "ceiling": 0.9952},
+    ("occluder", "kernel"): {"direct_rel_rmse": 0.0007, "indirect_rel_rmse": 0.9008,
+                             "whole": 0.0892, "top": 0.0, "middle": 0.1959, "bottom": 0.0,
+                             "shadow": 0.0, "clear": 0.0},
+    # "shadow": the floor behind the blocker keeps 6× the reference's (tiny) indirect light
+    ("occluder", "full-grid"): {"direct_rel_rmse": 0.001, "indirect_rel_rmse": 0.0651,
+                                "whole": 0.9948, "top": 1.0009, "middle": 0.9874, "bottom": 1.001,
+                                "shadow": 6.0206, "clear": 0.9979},
+}
+MARGIN = 0.01
+SETTINGS = {"kernel": {"il": "kernel"},
+            "full-grid": {"il": "full", "rsm_size": 128, "shadows": "grid"}}
+
+
+@pytest.fixture(scope="module")
+def fidelity_renderer():
+    from wgpu_il import Renderer
+
+    return Renderer(256, 256)
+
+
+@pytest.mark.parametrize("scene_name, mode", sorted(RECORDED), ids=lambda v: str(v))
+def test_fidelity_does_not_slip_back(fidelity_renderer, scene_name, mode):
+    from wgpu_il.builtins import builtin_scene
+    from wgpu_il.settings import RenderSettings
+
+    scene = builtin_scene(scene_name)
+    ref = load_reference(scene_name)
+    defaults = RenderSettings()
+    settings = {"il": defaults.il, "rsm_size": defaults.rsm_size, "shadows": defaults.shadows,
+                **SETTINGS[mode]}
+    result = fc.compare(scene, ref, fidelity_renderer, **settings)
+    recorded = RECORDED[(scene_name, mode)]
+    worse = []
+    for key, value in recorded.items():
+        if key.endswith("rel_rmse"):
+            if result[key] > value + MARGIN:
+                worse.append(f"{key} {result[key]:.4f} > recorded {value:.4f}")
+        else:
+            got = result["indirect_share"][key]
+            if abs(1 - got) > abs(1 - value) + MARGIN:
+                worse.append(f"indirect share ({key}) {got:.4f}, recorded {value:.4f}")
+    assert not worse, f"{scene_name} {mode}: " + "; ".join(worse)
