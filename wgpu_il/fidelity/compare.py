@@ -23,7 +23,7 @@ import numpy as np
 
 from ..builtins import OCCLUDER_CLEAR_REGION, OCCLUDER_SHADOW_REGION
 from ..scene import Scene
-from .reference import Reference, ReferenceError
+from .reference import Reference, ReferenceDataError
 
 THIRDS = ("top", "middle", "bottom")
 #: named regions of the built-in scenes: ("mesh", name) = pixels that see that mesh;
@@ -85,7 +85,7 @@ def measure(direct: np.ndarray, indirect: np.ndarray, ref: Reference,
     """The fidelity figures of our direct and indirect radiance (H×W×3, the reference's size)."""
     direct, indirect = (np.asarray(a, np.float32)[..., :3] for a in (direct, indirect))
     if direct.shape != ref.direct.shape or indirect.shape != ref.indirect.shape:
-        raise ReferenceError(f"images of {direct.shape[1]}×{direct.shape[0]} cannot be compared "
+        raise ReferenceDataError(f"images of {direct.shape[1]}×{direct.shape[0]} cannot be compared "
                              f"with a reference of {ref.size[0]}×{ref.size[1]}")
     masks = regions(ref, scene)
     valid = masks["whole"]

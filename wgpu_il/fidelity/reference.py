@@ -57,7 +57,7 @@ NO_MESH = 255
 SAMPLER = "multijitter"
 
 
-class ReferenceError(WgpuIlError):
+class ReferenceDataError(WgpuIlError):
     """A reference file is missing, malformed or made for another scene or size."""
 
 
@@ -202,12 +202,12 @@ def render_reference(scene: Scene, width: int = DEFAULT_SIZE[0], height: int = D
     from .mitsuba_scene import import_mitsuba, mitsuba_scene
 
     if spp < 2:
-        raise ReferenceError(f"spp must be ≥ 2 (two halves estimate the noise), got {spp}")
+        raise ReferenceDataError(f"spp must be ≥ 2 (two halves estimate the noise), got {spp}")
     if width < 3 or height < 3:
-        raise ReferenceError(f"reference size must be at least 3×3, got {width}×{height}")
+        raise ReferenceDataError(f"reference size must be at least 3×3, got {width}×{height}")
     camera, light = scene.camera, scene.light
     if camera is None or light is None:
-        raise ReferenceError(f"scene {scene.name!r} needs a camera and a light for a reference")
+        raise ReferenceDataError(f"scene {scene.name!r} needs a camera and a light for a reference")
     mi = import_mitsuba(variant)
     t0 = time.perf_counter()
     scene_mi = mitsuba_scene(mi, scene, light)
@@ -220,7 +220,7 @@ def render_reference(scene: Scene, width: int = DEFAULT_SIZE[0], height: int = D
     check = _trace(mi, dr, scene_mi, camera, width, height, 2, 1, seed + 7919)
     spread = float(np.abs(direct - check).max())
     if spread > 1e-5 * max(float(direct.max()), 1e-30):
-        raise ReferenceError(f"direct light differs between samples by {spread:.3g}: the "
+        raise ReferenceDataError(f"direct light differs between samples by {spread:.3g}: the "
                              "reference assumes a delta light and pixel-centre rays")
 
     chunk = wavefront_spp(spp, width * height)
@@ -298,13 +298,13 @@ def load_reference(path_or_name) -> Reference:
         path = Path(text)
         npz = path if path.suffix == ".npz" else path / f"{path.name}.npz"
         if path.is_dir():
-            raise ReferenceError(f"{path} is a folder: name the reference's .npz file in it")
+            raise ReferenceDataError(f"{path} is a folder: name the reference's .npz file in it")
         npz_file, json_file = npz, npz.with_suffix(".json")
     else:
         npz_file = builtin_reference_path(text)
         json_file = resources.files("wgpu_il.fidelity") / "references" / f"{text}.json"
     if not npz_file.is_file() or not json_file.is_file():
-        raise ReferenceError(
+        raise ReferenceDataError(
             f"no reference {path_or_name!r} ({npz_file} and its .json); make one with "
             f"`wgpu-il reference SCENE -o DIR` (needs the [reference] extra)")
     try:
@@ -312,9 +312,9 @@ def load_reference(path_or_name) -> Reference:
             arrays = {k: np.asarray(data[k]) for k in _STORED}
         info = json.loads(json_file.read_text())
     except (OSError, ValueError, KeyError) as e:
-        raise ReferenceError(f"reference {npz_file} is unreadable or incomplete: {e}") from None
+        raise ReferenceDataError(f"reference {npz_file} is unreadable or incomplete: {e}") from None
     if info.get("schema") != SCHEMA:
-        raise ReferenceError(f"reference {json_file}: schema {info.get('schema')!r}, expected {SCHEMA!r}")
+        raise ReferenceDataError(f"reference {json_file}: schema {info.get('schema')!r}, expected {SCHEMA!r}")
     return Reference(direct=arrays["direct"].astype(np.float32),
                      indirect=arrays["indirect"].astype(np.float32), mesh=arrays["mesh"],
                      position=arrays["position"].astype(np.float32),
@@ -322,10 +322,10 @@ def load_reference(path_or_name) -> Reference:
 
 
 def check_reference_matches(ref: Reference, scene: Scene):
-    """Raise ReferenceError unless `ref` was made of this very scene (geometry, materials,
+    """Raise ReferenceDataError unless `ref` was made of this very scene (geometry, materials,
     light, camera): a stale reference must not pass for ground truth."""
     if ref.info.get("fingerprint") != scene_fingerprint(scene):
-        raise ReferenceError(
+        raise ReferenceDataError(
             f"reference {ref.info.get('scene')!r} was made of another version of scene "
             f"{scene.name!r} (geometry, materials, light or camera differ): regenerate it with "
             f"`wgpu-il reference {scene.name} -o DIR`")
