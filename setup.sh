@@ -39,9 +39,16 @@ has_libllvm16() {  # libLLVM >= 16, named as wgpu_il/fidelity/mitsuba_scene.py l
 if [ "$action" = test ] && ! has_libllvm16; then
   # Mitsuba's llvm_ad_rgb variant (tests/test_fidelity.py: the path-traced reference's
   # conventions) needs libLLVM >= 16, and Debian 12's Mesa brings 15. Without it those tests skip.
-  for v in 19 18 17 16; do
-    DEBIAN_FRONTEND=noninteractive as_root apt-get install -y -qq --no-install-recommends "libllvm$v" >/dev/null 2>&1 && break
-  done || echo "setup.sh: no libLLVM >= 16 package found: the Mitsuba reference tests will skip"
+  install_libllvm() {
+    local v
+    for v in 19 18 17 16; do
+      DEBIAN_FRONTEND=noninteractive as_root apt-get install -y -qq --no-install-recommends \
+        "libllvm$v" >/dev/null 2>&1 && return 0
+    done
+    return 1
+  }
+  install_libllvm || { as_root apt-get update -qq >/dev/null 2>&1 && install_libllvm; } \
+    || echo "setup.sh: no libLLVM >= 16 package found: the Mitsuba reference tests will skip"
 fi
 
 if [ ! -x .venv/bin/python ]; then python3 -m venv .venv; fi
