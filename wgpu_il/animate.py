@@ -17,12 +17,11 @@ Outputs, by the name given to -o:
 - `out.gif`: through imageio's pillow plugin (frames are kept in memory until the end; pillow
   merges consecutive identical frames into one longer frame).
 
-Interrupting (Ctrl-C): numbered frames already written stay, and the one in progress leaves no
-file. A video is written to a hidden temporary file beside the output and renamed only when
-closed: on Ctrl-C the frames rendered so far are finalised into a complete, playable video under
-the final name, and the message says how many of the N frames it holds; with no frame rendered
-yet (or if finalising fails, e.g. a second Ctrl-C) the temporary file is removed and nothing is
-written. The command then exits with status 130.
+Interrupting (Ctrl-C, SIGTERM, SIGHUP) never replaces an existing output: the frames finished
+so far are kept under a distinct name (`out.partial.mp4`, `frames/0000.partial.png`, ...) and
+the message says so; with no frame finished nothing is written. Every output is staged in
+hidden temporary files and renamed into place only when complete and checked (writers.py).
+The command then exits with status 130 (128 + the signal's number for SIGTERM/SIGHUP).
 """
 
 from __future__ import annotations
@@ -30,23 +29,16 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import math
-import os
 import sys
-import tempfile
 import time
 import warnings
 from dataclasses import dataclass
-from pathlib import Path
 
 import numpy as np
 
-from .errors import SettingsError, WgpuIlError
+from .errors import SettingsError
 
-VIDEO_SUFFIXES = (".mp4", ".gif")
-FRAME_SUFFIXES = (".png", ".exr", ".npy")
-LINEAR_SUFFIXES = (".exr", ".npy")
 DEFAULT_FRAMES = 48  # without an animation to set the length: 2 s at 24 fps
-INSTALL_HINT = "pip install imageio-ffmpeg (or the package's extra: pip install 'wgpu_il[anim]')"
 
 
 # ----------------------------------------------------------------------------- camera and light motion
@@ -93,199 +85,10 @@ def swept_light(light, angle: float, axis):
 
 # ----------------------------------------------------------------------------- writers
 
-
-def _lazy_imageio_ffmpeg():
-    try:
-        import imageio_ffmpeg  # noqa: F401  (imageio's FFMPEG plugin runs on it)
-    except ImportError:
-        raise WgpuIlError(f"writing .mp4 needs the imageio-ffmpeg package: {INSTALL_HINT}; or "
-                          "write numbered frames (-o frames/%04d.png) or a .gif") from None
-
-
-class FrameSequence:
-    """Numbered image files; each is complete as soon as it is written."""
-
-    def __init__(self, pattern: str, linear: bool):
-        self.pattern = pattern
-        suffix = Path(pattern).suffix.lower()
-        if suffix not in FRAME_SUFFIXES:
-            raise SettingsError(f"frame pattern {pattern}: unknown extension {suffix!r}; use one "
-                                f"of {', '.join(FRAME_SUFFIXES)} (.png sRGB, .exr/.npy linear)")
-        if linear and suffix not in LINEAR_SUFFIXES:
-            raise SettingsError(f"--linear writes float radiance, which {suffix} cannot hold: "
-                                f"name the frames .exr (e.g. {Path(pattern).with_suffix('.exr')})")
-        try:
-            first, second = pattern % 0, pattern % 1
-        except (TypeError, ValueError) as e:
-            raise SettingsError(f"frame pattern {pattern!r} must contain one printf-style integer "
-                                f"field such as %04d: {e}") from None
-        if first == second:
-            raise SettingsError(f"frame pattern {pattern!r} gives every frame the same name")
-        self.linear = suffix in LINEAR_SUFFIXES
-        self.count = 0
-        self.paths: list[Path] = []
-
-    def open(self, size):
-        folder = Path(self.pattern % 0).parent
-        try:
-            folder.mkdir(parents=True, exist_ok=True)
-        except OSError as e:
-            raise WgpuIlError(f"cannot create the frames folder {folder}: {e.strerror}") from None
-
-    def write(self, frame):
-        from . import io
-
-        path = Path(self.pattern % self.count)
-        io.save(path, frame.color if self.linear else frame.image)
-        self.paths.append(path)
-        self.count += 1
-
-    def close(self) -> str:
-        return f"{self.count} frames {self.pattern}"
-
-    def interrupted(self) -> str:
-        return f"the {self.count} completed frames ({self.pattern}) are intact"
-
-    def abort(self):
-        pass
-
-
-class _TempVideo:
-    """A video written to a hidden temporary file beside `path`, renamed over it when done."""
-
-    def __init__(self, path: Path, fps: float):
-        self.path = path
-        self.fps = fps
-        self.count = 0
-        self.tmp: Path | None = None
-        if not path.parent.is_dir():
-            raise WgpuIlError(f"cannot write {path}: folder {path.parent} does not exist")
-        if path.is_dir():
-            raise WgpuIlError(f"cannot write {path}: it is a directory")
-
-    def _make_tmp(self):
-        try:
-            fd, tmp = tempfile.mkstemp(prefix=f".{self.path.name}.", suffix=self.path.suffix,
-                                       dir=self.path.parent)
-        except OSError as e:
-            raise WgpuIlError(f"cannot write {self.path}: {e.strerror}") from None
-        os.close(fd)
-        self.tmp = Path(tmp)
-
-    def _publish(self):
-        umask = os.umask(0)  # mkstemp made the file 0600: give it the usual permissions
-        os.umask(umask)
-        os.chmod(self.tmp, 0o666 & ~umask)
-        os.replace(self.tmp, self.path)
-        self.tmp = None
-
-    def abort(self):
-        self._close_writer(quietly=True)
-        if self.tmp is not None and self.tmp.exists():
-            self.tmp.unlink()
-        self.tmp = None
-
-    def close(self) -> str:
-        self._close_writer()
-        self._publish()
-        return f"{self.path} ({self.count} frames)"
-
-    def interrupted(self) -> str:
-        """Finalise the frames so far under the final name (none: remove the temporary file)."""
-        if self.count == 0:
-            self.abort()
-            return f"no frame was complete: {self.path} was not written"
-        try:
-            self._close_writer()
-            self._publish()
-        except BaseException:
-            self.abort()
-            return f"{self.path} could not be finalised and was not written"
-        return f"{self.path} holds the {self.count} frames rendered so far"
-
-
-class Mp4Video(_TempVideo):
-    def __init__(self, path: Path, fps: float, quality: float = 8.0):
-        super().__init__(path, fps)
-        _lazy_imageio_ffmpeg()
-        self.quality = quality
-        self.writer = None
-        self.padded = None
-
-    def open(self, size):
-        import imageio.v2 as iio2
-
-        self._make_tmp()
-        w, h = size
-        self.padded = (w + w % 2, h + h % 2)
-        self.writer = iio2.get_writer(
-            self.tmp, format="FFMPEG", mode="I", fps=self.fps, codec="libx264",
-            quality=self.quality, pixelformat="yuv420p", macro_block_size=2,
-            ffmpeg_log_level="error")
-
-    def write(self, frame):
-        image = frame.image
-        h, w = image.shape[:2]
-        if (w, h) != self.padded:  # yuv420p needs even sizes: repeat the last row/column
-            image = np.pad(image, ((0, self.padded[1] - h), (0, self.padded[0] - w), (0, 0)),
-                           mode="edge")
-        self.writer.append_data(np.ascontiguousarray(image))
-        self.count += 1
-
-    def _close_writer(self, quietly=False):
-        writer, self.writer = self.writer, None
-        if writer is None:
-            return
-        try:
-            writer.close()
-        except Exception:
-            if not quietly:
-                raise
-
-
-class GifVideo(_TempVideo):
-    def __init__(self, path: Path, fps: float):
-        super().__init__(path, fps)
-        self.frames: list[np.ndarray] = []
-
-    def open(self, size):
-        self._make_tmp()
-
-    def write(self, frame):
-        self.frames.append(frame.image)
-        self.count += 1
-
-    def _close_writer(self, quietly=False):
-        frames, self.frames = self.frames, []
-        if not frames:
-            return
-        try:
-            import imageio.v3 as iio
-
-            # GIF delays are in 10 ms steps: round 1000/fps to the nearest step.
-            duration = max(10, int(round(100.0 / self.fps)) * 10)
-            iio.imwrite(self.tmp, np.stack(frames), extension=".gif", plugin="pillow",
-                        duration=duration, loop=0)
-        except Exception:
-            if not quietly:
-                raise
-
-
-def open_output(output: str, fps: float, linear: bool = False, quality: float = 8.0):
-    """The writer for `output`: a frame pattern (contains %), .mp4 or .gif."""
-    if "%" in output:
-        return FrameSequence(output, linear)
-    path = Path(output)
-    suffix = path.suffix.lower()
-    if linear:
-        raise SettingsError(f"--linear needs numbered float frames (e.g. frames/%04d.exr); "
-                            f"{path.name} is a display video")
-    if suffix == ".mp4":
-        return Mp4Video(path, fps, quality)
-    if suffix == ".gif":
-        return GifVideo(path, fps)
-    raise SettingsError(f"output {output}: expected a video (.mp4, .gif) or a numbered frame "
-                        f"pattern such as frames/%04d.png (or .exr with --linear)")
+# The writers (staged temporaries, verified, renamed into place; interrupted runs keep their
+# frames under a distinct name) live in writers.py.
+from .writers import (FRAME_SUFFIXES, INSTALL_HINT, LINEAR_SUFFIXES, VIDEO_SUFFIXES,  # noqa: E402,F401
+                      FrameSequence, GifVideo, Mp4Video, check_plan, open_output)
 
 
 # ----------------------------------------------------------------------------- the sequence
@@ -327,6 +130,7 @@ def render_sequence(scene, output: str, renderer, frames: int | None = None, fps
     orbit and sweep). On KeyboardInterrupt the output is left as the module docstring says and
     a KeyboardInterrupt is raised again, its message saying what was kept."""
     from .animation import duration as anim_duration, find_animation
+    from .limits import MAX_FRAMES, check_frame_plan
     from .loaders import require_camera_and_light
 
     if not (fps > 0 and math.isfinite(fps)):
@@ -336,8 +140,10 @@ def render_sequence(scene, output: str, renderer, frames: int | None = None, fps
     animated = bool(scene.animations)
     if frames is None:
         end = anim_duration(scene, animation) if animated else 0.0
-        frames = (int(math.floor((end - start) * fps + 1e-9)) + 1 if end > start
-                  else DEFAULT_FRAMES)
+        span = (end - start) * fps
+        if end > start and span > MAX_FRAMES:
+            check_frame_plan(math.ceil(min(span, 1e300)), fps, f"the animation ({end - start:.3g} s)")
+        frames = (int(math.floor(span + 1e-9)) + 1 if end > start else DEFAULT_FRAMES)
     if not isinstance(frames, int) or frames < 1:
         raise SettingsError(f"--frames must be a positive integer, got {frames!r}")
     writer = open_output(str(output), fps, linear, quality)
@@ -345,6 +151,7 @@ def render_sequence(scene, output: str, renderer, frames: int | None = None, fps
         require_camera_and_light(scene)
 
     s = renderer.settings
+    check_plan(writer, frames, fps, (s.width, s.height))
     if animated:
         scene.evaluate(start, animation, loop)
     base_camera = camera or scene.camera
@@ -366,11 +173,13 @@ def render_sequence(scene, output: str, renderer, frames: int | None = None, fps
             writer.write(frame)
             if bar is not None:
                 bar.update(1)
-    except KeyboardInterrupt:
+    except KeyboardInterrupt as e:
         if bar is not None:
             bar.close()
         kept = writer.interrupted()
-        raise KeyboardInterrupt(f"interrupted after {writer.count} of {frames} frames: {kept}") from None
+        interrupt = KeyboardInterrupt(f"interrupted after {writer.count} of {frames} frames: {kept}")
+        interrupt.signum = getattr(e, "signum", None)  # SIGTERM/SIGHUP (io.Terminated)
+        raise interrupt from None
     except BaseException:
         if bar is not None:
             bar.close()
@@ -429,7 +238,7 @@ def add_animate_parser(subparsers) -> argparse.ArgumentParser:
     p.add_argument("--linear", action="store_true",
                    help="write linear float radiance frames (needs an .exr or .npy frame pattern)")
     p.add_argument("--quality", type=float, default=8.0,
-                   help="mp4 quality, 0 (smallest) to 10 (best) (default %(default)s)")
+                   help="mp4 quality, 1 (smallest) to 10 (best) (default %(default)s)")
     _add_render_options(p)
     p.set_defaults(func=cmd_animate)
     return p
@@ -441,9 +250,18 @@ def cmd_animate(args):
 
     if args.frames is not None and args.frames < 1:
         raise SettingsError(f"--frames must be at least 1, got {args.frames}")
+    from .numeric import check_animate_options
+
+    check_animate_options(args)
     open_output(args.output, args.fps, args.linear, args.quality)  # fail fast: name, ffmpeg
+    from .limits import check_render_memory, check_scene_for_gpu
+    from .numeric import check_render_options
+
+    check_render_options(args)
+    check_render_memory(args.width, args.height, args.rsm_size)
     scene = _load(args)
     renderer = Renderer(args.width, args.height, **_settings(args))
+    check_scene_for_gpu(scene, renderer.gpu)
     animation = args.animation
     try:
         result = render_sequence(
@@ -452,10 +270,16 @@ def cmd_animate(args):
             orbit_degrees=args.orbit_degrees, light_sweep=args.light_sweep,
             sweep_degrees=args.sweep_degrees, linear=args.linear, quality=args.quality)
     except KeyboardInterrupt as e:
-        print(f"wgpu-il: {e}" if str(e) else "wgpu-il: interrupted", file=sys.stderr)
+        if str(e):
+            from .messages import note
+
+            note(str(e))
+            e.reported = True  # run_parsed adds no second line
         raise
     ms = result.seconds * 1e3 / max(result.frames, 1)
-    print(f"wrote {result.description}, {args.width}×{args.height} at {args.fps:g} fps, "
+    from .messages import report
+
+    report(f"wrote {result.description}, {args.width}×{args.height} at {args.fps:g} fps, "
           f"{scene.triangle_count} triangles — {result.seconds:.1f} s ({ms:.0f} ms/frame) on "
           f"{renderer.gpu.name}")
 

@@ -82,7 +82,9 @@ def _load(args):
 def cmd_info(args):
     from .device import describe
 
-    print(describe())
+    from .messages import report
+
+    report(describe())
 
 
 def _buffer_picture(name: str, data, exposure: float):
@@ -107,9 +109,16 @@ def cmd_render(args):
 
     name = Path(args.scene).stem if Path(args.scene).suffix else args.scene
     out = io.check_output_path(args.output or f"{name}.png")
+    from .limits import check_render_memory, check_scene_for_gpu
+    from .messages import report
+    from .numeric import check_image, check_render_options
+
+    check_render_options(args)
+    check_render_memory(args.width, args.height, args.rsm_size)
     scene = _load(args)
     t0 = time.perf_counter()
     renderer = Renderer(args.width, args.height, **_settings(args))
+    check_scene_for_gpu(scene, renderer.gpu)
     t1 = time.perf_counter()
     frame = renderer.render(scene, buffers=[args.buffer] if args.buffer else ())
     t2 = time.perf_counter()
@@ -119,11 +128,12 @@ def cmd_render(args):
                 if out.suffix.lower() == ".png" else data)
         what = f"buffer {args.buffer}"
     else:
+        check_image(frame.color)  # NaN/Inf pixels are an error to report, not a file to write
         io.save(out, frame.image if out.suffix.lower() == ".png" else frame.color)
         what = "sRGB image" if out.suffix.lower() == ".png" else "linear radiance (float32)"
     gpu_ms = frame.timings.get("frame")
     gpu = f"{gpu_ms:.2f} ms GPU, " if gpu_ms is not None else ""
-    print(f"wrote {out} ({what}, {args.width}×{args.height}, {scene.triangle_count} triangles) — "
+    report(f"wrote {out} ({what}, {args.width}×{args.height}, {scene.triangle_count} triangles) — "
           f"frame {gpu}{(t2 - t1) * 1e3:.0f} ms wall (+{(t1 - t0) * 1e3:.0f} ms setup) "
           f"on {renderer.gpu.name}")
 
@@ -137,13 +147,18 @@ def cmd_export(args):
     if args.name.split(":")[0] not in BUILTIN_SCENES:
         raise WgpuIlError(f"unknown built-in scene {args.name!r}; built-ins: {sorted(BUILTIN_SCENES)}")
     scene = builtin_scene(args.name)
+    if scene is None:  # "cornell:3": a parameter for a scene that takes none
+        raise WgpuIlError(f"built-in scene {args.name.split(':')[0]!r} takes no ':' parameter "
+                          f"(got {args.name!r})")
     export_gltf(scene, args.output)
     print(f"wrote {args.output} ({scene.triangle_count} triangles, {len(scene.lights)} light(s), "
           f"{len(scene.cameras)} camera(s))")
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+    from .messages import OneLineParser
+
+    parser = OneLineParser(
         prog="wgpu-il", description="One-bounce indirect illumination from Reflective Shadow "
         "Maps with indirect shadows, on WebGPU. Set WGPU_IL_ADAPTER=<name> to pick a GPU.")
     sub = parser.add_subparsers(dest="command", required=True)
@@ -179,16 +194,11 @@ def main(argv=None) -> int:
 
 
 def run_parsed(args) -> int:
-    """Run a parsed subcommand: our errors print one line and exit 1, Ctrl-C exits 130."""
-    try:
-        args.func(args)
-    except WgpuIlError as e:
-        print(f"wgpu-il: error: {e}", file=sys.stderr)
-        return 1
-    except KeyboardInterrupt:
-        print("wgpu-il: interrupted", file=sys.stderr)
-        return 130
-    return 0
+    """Run a parsed subcommand: our errors print one line and exit 1; Ctrl-C exits 130,
+    SIGTERM/SIGHUP 128 + the signal's number, leaving no temporary file (safety.py)."""
+    from .safety import run_safely
+
+    return run_safely(lambda: args.func(args))
 
 
 if __name__ == "__main__":

@@ -89,13 +89,28 @@ def _pick_adapter(wgpu):
 @functools.cache
 def get_gpu() -> Gpu:
     """The process-wide GPU: adapter, device, enabled features and limits."""
+    from .environment import prepare_environment
+
+    prepare_environment()  # before wgpu loads: a private XDG_RUNTIME_DIR against Mesa's noise
     import wgpu
 
     adapter = _pick_adapter(wgpu)
+    if str(adapter.info.get("backend_type", "")).lower() == "opengl":
+        # wgpu's GLSL translation lacks what the passes use (textureLoad from depth textures):
+        # refuse here, before the driver prints its multi-line shader-translation report.
+        raise DeviceLimitError(f"the OpenGL backend ({adapter.info.get('device')}) cannot run "
+                               f"wgpu_il's shaders; use Vulkan ({BACKEND_ENV}=vulkan, the default)")
     features = [f for f in OPTIONAL_FEATURES if f in adapter.features]
     limits = {k: adapter.limits[k] for k in ADAPTER_LIMITS if k in adapter.limits}
-    device = adapter.request_device_sync(
-        label="wgpu_il", required_features=features, required_limits=limits)
+    try:
+        device = adapter.request_device_sync(
+            label="wgpu_il", required_features=features, required_limits=limits)
+    except Exception as e:  # e.g. WGPU_IL_BACKEND=any picking an OpenGL adapter
+        from .messages import one_line
+
+        raise DeviceLimitError(f"the adapter {adapter.info.get('device')} "
+                               f"({adapter.info.get('backend_type')}) refused a device: "
+                               f"{one_line(e)[:200]}") from None
     return Gpu(adapter, device, dict(adapter.info), frozenset(device.features), dict(device.limits))
 
 

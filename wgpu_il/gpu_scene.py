@@ -15,6 +15,7 @@ import wgpu
 
 from .errors import DeviceLimitError, SceneError
 from .layouts import MATERIAL
+from .numeric import normal_matrix
 from .scene import Scene
 
 VERTEX_BUFFERS = [
@@ -70,7 +71,8 @@ def world_attributes(mesh) -> tuple[np.ndarray, np.ndarray]:
     m = np.asarray(mesh.transform, np.float64)
     positions = mesh.positions @ m[:3, :3].T  # float32 @ float64: computed in float64
     positions += m[:3, 3]
-    normals = mesh.normals @ np.linalg.inv(m[:3, :3])  # (M⁻¹)ᵀ applied to row vectors
+    # (M⁻¹)ᵀ applied to row vectors; defined for zero-scale nodes too (numeric.normal_matrix)
+    normals = mesh.normals @ normal_matrix(m[:3, :3]).T
     length = np.sqrt(np.einsum("ij,ij->i", normals, normals))
     normals *= (1.0 / np.maximum(length, 1e-30))[:, None]
     return positions.astype(np.float32), normals.astype(np.float32)

@@ -1,10 +1,18 @@
 """Writing images and buffers: the extension picks the format, and files are written whole or
-not at all (a temporary file in the target folder, then an atomic rename)."""
+not at all: a temporary file in the target folder, checked (size, and read back where that is
+cheap), then an atomic rename. Disk-full and permission errors are one-line `OutputError`s
+that say the existing file is untouched.
+
+Temporary files are registered while they exist: `remove_temporaries` (run by the CLI on
+SIGTERM, SIGHUP and SIGINT, see `install_signal_handlers`) deletes whatever is left.
+"""
 
 from __future__ import annotations
 
 import contextlib
+import errno
 import os
+import signal
 import tempfile
 from pathlib import Path
 
@@ -14,30 +22,144 @@ from .errors import SettingsError, WgpuIlError
 
 FORMATS = (".png", ".exr", ".npy")
 
+#: Temporary files (and folders) that exist right now, for cleanup on a signal.
+_live_temporaries: set[Path] = set()
 
-@contextlib.contextmanager
-def atomic_path(path: Path):
-    """Yields a temporary path beside `path`; on success renames it into place."""
+
+class OutputError(WgpuIlError):
+    """An output file could not be written (disk full, permissions, a failed encoder)."""
+
+
+class Terminated(KeyboardInterrupt):
+    """SIGTERM or SIGHUP, raised like Ctrl-C so that every writer's interrupt path runs."""
+
+    def __init__(self, signum: int):
+        super().__init__()
+        self.signum = signum
+
+
+def os_error_text(e: BaseException) -> str:
+    """A short reason for an OSError: 'no space left on device', 'permission denied', ..."""
+    code = getattr(e, "errno", None)
+    if code == errno.ENOSPC or code == errno.EDQUOT:
+        return "no space left on the device"
+    if code in (errno.EACCES, errno.EPERM):
+        return "permission denied"
+    if code == errno.EROFS:
+        return "read-only file system"
+    if isinstance(e, OSError) and e.strerror:
+        return e.strerror.lower()
+    text = str(e).strip()
+    return text.splitlines()[0] if text else type(e).__name__
+
+
+def register_temporary(path) -> Path:
+    path = Path(path)
+    _live_temporaries.add(path)
+    return path
+
+
+def discard_temporary(path) -> None:
+    """Delete a temporary file (if still there) and forget it."""
+    path = Path(path)
+    with contextlib.suppress(OSError):
+        if path.is_dir():
+            for child in path.iterdir():
+                child.unlink()
+            path.rmdir()
+        elif path.exists() or path.is_symlink():
+            path.unlink()
+    _live_temporaries.discard(path)
+
+
+def remove_temporaries() -> None:
+    """Delete every registered temporary file that still exists."""
+    for path in list(_live_temporaries):
+        discard_temporary(path)
+
+
+def _raise_terminated(signum, frame):
+    raise Terminated(signum)
+
+
+def install_signal_handlers() -> dict:
+    """SIGTERM and SIGHUP raise `Terminated` (a KeyboardInterrupt) in the main thread, so that
+    writers clean up as on Ctrl-C. Returns the previous handlers for `restore_signal_handlers`."""
+    previous = {}
+    for name in ("SIGTERM", "SIGHUP"):
+        sig = getattr(signal, name, None)
+        if sig is None:
+            continue
+        try:
+            previous[sig] = signal.signal(sig, _raise_terminated)
+        except (ValueError, OSError):  # not the main thread
+            pass
+    return previous
+
+
+def restore_signal_handlers(previous: dict) -> None:
+    for sig, handler in previous.items():
+        with contextlib.suppress(ValueError, OSError, TypeError):
+            signal.signal(sig, handler)
+
+
+def _umask() -> int:
+    umask = os.umask(0)
+    os.umask(umask)
+    return umask
+
+
+def make_temporary(path: Path, suffix: str | None = None) -> Path:
+    """A new, registered, hidden temporary file beside `path` (same folder: rename is atomic)."""
     path = Path(path)
     folder = path.parent if str(path.parent) else Path(".")
     if not folder.is_dir():
-        raise WgpuIlError(f"cannot write {path}: folder {folder} does not exist")
+        raise OutputError(f"cannot write {path}: folder {folder} does not exist")
     try:
-        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=path.suffix, dir=folder)
+        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=suffix or path.suffix,
+                                   dir=folder)
     except OSError as e:
-        raise WgpuIlError(f"cannot write {path}: {e.strerror}") from None
+        raise OutputError(f"cannot write {path}: {os_error_text(e)}") from None
     os.close(fd)
-    umask = os.umask(0)
-    os.umask(umask)
+    return register_temporary(tmp)
+
+
+def publish(tmp: Path, path: Path) -> None:
+    """Give `tmp` the usual permissions and rename it onto `path`."""
     try:
-        yield Path(tmp)
-        os.chmod(tmp, 0o666 & ~umask)  # mkstemp makes 0600; give the file the usual mode
+        os.chmod(tmp, 0o666 & ~_umask())  # mkstemp makes 0600
         os.replace(tmp, path)
     except OSError as e:
-        raise WgpuIlError(f"cannot write {path}: {e.strerror or e}") from None
+        raise OutputError(f"cannot write {path}: {os_error_text(e)}") from None
+    _live_temporaries.discard(Path(tmp))
+
+
+@contextlib.contextmanager
+def atomic_path(path: Path, verify=None):
+    """Yields a temporary path beside `path`; on success checks it (`verify(tmp)` raising
+    anything means "broken") and renames it into place. On any failure the temporary file is
+    removed and `path` keeps what it had."""
+    path = Path(path)
+    tmp = make_temporary(path)
+    try:
+        try:
+            yield tmp
+            if not tmp.exists() or tmp.stat().st_size == 0:
+                raise OutputError(f"cannot write {path}: the encoder wrote nothing "
+                                  "(disk full?); the existing file is untouched")
+            if verify is not None:
+                verify(tmp)
+        except WgpuIlError:
+            raise
+        except MemoryError:
+            raise
+        except (OSError, RuntimeError, ValueError, EOFError) as e:
+            # OpenEXR reports a full disk as RuntimeError, imageio/pillow as OSError/ValueError
+            raise OutputError(f"cannot write {path}: {os_error_text(e)}; the existing file "
+                              "is untouched") from None
+        publish(tmp, path)
     finally:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
+        discard_temporary(tmp)
 
 
 def check_output_path(path) -> Path:
@@ -50,18 +172,61 @@ def check_output_path(path) -> Path:
     return path
 
 
+def check_exr_shape(array: np.ndarray, path) -> None:
+    """EXR holds 2D images of 1–4 channels: refuse a 3D volume (e.g. grid.occupancy) instead of
+    silently writing its first slice."""
+    a = np.asarray(array)
+    if a.ndim == 2 or (a.ndim == 3 and a.shape[2] in (1, 2, 3, 4)):
+        return
+    raise SettingsError(f"{path}: the data has shape {tuple(a.shape)}, a volume or more than 4 "
+                        "channels, which a 2D EXR image cannot hold; write .npy (all of it) or "
+                        ".png (a slice mosaic)")
+
+
 def write_exr(path: Path, array: np.ndarray):
     import OpenEXR
 
     a = np.ascontiguousarray(array, np.float32)
+    check_exr_shape(a, path)
     if a.ndim == 2:
         a = a[..., None]
-    names = "RGBA"[: a.shape[2]] if a.shape[2] in (3, 4) else None
-    channels = ({c: a[..., i].copy() for i, c in enumerate(names)} if names
-                else {"Y": a[..., 0].copy()})
+    names = {1: "Y", 2: "RG", 3: "RGB", 4: "RGBA"}[a.shape[2]]
+    channels = {c: a[..., i].copy() for i, c in enumerate(names)}
     header = {"compression": OpenEXR.ZIP_COMPRESSION, "type": OpenEXR.scanlineimage}
     with OpenEXR.File(header, channels) as f:
         f.write(str(path))
+
+
+def _verify_png(expected_shape):
+    def verify(tmp: Path):
+        from PIL import Image
+
+        with Image.open(tmp) as im:
+            im.load()  # decodes every row: a truncated file raises here
+            if (im.height, im.width) != tuple(expected_shape[:2]):
+                raise ValueError(f"read back as {im.width}×{im.height}")
+    return verify
+
+
+def _verify_exr(expected_shape):
+    def verify(tmp: Path):
+        import OpenEXR
+
+        with OpenEXR.File(str(tmp)) as f:
+            channels = f.channels()
+            first = next(iter(channels.values())).pixels
+            if first.shape[:2] != tuple(expected_shape[:2]):
+                raise ValueError(f"read back with shape {first.shape}")
+    return verify
+
+
+def _verify_npy(expected_shape):
+    def verify(tmp: Path):
+        data = np.load(tmp, mmap_mode="r", allow_pickle=False)
+        if data.shape != tuple(expected_shape):
+            raise ValueError(f"read back with shape {data.shape}")
+        del data
+    return verify
 
 
 def save(path, array: np.ndarray):
@@ -70,7 +235,10 @@ def save(path, array: np.ndarray):
     suffix = path.suffix.lower()
     if suffix == ".png" and array.dtype != np.uint8:
         raise SettingsError(f"{path}: PNG holds 8-bit display images; use .exr or .npy for float data")
-    with atomic_path(path) as tmp:
+    if suffix == ".exr":
+        check_exr_shape(array, path)
+    verify = {".png": _verify_png, ".exr": _verify_exr, ".npy": _verify_npy}[suffix](array.shape)
+    with atomic_path(path, verify) as tmp:
         if suffix == ".png":
             import imageio.v3 as iio
 

@@ -52,6 +52,9 @@ def load_scene(path_or_name, camera: Camera | None = None, light=None) -> Scene:
         scene.cameras.insert(0, camera)
     if light is not None:
         scene.lights.insert(0, light)
+    from .numeric import check_scene
+
+    check_scene(scene)  # finite, float32-safe numbers; NaN/zero normals regenerated
     return scene
 
 
@@ -76,7 +79,7 @@ def _load(path_or_name, light_given: bool) -> Scene:
         try:
             reader = _GltfReader(path)
             return reader.load(light_given)
-        except (TypeError, AttributeError, KeyError, IndexError, ValueError) as e:
+        except (TypeError, AttributeError, KeyError, IndexError, ValueError, OverflowError) as e:
             # Valid JSON of the wrong shape (a string where an object belongs, ...): the
             # checks above cover the likely mistakes, this keeps the rest a SceneError too.
             raise SceneError(f"{path.name}: malformed glTF while reading "
@@ -193,9 +196,14 @@ def _quat_matrix(q) -> np.ndarray:
 def _decode_image(data: bytes, where: str) -> np.ndarray:
     from PIL import Image
 
+    from .limits import ResourceLimitError, check_image_size
+
     try:
         with Image.open(io.BytesIO(data)) as im:
+            check_image_size(im.width, im.height, where)  # from the header, before decoding
             return np.array(im.convert("RGBA"), dtype=np.uint8)
+    except ResourceLimitError:
+        raise
     except Exception as e:  # PIL raises many types (UnidentifiedImageError, OSError, ...)
         raise SceneError(f"{where} could not be decoded as an image (PNG/JPEG): {e}") from e
 
@@ -255,6 +263,7 @@ class _GltfReader:
         self.folder = path.parent
         self.bin_chunk: bytes | None = None
         raw = self._read_bytes()
+        self.source_bytes = len(raw)  # what declared sizes are checked against (limits.py)
         is_glb = path.suffix.lower() == ".glb" or raw[:4] == _GLB_MAGIC
         json_bytes = self._split_glb(raw) if is_glb else raw
         self.doc = self._parse_json(json_bytes)
@@ -326,6 +335,8 @@ class _GltfReader:
             raise self.error(f"malformed JSON: not UTF-8 at byte {e.start}") from e
         try:
             doc = json.loads(text)
+        except RecursionError:
+            raise self.error("malformed JSON: nested too deeply to read") from None
         except json.JSONDecodeError as e:
             raise self.error(f"malformed JSON at line {e.lineno}, column {e.colno}: {e.msg}") from e
         if not isinstance(doc, dict):
@@ -431,6 +442,9 @@ class _GltfReader:
             values = self._elements(acc["bufferView"], acc.get("byteOffset", 0), dtype, ncomp,
                                     count, what)
         else:  # glTF 3.6.2.4: no bufferView means all zeros (typically overridden by sparse)
+            from .limits import check_declared_elements
+
+            check_declared_elements(count, ncomp, dtype.itemsize, self.source_bytes, what)
             values = np.zeros((count, ncomp), dtype)
         if "sparse" in acc:
             self._apply_sparse(acc["sparse"], values, dtype, ncomp, what)
@@ -810,7 +824,11 @@ def _load_obj(path: Path) -> Scene:
     # and the file's own when it has `vn` lines.
     has_normals = any(line.startswith("vn ") for line in text.splitlines())
     try:
-        tm = trimesh.load(str(path), force="scene", process=False)
+        # Decoded here (UTF-8, undecodable bytes replaced) and handed over as UTF-8: trimesh's
+        # own fallback decoding needs charset_normalizer, and one Latin-1 byte in a comment
+        # would end in "No module named 'charset_normalizer'".
+        tm = trimesh.load(io.BytesIO(text.encode("utf-8")), file_type="obj", force="scene",
+                          process=False, resolver=trimesh.resolvers.FilePathResolver(path))
     except Exception as e:  # trimesh raises assorted errors for broken files
         raise SceneError(f"{path.name}: could not be parsed as OBJ: {e} (in {path})") from e
 

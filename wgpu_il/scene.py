@@ -98,7 +98,9 @@ class Mesh:
         return p.astype(np.float32)
 
     def world_normals(self) -> np.ndarray:
-        normal_matrix = np.linalg.inv(self.transform[:3, :3]).T
+        from .numeric import normal_matrix as matrix_for_normals  # zero scale: no inverse
+
+        normal_matrix = matrix_for_normals(self.transform[:3, :3])
         n = self.normals.astype(np.float64) @ normal_matrix.T
         n /= np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-30)
         return n.astype(np.float32)

@@ -1,0 +1,171 @@
+"""Limits checked before work: what a file or an option declares against the memory budget,
+the GPU's limits and sane bounds on counts and durations — so that a 10 kB file cannot make
+us allocate gigabytes, and a GPU limit is a one-line message instead of a validation error.
+
+Also here: translating the GPU's and Python's resource failures (wgpu out-of-memory and
+validation errors, MemoryError) into the same one-line `WgpuIlError`s.
+"""
+
+from __future__ import annotations
+
+import os
+import resource
+
+from .errors import DeviceLimitError, WgpuIlError
+
+BUDGET_ENV = "WGPU_IL_MEMORY_BUDGET_MB"
+#: Frames one `animate` run may plan: 100,000 is 69 minutes at 24 fps. A file whose keys span
+#: 1e9 s would otherwise plan 2.4e10 frames.
+MAX_FRAMES = 100_000
+#: Fallback budget when the machine's free memory cannot be read.
+DEFAULT_BUDGET = 4 << 30
+
+
+class ResourceLimitError(WgpuIlError):
+    """A declared size, count or duration exceeds the memory budget or a sane bound."""
+
+
+def _available_memory() -> int | None:
+    try:
+        with open("/proc/meminfo") as f:
+            for line in f:
+                if line.startswith("MemAvailable:"):
+                    return int(line.split()[1]) * 1024
+    except (OSError, ValueError, IndexError):
+        pass
+    return None
+
+
+def memory_budget() -> int:
+    """Bytes one allocation from declared input may take: $WGPU_IL_MEMORY_BUDGET_MB, else half of
+    the smaller of the memory available now and this process's address-space limit."""
+    env = os.environ.get(BUDGET_ENV, "").strip()
+    if env:
+        try:
+            return max(int(float(env) * (1 << 20)), 1 << 20)
+        except ValueError:
+            raise WgpuIlError(f"{BUDGET_ENV}={env!r} is not a number of MiB") from None
+    candidates = [m for m in (_available_memory(),) if m]
+    soft, _ = resource.getrlimit(resource.RLIMIT_AS)
+    if soft not in (resource.RLIM_INFINITY, -1) and soft > 0:
+        candidates.append(soft)
+    return (min(candidates) // 2) if candidates else DEFAULT_BUDGET
+
+
+def _mib(n: int) -> str:
+    return f"{n / (1 << 20):,.1f} MiB" if n < (1 << 40) else f"{n / (1 << 40):,.3g} TiB"
+
+
+def check_allocation(nbytes: int, what: str, fix: str = "") -> None:
+    """Refuse to allocate `nbytes` for `what` beyond the memory budget."""
+    budget = memory_budget()
+    if nbytes > budget:
+        hint = f"; {fix}" if fix else ""
+        raise ResourceLimitError(f"{what} needs {_mib(nbytes)}, beyond the memory budget of "
+                                 f"{_mib(budget)} (set {BUDGET_ENV} to change it){hint}")
+
+
+def check_frame_plan(frames: int, fps: float, what: str) -> None:
+    """Refuse a sequence longer than MAX_FRAMES before planning it."""
+    if frames > MAX_FRAMES:
+        raise ResourceLimitError(
+            f"{what} would be {frames:,} frames at {fps:g} fps, more than the limit of "
+            f"{MAX_FRAMES:,}; pass --frames N (or a lower --fps, a later --start)")
+
+
+def check_gif_memory(frames: int, width: int, height: int) -> None:
+    """A GIF keeps every frame in memory until it is encoded (pillow): bound that first."""
+    check_allocation(frames * width * height * 4 * 2, f"a GIF of {frames} frames at "
+                     f"{width}×{height} (frames held in memory)",
+                     "write an .mp4 or numbered frames (frames/%04d.png) instead")
+
+
+def check_declared_elements(count: int, ncomp: int, itemsize: int, source_bytes: int,
+                            what: str) -> None:
+    """An accessor without a bufferView is all zeros of the size it *declares*: bound that by
+    the file's real size (a 10 kB file asking for 6 GB of zeros is hostile or broken) and the
+    memory budget, before allocating."""
+    nbytes = count * ncomp * itemsize
+    allowed = max(64 << 20, 1000 * source_bytes)
+    if nbytes > allowed:
+        raise ResourceLimitError(
+            f"{what} declares {count:,} elements without data ({_mib(nbytes)} of zeros) in a "
+            f"file of {source_bytes:,} bytes; refusing (limit {_mib(allowed)})")
+    check_allocation(nbytes, what)
+
+
+def check_image_size(width: int, height: int, what: str) -> None:
+    """A texture's decoded size, from its header, before decoding it (a small PNG can decode
+    to gigabytes)."""
+    if width * height > 1 << 28:  # 16384²: the largest texture any WebGPU device offers
+        raise ResourceLimitError(f"{what} is {width}×{height} pixels, beyond 16384² ; scale "
+                                 "the image down")
+    check_allocation(width * height * 4 * 2, f"{what} ({width}×{height} pixels, decoded)")
+
+
+#: Host and GPU bytes per image pixel and per RSM texel, all buffers of a frame together
+#: (G-buffer 64 B, direct/IL/composite targets, readback): an upper estimate for the budget.
+BYTES_PER_PIXEL = 192
+BYTES_PER_RSM_TEXEL = 96
+
+
+def check_render_memory(width: int, height: int, rsm_size: int) -> None:
+    """The frame's buffers against the memory budget, before creating them (lavapipe's GPU
+    memory is the host's: an oversized frame ends in the OOM killer, not an error)."""
+    check_allocation(width * height * BYTES_PER_PIXEL + rsm_size * rsm_size * BYTES_PER_RSM_TEXEL,
+                     f"a {width}×{height} frame with a {rsm_size}² RSM",
+                     "lower --width/--height or --rsm-size")
+
+
+# ----------------------------------------------------------------------------- GPU
+
+
+def check_scene_for_gpu(scene, gpu) -> None:
+    """The scene's textures and geometry against the GPU's limits and the memory budget."""
+    top = gpu.limit("max-texture-dimension-2d")
+    for m in scene.materials:
+        if m.texture is not None:
+            h, w = m.texture.shape[:2]
+            if w > top or h > top:
+                raise DeviceLimitError(
+                    f"material {m.name!r}: its texture is {w}×{h}, beyond this GPU's texture "
+                    f"limit of {top}×{top} ({gpu.name}); scale the image down")
+    vertices = sum(len(m.positions) for m in scene.meshes)
+    triangles = scene.triangle_count
+    # World positions, normals, uvs (32 B) per vertex; indices (12 B) per triangle; the
+    # shadow structures hold about as much again.
+    nbytes = vertices * 32 + triangles * 12
+    largest = max(gpu.limits.get("max-buffer-size", 1 << 62),
+                  0) if isinstance(gpu.limits, dict) else 1 << 62
+    if vertices * 16 > largest or triangles * 12 > largest:
+        raise DeviceLimitError(
+            f"scene {scene.name!r}: {vertices:,} vertices / {triangles:,} triangles exceed this "
+            f"GPU's largest buffer ({_mib(largest)}, {gpu.name})")
+    check_allocation(2 * nbytes, f"scene {scene.name!r} ({triangles:,} triangles) on the GPU")
+
+
+def gpu_error(exc: BaseException) -> WgpuIlError | None:
+    """A one-line WgpuIlError for a wgpu or memory failure, or None for anything else."""
+    if isinstance(exc, MemoryError):
+        return ResourceLimitError("out of memory: the scene or image is too large for this "
+                                  "machine; try a smaller --width/--height or --rsm-size")
+    try:
+        import wgpu
+    except ImportError:  # pragma: no cover - wgpu is a dependency
+        return None
+    from .messages import one_line
+
+    text = one_line(exc)
+    if len(text) > 300:
+        text = text[:300] + "…"
+    if isinstance(exc, getattr(wgpu, "GPUOutOfMemoryError", ())):
+        return DeviceLimitError(f"the GPU ran out of memory: {text}; try a smaller image, RSM "
+                                "or shadow structure")
+    if isinstance(exc, getattr(wgpu, "GPUValidationError", ())):
+        low = text.lower()
+        if "out of memory" in low or "outofmemory" in low:
+            return DeviceLimitError(f"the GPU ran out of memory: {text}")
+        return DeviceLimitError(f"the GPU refused the work (a device limit?): {text}")
+    if isinstance(exc, getattr(wgpu, "GPUError", ())):
+        return DeviceLimitError(f"GPU error: {text}")
+    return None

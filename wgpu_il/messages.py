@@ -1,0 +1,104 @@
+"""One voice for what the command line tells the user.
+
+Every warning reaches stderr as one line, ``wgpu-il: warning: ...`` (also those raised with
+`warnings.warn` anywhere in the package or its libraries: `cli_session` routes them here instead
+of Python's default two-line form with a source line). Errors are ``wgpu-il: error: ...``.
+Messages meant for stdout (``wrote out.png ...``) go through `report`, which treats a closed or
+full stdout as "nobody is listening", not as a failure: the work is done by then.
+"""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import os
+import sys
+import warnings
+
+PROG = "wgpu-il"
+
+
+def one_line(text) -> str:
+    """`text` on one line: newlines (e.g. from a GPU driver's multi-line report) become '; '."""
+    parts = [p.strip() for p in str(text).splitlines() if p.strip()]
+    return "; ".join(parts) if parts else str(text).strip()
+
+
+def _stderr_line(line: str):
+    try:
+        print(line, file=sys.stderr, flush=True)
+    except (OSError, ValueError):  # stderr closed (e.g. after SIGHUP): nothing left to tell
+        pass
+
+
+def warning(text) -> None:
+    """Print ``wgpu-il: warning: TEXT`` on stderr."""
+    _stderr_line(f"{PROG}: warning: {one_line(text)}")
+
+
+def error(text) -> None:
+    """Print ``wgpu-il: error: TEXT`` on stderr."""
+    _stderr_line(f"{PROG}: error: {one_line(text)}")
+
+
+def note(text) -> None:
+    """Print ``wgpu-il: TEXT`` on stderr (e.g. what an interrupted run kept)."""
+    _stderr_line(f"{PROG}: {one_line(text)}")
+
+
+def _silence_stdout():
+    """Point stdout at /dev/null so that the interpreter's final flush cannot fail again."""
+    try:
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        os.close(devnull)
+    except (OSError, ValueError, AttributeError):
+        pass
+    with contextlib.suppress(Exception):
+        sys.stdout = open(os.devnull, "w")
+
+
+def report(text: str) -> None:
+    """Print `text` on stdout; a closed pipe or a full device there is not an error."""
+    try:
+        print(text, flush=True)
+    except (OSError, ValueError):  # BrokenPipeError, ENOSPC on /dev/full, a closed file
+        _silence_stdout()
+
+
+def _show_warning(message, category, filename, lineno, file=None, line=None):
+    warning(message)
+
+
+def _quiet_unraisable(unraisable):
+    """Finalizers that fail after an error we already reported (imageio's plugin closing a file
+    on a full disk: 'Exception ignored in PluginV3.__del__') stay quiet; others are one line."""
+    exc = unraisable.exc_value
+    if isinstance(exc, (OSError, RuntimeError, ValueError)):
+        return
+    warning(f"ignored while cleaning up: {type(exc).__name__}: {exc}")
+
+
+@contextlib.contextmanager
+def cli_session():
+    """Inside: warnings print as one `wgpu-il: warning:` line (each distinct one once), and
+    failing finalizers stay quiet. Restores Python's handlers afterwards."""
+    old_show, old_hook = warnings.showwarning, sys.unraisablehook
+    with warnings.catch_warnings():
+        warnings.simplefilter("default")
+        warnings.showwarning = _show_warning
+        sys.unraisablehook = _quiet_unraisable
+        try:
+            yield
+        finally:
+            warnings.showwarning = old_show
+            sys.unraisablehook = old_hook
+
+
+class OneLineParser(argparse.ArgumentParser):
+    """An ArgumentParser whose usage errors are one line (`wgpu-il render: error: ... (see
+    wgpu-il render --help)`) and exit with status 2, the Unix convention for usage errors."""
+
+    def error(self, message):
+        _stderr_line(f"{self.prog}: error: {one_line(message)} (see {self.prog} --help)")
+        self.exit(2)

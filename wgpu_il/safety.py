@@ -1,0 +1,70 @@
+"""How the command line runs a subcommand: one line for every failure, no traceback, no file
+left behind.
+
+- `WgpuIlError`s print ``wgpu-il: error: ...`` and exit 1;
+- GPU out-of-memory/validation errors and MemoryError become the same kind of line
+  (`limits.gpu_error`), and so does a JSON nested too deeply for Python (RecursionError);
+- Ctrl-C exits 130, SIGTERM/SIGHUP 128 + the signal's number (they are raised as
+  `io.Terminated` so every writer's interrupt path runs), after removing every registered
+  temporary file;
+- warnings print as ``wgpu-il: warning: ...`` (`messages.cli_session`);
+- anything unforeseen is still one line, ``wgpu-il: error: internal error: ...``, with the
+  traceback only when $WGPU_IL_TRACEBACK is set (the fuzz tests treat it as a failure).
+"""
+
+from __future__ import annotations
+
+import os
+import signal
+
+from . import io, messages
+from .errors import WgpuIlError
+
+TRACEBACK_ENV = "WGPU_IL_TRACEBACK"
+
+
+def _interrupt_status(e: BaseException) -> int:
+    signum = getattr(e, "signum", None)
+    return 128 + signum if signum else 130
+
+
+def run_safely(func) -> int:
+    """Run `func()`; return the exit status."""
+    from .environment import prepare_environment
+
+    previous = io.install_signal_handlers()
+    try:
+        with messages.cli_session():
+            try:
+                prepare_environment()
+                func()
+            except WgpuIlError as e:
+                messages.error(e)
+                return 1
+            except KeyboardInterrupt as e:
+                if not getattr(e, "reported", False):
+                    messages.note(str(e) if str(e) else "interrupted")
+                return _interrupt_status(e)
+            except RecursionError:
+                messages.error("the input is nested too deeply to read (a recursion limit); "
+                               "is it a hostile or broken file?")
+                return 1
+            except Exception as e:
+                from .limits import gpu_error
+
+                translated = gpu_error(e)
+                if translated is not None:
+                    messages.error(translated)
+                    return 1
+                if os.environ.get(TRACEBACK_ENV):
+                    raise
+                messages.error(f"internal error: {type(e).__name__}: {messages.one_line(e)[:300]} "
+                               f"(set {TRACEBACK_ENV}=1 for the traceback; please report it)")
+                return 1
+            return 0
+    finally:
+        # A signal arriving now must not interrupt the cleanup itself.
+        for sig in previous:
+            signal.signal(sig, signal.SIG_IGN)
+        io.remove_temporaries()
+        io.restore_signal_handlers(previous)

@@ -1,0 +1,381 @@
+"""Sequence writers for `wgpu-il animate`: numbered frames, MP4 and GIF, all written safely.
+
+Every writer stages its output in hidden temporary files beside the target (registered with
+`io` for removal on SIGTERM/SIGHUP/SIGINT), checks it, and renames it into place only when the
+whole sequence is done:
+- numbered frames are staged one hidden file per frame, renamed onto `frames/0000.png`, ... at
+  the end;
+- an MP4 is encoded by ffmpeg into a hidden file; ffmpeg's messages go to a log (not our
+  stderr), and the result is re-read (`count_frames_and_secs`) to check it holds every frame;
+- a GIF is bounded by the memory budget first (pillow keeps every frame), then read back.
+
+Interrupted (Ctrl-C, SIGTERM, SIGHUP): an existing output is never replaced. The finished
+frames are kept under a distinct name, `out.partial.mp4` / `frames/0000.partial.png` (or
+`.partial-2`, ... if that exists too), and the message says so. A failure (disk full, a broken
+encoder) removes the temporaries and leaves the existing output as it was.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+from . import io
+from .errors import SettingsError, WgpuIlError
+from .io import OutputError, os_error_text
+
+VIDEO_SUFFIXES = (".mp4", ".gif")
+FRAME_SUFFIXES = (".png", ".exr", ".npy")
+LINEAR_SUFFIXES = (".exr", ".npy")
+INSTALL_HINT = "pip install imageio-ffmpeg (or the package's extra: pip install 'wgpu_il[anim]')"
+MAX_NAME_BYTES = 255  # one path component on Linux/macOS file systems
+
+
+def _lazy_imageio_ffmpeg():
+    try:
+        import imageio_ffmpeg  # noqa: F401  (imageio's FFMPEG plugin runs on it)
+    except ImportError:
+        raise WgpuIlError(f"writing .mp4 needs the imageio-ffmpeg package: {INSTALL_HINT}; or "
+                          "write numbered frames (-o frames/%04d.png) or a .gif") from None
+
+
+def _partial_path(path: Path, taken=lambda p: p.exists()) -> Path:
+    """`out.partial.mp4`, or `out.partial-2.mp4`, ... : the first name not `taken`."""
+    stem, suffix = path.name[: len(path.name) - len(path.suffix)], path.suffix
+    for k in range(1, 10_000):
+        tag = ".partial" if k == 1 else f".partial-{k}"
+        candidate = path.with_name(f"{stem}{tag}{suffix}")
+        if not taken(candidate):
+            return candidate
+    raise OutputError(f"no free name for the partial output beside {path}")
+
+
+def _check_frame(frame):
+    from .numeric import check_image
+
+    check_image(frame.color, "a rendered frame")
+
+
+class FrameSequence:
+    """Numbered image files, staged and renamed into place when the sequence is complete."""
+
+    def __init__(self, pattern: str, linear: bool):
+        self.pattern = pattern
+        suffix = Path(pattern).suffix.lower()
+        if suffix not in FRAME_SUFFIXES:
+            raise SettingsError(f"frame pattern {pattern}: unknown extension {suffix!r}; use one "
+                                f"of {', '.join(FRAME_SUFFIXES)} (.png sRGB, .exr/.npy linear)")
+        if linear and suffix not in LINEAR_SUFFIXES:
+            raise SettingsError(f"--linear writes float radiance, which {suffix} cannot hold: "
+                                f"name the frames .exr (e.g. {Path(pattern).with_suffix('.exr')})")
+        try:
+            first, second = pattern % 0, pattern % 1
+            last = pattern % 99_999
+        except (TypeError, ValueError, OverflowError, MemoryError) as e:
+            raise SettingsError(f"frame pattern {pattern!r} must contain one printf-style integer "
+                                f"field such as %04d: {type(e).__name__}: {e}"[:300]) from None
+        if first == second:
+            raise SettingsError(f"frame pattern {pattern!r} gives every frame the same name")
+        for name in (first, last):
+            base = Path(name).name
+            if "\0" in name or len(base.encode("utf-8", "replace")) > MAX_NAME_BYTES - 40:
+                raise SettingsError(f"frame pattern {pattern[:60]!r}: gives file names that are "
+                                    f"too long or contain NUL; use e.g. frames/%04d.png")
+        self.linear = suffix in LINEAR_SUFFIXES
+        self.count = 0
+        self.staged: list[tuple[Path, Path]] = []  # (hidden staged file, final name)
+
+    def open(self, size):
+        folder = Path(self.pattern % 0).parent
+        try:
+            folder.mkdir(parents=True, exist_ok=True)
+        except OSError as e:
+            raise OutputError(f"cannot create the frames folder {folder}: {os_error_text(e)}") from None
+
+    def write(self, frame):
+        _check_frame(frame)
+        final = Path(self.pattern % self.count)
+        staged = io.make_temporary(final)
+        self.staged.append((staged, final))
+        io.save(staged, frame.color if self.linear else frame.image)
+        self.count += 1
+
+    def close(self) -> str:
+        for staged, final in self.staged:
+            io.publish(staged, final)
+        self.staged = []
+        return f"{self.count} frames {self.pattern}"
+
+    def _partial_pattern(self) -> str:
+        """Rename the staged frames to `NAME.partial.EXT` (or `.partial-2`, ...: the first tag
+        that none of them has yet); return the pattern they now follow."""
+        def renamed(final: Path, tag: str) -> Path:
+            return final.with_name(f"{final.stem}{tag}{final.suffix}")
+
+        for k in range(1, 10_000):
+            tag = ".partial" if k == 1 else f".partial-{k}"
+            if not any(renamed(final, tag).exists() for _, final in self.staged):
+                break
+        for staged, final in self.staged:
+            io.publish(staged, renamed(final, tag))
+        self.staged = []
+        return str(renamed(Path(self.pattern), tag))
+
+    def interrupted(self) -> str:
+        if self.count == 0:
+            self.abort()
+            return f"no frame was complete: nothing was written ({self.pattern} untouched)"
+        try:
+            partial = self._partial_pattern()
+        except BaseException:
+            self.abort()
+            return f"the finished frames could not be kept; {self.pattern} is untouched"
+        return (f"the {self.count} finished frames are kept as {partial} "
+                f"({self.pattern} untouched)")
+
+    def abort(self):
+        for staged, _ in self.staged:
+            io.discard_temporary(staged)
+        self.staged = []
+
+
+class _TempVideo:
+    """A video written to a hidden temporary file beside `path`, renamed over it when done."""
+
+    def __init__(self, path: Path, fps: float):
+        self.path = path
+        self.fps = fps
+        self.count = 0
+        self.tmp: Path | None = None
+        if not path.parent.is_dir():
+            raise OutputError(f"cannot write {path}: folder {path.parent} does not exist")
+        if path.is_dir():
+            raise OutputError(f"cannot write {path}: it is a directory")
+
+    def _make_tmp(self):
+        self.tmp = io.make_temporary(self.path)
+
+    def _verify(self):
+        if not self.tmp.exists() or self.tmp.stat().st_size == 0:
+            raise OutputError(f"cannot write {self.path}: the encoder wrote nothing (disk "
+                              "full?); the existing file is untouched")
+
+    def _finish(self, target: Path):
+        self._close_writer()
+        try:
+            self._verify()
+        except WgpuIlError:
+            raise
+        except Exception as e:
+            raise OutputError(f"cannot write {self.path}: the encoded file does not read back "
+                              f"({os_error_text(e)}); the existing file is untouched") from None
+        io.publish(self.tmp, target)
+        self.tmp = None
+
+    def abort(self):
+        self._close_writer(quietly=True)
+        if self.tmp is not None:
+            io.discard_temporary(self.tmp)
+        self.tmp = None
+
+    def close(self) -> str:
+        try:
+            self._finish(self.path)
+        except BaseException:
+            self.abort()
+            raise
+        return f"{self.path} ({self.count} frames)"
+
+    def interrupted(self) -> str:
+        """Finalise the frames so far under a distinct name (none: remove the temporary file)."""
+        if self.count == 0:
+            self.abort()
+            return f"no frame was complete: {self.path} was not written"
+        partial = _partial_path(self.path)
+        try:
+            self._finish(partial)
+        except BaseException:
+            self.abort()
+            return f"the frames so far could not be finalised: {self.path} was not written"
+        return (f"{partial} holds the {self.count} frames rendered so far "
+                f"({self.path} untouched)")
+
+
+class Mp4Video(_TempVideo):
+    def __init__(self, path: Path, fps: float, quality: float = 8.0):
+        super().__init__(path, fps)
+        _lazy_imageio_ffmpeg()
+        if not (isinstance(quality, (int, float)) and 1 <= quality <= 10):
+            raise SettingsError(f"--quality must be in 1..10 (libx264's scale), got {quality!r}")
+        self.quality = quality
+        self.writer = None
+        self.padded = None
+        self.log: Path | None = None
+
+    def open(self, size):
+        import imageio.v2 as iio2
+
+        self._make_tmp()
+        w, h = size
+        self.padded = (w + w % 2, h + h % 2)
+        self.writer = iio2.get_writer(
+            self.tmp, format="FFMPEG", mode="I", fps=self.fps, codec="libx264",
+            quality=self.quality, pixelformat="yuv420p", macro_block_size=2,
+            ffmpeg_log_level="error")
+
+    @contextlib.contextmanager
+    def _ffmpeg_stderr_to_log(self):
+        """ffmpeg inherits our stderr when imageio starts it (at the first frame): point fd 2 at
+        a log file for that moment, so its messages don't break our one-line output."""
+        if self.log is not None:
+            yield
+            return
+        fd, log = tempfile.mkstemp(prefix="wgpu-il-ffmpeg-", suffix=".log")
+        self.log = io.register_temporary(log)
+        saved = os.dup(2)
+        try:
+            os.dup2(fd, 2)
+            yield
+        finally:
+            os.dup2(saved, 2)
+            os.close(saved)
+            os.close(fd)
+
+    def _ffmpeg_said(self) -> str:
+        try:
+            lines = [ln for ln in self.log.read_text(errors="replace").splitlines() if ln.strip()]
+        except (OSError, AttributeError):
+            return ""
+        return f" (ffmpeg: {lines[-1].strip()[:200]})" if lines else ""
+
+    def write(self, frame):
+        _check_frame(frame)
+        image = frame.image
+        h, w = image.shape[:2]
+        if (w, h) != self.padded:  # yuv420p needs even sizes: repeat the last row/column
+            image = np.pad(image, ((0, self.padded[1] - h), (0, self.padded[0] - w), (0, 0)),
+                           mode="edge")
+        try:
+            with self._ffmpeg_stderr_to_log():
+                self.writer.append_data(np.ascontiguousarray(image))
+        except OSError as e:  # ffmpeg died (disk full, ...): imageio says IOError + command
+            raise OutputError(f"cannot write {self.path}: the encoder stopped"
+                              f"{self._ffmpeg_said() or ': ' + os_error_text(e).splitlines()[0]};"
+                              " the existing file is untouched") from None
+        self.count += 1
+
+    def _verify(self):
+        super()._verify()
+        import imageio_ffmpeg
+
+        try:
+            frames, _ = imageio_ffmpeg.count_frames_and_secs(str(self.tmp))
+        except Exception as e:
+            raise OutputError(f"cannot write {self.path}: the encoded video does not read back"
+                              f"{self._ffmpeg_said() or ' (' + os_error_text(e)[:120] + ')'}; "
+                              "the existing file is untouched") from None
+        if frames != self.count:
+            raise OutputError(f"cannot write {self.path}: the encoded video holds {frames} of "
+                              f"{self.count} frames{self._ffmpeg_said() or ' (disk full?)'}; "
+                              "the existing file is untouched")
+
+    def _close_writer(self, quietly=False):
+        writer, self.writer = self.writer, None
+        try:
+            if writer is not None:
+                try:
+                    writer.close()
+                except Exception:
+                    if not quietly:
+                        raise
+        finally:
+            if quietly and self.log is not None:
+                io.discard_temporary(self.log)
+
+    def abort(self):
+        super().abort()
+        if self.log is not None:
+            io.discard_temporary(self.log)
+
+    def close(self) -> str:
+        try:
+            return super().close()
+        finally:
+            if self.log is not None:
+                io.discard_temporary(self.log)
+
+    def interrupted(self) -> str:
+        try:
+            return super().interrupted()
+        finally:
+            if self.log is not None:
+                io.discard_temporary(self.log)
+
+
+class GifVideo(_TempVideo):
+    def __init__(self, path: Path, fps: float):
+        super().__init__(path, fps)
+        self.frames: list[np.ndarray] = []
+
+    def open(self, size):
+        self._make_tmp()
+
+    def write(self, frame):
+        _check_frame(frame)
+        self.frames.append(frame.image)
+        self.count += 1
+
+    def _verify(self):
+        super()._verify()
+        from PIL import Image
+
+        with Image.open(self.tmp) as im:  # pillow merges identical consecutive frames
+            n = getattr(im, "n_frames", 1)
+            im.seek(n - 1)
+            im.load()
+
+    def _close_writer(self, quietly=False):
+        frames, self.frames = self.frames, []
+        if not frames:
+            return
+        try:
+            import imageio.v3 as iio
+
+            # GIF delays are in 10 ms steps: round 1000/fps to the nearest step.
+            duration = max(10, int(round(100.0 / self.fps)) * 10)
+            iio.imwrite(self.tmp, np.stack(frames), extension=".gif", plugin="pillow",
+                        duration=duration, loop=0)
+        except Exception as e:
+            if not quietly:
+                raise OutputError(f"cannot write {self.path}: {os_error_text(e)}; the existing "
+                                  "file is untouched") from None
+
+
+def open_output(output: str, fps: float, linear: bool = False, quality: float = 8.0):
+    """The writer for `output`: a frame pattern (contains %), .mp4 or .gif."""
+    if "%" in output:
+        return FrameSequence(output, linear)
+    path = Path(output)
+    suffix = path.suffix.lower()
+    if linear:
+        raise SettingsError(f"--linear needs numbered float frames (e.g. frames/%04d.exr); "
+                            f"{path.name} is a display video")
+    if suffix == ".mp4":
+        return Mp4Video(path, fps, quality)
+    if suffix == ".gif":
+        return GifVideo(path, fps)
+    raise SettingsError(f"output {output}: expected a video (.mp4, .gif) or a numbered frame "
+                        f"pattern such as frames/%04d.png (or .exr with --linear)")
+
+
+def check_plan(writer, frames: int, fps: float, size) -> None:
+    """Before any work: the number of frames, and a GIF's frames in memory, within limits."""
+    from .limits import check_frame_plan, check_gif_memory
+
+    check_frame_plan(frames, fps, "the sequence")
+    if isinstance(writer, GifVideo):
+        check_gif_memory(frames, *size)
