@@ -166,7 +166,7 @@ def test_output_never_half_written(tmp_path, monkeypatch):
         raise OSError(28, "No space left on device")
 
     monkeypatch.setattr(np, "save", boom)
-    with pytest.raises(Exception, match="No space"):
+    with pytest.raises(Exception, match="(?i)no space left"):
         io.save(target, np.zeros((2, 2, 3), np.float32))
     assert target.read_bytes() == b"previous"
     assert sorted(p.name for p in tmp_path.iterdir()) == ["img.npy"]

@@ -72,8 +72,8 @@ def _settings(args) -> dict:
 def _load(args):
     from .loaders import load_scene, parse_camera_spec, parse_light_spec, require_camera_and_light
 
-    camera = parse_camera_spec(args.camera) if args.camera else None
-    light = parse_light_spec(args.light) if args.light else None
+    camera = parse_camera_spec(args.camera) if args.camera is not None else None  # '' is an error
+    light = parse_light_spec(args.light) if args.light is not None else None
     scene = load_scene(args.scene, camera=camera, light=light)
     require_camera_and_light(scene)
     return scene

@@ -50,6 +50,8 @@ def os_error_text(e: BaseException) -> str:
     if isinstance(e, OSError) and e.strerror:
         return e.strerror.lower()
     text = str(e).strip()
+    if "no space left" in text.lower():  # OpenEXR's RuntimeError, ffmpeg's log
+        return "no space left on the device"
     return text.splitlines()[0] if text else type(e).__name__
 
 
@@ -135,17 +137,18 @@ def publish(tmp: Path, path: Path) -> None:
 
 
 @contextlib.contextmanager
-def atomic_path(path: Path, verify=None):
+def atomic_path(path: Path, verify=None, shown_as=None):
     """Yields a temporary path beside `path`; on success checks it (`verify(tmp)` raising
     anything means "broken") and renames it into place. On any failure the temporary file is
-    removed and `path` keeps what it had."""
+    removed and `path` keeps what it had. Messages name `shown_as` (default: `path`)."""
     path = Path(path)
+    shown = shown_as or path
     tmp = make_temporary(path)
     try:
         try:
             yield tmp
             if not tmp.exists() or tmp.stat().st_size == 0:
-                raise OutputError(f"cannot write {path}: the encoder wrote nothing "
+                raise OutputError(f"cannot write {shown}: the encoder wrote nothing "
                                   "(disk full?); the existing file is untouched")
             if verify is not None:
                 verify(tmp)
@@ -155,9 +158,13 @@ def atomic_path(path: Path, verify=None):
             raise
         except (OSError, RuntimeError, ValueError, EOFError) as e:
             # OpenEXR reports a full disk as RuntimeError, imageio/pillow as OSError/ValueError
-            raise OutputError(f"cannot write {path}: {os_error_text(e)}; the existing file "
+            reason = os_error_text(e).replace(str(tmp), str(shown))
+            raise OutputError(f"cannot write {shown}: {reason}; the existing file "
                               "is untouched") from None
-        publish(tmp, path)
+        try:
+            publish(tmp, path)
+        except OutputError as e:
+            raise OutputError(str(e).replace(str(path), str(shown))) from None
     finally:
         discard_temporary(tmp)
 
@@ -229,8 +236,9 @@ def _verify_npy(expected_shape):
     return verify
 
 
-def save(path, array: np.ndarray):
-    """Write `array` to `path`: uint8 H×W×3/4 → PNG; float arrays → EXR or NPY as given."""
+def save(path, array: np.ndarray, shown_as=None):
+    """Write `array` to `path`: uint8 H×W×3/4 → PNG; float arrays → EXR or NPY as given.
+    Messages name `shown_as` (default: `path`), e.g. the final name of a staged frame."""
     path = check_output_path(path)
     suffix = path.suffix.lower()
     if suffix == ".png" and array.dtype != np.uint8:
@@ -238,7 +246,7 @@ def save(path, array: np.ndarray):
     if suffix == ".exr":
         check_exr_shape(array, path)
     verify = {".png": _verify_png, ".exr": _verify_exr, ".npy": _verify_npy}[suffix](array.shape)
-    with atomic_path(path, verify) as tmp:
+    with atomic_path(path, verify, shown_as) as tmp:
         if suffix == ".png":
             import imageio.v3 as iio
 

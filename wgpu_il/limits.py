@@ -111,7 +111,13 @@ BYTES_PER_RSM_TEXEL = 96
 
 def check_render_memory(width: int, height: int, rsm_size: int) -> None:
     """The frame's buffers against the memory budget, before creating them (lavapipe's GPU
-    memory is the host's: an oversized frame ends in the OOM killer, not an error)."""
+    memory is the host's: an oversized frame ends in the OOM killer, not an error). The GPU's
+    texture limit is checked first: it is the more specific message."""
+    from .device import get_gpu
+
+    gpu = get_gpu()
+    gpu.check_texture_size(width, height, "image size")
+    gpu.check_texture_size(rsm_size, rsm_size, "RSM size")
     check_allocation(width * height * BYTES_PER_PIXEL + rsm_size * rsm_size * BYTES_PER_RSM_TEXEL,
                      f"a {width}×{height} frame with a {rsm_size}² RSM",
                      "lower --width/--height or --rsm-size")

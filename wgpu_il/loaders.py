@@ -852,6 +852,9 @@ def _load_obj(path: Path) -> Scene:
                 transform=transform))
         except SceneError as e:
             raise SceneError(f"{path.name}: {e} (in {path})") from e
+        except (ValueError, TypeError, IndexError) as e:  # trimesh made odd arrays of it
+            raise SceneError(f"{path.name}: malformed OBJ geometry in {geom_name!r}: {e} "
+                             f"(in {path})") from e
     if not meshes:
         raise SceneError(f"{path.name}: contains no faces (in {path})")
     return Scene(meshes=meshes, materials=materials, name=path.name)

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import logging
 import os
 import sys
 import warnings
@@ -79,20 +80,43 @@ def _quiet_unraisable(unraisable):
     warning(f"ignored while cleaning up: {type(exc).__name__}: {exc}")
 
 
+class _OneLineLogHandler(logging.Handler):
+    """Library log records (trimesh, imageio) at ERROR and above as one warning line each; the
+    rest (trimesh's 'unable to use sparse matrix, falling back!' with a traceback) is noise."""
+
+    def emit(self, record):
+        with contextlib.suppress(Exception):
+            warning(f"{record.name}: {record.getMessage()}")
+
+
+#: Loggers of libraries we call whose warnings would otherwise reach stderr through logging's
+#: last-resort handler, in their own multi-line format.
+_LIBRARY_LOGGERS = ("trimesh", "imageio", "imageio_ffmpeg", "PIL")
+
+
 @contextlib.contextmanager
 def cli_session():
     """Inside: warnings print as one `wgpu-il: warning:` line (each distinct one once), and
     failing finalizers stay quiet. Restores Python's handlers afterwards."""
     old_show, old_hook = warnings.showwarning, sys.unraisablehook
     with warnings.catch_warnings():
-        warnings.simplefilter("default")
         warnings.showwarning = _show_warning
         sys.unraisablehook = _quiet_unraisable
+        handler = _OneLineLogHandler(logging.ERROR)
+        saved = []
+        for name in _LIBRARY_LOGGERS:
+            logger = logging.getLogger(name)
+            saved.append((logger, logger.propagate))
+            logger.addHandler(handler)
+            logger.propagate = False
         try:
             yield
         finally:
             warnings.showwarning = old_show
             sys.unraisablehook = old_hook
+            for logger, propagate in saved:
+                logger.removeHandler(handler)
+                logger.propagate = propagate
 
 
 class OneLineParser(argparse.ArgumentParser):

@@ -101,7 +101,7 @@ class FrameSequence:
         final = Path(self.pattern % self.count)
         staged = io.make_temporary(final)
         self.staged.append((staged, final))
-        io.save(staged, frame.color if self.linear else frame.image)
+        io.save(staged, frame.color if self.linear else frame.image, shown_as=final)
         self.count += 1
 
     def close(self) -> str:

@@ -1,0 +1,107 @@
+"""Run a slice of the hostile cases through the CLI's main() in this one process (wgpu starts
+once: ~1 s per process on lavapipe), recording per case the exit status, stdout, stderr, time,
+leftover temporary files and what happened to the pre-existing output.
+
+    python -m hostile.driver START END WORKDIR RESULTS.json   (from tests/)
+
+The parent (test_hostile.py) runs it under RLIMIT_AS and a timeout.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import io as stdio
+import json
+import signal
+import sys
+import time
+import traceback
+from pathlib import Path
+
+CASE_SECONDS = 60
+
+
+class CaseTimeout(BaseException):
+    pass
+
+
+def _alarm(signum, frame):
+    raise CaseTimeout
+
+
+def _leftovers(folder: Path) -> list[str]:
+    return sorted(str(p.relative_to(folder)) for p in folder.rglob(".*"))
+
+
+def _output_state(path: Path | None, sentinel: bytes) -> str:
+    """'absent', 'untouched', or 'image:<mean>' / 'replaced' for what is there now."""
+    if path is None:
+        return "n/a"
+    if not path.exists():
+        return "absent"
+    data = path.read_bytes()
+    if data == sentinel:
+        return "untouched"
+    if path.suffix == ".png":
+        import imageio.v3 as iio
+        import numpy as np
+
+        try:
+            image = iio.imread(path)
+        except Exception as e:
+            return f"unreadable:{type(e).__name__}"
+        return f"image:{float(np.asarray(image, np.float64).mean()):.2f}"
+    return "replaced"
+
+
+def run_case(case, folder: Path) -> dict:
+    from hostile.cases import SENTINEL
+
+    from wgpu_il import io as wio
+    from wgpu_il.cli import main
+
+    folder.mkdir(parents=True, exist_ok=True)
+    for name, data in case.files.items():
+        (folder / name).write_bytes(data)
+    output = folder / case.output if case.output else None
+    if output is not None:
+        output.parent.mkdir(parents=True, exist_ok=True)
+        output.write_bytes(SENTINEL)
+    argv = [a.replace("{d}", str(folder)) for a in case.argv]
+    out, err = stdio.StringIO(), stdio.StringIO()
+    t0 = time.perf_counter()
+    escaped = None
+    signal.alarm(CASE_SECONDS)
+    try:
+        with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+            try:
+                code = main(argv)
+            except SystemExit as e:
+                code = e.code if isinstance(e.code, int) else (0 if e.code is None else 1)
+    except CaseTimeout:
+        code, escaped = -1, "timeout"
+    except BaseException:  # anything that escapes main() is a failure to report
+        code, escaped = -2, traceback.format_exc()
+    finally:
+        signal.alarm(0)
+    return dict(cls=case.cls, name=case.name, code=code, stdout=out.getvalue(),
+                stderr=err.getvalue(), seconds=time.perf_counter() - t0, escaped=escaped,
+                leftovers=_leftovers(folder), registered=sorted(map(str, wio._live_temporaries)),
+                output=_output_state(output, SENTINEL))
+
+
+def main(argv):
+    start, end, workdir, results = int(argv[0]), int(argv[1]), Path(argv[2]), Path(argv[3])
+    from hostile.cases import all_cases
+
+    signal.signal(signal.SIGALRM, _alarm)
+    cases = all_cases()[start:end]
+    records = []
+    for k, case in enumerate(cases, start):
+        records.append(run_case(case, workdir / f"{k:04d}"))
+        results.write_text(json.dumps(records))  # what finished survives a crash of the batch
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv[1:]))
