@@ -12,6 +12,7 @@ from __future__ import annotations
 import contextlib
 import errno
 import os
+import re
 import signal
 import tempfile
 from pathlib import Path
@@ -52,6 +53,8 @@ def os_error_text(e: BaseException) -> str:
     text = str(e).strip()
     if "no space left" in text.lower():  # OpenEXR's RuntimeError, ffmpeg's log
         return "no space left on the device"
+    if re.search(r"\d+ requested and \d+ written", text):  # numpy's short write: a full disk
+        return "no space left on the device (short write)"
     return text.splitlines()[0] if text else type(e).__name__
 
 

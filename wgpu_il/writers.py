@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import contextlib
 import os
+import re
 import tempfile
 from pathlib import Path
 
@@ -72,6 +73,10 @@ class FrameSequence:
         if linear and suffix not in LINEAR_SUFFIXES:
             raise SettingsError(f"--linear writes float radiance, which {suffix} cannot hold: "
                                 f"name the frames .exr (e.g. {Path(pattern).with_suffix('.exr')})")
+        widths = [int(n) for n in re.findall(r"%[-+ #0]*(\d*)(?:\.(\d+))?", pattern) for n in n if n]
+        if any(w > 32 for w in widths):  # "%0999999999d" would format a 1 GB name
+            raise SettingsError(f"frame pattern {pattern[:60]!r}: field width {max(widths)} is "
+                                "beyond 32; use e.g. %04d")
         try:
             first, second = pattern % 0, pattern % 1
             last = pattern % 99_999
