@@ -255,6 +255,6 @@ def test_disk_full_for_every_writer(tiny_disk):
         proc = subprocess.run([*CLI, *argv[:2], "-o", str(target), *argv[2:]], env=_env(),
                               capture_output=True, text=True, timeout=300)
         line = _one_line_error(proc)
-        assert "no space left" in line, line
+        assert "no space left" in line.lower(), line
         assert target.read_bytes() == SENTINEL
         assert not [p.name for p in tiny_disk.rglob(".*")], name
