@@ -433,14 +433,17 @@ def test_interrupted_animate_keeps_complete_frames_only(tmp_path, capsys, monkey
                                "--orbit", *TINY)
     assert code == 130 and "interrupted after 3 of 10 frames" in err
     leftovers = sorted(str(p.relative_to(tmp_path)) for p in tmp_path.rglob("*") if p.is_file())
+    # Kept under a distinct name (never replacing an existing output, issue 18); no temporary.
     if "%" in output:
-        assert leftovers == [f"frames/{i:03d}.png" for i in range(3)]
+        assert leftovers == [f"frames/{i:03d}.partial.png" for i in range(3)]
+        assert "kept as" in err and "frames/%03d.partial.png" in err
         import imageio.v3 as iio
 
         assert all(iio.imread(tmp_path / f).shape == (24, 32, 3) for f in leftovers)
-    else:  # finalised with the frames so far under the final name; no temporary file
-        assert leftovers == [output] and "holds the 3 frames" in err
-        assert _video_frames(tmp_path / output) == 3
+    else:  # finalised with the frames so far as clip.partial.*
+        partial = output.replace(".", ".partial.")
+        assert leftovers == [partial] and "holds the 3 frames" in err
+        assert _video_frames(tmp_path / partial) == 3
 
 
 def test_interrupt_before_any_frame_writes_no_video(tmp_path, capsys, monkeypatch):

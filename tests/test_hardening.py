@@ -1,0 +1,358 @@
+"""The mechanisms behind issue 18, each against a reference: zero-scale nodes and repaired
+normals render as their well-formed equivalents, the NaN check, the limits, the verified
+writers on failing disks (ENOSPC, EACCES, a truncating encoder), the one-voice messages, and
+a property test of the glTF loader on mutated documents (hypothesis)."""
+
+from __future__ import annotations
+
+import copy
+import errno
+import json
+import sys
+import warnings
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from wgpu_il import io as wio
+from wgpu_il.errors import SettingsError, WgpuIlError
+
+sys.path.insert(0, str(Path(__file__).parent))
+from hostile.cases import SENTINEL  # noqa: E402
+
+SIZE = dict(rsm_size=32, kernel=3)
+
+
+@pytest.fixture(scope="module")
+def renderer():
+    from wgpu_il.renderer import Renderer
+
+    return Renderer(64, 64, **SIZE)
+
+
+def _rel_rmse(a, b) -> float:
+    return float(np.sqrt(np.mean((a - b) ** 2)) / max(np.sqrt(np.mean(b ** 2)), 1e-12))
+
+
+# ----------------------------------------------------------------------------- numbers
+
+
+def test_normal_matrix_is_the_inverse_transpose_and_survives_zero_scale():
+    from wgpu_il.numeric import normal_matrix
+
+    rng = np.random.default_rng(18)
+    for _ in range(20):
+        m = rng.normal(size=(3, 3))
+        np.testing.assert_array_equal(normal_matrix(m), np.linalg.inv(m).T)  # bit-identical
+    flat = np.diag([1.0, 0.0, 1.0])  # a plane squashed onto y = 0: normals along ±y survive
+    n = np.array([0.3, 0.8, -0.1]) @ normal_matrix(flat).T
+    assert np.all(np.isfinite(n)) and abs(n[0]) < 1e-12 and abs(n[2]) < 1e-12 and n[1] > 0
+    assert np.all(normal_matrix(np.zeros((3, 3))) == 0)
+
+
+def _cornell_without(name):
+    from wgpu_il.builtins import builtin_scene
+
+    scene = builtin_scene("cornell")
+    return scene, [m for m in scene.meshes if m.name == name][0]
+
+
+def test_a_zero_scale_node_renders_as_if_it_were_absent(renderer):
+    """glTF hides nodes with scale 0: the mesh must vanish (no LinAlgError, no black image)
+    and the rest, light included, render exactly as without it."""
+    from wgpu_il.scene import Scene
+
+    scene, box = _cornell_without("tall_box")
+    hidden = scene.copy()
+    hidden.mesh("tall_box").transform = box.transform @ np.diag([0.0, 0.0, 0.0, 1.0])
+    absent = Scene([m for m in scene.meshes if m.name != "tall_box"], scene.materials,
+                   scene.cameras, scene.lights, name="absent")
+    a = renderer.render(hidden, buffers=()).color
+    b = renderer.render(absent, buffers=()).color
+    full = renderer.render(scene, buffers=()).color
+    err = _rel_rmse(a, b)
+    assert np.all(np.isfinite(a)) and err < 1e-3, err
+    assert _rel_rmse(full, b) > 20 * max(err, 1e-4)  # the box does matter when visible
+
+
+def test_nan_and_zero_normals_are_regenerated_with_a_warning(renderer):
+    from wgpu_il.numeric import check_scene
+
+    scene, _ = _cornell_without("tall_box")
+    reference = renderer.render(scene, buffers=()).color
+    broken = scene.copy()
+    mesh = broken.mesh("tall_box")
+    normals = mesh.normals.copy()
+    normals[::2] = np.nan
+    normals[1::4] = 0.0
+    mesh.normals = normals
+    with pytest.warns(UserWarning, match="tall_box.*regenerated from the geometry"):
+        check_scene(broken)
+    assert np.all(np.isfinite(mesh.normals))
+    err = _rel_rmse(renderer.render(broken, buffers=()).color, reference)
+    assert err < 0.05, err  # geometric normals of a box vs its flat-shaded ones: corners differ
+
+
+def test_non_finite_pixels_are_refused():
+    from wgpu_il.numeric import NonFiniteImageError, check_image
+
+    image = np.ones((4, 5, 3), np.float32)
+    check_image(image)
+    image[1, 2, 0], image[3, 3] = np.nan, np.inf
+    with pytest.raises(NonFiniteImageError, match="2 non-finite"):
+        check_image(image)
+
+
+@pytest.mark.parametrize("make, match", [
+    (lambda: __import__("wgpu_il").SpotLight([0, 1, 0], [0, -1, 0], intensity=1e39), "exceeds"),
+    (lambda: __import__("wgpu_il").Camera.look_at([0, 0, 1], [0, 0, 0], yfov_degrees=1e-6), "field of view"),
+    (lambda: __import__("wgpu_il").Camera.look_at([1e12, 0, 1], [0, 0, 0]), "beyond"),
+])
+def test_scene_numbers_out_of_float32_range_are_refused(make, match):
+    from wgpu_il.numeric import check_camera, check_light
+
+    obj = make()
+    with pytest.raises(WgpuIlError, match=match):
+        (check_light if hasattr(obj, "intensity") else check_camera)(obj)
+
+
+# ----------------------------------------------------------------------------- limits
+
+
+def test_declared_sizes_are_bounded_by_the_file_and_the_budget(monkeypatch):
+    from wgpu_il.limits import (ResourceLimitError, check_allocation, check_declared_elements,
+                                check_frame_plan, memory_budget)
+
+    check_declared_elements(1000, 3, 4, 10_000, "acc")  # small: fine
+    with pytest.raises(ResourceLimitError, match="declares 1,000,000,000 elements"):
+        check_declared_elements(10**9, 3, 4, 10_000, "acc")
+    monkeypatch.setenv("WGPU_IL_MEMORY_BUDGET_MB", "10")
+    assert memory_budget() == 10 << 20
+    with pytest.raises(ResourceLimitError, match="beyond the memory budget of 10.0 MiB"):
+        check_allocation(11 << 20, "x")
+    with pytest.raises(ResourceLimitError, match="--frames"):
+        check_frame_plan(10**9, 24, "seq")
+
+
+# ----------------------------------------------------------------------------- writers
+
+
+def _enospc(*a, **k):
+    raise OSError(errno.ENOSPC, "No space left on device")
+
+
+@pytest.mark.parametrize("suffix, patch", [
+    (".png", ("imageio.v3", "imwrite", _enospc)),
+    (".exr", ("wgpu_il.io", "write_exr", lambda *a: (_ for _ in ()).throw(
+        RuntimeError('Failed to write pixel data to image file "x". No space left on device.')))),
+    (".npy", ("numpy", "save", lambda *a, **k: (_ for _ in ()).throw(
+        OSError("196608 requested and 2016 written")))),
+])
+def test_disk_full_leaves_the_old_file_and_no_temporary(tmp_path, monkeypatch, suffix, patch):
+    import importlib
+
+    module, attr, fn = patch
+    target = tmp_path / f"img{suffix}"
+    target.write_bytes(SENTINEL)
+    monkeypatch.setattr(importlib.import_module(module), attr, fn)
+    data = np.zeros((8, 8, 3), np.uint8 if suffix == ".png" else np.float32)
+    with pytest.raises(wio.OutputError, match=f"cannot write {target}: no space left"):
+        wio.save(target, data)
+    assert target.read_bytes() == SENTINEL and sorted(tmp_path.iterdir()) == [target]
+
+
+def test_permission_denied_on_rename_is_one_line(tmp_path, monkeypatch):
+    import os
+
+    target = tmp_path / "img.npy"
+
+    def deny(*a):
+        raise PermissionError(errno.EACCES, "Permission denied")
+
+    monkeypatch.setattr(os, "replace", deny)
+    with pytest.raises(wio.OutputError, match="permission denied"):
+        wio.save(target, np.zeros(3))
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_a_truncated_file_is_not_published(tmp_path, monkeypatch):
+    """The read-back catches what the encoder did not report: a PNG cut short."""
+    import imageio.v3 as iio
+
+    real = iio.imwrite
+
+    def truncating(path, *a, **k):
+        real(path, *a, **k)
+        data = Path(path).read_bytes()
+        Path(path).write_bytes(data[: len(data) // 2])
+
+    monkeypatch.setattr(iio, "imwrite", truncating)
+    target = tmp_path / "img.png"
+    target.write_bytes(SENTINEL)
+    with pytest.raises(wio.OutputError, match="img.png"):
+        wio.save(target, np.full((32, 32, 3), 128, np.uint8))
+    assert target.read_bytes() == SENTINEL and len(list(tmp_path.iterdir())) == 1
+
+
+def test_exr_refuses_volumes_and_keeps_two_channels(tmp_path):
+    import OpenEXR
+
+    with pytest.raises(SettingsError, match="volume"):
+        wio.save(tmp_path / "v.exr", np.zeros((16, 16, 16), np.float32))
+    assert list(tmp_path.iterdir()) == []
+    two = np.random.default_rng(1).random((5, 6, 2)).astype(np.float32)
+    wio.save(tmp_path / "two.exr", two)
+    with OpenEXR.File(str(tmp_path / "two.exr")) as f:
+        ch = f.channels()
+        got = np.stack([ch["R"].pixels, ch["G"].pixels], axis=-1)
+    np.testing.assert_array_equal(got, two)
+
+
+def test_an_mp4_missing_frames_is_not_published(tmp_path, monkeypatch):
+    """ffmpeg exits 'successfully' with a truncated file on a full disk: the frame count read
+    back must match what was sent, or the old file stays."""
+    import imageio_ffmpeg
+
+    from wgpu_il.writers import Mp4Video
+
+    class Frame:
+        image = np.zeros((16, 16, 3), np.uint8)
+        color = np.zeros((16, 16, 3), np.float32)
+
+    target = tmp_path / "v.mp4"
+    target.write_bytes(SENTINEL)
+    monkeypatch.setattr(imageio_ffmpeg, "count_frames_and_secs", lambda p: (2, 0.1))
+    video = Mp4Video(target, 24.0)
+    video.open((16, 16))
+    for _ in range(5):
+        video.write(Frame())
+    with pytest.raises(wio.OutputError, match="holds 2 of 5 frames"):
+        video.close()
+    assert target.read_bytes() == SENTINEL and sorted(p.name for p in tmp_path.iterdir()) == ["v.mp4"]
+
+
+def test_partial_names_never_replace_files(tmp_path):
+    from wgpu_il.writers import _partial_path
+
+    target = tmp_path / "v.mp4"
+    assert _partial_path(target).name == "v.partial.mp4"
+    (tmp_path / "v.partial.mp4").write_bytes(b"x")
+    assert _partial_path(target).name == "v.partial-2.mp4"
+
+
+# ----------------------------------------------------------------------------- messages
+
+
+def test_warnings_speak_with_one_voice(capsys):
+    from wgpu_il.messages import cli_session
+
+    with cli_session():
+        warnings.warn("point light(s) skipped\nsecond line")
+    err = capsys.readouterr().err
+    assert err == "wgpu-il: warning: point light(s) skipped; second line\n"
+
+
+def test_report_survives_a_closed_stdout(monkeypatch):
+    from wgpu_il import messages
+
+    class Closed:
+        def write(self, s):
+            raise BrokenPipeError(errno.EPIPE, "Broken pipe")
+
+        def flush(self):
+            raise BrokenPipeError(errno.EPIPE, "Broken pipe")
+
+        def fileno(self):
+            raise ValueError
+
+    monkeypatch.setattr(sys, "stdout", Closed())
+    messages.report("wrote x")  # no exception
+
+
+def test_usage_errors_are_one_line_with_status_2(capsys):
+    from wgpu_il.cli import main
+
+    with pytest.raises(SystemExit) as e:
+        main(["render", "--width", "abc"])
+    err = capsys.readouterr().err
+    assert e.value.code == 2 and err.count("\n") == 1 and "--width" in err and "--help" in err
+
+
+# ----------------------------------------------------------------------------- loader property
+
+
+def _base_doc():
+    from hostile.cases import _base_doc as make
+
+    return make()
+
+
+BASE = None
+
+
+def _paths(doc, prefix=()):
+    """Every (container, key) inside `doc`, to mutate one of them."""
+    out = []
+    if isinstance(doc, dict):
+        for k, v in doc.items():
+            if k != "uri":
+                out.append((doc, k))
+                out += _paths(v)
+    elif isinstance(doc, list):
+        for i, v in enumerate(doc):
+            out.append((doc, i))
+            out += _paths(v)
+    return out
+
+
+hypothesis = pytest.importorskip("hypothesis")
+from hypothesis import HealthCheck, given, settings  # noqa: E402
+from hypothesis import strategies as st  # noqa: E402
+
+_VALUES = st.one_of(
+    st.none(), st.booleans(), st.integers(min_value=-2**70, max_value=2**70),
+    st.floats(allow_nan=True, allow_infinity=True), st.text(max_size=5),
+    st.lists(st.floats(allow_nan=True, allow_infinity=True, width=32), max_size=17),
+    st.lists(st.integers(min_value=-3, max_value=10**12), max_size=4),
+    st.dictionaries(st.sampled_from(["count", "bufferView", "type", "x"]), st.integers(-1, 10**12),
+                    max_size=2))
+
+
+@settings(max_examples=150, deadline=None, derandomize=True,
+          suppress_health_check=[HealthCheck.too_slow])
+@given(st.lists(st.tuples(st.integers(min_value=0), _VALUES), min_size=1, max_size=3))
+def test_the_loader_either_reads_clean_numbers_or_raises_our_error(tmp_path_factory, mutations):
+    """Whatever one to three values of the Cornell glTF are replaced by, load_scene returns a
+    scene whose every number is finite and float32-safe, or raises a WgpuIlError — never
+    another exception, never a huge allocation (the budget is 256 MiB here)."""
+    import os
+
+    from wgpu_il.loaders import load_scene
+    from wgpu_il.numeric import MAX_COORDINATE
+
+    global BASE
+    if BASE is None:
+        BASE = _base_doc()
+    doc = copy.deepcopy(BASE)
+    for index, value in mutations:
+        paths = _paths(doc)
+        container, key = paths[index % len(paths)]
+        container[key] = value
+    path = tmp_path_factory.mktemp("prop") / "s.gltf"
+    path.write_text(json.dumps(doc))
+    os.environ["WGPU_IL_MEMORY_BUDGET_MB"] = "256"
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            scene = load_scene(str(path))
+    except WgpuIlError:
+        return
+    finally:
+        del os.environ["WGPU_IL_MEMORY_BUDGET_MB"]
+    for m in scene.meshes:
+        w = m.world_positions()
+        assert np.all(np.isfinite(w)) and np.all(np.abs(w) <= MAX_COORDINATE * 1.01)
+        assert np.all(np.isfinite(m.normals))
+    for light in scene.lights:
+        assert np.all(np.isfinite(light.radiant_color))
