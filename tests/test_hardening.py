@@ -356,3 +356,51 @@ def test_the_loader_either_reads_clean_numbers_or_raises_our_error(tmp_path_fact
         assert np.all(np.isfinite(m.normals))
     for light in scene.lights:
         assert np.all(np.isfinite(light.radiant_color))
+
+
+@pytest.mark.parametrize("error, says", [("GPUOutOfMemoryError", "ran out of memory"),
+                                         ("GPUValidationError", "refused the work"),
+                                         (None, "out of memory")])
+def test_gpu_failures_during_a_render_are_one_line(tmp_path, capsys, monkeypatch, error, says):
+    import wgpu
+
+    from wgpu_il.cli import main
+    from wgpu_il.renderer import Renderer
+
+    def fail(self, *a, **k):
+        text = ("Out of memory\nwhile creating buffer 'x'" if error == "GPUOutOfMemoryError"
+                else "Dimension X value 20000 exceeds the limit of 16384\nin create_texture")
+        raise getattr(wgpu, error)(text) if error else MemoryError()
+
+    monkeypatch.setattr(Renderer, "render", fail)
+    out = tmp_path / "o.png"
+    out.write_bytes(SENTINEL)
+    code = main(["render", "cornell", "-o", str(out), "--width", "32", "--height", "32",
+                 "--rsm-size", "32", "--kernel", "3"])
+    err = capsys.readouterr().err
+    assert code == 1 and err.count("\n") == 1 and says in err, err
+    assert out.read_bytes() == SENTINEL
+
+
+def test_a_gpu_error_that_wgpu_only_logs_stops_the_write(tmp_path, capsys, monkeypatch):
+    """wgpu logs (not raises) errors it cannot attribute to the running call: the frame after
+    one is not trusted."""
+    import logging
+
+    from wgpu_il.cli import main
+    from wgpu_il.renderer import Renderer
+
+    real = Renderer.render
+
+    def render(self, *a, **k):
+        frame = real(self, *a, **k)
+        logging.getLogger("wgpu").error("Validation Error\nCaused by: buffer too large")
+        return frame
+
+    monkeypatch.setattr(Renderer, "render", render)
+    out = tmp_path / "o.png"
+    code = main(["render", "cornell", "-o", str(out), "--width", "32", "--height", "32",
+                 "--rsm-size", "32", "--kernel", "3"])
+    err = capsys.readouterr().err
+    assert code == 1 and err.count("\n") == 1 and "buffer too large" in err, err
+    assert not out.exists()

@@ -110,7 +110,7 @@ def cmd_render(args):
     name = Path(args.scene).stem if Path(args.scene).suffix else args.scene
     out = io.check_output_path(args.output or f"{name}.png")
     from .limits import check_render_memory, check_scene_for_gpu
-    from .messages import report
+    from .messages import check_gpu_errors, report
     from .numeric import check_image, check_render_options
 
     check_render_options(args)
@@ -129,6 +129,7 @@ def cmd_render(args):
         what = f"buffer {args.buffer}"
     else:
         check_image(frame.color)  # NaN/Inf pixels are an error to report, not a file to write
+        check_gpu_errors()
         io.save(out, frame.image if out.suffix.lower() == ".png" else frame.color)
         what = "sRGB image" if out.suffix.lower() == ".png" else "linear radiance (float32)"
     gpu_ms = frame.timings.get("frame")

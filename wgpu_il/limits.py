@@ -152,14 +152,18 @@ def check_scene_for_gpu(scene, gpu) -> None:
 
 def gpu_error(exc: BaseException) -> WgpuIlError | None:
     """A one-line WgpuIlError for a wgpu or memory failure, or None for anything else."""
-    if isinstance(exc, MemoryError):
+    import sys
+
+    from .messages import one_line
+
+    wgpu = sys.modules.get("wgpu")  # not imported: no GPU error is possible yet
+    if wgpu is not None and isinstance(exc, getattr(wgpu, "GPUError", ())):
+        pass  # GPUOutOfMemoryError is also a MemoryError: the GPU's message says more
+    elif isinstance(exc, MemoryError):
         return ResourceLimitError("out of memory: the scene or image is too large for this "
                                   "machine; try a smaller --width/--height or --rsm-size")
-    try:
-        import wgpu
-    except ImportError:  # pragma: no cover - wgpu is a dependency
+    if wgpu is None:
         return None
-    from .messages import one_line
 
     text = one_line(exc)
     if len(text) > 300:

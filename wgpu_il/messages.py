@@ -81,17 +81,31 @@ def _quiet_unraisable(unraisable):
 
 
 class _OneLineLogHandler(logging.Handler):
-    """Library log records (trimesh, imageio) at ERROR and above as one warning line each; the
+    """Library log records (trimesh, imageio, wgpu) at ERROR and above as one line each; the
     rest (trimesh's 'unable to use sparse matrix, falling back!' with a traceback) is noise."""
 
     def emit(self, record):
         with contextlib.suppress(Exception):
+            if record.name.split(".")[0] == "wgpu":
+                # A GPU error wgpu could not raise in the call that caused it (it logs those):
+                # the frame may be wrong, so the next write refuses (check_gpu_errors).
+                gpu_errors.append(one_line(record.getMessage())[:300])
+                return
             warning(f"{record.name}: {record.getMessage()}")
 
 
-#: Loggers of libraries we call whose warnings would otherwise reach stderr through logging's
-#: last-resort handler, in their own multi-line format.
-_LIBRARY_LOGGERS = ("trimesh", "imageio", "imageio_ffmpeg", "PIL")
+#: GPU errors wgpu logged (instead of raising) during this CLI session.
+gpu_errors: list[str] = []
+
+
+def check_gpu_errors() -> None:
+    """Raise DeviceLimitError if the GPU reported an error since the session began: an image
+    rendered after one is not to be trusted, so it is not written."""
+    if gpu_errors:
+        from .errors import DeviceLimitError
+
+        raise DeviceLimitError(f"the GPU reported an error, so the image is not written: "
+                               f"{gpu_errors[0]}")
 
 
 @contextlib.contextmanager
@@ -102,21 +116,19 @@ def cli_session():
     with warnings.catch_warnings():
         warnings.showwarning = _show_warning
         sys.unraisablehook = _quiet_unraisable
+        # On the root logger (never creating a library's logger before the library does: wgpu
+        # insists on its own logger class): with a handler there, logging's last-resort
+        # handler no longer prints library records in their own multi-line format.
         handler = _OneLineLogHandler(logging.ERROR)
-        saved = []
-        for name in _LIBRARY_LOGGERS:
-            logger = logging.getLogger(name)
-            saved.append((logger, logger.propagate))
-            logger.addHandler(handler)
-            logger.propagate = False
+        gpu_errors.clear()
+        root = logging.getLogger()
+        root.addHandler(handler)
         try:
             yield
         finally:
             warnings.showwarning = old_show
             sys.unraisablehook = old_hook
-            for logger, propagate in saved:
-                logger.removeHandler(handler)
-                logger.propagate = propagate
+            root.removeHandler(handler)
 
 
 class OneLineParser(argparse.ArgumentParser):

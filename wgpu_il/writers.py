@@ -56,9 +56,11 @@ def _partial_path(path: Path, taken=lambda p: p.exists()) -> Path:
 
 
 def _check_frame(frame):
+    from .messages import check_gpu_errors
     from .numeric import check_image
 
     check_image(frame.color, "a rendered frame")
+    check_gpu_errors()
 
 
 class FrameSequence:
@@ -96,6 +98,8 @@ class FrameSequence:
 
     def open(self, size):
         folder = Path(self.pattern % 0).parent
+        missing = [p for p in (folder, *folder.parents) if not p.exists()]
+        self.created = missing[::-1]  # folders we make, outermost first: removed if left empty
         try:
             folder.mkdir(parents=True, exist_ok=True)
         except OSError as e:
@@ -146,6 +150,10 @@ class FrameSequence:
         for staged, _ in self.staged:
             io.discard_temporary(staged)
         self.staged = []
+        for folder in reversed(getattr(self, "created", [])):
+            with contextlib.suppress(OSError):
+                folder.rmdir()  # only if empty
+        self.created = []
 
 
 class _TempVideo:

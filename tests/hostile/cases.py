@@ -176,6 +176,12 @@ def numeric_cases(base: dict) -> list[Case]:
     mutated("node-scale-zero", lambda d: trs(d, scale=[0, 0, 0]), expect="ok")
     mutated("node-scale-zero-one-axis", lambda d: trs(d, scale=[1, 0, 1]), expect="ok")
     mutated("node-matrix-zero", lambda d: d["nodes"][5].update(matrix=[0] * 15 + [1]), expect="ok")
+    doc = copy.deepcopy(base)
+    trs(doc, scale=[0, 0, 0])
+    cases.append(Case("numeric", "node-scale-zero-animate", ["animate", "{d}/s.gltf", "-o",
+                                                             "{d}/out.gif", *SIZE, "--frames", "2",
+                                                             "--orbit"],
+                      {"s.gltf": json.dumps(doc).encode()}, "ok", output="out.gif"))
     mutated("camera-yfov-tiny", lambda d: d["cameras"][0]["perspective"].update(yfov=1e-300))
     mutated("camera-yfov-nan", lambda d: d["cameras"][0]["perspective"].update(yfov=float("nan")))
     mutated("camera-znear-tiny", lambda d: d["cameras"][0]["perspective"].update(znear=1e-300))
@@ -282,6 +288,14 @@ def resource_cases(base: dict) -> list[Case]:
             d["textures"] = [{"source": 0}]
             d["materials"][0].setdefault("pbrMetallicRoughness", {})["baseColorTexture"] = {"index": 0}
         mutated(f"texture-{w}x{h}", textured)
+    # a real texture one pixel wider than any device allows on lavapipe (16384)
+    import io as stdio
+
+    from PIL import Image
+    buf = stdio.BytesIO()
+    Image.new("RGB", (16385, 1), (200, 100, 50)).save(buf, format="PNG")
+    mutated("texture-16385x1-real", lambda d, png=buf.getvalue(): textured(d, png),
+            says="texture")
     # options that ask for huge frames
     for w, h in (("100000", "100000"), ("16384", "16384"), ("2147483647", "1")):
         cases.append(Case("resources", f"image-{w}x{h}", ["render", "cornell", "-o", "{d}/out.png",
