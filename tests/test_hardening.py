@@ -233,12 +233,12 @@ def test_an_mp4_missing_frames_is_not_published(tmp_path, monkeypatch):
 
 
 def test_partial_names_never_replace_files(tmp_path):
-    from wgpu_il.writers import _partial_path
+    from wgpu_il.writers import partial_path
 
     target = tmp_path / "v.mp4"
-    assert _partial_path(target).name == "v.partial.mp4"
+    assert partial_path(target).name == "v.partial.mp4"
     (tmp_path / "v.partial.mp4").write_bytes(b"x")
-    assert _partial_path(target).name == "v.partial-2.mp4"
+    assert partial_path(target).name == "v.partial-2.mp4"
 
 
 # ----------------------------------------------------------------------------- messages
@@ -283,9 +283,9 @@ def test_usage_errors_are_one_line_with_status_2(capsys):
 
 
 def _base_doc():
-    from hostile.cases import _base_doc as make
+    from hostile.cases import base_doc
 
-    return make()
+    return base_doc()
 
 
 BASE = None

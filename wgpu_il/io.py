@@ -77,6 +77,11 @@ def discard_temporary(path) -> None:
     _live_temporaries.discard(path)
 
 
+def live_temporaries() -> list[Path]:
+    """The registered temporary files that exist right now (for tests and diagnostics)."""
+    return sorted(_live_temporaries)
+
+
 def remove_temporaries() -> None:
     """Delete every registered temporary file that still exists."""
     for path in list(_live_temporaries):

@@ -44,7 +44,7 @@ def _lazy_imageio_ffmpeg():
                           "write numbered frames (-o frames/%04d.png) or a .gif") from None
 
 
-def _partial_path(path: Path, taken=lambda p: p.exists()) -> Path:
+def partial_path(path: Path, taken=lambda p: p.exists()) -> Path:
     """`out.partial.mp4`, or `out.partial-2.mp4`, ... : the first name not `taken`."""
     stem, suffix = path.name[: len(path.name) - len(path.suffix)], path.suffix
     for k in range(1, 10_000):
@@ -208,7 +208,7 @@ class _TempVideo:
         if self.count == 0:
             self.abort()
             return f"no frame was complete: {self.path} was not written"
-        partial = _partial_path(self.path)
+        partial = partial_path(self.path)
         try:
             self._finish(partial)
         except BaseException:

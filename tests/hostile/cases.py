@@ -34,7 +34,7 @@ class Case:
     says: str | None = None
 
 
-def _base_doc() -> dict:
+def base_doc() -> dict:
     """The Cornell box as a glTF document with an embedded (data: URI) buffer."""
     import tempfile
     from pathlib import Path
@@ -501,7 +501,7 @@ def option_cases() -> list[Case]:
 
 
 def all_cases() -> list[Case]:
-    base = _base_doc()
+    base = base_doc()
     cases = (gltf_cases(base) + numeric_cases(base) + normal_cases(base) + resource_cases(base)
              + glb_cases(base) + obj_cases() + option_cases())
     names = [f"{c.cls}/{c.name}" for c in cases]

@@ -86,7 +86,7 @@ def run_case(case, folder: Path) -> dict:
         signal.alarm(0)
     return dict(cls=case.cls, name=case.name, code=code, stdout=out.getvalue(),
                 stderr=err.getvalue(), seconds=time.perf_counter() - t0, escaped=escaped,
-                leftovers=_leftovers(folder), registered=sorted(map(str, wio._live_temporaries)),
+                leftovers=_leftovers(folder), registered=[str(p) for p in wio.live_temporaries()],
                 output=_output_state(output, SENTINEL))
 
 
