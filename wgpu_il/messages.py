@@ -75,7 +75,7 @@ def _quiet_unraisable(unraisable):
     """Finalizers that fail after an error we already reported (imageio's plugin closing a file
     on a full disk: 'Exception ignored in PluginV3.__del__') stay quiet; others are one line."""
     exc = unraisable.exc_value
-    if isinstance(exc, (OSError, RuntimeError, ValueError)):
+    if isinstance(exc, Exception):  # the failure itself has been (or will be) reported
         return
     warning(f"ignored while cleaning up: {type(exc).__name__}: {exc}")
 

@@ -329,9 +329,16 @@ class Mp4Video(_TempVideo):
                 io.discard_temporary(self.log)
 
 
+#: A GIF frame delay is a 16-bit count of 10 ms steps: at most 655.35 s per frame.
+GIF_MIN_FPS = 1 / 655.35
+
+
 class GifVideo(_TempVideo):
     def __init__(self, path: Path, fps: float):
         super().__init__(path, fps)
+        if not fps >= GIF_MIN_FPS:
+            raise SettingsError(f"{path.name}: a GIF frame lasts at most 655.35 s, so --fps must "
+                                f"be at least {GIF_MIN_FPS:.4f} (got {fps:g}); or write an .mp4")
         self.frames: list[np.ndarray] = []
 
     def open(self, size):

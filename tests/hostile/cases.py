@@ -461,8 +461,10 @@ def option_cases() -> list[Case]:
                                                           "{d}/out.png", *SIZE], {}, "error"))
     cases.append(Case("options", "render scene.txt", ["render", "{d}/s.txt", "-o", "{d}/out.png"],
                       {"s.txt": b"hello"}, "error"))
-    for v in ("0", "-1", "nan", "inf", "1e300", "1e-300", "abc"):
+    for v in ("0", "-1", "nan", "inf", "1e300", "1e-300", "abc", "0.001"):
         animate(f"--fps {v}", "--fps", v, expect="usage" if v == "abc" else "error")
+    animate("--fps 0.001 mp4", "--fps", "0.001", out="out.mp4", expect="ok")
+    animate("--fps 1000 gif", "--fps", "1000", expect="ok")
     for v in ("nan", "inf", "1e300", "1e7"):
         animate(f"--orbit-degrees {v}", "--orbit", "--orbit-degrees", v)
     animate("--orbit-degrees -inf (an option to argparse)", "--orbit", "--orbit-degrees", "-inf",

@@ -52,6 +52,9 @@ def problems(case, record: dict) -> list[str]:
         state = record["output"]
         if code == 0 and state.startswith("image:") and float(state[6:]) < NOT_BLACK:
             found.append(f"the image is (nearly) black: mean {state[6:]}")
-        elif code == 0 and case.output and not (state.startswith("image:") or state == "replaced"):
+        elif code == 0 and state.startswith("video:") and int(state[6:]) < 1:
+            found.append("the video holds no frame")
+        elif code == 0 and case.output and not (state.startswith(("image:", "video:"))
+                                                or state == "replaced"):
             found.append(f"no valid output: {state}")
     return found

@@ -51,6 +51,18 @@ def _output_state(path: Path | None, sentinel: bytes) -> str:
         except Exception as e:
             return f"unreadable:{type(e).__name__}"
         return f"image:{float(np.asarray(image, np.float64).mean()):.2f}"
+    try:
+        if path.suffix == ".gif":
+            from PIL import Image
+
+            with Image.open(path) as im:
+                return f"video:{getattr(im, 'n_frames', 1)}"
+        if path.suffix == ".mp4":
+            import imageio_ffmpeg
+
+            return f"video:{imageio_ffmpeg.count_frames_and_secs(str(path))[0]}"
+    except Exception as e:
+        return f"unreadable:{type(e).__name__}"
     return "replaced"
 
 
