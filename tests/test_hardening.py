@@ -404,3 +404,19 @@ def test_a_gpu_error_that_wgpu_only_logs_stops_the_write(tmp_path, capsys, monke
     err = capsys.readouterr().err
     assert code == 1 and err.count("\n") == 1 and "buffer too large" in err, err
     assert not out.exists()
+
+
+def test_a_reader_that_goes_away_is_not_an_error():
+    """`wgpu-il ... | head -2`: once the reader has gone, writing stdout fails with EPIPE; the
+    run ends quietly with status 0 (it was not the command's failure)."""
+    import subprocess
+
+    code = ("import sys\nfrom wgpu_il.safety import run_safely\n"
+            "def chatty():\n    for i in range(200000): print('line', i)\n"
+            "sys.exit(run_safely(chatty))")
+    proc = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE)
+    assert proc.stdout.readline() == b"line 0\n"
+    proc.stdout.close()
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 0 and err == b"", err

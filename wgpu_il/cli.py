@@ -152,7 +152,9 @@ def cmd_export(args):
         raise WgpuIlError(f"built-in scene {args.name.split(':')[0]!r} takes no ':' parameter "
                           f"(got {args.name!r})")
     export_gltf(scene, args.output)
-    print(f"wrote {args.output} ({scene.triangle_count} triangles, {len(scene.lights)} light(s), "
+    from .messages import report
+
+    report(f"wrote {args.output} ({scene.triangle_count} triangles, {len(scene.lights)} light(s), "
           f"{len(scene.cameras)} camera(s))")
 
 

@@ -59,6 +59,23 @@ def _silence_stdout():
         sys.stdout = open(os.devnull, "w")
 
 
+def stdout_is_gone() -> bool:
+    """True when stdout is a pipe whose reader has gone (a BrokenPipeError came from there)."""
+    import select
+
+    try:
+        poller = select.poll()
+        poller.register(sys.__stdout__.fileno(), select.POLLOUT)
+        return any(ev & (select.POLLERR | select.POLLHUP) for _, ev in poller.poll(0))
+    except (OSError, ValueError, AttributeError):
+        return False
+
+
+def silence_stdout() -> None:
+    """After stdout failed: make further writes (and the interpreter's last flush) no-ops."""
+    _silence_stdout()
+
+
 def report(text: str) -> None:
     """Print `text` on stdout; a closed pipe or a full device there is not an error."""
     try:

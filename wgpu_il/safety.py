@@ -50,6 +50,9 @@ def run_safely(func) -> int:
                                "is it a hostile or broken file?")
                 return 1
             except Exception as e:
+                if isinstance(e, BrokenPipeError) and messages.stdout_is_gone():
+                    messages.silence_stdout()  # `wgpu-il bench ... | head`: nobody listens
+                    return 0
                 from .limits import gpu_error
 
                 translated = gpu_error(e)
