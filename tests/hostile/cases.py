@@ -268,6 +268,36 @@ def resource_cases(base: dict) -> list[Case]:
         a = len(d["accessors"])
         d["animations"] = [{"name": "long", "samplers": [{"input": a - 2, "output": a - 1}],
                             "channels": [{"sampler": 0, "target": {"node": 5, "path": "translation"}}]}]
+    def animated(path, values, node=5, name="anim"):
+        def mutate(d):
+            blob = struct.pack("<2f", 0.0, 1.0) + struct.pack(f"<{len(values)}f", *values)
+            d["buffers"].append({"byteLength": len(blob), "uri": "data:application/octet-stream;base64,"
+                                 + base64.b64encode(blob).decode()})
+            b = len(d["buffers"]) - 1
+            d["bufferViews"] += [{"buffer": b, "byteLength": 8},
+                                 {"buffer": b, "byteOffset": 8, "byteLength": 4 * len(values)}]
+            v = len(d["bufferViews"])
+            d["accessors"] += [{"bufferView": v - 2, "componentType": 5126, "count": 2,
+                                "type": "SCALAR", "min": [0.0], "max": [1.0]},
+                               {"bufferView": v - 1, "componentType": 5126, "count": 2,
+                                "type": "VEC3"}]
+            a = len(d["accessors"])
+            d["animations"] = [{"name": name, "samplers": [{"input": a - 2, "output": a - 1}],
+                                "channels": [{"sampler": 0, "target": {"node": node, "path": path}}]}]
+        return mutate
+
+    animate_gif = ["animate", "{d}/s.gltf", "-o", "{d}/out.gif", *SIZE, "--fps", "2"]
+    doc = copy.deepcopy(base)
+    animated("scale", [1, 1, 1, 0, 0, 0])(doc)
+    cases.append(Case("numeric", "animated-scale-to-zero", animate_gif,
+                      {"s.gltf": json.dumps(doc).encode()}, "ok", output="out.gif"))
+    for label, path, values in (("translation-1e20", "translation", [0, 0, 0, 1e20, 0, 0]),
+                                ("scale-1e30", "scale", [1, 1, 1, 1e30, 1e30, 1e30])):
+        doc = copy.deepcopy(base)
+        animated(path, values)(doc)
+        cases.append(Case("numeric", f"animated-{label}", animate_gif,
+                          {"s.gltf": json.dumps(doc).encode()}, "error", output="out.gif",
+                          says="animation"))
     for out in ("out.gif", "out.mp4", "f/%04d.png"):
         mutated(f"animation-1e9-seconds-{out}", long_animation, says="frames",
                 cmd=["animate", "{d}/s.gltf", "-o", "{d}/" + out, *SIZE])
