@@ -19,10 +19,19 @@ import warnings
 PROG = "wgpu-il"
 
 
+#: Longest message line: a hostile file can put a 400-digit index into an error message.
+MAX_LINE = 600
+
+
 def one_line(text) -> str:
-    """`text` on one line: newlines (e.g. from a GPU driver's multi-line report) become '; '."""
+    """`text` on one line: newlines (e.g. from a GPU driver's multi-line report) become '; ';
+    runs of more than 40 digits (a hostile index or count echoed back) are shortened."""
+    import re
+
     parts = [p.strip() for p in str(text).splitlines() if p.strip()]
-    return "; ".join(parts) if parts else str(text).strip()
+    line = "; ".join(parts) if parts else str(text).strip()
+    line = re.sub(r"\d{40,}", lambda m: f"{m.group()[:6]}…({len(m.group())} digits)", line)
+    return line if len(line) <= MAX_LINE else line[: MAX_LINE - 1] + "…"
 
 
 def _stderr_line(line: str):
@@ -131,6 +140,10 @@ def cli_session():
     failing finalizers stay quiet. Restores Python's handlers afterwards."""
     old_show, old_hook = warnings.showwarning, sys.unraisablehook
     with warnings.catch_warnings():
+        # numpy's float overflow notes ("overflow encountered in cast") precede the check that
+        # refuses the number with a message naming it: they are noise, not a second report.
+        warnings.filterwarnings("ignore", r"(overflow|invalid value|divide by zero) encountered",
+                                RuntimeWarning)
         warnings.showwarning = _show_warning
         sys.unraisablehook = _quiet_unraisable
         # On the root logger (never creating a library's logger before the library does: wgpu

@@ -34,6 +34,10 @@ def problems(case, record: dict) -> list[str]:
             found.append(f"exit {code}, expected {want}")
         if len(others) != 1 or not ERROR_LINE.match(others[0]):
             found.append(f"stderr is not one error line: {lines[:3]!r}")
+        if any(len(ln) > 700 for ln in lines):
+            found.append("a message line longer than 700 characters")
+        if any("encountered in" in ln for ln in lines):
+            found.append("a numpy floating-point warning reached the user")
         if case.says and case.says not in err:
             found.append(f"the message does not say {case.says!r}")
         if record["output"] not in ("untouched", "n/a", "absent"):
