@@ -106,7 +106,8 @@ def test_non_finite_pixels_are_refused():
 
 @pytest.mark.parametrize("make, match", [
     (lambda: __import__("wgpu_il").SpotLight([0, 1, 0], [0, -1, 0], intensity=1e39), "exceeds"),
-    (lambda: __import__("wgpu_il").Camera.look_at([0, 0, 1], [0, 0, 0], yfov_degrees=1e-6), "field of view"),
+    (lambda: __import__("wgpu_il").Camera.look_at([0, 0, 1], [0, 0, 0], yfov_degrees=1e-6),
+     "field of view"),
     (lambda: __import__("wgpu_il").Camera.look_at([1e12, 0, 1], [0, 0, 0]), "beyond"),
 ])
 def test_scene_numbers_out_of_float32_range_are_refused(make, match):
@@ -229,7 +230,8 @@ def test_an_mp4_missing_frames_is_not_published(tmp_path, monkeypatch):
         video.write(Frame())
     with pytest.raises(wio.OutputError, match="holds 2 of 5 frames"):
         video.close()
-    assert target.read_bytes() == SENTINEL and sorted(p.name for p in tmp_path.iterdir()) == ["v.mp4"]
+    assert target.read_bytes() == SENTINEL
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["v.mp4"]
 
 
 def test_partial_names_never_replace_files(tmp_path):

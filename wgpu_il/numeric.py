@@ -72,8 +72,8 @@ def repair_normals(mesh) -> int:
         geometric = vertex_normals(mesh.positions, mesh.indices)
         fixed = np.where(bad[:, None], geometric, n).astype(np.float32)
         mesh.normals = np.ascontiguousarray(fixed)
-        warnings.warn(f"mesh {mesh.name!r}: {count} of {len(n)} normals are NaN, infinite or zero-length; "
-                      "regenerated from the geometry")
+        warnings.warn(f"mesh {mesh.name!r}: {count} of {len(n)} normals are NaN, infinite or "
+                      "zero-length; regenerated from the geometry")
     return count
 
 

@@ -75,7 +75,8 @@ class FrameSequence:
         if linear and suffix not in LINEAR_SUFFIXES:
             raise SettingsError(f"--linear writes float radiance, which {suffix} cannot hold: "
                                 f"name the frames .exr (e.g. {Path(pattern).with_suffix('.exr')})")
-        widths = [int(n) for n in re.findall(r"%[-+ #0]*(\d*)(?:\.(\d+))?", pattern) for n in n if n]
+        fields = re.findall(r"%[-+ #0]*(\d*)(?:\.(\d+))?", pattern)  # (width, precision)
+        widths = [int(number) for field in fields for number in field if number]
         if any(w > 32 for w in widths):  # "%0999999999d" would format a 1 GB name
             raise SettingsError(f"frame pattern {pattern[:60]!r}: field width {max(widths)} is "
                                 "beyond 32; use e.g. %04d")
@@ -103,7 +104,8 @@ class FrameSequence:
         try:
             folder.mkdir(parents=True, exist_ok=True)
         except OSError as e:
-            raise OutputError(f"cannot create the frames folder {folder}: {os_error_text(e)}") from None
+            raise OutputError(f"cannot create the frames folder {folder}: "
+                              f"{os_error_text(e)}") from None
 
     def write(self, frame):
         _check_frame(frame)
