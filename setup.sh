@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # One-step setup for a fresh Debian/Ubuntu machine, then an action:
 #   bash setup.sh render [ARGS...]   install, then `wgpu-il render ARGS` (default: cornell → cornell.png)
-#   bash setup.sh test [PYTEST ARGS...]   install (with test extras and Xvfb), then run the tests
+#   bash setup.sh test [PYTEST ARGS...]   install (with test extras and Xvfb), then `ruff check .` and the tests
 # Installs lavapipe (mesa-vulkan-drivers) only when no Vulkan driver is present, so a machine
 # with a real GPU keeps using it. Python packages go into ./.venv.
 set -euo pipefail
@@ -29,7 +29,8 @@ if [ ${#need_debs[@]} -gt 0 ]; then
 fi
 
 if [ ! -x .venv/bin/python ]; then python3 -m venv .venv; fi
-extras=""
+# [view] adds the viewer's imgui panel (the window itself is a core dependency)
+extras="[view]"
 [ "$action" = test ] && extras="[test]"
 .venv/bin/python -m pip install -q --disable-pip-version-check -e ".${extras}"
 # The adapter's name tells at a glance whether this ran on a GPU or on lavapipe.
@@ -37,7 +38,8 @@ export XDG_RUNTIME_DIR=${XDG_RUNTIME_DIR:-$(mktemp -d)}
 
 case "$action" in
   render) exec .venv/bin/wgpu-il render "$@" ;;
-  test)   .venv/bin/wgpu-il info | head -n 3
+  test)   .venv/bin/wgpu-il info | sed -n 1,3p  # sed reads it all: no broken pipe
+          .venv/bin/ruff check .  # lint first ([tool.ruff] in pyproject.toml): a failure stops here
           exec .venv/bin/python -m pytest "$@" ;;
   *) echo "usage: bash setup.sh {render|test} [ARGS...]" >&2; exit 2 ;;
 esac

@@ -52,7 +52,7 @@ def test_normal_matrix_is_the_inverse_transpose_and_survives_zero_scale():
 
 
 def _cornell_without(name):
-    from wgpu_il.builtins import builtin_scene
+    from wgpu_il.scenes.builtins import builtin_scene
 
     scene = builtin_scene("cornell")
     return scene, [m for m in scene.meshes if m.name == name][0]
@@ -122,8 +122,13 @@ def test_scene_numbers_out_of_float32_range_are_refused(make, match):
 
 
 def test_declared_sizes_are_bounded_by_the_file_and_the_budget(monkeypatch):
-    from wgpu_il.limits import (ResourceLimitError, check_allocation, check_declared_elements,
-                                check_frame_plan, memory_budget)
+    from wgpu_il.limits import (
+        ResourceLimitError,
+        check_allocation,
+        check_declared_elements,
+        check_frame_plan,
+        memory_budget,
+    )
 
     check_declared_elements(1000, 3, 4, 10_000, "acc")  # small: fine
     with pytest.raises(ResourceLimitError, match="declares 1,000,000,000 elements"):
@@ -255,6 +260,34 @@ def test_warnings_speak_with_one_voice(capsys):
     assert err == "wgpu-il: warning: point light(s) skipped; second line\n"
 
 
+@pytest.mark.parametrize("signame", ["SIGINT", "SIGTERM"])
+def test_an_interrupt_that_lands_in_a_finalizer_is_delivered_again(capsys, signame):
+    """A signal whose handler runs inside a __del__ (a GPU object freed mid-frame) raises
+    there, where Python drops the exception: without re-delivery an interrupted animate ran
+    to its end and exited 0 (seen once in the signal test under load)."""
+    import signal
+    import time
+
+    from wgpu_il.messages import cli_session
+
+    signum = getattr(signal, signame)
+
+    class FreedMidFrame:
+        def __del__(self):
+            raise KeyboardInterrupt() if signum == signal.SIGINT else wio.Terminated(signum)
+
+    previous = wio.install_signal_handlers()
+    try:
+        with cli_session(), pytest.raises(KeyboardInterrupt) as caught:
+            FreedMidFrame()  # dropped at once: __del__ raises into the unraisable hook
+            for _ in range(2000):  # ordinary code, where the re-delivered signal raises
+                time.sleep(0.001)
+    finally:
+        wio.restore_signal_handlers(previous)
+    assert getattr(caught.value, "signum", signal.SIGINT) == signum
+    assert capsys.readouterr().err == ""  # neither a warning nor "Exception ignored in"
+
+
 def test_report_survives_a_closed_stdout(monkeypatch):
     from wgpu_il import messages
 
@@ -330,8 +363,8 @@ def test_the_loader_either_reads_clean_numbers_or_raises_our_error(tmp_path_fact
     another exception, never a huge allocation (the budget is 256 MiB here)."""
     import os
 
-    from wgpu_il.loaders import load_scene
     from wgpu_il.numeric import MAX_COORDINATE
+    from wgpu_il.scenes.load import load_scene
 
     global BASE
     if BASE is None:

@@ -132,7 +132,9 @@ def test_declared_huge_accessor_under_a_real_memory_limit(tmp_path):
     assert not (tmp_path / "o.png").exists()
 
 
-def _start_animate(tmp_path, output, frames=400):
+def _start_animate(tmp_path, output, frames=3000):
+    # Enough frames that no run ends before the signal comes (~2.5 s after the writer opens):
+    # 400 took 2.8 s on an idle lavapipe machine, and a run that finished exited 0.
     return subprocess.Popen(
         [*CLI, "animate", "cornell", "-o", str(tmp_path / output), "--frames", str(frames),
          "--width", "48", "--height", "32", "--rsm-size", "32", "--kernel", "3", "--il", "off",

@@ -21,8 +21,8 @@ pytest.importorskip("rendercanvas", reason="the viewer needs the 'view' extra (r
 from rendercanvas.offscreen import OffscreenRenderCanvas  # noqa: E402
 
 from wgpu_il import settings as settings_module  # noqa: E402
-from wgpu_il.viewer import grid_setting, grid_value, occupancy_mosaic  # noqa: E402
-from wgpu_il.views import debug_view  # noqa: E402
+from wgpu_il.viewer.state import GRID_SETTING, UNSHOWN_SETTINGS, grid_value, setting_choices  # noqa: E402
+from wgpu_il.views import debug_view, occupancy_mosaic  # noqa: E402
 
 ROOT = Path(__file__).resolve().parent.parent
 W, H = 64, 48
@@ -249,7 +249,7 @@ def test_settings_keys_change_the_renderer(make_viewer, renderer):
     if settings_module.SHADOW_MODES == ("off",):
         key(viewer, "x")
         assert renderer.settings.shadows == "off" and "no indirect-shadow structure" in viewer.status
-    elif grid_setting(renderer.settings):
+    else:
         n = grid_value(renderer)
         key(viewer, "g")
         assert grid_value(renderer) == 2 * n
@@ -408,10 +408,10 @@ def test_imgui_panel(make_viewer):
 
 
 def test_scene_without_camera_or_light_gets_defaults():
-    from conftest import box_mesh, plane_mesh
-
     from wgpu_il import Scene
     from wgpu_il.viewer import Viewer
+
+    from conftest import box_mesh, plane_mesh
 
     scene = Scene([plane_mesh(half=1.0), box_mesh((-0.2, 0, -0.2), (0.2, 0.4, 0.2))], name="bare")
     viewer = Viewer(None, scene, size=(W, H), render_scale=1.0, **BASE)  # headless
@@ -477,7 +477,8 @@ def test_window_under_xvfb(x_display, tmp_path):
 
 
 def test_view_subcommand_parser(capsys):
-    from wgpu_il.viewer import add_view_parser, cmd_view
+    from wgpu_il.cli.view import add_parser as add_view_parser
+    from wgpu_il.cli.view import run as cmd_view
 
     parser = argparse.ArgumentParser(prog="wgpu-il")
     add_view_parser(parser.add_subparsers(dest="command"))
@@ -523,7 +524,7 @@ def test_example_viewer_setup(renderer):
 
 
 def test_view_without_a_display_says_what_to_do(monkeypatch, capsys):
-    from wgpu_il.viewer import main
+    from wgpu_il.cli.view import main
 
     if not sys.platform.startswith("linux"):
         pytest.skip("the display check is for Linux")
@@ -540,7 +541,7 @@ def test_every_listed_buffer_renders_as_a_picture():
     import wgpu_il
     from wgpu_il import Renderer
     from wgpu_il.settings import SHADOW_MODES
-    from wgpu_il.viewer import picture
+    from wgpu_il.views import picture
 
     scene = wgpu_il.load_scene("cornell")
     for mode in SHADOW_MODES:
@@ -550,3 +551,14 @@ def test_every_listed_buffer_renders_as_a_picture():
         for name in names:
             img = picture(name, frame.buffers[name])
             assert img.ndim == 3 and img.shape[2] == 3 and img.dtype == np.uint8, (mode, name, img.shape)
+
+
+def test_viewer_names_real_settings():
+    """The viewer reads setting names and choices from RenderSettings' fields, not guesses: every
+    name it uses is a field, and the choices it cycles are the fields' metadata."""
+    fields = {f.name: f for f in settings_module.fields()}
+    assert GRID_SETTING in fields and fields[GRID_SETTING].metadata["flag"] == "--grid"
+    assert set(UNSHOWN_SETTINGS) <= set(fields)
+    assert setting_choices("shadows") == settings_module.SHADOW_MODES
+    assert setting_choices("shadow_scale") == settings_module.SHADOW_SCALES
+    assert setting_choices("kernel") is None

@@ -1,4 +1,5 @@
-"""`wgpu-il animate`: render a sequence of frames to a video (mp4, gif) or numbered images.
+"""`wgpu-il animate` (its options: wgpu_il/cli/animate.py): render a sequence of frames to a video
+(mp4, gif) or numbered images.
 
 What moves, per frame i of N at time t = start + i / fps:
 - glTF animations (`Scene.animations`, all at once or `--animation NAME`), sampled at t;
@@ -26,7 +27,6 @@ The command then exits with status 130 (128 + the signal's number for SIGTERM/SI
 
 from __future__ import annotations
 
-import argparse
 import dataclasses
 import math
 import sys
@@ -37,6 +37,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from .errors import SettingsError
+
+# The writers (staged temporaries, verified, renamed into place; interrupted runs keep their
+# frames under a distinct name) live in writers.py; open_output stays importable from here.
+from .writers import INSTALL_HINT, check_plan, open_output
 
 DEFAULT_FRAMES = 48  # without an animation to set the length: 2 s at 24 fps
 
@@ -83,14 +87,6 @@ def swept_light(light, angle: float, axis):
     return dataclasses.replace(light, direction=rotation_about(axis, angle) @ light.direction)
 
 
-# ----------------------------------------------------------------------------- writers
-
-# The writers (staged temporaries, verified, renamed into place; interrupted runs keep their
-# frames under a distinct name) live in writers.py.
-from .writers import (FRAME_SUFFIXES, INSTALL_HINT, LINEAR_SUFFIXES, VIDEO_SUFFIXES,  # noqa: E402,F401
-                      FrameSequence, GifVideo, Mp4Video, check_plan, open_output)
-
-
 # ----------------------------------------------------------------------------- the sequence
 
 
@@ -129,9 +125,10 @@ def render_sequence(scene, output: str, renderer, frames: int | None = None, fps
     DEFAULT_FRAMES without animations). `camera` / `light` override the scene's (they still
     orbit and sweep). On KeyboardInterrupt the output is left as the module docstring says and
     a KeyboardInterrupt is raised again, its message saying what was kept."""
-    from .animation import duration as anim_duration, find_animation
     from .limits import MAX_FRAMES, check_frame_plan
-    from .loaders import require_camera_and_light
+    from .scenes.animation import duration as anim_duration
+    from .scenes.animation import find_animation
+    from .scenes.load import require_camera_and_light
 
     if not (fps > 0 and math.isfinite(fps)):
         raise SettingsError(f"fps must be a positive number, got {fps}")
@@ -194,106 +191,3 @@ def render_sequence(scene, output: str, renderer, frames: int | None = None, fps
         if bar is not None:
             bar.close()
     return SequenceResult(writer.count, frames, time.perf_counter() - t0, what)
-
-
-# ----------------------------------------------------------------------------- CLI
-
-
-def add_animate_parser(subparsers) -> argparse.ArgumentParser:
-    """Add the `animate` command to the `wgpu-il` sub-command parsers."""
-    from .cli import _add_render_options
-
-    p = subparsers.add_parser(
-        "animate", help="render a frame sequence or video: glTF animations, camera orbit, "
-        "light sweep", description="Render a sequence of frames of SCENE: its glTF animations "
-        "(if any), optionally orbiting the camera and sweeping the light. Ctrl-C keeps the "
-        "completed frames; a video is finalised with the frames rendered so far.")
-    p.add_argument("scene", nargs="?", default="cornell",
-                   help="a .gltf/.glb/.obj file or a built-in scene (default %(default)s)")
-    p.add_argument("-o", "--output", required=True,
-                   help="out.mp4 (needs imageio-ffmpeg), out.gif, or numbered frames such as "
-                        "frames/%%04d.png (sRGB) or frames/%%04d.exr (linear radiance)")
-    p.add_argument("--frames", type=int,
-                   help=f"number of frames (default: the animation's length at --fps, or "
-                        f"{DEFAULT_FRAMES} without animations)")
-    p.add_argument("--fps", type=float, default=24.0,
-                   help="frames per second: of the video, and the animation time step 1/FPS "
-                        "(default %(default)s)")
-    p.add_argument("--start", type=float, default=0.0,
-                   help="animation time of the first frame, seconds (default %(default)s)")
-    p.add_argument("--loop", action="store_true",
-                   help="wrap animation time over the animation's length instead of holding the "
-                        "last pose")
-    p.add_argument("--animation", metavar="NAME",
-                   help="play only this glTF animation (default: all of them at once)")
-    p.add_argument("--orbit", action="store_true",
-                   help="circle the camera about the vertical axis through what it looks at")
-    p.add_argument("--orbit-degrees", type=float, default=360.0,
-                   help="orbit angle over the whole sequence (default %(default)s: a loop)")
-    p.add_argument("--light-sweep", action="store_true",
-                   help="swing the light's direction across the view during the sequence")
-    p.add_argument("--sweep-degrees", type=float, default=30.0,
-                   help="total swing of --light-sweep, centred on the light's own direction "
-                        "(default %(default)s)")
-    p.add_argument("--linear", action="store_true",
-                   help="write linear float radiance frames (needs an .exr or .npy frame pattern)")
-    p.add_argument("--quality", type=float, default=8.0,
-                   help="mp4 quality, 1 (smallest) to 10 (best) (default %(default)s)")
-    _add_render_options(p)
-    p.set_defaults(func=cmd_animate)
-    return p
-
-
-def cmd_animate(args):
-    from .cli import _load, _settings
-    from .renderer import Renderer
-
-    if args.frames is not None and args.frames < 1:
-        raise SettingsError(f"--frames must be at least 1, got {args.frames}")
-    from .numeric import check_animate_options
-
-    check_animate_options(args)
-    open_output(args.output, args.fps, args.linear, args.quality)  # fail fast: name, ffmpeg
-    from .limits import check_render_memory, check_scene_for_gpu
-    from .numeric import check_render_options
-
-    check_render_options(args)
-    check_render_memory(args.width, args.height, args.rsm_size)
-    scene = _load(args)
-    renderer = Renderer(args.width, args.height, **_settings(args))
-    check_scene_for_gpu(scene, renderer.gpu)
-    animation = args.animation
-    try:
-        result = render_sequence(
-            scene, args.output, renderer, args.frames, args.fps, start=args.start,
-            animation=animation, loop=args.loop, orbit=args.orbit,
-            orbit_degrees=args.orbit_degrees, light_sweep=args.light_sweep,
-            sweep_degrees=args.sweep_degrees, linear=args.linear, quality=args.quality)
-    except KeyboardInterrupt as e:
-        if str(e):
-            from .messages import note
-
-            note(str(e))
-            e.reported = True  # run_parsed adds no second line
-        raise
-    ms = result.seconds * 1e3 / max(result.frames, 1)
-    from .messages import report
-
-    report(f"wrote {result.description}, {args.width}×{args.height} at {args.fps:g} fps, "
-          f"{scene.triangle_count} triangles — {result.seconds:.1f} s ({ms:.0f} ms/frame) on "
-          f"{renderer.gpu.name}")
-
-
-def main(argv=None) -> int:
-    """`wgpu-il animate ...` on its own (also `python -m wgpu_il.animate animate ...`)."""
-    parser = argparse.ArgumentParser(prog="wgpu-il")
-    sub = parser.add_subparsers(dest="command", required=True)
-    add_animate_parser(sub)
-    args = parser.parse_args(argv)
-    from .cli import run_parsed
-
-    return run_parsed(args)
-
-
-if __name__ == "__main__":
-    sys.exit(main())

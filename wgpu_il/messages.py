@@ -97,11 +97,35 @@ def _show_warning(message, category, filename, lineno, file=None, line=None):
     warning(message)
 
 
+def _deliver_again(interrupt: KeyboardInterrupt) -> None:
+    """Raise the signal behind `interrupt` again in the main thread, a few ms from now: from a
+    helper thread, because raised from here (the unraisable hook) it would be dropped again.
+    Should it land in another finalizer, the hook comes back here; it ends in ordinary code."""
+    import _thread
+    import signal
+    import threading
+    import time
+
+    signum = getattr(interrupt, "signum", None) or signal.SIGINT
+
+    def later():
+        time.sleep(0.005)
+        _thread.interrupt_main(signum)
+
+    threading.Thread(target=later, name="wgpu-il-redeliver-signal", daemon=True).start()
+
+
 def _quiet_unraisable(unraisable):
     """Finalizers that fail after an error we already reported (imageio's plugin closing a file
     on a full disk: 'Exception ignored in PluginV3.__del__') stay quiet; others are one line."""
     exc = unraisable.exc_value
     if isinstance(exc, Exception):  # the failure itself has been (or will be) reported
+        return
+    if isinstance(exc, KeyboardInterrupt):
+        # The signal's handler ran inside a finalizer (a GPU object's __del__ during a frame),
+        # where Python drops what it raises: Ctrl-C/SIGTERM would be lost and the run would
+        # go on to the end (seen in tests/test_hostile.py's signal test under load).
+        _deliver_again(exc)
         return
     warning(f"ignored while cleaning up: {type(exc).__name__}: {exc}")
 

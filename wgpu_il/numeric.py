@@ -17,6 +17,8 @@ import warnings
 import numpy as np
 
 from .errors import SceneError, SettingsError, WgpuIlError
+from .scene import normal_matrix as normal_matrix  # re-exported: it lives with the Mesh it serves
+from .scene import vertex_normals
 
 #: Largest world coordinate, metres (positions, camera and light placement). 1e9 m: squared
 #: distances (1e18) and the cross products of the ray tests stay far from float32's 3.4e38.
@@ -42,28 +44,9 @@ def finite_option(value: float, name: str, low: float, high: float) -> float:
     return float(value)
 
 
-def normal_matrix(m3: np.ndarray) -> np.ndarray:
-    """The matrix that carries normals through `m3`: (M⁻¹)ᵀ when `m3` is invertible; for a
-    singular one (a zero-scale node: legal glTF, used to hide meshes) the cofactor matrix with
-    det's sign, which is (M⁻¹)ᵀ·|det| where it exists and stays defined where not (its mesh has
-    zero area, so nothing of it is drawn)."""
-    m3 = np.asarray(m3, np.float64)
-    det = float(np.linalg.det(m3))
-    if abs(det) > 1e-300 and np.isfinite(det):
-        try:
-            return np.linalg.inv(m3).T
-        except np.linalg.LinAlgError:
-            pass
-    a, b, c = m3[:, 0], m3[:, 1], m3[:, 2]
-    cof = np.column_stack([np.cross(b, c), np.cross(c, a), np.cross(a, b)])
-    return -cof if det < 0 else cof
-
-
 def repair_normals(mesh) -> int:
     """Replace NaN, infinite or zero-length normals of `mesh` by geometric (area-weighted)
     vertex normals; returns how many were replaced (and warns when any were)."""
-    from .scene import vertex_normals
-
     n = np.asarray(mesh.normals, np.float64)
     length = np.linalg.norm(n, axis=1) if len(n) else np.zeros(0)
     bad = ~np.isfinite(length) | (length < 1e-12)

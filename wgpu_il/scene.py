@@ -98,16 +98,31 @@ class Mesh:
         return p.astype(np.float32)
 
     def world_normals(self) -> np.ndarray:
-        from .numeric import normal_matrix as matrix_for_normals  # zero scale: no inverse
-
-        normal_matrix = matrix_for_normals(self.transform[:3, :3])
-        n = self.normals.astype(np.float64) @ normal_matrix.T
+        matrix = normal_matrix(self.transform[:3, :3])  # zero scale too: no inverse needed
+        n = self.normals.astype(np.float64) @ matrix.T
         n /= np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-30)
         return n.astype(np.float32)
 
     def flips_winding(self) -> bool:
         """A mirroring transform turns counter-clockwise front faces clockwise (glTF 3.7.4)."""
         return bool(np.linalg.det(self.transform[:3, :3]) < 0)
+
+
+def normal_matrix(m3: np.ndarray) -> np.ndarray:
+    """The matrix that carries normals through `m3`: (M⁻¹)ᵀ when `m3` is invertible; for a
+    singular one (a zero-scale node: legal glTF, used to hide meshes) the cofactor matrix with
+    det's sign, which is (M⁻¹)ᵀ·|det| where it exists and stays defined where not (its mesh has
+    zero area, so nothing of it is drawn)."""
+    m3 = np.asarray(m3, np.float64)
+    det = float(np.linalg.det(m3))
+    if abs(det) > 1e-300 and np.isfinite(det):
+        try:
+            return np.linalg.inv(m3).T
+        except np.linalg.LinAlgError:
+            pass
+    a, b, c = m3[:, 0], m3[:, 1], m3[:, 2]
+    cof = np.column_stack([np.cross(b, c), np.cross(c, a), np.cross(a, b)])
+    return -cof if det < 0 else cof
 
 
 def vertex_normals(positions: np.ndarray, indices: np.ndarray) -> np.ndarray:
@@ -161,7 +176,7 @@ class Camera:
             raise SceneError(f"camera aspect must be > 0, got {self.aspect}")
 
     @classmethod
-    def look_at(cls, eye, target, up=(0, 1, 0), yfov_degrees=45.0, **kw) -> "Camera":
+    def look_at(cls, eye, target, up=(0, 1, 0), yfov_degrees=45.0, **kw) -> Camera:
         return cls(look_at_matrix(eye, target, up), math.radians(yfov_degrees), **kw)
 
     @property
@@ -203,7 +218,7 @@ class SpotLight:
             raise SceneError("spot outer cone angle above 85° cannot be captured by one shadow map")
 
     @classmethod
-    def look_at(cls, position, target, **kw) -> "SpotLight":
+    def look_at(cls, position, target, **kw) -> SpotLight:
         p = _vec3(position, "spot light position")
         return cls(p, np.asarray(target, float) - p, **kw)
 
@@ -279,7 +294,7 @@ class Scene:
         raise SceneError(f"scene {self.name!r} has no mesh named {name!r}; "
                          f"it has {[m.name for m in self.meshes]}")
 
-    def copy(self) -> "Scene":
+    def copy(self) -> Scene:
         """A copy that can be moved independently: new meshes (sharing the vertex arrays),
         cameras, lights and nodes; materials and animations are shared."""
         meshes = [dataclasses.replace(m, transform=m.transform.copy()) for m in self.meshes]
@@ -318,14 +333,14 @@ class Scene:
                            scale=None):
         """Set a node's local transform (a 4×4 `matrix`, or any of translation, rotation as an
         x, y, z, w quaternion, scale) and move every mesh, camera and light below it."""
-        from .animation import set_node_transform
+        from .scenes.animation import set_node_transform
 
         set_node_transform(self, name, matrix, translation=translation, rotation=rotation,
                            scale=scale)
 
     def animation(self, name_or_index):
         """An animation by name or index."""
-        from .animation import find_animation
+        from .scenes.animation import find_animation
 
         return find_animation(self, name_or_index)
 
@@ -333,6 +348,6 @@ class Scene:
         """Pose the scene at time `t` seconds: animated nodes take their sampled translation,
         rotation and scale, and meshes, cameras and lights attached to nodes follow.
         `animation`: a name, an index, an Animation, or None for all animations at once."""
-        from .animation import evaluate
+        from .scenes.animation import evaluate
 
         evaluate(self, t, animation, loop)

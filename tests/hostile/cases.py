@@ -39,8 +39,8 @@ def base_doc() -> dict:
     import tempfile
     from pathlib import Path
 
-    from wgpu_il.builtins import builtin_scene
-    from wgpu_il.gltf_export import export_gltf
+    from wgpu_il.scenes.builtins import builtin_scene
+    from wgpu_il.scenes.export import export_gltf
 
     with tempfile.TemporaryDirectory() as d:
         path = Path(d) / "cornell.gltf"
@@ -104,19 +104,25 @@ def gltf_cases(base: dict) -> list[Case]:
     mutated("gltf-structure", "buffer-uri-escape", lambda d: d["buffers"][0].update(uri="../../etc/passwd"))
     mutated("gltf-structure", "buffer-uri-absolute", lambda d: d["buffers"][0].update(uri="/etc/passwd"))
     mutated("gltf-structure", "buffer-uri-http", lambda d: d["buffers"][0].update(uri="http://example.com/x.bin"))
-    mutated("gltf-structure", "buffer-bad-base64", lambda d: d["buffers"][0].update(uri="data:application/octet-stream;base64,@@@"))
+    mutated("gltf-structure", "buffer-bad-base64",
+            lambda d: d["buffers"][0].update(uri="data:application/octet-stream;base64,@@@"))
     mutated("gltf-structure", "buffer-length-huge", lambda d: d["buffers"][0].update(byteLength=10**15))
     mutated("gltf-structure", "view-offset-huge", lambda d: d["bufferViews"][0].update(byteOffset=2**62))
     mutated("gltf-structure", "view-stride-odd", lambda d: d["bufferViews"][0].update(byteStride=3))
     mutated("gltf-structure", "accessor-offset-negative", lambda d: d["accessors"][0].update(byteOffset=-4))
     mutated("gltf-structure", "accessor-count-past-view", lambda d: d["accessors"][0].update(count=10**6))
-    mutated("gltf-structure", "index-past-vertices", lambda d: d["accessors"][1].update(count=d["accessors"][1]["count"]) or
-            d["meshes"][0]["primitives"][0].update(indices=0))
-    mutated("gltf-structure", "material-ref-huge", lambda d: d["meshes"][0]["primitives"][0].update(material=10**9))
-    mutated("gltf-structure", "camera-type-ortho", lambda d: d["cameras"][0].update(type="orthographic"), expect="error")
-    mutated("gltf-structure", "light-type-area", lambda d: d["extensions"]["KHR_lights_punctual"]["lights"][0].update(type="area"))
-    mutated("gltf-structure", "texcoord-huge", lambda d: d["materials"][0].setdefault("pbrMetallicRoughness", {}).update(
-        baseColorTexture={"index": 0, "texCoord": 10**20}))
+    mutated("gltf-structure", "index-past-vertices",
+            lambda d: d["accessors"][1].update(count=d["accessors"][1]["count"])
+            or d["meshes"][0]["primitives"][0].update(indices=0))
+    mutated("gltf-structure", "material-ref-huge",
+            lambda d: d["meshes"][0]["primitives"][0].update(material=10**9))
+    mutated("gltf-structure", "camera-type-ortho", lambda d: d["cameras"][0].update(type="orthographic"),
+            expect="error")
+    mutated("gltf-structure", "light-type-area",
+            lambda d: d["extensions"]["KHR_lights_punctual"]["lights"][0].update(type="area"))
+    mutated("gltf-structure", "texcoord-huge",
+            lambda d: d["materials"][0].setdefault("pbrMetallicRoughness", {}).update(
+                baseColorTexture={"index": 0, "texCoord": 10**20}))
 
     rng = random.Random(18)
     hostile_values = [None, True, -1, 2**31, 2**64, 10**400, -0.0, 1e308, float("nan"),
@@ -131,8 +137,9 @@ def gltf_cases(base: dict) -> list[Case]:
     for k in range(60):
         key, prop = rng.choice(targets)
         value = rng.choice(hostile_values)
+        index = rng.randrange(4)
 
-        def mutate(d, key=key, prop=prop, value=value, idx=rng.randrange(4)):
+        def mutate(d, key=key, prop=prop, value=value, idx=index):
             items = d.get(key) or [{}]
             items[idx % len(items)][prop] = value
         # Some of these are harmless (a boolean doubleSided, [0,0,0] children ...): "any" means
@@ -324,7 +331,8 @@ def resource_cases(base: dict) -> list[Case]:
     from PIL import Image
     buf = stdio.BytesIO()
     Image.new("RGB", (16385, 1), (200, 100, 50)).save(buf, format="PNG")
-    mutated("texture-16385x1-real", lambda d, png=buf.getvalue(): textured(d, png),
+    png = buf.getvalue()
+    mutated("texture-16385x1-real", lambda d, png=png: textured(d, png),
             says="texture")
     # options that ask for huge frames
     for w, h in (("100000", "100000"), ("16384", "16384"), ("2147483647", "1")):

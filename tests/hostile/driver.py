@@ -68,7 +68,6 @@ def _output_state(path: Path | None, sentinel: bytes) -> str:
 
 def run_case(case, folder: Path) -> dict:
     from hostile.cases import SENTINEL
-
     from wgpu_il import io as wio
     from wgpu_il.cli import main
 

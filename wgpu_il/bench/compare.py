@@ -7,15 +7,15 @@ markdown table (+ JSON) — docs/SHADOW_STRUCTURES.md holds the figures and what
                             [--frames 5] [--warmup 2] [--repeat 5]
                             [--out results/shadow_structures.json] [--markdown PATH.md]
 
-SCENE defaults to cornell, occluder and atrium:5 (119,916 triangles; see bench.py for the
+SCENE defaults to cornell, occluder and atrium:5 (119,916 triangles; see bench/run.py for the
 spellings, e.g. atrium@100k). The occluder gathers with il="full" from a 64² RSM by default
 (SCENE_SETTINGS): its floor lies outside the spot's view, which the kernel gather cannot reach,
 and a full gather of a 256² RSM would trace 65,536 segments per pixel.
 
 Per scene, every structure (and "off", the baseline) gets a fresh Renderer: `warmup` frames
-(pipelines, uploads, pool growth, VPL-chunk splits; at least bench.WARMUP_MIN_S), then `frames`
-timed frames (buffers=(), read_image=False: see bench.py), then one frame with the image for the
-image error.
+(pipelines, uploads, pool growth, VPL-chunk splits; at least measure.WARMUP_MIN_S), then
+`frames` timed frames (buffers=(), read_image=False: see measure.py; the loop is bench's),
+then one frame with the image for the image error.
 Measured per structure:
 
 - build ms, trace ms (GPU): median over the timed frames of the timestamp queries of the build
@@ -41,19 +41,19 @@ settings of each run; both files are written atomically after every scene.
 
 from __future__ import annotations
 
-import argparse
 import dataclasses
 import datetime
-import gc
 import math
-import sys
 import time
 from pathlib import Path
 
 import numpy as np
 
-from .bench import WARMUP_MIN_S
-from .errors import DeviceLimitError, SettingsError, WgpuIlError
+from ..errors import DeviceLimitError, WgpuIlError
+from ..settings import RenderSettings
+from .measure import median, renderer_for, timed_frames
+from .options import resolve_scene_spec
+from .provenance import device_info, git_revision, host_info, jsonable, write_json
 
 SCHEMA = "wgpu_il.compare-shadows/1"
 SCENES = ("cornell", "occluder", "atrium:5")
@@ -72,11 +72,6 @@ CPU_LOOP_LIMIT = 65535
 class _NoTimer:
     def writes(self, name):
         return None
-
-
-def _median(values):
-    v = [x for x in values if x is not None]
-    return float(np.median(v)) if v else None
 
 
 def structure_bytes(renderer) -> int:
@@ -120,29 +115,14 @@ def _isolated(device, record, sync_buffer, repeat: int) -> float:
 def measure_structure(scene, mode: str, settings: dict, frames: int, warmup: int,
                       repeat: int) -> dict:
     """Render `scene` with shadows=`mode` and measure it (see the module docstring)."""
-    from .renderer import Renderer
-
-    kw = dict(settings)
-    width, height = kw.pop("width"), kw.pop("height")
-    renderer = Renderer(width, height, shadows=mode, **kw)
-    try:
-        t_warm = time.perf_counter()
-        for _ in range(warmup):
-            renderer.render(scene, buffers=(), read_image=False)
-        while warmup > 0 and time.perf_counter() - t_warm < WARMUP_MIN_S:
-            renderer.render(scene, buffers=(), read_image=False)
-        wall, timings, frame = [], [], None
-        for _ in range(frames):
-            t = time.perf_counter()
-            # no image read-back while timing: it would leave the GPU idle long enough to lower
-            # its clocks (bench.py's docstring)
-            frame = renderer.render(scene, buffers=(), read_image=False)
-            wall.append((time.perf_counter() - t) * 1e3)
-            timings.append(dict(frame.timings))
+    with renderer_for({**settings, "shadows": mode}) as (renderer, _):
+        series = timed_frames(renderer, scene, frames, warmup)
+        timings, frame = series.timings, series.last
         color = renderer.render(scene, buffers=()).color  # the image error's frame
-        out = {"structure": mode, "wall_ms": _median(wall), "frame_gpu_ms": _median(
-            t.get("frame") for t in timings), "stats": _plain(frame.stats),
-            "color": color, "settings": dataclasses.asdict(renderer.settings)}
+        out = {"structure": mode, "wall_ms": median(series.wall_ms),
+               "frame_gpu_ms": median(t.get("frame") for t in timings),
+               "stats": jsonable(dict(frame.stats)), "color": color,
+               "settings": dataclasses.asdict(renderer.settings)}
         if mode == "off":
             return out
         d = renderer.device
@@ -150,8 +130,8 @@ def measure_structure(scene, mode: str, settings: dict, frames: int, warmup: int
         structure = renderer.shadow_structure()
         blocked = renderer._blocked_pass()
         build_name = structure.name if structure is not None else None
-        out["build_gpu_ms"] = _median(t.get(build_name) for t in timings) if build_name else 0.0
-        out["trace_gpu_ms"] = _median(t.get(TRACE_PASS) for t in timings)
+        out["build_gpu_ms"] = median(t.get(build_name) for t in timings) if build_name else 0.0
+        out["trace_gpu_ms"] = median(t.get(TRACE_PASS) for t in timings)
         overhead = float(np.median([_round_trip(d, blocked.stats) for _ in range(repeat)]))
         if structure is not None:
             raw = _isolated(d, lambda e: structure.record(e, _NoTimer()), structure.state, repeat)
@@ -171,17 +151,6 @@ def measure_structure(scene, mode: str, settings: dict, frames: int, warmup: int
         out["segments"] = int(frame.stats.get("segments_traced", 0))
         out["memory_bytes"] = structure_bytes(renderer)
         return out
-    finally:
-        for tex in list(renderer.textures.textures.values()):
-            tex.destroy()
-        del renderer
-        gc.collect()
-
-
-def _plain(stats: dict) -> dict:
-    from .bench import _jsonable
-
-    return _jsonable(dict(stats))
 
 
 def brute_feasible(gpu, triangles: int) -> tuple[bool, str]:
@@ -194,9 +163,8 @@ def brute_feasible(gpu, triangles: int) -> tuple[bool, str]:
 
 def compare_scene(spec: str, settings: dict, structures, frames, warmup, repeat, log=print) -> dict:
     """Every structure on one scene: the rows of the table for it."""
-    from .bench import resolve_scene_spec
-    from .device import get_gpu
-    from .loaders import load_scene
+    from ..device import get_gpu
+    from ..scenes.load import load_scene
 
     gpu = get_gpu()
     scene = load_scene(resolve_scene_spec(spec))
@@ -303,17 +271,15 @@ def markdown_table(doc: dict) -> list[str]:
 
 def run_compare(scenes, width, height, structures, settings, scene_settings, frames, warmup,
                 repeat, out, markdown, command, log=print) -> dict:
-    from .bench import device_info, git_revision, host_info, write_json
-    from .device import get_gpu
-    from .io import atomic_path
-    from .settings import RenderSettings
+    from ..device import get_gpu
+    from ..io import atomic_path
 
     gpu = get_gpu()
     for spec in scenes:  # validate every configuration before the first frame
         RenderSettings(width=width, height=height, **{**settings, **scene_settings.get(spec, {}),
                                                       "shadows": "grid"})
     doc = {"schema": SCHEMA,
-           "created": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
+           "created": datetime.datetime.now(datetime.UTC).isoformat(timespec="seconds"),
            "command": list(command), "git": git_revision(), "host": host_info(),
            "device": device_info(gpu),
            "options": {"scenes": list(scenes), "width": width, "height": height,
@@ -332,121 +298,3 @@ def run_compare(scenes, width, height, structures, settings, scene_settings, fra
                 tmp.write_text("\n".join(["# Indirect-shadow structures compared", ""]
                                          + markdown_table(doc)) + "\n", encoding="utf-8")
     return doc
-
-
-def parse_assignment(text: str, option: str) -> tuple[str, object]:
-    """`NAME=VALUE` → (field, value typed by the RenderSettings field's annotation)."""
-    from .bench import _typed
-    from .settings import RenderSettings
-
-    fields = {f.name: f for f in dataclasses.fields(RenderSettings)}
-    name, sep, value = text.partition("=")
-    name = name.strip().replace("-", "_")
-    if not sep or not value:
-        raise SettingsError(f"{option} {text!r}: expected NAME=VALUE")
-    if name not in fields or name in ("width", "height", "shadows"):
-        raise SettingsError(f"{option}: {name!r} is not a setting this command varies; known: "
-                            f"{sorted(set(fields) - {'width', 'height', 'shadows'})}")
-    annotation = fields[name].type
-    if not isinstance(annotation, str):
-        annotation = getattr(annotation, "__name__", str(annotation))
-    return name, _typed(value.strip(), annotation, name)
-
-
-def _parse_scene_set(items) -> dict:
-    out: dict[str, dict] = {}
-    for item in items:
-        spec, sep, rest = item.rpartition(":")  # the scene spec may hold a colon (atrium:5)
-        if not sep or not spec:
-            raise SettingsError(f"--scene-set {item!r}: expected SCENE:NAME=VALUE")
-        name, value = parse_assignment(rest, "--scene-set")
-        out.setdefault(spec, {})[name] = value
-    return out
-
-
-def cmd_compare(args):
-    from .bench import parse_sizes
-
-    sizes = parse_sizes(args.size)
-    if len(sizes) != 1:
-        raise SettingsError("--size: one WIDTHxHEIGHT")
-    (width, height), = sizes
-    structures = [s.strip() for s in args.structures.split(",") if s.strip()]
-    from . import settings as settings_module
-
-    unknown = [s for s in structures if s not in settings_module.SHADOW_MODES or s == "off"]
-    if unknown:
-        raise SettingsError(f"--structures: unknown {unknown}; this build has "
-                            f"{[m for m in settings_module.SHADOW_MODES if m != 'off']}")
-    settings = {"kernel": args.kernel, "rsm_size": args.rsm_size, "il": args.il}
-    settings.update(parse_assignment(item, "--set") for item in args.set)
-    scene_settings = {k: dict(v) for k, v in SCENE_SETTINGS.items()}
-    for spec, values in _parse_scene_set(args.scene_set).items():
-        scene_settings.setdefault(spec, {}).update(values)
-    scenes = list(args.scenes) or list(SCENES)
-    out = Path(args.out)
-    if out.suffix.lower() != ".json":
-        raise SettingsError(f"--out {out}: the results file must end in .json")
-    markdown = Path(args.markdown) if args.markdown else out.with_suffix(".md")
-    command = ["wgpu-il", "compare-shadows", *scenes, "--size", args.size,
-               "--structures", args.structures, "--kernel", str(args.kernel),
-               "--rsm-size", str(args.rsm_size), "--il", args.il,
-               *(a for s in args.scene_set for a in ("--scene-set", s)),
-               *(a for s in args.set for a in ("--set", s)), "--frames", str(args.frames),
-               "--warmup", str(args.warmup), "--repeat", str(args.repeat), "--out", str(out)]
-    t0 = time.perf_counter()
-    doc = run_compare(scenes, width, height, structures, settings, scene_settings, args.frames,
-                      args.warmup, args.repeat, out, markdown, command)
-    print("\n".join(markdown_table(doc)))
-    print(f"wrote {out} and {markdown} ({time.perf_counter() - t0:.0f} s on "
-          f"{doc['device']['adapter']})")
-
-
-def add_compare_parser(subparsers) -> argparse.ArgumentParser:
-    """Register `compare-shadows` on the CLI's subparsers (handler: `cmd_compare`, args.func)."""
-    from .settings import RenderSettings
-
-    defaults = RenderSettings()
-    p = subparsers.add_parser(
-        "compare-shadows", help="compare the indirect-shadow structures (build, trace, memory, "
-        "image error against brute force) in one markdown table + JSON",
-        description="For each scene and structure: build and trace time (GPU timestamps and "
-        "isolated wall clock), frame time over shadows off, segments/s, structure memory and "
-        "the final frame's relative RMSE against brute force.")
-    p.add_argument("scenes", nargs="*", metavar="SCENE",
-                   help=f"scenes (default: {' '.join(SCENES)}); as for `bench`")
-    p.add_argument("--size", default="1280x1024", help="WIDTHxHEIGHT (default %(default)s)")
-    p.add_argument("--structures", default=",".join(STRUCTURES),
-                   help="comma-separated shadow modes (default %(default)s)")
-    p.add_argument("--kernel", type=int, default=defaults.kernel, help="K (default %(default)s)")
-    p.add_argument("--rsm-size", type=int, default=defaults.rsm_size, help="R (default %(default)s)")
-    p.add_argument("--il", default=defaults.il, help="IL mode (default %(default)s; the occluder "
-                   "uses full with a 64² RSM unless --scene-set says otherwise)")
-    p.add_argument("--scene-set", action="append", default=[], metavar="SCENE:NAME=VALUE",
-                   help="a setting for one scene, e.g. occluder:rsm_size=32 (repeatable)")
-    p.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
-                   help="any other render setting for every run, e.g. grid=64 (repeatable)")
-    p.add_argument("--frames", type=int, default=5, help="timed frames (default %(default)s)")
-    p.add_argument("--warmup", type=int, default=2, help="untimed frames first (default %(default)s)")
-    p.add_argument("--repeat", type=int, default=5,
-                   help="isolated submissions per pass (default %(default)s)")
-    p.add_argument("--out", default="results/shadow_structures.json",
-                   help="results file (.json; default %(default)s)")
-    p.add_argument("--markdown", help="table file (default: --out with .md)")
-    p.set_defaults(func=cmd_compare)
-    return p
-
-
-def main(argv=None) -> int:
-    """`python -m wgpu_il.compare ARGS` = `wgpu-il compare-shadows ARGS`."""
-    parser = argparse.ArgumentParser(prog="wgpu-il")
-    sub = parser.add_subparsers(dest="command", required=True)
-    add_compare_parser(sub)
-    args = parser.parse_args(["compare-shadows", *(sys.argv[1:] if argv is None else argv)])
-    from .cli import run_parsed
-
-    return run_parsed(args)
-
-
-if __name__ == "__main__":
-    sys.exit(main())

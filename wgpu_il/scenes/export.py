@@ -18,8 +18,8 @@ from pathlib import Path
 
 import numpy as np
 
-from .errors import SceneError
-from .scene import Camera, DirectionalLight, Scene, SpotLight, look_at_matrix
+from ..errors import SceneError
+from ..scene import Camera, DirectionalLight, Scene, SpotLight, look_at_matrix
 
 _FLOAT, _UINT32 = 5126, 5125
 _ARRAY_BUFFER, _ELEMENT_ARRAY_BUFFER = 34962, 34963
@@ -176,7 +176,7 @@ class _GltfBuilder:
 
         nodes = self.scene.nodes
         worlds = world_matrices(nodes)
-        for i, n in enumerate(nodes):
+        for n in nodes:
             node = {"name": n.name}
             if n.matrix is not None:
                 node["matrix"] = _gltf_matrix(n.matrix)
