@@ -239,6 +239,36 @@ def test_an_mp4_missing_frames_is_not_published(tmp_path, monkeypatch):
     assert sorted(p.name for p in tmp_path.iterdir()) == ["v.mp4"]
 
 
+def test_a_frame_interrupted_mid_save_is_not_kept_as_finished(tmp_path, monkeypatch):
+    """Ctrl-C while frame 3 is being written: the message's count and the kept files agree (2),
+    and the half-written third leaves no file (it once made 3 files for "the 2 finished")."""
+    from wgpu_il import writers
+    from wgpu_il.writers import FrameSequence
+
+    class Frame:
+        image = np.zeros((8, 8, 3), np.uint8)
+        color = np.zeros((8, 8, 3), np.float32)
+
+    real_save, calls = wio.save, []
+
+    def save(path, data, **kw):
+        calls.append(path)
+        if len(calls) == 3:
+            Path(path).write_bytes(b"half a PNG")
+            raise KeyboardInterrupt
+        real_save(path, data, **kw)
+
+    monkeypatch.setattr(writers.io, "save", save)
+    frames = FrameSequence(str(tmp_path / "%02d.png"), linear=False)
+    frames.open((8, 8))
+    with pytest.raises(KeyboardInterrupt):
+        for _ in range(5):
+            frames.write(Frame())
+    message = frames.interrupted()
+    assert frames.count == 2 and "the 2 finished frames" in message
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["00.partial.png", "01.partial.png"]
+
+
 def test_partial_names_never_replace_files(tmp_path):
     from wgpu_il.writers import partial_path
 

@@ -14,6 +14,7 @@ left behind.
 
 from __future__ import annotations
 
+import gc
 import os
 import signal
 
@@ -28,43 +29,55 @@ def _interrupt_status(e: BaseException) -> int:
     return 128 + signum if signum else 130
 
 
-def run_safely(func) -> int:
-    """Run `func()`; return the exit status."""
+def _status_of(func) -> int:
+    """The exit status of `func()`, every failure reported as one line."""
     from .environment import prepare_environment
 
+    try:
+        prepare_environment()
+        func()
+    except WgpuIlError as e:
+        messages.error(e)
+        return 1
+    except KeyboardInterrupt as e:
+        if not getattr(e, "reported", False):
+            messages.note(str(e) if str(e) else "interrupted")
+        return _interrupt_status(e)
+    except RecursionError:
+        messages.error("the input is nested too deeply to read (a recursion limit); "
+                       "is it a hostile or broken file?")
+        return 1
+    except Exception as e:
+        if isinstance(e, BrokenPipeError) and messages.stdout_is_gone():
+            messages.silence_stdout()  # `wgpu-il bench ... | head`: nobody listens
+            return 0
+        from .limits import gpu_error
+
+        translated = gpu_error(e)
+        if translated is not None:
+            messages.error(translated)
+            return 1
+        if os.environ.get(TRACEBACK_ENV):
+            raise
+        messages.error(f"internal error: {type(e).__name__}: {messages.one_line(e)[:300]} "
+                       f"(set {TRACEBACK_ENV}=1 for the traceback; please report it)")
+        return 1
+    return 0
+
+
+def run_safely(func) -> int:
+    """Run `func()`; return the exit status."""
     previous = io.install_signal_handlers()
     try:
         with messages.cli_session():
             try:
-                prepare_environment()
-                func()
-            except WgpuIlError as e:
-                messages.error(e)
-                return 1
-            except KeyboardInterrupt as e:
-                if not getattr(e, "reported", False):
-                    messages.note(str(e) if str(e) else "interrupted")
-                return _interrupt_status(e)
-            except RecursionError:
-                messages.error("the input is nested too deeply to read (a recursion limit); "
-                               "is it a hostile or broken file?")
-                return 1
-            except Exception as e:
-                if isinstance(e, BrokenPipeError) and messages.stdout_is_gone():
-                    messages.silence_stdout()  # `wgpu-il bench ... | head`: nobody listens
-                    return 0
-                from .limits import gpu_error
-
-                translated = gpu_error(e)
-                if translated is not None:
-                    messages.error(translated)
-                    return 1
-                if os.environ.get(TRACEBACK_ENV):
-                    raise
-                messages.error(f"internal error: {type(e).__name__}: {messages.one_line(e)[:300]} "
-                               f"(set {TRACEBACK_ENV}=1 for the traceback; please report it)")
-                return 1
-            return 0
+                return _status_of(func)
+            finally:
+                # An interrupt can land inside a GPU object's constructor (wgpu's GPUBuffer):
+                # the half-built object is reachable only through the traceback's reference
+                # cycles, and its __del__ fails. Collect it now, while that stays quiet, not
+                # at interpreter exit with Python's multi-line "Exception ignored" report.
+                gc.collect()
     finally:
         # A signal arriving now must not interrupt the cleanup itself.
         for sig in previous:

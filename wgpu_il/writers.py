@@ -94,7 +94,7 @@ class FrameSequence:
                 raise SettingsError(f"frame pattern {pattern[:60]!r}: gives file names that are "
                                     f"too long or contain NUL; use e.g. frames/%04d.png")
         self.linear = suffix in LINEAR_SUFFIXES
-        self.count = 0
+        self.published = 0
         self.staged: list[tuple[Path, Path]] = []  # (hidden staged file, final name)
 
     def open(self, size):
@@ -111,14 +111,24 @@ class FrameSequence:
         _check_frame(frame)
         final = Path(self.pattern % self.count)
         staged = io.make_temporary(final)
+        try:
+            io.save(staged, frame.color if self.linear else frame.image, shown_as=final)
+        except BaseException:  # an interrupt mid-save: this frame is not one of the finished
+            io.discard_temporary(staged)
+            raise
+        # Only a whole frame joins the list (an interrupt just before this leaves a registered
+        # temporary, which run_safely removes); `count` is read from the list, never apart.
         self.staged.append((staged, final))
-        io.save(staged, frame.color if self.linear else frame.image, shown_as=final)
-        self.count += 1
+
+    @property
+    def count(self) -> int:
+        """Frames written whole: those published plus those staged."""
+        return self.published + len(self.staged)
 
     def close(self) -> str:
         for staged, final in self.staged:
             io.publish(staged, final)
-        self.staged = []
+        self.published, self.staged = self.count, []
         return f"{self.count} frames {self.pattern}"
 
     def _partial_pattern(self) -> str:
@@ -133,7 +143,7 @@ class FrameSequence:
                 break
         for staged, final in self.staged:
             io.publish(staged, renamed(final, tag))
-        self.staged = []
+        self.published, self.staged = self.count, []
         return str(renamed(Path(self.pattern), tag))
 
     def interrupted(self) -> str:
