@@ -98,14 +98,31 @@ class Mesh:
         return p.astype(np.float32)
 
     def world_normals(self) -> np.ndarray:
-        normal_matrix = np.linalg.inv(self.transform[:3, :3]).T
-        n = self.normals.astype(np.float64) @ normal_matrix.T
+        matrix = normal_matrix(self.transform[:3, :3])  # zero scale too: no inverse needed
+        n = self.normals.astype(np.float64) @ matrix.T
         n /= np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-30)
         return n.astype(np.float32)
 
     def flips_winding(self) -> bool:
         """A mirroring transform turns counter-clockwise front faces clockwise (glTF 3.7.4)."""
         return bool(np.linalg.det(self.transform[:3, :3]) < 0)
+
+
+def normal_matrix(m3: np.ndarray) -> np.ndarray:
+    """The matrix that carries normals through `m3`: (M⁻¹)ᵀ when `m3` is invertible; for a
+    singular one (a zero-scale node: legal glTF, used to hide meshes) the cofactor matrix with
+    det's sign, which is (M⁻¹)ᵀ·|det| where it exists and stays defined where not (its mesh has
+    zero area, so nothing of it is drawn)."""
+    m3 = np.asarray(m3, np.float64)
+    det = float(np.linalg.det(m3))
+    if abs(det) > 1e-300 and np.isfinite(det):
+        try:
+            return np.linalg.inv(m3).T
+        except np.linalg.LinAlgError:
+            pass
+    a, b, c = m3[:, 0], m3[:, 1], m3[:, 2]
+    cof = np.column_stack([np.cross(b, c), np.cross(c, a), np.cross(a, b)])
+    return -cof if det < 0 else cof
 
 
 def vertex_normals(positions: np.ndarray, indices: np.ndarray) -> np.ndarray:

@@ -4,10 +4,12 @@ a light sweep (wgpu_il/animate.py renders and writes it)."""
 from __future__ import annotations
 
 import argparse
-import sys
 
 from ..animate import DEFAULT_FRAMES
 from ..errors import SettingsError
+from ..limits import check_render_memory, check_scene_for_gpu
+from ..messages import note, report
+from ..numeric import check_animate_options, check_render_options
 from .common import load_scene_from_args, run_alone
 from .options import add_render_options, settings_from_args
 
@@ -49,7 +51,7 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     p.add_argument("--linear", action="store_true",
                    help="write linear float radiance frames (needs an .exr or .npy frame pattern)")
     p.add_argument("--quality", type=float, default=8.0,
-                   help="mp4 quality, 0 (smallest) to 10 (best) (default %(default)s)")
+                   help="mp4 quality, 1 (smallest) to 10 (best) (default %(default)s)")
     add_render_options(p)
     p.set_defaults(func=run)
     return p
@@ -61,9 +63,13 @@ def run(args):
 
     if args.frames is not None and args.frames < 1:
         raise SettingsError(f"--frames must be at least 1, got {args.frames}")
+    check_animate_options(args)
     open_output(args.output, args.fps, args.linear, args.quality)  # fail fast: name, ffmpeg
+    check_render_options(args)
+    check_render_memory(args.width, args.height, args.rsm_size)  # before anything is allocated
     scene = load_scene_from_args(args)
     renderer = Renderer(args.width, args.height, **settings_from_args(args))
+    check_scene_for_gpu(scene, renderer.gpu)
     animation = args.animation
     try:
         result = render_sequence(
@@ -72,12 +78,14 @@ def run(args):
             orbit_degrees=args.orbit_degrees, light_sweep=args.light_sweep,
             sweep_degrees=args.sweep_degrees, linear=args.linear, quality=args.quality)
     except KeyboardInterrupt as e:
-        print(f"wgpu-il: {e}" if str(e) else "wgpu-il: interrupted", file=sys.stderr)
+        if str(e):
+            note(str(e))
+            e.reported = True  # run_parsed adds no second line
         raise
     ms = result.seconds * 1e3 / max(result.frames, 1)
-    print(f"wrote {result.description}, {args.width}×{args.height} at {args.fps:g} fps, "
-          f"{scene.triangle_count} triangles — {result.seconds:.1f} s ({ms:.0f} ms/frame) on "
-          f"{renderer.gpu.name}")
+    report(f"wrote {result.description}, {args.width}×{args.height} at {args.fps:g} fps, "
+           f"{scene.triangle_count} triangles — {result.seconds:.1f} s ({ms:.0f} ms/frame) on "
+           f"{renderer.gpu.name}")
 
 
 def main(argv=None) -> int:

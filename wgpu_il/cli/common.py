@@ -3,28 +3,21 @@ standalone `main` for `python -m` entry points."""
 
 from __future__ import annotations
 
-import argparse
 import sys
 
-from ..errors import WgpuIlError
+from ..messages import OneLineParser
+from ..safety import run_safely
 
 
 def run_parsed(args) -> int:
-    """Run a parsed subcommand: our errors print one line and exit 1, Ctrl-C exits 130."""
-    try:
-        args.func(args)
-    except WgpuIlError as e:
-        print(f"wgpu-il: error: {e}", file=sys.stderr)
-        return 1
-    except KeyboardInterrupt:
-        print("wgpu-il: interrupted", file=sys.stderr)
-        return 130
-    return 0
+    """Run a parsed subcommand: our errors print one line and exit 1; Ctrl-C exits 130,
+    SIGTERM/SIGHUP 128 + the signal's number, leaving no temporary file (safety.py)."""
+    return run_safely(lambda: args.func(args))
 
 
 def run_alone(add_parser, command: str, argv=None) -> int:
     """`wgpu-il COMMAND ARGV` with only this subcommand registered (for `python -m ...`)."""
-    parser = argparse.ArgumentParser(prog="wgpu-il")
+    parser = OneLineParser(prog="wgpu-il")
     add_parser(parser.add_subparsers(dest="command", required=True))
     return run_parsed(parser.parse_args([command, *(sys.argv[1:] if argv is None else argv)]))
 
@@ -33,8 +26,8 @@ def load_scene_from_args(args):
     """args.scene with --camera/--light applied; SceneError unless it has a camera and a light."""
     from ..scenes.load import load_scene, parse_camera_spec, parse_light_spec, require_camera_and_light
 
-    camera = parse_camera_spec(args.camera) if args.camera else None
-    light = parse_light_spec(args.light) if args.light else None
+    camera = parse_camera_spec(args.camera) if args.camera is not None else None  # '' is an error
+    light = parse_light_spec(args.light) if args.light is not None else None
     scene = load_scene(args.scene, camera=camera, light=light)
     require_camera_and_light(scene)
     return scene

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import io
 import warnings
 from pathlib import Path
 
@@ -92,7 +93,11 @@ def load_obj(path: Path) -> Scene:
     # and the file's own when it has `vn` lines.
     has_normals = any(line.startswith("vn ") for line in text.splitlines())
     try:
-        tm = trimesh.load(str(path), force="scene", process=False)
+        # Decoded here (UTF-8, undecodable bytes replaced) and handed over as UTF-8: trimesh's
+        # own fallback decoding needs charset_normalizer, and one Latin-1 byte in a comment
+        # would end in "No module named 'charset_normalizer'".
+        tm = trimesh.load(io.BytesIO(text.encode("utf-8")), file_type="obj", force="scene",
+                          process=False, resolver=trimesh.resolvers.FilePathResolver(path))
     except Exception as e:  # trimesh raises assorted errors for broken files
         raise SceneError(f"{path.name}: could not be parsed as OBJ: {e} (in {path})") from e
 
@@ -116,6 +121,9 @@ def load_obj(path: Path) -> Scene:
                 transform=transform))
         except SceneError as e:
             raise SceneError(f"{path.name}: {e} (in {path})") from e
+        except (ValueError, TypeError, IndexError) as e:  # trimesh made odd arrays of it
+            raise SceneError(f"{path.name}: malformed OBJ geometry in {geom_name!r}: {e} "
+                             f"(in {path})") from e
     if not meshes:
         raise SceneError(f"{path.name}: contains no faces (in {path})")
     return Scene(meshes=meshes, materials=materials, name=path.name)
