@@ -30,7 +30,10 @@ if SMOKE:
 
 CHILD = r"""
 import json, sys, time
+# an editable install's finder would shadow the tree on PYTHONPATH: drop it
+sys.meta_path[:] = [f for f in sys.meta_path if "editable" not in repr(f).lower()]
 import numpy as np
+import wgpu_il
 from wgpu_il import Renderer, load_scene
 configs, (w, h), frames, warmup_s = json.loads(sys.argv[1])
 scenes = {}
@@ -49,7 +52,7 @@ for spec, shadows in configs:
         cpu.append(f.cpu_ms)
         for k, v in f.timings.items():
             passes.setdefault(k, []).append(v)
-    print(json.dumps(dict(scene=spec, shadows=shadows, frame_ms=float(np.median(gpu)),
+    print(json.dumps(dict(scene=spec, shadows=shadows, source=wgpu_il.__file__, frame_ms=float(np.median(gpu)),
                           cpu_ms=float(np.median(cpu)), wall_ms=float(np.median(wall)),
                           passes={k: float(np.median(v)) for k, v in passes.items()})), flush=True)
     del r
