@@ -4,8 +4,9 @@ We ask for a Vulkan adapter explicitly: lavapipe's OpenGL adapter lacks features
 Vulkan is what both lavapipe (CI) and real GPUs offer. `WGPU_IL_ADAPTER=<substring>` picks an
 adapter by name (case-insensitive); `WGPU_IL_ADAPTER_INDEX=<i>` picks the i-th of the matching
 adapters (GPUs before CPU rasterisers, else in Vulkan's order): several identical GPUs share one
-name, so a process per GPU (wgpu_il.batch) needs the index. `WGPU_IL_BACKEND=any` allows
-non-Vulkan backends.
+name, so a process per GPU (wgpu_il.batch) needs the index. `WGPU_IL_BACKEND=opengl` (or `any`)
+allows wgpu's OpenGL/GLES backend: its device is probed for what the passes need
+(backend_probe.py) and refused with one line naming each missing capability.
 """
 
 from __future__ import annotations
@@ -118,11 +119,6 @@ def get_gpu() -> Gpu:
     import wgpu
 
     adapter = _pick_adapter(wgpu)
-    if str(adapter.info.get("backend_type", "")).lower() == "opengl":
-        # wgpu's GLSL translation lacks what the passes use (textureLoad from depth textures):
-        # refuse here, before the driver prints its multi-line shader-translation report.
-        raise DeviceLimitError(f"the OpenGL backend ({adapter.info.get('device')}) cannot run "
-                               f"wgpu_il's shaders; use Vulkan ({BACKEND_ENV}=vulkan, the default)")
     features = [f for f in OPTIONAL_FEATURES if f in adapter.features]
     limits = {k: adapter.limits[k] for k in ADAPTER_LIMITS if k in adapter.limits}
     try:
@@ -134,6 +130,15 @@ def get_gpu() -> Gpu:
         raise DeviceLimitError(f"the adapter {adapter.info.get('device')} "
                                f"({adapter.info.get('backend_type')}) refused a device: "
                                f"{one_line(e)[:200]}") from None
+    backend = str(adapter.info.get("backend_type", "")).lower()
+    if backend != "vulkan":  # probed, not assumed: wgpu's GL backend lacks some on some drivers
+        from .backend_probe import missing_capabilities
+
+        missing = missing_capabilities(device)
+        if missing:
+            raise DeviceLimitError(
+                f"the {adapter.info.get('backend_type')} adapter {adapter.info.get('device')} lacks "
+                f"{'; '.join(missing)}; use Vulkan ({BACKEND_ENV}=vulkan, the default)")
     return Gpu(adapter, device, dict(adapter.info), frozenset(device.features), dict(device.limits))
 
 
