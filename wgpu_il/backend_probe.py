@@ -28,8 +28,7 @@ PROBES = (
 _VERTEX = "@vertex fn vs(@builtin(vertex_index) i: u32) -> @builtin(position) vec4f { return vec4f(0.0); }\n"
 
 
-def _fragment(fmt: str) -> str:
-    return _VERTEX + "@fragment fn fs() -> @location(0) vec4f { return vec4f(1.0); }\n"
+_FRAGMENT = _VERTEX + "@fragment fn fs() -> @location(0) vec4f { return vec4f(1.0); }\n"
 
 
 def _try(device, make) -> str | None:
@@ -61,7 +60,7 @@ def missing_capabilities(device) -> list[str]:
                                             "entry_point": "main"})
         else:
             def make(dev, fmt=target_format):
-                module = dev.create_shader_module(code=_fragment(fmt))
+                module = dev.create_shader_module(code=_FRAGMENT)
                 dev.create_render_pipeline(
                     layout="auto", vertex={"module": module, "entry_point": "vs"},
                     fragment={"module": module, "entry_point": "fs", "targets": [{"format": fmt}]},
