@@ -21,7 +21,15 @@ has_vulkan_icd() {  # any Vulkan driver manifest in the standard places
 has_vulkan_icd || need_debs+=(mesa-vulkan-drivers)
 ldconfig -p 2>/dev/null | grep -q libvulkan.so.1 || need_debs+=(libvulkan1)
 python3 -c 'import venv, ensurepip' 2>/dev/null || need_debs+=(python3-venv)
-if [ "$action" = test ]; then command -v Xvfb >/dev/null || need_debs+=(xvfb); fi
+if [ "$action" = test ]; then
+  command -v Xvfb >/dev/null || need_debs+=(xvfb)
+  # tests/test_backend_gl.py: wgpu's OpenGL/GLES backend on Mesa llvmpipe through EGL
+  # (libglvnd's EGL and GLES loaders, Mesa's EGL vendor library and its swrast DRI driver)
+  ldconfig -p 2>/dev/null | grep -q 'libEGL\.so\.1 ' || need_debs+=(libegl1)
+  ldconfig -p 2>/dev/null | grep -q 'libEGL_mesa\.so\.0 ' || need_debs+=(libegl-mesa0)
+  ldconfig -p 2>/dev/null | grep -q 'libGLESv2\.so\.2 ' || need_debs+=(libgles2)
+  ls /usr/lib/*/dri/swrast_dri.so >/dev/null 2>&1 || need_debs+=(libgl1-mesa-dri)
+fi
 if [ ${#need_debs[@]} -gt 0 ]; then
   echo "setup.sh: installing ${need_debs[*]}"
   as_root apt-get update -qq
