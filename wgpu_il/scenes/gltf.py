@@ -3,7 +3,15 @@
 The glTF reader is our own (json + struct + numpy) rather than trimesh's so that every way a
 file can be broken ends in a `SceneError` that names the file and says what is wrong, and so
 that we read exactly what the renderer needs: triangles, node transforms, base colours,
-cameras and KHR_lights_punctual lights.
+cameras and KHR_lights_punctual lights. Draco meshes and KHR_texture_transform are read through
+gltf_extensions.py; extensions we read nothing from are warned (extensionsUsed) or refused
+(extensionsRequired), each in one line naming the extension.
+
+pygltflib was evaluated for the document and GLB chunks and not adopted: it parses the same JSON
+and chunks but accepts malformed files silently (wrong chunk lengths, missing asset.version) and
+materializes whole buffers before any size check, which would lose the precise one-line errors
+and the resource limits (limits.py) this reader enforces before allocating. The tests use it as
+a second, independent exporter instead.
 """
 
 from __future__ import annotations
@@ -22,6 +30,7 @@ import numpy as np
 from ..errors import SceneError
 from ..limits import ResourceLimitError, check_declared_elements, check_image_size
 from ..scene import Camera, DirectionalLight, Material, Mesh, Scene, SpotLight
+from . import gltf_extensions as extensions
 from .files import resolve_inside, unique_name
 from .specs import DIRECTIONAL_SPEC, SPOT_SPEC
 from .transforms import quat_matrix, rigid
@@ -59,8 +68,6 @@ _TYPE_COMPONENTS = {"SCALAR": 1, "VEC2": 2, "VEC3": 3, "VEC4": 4, "MAT2": 4, "MA
 _NORMALIZE_DIVISOR = {5120: 127.0, 5121: 255.0, 5122: 32767.0, 5123: 65535.0, 5125: 4294967295.0}
 _MODE_NAMES = {0: "POINTS", 1: "LINES", 2: "LINE_LOOP", 3: "LINE_STRIP", 4: "TRIANGLES",
                5: "TRIANGLE_STRIP", 6: "TRIANGLE_FAN"}
-# KHR_mesh_quantization only allows integer attribute types, which the accessor reader handles.
-_SUPPORTED_REQUIRED_EXTENSIONS = {"KHR_lights_punctual", "KHR_mesh_quantization"}
 
 _GLB_MAGIC = b"glTF"
 _CHUNK_JSON = 0x4E4F534A
@@ -162,9 +169,15 @@ class GltfReader:
         if version.split(".")[0] != "2":
             raise self.error(f"has glTF asset.version {version!r}; only glTF 2.x is supported "
                              "(convert glTF 1.0 files with e.g. Blender or gltf-pipeline)")
-        for ext in self.doc.get("extensionsRequired", []):
-            if ext not in _SUPPORTED_REQUIRED_EXTENSIONS:
-                raise self.error(f"requires the glTF extension {ext}, which is not supported")
+        for ext in extensions.unsupported_required(self.doc):
+            if ext == extensions.MESHOPT:
+                raise self.error(extensions.MESHOPT_REFUSAL)
+            raise self.error(f"requires the glTF extension {ext}, which is not supported")
+        ignored = [e for e in extensions.ignored_used(self.doc)
+                   if e not in self.doc.get("extensionsRequired", [])]
+        if ignored:  # messages.cli_session prints this as one `wgpu-il: warning:` line
+            warnings.warn(f"{self.path.name}: uses glTF extension(s) {', '.join(ignored)}, which "
+                          "wgpu_il does not read: the scene may differ from the author's viewer")
 
     # --- buffers, views, accessors
 
@@ -327,12 +340,25 @@ class GltfReader:
         except SceneError as e:
             raise self.error(str(e)) from e
 
-    def _uv_set(self, material_index) -> int:
-        """Which TEXCOORD_n the base colour texture reads (glTF textureInfo.texCoord)."""
+    def _uv_set(self, material_index) -> tuple[int, np.ndarray | None]:
+        """Which TEXCOORD_n the base colour texture reads (glTF textureInfo.texCoord, which
+        KHR_texture_transform may override) and that extension's 3×3 UV matrix (None without)."""
         if material_index is None:
-            return 0
+            return 0, None
         pbr = self._item("materials", material_index, "a primitive").get("pbrMetallicRoughness", {})
-        return int(pbr.get("baseColorTexture", {}).get("texCoord", 0))
+        info = pbr.get("baseColorTexture", {})
+        uv_set = int(info.get("texCoord", 0))
+        transform = info.get("extensions", {}).get(extensions.TEXTURE_TRANSFORM)
+        if transform is None:
+            return uv_set, None
+        where = f"materials[{material_index}].baseColorTexture"
+        if not isinstance(transform, dict):
+            raise self.error(f"{where}.{extensions.TEXTURE_TRANSFORM} must be an object")
+        try:
+            matrix = extensions.texture_transform_matrix(transform, where)
+        except ValueError as e:
+            raise self.error(str(e)) from None
+        return int(transform.get("texCoord", uv_set)), matrix
 
     # --- nodes
 
@@ -396,32 +422,59 @@ class GltfReader:
         if "POSITION" not in attributes:
             warnings.warn(f"{self.path.name}: {what} has no POSITION attribute: skipped")
             return None
-        positions = self._vertex_attribute(attributes, "POSITION", 3, what)
-        n = len(positions)
-        if "indices" in prim:
-            indices = self.accessor(prim["indices"], f"{what}.indices", as_float=False).reshape(-1)
-            if indices.dtype.kind != "u":
-                raise self.error(f"{what}.indices must be unsigned integers")
-        else:  # non-indexed: every three consecutive vertices form a triangle
-            indices = np.arange(n, dtype=np.uint32)
-        if len(indices) % 3:
-            raise self.error(f"{what} has {len(indices)} indices, not a multiple of 3")
-        if len(indices) and int(indices.max()) >= n:
-            raise self.error(f"{what}: an index refers past its {n} vertices")
         material = prim.get("material")
+        texture_material = material
         if material is None:
             material = default_mat()
         elif not isinstance(material, int) or not 0 <= material < len(self.entries("materials")):
             raise self.error(f"{what} refers to material {material!r}, but the file has "
                              f"{len(self.entries('materials'))}")
-        uv_key = f"TEXCOORD_{self._uv_set(prim.get('material'))}"
+        uv_set, uv_matrix = self._uv_set(texture_material)
+        uv_key = f"TEXCOORD_{uv_set}"
+        draco = prim.get("extensions", {}).get(extensions.DRACO)
+        if draco is not None:  # the accessors only describe the decoded data
+            positions, indices, decoded = self._draco_primitive(draco, what)
+            n = len(positions)
+            normals, uvs = decoded.get("NORMAL"), decoded.get(uv_key)
+        else:
+            positions = self._vertex_attribute(attributes, "POSITION", 3, what)
+            n = len(positions)
+            normals = self._vertex_attribute(attributes, "NORMAL", 3, what, n)
+            uvs = self._vertex_attribute(attributes, uv_key, 2, what, n)
+            if "indices" in prim:
+                indices = self.accessor(prim["indices"], f"{what}.indices", as_float=False).reshape(-1)
+                if indices.dtype.kind != "u":
+                    raise self.error(f"{what}.indices must be unsigned integers")
+            else:  # non-indexed: every three consecutive vertices form a triangle
+                indices = np.arange(n, dtype=np.uint32)
+        if uvs is not None and uv_matrix is not None:
+            uvs = extensions.apply_texture_transform(uvs, uv_matrix)
+        if len(indices) % 3:
+            raise self.error(f"{what} has {len(indices)} indices, not a multiple of 3")
+        if len(indices) and int(indices.max()) >= n:
+            raise self.error(f"{what}: an index refers past its {n} vertices")
         try:
             return Mesh(name=name, positions=positions, indices=indices, material=material,
-                        normals=self._vertex_attribute(attributes, "NORMAL", 3, what, n),
-                        uvs=self._vertex_attribute(attributes, uv_key, 2, what, n),
-                        transform=world)
+                        normals=normals, uvs=uvs, transform=world)
         except SceneError as e:
             raise self.error(str(e)) from e
+
+    def _draco_primitive(self, draco, what):
+        """(positions, indices, {attribute: values}) of a KHR_draco_mesh_compression primitive;
+        the accessors of such a primitive only describe the decoded data."""
+        where = f"{what}.extensions.{extensions.DRACO}"
+        ids = draco.get("attributes") if isinstance(draco, dict) else None
+        if not isinstance(ids, dict) or not all(isinstance(v, int) for v in ids.values()):
+            raise self.error(f"{where} needs a bufferView and an attributes map of integer ids")
+        data, _ = self.buffer_view(draco.get("bufferView"), where)
+        try:
+            positions, indices, decoded = extensions.decode_draco(bytes(data), ids, where)
+        except (ImportError, ValueError) as e:
+            raise self.error(str(e)) from None
+        for key, values in decoded.items():
+            if len(values) != len(positions):
+                raise self.error(f"{where} {key} has {len(values)} entries for {len(positions)} vertices")
+        return positions, indices, decoded  # the caller checks the indices as for any primitive
 
     def _vertex_attribute(self, attributes, key, ncomp, what, count=None):
         if key not in attributes:

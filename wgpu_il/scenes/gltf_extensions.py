@@ -1,0 +1,114 @@
+"""glTF extensions that change how geometry or UVs are read: which ones we handle, Draco mesh
+decoding (KHR_draco_mesh_compression, through the optional DracoPy package) and
+KHR_texture_transform on the base colour texture.
+
+EXT_meshopt_compression is refused: the PyPI packages that decode it (`meshoptimizer` 0.2.30a0,
+an alpha of a wrapper; `meshopt` 0.1.1, a first release) are neither stable nor maintained
+enough to depend on, so a file that requires it gets one line saying so and how to convert it.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+#: Extensions whose data we read. KHR_mesh_quantization needs nothing beyond the accessor
+#: reader's integer types; KHR_materials_emissive_strength etc. are not here: they are warned.
+HANDLED = frozenset({"KHR_lights_punctual", "KHR_mesh_quantization", "KHR_draco_mesh_compression",
+                     "KHR_texture_transform"})
+
+#: Extensions that only add material detail this renderer does not model (diffuse-only
+#: bounce): a file that *uses* them still renders, with a warning naming them.
+MESHOPT = "EXT_meshopt_compression"
+DRACO = "KHR_draco_mesh_compression"
+TEXTURE_TRANSFORM = "KHR_texture_transform"
+
+MESHOPT_REFUSAL = (f"uses {MESHOPT}, which wgpu_il cannot decode (no maintained Python decoder "
+                   "exists); re-export without meshopt compression, e.g. `gltfpack -noq` or "
+                   "`gltf-transform copy` after `gltf-transform meshopt --decode`")
+DRACO_MISSING = (f"uses {DRACO}; decoding it needs the DracoPy package: "
+                 "pip install 'wgpu_il[gltf]' (or pip install DracoPy)")
+
+
+def unsupported_required(doc: dict) -> list[str]:
+    """Names in extensionsRequired that we cannot honour, in file order."""
+    required = doc.get("extensionsRequired", [])
+    return [e for e in required if isinstance(e, str) and e not in HANDLED] if isinstance(required, list) else []
+
+
+def ignored_used(doc: dict) -> list[str]:
+    """Names in extensionsUsed (but not required) that we read nothing from: warned, not dropped
+    silently, because a material or mesh may look different from the author's viewer."""
+    used = doc.get("extensionsUsed", [])
+    if not isinstance(used, list):
+        return []
+    return [e for e in used if isinstance(e, str) and e not in HANDLED]
+
+
+def decode_draco(data: bytes, attribute_ids: dict, where: str):
+    """Decode one Draco-compressed primitive. Returns (positions, indices, {glTF attribute name:
+    float32 array}). `attribute_ids` is the extension's map from glTF attribute name to Draco
+    unique id; attributes are looked up by that id, so a file with two TEXCOORD sets gets each
+    its own. Raises ValueError (turned into a SceneError by the reader) for undecodable bytes."""
+    try:
+        import DracoPy
+    except ImportError:
+        raise ImportError(DRACO_MISSING) from None
+    try:
+        mesh = DracoPy.decode(data)
+    except Exception as e:  # DracoPy raises its own FileTypeException / ValueError / RuntimeError
+        raise ValueError(f"{where}: Draco data could not be decoded: {type(e).__name__}: {e}") from None
+    positions = np.asarray(mesh.points, np.float32).reshape(-1, 3)
+    faces = getattr(mesh, "faces", None)
+    if faces is None or len(faces) == 0:
+        raise ValueError(f"{where}: the Draco data is a point cloud, not a triangle mesh")
+    indices = np.asarray(faces, np.uint32).reshape(-1)
+    attributes = {}
+    for name, unique_id in attribute_ids.items():
+        values = _draco_attribute(mesh, unique_id)
+        if values is None:
+            raise ValueError(f"{where}: the Draco data has no attribute with id {unique_id} ({name})")
+        attributes[name] = values
+    return positions, indices, attributes
+
+
+def _draco_attribute(mesh, unique_id) -> np.ndarray | None:
+    """The attribute with Draco unique id `unique_id`, as float32 N×C."""
+    getter = getattr(mesh, "get_attribute_by_unique_id", None)
+    if getter is not None:
+        attr = getter(int(unique_id))
+        if attr is None:
+            return None
+        data = np.asarray(attr["data"], np.float32)
+        count = len(mesh.points)
+        return data.reshape(count, -1)
+    for attr in getattr(mesh, "attributes", []) or []:  # older DracoPy: a list of dicts
+        if attr.get("unique_id") == unique_id:
+            return np.asarray(attr["data"], np.float32).reshape(len(mesh.points), -1)
+    return None
+
+
+def texture_transform_matrix(transform: dict, where: str) -> np.ndarray:
+    """KHR_texture_transform's 3×3 matrix T·R·S (the extension's README, in column-vector form):
+    uv' = M @ (u, v, 1). Rotation is counter-clockwise in UV space, in radians."""
+    try:
+        ox, oy = (float(x) for x in transform.get("offset", [0.0, 0.0]))
+        sx, sy = (float(x) for x in transform.get("scale", [1.0, 1.0]))
+        angle = float(transform.get("rotation", 0.0))
+    except (TypeError, ValueError):
+        raise ValueError(f"{where}.{TEXTURE_TRANSFORM}: offset and scale must be 2 numbers, "
+                         "rotation a number") from None
+    if not all(math.isfinite(x) for x in (ox, oy, sx, sy, angle)):
+        raise ValueError(f"{where}.{TEXTURE_TRANSFORM} has a non-finite offset, scale or rotation")
+    c, s = math.cos(angle), math.sin(angle)
+    translation = np.array([[1, 0, ox], [0, 1, oy], [0, 0, 1]], np.float64)
+    rotation = np.array([[c, s, 0], [-s, c, 0], [0, 0, 1]], np.float64)
+    scale = np.array([[sx, 0, 0], [0, sy, 0], [0, 0, 1]], np.float64)
+    return translation @ rotation @ scale
+
+
+def apply_texture_transform(uvs: np.ndarray, matrix: np.ndarray) -> np.ndarray:
+    """UVs (N×2) through the 3×3 KHR_texture_transform matrix, float32 out."""
+    uv = np.asarray(uvs, np.float64)
+    return (uv @ matrix[:2, :2].T + matrix[:2, 2]).astype(np.float32)
