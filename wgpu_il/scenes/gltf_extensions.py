@@ -90,8 +90,9 @@ def _draco_attribute(mesh, unique_id) -> np.ndarray | None:
 
 
 def texture_transform_matrix(transform: dict, where: str) -> np.ndarray:
-    """KHR_texture_transform's 3×3 matrix T·R·S (the extension's README, in column-vector form):
-    uv' = M @ (u, v, 1). Rotation is counter-clockwise in UV space, in radians."""
+    """KHR_texture_transform's 3×3 matrix T·R·S: uv' = M @ (u, v, 1). The extension's README
+    writes R in GLSL as mat3(cos, sin, 0, -sin, cos, 0, 0, 0, 1), column-major: as rows that is
+    [[cos, -sin], [sin, cos]]."""
     try:
         ox, oy = (float(x) for x in transform.get("offset", [0.0, 0.0]))
         sx, sy = (float(x) for x in transform.get("scale", [1.0, 1.0]))
@@ -103,7 +104,7 @@ def texture_transform_matrix(transform: dict, where: str) -> np.ndarray:
         raise ValueError(f"{where}.{TEXTURE_TRANSFORM} has a non-finite offset, scale or rotation")
     c, s = math.cos(angle), math.sin(angle)
     translation = np.array([[1, 0, ox], [0, 1, oy], [0, 0, 1]], np.float64)
-    rotation = np.array([[c, s, 0], [-s, c, 0], [0, 0, 1]], np.float64)
+    rotation = np.array([[c, -s, 0], [s, c, 0], [0, 0, 1]], np.float64)
     scale = np.array([[sx, 0, 0], [0, sy, 0], [0, 0, 1]], np.float64)
     return translation @ rotation @ scale
 

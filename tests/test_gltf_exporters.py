@@ -1,0 +1,294 @@
+"""glTF files written by other exporters (trimesh, pygltflib + DracoPy), loaded and rendered.
+
+Geometry and materials are checked against the arrays the files were made from; the
+extensions (KHR_draco_mesh_compression, KHR_texture_transform) against numpy references; the
+refusals (EXT_meshopt_compression, unknown required extensions) and the extensionsUsed warning
+as one line each. A Blender-exported file is not among them: no Blender runs offline here.
+"""
+
+from __future__ import annotations
+
+import math
+import subprocess
+import sys
+import warnings
+
+import numpy as np
+import pytest
+from PIL import Image
+
+from wgpu_il import Camera, Renderer, SpotLight
+from wgpu_il.errors import SceneError
+from wgpu_il.scenes.load import load_scene
+
+pygltflib = pytest.importorskip("pygltflib")
+trimesh = pytest.importorskip("trimesh")
+
+LIGHT = SpotLight(position=[0, 3, 0], direction=[0, -1, 0], intensity=20.0, color=[1, 1, 1],
+                  inner_cone_angle=math.radians(40), outer_cone_angle=math.radians(60))
+# Straight down on the unit quad [-1, 1]² at y = 0: image right is +x, image down is +z.
+CAMERA = Camera.look_at((0, 2.2, 0.001), (0, 0, 0), up=(0, 0, -1), yfov_degrees=50)
+
+QUAD_POSITIONS = np.array([[-1, 0, -1], [1, 0, -1], [1, 0, 1], [-1, 0, 1]], np.float32)
+QUAD_UVS = np.array([[0, 0], [1, 0], [1, 1], [0, 1]], np.float32)  # glTF: v down, u along +x
+QUAD_INDICES = np.array([0, 2, 1, 0, 3, 2], np.uint32)  # counter-clockwise seen from +y
+
+
+def _halves_texture(size=8):
+    """Left half red, right half green (u < 0.5 red)."""
+    img = np.zeros((size, size, 4), np.uint8)
+    img[:, : size // 2] = (255, 0, 0, 255)
+    img[:, size // 2:] = (0, 255, 0, 255)
+    return img
+
+
+def _png(img) -> bytes:
+    import imageio.v3 as iio
+
+    return iio.imwrite("<bytes>", img, extension=".png")
+
+
+def _write_pygltflib(path, positions, indices, uvs=None, texture=None, texture_ext=None,
+                     draco=False, extensions_used=(), extensions_required=(), color=(1, 1, 1, 1)):
+    """A one-primitive glTF written with pygltflib; `draco` compresses the primitive with
+    DracoPy and writes only the Draco bufferView (accessors without bufferViews)."""
+    G = pygltflib
+    blob = bytearray()
+    views, accessors = [], []
+
+    def add_view(data: bytes) -> int:
+        while len(blob) % 4:
+            blob.append(0)
+        views.append(G.BufferView(buffer=0, byteOffset=len(blob), byteLength=len(data)))
+        blob.extend(data)
+        return len(views) - 1
+
+    def add_accessor(array, ctype, atype, with_view=True) -> int:
+        acc = G.Accessor(componentType=ctype, count=len(array), type=atype)
+        if with_view:
+            acc.bufferView = add_view(np.ascontiguousarray(array).tobytes())
+        if atype == "VEC3":
+            acc.min, acc.max = array.min(0).tolist(), array.max(0).tolist()
+        accessors.append(acc)
+        return len(accessors) - 1
+
+    attributes = G.Attributes()
+    prim_ext = {}
+    if draco:
+        import DracoPy
+
+        encoded = DracoPy.encode(positions.astype(np.float64), indices.reshape(-1, 3).astype(np.int64),
+                                 quantization_bits=16, preserve_order=True,
+                                 tex_coord=None if uvs is None else uvs.astype(np.float64))
+        decoded = DracoPy.decode(encoded)
+        ids = {a["attribute_type"]: a["unique_id"] for a in decoded.attributes}  # 0 position, 3 uv
+        prim_ext["KHR_draco_mesh_compression"] = {"bufferView": add_view(encoded),
+                                                  "attributes": {"POSITION": ids[0]}}
+        if uvs is not None:
+            prim_ext["KHR_draco_mesh_compression"]["attributes"]["TEXCOORD_0"] = ids[3]
+    attributes.POSITION = add_accessor(positions, G.FLOAT, "VEC3", with_view=not draco)
+    if uvs is not None:
+        attributes.TEXCOORD_0 = add_accessor(uvs, G.FLOAT, "VEC2", with_view=not draco)
+    index_accessor = add_accessor(indices, G.UNSIGNED_INT, "SCALAR", with_view=not draco)
+    pbr = G.PbrMetallicRoughness(baseColorFactor=list(color))
+    images, textures = [], []
+    if texture is not None:
+        images.append(G.Image(bufferView=add_view(_png(texture)), mimeType="image/png"))
+        textures.append(G.Texture(source=0))
+        pbr.baseColorTexture = G.TextureInfo(index=0)
+        if texture_ext is not None:
+            pbr.baseColorTexture.extensions = {"KHR_texture_transform": texture_ext}
+    prim = G.Primitive(attributes=attributes, indices=index_accessor, material=0, extensions=prim_ext)
+    doc = G.GLTF2(
+        scene=0, scenes=[G.Scene(nodes=[0])], nodes=[G.Node(mesh=0)],
+        meshes=[G.Mesh(primitives=[prim])], materials=[G.Material(pbrMetallicRoughness=pbr)],
+        accessors=accessors, bufferViews=views, buffers=[G.Buffer(byteLength=len(blob))],
+        images=images, textures=textures,
+        extensionsUsed=list(extensions_used), extensionsRequired=list(extensions_required))
+    doc.set_binary_blob(bytes(blob))
+    doc.save_binary(str(path))
+    return path
+
+
+def _albedo(scene, size=32):
+    frame = Renderer(size, size, rsm_size=32, kernel=3).render(scene, CAMERA, LIGHT,
+                                                              buffers=["gbuffer.albedo"])
+    assert np.all(np.isfinite(frame.color)) and frame.color.max() > 0
+    return frame.buffers["gbuffer.albedo"][..., :3]
+
+
+def _world_triangles(mesh):
+    p = mesh.positions @ mesh.transform[:3, :3].T + mesh.transform[:3, 3]
+    return np.sort(p[mesh.indices.reshape(-1, 3)].reshape(-1, 9), axis=0)
+
+
+# --- trimesh
+
+
+def test_trimesh_glb_geometry_material_and_render(tmp_path):
+    from trimesh.exchange.gltf import export_glb
+    from trimesh.visual.material import PBRMaterial
+
+    box = trimesh.creation.box(extents=(0.6, 0.4, 0.6))
+    box.apply_translation((0.2, 0.2, -0.1))
+    box.visual = trimesh.visual.TextureVisuals(material=PBRMaterial(baseColorFactor=[51, 204, 102, 255]))
+    floor = trimesh.Trimesh(QUAD_POSITIONS * 3, QUAD_INDICES.reshape(-1, 3), process=False)
+    floor.visual = trimesh.visual.TextureVisuals(
+        uv=QUAD_UVS * np.array([1, -1]) + np.array([0, 1]),  # trimesh keeps v up; export flips it
+        material=PBRMaterial(baseColorTexture=Image.fromarray(_halves_texture()),
+                             baseColorFactor=[255, 255, 255, 255]))
+    path = tmp_path / "trimesh.glb"
+    path.write_bytes(export_glb(trimesh.Scene({"box": box, "floor": floor})))
+
+    scene = load_scene(path, light=LIGHT)
+    by_size = sorted(scene.meshes, key=lambda m: m.indices.size)
+    assert [m.indices.size // 3 for m in by_size] == [2, 12]
+    floor_mesh, box_mesh = by_size
+    assert np.allclose(_world_triangles(box_mesh), np.sort(box.triangles.reshape(-1, 9), axis=0), atol=1e-6)
+    assert np.allclose(_world_triangles(floor_mesh), np.sort(floor.triangles.reshape(-1, 9), axis=0), atol=1e-6)
+    # the floor's UVs back in glTF's convention (v down), per vertex
+    assert np.allclose(floor_mesh.uvs, QUAD_UVS, atol=1e-6)
+    box_material = scene.materials[box_mesh.material]
+    assert np.allclose(box_material.base_color[:3], np.array([51, 204, 102]) / 255, atol=2e-3)
+    texture = scene.materials[floor_mesh.material].texture
+    assert texture is not None and np.array_equal(texture[..., :3], _halves_texture()[..., :3])
+
+    albedo = _albedo(scene)
+    # the floor around the box: left of the image red, right green (the texture's halves)
+    left, right = albedo[2:6, 1:4].reshape(-1, 3).mean(0), albedo[26:30, 28:31].reshape(-1, 3).mean(0)
+    assert left[0] > 0.9 and left[1] < 0.05, left
+    assert right[1] > 0.9 and right[0] < 0.05, right
+
+
+# --- pygltflib: texture transform
+
+
+@pytest.mark.parametrize("ext", [
+    {"offset": [0.5, 0.0]},
+    {"offset": [0.25, -0.5], "rotation": 0.7, "scale": [2.0, 0.5]},
+    {"rotation": math.pi / 2, "texCoord": 0},
+])
+def test_texture_transform_matches_a_numpy_reference(tmp_path, ext):
+    path = _write_pygltflib(tmp_path / "tt.glb", QUAD_POSITIONS, QUAD_INDICES, QUAD_UVS,
+                            texture=_halves_texture(), texture_ext=ext,
+                            extensions_used=["KHR_texture_transform"])
+    (mesh,) = load_scene(path, light=LIGHT).meshes
+    # the extension's README, written out: T·R·S with R = [[cos, -sin], [sin, cos]]
+    ox, oy = ext.get("offset", [0, 0])
+    sx, sy = ext.get("scale", [1, 1])
+    r = ext.get("rotation", 0.0)
+    u, v = QUAD_UVS[:, 0] * sx, QUAD_UVS[:, 1] * sy
+    expected = np.stack([math.cos(r) * u - math.sin(r) * v + ox, math.sin(r) * u + math.cos(r) * v + oy], 1)
+    assert np.allclose(mesh.uvs, expected, atol=1e-6)
+
+
+def test_texture_offset_swaps_the_rendered_halves(tmp_path):
+    plain = _write_pygltflib(tmp_path / "plain.glb", QUAD_POSITIONS, QUAD_INDICES, QUAD_UVS,
+                             texture=_halves_texture())
+    shifted = _write_pygltflib(tmp_path / "shifted.glb", QUAD_POSITIONS, QUAD_INDICES, QUAD_UVS,
+                               texture=_halves_texture(), texture_ext={"offset": [0.5, 0.0]},
+                               extensions_used=["KHR_texture_transform"],
+                               extensions_required=["KHR_texture_transform"])
+    a, b = _albedo(load_scene(plain, light=LIGHT)), _albedo(load_scene(shifted, light=LIGHT))
+    # away from the seams (u = 0.5 and the wrap at u = 0/1, which linear filtering blends)
+    for img, (left, right) in ((a, ("r", "g")), (b, ("g", "r"))):
+        lmean, rmean = img[8:24, 6:11].reshape(-1, 3).mean(0), img[8:24, 21:26].reshape(-1, 3).mean(0)
+        channel = {"r": 0, "g": 1}
+        assert lmean[channel[left]] > 0.9 and rmean[channel[right]] > 0.9, (lmean, rmean)
+
+
+# --- pygltflib + DracoPy
+
+
+def test_draco_mesh_decodes_to_the_source_arrays_and_renders(tmp_path):
+    pytest.importorskip("DracoPy")
+    grid = np.stack(np.meshgrid(np.linspace(-1, 1, 5), np.linspace(-1, 1, 5)), -1).reshape(-1, 2)
+    positions = np.stack([grid[:, 0], 0.1 * np.sin(3 * grid[:, 0]) * np.cos(2 * grid[:, 1]), grid[:, 1]],
+                         1).astype(np.float32)
+    uvs = ((grid + 1) / 2).astype(np.float32)
+    quads = [(r * 5 + c, (r + 1) * 5 + c, (r + 1) * 5 + c + 1, r * 5 + c + 1) for r in range(4) for c in range(4)]
+    indices = np.array([[a, b, c, a, c, d] for a, b, c, d in quads], np.uint32).reshape(-1)
+    path = _write_pygltflib(tmp_path / "draco.glb", positions, indices, uvs, texture=_halves_texture(),
+                            draco=True, extensions_used=["KHR_draco_mesh_compression"],
+                            extensions_required=["KHR_draco_mesh_compression"], color=(0.5, 0.7, 0.9, 1))
+    (mesh,) = load_scene(path, light=LIGHT).meshes
+    # 16-bit quantization over a 2 m range: ≤ 2/65535 per coordinate
+    assert mesh.positions.shape == positions.shape and np.abs(mesh.positions - positions).max() < 4e-5
+    assert np.array_equal(mesh.indices.reshape(-1), indices)
+    assert np.abs(mesh.uvs - uvs).max() < 1e-3
+    scene = load_scene(path, light=LIGHT)
+    assert np.allclose(scene.materials[0].base_color, [0.5, 0.7, 0.9, 1])
+    albedo = _albedo(scene)
+    assert albedo[16, 4, 0] > 0.4 and albedo[16, 27, 1] > 0.6  # red half × 0.5, green half × 0.7
+
+
+def test_draco_without_dracopy_names_the_package(tmp_path, monkeypatch):
+    pytest.importorskip("DracoPy")
+    path = _write_pygltflib(tmp_path / "d.glb", QUAD_POSITIONS, QUAD_INDICES, draco=True,
+                            extensions_used=["KHR_draco_mesh_compression"],
+                            extensions_required=["KHR_draco_mesh_compression"])
+    monkeypatch.setitem(sys.modules, "DracoPy", None)  # import DracoPy now raises ImportError
+    with pytest.raises(SceneError, match=r"d\.glb: .*DracoPy") as info:
+        load_scene(path, light=LIGHT)
+    assert "\n" not in str(info.value)
+
+
+def test_corrupt_draco_bytes_are_one_line(tmp_path):
+    pytest.importorskip("DracoPy")
+    path = _write_pygltflib(tmp_path / "d.glb", QUAD_POSITIONS, QUAD_INDICES, draco=True,
+                            extensions_required=["KHR_draco_mesh_compression"])
+    raw = bytearray(path.read_bytes())
+    start = raw.index(b"DRACO")
+    raw[start + 12: start + 40] = b"\xff" * 28
+    path.write_bytes(bytes(raw))
+    with pytest.raises(SceneError, match=r"Draco data could not be decoded|past its|entries for"):
+        load_scene(path, light=LIGHT)
+
+
+# --- refusals and warnings
+
+
+def test_meshopt_required_is_refused_saying_no_decoder(tmp_path):
+    path = _write_pygltflib(tmp_path / "m.glb", QUAD_POSITIONS, QUAD_INDICES,
+                            extensions_used=["EXT_meshopt_compression"],
+                            extensions_required=["EXT_meshopt_compression"])
+    with pytest.raises(SceneError, match=r"EXT_meshopt_compression.*no maintained Python decoder"):
+        load_scene(path, light=LIGHT)
+
+
+def test_unknown_required_extension_is_refused_by_name(tmp_path):
+    path = _write_pygltflib(tmp_path / "x.glb", QUAD_POSITIONS, QUAD_INDICES,
+                            extensions_used=["EXT_made_up"], extensions_required=["EXT_made_up"])
+    with pytest.raises(SceneError, match=r"requires the glTF extension EXT_made_up"):
+        load_scene(path, light=LIGHT)
+
+
+def test_unread_used_extensions_are_warned_not_dropped(tmp_path):
+    path = _write_pygltflib(tmp_path / "u.glb", QUAD_POSITIONS, QUAD_INDICES,
+                            extensions_used=["KHR_materials_emissive_strength", "KHR_texture_transform"])
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        load_scene(path, light=LIGHT)
+    texts = [str(w.message) for w in caught]
+    assert any("KHR_materials_emissive_strength" in t and "KHR_texture_transform" not in t for t in texts), texts
+
+
+def test_cli_warns_in_one_line_and_refuses_in_one_line(tmp_path):
+    used = _write_pygltflib(tmp_path / "u.glb", QUAD_POSITIONS, QUAD_INDICES,
+                            extensions_used=["KHR_materials_sheen"])
+    refused = _write_pygltflib(tmp_path / "m.glb", QUAD_POSITIONS, QUAD_INDICES,
+                               extensions_required=["EXT_meshopt_compression"])
+    light = "--light", "spot:0,3,0:0,0,0:20:60"
+    base = [sys.executable, "-m", "wgpu_il", "render", "--width", "32", "--height", "32", *light,
+            "--camera", "0,2.2,0.001:0,0,0"]
+    ok = subprocess.run([*base, str(used), "-o", str(tmp_path / "u.png")], capture_output=True, text=True,
+                        timeout=120)
+    assert ok.returncode == 0, ok.stderr
+    assert [ln for ln in ok.stderr.splitlines() if ln] == [
+        ln for ln in ok.stderr.splitlines() if ln.startswith("wgpu-il: warning: ") and "KHR_materials_sheen" in ln]
+    assert ok.stderr.count("\n") == 1
+    bad = subprocess.run([*base, str(refused), "-o", str(tmp_path / "m.png")], capture_output=True, text=True,
+                         timeout=120)
+    lines = [ln for ln in bad.stderr.splitlines() if ln]
+    assert bad.returncode == 1 and len(lines) == 1 and "EXT_meshopt_compression" in lines[0], bad.stderr
+    assert not (tmp_path / "m.png").exists()
