@@ -562,3 +562,42 @@ def test_viewer_names_real_settings():
     assert setting_choices("shadows") == settings_module.SHADOW_MODES
     assert setting_choices("shadow_scale") == settings_module.SHADOW_SCALES
     assert setting_choices("kernel") is None
+
+
+# --- in a notebook (notebook.py): jupyter_rfb is not a test dependency (23 packages with
+# IPython and ipywidgets), so the canvas class is swapped for the offscreen one where it is missing
+
+
+def test_show_in_notebook_draws_on_the_given_canvas(renderer, tmp_path):
+    from wgpu_il.viewer import Viewer
+
+    try:
+        import jupyter_rfb  # noqa: F401
+        from rendercanvas.jupyter import RenderCanvas as canvas_class
+    except ImportError:
+        canvas_class = OffscreenRenderCanvas
+    viewer = Viewer.show_in_notebook("cornell", W, H, canvas_class=canvas_class, renderer=renderer,
+                                     hud="off", render_scale=1.0, screenshot_dir=tmp_path)
+    assert isinstance(viewer.canvas, canvas_class)
+    assert tuple(viewer.canvas.get_logical_size()) == (W, H)
+    if canvas_class is OffscreenRenderCanvas:
+        image = shot(viewer.canvas)
+        assert viewer.frames == 1 and image.shape == (H, W, 3)
+        assert np.array_equal(image, viewer.last_image)  # what the widget shows is the view
+        assert image.std() > 10  # a lit Cornell box, not a cleared canvas
+    else:  # a real Jupyter canvas: drawing happens when the browser asks for a frame
+        viewer.canvas.get_frame()
+        assert viewer.frames == 1
+
+
+def test_notebook_viewer_without_jupyter_rfb_is_one_line(monkeypatch):
+    import sys
+
+    from wgpu_il.errors import WgpuIlError
+    from wgpu_il.viewer.notebook import jupyter_canvas_class
+
+    monkeypatch.setitem(sys.modules, "jupyter_rfb", None)
+    monkeypatch.delitem(sys.modules, "rendercanvas.jupyter", raising=False)
+    with pytest.raises(WgpuIlError, match=r"jupyter_rfb.*wgpu_il\[notebook\]") as info:
+        jupyter_canvas_class()
+    assert "\n" not in str(info.value)

@@ -124,6 +124,21 @@ class Viewer:
         if canvas is not None:
             self._attach(canvas)
 
+    @classmethod
+    def show_in_notebook(cls, scene="cornell", width: int = 640, height: int = 480, **options):
+        """A viewer in a Jupyter canvas widget (notebook.py; needs jupyter_rfb)."""
+        from .notebook import show_in_notebook
+
+        return show_in_notebook(scene, width, height, **options)
+
+    def _ipython_display_(self):
+        """In a notebook, a viewer shows as its canvas (a live widget on a Jupyter canvas); one
+        without a canvas shows a still of its current view."""
+        from IPython.display import display
+        from PIL import Image
+
+        display(self.canvas if self.canvas is not None else Image.fromarray(self.draw()))
+
     # -- set-up --------------------------------------------------------------------------
 
     def _choose_hud(self, hud: str) -> str:
