@@ -1,10 +1,9 @@
 """The smoke subset on wgpu's OpenGL/GLES backend (Mesa llvmpipe through EGL in CI).
 
-The GL device is probed for what the passes need (wgpu_il/backend_probe.py). Where it has all of
-it, cornell at 64² (il=kernel; shadows off and grid) must match the Vulkan render; where it does
-not, the CLI must refuse in one line naming each missing capability and write nothing. On Mesa
-llvmpipe 15 (Debian 12) the probe finds rgba32float render targets and textureLoad from depth
-textures missing, so the refusal tests run and the render comparison skips with that reason.
+The GL device is probed for what the passes need (wgpu_il/backend_probe.py). On Mesa llvmpipe 15
+(Debian 12) rgba32float is not renderable, so the RSM renders into rgba16float there; everything
+else runs unchanged. Cornell at 64² (il=kernel; shadows off and grid) must then match the Vulkan
+render; a capability the probe finds missing must end the CLI with one line naming it.
 """
 
 from __future__ import annotations
@@ -21,20 +20,34 @@ import pytest
 CLI = [sys.executable, "-m", "wgpu_il"]
 SIZE = ["--width", "64", "--height", "64", "--il", "kernel"]
 ERROR_LINE = re.compile(r"^wgpu-il: error: \S.*$")
-#: Relative RMSE allowed between the GL and Vulkan renders of one scene. NOT MEASURED: no GL
-#: driver on the CI machine passes the probe. The two backends run the same WGSL through
-#: different compilers (naga → GLSL vs SPIR-V), so rounding differs per pixel; 2% is a guess to
-#: revisit when a GL driver that passes the probe is at hand.
-GL_VS_VULKAN_RMSE = 0.02
+#: Relative RMSE allowed between the GL and Vulkan renders of cornell at 64². Measured on
+#: llvmpipe 15 (GL: RSM in rgba16float; Vulkan: rgba32float): 1.28e-4 with shadows off and grid
+#: alike, all of it the RSM's half floats (GL with an rgba16float RSM against Vulkan with one:
+#: 9.6e-7). Other modes measured once: il=full 4.0e-4, occupancy 2.4e-4, naive4, lightmap,
+#: brute, temporal 1.3e-4. The bound leaves ~8× headroom over the smoke cases.
+GL_VS_VULKAN_RMSE = 1e-3
 
 _GL_ADAPTER = """
 import json, wgpu
 from wgpu_il.environment import prepare_environment
-from wgpu_il.backend_probe import missing_capabilities
+from wgpu_il.backend_probe import probe
 prepare_environment()
 gl = [a for a in wgpu.gpu.enumerate_adapters_sync() if a.info.get("backend_type") == "OpenGL"]
-print(json.dumps(None if not gl else
-                 {"device": gl[0].info["device"], "missing": missing_capabilities(gl[0].request_device_sync())}))
+found = probe(gl[0].request_device_sync()) if gl else None
+print(json.dumps(found and {"device": gl[0].info["device"], "missing": found.missing,
+                            "float_target_format": found.float_target_format}))
+"""
+
+# The CLI with one more required capability, one the GL backend lacks (shader-f16 is not among
+# its features): the refusal path on a real driver, without a driver that lacks the others.
+_CLI_NEEDING_F16 = """
+import sys
+from wgpu_il import backend_probe
+backend_probe.REQUIRED += (("16-bit floats in shaders", "this test",
+    "enable f16;\\n@group(0) @binding(0) var<storage, read_write> o: array<f32>;\\n"
+    "@compute @workgroup_size(1) fn main() { o[0] = f32(f16(1.5)); }\\n"),)
+from wgpu_il.cli import main
+sys.exit(main(sys.argv[1:]))
 """
 
 
@@ -48,21 +61,21 @@ def _env(**extra):
 
 @pytest.fixture(scope="module")
 def gl_adapter():
-    """The GL adapter's name and missing capabilities (in a subprocess: EGL state stays out of
-    the test process); skips only where no GL adapter exists at all."""
+    """The GL adapter's probe (in a subprocess: EGL state stays out of the test process); skips
+    only where no GL adapter exists at all."""
     proc = subprocess.run([sys.executable, "-c", _GL_ADAPTER], env=_env(), capture_output=True,
                           text=True, timeout=120)
     assert proc.returncode == 0, proc.stderr
     found = json.loads(proc.stdout.strip().splitlines()[-1])
     if found is None:
         pytest.skip("no OpenGL/GLES adapter: EGL/Mesa GL is not installed (setup.sh test installs "
-                    "libegl1, libegl-mesa0, libgles2)")
+                    "libegl1, libegl-mesa0, libgles2, libgl1-mesa-dri)")
     return found
 
 
-def _render(tmp_path, backend, shadows, name):
+def _render(tmp_path, backend, shadows, name, cli=CLI):
     out = tmp_path / f"{name}.npy"
-    proc = subprocess.run([*CLI, "render", "cornell", "-o", str(out), *SIZE, "--shadows", shadows],
+    proc = subprocess.run([*cli, "render", "cornell", "-o", str(out), *SIZE, "--shadows", shadows],
                           env=_env(WGPU_IL_BACKEND=backend), capture_output=True, text=True, timeout=300)
     return proc, out
 
@@ -72,50 +85,62 @@ def test_gl_render_matches_vulkan(tmp_path, gl_adapter, shadows):
     if gl_adapter["missing"]:
         pytest.skip(f"{gl_adapter['device']} (OpenGL) lacks {'; '.join(gl_adapter['missing'])}")
     gl, gl_out = _render(tmp_path, "opengl", shadows, "gl")
-    assert gl.returncode == 0 and gl.stderr == "", gl.stderr
+    assert gl.returncode == 0 and gl.stderr == "", gl.stderr  # no driver report on stderr
+    assert "(OpenGL)" in gl.stdout
     vk, vk_out = _render(tmp_path, "vulkan", shadows, "vk")
     assert vk.returncode == 0, vk.stderr
-    a, b = np.load(gl_out)[..., :3], np.load(vk_out)[..., :3]
-    rmse = np.sqrt(np.mean((a - b) ** 2)) / max(np.sqrt(np.mean(b ** 2)), 1e-12)
+    a, b = np.load(gl_out)[..., :3].astype(np.float64), np.load(vk_out)[..., :3].astype(np.float64)
+    rmse = np.sqrt(np.mean((a - b) ** 2)) / np.sqrt(np.mean(b ** 2))
+    assert np.all(np.isfinite(a)) and b.mean() > 0.05
     assert rmse < GL_VS_VULKAN_RMSE, rmse
 
 
-def test_gl_refusal_is_one_line_naming_each_missing_capability(tmp_path, gl_adapter):
-    if not gl_adapter["missing"]:
-        pytest.skip(f"{gl_adapter['device']} (OpenGL) has every probed capability")
-    proc, out = _render(tmp_path, "opengl", "off", "gl")
+def test_gl_refusal_is_one_line_naming_the_missing_capability(tmp_path, gl_adapter):
+    proc, out = _render(tmp_path, "opengl", "off", "gl", cli=[sys.executable, "-c", _CLI_NEEDING_F16])
     lines = [ln for ln in proc.stderr.splitlines() if ln.strip()]
     assert proc.returncode == 1 and len(lines) == 1 and ERROR_LINE.match(lines[0]), proc.stderr
+    assert "lacks 16-bit floats in shaders (needed by this test)" in lines[0]
     for missing in gl_adapter["missing"]:
-        assert missing.split(" (")[0] in lines[0]
+        assert missing in lines[0]
     assert "WGPU_IL_BACKEND=vulkan" in lines[0]
     assert not out.exists()
 
 
 def test_the_probes_pass_on_vulkan(gpu):
-    """The probe objects are valid WebGPU: on the Vulkan device every probe succeeds, so a GL
-    refusal is the GL driver's, not a broken probe."""
-    from wgpu_il.backend_probe import PROBES, missing_capabilities
+    """The probe pipelines are valid WebGPU: on the Vulkan device every one succeeds and the
+    RSM keeps rgba32float, so what GL lacks is the GL driver's, not a broken probe."""
+    from wgpu_il.backend_probe import REQUIRED, probe
 
-    assert len(PROBES) >= 3
-    assert missing_capabilities(gpu.device) == []
+    found = probe(gpu.device)
+    assert len(REQUIRED) >= 3 and found.missing == [] and found.float_target_format == "rgba32float"
+    assert gpu.float_target_format == "rgba32float"  # Vulkan is not probed at all
 
 
-def test_a_failing_probe_is_one_line_and_leaves_wgpu_logging_alone():
+class _RefusingDevice:
+    """Every pipeline fails with a multi-line report, the way wgpu's GL backend words them;
+    `renders` lists the render-target formats that do work."""
+
+    def __init__(self, renders=()):
+        self.renders = renders
+
+    def create_shader_module(self, code):
+        return code
+
+    def create_compute_pipeline(self, **kw):
+        import logging
+
+        logging.getLogger("wgpu").error("Shader translation error\nPlease report it")
+        raise RuntimeError("Validation Error\n\nCaused by:\n  translation failed")
+
+    def create_render_pipeline(self, fragment, **kw):
+        if fragment["targets"][0]["format"] not in self.renders:
+            raise RuntimeError("Color state [0] is invalid\nFormat is not renderable")
+
+
+def test_probe_work_arounds_and_refusals_are_one_line_and_quiet():
     import logging
 
-    from wgpu_il.backend_probe import PROBES, missing_capabilities
-
-    class RefusingDevice:
-        def create_shader_module(self, code):
-            return code
-
-        def create_compute_pipeline(self, **kw):
-            logging.getLogger("wgpu").error("Shader translation error\nPlease report it")
-            raise RuntimeError("Validation Error\n\nCaused by:\n  translation failed")
-
-        def create_render_pipeline(self, **kw):
-            raise RuntimeError("Color state [0] is invalid\nFormat Rgba32Float is not renderable")
+    from wgpu_il.backend_probe import REQUIRED, probe
 
     logger = logging.getLogger("wgpu")
     seen = []
@@ -123,8 +148,26 @@ def test_a_failing_probe_is_one_line_and_leaves_wgpu_logging_alone():
     handler.emit = seen.append
     logger.addHandler(handler)
     try:
-        missing = missing_capabilities(RefusingDevice())
+        half = probe(_RefusingDevice(renders=("rgba16float",)))
+        neither = probe(_RefusingDevice())
     finally:
         logger.removeHandler(handler)
-    assert len(missing) == len(PROBES) and all("\n" not in m for m in missing)
-    assert seen == [] and not logger.disabled
+    assert half.float_target_format == "rgba16float" and len(half.missing) == len(REQUIRED)
+    assert len(neither.missing) == len(REQUIRED) + 1 and "render targets (needed by the RSM)" in neither.missing[0]
+    assert all("\n" not in m for m in neither.missing)
+    assert seen == [] and not logger.disabled  # the driver's report is not printed, logging restored
+
+
+def test_rgba16float_targets_read_back_as_float32(gpu):
+    """The RSM's fallback format reads back like the others (Frame.buffers are float32)."""
+    import wgpu
+
+    from wgpu_il import gpu as g
+
+    values = (np.arange(4 * 5 * 4, dtype=np.float32).reshape(5, 4, 4) / 8).astype(np.float16)
+    tex = g.texture(gpu.device, "probe", (4, 5), "rgba16float",
+                    usage=wgpu.TextureUsage.COPY_SRC | wgpu.TextureUsage.COPY_DST)
+    gpu.device.queue.write_texture({"texture": tex}, values, {"bytes_per_row": 4 * 8, "rows_per_image": 5},
+                                   (4, 5, 1))
+    back = g.read_textures(gpu.device, {"t": tex})["t"]
+    assert back.dtype == np.float32 and np.array_equal(back, values.astype(np.float32))

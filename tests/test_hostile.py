@@ -206,8 +206,8 @@ def test_a_closed_or_full_stdout_is_not_an_error(tmp_path, stdout):
 
 
 def test_environment_failures_are_one_line(tmp_path):
-    for extra in ({"WGPU_IL_BACKEND": "opengl"}, {"WGPU_IL_ADAPTER": "no-such-gpu-anywhere"},
-                  {"WGPU_IL_BACKEND": "metal"}):
+    # (WGPU_IL_BACKEND=opengl renders now, or refuses in one line: tests/test_backend_gl.py)
+    for extra in ({"WGPU_IL_ADAPTER": "no-such-gpu-anywhere"}, {"WGPU_IL_BACKEND": "metal"}):
         proc = subprocess.run([*CLI, "render", "cornell", "-o", str(tmp_path / "o.png"), *SIZE],
                               env=_env(**extra), capture_output=True, text=True, timeout=120)
         _one_line_error(proc)

@@ -6,7 +6,8 @@ adapter by name (case-insensitive); `WGPU_IL_ADAPTER_INDEX=<i>` picks the i-th o
 adapters (GPUs before CPU rasterisers, else in Vulkan's order): several identical GPUs share one
 name, so a process per GPU (wgpu_il.batch) needs the index. `WGPU_IL_BACKEND=opengl` (or `any`)
 allows wgpu's OpenGL/GLES backend: its device is probed for what the passes need
-(backend_probe.py) and refused with one line naming each missing capability.
+(backend_probe.py): what has a work-around gets it (the RSM in rgba16float where rgba32float is
+not renderable), anything else is refused with one line naming each missing capability.
 """
 
 from __future__ import annotations
@@ -49,6 +50,8 @@ class Gpu:
     info: dict
     features: frozenset
     limits: dict
+    #: float render-target format (the RSM): rgba16float where rgba32float is not renderable
+    float_target_format: str = "rgba32float"
 
     @property
     def name(self) -> str:
@@ -130,16 +133,19 @@ def get_gpu() -> Gpu:
         raise DeviceLimitError(f"the adapter {adapter.info.get('device')} "
                                f"({adapter.info.get('backend_type')}) refused a device: "
                                f"{one_line(e)[:200]}") from None
-    backend = str(adapter.info.get("backend_type", "")).lower()
-    if backend != "vulkan":  # probed, not assumed: wgpu's GL backend lacks some on some drivers
-        from .backend_probe import missing_capabilities
+    float_target = "rgba32float"
+    if str(adapter.info.get("backend_type", "")).lower() != "vulkan":
+        # probed, not assumed: wgpu's GL backend lacks some of it on some drivers (~5 ms)
+        from .backend_probe import probe
 
-        missing = missing_capabilities(device)
-        if missing:
+        found = probe(device)
+        if found.missing:
             raise DeviceLimitError(
                 f"the {adapter.info.get('backend_type')} adapter {adapter.info.get('device')} lacks "
-                f"{'; '.join(missing)}; use Vulkan ({BACKEND_ENV}=vulkan, the default)")
-    return Gpu(adapter, device, dict(adapter.info), frozenset(device.features), dict(device.limits))
+                f"{'; '.join(found.missing)}; use Vulkan ({BACKEND_ENV}=vulkan, the default)")
+        float_target = found.float_target_format
+    return Gpu(adapter, device, dict(adapter.info), frozenset(device.features), dict(device.limits),
+               float_target)
 
 
 def describe(gpu: Gpu | None = None) -> str:

@@ -21,6 +21,7 @@ FORMATS = {
     "r32uint": (4, np.uint32, 1),
     "rgba32uint": (16, np.uint32, 4),
     "r32float": (4, np.float32, 1),
+    "rgba16float": (8, np.float16, 4),  # the RSM where rgba32float cannot be rendered (GL)
 }
 
 
@@ -84,7 +85,8 @@ def read_textures(device, textures: dict) -> dict[str, np.ndarray]:
     for name, (buf, row, w, h, texel, dtype, channels) in staged.items():
         buf.map_sync(wgpu.MapMode.READ)
         raw = np.frombuffer(buf.read_mapped(), np.uint8).reshape(h, row)[:, : w * texel]
-        out[name] = np.ascontiguousarray(raw).view(dtype).reshape(h, w, channels).copy()
+        out[name] = np.ascontiguousarray(raw).view(dtype).reshape(h, w, channels).astype(
+            np.float32 if dtype == np.float16 else dtype)  # buffers are float32 to their readers
         buf.unmap()
         buf.destroy()
     return out

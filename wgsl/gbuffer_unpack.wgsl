@@ -8,7 +8,7 @@ override WORKGROUP: u32 = 8;
 @group(0) @binding(1) var packed: texture_2d<u32>;
 // cleared to 1 and written where a surface was drawn: the packed target is not cleared (a clear
 // cost as much as the drawing on the H100), so its texels elsewhere are stale
-@group(0) @binding(5) var depth: texture_depth_2d;
+@group(0) @binding(5) var depth: texture_2d<f32>;
 @group(0) @binding(2) var position_out: texture_storage_2d<rgba32float, write>;
 @group(0) @binding(3) var normal_out: texture_storage_2d<rgba32float, write>;
 @group(0) @binding(4) var albedo_out: texture_storage_2d<rgba32float, write>;
@@ -27,7 +27,7 @@ fn main(@builtin(global_invocation_id) id: vec3u) {
     }
     let p = vec2i(id.xy);
     // The depth test is "less" against the cleared 1.0: below 1 exactly where a surface was drawn.
-    if (textureLoad(depth, p, 0) >= 1.0) {
+    if (textureLoad(depth, p, 0).x >= 1.0) {
         // w = 0 marks "no surface", which every later pass checks
         textureStore(position_out, p, vec4f(0.0));
         textureStore(normal_out, p, vec4f(0.0));

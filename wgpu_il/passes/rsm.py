@@ -16,16 +16,19 @@ SLOPE_BIAS = 2.5
 
 class RsmPass:
     name = "rsm"
-    outputs = (
-        Output("rsm.position", "rgba32float", "rsm", render_target=True),
-        Output("rsm.normal", "rgba32float", "rsm", render_target=True),
-        Output("rsm.flux", "rgba32float", "rsm", render_target=True),
-        Output("rsm.depth", "depth32float", "rsm", render_target=True),
-    )
 
     def __init__(self, gpu, frame_bgl, material_bgl):
         self.device = gpu.device
-        self.pipelines = scene_pipelines(self.device, "rsm.wgsl", ["rgba32float"] * 3,
+        # rgba32float, or rgba16float where the device cannot render to it (wgpu's GL backend on
+        # llvmpipe: Gpu.float_target_format, probed in backend_probe.py)
+        fmt = gpu.float_target_format
+        self.outputs = (
+            Output("rsm.position", fmt, "rsm", render_target=True),
+            Output("rsm.normal", fmt, "rsm", render_target=True),
+            Output("rsm.flux", fmt, "rsm", render_target=True),
+            Output("rsm.depth", "depth32float", "rsm", render_target=True),
+        )
+        self.pipelines = scene_pipelines(self.device, "rsm.wgsl", [fmt] * 3,
                                          [frame_bgl, material_bgl], "rsm",
                                          constants={"SLOPE_BIAS": SLOPE_BIAS})
 

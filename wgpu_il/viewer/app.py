@@ -125,11 +125,16 @@ class Viewer:
             self._attach(canvas)
 
     @classmethod
-    def show_in_notebook(cls, scene="cornell", width: int = 640, height: int = 480, **options):
-        """A viewer in a Jupyter canvas widget (notebook.py; needs jupyter_rfb)."""
-        from .notebook import show_in_notebook
+    def show_in_notebook(cls, scene="cornell", width: int = 640, height: int = 480, *,
+                         canvas_class=None, **options):
+        """A viewer on a new Jupyter canvas widget (notebook.py; needs jupyter_rfb); in a
+        notebook cell it displays as that live widget. `canvas_class`: another rendercanvas
+        canvas class instead (the tests use the offscreen one)."""
+        from .notebook import notebook_canvas
 
-        return show_in_notebook(scene, width, height, **options)
+        scene = as_scene(scene)
+        canvas = notebook_canvas(f"wgpu-il: {scene.name}", width, height, canvas_class)
+        return cls(canvas, scene, size=(width, height), **options)
 
     def _ipython_display_(self):
         """In a notebook, a viewer shows as its canvas (a live widget on a Jupyter canvas); one

@@ -14,8 +14,6 @@ draws (rendercanvas.jupyter's loop), so nothing here blocks the notebook.
 from __future__ import annotations
 
 from ..errors import WgpuIlError
-from .app import Viewer
-from .controls import as_scene
 
 NOTEBOOK_EXTRA = "pip install 'wgpu_il[notebook]' (or pip install jupyter_rfb)"
 
@@ -29,13 +27,10 @@ def jupyter_canvas_class():
     return RenderCanvas
 
 
-def show_in_notebook(scene="cornell", width: int = 640, height: int = 480, *, canvas_class=None,
-                     **viewer_options) -> Viewer:
-    """A Viewer on a new Jupyter canvas of `width`×`height` logical pixels. `canvas_class`
-    replaces rendercanvas's Jupyter canvas (tests pass the offscreen canvas; any rendercanvas
-    canvas class works). The returned viewer displays as its canvas widget in a notebook."""
+def notebook_canvas(title: str, width: int, height: int, canvas_class=None):
+    """A new canvas of `width`×`height` logical pixels for Viewer.show_in_notebook: rendercanvas's
+    Jupyter canvas unless `canvas_class` replaces it (tests pass the offscreen canvas; any
+    rendercanvas canvas class works). 30 FPS at most: each frame is encoded and sent to the
+    browser, which a faster rate would only queue up."""
     canvas_class = canvas_class or jupyter_canvas_class()
-    scene = as_scene(scene)
-    canvas = canvas_class(size=(width, height), title=f"wgpu-il: {scene.name}",
-                          update_mode="continuous", max_fps=30)
-    return Viewer(canvas, scene, size=(width, height), **viewer_options)
+    return canvas_class(size=(width, height), title=title, update_mode="continuous", max_fps=30)
