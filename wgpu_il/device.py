@@ -155,7 +155,9 @@ def describe(gpu: Gpu | None = None) -> str:
              f"vendor:   {gpu.info.get('vendor')} ({gpu.info.get('adapter_type')})",
              f"backend:  {gpu.info.get('backend_type')}",
              f"driver:   {gpu.info.get('description')}",
-             f"features: {', '.join(sorted(gpu.features))}",
-             "limits:"]
+             f"features: {', '.join(sorted(gpu.features))}"]
+    if gpu.float_target_format != "rgba32float":  # a GL work-around (backend_probe.py)
+        lines.append(f"RSM targets: {gpu.float_target_format} (rgba32float is not renderable here)")
+    lines += ["limits:"]
     lines += [f"  {k}: {v}" for k, v in sorted(gpu.limits.items())]
     return "\n".join(lines)
