@@ -97,7 +97,7 @@ def gltf_cases(base: dict) -> list[Case]:
     raw("gltf-structure", "deep-objects", b'{"a":' * 100_000 + b"1" + b"}" * 100_000)
     mutated("gltf-structure", "no-asset", lambda d: d.pop("asset"))
     mutated("gltf-structure", "version-1", lambda d: d["asset"].update(version="1.0"))
-    mutated("gltf-structure", "required-ext", lambda d: d.update(extensionsRequired=["KHR_draco_mesh_compression"]))
+    mutated("gltf-structure", "required-ext", lambda d: d.update(extensionsRequired=["EXT_meshopt_compression"]))
     mutated("gltf-structure", "no-meshes", lambda d: d.update(meshes=[]))
     mutated("gltf-structure", "node-cycle", lambda d: d["nodes"][0].update(children=[0]))
     mutated("gltf-structure", "scene-index-huge", lambda d: d.update(scene=10**30))
