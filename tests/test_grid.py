@@ -37,7 +37,7 @@ def upload(gpu, tris):
 
 
 def build(gpu, tris, n, origin, cell, capacity=None, **grid_kw):
-    from wgpu_il.passes.grid import GridPass, GridSetup, estimate_nodes
+    from wgpu_il.passes.structures.grid import GridPass, GridSetup, estimate_nodes
 
     points, triangles, pos, idx = upload(gpu, tris)
     max_groups = grid_kw.pop("max_groups", None)
@@ -173,7 +173,7 @@ def test_traversal_matches_brute_force(gpu, seed, count, n):
     float64 numpy reference except for segments grazing a decision boundary (segment_hits:
     within 2e-5 m of an edge or 2e-5 of the t cut-offs)."""
     from wgpu_il.passes.blocked import trace_segments
-    from wgpu_il.passes.grid import grid_box
+    from wgpu_il.passes.structures.grid import grid_box
     from wgpu_il.reference.visibility import segment_hits
 
     rng = np.random.default_rng(seed)
@@ -215,7 +215,7 @@ def test_driver_loop_limit_is_detected(gpu):
     """A segment tested against 70,000 triangles: on lavapipe the loops are cut short after
     65,535 iterations; the trace must then say it is incomplete instead of answering 'clear'."""
     from wgpu_il.passes.blocked import trace_segments
-    from wgpu_il.passes.grid import grid_box
+    from wgpu_il.passes.structures.grid import grid_box
 
     count = 70_000
     base = np.array([[0.0, 0.0, 0.0], [0.01, 0.0, 0.0], [0.0, 0.01, 0.0]])

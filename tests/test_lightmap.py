@@ -59,7 +59,7 @@ LIGHTS = {
 
 def build_lightmap(gpu, tris, light_name, size, buckets, capacity=None, **kw):
     from wgpu_il import SpotLight
-    from wgpu_il.passes.lightmap import LightmapPass, estimate_nodes, map_setup
+    from wgpu_il.passes.structures.lightmap import LightmapPass, estimate_nodes, map_setup
     from wgpu_il.projection import light_projection
 
     points, triangles, pos, idx = upload(gpu, tris)
@@ -82,7 +82,7 @@ def compare_with_footprint(lm, points, triangles):
     """The GPU's lists against the CPU's exact footprint: every touched texel listed, nothing
     listed beyond the padding (√2·pad: the padded square's projection on a slanted axis) plus
     float32 rounding; the near list exact up to its margin; the buckets cover the depth range."""
-    from wgpu_il.passes.lightmap import bucket_coord, bucket_range
+    from wgpu_il.passes.structures.lightmap import bucket_coord, bucket_range
     from wgpu_il.reference.lightmap import lightmap_footprint
 
     s = lm.setup
@@ -160,7 +160,7 @@ def test_triangle_filling_the_whole_map(gpu):
     tris = np.array([[[-50.0, 0.0, -50.0], [50.0, 0.0, -50.0], [0.0, 0.0, 60.0]],
                      [[-1.0, 0.5, -1.0], [1.0, 0.5, -1.0], [0.0, 0.5, 1.0]]], np.float32)
     from wgpu_il import SpotLight
-    from wgpu_il.passes.lightmap import LightmapPass, estimate_nodes, map_setup
+    from wgpu_il.passes.structures.lightmap import LightmapPass, estimate_nodes, map_setup
 
     points, triangles, pos, idx = upload(gpu, tris)
     light = SpotLight(position=[0, 3, 0], direction=[0, -1, 0], outer_cone_angle=math.radians(45))
@@ -344,8 +344,8 @@ def check_occupancy(occ, p0, p1, tris):
 
 def test_occupancy_bits_match_cpu_voxelisation(gpu):
     """A cell is occupied exactly when the CPU's SAT voxelisation says a triangle overlaps it."""
-    from wgpu_il.passes.grid import GridSetup, grid_box
-    from wgpu_il.passes.occupancy import OccupancyPass
+    from wgpu_il.passes.structures.grid import GridSetup, grid_box
+    from wgpu_il.passes.structures.occupancy import OccupancyPass
     from wgpu_il.reference.visibility import voxelize
 
     rng = np.random.default_rng(80)
@@ -379,15 +379,15 @@ def test_occupancy_blocks_every_hit_outside_the_end_cells(gpu, scene, n, skip):
     segments; Cornell box and occluder: segments between their surfaces, lifted as the blocked-IL
     pass lifts receivers and VPLs, facing each other."""
     from wgpu_il import Renderer
-    from wgpu_il.passes.grid import SHADOW_OFFSET
-    from wgpu_il.passes.occupancy import OccupancyPass
+    from wgpu_il.passes.structures.base import SHADOW_OFFSET
+    from wgpu_il.passes.structures.occupancy import OccupancyPass
 
     rng = np.random.default_rng(90 + n + skip)
     occ = OccupancyPass(gpu)
     if scene == "soup":
         tris = random_scene(rng, 150)
         points, triangles, pos, idx = upload(gpu, tris)
-        from wgpu_il.passes.grid import GridSetup, grid_box
+        from wgpu_il.passes.structures.grid import GridSetup, grid_box
 
         origin, cell = grid_box(points, n)
         occ.configure(pos, idx, GridSetup(n, origin, cell, np.array([[0, len(triangles)]], np.uint32),

@@ -290,7 +290,7 @@ def test_automatic_grid_size_follows_the_blocker_triangle_count():
     """N ≈ 1.5·∛T within 8…128 (8…32 on a CPU adapter); the renderer uses it when grid=None, the
     setting otherwise, and 64/32 for the occupancy grid (its accuracy, not its speed)."""
     from wgpu_il import Renderer
-    from wgpu_il.passes.grid import auto_grid_size
+    from wgpu_il.passes.structures.base import auto_grid_size
 
     assert auto_grid_size(0) == auto_grid_size(34) == 8
     assert auto_grid_size(81_388) == 65 and auto_grid_size(1_025_260) == 128

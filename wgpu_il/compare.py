@@ -52,12 +52,14 @@ from pathlib import Path
 
 import numpy as np
 
+from .passes.structures import structure_names
+
 from .bench import WARMUP_MIN_S
 from .errors import DeviceLimitError, SettingsError, WgpuIlError
 
 SCHEMA = "wgpu_il.compare-shadows/1"
 SCENES = ("cornell", "occluder", "atrium:5")
-STRUCTURES = ("grid", "lightmap", "lightmap-buckets", "occupancy", "brute")
+STRUCTURES = structure_names()  # the registry's (passes/structures)
 #: per-scene settings applied after --il/--rsm-size/--set and before --scene-set: the occluder's
 #: floor lies outside the spot's view, so only the full gather lights it (and shows its indirect
 #: shadow); 64² VPLs keep that gather (every VPL for every pixel) affordable
@@ -146,9 +148,8 @@ def measure_structure(scene, mode: str, settings: dict, frames: int, warmup: int
         if mode == "off":
             return out
         d = renderer.device
-        s = renderer.settings
         structure = renderer.shadow_structure()
-        blocked = renderer._blocked_pass()
+        blocked = renderer.passes["blocked"]
         build_name = structure.name if structure is not None else None
         out["build_gpu_ms"] = _median(t.get(build_name) for t in timings) if build_name else 0.0
         out["trace_gpu_ms"] = _median(t.get(TRACE_PASS) for t in timings)
@@ -158,12 +159,10 @@ def measure_structure(scene, mode: str, settings: dict, frames: int, warmup: int
             out["build_wall_ms"] = max(raw - overhead, 0.0)
         else:
             out["build_wall_ms"] = 0.0
-        full = (s.width, s.height)
-        bound = (renderer.textures, renderer.light_buffer, renderer._trace_structure())
-        vpls = renderer.vpl_source()
+        untimed = renderer.frame_context.replace(timer=_NoTimer())
 
         def record_trace(encoder):
-            blocked.record(encoder, _NoTimer(), *bound, s.shadow_size, full, s.d_min, vpls)
+            blocked.record(encoder, untimed)
 
         raw = _isolated(d, record_trace, blocked.stats, repeat)
         out["trace_wall_ms"] = max(raw - overhead, 0.0)

@@ -14,7 +14,8 @@ import numpy as np
 import wgpu
 
 from .errors import DeviceLimitError, SceneError
-from .layouts import MATERIAL
+from .bindings import Group, Sampler, Texture, Uniform
+from .layouts import CAMERA, MATERIAL
 from .scene import Scene
 
 VERTEX_BUFFERS = [
@@ -24,19 +25,23 @@ VERTEX_BUFFERS = [
 ]
 
 
+#: group 1 of the scene rasterisation (G-buffer, RSM): one bind group per material
+MATERIAL_GROUP = Group((Uniform("material", MATERIAL), Texture("base_color_texture", "filterable"),
+                        Sampler("base_color_sampler")), "material",
+                       visibility=wgpu.ShaderStage.FRAGMENT)
+_RASTER = wgpu.ShaderStage.VERTEX | wgpu.ShaderStage.FRAGMENT
+#: group 0 of the scene rasterisation: the view it is drawn from (camera for the G-buffer,
+#: light for the RSM; the light's struct is its kind's, aliased by `<light>`)
+CAMERA_VIEW = Group((Uniform("camera", CAMERA),), "camera view", visibility=_RASTER)
+LIGHT_VIEW = Group((Uniform("light", "LightUniforms"),), "light view", visibility=_RASTER)
+
+
 def material_layout(device):
-    return device.create_bind_group_layout(label="material", entries=[
-        {"binding": 0, "visibility": wgpu.ShaderStage.FRAGMENT, "buffer": {"type": "uniform"}},
-        {"binding": 1, "visibility": wgpu.ShaderStage.FRAGMENT,
-         "texture": {"sample_type": "float", "view_dimension": "2d"}},
-        {"binding": 2, "visibility": wgpu.ShaderStage.FRAGMENT, "sampler": {"type": "filtering"}},
-    ])
+    return MATERIAL_GROUP.layout(device)
 
 
 def frame_uniform_layout(device):
-    return device.create_bind_group_layout(label="frame uniforms", entries=[
-        {"binding": 0, "visibility": wgpu.ShaderStage.VERTEX | wgpu.ShaderStage.FRAGMENT,
-         "buffer": {"type": "uniform"}}])
+    return CAMERA_VIEW.layout(device)
 
 
 @dataclass
@@ -257,10 +262,9 @@ class GpuScene:
             label=f"material {material.name}",
             data=MATERIAL.pack(base_color=material.base_color, flags=[int(has_texture), 0, 0, 0]),
             usage=wgpu.BufferUsage.UNIFORM)
-        return self.device.create_bind_group(layout=self.material_bgl, entries=[
-            {"binding": 0, "resource": {"buffer": ubuf, "offset": 0, "size": ubuf.size}},
-            {"binding": 1, "resource": tex.create_view()},
-            {"binding": 2, "resource": self.sampler}])
+        return MATERIAL_GROUP.bind_group(self.device, {
+            "material": ubuf, "base_color_texture": tex.create_view(),
+            "base_color_sampler": self.sampler})
 
     def draw(self, render_pass, pipelines):
         """Issue every mesh's draw; `pipelines` maps double_sided → pipeline (cull none / back)."""

@@ -78,15 +78,26 @@ CAMERA = Struct("CameraUniforms", [
     ("ray_forward", "vec4f"),
 ])
 
-LIGHT = Struct("LightUniforms", [
+#: what every light kind's uniforms begin with (lights.py), in this order: passes that need only
+#: the light's RSM projection (the IL gather, the blocked IL) bind any kind's buffer as this
+LIGHT_VIEW_FIELDS = [
     ("clip_from_world", "mat4x4f"),  # the light's (RSM / shadow map) projection
-    ("position", "vec4f"),       # xyz; w = 1 for a spot light, 0 for a directional one
-    ("direction", "vec4f"),      # xyz: unit direction the light travels along (its axis)
-    ("radiant", "vec4f"),        # rgb = colour × intensity (cd for spots, lux for directional)
-    ("cone", "vec4f"),           # cos(inner), cos(outer), glTF scale 1/max(1e-3, cos i − cos o), tan(fov/2)
     ("rsm", "vec4f"),            # R, 1/R, texel side a (spot: on the image plane at distance 1;
                                  # directional: metres), texel area a² (sr at the axis / m²)
     ("shadow", "vec4f"),         # normal offset (texels), constant depth bias, PCF radius (texels), unused
+]
+LIGHT_VIEW = Struct("LightView", LIGHT_VIEW_FIELDS)
+
+#: one typed struct per light kind (lights.py), aliased to LightUniforms by its <light> include
+SPOT_LIGHT = Struct("SpotLightUniforms", LIGHT_VIEW_FIELDS + [
+    ("position", "vec4f"),       # xyz
+    ("direction", "vec4f"),      # xyz: unit direction the light travels along (its axis)
+    ("radiant", "vec4f"),        # rgb = colour × intensity (cd)
+    ("cone", "vec4f"),           # cos(inner), cos(outer), glTF scale 1/max(1e-3, cos i − cos o), tan(fov/2)
+])
+DIRECTIONAL_LIGHT = Struct("DirectionalLightUniforms", LIGHT_VIEW_FIELDS + [
+    ("direction", "vec4f"),      # xyz: unit direction the light travels along
+    ("radiant", "vec4f"),        # rgb = colour × illuminance (lux)
 ])
 
 MATERIAL = Struct("MaterialUniforms", [
@@ -134,7 +145,7 @@ GRID_PARAMS = Struct("GridParams", [
 ])
 
 LIGHTMAP_PARAMS = Struct("LightmapParams", [
-    ("clip_from_world", "mat4x4f"),  # the light's projection (LIGHT.clip_from_world): the map is
+    ("clip_from_world", "mat4x4f"),  # the light's projection (LightView.clip_from_world): the map is
                                      # its NDC square, S×S texels, texel (0, 0) at NDC (−1, +1)
     ("dims", "vec4u"),           # x: S (texels per side), y: B (depth buckets per texel), z: node
                                  # capacity, w: blocker triangles
@@ -158,11 +169,44 @@ BLUR_PARAMS = Struct("BlurParams", [
     ("weights", "vec4f"),        # normal power, depth sharpness, min weight, spatial σ (low-res texels)
 ])
 
-ALL = [CAMERA, LIGHT, MATERIAL, IL_PARAMS, UPSAMPLE_PARAMS, COMPOSITE_PARAMS, TEMPORAL_PARAMS,
+ALL = [CAMERA, LIGHT_VIEW, SPOT_LIGHT, DIRECTIONAL_LIGHT, MATERIAL, IL_PARAMS, UPSAMPLE_PARAMS, COMPOSITE_PARAMS, TEMPORAL_PARAMS,
        TONEMAP_PARAMS,
        GRID_PARAMS, BLOCKED_PARAMS, BLUR_PARAMS, LIGHTMAP_PARAMS]
 
 
+#: numeric codes shared by host and shaders, emitted as WGSL `const`s by `#include <layouts>`
+#: (so the two sides cannot disagree). IL modes: the gather's override IL_MODE.
+IL_KERNEL, IL_NAIVE4, IL_FULL = 0, 1, 2
+IL_MODE_CODES = {"kernel": IL_KERNEL, "naive4": IL_NAIVE4, "full": IL_FULL}
+#: state[1] overflow bits of the structure builds (common/structure_build.wgsl)
+NODES_FULL, BIG_FULL = 1, 2
+#: the end of a linked list (list heads are cleared to it)
+LIST_END = 0xFFFFFFFF
+#: tonemap operators (TonemapParams.exposure.y)
+TONEMAP_CODES = {"aces": 0, "reinhard": 1, "clamp": 2}
+
+CONSTANTS = [
+    ("IL_KERNEL", "u32", IL_KERNEL),   # nine-block smooth kernel: (K+1)² evaluations
+    ("IL_NAIVE4", "u32", IL_NAIVE4),   # four kernels blended bilinearly: 4·K² evaluations
+    ("IL_FULL", "u32", IL_FULL),       # every RSM texel
+    ("NODES_FULL", "u32", NODES_FULL),  # the node pool was too small (host grows it)
+    ("BIG_FULL", "u32", BIG_FULL),      # more big triangles than the queue holds
+    ("LIST_END", "u32", LIST_END),
+    ("TONEMAP_ACES", "f32", TONEMAP_CODES["aces"]),          # Narkowicz's fit of ACES
+    ("TONEMAP_REINHARD", "f32", TONEMAP_CODES["reinhard"]),  # x / (1 + x)
+    ("TONEMAP_CLAMP", "f32", TONEMAP_CODES["clamp"]),        # exposure only
+]
+
+
+def _wgsl_value(wgsl_type: str, value) -> str:
+    if wgsl_type == "u32":
+        return f"{int(value):#x}u" if value > 0xFFFF else f"{int(value)}u"
+    if wgsl_type == "i32":
+        return f"{int(value)}i"
+    return repr(float(value))
+
+
 def wgsl_declarations() -> str:
-    return "// Generated from wgpu_il/layouts.py: edit there, not here.\n" + "\n".join(
-        s.wgsl for s in ALL)
+    consts = "".join(f"const {name}: {t} = {_wgsl_value(t, v)};\n" for name, t, v in CONSTANTS)
+    return ("// Generated from wgpu_il/layouts.py: edit there, not here.\n" + consts + "\n"
+            + "\n".join(s.wgsl for s in ALL))

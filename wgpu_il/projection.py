@@ -7,7 +7,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .scene import Camera, DirectionalLight, SpotLight, look_at_matrix
+from .scene import Camera, look_at_matrix
 
 
 def perspective(yfov: float, aspect: float, znear: float, zfar: float | None) -> np.ndarray:
@@ -55,6 +55,9 @@ class LightProjection:
     resolution: int
     texel_side: float  # spot: on the image plane at distance 1; directional: metres
     tan_half_fov: float  # spot only (0 for directional)
+    #: a perspective projection (clip w is the depth along the axis): the light map's near
+    #: region and log buckets need it
+    perspective: bool = False
 
     @property
     def texel_area(self) -> float:  # a²: sr at the axis (spot) or m² (directional)
@@ -62,34 +65,44 @@ class LightProjection:
 
 
 def light_projection(light, bounds, resolution: int) -> LightProjection:
+    """The RSM projection of `light` (its kind's first projection, lights.py)."""
+    from .lights import light_kind
+
+    return light_kind(light).projections(light, bounds, resolution)[0]
+
+
+def spot_projection(light, bounds, resolution: int) -> LightProjection:
+    """A spot light's RSM: the perspective view of the outer cone (PIPELINE.md)."""
     lo, hi = (np.asarray(b, float) for b in bounds)
     corners = _box_corners(lo, hi)
-    if isinstance(light, SpotLight):
-        # The RSM's field of view covers exactly the outer cone (PIPELINE.md).
-        world_from_light = look_at_matrix(light.position, light.position + light.direction)
-        view = np.linalg.inv(world_from_light)
-        depth = -(corners @ view[:3, :3].T + view[:3, 3])[:, 2]
-        zfar = max(float(depth.max()) * 1.01, 1e-3)
-        # Near plane: a thousandth of the far distance keeps depth32float precise enough for
-        # shadows and clips nothing that a light placed on a surface can see.
-        znear = zfar * 1e-3
-        tan_half = math.tan(light.outer_cone_angle)
-        proj = perspective(2 * light.outer_cone_angle, 1.0, znear, zfar)
-        return LightProjection(proj @ view, resolution, 2 * tan_half / resolution, tan_half)
-    if isinstance(light, DirectionalLight):
-        centre = (lo + hi) / 2
-        radius = max(float(np.linalg.norm(hi - lo)) / 2, 1e-3)
-        eye = centre - light.direction * radius * 2
-        view = np.linalg.inv(look_at_matrix(eye, centre))
-        local = corners @ view[:3, :3].T + view[:3, 3]
-        # Square texels: one half-extent for both axes, fitted to the scene's box; a 1% margin
-        # keeps the outermost triangles off the map's border.
-        mid = (local[:, :2].max(0) + local[:, :2].min(0)) / 2
-        half = float((local[:, :2].max(0) - local[:, :2].min(0)).max()) / 2 * 1.01
-        shift = np.eye(4)
-        shift[:2, 3] = -mid
-        znear = max(float(-local[:, 2].max()) - 0.01 * radius, 1e-4)
-        zfar = float(-local[:, 2].min()) + 0.01 * radius
-        proj = orthographic(half, half, znear, zfar) @ shift
-        return LightProjection(proj @ view, resolution, 2 * half / resolution, 0.0)
-    raise TypeError(f"unsupported light {type(light).__name__}")
+    world_from_light = look_at_matrix(light.position, light.position + light.direction)
+    view = np.linalg.inv(world_from_light)
+    depth = -(corners @ view[:3, :3].T + view[:3, 3])[:, 2]
+    zfar = max(float(depth.max()) * 1.01, 1e-3)
+    # Near plane: a thousandth of the far distance keeps depth32float precise enough for
+    # shadows and clips nothing that a light placed on a surface can see.
+    znear = zfar * 1e-3
+    tan_half = math.tan(light.outer_cone_angle)
+    proj = perspective(2 * light.outer_cone_angle, 1.0, znear, zfar)
+    return LightProjection(proj @ view, resolution, 2 * tan_half / resolution, tan_half, True)
+
+
+def directional_projection(light, bounds, resolution: int) -> LightProjection:
+    """A directional light's RSM: an orthographic view fitted to the scene's box."""
+    lo, hi = (np.asarray(b, float) for b in bounds)
+    corners = _box_corners(lo, hi)
+    centre = (lo + hi) / 2
+    radius = max(float(np.linalg.norm(hi - lo)) / 2, 1e-3)
+    eye = centre - light.direction * radius * 2
+    view = np.linalg.inv(look_at_matrix(eye, centre))
+    local = corners @ view[:3, :3].T + view[:3, 3]
+    # Square texels: one half-extent for both axes, fitted to the scene's box; a 1% margin
+    # keeps the outermost triangles off the map's border.
+    mid = (local[:, :2].max(0) + local[:, :2].min(0)) / 2
+    half = float((local[:, :2].max(0) - local[:, :2].min(0)).max()) / 2 * 1.01
+    shift = np.eye(4)
+    shift[:2, 3] = -mid
+    znear = max(float(-local[:, 2].max()) - 0.01 * radius, 1e-4)
+    zfar = float(-local[:, 2].min()) + 0.01 * radius
+    proj = orthographic(half, half, znear, zfar) @ shift
+    return LightProjection(proj @ view, resolution, 2 * half / resolution, 0.0, False)

@@ -1,5 +1,6 @@
-"""The renderer: owns the passes and the frame's textures, and records one frame in the order of
-PIPELINE.md's frame table (`_record_frame`)."""
+"""The renderer: owns the passes, the shadow structures and the frame's textures, and records one
+frame from FRAME_PASSES, the one ordered list of (pass, enabled(settings)) that follows
+docs/PIPELINE.md's frame table and drives both texture allocation and recording."""
 
 from __future__ import annotations
 
@@ -7,43 +8,62 @@ import time
 from dataclasses import dataclass, field
 
 import numpy as np
+import wgpu
 
 from . import gpu as g
+from .bindings import FRAME, frame_resources
 from .device import get_gpu
 from .errors import PoolOverflowError, SceneError
-from .gpu_scene import GpuScene, frame_uniform_layout, material_layout
-from .layouts import CAMERA, LIGHT
-from .passes.base import Output, Textures
-from .passes.blocked import BlockedLightPass
+from .gpu_scene import CAMERA_VIEW, LIGHT_VIEW, GpuScene, material_layout
+from .layouts import CAMERA
+from .lights import SPOT, UNIFORM_BYTES, light_kind
+from .passes.base import FrameContext, Textures, shadows_on, temporal_on
+from .passes.blocked import BlockedLightPass, StructureBuildPass
 from .passes.blocked_blur import BlockedBlurPass
 from .passes.composite import CompositePass
 from .passes.direct import DirectLightPass
 from .passes.gbuffer import GBufferPass
-from .passes.grid import GridPass, auto_grid_size, blocker_ranges
 from .passes.indirect import IndirectLightPass
-from .passes.lightmap import LightmapPass
-from .passes.occupancy import OccupancyPass
 from .passes.rsm import RsmPass
-from .passes.temporal import TemporalFilterPass
+from .passes.structures import STRUCTURES, structure_class
+from .passes.temporal import TemporalFilterPass, TemporalHistoryPass
 from .passes.tonemap import TonemapPass
 from .passes.upsample import BilateralUpsamplePass
-from .passes.vpl_map import VplMapPass
-from .projection import camera_clip_from_world, camera_ray_basis, light_projection
-from .scene import Camera, DirectionalLight, Scene, SpotLight
+from .passes.vpl_map import VplMapPass, vpl_map_on
+from .projection import camera_clip_from_world, camera_ray_basis
+from .scene import Camera, Scene
 from .settings import RenderSettings
 
-#: normal offset of the shadow lookup, in shadow-map texels (direct.wgsl scales it by slope)
-SHADOW_NORMAL_OFFSET = 1.5
-#: blocked IL texture used by the composite when indirect shadows are off (never read then)
-BLOCKED_PLACEHOLDER = Output("shadow.blocked", "rgba32float", "full")
 #: frames re-recorded at most per render for indirect shadows: one grid pool growth (to 1.25×
 #: the nodes counted) plus up to three VPL-chunk splits (64 → 16 → 4 → 1) always suffice
 MAX_SHADOW_REBUILDS = 8
-#: the debug view of each shadow structure in Frame.buffers, read from its buffers (not a texture):
-#: grid.occupancy (N×N×N [z, y, x] uint32: triangles per cell; occupancy grid: 0/1 per cell),
-#: lightmap.occupancy (S×S [y, x] uint32: list entries per texel, all buckets)
-STRUCTURE_BUFFERS = {"grid": "grid.occupancy", "occupancy": "grid.occupancy",
-                     "lightmap": "lightmap.occupancy", "lightmap-buckets": "lightmap.occupancy"}
+
+
+def _always(settings) -> bool:
+    return True
+
+
+def _il_on(settings) -> bool:
+    return settings.il != "off"
+
+
+#: The frame, in docs/PIPELINE.md's order: (pass class, enabled(settings)). Passes that are on
+#: get their textures allocated and are recorded in this order (docs/ARCHITECTURE.md).
+FRAME_PASSES = (
+    (GBufferPass, _always),               # 1. G-buffer from the camera
+    (RsmPass, _always),                   # 2. RSM from the light (its depth is the shadow map)
+    (DirectLightPass, _always),           # direct light: G-buffer and shadow map only
+    (VplMapPass, vpl_map_on),             # 2b. RSM texels merged into the VPL map
+    (IndirectLightPass, _il_on),          # 3. indirect light at low resolution
+    (BilateralUpsamplePass, _il_on),      # 4. bilateral upsampling
+    (StructureBuildPass, shadows_on),     # 5. the shadow structure's build (passes/structures)
+    (BlockedLightPass, shadows_on),       # 6. blocked IL at low resolution
+    (BlockedBlurPass, shadows_on),        # 7. its bilateral blur + upsampling
+    (TemporalFilterPass, temporal_on),    # 7b. net IL blended with last frame's, reprojected
+    (CompositePass, _always),             # 8. composite
+    (TemporalHistoryPass, temporal_on),   # 7b. this frame becomes next frame's history
+    (TonemapPass, _always),               # 9. tonemap
+)
 
 
 @dataclass
@@ -65,31 +85,27 @@ class Renderer:
         self.settings = RenderSettings(width=width, height=height, **settings)
         self._check_limits(self.settings)
         d = self.device
-        self.frame_bgl = frame_uniform_layout(d)
         self.material_bgl = material_layout(d)
         self.camera_buffer = g.uniform_buffer(d, CAMERA, "camera")
-        self.light_buffer = g.uniform_buffer(d, LIGHT, "light")
-        self.camera_bind_group = self._uniform_bind_group(self.camera_buffer)
-        self.light_bind_group = self._uniform_bind_group(self.light_buffer)
+        # one buffer for every light kind's uniforms (lights.py)
+        self.light_buffer = d.create_buffer(label="light", size=UNIFORM_BYTES,
+                                            usage=wgpu.BufferUsage.UNIFORM
+                                            | wgpu.BufferUsage.COPY_DST)
+        self.camera_bind_group = CAMERA_VIEW.bind_group(d, {"camera": self.camera_buffer})
+        self.light_bind_group = LIGHT_VIEW.bind_group(d, {"light": self.light_buffer})
         self.textures = Textures(d)
         self.timer = g.GpuTimer(self.gpu)
-        self.gbuffer = GBufferPass(self.gpu, self.frame_bgl, self.material_bgl)
-        self.rsm = RsmPass(self.gpu, self.frame_bgl, self.material_bgl)
-        self.composite = CompositePass(self.gpu)
-        self.tonemap = TonemapPass(self.gpu)
-        self.il_upsample = BilateralUpsamplePass(self.gpu, "upsample", "il.lowres", "il.upsampled")
-        self.temporal = TemporalFilterPass(self.gpu)
+        self._pass_cache: dict[tuple, object] = {}  # (class, key(settings), light kind) → pass
+        self._active = None  # (settings, light kind, [passes]) of the last resolve
+        self._structures: dict[str, object] = {}  # shadows mode → ShadowStructure
+        self._frame_group = None  # (texture generation, FRAME bind group)
+        self._light_kind = SPOT  # of the last frame (passes are resolved for it before one)
         self._history = None  # (key, previous clip_from_world) of the frame the history holds
-        self._direct: dict[int, DirectLightPass] = {}
-        self._indirect: dict[tuple, IndirectLightPass] = {}
-        self._vpl_map: dict[int, VplMapPass] = {}
-        self._blocked: dict[tuple, BlockedLightPass] = {}
-        self._grid_pass: GridPass | None = None
-        self._blocker_triangles = 0  # of the last frame with shadows="grid"/"brute" (auto N)
-        self._lightmap_pass: LightmapPass | None = None
-        self._occupancy_pass: OccupancyPass | None = None
-        self._blocked_blur: BlockedBlurPass | None = None
+        self._temporal_state = (False, None, None)
+        self._blocker_triangles = 0  # of the last frame with indirect shadows (auto N)
         self._scene_cache: tuple | None = None
+        #: the last frame's FrameContext (tools record single passes from it)
+        self.frame_context: FrameContext | None = None
 
     # -- configuration -------------------------------------------------------------------------
 
@@ -106,160 +122,101 @@ class Renderer:
         self.gpu.check_texture_size(s.width, s.height, "image size")
         self.gpu.check_texture_size(s.rsm_size, s.rsm_size, "RSM size")
 
-    def _uniform_bind_group(self, buffer):
-        return self.device.create_bind_group(layout=self.frame_bgl, entries=[
-            {"binding": 0, "resource": {"buffer": buffer, "offset": 0, "size": buffer.size}}])
+    # -- the passes ----------------------------------------------------------------------------
 
-    def _direct_pass(self) -> DirectLightPass:
-        r = self.settings.pcf_radius
-        if r not in self._direct:
-            self._direct[r] = DirectLightPass(self.gpu, r)
-        return self._direct[r]
+    def _instance(self, cls):
+        kind = self._light_kind.name if getattr(cls, "light_dependent", False) else None
+        key = (cls, cls.key(self.settings), kind)
+        p = self._pass_cache.get(key)
+        if p is None:
+            p = self._pass_cache[key] = cls(self.gpu, self.settings, self._light_kind)
+        return p
 
-    def _indirect_pass(self) -> IndirectLightPass:
-        key = (self.settings.il, self.settings.kernel)
-        if key not in self._indirect:
-            self._indirect[key] = IndirectLightPass(self.gpu, *key)
-        return self._indirect[key]
+    def active_passes(self) -> list:
+        """The passes the current settings run, in frame order (FRAME_PASSES)."""
+        s, kind = self.settings, self._light_kind
+        if self._active is None or self._active[0] is not s or self._active[1] is not kind:
+            self._active = (s, kind, [self._instance(cls) for cls, on in FRAME_PASSES if on(s)])
+        return self._active[2]
 
-    def _vpl_map_pass(self) -> VplMapPass | None:
-        """The RSM-merging pass when the kernel gathers from a coarser level, else None."""
-        s = self.settings
-        if s.il not in ("kernel", "naive4") or s.vpl_level == 0:
-            return None
-        if s.vpl_level not in self._vpl_map:
-            self._vpl_map[s.vpl_level] = VplMapPass(self.gpu, s.vpl_level)
-        return self._vpl_map[s.vpl_level]
-
-    # -- indirect shadows ----------------------------------------------------------------------
+    @property
+    def passes(self) -> dict:
+        """name → pass of the current settings (e.g. renderer.passes["blocked"])."""
+        return {p.name: p for p in self.active_passes()}
 
     def shadows_on(self) -> bool:
         """Indirect shadows are traced (they need indirect light to subtract from)."""
-        return self.settings.shadows != "off" and self.settings.il != "off"
+        return shadows_on(self.settings)
 
-    def grid_size(self, blocker_triangles: int | None = None) -> int:
-        """N: the `grid` setting; else for the occupancy grid 64 on a GPU / 32 on a CPU adapter
-        (lavapipe); else for the triangle-list grid `auto_grid_size` of the blocker triangle
-        count (given, or that of the last frame; before any frame, of 0)."""
-        if self.settings.grid is not None:
-            return self.settings.grid
-        cpu = self.gpu.info.get("adapter_type") == "CPU"
-        if self.settings.shadows == "occupancy":
-            # its answer is only as fine as its cells: N sets the accuracy, not the speed
-            return 32 if cpu else 64
-        if blocker_triangles is None:
-            blocker_triangles = self._blocker_triangles
-        return auto_grid_size(blocker_triangles, cpu)
+    def temporal_on(self) -> bool:
+        return temporal_on(self.settings)
 
-    @property
-    def grid_pass(self) -> GridPass:
-        """The grid build (also holds the blocker ranges and the trace's parameters)."""
-        if self._grid_pass is None:
-            self._grid_pass = GridPass(self.gpu)
-        return self._grid_pass
+    def vpl_source(self) -> tuple[str, int]:
+        """Texture prefix and side of the VPLs the IL (and blocked-IL) kernels gather."""
+        if not vpl_map_on(self.settings):
+            return "rsm", self.settings.rsm_size
+        return "vpl", self.settings.vpl_size
 
-    def lightmap_size(self) -> int:
-        """S: the `lightmap_size` setting, or 256 on a GPU / 128 on a CPU adapter (lavapipe)."""
-        if self.settings.lightmap_size is not None:
-            return self.settings.lightmap_size
-        return 128 if self.gpu.info.get("adapter_type") == "CPU" else 256
+    # -- indirect shadows ----------------------------------------------------------------------
+
+    def structure_for(self, mode: str):
+        """The renderer's instance of shadow structure `mode` (made on first use)."""
+        if mode not in self._structures:
+            self._structures[mode] = structure_class(mode)(self.gpu)
+        return self._structures[mode]
 
     @property
-    def lightmap_pass(self) -> LightmapPass:
-        """The light-map build (shadows="lightmap" and "lightmap-buckets")."""
-        if self._lightmap_pass is None:
-            self._lightmap_pass = LightmapPass(self.gpu)
-        return self._lightmap_pass
+    def structure(self):
+        """The structure this frame traces (passes/structures), None with shadows off."""
+        return self.structure_for(self.settings.shadows) if self.shadows_on() else None
 
-    @property
-    def occupancy_pass(self) -> OccupancyPass:
-        """The occupancy-grid build (shadows="occupancy")."""
-        if self._occupancy_pass is None:
-            self._occupancy_pass = OccupancyPass(self.gpu)
-        return self._occupancy_pass
+    def trace_structure(self):
+        """What the blocked-IL pass binds: the current structure (also for "brute")."""
+        return self.structure_for(self.settings.shadows)
 
     def shadow_structure(self):
-        """The pass that builds this frame's indirect-shadow structure (grid, light map or
-        occupancy grid); None for "brute", which tests every blocker triangle."""
+        """The structure whose build this frame records; None for "brute" (nothing to build)."""
+        if self.settings.shadows not in STRUCTURES:  # "off"
+            return None
+        structure = self.structure_for(self.settings.shadows)
+        return structure if structure.name is not None else None
+
+    @property
+    def grid_pass(self):
+        """The triangle-list grid (shadows="grid")."""
+        return self.structure_for("grid")
+
+    def grid_size(self, blocker_triangles: int | None = None) -> int:
+        """N: the `grid` setting, else the current structure's automatic size (the occupancy
+        grid: 64 on a GPU / 32 on a CPU adapter; the others `auto_grid_size` of the blocker
+        triangle count given, or that of the last frame; before any frame, of 0)."""
+        if blocker_triangles is None:
+            blocker_triangles = self._blocker_triangles
         mode = self.settings.shadows
-        if mode == "grid":
-            return self.grid_pass
-        if mode in ("lightmap", "lightmap-buckets"):
-            return self.lightmap_pass
-        if mode == "occupancy":
-            return self.occupancy_pass
-        return None
+        cls = structure_class(mode if mode != "off" else "grid")
+        return cls.grid_size(self.settings, self.gpu.info.get("adapter_type") == "CPU",
+                             blocker_triangles)
 
-    def _trace_structure(self):
-        """What the blocked-IL pass binds: the built structure, or for "brute" the grid pass
-        (only its blocker ranges and endpoint lift are read)."""
-        return self.shadow_structure() or self.grid_pass
-
-    def _prepare_shadows(self, scene, gpu_scene, light, projection):
-        s = self.settings
-        if s.shadows in ("grid", "brute"):
-            self._blocker_triangles = int(
-                blocker_ranges(scene, gpu_scene, s.shadow_blockers)[:, 1].sum())
-            self.grid_pass.prepare(scene, gpu_scene, self.grid_size(), s.shadow_blockers,
-                                   s.node_capacity)
-        elif s.shadows == "occupancy":
-            self.occupancy_pass.prepare(scene, gpu_scene, self.grid_size(), s.shadow_blockers,
-                                        s.occupancy_skip)
-        else:
-            buckets = s.lightmap_buckets if s.shadows == "lightmap-buckets" else 1
-            self.lightmap_pass.prepare(scene, gpu_scene, self.lightmap_size(), buckets, projection,
-                                       isinstance(light, SpotLight), s.shadow_blockers,
-                                       s.node_capacity)
-
-    def _structure_stats(self) -> dict:
-        s = self.settings
-        if s.shadows == "grid":
-            grid = self.grid_pass
-            return dict(grid_nodes=grid.last_state["nodes"], grid_capacity=grid.capacity,
-                        grid_rebuilds=grid.rebuilds, grid=grid.setup.n)
-        if s.shadows in ("lightmap", "lightmap-buckets"):
-            lm = self.lightmap_pass
-            return dict(lightmap_nodes=lm.last_state["nodes"], lightmap_capacity=lm.capacity,
-                        lightmap_rebuilds=lm.rebuilds, lightmap_size=lm.setup.size,
-                        lightmap_buckets=lm.setup.buckets, lightmap_texel_pad=lm.setup.texel_pad,
-                        lightmap_near_depth=lm.setup.w_near)
-        if s.shadows == "occupancy":
-            occ = self.occupancy_pass
-            return dict(occupied_cells=occ.last_state["occupied"], grid=occ.setup.n,
-                        occupancy_skip=occ.skip)
-        return {}
-
-    def _blocked_pass(self) -> BlockedLightPass:
-        key = (self.settings.il, self.settings.kernel, self.settings.shadows)
-        if key not in self._blocked:
-            self._blocked[key] = BlockedLightPass(self.gpu, *key)
-        return self._blocked[key]
-
-    def _blocked_blur_pass(self) -> BlockedBlurPass:
-        if self._blocked_blur is None:
-            self._blocked_blur = BlockedBlurPass(self.gpu)
-        return self._blocked_blur
-
-    def _finish_shadows(self, gpu_scene, full, low) -> dict:
-        """After the frame's submit: read the grid's node counter and the blocked pass's loop
-        checks (tiny read-backs). On a pool overflow grow the pool, on loops cut short by the
-        driver give each invocation fewer VPLs; then re-record the frame. Never a silently
-        wrong image: what cannot be fixed raises (PoolOverflowError, DeviceLimitError)."""
-        s, blocked = self.settings, self._blocked_pass()
+    def _finish_shadows(self, ctx) -> dict:
+        """After the frame's submit: the structure's check (e.g. the grid's node counter) and
+        the blocked pass's loop checks (tiny read-backs). On a pool overflow the structure
+        grows, on loops cut short by the driver each invocation gets fewer VPLs; then the frame
+        is re-recorded. Never a silently wrong image: what cannot be fixed raises
+        (PoolOverflowError, DeviceLimitError)."""
+        s, structure, blocked = self.settings, ctx.structure, self.passes["blocked"]
         for _ in range(MAX_SHADOW_REBUILDS):
-            structure = self.shadow_structure()
-            if structure is None or structure.check():
+            if structure.check():
                 st = blocked.read_stats()
                 if blocked.check(st):
                     break
             encoder = self.device.create_command_encoder(label="frame (rebuilt)")
-            self._record_frame(encoder, gpu_scene, full, low)
+            self._record_frame(encoder, ctx)
             self.device.queue.submit([encoder.finish()])
         else:
             raise PoolOverflowError(f"indirect shadows still incomplete after "
                                     f"{MAX_SHADOW_REBUILDS} rebuilds of the frame")
         stats = {"segments_traced": st["segments"], "shadow_pixels": s.shadow_size[0] * s.shadow_size[1],
-                 "shadow_offset": self._trace_structure().setup.offset,
+                 "shadow_offset": structure.offset,
                  "max_dda_steps": st["max_steps"],
                  "max_triangle_tests": st["max_visits"],
                  # per traced segment, on average: where the trace's time goes
@@ -267,14 +224,8 @@ class Renderer:
                  "mean_triangle_tests": st["visits"] / max(st["segments"], 1),
                  "vpl_chunk": blocked.chunk,
                  "blocked_retraces": blocked.retraces}
-        stats.update(self._structure_stats())
+        stats.update(structure.stats())
         return stats
-
-    def vpl_source(self) -> tuple[str, int]:
-        """Texture prefix and side of the VPLs the IL (and blocked-IL) kernels gather."""
-        if self._vpl_map_pass() is None:
-            return "rsm", self.settings.rsm_size
-        return "vpl", self.settings.vpl_size
 
     # -- scene ---------------------------------------------------------------------------------
 
@@ -288,6 +239,11 @@ class Renderer:
             gpu_scene = GpuScene(self.gpu, scene, self.material_bgl)
         self._scene_cache = (scene, gpu_scene, gpu_scene.version)
         return gpu_scene
+
+    @property
+    def gpu_scene(self) -> GpuScene | None:
+        """The GPU copy of the last scene rendered."""
+        return self._scene_cache[1] if self._scene_cache else None
 
     # -- the frame -----------------------------------------------------------------------------
 
@@ -306,39 +262,49 @@ class Renderer:
         if light is None:
             raise SceneError(f"scene {scene.name!r} has no light: pass light=SpotLight(...) or "
                              "DirectionalLight(...) (CLI: --light spot:PX,PY,PZ:TX,TY,TZ:CANDELA)")
-        if not isinstance(light, (SpotLight, DirectionalLight)):
-            raise SceneError(f"unsupported light type {type(light).__name__}")
+        self._light_kind = kind = light_kind(light)
         s = self.settings
         t0 = time.perf_counter()
         gpu_scene = self.upload(scene)
         full, low, rsm = (s.width, s.height), s.il_size, (s.rsm_size, s.rsm_size)
-        passes = self._active_passes()
-        outputs = [o for p in passes for o in p.outputs] + [BLOCKED_PLACEHOLDER]
-        vpl = (s.vpl_size, s.vpl_size)
-        self.textures.ensure(outputs, {"full": full, "il": low, "rsm": rsm, "vpl": vpl,
-                                       "shadow": s.shadow_size})
-        projection = self._write_uniforms(camera, light, gpu_scene)
-        if self.shadows_on():
-            self._prepare_shadows(scene, gpu_scene, light, projection)
-        self._prepare_history(scene, camera)
+        passes = self.active_passes()
+        sizes = {"full": full, "il": low, "rsm": rsm, "vpl": (s.vpl_size, s.vpl_size),
+                 "shadow": s.shadow_size}
+        self.textures.ensure([o for p in passes for o in p.outputs]
+                             + list(CompositePass.placeholders), sizes)
+        projection = self._write_uniforms(camera, light, kind, gpu_scene)
+        structure = self.structure
+        ctx = FrameContext(
+            gpu=self.gpu, settings=s, textures=self.textures, timer=self.timer, sizes=sizes,
+            camera_buffer=self.camera_buffer, light_buffer=self.light_buffer,
+            camera_view=self.camera_bind_group, light_view=self.light_bind_group,
+            frame_group=self._frame_bind_group(), scene=scene, gpu_scene=gpu_scene, light=light,
+            light_kind=kind, projection=projection, structure=structure,
+            vpls=self.vpl_source())
+        if structure is not None:
+            structure.prepare_frame(ctx)
+            setup = getattr(structure, "setup", None)
+            self._blocker_triangles = int(getattr(setup, "triangles", self._blocker_triangles))
+        ctx.temporal = self._prepare_history(scene, camera)
+        self.frame_context = ctx
         if s.poison:
             # not the temporal history, which carries last frame's light over
             self._poison(o.name for p in passes for o in p.outputs
                          if not o.name.startswith("temporal."))
         encoder = self.device.create_command_encoder(label="frame")
-        self._record_frame(encoder, gpu_scene, full, low)
+        self._record_frame(encoder, ctx)
         self.device.queue.submit([encoder.finish()])
         # CPU time of uploading and encoding the frame; it excludes the waits that follow
         # (the shadow passes' counter read-back, the buffer read-back)
         cpu_ms = (time.perf_counter() - t0) * 1e3
-        shadow_stats = self._finish_shadows(gpu_scene, full, low) if self.shadows_on() else {}
-        # the structure's debug view (STRUCTURE_BUFFERS) is read from its buffers
-        debug = STRUCTURE_BUFFERS.get(s.shadows) if self.shadows_on() else None
+        shadow_stats = self._finish_shadows(ctx) if structure is not None else {}
+        # the structure's debug view (its debug_buffer) is read from its buffers
+        debug = structure.debug_buffer if structure is not None else None
         occupancy = debug is not None and (buffers == "all" or debug in buffers)
         if occupancy and buffers != "all":
             buffers = [b for b in buffers if b != debug]
         names = self._readback_names(passes, buffers, read_image)
-        if not names and not self.timer.enabled and not self.shadows_on():
+        if not names and not self.timer.enabled and structure is None:
             # nothing is read back that would wait for the frame: wait for it here, so that a
             # render() call still ends with the frame done (benchmarks time it)
             self.device.queue.on_submitted_work_done_sync()
@@ -351,11 +317,11 @@ class Renderer:
         if display is not None and (buffers == "all" or "display" in buffers):
             data["display"] = display
         if occupancy:
-            data[debug] = self.shadow_structure().occupancy()
+            data[debug] = structure.debug_view()
         stats = {"pixels": full[0] * full[1], "triangles": gpu_scene.triangle_count,
                  "rsm_texels": rsm[0] * rsm[1], "rsm_texel_side": projection.texel_side}
         if s.il != "off":
-            per_pixel = self._indirect_pass().vpl_evaluations_per_pixel(self.vpl_source()[1])
+            per_pixel = self.passes["indirect"].vpl_evaluations_per_pixel(ctx.vpls[1])
             stats["il_pixels"] = low[0] * low[1]
             stats["vpl_evaluations"] = low[0] * low[1] * per_pixel
         stats.update(shadow_stats)
@@ -363,8 +329,13 @@ class Renderer:
                      image=None if display is None else display[..., :3].copy(), buffers=data,
                      timings=timings, stats=stats, cpu_ms=cpu_ms)
 
-    def temporal_on(self) -> bool:
-        return self.settings.temporal > 0 and self.settings.il != "off"
+    def _frame_bind_group(self):
+        """The shared FRAME group (camera, light view, G-buffer), rebuilt only when textures are."""
+        generation = self.textures.generation()
+        if self._frame_group is None or self._frame_group[0] != generation:
+            self._frame_group = (generation, FRAME.bind_group(self.device, frame_resources(
+                self.textures, self.camera_buffer, self.light_buffer)))
+        return self._frame_group[1]
 
     def reset_history(self):
         """Forget the temporal filter's history (the next frame starts from its own IL)."""
@@ -372,85 +343,32 @@ class Renderer:
 
     def _prepare_history(self, scene, camera):
         """Is last frame's history usable? Not after a change of scene, size or settings
-        (the textures may be new, or the light they hold came from other settings)."""
+        (the textures may be new, or the light they hold came from other settings).
+        Returns (valid, previous clip_from_world, eye) for the temporal pass."""
         clip = camera_clip_from_world(camera, self.settings.width / self.settings.height)
         key = (id(scene), self.textures.generation(), self.settings)
         valid = self._history is not None and self._history[0] == key
         previous = self._history[1] if valid else clip
         self._temporal_state = (valid, previous, camera.position)
         self._history = (key, clip) if self.temporal_on() else None
+        return self._temporal_state
 
-    def _active_passes(self):
-        passes = [self.gbuffer, self.rsm, self._direct_pass()]
-        if self._vpl_map_pass() is not None:
-            passes.append(self._vpl_map_pass())
-        if self.settings.il != "off":
-            passes += [self._indirect_pass(), self.il_upsample]
-        else:
-            passes += [self.il_upsample]  # allocated (and cleared) so the composite can bind it
-        if self.shadows_on():
-            passes += [self._blocked_pass(), self._blocked_blur_pass()]
-        if self.temporal_on():
-            passes.append(self.temporal)
-        return passes + [self.composite, self.tonemap]
-
-    def _record_frame(self, encoder, gpu_scene, full, low):
-        """The frame, in PIPELINE.md's order."""
-        s, t = self.settings, self.textures
+    def _record_frame(self, encoder, ctx):
+        """The frame: FRAME_PASSES that are on, in order."""
         self.timer.begin_frame()
-        # 1. G-buffer from the camera
-        self.gbuffer.record(encoder, self.timer, t, self.camera_bind_group, self.camera_buffer,
-                            gpu_scene, full)
-        # 2. RSM from the light (its depth is the shadow map)
-        self.rsm.record(encoder, self.timer, t, self.light_bind_group, gpu_scene)
-        # Direct light needs only the G-buffer and the shadow map
-        self._direct_pass().record(encoder, self.timer, t, self.light_buffer, full)
-        if self._vpl_map_pass() is not None:
-            # 2b. merge RSM texels into the coarser VPL map the kernel gathers from
-            self._vpl_map_pass().record(encoder, self.timer, t, (s.vpl_size, s.vpl_size))
-        if s.il != "off":
-            # 3. indirect light at low resolution, 4. bilateral upsampling
-            self._indirect_pass().record(encoder, self.timer, t, self.light_buffer, low, full,
-                                         s.d_min, self.vpl_source())
-            self.il_upsample.record(encoder, self.timer, t, self.camera_buffer, low, full)
-        if self.shadows_on():
-            # 5. the shadow structure: grid of triangle lists, light map or occupancy grid (the
-            # reference "brute" traces every triangle instead), 6. blocked IL at low resolution,
-            # 7. its bilateral blur + upsampling
-            structure = self.shadow_structure()
-            if structure is not None:
-                structure.record(encoder, self.timer)
-            self._blocked_pass().record(encoder, self.timer, t, self.light_buffer,
-                                        self._trace_structure(), s.shadow_size, full, s.d_min,
-                                        self.vpl_source())
-            self._blocked_blur_pass().record(encoder, self.timer, t, self.camera_buffer,
-                                             s.shadow_size, full)
-        if self.temporal_on():
-            # 7b. blend the net IL with last frame's, reprojected (optional)
-            valid, previous_clip, eye = self._temporal_state
-            self.temporal.record(encoder, self.timer, t, full, s.temporal, valid, previous_clip,
-                                 eye, self.shadows_on())
-            self.composite.record(encoder, self.timer, t, full, True, False, "il.temporal")
-            self.temporal.keep_history(encoder, t, full)
-        else:
-            # 8. composite
-            self.composite.record(encoder, self.timer, t, full, s.il != "off", self.shadows_on())
-        # 9. tonemap
-        self.tonemap.record(encoder, self.timer, t, full, s.exposure, s.tonemap)
+        for p in self.active_passes():
+            p.record(encoder, ctx)
         self.timer.resolve(encoder)
 
     def _texture_buffer_names(self, passes) -> list[str]:
-        return list(dict.fromkeys(
-            o.name for p in passes for o in p.outputs
-            if not (o.name.startswith("il.") and self.settings.il == "off")
-            and not o.scratch))
+        return list(dict.fromkeys(o.name for p in passes for o in p.outputs if not o.scratch))
 
     def buffer_names(self) -> list[str]:
         """Every name `render(buffers=[...])` accepts with the current settings."""
-        names = self._texture_buffer_names(self._active_passes())
-        debug = STRUCTURE_BUFFERS.get(self.settings.shadows) if self.shadows_on() else None
+        names = self._texture_buffer_names(self.active_passes())
+        structure = self.structure
+        debug = structure.debug_buffer if structure is not None else None
         return names + ([debug] if debug else [])
-
     def _readback_names(self, passes, buffers, read_image=True):
         produced = self._texture_buffer_names(passes)
         image = ["hdr", "display"]
@@ -466,25 +384,16 @@ class Renderer:
                                  "render(read_image=False) does not read them back")
         return list(dict.fromkeys(wanted + (image if read_image else [])))
 
-    def _write_uniforms(self, camera: Camera, light, gpu_scene):
+    def _write_uniforms(self, camera: Camera, light, kind, gpu_scene):
         s = self.settings
         clip = camera_clip_from_world(camera, s.width / s.height)
         self.device.queue.write_buffer(self.camera_buffer, 0, CAMERA.pack(
             clip_from_world=clip, world_from_clip=np.linalg.inv(clip),
             eye=[*camera.position, 1.0], viewport=[s.width, s.height, 1 / s.width, 1 / s.height],
             **camera_ray_basis(camera, s.width / s.height)))
-        proj = light_projection(light, gpu_scene.bounds, s.rsm_size)
-        if isinstance(light, SpotLight):
-            cos_i, cos_o = np.cos(light.inner_cone_angle), np.cos(light.outer_cone_angle)
-            position, cone = [*light.position, 1.0], [cos_i, cos_o, 1 / max(1e-3, cos_i - cos_o),
-                                                      proj.tan_half_fov]
-        else:
-            position, cone = [0.0, 0.0, 0.0, 0.0], [1.0, 0.0, 1.0, 0.0]
-        self.device.queue.write_buffer(self.light_buffer, 0, LIGHT.pack(
-            clip_from_world=proj.clip_from_world, position=position,
-            direction=[*light.direction, 0.0], radiant=[*light.radiant_color, 0.0], cone=cone,
-            rsm=[s.rsm_size, 1 / s.rsm_size, proj.texel_side, proj.texel_area],
-            shadow=[SHADOW_NORMAL_OFFSET, 0.0, 1.0, 0.0]))
+        # the kind's first projection: one RSM per frame (a cube light will render each face)
+        proj = kind.projections(light, gpu_scene.bounds, s.rsm_size)[0]
+        self.device.queue.write_buffer(self.light_buffer, 0, kind.pack(light, proj, s.rsm_size))
         return proj
 
     def _poison(self, names):

@@ -6,16 +6,28 @@ import dataclasses
 from dataclasses import dataclass
 
 from .errors import SettingsError
+from .passes.structures import structure_names
+
+
+def shadow_modes() -> tuple[str, ...]:
+    """"off" and every registered indirect-shadow structure (passes/structures: "grid", a
+    world-space 3D grid of triangle lists; "lightmap", a 2D map of triangle lists in the light's
+    projection; "lightmap-buckets", the same split into light-space depth buckets; "occupancy",
+    one bit per grid cell, approximate; "brute", every segment against every blocker triangle:
+    the reference). docs/SHADOW_STRUCTURES.md compares them."""
+    return ("off", *structure_names())
+
+
+def __getattr__(name):
+    # SHADOW_MODES is read from the structure registry each time, so a structure registered
+    # later (examples/add_shadow_structure.py) is a valid setting and a CLI/viewer choice
+    if name == "SHADOW_MODES":
+        return shadow_modes()
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 IL_MODES = ("kernel", "naive4", "full", "off")
 IL_SCALES = (1.0, 0.5, 0.25)
 TONEMAPS = ("aces", "reinhard", "clamp")
-#: indirect-shadow structures: "grid" (world-space 3D grid of triangle lists), "lightmap" (2D map
-#: of triangle lists in the light's projection), "lightmap-buckets" (the same, each texel's list
-#: split into light-space depth buckets), "occupancy" (the 3D grid with one bit per cell, no
-#: triangle tests: approximate) and "brute" (every segment against every blocker triangle: the
-#: reference). docs/SHADOW_STRUCTURES.md compares them.
-SHADOW_MODES = ("off", "grid", "lightmap", "lightmap-buckets", "occupancy", "brute")
 SHADOW_SCALES = (1.0, 0.5, 0.25)
 
 
@@ -47,7 +59,7 @@ class RenderSettings:
     #: that, one VPL stands for a patch rather than a point and 1/d² would blow up into a bright
     #: blotch. It biases transfer only within a few centimetres; 0 gives the unclamped sum.
     d_min: float = 0.05
-    #: indirect shadows: "off" or one of SHADOW_MODES' structures ("brute": the reference)
+    #: indirect shadows: "off" or a registered structure (shadow_modes(); "brute": the reference)
     shadows: str = "off"
     #: grid cells per axis N (N³ cells); None: automatic. The triangle-list grid takes
     #: N ≈ 1.5·∛(blocker triangles), 8…128 (8…32 on a CPU adapter such as lavapipe), where a
@@ -102,7 +114,7 @@ class RenderSettings:
             raise SettingsError(f"image size must be at least 1×1, got {self.width}×{self.height}")
         choice("il", IL_MODES)
         choice("tonemap", TONEMAPS)
-        choice("shadows", SHADOW_MODES)
+        choice("shadows", shadow_modes())
         if self.il_scale not in IL_SCALES:
             raise SettingsError(f"il_scale must be one of {list(IL_SCALES)}, got {self.il_scale!r}")
         if self.rsm_size < 8:

@@ -181,7 +181,7 @@ def produced_buffers(renderer) -> list[str]:
     if callable(public):
         return list(public())
     il_off = renderer.settings.il == "off"
-    names = list(dict.fromkeys(o.name for p in renderer._active_passes() for o in p.outputs
+    names = list(dict.fromkeys(o.name for p in renderer.active_passes() for o in p.outputs
                                if not (o.name.startswith("il.") and il_off)))
     if shadows_traced(renderer) and renderer.settings.shadows == "grid":
         names.append("grid.occupancy")  # read from the grid's lists, not a texture

@@ -3,18 +3,13 @@
 // Gaussian and by depth and normal similarity (the weights of upsample.wgsl, after Sloan et al.
 // 2007), so the blur smooths the VPL-by-VPL steps of the blocked sum without crossing edges.
 #include <layouts>
+#include <bindings>
 #include "common/bilateral.wgsl"
 
 override WORKGROUP: u32 = 8;
 // Window radius in low-res samples: 2 gives 5×5 taps, ±2σ of the default σ = 1 (BlurParams).
 override RADIUS: i32 = 2;
 
-@group(0) @binding(0) var<uniform> camera: CameraUniforms;
-@group(0) @binding(1) var<uniform> params: BlurParams;
-@group(0) @binding(2) var gbuffer_position: texture_2d<f32>;
-@group(0) @binding(3) var gbuffer_normal: texture_2d<f32>;
-@group(0) @binding(4) var lowres: texture_2d<f32>;
-@group(0) @binding(5) var blurred_out: texture_storage_2d<rgba32float, write>;
 
 @compute @workgroup_size(WORKGROUP, WORKGROUP)
 fn main(@builtin(global_invocation_id) id: vec3u) {

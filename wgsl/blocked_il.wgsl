@@ -9,42 +9,15 @@
 //            Writes the chunk's partial sum (rgb, segments traced) to `partial`.
 //   resolve  one invocation per pixel: Σ over chunks → blocked_out (rgb, alpha = segments traced).
 #include <layouts>
+#include <bindings>
 #include "common/lighting.wgsl"
 #include "common/rsm_kernel.wgsl"
-#include "common/grid_trace.wgsl"
-#include "common/lightmap_trace.wgsl"
-#include "common/occupancy_trace.wgsl"
+// The shadow structure's trace, chosen when the pipeline is made (passes/structures/): it
+// defines trace_segment(p0, p1) -> Trace and its bindings come from the structure's
+// trace_bindings (group 2); `grid.origin.w` is every structure's endpoint lift.
+#include <structure>
 
 override WORKGROUP: u32 = 8;
-// 0: walk the grid, 1: test every blocker triangle (the reference), 2: walk the light map
-// (lightmap and lightmap-buckets), 3: walk the occupancy grid. Bindings 11, 12, 17 hold the
-// structure's lists, nodes and packed vertices, binding 3 its GridParams (endpoint lift, blocker
-// ranges, list-walk bound), binding 18 the light map's parameters (unused by the others).
-override STRUCTURE: u32 = 0u;
-
-@group(0) @binding(0) var<uniform> light: LightUniforms;
-@group(0) @binding(1) var<uniform> params: IndirectParams;
-@group(0) @binding(2) var<uniform> blocked: BlockedParams;
-@group(0) @binding(3) var<uniform> grid: GridParams;
-@group(0) @binding(4) var gbuffer_position: texture_2d<f32>;
-@group(0) @binding(5) var gbuffer_normal: texture_2d<f32>;
-// The VPLs: the same textures the IL pass binds (renderer.vpl_source()).
-@group(0) @binding(6) var rsm_position: texture_2d<f32>;
-@group(0) @binding(7) var rsm_normal: texture_2d<f32>;
-@group(0) @binding(8) var rsm_flux: texture_2d<f32>;
-@group(0) @binding(9) var<storage, read> positions: array<f32>;
-@group(0) @binding(10) var<storage, read> indices: array<u32>;
-@group(0) @binding(11) var<storage, read> grid_head: array<u32>;
-@group(0) @binding(12) var<storage, read> grid_nodes: array<vec2u>;
-@group(0) @binding(13) var<storage, read> blocker_ranges: array<vec2u>;
-@group(0) @binding(14) var<storage, read_write> partial: array<vec4f>;
-// stats: [0] segments traced (low word), [1] high word, [2] most DDA steps of one segment,
-// [3] most triangles tested for one segment, [4] invocations whose loops were cut short,
-// [5] [6] DDA steps in all (low, high word), [7] [8] triangle tests in all (low, high word)
-@group(0) @binding(15) var<storage, read_write> stats: array<atomic<u32>, 12>;
-@group(0) @binding(16) var blocked_out: texture_storage_2d<rgba32float, write>;
-@group(0) @binding(17) var<storage, read> grid_vertices: array<vec4f>;
-@group(0) @binding(18) var<uniform> lightmap: LightmapParams;
 
 struct Vpl {
     irradiance: vec3f,
@@ -69,19 +42,6 @@ fn load_vpl(x: vec3f, n: vec3f, t: vec2i) -> Vpl {
     let phi = textureLoad(rsm_flux, t, 0).rgb;
     v.irradiance = vpl_irradiance(x, n, v.position, v.normal, phi, params.scale.z);
     return v;
-}
-
-fn trace_segment(p0: vec3f, p1: vec3f) -> Trace {
-    if (STRUCTURE == 1u) {
-        return trace_brute(p0, p1);
-    }
-    if (STRUCTURE == 2u) {
-        return trace_lightmap(p0, p1);
-    }
-    if (STRUCTURE == 3u) {
-        return trace_occupancy(p0, p1);
-    }
-    return trace_grid(p0, p1);
 }
 
 struct PixelTrace {
@@ -110,7 +70,7 @@ fn trace_pixel(id: vec3u) -> PixelTrace {
     }
     let x = position.xyz;
     let n = textureLoad(gbuffer_normal, full, 0).xyz;
-    let k = kernel_anchor(light.clip_from_world, params.scale.w, x);
+    let k = kernel_anchor(light_view.clip_from_world, params.scale.w, x);
     let offset = grid.origin.w;
     let receiver = x + offset * n;  // lifted off its own surface
     let first = id.z * blocked.vpls.y;

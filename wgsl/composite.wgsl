@@ -1,16 +1,10 @@
 // Composite: direct + ρ/π · (IL − blocked IL), clamped at 0, in linear HDR radiance.
 #include <layouts>
+#include <bindings>
 #include "common/lighting.wgsl"
 
 override WORKGROUP: u32 = 8;
 
-@group(0) @binding(0) var<uniform> params: CompositeParams;
-@group(0) @binding(1) var gbuffer_albedo: texture_2d<f32>;
-@group(0) @binding(2) var direct: texture_2d<f32>;
-@group(0) @binding(3) var il_irradiance: texture_2d<f32>;
-@group(0) @binding(4) var blocked_irradiance: texture_2d<f32>;
-@group(0) @binding(5) var indirect_out: texture_storage_2d<rgba32float, write>;
-@group(0) @binding(6) var hdr_out: texture_storage_2d<rgba32float, write>;
 
 @compute @workgroup_size(WORKGROUP, WORKGROUP)
 fn main(@builtin(global_invocation_id) id: vec3u) {

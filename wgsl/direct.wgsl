@@ -1,28 +1,19 @@
 // Direct light: radiance of each G-buffer pixel lit by the spot/directional light, PCF-shadowed.
 #include <layouts>
-#include "common/lighting.wgsl"
+#include <bindings>
+#include <light>
 
 override WORKGROUP: u32 = 8;
 override PCF_RADIUS: i32 = 1;  // (2r+1)² bilinear comparison taps: 3×3 by default
 
-@group(0) @binding(0) var<uniform> light: LightUniforms;
-@group(0) @binding(1) var gbuffer_position: texture_2d<f32>;
-@group(0) @binding(2) var gbuffer_normal: texture_2d<f32>;
-@group(0) @binding(3) var gbuffer_albedo: texture_2d<f32>;
-@group(0) @binding(4) var shadow_map: texture_depth_2d;
-@group(0) @binding(5) var shadow_sampler: sampler_comparison;
-@group(0) @binding(6) var direct_out: texture_storage_2d<rgba32float, write>;
 
 // Fraction of the light that reaches x, filtered over neighbouring shadow-map texels.
 fn shadow_visibility(x: vec3f, n: vec3f, to_light: vec3f) -> f32 {
     let resolution = light.rsm.x;
     // Normal offset: push the lookup point off the surface by about one shadow-map texel's world
     // size (which grows with distance for a perspective map) so a surface does not shadow itself.
-    // (a select, not `var` + `if`: that form makes lavapipe (Mesa 22.3) leak ~190 KB of host
-    // memory per dispatch and run the pass 7× slower)
-    let texel_world = select(
-        light.rsm.z, light.rsm.z * max(dot(x - light.position.xyz, light.direction.xyz), 0.0),
-        light.position.w != 0.0);
+    // (shadow_texel_world: the light kind's, wgsl/lights/)
+    let texel_world = shadow_texel_world(light, x);
     let slope = 1.0 - max(dot(n, to_light), 0.0);
     let p = x + n * (texel_world * light.shadow.x * (0.25 + slope));
     let clip = light.clip_from_world * vec4f(p, 1.0);

@@ -4,10 +4,10 @@
 // compute GPUs have few graphics units (benchmarks/raster_probe.py); one rgba32uint target and a
 // compute pass that unpacks it (gbuffer_unpack.wgsl) write the same G-buffer for less.
 #include <layouts>
+#include <bindings>
 #include "common/material.wgsl"
 #include "common/gbuffer_packing.wgsl"
 
-@group(0) @binding(0) var<uniform> camera: CameraUniforms;
 
 @vertex
 fn vs_main(v: VertexIn) -> Varyings {

@@ -1,17 +1,12 @@
 // G-buffer unpack: the raster's packed texel → world position, normal and albedo (rgba32float).
 #include <layouts>
+#include <bindings>
 #include "common/gbuffer_packing.wgsl"
 
 override WORKGROUP: u32 = 8;
 
-@group(0) @binding(0) var<uniform> camera: CameraUniforms;
-@group(0) @binding(1) var packed: texture_2d<u32>;
 // cleared to 1 and written where a surface was drawn: the packed target is not cleared (a clear
 // cost as much as the drawing on the H100), so its texels elsewhere are stale
-@group(0) @binding(5) var depth: texture_depth_2d;
-@group(0) @binding(2) var position_out: texture_storage_2d<rgba32float, write>;
-@group(0) @binding(3) var normal_out: texture_storage_2d<rgba32float, write>;
-@group(0) @binding(4) var albedo_out: texture_storage_2d<rgba32float, write>;
 
 // Unit direction from the eye through the centre of pixel p: where the rasteriser sampled.
 fn pixel_ray(p: vec2u) -> vec3f {

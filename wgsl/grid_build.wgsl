@@ -3,7 +3,7 @@
 // overlaps (exact triangle/box separating-axis test, Akenine-Möller 2001).
 //
 // Entry points, dispatched in this order inside one compute pass:
-//   clear       one invocation per cell: head = END; counters reset
+//   clear       one invocation per cell: head = LIST_END; counters reset
 //   insert      one invocation per blocker triangle: loops over the cells of its bounding box;
 //               triangles covering more than BIG_CELLS cells are queued instead
 //   prepare_big one invocation: indirect dispatch arguments for insert_big
@@ -13,6 +13,8 @@
 // shader invocation's loops after 65,535 iterations in total (all loops together, nesting does
 // not help), and on a GPU one thread walking 262,144 cells would serialise the build.
 #include <layouts>
+// build_bindings of passes/structures/<structure>.py; group 1: big_args
+#include <bindings>
 #include "common/grid_cells.wgsl"
 #include "common/structure_build.wgsl"
 
@@ -28,23 +30,14 @@ override BIG_CELLS: u32 = 64u;
 // 1e-4 cells is far above f32 rounding of (x − origin)/cell for N ≤ 1024.
 override CELL_PAD: f32 = 1e-4;
 
-const END: u32 = 0xffffffffu;
 
-@group(0) @binding(0) var<uniform> grid: GridParams;
-@group(0) @binding(1) var<storage, read> positions: array<f32>;
-@group(0) @binding(2) var<storage, read> indices: array<u32>;
-@group(0) @binding(3) var<storage, read> blocker_ranges: array<vec2u>;  // (first triangle, count)
-@group(0) @binding(4) var<storage, read_write> head: array<atomic<u32>>;
-@group(0) @binding(5) var<storage, read_write> nodes: array<vec2u>;      // (triangle, next)
+// blocker_ranges: (first triangle, count)
+// nodes: (triangle, next)
 // state: [0] node counter (keeps counting past the capacity: the host's growth target),
 // [1] overflow bits, [2] big triangles queued, [3] most cell rows of a queued triangle
-@group(0) @binding(6) var<storage, read_write> state: array<atomic<u32>, 4>;
-@group(0) @binding(7) var<storage, read_write> big: array<u32>;
-// The blocker triangles' vertices, 3 per triangle (by global triangle index), for the trace.
-@group(0) @binding(8) var<storage, read_write> packed: array<vec4f>;
-// Indirect dispatch arguments of insert_big (x, y, z): a group of its own, bound only for
+// packed: the blocker triangles' vertices, 3 per triangle (by global triangle index), for the trace.
+// big_args: indirect dispatch arguments of insert_big (x, y, z): a group of its own, bound only for
 // prepare_big, because a dispatch may not read a buffer as INDIRECT while it is bound as storage.
-@group(1) @binding(0) var<storage, read_write> big_args: array<u32, 4>;
 
 fn cell_index(c: vec3i) -> u32 {
     let n = grid.dims.x;
@@ -71,7 +64,7 @@ fn clear(@builtin(global_invocation_id) id: vec3u, @builtin(num_workgroups) grou
     let i = linear_index(id, groups);
     let n = grid.dims.x;
     if (i < n * n * n) {
-        atomicStore(&head[i], END);
+        atomicStore(&head[i], LIST_END);
     }
     if (i == 0u) {
         reset_state();

@@ -1,21 +1,13 @@
 // Indirect light: irradiance at each low-res pixel, gathered from RSM texels acting as VPLs.
 #include <layouts>
+#include <bindings>
 #include "common/lighting.wgsl"
 #include "common/rsm_kernel.wgsl"
 
 override WORKGROUP: u32 = 8;
 
-@group(0) @binding(0) var<uniform> light: LightUniforms;
-@group(0) @binding(1) var<uniform> params: IndirectParams;
-@group(0) @binding(2) var gbuffer_position: texture_2d<f32>;
-@group(0) @binding(3) var gbuffer_normal: texture_2d<f32>;
 // The VPLs: the RSM itself, or a merged level of it (vpl_downsample.wgsl); "full" uses the RSM.
-@group(0) @binding(4) var rsm_position: texture_2d<f32>;
-@group(0) @binding(5) var rsm_normal: texture_2d<f32>;
-@group(0) @binding(6) var rsm_flux: texture_2d<f32>;
-@group(0) @binding(7) var il_out: texture_storage_2d<rgba32float, write>;
 // Running sum of the full gather across its chunks (one vec4 per low-res pixel).
-@group(0) @binding(8) var<storage, read_write> partial_sum: array<vec4f>;
 
 // Contribution of VPL-map texel t (zero outside the map or where the light saw no surface).
 fn vpl(x: vec3f, n: vec3f, t: vec2i) -> vec3f {
@@ -72,7 +64,7 @@ fn main(@builtin(global_invocation_id) id: vec3u) {
         irradiance += select(vec3f(0.0), partial_sum[index].rgb, params.rows.z == 0u);
         partial_sum[index] = vec4f(irradiance, 1.0);
     } else {
-        let k = kernel_anchor(light.clip_from_world, params.scale.w, x);
+        let k = kernel_anchor(light_view.clip_from_world, params.scale.w, x);
         if (k.valid) {
             if (IL_MODE == IL_KERNEL) {
                 // Nine-block form: each of the (K+1)² texels once, with separable weights

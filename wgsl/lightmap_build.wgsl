@@ -26,7 +26,7 @@
 // range uniformly, or log-spaced (buckets.w = 1; wgpu_il/passes/lightmap.py LOG_BUCKETS).
 //
 // Entry points, dispatched in this order inside one compute pass (as grid_build.wgsl):
-//   clear       one invocation per list: head = END; counters reset
+//   clear       one invocation per list: head = LIST_END; counters reset
 //   insert      one invocation per blocker triangle: loops over the texels of its bounds; those
 //               covering more than BIG_TEXELS texels are queued instead
 //   prepare_big one invocation: indirect dispatch arguments for insert_big
@@ -35,6 +35,8 @@
 // unrolled): lavapipe stops an invocation's loops after 65,535 iterations in total, and a row
 // costs S·(1 + B) ≤ 2048·17 of them (settings limit S ≤ 2048, B ≤ 16).
 #include <layouts>
+// build_bindings of passes/structures/<structure>.py; group 1: big_args
+#include <bindings>
 #include "common/structure_build.wgsl"
 
 override WORKGROUP: u32 = 64;
@@ -47,22 +49,13 @@ override BIG_TEXELS: u32 = 64u;
 override PLANE_CONDITION: f32 = 1e-4;
 override PLANE_TOLERANCE: f32 = 1e-2;
 
-const END: u32 = 0xffffffffu;
 
-@group(0) @binding(0) var<uniform> lightmap: LightmapParams;
-@group(0) @binding(1) var<storage, read> positions: array<f32>;
-@group(0) @binding(2) var<storage, read> indices: array<u32>;
-@group(0) @binding(3) var<storage, read> blocker_ranges: array<vec2u>;  // (first triangle, count)
+// blocker_ranges: (first triangle, count)
 // S·S·B texel lists (texel (y·S + x)·B + bucket), then the near list
-@group(0) @binding(4) var<storage, read_write> head: array<atomic<u32>>;
-@group(0) @binding(5) var<storage, read_write> nodes: array<vec2u>;      // (triangle, next)
+// nodes: (triangle, next)
 // state: [0] node counter (keeps counting past the capacity: the host's growth target),
 // [1] overflow bits, [2] big triangles queued, [3] most texel rows of a queued triangle
-@group(0) @binding(6) var<storage, read_write> state: array<atomic<u32>, 4>;
-@group(0) @binding(7) var<storage, read_write> big: array<u32>;
-// The blocker triangles' vertices, 3 per triangle (by global triangle index), for the trace.
-@group(0) @binding(8) var<storage, read_write> packed: array<vec4f>;
-@group(1) @binding(0) var<storage, read_write> big_args: array<u32, 4>;
+// packed: the blocker triangles' vertices, 3 per triangle (by global triangle index), for the trace.
 
 fn vertex(i: u32) -> vec3f {
     return vec3f(positions[3u * i], positions[3u * i + 1u], positions[3u * i + 2u]);
@@ -77,7 +70,7 @@ fn blocker_triangle(i: u32) -> u32 {
         }
         rest -= range.y;
     }
-    return END;
+    return LIST_END;
 }
 
 // The triangle's projection into the map: its part in front of the near region as a convex
@@ -303,7 +296,7 @@ fn clear(@builtin(global_invocation_id) id: vec3u, @builtin(num_workgroups) grou
     let i = linear_index(id, groups);
     let s = lightmap.dims.x;
     if (i <= s * s * lightmap.dims.y) {  // the texel lists and the near list
-        atomicStore(&head[i], END);
+        atomicStore(&head[i], LIST_END);
     }
     if (i == 0u) {
         reset_state();

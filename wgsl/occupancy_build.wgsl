@@ -12,6 +12,8 @@
 //   prepare_big one invocation: indirect dispatch arguments for insert_big
 //   insert_big  one invocation per (queued triangle, row of its cells along x)
 #include <layouts>
+// build_bindings of passes/structures/<structure>.py; group 1: big_args
+#include <bindings>
 #include "common/grid_cells.wgsl"
 #include "common/structure_build.wgsl"
 
@@ -19,18 +21,9 @@ override WORKGROUP: u32 = 64;
 override BIG_CELLS: u32 = 64u;
 override CELL_PAD: f32 = 1e-4;
 
-const END: u32 = 0xffffffffu;
 
-@group(0) @binding(0) var<uniform> grid: GridParams;
-@group(0) @binding(1) var<storage, read> positions: array<f32>;
-@group(0) @binding(2) var<storage, read> indices: array<u32>;
-@group(0) @binding(3) var<storage, read> blocker_ranges: array<vec2u>;
 // bit c & 31 of word c >> 5: cell c = (z·N + y)·N + x is occupied
-@group(0) @binding(4) var<storage, read_write> bits: array<atomic<u32>>;
 // state: [0] occupied cells, [1] overflow bits, [2] big triangles queued, [3] most cell rows
-@group(0) @binding(5) var<storage, read_write> state: array<atomic<u32>, 4>;
-@group(0) @binding(6) var<storage, read_write> big: array<u32>;
-@group(1) @binding(0) var<storage, read_write> big_args: array<u32, 4>;
 
 fn mark_if_overlapping(t: Triangle, c: vec3i) {
     let n = grid.dims.x;

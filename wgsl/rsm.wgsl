@@ -1,9 +1,9 @@
 // Reflective shadow map: from the light, each texel's world position, normal and reflected flux Φ.
 #include <layouts>
+#include <bindings>
+#include <light>
 #include "common/material.wgsl"
-#include "common/lighting.wgsl"
 
-@group(0) @binding(0) var<uniform> light: LightUniforms;
 
 // Slope-scaled depth bias of the shadow map, in depth slopes per texel (passes/rsm.py says why).
 override SLOPE_BIAS: f32 = 2.5;
@@ -36,13 +36,8 @@ fn fs_main(in: Varyings, @builtin(front_facing) front_facing: bool) -> RsmOut {
     // The fragment sits on its texel's central ray, so the direction light → fragment is the
     // texel direction: cos β (solid-angle term) and cos α (cone falloff) are the same angle.
     let s = sample_light(light, in.world);
-    var texel_measure: f32;
-    if (light.position.w == 0.0) {
-        texel_measure = light.rsm.w;  // A_j = a² m², perpendicular to the light
-    } else {
-        let cos_beta = s.cos_alpha;
-        texel_measure = light.rsm.w * cos_beta * cos_beta * cos_beta;  // ΔΩ_j = a² cos³β sr
-    }
+    // ΔΩ_j = a² cos³β sr (spot) or A_j = a² m² perpendicular to the light (directional)
+    let texel_measure = rsm_texel_measure(light, s.cos_alpha);
     let flux = albedo * light.radiant.rgb * cone_falloff(light, s.cos_alpha) * texel_measure;
     var out: RsmOut;
     out.position = vec4f(in.world, 1.0);

@@ -1,16 +1,12 @@
 // Temporal filter: blend the net indirect irradiance (IL − blocked IL) with last frame's,
 // reprojected through last frame's camera, where last frame saw the same surface point.
 #include <layouts>
+#include <bindings>
 
 override WORKGROUP: u32 = 8;
 
-@group(0) @binding(0) var<uniform> params: TemporalParams;
-@group(0) @binding(1) var gbuffer_position: texture_2d<f32>;
-@group(0) @binding(2) var il_irradiance: texture_2d<f32>;
-@group(0) @binding(3) var blocked_irradiance: texture_2d<f32>;
-@group(0) @binding(4) var history: texture_2d<f32>;           // last frame's il.temporal
-@group(0) @binding(5) var history_position: texture_2d<f32>;  // last frame's gbuffer.position
-@group(0) @binding(6) var temporal_out: texture_storage_2d<rgba32float, write>;
+// history: last frame's il.temporal
+// history_position: last frame's gbuffer.position
 
 @compute @workgroup_size(WORKGROUP, WORKGROUP)
 fn main(@builtin(global_invocation_id) id: vec3u) {

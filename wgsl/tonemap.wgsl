@@ -1,15 +1,10 @@
 // Tonemap: exposure, a filmic operator and sRGB encoding of the linear HDR image for display.
 #include <layouts>
+#include <bindings>
 
 override WORKGROUP: u32 = 8;
 
-const TONEMAP_ACES: f32 = 0.0;      // Narkowicz's fit of the ACES reference transform
-const TONEMAP_REINHARD: f32 = 1.0;  // x / (1 + x)
-const TONEMAP_CLAMP: f32 = 2.0;     // exposure only: exact radiance for values ≤ 1
 
-@group(0) @binding(0) var<uniform> params: TonemapParams;
-@group(0) @binding(1) var hdr: texture_2d<f32>;
-@group(0) @binding(2) var display_out: texture_storage_2d<rgba8unorm, write>;
 
 fn aces(x: vec3f) -> vec3f {
     return clamp((x * (2.51 * x + 0.03)) / (x * (2.43 * x + 0.59) + 0.14), vec3f(0.0), vec3f(1.0));

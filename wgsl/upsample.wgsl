@@ -1,15 +1,10 @@
 // Bilateral upsampling of a low-res irradiance buffer, weighted by depth and normal similarity.
 #include <layouts>
+#include <bindings>
 #include "common/bilateral.wgsl"
 
 override WORKGROUP: u32 = 8;
 
-@group(0) @binding(0) var<uniform> camera: CameraUniforms;
-@group(0) @binding(1) var<uniform> params: UpsampleParams;
-@group(0) @binding(2) var gbuffer_position: texture_2d<f32>;
-@group(0) @binding(3) var gbuffer_normal: texture_2d<f32>;
-@group(0) @binding(4) var lowres: texture_2d<f32>;
-@group(0) @binding(5) var upsampled_out: texture_storage_2d<rgba32float, write>;
 
 @compute @workgroup_size(WORKGROUP, WORKGROUP)
 fn main(@builtin(global_invocation_id) id: vec3u) {

@@ -1,16 +1,11 @@
 // VPL map: merge each 2^L×2^L block of RSM texels into one VPL (summed flux, flux-weighted
 // position and normal), so a K×K kernel spans 2^L times more of the light's view.
 #include <layouts>
+#include <bindings>
 
 override WORKGROUP: u32 = 8;
 override LEVEL: u32 = 3u;
 
-@group(0) @binding(0) var rsm_position: texture_2d<f32>;
-@group(0) @binding(1) var rsm_normal: texture_2d<f32>;
-@group(0) @binding(2) var rsm_flux: texture_2d<f32>;
-@group(0) @binding(3) var vpl_position: texture_storage_2d<rgba32float, write>;
-@group(0) @binding(4) var vpl_normal: texture_storage_2d<rgba32float, write>;
-@group(0) @binding(5) var vpl_flux: texture_storage_2d<rgba32float, write>;
 
 @compute @workgroup_size(WORKGROUP, WORKGROUP)
 fn main(@builtin(global_invocation_id) id: vec3u) {

@@ -1,12 +1,17 @@
-"""What every pass shares: declared outputs, the texture table they live in, pipeline helpers."""
+"""What every pass shares: the one pass shape (`record(encoder, ctx)`, `key(settings)`), the
+FrameContext it records from, declared outputs, the texture table they live in, and the
+pipeline helpers built on `bindings` (docs/ARCHITECTURE.md "How to add a pass")."""
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+import dataclasses
+from dataclasses import dataclass, field
 
 import wgpu
 
 from .. import gpu as g
+from .. import shaders
+from ..bindings import FRAME, FRAME_GROUP, Group, compute_pipelines, wgsl_for
 from ..gpu_scene import VERTEX_BUFFERS
 
 
@@ -32,6 +37,7 @@ class Textures:
         self.textures: dict[str, wgpu.GPUTexture] = {}
         self.specs: dict[str, Output] = {}
         self.views: dict[str, object] = {}
+        self._generation = 0
 
     def ensure(self, outputs, sizes: dict[str, tuple[int, int]]):
         for out in outputs:
@@ -48,6 +54,7 @@ class Textures:
             self.textures[out.name] = g.texture(self.device, out.name, size, out.format, usage)
             self.specs[out.name] = out
             self.views[out.name] = self.textures[out.name].create_view()
+            self._generation += 1
 
     def __getitem__(self, name):
         return self.views[name]
@@ -57,49 +64,143 @@ class Textures:
 
     def generation(self):
         """Changes whenever any texture was reallocated: bind groups must then be rebuilt."""
-        return tuple(id(t) for t in self.textures.values())
+        return (id(self), self._generation)
 
 
-class ComputePass:
-    """A full-screen compute pass: one pipeline, one bind group, 2D dispatch over an output."""
+@dataclass
+class FrameContext:
+    """Everything a pass records from: made by the renderer once per frame (Renderer.render)."""
 
-    name = "compute"
+    gpu: object
+    settings: object
+    textures: Textures
+    timer: object
+    sizes: dict                 # "full", "il", "rsm", "vpl", "shadow" → (width, height)
+    camera_buffer: object       # CameraUniforms
+    light_buffer: object        # the light kind's uniforms (lights.py)
+    camera_view: object         # raster group 0 of the G-buffer: the camera uniform
+    light_view: object          # raster group 0 of the RSM: the light uniform
+    frame_group: object         # bindings.FRAME: camera, light, G-buffer (group 1 of screen passes)
+    scene: object = None
+    gpu_scene: object = None
+    light: object = None        # the scene light
+    light_kind: object = None   # lights.LightKind
+    projection: object = None   # its RSM projection (projection.LightProjection)
+    structure: object = None    # the ShadowStructure traced this frame (None: shadows off)
+    vpls: tuple = ("rsm", 0)    # texture prefix and side of the VPLs gathered
+    #: temporal filter: (history valid, previous clip_from_world, eye position)
+    temporal: tuple = (False, None, None)
+    extra: dict = field(default_factory=dict)
+
+    @property
+    def full(self):
+        return self.sizes["full"]
+
+    @property
+    def low(self):
+        return self.sizes["il"]
+
+    @property
+    def cpu(self) -> bool:
+        """A CPU adapter (lavapipe): structures pick smaller automatic sizes there."""
+        return self.gpu.info.get("adapter_type") == "CPU"
+
+    @property
+    def generation(self):
+        return self.textures.generation()
+
+    def replace(self, **changes) -> "FrameContext":
+        """A copy with some fields changed (e.g. timer=... to record a pass untimed)."""
+        return dataclasses.replace(self, **changes)
+
+
+def shadows_on(settings) -> bool:
+    """Indirect shadows are traced (they need indirect light to subtract from)."""
+    return settings.shadows != "off" and settings.il != "off"
+
+
+def temporal_on(settings) -> bool:
+    return settings.temporal > 0 and settings.il != "off"
+
+
+class Pass:
+    """The pass shape. `name` (timed pass, and the key of Renderer.passes), `outputs`
+    (textures it writes), `key(settings)` (what its pipelines depend on: a new key, a new
+    instance; the renderer keeps one per key), `light_dependent` (its shaders include the light
+    kind's `<light>`: instances are kept per light kind too) and `record(encoder, ctx)`."""
+
+    name = ""
+    outputs: tuple[Output, ...] = ()
+    light_dependent = False
+
+    @staticmethod
+    def key(settings):
+        return ()
+
+    def record(self, encoder, ctx: FrameContext):
+        raise NotImplementedError
+
+
+class ComputePass(Pass):
+    """A full-screen compute pass: one pipeline on its `bindings` (group 0) and, when
+    `uses_frame`, the shared FRAME group (group 1); 2D dispatch over an output."""
+
     shader = ""
     workgroup = 8
-    outputs: tuple[Output, ...] = ()
+    bindings: tuple = ()
+    uses_frame = True
 
-    def __init__(self, gpu, **constants):
+    def __init__(self, gpu, settings=None, light_kind=None):
         self.gpu = gpu
         self.device = gpu.device
-        self.constants = constants
-        self.pipeline = g.compute_pipeline(self.device, self.shader, WORKGROUP=self.workgroup,
-                                           **constants)
+        cls = type(self)
+        if cls.__dict__.get("_group") is None:
+            cls._group = Group(cls.bindings, cls.name)
+        self.group = cls._group
+        groups = {0: self.group}
+        if self.uses_frame:
+            groups[FRAME_GROUP] = FRAME
+        includes = {"light": light_kind.shader} if self.light_dependent else {}
+        self.pipeline = compute_pipelines(self.device, self.shader, groups, includes=includes,
+                                          WORKGROUP=self.workgroup,
+                                          **self.constants(settings))["main"]
         self._bind_group = None
         self._bind_key = None
 
-    def bind(self, key, resources):
-        """Bind group for `resources`, rebuilt only when `key` (texture generation) changes."""
+    def constants(self, settings) -> dict:
+        """WGSL override constants of the pipeline (from the settings `key` names)."""
+        return {}
+
+    def bind(self, key, resources: dict):
+        """Group 0 from named `resources`, rebuilt only when `key` (texture generation) changes."""
         if key != self._bind_key:
-            self._bind_group = g.bind_group(self.device, self.pipeline, resources)
+            self._bind_group = self.group.bind_group(self.device, resources)
             self._bind_key = key
         return self._bind_group
 
-    def dispatch(self, encoder, timer, bind_group, width: int, height: int):
-        cp = encoder.begin_compute_pass(label=self.name, timestamp_writes=timer.writes(self.name))
+    def dispatch(self, encoder, ctx, bind_group, width: int, height: int):
+        cp = encoder.begin_compute_pass(label=self.name,
+                                        timestamp_writes=ctx.timer.writes(self.name))
         cp.set_pipeline(self.pipeline)
         cp.set_bind_group(0, bind_group)
+        if self.uses_frame:
+            cp.set_bind_group(FRAME_GROUP, ctx.frame_group)
         cp.dispatch_workgroups(g.workgroups(self.gpu, width, self.workgroup),
                                g.workgroups(self.gpu, height, self.workgroup), 1)
         cp.end()
 
 
-def scene_pipelines(device, shader: str, targets: list[str], layouts, label: str,
-                    depth_bias_slope_scale: float = 0.0, constants: dict | None = None):
-    """Rasterisation pipelines for the scene: {double_sided: pipeline}. Single-sided glTF
-    surfaces are culled from behind; double-sided ones are drawn from both sides.
-    `constants`: WGSL override constants of the fragment stage."""
-    module = g.shader_module(device, shader)
-    layout = device.create_pipeline_layout(bind_group_layouts=layouts)
+def scene_pipelines(device, shader: str, targets: list[str], groups: dict, label: str,
+                    depth_bias_slope_scale: float = 0.0, constants: dict | None = None,
+                    includes: dict | None = None):
+    """Rasterisation pipelines for the scene: {double_sided: pipeline}, on the layouts of
+    `groups` (index → bindings.Group, declared to the shader by `#include <bindings>`).
+    Single-sided glTF surfaces are culled from behind; double-sided ones are drawn from both
+    sides. `constants`: WGSL override constants of the fragment stage."""
+    module = device.create_shader_module(label=shader, code=shaders.load(
+        shader, bindings=wgsl_for(groups), **(includes or {})))
+    layout = device.create_pipeline_layout(
+        bind_group_layouts=[groups[i].layout(device) for i in sorted(groups)])
     pipelines = {}
     for double_sided in (False, True):
         pipelines[double_sided] = device.create_render_pipeline(

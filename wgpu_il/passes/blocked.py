@@ -1,5 +1,6 @@
 """Pass 6, blocked indirect light: for each low-res pixel, Σ of the contributions of the kernel's
-VPLs whose segment to the receiver hits a blocker triangle — through the grid of pass 5, or (the
+VPLs whose segment to the receiver hits a blocker triangle — through the shadow structure of
+pass 5 (passes/structures/: its trace_segment is the only trace the pipeline includes), or (the
 reference, `shadows="brute"`) against every blocker triangle. Same receiver, kernel anchor and
 per-VPL weights as the IL pass (pass 3), so IL − blocked is the visibility-weighted sum.
 
@@ -14,22 +15,19 @@ import numpy as np
 import wgpu
 
 from .. import gpu as g
+from ..bindings import FRAME, FRAME_GROUP, Group, Storage, StorageTexture, Texture, Uniform
+from ..bindings import compute_pipelines, merge
 from ..errors import DeviceLimitError
-from ..layouts import BLOCKED_PARAMS, IL_PARAMS, LIGHTMAP_PARAMS
-from .base import Output
-from .grid import (
-    LIST_CHUNK,
-    dispatch_2d,
-    entry_pipelines,
-    explicit_layout,
-    layout_bind_group,
-)
-from .grid import WORKGROUP as LINEAR_WORKGROUP
+from ..layouts import BLOCKED_PARAMS, IL_KERNEL, IL_MODE_CODES, IL_PARAMS
+from .base import Output, Pass
 from .indirect import receiver_step
+from .structures import structure_class
+from .structures.base import BRUTE_BINDINGS, LIST_CHUNK, dispatch_2d
+from .structures.base import WORKGROUP as LINEAR_WORKGROUP
 
 #: naive4's per-texel weights (four bilinearly blended K×K kernels) sum to the nine-block ones,
 #: so the blocked pass weighs both the same way
-IL_MODES = {"kernel": 0, "naive4": 0, "full": 2}
+IL_MODES = {**IL_MODE_CODES, "naive4": IL_KERNEL}
 #: 8×8 pixels per workgroup, as the other image passes
 WORKGROUP = 8
 #: VPLs one invocation traces (the dispatch's z spreads a pixel's VPLs over several invocations).
@@ -42,32 +40,41 @@ VPL_CHUNK = 64
 #: are lifted off their surfaces along the normals already (GridParams origin.w); this only
 #: rejects the surfaces themselves where the lift is lost to rounding (0.1 mm on a 1 m segment)
 EPS_T = 1e-4
-#: the trace each shadow mode runs (blocked_il.wgsl's STRUCTURE); "lightmap-buckets" is the light
-#: map with B > 1 (a uniform, not a pipeline constant)
-STRUCTURES = {"grid": 0, "brute": 1, "lightmap": 2, "lightmap-buckets": 2, "occupancy": 3}
+#: the bind group of the trace's structure (its trace_bindings)
+STRUCTURE_GROUP = 2
+#: group 0 of blocked_il.wgsl
+BINDINGS = Group((Uniform("params", IL_PARAMS), Uniform("blocked", BLOCKED_PARAMS),
+                  Texture("rsm_position"), Texture("rsm_normal"), Texture("rsm_flux"),
+                  Storage("partial", "array<vec4f>", rw=True),
+                  # [0] segments traced (low word), [1] high word, [2] most DDA steps of one
+                  # segment, [3] most triangles tested for one segment, [4] invocations whose
+                  # loops were cut short, [5] [6] DDA steps in all (low, high word), [7] [8]
+                  # triangle tests in all (low, high word)
+                  Storage("stats", "array<atomic<u32>, 12>", rw=True),
+                  StorageTexture("blocked_out")), "blocked")
 
 
-class BlockedLightPass:
+class BlockedLightPass(Pass):
     name = "blocked"
     outputs = (Output("shadow.blocked_lowres", "rgba32float", "shadow"),)
 
-    def __init__(self, gpu, il_mode: str, kernel_size: int, structure: str):
-        if structure not in STRUCTURES:
-            raise ValueError(f"blocked IL structure must be one of {list(STRUCTURES)}, "
-                             f"got {structure!r}")
+    @staticmethod
+    def key(settings):
+        return (settings.il, settings.kernel, settings.shadows)
+
+    def __init__(self, gpu, settings, light_kind=None):
+        il_mode, kernel_size, structure = self.key(settings)
         self.gpu = gpu
         self.device = d = gpu.device
         self.mode, self.kernel_size, self.structure = il_mode, kernel_size, structure
-        self.layout = explicit_layout(d, ["uniform"] * 4 + ["texture"] * 5 + ["read"] * 5
-                                      + ["rw", "rw", "storage-rgba32float", "read", "uniform"])
-        self.pipelines = entry_pipelines(
-            d, "blocked_il.wgsl", self.layout, ["trace", "resolve"], WORKGROUP=WORKGROUP,
-            IL_MODE=IL_MODES[il_mode], KERNEL_SIZE=kernel_size, STRUCTURE=STRUCTURES[structure],
-            LIST_CHUNK=LIST_CHUNK, EPS_T=EPS_T)
+        cls = structure_class(structure)
+        self.loop_advice = cls.loop_advice
+        self.pipelines = compute_pipelines(
+            d, "blocked_il.wgsl", {0: BINDINGS, FRAME_GROUP: FRAME, STRUCTURE_GROUP: cls.trace_group()},
+            ["trace", "resolve"], includes={"structure": cls.trace_shader}, WORKGROUP=WORKGROUP,
+            IL_MODE=IL_MODES[il_mode], KERNEL_SIZE=kernel_size, LIST_CHUNK=LIST_CHUNK, EPS_T=EPS_T)
         self.il_params = g.uniform_buffer(d, IL_PARAMS, "blocked IL params")
         self.params = g.uniform_buffer(d, BLOCKED_PARAMS, "blocked params")
-        #: bound as the light-map parameters for structures that have none (grid, brute)
-        self._no_map_params = g.uniform_buffer(d, LIGHTMAP_PARAMS, "blocked (no light map)")
         self.stats = d.create_buffer(label="blocked stats", size=48, usage=wgpu.BufferUsage.STORAGE
                                      | wgpu.BufferUsage.COPY_SRC | wgpu.BufferUsage.COPY_DST)
         self.storage_limit = gpu.limit("max-storage-buffer-binding-size")
@@ -76,6 +83,8 @@ class BlockedLightPass:
         self.partial = None
         self._bind_group = None
         self._bind_key = None
+        self._structure_group = None
+        self._structure_key = None
         self._chunks = 1
         self._used_chunk = VPL_CHUNK  # VPLs per invocation in the last record (memory may force more)
 
@@ -93,14 +102,16 @@ class BlockedLightPass:
         chunk = max(chunk, -(-count // max_chunks))  # the partial sums must fit one binding
         return chunk, -(-count // chunk)
 
-    def record(self, encoder, timer, t, light_buffer, grid_pass, low_size, full_size, d_min, vpls):
-        """`vpls`: (prefix, side) of the VPL textures, as the IL pass gets them from
-        Renderer.vpl_source(): ("rsm", R) or ("vpl", R / 2^L)."""
-        d = self.device
-        prefix, side = vpls
+    def record(self, encoder, ctx):
+        """Traces ctx.structure for the VPLs of ctx.vpls: (prefix, side) of the VPL textures,
+        as the IL pass gathers them, ("rsm", R) or ("vpl", R / 2^L)."""
+        d, t, structure = self.device, ctx.textures, ctx.structure
+        low_size, full_size = ctx.sizes["shadow"], ctx.full
+        prefix, side = ctx.vpls
         step = receiver_step(low_size, full_size)  # the same receivers as the IL pass
         d.queue.write_buffer(self.il_params, 0, IL_PARAMS.pack(
-            size=[*low_size, *full_size], scale=[*step, d_min ** 2, side], rows=[0, 0, 1, 1]))
+            size=[*low_size, *full_size], scale=[*step, ctx.settings.d_min ** 2, side],
+            rows=[0, 0, 1, 1]))
         count, row = self.vpls_per_pixel(side)
         pixels = low_size[0] * low_size[1]
         chunk, chunks = self._layout_chunks(count, pixels)
@@ -112,23 +123,26 @@ class BlockedLightPass:
                 self.partial.destroy()
             self.partial = d.create_buffer(label="blocked partial sums", size=size,
                                            usage=wgpu.BufferUsage.STORAGE)
-        grid_pass.write_params()
-        map_params = getattr(grid_pass, "map_params", self._no_map_params)
-        key = (t.generation(), grid_pass.generation, id(self.partial), prefix, id(map_params))
+        key = (ctx.generation, id(self.partial), prefix)
         if key != self._bind_key:
-            self._bind_group = layout_bind_group(d, self.layout, [
-                light_buffer, self.il_params, self.params, grid_pass.params,
-                t["gbuffer.position"], t["gbuffer.normal"],
-                t[f"{prefix}.position"], t[f"{prefix}.normal"], t[f"{prefix}.flux"],
-                *grid_pass._geometry, grid_pass.head, grid_pass.nodes, grid_pass.ranges,
-                self.partial, self.stats, t["shadow.blocked_lowres"], grid_pass.packed,
-                map_params])
+            self._bind_group = BINDINGS.bind_group(d, {
+                "params": self.il_params, "blocked": self.params,
+                "rsm_position": t[f"{prefix}.position"], "rsm_normal": t[f"{prefix}.normal"],
+                "rsm_flux": t[f"{prefix}.flux"], "partial": self.partial, "stats": self.stats,
+                "blocked_out": t["shadow.blocked_lowres"]})
             self._bind_key = key
+        structure_key = (id(structure), structure.trace_generation)
+        if structure_key != self._structure_key:
+            self._structure_group = type(structure).trace_group().bind_group(
+                d, structure.trace_resources())
+            self._structure_key = structure_key
         encoder.clear_buffer(self.stats, 0, self.stats.size)
         gx = g.workgroups(self.gpu, low_size[0], WORKGROUP)
         gy = g.workgroups(self.gpu, low_size[1], WORKGROUP)
-        cp = encoder.begin_compute_pass(label=self.name, timestamp_writes=timer.writes(self.name))
+        cp = encoder.begin_compute_pass(label=self.name, timestamp_writes=ctx.timer.writes(self.name))
         cp.set_bind_group(0, self._bind_group)
+        cp.set_bind_group(FRAME_GROUP, ctx.frame_group)
+        cp.set_bind_group(STRUCTURE_GROUP, self._structure_group)
         cp.set_pipeline(self.pipelines["trace"])
         cp.dispatch_workgroups(gx, gy, chunks)
         cp.set_pipeline(self.pipelines["resolve"])
@@ -158,40 +172,40 @@ class BlockedLightPass:
                 f"blocked IL ({self.structure}): {stats['truncated']} invocations were cut short "
                 f"by the GPU driver's loop-iteration limit even with one VPL each (a segment "
                 f"tested up to {stats['max_visits']} triangles in {stats['max_steps']} cells). "
-                + {"brute": "Use shadows='grid' rather than 'brute', or fewer shadow_blockers",
-                   "lightmap": "Use a finer lightmap_size, shadows='lightmap-buckets' or 'grid', "
-                               "or fewer shadow_blockers",
-                   "lightmap-buckets": "Use a finer lightmap_size, more lightmap_buckets, or "
-                                       "shadows='grid', or fewer shadow_blockers"}.get(
-                    self.structure, "Use a finer `grid`, or fewer shadow_blockers"))
+                + self.loop_advice)
         self.chunk = max(1, self.chunk // 4)
         self.retraces += 1
         return False
 
 
+#: the trace test's own bindings (structure_trace_test.wgsl)
+_TEST_BINDINGS = (Storage("segments", "array<vec4f>"),  # p0, p1 per segment (xyz)
+                  # per segment: structure (bit 0 blocked, bit 1 complete), brute force (same
+                  # bits), DDA steps, triangles tested by the structure's walk
+                  Storage("results", "array<vec4u>", rw=True))
+
+
 def trace_segments(structure, p0, p1) -> dict:
     """Debug/test entry (wgsl/structure_trace_test.wgsl): trace segments p0 → p1 (S, 3) through
-    a built GridPass, LightmapPass or OccupancyPass and against every blocker triangle, with the
-    blocked-IL pass's own trace code. Returns per segment: `structure` / `brute` (blocked),
-    `structure_complete` / `brute_complete` (every loop reached a real exit), `steps` (cells or
-    texels walked) and `visits` (triangles the structure's walk tested)."""
+    a built structure (any ShadowStructure: its own trace_segment) and against every blocker
+    triangle, with the blocked-IL pass's own trace code. Returns per segment: `structure` /
+    `brute` (blocked), `structure_complete` / `brute_complete` (every loop reached a real exit),
+    `steps` (cells or texels walked) and `visits` (triangles the structure's walk tested)."""
     d = structure.device
-    layout = explicit_layout(d, ["uniform"] + ["read"] * 6 + ["rw", "read", "uniform"])
-    pipeline = entry_pipelines(d, "structure_trace_test.wgsl", layout, ["main"],
-                               WORKGROUP=LINEAR_WORKGROUP, LIST_CHUNK=LIST_CHUNK, EPS_T=EPS_T,
-                               STRUCTURE=STRUCTURES[structure.label])["main"]
+    cls = type(structure)
+    group = Group(merge(_TEST_BINDINGS, cls.trace_bindings, BRUTE_BINDINGS), "trace test")
+    pipeline = compute_pipelines(d, "structure_trace_test.wgsl", {0: group},
+                                 includes={"structure": cls.trace_shader},
+                                 WORKGROUP=LINEAR_WORKGROUP, LIST_CHUNK=LIST_CHUNK,
+                                 EPS_T=EPS_T)["main"]
     segments = np.zeros((len(p0), 2, 4), np.float32)
     segments[:, 0, :3], segments[:, 1, :3] = p0, p1
     seg_buf = d.create_buffer_with_data(data=segments, usage=wgpu.BufferUsage.STORAGE)
     results = d.create_buffer(size=16 * len(p0),
                               usage=wgpu.BufferUsage.STORAGE | wgpu.BufferUsage.COPY_SRC)
     structure.write_params()
-    map_params = getattr(structure, "map_params", None)
-    if map_params is None:
-        map_params = g.uniform_buffer(d, LIGHTMAP_PARAMS, "trace test (no light map)")
-    bg = layout_bind_group(d, layout, [structure.params, *structure._geometry, structure.head,
-                                       structure.nodes, structure.ranges, seg_buf, results,
-                                       structure.packed, map_params])
+    bg = group.bind_group(d, {**structure.trace_resources(), "segments": seg_buf,
+                              "results": results})
     encoder = d.create_command_encoder(label="trace segments")
     cp = encoder.begin_compute_pass()
     cp.set_pipeline(pipeline)
@@ -204,3 +218,16 @@ def trace_segments(structure, p0, p1) -> dict:
     return {"structure": (r[:, 0] & 1) == 1, "structure_complete": (r[:, 0] & 2) == 2,
             "brute": (r[:, 1] & 1) == 1, "brute_complete": (r[:, 1] & 2) == 2,
             "steps": r[:, 2], "visits": r[:, 3]}
+
+
+class StructureBuildPass(Pass):
+    """Pass 5 of the frame: the traced structure's build (timed under the structure's own
+    `name`, e.g. grid_build; nothing for brute force)."""
+
+    name = "structure"
+
+    def __init__(self, gpu, settings=None, light_kind=None):
+        pass
+
+    def record(self, encoder, ctx):
+        ctx.structure.record(encoder, ctx.timer)

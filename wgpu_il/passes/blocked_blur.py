@@ -5,6 +5,7 @@ composite subtracts from the upsampled IL."""
 from __future__ import annotations
 
 from .. import gpu as g
+from ..bindings import StorageTexture, Texture, Uniform
 from ..layouts import BLUR_PARAMS
 from .base import ComputePass, Output
 from .upsample import DEPTH_SHARPNESS, MIN_WEIGHT, NORMAL_POWER
@@ -19,17 +20,22 @@ SIGMA = 1.0
 class BlockedBlurPass(ComputePass):
     name = "blocked_blur"
     shader = "blocked_blur.wgsl"
+    bindings = (Uniform("params", BLUR_PARAMS), Texture("lowres"), StorageTexture("blurred_out"))
     outputs = (Output("shadow.blocked", "rgba32float", "full"),)
 
-    def __init__(self, gpu):
-        super().__init__(gpu, RADIUS=RADIUS)
+    def constants(self, settings):
+        return {"RADIUS": RADIUS}
+
+    def __init__(self, gpu, settings=None, light_kind=None):
+        super().__init__(gpu, settings)
         self.params = g.uniform_buffer(self.device, BLUR_PARAMS, "blocked blur params")
 
-    def record(self, encoder, timer, t, camera_buffer, low_size, full_size):
+    def record(self, encoder, ctx):
+        t = ctx.textures
         # Same depth/normal weights as the IL upsampling, so both stop at the same edges.
         self.device.queue.write_buffer(self.params, 0, BLUR_PARAMS.pack(
-            size=[*low_size, *full_size], weights=[NORMAL_POWER, DEPTH_SHARPNESS, MIN_WEIGHT, SIGMA]))
-        bg = self.bind(t.generation(), [
-            camera_buffer, self.params, t["gbuffer.position"], t["gbuffer.normal"],
-            t["shadow.blocked_lowres"], t["shadow.blocked"]])
-        self.dispatch(encoder, timer, bg, *full_size)
+            size=[*ctx.sizes["shadow"], *ctx.full],
+            weights=[NORMAL_POWER, DEPTH_SHARPNESS, MIN_WEIGHT, SIGMA]))
+        bg = self.bind(ctx.generation, {"params": self.params, "lowres": t["shadow.blocked_lowres"],
+                                        "blurred_out": t["shadow.blocked"]})
+        self.dispatch(encoder, ctx, bg, *ctx.full)

@@ -3,26 +3,39 @@
 from __future__ import annotations
 
 from .. import gpu as g
+from ..bindings import StorageTexture, Texture, Uniform
 from ..layouts import COMPOSITE_PARAMS
-from .base import ComputePass, Output
+from .base import ComputePass, Output, shadows_on, temporal_on
+
+#: what the composite binds that no pass may have written this frame (indirect light or
+#: indirect shadows off): allocated so that the bind group is complete, never read then
+PLACEHOLDERS = (Output("il.upsampled", "rgba32float", "full"),
+                Output("shadow.blocked", "rgba32float", "full"))
 
 
 class CompositePass(ComputePass):
     name = "composite"
     shader = "composite.wgsl"
+    bindings = (Uniform("params", COMPOSITE_PARAMS), Texture("direct"), Texture("il_irradiance"),
+                Texture("blocked_irradiance"), StorageTexture("indirect_out"),
+                StorageTexture("hdr_out"))
     outputs = (Output("indirect", "rgba32float", "full"), Output("hdr", "rgba32float", "full"))
+    placeholders = PLACEHOLDERS
 
-    def __init__(self, gpu):
-        super().__init__(gpu)
+    def __init__(self, gpu, settings=None, light_kind=None):
+        super().__init__(gpu, settings)
         self.params = g.uniform_buffer(self.device, COMPOSITE_PARAMS, "composite params")
 
-    def record(self, encoder, timer, t, size, indirect_on: bool, shadows_on: bool,
-               irradiance: str = "il.upsampled"):
-        """`irradiance`: the IL buffer to shade with; "il.temporal" already has the blocked
-        IL subtracted, so pass shadows_on=False with it."""
+    def record(self, encoder, ctx):
+        """With the temporal filter, shade with "il.temporal", which already has the blocked IL
+        subtracted; else with the upsampled IL minus the blocked IL."""
+        s, t = ctx.settings, ctx.textures
+        temporal = temporal_on(s)
+        irradiance = "il.temporal" if temporal else "il.upsampled"
         self.device.queue.write_buffer(self.params, 0, COMPOSITE_PARAMS.pack(
-            flags=[int(indirect_on), int(shadows_on), 0, 0]))
-        bg = self.bind((t.generation(), irradiance), [
-            self.params, t["gbuffer.albedo"], t["direct"], t[irradiance],
-            t["shadow.blocked"], t["indirect"], t["hdr"]])
-        self.dispatch(encoder, timer, bg, *size)
+            flags=[int(s.il != "off"), int(shadows_on(s) and not temporal), 0, 0]))
+        bg = self.bind((ctx.generation, irradiance), {
+            "params": self.params, "direct": t["direct"], "il_irradiance": t[irradiance],
+            "blocked_irradiance": t["shadow.blocked"], "indirect_out": t["indirect"],
+            "hdr_out": t["hdr"]})
+        self.dispatch(encoder, ctx, bg, *ctx.full)

@@ -1,24 +1,36 @@
-"""Pass 8a, direct light: the light's shadow-mapped radiance at every G-buffer pixel."""
+"""Pass 8a, direct light: the light's shadow-mapped radiance at every G-buffer pixel. Its
+radiometry is the light kind's (`<light>`, lights.py): one pipeline per kind and PCF radius."""
 
 from __future__ import annotations
 
+from ..bindings import Sampler, StorageTexture, Texture, Uniform
 from .base import ComputePass, Output
 
 
 class DirectLightPass(ComputePass):
     name = "direct"
     shader = "direct.wgsl"
+    light_dependent = True
+    bindings = (Uniform("light", "LightUniforms"), Texture("shadow_map", "depth"),
+                Sampler("shadow_sampler", comparison=True), StorageTexture("direct_out"))
     outputs = (Output("direct", "rgba32float", "full"),)
 
-    def __init__(self, gpu, pcf_radius: int):
-        super().__init__(gpu, PCF_RADIUS=pcf_radius)
+    @staticmethod
+    def key(settings):
+        return settings.pcf_radius
+
+    def constants(self, settings):
+        return {"PCF_RADIUS": settings.pcf_radius}
+
+    def __init__(self, gpu, settings, light_kind):
+        super().__init__(gpu, settings, light_kind)
         # Linear filtering on a comparison sampler gives 2×2 bilinear PCF per tap.
         self.sampler = self.device.create_sampler(
             mag_filter="linear", min_filter="linear", compare="less-equal",
             address_mode_u="clamp-to-edge", address_mode_v="clamp-to-edge")
 
-    def record(self, encoder, timer, t, light_buffer, size):
-        bg = self.bind(t.generation(), [
-            light_buffer, t["gbuffer.position"], t["gbuffer.normal"], t["gbuffer.albedo"],
-            t["rsm.depth"], self.sampler, t["direct"]])
-        self.dispatch(encoder, timer, bg, *size)
+    def record(self, encoder, ctx):
+        t = ctx.textures
+        bg = self.bind(ctx.generation, {"light": ctx.light_buffer, "shadow_map": t["rsm.depth"],
+                                        "shadow_sampler": self.sampler, "direct_out": t["direct"]})
+        self.dispatch(encoder, ctx, bg, *ctx.full)

@@ -2,31 +2,41 @@
 
 Two steps: the raster writes depth and one packed rgba32uint texel per pixel (ray distance,
 octahedral normal, 16-bit albedo: common/gbuffer_packing.wgsl), then a compute pass unpacks it
-into the three rgba32float textures every later pass reads. On the H100/H200, whose few
-graphics units made three float render targets cost ~1.8 ns a pixel, that is cheaper than
-rasterising them directly (benchmarks/raster_probe.py has the figures)."""
+into the three rgba32float textures every later pass reads (the shared FRAME group). On the
+H100/H200, whose few graphics units made three float render targets cost ~1.8 ns a pixel, that
+is cheaper than rasterising them directly (benchmarks/raster_probe.py has the figures)."""
 
 from __future__ import annotations
 
-from .base import ComputePass, Output, scene_pipelines
+from ..bindings import StorageTexture, Texture, Uniform
+from ..gpu_scene import CAMERA_VIEW, MATERIAL_GROUP
+from ..layouts import CAMERA
+from .base import ComputePass, Output, Pass, scene_pipelines
 
 
 class GBufferUnpackPass(ComputePass):
     name = "gbuffer_unpack"
     shader = "gbuffer_unpack.wgsl"
+    uses_frame = False  # it writes the G-buffer the FRAME group binds
+    bindings = (Uniform("camera", CAMERA), Texture("packed", "uint"), Texture("depth", "depth"),
+                StorageTexture("position_out"), StorageTexture("normal_out"),
+                StorageTexture("albedo_out"))
     outputs = (
         Output("gbuffer.position", "rgba32float", "full"),  # w = 1 on a surface, 0 elsewhere
         Output("gbuffer.normal", "rgba32float", "full"),
         Output("gbuffer.albedo", "rgba32float", "full"),
     )
 
-    def record(self, encoder, timer, t, camera_buffer, size):
-        bg = self.bind(t.generation(), [camera_buffer, t["gbuffer.packed"],
-                                        *(t[o.name] for o in self.outputs), t["gbuffer.depth"]])
-        self.dispatch(encoder, timer, bg, *size)
+    def record(self, encoder, ctx):
+        t = ctx.textures
+        bg = self.bind(ctx.generation, {
+            "camera": ctx.camera_buffer, "packed": t["gbuffer.packed"], "depth": t["gbuffer.depth"],
+            "position_out": t["gbuffer.position"], "normal_out": t["gbuffer.normal"],
+            "albedo_out": t["gbuffer.albedo"]})
+        self.dispatch(encoder, ctx, bg, *ctx.full)
 
 
-class GBufferPass:
+class GBufferPass(Pass):
     name = "gbuffer"
     outputs = (
         # stale where nothing is drawn (it is not cleared): scratch, not a frame buffer
@@ -36,13 +46,14 @@ class GBufferPass:
         *GBufferUnpackPass.outputs,
     )
 
-    def __init__(self, gpu, frame_bgl, material_bgl):
+    def __init__(self, gpu, settings=None, light_kind=None):
         self.device = gpu.device
         self.pipelines = scene_pipelines(self.device, "gbuffer.wgsl", ["rgba32uint"],
-                                         [frame_bgl, material_bgl], "gbuffer")
+                                         {0: CAMERA_VIEW, 1: MATERIAL_GROUP}, "gbuffer")
         self.unpack = GBufferUnpackPass(gpu)
 
-    def record(self, encoder, timer, textures, camera_bind_group, camera_buffer, gpu_scene, size):
+    def record(self, encoder, ctx):
+        textures = ctx.textures
         # The packed target is loaded, not cleared: on the H100 a clear of it took as long as
         # drawing it (raster_probe.py). The unpack pass takes "no surface" from the depth
         # buffer, which is cleared, and ignores the stale texels there.
@@ -52,8 +63,8 @@ class GBufferPass:
                                 "store_op": "store"}],
             depth_stencil_attachment={"view": textures["gbuffer.depth"], "depth_clear_value": 1.0,
                                       "depth_load_op": "clear", "depth_store_op": "store"},
-            timestamp_writes=timer.writes(self.name))
-        rp.set_bind_group(0, camera_bind_group)
-        gpu_scene.draw(rp, self.pipelines)
+            timestamp_writes=ctx.timer.writes(self.name))
+        rp.set_bind_group(0, ctx.camera_view)
+        ctx.gpu_scene.draw(rp, self.pipelines)
         rp.end()
-        self.unpack.record(encoder, timer, textures, camera_buffer, size)
+        self.unpack.record(encoder, ctx)

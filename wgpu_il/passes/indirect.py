@@ -9,10 +9,9 @@ import math
 import wgpu
 
 from .. import gpu as g
-from ..layouts import IL_PARAMS
+from ..bindings import Storage, StorageTexture, Texture, Uniform
+from ..layouts import IL_MODE_CODES, IL_PARAMS
 from .base import ComputePass, Output
-
-IL_MODES = {"kernel": 0, "naive4": 1, "full": 2}
 
 #: VPLs one invocation of the full gather evaluates per dispatch: lavapipe stops an invocation's
 #: loops after 65,535 iterations in all (counted across loops), so R² texels (65,536 at R = 256)
@@ -32,11 +31,21 @@ def receiver_step(low_size, full_size) -> tuple[int, int]:
 class IndirectLightPass(ComputePass):
     name = "indirect"
     shader = "indirect.wgsl"
+    bindings = (Uniform("params", IL_PARAMS), Texture("rsm_position"), Texture("rsm_normal"),
+                Texture("rsm_flux"), StorageTexture("il_out"),
+                Storage("partial_sum", "array<vec4f>", rw=True))
     outputs = (Output("il.lowres", "rgba32float", "il"),)
 
-    def __init__(self, gpu, mode: str, kernel_size: int):
-        super().__init__(gpu, IL_MODE=IL_MODES[mode], KERNEL_SIZE=kernel_size)
-        self.mode, self.kernel_size = mode, kernel_size
+    @staticmethod
+    def key(settings):
+        return (settings.il, settings.kernel)
+
+    def constants(self, settings):
+        return {"IL_MODE": IL_MODE_CODES[settings.il], "KERNEL_SIZE": settings.kernel}
+
+    def __init__(self, gpu, settings, light_kind=None):
+        super().__init__(gpu, settings)
+        self.mode, self.kernel_size = settings.il, settings.kernel
         # One uniform buffer per chunk: writes to a single buffer would all land before the
         # submission runs, so every dispatch would see the last chunk's rows.
         self.chunk_params: list = []
@@ -53,9 +62,10 @@ class IndirectLightPass(ComputePass):
         return {"kernel": (self.kernel_size + 1) ** 2, "naive4": 4 * self.kernel_size ** 2,
                 "full": rsm_size ** 2}[self.mode]
 
-    def record(self, encoder, timer, t, light_buffer, low_size, full_size, d_min, vpls):
-        """`vpls`: (prefix, side) of the VPL source, ("rsm", R) or ("vpl", R / 2^L)."""
-        prefix, side = vpls
+    def record(self, encoder, ctx):
+        """Gathers the VPLs of ctx.vpls: (prefix, side), ("rsm", R) or ("vpl", R / 2^L)."""
+        t, low_size, full_size = ctx.textures, ctx.low, ctx.full
+        prefix, side = ctx.vpls
         step = receiver_step(low_size, full_size)
         chunks = self.row_chunks(side)
         pixels = low_size[0] * low_size[1]
@@ -66,15 +76,17 @@ class IndirectLightPass(ComputePass):
         while len(self.chunk_params) < len(chunks):
             self.chunk_params.append(g.uniform_buffer(self.device, IL_PARAMS, "indirect params"))
             self._bind_key = None
-        key = (t.generation(), prefix, len(chunks))
+        key = (ctx.generation, prefix, len(chunks))
         if key != self._bind_key:
-            self._groups = [g.bind_group(self.device, self.pipeline, [
-                light_buffer, params, t["gbuffer.position"], t["gbuffer.normal"],
-                t[f"{prefix}.position"], t[f"{prefix}.normal"], t[f"{prefix}.flux"],
-                t["il.lowres"], self.partial_sum]) for params in self.chunk_params[:len(chunks)]]
+            self._groups = [self.group.bind_group(self.device, {
+                "params": params, "rsm_position": t[f"{prefix}.position"],
+                "rsm_normal": t[f"{prefix}.normal"], "rsm_flux": t[f"{prefix}.flux"],
+                "il_out": t["il.lowres"], "partial_sum": self.partial_sum})
+                for params in self.chunk_params[:len(chunks)]]
             self._bind_key = key
+        d_min = ctx.settings.d_min
         for i, (begin, end) in enumerate(chunks):
             self.device.queue.write_buffer(self.chunk_params[i], 0, IL_PARAMS.pack(
                 size=[*low_size, *full_size], scale=[*step, d_min ** 2, side],
                 rows=[begin, end, int(i == 0), int(i == len(chunks) - 1)]))
-            self.dispatch(encoder, timer, self._groups[i], *low_size)
+            self.dispatch(encoder, ctx, self._groups[i], *low_size)

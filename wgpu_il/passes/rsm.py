@@ -1,9 +1,11 @@
 """Pass 2, reflective shadow map: rasterise from the light into position, normal, reflected flux
-and depth. Its depth is also the direct light's shadow map."""
+and depth. Its depth is also the direct light's shadow map. The flux depends on the light kind
+(its `<light>` include, lights.py): one pipeline per kind."""
 
 from __future__ import annotations
 
-from .base import Output, scene_pipelines
+from ..gpu_scene import LIGHT_VIEW, MATERIAL_GROUP
+from .base import Output, Pass, scene_pipelines
 
 #: Slope-scaled depth bias of the shadow map, in depth slopes per texel: PCF compares a receiver
 #: against texels up to ~2 texels away (3×3 taps of 2×2 bilinear), where a sloped surface's own
@@ -14,8 +16,9 @@ from .base import Output, scene_pipelines
 SLOPE_BIAS = 2.5
 
 
-class RsmPass:
+class RsmPass(Pass):
     name = "rsm"
+    light_dependent = True
     outputs = (
         Output("rsm.position", "rgba32float", "rsm", render_target=True),
         Output("rsm.normal", "rgba32float", "rsm", render_target=True),
@@ -23,20 +26,22 @@ class RsmPass:
         Output("rsm.depth", "depth32float", "rsm", render_target=True),
     )
 
-    def __init__(self, gpu, frame_bgl, material_bgl):
+    def __init__(self, gpu, settings=None, light_kind=None):
         self.device = gpu.device
         self.pipelines = scene_pipelines(self.device, "rsm.wgsl", ["rgba32float"] * 3,
-                                         [frame_bgl, material_bgl], "rsm",
-                                         constants={"SLOPE_BIAS": SLOPE_BIAS})
+                                         {0: LIGHT_VIEW, 1: MATERIAL_GROUP}, "rsm",
+                                         constants={"SLOPE_BIAS": SLOPE_BIAS},
+                                         includes={"light": light_kind.shader})
 
-    def record(self, encoder, timer, textures, light_bind_group, gpu_scene):
+    def record(self, encoder, ctx):
+        textures = ctx.textures
         colour = [{"view": textures[o.name], "load_op": "clear", "store_op": "store",
                    "clear_value": (0, 0, 0, 0)} for o in self.outputs[:3]]
         rp = encoder.begin_render_pass(
             label=self.name, color_attachments=colour,
             depth_stencil_attachment={"view": textures["rsm.depth"], "depth_clear_value": 1.0,
                                       "depth_load_op": "clear", "depth_store_op": "store"},
-            timestamp_writes=timer.writes(self.name))
-        rp.set_bind_group(0, light_bind_group)
-        gpu_scene.draw(rp, self.pipelines)
+            timestamp_writes=ctx.timer.writes(self.name))
+        rp.set_bind_group(0, ctx.light_view)
+        ctx.gpu_scene.draw(rp, self.pipelines)
         rp.end()

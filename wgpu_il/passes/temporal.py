@@ -9,8 +9,9 @@ sudden change the old light fades as α^frames (α = 0.8: to 11 % after 10 frame
 from __future__ import annotations
 
 from .. import gpu as g
+from ..bindings import StorageTexture, Texture, Uniform
 from ..layouts import TEMPORAL_PARAMS
-from .base import ComputePass, Output
+from .base import ComputePass, Output, Pass, shadows_on
 
 #: history is reused where last frame saw a point within this fraction of the eye distance
 #: (1 %: G-buffer positions of one surface agree far better; other surfaces differ far more)
@@ -20,27 +21,42 @@ POSITION_TOLERANCE = 0.01
 class TemporalFilterPass(ComputePass):
     name = "temporal"
     shader = "temporal.wgsl"
+    bindings = (Uniform("params", TEMPORAL_PARAMS), Texture("il_irradiance"),
+                Texture("blocked_irradiance"), Texture("history"), Texture("history_position"),
+                StorageTexture("temporal_out"))
     outputs = (Output("il.temporal", "rgba32float", "full"),
                Output("temporal.history", "rgba32float", "full", scratch=True),
                Output("temporal.history_position", "rgba32float", "full", scratch=True))
 
-    def __init__(self, gpu):
-        super().__init__(gpu)
+    def __init__(self, gpu, settings=None, light_kind=None):
+        super().__init__(gpu, settings)
         self.params = g.uniform_buffer(self.device, TEMPORAL_PARAMS, "temporal params")
 
-    def record(self, encoder, timer, t, size, weight, history_valid, previous_clip, eye,
-               shadows_on):
+    def record(self, encoder, ctx):
+        t = ctx.textures
+        history_valid, previous_clip, eye = ctx.temporal
         self.device.queue.write_buffer(self.params, 0, TEMPORAL_PARAMS.pack(
             previous_clip_from_world=previous_clip, eye=[*eye, 1.0],
-            flags=[int(history_valid), int(shadows_on), 0, 0],
-            weights=[weight, POSITION_TOLERANCE, 0, 0]))
-        bg = self.bind(t.generation(), [
-            self.params, t["gbuffer.position"], t["il.upsampled"], t["shadow.blocked"],
-            t["temporal.history"], t["temporal.history_position"], t["il.temporal"]])
-        self.dispatch(encoder, timer, bg, *size)
+            flags=[int(history_valid), int(shadows_on(ctx.settings)), 0, 0],
+            weights=[ctx.settings.temporal, POSITION_TOLERANCE, 0, 0]))
+        bg = self.bind(ctx.generation, {
+            "params": self.params, "il_irradiance": t["il.upsampled"],
+            "blocked_irradiance": t["shadow.blocked"], "history": t["temporal.history"],
+            "history_position": t["temporal.history_position"], "temporal_out": t["il.temporal"]})
+        self.dispatch(encoder, ctx, bg, *ctx.full)
 
-    def keep_history(self, encoder, t, size):
-        """After the frame: this frame's result and positions become next frame's history."""
+
+class TemporalHistoryPass(Pass):
+    """After the composite: this frame's result and positions become next frame's history
+    (texture copies, untimed)."""
+
+    name = "temporal_history"
+
+    def __init__(self, gpu, settings=None, light_kind=None):
+        pass
+
+    def record(self, encoder, ctx):
+        t, size = ctx.textures, ctx.full
         extent = (size[0], size[1], 1)
         for source, target in (("il.temporal", "temporal.history"),
                                ("gbuffer.position", "temporal.history_position")):

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from .. import gpu as g
+from ..bindings import StorageTexture, Texture, Uniform
 from ..layouts import UPSAMPLE_PARAMS
 from .base import ComputePass, Output
 
@@ -15,18 +16,21 @@ MIN_WEIGHT = 1e-3
 
 
 class BilateralUpsamplePass(ComputePass):
+    name = "upsample"
     shader = "upsample.wgsl"
+    source, target = "il.lowres", "il.upsampled"
+    bindings = (Uniform("params", UPSAMPLE_PARAMS), Texture("lowres"),
+                StorageTexture("upsampled_out"))
+    outputs = (Output(target, "rgba32float", "full"),)
 
-    def __init__(self, gpu, name: str, source: str, target: str):
-        super().__init__(gpu)
-        self.name, self.source, self.target = name, source, target
-        self.outputs = (Output(target, "rgba32float", "full"),)
-        self.params = g.uniform_buffer(self.device, UPSAMPLE_PARAMS, f"{name} params")
+    def __init__(self, gpu, settings=None, light_kind=None):
+        super().__init__(gpu, settings)
+        self.params = g.uniform_buffer(self.device, UPSAMPLE_PARAMS, f"{self.name} params")
 
-    def record(self, encoder, timer, t, camera_buffer, low_size, full_size):
+    def record(self, encoder, ctx):
+        t = ctx.textures
         self.device.queue.write_buffer(self.params, 0, UPSAMPLE_PARAMS.pack(
-            size=[*low_size, *full_size], weights=[NORMAL_POWER, DEPTH_SHARPNESS, MIN_WEIGHT, 0]))
-        bg = self.bind(t.generation(), [
-            camera_buffer, self.params, t["gbuffer.position"], t["gbuffer.normal"],
-            t[self.source], t[self.target]])
-        self.dispatch(encoder, timer, bg, *full_size)
+            size=[*ctx.low, *ctx.full], weights=[NORMAL_POWER, DEPTH_SHARPNESS, MIN_WEIGHT, 0]))
+        bg = self.bind(ctx.generation, {"params": self.params, "lowres": t[self.source],
+                                        "upsampled_out": t[self.target]})
+        self.dispatch(encoder, ctx, bg, *ctx.full)

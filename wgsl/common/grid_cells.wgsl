@@ -1,6 +1,6 @@
 // Shared by the grid builds (grid_build.wgsl, occupancy_build.wgsl): blocker triangles and
 // the cells they overlap. The including shader declares `grid` (GridParams), `positions`,
-// `indices`, `blocker_ranges`, the override CELL_PAD and the constant END (0xffffffff).
+// `indices`, `blocker_ranges`, the override CELL_PAD and the constant LIST_END (0xffffffff).
 
 struct Triangle {
     a: vec3f,
@@ -26,7 +26,7 @@ fn blocker_triangle(i: u32) -> u32 {
         }
         rest -= range.y;
     }
-    return END;
+    return LIST_END;
 }
 
 struct CellRange {

@@ -1,40 +1,14 @@
-// Shared radiometry: the glTF spot cone falloff and the VPL irradiance kernel (PIPELINE.md).
+// Shared radiometry: the light sample every light kind returns (wgsl/lights/*.wgsl defines
+// sample_light and cone_falloff per kind) and the VPL irradiance kernel (PIPELINE.md).
 
 const PI: f32 = 3.14159265358979;
 
-// glTF KHR_lights_punctual reference falloff; cos_alpha is the cosine between the light axis and
-// the direction from the light to the shaded point. Directional lights have no cone: 1.
-fn cone_falloff(light: LightUniforms, cos_alpha: f32) -> f32 {
-    if (light.position.w == 0.0) {
-        return 1.0;
-    }
-    let scale = light.cone.z;  // 1 / max(1e-3, cos(inner) − cos(outer)), precomputed on the host
-    let t = clamp(cos_alpha * scale - light.cone.y * scale, 0.0, 1.0);
-    return t * t;
-}
-
-// Unit vector from the shaded point x towards the light, and the inverse-square factor
-// (1 for a directional light, whose intensity is already an irradiance).
+// Unit vector from the shaded point x towards the light, the inverse-square factor (1 for a
+// directional light, whose intensity is already an irradiance) and the cosine to the light's axis.
 struct LightSample {
     to_light: vec3f,
     inv_r2: f32,
     cos_alpha: f32,
-}
-
-fn sample_light(light: LightUniforms, x: vec3f) -> LightSample {
-    var s: LightSample;
-    if (light.position.w == 0.0) {
-        s.to_light = -light.direction.xyz;
-        s.inv_r2 = 1.0;
-        s.cos_alpha = 1.0;
-    } else {
-        let v = light.position.xyz - x;
-        let r2 = max(dot(v, v), 1e-12);
-        s.to_light = v * inverseSqrt(r2);
-        s.inv_r2 = 1.0 / r2;
-        s.cos_alpha = dot(-s.to_light, light.direction.xyz);
-    }
-    return s;
 }
 
 // Irradiance at receiver (x, n) from a VPL of flux phi at (xj, nj) (PIPELINE.md "Radiometry"):

@@ -1,8 +1,6 @@
-// Shared material binding (group 1) for the passes that rasterise the scene: G-buffer and RSM.
-
-@group(1) @binding(0) var<uniform> material: MaterialUniforms;
-@group(1) @binding(1) var base_color_texture: texture_2d<f32>;  // rgba8unorm-srgb: reads linear
-@group(1) @binding(2) var base_color_sampler: sampler;
+// Shared material code for the passes that rasterise the scene: G-buffer and RSM. Their group 1
+// is gpu_scene.MATERIAL_GROUP: material, base_color_texture (rgba8unorm-srgb: reads linear),
+// base_color_sampler.
 
 // Linear albedo ρ = baseColorFactor × baseColorTexture (glTF metallic-roughness, diffuse only).
 fn material_albedo(uv: vec2f) -> vec3f {

@@ -4,9 +4,6 @@
 override KERNEL_SIZE: u32 = 15;   // K, odd
 override IL_MODE: u32 = 0u;
 
-const IL_KERNEL: u32 = 0u;   // nine-block smooth kernel: (K+1)² evaluations
-const IL_NAIVE4: u32 = 1u;   // four kernels blended bilinearly: 4·K² evaluations
-const IL_FULL: u32 = 2u;     // every RSM texel
 
 // The full-resolution pixel a low-resolution pixel samples: the one holding the low-res pixel's
 // centre (for scale 2, pixel 2i+1). The upsampler uses the same mapping.

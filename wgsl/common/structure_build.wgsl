@@ -8,8 +8,6 @@
 //   big: array<u32>               the queue
 //   big_args: array<u32, 4>       insert_big's indirect dispatch (group 1)
 
-const NODES_FULL: u32 = 1u;  // state[1] bit: the node pool was too small (host grows it)
-const BIG_FULL: u32 = 2u;    // state[1] bit: more big triangles than the queue holds
 
 // Linear invocation index of a 1D problem dispatched as a 2D grid of workgroups (beyond 65,535
 // workgroups in x the host spreads the dispatch over y).

@@ -1,39 +1,37 @@
-"""Pass 5, grid build: the world-space N³ grid of per-cell triangle linked lists the blocked-IL
-pass traces segments through (PIPELINE.md "Indirect shadows: 3D grid of triangle lists").
+"""What every indirect-shadow structure shares (PIPELINE.md "Indirect shadows"; the registry of
+structures is `wgpu_il.passes.structures.STRUCTURES`).
 
-Rebuilt every frame on the GPU, so moving objects just work. Buffers: `head` (N³ atomic u32,
-cleared to END = 0xffffffff), `nodes` ({triangle, next} pairs), a `state` block (node counter,
-overflow bits, big-triangle count) and a queue of big triangles that are inserted one cell row
-per invocation (see grid_build.wgsl). Overflow is never silent: `check()` reads the counter after
-the frame, grows the pool to 1.25× what was needed and asks the renderer to rebuild, or raises
-PoolOverflowError when that would pass the device's storage-buffer binding limit.
+`ShadowStructure` is the protocol the renderer and the blocked-IL pass talk to: it prepares
+itself for a frame (`prepare_frame`), records its build (`record`), checks and grows itself after
+the frame (`check`), reports `stats` and `memory_bytes`, offers a debug view, and names the WGSL
+file that defines `trace_segment(p0, p1) -> Trace` together with the bindings that trace reads
+(`trace_bindings`, bound from `trace_resources()`). The blocked-IL pipeline includes only the
+chosen structure's trace.
+
+`StructureBuild` and `ListStructureBuild` are the shared machinery of the GPU builds: the
+four-stage build (clear, insert, queue big triangles, insert them a row per invocation), the
+state block, the big-triangle queue, and for linked-list structures the node pool, its sizing
+and its growth on overflow.
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 
 import numpy as np
 import wgpu
 
-from .. import gpu as g
-from ..errors import DeviceLimitError, PoolOverflowError, SceneError
-from ..layouts import GRID_PARAMS
+from ... import gpu as g
+from ...bindings import Group, Storage, Uniform, compute_pipelines
+from ...errors import DeviceLimitError, PoolOverflowError, SceneError
+from ...layouts import BIG_FULL, GRID_PARAMS, LIST_END, NODES_FULL
 
-END = 0xFFFFFFFF
-NODES_FULL, BIG_FULL = 1, 2  # state[1] bits, as in grid_build.wgsl
 NODE_BYTES = 8  # {triangle, next}: two u32
-
 #: workgroup size of the 1D build dispatches: 64 invocations fill a wave on every vendor
 WORKGROUP = 64
-#: triangles covering more cells than this are inserted one cell row per invocation: each
-#: insertion is a chain of two dependent atomics, so no thread may insert thousands of nodes
-#: (a Cornell floor took 14 ms in one H100 thread at 4096); see grid_build.wgsl
-BIG_CELLS = 64
 #: big-triangle queue length: the indirect dispatch's y dimension, at most 65,535 workgroups
 BIG_CAPACITY = 65535
-#: inner length of the nested list walk (common/grid_trace.wgsl): below lavapipe's 65,535
+#: inner length of the nested list walk (common/trace_core.wgsl): below lavapipe's 65,535
 LIST_CHUNK = 32768
 #: grid box padding on each side, as a fraction of the box's largest extent: triangles on the
 #: scene's boundary (a floor at the lowest y) then lie inside the box, not on its faces
@@ -63,55 +61,21 @@ AUTO_MAX_NODES = 1 << 22
 
 _UNSET = object()  # no node_capacity setting applied yet
 
+#: what the structure builds' buffers are bound and read back as
+STORAGE_RW = wgpu.BufferUsage.STORAGE | wgpu.BufferUsage.COPY_SRC | wgpu.BufferUsage.COPY_DST
 
-def explicit_layout(device, kinds: list[str]):
-    """A bind group layout from binding kinds, in binding order: "uniform", "read" (read-only
-    storage), "rw" (storage), "texture" (unfilterable float 2D), "storage-rgba32float"."""
-    entries = []
-    for i, kind in enumerate(kinds):
-        e = {"binding": i, "visibility": wgpu.ShaderStage.COMPUTE}
-        if kind == "uniform":
-            e["buffer"] = {"type": wgpu.BufferBindingType.uniform}
-        elif kind == "read":
-            e["buffer"] = {"type": wgpu.BufferBindingType.read_only_storage}
-        elif kind == "rw":
-            e["buffer"] = {"type": wgpu.BufferBindingType.storage}
-        elif kind == "texture":
-            e["texture"] = {"sample_type": wgpu.TextureSampleType.unfilterable_float,
-                            "view_dimension": "2d"}
-        elif kind.startswith("storage-"):
-            e["storage_texture"] = {"access": wgpu.StorageTextureAccess.write_only,
-                                    "format": kind.split("-", 1)[1], "view_dimension": "2d"}
-        else:
-            raise KeyError(kind)
-        entries.append(e)
-    return device.create_bind_group_layout(entries=entries)
+#: the reference trace's bindings (common/brute_force.wgsl): every structure can bind them
+#: (trace_resources), so a test traces any structure and brute force side by side
+BRUTE_BINDINGS = (Uniform("grid", GRID_PARAMS), Storage("positions", "array<f32>"),
+                  Storage("indices", "array<u32>"), Storage("blocker_ranges", "array<vec2u>"))
+#: the group-1 binding of prepare_big: insert_big's indirect dispatch arguments
+BIG_ARGS = Group((Storage("big_args", "array<u32, 4>", rw=True),), "big dispatch")
 
 
-def entry_pipelines(device, shader: str, layouts, entries, **constants):
-    """One compute pipeline per entry point of `shader` on explicit layouts: `layouts` is one
-    bind group layout (or list of them) for all, or a dict entry → list of layouts."""
-    module = g.shader_module(device, shader)
-    consts = {k: float(v) for k, v in constants.items()}
-    pipelines = {}
-    for e in entries:
-        group_layouts = layouts.get(e) if isinstance(layouts, dict) else layouts
-        if not isinstance(group_layouts, (list, tuple)):
-            group_layouts = [group_layouts]
-        pipelines[e] = device.create_compute_pipeline(
-            label=f"{shader}:{e}",
-            layout=device.create_pipeline_layout(bind_group_layouts=list(group_layouts)),
-            compute={"module": module, "entry_point": e, "constants": consts})
-    return pipelines
-
-
-def layout_bind_group(device, layout, resources):
-    entries = []
-    for i, r in enumerate(resources):
-        if isinstance(r, wgpu.GPUBuffer):
-            r = {"buffer": r, "offset": 0, "size": r.size}
-        entries.append({"binding": i, "resource": r})
-    return device.create_bind_group(layout=layout, entries=entries)
+def auto_grid_size(blocker_triangles: int, cpu: bool = False) -> int:
+    """The grid's N when the `grid` setting is None (see AUTO_GRID_PER_CBRT)."""
+    n = round(AUTO_GRID_PER_CBRT * max(blocker_triangles, 0) ** (1 / 3))
+    return int(min(max(n, AUTO_GRID_MIN), AUTO_GRID_MAX_CPU if cpu else AUTO_GRID_MAX))
 
 
 def dispatch_2d(gpu, count: int, workgroup: int, max_groups: int | None = None):
@@ -127,38 +91,118 @@ def dispatch_2d(gpu, count: int, workgroup: int, max_groups: int | None = None):
     return x, y
 
 
-#: what the structure builds' buffers are bound and read back as
-STORAGE_RW = wgpu.BufferUsage.STORAGE | wgpu.BufferUsage.COPY_SRC | wgpu.BufferUsage.COPY_DST
+def scene_offset(gpu_scene) -> float:
+    """The endpoint lift in metres (SHADOW_OFFSET of the scene's bounding diagonal)."""
+    lo, hi = gpu_scene.bounds
+    return SHADOW_OFFSET * float(np.linalg.norm(np.asarray(hi) - np.asarray(lo)))
 
 
-class StructureBuild:
+class ShadowStructure:
+    """The protocol of an indirect-shadow structure (one entry of the STRUCTURES registry).
+
+    Class attributes: `mode` (its `shadows` setting, the registry key), `name` (the timed
+    build pass; None when there is nothing to build), `trace_shader` (the WGSL file that
+    defines `fn trace_segment(p0: vec3f, p1: vec3f) -> Trace`; a path relative to wgsl/ or
+    absolute), `trace_bindings` (what that trace reads, by WGSL name), `debug_buffer` (its
+    Frame.buffers key, or None) and `loop_advice` (what to tell the user when its trace's loops
+    were cut short by the driver). Every structure binds the grid uniform (GridParams; origin.w
+    is the endpoint lift the blocked-IL pass reads) and can bind BRUTE_BINDINGS."""
+
+    mode = ""
+    name: str | None = None
+    label = ""
+    trace_shader = ""
+    trace_bindings: tuple = ()
+    debug_buffer: str | None = None
+    loop_advice = "Use a finer structure, or fewer shadow_blockers"
+
+    @classmethod
+    def grid_size(cls, settings, cpu: bool, blocker_triangles: int) -> int:
+        """The grid N this structure would use (the `grid` setting, else automatic)."""
+        if settings.grid is not None:
+            return settings.grid
+        return auto_grid_size(blocker_triangles, cpu)
+
+    @classmethod
+    def trace_group(cls) -> Group:
+        """The trace's bind group declaration (made once per class)."""
+        if cls.__dict__.get("_trace_group") is None:
+            cls._trace_group = Group(cls.trace_bindings, f"{cls.mode} trace")
+        return cls._trace_group
+
+    def prepare_frame(self, ctx) -> None:
+        """Resolve this frame's structure from `ctx` (a FrameContext: scene, gpu_scene,
+        settings, light projection, adapter)."""
+        raise NotImplementedError
+
+    def record(self, encoder, timer) -> None:
+        """Record the build (nothing for a structure without one)."""
+
+    def check(self) -> bool:
+        """After the frame's submit: True when the structure was complete; False after growing
+        itself (the renderer re-records the frame); raises what cannot be fixed."""
+        return True
+
+    def stats(self) -> dict:
+        return {}
+
+    def memory_bytes(self) -> int:
+        return 0
+
+    def debug_view(self) -> np.ndarray:
+        """The array behind `debug_buffer` (read back from the structure's buffers)."""
+        raise NotImplementedError
+
+    def write_params(self) -> None:
+        """Write the uniforms the trace reads (done by `record` and `prepare_frame` too)."""
+
+    def trace_resources(self) -> dict:
+        """Binding name → buffer for `trace_bindings` and BRUTE_BINDINGS."""
+        raise NotImplementedError
+
+    @property
+    def trace_generation(self) -> tuple:
+        """Changes whenever a buffer the trace binds was replaced."""
+        return tuple(id(b) for b in self.trace_resources().values())
+
+    @property
+    def offset(self) -> float:
+        return self.setup.offset
+
+
+class StructureBuild(ShadowStructure):
     """What the grid, light-map and occupancy builds share: one shader whose entry points
-    clear, insert, prepare_big and insert_big are bound to one layout (a uniform, three
-    read-only buffers, then read-write ones) and recorded by `record_build`; a state block
+    clear, insert, prepare_big and insert_big bind the subclass's `build_bindings` (group 0;
+    prepare_big also BIG_ARGS, group 1) and are recorded by `record_build`; a state block
     [count, overflow bits, big triangles, big rows]; the big-triangle queue and its indirect
     dispatch; the blocker-range buffer."""
 
     name = ""   # the timed pass
     label = ""  # buffer labels
     count_name = "nodes"  # what state[0] counts
+    build_bindings: tuple = ()
 
-    def __init__(self, gpu, shader: str, read_write: int, storage_limit: int | None, **constants):
+    def __init__(self, gpu, shader: str, storage_limit: int | None, **constants):
         self.gpu = gpu
         self.device = d = gpu.device
         #: the largest buffer a shader may bind; tests lower it to provoke PoolOverflowError
         self.storage_limit = storage_limit or gpu.limit("max-storage-buffer-binding-size")
         #: workgroups per dispatch dimension (tests lower it to exercise the 2D dispatch)
         self.max_groups = gpu.limit("max-compute-workgroups-per-dimension")
-        self.layout = explicit_layout(d, ["uniform", "read", "read", "read"] + ["rw"] * read_write)
-        self.args_layout = explicit_layout(d, ["rw"])
-        main, args = [self.layout], [self.layout, self.args_layout]
-        self.pipelines = entry_pipelines(
-            d, shader, {"clear": main, "insert": main, "prepare_big": args, "insert_big": main},
-            ["clear", "insert", "prepare_big", "insert_big"], WORKGROUP=WORKGROUP, **constants)
+        cls = type(self)
+        if cls.__dict__.get("_build_group") is None:
+            cls._build_group = Group(cls.build_bindings, f"{self.label} build")
+        self.build_group = cls._build_group
+        main, args = [0], [0, 1]
+        self.pipelines = compute_pipelines(
+            d, shader, {0: self.build_group, 1: BIG_ARGS},
+            ["clear", "insert", "prepare_big", "insert_big"],
+            entry_groups={"clear": main, "insert": main, "prepare_big": args, "insert_big": main},
+            WORKGROUP=WORKGROUP, **constants)
         self.state = d.create_buffer(label=f"{self.label} state", size=16, usage=STORAGE_RW)
         self.big_args = d.create_buffer(label=f"{self.label} big dispatch", size=16,
                                         usage=STORAGE_RW | wgpu.BufferUsage.INDIRECT)
-        self._args_group = layout_bind_group(d, self.args_layout, [self.big_args])
+        self._args_group = BIG_ARGS.bind_group(d, {"big_args": self.big_args})
         self.big, self.big_capacity = None, 0
         self.head = self.ranges = None
         self.setup = None
@@ -184,9 +228,10 @@ class StructureBuild:
                 label=f"{self.label} blocker ranges", data=np.ascontiguousarray(ranges, np.uint32),
                 usage=wgpu.BufferUsage.STORAGE)
 
-    def _bind(self, key, resources):
+    def _bind(self, key, resources: dict):
+        """The build's bind group from named resources, rebuilt only when `key` changes."""
         if key != self._bind_key:
-            self._bind_group = layout_bind_group(self.device, self.layout, resources)
+            self._bind_group = self.build_group.bind_group(self.device, resources)
             self._bind_key = key
 
     def record_build(self, encoder, timer, clear_items: int, triangles: int):
@@ -213,13 +258,14 @@ class StructureBuild:
                 "big_rows": int(rows)}
 
 
+
 class ListStructureBuild(StructureBuild):
     """A structure of triangle linked lists in a node pool (the grid, the light map): the pool,
     its sizing from an estimate or the `node_capacity` setting, its growth on overflow, the
     packed vertices the trace tests, and the lists walked on the CPU."""
 
-    def __init__(self, gpu, shader: str, read_write: int, storage_limit: int | None, **constants):
-        super().__init__(gpu, shader, read_write, storage_limit, **constants)
+    def __init__(self, gpu, shader: str, storage_limit: int | None, **constants):
+        super().__init__(gpu, shader, storage_limit, **constants)
         self.nodes = self.packed = None
         self.capacity = 0
         self._requested = _UNSET  # node_capacity setting the pool was last started from
@@ -284,7 +330,7 @@ class ListStructureBuild(StructureBuild):
         head = g.read_buffer(self.device, self.head).astype(np.int64)
         nodes = g.read_buffer(self.device, self.nodes).reshape(-1, 2).astype(np.int64)
         used = min(self.read_state()["nodes"], self.capacity)
-        lists = np.nonzero(head != END)[0]
+        lists = np.nonzero(head != LIST_END)[0]
         cur = head[lists]
         out_lists, out_tris = [], []
         for _ in range(used + 1):  # a list holds at most `used` nodes
@@ -293,31 +339,13 @@ class ListStructureBuild(StructureBuild):
             out_lists.append(lists)
             out_tris.append(nodes[cur, 0])
             nxt = nodes[cur, 1]
-            keep = nxt != END
+            keep = nxt != LIST_END
             lists, cur = lists[keep], nxt[keep]
         else:
             raise RuntimeError(f"{self.label} lists do not terminate: corrupted links")
         if not out_lists:
             return np.zeros(0, np.int64), np.zeros(0, np.int64)
         return np.concatenate(out_lists), np.concatenate(out_tris)
-
-
-@dataclass
-class GridSetup:
-    """What one build covers: resolved from the scene and settings by `GridPass.prepare`."""
-    n: int
-    origin: np.ndarray     # grid box min corner (3,)
-    cell: np.ndarray       # cell size (3,)
-    ranges: np.ndarray     # (R, 2) uint32: blocker triangles (first, count)
-    offset: float          # endpoint lift in metres
-    triangles: int         # blocker triangle count
-    estimate: int          # node count estimate (upper bound from bounding boxes)
-
-
-def auto_grid_size(blocker_triangles: int, cpu: bool = False) -> int:
-    """The grid's N when the `grid` setting is None (see AUTO_GRID_PER_CBRT)."""
-    n = round(AUTO_GRID_PER_CBRT * max(blocker_triangles, 0) ** (1 / 3))
-    return int(min(max(n, AUTO_GRID_MIN), AUTO_GRID_MAX_CPU if cpu else AUTO_GRID_MAX))
 
 
 def blocker_ranges(scene, gpu_scene, blockers) -> np.ndarray:
@@ -367,126 +395,4 @@ def grid_box(points: np.ndarray, n: int):
     lo, hi = lo - pad, hi + pad
     return lo, (hi - lo) / n
 
-
-def estimate_nodes(points: np.ndarray, triangles: np.ndarray, origin, cell, n: int) -> int:
-    """Σ over triangles of the cells their bounding boxes touch: an upper bound on the nodes."""
-    if len(triangles) == 0:
-        return 0
-    v = points[triangles].astype(np.float64)  # (T, 3, 3)
-    a = np.clip(np.floor((v.min(axis=1) - origin) / cell - 1e-4), 0, n - 1)
-    b = np.clip(np.floor((v.max(axis=1) - origin) / cell + 1e-4), 0, n - 1)
-    return int(np.prod(b - a + 1, axis=1).sum())
-
-
-class GridPass(ListStructureBuild):
-    name = "grid_build"
-    label = "grid"
-    outputs = ()  # buffers, not textures: read through read_lists() / occupancy()
-
-    def __init__(self, gpu, storage_limit: int | None = None, big_cells: int = BIG_CELLS):
-        super().__init__(gpu, "grid_build.wgsl", 5, storage_limit, BIG_CELLS=big_cells)
-        self.big_cells = big_cells
-        self.params = g.uniform_buffer(self.device, GRID_PARAMS, "grid params")
-        self._size_big_queue(BIG_CAPACITY)  # fixed: 256 KiB
-        self._setup_key = None
-        self._structure_key = None
-
-    # -- configuration ---------------------------------------------------------------------------
-
-    def prepare(self, scene, gpu_scene, n: int, blockers=None, node_capacity: int | None = None):
-        """Resolve the grid box, blocker ranges and pool size for this frame's geometry."""
-        # GpuScene.version changes with every geometry upload (moved meshes are rewritten in
-        # place, so buffer identity is not enough): the box follows the geometry every frame.
-        chosen = None if blockers is None else tuple(blockers)
-        key = (id(gpu_scene), gpu_scene.version, id(gpu_scene.positions), id(gpu_scene.indices),
-               n, chosen)
-        if key == self._setup_key:
-            return self.reserve(node_capacity)
-        # The triangle set (and so the pool estimate) changes only with the mesh list or N;
-        # a moving mesh changes the box alone (the pool grows on overflow if it must).
-        structure = (id(gpu_scene), id(gpu_scene.indices), gpu_scene.triangle_count, n, chosen)
-        ranges = blocker_ranges(scene, gpu_scene, blockers)
-        points = gpu_scene.world_positions
-        if blockers is None:
-            box_points = np.array(gpu_scene.bounds)  # kept current by GpuScene
-        else:
-            box_points = blocker_bounds(scene, gpu_scene, chosen, ranges)
-        origin, cell = grid_box(box_points, n)
-        lo, hi = gpu_scene.bounds
-        offset = SHADOW_OFFSET * float(np.linalg.norm(hi - lo))
-        if self.setup is not None and structure == self._structure_key:
-            estimate = self.setup.estimate
-        else:
-            tris = np.concatenate([gpu_scene.world_triangles[f:f + c] for f, c in ranges])
-            estimate = estimate_nodes(points, tris, origin, cell, n)
-        setup = GridSetup(n, origin, cell, ranges, offset, int(ranges[:, 1].sum()), estimate)
-        self.configure(gpu_scene.positions, gpu_scene.indices, setup)
-        self._setup_key, self._structure_key = key, structure
-        self.reserve(node_capacity)
-
-    def configure(self, positions, indices, setup: GridSetup):
-        """Bind raw world-space geometry buffers (also used directly by the tests)."""
-        n = setup.n
-        if not 1 <= n <= 1024:
-            raise DeviceLimitError(f"grid N={n} out of range 1..1024")
-        head_bytes = 4 * n ** 3
-        if head_bytes > self.storage_limit:
-            raise DeviceLimitError(
-                f"grid N={n} needs a {head_bytes >> 20} MiB head buffer ({n}³ cells × 4 bytes), "
-                f"beyond this GPU's {self.storage_limit >> 20} MiB storage binding limit: "
-                f"lower `grid` (N ≤ {int((self.storage_limit // 4) ** (1 / 3))})")
-        if self.head is None or self.head.size != head_bytes:
-            self.head = self.device.create_buffer(label="grid head", size=head_bytes,
-                                                  usage=STORAGE_RW)
-        self._set_ranges(setup.ranges)
-        self._set_packed(indices, "use shadows='brute' or fewer triangles")
-        self._configured(positions, indices, setup)
-
-    @property
-    def generation(self):
-        """Changes whenever a buffer the trace binds was replaced."""
-        return (id(self.head), id(self.nodes), id(self.ranges), id(self.params), id(self.packed),
-                *(id(b) for b in self._geometry))
-
-    def write_params(self):
-        s = self.setup
-        self.device.queue.write_buffer(self.params, 0, GRID_PARAMS.pack(
-            origin=[*s.origin, s.offset], cell=[*s.cell, 0.0], inv_cell=[*(1.0 / s.cell), 0.0],
-            dims=[s.n, self.capacity, s.triangles, 0],
-            walk=[-(-self.capacity // LIST_CHUNK) + 1, len(s.ranges), self.big_capacity, 0]))
-
-    # -- the build -------------------------------------------------------------------------------
-
-    def record(self, encoder, timer):
-        self.write_params()
-        s = self.setup
-        self._bind(self.generation + (id(self.state),), [
-            self.params, *self._geometry, self.ranges, self.head, self.nodes, self.state,
-            self.big, self.packed])
-        self.record_build(encoder, timer, s.n ** 3, s.triangles)
-
-    def check(self) -> bool:
-        """After a frame: True when the grid was complete. On node overflow grows the pool (the
-        caller must then rebuild); raises PoolOverflowError when it cannot grow."""
-        st = self.last_state = self.read_state()
-        s = self.setup
-        if st["overflow"] & BIG_FULL:
-            raise PoolOverflowError(
-                f"grid build: {st['big']} triangles each cover more than {self.big_cells} cells of the "
-                f"{s.n}³ grid; at most {BIG_CAPACITY} such triangles per frame: lower `grid` "
-                f"(N={s.n}) or restrict `shadow_blockers`")
-        return self._grow_on_overflow(st, lambda needed, limit_nodes: (
-            f"grid build: {s.triangles} blocker triangles in a {s.n}³ grid need {needed} list "
-            f"nodes ({needed * NODE_BYTES >> 20} MiB), beyond this GPU's storage binding limit "
-            f"of {self.storage_limit} bytes ({limit_nodes} nodes; the pool held "
-            f"{self.capacity}): lower `grid` (N={s.n}) or restrict `shadow_blockers`"))
-
-    # -- read-back -------------------------------------------------------------------------------
-
-    def occupancy(self) -> np.ndarray:
-        """Triangles per cell, N×N×N uint32 indexed [z, y, x] (read_lists' list index is the
-        cell, (z·N + y)·N + x)."""
-        n = self.setup.n
-        cells, _ = self.read_lists()
-        return np.bincount(cells, minlength=n ** 3).astype(np.uint32).reshape(n, n, n)
 

@@ -1,8 +1,8 @@
 // Segment visibility through the light map of triangle lists (lightmap_build.wgsl): walk the
 // segment's projection through the S×S map texel by texel (a 2D DDA), and in each texel test the
 // triangles listed there — in lightmap-buckets mode only those of the depth buckets the segment
-// crosses while inside that texel. First hit ends. Include after common/grid_trace.wgsl (Trace,
-// CellWalk, the Möller–Trumbore test); the including shader declares, besides grid_trace's
+// crosses while inside that texel. First hit ends. Bindings (LightmapStructure.trace_bindings): the grid structure's (Trace,
+// CellWalk, the Möller–Trumbore test); the including shader declares, besides the grid's
 // bindings (grid_head/grid_nodes/grid_vertices hold the light map's lists and packed vertices,
 // grid.walk.x its list-walk bound), `lightmap: LightmapParams`.
 //
@@ -19,6 +19,8 @@
 //
 // Bounded loops: the DDA ≤ 2S steps, ≤ B buckets per texel, list walks ≤ the node capacity
 // (lm_walk_list); `complete` says whether each reached a real exit.
+#include "common/trace_core.wgsl"
+#include "common/packed_hit.wgsl"
 
 const LM_NONE: f32 = 1e30;  // "no further crossing on this axis"
 
@@ -70,7 +72,7 @@ struct LmMailbox {
     b: vec4u,
 }
 
-// Test the triangles of one list until the first hit, as walk_cell (grid_trace.wgsl) but with
+// Test the triangles of one list until the first hit, as walk_cell (structures/grid.wgsl) but with
 // an 8-entry mailbox of the triangles tested last: a 2D map lists every big surface (floor,
 // walls) in every texel it covers, so a segment meets the same few triangles texel after texel.
 fn lm_walk_list(list: u32, o: vec3f, d: vec3f, recent: ptr<function, LmMailbox>) -> CellWalk {
@@ -78,7 +80,7 @@ fn lm_walk_list(list: u32, o: vec3f, d: vec3f, recent: ptr<function, LmMailbox>)
     var node = grid_head[list];
     for (var outer = 0u; outer < grid.walk.x; outer++) {
         for (var k = 0u; k < LIST_CHUNK; k++) {
-            if (node == TRACE_END) {
+            if (node == LIST_END) {
                 break;
             }
             let entry = grid_nodes[node];
@@ -94,7 +96,7 @@ fn lm_walk_list(list: u32, o: vec3f, d: vec3f, recent: ptr<function, LmMailbox>)
                 break;
             }
         }
-        if (w.hit || node == TRACE_END) {
+        if (w.hit || node == LIST_END) {
             w.complete = true;
             break;
         }
@@ -110,7 +112,7 @@ fn trace_lightmap(p0: vec3f, p1: vec3f) -> Trace {
     let c0 = lightmap.clip_from_world * vec4f(p0, 1.0);
     let c1 = lightmap.clip_from_world * vec4f(p1, 1.0);
     let dc = c1 - c0;
-    var recent = LmMailbox(vec4u(TRACE_END), vec4u(TRACE_END));
+    var recent = LmMailbox(vec4u(LIST_END), vec4u(LIST_END));
     var t0 = 0.0;
     var t1 = 1.0;
     if (lightmap.walk.w == 1u) {
@@ -194,4 +196,8 @@ fn trace_lightmap(p0: vec3f, p1: vec3f) -> Trace {
     }
     tr.complete = done;
     return tr;
+}
+
+fn trace_segment(p0: vec3f, p1: vec3f) -> Trace {
+    return trace_lightmap(p0, p1);
 }

@@ -1,4 +1,4 @@
-"""Pass 5, light-map build (shadows="lightmap" / "lightmap-buckets"): an S×S map over the light's
+"""Shadow structures "lightmap" and "lightmap-buckets" (pass 5): an S×S map over the light's
 projection whose texels hold linked lists of every blocker triangle whose projection touches
 them (PIPELINE.md "Alternative structure: 2D light-space list map"), optionally split per texel
 into B light-space depth buckets; the blocked-IL pass walks each segment's projection through it
@@ -31,21 +31,22 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .. import gpu as g
-from ..errors import DeviceLimitError, PoolOverflowError
-from ..layouts import GRID_PARAMS, LIGHTMAP_PARAMS
-from .grid import (
+from ... import gpu as g
+from ...bindings import Storage, Uniform
+from ...errors import DeviceLimitError, PoolOverflowError
+from ...layouts import BIG_FULL, GRID_PARAMS, LIGHTMAP_PARAMS
+from .base import (
     BIG_CAPACITY,
     LIST_CHUNK,
     NODE_BYTES,
-    SHADOW_OFFSET,
     STORAGE_RW,
     ListStructureBuild,
     blocker_bounds,
     blocker_ranges,
+    scene_offset,
 )
+from .grid import TRACE_BINDINGS as GRID_TRACE_BINDINGS
 
-NODES_FULL, BIG_FULL = 1, 2  # state[1] bits, as in lightmap_build.wgsl
 #: triangles whose texel bounds hold more texels than this go one texel row per invocation
 BIG_TEXELS = 64
 #: the near region's depth (spot lights). Projection magnifies f32 rounding by 1/w near the
@@ -212,13 +213,33 @@ def estimate_nodes(points, triangles, setup: LightmapSetup) -> int:
     return int((texels * (b_hi - b_lo + 1) * inside).sum() + near.sum())
 
 
+#: the build's bindings (lightmap_build.wgsl)
+BUILD_BINDINGS = (Uniform("lightmap", LIGHTMAP_PARAMS), Storage("positions", "array<f32>"),
+                  Storage("indices", "array<u32>"), Storage("blocker_ranges", "array<vec2u>"),
+                  Storage("head", "array<atomic<u32>>", rw=True),
+                  Storage("nodes", "array<vec2u>", rw=True),
+                  Storage("state", "array<atomic<u32>, 4>", rw=True),
+                  Storage("big", "array<u32>", rw=True), Storage("packed", "array<vec4f>", rw=True))
+#: what the light map's trace reads (structures/lightmap.wgsl): the grid's list bindings
+#: (grid_head etc. hold the map's lists) plus the map's parameters
+TRACE_BINDINGS = GRID_TRACE_BINDINGS + (Uniform("lightmap", LIGHTMAP_PARAMS),)
+
+
 class LightmapPass(ListStructureBuild):
+    """shadows="lightmap": one list per texel (B = 1)."""
+
+    mode = "lightmap"
     name = "lightmap_build"
     label = "lightmap"
-    outputs = ()  # buffers: read through read_lists() / occupancy()
+    trace_shader = "structures/lightmap.wgsl"
+    trace_bindings = TRACE_BINDINGS
+    build_bindings = BUILD_BINDINGS
+    debug_buffer = "lightmap.occupancy"  # S×S [y, x] uint32: list entries per texel, all buckets
+    loop_advice = ("Use a finer lightmap_size, shadows='lightmap-buckets' or 'grid', "
+                   "or fewer shadow_blockers")
 
     def __init__(self, gpu, storage_limit: int | None = None, big_texels: int = BIG_TEXELS):
-        super().__init__(gpu, "lightmap_build.wgsl", 5, storage_limit, BIG_TEXELS=big_texels)
+        super().__init__(gpu, "lightmap_build.wgsl", storage_limit, BIG_TEXELS=big_texels)
         self.big_texels = big_texels
         #: GridParams of the shared segment code (endpoint lift, blocker ranges, list-walk bound)
         self.params = g.uniform_buffer(self.device, GRID_PARAMS, "lightmap grid params")
@@ -228,6 +249,22 @@ class LightmapPass(ListStructureBuild):
         self._structure_key = None
 
     # -- configuration ---------------------------------------------------------------------------
+
+    @staticmethod
+    def map_size(settings, cpu: bool) -> int:
+        """S: the `lightmap_size` setting, or 256 on a GPU / 128 on a CPU adapter (lavapipe)."""
+        if settings.lightmap_size is not None:
+            return settings.lightmap_size
+        return 128 if cpu else 256
+
+    def buckets(self, settings) -> int:
+        return 1
+
+    def prepare_frame(self, ctx):
+        s = ctx.settings
+        self.prepare(ctx.scene, ctx.gpu_scene, self.map_size(s, ctx.cpu), self.buckets(s),
+                     ctx.projection, ctx.projection.perspective, s.shadow_blockers,
+                     s.node_capacity)
 
     def prepare(self, scene, gpu_scene, size: int, buckets: int, projection, light_is_spot: bool,
                 blockers=None, node_capacity: int | None = None):
@@ -240,8 +277,7 @@ class LightmapPass(ListStructureBuild):
         else:
             box = blocker_bounds(scene, gpu_scene, chosen, ranges)
         corners = np.array([[x, y, z] for x in box[:, 0] for y in box[:, 1] for z in box[:, 2]])
-        lo, hi = gpu_scene.bounds
-        offset = SHADOW_OFFSET * float(np.linalg.norm(np.asarray(hi) - np.asarray(lo)))
+        offset = scene_offset(gpu_scene)
         setup = map_setup(projection.clip_from_world, light_is_spot, size, buckets, corners,
                           ranges, offset, int(ranges[:, 1].sum()))
         structure = (id(gpu_scene), id(gpu_scene.indices), gpu_scene.triangle_count, size,
@@ -285,6 +321,14 @@ class LightmapPass(ListStructureBuild):
         return (id(self.head), id(self.nodes), id(self.ranges), id(self.params), id(self.packed),
                 id(self.map_params), *(id(b) for b in self._geometry))
 
+    trace_generation = generation
+
+    def trace_resources(self) -> dict:
+        positions, indices = self._geometry
+        return {"grid": self.params, "lightmap": self.map_params, "grid_head": self.head,
+                "grid_nodes": self.nodes, "grid_vertices": self.packed, "positions": positions,
+                "indices": indices, "blocker_ranges": self.ranges}
+
     def write_params(self):
         s = self.setup
         outer = -(-self.capacity // LIST_CHUNK) + 1
@@ -303,9 +347,11 @@ class LightmapPass(ListStructureBuild):
     def record(self, encoder, timer):
         self.write_params()
         s = self.setup
-        self._bind(self.generation + (id(self.state), id(self.big)), [
-            self.map_params, *self._geometry, self.ranges, self.head, self.nodes, self.state,
-            self.big, self.packed])
+        positions, indices = self._geometry
+        self._bind(self.generation + (id(self.state), id(self.big)), {
+            "lightmap": self.map_params, "positions": positions, "indices": indices,
+            "blocker_ranges": self.ranges, "head": self.head, "nodes": self.nodes,
+            "state": self.state, "big": self.big, "packed": self.packed})
         self.record_build(encoder, timer, s.lists, s.triangles)
 
     def check(self) -> bool:
@@ -327,6 +373,16 @@ class LightmapPass(ListStructureBuild):
 
     # -- read-back -------------------------------------------------------------------------------
 
+    def stats(self) -> dict:
+        s = self.setup
+        return dict(lightmap_nodes=self.last_state["nodes"], lightmap_capacity=self.capacity,
+                    lightmap_rebuilds=self.rebuilds, lightmap_size=s.size,
+                    lightmap_buckets=s.buckets, lightmap_texel_pad=s.texel_pad,
+                    lightmap_near_depth=s.w_near)
+
+    def debug_view(self) -> np.ndarray:
+        return self.occupancy()
+
     def occupancy(self) -> np.ndarray:
         """`lightmap.occupancy`: list entries per texel (all buckets), S×S uint32 [y, x].
         read_lists' list index is (y·S + x)·B + bucket for the texel lists, S·S·B for the
@@ -347,3 +403,14 @@ class LightmapPass(ListStructureBuild):
                                          self.big_args, self.packed, self.ranges, self.params,
                                          self.map_params) if b is not None)
 
+
+class LightmapBucketsPass(LightmapPass):
+    """shadows="lightmap-buckets": each texel's list split into `lightmap_buckets` light-space
+    depth buckets."""
+
+    mode = "lightmap-buckets"
+    loop_advice = ("Use a finer lightmap_size, more lightmap_buckets, or shadows='grid', "
+                   "or fewer shadow_blockers")
+
+    def buckets(self, settings) -> int:
+        return settings.lightmap_buckets

@@ -1,6 +1,6 @@
 // Segment "visibility" through the occupancy grid (occupancy_build.wgsl): one bit per cell, no
 // triangle tests. The segment walks the grid as in trace_grid (3D DDA, Amanatides & Woo; the
-// code mirrors common/grid_trace.wgsl) and is blocked when it crosses an occupied cell, except
+// code mirrors structures/grid.wgsl) and is blocked when it crosses an occupied cell, except
 // the first grid.walk.w cells when it starts inside the grid and the last grid.walk.w cells when
 // it ends inside it: the receiver's and the VPL's own surfaces occupy those.
 //
@@ -8,7 +8,8 @@
 // if a brute-force hit lies in a cell the walk does not ignore, the segment is blocked (up to
 // f32 rounding where the hit lies on a cell face). It over-blocks whenever it crosses an occupied
 // cell without hitting a triangle there, and under-blocks only through hits in the ignored
-// end cells. Include after common/grid_trace.wgsl (Trace); grid_head holds the bits.
+// end cells. Bindings: grid, grid_head (the bits).
+#include "common/trace_core.wgsl"
 
 fn occupied(c: vec3i) -> bool {
     let n = grid.dims.x;
@@ -87,4 +88,8 @@ fn trace_occupancy(p0: vec3f, p1: vec3f) -> Trace {
     // ignored (pending); otherwise it left the grid and skip_last is 0 (nothing pending).
     tr.complete = done;
     return tr;
+}
+
+fn trace_segment(p0: vec3f, p1: vec3f) -> Trace {
+    return trace_occupancy(p0, p1);
 }

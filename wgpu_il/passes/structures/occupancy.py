@@ -14,44 +14,62 @@ from __future__ import annotations
 
 import numpy as np
 
-from .. import gpu as g
-from ..errors import DeviceLimitError, PoolOverflowError
-from ..layouts import GRID_PARAMS, LIGHTMAP_PARAMS
-from .grid import (
+from ... import gpu as g
+from ...bindings import Storage, Uniform
+from ...errors import DeviceLimitError, PoolOverflowError
+from ...layouts import BIG_FULL, GRID_PARAMS
+from .base import (
     BIG_CAPACITY,
-    BIG_CELLS,
-    SHADOW_OFFSET,
     STORAGE_RW,
-    GridSetup,
     StructureBuild,
     blocker_bounds,
     blocker_ranges,
     grid_box,
+    scene_offset,
 )
+from .grid import BIG_CELLS, GridSetup
 
-BIG_FULL = 2
+#: the build's bindings (occupancy_build.wgsl)
+BUILD_BINDINGS = (Uniform("grid", GRID_PARAMS), Storage("positions", "array<f32>"),
+                  Storage("indices", "array<u32>"), Storage("blocker_ranges", "array<vec2u>"),
+                  Storage("bits", "array<atomic<u32>>", rw=True),
+                  Storage("state", "array<atomic<u32>, 4>", rw=True),
+                  Storage("big", "array<u32>", rw=True))
+#: what the occupancy trace reads (structures/occupancy.wgsl): the bits, as `grid_head`
+TRACE_BINDINGS = (Uniform("grid", GRID_PARAMS), Storage("grid_head", "array<u32>"))
 
 
 class OccupancyPass(StructureBuild):
+    mode = "occupancy"
     name = "occupancy_build"
     label = "occupancy"
     count_name = "occupied"  # cells newly flagged
-    outputs = ()
+    trace_shader = "structures/occupancy.wgsl"
+    trace_bindings = TRACE_BINDINGS
+    build_bindings = BUILD_BINDINGS
+    debug_buffer = "grid.occupancy"  # N×N×N [z, y, x] uint32: 0/1 per cell
 
     def __init__(self, gpu, storage_limit: int | None = None, big_cells: int = BIG_CELLS):
-        super().__init__(gpu, "occupancy_build.wgsl", 3, storage_limit, BIG_CELLS=big_cells)
+        super().__init__(gpu, "occupancy_build.wgsl", storage_limit, BIG_CELLS=big_cells)
         self.big_cells = big_cells
-        d = self.device
-        self.params = g.uniform_buffer(d, GRID_PARAMS, "occupancy params")
-        #: bound to the blocked-IL pass's light-map slot, unused by the occupancy trace
-        self.map_params = g.uniform_buffer(d, LIGHTMAP_PARAMS, "occupancy (unused map params)")
+        self.params = g.uniform_buffer(self.device, GRID_PARAMS, "occupancy params")
         #: big-triangle queue: one slot per blocker triangle, at most BIG_CAPACITY (configure)
         self._size_big_queue(1)
-        # The trace's node and packed-vertex slots: the occupancy trace reads neither.
-        self.nodes = d.create_buffer(label="occupancy (no nodes)", size=16, usage=STORAGE_RW)
-        self.packed = d.create_buffer(label="occupancy (no vertices)", size=48, usage=STORAGE_RW)
         self.skip = 1
         self.capacity = 0
+
+    @classmethod
+    def grid_size(cls, settings, cpu: bool, blocker_triangles: int) -> int:
+        """N: the `grid` setting, else 64 on a GPU / 32 on a CPU adapter (lavapipe): the
+        answer is only as fine as the cells, so N sets the accuracy, not the speed."""
+        if settings.grid is not None:
+            return settings.grid
+        return 32 if cpu else 64
+
+    def prepare_frame(self, ctx):
+        s = ctx.settings
+        self.prepare(ctx.scene, ctx.gpu_scene, self.grid_size(s, ctx.cpu, 0), s.shadow_blockers,
+                     s.occupancy_skip)
 
     def prepare(self, scene, gpu_scene, n: int, blockers=None, skip: int = 1):
         """Resolve the grid box (the grid pass's: the blockers' padded bounds) for this frame."""
@@ -62,8 +80,7 @@ class OccupancyPass(StructureBuild):
         else:
             box_points = blocker_bounds(scene, gpu_scene, chosen, ranges)
         origin, cell = grid_box(box_points, n)
-        lo, hi = gpu_scene.bounds
-        offset = SHADOW_OFFSET * float(np.linalg.norm(np.asarray(hi) - np.asarray(lo)))
+        offset = scene_offset(gpu_scene)
         self.configure(gpu_scene.positions, gpu_scene.indices,
                        GridSetup(n, origin, cell, ranges, offset, int(ranges[:, 1].sum()), 0),
                        skip)
@@ -90,6 +107,13 @@ class OccupancyPass(StructureBuild):
     def generation(self):
         return (id(self.head), id(self.ranges), id(self.params), *(id(b) for b in self._geometry))
 
+    trace_generation = generation
+
+    def trace_resources(self) -> dict:
+        positions, indices = self._geometry
+        return {"grid": self.params, "grid_head": self.head, "positions": positions,
+                "indices": indices, "blocker_ranges": self.ranges}
+
     def write_params(self):
         s = self.setup
         self.device.queue.write_buffer(self.params, 0, GRID_PARAMS.pack(
@@ -99,8 +123,11 @@ class OccupancyPass(StructureBuild):
     def record(self, encoder, timer):
         self.write_params()
         s = self.setup
-        self._bind(self.generation + (id(self.state), id(self.big)), [
-            self.params, *self._geometry, self.ranges, self.head, self.state, self.big])
+        positions, indices = self._geometry
+        self._bind(self.generation + (id(self.state), id(self.big)), {
+            "grid": self.params, "positions": positions, "indices": indices,
+            "blocker_ranges": self.ranges, "bits": self.head, "state": self.state,
+            "big": self.big})
         # one clear invocation per 32-bit word of cell flags
         self.record_build(encoder, timer, -(-s.n ** 3 // 32), s.triangles)
 
@@ -115,6 +142,13 @@ class OccupancyPass(StructureBuild):
                 f"cells of the {s.n}³ grid; at most {BIG_CAPACITY} such triangles per frame: "
                 f"lower `grid` (N={s.n}) or restrict `shadow_blockers`")
         return True
+
+    def stats(self) -> dict:
+        return dict(occupied_cells=self.last_state["occupied"], grid=self.setup.n,
+                    occupancy_skip=self.skip)
+
+    def debug_view(self) -> np.ndarray:
+        return self.occupancy()
 
     def occupancy(self) -> np.ndarray:
         """`grid.occupancy` of the occupancy grid: 1 where a cell is occupied, N×N×N uint32

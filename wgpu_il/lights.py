@@ -1,0 +1,81 @@
+"""Lights as a model: each light kind maps a scene light to its uniforms (one typed struct per
+kind, layouts.SPOT_LIGHT / DIRECTIONAL_LIGHT, as pygfx does) and to its RSM projection(s); its
+WGSL (`wgsl/lights/<kind>.wgsl`, the `<light>` include of the RSM and direct-light passes)
+aliases the struct to LightUniforms and defines the kind's radiometry: cone_falloff,
+sample_light, shadow_texel_world, rsm_texel_measure. No shader branches on the light's type.
+
+Every kind's struct begins with layouts.LIGHT_VIEW_FIELDS (projection, RSM texel measures,
+shadow offsets), so the passes that need only the light's view (IL gather, blocked IL) bind
+any kind's buffer as `LightView` and do not depend on the kind.
+
+Room to grow (a later issue): a point light is a kind whose `projections` returns six cube
+faces, and N lights a list of (kind, uniforms) per frame; the renderer asks the kind for its
+projections and, today, renders the first (the only one for spot and directional lights).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Callable
+
+import numpy as np
+
+from .errors import SceneError
+from .layouts import DIRECTIONAL_LIGHT, SPOT_LIGHT, Struct
+from .projection import LightProjection, directional_projection, spot_projection
+from .scene import DirectionalLight, SpotLight
+
+#: normal offset of the shadow lookup, in shadow-map texels (direct.wgsl scales it by slope)
+SHADOW_NORMAL_OFFSET = 1.5
+
+
+@dataclass(frozen=True)
+class LightKind:
+    name: str
+    scene_type: type              # the scene's light class
+    struct: Struct                # its uniforms (starts with LIGHT_VIEW_FIELDS)
+    shader: str                   # the <light> include: wgsl/lights/<name>.wgsl
+    #: light → list of RSM projections (one for spot and directional; six for a cube)
+    projections: Callable[..., list[LightProjection]]
+    #: (light, projection) → the kind's own fields of `struct` (besides the view's)
+    fields: Callable[..., dict]
+
+    def pack(self, light, projection: LightProjection, rsm_size: int) -> np.ndarray:
+        """The uniform buffer contents for `light` seen through `projection`."""
+        return self.struct.pack(
+            clip_from_world=projection.clip_from_world,
+            rsm=[rsm_size, 1 / rsm_size, projection.texel_side, projection.texel_area],
+            shadow=[SHADOW_NORMAL_OFFSET, 0.0, 1.0, 0.0], **self.fields(light, projection))
+
+
+def _spot_fields(light: SpotLight, projection: LightProjection) -> dict:
+    cos_i, cos_o = np.cos(light.inner_cone_angle), np.cos(light.outer_cone_angle)
+    return dict(position=[*light.position, 1.0], direction=[*light.direction, 0.0],
+                radiant=[*light.radiant_color, 0.0],
+                cone=[cos_i, cos_o, 1 / max(1e-3, cos_i - cos_o), projection.tan_half_fov])
+
+
+def _directional_fields(light: DirectionalLight, projection: LightProjection) -> dict:
+    return dict(direction=[*light.direction, 0.0], radiant=[*light.radiant_color, 0.0])
+
+
+SPOT = LightKind("spot", SpotLight, SPOT_LIGHT, "lights/spot.wgsl",
+                 lambda light, bounds, r: [spot_projection(light, bounds, r)], _spot_fields)
+DIRECTIONAL = LightKind("directional", DirectionalLight, DIRECTIONAL_LIGHT,
+                        "lights/directional.wgsl",
+                        lambda light, bounds, r: [directional_projection(light, bounds, r)],
+                        _directional_fields)
+
+#: scene light class → its kind: the one place a light's type is looked at
+LIGHT_KINDS: dict[type, LightKind] = {k.scene_type: k for k in (SPOT, DIRECTIONAL)}
+
+#: bytes of the largest kind's uniforms: one buffer serves every kind
+UNIFORM_BYTES = max(k.struct.size for k in LIGHT_KINDS.values())
+
+
+def light_kind(light) -> LightKind:
+    for cls in type(light).__mro__:
+        if cls in LIGHT_KINDS:
+            return LIGHT_KINDS[cls]
+    raise SceneError(f"unsupported light type {type(light).__name__}; supported: "
+                     f"{[k.scene_type.__name__ for k in LIGHT_KINDS.values()]}")

@@ -1,0 +1,49 @@
+"""Indirect-shadow structures (pass 5 of PIPELINE.md's frame table), one module each, and the
+registry that is the only list of them: settings validation, the CLI's choices, the renderer,
+`compare-shadows` and the viewer all read `STRUCTURES` / `structure_names()`.
+
+Adding a structure is one module (a `ShadowStructure` subclass, see base.py), one WGSL file that
+defines `trace_segment` (its `trace_shader`) and one `register(...)` line; examples/
+add_shadow_structure.py does it outside the package.
+"""
+
+from __future__ import annotations
+
+from .base import ShadowStructure
+from .brute import BrutePass
+from .grid import GridPass
+from .lightmap import LightmapBucketsPass, LightmapPass
+from .occupancy import OccupancyPass
+
+#: shadows mode → structure class, in the order the CLI, the viewer and compare-shadows list them
+STRUCTURES: dict[str, type[ShadowStructure]] = {}
+
+
+def register(cls: type[ShadowStructure]) -> type[ShadowStructure]:
+    """Add a structure under `cls.mode` (usable as a class decorator)."""
+    if not cls.mode or cls.mode == "off":
+        raise ValueError(f"{cls.__name__}.mode must name the structure (not 'off'), got {cls.mode!r}")
+    STRUCTURES[cls.mode] = cls
+    return cls
+
+
+def unregister(mode: str) -> None:
+    STRUCTURES.pop(mode, None)
+
+
+def structure_names() -> tuple[str, ...]:
+    return tuple(STRUCTURES)
+
+
+def structure_class(mode: str) -> type[ShadowStructure]:
+    try:
+        return STRUCTURES[mode]
+    except KeyError:
+        raise KeyError(f"no shadow structure {mode!r}; registered: {list(STRUCTURES)}") from None
+
+
+register(GridPass)
+register(LightmapPass)
+register(LightmapBucketsPass)
+register(OccupancyPass)
+register(BrutePass)

@@ -1,0 +1,30 @@
+// Light kind "directional" (wgpu_il/lights.py): parallel light of a given illuminance, its RSM an
+// orthographic projection fitted to the scene. Defines LightUniforms and the kind's radiometry
+// for the passes that include <light> (RSM, direct light).
+#include "common/lighting.wgsl"
+
+alias LightUniforms = DirectionalLightUniforms;
+
+// No cone: 1.
+fn cone_falloff(light: LightUniforms, cos_alpha: f32) -> f32 {
+    return 1.0;
+}
+
+// Towards the light, and no inverse-square factor (the intensity is already an irradiance).
+fn sample_light(light: LightUniforms, x: vec3f) -> LightSample {
+    var s: LightSample;
+    s.to_light = -light.direction.xyz;
+    s.inv_r2 = 1.0;
+    s.cos_alpha = 1.0;
+    return s;
+}
+
+// World size of a shadow-map texel: the same everywhere (metres).
+fn shadow_texel_world(light: LightUniforms, x: vec3f) -> f32 {
+    return light.rsm.z;
+}
+
+// Measure of an RSM texel: A_j = a² m², perpendicular to the light.
+fn rsm_texel_measure(light: LightUniforms, cos_beta: f32) -> f32 {
+    return light.rsm.w;
+}
