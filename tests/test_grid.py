@@ -5,6 +5,9 @@ import numpy as np
 import pytest
 import wgpu
 
+#: every test here runs shaders (lavapipe in CI): `pytest -m "not gpu"` skips them
+pytestmark = pytest.mark.gpu
+
 
 class NoTimer:
     def writes(self, name):

@@ -9,6 +9,10 @@ import pytest
 import wgpu
 
 from wgpu_il.builtins import make_cornell, make_occluder
+from wgpu_il.passes.structures import structure_names
+
+#: every test here runs shaders (lavapipe in CI): `pytest -m "not gpu"` skips them
+pytestmark = pytest.mark.gpu
 
 
 class NoTimer:
@@ -416,7 +420,7 @@ def test_occupancy_blocks_every_hit_outside_the_end_cells(gpu, scene, n, skip):
 # ----------------------------------------------------------------------------- in the frame
 
 
-@pytest.mark.parametrize("mode", ["lightmap", "lightmap-buckets"])
+@pytest.mark.parametrize("mode", [m for m in structure_names() if m.startswith("lightmap")])
 @pytest.mark.parametrize("scene,settings", [
     ("cornell", dict(il="kernel", rsm_size=32, kernel=7, vpl_level=0)),
     ("occluder", dict(il="full", rsm_size=16))])

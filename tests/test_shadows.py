@@ -12,6 +12,10 @@ import pytest
 import wgpu_il
 from wgpu_il.builtins import OCCLUDER_CLEAR_REGION, OCCLUDER_SHADOW_REGION, make_cornell, make_occluder
 from wgpu_il.errors import SceneError
+from wgpu_il.passes.structures import STRUCTURES, structure_names
+
+#: every test here runs shaders (lavapipe in CI): `pytest -m "not gpu"` skips them
+pytestmark = pytest.mark.gpu
 
 
 def receivers(frame, settings):
@@ -28,8 +32,12 @@ def receivers(frame, settings):
     return pos[fg][:, :3], nor[fg][:, :3], fg
 
 
-@pytest.mark.parametrize("il,rsm,shadows", [("kernel", 32, "grid"), ("kernel", 32, "brute"),
-                                            ("full", 16, "grid")])
+#: the registered structures whose answer is exact (all but approximate ones such as occupancy)
+EXACT = [m for m in structure_names() if STRUCTURES[m].exact]
+
+
+@pytest.mark.parametrize("il,rsm,shadows", [("kernel", 32, m) for m in EXACT]
+                         + [("full", 16, "grid")])
 def test_unblurred_blocked_il_matches_numpy(il, rsm, shadows):
     """shadow.blocked_lowres = Σ_j w_j·E_j·[segment j blocked], with the IL pass's kernel weights
     and numpy brute-force visibility: exact up to float32, except segments that graze an edge
@@ -342,3 +350,67 @@ def test_render_without_image_readback_keeps_timings_and_stats():
     with pytest.raises(SceneError, match="read_image=False"):
         r.render(make_occluder(), buffers=["display"], read_image=False)
     assert set(bare.timings) == set(full.timings)
+
+
+# ----------------------------------------------------------------------------- every structure
+
+
+@pytest.mark.parametrize("mode", structure_names())
+def test_every_structure_in_the_frame(mode):
+    """Every registered structure through the ShadowStructure protocol in a real frame: every
+    blocked-IL texel written (poison), its build timed under its own name, its stats and debug
+    view present, its memory counted, and an exact structure's blocked IL equal to brute
+    force's (same segments, float rounding only)."""
+    from wgpu_il import Renderer
+
+    kw = dict(il="kernel", rsm_size=32, kernel=7, vpl_level=0, shadow_scale=0.5, grid=8,
+              lightmap_size=32)
+    r = Renderer(48, 40, shadows=mode, poison=True, **kw)
+    f = r.render(make_cornell())
+    structure = r.structure
+    assert type(structure) is STRUCTURES[mode] and r.passes["blocked"].structure == mode
+    for name in ("shadow.blocked_lowres", "shadow.blocked"):
+        assert not np.isnan(f.buffers[name]).any(), f"{mode}: {name} has unwritten texels"
+    assert f.stats["segments_traced"] == f.buffers["shadow.blocked_lowres"][..., 3].sum() > 0
+    assert set(structure.stats()) <= set(f.stats)
+    assert structure.memory_bytes() > 0
+    if structure.debug_buffer is not None:
+        assert f.buffers[structure.debug_buffer].sum() > 0
+        assert structure.debug_buffer in r.buffer_names()
+    if r.gpu.has_timestamps and structure.name is not None:
+        assert structure.name in f.timings
+    if structure.exact:
+        brute = Renderer(48, 40, shadows="brute", **kw).render(
+            make_cornell(), buffers=["shadow.blocked_lowres"]).buffers["shadow.blocked_lowres"]
+        a = f.buffers["shadow.blocked_lowres"]
+        np.testing.assert_array_equal(a[..., 3], brute[..., 3])
+        np.testing.assert_allclose(a[..., :3], brute[..., :3], rtol=1e-5, atol=1e-7)
+        assert brute[..., :3].sum() > 0
+    print(f"{mode}: {f.stats['segments_traced']} segments, {structure.memory_bytes()} bytes, "
+          f"blocked Σ {f.buffers['shadow.blocked_lowres'][..., :3].sum():.5f}")
+
+
+@pytest.mark.parametrize("mode", structure_names())
+def test_every_structure_traces_like_brute_force(mode):
+    """blocked.trace_segments works for every registered structure as built by the renderer:
+    4,000 random segments through the Cornell box; an exact structure agrees with brute force
+    on all but grazing segments (at most 0.1 %), an approximate one (occupancy) blocks every
+    segment brute force blocks away from its ignored end cells at least as often."""
+    from wgpu_il import Renderer
+    from wgpu_il.passes.blocked import trace_segments
+
+    r = Renderer(32, 24, il="kernel", rsm_size=16, kernel=3, shadows=mode, grid=8,
+                 lightmap_size=32)
+    r.render(make_cornell(), buffers=())
+    lo, hi = (np.asarray(b) for b in r.gpu_scene.bounds)
+    rng = np.random.default_rng(7)
+    p0, p1 = rng.uniform(lo, hi, (4000, 3)), rng.uniform(lo, hi, (4000, 3))
+    t = trace_segments(r.trace_structure(), p0, p1)
+    assert t["structure_complete"].all() and t["brute_complete"].all()
+    assert 0.05 < t["brute"].mean() < 0.95, "the test needs both blocked and clear segments"
+    differ = int((t["structure"] != t["brute"]).sum())
+    if STRUCTURES[mode].exact:
+        assert differ <= 4, f"{mode}: {differ} of 4000 segments differ from brute force"
+    else:
+        assert t["structure"].sum() >= 0.9 * t["brute"].sum()
+    print(f"{mode}: {int(t['brute'].sum())}/4000 blocked, {differ} differ from brute force")

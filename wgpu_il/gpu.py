@@ -28,25 +28,6 @@ def shader_module(device, name: str):
     return device.create_shader_module(label=name, code=shaders.load(name))
 
 
-def compute_pipeline(device, name: str, **constants):
-    return device.create_compute_pipeline(
-        label=name, layout="auto",
-        compute={"module": shader_module(device, name), "entry_point": "main",
-                 "constants": {k: float(v) for k, v in constants.items()}})
-
-
-def bind_group(device, pipeline, resources, group: int = 0):
-    """Bind `resources` (binding index order) to the pipeline's auto layout."""
-    entries = []
-    for i, r in enumerate(resources):
-        if isinstance(r, wgpu.GPUBuffer):
-            r = {"buffer": r, "offset": 0, "size": r.size}
-        elif isinstance(r, wgpu.GPUTexture):
-            r = r.create_view()
-        entries.append({"binding": i, "resource": r})
-    return device.create_bind_group(layout=pipeline.get_bind_group_layout(group), entries=entries)
-
-
 def workgroups(gpu, n: int, size: int) -> int:
     count = -(-n // size)
     top = gpu.limit("max-compute-workgroups-per-dimension")

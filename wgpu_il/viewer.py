@@ -183,8 +183,9 @@ def produced_buffers(renderer) -> list[str]:
     il_off = renderer.settings.il == "off"
     names = list(dict.fromkeys(o.name for p in renderer.active_passes() for o in p.outputs
                                if not (o.name.startswith("il.") and il_off)))
-    if shadows_traced(renderer) and renderer.settings.shadows == "grid":
-        names.append("grid.occupancy")  # read from the grid's lists, not a texture
+    structure = getattr(renderer, "structure", None)
+    if shadows_traced(renderer) and getattr(structure, "debug_buffer", None):
+        names.append(structure.debug_buffer)  # read from the structure's buffers, not a texture
     return names
 
 
@@ -871,7 +872,10 @@ class Viewer:
         il = "off" if s.il == "off" else f"{s.il} K={s.kernel} L={s.vpl_level} scale {s.il_scale:g}"
         lines.append(f"IL {il}")
         n = grid_value(self.renderer)
-        shadows = s.shadows + (f", grid {n}^3" if n is not None and s.shadows == "grid" else "")
+        # the grid N of a structure built on a grid (its setup has one: grid, occupancy)
+        structure = getattr(self.renderer, "structure", None)
+        gridded = getattr(getattr(structure, "setup", None), "n", None) is not None
+        shadows = s.shadows + (f", grid {n}^3" if n is not None and gridded else "")
         if s.shadows != "off" and not shadows_traced(self.renderer):
             shadows += " (needs IL)"
         if f is not None and "segments_traced" in f.stats:

@@ -115,6 +115,9 @@ class ShadowStructure:
     trace_bindings: tuple = ()
     debug_buffer: str | None = None
     loop_advice = "Use a finer structure, or fewer shadow_blockers"
+    #: blocks exactly the segments brute force blocks (up to grazing hits); False for an
+    #: approximation such as the occupancy grid (tests compare accordingly)
+    exact = True
 
     @classmethod
     def grid_size(cls, settings, cpu: bool, blocker_triangles: int) -> int:

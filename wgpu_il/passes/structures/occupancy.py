@@ -48,6 +48,7 @@ class OccupancyPass(StructureBuild):
     trace_bindings = TRACE_BINDINGS
     build_bindings = BUILD_BINDINGS
     debug_buffer = "grid.occupancy"  # N×N×N [z, y, x] uint32: 0/1 per cell
+    exact = False  # over-blocks by design (docs/SHADOW_STRUCTURES.md)
 
     def __init__(self, gpu, storage_limit: int | None = None, big_cells: int = BIG_CELLS):
         super().__init__(gpu, "occupancy_build.wgsl", storage_limit, BIG_CELLS=big_cells)
