@@ -279,7 +279,7 @@ def test_shadow_structures_do_not_leak_host_memory():
     """Repeated frames keep host memory flat. Lavapipe (Mesa 22.3) inlines uniform values into a
     fresh copy of a pipeline at every dispatch, never freeing the old one, when a loop exit or
     branch depends on uniforms alone and inlining them changes the shader enough (see the
-    comments in grid_trace.wgsl, occupancy_trace.wgsl, lightmap_build.wgsl): that leaked
+    comments in structures/grid.wgsl, structures/occupancy.wgsl, lightmap_build.wgsl): that leaked
     ~370-450 KB per frame with each of these structures, ~30 MB over these frames. Measured in a
     fresh process: one that freed memory before (other tests) hides part of a leak in its heap."""
     frames = 80

@@ -49,7 +49,7 @@ def _box_corners(lo, hi) -> np.ndarray:
 
 @dataclass
 class LightProjection:
-    """The RSM's projection and the per-texel measures PIPELINE.md defines."""
+    """The RSM's projection and the per-texel measures docs/PIPELINE.md defines."""
 
     clip_from_world: np.ndarray
     resolution: int
@@ -72,7 +72,7 @@ def light_projection(light, bounds, resolution: int) -> LightProjection:
 
 
 def spot_projection(light, bounds, resolution: int) -> LightProjection:
-    """A spot light's RSM: the perspective view of the outer cone (PIPELINE.md)."""
+    """A spot light's RSM: the perspective view of the outer cone (docs/PIPELINE.md)."""
     lo, hi = (np.asarray(b, float) for b in bounds)
     corners = _box_corners(lo, hi)
     world_from_light = look_at_matrix(light.position, light.position + light.direction)

@@ -63,7 +63,7 @@ class RenderSettings:
     shadows: str = "off"
     #: grid cells per axis N (N³ cells); None: automatic. The triangle-list grid takes
     #: N ≈ 1.5·∛(blocker triangles), 8…128 (8…32 on a CPU adapter such as lavapipe), where a
-    #: segment's cell steps and triangle tests cost about the same (passes/grid.py,
+    #: segment's cell steps and triangle tests cost about the same (passes/structures/base.py,
     #: auto_grid_size); the occupancy grid takes 64 on a GPU, 32 on a CPU adapter
     grid: int | None = None
     #: blocked-IL resolution as a fraction of the output: ¼ as in the talk (the blocked IL is

@@ -1,5 +1,5 @@
 // Blocked indirect light: for each low-res pixel, the irradiance of the kernel's VPLs whose segment
-// to the receiver is blocked by a triangle (PIPELINE.md "Indirect shadows"). Same receiver, kernel
+// to the receiver is blocked by a triangle (docs/PIPELINE.md "Indirect shadows"). Same receiver, kernel
 // anchor and per-VPL weights as the IL pass, so IL − blocked = Σ_j w_j·E_j·V_j exactly.
 //
 // Entry points, in one compute pass:

@@ -57,7 +57,7 @@ fn main(@builtin(global_invocation_id) id: vec3u) {
     var radiance = vec3f(0.0);
     let falloff = cone_falloff(light, s.cos_alpha);
     if (cos_theta > 0.0 && falloff > 0.0) {
-        // L = ρ/π · c·I · f(α) · max(0, n·l) / r² · V   (PIPELINE.md "Radiometry")
+        // L = ρ/π · c·I · f(α) · max(0, n·l) / r² · V   (docs/PIPELINE.md "Radiometry")
         let irradiance = light.radiant.rgb * falloff * cos_theta * s.inv_r2;
         radiance = albedo / PI * irradiance * shadow_visibility(x, n, s.to_light);
     }

@@ -1,4 +1,4 @@
-// Grid build (PIPELINE.md "Indirect shadows: 3D grid of triangle lists"): every frame, insert each
+// Grid build (docs/PIPELINE.md "Indirect shadows: 3D grid of triangle lists"): every frame, insert each
 // blocker triangle into the per-cell linked list of every cell of the world-space N³ grid it
 // overlaps (exact triangle/box separating-axis test, Akenine-Möller 2001).
 //

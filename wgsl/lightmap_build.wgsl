@@ -1,4 +1,4 @@
-// Light-map build (PIPELINE.md "Alternative structure: 2D light-space list map"): every frame,
+// Light-map build (docs/PIPELINE.md "Alternative structure: 2D light-space list map"): every frame,
 // insert each blocker triangle into the per-texel linked list of every texel of an S×S map over
 // the light's projection that its projection touches, and (lightmap-buckets) into each of the
 // texel's B light-space depth buckets its depth range overlaps.
@@ -23,7 +23,7 @@
 // at the square's corners; intersected with the triangle's own depth range (and padded for the
 // fit's rounding) it gives the buckets this texel lists the triangle in. A plane seen edge-on
 // (ill-conditioned fit) falls back to the triangle's whole depth range. Buckets split the depth
-// range uniformly, or log-spaced (buckets.w = 1; wgpu_il/passes/lightmap.py LOG_BUCKETS).
+// range uniformly, or log-spaced (buckets.w = 1; wgpu_il/passes/structures/lightmap.py LOG_BUCKETS).
 //
 // Entry points, dispatched in this order inside one compute pass (as grid_build.wgsl):
 //   clear       one invocation per list: head = LIST_END; counters reset

@@ -1,4 +1,4 @@
-// Occupancy-grid build (PIPELINE.md "Variants": occupancy-only grid): the world-space N³ grid of
+// Occupancy-grid build (docs/PIPELINE.md "Variants": occupancy-only grid): the world-space N³ grid of
 // the triangle-list grid, but one bit per cell (set when any blocker triangle overlaps the cell)
 // instead of a list: no node pool, no per-triangle tests in the trace.
 //

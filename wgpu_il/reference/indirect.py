@@ -1,4 +1,4 @@
-"""Numpy mirror of the RSM, the VPL map and the indirect-light gather (PIPELINE.md "Radiometry",
+"""Numpy mirror of the RSM, the VPL map and the indirect-light gather (docs/PIPELINE.md "Radiometry",
 "The smooth kernel"), computed from read-back buffers in float64 — all but the receiver's
 projection into texel space, which is done in float32 as the GPU does it (see `kernel_anchor`).
 
@@ -26,7 +26,7 @@ LUMINANCE = np.array([0.2126, 0.7152, 0.0722])
 
 
 def cone_falloff(light, cos_alpha):
-    """glTF KHR_lights_punctual reference falloff f(α) = t², as PIPELINE.md states it."""
+    """glTF KHR_lights_punctual reference falloff f(α) = t², as docs/PIPELINE.md states it."""
     ci, co = math.cos(light.inner_cone_angle), math.cos(light.outer_cone_angle)
     scale = 1.0 / max(1e-3, ci - co)
     t = np.clip(np.asarray(cos_alpha, float) * scale - co * scale, 0.0, 1.0)
@@ -225,7 +225,7 @@ def nine_blocks(x, n, vpls, t0, sub, k: int, d_min: float):
     splits into corners B0, B2, B6, B8, edges B1, B7 (top/bottom rows less corners), B3, B5
     (left/right columns less corners) and the centre B4; each VPL is evaluated once and
     IL = (1−sty)·(((1−stx)·(B0+B3) + stx·(B2+B5)) + B1)
-       + sty·(((1−stx)·(B6+B3) + stx·(B8+B5)) + B7) + B4   (PIPELINE.md, verbatim)."""
+       + sty·(((1−stx)·(B6+B3) + stx·(B8+B5)) + B7) + B4   (docs/PIPELINE.md, verbatim)."""
     half = (k - 1) // 2
     offs = np.arange(k + 1) - half
     ty, tx = np.meshgrid(t0[1] + offs, t0[0] + offs, indexing="ij")

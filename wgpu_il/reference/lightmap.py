@@ -1,5 +1,5 @@
 """Numpy references for the light map and the occupancy grid (float64, written independently of
-the WGSL; shares nothing with wgpu_il.passes but the conventions of PIPELINE.md):
+the WGSL; shares nothing with wgpu_il.passes but the conventions of docs/PIPELINE.md):
 
 - `lightmap_footprint`: the (texel, triangle) pairs of a light map — each triangle's part in
   front of the near region, projected with the light's clip_from_world, against every candidate

@@ -4,7 +4,7 @@
   candidate cell, with each pair's separation margin so tests can tell rounding from bugs;
 - `segment_hits`: brute-force segment/triangle visibility with a grazing margin per segment;
 - `blocked_il`: Σ of the blocked VPL contributions of every low-res pixel, from read-back
-  G-buffer and RSM buffers, with the kernel's weights (PIPELINE.md "The smooth kernel").
+  G-buffer and RSM buffers, with the kernel's weights (docs/PIPELINE.md "The smooth kernel").
 """
 
 from __future__ import annotations
@@ -121,7 +121,7 @@ def segment_hits(p0: np.ndarray, p1: np.ndarray, tris: np.ndarray, eps_t: float 
 
 
 def vpl_irradiance(x, n, xj, nj, phi, d_min):
-    """PIPELINE.md: E = Φ/π · max(0, nj·ω) · max(0, −n·ω) / max(d², d_min²), ω = (x − xj)/d."""
+    """docs/PIPELINE.md: E = Φ/π · max(0, nj·ω) · max(0, −n·ω) / max(d², d_min²), ω = (x − xj)/d."""
     v = x - xj
     d2 = np.sum(v * v, -1)
     with np.errstate(invalid="ignore", divide="ignore"):

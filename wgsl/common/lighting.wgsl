@@ -1,5 +1,5 @@
 // Shared radiometry: the light sample every light kind returns (wgsl/lights/*.wgsl defines
-// sample_light and cone_falloff per kind) and the VPL irradiance kernel (PIPELINE.md).
+// sample_light and cone_falloff per kind) and the VPL irradiance kernel (docs/PIPELINE.md).
 
 const PI: f32 = 3.14159265358979;
 
@@ -11,7 +11,7 @@ struct LightSample {
     cos_alpha: f32,
 }
 
-// Irradiance at receiver (x, n) from a VPL of flux phi at (xj, nj) (PIPELINE.md "Radiometry"):
+// Irradiance at receiver (x, n) from a VPL of flux phi at (xj, nj) (docs/PIPELINE.md "Radiometry"):
 // E = Φ/π · max(0, nj·ω) · max(0, −n·ω) / max(d², d_min²), ω = (x − xj)/|x − xj|.
 fn vpl_irradiance(x: vec3f, n: vec3f, xj: vec3f, nj: vec3f, phi: vec3f, d_min2: f32) -> vec3f {
     let v = x - xj;

@@ -1,4 +1,4 @@
-// The smooth K×K RSM kernel (PIPELINE.md "The smooth kernel"), shared by the IL and the
+// The smooth K×K RSM kernel (docs/PIPELINE.md "The smooth kernel"), shared by the IL and the
 // blocked-IL passes so that both weigh every VPL identically.
 
 override KERNEL_SIZE: u32 = 15;   // K, odd

@@ -1,4 +1,4 @@
-"""Indirect-shadow structures (pass 5 of PIPELINE.md's frame table), one module each, and the
+"""Indirect-shadow structures (pass 5 of docs/PIPELINE.md's frame table), one module each, and the
 registry that is the only list of them: settings validation, the CLI's choices, the renderer,
 `compare-shadows` and the viewer all read `STRUCTURES` / `structure_names()`.
 

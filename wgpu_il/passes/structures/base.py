@@ -1,4 +1,4 @@
-"""What every indirect-shadow structure shares (PIPELINE.md "Indirect shadows"; the registry of
+"""What every indirect-shadow structure shares (docs/PIPELINE.md "Indirect shadows"; the registry of
 structures is `wgpu_il.passes.structures.STRUCTURES`).
 
 `ShadowStructure` is the protocol the renderer and the blocked-IL pass talk to: it prepares

@@ -1,6 +1,6 @@
 """Shadow structure "brute": no structure at all. Every segment is tested against every blocker
 triangle (common/brute_force.wgsl): the deliberately naive reference the other structures are
-checked against (PIPELINE.md "Indirect shadows"). It owns only the trace's uniforms and the
+checked against (docs/PIPELINE.md "Indirect shadows"). It owns only the trace's uniforms and the
 blocker ranges."""
 
 from __future__ import annotations

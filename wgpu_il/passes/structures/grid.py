@@ -1,5 +1,5 @@
 """Shadow structure "grid" (pass 5): the world-space N³ grid of per-cell triangle linked lists the blocked-IL
-pass traces segments through (PIPELINE.md "Indirect shadows: 3D grid of triangle lists").
+pass traces segments through (docs/PIPELINE.md "Indirect shadows: 3D grid of triangle lists").
 
 Rebuilt every frame on the GPU, so moving objects just work. Buffers: `head` (N³ atomic u32,
 cleared to LIST_END = 0xffffffff), `nodes` ({triangle, next} pairs), a `state` block (node counter,

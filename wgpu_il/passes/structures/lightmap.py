@@ -1,8 +1,8 @@
 """Shadow structures "lightmap" and "lightmap-buckets" (pass 5): an S×S map over the light's
 projection whose texels hold linked lists of every blocker triangle whose projection touches
-them (PIPELINE.md "Alternative structure: 2D light-space list map"), optionally split per texel
+them (docs/PIPELINE.md "Alternative structure: 2D light-space list map"), optionally split per texel
 into B light-space depth buckets; the blocked-IL pass walks each segment's projection through it
-(common/lightmap_trace.wgsl).
+(structures/lightmap.wgsl).
 
 Buffers, as the grid's: `head` (S·S·B texel lists, then the near list; atomic u32 cleared to
 END), `nodes` ({triangle, next}), a `state` block (node counter, overflow bits, big-triangle

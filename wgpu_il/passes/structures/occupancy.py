@@ -1,10 +1,10 @@
 """Pass 5, occupancy-grid build (shadows="occupancy"): the world-space N³ grid of the grid pass,
 but one bit per cell — set when any blocker triangle overlaps the cell (the grid's exact,
 conservative triangle/box test) — and no lists: the trace only walks cells
-(common/occupancy_trace.wgsl) and calls a segment blocked when it crosses an occupied cell that
+(structures/occupancy.wgsl) and calls a segment blocked when it crosses an occupied cell that
 is not among the `occupancy_skip` cells at either end that lies inside the grid.
 
-Approximate by design (PIPELINE.md "Variants"; docs/SHADOW_STRUCTURES.md states the bias): it
+Approximate by design (docs/PIPELINE.md "Variants"; docs/SHADOW_STRUCTURES.md states the bias): it
 over-blocks (a cell is occupied as soon as a triangle touches it, wherever the segment crosses
 it) and under-blocks only where the blocker lies in an ignored end cell. No node pool, so no
 pool overflow; only the big-triangle queue can overflow (PoolOverflowError, as for the grid).
