@@ -25,11 +25,11 @@ def example():
     spec.loader.exec_module(module)  # registers "boxed-brute"
     try:
         assert STRUCTURES["boxed-brute"] is module.BoxedBrutePass
-        assert "boxed-brute" in settings.SHADOW_MODES
+        assert "boxed-brute" in settings.shadow_modes()
         yield module
     finally:
         unregister("boxed-brute")
-    assert "boxed-brute" not in settings.SHADOW_MODES
+    assert "boxed-brute" not in settings.shadow_modes()
 
 
 @pytest.mark.parametrize("make,kw", [

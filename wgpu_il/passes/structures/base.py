@@ -24,7 +24,7 @@ import wgpu
 from ... import gpu as g
 from ...bindings import Group, Storage, Uniform, compute_pipelines
 from ...errors import DeviceLimitError, PoolOverflowError, SceneError
-from ...layouts import BIG_FULL, GRID_PARAMS, LIST_END, NODES_FULL
+from ...layouts import GRID_PARAMS, LIST_END, NODES_FULL
 
 NODE_BYTES = 8  # {triangle, next}: two u32
 #: workgroup size of the 1D build dispatches: 64 invocations fill a wave on every vendor
