@@ -1,0 +1,63 @@
+"""Light kinds (wgpu_il/lights.py): one typed uniform struct per kind that begins with the
+shared light view, one registry that maps a scene light to its kind, and a renderer that
+switches kinds between frames with the same results as fresh renderers."""
+
+import math
+
+import numpy as np
+import pytest
+
+from wgpu_il.layouts import LIGHT_VIEW, LIGHT_VIEW_FIELDS
+
+
+def test_every_kind_begins_with_the_light_view():
+    """The IL and blocked-IL passes bind any kind's buffer as LightView: same leading fields at
+    the same offsets; one buffer of UNIFORM_BYTES holds every kind."""
+    from wgpu_il.lights import LIGHT_KINDS, UNIFORM_BYTES
+
+    for kind in LIGHT_KINDS.values():
+        assert kind.struct.fields[:len(LIGHT_VIEW_FIELDS)] == LIGHT_VIEW_FIELDS
+        for name in LIGHT_VIEW.dtype.names:
+            assert kind.struct.dtype.fields[name][1] == LIGHT_VIEW.dtype.fields[name][1]
+        assert kind.struct.size <= UNIFORM_BYTES
+
+
+def test_unsupported_light_is_a_scene_error():
+    from wgpu_il.errors import SceneError
+    from wgpu_il.lights import SPOT, light_kind
+    from wgpu_il.scene import SpotLight
+
+    class Tinted(SpotLight):  # a subclass keeps its base's kind
+        pass
+
+    assert light_kind(Tinted(position=[0, 1, 0], direction=[0, -1, 0])) is SPOT
+    with pytest.raises(SceneError, match="unsupported light type object"):
+        light_kind(object())
+
+
+@pytest.mark.gpu
+def test_switching_light_kinds_matches_fresh_renderers(spot_over_plane):
+    """Spot → directional → spot in one renderer (its RSM and direct pipelines are per kind):
+    each frame equals a fresh renderer's, bit for bit."""
+    from wgpu_il import DirectionalLight, Renderer
+
+    directional = DirectionalLight(direction=[0.3, -1.0, 0.2], intensity=3.0,
+                                   color=[1.0, 0.5, 0.25])
+    kw = dict(il="kernel", rsm_size=32, kernel=7, vpl_level=1)
+    r = Renderer(40, 32, **kw)
+    frames = [r.render(spot_over_plane, buffers=()).color,
+              r.render(spot_over_plane, light=directional, buffers=()).color,
+              r.render(spot_over_plane, buffers=()).color]
+    fresh_spot = Renderer(40, 32, **kw).render(spot_over_plane, buffers=()).color
+    fresh_dir = Renderer(40, 32, **kw).render(spot_over_plane, light=directional,
+                                              buffers=()).color
+    np.testing.assert_array_equal(frames[0], fresh_spot)
+    np.testing.assert_array_equal(frames[1], fresh_dir)
+    np.testing.assert_array_equal(frames[2], fresh_spot)
+    assert not np.allclose(fresh_spot, fresh_dir)
+    # the directional frame's direct light is ρ/π·E·cosθ on the plane (test_direct's analytic case)
+    cos_theta = 1.0 / math.sqrt(0.3 ** 2 + 1 + 0.2 ** 2)
+    expected = 0.5 / math.pi * 3.0 * np.array([1.0, 0.5, 0.25]) * cos_theta
+    d = r.render(spot_over_plane, light=directional, buffers=["direct"]).buffers["direct"]
+    np.testing.assert_allclose(d[..., :3].reshape(-1, 3), np.tile(expected, (40 * 32, 1)),
+                               rtol=1e-4)
