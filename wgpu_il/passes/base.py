@@ -5,7 +5,7 @@ pipeline helpers built on `bindings` (docs/ARCHITECTURE.md "How to add a pass").
 from __future__ import annotations
 
 import dataclasses
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import wgpu
 
@@ -90,7 +90,6 @@ class FrameContext:
     vpls: tuple = ("rsm", 0)    # texture prefix and side of the VPLs gathered
     #: temporal filter: (history valid, previous clip_from_world, eye position)
     temporal: tuple = (False, None, None)
-    extra: dict = field(default_factory=dict)
 
     @property
     def full(self):
