@@ -1,5 +1,6 @@
-"""Shadow structure "grid" (pass 5): the world-space N³ grid of per-cell triangle linked lists the blocked-IL
-pass traces segments through (docs/PIPELINE.md "Indirect shadows: 3D grid of triangle lists").
+"""Shadow structure "grid" (pass 5): the world-space N³ grid of per-cell triangle linked lists the
+blocked-IL pass traces segments through (docs/PIPELINE.md "Indirect shadows: 3D grid of
+triangle lists"; its trace is wgsl/structures/grid.wgsl).
 
 Rebuilt every frame on the GPU, so moving objects just work. Buffers: `head` (N³ atomic u32,
 cleared to LIST_END = 0xffffffff), `nodes` ({triangle, next} pairs), a `state` block (node counter,
@@ -46,6 +47,7 @@ BUILD_BINDINGS = (Uniform("grid", GRID_PARAMS), Storage("positions", "array<f32>
 #: what the grid's trace reads (structures/grid.wgsl)
 TRACE_BINDINGS = (Uniform("grid", GRID_PARAMS), Storage("grid_head", "array<u32>"),
                   Storage("grid_nodes", "array<vec2u>"), Storage("grid_vertices", "array<vec4f>"))
+
 
 @dataclass
 class GridSetup:

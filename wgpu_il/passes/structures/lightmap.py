@@ -5,7 +5,7 @@ into B light-space depth buckets; the blocked-IL pass walks each segment's proje
 (structures/lightmap.wgsl).
 
 Buffers, as the grid's: `head` (S·S·B texel lists, then the near list; atomic u32 cleared to
-END), `nodes` ({triangle, next}), a `state` block (node counter, overflow bits, big-triangle
+LIST_END), `nodes` ({triangle, next}), a `state` block (node counter, overflow bits, big-triangle
 count, rows), a big-triangle queue and the packed blocker vertices the trace reads. Overflow is
 never silent: `check()` grows the pool to 1.25× what the frame needed (the renderer rebuilds)
 or raises PoolOverflowError past the device's storage-buffer binding limit.

@@ -1,4 +1,4 @@
-"""Pass 5, occupancy-grid build (shadows="occupancy"): the world-space N³ grid of the grid pass,
+"""Shadow structure "occupancy" (pass 5): the world-space N³ grid of the grid pass,
 but one bit per cell — set when any blocker triangle overlaps the cell (the grid's exact,
 conservative triangle/box test) — and no lists: the trace only walks cells
 (structures/occupancy.wgsl) and calls a segment blocked when it crosses an occupied cell that
