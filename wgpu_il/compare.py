@@ -52,10 +52,9 @@ from pathlib import Path
 
 import numpy as np
 
-from .passes.structures import structure_names
-
 from .bench import WARMUP_MIN_S
 from .errors import DeviceLimitError, SettingsError, WgpuIlError
+from .passes.structures import structure_names
 
 SCHEMA = "wgpu_il.compare-shadows/1"
 SCENES = ("cornell", "occluder", "atrium:5")
