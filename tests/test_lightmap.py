@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 import wgpu
 
-from wgpu_il.builtins import make_cornell, make_occluder
+from wgpu_il.scenes.builtins import make_cornell, make_occluder
 from wgpu_il.passes.structures import structure_names
 
 #: every test here runs shaders (lavapipe in CI): `pytest -m "not gpu"` skips them
@@ -475,7 +475,7 @@ def test_occupancy_in_the_frame():
     from test_shadows import OCCLUDER, SIZE, region_radiance
 
     from wgpu_il import Renderer
-    from wgpu_il.builtins import OCCLUDER_SHADOW_REGION
+    from wgpu_il.scenes.builtins import OCCLUDER_SHADOW_REGION
 
     off = Renderer(*SIZE, shadows="off", **OCCLUDER).render(make_occluder(), buffers=["gbuffer.position"])
     f = Renderer(*SIZE, shadows="occupancy", **OCCLUDER).render(make_occluder())
@@ -488,9 +488,10 @@ def test_occupancy_in_the_frame():
     print(f"occluder shadow region keeps {keep[0]:.3f} (occupancy) vs {keep_grid[0]:.3f} (grid)")
     assert np.all(keep <= keep_grid + 1e-6)
     # blocked IL over-blocks: never less blocked light than the exact structure per pixel
-    exact = Renderer(48, 40, shadows="grid", **OCCLUDER).render(make_occluder(), buffers=["shadow.blocked_lowres"])
-    approx = Renderer(48, 40, shadows="occupancy", **OCCLUDER).render(make_occluder(), buffers=["shadow.blocked_lowres"])
-    assert approx.buffers["shadow.blocked_lowres"][..., :3].sum() >= exact.buffers["shadow.blocked_lowres"][..., :3].sum()
+    lowres = ["shadow.blocked_lowres"]
+    exact = Renderer(48, 40, shadows="grid", **OCCLUDER).render(make_occluder(), buffers=lowres)
+    approx = Renderer(48, 40, shadows="occupancy", **OCCLUDER).render(make_occluder(), buffers=lowres)
+    assert approx.buffers[lowres[0]][..., :3].sum() >= exact.buffers[lowres[0]][..., :3].sum()
 
 
 def test_structures_follow_a_moving_blocker():
@@ -542,11 +543,11 @@ def test_cli_structures(tmp_path):
 
 
 def test_compare_shadows_writes_table(tmp_path):
-    """`wgpu-il compare-shadows` (wgpu_il.compare) on a tiny Cornell box: one row per structure,
+    """`wgpu-il compare-shadows` (wgpu_il.bench.compare) on a tiny Cornell box: one row per structure,
     exact structures at zero error against brute force, occupancy above it; JSON and markdown."""
     import json
 
-    from wgpu_il.compare import main
+    from wgpu_il.cli.compare_shadows import main
 
     out = tmp_path / "cmp.json"
     assert main(["cornell", "--size", "32x24", "--kernel", "3", "--rsm-size", "16", "--frames", "1",

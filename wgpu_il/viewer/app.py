@@ -1,0 +1,508 @@
+"""The interactive viewer (issue 7): explore a scene live, move the light, switch passes and
+structures, see every buffer and the per-pass GPU timings.
+
+`Viewer` holds the scene, a `Renderer`, a camera controller (`OrbitCamera`: orbit, pan, zoom,
+fly) and a light controller (`LightController`: aim, move, cone, intensity), both in
+controls.py, the current debug view (state.py) and the HUD (hud.py). Its logic runs without
+a window: `handle_event` takes rendercanvas event dicts (the field names of rendercanvas 2.7:
+`event_type`, `x`, `y`, `button`, `buttons`, `modifiers`, `dx`, `dy`, `key`, `width`, `height`,
+`pixel_ratio`), and `draw()` renders with the Renderer,
+reading back only the buffer the current view shows. With a canvas, `draw()` then uploads the
+view's 8-bit image into a texture and blits it onto the canvas (presentation.py), and the HUD
+(imgui-bundle through `wgpu.utils.imgui`, or text drawn into the image with Pillow) goes on top.
+On rendercanvas's offscreen canvas `canvas.draw()` returns exactly what a window would show.
+
+`wgpu-il view [SCENE]` opens it in a glfw window (cli/view.py, window.py: `run_window`);
+`python -m wgpu_il.viewer [SCENE]` does the same. The key bindings are in `BINDINGS` (shown in
+the HUD and in `wgpu-il view --help`).
+
+Only numpy and the scene side of wgpu_il are imported here at module level: wgpu, rendercanvas,
+glfw and imgui-bundle load when a viewer or window is made, so `wgpu-il --help` stays fast and
+works without the `view` extra.
+"""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import WgpuIlError
+from ..views import picture
+from .controls import (
+    AIM_RADIANS_PER_PIXEL,
+    ARROWS,
+    BINDINGS,
+    CONE_STEP,
+    EXPOSURE_STEP,
+    FLY_KEYS,
+    HOLD_DELAY,
+    INTENSITY_STEP,
+    KEY_AIM_RATE,
+    KEY_AIM_STEP,
+    KEY_MOVE_RATE,
+    KEY_MOVE_STEP,
+    MAX_DT,
+    VERTICAL_KEYS,
+    ZOOM_PER_NOTCH,
+    LightController,
+    OrbitCamera,
+    as_scene,
+    unit,
+)
+from .hud import draw_text_hud, hud_lines, imgui_panel
+from .presentation import Presenter
+from .state import (
+    EXTRA_VIEW_PREFIXES,
+    GRID_SETTING,
+    HIDDEN_BUFFERS,
+    VIEW_ORDER,
+    grid_value,
+    produced_buffers,
+    setting_choices,
+    shadow_structures,
+)
+
+
+class Viewer:
+    """The interactive viewer. `canvas` is a rendercanvas canvas (glfw window, offscreen canvas)
+    or None to run headless: then `draw()` just returns the display image.
+
+    Keyword options: `size` (w, h: headless only), `renderer` (reuse one), `hud` ("imgui",
+    "text", "off" or "auto": imgui when imgui-bundle imports, else text; off when headless), `render_scale`
+    (render resolution as a fraction of the canvas; None: 0.5 on a CPU adapter such as
+    lavapipe, else 1), `screenshot_dir`. Every other keyword is a render setting
+    (`RenderSettings`)."""
+
+    def __init__(self, canvas=None, scene="cornell", *, size=(640, 480), renderer=None, hud="auto",
+                 render_scale=None, screenshot_dir=".", **settings):
+        from ..renderer import Renderer
+
+        self.scene = as_scene(scene)
+        self.canvas = canvas
+        self.size = (int(size[0]), int(size[1]))
+        if renderer is None:
+            renderer = Renderer(*self.size, **settings)
+        elif settings:
+            renderer.configure(**settings)
+        self.renderer = renderer
+        self.gpu = renderer.gpu
+        self.device = renderer.device
+        self.home_settings = renderer.settings
+        if render_scale is None:
+            render_scale = 0.5 if self.gpu.info.get("adapter_type") == "CPU" else 1.0
+        if not 0 < render_scale <= 4:
+            raise WgpuIlError(f"render scale must be in (0, 4], got {render_scale}")
+        self.render_scale = float(render_scale)
+        self.screenshot_dir = Path(screenshot_dir)
+        bounds = self.scene.bounds()
+        self.camera_ctl = OrbitCamera(self.scene.camera, bounds)
+        self.light_ctl = LightController(self.scene.light, self.camera_ctl.extent)
+        self.view = "final"
+        self.hud_visible = True
+        self.status = ""
+        self.frames = 0
+        self.fps = 0.0
+        self.last_frame = None      # the Frame of the last draw
+        self.last_view = None       # the view it shows (the chosen one, or "final" if unavailable)
+        self.last_image = None      # H×W×3 uint8: that view's picture (no HUD)
+        self.last_display = None    # the same with a text HUD drawn in, when hud == "text"
+        self.screenshots: list[Path] = []
+        self.closed = False
+        self._last_il = self.home_settings.il if self.home_settings.il != "off" else "kernel"
+        self._last_shadows = self.home_settings.shadows if self.home_settings.shadows != "off" else None
+        self._drag = None  # (mode, last x, last y)
+        self._held: dict[str, float] = {}  # key (lower case) → time it went down
+        self._shift = False
+        self._last_draw_time = None
+        self._screenshot_pending = False
+        self.logical_size = tuple(float(v) for v in self.size)
+        self._present = None
+        self._imgui = None
+        self.hud = self._choose_hud(hud)
+        if canvas is not None:
+            self._attach(canvas)
+
+    # -- set-up --------------------------------------------------------------------------
+
+    def _choose_hud(self, hud: str) -> str:
+        if hud not in ("auto", "imgui", "text", "off"):
+            raise WgpuIlError(f"hud must be auto, imgui, text or off, got {hud!r}")
+        if hud in ("auto", "imgui"):
+            try:
+                import imgui_bundle  # noqa: F401
+                from wgpu.utils.imgui import ImguiRenderer  # noqa: F401
+            except ImportError as e:
+                if hud == "imgui":
+                    raise WgpuIlError(f"the imgui HUD needs imgui-bundle ({e}); "
+                                      "pip install 'wgpu_il[view]', or use --hud text") from None
+                return "text"
+            return "imgui" if self.canvas is not None else ("text" if hud == "imgui" else "off")
+        return hud
+
+    def _attach(self, canvas):
+        self._present = Presenter(self.device, canvas)
+        self.logical_size = tuple(canvas.get_logical_size())
+        if self.hud == "imgui":
+            from wgpu.utils.imgui import ImguiRenderer
+
+            self._imgui = ImguiRenderer(self.device, canvas)
+            from imgui_bundle import imgui
+
+            try:
+                imgui.get_io().set_ini_filename(None)  # no imgui.ini in the user's folder
+            except (TypeError, AttributeError):
+                pass
+            self._imgui.set_gui(lambda: imgui_panel(self))
+        canvas.add_event_handler(self.handle_event, "pointer_down", "pointer_move", "pointer_up",
+                                 "wheel", "key_down", "key_up", "resize")
+        canvas.request_draw(self.draw)
+
+    # -- events --------------------------------------------------------------------------
+
+    def handle_event(self, event: dict):
+        """Apply one rendercanvas event dict; returns True if it changed anything."""
+        kind = event.get("event_type")
+        mods = tuple(event.get("modifiers", ()) or ())
+        self._shift = "Shift" in mods
+        if kind == "pointer_down":
+            return self._pointer_down(event, mods)
+        if kind == "pointer_move":
+            return self._pointer_move(event)
+        if kind == "pointer_up":
+            self._drag = None
+            return False
+        if kind == "wheel":
+            return self._wheel(event, mods)
+        if kind == "key_down":
+            return self._key_down(event.get("key", ""), mods)
+        if kind == "key_up":
+            key = event.get("key", "")
+            self._held.pop(key.lower() if len(key) == 1 else key, None)
+            return False
+        if kind == "resize":
+            self.logical_size = (float(event.get("width", 1)), float(event.get("height", 1)))
+            return True
+        return False
+
+    def _pointer_down(self, event, mods) -> bool:
+        button = event.get("button", 1)
+        if "Control" in mods or "Meta" in mods:
+            mode = "aim_light" if button == 1 else "move_light"
+        elif "Alt" in mods:
+            mode = "move_light"
+        elif button in (2, 3) or (button == 1 and "Shift" in mods):
+            mode = "pan"
+        elif button == 1:
+            mode = "look" if self.camera_ctl.fly else "orbit"
+        else:
+            return False
+        self._drag = (mode, float(event.get("x", 0)), float(event.get("y", 0)))
+        return False
+
+    def _pointer_move(self, event) -> bool:
+        if self._drag is None:
+            return False
+        if not event.get("buttons", (1,)):  # the button went up outside the window
+            self._drag = None
+            return False
+        mode, x0, y0 = self._drag
+        x, y = float(event.get("x", x0)), float(event.get("y", y0))
+        dx, dy = x - x0, y - y0
+        self._drag = (mode, x, y)
+        if not (dx or dy):
+            return False
+        cam = self.camera_ctl
+        if mode == "orbit":
+            cam.orbit(dx, dy)
+        elif mode == "look":
+            cam.look(dx, dy)
+        elif mode == "pan":
+            cam.pan(dx, dy, self.logical_size[1])
+        elif mode == "aim_light":
+            self.light_ctl.aim(dx * AIM_RADIANS_PER_PIXEL, dy * AIM_RADIANS_PER_PIXEL, cam.right, cam.up)
+        elif mode == "move_light" and self.light_ctl.is_spot:
+            depth = float(np.dot(self.light_ctl.position - cam.eye, cam.forward))
+            s = cam.metres_per_pixel(self.logical_size[1], depth if depth > 0 else None)
+            self.light_ctl.move((dx * cam.right - dy * cam.up) * s)
+        return True
+
+    def _wheel(self, event, mods) -> bool:
+        notches = float(event.get("dy", 0.0)) / 100.0  # rendercanvas: ±100 per notch, + = toward you
+        if not notches:
+            return False
+        if "Control" in mods:
+            self.light_ctl.step_cone(-notches * CONE_STEP)
+        elif "Alt" in mods:
+            self.light_ctl.scale_intensity(INTENSITY_STEP ** -notches)
+        elif self.camera_ctl.fly:
+            self.camera_ctl.fly_speed *= ZOOM_PER_NOTCH ** -notches
+        else:
+            self.camera_ctl.zoom(notches)
+        return True
+
+    def _key_down(self, key: str, mods) -> bool:
+        if not key:
+            return False
+        shift = "Shift" in mods
+        name = key.lower() if len(key) == 1 else key
+        self._held[name] = time.perf_counter()
+        if name in ARROWS or name in VERTICAL_KEYS:
+            self._light_key(name, shift, 1.0)
+            return True
+        if self.camera_ctl.fly and name in FLY_KEYS:
+            return True  # moves while held, in update()
+        for _label, _what, keys, action, args in BINDINGS:
+            for k, needs_shift in keys:
+                if k == key and (needs_shift is None or needs_shift == shift):
+                    getattr(self, action)(*args)
+                    return True
+        return False
+
+    def _light_key(self, name: str, shift: bool, amount: float):
+        """One arrow / PageUp / PageDown step (amount 1) or a fraction of one while held."""
+        cam, light = self.camera_ctl, self.light_ctl
+        if name in VERTICAL_KEYS:
+            light.move(np.array([0.0, 1.0, 0.0]) * VERTICAL_KEYS[name] * KEY_MOVE_STEP * light.extent * amount)
+            return
+        sx, sy = ARROWS[name]
+        if shift:  # move: right/left along the camera's right, up/down along its level forward
+            level = unit(np.array([cam.forward[0], 0.0, cam.forward[2]]))
+            light.move((sx * cam.right - sy * level) * KEY_MOVE_STEP * light.extent * amount)
+        else:
+            light.aim(sx * KEY_AIM_STEP * amount, sy * KEY_AIM_STEP * amount, cam.right, cam.up)
+
+    def update(self, dt: float):
+        """Advance held-key motion by dt seconds (fly WASD, held arrows)."""
+        dt = min(max(dt, 0.0), MAX_DT)
+        if dt == 0 or not self._held:
+            return
+        now = time.perf_counter()
+        if self.camera_ctl.fly:
+            move = np.zeros(3)
+            for k in self._held:
+                if k in FLY_KEYS:
+                    move += FLY_KEYS[k]
+            if move.any():
+                self.camera_ctl.fly_move(move, dt)
+        for k, since in list(self._held.items()):
+            if (k in ARROWS or k in VERTICAL_KEYS) and now - since > HOLD_DELAY:
+                aiming = k in ARROWS and not self._shift
+                steps_per_second = (KEY_AIM_RATE / KEY_AIM_STEP if aiming
+                                    else KEY_MOVE_RATE / KEY_MOVE_STEP)
+                self._light_key(k, self._shift, steps_per_second * dt)
+
+    # -- actions (keys, panel) -----------------------------------------------------------
+
+    def close(self):
+        self.closed = True
+        if self.canvas is not None:
+            self.canvas.close()
+
+    def toggle_hud(self):
+        self.hud_visible = not self.hud_visible
+
+    def toggle_fly(self):
+        self.camera_ctl.fly = not self.camera_ctl.fly
+        self._say(f"fly mode {'on: WASD, Space/C, drag to look' if self.camera_ctl.fly else 'off: orbit'}")
+
+    def reset_camera(self):
+        self.camera_ctl.reset()
+        self._say("camera reset")
+
+    def reset_light(self):
+        self.light_ctl.reset()
+        self._say("light reset")
+
+    def step_cone(self, sign: int):
+        self.light_ctl.step_cone(sign * CONE_STEP)
+
+    def step_intensity(self, sign: int):
+        self.light_ctl.scale_intensity(INTENSITY_STEP ** sign)
+
+    def set_setting(self, name: str, value) -> bool:
+        """Change one render setting; an invalid value leaves everything as it was and says why."""
+        try:
+            self.renderer.configure(**{name: value})
+        except WgpuIlError as e:
+            self._say(str(e))
+            return False
+        if name == "il" and value != "off":
+            self._last_il = value
+        if name == "shadows" and value != "off":
+            self._last_shadows = value
+        note = ""
+        if name in ("shadows", "il") and self.renderer.settings.shadows != "off" \
+                and self.renderer.settings.il == "off":
+            note = " (indirect shadows need indirect light: press i)"
+        self._say(f"{name} = {value}{note}")
+        return True
+
+    def cycle_setting(self, name: str, step: int = 1):
+        choices = setting_choices(name)
+        if not choices:
+            return
+        if name == "il":
+            choices = tuple(c for c in choices if c != "off") or choices
+        value = getattr(self.renderer.settings, name)
+        i = choices.index(value) if value in choices else -step
+        # skip values the current settings refuse (e.g. a kernel larger than the VPL map)
+        for k in range(1, len(choices) + 1):
+            candidate = choices[(i + k * step) % len(choices)]
+            if candidate != value and self.set_setting(name, candidate):
+                return
+
+    def toggle_il(self):
+        s = self.renderer.settings
+        self.set_setting("il", "off" if s.il != "off" else self._last_il)
+
+    def toggle_shadows(self):
+        s = self.renderer.settings
+        if s.shadows != "off":
+            self.set_setting("shadows", "off")
+            return
+        structures = shadow_structures()
+        if not structures:
+            self._say("no indirect-shadow structure is available yet (settings.SHADOW_MODES)")
+            return
+        want = self._last_shadows if self._last_shadows in structures else structures[0]
+        self.set_setting("shadows", want)
+
+    def cycle_shadows(self):
+        structures = shadow_structures()
+        if not structures:
+            self._say("no indirect-shadow structure is available yet (settings.SHADOW_MODES)")
+            return
+        current = self.renderer.settings.shadows
+        i = structures.index(current) if current in structures else -1
+        self.set_setting("shadows", structures[(i + 1) % len(structures)])
+
+    def step_kernel(self, sign: int):
+        self.set_setting("kernel", max(1, self.renderer.settings.kernel + 2 * sign))
+
+    def step_grid(self, sign: int):
+        n = grid_value(self.renderer) or 32
+        self.set_setting(GRID_SETTING, max(1, n * 2 if sign > 0 else n // 2))
+
+    def step_exposure(self, sign: int):
+        e = float(np.clip(self.renderer.settings.exposure + sign * EXPOSURE_STEP, -40, 40))
+        self.set_setting("exposure", e)
+
+    def available_views(self) -> list[str]:
+        produced = produced_buffers(self.renderer)
+        views = ["final"] + [v for v in VIEW_ORDER[1:] if v in produced]
+        views += [b for b in produced if b not in views and b not in HIDDEN_BUFFERS
+                  and any(b.startswith(p) or p in b for p in EXTRA_VIEW_PREFIXES)]
+        return views
+
+    def next_view(self, step: int = 1):
+        views = self.available_views()
+        i = views.index(self.view) if self.view in views else 0
+        self.set_view(views[(i + step) % len(views)])
+
+    def set_view(self, name: str):
+        if name != "final" and name not in produced_buffers(self.renderer):
+            self._say(f"{name} is not produced with the current settings")
+        self.view = name
+
+    def effective_view(self) -> str:
+        """The chosen view, or "final" while the settings do not produce it (e.g. IL off)."""
+        if self.view == "final" or self.view in produced_buffers(self.renderer):
+            return self.view
+        return "final"
+
+    def _say(self, message: str):
+        self.status = message
+
+    # -- frame ---------------------------------------------------------------------------
+
+    def render_size(self) -> tuple[int, int]:
+        w, h = self.canvas.get_physical_size() if self.canvas is not None else self.size
+        return max(1, round(w * self.render_scale)), max(1, round(h * self.render_scale))
+
+    def render_view(self) -> np.ndarray:
+        """Render one frame (reading back only the shown buffer) and return the view's picture."""
+        w, h = self.render_size()
+        s = self.renderer.settings
+        if (s.width, s.height) != (w, h):
+            self.renderer.resize(w, h)
+        view = self.effective_view()
+        frame = self.renderer.render(self.scene, camera=self.camera_ctl.camera(),
+                                     light=self.light_ctl.light(),
+                                     buffers=() if view == "final" else [view])
+        if view == "final":
+            image = frame.image
+        else:
+            image = picture(view, frame.buffers[view], self.renderer.settings.exposure)
+        self.last_frame, self.last_view = frame, view
+        self.last_image = np.ascontiguousarray(image[..., :3], np.uint8)
+        return self.last_image
+
+    def draw(self) -> np.ndarray:
+        """One frame: advance held keys, render, present (with HUD); returns what was shown
+        (before an imgui HUD, which only exists on the canvas)."""
+        now = time.perf_counter()
+        if self._last_draw_time is not None:
+            dt = now - self._last_draw_time
+            self.update(dt)
+            if dt > 0:
+                self.fps = 1 / dt if self.fps == 0 else 0.9 * self.fps + 0.1 / dt
+        self._last_draw_time = now
+        image = self.render_view()
+        display = image
+        if self.hud == "text" and self.hud_visible:
+            size = self.canvas.get_physical_size() if self.canvas is not None else None
+            display = draw_text_hud(image, self.hud_lines(), size)
+        self.last_display = display
+        if self._present is not None:
+            self._present.present(display)
+            if self._imgui is not None:
+                self._imgui.render()
+        self.frames += 1
+        if self._screenshot_pending:
+            self._screenshot_pending = False
+            self.screenshot()
+        return display
+
+    # -- screenshots ---------------------------------------------------------------------
+
+    def request_screenshot(self):
+        """Save the last frame now, or the next one if nothing was drawn yet."""
+        if self.last_image is None:
+            self._screenshot_pending = True
+        else:
+            self.screenshot()
+
+    def screenshot(self, stem: str | Path | None = None) -> tuple[Path, Path]:
+        """Write STEM.png (the view's display image, no HUD) and STEM.exr (its linear data:
+        radiance for the final image, the raw buffer for a debug view)."""
+        from .. import io
+
+        if self.last_frame is None:
+            raise WgpuIlError("nothing drawn yet: no screenshot")
+        view = self.last_view
+        if stem is None:
+            tag = view.replace(".", "-")
+            n = 0
+            while True:
+                stem = self.screenshot_dir / f"{self.scene.name}-{tag}-{n:03d}"
+                if not (stem.with_suffix(".png").exists() or stem.with_suffix(".exr").exists()):
+                    break
+                n += 1
+        stem = Path(stem)
+        linear = self.last_frame.color if view == "final" else self.last_frame.buffers[view]
+        try:
+            png = io.save(stem.with_suffix(".png"), self.last_image)
+            exr = io.save(stem.with_suffix(".exr"), np.asarray(linear, np.float32))
+        except WgpuIlError as e:
+            self._say(f"screenshot failed: {e}")
+            raise
+        self.screenshots += [png, exr]
+        self._say(f"saved {png} + {exr.name}")
+        return png, exr
+
+    # -- HUD -----------------------------------------------------------------------------
+
+    def hud_lines(self, timings: bool = True) -> list[str]:
+        return hud_lines(self, timings)
