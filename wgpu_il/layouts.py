@@ -169,9 +169,9 @@ BLUR_PARAMS = Struct("BlurParams", [
     ("weights", "vec4f"),        # normal power, depth sharpness, min weight, spatial σ (low-res texels)
 ])
 
-ALL = [CAMERA, LIGHT_VIEW, SPOT_LIGHT, DIRECTIONAL_LIGHT, MATERIAL, IL_PARAMS, UPSAMPLE_PARAMS, COMPOSITE_PARAMS, TEMPORAL_PARAMS,
-       TONEMAP_PARAMS,
-       GRID_PARAMS, BLOCKED_PARAMS, BLUR_PARAMS, LIGHTMAP_PARAMS]
+ALL = [CAMERA, LIGHT_VIEW, SPOT_LIGHT, DIRECTIONAL_LIGHT, MATERIAL, IL_PARAMS, UPSAMPLE_PARAMS,
+       COMPOSITE_PARAMS, TEMPORAL_PARAMS, TONEMAP_PARAMS, GRID_PARAMS, BLOCKED_PARAMS, BLUR_PARAMS,
+       LIGHTMAP_PARAMS]
 
 
 #: numeric codes shared by host and shaders, emitted as WGSL `const`s by `#include <layouts>`
