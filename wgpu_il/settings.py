@@ -12,6 +12,24 @@ import dataclasses
 from dataclasses import dataclass
 
 from .errors import SettingsError
+from .passes.structures import structure_names
+
+
+def shadow_modes() -> tuple[str, ...]:
+    """"off" and every registered indirect-shadow structure (passes/structures: "grid", a
+    world-space 3D grid of triangle lists; "lightmap", a 2D map of triangle lists in the light's
+    projection; "lightmap-buckets", the same split into light-space depth buckets; "occupancy",
+    one bit per grid cell, approximate; "brute", every segment against every blocker triangle:
+    the reference). docs/SHADOW_STRUCTURES.md compares them."""
+    return ("off", *structure_names())
+
+
+def __getattr__(name):
+    # SHADOW_MODES is read from the structure registry each time, so a structure registered
+    # later (examples/add_shadow_structure.py) is a valid setting and a CLI/viewer choice
+    if name == "SHADOW_MODES":
+        return shadow_modes()
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
 def setting(default, *, help: str | None = None, flag: str | None = None, choices=None,
@@ -33,12 +51,6 @@ def _names(text: str) -> list[str]:
 IL_MODES = ("kernel", "naive4", "full", "off")
 IL_SCALES = (1.0, 0.5, 0.25)
 TONEMAPS = ("aces", "reinhard", "clamp")
-#: indirect-shadow structures: "grid" (world-space 3D grid of triangle lists), "lightmap" (2D map
-#: of triangle lists in the light's projection), "lightmap-buckets" (the same, each texel's list
-#: split into light-space depth buckets), "occupancy" (the 3D grid with one bit per cell, no
-#: triangle tests: approximate) and "brute" (every segment against every blocker triangle: the
-#: reference). docs/SHADOW_STRUCTURES.md compares them.
-SHADOW_MODES = ("off", "grid", "lightmap", "lightmap-buckets", "occupancy", "brute")
 SHADOW_SCALES = (1.0, 0.5, 0.25)
 
 
@@ -77,16 +89,16 @@ class RenderSettings:
     #: that, one VPL stands for a patch rather than a point and 1/d² would blow up into a bright
     #: blotch. It biases transfer only within a few centimetres; 0 gives the unclamped sum.
     d_min: float = setting(0.05, flag="--d-min", help="VPL distance clamp in metres (default %(default)s)")
-    #: indirect shadows: "off" or one of SHADOW_MODES' structures ("brute": the reference)
+    #: indirect shadows: "off" or a registered structure (shadow_modes(); "brute": the reference)
     shadows: str = setting(
-        "off", flag="--shadows", choices=SHADOW_MODES,
+        "off", flag="--shadows", choices=shadow_modes,
         help="indirect shadows: a 3D grid of triangle lists, a light-space 2D map of triangle lists "
              "(plain or depth-bucketed), an occupancy-only grid (approximate), every triangle per "
              "segment (the reference), or none (default %(default)s; docs/SHADOW_STRUCTURES.md "
              "compares them)")
     #: grid cells per axis N (N³ cells); None: automatic. The triangle-list grid takes
     #: N ≈ 1.5·∛(blocker triangles), 8…128 (8…32 on a CPU adapter such as lavapipe), where a
-    #: segment's cell steps and triangle tests cost about the same (passes/grid.py,
+    #: segment's cell steps and triangle tests cost about the same (passes/structures/base.py,
     #: auto_grid_size); the occupancy grid takes 64 on a GPU, 32 on a CPU adapter
     grid: int | None = setting(
         None, flag="--grid", metavar="N",
