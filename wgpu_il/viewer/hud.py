@@ -29,7 +29,10 @@ def hud_lines(viewer, timings: bool = True) -> list[str]:
     il = "off" if s.il == "off" else f"{s.il} K={s.kernel} L={s.vpl_level} scale {s.il_scale:g}"
     lines.append(f"IL {il}")
     n = grid_value(viewer.renderer)
-    shadows = s.shadows + (f", grid {n}^3" if n is not None and s.shadows == "grid" else "")
+    # the grid N of a structure built on a grid (its setup has one: grid, occupancy)
+    structure = viewer.renderer.structure
+    gridded = getattr(getattr(structure, "setup", None), "n", None) is not None
+    shadows = s.shadows + (f", grid {n}^3" if n is not None and gridded else "")
     if s.shadows != "off" and not shadows_traced(viewer.renderer):
         shadows += " (needs IL)"
     if f is not None and "segments_traced" in f.stats:
