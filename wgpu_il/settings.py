@@ -42,11 +42,10 @@ class RenderSettings:
     vpl_level: int = 2
     #: indirect-light resolution as a fraction of the output (the talk: ½)
     il_scale: float = 0.5
-    #: VPL singularity clamp in metres: E_j uses max(d², d_min²). 5 cm is about the spacing of
-    #: merged VPLs on the Cornell floor at the default level (4 texels × ~7 mm): closer than
-    #: that, one VPL stands for a patch rather than a point and 1/d² would blow up into a bright
-    #: blotch. It biases transfer only within a few centimetres; 0 gives the unclamped sum.
-    d_min: float = 0.05
+    #: optional VPL clamp in metres: E_j uses max(d² + R_j², d_min²). Each VPL is the disk of
+    #: the patch it stands for (R_j² = A_j/π, docs/VPL_FORM_FACTOR.md), which is already
+    #: bounded as d → 0, so no clamp is needed: 0. (The old point form needed 5 cm.)
+    d_min: float = 0.0
     #: indirect shadows: "off" or one of SHADOW_MODES' structures ("brute": the reference)
     shadows: str = "off"
     #: grid cells per axis N (N³ cells); None: automatic. The triangle-list grid takes

@@ -66,8 +66,8 @@ fn load_vpl(x: vec3f, n: vec3f, t: vec2i) -> Vpl {
     }
     v.position = xj.xyz;
     v.normal = textureLoad(rsm_normal, t, 0).xyz;
-    let phi = textureLoad(rsm_flux, t, 0).rgb;
-    v.irradiance = vpl_irradiance(x, n, v.position, v.normal, phi, params.scale.z);
+    let phi = textureLoad(rsm_flux, t, 0);  // rgb: Φ_j, w: the patch's area A_j
+    v.irradiance = vpl_irradiance(x, n, v.position, v.normal, phi.rgb, phi.w, params.scale.z);
     return v;
 }
 

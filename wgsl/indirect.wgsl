@@ -28,8 +28,8 @@ fn vpl(x: vec3f, n: vec3f, t: vec2i) -> vec3f {
         return vec3f(0.0);
     }
     let nj = textureLoad(rsm_normal, t, 0).xyz;
-    let phi = textureLoad(rsm_flux, t, 0).rgb;
-    return vpl_irradiance(x, n, xj.xyz, nj, phi, params.scale.z);
+    let phi = textureLoad(rsm_flux, t, 0);  // rgb: Φ_j, w: the patch's area A_j
+    return vpl_irradiance(x, n, xj.xyz, nj, phi.rgb, phi.w, params.scale.z);
 }
 
 @compute @workgroup_size(WORKGROUP, WORKGROUP)

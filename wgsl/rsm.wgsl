@@ -7,13 +7,17 @@
 
 // Slope-scaled depth bias of the shadow map, in depth slopes per texel (passes/rsm.py says why).
 override SLOPE_BIAS: f32 = 2.5;
+// The VPL patch's cos θ_s (surface normal · direction to the light) is clamped to at least this:
+// a texel seen edge-on covers an unbounded area, and its disk would spread Φ_j over all of it.
+// 0.1 caps A_j at 10× the texel's footprint perpendicular to the light (84° incidence).
+const MIN_PATCH_COSINE: f32 = 0.1;
 // The largest depth below 1 (the clear value, which the "less" depth test never passes).
 const BELOW_ONE: f32 = 0.99999994;
 
 struct RsmOut {
     @location(0) position: vec4f,  // w = 1 where a surface was drawn (cleared to 0)
     @location(1) normal: vec4f,
-    @location(2) flux: vec4f,      // rgb: Φ_j in W (per unit RGB)
+    @location(2) flux: vec4f,      // rgb: Φ_j in W (per unit RGB), w: the patch's area A_j in m²
     @builtin(frag_depth) depth: f32,
 }
 
@@ -44,10 +48,15 @@ fn fs_main(in: Varyings, @builtin(front_facing) front_facing: bool) -> RsmOut {
         texel_measure = light.rsm.w * cos_beta * cos_beta * cos_beta;  // ΔΩ_j = a² cos³β sr
     }
     let flux = albedo * light.radiant.rgb * cone_falloff(light, s.cos_alpha) * texel_measure;
+    let normal = facing_normal(in.normal, front_facing);
+    // The patch the texel covers (docs/VPL_FORM_FACTOR.md): A_j = ΔΩ_j·r_j²/cos θ_s for a spot,
+    // a² m² / cos θ_s for a directional light (1/r² is 1 there: sample_light's inv_r2).
+    let cos_surface = max(abs(dot(normal, s.to_light)), MIN_PATCH_COSINE);
+    let area = texel_measure / (s.inv_r2 * cos_surface);
     var out: RsmOut;
     out.position = vec4f(in.world, 1.0);
-    out.normal = vec4f(facing_normal(in.normal, front_facing), 0.0);
-    out.flux = vec4f(flux, 1.0);
+    out.normal = vec4f(normal, 0.0);
+    out.flux = vec4f(flux, area);
     out.depth = depth;
     return out;
 }

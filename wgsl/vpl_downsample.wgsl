@@ -1,5 +1,5 @@
-// VPL map: merge each 2^L×2^L block of RSM texels into one VPL (summed flux, flux-weighted
-// position and normal), so a K×K kernel spans 2^L times more of the light's view.
+// VPL map: merge each 2^L×2^L block of RSM texels into one VPL (summed flux and patch area,
+// flux-weighted position and normal), so a K×K kernel spans 2^L times more of the light's view.
 #include <layouts>
 
 override WORKGROUP: u32 = 8;
@@ -21,6 +21,7 @@ fn main(@builtin(global_invocation_id) id: vec3u) {
     let block = 1 << LEVEL;
     let base = vec2i(id.xy) * block;
     var flux = vec3f(0.0);
+    var area = 0.0;  // Σ A_j: the merged VPL stands for all of its texels' patches
     var weighted_position = vec3f(0.0);
     var weighted_normal = vec3f(0.0);
     var weight = 0.0;
@@ -33,7 +34,9 @@ fn main(@builtin(global_invocation_id) id: vec3u) {
             if (p.w == 0.0) {
                 continue;
             }
-            let phi = textureLoad(rsm_flux, t, 0).rgb;
+            let texel = textureLoad(rsm_flux, t, 0);
+            let phi = texel.rgb;
+            area += texel.w;
             // Weigh by the flux's luminance so the merged VPL sits where its light comes from.
             let w = dot(phi, vec3f(0.2126, 0.7152, 0.0722));
             flux += phi;
@@ -60,5 +63,5 @@ fn main(@builtin(global_invocation_id) id: vec3u) {
     }
     textureStore(vpl_position, out, vec4f(position, 1.0));
     textureStore(vpl_normal, out, vec4f(normal, 0.0));
-    textureStore(vpl_flux, out, vec4f(flux, 1.0));
+    textureStore(vpl_flux, out, vec4f(flux, area));
 }

@@ -43,20 +43,23 @@ def spot_cone_integral(light) -> float:
     return 2 * math.pi * ((1 - ci) + (ci - co) / 3)
 
 
-def vpl_irradiance(x, n, xj, nj, phi, d_min):
-    """E_j(x) = Φ_j/π · max(0, n_j·ω) · max(0, −n·ω) / max(d², d_min²), ω = (x − x_j)/|x − x_j|,
-    for one receiver (x, n) and arrays of VPLs (..., 3). A VPL at the receiver gives 0."""
+def vpl_irradiance(x, n, xj, nj, phi, d_min, area=0.0):
+    """E_j(x) = Φ_j/π · max(0, n_j·ω) · max(0, −n·ω) / max(d² + A_j/π, d_min²),
+    ω = (x − x_j)/|x − x_j|, for one receiver (x, n) and arrays of VPLs (..., 3) standing for
+    patches of area A_j (`area`, (...) or a scalar; 0: the point form). docs/VPL_FORM_FACTOR.md
+    derives the bounded (disk) denominator. A VPL at the receiver gives 0."""
     v = np.asarray(x, float) - np.asarray(xj, float)
     d2 = np.sum(v * v, axis=-1)
     safe = np.where(d2 > 0, d2, 1.0)
     w = v / np.sqrt(safe)[..., None]
     cos_j = np.maximum(0.0, np.sum(np.asarray(nj, float) * w, axis=-1))
     cos_x = np.maximum(0.0, -np.sum(np.asarray(n, float) * w, axis=-1))
-    geometry = np.where(d2 > 0, cos_j * cos_x / np.maximum(d2, d_min * d_min), 0.0)
+    denominator = np.maximum(d2 + np.asarray(area, float) / math.pi, d_min * d_min)
+    geometry = np.where(d2 > 0, cos_j * cos_x / denominator, 0.0)
     return np.asarray(phi, float) * (geometry / math.pi)[..., None]
 
 
-def vpl_rounding(x, n, xj, nj, phi, d_min):
+def vpl_rounding(x, n, xj, nj, phi, d_min, area=0.0):
     """A first-order bound on how far float32 arithmetic can move E_j (same shapes as
     `vpl_irradiance`), given float32 inputs: x − x_j is then rounded once, so each cosine
     carries an absolute error δ ≈ 6u (normalise, dot) whatever the distance. A VPL seen at a
@@ -69,7 +72,7 @@ def vpl_rounding(x, n, xj, nj, phi, d_min):
     cj, cx = np.sum(nj * w, axis=-1), -np.sum(n * w, axis=-1)
     delta = 6 * UNIT_ROUNDOFF
     near = (cj > -delta) & (cx > -delta) & (d2 > 0)
-    inv = 1.0 / np.maximum(d2, d_min * d_min)
+    inv = 1.0 / np.maximum(d2 + np.asarray(area, float) / math.pi, d_min * d_min)
     pj, px = np.maximum(cj, 0.0), np.maximum(cx, 0.0)
     spread = ((pj + delta) * (px + delta) - pj * px + 2 * delta * pj * px) * inv / math.pi
     return np.asarray(phi, float) * np.where(near, spread, 0.0)[..., None]
@@ -103,9 +106,23 @@ def spot_rsm_flux(light, resolution: int, albedo, covered) -> np.ndarray:
     return np.where(np.asarray(covered, bool)[..., None], flux, 0.0)
 
 
+def spot_rsm_area(light, resolution: int, position, normal, covered,
+                  min_cosine: float = 0.1) -> np.ndarray:
+    """The patch area each RSM texel of a spot light stands for (rsm.wgsl, flux.w):
+    A_j = ΔΩ_j · r_j² / max(|cos θ_s|, min_cosine), ΔΩ_j = a² cos³β_j, r_j the distance from the
+    light, θ_s the angle between the surface normal and the light ray. R×R, 0 where uncovered."""
+    a = 2 * math.tan(light.outer_cone_angle) / resolution
+    omega = a * a * spot_texel_cosines(light, resolution) ** 3
+    v = np.asarray(light.position, float) - np.asarray(position, float)[..., :3]
+    r2 = np.sum(v * v, axis=-1)
+    cos_s = np.abs(np.sum(np.asarray(normal, float)[..., :3] * v, axis=-1)) / np.sqrt(np.maximum(r2, 1e-30))
+    area = omega * r2 / np.maximum(cos_s, min_cosine)
+    return np.where(np.asarray(covered, bool), area, 0.0)
+
+
 def downsample_vpls(position, normal, flux, level: int):
     """The VPL map: each 2^L×2^L block of RSM texels merged into one VPL, as vpl_downsample.wgsl
-    does it: flux summed; position and normal weighted by the flux's luminance (the plain mean
+    does it: flux and patch area (flux.w) summed; position and normal weighted by the flux's luminance (the plain mean
     position, and a zero normal, when the block's flux is black); w = 1 where any texel of the
     block is covered, else all zeros. Inputs R×R×4, outputs (R/2^L)×(R/2^L)×4."""
     b = 1 << level
@@ -131,7 +148,7 @@ def downsample_vpls(position, normal, flux, level: int):
                 pos, nrm = p[on, :3].mean(0), np.zeros(3)
             out_p[ty, tx] = [*pos, 1.0]
             out_n[ty, tx] = [*nrm, 0.0]
-            out_f[ty, tx] = [*phi.sum(0), 1.0]
+            out_f[ty, tx] = [*phi.sum(0), f[on, 3].sum()]
     return out_p, out_n, out_f
 
 
@@ -193,15 +210,15 @@ def anchor_rounding(clip_from_world, map_size: int, x) -> float:
 
 
 def _vpls_at(vpls, tx, ty):
-    """VPL arrays at integer texel coordinates (any shape); texels outside the map or not
-    covered get zero flux (contribute nothing)."""
+    """VPL arrays (position, normal, flux, area) at integer texel coordinates (any shape);
+    texels outside the map or not covered get zero flux (contribute nothing)."""
     position, normal, flux = vpls
     size = position.shape[0]
     inside = (tx >= 0) & (tx < size) & (ty >= 0) & (ty < size)
     cx, cy = np.clip(tx, 0, size - 1), np.clip(ty, 0, size - 1)
     p, n, f = position[cy, cx].astype(float), normal[cy, cx].astype(float), flux[cy, cx].astype(float)
     live = inside & (p[..., 3] != 0)
-    return p[..., :3], n[..., :3], np.where(live[..., None], f[..., :3], 0.0)
+    return p[..., :3], n[..., :3], np.where(live[..., None], f[..., :3], 0.0), f[..., 3]
 
 
 def kernel_sum(x, n, vpls, t0, k: int, d_min: float, corner=(0, 0)):
@@ -209,8 +226,8 @@ def kernel_sum(x, n, vpls, t0, k: int, d_min: float, corner=(0, 0)):
     half = (k - 1) // 2
     offs = np.arange(k) - half
     ty, tx = np.meshgrid(t0[1] + corner[1] + offs, t0[0] + corner[0] + offs, indexing="ij")
-    p, nj, phi = _vpls_at(vpls, tx, ty)
-    return vpl_irradiance(x, n, p, nj, phi, d_min).reshape(-1, 3).sum(0)
+    p, nj, phi, area = _vpls_at(vpls, tx, ty)
+    return vpl_irradiance(x, n, p, nj, phi, d_min, area).reshape(-1, 3).sum(0)
 
 
 def naive4(x, n, vpls, t0, sub, k: int, d_min: float):
@@ -229,8 +246,8 @@ def nine_blocks(x, n, vpls, t0, sub, k: int, d_min: float):
     half = (k - 1) // 2
     offs = np.arange(k + 1) - half
     ty, tx = np.meshgrid(t0[1] + offs, t0[0] + offs, indexing="ij")
-    p, nj, phi = _vpls_at(vpls, tx, ty)
-    e = vpl_irradiance(x, n, p, nj, phi, d_min)  # (K+1, K+1, 3), [row, column]
+    p, nj, phi, area = _vpls_at(vpls, tx, ty)
+    e = vpl_irradiance(x, n, p, nj, phi, d_min, area)  # (K+1, K+1, 3), [row, column]
     first, inner, last = slice(0, 1), slice(1, k), slice(k, k + 1)
 
     def block(rows, cols):
@@ -249,7 +266,7 @@ def full_sum(x, n, vpls, d_min: float):
     position, normal, flux = vpls
     live = position[..., 3] != 0
     return vpl_irradiance(x, n, position[live][:, :3], normal[live][:, :3],
-                          flux[live][:, :3], d_min).sum(0)
+                          flux[live][:, :3], d_min, flux[live][:, 3]).sum(0)
 
 
 def gather(mode: str, gbuffer_position, gbuffer_normal, vpls, clip_from_world, k: int,
@@ -283,7 +300,7 @@ def gather(mode: str, gbuffer_position, gbuffer_normal, vpls, clip_from_world, k
                     position, normal, flux = vpls
                     live = position[..., 3] != 0
                     slack[qy, qx] = vpl_rounding(x, n, position[live][:, :3], normal[live][:, :3],
-                                                 flux[live][:, :3], d_min).sum(0)
+                                                 flux[live][:, :3], d_min, flux[live][:, 3]).sum(0)
                 continue
             t0, sub, valid = kernel_anchor(clip_from_world, map_size, x)
             if not valid:
@@ -308,7 +325,7 @@ def gather(mode: str, gbuffer_position, gbuffer_normal, vpls, clip_from_world, k
                 wy[0], wy[-1] = 1 - sy, sy
                 offs = np.arange(k + 1) - (k - 1) // 2
                 ty, tx = np.meshgrid(t0[1] + offs, t0[0] + offs, indexing="ij")
-                p, nj, phi = _vpls_at(vpls, tx, ty)
+                p, nj, phi, area = _vpls_at(vpls, tx, ty)
                 weights = (wy[:, None] * wx[None, :])[..., None]
-                slack[qy, qx] += (weights * vpl_rounding(x, n, p, nj, phi, d_min)).reshape(-1, 3).sum(0)
+                slack[qy, qx] += (weights * vpl_rounding(x, n, p, nj, phi, d_min, area)).reshape(-1, 3).sum(0)
     return (out, slack) if sensitivity else out

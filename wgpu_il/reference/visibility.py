@@ -120,13 +120,14 @@ def segment_hits(p0: np.ndarray, p1: np.ndarray, tris: np.ndarray, eps_t: float 
 # ----------------------------------------------------------------------------- blocked IL
 
 
-def vpl_irradiance(x, n, xj, nj, phi, d_min):
-    """PIPELINE.md: E = Φ/π · max(0, nj·ω) · max(0, −n·ω) / max(d², d_min²), ω = (x − xj)/d."""
+def vpl_irradiance(x, n, xj, nj, phi, d_min, area=0.0):
+    """PIPELINE.md: E = Φ/π · max(0, nj·ω) · max(0, −n·ω) / max(d² + A/π, d_min²), ω = (x − xj)/d
+    (A: the VPL's patch area, docs/VPL_FORM_FACTOR.md)."""
     v = x - xj
     d2 = np.sum(v * v, -1)
     with np.errstate(invalid="ignore", divide="ignore"):
         w = v / np.sqrt(d2)[..., None]
-    g = np.maximum(0, np.sum(nj * w, -1)) * np.maximum(0, -np.sum(n * w, -1)) / np.maximum(d2, d_min ** 2)
+    g = np.maximum(0, np.sum(nj * w, -1)) * np.maximum(0, -np.sum(n * w, -1)) / np.maximum(d2 + np.asarray(area) / np.pi, d_min ** 2)
     g = np.where(d2 > 0, g, 0.0)
     return phi * (g / np.pi)[..., None]
 
@@ -181,9 +182,10 @@ def blocked_il(receivers, normals, rsm_position, rsm_normal, rsm_flux, points, t
     xj = rsm_position[tc[..., 1], tc[..., 0]].astype(np.float64)
     nj = rsm_normal[tc[..., 1], tc[..., 0], :3].astype(np.float64)
     phi = rsm_flux[tc[..., 1], tc[..., 0], :3].astype(np.float64)
+    area = rsm_flux[tc[..., 1], tc[..., 0], 3].astype(np.float64)
     present = inside & (xj[..., 3] != 0)
     e = weights[..., None] * vpl_irradiance(receivers[:, None], normals[:, None], xj[..., :3],
-                                            nj, phi, d_min)
+                                            nj, phi, d_min, area)
     e = np.where(present[..., None], e, 0.0)
     traced = np.any(e > 0, axis=-1)
     pi, vi = np.nonzero(traced)

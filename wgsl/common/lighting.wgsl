@@ -37,15 +37,19 @@ fn sample_light(light: LightUniforms, x: vec3f) -> LightSample {
     return s;
 }
 
-// Irradiance at receiver (x, n) from a VPL of flux phi at (xj, nj) (PIPELINE.md "Radiometry"):
-// E = Φ/π · max(0, nj·ω) · max(0, −n·ω) / max(d², d_min²), ω = (x − xj)/|x − xj|.
-fn vpl_irradiance(x: vec3f, n: vec3f, xj: vec3f, nj: vec3f, phi: vec3f, d_min2: f32) -> vec3f {
+// Irradiance at receiver (x, n) from a VPL of flux phi at (xj, nj) that stands for a patch of
+// area `area` (docs/VPL_FORM_FACTOR.md): the patch as a Lambertian disk of radius R, R² = A/π,
+// E = Φ/π · max(0, nj·ω) · max(0, −n·ω) / max(d² + R², d_min²), ω = (x − xj)/|x − xj|.
+// On the disk's axis this is exact; for d ≫ R it is the point form Φ/π·cos·cos/d², and unlike
+// the point form it stays finite as d → 0 (no d_min clamp needed: d_min defaults to 0).
+fn vpl_irradiance(x: vec3f, n: vec3f, xj: vec3f, nj: vec3f, phi: vec3f, area: f32,
+                  d_min2: f32) -> vec3f {
     let v = x - xj;
     let d2 = dot(v, v);
     if (d2 <= 0.0) {
         return vec3f(0.0);  // receiver on the VPL itself: no direction, no transfer
     }
     let w = v * inverseSqrt(d2);
-    let geometry = max(0.0, dot(nj, w)) * max(0.0, -dot(n, w)) / max(d2, d_min2);
+    let geometry = max(0.0, dot(nj, w)) * max(0.0, -dot(n, w)) / max(d2 + area / PI, d_min2);
     return phi * (geometry / PI);
 }
