@@ -37,6 +37,9 @@ def _add_render_options(p: argparse.ArgumentParser):
     p.add_argument("--grid", type=int, default=DEFAULTS.grid, metavar="N",
                    help="indirect-shadow grid cells per axis (default: automatic, 1.5·∛(blocker "
                         "triangles) within 8…128, 8…32 on lavapipe; occupancy: 64, 32 on lavapipe)")
+    p.add_argument("--shadow-map-size", type=int, default=DEFAULTS.shadow_map_size, metavar="S",
+                   help="direct light's shadow map side S (S×S depth; default: 2048 on a GPU, "
+                        "1024 on a CPU adapter)")
     p.add_argument("--lightmap-size", type=int, default=DEFAULTS.lightmap_size, metavar="S",
                    help="light-map texels per side for --shadows lightmap[-buckets] (default: 256 "
                         "on a GPU, 128 on lavapipe)")
@@ -64,7 +67,8 @@ def _settings(args) -> dict:
     return dict(exposure=args.exposure, tonemap=args.tonemap, il=args.il, kernel=args.kernel,
                 rsm_size=args.rsm_size, il_scale=args.il_scale, d_min=args.d_min,
                 pcf_radius=args.pcf, temporal=args.temporal, shadows=args.shadows, grid=args.grid,
-                lightmap_size=args.lightmap_size, lightmap_buckets=args.lightmap_buckets,
+                lightmap_size=args.lightmap_size, shadow_map_size=args.shadow_map_size,
+                lightmap_buckets=args.lightmap_buckets,
                 occupancy_skip=args.occupancy_skip, shadow_scale=args.shadow_scale,
                 shadow_blockers=args.shadow_blockers.split(",") if args.shadow_blockers else None)
 

@@ -86,7 +86,7 @@ LIGHT = Struct("LightUniforms", [
     ("cone", "vec4f"),           # cos(inner), cos(outer), glTF scale 1/max(1e-3, cos i − cos o), tan(fov/2)
     ("rsm", "vec4f"),            # R, 1/R, texel side a (spot: on the image plane at distance 1;
                                  # directional: metres), texel area a² (sr at the axis / m²)
-    ("shadow", "vec4f"),         # normal offset (texels), constant depth bias, PCF radius (texels), unused
+    ("shadow", "vec4f"),         # shadow map: normal offset (texels), texel side and PCF radius (as rsm.z), side S
 ])
 
 MATERIAL = Struct("MaterialUniforms", [

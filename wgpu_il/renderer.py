@@ -24,6 +24,7 @@ from .passes.indirect import IndirectLightPass
 from .passes.lightmap import LightmapPass
 from .passes.occupancy import OccupancyPass
 from .passes.rsm import RsmPass
+from .passes.shadow_map import DEFAULT_SIZE_CPU, DEFAULT_SIZE_GPU, ShadowMapPass, pcf_radius
 from .passes.temporal import TemporalFilterPass
 from .passes.tonemap import TonemapPass
 from .passes.upsample import BilateralUpsamplePass
@@ -75,6 +76,7 @@ class Renderer:
         self.timer = g.GpuTimer(self.gpu)
         self.gbuffer = GBufferPass(self.gpu, self.frame_bgl, self.material_bgl)
         self.rsm = RsmPass(self.gpu, self.frame_bgl, self.material_bgl)
+        self.shadow_map = ShadowMapPass(self.gpu, self.frame_bgl, self.material_bgl)
         self.composite = CompositePass(self.gpu)
         self.tonemap = TonemapPass(self.gpu)
         self.il_upsample = BilateralUpsamplePass(self.gpu, "upsample", "il.lowres", "il.upsampled")
@@ -105,6 +107,8 @@ class Renderer:
     def _check_limits(self, s: RenderSettings):
         self.gpu.check_texture_size(s.width, s.height, "image size")
         self.gpu.check_texture_size(s.rsm_size, s.rsm_size, "RSM size")
+        if s.shadow_map_size is not None:
+            self.gpu.check_texture_size(s.shadow_map_size, s.shadow_map_size, "shadow map size")
 
     def _uniform_bind_group(self, buffer):
         return self.device.create_bind_group(layout=self.frame_bgl, entries=[
@@ -157,6 +161,12 @@ class Renderer:
         if self._grid_pass is None:
             self._grid_pass = GridPass(self.gpu)
         return self._grid_pass
+
+    def shadow_map_size(self) -> int:
+        """S: the `shadow_map_size` setting, or 2048 on a GPU / 1024 on a CPU adapter (lavapipe)."""
+        if self.settings.shadow_map_size is not None:
+            return self.settings.shadow_map_size
+        return DEFAULT_SIZE_CPU if self.gpu.info.get("adapter_type") == "CPU" else DEFAULT_SIZE_GPU
 
     def lightmap_size(self) -> int:
         """S: the `lightmap_size` setting, or 256 on a GPU / 128 on a CPU adapter (lavapipe)."""
@@ -315,8 +325,9 @@ class Renderer:
         passes = self._active_passes()
         outputs = [o for p in passes for o in p.outputs] + [BLOCKED_PLACEHOLDER]
         vpl = (s.vpl_size, s.vpl_size)
+        shadow_map = (self.shadow_map_size(),) * 2
         self.textures.ensure(outputs, {"full": full, "il": low, "rsm": rsm, "vpl": vpl,
-                                       "shadow": s.shadow_size})
+                                       "shadow": s.shadow_size, "shadow_map": shadow_map})
         projection = self._write_uniforms(camera, light, gpu_scene)
         if self.shadows_on():
             self._prepare_shadows(scene, gpu_scene, light, projection)
@@ -381,7 +392,7 @@ class Renderer:
         self._history = (key, clip) if self.temporal_on() else None
 
     def _active_passes(self):
-        passes = [self.gbuffer, self.rsm, self._direct_pass()]
+        passes = [self.gbuffer, self.rsm, self.shadow_map, self._direct_pass()]
         if self._vpl_map_pass() is not None:
             passes.append(self._vpl_map_pass())
         if self.settings.il != "off":
@@ -403,7 +414,9 @@ class Renderer:
                             gpu_scene, full)
         # 2. RSM from the light (its depth is the shadow map)
         self.rsm.record(encoder, self.timer, t, self.light_bind_group, gpu_scene)
-        # Direct light needs only the G-buffer and the shadow map
+        # 2c. the direct light's shadow map (depth only, its own size); direct light needs only
+        # the G-buffer and the shadow map
+        self.shadow_map.record(encoder, self.timer, t, self.light_bind_group, gpu_scene)
         self._direct_pass().record(encoder, self.timer, t, self.light_buffer, full)
         if self._vpl_map_pass() is not None:
             # 2b. merge RSM texels into the coarser VPL map the kernel gathers from
@@ -484,7 +497,8 @@ class Renderer:
             clip_from_world=proj.clip_from_world, position=position,
             direction=[*light.direction, 0.0], radiant=[*light.radiant_color, 0.0], cone=cone,
             rsm=[s.rsm_size, 1 / s.rsm_size, proj.texel_side, proj.texel_area],
-            shadow=[SHADOW_NORMAL_OFFSET, 0.0, 1.0, 0.0]))
+            shadow=[SHADOW_NORMAL_OFFSET, proj.texel_side * s.rsm_size / self.shadow_map_size(),
+                    pcf_radius(proj.texel_side, s.rsm_size), self.shadow_map_size()]))
         return proj
 
     def _poison(self, names):

@@ -28,8 +28,13 @@ class RenderSettings:
     tonemap: str = "aces"
     #: RSM resolution R (R×R texels); 256 as in the talk
     rsm_size: int = 256
-    #: PCF radius r: (2r+1)² bilinear comparison taps in the direct-light shadow lookup
+    #: PCF radius r: (2r+1)² bilinear comparison taps in the direct-light shadow lookup, spread
+    #: over a fixed radius in metres on the receiver (passes/shadow_map.py)
     pcf_radius: int = 1
+    #: side S of the direct light's shadow map (depth only, S×S, independent of the RSM); None:
+    #: 2048 on a GPU, 1024 on a CPU adapter (lavapipe). The RSM's 256² as the shadow map gave the
+    #: Cornell box's direct light 0.108 rel. RMSE from the path tracer, 1024² 0.031
+    shadow_map_size: int | None = None
     #: indirect light: "kernel" (nine-block smooth K×K), "naive4", "full" (every RSM texel), "off"
     il: str = "kernel"
     #: K, the kernel's side in RSM texels (odd); the talk's 15×15
@@ -129,7 +134,7 @@ class RenderSettings:
             raise SettingsError(f"shadow_scale must be one of {list(SHADOW_SCALES)}, "
                                 f"got {self.shadow_scale!r}")
         for name, low, high in (("grid", 1, 1024), ("node_capacity", 1, 1 << 32),
-                                ("lightmap_size", 8, 2048)):
+                                ("lightmap_size", 8, 2048), ("shadow_map_size", 16, 16384)):
             v = getattr(self, name)
             if v is not None and (not isinstance(v, int) or isinstance(v, bool) or not low <= v <= high):
                 raise SettingsError(f"{name} must be None or an integer in {low}..{high}, got {v!r}")

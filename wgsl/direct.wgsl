@@ -13,33 +13,49 @@ override PCF_RADIUS: i32 = 1;  // (2r+1)² bilinear comparison taps: 3×3 by def
 @group(0) @binding(5) var shadow_sampler: sampler_comparison;
 @group(0) @binding(6) var direct_out: texture_storage_2d<rgba32float, write>;
 
-// Fraction of the light that reaches x, filtered over neighbouring shadow-map texels.
+// A unit basis of the plane orthogonal to n (Duff et al. 2017, branchless).
+fn tangent_basis(n: vec3f) -> mat2x3f {
+    let sign = select(-1.0, 1.0, n.z >= 0.0);
+    let a = -1.0 / (sign + n.z);
+    let b = n.x * n.y * a;
+    return mat2x3f(vec3f(1.0 + sign * n.x * n.x * a, sign * b, -sign * n.x),
+                   vec3f(b, sign + n.y * n.y * a, -n.y));
+}
+
+// Fraction of the light that reaches x, filtered over the shadow map (its own size, not the
+// RSM's: passes/shadow_map.py). light.shadow = (normal offset in texels, texel side of the map,
+// PCF radius, map side S); sides and radius as light.rsm.z: on the image plane at distance 1
+// for a spot (metres at x: × the depth along the axis), metres for a directional light.
 fn shadow_visibility(x: vec3f, n: vec3f, to_light: vec3f) -> f32 {
-    let resolution = light.rsm.x;
-    // Normal offset: push the lookup point off the surface by about one shadow-map texel's world
-    // size (which grows with distance for a perspective map) so a surface does not shadow itself.
+    // World size of one shadow-map texel at x (it grows with distance for a perspective map).
     // (a select, not `var` + `if`: that form makes lavapipe (Mesa 22.3) leak ~190 KB of host
     // memory per dispatch and run the pass 7× slower)
-    let texel_world = select(
-        light.rsm.z, light.rsm.z * max(dot(x - light.position.xyz, light.direction.xyz), 0.0),
-        light.position.w != 0.0);
+    let to_world = select(1.0, max(dot(x - light.position.xyz, light.direction.xyz), 0.0),
+                          light.position.w != 0.0);
+    let texel_world = light.shadow.y * to_world;
+    // Normal offset: push the lookup point off the surface by about one texel so a surface does
+    // not shadow itself.
     let slope = 1.0 - max(dot(n, to_light), 0.0);
     let p = x + n * (texel_world * light.shadow.x * (0.25 + slope));
-    let clip = light.clip_from_world * vec4f(p, 1.0);
-    if (clip.w <= 0.0) {
-        return 0.0;  // behind a spot light: the cone falloff is 0 there anyway
-    }
-    let ndc = clip.xyz / clip.w;
-    let uv = vec2f(ndc.x * 0.5 + 0.5, 0.5 - ndc.y * 0.5);
-    if (any(uv < vec2f(0.0)) || any(uv > vec2f(1.0))) {
-        return 1.0;  // outside the map: nothing there can cast a shadow
-    }
-    let depth = ndc.z - light.shadow.y;
+    // PCF taps on a (2r+1)² grid in the receiver's tangent plane, spanning a radius fixed in
+    // world units at x: the penumbra is the same for any map size, and each tap lies on the
+    // receiver's own plane, so a sloped receiver needs no more depth bias for wide kernels. A map
+    // too coarse for the radius gets one texel instead (fewer metres would alias).
+    let radius = max(light.shadow.z, light.shadow.y) * to_world;
+    let spacing = radius / f32(max(PCF_RADIUS, 1));
+    let tangents = tangent_basis(n);
     var lit = 0.0;
     for (var dy = -PCF_RADIUS; dy <= PCF_RADIUS; dy++) {
         for (var dx = -PCF_RADIUS; dx <= PCF_RADIUS; dx++) {
-            let offset = vec2f(f32(dx), f32(dy)) * light.shadow.z / resolution;
-            lit += textureSampleCompareLevel(shadow_map, shadow_sampler, uv + offset, depth);
+            let tap = p + tangents * (vec2f(f32(dx), f32(dy)) * spacing);
+            let clip = light.clip_from_world * vec4f(tap, 1.0);
+            // behind a spot light the cone falloff is 0 anyway; outside the map nothing can
+            // cast a shadow: both count as lit here
+            let ndc = clip.xyz / max(clip.w, 1e-20);
+            let uv = vec2f(ndc.x * 0.5 + 0.5, 0.5 - ndc.y * 0.5);
+            let outside = clip.w <= 0.0 || any(uv < vec2f(0.0)) || any(uv > vec2f(1.0));
+            let v = textureSampleCompareLevel(shadow_map, shadow_sampler, uv, ndc.z);
+            lit += select(v, 1.0, outside);
         }
     }
     let taps = f32((2 * PCF_RADIUS + 1) * (2 * PCF_RADIUS + 1));

@@ -20,5 +20,5 @@ class DirectLightPass(ComputePass):
     def record(self, encoder, timer, t, light_buffer, size):
         bg = self.bind(t.generation(), [
             light_buffer, t["gbuffer.position"], t["gbuffer.normal"], t["gbuffer.albedo"],
-            t["rsm.depth"], self.sampler, t["direct"]])
+            t["shadow_map.depth"], self.sampler, t["direct"]])
         self.dispatch(encoder, timer, bg, *size)
