@@ -18,6 +18,7 @@ from .passes.blocked import BlockedLightPass
 from .passes.blocked_blur import BlockedBlurPass
 from .passes.composite import CompositePass
 from .passes.direct import DirectLightPass
+from .passes.far_field import FarFieldPass, FarUpsamplePass, FarVplMapPass, far_field_size
 from .passes.gbuffer import GBufferPass
 from .passes.grid import GridPass, auto_grid_size, blocker_ranges
 from .passes.indirect import IndirectLightPass
@@ -80,6 +81,12 @@ class Renderer:
         self.composite = CompositePass(self.gpu)
         self.tonemap = TonemapPass(self.gpu)
         self.il_upsample = BilateralUpsamplePass(self.gpu, "upsample", "il.lowres", "il.upsampled")
+        # il="hybrid": the near field goes to il.near_upsampled, and the far-field upsampler
+        # writes il.upsampled = near + far (passes/far_field.py)
+        self.near_upsample = BilateralUpsamplePass(self.gpu, "upsample", "il.lowres",
+                                                   "il.near_upsampled")
+        self.far_upsample = FarUpsamplePass(self.gpu)
+        self._far: dict[tuple, tuple] = {}
         self.temporal = TemporalFilterPass(self.gpu)
         self._history = None  # (key, previous clip_from_world) of the frame the history holds
         self._direct: dict[int, DirectLightPass] = {}
@@ -126,10 +133,20 @@ class Renderer:
             self._indirect[key] = IndirectLightPass(self.gpu, *key)
         return self._indirect[key]
 
+    def _far_passes(self) -> tuple[FarVplMapPass, FarFieldPass]:
+        """il="hybrid": the coarse VPL map and the far-field gather for the current settings."""
+        s = self.settings
+        key = (s.kernel, s.far_vpls, s.rsm_size, s.vpl_level)
+        if key not in self._far:
+            coarse_level = (s.rsm_size // s.far_vpls).bit_length() - 1
+            self._far[key] = (FarVplMapPass(self.gpu, coarse_level),
+                              FarFieldPass(self.gpu, s.kernel, s.far_vpls, s.vpl_size // s.far_vpls))
+        return self._far[key]
+
     def _vpl_map_pass(self) -> VplMapPass | None:
         """The RSM-merging pass when the kernel gathers from a coarser level, else None."""
         s = self.settings
-        if s.il not in ("kernel", "naive4") or s.vpl_level == 0:
+        if s.il not in ("kernel", "naive4", "hybrid") or s.vpl_level == 0:
             return None
         if s.vpl_level not in self._vpl_map:
             self._vpl_map[s.vpl_level] = VplMapPass(self.gpu, s.vpl_level)
@@ -240,7 +257,9 @@ class Renderer:
         return {}
 
     def _blocked_pass(self) -> BlockedLightPass:
-        key = (self.settings.il, self.settings.kernel, self.settings.shadows)
+        s = self.settings
+        far = (s.far_vpls, s.vpl_size // s.far_vpls) if s.il == "hybrid" else (1, 1)
+        key = (s.il, s.kernel, s.shadows, *far)
         if key not in self._blocked:
             self._blocked[key] = BlockedLightPass(self.gpu, *key)
         return self._blocked[key]
@@ -327,7 +346,9 @@ class Renderer:
         vpl = (s.vpl_size, s.vpl_size)
         shadow_map = (self.shadow_map_size(),) * 2
         self.textures.ensure(outputs, {"full": full, "il": low, "rsm": rsm, "vpl": vpl,
-                                       "shadow": s.shadow_size, "shadow_map": shadow_map})
+                                       "shadow": s.shadow_size, "shadow_map": shadow_map,
+                                       "far_vpl": (s.far_vpls, s.far_vpls),
+                                       "far_il": far_field_size(*full)})
         projection = self._write_uniforms(camera, light, gpu_scene)
         if self.shadows_on():
             self._prepare_shadows(scene, gpu_scene, light, projection)
@@ -369,6 +390,10 @@ class Renderer:
             per_pixel = self._indirect_pass().vpl_evaluations_per_pixel(self.vpl_source()[1])
             stats["il_pixels"] = low[0] * low[1]
             stats["vpl_evaluations"] = low[0] * low[1] * per_pixel
+            if s.il == "hybrid":
+                far = far_field_size(*full)
+                stats["far_field_pixels"] = far[0] * far[1]
+                stats["vpl_evaluations"] += far[0] * far[1] * s.far_vpls ** 2
         stats.update(shadow_stats)
         return Frame(color=None if hdr is None else hdr[..., :3].copy(),
                      image=None if display is None else display[..., :3].copy(), buffers=data,
@@ -395,7 +420,10 @@ class Renderer:
         passes = [self.gbuffer, self.rsm, self.shadow_map, self._direct_pass()]
         if self._vpl_map_pass() is not None:
             passes.append(self._vpl_map_pass())
-        if self.settings.il != "off":
+        if self.settings.il == "hybrid":
+            passes += [self._indirect_pass(), self.near_upsample, *self._far_passes(),
+                       self.far_upsample]
+        elif self.settings.il != "off":
             passes += [self._indirect_pass(), self.il_upsample]
         else:
             passes += [self.il_upsample]  # allocated (and cleared) so the composite can bind it
@@ -425,7 +453,18 @@ class Renderer:
             # 3. indirect light at low resolution, 4. bilateral upsampling
             self._indirect_pass().record(encoder, self.timer, t, self.light_buffer, low, full,
                                          s.d_min, self.vpl_source())
-            self.il_upsample.record(encoder, self.timer, t, self.camera_buffer, low, full)
+            if s.il == "hybrid":
+                # 3b. the hybrid gather's far field: coarse VPL map, far field at ¼ res, and
+                # its upsampling added to the near field's (passes/far_field.py)
+                far_map, far_field = self._far_passes()
+                far_low = far_field_size(*full)
+                self.near_upsample.record(encoder, self.timer, t, self.camera_buffer, low, full)
+                far_map.record(encoder, self.timer, t, (s.far_vpls, s.far_vpls))
+                far_field.record(encoder, self.timer, t, self.light_buffer, far_low, full,
+                                 s.d_min, self.vpl_source())
+                self.far_upsample.record(encoder, self.timer, t, self.camera_buffer, far_low, full)
+            else:
+                self.il_upsample.record(encoder, self.timer, t, self.camera_buffer, low, full)
         if self.shadows_on():
             # 5. the shadow structure: grid of triangle lists, light map or occupancy grid (the
             # reference "brute" traces every triangle instead), 6. blocked IL at low resolution,

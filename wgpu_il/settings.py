@@ -7,7 +7,7 @@ from dataclasses import dataclass
 
 from .errors import SettingsError
 
-IL_MODES = ("kernel", "naive4", "full", "off")
+IL_MODES = ("hybrid", "kernel", "naive4", "full", "off")
 IL_SCALES = (1.0, 0.5, 0.25)
 TONEMAPS = ("aces", "reinhard", "clamp")
 #: indirect-shadow structures: "grid" (world-space 3D grid of triangle lists), "lightmap" (2D map
@@ -35,8 +35,11 @@ class RenderSettings:
     #: 2048 on a GPU, 1024 on a CPU adapter (lavapipe). The RSM's 256² as the shadow map gave the
     #: Cornell box's direct light 0.108 rel. RMSE from the path tracer, 1024² 0.031
     shadow_map_size: int | None = None
-    #: indirect light: "kernel" (nine-block smooth K×K), "naive4", "full" (every RSM texel), "off"
-    il: str = "kernel"
+    #: indirect light: "hybrid" (the kernel as near field + every coarse VPL as far field,
+    #: passes/far_field.py), "kernel" (nine-block smooth K×K), "naive4", "full" (every RSM
+    #: texel), "off". The kernel alone reaches only texels near the receiver's projection into
+    #: the light's view; hybrid counts every texel once, so it has the full gather's energy
+    il: str = "hybrid"
     #: K, the kernel's side in RSM texels (odd); the talk's 15×15
     kernel: int = 15
     #: RSM level the kernel gathers from: each VPL merges 2^L×2^L RSM texels (flux summed).
@@ -45,6 +48,10 @@ class RenderSettings:
     #: which at R = 256 reaches only ~6% of the view (light barely leaves its own surface).
     #: L = 3 reaches further but its 64×-flux VPLs show as blotches near receivers.
     vpl_level: int = 2
+    #: il="hybrid": coarse VPLs per side C of the far field (C² clusters over the whole light's
+    #: view, each R/C RSM texels on a side). 32: 1024 VPLs per ¼-res pixel, about as many VPL
+    #: evaluations per frame as the 16² near-field kernel at ½ res
+    far_vpls: int = 32
     #: indirect-light resolution as a fraction of the output (the talk: ½)
     il_scale: float = 0.5
     #: optional VPL clamp in metres: E_j uses max(d² + R_j², d_min²). Each VPL is the disk of
@@ -98,7 +105,7 @@ class RenderSettings:
             if getattr(self, name) not in options:
                 raise SettingsError(f"{name} must be one of {list(options)}, got {getattr(self, name)!r}")
 
-        for name in ("width", "height", "rsm_size", "kernel", "pcf_radius", "vpl_level"):
+        for name in ("width", "height", "rsm_size", "kernel", "pcf_radius", "vpl_level", "far_vpls"):
             v = getattr(self, name)
             if not isinstance(v, int) or isinstance(v, bool):
                 raise SettingsError(f"{name} must be an integer, got {v!r}")
@@ -118,10 +125,17 @@ class RenderSettings:
         if self.vpl_level < 0 or self.rsm_size % (1 << self.vpl_level):
             raise SettingsError(f"vpl_level {self.vpl_level} must be ≥ 0 and 2^level must divide "
                                 f"rsm_size {self.rsm_size}")
-        if self.il in ("kernel", "naive4") and self.kernel > self.vpl_size:
+        if self.il in ("kernel", "naive4", "hybrid") and self.kernel > self.vpl_size:
             raise SettingsError(
                 f"kernel size K={self.kernel} exceeds the VPL map ({self.vpl_size}² texels = "
                 f"rsm_size {self.rsm_size} / 2^vpl_level {self.vpl_level}); lower vpl_level or K")
+        if self.il == "hybrid":
+            cluster = self.vpl_size // max(self.far_vpls, 1)
+            if (not 1 <= self.far_vpls <= min(128, self.vpl_size) or self.vpl_size % self.far_vpls
+                    or cluster & (cluster - 1)):
+                raise SettingsError(
+                    f"far_vpls must be a power-of-two divisor of the VPL map's side {self.vpl_size} "
+                    f"(rsm_size / 2^vpl_level), at most 128, got {self.far_vpls}")
         if not 0 <= self.pcf_radius <= 4:
             raise SettingsError(f"pcf_radius must be in 0..4, got {self.pcf_radius}")
         if not (self.d_min >= 0 and self.d_min < 1e3):

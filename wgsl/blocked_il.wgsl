@@ -11,6 +11,7 @@
 #include <layouts>
 #include "common/lighting.wgsl"
 #include "common/rsm_kernel.wgsl"
+#include "common/far_field.wgsl"
 #include "common/grid_trace.wgsl"
 #include "common/lightmap_trace.wgsl"
 #include "common/occupancy_trace.wgsl"
@@ -45,6 +46,14 @@ override STRUCTURE: u32 = 0u;
 @group(0) @binding(16) var blocked_out: texture_storage_2d<rgba32float, write>;
 @group(0) @binding(17) var<storage, read> grid_vertices: array<vec4f>;
 @group(0) @binding(18) var<uniform> lightmap: LightmapParams;
+// il="hybrid": the far field's coarse VPLs (passes/far_field.py); other modes bind the VPL map
+// here again and never read it.
+@group(0) @binding(19) var far_position: texture_2d<f32>;
+@group(0) @binding(20) var far_normal: texture_2d<f32>;
+@group(0) @binding(21) var far_flux_map: texture_2d<f32>;
+
+// IL_MODE of the hybrid gather (blocked.py): the kernel's (K+1)² VPLs, then the C² coarse ones
+const IL_HYBRID: u32 = 3u;
 
 struct Vpl {
     irradiance: vec3f,
@@ -68,6 +77,22 @@ fn load_vpl(x: vec3f, n: vec3f, t: vec2i) -> Vpl {
     v.normal = textureLoad(rsm_normal, t, 0).xyz;
     let phi = textureLoad(rsm_flux, t, 0);  // rgb: Φ_j, w: the patch's area A_j
     v.irradiance = vpl_irradiance(x, n, v.position, v.normal, phi.rgb, phi.w, params.scale.z);
+    return v;
+}
+
+// Coarse VPL c of the hybrid gather's far field, with the flux the kernel leaves to it (the far
+// field pass's weighting, common/far_field.wgsl).
+fn load_far_vpl(x: vec3f, n: vec3f, c: vec2i, k: KernelAnchor) -> Vpl {
+    var v = Vpl(vec3f(0.0), vec3f(0.0), vec3f(0.0));
+    let xc = textureLoad(far_position, c, 0);
+    if (xc.w == 0.0) {
+        return v;
+    }
+    let cluster = textureLoad(far_flux_map, c, 0);
+    v.position = xc.xyz;
+    v.normal = textureLoad(far_normal, c, 0).xyz;
+    let phi = far_flux(rsm_flux, c, cluster.rgb, k);
+    v.irradiance = vpl_irradiance(x, n, v.position, v.normal, phi, cluster.w, params.scale.z);
     return v;
 }
 
@@ -116,7 +141,8 @@ fn trace_pixel(id: vec3u) -> PixelTrace {
     let first = id.z * blocked.vpls.y;
     let last = min(first + blocked.vpls.y, blocked.vpls.x);
     var v = first;
-    if (IL_MODE == IL_FULL || k.valid) {
+    let kernel_vpls = (KERNEL_SIZE + 1u) * (KERNEL_SIZE + 1u);
+    if (IL_MODE == IL_FULL || IL_MODE == IL_HYBRID || k.valid) {
         for (; v < last; v++) {
             let ij = vec2i(i32(v % blocked.vpls.w), i32(v / blocked.vpls.w));
             var texel = ij;
@@ -125,8 +151,18 @@ fn trace_pixel(id: vec3u) -> PixelTrace {
                 // kernel (and naive4, whose per-texel weights sum to the same): nine-block weights
                 texel = k.origin + ij;
                 w = nine_block_weight(ij.x, k.sub.x) * nine_block_weight(ij.y, k.sub.y);
+                // a receiver outside the light's view has no kernel (hybrid: far field only)
+                w = select(0.0, w, k.valid);
             }
-            let vpl = load_vpl(x, n, texel);
+            var vpl: Vpl;
+            if (IL_MODE == IL_HYBRID && v >= kernel_vpls) {
+                // the far field: coarse VPL v − (K+1)², weighted inside load_far_vpl
+                let c = v - kernel_vpls;
+                vpl = load_far_vpl(x, n, vec2i(i32(c % FAR_SIZE), i32(c / FAR_SIZE)), k);
+                w = 1.0;
+            } else {
+                vpl = load_vpl(x, n, texel);
+            }
             let e = w * vpl.irradiance;
             if (all(e == vec3f(0.0))) {
                 continue;  // no contribution: nothing to block

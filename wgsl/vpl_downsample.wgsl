@@ -4,6 +4,11 @@
 
 override WORKGROUP: u32 = 8;
 override LEVEL: u32 = 3u;
+// Put the merged VPL on a surface: at the block's texel nearest to the flux-weighted mean. The
+// hybrid gather's coarse VPLs (8×8 texels at R = 256) straddle depth edges (a box's top and the
+// floor beside it), where the mean lies inside geometry and every traced segment to it is
+// blocked; its far field sets this. The near field's 4×4 VPLs keep the mean.
+override SNAP_TO_SURFACE: bool = false;
 
 @group(0) @binding(0) var rsm_position: texture_2d<f32>;
 @group(0) @binding(1) var rsm_normal: texture_2d<f32>;
@@ -60,6 +65,21 @@ fn main(@builtin(global_invocation_id) id: vec3u) {
         position = weighted_position / weight;
         let len = length(weighted_normal);
         normal = select(vec3f(0.0), weighted_normal / len, len > 0.0);
+    }
+    if (SNAP_TO_SURFACE) {
+        var nearest = 3.4e38;
+        var snapped = position;
+        for (var y = 0; y < block; y++) {
+            for (var x = 0; x < block; x++) {
+                let p = textureLoad(rsm_position, base + vec2i(x, y), 0);
+                let d = dot(p.xyz - position, p.xyz - position);
+                if (p.w != 0.0 && d < nearest) {
+                    nearest = d;
+                    snapped = p.xyz;
+                }
+            }
+        }
+        position = snapped;
     }
     textureStore(vpl_position, out, vec4f(position, 1.0));
     textureStore(vpl_normal, out, vec4f(normal, 0.0));

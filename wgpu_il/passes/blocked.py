@@ -29,7 +29,7 @@ from .indirect import receiver_step
 
 #: naive4's per-texel weights (four bilinearly blended K×K kernels) sum to the nine-block ones,
 #: so the blocked pass weighs both the same way
-IL_MODES = {"kernel": 0, "naive4": 0, "full": 2}
+IL_MODES = {"kernel": 0, "naive4": 0, "full": 2, "hybrid": 3}
 #: 8×8 pixels per workgroup, as the other image passes
 WORKGROUP = 8
 #: VPLs one invocation traces (the dispatch's z spreads a pixel's VPLs over several invocations).
@@ -51,19 +51,24 @@ class BlockedLightPass:
     name = "blocked"
     outputs = (Output("shadow.blocked_lowres", "rgba32float", "shadow"),)
 
-    def __init__(self, gpu, il_mode: str, kernel_size: int, structure: str):
+    def __init__(self, gpu, il_mode: str, kernel_size: int, structure: str, far_size: int = 1,
+                 cluster: int = 1):
+        """`far_size`, `cluster`: il="hybrid"'s coarse VPLs per side C and fine texels per coarse
+        VPL side q (passes/far_field.py); its segments are the kernel's (K+1)² then the C²."""
         if structure not in STRUCTURES:
             raise ValueError(f"blocked IL structure must be one of {list(STRUCTURES)}, "
                              f"got {structure!r}")
         self.gpu = gpu
         self.device = d = gpu.device
         self.mode, self.kernel_size, self.structure = il_mode, kernel_size, structure
+        self.far_size = far_size
         self.layout = explicit_layout(d, ["uniform"] * 4 + ["texture"] * 5 + ["read"] * 5
-                                      + ["rw", "rw", "storage-rgba32float", "read", "uniform"])
+                                      + ["rw", "rw", "storage-rgba32float", "read", "uniform"]
+                                      + ["texture"] * 3)
         self.pipelines = entry_pipelines(
             d, "blocked_il.wgsl", self.layout, ["trace", "resolve"], WORKGROUP=WORKGROUP,
             IL_MODE=IL_MODES[il_mode], KERNEL_SIZE=kernel_size, STRUCTURE=STRUCTURES[structure],
-            LIST_CHUNK=LIST_CHUNK, EPS_T=EPS_T)
+            LIST_CHUNK=LIST_CHUNK, EPS_T=EPS_T, FAR_SIZE=far_size, CLUSTER=cluster)
         self.il_params = g.uniform_buffer(d, IL_PARAMS, "blocked IL params")
         self.params = g.uniform_buffer(d, BLOCKED_PARAMS, "blocked params")
         #: bound as the light-map parameters for structures that have none (grid, brute)
@@ -84,6 +89,8 @@ class BlockedLightPass:
         of the VPL map (`full`: the RSM)."""
         if self.mode == "full":
             return map_size * map_size, map_size
+        if self.mode == "hybrid":
+            return (self.kernel_size + 1) ** 2 + self.far_size ** 2, self.kernel_size + 1
         return (self.kernel_size + 1) ** 2, self.kernel_size + 1
 
     def _layout_chunks(self, count: int, pixels: int) -> tuple[int, int]:
@@ -95,7 +102,8 @@ class BlockedLightPass:
 
     def record(self, encoder, timer, t, light_buffer, grid_pass, low_size, full_size, d_min, vpls):
         """`vpls`: (prefix, side) of the VPL textures, as the IL pass gets them from
-        Renderer.vpl_source(): ("rsm", R) or ("vpl", R / 2^L)."""
+        Renderer.vpl_source(): ("rsm", R) or ("vpl", R / 2^L). il="hybrid" also binds the
+        coarse VPL map vplfar.*."""
         d = self.device
         prefix, side = vpls
         step = receiver_step(low_size, full_size)  # the same receivers as the IL pass
@@ -114,6 +122,7 @@ class BlockedLightPass:
                                            usage=wgpu.BufferUsage.STORAGE)
         grid_pass.write_params()
         map_params = getattr(grid_pass, "map_params", self._no_map_params)
+        far = "vplfar" if self.mode == "hybrid" else prefix
         key = (t.generation(), grid_pass.generation, id(self.partial), prefix, id(map_params))
         if key != self._bind_key:
             self._bind_group = layout_bind_group(d, self.layout, [
@@ -122,7 +131,7 @@ class BlockedLightPass:
                 t[f"{prefix}.position"], t[f"{prefix}.normal"], t[f"{prefix}.flux"],
                 *grid_pass._geometry, grid_pass.head, grid_pass.nodes, grid_pass.ranges,
                 self.partial, self.stats, t["shadow.blocked_lowres"], grid_pass.packed,
-                map_params])
+                map_params, *(t[f"{far}.{k}"] for k in ("position", "normal", "flux"))])
             self._bind_key = key
         encoder.clear_buffer(self.stats, 0, self.stats.size)
         gx = g.workgroups(self.gpu, low_size[0], WORKGROUP)

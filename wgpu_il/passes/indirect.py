@@ -12,7 +12,8 @@ from .. import gpu as g
 from ..layouts import IL_PARAMS
 from .base import ComputePass, Output
 
-IL_MODES = {"kernel": 0, "naive4": 1, "full": 2}
+#: "hybrid": its near field is the kernel, unchanged (passes/far_field.py adds the far field)
+IL_MODES = {"kernel": 0, "naive4": 1, "full": 2, "hybrid": 0}
 
 #: VPLs one invocation of the full gather evaluates per dispatch: lavapipe stops an invocation's
 #: loops after 65,535 iterations in all (counted across loops), so R² texels (65,536 at R = 256)
@@ -50,7 +51,8 @@ class IndirectLightPass(ComputePass):
 
     def vpl_evaluations_per_pixel(self, rsm_size: int) -> int:
         """VPLs evaluated per receiver (texels outside the map or empty are counted too)."""
-        return {"kernel": (self.kernel_size + 1) ** 2, "naive4": 4 * self.kernel_size ** 2,
+        return {"kernel": (self.kernel_size + 1) ** 2, "hybrid": (self.kernel_size + 1) ** 2,
+                "naive4": 4 * self.kernel_size ** 2,
                 "full": rsm_size ** 2}[self.mode]
 
     def record(self, encoder, timer, t, light_buffer, low_size, full_size, d_min, vpls):

@@ -16,8 +16,8 @@ class VplMapPass(ComputePass):
         Output("vpl.flux", "rgba32float", "vpl"),
     )
 
-    def __init__(self, gpu, level: int):
-        super().__init__(gpu, LEVEL=level)
+    def __init__(self, gpu, level: int, **constants):
+        super().__init__(gpu, LEVEL=level, **constants)
         self.level = level
 
     def record(self, encoder, timer, t, size):

@@ -1,0 +1,57 @@
+// Far field of the hybrid gather: at each (¼-res) pixel, Σ over all C×C coarse VPLs of their
+// irradiance, each with the flux the near-field kernel does not gather (common/far_field.wgsl).
+// The near field is indirect.wgsl's kernel mode, unchanged.
+#include <layouts>
+#include "common/lighting.wgsl"
+#include "common/rsm_kernel.wgsl"
+#include "common/far_field.wgsl"
+
+override WORKGROUP: u32 = 8;
+
+@group(0) @binding(0) var<uniform> light: LightUniforms;
+// size: far-field w, h, full w, h; scale: full-res pixels per far-field pixel, d_min², the fine
+// VPL map's side (the one the near-field kernel gathers)
+@group(0) @binding(1) var<uniform> params: IndirectParams;
+@group(0) @binding(2) var gbuffer_position: texture_2d<f32>;
+@group(0) @binding(3) var gbuffer_normal: texture_2d<f32>;
+@group(0) @binding(4) var fine_flux: texture_2d<f32>;
+@group(0) @binding(5) var far_position: texture_2d<f32>;
+@group(0) @binding(6) var far_normal: texture_2d<f32>;
+@group(0) @binding(7) var far_flux_map: texture_2d<f32>;
+@group(0) @binding(8) var far_out: texture_storage_2d<rgba32float, write>;
+
+@compute @workgroup_size(WORKGROUP, WORKGROUP)
+fn main(@builtin(global_invocation_id) id: vec3u) {
+    if (id.x >= params.size.x || id.y >= params.size.y) {
+        return;
+    }
+    let full = receiver_pixel(id.xy, params.scale.xy, params.size.zw);
+    let position = textureLoad(gbuffer_position, full, 0);
+    if (position.w == 0.0) {
+        textureStore(far_out, vec2i(id.xy), vec4f(0.0));
+        return;
+    }
+    let x = position.xyz;
+    let n = textureLoad(gbuffer_normal, full, 0).xyz;
+    let k = kernel_anchor(light.clip_from_world, params.scale.w, x);
+    var irradiance = vec3f(0.0);
+    // Loop bounds are override constants (no uniform control flow: lavapipe's per-dispatch
+    // pipeline copies), C² ≤ 16,384 iterations (settings: far_vpls ≤ 128).
+    for (var cy = 0; cy < i32(FAR_SIZE); cy++) {
+        for (var cx = 0; cx < i32(FAR_SIZE); cx++) {
+            let c = vec2i(cx, cy);
+            let xc = textureLoad(far_position, c, 0);
+            if (xc.w == 0.0) {
+                continue;
+            }
+            let cluster = textureLoad(far_flux_map, c, 0);  // rgb: Φ_c, w: the cluster's area
+            let phi = far_flux(fine_flux, c, cluster.rgb, k);
+            if (all(phi == vec3f(0.0))) {
+                continue;
+            }
+            let nc = textureLoad(far_normal, c, 0).xyz;
+            irradiance += vpl_irradiance(x, n, xc.xyz, nc, phi, cluster.w, params.scale.z);
+        }
+    }
+    textureStore(far_out, vec2i(id.xy), vec4f(irradiance, 1.0));
+}

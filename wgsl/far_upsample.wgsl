@@ -1,0 +1,33 @@
+// Hybrid gather, last step: the full-res IL = the near field (already upsampled from ½ res) +
+// the far field, bilaterally upsampled from ¼ res (it is smooth: every coarse VPL is far or dim).
+#include <layouts>
+#include "common/bilateral.wgsl"
+#include "common/bilateral_upsample.wgsl"
+
+override WORKGROUP: u32 = 8;
+
+@group(0) @binding(0) var<uniform> camera: CameraUniforms;
+@group(0) @binding(1) var<uniform> params: UpsampleParams;
+@group(0) @binding(2) var gbuffer_position: texture_2d<f32>;
+@group(0) @binding(3) var gbuffer_normal: texture_2d<f32>;
+@group(0) @binding(4) var lowres: texture_2d<f32>;
+@group(0) @binding(5) var near_field: texture_2d<f32>;
+@group(0) @binding(6) var upsampled_out: texture_storage_2d<rgba32float, write>;
+
+@compute @workgroup_size(WORKGROUP, WORKGROUP)
+fn main(@builtin(global_invocation_id) id: vec3u) {
+    let size = params.size.zw;
+    if (id.x >= size.x || id.y >= size.y) {
+        return;
+    }
+    let pixel = vec2i(id.xy);
+    let position = textureLoad(gbuffer_position, pixel, 0);
+    if (position.w == 0.0) {
+        textureStore(upsampled_out, pixel, vec4f(0.0));
+        return;
+    }
+    let n = textureLoad(gbuffer_normal, pixel, 0).xyz;
+    let depth = distance(position.xyz, camera.eye.xyz);
+    let far = bilateral_upsample(pixel, n, depth);
+    textureStore(upsampled_out, pixel, vec4f(textureLoad(near_field, pixel, 0).rgb + far, 1.0));
+}
