@@ -136,11 +136,11 @@ class Renderer:
     def _far_passes(self) -> tuple[FarVplMapPass, FarFieldPass]:
         """il="hybrid": the coarse VPL map and the far-field gather for the current settings."""
         s = self.settings
-        key = (s.kernel, s.far_vpls, s.rsm_size, s.vpl_level)
+        key = (s.kernel, s.far_size, s.rsm_size, s.vpl_level)
         if key not in self._far:
-            coarse_level = (s.rsm_size // s.far_vpls).bit_length() - 1
+            coarse_level = (s.rsm_size // s.far_size).bit_length() - 1
             self._far[key] = (FarVplMapPass(self.gpu, coarse_level),
-                              FarFieldPass(self.gpu, s.kernel, s.far_vpls, s.vpl_size // s.far_vpls))
+                              FarFieldPass(self.gpu, s.kernel, s.far_size, s.vpl_size // s.far_size))
         return self._far[key]
 
     def _vpl_map_pass(self) -> VplMapPass | None:
@@ -258,7 +258,7 @@ class Renderer:
 
     def _blocked_pass(self) -> BlockedLightPass:
         s = self.settings
-        far = (s.far_vpls, s.vpl_size // s.far_vpls) if s.il == "hybrid" else (1, 1)
+        far = (s.far_size, s.vpl_size // s.far_size) if s.il == "hybrid" else (1, 1)
         key = (s.il, s.kernel, s.shadows, *far)
         if key not in self._blocked:
             self._blocked[key] = BlockedLightPass(self.gpu, *key)
@@ -347,7 +347,7 @@ class Renderer:
         shadow_map = (self.shadow_map_size(),) * 2
         self.textures.ensure(outputs, {"full": full, "il": low, "rsm": rsm, "vpl": vpl,
                                        "shadow": s.shadow_size, "shadow_map": shadow_map,
-                                       "far_vpl": (s.far_vpls, s.far_vpls),
+                                       "far_vpl": (s.far_size, s.far_size),
                                        "far_il": far_field_size(*full)})
         projection = self._write_uniforms(camera, light, gpu_scene)
         if self.shadows_on():
@@ -393,7 +393,7 @@ class Renderer:
             if s.il == "hybrid":
                 far = far_field_size(*full)
                 stats["far_field_pixels"] = far[0] * far[1]
-                stats["vpl_evaluations"] += far[0] * far[1] * s.far_vpls ** 2
+                stats["vpl_evaluations"] += far[0] * far[1] * s.far_size ** 2
         stats.update(shadow_stats)
         return Frame(color=None if hdr is None else hdr[..., :3].copy(),
                      image=None if display is None else display[..., :3].copy(), buffers=data,
@@ -459,7 +459,7 @@ class Renderer:
                 far_map, far_field = self._far_passes()
                 far_low = far_field_size(*full)
                 self.near_upsample.record(encoder, self.timer, t, self.camera_buffer, low, full)
-                far_map.record(encoder, self.timer, t, (s.far_vpls, s.far_vpls))
+                far_map.record(encoder, self.timer, t, (s.far_size, s.far_size))
                 far_field.record(encoder, self.timer, t, self.light_buffer, far_low, full,
                                  s.d_min, self.vpl_source())
                 self.far_upsample.record(encoder, self.timer, t, self.camera_buffer, far_low, full)

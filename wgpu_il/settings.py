@@ -50,7 +50,8 @@ class RenderSettings:
     vpl_level: int = 2
     #: il="hybrid": coarse VPLs per side C of the far field (C² clusters over the whole light's
     #: view, each R/C RSM texels on a side). 32: 1024 VPLs per ¼-res pixel, about as many VPL
-    #: evaluations per frame as the 16² near-field kernel at ½ res
+    #: evaluations per frame as the 16² near-field kernel at ½ res. A VPL map smaller than C is
+    #: used as it is (far_size)
     far_vpls: int = 32
     #: indirect-light resolution as a fraction of the output (the talk: ½)
     il_scale: float = 0.5
@@ -129,13 +130,11 @@ class RenderSettings:
             raise SettingsError(
                 f"kernel size K={self.kernel} exceeds the VPL map ({self.vpl_size}² texels = "
                 f"rsm_size {self.rsm_size} / 2^vpl_level {self.vpl_level}); lower vpl_level or K")
-        if self.il == "hybrid":
-            cluster = self.vpl_size // max(self.far_vpls, 1)
-            if (not 1 <= self.far_vpls <= min(128, self.vpl_size) or self.vpl_size % self.far_vpls
-                    or cluster & (cluster - 1)):
-                raise SettingsError(
-                    f"far_vpls must be a power-of-two divisor of the VPL map's side {self.vpl_size} "
-                    f"(rsm_size / 2^vpl_level), at most 128, got {self.far_vpls}")
+        if not 1 <= self.far_vpls <= 128 or self.far_vpls & (self.far_vpls - 1):
+            raise SettingsError(f"far_vpls must be a power of two in 1..128, got {self.far_vpls}")
+        if self.il == "hybrid" and self.vpl_size % self.far_size:
+            raise SettingsError(f"far_vpls {self.far_vpls} must divide the VPL map's side "
+                                f"{self.vpl_size} (rsm_size / 2^vpl_level): choose a power-of-two rsm_size")
         if not 0 <= self.pcf_radius <= 4:
             raise SettingsError(f"pcf_radius must be in 0..4, got {self.pcf_radius}")
         if not (self.d_min >= 0 and self.d_min < 1e3):
@@ -167,6 +166,11 @@ class RenderSettings:
         """Blocked-IL resolution (the same rounding as il_size)."""
         step = round(1 / self.shadow_scale)
         return (-(-self.width // step), -(-self.height // step))
+
+    @property
+    def far_size(self) -> int:
+        """il="hybrid": the far field's coarse VPLs per side, far_vpls or the VPL map's side."""
+        return min(self.far_vpls, self.vpl_size)
 
     @property
     def vpl_size(self) -> int:

@@ -120,11 +120,12 @@ def spot_rsm_area(light, resolution: int, position, normal, covered,
     return np.where(np.asarray(covered, bool), area, 0.0)
 
 
-def downsample_vpls(position, normal, flux, level: int):
+def downsample_vpls(position, normal, flux, level: int, snap: bool = False):
     """The VPL map: each 2^L×2^L block of RSM texels merged into one VPL, as vpl_downsample.wgsl
-    does it: flux and patch area (flux.w) summed; position and normal weighted by the flux's luminance (the plain mean
-    position, and a zero normal, when the block's flux is black); w = 1 where any texel of the
-    block is covered, else all zeros. Inputs R×R×4, outputs (R/2^L)×(R/2^L)×4."""
+    does it: flux and patch area (flux.w) summed; position and normal weighted by the flux's
+    luminance (the plain mean position, and a zero normal, when the block's flux is black); w = 1 where any texel of the
+    block is covered, else all zeros. `snap` (the hybrid gather's coarse map): the position moves
+    to the block's covered texel nearest that mean. Inputs R×R×4, outputs (R/2^L)×(R/2^L)×4."""
     b = 1 << level
     size = position.shape[0] // b
     out_p, out_n, out_f = (np.zeros((size, size, 4)) for _ in range(3))
@@ -146,6 +147,8 @@ def downsample_vpls(position, normal, flux, level: int):
                 nrm = nsum / length if length > 0 else np.zeros(3)
             else:
                 pos, nrm = p[on, :3].mean(0), np.zeros(3)
+            if snap:
+                pos = p[on, :3][np.argmin(np.sum((p[on, :3] - pos) ** 2, axis=1))]
             out_p[ty, tx] = [*pos, 1.0]
             out_n[ty, tx] = [*nrm, 0.0]
             out_f[ty, tx] = [*phi.sum(0), f[on, 3].sum()]

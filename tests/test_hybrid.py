@@ -1,0 +1,85 @@
+"""The hybrid gather (il="hybrid"): the far field against its numpy mirror on fresh random
+scenes, the partition of unity between the kernel and the far field, and its energy against the
+full gather (PIPELINE.md "Hybrid gather: a partition of unity")."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from test_indirect import light_clip, random_scene, seeds, vpl_buffers
+
+from wgpu_il.reference import far_field as far_ref
+from wgpu_il.reference import indirect as ref
+
+
+@pytest.mark.parametrize("rsm_size, level, far, k", [(64, 1, 8, 5), (64, 2, 4, 3), (32, 0, 8, 7)])
+def test_far_field_matches_numpy(rsm_size, level, far, k):
+    """il.far_lowres (¼ res) = Σ_c E_c with Φ_c − Σ_{t∈c} w(t)Φ_t, from the GPU's own fine and
+    coarse VPL maps; the coarse map itself = the numpy merge with the position snapped."""
+    from wgpu_il import Renderer
+
+    for seed in seeds(1):
+        scene = random_scene(seed)
+        renderer = Renderer(24, 20, il="hybrid", rsm_size=rsm_size, vpl_level=level,
+                            far_vpls=far, kernel=k, poison=True)
+        frame = renderer.render(scene)
+        fine = vpl_buffers(frame, "vpl" if level else "rsm")
+        coarse = vpl_buffers(frame, "vplfar")
+        coarse_level = (rsm_size // far).bit_length() - 1
+        expected_map = ref.downsample_vpls(*vpl_buffers(frame, "rsm"), coarse_level, snap=True)
+        for name, got, want in zip(("position", "normal", "flux"), coarse, expected_map):
+            np.testing.assert_allclose(got, want, rtol=1e-5, atol=1e-6,
+                                       err_msg=f"vplfar.{name} seed={seed}")
+        got = frame.buffers["il.far_lowres"][..., :3]
+        assert not np.isnan(got).any(), f"far field unwritten (seed={seed})"
+        want = far_ref.far_field(frame.buffers["gbuffer.position"], frame.buffers["gbuffer.normal"],
+                                 fine, coarse, light_clip(renderer, scene), k, 0.0)
+        err = np.abs(got - want) / (np.abs(want) + 1e-4 * np.abs(want).max())
+        print(f"seed={seed}: far field max rel. error {err.max():.2e}, "
+              f"{np.count_nonzero(want.sum(-1))} lit pixels of {want.shape[0] * want.shape[1]}")
+        assert err.max() < 1e-3, f"seed={seed}"
+
+
+def test_partition_of_unity():
+    """Near + far counts every fine texel's flux once, per channel, whatever the receiver's
+    sub-texel position: Σ_t w(t)Φ_t + Σ_c (Φ_c − Σ_{t∈c} w(t)Φ_t) = Σ_t Φ_t; clusters wholly
+    outside the kernel keep all of Φ_c, those wholly inside its weight-1 interior none, so for
+    them near + far equals the full gather at either level exactly."""
+    rng = np.random.default_rng()
+    size, cluster, k = 32, 4, 9
+    flux = np.zeros((size, size, 4))
+    flux[..., :3] = rng.uniform(0, 1, (size, size, 3)) * (rng.uniform(size=(size, size, 1)) > 0.2)
+    for _ in range(50):
+        t0 = rng.integers(-k, size + k, 2)
+        sub = rng.uniform(0, 1, 2)
+        w = far_ref.kernel_weights(t0, sub, True, k, size)
+        far = far_ref.far_fluxes(flux, w, cluster)
+        near = (w[..., None] * flux[..., :3]).sum((0, 1))
+        np.testing.assert_allclose(near + far.sum((0, 1)), flux[..., :3].sum((0, 1)), rtol=1e-12)
+        blocks = w.reshape(size // cluster, cluster, size // cluster, cluster)
+        phi_c = flux[..., :3].reshape(size // cluster, cluster, size // cluster, cluster, 3).sum((1, 3))
+        outside = np.all(blocks == 0, axis=(1, 3))
+        inside = np.all(blocks == 1, axis=(1, 3))
+        np.testing.assert_array_equal(far[outside], phi_c[outside])
+        np.testing.assert_allclose(far[inside], 0.0, atol=1e-12)
+        assert np.all(far >= -1e-12)
+    assert not far_ref.kernel_weights(t0, sub, False, k, size).any()
+
+
+def test_hybrid_has_the_full_gathers_energy():
+    """On the Cornell box the kernel alone gathers a fraction of the light (its 16² VPLs of the
+    64² map reach ~1/16 of the view); near + far has the full gather's energy in every third of
+    the image, within what merging 8×8 texels into one VPL and ¼-res upsampling cost."""
+    import wgpu_il
+    from wgpu_il import Renderer
+
+    scene = wgpu_il.load_scene("cornell")
+    il = {mode: Renderer(48, 48, il=mode).render(scene).buffers["il.upsampled"][..., :3]
+          for mode in ("kernel", "hybrid", "full")}
+    for third in range(3):
+        rows = slice(16 * third, 16 * (third + 1))
+        energy = {m: float(v[rows].sum()) for m, v in il.items()}
+        print(f"third {third}: kernel {energy['kernel'] / energy['full']:.3f}, "
+              f"hybrid {energy['hybrid'] / energy['full']:.3f} of the full gather")
+        assert energy["kernel"] < 0.5 * energy["full"]
+        assert abs(energy["hybrid"] / energy["full"] - 1) < 0.05
