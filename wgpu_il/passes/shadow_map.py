@@ -19,11 +19,13 @@ from .rsm import SLOPE_BIAS
 DEFAULT_SIZE_GPU, DEFAULT_SIZE_CPU = 2048, 1024
 #: PCF filter radius in world units at the receiver: one texel side of a map of this size (for a
 #: spot, proportional to the receiver's distance along the light's axis, as a texel is), so the
-#: penumbra is the same whatever `shadow_map_size` is: ~1.6 mm on the Cornell box's floor. The
-#: path tracer's point light casts hard shadows, so PCF only anti-aliases. (A fraction of the
-#: scene's size fails on scenes with a large ground plane: 4 cm on a 20 m plane.) A map coarser
-#: than this widens the radius to one of its own texels (direct.wgsl).
-PCF_REFERENCE_SIZE = 1024
+#: penumbra is the same whatever `shadow_map_size` is: ~0.4 mm on the Cornell box's floor. The
+#: point light casts hard shadows, so PCF only anti-aliases: Cornell 128² direct rel. RMSE
+#: against exact ray casting (benchmarks/fidelity_measure.py) at S = 2048 is 0.014 without PCF,
+#: 0.032 with a 1024-texel radius, 0.017 with this one. (A fraction of the scene's size fails on
+#: scenes with a large ground plane: 4 cm on a 20 m plane.) A map coarser than this widens the
+#: radius to half of one of its own texels (direct.wgsl): S = 1024 gives 0.030.
+PCF_REFERENCE_SIZE = 4096
 
 
 def pcf_radius(texel_side: float, rsm_size: int) -> float:
