@@ -181,7 +181,7 @@ def test_option_parsing():
                                  rsm_sizes=[32], extra={"pcf_radius": [0, 1]}).configurations()
     assert len(configs) == 8
     assert configs[0] == ("cornell", dict(width=32, height=24, kernel=3, shadows="off", rsm_size=32,
-                                          il="kernel", il_scale=0.5, pcf_radius=0))
+                                          il="hybrid", il_scale=0.5, pcf_radius=0))
 
 
 @pytest.mark.parametrize("argv, message", [
