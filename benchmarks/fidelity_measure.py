@@ -102,6 +102,7 @@ def main():
         for label, settings in [("kernel, d_min 0.05 (before)", dict(il="kernel", d_min=0.05)),
                                 ("kernel", dict(il="kernel")),
                                 ("hybrid (default)", dict()),
+                                ("hybrid, d_min 0.05", dict(d_min=0.05)),
                                 ("full, il_scale 0.5", dict(il="full"))]:
             f = Renderer(size, size, **settings).render(scene, buffers=["indirect"])
             a = f.buffers["indirect"][..., :3].astype(float)

@@ -10,7 +10,7 @@ import numpy as np
 
 from . import gpu as g
 from .device import get_gpu
-from .errors import PoolOverflowError, SceneError
+from .errors import PoolOverflowError, SceneError, SettingsError
 from .gpu_scene import GpuScene, frame_uniform_layout, material_layout
 from .layouts import CAMERA, LIGHT
 from .passes.base import Output, Textures
@@ -116,6 +116,12 @@ class Renderer:
         self.gpu.check_texture_size(s.rsm_size, s.rsm_size, "RSM size")
         if s.shadow_map_size is not None:
             self.gpu.check_texture_size(s.shadow_map_size, s.shadow_map_size, "shadow map size")
+        cluster = s.vpl_size // s.far_size
+        if s.il == "hybrid" and (s.vpl_size % s.far_size or cluster & (cluster - 1)):
+            # after the texture limits: an RSM too large for the GPU is the first thing to fix
+            raise SettingsError(f"far_vpls {s.far_vpls} must divide the VPL map's side "
+                                f"{s.vpl_size} (rsm_size / 2^vpl_level) into power-of-two "
+                                "clusters: choose a power-of-two rsm_size")
 
     def _uniform_bind_group(self, buffer):
         return self.device.create_bind_group(layout=self.frame_bgl, entries=[

@@ -132,9 +132,6 @@ class RenderSettings:
                 f"rsm_size {self.rsm_size} / 2^vpl_level {self.vpl_level}); lower vpl_level or K")
         if not 1 <= self.far_vpls <= 128 or self.far_vpls & (self.far_vpls - 1):
             raise SettingsError(f"far_vpls must be a power of two in 1..128, got {self.far_vpls}")
-        if self.il == "hybrid" and self.vpl_size % self.far_size:
-            raise SettingsError(f"far_vpls {self.far_vpls} must divide the VPL map's side "
-                                f"{self.vpl_size} (rsm_size / 2^vpl_level): choose a power-of-two rsm_size")
         if not 0 <= self.pcf_radius <= 4:
             raise SettingsError(f"pcf_radius must be in 0..4, got {self.pcf_radius}")
         if not (self.d_min >= 0 and self.d_min < 1e3):
