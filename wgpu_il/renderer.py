@@ -34,8 +34,11 @@ from .projection import camera_clip_from_world, camera_ray_basis, light_projecti
 from .scene import Camera, DirectionalLight, Scene, SpotLight
 from .settings import RenderSettings
 
-#: normal offset of the shadow lookup, in shadow-map texels (direct.wgsl scales it by slope)
-SHADOW_NORMAL_OFFSET = 1.5
+#: normal offset of the shadow lookup, in shadow-map texels (direct.wgsl scales it by slope).
+#: The offset also moves shadow edges: Cornell 256² direct rel. RMSE against the path tracer at
+#: a 1024² (2048²) shadow map is 0.034 (0.022) at 1.5 texels, 0.030 (0.019) at 0.75, 0.0297
+#: (0.0185) at 0.5; the tangent-plane PCF taps and the map's slope bias keep acne away
+SHADOW_NORMAL_OFFSET = 0.5
 #: blocked IL texture used by the composite when indirect shadows are off (never read then)
 BLOCKED_PLACEHOLDER = Output("shadow.blocked", "rgba32float", "full")
 #: frames re-recorded at most per render for indirect shadows: one grid pool growth (to 1.25×
