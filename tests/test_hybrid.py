@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from test_indirect import light_clip, random_scene, seeds, vpl_buffers
+from test_indirect import check_snapped_positions, light_clip, random_scene, seeds, vpl_buffers
 
 from wgpu_il.reference import far_field as far_ref
 from wgpu_il.reference import indirect as ref
@@ -31,22 +31,10 @@ def test_far_field_matches_numpy(rsm_size, level, far, k):
         for name, got, want in zip(("normal", "flux"), coarse[1:], expected_map[1:]):
             np.testing.assert_allclose(got, want, rtol=1e-5, atol=1e-6,
                                        err_msg=f"vplfar.{name} seed={seed}")
-        # the snapped position: one of the block's covered texels, nearest the flux-weighted mean
-        # (ties, e.g. the four central texels of a uniformly lit block, float32 may break either way)
+        check_snapped_positions(coarse[0], rsm[0], coarse_level)
         mean = ref.downsample_vpls(*rsm, coarse_level)[0]
-        b = rsm_size // far
-        for cy in range(far):
-            for cx in range(far):
-                got_p = coarse[0][cy, cx]
-                assert got_p[3] == mean[cy, cx, 3], f"coverage of cluster {cx, cy}"
-                if got_p[3] == 0:
-                    continue
-                block = rsm[0][cy * b:(cy + 1) * b, cx * b:(cx + 1) * b].reshape(-1, 4)
-                block = block[block[:, 3] != 0, :3]
-                assert np.any(np.all(block == got_p[:3], axis=1)), f"cluster {cx, cy} off its texels"
-                d = np.linalg.norm(block.astype(float) - mean[cy, cx, :3], axis=1)
-                got_d = np.linalg.norm(got_p[:3].astype(float) - mean[cy, cx, :3])
-                assert got_d <= d.min() * (1 + 1e-4) + 1e-6, f"cluster {cx, cy}: not the nearest"
+        dist = lambda p: np.linalg.norm(p[..., :3].astype(float) - mean[..., :3], axis=-1)
+        assert np.all(dist(coarse[0]) <= dist(expected_map[0]) * (1 + 1e-4) + 1e-6)
         got = frame.buffers["il.far_lowres"][..., :3]
         assert not np.isnan(got).any(), f"far field unwritten (seed={seed})"
         want = far_ref.far_field(frame.buffers["gbuffer.position"], frame.buffers["gbuffer.normal"],

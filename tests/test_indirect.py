@@ -197,17 +197,42 @@ def test_gather_matches_numpy(mode, rsm_size, level, k):
     assert well_lit == 2, f"seeds {candidates}: too few scenes with ≥ 15 receivers lit"
 
 
+def check_snapped_positions(got, rsm_position, level):
+    """A merged VPL's position (vpl_downsample.wgsl SNAP_TO_SURFACE) is one of its block's
+    covered texels, the one nearest the flux-weighted mean (ties, e.g. the four central texels
+    of a uniformly lit block, float32 may break either way); coverage as the numpy merge's."""
+    b = 1 << level
+    for cy in range(got.shape[0]):
+        for cx in range(got.shape[1]):
+            p = got[cy, cx]
+            block = rsm_position[cy * b:(cy + 1) * b, cx * b:(cx + 1) * b].reshape(-1, 4)
+            block = block[block[:, 3] != 0, :3]
+            assert p[3] == (1.0 if len(block) else 0.0), f"coverage of VPL {cx, cy}"
+            if not len(block):
+                continue
+            assert np.any(np.all(block == p[:3], axis=1)), f"VPL {cx, cy} off its texels"
+
+
 @pytest.mark.parametrize("level", [1, 2, 3])
 def test_vpl_map_matches_numpy(level):
+    """The VPL map = the numpy merge (reference/indirect.py downsample_vpls, snap=True)."""
     from wgpu_il import Renderer
 
     for seed in seeds(1):
         scene = random_scene(seed)
         frame = Renderer(16, 16, rsm_size=32, vpl_level=level, kernel=1, poison=True).render(scene)
-        expected = ref.downsample_vpls(*vpl_buffers(frame, "rsm"), level)
+        rsm = vpl_buffers(frame, "rsm")
+        expected = ref.downsample_vpls(*rsm, level, snap=True)
         for name, want in zip(("position", "normal", "flux"), expected):
             got = frame.buffers[f"vpl.{name}"]
             assert not np.isnan(got).any(), f"vpl.{name} unwritten (seed={seed})"
+            if name == "position":
+                check_snapped_positions(got, rsm[0], level)
+                # nearest to the mean: as near as the numpy merge's choice, to rounding
+                mean = ref.downsample_vpls(*rsm, level)[0]
+                dist = lambda p: np.linalg.norm(p[..., :3].astype(float) - mean[..., :3], axis=-1)
+                assert np.all(dist(got) <= dist(want) * (1 + 1e-4) + 1e-6), f"seed={seed}"
+                continue
             np.testing.assert_allclose(got, want, rtol=1e-5, atol=1e-6,
                                        err_msg=f"vpl.{name} level {level} seed={seed}")
 

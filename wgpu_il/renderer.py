@@ -158,7 +158,8 @@ class Renderer:
         if s.il not in ("kernel", "naive4", "hybrid") or s.vpl_level == 0:
             return None
         if s.vpl_level not in self._vpl_map:
-            self._vpl_map[s.vpl_level] = VplMapPass(self.gpu, s.vpl_level)
+            # VPLs on a surface, not floating over depth edges (vpl_downsample.wgsl says why)
+            self._vpl_map[s.vpl_level] = VplMapPass(self.gpu, s.vpl_level, SNAP_TO_SURFACE=True)
         return self._vpl_map[s.vpl_level]
 
     # -- indirect shadows ----------------------------------------------------------------------

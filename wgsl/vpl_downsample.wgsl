@@ -4,10 +4,13 @@
 
 override WORKGROUP: u32 = 8;
 override LEVEL: u32 = 3u;
-// Put the merged VPL on a surface: at the block's texel nearest to the flux-weighted mean. The
-// hybrid gather's coarse VPLs (8×8 texels at R = 256) straddle depth edges (a box's top and the
-// floor beside it), where the mean lies inside geometry and every traced segment to it is
-// blocked; its far field sets this. The near field's 4×4 VPLs keep the mean.
+// Put the merged VPL on a surface: at the block's texel nearest to the flux-weighted mean. A
+// block that straddles a depth edge (a box's top and the floor beyond it) has its mean in the
+// air or inside geometry: floating in front of the Cornell short box's front face, 4×4-texel
+// VPLs lit it in two bright spots (with the bounded form factor, d_min 0); the hybrid gather's
+// 8×8 clusters inside the box blocked every traced segment (Cornell 64², grid shadows: blocked
+// irradiance 0.159 with the mean, 0.109 snapped, full gather 0.102). The renderer sets it for
+// both maps; off, the mean stays (the VPL-map tests' numpy mirror has both).
 override SNAP_TO_SURFACE: bool = false;
 
 @group(0) @binding(0) var rsm_position: texture_2d<f32>;

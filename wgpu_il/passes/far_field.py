@@ -35,7 +35,7 @@ def far_field_size(width: int, height: int) -> tuple[int, int]:
 class FarVplMapPass(VplMapPass):
     """The coarse VPL map: 2^Lc×2^Lc RSM texels per VPL (Lc = log2(R / C)), summed flux and area,
     flux-weighted normal, the position snapped to the block's texel nearest the flux-weighted
-    mean — vpl_downsample.wgsl at another level (with SNAP_TO_SURFACE: why there)."""
+    mean — vpl_downsample.wgsl at another level, as the kernel's VPL map (SNAP_TO_SURFACE)."""
 
     name = "far_vpl_map"
     outputs = (

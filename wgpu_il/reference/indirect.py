@@ -124,8 +124,8 @@ def downsample_vpls(position, normal, flux, level: int, snap: bool = False):
     """The VPL map: each 2^L×2^L block of RSM texels merged into one VPL, as vpl_downsample.wgsl
     does it: flux and patch area (flux.w) summed; position and normal weighted by the flux's
     luminance (the plain mean position, and a zero normal, when the block's flux is black); w = 1 where any texel of the
-    block is covered, else all zeros. `snap` (the hybrid gather's coarse map): the position moves
-    to the block's covered texel nearest that mean. Inputs R×R×4, outputs (R/2^L)×(R/2^L)×4."""
+    block is covered, else all zeros. `snap` (as the renderer merges): the position moves to the
+    block's covered texel nearest that mean. Inputs R×R×4, outputs (R/2^L)×(R/2^L)×4."""
     b = 1 << level
     size = position.shape[0] // b
     out_p, out_n, out_f = (np.zeros((size, size, 4)) for _ in range(3))
