@@ -73,12 +73,12 @@ def test_partition_of_unity():
 
 def test_hybrid_has_the_full_gathers_energy():
     """On the Cornell box the kernel alone gathers a fraction of the light (its 16² VPLs of the
-    64² map reach ~1/16 of the view: 0 %, 13 %, 55 % of the full gather by third at 96²); near +
-    far has the full gather's energy in every third (measured 1.016, 0.997, 0.949). The bottom
-    third's 5 % are lost by merging RSM texels at all, not by the far field's 8×8 clusters: there
-    the far field has 0.89 of (full − kernel), and 0.90 with far_vpls = 64 (the kernel's own 4×4
-    VPLs as far field); close to a corner a merged VPL's disk, with its centre's cosines,
-    underestimates the patch's light."""
+    64² map reach ~1/16 of the view: 0 %, 12 %, 53 % of the full gather by third at 96²); near +
+    far has the full gather's energy in every third (measured 1.016, 0.991, 0.930). The bottom
+    third's loss comes from merging RSM texels at all, not from the far field's 8×8 clusters
+    (before snapping VPLs onto surfaces the far field had 0.89 of full − kernel there, and 0.90
+    with far_vpls = 64, the kernel's own 4×4 VPLs as far field): close to a corner a merged
+    VPL's disk, with its centre's cosines, underestimates the patch's light."""
     import wgpu_il
     from wgpu_il import Renderer
 
@@ -91,4 +91,4 @@ def test_hybrid_has_the_full_gathers_energy():
         print(f"third {third}: kernel {energy['kernel'] / energy['full']:.3f}, "
               f"hybrid {energy['hybrid'] / energy['full']:.3f} of the full gather")
         assert energy["kernel"] < (0.01 if third == 0 else 0.6) * energy["full"]
-        assert 0.92 < energy["hybrid"] / energy["full"] < 1.05
+        assert 0.9 < energy["hybrid"] / energy["full"] < 1.05

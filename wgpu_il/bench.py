@@ -31,7 +31,8 @@ Measured per configuration
 - CPU ms per frame: `Frame.cpu_ms`, the Python side of recording and submitting the frame.
 - wall ms per frame: the whole `render(read_image=False)` call, including the wait for the GPU
   (wall FPS = 1000 / median wall ms).
-- VPL evaluations/s of the IL pass: stats["vpl_evaluations"] / (median "indirect" GPU s).
+- VPL evaluations/s of the IL passes: stats["vpl_evaluations"] / (median "indirect" GPU s, plus
+  "far_field" for il="hybrid").
 - traced segments/s of the indirect-shadow pass, when the frame's stats have "segments_traced":
   segments / (median GPU s of the trace pass: the first of SHADOW_TRACE_PASSES present, else the
   first pass whose name contains "trace" or "block" and none of "blur", "build", "upsample").
@@ -140,7 +141,7 @@ TALK = {
     "rays_per_s": 300e6,
 }
 #: passes that make up "IL + upsampling" (summed where present)
-IL_PASSES = ("vpl_map", "indirect", "upsample")
+IL_PASSES = ("vpl_map", "indirect", "upsample", "far_vpl_map", "far_field", "far_upsample")
 #: candidate names of the indirect-shadow trace pass, in order of preference
 SHADOW_TRACE_PASSES = ("blocked", "blocked_il", "shadow_trace", "trace", "shadow.trace",
                        "indirect_shadow", "shadow")
@@ -460,8 +461,10 @@ def measure(scene, scene_spec: str, kw: dict, frames: int, warmup: int, tick=lam
                                for t in timings)
         stats = _jsonable(dict(frame.stats))
         vpl_rate = None
-        if "vpl_evaluations" in stats and passes.get("indirect") and passes["indirect"]["median"] > 0:
-            vpl_rate = stats["vpl_evaluations"] / (passes["indirect"]["median"] * 1e-3)
+        # il="hybrid" counts the far field's evaluations too: divide by both gathers' time
+        gather_ms = sum(passes[n]["median"] for n in ("indirect", "far_field") if passes.get(n))
+        if "vpl_evaluations" in stats and passes.get("indirect") and gather_ms > 0:
+            vpl_rate = stats["vpl_evaluations"] / (gather_ms * 1e-3)
         seg_pass = seg_rate = None
         if "segments_traced" in stats:
             seg_pass = _trace_pass(names)
