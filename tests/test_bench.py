@@ -98,8 +98,8 @@ def test_json_has_every_field(results, capsys):
             assert stats["n"] == 2 and stats["min"] <= stats["p10"] <= stats["median"] <= stats["p90"] <= stats["max"]
         assert r["fps"] == pytest.approx(1000 / r["frame_ms"]["median"])
         assert r["passes_sum_ms"]["median"] > 0
-        assert r["vpl_evaluations_per_s"] == pytest.approx(
-            r["stats"]["vpl_evaluations"] / (r["passes"]["indirect"]["median"] / 1e3))
+        gather_ms = r["passes"]["indirect"]["median"] + r["passes"].get("far_field", {}).get("median", 0)
+        assert r["vpl_evaluations_per_s"] == pytest.approx(r["stats"]["vpl_evaluations"] / (gather_ms / 1e3))
         assert r["segments_traced_per_s"] is None  # no indirect shadows: nothing traced
         mem = r["gpu_memory"]
         assert mem["peak_bytes"] == mem["textures_bytes"] + mem["buffers_bytes"]
