@@ -22,6 +22,9 @@ def _add_render_options(p: argparse.ArgumentParser):
     p.add_argument("--il", choices=IL_MODES, default=DEFAULTS.il,
                    help="indirect light: nine-block smooth kernel, the naive four-kernel blend, every RSM texel, or none (default %(default)s)")
     p.add_argument("--kernel", type=int, default=DEFAULTS.kernel, help="kernel side K in RSM texels, odd (default %(default)s)")
+    p.add_argument("--far-vpls", type=int, default=DEFAULTS.far_vpls, metavar="C",
+                   help="--il hybrid: coarse VPLs per side of the far field (C×C, power of two, "
+                        "default %(default)s)")
     p.add_argument("--rsm-size", type=int, default=DEFAULTS.rsm_size, help="RSM resolution R (R×R texels, default %(default)s)")
     p.add_argument("--il-scale", type=float, choices=IL_SCALES, default=DEFAULTS.il_scale,
                    help="indirect-light resolution as a fraction of the image (default %(default)s)")
@@ -67,7 +70,7 @@ def _settings(args) -> dict:
     return dict(exposure=args.exposure, tonemap=args.tonemap, il=args.il, kernel=args.kernel,
                 rsm_size=args.rsm_size, il_scale=args.il_scale, d_min=args.d_min,
                 pcf_radius=args.pcf, temporal=args.temporal, shadows=args.shadows, grid=args.grid,
-                lightmap_size=args.lightmap_size, shadow_map_size=args.shadow_map_size,
+                lightmap_size=args.lightmap_size, shadow_map_size=args.shadow_map_size, far_vpls=args.far_vpls,
                 lightmap_buckets=args.lightmap_buckets,
                 occupancy_skip=args.occupancy_skip, shadow_scale=args.shadow_scale,
                 shadow_blockers=args.shadow_blockers.split(",") if args.shadow_blockers else None)
