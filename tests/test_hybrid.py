@@ -92,3 +92,26 @@ def test_hybrid_has_the_full_gathers_energy():
               f"hybrid {energy['hybrid'] / energy['full']:.3f} of the full gather")
         assert energy["kernel"] < (0.01 if third == 0 else 0.6) * energy["full"]
         assert 0.9 < energy["hybrid"] / energy["full"] < 1.05
+
+
+def test_near_plus_far_is_the_full_gather_with_one_texel_clusters():
+    """With far_vpls = the kernel's VPL-map side, every cluster is one fine texel (wholly inside,
+    outside or on the border of the kernel, never split), so near + far at the same receivers
+    must be the full gather over that VPL map: Σ_t w(t)·E_t + Σ_t (1 − w(t))·E_t = Σ_t E_t."""
+    from wgpu_il import Renderer
+
+    for seed in seeds(1):
+        scene = random_scene(seed)
+        renderer = Renderer(24, 20, il="hybrid", il_scale=0.25, rsm_size=32, vpl_level=1,
+                            far_vpls=16, kernel=9, poison=True)
+        frame = renderer.render(scene)
+        near = frame.buffers["il.lowres"][..., :3].astype(float)
+        far = frame.buffers["il.far_lowres"][..., :3].astype(float)
+        assert near.shape == far.shape
+        full = ref.gather("full", frame.buffers["gbuffer.position"], frame.buffers["gbuffer.normal"],
+                          vpl_buffers(frame, "vpl"), light_clip(renderer, scene), 9, 0.0,
+                          il_scale=0.25)
+        err = np.abs(near + far - full) / (np.abs(full) + 1e-5 * np.abs(full).max())
+        print(f"seed={seed}: near + far vs full gather over the VPL map: max rel. error "
+              f"{err.max():.2e}; the kernel alone has {near.sum() / full.sum():.1%} of it")
+        assert err.max() < 1e-4, f"seed={seed}"
