@@ -49,9 +49,9 @@ def exact_direct(frame, scene, gpu_scene):
     covered = frame.buffers["gbuffer.position"][..., 3] != 0
     v = np.asarray(light.position, float) - x
     r2 = np.sum(v * v, -1)
-    l = v / np.sqrt(np.maximum(r2, 1e-30))[..., None]
-    f = cone_falloff(light, np.sum(-l * np.asarray(light.direction, float), -1))
-    cos = np.maximum(np.sum(n * l, -1), 0)
+    to_light = v / np.sqrt(np.maximum(r2, 1e-30))[..., None]
+    f = cone_falloff(light, np.sum(-to_light * np.asarray(light.direction, float), -1))
+    cos = np.maximum(np.sum(n * to_light, -1), 0)
     radiance = albedo / math.pi * np.asarray(light.radiant_color) * (f * cos / np.maximum(r2, 1e-30))[..., None]
     lit = covered & (radiance.sum(-1) > 0)
     tris = gpu_scene.world_positions[gpu_scene.world_triangles].astype(float)

@@ -3,16 +3,16 @@ over a plane, directional light, one-bounce integral, textures, double-sided sur
 rays), and the renderer's fidelity against the committed references of the built-in scenes does
 not slip back (that part needs only the committed files, not Mitsuba)."""
 
+import json
 import math
 
 import numpy as np
 import pytest
 
-from conftest import plane_mesh
-
 from wgpu_il.fidelity import compare as fc
-from wgpu_il.fidelity.reference import (NO_MESH, Reference, check_reference_matches, edge_free,
-                                        load_reference)
+from wgpu_il.fidelity.reference import NO_MESH, Reference, check_reference_matches, edge_free, load_reference
+
+from conftest import plane_mesh
 
 
 def _mitsuba():
@@ -32,16 +32,16 @@ def _render(scene, width, height, spp=2):
 
 
 def gltf_spot_radiance(light, albedo, x, n):
-    """ρ/π · c·I · f(α) · max(0, n·l) / r², glTF falloff (PIPELINE.md), computed here."""
+    """ρ/π · c·I · f(α) · max(0, n·to_light) / r², glTF falloff (PIPELINE.md), computed here."""
     v = light.position - x
     r2 = np.sum(v * v, -1)
-    l = v / np.sqrt(r2)[..., None]
-    cos_alpha = np.sum(-l * light.direction, -1)
+    to_light = v / np.sqrt(r2)[..., None]
+    cos_alpha = np.sum(-to_light * light.direction, -1)
     ci, co = math.cos(light.inner_cone_angle), math.cos(light.outer_cone_angle)
     scale = 1 / max(1e-3, ci - co)
     f = np.clip(cos_alpha * scale - co * scale, 0, 1) ** 2
     return np.asarray(albedo) / math.pi * light.radiant_color * (
-        f * np.maximum(np.sum(n * l, -1), 0) / r2)[..., None]
+        f * np.maximum(np.sum(n * to_light, -1), 0) / r2)[..., None]
 
 
 def mitsuba_spot_radiance(light, albedo, x, n):
@@ -49,12 +49,12 @@ def mitsuba_spot_radiance(light, albedo, x, n):
     what a reference made with it would show instead."""
     v = light.position - x
     r2 = np.sum(v * v, -1)
-    l = v / np.sqrt(r2)[..., None]
-    angle = np.arccos(np.clip(np.sum(-l * light.direction, -1), -1, 1))
+    to_light = v / np.sqrt(r2)[..., None]
+    angle = np.arccos(np.clip(np.sum(-to_light * light.direction, -1), -1, 1))
     ramp = (light.outer_cone_angle - angle) / (light.outer_cone_angle - light.inner_cone_angle)
     f = np.where(angle <= light.inner_cone_angle, 1.0, np.clip(ramp, 0, 1))
     return np.asarray(albedo) / math.pi * light.radiant_color * (
-        f * np.maximum(np.sum(n * l, -1), 0) / r2)[..., None]
+        f * np.maximum(np.sum(n * to_light, -1), 0) / r2)[..., None]
 
 
 # ----------------------------------------------------------------------------- Mitsuba conventions
@@ -227,7 +227,7 @@ def test_measures_of_exact_and_scaled_images():
 # ----------------------------------------------------------------------------- committed references
 
 def test_committed_references_match_the_builtin_scenes():
-    from wgpu_il.builtins import builtin_scene
+    from wgpu_il.scenes.builtins import builtin_scene
 
     for name in ("cornell", "occluder"):
         ref = load_reference(name)
@@ -242,3 +242,102 @@ def test_committed_references_match_the_builtin_scenes():
     moved.lights[0].intensity *= 1.01
     with pytest.raises(Exception, match="another version"):
         check_reference_matches(load_reference("cornell"), moved)
+
+
+def _cli(capsys, *argv):
+    from wgpu_il.cli import main
+
+    code = main(list(argv))
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+def test_cli_reference_round_trip(tmp_path, capsys):
+    """`wgpu-il reference` writes NAME.npz + NAME.json that `compare-reference --reference`
+    reads; with the IL off our indirect share is 0 and the direct light matches."""
+    _mitsuba()
+    code, out, err = _cli(capsys, "reference", "cornell", "-o", str(tmp_path), "--spp", "2",
+                          "--size", "24x20", "-q")
+    assert code == 0, err
+    assert (tmp_path / "cornell.npz").is_file() and (tmp_path / "cornell.json").is_file()
+    info = json.loads((tmp_path / "cornell.json").read_text())
+    assert info["width"] == 24 and info["height"] == 20 and info["spp"] >= 2
+    code, out, err = _cli(capsys, "compare-reference", "cornell", "--reference",
+                          str(tmp_path / "cornell.npz"), "--il", "off", "--json")
+    assert code == 0, err
+    result = json.loads(out)
+    assert result["indirect_share"]["whole"] == 0 and result["indirect_rel_rmse"] == 1
+    assert result["direct_rel_rmse"] < 0.5
+
+
+def test_cli_compare_reference_with_the_committed_one(capsys):
+    code, out, err = _cli(capsys, "compare-reference", "cornell", "--il", "off")
+    assert code == 0, err
+    assert "direct   rel. RMSE" in out and "ceiling 0.0 %" in out
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["compare-reference", "cornell", "--width", "100"], "the reference is 256×256"),
+    (["compare-reference", "occluder", "--light", "spot:0,1,0:0,0,0:10"], "another version"),
+    (["compare-reference", "cornell", "--reference", "/nonexistent/x.npz"], "no reference"),
+    (["reference", "cornell", "--spp", "1"], "--spp must be at least 2"),
+    (["reference", "cornell", "--size", "2x2"], "--size"),
+    (["reference", "cornell", "-o", "/nonexistent/folder"], "no such folder"),
+])
+def test_cli_reference_errors_are_one_line(capsys, argv, message):
+    code, out, err = _cli(capsys, *argv)
+    assert code == 1 and message in err and err.count("\n") == 1 and "Traceback" not in err, err
+
+
+#: The renderer's fidelity against the committed references (docs/FIDELITY.md's table),
+#: measured on lavapipe at 256². A figure that slips back by more than MARGIN fails: rel. RMSEs
+#: may not grow, energy shares may not move further from 100 %. After an improvement, tighten
+#: the figures here (and rerun examples/fidelity_table.py).
+RECORDED = {
+    ("cornell", "kernel"): {"direct_rel_rmse": 0.092, "indirect_rel_rmse": 0.9093, "whole": 0.1875,
+                            "top": 0.0, "middle": 0.1989, "bottom": 0.6712, "ceiling": 0.0},
+    ("cornell", "full-grid"): {"direct_rel_rmse": 0.1339, "indirect_rel_rmse": 0.1143,
+                               "whole": 0.965, "top": 0.9953, "middle": 0.9753, "bottom": 0.8708,
+                               "ceiling": 0.9952},
+    ("occluder", "kernel"): {"direct_rel_rmse": 0.0007, "indirect_rel_rmse": 0.9008,
+                             "whole": 0.0892, "top": 0.0, "middle": 0.1959, "bottom": 0.0,
+                             "shadow": 0.0, "clear": 0.0},
+    # "shadow": the floor behind the blocker keeps 6× the reference's (tiny) indirect light
+    ("occluder", "full-grid"): {"direct_rel_rmse": 0.001, "indirect_rel_rmse": 0.0651,
+                                "whole": 0.9948, "top": 1.0009, "middle": 0.9874, "bottom": 1.001,
+                                "shadow": 6.0206, "clear": 0.9979},
+}
+MARGIN = 0.01
+SETTINGS = {"kernel": {"il": "kernel"},
+            "full-grid": {"il": "full", "rsm_size": 128, "shadows": "grid"}}
+
+
+@pytest.fixture(scope="module")
+def fidelity_renderer():
+    from wgpu_il import Renderer
+
+    return Renderer(256, 256)
+
+
+@pytest.mark.parametrize("scene_name, mode", sorted(RECORDED), ids=lambda v: str(v))
+def test_fidelity_does_not_slip_back(fidelity_renderer, scene_name, mode):
+    from wgpu_il.scenes.builtins import builtin_scene
+    from wgpu_il.settings import RenderSettings
+
+    scene = builtin_scene(scene_name)
+    ref = load_reference(scene_name)
+    defaults = RenderSettings()
+    settings = {"il": defaults.il, "rsm_size": defaults.rsm_size, "shadows": defaults.shadows,
+                **SETTINGS[mode]}
+    result = fc.compare(scene, ref, fidelity_renderer, **settings)
+    recorded = RECORDED[(scene_name, mode)]
+    worse = []
+    for key, value in recorded.items():
+        if key.endswith("rel_rmse"):
+            if result[key] > value + MARGIN:
+                worse.append(f"{key} {result[key]:.4f} > recorded {value:.4f}")
+        else:
+            got = result["indirect_share"][key]
+            if abs(1 - got) > abs(1 - value) + MARGIN:
+                worse.append(f"indirect share ({key}) {got:.4f}, recorded {value:.4f}")
+    assert not worse, f"{scene_name} {mode}: " + "; ".join(worse)

@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from test_indirect import check_snapped_positions, light_clip, random_scene, seeds, vpl_buffers
+from test_indirect import check_snapped_positions, distance_from, light_clip, random_scene, seeds, vpl_buffers
 
 from wgpu_il.reference import far_field as far_ref
 from wgpu_il.reference import indirect as ref
@@ -33,8 +33,8 @@ def test_far_field_matches_numpy(rsm_size, level, far, k):
                                        err_msg=f"vplfar.{name} seed={seed}")
         check_snapped_positions(coarse[0], rsm[0], coarse_level)
         mean = ref.downsample_vpls(*rsm, coarse_level)[0]
-        dist = lambda p: np.linalg.norm(p[..., :3].astype(float) - mean[..., :3], axis=-1)
-        assert np.all(dist(coarse[0]) <= dist(expected_map[0]) * (1 + 1e-4) + 1e-6)
+        assert np.all(distance_from(coarse[0], mean)
+                      <= distance_from(expected_map[0], mean) * (1 + 1e-4) + 1e-6)
         got = frame.buffers["il.far_lowres"][..., :3]
         assert not np.isnan(got).any(), f"far field unwritten (seed={seed})"
         want = far_ref.far_field(frame.buffers["gbuffer.position"], frame.buffers["gbuffer.normal"],

@@ -11,9 +11,9 @@ import os
 import numpy as np
 import pytest
 
-from conftest import box_mesh, plane_mesh
 from wgpu_il.reference import indirect as ref
 
+from conftest import box_mesh, plane_mesh
 
 # ----------------------------------------------------------------------------- helpers
 
@@ -120,7 +120,7 @@ def random_scene(seed):
 
 def light_clip(renderer, scene):
     """The light's clip_from_world as the renderer builds it: from the GPU scene's bounds."""
-    from wgpu_il.projection import light_projection
+    from wgpu_il.lights import light_projection
 
     return light_projection(scene.light, renderer.upload(scene).bounds,
                             renderer.settings.rsm_size).clip_from_world
@@ -197,6 +197,11 @@ def test_gather_matches_numpy(mode, rsm_size, level, k):
     assert well_lit == 2, f"seeds {candidates}: too few scenes with ≥ 15 receivers lit"
 
 
+def distance_from(points, mean):
+    """Per texel, the distance of a VPL map's position (xyz) from the merged mean's."""
+    return np.linalg.norm(points[..., :3].astype(float) - mean[..., :3], axis=-1)
+
+
 def check_snapped_positions(got, rsm_position, level):
     """A merged VPL's position (vpl_downsample.wgsl SNAP_TO_SURFACE) is one of its block's
     covered texels, the one nearest the flux-weighted mean (ties, e.g. the four central texels
@@ -230,8 +235,8 @@ def test_vpl_map_matches_numpy(level):
                 check_snapped_positions(got, rsm[0], level)
                 # nearest to the mean: as near as the numpy merge's choice, to rounding
                 mean = ref.downsample_vpls(*rsm, level)[0]
-                dist = lambda p: np.linalg.norm(p[..., :3].astype(float) - mean[..., :3], axis=-1)
-                assert np.all(dist(got) <= dist(want) * (1 + 1e-4) + 1e-6), f"seed={seed}"
+                assert np.all(distance_from(got, mean) <= distance_from(want, mean) * (1 + 1e-4)
+                              + 1e-6), f"seed={seed}"
                 continue
             np.testing.assert_allclose(got, want, rtol=1e-5, atol=1e-6,
                                        err_msg=f"vpl.{name} level {level} seed={seed}")
@@ -679,7 +684,7 @@ def test_full_gather_beyond_the_loop_budget():
     frame = renderer.render(scene)
     b = frame.buffers
     vpls = (b["rsm.position"], b["rsm.normal"], b["rsm.flux"])
-    from wgpu_il.projection import light_projection
+    from wgpu_il.lights import light_projection
 
     clip = light_projection(scene.light, renderer.upload(scene).bounds, r).clip_from_world
     expected = ref.gather("full", b["gbuffer.position"], b["gbuffer.normal"], vpls, clip, 1, 0.05)

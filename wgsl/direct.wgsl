@@ -1,17 +1,11 @@
 // Direct light: radiance of each G-buffer pixel lit by the spot/directional light, PCF-shadowed.
 #include <layouts>
-#include "common/lighting.wgsl"
+#include <bindings>
+#include <light>
 
 override WORKGROUP: u32 = 8;
 override PCF_RADIUS: i32 = 1;  // (2r+1)² bilinear comparison taps: 3×3 by default
 
-@group(0) @binding(0) var<uniform> light: LightUniforms;
-@group(0) @binding(1) var gbuffer_position: texture_2d<f32>;
-@group(0) @binding(2) var gbuffer_normal: texture_2d<f32>;
-@group(0) @binding(3) var gbuffer_albedo: texture_2d<f32>;
-@group(0) @binding(4) var shadow_map: texture_depth_2d;
-@group(0) @binding(5) var shadow_sampler: sampler_comparison;
-@group(0) @binding(6) var direct_out: texture_storage_2d<rgba32float, write>;
 
 // A unit basis of the plane orthogonal to n (Duff et al. 2017, branchless).
 fn tangent_basis(n: vec3f) -> mat2x3f {
@@ -24,14 +18,11 @@ fn tangent_basis(n: vec3f) -> mat2x3f {
 
 // Fraction of the light that reaches x, filtered over the shadow map (its own size, not the
 // RSM's: passes/shadow_map.py). light.shadow = (normal offset in texels, texel side of the map,
-// PCF radius, map side S); sides and radius as light.rsm.z: on the image plane at distance 1
-// for a spot (metres at x: × the depth along the axis), metres for a directional light.
+// PCF radius, map side S); sides and radius in the units of light.rsm.z, which the light kind's
+// view_scale turns into metres at x (wgsl/lights/).
 fn shadow_visibility(x: vec3f, n: vec3f, to_light: vec3f) -> f32 {
     // World size of one shadow-map texel at x (it grows with distance for a perspective map).
-    // (a select, not `var` + `if`: that form makes lavapipe (Mesa 22.3) leak ~190 KB of host
-    // memory per dispatch and run the pass 7× slower)
-    let to_world = select(1.0, max(dot(x - light.position.xyz, light.direction.xyz), 0.0),
-                          light.position.w != 0.0);
+    let to_world = view_scale(light, x);
     let texel_world = light.shadow.y * to_world;
     // Normal offset: push the lookup point off the surface by about one texel so a surface does
     // not shadow itself.
@@ -82,7 +73,7 @@ fn main(@builtin(global_invocation_id) id: vec3u) {
     var radiance = vec3f(0.0);
     let falloff = cone_falloff(light, s.cos_alpha);
     if (cos_theta > 0.0 && falloff > 0.0) {
-        // L = ρ/π · c·I · f(α) · max(0, n·l) / r² · V   (PIPELINE.md "Radiometry")
+        // L = ρ/π · c·I · f(α) · max(0, n·l) / r² · V   (docs/PIPELINE.md "Radiometry")
         let irradiance = light.radiant.rgb * falloff * cos_theta * s.inv_r2;
         radiance = albedo / PI * irradiance * shadow_visibility(x, n, s.to_light);
     }

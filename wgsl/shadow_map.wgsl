@@ -2,9 +2,9 @@
 // No fragment stage: the rasteriser's depth (plus its slope-scaled bias) is all that is written,
 // so GPUs keep early depth testing and write 4 bytes per texel.
 #include <layouts>
+#include <bindings>
+#include <light>
 #include "common/material.wgsl"
-
-@group(0) @binding(0) var<uniform> light: LightUniforms;
 
 @vertex
 fn vs_main(v: VertexIn) -> @builtin(position) vec4f {

@@ -1,5 +1,5 @@
 """The hybrid gather's far field (`il="hybrid"`, the talk's "multi-resolution RSM" direction;
-PIPELINE.md "Hybrid gather: a partition of unity").
+docs/VPL_FORM_FACTOR.md "The hybrid gather").
 
 The near field is the smooth K×K kernel of the indirect pass, unchanged. The far field adds, at
 every ¼-res pixel, all C×C coarse VPLs (the RSM merged into C² clusters over the whole light's
@@ -9,21 +9,28 @@ every fine texel once: the full gather's energy, at the cost of (K+1)² + C² VP
 instead of R². The far field is smooth (its VPLs are far or already mostly gathered by the
 kernel), so it runs at ¼ resolution and is bilaterally upsampled onto the near field.
 
-Passes: `FarVplMapPass` (the C×C coarse VPL map, from the RSM), `FarFieldPass` (the far field at
-¼ res), `FarUpsamplePass` (full-res IL = upsampled near field + upsampled far field).
+Passes, in frame order after the indirect pass: `NearUpsamplePass` (the near field to full res,
+il.near_upsampled), `FarVplMapPass` (the C×C coarse VPL map, from the RSM), `FarFieldPass` (the
+far field at ¼ res), `FarUpsamplePass` (full-res IL = upsampled near field + upsampled far
+field, into il.upsampled, which the composite reads in every mode).
 """
 
 from __future__ import annotations
 
 from .. import gpu as g
+from ..bindings import StorageTexture, Texture, Uniform
 from ..layouts import IL_PARAMS, UPSAMPLE_PARAMS
 from .base import ComputePass, Output
 from .indirect import receiver_step
-from .upsample import DEPTH_SHARPNESS, MIN_WEIGHT, NORMAL_POWER
+from .upsample import DEPTH_SHARPNESS, MIN_WEIGHT, NORMAL_POWER, BilateralUpsamplePass
 from .vpl_map import VplMapPass
 
 #: far-field resolution as a fraction of the output (it is smooth; ¼ as the blocked IL)
 FAR_FIELD_SCALE = 0.25
+
+
+def hybrid_on(settings) -> bool:
+    return settings.il == "hybrid"
 
 
 def far_field_size(width: int, height: int) -> tuple[int, int]:
@@ -32,49 +39,80 @@ def far_field_size(width: int, height: int) -> tuple[int, int]:
     return (-(-width // step), -(-height // step))
 
 
+def far_field_shape(settings) -> tuple[int, int]:
+    """(C, q): coarse VPLs per side, and fine VPL-map texels per coarse VPL side."""
+    return settings.far_size, settings.vpl_size // settings.far_size
+
+
+def far_vpl_evaluations(settings) -> int:
+    """VPLs the far field evaluates per frame: C² per ¼-res pixel."""
+    far = far_field_size(settings.width, settings.height)
+    return far[0] * far[1] * settings.far_size ** 2
+
+
+class NearUpsamplePass(BilateralUpsamplePass):
+    """il="hybrid": the near field (the kernel's IL) upsampled as in the other modes, into
+    il.near_upsampled; the far-field upsampler adds the far field into il.upsampled. Timed as
+    "upsample", as the IL upsampling of the other modes."""
+
+    source, target = "il.lowres", "il.near_upsampled"
+    outputs = (Output(target, "rgba32float", "full"),)
+
+
 class FarVplMapPass(VplMapPass):
     """The coarse VPL map: 2^Lc×2^Lc RSM texels per VPL (Lc = log2(R / C)), summed flux and area,
     flux-weighted normal, the position snapped to the block's texel nearest the flux-weighted
     mean — vpl_downsample.wgsl at another level, as the kernel's VPL map (SNAP_TO_SURFACE)."""
 
     name = "far_vpl_map"
+    prefix = "vplfar"
     outputs = (
         Output("vplfar.position", "rgba32float", "far_vpl"),
         Output("vplfar.normal", "rgba32float", "far_vpl"),
         Output("vplfar.flux", "rgba32float", "far_vpl"),
     )
 
-    def __init__(self, gpu, level: int):
-        super().__init__(gpu, level, SNAP_TO_SURFACE=True)
-
-    def record(self, encoder, timer, t, size):
-        bg = self.bind(t.generation(), [
-            t["rsm.position"], t["rsm.normal"], t["rsm.flux"],
-            t["vplfar.position"], t["vplfar.normal"], t["vplfar.flux"]])
-        self.dispatch(encoder, timer, bg, *size)
+    @staticmethod
+    def merge_level(settings) -> int:
+        return (settings.rsm_size // settings.far_size).bit_length() - 1
 
 
 class FarFieldPass(ComputePass):
     name = "far_field"
     shader = "far_field.wgsl"
+    # params.size: far-field w, h, full w, h; params.scale: full-res pixels per far-field pixel,
+    # d_min², the fine VPL map's side (the one the near-field kernel gathers)
+    bindings = (Uniform("params", IL_PARAMS), Texture("fine_flux"), Texture("far_position"),
+                Texture("far_normal"), Texture("far_flux_map"), StorageTexture("far_out"))
     outputs = (Output("il.far_lowres", "rgba32float", "far_il"),)
 
-    def __init__(self, gpu, kernel_size: int, far_size: int, cluster: int):
-        super().__init__(gpu, KERNEL_SIZE=kernel_size, FAR_SIZE=far_size, CLUSTER=cluster)
-        self.far_size = far_size
+    @staticmethod
+    def key(settings):
+        return (settings.kernel, *far_field_shape(settings))
+
+    def constants(self, settings):
+        far_size, cluster = far_field_shape(settings)
+        return {"KERNEL_SIZE": settings.kernel, "FAR_SIZE": far_size, "CLUSTER": cluster}
+
+    def __init__(self, gpu, settings, light_kind=None):
+        super().__init__(gpu, settings)
+        self.far_size = settings.far_size
         self.params = g.uniform_buffer(self.device, IL_PARAMS, "far field params")
 
-    def record(self, encoder, timer, t, light_buffer, low_size, full_size, d_min, fine):
-        """`fine`: (prefix, side) of the VPL map the near-field kernel gathers."""
-        prefix, side = fine
+    def record(self, encoder, ctx):
+        """Weighs the coarse VPLs by the fine VPLs of ctx.vpls, the map the kernel gathers."""
+        t, full_size = ctx.textures, ctx.full
+        low_size = ctx.sizes["far_il"]
+        prefix, side = ctx.vpls
         step = receiver_step(low_size, full_size)
         self.device.queue.write_buffer(self.params, 0, IL_PARAMS.pack(
-            size=[*low_size, *full_size], scale=[*step, d_min ** 2, side], rows=[0, 0, 1, 1]))
-        bg = self.bind((t.generation(), prefix), [
-            light_buffer, self.params, t["gbuffer.position"], t["gbuffer.normal"],
-            t[f"{prefix}.flux"], t["vplfar.position"], t["vplfar.normal"], t["vplfar.flux"],
-            t["il.far_lowres"]])
-        self.dispatch(encoder, timer, bg, *low_size)
+            size=[*low_size, *full_size], scale=[*step, ctx.settings.d_min ** 2, side],
+            rows=[0, 0, 1, 1]))
+        bg = self.bind((ctx.generation, prefix), {
+            "params": self.params, "fine_flux": t[f"{prefix}.flux"],
+            "far_position": t["vplfar.position"], "far_normal": t["vplfar.normal"],
+            "far_flux_map": t["vplfar.flux"], "far_out": t["il.far_lowres"]})
+        self.dispatch(encoder, ctx, bg, *low_size)
 
 
 class FarUpsamplePass(ComputePass):
@@ -83,16 +121,20 @@ class FarUpsamplePass(ComputePass):
 
     name = "far_upsample"
     shader = "far_upsample.wgsl"
+    bindings = (Uniform("params", UPSAMPLE_PARAMS), Texture("lowres"), Texture("near_field"),
+                StorageTexture("upsampled_out"))
     outputs = (Output("il.upsampled", "rgba32float", "full"),)
 
-    def __init__(self, gpu):
-        super().__init__(gpu)
+    def __init__(self, gpu, settings=None, light_kind=None):
+        super().__init__(gpu, settings)
         self.params = g.uniform_buffer(self.device, UPSAMPLE_PARAMS, "far upsample params")
 
-    def record(self, encoder, timer, t, camera_buffer, low_size, full_size):
+    def record(self, encoder, ctx):
+        t = ctx.textures
         self.device.queue.write_buffer(self.params, 0, UPSAMPLE_PARAMS.pack(
-            size=[*low_size, *full_size], weights=[NORMAL_POWER, DEPTH_SHARPNESS, MIN_WEIGHT, 0]))
-        bg = self.bind(t.generation(), [
-            camera_buffer, self.params, t["gbuffer.position"], t["gbuffer.normal"],
-            t["il.far_lowres"], t["il.near_upsampled"], t["il.upsampled"]])
-        self.dispatch(encoder, timer, bg, *full_size)
+            size=[*ctx.sizes["far_il"], *ctx.full],
+            weights=[NORMAL_POWER, DEPTH_SHARPNESS, MIN_WEIGHT, 0]))
+        bg = self.bind(ctx.generation, {"params": self.params, "lowres": t["il.far_lowres"],
+                                        "near_field": t["il.near_upsampled"],
+                                        "upsampled_out": t["il.upsampled"]})
+        self.dispatch(encoder, ctx, bg, *ctx.full)

@@ -1,5 +1,5 @@
-// Bilateral upsampling of `lowres` at one full-res pixel (the body of upsample.wgsl's main, as a
-// function for the hybrid gather's far-field upsample-and-add). The including shader declares
+// Bilateral upsampling of `lowres` at one full-res pixel: the IL upsampler's (upsample.wgsl) and
+// the hybrid gather's far-field upsample-and-add (far_upsample.wgsl). The including shader declares
 // `lowres` and what common/bilateral.wgsl needs.
 
 fn bilateral_upsample(pixel: vec2i, n: vec3f, depth: f32) -> vec3f {

@@ -1,0 +1,30 @@
+"""The `wgpu-il` command line: one module per subcommand in this package, registered here."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+from . import animate, batch, bench, compare_shadows, export_scene, info, reference, render, view
+from .common import run_parsed
+
+#: in `wgpu-il --help` order
+SUBCOMMANDS = (info, render, export_scene, bench, compare_shadows, view, animate, batch, reference)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="wgpu-il", description="One-bounce indirect illumination from Reflective Shadow "
+        "Maps with indirect shadows, on WebGPU. Set WGPU_IL_ADAPTER=<name> to pick a GPU.")
+    sub = parser.add_subparsers(dest="command", required=True)
+    for command in SUBCOMMANDS:
+        command.add_parser(sub)
+    return parser
+
+
+def main(argv=None) -> int:
+    return run_parsed(build_parser().parse_args(argv))
+
+
+if __name__ == "__main__":
+    sys.exit(main())
