@@ -7,7 +7,7 @@ structure on the built-in scenes, measured against their committed path-traced r
 
 Rewrites the part of the markdown file between the `<!-- fidelity-table -->` markers (the
 rest is prose) and writes the PNGs: per scene the reference (frame | indirect) and, for the
-default and the full gather, ours (frame | indirect | signed indirect difference: red where
+default (hybrid), the kernel and the full gather, ours (frame | indirect | signed indirect difference: red where
 we add light, blue where we miss it, at the reference indirect's 99th-percentile scale).
 Rerun after a change to the indirect light; needs no Mitsuba. On lavapipe (2 cores) it takes
 several minutes: the full gather with brute-force shadows is most of it.
@@ -35,7 +35,8 @@ from wgpu_il.views import srgb_encode, to_uint8
 #: affordable on lavapipe, as the issue measured it
 FULL = {"il": "full", "rsm_size": 128}
 ROWS = ([({"il": mode} if mode != "full" else dict(FULL), "off")
-         for mode in ("kernel", "naive4", "full", "off")]
+         for mode in ("hybrid", "kernel", "naive4", "full", "off")]
+        + [({"il": "hybrid"}, "grid")]
         + [({"il": "kernel"}, s) for s in ("grid", "lightmap", "occupancy", "brute")]
         + [(dict(FULL), s) for s in ("grid", "occupancy", "brute")])
 #: rows left out unless --all: the light map under the full gather took 1,009 s on lavapipe for
@@ -43,7 +44,10 @@ ROWS = ([({"il": mode} if mode != "full" else dict(FULL), "off")
 #: image (the same figures to the last digit when measured)
 SLOW_ROWS = [(dict(FULL), "lightmap")]
 #: (label, settings) of the rows drawn as pictures
-PICTURES = (("kernel", {"il": "kernel"}), ("full-grid", dict(FULL, shadows="grid")))
+PICTURES = (("hybrid", {"il": "hybrid"}), ("kernel", {"il": "kernel"}),
+            ("full-grid", dict(FULL, shadows="grid")))
+#: --quick: the default (hybrid), the kernel and the full gather with grid shadows only
+QUICK_ROWS = [({"il": "hybrid"}, "off"), ({"il": "kernel"}, "off"), (dict(FULL), "grid")]
 BEGIN, END = "<!-- fidelity-table -->", "<!-- /fidelity-table -->"
 
 
@@ -157,10 +161,13 @@ def main(argv=None) -> int:
     p.add_argument("--json", type=Path, help="also write every figure as JSON")
     p.add_argument("--all", action="store_true",
                    help="also the slow rows (SLOW_ROWS: the light map under the full gather)")
+    p.add_argument("--quick", action="store_true",
+                   help="only QUICK_ROWS (the default, the kernel, the full gather + grid)")
     args = p.parse_args(argv)
     args.pictures.mkdir(parents=True, exist_ok=True)
     scenes = args.scenes.split(",")
-    results = run(scenes, args.pictures, rows=ROWS + (SLOW_ROWS if args.all else []))
+    rows = QUICK_ROWS if args.quick else ROWS + (SLOW_ROWS if args.all else [])
+    results = run(scenes, args.pictures, rows=rows)
     write_markdown(args.markdown, markdown(results),
                    {n: load_reference(n).info for n in scenes})
     if args.json:

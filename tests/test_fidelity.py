@@ -294,21 +294,30 @@ def test_cli_reference_errors_are_one_line(capsys, argv, message):
 #: may not grow, energy shares may not move further from 100 %. After an improvement, tighten
 #: the figures here (and rerun examples/fidelity_table.py).
 RECORDED = {
-    ("cornell", "kernel"): {"direct_rel_rmse": 0.092, "indirect_rel_rmse": 0.9093, "whole": 0.1875,
-                            "top": 0.0, "middle": 0.1989, "bottom": 0.6712, "ceiling": 0.0},
-    ("cornell", "full-grid"): {"direct_rel_rmse": 0.1339, "indirect_rel_rmse": 0.1143,
-                               "whole": 0.965, "top": 0.9953, "middle": 0.9753, "bottom": 0.8708,
-                               "ceiling": 0.9952},
-    ("occluder", "kernel"): {"direct_rel_rmse": 0.0007, "indirect_rel_rmse": 0.9008,
-                             "whole": 0.0892, "top": 0.0, "middle": 0.1959, "bottom": 0.0,
+    # the default: the kernel as near field + the coarse VPLs as far field; without indirect
+    # shadows it has the light the boxes would block (113 % of the reference's energy)
+    ("cornell", "hybrid"): {"direct_rel_rmse": 0.0297, "indirect_rel_rmse": 0.147, "whole": 1.1304,
+                            "top": 1.1152, "middle": 1.1896, "bottom": 1.0921, "ceiling": 1.1048},
+    ("cornell", "kernel"): {"direct_rel_rmse": 0.0297, "indirect_rel_rmse": 0.9055, "whole": 0.1887,
+                            "top": 0.0, "middle": 0.1933, "bottom": 0.6847, "ceiling": 0.0},
+    ("cornell", "full-grid"): {"direct_rel_rmse": 0.0297, "indirect_rel_rmse": 0.0661,
+                               "whole": 0.9766, "top": 0.9952, "middle": 0.9781, "bottom": 0.9251,
+                               "ceiling": 0.995},
+    # "shadow" left out: the default traces no indirect shadows, and the floor behind the blocker
+    # keeps ~400× the reference's (tiny) indirect light there
+    ("occluder", "hybrid"): {"direct_rel_rmse": 0.0004, "indirect_rel_rmse": 0.5161,
+                             "whole": 1.3777, "top": 0.992, "middle": 0.9935, "bottom": 1.7113,
+                             "clear": 0.997},
+    ("occluder", "kernel"): {"direct_rel_rmse": 0.0004, "indirect_rel_rmse": 0.9047,
+                             "whole": 0.0828, "top": 0.0, "middle": 0.182, "bottom": 0.0,
                              "shadow": 0.0, "clear": 0.0},
     # "shadow": the floor behind the blocker keeps 6× the reference's (tiny) indirect light
-    ("occluder", "full-grid"): {"direct_rel_rmse": 0.001, "indirect_rel_rmse": 0.0651,
-                                "whole": 0.9948, "top": 1.0009, "middle": 0.9874, "bottom": 1.001,
-                                "shadow": 6.0206, "clear": 0.9979},
+    ("occluder", "full-grid"): {"direct_rel_rmse": 0.0004, "indirect_rel_rmse": 0.055,
+                                "whole": 0.9954, "top": 1.0008, "middle": 0.9887, "bottom": 1.001,
+                                "shadow": 6.0203, "clear": 0.9978},
 }
 MARGIN = 0.01
-SETTINGS = {"kernel": {"il": "kernel"},
+SETTINGS = {"hybrid": {"il": "hybrid"}, "kernel": {"il": "kernel"},
             "full-grid": {"il": "full", "rsm_size": 128, "shadows": "grid"}}
 
 

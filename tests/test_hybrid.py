@@ -1,6 +1,6 @@
 """The hybrid gather (il="hybrid"): the far field against its numpy mirror on fresh random
 scenes, the partition of unity between the kernel and the far field, and its energy against the
-full gather (PIPELINE.md "Hybrid gather: a partition of unity")."""
+full gather (docs/VPL_FORM_FACTOR.md "2. Hybrid gather")."""
 
 from __future__ import annotations
 

@@ -1,5 +1,5 @@
 """The hybrid gather's far field (`il="hybrid"`, the talk's "multi-resolution RSM" direction;
-docs/VPL_FORM_FACTOR.md "The hybrid gather").
+docs/VPL_FORM_FACTOR.md "2. Hybrid gather").
 
 The near field is the smooth K×K kernel of the indirect pass, unchanged. The far field adds, at
 every ¼-res pixel, all C×C coarse VPLs (the RSM merged into C² clusters over the whole light's

@@ -1,4 +1,4 @@
-// The far field of the hybrid gather (PIPELINE.md "Hybrid gather: a partition of unity"):
+// The far field of the hybrid gather (docs/VPL_FORM_FACTOR.md "2. Hybrid gather"):
 // coarse VPLs, each a cluster of CLUSTER×CLUSTER texels of the fine VPL map the smooth kernel
 // gathers from, weighted so that near + far counts every fine texel once. Needs
 // common/rsm_kernel.wgsl (KERNEL_SIZE, KernelAnchor, nine_block_weight).
