@@ -105,5 +105,5 @@ def light_kind(light) -> LightKind:
 
 
 def light_projection(light, bounds, resolution: int) -> LightProjection:
-    """The RSM projection of `light` (its kind's first projection)."""
+    """The RSM projection of `light`: its kind's first projection."""
     return light_kind(light).projections(light, bounds, resolution)[0]

@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 
 from ..errors import WgpuIlError
+from ..messages import report
 
 
 def add_parser(sub) -> argparse.ArgumentParser:
@@ -35,9 +36,9 @@ def cmd_batch(args):
     result = run_batch(args.spec, args.out, workers=args.workers, ray=args.ray is not None,
                        ray_address=args.ray or None, progress=not args.no_progress,
                        limit=args.limit)
-    print(f"batch: {result.done} rendered, {result.skipped} already done, {result.failed} failed "
-          f"of {result.total} jobs in {result.seconds:.1f} s ({result.jobs_per_second:.2f} jobs/s) "
-          f"→ {args.out}")
+    report(f"batch: {result.done} rendered, {result.skipped} already done, {result.failed} failed "
+           f"of {result.total} jobs in {result.seconds:.1f} s ({result.jobs_per_second:.2f} jobs/s) "
+           f"→ {args.out}")
     if result.failed:
         raise WgpuIlError(f"{result.failed} job(s) failed, first: {result.errors[0]} "
                           f"(all errors in {args.out}/manifest.jsonl; a rerun retries them)")

@@ -5,6 +5,9 @@ from __future__ import annotations
 import time
 from pathlib import Path
 
+from ..limits import check_render_memory, check_scene_for_gpu
+from ..messages import check_gpu_errors, report
+from ..numeric import check_image, check_render_options
 from .common import load_scene_from_args
 from .options import add_render_options, settings_from_args
 
@@ -42,9 +45,12 @@ def run(args):
 
     name = Path(args.scene).stem if Path(args.scene).suffix else args.scene
     out = io.check_output_path(args.output or f"{name}.png")
+    check_render_options(args)
+    check_render_memory(args.width, args.height, args.rsm_size, args.shadow_map_size)  # before anything is allocated
     scene = load_scene_from_args(args)
     t0 = time.perf_counter()
     renderer = Renderer(args.width, args.height, **settings_from_args(args))
+    check_scene_for_gpu(scene, renderer.gpu)
     t1 = time.perf_counter()
     frame = renderer.render(scene, buffers=[args.buffer] if args.buffer else ())
     t2 = time.perf_counter()
@@ -54,10 +60,12 @@ def run(args):
                 if out.suffix.lower() == ".png" else data)
         what = f"buffer {args.buffer}"
     else:
+        check_image(frame.color)  # NaN/Inf pixels are an error to report, not a file to write
+        check_gpu_errors()
         io.save(out, frame.image if out.suffix.lower() == ".png" else frame.color)
         what = "sRGB image" if out.suffix.lower() == ".png" else "linear radiance (float32)"
     gpu_ms = frame.timings.get("frame")
     gpu = f"{gpu_ms:.2f} ms GPU, " if gpu_ms is not None else ""
-    print(f"wrote {out} ({what}, {args.width}×{args.height}, {scene.triangle_count} triangles) — "
-          f"frame {gpu}{(t2 - t1) * 1e3:.0f} ms wall (+{(t1 - t0) * 1e3:.0f} ms setup) "
-          f"on {renderer.gpu.name}")
+    report(f"wrote {out} ({what}, {args.width}×{args.height}, {scene.triangle_count} triangles) — "
+           f"frame {gpu}{(t2 - t1) * 1e3:.0f} ms wall (+{(t1 - t0) * 1e3:.0f} ms setup) "
+           f"on {renderer.gpu.name}")

@@ -20,6 +20,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import SceneError
+from ..limits import ResourceLimitError, check_declared_elements, check_image_size
 from ..scene import Camera, DirectionalLight, Material, Mesh, Scene, SpotLight
 from .files import resolve_inside, unique_name
 from .specs import DIRECTIONAL_SPEC, SPOT_SPEC
@@ -31,7 +32,10 @@ def _decode_image(data: bytes, where: str) -> np.ndarray:
 
     try:
         with Image.open(io.BytesIO(data)) as im:
+            check_image_size(im.width, im.height, where)  # from the header, before decoding
             return np.array(im.convert("RGBA"), dtype=np.uint8)
+    except ResourceLimitError:
+        raise
     except Exception as e:  # PIL raises many types (UnidentifiedImageError, OSError, ...)
         raise SceneError(f"{where} could not be decoded as an image (PNG/JPEG): {e}") from e
 
@@ -70,6 +74,7 @@ class GltfReader:
         self.folder = path.parent
         self.bin_chunk: bytes | None = None
         raw = self._read_bytes()
+        self.source_bytes = len(raw)  # what declared sizes are checked against (limits.py)
         is_glb = path.suffix.lower() == ".glb" or raw[:4] == _GLB_MAGIC
         json_bytes = self._split_glb(raw) if is_glb else raw
         self.doc = self._parse_json(json_bytes)
@@ -141,6 +146,8 @@ class GltfReader:
             raise self.error(f"malformed JSON: not UTF-8 at byte {e.start}") from e
         try:
             doc = json.loads(text)
+        except RecursionError:
+            raise self.error("malformed JSON: nested too deeply to read") from None
         except json.JSONDecodeError as e:
             raise self.error(f"malformed JSON at line {e.lineno}, column {e.colno}: {e.msg}") from e
         if not isinstance(doc, dict):
@@ -246,6 +253,7 @@ class GltfReader:
             values = self._elements(acc["bufferView"], acc.get("byteOffset", 0), dtype, ncomp,
                                     count, what)
         else:  # glTF 3.6.2.4: no bufferView means all zeros (typically overridden by sparse)
+            check_declared_elements(count, ncomp, dtype.itemsize, self.source_bytes, what)
             values = np.zeros((count, ncomp), dtype)
         if "sparse" in acc:
             self._apply_sparse(acc["sparse"], values, dtype, ncomp, what)
@@ -549,7 +557,7 @@ def load_gltf(path: Path, light_given: bool) -> Scene:
     try:
         reader = GltfReader(path)
         return reader.load(light_given)
-    except (TypeError, AttributeError, KeyError, IndexError, ValueError) as e:
+    except (TypeError, AttributeError, KeyError, IndexError, ValueError, OverflowError) as e:
         # Valid JSON of the wrong shape (a string where an object belongs, ...): the
         # checks above cover the likely mistakes, this keeps the rest a SceneError too.
         raise SceneError(f"{path.name}: malformed glTF while reading "
