@@ -109,18 +109,26 @@ BYTES_PER_PIXEL = 192
 BYTES_PER_RSM_TEXEL = 96
 
 
-def check_render_memory(width: int, height: int, rsm_size: int) -> None:
+def check_render_memory(width: int, height: int, rsm_size: int,
+                        shadow_map_size: int | None = None) -> None:
     """The frame's buffers against the memory budget, before creating them (lavapipe's GPU
     memory is the host's: an oversized frame ends in the OOM killer, not an error). The GPU's
-    texture limit is checked first: it is the more specific message."""
+    texture limit is checked first: it is the more specific message. `shadow_map_size`: the
+    direct light's S×S depth map (4 B a texel) when set; its default (≤ 2048²) is small."""
     from .device import get_gpu
 
     gpu = get_gpu()
     gpu.check_texture_size(width, height, "image size")
     gpu.check_texture_size(rsm_size, rsm_size, "RSM size")
-    check_allocation(width * height * BYTES_PER_PIXEL + rsm_size * rsm_size * BYTES_PER_RSM_TEXEL,
-                     f"a {width}×{height} frame with a {rsm_size}² RSM",
-                     "lower --width/--height or --rsm-size")
+    shadow_map = 0
+    if shadow_map_size is not None:
+        gpu.check_texture_size(shadow_map_size, shadow_map_size, "shadow map size")
+        shadow_map = shadow_map_size * shadow_map_size * 4
+    check_allocation(width * height * BYTES_PER_PIXEL + rsm_size * rsm_size * BYTES_PER_RSM_TEXEL
+                     + shadow_map,
+                     f"a {width}×{height} frame with a {rsm_size}² RSM"
+                     + (f" and a {shadow_map_size}² shadow map" if shadow_map else ""),
+                     "lower --width/--height, --rsm-size or --shadow-map-size")
 
 
 # ----------------------------------------------------------------------------- GPU

@@ -46,7 +46,7 @@ def run(args):
     name = Path(args.scene).stem if Path(args.scene).suffix else args.scene
     out = io.check_output_path(args.output or f"{name}.png")
     check_render_options(args)
-    check_render_memory(args.width, args.height, args.rsm_size)  # before anything is allocated
+    check_render_memory(args.width, args.height, args.rsm_size, args.shadow_map_size)  # before anything is allocated
     scene = load_scene_from_args(args)
     t0 = time.perf_counter()
     renderer = Renderer(args.width, args.height, **settings_from_args(args))

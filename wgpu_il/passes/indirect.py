@@ -20,6 +20,12 @@ from .base import ComputePass, Output
 FULL_GATHER_CHUNK = 16384
 
 
+def gather_mode(il: str) -> str:
+    """The indirect pass's own mode: "hybrid"'s near field is the kernel, unchanged
+    (passes/far_field.py adds the far field)."""
+    return "kernel" if il == "hybrid" else il
+
+
 def receiver_step(low_size, full_size) -> tuple[int, int]:
     """Full-res pixels per low-res pixel, the integer ratio the low-res size came from, computed
     as upsample.wgsl computes it (ceil(full/low − 1e-4)), so that the IL pass samples exactly
@@ -38,14 +44,14 @@ class IndirectLightPass(ComputePass):
 
     @staticmethod
     def key(settings):
-        return (settings.il, settings.kernel)
+        return (gather_mode(settings.il), settings.kernel)
 
     def constants(self, settings):
-        return {"IL_MODE": IL_MODE_CODES[settings.il], "KERNEL_SIZE": settings.kernel}
+        return {"IL_MODE": IL_MODE_CODES[gather_mode(settings.il)], "KERNEL_SIZE": settings.kernel}
 
     def __init__(self, gpu, settings, light_kind=None):
         super().__init__(gpu, settings)
-        self.mode, self.kernel_size = settings.il, settings.kernel
+        self.mode, self.kernel_size = gather_mode(settings.il), settings.kernel
         # One uniform buffer per chunk: writes to a single buffer would all land before the
         # submission runs, so every dispatch would see the last chunk's rows.
         self.chunk_params: list = []

@@ -19,9 +19,9 @@ fn sample_light(light: LightUniforms, x: vec3f) -> LightSample {
     return s;
 }
 
-// World size of a shadow-map texel: the same everywhere (metres).
-fn shadow_texel_world(light: LightUniforms, x: vec3f) -> f32 {
-    return light.rsm.z;
+// Metres per unit of the light's view measures (rsm.z, shadow.yz are metres already): 1.
+fn view_scale(light: LightUniforms, x: vec3f) -> f32 {
+    return 1.0;
 }
 
 // Measure of an RSM texel: A_j = a² m², perpendicular to the light.
