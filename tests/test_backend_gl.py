@@ -24,7 +24,8 @@ ERROR_LINE = re.compile(r"^wgpu-il: error: \S.*$")
 #: llvmpipe 15 (GL: RSM in rgba16float; Vulkan: rgba32float): 1.28e-4 with shadows off and grid
 #: alike, all of it the RSM's half floats (GL with an rgba16float RSM against Vulkan with one:
 #: 9.6e-7). Other modes measured once: il=full 4.0e-4, occupancy 2.4e-4, naive4, lightmap,
-#: brute, temporal 1.3e-4. The bound leaves ~8× headroom over the smoke cases.
+#: brute, temporal 1.3e-4. With main's direct shadow map (merged later) cornell/grid measured
+#: 2.4e-4. The bound leaves 4× headroom over the smoke cases.
 GL_VS_VULKAN_RMSE = 1e-3
 
 _GL_ADAPTER = """
