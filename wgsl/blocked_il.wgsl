@@ -14,10 +14,12 @@
 #include "common/grid_trace.wgsl"
 #include "common/lightmap_trace.wgsl"
 #include "common/occupancy_trace.wgsl"
+#include "common/bvh_trace.wgsl"
 
 override WORKGROUP: u32 = 8;
 // 0: walk the grid, 1: test every blocker triangle (the reference), 2: walk the light map
-// (lightmap and lightmap-buckets), 3: walk the occupancy grid. Bindings 11, 12, 17 hold the
+// (lightmap and lightmap-buckets), 3: walk the occupancy grid, 4: walk the BVH
+// (bvh_trace.wgsl: its nodes and leaves are in binding 17). Bindings 11, 12, 17 hold the
 // structure's lists, nodes and packed vertices, binding 3 its GridParams (endpoint lift, blocker
 // ranges, list-walk bound), binding 18 the light map's parameters (unused by the others).
 override STRUCTURE: u32 = 0u;
@@ -80,6 +82,9 @@ fn trace_segment(p0: vec3f, p1: vec3f) -> Trace {
     }
     if (STRUCTURE == 3u) {
         return trace_occupancy(p0, p1);
+    }
+    if (STRUCTURE == 4u) {
+        return trace_bvh(p0, p1);
     }
     return trace_grid(p0, p1);
 }

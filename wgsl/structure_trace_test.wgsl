@@ -1,10 +1,11 @@
 // Debug entry point for the tests: trace a buffer of segments through a built structure (the
-// blocked-IL pass's STRUCTURE: 0 grid, 2 light map, 3 occupancy grid) and against every blocker
+// blocked-IL pass's STRUCTURE: 0 grid, 2 light map, 3 occupancy grid, 4 BVH) and against every blocker
 // triangle, with the code the blocked-IL pass uses (common/*_trace.wgsl).
 #include <layouts>
 #include "common/grid_trace.wgsl"
 #include "common/lightmap_trace.wgsl"
 #include "common/occupancy_trace.wgsl"
+#include "common/bvh_trace.wgsl"
 
 override WORKGROUP: u32 = 64;
 override STRUCTURE: u32 = 0u;
@@ -35,7 +36,9 @@ fn main(@builtin(global_invocation_id) id: vec3u, @builtin(num_workgroups) group
     let p0 = segments[2u * i].xyz;
     let p1 = segments[2u * i + 1u].xyz;
     var s: Trace;
-    if (STRUCTURE == 3u) {
+    if (STRUCTURE == 4u) {
+        s = trace_bvh(p0, p1);
+    } else if (STRUCTURE == 3u) {
         s = trace_occupancy(p0, p1);
     } else if (STRUCTURE == 2u) {
         s = trace_lightmap(p0, p1);

@@ -44,7 +44,8 @@ VPL_CHUNK = 64
 EPS_T = 1e-4
 #: the trace each shadow mode runs (blocked_il.wgsl's STRUCTURE); "lightmap-buckets" is the light
 #: map with B > 1 (a uniform, not a pipeline constant)
-STRUCTURES = {"grid": 0, "brute": 1, "lightmap": 2, "lightmap-buckets": 2, "occupancy": 3}
+STRUCTURES = {"grid": 0, "brute": 1, "lightmap": 2, "lightmap-buckets": 2, "occupancy": 3,
+              "bvh": 4}
 
 
 class BlockedLightPass:

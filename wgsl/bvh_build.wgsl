@@ -1,0 +1,261 @@
+// BVH build (shadows="bvh", passes/bvh.py): a linear BVH over the blocker triangles, built on
+// the GPU every frame (Karras 2012, "Maximizing parallelism in the construction of BVHs, octrees,
+// and k-d trees"). wgpu_il/reference/bvh.py is the same build in numpy.
+//
+// Entry points, in this order inside one compute pass (a full build; a refit runs the last
+// three only, on the hierarchy of the last full build):
+//   morton     one invocation per blocker triangle: its box centre's 30-bit Morton code over the
+//              blocker box → keys, the triangle → values (radix_sort.wgsl then sorts them)
+//   hierarchy  one invocation per internal node (n − 1): Karras' range and split search over the
+//              sorted codes → children, parents
+//   clear      one invocation per node: internal boxes emptied; state reset
+//   refit      one invocation per leaf: its triangle's vertices → the packed leaf, its box; then
+//              up the tree, merging the box into each ancestor with atomicMin/atomicMax
+//   pack       one invocation per internal node: both children's boxes (padded) and references
+//              → the trace's node (common/bvh_trace.wgsl)
+//
+// Node ids: internal 0 … n − 2 (0 the root), leaf k (sorted position) n − 1 + k.
+//
+// Why the boxes go up by atomics without a "second child computes the parent" flag: WGSL atomics
+// are relaxed, so one invocation's box stores are not ordered before its flag increment as seen
+// by another workgroup; the sibling could read a stale box. Instead each box is six atomic u32
+// (order-preserving float bits, so atomicMin/Max order floats), each leaf merges its own box into
+// its ancestors and stops at the first ancestor where none of the six atomics changed anything.
+// That is correct with per-location coherence alone: a node's final minimum (say) was written by
+// an invocation whose atomic changed it, and that invocation carries the same value on up.
+// The work stays small: leaves that do not extend an ancestor stop there (the record values of
+// a random order: ~ln(k) of the k leaves below a node reach it).
+#include <layouts>
+#include "common/grid_cells.wgsl"
+
+override WORKGROUP: u32 = 64;
+override CELL_PAD: f32 = 0.0;  // grid_cells.wgsl's (unused here)
+// Ancestors a leaf may walk: a Karras tree over 30-bit codes with 32-bit index tie-breaks is at
+// most 63 internal levels deep (each level's common prefix is longer than its parent's).
+const MAX_DEPTH: u32 = 64u;
+const DEPTH_FULL: u32 = 1u;   // state[1] bit: a leaf walked more than MAX_DEPTH ancestors
+const END: u32 = 0xffffffffu;
+// trace references: a leaf's sorted index with LEAF set, stored + REF_BIAS so that the f32 it is
+// bitcast into is a normal positive float (no denormal that a driver could flush to zero)
+const LEAF: u32 = 0x40000000u;
+const REF_BIAS: u32 = 0x00800000u;
+
+// GridParams as the BVH uses it: origin.xyz blocker box min corner, origin.w endpoint lift;
+// cell.xyz Morton steps per metre (1024 / box extent), cell.w box padding (m); dims.x leaves n,
+// dims.y where the packed leaves start (in vec4f: 4·(n − 1)), dims.z blocker triangles (= n);
+// walk.x outer trace iterations, walk.y blocker ranges.
+@group(0) @binding(0) var<uniform> grid: GridParams;
+@group(0) @binding(1) var<storage, read> positions: array<f32>;
+@group(0) @binding(2) var<storage, read> indices: array<u32>;
+@group(0) @binding(3) var<storage, read> blocker_ranges: array<vec2u>;
+@group(0) @binding(4) var<storage, read_write> keys: array<u32>;        // n Morton codes
+@group(0) @binding(5) var<storage, read_write> values: array<u32>;      // n triangle indices
+@group(0) @binding(6) var<storage, read_write> children: array<vec2u>;  // n − 1 (≥ 1)
+@group(0) @binding(7) var<storage, read_write> parents: array<u32>;     // 2n − 1
+// per node 8 words: min x y z, max x y z (order-preserving bits), 2 unused
+@group(0) @binding(8) var<storage, read_write> bounds: array<atomic<u32>>;
+// trace nodes (4 vec4f per internal node), then leaf triangles (3 vec4f per leaf)
+@group(0) @binding(9) var<storage, read_write> packed: array<vec4f>;
+// [0] most ancestors a leaf walked, [1] overflow bits, [2] [3] unused
+@group(0) @binding(10) var<storage, read_write> state: array<atomic<u32>, 4>;
+
+fn linear_index(id: vec3u, groups: vec3u) -> u32 {
+    return id.x + id.y * groups.x * WORKGROUP;
+}
+
+// Float bits whose unsigned order is the floats' order (negative floats: all bits flipped).
+fn ordered_bits(f: f32) -> u32 {
+    let b = bitcast<u32>(f);
+    return select(b | 0x80000000u, ~b, (b & 0x80000000u) != 0u);
+}
+
+fn from_ordered_bits(b: u32) -> f32 {
+    return bitcast<f32>(select(~b, b & 0x7fffffffu, (b & 0x80000000u) != 0u));
+}
+
+// 10-bit integer → every third bit
+fn expand_bits(v: u32) -> u32 {
+    var x = v & 0x3ffu;
+    x = (x * 0x00010001u) & 0xff0000ffu;
+    x = (x * 0x00000101u) & 0x0f00f00fu;
+    x = (x * 0x00000011u) & 0xc30c30c3u;
+    x = (x * 0x00000005u) & 0x49249249u;
+    return x;
+}
+
+@compute @workgroup_size(WORKGROUP)
+fn morton(@builtin(global_invocation_id) id: vec3u, @builtin(num_workgroups) groups: vec3u) {
+    let i = linear_index(id, groups);
+    if (i >= grid.dims.z) {
+        return;
+    }
+    let tri = blocker_triangle(i);
+    let t = load_triangle(tri);
+    // the box centre, not the centroid: min, max and ·½ round the same on every GPU and numpy
+    let centre = (min(min(t.a, t.b), t.c) + max(max(t.a, t.b), t.c)) * 0.5;
+    let q = vec3u(clamp(floor((centre - grid.origin.xyz) * grid.cell.xyz), vec3f(0.0),
+                        vec3f(1023.0)));
+    keys[i] = (expand_bits(q.x) << 2u) | (expand_bits(q.y) << 1u) | expand_bits(q.z);
+    values[i] = tri;
+}
+
+// Longest common prefix of sorted leaves i and j; equal codes compare their indices; −1 when j
+// is outside 0 … n − 1.
+fn delta(i: i32, j: i32) -> i32 {
+    if (j < 0 || j >= i32(grid.dims.x)) {
+        return -1;
+    }
+    let a = keys[i];
+    let b = keys[j];
+    if (a != b) {
+        return i32(countLeadingZeros(a ^ b));
+    }
+    return 32 + i32(countLeadingZeros(u32(i) ^ u32(j)));
+}
+
+@compute @workgroup_size(WORKGROUP)
+fn hierarchy(@builtin(global_invocation_id) id: vec3u, @builtin(num_workgroups) groups: vec3u) {
+    let index = linear_index(id, groups);
+    let n = grid.dims.x;
+    if (index == 0u) {
+        parents[0] = END;  // the root (also the lone leaf when n = 1)
+    }
+    if (index + 1u >= n) {
+        return;
+    }
+    let i = i32(index);
+    // direction of the node's range: towards the neighbour sharing the longer prefix
+    let d = select(-1, 1, delta(i, i + 1) - delta(i, i - 1) > 0);
+    let d_min = delta(i, i - d);
+    // upper bound of the range's length by doubling (≤ 2^31: at most 32 iterations)
+    var l_max = 2;
+    for (var k = 0; k < 31; k++) {
+        if (delta(i, i + l_max * d) <= d_min) {
+            break;
+        }
+        l_max *= 2;
+    }
+    // its exact length by binary search
+    var len = 0;
+    for (var t = l_max / 2; t >= 1; t /= 2) {
+        if (delta(i, i + (len + t) * d) > d_min) {
+            len += t;
+        }
+    }
+    let j = i + len * d;
+    let d_node = delta(i, j);
+    // the split: the last leaf sharing more than d_node bits with leaf i
+    var s = 0;
+    var t = len;
+    for (var k = 0; k < 32; k++) {
+        t = (t + 1) / 2;
+        if (delta(i, i + (s + t) * d) > d_node) {
+            s += t;
+        }
+        if (t <= 1) {
+            break;
+        }
+    }
+    let gamma = i + s * d + min(d, 0);
+    let leaves = n - 1u;
+    let left = u32(gamma) + select(0u, leaves, min(i, j) == gamma);
+    let right = u32(gamma + 1) + select(0u, leaves, max(i, j) == gamma + 1);
+    children[index] = vec2u(left, right);
+    parents[left] = index;
+    parents[right] = index;
+}
+
+@compute @workgroup_size(WORKGROUP)
+fn clear(@builtin(global_invocation_id) id: vec3u, @builtin(num_workgroups) groups: vec3u) {
+    let i = linear_index(id, groups);
+    if (i == 0u) {
+        for (var k = 0u; k < 4u; k++) {
+            atomicStore(&state[k], 0u);
+        }
+    }
+    if (i + 1u >= grid.dims.x) {
+        return;  // internal nodes only: leaves are stored whole by refit
+    }
+    for (var k = 0u; k < 3u; k++) {
+        atomicStore(&bounds[8u * i + k], 0xffffffffu);  // empty: min = +∞ …
+        atomicStore(&bounds[8u * i + 3u + k], 0u);      // … max = −∞
+    }
+}
+
+@compute @workgroup_size(WORKGROUP)
+fn refit(@builtin(global_invocation_id) id: vec3u, @builtin(num_workgroups) groups: vec3u) {
+    let k = linear_index(id, groups);
+    let n = grid.dims.x;
+    if (k >= n) {
+        return;
+    }
+    let t = load_triangle(values[k]);
+    let base = grid.dims.y + 3u * k;
+    packed[base] = vec4f(t.a, 0.0);
+    packed[base + 1u] = vec4f(t.b, 0.0);
+    packed[base + 2u] = vec4f(t.c, 0.0);
+    let lo = min(min(t.a, t.b), t.c);
+    let hi = max(max(t.a, t.b), t.c);
+    let lo_bits = vec3u(ordered_bits(lo.x), ordered_bits(lo.y), ordered_bits(lo.z));
+    let hi_bits = vec3u(ordered_bits(hi.x), ordered_bits(hi.y), ordered_bits(hi.z));
+    let leaf = n - 1u + k;
+    for (var c = 0u; c < 3u; c++) {
+        atomicStore(&bounds[8u * leaf + c], lo_bits[c]);
+        atomicStore(&bounds[8u * leaf + 3u + c], hi_bits[c]);
+    }
+    var node = parents[leaf];
+    var walked = 0u;
+    for (; walked < MAX_DEPTH; walked++) {
+        if (node == END) {
+            break;
+        }
+        var changed = false;
+        for (var c = 0u; c < 3u; c++) {
+            changed = (atomicMin(&bounds[8u * node + c], lo_bits[c]) > lo_bits[c]) || changed;
+            changed = (atomicMax(&bounds[8u * node + 3u + c], hi_bits[c]) < hi_bits[c]) || changed;
+        }
+        if (!changed) {
+            break;  // the ancestor holds this box already: whoever put it there goes on up
+        }
+        node = parents[node];
+    }
+    atomicMax(&state[0], walked);
+    if (walked == MAX_DEPTH && node != END) {
+        atomicOr(&state[1], DEPTH_FULL);
+    }
+}
+
+fn node_box(node: u32) -> array<vec3f, 2> {
+    var b: array<vec3f, 2>;
+    for (var c = 0u; c < 3u; c++) {
+        b[0][c] = from_ordered_bits(atomicLoad(&bounds[8u * node + c]));
+        b[1][c] = from_ordered_bits(atomicLoad(&bounds[8u * node + 3u + c]));
+    }
+    // Padded outwards: the box test must never reject a segment the triangle test accepts
+    // (both round; edges are inclusive). cell.w is 1e-5 of the blocker box (passes/bvh.py).
+    let pad = vec3f(grid.cell.w) + 1e-6 * max(abs(b[0]), abs(b[1]));
+    b[0] -= pad;
+    b[1] += pad;
+    return b;
+}
+
+fn trace_ref(node: u32) -> f32 {
+    let leaves = grid.dims.x - 1u;
+    let r = select(node, LEAF | (node - leaves), node >= leaves);
+    return bitcast<f32>(r + REF_BIAS);
+}
+
+@compute @workgroup_size(WORKGROUP)
+fn pack(@builtin(global_invocation_id) id: vec3u, @builtin(num_workgroups) groups: vec3u) {
+    let i = linear_index(id, groups);
+    if (i + 1u >= grid.dims.x) {
+        return;
+    }
+    let c = children[i];
+    let a = node_box(c.x);
+    let b = node_box(c.y);
+    packed[4u * i] = vec4f(a[0], trace_ref(c.x));
+    packed[4u * i + 1u] = vec4f(a[1], trace_ref(c.y));
+    packed[4u * i + 2u] = vec4f(b[0], 0.0);
+    packed[4u * i + 3u] = vec4f(b[1], 0.0);
+}
