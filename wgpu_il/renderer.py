@@ -16,6 +16,7 @@ from .layouts import CAMERA, LIGHT
 from .passes.base import Output, Textures
 from .passes.blocked import BlockedLightPass
 from .passes.blocked_blur import BlockedBlurPass
+from .passes.bvh import BvhPass, choose_structure
 from .passes.composite import CompositePass
 from .passes.direct import DirectLightPass
 from .passes.gbuffer import GBufferPass
@@ -88,6 +89,9 @@ class Renderer:
         self._blocker_triangles = 0  # of the last frame with shadows="grid"/"brute" (auto N)
         self._lightmap_pass: LightmapPass | None = None
         self._occupancy_pass: OccupancyPass | None = None
+        self._bvh_pass: BvhPass | None = None
+        #: shadows="auto": (structure, why) chosen from the last frame's blocker count
+        self._shadow_choice: tuple[str, str] | None = None
         self._blocked_blur: BlockedBlurPass | None = None
         self._scene_cache: tuple | None = None
 
@@ -178,10 +182,27 @@ class Renderer:
             self._occupancy_pass = OccupancyPass(self.gpu)
         return self._occupancy_pass
 
+    @property
+    def bvh_pass(self) -> BvhPass:
+        """The BVH build (shadows="bvh")."""
+        if self._bvh_pass is None:
+            self._bvh_pass = BvhPass(self.gpu)
+        return self._bvh_pass
+
+    def shadow_mode(self) -> str:
+        """The structure traced: the `shadows` setting, or for "auto" the choice of
+        passes/bvh.choose_structure by the blocker triangle count (of the last prepared frame;
+        "grid" before any)."""
+        if self.settings.shadows != "auto":
+            return self.settings.shadows
+        return self._shadow_choice[0] if self._shadow_choice else "grid"
+
     def shadow_structure(self):
-        """The pass that builds this frame's indirect-shadow structure (grid, light map or
-        occupancy grid); None for "brute", which tests every blocker triangle."""
-        mode = self.settings.shadows
+        """The pass that builds this frame's indirect-shadow structure (grid, light map,
+        occupancy grid or BVH); None for "brute", which tests every blocker triangle."""
+        mode = self.shadow_mode()
+        if mode == "bvh":
+            return self.bvh_pass
         if mode == "grid":
             return self.grid_pass
         if mode in ("lightmap", "lightmap-buckets"):
@@ -197,40 +218,55 @@ class Renderer:
 
     def _prepare_shadows(self, scene, gpu_scene, light, projection):
         s = self.settings
-        if s.shadows in ("grid", "brute"):
+        if s.shadows == "auto":
+            count = int(blocker_ranges(scene, gpu_scene, s.shadow_blockers)[:, 1].sum())
+            self._shadow_choice = choose_structure(count, self.gpu.info.get("adapter_type") == "CPU")
+        mode = self.shadow_mode()
+        if mode == "bvh":
+            self.bvh_pass.refit = s.bvh_refit
+            self.bvh_pass.prepare(scene, gpu_scene, s.shadow_blockers)
+        elif mode in ("grid", "brute"):
             self._blocker_triangles = int(
                 blocker_ranges(scene, gpu_scene, s.shadow_blockers)[:, 1].sum())
             self.grid_pass.prepare(scene, gpu_scene, self.grid_size(), s.shadow_blockers,
                                    s.node_capacity)
-        elif s.shadows == "occupancy":
+        elif mode == "occupancy":
             self.occupancy_pass.prepare(scene, gpu_scene, self.grid_size(), s.shadow_blockers,
                                         s.occupancy_skip)
         else:
-            buckets = s.lightmap_buckets if s.shadows == "lightmap-buckets" else 1
+            buckets = s.lightmap_buckets if mode == "lightmap-buckets" else 1
             self.lightmap_pass.prepare(scene, gpu_scene, self.lightmap_size(), buckets, projection,
                                        isinstance(light, SpotLight), s.shadow_blockers,
                                        s.node_capacity)
 
     def _structure_stats(self) -> dict:
-        s = self.settings
-        if s.shadows == "grid":
+        mode = self.shadow_mode()
+        if self.settings.shadows == "auto":
+            return dict(self._structure_stats_of(mode), shadow_structure=mode,
+                        shadow_structure_why=self._shadow_choice[1])
+        return self._structure_stats_of(mode)
+
+    def _structure_stats_of(self, mode: str) -> dict:
+        if mode == "bvh":
+            return self.bvh_pass.stats()
+        if mode == "grid":
             grid = self.grid_pass
             return dict(grid_nodes=grid.last_state["nodes"], grid_capacity=grid.capacity,
                         grid_rebuilds=grid.rebuilds, grid=grid.setup.n)
-        if s.shadows in ("lightmap", "lightmap-buckets"):
+        if mode in ("lightmap", "lightmap-buckets"):
             lm = self.lightmap_pass
             return dict(lightmap_nodes=lm.last_state["nodes"], lightmap_capacity=lm.capacity,
                         lightmap_rebuilds=lm.rebuilds, lightmap_size=lm.setup.size,
                         lightmap_buckets=lm.setup.buckets, lightmap_texel_pad=lm.setup.texel_pad,
                         lightmap_near_depth=lm.setup.w_near)
-        if s.shadows == "occupancy":
+        if mode == "occupancy":
             occ = self.occupancy_pass
             return dict(occupied_cells=occ.last_state["occupied"], grid=occ.setup.n,
                         occupancy_skip=occ.skip)
         return {}
 
     def _blocked_pass(self) -> BlockedLightPass:
-        key = (self.settings.il, self.settings.kernel, self.settings.shadows)
+        key = (self.settings.il, self.settings.kernel, self.shadow_mode())
         if key not in self._blocked:
             self._blocked[key] = BlockedLightPass(self.gpu, *key)
         return self._blocked[key]
@@ -333,7 +369,7 @@ class Renderer:
         cpu_ms = (time.perf_counter() - t0) * 1e3
         shadow_stats = self._finish_shadows(gpu_scene, full, low) if self.shadows_on() else {}
         # the structure's debug view (STRUCTURE_BUFFERS) is read from its buffers
-        debug = STRUCTURE_BUFFERS.get(s.shadows) if self.shadows_on() else None
+        debug = STRUCTURE_BUFFERS.get(self.shadow_mode()) if self.shadows_on() else None
         occupancy = debug is not None and (buffers == "all" or debug in buffers)
         if occupancy and buffers != "all":
             buffers = [b for b in buffers if b != debug]
@@ -448,7 +484,7 @@ class Renderer:
     def buffer_names(self) -> list[str]:
         """Every name `render(buffers=[...])` accepts with the current settings."""
         names = self._texture_buffer_names(self._active_passes())
-        debug = STRUCTURE_BUFFERS.get(self.settings.shadows) if self.shadows_on() else None
+        debug = STRUCTURE_BUFFERS.get(self.shadow_mode()) if self.shadows_on() else None
         return names + ([debug] if debug else [])
 
     def _readback_names(self, passes, buffers, read_image=True):

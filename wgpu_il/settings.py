@@ -13,9 +13,10 @@ TONEMAPS = ("aces", "reinhard", "clamp")
 #: indirect-shadow structures: "grid" (world-space 3D grid of triangle lists), "lightmap" (2D map
 #: of triangle lists in the light's projection), "lightmap-buckets" (the same, each texel's list
 #: split into light-space depth buckets), "occupancy" (the 3D grid with one bit per cell, no
-#: triangle tests: approximate) and "brute" (every segment against every blocker triangle: the
-#: reference). docs/SHADOW_STRUCTURES.md compares them.
-SHADOW_MODES = ("off", "grid", "lightmap", "lightmap-buckets", "occupancy", "brute")
+#: triangle tests: approximate), "bvh" (a linear BVH built on the GPU every frame), "auto" (grid or
+#: BVH by the blocker triangle count: passes/bvh.choose_structure) and "brute" (every segment
+#: against every blocker triangle: the reference). docs/SHADOW_STRUCTURES.md compares them.
+SHADOW_MODES = ("off", "grid", "lightmap", "lightmap-buckets", "occupancy", "bvh", "auto", "brute")
 SHADOW_SCALES = (1.0, 0.5, 0.25)
 
 
@@ -69,6 +70,10 @@ class RenderSettings:
     #: grid, so that the receiver's and the VPL's own surfaces do not block it (0 blocks nearly
     #: everything: the first cell always holds the receiver's surface)
     occupancy_skip: int = 1
+    #: shadows="bvh": refit the boxes on the last full build's hierarchy while the triangle set is
+    #: unchanged (meshes only move), instead of rebuilding every frame (cheaper; the tree then
+    #: fits moved geometry less tightly, so the trace may slow down)
+    bvh_refit: bool = False
     #: names of the meshes that cast indirect shadows (only they are inserted and traced, and the
     #: grid box fits them); None: every mesh
     shadow_blockers: tuple[str, ...] | None = None
@@ -138,6 +143,8 @@ class RenderSettings:
             v = getattr(self, name)
             if not isinstance(v, int) or isinstance(v, bool) or not low <= v <= high:
                 raise SettingsError(f"{name} must be an integer in {low}..{high}, got {v!r}")
+        if not isinstance(self.bvh_refit, bool):
+            raise SettingsError(f"bvh_refit must be True or False, got {self.bvh_refit!r}")
         if self.shadow_blockers is not None and (
                 isinstance(self.shadow_blockers, str) or not self.shadow_blockers
                 or not all(isinstance(b, str) for b in self.shadow_blockers)):
