@@ -57,12 +57,12 @@ from .errors import DeviceLimitError, SettingsError, WgpuIlError
 
 SCHEMA = "wgpu_il.compare-shadows/1"
 SCENES = ("cornell", "occluder", "atrium:5")
-STRUCTURES = ("grid", "lightmap", "lightmap-buckets", "occupancy", "brute")
+STRUCTURES = ("grid", "lightmap", "lightmap-buckets", "occupancy", "bvh", "brute")
 #: per-scene settings applied after --il/--rsm-size/--set and before --scene-set: the occluder's
 #: floor lies outside the spot's view, so only the full gather lights it (and shows its indirect
 #: shadow); 64² VPLs keep that gather (every VPL for every pixel) affordable
 SCENE_SETTINGS = {"occluder": {"il": "full", "rsm_size": 64}}
-BUILD_PASSES = ("grid_build", "lightmap_build", "occupancy_build")
+BUILD_PASSES = ("grid_build", "lightmap_build", "occupancy_build", "bvh_build")
 TRACE_PASS = "blocked"
 #: a brute-force segment loops over every blocker triangle: past this many, a driver that stops
 #: an invocation's loops after 65,535 iterations (lavapipe) cannot run it

@@ -1,0 +1,290 @@
+"""Indirect shadows through a GPU-built BVH (issue 16): the build against its numpy reference
+(Morton codes, sorted order, hierarchy, boxes), the traversal against brute force, refit against
+rebuild, and shadows="bvh" in the frame against shadows="brute"."""
+
+import numpy as np
+import pytest
+import wgpu
+
+from wgpu_il.reference import bvh as ref
+
+
+class NoTimer:
+    def writes(self, name):
+        return None
+
+
+def random_scene(rng, count):
+    """A random soup in a non-cubic box: triangles of mixed sizes, some axis-aligned, and some
+    exact duplicates (equal Morton codes: the sort's stability and Karras' index tie-break)."""
+    scale = np.array([3.0, 1.5, 2.0])
+    tris = []
+    for _ in range(count):
+        c = rng.uniform(0, 1, 3) * scale
+        size = rng.choice([0.02, 0.2, 0.6])
+        t = c + rng.uniform(-size, size, (3, 3))
+        if rng.uniform() < 0.2:  # axis-aligned
+            axis = rng.integers(0, 3)
+            t[:, axis] = np.round(c[axis], 1)
+        tris.append(t)
+    tris = np.array(tris)
+    dup = rng.integers(0, count, count // 10)
+    tris[rng.integers(0, count, len(dup))] = tris[dup]
+    return tris.astype(np.float32)
+
+
+def build(gpu, tris, refit=False, max_groups=None, storage_limit=None):
+    from wgpu_il.passes.bvh import BvhPass, BvhSetup
+
+    points = tris.reshape(-1, 3).astype(np.float32)
+    d = gpu.device
+    usage = wgpu.BufferUsage.STORAGE | wgpu.BufferUsage.COPY_DST
+    pos = d.create_buffer_with_data(data=points.ravel(), usage=usage)
+    idx = d.create_buffer_with_data(data=np.arange(points.shape[0], dtype=np.uint32), usage=usage)
+    bvh = BvhPass(gpu, storage_limit=storage_limit, refit=refit)
+    if max_groups:
+        bvh.max_groups = max_groups
+    lo, hi = points.min(0).astype(np.float64), points.max(0).astype(np.float64)
+    bvh.configure(pos, idx, BvhSetup(lo, hi, np.array([[0, len(tris)]], np.uint32), 0.0, len(tris)))
+    record(gpu, bvh)
+    return bvh, pos
+
+
+def record(gpu, bvh):
+    encoder = gpu.device.create_command_encoder()
+    bvh.record(encoder, NoTimer())
+    gpu.device.queue.submit([encoder.finish()])
+    assert bvh.check()
+
+
+def assert_matches_reference(bvh, tris):
+    """The GPU build equals reference.build bit for bit, and is a valid hierarchy."""
+    setup = bvh.setup
+    want = ref.build(tris, setup.lo, setup.hi)
+    got = bvh.read_build()
+    n = len(tris)
+    np.testing.assert_array_equal(got["sorted_codes"], want["sorted_codes"])  # codes + sort
+    np.testing.assert_array_equal(got["order"], want["order"])  # stable: ties in blocker order
+    np.testing.assert_array_equal(got["children"], want["children"])
+    np.testing.assert_array_equal(got["parents"], want["parents"])
+    np.testing.assert_array_equal(got["bounds"], want["bounds"])
+    np.testing.assert_array_equal(got["leaves"], tris[want["order"]])
+    shape = ref.check_hierarchy(got["children"], got["parents"], n)
+    if n > 1:  # every parent box contains its children's
+        kids = got["bounds"][got["children"].reshape(-1)].reshape(n - 1, 2, 2, 3)
+        parent = got["bounds"][:n - 1]
+        assert np.all(parent[:, None, 0] <= kids[:, :, 0]) and np.all(parent[:, None, 1] >= kids[:, :, 1])
+    return want, shape
+
+
+@pytest.mark.parametrize("count", [1, 2, 3, 37, 2500, 6000])
+def test_gpu_build_equals_numpy_reference(gpu, count):
+    """Same Morton codes, same stable sorted order (more than one 2048-key radix block at 2500
+    and 6000), same Karras children and parents, same boxes; every leaf reached once from the
+    root and every parent box contains its children."""
+    rng = np.random.default_rng(count)
+    tris = random_scene(rng, count)
+    bvh, _ = build(gpu, tris)
+    want, shape = assert_matches_reference(bvh, tris)
+    ties = len(want["sorted_codes"]) - len(np.unique(want["sorted_codes"]))
+    print(f"{count} triangles: depth {shape['depth']}, {ties} equal-code neighbours, "
+          f"longest leaf walk {bvh.read_state()['max_walk']}")
+    if count >= 2500:
+        assert ties > 0, "duplicates should give equal codes (tie-break not exercised)"
+
+
+def test_two_dimensional_dispatch_builds_the_same(gpu):
+    """Beyond the per-dimension workgroup limit the 1D stages spread over y: same BVH."""
+    tris = random_scene(np.random.default_rng(7), 300)
+    bvh, _ = build(gpu, tris, max_groups=4)
+    assert -(-(2 * 300 - 1) // 64) > 4
+    assert_matches_reference(bvh, tris)
+
+
+def segments(rng, tris, count, lo, hi):
+    """Random segments (some starting and ending outside the box), short ones, ones ending on
+    an edge, and grazing ones through an edge midpoint or a vertex (marked `on_purpose`)."""
+    p0 = rng.uniform(lo, hi, (count, 3)).astype(np.float32)
+    p1 = rng.uniform(lo, hi, (count, 3)).astype(np.float32)
+    p1[:500] = p0[:500] + rng.normal(0, 0.1, (500, 3)).astype(np.float32)
+    pick = tris[rng.integers(0, len(tris), 300)]
+    p1[500:800] = pick[:, 0] + 0.5 * (pick[:, 1] - pick[:, 0])
+    pick = tris[rng.integers(0, len(tris), 600)]
+    through = np.concatenate([pick[:300, 1] + 0.5 * (pick[:300, 2] - pick[:300, 1]), pick[300:, 2]])
+    p1[800:1400] = 2 * through - p0[800:1400]
+    # axis-parallel segments (zero direction components: the box test's 1/d)
+    p1[1400:1700] = p0[1400:1700]
+    axis = rng.integers(0, 3, 300)
+    p1[1400 + np.arange(300), axis] += rng.uniform(-1.5, 1.5, 300).astype(np.float32)
+    on_purpose = np.zeros(count, bool)
+    on_purpose[800:1400] = True
+    return p0, p1, on_purpose
+
+
+@pytest.mark.parametrize("seed,count", [(20, 60), (21, 150), (22, 400)])
+def test_traversal_matches_brute_force(gpu, seed, count):
+    """≥ 10,000 segments over three scenes: the BVH walk finds a hit exactly when the
+    brute-force loop over every triangle does (the same Möller–Trumbore, so any difference would
+    be a box that wrongly culled a triangle), both agree with float64 except for grazing
+    segments, and nodes visited / triangles tested equal the numpy reference traversal."""
+    from wgpu_il.passes.blocked import trace_segments
+    from wgpu_il.reference.visibility import segment_hits
+
+    rng = np.random.default_rng(seed)
+    tris = random_scene(rng, count)
+    bvh, _ = build(gpu, tris)
+    lo, hi = bvh.setup.lo - 0.5, bvh.setup.hi + 0.5
+    p0, p1, on_purpose = segments(rng, tris, 3500, lo, hi)
+    r = trace_segments(bvh, p0, p1)
+    assert r["structure_complete"].all() and r["brute_complete"].all()
+    bvh_vs_brute = int((r["structure"] != r["brute"]).sum())
+    hit, graze = segment_hits(p0, p1, tris)
+    disagree = r["structure"] != hit
+    print(f"seed {seed}: {len(p0)} segments, {int(hit.sum())} blocked; BVH≠GPU brute: "
+          f"{bvh_vs_brute}; GPU≠float64: {int((disagree & ~on_purpose).sum())} random, "
+          f"{int((disagree & on_purpose).sum())} grazing on purpose; mean nodes "
+          f"{r['steps'].mean():.2f}, triangle tests {r['visits'].mean():.2f} (brute "
+          f"{count})")
+    assert bvh_vs_brute == 0
+    assert int((disagree & (graze >= 1)).sum()) == 0
+    assert (disagree & ~on_purpose).sum() <= 0.001 * len(p0)
+    # The walk itself: same nodes and tests as the reference, in the same order (not for the
+    # grazing-on-purpose segments: float32 and float64 decide their triangles differently, and
+    # a hit ends the walk)
+    built = ref.build(tris, bvh.setup.lo, bvh.setup.hi)
+    sample = rng.choice(np.nonzero(~on_purpose)[0], 300, replace=False)
+    same = [ref.trace(built, tris, p0[i], p1[i], pad=bvh.setup.pad)
+            == (r["structure"][i], r["steps"][i], r["visits"][i]) for i in sample]
+    assert np.mean(same) >= 0.99, f"walk differs from the reference in {300 - sum(same)} of 300"
+
+
+def test_refit_after_moving_equals_a_rebuild(gpu):
+    """Move part of the geometry (rewrite positions in place, as GpuScene does): the refit keeps
+    the old order and hierarchy with boxes of the moved triangles (= the reference's boxes for
+    that hierarchy) and traces exactly as a fresh build and as brute force."""
+    from wgpu_il.passes.blocked import trace_segments
+
+    rng = np.random.default_rng(30)
+    tris = random_scene(rng, 300)
+    bvh, pos = build(gpu, tris, refit=True)
+    before = bvh.read_build()
+    moved = tris.copy()
+    moved[:100] += np.float32([0.7, -0.3, 0.4])  # one "mesh" moves
+    gpu.device.queue.write_buffer(pos, 0, moved.reshape(-1).astype(np.float32))
+    record(gpu, bvh)
+    assert bvh.last_record == "refit" and bvh.refits == 1 and bvh.builds == 1
+    after = bvh.read_build()
+    np.testing.assert_array_equal(after["order"], before["order"])
+    np.testing.assert_array_equal(after["children"], before["children"])
+    np.testing.assert_array_equal(after["bounds"],
+                                  ref.node_bounds(moved[before["order"]], before["children"]))
+    rebuilt, _ = build(gpu, moved)
+    assert_matches_reference(rebuilt, moved)
+    lo, hi = moved.reshape(-1, 3).min(0) - 0.3, moved.reshape(-1, 3).max(0) + 0.3
+    p0, p1, _ = segments(rng, moved, 3000, lo, hi)
+    a, b = trace_segments(bvh, p0, p1), trace_segments(rebuilt, p0, p1)
+    print(f"refit: mean nodes {a['steps'].mean():.2f} vs rebuild {b['steps'].mean():.2f}; "
+          f"{int(a['structure'].sum())} of {len(p0)} blocked")
+    np.testing.assert_array_equal(a["structure"], b["structure"])
+    np.testing.assert_array_equal(a["structure"], a["brute"])
+    assert a["structure_complete"].all()
+
+
+def test_structure_beyond_the_binding_limit_raises(gpu):
+    """Buffers are sized from the triangle count: past the storage-binding limit, a one-line
+    DeviceLimitError naming the fix, before anything is recorded."""
+    from wgpu_il.errors import DeviceLimitError
+
+    tris = random_scene(np.random.default_rng(8), 200)
+    with pytest.raises(DeviceLimitError, match=r"200 blocker triangles need .*shadows='grid'"):
+        build(gpu, tris, storage_limit=8192)
+
+
+def test_cut_short_leaf_walk_is_never_silent(gpu):
+    """The build's depth bit (a leaf with more ancestors than MAX_DEPTH) raises in check()."""
+    from wgpu_il.errors import PoolOverflowError
+
+    bvh, _ = build(gpu, random_scene(np.random.default_rng(9), 50))
+    gpu.device.queue.write_buffer(bvh.state, 0, np.array([64, 1, 0, 0], np.uint32))
+    with pytest.raises(PoolOverflowError, match="more than 64 ancestors"):
+        bvh.check()
+
+
+def test_automatic_structure_by_blocker_count():
+    from wgpu_il.passes.bvh import AUTO_BVH_MIN_TRIANGLES, choose_structure
+
+    assert choose_structure(34)[0] == "grid"
+    assert choose_structure(AUTO_BVH_MIN_TRIANGLES - 1)[0] == "grid"
+    mode, why = choose_structure(81_388, cpu=True)
+    assert mode == "bvh" and "81388" in why and "AUTO_BVH_MIN_TRIANGLES" in why
+
+
+# ----------------------------------------------------------------------------- in the frame
+
+
+@pytest.mark.parametrize("il,rsm", [("kernel", 32), ("full", 16)])
+def test_blocked_il_with_bvh_equals_brute(il, rsm):
+    """shadow.blocked_lowres with shadows="bvh" equals shadows="brute" (the same triangle test,
+    so only a wrongly culled box could differ; the grid tests allow grazing segments, none
+    differ here), with far fewer triangle tests per segment."""
+    from wgpu_il import Renderer
+    from wgpu_il.builtins import make_cornell
+
+    frames = {}
+    for mode in ("brute", "bvh"):
+        r = Renderer(48, 40, il=il, rsm_size=rsm, kernel=7, vpl_level=0, shadows=mode,
+                     shadow_scale=0.5, d_min=0.01)
+        frames[mode] = r.render(make_cornell())
+    a, b = (frames[m].buffers["shadow.blocked_lowres"] for m in ("bvh", "brute"))
+    s = frames["bvh"].stats
+    rel = np.abs(a[..., :3] - b[..., :3]).sum() / b[..., :3].sum()
+    print(f"{il}: {s['segments_traced']} segments, relative L1 bvh vs brute {rel:.3g}; tests per "
+          f"segment {s['mean_triangle_tests']:.2f} (brute "
+          f"{frames['brute'].stats['mean_triangle_tests']:.2f}), nodes {s['mean_dda_steps']:.2f}")
+    assert b[..., :3].sum() > 0, "no blocked light: the test would prove nothing"
+    np.testing.assert_array_equal(a[..., 3], b[..., 3])
+    assert rel <= 1e-6
+    assert s["bvh_leaves"] == 34 and s["bvh_update"] == "build"
+
+
+@pytest.mark.parametrize("refit", [False, True])
+def test_moving_the_blocker_moves_the_bvh_shadow(refit):
+    """Rebuilt (or refit) every frame: move the occluder's blocker 0.8 m along +x."""
+    from wgpu_il import Renderer
+    from wgpu_il.builtins import OCCLUDER_SHADOW_REGION, make_occluder
+
+    def region(frame, box):
+        x = frame.buffers["gbuffer.position"]
+        x0, x1, z0, z1 = box
+        m = ((x[..., 3] > 0) & (np.abs(x[..., 1]) < 1e-3) & (x[..., 0] > x0) & (x[..., 0] < x1)
+             & (x[..., 2] > z0) & (x[..., 2] < z1))
+        assert m.sum() > 30
+        return frame.color[m].mean(axis=0)[0]
+
+    settings = dict(il="full", rsm_size=32)
+    scene = make_occluder()
+    off = Renderer(128, 104, shadows="off", **settings).render(scene)
+    r = Renderer(128, 104, shadows="bvh", bvh_refit=refit, **settings)
+    before = r.render(scene)
+    blocker = next(m for m in scene.meshes if m.name == "blocker")
+    moved = blocker.transform.copy()
+    moved[0, 3] += 0.8
+    blocker.transform = moved
+    after = r.render(scene)
+    behind_new = (0.6, 1.0, -0.1, 0.2)
+    old = [region(f, OCCLUDER_SHADOW_REGION) / region(off, OCCLUDER_SHADOW_REGION) for f in (before, after)]
+    new = [region(f, behind_new) / region(off, behind_new) for f in (before, after)]
+    print(f"refit={refit}: old shadow {old[0]:.3f} → {old[1]:.3f}; new {new[0]:.3f} → {new[1]:.3f}; "
+          f"{after.stats['bvh_update']}")
+    assert old[0] < 0.5 and old[1] > 0.95
+    assert new[0] > 0.95 and new[1] < 0.5
+    assert after.stats["bvh_update"] == ("refit" if refit else "build")
+
+
+def test_auto_shadows_pick_the_grid_for_the_cornell_box():
+    from wgpu_il import Renderer
+    from wgpu_il.builtins import make_cornell
+
+    f = Renderer(32, 24, rsm_size=16, kernel=3, vpl_level=0, shadows="auto").render(make_cornell())
+    assert f.stats["shadow_structure"] == "grid" and "34 blocker triangles" in f.stats["shadow_structure_why"]
+    assert f.stats["grid_nodes"] > 0
