@@ -288,3 +288,28 @@ def test_auto_shadows_pick_the_grid_for_the_cornell_box():
     f = Renderer(32, 24, rsm_size=16, kernel=3, vpl_level=0, shadows="auto").render(make_cornell())
     assert f.stats["shadow_structure"] == "grid" and "34 blocker triangles" in f.stats["shadow_structure_why"]
     assert f.stats["grid_nodes"] > 0
+
+
+def test_driver_loop_limit_is_detected():
+    """A segment gliding along a row of 70,000 coplanar tiny triangles, just above their plane:
+    it enters every (padded) box and hits none, so the walk visits every node. On lavapipe the
+    loops are cut short after 65,535 iterations; the trace must say it is incomplete, not
+    'clear'."""
+    from wgpu_il.device import get_gpu
+    from wgpu_il.passes.blocked import trace_segments
+
+    gpu = get_gpu()
+    count = 70_000
+    base = np.array([[0.0, 0.0, 0.0], [0.0008, 0.0, 0.0], [0.0, 0.0008, 0.0]])
+    tris = (base[None] + np.c_[np.arange(count) * 0.001, np.zeros(count),
+                               np.zeros(count)][:, None, :]).astype(np.float32)
+    bvh, _ = build(gpu, tris)
+    lift = np.float32(0.5 * bvh.setup.pad)  # inside every box's padding, above every triangle
+    p0 = np.array([[-0.01, 0.0001, lift]], np.float32)
+    r = trace_segments(bvh, p0, np.array([[71.0, 0.0001, lift]], np.float32))
+    print(f"nodes visited {r['steps'][0]}, triangles tested {r['visits'][0]}")
+    assert not r["structure"][0]
+    if gpu.info.get("adapter_type") == "CPU":
+        assert not r["structure_complete"][0], "lavapipe's loop limit went unnoticed"
+    else:
+        assert r["structure_complete"][0]

@@ -163,7 +163,8 @@ class BlockedLightPass:
                    "lightmap": "Use a finer lightmap_size, shadows='lightmap-buckets' or 'grid', "
                                "or fewer shadow_blockers",
                    "lightmap-buckets": "Use a finer lightmap_size, more lightmap_buckets, or "
-                                       "shadows='grid', or fewer shadow_blockers"}.get(
+                                       "shadows='grid', or fewer shadow_blockers",
+                   "bvh": "Use shadows='grid', or fewer shadow_blockers"}.get(
                     self.structure, "Use a finer `grid`, or fewer shadow_blockers"))
         self.chunk = max(1, self.chunk // 4)
         self.retraces += 1
