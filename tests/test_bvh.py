@@ -211,12 +211,14 @@ def test_cut_short_leaf_walk_is_never_silent(gpu):
 
 
 def test_automatic_structure_by_blocker_count():
-    from wgpu_il.passes.bvh import AUTO_BVH_MIN_TRIANGLES, choose_structure
+    from wgpu_il.passes.bvh import AUTO_BVH_MIN_TRIANGLES, AUTO_BVH_MIN_TRIANGLES_CPU, choose_structure
 
     assert choose_structure(34)[0] == "grid"
     assert choose_structure(AUTO_BVH_MIN_TRIANGLES - 1)[0] == "grid"
+    assert choose_structure(AUTO_BVH_MIN_TRIANGLES)[0] == "bvh"
+    assert choose_structure(AUTO_BVH_MIN_TRIANGLES_CPU - 1, cpu=True)[0] == "grid"
     mode, why = choose_structure(81_388, cpu=True)
-    assert mode == "bvh" and "81388" in why and "AUTO_BVH_MIN_TRIANGLES" in why
+    assert mode == "bvh" and "81388" in why and "AUTO_BVH_MIN_TRIANGLES_CPU" in why
 
 
 # ----------------------------------------------------------------------------- in the frame

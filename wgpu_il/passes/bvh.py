@@ -54,24 +54,30 @@ BOX_PAD = 1e-5
 DEPTH_FULL = 1
 MAX_DEPTH = 64
 #: shadows="auto": the grid below this many blocker triangles, the BVH from it on. The grid wins
-#: in tiny scenes (cornell, 34 triangles: 4.9 tests per segment and few cells); the BVH's walk
-#: grows with log T where the grid's lists grow with detail (atrium@100k: 82 tests/segment).
-#: PROVISIONAL: to be measured on the H100 (benchmarks/gpu_session.sh, the bvh-vs-grid
-#: scaling step) and set where the two trace times cross.
-AUTO_BVH_MIN_TRIANGLES = 2048
+#: in tiny scenes (cornell, 34 triangles: 4.9 tests and 4.4 cells per segment against the BVH's
+#: 11 nodes); the BVH's walk grows with log T where the grid's lists grow with detail. Lavapipe
+#: (320×256, K = 15, wall ms of the shadow work; grid N = 32, the CPU cap): cornell grid 586 /
+#: BVH 1164, atrium 9.6k 2010 / 2460, atrium 81k 9777 / 2064, atrium 422k 36090 / 4002 (grid
+#: 983 tests per segment, BVH 43 nodes + 1.3 tests): the curves cross near 15k triangles there.
+#: The GPU value is PROVISIONAL, to be measured on the H100 (benchmarks/gpu_session.sh,
+#: bvh-scaling step) and set where the two trace times cross.
+AUTO_BVH_MIN_TRIANGLES = 8192
+AUTO_BVH_MIN_TRIANGLES_CPU = 16384
 #: trace node (4 vec4f) per internal node + 3 vec4f per leaf
 PACKED_BYTES_PER_TRIANGLE = 7 * 16
 
 
 def choose_structure(blocker_triangles: int, cpu: bool = False) -> tuple[str, str]:
-    """The indirect-shadow structure for shadows="auto": ("grid" or "bvh", why)."""
+    """The indirect-shadow structure for shadows="auto": ("grid" or "bvh", why). `cpu`: the
+    adapter is a CPU (lavapipe), whose crossover lies elsewhere (AUTO_BVH_MIN_TRIANGLES_CPU)."""
     t = int(blocker_triangles)
-    where = "CPU adapter" if cpu else "GPU"
-    if t < AUTO_BVH_MIN_TRIANGLES:
-        return "grid", (f"{t} blocker triangles < {AUTO_BVH_MIN_TRIANGLES} "
-                        f"(AUTO_BVH_MIN_TRIANGLES): a small grid walks fewer steps ({where})")
-    return "bvh", (f"{t} blocker triangles ≥ {AUTO_BVH_MIN_TRIANGLES} (AUTO_BVH_MIN_TRIANGLES): "
-                   f"the BVH's walk grows with log T, the grid's lists with detail ({where})")
+    name = "AUTO_BVH_MIN_TRIANGLES_CPU" if cpu else "AUTO_BVH_MIN_TRIANGLES"
+    least = AUTO_BVH_MIN_TRIANGLES_CPU if cpu else AUTO_BVH_MIN_TRIANGLES
+    if t < least:
+        return "grid", (f"{t} blocker triangles < {least} ({name}): the grid walks fewer steps "
+                        "in small scenes")
+    return "bvh", (f"{t} blocker triangles ≥ {least} ({name}): the BVH's walk grows with log T, "
+                   "the grid's lists with detail")
 
 
 @dataclass
