@@ -283,13 +283,24 @@ def test_moving_the_blocker_moves_the_bvh_shadow(refit):
     assert after.stats["bvh_update"] == ("refit" if refit else "build")
 
 
-def test_auto_shadows_pick_the_grid_for_the_cornell_box():
+def test_auto_shadows_choose_by_blocker_count(monkeypatch):
+    """shadows="auto" resolves through choose_structure: the grid for the Cornell box's 34
+    triangles; with the threshold lowered below 34, the BVH (same blocked IL as the grid
+    within the grazing tolerance: both equal brute force here)."""
     from wgpu_il import Renderer
     from wgpu_il.builtins import make_cornell
+    from wgpu_il.passes import bvh
 
-    f = Renderer(32, 24, rsm_size=16, kernel=3, vpl_level=0, shadows="auto").render(make_cornell())
-    assert f.stats["shadow_structure"] == "grid" and "34 blocker triangles" in f.stats["shadow_structure_why"]
-    assert f.stats["grid_nodes"] > 0
+    settings = dict(rsm_size=16, kernel=3, vpl_level=0, shadows="auto", shadow_scale=0.5)
+    grid = Renderer(32, 24, **settings).render(make_cornell())
+    assert grid.stats["shadow_structure"] == "grid" and grid.stats["grid_nodes"] > 0
+    assert "34 blocker triangles" in grid.stats["shadow_structure_why"]
+    monkeypatch.setattr(bvh, "AUTO_BVH_MIN_TRIANGLES", 30)
+    monkeypatch.setattr(bvh, "AUTO_BVH_MIN_TRIANGLES_CPU", 30)
+    f = Renderer(32, 24, **settings).render(make_cornell())
+    assert f.stats["shadow_structure"] == "bvh" and f.stats["bvh_leaves"] == 34
+    np.testing.assert_array_equal(f.buffers["shadow.blocked_lowres"],
+                                  grid.buffers["shadow.blocked_lowres"])
 
 
 def test_driver_loop_limit_is_detected():
