@@ -121,9 +121,9 @@ def segments(rng, tris, count, lo, hi):
     return p0, p1, on_purpose
 
 
-@pytest.mark.parametrize("seed,count", [(20, 60), (21, 150), (22, 400)])
+@pytest.mark.parametrize("seed,count", [(20, 60), (21, 150), (22, 400), (23, 1), (24, 2), (25, 3)])
 def test_traversal_matches_brute_force(gpu, seed, count):
-    """≥ 10,000 segments over three scenes: the BVH walk finds a hit exactly when the
+    """≥ 10,000 segments over three scenes (and BVHs of 1, 2, 3 leaves): the BVH walk finds a hit exactly when the
     brute-force loop over every triangle does (the same Möller–Trumbore, so any difference would
     be a box that wrongly culled a triangle), both agree with float64 except for grazing
     segments, and nodes visited / triangles tested equal the numpy reference traversal."""
