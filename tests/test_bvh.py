@@ -249,6 +249,26 @@ def test_blocked_il_with_bvh_equals_brute(il, rsm):
     assert s["bvh_leaves"] == 34 and s["bvh_update"] == "build"
 
 
+def test_shadow_blockers_restrict_the_bvh():
+    """Blockers from two separate triangle ranges (left wall, tall box): the BVH holds exactly
+    those triangles (blocker order → triangle index) and traces as brute force over them."""
+    from wgpu_il import Renderer
+    from wgpu_il.builtins import make_cornell
+
+    frames, renderers = {}, {}
+    for mode in ("brute", "bvh"):
+        r = renderers[mode] = Renderer(48, 40, rsm_size=32, kernel=7, vpl_level=0, shadows=mode,
+                                       shadow_scale=0.5, shadow_blockers=("left_wall", "tall_box"))
+        frames[mode] = r.render(make_cornell())
+    bvh = renderers["bvh"].bvh_pass
+    assert len(bvh.setup.ranges) == 2 and bvh.leaves == 14
+    wanted = np.concatenate([np.arange(f, f + c) for f, c in bvh.setup.ranges])
+    np.testing.assert_array_equal(np.sort(bvh.read_build()["order"]), wanted)
+    a, b = (frames[m].buffers["shadow.blocked_lowres"] for m in ("bvh", "brute"))
+    assert b[..., :3].sum() > 0
+    np.testing.assert_array_equal(a, b)
+
+
 @pytest.mark.parametrize("refit", [False, True])
 def test_moving_the_blocker_moves_the_bvh_shadow(refit):
     """Rebuilt (or refit) every frame: move the occluder's blocker 0.8 m along +x."""
