@@ -83,13 +83,28 @@ fn expand_bits(v: u32) -> u32 {
     return x;
 }
 
+// grid_cells.wgsl's blocker_triangle, but the loop also ends on its data: a loop whose exit
+// depends on uniforms alone makes lavapipe (Mesa 22.3) inline them into a fresh pipeline copy at
+// every dispatch and never free it (~140 KB of host memory per frame in this small shader).
+fn blocker_triangle_of(i: u32) -> u32 {
+    var rest = i;
+    var tri = END;
+    for (var r = 0u; r < grid.walk.y && tri == END; r++) {
+        let range = blocker_ranges[r];
+        let inside = rest < range.y;
+        tri = select(END, range.x + rest, inside);
+        rest = select(rest - range.y, rest, inside);
+    }
+    return tri;
+}
+
 @compute @workgroup_size(WORKGROUP)
 fn morton(@builtin(global_invocation_id) id: vec3u, @builtin(num_workgroups) groups: vec3u) {
     let i = linear_index(id, groups);
     if (i >= grid.dims.z) {
         return;
     }
-    let tri = blocker_triangle(i);
+    let tri = blocker_triangle_of(i);
     let t = load_triangle(tri);
     // the box centre, not the centroid: min, max and ·½ round the same on every GPU and numpy
     let centre = (min(min(t.a, t.b), t.c) + max(max(t.a, t.b), t.c)) * 0.5;
