@@ -19,6 +19,7 @@ from .passes.blocked_blur import BlockedBlurPass
 from .passes.bvh import BvhPass, choose_structure
 from .passes.composite import CompositePass
 from .passes.direct import DirectLightPass
+from .passes.direct_traced import DirectTracedPass
 from .passes.gbuffer import GBufferPass
 from .passes.grid import GridPass, auto_grid_size, blocker_ranges
 from .passes.indirect import IndirectLightPass
@@ -82,6 +83,7 @@ class Renderer:
         self.temporal = TemporalFilterPass(self.gpu)
         self._history = None  # (key, previous clip_from_world) of the frame the history holds
         self._direct: dict[int, DirectLightPass] = {}
+        self._direct_traced: DirectTracedPass | None = None
         self._indirect: dict[tuple, IndirectLightPass] = {}
         self._vpl_map: dict[int, VplMapPass] = {}
         self._blocked: dict[tuple, BlockedLightPass] = {}
@@ -114,7 +116,11 @@ class Renderer:
         return self.device.create_bind_group(layout=self.frame_bgl, entries=[
             {"binding": 0, "resource": {"buffer": buffer, "offset": 0, "size": buffer.size}}])
 
-    def _direct_pass(self) -> DirectLightPass:
+    def _direct_pass(self) -> DirectLightPass | DirectTracedPass:
+        if self.settings.direct_shadows == "traced":
+            if self._direct_traced is None:
+                self._direct_traced = DirectTracedPass(self.gpu)
+            return self._direct_traced
         r = self.settings.pcf_radius
         if r not in self._direct:
             self._direct[r] = DirectLightPass(self.gpu, r)
@@ -356,6 +362,10 @@ class Renderer:
         projection = self._write_uniforms(camera, light, gpu_scene)
         if self.shadows_on():
             self._prepare_shadows(scene, gpu_scene, light, projection)
+        if s.direct_shadows == "traced" and not (self.shadows_on() and self.shadow_mode() == "bvh"):
+            # the direct light's shadow segments need the BVH even without indirect BVH shadows
+            self.bvh_pass.refit = s.bvh_refit
+            self.bvh_pass.prepare(scene, gpu_scene, s.shadow_blockers)
         self._prepare_history(scene, camera)
         if s.poison:
             # not the temporal history, which carries last frame's light over
@@ -367,6 +377,9 @@ class Renderer:
         # CPU time of uploading and encoding the frame; it excludes the waits that follow
         # (the shadow passes' counter read-back, the buffer read-back)
         cpu_ms = (time.perf_counter() - t0) * 1e3
+        if s.direct_shadows == "traced":
+            self.bvh_pass.check()
+            self._direct_pass().check()
         shadow_stats = self._finish_shadows(gpu_scene, full, low) if self.shadows_on() else {}
         # the structure's debug view (STRUCTURE_BUFFERS) is read from its buffers
         debug = STRUCTURE_BUFFERS.get(self.shadow_mode()) if self.shadows_on() else None
@@ -439,8 +452,14 @@ class Renderer:
                             gpu_scene, full)
         # 2. RSM from the light (its depth is the shadow map)
         self.rsm.record(encoder, self.timer, t, self.light_bind_group, gpu_scene)
-        # Direct light needs only the G-buffer and the shadow map
-        self._direct_pass().record(encoder, self.timer, t, self.light_buffer, full)
+        # Direct light needs only the G-buffer and the shadow map (traced: and the BVH, built
+        # here, before it, and reused by the indirect shadows when they trace the BVH too)
+        if s.direct_shadows == "traced":
+            self.bvh_pass.record(encoder, self.timer)
+            self._direct_pass().record(encoder, self.timer, t, self.light_buffer, full,
+                                       self.bvh_pass)
+        else:
+            self._direct_pass().record(encoder, self.timer, t, self.light_buffer, full)
         if self._vpl_map_pass() is not None:
             # 2b. merge RSM texels into the coarser VPL map the kernel gathers from
             self._vpl_map_pass().record(encoder, self.timer, t, (s.vpl_size, s.vpl_size))
@@ -454,7 +473,8 @@ class Renderer:
             # reference "brute" traces every triangle instead), 6. blocked IL at low resolution,
             # 7. its bilateral blur + upsampling
             structure = self.shadow_structure()
-            if structure is not None:
+            if structure is not None and not (s.direct_shadows == "traced"
+                                              and structure is self._bvh_pass):
                 structure.record(encoder, self.timer)
             self._blocked_pass().record(encoder, self.timer, t, self.light_buffer,
                                         self._trace_structure(), s.shadow_size, full, s.d_min,

@@ -18,6 +18,9 @@ TONEMAPS = ("aces", "reinhard", "clamp")
 #: against every blocker triangle: the reference). docs/SHADOW_STRUCTURES.md compares them.
 SHADOW_MODES = ("off", "grid", "lightmap", "lightmap-buckets", "occupancy", "bvh", "auto", "brute")
 SHADOW_SCALES = (1.0, 0.5, 0.25)
+#: direct-light visibility: "map" (the RSM's depth as a PCF-filtered shadow map) or "traced" (one
+#: segment per pixel to the light through the BVH of shadows="bvh": hard, exact shadows)
+DIRECT_SHADOW_MODES = ("map", "traced")
 
 
 @dataclass
@@ -74,6 +77,9 @@ class RenderSettings:
     #: unchanged (meshes only move), instead of rebuilding every frame (cheaper; the tree then
     #: fits moved geometry less tightly, so the trace may slow down)
     bvh_refit: bool = False
+    #: direct-light shadows: "map" or "traced" (DIRECT_SHADOW_MODES); traced shadows are cast by
+    #: the shadow_blockers (None: every mesh), through the same BVH as shadows="bvh"
+    direct_shadows: str = "map"
     #: names of the meshes that cast indirect shadows (only they are inserted and traced, and the
     #: grid box fits them); None: every mesh
     shadow_blockers: tuple[str, ...] | None = None
@@ -108,6 +114,7 @@ class RenderSettings:
         choice("il", IL_MODES)
         choice("tonemap", TONEMAPS)
         choice("shadows", SHADOW_MODES)
+        choice("direct_shadows", DIRECT_SHADOW_MODES)
         if self.il_scale not in IL_SCALES:
             raise SettingsError(f"il_scale must be one of {list(IL_SCALES)}, got {self.il_scale!r}")
         if self.rsm_size < 8:

@@ -215,6 +215,11 @@ class BvhPass:
         return self.buffers["children"]
 
     @property
+    def geometry(self):
+        """(positions, indices) buffers the build reads and the trace's brute force binds."""
+        return self._geometry
+
+    @property
     def generation(self):
         """Changes whenever a buffer the trace binds was replaced."""
         return (id(self.packed), id(self.ranges), id(self.params), *(id(b) for b in self._geometry))

@@ -1,0 +1,96 @@
+"""Direct light with traced shadows (direct_shadows="traced", issue 16): one segment per pixel to
+the light through the GPU BVH, against float64 brute-force visibility of the same segments."""
+
+import numpy as np
+import pytest
+
+from wgpu_il.builtins import make_cornell, make_occluder
+from wgpu_il.scene import DirectionalLight
+
+SETTINGS = dict(rsm_size=64, kernel=7, vpl_level=0)
+
+
+def expected_visibility(frame, renderer, scene, light):
+    """Per foreground pixel: (lit: facing the light, inside its cone and not blocked by float64
+    brute force over every triangle; grazing: the segment passes within rounding of an edge),
+    for the segments the pass traces (lifted receiver → light, or far beyond the blockers)."""
+    from wgpu_il.reference.visibility import segment_hits
+
+    pos, nor = frame.buffers["gbuffer.position"], frame.buffers["gbuffer.normal"]
+    fg = pos[..., 3] > 0
+    x, n = pos[fg][:, :3].astype(np.float64), nor[fg][:, :3].astype(np.float64)
+    bvh = renderer.bvh_pass
+    p0 = x + bvh.setup.offset * n
+    if isinstance(light, DirectionalLight):
+        to_light = np.broadcast_to(-light.direction, x.shape)
+        centre = (bvh.setup.lo + bvh.setup.hi) / 2
+        far = np.linalg.norm(x - centre, axis=1) + 2 * np.linalg.norm(bvh.setup.hi - bvh.setup.lo) + 1
+        p1 = p0 + to_light * far[:, None]
+        in_cone = np.ones(len(x), bool)
+    else:
+        v = light.position - x
+        to_light = v / np.linalg.norm(v, axis=1, keepdims=True)
+        p1 = np.broadcast_to(light.position, x.shape)
+        in_cone = (-to_light @ light.direction) > np.cos(light.outer_cone_angle) + 1e-4
+    gpu_scene = renderer.upload(scene)
+    tris = gpu_scene.world_positions[gpu_scene.world_triangles].astype(np.float32)
+    hit, graze = segment_hits(p0.astype(np.float32), p1.astype(np.float32), tris)
+    facing = (n * to_light).sum(1) > 1e-4
+    return fg, facing & in_cone & ~hit, hit, graze < 1
+
+
+@pytest.mark.parametrize("make,light", [(make_cornell, None), (make_occluder, None),
+                                        (make_occluder, DirectionalLight([0.3, -1.0, 0.6], intensity=2.0))])
+def test_traced_direct_shadows_equal_brute_force_visibility(make, light):
+    """Every non-grazing pixel is lit exactly when float64 brute force finds the light's segment
+    clear (and the pixel faces the light inside its cone); lit pixels carry the full unshadowed
+    radiance, which the shadow-mapped pass reaches where its PCF is fully lit."""
+    from wgpu_il import Renderer
+
+    scene = make()
+    light = light or scene.light
+    r = Renderer(96, 80, direct_shadows="traced", **SETTINGS)
+    traced = r.render(scene, light=light)
+    mapped = Renderer(96, 80, **SETTINGS).render(scene, light=light)
+    fg, want_lit, hit, grazing = expected_visibility(traced, r, scene, light)
+    radiance = traced.buffers["direct"][fg][:, :3].sum(1)
+    ok = ~grazing
+    wrong_dark = int((want_lit & (radiance == 0) & ok).sum())
+    wrong_lit = int((~want_lit & (radiance > 0) & ok).sum())
+    blocked = int((hit & ok).sum())
+    m = mapped.buffers["direct"][fg][:, :3].sum(1)
+    agree = float(((radiance > 0) == (m > 1e-4 * m.max())).mean())
+    print(f"{scene.name}/{type(light).__name__}: {ok.sum()} pixels, {blocked} blocked by brute "
+          f"force, {int(grazing.sum())} grazing; wrong: {wrong_dark} dark, {wrong_lit} lit; "
+          f"lit/shadowed agreement with the shadow map {agree:.3f}")
+    assert wrong_dark == 0 and wrong_lit == 0
+    assert blocked > 100 and want_lit.sum() > 100, "the test sees both light and shadow"
+    both = (radiance > 0) & (m > 0)
+    ratio = m[both] / radiance[both]
+    assert np.all(ratio <= 1 + 1e-5), "the shadow map let through more than the full radiance"
+    assert np.median(ratio) == pytest.approx(1.0, abs=1e-5)
+    assert agree > 0.9  # the map differs at its shadow edges (PCF, bias, texel size)
+
+
+def test_one_bvh_serves_direct_and_indirect_shadows():
+    """shadows="bvh" with traced direct shadows builds the BVH once per frame (before the direct
+    pass) and gives the same blocked indirect light as with the shadow map."""
+    from wgpu_il import Renderer
+
+    scene = make_cornell()
+    settings = dict(SETTINGS, rsm_size=32, shadows="bvh", shadow_scale=0.5)
+    r = Renderer(48, 40, direct_shadows="traced", **settings)
+    first = r.render(scene)
+    r.render(scene)
+    assert r.bvh_pass.builds == 2
+    mapped = Renderer(48, 40, **settings).render(scene)
+    np.testing.assert_array_equal(first.buffers["shadow.blocked_lowres"],
+                                  mapped.buffers["shadow.blocked_lowres"])
+
+
+def test_traced_direct_shadows_setting_is_checked():
+    from wgpu_il.errors import SettingsError
+    from wgpu_il.settings import RenderSettings
+
+    with pytest.raises(SettingsError, match="direct_shadows must be one of"):
+        RenderSettings(direct_shadows="rays")
