@@ -94,3 +94,13 @@ def test_traced_direct_shadows_setting_is_checked():
 
     with pytest.raises(SettingsError, match="direct_shadows must be one of"):
         RenderSettings(direct_shadows="rays")
+
+
+def test_cli_bvh_and_traced_direct_options(tmp_path):
+    from wgpu_il.cli import main
+
+    out = tmp_path / "cornell.png"
+    assert main(["render", "cornell", "--width", "32", "--height", "24", "--rsm-size", "16",
+                 "--kernel", "3", "--shadows", "bvh", "--bvh-refit", "--direct-shadows", "traced",
+                 "-o", str(out)]) == 0
+    assert out.stat().st_size > 0

@@ -8,7 +8,15 @@ import time
 from pathlib import Path
 
 from .errors import WgpuIlError
-from .settings import IL_MODES, IL_SCALES, SHADOW_MODES, SHADOW_SCALES, TONEMAPS, RenderSettings
+from .settings import (
+    DIRECT_SHADOW_MODES,
+    IL_MODES,
+    IL_SCALES,
+    SHADOW_MODES,
+    SHADOW_SCALES,
+    TONEMAPS,
+    RenderSettings,
+)
 
 DEFAULTS = RenderSettings()
 
@@ -32,8 +40,15 @@ def _add_render_options(p: argparse.ArgumentParser):
     p.add_argument("--shadows", choices=SHADOW_MODES, default=DEFAULTS.shadows,
                    help="indirect shadows: a 3D grid of triangle lists, a light-space 2D map of "
                         "triangle lists (plain or depth-bucketed), an occupancy-only grid "
-                        "(approximate), every triangle per segment (the reference), or none "
+                        "(approximate), a BVH built on the GPU every frame, auto (grid or BVH by "
+                        "the blocker count), every triangle per segment (the reference), or none "
                         "(default %(default)s; docs/SHADOW_STRUCTURES.md compares them)")
+    p.add_argument("--bvh-refit", action="store_true",
+                   help="--shadows bvh: refit the boxes while only transforms change instead of "
+                        "rebuilding the BVH every frame")
+    p.add_argument("--direct-shadows", choices=DIRECT_SHADOW_MODES, default=DEFAULTS.direct_shadows,
+                   help="direct-light shadows: the PCF shadow map, or one segment per pixel to "
+                        "the light traced through the BVH (exact, hard) (default %(default)s)")
     p.add_argument("--grid", type=int, default=DEFAULTS.grid, metavar="N",
                    help="indirect-shadow grid cells per axis (default: automatic, 1.5·∛(blocker "
                         "triangles) within 8…128, 8…32 on lavapipe; occupancy: 64, 32 on lavapipe)")
@@ -66,6 +81,7 @@ def _settings(args) -> dict:
                 pcf_radius=args.pcf, temporal=args.temporal, shadows=args.shadows, grid=args.grid,
                 lightmap_size=args.lightmap_size, lightmap_buckets=args.lightmap_buckets,
                 occupancy_skip=args.occupancy_skip, shadow_scale=args.shadow_scale,
+                bvh_refit=args.bvh_refit, direct_shadows=args.direct_shadows,
                 shadow_blockers=args.shadow_blockers.split(",") if args.shadow_blockers else None)
 
 
