@@ -52,4 +52,7 @@ step 400 $B cornell occluder atrium@10k atrium@100k atrium@1M atrium@5M --sizes 
   --kernel 15 --shadows grid,bvh --frames 10 --warmup 2 --out "$OUTDIR/$P-bvh-scaling.json"
 step 120 $B atrium@100k atrium@1M --sizes 1280x1024 --kernel 15 --shadows bvh \
   --set bvh_refit=false,true --frames 10 --warmup 2 --out "$OUTDIR/$P-bvh-refit.json"
+# direct light: shadow map vs one traced BVH segment per pixel (direct_shadows=traced)
+step 120 $B cornell atrium@100k atrium@1M --sizes 1280x1024 --kernel 15 --shadows off,bvh \
+  --set direct_shadows=map,traced --frames 10 --warmup 2 --out "$OUTDIR/$P-direct-traced.json"
 exit 0
