@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # One-step setup for a fresh Debian/Ubuntu machine, then an action:
 #   bash setup.sh render [ARGS...]   install, then `wgpu-il render ARGS` (default: cornell → cornell.png)
-#   bash setup.sh test [PYTEST ARGS...]   install (with test extras and Xvfb), then run the tests
+#   bash setup.sh test [PYTEST ARGS...]   install (with test extras and Xvfb), then `ruff check .` and the tests
 # Installs lavapipe (mesa-vulkan-drivers) only when no Vulkan driver is present, so a machine
 # with a real GPU keeps using it. Python packages go into ./.venv.
 set -euo pipefail
@@ -28,8 +28,32 @@ if [ ${#need_debs[@]} -gt 0 ]; then
   DEBIAN_FRONTEND=noninteractive as_root apt-get install -y -qq --no-install-recommends "${need_debs[@]}" >/dev/null
 fi
 
+has_libllvm16() {  # libLLVM >= 16, named as wgpu_il/fidelity/mitsuba_scene.py looks for it
+  local f
+  for f in /usr/lib/*/libLLVM-1[6-9].so* /usr/lib/*/libLLVM-[2-9][0-9].so* \
+           /usr/lib/*/libLLVM.so.1[6-9]* /usr/lib/*/libLLVM.so.[2-9][0-9]*; do
+    [ -e "$f" ] && return 0
+  done
+  return 1
+}
+if [ "$action" = test ] && ! has_libllvm16; then
+  # Mitsuba's llvm_ad_rgb variant (tests/test_fidelity.py: the path-traced reference's
+  # conventions) needs libLLVM >= 16, and Debian 12's Mesa brings 15. Without it those tests skip.
+  install_libllvm() {
+    local v
+    for v in 19 18 17 16; do
+      DEBIAN_FRONTEND=noninteractive as_root apt-get install -y -qq --no-install-recommends \
+        "libllvm$v" >/dev/null 2>&1 && return 0
+    done
+    return 1
+  }
+  install_libllvm || { as_root apt-get update -qq >/dev/null 2>&1 && install_libllvm; } \
+    || echo "setup.sh: no libLLVM >= 16 package found: the Mitsuba reference tests will skip"
+fi
+
 if [ ! -x .venv/bin/python ]; then python3 -m venv .venv; fi
-extras=""
+# [view] adds the viewer's imgui panel (the window itself is a core dependency)
+extras="[view]"
 [ "$action" = test ] && extras="[test]"
 .venv/bin/python -m pip install -q --disable-pip-version-check -e ".${extras}"
 # The adapter's name tells at a glance whether this ran on a GPU or on lavapipe.
@@ -37,7 +61,8 @@ export XDG_RUNTIME_DIR=${XDG_RUNTIME_DIR:-$(mktemp -d)}
 
 case "$action" in
   render) exec .venv/bin/wgpu-il render "$@" ;;
-  test)   .venv/bin/wgpu-il info | head -n 3
+  test)   .venv/bin/wgpu-il info | sed -n 1,3p  # sed reads it all: no broken pipe
+          .venv/bin/ruff check .  # lint first ([tool.ruff] in pyproject.toml): a failure stops here
           exec .venv/bin/python -m pytest "$@" ;;
   *) echo "usage: bash setup.sh {render|test} [ARGS...]" >&2; exit 2 ;;
 esac

@@ -34,14 +34,14 @@ def random_scene(rng, count):
 
 
 def build(gpu, tris, refit=False, max_groups=None, storage_limit=None):
-    from wgpu_il.passes.bvh import BvhPass, BvhSetup
+    from wgpu_il.passes.structures.bvh import BvhSetup, BvhStructure
 
     points = tris.reshape(-1, 3).astype(np.float32)
     d = gpu.device
     usage = wgpu.BufferUsage.STORAGE | wgpu.BufferUsage.COPY_DST
     pos = d.create_buffer_with_data(data=points.ravel(), usage=usage)
     idx = d.create_buffer_with_data(data=np.arange(points.shape[0], dtype=np.uint32), usage=usage)
-    bvh = BvhPass(gpu, storage_limit=storage_limit, refit=refit)
+    bvh = BvhStructure(gpu, storage_limit=storage_limit, refit=refit)
     if max_groups:
         bvh.max_groups = max_groups
     lo, hi = points.min(0).astype(np.float64), points.max(0).astype(np.float64)
@@ -211,7 +211,7 @@ def test_cut_short_leaf_walk_is_never_silent(gpu):
 
 
 def test_automatic_structure_by_blocker_count():
-    from wgpu_il.passes.bvh import AUTO_BVH_MIN_TRIANGLES, AUTO_BVH_MIN_TRIANGLES_CPU, choose_structure
+    from wgpu_il.passes.structures.bvh import AUTO_BVH_MIN_TRIANGLES, AUTO_BVH_MIN_TRIANGLES_CPU, choose_structure
 
     assert choose_structure(34)[0] == "grid"
     assert choose_structure(AUTO_BVH_MIN_TRIANGLES - 1)[0] == "grid"
@@ -230,7 +230,7 @@ def test_blocked_il_with_bvh_equals_brute(il, rsm):
     so only a wrongly culled box could differ; the grid tests allow grazing segments, none
     differ here), with far fewer triangle tests per segment."""
     from wgpu_il import Renderer
-    from wgpu_il.builtins import make_cornell
+    from wgpu_il.scenes.builtins import make_cornell
 
     frames = {}
     for mode in ("brute", "bvh"):
@@ -253,14 +253,14 @@ def test_shadow_blockers_restrict_the_bvh():
     """Blockers from two separate triangle ranges (left wall, tall box): the BVH holds exactly
     those triangles (blocker order → triangle index) and traces as brute force over them."""
     from wgpu_il import Renderer
-    from wgpu_il.builtins import make_cornell
+    from wgpu_il.scenes.builtins import make_cornell
 
     frames, renderers = {}, {}
     for mode in ("brute", "bvh"):
         r = renderers[mode] = Renderer(48, 40, rsm_size=32, kernel=7, vpl_level=0, shadows=mode,
                                        shadow_scale=0.5, shadow_blockers=("left_wall", "tall_box"))
         frames[mode] = r.render(make_cornell())
-    bvh = renderers["bvh"].bvh_pass
+    bvh = renderers["bvh"].structure_for("bvh")
     assert len(bvh.setup.ranges) == 2 and bvh.leaves == 14
     wanted = np.concatenate([np.arange(f, f + c) for f, c in bvh.setup.ranges])
     np.testing.assert_array_equal(np.sort(bvh.read_build()["order"]), wanted)
@@ -273,7 +273,7 @@ def test_shadow_blockers_restrict_the_bvh():
 def test_moving_the_blocker_moves_the_bvh_shadow(refit):
     """Rebuilt (or refit) every frame: move the occluder's blocker 0.8 m along +x."""
     from wgpu_il import Renderer
-    from wgpu_il.builtins import OCCLUDER_SHADOW_REGION, make_occluder
+    from wgpu_il.scenes.builtins import OCCLUDER_SHADOW_REGION, make_occluder
 
     def region(frame, box):
         x = frame.buffers["gbuffer.position"]
@@ -308,8 +308,8 @@ def test_auto_shadows_choose_by_blocker_count(monkeypatch):
     triangles; with the threshold lowered below 34, the BVH (same blocked IL as the grid
     within the grazing tolerance: both equal brute force here)."""
     from wgpu_il import Renderer
-    from wgpu_il.builtins import make_cornell
-    from wgpu_il.passes import bvh
+    from wgpu_il.scenes.builtins import make_cornell
+    from wgpu_il.passes.structures import bvh
 
     settings = dict(rsm_size=16, kernel=3, vpl_level=0, shadows="auto", shadow_scale=0.5)
     grid = Renderer(32, 24, **settings).render(make_cornell())

@@ -4,7 +4,7 @@ the light through the GPU BVH, against float64 brute-force visibility of the sam
 import numpy as np
 import pytest
 
-from wgpu_il.builtins import make_cornell, make_occluder
+from wgpu_il.scenes.builtins import make_cornell, make_occluder
 from wgpu_il.scene import DirectionalLight
 
 SETTINGS = dict(rsm_size=64, kernel=7, vpl_level=0)
@@ -19,7 +19,7 @@ def expected_visibility(frame, renderer, scene, light):
     pos, nor = frame.buffers["gbuffer.position"], frame.buffers["gbuffer.normal"]
     fg = pos[..., 3] > 0
     x, n = pos[fg][:, :3].astype(np.float64), nor[fg][:, :3].astype(np.float64)
-    bvh = renderer.bvh_pass
+    bvh = renderer.structure_for("bvh")
     p0 = x + bvh.setup.offset * n
     if isinstance(light, DirectionalLight):
         to_light = np.broadcast_to(-light.direction, x.shape)
@@ -82,7 +82,7 @@ def test_one_bvh_serves_direct_and_indirect_shadows():
     r = Renderer(48, 40, direct_shadows="traced", **settings)
     first = r.render(scene)
     r.render(scene)
-    assert r.bvh_pass.builds == 2
+    assert r.structure_for("bvh").builds == 2
     mapped = Renderer(48, 40, **settings).render(scene)
     np.testing.assert_array_equal(first.buffers["shadow.blocked_lowres"],
                                   mapped.buffers["shadow.blocked_lowres"])

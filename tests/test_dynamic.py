@@ -14,10 +14,11 @@ import numpy as np
 import pytest
 
 from wgpu_il import animate
-from wgpu_il.builtins import OCCLUDER_CLEAR_REGION, OCCLUDER_SHADOW_REGION
+from wgpu_il.cli import animate as animate_cli
 from wgpu_il.errors import SceneError, SettingsError
-from wgpu_il.loaders import load_scene
 from wgpu_il.scene import Camera, SpotLight
+from wgpu_il.scenes.builtins import OCCLUDER_CLEAR_REGION, OCCLUDER_SHADOW_REGION
+from wgpu_il.scenes.load import load_scene
 
 TINY = ["--width", "32", "--height", "24", "--rsm-size", "32", "--kernel", "3"]
 
@@ -153,8 +154,8 @@ def test_sync_writes_only_the_changed_ranges(gpu):
     GPU buffers equal a fresh full upload; a mirroring transform rewrites that mesh's indices;
     a new mesh list re-uploads everything."""
     import wgpu
-    from wgpu_il.gpu_scene import GpuScene, world_geometry
-    from wgpu_il.gpu_scene import material_layout
+
+    from wgpu_il.gpu_scene import GpuScene, material_layout, world_geometry
 
     scene = load_scene("cornell")
     gs = GpuScene(gpu, scene, material_layout(gpu.device))
@@ -337,7 +338,7 @@ def test_animation_file_errors(tmp_path):
 
 
 def test_animated_gltf_exports_and_reloads(tmp_path):
-    from wgpu_il.gltf_export import export_gltf
+    from wgpu_il.scenes.export import export_gltf
 
     scene = load_scene(_write_animated_gltf(tmp_path / "anim.gltf"))
     back = load_scene(export_gltf(scene, tmp_path / "again.glb"))
@@ -357,7 +358,7 @@ def test_animated_gltf_exports_and_reloads(tmp_path):
 
 
 def run_animate(capsys, *argv):
-    code = animate.main(["animate", *argv])
+    code = animate_cli.main(list(argv))
     out, err = capsys.readouterr()
     return code, out, err
 
@@ -453,7 +454,7 @@ def test_animate_parser_hooks_into_a_cli(capsys):
     import argparse
 
     parser = argparse.ArgumentParser(prog="wgpu-il")
-    animate.add_animate_parser(parser.add_subparsers(dest="command"))
+    animate_cli.add_parser(parser.add_subparsers(dest="command"))
     args = parser.parse_args(["animate", "occluder", "-o", "x.mp4", "--frames", "3", "--orbit",
                               "--light-sweep", "--animation", "a", "--width", "8", "--il", "off"])
     assert args.frames == 3 and args.orbit and args.light_sweep and args.il == "off"

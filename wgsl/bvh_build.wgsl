@@ -1,4 +1,4 @@
-// BVH build (shadows="bvh", passes/bvh.py): a linear BVH over the blocker triangles, built on
+// BVH build (shadows="bvh", passes/structures/bvh.py): a linear BVH over the blocker triangles, built on
 // the GPU every frame (Karras 2012, "Maximizing parallelism in the construction of BVHs, octrees,
 // and k-d trees"). wgpu_il/reference/bvh.py is the same build in numpy.
 //
@@ -12,7 +12,7 @@
 //   refit      one invocation per leaf: its triangle's vertices → the packed leaf, its box; then
 //              up the tree, merging the box into each ancestor with atomicMin/atomicMax
 //   pack       one invocation per internal node: both children's boxes (padded) and references
-//              → the trace's node (common/bvh_trace.wgsl)
+//              → the trace's node (structures/bvh.wgsl)
 //
 // Node ids: internal 0 … n − 2 (0 the root), leaf k (sorted position) n − 1 + k.
 //
@@ -26,10 +26,9 @@
 // The work stays small: leaves that do not extend an ancestor stop there (the record values of
 // a random order: ~ln(k) of the k leaves below a node reach it).
 #include <layouts>
-#include "common/grid_cells.wgsl"
+#include <bindings>
 
 override WORKGROUP: u32 = 64;
-override CELL_PAD: f32 = 0.0;  // grid_cells.wgsl's (unused here)
 // Ancestors a leaf may walk: a Karras tree over 30-bit codes with 32-bit index tie-breaks is at
 // most 63 internal levels deep (each level's common prefix is longer than its parent's).
 const MAX_DEPTH: u32 = 64u;
@@ -40,24 +39,26 @@ const END: u32 = 0xffffffffu;
 const LEAF: u32 = 0x40000000u;
 const REF_BIAS: u32 = 0x00800000u;
 
-// GridParams as the BVH uses it: origin.xyz blocker box min corner, origin.w endpoint lift;
-// cell.xyz Morton steps per metre (1024 / box extent), cell.w box padding (m); dims.x leaves n,
-// dims.y where the packed leaves start (in vec4f: 4·(n − 1)), dims.z blocker triangles (= n);
-// walk.x outer trace iterations, walk.y blocker ranges.
-@group(0) @binding(0) var<uniform> grid: GridParams;
-@group(0) @binding(1) var<storage, read> positions: array<f32>;
-@group(0) @binding(2) var<storage, read> indices: array<u32>;
-@group(0) @binding(3) var<storage, read> blocker_ranges: array<vec2u>;
-@group(0) @binding(4) var<storage, read_write> keys: array<u32>;        // n Morton codes
-@group(0) @binding(5) var<storage, read_write> values: array<u32>;      // n triangle indices
-@group(0) @binding(6) var<storage, read_write> children: array<vec2u>;  // n − 1 (≥ 1)
-@group(0) @binding(7) var<storage, read_write> parents: array<u32>;     // 2n − 1
-// per node 8 words: min x y z, max x y z (order-preserving bits), 2 unused
-@group(0) @binding(8) var<storage, read_write> bounds: array<atomic<u32>>;
-// trace nodes (4 vec4f per internal node), then leaf triangles (3 vec4f per leaf)
-@group(0) @binding(9) var<storage, read_write> packed: array<vec4f>;
-// [0] most ancestors a leaf walked, [1] overflow bits, [2] [3] unused
-@group(0) @binding(10) var<storage, read_write> state: array<atomic<u32>, 4>;
+// Bindings (BvhStructure.build_bindings): bvh (BvhParams, layouts.py), positions, indices,
+// blocker_ranges; keys, values (n Morton codes / triangle indices, sorted in place by
+// radix_sort.wgsl); children (n − 1, ≥ 1), parents (2n − 1); bounds (per node 8 atomic words:
+// min x y z, max x y z as order-preserving bits, 2 unused); packed (trace nodes, 4 vec4f per
+// internal node, then 3 vec4f per leaf); state ([0] most ancestors a leaf walked, [1] overflow
+// bits).
+
+struct Triangle {
+    a: vec3f,
+    b: vec3f,
+    c: vec3f,
+}
+
+fn vertex(i: u32) -> vec3f {
+    return vec3f(positions[3u * i], positions[3u * i + 1u], positions[3u * i + 2u]);
+}
+
+fn load_triangle(t: u32) -> Triangle {
+    return Triangle(vertex(indices[3u * t]), vertex(indices[3u * t + 1u]), vertex(indices[3u * t + 2u]));
+}
 
 fn linear_index(id: vec3u, groups: vec3u) -> u32 {
     return id.x + id.y * groups.x * WORKGROUP;
@@ -83,13 +84,13 @@ fn expand_bits(v: u32) -> u32 {
     return x;
 }
 
-// grid_cells.wgsl's blocker_triangle, but the loop also ends on its data: a loop whose exit
+// Blocker triangle i of the ranges; the loop ends on its data as well as its bound: a loop whose exit
 // depends on uniforms alone makes lavapipe (Mesa 22.3) inline them into a fresh pipeline copy at
 // every dispatch and never free it (~140 KB of host memory per frame in this small shader).
 fn blocker_triangle_of(i: u32) -> u32 {
     var rest = i;
     var tri = END;
-    for (var r = 0u; r < grid.walk.y && tri == END; r++) {
+    for (var r = 0u; r < bvh.walk.y && tri == END; r++) {
         let range = blocker_ranges[r];
         let inside = rest < range.y;
         tri = select(END, range.x + rest, inside);
@@ -101,14 +102,14 @@ fn blocker_triangle_of(i: u32) -> u32 {
 @compute @workgroup_size(WORKGROUP)
 fn morton(@builtin(global_invocation_id) id: vec3u, @builtin(num_workgroups) groups: vec3u) {
     let i = linear_index(id, groups);
-    if (i >= grid.dims.z) {
+    if (i >= bvh.dims.z) {
         return;
     }
     let tri = blocker_triangle_of(i);
     let t = load_triangle(tri);
     // the box centre, not the centroid: min, max and ·½ round the same on every GPU and numpy
     let centre = (min(min(t.a, t.b), t.c) + max(max(t.a, t.b), t.c)) * 0.5;
-    let q = vec3u(clamp(floor((centre - grid.origin.xyz) * grid.cell.xyz), vec3f(0.0),
+    let q = vec3u(clamp(floor((centre - bvh.origin.xyz) * bvh.scale.xyz), vec3f(0.0),
                         vec3f(1023.0)));
     keys[i] = (expand_bits(q.x) << 2u) | (expand_bits(q.y) << 1u) | expand_bits(q.z);
     values[i] = tri;
@@ -117,7 +118,7 @@ fn morton(@builtin(global_invocation_id) id: vec3u, @builtin(num_workgroups) gro
 // Longest common prefix of sorted leaves i and j; equal codes compare their indices; −1 when j
 // is outside 0 … n − 1.
 fn delta(i: i32, j: i32) -> i32 {
-    if (j < 0 || j >= i32(grid.dims.x)) {
+    if (j < 0 || j >= i32(bvh.dims.x)) {
         return -1;
     }
     let a = keys[i];
@@ -131,7 +132,7 @@ fn delta(i: i32, j: i32) -> i32 {
 @compute @workgroup_size(WORKGROUP)
 fn hierarchy(@builtin(global_invocation_id) id: vec3u, @builtin(num_workgroups) groups: vec3u) {
     let index = linear_index(id, groups);
-    let n = grid.dims.x;
+    let n = bvh.dims.x;
     if (index == 0u) {
         parents[0] = END;  // the root (also the lone leaf when n = 1)
     }
@@ -188,7 +189,7 @@ fn clear(@builtin(global_invocation_id) id: vec3u, @builtin(num_workgroups) grou
             atomicStore(&state[k], 0u);
         }
     }
-    if (i + 1u >= grid.dims.x) {
+    if (i + 1u >= bvh.dims.x) {
         return;  // internal nodes only: leaves are stored whole by refit
     }
     for (var k = 0u; k < 3u; k++) {
@@ -200,12 +201,12 @@ fn clear(@builtin(global_invocation_id) id: vec3u, @builtin(num_workgroups) grou
 @compute @workgroup_size(WORKGROUP)
 fn refit(@builtin(global_invocation_id) id: vec3u, @builtin(num_workgroups) groups: vec3u) {
     let k = linear_index(id, groups);
-    let n = grid.dims.x;
+    let n = bvh.dims.x;
     if (k >= n) {
         return;
     }
     let t = load_triangle(values[k]);
-    let base = grid.dims.y + 3u * k;
+    let base = bvh.dims.y + 3u * k;
     packed[base] = vec4f(t.a, 0.0);
     packed[base + 1u] = vec4f(t.b, 0.0);
     packed[base + 2u] = vec4f(t.c, 0.0);
@@ -247,15 +248,15 @@ fn node_box(node: u32) -> array<vec3f, 2> {
         b[1][c] = from_ordered_bits(atomicLoad(&bounds[8u * node + 3u + c]));
     }
     // Padded outwards: the box test must never reject a segment the triangle test accepts
-    // (both round; edges are inclusive). cell.w is 1e-5 of the blocker box (passes/bvh.py).
-    let pad = vec3f(grid.cell.w) + 1e-6 * max(abs(b[0]), abs(b[1]));
+    // (both round; edges are inclusive). scale.w is 1e-5 of the blocker box (passes/structures/bvh.py).
+    let pad = vec3f(bvh.scale.w) + 1e-6 * max(abs(b[0]), abs(b[1]));
     b[0] -= pad;
     b[1] += pad;
     return b;
 }
 
 fn trace_ref(node: u32) -> f32 {
-    let leaves = grid.dims.x - 1u;
+    let leaves = bvh.dims.x - 1u;
     let r = select(node, LEAF | (node - leaves), node >= leaves);
     return bitcast<f32>(r + REF_BIAS);
 }
@@ -263,7 +264,7 @@ fn trace_ref(node: u32) -> f32 {
 @compute @workgroup_size(WORKGROUP)
 fn pack(@builtin(global_invocation_id) id: vec3u, @builtin(num_workgroups) groups: vec3u) {
     let i = linear_index(id, groups);
-    if (i + 1u >= grid.dims.x) {
+    if (i + 1u >= bvh.dims.x) {
         return;
     }
     let c = children[i];

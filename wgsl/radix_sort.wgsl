@@ -1,5 +1,5 @@
 // Stable least-significant-digit radix sort of (u32 key, u32 value) pairs, 4 bits per pass
-// (passes/bvh.py runs 8 passes for 32-bit keys, ping-ponging two buffer pairs). One pass is
+// (passes/radix_sort.py runs 8 passes for 32-bit keys, ping-ponging two buffer pairs). One pass is
 // three dispatches inside one compute pass (WebGPU makes each dispatch's storage writes visible
 // to the next):
 //   count    one workgroup per block of BLOCK = THREADS × PER_THREAD keys: the block's digit
@@ -21,14 +21,11 @@ const BLOCK: u32 = 2048u;  // THREADS × PER_THREAD
 const DIGITS: u32 = 16u;
 const SCAN_THREADS: u32 = 256u;
 
-// x: shift of this pass's digit (0, 4, … 28), y: key count, z: blocks (⌈count / BLOCK⌉)
-@group(0) @binding(0) var<uniform> radix: vec4u;
-@group(0) @binding(1) var<storage, read> keys_in: array<u32>;
-@group(0) @binding(2) var<storage, read> values_in: array<u32>;
-@group(0) @binding(3) var<storage, read_write> keys_out: array<u32>;
-@group(0) @binding(4) var<storage, read_write> values_out: array<u32>;
-// 16 · blocks entries, exactly (the scan's bound is its arrayLength)
-@group(0) @binding(5) var<storage, read_write> counts: array<u32>;
+// Bindings (radix_sort.RADIX_BINDINGS): radix (RadixParams: digit.x shift of this pass's digit
+// (0, 4, … 28), y key count, z blocks ⌈count / BLOCK⌉), keys_in, values_in, keys_out,
+// values_out, and counts (16 · blocks entries, exactly: the scan's bound is its arrayLength).
+#include <layouts>
+#include <bindings>
 
 var<workgroup> histogram: array<atomic<u32>, 16>;
 // scatter: per digit, keys of that digit owned by each thread (then their exclusive prefix)
@@ -36,7 +33,7 @@ var<workgroup> ranks: array<array<u32, 128>, 16>;
 var<workgroup> scan_sums: array<u32, 256>;
 
 fn digit_of(key: u32) -> u32 {
-    return (key >> radix.x) & 15u;
+    return (key >> radix.digit.x) & 15u;
 }
 
 @compute @workgroup_size(128)
@@ -52,7 +49,7 @@ fn count(@builtin(workgroup_id) group: vec3u, @builtin(local_invocation_index) t
     }
     for (var k = 0u; k < PER_THREAD; k++) {
         let i = first + k;
-        if (i < radix.y) {
+        if (i < radix.digit.y) {
             mine[digit_of(keys_in[i])] += 1u;
         }
     }
@@ -63,7 +60,7 @@ fn count(@builtin(workgroup_id) group: vec3u, @builtin(local_invocation_index) t
     }
     workgroupBarrier();
     if (t < DIGITS) {
-        counts[t * radix.z + group.x] = atomicLoad(&histogram[t]);
+        counts[t * radix.digit.z + group.x] = atomicLoad(&histogram[t]);
     }
 }
 
@@ -113,7 +110,7 @@ fn scatter(@builtin(workgroup_id) group: vec3u, @builtin(local_invocation_index)
     }
     for (var k = 0u; k < PER_THREAD; k++) {
         let i = first + k;
-        if (i < radix.y) {
+        if (i < radix.digit.y) {
             mine[digit_of(keys_in[i])] += 1u;
         }
     }
@@ -123,7 +120,7 @@ fn scatter(@builtin(workgroup_id) group: vec3u, @builtin(local_invocation_index)
     workgroupBarrier();
     // 16 threads, one per digit, turn their row into exclusive prefixes over the threads
     if (t < DIGITS) {
-        var running = counts[t * radix.z + group.x];
+        var running = counts[t * radix.digit.z + group.x];
         for (var u = 0u; u < THREADS; u++) {
             let c = ranks[t][u];
             ranks[t][u] = running;
@@ -136,7 +133,7 @@ fn scatter(@builtin(workgroup_id) group: vec3u, @builtin(local_invocation_index)
     }
     for (var k = 0u; k < PER_THREAD; k++) {
         let i = first + k;
-        if (i < radix.y) {
+        if (i < radix.digit.y) {
             let key = keys_in[i];
             let d = digit_of(key);
             let dst = mine[d];

@@ -1,8 +1,10 @@
-"""Pass 8a with direct_shadows="traced": direct light whose visibility is one segment per pixel
-to the light, traced through the BVH of passes/bvh.py (wgsl/direct_traced.wgsl) instead of the
+"""Direct light with direct_shadows="traced" (in FRAME_PASSES in place of DirectLightPass):
+visibility is one segment per pixel to the light, traced through the BVH
+(passes/structures/bvh.py; wgsl/direct_traced.wgsl includes its trace_segment) instead of the
 shadow-map lookup: hard, exact shadows (the same triangle test and endpoint lift as the indirect
 shadows), no resolution, bias or acne. The shadow casters are the `shadow_blockers` (None: every
-mesh), the same BVH the indirect shadows use when shadows="bvh" (built once per frame).
+mesh). The BVH is the renderer's one instance (`FrameContext.direct_bvh`): with shadows="bvh" it is
+the structure the indirect shadows trace too, built once per frame (BvhStructure.record_frame).
 
 A trace cut short by a driver's loop-iteration limit is counted on the GPU and raised after the
 frame (`check`): never a silently lit pixel.
@@ -14,60 +16,85 @@ import numpy as np
 import wgpu
 
 from .. import gpu as g
+from ..bindings import FRAME, FRAME_GROUP, Group, Storage, StorageTexture, Uniform, compute_pipelines
 from ..errors import DeviceLimitError
-from .base import Output
+from ..layouts import DIRECT_TRACED_PARAMS
+from .base import Output, Pass
 from .blocked import EPS_T
-from .grid import LIST_CHUNK, entry_pipelines, explicit_layout, layout_bind_group
+from .structures.base import LIST_CHUNK
+from .structures.bvh import BvhStructure
 
 #: 8×8 pixels per workgroup, as the shadow-mapped direct pass
 WORKGROUP = 8
+#: group 2: the BVH's trace bindings, as the blocked-IL pass binds a structure
+TRACE_GROUP = 2
+BINDINGS = Group((Uniform("light", "LightUniforms"), Uniform("traced", DIRECT_TRACED_PARAMS),
+                  StorageTexture("direct_out"),
+                  # [0] pixels whose trace was cut short (driver iteration limit); [1..3] unused
+                  Storage("stats", "array<atomic<u32>, 4>", rw=True)), "direct traced")
 
 
-class DirectTracedPass:
+def direct_traced_on(settings) -> bool:
+    return settings.direct_shadows == "traced"
+
+
+def direct_map_on(settings) -> bool:
+    return not direct_traced_on(settings)
+
+
+class DirectTracedPass(Pass):
     name = "direct"
+    light_dependent = True
     outputs = (Output("direct", "rgba32float", "full"),)
 
-    def __init__(self, gpu):
+    def __init__(self, gpu, settings=None, light_kind=None):
         self.gpu = gpu
         self.device = d = gpu.device
-        self.layout = explicit_layout(d, ["uniform", "texture", "texture", "texture",
-                                          "storage-rgba32float", "uniform"] + ["read"] * 6
-                                      + ["rw", "uniform"])
-        self.pipeline = entry_pipelines(d, "direct_traced.wgsl", self.layout, ["main"],
-                                        WORKGROUP=WORKGROUP, LIST_CHUNK=LIST_CHUNK,
-                                        EPS_T=EPS_T)["main"]
+        self.pipeline = compute_pipelines(
+            d, "direct_traced.wgsl",
+            {0: BINDINGS, FRAME_GROUP: FRAME, TRACE_GROUP: BvhStructure.trace_group()},
+            includes={"light": light_kind.shader, "structure": BvhStructure.trace_shader},
+            WORKGROUP=WORKGROUP, LIST_CHUNK=LIST_CHUNK, EPS_T=EPS_T)["main"]
+        self.params = g.uniform_buffer(d, DIRECT_TRACED_PARAMS, "direct traced params")
         self.stats = d.create_buffer(label="direct traced stats", size=16,
                                      usage=wgpu.BufferUsage.STORAGE | wgpu.BufferUsage.COPY_SRC
                                      | wgpu.BufferUsage.COPY_DST)
-        self.centre_far = d.create_buffer(label="direct traced extent", size=16,
-                                          usage=wgpu.BufferUsage.UNIFORM | wgpu.BufferUsage.COPY_DST)
-        self._bind_key = None
-        self._bind_group = None
+        self._bind_key = self._bind_group = None
+        self._trace_key = self._trace_bind_group = None
 
-    def record(self, encoder, timer, t, light_buffer, size, bvh):
-        """`bvh`: a BvhPass built (recorded) earlier in this frame."""
+    def record(self, encoder, ctx):
+        bvh = ctx.direct_bvh
+        bvh.record_frame(encoder, ctx)  # shared with the indirect shadows' build of this frame
         s = bvh.setup
-        centre = (s.lo + s.hi) / 2
-        self.device.queue.write_buffer(self.centre_far, 0, np.array(
-            [*centre, 2.0 * float(np.linalg.norm(s.hi - s.lo)) + 1.0], np.float32))
-        bvh.write_params()
-        key = (t.generation(), bvh.generation, id(light_buffer))
+        self.device.queue.write_buffer(self.params, 0, DIRECT_TRACED_PARAMS.pack(
+            extent=[*((s.lo + s.hi) / 2), s.offset],
+            beyond=[2.0 * float(np.linalg.norm(s.hi - s.lo)) + 1.0, 0.0, 0.0, 0.0]))
+        key = (ctx.generation, id(ctx.light_buffer))
         if key != self._bind_key:
-            self._bind_group = layout_bind_group(self.device, self.layout, [
-                light_buffer, t["gbuffer.position"], t["gbuffer.normal"], t["gbuffer.albedo"],
-                t["direct"], bvh.params, *bvh.geometry, bvh.head, bvh.nodes, bvh.ranges,
-                bvh.packed, self.stats, self.centre_far])
+            self._bind_group = BINDINGS.bind_group(self.device, {
+                "light": ctx.light_buffer, "traced": self.params,
+                "direct_out": ctx.textures["direct"], "stats": self.stats})
             self._bind_key = key
+        trace_key = (id(bvh), bvh.trace_generation)
+        if trace_key != self._trace_key:
+            self._trace_bind_group = BvhStructure.trace_group().bind_group(
+                self.device, bvh.trace_resources())
+            self._trace_key = trace_key
         encoder.clear_buffer(self.stats, 0, self.stats.size)
-        cp = encoder.begin_compute_pass(label=self.name, timestamp_writes=timer.writes(self.name))
+        cp = encoder.begin_compute_pass(label=self.name,
+                                        timestamp_writes=ctx.timer.writes(self.name))
         cp.set_pipeline(self.pipeline)
         cp.set_bind_group(0, self._bind_group)
-        cp.dispatch_workgroups(g.workgroups(self.gpu, size[0], WORKGROUP),
-                               g.workgroups(self.gpu, size[1], WORKGROUP), 1)
+        cp.set_bind_group(FRAME_GROUP, ctx.frame_group)
+        cp.set_bind_group(TRACE_GROUP, self._trace_bind_group)
+        cp.dispatch_workgroups(g.workgroups(self.gpu, ctx.full[0], WORKGROUP),
+                               g.workgroups(self.gpu, ctx.full[1], WORKGROUP), 1)
         cp.end()
 
-    def check(self):
-        """After the frame: raise when any pixel's trace was cut short."""
+    def check(self, ctx) -> None:
+        """After the frame: the BVH build's check, and raise when any pixel's trace was cut
+        short."""
+        ctx.direct_bvh.check()
         cut = int(g.read_buffer(self.device, self.stats)[0])
         if cut:
             raise DeviceLimitError(

@@ -1,5 +1,5 @@
 """Numpy references for the light map and the occupancy grid (float64, written independently of
-the WGSL; shares nothing with wgpu_il.passes but the conventions of PIPELINE.md):
+the WGSL; shares nothing with wgpu_il.passes but the conventions of docs/PIPELINE.md):
 
 - `lightmap_footprint`: the (texel, triangle) pairs of a light map — each triangle's part in
   front of the near region, projected with the light's clip_from_world, against every candidate
@@ -140,7 +140,9 @@ def lightmap_footprint(points, triangles, clip_from_world, size: int, w_near: fl
                 if r is not None:
                     ranges[k] = r
         texel_depth.append(ranges)
-    cat = (lambda a, dt: np.concatenate(a) if a else np.zeros(0, dt))
+    def cat(a, dt):
+        return np.concatenate(a) if a else np.zeros(0, dt)
+
     return {"texel": cat(texels, np.int64), "triangle": cat(tri_ids, np.int64),
             "margin": cat(margins, np.float64), "near_w": near_w, "depth": depth_range,
             "texel_depth": np.concatenate(texel_depth) if texel_depth else np.zeros((0, 2))}
