@@ -47,7 +47,8 @@ step 100 $PY -m wgpu_il compare-shadows cornell occluder --size 1280x1024 \
 step 150 $PY -m wgpu_il compare-shadows atrium:5 --size 1280x1024 --frames 2 --warmup 1 \
   --repeat 2 --out "$OUTDIR/$P-structures-atrium.json" --markdown /tmp/structures-atrium.md
 # issue 16: trace (and build) ms against blocker triangles, grid vs BVH (10k → 5M); where the
-# curves cross sets passes/bvh.py AUTO_BVH_MIN_TRIANGLES (shadows="auto"). BVH refit vs rebuild.
+# curves cross sets passes/structures/bvh.py AUTO_BVH_MIN_TRIANGLES (shadows="auto"). BVH refit
+# vs rebuild.
 step 400 $B cornell occluder atrium@10k atrium@100k atrium@1M atrium@5M --sizes 1280x1024 \
   --kernel 15 --shadows grid,bvh --frames 10 --warmup 2 --out "$OUTDIR/$P-bvh-scaling.json"
 step 120 $B atrium@100k atrium@1M --sizes 1280x1024 --kernel 15 --shadows bvh \

@@ -32,8 +32,8 @@ def test_bind_group_by_name_and_generated_constants(gpu):
     """A compute pipeline made from declarations alone (compute_pipelines) writes every constant
     of `#include <layouts>`; they equal layouts.CONSTANTS bit for bit. A missing resource is a
     KeyError naming it."""
-    from wgpu_il.bindings import compute_pipelines
     from wgpu_il import shaders
+    from wgpu_il.bindings import compute_pipelines
 
     u32 = [(n, v) for n, t, v in CONSTANTS if t == "u32"]
     f32 = [(n, v) for n, t, v in CONSTANTS if t == "f32"]

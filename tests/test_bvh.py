@@ -308,8 +308,8 @@ def test_auto_shadows_choose_by_blocker_count(monkeypatch):
     triangles; with the threshold lowered below 34, the BVH (same blocked IL as the grid
     within the grazing tolerance: both equal brute force here)."""
     from wgpu_il import Renderer
-    from wgpu_il.scenes.builtins import make_cornell
     from wgpu_il.passes.structures import bvh
+    from wgpu_il.scenes.builtins import make_cornell
 
     settings = dict(rsm_size=16, kernel=3, vpl_level=0, shadows="auto", shadow_scale=0.5)
     grid = Renderer(32, 24, **settings).render(make_cornell())

@@ -4,8 +4,8 @@ the light through the GPU BVH, against float64 brute-force visibility of the sam
 import numpy as np
 import pytest
 
-from wgpu_il.scenes.builtins import make_cornell, make_occluder
 from wgpu_il.scene import DirectionalLight
+from wgpu_il.scenes.builtins import make_cornell, make_occluder
 
 SETTINGS = dict(rsm_size=64, kernel=7, vpl_level=0)
 

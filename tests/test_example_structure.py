@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from wgpu_il.builtins import make_cornell, make_occluder
+from wgpu_il.scenes.builtins import make_cornell, make_occluder
 
 pytestmark = pytest.mark.gpu
 

@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 import wgpu
 
-from wgpu_il.scenes.builtins import make_cornell, make_occluder
 from wgpu_il.passes.structures import structure_names
+from wgpu_il.scenes.builtins import make_cornell, make_occluder
 
 #: every test here runs shaders (lavapipe in CI): `pytest -m "not gpu"` skips them
 pytestmark = pytest.mark.gpu

@@ -11,8 +11,8 @@ import pytest
 
 import wgpu_il
 from wgpu_il.errors import SceneError
-from wgpu_il.scenes.builtins import OCCLUDER_CLEAR_REGION, OCCLUDER_SHADOW_REGION, make_cornell, make_occluder
 from wgpu_il.passes.structures import STRUCTURES, structure_names
+from wgpu_il.scenes.builtins import OCCLUDER_CLEAR_REGION, OCCLUDER_SHADOW_REGION, make_cornell, make_occluder
 
 #: every test here runs shaders (lavapipe in CI): `pytest -m "not gpu"` skips them
 pytestmark = pytest.mark.gpu

@@ -13,8 +13,8 @@ from dataclasses import dataclass
 import numpy as np
 import wgpu
 
-from .errors import DeviceLimitError, SceneError
 from .bindings import Group, Sampler, Texture, Uniform
+from .errors import DeviceLimitError, SceneError
 from .layouts import CAMERA, MATERIAL
 from .scene import Scene
 

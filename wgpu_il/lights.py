@@ -15,8 +15,8 @@ projections and, today, renders the first (the only one for spot and directional
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Callable
 
 import numpy as np
 

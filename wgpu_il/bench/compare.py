@@ -50,11 +50,11 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import DeviceLimitError, WgpuIlError
+from ..passes.structures import structure_names
 from ..settings import RenderSettings
 from .measure import median, renderer_for, timed_frames
 from .options import resolve_scene_spec
 from .provenance import device_info, git_revision, host_info, jsonable, write_json
-from ..passes.structures import structure_names
 
 SCHEMA = "wgpu_il.compare-shadows/1"
 SCENES = ("cornell", "occluder", "atrium:5")

@@ -110,7 +110,7 @@ class FrameContext:
     def generation(self):
         return self.textures.generation()
 
-    def replace(self, **changes) -> "FrameContext":
+    def replace(self, **changes) -> FrameContext:
         """A copy with some fields changed (e.g. timer=... to record a pass untimed)."""
         return dataclasses.replace(self, **changes)
 

@@ -15,8 +15,7 @@ import numpy as np
 import wgpu
 
 from .. import gpu as g
-from ..bindings import FRAME, FRAME_GROUP, Group, Storage, StorageTexture, Texture, Uniform
-from ..bindings import compute_pipelines, merge
+from ..bindings import FRAME, FRAME_GROUP, Group, Storage, StorageTexture, Texture, Uniform, compute_pipelines, merge
 from ..errors import DeviceLimitError
 from ..layouts import BLOCKED_PARAMS, IL_KERNEL, IL_MODE_CODES, IL_PARAMS
 from .base import Output, Pass

@@ -35,7 +35,7 @@ BINDINGS = Group((Uniform("light", "LightUniforms"), Uniform("traced", DIRECT_TR
 
 
 def direct_traced_on(settings) -> bool:
-    return settings.direct_shadows == "traced"
+    return settings.direct_shadows != "map"  # DIRECT_SHADOW_MODES: "map" or "traced"
 
 
 def direct_map_on(settings) -> bool:
