@@ -20,6 +20,8 @@ NON_DEFAULT = {
     "il_scale": ("0.25", 0.25), "d_min": ("0.1", 0.1), "shadows": ("grid", "grid"), "grid": ("16", 16),
     "shadow_scale": ("0.5", 0.5), "lightmap_size": ("64", 64), "lightmap_buckets": ("8", 8),
     "occupancy_skip": ("2", 2), "shadow_blockers": ("a,b", ["a", "b"]), "temporal": ("0.5", 0.5),
+    "direct_shadows": ("traced", "traced"),
+    "bvh_refit": (None, True),  # a switch (bool setting): the flag alone, no value
 }
 
 
@@ -32,7 +34,8 @@ def parser():
 def test_every_flagged_setting_round_trips():
     flagged = {f.name: f for f in command_line_settings()}
     assert set(flagged) == set(NON_DEFAULT)  # a new flagged setting: add a value above
-    argv = [a for name, f in flagged.items() for a in (f.metadata["flag"], NON_DEFAULT[name][0])]
+    argv = [a for name, f in flagged.items() for a in (f.metadata["flag"], NON_DEFAULT[name][0])
+            if a is not None]
     args = parser().parse_args(argv)
     kw = settings_from_args(args)
     assert set(kw) == set(flagged) - set(SIZE_SETTINGS)
@@ -43,6 +46,7 @@ def test_every_flagged_setting_round_trips():
     # and without flags, every default is the dataclass's
     defaults = parser().parse_args([])
     assert all(getattr(defaults, f.name) == f.default for f in flagged.values())
+    assert parser().parse_args(["--bvh-refit", "--no-bvh-refit"]).bvh_refit is False
 
 
 def test_help_and_choices_come_from_the_fields(capsys):
