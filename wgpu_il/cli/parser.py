@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import sys
 
+from ..messages import OneLineParser
 from . import animate, batch, bench, compare_shadows, export_scene, info, reference, render, view
 from .common import run_parsed
 
@@ -13,7 +14,7 @@ SUBCOMMANDS = (info, render, export_scene, bench, compare_shadows, view, animate
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+    parser = OneLineParser(
         prog="wgpu-il", description="One-bounce indirect illumination from Reflective Shadow "
         "Maps with indirect shadows, on WebGPU. Set WGPU_IL_ADAPTER=<name> to pick a GPU.")
     sub = parser.add_subparsers(dest="command", required=True)
