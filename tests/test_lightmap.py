@@ -555,14 +555,16 @@ def test_compare_shadows_writes_table(tmp_path):
                  "--out", str(out)]) == 0
     doc = json.loads(out.read_text())
     rows = {r["structure"]: r for r in doc["scenes"][0]["rows"]}
-    assert list(rows) == ["grid", "lightmap", "lightmap-buckets", "occupancy", "bvh", "brute"]
+    assert list(rows) == ["grid", "lightmap", "lightmap-buckets", "occupancy", "bvh", "proxies",
+                          "brute"]
     assert doc["scenes"][0]["reference"] == "brute"
     for mode in ("grid", "lightmap", "lightmap-buckets", "bvh"):
         assert rows[mode]["rel_rmse"] < 1e-6 and rows[mode]["memory_bytes"] > 0
     assert rows["brute"]["memory_bytes"] == 0 and rows["occupancy"]["rel_rmse"] > 0
+    assert rows["proxies"]["rel_rmse"] > 0
     assert all(rows[m]["segments"] == rows["brute"]["segments"] > 0 for m in rows)
     md = out.with_suffix(".md").read_text()
-    assert md.count("| cornell") == 6 and "rel. RMSE" in md
+    assert md.count("| cornell") == 7 and "rel. RMSE" in md
     assert main(["--structures", "bogus", "--out", str(out)]) == 1
     assert main(["--set", "grid", "--out", str(out)]) == 1
     assert main(["--scene-set", "occluder:nope=1", "--out", str(out)]) == 1

@@ -20,7 +20,7 @@ NON_DEFAULT = {
     "il_scale": ("0.25", 0.25), "d_min": ("0.1", 0.1), "shadows": ("grid", "grid"), "grid": ("16", 16),
     "shadow_scale": ("0.5", 0.5), "lightmap_size": ("64", 64), "lightmap_buckets": ("8", 8),
     "occupancy_skip": ("2", 2), "shadow_blockers": ("a,b", ["a", "b"]), "temporal": ("0.5", 0.5),
-    "direct_shadows": ("traced", "traced"),
+    "direct_shadows": ("traced", "traced"), "shadow_proxies": ("ellipsoids", "ellipsoids"),
     "bvh_refit": (None, True),  # a switch (bool setting): the flag alone, no value
 }
 

@@ -412,5 +412,6 @@ def test_every_structure_traces_like_brute_force(mode):
     if STRUCTURES[mode].exact:
         assert differ <= 4, f"{mode}: {differ} of 4000 segments differ from brute force"
     else:
-        assert t["structure"].sum() >= 0.9 * t["brute"].sum()
+        # an approximate structure keeps at least its declared share of brute force's blocking
+        assert t["structure"].sum() >= STRUCTURES[mode].min_blocked_share * t["brute"].sum()
     print(f"{mode}: {int(t['brute'].sum())}/4000 blocked, {differ} differ from brute force")

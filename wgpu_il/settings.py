@@ -57,6 +57,8 @@ SHADOW_SCALES = (1.0, 0.5, 0.25)
 #: direct-light visibility: "map" (the RSM's depth as a PCF-filtered shadow map) or "traced" (one
 #: segment per pixel to the light through the BVH of shadows="bvh": hard, exact shadows)
 DIRECT_SHADOW_MODES = ("map", "traced")
+#: shadows="proxies": the fitted primitive per blocker mesh
+PROXY_KINDS = ("boxes", "ellipsoids")
 
 
 @dataclass
@@ -147,6 +149,12 @@ class RenderSettings:
         "map", flag="--direct-shadows", choices=DIRECT_SHADOW_MODES,
         help="direct-light shadows: the RSM depth as a PCF shadow map, or one segment per pixel "
              "to the light through the BVH (exact, hard) (default %(default)s)")
+    #: shadows="proxies": the primitive each blocker mesh casts its indirect shadow through,
+    #: "boxes" (oriented bounding boxes) or "ellipsoids" (fitted to the vertices' second moments)
+    shadow_proxies: str = setting(
+        "boxes", flag="--shadow-proxies", choices=PROXY_KINDS,
+        help="--shadows proxies: each mesh shadows through its fitted oriented box or ellipsoid "
+             "(default %(default)s)")
     #: names of the meshes that cast indirect shadows (only they are inserted and traced, and the
     #: grid box fits them); None: every mesh
     shadow_blockers: tuple[str, ...] | None = setting(
@@ -183,7 +191,7 @@ class RenderSettings:
                 raise SettingsError(f"{name} must be an integer, got {v!r}")
         if self.width < 1 or self.height < 1:
             raise SettingsError(f"image size must be at least 1×1, got {self.width}×{self.height}")
-        for name in ("il", "tonemap", "shadows", "il_scale", "direct_shadows"):
+        for name in ("il", "tonemap", "shadows", "il_scale", "direct_shadows", "shadow_proxies"):
             choice(name, choices(name))
         if self.rsm_size < 8:
             raise SettingsError(f"rsm_size must be at least 8, got {self.rsm_size}")

@@ -15,6 +15,7 @@ from .bvh import BvhStructure, choose_structure
 from .grid import GridPass
 from .lightmap import LightmapBucketsPass, LightmapPass
 from .occupancy import OccupancyPass
+from .proxies import ProxyStructure
 
 #: shadows mode → structure class, in the order the CLI, the viewer and compare-shadows list them
 STRUCTURES: dict[str, type[ShadowStructure]] = {}
@@ -75,5 +76,6 @@ register(LightmapPass)
 register(LightmapBucketsPass)
 register(OccupancyPass)
 register(BvhStructure)
+register(ProxyStructure)
 register(BrutePass)
 register_alias("auto", choose_structure)

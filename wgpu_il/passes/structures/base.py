@@ -118,6 +118,9 @@ class ShadowStructure:
     #: blocks exactly the segments brute force blocks (up to grazing hits); False for an
     #: approximation such as the occupancy grid (tests compare accordingly)
     exact = True
+    #: an approximate structure blocks at least this share of the random segments brute force
+    #: blocks in the Cornell box (tests/test_shadows.py): the occupancy grid over-blocks (0.9)
+    min_blocked_share = 0.9
 
     @classmethod
     def grid_size(cls, settings, cpu: bool, blocker_triangles: int) -> int:
