@@ -284,12 +284,13 @@ def test_shadow_structures_do_not_leak_host_memory():
     fresh process: one that freed memory before (other tests) hides part of a leak in its heap."""
     frames = 80
     out = subprocess.run([sys.executable, "-c", _RSS_CHILD, str(frames), "grid", "occupancy",
-                          "lightmap", "bvh", "il-full"], capture_output=True, text=True, timeout=120,
+                          "lightmap", "bvh", "proxies", "il-full"], capture_output=True, text=True,
+                         timeout=150,
                          check=False, cwd=Path(__file__).resolve().parents[1])
     assert out.returncode == 0, out.stderr[-3000:]
     grown = {name: int(b) for name, b in (line.split() for line in out.stdout.splitlines())}
     print({name: f"+{b >> 10} KiB" for name, b in grown.items()}, f"over {frames} frames")
-    assert len(grown) == 5
+    assert len(grown) == 6
     leaking = {name: f"{b / 2**20:.1f} MiB" for name, b in grown.items() if b >= 8 << 20}
     assert not leaking, f"host memory grew over {frames} frames: {leaking}"
 
