@@ -84,7 +84,8 @@ LIGHT_VIEW_FIELDS = [
     ("clip_from_world", "mat4x4f"),  # the light's (RSM / shadow map) projection
     ("rsm", "vec4f"),            # R, 1/R, texel side a (spot: on the image plane at distance 1;
                                  # directional: metres), texel area a² (sr at the axis / m²)
-    ("shadow", "vec4f"),         # normal offset (texels), constant depth bias, PCF radius (texels), unused
+    ("shadow", "vec4f"),         # the direct light's shadow map (passes/shadow_map.py): normal offset
+                                 # (texels), texel side and PCF radius (units of rsm.z), side S
 ]
 LIGHT_VIEW = Struct("LightView", LIGHT_VIEW_FIELDS)
 
@@ -198,8 +199,8 @@ ALL = [CAMERA, LIGHT_VIEW, SPOT_LIGHT, DIRECTIONAL_LIGHT, MATERIAL, IL_PARAMS, U
 
 #: numeric codes shared by host and shaders, emitted as WGSL `const`s by `#include <layouts>`
 #: (so the two sides cannot disagree). IL modes: the gather's override IL_MODE.
-IL_KERNEL, IL_NAIVE4, IL_FULL = 0, 1, 2
-IL_MODE_CODES = {"kernel": IL_KERNEL, "naive4": IL_NAIVE4, "full": IL_FULL}
+IL_KERNEL, IL_NAIVE4, IL_FULL, IL_HYBRID = 0, 1, 2, 3
+IL_MODE_CODES = {"kernel": IL_KERNEL, "naive4": IL_NAIVE4, "full": IL_FULL, "hybrid": IL_HYBRID}
 #: state[1] overflow bits of the structure builds (common/structure_build.wgsl)
 NODES_FULL, BIG_FULL = 1, 2
 #: the end of a linked list (list heads are cleared to it)
@@ -211,6 +212,7 @@ CONSTANTS = [
     ("IL_KERNEL", "u32", IL_KERNEL),   # nine-block smooth kernel: (K+1)² evaluations
     ("IL_NAIVE4", "u32", IL_NAIVE4),   # four kernels blended bilinearly: 4·K² evaluations
     ("IL_FULL", "u32", IL_FULL),       # every RSM texel
+    ("IL_HYBRID", "u32", IL_HYBRID),   # the kernel as near field + C² coarse VPLs as far field
     ("NODES_FULL", "u32", NODES_FULL),  # the node pool was too small (host grows it)
     ("BIG_FULL", "u32", BIG_FULL),      # more big triangles than the queue holds
     ("LIST_END", "u32", LIST_END),

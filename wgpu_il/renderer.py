@@ -14,7 +14,7 @@ import wgpu
 from . import gpu as g
 from .bindings import FRAME, frame_resources
 from .device import get_gpu
-from .errors import PoolOverflowError, SceneError
+from .errors import PoolOverflowError, SceneError, SettingsError
 from .gpu_scene import CAMERA_VIEW, LIGHT_VIEW, GpuScene, material_layout
 from .layouts import CAMERA
 from .lights import SPOT, UNIFORM_BYTES, light_kind
@@ -24,9 +24,19 @@ from .passes.blocked_blur import BlockedBlurPass
 from .passes.composite import CompositePass
 from .passes.direct import DirectLightPass
 from .passes.direct_traced import DirectTracedPass, direct_map_on, direct_traced_on
+from .passes.far_field import (
+    FarFieldPass,
+    FarUpsamplePass,
+    FarVplMapPass,
+    NearUpsamplePass,
+    far_field_size,
+    far_vpl_evaluations,
+    hybrid_on,
+)
 from .passes.gbuffer import GBufferPass
 from .passes.indirect import IndirectLightPass
 from .passes.rsm import RsmPass
+from .passes.shadow_map import ShadowMapPass, shadow_map_side
 from .passes.structures import STRUCTURES, is_alias, resolve, structure_class
 from .passes.structures.base import blocker_ranges
 from .passes.temporal import TemporalFilterPass, TemporalHistoryPass
@@ -50,16 +60,26 @@ def _il_on(settings) -> bool:
     return settings.il != "off"
 
 
+def _single_gather(settings) -> bool:
+    """IL on, gathered by the indirect pass alone (not the hybrid's near + far)."""
+    return settings.il not in ("off", "hybrid")
+
+
 #: The frame, in docs/PIPELINE.md's order: (pass class, enabled(settings)). Passes that are on
 #: get their textures allocated and are recorded in this order (docs/ARCHITECTURE.md).
 FRAME_PASSES = (
     (GBufferPass, _always),               # 1. G-buffer from the camera
-    (RsmPass, _always),                   # 2. RSM from the light (its depth is the shadow map)
+    (RsmPass, _always),                   # 2. RSM from the light (VPLs)
+    (ShadowMapPass, direct_map_on),       # 2c. the direct light's shadow map (depth, own size)
     (DirectLightPass, direct_map_on),     # direct light: G-buffer and shadow map only
     (DirectTracedPass, direct_traced_on), # or its shadows traced through the BVH (built here)
     (VplMapPass, vpl_map_on),             # 2b. RSM texels merged into the VPL map
-    (IndirectLightPass, _il_on),          # 3. indirect light at low resolution
-    (BilateralUpsamplePass, _il_on),      # 4. bilateral upsampling
+    (IndirectLightPass, _il_on),          # 3. indirect light at low resolution (hybrid: near field)
+    (BilateralUpsamplePass, _single_gather),  # 4. bilateral upsampling
+    (NearUpsamplePass, hybrid_on),        # 4. hybrid: the near field's upsampling
+    (FarVplMapPass, hybrid_on),           # 3b. hybrid: the coarse VPL map of the far field
+    (FarFieldPass, hybrid_on),            # 3b. hybrid: the far field at ¼ res
+    (FarUpsamplePass, hybrid_on),         # 4b. hybrid: near + upsampled far → il.upsampled
     (StructureBuildPass, shadows_on),     # 5. the shadow structure's build (passes/structures)
     (BlockedLightPass, shadows_on),       # 6. blocked IL at low resolution
     (BlockedBlurPass, shadows_on),        # 7. its bilateral blur + upsampling
@@ -136,6 +156,14 @@ class Renderer:
     def _check_limits(self, s: RenderSettings):
         self.gpu.check_texture_size(s.width, s.height, "image size")
         self.gpu.check_texture_size(s.rsm_size, s.rsm_size, "RSM size")
+        if s.shadow_map_size is not None:
+            self.gpu.check_texture_size(s.shadow_map_size, s.shadow_map_size, "shadow map size")
+        cluster = s.vpl_size // s.far_size
+        if s.il == "hybrid" and (s.vpl_size % s.far_size or cluster & (cluster - 1)):
+            # after the texture limits: an RSM too large for the GPU is the first thing to fix
+            raise SettingsError(f"far_vpls {s.far_vpls} must divide the VPL map's side "
+                                f"{s.vpl_size} (rsm_size / 2^vpl_level) into power-of-two "
+                                "clusters: choose a power-of-two rsm_size")
 
     # -- the passes ----------------------------------------------------------------------------
 
@@ -182,6 +210,10 @@ class Renderer:
 
     def temporal_on(self) -> bool:
         return temporal_on(self.settings)
+
+    def shadow_map_size(self) -> int:
+        """S: the `shadow_map_size` setting, or 2048 on a GPU / 1024 on a CPU adapter (lavapipe)."""
+        return shadow_map_side(self.settings, self.gpu.info.get("adapter_type") == "CPU")
 
     def vpl_source(self) -> tuple[str, int]:
         """Texture prefix and side of the VPLs the IL (and blocked-IL) kernels gather."""
@@ -308,7 +340,8 @@ class Renderer:
         full, low, rsm = (s.width, s.height), s.il_size, (s.rsm_size, s.rsm_size)
         passes = self.active_passes()
         sizes = {"full": full, "il": low, "rsm": rsm, "vpl": (s.vpl_size, s.vpl_size),
-                 "shadow": s.shadow_size}
+                 "shadow": s.shadow_size, "shadow_map": (self.shadow_map_size(),) * 2,
+                 "far_vpl": (s.far_size, s.far_size), "far_il": far_field_size(*full)}
         self.textures.ensure([o for p in passes for o in p.outputs]
                              + list(CompositePass.placeholders), sizes)
         projection = self._write_uniforms(camera, light, kind, gpu_scene)
@@ -370,6 +403,10 @@ class Renderer:
             per_pixel = self.passes["indirect"].vpl_evaluations_per_pixel(ctx.vpls[1])
             stats["il_pixels"] = low[0] * low[1]
             stats["vpl_evaluations"] = low[0] * low[1] * per_pixel
+            if s.il == "hybrid":
+                far = far_field_size(*full)
+                stats["far_field_pixels"] = far[0] * far[1]
+                stats["vpl_evaluations"] += far_vpl_evaluations(s)
         stats.update(shadow_stats)
         return Frame(color=None if hdr is None else hdr[..., :3].copy(),
                      image=None if display is None else display[..., :3].copy(), buffers=data,
@@ -439,7 +476,8 @@ class Renderer:
             **camera_ray_basis(camera, s.width / s.height)))
         # the kind's first projection: one RSM per frame (a cube light will render each face)
         proj = kind.projections(light, gpu_scene.bounds, s.rsm_size)[0]
-        self.device.queue.write_buffer(self.light_buffer, 0, kind.pack(light, proj, s.rsm_size))
+        self.device.queue.write_buffer(self.light_buffer, 0, kind.pack(light, proj, s.rsm_size,
+                                                                 self.shadow_map_size()))
         return proj
 
     def _poison(self, names):

@@ -25,7 +25,7 @@ TALK = {
     "rays_per_s": 300e6,
 }
 #: passes that make up "IL + upsampling" (summed where present)
-IL_PASSES = ("vpl_map", "indirect", "upsample")
+IL_PASSES = ("vpl_map", "indirect", "upsample", "far_vpl_map", "far_field", "far_upsample")
 #: the report flags results whose passes add up to less than (1 − this) of the frame time
 GAP_WARNING = 0.25
 BENCH_EXTRA_HINT = "pip install 'wgpu_il[bench]'"

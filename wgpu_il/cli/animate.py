@@ -66,7 +66,7 @@ def run(args):
     check_animate_options(args)
     open_output(args.output, args.fps, args.linear, args.quality)  # fail fast: name, ffmpeg
     check_render_options(args)
-    check_render_memory(args.width, args.height, args.rsm_size)  # before anything is allocated
+    check_render_memory(args.width, args.height, args.rsm_size, args.shadow_map_size)  # before anything is allocated
     scene = load_scene_from_args(args)
     renderer = Renderer(args.width, args.height, **settings_from_args(args))
     check_scene_for_gpu(scene, renderer.gpu)

@@ -197,7 +197,8 @@ def scene_pipelines(device, shader: str, targets: list[str], groups: dict, label
     """Rasterisation pipelines for the scene: {double_sided: pipeline}, on the layouts of
     `groups` (index → bindings.Group, declared to the shader by `#include <bindings>`).
     Single-sided glTF surfaces are culled from behind; double-sided ones are drawn from both
-    sides. `constants`: WGSL override constants of the fragment stage."""
+    sides. `constants`: WGSL override constants of the fragment stage. No `targets`: a depth-only
+    pipeline without a fragment stage (the direct light's shadow map)."""
     module = device.create_shader_module(label=shader, code=shaders.load(
         shader, bindings=wgsl_for(groups), **(includes or {})))
     layout = device.create_pipeline_layout(
@@ -213,8 +214,9 @@ def scene_pipelines(device, shader: str, targets: list[str], groups: dict, label
             depth_stencil={"format": "depth32float", "depth_write_enabled": True,
                            "depth_compare": "less",
                            "depth_bias_slope_scale": depth_bias_slope_scale},
-            fragment={"module": module, "entry_point": "fs_main",
-                      "targets": [{"format": f} for f in targets],
-                      "constants": {k: float(v) for k, v in (constants or {}).items()}},
+            fragment=None if not targets else {
+                "module": module, "entry_point": "fs_main",
+                "targets": [{"format": f} for f in targets],
+                "constants": {k: float(v) for k, v in (constants or {}).items()}},
         )
     return pipelines

@@ -19,13 +19,15 @@ from ..bindings import FRAME, FRAME_GROUP, Group, Storage, StorageTexture, Textu
 from ..errors import DeviceLimitError
 from ..layouts import BLOCKED_PARAMS, IL_KERNEL, IL_MODE_CODES, IL_PARAMS
 from .base import Output, Pass
+from .far_field import far_field_shape
 from .indirect import receiver_step
 from .structures import structure_class
 from .structures.base import BRUTE_BINDINGS, LIST_CHUNK, dispatch_2d
 from .structures.base import WORKGROUP as LINEAR_WORKGROUP
 
 #: naive4's per-texel weights (four bilinearly blended K×K kernels) sum to the nine-block ones,
-#: so the blocked pass weighs both the same way
+#: so the blocked pass weighs both the same way; "hybrid" traces the kernel's (K+1)² VPLs, then
+#: the far field's C² coarse ones (passes/far_field.py)
 IL_MODES = {**IL_MODE_CODES, "naive4": IL_KERNEL}
 #: 8×8 pixels per workgroup, as the other image passes
 WORKGROUP = 8
@@ -50,7 +52,11 @@ BINDINGS = Group((Uniform("params", IL_PARAMS), Uniform("blocked", BLOCKED_PARAM
                   # loops were cut short, [5] [6] DDA steps in all (low, high word), [7] [8]
                   # triangle tests in all (low, high word)
                   Storage("stats", "array<atomic<u32>, 12>", rw=True),
-                  StorageTexture("blocked_out")), "blocked")
+                  StorageTexture("blocked_out"),
+                  # il="hybrid": the far field's coarse VPLs (passes/far_field.py); other modes
+                  # bind the VPL map here again and never read it
+                  Texture("far_position"), Texture("far_normal"), Texture("far_flux_map")),
+                 "blocked")
 
 
 class BlockedLightPass(Pass):
@@ -59,10 +65,14 @@ class BlockedLightPass(Pass):
 
     @staticmethod
     def key(settings):
-        return (settings.il, settings.kernel, settings.shadows)
+        """il="hybrid" adds the far field's C and q (coarse VPLs per side, fine texels per coarse
+        VPL side): its segments are the kernel's (K+1)² then the C²."""
+        far = far_field_shape(settings) if settings.il == "hybrid" else (1, 1)
+        return (settings.il, settings.kernel, settings.shadows, *far)
 
     def __init__(self, gpu, settings, light_kind=None):
-        il_mode, kernel_size, structure = self.key(settings)
+        il_mode, kernel_size, structure, far_size, cluster = self.key(settings)
+        self.far_size = far_size
         self.gpu = gpu
         self.device = d = gpu.device
         self.mode, self.kernel_size, self.structure = il_mode, kernel_size, structure
@@ -71,7 +81,8 @@ class BlockedLightPass(Pass):
         self.pipelines = compute_pipelines(
             d, "blocked_il.wgsl", {0: BINDINGS, FRAME_GROUP: FRAME, STRUCTURE_GROUP: cls.trace_group()},
             ["trace", "resolve"], includes={"structure": cls.trace_shader}, WORKGROUP=WORKGROUP,
-            IL_MODE=IL_MODES[il_mode], KERNEL_SIZE=kernel_size, LIST_CHUNK=LIST_CHUNK, EPS_T=EPS_T)
+            IL_MODE=IL_MODES[il_mode], KERNEL_SIZE=kernel_size, LIST_CHUNK=LIST_CHUNK, EPS_T=EPS_T,
+            FAR_SIZE=far_size, CLUSTER=cluster)
         self.il_params = g.uniform_buffer(d, IL_PARAMS, "blocked IL params")
         self.params = g.uniform_buffer(d, BLOCKED_PARAMS, "blocked params")
         self.stats = d.create_buffer(label="blocked stats", size=48, usage=wgpu.BufferUsage.STORAGE
@@ -92,6 +103,8 @@ class BlockedLightPass(Pass):
         of the VPL map (`full`: the RSM)."""
         if self.mode == "full":
             return map_size * map_size, map_size
+        if self.mode == "hybrid":
+            return (self.kernel_size + 1) ** 2 + self.far_size ** 2, self.kernel_size + 1
         return (self.kernel_size + 1) ** 2, self.kernel_size + 1
 
     def _layout_chunks(self, count: int, pixels: int) -> tuple[int, int]:
@@ -103,7 +116,8 @@ class BlockedLightPass(Pass):
 
     def record(self, encoder, ctx):
         """Traces ctx.structure for the VPLs of ctx.vpls: (prefix, side) of the VPL textures,
-        as the IL pass gathers them, ("rsm", R) or ("vpl", R / 2^L)."""
+        as the IL pass gathers them, ("rsm", R) or ("vpl", R / 2^L). il="hybrid" also binds the
+        coarse VPL map vplfar.*."""
         d, t, structure = self.device, ctx.textures, ctx.structure
         low_size, full_size = ctx.sizes["shadow"], ctx.full
         prefix, side = ctx.vpls
@@ -123,13 +137,16 @@ class BlockedLightPass(Pass):
                 self.partial.destroy()
             self.partial = d.create_buffer(label="blocked partial sums", size=size,
                                            usage=wgpu.BufferUsage.STORAGE)
+        far = "vplfar" if self.mode == "hybrid" else prefix
         key = (ctx.generation, id(self.partial), prefix)
         if key != self._bind_key:
             self._bind_group = BINDINGS.bind_group(d, {
                 "params": self.il_params, "blocked": self.params,
                 "rsm_position": t[f"{prefix}.position"], "rsm_normal": t[f"{prefix}.normal"],
                 "rsm_flux": t[f"{prefix}.flux"], "partial": self.partial, "stats": self.stats,
-                "blocked_out": t["shadow.blocked_lowres"]})
+                "blocked_out": t["shadow.blocked_lowres"],
+                **{f"far_{k}": t[f"{far}.{k}"] for k in ("position", "normal")},
+                "far_flux_map": t[f"{far}.flux"]})
             self._bind_key = key
         structure_key = (id(structure), structure.trace_generation)
         if structure_key != self._structure_key:
