@@ -88,6 +88,8 @@ class FrameContext:
     projection: object = None   # its RSM projection (projection.LightProjection)
     structure: object = None    # the ShadowStructure traced this frame (None: shadows off)
     vpls: tuple = ("rsm", 0)    # texture prefix and side of the VPLs gathered
+    #: direct_shadows="traced": the BVH its segments are traced through (else None)
+    direct_bvh: object = None
     #: temporal filter: (history valid, previous clip_from_world, eye position)
     temporal: tuple = (False, None, None)
 

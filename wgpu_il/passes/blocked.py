@@ -38,7 +38,7 @@ WORKGROUP = 8
 #: When an invocation is cut short anyway the renderer retraces with a quarter of this.
 VPL_CHUNK = 64
 #: hits closer than this to a segment's ends (as a fraction of the segment) are ignored: the ends
-#: are lifted off their surfaces along the normals already (GridParams origin.w); this only
+#: are lifted off their surfaces along the normals already (BlockedParams lift.x, the structure's `offset`); this only
 #: rejects the surfaces themselves where the lift is lost to rounding (0.1 mm on a 1 m segment)
 EPS_T = 1e-4
 #: the bind group of the trace's structure (its trace_bindings)
@@ -129,7 +129,8 @@ class BlockedLightPass(Pass):
         pixels = low_size[0] * low_size[1]
         chunk, chunks = self._layout_chunks(count, pixels)
         self._chunks, self._used_chunk = chunks, chunk
-        d.queue.write_buffer(self.params, 0, BLOCKED_PARAMS.pack(vpls=[count, chunk, chunks, row]))
+        d.queue.write_buffer(self.params, 0, BLOCKED_PARAMS.pack(
+            vpls=[count, chunk, chunks, row], lift=[structure.offset, 0.0, 0.0, 0.0]))
         size = 16 * pixels * chunks
         if self.partial is None or self.partial.size < size:
             if self.partial is not None:
@@ -246,4 +247,4 @@ class StructureBuildPass(Pass):
         pass
 
     def record(self, encoder, ctx):
-        ctx.structure.record(encoder, ctx.timer)
+        ctx.structure.record_frame(encoder, ctx)

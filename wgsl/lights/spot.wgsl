@@ -33,3 +33,9 @@ fn view_scale(light: LightUniforms, x: vec3f) -> f32 {
 fn rsm_texel_measure(light: LightUniforms, cos_beta: f32) -> f32 {
     return light.rsm.w * cos_beta * cos_beta * cos_beta;
 }
+
+// Where a shadow segment from x towards the light ends (traced direct shadows): the light.
+// `beyond` (a length past every blocker) is a directional light's; a point light needs none.
+fn shadow_segment_end(light: LightUniforms, x: vec3f, beyond: f32) -> vec3f {
+    return light.position.xyz;
+}

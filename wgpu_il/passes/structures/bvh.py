@@ -1,0 +1,336 @@
+"""Shadow structure "bvh": a linear BVH over the blocker triangles, built on the GPU every frame
+(Karras 2012), walked per segment by wgsl/structures/bvh.wgsl; and "auto", which picks the grid
+or the BVH by the blocker triangle count (choose_structure, registered as an alias).
+
+Why beside the grid: a uniform grid puts many triangles in the cells near detailed geometry
+(issue 16, H100 1280×1024 K = 15: 4.9 triangle tests per segment in the 34-triangle Cornell box,
+82 in the 81k-triangle atrium, 220 at 1M), while a BVH's cost grows with log T.
+
+The build, in one compute pass (bvh_build.wgsl, radix_sort.wgsl through passes/radix_sort.py):
+Morton codes of the triangle box centres over the blocker box → stable 8 × 4-bit radix sort →
+Karras' internal nodes → leaf boxes merged up the tree with atomics → the trace's nodes (both
+child boxes per node). A **refit** (`bvh_refit=True`) keeps the sort and hierarchy of the last
+full build while the triangle set stays the same (meshes only moved: GpuScene rewrites positions
+in place) and redoes only the boxes: cheaper, but the tree fits the moved geometry less well.
+Buffers are sized from the triangle count, exactly: no pool to overflow; past the storage-binding
+limit `configure` raises DeviceLimitError, and the build's own depth check raises in `check()`.
+
+wgpu_il/reference/bvh.py is the same build in numpy (tests/test_bvh.py compares them).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import wgpu
+
+from ... import gpu as g
+from ...bindings import Group, Storage, Uniform, compute_pipelines
+from ...errors import DeviceLimitError, PoolOverflowError
+from ...layouts import BVH_PARAMS, GRID_PARAMS
+from ...reference import bvh as reference
+from ..radix_sort import RadixSort, counts_bytes
+from .base import (
+    LIST_CHUNK,
+    STORAGE_RW,
+    WORKGROUP,
+    ShadowStructure,
+    blocker_bounds,
+    blocker_ranges,
+    dispatch_2d,
+    scene_offset,
+)
+
+#: box padding as a fraction of the blocker box's largest extent (bvh_build.wgsl node_box):
+#: the box test may only err towards testing a triangle; 1e-5 of the 5.9 m occluder scene is
+#: 0.06 mm, far above f32 rounding (~1e-7 of the scene) and far below any triangle's size
+BOX_PAD = 1e-5
+#: state[1] bit of bvh_build.wgsl: a leaf had more ancestors than MAX_DEPTH (never for a Karras
+#: tree of 30-bit codes: reported rather than trusted)
+DEPTH_FULL = 1
+MAX_DEPTH = 64
+#: shadows="auto": the grid below this many blocker triangles, the BVH from it on. The grid wins
+#: in tiny scenes (cornell, 34 triangles: 4.9 tests and 4.4 cells per segment against the BVH's
+#: 11 nodes); the BVH's walk grows with log T where the grid's lists grow with detail. Lavapipe
+#: (320×256, K = 15, wall ms of the shadow work; grid N = 32, the CPU cap): cornell grid 586 /
+#: BVH 1164, atrium 9.6k 2010 / 2460, atrium 81k 9777 / 2064, atrium 422k 36090 / 4002 (grid
+#: 983 tests per segment, BVH 43 nodes + 1.3 tests): the curves cross near 15k triangles there.
+#: The GPU value is PROVISIONAL, to be measured on the H100 (benchmarks/gpu_session.sh,
+#: bvh-scaling step) and set where the two trace times cross.
+AUTO_BVH_MIN_TRIANGLES = 8192
+AUTO_BVH_MIN_TRIANGLES_CPU = 16384
+#: trace node (4 vec4f) per internal node + 3 vec4f per leaf
+PACKED_BYTES_PER_TRIANGLE = 7 * 16
+
+#: what bvh_build.wgsl binds (group 0 of every entry point)
+BUILD_BINDINGS = Group((
+    Uniform("bvh", BVH_PARAMS), Storage("positions", "array<f32>"), Storage("indices"),
+    Storage("blocker_ranges", "array<vec2u>"), Storage("keys", rw=True),
+    Storage("values", rw=True), Storage("children", "array<vec2u>", rw=True),
+    Storage("parents", rw=True), Storage("bounds", "array<atomic<u32>>", rw=True),
+    Storage("packed", "array<vec4f>", rw=True), Storage("state", "array<atomic<u32>, 4>", rw=True),
+), "bvh build")
+
+
+def choose_structure(blocker_triangles: int, cpu: bool = False) -> tuple[str, str]:
+    """The indirect-shadow structure for shadows="auto": ("grid" or "bvh", why). `cpu`: the
+    adapter is a CPU (lavapipe), whose crossover lies elsewhere (AUTO_BVH_MIN_TRIANGLES_CPU)."""
+    t = int(blocker_triangles)
+    name = "AUTO_BVH_MIN_TRIANGLES_CPU" if cpu else "AUTO_BVH_MIN_TRIANGLES"
+    least = AUTO_BVH_MIN_TRIANGLES_CPU if cpu else AUTO_BVH_MIN_TRIANGLES
+    if t < least:
+        return "grid", (f"{t} blocker triangles < {least} ({name}): the grid walks fewer steps "
+                        "in small scenes")
+    return "bvh", (f"{t} blocker triangles ≥ {least} ({name}): the BVH's walk grows with log T, "
+                   "the grid's lists with detail")
+
+
+@dataclass
+class BvhSetup:
+    """What one build covers: resolved from the scene and settings by `BvhStructure.prepare`."""
+    lo: np.ndarray         # blocker box min corner (3,): the Morton grid's origin
+    hi: np.ndarray         # blocker box max corner (3,)
+    ranges: np.ndarray     # (R, 2) uint32: blocker triangles (first, count)
+    offset: float          # endpoint lift in metres (as every structure's)
+    triangles: int         # blocker triangle count = leaves
+
+    @property
+    def scale(self) -> np.ndarray:
+        return reference.quantise_scale(self.lo, self.hi)
+
+    @property
+    def pad(self) -> float:
+        return BOX_PAD * max(float(np.max(self.hi - self.lo)), 1e-6)
+
+
+class BvhStructure(ShadowStructure):
+    mode = "bvh"
+    name = "bvh_build"
+    label = "bvh"
+    trace_shader = "structures/bvh.wgsl"
+    trace_bindings = (Uniform("bvh", BVH_PARAMS), Storage("bvh_nodes", "array<vec4f>"))
+    loop_advice = "Use shadows='grid', or fewer shadow_blockers"
+
+    def __init__(self, gpu, storage_limit: int | None = None, refit: bool = False):
+        self.gpu = gpu
+        self.device = d = gpu.device
+        self.storage_limit = storage_limit or gpu.limit("max-storage-buffer-binding-size")
+        self.max_groups = gpu.limit("max-compute-workgroups-per-dimension")
+        #: refit instead of rebuilding while the triangle set is unchanged (the bvh_refit setting)
+        self.refit = refit
+        self.pipelines = compute_pipelines(d, "bvh_build.wgsl", {0: BUILD_BINDINGS},
+                                           ["morton", "hierarchy", "clear", "refit", "pack"],
+                                           WORKGROUP=WORKGROUP)
+        self.sort = RadixSort(gpu)
+        self.params = g.uniform_buffer(d, BVH_PARAMS, "bvh params")
+        #: brute force's uniform (trace_resources: tests trace the BVH beside brute force)
+        self.brute_params = g.uniform_buffer(d, GRID_PARAMS, "bvh brute params")
+        self.state = d.create_buffer(label="bvh state", size=16, usage=STORAGE_RW)
+        self.setup: BvhSetup | None = None
+        self.leaves = 0
+        self.buffers: dict[str, wgpu.GPUBuffer] = {}
+        self.ranges = None
+        self._geometry = None
+        self._bind_key = None
+        self._bind_group = None
+        self._topology = None      # what the hierarchy depends on (set by prepare/configure)
+        self._built_for = None     # _topology of the last full build recorded
+        self._recorded_frame = None  # the encoder the build was last recorded into (shared builds)
+        self.builds = self.refits = 0
+        self.last_record = None    # "build" or "refit"
+        self.last_state: dict | None = None
+
+    # -- configuration ---------------------------------------------------------------------------
+
+    def prepare_frame(self, ctx):
+        self.refit = ctx.settings.bvh_refit
+        self.prepare(ctx.scene, ctx.gpu_scene, ctx.settings.shadow_blockers)
+
+    def prepare(self, scene, gpu_scene, blockers=None):
+        """Resolve the blocker box and ranges for this frame's geometry."""
+        chosen = None if blockers is None else tuple(blockers)
+        ranges = blocker_ranges(scene, gpu_scene, blockers)
+        if blockers is None:
+            box_points = np.array(gpu_scene.bounds)
+        else:
+            box_points = blocker_bounds(scene, gpu_scene, chosen, ranges)
+        setup = BvhSetup(np.asarray(box_points.min(axis=0), np.float64),
+                         np.asarray(box_points.max(axis=0), np.float64), ranges,
+                         scene_offset(gpu_scene), int(ranges[:, 1].sum()))
+        self.configure(gpu_scene.positions, gpu_scene.indices, setup,
+                       topology=(id(gpu_scene), id(gpu_scene.indices), gpu_scene.triangle_count,
+                                 chosen))
+
+    def configure(self, positions, indices, setup: BvhSetup, topology=None):
+        """Bind world-space geometry buffers (also used directly by the tests). `topology`
+        identifies the triangle set: a refit reuses the hierarchy only while it is unchanged
+        (None: the buffers' identity and the ranges)."""
+        n = setup.triangles
+        if n < 1:
+            raise DeviceLimitError("bvh: no blocker triangles")
+        if topology is None:
+            topology = (id(positions), id(indices), setup.ranges.tobytes())
+        sizes = {"keys": 4 * n, "values": 4 * n, "keys_swap": 4 * n, "values_swap": 4 * n,
+                 "counts": counts_bytes(n), "children": 8 * max(n - 1, 1),
+                 "parents": 4 * (2 * n - 1), "bounds": 32 * (2 * n - 1),
+                 "packed": max(16 * (4 * (n - 1) + 3 * n), 48)}
+        too_big = {k: v for k, v in sizes.items() if v > self.storage_limit}
+        if too_big:
+            name, size = max(too_big.items(), key=lambda kv: kv[1])
+            raise DeviceLimitError(
+                f"bvh: {n} blocker triangles need a {size >> 20} MiB {name} buffer, beyond this "
+                f"GPU's {self.storage_limit >> 20} MiB storage binding limit (about "
+                f"{self.storage_limit // PACKED_BYTES_PER_TRIANGLE} triangles): use "
+                "shadows='grid' or restrict shadow_blockers")
+        blocks = -(-n // 2048)
+        if blocks > self.max_groups:
+            raise DeviceLimitError(f"bvh: {n} triangles need {blocks} radix-sort workgroups, "
+                                   f"beyond this GPU's {self.max_groups} per dispatch")
+        if n != self.leaves:
+            for b in self.buffers.values():
+                b.destroy()
+            self.buffers = {k: self.device.create_buffer(label=f"bvh {k}", size=v,
+                                                         usage=STORAGE_RW)
+                            for k, v in sizes.items()}
+            self.leaves = n
+            self._built_for = None
+        if self.setup is None or not np.array_equal(self.setup.ranges, setup.ranges):
+            self.ranges = self.device.create_buffer_with_data(
+                label="bvh blocker ranges", data=np.ascontiguousarray(setup.ranges, np.uint32),
+                usage=wgpu.BufferUsage.STORAGE)
+        self._geometry = (positions, indices)
+        self.setup = setup
+        if topology != self._topology:
+            self._built_for = None
+        self._topology = topology
+        self.write_params()
+
+    @property
+    def packed(self):
+        return self.buffers["packed"]
+
+    @property
+    def geometry(self):
+        """(positions, indices) buffers the build reads and the trace's brute force binds."""
+        return self._geometry
+
+    @property
+    def offset(self) -> float:
+        return self.setup.offset
+
+    def write_params(self):
+        s, n = self.setup, self.leaves
+        self.device.queue.write_buffer(self.params, 0, BVH_PARAMS.pack(
+            origin=[*s.lo, s.offset], scale=[*s.scale, s.pad],
+            dims=[n, 4 * (n - 1), n, 0], walk=[-(-n // LIST_CHUNK) + 1, len(s.ranges), 0, 0]))
+        self.device.queue.write_buffer(self.brute_params, 0, GRID_PARAMS.pack(
+            origin=[0.0, 0.0, 0.0, s.offset], cell=[0.0] * 4, inv_cell=[0.0] * 4,
+            dims=[0, 0, n, 0], walk=[0, len(s.ranges), 0, 0]))
+
+    def trace_resources(self) -> dict:
+        positions, indices = self._geometry
+        return {"bvh": self.params, "bvh_nodes": self.packed, "grid": self.brute_params,
+                "positions": positions, "indices": indices, "blocker_ranges": self.ranges}
+
+    # -- the build -------------------------------------------------------------------------------
+
+    def _bind(self):
+        b = self.buffers
+        key = (id(b["keys"]), id(self.ranges), *(id(x) for x in self._geometry))
+        if key != self._bind_key:
+            positions, indices = self._geometry
+            self._bind_group = BUILD_BINDINGS.bind_group(self.device, {
+                "bvh": self.params, "positions": positions, "indices": indices,
+                "blocker_ranges": self.ranges, "state": self.state, **b})
+            self.sort.bind(self.leaves, b["keys"], b["values"], b["keys_swap"], b["values_swap"],
+                           b["counts"])
+            self._bind_key = key
+
+    def record(self, encoder, timer):
+        """Record the build: a full one, or with `refit` and an unchanged triangle set since the
+        last full build, only the boxes."""
+        self.write_params()
+        self._bind()
+        n = self.leaves
+        full = not (self.refit and self._built_for == self._topology)
+        leaves = dispatch_2d(self.gpu, n, WORKGROUP, self.max_groups)
+        nodes = dispatch_2d(self.gpu, 2 * n - 1, WORKGROUP, self.max_groups)
+        cp = encoder.begin_compute_pass(label=self.name, timestamp_writes=timer.writes(self.name))
+        p = self.pipelines
+        if full:
+            cp.set_bind_group(0, self._bind_group)
+            cp.set_pipeline(p["morton"])
+            cp.dispatch_workgroups(*leaves, 1)
+            self.sort.record(cp)
+            cp.set_bind_group(0, self._bind_group)
+            cp.set_pipeline(p["hierarchy"])
+            cp.dispatch_workgroups(*leaves, 1)
+        cp.set_bind_group(0, self._bind_group)
+        for entry, size in (("clear", nodes), ("refit", leaves), ("pack", leaves)):
+            cp.set_pipeline(p[entry])
+            cp.dispatch_workgroups(*size, 1)
+        cp.end()
+        if full:
+            self._built_for = self._topology
+            self.builds += 1
+        else:
+            self.refits += 1
+        self.last_record = "build" if full else "refit"
+
+    def record_frame(self, encoder, ctx):
+        """Record the build unless this frame's encoder holds it already: the traced direct
+        shadows (passes/direct_traced.py) and the indirect shadows share one build per frame."""
+        if self._recorded_frame is not encoder:
+            self.record(encoder, ctx.timer)
+            self._recorded_frame = encoder
+
+    def read_state(self) -> dict:
+        walk, overflow, _, _ = g.read_buffer(self.device, self.state)
+        return {"max_walk": int(walk), "overflow": int(overflow)}
+
+    def check(self) -> bool:
+        """After a frame: True (no pool to grow); raises when a leaf's walk up the tree was cut
+        short (the boxes would be wrong)."""
+        st = self.last_state = self.read_state()
+        if st["overflow"] & DEPTH_FULL:
+            raise PoolOverflowError(
+                f"bvh build: a leaf has more than {MAX_DEPTH} ancestors among the "
+                f"{self.leaves} blocker triangles, which a Karras tree over 30-bit codes cannot: "
+                "use shadows='grid' and report this scene")
+        return True
+
+    def stats(self) -> dict:
+        """Frame.stats entries of the last frame."""
+        st = self.last_state or {}
+        return {"bvh_leaves": self.leaves, "bvh_builds": self.builds, "bvh_refits": self.refits,
+                "bvh_update": self.last_record, "bvh_max_walk": st.get("max_walk", 0),
+                "bvh_bytes": self.memory_bytes()}
+
+    def memory_bytes(self) -> int:
+        return sum(int(b.size) for b in (*self.buffers.values(), self.state, self.params,
+                                         self.ranges) if b is not None) + self.sort.memory_bytes()
+
+
+    # -- read-back (tests, debugging) ------------------------------------------------------------
+
+    def read_build(self) -> dict:
+        """The built structure in numpy, node ids as in reference/bvh.py: sorted codes,
+        order (triangle per sorted leaf), children (n − 1, 2), parents (2n − 1),
+        bounds (2n − 1, 2, 3) float32 (unpadded), packed leaf vertices (n, 3, 3)."""
+        d, b, n = self.device, self.buffers, self.leaves
+        bits = g.read_buffer(d, b["bounds"]).reshape(-1, 8)[:, :6]
+        neg = (bits & np.uint32(0x80000000)) == 0  # ordered bits of a negative float
+        raw = np.where(neg, ~bits, bits & np.uint32(0x7FFFFFFF)).astype(np.uint32)
+        packed = g.read_buffer(d, b["packed"], np.float32).reshape(-1, 4)
+        leaves = packed[4 * (n - 1):4 * (n - 1) + 3 * n, :3].reshape(n, 3, 3)
+        return {"sorted_codes": g.read_buffer(d, b["keys"])[:n],
+                "order": g.read_buffer(d, b["values"])[:n],
+                "children": g.read_buffer(d, b["children"]).reshape(-1, 2)[:max(n - 1, 0)],
+                "parents": g.read_buffer(d, b["parents"])[:2 * n - 1],
+                "bounds": raw.view(np.float32).reshape(-1, 2, 3), "leaves": leaves}
+
+    def depth(self) -> int:
+        """The deepest leaf's depth (a CPU walk of the read-back hierarchy)."""
+        r = self.read_build()
+        return reference.check_hierarchy(r["children"], r["parents"], self.leaves)["depth"]
