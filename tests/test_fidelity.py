@@ -296,8 +296,9 @@ def test_cli_reference_errors_are_one_line(capsys, argv, message):
 RECORDED = {
     # the default: the kernel as near field + the coarse VPLs as far field; without indirect
     # shadows it has the light the boxes would block (113 % of the reference's energy)
-    ("cornell", "hybrid"): {"direct_rel_rmse": 0.0297, "indirect_rel_rmse": 0.147, "whole": 1.1304,
-                            "top": 1.1152, "middle": 1.1896, "bottom": 1.0921, "ceiling": 1.1048},
+    # (far_vpls = 16; at 32: indirect 0.147, thirds 1.115 / 1.190 / 1.092)
+    ("cornell", "hybrid"): {"direct_rel_rmse": 0.0297, "indirect_rel_rmse": 0.1553, "whole": 1.134,
+                            "top": 1.138, "middle": 1.172, "bottom": 1.071, "ceiling": 1.135},
     ("cornell", "kernel"): {"direct_rel_rmse": 0.0297, "indirect_rel_rmse": 0.9055, "whole": 0.1887,
                             "top": 0.0, "middle": 0.1933, "bottom": 0.6847, "ceiling": 0.0},
     ("cornell", "full-grid"): {"direct_rel_rmse": 0.0297, "indirect_rel_rmse": 0.0661,
@@ -305,9 +306,9 @@ RECORDED = {
                                "ceiling": 0.995},
     # "shadow" left out: the default traces no indirect shadows, and the floor behind the blocker
     # keeps ~400× the reference's (tiny) indirect light there
-    ("occluder", "hybrid"): {"direct_rel_rmse": 0.0004, "indirect_rel_rmse": 0.5161,
-                             "whole": 1.3777, "top": 0.992, "middle": 0.9935, "bottom": 1.7113,
-                             "clear": 0.997},
+    ("occluder", "hybrid"): {"direct_rel_rmse": 0.0004, "indirect_rel_rmse": 0.5152,
+                             "whole": 1.364, "top": 0.949, "middle": 0.972, "bottom": 1.705,
+                             "clear": 0.993},
     ("occluder", "kernel"): {"direct_rel_rmse": 0.0004, "indirect_rel_rmse": 0.9047,
                              "whole": 0.0828, "top": 0.0, "middle": 0.182, "bottom": 0.0,
                              "shadow": 0.0, "clear": 0.0},

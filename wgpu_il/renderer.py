@@ -212,7 +212,7 @@ class Renderer:
         return temporal_on(self.settings)
 
     def shadow_map_size(self) -> int:
-        """S: the `shadow_map_size` setting, or 2048 on a GPU / 1024 on a CPU adapter (lavapipe)."""
+        """S: the `shadow_map_size` setting, or 1024 (passes/shadow_map.py)."""
         return shadow_map_side(self.settings, self.gpu.info.get("adapter_type") == "CPU")
 
     def vpl_source(self) -> tuple[str, int]:

@@ -78,12 +78,11 @@ class RenderSettings:
     pcf_radius: int = setting(
         1, flag="--pcf", help="PCF radius r for direct shadows: (2r+1)² taps (default %(default)s)")
     #: side S of the direct light's shadow map (depth only, S×S, independent of the RSM); None:
-    #: 2048 on a GPU, 1024 on a CPU adapter (lavapipe). The RSM's 256² as the shadow map gave the
+    #: 1024 (passes/shadow_map.py says why not 2048 on a GPU). The RSM's 256² as the shadow map gave the
     #: Cornell box's direct light 0.108 rel. RMSE from the path tracer, 1024² 0.031
     shadow_map_size: int | None = setting(
         None, flag="--shadow-map-size", metavar="S",
-        help="direct light's shadow map side S (S×S depth; default: 2048 on a GPU, 1024 on a CPU "
-             "adapter)")
+        help="direct light's shadow map side S (S×S depth; default: 1024)")
     #: indirect light: "hybrid" (the kernel as near field + every coarse VPL as far field,
     #: passes/far_field.py), "kernel" (nine-block smooth K×K), "naive4", "full" (every RSM
     #: texel), "off". The kernel alone reaches only texels near the receiver's projection into
@@ -101,11 +100,15 @@ class RenderSettings:
     #: L = 3 reaches further but its 64×-flux VPLs show as blotches near receivers.
     vpl_level: int = 2
     #: il="hybrid": coarse VPLs per side C of the far field (C² clusters over the whole light's
-    #: view, each R/C RSM texels on a side). 32: 1024 VPLs per ¼-res pixel, about as many VPL
-    #: evaluations per frame as the 16² near-field kernel at ½ res. A VPL map smaller than C is
+    #: view, each R/C RSM texels on a side). 16: 256 VPLs per ¼-res pixel. At 32 the far field
+    #: took 0.42 ms on an H200 at 1280×1024 (IL + upsampling 0.74 ms, over the 0.6 ms budget) and
+    #: its traced segments made the grid-shadowed frame 2.9× the kernel's; 16 costs a quarter of
+    #: that. Against the path tracer (Cornell, 256²) 16 gives indirect rel. RMSE 0.155 (32: 0.147)
+    #: without indirect shadows and 0.114 (0.085) with grid shadows, every third of the image
+    #: keeping ≥ 107 % (≥ 87 % shadowed) of the reference's energy. A VPL map smaller than C is
     #: used as it is (far_size)
     far_vpls: int = setting(
-        32, flag="--far-vpls", metavar="C",
+        16, flag="--far-vpls", metavar="C",
         help="--il hybrid: coarse VPLs per side of the far field (C×C, power of two, default "
              "%(default)s)")
     #: indirect-light resolution as a fraction of the output (the talk: ½)
