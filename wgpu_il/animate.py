@@ -166,7 +166,9 @@ def render_sequence(scene, output: str, renderer, frames: int | None = None, fps
             if light_sweep:
                 u = i / (frames - 1) - 0.5 if frames > 1 else 0.0
                 lit = swept_light(lit, math.radians(sweep_degrees) * u, sweep_axis(lit, cam))
-            frame = renderer.render(scene, camera=cam, light=lit, buffers=())
+            # the (swept) first light with the scene's others: every light is rendered
+            others = scene.lights[1:] if light is None else []
+            frame = renderer.render(scene, camera=cam, lights=[lit, *others], buffers=())
             writer.write(frame)
             if bar is not None:
                 bar.update(1)

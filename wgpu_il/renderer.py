@@ -33,6 +33,7 @@ from .passes.far_field import (
 )
 from .passes.gbuffer import GBufferPass
 from .passes.indirect import IndirectLightPass
+from .passes.light_sum import LightSumPass
 from .passes.rsm import RsmPass
 from .passes.shadow_map import ShadowMapPass, shadow_map_side
 from .passes.structures import STRUCTURES, structure_class
@@ -86,6 +87,13 @@ FRAME_PASSES = (
 )
 
 
+#: passes recorded once per frame however many lights there are (before and after the light
+#: loop): the G-buffer and the world-space shadow structure's build; the temporal filter,
+#: composite and tonemap of the light-summed textures. Every other pass runs once per light.
+ONCE_BEFORE_LIGHTS = (GBufferPass, StructureBuildPass)
+ONCE_AFTER_LIGHTS = (TemporalFilterPass, CompositePass, TemporalHistoryPass, TonemapPass)
+
+
 @dataclass
 class Frame:
     """One rendered frame: linear radiance, the display image, named buffers and GPU timings."""
@@ -132,6 +140,12 @@ class Renderer:
         self._temporal_state = (False, None, None)
         self._blocker_triangles = 0  # of the last frame with indirect shadows (auto N)
         self._scene_cache: tuple | None = None
+        #: lights 1.. of a frame with several: (uniform buffer, LIGHT_VIEW group, FRAME group
+        #: (generation, group)) per light slot, made once and reused
+        self._light_slots: list[list] = []
+        self._light_sum = None
+        #: the FrameContext of each light of the last frame (one: the single-light frame)
+        self._frame_lights: list[FrameContext] = []
         #: the last frame's FrameContext (tools record single passes from it)
         self.frame_context: FrameContext | None = None
 
@@ -288,40 +302,61 @@ class Renderer:
     # -- the frame -----------------------------------------------------------------------------
 
     def render(self, scene: Scene, camera: Camera | None = None, light=None,
-               buffers="all", read_image: bool = True) -> Frame:
-        """Render one frame. `buffers`: "all" reads every intermediate buffer back into
+               buffers="all", read_image: bool = True, lights=None) -> Frame:
+        """Render one frame. `light` (one) or `lights` (a list) replace the scene's lights;
+        by default every light of `scene.lights` is rendered, each with its own shadow map, RSM,
+        IL and blocked IL, summed (passes/light_sum.py). `buffers`: "all" reads every intermediate buffer back into
         Frame.buffers, a list names the ones wanted, () none (fastest: benchmarks, viewer).
         `read_image=False` skips reading back the frame itself too (Frame.color and .image are
         None): benchmarks use it, since a 1280×1024 float read-back takes longer than the frame
         and a GPU left idle that long lowers its clocks, which skews the timings."""
         camera = camera or scene.camera
-        light = light or scene.light
+        if light is not None and lights is not None:
+            raise SceneError("pass light= (one light) or lights=[...], not both")
+        if lights is None:
+            lights = [light] if light is not None else list(scene.lights)
+        lights = [each for each in lights if each is not None]
+        light = lights[0] if lights else None
         if camera is None:
             raise SceneError(f"scene {scene.name!r} has no camera: pass camera=Camera.look_at(...) "
                              "(CLI: --camera EX,EY,EZ:TX,TY,TZ[:YFOV_DEG])")
         if light is None:
             raise SceneError(f"scene {scene.name!r} has no light: pass light=SpotLight(...) or "
                              "DirectionalLight(...) (CLI: --light spot:PX,PY,PZ:TX,TY,TZ:CANDELA)")
-        self._light_kind = kind = light_kind(light)
+        kinds = [light_kind(each) for each in lights]
+        self._light_kind = kind = kinds[0]
         s = self.settings
+        structure = self.structure
+        if len(lights) > 1 and structure is not None and structure.light_space:
+            raise SettingsError(f"shadows={s.shadows!r} is built in one light's space and "
+                                f"this frame has {len(lights)} lights: use a world-space "
+                                "structure (--shadows grid) or render one light (--lights first)")
         t0 = time.perf_counter()
         gpu_scene = self.upload(scene)
         full, low, rsm = (s.width, s.height), s.il_size, (s.rsm_size, s.rsm_size)
         passes = self.active_passes()
+        for other in dict.fromkeys(kinds[1:]):
+            if other is not kind:
+                self._light_kind = other
+                passes = passes + self.active_passes()
+        self._light_kind = kind
+        sum_outputs = list(LightSumPass.outputs) if len(lights) > 1 else []
         sizes = {"full": full, "il": low, "rsm": rsm, "vpl": (s.vpl_size, s.vpl_size),
                  "shadow": s.shadow_size, "shadow_map": (self.shadow_map_size(),) * 2,
                  "far_vpl": (s.far_size, s.far_size), "far_il": far_field_size(*full)}
         self.textures.ensure([o for p in passes for o in p.outputs]
-                             + list(CompositePass.placeholders), sizes)
+                             + list(CompositePass.placeholders) + sum_outputs, sizes)
+        passes = self.active_passes()
         projection = self._write_uniforms(camera, light, kind, gpu_scene)
-        structure = self.structure
         ctx = FrameContext(
             gpu=self.gpu, settings=s, textures=self.textures, timer=self.timer, sizes=sizes,
             camera_buffer=self.camera_buffer, light_buffer=self.light_buffer,
             camera_view=self.camera_bind_group, light_view=self.light_bind_group,
             frame_group=self._frame_bind_group(), scene=scene, gpu_scene=gpu_scene, light=light,
             light_kind=kind, projection=projection, structure=structure,
-            vpls=self.vpl_source())
+            vpls=self.vpl_source(), light_count=len(lights))
+        self._frame_lights = [ctx] + [self._light_context(ctx, i, each, kinds[i], gpu_scene)
+                                      for i, each in enumerate(lights) if i > 0]
         if structure is not None:
             structure.prepare_frame(ctx)
             setup = getattr(structure, "setup", None)
@@ -369,6 +404,8 @@ class Renderer:
                 far = far_field_size(*full)
                 stats["far_field_pixels"] = far[0] * far[1]
                 stats["vpl_evaluations"] += far_vpl_evaluations(s)
+            stats["vpl_evaluations"] *= len(lights)
+        stats["lights"] = len(lights)
         stats.update(shadow_stats)
         return Frame(color=None if hdr is None else hdr[..., :3].copy(),
                      image=None if display is None else display[..., :3].copy(), buffers=data,
@@ -399,11 +436,59 @@ class Renderer:
         return self._temporal_state
 
     def _record_frame(self, encoder, ctx):
-        """The frame: FRAME_PASSES that are on, in order."""
+        """The frame: FRAME_PASSES that are on, in order; with several lights, the per-light
+        ones once per light (_record_lights)."""
         self.timer.begin_frame()
-        for p in self.active_passes():
-            p.record(encoder, ctx)
+        if len(self._frame_lights) > 1:
+            self._record_lights(encoder, self._frame_lights)
+        else:
+            for p in self.active_passes():
+                p.record(encoder, ctx)
         self.timer.resolve(encoder)
+
+    def _record_lights(self, encoder, contexts):
+        """Several lights: the G-buffer and the structure's build once; for each light its
+        passes (RSM, shadow map, direct, VPL maps, IL, blocked IL) into the per-light textures,
+        summed after each (passes/light_sum.py); then temporal, composite and tonemap once."""
+        first = contexts[0]
+        self._light_kind = first.light_kind
+        once = ONCE_BEFORE_LIGHTS + ONCE_AFTER_LIGHTS
+        for p in self.active_passes():
+            if isinstance(p, ONCE_BEFORE_LIGHTS):
+                p.record(encoder, first)
+        if self._light_sum is None:
+            self._light_sum = LightSumPass(self.gpu, self.settings)
+        for i, c in enumerate(contexts):
+            self._light_kind = c.light_kind
+            for p in self.active_passes():
+                if not isinstance(p, once):
+                    p.record(encoder, c)
+            self._light_sum.add_light(encoder, c, i)
+        self._light_sum.finish(encoder, first, len(contexts))
+        self._light_kind = first.light_kind
+        for p in self.active_passes():
+            if isinstance(p, ONCE_AFTER_LIGHTS):
+                p.record(encoder, first)
+
+    def _light_context(self, ctx, index, light, kind, gpu_scene):
+        """Light `index` (≥ 1) of the frame: its own uniform buffer, raster and FRAME groups."""
+        d, s = self.device, self.settings
+        while len(self._light_slots) < index:
+            buffer = d.create_buffer(label=f"light{len(self._light_slots) + 1}", size=UNIFORM_BYTES,
+                                     usage=wgpu.BufferUsage.UNIFORM | wgpu.BufferUsage.COPY_DST)
+            self._light_slots.append([buffer, LIGHT_VIEW.bind_group(d, {"light": buffer}), None])
+        slot = self._light_slots[index - 1]
+        buffer = slot[0]
+        projection = kind.projections(light, gpu_scene.bounds, s.rsm_size)[0]
+        d.queue.write_buffer(buffer, 0, kind.pack(light, projection, s.rsm_size,
+                                                  self.shadow_map_size()))
+        generation = self.textures.generation()
+        if slot[2] is None or slot[2][0] != generation:
+            slot[2] = (generation, FRAME.bind_group(d, frame_resources(
+                self.textures, self.camera_buffer, buffer)))
+        return ctx.replace(light_buffer=buffer, light_view=slot[1], frame_group=slot[2][1],
+                           light=light, light_kind=kind, projection=projection,
+                           light_index=index)
 
     def _texture_buffer_names(self, passes) -> list[str]:
         return list(dict.fromkeys(o.name for p in passes for o in p.outputs if not o.scratch))

@@ -24,10 +24,24 @@ def run_alone(add_parser, command: str, argv=None) -> int:
 
 def load_scene_from_args(args):
     """args.scene with --camera/--light applied; SceneError unless it has a camera and a light."""
-    from ..scenes.load import load_scene, parse_camera_spec, parse_light_spec, require_camera_and_light
+    from ..scenes.load import (
+        choose_lights,
+        load_scene,
+        parse_camera_spec,
+        parse_light_spec,
+        require_camera_and_light,
+    )
 
     camera = parse_camera_spec(args.camera) if args.camera is not None else None  # '' is an error
-    light = parse_light_spec(args.light) if args.light is not None else None
-    scene = load_scene(args.scene, camera=camera, light=light)
+    lights = [parse_light_spec(spec) for spec in light_specs(args)]
+    scene = load_scene(args.scene, camera=camera, lights=lights)
     require_camera_and_light(scene)
-    return scene
+    return choose_lights(scene, getattr(args, "lights", None), len(lights))
+
+
+def light_specs(args) -> list[str]:
+    """The --light options given (repeatable; one string where a command takes only one)."""
+    specs = getattr(args, "light", None)
+    if specs is None:
+        return []
+    return [specs] if isinstance(specs, str) else list(specs)

@@ -49,9 +49,19 @@ def add_render_options(parser: argparse.ArgumentParser, exclude=()):
                             help=meta.get("help"))
     parser.add_argument("--camera", metavar="EX,EY,EZ:TX,TY,TZ[:YFOV_DEG]",
                         help="camera at E looking at T (overrides the scene's)")
-    parser.add_argument("--light", metavar="SPEC",
+    add_light_options(parser)
+
+
+def add_light_options(parser: argparse.ArgumentParser):
+    """--light (repeatable: several lights) and --lights (which of the scene's to render)."""
+    parser.add_argument("--light", metavar="SPEC", action="append",
                         help="spot:PX,PY,PZ:TX,TY,TZ:CANDELA[:OUTER_DEG[:INNER_DEG]] or "
-                             "directional:DX,DY,DZ:LUX (overrides the scene's)")
+                             "directional:DX,DY,DZ:LUX (overrides the scene's; repeat it for "
+                             "several lights)")
+    parser.add_argument("--lights", metavar="all|first|N", default=None,
+                        help="which of the scene's lights to render: all (the default without "
+                             "--light), the first, or the first N; each has its own shadow "
+                             "map, RSM, indirect light and indirect shadows")
 
 
 def settings_from_args(args) -> dict:

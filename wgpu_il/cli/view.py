@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 
 from ..errors import WgpuIlError
-from .common import run_alone
+from .common import light_specs, run_alone
 from .options import add_render_options, settings_from_args
 
 
@@ -37,14 +37,15 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
 
 
 def run(args):
-    from ..scenes.load import load_scene, parse_camera_spec, parse_light_spec
+    from ..scenes.load import choose_lights, load_scene, parse_camera_spec, parse_light_spec
     from ..viewer.window import run_window
 
     if args.frames is not None and args.frames < 1:
         raise WgpuIlError(f"--frames must be at least 1, got {args.frames}")
     camera = parse_camera_spec(args.camera) if args.camera else None
-    light = parse_light_spec(args.light) if args.light else None
-    scene = load_scene(args.scene, camera=camera, light=light)
+    lights = [parse_light_spec(spec) for spec in light_specs(args) if spec]
+    scene = choose_lights(load_scene(args.scene, camera=camera, lights=lights),
+                          getattr(args, "lights", None), len(lights))
     run_window(scene, args.width, args.height, frames=args.frames, screenshot=args.screenshot,
                hud=args.hud, render_scale=args.scale, screenshot_dir=args.screenshot_dir,
                **settings_from_args(args))

@@ -90,6 +90,9 @@ class FrameContext:
     vpls: tuple = ("rsm", 0)    # texture prefix and side of the VPLs gathered
     #: temporal filter: (history valid, previous clip_from_world, eye position)
     temporal: tuple = (False, None, None)
+    #: which of the frame's lights the per-light passes record for (0: the first), of how many
+    light_index: int = 0
+    light_count: int = 1
 
     @property
     def full(self):
@@ -163,7 +166,7 @@ class ComputePass(Pass):
         self.pipeline = compute_pipelines(self.device, self.shader, groups, includes=includes,
                                           WORKGROUP=self.workgroup,
                                           **self.constants(settings))["main"]
-        self._bind_group = None
+        self._bind_groups: dict = {}
         self._bind_key = None
 
     def constants(self, settings) -> dict:
@@ -171,11 +174,17 @@ class ComputePass(Pass):
         return {}
 
     def bind(self, key, resources: dict):
-        """Group 0 from named `resources`, rebuilt only when `key` (texture generation) changes."""
+        """Group 0 from named `resources`, rebuilt only when `key` (texture generation) or the
+        resources bound change. Several lights per frame bind their own uniform buffers to the
+        same pass: one bind group is kept per (key, resources), all dropped when `key` changes."""
+        full_key = (key, tuple(id(r) for r in resources.values()))
         if key != self._bind_key:
-            self._bind_group = self.group.bind_group(self.device, resources)
+            self._bind_groups = {}
             self._bind_key = key
-        return self._bind_group
+        group = self._bind_groups.get(full_key)
+        if group is None:
+            group = self._bind_groups[full_key] = self.group.bind_group(self.device, resources)
+        return group
 
     def dispatch(self, encoder, ctx, bind_group, width: int, height: int):
         cp = encoder.begin_compute_pass(label=self.name,

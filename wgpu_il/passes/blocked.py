@@ -152,7 +152,10 @@ class BlockedLightPass(Pass):
             self._structure_group = type(structure).trace_group().bind_group(
                 d, structure.trace_resources())
             self._structure_key = structure_key
-        encoder.clear_buffer(self.stats, 0, self.stats.size)
+        if ctx.light_index == 0:
+            # several lights: the stats (truncation above all) accumulate over every light's
+            # trace, so that the check after the frame sees each of them
+            encoder.clear_buffer(self.stats, 0, self.stats.size)
         gx = g.workgroups(self.gpu, low_size[0], WORKGROUP)
         gy = g.workgroups(self.gpu, low_size[1], WORKGROUP)
         cp = encoder.begin_compute_pass(label=self.name, timestamp_writes=ctx.timer.writes(self.name))

@@ -12,7 +12,7 @@ import math
 
 import numpy as np
 
-from ..scene import Camera, Material, Mesh, Scene, SpotLight
+from ..scene import Camera, DirectionalLight, Material, Mesh, Scene, SpotLight
 
 # ----------------------------------------------------------------------------- geometry helpers
 
@@ -98,6 +98,29 @@ def make_cornell() -> Scene:
                  name="cornell")
 
 
+def make_cornell4() -> Scene:
+    """The Cornell box with four lights (the many-lights benchmark, issue 15): the ceiling spot
+    at half its intensity, two spots on the front corners aimed at the back wall's far corners,
+    and a directional light through the open side. Each has its shadow map, RSM, IL and blocked
+    IL; the frame sums them. (A point light joins when the point kind lands: lights.py.)"""
+    scene = make_cornell()
+    s, h = CORNELL_SIZE, CORNELL_SIZE / 2
+    ceiling = scene.lights[0]
+    ceiling.intensity *= 0.5
+    corner = dict(intensity=0.25 * ceiling.intensity, outer_cone_angle=math.radians(40.0),
+                  inner_cone_angle=math.radians(25.0))
+    scene.lights += [
+        SpotLight.look_at((-h + 0.03, s - 0.05, h - 0.03), (h, 0.1, -h), color=(1.0, 0.85, 0.7),
+                          name="corner_spot_left", **corner),
+        SpotLight.look_at((h - 0.03, s - 0.05, h - 0.03), (-h, 0.1, -h), color=(0.7, 0.85, 1.0),
+                          name="corner_spot_right", **corner),
+        DirectionalLight(direction=(0.25, -0.35, -1.0), intensity=0.5, color=(1.0, 0.95, 0.9),
+                         name="sun"),
+    ]
+    scene.name = "cornell4"
+    return scene
+
+
 # ----------------------------------------------------------------------------- occluder
 
 #: (xmin, xmax, zmin, zmax) on the floor (y = 0): just behind the blocker as seen from the wall,
@@ -173,7 +196,8 @@ def make_atrium(detail: int = 1, blocker_offset: float = 0.0) -> Scene:
     return make(detail, blocker_offset)
 
 
-BUILTIN_SCENES = {"cornell": make_cornell, "occluder": make_occluder, "atrium": make_atrium}
+BUILTIN_SCENES = {"cornell": make_cornell, "cornell4": make_cornell4, "occluder": make_occluder,
+                  "atrium": make_atrium}
 #: built-ins that take an integer parameter as "NAME:N" (the atrium's detail)
 PARAMETRIC_SCENES = ("atrium",)
 

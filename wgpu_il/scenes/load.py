@@ -13,28 +13,30 @@ from .gltf import load_gltf
 from .obj import load_obj
 from .specs import CAMERA_SPEC, DIRECTIONAL_SPEC, SPOT_SPEC, parse_camera_spec, parse_light_spec
 
-__all__ = ["SCENE_SUFFIXES", "load_scene", "parse_camera_spec", "parse_light_spec",
-           "require_camera_and_light"]
+__all__ = ["SCENE_SUFFIXES", "choose_lights", "load_scene", "parse_camera_spec",
+           "parse_light_spec", "require_camera_and_light"]
 
 SCENE_SUFFIXES = (".gltf", ".glb", ".obj")
 
 
-def load_scene(path_or_name, camera: Camera | None = None, light=None) -> Scene:
+def load_scene(path_or_name, camera: Camera | None = None, light=None, lights=()) -> Scene:
     """Load a scene file (.gltf, .glb, .obj) or a built-in scene (see `builtins.BUILTIN_SCENES`).
 
-    `camera` / `light`, when given, go first in `scene.cameras` / `scene.lights`, so they are
-    the ones `scene.camera` / `scene.light` return; the file's own follow them.
+    `camera` / `light` (or several `lights`), when given, go first in `scene.cameras` /
+    `scene.lights`, so they are the ones `scene.camera` / `scene.light` return; the file's own
+    follow them (`choose_lights` picks which of them a frame renders).
     """
+    given = ([light] if light is not None else []) + list(lights)
     if camera is not None and not isinstance(camera, Camera):
         raise SettingsError(f"camera must be a Camera, got {type(camera).__name__}")
-    if light is not None and not isinstance(light, (SpotLight, DirectionalLight)):
-        raise SettingsError(f"light must be a SpotLight or DirectionalLight, got {type(light).__name__}")
+    for each in given:
+        if not isinstance(each, (SpotLight, DirectionalLight)):
+            raise SettingsError(f"light must be a SpotLight or DirectionalLight, got {type(each).__name__}")
 
-    scene = _load(path_or_name, light_given=light is not None)
+    scene = _load(path_or_name, light_given=bool(given))
     if camera is not None:
         scene.cameras.insert(0, camera)
-    if light is not None:
-        scene.lights.insert(0, light)
+    scene.lights[:0] = given
     check_scene(scene)  # finite, float32-safe numbers; NaN/zero normals regenerated
     return scene
 
@@ -59,6 +61,36 @@ def _load(path_or_name, light_given: bool) -> Scene:
         return load_obj(path)
     raise SceneError(f"scene file '{path}' has an unknown extension '{path.suffix}': "
                      f"expected one of {', '.join(SCENE_SUFFIXES)}")
+
+
+def choose_lights(scene: Scene, choice: str | None = None, given: int = 0) -> Scene:
+    """Keep the lights a frame renders (the renderer renders every one of `scene.lights`):
+    `choice` "all", "first" or a count N (the first N); None: the `given` lights (--light
+    options, which come first) if any, else all. The lights left out are named in a warning:
+    never dropped silently."""
+    if choice is None:
+        keep = given if given else len(scene.lights)
+    elif choice == "all":
+        keep = len(scene.lights)
+    elif choice == "first":
+        keep = 1
+    else:
+        try:
+            keep = int(choice)
+        except ValueError:
+            keep = 0
+        if keep < 1:
+            raise SettingsError(f"--lights must be all, first or a count ≥ 1, got {choice!r}")
+    dropped = scene.lights[keep:]
+    if dropped:
+        import warnings
+
+        why = "--light given" if choice is None else f"--lights {choice}"
+        names = ", ".join(getattr(each, "name", "") or type(each).__name__ for each in dropped)
+        warnings.warn(f"rendering {keep} of the scene's {len(scene.lights)} lights ({why}); "
+                      f"not rendered: {names} (--lights all renders every one)", stacklevel=2)
+        del scene.lights[keep:]
+    return scene
 
 
 def require_camera_and_light(scene: Scene):

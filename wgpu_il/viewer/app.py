@@ -429,7 +429,8 @@ class Viewer:
             self.renderer.resize(w, h)
         view = self.effective_view()
         frame = self.renderer.render(self.scene, camera=self.camera_ctl.camera(),
-                                     light=self.light_ctl.light(),
+                                     # the controlled light first, the scene's others with it
+                                     lights=[self.light_ctl.light(), *self.scene.lights[1:]],
                                      buffers=() if view == "final" else [view])
         if view == "final":
             image = frame.image

@@ -133,6 +133,10 @@ class ShadowStructure:
             cls._trace_group = Group(cls.trace_bindings, f"{cls.mode} trace")
         return cls._trace_group
 
+    #: built in the light's space (its projection): one light's only. World-space structures
+    #: (grid, BVH, ...) are built once per frame and traced for every light's VPLs
+    light_space = False
+
     def prepare_frame(self, ctx) -> None:
         """Resolve this frame's structure from `ctx` (a FrameContext: scene, gpu_scene,
         settings, light projection, adapter)."""

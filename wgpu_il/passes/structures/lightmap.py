@@ -229,6 +229,7 @@ class LightmapPass(ListStructureBuild):
     """shadows="lightmap": one list per texel (B = 1)."""
 
     mode = "lightmap"
+    light_space = True
     name = "lightmap_build"
     label = "lightmap"
     trace_shader = "structures/lightmap.wgsl"

@@ -1,0 +1,120 @@
+"""Several lights per frame (issue 15): every light has its own shadow map, RSM, IL and blocked
+IL, summed by passes/light_sum.py. Superposition pins it: two lights together equal the sum of
+each alone, part by part (direct, IL, blocked IL) to float tolerance; the composite of the
+sums is direct + ρ/π·max(IL − blocked, 0) of the summed parts."""
+
+import math
+
+import numpy as np
+import pytest
+
+from wgpu_il.errors import SettingsError
+
+PARTS = ["direct", "il.upsampled", "shadow.blocked"]
+SMALL = dict(rsm_size=64)
+
+
+def _second_spot():
+    from wgpu_il import SpotLight
+
+    return SpotLight(position=(0.2, 0.4, 0.2), direction=(-1, -0.6, -1), intensity=0.3,
+                     color=(1, 0.7, 0.5), outer_cone_angle=math.radians(50),
+                     inner_cone_angle=math.radians(30), name="second")
+
+
+@pytest.mark.gpu
+@pytest.mark.parametrize("il", ["hybrid", "kernel"])
+def test_two_lights_are_the_sum_of_each_alone(il):
+    from wgpu_il import DirectionalLight, Renderer
+    from wgpu_il.scenes.builtins import make_cornell
+
+    scene = make_cornell()
+    a, b = scene.light, _second_spot()
+    sun = DirectionalLight(direction=(0.25, -0.35, -1.0), intensity=0.5)
+    r = Renderer(48, 40, il=il, shadows="grid", **SMALL)
+    names = PARTS + ["hdr", "gbuffer.albedo"]
+    alone = [r.render(scene, lights=[x], buffers=names).buffers for x in (a, b, sun)]
+    together = r.render(scene, lights=[a, b, sun], buffers=names)
+    assert together.stats["lights"] == 3
+    for part in PARTS:
+        summed = sum(f[part][..., :3] for f in alone)
+        got = together.buffers[part][..., :3]
+        scale = np.abs(summed).max()
+        assert scale > 0, part  # every part has light in it: the test can fail
+        rel = np.abs(got - summed).max() / scale
+        assert rel < 1e-5, (part, rel)
+    # each light contributes: none of them was dropped
+    for f in alone:
+        assert f["direct"][..., :3].sum() > 1e-3 * together.buffers["direct"][..., :3].sum()
+    t = together.buffers
+    net = np.maximum(t["il.upsampled"][..., :3] - t["shadow.blocked"][..., :3], 0)
+    expected = t["direct"][..., :3] + t["gbuffer.albedo"][..., :3] / np.pi * net
+    np.testing.assert_allclose(t["hdr"][..., :3], expected, rtol=1e-5, atol=1e-6)
+
+
+@pytest.mark.gpu
+def test_one_light_is_unchanged_by_the_light_loop():
+    """A single-light frame takes the old path: bit-identical to render(light=...), also after
+    several-light frames in the same renderer (bind groups per light buffer)."""
+    from wgpu_il import Renderer
+    from wgpu_il.scenes.builtins import make_cornell
+
+    scene = make_cornell()
+    r = Renderer(32, 32, shadows="grid", **SMALL)
+    first = r.render(scene, buffers=PARTS + ["hdr"]).buffers
+    r.render(scene, lights=[scene.light, _second_spot()], buffers=())
+    again = r.render(scene, light=scene.light, buffers=PARTS + ["hdr"]).buffers
+    for name in first:
+        assert np.array_equal(first[name], again[name]), name
+
+
+@pytest.mark.gpu
+def test_cornell4_renders_every_light():
+    from wgpu_il import Renderer
+    from wgpu_il.scenes.load import load_scene
+
+    scene = load_scene("cornell4")
+    assert len(scene.lights) == 4
+    kinds = sorted(type(x).__name__ for x in scene.lights)
+    assert kinds == ["DirectionalLight", "SpotLight", "SpotLight", "SpotLight"]
+    frame = Renderer(32, 32, shadows="grid", **SMALL).render(scene)
+    assert frame.stats["lights"] == 4 and np.isfinite(frame.color).all()
+    assert frame.color.mean() > 0
+
+
+@pytest.mark.gpu
+def test_light_space_structure_refuses_several_lights():
+    from wgpu_il import Renderer
+    from wgpu_il.scenes.builtins import make_cornell
+
+    scene = make_cornell()
+    r = Renderer(16, 16, shadows="lightmap", **SMALL)
+    with pytest.raises(SettingsError, match="one light's space.*--shadows grid"):
+        r.render(scene, lights=[scene.light, _second_spot()])
+
+
+def test_choose_lights_names_what_it_leaves_out():
+    from wgpu_il.scenes.load import choose_lights, load_scene
+
+    assert len(choose_lights(load_scene("cornell4")).lights) == 4
+    assert len(choose_lights(load_scene("cornell4"), "all").lights) == 4
+    with pytest.warns(UserWarning, match=r"rendering 2 of the scene's 4 lights \(--lights 2\); "
+                                         r"not rendered: corner_spot_right, sun"):
+        assert len(choose_lights(load_scene("cornell4"), "2").lights) == 2
+    with pytest.warns(UserWarning, match="rendering 1 of"):
+        assert len(choose_lights(load_scene("cornell4"), "first").lights) == 1
+    with pytest.raises(SettingsError, match="--lights must be all, first or a count"):
+        choose_lights(load_scene("cornell4"), "0")
+
+
+def test_repeated_light_options_are_all_rendered(tmp_path, capsys):
+    from wgpu_il.cli import main
+
+    out = tmp_path / "two.png"
+    code = main(["render", "cornell", "-o", str(out), "--width", "16", "--height", "16",
+                 "--rsm-size", "64", "--light", "spot:0,0.5,0:0,0,0:1",
+                 "--light", "directional:0,-1,-1:0.5"])
+    err = capsys.readouterr().err
+    assert code == 0 and out.exists()
+    # the two given lights are rendered; the file's own ceiling spot is named as left out
+    assert "rendering 2 of the scene's 3 lights (--light given)" in err and "ceiling_spot" in err
