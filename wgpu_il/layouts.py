@@ -101,6 +101,13 @@ DIRECTIONAL_LIGHT = Struct("DirectionalLightUniforms", LIGHT_VIEW_FIELDS + [
     ("radiant", "vec4f"),        # rgb = colour × illuminance (lux)
 ])
 
+#: one face of a point light's cube (lights.py POINT): a 90° perspective view along ±axis
+POINT_LIGHT = Struct("PointLightUniforms", LIGHT_VIEW_FIELDS + [
+    ("position", "vec4f"),       # xyz
+    ("direction", "vec4f"),      # xyz: the face's axis (unit, ±x/±y/±z); w: the axis index 0..2
+    ("radiant", "vec4f"),        # rgb = colour × intensity (cd)
+])
+
 MATERIAL = Struct("MaterialUniforms", [
     ("base_color", "vec4f"),     # linear RGBA factor
     ("flags", "vec4u"),          # x: 1 when a base colour texture is bound
@@ -170,7 +177,7 @@ BLUR_PARAMS = Struct("BlurParams", [
     ("weights", "vec4f"),        # normal power, depth sharpness, min weight, spatial σ (low-res texels)
 ])
 
-ALL = [CAMERA, LIGHT_VIEW, SPOT_LIGHT, DIRECTIONAL_LIGHT, MATERIAL, IL_PARAMS, UPSAMPLE_PARAMS,
+ALL = [CAMERA, LIGHT_VIEW, SPOT_LIGHT, DIRECTIONAL_LIGHT, POINT_LIGHT, MATERIAL, IL_PARAMS, UPSAMPLE_PARAMS,
        COMPOSITE_PARAMS, TEMPORAL_PARAMS, TONEMAP_PARAMS, GRID_PARAMS, BLOCKED_PARAMS, BLUR_PARAMS,
        LIGHTMAP_PARAMS]
 

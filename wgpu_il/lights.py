@@ -21,9 +21,15 @@ from dataclasses import dataclass
 import numpy as np
 
 from .errors import SceneError
-from .layouts import DIRECTIONAL_LIGHT, SPOT_LIGHT, Struct
-from .projection import LightProjection, directional_projection, spot_projection
-from .scene import DirectionalLight, SpotLight
+from .layouts import DIRECTIONAL_LIGHT, POINT_LIGHT, SPOT_LIGHT, Struct
+from .projection import (
+    CUBE_FACES,
+    LightProjection,
+    cube_face_projection,
+    directional_projection,
+    spot_projection,
+)
+from .scene import DirectionalLight, PointLight, SpotLight
 
 #: normal offset of the shadow lookup, in shadow-map texels (direct.wgsl scales it by slope).
 #: The offset also moves shadow edges: Cornell 256² direct rel. RMSE against the path tracer at
@@ -89,8 +95,29 @@ DIRECTIONAL = LightKind("directional", DirectionalLight, DIRECTIONAL_LIGHT,
                         lambda light, bounds, r: [directional_projection(light, bounds, r)],
                         _directional_fields)
 
+
+
+def _point_projections(light: PointLight, bounds, resolution: int) -> list[LightProjection]:
+    return [cube_face_projection(light, bounds, resolution, face)
+            for face in range(len(CUBE_FACES))]
+
+
+def _point_fields(light: PointLight, projection: LightProjection) -> dict:
+    axis, sign = CUBE_FACES[projection.face]
+    direction = [0.0, 0.0, 0.0, float(axis)]
+    direction[axis] = sign
+    return dict(position=[*light.position, 1.0], direction=direction,
+                radiant=[*light.radiant_color, 0.0])
+
+
+#: a point light: six faces, each rendered as one light view (shadow map, RSM, IL, blocked IL)
+#: of a 90° square perspective; the face's `<light>` lights only the directions whose major
+#: axis is its own (wgsl/lights/point.wgsl), so the six faces partition the sphere
+POINT = LightKind("point", PointLight, POINT_LIGHT, "lights/point.wgsl", _point_projections,
+                  _point_fields)
+
 #: scene light class → its kind: the one place a light's type is looked at
-LIGHT_KINDS: dict[type, LightKind] = {k.scene_type: k for k in (SPOT, DIRECTIONAL)}
+LIGHT_KINDS: dict[type, LightKind] = {k.scene_type: k for k in (SPOT, DIRECTIONAL, POINT)}
 
 #: bytes of the largest kind's uniforms: one buffer serves every kind
 UNIFORM_BYTES = max(k.struct.size for k in LIGHT_KINDS.values())

@@ -58,6 +58,8 @@ class LightProjection:
     #: a perspective projection (clip w is the depth along the axis): the light map's near
     #: region and log buckets need it
     perspective: bool = False
+    #: a point light's cube face (CUBE_FACES index); -1 for spot and directional views
+    face: int = -1
 
     @property
     def texel_area(self) -> float:  # a²: sr at the axis (spot) or m² (directional)
@@ -99,3 +101,24 @@ def directional_projection(light, bounds, resolution: int) -> LightProjection:
     zfar = float(-local[:, 2].min()) + 0.01 * radius
     proj = orthographic(half, half, znear, zfar) @ shift
     return LightProjection(proj @ view, resolution, 2 * half / resolution, 0.0, False)
+
+
+#: the six faces of a point light's cube: (axis index, sign) in the order +x, −x, +y, −y, +z, −z
+CUBE_FACES = tuple((axis, sign) for axis in range(3) for sign in (1.0, -1.0))
+
+
+def cube_face_projection(light, bounds, resolution: int, face: int) -> LightProjection:
+    """Face `face` (CUBE_FACES) of a point light's cube: a 90° square perspective view along
+    the face's axis. Texel solid angle ΔΩ = a²/(1+u²+v²)^{3/2} = a² cos³β, as a spot's with
+    tan(fov/2) = 1 (docs/PIPELINE.md "Cube RSM for a point light")."""
+    axis, sign = CUBE_FACES[face]
+    forward = np.zeros(3)
+    forward[axis] = sign
+    lo, hi = (np.asarray(b, float) for b in bounds)
+    corners = _box_corners(lo, hi)
+    view = np.linalg.inv(look_at_matrix(light.position, light.position + forward))
+    depth = -(corners @ view[:3, :3].T + view[:3, 3])[:, 2]
+    zfar = max(float(depth.max()) * 1.01, 1e-3)
+    znear = zfar * 1e-3
+    proj = perspective(math.pi / 2, 1.0, znear, zfar)
+    return LightProjection(proj @ view, resolution, 2.0 / resolution, 1.0, True, face)

@@ -327,12 +327,17 @@ class Renderer:
         self._light_kind = kind = kinds[0]
         s = self.settings
         structure = self.structure
-        if len(lights) > 1 and structure is not None and structure.light_space:
-            raise SettingsError(f"shadows={s.shadows!r} is built in one light's space and "
-                                f"this frame has {len(lights)} lights: use a world-space "
-                                "structure (--shadows grid) or render one light (--lights first)")
         t0 = time.perf_counter()
         gpu_scene = self.upload(scene)
+        # every light's views: one for a spot or directional light, six for a point light
+        views = [(each, kinds[i], projection) for i, each in enumerate(lights)
+                 for projection in kinds[i].projections(each, gpu_scene.bounds, s.rsm_size)]
+        if len(views) > 1 and structure is not None and structure.light_space:
+            raise SettingsError(f"shadows={s.shadows!r} is built in one light's space and "
+                                f"this frame has {len(views)} light views ({len(lights)} "
+                                "lights; a point light has six): use a world-space structure "
+                                "(--shadows grid) or render one spot or directional light "
+                                "(--lights first)")
         full, low, rsm = (s.width, s.height), s.il_size, (s.rsm_size, s.rsm_size)
         passes = self.active_passes()
         for other in dict.fromkeys(kinds[1:]):
@@ -340,7 +345,7 @@ class Renderer:
                 self._light_kind = other
                 passes = passes + self.active_passes()
         self._light_kind = kind
-        sum_outputs = list(LightSumPass.outputs) if len(lights) > 1 else []
+        sum_outputs = list(LightSumPass.outputs) if len(views) > 1 else []
         sizes = {"full": full, "il": low, "rsm": rsm, "vpl": (s.vpl_size, s.vpl_size),
                  "shadow": s.shadow_size, "shadow_map": (self.shadow_map_size(),) * 2,
                  "far_vpl": (s.far_size, s.far_size), "far_il": far_field_size(*full)}
@@ -354,9 +359,9 @@ class Renderer:
             camera_view=self.camera_bind_group, light_view=self.light_bind_group,
             frame_group=self._frame_bind_group(), scene=scene, gpu_scene=gpu_scene, light=light,
             light_kind=kind, projection=projection, structure=structure,
-            vpls=self.vpl_source(), light_count=len(lights))
-        self._frame_lights = [ctx] + [self._light_context(ctx, i, each, kinds[i], gpu_scene)
-                                      for i, each in enumerate(lights) if i > 0]
+            vpls=self.vpl_source(), light_count=len(views))
+        self._frame_lights = [ctx] + [self._light_context(ctx, i, *view)
+                                      for i, view in enumerate(views) if i > 0]
         if structure is not None:
             structure.prepare_frame(ctx)
             setup = getattr(structure, "setup", None)
@@ -404,8 +409,8 @@ class Renderer:
                 far = far_field_size(*full)
                 stats["far_field_pixels"] = far[0] * far[1]
                 stats["vpl_evaluations"] += far_vpl_evaluations(s)
-            stats["vpl_evaluations"] *= len(lights)
-        stats["lights"] = len(lights)
+            stats["vpl_evaluations"] *= len(views)
+        stats["lights"], stats["light_views"] = len(lights), len(views)
         stats.update(shadow_stats)
         return Frame(color=None if hdr is None else hdr[..., :3].copy(),
                      image=None if display is None else display[..., :3].copy(), buffers=data,
@@ -470,8 +475,9 @@ class Renderer:
             if isinstance(p, ONCE_AFTER_LIGHTS):
                 p.record(encoder, first)
 
-    def _light_context(self, ctx, index, light, kind, gpu_scene):
-        """Light `index` (≥ 1) of the frame: its own uniform buffer, raster and FRAME groups."""
+    def _light_context(self, ctx, index, light, kind, projection):
+        """Light view `index` (≥ 1) of the frame (a light, or one face of a point light's
+        cube): its own uniform buffer, raster and FRAME groups."""
         d, s = self.device, self.settings
         while len(self._light_slots) < index:
             buffer = d.create_buffer(label=f"light{len(self._light_slots) + 1}", size=UNIFORM_BYTES,
@@ -479,7 +485,6 @@ class Renderer:
             self._light_slots.append([buffer, LIGHT_VIEW.bind_group(d, {"light": buffer}), None])
         slot = self._light_slots[index - 1]
         buffer = slot[0]
-        projection = kind.projections(light, gpu_scene.bounds, s.rsm_size)[0]
         d.queue.write_buffer(buffer, 0, kind.pack(light, projection, s.rsm_size,
                                                   self.shadow_map_size()))
         generation = self.textures.generation()

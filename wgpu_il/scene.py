@@ -247,7 +247,29 @@ class DirectionalLight:
         return self.color * self.intensity
 
 
-Light = SpotLight | DirectionalLight
+@dataclass
+class PointLight:
+    """glTF KHR_lights_punctual point light: intensity in candela in every direction. Its RSM and
+    shadow map are a cube of six 90° faces (lights.py POINT)."""
+
+    position: np.ndarray
+    color: np.ndarray = field(default_factory=lambda: np.ones(3))
+    intensity: float = 1.0  # candela
+    range: float | None = None
+    name: str = "point"
+
+    def __post_init__(self):
+        self.position = _vec3(self.position, "point light position")
+        self.color = _vec3(self.color, "light colour")
+        if np.any(self.color < 0) or not (self.intensity >= 0 and math.isfinite(self.intensity)):
+            raise SceneError("light colour and intensity must be non-negative")
+
+    @property
+    def radiant_color(self) -> np.ndarray:
+        return self.color * self.intensity
+
+
+Light = SpotLight | DirectionalLight | PointLight
 
 
 @dataclass
