@@ -16,7 +16,7 @@ import pytest
 from PIL import Image
 
 from wgpu_il.errors import SceneError, SettingsError
-from wgpu_il.scene import Camera, DirectionalLight, Material, Mesh, Scene, SpotLight
+from wgpu_il.scene import Camera, DirectionalLight, Material, Mesh, PointLight, Scene, SpotLight
 from wgpu_il.scenes.builtins import (
     BUILTIN_SCENES,
     OCCLUDER_CLEAR_REGION,
@@ -217,16 +217,15 @@ def test_spot_and_directional_lights(tmp_path):
          "spot": {"innerConeAngle": 0.2, "outerConeAngle": 0.6}},
         {"type": "directional"},
         {"type": "spot"},
-        {"type": "point"}]}}
+        {"type": "point", "name": "bulb", "intensity": 3.0, "range": 4.0}]}}
     light = lambda i: {"KHR_lights_punctual": {"light": i}}  # noqa: E731
     b.add("nodes", {"translation": [1, 2, 3], "rotation": [-S2, 0, 0, S2], "extensions": light(0)})
     b.add("nodes", {"rotation": [0, S2, 0, S2], "scale": [5, 5, 5], "extensions": light(1)})
     b.add("nodes", {"extensions": light(2)})
     b.add("nodes", {"extensions": light(3)})
-    with pytest.warns(UserWarning, match="point light"):
-        scene = load_scene(b.write(tmp_path))
+    scene = load_scene(b.write(tmp_path))
 
-    spot, sun, plain = scene.lights
+    spot, sun, plain, bulb = scene.lights  # every light of the file, in node order
     assert isinstance(spot, SpotLight) and isinstance(sun, DirectionalLight)
     np.testing.assert_allclose(spot.position, [1, 2, 3])
     np.testing.assert_allclose(spot.direction, [0, -1, 0], atol=1e-12)  # −90° about X: −Z → −Y
@@ -238,20 +237,18 @@ def test_spot_and_directional_lights(tmp_path):
     assert (plain.intensity, plain.inner_cone_angle, plain.outer_cone_angle, plain.range) == (
         1.0, 0.0, math.pi / 4, None)
     np.testing.assert_allclose(plain.direction, [0, 0, -1])
+    assert isinstance(bulb, PointLight) and (bulb.intensity, bulb.range, bulb.name) == (
+        3.0, 4.0, "bulb")
 
 
-def test_point_light_only_needs_a_light_argument(tmp_path):
+def test_a_point_light_alone_is_enough(tmp_path):
     b = GltfBuilder()
     b.add("nodes", {"mesh": b.mesh()})
     b.doc["extensions"] = {"KHR_lights_punctual": {"lights": [{"type": "point"}]}}
-    b.add("nodes", {"extensions": {"KHR_lights_punctual": {"light": 0}}})
-    path = b.write(tmp_path, "bulb")
-    with pytest.raises(SceneError, match=r"bulb\.gltf.*point lights are not supported.*--light"):
-        load_scene(path)
-    given = DirectionalLight((0, -1, 0))
-    with pytest.warns(UserWarning, match="point light"):
-        scene = load_scene(path, light=given)
-    assert scene.lights == [given]
+    b.add("nodes", {"translation": [0, 2, 0], "extensions": {"KHR_lights_punctual": {"light": 0}}})
+    scene = load_scene(b.write(tmp_path, "bulb"))
+    assert isinstance(scene.light, PointLight)
+    np.testing.assert_allclose(scene.light.position, [0, 2, 0])
 
 
 @pytest.mark.parametrize("mode", ["data", "glb"])

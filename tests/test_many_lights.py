@@ -118,3 +118,80 @@ def test_repeated_light_options_are_all_rendered(tmp_path, capsys):
     assert code == 0 and out.exists()
     # the two given lights are rendered; the file's own ceiling spot is named as left out
     assert "rendering 2 of the scene's 3 lights (--light given)" in err and "ceiling_spot" in err
+
+
+def test_multi_light_gltf_round_trip(tmp_path):
+    """2 spots, 1 point and 1 directional light written by our exporter load back, every one."""
+    from wgpu_il.scene import PointLight
+    from wgpu_il.scenes.export import export_gltf
+    from wgpu_il.scenes.load import load_scene
+
+    scene = _four_kinds_scene()
+    path = tmp_path / "four.gltf"
+    export_gltf(scene, path)
+    loaded = load_scene(path)
+    assert [type(x).__name__ for x in loaded.lights] == [type(x).__name__ for x in scene.lights]
+    for a, b in zip(scene.lights, loaded.lights):
+        assert a.name == b.name and a.intensity == pytest.approx(b.intensity)
+        np.testing.assert_allclose(a.color, b.color)
+        for attr in ("position", "direction"):
+            if hasattr(a, attr):
+                np.testing.assert_allclose(getattr(a, attr), getattr(b, attr), atol=1e-6)
+    assert isinstance(loaded.lights[2], PointLight) and loaded.lights[2].range == 3.0
+
+
+def _four_kinds_scene():
+    from wgpu_il import DirectionalLight, SpotLight
+    from wgpu_il.scene import PointLight
+    from wgpu_il.scenes.builtins import make_cornell
+
+    scene = make_cornell()
+    scene.lights += [_second_spot(),
+                     PointLight(position=[0.1, 0.3, 0.1], intensity=0.05, range=3.0, name="bulb"),
+                     DirectionalLight(direction=(0.25, -0.35, -1.0), intensity=0.5, name="sun")]
+    assert isinstance(scene.lights[0], SpotLight)
+    return scene
+
+
+@pytest.mark.gpu
+def test_four_kinds_direct_light_matches_numpy_without_occluders():
+    """The direct light of 2 spots, 1 point and 1 directional light over a plane (nothing casts
+    a shadow) against the numpy sum of L = ρ/π·c·I·f(α)·cos θ/r² (glTF cone and range window)."""
+    from wgpu_il import Camera, DirectionalLight, Material, Renderer, Scene, SpotLight
+    from wgpu_il.scene import PointLight
+
+    from conftest import plane_mesh
+
+    lights = [SpotLight(position=[0, 2, 0], direction=[0.2, -1, 0], intensity=10.0,
+                        inner_cone_angle=0.3, outer_cone_angle=0.6),
+              SpotLight(position=[1, 1, 1], direction=[-1, -1, -1], intensity=4.0,
+                        color=[0.5, 1, 0.2], inner_cone_angle=0.2, outer_cone_angle=0.9),
+              PointLight(position=[-1, 0.7, 0.3], intensity=2.0, color=[1, 0.6, 0.3], range=3.0),
+              DirectionalLight(direction=[0.3, -1, 0.2], intensity=0.4)]
+    camera = Camera.look_at((0, 4, 0.001), (0, 0, 0), up=(0, 0, -1), yfov_degrees=70)
+    scene = Scene([plane_mesh()], [Material("grey", [0.5, 0.5, 0.5, 1])], [camera], lights,
+                  name="plane")
+    frame = Renderer(48, 48, il="off").render(scene, buffers=["direct", "gbuffer.position"])
+    assert frame.stats["light_views"] == 1 + 1 + 6 + 1
+    x = frame.buffers["gbuffer.position"][..., :3].astype(np.float64)
+    expected = np.zeros_like(x)
+    for light in lights:
+        if isinstance(light, DirectionalLight):
+            cos = max(-light.direction[1], 0.0)
+            expected += 0.5 / np.pi * light.radiant_color * cos
+            continue
+        v = light.position - x
+        r2 = (v**2).sum(-1)
+        to_light = v / np.sqrt(r2)[..., None]
+        f = np.ones(r2.shape)
+        if isinstance(light, SpotLight):
+            cos_i, cos_o = math.cos(light.inner_cone_angle), math.cos(light.outer_cone_angle)
+            cos_a = -(to_light @ light.direction)
+            f = np.clip((cos_a - cos_o) / max(1e-3, cos_i - cos_o), 0, 1) ** 2
+        if light.range is not None:
+            f = f * np.clip(1 - (r2 / light.range**2) ** 2, 0, 1) ** 2
+        expected += 0.5 / np.pi * light.radiant_color * (f * np.maximum(to_light[..., 1], 0)
+                                                         / r2)[..., None]
+    direct = frame.buffers["direct"][..., :3]
+    rel = np.abs(direct - expected) / np.maximum(expected, 1e-6)
+    assert expected.min() > 0 and rel.max() < 0.01, rel.max()

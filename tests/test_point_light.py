@@ -138,3 +138,35 @@ def test_point_light_adds_to_a_spot():
         assert np.abs(b[name][..., :3]).max() > 0, name
         rel = np.abs(ab[name][..., :3] - summed).max() / np.abs(summed).max()
         assert rel < 1e-5, (name, rel)
+
+
+@pytest.mark.gpu
+@pytest.mark.parametrize("kind", ["point", "spot"])
+def test_range_is_the_gltf_smooth_cutoff(kind):
+    """glTF `range`: L = ρ/π·c·I·cos θ·clamp(1 − (d/range)⁴, 0, 1)²/d² (the spec's recommended
+    window), for point and spot lights; beyond the range, no light."""
+    from wgpu_il import Renderer, SpotLight
+
+    scene = _point_over_plane()
+    light = scene.light
+    light.range = 2.5
+    if kind == "spot":
+        light = SpotLight(position=light.position, direction=[0, -1, 0], intensity=6.0,
+                          color=light.color, outer_cone_angle=math.radians(80),
+                          inner_cone_angle=math.radians(79), range=2.5)
+    frame = Renderer(64, 64, il="off").render(scene, lights=[light],
+                                              buffers=["direct", "gbuffer.position"])
+    direct = frame.buffers["direct"][..., :3]
+    x = frame.buffers["gbuffer.position"][..., :3].astype(np.float64)
+    v = light.position - x
+    r2 = (v**2).sum(-1)
+    window = np.clip(1 - (r2 / 2.5**2) ** 2, 0, 1) ** 2
+    expected = 0.5 / np.pi * light.radiant_color * (v[..., 1] / np.sqrt(r2) * window / r2)[..., None]
+    inside = window > 0.05
+    cos_axis = v[..., 1] / np.sqrt(r2)
+    if kind == "spot":  # inside the inner cone only (the cone's falloff is not pinned here)
+        inside &= cos_axis > math.cos(math.radians(78))
+    assert inside.sum() > 500 and (window == 0).sum() > 100
+    rel = np.abs(direct - expected)[inside] / expected[inside]
+    assert rel.max() < 0.01, rel.max()
+    assert np.all(direct[window == 0] == 0)

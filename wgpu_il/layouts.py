@@ -91,7 +91,7 @@ LIGHT_VIEW = Struct("LightView", LIGHT_VIEW_FIELDS)
 
 #: one typed struct per light kind (lights.py), aliased to LightUniforms by its <light> include
 SPOT_LIGHT = Struct("SpotLightUniforms", LIGHT_VIEW_FIELDS + [
-    ("position", "vec4f"),       # xyz
+    ("position", "vec4f"),       # xyz; w: 1 / glTF range (0: unlimited)
     ("direction", "vec4f"),      # xyz: unit direction the light travels along (its axis)
     ("radiant", "vec4f"),        # rgb = colour × intensity (cd)
     ("cone", "vec4f"),           # cos(inner), cos(outer), glTF scale 1/max(1e-3, cos i − cos o), tan(fov/2)
@@ -103,7 +103,7 @@ DIRECTIONAL_LIGHT = Struct("DirectionalLightUniforms", LIGHT_VIEW_FIELDS + [
 
 #: one face of a point light's cube (lights.py POINT): a 90° perspective view along ±axis
 POINT_LIGHT = Struct("PointLightUniforms", LIGHT_VIEW_FIELDS + [
-    ("position", "vec4f"),       # xyz
+    ("position", "vec4f"),       # xyz; w: 1 / glTF range (0: unlimited)
     ("direction", "vec4f"),      # xyz: the face's axis (unit, ±x/±y/±z); w: the axis index 0..2
     ("radiant", "vec4f"),        # rgb = colour × intensity (cd)
 ])

@@ -77,10 +77,17 @@ class LightKind:
             **self.fields(light, projection))
 
 
+def inverse_range(light) -> float:
+    """position.w of a spot or point light's uniforms: 1 / glTF `range` (0: unlimited), for
+    the smooth cutoff clamp(1 − (d/range)⁴, 0, 1)² (common/lighting.wgsl range_window)."""
+    r = getattr(light, "range", None)
+    return 0.0 if r is None or not r > 0 or not np.isfinite(r) else 1.0 / float(r)
+
+
 def _spot_fields(light: SpotLight, projection: LightProjection) -> dict:
     cos_i, cos_o = np.cos(light.inner_cone_angle), np.cos(light.outer_cone_angle)
-    return dict(position=[*light.position, 1.0], direction=[*light.direction, 0.0],
-                radiant=[*light.radiant_color, 0.0],
+    return dict(position=[*light.position, inverse_range(light)],
+                direction=[*light.direction, 0.0], radiant=[*light.radiant_color, 0.0],
                 cone=[cos_i, cos_o, 1 / max(1e-3, cos_i - cos_o), projection.tan_half_fov])
 
 
@@ -106,7 +113,7 @@ def _point_fields(light: PointLight, projection: LightProjection) -> dict:
     axis, sign = CUBE_FACES[projection.face]
     direction = [0.0, 0.0, 0.0, float(axis)]
     direction[axis] = sign
-    return dict(position=[*light.position, 1.0], direction=direction,
+    return dict(position=[*light.position, inverse_range(light)], direction=direction,
                 radiant=[*light.radiant_color, 0.0])
 
 

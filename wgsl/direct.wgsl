@@ -71,7 +71,7 @@ fn main(@builtin(global_invocation_id) id: vec3u) {
     let s = sample_light(light, x);
     let cos_theta = max(dot(n, s.to_light), 0.0);
     var radiance = vec3f(0.0);
-    let falloff = cone_falloff(light, s.cos_alpha);
+    let falloff = cone_falloff(light, s.cos_alpha) * s.window;
     if (cos_theta > 0.0 && falloff > 0.0) {
         // L = ρ/π · c·I · f(α) · max(0, n·l) / r² · V   (docs/PIPELINE.md "Radiometry")
         let irradiance = light.radiant.rgb * falloff * cos_theta * s.inv_r2;

@@ -42,7 +42,8 @@ fn fs_main(in: Varyings, @builtin(front_facing) front_facing: bool) -> RsmOut {
     let s = sample_light(light, in.world);
     // ΔΩ_j = a² cos³β sr (spot) or A_j = a² m² perpendicular to the light (directional)
     let texel_measure = rsm_texel_measure(light, s.cos_alpha);
-    let flux = albedo * light.radiant.rgb * cone_falloff(light, s.cos_alpha) * texel_measure;
+    let flux = albedo * light.radiant.rgb * (cone_falloff(light, s.cos_alpha) * s.window)
+        * texel_measure;
     let normal = facing_normal(in.normal, front_facing);
     // The patch the texel covers (docs/VPL_FORM_FACTOR.md): A_j = ΔΩ_j·r_j²/cos θ_s for a spot,
     // a² m² / cos θ_s for a directional light (1/r² is 1 there: sample_light's inv_r2).

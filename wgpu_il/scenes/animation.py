@@ -103,8 +103,9 @@ def apply_nodes(scene) -> None:
                 cam.world_from_camera = pose.copy()
             direction = -pose[:3, 2] / np.linalg.norm(pose[:3, 2])
             for light in node.lights:
-                light.direction = direction.copy()
-                if hasattr(light, "position"):  # a spot light; a directional one has none
+                if hasattr(light, "direction"):  # spot, directional; a point light has none
+                    light.direction = direction.copy()
+                if hasattr(light, "position"):  # spot, point; a directional one has none
                     light.position = pose[:3, 3].copy()
 
 

@@ -19,7 +19,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import SceneError
-from ..scene import Camera, DirectionalLight, Scene, SpotLight, look_at_matrix
+from ..scene import Camera, DirectionalLight, PointLight, Scene, SpotLight, look_at_matrix
 
 _FLOAT, _UINT32 = 5126, 5125
 _ARRAY_BUFFER, _ELEMENT_ARRAY_BUFFER = 34962, 34963
@@ -261,11 +261,18 @@ class _GltfBuilder:
             elif isinstance(light, DirectionalLight):
                 d["type"] = "directional"
                 origin = np.zeros(3)  # a directional light's position is irrelevant
+            elif isinstance(light, PointLight):
+                d["type"] = "point"
+                if light.range is not None:
+                    d["range"] = float(light.range)
+                origin = light.position
             else:
                 raise SceneError(f"cannot export light {i} of type {type(light).__name__}")
             defs.append(d)
             # The node's rotation maps local −Z (where glTF lights shine) to the direction.
-            matrix = look_at_matrix(origin, origin + light.direction)
+            # (a point light shines every way: its node only places it)
+            direction = getattr(light, "direction", np.array([0.0, 0.0, -1.0]))
+            matrix = look_at_matrix(origin, origin + direction)
             self._attach(light, {"name": light.name, "matrix": _gltf_matrix(matrix),
                                  "world": matrix,
                                  "extensions": {"KHR_lights_punctual": {"light": i}}})

@@ -21,9 +21,8 @@ import numpy as np
 
 from ..errors import SceneError
 from ..limits import ResourceLimitError, check_declared_elements, check_image_size
-from ..scene import Camera, DirectionalLight, Material, Mesh, Scene, SpotLight
+from ..scene import Camera, DirectionalLight, Material, Mesh, PointLight, Scene, SpotLight
 from .files import resolve_inside, unique_name
-from .specs import DIRECTIONAL_SPEC, SPOT_SPEC
 from .transforms import quat_matrix, rigid
 
 
@@ -456,14 +455,12 @@ class GltfReader:
             kind = light.get("type") if isinstance(light, dict) else None
             if kind not in ("spot", "directional", "point"):
                 raise self.error(f"KHR_lights_punctual light {i} has unsupported type {kind!r} "
-                                 "(supported: spot, directional; point only with --light)")
+                                 "(supported: spot, directional, point)")
         return lights
 
     def light(self, light_def, light_index, world):
-        """SpotLight / DirectionalLight placed by the node; None for a point light."""
+        """SpotLight / DirectionalLight / PointLight placed by the node."""
         kind = light_def["type"]
-        if kind == "point":
-            return None
         pose = rigid(world)
         direction = -pose[:3, 2]  # a light shines down its local −Z
         common = dict(color=light_def.get("color", [1.0, 1.0, 1.0]),
@@ -472,6 +469,8 @@ class GltfReader:
         try:
             if kind == "directional":
                 return DirectionalLight(direction, **common)
+            if kind == "point":
+                return PointLight(pose[:3, 3], range=light_def.get("range"), **common)
             spot = light_def.get("spot", {})
             return SpotLight(pose[:3, 3], direction, range=light_def.get("range"),
                              inner_cone_angle=float(spot.get("innerConeAngle", 0.0)),
@@ -497,7 +496,7 @@ class GltfReader:
 
         light_defs = self._light_defs()
         meshes, cameras, lights, used = [], [], [], set()
-        skipped = points = 0
+        skipped = 0
         attached = {}  # node index → (meshes, cameras, lights) made for it (animation.py)
         for index, node, world in self.walk():
             self.context = f"nodes[{index}]"
@@ -522,32 +521,17 @@ class GltfReader:
                 if not isinstance(light_ref, int) or not 0 <= light_ref < len(light_defs):
                     raise self.error(f"nodes[{index}] refers to KHR_lights_punctual light "
                                      f"{light_ref!r}, but the file defines {len(light_defs)}")
-                light = self.light(light_defs[light_ref], light_ref, world)
-                if light is None:
-                    points += 1
-                else:
-                    lights.append(light)
+                lights.append(self.light(light_defs[light_ref], light_ref, world))
             attached[index] = (meshes[counts[0]:], cameras[counts[1]:], lights[counts[2]:])
         if not meshes:
             detail = f" ({skipped} non-triangle primitives skipped)" if skipped else ""
             raise self.error(f"contains no triangle meshes{detail}")
-        self._check_points(points, bool(lights), light_given)
         scene = Scene(meshes=meshes, materials=materials, cameras=cameras, lights=lights,
                       name=self.path.name)
         from .animation import read_gltf  # the node hierarchy and animations, for evaluate(t)
 
         scene.nodes, scene.animations = read_gltf(self, attached)
         return scene
-
-    def _check_points(self, points: int, have_other: bool, light_given: bool):
-        if not points:
-            return
-        if not have_other and not light_given:
-            raise self.error(
-                "point lights are not supported: the RSM needs a spot or directional light; pass "
-                f"--light {SPOT_SPEC} or --light {DIRECTIONAL_SPEC} (API: light=...)")
-        warnings.warn(f"{self.path.name}: {points} point light(s) skipped: the RSM needs a spot "
-                      "or directional light")
 
 
 def load_gltf(path: Path, light_given: bool) -> Scene:

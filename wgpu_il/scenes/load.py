@@ -7,7 +7,7 @@ from pathlib import Path
 
 from ..errors import SceneError, SettingsError
 from ..numeric import check_scene
-from ..scene import Camera, DirectionalLight, Scene, SpotLight
+from ..scene import Camera, DirectionalLight, PointLight, Scene, SpotLight
 from .builtins import BUILTIN_SCENES, builtin_scene
 from .gltf import load_gltf
 from .obj import load_obj
@@ -30,8 +30,9 @@ def load_scene(path_or_name, camera: Camera | None = None, light=None, lights=()
     if camera is not None and not isinstance(camera, Camera):
         raise SettingsError(f"camera must be a Camera, got {type(camera).__name__}")
     for each in given:
-        if not isinstance(each, (SpotLight, DirectionalLight)):
-            raise SettingsError(f"light must be a SpotLight or DirectionalLight, got {type(each).__name__}")
+        if not isinstance(each, (SpotLight, DirectionalLight, PointLight)):
+            raise SettingsError("light must be a SpotLight, DirectionalLight or PointLight, got "
+                                f"{type(each).__name__}")
 
     scene = _load(path_or_name, light_given=bool(given))
     if camera is not None:

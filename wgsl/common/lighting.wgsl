@@ -5,10 +5,20 @@ const PI: f32 = 3.14159265358979;
 
 // Unit vector from the shaded point x towards the light, the inverse-square factor (1 for a
 // directional light, whose intensity is already an irradiance) and the cosine to the light's axis.
+// `window`: glTF's range cutoff clamp(1 − (d/range)⁴, 0, 1)² (1 without a range, and for a
+// directional light), multiplying the light's irradiance, not the geometric 1/r².
 struct LightSample {
     to_light: vec3f,
     inv_r2: f32,
     cos_alpha: f32,
+    window: f32,
+}
+
+// glTF KHR_lights_punctual's recommended smooth range cutoff; inv_range 0: no range (exactly 1).
+fn range_window(r2: f32, inv_range: f32) -> f32 {
+    let q = r2 * inv_range * inv_range;
+    let w = clamp(1.0 - q * q, 0.0, 1.0);
+    return w * w;
 }
 
 // Irradiance at receiver (x, n) from a VPL of flux phi at (xj, nj) that stands for a patch of

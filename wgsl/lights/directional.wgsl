@@ -16,6 +16,7 @@ fn sample_light(light: LightUniforms, x: vec3f) -> LightSample {
     s.to_light = -light.direction.xyz;
     s.inv_r2 = 1.0;
     s.cos_alpha = 1.0;
+    s.window = 1.0;
     return s;
 }
 

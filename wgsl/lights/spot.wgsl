@@ -19,6 +19,7 @@ fn sample_light(light: LightUniforms, x: vec3f) -> LightSample {
     let r2 = max(dot(v, v), 1e-12);
     s.to_light = v * inverseSqrt(r2);
     s.inv_r2 = 1.0 / r2;
+    s.window = range_window(r2, light.position.w);  // position.w: 1 / range (0: none)
     s.cos_alpha = dot(-s.to_light, light.direction.xyz);
     return s;
 }
