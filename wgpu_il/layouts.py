@@ -152,6 +152,26 @@ GRID_PARAMS = Struct("GridParams", [
                                  # grid only: cells ignored at each end of a segment (else 0)
 ])
 
+BVH_PARAMS = Struct("BvhParams", [
+    ("origin", "vec4f"),         # xyz: min corner of the blocker box (the Morton grid's origin);
+                                 # w: endpoint lift (m), as GridParams origin.w
+    ("scale", "vec4f"),          # xyz: Morton steps per metre (1024 / box extent); w: box padding (m)
+    ("dims", "vec4u"),           # x: leaves n, y: first packed leaf (vec4f index, 4·(n − 1)),
+                                 # z: blocker triangles (= n), w: unused
+    ("walk", "vec4u"),           # x: outer trace iterations, ceil(n / LIST_CHUNK) + 1;
+                                 # y: blocker range count; z, w: unused
+])
+
+DIRECT_TRACED_PARAMS = Struct("DirectTracedParams", [
+    ("extent", "vec4f"),         # xyz: centre of the blocker box; w: endpoint lift (m)
+    ("beyond", "vec4f"),         # x: a directional light's segment length past the box centre
+                                 # (twice the box diagonal + 1 m: past every blocker); yzw: 0
+])
+
+RADIX_PARAMS = Struct("RadixParams", [
+    ("digit", "vec4u"),          # x: shift of this pass's 4-bit digit, y: key count, z: blocks
+])
+
 LIGHTMAP_PARAMS = Struct("LightmapParams", [
     ("clip_from_world", "mat4x4f"),  # the light's projection (LightView.clip_from_world): the map is
                                      # its NDC square, S×S texels, texel (0, 0) at NDC (−1, +1)
@@ -170,6 +190,8 @@ LIGHTMAP_PARAMS = Struct("LightmapParams", [
 BLOCKED_PARAMS = Struct("BlockedParams", [
     ("vpls", "vec4u"),           # x: VPLs per pixel, y: VPLs per chunk, z: chunks, w: VPL row
                                  # length (K+1 for the kernel, R for the full RSM)
+    ("lift", "vec4f"),           # x: endpoint lift along the normals (m): the structure's
+                                 # `offset` (no structure has to bind GridParams for it); yzw: 0
 ])
 
 BLUR_PARAMS = Struct("BlurParams", [
@@ -179,7 +201,7 @@ BLUR_PARAMS = Struct("BlurParams", [
 
 ALL = [CAMERA, LIGHT_VIEW, SPOT_LIGHT, DIRECTIONAL_LIGHT, POINT_LIGHT, MATERIAL, IL_PARAMS, UPSAMPLE_PARAMS,
        COMPOSITE_PARAMS, TEMPORAL_PARAMS, TONEMAP_PARAMS, GRID_PARAMS, BLOCKED_PARAMS, BLUR_PARAMS,
-       LIGHTMAP_PARAMS]
+       LIGHTMAP_PARAMS, BVH_PARAMS, RADIX_PARAMS, DIRECT_TRACED_PARAMS]
 
 
 #: numeric codes shared by host and shaders, emitted as WGSL `const`s by `#include <layouts>`

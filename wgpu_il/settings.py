@@ -12,16 +12,18 @@ import dataclasses
 from dataclasses import dataclass
 
 from .errors import SettingsError
-from .passes.structures import structure_names
+from .passes.structures import mode_names
 
 
 def shadow_modes() -> tuple[str, ...]:
     """"off" and every registered indirect-shadow structure (passes/structures: "grid", a
     world-space 3D grid of triangle lists; "lightmap", a 2D map of triangle lists in the light's
     projection; "lightmap-buckets", the same split into light-space depth buckets; "occupancy",
-    one bit per grid cell, approximate; "brute", every segment against every blocker triangle:
-    the reference). docs/SHADOW_STRUCTURES.md compares them."""
-    return ("off", *structure_names())
+    one bit per grid cell, approximate; "bvh", a linear BVH built on the GPU every frame;
+    "brute", every segment against every blocker triangle: the reference), then the aliases
+    that choose one per frame ("auto": grid or BVH by the blocker triangle count).
+    docs/SHADOW_STRUCTURES.md compares them."""
+    return ("off", *mode_names())
 
 
 def __getattr__(name):
@@ -52,6 +54,11 @@ IL_MODES = ("hybrid", "kernel", "naive4", "full", "off")
 IL_SCALES = (1.0, 0.5, 0.25)
 TONEMAPS = ("aces", "reinhard", "clamp")
 SHADOW_SCALES = (1.0, 0.5, 0.25)
+#: direct-light visibility: "map" (the RSM's depth as a PCF-filtered shadow map) or "traced" (one
+#: segment per pixel to the light through the BVH of shadows="bvh": hard, exact shadows)
+DIRECT_SHADOW_MODES = ("map", "traced")
+#: shadows="proxies": the fitted primitive per blocker mesh
+PROXY_KINDS = ("boxes", "ellipsoids")
 
 
 @dataclass
@@ -147,6 +154,26 @@ class RenderSettings:
     occupancy_skip: int = setting(
         1, flag="--occupancy-skip", metavar="K",
         help="--shadows occupancy: grid cells ignored at each end of a segment (default %(default)s)")
+    #: shadows="bvh": refit the boxes on the last full build's hierarchy while the triangle set is
+    #: unchanged (meshes only move), instead of rebuilding every frame (cheaper; the tree then
+    #: fits moved geometry less tightly, so the trace may slow down)
+    bvh_refit: bool = setting(
+        False, flag="--bvh-refit",
+        help="--shadows bvh: refit the last build's boxes while only transforms change, instead "
+             "of rebuilding (default %(default)s)")
+    #: direct-light shadows: "map" or "traced" (DIRECT_SHADOW_MODES); traced shadows are cast by
+    #: the shadow_blockers (None: every mesh), through the same BVH as shadows="bvh" (built once
+    #: per frame when both are on)
+    direct_shadows: str = setting(
+        "map", flag="--direct-shadows", choices=DIRECT_SHADOW_MODES,
+        help="direct-light shadows: the RSM depth as a PCF shadow map, or one segment per pixel "
+             "to the light through the BVH (exact, hard) (default %(default)s)")
+    #: shadows="proxies": the primitive each blocker mesh casts its indirect shadow through,
+    #: "boxes" (oriented bounding boxes) or "ellipsoids" (fitted to the vertices' second moments)
+    shadow_proxies: str = setting(
+        "boxes", flag="--shadow-proxies", choices=PROXY_KINDS,
+        help="--shadows proxies: each mesh shadows through its fitted oriented box or ellipsoid "
+             "(default %(default)s)")
     #: names of the meshes that cast indirect shadows (only they are inserted and traced, and the
     #: grid box fits them); None: every mesh
     shadow_blockers: tuple[str, ...] | None = setting(
@@ -184,7 +211,7 @@ class RenderSettings:
                 raise SettingsError(f"{name} must be an integer, got {v!r}")
         if self.width < 1 or self.height < 1:
             raise SettingsError(f"image size must be at least 1×1, got {self.width}×{self.height}")
-        for name in ("il", "tonemap", "shadows", "il_scale"):
+        for name in ("il", "tonemap", "shadows", "il_scale", "direct_shadows", "shadow_proxies"):
             choice(name, choices(name))
         if self.rsm_size < 8:
             raise SettingsError(f"rsm_size must be at least 8, got {self.rsm_size}")
@@ -219,6 +246,8 @@ class RenderSettings:
             v = getattr(self, name)
             if not isinstance(v, int) or isinstance(v, bool) or not low <= v <= high:
                 raise SettingsError(f"{name} must be an integer in {low}..{high}, got {v!r}")
+        if not isinstance(self.bvh_refit, bool):
+            raise SettingsError(f"bvh_refit must be True or False, got {self.bvh_refit!r}")
         if self.shadow_blockers is not None and (
                 isinstance(self.shadow_blockers, str) or not self.shadow_blockers
                 or not all(isinstance(b, str) for b in self.shadow_blockers)):

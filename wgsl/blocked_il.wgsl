@@ -15,7 +15,7 @@
 #include "common/far_field.wgsl"
 // The shadow structure's trace, chosen when the pipeline is made (passes/structures/): it
 // defines trace_segment(p0, p1) -> Trace and its bindings come from the structure's
-// trace_bindings (group 2); `grid.origin.w` is every structure's endpoint lift.
+// trace_bindings (group 2); `blocked.lift.x` is the structure's endpoint lift.
 #include <structure>
 
 override WORKGROUP: u32 = 8;
@@ -89,7 +89,7 @@ fn trace_pixel(id: vec3u) -> PixelTrace {
     let x = position.xyz;
     let n = textureLoad(gbuffer_normal, full, 0).xyz;
     let k = kernel_anchor(light_view.clip_from_world, params.scale.w, x);
-    let offset = grid.origin.w;
+    let offset = blocked.lift.x;
     let receiver = x + offset * n;  // lifted off its own surface
     let first = id.z * blocked.vpls.y;
     let last = min(first + blocked.vpls.y, blocked.vpls.x);

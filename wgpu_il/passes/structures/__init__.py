@@ -11,12 +11,17 @@ from __future__ import annotations
 
 from .base import ShadowStructure
 from .brute import BrutePass
+from .bvh import BvhStructure, choose_structure
 from .grid import GridPass
 from .lightmap import LightmapBucketsPass, LightmapPass
 from .occupancy import OccupancyPass
+from .proxies import ProxyStructure
 
 #: shadows mode → structure class, in the order the CLI, the viewer and compare-shadows list them
 STRUCTURES: dict[str, type[ShadowStructure]] = {}
+#: shadows modes that name no structure but choose one per frame: mode → chooser(blocker
+#: triangles, cpu adapter) → (structure mode, why). "auto": the grid or the BVH (bvh.py)
+ALIASES: dict[str, object] = {}
 
 
 def register(cls: type[ShadowStructure]) -> type[ShadowStructure]:
@@ -31,8 +36,32 @@ def unregister(mode: str) -> None:
     STRUCTURES.pop(mode, None)
 
 
+def register_alias(mode: str, chooser) -> None:
+    """A `shadows` mode resolved per frame by `chooser(blocker_triangles, cpu)` → (mode, why)."""
+    if mode in STRUCTURES or mode == "off":
+        raise ValueError(f"alias {mode!r} would shadow a structure")
+    ALIASES[mode] = chooser
+
+
 def structure_names() -> tuple[str, ...]:
     return tuple(STRUCTURES)
+
+
+def mode_names() -> tuple[str, ...]:
+    """Every `shadows` value besides "off": the structures, then the aliases ("auto")."""
+    return (*STRUCTURES, *ALIASES)
+
+
+def is_alias(mode: str) -> bool:
+    return mode in ALIASES
+
+
+def resolve(mode: str, blocker_triangles: int, cpu: bool) -> tuple[str, str | None]:
+    """(structure mode, why) for a `shadows` value: itself for a structure, the chooser's pick
+    for an alias."""
+    if mode in ALIASES:
+        return ALIASES[mode](blocker_triangles, cpu)
+    return mode, None
 
 
 def structure_class(mode: str) -> type[ShadowStructure]:
@@ -46,4 +75,7 @@ register(GridPass)
 register(LightmapPass)
 register(LightmapBucketsPass)
 register(OccupancyPass)
+register(BvhStructure)
+register(ProxyStructure)
 register(BrutePass)
+register_alias("auto", choose_structure)

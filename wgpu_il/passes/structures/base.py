@@ -105,8 +105,8 @@ class ShadowStructure:
     defines `fn trace_segment(p0: vec3f, p1: vec3f) -> Trace`; a path relative to wgsl/ or
     absolute), `trace_bindings` (what that trace reads, by WGSL name), `debug_buffer` (its
     Frame.buffers key, or None) and `loop_advice` (what to tell the user when its trace's loops
-    were cut short by the driver). Every structure binds the grid uniform (GridParams; origin.w
-    is the endpoint lift the blocked-IL pass reads) and can bind BRUTE_BINDINGS."""
+    were cut short by the driver). Every structure can bind BRUTE_BINDINGS (trace_resources: tests trace it beside brute
+    force); its `offset` is the endpoint lift the blocked-IL pass writes into BlockedParams."""
 
     mode = ""
     name: str | None = None
@@ -118,6 +118,9 @@ class ShadowStructure:
     #: blocks exactly the segments brute force blocks (up to grazing hits); False for an
     #: approximation such as the occupancy grid (tests compare accordingly)
     exact = True
+    #: an approximate structure blocks at least this share of the random segments brute force
+    #: blocks in the Cornell box (tests/test_shadows.py): the occupancy grid over-blocks (0.9)
+    min_blocked_share = 0.9
 
     @classmethod
     def grid_size(cls, settings, cpu: bool, blocker_triangles: int) -> int:
@@ -144,6 +147,11 @@ class ShadowStructure:
 
     def record(self, encoder, timer) -> None:
         """Record the build (nothing for a structure without one)."""
+
+    def record_frame(self, encoder, ctx) -> None:
+        """Pass 5's call (StructureBuildPass): `record`, unless a structure shares its build
+        with an earlier pass of the same frame (the BVH with traced direct shadows)."""
+        self.record(encoder, ctx.timer)
 
     def check(self) -> bool:
         """After the frame's submit: True when the structure was complete; False after growing

@@ -1,0 +1,103 @@
+"""Direct light with direct_shadows="traced" (in FRAME_PASSES in place of DirectLightPass):
+visibility is one segment per pixel to the light, traced through the BVH
+(passes/structures/bvh.py; wgsl/direct_traced.wgsl includes its trace_segment) instead of the
+shadow-map lookup: hard, exact shadows (the same triangle test and endpoint lift as the indirect
+shadows), no resolution, bias or acne. The shadow casters are the `shadow_blockers` (None: every
+mesh). The BVH is the renderer's one instance (`FrameContext.direct_bvh`): with shadows="bvh" it is
+the structure the indirect shadows trace too, built once per frame (BvhStructure.record_frame).
+
+A trace cut short by a driver's loop-iteration limit is counted on the GPU and raised after the
+frame (`check`): never a silently lit pixel.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import wgpu
+
+from .. import gpu as g
+from ..bindings import FRAME, FRAME_GROUP, Group, Storage, StorageTexture, Uniform, compute_pipelines
+from ..errors import DeviceLimitError
+from ..layouts import DIRECT_TRACED_PARAMS
+from .base import Output, Pass
+from .blocked import EPS_T
+from .structures.base import LIST_CHUNK
+from .structures.bvh import BvhStructure
+
+#: 8×8 pixels per workgroup, as the shadow-mapped direct pass
+WORKGROUP = 8
+#: group 2: the BVH's trace bindings, as the blocked-IL pass binds a structure
+TRACE_GROUP = 2
+BINDINGS = Group((Uniform("light", "LightUniforms"), Uniform("traced", DIRECT_TRACED_PARAMS),
+                  StorageTexture("direct_out"),
+                  # [0] pixels whose trace was cut short (driver iteration limit); [1..3] unused
+                  Storage("stats", "array<atomic<u32>, 4>", rw=True)), "direct traced")
+
+
+def direct_traced_on(settings) -> bool:
+    return settings.direct_shadows != "map"  # DIRECT_SHADOW_MODES: "map" or "traced"
+
+
+def direct_map_on(settings) -> bool:
+    return not direct_traced_on(settings)
+
+
+class DirectTracedPass(Pass):
+    name = "direct"
+    light_dependent = True
+    outputs = (Output("direct", "rgba32float", "full"),)
+
+    def __init__(self, gpu, settings=None, light_kind=None):
+        self.gpu = gpu
+        self.device = d = gpu.device
+        self.pipeline = compute_pipelines(
+            d, "direct_traced.wgsl",
+            {0: BINDINGS, FRAME_GROUP: FRAME, TRACE_GROUP: BvhStructure.trace_group()},
+            includes={"light": light_kind.shader, "structure": BvhStructure.trace_shader},
+            WORKGROUP=WORKGROUP, LIST_CHUNK=LIST_CHUNK, EPS_T=EPS_T)["main"]
+        self.params = g.uniform_buffer(d, DIRECT_TRACED_PARAMS, "direct traced params")
+        self.stats = d.create_buffer(label="direct traced stats", size=16,
+                                     usage=wgpu.BufferUsage.STORAGE | wgpu.BufferUsage.COPY_SRC
+                                     | wgpu.BufferUsage.COPY_DST)
+        self._bind_key = self._bind_group = None
+        self._trace_key = self._trace_bind_group = None
+
+    def record(self, encoder, ctx):
+        bvh = ctx.direct_bvh
+        bvh.record_frame(encoder, ctx)  # shared with the indirect shadows' build of this frame
+        s = bvh.setup
+        self.device.queue.write_buffer(self.params, 0, DIRECT_TRACED_PARAMS.pack(
+            extent=[*((s.lo + s.hi) / 2), s.offset],
+            beyond=[2.0 * float(np.linalg.norm(s.hi - s.lo)) + 1.0, 0.0, 0.0, 0.0]))
+        key = (ctx.generation, id(ctx.light_buffer))
+        if key != self._bind_key:
+            self._bind_group = BINDINGS.bind_group(self.device, {
+                "light": ctx.light_buffer, "traced": self.params,
+                "direct_out": ctx.textures["direct"], "stats": self.stats})
+            self._bind_key = key
+        trace_key = (id(bvh), bvh.trace_generation)
+        if trace_key != self._trace_key:
+            self._trace_bind_group = BvhStructure.trace_group().bind_group(
+                self.device, bvh.trace_resources())
+            self._trace_key = trace_key
+        if ctx.light_index == 0:  # several lights: every light's cut traces are counted
+            encoder.clear_buffer(self.stats, 0, self.stats.size)
+        cp = encoder.begin_compute_pass(label=self.name,
+                                        timestamp_writes=ctx.timer.writes(self.name))
+        cp.set_pipeline(self.pipeline)
+        cp.set_bind_group(0, self._bind_group)
+        cp.set_bind_group(FRAME_GROUP, ctx.frame_group)
+        cp.set_bind_group(TRACE_GROUP, self._trace_bind_group)
+        cp.dispatch_workgroups(g.workgroups(self.gpu, ctx.full[0], WORKGROUP),
+                               g.workgroups(self.gpu, ctx.full[1], WORKGROUP), 1)
+        cp.end()
+
+    def check(self, ctx) -> None:
+        """After the frame: the BVH build's check, and raise when any pixel's trace was cut
+        short."""
+        ctx.direct_bvh.check()
+        cut = int(g.read_buffer(self.device, self.stats)[0])
+        if cut:
+            raise DeviceLimitError(
+                f"direct_shadows='traced': {cut} pixels' shadow segments were cut short by the GPU "
+                "driver's loop-iteration limit: use direct_shadows='map' or fewer shadow_blockers")
