@@ -195,3 +195,21 @@ def test_four_kinds_direct_light_matches_numpy_without_occluders():
     direct = frame.buffers["direct"][..., :3]
     rel = np.abs(direct - expected) / np.maximum(expected, 1e-6)
     assert expected.min() > 0 and rel.max() < 0.01, rel.max()
+
+
+@pytest.mark.gpu
+def test_traced_direct_shadows_sum_over_lights():
+    """direct_shadows="traced" (one BVH build a frame, traced for every light): superposition."""
+    from wgpu_il import Renderer
+    from wgpu_il.scene import PointLight
+    from wgpu_il.scenes.builtins import make_cornell
+
+    scene = make_cornell()
+    point = PointLight(position=[0.1, 0.3, 0.1], intensity=0.05)
+    r = Renderer(32, 32, il="off", direct_shadows="traced", **SMALL)
+    a = r.render(scene, lights=[scene.light], buffers=["direct"]).buffers["direct"]
+    b = r.render(scene, lights=[point], buffers=["direct"]).buffers["direct"]
+    ab = r.render(scene, lights=[scene.light, point], buffers=["direct"]).buffers["direct"]
+    summed = a[..., :3] + b[..., :3]
+    assert b[..., :3].max() > 0
+    assert np.abs(ab[..., :3] - summed).max() < 1e-5 * summed.max()

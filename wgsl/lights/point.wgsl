@@ -45,3 +45,8 @@ fn rsm_texel_measure(light: LightUniforms, cos_beta: f32) -> f32 {
     let c = abs(cos_beta);
     return light.rsm.w * c * c * c;
 }
+
+// Where a shadow segment from x towards the light ends (traced direct shadows): the light.
+fn shadow_segment_end(light: LightUniforms, x: vec3f, beyond: f32) -> vec3f {
+    return light.position.xyz;
+}
