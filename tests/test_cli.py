@@ -92,7 +92,7 @@ MINIMAL_MESH = {
     ("malformed", "JSON|json"),
     ("no_light", "light"),
     ("no_camera", "camera"),
-    ("point_light", "point"),
+    ("point_light", "no camera"),  # point lights are supported: only the camera is missing
     ("escaping_uri", "outside|escape"),
 ])
 def test_bad_scene_files(tmp_path, capsys, case, message):

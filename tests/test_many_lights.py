@@ -213,3 +213,33 @@ def test_traced_direct_shadows_sum_over_lights():
     summed = a[..., :3] + b[..., :3]
     assert b[..., :3].max() > 0
     assert np.abs(ab[..., :3] - summed).max() < 1e-5 * summed.max()
+
+
+@pytest.mark.gpu
+def test_max_il_lights_keeps_the_others_direct_only():
+    """max_il_lights=1: the second light is lit directly (direct = sum of both) but casts no
+    indirect light (IL and blocked IL = the first light's alone); one warning names it, once."""
+    import warnings
+
+    from wgpu_il import Renderer
+    from wgpu_il.scenes.builtins import make_cornell
+
+    scene = make_cornell()
+    a, b = scene.light, _second_spot()
+    r = Renderer(40, 32, shadows="grid", **SMALL)
+    alone = [r.render(scene, lights=[x], buffers=PARTS).buffers for x in (a, b)]
+    r.configure(max_il_lights=1)
+    with pytest.warns(UserWarning, match=r"max_il_lights=1: 1 of 2 lights are lit directly "
+                                         r"only \(no indirect light\): second"):
+        both = r.render(scene, lights=[a, b], buffers=PARTS)
+    assert both.stats["il_lights"] == 1
+    np.testing.assert_allclose(both.buffers["direct"][..., :3],
+                               alone[0]["direct"][..., :3] + alone[1]["direct"][..., :3],
+                               rtol=1e-5, atol=1e-7)
+    for part in ("il.upsampled", "shadow.blocked"):
+        np.testing.assert_array_equal(both.buffers[part][..., :3], alone[0][part][..., :3])
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # the same lights again: no second warning
+        r.render(scene, lights=[a, b], buffers=())
+    with pytest.raises(SettingsError, match="max_il_lights must be an integer ≥ 1"):
+        r.configure(max_il_lights=0)

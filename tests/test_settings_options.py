@@ -22,7 +22,7 @@ NON_DEFAULT = {
     "occupancy_skip": ("2", 2), "shadow_blockers": ("a,b", ["a", "b"]), "temporal": ("0.5", 0.5),
     "direct_shadows": ("traced", "traced"), "shadow_proxies": ("ellipsoids", "ellipsoids"),
     "bvh_refit": (None, True),  # a switch (bool setting): the flag alone, no value
-    "shadow_map_size": ("512", 512), "far_vpls": ("16", 16),
+    "shadow_map_size": ("512", 512), "max_il_lights": ("2", 2), "far_vpls": ("16", 16),
 }
 
 

@@ -96,6 +96,8 @@ FRAME_PASSES = (
 #: composite and tonemap of the light-summed textures. Every other pass runs once per light.
 ONCE_BEFORE_LIGHTS = (GBufferPass, StructureBuildPass)
 ONCE_AFTER_LIGHTS = (TemporalFilterPass, CompositePass, TemporalHistoryPass, TonemapPass)
+#: what a light over the `max_il_lights` budget records: its direct light only
+DIRECT_PASSES = (ShadowMapPass, DirectLightPass, DirectTracedPass)
 
 
 @dataclass
@@ -363,6 +365,8 @@ class Renderer:
         # every light's views: one for a spot or directional light, six for a point light
         views = [(each, kinds[i], projection) for i, each in enumerate(lights)
                  for projection in kinds[i].projections(each, gpu_scene.bounds, s.rsm_size)]
+        il_lights = lights if s.max_il_lights is None else lights[:s.max_il_lights]
+        self._warn_budget(lights, il_lights)
         if len(views) > 1 and structure is not None and structure.light_space:
             raise SettingsError(f"shadows={s.shadows!r} is built in one light's space and "
                                 f"this frame has {len(views)} light views ({len(lights)} "
@@ -396,8 +400,10 @@ class Renderer:
             ctx.direct_bvh = self.structure_for("bvh")
             if ctx.direct_bvh is not structure:
                 ctx.direct_bvh.prepare_frame(ctx)
-        self._frame_lights = [ctx] + [self._light_context(ctx, i, *view)
-                                      for i, view in enumerate(views) if i > 0]
+        self._frame_lights = [ctx] + [
+            self._light_context(ctx, i, *view).replace(
+                light_il=any(view[0] is each for each in il_lights))
+            for i, view in enumerate(views) if i > 0]
         if structure is not None:
             structure.prepare_frame(ctx)
             setup = getattr(structure, "setup", None)
@@ -447,8 +453,9 @@ class Renderer:
                 far = far_field_size(*full)
                 stats["far_field_pixels"] = far[0] * far[1]
                 stats["vpl_evaluations"] += far_vpl_evaluations(s)
-            stats["vpl_evaluations"] *= len(views)
+            stats["vpl_evaluations"] *= sum(any(v[0] is x for x in il_lights) for v in views)
         stats["lights"], stats["light_views"] = len(lights), len(views)
+        stats["il_lights"] = len(il_lights)
         stats.update(shadow_stats)
         return Frame(color=None if hdr is None else hdr[..., :3].copy(),
                      image=None if display is None else display[..., :3].copy(), buffers=data,
@@ -501,17 +508,33 @@ class Renderer:
                 p.record(encoder, first)
         if self._light_sum is None:
             self._light_sum = LightSumPass(self.gpu, self.settings)
-        for i, c in enumerate(contexts):
+        self._light_sum.begin()
+        for c in contexts:
             self._light_kind = c.light_kind
             for p in self.active_passes():
-                if not isinstance(p, once):
+                if not isinstance(p, once) and (c.light_il or isinstance(p, DIRECT_PASSES)):
                     p.record(encoder, c)
-            self._light_sum.add_light(encoder, c, i)
-        self._light_sum.finish(encoder, first, len(contexts))
+            self._light_sum.add_light(encoder, c, il=c.light_il)
+        self._light_sum.finish(encoder, first)
         self._light_kind = first.light_kind
         for p in self.active_passes():
             if isinstance(p, ONCE_AFTER_LIGHTS):
                 p.record(encoder, first)
+
+    def _warn_budget(self, lights, il_lights):
+        """One warning per renderer and set of lights left without indirect light (the
+        `max_il_lights` budget): never dropped silently, never a warning every frame."""
+        direct_only = [each for each in lights if not any(each is x for x in il_lights)]
+        key = tuple(id(each) for each in direct_only)
+        if direct_only and key != getattr(self, "_budget_warned", None):
+            import warnings
+
+            names = ", ".join(getattr(each, "name", "") or type(each).__name__
+                              for each in direct_only)
+            warnings.warn(f"max_il_lights={self.settings.max_il_lights}: {len(direct_only)} of "
+                          f"{len(lights)} lights are lit directly only (no indirect light): "
+                          f"{names}", stacklevel=3)
+        self._budget_warned = key
 
     def _light_context(self, ctx, index, light, kind, projection):
         """Light view `index` (≥ 1) of the frame (a light, or one face of a point light's

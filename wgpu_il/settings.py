@@ -186,6 +186,14 @@ class RenderSettings:
         0.0, flag="--temporal", metavar="ALPHA",
         help="weight of the reprojected history in the indirect light, 0 = off; 0.8 cuts the "
              "kernel's flicker under a moving light (default %(default)s)")
+    #: the light budget: how many of the frame's lights (in scene order; a point light counts
+    #: once for its six faces) cast indirect light (RSM, VPLs, IL, blocked IL); the others are
+    #: lit directly only, and the renderer warns once naming them. None: every light. Each IL
+    #: light costs about one single-light frame above the G-buffer.
+    max_il_lights: int | None = setting(
+        None, flag="--max-il-lights", metavar="N",
+        help="at most N lights cast indirect light; the others are lit directly only "
+             "(default: every light)")
     #: fill every compute output with NaN before each frame, so unwritten texels show up (tests)
     poison: bool = False
 
@@ -234,6 +242,10 @@ class RenderSettings:
             raise SettingsError(f"d_min must be ≥ 0 metres, got {self.d_min}")
         if not (isinstance(self.temporal, (int, float)) and 0 <= self.temporal < 1):
             raise SettingsError(f"temporal (history weight) must be in [0, 1), got {self.temporal!r}")
+        if self.max_il_lights is not None and (
+                not isinstance(self.max_il_lights, int) or self.max_il_lights < 1):
+            raise SettingsError(f"max_il_lights must be an integer ≥ 1 (il='off' for none), got "
+                                f"{self.max_il_lights!r}")
         if not -40 <= self.exposure <= 40:
             raise SettingsError(f"exposure must be within ±40 EV, got {self.exposure}")
         choice("shadow_scale", choices("shadow_scale"))

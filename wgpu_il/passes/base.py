@@ -95,6 +95,8 @@ class FrameContext:
     #: which of the frame's lights the per-light passes record for (0: the first), of how many
     light_index: int = 0
     light_count: int = 1
+    #: this light view casts indirect light (false beyond the `max_il_lights` budget)
+    light_il: bool = True
 
     @property
     def full(self):

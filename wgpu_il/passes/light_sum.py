@@ -10,8 +10,9 @@ textures and one write per summed texture and light: at 1280×1024, 3 × 21 MB r
 per extra light, compute writes (cheap on the H100, ~0.01 ms each). Arrays would save those
 copies but need every pass's shaders to take a layer index.
 
-Light i = 0 is copied into sum A; light i ≥ 1 adds sum (i−1)%2 to its own into sum i%2; the
-final sum is copied back. A single light never reaches this pass (bit-identical frames)."""
+Per texture, the first light is copied into sum 0; the k-th (k ≥ 1) adds sum (k−1)%2 to its own
+into sum k%2; the final sum is copied back. A light over the `max_il_lights` budget adds its
+direct light only. A single light never reaches this pass (bit-identical frames)."""
 
 from __future__ import annotations
 
@@ -48,10 +49,19 @@ class LightSumPass(ComputePass):
     bindings = (Texture("contribution"), Texture("sum_before"), StorageTexture("sum_out"))
     outputs = SUM_OUTPUTS
 
-    def add_light(self, encoder, ctx, index: int):
-        """After light `index`'s passes: its contributions into sum index % 2."""
+    def begin(self):
+        """A new frame: no light summed yet."""
+        self.counts = {}
+
+    def add_light(self, encoder, ctx, il: bool = True):
+        """After one light view's passes: its contributions (direct; IL and blocked IL when it
+        casts indirect light, `il`) into each texture's next sum."""
         t = ctx.textures
         for name in summed_textures(ctx.settings):
+            if name != "direct" and not il:
+                continue
+            index = self.counts.get(name, 0)
+            self.counts[name] = index + 1
             target = sum_names(name)[index % 2]
             if index == 0:
                 _copy(encoder, t.texture(name), t.texture(target), ctx.full)
@@ -61,10 +71,10 @@ class LightSumPass(ComputePass):
                 "contribution": t[name], "sum_before": t[before], "sum_out": t[target]})
             self.dispatch(encoder, ctx, bg, *ctx.full)
 
-    def finish(self, encoder, ctx, count: int):
-        """The sum of all `count` lights back into the per-light textures."""
+    def finish(self, encoder, ctx):
+        """The sums of every light back into the per-light textures."""
         t = ctx.textures
-        for name in summed_textures(ctx.settings):
+        for name, count in self.counts.items():
             _copy(encoder, t.texture(sum_names(name)[(count - 1) % 2]), t.texture(name),
                   ctx.full)
 
