@@ -76,9 +76,10 @@ def test_cornell4_renders_every_light():
     scene = load_scene("cornell4")
     assert len(scene.lights) == 4
     kinds = sorted(type(x).__name__ for x in scene.lights)
-    assert kinds == ["DirectionalLight", "SpotLight", "SpotLight", "SpotLight"]
+    assert kinds == ["DirectionalLight", "PointLight", "SpotLight", "SpotLight"]
     frame = Renderer(32, 32, shadows="grid", **SMALL).render(scene)
-    assert frame.stats["lights"] == 4 and np.isfinite(frame.color).all()
+    assert frame.stats["lights"] == 4 and frame.stats["light_views"] == 9
+    assert np.isfinite(frame.color).all()
     assert frame.color.mean() > 0
 
 
@@ -99,7 +100,7 @@ def test_choose_lights_names_what_it_leaves_out():
     assert len(choose_lights(load_scene("cornell4")).lights) == 4
     assert len(choose_lights(load_scene("cornell4"), "all").lights) == 4
     with pytest.warns(UserWarning, match=r"rendering 2 of the scene's 4 lights \(--lights 2\); "
-                                         r"not rendered: corner_spot_right, sun"):
+                                         r"not rendered: bulb, sun"):
         assert len(choose_lights(load_scene("cornell4"), "2").lights) == 2
     with pytest.warns(UserWarning, match="rendering 1 of"):
         assert len(choose_lights(load_scene("cornell4"), "first").lights) == 1
@@ -115,9 +116,11 @@ def test_repeated_light_options_are_all_rendered(tmp_path, capsys):
                  "--rsm-size", "64", "--light", "spot:0,0.5,0:0,0,0:1",
                  "--light", "directional:0,-1,-1:0.5"])
     err = capsys.readouterr().err
-    assert code == 0 and out.exists()
-    # the two given lights are rendered; the file's own ceiling spot is named as left out
-    assert "rendering 2 of the scene's 3 lights (--light given)" in err and "ceiling_spot" in err
+    assert code == 0 and out.exists() and "warning" not in err  # --light replaces, as it says
+    code = main(["render", "cornell4", "-o", str(out), "--width", "16", "--height", "16",
+                 "--rsm-size", "64", "--lights", "3"])
+    err = capsys.readouterr().err
+    assert code == 0 and "rendering 3 of the scene's 4 lights (--lights 3); not rendered: sun" in err
 
 
 def test_multi_light_gltf_round_trip(tmp_path):

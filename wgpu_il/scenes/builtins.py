@@ -12,7 +12,7 @@ import math
 
 import numpy as np
 
-from ..scene import Camera, DirectionalLight, Material, Mesh, Scene, SpotLight
+from ..scene import Camera, DirectionalLight, Material, Mesh, PointLight, Scene, SpotLight
 
 # ----------------------------------------------------------------------------- geometry helpers
 
@@ -99,10 +99,11 @@ def make_cornell() -> Scene:
 
 
 def make_cornell4() -> Scene:
-    """The Cornell box with four lights (the many-lights benchmark, issue 15): the ceiling spot
-    at half its intensity, two spots on the front corners aimed at the back wall's far corners,
-    and a directional light through the open side. Each has its shadow map, RSM, IL and blocked
-    IL; the frame sums them. (A point light joins when the point kind lands: lights.py.)"""
+    """The Cornell box with four lights of every kind (the many-lights benchmark, issue 15): the
+    ceiling spot at half its intensity, a spot on the front-left corner aimed at the back
+    wall's far corner, a point light (six cube faces) above the short box, and a directional
+    light through the open side. Each has its shadow map, RSM, IL and blocked IL; the frame
+    sums them."""
     scene = make_cornell()
     s, h = CORNELL_SIZE, CORNELL_SIZE / 2
     ceiling = scene.lights[0]
@@ -112,8 +113,8 @@ def make_cornell4() -> Scene:
     scene.lights += [
         SpotLight.look_at((-h + 0.03, s - 0.05, h - 0.03), (h, 0.1, -h), color=(1.0, 0.85, 0.7),
                           name="corner_spot_left", **corner),
-        SpotLight.look_at((h - 0.03, s - 0.05, h - 0.03), (-h, 0.1, -h), color=(0.7, 0.85, 1.0),
-                          name="corner_spot_right", **corner),
+        PointLight(position=(0.12, 0.36, 0.1), color=(0.7, 0.85, 1.0),
+                   intensity=0.25 * ceiling.intensity, name="bulb"),
         DirectionalLight(direction=(0.25, -0.35, -1.0), intensity=0.5, color=(1.0, 0.95, 0.9),
                          name="sun"),
     ]

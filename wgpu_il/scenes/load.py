@@ -67,8 +67,9 @@ def _load(path_or_name, light_given: bool) -> Scene:
 def choose_lights(scene: Scene, choice: str | None = None, given: int = 0) -> Scene:
     """Keep the lights a frame renders (the renderer renders every one of `scene.lights`):
     `choice` "all", "first" or a count N (the first N); None: the `given` lights (--light
-    options, which come first) if any, else all. The lights left out are named in a warning:
-    never dropped silently."""
+    options, which come first) if any, else all. The lights a `choice` leaves out are named
+    in a warning: never dropped silently. (--light replaces the scene's lights, as its help
+    says: the user named the lights to render, and nothing is dropped behind their back.)"""
     if choice is None:
         keep = given if given else len(scene.lights)
     elif choice == "all":
@@ -83,14 +84,14 @@ def choose_lights(scene: Scene, choice: str | None = None, given: int = 0) -> Sc
         if keep < 1:
             raise SettingsError(f"--lights must be all, first or a count ≥ 1, got {choice!r}")
     dropped = scene.lights[keep:]
-    if dropped:
+    if dropped and choice is not None:
         import warnings
 
-        why = "--light given" if choice is None else f"--lights {choice}"
+        why = f"--lights {choice}"
         names = ", ".join(getattr(each, "name", "") or type(each).__name__ for each in dropped)
         warnings.warn(f"rendering {keep} of the scene's {len(scene.lights)} lights ({why}); "
                       f"not rendered: {names} (--lights all renders every one)", stacklevel=2)
-        del scene.lights[keep:]
+    del scene.lights[keep:]
     return scene
 
 
