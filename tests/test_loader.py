@@ -440,9 +440,13 @@ def assert_same_scene(a: Scene, b: Scene):
         assert (ca.yfov, ca.aspect, ca.znear, ca.zfar) == (cb.yfov, cb.aspect, cb.znear, cb.zfar)
     assert [type(x) for x in a.lights] == [type(x) for x in b.lights]
     for la, lb in zip(a.lights, b.lights):
-        np.testing.assert_allclose(lb.direction, la.direction, atol=1e-12)
+        if not isinstance(la, PointLight):  # a point light shines every way
+            np.testing.assert_allclose(lb.direction, la.direction, atol=1e-12)
         np.testing.assert_array_equal(lb.color, la.color)
         assert (la.intensity, la.name) == (lb.intensity, lb.name)
+        if isinstance(la, PointLight):
+            np.testing.assert_allclose(lb.position, la.position, atol=1e-12)
+            assert la.range == lb.range
         if isinstance(la, SpotLight):
             np.testing.assert_allclose(lb.position, la.position, atol=1e-12)
             assert (la.inner_cone_angle, la.outer_cone_angle, la.range) == (
