@@ -124,6 +124,26 @@ class Viewer:
         if canvas is not None:
             self._attach(canvas)
 
+    @classmethod
+    def show_in_notebook(cls, scene="cornell", width: int = 640, height: int = 480, *,
+                         canvas_class=None, **options):
+        """A viewer on a new Jupyter canvas widget (notebook.py; needs jupyter_rfb); in a
+        notebook cell it displays as that live widget. `canvas_class`: another rendercanvas
+        canvas class instead (the tests use the offscreen one)."""
+        from .notebook import notebook_canvas
+
+        scene = as_scene(scene)
+        canvas = notebook_canvas(f"wgpu-il: {scene.name}", width, height, canvas_class)
+        return cls(canvas, scene, size=(width, height), **options)
+
+    def _ipython_display_(self):
+        """In a notebook, a viewer shows as its canvas (a live widget on a Jupyter canvas); one
+        without a canvas shows a still of its current view."""
+        from IPython.display import display
+        from PIL import Image
+
+        display(self.canvas if self.canvas is not None else Image.fromarray(self.draw()))
+
     # -- set-up --------------------------------------------------------------------------
 
     def _choose_hud(self, hud: str) -> str:
