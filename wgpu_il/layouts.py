@@ -91,7 +91,7 @@ LIGHT_VIEW = Struct("LightView", LIGHT_VIEW_FIELDS)
 
 #: one typed struct per light kind (lights.py), aliased to LightUniforms by its <light> include
 SPOT_LIGHT = Struct("SpotLightUniforms", LIGHT_VIEW_FIELDS + [
-    ("position", "vec4f"),       # xyz
+    ("position", "vec4f"),       # xyz; w: 1 / glTF range (0: unlimited)
     ("direction", "vec4f"),      # xyz: unit direction the light travels along (its axis)
     ("radiant", "vec4f"),        # rgb = colour × intensity (cd)
     ("cone", "vec4f"),           # cos(inner), cos(outer), glTF scale 1/max(1e-3, cos i − cos o), tan(fov/2)
@@ -99,6 +99,13 @@ SPOT_LIGHT = Struct("SpotLightUniforms", LIGHT_VIEW_FIELDS + [
 DIRECTIONAL_LIGHT = Struct("DirectionalLightUniforms", LIGHT_VIEW_FIELDS + [
     ("direction", "vec4f"),      # xyz: unit direction the light travels along
     ("radiant", "vec4f"),        # rgb = colour × illuminance (lux)
+])
+
+#: one face of a point light's cube (lights.py POINT): a 90° perspective view along ±axis
+POINT_LIGHT = Struct("PointLightUniforms", LIGHT_VIEW_FIELDS + [
+    ("position", "vec4f"),       # xyz; w: 1 / glTF range (0: unlimited)
+    ("direction", "vec4f"),      # xyz: the face's axis (unit, ±x/±y/±z); w: the axis index 0..2
+    ("radiant", "vec4f"),        # rgb = colour × intensity (cd)
 ])
 
 MATERIAL = Struct("MaterialUniforms", [
@@ -192,7 +199,7 @@ BLUR_PARAMS = Struct("BlurParams", [
     ("weights", "vec4f"),        # normal power, depth sharpness, min weight, spatial σ (low-res texels)
 ])
 
-ALL = [CAMERA, LIGHT_VIEW, SPOT_LIGHT, DIRECTIONAL_LIGHT, MATERIAL, IL_PARAMS, UPSAMPLE_PARAMS,
+ALL = [CAMERA, LIGHT_VIEW, SPOT_LIGHT, DIRECTIONAL_LIGHT, POINT_LIGHT, MATERIAL, IL_PARAMS, UPSAMPLE_PARAMS,
        COMPOSITE_PARAMS, TEMPORAL_PARAMS, TONEMAP_PARAMS, GRID_PARAMS, BLOCKED_PARAMS, BLUR_PARAMS,
        LIGHTMAP_PARAMS, BVH_PARAMS, RADIX_PARAMS, DIRECT_TRACED_PARAMS]
 

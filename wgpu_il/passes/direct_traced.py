@@ -80,7 +80,8 @@ class DirectTracedPass(Pass):
             self._trace_bind_group = BvhStructure.trace_group().bind_group(
                 self.device, bvh.trace_resources())
             self._trace_key = trace_key
-        encoder.clear_buffer(self.stats, 0, self.stats.size)
+        if ctx.light_index == 0:  # several lights: every light's cut traces are counted
+            encoder.clear_buffer(self.stats, 0, self.stats.size)
         cp = encoder.begin_compute_pass(label=self.name,
                                         timestamp_writes=ctx.timer.writes(self.name))
         cp.set_pipeline(self.pipeline)
