@@ -45,27 +45,48 @@ def texture(device, name: str, size, fmt: str, usage=TEXTURE_RW):
     return device.create_texture(label=name, size=(size[0], size[1], 1), format=fmt, usage=usage)
 
 
+def texture_row_bytes(tex) -> int:
+    """Bytes per row of a texture's read-back copy (texture-to-buffer copies need 256-byte rows)."""
+    return -(-tex.size[0] * FORMATS[tex.format][0] // 256) * 256
+
+
+def copy_texture_to(encoder, tex, buf):
+    """Record the copy of `tex` into the MAP_READ buffer `buf` (texture_row_bytes rows)."""
+    w, h = tex.size[0], tex.size[1]
+    src = {"texture": tex, "mip_level": 0, "origin": (0, 0, 0)}
+    if tex.format.startswith("depth"):
+        src["aspect"] = "depth-only"
+    encoder.copy_texture_to_buffer(src, {"buffer": buf, "offset": 0,
+                                         "bytes_per_row": texture_row_bytes(tex),
+                                         "rows_per_image": h}, (w, h, 1))
+
+
+def texture_from_mapped(buf, tex) -> np.ndarray:
+    """The H×W×C array of a mapped buffer that copy_texture_to filled (copied out)."""
+    texel, dtype, channels = FORMATS[tex.format]
+    w, h = tex.size[0], tex.size[1]
+    raw = np.frombuffer(buf.read_mapped(copy=False), np.uint8).reshape(h, -1)[:, : w * texel]
+    return np.ascontiguousarray(raw).view(dtype).reshape(h, w, channels).copy()
+
+
+def readback_buffer(device, tex, label="readback"):
+    return device.create_buffer(label=label, size=texture_row_bytes(tex) * tex.size[1],
+                                usage=wgpu.BufferUsage.COPY_DST | wgpu.BufferUsage.MAP_READ)
+
+
 def read_textures(device, textures: dict) -> dict[str, np.ndarray]:
     """Copy every texture to a mapped buffer in one submission; returns H×W×C numpy arrays."""
     encoder = device.create_command_encoder(label="readback")
     staged = {}
     for name, tex in textures.items():
-        texel, dtype, channels = FORMATS[tex.format]
-        w, h = tex.size[0], tex.size[1]
-        row = -(-w * texel // 256) * 256  # texture-to-buffer copies need 256-byte rows
-        buf = device.create_buffer(size=row * h, usage=wgpu.BufferUsage.COPY_DST | wgpu.BufferUsage.MAP_READ)
-        src = {"texture": tex, "mip_level": 0, "origin": (0, 0, 0)}
-        if tex.format.startswith("depth"):
-            src["aspect"] = "depth-only"
-        encoder.copy_texture_to_buffer(src, {"buffer": buf, "offset": 0, "bytes_per_row": row,
-                                             "rows_per_image": h}, (w, h, 1))
-        staged[name] = (buf, row, w, h, texel, dtype, channels)
+        buf = readback_buffer(device, tex)
+        copy_texture_to(encoder, tex, buf)
+        staged[name] = (buf, tex)
     device.queue.submit([encoder.finish()])
     out = {}
-    for name, (buf, row, w, h, texel, dtype, channels) in staged.items():
+    for name, (buf, tex) in staged.items():
         buf.map_sync(wgpu.MapMode.READ)
-        raw = np.frombuffer(buf.read_mapped(), np.uint8).reshape(h, row)[:, : w * texel]
-        out[name] = np.ascontiguousarray(raw).view(dtype).reshape(h, w, channels).copy()
+        out[name] = texture_from_mapped(buf, tex)
         buf.unmap()
         buf.destroy()
     return out
@@ -108,14 +129,37 @@ class GpuTimer:
         if self.enabled and self.names:
             encoder.resolve_query_set(self.query_set, 0, 2 * len(self.names), self.resolved, 0)
 
+    def copy_to(self, encoder, buffer, offset: int = 0) -> int:
+        """Record the copy of this frame's resolved timestamps into `buffer` at `offset` (a
+        read-back ring slot: the frames in flight share the query set, since the queue runs
+        their passes, resolves and copies in submission order); returns the bytes copied."""
+        if not self.enabled or not self.names:
+            return 0
+        size = 16 * len(self.names)
+        encoder.copy_buffer_to_buffer(self.resolved, 0, buffer, offset, size)
+        return size
+
+    @property
+    def bytes_per_frame(self) -> int:
+        """Most bytes copy_to copies for one frame."""
+        return 16 * self.MAX_PASSES if self.enabled else 0
+
     def read(self) -> dict[str, float]:
         """Milliseconds per pass (summed when a name repeats) plus 'frame': first start to last end."""
         if not self.enabled or not self.names:
             return {}
-        ticks = np.frombuffer(self.device.queue.read_buffer(self.resolved, 0, 16 * len(self.names)),
-                              np.uint64).astype(np.int64).reshape(-1, 2)
-        out: dict[str, float] = {}
-        for name, (start, end) in zip(self.names, ticks):
-            out[name] = out.get(name, 0.0) + max(int(end - start), 0) * 1e-6  # ns → ms
-        out["frame"] = max(int(ticks[:, 1].max() - ticks[:, 0].min()), 0) * 1e-6
-        return out
+        return timings_ms(self.names, self.device.queue.read_buffer(self.resolved, 0,
+                                                                     16 * len(self.names)))
+
+
+def timings_ms(names: list[str], raw) -> dict[str, float]:
+    """Pass name → GPU ms (summed when a name repeats) plus 'frame' (first start to last end) from
+    the resolved begin/end timestamps of `names` (raw bytes, 16 per pass)."""
+    if not names:
+        return {}
+    ticks = np.frombuffer(raw, np.uint64, count=2 * len(names)).astype(np.int64).reshape(-1, 2)
+    out: dict[str, float] = {}
+    for name, (start, end) in zip(names, ticks):
+        out[name] = out.get(name, 0.0) + max(int(end - start), 0) * 1e-6  # ns → ms
+    out["frame"] = max(int(ticks[:, 1].max() - ticks[:, 0].min()), 0) * 1e-6
+    return out

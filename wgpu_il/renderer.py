@@ -223,6 +223,11 @@ class Renderer:
         else:
             raise PoolOverflowError(f"indirect shadows still incomplete after "
                                     f"{MAX_SHADOW_REBUILDS} rebuilds of the frame")
+        return self.shadow_stats(ctx, blocked, st)
+
+    def shadow_stats(self, ctx, blocked, st: dict) -> dict:
+        """Frame.stats of the indirect shadows from the blocked pass's counters `st`."""
+        s, structure = ctx.settings, ctx.structure
         stats = {"segments_traced": st["segments"], "shadow_pixels": s.shadow_size[0] * s.shadow_size[1],
                  "shadow_offset": structure.offset,
                  "max_dda_steps": st["max_steps"],
@@ -261,7 +266,50 @@ class Renderer:
         Frame.buffers, a list names the ones wanted, () none (fastest: benchmarks, viewer).
         `read_image=False` skips reading back the frame itself too (Frame.color and .image are
         None): benchmarks use it, since a 1280×1024 float read-back takes longer than the frame
-        and a GPU left idle that long lowers its clocks, which skews the timings."""
+        and a GPU left idle that long lowers its clocks, which skews the timings.
+
+        render() waits for its frame (checks, read-backs); `frames()` keeps several in flight."""
+        t0 = time.perf_counter()
+        ctx, passes = self.begin_frame(scene, camera, light)
+        structure = ctx.structure
+        self.device.queue.submit([self.encode_frame(ctx).finish()])
+        # CPU time of uploading and encoding the frame; it excludes the waits that follow
+        # (the shadow passes' counter read-back, the buffer read-back)
+        cpu_ms = (time.perf_counter() - t0) * 1e3
+        shadow_stats = self._finish_shadows(ctx) if structure is not None else {}
+        # the structure's debug view (its debug_buffer) is read from its buffers
+        debug = structure.debug_buffer if structure is not None else None
+        occupancy = debug is not None and (buffers == "all" or debug in buffers)
+        if occupancy and buffers != "all":
+            buffers = [b for b in buffers if b != debug]
+        names = self._readback_names(passes, buffers, read_image)
+        if not names and not self.timer.enabled and structure is None:
+            # nothing is read back that would wait for the frame: wait for it here, so that a
+            # render() call still ends with the frame done (benchmarks time it)
+            self.device.queue.on_submitted_work_done_sync()
+        data = g.read_textures(self.device, {n: self.textures.texture(n) for n in names})
+        timings = self.timer.read()
+        if occupancy:
+            data[debug] = structure.debug_view()
+        return self.make_frame(ctx, data, buffers, timings, shadow_stats, cpu_ms)
+
+    def frames(self, scene: Scene, requests, depth: int = 3, buffers=(), read_image: bool = True,
+               recover: str = "rerender"):
+        """Render a sequence of `scene` with `depth` frames in flight (frameloop.FrameLoop):
+        yields one Frame per request, in order, each bit for bit what render() gives.
+        `requests`: an iterable of frameloop.FrameRequest, (camera, light) pairs or None (the
+        scene's own camera and light), pulled one frame ahead of the GPU. `recover`:
+        "rerender" re-renders an overflowed frame with render() before yielding it (offscreen
+        sequences); "flag" yields it with stats["overflowed"] set (live loops)."""
+        from .frameloop import FrameLoop
+
+        loop = FrameLoop(self, depth=depth, buffers=buffers, read_image=read_image,
+                         recover=recover)
+        return loop.run(scene, requests)
+
+    def begin_frame(self, scene: Scene, camera: Camera | None = None, light=None):
+        """Upload the scene, allocate textures, write the uniforms and prepare the structure and
+        the temporal history: the frame's (FrameContext, active passes), ready to encode."""
         camera = camera or scene.camera
         light = light or scene.light
         if camera is None:
@@ -272,12 +320,9 @@ class Renderer:
                              "DirectionalLight(...) (CLI: --light spot:PX,PY,PZ:TX,TY,TZ:CANDELA)")
         self._light_kind = kind = light_kind(light)
         s = self.settings
-        t0 = time.perf_counter()
         gpu_scene = self.upload(scene)
-        full, low, rsm = (s.width, s.height), s.il_size, (s.rsm_size, s.rsm_size)
         passes = self.active_passes()
-        sizes = {"full": full, "il": low, "rsm": rsm, "vpl": (s.vpl_size, s.vpl_size),
-                 "shadow": s.shadow_size}
+        sizes = self._sizes()
         self.textures.ensure([o for p in passes for o in p.outputs]
                              + list(CompositePass.placeholders), sizes)
         projection = self._write_uniforms(camera, light, kind, gpu_scene)
@@ -299,43 +344,53 @@ class Renderer:
             # not the temporal history, which carries last frame's light over
             self._poison(o.name for p in passes for o in p.outputs
                          if not o.name.startswith("temporal."))
-        encoder = self.device.create_command_encoder(label="frame")
+        return ctx, passes
+
+    def _sizes(self) -> dict:
+        """The frame's resolutions by name, made once per settings object."""
+        s = self.settings
+        cached = getattr(self, "_sizes_cache", None)
+        if cached is None or cached[0] is not s:
+            sizes = {"full": (s.width, s.height), "il": s.il_size, "rsm": (s.rsm_size, s.rsm_size),
+                     "vpl": (s.vpl_size, s.vpl_size), "shadow": s.shadow_size}
+            self._sizes_cache = cached = (s, sizes)
+        return cached[1]
+
+    def encode_frame(self, ctx, label: str = "frame"):
+        """A command encoder with the frame recorded (not finished)."""
+        encoder = self.device.create_command_encoder(label=label)
         self._record_frame(encoder, ctx)
-        self.device.queue.submit([encoder.finish()])
-        # CPU time of uploading and encoding the frame; it excludes the waits that follow
-        # (the shadow passes' counter read-back, the buffer read-back)
-        cpu_ms = (time.perf_counter() - t0) * 1e3
-        shadow_stats = self._finish_shadows(ctx) if structure is not None else {}
-        # the structure's debug view (its debug_buffer) is read from its buffers
-        debug = structure.debug_buffer if structure is not None else None
-        occupancy = debug is not None and (buffers == "all" or debug in buffers)
-        if occupancy and buffers != "all":
-            buffers = [b for b in buffers if b != debug]
-        names = self._readback_names(passes, buffers, read_image)
-        if not names and not self.timer.enabled and structure is None:
-            # nothing is read back that would wait for the frame: wait for it here, so that a
-            # render() call still ends with the frame done (benchmarks time it)
-            self.device.queue.on_submitted_work_done_sync()
-        data = g.read_textures(self.device, {n: self.textures.texture(n) for n in names})
-        timings = self.timer.read()
+        return encoder
+
+    def make_frame(self, ctx, data: dict, buffers, timings: dict, shadow_stats: dict,
+                   cpu_ms: float) -> Frame:
+        """The Frame of `ctx` from its read-back textures (`data`: name → array, "hdr" and
+        "display" the image), GPU timings and shadow statistics."""
+        s, gpu_scene, projection = ctx.settings, ctx.gpu_scene, ctx.projection
+        full, low, rsm = ctx.sizes["full"], ctx.sizes["il"], ctx.sizes["rsm"]
         hdr = data.pop("hdr", None)
         display = data.pop("display", None)
         if hdr is not None and (buffers == "all" or "hdr" in buffers):
             data["hdr"] = hdr
         if display is not None and (buffers == "all" or "display" in buffers):
             data["display"] = display
-        if occupancy:
-            data[debug] = structure.debug_view()
         stats = {"pixels": full[0] * full[1], "triangles": gpu_scene.triangle_count,
                  "rsm_texels": rsm[0] * rsm[1], "rsm_texel_side": projection.texel_side}
         if s.il != "off":
-            per_pixel = self.passes["indirect"].vpl_evaluations_per_pixel(ctx.vpls[1])
+            indirect = self._instance_of(IndirectLightPass, s)
+            per_pixel = indirect.vpl_evaluations_per_pixel(ctx.vpls[1])
             stats["il_pixels"] = low[0] * low[1]
             stats["vpl_evaluations"] = low[0] * low[1] * per_pixel
         stats.update(shadow_stats)
         return Frame(color=None if hdr is None else hdr[..., :3].copy(),
                      image=None if display is None else display[..., :3].copy(), buffers=data,
                      timings=timings, stats=stats, cpu_ms=cpu_ms)
+
+    def _instance_of(self, cls, settings):
+        """The pass instance of `cls` for `settings` (the settings a frame in flight was
+        recorded with, which may differ from the current ones)."""
+        kind = self._light_kind.name if getattr(cls, "light_dependent", False) else None
+        return self._pass_cache[(cls, cls.key(settings), kind)]
 
     def _frame_bind_group(self):
         """The shared FRAME group (camera, light view, G-buffer), rebuilt only when textures are."""

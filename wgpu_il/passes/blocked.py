@@ -149,8 +149,10 @@ class BlockedLightPass(Pass):
         cp.dispatch_workgroups(gx, gy, 1)
         cp.end()
 
-    def read_stats(self) -> dict:
-        w = [int(x) for x in g.read_buffer(self.device, self.stats)]
+    def read_stats(self, words=None) -> dict:
+        """The trace's counters; `words`: the stats buffer's u32 words read back already (a
+        frame in flight's copy), else read now (waits for the GPU)."""
+        w = [int(x) for x in (g.read_buffer(self.device, self.stats) if words is None else words)]
         return {"segments": w[0] + (w[1] << 32), "max_steps": w[2], "max_visits": w[3],
                 "truncated": w[4], "steps": w[5] + (w[6] << 32), "visits": w[7] + (w[8] << 32)}
 

@@ -256,7 +256,10 @@ class StructureBuild(ShadowStructure):
         cp.end()
 
     def read_state(self) -> dict:
-        count, overflow, big, rows = g.read_buffer(self.device, self.state)
+        """The state block; a frame loop sets `late_state` (the u32 words of a frame in flight's
+        copy of it) to check that frame without waiting for the GPU."""
+        words = getattr(self, "late_state", None)
+        count, overflow, big, rows = g.read_buffer(self.device, self.state) if words is None else words
         return {self.count_name: int(count), "overflow": int(overflow), "big": int(big),
                 "big_rows": int(rows)}
 

@@ -1,0 +1,119 @@
+"""Frames in flight (issue 14): the pipelined loop's frames against single render() calls, late
+shadow checks on a deliberate pool overflow, frame bookkeeping, and a bounded read-back ring."""
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from wgpu_il.frameloop import FrameLoop, FrameRequest
+from wgpu_il.scene import Camera
+from wgpu_il.scenes.builtins import make_cornell, make_occluder
+
+pytestmark = pytest.mark.gpu
+
+SMALL = dict(rsm_size=32, kernel=5, vpl_level=0)
+
+
+def moving_requests(scene, count):
+    """A camera that dollies and a light that swings: every frame differs."""
+    cam, light = scene.camera, scene.light
+    target = cam.position + cam.forward
+    out = []
+    for i in range(count):
+        eye = cam.position + np.array([0.04 * i, 0.02 * i, 0.0])
+        camera = Camera.look_at(eye, target, yfov_degrees=np.degrees(cam.yfov))
+        moved = dataclasses.replace(light, position=light.position + np.array([0.03 * i, 0, 0]))
+        out.append(FrameRequest(camera=camera, light=moved))
+    return out
+
+
+@pytest.mark.parametrize("shadows", ["off", "grid"])
+def test_pipelined_frames_equal_single_renders(shadows):
+    """Frames in flight (depth 3) are bit for bit the frames render() gives one at a time, for a
+    moving camera and light, with and without grid shadows; timings and stats follow along."""
+    from wgpu_il import Renderer
+
+    scene = make_cornell()
+    requests = moving_requests(scene, 5)
+    single = Renderer(40, 32, shadows=shadows, **SMALL)
+    expected = [single.render(scene, q.camera, q.light, buffers=()) for q in requests]
+    piped = Renderer(40, 32, shadows=shadows, **SMALL)
+    got = list(piped.frames(scene, requests, depth=3))
+    assert len(got) == len(expected)
+    for i, (a, b) in enumerate(zip(got, expected)):
+        np.testing.assert_array_equal(a.color, b.color, err_msg=f"frame {i}")
+        np.testing.assert_array_equal(a.image, b.image, err_msg=f"frame {i}")
+        assert a.stats["frame_index"] == i and not a.stats["overflowed"]
+        assert set(a.timings) == set(b.timings)
+        if shadows != "off":
+            assert a.stats["segments_traced"] == b.stats["segments_traced"] > 0
+            assert a.stats["grid_nodes"] == b.stats["grid_nodes"]
+    # consecutive frames differ: the comparison would notice frames swapped in the ring
+    assert not np.array_equal(got[0].color, got[-1].color)
+
+
+def test_timings_belong_to_their_frame():
+    """Alternating shadows on/off between frames in flight: only the frames recorded with
+    shadows carry the blocked pass's timing and the trace's statistics."""
+    from wgpu_il import Renderer
+
+    scene = make_cornell()
+    r = Renderer(40, 32, **SMALL)
+    loop = FrameLoop(r, depth=3, read_image=False)
+    on = []
+    frames = []
+    for i in range(6):
+        if len(loop.pending) == loop.depth:
+            frames.append(loop.collect())
+        r.configure(shadows="grid" if i % 2 else "off")
+        on.append(i % 2 == 1)
+        loop.submit(scene)
+    frames += loop.drain()
+    assert [f.stats["frame_index"] for f in frames] == list(range(6))
+    for f, shadows in zip(frames, on):
+        assert ("segments_traced" in f.stats) == shadows
+        if r.timer.enabled:
+            assert ("blocked" in f.timings) == shadows
+
+
+def test_pool_overflow_in_flight_is_flagged_and_recovered():
+    """A 16-node pool overflows in the first frames in flight. Live (recover="flag"): those
+    frames come back flagged, the pool grows, later frames are complete and equal render()'s.
+    Offscreen (recover="rerender"): no frame is wrong, every one equals render()'s."""
+    from wgpu_il import Renderer
+
+    scene = make_occluder()
+    kw = dict(rsm_size=32, kernel=5, vpl_level=0, shadows="grid")
+    reference = Renderer(48, 40, **kw).render(scene, buffers=())
+
+    live = Renderer(48, 40, node_capacity=16, **kw)
+    frames = list(live.frames(scene, [None] * 6, depth=3, recover="flag"))
+    flagged = [f.stats["overflowed"] for f in frames]
+    assert flagged[0] and not any(flagged[3:]), flagged
+    for f in frames[3:]:
+        np.testing.assert_array_equal(f.color, reference.color)
+    assert live.grid_pass.capacity >= 1.25 * frames[-1].stats["grid_nodes"] > 16
+
+    offscreen = Renderer(48, 40, node_capacity=16, **kw)
+    frames = list(offscreen.frames(scene, [None] * 4, depth=2, recover="rerender"))
+    assert frames[0].stats.get("rerendered")
+    for f in frames:
+        np.testing.assert_array_equal(f.color, reference.color)
+
+
+def test_ring_stays_bounded():
+    """300 pipelined frames: the read-back ring holds depth slots whatever the frame count,
+    and the device's live buffer count does not grow."""
+    from wgpu_il import Renderer
+
+    scene = make_cornell()
+    r = Renderer(16, 16, rsm_size=16, kernel=3, vpl_level=0, shadows="grid")
+    loop = FrameLoop(r, depth=3, buffers=["direct"], read_image=True)
+    counts = []
+    for i, frame in enumerate(loop.run(scene, [None] * 300)):
+        if i in (20, 299):
+            counts.append(loop.buffer_count())
+    assert counts[0] == counts[1] == 3 * 4  # per slot: small + hdr, display, direct
+    assert loop.collected == 300 and not loop.pending
+    assert loop.wall_fps() > 0

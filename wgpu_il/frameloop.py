@@ -1,0 +1,277 @@
+"""Frames in flight: the pipelined frame loop behind `Renderer.frames()` (the viewer, `animate`,
+`bench`).
+
+render() waits for its own frame: the shadow structure's counters, the timestamps and the image
+are read back before it returns, so CPU and GPU take turns (H100, cornell 1280×1024: GPU 1.03 ms
+a frame, 3.34 ms wall per render()). Here frame i is recorded and submitted while frames
+i-1 … i-depth+1 are still on the GPU. Everything a frame reads back (timestamps, the structure's
+state block, the blocked pass's counters, the requested textures) is copied, in the frame's own
+command buffer, into read-back buffers of a ring of `depth` slots and mapped asynchronously
+(GPUBuffer.map_async); frame i is collected (mapped, checked, turned into a Frame) just before
+frame i+depth is submitted into its slot. The queue runs submissions in order, so the frames in
+flight can share every texture, uniform, query set and structure buffer: only the read-back
+buffers need one copy per slot, and the ring bounds them (no growth over any number of frames).
+
+Indirect-shadow checks are done late, on the frame's own copy of the counters: a pool overflow
+(or loops cut short by the driver) grows the structure (or splits the VPL chunks) for the frames
+recorded from then on. The overflowed frame itself is never returned as correct: with
+recover="rerender" (offscreen sequences) it is rendered again by render(), which checks and
+re-renders until complete; with recover="flag" (live loops) it is returned with
+stats["overflowed"] = True and the next frames are right.
+"""
+
+from __future__ import annotations
+
+import time
+from collections import deque
+from dataclasses import dataclass, field
+
+import numpy as np
+import wgpu
+
+from . import gpu as g
+from .errors import SceneError
+from .passes.blocked import BlockedLightPass
+
+#: bytes of the blocked pass's counters (passes/blocked.py BINDINGS "stats") and of a structure
+#: build's state block (passes/structures/base.py StructureBuild.state)
+BLOCKED_STATS_BYTES = 48
+STATE_BYTES = 16
+
+
+@dataclass
+class FrameRequest:
+    """One frame of a pipelined sequence: camera and light (None: the scene's), and `prepare`,
+    called with the scene just before the frame is recorded (and again should the frame be
+    rendered once more after an overflow), for what changes the scene itself (mesh transforms)."""
+
+    camera: object = None
+    light: object = None
+    prepare: object = None
+    tag: object = None
+
+
+def as_request(item) -> FrameRequest:
+    if isinstance(item, FrameRequest):
+        return item
+    if item is None:
+        return FrameRequest()
+    camera, light = item
+    return FrameRequest(camera=camera, light=light)
+
+
+class _Slot:
+    """One ring slot's read-back buffers: `small` (timestamps, state block, blocked counters)
+    and one per texture read back, reused while their sizes hold."""
+
+    def __init__(self, device, small_bytes: int):
+        self.device = device
+        self.small = device.create_buffer(label="frame read-back", size=max(small_bytes, 16),
+                                          usage=wgpu.BufferUsage.COPY_DST
+                                          | wgpu.BufferUsage.MAP_READ)
+        self.textures: dict[str, object] = {}
+
+    def texture_buffer(self, name: str, tex):
+        size = g.texture_row_bytes(tex) * tex.size[1]
+        buf = self.textures.get(name)
+        if buf is None or buf.size != size:
+            if buf is not None:
+                buf.destroy()
+            buf = self.textures[name] = g.readback_buffer(self.device, tex, f"read-back {name}")
+        return buf
+
+    def buffer_count(self) -> int:
+        return 1 + len(self.textures)
+
+
+@dataclass
+class _InFlight:
+    """A submitted frame waiting to be collected."""
+
+    index: int
+    request: FrameRequest
+    slot: _Slot
+    ctx: object
+    timer_names: list
+    state_offset: int | None     # where the structure's state block lies in slot.small
+    stats_offset: int | None     # where the blocked pass's counters lie
+    textures: dict               # name → texture copied into slot.textures[name]
+    cpu_ms: float
+    submitted: float
+    promises: list = field(default_factory=list)
+
+
+class FrameLoop:
+    """Keeps `depth` frames in flight (see the module docstring). `submit` records and submits
+    a frame, `collect` returns the oldest one's Frame, `run` does both over a sequence."""
+
+    def __init__(self, renderer, depth: int = 3, buffers=(), read_image: bool = True,
+                 recover: str = "rerender"):
+        if depth < 1:
+            raise SceneError(f"frames in flight must be at least 1, got {depth}")
+        if recover not in ("rerender", "flag"):
+            raise SceneError(f"recover must be 'rerender' or 'flag', got {recover!r}")
+        self.renderer = renderer
+        self.depth = depth
+        self.buffers = buffers
+        self.read_image = read_image
+        self.recover = recover
+        timer = renderer.timer
+        self._small_bytes = timer.bytes_per_frame + STATE_BYTES + BLOCKED_STATS_BYTES
+        self.slots = [_Slot(renderer.device, self._small_bytes) for _ in range(depth)]
+        self.pending: deque[_InFlight] = deque()
+        self.submitted = 0
+        self.collected = 0
+        self.overflowed = 0
+        self.rerendered = 0
+        self.first_submit: float | None = None
+        self.last_done: float | None = None
+
+    # -- one frame -----------------------------------------------------------------------------
+
+    def submit(self, scene, request=None) -> _InFlight:
+        """Record and submit the next frame (collecting the oldest first if the ring is full:
+        use `collect` before `submit` to get it; here it is kept in `ready`)."""
+        if len(self.pending) >= self.depth:
+            raise RuntimeError("the ring is full: collect() the oldest frame first")
+        r = self.renderer
+        request = as_request(request)
+        t0 = time.perf_counter()
+        if request.prepare is not None:
+            request.prepare(scene)
+        ctx, passes = r.begin_frame(scene, request.camera, request.light)
+        if self.first_submit is None:
+            self.first_submit = t0
+        structure = ctx.structure
+        names = self._texture_names(passes, structure)
+        slot = self.slots[self.submitted % self.depth]
+        encoder = r.encode_frame(ctx)
+        timer_names = list(r.timer.names)
+        offset = r.timer.copy_to(encoder, slot.small, 0)
+        state_offset = stats_offset = None
+        if structure is not None:
+            state = getattr(structure, "state", None)
+            if state is not None and hasattr(structure, "read_state"):
+                state_offset = offset
+                encoder.copy_buffer_to_buffer(state, 0, slot.small, offset, STATE_BYTES)
+                offset += STATE_BYTES
+            blocked = r._instance_of(BlockedLightPass, ctx.settings)
+            stats_offset = offset
+            encoder.copy_buffer_to_buffer(blocked.stats, 0, slot.small, offset, BLOCKED_STATS_BYTES)
+            offset += BLOCKED_STATS_BYTES
+        textures = {n: r.textures.texture(n) for n in names}
+        for name, tex in textures.items():
+            g.copy_texture_to(encoder, tex, slot.texture_buffer(name, tex))
+        r.device.queue.submit([encoder.finish()])
+        frame = _InFlight(self.submitted, request, slot, ctx, timer_names, state_offset,
+                          stats_offset, textures, (time.perf_counter() - t0) * 1e3,
+                          time.perf_counter())
+        # mapped asynchronously: the device's poll thread resolves these when the frame is done
+        frame.promises = [slot.small.map_async(wgpu.MapMode.READ)]
+        frame.promises += [slot.textures[n].map_async(wgpu.MapMode.READ) for n in textures]
+        self.pending.append(frame)
+        self.submitted += 1
+        return frame
+
+    def _texture_names(self, passes, structure) -> list[str]:
+        buffers = self.buffers
+        debug = structure.debug_buffer if structure is not None else None
+        if debug is not None and buffers != "all" and debug in buffers:
+            raise SceneError(f"buffer {debug!r} is read from the structure after the frame: "
+                             "use render(), not the pipelined frames()")
+        return self.renderer._readback_names(passes, buffers, self.read_image)
+
+    def collect(self):
+        """The oldest frame in flight as a Frame (waits for it if it is not done yet)."""
+        frame = self.pending.popleft()
+        for promise in frame.promises:
+            promise.sync_wait()
+        self.last_done = time.perf_counter()
+        slot, r, ctx = frame.slot, self.renderer, frame.ctx
+        small = np.frombuffer(slot.small.read_mapped(0, self._small_bytes), np.uint8).copy()
+        slot.small.unmap()
+        data = {}
+        for name, tex in frame.textures.items():
+            buf = slot.textures[name]
+            data[name] = g.texture_from_mapped(buf, tex)
+            buf.unmap()
+        timings = g.timings_ms(frame.timer_names, small[:16 * len(frame.timer_names)].tobytes())
+        complete, shadow_stats = True, {}
+        if ctx.structure is not None:
+            complete, shadow_stats = self._late_shadow_check(frame, small)
+        self.collected += 1
+        if not complete:
+            self.overflowed += 1
+            if self.recover == "rerender":
+                return self._rerender(frame)
+        out = r.make_frame(ctx, data, self.buffers, timings, shadow_stats, frame.cpu_ms)
+        out.stats["frame_index"] = frame.index
+        out.stats["overflowed"] = not complete
+        return out
+
+    def _late_shadow_check(self, frame, small: np.ndarray):
+        """The structure's and the blocked pass's checks on this frame's own counters. A check
+        that fails grows the structure (or splits the VPL chunks) for the frames recorded next;
+        returns (complete, shadow stats)."""
+        r, ctx = self.renderer, frame.ctx
+        structure = ctx.structure
+        blocked = r._instance_of(BlockedLightPass, ctx.settings)
+        if frame.state_offset is not None:
+            words = small[frame.state_offset:frame.state_offset + STATE_BYTES].view(np.uint32)
+            structure.late_state = [int(w) for w in words]
+            try:
+                complete = structure.check()
+            finally:
+                structure.late_state = None
+        else:
+            complete = structure.check()  # a structure without a state block: checked now
+        words = small[frame.stats_offset:frame.stats_offset + BLOCKED_STATS_BYTES].view(np.uint32)
+        st = blocked.read_stats(words)
+        if complete:
+            complete = blocked.check(st)
+        return complete, r.shadow_stats(ctx, blocked, st)
+
+    def _rerender(self, frame):
+        """An overflowed frame again, through render() (which checks and re-renders until the
+        frame is complete), after the frames in flight (the queue keeps their order)."""
+        r = self.renderer
+        request = frame.request
+        if request.prepare is not None:
+            request.prepare(frame.ctx.scene)
+        settings = r.settings
+        r.settings = frame.ctx.settings
+        try:
+            out = r.render(frame.ctx.scene, request.camera, request.light, buffers=self.buffers,
+                           read_image=self.read_image)
+        finally:
+            r.settings = settings
+        self.rerendered += 1
+        out.stats["frame_index"] = frame.index
+        out.stats["overflowed"] = True
+        out.stats["rerendered"] = True
+        return out
+
+    # -- a sequence ----------------------------------------------------------------------------
+
+    def run(self, scene, requests):
+        """Yield a Frame per request, in order, `depth` frames in flight."""
+        for request in requests:
+            if len(self.pending) >= self.depth:
+                yield self.collect()
+            self.submit(scene, request)
+        while self.pending:
+            yield self.collect()
+
+    def drain(self) -> list:
+        """Collect every frame still in flight."""
+        return [self.collect() for _ in range(len(self.pending))]
+
+    def wall_fps(self) -> float | None:
+        """Frames collected per wall second, first submit to the last frame done."""
+        if self.first_submit is None or self.last_done is None or not self.collected:
+            return None
+        return self.collected / max(self.last_done - self.first_submit, 1e-9)
+
+    def buffer_count(self) -> int:
+        """Read-back buffers the ring holds (bounded: depth × (1 + textures read back))."""
+        return sum(s.buffer_count() for s in self.slots)
