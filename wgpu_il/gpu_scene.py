@@ -144,6 +144,7 @@ class GpuScene:
         self.positions = self.normals = self.uvs = self.indices = None
         self.version = 0
         self.last_upload = UploadStats()
+        self._bundles = {}  # id(pipelines) → (what the bundle was recorded from, render bundle)
         self.upload_geometry(scene)
 
     # -- keeping the GPU copy current ----------------------------------------------------------
@@ -265,6 +266,24 @@ class GpuScene:
         return MATERIAL_GROUP.bind_group(self.device, {
             "material": ubuf, "base_color_texture": tex.create_view(),
             "base_color_sampler": self.sampler})
+
+    def draw_bundled(self, render_pass, pipelines, view_group, color_formats,
+                     depth_format: str = "depth32float"):
+        """draw() with `view_group` as group 0, from a render bundle recorded once and replayed
+        while the pass's pipelines, the view group and the geometry buffers stay the same
+        (moved meshes are written into the same buffers, so the bundle stays valid): one call
+        instead of 3 per mesh plus 5 (the Python side of a frame is mostly such calls)."""
+        key = (pipelines, view_group, self.positions, self.normals, self.uvs, self.indices,
+               self.draws, self.materials)
+        cached = self._bundles.get(id(pipelines))
+        if cached is None or any(a is not b for a, b in zip(cached[0], key)):
+            encoder = self.device.create_render_bundle_encoder(
+                label="scene draws", color_formats=list(color_formats),
+                depth_stencil_format=depth_format)
+            encoder.set_bind_group(0, view_group)
+            self.draw(encoder, pipelines)
+            cached = self._bundles[id(pipelines)] = (key, encoder.finish())
+        render_pass.execute_bundles([cached[1]])
 
     def draw(self, render_pass, pipelines):
         """Issue every mesh's draw; `pipelines` maps double_sided → pipeline (cull none / back)."""

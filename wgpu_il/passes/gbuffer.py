@@ -64,7 +64,6 @@ class GBufferPass(Pass):
             depth_stencil_attachment={"view": textures["gbuffer.depth"], "depth_clear_value": 1.0,
                                       "depth_load_op": "clear", "depth_store_op": "store"},
             timestamp_writes=ctx.timer.writes(self.name))
-        rp.set_bind_group(0, ctx.camera_view)
-        ctx.gpu_scene.draw(rp, self.pipelines)
+        ctx.gpu_scene.draw_bundled(rp, self.pipelines, ctx.camera_view, ["rgba32uint"])
         rp.end()
         self.unpack.record(encoder, ctx)

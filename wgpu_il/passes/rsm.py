@@ -42,6 +42,6 @@ class RsmPass(Pass):
             depth_stencil_attachment={"view": textures["rsm.depth"], "depth_clear_value": 1.0,
                                       "depth_load_op": "clear", "depth_store_op": "store"},
             timestamp_writes=ctx.timer.writes(self.name))
-        rp.set_bind_group(0, ctx.light_view)
-        ctx.gpu_scene.draw(rp, self.pipelines)
+        ctx.gpu_scene.draw_bundled(rp, self.pipelines, ctx.light_view,
+                                   [o.format for o in self.outputs[:3]])
         rp.end()
