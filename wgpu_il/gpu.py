@@ -41,6 +41,18 @@ def uniform_buffer(device, struct, label: str):
                                 usage=wgpu.BufferUsage.UNIFORM | wgpu.BufferUsage.COPY_DST)
 
 
+def write_uniform(queue, buffer, data) -> None:
+    """queue.write_buffer(buffer, 0, data), skipped when `data` is what was last written into
+    `buffer` through here (the buffer keeps it; frames in flight see the writes in queue order).
+    Most per-frame uniforms repeat from frame to frame, and each write is a native call with
+    its own staging copy: only write uniform buffers that are written through here alone."""
+    raw = np.asarray(data).tobytes()
+    if getattr(buffer, "wgpu_il_written", None) == raw:
+        return
+    queue.write_buffer(buffer, 0, raw)
+    buffer.wgpu_il_written = raw
+
+
 def texture(device, name: str, size, fmt: str, usage=TEXTURE_RW):
     return device.create_texture(label=name, size=(size[0], size[1], 1), format=fmt, usage=usage)
 

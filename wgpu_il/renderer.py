@@ -39,6 +39,13 @@ from .settings import RenderSettings
 MAX_SHADOW_REBUILDS = 8
 
 
+def value_key(obj) -> tuple:
+    """A comparable key of a camera's or light's values (numpy arrays by their bytes)."""
+    return (type(obj), tuple(v.tobytes() if isinstance(v, np.ndarray)
+                             else repr(v) if isinstance(v, (list, dict)) else v
+                             for v in vars(obj).values()))
+
+
 def _always(settings) -> bool:
     return True
 
@@ -112,6 +119,8 @@ class Renderer:
         self._temporal_state = (False, None, None)
         self._blocker_triangles = 0  # of the last frame with indirect shadows (auto N)
         self._scene_cache: tuple | None = None
+        self._camera_cache = None  # (camera and image size, clip_from_world) last written
+        self._light_cache = None   # (light, scene bounds, RSM size; its projection) last written
         #: the last frame's FrameContext (tools record single passes from it)
         self.frame_context: FrameContext | None = None
 
@@ -408,7 +417,7 @@ class Renderer:
         """Is last frame's history usable? Not after a change of scene, size or settings
         (the textures may be new, or the light they hold came from other settings).
         Returns (valid, previous clip_from_world, eye) for the temporal pass."""
-        clip = camera_clip_from_world(camera, self.settings.width / self.settings.height)
+        clip = self._camera_cache[1]  # written by _write_uniforms for this camera
         key = (id(scene), self.textures.generation(), self.settings)
         valid = self._history is not None and self._history[0] == key
         previous = self._history[1] if valid else clip
@@ -448,16 +457,28 @@ class Renderer:
         return list(dict.fromkeys(wanted + (image if read_image else [])))
 
     def _write_uniforms(self, camera: Camera, light, kind, gpu_scene):
+        """Write the camera and light uniforms, each only when its inputs changed (most frames
+        of a sequence keep one of them: packing, the inverse and the light's projection cost
+        ~0.1 ms of Python a frame); returns the light's RSM projection."""
         s = self.settings
-        clip = camera_clip_from_world(camera, s.width / s.height)
-        self.device.queue.write_buffer(self.camera_buffer, 0, CAMERA.pack(
-            clip_from_world=clip, world_from_clip=np.linalg.inv(clip),
-            eye=[*camera.position, 1.0], viewport=[s.width, s.height, 1 / s.width, 1 / s.height],
-            **camera_ray_basis(camera, s.width / s.height)))
-        # the kind's first projection: one RSM per frame (a cube light will render each face)
-        proj = kind.projections(light, gpu_scene.bounds, s.rsm_size)[0]
-        self.device.queue.write_buffer(self.light_buffer, 0, kind.pack(light, proj, s.rsm_size))
-        return proj
+        queue = self.device.queue
+        camera_key = (value_key(camera), s.width, s.height)
+        if self._camera_cache is None or self._camera_cache[0] != camera_key:
+            clip = camera_clip_from_world(camera, s.width / s.height)
+            g.write_uniform(queue, self.camera_buffer, CAMERA.pack(
+                clip_from_world=clip, world_from_clip=np.linalg.inv(clip),
+                eye=[*camera.position, 1.0],
+                viewport=[s.width, s.height, 1 / s.width, 1 / s.height],
+                **camera_ray_basis(camera, s.width / s.height)))
+            self._camera_cache = (camera_key, clip)
+        light_key = (kind.name, value_key(light), np.asarray(gpu_scene.bounds).tobytes(),
+                     s.rsm_size)
+        if self._light_cache is None or self._light_cache[0] != light_key:
+            # the kind's first projection: one RSM per frame (a cube light will render each face)
+            proj = kind.projections(light, gpu_scene.bounds, s.rsm_size)[0]
+            g.write_uniform(queue, self.light_buffer, kind.pack(light, proj, s.rsm_size))
+            self._light_cache = (light_key, proj)
+        return self._light_cache[1]
 
     def _poison(self, names):
         for name in names:

@@ -108,14 +108,14 @@ class BlockedLightPass(Pass):
         low_size, full_size = ctx.sizes["shadow"], ctx.full
         prefix, side = ctx.vpls
         step = receiver_step(low_size, full_size)  # the same receivers as the IL pass
-        d.queue.write_buffer(self.il_params, 0, IL_PARAMS.pack(
+        g.write_uniform(d.queue, self.il_params, IL_PARAMS.pack(
             size=[*low_size, *full_size], scale=[*step, ctx.settings.d_min ** 2, side],
             rows=[0, 0, 1, 1]))
         count, row = self.vpls_per_pixel(side)
         pixels = low_size[0] * low_size[1]
         chunk, chunks = self._layout_chunks(count, pixels)
         self._chunks, self._used_chunk = chunks, chunk
-        d.queue.write_buffer(self.params, 0, BLOCKED_PARAMS.pack(vpls=[count, chunk, chunks, row]))
+        g.write_uniform(d.queue, self.params, BLOCKED_PARAMS.pack(vpls=[count, chunk, chunks, row]))
         size = 16 * pixels * chunks
         if self.partial is None or self.partial.size < size:
             if self.partial is not None:

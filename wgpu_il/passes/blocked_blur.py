@@ -33,7 +33,7 @@ class BlockedBlurPass(ComputePass):
     def record(self, encoder, ctx):
         t = ctx.textures
         # Same depth/normal weights as the IL upsampling, so both stop at the same edges.
-        self.device.queue.write_buffer(self.params, 0, BLUR_PARAMS.pack(
+        g.write_uniform(self.device.queue, self.params, BLUR_PARAMS.pack(
             size=[*ctx.sizes["shadow"], *ctx.full],
             weights=[NORMAL_POWER, DEPTH_SHARPNESS, MIN_WEIGHT, SIGMA]))
         bg = self.bind(ctx.generation, {"params": self.params, "lowres": t["shadow.blocked_lowres"],

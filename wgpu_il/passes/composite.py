@@ -32,7 +32,7 @@ class CompositePass(ComputePass):
         s, t = ctx.settings, ctx.textures
         temporal = temporal_on(s)
         irradiance = "il.temporal" if temporal else "il.upsampled"
-        self.device.queue.write_buffer(self.params, 0, COMPOSITE_PARAMS.pack(
+        g.write_uniform(self.device.queue, self.params, COMPOSITE_PARAMS.pack(
             flags=[int(s.il != "off"), int(shadows_on(s) and not temporal), 0, 0]))
         bg = self.bind((ctx.generation, irradiance), {
             "params": self.params, "direct": t["direct"], "il_irradiance": t[irradiance],

@@ -86,7 +86,7 @@ class IndirectLightPass(ComputePass):
             self._bind_key = key
         d_min = ctx.settings.d_min
         for i, (begin, end) in enumerate(chunks):
-            self.device.queue.write_buffer(self.chunk_params[i], 0, IL_PARAMS.pack(
+            g.write_uniform(self.device.queue, self.chunk_params[i], IL_PARAMS.pack(
                 size=[*low_size, *full_size], scale=[*step, d_min ** 2, side],
                 rows=[begin, end, int(i == 0), int(i == len(chunks) - 1)]))
             self.dispatch(encoder, ctx, self._groups[i], *low_size)

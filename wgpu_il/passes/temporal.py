@@ -35,7 +35,7 @@ class TemporalFilterPass(ComputePass):
     def record(self, encoder, ctx):
         t = ctx.textures
         history_valid, previous_clip, eye = ctx.temporal
-        self.device.queue.write_buffer(self.params, 0, TEMPORAL_PARAMS.pack(
+        g.write_uniform(self.device.queue, self.params, TEMPORAL_PARAMS.pack(
             previous_clip_from_world=previous_clip, eye=[*eye, 1.0],
             flags=[int(history_valid), int(shadows_on(ctx.settings)), 0, 0],
             weights=[ctx.settings.temporal, POSITION_TOLERANCE, 0, 0]))

@@ -24,7 +24,7 @@ class TonemapPass(ComputePass):
 
     def record(self, encoder, ctx):
         s, t = ctx.settings, ctx.textures
-        self.device.queue.write_buffer(self.params, 0, TONEMAP_PARAMS.pack(
+        g.write_uniform(self.device.queue, self.params, TONEMAP_PARAMS.pack(
             exposure=[2.0 ** s.exposure, OPERATORS[s.tonemap], 0, 0]))
         bg = self.bind(ctx.generation, {"params": self.params, "hdr": t["hdr"],
                                         "display_out": t["display"]})

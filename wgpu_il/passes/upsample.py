@@ -29,7 +29,7 @@ class BilateralUpsamplePass(ComputePass):
 
     def record(self, encoder, ctx):
         t = ctx.textures
-        self.device.queue.write_buffer(self.params, 0, UPSAMPLE_PARAMS.pack(
+        g.write_uniform(self.device.queue, self.params, UPSAMPLE_PARAMS.pack(
             size=[*ctx.low, *ctx.full], weights=[NORMAL_POWER, DEPTH_SHARPNESS, MIN_WEIGHT, 0]))
         bg = self.bind(ctx.generation, {"params": self.params, "lowres": t[self.source],
                                         "upsampled_out": t[self.target]})

@@ -56,7 +56,7 @@ class BrutePass(ShadowStructure):
         s = self.setup
         # the brute-force loop reads the range count (walk.y) and the triangle count (dims.z);
         # origin.w is the endpoint lift every trace shares
-        self.device.queue.write_buffer(self.params, 0, GRID_PARAMS.pack(
+        g.write_uniform(self.device.queue, self.params, GRID_PARAMS.pack(
             origin=[0.0, 0.0, 0.0, s.offset], cell=[0.0] * 4, inv_cell=[0.0] * 4,
             dims=[0, 0, s.triangles, 0], walk=[0, len(s.ranges), 0, 0]))
 

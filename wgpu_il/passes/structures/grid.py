@@ -162,7 +162,7 @@ class GridPass(ListStructureBuild):
 
     def write_params(self):
         s = self.setup
-        self.device.queue.write_buffer(self.params, 0, GRID_PARAMS.pack(
+        g.write_uniform(self.device.queue, self.params, GRID_PARAMS.pack(
             origin=[*s.origin, s.offset], cell=[*s.cell, 0.0], inv_cell=[*(1.0 / s.cell), 0.0],
             dims=[s.n, self.capacity, s.triangles, 0],
             walk=[-(-self.capacity // LIST_CHUNK) + 1, len(s.ranges), self.big_capacity, 0]))

@@ -333,10 +333,10 @@ class LightmapPass(ListStructureBuild):
         s = self.setup
         outer = -(-self.capacity // LIST_CHUNK) + 1
         q = self.device.queue
-        q.write_buffer(self.params, 0, GRID_PARAMS.pack(
+        g.write_uniform(q, self.params, GRID_PARAMS.pack(
             origin=[0.0, 0.0, 0.0, s.offset], cell=[0.0] * 4, inv_cell=[0.0] * 4,
             dims=[0, self.capacity, s.triangles, 0], walk=[outer, len(s.ranges), self.big_capacity, 0]))
-        q.write_buffer(self.map_params, 0, LIGHTMAP_PARAMS.pack(
+        g.write_uniform(q, self.map_params, LIGHTMAP_PARAMS.pack(
             clip_from_world=s.clip, dims=[s.size, s.buckets, self.capacity, s.triangles],
             walk=[outer, len(s.ranges), self.big_capacity, int(s.near_on)], depth=s.depth,
             buckets=[s.depth0, s.bucket_scale, BUCKET_PAD, float(s.log_buckets)],

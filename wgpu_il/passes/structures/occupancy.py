@@ -117,7 +117,7 @@ class OccupancyPass(StructureBuild):
 
     def write_params(self):
         s = self.setup
-        self.device.queue.write_buffer(self.params, 0, GRID_PARAMS.pack(
+        g.write_uniform(self.device.queue, self.params, GRID_PARAMS.pack(
             origin=[*s.origin, s.offset], cell=[*s.cell, 0.0], inv_cell=[*(1.0 / s.cell), 0.0],
             dims=[s.n, 0, s.triangles, 0], walk=[1, len(s.ranges), self.big_capacity, self.skip]))
 
