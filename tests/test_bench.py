@@ -13,11 +13,12 @@ from wgpu_il.bench import memory, options, report, run
 from wgpu_il.cli import bench as bench_cli
 from wgpu_il.errors import SettingsError, WgpuIlError
 
-TINY = ["--sizes", "32x24", "--kernel", "3", "--rsm-size", "32", "--frames", "2", "--warmup", "1"]
+TINY = ["--sizes", "32x24", "--kernel", "3", "--rsm-size", "32", "--frames", "2", "--warmup", "1",
+        "--pipelined", "12", "--depth", "2"]
 TOP_FIELDS = ("schema", "created", "command", "git", "host", "device", "options", "results")
 RESULT_FIELDS = ("scene", "scene_spec", "triangles", "width", "height", "settings", "frames",
                  "warmup", "setup_ms", "passes", "frame_ms", "passes_sum_ms", "fps", "cpu_ms", "wall_ms", "wall_fps",
-                 "stats", "vpl_evaluations_per_s", "segments_traced_per_s", "segments_pass",
+                 "pipelined", "real_fps", "stats", "vpl_evaluations_per_s", "segments_traced_per_s", "segments_pass",
                  "gpu_memory")
 STATS_FIELDS = ("median", "p10", "p90", "min", "max", "mean", "n")
 
@@ -98,6 +99,11 @@ def test_json_has_every_field(results, capsys):
             assert tuple(stats) == STATS_FIELDS
             assert stats["n"] == 2 and stats["min"] <= stats["p10"] <= stats["median"] <= stats["p90"] <= stats["max"]
         assert r["fps"] == pytest.approx(1000 / r["frame_ms"]["median"])
+        piped = r["pipelined"]
+        assert piped["frames"] == 12 and piped["depth"] == 2 and piped["overflowed"] == 0
+        assert piped["cpu_ms"]["n"] == piped["gpu_frame_ms"]["n"] == 12
+        assert r["real_fps"] == piped["wall_fps"] == pytest.approx(12 / piped["wall_s"])
+        assert piped["wall_over_gpu_fps"] == pytest.approx(piped["wall_fps"] / piped["gpu_fps"])
         assert r["passes_sum_ms"]["median"] > 0
         assert r["vpl_evaluations_per_s"] == pytest.approx(
             r["stats"]["vpl_evaluations"] / (r["passes"]["indirect"]["median"] / 1e3))
@@ -149,7 +155,7 @@ def test_segments_per_second_from_the_trace_pass(monkeypatch):
     from wgpu_il import load_scene
 
     r = run.measure(load_scene("cornell"), "cornell", dict(width=8, height=8, rsm_size=32, kernel=3),
-                      frames=3, warmup=0)
+                      frames=3, warmup=0, pipelined=0)
     assert r["fps"] == pytest.approx(125.0)
     assert r["vpl_evaluations_per_s"] == pytest.approx(1000 / 2e-3)
     assert r["segments_pass"] == "blocked"

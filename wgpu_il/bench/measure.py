@@ -16,6 +16,8 @@ import gc
 import time
 from dataclasses import dataclass, field
 
+from .options import DEFAULT_DEPTH, DEFAULT_PIPELINED
+
 #: warm-up goes on (past `warmup` frames) until this long has passed, so that a GPU has
 #: raised its clocks before the timed frames
 WARMUP_MIN_S = 0.5
@@ -98,4 +100,49 @@ def timed_frames(renderer, scene, frames: int, warmup: int, tick=lambda: None,
             series.samples.append(sample(renderer))
         series.last = frame
         tick()
+    return series
+
+
+@dataclass
+class PipelinedSeries:
+    """The pipelined frames (Renderer.frames with `depth` in flight): wall seconds from the
+    first submit to the last frame done, and per frame the CPU ms and GPU frame ms."""
+
+    frames: int
+    depth: int
+    wall_s: float
+    cpu_ms: list[float] = field(default_factory=list)
+    gpu_ms: list[float] = field(default_factory=list)
+    overflowed: int = 0
+
+    def result(self) -> dict:
+        """The bench result's "pipelined" entry: wall FPS, GPU-time FPS of the same frames and
+        their ratio (1.0: the loop keeps up with the GPU), CPU ms per frame."""
+        wall_fps = self.frames / self.wall_s if self.wall_s > 0 else None
+        gpu = median(self.gpu_ms)
+        gpu_fps = 1e3 / gpu if gpu else None
+        return {"frames": self.frames, "depth": self.depth, "wall_s": self.wall_s,
+                "wall_fps": wall_fps, "wall_ms_per_frame": 1e3 * self.wall_s / self.frames,
+                "gpu_fps": gpu_fps, "gpu_frame_ms": summarize(self.gpu_ms),
+                "wall_over_gpu_fps": wall_fps / gpu_fps if wall_fps and gpu_fps else None,
+                "cpu_ms": summarize(self.cpu_ms), "overflowed": self.overflowed}
+
+
+def pipelined_frames(renderer, scene, frames: int = DEFAULT_PIPELINED,
+                     depth: int = DEFAULT_DEPTH) -> PipelinedSeries:
+    """`frames` frames of `scene` through the pipelined loop (nothing read back but timestamps
+    and counters), after 2·depth frames that fill the ring; the renderer is warm already."""
+    from ..frameloop import FrameLoop
+
+    for _ in FrameLoop(renderer, depth=depth, read_image=False, recover="flag").run(
+            scene, [None] * (2 * depth)):
+        pass
+    loop = FrameLoop(renderer, depth=depth, read_image=False, recover="flag")
+    series = PipelinedSeries(frames, depth, 0.0)
+    for frame in loop.run(scene, [None] * frames):
+        series.cpu_ms.append(frame.cpu_ms)
+        if "frame" in frame.timings:
+            series.gpu_ms.append(frame.timings["frame"])
+        series.overflowed += bool(frame.stats.get("overflowed"))
+    series.wall_s = loop.last_done - loop.first_submit
     return series

@@ -13,6 +13,12 @@ from ..settings import RenderSettings
 
 DEFAULT_SIZES = "640x512,1280x1024,1920x1080"
 DEFAULT_FRAMES = 20
+#: pipelined frames per configuration (`--pipelined`): the wall-clock ("real") FPS is measured
+#: over at least this many frames in flight, first submit to last frame done
+DEFAULT_PIPELINED = 300
+#: frames in flight of the pipelined measurement (`--depth`): 3 keeps a GPU fed even when the
+#: device's poll thread resolves a frame's read-back one submission late
+DEFAULT_DEPTH = 3
 DEFAULT_WARMUP = 3
 DEFAULTS = RenderSettings()
 
@@ -147,12 +153,19 @@ class BenchOptions:
     extra: dict[str, list] = dataclasses.field(default_factory=dict)
     frames: int = DEFAULT_FRAMES
     warmup: int = DEFAULT_WARMUP
+    #: frames with `depth` in flight after the timed ones (0: none): the wall-clock FPS
+    pipelined: int = DEFAULT_PIPELINED
+    depth: int = DEFAULT_DEPTH
 
     def validate(self):
         if not self.scenes:
             raise SettingsError("bench: no scene given")
         if not isinstance(self.frames, int) or self.frames < 1:
             raise SettingsError(f"--frames must be an integer ≥ 1, got {self.frames!r}")
+        if not isinstance(self.pipelined, int) or self.pipelined < 0:
+            raise SettingsError(f"--pipelined must be an integer ≥ 0, got {self.pipelined!r}")
+        if not isinstance(self.depth, int) or not 1 <= self.depth <= 8:
+            raise SettingsError(f"--depth must be an integer in 1…8, got {self.depth!r}")
         if not isinstance(self.warmup, int) or self.warmup < 0:
             raise SettingsError(f"--warmup must be an integer ≥ 0, got {self.warmup!r}")
         for name in ("sizes", "kernels", "shadows", "rsm_sizes", "il", "il_scales"):

@@ -116,12 +116,23 @@ def _mark(text: str, r) -> str:
 
 DAGGER = "†"
 
+def _real_fps(r) -> str:
+    """Frames in flight per wall second, with its share of the GPU-time FPS ("–" for results
+    made before the pipelined measurement)."""
+    piped = r.get("pipelined")
+    if not piped or not piped.get("wall_fps"):
+        return "–"
+    ratio = piped.get("wall_over_gpu_fps")
+    return f"{piped['wall_fps']:.1f}" + (f" ({ratio:.2f})" if ratio else "")
+
+
 def _table(rows) -> list[str]:
     passes = _pass_order(rows)
     varying = _varying_settings(rows)
     head = (["device", "scene", "triangles", "size", "K", "RSM", "shadows"] + varying
             + [f"{p} ms" for p in passes]
-            + ["frame ms (p10–p90)", "FPS", "CPU ms", "wall ms", "VPL evals/s", "segments/s", "GPU MiB"])
+            + ["frame ms (p10–p90)", "FPS", "real FPS", "CPU ms", "wall ms", "VPL evals/s",
+               "segments/s", "GPU MiB"])
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for r in rows:
         other = dict(r["other"])
@@ -132,7 +143,8 @@ def _table(rows) -> list[str]:
                  + [str(other.get(k)) for k in varying]
                  + [_mark(_fmt_ms(r["passes"][p]["median"]), r) if r["passes"].get(p) else "–"
                     for p in passes]
-                 + [frame, f"{r['fps']:.1f}" if r.get("fps") else "–", _fmt_ms(r["cpu_ms"]["median"]),
+                 + [frame, f"{r['fps']:.1f}" if r.get("fps") else "–", _real_fps(r),
+                    _fmt_ms(r["cpu_ms"]["median"]),
                     _fmt_ms(r["wall_ms"]["median"]),
                     _mark(fmt_rate(r.get("vpl_evaluations_per_s")), r),
                     _mark(fmt_rate(r.get("segments_traced_per_s")), r),
@@ -351,7 +363,9 @@ def make_report(paths, out_dir=None, log=print) -> Path:
                   f"{d.get('options', {}).get('frames')} frames after "
                   f"{d.get('options', {}).get('warmup')} warm-up per configuration")
     md += ["", "GPU times are medians over the timed frames of timestamp queries (ms), per pass "
-           "and for the whole frame; FPS = 1000 / median frame ms. CPU ms is the Python time to "
+           "and for the whole frame; FPS = 1000 / median frame ms. Real FPS: frames per wall second "
+           "over the pipelined frames (frames in flight, first submit to last frame done), and in "
+           "brackets its ratio to the GPU-time FPS of the same frames. CPU ms is the Python time to "
            "record and submit a frame; wall ms the whole `render(read_image=False)` call, including "
            "waiting for the GPU (results older than revision b0e8196 also read the image back, "
            "which let a fast GPU idle and lower its clocks). VPL evals/s = VPL evaluations of the IL pass / "

@@ -103,7 +103,8 @@ import datetime
 import sys
 
 from ..errors import SettingsError, WgpuIlError
-from .measure import renderer_for, summarize, timed_frames
+from .measure import DEFAULT_DEPTH, DEFAULT_PIPELINED, pipelined_frames, renderer_for, summarize
+from .measure import timed_frames
 from .memory import MEMORY_METHOD, renderer_gpu_memory, wgpu_resource_mem
 from .options import BenchOptions, resolve_scene_spec
 from .provenance import device_info, git_revision, host_info, jsonable, load_average, write_json
@@ -125,13 +126,16 @@ def trace_pass(names) -> str | None:
     return None
 
 
-def measure(scene, scene_spec: str, kw: dict, frames: int, warmup: int, tick=lambda: None) -> dict:
-    """Warm up, render `frames` timed frames of `scene` with settings `kw`, return one result."""
+def measure(scene, scene_spec: str, kw: dict, frames: int, warmup: int, tick=lambda: None,
+            pipelined: int = DEFAULT_PIPELINED, depth: int = DEFAULT_DEPTH) -> dict:
+    """Warm up, render `frames` timed frames of `scene` with settings `kw`, then (unless
+    `pipelined` is 0) that many frames with `depth` in flight; return one result."""
     def memory(renderer):
         return renderer_gpu_memory(renderer), wgpu_resource_mem()
 
     with renderer_for(kw) as (renderer, setup_ms):
         series = timed_frames(renderer, scene, frames, warmup, tick, sample=memory)
+        piped = pipelined_frames(renderer, scene, pipelined, depth).result() if pipelined else None
         settings = dataclasses.asdict(renderer.settings)
     timings = series.timings
     names = series.pass_names()
@@ -159,6 +163,10 @@ def measure(scene, scene_spec: str, kw: dict, frames: int, warmup: int, tick=lam
         "fps": 1e3 / frame_ms["median"] if frame_ms and frame_ms["median"] > 0 else None,
         "cpu_ms": summarize(series.cpu_ms), "wall_ms": wall_summary,
         "wall_fps": 1e3 / wall_summary["median"] if wall_summary["median"] > 0 else None,
+        # frames in flight: frames presented per wall second (the "real FPS") and its ratio to
+        # the GPU-time FPS of the same frames
+        "pipelined": piped,
+        "real_fps": piped["wall_fps"] if piped else None,
         "stats": stats,
         "vpl_evaluations_per_s": vpl_rate,
         "segments_traced_per_s": seg_rate, "segments_pass": seg_pass,
@@ -260,7 +268,8 @@ def run_bench(options: BenchOptions, out=None, command=None, log=print) -> dict:
                 bar.set_description(label)
             try:
                 result = measure(scenes[spec], spec, kw, options.frames, options.warmup,
-                                 tick=(bar.update if bar is not None else lambda: None))
+                                 tick=(bar.update if bar is not None else lambda: None),
+                                 pipelined=options.pipelined, depth=options.depth)
             except WgpuIlError as e:
                 result = {"scene": scenes[spec].name, "scene_spec": spec,
                           "triangles": int(scenes[spec].triangle_count),
@@ -286,6 +295,12 @@ def _summary_line(label: str, r: dict) -> str:
     if r["frame_ms"]:
         parts.append(f"frame {r['frame_ms']['median']:.3f} ms GPU ({r['fps']:.1f} FPS)")
     parts.append(f"CPU {r['cpu_ms']['median']:.2f} ms, wall {r['wall_ms']['median']:.1f} ms")
+    piped = r.get("pipelined")
+    if piped and piped.get("wall_fps"):
+        ratio = piped.get("wall_over_gpu_fps")
+        parts.append(f"pipelined ×{piped['depth']}: {piped['wall_fps']:.1f} real FPS"
+                     + (f" ({ratio:.2f} of GPU FPS)" if ratio else "")
+                     + f", CPU {piped['cpu_ms']['median']:.2f} ms")
     if r.get("vpl_evaluations_per_s"):
         parts.append(f"IL {fmt_rate(r['vpl_evaluations_per_s'])} VPL/s")
     if r.get("segments_traced_per_s"):

@@ -9,7 +9,9 @@ from pathlib import Path
 
 from .. import settings as settings_module
 from ..bench.options import (
+    DEFAULT_DEPTH,
     DEFAULT_FRAMES,
+    DEFAULT_PIPELINED,
     DEFAULT_SIZES,
     DEFAULT_WARMUP,
     DEFAULTS,
@@ -38,7 +40,7 @@ def options_from_args(args) -> BenchOptions:
         il=split_items(args.il, "--il"),
         il_scales=parse_floats(args.il_scale, "--il-scale"),
         extra=parse_set(args.set),
-        frames=args.frames, warmup=args.warmup)
+        frames=args.frames, warmup=args.warmup, pipelined=args.pipelined, depth=args.depth)
 
 
 def run(args):
@@ -58,7 +60,8 @@ def run(args):
     command = ["wgpu-il", "bench", *options.scenes, "--sizes", args.sizes, "--kernel", args.kernel,
                "--shadows", args.shadows, "--rsm-size", args.rsm_size, "--il", args.il,
                "--il-scale", args.il_scale, *(a for s in args.set for a in ("--set", s)),
-               "--frames", str(args.frames), "--warmup", str(args.warmup), "--out", str(out)]
+               "--frames", str(args.frames), "--warmup", str(args.warmup),
+               "--pipelined", str(args.pipelined), "--depth", str(args.depth), "--out", str(out)]
     doc = run_bench(options, out=out, command=command)
     write_json(doc, out)
     print(f"wrote {out} ({len(doc['results'])} configurations on {doc['device']['adapter']})")
@@ -94,6 +97,11 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     p.add_argument("--frames", type=int, default=DEFAULT_FRAMES,
                    help="timed frames per configuration (default %(default)s)")
     p.add_argument("--warmup", type=int, default=DEFAULT_WARMUP, help="untimed frames first (default %(default)s)")
+    p.add_argument("--pipelined", type=int, default=DEFAULT_PIPELINED,
+                   help="then this many frames with --depth in flight, for the wall-clock "
+                        "('real') FPS; 0: none (default %(default)s)")
+    p.add_argument("--depth", type=int, default=DEFAULT_DEPTH,
+                   help="frames in flight of the pipelined frames (default %(default)s)")
     p.add_argument("--out", help="results file (.json); default results/bench-DATE-TIME.json")
     p.add_argument("--report", nargs="+", metavar="RESULTS.json",
                    help="write a markdown table and plots from result files instead of running")
