@@ -413,18 +413,19 @@ def _video_frames(path: Path) -> int:
 
 
 def _interrupt_after(monkeypatch, k: int):
-    """Make the (k+1)-th render raise KeyboardInterrupt, as Ctrl-C during it would."""
-    from wgpu_il.renderer import Renderer
+    """Make the (k+1)-th frame raise KeyboardInterrupt, as Ctrl-C while waiting for it would
+    (animate renders through the pipelined loop: a frame is done when it is collected)."""
+    from wgpu_il.frameloop import FrameLoop
 
-    real, calls = Renderer.render, []
+    real, calls = FrameLoop.collect, []
 
-    def render(self, *a, **kw):
+    def collect(self, *a, **kw):
         calls.append(1)
         if len(calls) > k:
             raise KeyboardInterrupt
         return real(self, *a, **kw)
 
-    monkeypatch.setattr(Renderer, "render", render)
+    monkeypatch.setattr(FrameLoop, "collect", collect)
 
 
 @pytest.mark.parametrize("output", ["frames/%03d.png", "clip.mp4", "clip.gif"])

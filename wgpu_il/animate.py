@@ -41,11 +41,15 @@ from pathlib import Path
 import numpy as np
 
 from .errors import SettingsError, WgpuIlError
+from .frameloop import FrameRequest
 
 VIDEO_SUFFIXES = (".mp4", ".gif")
 FRAME_SUFFIXES = (".png", ".exr", ".npy")
 LINEAR_SUFFIXES = (".exr", ".npy")
 DEFAULT_FRAMES = 48  # without an animation to set the length: 2 s at 24 fps
+#: frames recorded ahead of the one being written (each image's read-back is mapped while the
+#: GPU renders the next ones)
+FRAMES_IN_FLIGHT = 2
 INSTALL_HINT = "pip install imageio-ffmpeg (or the package's extra: pip install 'wgpu_il[anim]')"
 
 
@@ -351,10 +355,9 @@ def render_sequence(scene, output: str, renderer, frames: int | None = None, fps
     base_camera = camera or scene.camera
     centre = orbit_centre(base_camera, scene) if orbit else None
     bar = _progress(frames, progress)
-    t0 = time.perf_counter()
-    try:
-        writer.open((s.width, s.height))
-        for i in range(frames):
+
+    def frame_request(i: int) -> FrameRequest:
+        def prepare(scene):  # at the frame's recording (and again if it must be re-rendered)
             if animated:
                 scene.evaluate(start + i / fps, animation, loop)
             cam, lit = camera or scene.camera, light or scene.light
@@ -363,7 +366,16 @@ def render_sequence(scene, output: str, renderer, frames: int | None = None, fps
             if light_sweep:
                 u = i / (frames - 1) - 0.5 if frames > 1 else 0.0
                 lit = swept_light(lit, math.radians(sweep_degrees) * u, sweep_axis(lit, cam))
-            frame = renderer.render(scene, camera=cam, light=lit, buffers=())
+            return cam, lit
+        return FrameRequest(prepare=prepare, tag=i)
+
+    t0 = time.perf_counter()
+    try:
+        writer.open((s.width, s.height))
+        # frames in flight: the next frames are recorded while this one's image is written
+        # out; an overflowed frame is re-rendered before it is written (recover="rerender")
+        for frame in renderer.frames(scene, (frame_request(i) for i in range(frames)),
+                                     depth=FRAMES_IN_FLIGHT, buffers=(), recover="rerender"):
             writer.write(frame)
             if bar is not None:
                 bar.update(1)

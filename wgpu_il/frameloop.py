@@ -43,12 +43,26 @@ STATE_BYTES = 16
 class FrameRequest:
     """One frame of a pipelined sequence: camera and light (None: the scene's), and `prepare`,
     called with the scene just before the frame is recorded (and again should the frame be
-    rendered once more after an overflow), for what changes the scene itself (mesh transforms)."""
+    rendered once more after an overflow), for what changes the scene itself (an animation's
+    time, mesh transforms); when it returns a (camera, light) pair, those are the frame's."""
 
     camera: object = None
     light: object = None
     prepare: object = None
     tag: object = None
+
+
+_END = object()
+
+
+def prepared(request: FrameRequest, scene):
+    """Run the request's `prepare` on `scene`; the frame's (camera, light)."""
+    camera, light = request.camera, request.light
+    if request.prepare is not None:
+        chosen = request.prepare(scene)
+        if chosen is not None:
+            camera, light = chosen
+    return camera, light
 
 
 def as_request(item) -> FrameRequest:
@@ -137,9 +151,8 @@ class FrameLoop:
         r = self.renderer
         request = as_request(request)
         t0 = time.perf_counter()
-        if request.prepare is not None:
-            request.prepare(scene)
-        ctx, passes = r.begin_frame(scene, request.camera, request.light)
+        camera, light = prepared(request, scene)
+        ctx, passes = r.begin_frame(scene, camera, light)
         if self.first_submit is None:
             self.first_submit = t0
         structure = ctx.structure
@@ -235,13 +248,11 @@ class FrameLoop:
         """An overflowed frame again, through render() (which checks and re-renders until the
         frame is complete), after the frames in flight (the queue keeps their order)."""
         r = self.renderer
-        request = frame.request
-        if request.prepare is not None:
-            request.prepare(frame.ctx.scene)
+        camera, light = prepared(frame.request, frame.ctx.scene)
         settings = r.settings
         r.settings = frame.ctx.settings
         try:
-            out = r.render(frame.ctx.scene, request.camera, request.light, buffers=self.buffers,
+            out = r.render(frame.ctx.scene, camera, light, buffers=self.buffers,
                            read_image=self.read_image)
         finally:
             r.settings = settings
@@ -254,10 +265,16 @@ class FrameLoop:
     # -- a sequence ----------------------------------------------------------------------------
 
     def run(self, scene, requests):
-        """Yield a Frame per request, in order, `depth` frames in flight."""
-        for request in requests:
+        """Yield a Frame per request, in order, `depth` frames in flight. The next request is
+        taken only after the oldest frame was collected (a re-render may have set the scene back
+        to that frame's state)."""
+        requests = iter(requests)
+        while True:
             if len(self.pending) >= self.depth:
                 yield self.collect()
+            request = next(requests, _END)
+            if request is _END:
+                break
             self.submit(scene, request)
         while self.pending:
             yield self.collect()
