@@ -16,7 +16,7 @@ import wgpu
 from .bindings import Group, Sampler, Texture, Uniform
 from .errors import DeviceLimitError, SceneError
 from .layouts import CAMERA, MATERIAL
-from .scene import Scene
+from .scene import Scene, normal_matrix
 
 VERTEX_BUFFERS = [
     {"array_stride": 12, "attributes": [{"shader_location": 0, "format": "float32x3", "offset": 0}]},
@@ -75,7 +75,8 @@ def world_attributes(mesh) -> tuple[np.ndarray, np.ndarray]:
     m = np.asarray(mesh.transform, np.float64)
     positions = mesh.positions @ m[:3, :3].T  # float32 @ float64: computed in float64
     positions += m[:3, 3]
-    normals = mesh.normals @ np.linalg.inv(m[:3, :3])  # (M⁻¹)ᵀ applied to row vectors
+    # (M⁻¹)ᵀ applied to row vectors; defined for zero-scale nodes too (scene.normal_matrix)
+    normals = mesh.normals @ normal_matrix(m[:3, :3]).T
     length = np.sqrt(np.einsum("ij,ij->i", normals, normals))
     normals *= (1.0 / np.maximum(length, 1e-30))[:, None]
     return positions.astype(np.float32), normals.astype(np.float32)

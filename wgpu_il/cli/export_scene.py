@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from ..errors import WgpuIlError
+from ..messages import report
 
 
 def add_parser(subparsers):
@@ -20,6 +21,9 @@ def run(args):
     if args.name.split(":")[0] not in BUILTIN_SCENES:
         raise WgpuIlError(f"unknown built-in scene {args.name!r}; built-ins: {sorted(BUILTIN_SCENES)}")
     scene = builtin_scene(args.name)
+    if scene is None:  # "cornell:3": a parameter for a scene that takes none
+        raise WgpuIlError(f"built-in scene {args.name.split(':')[0]!r} takes no ':' parameter "
+                          f"(got {args.name!r})")
     export_gltf(scene, args.output)
-    print(f"wrote {args.output} ({scene.triangle_count} triangles, {len(scene.lights)} light(s), "
-          f"{len(scene.cameras)} camera(s))")
+    report(f"wrote {args.output} ({scene.triangle_count} triangles, {len(scene.lights)} light(s), "
+           f"{len(scene.cameras)} camera(s))")

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from ..messages import report
+
 
 def add_parser(subparsers):
     p = subparsers.add_parser("info", help="print the GPU adapter, backend, features and limits")
@@ -12,4 +14,4 @@ def add_parser(subparsers):
 def run(args):
     from ..device import describe
 
-    print(describe())
+    report(describe())

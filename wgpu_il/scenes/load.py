@@ -6,6 +6,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from ..errors import SceneError, SettingsError
+from ..numeric import check_scene
 from ..scene import Camera, DirectionalLight, Scene, SpotLight
 from .builtins import BUILTIN_SCENES, builtin_scene
 from .gltf import load_gltf
@@ -34,6 +35,7 @@ def load_scene(path_or_name, camera: Camera | None = None, light=None) -> Scene:
         scene.cameras.insert(0, camera)
     if light is not None:
         scene.lights.insert(0, light)
+    check_scene(scene)  # finite, float32-safe numbers; NaN/zero normals regenerated
     return scene
 
 

@@ -1,0 +1,194 @@
+"""One voice for what the command line tells the user.
+
+Every warning reaches stderr as one line, ``wgpu-il: warning: ...`` (also those raised with
+`warnings.warn` anywhere in the package or its libraries: `cli_session` routes them here instead
+of Python's default two-line form with a source line). Errors are ``wgpu-il: error: ...``.
+Messages meant for stdout (``wrote out.png ...``) go through `report`, which treats a closed or
+full stdout as "nobody is listening", not as a failure: the work is done by then.
+"""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import logging
+import os
+import sys
+import warnings
+
+PROG = "wgpu-il"
+
+
+#: Longest message line: a hostile file can put a 400-digit index into an error message.
+MAX_LINE = 600
+
+
+def one_line(text) -> str:
+    """`text` on one line: newlines (e.g. from a GPU driver's multi-line report) become '; ';
+    runs of more than 40 digits (a hostile index or count echoed back) are shortened."""
+    import re
+
+    parts = [p.strip() for p in str(text).splitlines() if p.strip()]
+    line = "; ".join(parts) if parts else str(text).strip()
+    line = re.sub(r"\d{40,}", lambda m: f"{m.group()[:6]}…({len(m.group())} digits)", line)
+    return line if len(line) <= MAX_LINE else line[: MAX_LINE - 1] + "…"
+
+
+def _stderr_line(line: str):
+    try:
+        print(line, file=sys.stderr, flush=True)
+    except (OSError, ValueError):  # stderr closed (e.g. after SIGHUP): nothing left to tell
+        pass
+
+
+def warning(text) -> None:
+    """Print ``wgpu-il: warning: TEXT`` on stderr."""
+    _stderr_line(f"{PROG}: warning: {one_line(text)}")
+
+
+def error(text) -> None:
+    """Print ``wgpu-il: error: TEXT`` on stderr."""
+    _stderr_line(f"{PROG}: error: {one_line(text)}")
+
+
+def note(text) -> None:
+    """Print ``wgpu-il: TEXT`` on stderr (e.g. what an interrupted run kept)."""
+    _stderr_line(f"{PROG}: {one_line(text)}")
+
+
+def _silence_stdout():
+    """Point stdout at /dev/null so that the interpreter's final flush cannot fail again."""
+    try:
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        os.close(devnull)
+    except (OSError, ValueError, AttributeError):
+        pass
+    with contextlib.suppress(Exception):
+        sys.stdout = open(os.devnull, "w")
+
+
+def stdout_is_gone() -> bool:
+    """True when stdout is a pipe whose reader has gone (a BrokenPipeError came from there)."""
+    import select
+
+    try:
+        poller = select.poll()
+        poller.register(sys.__stdout__.fileno(), select.POLLOUT)
+        return any(ev & (select.POLLERR | select.POLLHUP) for _, ev in poller.poll(0))
+    except (OSError, ValueError, AttributeError):
+        return False
+
+
+def silence_stdout() -> None:
+    """After stdout failed: make further writes (and the interpreter's last flush) no-ops."""
+    _silence_stdout()
+
+
+def report(text: str) -> None:
+    """Print `text` on stdout; a closed pipe or a full device there is not an error."""
+    try:
+        print(text, flush=True)
+    except (OSError, ValueError):  # BrokenPipeError, ENOSPC on /dev/full, a closed file
+        _silence_stdout()
+
+
+def _show_warning(message, category, filename, lineno, file=None, line=None):
+    warning(message)
+
+
+def _deliver_again(interrupt: KeyboardInterrupt) -> None:
+    """Raise the signal behind `interrupt` again in the main thread, a few ms from now: from a
+    helper thread, because raised from here (the unraisable hook) it would be dropped again.
+    Should it land in another finalizer, the hook comes back here; it ends in ordinary code."""
+    import _thread
+    import signal
+    import threading
+    import time
+
+    signum = getattr(interrupt, "signum", None) or signal.SIGINT
+
+    def later():
+        time.sleep(0.005)
+        _thread.interrupt_main(signum)
+
+    threading.Thread(target=later, name="wgpu-il-redeliver-signal", daemon=True).start()
+
+
+def _quiet_unraisable(unraisable):
+    """Finalizers that fail after an error we already reported (imageio's plugin closing a file
+    on a full disk: 'Exception ignored in PluginV3.__del__') stay quiet; others are one line."""
+    exc = unraisable.exc_value
+    if isinstance(exc, Exception):  # the failure itself has been (or will be) reported
+        return
+    if isinstance(exc, KeyboardInterrupt):
+        # The signal's handler ran inside a finalizer (a GPU object's __del__ during a frame),
+        # where Python drops what it raises: Ctrl-C/SIGTERM would be lost and the run would
+        # go on to the end (seen in tests/test_hostile.py's signal test under load).
+        _deliver_again(exc)
+        return
+    warning(f"ignored while cleaning up: {type(exc).__name__}: {exc}")
+
+
+class _OneLineLogHandler(logging.Handler):
+    """Library log records (trimesh, imageio, wgpu) at ERROR and above as one line each; the
+    rest (trimesh's 'unable to use sparse matrix, falling back!' with a traceback) is noise."""
+
+    def emit(self, record):
+        with contextlib.suppress(Exception):
+            if record.name.split(".")[0] == "wgpu":
+                # A GPU error wgpu could not raise in the call that caused it (it logs those):
+                # the frame may be wrong, so the next write refuses (check_gpu_errors).
+                gpu_errors.append(one_line(record.getMessage())[:300])
+                return
+            warning(f"{record.name}: {record.getMessage()}")
+
+
+#: GPU errors wgpu logged (instead of raising) during this CLI session.
+gpu_errors: list[str] = []
+
+
+def check_gpu_errors() -> None:
+    """Raise DeviceLimitError if the GPU reported an error since the session began: an image
+    rendered after one is not to be trusted, so it is not written."""
+    if gpu_errors:
+        from .errors import DeviceLimitError
+
+        raise DeviceLimitError(f"the GPU reported an error, so the image is not written: "
+                               f"{gpu_errors[0]}")
+
+
+@contextlib.contextmanager
+def cli_session():
+    """Inside: warnings print as one `wgpu-il: warning:` line (each distinct one once), and
+    failing finalizers stay quiet. Restores Python's handlers afterwards."""
+    old_show, old_hook = warnings.showwarning, sys.unraisablehook
+    with warnings.catch_warnings():
+        # numpy's float overflow notes ("overflow encountered in cast") precede the check that
+        # refuses the number with a message naming it: they are noise, not a second report.
+        warnings.filterwarnings("ignore", r"(overflow|invalid value|divide by zero) encountered",
+                                RuntimeWarning)
+        warnings.showwarning = _show_warning
+        sys.unraisablehook = _quiet_unraisable
+        # On the root logger (never creating a library's logger before the library does: wgpu
+        # insists on its own logger class): with a handler there, logging's last-resort
+        # handler no longer prints library records in their own multi-line format.
+        handler = _OneLineLogHandler(logging.ERROR)
+        gpu_errors.clear()
+        root = logging.getLogger()
+        root.addHandler(handler)
+        try:
+            yield
+        finally:
+            warnings.showwarning = old_show
+            sys.unraisablehook = old_hook
+            root.removeHandler(handler)
+
+
+class OneLineParser(argparse.ArgumentParser):
+    """An ArgumentParser whose usage errors are one line (`wgpu-il render: error: ... (see
+    wgpu-il render --help)`) and exit with status 2, the Unix convention for usage errors."""
+
+    def error(self, message):
+        _stderr_line(f"{self.prog}: error: {one_line(message)} (see {self.prog} --help)")
+        self.exit(2)
