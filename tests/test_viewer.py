@@ -562,3 +562,24 @@ def test_viewer_names_real_settings():
     assert setting_choices("shadows") == settings_module.SHADOW_MODES
     assert setting_choices("shadow_scale") == settings_module.SHADOW_SCALES
     assert setting_choices("kernel") is None
+
+
+def test_frames_in_flight_show_the_previous_draws_frame(make_viewer):
+    """With two frames in flight a draw presents the frame submitted by the draw before it (the
+    first draw its own): after an orbit, the next draw still shows the old view, the one after
+    that the new one, bit for bit what a viewer without frames in flight shows. The HUD's real
+    FPS counts presented frames per wall second."""
+    sync, sync_canvas = make_viewer()
+    before = sync.draw()
+    drag(sync, (32, 24), (44, 24))
+    after = sync.draw()
+    assert not np.array_equal(before, after)
+
+    piped, _ = make_viewer(frames_in_flight=2)
+    np.testing.assert_array_equal(piped.draw(), before)  # the first draw waits for its frame
+    np.testing.assert_array_equal(piped.draw(), before)  # submitted, nothing new collected
+    drag(piped, (32, 24), (44, 24))
+    np.testing.assert_array_equal(piped.draw(), before)  # the frame of the draw before
+    np.testing.assert_array_equal(piped.draw(), after)
+    assert len(piped._loop.pending) == 1 and piped.real_fps() > 0
+    assert "FPS" in piped.hud_lines()[0]

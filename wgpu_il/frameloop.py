@@ -110,6 +110,7 @@ class _InFlight:
     state_offset: int | None     # where the structure's state block lies in slot.small
     stats_offset: int | None     # where the blocked pass's counters lie
     textures: dict               # name → texture copied into slot.textures[name]
+    buffers: object              # the Frame.buffers asked for ("all", names or ())
     cpu_ms: float
     submitted: float
     promises: list = field(default_factory=list)
@@ -143,9 +144,9 @@ class FrameLoop:
 
     # -- one frame -----------------------------------------------------------------------------
 
-    def submit(self, scene, request=None) -> _InFlight:
-        """Record and submit the next frame (collecting the oldest first if the ring is full:
-        use `collect` before `submit` to get it; here it is kept in `ready`)."""
+    def submit(self, scene, request=None, buffers=None) -> _InFlight:
+        """Record and submit the next frame (the ring must have room: `collect` the oldest
+        first). `buffers`: this frame's Frame.buffers, if not the loop's."""
         if len(self.pending) >= self.depth:
             raise RuntimeError("the ring is full: collect() the oldest frame first")
         r = self.renderer
@@ -156,7 +157,8 @@ class FrameLoop:
         if self.first_submit is None:
             self.first_submit = t0
         structure = ctx.structure
-        names = self._texture_names(passes, structure)
+        buffers = self.buffers if buffers is None else buffers
+        names = self._texture_names(passes, structure, buffers)
         slot = self.slots[self.submitted % self.depth]
         encoder = r.encode_frame(ctx)
         timer_names = list(r.timer.names)
@@ -177,7 +179,7 @@ class FrameLoop:
             g.copy_texture_to(encoder, tex, slot.texture_buffer(name, tex))
         r.device.queue.submit([encoder.finish()])
         frame = _InFlight(self.submitted, request, slot, ctx, timer_names, state_offset,
-                          stats_offset, textures, (time.perf_counter() - t0) * 1e3,
+                          stats_offset, textures, buffers, (time.perf_counter() - t0) * 1e3,
                           time.perf_counter())
         # mapped asynchronously: the device's poll thread resolves these when the frame is done
         frame.promises = [slot.small.map_async(wgpu.MapMode.READ)]
@@ -186,13 +188,12 @@ class FrameLoop:
         self.submitted += 1
         return frame
 
-    def _texture_names(self, passes, structure) -> list[str]:
-        buffers = self.buffers
+    def _texture_names(self, passes, structure, buffers) -> list[str]:
         debug = structure.debug_buffer if structure is not None else None
         if debug is not None and buffers != "all" and debug in buffers:
             raise SceneError(f"buffer {debug!r} is read from the structure after the frame: "
                              "use render(), not the pipelined frames()")
-        return self.renderer._readback_names(passes, buffers, self.read_image)
+        return self.renderer.readback_names(passes, buffers, self.read_image)
 
     def collect(self):
         """The oldest frame in flight as a Frame (waits for it if it is not done yet)."""
@@ -217,7 +218,7 @@ class FrameLoop:
             self.overflowed += 1
             if self.recover == "rerender":
                 return self._rerender(frame)
-        out = r.make_frame(ctx, data, self.buffers, timings, shadow_stats, frame.cpu_ms)
+        out = r.make_frame(ctx, data, frame.buffers, timings, shadow_stats, frame.cpu_ms)
         out.stats["frame_index"] = frame.index
         out.stats["overflowed"] = not complete
         return out
@@ -252,7 +253,7 @@ class FrameLoop:
         settings = r.settings
         r.settings = frame.ctx.settings
         try:
-            out = r.render(frame.ctx.scene, camera, light, buffers=self.buffers,
+            out = r.render(frame.ctx.scene, camera, light, buffers=frame.buffers,
                            read_image=self.read_image)
         finally:
             r.settings = settings

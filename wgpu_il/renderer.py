@@ -291,7 +291,7 @@ class Renderer:
         occupancy = debug is not None and (buffers == "all" or debug in buffers)
         if occupancy and buffers != "all":
             buffers = [b for b in buffers if b != debug]
-        names = self._readback_names(passes, buffers, read_image)
+        names = self.readback_names(passes, buffers, read_image)
         if not names and not self.timer.enabled and structure is None:
             # nothing is read back that would wait for the frame: wait for it here, so that a
             # render() call still ends with the frame done (benchmarks time it)
@@ -441,7 +441,8 @@ class Renderer:
         structure = self.structure
         debug = structure.debug_buffer if structure is not None else None
         return names + ([debug] if debug else [])
-    def _readback_names(self, passes, buffers, read_image=True):
+    def readback_names(self, passes, buffers, read_image=True) -> list[str]:
+        """The textures a frame of `passes` reads back for `buffers` (and the image)."""
         produced = self._texture_buffer_names(passes)
         image = ["hdr", "display"]
         if buffers == "all":

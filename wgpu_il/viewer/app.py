@@ -24,6 +24,7 @@ works without the `view` extra.
 from __future__ import annotations
 
 import time
+from collections import deque
 from pathlib import Path
 
 import numpy as np
@@ -72,11 +73,13 @@ class Viewer:
     Keyword options: `size` (w, h: headless only), `renderer` (reuse one), `hud` ("imgui",
     "text", "off" or "auto": imgui when imgui-bundle imports, else text; off when headless), `render_scale`
     (render resolution as a fraction of the canvas; None: 0.5 on a CPU adapter such as
-    lavapipe, else 1), `screenshot_dir`. Every other keyword is a render setting
-    (`RenderSettings`)."""
+    lavapipe, else 1), `screenshot_dir`, `frames_in_flight` (1: every draw shows the frame it
+    rendered; 2, the window's: a draw submits a frame and shows the one before it, so CPU and
+    GPU work at once — frameloop.FrameLoop, overflowed frames flagged on the HUD and fixed from
+    the next one). Every other keyword is a render setting (`RenderSettings`)."""
 
     def __init__(self, canvas=None, scene="cornell", *, size=(640, 480), renderer=None, hud="auto",
-                 render_scale=None, screenshot_dir=".", **settings):
+                 render_scale=None, screenshot_dir=".", frames_in_flight: int = 1, **settings):
         from ..renderer import Renderer
 
         self.scene = as_scene(scene)
@@ -116,6 +119,9 @@ class Viewer:
         self._held: dict[str, float] = {}  # key (lower case) → time it went down
         self._shift = False
         self._last_draw_time = None
+        self._presented = deque()  # wall times of the frames presented in the last second
+        self.frames_in_flight = max(1, int(frames_in_flight))
+        self._loop = None  # the FrameLoop when frames_in_flight > 1
         self._screenshot_pending = False
         self.logical_size = tuple(float(v) for v in self.size)
         self._present = None
@@ -428,9 +434,10 @@ class Viewer:
         if (s.width, s.height) != (w, h):
             self.renderer.resize(w, h)
         view = self.effective_view()
-        frame = self.renderer.render(self.scene, camera=self.camera_ctl.camera(),
-                                     light=self.light_ctl.light(),
-                                     buffers=() if view == "final" else [view])
+        frame = self._render_frame(view)
+        if frame is None:  # the first frame in flight: nothing new to show yet
+            return self.last_image
+        view = frame.stats.get("view", view)
         if view == "final":
             image = frame.image
         else:
@@ -438,6 +445,34 @@ class Viewer:
         self.last_frame, self.last_view = frame, view
         self.last_image = np.ascontiguousarray(image[..., :3], np.uint8)
         return self.last_image
+
+    def _render_frame(self, view):
+        """This draw's Frame: render() with one frame in flight; else submit a frame and return
+        the oldest one in flight once `frames_in_flight` are (None before that, unless nothing
+        has been shown yet)."""
+        buffers = () if view == "final" else [view]
+        camera, light = self.camera_ctl.camera(), self.light_ctl.light()
+        if self.frames_in_flight <= 1:
+            return self.renderer.render(self.scene, camera=camera, light=light, buffers=buffers)
+        from ..frameloop import FrameLoop, FrameRequest
+
+        if self._loop is None or self._loop.renderer is not self.renderer:
+            self._loop = FrameLoop(self.renderer, depth=self.frames_in_flight, recover="flag")
+        loop = self._loop
+        loop.submit(self.scene, FrameRequest(camera, light, tag=view), buffers=buffers)
+        if len(loop.pending) < loop.depth and self.last_image is not None:
+            return None
+        tag = loop.pending[0].request.tag
+        frame = loop.collect()
+        frame.stats["view"] = tag  # the view that frame was rendered for
+        return frame
+
+    def real_fps(self) -> float:
+        """Frames presented per wall second, over the last second."""
+        p = self._presented
+        if len(p) < 2 or p[-1] <= p[0]:
+            return 0.0
+        return (len(p) - 1) / (p[-1] - p[0])
 
     def draw(self) -> np.ndarray:
         """One frame: advance held keys, render, present (with HUD); returns what was shown
@@ -449,7 +484,12 @@ class Viewer:
             if dt > 0:
                 self.fps = 1 / dt if self.fps == 0 else 0.9 * self.fps + 0.1 / dt
         self._last_draw_time = now
+        shown = self.last_frame
         image = self.render_view()
+        if self.last_frame is not shown:  # a new frame is presented
+            self._presented.append(now)
+            while self._presented and now - self._presented[0] > 1.0:
+                self._presented.popleft()
         display = image
         if self.hud == "text" and self.hud_visible:
             size = self.canvas.get_physical_size() if self.canvas is not None else None

@@ -17,9 +17,14 @@ def hud_lines(viewer, timings: bool = True) -> list[str]:
     """The HUD's text: frame rate and GPU time, scene, view, settings, light, camera, timings."""
     s = viewer.renderer.settings
     f = viewer.last_frame
-    lines = [f"{viewer.fps:5.1f} FPS" + (f"   CPU {f.cpu_ms:.1f} ms" if f else "")]
+    # real FPS: frames presented per wall second (what the screen shows), beside the GPU time
+    # of a frame (what the GPU alone would allow)
+    real = viewer.real_fps() if hasattr(viewer, "real_fps") else viewer.fps
+    lines = [f"{real:5.1f} FPS" + (f"   CPU {f.cpu_ms:.1f} ms" if f else "")]
     if f and f.timings.get("frame") is not None:
         lines[0] += f"   GPU {f.timings['frame']:.2f} ms"
+    if f and f.stats.get("overflowed"):
+        lines[0] += "   (shadow structure grown: this frame incomplete)"
     lines.append(viewer.gpu.name)
     cw, ch = viewer.canvas.get_physical_size() if viewer.canvas is not None else viewer.size
     lines.append(f"{viewer.scene.name}: {viewer.scene.triangle_count} triangles, "

@@ -33,7 +33,8 @@ def run_window(scene="cornell", width: int = 640, height: int = 512, *, frames: 
     scene = as_scene(scene)
     canvas = RenderCanvas(size=(width, height), title=f"wgpu-il view: {scene.name} ($fps FPS)",
                           update_mode="continuous", max_fps=60, vsync=False)
-    viewer = Viewer(canvas, scene, **viewer_options)
+    # two frames in flight: a draw submits a frame and presents the one before it
+    viewer = Viewer(canvas, scene, **{"frames_in_flight": 2, **viewer_options})
     if frames is not None:
         def draw_counted():
             viewer.draw()
