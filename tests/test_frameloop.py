@@ -111,7 +111,7 @@ def test_ring_stays_bounded():
     r = Renderer(16, 16, rsm_size=16, kernel=3, vpl_level=0, shadows="grid")
     loop = FrameLoop(r, depth=3, buffers=["direct"], read_image=True)
     counts = []
-    for i, frame in enumerate(loop.run(scene, [None] * 300)):
+    for i, _ in enumerate(loop.run(scene, [None] * 300)):
         if i in (20, 299):
             counts.append(loop.buffer_count())
     assert counts[0] == counts[1] == 3 * 4  # per slot: small + hdr, display, direct

@@ -220,7 +220,7 @@ class Renderer:
         grows, on loops cut short by the driver each invocation gets fewer VPLs; then the frame
         is re-recorded. Never a silently wrong image: what cannot be fixed raises
         (PoolOverflowError, DeviceLimitError)."""
-        s, structure, blocked = self.settings, ctx.structure, self.passes["blocked"]
+        structure, blocked = ctx.structure, self.passes["blocked"]
         for _ in range(MAX_SHADOW_REBUILDS):
             if structure.check():
                 st = blocked.read_stats()

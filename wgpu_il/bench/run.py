@@ -103,10 +103,9 @@ import datetime
 import sys
 
 from ..errors import SettingsError, WgpuIlError
-from .measure import DEFAULT_DEPTH, DEFAULT_PIPELINED, pipelined_frames, renderer_for, summarize
-from .measure import timed_frames
+from .measure import pipelined_frames, renderer_for, summarize, timed_frames
 from .memory import MEMORY_METHOD, renderer_gpu_memory, wgpu_resource_mem
-from .options import BenchOptions, resolve_scene_spec
+from .options import DEFAULT_DEPTH, DEFAULT_PIPELINED, BenchOptions, resolve_scene_spec
 from .provenance import device_info, git_revision, host_info, jsonable, load_average, write_json
 from .report import SCHEMA, fmt_rate
 
