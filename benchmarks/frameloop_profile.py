@@ -19,6 +19,42 @@ import sys
 import time
 
 
+def stage_split(Renderer, scene, frames: int = 100):
+    """Median ms per frame of each CPU stage (16×16, so that lavapipe's own work is small):
+    begin_frame (upload, uniforms, structure), encode_frame (recording), finish, submit; and
+    the wgpu calls per frame."""
+    from wgpu.backends.wgpu_native import _helpers
+
+    for shadows in ("off", "grid"):
+        r = Renderer(16, 16, rsm_size=16, kernel=3, shadows=shadows)
+        for _ in range(5):
+            r.render(scene, buffers=(), read_image=False)
+        stages = {k: [] for k in ("begin_frame", "encode_frame", "finish", "submit", "total")}
+        for _ in range(frames):
+            t0 = time.perf_counter()
+            ctx, _ = r.begin_frame(scene)
+            t1 = time.perf_counter()
+            encoder = r.encode_frame(ctx)
+            t2 = time.perf_counter()
+            command_buffer = encoder.finish()
+            t3 = time.perf_counter()
+            r.device.queue.submit([command_buffer])
+            t4 = time.perf_counter()
+            r.device.queue.read_buffer(r.timer.resolved, 0, 16)  # wait, outside the stages
+            for k, v in zip(stages, (t1 - t0, t2 - t1, t3 - t2, t4 - t3, t4 - t0)):
+                stages[k].append(v * 1e3)
+        prof = cProfile.Profile()
+        prof.enable()
+        ctx, _ = r.begin_frame(scene)
+        r.device.queue.submit([r.encode_frame(ctx).finish()])
+        prof.disable()
+        calls = sum(v[0] for k, v in pstats.Stats(prof).stats.items()
+                    if k[0] == _helpers.__file__ and k[2] == "proxy_func")
+        print(f"CPU stages, 16x16 shadows={shadows}: "
+              + ", ".join(f"{k} {statistics.median(v):.3f}" for k, v in stages.items())
+              + f" ms; {calls} wgpu native calls per frame", flush=True)
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser()
     ap.add_argument("--tree", default=None)
@@ -56,6 +92,10 @@ def main(argv=None):
                 line += (f"; frames(): {(time.perf_counter() - t) * 1e3 / len(cpu):.2f} ms/frame, "
                          f"CPU {statistics.median(cpu):.3f}")
             print(line, flush=True)
+    if hasattr(Renderer, "begin_frame"):
+        stage_split(Renderer, scene)
+    if a.profile_frames <= 0:
+        return
     # the CPU side of a frame: tiny images, so that the (lavapipe) GPU work is small
     r = Renderer(16, 16, rsm_size=16, kernel=3, shadows="grid")
     for _ in range(5):

@@ -113,7 +113,9 @@ def test_ring_stays_bounded():
     counts = []
     for i, _ in enumerate(loop.run(scene, [None] * 300)):
         if i in (20, 299):
-            counts.append(loop.buffer_count())
-    assert counts[0] == counts[1] == 3 * 4  # per slot: small + hdr, display, direct
+            counts.append((loop.buffer_count(), loop.buffer_bytes()))
+    # one buffer per slot: counters and timestamps, then hdr, display and direct (16 rows each)
+    assert counts[0] == counts[1] and counts[0][0] == 3
+    assert counts[0][1] == 3 * (4352 + 16 * (256 + 256 + 256))
     assert loop.collected == 300 and not loop.pending
     assert loop.wall_fps() > 0

@@ -75,27 +75,46 @@ def as_request(item) -> FrameRequest:
 
 
 class _Slot:
-    """One ring slot's read-back buffers: `small` (timestamps, state block, blocked counters)
-    and one per texture read back, reused while their sizes hold."""
+    """One ring slot's read-back buffer: the frame's timestamps, the structure's state block and
+    the blocked pass's counters, then the textures read back (256-byte aligned rows, so each
+    texture starts aligned): one buffer and one map per frame. It grows to the largest frame
+    it has held and stays."""
 
     def __init__(self, device, small_bytes: int):
         self.device = device
-        self.small = device.create_buffer(label="frame read-back", size=max(small_bytes, 16),
-                                          usage=wgpu.BufferUsage.COPY_DST
-                                          | wgpu.BufferUsage.MAP_READ)
-        self.textures: dict[str, object] = {}
+        self.small_bytes = -(-small_bytes // 256) * 256  # the textures start 256-aligned
+        self.buffer = None
+        self._allocate(self.small_bytes)
 
-    def texture_buffer(self, name: str, tex):
-        size = g.texture_row_bytes(tex) * tex.size[1]
-        buf = self.textures.get(name)
-        if buf is None or buf.size != size:
-            if buf is not None:
-                buf.destroy()
-            buf = self.textures[name] = g.readback_buffer(self.device, tex, f"read-back {name}")
-        return buf
+    def _allocate(self, size: int):
+        if self.buffer is not None:
+            self.buffer.destroy()
+        self.buffer = self.device.create_buffer(label="frame read-back", size=size,
+                                                usage=wgpu.BufferUsage.COPY_DST
+                                                | wgpu.BufferUsage.MAP_READ)
+
+    def layout(self, textures: dict) -> dict:
+        """name → offset of each texture in the buffer (grown to hold them all)."""
+        offsets, offset = {}, self.small_bytes
+        for name, tex in textures.items():
+            offsets[name] = offset
+            offset += g.texture_row_bytes(tex) * tex.size[1]
+        if offset > self.buffer.size:
+            self._allocate(offset)
+        return offsets
 
     def buffer_count(self) -> int:
-        return 1 + len(self.textures)
+        return 1
+
+
+def map_for_reading(buffer):
+    """buffer.map_async for reading. wgpu-py submits an empty command buffer first unless told
+    "READ_NOSYNC" (its own mode for buffers written by work already submitted, as ours are:
+    ~55 µs a map on lavapipe); older or newer wgpu-py without that mode: plain READ."""
+    try:
+        return buffer.map_async("READ_NOSYNC")
+    except (KeyError, ValueError, TypeError):
+        return buffer.map_async(wgpu.MapMode.READ)
 
 
 @dataclass
@@ -107,9 +126,10 @@ class _InFlight:
     slot: _Slot
     ctx: object
     timer_names: list
-    state_offset: int | None     # where the structure's state block lies in slot.small
+    state_offset: int | None     # where the structure's state block lies in slot.buffer
     stats_offset: int | None     # where the blocked pass's counters lie
-    textures: dict               # name → texture copied into slot.textures[name]
+    textures: dict               # name → texture copied into slot.buffer
+    offsets: dict                # name → its offset there
     buffers: object              # the Frame.buffers asked for ("all", names or ())
     cpu_ms: float
     submitted: float
@@ -162,28 +182,30 @@ class FrameLoop:
         slot = self.slots[self.submitted % self.depth]
         encoder = r.encode_frame(ctx)
         timer_names = list(r.timer.names)
-        offset = r.timer.copy_to(encoder, slot.small, 0)
+        textures = {n: r.textures.texture(n) for n in names}
+        offsets = slot.layout(textures)  # (re)allocates the slot's buffer before any copy into it
+        offset = r.timer.copy_to(encoder, slot.buffer, 0)
         state_offset = stats_offset = None
         if structure is not None:
             state = getattr(structure, "state", None)
             if state is not None and hasattr(structure, "read_state"):
                 state_offset = offset
-                encoder.copy_buffer_to_buffer(state, 0, slot.small, offset, STATE_BYTES)
+                encoder.copy_buffer_to_buffer(state, 0, slot.buffer, offset, STATE_BYTES)
                 offset += STATE_BYTES
             blocked = r._instance_of(BlockedLightPass, ctx.settings)
             stats_offset = offset
-            encoder.copy_buffer_to_buffer(blocked.stats, 0, slot.small, offset, BLOCKED_STATS_BYTES)
+            encoder.copy_buffer_to_buffer(blocked.stats, 0, slot.buffer, offset,
+                                          BLOCKED_STATS_BYTES)
             offset += BLOCKED_STATS_BYTES
-        textures = {n: r.textures.texture(n) for n in names}
         for name, tex in textures.items():
-            g.copy_texture_to(encoder, tex, slot.texture_buffer(name, tex))
+            g.copy_texture_to(encoder, tex, slot.buffer, offsets[name])
         r.device.queue.submit([encoder.finish()])
         frame = _InFlight(self.submitted, request, slot, ctx, timer_names, state_offset,
-                          stats_offset, textures, buffers, (time.perf_counter() - t0) * 1e3,
+                          stats_offset, textures, offsets, buffers,
+                          (time.perf_counter() - t0) * 1e3,
                           time.perf_counter())
         # mapped asynchronously: the device's poll thread resolves these when the frame is done
-        frame.promises = [slot.small.map_async(wgpu.MapMode.READ)]
-        frame.promises += [slot.textures[n].map_async(wgpu.MapMode.READ) for n in textures]
+        frame.promises = [map_for_reading(slot.buffer)]
         self.pending.append(frame)
         self.submitted += 1
         return frame
@@ -202,13 +224,11 @@ class FrameLoop:
             promise.sync_wait()
         self.last_done = time.perf_counter()
         slot, r, ctx = frame.slot, self.renderer, frame.ctx
-        small = np.frombuffer(slot.small.read_mapped(0, self._small_bytes), np.uint8).copy()
-        slot.small.unmap()
-        data = {}
-        for name, tex in frame.textures.items():
-            buf = slot.textures[name]
-            data[name] = g.texture_from_mapped(buf, tex)
-            buf.unmap()
+        buf = slot.buffer
+        small = np.frombuffer(buf.read_mapped(0, self._small_bytes), np.uint8).copy()
+        data = {name: g.texture_from_mapped(buf, tex, frame.offsets[name])
+                for name, tex in frame.textures.items()}
+        buf.unmap()
         timings = g.timings_ms(frame.timer_names, small[:16 * len(frame.timer_names)].tobytes())
         complete, shadow_stats = True, {}
         if ctx.structure is not None:
@@ -291,5 +311,9 @@ class FrameLoop:
         return self.collected / max(self.last_done - self.first_submit, 1e-9)
 
     def buffer_count(self) -> int:
-        """Read-back buffers the ring holds (bounded: depth × (1 + textures read back))."""
+        """Read-back buffers the ring holds (one per slot)."""
         return sum(s.buffer_count() for s in self.slots)
+
+    def buffer_bytes(self) -> int:
+        """Bytes of the ring's read-back buffers."""
+        return sum(int(s.buffer.size) for s in self.slots)

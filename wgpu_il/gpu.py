@@ -62,22 +62,25 @@ def texture_row_bytes(tex) -> int:
     return -(-tex.size[0] * FORMATS[tex.format][0] // 256) * 256
 
 
-def copy_texture_to(encoder, tex, buf):
-    """Record the copy of `tex` into the MAP_READ buffer `buf` (texture_row_bytes rows)."""
+def copy_texture_to(encoder, tex, buf, offset: int = 0):
+    """Record the copy of `tex` into the MAP_READ buffer `buf` at `offset` (texture_row_bytes
+    rows; `offset` a multiple of 256 keeps every texture format's copy aligned)."""
     w, h = tex.size[0], tex.size[1]
     src = {"texture": tex, "mip_level": 0, "origin": (0, 0, 0)}
     if tex.format.startswith("depth"):
         src["aspect"] = "depth-only"
-    encoder.copy_texture_to_buffer(src, {"buffer": buf, "offset": 0,
+    encoder.copy_texture_to_buffer(src, {"buffer": buf, "offset": offset,
                                          "bytes_per_row": texture_row_bytes(tex),
                                          "rows_per_image": h}, (w, h, 1))
 
 
-def texture_from_mapped(buf, tex) -> np.ndarray:
-    """The H×W×C array of a mapped buffer that copy_texture_to filled (copied out)."""
+def texture_from_mapped(buf, tex, offset: int = 0) -> np.ndarray:
+    """The H×W×C array that copy_texture_to put at `offset` of a mapped buffer (copied out)."""
     texel, dtype, channels = FORMATS[tex.format]
     w, h = tex.size[0], tex.size[1]
-    raw = np.frombuffer(buf.read_mapped(copy=False), np.uint8).reshape(h, -1)[:, : w * texel]
+    row = texture_row_bytes(tex)
+    raw = np.frombuffer(buf.read_mapped(offset, row * h, copy=False), np.uint8)
+    raw = raw.reshape(h, row)[:, : w * texel]
     return np.ascontiguousarray(raw).view(dtype).reshape(h, w, channels).copy()
 
 
