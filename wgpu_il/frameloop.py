@@ -83,11 +83,12 @@ class _Slot:
     def __init__(self, device, small_bytes: int):
         self.device = device
         self.small_bytes = -(-small_bytes // 256) * 256  # the textures start 256-aligned
-        self.buffer = None
-        self._allocate(self.small_bytes)
+        self.buffer = None  # made by the first layout(), at the size of its frame
 
     def _allocate(self, size: int):
         if self.buffer is not None:
+            # destroying a buffer waits for the GPU (27 ms on lavapipe): it happens only when a
+            # frame reads back more than any before it in this slot
             self.buffer.destroy()
         self.buffer = self.device.create_buffer(label="frame read-back", size=size,
                                                 usage=wgpu.BufferUsage.COPY_DST
@@ -99,12 +100,12 @@ class _Slot:
         for name, tex in textures.items():
             offsets[name] = offset
             offset += g.texture_row_bytes(tex) * tex.size[1]
-        if offset > self.buffer.size:
+        if self.buffer is None or offset > self.buffer.size:
             self._allocate(offset)
         return offsets
 
     def buffer_count(self) -> int:
-        return 1
+        return int(self.buffer is not None)
 
 
 def map_for_reading(buffer):
@@ -131,8 +132,9 @@ class _InFlight:
     textures: dict               # name → texture copied into slot.buffer
     offsets: dict                # name → its offset there
     buffers: object              # the Frame.buffers asked for ("all", names or ())
-    cpu_ms: float
+    cpu_ms: float                # upload and recording (Python), not the submit
     submitted: float
+    submit_ms: float = 0.0       # queue.submit (the driver)
     promises: list = field(default_factory=list)
 
 
@@ -199,11 +201,15 @@ class FrameLoop:
             offset += BLOCKED_STATS_BYTES
         for name, tex in textures.items():
             g.copy_texture_to(encoder, tex, slot.buffer, offsets[name])
-        r.device.queue.submit([encoder.finish()])
+        command_buffer = encoder.finish()
+        t1 = time.perf_counter()
+        # the driver's time: on lavapipe (Mesa 22.3) a submit waits for the frame before it to
+        # finish, so there it holds most of a frame; elsewhere it queues and returns
+        r.device.queue.submit([command_buffer])
+        t2 = time.perf_counter()
         frame = _InFlight(self.submitted, request, slot, ctx, timer_names, state_offset,
-                          stats_offset, textures, offsets, buffers,
-                          (time.perf_counter() - t0) * 1e3,
-                          time.perf_counter())
+                          stats_offset, textures, offsets, buffers, (t1 - t0) * 1e3, t2,
+                          submit_ms=(t2 - t1) * 1e3)
         # mapped asynchronously: the device's poll thread resolves these when the frame is done
         frame.promises = [map_for_reading(slot.buffer)]
         self.pending.append(frame)
@@ -241,6 +247,7 @@ class FrameLoop:
         out = r.make_frame(ctx, data, frame.buffers, timings, shadow_stats, frame.cpu_ms)
         out.stats["frame_index"] = frame.index
         out.stats["overflowed"] = not complete
+        out.stats["submit_ms"] = frame.submit_ms
         return out
 
     def _late_shadow_check(self, frame, small: np.ndarray):
@@ -316,4 +323,4 @@ class FrameLoop:
 
     def buffer_bytes(self) -> int:
         """Bytes of the ring's read-back buffers."""
-        return sum(int(s.buffer.size) for s in self.slots)
+        return sum(int(s.buffer.size) for s in self.slots if s.buffer is not None)

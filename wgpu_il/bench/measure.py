@@ -106,12 +106,14 @@ def timed_frames(renderer, scene, frames: int, warmup: int, tick=lambda: None,
 @dataclass
 class PipelinedSeries:
     """The pipelined frames (Renderer.frames with `depth` in flight): wall seconds from the
-    first submit to the last frame done, and per frame the CPU ms and GPU frame ms."""
+    first submit to the last frame done, and per frame the CPU ms (Python: upload and
+    recording), the submit's ms (the driver) and the GPU frame ms."""
 
     frames: int
     depth: int
     wall_s: float
     cpu_ms: list[float] = field(default_factory=list)
+    submit_ms: list[float] = field(default_factory=list)
     gpu_ms: list[float] = field(default_factory=list)
     overflowed: int = 0
 
@@ -125,7 +127,8 @@ class PipelinedSeries:
                 "wall_fps": wall_fps, "wall_ms_per_frame": 1e3 * self.wall_s / self.frames,
                 "gpu_fps": gpu_fps, "gpu_frame_ms": summarize(self.gpu_ms),
                 "wall_over_gpu_fps": wall_fps / gpu_fps if wall_fps and gpu_fps else None,
-                "cpu_ms": summarize(self.cpu_ms), "overflowed": self.overflowed}
+                "cpu_ms": summarize(self.cpu_ms), "submit_ms": summarize(self.submit_ms),
+                "overflowed": self.overflowed}
 
 
 def pipelined_frames(renderer, scene, frames: int = DEFAULT_PIPELINED,
@@ -141,6 +144,7 @@ def pipelined_frames(renderer, scene, frames: int = DEFAULT_PIPELINED,
     series = PipelinedSeries(frames, depth, 0.0)
     for frame in loop.run(scene, [None] * frames):
         series.cpu_ms.append(frame.cpu_ms)
+        series.submit_ms.append(frame.stats.get("submit_ms", 0.0))
         if "frame" in frame.timings:
             series.gpu_ms.append(frame.timings["frame"])
         series.overflowed += bool(frame.stats.get("overflowed"))
