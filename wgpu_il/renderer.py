@@ -121,6 +121,8 @@ class Renderer:
         self._scene_cache: tuple | None = None
         self._camera_cache = None  # (camera and image size, clip_from_world) last written
         self._light_cache = None   # (light, scene bounds, RSM size; its projection) last written
+        self._sizes_cache = None   # (settings, the frame's sizes by name)
+        self._fence = None  # a 4-byte buffer read back to wait for the GPU (no timestamps)
         #: the last frame's FrameContext (tools record single passes from it)
         self.frame_context: FrameContext | None = None
 
@@ -294,20 +296,28 @@ class Renderer:
         names = self.readback_names(passes, buffers, read_image)
         if not names and not self.timer.enabled and structure is None:
             # nothing is read back that would wait for the frame: wait for it here, so that a
-            # render() call still ends with the frame done (benchmarks time it)
-            self.device.queue.on_submitted_work_done_sync()
+            # render() call still ends with the frame done (benchmarks time it). Not
+            # queue.on_submitted_work_done_sync(): wgpu-py 0.32's raises a cffi TypeError
+            self._wait_for_gpu()
         data = g.read_textures(self.device, {n: self.textures.texture(n) for n in names})
         timings = self.timer.read()
         if occupancy:
             data[debug] = structure.debug_view()
         return self.make_frame(ctx, data, buffers, timings, shadow_stats, cpu_ms)
 
+    def _wait_for_gpu(self):
+        """Return once the work submitted so far is done (a 4-byte read-back after it)."""
+        if self._fence is None:
+            self._fence = self.device.create_buffer(label="fence", size=4,
+                                                    usage=wgpu.BufferUsage.COPY_SRC)
+        self.device.queue.read_buffer(self._fence)
+
     def frames(self, scene: Scene, requests, depth: int = 3, buffers=(), read_image: bool = True,
                recover: str = "rerender"):
         """Render a sequence of `scene` with `depth` frames in flight (frameloop.FrameLoop):
         yields one Frame per request, in order, each bit for bit what render() gives.
         `requests`: an iterable of frameloop.FrameRequest, (camera, light) pairs or None (the
-        scene's own camera and light), pulled one frame ahead of the GPU. `recover`:
+        scene's own camera and light), each taken just before its frame is recorded. `recover`:
         "rerender" re-renders an overflowed frame with render() before yielding it (offscreen
         sequences); "flag" yields it with stats["overflowed"] set (live loops)."""
         from .frameloop import FrameLoop
@@ -358,7 +368,7 @@ class Renderer:
     def _sizes(self) -> dict:
         """The frame's resolutions by name, made once per settings object."""
         s = self.settings
-        cached = getattr(self, "_sizes_cache", None)
+        cached = self._sizes_cache
         if cached is None or cached[0] is not s:
             sizes = {"full": (s.width, s.height), "il": s.il_size, "rsm": (s.rsm_size, s.rsm_size),
                      "vpl": (s.vpl_size, s.vpl_size), "shadow": s.shadow_size}
