@@ -79,3 +79,9 @@ def light_kind(light) -> LightKind:
             return LIGHT_KINDS[cls]
     raise SceneError(f"unsupported light type {type(light).__name__}; supported: "
                      f"{[k.scene_type.__name__ for k in LIGHT_KINDS.values()]}")
+
+
+def light_projection(light, bounds, resolution: int) -> LightProjection:
+    """The RSM projection of `light`: its kind's first projection. (Here, not in
+    projection.py, which lights.py imports: no import cycle.)"""
+    return light_kind(light).projections(light, bounds, resolution)[0]

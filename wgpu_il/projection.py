@@ -64,13 +64,6 @@ class LightProjection:
         return self.texel_side ** 2
 
 
-def light_projection(light, bounds, resolution: int) -> LightProjection:
-    """The RSM projection of `light` (its kind's first projection, lights.py)."""
-    from .lights import light_kind
-
-    return light_kind(light).projections(light, bounds, resolution)[0]
-
-
 def spot_projection(light, bounds, resolution: int) -> LightProjection:
     """A spot light's RSM: the perspective view of the outer cone (docs/PIPELINE.md)."""
     lo, hi = (np.asarray(b, float) for b in bounds)
