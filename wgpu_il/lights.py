@@ -82,6 +82,5 @@ def light_kind(light) -> LightKind:
 
 
 def light_projection(light, bounds, resolution: int) -> LightProjection:
-    """The RSM projection of `light`: its kind's first projection. (Here, not in
-    projection.py, which lights.py imports: no import cycle.)"""
+    """The RSM projection of `light`: its kind's first projection."""
     return light_kind(light).projections(light, bounds, resolution)[0]
