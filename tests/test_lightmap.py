@@ -63,8 +63,8 @@ LIGHTS = {
 
 def build_lightmap(gpu, tris, light_name, size, buckets, capacity=None, **kw):
     from wgpu_il import SpotLight
-    from wgpu_il.passes.structures.lightmap import LightmapPass, estimate_nodes, map_setup
     from wgpu_il.lights import light_projection
+    from wgpu_il.passes.structures.lightmap import LightmapPass, estimate_nodes, map_setup
 
     points, triangles, pos, idx = upload(gpu, tris)
     light = LIGHTS[light_name]()
