@@ -105,8 +105,8 @@ def test_json_has_every_field(results, capsys):
         assert r["real_fps"] == piped["wall_fps"] == pytest.approx(12 / piped["wall_s"])
         assert piped["wall_over_gpu_fps"] == pytest.approx(piped["wall_fps"] / piped["gpu_fps"])
         assert r["passes_sum_ms"]["median"] > 0
-        assert r["vpl_evaluations_per_s"] == pytest.approx(
-            r["stats"]["vpl_evaluations"] / (r["passes"]["indirect"]["median"] / 1e3))
+        gather_ms = r["passes"]["indirect"]["median"] + r["passes"].get("far_field", {}).get("median", 0)
+        assert r["vpl_evaluations_per_s"] == pytest.approx(r["stats"]["vpl_evaluations"] / (gather_ms / 1e3))
         assert r["segments_traced_per_s"] is None  # no indirect shadows: nothing traced
         mem = r["gpu_memory"]
         assert mem["peak_bytes"] == mem["textures_bytes"] + mem["buffers_bytes"]
@@ -186,7 +186,7 @@ def test_option_parsing():
                                  rsm_sizes=[32], extra={"pcf_radius": [0, 1]}).configurations()
     assert len(configs) == 8
     assert configs[0] == ("cornell", dict(width=32, height=24, kernel=3, shadows="off", rsm_size=32,
-                                          il="kernel", il_scale=0.5, pcf_radius=0))
+                                          il="hybrid", il_scale=0.5, pcf_radius=0))
 
 
 @pytest.mark.parametrize("argv, message", [

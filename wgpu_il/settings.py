@@ -48,7 +48,7 @@ def setting(default, *, help: str | None = None, flag: str | None = None, choice
 def _names(text: str) -> list[str]:
     return text.split(",")
 
-IL_MODES = ("kernel", "naive4", "full", "off")
+IL_MODES = ("hybrid", "kernel", "naive4", "full", "off")
 IL_SCALES = (1.0, 0.5, 0.25)
 TONEMAPS = ("aces", "reinhard", "clamp")
 SHADOW_SCALES = (1.0, 0.5, 0.25)
@@ -66,13 +66,25 @@ class RenderSettings:
                           help="display operator (default %(default)s)")
     #: RSM resolution R (R×R texels); 256 as in the talk
     rsm_size: int = setting(256, flag="--rsm-size", help="RSM resolution R (R×R texels, default %(default)s)")
-    #: PCF radius r: (2r+1)² bilinear comparison taps in the direct-light shadow lookup
+    #: PCF radius r: (2r+1)² bilinear comparison taps in the direct-light shadow lookup, spread
+    #: over a fixed radius in metres on the receiver (passes/shadow_map.py)
     pcf_radius: int = setting(
         1, flag="--pcf", help="PCF radius r for direct shadows: (2r+1)² taps (default %(default)s)")
-    #: indirect light: "kernel" (nine-block smooth K×K), "naive4", "full" (every RSM texel), "off"
-    il: str = setting("kernel", flag="--il", choices=IL_MODES,
-                     help="indirect light: nine-block smooth kernel, the naive four-kernel blend, "
-                          "every RSM texel, or none (default %(default)s)")
+    #: side S of the direct light's shadow map (depth only, S×S, independent of the RSM); None:
+    #: 2048 on a GPU, 1024 on a CPU adapter (lavapipe). The RSM's 256² as the shadow map gave the
+    #: Cornell box's direct light 0.108 rel. RMSE from the path tracer, 1024² 0.031
+    shadow_map_size: int | None = setting(
+        None, flag="--shadow-map-size", metavar="S",
+        help="direct light's shadow map side S (S×S depth; default: 2048 on a GPU, 1024 on a CPU "
+             "adapter)")
+    #: indirect light: "hybrid" (the kernel as near field + every coarse VPL as far field,
+    #: passes/far_field.py), "kernel" (nine-block smooth K×K), "naive4", "full" (every RSM
+    #: texel), "off". The kernel alone reaches only texels near the receiver's projection into
+    #: the light's view; hybrid counts every texel once, so it has the full gather's energy
+    il: str = setting("hybrid", flag="--il", choices=IL_MODES,
+                      help="indirect light: the kernel as near field plus every coarse VPL as far "
+                           "field, the nine-block smooth kernel alone, the naive four-kernel "
+                           "blend, every RSM texel, or none (default %(default)s)")
     #: K, the kernel's side in RSM texels (odd); the talk's 15×15
     kernel: int = setting(15, flag="--kernel", help="kernel side K in RSM texels, odd (default %(default)s)")
     #: RSM level the kernel gathers from: each VPL merges 2^L×2^L RSM texels (flux summed).
@@ -81,14 +93,21 @@ class RenderSettings:
     #: which at R = 256 reaches only ~6% of the view (light barely leaves its own surface).
     #: L = 3 reaches further but its 64×-flux VPLs show as blotches near receivers.
     vpl_level: int = 2
+    #: il="hybrid": coarse VPLs per side C of the far field (C² clusters over the whole light's
+    #: view, each R/C RSM texels on a side). 32: 1024 VPLs per ¼-res pixel, about as many VPL
+    #: evaluations per frame as the 16² near-field kernel at ½ res. A VPL map smaller than C is
+    #: used as it is (far_size)
+    far_vpls: int = setting(
+        32, flag="--far-vpls", metavar="C",
+        help="--il hybrid: coarse VPLs per side of the far field (C×C, power of two, default "
+             "%(default)s)")
     #: indirect-light resolution as a fraction of the output (the talk: ½)
     il_scale: float = setting(0.5, flag="--il-scale", choices=IL_SCALES,
                               help="indirect-light resolution as a fraction of the image (default %(default)s)")
-    #: VPL singularity clamp in metres: E_j uses max(d², d_min²). 5 cm is about the spacing of
-    #: merged VPLs on the Cornell floor at the default level (4 texels × ~7 mm): closer than
-    #: that, one VPL stands for a patch rather than a point and 1/d² would blow up into a bright
-    #: blotch. It biases transfer only within a few centimetres; 0 gives the unclamped sum.
-    d_min: float = setting(0.05, flag="--d-min", help="VPL distance clamp in metres (default %(default)s)")
+    #: optional VPL clamp in metres: E_j uses max(d² + R_j², d_min²). Each VPL is the disk of
+    #: the patch it stands for (R_j² = A_j/π, docs/VPL_FORM_FACTOR.md), which is already
+    #: bounded as d → 0, so no clamp is needed: 0. (The old point form needed 5 cm.)
+    d_min: float = setting(0.0, flag="--d-min", help="VPL distance clamp in metres (default %(default)s)")
     #: indirect shadows: "off" or a registered structure (shadow_modes(); "brute": the reference)
     shadows: str = setting(
         "off", flag="--shadows", choices=shadow_modes,
@@ -158,7 +177,8 @@ class RenderSettings:
             if getattr(self, name) not in options:
                 raise SettingsError(f"{name} must be one of {list(options)}, got {getattr(self, name)!r}")
 
-        for name in ("width", "height", "rsm_size", "kernel", "pcf_radius", "vpl_level"):
+        for name in ("width", "height", "rsm_size", "kernel", "pcf_radius", "vpl_level",
+                     "far_vpls"):
             v = getattr(self, name)
             if not isinstance(v, int) or isinstance(v, bool):
                 raise SettingsError(f"{name} must be an integer, got {v!r}")
@@ -175,10 +195,12 @@ class RenderSettings:
         if self.vpl_level < 0 or self.rsm_size % (1 << self.vpl_level):
             raise SettingsError(f"vpl_level {self.vpl_level} must be ≥ 0 and 2^level must divide "
                                 f"rsm_size {self.rsm_size}")
-        if self.il in ("kernel", "naive4") and self.kernel > self.vpl_size:
+        if self.il in ("kernel", "naive4", "hybrid") and self.kernel > self.vpl_size:
             raise SettingsError(
                 f"kernel size K={self.kernel} exceeds the VPL map ({self.vpl_size}² texels = "
                 f"rsm_size {self.rsm_size} / 2^vpl_level {self.vpl_level}); lower vpl_level or K")
+        if not 1 <= self.far_vpls <= 128 or self.far_vpls & (self.far_vpls - 1):
+            raise SettingsError(f"far_vpls must be a power of two in 1..128, got {self.far_vpls}")
         if not 0 <= self.pcf_radius <= 4:
             raise SettingsError(f"pcf_radius must be in 0..4, got {self.pcf_radius}")
         if not (self.d_min >= 0 and self.d_min < 1e3):
@@ -189,7 +211,7 @@ class RenderSettings:
             raise SettingsError(f"exposure must be within ±40 EV, got {self.exposure}")
         choice("shadow_scale", choices("shadow_scale"))
         for name, low, high in (("grid", 1, 1024), ("node_capacity", 1, 1 << 32),
-                                ("lightmap_size", 8, 2048)):
+                                ("lightmap_size", 8, 2048), ("shadow_map_size", 16, 16384)):
             v = getattr(self, name)
             if v is not None and (not isinstance(v, int) or isinstance(v, bool) or not low <= v <= high):
                 raise SettingsError(f"{name} must be None or an integer in {low}..{high}, got {v!r}")
@@ -208,6 +230,11 @@ class RenderSettings:
         """Blocked-IL resolution (the same rounding as il_size)."""
         step = round(1 / self.shadow_scale)
         return (-(-self.width // step), -(-self.height // step))
+
+    @property
+    def far_size(self) -> int:
+        """il="hybrid": the far field's coarse VPLs per side, far_vpls or the VPL map's side."""
+        return min(self.far_vpls, self.vpl_size)
 
     @property
     def vpl_size(self) -> int:

@@ -12,6 +12,7 @@
 #include <bindings>
 #include "common/lighting.wgsl"
 #include "common/rsm_kernel.wgsl"
+#include "common/far_field.wgsl"
 // The shadow structure's trace, chosen when the pipeline is made (passes/structures/): it
 // defines trace_segment(p0, p1) -> Trace and its bindings come from the structure's
 // trace_bindings (group 2); `grid.origin.w` is every structure's endpoint lift.
@@ -39,8 +40,25 @@ fn load_vpl(x: vec3f, n: vec3f, t: vec2i) -> Vpl {
     }
     v.position = xj.xyz;
     v.normal = textureLoad(rsm_normal, t, 0).xyz;
-    let phi = textureLoad(rsm_flux, t, 0).rgb;
-    v.irradiance = vpl_irradiance(x, n, v.position, v.normal, phi, params.scale.z);
+    let phi = textureLoad(rsm_flux, t, 0);  // rgb: Φ_j, w: the patch's area A_j
+    v.irradiance = vpl_irradiance(x, n, v.position, v.normal, phi.rgb, phi.w, params.scale.z);
+    return v;
+}
+
+// Coarse VPL c of the hybrid gather's far field, with the flux the kernel leaves to it (the far
+// field pass's weighting, common/far_field.wgsl). Other modes bind the VPL map as far_* and
+// never read it.
+fn load_far_vpl(x: vec3f, n: vec3f, c: vec2i, k: KernelAnchor) -> Vpl {
+    var v = Vpl(vec3f(0.0), vec3f(0.0), vec3f(0.0));
+    let xc = textureLoad(far_position, c, 0);
+    if (xc.w == 0.0) {
+        return v;
+    }
+    let cluster = textureLoad(far_flux_map, c, 0);
+    v.position = xc.xyz;
+    v.normal = textureLoad(far_normal, c, 0).xyz;
+    let phi = far_flux(rsm_flux, c, cluster.rgb, k);
+    v.irradiance = vpl_irradiance(x, n, v.position, v.normal, phi, cluster.w, params.scale.z);
     return v;
 }
 
@@ -76,7 +94,8 @@ fn trace_pixel(id: vec3u) -> PixelTrace {
     let first = id.z * blocked.vpls.y;
     let last = min(first + blocked.vpls.y, blocked.vpls.x);
     var v = first;
-    if (IL_MODE == IL_FULL || k.valid) {
+    let kernel_vpls = (KERNEL_SIZE + 1u) * (KERNEL_SIZE + 1u);
+    if (IL_MODE == IL_FULL || IL_MODE == IL_HYBRID || k.valid) {
         for (; v < last; v++) {
             let ij = vec2i(i32(v % blocked.vpls.w), i32(v / blocked.vpls.w));
             var texel = ij;
@@ -85,8 +104,18 @@ fn trace_pixel(id: vec3u) -> PixelTrace {
                 // kernel (and naive4, whose per-texel weights sum to the same): nine-block weights
                 texel = k.origin + ij;
                 w = nine_block_weight(ij.x, k.sub.x) * nine_block_weight(ij.y, k.sub.y);
+                // a receiver outside the light's view has no kernel (hybrid: far field only)
+                w = select(0.0, w, k.valid);
             }
-            let vpl = load_vpl(x, n, texel);
+            var vpl: Vpl;
+            if (IL_MODE == IL_HYBRID && v >= kernel_vpls) {
+                // the far field: coarse VPL v − (K+1)², weighted inside load_far_vpl
+                let c = v - kernel_vpls;
+                vpl = load_far_vpl(x, n, vec2i(i32(c % FAR_SIZE), i32(c / FAR_SIZE)), k);
+                w = 1.0;
+            } else {
+                vpl = load_vpl(x, n, texel);
+            }
             let e = w * vpl.irradiance;
             if (all(e == vec3f(0.0))) {
                 continue;  // no contribution: nothing to block

@@ -1,5 +1,7 @@
-"""Pass 8a, direct light: the light's shadow-mapped radiance at every G-buffer pixel. Its
-radiometry is the light kind's (`<light>`, lights.py): one pipeline per kind and PCF radius."""
+"""Pass 8a, direct light: the light's shadow-mapped radiance at every G-buffer pixel, from the
+direct light's own shadow map (passes/shadow_map.py) with PCF taps over a world-size radius in
+the receiver's tangent plane. Its radiometry is the light kind's (`<light>`, lights.py): one
+pipeline per kind and PCF radius."""
 
 from __future__ import annotations
 
@@ -31,6 +33,6 @@ class DirectLightPass(ComputePass):
 
     def record(self, encoder, ctx):
         t = ctx.textures
-        bg = self.bind(ctx.generation, {"light": ctx.light_buffer, "shadow_map": t["rsm.depth"],
+        bg = self.bind(ctx.generation, {"light": ctx.light_buffer, "shadow_map": t["shadow_map.depth"],
                                         "shadow_sampler": self.sampler, "direct_out": t["direct"]})
         self.dispatch(encoder, ctx, bg, *ctx.full)

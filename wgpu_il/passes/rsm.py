@@ -1,5 +1,5 @@
 """Pass 2, reflective shadow map: rasterise from the light into position, normal, reflected flux
-and depth. Its depth is also the direct light's shadow map. The flux depends on the light kind
+and depth (the direct light has its own shadow map, passes/shadow_map.py). The flux depends on the light kind
 (its `<light>` include, lights.py): one pipeline per kind."""
 
 from __future__ import annotations

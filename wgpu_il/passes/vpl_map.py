@@ -10,7 +10,7 @@ from .base import ComputePass, Output
 
 def vpl_map_on(settings) -> bool:
     """The kernel gathers from a merged level (the full gather reads the RSM itself)."""
-    return settings.il in ("kernel", "naive4") and settings.vpl_level > 0
+    return settings.il in ("kernel", "naive4", "hybrid") and settings.vpl_level > 0
 
 
 class VplMapPass(ComputePass):
@@ -20,27 +20,34 @@ class VplMapPass(ComputePass):
     bindings = (Texture("rsm_position"), Texture("rsm_normal"), Texture("rsm_flux"),
                 StorageTexture("vpl_position"), StorageTexture("vpl_normal"),
                 StorageTexture("vpl_flux"))
+    prefix = "vpl"  # of its outputs
     outputs = (
         Output("vpl.position", "rgba32float", "vpl"),
         Output("vpl.normal", "rgba32float", "vpl"),
         Output("vpl.flux", "rgba32float", "vpl"),
     )
 
-    @staticmethod
-    def key(settings):
-        return settings.vpl_level
+    @classmethod
+    def key(cls, settings):
+        return cls.merge_level(settings)
 
     def constants(self, settings):
-        return {"LEVEL": settings.vpl_level}
+        # VPLs on a surface, not floating over depth edges (vpl_downsample.wgsl says why)
+        return {"LEVEL": self.merge_level(settings), "SNAP_TO_SURFACE": True}
+
+    @staticmethod
+    def merge_level(settings) -> int:
+        """L: 2^L×2^L RSM texels per merged VPL."""
+        return settings.vpl_level
 
     def __init__(self, gpu, settings, light_kind=None):
         super().__init__(gpu, settings)
-        self.level = settings.vpl_level
+        self.level = self.merge_level(settings)
 
     def record(self, encoder, ctx):
         t = ctx.textures
         bg = self.bind(ctx.generation, {
             "rsm_position": t["rsm.position"], "rsm_normal": t["rsm.normal"],
-            "rsm_flux": t["rsm.flux"], "vpl_position": t["vpl.position"],
-            "vpl_normal": t["vpl.normal"], "vpl_flux": t["vpl.flux"]})
-        self.dispatch(encoder, ctx, bg, *ctx.sizes["vpl"])
+            "rsm_flux": t["rsm.flux"], "vpl_position": t[f"{self.prefix}.position"],
+            "vpl_normal": t[f"{self.prefix}.normal"], "vpl_flux": t[f"{self.prefix}.flux"]})
+        self.dispatch(encoder, ctx, bg, *ctx.sizes[self.outputs[0].size])

@@ -23,9 +23,10 @@ fn sample_light(light: LightUniforms, x: vec3f) -> LightSample {
     return s;
 }
 
-// World size of a shadow-map texel at x: it grows with the distance along the axis.
-fn shadow_texel_world(light: LightUniforms, x: vec3f) -> f32 {
-    return light.rsm.z * max(dot(x - light.position.xyz, light.direction.xyz), 0.0);
+// Metres at x per unit of the light's image-plane measures (rsm.z, shadow.yz: on the image
+// plane at distance 1): the distance along the axis.
+fn view_scale(light: LightUniforms, x: vec3f) -> f32 {
+    return max(dot(x - light.position.xyz, light.direction.xyz), 0.0);
 }
 
 // Measure of the RSM texel whose central ray makes angle β with the axis: ΔΩ_j = a² cos³β sr.
