@@ -28,17 +28,20 @@ def moving_requests(scene, count):
     return out
 
 
-@pytest.mark.parametrize("shadows", ["off", "grid"])
-def test_pipelined_frames_equal_single_renders(shadows):
+@pytest.mark.parametrize("shadows,direct", [("off", "map"), ("grid", "map"), ("bvh", "map"),
+                                            ("auto", "map"), ("off", "traced"), ("bvh", "traced")])
+def test_pipelined_frames_equal_single_renders(shadows, direct):
     """Frames in flight (depth 3) are bit for bit the frames render() gives one at a time, for a
-    moving camera and light, with and without grid shadows; timings and stats follow along."""
+    moving camera and light, with and without indirect shadows (grid, BVH, the "auto" alias) and
+    traced direct shadows; timings and stats (the late-checked counters) follow along."""
     from wgpu_il import Renderer
 
     scene = make_cornell()
     requests = moving_requests(scene, 5)
-    single = Renderer(40, 32, shadows=shadows, **SMALL)
+    kw = dict(shadows=shadows, direct_shadows=direct, **SMALL)
+    single = Renderer(40, 32, **kw)
     expected = [single.render(scene, q.camera, q.light, buffers=()) for q in requests]
-    piped = Renderer(40, 32, shadows=shadows, **SMALL)
+    piped = Renderer(40, 32, **kw)
     got = list(piped.frames(scene, requests, depth=3))
     assert len(got) == len(expected)
     for i, (a, b) in enumerate(zip(got, expected)):
@@ -48,7 +51,8 @@ def test_pipelined_frames_equal_single_renders(shadows):
         assert set(a.timings) == set(b.timings)
         if shadows != "off":
             assert a.stats["segments_traced"] == b.stats["segments_traced"] > 0
-            assert a.stats["grid_nodes"] == b.stats["grid_nodes"]
+            for key in ("grid_nodes", "bvh_max_walk", "shadow_structure"):
+                assert a.stats.get(key) == b.stats.get(key), key
     # consecutive frames differ: the comparison would notice frames swapped in the ring
     assert not np.array_equal(got[0].color, got[-1].color)
 
@@ -119,3 +123,36 @@ def test_ring_stays_bounded():
     assert counts[0][1] == 3 * (4352 + 16 * (256 + 256 + 256))
     assert loop.collected == 300 and not loop.pending
     assert loop.wall_fps() > 0
+
+
+@pytest.mark.parametrize("shadows", ["off", "bvh"])
+def test_traced_direct_checks_read_the_frames_own_counters(shadows):
+    """The traced direct shadows' checks of a frame in flight read that frame's copies of the
+    cut-trace counter and of the BVH state block (not the buffers, which later frames overwrite):
+    a copy saying a trace was cut short raises DeviceLimitError (never a silently lit pixel), and
+    the BVH's max walk is the copy's."""
+    from wgpu_il import Renderer
+    from wgpu_il.errors import DeviceLimitError
+    from wgpu_il.frameloop import DIRECT_STATS_BYTES, STATE_BYTES
+
+    scene = make_cornell()
+    r = Renderer(24, 16, shadows=shadows, direct_shadows="traced", **SMALL)
+    loop = FrameLoop(r, depth=2)
+    frame = loop.submit(scene)
+    assert frame.direct_offset is not None and frame.direct_state_offset is not None
+    if shadows == "bvh":  # one BVH for both: its state block is copied once
+        assert frame.direct_state_offset == frame.state_offset
+    small = np.zeros(loop._small_bytes, np.uint8)
+    words = small[frame.direct_state_offset:frame.direct_state_offset + STATE_BYTES].view(np.uint32)
+    words[0] = 7  # max_walk of the frame's copy
+    loop._late_direct_check(frame, small)
+    assert frame.ctx.direct_bvh.last_state["max_walk"] == 7
+    small[frame.direct_offset:frame.direct_offset + DIRECT_STATS_BYTES].view(np.uint32)[0] = 3
+    with pytest.raises(DeviceLimitError, match="3 pixels"):
+        loop._late_direct_check(frame, small)
+    assert frame.ctx.direct_bvh.late_state is None  # set only for the check
+    out = loop.collect()  # the real copies: complete, and the walk render() measures
+    assert not out.stats["overflowed"]
+    walk = frame.ctx.direct_bvh.last_state["max_walk"]
+    r.render(scene, buffers=())
+    assert walk == frame.ctx.direct_bvh.last_state["max_walk"] != 7

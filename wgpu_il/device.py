@@ -4,8 +4,10 @@ We ask for a Vulkan adapter explicitly: lavapipe's OpenGL adapter lacks features
 Vulkan is what both lavapipe (CI) and real GPUs offer. `WGPU_IL_ADAPTER=<substring>` picks an
 adapter by name (case-insensitive); `WGPU_IL_ADAPTER_INDEX=<i>` picks the i-th of the matching
 adapters (GPUs before CPU rasterisers, else in Vulkan's order): several identical GPUs share one
-name, so a process per GPU (wgpu_il.batch) needs the index. `WGPU_IL_BACKEND=any` allows
-non-Vulkan backends.
+name, so a process per GPU (wgpu_il.batch) needs the index. `WGPU_IL_BACKEND=opengl` (or `any`)
+allows wgpu's OpenGL/GLES backend: its device is probed for what the passes need
+(backend_probe.py): what has a work-around gets it (the RSM in rgba16float where rgba32float is
+not renderable), anything else is refused with one line naming each missing capability.
 """
 
 from __future__ import annotations
@@ -48,6 +50,8 @@ class Gpu:
     info: dict
     features: frozenset
     limits: dict
+    #: float render-target format (the RSM): rgba16float where rgba32float is not renderable
+    float_target_format: str = "rgba32float"
 
     @property
     def name(self) -> str:
@@ -118,11 +122,6 @@ def get_gpu() -> Gpu:
     import wgpu
 
     adapter = _pick_adapter(wgpu)
-    if str(adapter.info.get("backend_type", "")).lower() == "opengl":
-        # wgpu's GLSL translation lacks what the passes use (textureLoad from depth textures):
-        # refuse here, before the driver prints its multi-line shader-translation report.
-        raise DeviceLimitError(f"the OpenGL backend ({adapter.info.get('device')}) cannot run "
-                               f"wgpu_il's shaders; use Vulkan ({BACKEND_ENV}=vulkan, the default)")
     features = [f for f in OPTIONAL_FEATURES if f in adapter.features]
     limits = {k: adapter.limits[k] for k in ADAPTER_LIMITS if k in adapter.limits}
     try:
@@ -134,7 +133,19 @@ def get_gpu() -> Gpu:
         raise DeviceLimitError(f"the adapter {adapter.info.get('device')} "
                                f"({adapter.info.get('backend_type')}) refused a device: "
                                f"{one_line(e)[:200]}") from None
-    return Gpu(adapter, device, dict(adapter.info), frozenset(device.features), dict(device.limits))
+    float_target = "rgba32float"
+    if str(adapter.info.get("backend_type", "")).lower() != "vulkan":
+        # probed, not assumed: wgpu's GL backend lacks some of it on some drivers (~5 ms)
+        from .backend_probe import probe
+
+        found = probe(device)
+        if found.missing:
+            raise DeviceLimitError(
+                f"the {adapter.info.get('backend_type')} adapter {adapter.info.get('device')} lacks "
+                f"{'; '.join(found.missing)}; use Vulkan ({BACKEND_ENV}=vulkan, the default)")
+        float_target = found.float_target_format
+    return Gpu(adapter, device, dict(adapter.info), frozenset(device.features), dict(device.limits),
+               float_target)
 
 
 def describe(gpu: Gpu | None = None) -> str:
@@ -144,7 +155,9 @@ def describe(gpu: Gpu | None = None) -> str:
              f"vendor:   {gpu.info.get('vendor')} ({gpu.info.get('adapter_type')})",
              f"backend:  {gpu.info.get('backend_type')}",
              f"driver:   {gpu.info.get('description')}",
-             f"features: {', '.join(sorted(gpu.features))}",
-             "limits:"]
+             f"features: {', '.join(sorted(gpu.features))}"]
+    if gpu.float_target_format != "rgba32float":  # a GL work-around (backend_probe.py)
+        lines.append(f"RSM targets: {gpu.float_target_format} (rgba32float is not renderable here)")
+    lines += ["limits:"]
     lines += [f"  {k}: {v}" for k, v in sorted(gpu.limits.items())]
     return "\n".join(lines)

@@ -17,7 +17,10 @@ Indirect-shadow checks are done late, on the frame's own copy of the counters: a
 recorded from then on. The overflowed frame itself is never returned as correct: with
 recover="rerender" (offscreen sequences) it is rendered again by render(), which checks and
 re-renders until complete; with recover="flag" (live loops) it is returned with
-stats["overflowed"] = True and the next frames are right.
+stats["overflowed"] = True and the next frames are right. The traced direct shadows
+(direct_shadows="traced") are checked late too, on the frame's copies of their cut-trace counter
+and of the BVH's state block; what those find raises (DeviceLimitError, PoolOverflowError), as in
+render(). A structure without a state block is checked synchronously at collection.
 """
 
 from __future__ import annotations
@@ -32,11 +35,14 @@ import wgpu
 from . import gpu as g
 from .errors import SceneError
 from .passes.blocked import BlockedLightPass
+from .passes.direct_traced import DirectTracedPass, direct_traced_on
 
 #: bytes of the blocked pass's counters (passes/blocked.py BINDINGS "stats") and of a structure
 #: build's state block (passes/structures/base.py StructureBuild.state)
 BLOCKED_STATS_BYTES = 48
 STATE_BYTES = 16
+#: bytes of the traced direct shadows' counters (passes/direct_traced.py BINDINGS "stats")
+DIRECT_STATS_BYTES = 16
 
 
 @dataclass
@@ -129,6 +135,9 @@ class _InFlight:
     timer_names: list
     state_offset: int | None     # where the structure's state block lies in slot.buffer
     stats_offset: int | None     # where the blocked pass's counters lie
+    direct_offset: int | None    # where the traced direct pass's counters lie
+    direct_state_offset: int | None  # its BVH's state block (state_offset when it is the structure)
+    direct: object               # the frame's DirectTracedPass (of its light kind), or None
     textures: dict               # name → texture copied into slot.buffer
     offsets: dict                # name → its offset there
     buffers: object              # the Frame.buffers asked for ("all", names or ())
@@ -154,7 +163,8 @@ class FrameLoop:
         self.read_image = read_image
         self.recover = recover
         timer = renderer.timer
-        self._small_bytes = timer.bytes_per_frame + STATE_BYTES + BLOCKED_STATS_BYTES
+        self._small_bytes = (timer.bytes_per_frame + STATE_BYTES + BLOCKED_STATS_BYTES
+                             + DIRECT_STATS_BYTES + STATE_BYTES)
         self.slots = [_Slot(renderer.device, self._small_bytes) for _ in range(depth)]
         self.pending: deque[_InFlight] = deque()
         self.submitted = 0
@@ -199,6 +209,21 @@ class FrameLoop:
             encoder.copy_buffer_to_buffer(blocked.stats, 0, slot.buffer, offset,
                                           BLOCKED_STATS_BYTES)
             offset += BLOCKED_STATS_BYTES
+        direct = direct_offset = direct_state_offset = None
+        if direct_traced_on(ctx.settings):
+            # the traced direct shadows' cut-trace counter and their BVH's state block, checked
+            # late as the indirect shadows' (DirectTracedPass.check)
+            direct = next(p for p in passes if isinstance(p, DirectTracedPass))
+            direct_offset = offset
+            encoder.copy_buffer_to_buffer(direct.stats, 0, slot.buffer, offset, DIRECT_STATS_BYTES)
+            offset += DIRECT_STATS_BYTES
+            if ctx.direct_bvh is structure:
+                direct_state_offset = state_offset
+            else:
+                direct_state_offset = offset
+                encoder.copy_buffer_to_buffer(ctx.direct_bvh.state, 0, slot.buffer, offset,
+                                              STATE_BYTES)
+                offset += STATE_BYTES
         for name, tex in textures.items():
             g.copy_texture_to(encoder, tex, slot.buffer, offsets[name])
         command_buffer = encoder.finish()
@@ -208,7 +233,8 @@ class FrameLoop:
         r.device.queue.submit([command_buffer])
         t2 = time.perf_counter()
         frame = _InFlight(self.submitted, request, slot, ctx, timer_names, state_offset,
-                          stats_offset, textures, offsets, buffers, (t1 - t0) * 1e3, t2,
+                          stats_offset, direct_offset, direct_state_offset, direct, textures,
+                          offsets, buffers, (t1 - t0) * 1e3, t2,
                           submit_ms=(t2 - t1) * 1e3)
         # mapped asynchronously: the device's poll thread resolves these when the frame is done
         frame.promises = [map_for_reading(slot.buffer)]
@@ -236,6 +262,8 @@ class FrameLoop:
                 for name, tex in frame.textures.items()}
         buf.unmap()
         timings = g.timings_ms(frame.timer_names, small[:16 * len(frame.timer_names)].tobytes())
+        if frame.direct_offset is not None:
+            self._late_direct_check(frame, small)
         complete, shadow_stats = True, {}
         if ctx.structure is not None:
             complete, shadow_stats = self._late_shadow_check(frame, small)
@@ -271,6 +299,19 @@ class FrameLoop:
         if complete:
             complete = blocked.check(st)
         return complete, r.shadow_stats(ctx, blocked, st)
+
+    def _late_direct_check(self, frame, small: np.ndarray):
+        """The traced direct shadows' checks (BVH build, traces cut short) on this frame's own
+        counters; what they find cannot be fixed by re-rendering, so it raises, as render() does."""
+        ctx = frame.ctx
+        direct, bvh = frame.direct, ctx.direct_bvh
+        at = frame.direct_state_offset
+        bvh.late_state = [int(w) for w in small[at:at + STATE_BYTES].view(np.uint32)]
+        try:
+            at = frame.direct_offset
+            direct.check(ctx, small[at:at + DIRECT_STATS_BYTES].view(np.uint32))
+        finally:
+            bvh.late_state = None
 
     def _rerender(self, frame):
         """An overflowed frame again, through render() (which checks and re-renders until the

@@ -21,6 +21,7 @@ FORMATS = {
     "r32uint": (4, np.uint32, 1),
     "rgba32uint": (16, np.uint32, 4),
     "r32float": (4, np.float32, 1),
+    "rgba16float": (8, np.float16, 4),  # the RSM where rgba32float cannot be rendered (GL)
 }
 
 
@@ -81,7 +82,10 @@ def texture_from_mapped(buf, tex, offset: int = 0) -> np.ndarray:
     row = texture_row_bytes(tex)
     raw = np.frombuffer(buf.read_mapped(offset, row * h, copy=False), np.uint8)
     raw = raw.reshape(h, row)[:, : w * texel]
-    return np.ascontiguousarray(raw).view(dtype).reshape(h, w, channels).copy()
+    texels = np.ascontiguousarray(raw).view(dtype).reshape(h, w, channels)
+    if dtype == np.float16:
+        return texels.astype(np.float32)  # buffers are float32 to their readers
+    return texels.copy()
 
 
 def readback_buffer(device, tex, label="readback"):

@@ -4,6 +4,7 @@ docs/PIPELINE.md's frame table and drives both texture allocation and recording.
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from dataclasses import dataclass, field
 
@@ -22,6 +23,7 @@ from .passes.blocked import BlockedLightPass, StructureBuildPass
 from .passes.blocked_blur import BlockedBlurPass
 from .passes.composite import CompositePass
 from .passes.direct import DirectLightPass
+from .passes.direct_traced import DirectTracedPass, direct_map_on, direct_traced_on
 from .passes.far_field import (
     FarFieldPass,
     FarUpsamplePass,
@@ -35,7 +37,8 @@ from .passes.gbuffer import GBufferPass
 from .passes.indirect import IndirectLightPass
 from .passes.rsm import RsmPass
 from .passes.shadow_map import ShadowMapPass, shadow_map_side
-from .passes.structures import STRUCTURES, structure_class
+from .passes.structures import STRUCTURES, is_alias, resolve, structure_class
+from .passes.structures.base import blocker_ranges
 from .passes.temporal import TemporalFilterPass, TemporalHistoryPass
 from .passes.tonemap import TonemapPass
 from .passes.upsample import BilateralUpsamplePass
@@ -74,8 +77,9 @@ def _single_gather(settings) -> bool:
 FRAME_PASSES = (
     (GBufferPass, _always),               # 1. G-buffer from the camera
     (RsmPass, _always),                   # 2. RSM from the light (VPLs)
-    (ShadowMapPass, _always),             # 2c. the direct light's shadow map (depth, own size)
-    (DirectLightPass, _always),           # direct light: G-buffer and shadow map only
+    (ShadowMapPass, direct_map_on),       # 2c. the direct light's shadow map (depth, own size)
+    (DirectLightPass, direct_map_on),     # direct light: G-buffer and shadow map only
+    (DirectTracedPass, direct_traced_on), # or its shadows traced through the BVH (built here)
     (VplMapPass, vpl_map_on),             # 2b. RSM texels merged into the VPL map
     (IndirectLightPass, _il_on),          # 3. indirect light at low resolution (hybrid: near field)
     (BilateralUpsamplePass, _single_gather),  # 4. bilateral upsampling
@@ -138,6 +142,9 @@ class Renderer:
         self._history = None  # (key, previous clip_from_world) of the frame the history holds
         self._temporal_state = (False, None, None)
         self._blocker_triangles = 0  # of the last frame with indirect shadows (auto N)
+        #: shadows alias ("auto"): (settings, settings with the chosen structure), and why
+        self._resolved = None
+        self._shadow_choice_why = None
         self._scene_cache: tuple | None = None
         self._camera_cache = None  # (camera and image size, clip_from_world) last written
         self._light_cache = None   # (light, scene bounds, RSM size; its projection) last written
@@ -173,15 +180,32 @@ class Renderer:
 
     def _instance(self, cls):
         kind = self._light_kind.name if getattr(cls, "light_dependent", False) else None
-        key = (cls, cls.key(self.settings), kind)
+        s = self.frame_settings
+        key = (cls, cls.key(s), kind)
         p = self._pass_cache.get(key)
         if p is None:
-            p = self._pass_cache[key] = cls(self.gpu, self.settings, self._light_kind)
+            p = self._pass_cache[key] = cls(self.gpu, s, self._light_kind)
         return p
+
+    @property
+    def frame_settings(self) -> RenderSettings:
+        """The settings the frame runs: `settings`, with a `shadows` alias ("auto") resolved
+        through the structure registry to the structure it picks for the blocker triangle count
+        of the last frame (of 0 before any)."""
+        s = self.settings
+        if not is_alias(s.shadows):
+            return s
+        mode, why = resolve(s.shadows, self._blocker_triangles,
+                            self.gpu.info.get("adapter_type") == "CPU")
+        if self._resolved is None or self._resolved[0] is not s or self._resolved[1].shadows != mode:
+            # the same object while the choice stands, so the pass cache and active list hold
+            self._resolved = (s, dataclasses.replace(s, shadows=mode))
+        self._shadow_choice_why = why
+        return self._resolved[1]
 
     def active_passes(self) -> list:
         """The passes the current settings run, in frame order (FRAME_PASSES)."""
-        s, kind = self.settings, self._light_kind
+        s, kind = self.frame_settings, self._light_kind
         if self._active is None or self._active[0] is not s or self._active[1] is not kind:
             self._active = (s, kind, [self._instance(cls) for cls, on in FRAME_PASSES if on(s)])
         return self._active[2]
@@ -219,17 +243,17 @@ class Renderer:
     @property
     def structure(self):
         """The structure this frame traces (passes/structures), None with shadows off."""
-        return self.structure_for(self.settings.shadows) if self.shadows_on() else None
+        return self.structure_for(self.frame_settings.shadows) if self.shadows_on() else None
 
     def trace_structure(self):
         """What the blocked-IL pass binds: the current structure (also for "brute")."""
-        return self.structure_for(self.settings.shadows)
+        return self.structure_for(self.frame_settings.shadows)
 
     def shadow_structure(self):
         """The structure whose build this frame records; None for "brute" (nothing to build)."""
-        if self.settings.shadows not in STRUCTURES:  # "off"
+        if self.frame_settings.shadows not in STRUCTURES:  # "off"
             return None
-        structure = self.structure_for(self.settings.shadows)
+        structure = self.structure_for(self.frame_settings.shadows)
         return structure if structure.name is not None else None
 
     @property
@@ -243,7 +267,7 @@ class Renderer:
         triangle count given, or that of the last frame; before any frame, of 0)."""
         if blocker_triangles is None:
             blocker_triangles = self._blocker_triangles
-        mode = self.settings.shadows
+        mode = self.frame_settings.shadows
         cls = structure_class(mode if mode != "off" else "grid")
         return cls.grid_size(self.settings, self.gpu.info.get("adapter_type") == "CPU",
                              blocker_triangles)
@@ -281,6 +305,9 @@ class Renderer:
                  "vpl_chunk": blocked.chunk,
                  "blocked_retraces": blocked.retraces}
         stats.update(structure.stats())
+        if is_alias(self.settings.shadows):  # "auto": which structure it picked, and why
+            stats.update(shadow_structure=s.shadows,  # the frame's own (frames in flight)
+                         shadow_structure_why=self._shadow_choice_why)
         return stats
 
     # -- scene ---------------------------------------------------------------------------------
@@ -319,6 +346,8 @@ class Renderer:
         # CPU time of uploading and encoding the frame; it excludes the waits that follow
         # (the shadow passes' counter read-back, the buffer read-back)
         cpu_ms = (time.perf_counter() - t0) * 1e3
+        if direct_traced_on(ctx.settings):
+            self.passes["direct"].check(ctx)
         shadow_stats = self._finish_shadows(ctx) if structure is not None else {}
         # the structure's debug view (its debug_buffer) is read from its buffers
         debug = structure.debug_buffer if structure is not None else None
@@ -372,6 +401,10 @@ class Renderer:
         self._light_kind = kind = light_kind(light)
         s = self.settings
         gpu_scene = self.upload(scene)
+        if is_alias(s.shadows) and self.shadows_on():  # "auto" picks by this frame's blockers
+            self._blocker_triangles = int(
+                blocker_ranges(scene, gpu_scene, s.shadow_blockers)[:, 1].sum())
+        s = self.frame_settings
         passes = self.active_passes()
         sizes = self._sizes()
         self.textures.ensure([o for p in passes for o in p.outputs]
@@ -385,6 +418,11 @@ class Renderer:
             frame_group=self._frame_bind_group(), scene=scene, gpu_scene=gpu_scene, light=light,
             light_kind=kind, projection=projection, structure=structure,
             vpls=self.vpl_source())
+        if direct_traced_on(s):
+            # one BVH instance: the indirect shadows' own when shadows="bvh" (one build a frame)
+            ctx.direct_bvh = self.structure_for("bvh")
+            if ctx.direct_bvh is not structure:
+                ctx.direct_bvh.prepare_frame(ctx)
         if structure is not None:
             structure.prepare_frame(ctx)
             setup = getattr(structure, "setup", None)
@@ -398,8 +436,8 @@ class Renderer:
         return ctx, passes
 
     def _sizes(self) -> dict:
-        """The frame's resolutions by name, made once per settings object."""
-        s = self.settings
+        """The frame's resolutions by name, made once per (frame) settings object."""
+        s = self.frame_settings
         cached = self._sizes_cache
         if cached is None or cached[0] is not s:
             full = (s.width, s.height)

@@ -5,8 +5,10 @@
 
 override WORKGROUP: u32 = 8;
 
-// cleared to 1 and written where a surface was drawn: the packed target is not cleared (a clear
-// cost as much as the drawing on the H100), so its texels elsewhere are stale
+// `depth`: cleared to 1 and written where a surface was drawn: the packed target is not cleared
+// (a clear cost as much as the drawing on the H100), so its texels elsewhere are stale. It is
+// bound as an unfilterable-float texture, not texture_depth_2d: wgpu's GL backend cannot
+// translate textureLoad from a depth texture to GLSL (backend_probe.py).
 
 // Unit direction from the eye through the centre of pixel p: where the rasteriser sampled.
 fn pixel_ray(p: vec2u) -> vec3f {
@@ -22,7 +24,7 @@ fn main(@builtin(global_invocation_id) id: vec3u) {
     }
     let p = vec2i(id.xy);
     // The depth test is "less" against the cleared 1.0: below 1 exactly where a surface was drawn.
-    if (textureLoad(depth, p, 0) >= 1.0) {
+    if (textureLoad(depth, p, 0).x >= 1.0) {
         // w = 0 marks "no surface", which every later pass checks
         textureStore(position_out, p, vec4f(0.0));
         textureStore(normal_out, p, vec4f(0.0));

@@ -44,6 +44,10 @@ def add_render_options(parser: argparse.ArgumentParser, exclude=()):
         if f.name in exclude:
             continue
         meta = f.metadata
+        if isinstance(f.default, bool):  # a switch: --flag / --no-flag
+            parser.add_argument(meta["flag"], dest=f.name, default=f.default,
+                                action=argparse.BooleanOptionalAction, help=meta.get("help"))
+            continue
         parser.add_argument(meta["flag"], dest=f.name, type=_value_type(f), default=f.default,
                             choices=_choices(f), metavar=meta.get("metavar"),
                             help=meta.get("help"))

@@ -18,7 +18,7 @@ class GBufferUnpackPass(ComputePass):
     name = "gbuffer_unpack"
     shader = "gbuffer_unpack.wgsl"
     uses_frame = False  # it writes the G-buffer the FRAME group binds
-    bindings = (Uniform("camera", CAMERA), Texture("packed", "uint"), Texture("depth", "depth"),
+    bindings = (Uniform("camera", CAMERA), Texture("packed", "uint"), Texture("depth", "float"),
                 StorageTexture("position_out"), StorageTexture("normal_out"),
                 StorageTexture("albedo_out"))
     outputs = (

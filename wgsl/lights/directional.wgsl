@@ -28,3 +28,9 @@ fn view_scale(light: LightUniforms, x: vec3f) -> f32 {
 fn rsm_texel_measure(light: LightUniforms, cos_beta: f32) -> f32 {
     return light.rsm.w;
 }
+
+// Where a shadow segment from x towards the light ends (traced direct shadows): `beyond` metres
+// towards the light, past every blocker (the light is at infinity).
+fn shadow_segment_end(light: LightUniforms, x: vec3f, beyond: f32) -> vec3f {
+    return x - light.direction.xyz * beyond;
+}
