@@ -169,7 +169,9 @@ def render_sequence(scene, output: str, renderer, frames: int | None = None, fps
             if light_sweep:
                 u = i / (frames - 1) - 0.5 if frames > 1 else 0.0
                 lit = swept_light(lit, math.radians(sweep_degrees) * u, sweep_axis(lit, cam))
-            return cam, lit
+            # the (swept) first light with the scene's others: every light is rendered
+            others = scene.lights[1:] if light is None else []
+            return cam, [lit, *others]
         return FrameRequest(prepare=prepare, tag=i)
 
     t0 = time.perf_counter()

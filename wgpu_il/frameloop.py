@@ -50,20 +50,24 @@ class FrameRequest:
     """One frame of a pipelined sequence: camera and light (None: the scene's), and `prepare`,
     called with the scene just before the frame is recorded (and again should the frame be
     rendered once more after an overflow), for what changes the scene itself (an animation's
-    time, mesh transforms); when it returns a (camera, light) pair, those are the frame's."""
+    time, mesh transforms); when it returns a (camera, light) pair, those are the frame's.
+    `lights` (a list) renders several lights, as render(lights=...); `light` may be one light
+    or a list too (prepare may return (camera, [lights])). None: the scene's lights."""
 
     camera: object = None
     light: object = None
     prepare: object = None
     tag: object = None
+    lights: object = None
 
 
 _END = object()
 
 
 def prepared(request: FrameRequest, scene):
-    """Run the request's `prepare` on `scene`; the frame's (camera, light)."""
-    camera, light = request.camera, request.light
+    """Run the request's `prepare` on `scene`; the frame's (camera, light or list of lights)."""
+    camera = request.camera
+    light = request.light if request.lights is None else list(request.lights)
     if request.prepare is not None:
         chosen = request.prepare(scene)
         if chosen is not None:

@@ -21,9 +21,15 @@ from dataclasses import dataclass
 import numpy as np
 
 from .errors import SceneError
-from .layouts import DIRECTIONAL_LIGHT, SPOT_LIGHT, Struct
-from .projection import LightProjection, directional_projection, spot_projection
-from .scene import DirectionalLight, SpotLight
+from .layouts import DIRECTIONAL_LIGHT, POINT_LIGHT, SPOT_LIGHT, Struct
+from .projection import (
+    CUBE_FACES,
+    LightProjection,
+    cube_face_projection,
+    directional_projection,
+    spot_projection,
+)
+from .scene import DirectionalLight, PointLight, SpotLight
 
 #: normal offset of the shadow lookup, in shadow-map texels (direct.wgsl scales it by slope).
 #: The offset also moves shadow edges: Cornell 256² direct rel. RMSE against the path tracer at
@@ -71,10 +77,17 @@ class LightKind:
             **self.fields(light, projection))
 
 
+def inverse_range(light) -> float:
+    """position.w of a spot or point light's uniforms: 1 / glTF `range` (0: unlimited), for
+    the smooth cutoff clamp(1 − (d/range)⁴, 0, 1)² (common/lighting.wgsl range_window)."""
+    r = getattr(light, "range", None)
+    return 0.0 if r is None or not r > 0 or not np.isfinite(r) else 1.0 / float(r)
+
+
 def _spot_fields(light: SpotLight, projection: LightProjection) -> dict:
     cos_i, cos_o = np.cos(light.inner_cone_angle), np.cos(light.outer_cone_angle)
-    return dict(position=[*light.position, 1.0], direction=[*light.direction, 0.0],
-                radiant=[*light.radiant_color, 0.0],
+    return dict(position=[*light.position, inverse_range(light)],
+                direction=[*light.direction, 0.0], radiant=[*light.radiant_color, 0.0],
                 cone=[cos_i, cos_o, 1 / max(1e-3, cos_i - cos_o), projection.tan_half_fov])
 
 
@@ -89,8 +102,29 @@ DIRECTIONAL = LightKind("directional", DirectionalLight, DIRECTIONAL_LIGHT,
                         lambda light, bounds, r: [directional_projection(light, bounds, r)],
                         _directional_fields)
 
+
+
+def _point_projections(light: PointLight, bounds, resolution: int) -> list[LightProjection]:
+    return [cube_face_projection(light, bounds, resolution, face)
+            for face in range(len(CUBE_FACES))]
+
+
+def _point_fields(light: PointLight, projection: LightProjection) -> dict:
+    axis, sign = CUBE_FACES[projection.face]
+    direction = [0.0, 0.0, 0.0, float(axis)]
+    direction[axis] = sign
+    return dict(position=[*light.position, inverse_range(light)], direction=direction,
+                radiant=[*light.radiant_color, 0.0])
+
+
+#: a point light: six faces, each rendered as one light view (shadow map, RSM, IL, blocked IL)
+#: of a 90° square perspective; the face's `<light>` lights only the directions whose major
+#: axis is its own (wgsl/lights/point.wgsl), so the six faces partition the sphere
+POINT = LightKind("point", PointLight, POINT_LIGHT, "lights/point.wgsl", _point_projections,
+                  _point_fields)
+
 #: scene light class → its kind: the one place a light's type is looked at
-LIGHT_KINDS: dict[type, LightKind] = {k.scene_type: k for k in (SPOT, DIRECTIONAL)}
+LIGHT_KINDS: dict[type, LightKind] = {k.scene_type: k for k in (SPOT, DIRECTIONAL, POINT)}
 
 #: bytes of the largest kind's uniforms: one buffer serves every kind
 UNIFORM_BYTES = max(k.struct.size for k in LIGHT_KINDS.values())

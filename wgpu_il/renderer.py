@@ -35,6 +35,7 @@ from .passes.far_field import (
 )
 from .passes.gbuffer import GBufferPass
 from .passes.indirect import IndirectLightPass
+from .passes.light_sum import LightSumPass
 from .passes.rsm import RsmPass
 from .passes.shadow_map import ShadowMapPass, shadow_map_side
 from .passes.structures import STRUCTURES, is_alias, resolve, structure_class
@@ -97,6 +98,15 @@ FRAME_PASSES = (
 )
 
 
+#: passes recorded once per frame however many lights there are (before and after the light
+#: loop): the G-buffer and the world-space shadow structure's build; the temporal filter,
+#: composite and tonemap of the light-summed textures. Every other pass runs once per light.
+ONCE_BEFORE_LIGHTS = (GBufferPass, StructureBuildPass)
+ONCE_AFTER_LIGHTS = (TemporalFilterPass, CompositePass, TemporalHistoryPass, TonemapPass)
+#: what a light over the `max_il_lights` budget records: its direct light only
+DIRECT_PASSES = (ShadowMapPass, DirectLightPass, DirectTracedPass)
+
+
 @dataclass
 class Frame:
     """One rendered frame: linear radiance, the display image, named buffers and GPU timings."""
@@ -150,6 +160,12 @@ class Renderer:
         self._light_cache = None   # (light, scene bounds, RSM size; its projection) last written
         self._sizes_cache = None   # (settings, the frame's sizes by name)
         self._fence = None  # a 4-byte buffer read back to wait for the GPU (no timestamps)
+        #: lights 1.. of a frame with several: (uniform buffer, LIGHT_VIEW group, FRAME group
+        #: (generation, group)) per light slot, made once and reused
+        self._light_slots: list[list] = []
+        self._light_sum = None
+        #: the FrameContext of each light of the last frame (one: the single-light frame)
+        self._frame_lights: list[FrameContext] = []
         #: the last frame's FrameContext (tools record single passes from it)
         self.frame_context: FrameContext | None = None
 
@@ -223,7 +239,7 @@ class Renderer:
         return temporal_on(self.settings)
 
     def shadow_map_size(self) -> int:
-        """S: the `shadow_map_size` setting, or 2048 on a GPU / 1024 on a CPU adapter (lavapipe)."""
+        """S: the `shadow_map_size` setting, or 1024 (passes/shadow_map.py)."""
         return shadow_map_side(self.settings, self.gpu.info.get("adapter_type") == "CPU")
 
     def vpl_source(self) -> tuple[str, int]:
@@ -331,8 +347,10 @@ class Renderer:
     # -- the frame -----------------------------------------------------------------------------
 
     def render(self, scene: Scene, camera: Camera | None = None, light=None,
-               buffers="all", read_image: bool = True) -> Frame:
-        """Render one frame. `buffers`: "all" reads every intermediate buffer back into
+               buffers="all", read_image: bool = True, lights=None) -> Frame:
+        """Render one frame. `light` (one) or `lights` (a list) replace the scene's lights;
+        by default every light of `scene.lights` is rendered, each with its own shadow map, RSM,
+        IL and blocked IL, summed (passes/light_sum.py). `buffers`: "all" reads every intermediate buffer back into
         Frame.buffers, a list names the ones wanted, () none (fastest: benchmarks, viewer).
         `read_image=False` skips reading back the frame itself too (Frame.color and .image are
         None): benchmarks use it, since a 1280×1024 float read-back takes longer than the frame
@@ -340,7 +358,7 @@ class Renderer:
 
         render() waits for its frame (checks, read-backs); `frames()` keeps several in flight."""
         t0 = time.perf_counter()
-        ctx, passes = self.begin_frame(scene, camera, light)
+        ctx, passes = self.begin_frame(scene, camera, light, lights)
         structure = ctx.structure
         self.device.queue.submit([self.encode_frame(ctx).finish()])
         # CPU time of uploading and encoding the frame; it excludes the waits that follow
@@ -387,42 +405,79 @@ class Renderer:
                          recover=recover)
         return loop.run(scene, requests)
 
-    def begin_frame(self, scene: Scene, camera: Camera | None = None, light=None):
+    def begin_frame(self, scene: Scene, camera: Camera | None = None, light=None, lights=None):
         """Upload the scene, allocate textures, write the uniforms and prepare the structure and
-        the temporal history: the frame's (FrameContext, active passes), ready to encode."""
+        the temporal history: the frame's (FrameContext, active passes), ready to encode.
+        `light` may be one light or a list of them (as `lights`); None: the scene's lights.
+        The frame's per-view contexts travel on ctx.light_views (encode_frame records them)."""
         camera = camera or scene.camera
-        light = light or scene.light
+        if isinstance(light, (list, tuple)):
+            if lights is not None:
+                raise SceneError("pass light= (one light) or lights=[...], not both")
+            light, lights = None, list(light)
+        if light is not None and lights is not None:
+            raise SceneError("pass light= (one light) or lights=[...], not both")
+        if lights is None:
+            lights = [light] if light is not None else list(scene.lights)
+        lights = [each for each in lights if each is not None]
+        light = lights[0] if lights else None
         if camera is None:
             raise SceneError(f"scene {scene.name!r} has no camera: pass camera=Camera.look_at(...) "
                              "(CLI: --camera EX,EY,EZ:TX,TY,TZ[:YFOV_DEG])")
         if light is None:
             raise SceneError(f"scene {scene.name!r} has no light: pass light=SpotLight(...) or "
                              "DirectionalLight(...) (CLI: --light spot:PX,PY,PZ:TX,TY,TZ:CANDELA)")
-        self._light_kind = kind = light_kind(light)
+        kinds = [light_kind(each) for each in lights]
+        self._light_kind = kind = kinds[0]
         s = self.settings
         gpu_scene = self.upload(scene)
         if is_alias(s.shadows) and self.shadows_on():  # "auto" picks by this frame's blockers
             self._blocker_triangles = int(
                 blocker_ranges(scene, gpu_scene, s.shadow_blockers)[:, 1].sum())
         s = self.frame_settings
+        structure = self.structure
+        # every light's views: one for a spot or directional light, six for a point light
+        views = [(each, kinds[i], projection) for i, each in enumerate(lights)
+                 for projection in kinds[i].projections(each, gpu_scene.bounds, s.rsm_size)]
+        il_lights = lights if s.max_il_lights is None else lights[:s.max_il_lights]
+        self._warn_budget(lights, il_lights)
+        if len(views) > 1 and structure is not None and structure.light_space:
+            raise SettingsError(f"shadows={s.shadows!r} is built in one light's space and "
+                                f"this frame has {len(views)} light views ({len(lights)} "
+                                "lights; a point light has six): use a world-space structure "
+                                "(--shadows grid) or render one spot or directional light "
+                                "(--lights first)")
         passes = self.active_passes()
+        for other in dict.fromkeys(kinds[1:]):
+            if other is not kind:
+                self._light_kind = other
+                passes = passes + self.active_passes()
+        self._light_kind = kind
+        sum_outputs = list(LightSumPass.outputs) if len(views) > 1 else []
         sizes = self._sizes()
         self.textures.ensure([o for p in passes for o in p.outputs]
-                             + list(CompositePass.placeholders), sizes)
+                             + list(CompositePass.placeholders) + sum_outputs, sizes)
+        passes = self.active_passes()
         projection = self._write_uniforms(camera, light, kind, gpu_scene)
-        structure = self.structure
         ctx = FrameContext(
             gpu=self.gpu, settings=s, textures=self.textures, timer=self.timer, sizes=sizes,
             camera_buffer=self.camera_buffer, light_buffer=self.light_buffer,
             camera_view=self.camera_bind_group, light_view=self.light_bind_group,
             frame_group=self._frame_bind_group(), scene=scene, gpu_scene=gpu_scene, light=light,
             light_kind=kind, projection=projection, structure=structure,
-            vpls=self.vpl_source())
+            vpls=self.vpl_source(), light_count=len(views))
         if direct_traced_on(s):
             # one BVH instance: the indirect shadows' own when shadows="bvh" (one build a frame)
             ctx.direct_bvh = self.structure_for("bvh")
             if ctx.direct_bvh is not structure:
                 ctx.direct_bvh.prepare_frame(ctx)
+        self._frame_lights = [ctx] + [
+            self._light_context(ctx, i, *view).replace(
+                light_il=any(view[0] is each for each in il_lights))
+            for i, view in enumerate(views) if i > 0]
+        ctx.light_views = tuple(self._frame_lights)
+        ctx.light_stats = (len(lights), len(views), len(il_lights),
+                           sum(any(v[0] is x for x in il_lights) for v in views))
         if structure is not None:
             structure.prepare_frame(ctx)
             setup = getattr(structure, "setup", None)
@@ -477,6 +532,8 @@ class Renderer:
                 far = far_field_size(*full)
                 stats["far_field_pixels"] = far[0] * far[1]
                 stats["vpl_evaluations"] += far_vpl_evaluations(s)
+            stats["vpl_evaluations"] *= ctx.light_stats[3]
+        stats["lights"], stats["light_views"], stats["il_lights"] = ctx.light_stats[:3]
         stats.update(shadow_stats)
         return Frame(color=None if hdr is None else hdr[..., :3].copy(),
                      image=None if display is None else display[..., :3].copy(), buffers=data,
@@ -513,11 +570,78 @@ class Renderer:
         return self._temporal_state
 
     def _record_frame(self, encoder, ctx):
-        """The frame: FRAME_PASSES that are on, in order."""
+        """The frame: FRAME_PASSES that are on, in order; with several lights, the per-light
+        ones once per light (_record_lights)."""
         self.timer.begin_frame()
-        for p in self.active_passes():
-            p.record(encoder, ctx)
+        # the frame's own views (ctx.light_views, made by begin_frame): a frame in flight keeps
+        # them even once the next frame has begun
+        contexts = ctx.light_views or (ctx,)
+        if len(contexts) > 1:
+            self._record_lights(encoder, list(contexts))
+        else:
+            for p in self.active_passes():
+                p.record(encoder, ctx)
         self.timer.resolve(encoder)
+
+    def _record_lights(self, encoder, contexts):
+        """Several lights: the G-buffer and the structure's build once; for each light its
+        passes (RSM, shadow map, direct, VPL maps, IL, blocked IL) into the per-light textures,
+        summed after each (passes/light_sum.py); then temporal, composite and tonemap once."""
+        first = contexts[0]
+        self._light_kind = first.light_kind
+        once = ONCE_BEFORE_LIGHTS + ONCE_AFTER_LIGHTS
+        for p in self.active_passes():
+            if isinstance(p, ONCE_BEFORE_LIGHTS):
+                p.record(encoder, first)
+        if self._light_sum is None:
+            self._light_sum = LightSumPass(self.gpu, self.settings)
+        self._light_sum.begin()
+        for c in contexts:
+            self._light_kind = c.light_kind
+            for p in self.active_passes():
+                if not isinstance(p, once) and (c.light_il or isinstance(p, DIRECT_PASSES)):
+                    p.record(encoder, c)
+            self._light_sum.add_light(encoder, c, il=c.light_il)
+        self._light_sum.finish(encoder, first)
+        self._light_kind = first.light_kind
+        for p in self.active_passes():
+            if isinstance(p, ONCE_AFTER_LIGHTS):
+                p.record(encoder, first)
+
+    def _warn_budget(self, lights, il_lights):
+        """One warning per renderer and set of lights left without indirect light (the
+        `max_il_lights` budget): never dropped silently, never a warning every frame."""
+        direct_only = [each for each in lights if not any(each is x for x in il_lights)]
+        key = tuple(id(each) for each in direct_only)
+        if direct_only and key != getattr(self, "_budget_warned", None):
+            import warnings
+
+            names = ", ".join(getattr(each, "name", "") or type(each).__name__
+                              for each in direct_only)
+            warnings.warn(f"max_il_lights={self.settings.max_il_lights}: {len(direct_only)} of "
+                          f"{len(lights)} lights are lit directly only (no indirect light): "
+                          f"{names}", stacklevel=3)
+        self._budget_warned = key
+
+    def _light_context(self, ctx, index, light, kind, projection):
+        """Light view `index` (≥ 1) of the frame (a light, or one face of a point light's
+        cube): its own uniform buffer, raster and FRAME groups."""
+        d, s = self.device, self.settings
+        while len(self._light_slots) < index:
+            buffer = d.create_buffer(label=f"light{len(self._light_slots) + 1}", size=UNIFORM_BYTES,
+                                     usage=wgpu.BufferUsage.UNIFORM | wgpu.BufferUsage.COPY_DST)
+            self._light_slots.append([buffer, LIGHT_VIEW.bind_group(d, {"light": buffer}), None])
+        slot = self._light_slots[index - 1]
+        buffer = slot[0]
+        d.queue.write_buffer(buffer, 0, kind.pack(light, projection, s.rsm_size,
+                                                  self.shadow_map_size()))
+        generation = self.textures.generation()
+        if slot[2] is None or slot[2][0] != generation:
+            slot[2] = (generation, FRAME.bind_group(d, frame_resources(
+                self.textures, self.camera_buffer, buffer)))
+        return ctx.replace(light_buffer=buffer, light_view=slot[1], frame_group=slot[2][1],
+                           light=light, light_kind=kind, projection=projection,
+                           light_index=index)
 
     def _texture_buffer_names(self, passes) -> list[str]:
         return list(dict.fromkeys(o.name for p in passes for o in p.outputs if not o.scratch))

@@ -471,15 +471,17 @@ class Viewer:
         the oldest one in flight once `frames_in_flight` are (None before that, unless nothing
         has been shown yet)."""
         buffers = () if view == "final" else [view]
-        camera, light = self.camera_ctl.camera(), self.light_ctl.light()
+        camera = self.camera_ctl.camera()
+        # the controlled light first, the scene's others with it
+        lights = [self.light_ctl.light(), *self.scene.lights[1:]]
         if self.frames_in_flight <= 1:
-            return self.renderer.render(self.scene, camera=camera, light=light, buffers=buffers)
+            return self.renderer.render(self.scene, camera=camera, lights=lights, buffers=buffers)
         from ..frameloop import FrameLoop, FrameRequest
 
         if self._loop is None or self._loop.renderer is not self.renderer:
             self._loop = FrameLoop(self.renderer, depth=self.frames_in_flight, recover="flag")
         loop = self._loop
-        loop.submit(self.scene, FrameRequest(camera, light, tag=view), buffers=buffers)
+        loop.submit(self.scene, FrameRequest(camera, lights=lights, tag=view), buffers=buffers)
         if len(loop.pending) < loop.depth and self.last_image is not None:
             return None
         tag = loop.pending[0].request.tag
