@@ -156,3 +156,28 @@ def test_traced_direct_checks_read_the_frames_own_counters(shadows):
     walk = frame.ctx.direct_bvh.last_state["max_walk"]
     r.render(scene, buffers=())
     assert walk == frame.ctx.direct_bvh.last_state["max_walk"] != 7
+
+
+def test_pipelined_multi_light_frames_equal_single_renders():
+    """Several lights (a spot and a point light: seven light views) through frames() with
+    FrameRequest(lights=[...]) are bit for bit render(lights=[...]); the single-light form
+    (light=) and a list passed as light= give the same frames."""
+    from wgpu_il import Renderer
+    from wgpu_il.scene import PointLight
+
+    scene = make_cornell()
+    point = PointLight(position=np.array([0.1, 0.45, 0.1]), intensity=0.5)
+    requests = [FrameRequest(camera=q.camera, lights=[q.light, point])
+                for q in moving_requests(scene, 3)]
+    kw = dict(shadows="grid", **SMALL)
+    single = Renderer(40, 32, **kw)
+    expected = [single.render(scene, q.camera, lights=q.lights, buffers=()) for q in requests]
+    assert expected[0].stats["light_views"] == 7 and expected[0].stats["lights"] == 2
+    got = list(Renderer(40, 32, **kw).frames(scene, requests, depth=3))
+    as_light = [FrameRequest(camera=q.camera, light=q.lights) for q in requests]
+    got_list = list(Renderer(40, 32, **kw).frames(scene, as_light, depth=2))
+    for i, (a, b, c) in enumerate(zip(got, expected, got_list)):
+        np.testing.assert_array_equal(a.color, b.color, err_msg=f"frame {i}")
+        np.testing.assert_array_equal(c.color, b.color, err_msg=f"frame {i}")
+        assert a.stats["light_views"] == 7
+    assert not np.array_equal(got[0].color, got[-1].color)
