@@ -37,12 +37,16 @@ from dataclasses import dataclass
 import numpy as np
 
 from .errors import SettingsError
+from .frameloop import FrameRequest
 
 # The writers (staged temporaries, verified, renamed into place; interrupted runs keep their
 # frames under a distinct name) live in writers.py; open_output stays importable from here.
 from .writers import INSTALL_HINT, check_plan, open_output
 
 DEFAULT_FRAMES = 48  # without an animation to set the length: 2 s at 24 fps
+#: frames recorded ahead of the one being written (each image's read-back is mapped while the
+#: GPU renders the next ones)
+FRAMES_IN_FLIGHT = 2
 
 
 # ----------------------------------------------------------------------------- camera and light motion
@@ -154,10 +158,9 @@ def render_sequence(scene, output: str, renderer, frames: int | None = None, fps
     base_camera = camera or scene.camera
     centre = orbit_centre(base_camera, scene) if orbit else None
     bar = _progress(frames, progress)
-    t0 = time.perf_counter()
-    try:
-        writer.open((s.width, s.height))
-        for i in range(frames):
+
+    def frame_request(i: int) -> FrameRequest:
+        def prepare(scene):  # at the frame's recording (and again if it must be re-rendered)
             if animated:
                 scene.evaluate(start + i / fps, animation, loop)
             cam, lit = camera or scene.camera, light or scene.light
@@ -168,7 +171,16 @@ def render_sequence(scene, output: str, renderer, frames: int | None = None, fps
                 lit = swept_light(lit, math.radians(sweep_degrees) * u, sweep_axis(lit, cam))
             # the (swept) first light with the scene's others: every light is rendered
             others = scene.lights[1:] if light is None else []
-            frame = renderer.render(scene, camera=cam, lights=[lit, *others], buffers=())
+            return cam, [lit, *others]
+        return FrameRequest(prepare=prepare, tag=i)
+
+    t0 = time.perf_counter()
+    try:
+        writer.open((s.width, s.height))
+        # frames in flight: the next frames are recorded while this one's image is written
+        # out; an overflowed frame is re-rendered before it is written (recover="rerender")
+        for frame in renderer.frames(scene, (frame_request(i) for i in range(frames)),
+                                     depth=FRAMES_IN_FLIGHT, buffers=(), recover="rerender"):
             writer.write(frame)
             if bar is not None:
                 bar.update(1)

@@ -53,6 +53,13 @@ from .settings import RenderSettings
 MAX_SHADOW_REBUILDS = 8
 
 
+def value_key(obj) -> tuple:
+    """A comparable key of a camera's or light's values (numpy arrays by their bytes)."""
+    return (type(obj), tuple(v.tobytes() if isinstance(v, np.ndarray)
+                             else repr(v) if isinstance(v, (list, dict)) else v
+                             for v in vars(obj).values()))
+
+
 def _always(settings) -> bool:
     return True
 
@@ -149,6 +156,10 @@ class Renderer:
         self._resolved = None
         self._shadow_choice_why = None
         self._scene_cache: tuple | None = None
+        self._camera_cache = None  # (camera and image size, clip_from_world) last written
+        self._light_cache = None   # (light, scene bounds, RSM size; its projection) last written
+        self._sizes_cache = None   # (settings, the frame's sizes by name)
+        self._fence = None  # a 4-byte buffer read back to wait for the GPU (no timestamps)
         #: lights 1.. of a frame with several: (uniform buffer, LIGHT_VIEW group, FRAME group
         #: (generation, group)) per light slot, made once and reused
         self._light_slots: list[list] = []
@@ -283,7 +294,7 @@ class Renderer:
         grows, on loops cut short by the driver each invocation gets fewer VPLs; then the frame
         is re-recorded. Never a silently wrong image: what cannot be fixed raises
         (PoolOverflowError, DeviceLimitError)."""
-        s, structure, blocked = self.settings, ctx.structure, self.passes["blocked"]
+        structure, blocked = ctx.structure, self.passes["blocked"]
         for _ in range(MAX_SHADOW_REBUILDS):
             if structure.check():
                 st = blocked.read_stats()
@@ -295,6 +306,11 @@ class Renderer:
         else:
             raise PoolOverflowError(f"indirect shadows still incomplete after "
                                     f"{MAX_SHADOW_REBUILDS} rebuilds of the frame")
+        return self.shadow_stats(ctx, blocked, st)
+
+    def shadow_stats(self, ctx, blocked, st: dict) -> dict:
+        """Frame.stats of the indirect shadows from the blocked pass's counters `st`."""
+        s, structure = ctx.settings, ctx.structure
         stats = {"segments_traced": st["segments"], "shadow_pixels": s.shadow_size[0] * s.shadow_size[1],
                  "shadow_offset": structure.offset,
                  "max_dda_steps": st["max_steps"],
@@ -306,7 +322,7 @@ class Renderer:
                  "blocked_retraces": blocked.retraces}
         stats.update(structure.stats())
         if is_alias(self.settings.shadows):  # "auto": which structure it picked, and why
-            stats.update(shadow_structure=self.frame_settings.shadows,
+            stats.update(shadow_structure=s.shadows,  # the frame's own (frames in flight)
                          shadow_structure_why=self._shadow_choice_why)
         return stats
 
@@ -338,8 +354,67 @@ class Renderer:
         Frame.buffers, a list names the ones wanted, () none (fastest: benchmarks, viewer).
         `read_image=False` skips reading back the frame itself too (Frame.color and .image are
         None): benchmarks use it, since a 1280×1024 float read-back takes longer than the frame
-        and a GPU left idle that long lowers its clocks, which skews the timings."""
+        and a GPU left idle that long lowers its clocks, which skews the timings.
+
+        render() waits for its frame (checks, read-backs); `frames()` keeps several in flight."""
+        t0 = time.perf_counter()
+        ctx, passes = self.begin_frame(scene, camera, light, lights)
+        structure = ctx.structure
+        self.device.queue.submit([self.encode_frame(ctx).finish()])
+        # CPU time of uploading and encoding the frame; it excludes the waits that follow
+        # (the shadow passes' counter read-back, the buffer read-back)
+        cpu_ms = (time.perf_counter() - t0) * 1e3
+        if direct_traced_on(ctx.settings):
+            self.passes["direct"].check(ctx)
+        shadow_stats = self._finish_shadows(ctx) if structure is not None else {}
+        # the structure's debug view (its debug_buffer) is read from its buffers
+        debug = structure.debug_buffer if structure is not None else None
+        occupancy = debug is not None and (buffers == "all" or debug in buffers)
+        if occupancy and buffers != "all":
+            buffers = [b for b in buffers if b != debug]
+        names = self.readback_names(passes, buffers, read_image)
+        if not names and not self.timer.enabled and structure is None:
+            # nothing is read back that would wait for the frame: wait for it here, so that a
+            # render() call still ends with the frame done (benchmarks time it). Not
+            # queue.on_submitted_work_done_sync(): wgpu-py 0.32's raises a cffi TypeError
+            self._wait_for_gpu()
+        data = g.read_textures(self.device, {n: self.textures.texture(n) for n in names})
+        timings = self.timer.read()
+        if occupancy:
+            data[debug] = structure.debug_view()
+        return self.make_frame(ctx, data, buffers, timings, shadow_stats, cpu_ms)
+
+    def _wait_for_gpu(self):
+        """Return once the work submitted so far is done (a 4-byte read-back after it)."""
+        if self._fence is None:
+            self._fence = self.device.create_buffer(label="fence", size=4,
+                                                    usage=wgpu.BufferUsage.COPY_SRC)
+        self.device.queue.read_buffer(self._fence)
+
+    def frames(self, scene: Scene, requests, depth: int = 3, buffers=(), read_image: bool = True,
+               recover: str = "rerender"):
+        """Render a sequence of `scene` with `depth` frames in flight (frameloop.FrameLoop):
+        yields one Frame per request, in order, each bit for bit what render() gives.
+        `requests`: an iterable of frameloop.FrameRequest, (camera, light) pairs or None (the
+        scene's own camera and light), each taken just before its frame is recorded. `recover`:
+        "rerender" re-renders an overflowed frame with render() before yielding it (offscreen
+        sequences); "flag" yields it with stats["overflowed"] set (live loops)."""
+        from .frameloop import FrameLoop
+
+        loop = FrameLoop(self, depth=depth, buffers=buffers, read_image=read_image,
+                         recover=recover)
+        return loop.run(scene, requests)
+
+    def begin_frame(self, scene: Scene, camera: Camera | None = None, light=None, lights=None):
+        """Upload the scene, allocate textures, write the uniforms and prepare the structure and
+        the temporal history: the frame's (FrameContext, active passes), ready to encode.
+        `light` may be one light or a list of them (as `lights`); None: the scene's lights.
+        The frame's per-view contexts travel on ctx.light_views (encode_frame records them)."""
         camera = camera or scene.camera
+        if isinstance(light, (list, tuple)):
+            if lights is not None:
+                raise SceneError("pass light= (one light) or lights=[...], not both")
+            light, lights = None, list(light)
         if light is not None and lights is not None:
             raise SceneError("pass light= (one light) or lights=[...], not both")
         if lights is None:
@@ -355,7 +430,6 @@ class Renderer:
         kinds = [light_kind(each) for each in lights]
         self._light_kind = kind = kinds[0]
         s = self.settings
-        t0 = time.perf_counter()
         gpu_scene = self.upload(scene)
         if is_alias(s.shadows) and self.shadows_on():  # "auto" picks by this frame's blockers
             self._blocker_triangles = int(
@@ -373,7 +447,6 @@ class Renderer:
                                 "lights; a point light has six): use a world-space structure "
                                 "(--shadows grid) or render one spot or directional light "
                                 "(--lights first)")
-        full, low, rsm = (s.width, s.height), s.il_size, (s.rsm_size, s.rsm_size)
         passes = self.active_passes()
         for other in dict.fromkeys(kinds[1:]):
             if other is not kind:
@@ -381,9 +454,7 @@ class Renderer:
                 passes = passes + self.active_passes()
         self._light_kind = kind
         sum_outputs = list(LightSumPass.outputs) if len(views) > 1 else []
-        sizes = {"full": full, "il": low, "rsm": rsm, "vpl": (s.vpl_size, s.vpl_size),
-                 "shadow": s.shadow_size, "shadow_map": (self.shadow_map_size(),) * 2,
-                 "far_vpl": (s.far_size, s.far_size), "far_il": far_field_size(*full)}
+        sizes = self._sizes()
         self.textures.ensure([o for p in passes for o in p.outputs]
                              + list(CompositePass.placeholders) + sum_outputs, sizes)
         passes = self.active_passes()
@@ -404,6 +475,9 @@ class Renderer:
             self._light_context(ctx, i, *view).replace(
                 light_il=any(view[0] is each for each in il_lights))
             for i, view in enumerate(views) if i > 0]
+        ctx.light_views = tuple(self._frame_lights)
+        ctx.light_stats = (len(lights), len(views), len(il_lights),
+                           sum(any(v[0] is x for x in il_lights) for v in views))
         if structure is not None:
             structure.prepare_frame(ctx)
             setup = getattr(structure, "setup", None)
@@ -414,52 +488,62 @@ class Renderer:
             # not the temporal history, which carries last frame's light over
             self._poison(o.name for p in passes for o in p.outputs
                          if not o.name.startswith("temporal."))
-        encoder = self.device.create_command_encoder(label="frame")
+        return ctx, passes
+
+    def _sizes(self) -> dict:
+        """The frame's resolutions by name, made once per (frame) settings object."""
+        s = self.frame_settings
+        cached = self._sizes_cache
+        if cached is None or cached[0] is not s:
+            full = (s.width, s.height)
+            sizes = {"full": full, "il": s.il_size, "rsm": (s.rsm_size, s.rsm_size),
+                     "vpl": (s.vpl_size, s.vpl_size), "shadow": s.shadow_size,
+                     "shadow_map": (self.shadow_map_size(),) * 2,
+                     "far_vpl": (s.far_size, s.far_size), "far_il": far_field_size(*full)}
+            self._sizes_cache = cached = (s, sizes)
+        return cached[1]
+
+    def encode_frame(self, ctx, label: str = "frame"):
+        """A command encoder with the frame recorded (not finished)."""
+        encoder = self.device.create_command_encoder(label=label)
         self._record_frame(encoder, ctx)
-        self.device.queue.submit([encoder.finish()])
-        # CPU time of uploading and encoding the frame; it excludes the waits that follow
-        # (the shadow passes' counter read-back, the buffer read-back)
-        cpu_ms = (time.perf_counter() - t0) * 1e3
-        if direct_traced_on(s):
-            self.passes["direct"].check(ctx)
-        shadow_stats = self._finish_shadows(ctx) if structure is not None else {}
-        # the structure's debug view (its debug_buffer) is read from its buffers
-        debug = structure.debug_buffer if structure is not None else None
-        occupancy = debug is not None and (buffers == "all" or debug in buffers)
-        if occupancy and buffers != "all":
-            buffers = [b for b in buffers if b != debug]
-        names = self._readback_names(passes, buffers, read_image)
-        if not names and not self.timer.enabled and structure is None:
-            # nothing is read back that would wait for the frame: wait for it here, so that a
-            # render() call still ends with the frame done (benchmarks time it)
-            self.device.queue.on_submitted_work_done_sync()
-        data = g.read_textures(self.device, {n: self.textures.texture(n) for n in names})
-        timings = self.timer.read()
+        return encoder
+
+    def make_frame(self, ctx, data: dict, buffers, timings: dict, shadow_stats: dict,
+                   cpu_ms: float) -> Frame:
+        """The Frame of `ctx` from its read-back textures (`data`: name → array, "hdr" and
+        "display" the image), GPU timings and shadow statistics."""
+        s, gpu_scene, projection = ctx.settings, ctx.gpu_scene, ctx.projection
+        full, low, rsm = ctx.sizes["full"], ctx.sizes["il"], ctx.sizes["rsm"]
         hdr = data.pop("hdr", None)
         display = data.pop("display", None)
         if hdr is not None and (buffers == "all" or "hdr" in buffers):
             data["hdr"] = hdr
         if display is not None and (buffers == "all" or "display" in buffers):
             data["display"] = display
-        if occupancy:
-            data[debug] = structure.debug_view()
         stats = {"pixels": full[0] * full[1], "triangles": gpu_scene.triangle_count,
                  "rsm_texels": rsm[0] * rsm[1], "rsm_texel_side": projection.texel_side}
         if s.il != "off":
-            per_pixel = self.passes["indirect"].vpl_evaluations_per_pixel(ctx.vpls[1])
+            indirect = self._instance_of(IndirectLightPass, s)
+            per_pixel = indirect.vpl_evaluations_per_pixel(ctx.vpls[1])
             stats["il_pixels"] = low[0] * low[1]
             stats["vpl_evaluations"] = low[0] * low[1] * per_pixel
             if s.il == "hybrid":
                 far = far_field_size(*full)
                 stats["far_field_pixels"] = far[0] * far[1]
                 stats["vpl_evaluations"] += far_vpl_evaluations(s)
-            stats["vpl_evaluations"] *= sum(any(v[0] is x for x in il_lights) for v in views)
-        stats["lights"], stats["light_views"] = len(lights), len(views)
-        stats["il_lights"] = len(il_lights)
+            stats["vpl_evaluations"] *= ctx.light_stats[3]
+        stats["lights"], stats["light_views"], stats["il_lights"] = ctx.light_stats[:3]
         stats.update(shadow_stats)
         return Frame(color=None if hdr is None else hdr[..., :3].copy(),
                      image=None if display is None else display[..., :3].copy(), buffers=data,
                      timings=timings, stats=stats, cpu_ms=cpu_ms)
+
+    def _instance_of(self, cls, settings):
+        """The pass instance of `cls` for `settings` (the settings a frame in flight was
+        recorded with, which may differ from the current ones)."""
+        kind = self._light_kind.name if getattr(cls, "light_dependent", False) else None
+        return self._pass_cache[(cls, cls.key(settings), kind)]
 
     def _frame_bind_group(self):
         """The shared FRAME group (camera, light view, G-buffer), rebuilt only when textures are."""
@@ -477,7 +561,7 @@ class Renderer:
         """Is last frame's history usable? Not after a change of scene, size or settings
         (the textures may be new, or the light they hold came from other settings).
         Returns (valid, previous clip_from_world, eye) for the temporal pass."""
-        clip = camera_clip_from_world(camera, self.settings.width / self.settings.height)
+        clip = self._camera_cache[1]  # written by _write_uniforms for this camera
         key = (id(scene), self.textures.generation(), self.settings)
         valid = self._history is not None and self._history[0] == key
         previous = self._history[1] if valid else clip
@@ -489,8 +573,11 @@ class Renderer:
         """The frame: FRAME_PASSES that are on, in order; with several lights, the per-light
         ones once per light (_record_lights)."""
         self.timer.begin_frame()
-        if len(self._frame_lights) > 1:
-            self._record_lights(encoder, self._frame_lights)
+        # the frame's own views (ctx.light_views, made by begin_frame): a frame in flight keeps
+        # them even once the next frame has begun
+        contexts = ctx.light_views or (ctx,)
+        if len(contexts) > 1:
+            self._record_lights(encoder, list(contexts))
         else:
             for p in self.active_passes():
                 p.record(encoder, ctx)
@@ -565,7 +652,8 @@ class Renderer:
         structure = self.structure
         debug = structure.debug_buffer if structure is not None else None
         return names + ([debug] if debug else [])
-    def _readback_names(self, passes, buffers, read_image=True):
+    def readback_names(self, passes, buffers, read_image=True) -> list[str]:
+        """The textures a frame of `passes` reads back for `buffers` (and the image)."""
         produced = self._texture_buffer_names(passes)
         image = ["hdr", "display"]
         if buffers == "all":
@@ -581,17 +669,30 @@ class Renderer:
         return list(dict.fromkeys(wanted + (image if read_image else [])))
 
     def _write_uniforms(self, camera: Camera, light, kind, gpu_scene):
+        """Write the camera and light uniforms, each only when its inputs changed (most frames
+        of a sequence keep one of them: packing, the inverse and the light's projection cost
+        ~0.1 ms of Python a frame); returns the light's RSM projection."""
         s = self.settings
-        clip = camera_clip_from_world(camera, s.width / s.height)
-        self.device.queue.write_buffer(self.camera_buffer, 0, CAMERA.pack(
-            clip_from_world=clip, world_from_clip=np.linalg.inv(clip),
-            eye=[*camera.position, 1.0], viewport=[s.width, s.height, 1 / s.width, 1 / s.height],
-            **camera_ray_basis(camera, s.width / s.height)))
-        # the kind's first projection: one RSM per frame (a cube light will render each face)
-        proj = kind.projections(light, gpu_scene.bounds, s.rsm_size)[0]
-        self.device.queue.write_buffer(self.light_buffer, 0, kind.pack(light, proj, s.rsm_size,
-                                                                 self.shadow_map_size()))
-        return proj
+        queue = self.device.queue
+        camera_key = (value_key(camera), s.width, s.height)
+        if self._camera_cache is None or self._camera_cache[0] != camera_key:
+            clip = camera_clip_from_world(camera, s.width / s.height)
+            g.write_uniform(queue, self.camera_buffer, CAMERA.pack(
+                clip_from_world=clip, world_from_clip=np.linalg.inv(clip),
+                eye=[*camera.position, 1.0],
+                viewport=[s.width, s.height, 1 / s.width, 1 / s.height],
+                **camera_ray_basis(camera, s.width / s.height)))
+            self._camera_cache = (camera_key, clip)
+        shadow_map = self.shadow_map_size()
+        light_key = (kind.name, value_key(light), np.asarray(gpu_scene.bounds).tobytes(),
+                     s.rsm_size, shadow_map)
+        if self._light_cache is None or self._light_cache[0] != light_key:
+            # the kind's first projection: one RSM per frame (a cube light will render each face)
+            proj = kind.projections(light, gpu_scene.bounds, s.rsm_size)[0]
+            g.write_uniform(queue, self.light_buffer, kind.pack(light, proj, s.rsm_size,
+                                                                shadow_map))
+            self._light_cache = (light_key, proj)
+        return self._light_cache[1]
 
     def _poison(self, names):
         for name in names:

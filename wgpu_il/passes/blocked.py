@@ -122,14 +122,14 @@ class BlockedLightPass(Pass):
         low_size, full_size = ctx.sizes["shadow"], ctx.full
         prefix, side = ctx.vpls
         step = receiver_step(low_size, full_size)  # the same receivers as the IL pass
-        d.queue.write_buffer(self.il_params, 0, IL_PARAMS.pack(
+        g.write_uniform(d.queue, self.il_params, IL_PARAMS.pack(
             size=[*low_size, *full_size], scale=[*step, ctx.settings.d_min ** 2, side],
             rows=[0, 0, 1, 1]))
         count, row = self.vpls_per_pixel(side)
         pixels = low_size[0] * low_size[1]
         chunk, chunks = self._layout_chunks(count, pixels)
         self._chunks, self._used_chunk = chunks, chunk
-        d.queue.write_buffer(self.params, 0, BLOCKED_PARAMS.pack(
+        g.write_uniform(d.queue, self.params, BLOCKED_PARAMS.pack(
             vpls=[count, chunk, chunks, row], lift=[structure.offset, 0.0, 0.0, 0.0]))
         size = 16 * pixels * chunks
         if self.partial is None or self.partial.size < size:
@@ -169,8 +169,10 @@ class BlockedLightPass(Pass):
         cp.dispatch_workgroups(gx, gy, 1)
         cp.end()
 
-    def read_stats(self) -> dict:
-        w = [int(x) for x in g.read_buffer(self.device, self.stats)]
+    def read_stats(self, words=None) -> dict:
+        """The trace's counters; `words`: the stats buffer's u32 words read back already (a
+        frame in flight's copy), else read now (waits for the GPU)."""
+        w = [int(x) for x in (g.read_buffer(self.device, self.stats) if words is None else words)]
         return {"segments": w[0] + (w[1] << 32), "max_steps": w[2], "max_visits": w[3],
                 "truncated": w[4], "steps": w[5] + (w[6] << 32), "visits": w[7] + (w[8] << 32)}
 

@@ -92,11 +92,13 @@ class DirectTracedPass(Pass):
                                g.workgroups(self.gpu, ctx.full[1], WORKGROUP), 1)
         cp.end()
 
-    def check(self, ctx) -> None:
+    def check(self, ctx, stats_words=None) -> None:
         """After the frame: the BVH build's check, and raise when any pixel's trace was cut
-        short."""
+        short. `stats_words`: a frame in flight's copy of `stats` (frameloop.py; the BVH's
+        late_state set likewise), None to read the buffer now."""
         ctx.direct_bvh.check()
-        cut = int(g.read_buffer(self.device, self.stats)[0])
+        words = g.read_buffer(self.device, self.stats) if stats_words is None else stats_words
+        cut = int(words[0])
         if cut:
             raise DeviceLimitError(
                 f"direct_shadows='traced': {cut} pixels' shadow segments were cut short by the GPU "

@@ -286,7 +286,10 @@ class BvhStructure(ShadowStructure):
             self._recorded_frame = encoder
 
     def read_state(self) -> dict:
-        walk, overflow, _, _ = g.read_buffer(self.device, self.state)
+        """The state block; a frame loop sets `late_state` (the u32 words of a frame in flight's
+        copy of it, as for StructureBuild) to check that frame without waiting for the GPU."""
+        words = getattr(self, "late_state", None)
+        walk, overflow, _, _ = g.read_buffer(self.device, self.state) if words is None else words
         return {"max_walk": int(walk), "overflow": int(overflow)}
 
     def check(self) -> bool:
