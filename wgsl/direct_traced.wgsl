@@ -28,7 +28,7 @@ fn main(@builtin(global_invocation_id) id: vec3u) {
     let s = sample_light(light, x);
     let cos_theta = max(dot(n, s.to_light), 0.0);
     var radiance = vec3f(0.0);
-    let falloff = cone_falloff(light, s.cos_alpha);
+    let falloff = cone_falloff(light, s.cos_alpha) * s.window;  // glTF range, as direct.wgsl
     if (cos_theta > 0.0 && falloff > 0.0) {
         // the receiver lifted off its surface as for the indirect shadows (the structure's offset)
         let p0 = x + traced.extent.w * n;
