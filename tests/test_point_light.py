@@ -142,9 +142,10 @@ def test_point_light_adds_to_a_spot():
 
 @pytest.mark.gpu
 @pytest.mark.parametrize("kind", ["point", "spot"])
-def test_range_is_the_gltf_smooth_cutoff(kind):
+@pytest.mark.parametrize("direct_shadows", ["map", "traced"])
+def test_range_is_the_gltf_smooth_cutoff(kind, direct_shadows):
     """glTF `range`: L = ρ/π·c·I·cos θ·clamp(1 − (d/range)⁴, 0, 1)²/d² (the spec's recommended
-    window), for point and spot lights; beyond the range, no light."""
+    window), for point and spot lights, shadow-mapped or traced; beyond the range, no light."""
     from wgpu_il import Renderer, SpotLight
 
     scene = _point_over_plane()
@@ -154,8 +155,8 @@ def test_range_is_the_gltf_smooth_cutoff(kind):
         light = SpotLight(position=light.position, direction=[0, -1, 0], intensity=6.0,
                           color=light.color, outer_cone_angle=math.radians(80),
                           inner_cone_angle=math.radians(79), range=2.5)
-    frame = Renderer(64, 64, il="off").render(scene, lights=[light],
-                                              buffers=["direct", "gbuffer.position"])
+    frame = Renderer(64, 64, il="off", direct_shadows=direct_shadows).render(scene, lights=[light],
+                                                                             buffers=["direct", "gbuffer.position"])
     direct = frame.buffers["direct"][..., :3]
     x = frame.buffers["gbuffer.position"][..., :3].astype(np.float64)
     v = light.position - x
