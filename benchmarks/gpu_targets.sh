@@ -1,0 +1,54 @@
+#!/usr/bin/env bash
+# The open issues' GPU targets, measured in capped steps (device time is scarce, and a machine
+# held idle for 30 s goes back: each part fits one call, the parts run back to back).
+#   bash benchmarks/gpu_targets.sh OUTDIR PART     PART: frame (issues 13, 14, 15) | scale (16, 17)
+# Every step writes its JSON into OUTDIR and logs to OUTDIR/log-PART.txt; copied into
+# benchmarks/results/ afterwards. At most 8 files come back from a lent machine: keep it so.
+set -uo pipefail
+cd "$(dirname "$0")/.."
+OUT=${1:?usage: gpu_targets.sh OUTDIR PART}
+PART=${2:?usage: gpu_targets.sh OUTDIR frame|scale}
+PY=${PYTHON:-python3}
+B="$PY -m wgpu_il.bench"
+LOG="$OUT/log-$PART.txt"
+mkdir -p "$OUT"
+step() {  # step SECONDS COMMAND...: run with a cap, log how it went
+  local cap=$1; shift
+  local t0=$SECONDS
+  echo "=== $* (cap ${cap}s)" | tee -a "$LOG"
+  timeout "$cap" "$@" 2>&1 | grep -v '^\s*$' | cut -c1-220 | tee -a "$LOG"
+  echo "=== exit ${PIPESTATUS[0]} after $((SECONDS - t0)) s" | tee -a "$LOG"
+}
+$PY -m wgpu_il info 2>&1 | head -4 | tee -a "$LOG"
+nvidia-smi --query-gpu=name,clocks.sm,clocks.max.sm,temperature.gpu --format=csv 2>&1 | tee -a "$LOG"
+case "$PART" in
+frame)
+  # issue 14 (wall-clock FPS of 300 pipelined frames vs GPU-time FPS, CPU ms) and issue 13
+  # (the hybrid default vs the talk's kernel, with and without grid shadows)
+  step 150 $B cornell atrium@100k --sizes 1280x1024 --il hybrid,kernel --shadows off,grid \
+    --frames 20 --warmup 3 --pipelined 300 --depth 3 --out "$OUT/frameloop.json"
+  # issue 13: the far field's size C and the direct shadow map's size S
+  step 70 $B cornell --sizes 1280x1024 --il hybrid --shadows off,grid --set far_vpls=16,32 \
+    --set shadow_map_size=1024,2048 --frames 20 --warmup 3 --pipelined 0 \
+    --out "$OUT/fidelity-cost.json"
+  # issue 15: what each light costs; cornell4's frame rate
+  step 100 $PY benchmarks/light_cost.py --size 1280x1024 --shadows off,grid --frames 20 \
+    --pipelined 200 --out "$OUT/light-cost.json"
+  ;;
+scale)
+  # issue 16: trace cost against triangle count for grid, BVH and proxies (il=kernel as in the
+  # issue's table); then refit vs rebuild and traced direct shadows; then ~5M triangles
+  step 170 $B atrium@10k atrium@100k atrium@1M --sizes 1280x1024 --il kernel \
+    --shadows grid,bvh,proxies --frames 10 --warmup 2 --pipelined 100 --out "$OUT/bvh-curve.json"
+  step 80 $B cornell atrium@1M --sizes 1280x1024 --il kernel --shadows bvh \
+    --set bvh_refit=false,true --set direct_shadows=map,traced --frames 10 --warmup 2 \
+    --pipelined 0 --out "$OUT/bvh-refit-direct.json"
+  step 110 $B atrium@5M --sizes 1280x1024 --il kernel --shadows bvh,proxies,grid --frames 3 \
+    --warmup 1 --pipelined 0 --out "$OUT/bvh-5m.json"
+  # issue 17: 1000 jobs at 512² (image + 4 AOVs) against one renderer's loop
+  step 150 $PY benchmarks/batch_throughput.py --spec benchmarks/batch_1000_gpu.json --workers 1 \
+    --no-kill --out "$OUT/batch-1000.json"
+  ;;
+*) echo "unknown part $PART"; exit 2 ;;
+esac
+exit 0
