@@ -45,6 +45,10 @@ scale)
     --pipelined 0 --out "$OUT/bvh-refit-direct.json"
   step 110 $B atrium@5M --sizes 1280x1024 --il kernel --shadows bvh,proxies,grid --frames 3 \
     --warmup 1 --pipelined 0 --out "$OUT/bvh-5m.json"
+  # issue 15/16: a world-space structure is built once a frame for every light; the light-space
+  # map once per light view: their build cost on one light
+  step 40 $B cornell --sizes 1280x1024 --shadows grid,lightmap,bvh --frames 20 --warmup 3 \
+    --pipelined 0 --out "$OUT/structures-cornell.json"
   # issue 17: 1000 jobs at 512² (image + 4 AOVs) against one renderer's loop
   step 150 $PY benchmarks/batch_throughput.py --spec benchmarks/batch_1000_gpu.json --workers 1 \
     --no-kill --out "$OUT/batch-1000.json"
