@@ -22,7 +22,7 @@ from .passes.base import FrameContext, Textures, shadows_on, temporal_on
 from .passes.blocked import BlockedLightPass, StructureBuildPass
 from .passes.blocked_blur import BlockedBlurPass
 from .passes.composite import CompositePass
-from .passes.direct import DirectLightPass
+from .passes.direct import DirectLightPass, UnshadowedDirectPass
 from .passes.direct_traced import DirectTracedPass, direct_map_on, direct_traced_on
 from .passes.far_field import (
     FarFieldPass,
@@ -105,6 +105,10 @@ ONCE_BEFORE_LIGHTS = (GBufferPass, StructureBuildPass)
 ONCE_AFTER_LIGHTS = (TemporalFilterPass, CompositePass, TemporalHistoryPass, TonemapPass)
 #: what a light over the `max_il_lights` budget records: its direct light only
 DIRECT_PASSES = (ShadowMapPass, DirectLightPass, DirectTracedPass)
+#: what a light over the `max_shadowed_lights` budget does not record: its shadow map (raster),
+#: shadowed direct light (UnshadowedDirectPass instead) and its blocked IL
+SHADOW_PASSES = (ShadowMapPass, DirectLightPass, DirectTracedPass, BlockedLightPass,
+                 BlockedBlurPass)
 
 
 @dataclass
@@ -440,13 +444,16 @@ class Renderer:
         views = [(each, kinds[i], projection) for i, each in enumerate(lights)
                  for projection in kinds[i].projections(each, gpu_scene.bounds, s.rsm_size)]
         il_lights = lights if s.max_il_lights is None else lights[:s.max_il_lights]
-        self._warn_budget(lights, il_lights)
-        if len(views) > 1 and structure is not None and structure.light_space:
+        shadowed = lights if s.max_shadowed_lights is None else lights[:s.max_shadowed_lights]
+        self._warn_budget(lights, il_lights, shadowed)
+        traced_views = sum(_among(v[0], il_lights) and _among(v[0], shadowed) for v in views)
+        if traced_views > 1 and structure is not None and structure.light_space:
             raise SettingsError(f"shadows={s.shadows!r} is built in one light's space and "
-                                f"this frame has {len(views)} light views ({len(lights)} "
+                                f"this frame traces {traced_views} light views ({len(lights)} "
                                 "lights; a point light has six): use a world-space structure "
-                                "(--shadows grid) or render one spot or directional light "
-                                "(--lights first)")
+                                "(--shadows grid), render one spot or directional light "
+                                "(--lights first) or shadow only the first "
+                                "(--max-shadowed-lights 1)")
         passes = self.active_passes()
         for other in dict.fromkeys(kinds[1:]):
             if other is not kind:
@@ -473,11 +480,11 @@ class Renderer:
                 ctx.direct_bvh.prepare_frame(ctx)
         self._frame_lights = [ctx] + [
             self._light_context(ctx, i, *view).replace(
-                light_il=any(view[0] is each for each in il_lights))
+                light_il=_among(view[0], il_lights), light_shadowed=_among(view[0], shadowed))
             for i, view in enumerate(views) if i > 0]
         ctx.light_views = tuple(self._frame_lights)
         ctx.light_stats = (len(lights), len(views), len(il_lights),
-                           sum(any(v[0] is x for x in il_lights) for v in views))
+                           sum(_among(v[0], il_lights) for v in views), len(shadowed))
         if structure is not None:
             structure.prepare_frame(ctx)
             setup = getattr(structure, "setup", None)
@@ -534,6 +541,7 @@ class Renderer:
                 stats["vpl_evaluations"] += far_vpl_evaluations(s)
             stats["vpl_evaluations"] *= ctx.light_stats[3]
         stats["lights"], stats["light_views"], stats["il_lights"] = ctx.light_stats[:3]
+        stats["shadowed_lights"] = ctx.light_stats[4]
         stats.update(shadow_stats)
         return Frame(color=None if hdr is None else hdr[..., :3].copy(),
                      image=None if display is None else display[..., :3].copy(), buffers=data,
@@ -599,28 +607,42 @@ class Renderer:
         for c in contexts:
             self._light_kind = c.light_kind
             for p in self.active_passes():
-                if not isinstance(p, once) and (c.light_il or isinstance(p, DIRECT_PASSES)):
-                    p.record(encoder, c)
-            self._light_sum.add_light(encoder, c, il=c.light_il)
+                if isinstance(p, once) or not (c.light_il or isinstance(p, DIRECT_PASSES)):
+                    continue
+                if not c.light_shadowed and isinstance(p, SHADOW_PASSES):
+                    # over the shadow budget: no shadow map, no trace; lit with visibility 1
+                    if isinstance(p, (DirectLightPass, DirectTracedPass)):
+                        self._instance(UnshadowedDirectPass).record(encoder, c)
+                    continue
+                p.record(encoder, c)
+            self._light_sum.add_light(encoder, c, il=c.light_il, blocked=c.light_shadowed)
         self._light_sum.finish(encoder, first)
         self._light_kind = first.light_kind
         for p in self.active_passes():
             if isinstance(p, ONCE_AFTER_LIGHTS):
                 p.record(encoder, first)
 
-    def _warn_budget(self, lights, il_lights):
-        """One warning per renderer and set of lights left without indirect light (the
-        `max_il_lights` budget): never dropped silently, never a warning every frame."""
-        direct_only = [each for each in lights if not any(each is x for x in il_lights)]
-        key = tuple(id(each) for each in direct_only)
-        if direct_only and key != getattr(self, "_budget_warned", None):
+    def _warn_budget(self, lights, il_lights, shadowed):
+        """One warning per renderer and set of lights over the light budget, saying what was
+        done to each: left without indirect light (`max_il_lights`), lit without shadows
+        (`max_shadowed_lights`). Never dropped silently, never a warning every frame. The CLI
+        prints it as one `wgpu-il: warning:` line (messages.cli_session)."""
+        direct_only = [each for each in lights if not _among(each, il_lights)]
+        unshadowed = [each for each in lights if not _among(each, shadowed)]
+        key = (tuple(map(id, direct_only)), tuple(map(id, unshadowed)))
+        if (direct_only or unshadowed) and key != getattr(self, "_budget_warned", None):
             import warnings
 
-            names = ", ".join(getattr(each, "name", "") or type(each).__name__
-                              for each in direct_only)
-            warnings.warn(f"max_il_lights={self.settings.max_il_lights}: {len(direct_only)} of "
-                          f"{len(lights)} lights are lit directly only (no indirect light): "
-                          f"{names}", stacklevel=3)
+            s, parts = self.settings, []
+            if direct_only:
+                parts.append(f"max_il_lights={s.max_il_lights}: {len(direct_only)} of "
+                             f"{len(lights)} lights are lit directly only (no indirect light): "
+                             f"{_light_names(direct_only)}")
+            if unshadowed:
+                parts.append(f"max_shadowed_lights={s.max_shadowed_lights}: {len(unshadowed)} "
+                             f"of {len(lights)} lights are lit without shadows (no shadow map, "
+                             f"no indirect shadows): {_light_names(unshadowed)}")
+            warnings.warn("; ".join(parts), stacklevel=3)
         self._budget_warned = key
 
     def _light_context(self, ctx, index, light, kind, projection):
@@ -706,3 +728,12 @@ class Renderer:
             fill = np.full((h, w, channels), garbage, dtype)
             self.device.queue.write_texture({"texture": tex}, fill,
                                             {"bytes_per_row": w * texel, "rows_per_image": h}, (w, h, 1))
+
+
+def _among(light, lights) -> bool:
+    """`light` is one of `lights` (by identity: two equal lights are still two lights)."""
+    return any(light is each for each in lights)
+
+
+def _light_names(lights) -> str:
+    return ", ".join(getattr(each, "name", "") or type(each).__name__ for each in lights)

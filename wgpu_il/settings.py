@@ -197,6 +197,16 @@ class RenderSettings:
         None, flag="--max-il-lights", metavar="N",
         help="at most N lights cast indirect light; the others are lit directly only "
              "(default: every light)")
+    #: the shadow budget: how many of the frame's lights (in scene order; a point light counts
+    #: once for its six faces) have a direct shadow map (or traced direct shadows) and indirect
+    #: shadows; the others are lit directly without a shadow, and their indirect light (within
+    #: max_il_lights) is not shadowed. Their shadow map is never rasterised (depth-only raster:
+    #: ~0.15 ms a 1024² map on the H100 at worst, six for a point light) and their blocked IL
+    #: never traced. At least 1: the first light always gets everything. None: every light.
+    max_shadowed_lights: int | None = setting(
+        None, flag="--max-shadowed-lights", metavar="N",
+        help="at most N lights have direct shadows and indirect shadows; the others are lit "
+             "without shadows (default: every light)")
     #: fill every compute output with NaN before each frame, so unwritten texels show up (tests)
     poison: bool = False
 
@@ -249,6 +259,11 @@ class RenderSettings:
                 not isinstance(self.max_il_lights, int) or self.max_il_lights < 1):
             raise SettingsError(f"max_il_lights must be an integer ≥ 1 (il='off' for none), got "
                                 f"{self.max_il_lights!r}")
+        if self.max_shadowed_lights is not None and (
+                not isinstance(self.max_shadowed_lights, int)
+                or isinstance(self.max_shadowed_lights, bool) or self.max_shadowed_lights < 1):
+            raise SettingsError(f"max_shadowed_lights must be an integer ≥ 1 (the first light is "
+                                f"always shadowed), got {self.max_shadowed_lights!r}")
         if not -40 <= self.exposure <= 40:
             raise SettingsError(f"exposure must be within ±40 EV, got {self.exposure}")
         choice("shadow_scale", choices("shadow_scale"))

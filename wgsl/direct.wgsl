@@ -5,6 +5,10 @@
 
 override WORKGROUP: u32 = 8;
 override PCF_RADIUS: i32 = 1;  // (2r+1)² bilinear comparison taps: 3×3 by default
+// false: a light over the `max_shadowed_lights` budget, lit without a shadow (its shadow map is
+// never rasterised: passes/direct.py UnshadowedDirectPass binds a 1×1 stand-in). An override,
+// not a uniform: Mesa 22.3 leaks a pipeline copy per dispatch on uniform-only control flow.
+override SHADOWED: bool = true;
 
 
 // A unit basis of the plane orthogonal to n (Duff et al. 2017, branchless).
@@ -75,7 +79,10 @@ fn main(@builtin(global_invocation_id) id: vec3u) {
     if (cos_theta > 0.0 && falloff > 0.0) {
         // L = ρ/π · c·I · f(α) · max(0, n·l) / r² · V   (docs/PIPELINE.md "Radiometry")
         let irradiance = light.radiant.rgb * falloff * cos_theta * s.inv_r2;
-        radiance = albedo / PI * irradiance * shadow_visibility(x, n, s.to_light);
+        radiance = albedo / PI * irradiance;
+        if (SHADOWED) {
+            radiance *= shadow_visibility(x, n, s.to_light);
+        }
     }
     textureStore(direct_out, pixel, vec4f(radiance, 1.0));
 }

@@ -97,10 +97,14 @@ class FrameContext:
     light_count: int = 1
     #: this light view casts indirect light (false beyond the `max_il_lights` budget)
     light_il: bool = True
+    #: this light view has its shadow map (or traced direct shadows) and its blocked IL (false
+    #: beyond the `max_shadowed_lights` budget: lit with visibility 1, renderer.SHADOW_PASSES)
+    light_shadowed: bool = True
     #: the frame's light views, this context first (Renderer.begin_frame; () outside a frame)
     light_views: tuple = dataclasses.field(default=(), repr=False, compare=False)
-    #: (lights, light views, lights casting IL, views casting IL) for the frame's stats
-    light_stats: tuple = (1, 1, 1, 1)
+    #: (lights, light views, lights casting IL, views casting IL, shadowed lights) for the
+    #: frame's stats
+    light_stats: tuple = (1, 1, 1, 1, 1)
 
     @property
     def full(self):

@@ -36,3 +36,33 @@ class DirectLightPass(ComputePass):
         bg = self.bind(ctx.generation, {"light": ctx.light_buffer, "shadow_map": t["shadow_map.depth"],
                                         "shadow_sampler": self.sampler, "direct_out": t["direct"]})
         self.dispatch(encoder, ctx, bg, *ctx.full)
+
+
+class UnshadowedDirectPass(DirectLightPass):
+    """The direct light of a light over the `max_shadowed_lights` budget (renderer.py): the same
+    radiometry with visibility 1, so it needs no shadow map and none is rasterised for it (the
+    raster output this saves is the expensive part on the H100: passes/shadow_map.py). Its
+    pipeline is direct.wgsl with SHADOWED = false; the shadow-map binding gets a 1×1 depth
+    stand-in of its own, so it works with direct_shadows="traced" too (no shadow map exists)."""
+
+    @staticmethod
+    def key(settings):
+        return "unshadowed"
+
+    def constants(self, settings):
+        return {"PCF_RADIUS": 0, "SHADOWED": False}
+
+    def __init__(self, gpu, settings, light_kind):
+        super().__init__(gpu, settings, light_kind)
+        import wgpu
+
+        self.stand_in = self.device.create_texture(
+            label="unshadowed stand-in", size=(1, 1, 1), format="depth32float",
+            usage=wgpu.TextureUsage.TEXTURE_BINDING | wgpu.TextureUsage.RENDER_ATTACHMENT
+        ).create_view()
+
+    def record(self, encoder, ctx):
+        bg = self.bind(ctx.generation, {"light": ctx.light_buffer, "shadow_map": self.stand_in,
+                                        "shadow_sampler": self.sampler,
+                                        "direct_out": ctx.textures["direct"]})
+        self.dispatch(encoder, ctx, bg, *ctx.full)

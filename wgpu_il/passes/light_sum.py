@@ -12,7 +12,8 @@ copies but need every pass's shaders to take a layer index.
 
 Per texture, the first light is copied into sum 0; the k-th (k ≥ 1) adds sum (k−1)%2 to its own
 into sum k%2; the final sum is copied back. A light over the `max_il_lights` budget adds its
-direct light only. A single light never reaches this pass (bit-identical frames)."""
+direct light only; one over the `max_shadowed_lights` budget adds no blocked IL. A single light
+never reaches this pass (bit-identical frames)."""
 
 from __future__ import annotations
 
@@ -53,12 +54,13 @@ class LightSumPass(ComputePass):
         """A new frame: no light summed yet."""
         self.counts = {}
 
-    def add_light(self, encoder, ctx, il: bool = True):
-        """After one light view's passes: its contributions (direct; IL and blocked IL when it
-        casts indirect light, `il`) into each texture's next sum."""
+    def add_light(self, encoder, ctx, il: bool = True, blocked: bool = True):
+        """After one light view's passes: its contributions (direct; IL when it casts indirect
+        light, `il`; blocked IL when it also traces indirect shadows, `blocked`) into each
+        texture's next sum. The first light always has all three (both budgets are ≥ 1)."""
         t = ctx.textures
         for name in summed_textures(ctx.settings):
-            if name != "direct" and not il:
+            if (name != "direct" and not il) or (name == "shadow.blocked" and not blocked):
                 continue
             index = self.counts.get(name, 0)
             self.counts[name] = index + 1
