@@ -377,7 +377,9 @@ def test_camera_and_light_arguments_come_first(tmp_path):
     _, path = one_triangle_scene(tmp_path, "bare")
     with pytest.raises(SceneError, match=r"'bare\.gltf' has no camera.*--camera EX,EY,EZ:TX,TY,TZ"):
         require_camera_and_light(load_scene(path))
-    with pytest.raises(SceneError, match=r"no spot or directional light.*--light spot:PX"):
+    with pytest.raises(SceneError, match=r"has no light: .*spot, point or directional.*"
+                                         r"--light spot:PX.* or --light point:PX.* or --light "
+                                         r"directional:DX"):
         require_camera_and_light(load_scene(path, camera=cam))
     assert require_camera_and_light(load_scene(path, camera=cam, light=light)) == (cam, light)
 
@@ -412,7 +414,7 @@ def test_parse_light_spec():
     sun = parse_light_spec("directional:0,-1,-1:3.5")
     assert isinstance(sun, DirectionalLight) and sun.intensity == 3.5
     np.testing.assert_allclose(sun.direction, np.array([0, -1, -1]) / math.sqrt(2))
-    for bad in ["spot:0,2,0:0,0,0", "point:0,0,0:1", "directional:0,-1:2", "spot:0,2,0:0,0,0:x",
+    for bad in ["spot:0,2,0:0,0,0", "point:0,0,0", "directional:0,-1:2", "spot:0,2,0:0,0,0:x",
                 "directional:0,0,0:1", "spot:0,2,0:0,0,0:1:30:40", ""]:
         with pytest.raises(SettingsError, match="spot:PX|directional:DX|light"):
             parse_light_spec(bad)

@@ -429,8 +429,10 @@ class Renderer:
             raise SceneError(f"scene {scene.name!r} has no camera: pass camera=Camera.look_at(...) "
                              "(CLI: --camera EX,EY,EZ:TX,TY,TZ[:YFOV_DEG])")
         if light is None:
-            raise SceneError(f"scene {scene.name!r} has no light: pass light=SpotLight(...) or "
-                             "DirectionalLight(...) (CLI: --light spot:PX,PY,PZ:TX,TY,TZ:CANDELA)")
+            raise SceneError(f"scene {scene.name!r} has no light: pass light=SpotLight(...), "
+                             "PointLight(...) or DirectionalLight(...) (CLI: --light "
+                             "spot:PX,PY,PZ:TX,TY,TZ:CANDELA, point:PX,PY,PZ:CANDELA or "
+                             "directional:DX,DY,DZ:LUX)")
         kinds = [light_kind(each) for each in lights]
         self._light_kind = kind = kinds[0]
         s = self.settings

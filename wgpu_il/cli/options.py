@@ -8,6 +8,7 @@ import argparse
 import dataclasses
 
 from .. import settings as settings_module
+from ..scenes.specs import light_spec_forms
 
 #: settings that are not keyword arguments of Renderer(width, height, **settings)
 SIZE_SETTINGS = ("width", "height")
@@ -59,9 +60,8 @@ def add_render_options(parser: argparse.ArgumentParser, exclude=()):
 def add_light_options(parser: argparse.ArgumentParser):
     """--light (repeatable: several lights) and --lights (which of the scene's to render)."""
     parser.add_argument("--light", metavar="SPEC", action="append",
-                        help="spot:PX,PY,PZ:TX,TY,TZ:CANDELA[:OUTER_DEG[:INNER_DEG]] or "
-                             "directional:DX,DY,DZ:LUX (overrides the scene's; repeat it for "
-                             "several lights)")
+                        help=f"{light_spec_forms()} (RANGE: glTF's smooth cutoff in metres; "
+                             "overrides the scene's lights; repeat it for several lights)")
     parser.add_argument("--lights", metavar="all|first|N", default=None,
                         help="which of the scene's lights to render: all (the default without "
                              "--light), the first, or the first N; each has its own shadow "

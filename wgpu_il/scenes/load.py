@@ -11,7 +11,7 @@ from ..scene import Camera, DirectionalLight, PointLight, Scene, SpotLight
 from .builtins import BUILTIN_SCENES, builtin_scene
 from .gltf import load_gltf
 from .obj import load_obj
-from .specs import CAMERA_SPEC, DIRECTIONAL_SPEC, SPOT_SPEC, parse_camera_spec, parse_light_spec
+from .specs import CAMERA_SPEC, light_spec_forms, parse_camera_spec, parse_light_spec
 
 __all__ = ["SCENE_SUFFIXES", "choose_lights", "load_scene", "parse_camera_spec",
            "parse_light_spec", "require_camera_and_light"]
@@ -104,9 +104,10 @@ def require_camera_and_light(scene: Scene):
             f"camera=Camera.look_at(...) (CLI: --camera {CAMERA_SPEC})")
     if scene.light is None:
         problems.append(
-            f"scene '{scene.name}' has no spot or directional light: add a KHR_lights_punctual "
-            f"spot/directional light to the file, or pass light=SpotLight.look_at(...) / "
-            f"DirectionalLight(...) (CLI: --light {SPOT_SPEC} or --light {DIRECTIONAL_SPEC})")
+            f"scene '{scene.name}' has no light: add a KHR_lights_punctual spot, point or "
+            f"directional light to the file, or pass light=SpotLight.look_at(...), "
+            f"PointLight(...) or DirectionalLight(...) (CLI: --light "
+            f"{light_spec_forms(' or --light ', ' or --light ')})")
     if problems:
         raise SceneError("; ".join(problems))
     return scene.camera, scene.light

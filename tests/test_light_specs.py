@@ -1,0 +1,90 @@
+"""`--light` specs (scenes/specs.py): spot, point and directional, with glTF's `range` for spot
+and point lights; a bad spec is one line naming every form, exit 1 from the command line."""
+
+import math
+
+import numpy as np
+import pytest
+
+from wgpu_il.errors import SettingsError
+from wgpu_il.scene import DirectionalLight, PointLight, SpotLight
+from wgpu_il.scenes.specs import LIGHT_SPECS, parse_light_spec
+
+
+def test_point_and_ranged_specs():
+    point = parse_light_spec("point:0.1,0.4,-0.2:2.5")
+    assert isinstance(point, PointLight) and point.intensity == 2.5 and point.range is None
+    np.testing.assert_allclose(point.position, [0.1, 0.4, -0.2])
+    ranged = parse_light_spec("POINT:0,1,0:3:4.5")
+    assert isinstance(ranged, PointLight) and ranged.range == 4.5
+    spot = parse_light_spec("spot:0,2,0:0,0,0:10:50:20:6")
+    assert isinstance(spot, SpotLight) and spot.range == 6.0
+    assert spot.outer_cone_angle == pytest.approx(math.radians(50))
+    assert spot.inner_cone_angle == pytest.approx(math.radians(20))
+    assert parse_light_spec("spot:0,2,0:0,0,0:10").range is None
+    assert isinstance(parse_light_spec("directional:0,-1,0:2"), DirectionalLight)
+
+
+@pytest.mark.parametrize("bad, says", [
+    ("point:0,1,0", "is not of the form spot:.*, point:PX,PY,PZ:CANDELA\\[:RANGE\\] or directional:"),
+    ("point:0,1:3", "expected 3 comma-separated numbers.*point:PX,PY,PZ:CANDELA"),
+    ("point:0,1,0:x", "expected a number|expected 1 comma"),
+    ("point:0,1,0:3:0", "RANGE must be a positive distance in metres"),
+    ("point:0,1,0:3:-2", "RANGE must be a positive distance"),
+    ("point:0,1,0:3:nan", "expected 1 comma-separated numbers"),
+    ("point:0,1,0:3:4:5", "is not of the form"),
+    ("point:0,1,0:-3", "non-negative"),
+    ("spot:0,2,0:0,0,0:10:50:20:0", "RANGE must be a positive distance.*spot:PX"),
+    ("spot:0,2,0:0,0,0:10:50:20:6:7", "is not of the form"),
+    ("area:0,1,0:3", "is not of the form"),
+])
+def test_bad_specs_say_what_is_wrong_in_one_line(bad, says):
+    import re
+
+    with pytest.raises(SettingsError) as info:
+        parse_light_spec(bad)
+    text = str(info.value)
+    assert "\n" not in text and re.search(says, text), text
+
+
+def test_every_form_is_in_the_help_and_the_errors(capsys):
+    from wgpu_il.cli import main
+
+    with pytest.raises(SystemExit):
+        main(["render", "--help"])
+    help_text = "".join(capsys.readouterr().out.split())  # argparse wraps inside long words
+    for form in LIGHT_SPECS:
+        assert form in help_text, form
+    with pytest.raises(SettingsError) as info:
+        parse_light_spec("nonsense")
+    for form in LIGHT_SPECS:
+        assert form in str(info.value)
+
+
+@pytest.mark.parametrize("spec", ["point:0,0.5,0", "point:0,0.5,0:1:-1", "spot:0,1,0:0,0,0:1:30:10:0"])
+def test_bad_light_option_exits_1_with_one_line(tmp_path, capsys, spec):
+    from wgpu_il.cli import main
+
+    out = tmp_path / "o.png"
+    code = main(["render", "cornell", "-o", str(out), "--width", "16", "--height", "16",
+                 "--light", spec])
+    err = capsys.readouterr().err
+    assert code == 1 and not out.exists()
+    assert err.count("\n") == 1 and err.startswith("wgpu-il: error: light "), err
+
+
+@pytest.mark.gpu
+def test_point_light_option_renders_with_its_range(tmp_path, capsys):
+    """--light point:…:RANGE lights the Cornell box; a short range darkens it (glTF's cutoff)."""
+    from wgpu_il.cli import main
+
+    images = []
+    for spec in ("point:0,0.4,0:0.2", "point:0,0.4,0:0.2:0.3"):
+        out = tmp_path / "p.npy"
+        code = main(["render", "cornell", "-o", str(out), "--width", "24", "--height", "24",
+                     "--rsm-size", "64", "--il", "off", "--light", spec])
+        err = capsys.readouterr().err
+        assert code == 0 and "warning" not in err, err
+        images.append(np.load(out))
+    full, short = images
+    assert full.mean() > 0 and short.mean() < 0.5 * full.mean(), (full.mean(), short.mean())
