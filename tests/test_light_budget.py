@@ -9,8 +9,9 @@ import warnings
 import numpy as np
 import pytest
 
-from conftest import box_mesh, plane_mesh
 from wgpu_il.errors import SettingsError
+
+from conftest import box_mesh, plane_mesh
 
 #: the blocker between the lights and the floor (a 1 m × 1 m slab 0.9…1.0 m high)
 BLOCKER = (np.array([-0.5, 0.9, -0.5]), np.array([0.5, 1.0, 0.5]))

@@ -689,10 +689,16 @@ def test_json_of_the_wrong_shape(tmp_path):
 
 
 def test_unsupported_light_type(tmp_path):
-    _, path = one_triangle_scene(tmp_path, "area", extensions={
+    """An unknown light type is not rendered, and the loader's warning says so (it used to
+    refuse the whole file); with no other light the scene then has none."""
+    b, _ = one_triangle_scene(tmp_path, "area", extensions={
         "KHR_lights_punctual": {"lights": [{"type": "area"}]}})
-    with pytest.raises(SceneError, match=r"area\.gltf.*unsupported type 'area'"):
-        load_scene(path)
+    b.add("nodes", {"extensions": {"KHR_lights_punctual": {"light": 0}}})
+    path = b.write(tmp_path, "area")
+    with pytest.warns(UserWarning, match=r"area\.gltf: 1 of the file's 1 lights are not rendered "
+                                         r"in full\. not rendered: 'light0' \(lights\[0\]: type 'area'\)"):
+        scene = load_scene(path)
+    assert scene.lights == []
 
 
 def test_escaping_mtllib_is_refused(tmp_path):

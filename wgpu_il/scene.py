@@ -189,6 +189,11 @@ class Camera:
         return f / np.linalg.norm(f)
 
 
+#: the widest spot cone (outer angle) one perspective shadow map and RSM can hold (SpotLight;
+#: the glTF loader clamps wider ones to it, with a warning: scenes/gltf_lights.py)
+MAX_SPOT_OUTER_CONE = math.radians(85.0)
+
+
 @dataclass
 class SpotLight:
     """glTF KHR_lights_punctual spot light; cone angles in radians, 0 ≤ inner < outer ≤ π/2."""
@@ -212,7 +217,7 @@ class SpotLight:
             raise SceneError(
                 "spot cone angles must satisfy 0 ≤ inner < outer ≤ π/2 (glTF), got "
                 f"inner={self.inner_cone_angle:.4g}, outer={self.outer_cone_angle:.4g} rad")
-        if self.outer_cone_angle > math.radians(85.0):
+        if self.outer_cone_angle > MAX_SPOT_OUTER_CONE:
             # The RSM is a perspective projection of the outer cone: beyond ~85° its texels
             # stretch without bound and the RSM loses all resolution at the centre.
             raise SceneError("spot outer cone angle above 85° cannot be captured by one shadow map")

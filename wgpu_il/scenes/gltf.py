@@ -20,7 +20,6 @@ import base64
 import binascii
 import io
 import json
-import math
 import struct
 import warnings
 from pathlib import Path
@@ -29,9 +28,10 @@ import numpy as np
 
 from ..errors import SceneError
 from ..limits import ResourceLimitError, check_declared_elements, check_image_size
-from ..scene import Camera, DirectionalLight, Material, Mesh, PointLight, Scene, SpotLight
+from ..scene import Camera, Material, Mesh, Scene
 from . import gltf_extensions as extensions
 from .files import resolve_inside, unique_name
+from .gltf_lights import GltfLights
 from .transforms import quat_matrix, rigid
 
 
@@ -502,36 +502,6 @@ class GltfReader:
         except (SceneError, TypeError, ValueError) as e:
             raise self.error(f"cameras[{cam_index}]: {e}") from e
 
-    def _light_defs(self) -> list:
-        lights = self.doc.get("extensions", {}).get("KHR_lights_punctual", {}).get("lights", [])
-        for i, light in enumerate(lights):
-            kind = light.get("type") if isinstance(light, dict) else None
-            if kind not in ("spot", "directional", "point"):
-                raise self.error(f"KHR_lights_punctual light {i} has unsupported type {kind!r} "
-                                 "(supported: spot, directional, point)")
-        return lights
-
-    def light(self, light_def, light_index, world):
-        """SpotLight / DirectionalLight / PointLight placed by the node."""
-        kind = light_def["type"]
-        pose = rigid(world)
-        direction = -pose[:3, 2]  # a light shines down its local −Z
-        common = dict(color=light_def.get("color", [1.0, 1.0, 1.0]),
-                      intensity=float(light_def.get("intensity", 1.0)),
-                      name=light_def.get("name") or f"light{light_index}")
-        try:
-            if kind == "directional":
-                return DirectionalLight(direction, **common)
-            if kind == "point":
-                return PointLight(pose[:3, 3], range=light_def.get("range"), **common)
-            spot = light_def.get("spot", {})
-            return SpotLight(pose[:3, 3], direction, range=light_def.get("range"),
-                             inner_cone_angle=float(spot.get("innerConeAngle", 0.0)),
-                             outer_cone_angle=float(spot.get("outerConeAngle", math.pi / 4)),
-                             **common)
-        except (SceneError, TypeError, ValueError) as e:
-            raise self.error(f"KHR_lights_punctual light {light_index}: {e}") from e
-
     # --- assembly
 
     def load(self, light_given: bool) -> Scene:
@@ -547,7 +517,8 @@ class GltfReader:
                 default_index.append(len(materials) - 1)
             return default_index[0]
 
-        light_defs = self._light_defs()
+        lights_of_file = GltfLights(self)
+        scene_nodes = set()
         meshes, cameras, lights, used = [], [], [], set()
         skipped = 0
         attached = {}  # node index → (meshes, cameras, lights) made for it (animation.py)
@@ -569,13 +540,12 @@ class GltfReader:
                 cam = self.camera(index, node["camera"], world)
                 if cam is not None:
                     cameras.append(cam)
-            light_ref = node.get("extensions", {}).get("KHR_lights_punctual", {}).get("light")
-            if light_ref is not None:
-                if not isinstance(light_ref, int) or not 0 <= light_ref < len(light_defs):
-                    raise self.error(f"nodes[{index}] refers to KHR_lights_punctual light "
-                                     f"{light_ref!r}, but the file defines {len(light_defs)}")
-                lights.append(self.light(light_defs[light_ref], light_ref, world))
+            scene_nodes.add(index)
+            light = lights_of_file.node_light(index, node, world)
+            if light is not None:
+                lights.append(light)
             attached[index] = (meshes[counts[0]:], cameras[counts[1]:], lights[counts[2]:])
+        lights_of_file.warn_unrendered(scene_nodes, self.entries("nodes"))
         if not meshes:
             detail = f" ({skipped} non-triangle primitives skipped)" if skipped else ""
             raise self.error(f"contains no triangle meshes{detail}")
