@@ -463,7 +463,8 @@ def option_cases() -> list[Case]:
     for light in ("spot:0,0.5,0:0,0,0:nan", "spot:0,0.5,0:0,0,0:1e39", "spot:0,0.5,0:0,0,0:1e16",
                   "spot:0,0.5,0:0,0,0:-1", "spot:0,0.5,0:0,0,0:10:90", "spot:0,0.5,0:0,0,0:10:nan",
                   "spot:0,0.5,0:0,0,0:10:40:50", "directional:0,0,0:10", "directional:0,-1,0:inf",
-                  "directional:0,-1,0:1e300", "point:0,1,0:10", "spot:1e39,0,0:0,0,0:10", "spot"):
+                  "directional:0,-1,0:1e300", "point:0,1,0", "point:0,1,0:10:0",
+                  "spot:1e39,0,0:0,0,0:10", "spot"):
         render(f"--light {light!r}", "--light", light)
     for opt, values in (("--exposure", ("nan", "inf", "-inf", "1e9", "41")),
                         ("--d-min", ("nan", "-1", "inf", "1e300")),
