@@ -190,3 +190,27 @@ def test_a_light_space_structure_serves_the_one_shadowed_light():
         both = r.render(scene, lights=[a, b], buffers=["shadow.blocked", "hdr"])
     np.testing.assert_array_equal(both.buffers["shadow.blocked"], first)
     assert np.isfinite(both.buffers["hdr"]).all()
+
+
+@pytest.mark.gpu
+def test_traced_direct_shadows_skip_the_unshadowed_light():
+    """direct_shadows="traced" (no shadow map at all): the light over the budget is lit with
+    visibility 1 (the slab's shadow is gone from it only), the first keeps its traced shadow."""
+    from wgpu_il import Renderer
+
+    scene, spot, point = _blocked_scene()
+    r = Renderer(48, 36, il="off", direct_shadows="traced", rsm_size=64)
+    alone = r.render(scene, lights=[spot], buffers=["direct", "gbuffer.position"]).buffers
+    r.configure(max_shadowed_lights=1)
+    with pytest.warns(UserWarning, match="max_shadowed_lights=1"):
+        both = r.render(scene, buffers=["direct", "gbuffer.position"]).buffers
+    x = both["gbuffer.position"][..., :3].astype(np.float64)
+    floor = (both["gbuffer.position"][..., 3] > 0) & (np.abs(x[..., 1]) < 1e-3)
+    green = _analytic_direct(x, point)[..., 1]
+    rel = np.abs(both["direct"][..., 1] - green)[floor].max() / green[floor].max()
+    assert rel < 0.01, rel
+    np.testing.assert_allclose(both["direct"][..., 0], alone["direct"][..., 0], rtol=1e-5,
+                               atol=1e-7)
+    margin = np.array([0.05, 0.0, 0.05])
+    under = floor & _segment_hits_box(x, LIGHT_AT, BLOCKER[0] + margin, BLOCKER[1] - margin)
+    assert under.sum() > 10 and both["direct"][..., 0][under].max() == 0
