@@ -10,8 +10,8 @@ GPU time and of the passes the budget skips (shadow_map: the depth raster, direc
 blocked_blur), from timestamp queries (`Frame.timings`, summed over the frame's light views).
 An unshadowed light should cost its shadow map's raster and its blocked IL less: a point light
 six maps. The render() wall time is what lavapipe (a CPU) is best measured by: its timestamps
-are taken as its threads get to each pass, so its "frame" span is not a GPU time. Results (device, revision, settings, numbers) go to a JSON file and a Markdown table
-beside it.
+are taken as its threads get to each pass, so its "frame" span is not a GPU time. Results
+(device, revision, settings, numbers) go to a JSON file and a Markdown table beside it.
 """
 
 from __future__ import annotations
