@@ -17,6 +17,7 @@ from .device import get_gpu
 from .errors import PoolOverflowError, SceneError, SettingsError
 from .gpu_scene import CAMERA_VIEW, LIGHT_VIEW, GpuScene, material_layout
 from .layouts import CAMERA
+from .light_budget import LightBudget
 from .lights import SPOT, UNIFORM_BYTES, light_kind
 from .passes.base import FrameContext, Textures, shadows_on, temporal_on
 from .passes.blocked import BlockedLightPass, StructureBuildPass
@@ -445,10 +446,9 @@ class Renderer:
         # every light's views: one for a spot or directional light, six for a point light
         views = [(each, kinds[i], projection) for i, each in enumerate(lights)
                  for projection in kinds[i].projections(each, gpu_scene.bounds, s.rsm_size)]
-        il_lights = lights if s.max_il_lights is None else lights[:s.max_il_lights]
-        shadowed = lights if s.max_shadowed_lights is None else lights[:s.max_shadowed_lights]
-        self._warn_budget(lights, il_lights, shadowed)
-        traced_views = sum(_among(v[0], il_lights) and _among(v[0], shadowed) for v in views)
+        budget = LightBudget.of(s, lights)
+        self._warn_budget(budget)
+        traced_views = sum(budget.traces(v[0]) for v in views)
         if traced_views > 1 and structure is not None and structure.light_space:
             raise SettingsError(f"shadows={s.shadows!r} is built in one light's space and "
                                 f"this frame traces {traced_views} light views ({len(lights)} "
@@ -482,11 +482,11 @@ class Renderer:
                 ctx.direct_bvh.prepare_frame(ctx)
         self._frame_lights = [ctx] + [
             self._light_context(ctx, i, *view).replace(
-                light_il=_among(view[0], il_lights), light_shadowed=_among(view[0], shadowed))
+                light_il=budget.casts_il(view[0]), light_shadowed=budget.is_shadowed(view[0]))
             for i, view in enumerate(views) if i > 0]
         ctx.light_views = tuple(self._frame_lights)
-        ctx.light_stats = (len(lights), len(views), len(il_lights),
-                           sum(_among(v[0], il_lights) for v in views), len(shadowed))
+        ctx.light_stats = (len(lights), len(views), len(budget.il_lights),
+                           sum(budget.casts_il(v[0]) for v in views), len(budget.shadowed))
         if structure is not None:
             structure.prepare_frame(ctx)
             setup = getattr(structure, "setup", None)
@@ -624,28 +624,16 @@ class Renderer:
             if isinstance(p, ONCE_AFTER_LIGHTS):
                 p.record(encoder, first)
 
-    def _warn_budget(self, lights, il_lights, shadowed):
+    def _warn_budget(self, budget):
         """One warning per renderer and set of lights over the light budget, saying what was
-        done to each: left without indirect light (`max_il_lights`), lit without shadows
-        (`max_shadowed_lights`). Never dropped silently, never a warning every frame. The CLI
-        prints it as one `wgpu-il: warning:` line (messages.cli_session)."""
-        direct_only = [each for each in lights if not _among(each, il_lights)]
-        unshadowed = [each for each in lights if not _among(each, shadowed)]
-        key = (tuple(map(id, direct_only)), tuple(map(id, unshadowed)))
-        if (direct_only or unshadowed) and key != getattr(self, "_budget_warned", None):
+        done to each (light_budget.py): never dropped silently, never a warning every frame.
+        The CLI prints it as one `wgpu-il: warning:` line (messages.cli_session)."""
+        message = budget.message(self.settings)
+        if message is not None and budget.key() != getattr(self, "_budget_warned", None):
             import warnings
 
-            s, parts = self.settings, []
-            if direct_only:
-                parts.append(f"max_il_lights={s.max_il_lights}: {len(direct_only)} of "
-                             f"{len(lights)} lights are lit directly only (no indirect light): "
-                             f"{_light_names(direct_only)}")
-            if unshadowed:
-                parts.append(f"max_shadowed_lights={s.max_shadowed_lights}: {len(unshadowed)} "
-                             f"of {len(lights)} lights are lit without shadows (no shadow map, "
-                             f"no indirect shadows): {_light_names(unshadowed)}")
-            warnings.warn("; ".join(parts), stacklevel=3)
-        self._budget_warned = key
+            warnings.warn(message, stacklevel=3)
+        self._budget_warned = budget.key()
 
     def _light_context(self, ctx, index, light, kind, projection):
         """Light view `index` (≥ 1) of the frame (a light, or one face of a point light's
@@ -731,11 +719,3 @@ class Renderer:
             self.device.queue.write_texture({"texture": tex}, fill,
                                             {"bytes_per_row": w * texel, "rows_per_image": h}, (w, h, 1))
 
-
-def _among(light, lights) -> bool:
-    """`light` is one of `lights` (by identity: two equal lights are still two lights)."""
-    return any(light is each for each in lights)
-
-
-def _light_names(lights) -> str:
-    return ", ".join(getattr(each, "name", "") or type(each).__name__ for each in lights)

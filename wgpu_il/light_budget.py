@@ -1,0 +1,62 @@
+"""The light budget (docs/ARCHITECTURE.md "The light budget"): which of a frame's lights cast
+indirect light (`max_il_lights`) and which are shadowed (`max_shadowed_lights`: a direct shadow
+map or traced direct shadows, and indirect shadows), in scene order, a point light counting
+once for its six faces; and the one message that says what was done to the others."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+
+def among(light, lights) -> bool:
+    """`light` is one of `lights` (by identity: two equal lights are still two lights)."""
+    return any(light is each for each in lights)
+
+
+def light_names(lights) -> str:
+    return ", ".join(getattr(each, "name", "") or type(each).__name__ for each in lights)
+
+
+@dataclass(frozen=True)
+class LightBudget:
+    lights: tuple        # every light of the frame, in order
+    il_lights: tuple     # the first max_il_lights of them
+    shadowed: tuple      # the first max_shadowed_lights of them
+
+    @classmethod
+    def of(cls, settings, lights) -> LightBudget:
+        lights = tuple(lights)
+        il, shadowed = settings.max_il_lights, settings.max_shadowed_lights
+        return cls(lights, lights if il is None else lights[:il],
+                   lights if shadowed is None else lights[:shadowed])
+
+    def casts_il(self, light) -> bool:
+        return among(light, self.il_lights)
+
+    def is_shadowed(self, light) -> bool:
+        return among(light, self.shadowed)
+
+    def traces(self, light) -> bool:
+        """Its indirect shadows are traced: it casts IL and is shadowed."""
+        return self.casts_il(light) and self.is_shadowed(light)
+
+    def key(self) -> tuple:
+        """Which lights are over which budget (a new warning when this changes)."""
+        return (tuple(id(x) for x in self.lights if not self.casts_il(x)),
+                tuple(id(x) for x in self.lights if not self.is_shadowed(x)))
+
+    def message(self, settings) -> str | None:
+        """What was done to the lights over the budget, one sentence per budget; None when
+        every light is rendered in full."""
+        direct_only = [x for x in self.lights if not self.casts_il(x)]
+        unshadowed = [x for x in self.lights if not self.is_shadowed(x)]
+        n, parts = len(self.lights), []
+        if direct_only:
+            parts.append(f"max_il_lights={settings.max_il_lights}: {len(direct_only)} of {n} "
+                         f"lights are lit directly only (no indirect light): "
+                         f"{light_names(direct_only)}")
+        if unshadowed:
+            parts.append(f"max_shadowed_lights={settings.max_shadowed_lights}: "
+                         f"{len(unshadowed)} of {n} lights are lit without shadows (no shadow "
+                         f"map, no indirect shadows): {light_names(unshadowed)}")
+        return "; ".join(parts) or None
