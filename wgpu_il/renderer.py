@@ -17,12 +17,13 @@ from .device import get_gpu
 from .errors import PoolOverflowError, SceneError, SettingsError
 from .gpu_scene import CAMERA_VIEW, LIGHT_VIEW, GpuScene, material_layout
 from .layouts import CAMERA
+from .light_budget import LightBudget
 from .lights import SPOT, UNIFORM_BYTES, light_kind
 from .passes.base import FrameContext, Textures, shadows_on, temporal_on
 from .passes.blocked import BlockedLightPass, StructureBuildPass
 from .passes.blocked_blur import BlockedBlurPass
 from .passes.composite import CompositePass
-from .passes.direct import DirectLightPass
+from .passes.direct import DirectLightPass, UnshadowedDirectPass
 from .passes.direct_traced import DirectTracedPass, direct_map_on, direct_traced_on
 from .passes.far_field import (
     FarFieldPass,
@@ -105,6 +106,10 @@ ONCE_BEFORE_LIGHTS = (GBufferPass, StructureBuildPass)
 ONCE_AFTER_LIGHTS = (TemporalFilterPass, CompositePass, TemporalHistoryPass, TonemapPass)
 #: what a light over the `max_il_lights` budget records: its direct light only
 DIRECT_PASSES = (ShadowMapPass, DirectLightPass, DirectTracedPass)
+#: what a light over the `max_shadowed_lights` budget does not record: its shadow map (raster),
+#: shadowed direct light (UnshadowedDirectPass instead) and its blocked IL
+SHADOW_PASSES = (ShadowMapPass, DirectLightPass, DirectTracedPass, BlockedLightPass,
+                 BlockedBlurPass)
 
 
 @dataclass
@@ -425,8 +430,10 @@ class Renderer:
             raise SceneError(f"scene {scene.name!r} has no camera: pass camera=Camera.look_at(...) "
                              "(CLI: --camera EX,EY,EZ:TX,TY,TZ[:YFOV_DEG])")
         if light is None:
-            raise SceneError(f"scene {scene.name!r} has no light: pass light=SpotLight(...) or "
-                             "DirectionalLight(...) (CLI: --light spot:PX,PY,PZ:TX,TY,TZ:CANDELA)")
+            raise SceneError(f"scene {scene.name!r} has no light: pass light=SpotLight(...), "
+                             "PointLight(...) or DirectionalLight(...) (CLI: --light "
+                             "spot:PX,PY,PZ:TX,TY,TZ:CANDELA, point:PX,PY,PZ:CANDELA or "
+                             "directional:DX,DY,DZ:LUX)")
         kinds = [light_kind(each) for each in lights]
         self._light_kind = kind = kinds[0]
         s = self.settings
@@ -439,14 +446,16 @@ class Renderer:
         # every light's views: one for a spot or directional light, six for a point light
         views = [(each, kinds[i], projection) for i, each in enumerate(lights)
                  for projection in kinds[i].projections(each, gpu_scene.bounds, s.rsm_size)]
-        il_lights = lights if s.max_il_lights is None else lights[:s.max_il_lights]
-        self._warn_budget(lights, il_lights)
-        if len(views) > 1 and structure is not None and structure.light_space:
+        budget = LightBudget.of(s, lights)
+        self._warn_budget(budget)
+        traced_views = sum(budget.traces(v[0]) for v in views)
+        if traced_views > 1 and structure is not None and structure.light_space:
             raise SettingsError(f"shadows={s.shadows!r} is built in one light's space and "
-                                f"this frame has {len(views)} light views ({len(lights)} "
+                                f"this frame traces {traced_views} light views ({len(lights)} "
                                 "lights; a point light has six): use a world-space structure "
-                                "(--shadows grid) or render one spot or directional light "
-                                "(--lights first)")
+                                "(--shadows grid), render one spot or directional light "
+                                "(--lights first) or shadow only the first "
+                                "(--max-shadowed-lights 1)")
         passes = self.active_passes()
         for other in dict.fromkeys(kinds[1:]):
             if other is not kind:
@@ -473,11 +482,11 @@ class Renderer:
                 ctx.direct_bvh.prepare_frame(ctx)
         self._frame_lights = [ctx] + [
             self._light_context(ctx, i, *view).replace(
-                light_il=any(view[0] is each for each in il_lights))
+                light_il=budget.casts_il(view[0]), light_shadowed=budget.is_shadowed(view[0]))
             for i, view in enumerate(views) if i > 0]
         ctx.light_views = tuple(self._frame_lights)
-        ctx.light_stats = (len(lights), len(views), len(il_lights),
-                           sum(any(v[0] is x for x in il_lights) for v in views))
+        ctx.light_stats = (len(lights), len(views), len(budget.il_lights),
+                           sum(budget.casts_il(v[0]) for v in views), len(budget.shadowed))
         if structure is not None:
             structure.prepare_frame(ctx)
             setup = getattr(structure, "setup", None)
@@ -534,6 +543,7 @@ class Renderer:
                 stats["vpl_evaluations"] += far_vpl_evaluations(s)
             stats["vpl_evaluations"] *= ctx.light_stats[3]
         stats["lights"], stats["light_views"], stats["il_lights"] = ctx.light_stats[:3]
+        stats["shadowed_lights"] = ctx.light_stats[4]
         stats.update(shadow_stats)
         return Frame(color=None if hdr is None else hdr[..., :3].copy(),
                      image=None if display is None else display[..., :3].copy(), buffers=data,
@@ -599,29 +609,31 @@ class Renderer:
         for c in contexts:
             self._light_kind = c.light_kind
             for p in self.active_passes():
-                if not isinstance(p, once) and (c.light_il or isinstance(p, DIRECT_PASSES)):
-                    p.record(encoder, c)
-            self._light_sum.add_light(encoder, c, il=c.light_il)
+                if isinstance(p, once) or not (c.light_il or isinstance(p, DIRECT_PASSES)):
+                    continue
+                if not c.light_shadowed and isinstance(p, SHADOW_PASSES):
+                    # over the shadow budget: no shadow map, no trace; lit with visibility 1
+                    if isinstance(p, (DirectLightPass, DirectTracedPass)):
+                        self._instance(UnshadowedDirectPass).record(encoder, c)
+                    continue
+                p.record(encoder, c)
+            self._light_sum.add_light(encoder, c, il=c.light_il, blocked=c.light_shadowed)
         self._light_sum.finish(encoder, first)
         self._light_kind = first.light_kind
         for p in self.active_passes():
             if isinstance(p, ONCE_AFTER_LIGHTS):
                 p.record(encoder, first)
 
-    def _warn_budget(self, lights, il_lights):
-        """One warning per renderer and set of lights left without indirect light (the
-        `max_il_lights` budget): never dropped silently, never a warning every frame."""
-        direct_only = [each for each in lights if not any(each is x for x in il_lights)]
-        key = tuple(id(each) for each in direct_only)
-        if direct_only and key != getattr(self, "_budget_warned", None):
+    def _warn_budget(self, budget):
+        """One warning per renderer and set of lights over the light budget, saying what was
+        done to each (light_budget.py): never dropped silently, never a warning every frame.
+        The CLI prints it as one `wgpu-il: warning:` line (messages.cli_session)."""
+        message = budget.message(self.settings)
+        if message is not None and budget.key() != getattr(self, "_budget_warned", None):
             import warnings
 
-            names = ", ".join(getattr(each, "name", "") or type(each).__name__
-                              for each in direct_only)
-            warnings.warn(f"max_il_lights={self.settings.max_il_lights}: {len(direct_only)} of "
-                          f"{len(lights)} lights are lit directly only (no indirect light): "
-                          f"{names}", stacklevel=3)
-        self._budget_warned = key
+            warnings.warn(message, stacklevel=3)
+        self._budget_warned = budget.key()
 
     def _light_context(self, ctx, index, light, kind, projection):
         """Light view `index` (≥ 1) of the frame (a light, or one face of a point light's
@@ -706,3 +718,4 @@ class Renderer:
             fill = np.full((h, w, channels), garbage, dtype)
             self.device.queue.write_texture({"texture": tex}, fill,
                                             {"bytes_per_row": w * texel, "rows_per_image": h}, (w, h, 1))
+
