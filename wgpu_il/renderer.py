@@ -168,6 +168,10 @@ class Renderer:
         self._frame_lights: list[FrameContext] = []
         #: the last frame's FrameContext (tools record single passes from it)
         self.frame_context: FrameContext | None = None
+        #: callables (encoder, ctx) recorded right after each light view's passes, while that
+        #: view's RSM and shadow map are still in the textures the views share (the viewer's
+        #: per-light debug views copy them out: viewer/light_views.py)
+        self.light_view_hooks: list = []
 
     # -- configuration -------------------------------------------------------------------------
 
@@ -581,6 +585,8 @@ class Renderer:
         else:
             for p in self.active_passes():
                 p.record(encoder, ctx)
+            for hook in self.light_view_hooks:
+                hook(encoder, ctx)
         self.timer.resolve(encoder)
 
     def _record_lights(self, encoder, contexts):
@@ -601,6 +607,8 @@ class Renderer:
             for p in self.active_passes():
                 if not isinstance(p, once) and (c.light_il or isinstance(p, DIRECT_PASSES)):
                     p.record(encoder, c)
+            for hook in self.light_view_hooks:
+                hook(encoder, c)
             self._light_sum.add_light(encoder, c, il=c.light_il)
         self._light_sum.finish(encoder, first)
         self._light_kind = first.light_kind

@@ -47,12 +47,20 @@ from .controls import (
     MAX_DT,
     VERTICAL_KEYS,
     ZOOM_PER_NOTCH,
-    LightController,
     OrbitCamera,
     as_scene,
     unit,
 )
 from .hud import draw_text_hud, hud_lines, imgui_panel
+from .light_views import (
+    CHANNELS,
+    LightCapture,
+    LightSet,
+    light_channels,
+    light_debug_image,
+    light_view_name,
+    parse_light_view,
+)
 from .presentation import Presenter
 from .state import (
     EXTRA_VIEW_PREFIXES,
@@ -101,7 +109,9 @@ class Viewer:
         self.screenshot_dir = Path(screenshot_dir)
         bounds = self.scene.bounds()
         self.camera_ctl = OrbitCamera(self.scene.camera, bounds)
-        self.light_ctl = LightController(self.scene.light, self.camera_ctl.extent)
+        #: every scene light with its controller; the selected one is `light_ctl`
+        self.lights = LightSet(self.scene.lights, self.camera_ctl.extent)
+        self._capture = None  # LightCapture, made when a light's debug view is first shown
         self.view = "final"
         self.hud_visible = True
         self.status = ""
@@ -248,7 +258,7 @@ class Viewer:
             cam.pan(dx, dy, self.logical_size[1])
         elif mode == "aim_light":
             self.light_ctl.aim(dx * AIM_RADIANS_PER_PIXEL, dy * AIM_RADIANS_PER_PIXEL, cam.right, cam.up)
-        elif mode == "move_light" and self.light_ctl.is_spot:
+        elif mode == "move_light" and self.light_ctl.has_position:
             depth = float(np.dot(self.light_ctl.position - cam.eye, cam.forward))
             s = cam.metres_per_pixel(self.logical_size[1], depth if depth > 0 else None)
             self.light_ctl.move((dx * cam.right - dy * cam.up) * s)
@@ -321,8 +331,15 @@ class Viewer:
 
     # -- actions (keys, panel) -----------------------------------------------------------
 
+    @property
+    def light_ctl(self):
+        """The selected light's controller (what the light keys, drags and panel move)."""
+        return self.lights.current
+
     def close(self):
         self.closed = True
+        if self._capture is not None:
+            self._capture.detach()
         if self.canvas is not None:
             self.canvas.close()
 
@@ -339,7 +356,37 @@ class Viewer:
 
     def reset_light(self):
         self.light_ctl.reset()
-        self._say("light reset")
+        self._say(f"{self.lights.describe()}: reset")
+
+    def select_light(self, step: int = 1):
+        """Select the next (previous) light: the light controls act on it from now on. A light
+        debug view follows the selection to the new light's same channel, where it has one."""
+        self.lights.step(step)
+        self._follow_selection()
+        self._say(f"selected {self.lights.describe()}")
+
+    def select_light_number(self, number: int):
+        """Select light `number` (1 = the first), if the scene has that many."""
+        if not 1 <= number <= len(self.lights):
+            self._say(f"the scene has {len(self.lights)} light(s), not {number}")
+            return
+        self.lights.select(number - 1)
+        self._follow_selection()
+        self._say(f"selected {self.lights.describe()}")
+
+    def _follow_selection(self):
+        parsed = parse_light_view(self.view)
+        if parsed is not None:
+            channels = self.light_channels(self.lights.selected)
+            channel = parsed[1] if parsed[1] in channels else (channels[0] if channels else None)
+            self.view = light_view_name(self.lights.selected, channel) if channel else "final"
+
+    def toggle_light(self, index: int | None = None):
+        """Switch the selected light (or light `index`) on or off."""
+        self.lights.toggle(index)
+        i = self.lights.selected if index is None else index
+        note = "" if any(self.lights.enabled) else " (every light off: a black frame)"
+        self._say(f"{self.lights.describe(i)}{note}")
 
     def step_cone(self, sign: int):
         self.light_ctl.step_cone(sign * CONE_STEP)
@@ -415,6 +462,32 @@ class Viewer:
         e = float(np.clip(self.renderer.settings.exposure + sign * EXPOSURE_STEP, -40, 40))
         self.set_setting("exposure", e)
 
+    def light_channels(self, index: int) -> list[str]:
+        """The debug channels light `index` has now (none while it is off)."""
+        lights, indices = self.lights.frame_lights()
+        if index not in indices or not self.lights.enabled[index]:
+            return []
+        return light_channels(self.renderer, lights, indices.index(index))
+
+    def available_light_views(self) -> list[str]:
+        """"final", then per light that is on its RSM channels and shadow map (CHANNELS): what
+        the light-view key cycles through."""
+        views = ["final"]
+        for i in range(len(self.lights)):
+            views += [light_view_name(i, c) for c in self.light_channels(i)]
+        return views
+
+    def next_light_view(self, step: int = 1):
+        """The next (previous) light debug view; the light it shows becomes the selected one."""
+        views = self.available_light_views()
+        i = views.index(self.view) if self.view in views else 0
+        if self.view not in views and step < 0:
+            i = 0
+        self.set_view(views[(i + step) % len(views)])
+        parsed = parse_light_view(self.view)
+        if parsed is not None:
+            self.lights.select(parsed[0])
+
     def available_views(self) -> list[str]:
         produced = produced_buffers(self.renderer)
         views = ["final"] + [v for v in VIEW_ORDER[1:] if v in produced]
@@ -428,12 +501,21 @@ class Viewer:
         self.set_view(views[(i + step) % len(views)])
 
     def set_view(self, name: str):
-        if name != "final" and name not in produced_buffers(self.renderer):
+        parsed = parse_light_view(name)
+        if parsed is not None:
+            if parsed[1] not in self.light_channels(parsed[0]):
+                self._say(f"{name} is not shown now (light off, or not produced with the "
+                          "current settings)")
+        elif name != "final" and name not in produced_buffers(self.renderer):
             self._say(f"{name} is not produced with the current settings")
         self.view = name
 
     def effective_view(self) -> str:
-        """The chosen view, or "final" while the settings do not produce it (e.g. IL off)."""
+        """The chosen view, or "final" while the settings do not produce it (e.g. IL off) or
+        its light is off."""
+        parsed = parse_light_view(self.view)
+        if parsed is not None:
+            return self.view if parsed[1] in self.light_channels(parsed[0]) else "final"
         if self.view == "final" or self.view in produced_buffers(self.renderer):
             return self.view
         return "final"
@@ -458,7 +540,14 @@ class Viewer:
         if frame is None:  # the first frame in flight: nothing new to show yet
             return self.last_image
         view = frame.stats.get("view", view)
-        if view == "final":
+        parsed = parse_light_view(view)
+        if parsed is not None:
+            image, data = light_debug_image(self._capture, parsed[1], self.renderer.settings.exposure)
+            if image is None:  # not captured (the light went off meanwhile)
+                view, image = "final", frame.image
+            else:
+                frame.buffers[view] = data  # the screenshot's linear data
+        elif view == "final":
             image = frame.image
         else:
             image = picture(view, frame.buffers[view], self.renderer.settings.exposure)
@@ -470,10 +559,11 @@ class Viewer:
         """This draw's Frame: render() with one frame in flight; else submit a frame and return
         the oldest one in flight once `frames_in_flight` are (None before that, unless nothing
         has been shown yet)."""
-        buffers = () if view == "final" else [view]
+        parsed = parse_light_view(view)
+        buffers = () if view == "final" or parsed is not None else [view]
         camera = self.camera_ctl.camera()
-        # the controlled light first, the scene's others with it
-        lights = [self.light_ctl.light(), *self.scene.lights[1:]]
+        lights, indices = self.lights.frame_lights()  # the lights that are on
+        self._aim_capture(lights, indices, parsed)
         if self.frames_in_flight <= 1:
             return self.renderer.render(self.scene, camera=camera, lights=lights, buffers=buffers)
         from ..frameloop import FrameLoop, FrameRequest
@@ -488,6 +578,18 @@ class Viewer:
         frame = loop.collect()
         frame.stats["view"] = tag  # the view that frame was rendered for
         return frame
+
+    def _aim_capture(self, lights, indices, parsed):
+        """Have the frame copy out the shown light's RSM and shadow map (light_views.py)."""
+        if parsed is None or parsed[0] not in indices:
+            if self._capture is not None:
+                self._capture.aim(None, ())
+            return
+        if self._capture is None or self._capture.renderer is not self.renderer:
+            self._capture = LightCapture(self.renderer)
+        at = indices.index(parsed[0])
+        self._capture.aim(lights[at], [c for c in CHANNELS
+                                       if c in light_channels(self.renderer, lights, at)])
 
     def real_fps(self) -> float:
         """Frames presented per wall second, over the last second."""
@@ -545,7 +647,7 @@ class Viewer:
             raise WgpuIlError("nothing drawn yet: no screenshot")
         view = self.last_view
         if stem is None:
-            tag = view.replace(".", "-")
+            tag = view.replace(".", "-").replace("/", "-")
             n = 0
             while True:
                 stem = self.screenshot_dir / f"{self.scene.name}-{tag}-{n:03d}"

@@ -34,8 +34,8 @@ BINDINGS = (
     ("drag", "orbit the camera (fly mode: look around)", (), "", ()),
     ("right/middle/Shift-drag", "pan", (), "", ()),
     ("wheel", "zoom (fly mode: flying speed)", (), "", ()),
-    ("Ctrl-drag", "aim the light", (), "", ()),
-    ("Alt-drag", "move the light in the view plane", (), "", ()),
+    ("Ctrl-drag", "aim the selected light", (), "", ()),
+    ("Alt-drag", "move the selected light in the view plane", (), "", ()),
     ("Ctrl/Alt-wheel", "light cone / intensity", (), "", ()),
     ("f", "fly mode on/off: WASD move, Space/C up/down", (("f", False),), "toggle_fly", ()),
     ("r / R", "reset camera / light", (("r", False),), "reset_camera", ()),
@@ -47,6 +47,15 @@ BINDINGS = (
     ("", "", (("]", None),), "step_cone", (1,)),
     (", / .", "light intensity down / up", ((",", None),), "step_intensity", (-1,)),
     ("", "", ((".", None),), "step_intensity", (1,)),
+    ("j / J, 1-9", "select the next / previous light, light N (the light keys move it)",
+     (("j", False),), "select_light", (1,)),
+    ("", "", (("J", True),), "select_light", (-1,)),
+    *(("", "", ((str(n), None),), "select_light_number", (n,)) for n in range(1, 10)),
+    ("o", "selected light on/off", (("o", False),), "toggle_light", ()),
+    ("b / B", "next / previous light debug view: per light its RSM flux, normal, depth and "
+     "shadow map (a point light's six faces side by side)", (("b", False),), "next_light_view",
+     (1,)),
+    ("", "", (("B", True),), "next_light_view", (-1,)),
     ("v / V", "next / previous debug view", (("v", False), ("Tab", False)), "next_view", (1,)),
     ("", "", (("V", True), ("Tab", True)), "next_view", (-1,)),
     ("i", "indirect light on/off", (("i", False),), "toggle_il", ()),
@@ -213,7 +222,9 @@ class OrbitCamera:
 
 
 class LightController:
-    """Aim, move, widen and dim the scene's light; resets to the scene's own."""
+    """Aim, move, widen and dim one of the scene's lights; resets to the scene's own. What a
+    light kind has is what can change: a spot light aims, moves and has a cone, a directional
+    light only aims, a point light only moves (it shines every way)."""
 
     def __init__(self, home, extent: float):
         self.home = home
@@ -222,23 +233,35 @@ class LightController:
 
     def reset(self):
         h = self.home
-        self.direction = np.asarray(h.direction, np.float64).copy()
-        self.intensity = float(h.intensity)
         self.is_spot = isinstance(h, SpotLight)
-        if self.is_spot:
+        self.has_direction = hasattr(h, "direction")  # spot, directional
+        self.has_position = hasattr(h, "position")    # spot, point
+        self.intensity = float(h.intensity)
+        if self.has_direction:
+            self.direction = np.asarray(h.direction, np.float64).copy()
+        if self.has_position:
             self.position = np.asarray(h.position, np.float64).copy()
+        if self.is_spot:
             self.outer = float(h.outer_cone_angle)
             self.inner = float(h.inner_cone_angle)
         self.changed = False
 
+    @property
+    def unit(self) -> str:
+        """The intensity's unit: lux for a directional light, candela for the others."""
+        return "cd" if self.has_position else "lx"
+
     def light(self):
         if not self.changed:
             return self.home
+        changes = {"intensity": self.intensity}
+        if self.has_direction:
+            changes["direction"] = self.direction.copy()
+        if self.has_position:
+            changes["position"] = self.position.copy()
         if self.is_spot:
-            return dataclasses.replace(self.home, position=self.position.copy(),
-                                       direction=self.direction.copy(), intensity=self.intensity,
-                                       outer_cone_angle=self.outer, inner_cone_angle=self.inner)
-        return dataclasses.replace(self.home, direction=self.direction.copy(), intensity=self.intensity)
+            changes.update(outer_cone_angle=self.outer, inner_cone_angle=self.inner)
+        return dataclasses.replace(self.home, **changes)
 
     def aim(self, dx: float, dy: float, camera_right, camera_up):
         """Tilt the light by dx radians toward screen right and dy toward screen bottom.
@@ -246,7 +269,9 @@ class LightController:
         The tilt axes are the camera's right and up projected perpendicular to the light's
         direction, so a light pointing straight down (or at the camera's up) still follows the
         pointer: its spot moves right for a rightward drag and toward the bottom of the screen
-        for a downward one."""
+        for a downward one. A point light has no direction: nothing happens."""
+        if not self.has_direction:
+            return
         d = unit(self.direction)
         a = np.asarray(camera_right, float) - d * np.dot(d, camera_right)
         if np.linalg.norm(a) < 0.1:  # light along the camera's right axis
@@ -261,7 +286,7 @@ class LightController:
         self.changed = True
 
     def move(self, delta):
-        if not self.is_spot:
+        if not self.has_position:  # a directional light is everywhere
             return
         self.position = self.position + np.asarray(delta, np.float64)
         self.changed = True

@@ -30,7 +30,8 @@ def hud_lines(viewer, timings: bool = True) -> list[str]:
     lines.append(f"{viewer.scene.name}: {viewer.scene.triangle_count} triangles, "
                  f"{s.width}x{s.height} of {cw}x{ch}")
     view = viewer.effective_view()
-    lines.append(f"view: {view}" + ("" if view == viewer.view else f" ({viewer.view} not produced)"))
+    lines.append(f"view: {view_label(viewer, view)}"
+                 + ("" if view == viewer.view else f" ({viewer.view} not shown)"))
     il = "off" if s.il == "off" else f"{s.il} K={s.kernel} L={s.vpl_level} scale {s.il_scale:g}"
     lines.append(f"IL {il}")
     n = grid_value(viewer.renderer)
@@ -46,13 +47,30 @@ def hud_lines(viewer, timings: bool = True) -> list[str]:
     lines.append(f"exposure {s.exposure:+.1f} EV, {s.tonemap}, RSM {s.rsm_size}")
     light = viewer.light_ctl
     cone = f", cone {math.degrees(light.outer):.1f} deg" if light.is_spot else ""
-    lines.append(f"light {light.intensity:.3g}{' cd' if light.is_spot else ' lx'}{cone}")
+    lights = getattr(viewer, "lights", None)
+    selected = lights.describe() if lights is not None else "light"
+    lines.append(f"{selected}: {light.intensity:.3g} {light.unit}{cone}")
     lines.append("camera: fly (WASD)" if viewer.camera_ctl.fly else "camera: orbit")
     if timings and f is not None:
         lines += [f"  {name:<12}{ms:7.3f} ms" for name, ms in f.timings.items() if name != "frame"]
     if viewer.status:
         lines.append(viewer.status)
     return lines
+
+def view_label(viewer, view: str) -> str:
+    """A view as the HUD names it: a light's debug view says which light (and a point light's
+    faces), the others are the buffer's name."""
+    from .light_views import FACE_NAMES, light_label, parse_light_view
+
+    parsed = parse_light_view(view)
+    if parsed is None:
+        return view
+    index, channel = parsed
+    home = viewer.lights.controllers[index].home
+    faces = f", faces {' '.join(FACE_NAMES[0::2])} over {' '.join(FACE_NAMES[1::2])}" \
+        if not hasattr(home, "direction") else ""
+    return f"light {light_label(home, index)}: {channel}{faces}"
+
 
 def imgui_panel(viewer):
     """The imgui panel: stats, a control for every setting, light, camera, keys."""
@@ -98,7 +116,23 @@ def _panel_body(viewer, imgui):
     if imgui.collapsing_header("Render settings", imgui.TreeNodeFlags_.default_open):
         _panel_settings(viewer, imgui)
 
-    imgui.separator_text("Light")
+    imgui.separator_text("Lights")
+    from .light_views import light_label
+
+    lights = viewer.lights
+    labels = [light_label(c.home, i) for i, c in enumerate(lights.controllers)]
+    changed, i = imgui.combo("selected", lights.selected, labels)
+    if changed:
+        viewer.select_light_number(i + 1)
+    for i, label in enumerate(labels):
+        changed, _ = imgui.checkbox(f"{label}##on{i}", lights.enabled[i])
+        if changed:
+            viewer.toggle_light(i)
+    light_views = viewer.available_light_views()
+    current = light_views.index(viewer.view) if viewer.view in light_views else 0
+    changed, i = imgui.combo("light view", current, light_views)
+    if changed:
+        viewer.set_view(light_views[i])
     light = viewer.light_ctl
     changed, v = imgui.slider_float("intensity", light.intensity, light.home.intensity / 64,
                                     light.home.intensity * 64, "%.3g",

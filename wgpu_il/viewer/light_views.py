@@ -1,0 +1,218 @@
+"""The viewer's lights (issue 15): which one the controls move (`LightSet`: one LightController
+per scene light, the selected one, each light on or off) and the debug views of one light's RSM
+and shadow map (`LightCapture`, `light_debug_image`).
+
+Why a capture: with several lights the renderer records every light view (a spot or
+directional light, or one of a point light's six cube faces) into the same `rsm.*` and
+`shadow_map.depth` textures, one after the other (docs/ARCHITECTURE.md, "Several lights per
+frame"), so after the frame they hold the last view's. `LightCapture` is a renderer light-view
+hook (`Renderer.light_view_hooks`): right after the chosen light's views are recorded it copies
+their textures into its own read-back buffer, inside the frame's command buffer. Nothing is
+copied while no light view is shown.
+
+Pure logic, no window: the viewer's tests drive `LightSet` and read `light_debug_image` offscreen.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+
+from ..views import debug_view
+from .controls import LightController
+
+#: the per-light debug views, in cycling order: the RSM's flux, normals and depth, then the
+#: direct light's shadow map
+CHANNELS = ("rsm.flux", "rsm.normal", "rsm.depth", "shadow_map.depth")
+RSM_CHANNELS = CHANNELS[:3]
+#: a point light's faces in its atlas (lights.POINT, projection.CUBE_FACES order: +X −X +Y −Y
+#: +Z −Z): 3 columns (X, Y, Z) × 2 rows (+, −)
+FACE_NAMES = ("+X", "-X", "+Y", "-Y", "+Z", "-Z")
+VIEW_PREFIX = "light"
+
+
+def light_view_name(index: int, channel: str) -> str:
+    """The viewer's name of light `index`'s debug view `channel`: "light0/rsm.flux"."""
+    return f"{VIEW_PREFIX}{index}/{channel}"
+
+
+def parse_light_view(name: str):
+    """(light index, channel) of a light view name, or None for any other view."""
+    head, sep, channel = name.partition("/")
+    if not sep or not head.startswith(VIEW_PREFIX) or channel not in CHANNELS:
+        return None
+    digits = head[len(VIEW_PREFIX):]
+    return (int(digits), channel) if digits.isdigit() else None
+
+
+def light_label(light, index: int) -> str:
+    """'2 point "Lamp"': a light's number (from 1, as the HUD counts) and kind and name."""
+    kind = type(light).__name__.replace("Light", "").lower()
+    name = getattr(light, "name", "") or ""
+    return f"{index + 1} {kind}" + (f' "{name}"' if name else "")
+
+
+class LightSet:
+    """Every light of the scene with its controller; `selected` is the one the light controls
+    (keys, drags, wheel, panel) act on, `enabled[i]` whether light i is rendered."""
+
+    def __init__(self, lights, extent: float):
+        if not lights:
+            raise ValueError("the viewer needs at least one light (controls.as_scene adds one)")
+        self.controllers = [LightController(light, extent) for light in lights]
+        self.enabled = [True] * len(lights)
+        self.selected = 0
+
+    def __len__(self) -> int:
+        return len(self.controllers)
+
+    @property
+    def current(self) -> LightController:
+        return self.controllers[self.selected]
+
+    def select(self, index: int):
+        self.selected = int(index) % len(self)
+
+    def step(self, step: int = 1):
+        """Select the next (previous, step −1) light, wrapping around."""
+        self.select(self.selected + step)
+
+    def toggle(self, index: int | None = None) -> bool:
+        """Switch light `index` (default: the selected one) on or off; returns its new state."""
+        i = self.selected if index is None else int(index) % len(self)
+        self.enabled[i] = not self.enabled[i]
+        return self.enabled[i]
+
+    def reset(self):
+        """Every light back to the scene's, and on."""
+        for c in self.controllers:
+            c.reset()
+        self.enabled = [True] * len(self)
+
+    def frame_lights(self) -> tuple[list, list[int]]:
+        """(the lights to render, the index of each among all lights). With every light off,
+        the selected light at zero intensity (a black frame: the renderer needs one light)."""
+        indices = [i for i, on in enumerate(self.enabled) if on]
+        if not indices:
+            dark = dataclasses.replace(self.current.light(), intensity=0.0)
+            return [dark], [self.selected]
+        return [self.controllers[i].light() for i in indices], indices
+
+    def describe(self, index: int | None = None) -> str:
+        i = self.selected if index is None else index
+        on = "on" if self.enabled[i] else "off"
+        return f"light {light_label(self.controllers[i].home, i)} of {len(self)}, {on}"
+
+
+def light_channels(renderer, lights, light_index: int) -> list[str]:
+    """The debug channels light `light_index` of the frame's `lights` has with the renderer's
+    settings: the RSM's while it casts indirect light (the `max_il_lights` budget), the shadow
+    map while direct shadows are shadow-mapped."""
+    s = renderer.settings
+    produced = set(renderer.buffer_names())
+    channels = []
+    if s.max_il_lights is None or light_index < s.max_il_lights:
+        channels += [c for c in RSM_CHANNELS if c in produced]
+    if "shadow_map.depth" in produced:
+        channels.append("shadow_map.depth")
+    return channels
+
+
+class LightCapture:
+    """Copies the RSM and shadow-map textures of one light (`target`, the very light object the
+    frame renders) right after its views are recorded: a renderer light-view hook (see the
+    module docstring). `arrays()` reads the last frame's copies back."""
+
+    def __init__(self, renderer):
+        self.renderer = renderer
+        self.target = None          # the light object whose views are captured; None: none
+        self.names: tuple = ()      # the textures to copy (CHANNELS the frame produces)
+        self.buffer = None          # MAP_READ | COPY_DST, grown as needed
+        self.layout: dict = {}      # (face, name) → (offset, texture) of the last frame
+        renderer.light_view_hooks.append(self.record)
+
+    def detach(self):
+        if self.record in self.renderer.light_view_hooks:
+            self.renderer.light_view_hooks.remove(self.record)
+
+    def aim(self, light, names):
+        """Capture `light`'s `names` from the next frame on (None: capture nothing)."""
+        self.target = light
+        self.names = tuple(names) if light is not None else ()
+
+    def record(self, encoder, ctx):
+        """The hook: after one light view's passes (ctx.light, ctx.projection.face)."""
+        if self.target is None or ctx.light is not self.target or not self.names:
+            return
+        from .. import gpu as g
+
+        cube_face = int(getattr(ctx.projection, "face", -1))  # −1: one view (spot, directional)
+        face = max(cube_face, 0)
+        if face == 0:
+            self.layout = {}
+        textures = [(n, ctx.textures.texture(n)) for n in self.names]
+        per_face = sum(g.texture_row_bytes(t) * t.size[1] for _, t in textures)
+        self._ensure(per_face * (6 if cube_face >= 0 else 1))
+        offset = face * per_face
+        for name, tex in textures:
+            g.copy_texture_to(encoder, tex, self.buffer, offset)
+            self.layout[(face, name)] = (offset, tex)
+            offset += g.texture_row_bytes(tex) * tex.size[1]
+
+    def _ensure(self, size: int):
+        import wgpu
+
+        if self.buffer is not None and self.buffer.size >= size:
+            return
+        # the old buffer is dropped, not destroyed: a frame in flight may still copy into it
+        self.buffer = self.renderer.device.create_buffer(
+            label="viewer light capture", size=size,
+            usage=wgpu.BufferUsage.COPY_DST | wgpu.BufferUsage.MAP_READ)
+
+    def arrays(self) -> dict:
+        """{(face, name): H×W×C float32} of the last frame that captured (waits for it); face
+        is 0 for a spot or directional light, 0..5 for a point light's cube faces."""
+        import wgpu
+
+        from .. import gpu as g
+
+        if self.buffer is None or not self.layout:
+            return {}
+        self.buffer.map_sync(wgpu.MapMode.READ)
+        try:
+            return {key: g.texture_from_mapped(self.buffer, tex, offset)
+                    for key, (offset, tex) in self.layout.items()}
+        finally:
+            self.buffer.unmap()
+
+
+def face_atlas(faces: list[np.ndarray]) -> np.ndarray:
+    """Six cube faces (CUBE_FACES order) as one array of 3 columns (X, Y, Z) × 2 rows (+, −);
+    one face: itself."""
+    if len(faces) == 1:
+        return faces[0]
+    top = np.concatenate(faces[0::2], axis=1)
+    bottom = np.concatenate(faces[1::2], axis=1)
+    return np.concatenate([top, bottom], axis=0)
+
+
+def light_debug_data(capture: LightCapture, channel: str) -> np.ndarray | None:
+    """The captured light's `channel` as float data (a point light's six faces as an atlas,
+    face_atlas), or None if the last frame did not capture it."""
+    arrays = capture.arrays()
+    faces = sorted(face for face, name in arrays if name == channel)
+    if not faces:
+        return None
+    return face_atlas([arrays[(face, channel)] for face in faces])
+
+
+def light_debug_image(capture: LightCapture, channel: str, exposure_ev: float = 0.0):
+    """(H×W×3 uint8 picture, its float data) of the captured light's `channel`, mapped as the
+    frame's own buffers are (views.debug_view: flux scaled to its 99th percentile, normals
+    ½n+½, depth a heat ramp over its covered range; a cube's faces over one range, so their
+    seams compare); (None, None) if not captured."""
+    data = light_debug_data(capture, channel)
+    if data is None:
+        return None, None
+    return np.ascontiguousarray(debug_view(channel, data, exposure_ev)[..., :3]), data
