@@ -16,6 +16,7 @@ the NaN check, verified writers) against references.
 from __future__ import annotations
 
 import collections
+import contextlib
 import json
 import os
 import resource
@@ -132,13 +133,36 @@ def test_declared_huge_accessor_under_a_real_memory_limit(tmp_path):
     assert not (tmp_path / "o.png").exists()
 
 
+#: seconds an interrupted `animate` has to exit: it finalises the partial video (ffmpeg and a
+#: read-back, ~1 s idle) at most; far more means it hangs, and the test fails rather than wait
+EXIT_SECONDS = 90
+
+
 def _start_animate(tmp_path, output, frames=3000):
     # Enough frames that no run ends before the signal comes (~2.5 s after the writer opens):
     # 400 took 2.8 s on an idle lavapipe machine, and a run that finished exited 0.
+    # Its own session: a run that hangs is killed with everything it started (_exit_status).
     return subprocess.Popen(
         [*CLI, "animate", "cornell", "-o", str(tmp_path / output), "--frames", str(frames),
          "--width", "48", "--height", "32", "--rsm-size", "32", "--kernel", "3", "--il", "off",
-         "--orbit"], env=_env(), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+         "--orbit"], env=_env(), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+        start_new_session=True)
+
+
+def _exit_status(proc, timeout=EXIT_SECONDS) -> str:
+    """The run's stderr once it has exited; a run still going after `timeout` seconds is killed
+    (its whole session: a child that holds our pipes would keep communicate() waiting) and the
+    test fails, never hangs."""
+    try:
+        return proc.communicate(timeout=timeout)[1]
+    except subprocess.TimeoutExpired:
+        with contextlib.suppress(ProcessLookupError):
+            os.killpg(proc.pid, signal.SIGKILL)
+        try:
+            err = proc.communicate(timeout=10)[1]
+        except subprocess.TimeoutExpired:
+            err = "(its pipes stayed open after the kill)"
+        pytest.fail(f"animate did not exit within {timeout} s of the signal: {err[-2000:]}")
 
 
 def _wait_for_frames(tmp_path, proc, pattern, count=3, timeout=60):
@@ -158,7 +182,7 @@ def test_signal_during_a_video_keeps_the_old_file_and_the_frames(tmp_path, signa
     _wait_for_frames(tmp_path, proc, ".out.mp4.*", 1)
     time.sleep(2.0)  # a few frames into ffmpeg
     proc.send_signal(getattr(signal, signame))
-    _, err = proc.communicate(timeout=60)
+    err = _exit_status(proc)
     sig = getattr(signal, signame)
     assert proc.returncode == (130 if signame == "SIGINT" else 128 + sig), err
     assert (tmp_path / "out.mp4").read_bytes() == SENTINEL  # never replaced by a shorter video
@@ -183,7 +207,7 @@ def test_sigterm_during_frames_keeps_them_under_partial_names(tmp_path):
     proc = _start_animate(tmp_path, "f/%04d.png")
     _wait_for_frames(tmp_path, proc, ".0*.png.*", 3)
     proc.send_signal(signal.SIGTERM)
-    _, err = proc.communicate(timeout=60)
+    err = _exit_status(proc)
     assert proc.returncode == 143, err
     assert (folder / "0000.png").read_bytes() == SENTINEL
     assert not [p.name for p in folder.glob(".*")]

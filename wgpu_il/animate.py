@@ -13,7 +13,7 @@ Outputs, by the name given to -o:
 - `frames/%04d.png`: numbered sRGB PNGs (`%04d` is replaced by the frame number, printf style);
   `frames/%04d.exr` (or .npy): linear float32 radiance (`--linear` insists on that).
   The folder is created if needed; every frame is written whole (temp file + rename).
-- `out.mp4`: H.264 through imageio's ffmpeg plugin (pip install imageio-ffmpeg, or the
+- `out.mp4`: H.264 by the ffmpeg of imageio-ffmpeg (pip install imageio-ffmpeg, or the
   package's `anim` extra); odd image sizes are padded by one pixel (yuv420p needs even sizes).
 - `out.gif`: through imageio's pillow plugin (frames are kept in memory until the end; pillow
   merges consecutive identical frames into one longer frame).
@@ -36,6 +36,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from . import io
 from .errors import SettingsError
 from .frameloop import FrameRequest
 
@@ -175,18 +176,26 @@ def render_sequence(scene, output: str, renderer, frames: int | None = None, fps
         return FrameRequest(prepare=prepare, tag=i)
 
     t0 = time.perf_counter()
+    sequence = None
     try:
-        writer.open((s.width, s.height))
-        # frames in flight: the next frames are recorded while this one's image is written
-        # out; an overflowed frame is re-rendered before it is written (recover="rerender")
-        for frame in renderer.frames(scene, (frame_request(i) for i in range(frames)),
-                                     depth=FRAMES_IN_FLIGHT, buffers=(), recover="rerender"):
-            writer.write(frame)
-            if bar is not None:
-                bar.update(1)
+        # a signal interrupts between frames, never inside GPU or encoder calls (io.py)
+        with io.deferred_interrupts():
+            writer.open((s.width, s.height))
+            # frames in flight: the next frames are recorded while this one's image is written
+            # out; an overflowed frame is re-rendered before it is written (recover="rerender")
+            sequence = renderer.frames(scene, (frame_request(i) for i in range(frames)),
+                                       depth=FRAMES_IN_FLIGHT, buffers=(), recover="rerender")
+            for frame in sequence:
+                io.raise_pending_interrupt()
+                writer.write(frame)
+                if bar is not None:
+                    bar.update(1)
+                io.raise_pending_interrupt()
     except KeyboardInterrupt as e:
         if bar is not None:
             bar.close()
+        if sequence is not None:
+            sequence.close()  # the frames still in flight are dropped
         kept = writer.interrupted()
         interrupt = KeyboardInterrupt(f"interrupted after {writer.count} of {frames} frames: {kept}")
         interrupt.signum = getattr(e, "signum", None)  # SIGTERM/SIGHUP (io.Terminated)

@@ -113,6 +113,65 @@ def restore_signal_handlers(previous: dict) -> None:
             signal.signal(sig, handler)
 
 
+#: Signals noted inside `deferred_interrupts()` (None outside it), raised at safe points.
+_pending_signals: list[int] | None = None
+DEFERRED_SIGNALS = ("SIGINT", "SIGTERM", "SIGHUP")
+
+
+def _interrupt_for(signum: int) -> KeyboardInterrupt:
+    return KeyboardInterrupt() if signum == signal.SIGINT else Terminated(signum)
+
+
+def _note_signal(signum, frame):
+    """Inside deferred_interrupts: remember the signal; a second one of the same kind while
+    the first waits acts at once (a GPU wait that never ends stays interruptible)."""
+    if _pending_signals is None or signum in _pending_signals:
+        raise _interrupt_for(signum)
+    _pending_signals.append(signum)
+
+
+def raise_pending_interrupt() -> None:
+    """A safe point: raise the interrupt (KeyboardInterrupt, or Terminated for SIGTERM/SIGHUP)
+    of a signal that arrived inside `deferred_interrupts()`, if one did."""
+    if _pending_signals:
+        signum = _pending_signals[0]
+        _pending_signals.clear()
+        raise _interrupt_for(signum)
+
+
+@contextlib.contextmanager
+def deferred_interrupts():
+    """Inside: SIGINT, SIGTERM and SIGHUP are noted, and raised by `raise_pending_interrupt()`
+    at the caller's safe points (between frames), or on leaving, rather than wherever the
+    main thread happens to be.
+
+    Why: raised asynchronously, an interrupt lands inside whatever Python code runs, wgpu-py's
+    included, which builds a GPU object or maps a buffer in several steps: an object left half
+    built then crashed the process when the garbage collector finalised it (SIGSEGV in the
+    CLI's final gc.collect(), 2 of 40 SIGHUP'd `animate` runs on a loaded lavapipe machine),
+    instead of exiting with the signal's status and the partial video."""
+    import threading
+
+    global _pending_signals
+    if threading.current_thread() is not threading.main_thread() or _pending_signals is not None:
+        yield  # signals are the main thread's; nested: the outer one defers already
+        return
+    previous = {}
+    _pending_signals = []
+    try:
+        for name in DEFERRED_SIGNALS:
+            sig = getattr(signal, name, None)
+            if sig is not None:
+                with contextlib.suppress(ValueError, OSError):
+                    previous[sig] = signal.signal(sig, _note_signal)
+        yield
+    finally:
+        pending, _pending_signals = _pending_signals, None
+        restore_signal_handlers(previous)
+    if pending:
+        raise _interrupt_for(pending[0])
+
+
 def _umask() -> int:
     umask = os.umask(0)
     os.umask(umask)

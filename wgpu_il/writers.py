@@ -230,44 +230,71 @@ class _TempVideo:
                 f"({self.path} untouched)")
 
 
+#: seconds to wait for ffmpeg to finish the file after its input ends, before it is killed (a
+#: 1280×1024 clip of a few hundred frames takes well under a second on one core)
+FFMPEG_FINISH_SECONDS = 120
+
+
+def libx264_crf(quality: float) -> int:
+    """imageio-ffmpeg's mapping of quality 1..10 to libx264's constant rate factor (51..0)."""
+    return int((1 - quality / 10.0) * 51)
+
+
 class Mp4Video(_TempVideo):
+    """H.264 by the ffmpeg that imageio-ffmpeg ships, fed raw RGB frames through a pipe.
+
+    Why ffmpeg is started here and not through imageio's writer: imageio-ffmpeg starts it with
+    `preexec_fn=os.setpgrp` (so that Ctrl-C in the terminal does not reach it), and Python runs
+    a preexec_fn in the forked child before exec, which can deadlock in a multi-threaded
+    process — ours always is (wgpu's poll thread, lavapipe's workers). imageio-ffmpeg's own
+    issue #58 describes that hang; it struck tests/test_hostile.py's SIGHUP video test under
+    load: the forked child stuck on a lock, our process blocked until the signal, and the child
+    then held the test's pipes open, so the test waited for an exit that never came.
+    `start_new_session=True` gives ffmpeg its own session (no terminal signals either) from C,
+    between fork and exec, with no Python code in the child. ffmpeg's messages go to a log file
+    of our own (not our stderr), read for the error message when it fails."""
+
     def __init__(self, path: Path, fps: float, quality: float = 8.0):
         super().__init__(path, fps)
         _lazy_imageio_ffmpeg()
         if not (isinstance(quality, (int, float)) and 1 <= quality <= 10):
             raise SettingsError(f"--quality must be in 1..10 (libx264's scale), got {quality!r}")
         self.quality = quality
-        self.writer = None
+        self.process = None
         self.padded = None
         self.log: Path | None = None
 
     def open(self, size):
-        import imageio.v2 as iio2
-
         self._make_tmp()
         w, h = size
-        self.padded = (w + w % 2, h + h % 2)
-        self.writer = iio2.get_writer(
-            self.tmp, format="FFMPEG", mode="I", fps=self.fps, codec="libx264",
-            quality=self.quality, pixelformat="yuv420p", macro_block_size=2,
-            ffmpeg_log_level="error")
+        self.padded = (w + w % 2, h + h % 2)  # yuv420p needs even sizes
 
-    @contextlib.contextmanager
-    def _ffmpeg_stderr_to_log(self):
-        """ffmpeg inherits our stderr when imageio starts it (at the first frame): point fd 2 at
-        a log file for that moment, so its messages don't break our one-line output."""
-        if self.log is not None:
-            yield
-            return
+    def command(self) -> list[str]:
+        """The ffmpeg command line: raw RGB frames on stdin to H.264 (yuv420p) in self.tmp."""
+        import fractions
+
+        import imageio_ffmpeg
+
+        fps = fractions.Fraction(self.fps).limit_denominator()
+        w, h = self.padded
+        return [imageio_ffmpeg.get_ffmpeg_exe(), "-y", "-f", "rawvideo", "-vcodec", "rawvideo",
+                "-s", f"{w}x{h}", "-pix_fmt", "rgb24", "-r", str(fps), "-i", "-", "-an",
+                "-vcodec", "libx264", "-pix_fmt", "yuv420p", "-crf", str(libx264_crf(self.quality)),
+                "-v", "error", str(self.tmp)]
+
+    def _start(self):
+        import subprocess
+
         fd, log = tempfile.mkstemp(prefix="wgpu-il-ffmpeg-", suffix=".log")
         self.log = io.register_temporary(log)
-        saved = os.dup(2)
         try:
-            os.dup2(fd, 2)
-            yield
+            self.process = subprocess.Popen(self.command(), stdin=subprocess.PIPE,
+                                            stdout=subprocess.DEVNULL, stderr=fd,
+                                            start_new_session=True)
+        except OSError as e:
+            raise OutputError(f"cannot write {self.path}: ffmpeg did not start "
+                              f"({os_error_text(e)}); the existing file is untouched") from None
         finally:
-            os.dup2(saved, 2)
-            os.close(saved)
             os.close(fd)
 
     def _ffmpeg_said(self) -> str:
@@ -284,10 +311,11 @@ class Mp4Video(_TempVideo):
         if (w, h) != self.padded:  # yuv420p needs even sizes: repeat the last row/column
             image = np.pad(image, ((0, self.padded[1] - h), (0, self.padded[0] - w), (0, 0)),
                            mode="edge")
+        if self.process is None:
+            self._start()
         try:
-            with self._ffmpeg_stderr_to_log():
-                self.writer.append_data(np.ascontiguousarray(image))
-        except OSError as e:  # ffmpeg died (disk full, ...): imageio says IOError + command
+            self.process.stdin.write(np.ascontiguousarray(image[..., :3], np.uint8).tobytes())
+        except OSError as e:  # ffmpeg died (disk full, ...): a broken pipe
             raise OutputError(f"cannot write {self.path}: the encoder stopped"
                               f"{self._ffmpeg_said() or ': ' + os_error_text(e).splitlines()[0]};"
                               " the existing file is untouched") from None
@@ -309,14 +337,30 @@ class Mp4Video(_TempVideo):
                               "the existing file is untouched")
 
     def _close_writer(self, quietly=False):
-        writer, self.writer = self.writer, None
+        """End ffmpeg's input and wait for it to finish the file (killed after
+        FFMPEG_FINISH_SECONDS, or at once when `quietly`: the file is discarded anyway)."""
+        import subprocess
+
+        process, self.process = self.process, None
         try:
-            if writer is not None:
-                try:
-                    writer.close()
-                except Exception:
-                    if not quietly:
-                        raise
+            if process is None:
+                return
+            try:
+                process.stdin.close()
+            except OSError:
+                pass  # ffmpeg already gone: its exit status says how it went
+            if quietly:
+                process.kill()
+            try:
+                code = process.wait(FFMPEG_FINISH_SECONDS)
+            except subprocess.TimeoutExpired:
+                process.kill()
+                process.wait()
+                code = None
+            if code != 0 and not quietly:
+                why = "did not finish in time" if code is None else f"failed (exit status {code})"
+                raise OutputError(f"cannot write {self.path}: the encoder {why}"
+                                  f"{self._ffmpeg_said()}; the existing file is untouched")
         finally:
             if quietly and self.log is not None:
                 io.discard_temporary(self.log)
