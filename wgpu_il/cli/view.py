@@ -29,6 +29,10 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
                    help="HUD: an imgui panel with controls, text drawn into the image, or none "
                         "(default: imgui when imgui-bundle is installed)")
     p.add_argument("--screenshot-dir", default=".", help="where screenshots go (default: .)")
+    p.add_argument("--max-fps", type=float, default=None, metavar="FPS",
+                   help="cap the frame rate (default: none, as fast as the GPU renders)")
+    p.add_argument("--vsync", action="store_true",
+                   help="wait for the display's refresh (default: off where the display allows)")
     p.add_argument("--frames", type=int, default=None, help="close after N frames (tests, CI)")
     p.add_argument("--screenshot", action="store_true",
                    help="with --frames: take a screenshot before closing")
@@ -42,11 +46,14 @@ def run(args):
 
     if args.frames is not None and args.frames < 1:
         raise WgpuIlError(f"--frames must be at least 1, got {args.frames}")
+    if args.max_fps is not None and not args.max_fps >= 1:
+        raise WgpuIlError(f"--max-fps must be at least 1, got {args.max_fps}")
     camera = parse_camera_spec(args.camera) if args.camera else None
     lights = [parse_light_spec(spec) for spec in light_specs(args) if spec]
     scene = choose_lights(load_scene(args.scene, camera=camera, lights=lights),
                           getattr(args, "lights", None), len(lights))
     run_window(scene, args.width, args.height, frames=args.frames, screenshot=args.screenshot,
+               max_fps=args.max_fps, vsync=args.vsync,
                hud=args.hud, render_scale=args.scale, screenshot_dir=args.screenshot_dir,
                **settings_from_args(args))
 

@@ -84,10 +84,15 @@ class Viewer:
     lavapipe, else 1), `screenshot_dir`, `frames_in_flight` (1: every draw shows the frame it
     rendered; 2, the window's: a draw submits a frame and shows the one before it, so CPU and
     GPU work at once — frameloop.FrameLoop, overflowed frames flagged on the HUD and fixed from
-    the next one). Every other keyword is a render setting (`RenderSettings`)."""
+    the next one). `present`: "image" shows each frame's display image read back into numpy
+    (`last_image`; the text HUD and the debug views always take this path), "gpu" (the
+    window's) blits the renderer's display texture onto the canvas on the GPU for the final
+    view, reading nothing back but for a screenshot. Every other keyword is a render setting
+    (`RenderSettings`)."""
 
     def __init__(self, canvas=None, scene="cornell", *, size=(640, 480), renderer=None, hud="auto",
-                 render_scale=None, screenshot_dir=".", frames_in_flight: int = 1, **settings):
+                 render_scale=None, screenshot_dir=".", frames_in_flight: int = 1,
+                 present: str = "image", **settings):
         from ..renderer import Renderer
 
         self.scene = as_scene(scene)
@@ -106,6 +111,10 @@ class Viewer:
         if not 0 < render_scale <= 4:
             raise WgpuIlError(f"render scale must be in (0, 4], got {render_scale}")
         self.render_scale = float(render_scale)
+        if present not in ("image", "gpu"):
+            raise WgpuIlError(f"present must be 'image' or 'gpu', got {present!r}")
+        self.present_mode = present
+        self._direct = False  # this draw's frame is shown from the display texture
         self.screenshot_dir = Path(screenshot_dir)
         bounds = self.scene.bounds()
         self.camera_ctl = OrbitCamera(self.scene.camera, bounds)
@@ -538,7 +547,7 @@ class Viewer:
         view = self.effective_view()
         frame = self._render_frame(view)
         if frame is None:  # the first frame in flight: nothing new to show yet
-            return self.last_image
+            return None if self._direct else self.last_image
         view = frame.stats.get("view", view)
         parsed = parse_light_view(view)
         if parsed is not None:
@@ -549,6 +558,9 @@ class Viewer:
                 frame.buffers[view] = data  # the screenshot's linear data
         elif view == "final":
             image = frame.image
+            if image is None:  # presented from the display texture (present="gpu")
+                self.last_frame, self.last_view = frame, view
+                return None
         else:
             image = picture(view, frame.buffers[view], self.renderer.settings.exposure)
         self.last_frame, self.last_view = frame, view
@@ -561,23 +573,35 @@ class Viewer:
         has been shown yet)."""
         parsed = parse_light_view(view)
         buffers = () if view == "final" or parsed is not None else [view]
+        self._direct = direct = self._presents_texture(view)
         camera = self.camera_ctl.camera()
         lights, indices = self.lights.frame_lights()  # the lights that are on
         self._aim_capture(lights, indices, parsed)
         if self.frames_in_flight <= 1:
-            return self.renderer.render(self.scene, camera=camera, lights=lights, buffers=buffers)
+            return self.renderer.render(self.scene, camera=camera, lights=lights, buffers=buffers,
+                                        read_image=not direct)
         from ..frameloop import FrameLoop, FrameRequest
 
         if self._loop is None or self._loop.renderer is not self.renderer:
             self._loop = FrameLoop(self.renderer, depth=self.frames_in_flight, recover="flag")
         loop = self._loop
+        loop.read_image = not direct  # read when this frame is submitted (FrameLoop.submit)
         loop.submit(self.scene, FrameRequest(camera, lights=lights, tag=view), buffers=buffers)
-        if len(loop.pending) < loop.depth and self.last_image is not None:
+        # keep `depth` in flight once something can be shown meanwhile: the display texture
+        # (it holds the newest frame) or the last image
+        showable = self.last_frame is not None if direct else self.last_image is not None
+        if len(loop.pending) < loop.depth and showable:
             return None
         tag = loop.pending[0].request.tag
         frame = loop.collect()
         frame.stats["view"] = tag  # the view that frame was rendered for
         return frame
+
+    def _presents_texture(self, view) -> bool:
+        """This frame goes onto the canvas from the display texture, not read back."""
+        return (self.present_mode == "gpu" and self._present is not None
+                and self._present.can_present_textures and view == "final"
+                and self.hud != "text" and not self._screenshot_pending)
 
     def _aim_capture(self, lights, indices, parsed):
         """Have the frame copy out the shown light's RSM and shadow map (light_views.py)."""
@@ -615,28 +639,41 @@ class Viewer:
             while self._presented and now - self._presented[0] > 1.0:
                 self._presented.popleft()
         display = image
-        if self.hud == "text" and self.hud_visible:
+        if self.hud == "text" and self.hud_visible and image is not None:
             size = self.canvas.get_physical_size() if self.canvas is not None else None
             display = draw_text_hud(image, self.hud_lines(), size)
         self.last_display = display
         if self._present is not None:
-            self._present.present(display)
+            if display is None:  # present="gpu": the newest frame, straight from the GPU
+                self._present.present_texture(self.renderer.textures.texture("display"))
+            else:
+                self._present.present(display)
             if self._imgui is not None:
                 self._imgui.render()
         self.frames += 1
-        if self._screenshot_pending:
+        if self._screenshot_pending and self._has_picture():
             self._screenshot_pending = False
             self.screenshot()
         return display
+
+    def _has_picture(self) -> bool:
+        """The last frame was read back (a screenshot can be taken of it)."""
+        return (self.last_frame is not None and self.last_image is not None
+                and (self.last_view != "final" or self.last_frame.image is not None))
 
     # -- screenshots ---------------------------------------------------------------------
 
     def request_screenshot(self):
         """Save the last frame now, or the next one if nothing was drawn yet."""
-        if self.last_image is None:
+        if self.last_frame is None:
             self._screenshot_pending = True
-        else:
-            self.screenshot()
+            return
+        if not self._has_picture():  # shown from the GPU (present="gpu"): read it back now
+            frame = self.renderer.render(self.scene, camera=self.camera_ctl.camera(),
+                                         lights=self.lights.frame_lights()[0], buffers=())
+            self.last_frame, self.last_view = frame, "final"
+            self.last_image = np.ascontiguousarray(frame.image[..., :3], np.uint8)
+        self.screenshot()
 
     def screenshot(self, stem: str | Path | None = None) -> tuple[Path, Path]:
         """Write STEM.png (the view's display image, no HUD) and STEM.exr (its linear data:

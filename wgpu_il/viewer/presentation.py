@@ -55,6 +55,12 @@ class Presenter:
             entries=[{"binding": 0, "resource": {"buffer": self.params, "offset": 0, "size": 32}},
                      {"binding": 1, "resource": self.texture.create_view()}])
 
+    @property
+    def can_present_textures(self) -> bool:
+        """Whether `present_texture` can show the renderer's rgba8unorm display texture as it
+        is: on a non-sRGB canvas format (an sRGB one would encode its bytes a second time)."""
+        return self.image_format == "rgba8unorm"
+
     def present(self, image: np.ndarray):
         h, w = image.shape[:2]
         self._ensure_texture(w, h)
@@ -63,6 +69,22 @@ class Presenter:
         rgba[..., 3] = 255
         self.device.queue.write_texture({"texture": self.texture}, rgba,
                                         {"bytes_per_row": w * 4, "rows_per_image": h}, (w, h, 1))
+        self._blit(self.bind_group, w, h)
+
+    def present_texture(self, texture):
+        """Blit an rgba8unorm texture on the GPU (the renderer's `display`): no read-back and
+        no upload. At 1280×1024 that saves reading 5 MB of display and 21 MB of HDR back and
+        writing 5 MB up again per frame, which on a GPU cost the viewer more than the frame."""
+        key = id(texture)
+        if getattr(self, "_texture_group", (None,))[0] != key:
+            group = self.device.create_bind_group(
+                layout=self.pipeline.get_bind_group_layout(0),
+                entries=[{"binding": 0, "resource": {"buffer": self.params, "offset": 0, "size": 32}},
+                         {"binding": 1, "resource": texture.create_view()}])
+            self._texture_group = (key, group, texture)  # the texture is kept alive with its group
+        self._blit(self._texture_group[1], texture.size[0], texture.size[1])
+
+    def _blit(self, bind_group, w: int, h: int):
         target = self.context.get_current_texture()
         tw, th = target.size[0], target.size[1]
         self.device.queue.write_buffer(self.params, 0, np.array(
@@ -72,7 +94,7 @@ class Presenter:
             "view": target.create_view(), "clear_value": self.BACKGROUND,
             "load_op": "clear", "store_op": "store"}])
         rp.set_pipeline(self.pipeline)
-        rp.set_bind_group(0, self.bind_group)
+        rp.set_bind_group(0, bind_group)
         rp.draw(3)
         rp.end()
         self.device.queue.submit([encoder.finish()])
