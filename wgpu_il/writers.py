@@ -232,7 +232,7 @@ class _TempVideo:
 
 #: seconds to wait for ffmpeg to finish the file after its input ends, before it is killed (a
 #: 1280×1024 clip of a few hundred frames takes well under a second on one core)
-FFMPEG_FINISH_SECONDS = 120
+FFMPEG_FINISH_SECONDS = 60
 
 
 def libx264_crf(quality: float) -> int:
