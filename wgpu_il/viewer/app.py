@@ -2,15 +2,17 @@
 structures, see every buffer and the per-pass GPU timings.
 
 `Viewer` holds the scene, a `Renderer`, a camera controller (`OrbitCamera`: orbit, pan, zoom,
-fly) and a light controller (`LightController`: aim, move, cone, intensity), both in
-controls.py, the current debug view (state.py) and the HUD (hud.py). Its logic runs without
-a window: `handle_event` takes rendercanvas event dicts (the field names of rendercanvas 2.7:
-`event_type`, `x`, `y`, `button`, `buttons`, `modifiers`, `dx`, `dy`, `key`, `width`, `height`,
-`pixel_ratio`), and `draw()` renders with the Renderer,
-reading back only the buffer the current view shows. With a canvas, `draw()` then uploads the
-view's 8-bit image into a texture and blits it onto the canvas (presentation.py), and the HUD
-(imgui-bundle through `wgpu.utils.imgui`, or text drawn into the image with Pillow) goes on top.
-On rendercanvas's offscreen canvas `canvas.draw()` returns exactly what a window would show.
+fly) and a light controller per light (`LightController`: aim, move, cone, intensity; the
+selected one is `light_ctl`, light_views.LightSet), the current debug view (state.py, and the
+lights' own RSM and shadow-map views, light_views.py) and the HUD (hud.py). Its logic runs
+without a window: `handle_event` takes rendercanvas event dicts (the field names of
+rendercanvas 2.7: `event_type`, `x`, `y`, `button`, `buttons`, `modifiers`, `dx`, `dy`, `key`,
+`width`, `height`, `pixel_ratio`), and `draw()` renders with the Renderer, reading back only
+the buffer the current view shows. With a canvas, `draw()` then uploads the view's 8-bit image
+into a texture and blits it onto the canvas (presentation.py), or with present="gpu" (the
+window's) blits the renderer's display texture itself, and the HUD (imgui-bundle through
+`wgpu.utils.imgui`, or text drawn into the image with Pillow) goes on top. On rendercanvas's
+offscreen canvas `canvas.draw()` returns exactly what a window would show.
 
 `wgpu-il view [SCENE]` opens it in a glfw window (cli/view.py, window.py: `run_window`);
 `python -m wgpu_il.viewer [SCENE]` does the same. The key bindings are in `BINDINGS` (shown in
@@ -53,12 +55,9 @@ from .controls import (
 )
 from .hud import draw_text_hud, hud_lines, imgui_panel
 from .light_views import (
-    CHANNELS,
-    LightCapture,
+    LightActions,
     LightSet,
-    light_channels,
     light_debug_image,
-    light_view_name,
     parse_light_view,
 )
 from .presentation import Presenter
@@ -74,7 +73,7 @@ from .state import (
 )
 
 
-class Viewer:
+class Viewer(LightActions):
     """The interactive viewer. `canvas` is a rendercanvas canvas (glfw window, offscreen canvas)
     or None to run headless: then `draw()` just returns the display image.
 
@@ -367,36 +366,6 @@ class Viewer:
         self.light_ctl.reset()
         self._say(f"{self.lights.describe()}: reset")
 
-    def select_light(self, step: int = 1):
-        """Select the next (previous) light: the light controls act on it from now on. A light
-        debug view follows the selection to the new light's same channel, where it has one."""
-        self.lights.step(step)
-        self._follow_selection()
-        self._say(f"selected {self.lights.describe()}")
-
-    def select_light_number(self, number: int):
-        """Select light `number` (1 = the first), if the scene has that many."""
-        if not 1 <= number <= len(self.lights):
-            self._say(f"the scene has {len(self.lights)} light(s), not {number}")
-            return
-        self.lights.select(number - 1)
-        self._follow_selection()
-        self._say(f"selected {self.lights.describe()}")
-
-    def _follow_selection(self):
-        parsed = parse_light_view(self.view)
-        if parsed is not None:
-            channels = self.light_channels(self.lights.selected)
-            channel = parsed[1] if parsed[1] in channels else (channels[0] if channels else None)
-            self.view = light_view_name(self.lights.selected, channel) if channel else "final"
-
-    def toggle_light(self, index: int | None = None):
-        """Switch the selected light (or light `index`) on or off."""
-        self.lights.toggle(index)
-        i = self.lights.selected if index is None else index
-        note = "" if any(self.lights.enabled) else " (every light off: a black frame)"
-        self._say(f"{self.lights.describe(i)}{note}")
-
     def step_cone(self, sign: int):
         self.light_ctl.step_cone(sign * CONE_STEP)
 
@@ -470,32 +439,6 @@ class Viewer:
     def step_exposure(self, sign: int):
         e = float(np.clip(self.renderer.settings.exposure + sign * EXPOSURE_STEP, -40, 40))
         self.set_setting("exposure", e)
-
-    def light_channels(self, index: int) -> list[str]:
-        """The debug channels light `index` has now (none while it is off)."""
-        lights, indices = self.lights.frame_lights()
-        if index not in indices or not self.lights.enabled[index]:
-            return []
-        return light_channels(self.renderer, lights, indices.index(index))
-
-    def available_light_views(self) -> list[str]:
-        """"final", then per light that is on its RSM channels and shadow map (CHANNELS): what
-        the light-view key cycles through."""
-        views = ["final"]
-        for i in range(len(self.lights)):
-            views += [light_view_name(i, c) for c in self.light_channels(i)]
-        return views
-
-    def next_light_view(self, step: int = 1):
-        """The next (previous) light debug view; the light it shows becomes the selected one."""
-        views = self.available_light_views()
-        i = views.index(self.view) if self.view in views else 0
-        if self.view not in views and step < 0:
-            i = 0
-        self.set_view(views[(i + step) % len(views)])
-        parsed = parse_light_view(self.view)
-        if parsed is not None:
-            self.lights.select(parsed[0])
 
     def available_views(self) -> list[str]:
         produced = produced_buffers(self.renderer)
@@ -602,18 +545,6 @@ class Viewer:
         return (self.present_mode == "gpu" and self._present is not None
                 and self._present.can_present_textures and view == "final"
                 and self.hud != "text" and not self._screenshot_pending)
-
-    def _aim_capture(self, lights, indices, parsed):
-        """Have the frame copy out the shown light's RSM and shadow map (light_views.py)."""
-        if parsed is None or parsed[0] not in indices:
-            if self._capture is not None:
-                self._capture.aim(None, ())
-            return
-        if self._capture is None or self._capture.renderer is not self.renderer:
-            self._capture = LightCapture(self.renderer)
-        at = indices.index(parsed[0])
-        self._capture.aim(lights[at], [c for c in CHANNELS
-                                       if c in light_channels(self.renderer, lights, at)])
 
     def real_fps(self) -> float:
         """Frames presented per wall second, over the last second."""

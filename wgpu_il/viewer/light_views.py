@@ -216,3 +216,77 @@ def light_debug_image(capture: LightCapture, channel: str, exposure_ev: float = 
     if data is None:
         return None, None
     return np.ascontiguousarray(debug_view(channel, data, exposure_ev)[..., :3]), data
+
+
+class LightActions:
+    """The Viewer's light actions (keys j/J, 1-9, o, b/B and the panel): select a light,
+    switch one on or off, cycle the lights' debug views. A mixin of `app.Viewer`, which has
+    `lights` (LightSet), `renderer`, `view`, `set_view`, `_say` and `_capture`."""
+
+    def select_light(self, step: int = 1):
+        """Select the next (previous) light: the light controls act on it from now on. A light
+        debug view follows the selection to the new light's same channel, where it has one."""
+        self.lights.step(step)
+        self._follow_selection()
+        self._say(f"selected {self.lights.describe()}")
+
+    def select_light_number(self, number: int):
+        """Select light `number` (1 = the first), if the scene has that many."""
+        if not 1 <= number <= len(self.lights):
+            self._say(f"the scene has {len(self.lights)} light(s), not {number}")
+            return
+        self.lights.select(number - 1)
+        self._follow_selection()
+        self._say(f"selected {self.lights.describe()}")
+
+    def _follow_selection(self):
+        parsed = parse_light_view(self.view)
+        if parsed is not None:
+            channels = self.light_channels(self.lights.selected)
+            channel = parsed[1] if parsed[1] in channels else (channels[0] if channels else None)
+            self.view = light_view_name(self.lights.selected, channel) if channel else "final"
+
+    def toggle_light(self, index: int | None = None):
+        """Switch the selected light (or light `index`) on or off."""
+        self.lights.toggle(index)
+        i = self.lights.selected if index is None else index
+        note = "" if any(self.lights.enabled) else " (every light off: a black frame)"
+        self._say(f"{self.lights.describe(i)}{note}")
+
+    def light_channels(self, index: int) -> list[str]:
+        """The debug channels light `index` has now (none while it is off)."""
+        lights, indices = self.lights.frame_lights()
+        if index not in indices or not self.lights.enabled[index]:
+            return []
+        return light_channels(self.renderer, lights, indices.index(index))
+
+    def available_light_views(self) -> list[str]:
+        """"final", then per light that is on its RSM channels and shadow map (CHANNELS): what
+        the light-view key cycles through."""
+        views = ["final"]
+        for i in range(len(self.lights)):
+            views += [light_view_name(i, c) for c in self.light_channels(i)]
+        return views
+
+    def next_light_view(self, step: int = 1):
+        """The next (previous) light debug view; the light it shows becomes the selected one."""
+        views = self.available_light_views()
+        i = views.index(self.view) if self.view in views else 0
+        if self.view not in views and step < 0:
+            i = 0
+        self.set_view(views[(i + step) % len(views)])
+        parsed = parse_light_view(self.view)
+        if parsed is not None:
+            self.lights.select(parsed[0])
+
+    def _aim_capture(self, lights, indices, parsed):
+        """Have the frame copy out the shown light's RSM and shadow map (light_views.py)."""
+        if parsed is None or parsed[0] not in indices:
+            if self._capture is not None:
+                self._capture.aim(None, ())
+            return
+        if self._capture is None or self._capture.renderer is not self.renderer:
+            self._capture = LightCapture(self.renderer)
+        at = indices.index(parsed[0])
+        self._capture.aim(lights[at], [c for c in CHANNELS
+                                       if c in light_channels(self.renderer, lights, at)])
