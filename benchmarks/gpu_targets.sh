@@ -31,6 +31,9 @@ frame)
   step 70 $B cornell --sizes 1280x1024 --il hybrid --shadows off,grid --set far_vpls=16,32 \
     --set shadow_map_size=1024,2048 --frames 20 --warmup 3 --pipelined 0 \
     --out "$OUT/fidelity-cost.json"
+  # issue 14: the viewer's frame rate through the window's present path, offscreen (no display)
+  step 70 $PY benchmarks/viewer_present.py --size 1280x1024 --frames 300 --shadows off,grid \
+    --out "$OUT/viewer-present.json"
   # issue 15: what each light costs; cornell4's frame rate
   step 100 $PY benchmarks/light_cost.py --size 1280x1024 --shadows off,grid --frames 20 \
     --pipelined 200 --out "$OUT/light-cost.json"
