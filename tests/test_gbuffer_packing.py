@@ -1,13 +1,14 @@
 """The packed G-buffer texel (common/gbuffer_packing.wgsl) against a numpy reference: the GPU's
 pack → unpack round trip equals numpy's, and its error against the input is what the packing
-promises (octahedral normal ≤ 1e-4 rad, 16-bit albedo within one step, distance exact)."""
+promises (octahedral normal ≤ 1e-4 rad, 16-bit albedo within one step, distance and emissive
+code exact, the "drawn" flag set for every code)."""
 
 import numpy as np
 
 from wgpu_il import shaders
 
 KERNEL = """
-@group(0) @binding(0) var<storage, read> inputs: array<vec4f>;   // normal xyz, distance; albedo
+@group(0) @binding(0) var<storage, read> inputs: array<vec4f>;   // normal xyz, distance; albedo, code
 @group(0) @binding(1) var<storage, read_write> outputs: array<vec4f>;
 
 @compute @workgroup_size(64)
@@ -17,9 +18,12 @@ fn main(@builtin(global_invocation_id) id: vec3u) {
         return;
     }
     let a = inputs[2u * i];
-    let t = pack_gbuffer(a.w, a.xyz, inputs[2u * i + 1u].xyz);
+    let b = inputs[2u * i + 1u];
+    let t = pack_gbuffer(a.w, a.xyz, b.xyz, u32(b.w));
     outputs[2u * i] = vec4f(gbuffer_normal(t), gbuffer_ray_distance(t));
-    outputs[2u * i + 1u] = vec4f(gbuffer_albedo(t), select(0.0, 1.0, gbuffer_drawn(t)));
+    // the code (≤ 0xffff: exact in f32), negative when the "drawn" flag is not set
+    outputs[2u * i + 1u] = vec4f(gbuffer_albedo(t),
+                                 select(-1.0, f32(gbuffer_emissive_code(t)), gbuffer_drawn(t)));
 }
 """
 
@@ -44,7 +48,7 @@ def np_round_trip(normal, albedo):
     return np_octahedral_decode(np.maximum(snorm / 32767, -1)), unorm / 65535
 
 
-def gpu_round_trip(normal, distance, albedo):
+def gpu_round_trip(normal, distance, albedo, code):
     import wgpu
 
     from wgpu_il.device import get_gpu
@@ -54,7 +58,7 @@ def gpu_round_trip(normal, distance, albedo):
     pipeline = device.create_compute_pipeline(layout="auto", compute={
         "module": device.create_shader_module(code=source), "entry_point": "main"})
     data = np.zeros((len(normal), 2, 4), np.float32)
-    data[:, 0, :3], data[:, 0, 3], data[:, 1, :3] = normal, distance, albedo
+    data[:, 0, :3], data[:, 0, 3], data[:, 1, :3], data[:, 1, 3] = normal, distance, albedo, code
     src = device.create_buffer_with_data(data=data.tobytes(), usage=wgpu.BufferUsage.STORAGE)
     out = device.create_buffer(size=data.nbytes, usage=wgpu.BufferUsage.STORAGE
                                | wgpu.BufferUsage.COPY_SRC | wgpu.BufferUsage.COPY_DST)
@@ -83,10 +87,13 @@ def test_packing_round_trip_matches_numpy_and_its_error_bounds():
     albedo = np.concatenate([rng.uniform(0, 1, (len(normal) - 3, 3)),
                              [[0, 0, 0], [1, 1, 1], [0.5, 0.725, 0.05]]]).astype(np.float32)
 
-    n_gpu, t_gpu, a_gpu, drawn = gpu_round_trip(normal, distance, albedo)
+    # the emissive code: EMISSIVE_NONE (0xffff) or 1 + a material index, never 0
+    code = rng.integers(1, 0xFFFF, len(normal), endpoint=True)
+    code[:2] = 1, 0xFFFF
+    n_gpu, t_gpu, a_gpu, code_gpu = gpu_round_trip(normal, distance, albedo, code)
     n_ref, a_ref = np_round_trip(normal, albedo.astype(np.float64))
 
-    assert np.all(drawn == 1)
+    np.testing.assert_array_equal(code_gpu, code)  # and ≥ 1: the "drawn" flag is set
     np.testing.assert_array_equal(t_gpu, distance)  # the distance travels as its f32 bits
     # f32 on the GPU, f64 here: a value within rounding of a quantisation tie may land one
     # 16-bit step (≤ 1e-4 in the normal) the other way; anything else must agree

@@ -265,12 +265,14 @@ def test_unknown_required_extension_is_refused_by_name(tmp_path):
 
 def test_unread_used_extensions_are_warned_not_dropped(tmp_path):
     path = _write_pygltflib(tmp_path / "u.glb", QUAD_POSITIONS, QUAD_INDICES,
-                            extensions_used=["KHR_materials_emissive_strength", "KHR_texture_transform"])
+                            extensions_used=["KHR_materials_sheen", "KHR_texture_transform",
+                                             "KHR_materials_emissive_strength"])
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         load_scene(path, light=LIGHT)
     texts = [str(w.message) for w in caught]
-    assert any("KHR_materials_emissive_strength" in t and "KHR_texture_transform" not in t for t in texts), texts
+    assert any("KHR_materials_sheen" in t and "KHR_texture_transform" not in t for t in texts), texts
+    assert not any("KHR_materials_emissive_strength" in t for t in texts), texts  # read (issue 15)
 
 
 def test_cli_warns_in_one_line_and_refuses_in_one_line(tmp_path):

@@ -434,6 +434,10 @@ def assert_same_scene(a: Scene, b: Scene):
         assert (xa.texture is None) == (xb.texture is None)
         if xa.texture is not None:
             np.testing.assert_array_equal(xb.texture, xa.texture)
+        np.testing.assert_allclose(xb.emissive_radiance, xa.emissive_radiance, rtol=1e-6)
+        assert (xa.emits and xa.emissive_texture is not None) == (xb.emissive_texture is not None)
+        if xb.emissive_texture is not None:
+            np.testing.assert_array_equal(xb.emissive_texture, xa.emissive_texture)
     assert len(a.cameras) == len(b.cameras)
     for ca, cb in zip(a.cameras, b.cameras):
         np.testing.assert_allclose(cb.world_from_camera, ca.world_from_camera, atol=1e-12)

@@ -15,7 +15,7 @@ import wgpu
 
 from .bindings import Group, Sampler, Texture, Uniform
 from .errors import DeviceLimitError, SceneError
-from .layouts import CAMERA, MATERIAL
+from .layouts import CAMERA, EMISSIVE_NONE, MATERIAL
 from .scene import Scene, normal_matrix
 
 VERTEX_BUFFERS = [
@@ -27,8 +27,8 @@ VERTEX_BUFFERS = [
 
 #: group 1 of the scene rasterisation (G-buffer, RSM): one bind group per material
 MATERIAL_GROUP = Group((Uniform("material", MATERIAL), Texture("base_color_texture", "filterable"),
-                        Sampler("base_color_sampler")), "material",
-                       visibility=wgpu.ShaderStage.FRAGMENT)
+                        Sampler("base_color_sampler"), Texture("emissive_texture", "filterable")),
+                       "material", visibility=wgpu.ShaderStage.FRAGMENT)
 _RASTER = wgpu.ShaderStage.VERTEX | wgpu.ShaderStage.FRAGMENT
 #: group 0 of the scene rasterisation: the view it is drawn from (camera for the G-buffer,
 #: light for the RSM; the light's struct is its kind's, aliased by `<light>`)
@@ -60,6 +60,29 @@ class MeshRange:
     vertex_count: int
     first_triangle: int
     triangle_count: int
+
+
+def emissive_code(materials, index: int) -> int:
+    """The G-buffer's emissive code of material `index` (layouts.EMISSIVE_NONE: it does not
+    emit): 16 bits of the packed texel, so at most 65,534 materials can emit."""
+    if not materials[index].emits:
+        return EMISSIVE_NONE
+    if index + 1 >= EMISSIVE_NONE:
+        raise SceneError(f"material {materials[index].name!r} (number {index}) emits light, but "
+                         f"only the first {EMISSIVE_NONE - 1} materials can: reorder or merge "
+                         "materials")
+    return index + 1
+
+
+def emission_table(materials) -> np.ndarray:
+    """One vec4f per material, which the composite reads at the G-buffer's emissive code − 1:
+    rgb = emissive × strength (W/(sr·m²)), w = 1 when it is multiplied by the emissive texture's
+    texel (gbuffer.emissive_texel). Never empty (a storage binding needs one element)."""
+    table = np.zeros((max(1, len(materials)), 4), np.float32)
+    for i, m in enumerate(materials):
+        table[i, :3] = m.emissive_radiance
+        table[i, 3] = float(m.emits and m.emissive_texture is not None)
+    return table
 
 
 def _mesh_triangles(mesh, base: int) -> np.ndarray:
@@ -141,7 +164,14 @@ class GpuScene:
         self.sampler = device.create_sampler(mag_filter="linear", min_filter="linear",
                                              address_mode_u="repeat", address_mode_v="repeat")
         self._white = self._upload_texture(np.full((1, 1, 4), 255, np.uint8), "white")
-        self.materials = [self._material(m) for m in scene.materials]
+        self.materials = [self._material(scene.materials, i) for i in range(len(scene.materials))]
+        #: the G-buffer draws the emissive texture's texel into a second target (gbuffer.py)
+        self.emissive_textured = any(m.emits and m.emissive_texture is not None
+                                     for m in scene.materials)
+        self.emits = any(m.emits for m in scene.materials)
+        self.emission = device.create_buffer_with_data(
+            label="emission", data=emission_table(scene.materials),
+            usage=wgpu.BufferUsage.STORAGE | wgpu.BufferUsage.COPY_DST)
         self.positions = self.normals = self.uvs = self.indices = None
         self.version = 0
         self.last_upload = UploadStats()
@@ -257,16 +287,21 @@ class GpuScene:
                                         {"bytes_per_row": 4 * w, "rows_per_image": h}, (w, h, 1))
         return tex
 
-    def _material(self, material):
+    def _material(self, materials, index: int):
+        material = materials[index]
         has_texture = material.texture is not None
         tex = self._upload_texture(material.texture, material.name) if has_texture else self._white
+        emissive_textured = material.emits and material.emissive_texture is not None
+        emissive_tex = (self._upload_texture(material.emissive_texture, f"{material.name} emissive")
+                        if emissive_textured else self._white)
+        flags = [int(has_texture), emissive_code(materials, index), int(emissive_textured), 0]
         ubuf = self.device.create_buffer_with_data(
             label=f"material {material.name}",
-            data=MATERIAL.pack(base_color=material.base_color, flags=[int(has_texture), 0, 0, 0]),
+            data=MATERIAL.pack(base_color=material.base_color, flags=flags),
             usage=wgpu.BufferUsage.UNIFORM)
         return MATERIAL_GROUP.bind_group(self.device, {
             "material": ubuf, "base_color_texture": tex.create_view(),
-            "base_color_sampler": self.sampler})
+            "base_color_sampler": self.sampler, "emissive_texture": emissive_tex.create_view()})
 
     def draw_bundled(self, render_pass, pipelines, view_group, color_formats,
                      depth_format: str = "depth32float"):

@@ -110,7 +110,9 @@ POINT_LIGHT = Struct("PointLightUniforms", LIGHT_VIEW_FIELDS + [
 
 MATERIAL = Struct("MaterialUniforms", [
     ("base_color", "vec4f"),     # linear RGBA factor
-    ("flags", "vec4u"),          # x: 1 when a base colour texture is bound
+    ("flags", "vec4u"),          # x: 1 when a base colour texture is bound; y: the G-buffer's
+                                 # emissive code (EMISSIVE_NONE or 1 + material index);
+                                 # z: 1 when an emissive texture is bound
 ])
 
 IL_PARAMS = Struct("IndirectParams", [
@@ -214,6 +216,9 @@ NODES_FULL, BIG_FULL = 1, 2
 LIST_END = 0xFFFFFFFF
 #: tonemap operators (TonemapParams.exposure.y)
 TONEMAP_CODES = {"aces": 0, "reinhard": 1, "clamp": 2}
+#: the high 16 bits of the packed G-buffer texel's w (common/gbuffer_packing.wgsl): a surface
+#: that does not emit; an emitting one stores 1 + its material index (never 0: "drawn")
+EMISSIVE_NONE = 0xFFFF
 
 CONSTANTS = [
     ("IL_KERNEL", "u32", IL_KERNEL),   # nine-block smooth kernel: (K+1)² evaluations
@@ -223,6 +228,7 @@ CONSTANTS = [
     ("NODES_FULL", "u32", NODES_FULL),  # the node pool was too small (host grows it)
     ("BIG_FULL", "u32", BIG_FULL),      # more big triangles than the queue holds
     ("LIST_END", "u32", LIST_END),
+    ("EMISSIVE_NONE", "u32", EMISSIVE_NONE),
     ("TONEMAP_ACES", "f32", TONEMAP_CODES["aces"]),          # Narkowicz's fit of ACES
     ("TONEMAP_REINHARD", "f32", TONEMAP_CODES["reinhard"]),  # x / (1 + x)
     ("TONEMAP_CLAMP", "f32", TONEMAP_CODES["clamp"]),        # exposure only

@@ -2,7 +2,10 @@
 
 Conventions follow glTF 2.0: metres, right-handed, +Y up; a camera looks down its local −Z with
 +Y up; a light shines down its local −Z. Colours are linear RGB. Spot intensity is in candela
-(W/sr per unit of RGB), directional intensity in lux (W/m²).
+(W/sr per unit of RGB), directional intensity in lux (W/m²). Emission (glTF emissiveFactor ×
+emissiveTexture × KHR_materials_emissive_strength) is read as radiance in W/(sr·m²) per unit of
+RGB, the same reading of photometric units as radiometric ones (candela as W/sr: nits as
+W/(sr·m²)).
 """
 
 from __future__ import annotations
@@ -31,6 +34,20 @@ def _normalized(v, what) -> np.ndarray:
     return a / n
 
 
+def _texture_rgba(texture, what: str) -> np.ndarray | None:
+    """An H×W×4 uint8 image from an H×W, H×W×3 or H×W×4 uint8 one (None stays None)."""
+    if texture is None:
+        return None
+    t = np.asarray(texture)
+    if t.ndim == 2:
+        t = np.stack([t, t, t, np.full_like(t, 255)], axis=-1)
+    if t.ndim != 3 or t.shape[2] not in (3, 4) or t.dtype != np.uint8:
+        raise SceneError(f"{what} must be an H×W×3/4 uint8 image")
+    if t.shape[2] == 3:
+        t = np.concatenate([t, np.full(t.shape[:2] + (1,), 255, np.uint8)], axis=-1)
+    return np.ascontiguousarray(t)
+
+
 @dataclass
 class Material:
     name: str = "default"
@@ -40,6 +57,14 @@ class Material:
     texture: np.ndarray | None = None
     #: glTF doubleSided: False means back faces are culled
     double_sided: bool = False
+    #: linear RGB emission factor (glTF emissiveFactor); emitted radiance L_e = emissive ×
+    #: emissive_texture × emissive_strength in W/(sr·m²) per unit of RGB
+    emissive: np.ndarray = field(default_factory=lambda: np.zeros(3, np.float32))
+    #: H×W×4 uint8 image, sRGB-encoded (glTF emissiveTexture), or None; read with the same UVs
+    #: as the base colour texture
+    emissive_texture: np.ndarray | None = None
+    #: KHR_materials_emissive_strength: a scalar on emissive (glTF keeps the factor in [0, 1])
+    emissive_strength: float = 1.0
 
     def __post_init__(self):
         c = np.asarray(self.base_color, np.float32).reshape(-1)
@@ -48,15 +73,30 @@ class Material:
         if c.shape != (4,) or not np.all(np.isfinite(c)) or np.any(c < 0):
             raise SceneError(f"material {self.name!r}: base colour must be 3 or 4 non-negative numbers")
         self.base_color = c
-        if self.texture is not None:
-            t = np.asarray(self.texture)
-            if t.ndim == 2:
-                t = np.stack([t, t, t, np.full_like(t, 255)], axis=-1)
-            if t.ndim != 3 or t.shape[2] not in (3, 4) or t.dtype != np.uint8:
-                raise SceneError(f"material {self.name!r}: texture must be an H×W×3/4 uint8 image")
-            if t.shape[2] == 3:
-                t = np.concatenate([t, np.full(t.shape[:2] + (1,), 255, np.uint8)], axis=-1)
-            self.texture = np.ascontiguousarray(t)
+        self.texture = _texture_rgba(self.texture, f"material {self.name!r}: texture")
+        e = np.asarray(self.emissive, np.float32).reshape(-1)
+        if e.shape != (3,) or not np.all(np.isfinite(e)) or np.any(e < 0):
+            raise SceneError(f"material {self.name!r}: emissive must be 3 non-negative numbers")
+        self.emissive = e
+        strength = float(self.emissive_strength)
+        if not (strength >= 0 and math.isfinite(strength)):
+            raise SceneError(f"material {self.name!r}: emissive strength must be a non-negative "
+                             f"finite number, got {self.emissive_strength!r}")
+        if not np.all(np.isfinite(e * np.float32(strength))):
+            raise SceneError(f"material {self.name!r}: emissive × strength overflows float32")
+        self.emissive_strength = strength
+        self.emissive_texture = _texture_rgba(self.emissive_texture,
+                                              f"material {self.name!r}: emissive texture")
+
+    @property
+    def emissive_radiance(self) -> np.ndarray:
+        """emissive × strength (float32 RGB): L_e where the emissive texture is white."""
+        return (self.emissive * np.float32(self.emissive_strength)).astype(np.float32)
+
+    @property
+    def emits(self) -> bool:
+        """Some texel of this material emits light (the texture may still be black)."""
+        return bool(np.any(self.emissive_radiance > 0))
 
 
 @dataclass

@@ -234,11 +234,35 @@ def _bsdf(mi, material) -> dict:
     return {"type": "twosided", "bsdf": bsdf} if material.double_sided else bsdf
 
 
-def _mesh(mi, mesh, index: int, bsdf):
+def material_emission_texture(material) -> np.ndarray | None:
+    """Linear H×W×3 float32 emitted radiance (emissive × strength × decoded texture), or None
+    without an emissive texture."""
+    if material.emissive_texture is None:
+        return None
+    texel = srgb_to_linear(material.emissive_texture[..., :3].astype(np.float64) / 255.0)
+    return (texel * material.emissive_radiance.astype(np.float64)).astype(np.float32)
+
+
+def emitter_dict(mi, material) -> dict:
+    """glTF emission as Mitsuba's `area` emitter: `radiance` L_e = emissive × strength ×
+    texture (W/(sr·m²) per RGB unit, as our candela are W/sr), baked like the albedo into a
+    linear bitmap (bilinear, repeat, raw). Mitsuba's area light emits on the front side only."""
+    texture = material_emission_texture(material)
+    if texture is None:
+        radiance = {"type": "rgb", "value": [float(x) for x in material.emissive_radiance]}
+    else:
+        radiance = {"type": "bitmap", "bitmap": mi.Bitmap(texture), "raw": True,
+                    "filter_type": "bilinear", "wrap_mode": "repeat"}
+    return {"type": "area", "radiance": radiance}
+
+
+def _mesh(mi, mesh, index: int, bsdf, emitter=None):
     positions, normals = world_attributes(mesh)
     triangles = mesh.indices[:, [0, 2, 1]] if mesh.flips_winding() else mesh.indices
     props = mi.Properties()
     props["bsdf"] = bsdf
+    if emitter is not None:
+        props["emitter"] = emitter
     m = mi.Mesh(mesh_id(index), len(positions), len(triangles), props=props,
                 has_vertex_normals=True, has_vertex_texcoords=True)
     params = mi.traverse(m)
@@ -269,17 +293,23 @@ def light_dict(mi, light) -> dict:
                       f"{type(light).__name__}")
 
 
-def mitsuba_scene(mi, scene: Scene, light=None):
+def mitsuba_scene(mi, scene: Scene, light=None, emitters: bool = False):
     """The Mitsuba scene of `scene` lit by `light` (default: scene.light, the one light our
-    renderer uses), without a sensor: camera rays come from `camera_rays`."""
+    renderer uses), without a sensor: camera rays come from `camera_rays`. `emitters`: the
+    emissive materials' meshes become `area` emitters (then the scene needs no light)."""
     light = light or scene.light
-    if light is None:
+    if light is None and not (emitters and any(m.emits for m in scene.materials)):
         raise WgpuIlError(f"scene {scene.name!r} has no light to render a reference with")
     bsdfs = [mi.load_dict(_bsdf(mi, m)) for m in scene.materials]
-    desc = {"type": "scene", "light": light_dict(mi, light)}
+    desc = {"type": "scene"}
+    if light is not None:
+        desc["light"] = light_dict(mi, light)
     for i, mesh in enumerate(scene.meshes):
         if mesh.triangle_count:
-            desc[mesh_id(i)] = _mesh(mi, mesh, i, bsdfs[mesh.material])
+            material = scene.materials[mesh.material]
+            emitter = (mi.load_dict(emitter_dict(mi, material))
+                       if emitters and material.emits else None)
+            desc[mesh_id(i)] = _mesh(mi, mesh, i, bsdfs[mesh.material], emitter)
     return mi.load_dict(desc)
 
 

@@ -176,11 +176,12 @@ def wavefront_spp(spp: int, pixels: int) -> int:
     return n * n
 
 
-def _trace(mi, dr, scene_mi, camera, width, height, max_depth, spp, seed):
+def _trace(mi, dr, scene_mi, camera, width, height, max_depth, spp, seed, hide_emitters=True):
     """Sum over `spp` samples per pixel of the path integrator's radiance (H×W×3 float64)."""
     from .mitsuba_scene import camera_rays
 
-    integrator = mi.load_dict({"type": "path", "max_depth": max_depth, "hide_emitters": True})
+    integrator = mi.load_dict({"type": "path", "max_depth": max_depth,
+                               "hide_emitters": hide_emitters})
     sampler = mi.load_dict({"type": SAMPLER, "sample_count": spp})
     if spp > 1:
         sampler.set_samples_per_wavefront(spp)  # each pixel's spp rays are one stratified set
@@ -189,6 +190,26 @@ def _trace(mi, dr, scene_mi, camera, width, height, max_depth, spp, seed):
     radiance, _, _ = integrator.sample(scene_mi, sampler, mi.RayDifferential3f(ray), None, True)
     total = dr.block_sum(radiance, spp) if spp > 1 else radiance
     return _to_numpy(total, width * height, 3).astype(np.float64).reshape(height, width, 3)
+
+
+def render_emission(scene: Scene, width: int, height: int, variant: str | None = None):
+    """The emitted radiance the camera sees at each pixel centre (H×W×3 float32): Mitsuba's
+    path integrator at max_depth 1 with the emissive materials as `area` emitters
+    (mitsuba_scene.emitter_dict), and the mesh index of each pixel's hit. Deterministic: one
+    ray per pixel centre, no light transport. `render_reference` leaves emission out."""
+    import drjit as dr
+
+    from .mitsuba_scene import import_mitsuba, mitsuba_scene
+
+    camera = scene.camera
+    if camera is None:
+        raise ReferenceDataError(f"scene {scene.name!r} needs a camera for a reference")
+    mi = import_mitsuba(variant)
+    scene_mi = mitsuba_scene(mi, scene, emitters=True)
+    mesh, _, _, _ = _primary(mi, scene_mi, scene, camera, width, height)
+    emitted = _trace(mi, dr, scene_mi, camera, width, height, 1, 1, DEFAULT_SEED,
+                     hide_emitters=False)
+    return emitted.astype(np.float32), mesh
 
 
 def render_reference(scene: Scene, width: int = DEFAULT_SIZE[0], height: int = DEFAULT_SIZE[1],

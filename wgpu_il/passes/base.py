@@ -208,12 +208,13 @@ class ComputePass(Pass):
 
 def scene_pipelines(device, shader: str, targets: list[str], groups: dict, label: str,
                     depth_bias_slope_scale: float = 0.0, constants: dict | None = None,
-                    includes: dict | None = None):
+                    includes: dict | None = None, fragment_entry: str = "fs_main"):
     """Rasterisation pipelines for the scene: {double_sided: pipeline}, on the layouts of
     `groups` (index → bindings.Group, declared to the shader by `#include <bindings>`).
     Single-sided glTF surfaces are culled from behind; double-sided ones are drawn from both
     sides. `constants`: WGSL override constants of the fragment stage. No `targets`: a depth-only
-    pipeline without a fragment stage (the direct light's shadow map)."""
+    pipeline without a fragment stage (the direct light's shadow map). `fragment_entry`: the
+    fragment entry point writing those targets."""
     module = device.create_shader_module(label=shader, code=shaders.load(
         shader, bindings=wgsl_for(groups), **(includes or {})))
     layout = device.create_pipeline_layout(
@@ -230,7 +231,7 @@ def scene_pipelines(device, shader: str, targets: list[str], groups: dict, label
                            "depth_compare": "less",
                            "depth_bias_slope_scale": depth_bias_slope_scale},
             fragment=None if not targets else {
-                "module": module, "entry_point": "fs_main",
+                "module": module, "entry_point": fragment_entry,
                 "targets": [{"format": f} for f in targets],
                 "constants": {k: float(v) for k, v in (constants or {}).items()}},
         )

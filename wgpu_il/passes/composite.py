@@ -1,9 +1,15 @@
-"""Pass 8, composite: direct + ρ/π·(IL − blocked IL), clamped at 0, in linear HDR."""
+"""Pass 8, composite: direct + ρ/π·(IL − blocked IL), clamped at 0, plus the emitted radiance
+L_e of emissive surfaces, in linear HDR.
+
+L_e is looked up here rather than carried in a G-buffer target: the packed G-buffer texel names
+the emitting material (common/gbuffer_packing.wgsl), the materials' emissive × strength come from
+a storage buffer (GpuScene.emission) and, for textured ones, the texel from the G-buffer's
+`gbuffer.emissive_texel`. A compute read costs nothing like a raster write (COMMON.md)."""
 
 from __future__ import annotations
 
 from .. import gpu as g
-from ..bindings import StorageTexture, Texture, Uniform
+from ..bindings import Storage, StorageTexture, Texture, Uniform
 from ..layouts import COMPOSITE_PARAMS
 from .base import ComputePass, Output, shadows_on, temporal_on
 
@@ -17,8 +23,9 @@ class CompositePass(ComputePass):
     name = "composite"
     shader = "composite.wgsl"
     bindings = (Uniform("params", COMPOSITE_PARAMS), Texture("direct"), Texture("il_irradiance"),
-                Texture("blocked_irradiance"), StorageTexture("indirect_out"),
-                StorageTexture("hdr_out"))
+                Texture("blocked_irradiance"), Texture("gbuffer_packed", "uint"),
+                Texture("emissive_texel", "uint"), Storage("emission", "array<vec4f>"),
+                StorageTexture("indirect_out"), StorageTexture("hdr_out"))
     outputs = (Output("indirect", "rgba32float", "full"), Output("hdr", "rgba32float", "full"))
     placeholders = PLACEHOLDERS
 
@@ -36,6 +43,7 @@ class CompositePass(ComputePass):
             flags=[int(s.il != "off"), int(shadows_on(s) and not temporal), 0, 0]))
         bg = self.bind((ctx.generation, irradiance), {
             "params": self.params, "direct": t["direct"], "il_irradiance": t[irradiance],
-            "blocked_irradiance": t["shadow.blocked"], "indirect_out": t["indirect"],
-            "hdr_out": t["hdr"]})
+            "blocked_irradiance": t["shadow.blocked"], "gbuffer_packed": t["gbuffer.packed"],
+            "emissive_texel": t["gbuffer.emissive_texel"], "emission": ctx.gpu_scene.emission,
+            "indirect_out": t["indirect"], "hdr_out": t["hdr"]})
         self.dispatch(encoder, ctx, bg, *ctx.full)

@@ -2,8 +2,9 @@
 
 The output is meant for other tools as much as for `load_scene`: materials are written as
 non-metallic (glTF's default metallicFactor is 1, which would turn our diffuse albedo into a
-black metal in any PBR viewer), lights use KHR_lights_punctual, and every node carries its
-transform as a `matrix`.
+black metal in any PBR viewer), emission is emissiveFactor in [0, 1] (the spec's range) times
+KHR_materials_emissive_strength for the rest, lights use KHR_lights_punctual, and every node
+carries its transform as a `matrix`.
 """
 
 from __future__ import annotations
@@ -20,6 +21,7 @@ import numpy as np
 
 from ..errors import SceneError
 from ..scene import Camera, DirectionalLight, PointLight, Scene, SpotLight, look_at_matrix
+from .gltf_extensions import EMISSIVE_STRENGTH
 
 _FLOAT, _UINT32 = 5126, 5125
 _ARRAY_BUFFER, _ELEMENT_ARRAY_BUFFER = 34962, 34963
@@ -132,8 +134,28 @@ class _GltfBuilder:
                    "metallicFactor": 0.0, "roughnessFactor": 1.0}
             if mat.texture is not None:
                 pbr["baseColorTexture"] = {"index": self._texture(mat.texture)}
-            self.doc["materials"].append({"name": mat.name, "pbrMetallicRoughness": pbr,
-                                          "doubleSided": bool(mat.double_sided)})
+            material = {"name": mat.name, "pbrMetallicRoughness": pbr,
+                        "doubleSided": bool(mat.double_sided)}
+            if mat.emits:
+                material.update(self._emission(mat))
+            self.doc["materials"].append(material)
+
+    def _emission(self, mat) -> dict:
+        """emissiveFactor (glTF: each in [0, 1]), emissiveTexture and, for radiance above 1,
+        KHR_materials_emissive_strength: the largest channel of emissive × strength becomes
+        the strength, so that factor × strength is the material's L_e again."""
+        radiance = mat.emissive_radiance.astype(np.float64)
+        peak = float(radiance.max())
+        strength = max(peak, 1.0)
+        out = {"emissiveFactor": [float(c) for c in radiance / strength]}
+        if mat.emissive_texture is not None:
+            out["emissiveTexture"] = {"index": self._texture(mat.emissive_texture)}
+        if strength != 1.0:
+            out["extensions"] = {EMISSIVE_STRENGTH: {"emissiveStrength": strength}}
+            used = self.doc.setdefault("extensionsUsed", [])
+            if EMISSIVE_STRENGTH not in used:
+                used.append(EMISSIVE_STRENGTH)
+        return out
 
     def _texture(self, pixels: np.ndarray) -> int:
         from PIL import Image
@@ -162,7 +184,9 @@ class _GltfBuilder:
         attributes = {
             "POSITION": self._accessor(mesh.positions, _FLOAT, "VEC3", _ARRAY_BUFFER, min_max=True),
             "NORMAL": self._accessor(normals, _FLOAT, "VEC3", _ARRAY_BUFFER)}
-        if np.any(mesh.uvs) or self.scene.materials[mesh.material].texture is not None:
+        material = self.scene.materials[mesh.material]
+        if (np.any(mesh.uvs) or material.texture is not None
+                or (material.emits and material.emissive_texture is not None)):
             attributes["TEXCOORD_0"] = self._accessor(mesh.uvs, _FLOAT, "VEC2", _ARRAY_BUFFER)
         return {"attributes": attributes, "mode": 4, "material": mesh.material,
                 "indices": self._accessor(mesh.indices.reshape(-1), _UINT32, "SCALAR",
@@ -277,7 +301,7 @@ class _GltfBuilder:
                                  "world": matrix,
                                  "extensions": {"KHR_lights_punctual": {"light": i}}})
         self.doc["extensions"] = {"KHR_lights_punctual": {"lights": defs}}
-        self.doc["extensionsUsed"] = ["KHR_lights_punctual"]
+        self.doc.setdefault("extensionsUsed", []).append("KHR_lights_punctual")
 
 
 def _glb_bytes(doc: dict, blob: bytes) -> bytes:

@@ -48,6 +48,12 @@ def _decode_image(data: bytes, where: str) -> np.ndarray:
         raise SceneError(f"{where} could not be decoded as an image (PNG/JPEG): {e}") from e
 
 
+def _same_matrix(a, b) -> bool:
+    if a is None or b is None:
+        return a is None and b is None
+    return bool(np.allclose(a, b, rtol=0, atol=1e-12))
+
+
 def _decode_data_uri(uri: str, where: str) -> bytes:
     header, sep, payload = uri.partition(",")
     if not sep or not header.endswith(";base64"):
@@ -333,24 +339,57 @@ class GltfReader:
         if "baseColorTexture" in pbr:
             texture = self._texture_image(pbr["baseColorTexture"].get("index"),
                                           f"materials[{index}].baseColorTexture")
+        emissive = mat.get("emissiveFactor", [0.0, 0.0, 0.0])
+        if (not isinstance(emissive, list) or len(emissive) != 3
+                or not all(isinstance(c, (int, float)) for c in emissive)):
+            raise self.error(f"materials[{index}].emissiveFactor must be 3 numbers")
+        emissive_texture = None
+        if isinstance(mat.get("emissiveTexture"), dict):
+            emissive_texture = self._texture_image(mat["emissiveTexture"].get("index"),
+                                                   f"materials[{index}].emissiveTexture")
+        strength = mat.get("extensions", {}).get(extensions.EMISSIVE_STRENGTH, {})
+        strength = strength.get("emissiveStrength", 1.0) if isinstance(strength, dict) else None
+        if not isinstance(strength, (int, float)) or isinstance(strength, bool):
+            raise self.error(f"materials[{index}].extensions.{extensions.EMISSIVE_STRENGTH}"
+                             ".emissiveStrength must be a number")
         try:
             return Material(name=mat.get("name") or f"material{index}", base_color=factor,
-                            texture=texture, double_sided=bool(mat.get("doubleSided", False)))
+                            texture=texture, double_sided=bool(mat.get("doubleSided", False)),
+                            emissive=emissive, emissive_texture=emissive_texture,
+                            emissive_strength=strength)
         except SceneError as e:
             raise self.error(str(e)) from e
 
     def _uv_set(self, material_index) -> tuple[int, np.ndarray | None]:
-        """Which TEXCOORD_n the base colour texture reads (glTF textureInfo.texCoord, which
-        KHR_texture_transform may override) and that extension's 3×3 UV matrix (None without)."""
+        """Which TEXCOORD_n the material's textures read and the 3×3 UV matrix of
+        KHR_texture_transform (None without). A mesh keeps one UV set: the base colour
+        texture's, else the emissive texture's; an emissive texture that reads other UVs than
+        the base colour texture is sampled with the base colour's, with a warning."""
         if material_index is None:
             return 0, None
-        pbr = self._item("materials", material_index, "a primitive").get("pbrMetallicRoughness", {})
-        info = pbr.get("baseColorTexture", {})
+        mat = self._item("materials", material_index, "a primitive")
+        base = mat.get("pbrMetallicRoughness", {}).get("baseColorTexture")
+        emissive = mat.get("emissiveTexture")
+        base = base if isinstance(base, dict) else None
+        emissive = emissive if isinstance(emissive, dict) else None
+        if base is not None and emissive is not None:
+            chosen = self._texture_uv_set(base, f"materials[{material_index}].baseColorTexture")
+            other = self._texture_uv_set(emissive, f"materials[{material_index}].emissiveTexture")
+            if chosen[0] != other[0] or not _same_matrix(chosen[1], other[1]):
+                warnings.warn(f"{self.path.name}: materials[{material_index}].emissiveTexture reads "
+                              "other UVs (texCoord or KHR_texture_transform) than its "
+                              "baseColorTexture; it is sampled with the base colour's UVs")
+            return chosen
+        if base is None and emissive is not None:
+            return self._texture_uv_set(emissive, f"materials[{material_index}].emissiveTexture")
+        return self._texture_uv_set(base or {}, f"materials[{material_index}].baseColorTexture")
+
+    def _texture_uv_set(self, info: dict, where: str) -> tuple[int, np.ndarray | None]:
+        """(TEXCOORD_n, KHR_texture_transform matrix or None) of one glTF textureInfo."""
         uv_set = int(info.get("texCoord", 0))
         transform = info.get("extensions", {}).get(extensions.TEXTURE_TRANSFORM)
         if transform is None:
             return uv_set, None
-        where = f"materials[{material_index}].baseColorTexture"
         if not isinstance(transform, dict):
             raise self.error(f"{where}.{extensions.TEXTURE_TRANSFORM} must be an object")
         try:

@@ -14,9 +14,11 @@ import math
 import numpy as np
 
 #: Extensions whose data we read. KHR_mesh_quantization needs nothing beyond the accessor
-#: reader's integer types; KHR_materials_emissive_strength etc. are not here: they are warned.
+#: reader's integer types; KHR_materials_emissive_strength scales the emissive factor
+#: (Material.emissive_strength). Other material extensions are not here: they are warned.
+EMISSIVE_STRENGTH = "KHR_materials_emissive_strength"
 HANDLED = frozenset({"KHR_lights_punctual", "KHR_mesh_quantization", "KHR_draco_mesh_compression",
-                     "KHR_texture_transform"})
+                     "KHR_texture_transform", EMISSIVE_STRENGTH})
 
 #: Extensions that only add material detail this renderer does not model (diffuse-only
 #: bounce): a file that *uses* them still renders, with a warning naming them.

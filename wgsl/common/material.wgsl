@@ -1,6 +1,6 @@
 // Shared material code for the passes that rasterise the scene: G-buffer and RSM. Their group 1
 // is gpu_scene.MATERIAL_GROUP: material, base_color_texture (rgba8unorm-srgb: reads linear),
-// base_color_sampler.
+// base_color_sampler, emissive_texture (rgba8unorm-srgb, a 1×1 white one without a texture).
 
 // Linear albedo ρ = baseColorFactor × baseColorTexture (glTF metallic-roughness, diffuse only).
 fn material_albedo(uv: vec2f) -> vec3f {
@@ -8,6 +8,12 @@ fn material_albedo(uv: vec2f) -> vec3f {
     // control flow, as WGSL requires for implicit-derivative sampling.
     let texel = textureSample(base_color_texture, base_color_sampler, uv).rgb;
     return material.base_color.rgb * select(vec3f(1.0), texel, material.flags.x == 1u);
+}
+
+// The emissive texture's linear texel (glTF emissiveTexture, the base colour texture's UVs and
+// sampler): the composite multiplies it by the material's emissive × strength.
+fn material_emissive_texel(uv: vec2f) -> vec3f {
+    return textureSample(emissive_texture, base_color_sampler, uv).rgb;
 }
 
 struct VertexIn {
