@@ -134,12 +134,13 @@ def test_emissive_texture_times_factor_times_strength():
 
 @pytest.mark.parametrize("il", ["off", "hybrid"])
 def test_zero_emission_changes_nothing(il):
-    """Emission only adds to the pixels that see the emitter (step 1: it lights nothing): every
+    """Emission seen by the camera only adds to the pixels that see the emitter (with
+    emissive_vpls = 0 it lights nothing: tests/test_emissive_vpls.py has the lighting): every
     other pixel is bit-identical to the scene without it, and a material with an emissive
     texture but a zero factor renders bit-identically to one without either."""
     lit = emissive_quad_scene()
     dark = emissive_quad_scene(emissive=(0, 0, 0))
-    settings = {"il": il}
+    settings = {"il": il, "emissive_vpls": 0}
     a, b = render(lit, **settings), render(dark, **settings)
     position = a.buffers["gbuffer.position"]
     on_quad = (position[..., 3] > 0) & (np.abs(position[..., 2]) < 1e-4)

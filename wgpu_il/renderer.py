@@ -14,6 +14,7 @@ import wgpu
 from . import gpu as g
 from .bindings import FRAME, frame_resources
 from .device import get_gpu
+from .emissive import EmissiveLight, vpl_side
 from .errors import PoolOverflowError, SceneError, SettingsError
 from .gpu_scene import CAMERA_VIEW, LIGHT_VIEW, GpuScene, material_layout
 from .layouts import CAMERA
@@ -45,7 +46,7 @@ from .passes.tonemap import TonemapPass
 from .passes.upsample import BilateralUpsamplePass
 from .passes.vpl_map import VplMapPass, vpl_map_on
 from .projection import camera_clip_from_world, camera_ray_basis
-from .scene import Camera, Scene
+from .scene import Camera, DirectionalLight, Scene
 from .settings import RenderSettings
 
 #: frames re-recorded at most per render for indirect shadows: one grid pool growth (to 1.25×
@@ -103,6 +104,8 @@ FRAME_PASSES = (
 #: composite and tonemap of the light-summed textures. Every other pass runs once per light.
 ONCE_BEFORE_LIGHTS = (GBufferPass, StructureBuildPass)
 ONCE_AFTER_LIGHTS = (TemporalFilterPass, CompositePass, TemporalHistoryPass, TonemapPass)
+#: the light of a scene lit by its emitters alone (emissive.py): the punctual passes need one
+UNLIT = DirectionalLight((0.0, -1.0, 0.0), intensity=0.0, name="none (emitters only)")
 #: what a light over the `max_il_lights` budget records: its direct light only
 DIRECT_PASSES = (ShadowMapPass, DirectLightPass, DirectTracedPass)
 
@@ -164,6 +167,7 @@ class Renderer:
         #: (generation, group)) per light slot, made once and reused
         self._light_slots: list[list] = []
         self._light_sum = None
+        self._emissive = EmissiveLight(self.gpu)  # emissive meshes as a light view (emissive.py)
         #: the FrameContext of each light of the last frame (one: the single-light frame)
         self._frame_lights: list[FrameContext] = []
         #: the last frame's FrameContext (tools record single passes from it)
@@ -420,6 +424,9 @@ class Renderer:
         if lights is None:
             lights = [light] if light is not None else list(scene.lights)
         lights = [each for each in lights if each is not None]
+        if not lights and any(m.emits for m in scene.materials):
+            # lit by its emitters alone: the punctual passes run for a light of zero intensity
+            lights = [UNLIT]
         light = lights[0] if lights else None
         if camera is None:
             raise SceneError(f"scene {scene.name!r} has no camera: pass camera=Camera.look_at(...) "
@@ -453,10 +460,12 @@ class Renderer:
                 self._light_kind = other
                 passes = passes + self.active_passes()
         self._light_kind = kind
-        sum_outputs = list(LightSumPass.outputs) if len(views) > 1 else []
+        emissive = self._emissive.wanted(s, scene)
+        sum_outputs = list(LightSumPass.outputs) if len(views) + emissive > 1 else []
         sizes = self._sizes()
         self.textures.ensure([o for p in passes for o in p.outputs]
-                             + list(CompositePass.placeholders) + sum_outputs, sizes)
+                             + list(CompositePass.placeholders) + sum_outputs
+                             + (self._emissive.outputs(s) if emissive else []), sizes)
         passes = self.active_passes()
         projection = self._write_uniforms(camera, light, kind, gpu_scene)
         ctx = FrameContext(
@@ -475,6 +484,9 @@ class Renderer:
             self._light_context(ctx, i, *view).replace(
                 light_il=any(view[0] is each for each in il_lights))
             for i, view in enumerate(views) if i > 0]
+        emissive_view = self._emissive.view(ctx, len(views)) if emissive else None
+        if emissive_view is not None:
+            self._frame_lights.append(emissive_view)
         ctx.light_views = tuple(self._frame_lights)
         ctx.light_stats = (len(lights), len(views), len(il_lights),
                            sum(any(v[0] is x for x in il_lights) for v in views))
@@ -499,7 +511,8 @@ class Renderer:
             sizes = {"full": full, "il": s.il_size, "rsm": (s.rsm_size, s.rsm_size),
                      "vpl": (s.vpl_size, s.vpl_size), "shadow": s.shadow_size,
                      "shadow_map": (self.shadow_map_size(),) * 2,
-                     "far_vpl": (s.far_size, s.far_size), "far_il": far_field_size(*full)}
+                     "far_vpl": (s.far_size, s.far_size), "far_il": far_field_size(*full),
+                     "emissive": (vpl_side(s.emissive_vpls),) * 2}
             self._sizes_cache = cached = (s, sizes)
         return cached[1]
 
@@ -534,6 +547,8 @@ class Renderer:
                 stats["vpl_evaluations"] += far_vpl_evaluations(s)
             stats["vpl_evaluations"] *= ctx.light_stats[3]
         stats["lights"], stats["light_views"], stats["il_lights"] = ctx.light_stats[:3]
+        emissive = [c for c in ctx.light_views if c.emissive_view]
+        stats["emissive_vpls"] = len(self._emissive.vpls) if emissive else 0
         stats.update(shadow_stats)
         return Frame(color=None if hdr is None else hdr[..., :3].copy(),
                      image=None if display is None else display[..., :3].copy(), buffers=data,
@@ -598,6 +613,12 @@ class Renderer:
         self._light_sum.begin()
         for c in contexts:
             self._light_kind = c.light_kind
+            if c.emissive_view:  # its own passes, no direct light (emissive.py)
+                blocked = self._instance_of(BlockedLightPass, first.settings) \
+                    if shadows_on(c.settings) else None
+                self._emissive.record(encoder, c, blocked)
+                self._light_sum.add_light(encoder, c, direct=False)
+                continue
             for p in self.active_passes():
                 if not isinstance(p, once) and (c.light_il or isinstance(p, DIRECT_PASSES)):
                     p.record(encoder, c)

@@ -197,6 +197,17 @@ class RenderSettings:
         None, flag="--max-il-lights", metavar="N",
         help="at most N lights cast indirect light; the others are lit directly only "
              "(default: every light)")
+    #: VPLs sampled on the emissive meshes (area-weighted, stratified, fixed seed), which light
+    #: the scene as one more light view: every VPL gathered for every receiver and traced for
+    #: indirect shadows (emissive.py); 0 = emitters are only seen, not lit from. 256 (16², the
+    #: far field's count): under a 0.6 m square lamp 0.6 m up (tests/test_emissive_vpls.py)
+    #: the VPL sum's rel. RMSE against the form-factor integral is 2.2 % at 16, 0.7 % at 64,
+    #: 0.16 % at 256, 0.04 % at 1024; the frame's floor, upsampling included, 1.2 % at 256.
+    #: Each VPL costs every IL pixel one evaluation (and one traced segment with shadows on)
+    emissive_vpls: int = setting(
+        256, flag="--emissive-vpls", metavar="N",
+        help="VPLs on the emissive meshes, which light the scene (0: emitters only seen; "
+             "default %(default)s)")
     #: fill every compute output with NaN before each frame, so unwritten texels show up (tests)
     poison: bool = False
 
@@ -216,7 +227,7 @@ class RenderSettings:
                 raise SettingsError(f"{name} must be one of {list(options)}, got {getattr(self, name)!r}")
 
         for name in ("width", "height", "rsm_size", "kernel", "pcf_radius", "vpl_level",
-                     "far_vpls"):
+                     "far_vpls", "emissive_vpls"):
             v = getattr(self, name)
             if not isinstance(v, int) or isinstance(v, bool):
                 raise SettingsError(f"{name} must be an integer, got {v!r}")
@@ -239,6 +250,8 @@ class RenderSettings:
                 f"rsm_size {self.rsm_size} / 2^vpl_level {self.vpl_level}); lower vpl_level or K")
         if not 1 <= self.far_vpls <= 128 or self.far_vpls & (self.far_vpls - 1):
             raise SettingsError(f"far_vpls must be a power of two in 1..128, got {self.far_vpls}")
+        if not 0 <= self.emissive_vpls <= 16384:
+            raise SettingsError(f"emissive_vpls must be in 0..16384 (128²), got {self.emissive_vpls}")
         if not 0 <= self.pcf_radius <= 4:
             raise SettingsError(f"pcf_radius must be in 0..4, got {self.pcf_radius}")
         if not (self.d_min >= 0 and self.d_min < 1e3):

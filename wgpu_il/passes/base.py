@@ -97,6 +97,8 @@ class FrameContext:
     light_count: int = 1
     #: this light view casts indirect light (false beyond the `max_il_lights` budget)
     light_il: bool = True
+    #: the emissive meshes' view (emissive.py): its own VPLs and passes, no direct light
+    emissive_view: bool = False
     #: the frame's light views, this context first (Renderer.begin_frame; () outside a frame)
     light_views: tuple = dataclasses.field(default=(), repr=False, compare=False)
     #: (lights, light views, lights casting IL, views casting IL) for the frame's stats

@@ -53,12 +53,13 @@ class LightSumPass(ComputePass):
         """A new frame: no light summed yet."""
         self.counts = {}
 
-    def add_light(self, encoder, ctx, il: bool = True):
-        """After one light view's passes: its contributions (direct; IL and blocked IL when it
-        casts indirect light, `il`) into each texture's next sum."""
+    def add_light(self, encoder, ctx, il: bool = True, direct: bool = True):
+        """After one light view's passes: its contributions (direct, unless `direct` is false:
+        the emissive view has none; IL and blocked IL when it casts indirect light, `il`) into
+        each texture's next sum."""
         t = ctx.textures
         for name in summed_textures(ctx.settings):
-            if name != "direct" and not il:
+            if (name != "direct" and not il) or (name == "direct" and not direct):
                 continue
             index = self.counts.get(name, 0)
             self.counts[name] = index + 1

@@ -1,0 +1,269 @@
+"""Emissive meshes as a light (issue 15, step 2): VPLs on the emitting triangles, gathered and
+traced like a light's.
+
+A frame whose scene has emitting materials (Material.emits) gets one more light view, after
+the punctual lights: `emissive_vpls` VPLs sampled on the emitting triangles (area-weighted,
+stratified, seeded: the same VPLs every frame while nothing moves), each carrying the radiant
+flux of its share of the area. A Lambertian emitter of radiance L_e and area A emits
+Φ = π·L_e·A from its front side (the counter-clockwise face, as glTF's front face), so VPL j,
+standing for A/N of the emitters' total area A, carries Φ_j = π·L_e(x_j)·A/N and the patch area
+A/N of the VPL disk form (docs/VPL_FORM_FACTOR.md). E_j at a receiver is then the usual
+Φ_j/π·cos θ_j·cos θ/(d² + A_j/π), which for A_j → 0 is the emitter's L_e·cos θ_j·cos θ/d²·A/N:
+the VPL sum is a stratified Monte Carlo estimate of the emitters' irradiance (tests converge it
+to the form-factor integral).
+
+The view records the "full" gather over those VPLs (every VPL for every receiver, as
+il="full"), its bilateral upsampling and, with indirect shadows on, the blocked-light trace of
+the same segments through the frame's structure and its blur; LightSumPass then adds the IL and
+blocked IL to the lights' sums (not `direct`: this view has none). The VPLs are made on the CPU
+from GpuScene's world-space triangles (numpy: a few hundred points) and rebuilt whenever the
+geometry changes (GpuScene.version: a mesh moved). Emitters light the scene only with the
+indirect light on (il ≠ "off"): they go through its gather and textures.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+
+from .passes.base import Output
+from .passes.blocked import BlockedLightPass
+from .passes.blocked_blur import BlockedBlurPass
+from .passes.indirect import IndirectLightPass
+from .passes.upsample import BilateralUpsamplePass
+
+#: the VPLs' seed: a fixed stratified set, so that still frames are identical
+SEED = 0x15E
+#: the emissive VPL textures (size "emissive": S×S with S = ceil(√N); unused texels w = 0)
+OUTPUTS = tuple(Output(f"emissive.{name}", "rgba32float", "emissive")
+                for name in ("position", "normal", "flux"))
+
+
+def vpl_side(count: int) -> int:
+    return max(1, math.isqrt(max(count, 1) - 1) + 1)
+
+
+# ----------------------------------------------------------------------------- the VPLs (numpy)
+
+
+@dataclasses.dataclass
+class EmissiveVpls:
+    position: np.ndarray  # (N, 3) float64, on the emitting triangles
+    normal: np.ndarray    # (N, 3) unit face normals: the emitting (front) side
+    flux: np.ndarray      # (N, 3) W per RGB unit: π·L_e(x_j)·A/N
+    area: np.ndarray      # (N,) m²: A/N each
+    total_area: float     # A, the emitting triangles' area
+    triangles: int        # emitting triangles sampled
+
+    def __len__(self):
+        return len(self.position)
+
+
+def emitting_triangles(scene, gpu_scene):
+    """World-space corners (T, 3, 3), uvs (T, 3, 2) and material index (T,) of every triangle
+    whose material emits, from the GPU copy's world-space geometry (winding as drawn)."""
+    corners, uvs, materials = [], [], []
+    for mesh, r in zip(scene.meshes, gpu_scene.ranges):
+        material = scene.materials[mesh.material]
+        if not material.emits or r.triangle_count == 0:
+            continue
+        tri = gpu_scene.world_triangles[r.first_triangle:r.first_triangle + r.triangle_count]
+        tri = tri.astype(np.int64)
+        corners.append(gpu_scene.world_positions[tri].astype(np.float64))
+        uvs.append(mesh.uvs[tri - r.first_vertex].astype(np.float64))
+        materials.append(np.full(len(tri), mesh.material))
+    if not corners:
+        return np.zeros((0, 3, 3)), np.zeros((0, 3, 2)), np.zeros(0, np.int64)
+    return np.concatenate(corners), np.concatenate(uvs), np.concatenate(materials)
+
+
+def srgb_to_linear(c):
+    c = np.asarray(c, np.float64)
+    return np.where(c <= 0.04045, c / 12.92, ((c + 0.055) / 1.055) ** 2.4)
+
+
+def sample_texture(texture: np.ndarray, uv: np.ndarray) -> np.ndarray:
+    """Bilinear, repeat, sRGB-decoded texel (N, 3) at uvs (N, 2), texel centres at (i + ½)/size
+    and glTF's top-left origin: as the GPU samples the emissive texture."""
+    h, w = texture.shape[:2]
+    linear = srgb_to_linear(texture[..., :3] / 255.0)
+    x, y = uv[:, 0] * w - 0.5, uv[:, 1] * h - 0.5
+    x0, y0 = np.floor(x).astype(np.int64), np.floor(y).astype(np.int64)
+    fx, fy = (x - x0)[:, None], (y - y0)[:, None]
+
+    def at(i, j):
+        return linear[j % h, i % w]
+
+    return ((1 - fx) * (1 - fy) * at(x0, y0) + fx * (1 - fy) * at(x0 + 1, y0)
+            + (1 - fx) * fy * at(x0, y0 + 1) + fx * fy * at(x0 + 1, y0 + 1))
+
+
+def sample_emissive_vpls(scene, gpu_scene, count: int, seed: int = SEED) -> EmissiveVpls | None:
+    """`count` VPLs on the emitting triangles, area-weighted and stratified: VPL i takes the
+    point u_i = (i + ξ_i)/N of the triangles' cumulative area, which picks its triangle and,
+    within it, the first of the two coordinates of the uniform triangle map (√s); the second
+    is a golden-ratio sequence. None when nothing emits or the emitters have no area."""
+    corners, uvs, materials = emitting_triangles(scene, gpu_scene)
+    if len(corners) == 0 or count <= 0:
+        return None
+    a, b, c = corners[:, 0], corners[:, 1], corners[:, 2]
+    cross = np.cross(b - a, c - a)
+    double_area = np.linalg.norm(cross, axis=1)
+    total = 0.5 * float(double_area.sum())
+    if not total > 0:
+        return None
+    cdf = np.cumsum(double_area) / double_area.sum()
+    rng = np.random.default_rng(seed)
+    u = (np.arange(count) + rng.random(count)) / count
+    index = np.minimum(np.searchsorted(cdf, u, side="right"), len(cdf) - 1)
+    while np.any(double_area[index] == 0):  # a zero-area triangle's empty CDF interval
+        index = np.where(double_area[index] == 0, index + 1, index)
+    start = np.where(index > 0, cdf[np.maximum(index - 1, 0)], 0.0)
+    s = np.clip((u - start) / np.maximum(cdf[index] - start, 1e-300), 0.0, 1.0)
+    t = (np.arange(count) * 0.6180339887498949 + rng.random()) % 1.0
+    root = np.sqrt(s)
+    w0, w1, w2 = 1 - root, root * (1 - t), root * t  # uniform on the triangle (Turk 1990)
+    bary = np.stack([w0, w1, w2], -1)[:, :, None]
+    position = np.sum(bary * corners[index], axis=1)
+    uv = np.sum(bary * uvs[index], axis=1)
+    normal = cross[index] / double_area[index][:, None]
+    radiance = np.zeros((count, 3))
+    for m in np.unique(materials[index]):
+        material = scene.materials[int(m)]
+        chosen = materials[index] == m
+        value = np.broadcast_to(material.emissive_radiance.astype(np.float64), (chosen.sum(), 3))
+        if material.emissive_texture is not None:
+            value = value * sample_texture(material.emissive_texture, uv[chosen])
+        radiance[chosen] = value
+    share = total / count
+    return EmissiveVpls(position=position, normal=normal, flux=math.pi * radiance * share,
+                        area=np.full(count, share), total_area=total,
+                        triangles=int(np.count_nonzero(double_area)))
+
+
+def vpl_texels(vpls: EmissiveVpls, side: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The S×S×4 float32 position (w = 1 for a VPL, 0 for an unused texel), normal and flux
+    (w = area) textures the gather reads (row-major, VPL i at texel (i % S, i // S))."""
+    position = np.zeros((side * side, 4), np.float32)
+    normal = np.zeros_like(position)
+    flux = np.zeros_like(position)
+    n = len(vpls)
+    position[:n, :3], position[:n, 3] = vpls.position, 1.0
+    normal[:n, :3] = vpls.normal
+    flux[:n, :3], flux[:n, 3] = vpls.flux, vpls.area
+    return tuple(a.reshape(side, side, 4) for a in (position, normal, flux))
+
+
+def emissive_irradiance(vpls: EmissiveVpls, x, n, d_min: float = 0.0) -> np.ndarray:
+    """Σ_j E_j at receivers x (..., 3) with normals n: the gather's sum, in float64 (the
+    brute-force reference of the emissive view's IL)."""
+    from .reference.indirect import vpl_irradiance
+
+    total = np.zeros(np.shape(x))
+    for j in range(len(vpls)):
+        total += vpl_irradiance(x, n, vpls.position[j], vpls.normal[j], vpls.flux[j], d_min,
+                                vpls.area[j])
+    return total
+
+
+# ----------------------------------------------------------------------------- the view's passes
+
+
+class EmissiveIndirectPass(IndirectLightPass):
+    """The full gather over the emissive VPLs (its own instance: its chunk uniforms must not
+    be shared with a light's gather of another VPL count in the same frame)."""
+    name = "emissive_indirect"
+
+
+class EmissiveUpsamplePass(BilateralUpsamplePass):
+    name = "emissive_upsample"
+
+
+class EmissiveBlockedPass(BlockedLightPass):
+    name = "emissive_blocked"
+
+
+class EmissiveBlurPass(BlockedBlurPass):
+    name = "emissive_blocked_blur"
+
+
+def full_gather_settings(settings):
+    """The emissive view's settings: every VPL gathered ("full"), the rest as the frame's."""
+    return dataclasses.replace(settings, il="full")
+
+
+class EmissiveLight:
+    """The renderer's emissive view: its VPLs (rebuilt when the geometry changes) and passes."""
+
+    def __init__(self, gpu):
+        self.gpu = gpu
+        self.vpls: EmissiveVpls | None = None
+        self._key = None
+        self._passes: dict = {}
+        self._full = None  # (frame settings, their full-gather copy)
+
+    @staticmethod
+    def wanted(settings, scene) -> bool:
+        return (settings.emissive_vpls > 0 and settings.il != "off"
+                and any(m.emits for m in scene.materials))
+
+    def prepare(self, scene, gpu_scene, textures, count: int) -> EmissiveVpls | None:
+        """The VPLs for this frame's geometry, written into the emissive.* textures when the
+        geometry, the count or the textures changed. None: nothing emits (no view)."""
+        key = (id(gpu_scene), gpu_scene.version, count, textures.generation())
+        if key != self._key:
+            self.vpls = sample_emissive_vpls(scene, gpu_scene, count)
+            if self.vpls is not None:
+                side = vpl_side(count)
+                queue = self.gpu.device.queue
+                for output, data in zip(OUTPUTS, vpl_texels(self.vpls, side)):
+                    queue.write_texture({"texture": textures.texture(output.name)}, data,
+                                        {"bytes_per_row": side * 16, "rows_per_image": side},
+                                        (side, side, 1))
+            self._key = key
+        return self.vpls
+
+    def outputs(self, settings) -> list:
+        """The textures the view needs (allocated with the frame's, before it is recorded)."""
+        return list(OUTPUTS) + [o for p in self.passes(settings) for o in p.outputs]
+
+    def view(self, ctx, index: int):
+        """The frame's emissive light view (light view `index`, after the punctual lights'), or
+        None when no emitting triangle has area: ctx with the full-gather settings and the
+        emissive VPLs as its VPL source."""
+        s = ctx.settings
+        vpls = self.prepare(ctx.scene, ctx.gpu_scene, ctx.textures, s.emissive_vpls)
+        if vpls is None:
+            return None
+        if self._full is None or self._full[0] is not s:
+            self._full = (s, full_gather_settings(s))  # one object while the settings stand
+        return ctx.replace(settings=self._full[1], vpls=("emissive", vpl_side(s.emissive_vpls)),
+                           light_index=index, light_il=True, emissive_view=True)
+
+    def _instance(self, cls, settings):
+        key = (cls, cls.key(settings))
+        if key not in self._passes:
+            self._passes[key] = cls(self.gpu, settings)
+        return self._passes[key]
+
+    def passes(self, settings) -> list:
+        """The view's passes, in frame order, for the frame's `settings` (full gather)."""
+        from .passes.base import shadows_on
+
+        full = full_gather_settings(settings)
+        chosen = [EmissiveIndirectPass, EmissiveUpsamplePass]
+        if shadows_on(full):
+            chosen += [EmissiveBlockedPass, EmissiveBlurPass]
+        return [self._instance(cls, full) for cls in chosen]
+
+    def record(self, encoder, ctx, frame_blocked=None):
+        """The view: gather, upsample and (shadows on) trace and blur. `frame_blocked`: the
+        frame's own BlockedLightPass, whose counters (the checks after the frame) and VPL
+        chunking the emissive trace shares, so that loops cut short by the driver are seen and
+        split for both."""
+        for p in self.passes(ctx.settings):
+            if isinstance(p, EmissiveBlockedPass) and frame_blocked is not None:
+                p.stats, p.chunk = frame_blocked.stats, frame_blocked.chunk
+            p.record(encoder, ctx)
