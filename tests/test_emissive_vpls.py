@@ -226,3 +226,61 @@ def test_emissive_vpls_setting_is_checked_and_off_at_zero():
         Renderer(8, 8, emissive_vpls=-1)
     f = Renderer(32, 24, il="hybrid", emissive_vpls=0).render(lamp_scene(), buffers=["indirect"])
     assert f.stats["emissive_vpls"] == 0 and f.buffers["indirect"][..., :3].max() == 0  # dark spot
+
+
+def test_pipelined_frames_with_a_moving_emitter_equal_single_renders():
+    """Frames in flight (depth 3) rebuild the emissive VPLs at each frame's own geometry: bit
+    for bit what render() gives one frame at a time."""
+    from wgpu_il import Renderer
+    from wgpu_il.frameloop import FrameRequest
+
+    def move(i):
+        def prepare(scene):
+            m = np.eye(4)
+            m[:3, 3] = (0.15 * i, 0.05 * i, 0.0)
+            scene.set_transform("lamp", m)
+        return prepare
+
+    kw = dict(il="hybrid", shadows="grid", emissive_vpls=64)
+    requests = [FrameRequest(prepare=move(i)) for i in range(4)]
+    scene = lamp_scene(blocker=True)
+    expected = []
+    single = Renderer(40, 32, **kw)
+    for q in requests:
+        q.prepare(scene)
+        expected.append(single.render(scene, buffers=()))
+    got = list(Renderer(40, 32, **kw).frames(lamp_scene(blocker=True), requests, depth=3))
+    for i, (a, b) in enumerate(zip(got, expected)):
+        np.testing.assert_array_equal(a.color, b.color, err_msg=f"frame {i}")
+        assert a.stats["emissive_vpls"] == 64 and a.stats["segments_traced"] == b.stats["segments_traced"]
+    assert not np.array_equal(got[0].color, got[-1].color)
+
+
+def test_builtin_cornell_lamp_is_lit_by_its_lamp():
+    """`cornell_lamp`: no punctual light, the ceiling lamp lights the floor to ρ/π·∫ L_e cos
+    cos / r² dA (midpoint rule over the lamp; without indirect shadows no box hides it) within
+    2 %, and the lamp itself shows at its L_e."""
+    from wgpu_il import Renderer
+    from wgpu_il.scenes.builtins import CORNELL_LAMP_HALF, CORNELL_SIZE, make_cornell_lamp
+
+    scene = make_cornell_lamp()
+    assert scene.lights == []
+    f = Renderer(96, 96).render(scene, buffers=["indirect", "direct", "gbuffer.position"])
+    p = f.buffers["gbuffer.position"]
+    near = ((p[..., 3] > 0) & (np.abs(p[..., 1]) < 1e-4)
+            & (np.hypot(p[..., 0] + 0.15, p[..., 2] - 0.15) < 0.04))
+    x = p[near][:, :3].astype(np.float64)
+    hu, hv = CORNELL_LAMP_HALF
+    height = CORNELL_SIZE - 0.001
+    n = 200
+    gx, gz = np.meshgrid(((np.arange(n) + 0.5) / n * 2 - 1) * hu, ((np.arange(n) + 0.5) / n * 2 - 1) * hv)
+    r2 = (x[:, 0, None] - gx.ravel()) ** 2 + (x[:, 2, None] - gz.ravel()) ** 2 + height ** 2
+    lamp = scene.materials[-1]
+    e = lamp.emissive_radiance[0] * np.sum(height ** 2 / r2 ** 2, 1) * (4 * hu * hv / n ** 2)
+    expected = 0.73 / math.pi * e
+    ours = f.buffers["indirect"][near][:, 0]
+    print(f"cornell_lamp floor: {ours.mean():.4f} vs {expected.mean():.4f} W/(sr·m²)")
+    assert near.sum() > 10 and abs(ours.mean() / expected.mean() - 1) < 0.02
+    seen = (p[..., 3] > 0) & (np.abs(p[..., 1] - height) < 1e-4)
+    np.testing.assert_allclose(f.color[seen] - f.buffers["direct"][seen][:, :3],
+                               np.broadcast_to(lamp.emissive_radiance, (seen.sum(), 3)), rtol=1e-5)

@@ -33,9 +33,13 @@ from .passes.blocked import BlockedLightPass
 from .passes.blocked_blur import BlockedBlurPass
 from .passes.indirect import IndirectLightPass
 from .passes.upsample import BilateralUpsamplePass
+from .scene import DirectionalLight
 
 #: the VPLs' seed: a fixed stratified set, so that still frames are identical
 SEED = 0x15E
+#: the light of a scene lit by its emitters alone: the punctual passes run for it, at zero
+#: intensity (an RSM and a shadow map of nothing: their cost stays, their light is 0)
+UNLIT = DirectionalLight((0.0, -1.0, 0.0), intensity=0.0, name="none (emitters only)")
 #: the emissive VPL textures (size "emissive": S×S with S = ceil(√N); unused texels w = 0)
 OUTPUTS = tuple(Output(f"emissive.{name}", "rgba32float", "emissive")
                 for name in ("position", "normal", "flux"))
@@ -168,6 +172,20 @@ def emissive_irradiance(vpls: EmissiveVpls, x, n, d_min: float = 0.0) -> np.ndar
     return total
 
 
+def unlit_lights(scene, settings) -> list:
+    """The lights of a frame whose scene has none: [UNLIT] when it emits (its emitters light it;
+    the punctual passes need a light), with a warning when they cannot (il off or no emissive
+    VPLs); else [] (the renderer's "no light" error)."""
+    if not any(m.emits for m in scene.materials):
+        return []
+    if not EmissiveLight.wanted(settings, scene):
+        import warnings
+
+        warnings.warn(f"scene {scene.name!r} has no light, and with il='off' or emissive_vpls=0 "
+                      "its emitters light nothing: only they show", stacklevel=4)
+    return [UNLIT]
+
+
 # ----------------------------------------------------------------------------- the view's passes
 
 
@@ -258,12 +276,19 @@ class EmissiveLight:
             chosen += [EmissiveBlockedPass, EmissiveBlurPass]
         return [self._instance(cls, full) for cls in chosen]
 
-    def record(self, encoder, ctx, frame_blocked=None):
-        """The view: gather, upsample and (shadows on) trace and blur. `frame_blocked`: the
-        frame's own BlockedLightPass, whose counters (the checks after the frame) and VPL
-        chunking the emissive trace shares, so that loops cut short by the driver are seen and
-        split for both."""
+    def record(self, encoder, ctx, light_sum, frame_blocked=None):
+        """The view: gather, upsample and (shadows on) trace and blur, then its IL and blocked
+        IL into the lights' sums (`light_sum`, no direct light). `frame_blocked`: the frame's
+        own BlockedLightPass, whose counters (the checks after the frame) and VPL chunking the
+        emissive trace shares, so that loops cut short by the driver are seen and split for
+        both."""
         for p in self.passes(ctx.settings):
             if isinstance(p, EmissiveBlockedPass) and frame_blocked is not None:
                 p.stats, p.chunk = frame_blocked.stats, frame_blocked.chunk
             p.record(encoder, ctx)
+        light_sum.add_light(encoder, ctx, direct=False)
+
+    def count(self, ctx) -> int:
+        """Emissive VPLs of the frame of `ctx` (Frame.stats["emissive_vpls"]): 0 without the
+        view."""
+        return len(self.vpls) if any(c.emissive_view for c in ctx.light_views) else 0

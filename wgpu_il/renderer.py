@@ -14,7 +14,7 @@ import wgpu
 from . import gpu as g
 from .bindings import FRAME, frame_resources
 from .device import get_gpu
-from .emissive import EmissiveLight, vpl_side
+from .emissive import EmissiveLight, unlit_lights, vpl_side
 from .errors import PoolOverflowError, SceneError, SettingsError
 from .gpu_scene import CAMERA_VIEW, LIGHT_VIEW, GpuScene, material_layout
 from .layouts import CAMERA
@@ -46,7 +46,7 @@ from .passes.tonemap import TonemapPass
 from .passes.upsample import BilateralUpsamplePass
 from .passes.vpl_map import VplMapPass, vpl_map_on
 from .projection import camera_clip_from_world, camera_ray_basis
-from .scene import Camera, DirectionalLight, Scene
+from .scene import Camera, Scene
 from .settings import RenderSettings
 
 #: frames re-recorded at most per render for indirect shadows: one grid pool growth (to 1.25×
@@ -104,8 +104,6 @@ FRAME_PASSES = (
 #: composite and tonemap of the light-summed textures. Every other pass runs once per light.
 ONCE_BEFORE_LIGHTS = (GBufferPass, StructureBuildPass)
 ONCE_AFTER_LIGHTS = (TemporalFilterPass, CompositePass, TemporalHistoryPass, TonemapPass)
-#: the light of a scene lit by its emitters alone (emissive.py): the punctual passes need one
-UNLIT = DirectionalLight((0.0, -1.0, 0.0), intensity=0.0, name="none (emitters only)")
 #: what a light over the `max_il_lights` budget records: its direct light only
 DIRECT_PASSES = (ShadowMapPass, DirectLightPass, DirectTracedPass)
 
@@ -424,9 +422,7 @@ class Renderer:
         if lights is None:
             lights = [light] if light is not None else list(scene.lights)
         lights = [each for each in lights if each is not None]
-        if not lights and any(m.emits for m in scene.materials):
-            # lit by its emitters alone: the punctual passes run for a light of zero intensity
-            lights = [UNLIT]
+        lights = lights or unlit_lights(scene, self.settings)  # emitters alone (emissive.py)
         light = lights[0] if lights else None
         if camera is None:
             raise SceneError(f"scene {scene.name!r} has no camera: pass camera=Camera.look_at(...) "
@@ -547,8 +543,7 @@ class Renderer:
                 stats["vpl_evaluations"] += far_vpl_evaluations(s)
             stats["vpl_evaluations"] *= ctx.light_stats[3]
         stats["lights"], stats["light_views"], stats["il_lights"] = ctx.light_stats[:3]
-        emissive = [c for c in ctx.light_views if c.emissive_view]
-        stats["emissive_vpls"] = len(self._emissive.vpls) if emissive else 0
+        stats["emissive_vpls"] = self._emissive.count(ctx)
         stats.update(shadow_stats)
         return Frame(color=None if hdr is None else hdr[..., :3].copy(),
                      image=None if display is None else display[..., :3].copy(), buffers=data,
@@ -614,10 +609,8 @@ class Renderer:
         for c in contexts:
             self._light_kind = c.light_kind
             if c.emissive_view:  # its own passes, no direct light (emissive.py)
-                blocked = self._instance_of(BlockedLightPass, first.settings) \
-                    if shadows_on(c.settings) else None
-                self._emissive.record(encoder, c, blocked)
-                self._light_sum.add_light(encoder, c, direct=False)
+                self._emissive.record(encoder, c, self._light_sum, self._instance_of(
+                    BlockedLightPass, first.settings) if shadows_on(c.settings) else None)
                 continue
             for p in self.active_passes():
                 if not isinstance(p, once) and (c.light_il or isinstance(p, DIRECT_PASSES)):

@@ -1,4 +1,5 @@
-"""Built-in scenes, in metres, +Y up: `cornell`, `occluder` and the procedural `atrium`
+"""Built-in scenes, in metres, +Y up: `cornell` (`cornell4`: four lights; `cornell_lamp`: lit
+by its emissive ceiling lamp alone), `occluder` and the procedural `atrium`
 (`atrium:DETAIL`, ~10k to ≥1M triangles, see atrium.py).
 
 The first two are small enough (< 200 triangles) to check by hand and by brute-force ray
@@ -122,6 +123,30 @@ def make_cornell4() -> Scene:
     return scene
 
 
+#: the classic Cornell box's ceiling lamp: 130 × 105 mm
+CORNELL_LAMP_HALF = (0.065, 0.0525)
+
+
+def make_cornell_lamp() -> Scene:
+    """The Cornell box lit as the original is, by the emissive lamp in its ceiling (issue 15):
+    a 130 × 105 mm quad 1 mm under the ceiling facing down, white L_e chosen so that the floor
+    under it reflects about CORNELL_FLOOR_RADIANCE (E ≈ L_e·A/h² for a lamp small against its
+    height h), and no punctual light: its emissive VPLs light the box."""
+    scene = make_cornell()
+    s = CORNELL_SIZE
+    hu, hv = CORNELL_LAMP_HALF
+    height = s - 0.001
+    albedo = float(scene.materials[0].base_color[0])
+    strength = CORNELL_FLOOR_RADIANCE * math.pi * height**2 / (albedo * 4 * hu * hv)
+    scene.materials.append(Material("lamp", [0.78, 0.78, 0.78, 1.0], emissive=[1.0, 1.0, 1.0],
+                                    emissive_strength=strength))
+    scene.meshes.append(_panel("lamp", (0, height, 0), (0, -1, 0), (1, 0, 0), hu, hv,
+                               len(scene.materials) - 1))
+    scene.lights = []
+    scene.name = "cornell_lamp"
+    return scene
+
+
 # ----------------------------------------------------------------------------- occluder
 
 #: (xmin, xmax, zmin, zmax) on the floor (y = 0): just behind the blocker as seen from the wall,
@@ -197,7 +222,8 @@ def make_atrium(detail: int = 1, blocker_offset: float = 0.0) -> Scene:
     return make(detail, blocker_offset)
 
 
-BUILTIN_SCENES = {"cornell": make_cornell, "cornell4": make_cornell4, "occluder": make_occluder,
+BUILTIN_SCENES = {"cornell": make_cornell, "cornell4": make_cornell4,
+                  "cornell_lamp": make_cornell_lamp, "occluder": make_occluder,
                   "atrium": make_atrium}
 #: built-ins that take an integer parameter as "NAME:N" (the atrium's detail)
 PARAMETRIC_SCENES = ("atrium",)

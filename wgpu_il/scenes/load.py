@@ -96,13 +96,14 @@ def choose_lights(scene: Scene, choice: str | None = None, given: int = 0) -> Sc
 
 
 def require_camera_and_light(scene: Scene):
-    """Return (camera, light), or raise SceneError saying what to pass for whichever is missing."""
+    """Return (camera, light), or raise SceneError saying what to pass for whichever is missing.
+    A scene with an emissive material needs no light (light None): its emitters light it."""
     problems = []
     if scene.camera is None:
         problems.append(
             f"scene '{scene.name}' has no camera: add a perspective camera to the file, or pass "
             f"camera=Camera.look_at(...) (CLI: --camera {CAMERA_SPEC})")
-    if scene.light is None:
+    if scene.light is None and not any(m.emits for m in scene.materials):
         problems.append(
             f"scene '{scene.name}' has no spot or directional light: add a KHR_lights_punctual "
             f"spot/directional light to the file, or pass light=SpotLight.look_at(...) / "
