@@ -306,3 +306,16 @@ def test_emission_matches_mitsuba_area_emitter():
         assert rel_rmse < (1e-6 if scene.materials[1].emissive_texture is None else 6e-3)
         # Mitsuba sees no emission anywhere else (the floor is not an emitter)
         assert np.all(reference[mesh == 0] == 0)
+
+
+def test_path_traced_reference_refuses_emissive_scenes_in_one_line():
+    """render_reference traces delta lights only: an emitting scene is refused, not compared
+    wrongly (its emission is checked through render_emission instead)."""
+    from test_fidelity import _mitsuba
+
+    from wgpu_il.errors import WgpuIlError
+    from wgpu_il.fidelity.reference import render_reference
+
+    _mitsuba()
+    with pytest.raises(WgpuIlError, match=r"has emissive materials, which the path-traced references"):
+        render_reference(emissive_quad_scene(), 8, 8, 2)

@@ -227,6 +227,12 @@ def render_reference(scene: Scene, width: int = DEFAULT_SIZE[0], height: int = D
     if width < 3 or height < 3:
         raise ReferenceDataError(f"reference size must be at least 3×3, got {width}×{height}")
     camera, light = scene.camera, scene.light
+    if any(m.emits for m in scene.materials):
+        # the traced direct light assumes delta lights; emitters are area lights, not yet
+        # traced here (render_emission covers the emission the camera sees)
+        raise ReferenceDataError(f"scene {scene.name!r} has emissive materials, which the path-"
+                                 "traced references do not include yet: use a scene without "
+                                 "emission (the comparison would be wrong, not just noisy)")
     if camera is None or light is None:
         raise ReferenceDataError(f"scene {scene.name!r} needs a camera and a light for a reference")
     mi = import_mitsuba(variant)
