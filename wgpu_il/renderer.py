@@ -14,6 +14,7 @@ import wgpu
 from . import gpu as g
 from .bindings import FRAME, frame_resources
 from .device import get_gpu
+from .emissive import EmissiveLight, unlit_lights, vpl_side
 from .errors import PoolOverflowError, SceneError, SettingsError
 from .gpu_scene import CAMERA_VIEW, LIGHT_VIEW, GpuScene, material_layout
 from .layouts import CAMERA
@@ -169,6 +170,7 @@ class Renderer:
         #: (generation, group)) per light slot, made once and reused
         self._light_slots: list[list] = []
         self._light_sum = None
+        self._emissive = EmissiveLight(self.gpu)  # emissive meshes as a light view (emissive.py)
         #: the FrameContext of each light of the last frame (one: the single-light frame)
         self._frame_lights: list[FrameContext] = []
         #: the last frame's FrameContext (tools record single passes from it)
@@ -429,6 +431,7 @@ class Renderer:
         if lights is None:
             lights = [light] if light is not None else list(scene.lights)
         lights = [each for each in lights if each is not None]
+        lights = lights or unlit_lights(scene, self.settings)  # emitters alone (emissive.py)
         light = lights[0] if lights else None
         if camera is None:
             raise SceneError(f"scene {scene.name!r} has no camera: pass camera=Camera.look_at(...) "
@@ -466,10 +469,12 @@ class Renderer:
                 self._light_kind = other
                 passes = passes + self.active_passes()
         self._light_kind = kind
-        sum_outputs = list(LightSumPass.outputs) if len(views) > 1 else []
+        emissive = self._emissive.wanted(s, scene)
+        sum_outputs = list(LightSumPass.outputs) if len(views) + emissive > 1 else []
         sizes = self._sizes()
         self.textures.ensure([o for p in passes for o in p.outputs]
-                             + list(CompositePass.placeholders) + sum_outputs, sizes)
+                             + list(CompositePass.placeholders) + sum_outputs
+                             + (self._emissive.outputs(s) if emissive else []), sizes)
         passes = self.active_passes()
         projection = self._write_uniforms(camera, light, kind, gpu_scene)
         ctx = FrameContext(
@@ -488,6 +493,9 @@ class Renderer:
             self._light_context(ctx, i, *view).replace(
                 light_il=budget.casts_il(view[0]), light_shadowed=budget.is_shadowed(view[0]))
             for i, view in enumerate(views) if i > 0]
+        emissive_view = self._emissive.view(ctx, len(views)) if emissive else None
+        if emissive_view is not None:
+            self._frame_lights.append(emissive_view)
         ctx.light_views = tuple(self._frame_lights)
         ctx.light_stats = (len(lights), len(views), len(budget.il_lights),
                            sum(budget.casts_il(v[0]) for v in views), len(budget.shadowed))
@@ -512,7 +520,8 @@ class Renderer:
             sizes = {"full": full, "il": s.il_size, "rsm": (s.rsm_size, s.rsm_size),
                      "vpl": (s.vpl_size, s.vpl_size), "shadow": s.shadow_size,
                      "shadow_map": (self.shadow_map_size(),) * 2,
-                     "far_vpl": (s.far_size, s.far_size), "far_il": far_field_size(*full)}
+                     "far_vpl": (s.far_size, s.far_size), "far_il": far_field_size(*full),
+                     "emissive": (vpl_side(s.emissive_vpls),) * 2}
             self._sizes_cache = cached = (s, sizes)
         return cached[1]
 
@@ -548,6 +557,7 @@ class Renderer:
             stats["vpl_evaluations"] *= ctx.light_stats[3]
         stats["lights"], stats["light_views"], stats["il_lights"] = ctx.light_stats[:3]
         stats["shadowed_lights"] = ctx.light_stats[4]
+        stats["emissive_vpls"] = self._emissive.count(ctx)
         stats.update(shadow_stats)
         return Frame(color=None if hdr is None else hdr[..., :3].copy(),
                      image=None if display is None else display[..., :3].copy(), buffers=data,
@@ -614,6 +624,10 @@ class Renderer:
         self._light_sum.begin()
         for c in contexts:
             self._light_kind = c.light_kind
+            if c.emissive_view:  # its own passes, no direct light (emissive.py)
+                self._emissive.record(encoder, c, self._light_sum, self._instance_of(
+                    BlockedLightPass, first.settings) if shadows_on(c.settings) else None)
+                continue
             for p in self.active_passes():
                 if isinstance(p, once) or not (c.light_il or isinstance(p, DIRECT_PASSES)):
                     continue

@@ -54,13 +54,15 @@ class LightSumPass(ComputePass):
         """A new frame: no light summed yet."""
         self.counts = {}
 
-    def add_light(self, encoder, ctx, il: bool = True, blocked: bool = True):
-        """After one light view's passes: its contributions (direct; IL when it casts indirect
-        light, `il`; blocked IL when it also traces indirect shadows, `blocked`) into each
-        texture's next sum. The first light always has all three (both budgets are ≥ 1)."""
+    def add_light(self, encoder, ctx, il: bool = True, blocked: bool = True, direct: bool = True):
+        """After one light view's passes: its contributions (direct, unless `direct` is false:
+        the emissive view has none; IL when it casts indirect light, `il`; blocked IL when it
+        also traces indirect shadows, `blocked`) into each texture's next sum. The first light
+        always has all three (both budgets are ≥ 1)."""
         t = ctx.textures
         for name in summed_textures(ctx.settings):
-            if (name != "direct" and not il) or (name == "shadow.blocked" and not blocked):
+            if ((name != "direct" and not il) or (name == "shadow.blocked" and not blocked)
+                    or (name == "direct" and not direct)):
                 continue
             index = self.counts.get(name, 0)
             self.counts[name] = index + 1
