@@ -1,9 +1,10 @@
-// Direct light: radiance of each G-buffer pixel lit by the spot/directional light, PCF-shadowed.
+// Direct light (direct_shadows="map", passes/direct.py): radiance of each G-buffer pixel lit by
+// the light (common/direct_light.wgsl), shadowed by PCF over the shadow map.
 #include <layouts>
 #include <bindings>
 #include <light>
+#include "common/direct_light.wgsl"
 
-override WORKGROUP: u32 = 8;
 override PCF_RADIUS: i32 = 1;  // (2r+1)² bilinear comparison taps: 3×3 by default
 
 
@@ -20,7 +21,7 @@ fn tangent_basis(n: vec3f) -> mat2x3f {
 // RSM's: passes/shadow_map.py). light.shadow = (normal offset in texels, texel side of the map,
 // PCF radius, map side S); sides and radius in the units of light.rsm.z, which the light kind's
 // view_scale turns into metres at x (wgsl/lights/).
-fn shadow_visibility(x: vec3f, n: vec3f, to_light: vec3f) -> f32 {
+fn light_visibility(x: vec3f, n: vec3f, to_light: vec3f) -> f32 {
     // World size of one shadow-map texel at x (it grows with distance for a perspective map).
     let to_world = view_scale(light, x);
     let texel_world = light.shadow.y * to_world;
@@ -51,31 +52,4 @@ fn shadow_visibility(x: vec3f, n: vec3f, to_light: vec3f) -> f32 {
     }
     let taps = f32((2 * PCF_RADIUS + 1) * (2 * PCF_RADIUS + 1));
     return lit / taps;
-}
-
-@compute @workgroup_size(WORKGROUP, WORKGROUP)
-fn main(@builtin(global_invocation_id) id: vec3u) {
-    let size = textureDimensions(direct_out);
-    if (id.x >= size.x || id.y >= size.y) {
-        return;
-    }
-    let pixel = vec2i(id.xy);
-    let position = textureLoad(gbuffer_position, pixel, 0);
-    if (position.w == 0.0) {
-        textureStore(direct_out, pixel, vec4f(0.0));  // background: no surface, no light
-        return;
-    }
-    let x = position.xyz;
-    let n = textureLoad(gbuffer_normal, pixel, 0).xyz;
-    let albedo = textureLoad(gbuffer_albedo, pixel, 0).rgb;
-    let s = sample_light(light, x);
-    let cos_theta = max(dot(n, s.to_light), 0.0);
-    var radiance = vec3f(0.0);
-    let falloff = cone_falloff(light, s.cos_alpha) * s.window;
-    if (cos_theta > 0.0 && falloff > 0.0) {
-        // L = ρ/π · c·I · f(α) · max(0, n·l) / r² · V   (docs/PIPELINE.md "Radiometry")
-        let irradiance = light.radiant.rgb * falloff * cos_theta * s.inv_r2;
-        radiance = albedo / PI * irradiance * shadow_visibility(x, n, s.to_light);
-    }
-    textureStore(direct_out, pixel, vec4f(radiance, 1.0));
 }
