@@ -5,26 +5,13 @@
 #include <layouts>
 #include <bindings>
 #include "common/bilateral.wgsl"
+#include "common/bilateral_pass.wgsl"
 
-override WORKGROUP: u32 = 8;
 // Window radius in low-res samples: 2 gives 5×5 taps, ±2σ of the default σ = 1 (BlurParams).
 override RADIUS: i32 = 2;
 
-
-@compute @workgroup_size(WORKGROUP, WORKGROUP)
-fn main(@builtin(global_invocation_id) id: vec3u) {
-    let size = params.size.zw;
-    if (id.x >= size.x || id.y >= size.y) {
-        return;
-    }
-    let pixel = vec2i(id.xy);
-    let position = textureLoad(gbuffer_position, pixel, 0);
-    if (position.w == 0.0) {
-        textureStore(blurred_out, pixel, vec4f(0.0));
-        return;
-    }
-    let n = textureLoad(gbuffer_normal, pixel, 0).xyz;
-    let depth = distance(position.xyz, camera.eye.xyz);
+// The blurred blocked IL at full-res pixel `pixel` (normal n, camera distance depth).
+fn filtered(pixel: vec2i, n: vec3f, depth: f32) -> vec3f {
     let scale_i = lowres_ratio();
     let c = lowres_position(pixel, scale_i);
     let centre = vec2i(floor(c + 0.5));
@@ -58,5 +45,9 @@ fn main(@builtin(global_invocation_id) id: vec3u) {
         sum = best_value;
         weight = 1.0;
     }
-    textureStore(blurred_out, pixel, vec4f(sum / weight, 1.0));
+    return sum / weight;
+}
+
+fn store_filtered(pixel: vec2i, value: vec4f) {
+    textureStore(blurred_out, pixel, value);
 }

@@ -3,23 +3,12 @@
 #include <bindings>
 #include "common/bilateral.wgsl"
 #include "common/bilateral_upsample.wgsl"
+#include "common/bilateral_pass.wgsl"
 
-override WORKGROUP: u32 = 8;
+fn filtered(pixel: vec2i, n: vec3f, depth: f32) -> vec3f {
+    return bilateral_upsample(pixel, n, depth);
+}
 
-
-@compute @workgroup_size(WORKGROUP, WORKGROUP)
-fn main(@builtin(global_invocation_id) id: vec3u) {
-    let size = params.size.zw;
-    if (id.x >= size.x || id.y >= size.y) {
-        return;
-    }
-    let pixel = vec2i(id.xy);
-    let position = textureLoad(gbuffer_position, pixel, 0);
-    if (position.w == 0.0) {
-        textureStore(upsampled_out, pixel, vec4f(0.0));
-        return;
-    }
-    let n = textureLoad(gbuffer_normal, pixel, 0).xyz;
-    let depth = distance(position.xyz, camera.eye.xyz);
-    textureStore(upsampled_out, pixel, vec4f(bilateral_upsample(pixel, n, depth), 1.0));
+fn store_filtered(pixel: vec2i, value: vec4f) {
+    textureStore(upsampled_out, pixel, value);
 }
