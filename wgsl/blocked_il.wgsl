@@ -12,6 +12,7 @@
 #include <bindings>
 #include "common/lighting.wgsl"
 #include "common/rsm_kernel.wgsl"
+#include "common/lowres_receiver.wgsl"
 #include "common/far_field.wgsl"
 // The shadow structure's trace, chosen when the pipeline is made (passes/structures/): it
 // defines trace_segment(p0, p1) -> Trace and its bindings come from the structure's
@@ -81,13 +82,12 @@ fn add_wide(a: vec2u, b: u32) -> vec2u {
 // One pixel's chunk of VPLs (the body of `trace`).
 fn trace_pixel(id: vec3u) -> PixelTrace {
     var r = PixelTrace(vec3f(0.0), 0u, 0u, 0u, vec2u(0u), vec2u(0u), true);
-    let full = receiver_pixel(id.xy, params.scale.xy, params.size.zw);
-    let position = textureLoad(gbuffer_position, full, 0);
-    if (position.w == 0.0) {
+    let surface = lowres_receiver(id.xy);
+    if (surface.position.w == 0.0) {
         return r;  // background
     }
-    let x = position.xyz;
-    let n = textureLoad(gbuffer_normal, full, 0).xyz;
+    let x = surface.position.xyz;
+    let n = surface.normal;
     let k = kernel_anchor(light_view.clip_from_world, params.scale.w, x);
     let offset = blocked.lift.x;
     let receiver = x + offset * n;  // lifted off its own surface

@@ -5,24 +5,13 @@
 #include <bindings>
 #include "common/lighting.wgsl"
 #include "common/rsm_kernel.wgsl"
+#include "common/lowres_gather.wgsl"
 #include "common/far_field.wgsl"
 
-override WORKGROUP: u32 = 8;
-
-
-@compute @workgroup_size(WORKGROUP, WORKGROUP)
-fn main(@builtin(global_invocation_id) id: vec3u) {
-    if (id.x >= params.size.x || id.y >= params.size.y) {
-        return;
-    }
-    let full = receiver_pixel(id.xy, params.scale.xy, params.size.zw);
-    let position = textureLoad(gbuffer_position, full, 0);
-    if (position.w == 0.0) {
-        textureStore(far_out, vec2i(id.xy), vec4f(0.0));
-        return;
-    }
-    let x = position.xyz;
-    let n = textureLoad(gbuffer_normal, full, 0).xyz;
+// Σ over the coarse VPLs at low-res pixel `low`.
+fn gathered(low: vec2u, surface: LowresReceiver) -> vec3f {
+    let x = surface.position.xyz;
+    let n = surface.normal;
     let k = kernel_anchor(light_view.clip_from_world, params.scale.w, x);
     var irradiance = vec3f(0.0);
     // Loop bounds are override constants (no uniform control flow: lavapipe's per-dispatch
@@ -43,5 +32,9 @@ fn main(@builtin(global_invocation_id) id: vec3u) {
             irradiance += vpl_irradiance(x, n, xc.xyz, nc, phi, cluster.w, params.scale.z);
         }
     }
-    textureStore(far_out, vec2i(id.xy), vec4f(irradiance, 1.0));
+    return irradiance;
+}
+
+fn store_gathered(low: vec2u, value: vec4f) {
+    textureStore(far_out, vec2i(low), value);
 }

@@ -3,8 +3,7 @@
 #include <bindings>
 #include "common/lighting.wgsl"
 #include "common/rsm_kernel.wgsl"
-
-override WORKGROUP: u32 = 8;
+#include "common/lowres_gather.wgsl"
 
 // The VPLs: the RSM itself, or a merged level of it (vpl_downsample.wgsl); "full" uses the RSM.
 // Running sum of the full gather across its chunks (one vec4 per low-res pixel).
@@ -24,22 +23,11 @@ fn vpl(x: vec3f, n: vec3f, t: vec2i) -> vec3f {
     return vpl_irradiance(x, n, xj.xyz, nj, phi.rgb, phi.w, params.scale.z);
 }
 
-@compute @workgroup_size(WORKGROUP, WORKGROUP)
-fn main(@builtin(global_invocation_id) id: vec3u) {
-    if (id.x >= params.size.x || id.y >= params.size.y) {
-        return;
-    }
-    let full = receiver_pixel(id.xy, params.scale.xy, params.size.zw);
-    let position = textureLoad(gbuffer_position, full, 0);
-    if (position.w == 0.0) {
-        // Background: 0 in every chunk, so it may be stored unconditionally. (A store nested in
-        // `if (params.rows.w == 1u)` here makes lavapipe (Mesa 22.3) leak ~300 KB of host
-        // memory per dispatch: see benchmarks/temporal_stability.md.)
-        textureStore(il_out, vec2i(id.xy), vec4f(0.0));
-        return;
-    }
-    let x = position.xyz;
-    let n = textureLoad(gbuffer_normal, full, 0).xyz;
+// The irradiance at low-res pixel `low` (of this chunk's rows and the chunks before, for the
+// full gather).
+fn gathered(low: vec2u, surface: LowresReceiver) -> vec3f {
+    let x = surface.position.xyz;
+    let n = surface.normal;
     var irradiance = vec3f(0.0);
     if (IL_MODE == IL_FULL) {
         // Reference: every texel, a band of rows per dispatch. Lavapipe ends an invocation's
@@ -47,10 +35,10 @@ fn main(@builtin(global_invocation_id) id: vec3u) {
         // at most FULL_GATHER_CHUNK (passes/indirect.py) and this sum runs across dispatches.
         // Mesa 22.3's lavapipe recompiles (and never frees) a copy of the pipeline at every
         // dispatch for loops and ifs whose conditions depend on uniforms alone (~240 KB of host
-        // memory per frame here). `opaque_zero` (0: position.w is 1 for every receiver that
-        // gets here) ties the loop bounds to per-invocation data, and the chunk bookkeeping
+        // memory per frame here). `opaque_zero` (0: surface.position.w is 1 for every receiver
+        // that gets here) ties the loop bounds to per-invocation data, and the chunk bookkeeping
         // uses select() and unconditional stores instead of uniform ifs; the sums are the same.
-        let opaque_zero = i32(min(position.w, 0.0));
+        let opaque_zero = i32(min(surface.position.w, 0.0));
         let r = i32(params.scale.w) + opaque_zero;
         let row_end = i32(params.rows.y) + opaque_zero;
         for (var ty = i32(params.rows.x); ty < row_end; ty++) {
@@ -58,7 +46,7 @@ fn main(@builtin(global_invocation_id) id: vec3u) {
                 irradiance += vpl(x, n, vec2i(tx, ty));
             }
         }
-        let index = id.y * params.size.x + id.x;
+        let index = low.y * params.size.x + low.x;
         // Earlier chunks' sum (the first chunk starts from 0). Every chunk stores its running
         // sum in partial_sum and in il_out; the last chunk's store is the one that remains.
         irradiance += select(vec3f(0.0), partial_sum[index].rgb, params.rows.z == 0u);
@@ -92,5 +80,9 @@ fn main(@builtin(global_invocation_id) id: vec3u) {
             }
         }
     }
-    textureStore(il_out, vec2i(id.xy), vec4f(irradiance, 1.0));
+    return irradiance;
+}
+
+fn store_gathered(low: vec2u, value: vec4f) {
+    textureStore(il_out, vec2i(low), value);
 }
