@@ -38,6 +38,7 @@
 // build_bindings of passes/structures/<structure>.py; group 1: big_args
 #include <bindings>
 #include "common/structure_build.wgsl"
+#include "common/lightmap_buckets.wgsl"
 
 override WORKGROUP: u32 = 64;
 // Triangles whose texel bounds hold more texels than this go to the row-per-invocation path
@@ -173,20 +174,6 @@ fn footprint(tri: u32) -> Footprint {
     return f;
 }
 
-// Buckets overlapping the depth range [d_lo, d_hi], padded by buckets.z, clamped to [0, B − 1]
-// (depths beyond the bucketed range fall into the end buckets, for triangles and segments
-// alike); log-spaced when buckets.w = 1 (spot: d = w > 0 wherever buckets are looked up).
-fn bucket_range(d_lo: f32, d_hi: f32) -> vec2u {
-    let top = f32(lightmap.dims.y) - 1.0;
-    var d = vec2f(d_lo, d_hi);
-    if (lightmap.buckets.w == 1.0) {
-        d = log(max(d, vec2f(1e-30)));
-    }
-    let a = (d.x - lightmap.buckets.x) * lightmap.buckets.y - lightmap.buckets.z;
-    let b = (d.y - lightmap.buckets.x) * lightmap.buckets.y + lightmap.buckets.z;
-    return vec2u(clamp(floor(vec2f(a, b)), vec2f(0.0), vec2f(top)));
-}
-
 // The buckets of the triangle's part over the (padded) square [lo, hi] (texel coordinates):
 // its plane's depth range at the square's corners, padded by PLANE_TOLERANCE of the terms' size
 // against the fit's rounding, within the triangle's own range.
@@ -221,7 +208,7 @@ fn texel_buckets(f: Footprint, lo: vec2f, hi: vec2f) -> vec2u {
     }
     // B = 1: bucket 0, chosen by a select rather than an early return on the uniform (see the
     // lavapipe leak in footprint)
-    return select(bucket_range(d_lo, d_hi), vec2u(0u), lightmap.dims.y == 1u);
+    return select(lightmap_bucket_range(d_lo, d_hi), vec2u(0u), lightmap.dims.y == 1u);
 }
 
 // Does edge (a → b)'s normal separate the polygon (vertices relative to the box centre) from the

@@ -21,6 +21,7 @@
 // (lm_walk_list); `complete` says whether each reached a real exit.
 #include "common/trace_core.wgsl"
 #include "common/packed_hit.wgsl"
+#include "common/lightmap_buckets.wgsl"
 
 const LM_NONE: f32 = 1e30;  // "no further crossing on this axis"
 
@@ -53,18 +54,6 @@ fn lm_next_v(j: i32, step: i32, c0: vec4f, dc: vec4f, sign_y: f32) -> f32 {
     }
     let b = 1.0 - 2.0 * f32(k) / f32(s);  // v = k ⇔ y/w = 1 − 2k/S
     return lm_crossing(c0.y, dc.y, c0.w, dc.w, b, sign_y);
-}
-
-// As bucket_range in lightmap_build.wgsl (log-spaced when buckets.w = 1).
-fn lm_bucket_range(d_lo: f32, d_hi: f32) -> vec2u {
-    let top = f32(lightmap.dims.y) - 1.0;
-    var d = vec2f(d_lo, d_hi);
-    if (lightmap.buckets.w == 1.0) {
-        d = log(max(d, vec2f(1e-30)));
-    }
-    let a = (d.x - lightmap.buckets.x) * lightmap.buckets.y - lightmap.buckets.z;
-    let b = (d.y - lightmap.buckets.x) * lightmap.buckets.y + lightmap.buckets.z;
-    return vec2u(clamp(floor(vec2f(a, b)), vec2f(0.0), vec2f(top)));
 }
 
 struct LmMailbox {
@@ -162,7 +151,7 @@ fn trace_lightmap(p0: vec3f, p1: vec3f) -> Trace {
             // depth is linear along the segment: its range while inside this texel
             let da = depth0 + depth_d * t;
             let db = depth0 + depth_d * t_next;
-            bucket = lm_bucket_range(min(da, db), max(da, db));
+            bucket = lightmap_bucket_range(min(da, db), max(da, db));
         }
         let base = (u32(cell.y) * s + u32(cell.x)) * buckets;
         var cut = false;
