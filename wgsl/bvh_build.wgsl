@@ -27,6 +27,7 @@
 // a random order: ~ln(k) of the k leaves below a node reach it).
 #include <layouts>
 #include <bindings>
+#include "common/blocker_triangles.wgsl"
 
 override WORKGROUP: u32 = 64;
 // Ancestors a leaf may walk: a Karras tree over 30-bit codes with 32-bit index tie-breaks is at
@@ -45,24 +46,6 @@ const REF_BIAS: u32 = 0x00800000u;
 // min x y z, max x y z as order-preserving bits, 2 unused); packed (trace nodes, 4 vec4f per
 // internal node, then 3 vec4f per leaf); state ([0] most ancestors a leaf walked, [1] overflow
 // bits).
-
-struct Triangle {
-    a: vec3f,
-    b: vec3f,
-    c: vec3f,
-}
-
-fn vertex(i: u32) -> vec3f {
-    return vec3f(positions[3u * i], positions[3u * i + 1u], positions[3u * i + 2u]);
-}
-
-fn load_triangle(t: u32) -> Triangle {
-    return Triangle(vertex(indices[3u * t]), vertex(indices[3u * t + 1u]), vertex(indices[3u * t + 2u]));
-}
-
-fn linear_index(id: vec3u, groups: vec3u) -> u32 {
-    return id.x + id.y * groups.x * WORKGROUP;
-}
 
 // Float bits whose unsigned order is the floats' order (negative floats: all bits flipped).
 fn ordered_bits(f: f32) -> u32 {
@@ -84,28 +67,13 @@ fn expand_bits(v: u32) -> u32 {
     return x;
 }
 
-// Blocker triangle i of the ranges; the loop ends on its data as well as its bound: a loop whose exit
-// depends on uniforms alone makes lavapipe (Mesa 22.3) inline them into a fresh pipeline copy at
-// every dispatch and never free it (~140 KB of host memory per frame in this small shader).
-fn blocker_triangle_of(i: u32) -> u32 {
-    var rest = i;
-    var tri = END;
-    for (var r = 0u; r < bvh.walk.y && tri == END; r++) {
-        let range = blocker_ranges[r];
-        let inside = rest < range.y;
-        tri = select(END, range.x + rest, inside);
-        rest = select(rest - range.y, rest, inside);
-    }
-    return tri;
-}
-
 @compute @workgroup_size(WORKGROUP)
 fn morton(@builtin(global_invocation_id) id: vec3u, @builtin(num_workgroups) groups: vec3u) {
     let i = linear_index(id, groups);
     if (i >= bvh.dims.z) {
         return;
     }
-    let tri = blocker_triangle_of(i);
+    let tri = blocker_triangle(i, bvh.walk.y);
     let t = load_triangle(tri);
     // the box centre, not the centroid: min, max and ·½ round the same on every GPU and numpy
     let centre = (min(min(t.a, t.b), t.c) + max(max(t.a, t.b), t.c)) * 0.5;

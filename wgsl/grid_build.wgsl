@@ -8,15 +8,15 @@
 //               triangles covering more than BIG_CELLS cells are queued instead
 //   prepare_big one invocation: indirect dispatch arguments for insert_big
 //   insert_big  one invocation per (queued triangle, row of its cells along x)
-//
-// Splitting big triangles into rows keeps every invocation's loop work small: lavapipe stops a
-// shader invocation's loops after 65,535 iterations in total (all loops together, nesting does
-// not help), and on a GPU one thread walking 262,144 cells would serialise the build.
+// (clear: common/structure_build.wgsl; the cell walk, prepare_big, insert_big:
+// common/grid_insert.wgsl, shared with occupancy_build.wgsl)
 #include <layouts>
 // build_bindings of passes/structures/<structure>.py; group 1: big_args
 #include <bindings>
 #include "common/grid_cells.wgsl"
+#include "common/grid_space.wgsl"
 #include "common/structure_build.wgsl"
+#include "common/grid_insert.wgsl"
 
 override WORKGROUP: u32 = 64;
 // Triangles whose bounding box covers more cells than this go to the row-per-invocation path.
@@ -39,13 +39,8 @@ override CELL_PAD: f32 = 1e-4;
 // big_args: indirect dispatch arguments of insert_big (x, y, z): a group of its own, bound only for
 // prepare_big, because a dispatch may not read a buffer as INDIRECT while it is bound as storage.
 
-fn cell_index(c: vec3i) -> u32 {
-    let n = grid.dims.x;
-    return (u32(c.z) * n + u32(c.y)) * n + u32(c.x);
-}
-
 // Test cell c and, on overlap, push triangle `tri` onto its list.
-fn insert_if_overlapping(t: Triangle, tri: u32, c: vec3i) {
+fn add_to_cell(t: Triangle, tri: u32, c: vec3i) {
     let h = 0.5 * grid.cell.xyz;
     let centre = grid.origin.xyz + (vec3f(c) + 0.5) * grid.cell.xyz;
     if (!triangle_overlaps_box(t, centre, h)) {
@@ -53,21 +48,16 @@ fn insert_if_overlapping(t: Triangle, tri: u32, c: vec3i) {
     }
     let i = atomicAdd(&state[0], 1u);
     if (i < grid.dims.y) {
-        nodes[i] = vec2u(tri, atomicExchange(&head[cell_index(c)], i));
+        nodes[i] = vec2u(tri, atomicExchange(&head[grid_cell_index(c)], i));
     } else {
         atomicOr(&state[1], NODES_FULL);
     }
 }
 
-@compute @workgroup_size(WORKGROUP)
-fn clear(@builtin(global_invocation_id) id: vec3u, @builtin(num_workgroups) groups: vec3u) {
-    let i = linear_index(id, groups);
+fn clear_item(i: u32) {
     let n = grid.dims.x;
     if (i < n * n * n) {
         atomicStore(&head[i], LIST_END);
-    }
-    if (i == 0u) {
-        reset_state();
     }
 }
 
@@ -77,46 +67,10 @@ fn insert(@builtin(global_invocation_id) id: vec3u, @builtin(num_workgroups) gro
     if (i >= grid.dims.z) {
         return;
     }
-    let tri = blocker_triangle(i);
+    let tri = blocker_triangle(i, grid.walk.y);
     let t = load_triangle(tri);
     packed[3u * tri] = vec4f(t.a, 0.0);
     packed[3u * tri + 1u] = vec4f(t.b, 0.0);
     packed[3u * tri + 2u] = vec4f(t.c, 0.0);
-    let r = cell_range(t);
-    let n = r.hi - r.lo + 1;
-    if (u32(n.x) * u32(n.y) * u32(n.z) > BIG_CELLS) {
-        queue_big(tri, u32(n.y) * u32(n.z), grid.walk.z);
-        return;
-    }
-    // Three nested per-axis loops: at most BIG_CELLS cells in all.
-    for (var z = r.lo.z; z <= r.hi.z; z++) {
-        for (var y = r.lo.y; y <= r.hi.y; y++) {
-            for (var x = r.lo.x; x <= r.hi.x; x++) {
-                insert_if_overlapping(t, tri, vec3i(x, y, z));
-            }
-        }
-    }
-}
-
-@compute @workgroup_size(1)
-fn prepare_big() {
-    // one invocation per cell row of the queued triangle with the most rows (≤ N²)
-    write_big_args(grid.walk.z);
-}
-
-@compute @workgroup_size(WORKGROUP)
-fn insert_big(@builtin(global_invocation_id) id: vec3u) {
-    let tri = big[id.y];
-    let t = load_triangle(tri);
-    let r = cell_range(t);
-    let n = r.hi - r.lo + 1;
-    let row = id.x;
-    if (row >= u32(n.y) * u32(n.z)) {
-        return;
-    }
-    let y = r.lo.y + i32(row % u32(n.y));
-    let z = r.lo.z + i32(row / u32(n.y));
-    for (var x = r.lo.x; x <= r.hi.x; x++) {  // at most N iterations
-        insert_if_overlapping(t, tri, vec3i(x, y, z));
-    }
+    insert_into_cells(t, tri);
 }

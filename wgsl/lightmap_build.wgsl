@@ -58,22 +58,6 @@ override PLANE_TOLERANCE: f32 = 1e-2;
 // [1] overflow bits, [2] big triangles queued, [3] most texel rows of a queued triangle
 // packed: the blocker triangles' vertices, 3 per triangle (by global triangle index), for the trace.
 
-fn vertex(i: u32) -> vec3f {
-    return vec3f(positions[3u * i], positions[3u * i + 1u], positions[3u * i + 2u]);
-}
-
-fn blocker_triangle(i: u32) -> u32 {
-    var rest = i;
-    for (var r = 0u; r < lightmap.walk.y; r++) {
-        let range = blocker_ranges[r];
-        if (rest < range.y) {
-            return range.x + rest;
-        }
-        rest -= range.y;
-    }
-    return LIST_END;
-}
-
 // The triangle's projection into the map: its part in front of the near region as a convex
 // polygon (3 or 4 vertices, p[3] = p[0] for a triangle, so four edges are always tested), in
 // texel coordinates (u right, v down), with its bounds, texel range and bucket range.
@@ -278,15 +262,10 @@ fn insert_if_overlapping(f: Footprint, tri: u32, texel: vec2i) {
     }
 }
 
-@compute @workgroup_size(WORKGROUP)
-fn clear(@builtin(global_invocation_id) id: vec3u, @builtin(num_workgroups) groups: vec3u) {
-    let i = linear_index(id, groups);
+fn clear_item(i: u32) {
     let s = lightmap.dims.x;
     if (i <= s * s * lightmap.dims.y) {  // the texel lists and the near list
         atomicStore(&head[i], LIST_END);
-    }
-    if (i == 0u) {
-        reset_state();
     }
 }
 
@@ -296,7 +275,7 @@ fn insert(@builtin(global_invocation_id) id: vec3u, @builtin(num_workgroups) gro
     if (i >= lightmap.dims.w) {
         return;
     }
-    let tri = blocker_triangle(i);
+    let tri = blocker_triangle(i, lightmap.walk.y);
     packed[3u * tri] = vec4f(vertex(indices[3u * tri]), 0.0);
     packed[3u * tri + 1u] = vec4f(vertex(indices[3u * tri + 1u]), 0.0);
     packed[3u * tri + 2u] = vec4f(vertex(indices[3u * tri + 2u]), 0.0);

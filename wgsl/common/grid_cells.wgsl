@@ -1,33 +1,6 @@
-// Shared by the grid builds (grid_build.wgsl, occupancy_build.wgsl): blocker triangles and
-// the cells they overlap. The including shader declares `grid` (GridParams), `positions`,
-// `indices`, `blocker_ranges`, the override CELL_PAD and the constant LIST_END (0xffffffff).
-
-struct Triangle {
-    a: vec3f,
-    b: vec3f,
-    c: vec3f,
-}
-
-fn vertex(i: u32) -> vec3f {
-    return vec3f(positions[3u * i], positions[3u * i + 1u], positions[3u * i + 2u]);
-}
-
-fn load_triangle(t: u32) -> Triangle {
-    return Triangle(vertex(indices[3u * t]), vertex(indices[3u * t + 1u]), vertex(indices[3u * t + 2u]));
-}
-
-// The i-th blocker triangle: ranges list the chosen meshes' triangles (one range = all meshes).
-fn blocker_triangle(i: u32) -> u32 {
-    var rest = i;
-    for (var r = 0u; r < grid.walk.y; r++) {
-        let range = blocker_ranges[r];
-        if (rest < range.y) {
-            return range.x + rest;
-        }
-        rest -= range.y;
-    }
-    return LIST_END;
-}
+// Shared by the grid builds (grid_build.wgsl, occupancy_build.wgsl): the cells a blocker triangle
+// (common/blocker_triangles.wgsl) overlaps. The including shader declares `grid` (GridParams)
+// and the override CELL_PAD.
 
 struct CellRange {
     lo: vec3i,

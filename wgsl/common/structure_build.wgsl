@@ -1,25 +1,30 @@
-// What the grid, light-map and occupancy builds share (passes/grid.py, StructureBuild): the
-// state block, the linear index of a 2D-dispatched 1D problem, and the big-triangle queue that
+// What the grid, light-map and occupancy builds share (passes/structures/base.py,
+// StructureBuild): the `clear` stage, the state block, and the big-triangle queue that
 // insert_big drains one row per invocation through an indirect dispatch.
 //
-// The including shader declares the override WORKGROUP and these bindings:
+// The including shader defines `fn clear_item(i: u32)` (empty list head or flag word i, nothing
+// past its last) and declares the override WORKGROUP and these bindings:
 //   state: array<atomic<u32>, 4>  [0] nodes or cells counted, [1] overflow bits,
 //                                 [2] big triangles queued, [3] most rows of a queued triangle
 //   big: array<u32>               the queue
 //   big_args: array<u32, 4>       insert_big's indirect dispatch (group 1)
-
-
-// Linear invocation index of a 1D problem dispatched as a 2D grid of workgroups (beyond 65,535
-// workgroups in x the host spreads the dispatch over y).
-fn linear_index(id: vec3u, groups: vec3u) -> u32 {
-    return id.x + id.y * groups.x * WORKGROUP;
-}
+#include "common/blocker_triangles.wgsl"
 
 fn reset_state() {
     atomicStore(&state[0], 0u);
     atomicStore(&state[1], 0u);
     atomicStore(&state[2], 0u);
     atomicStore(&state[3], 0u);
+}
+
+// Stage 1, one invocation per list head or flag word: empty it; the first also resets the state.
+@compute @workgroup_size(WORKGROUP)
+fn clear(@builtin(global_invocation_id) id: vec3u, @builtin(num_workgroups) groups: vec3u) {
+    let i = linear_index(id, groups);
+    clear_item(i);
+    if (i == 0u) {
+        reset_state();
+    }
 }
 
 // Queue triangle `tri`, `rows` rows of cells or texels, for insert_big; past the queue's
