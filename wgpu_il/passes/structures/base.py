@@ -24,7 +24,7 @@ import wgpu
 from ... import gpu as g
 from ...bindings import Group, Storage, Uniform, compute_pipelines
 from ...errors import DeviceLimitError, PoolOverflowError, SceneError
-from ...layouts import GRID_PARAMS, LIST_END, NODES_FULL
+from ...layouts import BIG_FULL, GRID_PARAMS, LIST_END, NODES_FULL
 
 NODE_BYTES = 8  # {triangle, next}: two u32
 #: workgroup size of the 1D build dispatches: 64 invocations fill a wave on every vendor
@@ -249,6 +249,32 @@ class StructureBuild(ShadowStructure):
             self._bind_group = self.build_group.bind_group(self.device, resources)
             self._bind_key = key
 
+    def build_resources(self) -> dict:
+        """Binding name → buffer for the build's own bindings: all of `build_bindings` but the
+        geometry, the blocker ranges, the state block and the big-triangle queue (`record`)."""
+        raise NotImplementedError
+
+    #: list heads or flag words the clear stage empties (one invocation each)
+    clear_items = 0
+
+    def record(self, encoder, timer):
+        """Write the uniforms, bind the geometry, the state block, the queue and the subclass's
+        `build_resources()`, and record the four-stage build over `clear_items`."""
+        self.write_params()
+        positions, indices = self._geometry
+        self._bind(self.generation + (id(self.state), id(self.big)), {
+            **self.build_resources(), "positions": positions, "indices": indices,
+            "blocker_ranges": self.ranges, "state": self.state, "big": self.big})
+        self.record_build(encoder, timer, self.clear_items, self.setup.triangles)
+
+    def _check_big_queue(self, st: dict, build: str, each_covers: str, fix: str):
+        """check()'s queue step: PoolOverflowError when more big triangles (each covering more
+        than `each_covers`) were queued than the queue holds."""
+        if st["overflow"] & BIG_FULL:
+            raise PoolOverflowError(
+                f"{build}: {st['big']} triangles each cover more than {each_covers}; at most "
+                f"{BIG_CAPACITY} such triangles per frame: {fix}")
+
     def record_build(self, encoder, timer, clear_items: int, triangles: int):
         """Record the build as one timed compute pass of four stages: clear `clear_items` list
         heads or flag words, insert every blocker triangle, then queue the big triangles and
@@ -392,8 +418,11 @@ def blocker_ranges(scene, gpu_scene, blockers) -> np.ndarray:
 
 
 def blocker_bounds(scene, gpu_scene, blockers, ranges) -> np.ndarray:
-    """(2, 3) min/max corner of the chosen meshes' vertices: from their contiguous vertex ranges
+    """(2, 3) min/max corner of the chosen meshes' vertices (`blockers` None: every mesh, the
+    scene's bounds, float64; GpuScene keeps them current): from their contiguous vertex ranges
     (GpuScene.ranges) when the scene has them, else by gathering the triangles' vertices."""
+    if blockers is None:
+        return np.array(gpu_scene.bounds, np.float64)
     points = gpu_scene.world_positions
     mesh_ranges = getattr(gpu_scene, "ranges", None)
     if mesh_ranges is not None and len(mesh_ranges) == len(scene.meshes):

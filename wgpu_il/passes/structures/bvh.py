@@ -151,10 +151,7 @@ class BvhStructure(ShadowStructure):
         """Resolve the blocker box and ranges for this frame's geometry."""
         chosen = None if blockers is None else tuple(blockers)
         ranges = blocker_ranges(scene, gpu_scene, blockers)
-        if blockers is None:
-            box_points = np.array(gpu_scene.bounds)
-        else:
-            box_points = blocker_bounds(scene, gpu_scene, chosen, ranges)
+        box_points = blocker_bounds(scene, gpu_scene, chosen, ranges)
         setup = BvhSetup(np.asarray(box_points.min(axis=0), np.float64),
                          np.asarray(box_points.max(axis=0), np.float64), ranges,
                          scene_offset(gpu_scene), int(ranges[:, 1].sum()))

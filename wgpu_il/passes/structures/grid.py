@@ -18,8 +18,8 @@ import numpy as np
 
 from ... import gpu as g
 from ...bindings import Storage, Uniform
-from ...errors import DeviceLimitError, PoolOverflowError
-from ...layouts import BIG_FULL, GRID_PARAMS
+from ...errors import DeviceLimitError
+from ...layouts import GRID_PARAMS
 from .base import (
     BIG_CAPACITY,
     LIST_CHUNK,
@@ -112,10 +112,7 @@ class GridPass(ListStructureBuild):
         structure = (id(gpu_scene), id(gpu_scene.indices), gpu_scene.triangle_count, n, chosen)
         ranges = blocker_ranges(scene, gpu_scene, blockers)
         points = gpu_scene.world_positions
-        if blockers is None:
-            box_points = np.array(gpu_scene.bounds)  # kept current by GpuScene
-        else:
-            box_points = blocker_bounds(scene, gpu_scene, chosen, ranges)
+        box_points = blocker_bounds(scene, gpu_scene, chosen, ranges)
         origin, cell = grid_box(box_points, n)
         offset = scene_offset(gpu_scene)
         if self.setup is not None and structure == self._structure_key:
@@ -169,26 +166,20 @@ class GridPass(ListStructureBuild):
 
     # -- the build -------------------------------------------------------------------------------
 
-    def record(self, encoder, timer):
-        self.write_params()
-        s = self.setup
-        positions, indices = self._geometry
-        self._bind(self.generation + (id(self.state), id(self.big)), {
-            "grid": self.params, "positions": positions, "indices": indices,
-            "blocker_ranges": self.ranges, "head": self.head, "nodes": self.nodes,
-            "state": self.state, "big": self.big, "packed": self.packed})
-        self.record_build(encoder, timer, s.n ** 3, s.triangles)
+    def build_resources(self) -> dict:
+        return {"grid": self.params, "head": self.head, "nodes": self.nodes, "packed": self.packed}
+
+    @property
+    def clear_items(self) -> int:
+        return self.setup.n ** 3  # one list head per cell
 
     def check(self) -> bool:
         """After a frame: True when the grid was complete. On node overflow grows the pool (the
         caller must then rebuild); raises PoolOverflowError when it cannot grow."""
         st = self.last_state = self.read_state()
         s = self.setup
-        if st["overflow"] & BIG_FULL:
-            raise PoolOverflowError(
-                f"grid build: {st['big']} triangles each cover more than {self.big_cells} cells of the "
-                f"{s.n}³ grid; at most {BIG_CAPACITY} such triangles per frame: lower `grid` "
-                f"(N={s.n}) or restrict `shadow_blockers`")
+        self._check_big_queue(st, "grid build", f"{self.big_cells} cells of the {s.n}³ grid",
+                              f"lower `grid` (N={s.n}) or restrict `shadow_blockers`")
         return self._grow_on_overflow(st, lambda needed, limit_nodes: (
             f"grid build: {s.triangles} blocker triangles in a {s.n}³ grid need {needed} list "
             f"nodes ({needed * NODE_BYTES >> 20} MiB), beyond this GPU's storage binding limit "

@@ -33,10 +33,9 @@ import numpy as np
 
 from ... import gpu as g
 from ...bindings import Storage, Uniform
-from ...errors import DeviceLimitError, PoolOverflowError
-from ...layouts import BIG_FULL, GRID_PARAMS, LIGHTMAP_PARAMS
+from ...errors import DeviceLimitError
+from ...layouts import GRID_PARAMS, LIGHTMAP_PARAMS
 from .base import (
-    BIG_CAPACITY,
     LIST_CHUNK,
     NODE_BYTES,
     STORAGE_RW,
@@ -273,10 +272,7 @@ class LightmapPass(ListStructureBuild):
         the near region, buckets and padding follow it; the pool estimate follows the mesh list)."""
         chosen = None if blockers is None else tuple(blockers)
         ranges = blocker_ranges(scene, gpu_scene, blockers)
-        if blockers is None:
-            box = np.array(gpu_scene.bounds, np.float64)
-        else:
-            box = blocker_bounds(scene, gpu_scene, chosen, ranges)
+        box = blocker_bounds(scene, gpu_scene, chosen, ranges)
         corners = np.array([[x, y, z] for x in box[:, 0] for y in box[:, 1] for z in box[:, 2]])
         offset = scene_offset(gpu_scene)
         setup = map_setup(projection.clip_from_world, light_is_spot, size, buckets, corners,
@@ -345,26 +341,22 @@ class LightmapPass(ListStructureBuild):
 
     # -- the build -------------------------------------------------------------------------------
 
-    def record(self, encoder, timer):
-        self.write_params()
-        s = self.setup
-        positions, indices = self._geometry
-        self._bind(self.generation + (id(self.state), id(self.big)), {
-            "lightmap": self.map_params, "positions": positions, "indices": indices,
-            "blocker_ranges": self.ranges, "head": self.head, "nodes": self.nodes,
-            "state": self.state, "big": self.big, "packed": self.packed})
-        self.record_build(encoder, timer, s.lists, s.triangles)
+    def build_resources(self) -> dict:
+        return {"lightmap": self.map_params, "head": self.head, "nodes": self.nodes,
+                "packed": self.packed}
+
+    @property
+    def clear_items(self) -> int:
+        return self.setup.lists  # the texel lists and the near list
 
     def check(self) -> bool:
         """After a frame: True when the map was complete. On node overflow grows the pool (the
         caller must then rebuild); raises PoolOverflowError when it cannot grow."""
         st = self.last_state = self.read_state()
         s = self.setup
-        if st["overflow"] & BIG_FULL:
-            raise PoolOverflowError(
-                f"light map build: {st['big']} triangles each cover more than {self.big_texels} "
-                f"texels of the {s.size}² map; at most {BIG_CAPACITY} such triangles per frame: "
-                "lower lightmap_size or restrict `shadow_blockers`")
+        self._check_big_queue(st, "light map build",
+                              f"{self.big_texels} texels of the {s.size}² map",
+                              "lower lightmap_size or restrict `shadow_blockers`")
         return self._grow_on_overflow(st, lambda needed, limit_nodes: (
             f"light map build: {s.triangles} blocker triangles in a {s.size}² map with "
             f"{s.buckets} bucket(s) need {needed} list nodes ({needed * NODE_BYTES >> 20} MiB), "

@@ -16,10 +16,9 @@ import numpy as np
 
 from ... import gpu as g
 from ...bindings import Storage, Uniform
-from ...errors import DeviceLimitError, PoolOverflowError
-from ...layouts import BIG_FULL, GRID_PARAMS
+from ...errors import DeviceLimitError
+from ...layouts import GRID_PARAMS
 from .base import (
-    BIG_CAPACITY,
     STORAGE_RW,
     StructureBuild,
     blocker_bounds,
@@ -76,10 +75,7 @@ class OccupancyPass(StructureBuild):
         """Resolve the grid box (the grid pass's: the blockers' padded bounds) for this frame."""
         chosen = None if blockers is None else tuple(blockers)
         ranges = blocker_ranges(scene, gpu_scene, blockers)
-        if blockers is None:
-            box_points = np.array(gpu_scene.bounds)
-        else:
-            box_points = blocker_bounds(scene, gpu_scene, chosen, ranges)
+        box_points = blocker_bounds(scene, gpu_scene, chosen, ranges)
         origin, cell = grid_box(box_points, n)
         offset = scene_offset(gpu_scene)
         self.configure(gpu_scene.positions, gpu_scene.indices,
@@ -121,27 +117,20 @@ class OccupancyPass(StructureBuild):
             origin=[*s.origin, s.offset], cell=[*s.cell, 0.0], inv_cell=[*(1.0 / s.cell), 0.0],
             dims=[s.n, 0, s.triangles, 0], walk=[1, len(s.ranges), self.big_capacity, self.skip]))
 
-    def record(self, encoder, timer):
-        self.write_params()
-        s = self.setup
-        positions, indices = self._geometry
-        self._bind(self.generation + (id(self.state), id(self.big)), {
-            "grid": self.params, "positions": positions, "indices": indices,
-            "blocker_ranges": self.ranges, "bits": self.head, "state": self.state,
-            "big": self.big})
-        # one clear invocation per 32-bit word of cell flags
-        self.record_build(encoder, timer, -(-s.n ** 3 // 32), s.triangles)
+    def build_resources(self) -> dict:
+        return {"grid": self.params, "bits": self.head}
+
+    @property
+    def clear_items(self) -> int:
+        return -(-self.setup.n ** 3 // 32)  # one 32-bit word of cell flags each
 
     def check(self) -> bool:
         """After a frame: True (no pool to grow); PoolOverflowError when the big-triangle queue
         overflowed."""
         st = self.last_state = self.read_state()
-        if st["overflow"] & BIG_FULL:
-            s = self.setup
-            raise PoolOverflowError(
-                f"occupancy build: {st['big']} triangles each cover more than {self.big_cells} "
-                f"cells of the {s.n}³ grid; at most {BIG_CAPACITY} such triangles per frame: "
-                f"lower `grid` (N={s.n}) or restrict `shadow_blockers`")
+        s = self.setup
+        self._check_big_queue(st, "occupancy build", f"{self.big_cells} cells of the {s.n}³ grid",
+                              f"lower `grid` (N={s.n}) or restrict `shadow_blockers`")
         return True
 
     def stats(self) -> dict:
