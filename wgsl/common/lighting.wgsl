@@ -21,6 +21,19 @@ fn range_window(r2: f32, inv_range: f32) -> f32 {
     return w * w;
 }
 
+// The sample of a light at `position` (w: 1 / range, 0: none) from x, as the positional kinds
+// (spot, point) share it: direction, inverse square and range window; cos_alpha (0 here) is the
+// kind's own.
+fn positional_light_sample(position: vec4f, x: vec3f) -> LightSample {
+    var s: LightSample;
+    let v = position.xyz - x;
+    let r2 = max(dot(v, v), 1e-12);
+    s.to_light = v * inverseSqrt(r2);
+    s.inv_r2 = 1.0 / r2;
+    s.window = range_window(r2, position.w);
+    return s;
+}
+
 // Irradiance at receiver (x, n) from a VPL of flux phi at (xj, nj) that stands for a patch of
 // area `area` (docs/VPL_FORM_FACTOR.md): the patch as a Lambertian disk of radius R, R² = A/π,
 // E = Φ/π · max(0, nj·ω) · max(0, −n·ω) / max(d² + R², d_min²), ω = (x − xj)/|x − xj|.

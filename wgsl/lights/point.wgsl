@@ -21,12 +21,7 @@ fn major_axis(d: vec3f) -> u32 {
 }
 
 fn sample_light(light: LightUniforms, x: vec3f) -> LightSample {
-    var s: LightSample;
-    let v = light.position.xyz - x;
-    let r2 = max(dot(v, v), 1e-12);
-    s.to_light = v * inverseSqrt(r2);
-    s.inv_r2 = 1.0 / r2;
-    s.window = range_window(r2, light.position.w);  // position.w: 1 / range (0: none)
+    var s = positional_light_sample(light.position, x);  // position.w: 1 / range (0: none)
     let d = -s.to_light;
     let cos_axis = dot(d, light.direction.xyz);
     // cos β to the face's axis; negative outside the face's share (no light from this face)

@@ -14,12 +14,7 @@ fn cone_falloff(light: LightUniforms, cos_alpha: f32) -> f32 {
 }
 
 fn sample_light(light: LightUniforms, x: vec3f) -> LightSample {
-    var s: LightSample;
-    let v = light.position.xyz - x;
-    let r2 = max(dot(v, v), 1e-12);
-    s.to_light = v * inverseSqrt(r2);
-    s.inv_r2 = 1.0 / r2;
-    s.window = range_window(r2, light.position.w);  // position.w: 1 / range (0: none)
+    var s = positional_light_sample(light.position, x);  // position.w: 1 / range (0: none)
     s.cos_alpha = dot(-s.to_light, light.direction.xyz);
     return s;
 }
