@@ -36,13 +36,9 @@ fn digit_of(key: u32) -> u32 {
     return (key >> radix.digit.x) & 15u;
 }
 
-@compute @workgroup_size(128)
-fn count(@builtin(workgroup_id) group: vec3u, @builtin(local_invocation_index) t: u32) {
-    if (t < DIGITS) {
-        atomicStore(&histogram[t], 0u);
-    }
-    workgroupBarrier();
-    let first = group.x * BLOCK + t * PER_THREAD;
+// How many of the PER_THREAD keys from `first` (one thread's, in count and scatter) have each
+// digit; keys past the count are not counted.
+fn digit_counts(first: u32) -> array<u32, 16> {
     var mine: array<u32, 16>;
     for (var d = 0u; d < DIGITS; d++) {
         mine[d] = 0u;
@@ -53,6 +49,17 @@ fn count(@builtin(workgroup_id) group: vec3u, @builtin(local_invocation_index) t
             mine[digit_of(keys_in[i])] += 1u;
         }
     }
+    return mine;
+}
+
+@compute @workgroup_size(128)
+fn count(@builtin(workgroup_id) group: vec3u, @builtin(local_invocation_index) t: u32) {
+    if (t < DIGITS) {
+        atomicStore(&histogram[t], 0u);
+    }
+    workgroupBarrier();
+    let first = group.x * BLOCK + t * PER_THREAD;
+    var mine = digit_counts(first);
     for (var d = 0u; d < DIGITS; d++) {
         if (mine[d] > 0u) {
             atomicAdd(&histogram[d], mine[d]);
@@ -104,16 +111,7 @@ fn scan(@builtin(local_invocation_index) t: u32) {
 @compute @workgroup_size(128)
 fn scatter(@builtin(workgroup_id) group: vec3u, @builtin(local_invocation_index) t: u32) {
     let first = group.x * BLOCK + t * PER_THREAD;
-    var mine: array<u32, 16>;
-    for (var d = 0u; d < DIGITS; d++) {
-        mine[d] = 0u;
-    }
-    for (var k = 0u; k < PER_THREAD; k++) {
-        let i = first + k;
-        if (i < radix.digit.y) {
-            mine[digit_of(keys_in[i])] += 1u;
-        }
-    }
+    var mine = digit_counts(first);
     for (var d = 0u; d < DIGITS; d++) {
         ranks[d][t] = mine[d];
     }
