@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .indirect import il_size, kernel_anchor, receiver_pixel, vpl_irradiance
+from .indirect import il_size, kernel_anchor, lowres_receivers, vpl_irradiance
 
 
 def kernel_weights(t0, sub, valid: bool, k: int, size: int) -> np.ndarray:
@@ -58,16 +58,10 @@ def far_field(gbuffer_position, gbuffer_normal, fine_vpls, coarse_vpls, clip_fro
     cp, cn, cf = (a.astype(float) for a in coarse_vpls)
     live = cp[..., 3] != 0
     out = np.zeros((low_h, low_w, 3))
-    for qy in range(low_h):
-        for qx in range(low_w):
-            px, py = receiver_pixel((qx, qy), (low_w, low_h), (full_w, full_h))
-            pos = gbuffer_position[py, px].astype(float)
-            if pos[3] == 0:
-                continue
-            x, n = pos[:3], gbuffer_normal[py, px, :3].astype(float)
-            t0, sub, valid = kernel_anchor(clip_from_world, size, x)
-            w = kernel_weights(t0, sub, valid, k, size)
-            phi = np.maximum(far_fluxes(fine_vpls[2], w, size // c), 0.0)
-            out[qy, qx] = vpl_irradiance(x, n, cp[live][:, :3], cn[live][:, :3], phi[live],
-                                         d_min, cf[live][:, 3]).sum(0)
+    for qx, qy, x, n in lowres_receivers(gbuffer_position, gbuffer_normal, (low_w, low_h)):
+        t0, sub, valid = kernel_anchor(clip_from_world, size, x)
+        w = kernel_weights(t0, sub, valid, k, size)
+        phi = np.maximum(far_fluxes(fine_vpls[2], w, size // c), 0.0)
+        out[qy, qx] = vpl_irradiance(x, n, cp[live][:, :3], cn[live][:, :3], phi[live],
+                                     d_min, cf[live][:, 3]).sum(0)
     return out

@@ -175,6 +175,20 @@ def receiver_pixel(low_xy, low_size, full_size) -> tuple[int, int]:
     return out[0], out[1]
 
 
+def lowres_receivers(gbuffer_position, gbuffer_normal, low_size):
+    """(qx, qy, x, n) of every low-res pixel with a surface, in float64: the G-buffer at its
+    receiver_pixel (wgsl/common/lowres_receiver.wgsl); background pixels (w = 0) are skipped."""
+    full_h, full_w = gbuffer_position.shape[:2]
+    low_w, low_h = low_size
+    for qy in range(low_h):
+        for qx in range(low_w):
+            px, py = receiver_pixel((qx, qy), (low_w, low_h), (full_w, full_h))
+            pos = gbuffer_position[py, px].astype(float)
+            if pos[3] == 0:
+                continue
+            yield qx, qy, pos[:3], gbuffer_normal[py, px, :3].astype(float)
+
+
 def kernel_anchor(clip_from_world, map_size: int, x, dtype=np.float32):
     """Project x into the texel space of a map_size² VPL map. Returns (t0, sub, valid):
     t0 = (tx, ty) the texel centre to its upper left, sub = (stx, sty) ∈ [0,1)², valid = the
@@ -290,45 +304,39 @@ def gather(mode: str, gbuffer_position, gbuffer_normal, vpls, clip_from_world, k
     map_size = vpls[0].shape[0]
     out = np.zeros((low_h, low_w, 3))
     slack = np.zeros((low_h, low_w, 3))
-    for qy in range(low_h):
-        for qx in range(low_w):
-            px, py = receiver_pixel((qx, qy), (low_w, low_h), (full_w, full_h))
-            pos = gbuffer_position[py, px].astype(float)
-            if pos[3] == 0:
-                continue
-            x, n = pos[:3], gbuffer_normal[py, px, :3].astype(float)
-            if mode == "full":
-                out[qy, qx] = full_sum(x, n, vpls, d_min)
-                if sensitivity:
-                    position, normal, flux = vpls
-                    live = position[..., 3] != 0
-                    slack[qy, qx] = vpl_rounding(x, n, position[live][:, :3], normal[live][:, :3],
-                                                 flux[live][:, :3], d_min, flux[live][:, 3]).sum(0)
-                continue
-            t0, sub, valid = kernel_anchor(clip_from_world, map_size, x)
-            if not valid:
-                continue
-            if mode == "kernel":
-                out[qy, qx] = nine_blocks(x, n, vpls, t0, sub, k, d_min)
-            elif mode == "naive4":
-                out[qy, qx] = naive4(x, n, vpls, t0, sub, k, d_min)
-            else:
-                raise ValueError(f"unknown IL mode {mode!r}")
+    for qx, qy, x, n in lowres_receivers(gbuffer_position, gbuffer_normal, (low_w, low_h)):
+        if mode == "full":
+            out[qy, qx] = full_sum(x, n, vpls, d_min)
             if sensitivity:
-                k0, k1, k2, k3 = (kernel_sum(x, n, vpls, t0, k, d_min, c)
-                                  for c in ((0, 0), (1, 0), (0, 1), (1, 1)))
-                sx, sy = sub
-                dx = (1 - sy) * (k1 - k0) + sy * (k3 - k2)
-                dy = (1 - sx) * (k2 - k0) + sx * (k3 - k1)
-                slack[qy, qx] = anchor_rounding(clip_from_world, map_size, x) * (np.abs(dx) + np.abs(dy))
-                # the union's texels, each with its weight in the blend (both forms agree)
-                wx = np.ones(k + 1)
-                wx[0], wx[-1] = 1 - sx, sx
-                wy = np.ones(k + 1)
-                wy[0], wy[-1] = 1 - sy, sy
-                offs = np.arange(k + 1) - (k - 1) // 2
-                ty, tx = np.meshgrid(t0[1] + offs, t0[0] + offs, indexing="ij")
-                p, nj, phi, area = _vpls_at(vpls, tx, ty)
-                weights = (wy[:, None] * wx[None, :])[..., None]
-                slack[qy, qx] += (weights * vpl_rounding(x, n, p, nj, phi, d_min, area)).reshape(-1, 3).sum(0)
+                position, normal, flux = vpls
+                live = position[..., 3] != 0
+                slack[qy, qx] = vpl_rounding(x, n, position[live][:, :3], normal[live][:, :3],
+                                             flux[live][:, :3], d_min, flux[live][:, 3]).sum(0)
+            continue
+        t0, sub, valid = kernel_anchor(clip_from_world, map_size, x)
+        if not valid:
+            continue
+        if mode == "kernel":
+            out[qy, qx] = nine_blocks(x, n, vpls, t0, sub, k, d_min)
+        elif mode == "naive4":
+            out[qy, qx] = naive4(x, n, vpls, t0, sub, k, d_min)
+        else:
+            raise ValueError(f"unknown IL mode {mode!r}")
+        if sensitivity:
+            k0, k1, k2, k3 = (kernel_sum(x, n, vpls, t0, k, d_min, c)
+                              for c in ((0, 0), (1, 0), (0, 1), (1, 1)))
+            sx, sy = sub
+            dx = (1 - sy) * (k1 - k0) + sy * (k3 - k2)
+            dy = (1 - sx) * (k2 - k0) + sx * (k3 - k1)
+            slack[qy, qx] = anchor_rounding(clip_from_world, map_size, x) * (np.abs(dx) + np.abs(dy))
+            # the union's texels, each with its weight in the blend (both forms agree)
+            wx = np.ones(k + 1)
+            wx[0], wx[-1] = 1 - sx, sx
+            wy = np.ones(k + 1)
+            wy[0], wy[-1] = 1 - sy, sy
+            offs = np.arange(k + 1) - (k - 1) // 2
+            ty, tx = np.meshgrid(t0[1] + offs, t0[0] + offs, indexing="ij")
+            p, nj, phi, area = _vpls_at(vpls, tx, ty)
+            weights = (wy[:, None] * wx[None, :])[..., None]
+            slack[qy, qx] += (weights * vpl_rounding(x, n, p, nj, phi, d_min, area)).reshape(-1, 3).sum(0)
     return (out, slack) if sensitivity else out
