@@ -31,6 +31,14 @@ def _normalized(v, what) -> np.ndarray:
     return a / n
 
 
+def _light_colour(color, intensity) -> np.ndarray:
+    """A light's colour as a float64 3-vector; colour and intensity checked non-negative."""
+    color = _vec3(color, "light colour")
+    if np.any(color < 0) or not (intensity >= 0 and math.isfinite(intensity)):
+        raise SceneError("light colour and intensity must be non-negative")
+    return color
+
+
 @dataclass
 class Material:
     name: str = "default"
@@ -205,9 +213,7 @@ class SpotLight:
     def __post_init__(self):
         self.position = _vec3(self.position, "spot light position")
         self.direction = _normalized(self.direction, "spot light direction")
-        self.color = _vec3(self.color, "light colour")
-        if np.any(self.color < 0) or not (self.intensity >= 0 and math.isfinite(self.intensity)):
-            raise SceneError("light colour and intensity must be non-negative")
+        self.color = _light_colour(self.color, self.intensity)
         if not (0.0 <= self.inner_cone_angle < self.outer_cone_angle <= math.pi / 2):
             raise SceneError(
                 "spot cone angles must satisfy 0 ≤ inner < outer ≤ π/2 (glTF), got "
@@ -238,9 +244,7 @@ class DirectionalLight:
 
     def __post_init__(self):
         self.direction = _normalized(self.direction, "directional light direction")
-        self.color = _vec3(self.color, "light colour")
-        if np.any(self.color < 0) or not (self.intensity >= 0 and math.isfinite(self.intensity)):
-            raise SceneError("light colour and intensity must be non-negative")
+        self.color = _light_colour(self.color, self.intensity)
 
     @property
     def radiant_color(self) -> np.ndarray:
@@ -260,9 +264,7 @@ class PointLight:
 
     def __post_init__(self):
         self.position = _vec3(self.position, "point light position")
-        self.color = _vec3(self.color, "light colour")
-        if np.any(self.color < 0) or not (self.intensity >= 0 and math.isfinite(self.intensity)):
-            raise SceneError("light colour and intensity must be non-negative")
+        self.color = _light_colour(self.color, self.intensity)
 
     @property
     def radiant_color(self) -> np.ndarray:
