@@ -45,6 +45,7 @@ import numpy as np
 
 from ..errors import SceneError
 from ..scene import Camera, Material, Mesh, Scene, SpotLight
+from .builtins import placement
 
 # ----------------------------------------------------------------------------- dimensions
 
@@ -271,15 +272,6 @@ def _sheet(centre, normal, u_axis, size, nu: int, nv: int, folds: float = 0.0, a
     return p, tri, uvs
 
 
-def _placement(x: float, y: float, z: float, yaw_degrees: float = 0.0) -> np.ndarray:
-    """World-from-object matrix: rotate about +Y by `yaw_degrees`, then translate."""
-    a = math.radians(yaw_degrees)
-    m = np.eye(4)
-    m[:3, :3] = [[math.cos(a), 0, math.sin(a)], [0, 1, 0], [-math.sin(a), 0, math.cos(a)]]
-    m[:3, 3] = (x, y, z)
-    return m
-
-
 def _box(name, size, material, transform=None) -> Mesh:
     """A closed box of `size` centred on the object origin (a rectangle extruded along Z:
     12 triangles, flat faces, outward normals), placed by `transform`."""
@@ -328,10 +320,10 @@ def make_atrium(detail: int = 1, blocker_offset: float = 0.0) -> Scene:
         y0 = y_base + height
         rows = []
         for z in (-cz, cz):  # long sides, along +X
-            frame = _placement(0.0, 0.0, z)
+            frame = placement(0.0, 0.0, z)
             rows.append(_arcade_row(-cx, len(xs) - 1, y0, y_top, m, frame))
         for x in (-cx, cx):  # short sides: the row's +X is the world's −Z (yaw 90°)
-            frame = _placement(x, 0.0, 0.0, 90.0)
+            frame = placement(x, 0.0, 0.0, 90.0)
             rows.append(_arcade_row(-cz, len(zs) - 1, y0, y_top, m, frame))
         meshes.append(_mesh(f"arcades_{storey}", rows, stone))
 
@@ -356,7 +348,7 @@ def make_atrium(detail: int = 1, blocker_offset: float = 0.0) -> Scene:
                            indices=tri, uvs=uv, material=mat))
 
     bx, by, bz = BLOCKER_CENTRE
-    meshes.append(_box("blocker", BLOCKER_SIZE, grey, _placement(bx + float(blocker_offset), by, bz, 20.0)))
+    meshes.append(_box("blocker", BLOCKER_SIZE, grey, placement(bx + float(blocker_offset), by, bz, 20.0)))
 
     # the spot: high above the south roof, into the courtyard toward the north cloths
     position = np.array([-4.0, 20.0, -8.0])

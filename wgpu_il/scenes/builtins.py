@@ -48,7 +48,7 @@ def _box(name: str, size, material: int, transform=None) -> Mesh:
                 normals=normals, transform=np.eye(4) if transform is None else transform)
 
 
-def _placement(x: float, y: float, z: float, yaw_degrees: float = 0.0) -> np.ndarray:
+def placement(x: float, y: float, z: float, yaw_degrees: float = 0.0) -> np.ndarray:
     """World-from-object matrix: rotate about +Y by `yaw_degrees`, then translate."""
     a = math.radians(yaw_degrees)
     m = np.eye(4)
@@ -83,8 +83,8 @@ def make_cornell() -> Scene:
         _panel("back_wall", (0, h, -h), (0, 0, 1), (1, 0, 0), h, h, white),
         _panel("left_wall", (-h, h, 0), (1, 0, 0), (0, 0, 1), h, h, red),
         _panel("right_wall", (h, h, 0), (-1, 0, 0), (0, 0, 1), h, h, green),
-        _box("tall_box", (0.165, 0.33, 0.165), white, _placement(-0.09, 0.165, -0.09, 15.0)),
-        _box("short_box", (0.165, 0.165, 0.165), white, _placement(0.10, 0.0825, 0.09, -18.0)),
+        _box("tall_box", (0.165, 0.33, 0.165), white, placement(-0.09, 0.165, -0.09, 15.0)),
+        _box("short_box", (0.165, 0.165, 0.165), white, placement(0.10, 0.0825, 0.09, -18.0)),
     ]
     light_height = s - 0.01
     albedo = float(materials[white].base_color[0])
@@ -167,8 +167,8 @@ def make_occluder() -> Scene:
                  Material("blocker_grey", [0.5, 0.5, 0.5, 1.0])]
     meshes = [
         _panel("floor", (0, 0, 0), (0, 1, 0), (1, 0, 0), 2.0, 2.0, grey),
-        _box("wall", (2.0, 1.5, 0.1), orange, _placement(0.0, 0.75, -1.05)),
-        _box("blocker", (0.6, 0.8, 0.05), blocker_grey, _placement(0.0, 0.4, -0.2)),
+        _box("wall", (2.0, 1.5, 0.1), orange, placement(0.0, 0.75, -1.05)),
+        _box("blocker", (0.6, 0.8, 0.05), blocker_grey, placement(0.0, 0.4, -0.2)),
     ]
     light_position = np.array([0.0, 1.0, -0.45])
     to_wall = np.asarray(OCCLUDER_WALL_CENTRE) - light_position
