@@ -47,3 +47,63 @@ def spot_over_plane():
                       outer_cone_angle=math.radians(40))
     camera = Camera.look_at((0, 4, 0.001), (0, 0, 0), up=(0, 0, -1), yfov_degrees=60)
     return Scene([plane_mesh()], [Material("grey", [0.5, 0.5, 0.5, 1])], [camera], [light], name="plane")
+
+
+def spot_radiance(light, albedo, x, n):
+    """ρ/π · c·I · f(α) · max(0, n·l) / r² with the glTF cone falloff, as PIPELINE.md states it
+    (computed here, independently of the shaders)."""
+    v = light.position - x
+    r2 = np.sum(v * v, -1)
+    to_light = v / np.sqrt(r2)[..., None]
+    cos_alpha = np.sum(-to_light * light.direction, -1)
+    ci, co = math.cos(light.inner_cone_angle), math.cos(light.outer_cone_angle)
+    scale = 1 / max(1e-3, ci - co)
+    f = np.clip(cos_alpha * scale - co * scale, 0, 1) ** 2
+    cos_theta = np.maximum(np.sum(n * to_light, -1), 0)
+    return np.asarray(albedo) / math.pi * light.radiant_color * (f * cos_theta / r2)[..., None]
+
+
+def triangle_soup(rng, count, sizes=(0.05, 0.2, 0.6), scale=(3.0, 1.5, 2.0)):
+    """count random triangles in the box [0, scale] (non-cubic), of mixed sizes (half-extents
+    drawn from `sizes`), a fifth of them axis-aligned (flat in one axis at a 0.1 m step)."""
+    scale = np.asarray(scale)
+    tris = []
+    for _ in range(count):
+        c = rng.uniform(0, 1, 3) * scale
+        size = rng.choice(list(sizes))
+        t = c + rng.uniform(-size, size, (3, 3))
+        if rng.uniform() < 0.2:  # axis-aligned
+            axis = rng.integers(0, 3)
+            t[:, axis] = np.round(c[axis], 1)
+        tris.append(t)
+    return np.array(tris)
+
+
+def grazing_segments(rng, tris, count, lo, hi, axis_parallel=True):
+    """(p0, p1, on_purpose): `count` (≥ 1700) random float32 segments in the box [lo, hi]: long
+    ones, 500 short ones, 300 ending on an edge midpoint, 600 grazing through an edge midpoint or
+    a vertex at mid-span (marked `on_purpose`) and, with `axis_parallel`, 300 parallel to an axis
+    (zero direction components: a box test's 1/d)."""
+    p0 = rng.uniform(lo, hi, (count, 3)).astype(np.float32)
+    p1 = rng.uniform(lo, hi, (count, 3)).astype(np.float32)
+    p1[:500] = p0[:500] + rng.normal(0, 0.1, (500, 3)).astype(np.float32)
+    pick = tris[rng.integers(0, len(tris), 300)]
+    p1[500:800] = pick[:, 0] + 0.5 * (pick[:, 1] - pick[:, 0])
+    pick = tris[rng.integers(0, len(tris), 600)]
+    through = np.concatenate([pick[:300, 1] + 0.5 * (pick[:300, 2] - pick[:300, 1]), pick[300:, 2]])
+    p1[800:1400] = 2 * through - p0[800:1400]
+    if axis_parallel:
+        p1[1400:1700] = p0[1400:1700]
+        axis = rng.integers(0, 3, 300)
+        p1[1400 + np.arange(300), axis] += rng.uniform(-1.5, 1.5, 300).astype(np.float32)
+    on_purpose = np.zeros(count, bool)
+    on_purpose[800:1400] = True
+    return p0, p1, on_purpose
+
+
+def move_blocker(scene, dx=0.8):
+    """Move the occluder scene's blocker dx metres along +x (a transform change only)."""
+    blocker = next(m for m in scene.meshes if m.name == "blocker")
+    moved = blocker.transform.copy()
+    moved[0, 3] += dx
+    blocker.transform = moved

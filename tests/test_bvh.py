@@ -8,6 +8,8 @@ import wgpu
 
 from wgpu_il.reference import bvh as ref
 
+from conftest import grazing_segments, move_blocker, triangle_soup
+
 
 class NoTimer:
     def writes(self, name):
@@ -15,19 +17,9 @@ class NoTimer:
 
 
 def random_scene(rng, count):
-    """A random soup in a non-cubic box: triangles of mixed sizes, some axis-aligned, and some
-    exact duplicates (equal Morton codes: the sort's stability and Karras' index tie-break)."""
-    scale = np.array([3.0, 1.5, 2.0])
-    tris = []
-    for _ in range(count):
-        c = rng.uniform(0, 1, 3) * scale
-        size = rng.choice([0.02, 0.2, 0.6])
-        t = c + rng.uniform(-size, size, (3, 3))
-        if rng.uniform() < 0.2:  # axis-aligned
-            axis = rng.integers(0, 3)
-            t[:, axis] = np.round(c[axis], 1)
-        tris.append(t)
-    tris = np.array(tris)
+    """A triangle soup (conftest.triangle_soup) with some exact duplicates (equal Morton codes:
+    the sort's stability and Karras' index tie-break)."""
+    tris = triangle_soup(rng, count, sizes=(0.02, 0.2, 0.6))
     dup = rng.integers(0, count, count // 10)
     tris[rng.integers(0, count, len(dup))] = tris[dup]
     return tris.astype(np.float32)
@@ -101,26 +93,6 @@ def test_two_dimensional_dispatch_builds_the_same(gpu):
     assert_matches_reference(bvh, tris)
 
 
-def segments(rng, tris, count, lo, hi):
-    """Random segments (some starting and ending outside the box), short ones, ones ending on
-    an edge, and grazing ones through an edge midpoint or a vertex (marked `on_purpose`)."""
-    p0 = rng.uniform(lo, hi, (count, 3)).astype(np.float32)
-    p1 = rng.uniform(lo, hi, (count, 3)).astype(np.float32)
-    p1[:500] = p0[:500] + rng.normal(0, 0.1, (500, 3)).astype(np.float32)
-    pick = tris[rng.integers(0, len(tris), 300)]
-    p1[500:800] = pick[:, 0] + 0.5 * (pick[:, 1] - pick[:, 0])
-    pick = tris[rng.integers(0, len(tris), 600)]
-    through = np.concatenate([pick[:300, 1] + 0.5 * (pick[:300, 2] - pick[:300, 1]), pick[300:, 2]])
-    p1[800:1400] = 2 * through - p0[800:1400]
-    # axis-parallel segments (zero direction components: the box test's 1/d)
-    p1[1400:1700] = p0[1400:1700]
-    axis = rng.integers(0, 3, 300)
-    p1[1400 + np.arange(300), axis] += rng.uniform(-1.5, 1.5, 300).astype(np.float32)
-    on_purpose = np.zeros(count, bool)
-    on_purpose[800:1400] = True
-    return p0, p1, on_purpose
-
-
 @pytest.mark.parametrize("seed,count", [(20, 60), (21, 150), (22, 400), (23, 1), (24, 2), (25, 3)])
 def test_traversal_matches_brute_force(gpu, seed, count):
     """≥ 10,000 segments over three scenes (and BVHs of 1, 2, 3 leaves): the BVH walk finds a hit exactly when the
@@ -134,7 +106,7 @@ def test_traversal_matches_brute_force(gpu, seed, count):
     tris = random_scene(rng, count)
     bvh, _ = build(gpu, tris)
     lo, hi = bvh.setup.lo - 0.5, bvh.setup.hi + 0.5
-    p0, p1, on_purpose = segments(rng, tris, 3500, lo, hi)
+    p0, p1, on_purpose = grazing_segments(rng, tris, 3500, lo, hi)
     r = trace_segments(bvh, p0, p1)
     assert r["structure_complete"].all() and r["brute_complete"].all()
     bvh_vs_brute = int((r["structure"] != r["brute"]).sum())
@@ -181,7 +153,7 @@ def test_refit_after_moving_equals_a_rebuild(gpu):
     rebuilt, _ = build(gpu, moved)
     assert_matches_reference(rebuilt, moved)
     lo, hi = moved.reshape(-1, 3).min(0) - 0.3, moved.reshape(-1, 3).max(0) + 0.3
-    p0, p1, _ = segments(rng, moved, 3000, lo, hi)
+    p0, p1, _ = grazing_segments(rng, moved, 3000, lo, hi)
     a, b = trace_segments(bvh, p0, p1), trace_segments(rebuilt, p0, p1)
     print(f"refit: mean nodes {a['steps'].mean():.2f} vs rebuild {b['steps'].mean():.2f}; "
           f"{int(a['structure'].sum())} of {len(p0)} blocked")
@@ -288,10 +260,7 @@ def test_moving_the_blocker_moves_the_bvh_shadow(refit):
     off = Renderer(128, 104, shadows="off", **settings).render(scene)
     r = Renderer(128, 104, shadows="bvh", bvh_refit=refit, **settings)
     before = r.render(scene)
-    blocker = next(m for m in scene.meshes if m.name == "blocker")
-    moved = blocker.transform.copy()
-    moved[0, 3] += 0.8
-    blocker.transform = moved
+    move_blocker(scene)
     after = r.render(scene)
     behind_new = (0.6, 1.0, -0.1, 0.2)
     old = [region(f, OCCLUDER_SHADOW_REGION) / region(off, OCCLUDER_SHADOW_REGION) for f in (before, after)]

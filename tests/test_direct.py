@@ -4,20 +4,7 @@ import math
 
 import numpy as np
 
-from conftest import box_mesh
-
-
-def expected_spot_radiance(light, albedo, x, n):
-    """ρ/π · c·I · f(α) · max(0, n·l) / r², glTF cone falloff, as PIPELINE.md states it."""
-    v = light.position - x
-    r2 = np.sum(v * v, -1)
-    to_light = v / np.sqrt(r2)[..., None]
-    cos_alpha = np.sum(-to_light * light.direction, -1)
-    ci, co = math.cos(light.inner_cone_angle), math.cos(light.outer_cone_angle)
-    scale = 1 / max(1e-3, ci - co)
-    f = np.clip(cos_alpha * scale - co * scale, 0, 1) ** 2
-    cos_theta = np.maximum(np.sum(n * to_light, -1), 0)
-    return albedo / math.pi * light.radiant_color * (f * cos_theta / r2)[..., None]
+from conftest import box_mesh, spot_radiance
 
 
 def test_vulkan_adapter(gpu):
@@ -57,7 +44,7 @@ def test_spot_radiance_on_plane(spot_over_plane):
     direct = frame.buffers["direct"][..., :3]
     assert not np.isnan(direct).any(), "unwritten texels"
     x = frame.buffers["gbuffer.position"][..., :3].astype(np.float64)
-    expected = expected_spot_radiance(scene.light, 0.5, x, np.array([0, 1, 0]))
+    expected = spot_radiance(scene.light, 0.5, x, np.array([0, 1, 0]))
     lit = expected[..., 0] > 0.02 * expected[..., 0].max()
     assert lit.sum() > 1000
     rel = np.abs(direct - expected)[lit] / expected[lit]
@@ -114,7 +101,7 @@ def test_box_shadow_region(spot_over_plane):
     frame = Renderer(128, 128, il="off").render(scene)
     x = frame.buffers["gbuffer.position"][..., :3].astype(np.float64)
     on_floor = np.abs(x[..., 1]) < 1e-4
-    unshadowed = expected_spot_radiance(scene.light, 0.5, x, np.array([0, 1, 0]))[..., 0]
+    unshadowed = spot_radiance(scene.light, 0.5, x, np.array([0, 1, 0]))[..., 0]
     direct = frame.buffers["direct"][..., 0]
     # Shadow of a box from a point light: hull of the corners projected onto the floor from the light.
     corners = np.array([[a, b, c] for a in (lo[0], hi[0]) for b in (lo[1], hi[1]) for c in (lo[2], hi[2])])

@@ -12,7 +12,7 @@ import pytest
 from wgpu_il.fidelity import compare as fc
 from wgpu_il.fidelity.reference import NO_MESH, Reference, check_reference_matches, edge_free, load_reference
 
-from conftest import plane_mesh
+from conftest import plane_mesh, spot_radiance
 
 
 def _mitsuba():
@@ -29,19 +29,6 @@ def _render(scene, width, height, spp=2):
     from wgpu_il.fidelity.reference import render_reference
 
     return render_reference(scene, width, height, spp)
-
-
-def gltf_spot_radiance(light, albedo, x, n):
-    """ρ/π · c·I · f(α) · max(0, n·to_light) / r², glTF falloff (PIPELINE.md), computed here."""
-    v = light.position - x
-    r2 = np.sum(v * v, -1)
-    to_light = v / np.sqrt(r2)[..., None]
-    cos_alpha = np.sum(-to_light * light.direction, -1)
-    ci, co = math.cos(light.inner_cone_angle), math.cos(light.outer_cone_angle)
-    scale = 1 / max(1e-3, ci - co)
-    f = np.clip(cos_alpha * scale - co * scale, 0, 1) ** 2
-    return np.asarray(albedo) / math.pi * light.radiant_color * (
-        f * np.maximum(np.sum(n * to_light, -1), 0) / r2)[..., None]
 
 
 def mitsuba_spot_radiance(light, albedo, x, n):
@@ -76,7 +63,7 @@ def test_reference_spot_over_plane_is_analytic(spot_over_plane, double_sided):
     hit = ref.mesh != NO_MESH
     assert hit.mean() > 0.99
     x = ref.position.astype(np.float64)[hit]
-    expected = gltf_spot_radiance(scene.light, 0.5, x, np.array([0.0, 1.0, 0.0]))
+    expected = spot_radiance(scene.light, 0.5, x, np.array([0.0, 1.0, 0.0]))
     peak = expected.max()
     assert peak > 0.1 and (expected[..., 0] == 0).any()  # the view spans the cone's edge
     np.testing.assert_allclose(ref.direct[hit], expected, rtol=2e-4, atol=2e-5 * peak)
@@ -129,7 +116,7 @@ def test_reference_one_bounce_matches_numeric_integral():
     u = (np.arange(n) + 0.5) / n * 2 - 1
     fx, fz = np.meshgrid(u, u)
     y = np.stack([fx, np.zeros_like(fx), fz], -1).reshape(-1, 3)
-    floor_radiance = gltf_spot_radiance(light, rho_floor, y, np.array([0.0, 1.0, 0.0]))[:, 0]
+    floor_radiance = spot_radiance(light, rho_floor, y, np.array([0.0, 1.0, 0.0]))[:, 0]
     keep = floor_radiance > 0
     y, floor_radiance, area = y[keep], floor_radiance[keep], (2 / n) ** 2
     p = ref.position[on_wall].astype(np.float64)

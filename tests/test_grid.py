@@ -5,6 +5,8 @@ import numpy as np
 import pytest
 import wgpu
 
+from conftest import triangle_soup
+
 #: every test here runs shaders (lavapipe in CI): `pytest -m "not gpu"` skips them
 pytestmark = pytest.mark.gpu
 
@@ -154,21 +156,6 @@ def test_node_pool_beyond_the_binding_limit_raises(gpu):
         grid.check()
 
 
-def random_scene(rng, count):
-    """A random soup in a non-cubic box: triangles of mixed sizes, some axis-aligned."""
-    scale = np.array([3.0, 1.5, 2.0])
-    tris = []
-    for _ in range(count):
-        c = rng.uniform(0, 1, 3) * scale
-        size = rng.choice([0.05, 0.2, 0.6])
-        t = c + rng.uniform(-size, size, (3, 3))
-        if rng.uniform() < 0.2:  # axis-aligned
-            axis = rng.integers(0, 3)
-            t[:, axis] = np.round(c[axis], 1)
-        tris.append(t)
-    return np.array(tris)
-
-
 @pytest.mark.parametrize("seed,count,n", [(10, 60, 8), (11, 150, 13), (12, 300, 16)])
 def test_traversal_matches_brute_force(gpu, seed, count, n):
     """≥ 10,000 random segments over three scenes: the grid walk finds a hit exactly when the
@@ -180,7 +167,7 @@ def test_traversal_matches_brute_force(gpu, seed, count, n):
     from wgpu_il.reference.visibility import segment_hits
 
     rng = np.random.default_rng(seed)
-    tris = random_scene(rng, count).astype(np.float32)
+    tris = triangle_soup(rng, count).astype(np.float32)
     origin, cell = grid_box(tris.reshape(-1, 3), n)
     grid, points, triangles = build(gpu, tris, n, origin, cell)
     segs = 3500

@@ -11,6 +11,8 @@ import wgpu
 from wgpu_il.passes.structures import structure_names
 from wgpu_il.scenes.builtins import make_cornell, make_occluder
 
+from conftest import grazing_segments, triangle_soup
+
 #: every test here runs shaders (lavapipe in CI): `pytest -m "not gpu"` skips them
 pytestmark = pytest.mark.gpu
 
@@ -31,17 +33,7 @@ def upload(gpu, tris):
 
 def random_scene(rng, count, scale=(3.0, 1.5, 2.0)):
     """A random soup in a non-cubic box: triangles of mixed sizes, some axis-aligned."""
-    scale = np.asarray(scale)
-    tris = []
-    for _ in range(count):
-        c = rng.uniform(0, 1, 3) * scale
-        size = rng.choice([0.05, 0.2, 0.6])
-        t = c + rng.uniform(-size, size, (3, 3))
-        if rng.uniform() < 0.2:
-            axis = rng.integers(0, 3)
-            t[:, axis] = np.round(c[axis], 1)
-        tris.append(t)
-    return np.array(tris, np.float32)
+    return triangle_soup(rng, count, scale=scale).astype(np.float32)
 
 
 def box_corners(points):
@@ -191,17 +183,7 @@ def segments_for(rng, tris, count):
     and grazing on purpose (through edge midpoints and vertices at mid-span)."""
     points = tris.reshape(-1, 3)
     lo, hi = points.min(0) - 0.5, points.max(0) + 0.5
-    p0 = rng.uniform(lo, hi, (count, 3)).astype(np.float32)
-    p1 = rng.uniform(lo, hi, (count, 3)).astype(np.float32)
-    p1[:500] = p0[:500] + rng.normal(0, 0.1, (500, 3)).astype(np.float32)
-    pick = tris[rng.integers(0, len(tris), 300)]
-    p1[500:800] = pick[:, 0] + 0.5 * (pick[:, 1] - pick[:, 0])
-    pick = tris[rng.integers(0, len(tris), 600)]
-    through = np.concatenate([pick[:300, 1] + 0.5 * (pick[:300, 2] - pick[:300, 1]), pick[300:, 2]])
-    p1[800:1400] = 2 * through - p0[800:1400]
-    on_purpose = np.zeros(count, bool)
-    on_purpose[800:1400] = True
-    return p0, p1, on_purpose
+    return grazing_segments(rng, tris, count, lo, hi, axis_parallel=False)
 
 
 @pytest.mark.parametrize("buckets", [1, 4, 16])

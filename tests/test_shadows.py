@@ -14,6 +14,8 @@ from wgpu_il.errors import SceneError
 from wgpu_il.passes.structures import STRUCTURES, structure_names
 from wgpu_il.scenes.builtins import OCCLUDER_CLEAR_REGION, OCCLUDER_SHADOW_REGION, make_cornell, make_occluder
 
+from conftest import move_blocker
+
 #: every test here runs shaders (lavapipe in CI): `pytest -m "not gpu"` skips them
 pytestmark = pytest.mark.gpu
 
@@ -121,10 +123,7 @@ def test_moving_the_blocker_moves_the_shadow(occluder_off):
     scene = make_occluder()
     r = Renderer(*SIZE, shadows="grid", **OCCLUDER)
     before = r.render(scene)
-    blocker = next(m for m in scene.meshes if m.name == "blocker")
-    moved = blocker.transform.copy()
-    moved[0, 3] += 0.8
-    blocker.transform = moved
+    move_blocker(scene)
     after = r.render(scene)
     behind_new = (0.6, 1.0, -0.1, 0.2)  # behind the blocker's new place, seen from the wall
     old = [region_radiance(f, OCCLUDER_SHADOW_REGION)[0] / region_radiance(occluder_off, OCCLUDER_SHADOW_REGION)[0]
