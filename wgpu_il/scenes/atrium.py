@@ -45,7 +45,7 @@ import numpy as np
 
 from ..errors import SceneError
 from ..scene import Camera, Material, Mesh, Scene, SpotLight
-from .builtins import placement
+from .transforms import placement
 
 # ----------------------------------------------------------------------------- dimensions
 

@@ -13,6 +13,7 @@ import math
 import numpy as np
 
 from ..scene import Camera, DirectionalLight, Material, Mesh, PointLight, Scene, SpotLight
+from .transforms import placement
 
 # ----------------------------------------------------------------------------- geometry helpers
 
@@ -46,15 +47,6 @@ def _box(name: str, size, material: int, transform=None) -> Mesh:
             indices += [[base, base + 1, base + 2], [base, base + 2, base + 3]]
     return Mesh(name=name, positions=positions, indices=indices, material=material,
                 normals=normals, transform=np.eye(4) if transform is None else transform)
-
-
-def placement(x: float, y: float, z: float, yaw_degrees: float = 0.0) -> np.ndarray:
-    """World-from-object matrix: rotate about +Y by `yaw_degrees`, then translate."""
-    a = math.radians(yaw_degrees)
-    m = np.eye(4)
-    m[:3, :3] = [[math.cos(a), 0, math.sin(a)], [0, 1, 0], [-math.sin(a), 0, math.cos(a)]]
-    m[:3, 3] = (x, y, z)
-    return m
 
 
 # ----------------------------------------------------------------------------- Cornell box

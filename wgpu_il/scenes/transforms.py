@@ -1,5 +1,5 @@
 """Rigid and TRS transforms and unit quaternions (x, y, z, w), shared by the glTF reader, its
-animations and the exporter."""
+animations and the exporter, and the built-in scenes' placements."""
 
 from __future__ import annotations
 
@@ -82,3 +82,12 @@ def rigid(m: np.ndarray) -> np.ndarray:
     out[:3, :3] = u @ vt
     out[:3, 3] = m[:3, 3]
     return out
+
+
+def placement(x: float, y: float, z: float, yaw_degrees: float = 0.0) -> np.ndarray:
+    """World-from-object matrix: rotate about +Y by `yaw_degrees`, then translate."""
+    a = math.radians(yaw_degrees)
+    m = np.eye(4)
+    m[:3, :3] = [[math.cos(a), 0, math.sin(a)], [0, 1, 0], [-math.sin(a), 0, math.cos(a)]]
+    m[:3, 3] = (x, y, z)
+    return m
