@@ -8,7 +8,7 @@
 //               triangles covering more than BIG_CELLS cells are queued instead
 //   prepare_big one invocation: indirect dispatch arguments for insert_big
 //   insert_big  one invocation per (queued triangle, row of its cells along x)
-// (clear: common/structure_build.wgsl; the cell walk, prepare_big, insert_big:
+// (clear: common/structure_build.wgsl; insert, prepare_big, insert_big:
 // common/grid_insert.wgsl, shared with occupancy_build.wgsl)
 #include <layouts>
 // build_bindings of passes/structures/<structure>.py; group 1: big_args
@@ -61,16 +61,9 @@ fn clear_item(i: u32) {
     }
 }
 
-@compute @workgroup_size(WORKGROUP)
-fn insert(@builtin(global_invocation_id) id: vec3u, @builtin(num_workgroups) groups: vec3u) {
-    let i = linear_index(id, groups);
-    if (i >= grid.dims.z) {
-        return;
-    }
-    let tri = blocker_triangle(i, grid.walk.y);
-    let t = load_triangle(tri);
+// The trace tests the triangles' vertices packed by global triangle index.
+fn keep_vertices(t: Triangle, tri: u32) {
     packed[3u * tri] = vec4f(t.a, 0.0);
     packed[3u * tri + 1u] = vec4f(t.b, 0.0);
     packed[3u * tri + 2u] = vec4f(t.c, 0.0);
-    insert_into_cells(t, tri);
 }

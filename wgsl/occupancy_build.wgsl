@@ -51,12 +51,6 @@ fn clear_item(i: u32) {
     }
 }
 
-@compute @workgroup_size(WORKGROUP)
-fn insert(@builtin(global_invocation_id) id: vec3u, @builtin(num_workgroups) groups: vec3u) {
-    let i = linear_index(id, groups);
-    if (i >= grid.dims.z) {
-        return;
-    }
-    let tri = blocker_triangle(i, grid.walk.y);
-    insert_into_cells(load_triangle(tri), tri);
+// Nothing: the occupancy trace tests no triangles, only cells.
+fn keep_vertices(t: Triangle, tri: u32) {
 }

@@ -7,10 +7,20 @@
 // help), and on a GPU one thread walking 262,144 cells would serialise the build.
 //
 // The including shader defines `fn add_to_cell(t: Triangle, tri: u32, c: vec3i)` (test cell c
-// against triangle t, number tri, and record an overlap) and the override BIG_CELLS.
+// against triangle t, number tri, and record an overlap), `fn keep_vertices(t: Triangle,
+// tri: u32)` (what its trace needs of the triangle's vertices) and the override BIG_CELLS.
 
-// Every cell of triangle `tri`'s bounding box, or its place in the big-triangle queue.
-fn insert_into_cells(t: Triangle, tri: u32) {
+// One invocation per blocker triangle: every cell of its bounding box, or its place in the
+// big-triangle queue.
+@compute @workgroup_size(WORKGROUP)
+fn insert(@builtin(global_invocation_id) id: vec3u, @builtin(num_workgroups) groups: vec3u) {
+    let i = linear_index(id, groups);
+    if (i >= grid.dims.z) {
+        return;
+    }
+    let tri = blocker_triangle(i, grid.walk.y);
+    let t = load_triangle(tri);
+    keep_vertices(t, tri);
     let r = cell_range(t);
     let n = r.hi - r.lo + 1;
     if (u32(n.x) * u32(n.y) * u32(n.z) > BIG_CELLS) {
