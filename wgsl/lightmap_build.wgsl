@@ -38,6 +38,7 @@
 // build_bindings of passes/structures/<structure>.py; group 1: big_args
 #include <bindings>
 #include "common/structure_build.wgsl"
+#include "common/lightmap_buckets.wgsl"
 
 override WORKGROUP: u32 = 64;
 // Triangles whose texel bounds hold more texels than this go to the row-per-invocation path
@@ -56,22 +57,6 @@ override PLANE_TOLERANCE: f32 = 1e-2;
 // state: [0] node counter (keeps counting past the capacity: the host's growth target),
 // [1] overflow bits, [2] big triangles queued, [3] most texel rows of a queued triangle
 // packed: the blocker triangles' vertices, 3 per triangle (by global triangle index), for the trace.
-
-fn vertex(i: u32) -> vec3f {
-    return vec3f(positions[3u * i], positions[3u * i + 1u], positions[3u * i + 2u]);
-}
-
-fn blocker_triangle(i: u32) -> u32 {
-    var rest = i;
-    for (var r = 0u; r < lightmap.walk.y; r++) {
-        let range = blocker_ranges[r];
-        if (rest < range.y) {
-            return range.x + rest;
-        }
-        rest -= range.y;
-    }
-    return LIST_END;
-}
 
 // The triangle's projection into the map: its part in front of the near region as a convex
 // polygon (3 or 4 vertices, p[3] = p[0] for a triangle, so four edges are always tested), in
@@ -173,20 +158,6 @@ fn footprint(tri: u32) -> Footprint {
     return f;
 }
 
-// Buckets overlapping the depth range [d_lo, d_hi], padded by buckets.z, clamped to [0, B − 1]
-// (depths beyond the bucketed range fall into the end buckets, for triangles and segments
-// alike); log-spaced when buckets.w = 1 (spot: d = w > 0 wherever buckets are looked up).
-fn bucket_range(d_lo: f32, d_hi: f32) -> vec2u {
-    let top = f32(lightmap.dims.y) - 1.0;
-    var d = vec2f(d_lo, d_hi);
-    if (lightmap.buckets.w == 1.0) {
-        d = log(max(d, vec2f(1e-30)));
-    }
-    let a = (d.x - lightmap.buckets.x) * lightmap.buckets.y - lightmap.buckets.z;
-    let b = (d.y - lightmap.buckets.x) * lightmap.buckets.y + lightmap.buckets.z;
-    return vec2u(clamp(floor(vec2f(a, b)), vec2f(0.0), vec2f(top)));
-}
-
 // The buckets of the triangle's part over the (padded) square [lo, hi] (texel coordinates):
 // its plane's depth range at the square's corners, padded by PLANE_TOLERANCE of the terms' size
 // against the fit's rounding, within the triangle's own range.
@@ -221,7 +192,7 @@ fn texel_buckets(f: Footprint, lo: vec2f, hi: vec2f) -> vec2u {
     }
     // B = 1: bucket 0, chosen by a select rather than an early return on the uniform (see the
     // lavapipe leak in footprint)
-    return select(bucket_range(d_lo, d_hi), vec2u(0u), lightmap.dims.y == 1u);
+    return select(lightmap_bucket_range(d_lo, d_hi), vec2u(0u), lightmap.dims.y == 1u);
 }
 
 // Does edge (a → b)'s normal separate the polygon (vertices relative to the box centre) from the
@@ -291,15 +262,10 @@ fn insert_if_overlapping(f: Footprint, tri: u32, texel: vec2i) {
     }
 }
 
-@compute @workgroup_size(WORKGROUP)
-fn clear(@builtin(global_invocation_id) id: vec3u, @builtin(num_workgroups) groups: vec3u) {
-    let i = linear_index(id, groups);
+fn clear_item(i: u32) {
     let s = lightmap.dims.x;
     if (i <= s * s * lightmap.dims.y) {  // the texel lists and the near list
         atomicStore(&head[i], LIST_END);
-    }
-    if (i == 0u) {
-        reset_state();
     }
 }
 
@@ -309,7 +275,7 @@ fn insert(@builtin(global_invocation_id) id: vec3u, @builtin(num_workgroups) gro
     if (i >= lightmap.dims.w) {
         return;
     }
-    let tri = blocker_triangle(i);
+    let tri = blocker_triangle(i, lightmap.walk.y);
     packed[3u * tri] = vec4f(vertex(indices[3u * tri]), 0.0);
     packed[3u * tri + 1u] = vec4f(vertex(indices[3u * tri + 1u]), 0.0);
     packed[3u * tri + 2u] = vec4f(vertex(indices[3u * tri + 2u]), 0.0);
