@@ -83,17 +83,6 @@ def test_cornell4_renders_every_light():
     assert frame.color.mean() > 0
 
 
-@pytest.mark.gpu
-def test_light_space_structure_refuses_several_lights():
-    from wgpu_il import Renderer
-    from wgpu_il.scenes.builtins import make_cornell
-
-    scene = make_cornell()
-    r = Renderer(16, 16, shadows="lightmap", **SMALL)
-    with pytest.raises(SettingsError, match="one light's space.*--shadows grid"):
-        r.render(scene, lights=[scene.light, _second_spot()])
-
-
 def test_choose_lights_names_what_it_leaves_out():
     from wgpu_il.scenes.load import choose_lights, load_scene
 

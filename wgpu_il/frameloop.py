@@ -85,14 +85,13 @@ def as_request(item) -> FrameRequest:
 
 
 class _Slot:
-    """One ring slot's read-back buffer: the frame's timestamps, the structure's state block and
-    the blocked pass's counters, then the textures read back (256-byte aligned rows, so each
-    texture starts aligned): one buffer and one map per frame. It grows to the largest frame
-    it has held and stays."""
+    """One ring slot's read-back buffer: the frame's timestamps, the structures' state blocks
+    (one per light view for a light-space structure) and the blocked pass's counters, then the
+    textures read back (256-byte aligned rows, so each texture starts aligned): one buffer and
+    one map per frame. It grows to the largest frame it has held and stays."""
 
-    def __init__(self, device, small_bytes: int):
+    def __init__(self, device):
         self.device = device
-        self.small_bytes = -(-small_bytes // 256) * 256  # the textures start 256-aligned
         self.buffer = None  # made by the first layout(), at the size of its frame
 
     def _allocate(self, size: int):
@@ -104,9 +103,10 @@ class _Slot:
                                                 usage=wgpu.BufferUsage.COPY_DST
                                                 | wgpu.BufferUsage.MAP_READ)
 
-    def layout(self, textures: dict) -> dict:
-        """name → offset of each texture in the buffer (grown to hold them all)."""
-        offsets, offset = {}, self.small_bytes
+    def layout(self, textures: dict, small_bytes: int) -> dict:
+        """name → offset of each texture in the buffer, after `small_bytes` of counters (grown
+        to hold them all)."""
+        offsets, offset = {}, aligned_small_bytes(small_bytes)  # textures start 256-aligned
         for name, tex in textures.items():
             offsets[name] = offset
             offset += g.texture_row_bytes(tex) * tex.size[1]
@@ -116,6 +116,10 @@ class _Slot:
 
     def buffer_count(self) -> int:
         return int(self.buffer is not None)
+
+
+def aligned_small_bytes(small_bytes: int) -> int:
+    return -(-small_bytes // 256) * 256
 
 
 def map_for_reading(buffer):
@@ -137,16 +141,19 @@ class _InFlight:
     slot: _Slot
     ctx: object
     timer_names: list
-    state_offset: int | None     # where the structure's state block lies in slot.buffer
+    #: (structure, where its state block lies in slot.buffer), view 0's first: every light
+    #: view's instance of a light-space structure, else the one structure; () without a block
+    state_offsets: tuple
     stats_offset: int | None     # where the blocked pass's counters lie
     direct_offset: int | None    # where the traced direct pass's counters lie
-    direct_state_offset: int | None  # its BVH's state block (state_offset when it is the structure)
+    direct_state_offset: int | None  # its BVH's state block (view 0's when it is the structure)
     direct: object               # the frame's DirectTracedPass (of its light kind), or None
     textures: dict               # name → texture copied into slot.buffer
     offsets: dict                # name → its offset there
     buffers: object              # the Frame.buffers asked for ("all", names or ())
     cpu_ms: float                # upload and recording (Python), not the submit
     submitted: float
+    small_bytes: int             # the counters before the textures in slot.buffer
     submit_ms: float = 0.0       # queue.submit (the driver)
     promises: list = field(default_factory=list)
 
@@ -166,10 +173,7 @@ class FrameLoop:
         self.buffers = buffers
         self.read_image = read_image
         self.recover = recover
-        timer = renderer.timer
-        self._small_bytes = (timer.bytes_per_frame + STATE_BYTES + BLOCKED_STATS_BYTES
-                             + DIRECT_STATS_BYTES + STATE_BYTES)
-        self.slots = [_Slot(renderer.device, self._small_bytes) for _ in range(depth)]
+        self.slots = [_Slot(renderer.device) for _ in range(depth)]
         self.pending: deque[_InFlight] = deque()
         self.submitted = 0
         self.collected = 0
@@ -199,14 +203,19 @@ class FrameLoop:
         encoder = r.encode_frame(ctx)
         timer_names = list(r.timer.names)
         textures = {n: r.textures.texture(n) for n in names}
-        offsets = slot.layout(textures)  # (re)allocates the slot's buffer before any copy into it
+        structures = r.frame_structures(ctx) if structure is not None else []
+        with_state = [each for each in structures
+                      if getattr(each, "state", None) is not None and hasattr(each, "read_state")]
+        small_bytes = (r.timer.bytes_per_frame + STATE_BYTES * len(with_state)
+                       + BLOCKED_STATS_BYTES + DIRECT_STATS_BYTES + STATE_BYTES)
+        # (re)allocates the slot's buffer before any copy into it
+        offsets = slot.layout(textures, small_bytes)
         offset = r.timer.copy_to(encoder, slot.buffer, 0)
-        state_offset = stats_offset = None
+        state_offsets, stats_offset = [], None
         if structure is not None:
-            state = getattr(structure, "state", None)
-            if state is not None and hasattr(structure, "read_state"):
-                state_offset = offset
-                encoder.copy_buffer_to_buffer(state, 0, slot.buffer, offset, STATE_BYTES)
+            for each in with_state:  # every light view's instance of a light-space structure
+                state_offsets.append((each, offset))
+                encoder.copy_buffer_to_buffer(each.state, 0, slot.buffer, offset, STATE_BYTES)
                 offset += STATE_BYTES
             blocked = r._instance_of(BlockedLightPass, ctx.settings)
             stats_offset = offset
@@ -221,8 +230,8 @@ class FrameLoop:
             direct_offset = offset
             encoder.copy_buffer_to_buffer(direct.stats, 0, slot.buffer, offset, DIRECT_STATS_BYTES)
             offset += DIRECT_STATS_BYTES
-            if ctx.direct_bvh is structure:
-                direct_state_offset = state_offset
+            if ctx.direct_bvh is structure and state_offsets:
+                direct_state_offset = state_offsets[0][1]
             else:
                 direct_state_offset = offset
                 encoder.copy_buffer_to_buffer(ctx.direct_bvh.state, 0, slot.buffer, offset,
@@ -236,9 +245,9 @@ class FrameLoop:
         # finish, so there it holds most of a frame; elsewhere it queues and returns
         r.device.queue.submit([command_buffer])
         t2 = time.perf_counter()
-        frame = _InFlight(self.submitted, request, slot, ctx, timer_names, state_offset,
+        frame = _InFlight(self.submitted, request, slot, ctx, timer_names, tuple(state_offsets),
                           stats_offset, direct_offset, direct_state_offset, direct, textures,
-                          offsets, buffers, (t1 - t0) * 1e3, t2,
+                          offsets, buffers, (t1 - t0) * 1e3, t2, small_bytes,
                           submit_ms=(t2 - t1) * 1e3)
         # mapped asynchronously: the device's poll thread resolves these when the frame is done
         frame.promises = [map_for_reading(slot.buffer)]
@@ -261,7 +270,8 @@ class FrameLoop:
         self.last_done = time.perf_counter()
         slot, r, ctx = frame.slot, self.renderer, frame.ctx
         buf = slot.buffer
-        small = np.frombuffer(buf.read_mapped(0, self._small_bytes), np.uint8).copy()
+        small = np.frombuffer(buf.read_mapped(0, aligned_small_bytes(frame.small_bytes)),
+                              np.uint8).copy()
         data = {name: g.texture_from_mapped(buf, tex, frame.offsets[name])
                 for name, tex in frame.textures.items()}
         buf.unmap()
@@ -283,21 +293,20 @@ class FrameLoop:
         return out
 
     def _late_shadow_check(self, frame, small: np.ndarray):
-        """The structure's and the blocked pass's checks on this frame's own counters. A check
-        that fails grows the structure (or splits the VPL chunks) for the frames recorded next;
-        returns (complete, shadow stats)."""
+        """The structures' (every light view's, for a light-space one) and the blocked pass's
+        checks on this frame's own counters. A check that fails grows that structure (or splits
+        the VPL chunks) for the frames recorded next; returns (complete, shadow stats)."""
         r, ctx = self.renderer, frame.ctx
-        structure = ctx.structure
         blocked = r._instance_of(BlockedLightPass, ctx.settings)
-        if frame.state_offset is not None:
-            words = small[frame.state_offset:frame.state_offset + STATE_BYTES].view(np.uint32)
-            structure.late_state = [int(w) for w in words]
+        complete = True
+        for structure, at in frame.state_offsets:
+            structure.late_state = [int(w) for w in small[at:at + STATE_BYTES].view(np.uint32)]
             try:
-                complete = structure.check()
+                complete = structure.check() and complete  # each view's checked, each grows
             finally:
                 structure.late_state = None
-        else:
-            complete = structure.check()  # a structure without a state block: checked now
+        if not frame.state_offsets:
+            complete = ctx.structure.check()  # a structure without a state block: checked now
         words = small[frame.stats_offset:frame.stats_offset + BLOCKED_STATS_BYTES].view(np.uint32)
         st = blocked.read_stats(words)
         if complete:

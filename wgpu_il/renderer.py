@@ -147,6 +147,9 @@ class Renderer:
         self._pass_cache: dict[tuple, object] = {}  # (class, key(settings), light kind) → pass
         self._active = None  # (settings, light kind, [passes]) of the last resolve
         self._structures: dict[str, object] = {}  # shadows mode → ShadowStructure
+        #: (shadows mode, light view ≥ 1) → the light-space structure of that view (view 0's
+        #: is _structures[mode])
+        self._view_structures: dict[tuple, object] = {}
         self._frame_group = None  # (texture generation, FRAME bind group)
         self._light_kind = SPOT  # of the last frame (passes are resolved for it before one)
         self._history = None  # (key, previous clip_from_world) of the frame the history holds
@@ -294,9 +297,9 @@ class Renderer:
         grows, on loops cut short by the driver each invocation gets fewer VPLs; then the frame
         is re-recorded. Never a silently wrong image: what cannot be fixed raises
         (PoolOverflowError, DeviceLimitError)."""
-        structure, blocked = ctx.structure, self.passes["blocked"]
+        structures, blocked = self.frame_structures(ctx), self.passes["blocked"]
         for _ in range(MAX_SHADOW_REBUILDS):
-            if structure.check():
+            if all([each.check() for each in structures]):  # every view's, each grows its pool
                 st = blocked.read_stats()
                 if blocked.check(st):
                     break
@@ -320,11 +323,51 @@ class Renderer:
                  "mean_triangle_tests": st["visits"] / max(st["segments"], 1),
                  "vpl_chunk": blocked.chunk,
                  "blocked_retraces": blocked.retraces}
-        stats.update(structure.stats())
+        stats.update(structure.stats_over_views(self.frame_structures(ctx)))
         if is_alias(self.settings.shadows):  # "auto": which structure it picked, and why
             stats.update(shadow_structure=s.shadows,  # the frame's own (frames in flight)
                          shadow_structure_why=self._shadow_choice_why)
         return stats
+
+    # -- light-space structures: one per light view ----------------------------------------
+
+    def _view_structure(self, mode: str, index: int):
+        """Light view `index`'s instance of light-space structure `mode` (view 0's is
+        structure_for(mode)): made on first use, sharing view 0's pipelines, and kept."""
+        if index == 0:
+            return self.structure_for(mode)
+        key = (mode, index)
+        if key not in self._view_structures:
+            self._view_structures[key] = self.structure_for(mode).for_another_view()
+        return self._view_structures[key]
+
+    def _prepare_view_structures(self, contexts: list):
+        """A light-space structure (the light map) and several light views: every view after
+        the first that casts IL gets its own instance, prepared with its own projection, in
+        place in `contexts` (view 0 keeps the frame's; begin_frame prepares it)."""
+        structure = contexts[0].structure
+        if structure is None or not structure.light_space:
+            return
+        for i, c in enumerate(contexts):
+            if i > 0 and c.light_il:
+                contexts[i] = c.replace(structure=self._view_structure(c.settings.shadows, i))
+                contexts[i].structure.prepare_frame(contexts[i])
+
+    def frame_structures(self, ctx) -> list:
+        """The structure instances frame `ctx` builds and traces, view 0's first: one per light
+        view casting IL for a light-space structure, else ctx.structure alone. Each is
+        checked after the frame (render: _finish_shadows; frames in flight: frameloop)."""
+        views = ctx.light_views or (ctx,)
+        return list({id(c.structure): c.structure for c in views
+                     if c.structure is not None and (c is views[0] or c.light_il)}.values())
+
+    @staticmethod
+    def _once_before_lights(first) -> tuple:
+        """The passes recorded before the light loop: ONCE_BEFORE_LIGHTS, less the structure's
+        build when the structure is light-space (built per light view, before its blocked IL)."""
+        if first.structure is not None and first.structure.light_space:
+            return tuple(cls for cls in ONCE_BEFORE_LIGHTS if cls is not StructureBuildPass)
+        return ONCE_BEFORE_LIGHTS
 
     # -- scene ---------------------------------------------------------------------------------
 
@@ -441,12 +484,6 @@ class Renderer:
                  for projection in kinds[i].projections(each, gpu_scene.bounds, s.rsm_size)]
         il_lights = lights if s.max_il_lights is None else lights[:s.max_il_lights]
         self._warn_budget(lights, il_lights)
-        if len(views) > 1 and structure is not None and structure.light_space:
-            raise SettingsError(f"shadows={s.shadows!r} is built in one light's space and "
-                                f"this frame has {len(views)} light views ({len(lights)} "
-                                "lights; a point light has six): use a world-space structure "
-                                "(--shadows grid) or render one spot or directional light "
-                                "(--lights first)")
         passes = self.active_passes()
         for other in dict.fromkeys(kinds[1:]):
             if other is not kind:
@@ -475,6 +512,7 @@ class Renderer:
             self._light_context(ctx, i, *view).replace(
                 light_il=any(view[0] is each for each in il_lights))
             for i, view in enumerate(views) if i > 0]
+        self._prepare_view_structures(self._frame_lights)
         ctx.light_views = tuple(self._frame_lights)
         ctx.light_stats = (len(lights), len(views), len(il_lights),
                            sum(any(v[0] is x for x in il_lights) for v in views))
@@ -584,14 +622,16 @@ class Renderer:
         self.timer.resolve(encoder)
 
     def _record_lights(self, encoder, contexts):
-        """Several lights: the G-buffer and the structure's build once; for each light its
+        """Several lights: the G-buffer and the structure's build once (a light-space
+        structure's: per light, before its blocked IL); for each light its
         passes (RSM, shadow map, direct, VPL maps, IL, blocked IL) into the per-light textures,
         summed after each (passes/light_sum.py); then temporal, composite and tonemap once."""
         first = contexts[0]
         self._light_kind = first.light_kind
-        once = ONCE_BEFORE_LIGHTS + ONCE_AFTER_LIGHTS
+        before = self._once_before_lights(first)
+        once = before + ONCE_AFTER_LIGHTS
         for p in self.active_passes():
-            if isinstance(p, ONCE_BEFORE_LIGHTS):
+            if isinstance(p, before):
                 p.record(encoder, first)
         if self._light_sum is None:
             self._light_sum = LightSumPass(self.gpu, self.settings)

@@ -93,8 +93,9 @@ class BlockedLightPass(Pass):
         self.partial = None
         self._bind_group = None
         self._bind_key = None
-        self._structure_group = None
-        self._structure_key = None
+        #: id(structure) → (its trace_generation, its trace bind group, it): one per structure
+        #: instance traced (a light-space structure has one per light view of the frame)
+        self._structure_groups: dict[int, tuple] = {}
         self._chunks = 1
         self._used_chunk = VPL_CHUNK  # VPLs per invocation in the last record (memory may force more)
 
@@ -148,11 +149,7 @@ class BlockedLightPass(Pass):
                 **{f"far_{k}": t[f"{far}.{k}"] for k in ("position", "normal")},
                 "far_flux_map": t[f"{far}.flux"]})
             self._bind_key = key
-        structure_key = (id(structure), structure.trace_generation)
-        if structure_key != self._structure_key:
-            self._structure_group = type(structure).trace_group().bind_group(
-                d, structure.trace_resources())
-            self._structure_key = structure_key
+        structure_group = self._structure_group(structure)
         if ctx.light_index == 0:
             # several lights: the stats (truncation above all) accumulate over every light's
             # trace, so that the check after the frame sees each of them
@@ -162,12 +159,23 @@ class BlockedLightPass(Pass):
         cp = encoder.begin_compute_pass(label=self.name, timestamp_writes=ctx.timer.writes(self.name))
         cp.set_bind_group(0, self._bind_group)
         cp.set_bind_group(FRAME_GROUP, ctx.frame_group)
-        cp.set_bind_group(STRUCTURE_GROUP, self._structure_group)
+        cp.set_bind_group(STRUCTURE_GROUP, structure_group)
         cp.set_pipeline(self.pipelines["trace"])
         cp.dispatch_workgroups(gx, gy, chunks)
         cp.set_pipeline(self.pipelines["resolve"])
         cp.dispatch_workgroups(gx, gy, 1)
         cp.end()
+
+    def _structure_group(self, structure):
+        """The trace bind group of `structure` (group 2), rebuilt only when its buffers are."""
+        generation = structure.trace_generation
+        cached = self._structure_groups.get(id(structure))
+        if cached is None or cached[0] != generation:
+            # the structure itself is kept in the entry, so that its id is never reused
+            cached = self._structure_groups[id(structure)] = (
+                generation, type(structure).trace_group().bind_group(
+                    self.device, structure.trace_resources()), structure)
+        return cached[1]
 
     def read_stats(self, words=None) -> dict:
         """The trace's counters; `words`: the stats buffer's u32 words read back already (a

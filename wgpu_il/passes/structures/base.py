@@ -136,9 +136,23 @@ class ShadowStructure:
             cls._trace_group = Group(cls.trace_bindings, f"{cls.mode} trace")
         return cls._trace_group
 
-    #: built in the light's space (its projection): one light's only. World-space structures
-    #: (grid, BVH, ...) are built once per frame and traced for every light's VPLs
+    #: built in the light's space (its projection): the renderer keeps one instance per light
+    #: view (`for_another_view`), each built in the light loop before that view's blocked IL.
+    #: World-space structures (grid, BVH, ...) are built once per frame and traced for every
+    #: light's VPLs
     light_space = False
+
+    def for_another_view(self) -> ShadowStructure:
+        """A light-space structure's instance for one more light view of the frame: its own
+        buffers (lists, pool, state block, uniforms: the views' builds are recorded into one
+        encoder, after every queue write has landed), possibly sharing pipelines."""
+        return type(self)(self.gpu)
+
+    @staticmethod
+    def stats_over_views(structures) -> dict:
+        """Frame.stats of a frame's instances, view 0 first (one per light view for a
+        light-space structure, else just the one)."""
+        return structures[0].stats()
 
     def prepare_frame(self, ctx) -> None:
         """Resolve this frame's structure from `ctx` (a FrameContext: scene, gpu_scene,
@@ -197,7 +211,8 @@ class StructureBuild(ShadowStructure):
     count_name = "nodes"  # what state[0] counts
     build_bindings: tuple = ()
 
-    def __init__(self, gpu, shader: str, storage_limit: int | None, **constants):
+    def __init__(self, gpu, shader: str, storage_limit: int | None, pipelines=None,
+                 **constants):
         self.gpu = gpu
         self.device = d = gpu.device
         #: the largest buffer a shader may bind; tests lower it to provoke PoolOverflowError
@@ -209,7 +224,9 @@ class StructureBuild(ShadowStructure):
             cls._build_group = Group(cls.build_bindings, f"{self.label} build")
         self.build_group = cls._build_group
         main, args = [0], [0, 1]
-        self.pipelines = compute_pipelines(
+        # `pipelines`: another instance's (light-space structures, one instance per light view:
+        # the light map's four take ~100 ms to make on lavapipe)
+        self.pipelines = pipelines or compute_pipelines(
             d, shader, {0: self.build_group, 1: BIG_ARGS},
             ["clear", "insert", "prepare_big", "insert_big"],
             entry_groups={"clear": main, "insert": main, "prepare_big": args, "insert_big": main},
@@ -282,8 +299,9 @@ class ListStructureBuild(StructureBuild):
     its sizing from an estimate or the `node_capacity` setting, its growth on overflow, the
     packed vertices the trace tests, and the lists walked on the CPU."""
 
-    def __init__(self, gpu, shader: str, storage_limit: int | None, **constants):
-        super().__init__(gpu, shader, storage_limit, **constants)
+    def __init__(self, gpu, shader: str, storage_limit: int | None, pipelines=None,
+                 **constants):
+        super().__init__(gpu, shader, storage_limit, pipelines, **constants)
         self.nodes = self.packed = None
         self.capacity = 0
         self._requested = _UNSET  # node_capacity setting the pool was last started from

@@ -239,8 +239,10 @@ class LightmapPass(ListStructureBuild):
     loop_advice = ("Use a finer lightmap_size, shadows='lightmap-buckets' or 'grid', "
                    "or fewer shadow_blockers")
 
-    def __init__(self, gpu, storage_limit: int | None = None, big_texels: int = BIG_TEXELS):
-        super().__init__(gpu, "lightmap_build.wgsl", storage_limit, BIG_TEXELS=big_texels)
+    def __init__(self, gpu, storage_limit: int | None = None, big_texels: int = BIG_TEXELS,
+                 pipelines=None):
+        super().__init__(gpu, "lightmap_build.wgsl", storage_limit, pipelines,
+                         BIG_TEXELS=big_texels)
         self.big_texels = big_texels
         #: GridParams of the shared segment code (endpoint lift, blocker ranges, list-walk bound)
         self.params = g.uniform_buffer(self.device, GRID_PARAMS, "lightmap grid params")
@@ -248,6 +250,23 @@ class LightmapPass(ListStructureBuild):
         #: big-triangle queue: one slot per blocker triangle, at most BIG_CAPACITY (configure)
         self._size_big_queue(1)
         self._structure_key = None
+
+    def for_another_view(self) -> LightmapPass:
+        """The map of one more light view (a second light, a point light's next cube face): its
+        own head, pool, state block and uniforms (each view's clip_from_world), these pipelines."""
+        return type(self)(self.gpu, self.storage_limit, self.big_texels, self.pipelines)
+
+    @staticmethod
+    def stats_over_views(structures) -> dict:
+        """View 0's stats; node counts, pool capacities and pool growths summed over the views
+        (`lightmap_views` of them)."""
+        stats = structures[0].stats()
+        if len(structures) > 1:
+            each = [s.stats() for s in structures]
+            for key in ("lightmap_nodes", "lightmap_capacity", "lightmap_rebuilds"):
+                stats[key] = sum(e[key] for e in each)
+        stats["lightmap_views"] = len(structures)
+        return stats
 
     # -- configuration ---------------------------------------------------------------------------
 
