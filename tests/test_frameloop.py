@@ -141,8 +141,8 @@ def test_traced_direct_checks_read_the_frames_own_counters(shadows):
     frame = loop.submit(scene)
     assert frame.direct_offset is not None and frame.direct_state_offset is not None
     if shadows == "bvh":  # one BVH for both: its state block is copied once
-        assert frame.direct_state_offset == frame.state_offset
-    small = np.zeros(loop._small_bytes, np.uint8)
+        assert frame.direct_state_offset == frame.state_offsets[0][1]
+    small = np.zeros(frame.small_bytes, np.uint8)
     words = small[frame.direct_state_offset:frame.direct_state_offset + STATE_BYTES].view(np.uint32)
     words[0] = 7  # max_walk of the frame's copy
     loop._late_direct_check(frame, small)
