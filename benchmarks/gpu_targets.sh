@@ -34,6 +34,9 @@ frame)
   # issue 15: what each light costs; cornell4's frame rate
   step 100 $PY benchmarks/light_cost.py --size 1280x1024 --shadows off,grid --frames 20 \
     --pipelined 200 --out "$OUT/light-cost.json"
+  # issue 15: the grid built once a frame, the light map once per light view (1, 2, 6, 9 views)
+  step 60 $PY benchmarks/structure_views.py --size 1280x1024 --shadows grid,lightmap \
+    --rounds 11 --out "$OUT/structure-views.json"
   ;;
 scale)
   # issue 16: trace cost against triangle count for grid, BVH and proxies (il=kernel as in the

@@ -11,8 +11,9 @@ view's structure). Then, in rounds that visit every configuration in turn (inter
 drift of the machine's speed reaches them all alike), two measurements:
 
 - wall: each build of the frame (one for a world-space structure, one per view for the light
-  map) recorded `repeat` times into one command buffer, submitted and waited for, minus the
-  same wait for an empty command buffer, divided by `repeat`. The honest figure on lavapipe,
+  map), on its own: recorded `repeat` times into one command buffer, submitted and waited for,
+  minus the same wait for an empty command buffer, divided by `repeat` (the median of each
+  over the rounds; the frame's figure is their sum). The honest figure on lavapipe,
   whose per-pass timestamps misplace compute work: at 128×96 with hybrid IL they give the
   blocked IL ~10 ms of a 3.1 s frame (the frame's first-to-last span is right);
 - timestamps: the build's GPU ms in a rendered frame (the timer sums a name that repeats: all
@@ -69,28 +70,24 @@ def frame_builds(renderer) -> list:
     return renderer.frame_structures(renderer.frame_context)
 
 
-def wall_ms(renderer, structures, repeat: int) -> float:
-    """Wall ms of one build of each of `structures` (all of them), as the module docstring says."""
+def wall_ms(renderer, structure, repeat: int) -> float:
+    """Wall ms of one build of `structure`, as the module docstring says."""
     import time
 
     device = renderer.device
-    probe = structures[0].state  # a 16-byte buffer to read back: waits for the submission
+    probe = structure.state  # a 16-byte buffer to read back: waits for the submission
 
-    def submit_and_wait(record) -> float:
+    def submit_and_wait(builds: int) -> float:
         t0 = time.perf_counter()
         encoder = device.create_command_encoder(label="build timing")
-        record(encoder)
+        for _ in range(builds):
+            structure.record(encoder, _Untimed())
         device.queue.submit([encoder.finish()])
         device.queue.read_buffer(probe)
         return time.perf_counter() - t0
 
-    def builds(encoder):
-        for _ in range(repeat):
-            for structure in structures:
-                structure.record(encoder, _Untimed())
-
-    empty = submit_and_wait(lambda encoder: None)
-    return max(submit_and_wait(builds) - empty, 0.0) * 1e3 / repeat
+    empty = submit_and_wait(0)
+    return max(submit_and_wait(repeat) - empty, 0.0) * 1e3 / repeat
 
 
 def main(argv=None):
@@ -117,7 +114,7 @@ def main(argv=None):
     stamps = {c: [] for c in configs}
     for _ in range(args.rounds):
         for c, r in renderers.items():
-            walls[c].append(wall_ms(r, frame_builds(r), args.repeat))
+            walls[c].append([wall_ms(r, each, args.repeat) for each in frame_builds(r)])
             if args.frames:
                 stamps[c].append(r.render(scenes[c[0]], buffers=(), read_image=False).timings)
     rows = []
@@ -126,15 +123,18 @@ def main(argv=None):
         builds = len(frame_builds(r))
         name = BUILD.get(mode, "")
         series = stamps[(variant, mode)]
-        wall = median(walls[(variant, mode)])
+        each = [median(per_build) for per_build in zip(*walls[(variant, mode)])]
+        wall = sum(each)
         row = {"variant": variant, "shadows": mode, "light_views": views, "builds": builds,
                "build_wall_ms": wall, "build_wall_ms_per_build": wall / builds,
+               "build_wall_ms_each": each,
                "build_timestamp_ms": median([t.get(name) for t in series]),
                "frame_timestamp_ms": median([t.get("frame") for t in series])}
         rows.append(row)
         stamp = row["build_timestamp_ms"]
         print(f"{variant:<10} {mode:<9} views {views}: builds {builds}, wall {wall:8.3f} ms "
-              f"({row['build_wall_ms_per_build']:.3f} ms each)"
+              f"({row['build_wall_ms_per_build']:.3f} ms each: "
+              + " ".join(f"{x:.2f}" for x in each) + ")"
               + (f", timestamps {stamp:8.3f} ms, frame {row['frame_timestamp_ms']:9.2f} ms"
                  if stamp is not None else ""), flush=True)
     from wgpu_il.device import get_gpu

@@ -60,6 +60,8 @@ def assert_same_blocked(got, ref, what):
     float rounding, and so the image."""
     assert got.stats["segments_traced"] == ref.stats["segments_traced"], what
     for name in ("shadow.blocked", "hdr"):
+        a, b = got.buffers[name][..., :3], ref.buffers[name][..., :3]
+        print(f"  {what} {name}: max |difference| / max {np.abs(a - b).max() / np.abs(b).max():.2g}")
         np.testing.assert_allclose(got.buffers[name][..., :3], ref.buffers[name][..., :3],
                                    rtol=1e-5, atol=1e-7, err_msg=f"{what}: {name}")
 
@@ -123,6 +125,7 @@ def test_lightmap_lights_together_are_the_sum_of_each_alone(lights):
         scale = np.abs(summed).max()
         assert scale > 0, part
         rel = np.abs(together[part][..., :3] - summed).max() / scale
+        print(f"{lights} {part}: max |together − Σ alone| / max {rel:.2g}")
         assert rel < 1e-5, (part, rel)
     for f in alone:  # every light blocks some of its IL: none was traced through nothing
         assert f["shadow.blocked"][..., :3].sum() > 0

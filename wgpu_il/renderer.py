@@ -47,6 +47,7 @@ from .passes.vpl_map import VplMapPass, vpl_map_on
 from .projection import camera_clip_from_world, camera_ray_basis
 from .scene import Camera, Scene
 from .settings import RenderSettings
+from .view_structures import ViewStructures, builds_per_view, frame_structures
 
 #: frames re-recorded at most per render for indirect shadows: one grid pool growth (to 1.25×
 #: the nodes counted) plus up to three VPL-chunk splits (64 → 16 → 4 → 1) always suffice
@@ -99,8 +100,9 @@ FRAME_PASSES = (
 
 
 #: passes recorded once per frame however many lights there are (before and after the light
-#: loop): the G-buffer and the world-space shadow structure's build; the temporal filter,
-#: composite and tonemap of the light-summed textures. Every other pass runs once per light.
+#: loop): the G-buffer and the world-space shadow structure's build (a light-space structure's
+#: is per light view: view_structures.py); the temporal filter, composite and tonemap of the
+#: light-summed textures. Every other pass runs once per light.
 ONCE_BEFORE_LIGHTS = (GBufferPass, StructureBuildPass)
 ONCE_AFTER_LIGHTS = (TemporalFilterPass, CompositePass, TemporalHistoryPass, TonemapPass)
 #: what a light over the `max_il_lights` budget records: its direct light only
@@ -147,9 +149,8 @@ class Renderer:
         self._pass_cache: dict[tuple, object] = {}  # (class, key(settings), light kind) → pass
         self._active = None  # (settings, light kind, [passes]) of the last resolve
         self._structures: dict[str, object] = {}  # shadows mode → ShadowStructure
-        #: (shadows mode, light view ≥ 1) → the light-space structure of that view (view 0's
-        #: is _structures[mode])
-        self._view_structures: dict[tuple, object] = {}
+        #: a light-space structure's instances of light views 1.. (view_structures.py)
+        self.view_structures = ViewStructures(self.structure_for)
         self._frame_group = None  # (texture generation, FRAME bind group)
         self._light_kind = SPOT  # of the last frame (passes are resolved for it before one)
         self._history = None  # (key, previous clip_from_world) of the frame the history holds
@@ -329,45 +330,10 @@ class Renderer:
                          shadow_structure_why=self._shadow_choice_why)
         return stats
 
-    # -- light-space structures: one per light view ----------------------------------------
-
-    def _view_structure(self, mode: str, index: int):
-        """Light view `index`'s instance of light-space structure `mode` (view 0's is
-        structure_for(mode)): made on first use, sharing view 0's pipelines, and kept."""
-        if index == 0:
-            return self.structure_for(mode)
-        key = (mode, index)
-        if key not in self._view_structures:
-            self._view_structures[key] = self.structure_for(mode).for_another_view()
-        return self._view_structures[key]
-
-    def _prepare_view_structures(self, contexts: list):
-        """A light-space structure (the light map) and several light views: every view after
-        the first that casts IL gets its own instance, prepared with its own projection, in
-        place in `contexts` (view 0 keeps the frame's; begin_frame prepares it)."""
-        structure = contexts[0].structure
-        if structure is None or not structure.light_space:
-            return
-        for i, c in enumerate(contexts):
-            if i > 0 and c.light_il:
-                contexts[i] = c.replace(structure=self._view_structure(c.settings.shadows, i))
-                contexts[i].structure.prepare_frame(contexts[i])
-
     def frame_structures(self, ctx) -> list:
-        """The structure instances frame `ctx` builds and traces, view 0's first: one per light
-        view casting IL for a light-space structure, else ctx.structure alone. Each is
-        checked after the frame (render: _finish_shadows; frames in flight: frameloop)."""
-        views = ctx.light_views or (ctx,)
-        return list({id(c.structure): c.structure for c in views
-                     if c.structure is not None and (c is views[0] or c.light_il)}.values())
-
-    @staticmethod
-    def _once_before_lights(first) -> tuple:
-        """The passes recorded before the light loop: ONCE_BEFORE_LIGHTS, less the structure's
-        build when the structure is light-space (built per light view, before its blocked IL)."""
-        if first.structure is not None and first.structure.light_space:
-            return tuple(cls for cls in ONCE_BEFORE_LIGHTS if cls is not StructureBuildPass)
-        return ONCE_BEFORE_LIGHTS
+        """The structure instances frame `ctx` builds and traces, view 0's first (one per light
+        view for a light-space structure: view_structures.py); each is checked after it."""
+        return frame_structures(ctx)
 
     # -- scene ---------------------------------------------------------------------------------
 
@@ -512,7 +478,7 @@ class Renderer:
             self._light_context(ctx, i, *view).replace(
                 light_il=any(view[0] is each for each in il_lights))
             for i, view in enumerate(views) if i > 0]
-        self._prepare_view_structures(self._frame_lights)
+        self.view_structures.prepare(self._frame_lights)
         ctx.light_views = tuple(self._frame_lights)
         ctx.light_stats = (len(lights), len(views), len(il_lights),
                            sum(any(v[0] is x for x in il_lights) for v in views))
@@ -628,7 +594,8 @@ class Renderer:
         summed after each (passes/light_sum.py); then temporal, composite and tonemap once."""
         first = contexts[0]
         self._light_kind = first.light_kind
-        before = self._once_before_lights(first)
+        before = tuple(cls for cls in ONCE_BEFORE_LIGHTS  # a light map: built per light view
+                       if not (cls is StructureBuildPass and builds_per_view(first)))
         once = before + ONCE_AFTER_LIGHTS
         for p in self.active_passes():
             if isinstance(p, before):
