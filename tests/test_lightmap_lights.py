@@ -107,6 +107,12 @@ def test_each_view_builds_its_own_map_before_its_trace(mode):
         grid, _ = render("grid", [a, b], buffers=())
         timed = [n for n in grid.timer.names if n in ("grid_build", "blocked")]
         assert timed == ["grid_build", "blocked", "blocked"], grid.timer.names
+    # beyond the max_il_lights budget a view traces nothing: it gets no map, nor a build
+    with pytest.warns(UserWarning, match="max_il_lights=1: 1 of 2 lights"):
+        budget, f = render(mode, [a, b], buffers=(), max_il_lights=1)
+    assert f.stats["lightmap_views"] == 1 and len(budget.frame_structures(budget.frame_context)) == 1
+    if budget.timer.enabled:
+        assert budget.timer.names.count("lightmap_build") == 1
 
 
 @pytest.mark.parametrize("lights", ["two spots", "spot+point"])

@@ -12,6 +12,12 @@ checks every instance after the frame (render() and the pipelined loop alike).""
 from __future__ import annotations
 
 
+def traces_shadows(view) -> bool:
+    """Light view `view` (a FrameContext) records the blocked IL, and so needs its own map: it
+    casts indirect light (within `max_il_lights`). The one place that decides it here."""
+    return view.light_il
+
+
 class ViewStructures:
     """The renderer's light-space structure instances of views 1, 2, ... (view 0's is the
     renderer's own `structure_for(mode)`), made on first use and kept."""
@@ -38,7 +44,7 @@ class ViewStructures:
         if structure is None or not structure.light_space:
             return
         for i, c in enumerate(contexts):
-            if i > 0 and c.light_il:
+            if i > 0 and traces_shadows(c):
                 contexts[i] = c.replace(structure=self.instance(c.settings.shadows, i))
                 contexts[i].structure.prepare_frame(contexts[i])
 
@@ -48,7 +54,7 @@ def frame_structures(ctx) -> list:
     casting IL for a light-space structure, else ctx.structure alone."""
     views = ctx.light_views or (ctx,)
     return list({id(c.structure): c.structure for c in views
-                 if c.structure is not None and (c is views[0] or c.light_il)}.values())
+                 if c.structure is not None and (c is views[0] or traces_shadows(c))}.values())
 
 
 def builds_per_view(ctx) -> bool:
