@@ -49,6 +49,7 @@ from .passes.vpl_map import VplMapPass, vpl_map_on
 from .projection import camera_clip_from_world, camera_ray_basis
 from .scene import Camera, Scene
 from .settings import RenderSettings
+from .view_structures import ViewStructures, builds_per_view, frame_structures
 
 #: frames re-recorded at most per render for indirect shadows: one grid pool growth (to 1.25×
 #: the nodes counted) plus up to three VPL-chunk splits (64 → 16 → 4 → 1) always suffice
@@ -101,8 +102,9 @@ FRAME_PASSES = (
 
 
 #: passes recorded once per frame however many lights there are (before and after the light
-#: loop): the G-buffer and the world-space shadow structure's build; the temporal filter,
-#: composite and tonemap of the light-summed textures. Every other pass runs once per light.
+#: loop): the G-buffer and the world-space shadow structure's build (a light-space structure's
+#: is per light view: view_structures.py); the temporal filter, composite and tonemap of the
+#: light-summed textures. Every other pass runs once per light.
 ONCE_BEFORE_LIGHTS = (GBufferPass, StructureBuildPass)
 ONCE_AFTER_LIGHTS = (TemporalFilterPass, CompositePass, TemporalHistoryPass, TonemapPass)
 #: what a light over the `max_il_lights` budget records: its direct light only
@@ -110,7 +112,7 @@ DIRECT_PASSES = (ShadowMapPass, DirectLightPass, DirectTracedPass)
 #: what a light over the `max_shadowed_lights` budget does not record: its shadow map (raster),
 #: shadowed direct light (UnshadowedDirectPass instead) and its blocked IL
 SHADOW_PASSES = (ShadowMapPass, DirectLightPass, DirectTracedPass, BlockedLightPass,
-                 BlockedBlurPass)
+                 BlockedBlurPass, StructureBuildPass)
 
 
 @dataclass
@@ -153,6 +155,8 @@ class Renderer:
         self._pass_cache: dict[tuple, object] = {}  # (class, key(settings), light kind) → pass
         self._active = None  # (settings, light kind, [passes]) of the last resolve
         self._structures: dict[str, object] = {}  # shadows mode → ShadowStructure
+        #: a light-space structure's instances of light views 1.. (view_structures.py)
+        self.view_structures = ViewStructures(self.structure_for)
         self._frame_group = None  # (texture generation, FRAME bind group)
         self._light_kind = SPOT  # of the last frame (passes are resolved for it before one)
         self._history = None  # (key, previous clip_from_world) of the frame the history holds
@@ -305,9 +309,9 @@ class Renderer:
         grows, on loops cut short by the driver each invocation gets fewer VPLs; then the frame
         is re-recorded. Never a silently wrong image: what cannot be fixed raises
         (PoolOverflowError, DeviceLimitError)."""
-        structure, blocked = ctx.structure, self.passes["blocked"]
+        structures, blocked = self.frame_structures(ctx), self.passes["blocked"]
         for _ in range(MAX_SHADOW_REBUILDS):
-            if structure.check():
+            if all([each.check() for each in structures]):  # every view's, each grows its pool
                 st = blocked.read_stats()
                 if blocked.check(st):
                     break
@@ -331,11 +335,16 @@ class Renderer:
                  "mean_triangle_tests": st["visits"] / max(st["segments"], 1),
                  "vpl_chunk": blocked.chunk,
                  "blocked_retraces": blocked.retraces}
-        stats.update(structure.stats())
+        stats.update(structure.stats_over_views(self.frame_structures(ctx)))
         if is_alias(self.settings.shadows):  # "auto": which structure it picked, and why
             stats.update(shadow_structure=s.shadows,  # the frame's own (frames in flight)
                          shadow_structure_why=self._shadow_choice_why)
         return stats
+
+    def frame_structures(self, ctx) -> list:
+        """The structure instances frame `ctx` builds and traces, view 0's first (one per light
+        view for a light-space structure: view_structures.py); each is checked after it."""
+        return frame_structures(ctx)
 
     # -- scene ---------------------------------------------------------------------------------
 
@@ -455,14 +464,6 @@ class Renderer:
                  for projection in kinds[i].projections(each, gpu_scene.bounds, s.rsm_size)]
         budget = LightBudget.of(s, lights)
         self._warn_budget(budget)
-        traced_views = sum(budget.traces(v[0]) for v in views)
-        if traced_views > 1 and structure is not None and structure.light_space:
-            raise SettingsError(f"shadows={s.shadows!r} is built in one light's space and "
-                                f"this frame traces {traced_views} light views ({len(lights)} "
-                                "lights; a point light has six): use a world-space structure "
-                                "(--shadows grid), render one spot or directional light "
-                                "(--lights first) or shadow only the first "
-                                "(--max-shadowed-lights 1)")
         passes = self.active_passes()
         for other in dict.fromkeys(kinds[1:]):
             if other is not kind:
@@ -493,6 +494,9 @@ class Renderer:
             self._light_context(ctx, i, *view).replace(
                 light_il=budget.casts_il(view[0]), light_shadowed=budget.is_shadowed(view[0]))
             for i, view in enumerate(views) if i > 0]
+        # before the emissive view: it traces view 0's structure (a complete map answers any
+        # segment exactly), never a light-space map of its own
+        self.view_structures.prepare(self._frame_lights)
         emissive_view = self._emissive.view(ctx, len(views)) if emissive else None
         if emissive_view is not None:
             self._frame_lights.append(emissive_view)
@@ -610,14 +614,17 @@ class Renderer:
         self.timer.resolve(encoder)
 
     def _record_lights(self, encoder, contexts):
-        """Several lights: the G-buffer and the structure's build once; for each light its
+        """Several lights: the G-buffer and the structure's build once (a light-space
+        structure's: per light, before its blocked IL); for each light its
         passes (RSM, shadow map, direct, VPL maps, IL, blocked IL) into the per-light textures,
         summed after each (passes/light_sum.py); then temporal, composite and tonemap once."""
         first = contexts[0]
         self._light_kind = first.light_kind
-        once = ONCE_BEFORE_LIGHTS + ONCE_AFTER_LIGHTS
+        before = tuple(cls for cls in ONCE_BEFORE_LIGHTS  # a light map: built per light view
+                       if not (cls is StructureBuildPass and builds_per_view(first)))
+        once = before + ONCE_AFTER_LIGHTS
         for p in self.active_passes():
-            if isinstance(p, ONCE_BEFORE_LIGHTS):
+            if isinstance(p, before):
                 p.record(encoder, first)
         if self._light_sum is None:
             self._light_sum = LightSumPass(self.gpu, self.settings)
