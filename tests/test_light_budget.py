@@ -170,9 +170,9 @@ def test_the_budget_warning_is_one_line_on_the_command_line(tmp_path, capsys):
 
 @pytest.mark.gpu
 def test_a_light_space_structure_serves_the_one_shadowed_light():
-    """shadows="lightmap" is built in one light's space: refused for two shadowed lights, but
-    with max_shadowed_lights=1 only the first light traces, so it renders, and its blocked IL is
-    the first light's alone."""
+    """shadows="lightmap" is built in one light's space, one map per traced light view: with
+    max_shadowed_lights=1 only the first light builds and traces one, and the blocked IL is the
+    first light's alone; without the budget both lights' blocked IL is there."""
     from wgpu_il import Renderer, SpotLight
     from wgpu_il.scenes.builtins import make_cornell
 
@@ -181,10 +181,11 @@ def test_a_light_space_structure_serves_the_one_shadowed_light():
     b = SpotLight(position=(0.2, 0.4, 0.2), direction=(-1, -0.6, -1), intensity=0.3,
                   outer_cone_angle=math.radians(50), name="second")
     r = Renderer(32, 32, shadows="lightmap", rsm_size=64)
-    with pytest.raises(SettingsError, match="--max-shadowed-lights 1"):
-        r.render(scene, lights=[a, b])
+    traced_both = r.render(scene, lights=[a, b], buffers=["shadow.blocked"])
     first = r.render(scene, lights=[a], buffers=["shadow.blocked"]).buffers["shadow.blocked"]
     assert first[..., :3].max() > 0
+    assert traced_both.stats["lightmap_views"] == 2
+    assert traced_both.buffers["shadow.blocked"][..., :3].sum() > first[..., :3].sum() * 1.001
     r.configure(max_shadowed_lights=1)
     with pytest.warns(UserWarning, match="max_shadowed_lights=1"):
         both = r.render(scene, lights=[a, b], buffers=["shadow.blocked", "hdr"])
