@@ -1,10 +1,11 @@
 """`wgpu-il reference` and `wgpu-il compare-reference`:
 
-    wgpu-il reference SCENE [-o DIR] [--spp N] [--size WxH] [--seed S] [--variant V]
+    wgpu-il reference SCENE [-o DIR] [--spp N] [--size WxH] [--seed S] [--variant V] [--direct-only]
     wgpu-il compare-reference SCENE [--reference PATH.npz] [--json] [render options...]
 
-`reference` path-traces SCENE's direct and one-bounce indirect light with Mitsuba 3 (the
-`[reference]` extra) into DIR/NAME.npz + NAME.json. `compare-reference` renders SCENE at the
+`reference` path-traces SCENE's direct and one-bounce indirect light (of every light of the
+scene, or those --lights keeps) with Mitsuba 3 (the `[reference]` extra) into DIR/NAME.npz +
+NAME.json; --direct-only skips the indirect light. `compare-reference` renders SCENE at the
 reference's size with the given options and prints the relative RMSE of the direct and
 indirect light and the indirect energy share per region (compare.py says what they mean).
 Built-in scenes find their committed reference without --reference (and without Mitsuba).
@@ -55,18 +56,21 @@ def cmd_reference(args):
               file=sys.stderr, flush=True)
 
     ref = render_reference(scene, width, height, args.spp, args.seed, args.variant,
-                           progress=None if args.quiet else progress)
+                           progress=None if args.quiet or args.direct_only else progress,
+                           indirect=not args.direct_only)
     if not args.quiet:
         print(file=sys.stderr)
     npz, meta = save_reference(ref, folder, name)
     info = ref.info
-    print(f"wrote {npz} and {meta}: {width}×{height}, {info['spp']} spp ({info['variant']}, "
-          f"Mitsuba {info['mitsuba']}) in {info['seconds']:.0f} s; indirect noise "
-          f"(rel. RMSE) {info['indirect_noise_rel_rmse']:.4f}")
+    noise = info["indirect_noise_rel_rmse"]
+    print(f"wrote {npz} and {meta}: {width}×{height}, {len(scene.lights)} light(s), "
+          f"{info['spp']} spp ({info['variant']}, Mitsuba {info['mitsuba']}) in "
+          f"{info['seconds']:.0f} s; "
+          + ("direct light only" if noise is None else f"indirect noise (rel. RMSE) {noise:.4f}"))
 
 
 def cmd_compare_reference(args):
-    from ..fidelity.compare import compare, format_result
+    from ..fidelity.compare import compare, compare_lights, format_result
     from ..fidelity.reference import load_reference
 
     scene = load_scene_from_args(args)
@@ -75,7 +79,8 @@ def cmd_compare_reference(args):
     if (args.width, args.height) not in ((None, None), (width, height)):
         raise SettingsError(f"--width/--height {args.width}×{args.height}: the reference is "
                             f"{width}×{height}; leave them out or make a reference of that size")
-    result = compare(scene, ref, **settings_from_args(args))
+    several = ref.direct_lights is not None  # each light alone too
+    result = (compare_lights if several else compare)(scene, ref, **settings_from_args(args))
     if args.json:
         print(json.dumps(result, indent=1))
     else:
@@ -100,6 +105,11 @@ def add_parser(sub):
     p.add_argument("--camera", metavar="EX,EY,EZ:TX,TY,TZ[:YFOV_DEG]",
                    help="camera at E looking at T (overrides the scene's)")
     p.add_argument("--light", metavar="SPEC", help="light spec as for `render` (overrides the scene's)")
+    p.add_argument("--lights", metavar="all|first|N", default=None,
+                   help="which of the scene's lights to trace: all (the default), first, or the "
+                        "first N")
+    p.add_argument("--direct-only", action="store_true",
+                   help="trace only the direct light (exact with one sample per light)")
     p.add_argument("-q", "--quiet", action="store_true", help="no progress on stderr")
     p.set_defaults(func=cmd_reference)
 

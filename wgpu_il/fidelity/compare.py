@@ -14,7 +14,10 @@ neighbourhood: `reference.edge_free`), RGB summed:
   (rows: top, middle, bottom) and named regions of the built-in scenes (SCENE_REGIONS).
 
 The reference's own noise (its JSON's `indirect_noise_rel_rmse`) adds in quadrature to the
-indirect rel. RMSE: ours = √(true² + noise²).
+indirect rel. RMSE: ours = √(true² + noise²). Against a direct-only reference
+(`Reference.has_indirect` false) the indirect figures are None. With several lights,
+`compare_lights` also measures each light's direct light rendered alone against that light's
+reference image (`Reference.direct_lights`).
 """
 
 from __future__ import annotations
@@ -89,11 +92,12 @@ def measure(direct: np.ndarray, indirect: np.ndarray, ref: Reference,
                              f"with a reference of {ref.size[0]}×{ref.size[1]}")
     masks = regions(ref, scene)
     valid = masks["whole"]
+    traced = ref.has_indirect
     return {
         "direct_rel_rmse": relative_rmse(direct, ref.direct, valid),
-        "indirect_rel_rmse": relative_rmse(indirect, ref.indirect, valid),
-        "indirect_share": {name: energy_share(indirect, ref.indirect, m)
-                           for name, m in masks.items()},
+        "indirect_rel_rmse": relative_rmse(indirect, ref.indirect, valid) if traced else None,
+        "indirect_share": ({name: energy_share(indirect, ref.indirect, m)
+                            for name, m in masks.items()} if traced else {}),
         "valid_pixels": int(valid.sum()),
         "reference_noise": ref.info.get("indirect_noise_rel_rmse"),
     }
@@ -122,15 +126,48 @@ def compare(scene: Scene, ref: Reference, renderer=None, **settings) -> dict:
     return measure(direct, indirect, ref, scene)
 
 
+def compare_lights(scene: Scene, ref: Reference, renderer=None, **settings) -> dict:
+    """`compare` of all of the scene's lights together, plus `per_light`: for each light
+    (scene.lights order) its name, kind and the rel. RMSE of its direct light rendered alone
+    against its own reference image."""
+    from ..renderer import Renderer
+    from .reference import check_reference_matches
+
+    check_reference_matches(ref, scene)
+    per_light_ref = ref.per_light_direct
+    if len(per_light_ref) != len(scene.lights):
+        raise ReferenceDataError(f"the reference has {len(per_light_ref)} light image(s), the "
+                                 f"scene {len(scene.lights)} light(s)")
+    if renderer is None:
+        renderer = Renderer(*ref.size, **settings)
+        settings = {}
+    direct, indirect, _ = render_buffers(scene, ref, renderer, **settings)
+    result = measure(direct, indirect, ref, scene)
+    result["per_light"] = []
+    for light, light_ref in zip(scene.lights, per_light_ref):
+        frame = renderer.render(scene, lights=[light], buffers=["direct"])
+        result["per_light"].append({
+            "name": getattr(light, "name", ""), "kind": type(light).__name__,
+            "direct_rel_rmse": relative_rmse(frame.buffers["direct"][..., :3], light_ref,
+                                             ref.valid)})
+    return result
+
+
 def format_result(result: dict) -> str:
     """The figures as a few aligned lines (what `wgpu-il compare-reference` prints)."""
     share = result["indirect_share"]
-    lines = [f"direct   rel. RMSE {result['direct_rel_rmse']:.4f}",
-             f"indirect rel. RMSE {result['indirect_rel_rmse']:.4f}"
-             + (f"  (reference noise {result['reference_noise']:.4f})"
-                if result.get("reference_noise") is not None else ""),
-             "indirect energy share " + ", ".join(f"{k} {_percent(v)}" for k, v in share.items()),
-             f"over {result['valid_pixels']} pixels (edges and background masked)"]
+    lines = [f"direct   rel. RMSE {result['direct_rel_rmse']:.4f}"]
+    lines += [f"  {each['kind']} {each['name']!r} alone: direct rel. RMSE "
+              f"{each['direct_rel_rmse']:.4f}" for each in result.get("per_light", ())]
+    if result["indirect_rel_rmse"] is None:
+        lines.append("indirect: not in the reference (direct only)")
+    else:
+        lines += [f"indirect rel. RMSE {result['indirect_rel_rmse']:.4f}"
+                  + (f"  (reference noise {result['reference_noise']:.4f})"
+                     if result.get("reference_noise") is not None else ""),
+                  "indirect energy share " + ", ".join(f"{k} {_percent(v)}"
+                                                      for k, v in share.items())]
+    lines.append(f"over {result['valid_pixels']} pixels (edges and background masked)")
     return "\n".join(lines)
 
 

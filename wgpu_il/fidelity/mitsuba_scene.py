@@ -7,6 +7,9 @@ should converge to.
   linearly in the angle between the cones instead, so the light is a Python emitter plugin
   (`gltf_spot`) with the same fields as the built-in's delta-position emitter. Intensity: candela
   read as W/sr per unit of RGB, which is what Mitsuba's radiant intensity is.
+- Point light: the same plugin with no cone (`gltf_point`), candela read as W/sr.
+- Range (spot and point): glTF's smooth cutoff, the renderer's `range_window`,
+  clamp(1 − (d/range)⁴, 0, 1)², multiplied into the inverse-square falloff.
 - Directional light: Mitsuba's `directional`, whose `irradiance` is W/m² perpendicular to the
   light: our lux read as W/m².
 - Materials: Lambertian (`diffuse`) with albedo = baseColorFactor × baseColorTexture, the texture
@@ -33,7 +36,7 @@ import numpy as np
 
 from ..errors import WgpuIlError
 from ..gpu_scene import world_attributes
-from ..scene import DirectionalLight, Scene, SpotLight
+from ..scene import DirectionalLight, PointLight, Scene, SpotLight
 
 #: Mitsuba variants in order of preference. The reference needs a vectorised (JIT) variant:
 #: it traces one wavefront of pixel-centre rays. `llvm_ad_rgb` runs on the CPU through libLLVM,
@@ -41,6 +44,9 @@ from ..scene import DirectionalLight, Scene, SpotLight
 VARIANTS = ("llvm_ad_rgb", "cuda_ad_rgb")
 #: name of the Python emitter plugin with the glTF spot falloff
 SPOT_PLUGIN = "gltf_spot"
+#: the same plugin without a cone: a glTF point light (with its range cutoff, which Mitsuba's
+#: built-in `point` lacks)
+POINT_PLUGIN = "gltf_point"
 
 
 class ReferenceUnavailable(WgpuIlError):
@@ -106,7 +112,9 @@ def import_mitsuba(variant: str | None = None):
             errors.append(f"{name}: {str(e).splitlines()[0] if str(e) else type(e).__name__}")
             continue
         if name not in _registered:
-            mi.register_emitter(SPOT_PLUGIN, _spot_plugin_class(mi, dr))
+            spot = _spot_plugin_class(mi, dr)
+            mi.register_emitter(SPOT_PLUGIN, spot)
+            mi.register_emitter(POINT_PLUGIN, _point_plugin_class(mi, dr, spot))
             _registered.add(name)
         return mi
     raise ReferenceUnavailable(
@@ -120,7 +128,8 @@ def _spot_plugin_class(mi, dr):
     class GltfSpot(mi.Emitter):
         """Delta-position spot light with glTF KHR_lights_punctual's angular falloff.
         Properties: `position`, `direction` (unit, where the light shines), `intensity`
-        (RGB, W/sr), `cos_inner`, `cos_outer` (cosines of the cone angles)."""
+        (RGB, W/sr), `cos_inner`, `cos_outer` (cosines of the cone angles), `inv_range`
+        (1 / glTF range; 0: none)."""
 
         def __init__(self, props):
             super().__init__(props)
@@ -130,6 +139,7 @@ def _spot_plugin_class(mi, dr):
             self.intensity = mi.ScalarColor3f(props["intensity"])
             self.cos_outer = float(props["cos_outer"])
             self.scale = 1.0 / max(1e-3, float(props["cos_inner"]) - self.cos_outer)
+            self.inv_range = float(props["inv_range"]) if props.has_property("inv_range") else 0.0
             # an orthonormal frame around the axis, for sample_ray's cone directions
             axis = np.array(self.axis, np.float64)
             side = np.cross(axis, [1.0, 0.0, 0.0] if abs(axis[0]) < 0.9 else [0.0, 1.0, 0.0])
@@ -139,6 +149,14 @@ def _spot_plugin_class(mi, dr):
         def falloff(self, cos_alpha):
             t = dr.clip(cos_alpha * self.scale - self.cos_outer * self.scale, 0.0, 1.0)
             return t * t
+
+        def window(self, dist):
+            """glTF's smooth range cutoff (common/lighting.wgsl range_window); 1 without range."""
+            if self.inv_range == 0.0:
+                return mi.Float(1.0)
+            q = dr.square(dist * self.inv_range)
+            w = dr.clip(1.0 - q * q, 0.0, 1.0)
+            return w * w
 
         def sample_direction(self, it, sample, active=True):
             ds = dr.zeros(mi.DirectionSample3f, dr.width(it.p))
@@ -152,7 +170,8 @@ def _spot_plugin_class(mi, dr):
             inv_dist = dr.rcp(ds.dist)
             ds.d = to_light * inv_dist
             cos_alpha = dr.dot(-ds.d, mi.Vector3f(self.axis))
-            weight = mi.Color3f(self.intensity) * (self.falloff(cos_alpha) * dr.square(inv_dist))
+            weight = mi.Color3f(self.intensity) * (self.falloff(cos_alpha) * self.window(ds.dist)
+                                                   * dr.square(inv_dist))
             return ds, dr.select(active, weight, 0.0)
 
         def pdf_direction(self, it, ds, active=True):
@@ -206,6 +225,34 @@ def _spot_plugin_class(mi, dr):
     return GltfSpot
 
 
+def _point_plugin_class(mi, dr, spot_class):
+    """The glTF point light: the spot plugin lit in every direction (falloff 1)."""
+
+    class GltfPoint(spot_class):
+        """Delta-position point light. Properties: `position`, `intensity` (RGB, W/sr),
+        `inv_range` (1 / glTF range; 0: none)."""
+
+        def __init__(self, props):
+            props["direction"] = mi.ScalarVector3f(0.0, 0.0, 1.0)  # the frame only
+            props["cos_inner"], props["cos_outer"] = 1.0, -1.0
+            super().__init__(props)
+
+        def falloff(self, cos_alpha):
+            return dr.full(mi.Float, 1.0, dr.width(cos_alpha))
+
+        def sample_ray(self, time, sample1, sample2, sample3, active=True):
+            d = mi.warp.square_to_uniform_sphere(sample2)
+            ray = mi.Ray3f(mi.Point3f(self.position), d, time, dr.zeros(mi.Color0f))
+            weight = mi.Color3f(self.intensity) * (4.0 * math.pi)
+            return ray, dr.select(active, weight, 0.0)
+
+        def to_string(self):
+            return (f"GltfPoint[position={list(self.position)}, "
+                    f"intensity={list(self.intensity)}, inv_range={self.inv_range}]")
+
+    return GltfPoint
+
+
 # ----------------------------------------------------------------------------- conversion
 
 
@@ -255,17 +302,26 @@ def mesh_id(index: int) -> str:
     return f"mesh{index}"
 
 
+def _inverse_range(light) -> float:
+    return 1.0 / float(light.range) if getattr(light, "range", None) else 0.0
+
+
 def light_dict(mi, light) -> dict:
     if isinstance(light, SpotLight):
         return {"type": SPOT_PLUGIN, "position": [float(x) for x in light.position],
                 "direction": [float(x) for x in light.direction],
                 "intensity": [float(x) for x in light.radiant_color],
                 "cos_inner": math.cos(light.inner_cone_angle),
-                "cos_outer": math.cos(light.outer_cone_angle)}
+                "cos_outer": math.cos(light.outer_cone_angle),
+                "inv_range": _inverse_range(light)}
+    if isinstance(light, PointLight):
+        return {"type": POINT_PLUGIN, "position": [float(x) for x in light.position],
+                "intensity": [float(x) for x in light.radiant_color],
+                "inv_range": _inverse_range(light)}
     if isinstance(light, DirectionalLight):
         return {"type": "directional", "direction": [float(x) for x in light.direction],
                 "irradiance": {"type": "rgb", "value": [float(x) for x in light.radiant_color]}}
-    raise WgpuIlError(f"the reference supports spot and directional lights, not "
+    raise WgpuIlError(f"the reference supports spot, point and directional lights, not "
                       f"{type(light).__name__}")
 
 

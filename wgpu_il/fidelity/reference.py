@@ -15,6 +15,12 @@ difference measures the reference's own noise: `noise` = ‖A − B‖ / (2‖(A
 relative RMSE of the full-spp estimate, since the difference of two halves has twice the
 variance of one half and each half twice that of the whole.
 
+A scene of several lights (every one of `scene.lights` is traced) gets each light's direct image
+on its own (`direct_lights`; `direct` is their sum) and its indirect light summed over the lights,
+each light traced in a Mitsuba scene of its own: with one delta light per scene the direct
+light stays one deterministic sample, where one scene of N lights would pick a light at random
+per sample. `indirect=False` (`wgpu-il reference --direct-only`) traces only the direct light.
+
 A reference is stored as NAME.npz (float16 radiance, masks; compressed) + NAME.json (how it was
 made: spp, seed, variant, versions, timings, noise, and a fingerprint of the scene so that a
 reference of a scene that has since changed is refused rather than silently compared).
@@ -35,7 +41,7 @@ import numpy as np
 
 from ..errors import WgpuIlError
 from ..io import atomic_path
-from ..scene import DirectionalLight, Scene, SpotLight
+from ..scene import DirectionalLight, PointLight, Scene, SpotLight
 
 SCHEMA = "wgpu_il.reference/1"
 #: samples per pixel of the committed built-in references (see references/*.json for the time)
@@ -71,6 +77,18 @@ class Reference:
     position: np.ndarray  # H×W×3 float32: world position seen (0 where nothing)
     valid: np.ndarray  # H×W bool: a surface, and no edge in the 3×3 neighbourhood
     info: dict = field(default_factory=dict)  # the JSON: settings, versions, noise, fingerprint
+    #: L×H×W×3 float32: each light's direct light alone (scene.lights order); sums to `direct`
+    direct_lights: np.ndarray | None = None
+
+    @property
+    def has_indirect(self) -> bool:
+        """False for a direct-only reference (its `indirect` is zeros, not ground truth)."""
+        return self.info.get("indirect_traced", True)
+
+    @property
+    def per_light_direct(self) -> np.ndarray:
+        """L×H×W×3: `direct_lights`, or the one light's `direct`."""
+        return self.direct_lights if self.direct_lights is not None else self.direct[None]
 
     @property
     def size(self) -> tuple[int, int]:
@@ -82,7 +100,9 @@ class Reference:
 
 def scene_fingerprint(scene: Scene, light=None, camera=None) -> str:
     """SHA-256 over everything that changes the image: world-space geometry (positions,
-    normals, uvs, triangles), materials, the light and the camera. Names do not count."""
+    normals, uvs, triangles), materials, the lights (`light`, else every one of scene.lights)
+    and the camera. Names do not count. (A spot or directional light without a range hashes
+    as it did when references had one light, so the committed fingerprints still hold.)"""
     from ..gpu_scene import world_attributes
 
     h = hashlib.sha256()
@@ -102,12 +122,16 @@ def scene_fingerprint(scene: Scene, light=None, camera=None) -> str:
         add(np.int64([m.double_sided]))
         if m.texture is not None:
             add(m.texture)
-    light = light or scene.light
-    if isinstance(light, SpotLight):
-        add(np.round(np.concatenate([light.position, light.direction, light.radiant_color,
-                                     [light.inner_cone_angle, light.outer_cone_angle]]), 6))
-    elif isinstance(light, DirectionalLight):
-        add(np.round(np.concatenate([light.direction, light.radiant_color]), 6))
+    for each in [light] if light is not None else scene.lights:
+        if isinstance(each, SpotLight):
+            add(np.round(np.concatenate([each.position, each.direction, each.radiant_color,
+                                         [each.inner_cone_angle, each.outer_cone_angle]]), 6))
+        elif isinstance(each, PointLight):
+            add(np.round(np.concatenate([[1.0], each.position, each.radiant_color]), 6))
+        elif isinstance(each, DirectionalLight):
+            add(np.round(np.concatenate([each.direction, each.radiant_color]), 6))
+        if getattr(each, "range", None) is not None:
+            add(np.round(np.float64([each.range]), 6))
     camera = camera or scene.camera
     if camera is not None:
         add(np.round(np.concatenate([camera.world_from_camera.ravel(),
@@ -193,10 +217,10 @@ def _trace(mi, dr, scene_mi, camera, width, height, max_depth, spp, seed):
 
 def render_reference(scene: Scene, width: int = DEFAULT_SIZE[0], height: int = DEFAULT_SIZE[1],
                      spp: int = DEFAULT_SPP, seed: int = DEFAULT_SEED, variant: str | None = None,
-                     progress=None) -> Reference:
-    """Trace the reference of `scene` (its first camera and light) at width×height pixel centres
-    with `spp` indirect samples per pixel. `progress(done_spp, spp, seconds)` is called after
-    each wavefront."""
+                     progress=None, indirect: bool = True) -> Reference:
+    """Trace the reference of `scene` (its first camera, every one of its lights) at
+    width×height pixel centres with `spp` indirect samples per pixel and light (none with
+    `indirect=False`). `progress(done_spp, spp, seconds)` is called after each wavefront."""
     import drjit as dr
 
     from .mitsuba_scene import import_mitsuba, mitsuba_scene
@@ -205,59 +229,88 @@ def render_reference(scene: Scene, width: int = DEFAULT_SIZE[0], height: int = D
         raise ReferenceDataError(f"spp must be ≥ 2 (two halves estimate the noise), got {spp}")
     if width < 3 or height < 3:
         raise ReferenceDataError(f"reference size must be at least 3×3, got {width}×{height}")
-    camera, light = scene.camera, scene.light
-    if camera is None or light is None:
+    camera, lights = scene.camera, list(scene.lights)
+    if camera is None or not lights:
         raise ReferenceDataError(f"scene {scene.name!r} needs a camera and a light for a reference")
     mi = import_mitsuba(variant)
     t0 = time.perf_counter()
-    scene_mi = mitsuba_scene(mi, scene, light)
-    mesh, normal, position, back = _primary(mi, scene_mi, scene, camera, width, height)
+    scenes_mi = [mitsuba_scene(mi, scene, light) for light in lights]  # one light each
+    mesh, normal, position, back = _primary(mi, scenes_mi[0], scene, camera, width, height)
     single_sided_back = int(sum(
         np.count_nonzero(back & (mesh == i)) for i, m in enumerate(scene.meshes)
         if not scene.materials[m.material].double_sided))
 
-    direct = _trace(mi, dr, scene_mi, camera, width, height, 2, 1, seed)
-    check = _trace(mi, dr, scene_mi, camera, width, height, 2, 1, seed + 7919)
-    spread = float(np.abs(direct - check).max())
-    if spread > 1e-5 * max(float(direct.max()), 1e-30):
-        raise ReferenceDataError(f"direct light differs between samples by {spread:.3g}: the "
-                             "reference assumes a delta light and pixel-centre rays")
+    direct_lights = []
+    for scene_mi in scenes_mi:
+        direct = _trace(mi, dr, scene_mi, camera, width, height, 2, 1, seed)
+        check = _trace(mi, dr, scene_mi, camera, width, height, 2, 1, seed + 7919)
+        spread = float(np.abs(direct - check).max())
+        if spread > 1e-5 * max(float(direct.max()), 1e-30):
+            raise ReferenceDataError(f"direct light differs between samples by {spread:.3g}: "
+                                     "the reference assumes a delta light and pixel-centre rays")
+        direct_lights.append(direct)
+    direct = np.sum(direct_lights, axis=0)
 
     chunk = wavefront_spp(spp, width * height)
     per_half = -(-spp // (2 * chunk))  # wavefronts per half: spp rounds up to 2·per_half·chunk
-    spp = 2 * per_half * chunk
+    spp = 2 * per_half * chunk if indirect else 0
     halves = [np.zeros((height, width, 3)), np.zeros((height, width, 3))]
-    for k in range(2 * per_half):
-        # alternate wavefronts fill half A and half B: two independent estimates
-        total = _trace(mi, dr, scene_mi, camera, width, height, 3, chunk, seed * 1_000_003 + 1 + k)
-        halves[k % 2] += total - chunk * direct
-        if progress is not None:
-            progress((k + 1) * chunk, spp, time.perf_counter() - t0)
-    counts = (per_half * chunk,) * 2
+    wavefronts = 2 * per_half if indirect else 0
+    for index, (scene_mi, light_direct) in enumerate(zip(scenes_mi, direct_lights)):
+        for k in range(wavefronts):
+            # alternate wavefronts fill half A and half B: two independent estimates (light 0
+            # draws the seeds a one-light reference always drew)
+            total = _trace(mi, dr, scene_mi, camera, width, height, 3, chunk,
+                           seed * 1_000_003 + 1 + k + index * wavefronts)
+            halves[k % 2] += total - chunk * light_direct
+            if progress is not None:
+                progress((index * wavefronts + k + 1) * chunk, spp * len(lights),
+                         time.perf_counter() - t0)
+    counts = (max(per_half * chunk, 1),) * 2 if indirect else (1, 1)
     a, b = (halves[i] / counts[i] for i in (0, 1))
-    indirect = (a + b) / 2
+    indirect_light = (a + b) / 2
     seconds = time.perf_counter() - t0
 
     valid = edge_free(mesh, normal, position, camera.position)
-    noise = _relative(a - b, indirect, valid) / 2
+    noise = _relative(a - b, indirect_light, valid) / 2 if indirect else None
     info = {
         "schema": SCHEMA, "scene": scene.name, "fingerprint": scene_fingerprint(scene),
         "width": width, "height": height, "spp": spp, "seed": seed,
         "variant": mi.variant(), "mitsuba": mi.__version__, "drjit": dr.__version__,
         "integrator": "path: direct = max_depth 2 (1 sample: deterministic), "
-                      "indirect = max_depth 3 minus direct",
+                      + ("indirect = max_depth 3 minus direct" if indirect
+                         else "indirect not traced (direct only)"),
         "sampler": f"{SAMPLER}, {chunk} samples per pixel per wavefront",
         "camera_rays": "pixel centres, no anti-aliasing",
         "spot_falloff": "glTF KHR_lights_punctual (Python emitter plugin gltf_spot)",
         "seconds": round(seconds, 1), "wavefront_spp": chunk,
-        "indirect_noise_rel_rmse": round(noise, 5),
-        "indirect_noise_rel_rmse_half_vs_half": round(2 * noise, 5),
+        "indirect_noise_rel_rmse": round(noise, 5) if indirect else None,
+        "indirect_noise_rel_rmse_half_vs_half": round(2 * noise, 5) if indirect else None,
         "valid_pixels": int(valid.sum()),
         "single_sided_back_faces_seen": single_sided_back,
         "created": datetime.datetime.now(datetime.UTC).strftime("%Y-%m-%dT%H:%M:%SZ"),
     }
-    return Reference(direct=direct.astype(np.float32), indirect=indirect.astype(np.float32),
-                     mesh=mesh, position=position, valid=valid, info=info)
+    if len(lights) > 1 or not indirect:  # one-light references keep their old JSON
+        info["indirect_traced"] = indirect
+        info["lights"] = [_light_summary(light) for light in lights]
+    return Reference(direct=direct.astype(np.float32), indirect=indirect_light.astype(np.float32),
+                     mesh=mesh, position=position, valid=valid, info=info,
+                     direct_lights=(np.stack(direct_lights).astype(np.float32)
+                                    if len(lights) > 1 else None))
+
+
+def _light_summary(light) -> dict:
+    """What the JSON says of one light (for a reader; the fingerprint is what is checked)."""
+    out = {"name": getattr(light, "name", ""), "kind": type(light).__name__,
+           "radiant_color": [round(float(c), 6) for c in light.radiant_color]}
+    for key in ("position", "direction"):
+        if hasattr(light, key):
+            out[key] = [round(float(c), 6) for c in getattr(light, key)]
+    if isinstance(light, SpotLight):
+        out["cone_angles"] = [round(light.inner_cone_angle, 6), round(light.outer_cone_angle, 6)]
+    if getattr(light, "range", None) is not None:
+        out["range"] = float(light.range)
+    return out
 
 
 def _relative(difference: np.ndarray, reference: np.ndarray, valid: np.ndarray) -> float:
@@ -278,9 +331,12 @@ def save_reference(ref: Reference, folder, name: str | None = None) -> tuple[Pat
     folder = Path(folder)
     name = name or ref.info.get("scene", "scene")
     npz, meta = folder / f"{name}.npz", folder / f"{name}.json"
+    arrays = {k: getattr(ref, k).astype(t) for k, t in _STORED.items()}
+    if ref.direct_lights is not None:
+        arrays["direct_lights"] = ref.direct_lights.astype(np.float16)
     with atomic_path(npz) as tmp:
         with open(tmp, "wb") as f:
-            np.savez_compressed(f, **{k: getattr(ref, k).astype(t) for k, t in _STORED.items()})
+            np.savez_compressed(f, **arrays)
     with atomic_path(meta) as tmp:
         tmp.write_text(json.dumps(ref.info, indent=1) + "\n")
     return npz, meta
@@ -310,6 +366,8 @@ def load_reference(path_or_name) -> Reference:
     try:
         with npz_file.open("rb") as f, np.load(f) as data:
             arrays = {k: np.asarray(data[k]) for k in _STORED}
+            per_light = (np.asarray(data["direct_lights"], np.float32)
+                         if "direct_lights" in data.files else None)
         info = json.loads(json_file.read_text())
     except (OSError, ValueError, KeyError) as e:
         raise ReferenceDataError(f"reference {npz_file} is unreadable or incomplete: {e}") from None
@@ -318,7 +376,7 @@ def load_reference(path_or_name) -> Reference:
     return Reference(direct=arrays["direct"].astype(np.float32),
                      indirect=arrays["indirect"].astype(np.float32), mesh=arrays["mesh"],
                      position=arrays["position"].astype(np.float32),
-                     valid=arrays["valid"].astype(bool), info=info)
+                     valid=arrays["valid"].astype(bool), info=info, direct_lights=per_light)
 
 
 def check_reference_matches(ref: Reference, scene: Scene):
