@@ -84,8 +84,9 @@ def cmd_compare_reference(args):
     if args.json:
         print(json.dumps(result, indent=1))
     else:
+        traced = f"{ref.info.get('spp')} spp" if ref.has_indirect else "direct light only"
         print(f"{scene.name} at {width}×{height} against the reference "
-              f"({ref.info.get('spp')} spp, {ref.info.get('variant')}):")
+              f"({traced}, {ref.info.get('variant')}):")
         print(format_result(result))
 
 

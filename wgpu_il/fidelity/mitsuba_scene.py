@@ -139,7 +139,7 @@ def _spot_plugin_class(mi, dr):
             self.intensity = mi.ScalarColor3f(props["intensity"])
             self.cos_outer = float(props["cos_outer"])
             self.scale = 1.0 / max(1e-3, float(props["cos_inner"]) - self.cos_outer)
-            self.inv_range = float(props["inv_range"]) if props.has_property("inv_range") else 0.0
+            self.inv_range = float(props["inv_range"]) if "inv_range" in props else 0.0
             # an orthonormal frame around the axis, for sample_ray's cone directions
             axis = np.array(self.axis, np.float64)
             side = np.cross(axis, [1.0, 0.0, 0.0] if abs(axis[0]) < 0.9 else [0.0, 1.0, 0.0])

@@ -280,10 +280,11 @@ def render_reference(scene: Scene, width: int = DEFAULT_SIZE[0], height: int = D
         "integrator": "path: direct = max_depth 2 (1 sample: deterministic), "
                       + ("indirect = max_depth 3 minus direct" if indirect
                          else "indirect not traced (direct only)"),
-        "sampler": f"{SAMPLER}, {chunk} samples per pixel per wavefront",
+        "sampler": (f"{SAMPLER}, {chunk} samples per pixel per wavefront" if indirect
+                    else "none: one sample per pixel and light (the direct light only)"),
         "camera_rays": "pixel centres, no anti-aliasing",
         "spot_falloff": "glTF KHR_lights_punctual (Python emitter plugin gltf_spot)",
-        "seconds": round(seconds, 1), "wavefront_spp": chunk,
+        "seconds": round(seconds, 1), "wavefront_spp": chunk if indirect else 1,
         "indirect_noise_rel_rmse": round(noise, 5) if indirect else None,
         "indirect_noise_rel_rmse_half_vs_half": round(2 * noise, 5) if indirect else None,
         "valid_pixels": int(valid.sum()),
