@@ -31,13 +31,14 @@ TARGET_REL_RMSE = 0.05
 
 
 def _script_constants() -> dict:
-    """LIGHTS and SUN_DIRECTION of make_multilight.py, read without importing it (it needs bpy)."""
+    """LIGHTS, SUN_DIRECTION and EDGE_SPOTS of make_multilight.py, read without importing it
+    (it needs bpy)."""
     tree = ast.parse((FIXTURE / "make_multilight.py").read_text())
     out = {}
     for node in tree.body:
         if isinstance(node, ast.Assign) and len(node.targets) == 1:
             name = getattr(node.targets[0], "id", None)
-            if name in ("LIGHTS", "SUN_DIRECTION"):
+            if name in ("LIGHTS", "SUN_DIRECTION", "EDGE_SPOTS"):
                 out[name] = ast.literal_eval(node.value)
     return out
 
@@ -53,12 +54,12 @@ def _unit(v) -> np.ndarray:
     return v / np.linalg.norm(v)
 
 
-def _load():
+def _load(path=GLB):
     from wgpu_il.scenes.load import load_scene
 
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
-        scene = load_scene(str(GLB))
+        scene = load_scene(str(path))
     return scene, [str(w.message) for w in caught]
 
 
@@ -101,6 +102,53 @@ def test_render_cli_renders_every_light_without_warnings(tmp_path, capsys):
     _, err = capsys.readouterr()
     assert code == 0 and out.is_file()
     assert "warning" not in err.lower()
+
+
+def test_blender_edge_spots_load_hard_edge_and_narrowed_half_sphere():
+    """Blender's Spot Blend 0 (inner = outer) and Spot Size 180° (outer = π/2 rounded up in
+    float32), both of which the loader once refused with the whole file: the hard edge is
+    kept as it is, the half sphere narrowed to the widest cone one shadow map captures, and
+    only that is warned."""
+    from wgpu_il.scene import MAX_SPOT_OUTER_DEGREES
+
+    edge = _script_constants()["EDGE_SPOTS"]
+    scene, caught = _load(FIXTURE / "edge_spots.glb")
+    hard, wide = scene.lights
+    assert (hard.name, wide.name) == tuple(edge)
+    assert hard.inner_cone_angle == hard.outer_cone_angle == pytest.approx(math.radians(20), abs=1e-7)
+    widest = math.radians(MAX_SPOT_OUTER_DEGREES)
+    assert wide.outer_cone_angle == widest
+    assert wide.inner_cone_angle == pytest.approx(math.radians(90) * (1 - 0.3), abs=1e-6)
+    assert len(caught) == 1 and "'HalfSphere'" in caught[0] and "85° cone" in caught[0]
+    for light, (location, energy, _, _) in zip(scene.lights, edge.values()):
+        np.testing.assert_allclose(light.direction, [0, -1, 0], atol=1e-6)  # Blender's −Z
+        np.testing.assert_allclose(light.position, _y_up(location), atol=1e-6)
+        assert light.intensity == pytest.approx(energy / (4 * math.pi) * LUMENS_PER_WATT)
+
+
+def test_blender_hard_edge_spot_direct_light_is_the_gltf_falloff():
+    """The hard-edged spot's direct light on the plane: ρ/π·I·f(α)·cosθ/r² with the glTF
+    falloff's scale 1/max(1e-3, cos inner − cos outer), inside the cone to 1 %, zero outside."""
+    from wgpu_il import Renderer
+
+    scene, _ = _load(FIXTURE / "edge_spots.glb")
+    hard = scene.lights[0]
+    frame = Renderer(96, 96, il="off", poison=True).render(scene, lights=[hard])
+    direct = frame.buffers["direct"][..., :3]
+    assert not np.isnan(direct).any()
+    x = frame.buffers["gbuffer.position"][..., :3].astype(np.float64)
+    v = hard.position - x
+    r2 = np.sum(v * v, -1)
+    to_light = v / np.sqrt(r2)[..., None]
+    cos_alpha = np.sum(-to_light * hard.direction, -1)
+    co = math.cos(hard.outer_cone_angle)
+    f = np.clip((cos_alpha - co) * 1e3, 0, 1) ** 2  # the scale's floor: cos inner = cos outer
+    expected = 0.5 / math.pi * hard.radiant_color * (f * to_light[..., 1] / r2)[..., None]
+    inside = cos_alpha > co + 2e-3  # past the 1e-3-wide ramp
+    outside = cos_alpha < co - 1e-4
+    assert inside.sum() > 300 and outside.sum() > 300
+    np.testing.assert_allclose(direct[inside], expected[inside], rtol=0.01)
+    assert np.all(direct[outside] == 0)
 
 
 @pytest.fixture(scope="module")

@@ -189,9 +189,13 @@ class Camera:
         return f / np.linalg.norm(f)
 
 
+#: the widest spot cone (outer angle) one perspective shadow map/RSM captures
+MAX_SPOT_OUTER_DEGREES = 85.0
+
+
 @dataclass
 class SpotLight:
-    """glTF KHR_lights_punctual spot light; cone angles in radians, 0 ≤ inner < outer ≤ π/2."""
+    """glTF KHR_lights_punctual spot light; cone angles in radians, 0 ≤ inner ≤ outer ≤ π/2 (inner = outer: a hard edge)."""
 
     position: np.ndarray
     direction: np.ndarray
@@ -208,11 +212,14 @@ class SpotLight:
         self.color = _vec3(self.color, "light colour")
         if np.any(self.color < 0) or not (self.intensity >= 0 and math.isfinite(self.intensity)):
             raise SceneError("light colour and intensity must be non-negative")
-        if not (0.0 <= self.inner_cone_angle < self.outer_cone_angle <= math.pi / 2):
+        # inner = outer is a hard edge (Blender's Spot Blend 0 exports it): the glTF falloff's
+        # scale 1/max(1e-3, cos inner − cos outer) keeps it finite
+        if not (0.0 <= self.inner_cone_angle <= self.outer_cone_angle <= math.pi / 2
+                and self.outer_cone_angle > 0.0):
             raise SceneError(
-                "spot cone angles must satisfy 0 ≤ inner < outer ≤ π/2 (glTF), got "
+                "spot cone angles must satisfy 0 ≤ inner ≤ outer ≤ π/2 (glTF), outer > 0, got "
                 f"inner={self.inner_cone_angle:.4g}, outer={self.outer_cone_angle:.4g} rad")
-        if self.outer_cone_angle > math.radians(85.0):
+        if self.outer_cone_angle > math.radians(MAX_SPOT_OUTER_DEGREES):
             # The RSM is a perspective projection of the outer cone: beyond ~85° its texels
             # stretch without bound and the RSM loses all resolution at the centre.
             raise SceneError("spot outer cone angle above 85° cannot be captured by one shadow map")

@@ -29,7 +29,16 @@ import numpy as np
 
 from ..errors import SceneError
 from ..limits import ResourceLimitError, check_declared_elements, check_image_size
-from ..scene import Camera, DirectionalLight, Material, Mesh, PointLight, Scene, SpotLight
+from ..scene import (
+    MAX_SPOT_OUTER_DEGREES,
+    Camera,
+    DirectionalLight,
+    Material,
+    Mesh,
+    PointLight,
+    Scene,
+    SpotLight,
+)
 from . import gltf_extensions as extensions
 from .files import resolve_inside, unique_name
 from .transforms import quat_matrix, rigid
@@ -525,12 +534,30 @@ class GltfReader:
             if kind == "point":
                 return PointLight(pose[:3, 3], range=light_def.get("range"), **common)
             spot = light_def.get("spot", {})
+            inner, outer = self._spot_cone(spot, common["name"])
             return SpotLight(pose[:3, 3], direction, range=light_def.get("range"),
-                             inner_cone_angle=float(spot.get("innerConeAngle", 0.0)),
-                             outer_cone_angle=float(spot.get("outerConeAngle", math.pi / 4)),
-                             **common)
+                             inner_cone_angle=inner, outer_cone_angle=outer, **common)
         except (SceneError, TypeError, ValueError) as e:
             raise self.error(f"KHR_lights_punctual light {light_index}: {e}") from e
+
+    def _spot_cone(self, spot: dict, name: str) -> tuple[float, float]:
+        """(inner, outer) cone angles of a glTF spot, as SpotLight takes them. Two things
+        Blender's exporter writes are taken in rather than refused: inner = outer (Spot Blend 0,
+        a hard edge; the glTF falloff's 1e-3 cosine floor renders it) and, for Spot Size 180°,
+        an outer angle of π/2 rounded up in float32. A cone wider than one shadow map can
+        capture (SpotLight's 85°) is rendered narrowed to it, with a warning."""
+        inner = float(spot.get("innerConeAngle", 0.0))
+        outer = float(spot.get("outerConeAngle", math.pi / 4))
+        widest = math.radians(MAX_SPOT_OUTER_DEGREES)
+        if math.isfinite(outer) and outer > widest and outer <= math.pi / 2 + 1e-6:
+            warnings.warn(
+                f"{self.path.name}: spot light {name!r} has a {math.degrees(outer):.1f}° cone "
+                f"(outerConeAngle); one shadow map captures at most {MAX_SPOT_OUTER_DEGREES:g}°, "
+                f"so it is rendered with an {MAX_SPOT_OUTER_DEGREES:g}° cone and its light beyond "
+                f"is missing (narrow the cone: in Blender, Spot Size ≤ "
+                f"{2 * MAX_SPOT_OUTER_DEGREES:g}°)")
+            inner, outer = min(inner, widest), widest
+        return min(inner, outer), outer
 
     # --- assembly
 
