@@ -174,7 +174,8 @@ def blender_fidelity():
 def test_blender_direct_light_matches_the_path_traced_reference(blender_fidelity):
     result, ref = blender_fidelity
     per_light = {each["name"]: round(each["direct_rel_rmse"], 4) for each in result["per_light"]}
-    print(f"direct rel. RMSE all {result['direct_rel_rmse']:.4f}, per light {per_light}")
+    print(f"direct rel. RMSE all {result['direct_rel_rmse']:.4f}, per light {per_light}, "
+          f"without the sun {result['sun_dropped_rel_rmse']:.4f}")
     assert len(result["per_light"]) == 4
     assert result["direct_rel_rmse"] <= TARGET_REL_RMSE
     for each in result["per_light"]:
