@@ -261,3 +261,22 @@ def test_two_light_reference_is_each_light_alone_summed(tmp_path):
                                            color=[0.5, 0.7, 1.0], range=4.0)])
     with pytest.raises(ReferenceDataError):
         check_reference_matches(loaded, moved)
+
+
+def test_blender_indirect_light_with_grid_shadows_against_the_reference():
+    """The four lights' one-bounce indirect light (default IL, grid indirect shadows) against
+    the reference's (noise 0.0165): measured 0.054 rel. RMSE and 97.4 % of the energy; held to
+    0.08 and 90–105 %, so that one light's IL left out (measured with max_il_lights=3: 0.249
+    and 75.4 %) or IL without indirect shadows (the default shadows="off": 0.127, 110.1 %)
+    fails."""
+    from wgpu_il.fidelity.compare import compare
+    from wgpu_il.fidelity.reference import load_reference
+
+    scene, _ = _load()
+    ref = load_reference(FIXTURE / "multilight.npz")
+    assert ref.has_indirect and ref.info["indirect_noise_rel_rmse"] < 0.02
+    result = compare(scene, ref, shadows="grid")
+    print(f"indirect rel. RMSE {result['indirect_rel_rmse']:.4f}, "
+          f"share {result['indirect_share']['whole']:.3f}")
+    assert result["indirect_rel_rmse"] <= 0.08
+    assert 0.90 <= result["indirect_share"]["whole"] <= 1.05
