@@ -235,8 +235,13 @@ def test_two_light_reference_is_each_light_alone_summed(tmp_path):
     """A reference of a spot and a point light: its per-light images equal one-light
     references of each, `direct` is their sum, and the files keep them (save/load)."""
     _mitsuba()
-    from wgpu_il.fidelity.reference import (check_reference_matches, load_reference,
-                                            render_reference, save_reference)
+    from wgpu_il.fidelity.reference import (
+        ReferenceDataError,
+        check_reference_matches,
+        load_reference,
+        render_reference,
+        save_reference,
+    )
 
     spot = SpotLight(position=[0, 2, 0], direction=[0, -1, 0], intensity=10.0,
                      color=[1.0, 0.8, 0.6], inner_cone_angle=math.radians(20),
@@ -255,8 +260,6 @@ def test_two_light_reference_is_each_light_alone_summed(tmp_path):
     check_reference_matches(loaded, scene)
     np.testing.assert_allclose(loaded.direct_lights, both.direct_lights, rtol=2e-3, atol=1e-6)
     # the fingerprint covers every light: moving the second one makes the reference stale
-    from wgpu_il.fidelity.reference import ReferenceDataError
-
     moved = _plane_scene([spot, PointLight(position=[1.0, 1.2, 0.5], intensity=3.0,
                                            color=[0.5, 0.7, 1.0], range=4.0)])
     with pytest.raises(ReferenceDataError):

@@ -195,7 +195,8 @@ MAX_SPOT_OUTER_DEGREES = 85.0
 
 @dataclass
 class SpotLight:
-    """glTF KHR_lights_punctual spot light; cone angles in radians, 0 ≤ inner ≤ outer ≤ π/2 (inner = outer: a hard edge)."""
+    """glTF KHR_lights_punctual spot light; cone angles in radians, 0 ≤ inner ≤ outer ≤ π/2
+    (inner = outer: a hard edge)."""
 
     position: np.ndarray
     direction: np.ndarray
