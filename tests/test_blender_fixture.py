@@ -283,3 +283,25 @@ def test_blender_indirect_light_with_grid_shadows_against_the_reference():
           f"share {result['indirect_share']['whole']:.3f}")
     assert result["indirect_rel_rmse"] <= 0.08
     assert 0.90 <= result["indirect_share"]["whole"] <= 1.05
+
+
+def test_inner_cone_wider_than_outer_is_still_refused(tmp_path):
+    """Only inner = outer (Blender's hard edge) is taken in: inner > outer is no exporter's
+    meaning and stays a one-line SceneError naming the light."""
+    import json
+    import struct
+
+    from wgpu_il.errors import SceneError
+
+    raw = (FIXTURE / "edge_spots.glb").read_bytes()
+    length = struct.unpack_from("<I", raw, 12)[0]
+    doc = json.loads(raw[20:20 + length])
+    doc["extensions"]["KHR_lights_punctual"]["lights"][0]["spot"]["innerConeAngle"] = 0.5
+    text = json.dumps(doc).encode()
+    text += b" " * (-len(text) % 4)
+    rest = raw[20 + length:]
+    bad = tmp_path / "inner_wider.glb"
+    bad.write_bytes(struct.pack("<4sII", b"glTF", 2, 20 + len(text) + len(rest))
+                    + struct.pack("<II", len(text), 0x4E4F534A) + text + rest)
+    with pytest.raises(SceneError, match=r"light 0: spot cone angles must satisfy"):
+        _load(bad)

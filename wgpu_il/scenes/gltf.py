@@ -557,7 +557,7 @@ class GltfReader:
                 f"is missing (narrow the cone: in Blender, Spot Size ≤ "
                 f"{2 * MAX_SPOT_OUTER_DEGREES:g}°)")
             inner, outer = min(inner, widest), widest
-        return min(inner, outer), outer
+        return inner, outer  # inner > outer stays an error (SpotLight): no exporter means it
 
     # --- assembly
 
