@@ -117,10 +117,10 @@ def test_one_warning_names_every_light_not_rendered_in_full(tmp_path):
     wide, inverted, fancy, bulb, hard = scene.lights
     assert isinstance(wide, SpotLight) and wide.outer_cone_angle == pytest.approx(math.radians(85))
     assert wide.inner_cone_angle == 0.5
-    assert inverted.outer_cone_angle == 0.5 and 0.498 < inverted.inner_cone_angle < 0.5
+    assert inverted.outer_cone_angle == inverted.inner_cone_angle == 0.5  # a hard edge
     assert isinstance(fancy, PointLight) and fancy.intensity == 2
     assert isinstance(bulb, PointLight) and bulb.range == 4
-    assert hard.outer_cone_angle == 0.6 and 0.598 < hard.inner_cone_angle < 0.6
+    assert hard.outer_cone_angle == hard.inner_cone_angle == 0.6
 
 
 def test_a_file_whose_lights_all_render_warns_nothing(tmp_path):

@@ -239,12 +239,14 @@ class Camera:
 
 #: the widest spot cone (outer angle) one perspective shadow map and RSM can hold (SpotLight;
 #: the glTF loader clamps wider ones to it, with a warning: scenes/gltf_lights.py)
-MAX_SPOT_OUTER_CONE = math.radians(85.0)
+MAX_SPOT_OUTER_DEGREES = 85.0
+MAX_SPOT_OUTER_CONE = math.radians(MAX_SPOT_OUTER_DEGREES)
 
 
 @dataclass
 class SpotLight:
-    """glTF KHR_lights_punctual spot light; cone angles in radians, 0 ≤ inner < outer ≤ π/2."""
+    """glTF KHR_lights_punctual spot light; cone angles in radians, 0 ≤ inner ≤ outer ≤ π/2
+    (inner = outer: a hard edge)."""
 
     position: np.ndarray
     direction: np.ndarray
@@ -259,9 +261,12 @@ class SpotLight:
         self.position = _vec3(self.position, "spot light position")
         self.direction = _normalized(self.direction, "spot light direction")
         self.color = _light_colour(self.color, self.intensity)
-        if not (0.0 <= self.inner_cone_angle < self.outer_cone_angle <= math.pi / 2):
+        # inner = outer is a hard edge (Blender's Spot Blend 0 exports it): the glTF falloff's
+        # scale 1/max(1e-3, cos inner − cos outer) keeps it finite
+        if not (0.0 <= self.inner_cone_angle <= self.outer_cone_angle <= math.pi / 2
+                and self.outer_cone_angle > 0.0):
             raise SceneError(
-                "spot cone angles must satisfy 0 ≤ inner < outer ≤ π/2 (glTF), got "
+                "spot cone angles must satisfy 0 ≤ inner ≤ outer ≤ π/2 (glTF), outer > 0, got "
                 f"inner={self.inner_cone_angle:.4g}, outer={self.outer_cone_angle:.4g} rad")
         if self.outer_cone_angle > MAX_SPOT_OUTER_CONE:
             # The RSM is a perspective projection of the outer cone: beyond ~85° its texels

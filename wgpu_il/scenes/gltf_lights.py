@@ -32,10 +32,6 @@ from .transforms import rigid
 
 #: the KHR_lights_punctual types this renderer renders
 KINDS = ("spot", "directional", "point")
-#: how far inside the outer cone an out-of-order inner cone is put (radians): the direct pass's
-#: falloff ramp is at least 1e-3 in cos α wide anyway (lights.py _spot_fields), so this is a
-#: hard edge
-HARD_EDGE = 1e-3
 
 
 #: what the warning says of each kind of light not rendered in full (its detail per light)
@@ -131,7 +127,7 @@ class GltfLights:
         if inner >= outer > 0 and math.isfinite(inner):
             if inner > written:  # not valid glTF (within a clamped cone: the clamp says it)
                 self._note(index, HARD, f"{_degrees(inner)} > {_degrees(written)}")
-            inner = max(0.0, outer - HARD_EDGE)  # equal angles: glTF's hard-edged spot
+            inner = outer  # equal angles: a hard-edged spot (SpotLight takes inner = outer)
         return inner, outer
 
     def warn_unrendered(self, scene_nodes: set[int], nodes: list):
