@@ -10,6 +10,10 @@ shader receives through `#include <bindings>` (`Group.wgsl`, numbered in declara
 the bind group, built from a dict of named resources (`Group.bind_group`). Host and shader
 cannot disagree on a binding's number or type, and no pass counts binding indices by hand.
 
+A per-frame uniform is declared `Uniform(name, struct, dynamic=True)`: its bind group binds
+the frame's one uniform buffer (uniforms.FrameUniforms) once, one struct wide, and each
+set_bind_group passes the slot's offset (`dynamic_offsets`, in declaration order).
+
 `FRAME` is the one group every screen pass shares (group 1): the camera uniforms, the light's
 RSM projection (`light_view`: the common head of every light kind's uniforms, lights.py) and
 the G-buffer textures. The renderer builds its bind group once per texture generation.
@@ -29,16 +33,29 @@ COMPUTE = wgpu.ShaderStage.COMPUTE
 @dataclass(frozen=True)
 class Uniform:
     """A uniform buffer of `struct` (a layouts.Struct, or the WGSL type name of one chosen per
-    pipeline, e.g. "LightUniforms": the light kind's struct, aliased by its `<light>` include)."""
+    pipeline, e.g. "LightUniforms": the light kind's struct, aliased by its `<light>` include).
+    `dynamic`: a slot of the frame's uniform buffer at a dynamic offset (uniforms.py), bound
+    `size` bytes wide (default the struct's; required for a struct named by type only)."""
     name: str
     struct: Struct | str
+    dynamic: bool = False
+    size: int | None = None
+
+    def __post_init__(self):
+        if self.dynamic and self.size is None and isinstance(self.struct, str):
+            raise ValueError(f"dynamic uniform {self.name!r} of type {self.struct}: give its size")
+
+    @property
+    def binding_size(self) -> int:
+        return self.size if self.size is not None else self.struct.size
 
     def wgsl(self) -> str:
         type_name = self.struct if isinstance(self.struct, str) else self.struct.name
         return f"var<uniform> {self.name}: {type_name};"
 
     def entry(self) -> dict:
-        return {"buffer": {"type": wgpu.BufferBindingType.uniform}}
+        return {"buffer": {"type": wgpu.BufferBindingType.uniform,
+                           "has_dynamic_offset": self.dynamic}}
 
 
 @dataclass(frozen=True)
@@ -126,6 +143,8 @@ class Group:
         if len(set(names)) != len(names):
             raise ValueError(f"{label}: duplicate binding names in {names}")
         self._layouts: dict[int, object] = {}
+        #: the dynamic uniforms, in binding order: the order of set_bind_group's offsets
+        self.dynamic = tuple(b.name for b in self.declarations if getattr(b, "dynamic", False))
 
     @property
     def names(self) -> list[str]:
@@ -144,15 +163,19 @@ class Group:
         return self._layouts[key]
 
     def bind_group(self, device, resources: dict):
-        """A bind group from `resources`: name → buffer (bound whole), texture view, texture
-        or sampler. Every declared name must be given; extra names are ignored."""
+        """A bind group from `resources`: name → buffer (bound whole; a dynamic uniform: the
+        frame's uniform buffer, or its FrameUniforms, bound one struct wide at offset 0),
+        texture view, texture or sampler. Every declared name must be given; extra names are
+        ignored."""
         missing = [n for n in self.names if n not in resources]
         if missing:
             raise KeyError(f"{self.label}: no resource for binding(s) {missing}")
         entries = []
         for i, b in enumerate(self.declarations):
             r = resources[b.name]
-            if isinstance(r, wgpu.GPUBuffer):
+            if getattr(b, "dynamic", False):
+                r = {"buffer": getattr(r, "buffer", r), "offset": 0, "size": b.binding_size}
+            elif isinstance(r, wgpu.GPUBuffer):
                 r = {"buffer": r, "offset": 0, "size": r.size}
             elif isinstance(r, wgpu.GPUTexture):
                 r = r.create_view()
@@ -161,15 +184,18 @@ class Group:
                                         entries=entries)
 
 
-#: the frame's shared group (group 1 of every screen pass): written by the renderer each frame
-FRAME = Group((Uniform("camera", CAMERA), Uniform("light_view", LIGHT_VIEW),
+#: the frame's shared group (group 1 of every screen pass): camera and light view are slots of
+#: the frame's uniforms (offsets: FrameContext.frame_offsets), one bind group per texture
+#: generation for every light view
+FRAME = Group((Uniform("camera", CAMERA, dynamic=True),
+               Uniform("light_view", LIGHT_VIEW, dynamic=True),
                Texture("gbuffer_position"), Texture("gbuffer_normal"), Texture("gbuffer_albedo")),
               "frame")
 FRAME_GROUP = 1
 
 
-def frame_resources(textures, camera_buffer, light_buffer) -> dict:
-    return {"camera": camera_buffer, "light_view": light_buffer,
+def frame_resources(textures, uniforms) -> dict:
+    return {"camera": uniforms, "light_view": uniforms,
             "gbuffer_position": textures["gbuffer.position"],
             "gbuffer_normal": textures["gbuffer.normal"],
             "gbuffer_albedo": textures["gbuffer.albedo"]}

@@ -16,6 +16,7 @@ import wgpu
 from .bindings import Group, Sampler, Texture, Uniform
 from .errors import DeviceLimitError, SceneError
 from .layouts import CAMERA, MATERIAL
+from .lights import UNIFORM_BYTES
 from .scene import Scene, normal_matrix
 
 VERTEX_BUFFERS = [
@@ -24,6 +25,9 @@ VERTEX_BUFFERS = [
     {"array_stride": 8, "attributes": [{"shader_location": 2, "format": "float32x2", "offset": 0}]},
 ]
 
+#: render bundles kept per GpuScene (draw_bundled): one per raster pass's pipelines and view
+#: slot; 512 covers 85 point lights' six faces for the RSM and the shadow map
+MAX_BUNDLES = 512
 
 #: group 1 of the scene rasterisation (G-buffer, RSM): one bind group per material
 MATERIAL_GROUP = Group((Uniform("material", MATERIAL), Texture("base_color_texture", "filterable"),
@@ -31,9 +35,11 @@ MATERIAL_GROUP = Group((Uniform("material", MATERIAL), Texture("base_color_textu
                        visibility=wgpu.ShaderStage.FRAGMENT)
 _RASTER = wgpu.ShaderStage.VERTEX | wgpu.ShaderStage.FRAGMENT
 #: group 0 of the scene rasterisation: the view it is drawn from (camera for the G-buffer,
-#: light for the RSM; the light's struct is its kind's, aliased by `<light>`)
-CAMERA_VIEW = Group((Uniform("camera", CAMERA),), "camera view", visibility=_RASTER)
-LIGHT_VIEW = Group((Uniform("light", "LightUniforms"),), "light view", visibility=_RASTER)
+#: light for the RSM; the light's struct is its kind's, aliased by `<light>`), slots of the
+#: frame's uniforms at dynamic offsets (uniforms.py)
+CAMERA_VIEW = Group((Uniform("camera", CAMERA, dynamic=True),), "camera view", visibility=_RASTER)
+LIGHT_VIEW = Group((Uniform("light", "LightUniforms", dynamic=True, size=UNIFORM_BYTES),),
+                   "light view", visibility=_RASTER)
 
 
 def material_layout(device):
@@ -145,7 +151,7 @@ class GpuScene:
         self.positions = self.normals = self.uvs = self.indices = None
         self.version = 0
         self.last_upload = UploadStats()
-        self._bundles = {}  # id(pipelines) → (what the bundle was recorded from, render bundle)
+        self._bundles = {}  # (id(pipelines), view offset) → (what the bundle was recorded from, render bundle)
         self.upload_geometry(scene)
 
     # -- keeping the GPU copy current ----------------------------------------------------------
@@ -269,21 +275,26 @@ class GpuScene:
             "base_color_sampler": self.sampler})
 
     def draw_bundled(self, render_pass, pipelines, view_group, color_formats,
-                     depth_format: str = "depth32float"):
-        """draw() with `view_group` as group 0, from a render bundle recorded once and replayed
-        while the pass's pipelines, the view group and the geometry buffers stay the same
-        (moved meshes are written into the same buffers, so the bundle stays valid): one call
-        instead of 3 per mesh plus 5 (the Python side of a frame is mostly such calls)."""
+                     depth_format: str = "depth32float", view_offset: int | None = None):
+        """draw() with `view_group` as group 0 (`view_offset`: its dynamic uniform's slot),
+        from a render bundle recorded once and replayed while the pass's pipelines, the view
+        group, its offset and the geometry buffers stay the same (moved meshes are written into
+        the same buffers, so the bundle stays valid): one call instead of 3 per mesh plus 5
+        (the Python side of a frame is mostly such calls). One bundle is kept per (pipelines,
+        offset): the light views of a frame (a point light's six faces) each keep theirs."""
         key = (pipelines, view_group, self.positions, self.normals, self.uvs, self.indices,
                self.draws, self.materials)
-        cached = self._bundles.get(id(pipelines))
+        slot = (id(pipelines), view_offset)
+        cached = self._bundles.get(slot)
         if cached is None or any(a is not b for a, b in zip(cached[0], key)):
+            if len(self._bundles) >= MAX_BUNDLES:
+                self._bundles.clear()  # offsets of views gone (fewer lights): start over
             encoder = self.device.create_render_bundle_encoder(
                 label="scene draws", color_formats=list(color_formats),
                 depth_stencil_format=depth_format)
-            encoder.set_bind_group(0, view_group)
+            encoder.set_bind_group(0, view_group, () if view_offset is None else (view_offset,))
             self.draw(encoder, pipelines)
-            cached = self._bundles[id(pipelines)] = (key, encoder.finish())
+            cached = self._bundles[slot] = (key, encoder.finish())
         render_pass.execute_bundles([cached[1]])
 
     def draw(self, render_pass, pipelines):

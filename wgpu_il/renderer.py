@@ -17,7 +17,7 @@ from .device import get_gpu
 from .errors import PoolOverflowError, SceneError, SettingsError
 from .gpu_scene import CAMERA_VIEW, LIGHT_VIEW, GpuScene, material_layout
 from .layouts import CAMERA
-from .lights import SPOT, UNIFORM_BYTES, light_kind
+from .lights import SPOT, light_kind
 from .passes.base import FrameContext, Textures, shadows_on, temporal_on
 from .passes.blocked import BlockedLightPass, StructureBuildPass
 from .passes.blocked_blur import BlockedBlurPass
@@ -47,6 +47,7 @@ from .passes.vpl_map import VplMapPass, vpl_map_on
 from .projection import camera_clip_from_world, camera_ray_basis
 from .scene import Camera, Scene
 from .settings import RenderSettings
+from .uniforms import FrameUniforms
 
 #: frames re-recorded at most per render for indirect shadows: one grid pool growth (to 1.25×
 #: the nodes counted) plus up to three VPL-chunk splits (64 → 16 → 4 → 1) always suffice
@@ -135,13 +136,9 @@ class Renderer:
         self._check_limits(self.settings)
         d = self.device
         self.material_bgl = material_layout(d)
-        self.camera_buffer = g.uniform_buffer(d, CAMERA, "camera")
-        # one buffer for every light kind's uniforms (lights.py)
-        self.light_buffer = d.create_buffer(label="light", size=UNIFORM_BYTES,
-                                            usage=wgpu.BufferUsage.UNIFORM
-                                            | wgpu.BufferUsage.COPY_DST)
-        self.camera_bind_group = CAMERA_VIEW.bind_group(d, {"camera": self.camera_buffer})
-        self.light_bind_group = LIGHT_VIEW.bind_group(d, {"light": self.light_buffer})
+        #: every per-frame uniform (camera, light views, pass params): one buffer, one write
+        self.uniforms = FrameUniforms(d)
+        self._view_groups_cache = None  # (uniforms generation, CAMERA_VIEW group, LIGHT_VIEW group)
         self.textures = Textures(d)
         self.timer = g.GpuTimer(self.gpu)
         self._pass_cache: dict[tuple, object] = {}  # (class, key(settings), light kind) → pass
@@ -156,13 +153,12 @@ class Renderer:
         self._resolved = None
         self._shadow_choice_why = None
         self._scene_cache: tuple | None = None
-        self._camera_cache = None  # (camera and image size, clip_from_world) last written
-        self._light_cache = None   # (light, scene bounds, RSM size; its projection) last written
+        self._camera_cache = None  # (camera and image size; its packed uniforms, clip_from_world)
+        #: (light's kind and values, scene bounds, RSM and shadow map sizes) → [(projection,
+        #: packed uniforms)] per view, for the lights of the last frame
+        self._light_cache: dict = {}
         self._sizes_cache = None   # (settings, the frame's sizes by name)
         self._fence = None  # a 4-byte buffer read back to wait for the GPU (no timestamps)
-        #: lights 1.. of a frame with several: (uniform buffer, LIGHT_VIEW group, FRAME group
-        #: (generation, group)) per light slot, made once and reused
-        self._light_slots: list[list] = []
         self._light_sum = None
         #: the FrameContext of each light of the last frame (one: the single-light frame)
         self._frame_lights: list[FrameContext] = []
@@ -437,8 +433,7 @@ class Renderer:
         s = self.frame_settings
         structure = self.structure
         # every light's views: one for a spot or directional light, six for a point light
-        views = [(each, kinds[i], projection) for i, each in enumerate(lights)
-                 for projection in kinds[i].projections(each, gpu_scene.bounds, s.rsm_size)]
+        views = self._light_views(lights, kinds, gpu_scene)
         il_lights = lights if s.max_il_lights is None else lights[:s.max_il_lights]
         self._warn_budget(lights, il_lights)
         if len(views) > 1 and structure is not None and structure.light_space:
@@ -458,22 +453,30 @@ class Renderer:
         self.textures.ensure([o for p in passes for o in p.outputs]
                              + list(CompositePass.placeholders) + sum_outputs, sizes)
         passes = self.active_passes()
-        projection = self._write_uniforms(camera, light, kind, gpu_scene)
+        # the frame's uniforms: the camera first, then each light view (offsets that stay the
+        # same from frame to frame: render bundles bake them), then the passes' params as they
+        # are recorded (encode_frame, from `uniform_mark` on)
+        uniforms = self.uniforms
+        uniforms.begin()
+        camera_offset = uniforms.add(self._camera_uniforms(camera))
+        view_offsets = [uniforms.add(view[3]) for view in views]
+        camera_view, light_view = self._view_groups()
         ctx = FrameContext(
             gpu=self.gpu, settings=s, textures=self.textures, timer=self.timer, sizes=sizes,
-            camera_buffer=self.camera_buffer, light_buffer=self.light_buffer,
-            camera_view=self.camera_bind_group, light_view=self.light_bind_group,
+            uniforms=uniforms, camera_offset=camera_offset, light_offset=view_offsets[0],
+            camera_view=camera_view, light_view=light_view,
             frame_group=self._frame_bind_group(), scene=scene, gpu_scene=gpu_scene, light=light,
-            light_kind=kind, projection=projection, structure=structure,
-            vpls=self.vpl_source(), light_count=len(views))
+            light_kind=kind, projection=views[0][2], structure=structure,
+            vpls=self.vpl_source(), light_count=len(views), uniform_mark=uniforms.mark())
         if direct_traced_on(s):
             # one BVH instance: the indirect shadows' own when shadows="bvh" (one build a frame)
             ctx.direct_bvh = self.structure_for("bvh")
             if ctx.direct_bvh is not structure:
                 ctx.direct_bvh.prepare_frame(ctx)
         self._frame_lights = [ctx] + [
-            self._light_context(ctx, i, *view).replace(
-                light_il=any(view[0] is each for each in il_lights))
+            ctx.replace(light=view[0], light_kind=view[1], projection=view[2],
+                        light_offset=view_offsets[i], light_index=i,
+                        light_il=any(view[0] is each for each in il_lights))
             for i, view in enumerate(views) if i > 0]
         ctx.light_views = tuple(self._frame_lights)
         ctx.light_stats = (len(lights), len(views), len(il_lights),
@@ -546,12 +549,23 @@ class Renderer:
         return self._pass_cache[(cls, cls.key(settings), kind)]
 
     def _frame_bind_group(self):
-        """The shared FRAME group (camera, light view, G-buffer), rebuilt only when textures are."""
-        generation = self.textures.generation()
+        """The shared FRAME group (camera, light view, G-buffer) of every light view (their
+        slots are its dynamic offsets), rebuilt only when textures or the uniform buffer are."""
+        generation = (self.textures.generation(), self.uniforms.generation)
         if self._frame_group is None or self._frame_group[0] != generation:
             self._frame_group = (generation, FRAME.bind_group(self.device, frame_resources(
-                self.textures, self.camera_buffer, self.light_buffer)))
+                self.textures, self.uniforms)))
         return self._frame_group[1]
+
+    def _view_groups(self):
+        """Group 0 of the scene rasterisation: (camera view, light view), on the uniform buffer."""
+        cached = self._view_groups_cache
+        if cached is None or cached[0] != self.uniforms.generation:
+            d = self.device
+            cached = self._view_groups_cache = (
+                self.uniforms.generation, CAMERA_VIEW.bind_group(d, {"camera": self.uniforms}),
+                LIGHT_VIEW.bind_group(d, {"light": self.uniforms}))
+        return cached[1], cached[2]
 
     def reset_history(self):
         """Forget the temporal filter's history (the next frame starts from its own IL)."""
@@ -561,7 +575,7 @@ class Renderer:
         """Is last frame's history usable? Not after a change of scene, size or settings
         (the textures may be new, or the light they hold came from other settings).
         Returns (valid, previous clip_from_world, eye) for the temporal pass."""
-        clip = self._camera_cache[1]  # written by _write_uniforms for this camera
+        clip = self._camera_cache[2]  # packed by _camera_uniforms for this camera
         key = (id(scene), self.textures.generation(), self.settings)
         valid = self._history is not None and self._history[0] == key
         previous = self._history[1] if valid else clip
@@ -572,6 +586,9 @@ class Renderer:
     def _record_frame(self, encoder, ctx):
         """The frame: FRAME_PASSES that are on, in order; with several lights, the per-light
         ones once per light (_record_lights)."""
+        # the passes' params are added again from the frame's light views on (a frame recorded
+        # once more after an overflow gets the same slots), then written with one write_buffer
+        self.uniforms.rewind(ctx.uniform_mark)
         self.timer.begin_frame()
         # the frame's own views (ctx.light_views, made by begin_frame): a frame in flight keeps
         # them even once the next frame has begun
@@ -582,6 +599,7 @@ class Renderer:
             for p in self.active_passes():
                 p.record(encoder, ctx)
         self.timer.resolve(encoder)
+        self.uniforms.flush(self.device.queue)
 
     def _record_lights(self, encoder, contexts):
         """Several lights: the G-buffer and the structure's build once; for each light its
@@ -623,26 +641,6 @@ class Renderer:
                           f"{names}", stacklevel=3)
         self._budget_warned = key
 
-    def _light_context(self, ctx, index, light, kind, projection):
-        """Light view `index` (≥ 1) of the frame (a light, or one face of a point light's
-        cube): its own uniform buffer, raster and FRAME groups."""
-        d, s = self.device, self.settings
-        while len(self._light_slots) < index:
-            buffer = d.create_buffer(label=f"light{len(self._light_slots) + 1}", size=UNIFORM_BYTES,
-                                     usage=wgpu.BufferUsage.UNIFORM | wgpu.BufferUsage.COPY_DST)
-            self._light_slots.append([buffer, LIGHT_VIEW.bind_group(d, {"light": buffer}), None])
-        slot = self._light_slots[index - 1]
-        buffer = slot[0]
-        d.queue.write_buffer(buffer, 0, kind.pack(light, projection, s.rsm_size,
-                                                  self.shadow_map_size()))
-        generation = self.textures.generation()
-        if slot[2] is None or slot[2][0] != generation:
-            slot[2] = (generation, FRAME.bind_group(d, frame_resources(
-                self.textures, self.camera_buffer, buffer)))
-        return ctx.replace(light_buffer=buffer, light_view=slot[1], frame_group=slot[2][1],
-                           light=light, light_kind=kind, projection=projection,
-                           light_index=index)
-
     def _texture_buffer_names(self, passes) -> list[str]:
         return list(dict.fromkeys(o.name for p in passes for o in p.outputs if not o.scratch))
 
@@ -668,31 +666,41 @@ class Renderer:
                                  "render(read_image=False) does not read them back")
         return list(dict.fromkeys(wanted + (image if read_image else [])))
 
-    def _write_uniforms(self, camera: Camera, light, kind, gpu_scene):
-        """Write the camera and light uniforms, each only when its inputs changed (most frames
-        of a sequence keep one of them: packing, the inverse and the light's projection cost
-        ~0.1 ms of Python a frame); returns the light's RSM projection."""
+    def _camera_uniforms(self, camera: Camera) -> bytes:
+        """The camera's packed uniforms, packed again only when the camera or image size changed
+        (packing and the 4×4 inverse cost ~0.05 ms of Python)."""
         s = self.settings
-        queue = self.device.queue
         camera_key = (value_key(camera), s.width, s.height)
         if self._camera_cache is None or self._camera_cache[0] != camera_key:
             clip = camera_clip_from_world(camera, s.width / s.height)
-            g.write_uniform(queue, self.camera_buffer, CAMERA.pack(
+            raw = CAMERA.pack(
                 clip_from_world=clip, world_from_clip=np.linalg.inv(clip),
                 eye=[*camera.position, 1.0],
                 viewport=[s.width, s.height, 1 / s.width, 1 / s.height],
-                **camera_ray_basis(camera, s.width / s.height)))
-            self._camera_cache = (camera_key, clip)
-        shadow_map = self.shadow_map_size()
-        light_key = (kind.name, value_key(light), np.asarray(gpu_scene.bounds).tobytes(),
-                     s.rsm_size, shadow_map)
-        if self._light_cache is None or self._light_cache[0] != light_key:
-            # the kind's first projection: one RSM per frame (a cube light will render each face)
-            proj = kind.projections(light, gpu_scene.bounds, s.rsm_size)[0]
-            g.write_uniform(queue, self.light_buffer, kind.pack(light, proj, s.rsm_size,
-                                                                shadow_map))
-            self._light_cache = (light_key, proj)
-        return self._light_cache[1]
+                **camera_ray_basis(camera, s.width / s.height)).tobytes()
+            self._camera_cache = (camera_key, raw, clip)
+        return self._camera_cache[1]
+
+    def _light_views(self, lights, kinds, gpu_scene) -> list[tuple]:
+        """Every light's views, (light, kind, projection, packed uniforms): one for a spot or
+        directional light, six for a point light; projected and packed again only when the
+        light, the scene bounds or the map sizes changed (a spot projection with its look-at
+        matrix and the pack cost ~0.1 ms of Python a light)."""
+        s = self.frame_settings
+        bounds = gpu_scene.bounds
+        sizes = (np.asarray(bounds).tobytes(), s.rsm_size, self.shadow_map_size())
+        cache, self._light_cache = self._light_cache, {}
+        views = []
+        for light, kind in zip(lights, kinds):
+            key = (kind.name, value_key(light), sizes)
+            packed = cache.get(key) or self._light_cache.get(key)
+            if packed is None:
+                packed = [(projection, kind.pack(light, projection, s.rsm_size,
+                                                 sizes[2]).tobytes())
+                          for projection in kind.projections(light, bounds, s.rsm_size)]
+            self._light_cache[key] = packed
+            views += [(light, kind, projection, raw) for projection, raw in packed]
+        return views
 
     def _poison(self, names):
         for name in names:

@@ -13,6 +13,7 @@ from .. import gpu as g
 from .. import shaders
 from ..bindings import FRAME, FRAME_GROUP, Group, compute_pipelines, wgsl_for
 from ..gpu_scene import VERTEX_BUFFERS
+from ..uniforms import Packed
 
 
 @dataclass(frozen=True)
@@ -76,10 +77,12 @@ class FrameContext:
     textures: Textures
     timer: object
     sizes: dict                 # "full", "il", "rsm", "vpl", "shadow" → (width, height)
-    camera_buffer: object       # CameraUniforms
-    light_buffer: object        # the light kind's uniforms (lights.py)
-    camera_view: object         # raster group 0 of the G-buffer: the camera uniform
-    light_view: object          # raster group 0 of the RSM: the light uniform
+    #: the frame's uniform slots (uniforms.FrameUniforms): camera, light views, pass params
+    uniforms: object
+    camera_offset: int          # CameraUniforms' slot in `uniforms`
+    light_offset: int           # this light view's uniforms' slot (its kind's struct, lights.py)
+    camera_view: object         # raster group 0 of the G-buffer: the camera uniform (dynamic)
+    light_view: object          # raster group 0 of the RSM: the light uniform (dynamic)
     frame_group: object         # bindings.FRAME: camera, light, G-buffer (group 1 of screen passes)
     scene: object = None
     gpu_scene: object = None
@@ -101,6 +104,9 @@ class FrameContext:
     light_views: tuple = dataclasses.field(default=(), repr=False, compare=False)
     #: (lights, light views, lights casting IL, views casting IL) for the frame's stats
     light_stats: tuple = (1, 1, 1, 1)
+    #: `uniforms` slots the frame's camera and light views fill (begin_frame); the passes' params
+    #: follow them (recording the frame again starts over from here)
+    uniform_mark: int = 0
 
     @property
     def full(self):
@@ -117,7 +123,13 @@ class FrameContext:
 
     @property
     def generation(self):
-        return self.textures.generation()
+        """Bind groups made from this key stay valid: the textures and the uniform buffer."""
+        return (self.textures.generation(), self.uniforms.generation)
+
+    @property
+    def frame_offsets(self) -> tuple[int, int]:
+        """The FRAME group's dynamic offsets: camera, light view."""
+        return (self.camera_offset, self.light_offset)
 
     def replace(self, **changes) -> FrameContext:
         """A copy with some fields changed (e.g. timer=... to record a pass untimed)."""
@@ -176,6 +188,16 @@ class ComputePass(Pass):
                                           **self.constants(settings))["main"]
         self._bind_groups: dict = {}
         self._bind_key = None
+        self._packed: dict[str, Packed] = {}
+        self._workgroups = (None, None)  # ((width, height), workgroup counts) of the last dispatch
+
+    def param_slot(self, ctx, key, make, name: str = "params") -> int:
+        """The offset of a slot of the frame's uniforms holding make() (one struct's numpy
+        record), packed again only when `key` (every input of make) changes."""
+        packed = self._packed.get(name)
+        if packed is None:
+            packed = self._packed[name] = Packed()
+        return ctx.uniforms.add(packed(key, make))
 
     def constants(self, settings) -> dict:
         """WGSL override constants of the pipeline (from the settings `key` names)."""
@@ -194,15 +216,20 @@ class ComputePass(Pass):
             group = self._bind_groups[full_key] = self.group.bind_group(self.device, resources)
         return group
 
-    def dispatch(self, encoder, ctx, bind_group, width: int, height: int):
+    def dispatch(self, encoder, ctx, bind_group, width: int, height: int, offsets=()):
+        """One compute pass: group 0 (`offsets`: its dynamic uniforms' slots), the FRAME group."""
         cp = encoder.begin_compute_pass(label=self.name,
                                         timestamp_writes=ctx.timer.writes(self.name))
         cp.set_pipeline(self.pipeline)
-        cp.set_bind_group(0, bind_group)
+        cp.set_bind_group(0, bind_group, offsets)
         if self.uses_frame:
-            cp.set_bind_group(FRAME_GROUP, ctx.frame_group)
-        cp.dispatch_workgroups(g.workgroups(self.gpu, width, self.workgroup),
-                               g.workgroups(self.gpu, height, self.workgroup), 1)
+            cp.set_bind_group(FRAME_GROUP, ctx.frame_group, ctx.frame_offsets)
+        size, counts = self._workgroups
+        if size != (width, height):
+            counts = (g.workgroups(self.gpu, width, self.workgroup),
+                      g.workgroups(self.gpu, height, self.workgroup))
+            self._workgroups = ((width, height), counts)
+        cp.dispatch_workgroups(counts[0], counts[1], 1)
         cp.end()
 
 

@@ -18,6 +18,7 @@ from .. import gpu as g
 from ..bindings import FRAME, FRAME_GROUP, Group, Storage, StorageTexture, Texture, Uniform, compute_pipelines, merge
 from ..errors import DeviceLimitError
 from ..layouts import BLOCKED_PARAMS, IL_KERNEL, IL_MODE_CODES, IL_PARAMS
+from ..uniforms import Packed
 from .base import Output, Pass
 from .far_field import far_field_shape
 from .indirect import receiver_step
@@ -44,7 +45,8 @@ EPS_T = 1e-4
 #: the bind group of the trace's structure (its trace_bindings)
 STRUCTURE_GROUP = 2
 #: group 0 of blocked_il.wgsl
-BINDINGS = Group((Uniform("params", IL_PARAMS), Uniform("blocked", BLOCKED_PARAMS),
+BINDINGS = Group((Uniform("params", IL_PARAMS, dynamic=True),
+                  Uniform("blocked", BLOCKED_PARAMS, dynamic=True),
                   Texture("rsm_position"), Texture("rsm_normal"), Texture("rsm_flux"),
                   Storage("partial", "array<vec4f>", rw=True),
                   # [0] segments traced (low word), [1] high word, [2] most DDA steps of one
@@ -83,8 +85,7 @@ class BlockedLightPass(Pass):
             ["trace", "resolve"], includes={"structure": cls.trace_shader}, WORKGROUP=WORKGROUP,
             IL_MODE=IL_MODES[il_mode], KERNEL_SIZE=kernel_size, LIST_CHUNK=LIST_CHUNK, EPS_T=EPS_T,
             FAR_SIZE=far_size, CLUSTER=cluster)
-        self.il_params = g.uniform_buffer(d, IL_PARAMS, "blocked IL params")
-        self.params = g.uniform_buffer(d, BLOCKED_PARAMS, "blocked params")
+        self.il_params, self.params = Packed(), Packed()
         self.stats = d.create_buffer(label="blocked stats", size=48, usage=wgpu.BufferUsage.STORAGE
                                      | wgpu.BufferUsage.COPY_SRC | wgpu.BufferUsage.COPY_DST)
         self.storage_limit = gpu.limit("max-storage-buffer-binding-size")
@@ -121,16 +122,19 @@ class BlockedLightPass(Pass):
         d, t, structure = self.device, ctx.textures, ctx.structure
         low_size, full_size = ctx.sizes["shadow"], ctx.full
         prefix, side = ctx.vpls
-        step = receiver_step(low_size, full_size)  # the same receivers as the IL pass
-        g.write_uniform(d.queue, self.il_params, IL_PARAMS.pack(
-            size=[*low_size, *full_size], scale=[*step, ctx.settings.d_min ** 2, side],
-            rows=[0, 0, 1, 1]))
+        d_min = ctx.settings.d_min
+        il_params = ctx.uniforms.add(self.il_params(
+            (low_size, full_size, d_min, side), lambda: IL_PARAMS.pack(
+                size=[*low_size, *full_size],
+                # the same receivers as the IL pass
+                scale=[*receiver_step(low_size, full_size), d_min ** 2, side], rows=[0, 0, 1, 1])))
         count, row = self.vpls_per_pixel(side)
         pixels = low_size[0] * low_size[1]
         chunk, chunks = self._layout_chunks(count, pixels)
         self._chunks, self._used_chunk = chunks, chunk
-        g.write_uniform(d.queue, self.params, BLOCKED_PARAMS.pack(
-            vpls=[count, chunk, chunks, row], lift=[structure.offset, 0.0, 0.0, 0.0]))
+        lift = structure.offset
+        params = ctx.uniforms.add(self.params((count, chunk, chunks, row, lift), lambda: (
+            BLOCKED_PARAMS.pack(vpls=[count, chunk, chunks, row], lift=[lift, 0.0, 0.0, 0.0]))))
         size = 16 * pixels * chunks
         if self.partial is None or self.partial.size < size:
             if self.partial is not None:
@@ -141,7 +145,7 @@ class BlockedLightPass(Pass):
         key = (ctx.generation, id(self.partial), prefix)
         if key != self._bind_key:
             self._bind_group = BINDINGS.bind_group(d, {
-                "params": self.il_params, "blocked": self.params,
+                "params": ctx.uniforms, "blocked": ctx.uniforms,
                 "rsm_position": t[f"{prefix}.position"], "rsm_normal": t[f"{prefix}.normal"],
                 "rsm_flux": t[f"{prefix}.flux"], "partial": self.partial, "stats": self.stats,
                 "blocked_out": t["shadow.blocked_lowres"],
@@ -160,8 +164,8 @@ class BlockedLightPass(Pass):
         gx = g.workgroups(self.gpu, low_size[0], WORKGROUP)
         gy = g.workgroups(self.gpu, low_size[1], WORKGROUP)
         cp = encoder.begin_compute_pass(label=self.name, timestamp_writes=ctx.timer.writes(self.name))
-        cp.set_bind_group(0, self._bind_group)
-        cp.set_bind_group(FRAME_GROUP, ctx.frame_group)
+        cp.set_bind_group(0, self._bind_group, (il_params, params))
+        cp.set_bind_group(FRAME_GROUP, ctx.frame_group, ctx.frame_offsets)
         cp.set_bind_group(STRUCTURE_GROUP, self._structure_group)
         cp.set_pipeline(self.pipelines["trace"])
         cp.dispatch_workgroups(gx, gy, chunks)

@@ -4,7 +4,6 @@ composite subtracts from the upsampled IL."""
 
 from __future__ import annotations
 
-from .. import gpu as g
 from ..bindings import StorageTexture, Texture, Uniform
 from ..layouts import BLUR_PARAMS
 from .base import ComputePass, Output
@@ -20,22 +19,18 @@ SIGMA = 1.0
 class BlockedBlurPass(ComputePass):
     name = "blocked_blur"
     shader = "blocked_blur.wgsl"
-    bindings = (Uniform("params", BLUR_PARAMS), Texture("lowres"), StorageTexture("blurred_out"))
+    bindings = (Uniform("params", BLUR_PARAMS, dynamic=True), Texture("lowres"), StorageTexture("blurred_out"))
     outputs = (Output("shadow.blocked", "rgba32float", "full"),)
 
     def constants(self, settings):
         return {"RADIUS": RADIUS}
 
-    def __init__(self, gpu, settings=None, light_kind=None):
-        super().__init__(gpu, settings)
-        self.params = g.uniform_buffer(self.device, BLUR_PARAMS, "blocked blur params")
-
     def record(self, encoder, ctx):
-        t = ctx.textures
+        t, low, full = ctx.textures, ctx.sizes["shadow"], ctx.full
         # Same depth/normal weights as the IL upsampling, so both stop at the same edges.
-        g.write_uniform(self.device.queue, self.params, BLUR_PARAMS.pack(
-            size=[*ctx.sizes["shadow"], *ctx.full],
-            weights=[NORMAL_POWER, DEPTH_SHARPNESS, MIN_WEIGHT, SIGMA]))
-        bg = self.bind(ctx.generation, {"params": self.params, "lowres": t["shadow.blocked_lowres"],
+        params = self.param_slot(ctx, (low, full), lambda: BLUR_PARAMS.pack(
+            size=[*low, *full], weights=[NORMAL_POWER, DEPTH_SHARPNESS, MIN_WEIGHT, SIGMA]))
+        bg = self.bind(ctx.generation, {"params": ctx.uniforms,
+                                        "lowres": t["shadow.blocked_lowres"],
                                         "blurred_out": t["shadow.blocked"]})
-        self.dispatch(encoder, ctx, bg, *ctx.full)
+        self.dispatch(encoder, ctx, bg, *full, (params,))

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-from .. import gpu as g
 from ..bindings import StorageTexture, Texture, Uniform
 from ..layouts import COMPOSITE_PARAMS
 from .base import ComputePass, Output, shadows_on, temporal_on
@@ -16,15 +15,11 @@ PLACEHOLDERS = (Output("il.upsampled", "rgba32float", "full"),
 class CompositePass(ComputePass):
     name = "composite"
     shader = "composite.wgsl"
-    bindings = (Uniform("params", COMPOSITE_PARAMS), Texture("direct"), Texture("il_irradiance"),
+    bindings = (Uniform("params", COMPOSITE_PARAMS, dynamic=True), Texture("direct"), Texture("il_irradiance"),
                 Texture("blocked_irradiance"), StorageTexture("indirect_out"),
                 StorageTexture("hdr_out"))
     outputs = (Output("indirect", "rgba32float", "full"), Output("hdr", "rgba32float", "full"))
     placeholders = PLACEHOLDERS
-
-    def __init__(self, gpu, settings=None, light_kind=None):
-        super().__init__(gpu, settings)
-        self.params = g.uniform_buffer(self.device, COMPOSITE_PARAMS, "composite params")
 
     def record(self, encoder, ctx):
         """With the temporal filter, shade with "il.temporal", which already has the blocked IL
@@ -32,10 +27,10 @@ class CompositePass(ComputePass):
         s, t = ctx.settings, ctx.textures
         temporal = temporal_on(s)
         irradiance = "il.temporal" if temporal else "il.upsampled"
-        g.write_uniform(self.device.queue, self.params, COMPOSITE_PARAMS.pack(
-            flags=[int(s.il != "off"), int(shadows_on(s) and not temporal), 0, 0]))
+        flags = (int(s.il != "off"), int(shadows_on(s) and not temporal))
+        params = self.param_slot(ctx, flags, lambda: COMPOSITE_PARAMS.pack(flags=[*flags, 0, 0]))
         bg = self.bind((ctx.generation, irradiance), {
-            "params": self.params, "direct": t["direct"], "il_irradiance": t[irradiance],
+            "params": ctx.uniforms, "direct": t["direct"], "il_irradiance": t[irradiance],
             "blocked_irradiance": t["shadow.blocked"], "indirect_out": t["indirect"],
             "hdr_out": t["hdr"]})
-        self.dispatch(encoder, ctx, bg, *ctx.full)
+        self.dispatch(encoder, ctx, bg, *ctx.full, (params,))

@@ -6,6 +6,7 @@ pipeline per kind and PCF radius."""
 from __future__ import annotations
 
 from ..bindings import Sampler, StorageTexture, Texture, Uniform
+from ..lights import UNIFORM_BYTES
 from .base import ComputePass, Output
 
 
@@ -13,7 +14,7 @@ class DirectLightPass(ComputePass):
     name = "direct"
     shader = "direct.wgsl"
     light_dependent = True
-    bindings = (Uniform("light", "LightUniforms"), Texture("shadow_map", "depth"),
+    bindings = (Uniform("light", "LightUniforms", dynamic=True, size=UNIFORM_BYTES), Texture("shadow_map", "depth"),
                 Sampler("shadow_sampler", comparison=True), StorageTexture("direct_out"))
     outputs = (Output("direct", "rgba32float", "full"),)
 
@@ -33,6 +34,6 @@ class DirectLightPass(ComputePass):
 
     def record(self, encoder, ctx):
         t = ctx.textures
-        bg = self.bind(ctx.generation, {"light": ctx.light_buffer, "shadow_map": t["shadow_map.depth"],
+        bg = self.bind(ctx.generation, {"light": ctx.uniforms, "shadow_map": t["shadow_map.depth"],
                                         "shadow_sampler": self.sampler, "direct_out": t["direct"]})
-        self.dispatch(encoder, ctx, bg, *ctx.full)
+        self.dispatch(encoder, ctx, bg, *ctx.full, (ctx.light_offset,))

@@ -19,6 +19,8 @@ from .. import gpu as g
 from ..bindings import FRAME, FRAME_GROUP, Group, Storage, StorageTexture, Uniform, compute_pipelines
 from ..errors import DeviceLimitError
 from ..layouts import DIRECT_TRACED_PARAMS
+from ..lights import UNIFORM_BYTES
+from ..uniforms import Packed
 from .base import Output, Pass
 from .blocked import EPS_T
 from .structures.base import LIST_CHUNK
@@ -28,7 +30,8 @@ from .structures.bvh import BvhStructure
 WORKGROUP = 8
 #: group 2: the BVH's trace bindings, as the blocked-IL pass binds a structure
 TRACE_GROUP = 2
-BINDINGS = Group((Uniform("light", "LightUniforms"), Uniform("traced", DIRECT_TRACED_PARAMS),
+BINDINGS = Group((Uniform("light", "LightUniforms", dynamic=True, size=UNIFORM_BYTES),
+                  Uniform("traced", DIRECT_TRACED_PARAMS, dynamic=True),
                   StorageTexture("direct_out"),
                   # [0] pixels whose trace was cut short (driver iteration limit); [1..3] unused
                   Storage("stats", "array<atomic<u32>, 4>", rw=True)), "direct traced")
@@ -55,7 +58,7 @@ class DirectTracedPass(Pass):
             {0: BINDINGS, FRAME_GROUP: FRAME, TRACE_GROUP: BvhStructure.trace_group()},
             includes={"light": light_kind.shader, "structure": BvhStructure.trace_shader},
             WORKGROUP=WORKGROUP, LIST_CHUNK=LIST_CHUNK, EPS_T=EPS_T)["main"]
-        self.params = g.uniform_buffer(d, DIRECT_TRACED_PARAMS, "direct traced params")
+        self.params = Packed()
         self.stats = d.create_buffer(label="direct traced stats", size=16,
                                      usage=wgpu.BufferUsage.STORAGE | wgpu.BufferUsage.COPY_SRC
                                      | wgpu.BufferUsage.COPY_DST)
@@ -66,13 +69,14 @@ class DirectTracedPass(Pass):
         bvh = ctx.direct_bvh
         bvh.record_frame(encoder, ctx)  # shared with the indirect shadows' build of this frame
         s = bvh.setup
-        self.device.queue.write_buffer(self.params, 0, DIRECT_TRACED_PARAMS.pack(
-            extent=[*((s.lo + s.hi) / 2), s.offset],
-            beyond=[2.0 * float(np.linalg.norm(s.hi - s.lo)) + 1.0, 0.0, 0.0, 0.0]))
-        key = (ctx.generation, id(ctx.light_buffer))
+        params = ctx.uniforms.add(self.params(
+            (s.lo.tobytes(), s.hi.tobytes(), s.offset), lambda: DIRECT_TRACED_PARAMS.pack(
+                extent=[*((s.lo + s.hi) / 2), s.offset],
+                beyond=[2.0 * float(np.linalg.norm(s.hi - s.lo)) + 1.0, 0.0, 0.0, 0.0])))
+        key = ctx.generation
         if key != self._bind_key:
             self._bind_group = BINDINGS.bind_group(self.device, {
-                "light": ctx.light_buffer, "traced": self.params,
+                "light": ctx.uniforms, "traced": ctx.uniforms,
                 "direct_out": ctx.textures["direct"], "stats": self.stats})
             self._bind_key = key
         trace_key = (id(bvh), bvh.trace_generation)
@@ -85,8 +89,8 @@ class DirectTracedPass(Pass):
         cp = encoder.begin_compute_pass(label=self.name,
                                         timestamp_writes=ctx.timer.writes(self.name))
         cp.set_pipeline(self.pipeline)
-        cp.set_bind_group(0, self._bind_group)
-        cp.set_bind_group(FRAME_GROUP, ctx.frame_group)
+        cp.set_bind_group(0, self._bind_group, (ctx.light_offset, params))
+        cp.set_bind_group(FRAME_GROUP, ctx.frame_group, ctx.frame_offsets)
         cp.set_bind_group(TRACE_GROUP, self._trace_bind_group)
         cp.dispatch_workgroups(g.workgroups(self.gpu, ctx.full[0], WORKGROUP),
                                g.workgroups(self.gpu, ctx.full[1], WORKGROUP), 1)

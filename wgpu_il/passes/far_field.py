@@ -17,7 +17,6 @@ field, into il.upsampled, which the composite reads in every mode).
 
 from __future__ import annotations
 
-from .. import gpu as g
 from ..bindings import StorageTexture, Texture, Uniform
 from ..layouts import IL_PARAMS, UPSAMPLE_PARAMS
 from .base import ComputePass, Output
@@ -82,8 +81,8 @@ class FarFieldPass(ComputePass):
     shader = "far_field.wgsl"
     # params.size: far-field w, h, full w, h; params.scale: full-res pixels per far-field pixel,
     # d_min², the fine VPL map's side (the one the near-field kernel gathers)
-    bindings = (Uniform("params", IL_PARAMS), Texture("fine_flux"), Texture("far_position"),
-                Texture("far_normal"), Texture("far_flux_map"), StorageTexture("far_out"))
+    bindings = (Uniform("params", IL_PARAMS, dynamic=True), Texture("fine_flux"),
+                Texture("far_position"), Texture("far_normal"), Texture("far_flux_map"), StorageTexture("far_out"))
     outputs = (Output("il.far_lowres", "rgba32float", "far_il"),)
 
     @staticmethod
@@ -97,22 +96,21 @@ class FarFieldPass(ComputePass):
     def __init__(self, gpu, settings, light_kind=None):
         super().__init__(gpu, settings)
         self.far_size = settings.far_size
-        self.params = g.uniform_buffer(self.device, IL_PARAMS, "far field params")
 
     def record(self, encoder, ctx):
         """Weighs the coarse VPLs by the fine VPLs of ctx.vpls, the map the kernel gathers."""
         t, full_size = ctx.textures, ctx.full
         low_size = ctx.sizes["far_il"]
         prefix, side = ctx.vpls
-        step = receiver_step(low_size, full_size)
-        self.device.queue.write_buffer(self.params, 0, IL_PARAMS.pack(
-            size=[*low_size, *full_size], scale=[*step, ctx.settings.d_min ** 2, side],
-            rows=[0, 0, 1, 1]))
+        d_min = ctx.settings.d_min
+        params = self.param_slot(ctx, (low_size, full_size, d_min, side), lambda: IL_PARAMS.pack(
+            size=[*low_size, *full_size],
+            scale=[*receiver_step(low_size, full_size), d_min ** 2, side], rows=[0, 0, 1, 1]))
         bg = self.bind((ctx.generation, prefix), {
-            "params": self.params, "fine_flux": t[f"{prefix}.flux"],
+            "params": ctx.uniforms, "fine_flux": t[f"{prefix}.flux"],
             "far_position": t["vplfar.position"], "far_normal": t["vplfar.normal"],
             "far_flux_map": t["vplfar.flux"], "far_out": t["il.far_lowres"]})
-        self.dispatch(encoder, ctx, bg, *low_size)
+        self.dispatch(encoder, ctx, bg, *low_size, (params,))
 
 
 class FarUpsamplePass(ComputePass):
@@ -121,20 +119,16 @@ class FarUpsamplePass(ComputePass):
 
     name = "far_upsample"
     shader = "far_upsample.wgsl"
-    bindings = (Uniform("params", UPSAMPLE_PARAMS), Texture("lowres"), Texture("near_field"),
+    bindings = (Uniform("params", UPSAMPLE_PARAMS, dynamic=True), Texture("lowres"),
+                Texture("near_field"),
                 StorageTexture("upsampled_out"))
     outputs = (Output("il.upsampled", "rgba32float", "full"),)
 
-    def __init__(self, gpu, settings=None, light_kind=None):
-        super().__init__(gpu, settings)
-        self.params = g.uniform_buffer(self.device, UPSAMPLE_PARAMS, "far upsample params")
-
     def record(self, encoder, ctx):
-        t = ctx.textures
-        self.device.queue.write_buffer(self.params, 0, UPSAMPLE_PARAMS.pack(
-            size=[*ctx.sizes["far_il"], *ctx.full],
-            weights=[NORMAL_POWER, DEPTH_SHARPNESS, MIN_WEIGHT, 0]))
-        bg = self.bind(ctx.generation, {"params": self.params, "lowres": t["il.far_lowres"],
+        t, low, full = ctx.textures, ctx.sizes["far_il"], ctx.full
+        params = self.param_slot(ctx, (low, full), lambda: UPSAMPLE_PARAMS.pack(
+            size=[*low, *full], weights=[NORMAL_POWER, DEPTH_SHARPNESS, MIN_WEIGHT, 0]))
+        bg = self.bind(ctx.generation, {"params": ctx.uniforms, "lowres": t["il.far_lowres"],
                                         "near_field": t["il.near_upsampled"],
                                         "upsampled_out": t["il.upsampled"]})
-        self.dispatch(encoder, ctx, bg, *ctx.full)
+        self.dispatch(encoder, ctx, bg, *full, (params,))

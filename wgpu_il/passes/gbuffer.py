@@ -18,7 +18,7 @@ class GBufferUnpackPass(ComputePass):
     name = "gbuffer_unpack"
     shader = "gbuffer_unpack.wgsl"
     uses_frame = False  # it writes the G-buffer the FRAME group binds
-    bindings = (Uniform("camera", CAMERA), Texture("packed", "uint"), Texture("depth", "float"),
+    bindings = (Uniform("camera", CAMERA, dynamic=True), Texture("packed", "uint"), Texture("depth", "float"),
                 StorageTexture("position_out"), StorageTexture("normal_out"),
                 StorageTexture("albedo_out"))
     outputs = (
@@ -30,10 +30,10 @@ class GBufferUnpackPass(ComputePass):
     def record(self, encoder, ctx):
         t = ctx.textures
         bg = self.bind(ctx.generation, {
-            "camera": ctx.camera_buffer, "packed": t["gbuffer.packed"], "depth": t["gbuffer.depth"],
+            "camera": ctx.uniforms, "packed": t["gbuffer.packed"], "depth": t["gbuffer.depth"],
             "position_out": t["gbuffer.position"], "normal_out": t["gbuffer.normal"],
             "albedo_out": t["gbuffer.albedo"]})
-        self.dispatch(encoder, ctx, bg, *ctx.full)
+        self.dispatch(encoder, ctx, bg, *ctx.full, (ctx.camera_offset,))
 
 
 class GBufferPass(Pass):
@@ -64,6 +64,7 @@ class GBufferPass(Pass):
             depth_stencil_attachment={"view": textures["gbuffer.depth"], "depth_clear_value": 1.0,
                                       "depth_load_op": "clear", "depth_store_op": "store"},
             timestamp_writes=ctx.timer.writes(self.name))
-        ctx.gpu_scene.draw_bundled(rp, self.pipelines, ctx.camera_view, ["rgba32uint"])
+        ctx.gpu_scene.draw_bundled(rp, self.pipelines, ctx.camera_view, ["rgba32uint"],
+                                   view_offset=ctx.camera_offset)
         rp.end()
         self.unpack.record(encoder, ctx)

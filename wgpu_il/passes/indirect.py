@@ -8,7 +8,6 @@ import math
 
 import wgpu
 
-from .. import gpu as g
 from ..bindings import Storage, StorageTexture, Texture, Uniform
 from ..layouts import IL_MODE_CODES, IL_PARAMS
 from .base import ComputePass, Output
@@ -37,7 +36,7 @@ def receiver_step(low_size, full_size) -> tuple[int, int]:
 class IndirectLightPass(ComputePass):
     name = "indirect"
     shader = "indirect.wgsl"
-    bindings = (Uniform("params", IL_PARAMS), Texture("rsm_position"), Texture("rsm_normal"),
+    bindings = (Uniform("params", IL_PARAMS, dynamic=True), Texture("rsm_position"), Texture("rsm_normal"),
                 Texture("rsm_flux"), StorageTexture("il_out"),
                 Storage("partial_sum", "array<vec4f>", rw=True))
     outputs = (Output("il.lowres", "rgba32float", "il"),)
@@ -52,9 +51,6 @@ class IndirectLightPass(ComputePass):
     def __init__(self, gpu, settings, light_kind=None):
         super().__init__(gpu, settings)
         self.mode, self.kernel_size = gather_mode(settings.il), settings.kernel
-        # One uniform buffer per chunk: writes to a single buffer would all land before the
-        # submission runs, so every dispatch would see the last chunk's rows.
-        self.chunk_params: list = []
         self.partial_sum = None
 
     def row_chunks(self, side: int) -> list[tuple[int, int]]:
@@ -78,21 +74,19 @@ class IndirectLightPass(ComputePass):
         if self.partial_sum is None or self.partial_sum.size < 16 * pixels:
             self.partial_sum = self.device.create_buffer(
                 label="indirect partial sum", size=16 * pixels, usage=wgpu.BufferUsage.STORAGE)
-            self._bind_key = None
-        while len(self.chunk_params) < len(chunks):
-            self.chunk_params.append(g.uniform_buffer(self.device, IL_PARAMS, "indirect params"))
-            self._bind_key = None
-        key = (ctx.generation, prefix, len(chunks))
-        if key != self._bind_key:
-            self._groups = [self.group.bind_group(self.device, {
-                "params": params, "rsm_position": t[f"{prefix}.position"],
-                "rsm_normal": t[f"{prefix}.normal"], "rsm_flux": t[f"{prefix}.flux"],
-                "il_out": t["il.lowres"], "partial_sum": self.partial_sum})
-                for params in self.chunk_params[:len(chunks)]]
-            self._bind_key = key
+        bg = self.bind((ctx.generation, prefix), {
+            "params": ctx.uniforms, "rsm_position": t[f"{prefix}.position"],
+            "rsm_normal": t[f"{prefix}.normal"], "rsm_flux": t[f"{prefix}.flux"],
+            "il_out": t["il.lowres"], "partial_sum": self.partial_sum})
         d_min = ctx.settings.d_min
+        last = len(chunks) - 1
+        # one slot per chunk: the frame's dispatches run after its one uniform write, so each
+        # chunk's rows need their own slot (the full gather's chunks; the kernel has one)
         for i, (begin, end) in enumerate(chunks):
-            g.write_uniform(self.device.queue, self.chunk_params[i], IL_PARAMS.pack(
-                size=[*low_size, *full_size], scale=[*step, d_min ** 2, side],
-                rows=[begin, end, int(i == 0), int(i == len(chunks) - 1)]))
-            self.dispatch(encoder, ctx, self._groups[i], *low_size)
+            rows = (begin, end, int(i == 0), int(i == last))
+            params = self.param_slot(
+                ctx, (low_size, full_size, d_min, side, rows),
+                lambda rows=rows: IL_PARAMS.pack(size=[*low_size, *full_size],
+                                                 scale=[*step, d_min ** 2, side], rows=rows),
+                name=f"chunk{i}")
+            self.dispatch(encoder, ctx, bg, *low_size, (params,))

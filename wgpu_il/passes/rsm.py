@@ -46,5 +46,6 @@ class RsmPass(Pass):
                                       "depth_load_op": "clear", "depth_store_op": "store"},
             timestamp_writes=ctx.timer.writes(self.name))
         ctx.gpu_scene.draw_bundled(rp, self.pipelines, ctx.light_view,
-                                   [o.format for o in self.outputs[:3]])
+                                   [o.format for o in self.outputs[:3]],
+                                   view_offset=ctx.light_offset)
         rp.end()

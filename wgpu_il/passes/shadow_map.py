@@ -57,6 +57,6 @@ class ShadowMapPass(Pass):
                                       "depth_clear_value": 1.0, "depth_load_op": "clear",
                                       "depth_store_op": "store"},
             timestamp_writes=ctx.timer.writes(self.name))
-        rp.set_bind_group(0, ctx.light_view)
-        ctx.gpu_scene.draw(rp, self.pipelines)
+        ctx.gpu_scene.draw_bundled(rp, self.pipelines, ctx.light_view, [],
+                                   view_offset=ctx.light_offset)
         rp.end()

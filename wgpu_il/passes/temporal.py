@@ -8,7 +8,8 @@ sudden change the old light fades as α^frames (α = 0.8: to 11 % after 10 frame
 
 from __future__ import annotations
 
-from .. import gpu as g
+import numpy as np
+
 from ..bindings import StorageTexture, Texture, Uniform
 from ..layouts import TEMPORAL_PARAMS
 from .base import ComputePass, Output, Pass, shadows_on
@@ -21,29 +22,27 @@ POSITION_TOLERANCE = 0.01
 class TemporalFilterPass(ComputePass):
     name = "temporal"
     shader = "temporal.wgsl"
-    bindings = (Uniform("params", TEMPORAL_PARAMS), Texture("il_irradiance"),
+    bindings = (Uniform("params", TEMPORAL_PARAMS, dynamic=True), Texture("il_irradiance"),
                 Texture("blocked_irradiance"), Texture("history"), Texture("history_position"),
                 StorageTexture("temporal_out"))
     outputs = (Output("il.temporal", "rgba32float", "full"),
                Output("temporal.history", "rgba32float", "full", scratch=True),
                Output("temporal.history_position", "rgba32float", "full", scratch=True))
 
-    def __init__(self, gpu, settings=None, light_kind=None):
-        super().__init__(gpu, settings)
-        self.params = g.uniform_buffer(self.device, TEMPORAL_PARAMS, "temporal params")
-
     def record(self, encoder, ctx):
         t = ctx.textures
         history_valid, previous_clip, eye = ctx.temporal
-        g.write_uniform(self.device.queue, self.params, TEMPORAL_PARAMS.pack(
+        shadows, alpha = shadows_on(ctx.settings), ctx.settings.temporal
+        key = (history_valid, np.asarray(previous_clip).tobytes(), tuple(eye), shadows, alpha)
+        params = self.param_slot(ctx, key, lambda: TEMPORAL_PARAMS.pack(
             previous_clip_from_world=previous_clip, eye=[*eye, 1.0],
-            flags=[int(history_valid), int(shadows_on(ctx.settings)), 0, 0],
-            weights=[ctx.settings.temporal, POSITION_TOLERANCE, 0, 0]))
+            flags=[int(history_valid), int(shadows), 0, 0],
+            weights=[alpha, POSITION_TOLERANCE, 0, 0]))
         bg = self.bind(ctx.generation, {
-            "params": self.params, "il_irradiance": t["il.upsampled"],
+            "params": ctx.uniforms, "il_irradiance": t["il.upsampled"],
             "blocked_irradiance": t["shadow.blocked"], "history": t["temporal.history"],
             "history_position": t["temporal.history_position"], "temporal_out": t["il.temporal"]})
-        self.dispatch(encoder, ctx, bg, *ctx.full)
+        self.dispatch(encoder, ctx, bg, *ctx.full, (params,))
 
 
 class TemporalHistoryPass(Pass):

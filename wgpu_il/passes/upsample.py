@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-from .. import gpu as g
 from ..bindings import StorageTexture, Texture, Uniform
 from ..layouts import UPSAMPLE_PARAMS
 from .base import ComputePass, Output
@@ -19,18 +18,14 @@ class BilateralUpsamplePass(ComputePass):
     name = "upsample"
     shader = "upsample.wgsl"
     source, target = "il.lowres", "il.upsampled"
-    bindings = (Uniform("params", UPSAMPLE_PARAMS), Texture("lowres"),
+    bindings = (Uniform("params", UPSAMPLE_PARAMS, dynamic=True), Texture("lowres"),
                 StorageTexture("upsampled_out"))
     outputs = (Output(target, "rgba32float", "full"),)
 
-    def __init__(self, gpu, settings=None, light_kind=None):
-        super().__init__(gpu, settings)
-        self.params = g.uniform_buffer(self.device, UPSAMPLE_PARAMS, f"{self.name} params")
-
     def record(self, encoder, ctx):
-        t = ctx.textures
-        g.write_uniform(self.device.queue, self.params, UPSAMPLE_PARAMS.pack(
-            size=[*ctx.low, *ctx.full], weights=[NORMAL_POWER, DEPTH_SHARPNESS, MIN_WEIGHT, 0]))
-        bg = self.bind(ctx.generation, {"params": self.params, "lowres": t[self.source],
+        t, low, full = ctx.textures, ctx.low, ctx.full
+        params = self.param_slot(ctx, (low, full), lambda: UPSAMPLE_PARAMS.pack(
+            size=[*low, *full], weights=[NORMAL_POWER, DEPTH_SHARPNESS, MIN_WEIGHT, 0]))
+        bg = self.bind(ctx.generation, {"params": ctx.uniforms, "lowres": t[self.source],
                                         "upsampled_out": t[self.target]})
-        self.dispatch(encoder, ctx, bg, *ctx.full)
+        self.dispatch(encoder, ctx, bg, *full, (params,))
