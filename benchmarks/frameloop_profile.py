@@ -2,6 +2,7 @@
 pipelined loop's wall time, and the cProfile top entries of the CPU side of a frame.
 
     python benchmarks/frameloop_profile.py [--tree PATH] [--sizes 160x128,320x256] [--frames 40]
+    python benchmarks/frameloop_profile.py --stages-only [--tree PATH]   # the CPU stages alone
 
 `--tree` imports wgpu_il from another source tree (e.g. `git archive core | tar -x -C /tmp/x`)
 so that before/after run the same script on the same machine. On lavapipe the GPU work is CPU
@@ -64,6 +65,9 @@ def main(argv=None):
     ap.add_argument("--frames", type=int, default=40)
     ap.add_argument("--profile-frames", type=int, default=200)
     ap.add_argument("--top", type=int, default=15)
+    ap.add_argument("--stages-only", action="store_true",
+                    help="only the CPU stages at 16x16 (stage_split): for interleaved before/after")
+    ap.add_argument("--stage-frames", type=int, default=100)
     a = ap.parse_args(argv)
     if a.tree:
         sys.path.insert(0, a.tree)
@@ -73,6 +77,9 @@ def main(argv=None):
 
     print(f"# wgpu_il from {wgpu_il.__file__}")
     scene = make_cornell()
+    if a.stages_only:
+        stage_split(Renderer, scene, a.stage_frames)
+        return
     for shadows in a.shadows.split(","):
         for size in a.sizes.split(","):
             w, h = (int(v) for v in size.split("x"))
@@ -93,7 +100,7 @@ def main(argv=None):
                          f"CPU {statistics.median(cpu):.3f}")
             print(line, flush=True)
     if hasattr(Renderer, "begin_frame"):
-        stage_split(Renderer, scene)
+        stage_split(Renderer, scene, a.stage_frames)
     if a.profile_frames <= 0:
         return
     # the CPU side of a frame: tiny images, so that the (lavapipe) GPU work is small

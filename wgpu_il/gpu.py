@@ -47,7 +47,7 @@ def write_uniform(queue, buffer, data) -> None:
     `buffer` through here (the buffer keeps it; frames in flight see the writes in queue order).
     Most per-frame uniforms repeat from frame to frame, and each write is a native call with
     its own staging copy: only write uniform buffers that are written through here alone."""
-    raw = np.asarray(data).tobytes()
+    raw = data if isinstance(data, bytes) else np.asarray(data).tobytes()
     if getattr(buffer, "wgpu_il_written", None) == raw:
         return
     queue.write_buffer(buffer, 0, raw)

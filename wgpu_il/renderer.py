@@ -158,6 +158,7 @@ class Renderer:
         #: packed uniforms)] per view, for the lights of the last frame
         self._light_cache: dict = {}
         self._sizes_cache = None   # (settings, the frame's sizes by name)
+        self._textures_key = None  # (passes, several lights, sizes, textures) last ensured
         self._fence = None  # a 4-byte buffer read back to wait for the GPU (no timestamps)
         self._light_sum = None
         #: the FrameContext of each light of the last frame (one: the single-light frame)
@@ -448,10 +449,15 @@ class Renderer:
                 self._light_kind = other
                 passes = passes + self.active_passes()
         self._light_kind = kind
-        sum_outputs = list(LightSumPass.outputs) if len(views) > 1 else []
         sizes = self._sizes()
-        self.textures.ensure([o for p in passes for o in p.outputs]
-                             + list(CompositePass.placeholders) + sum_outputs, sizes)
+        # the same passes and sizes as the last frame: every texture is there already
+        textures_key = (tuple(map(id, passes)), len(views) > 1, sizes,
+                        self.textures.generation())
+        if textures_key != self._textures_key:
+            sum_outputs = list(LightSumPass.outputs) if len(views) > 1 else []
+            self.textures.ensure([o for p in passes for o in p.outputs]
+                                 + list(CompositePass.placeholders) + sum_outputs, sizes)
+            self._textures_key = (*textures_key[:3], self.textures.generation())
         passes = self.active_passes()
         # the frame's uniforms: the camera first, then each light view (offsets that stay the
         # same from frame to frame: render bundles bake them), then the passes' params as they

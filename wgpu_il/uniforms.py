@@ -45,6 +45,7 @@ class FrameUniforms:
         self.alignment = max(SLOT_ALIGNMENT,
                              int(device.limits["min-uniform-buffer-offset-alignment"]))
         self.label = label
+        self._zeros = bytes(self.alignment)
         self.data = bytearray()
         self._slots: dict[bytes, int] = {}
         self._order: list[bytes] = []  # slots in offset order (rewind drops the tail)
@@ -58,12 +59,13 @@ class FrameUniforms:
 
     def _new_buffer(self, size: int):
         self.generation += 1
+        self._capacity = size
         return self.device.create_buffer(label=self.label, size=size,
                                          usage=wgpu.BufferUsage.UNIFORM | wgpu.BufferUsage.COPY_DST)
 
     @property
     def capacity(self) -> int:
-        return int(self.buffer.size)
+        return self._capacity
 
     def begin(self):
         """A new frame: no slots yet."""
@@ -90,18 +92,22 @@ class FrameUniforms:
         offset = self._slots.get(raw)
         if offset is not None:
             return offset
-        offset = len(self.data)
+        data = self.data
+        offset = len(data)
         self._slots[raw] = offset
         self._order.append(raw)
-        self.data += raw
-        self.data += bytes(-len(raw) % self.alignment)
-        self._ends.append(len(self.data))
-        if len(self.data) > self.capacity:
+        data += raw
+        pad = -len(raw) % self.alignment
+        if pad:
+            data += self._zeros[:pad]
+        end = len(data)
+        self._ends.append(end)
+        if end > self._capacity:
             # the commands recorded so far bind the old buffer with offsets inside it: it is
             # written too at flush (its part), and a new bind-group generation binds the new one
             self._retired.append(self.buffer)
-            size = self.capacity
-            while size < len(self.data):
+            size = self._capacity
+            while size < end:
                 size *= 2
             self.buffer = self._new_buffer(size)
         if not self._open:

@@ -67,7 +67,8 @@ class LightSumPass(ComputePass):
                 _copy(encoder, t.texture(name), t.texture(target), ctx.full)
                 continue
             before = sum_names(name)[(index - 1) % 2]
-            bg = self.bind((ctx.generation, name, index % 2), {
+            # one key a frame: the groups of every (texture, sum) pair are kept side by side
+            bg = self.bind(ctx.generation, {
                 "contribution": t[name], "sum_before": t[before], "sum_out": t[target]})
             self.dispatch(encoder, ctx, bg, *ctx.full)
 

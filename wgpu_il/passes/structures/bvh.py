@@ -221,10 +221,11 @@ class BvhStructure(ShadowStructure):
 
     def write_params(self):
         s, n = self.setup, self.leaves
-        self.device.queue.write_buffer(self.params, 0, BVH_PARAMS.pack(
+        # skipped when unchanged (every frame writes them; most frames repeat them)
+        g.write_uniform(self.device.queue, self.params, BVH_PARAMS.pack(
             origin=[*s.lo, s.offset], scale=[*s.scale, s.pad],
             dims=[n, 4 * (n - 1), n, 0], walk=[-(-n // LIST_CHUNK) + 1, len(s.ranges), 0, 0]))
-        self.device.queue.write_buffer(self.brute_params, 0, GRID_PARAMS.pack(
+        g.write_uniform(self.device.queue, self.brute_params, GRID_PARAMS.pack(
             origin=[0.0, 0.0, 0.0, s.offset], cell=[0.0] * 4, inv_cell=[0.0] * 4,
             dims=[0, 0, n, 0], walk=[0, len(s.ranges), 0, 0]))
 

@@ -20,6 +20,7 @@ from ... import gpu as g
 from ...bindings import Storage, Uniform
 from ...errors import DeviceLimitError, PoolOverflowError
 from ...layouts import BIG_FULL, GRID_PARAMS
+from ...uniforms import Packed
 from .base import (
     BIG_CAPACITY,
     LIST_CHUNK,
@@ -89,6 +90,7 @@ class GridPass(ListStructureBuild):
         self._size_big_queue(BIG_CAPACITY)  # fixed: 256 KiB
         self._setup_key = None
         self._structure_key = None
+        self._packed_params = Packed()
 
     # -- configuration ---------------------------------------------------------------------------
 
@@ -162,10 +164,14 @@ class GridPass(ListStructureBuild):
 
     def write_params(self):
         s = self.setup
-        g.write_uniform(self.device.queue, self.params, GRID_PARAMS.pack(
-            origin=[*s.origin, s.offset], cell=[*s.cell, 0.0], inv_cell=[*(1.0 / s.cell), 0.0],
-            dims=[s.n, self.capacity, s.triangles, 0],
-            walk=[-(-self.capacity // LIST_CHUNK) + 1, len(s.ranges), self.big_capacity, 0]))
+        # packed only when an input changed (every frame records the build: ~25 µs a pack)
+        key = (np.asarray(s.origin).tobytes(), np.asarray(s.cell).tobytes(), s.offset, s.n,
+               self.capacity, s.triangles, len(s.ranges), self.big_capacity)
+        g.write_uniform(self.device.queue, self.params, self._packed_params(key, lambda: (
+            GRID_PARAMS.pack(
+                origin=[*s.origin, s.offset], cell=[*s.cell, 0.0], inv_cell=[*(1.0 / s.cell), 0.0],
+                dims=[s.n, self.capacity, s.triangles, 0],
+                walk=[-(-self.capacity // LIST_CHUNK) + 1, len(s.ranges), self.big_capacity, 0]))))
 
     # -- the build -------------------------------------------------------------------------------
 

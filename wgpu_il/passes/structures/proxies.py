@@ -90,7 +90,7 @@ class ProxyStructure(ShadowStructure):
         return self.offset_m
 
     def write_params(self):
-        self.device.queue.write_buffer(self.brute_params, 0, GRID_PARAMS.pack(
+        g.write_uniform(self.device.queue, self.brute_params, GRID_PARAMS.pack(
             origin=[0.0, 0.0, 0.0, self.offset_m], cell=[0.0] * 4, inv_cell=[0.0] * 4,
             dims=[0, 0, self.triangles, 0], walk=[0, self.range_count, 0, 0]))
 
