@@ -18,6 +18,10 @@ Identical slots are stored once (keyed by their bytes: a pass's params repeat ov
 views), so a slot's offset depends only on the bytes added before it in the frame. The frame's
 camera and light views are added first (Renderer.begin_frame): their offsets stay the same
 from frame to frame, which the render bundles that bake them (GpuScene.draw_bundled) rely on.
+
+A pass adds its slots before it binds: adding one may outgrow the buffer, and the bind group
+made after it then binds the new buffer (`generation`, part of FrameContext.generation). The
+commands recorded before a growth bind the old buffer, which `flush` writes as far as it goes.
 """
 
 from __future__ import annotations
@@ -61,7 +65,8 @@ class FrameUniforms:
         self.generation += 1
         self._capacity = size
         return self.device.create_buffer(label=self.label, size=size,
-                                         usage=wgpu.BufferUsage.UNIFORM | wgpu.BufferUsage.COPY_DST)
+                                         usage=wgpu.BufferUsage.UNIFORM | wgpu.BufferUsage.COPY_DST
+                                         | wgpu.BufferUsage.COPY_SRC)  # COPY_SRC: tests read it
 
     @property
     def capacity(self) -> int:

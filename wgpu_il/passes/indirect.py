@@ -74,19 +74,22 @@ class IndirectLightPass(ComputePass):
         if self.partial_sum is None or self.partial_sum.size < 16 * pixels:
             self.partial_sum = self.device.create_buffer(
                 label="indirect partial sum", size=16 * pixels, usage=wgpu.BufferUsage.STORAGE)
-        bg = self.bind((ctx.generation, prefix), {
-            "params": ctx.uniforms, "rsm_position": t[f"{prefix}.position"],
-            "rsm_normal": t[f"{prefix}.normal"], "rsm_flux": t[f"{prefix}.flux"],
-            "il_out": t["il.lowres"], "partial_sum": self.partial_sum})
         d_min = ctx.settings.d_min
         last = len(chunks) - 1
         # one slot per chunk: the frame's dispatches run after its one uniform write, so each
         # chunk's rows need their own slot (the full gather's chunks; the kernel has one)
+        slots = []
         for i, (begin, end) in enumerate(chunks):
             rows = (begin, end, int(i == 0), int(i == last))
-            params = self.param_slot(
+            slots.append(self.param_slot(
                 ctx, (low_size, full_size, d_min, side, rows),
                 lambda rows=rows: IL_PARAMS.pack(size=[*low_size, *full_size],
                                                  scale=[*step, d_min ** 2, side], rows=rows),
-                name=f"chunk{i}")
+                name=f"chunk{i}"))
+        # after the slots (adding one may grow the uniform buffer: a new generation to bind)
+        bg = self.bind((ctx.generation, prefix), {
+            "params": ctx.uniforms, "rsm_position": t[f"{prefix}.position"],
+            "rsm_normal": t[f"{prefix}.normal"], "rsm_flux": t[f"{prefix}.flux"],
+            "il_out": t["il.lowres"], "partial_sum": self.partial_sum})
+        for params in slots:
             self.dispatch(encoder, ctx, bg, *low_size, (params,))

@@ -1,0 +1,203 @@
+"""One uniform buffer with dynamic offsets (wgpu_il/uniforms.py, issue 14 "Cheaper recording"):
+the slot arithmetic, one write a frame (none when nothing changed), growth in the middle of a
+frame, and the renderer's caches against fresh renderers when settings, size, camera, light or
+scene change between frames."""
+
+import dataclasses
+
+import numpy as np
+import pytest
+import wgpu
+
+from wgpu_il.bindings import Group, Texture, Uniform
+from wgpu_il.layouts import CAMERA, TONEMAP_PARAMS
+from wgpu_il.scene import Camera, PointLight
+from wgpu_il.scenes.builtins import make_cornell, make_occluder
+from wgpu_il.uniforms import SLOT_ALIGNMENT, FrameUniforms, Packed
+
+SMALL = dict(rsm_size=32, kernel=5)
+
+
+def test_dynamic_declarations():
+    """A dynamic uniform's layout entry asks for a dynamic offset; the group lists its dynamic
+    bindings in binding order (the order of set_bind_group's offsets); a struct named by type
+    alone needs its binding size."""
+    group = Group((Texture("t"), Uniform("b", CAMERA, dynamic=True), Uniform("a", TONEMAP_PARAMS),
+                   Uniform("c", TONEMAP_PARAMS, dynamic=True)), "g")
+    assert group.dynamic == ("b", "c")
+    assert Uniform("b", CAMERA, dynamic=True).entry()["buffer"]["has_dynamic_offset"] is True
+    assert Uniform("a", CAMERA).entry()["buffer"]["has_dynamic_offset"] is False
+    assert Uniform("l", "LightUniforms", dynamic=True, size=160).binding_size == 160
+    with pytest.raises(ValueError, match="give its size"):
+        Uniform("l", "LightUniforms", dynamic=True)
+
+
+def test_packed_repacks_only_on_a_new_key():
+    calls = []
+    packed = Packed()
+
+    def make(v):
+        calls.append(v)
+        return np.array([v], np.float32)
+
+    a = packed((1,), lambda: make(1.0))
+    assert packed((1,), lambda: make(2.0)) is a and calls == [1.0]
+    assert packed((2,), lambda: make(2.0)) == np.float32(2.0).tobytes() and calls == [1.0, 2.0]
+
+
+@pytest.mark.gpu
+def test_slots_writes_and_growth(gpu):
+    """Slots are 256-byte aligned (or the device's larger alignment), identical bytes share one,
+    rewind re-adds at the same offsets, a frame is one write_buffer and an unchanged frame none;
+    a frame that outgrows the buffer mid-way writes the old buffer's part too (commands recorded
+    before the growth bind it) and binds a new generation. Read back, both hold the slots."""
+    d = gpu.device
+    u = FrameUniforms(d, initial_bytes=2 * SLOT_ALIGNMENT)
+    align = u.alignment
+    assert align >= SLOT_ALIGNMENT and align % int(d.limits["min-uniform-buffer-offset-alignment"]) == 0
+    a, b, c = (np.full(n, v, np.float32).tobytes() for n, v in ((52, 1.0), (4, 2.0), (4, 3.0)))
+    u.begin()
+    assert [u.add(a), u.add(b), u.add(a)] == [0, align, 0]
+    mark = u.mark()
+    old, generation = u.buffer, u.generation
+    assert u.add(c) == 2 * align  # beyond the initial two slots: a new buffer
+    assert u.generation == generation + 1 and u.capacity == 4 * align and u.buffer is not old
+    u.flush(d.queue)
+    assert u.writes == 2  # the new buffer and the old one's part
+    for buffer, slots in ((u.buffer, (a, b, c)), (old, (a, b))):
+        raw = d.queue.read_buffer(buffer)
+        for i, slot in enumerate(slots):
+            assert raw[i * align:i * align + len(slot)] == slot
+    for _ in range(3):  # the same frame again: same offsets, no write
+        u.begin()
+        assert [u.add(a), u.add(b)] == [0, align]
+        u.rewind(mark)
+        assert u.add(c) == 2 * align
+        u.flush(d.queue)
+    assert u.writes == 2
+    u.begin()
+    u.add(a)
+    u.add(c)
+    u.flush(d.queue)
+    assert u.writes == 3  # changed: one write
+    # after the frame (a tool recording one pass): known bytes find their slot, new ones are
+    # written at once
+    assert u.add(c) == align and u.writes == 3
+    assert u.add(b) == 2 * align and u.writes == 4
+    assert d.queue.read_buffer(u.buffer)[2 * align:2 * align + len(b)] == b
+
+
+def _moved_camera(scene, dx):
+    cam = scene.camera
+    return Camera.look_at(cam.position + np.array([dx, 0.02, 0.0]), cam.position + cam.forward,
+                          yfov_degrees=np.degrees(cam.yfov))
+
+
+@pytest.mark.gpu
+def test_one_uniform_write_a_frame_and_none_when_still():
+    """A still frame writes no uniform at all; a moving camera (or light) one write_buffer a
+    frame, however many passes have params."""
+    from wgpu_il import Renderer
+
+    scene = make_cornell()
+    r = Renderer(24, 16, shadows="grid", **SMALL)
+    r.render(scene, buffers=(), read_image=False)
+    writes = r.uniforms.writes
+    for _ in range(3):
+        r.render(scene, buffers=(), read_image=False)
+    assert r.uniforms.writes == writes
+    for i in range(3):
+        r.render(scene, _moved_camera(scene, 0.01 * (i + 1)), buffers=(), read_image=False)
+    assert r.uniforms.writes == writes + 3
+
+
+def _same(a, b, what):
+    np.testing.assert_array_equal(a.color, b.color, err_msg=what)
+    np.testing.assert_array_equal(a.image, b.image, err_msg=what)
+
+
+@pytest.mark.gpu
+def test_caches_follow_changes_between_frames():
+    """One renderer taken through a sequence of changes (settings that change pass params,
+    pipelines or the frame's passes, the image size, the camera, the light, the light count,
+    another scene), rendering after each, gives bit for bit what a fresh renderer gives for the
+    same frame: no packed params, bind group, bundle, texture set or light view is kept past the
+    change that invalidates it. Consecutive frames differ, so a stale cache would show."""
+    from wgpu_il import Renderer
+
+    scene, other = make_cornell(), make_occluder()
+    light = scene.light
+    point = PointLight(position=np.array([0.1, 0.45, 0.1]), intensity=0.5)
+    moved = dataclasses.replace(light, position=light.position + np.array([0.1, 0.0, 0.0]))
+    steps = [  # (what, settings changed, size, scene, camera, lights)
+        ("defaults", {}, (24, 16), scene, None, None),
+        ("exposure", {"exposure": 1.0}, (24, 16), scene, None, None),
+        ("tonemap", {"tonemap": "reinhard"}, (24, 16), scene, None, None),
+        ("d_min", {"d_min": 0.2}, (24, 16), scene, None, None),
+        ("grid shadows", {"shadows": "grid"}, (24, 16), scene, None, None),
+        ("kernel il", {"il": "kernel"}, (24, 16), scene, None, None),
+        ("resized", {}, (32, 24), scene, None, None),
+        ("camera", {}, (32, 24), scene, _moved_camera(scene, 0.05), None),
+        ("light", {}, (32, 24), scene, None, [moved]),
+        ("point light too", {}, (32, 24), scene, None, [moved, point]),
+        ("one light again", {}, (32, 24), scene, None, [light]),
+        ("other scene", {}, (32, 24), other, None, None),
+        ("shadows off", {"shadows": "off"}, (32, 24), scene, None, None),
+    ]
+    kept = Renderer(24, 16, **SMALL)
+    settings = dict(SMALL)
+    previous = None
+    for what, changes, size, sc, camera, lights in steps:
+        settings.update(changes)
+        kept.configure(width=size[0], height=size[1], **changes)
+        got = kept.render(sc, camera, lights=lights, buffers=())
+        fresh = Renderer(*size, **settings).render(sc, camera, lights=lights, buffers=())
+        _same(got, fresh, what)
+        if previous is not None:
+            assert not (np.array_equal(got.color, previous.color)
+                        and np.array_equal(got.image, previous.image)), f"{what}: no change"
+        previous = got
+
+
+@pytest.mark.gpu
+def test_growth_at_every_slot_keeps_the_image():
+    """The uniform buffer outgrown at each slot of a frame in turn (it starts k slots big, for
+    every k up to the frame's slot count): every pass adds its slots before it binds, so the
+    frame is the one of a renderer that never grows."""
+    from wgpu_il import Renderer
+
+    scene = make_cornell()
+    expected = Renderer(24, 16, shadows="grid", **SMALL).render(scene, buffers=())
+    r = Renderer(24, 16, shadows="grid", **SMALL)
+    slots = len(r.uniforms.data) // r.uniforms.alignment if r.render(scene, buffers=()) else 0
+    assert slots >= 10  # camera, light, and the params of ten passes or more (some shared)
+    for k in range(1, slots + 1):
+        r.uniforms = FrameUniforms(r.device, initial_bytes=k * SLOT_ALIGNMENT)
+        _same(r.render(scene, buffers=()), expected, f"grown at slot {k}")
+
+
+@pytest.mark.gpu
+def test_growth_in_the_middle_of_a_frame_keeps_the_image():
+    """A renderer whose uniform buffer starts at one slot grows it while recording (the light
+    views, then the passes' params: several generations in one frame) and still gives the
+    frames of a renderer that never grows, single light and seven light views, pipelined too."""
+    from wgpu_il import Renderer
+
+    scene = make_cornell()
+    point = PointLight(position=np.array([0.1, 0.45, 0.1]), intensity=0.5)
+    for lights in ([scene.light], [scene.light, point]):
+        normal = Renderer(24, 16, shadows="grid", **SMALL)
+        tiny = Renderer(24, 16, shadows="grid", **SMALL)
+        tiny.uniforms = FrameUniforms(tiny.device, initial_bytes=1)
+        first = tiny.uniforms.generation
+        expected = normal.render(scene, lights=lights, buffers=())
+        _same(tiny.render(scene, lights=lights, buffers=()), expected, f"{len(lights)} lights")
+        assert tiny.uniforms.generation > first + 1  # grew more than once within the frame
+        requests = [(_moved_camera(scene, 0.01 * i), lights) for i in range(3)]
+        want = [normal.render(scene, c, lights=ls, buffers=()) for c, ls in requests]
+        piped = Renderer(24, 16, shadows="grid", **SMALL)
+        piped.uniforms = FrameUniforms(piped.device, initial_bytes=1)
+        got = list(piped.frames(scene, requests))
+        assert len(got) == len(want)
+        for a, b in zip(got, want):
+            _same(a, b, "pipelined")
