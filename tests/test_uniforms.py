@@ -7,7 +7,6 @@ import dataclasses
 
 import numpy as np
 import pytest
-import wgpu
 
 from wgpu_il.bindings import Group, Texture, Uniform
 from wgpu_il.layouts import CAMERA, TONEMAP_PARAMS
@@ -61,7 +60,7 @@ def test_slots_writes_and_growth(gpu):
     mark = u.mark()
     old, generation = u.buffer, u.generation
     assert u.add(c) == 2 * align  # beyond the initial two slots: a new buffer
-    assert u.generation == generation + 1 and u.capacity == 4 * align and u.buffer is not old
+    assert u.generation != generation and u.capacity == 4 * align and u.buffer is not old
     u.flush(d.queue)
     assert u.writes == 2  # the new buffer and the old one's part
     for buffer, slots in ((u.buffer, (a, b, c)), (old, (a, b))):
@@ -142,7 +141,10 @@ def test_caches_follow_changes_between_frames():
         ("point light too", {}, (32, 24), scene, None, [moved, point]),
         ("one light again", {}, (32, 24), scene, None, [light]),
         ("other scene", {}, (32, 24), other, None, None),
-        ("shadows off", {"shadows": "off"}, (32, 24), scene, None, None),
+        ("traced direct", {"direct_shadows": "traced"}, (32, 24), scene, None, None),
+        # (a first temporal frame has no history: as without it, so the camera moves too)
+        ("temporal", {"temporal": 0.5}, (32, 24), scene, _moved_camera(scene, 0.08), None),
+        ("shadows off", {"shadows": "off", "temporal": 0.0}, (32, 24), scene, None, None),
     ]
     kept = Renderer(24, 16, **SMALL)
     settings = dict(SMALL)
@@ -189,10 +191,10 @@ def test_growth_in_the_middle_of_a_frame_keeps_the_image():
         normal = Renderer(24, 16, shadows="grid", **SMALL)
         tiny = Renderer(24, 16, shadows="grid", **SMALL)
         tiny.uniforms = FrameUniforms(tiny.device, initial_bytes=1)
-        first = tiny.uniforms.generation
         expected = normal.render(scene, lights=lights, buffers=())
         _same(tiny.render(scene, lights=lights, buffers=()), expected, f"{len(lights)} lights")
-        assert tiny.uniforms.generation > first + 1  # grew more than once within the frame
+        # from one slot: grown at least twice within the frame (256 → 512 → 1024 bytes …)
+        assert tiny.uniforms.capacity >= 4 * tiny.uniforms.alignment
         requests = [(_moved_camera(scene, 0.01 * i), lights) for i in range(3)]
         want = [normal.render(scene, c, lights=ls, buffers=()) for c, ls in requests]
         piped = Renderer(24, 16, shadows="grid", **SMALL)

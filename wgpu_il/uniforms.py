@@ -26,6 +26,8 @@ commands recorded before a growth bind the old buffer, which `flush` writes as f
 
 from __future__ import annotations
 
+import itertools
+
 import numpy as np
 import wgpu
 
@@ -57,12 +59,16 @@ class FrameUniforms:
         self._written: bytes | None = None  # what the buffer holds
         self._retired: list = []  # (buffer, bytes it must hold) outgrown during this frame
         self._open = False
-        self.generation = 0  # changes when the buffer is replaced: bind groups on it go stale
+        #: changes when the buffer is replaced (bind groups on it go stale); unique across
+        #: instances, so a renderer given a new FrameUniforms rebuilds its groups too
+        self.generation = 0
         self.buffer = self._new_buffer(max(initial_bytes, self.alignment))
         self.writes = 0  # write_buffer calls made (tests, benchmarks)
 
+    _generations = itertools.count(1)
+
     def _new_buffer(self, size: int):
-        self.generation += 1
+        self.generation = next(FrameUniforms._generations)
         self._capacity = size
         return self.device.create_buffer(label=self.label, size=size,
                                          usage=wgpu.BufferUsage.UNIFORM | wgpu.BufferUsage.COPY_DST
