@@ -2,11 +2,25 @@
 
 from __future__ import annotations
 
+import os
+
 import numpy as np
 import wgpu
 
 from . import shaders
 from .errors import DeviceLimitError
+
+#: WGPU_IL_PASS_LABELS=1 names the frame's compute and render passes (for GPU captures and
+#: validation messages). Off by default: a labelled pass cost ~6 µs more to begin on lavapipe
+#: with 13 passes in a command encoder (wgpu-native keeps the label per pass; more per pass the
+#: more passes the encoder holds: +106 µs each at 200), a tenth of a frame's recording. The
+#: timestamps name every pass either way (GpuTimer.names).
+PASS_LABELS = os.environ.get("WGPU_IL_PASS_LABELS", "") not in ("", "0")
+
+
+def pass_label(name: str) -> str:
+    """The label a frame's pass is given: its name with WGPU_IL_PASS_LABELS=1, else none."""
+    return name if PASS_LABELS else ""
 
 TEXTURE_RW = (wgpu.TextureUsage.TEXTURE_BINDING | wgpu.TextureUsage.STORAGE_BINDING
               | wgpu.TextureUsage.COPY_SRC | wgpu.TextureUsage.COPY_DST)

@@ -218,7 +218,7 @@ class ComputePass(Pass):
 
     def dispatch(self, encoder, ctx, bind_group, width: int, height: int, offsets=()):
         """One compute pass: group 0 (`offsets`: its dynamic uniforms' slots), the FRAME group."""
-        cp = encoder.begin_compute_pass(label=self.name,
+        cp = encoder.begin_compute_pass(label=g.pass_label(self.name),
                                         timestamp_writes=ctx.timer.writes(self.name))
         cp.set_pipeline(self.pipeline)
         cp.set_bind_group(0, bind_group, offsets)

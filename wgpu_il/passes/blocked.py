@@ -163,7 +163,7 @@ class BlockedLightPass(Pass):
             encoder.clear_buffer(self.stats, 0, self.stats.size)
         gx = g.workgroups(self.gpu, low_size[0], WORKGROUP)
         gy = g.workgroups(self.gpu, low_size[1], WORKGROUP)
-        cp = encoder.begin_compute_pass(label=self.name, timestamp_writes=ctx.timer.writes(self.name))
+        cp = encoder.begin_compute_pass(label=g.pass_label(self.name), timestamp_writes=ctx.timer.writes(self.name))
         cp.set_bind_group(0, self._bind_group, (il_params, params))
         cp.set_bind_group(FRAME_GROUP, ctx.frame_group, ctx.frame_offsets)
         cp.set_bind_group(STRUCTURE_GROUP, self._structure_group)

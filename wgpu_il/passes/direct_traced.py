@@ -86,7 +86,7 @@ class DirectTracedPass(Pass):
             self._trace_key = trace_key
         if ctx.light_index == 0:  # several lights: every light's cut traces are counted
             encoder.clear_buffer(self.stats, 0, self.stats.size)
-        cp = encoder.begin_compute_pass(label=self.name,
+        cp = encoder.begin_compute_pass(label=g.pass_label(self.name),
                                         timestamp_writes=ctx.timer.writes(self.name))
         cp.set_pipeline(self.pipeline)
         cp.set_bind_group(0, self._bind_group, (ctx.light_offset, params))

@@ -8,6 +8,7 @@ is cheaper than rasterising them directly (benchmarks/raster_probe.py has the fi
 
 from __future__ import annotations
 
+from .. import gpu as g
 from ..bindings import StorageTexture, Texture, Uniform
 from ..gpu_scene import CAMERA_VIEW, MATERIAL_GROUP
 from ..layouts import CAMERA
@@ -58,7 +59,7 @@ class GBufferPass(Pass):
         # drawing it (raster_probe.py). The unpack pass takes "no surface" from the depth
         # buffer, which is cleared, and ignores the stale texels there.
         rp = encoder.begin_render_pass(
-            label=self.name,
+            label=g.pass_label(self.name),
             color_attachments=[{"view": textures["gbuffer.packed"], "load_op": "load",
                                 "store_op": "store"}],
             depth_stencil_attachment={"view": textures["gbuffer.depth"], "depth_clear_value": 1.0,

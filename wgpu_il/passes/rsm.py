@@ -4,6 +4,7 @@ and depth (the direct light has its own shadow map, passes/shadow_map.py). The f
 
 from __future__ import annotations
 
+from .. import gpu as g
 from ..gpu_scene import LIGHT_VIEW, MATERIAL_GROUP
 from .base import Output, Pass, scene_pipelines
 
@@ -41,7 +42,7 @@ class RsmPass(Pass):
         colour = [{"view": textures[o.name], "load_op": "clear", "store_op": "store",
                    "clear_value": (0, 0, 0, 0)} for o in self.outputs[:3]]
         rp = encoder.begin_render_pass(
-            label=self.name, color_attachments=colour,
+            label=g.pass_label(self.name), color_attachments=colour,
             depth_stencil_attachment={"view": textures["rsm.depth"], "depth_clear_value": 1.0,
                                       "depth_load_op": "clear", "depth_store_op": "store"},
             timestamp_writes=ctx.timer.writes(self.name))

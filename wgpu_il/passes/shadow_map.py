@@ -10,6 +10,7 @@ costs ~0.05 ms per byte per pixel at 1.3 MP, i.e. ~0.04 ms/MB: a 2048² map (4.2
 
 from __future__ import annotations
 
+from .. import gpu as g
 from ..gpu_scene import LIGHT_VIEW, MATERIAL_GROUP
 from .base import Output, Pass, scene_pipelines
 from .rsm import SLOPE_BIAS
@@ -52,7 +53,7 @@ class ShadowMapPass(Pass):
 
     def record(self, encoder, ctx):
         rp = encoder.begin_render_pass(
-            label=self.name, color_attachments=[],
+            label=g.pass_label(self.name), color_attachments=[],
             depth_stencil_attachment={"view": ctx.textures["shadow_map.depth"],
                                       "depth_clear_value": 1.0, "depth_load_op": "clear",
                                       "depth_store_op": "store"},

@@ -254,7 +254,7 @@ class StructureBuild(ShadowStructure):
         heads or flag words, insert every blocker triangle, then queue the big triangles and
         insert them a row per invocation through an indirect dispatch."""
         p, gpu = self.pipelines, self.gpu
-        cp = encoder.begin_compute_pass(label=self.name, timestamp_writes=timer.writes(self.name))
+        cp = encoder.begin_compute_pass(label=g.pass_label(self.name), timestamp_writes=timer.writes(self.name))
         cp.set_bind_group(0, self._bind_group)
         cp.set_pipeline(p["clear"])
         cp.dispatch_workgroups(*dispatch_2d(gpu, clear_items, WORKGROUP, self.max_groups), 1)

@@ -257,7 +257,7 @@ class BvhStructure(ShadowStructure):
         full = not (self.refit and self._built_for == self._topology)
         leaves = dispatch_2d(self.gpu, n, WORKGROUP, self.max_groups)
         nodes = dispatch_2d(self.gpu, 2 * n - 1, WORKGROUP, self.max_groups)
-        cp = encoder.begin_compute_pass(label=self.name, timestamp_writes=timer.writes(self.name))
+        cp = encoder.begin_compute_pass(label=g.pass_label(self.name), timestamp_writes=timer.writes(self.name))
         p = self.pipelines
         if full:
             cp.set_bind_group(0, self._bind_group)
