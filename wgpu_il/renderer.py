@@ -14,15 +14,16 @@ import wgpu
 from . import gpu as g
 from .bindings import FRAME, frame_resources
 from .device import get_gpu
+from .emissive import EmissiveLight, unlit_lights, vpl_side
 from .errors import PoolOverflowError, SceneError, SettingsError
 from .gpu_scene import CAMERA_VIEW, LIGHT_VIEW, GpuScene, material_layout
-from .layouts import CAMERA
+from .light_budget import LightBudget
 from .lights import SPOT, light_kind
 from .passes.base import FrameContext, Textures, shadows_on, temporal_on
 from .passes.blocked import BlockedLightPass, StructureBuildPass
 from .passes.blocked_blur import BlockedBlurPass
 from .passes.composite import CompositePass
-from .passes.direct import DirectLightPass
+from .passes.direct import DirectLightPass, UnshadowedDirectPass
 from .passes.direct_traced import DirectTracedPass, direct_map_on, direct_traced_on
 from .passes.far_field import (
     FarFieldPass,
@@ -44,21 +45,15 @@ from .passes.temporal import TemporalFilterPass, TemporalHistoryPass
 from .passes.tonemap import TonemapPass
 from .passes.upsample import BilateralUpsamplePass
 from .passes.vpl_map import VplMapPass, vpl_map_on
-from .projection import camera_clip_from_world, camera_ray_basis
 from .scene import Camera, Scene
 from .settings import RenderSettings
 from .uniforms import FrameUniforms
+from .view_structures import ViewStructures, builds_per_view, frame_structures
+from .view_uniforms import ViewUniforms
 
 #: frames re-recorded at most per render for indirect shadows: one grid pool growth (to 1.25×
 #: the nodes counted) plus up to three VPL-chunk splits (64 → 16 → 4 → 1) always suffice
 MAX_SHADOW_REBUILDS = 8
-
-
-def value_key(obj) -> tuple:
-    """A comparable key of a camera's or light's values (numpy arrays by their bytes)."""
-    return (type(obj), tuple(v.tobytes() if isinstance(v, np.ndarray)
-                             else repr(v) if isinstance(v, (list, dict)) else v
-                             for v in vars(obj).values()))
 
 
 def _always(settings) -> bool:
@@ -100,12 +95,17 @@ FRAME_PASSES = (
 
 
 #: passes recorded once per frame however many lights there are (before and after the light
-#: loop): the G-buffer and the world-space shadow structure's build; the temporal filter,
-#: composite and tonemap of the light-summed textures. Every other pass runs once per light.
+#: loop): the G-buffer and the world-space shadow structure's build (a light-space structure's
+#: is per light view: view_structures.py); the temporal filter, composite and tonemap of the
+#: light-summed textures. Every other pass runs once per light.
 ONCE_BEFORE_LIGHTS = (GBufferPass, StructureBuildPass)
 ONCE_AFTER_LIGHTS = (TemporalFilterPass, CompositePass, TemporalHistoryPass, TonemapPass)
 #: what a light over the `max_il_lights` budget records: its direct light only
 DIRECT_PASSES = (ShadowMapPass, DirectLightPass, DirectTracedPass)
+#: what a light over the `max_shadowed_lights` budget does not record: its shadow map (raster),
+#: shadowed direct light (UnshadowedDirectPass instead) and its blocked IL
+SHADOW_PASSES = (ShadowMapPass, DirectLightPass, DirectTracedPass, BlockedLightPass,
+                 BlockedBlurPass, StructureBuildPass)
 
 
 @dataclass
@@ -144,6 +144,8 @@ class Renderer:
         self._pass_cache: dict[tuple, object] = {}  # (class, key(settings), light kind) → pass
         self._active = None  # (settings, light kind, [passes]) of the last resolve
         self._structures: dict[str, object] = {}  # shadows mode → ShadowStructure
+        #: a light-space structure's instances of light views 1.. (view_structures.py)
+        self.view_structures = ViewStructures(self.structure_for)
         self._frame_group = None  # (texture generation, FRAME bind group)
         self._light_kind = SPOT  # of the last frame (passes are resolved for it before one)
         self._history = None  # (key, previous clip_from_world) of the frame the history holds
@@ -153,18 +155,20 @@ class Renderer:
         self._resolved = None
         self._shadow_choice_why = None
         self._scene_cache: tuple | None = None
-        self._camera_cache = None  # (camera and image size; its packed uniforms, clip_from_world)
-        #: (light's kind and values, scene bounds, RSM and shadow map sizes) → [(projection,
-        #: packed uniforms)] per view, for the lights of the last frame
-        self._light_cache: dict = {}
+        self._views = ViewUniforms()  # the camera's and light views' packed uniforms
         self._sizes_cache = None   # (settings, the frame's sizes by name)
         self._textures_key = None  # (passes, several lights, sizes, textures) last ensured
         self._fence = None  # a 4-byte buffer read back to wait for the GPU (no timestamps)
         self._light_sum = None
+        self._emissive = EmissiveLight(self.gpu)  # emissive meshes as a light view (emissive.py)
         #: the FrameContext of each light of the last frame (one: the single-light frame)
         self._frame_lights: list[FrameContext] = []
         #: the last frame's FrameContext (tools record single passes from it)
         self.frame_context: FrameContext | None = None
+        #: callables (encoder, ctx) recorded right after each light view's passes, while that
+        #: view's RSM and shadow map are still in the textures the views share (the viewer's
+        #: per-light debug views copy them out: viewer/light_views.py)
+        self.light_view_hooks: list = []
 
     # -- configuration -------------------------------------------------------------------------
 
@@ -291,9 +295,9 @@ class Renderer:
         grows, on loops cut short by the driver each invocation gets fewer VPLs; then the frame
         is re-recorded. Never a silently wrong image: what cannot be fixed raises
         (PoolOverflowError, DeviceLimitError)."""
-        structure, blocked = ctx.structure, self.passes["blocked"]
+        structures, blocked = self.frame_structures(ctx), self.passes["blocked"]
         for _ in range(MAX_SHADOW_REBUILDS):
-            if structure.check():
+            if all([each.check() for each in structures]):  # every view's, each grows its pool
                 st = blocked.read_stats()
                 if blocked.check(st):
                     break
@@ -317,11 +321,16 @@ class Renderer:
                  "mean_triangle_tests": st["visits"] / max(st["segments"], 1),
                  "vpl_chunk": blocked.chunk,
                  "blocked_retraces": blocked.retraces}
-        stats.update(structure.stats())
+        stats.update(structure.stats_over_views(self.frame_structures(ctx)))
         if is_alias(self.settings.shadows):  # "auto": which structure it picked, and why
             stats.update(shadow_structure=s.shadows,  # the frame's own (frames in flight)
                          shadow_structure_why=self._shadow_choice_why)
         return stats
+
+    def frame_structures(self, ctx) -> list:
+        """The structure instances frame `ctx` builds and traces, view 0's first (one per light
+        view for a light-space structure: view_structures.py); each is checked after it."""
+        return frame_structures(ctx)
 
     # -- scene ---------------------------------------------------------------------------------
 
@@ -417,13 +426,16 @@ class Renderer:
         if lights is None:
             lights = [light] if light is not None else list(scene.lights)
         lights = [each for each in lights if each is not None]
+        lights = lights or unlit_lights(scene, self.settings)  # emitters alone (emissive.py)
         light = lights[0] if lights else None
         if camera is None:
             raise SceneError(f"scene {scene.name!r} has no camera: pass camera=Camera.look_at(...) "
                              "(CLI: --camera EX,EY,EZ:TX,TY,TZ[:YFOV_DEG])")
         if light is None:
-            raise SceneError(f"scene {scene.name!r} has no light: pass light=SpotLight(...) or "
-                             "DirectionalLight(...) (CLI: --light spot:PX,PY,PZ:TX,TY,TZ:CANDELA)")
+            raise SceneError(f"scene {scene.name!r} has no light: pass light=SpotLight(...), "
+                             "PointLight(...) or DirectionalLight(...) (CLI: --light "
+                             "spot:PX,PY,PZ:TX,TY,TZ:CANDELA, point:PX,PY,PZ:CANDELA or "
+                             "directional:DX,DY,DZ:LUX)")
         kinds = [light_kind(each) for each in lights]
         self._light_kind = kind = kinds[0]
         s = self.settings
@@ -434,37 +446,34 @@ class Renderer:
         s = self.frame_settings
         structure = self.structure
         # every light's views: one for a spot or directional light, six for a point light
-        views = self._light_views(lights, kinds, gpu_scene)
-        il_lights = lights if s.max_il_lights is None else lights[:s.max_il_lights]
-        self._warn_budget(lights, il_lights)
-        if len(views) > 1 and structure is not None and structure.light_space:
-            raise SettingsError(f"shadows={s.shadows!r} is built in one light's space and "
-                                f"this frame has {len(views)} light views ({len(lights)} "
-                                "lights; a point light has six): use a world-space structure "
-                                "(--shadows grid) or render one spot or directional light "
-                                "(--lights first)")
+        views = self._views.light_views(lights, kinds, gpu_scene.bounds, s.rsm_size,
+                                        self.shadow_map_size())
+        budget = LightBudget.of(s, lights)
+        self._warn_budget(budget)
         passes = self.active_passes()
         for other in dict.fromkeys(kinds[1:]):
             if other is not kind:
                 self._light_kind = other
                 passes = passes + self.active_passes()
         self._light_kind = kind
+        emissive = self._emissive.wanted(s, scene)
         sizes = self._sizes()
-        # the same passes and sizes as the last frame: every texture is there already
-        textures_key = (tuple(map(id, passes)), len(views) > 1, sizes,
+        # the same passes, views and sizes as the last frame: every texture is there already
+        textures_key = (tuple(map(id, passes)), len(views) + emissive > 1, emissive, sizes,
                         self.textures.generation())
         if textures_key != self._textures_key:
-            sum_outputs = list(LightSumPass.outputs) if len(views) > 1 else []
+            sum_outputs = list(LightSumPass.outputs) if len(views) + emissive > 1 else []
             self.textures.ensure([o for p in passes for o in p.outputs]
-                                 + list(CompositePass.placeholders) + sum_outputs, sizes)
-            self._textures_key = (*textures_key[:3], self.textures.generation())
+                                 + list(CompositePass.placeholders) + sum_outputs
+                                 + (self._emissive.outputs(s) if emissive else []), sizes)
+            self._textures_key = (*textures_key[:4], self.textures.generation())
         passes = self.active_passes()
         # the frame's uniforms: the camera first, then each light view (offsets that stay the
         # same from frame to frame: render bundles bake them), then the passes' params as they
         # are recorded (encode_frame, from `uniform_mark` on)
         uniforms = self.uniforms
         uniforms.begin()
-        camera_offset = uniforms.add(self._camera_uniforms(camera))
+        camera_offset = uniforms.add(self._views.camera(camera, s.width, s.height))
         view_offsets = [uniforms.add(view[3]) for view in views]
         camera_view, light_view = self._view_groups()
         ctx = FrameContext(
@@ -482,11 +491,18 @@ class Renderer:
         self._frame_lights = [ctx] + [
             ctx.replace(light=view[0], light_kind=view[1], projection=view[2],
                         light_offset=view_offsets[i], light_index=i,
-                        light_il=any(view[0] is each for each in il_lights))
+                        light_il=budget.casts_il(view[0]),
+                        light_shadowed=budget.is_shadowed(view[0]))
             for i, view in enumerate(views) if i > 0]
+        # before the emissive view: it traces view 0's structure (a complete map answers any
+        # segment exactly), never a light-space map of its own
+        self.view_structures.prepare(self._frame_lights)
+        emissive_view = self._emissive.view(ctx, len(views)) if emissive else None
+        if emissive_view is not None:
+            self._frame_lights.append(emissive_view)
         ctx.light_views = tuple(self._frame_lights)
-        ctx.light_stats = (len(lights), len(views), len(il_lights),
-                           sum(any(v[0] is x for x in il_lights) for v in views))
+        ctx.light_stats = (len(lights), len(views), len(budget.il_lights),
+                           sum(budget.casts_il(v[0]) for v in views), len(budget.shadowed))
         if structure is not None:
             structure.prepare_frame(ctx)
             setup = getattr(structure, "setup", None)
@@ -508,7 +524,8 @@ class Renderer:
             sizes = {"full": full, "il": s.il_size, "rsm": (s.rsm_size, s.rsm_size),
                      "vpl": (s.vpl_size, s.vpl_size), "shadow": s.shadow_size,
                      "shadow_map": (self.shadow_map_size(),) * 2,
-                     "far_vpl": (s.far_size, s.far_size), "far_il": far_field_size(*full)}
+                     "far_vpl": (s.far_size, s.far_size), "far_il": far_field_size(*full),
+                     "emissive": (vpl_side(s.emissive_vpls),) * 2}
             self._sizes_cache = cached = (s, sizes)
         return cached[1]
 
@@ -543,6 +560,8 @@ class Renderer:
                 stats["vpl_evaluations"] += far_vpl_evaluations(s)
             stats["vpl_evaluations"] *= ctx.light_stats[3]
         stats["lights"], stats["light_views"], stats["il_lights"] = ctx.light_stats[:3]
+        stats["shadowed_lights"] = ctx.light_stats[4]
+        stats["emissive_vpls"] = self._emissive.count(ctx)
         stats.update(shadow_stats)
         return Frame(color=None if hdr is None else hdr[..., :3].copy(),
                      image=None if display is None else display[..., :3].copy(), buffers=data,
@@ -581,7 +600,7 @@ class Renderer:
         """Is last frame's history usable? Not after a change of scene, size or settings
         (the textures may be new, or the light they hold came from other settings).
         Returns (valid, previous clip_from_world, eye) for the temporal pass."""
-        clip = self._camera_cache[2]  # packed by _camera_uniforms for this camera
+        clip = self._views.clip_from_world  # packed by begin_frame for this camera
         key = (id(scene), self.textures.generation(), self.settings)
         valid = self._history is not None and self._history[0] == key
         previous = self._history[1] if valid else clip
@@ -604,48 +623,61 @@ class Renderer:
         else:
             for p in self.active_passes():
                 p.record(encoder, ctx)
+            for hook in self.light_view_hooks:
+                hook(encoder, ctx)
         self.timer.resolve(encoder)
         self.uniforms.flush(self.device.queue)
 
     def _record_lights(self, encoder, contexts):
-        """Several lights: the G-buffer and the structure's build once; for each light its
+        """Several lights: the G-buffer and the structure's build once (a light-space
+        structure's: per light, before its blocked IL); for each light its
         passes (RSM, shadow map, direct, VPL maps, IL, blocked IL) into the per-light textures,
         summed after each (passes/light_sum.py); then temporal, composite and tonemap once."""
         first = contexts[0]
         self._light_kind = first.light_kind
-        once = ONCE_BEFORE_LIGHTS + ONCE_AFTER_LIGHTS
+        before = tuple(cls for cls in ONCE_BEFORE_LIGHTS  # a light map: built per light view
+                       if not (cls is StructureBuildPass and builds_per_view(first)))
+        once = before + ONCE_AFTER_LIGHTS
         for p in self.active_passes():
-            if isinstance(p, ONCE_BEFORE_LIGHTS):
+            if isinstance(p, before):
                 p.record(encoder, first)
         if self._light_sum is None:
             self._light_sum = LightSumPass(self.gpu, self.settings)
         self._light_sum.begin()
         for c in contexts:
             self._light_kind = c.light_kind
+            if c.emissive_view:  # its own passes, no direct light (emissive.py)
+                self._emissive.record(encoder, c, self._light_sum, self._instance_of(
+                    BlockedLightPass, first.settings) if shadows_on(c.settings) else None)
+                continue
             for p in self.active_passes():
-                if not isinstance(p, once) and (c.light_il or isinstance(p, DIRECT_PASSES)):
-                    p.record(encoder, c)
-            self._light_sum.add_light(encoder, c, il=c.light_il)
+                if isinstance(p, once) or not (c.light_il or isinstance(p, DIRECT_PASSES)):
+                    continue
+                if not c.light_shadowed and isinstance(p, SHADOW_PASSES):
+                    # over the shadow budget: no shadow map, no trace; lit with visibility 1
+                    if isinstance(p, (DirectLightPass, DirectTracedPass)):
+                        self._instance(UnshadowedDirectPass).record(encoder, c)
+                    continue
+                p.record(encoder, c)
+            for hook in self.light_view_hooks:
+                hook(encoder, c)
+            self._light_sum.add_light(encoder, c, il=c.light_il, blocked=c.light_shadowed)
         self._light_sum.finish(encoder, first)
         self._light_kind = first.light_kind
         for p in self.active_passes():
             if isinstance(p, ONCE_AFTER_LIGHTS):
                 p.record(encoder, first)
 
-    def _warn_budget(self, lights, il_lights):
-        """One warning per renderer and set of lights left without indirect light (the
-        `max_il_lights` budget): never dropped silently, never a warning every frame."""
-        direct_only = [each for each in lights if not any(each is x for x in il_lights)]
-        key = tuple(id(each) for each in direct_only)
-        if direct_only and key != getattr(self, "_budget_warned", None):
+    def _warn_budget(self, budget):
+        """One warning per renderer and set of lights over the light budget, saying what was
+        done to each (light_budget.py): never dropped silently, never a warning every frame.
+        The CLI prints it as one `wgpu-il: warning:` line (messages.cli_session)."""
+        message = budget.message(self.settings)
+        if message is not None and budget.key() != getattr(self, "_budget_warned", None):
             import warnings
 
-            names = ", ".join(getattr(each, "name", "") or type(each).__name__
-                              for each in direct_only)
-            warnings.warn(f"max_il_lights={self.settings.max_il_lights}: {len(direct_only)} of "
-                          f"{len(lights)} lights are lit directly only (no indirect light): "
-                          f"{names}", stacklevel=3)
-        self._budget_warned = key
+            warnings.warn(message, stacklevel=3)
+        self._budget_warned = budget.key()
 
     def _texture_buffer_names(self, passes) -> list[str]:
         return list(dict.fromkeys(o.name for p in passes for o in p.outputs if not o.scratch))
@@ -672,42 +704,6 @@ class Renderer:
                                  "render(read_image=False) does not read them back")
         return list(dict.fromkeys(wanted + (image if read_image else [])))
 
-    def _camera_uniforms(self, camera: Camera) -> bytes:
-        """The camera's packed uniforms, packed again only when the camera or image size changed
-        (packing and the 4×4 inverse cost ~0.05 ms of Python)."""
-        s = self.settings
-        camera_key = (value_key(camera), s.width, s.height)
-        if self._camera_cache is None or self._camera_cache[0] != camera_key:
-            clip = camera_clip_from_world(camera, s.width / s.height)
-            raw = CAMERA.pack(
-                clip_from_world=clip, world_from_clip=np.linalg.inv(clip),
-                eye=[*camera.position, 1.0],
-                viewport=[s.width, s.height, 1 / s.width, 1 / s.height],
-                **camera_ray_basis(camera, s.width / s.height)).tobytes()
-            self._camera_cache = (camera_key, raw, clip)
-        return self._camera_cache[1]
-
-    def _light_views(self, lights, kinds, gpu_scene) -> list[tuple]:
-        """Every light's views, (light, kind, projection, packed uniforms): one for a spot or
-        directional light, six for a point light; projected and packed again only when the
-        light, the scene bounds or the map sizes changed (a spot projection with its look-at
-        matrix and the pack cost ~0.1 ms of Python a light)."""
-        s = self.frame_settings
-        bounds = gpu_scene.bounds
-        sizes = (np.asarray(bounds).tobytes(), s.rsm_size, self.shadow_map_size())
-        cache, self._light_cache = self._light_cache, {}
-        views = []
-        for light, kind in zip(lights, kinds):
-            key = (kind.name, value_key(light), sizes)
-            packed = cache.get(key) or self._light_cache.get(key)
-            if packed is None:
-                packed = [(projection, kind.pack(light, projection, s.rsm_size,
-                                                 sizes[2]).tobytes())
-                          for projection in kind.projections(light, bounds, s.rsm_size)]
-            self._light_cache[key] = packed
-            views += [(light, kind, projection, raw) for projection, raw in packed]
-        return views
-
     def _poison(self, names):
         for name in names:
             tex = self.textures.texture(name)
@@ -720,3 +716,4 @@ class Renderer:
             fill = np.full((h, w, channels), garbage, dtype)
             self.device.queue.write_texture({"texture": tex}, fill,
                                             {"bytes_per_row": w * texel, "rows_per_image": h}, (w, h, 1))
+

@@ -100,10 +100,16 @@ class FrameContext:
     light_count: int = 1
     #: this light view casts indirect light (false beyond the `max_il_lights` budget)
     light_il: bool = True
+    #: this light view has its shadow map (or traced direct shadows) and its blocked IL (false
+    #: beyond the `max_shadowed_lights` budget: lit with visibility 1, renderer.SHADOW_PASSES)
+    light_shadowed: bool = True
+    #: the emissive meshes' view (emissive.py): its own VPLs and passes, no direct light
+    emissive_view: bool = False
     #: the frame's light views, this context first (Renderer.begin_frame; () outside a frame)
     light_views: tuple = dataclasses.field(default=(), repr=False, compare=False)
-    #: (lights, light views, lights casting IL, views casting IL) for the frame's stats
-    light_stats: tuple = (1, 1, 1, 1)
+    #: (lights, light views, lights casting IL, views casting IL, shadowed lights) for the
+    #: frame's stats
+    light_stats: tuple = (1, 1, 1, 1, 1)
     #: `uniforms` slots the frame's camera and light views fill (begin_frame); the passes' params
     #: follow them (recording the frame again starts over from here)
     uniform_mark: int = 0
@@ -235,12 +241,13 @@ class ComputePass(Pass):
 
 def scene_pipelines(device, shader: str, targets: list[str], groups: dict, label: str,
                     depth_bias_slope_scale: float = 0.0, constants: dict | None = None,
-                    includes: dict | None = None):
+                    includes: dict | None = None, fragment_entry: str = "fs_main"):
     """Rasterisation pipelines for the scene: {double_sided: pipeline}, on the layouts of
     `groups` (index → bindings.Group, declared to the shader by `#include <bindings>`).
     Single-sided glTF surfaces are culled from behind; double-sided ones are drawn from both
     sides. `constants`: WGSL override constants of the fragment stage. No `targets`: a depth-only
-    pipeline without a fragment stage (the direct light's shadow map)."""
+    pipeline without a fragment stage (the direct light's shadow map). `fragment_entry`: the
+    fragment entry point writing those targets."""
     module = device.create_shader_module(label=shader, code=shaders.load(
         shader, bindings=wgsl_for(groups), **(includes or {})))
     layout = device.create_pipeline_layout(
@@ -257,7 +264,7 @@ def scene_pipelines(device, shader: str, targets: list[str], groups: dict, label
                            "depth_compare": "less",
                            "depth_bias_slope_scale": depth_bias_slope_scale},
             fragment=None if not targets else {
-                "module": module, "entry_point": "fs_main",
+                "module": module, "entry_point": fragment_entry,
                 "targets": [{"format": f} for f in targets],
                 "constants": {k: float(v) for k, v in (constants or {}).items()}},
         )

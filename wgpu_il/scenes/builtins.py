@@ -1,4 +1,5 @@
-"""Built-in scenes, in metres, +Y up: `cornell`, `occluder` and the procedural `atrium`
+"""Built-in scenes, in metres, +Y up: `cornell` (`cornell4`: four lights; `cornell_lamp`: lit
+by its emissive ceiling lamp alone), `occluder` and the procedural `atrium`
 (`atrium:DETAIL`, ~10k to ≥1M triangles, see atrium.py).
 
 The first two are small enough (< 200 triangles) to check by hand and by brute-force ray
@@ -13,6 +14,7 @@ import math
 import numpy as np
 
 from ..scene import Camera, DirectionalLight, Material, Mesh, PointLight, Scene, SpotLight
+from .transforms import placement
 
 # ----------------------------------------------------------------------------- geometry helpers
 
@@ -48,15 +50,6 @@ def _box(name: str, size, material: int, transform=None) -> Mesh:
                 normals=normals, transform=np.eye(4) if transform is None else transform)
 
 
-def _placement(x: float, y: float, z: float, yaw_degrees: float = 0.0) -> np.ndarray:
-    """World-from-object matrix: rotate about +Y by `yaw_degrees`, then translate."""
-    a = math.radians(yaw_degrees)
-    m = np.eye(4)
-    m[:3, :3] = [[math.cos(a), 0, math.sin(a)], [0, 1, 0], [-math.sin(a), 0, math.cos(a)]]
-    m[:3, 3] = (x, y, z)
-    return m
-
-
 # ----------------------------------------------------------------------------- Cornell box
 
 CORNELL_SIZE = 0.555  # metres: the classic box is 555 mm on a side
@@ -83,8 +76,8 @@ def make_cornell() -> Scene:
         _panel("back_wall", (0, h, -h), (0, 0, 1), (1, 0, 0), h, h, white),
         _panel("left_wall", (-h, h, 0), (1, 0, 0), (0, 0, 1), h, h, red),
         _panel("right_wall", (h, h, 0), (-1, 0, 0), (0, 0, 1), h, h, green),
-        _box("tall_box", (0.165, 0.33, 0.165), white, _placement(-0.09, 0.165, -0.09, 15.0)),
-        _box("short_box", (0.165, 0.165, 0.165), white, _placement(0.10, 0.0825, 0.09, -18.0)),
+        _box("tall_box", (0.165, 0.33, 0.165), white, placement(-0.09, 0.165, -0.09, 15.0)),
+        _box("short_box", (0.165, 0.165, 0.165), white, placement(0.10, 0.0825, 0.09, -18.0)),
     ]
     light_height = s - 0.01
     albedo = float(materials[white].base_color[0])
@@ -119,6 +112,30 @@ def make_cornell4() -> Scene:
                          name="sun"),
     ]
     scene.name = "cornell4"
+    return scene
+
+
+#: the classic Cornell box's ceiling lamp: 130 × 105 mm
+CORNELL_LAMP_HALF = (0.065, 0.0525)
+
+
+def make_cornell_lamp() -> Scene:
+    """The Cornell box lit as the original is, by the emissive lamp in its ceiling (issue 15):
+    a 130 × 105 mm quad 1 mm under the ceiling facing down, white L_e chosen so that the floor
+    under it reflects about CORNELL_FLOOR_RADIANCE (E ≈ L_e·A/h² for a lamp small against its
+    height h), and no punctual light: its emissive VPLs light the box."""
+    scene = make_cornell()
+    s = CORNELL_SIZE
+    hu, hv = CORNELL_LAMP_HALF
+    height = s - 0.001
+    albedo = float(scene.materials[0].base_color[0])
+    strength = CORNELL_FLOOR_RADIANCE * math.pi * height**2 / (albedo * 4 * hu * hv)
+    scene.materials.append(Material("lamp", [0.78, 0.78, 0.78, 1.0], emissive=[1.0, 1.0, 1.0],
+                                    emissive_strength=strength))
+    scene.meshes.append(_panel("lamp", (0, height, 0), (0, -1, 0), (1, 0, 0), hu, hv,
+                               len(scene.materials) - 1))
+    scene.lights = []
+    scene.name = "cornell_lamp"
     return scene
 
 
@@ -167,8 +184,8 @@ def make_occluder() -> Scene:
                  Material("blocker_grey", [0.5, 0.5, 0.5, 1.0])]
     meshes = [
         _panel("floor", (0, 0, 0), (0, 1, 0), (1, 0, 0), 2.0, 2.0, grey),
-        _box("wall", (2.0, 1.5, 0.1), orange, _placement(0.0, 0.75, -1.05)),
-        _box("blocker", (0.6, 0.8, 0.05), blocker_grey, _placement(0.0, 0.4, -0.2)),
+        _box("wall", (2.0, 1.5, 0.1), orange, placement(0.0, 0.75, -1.05)),
+        _box("blocker", (0.6, 0.8, 0.05), blocker_grey, placement(0.0, 0.4, -0.2)),
     ]
     light_position = np.array([0.0, 1.0, -0.45])
     to_wall = np.asarray(OCCLUDER_WALL_CENTRE) - light_position
@@ -197,7 +214,8 @@ def make_atrium(detail: int = 1, blocker_offset: float = 0.0) -> Scene:
     return make(detail, blocker_offset)
 
 
-BUILTIN_SCENES = {"cornell": make_cornell, "cornell4": make_cornell4, "occluder": make_occluder,
+BUILTIN_SCENES = {"cornell": make_cornell, "cornell4": make_cornell4,
+                  "cornell_lamp": make_cornell_lamp, "occluder": make_occluder,
                   "atrium": make_atrium}
 #: built-ins that take an integer parameter as "NAME:N" (the atrium's detail)
 PARAMETRIC_SCENES = ("atrium",)

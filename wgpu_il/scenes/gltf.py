@@ -20,7 +20,6 @@ import base64
 import binascii
 import io
 import json
-import math
 import struct
 import warnings
 from pathlib import Path
@@ -29,9 +28,10 @@ import numpy as np
 
 from ..errors import SceneError
 from ..limits import ResourceLimitError, check_declared_elements, check_image_size
-from ..scene import Camera, DirectionalLight, Material, Mesh, PointLight, Scene, SpotLight
+from ..scene import Camera, Material, Mesh, Scene
 from . import gltf_extensions as extensions
 from .files import resolve_inside, unique_name
+from .gltf_lights import GltfLights
 from .transforms import quat_matrix, rigid
 
 
@@ -46,6 +46,12 @@ def _decode_image(data: bytes, where: str) -> np.ndarray:
         raise
     except Exception as e:  # PIL raises many types (UnidentifiedImageError, OSError, ...)
         raise SceneError(f"{where} could not be decoded as an image (PNG/JPEG): {e}") from e
+
+
+def _same_matrix(a, b) -> bool:
+    if a is None or b is None:
+        return a is None and b is None
+    return bool(np.allclose(a, b, rtol=0, atol=1e-12))
 
 
 def _decode_data_uri(uri: str, where: str) -> bytes:
@@ -333,24 +339,57 @@ class GltfReader:
         if "baseColorTexture" in pbr:
             texture = self._texture_image(pbr["baseColorTexture"].get("index"),
                                           f"materials[{index}].baseColorTexture")
+        emissive = mat.get("emissiveFactor", [0.0, 0.0, 0.0])
+        if (not isinstance(emissive, list) or len(emissive) != 3
+                or not all(isinstance(c, (int, float)) for c in emissive)):
+            raise self.error(f"materials[{index}].emissiveFactor must be 3 numbers")
+        emissive_texture = None
+        if isinstance(mat.get("emissiveTexture"), dict):
+            emissive_texture = self._texture_image(mat["emissiveTexture"].get("index"),
+                                                   f"materials[{index}].emissiveTexture")
+        strength = mat.get("extensions", {}).get(extensions.EMISSIVE_STRENGTH, {})
+        strength = strength.get("emissiveStrength", 1.0) if isinstance(strength, dict) else None
+        if not isinstance(strength, (int, float)) or isinstance(strength, bool):
+            raise self.error(f"materials[{index}].extensions.{extensions.EMISSIVE_STRENGTH}"
+                             ".emissiveStrength must be a number")
         try:
             return Material(name=mat.get("name") or f"material{index}", base_color=factor,
-                            texture=texture, double_sided=bool(mat.get("doubleSided", False)))
+                            texture=texture, double_sided=bool(mat.get("doubleSided", False)),
+                            emissive=emissive, emissive_texture=emissive_texture,
+                            emissive_strength=strength)
         except SceneError as e:
             raise self.error(str(e)) from e
 
     def _uv_set(self, material_index) -> tuple[int, np.ndarray | None]:
-        """Which TEXCOORD_n the base colour texture reads (glTF textureInfo.texCoord, which
-        KHR_texture_transform may override) and that extension's 3×3 UV matrix (None without)."""
+        """Which TEXCOORD_n the material's textures read and the 3×3 UV matrix of
+        KHR_texture_transform (None without). A mesh keeps one UV set: the base colour
+        texture's, else the emissive texture's; an emissive texture that reads other UVs than
+        the base colour texture is sampled with the base colour's, with a warning."""
         if material_index is None:
             return 0, None
-        pbr = self._item("materials", material_index, "a primitive").get("pbrMetallicRoughness", {})
-        info = pbr.get("baseColorTexture", {})
+        mat = self._item("materials", material_index, "a primitive")
+        base = mat.get("pbrMetallicRoughness", {}).get("baseColorTexture")
+        emissive = mat.get("emissiveTexture")
+        base = base if isinstance(base, dict) else None
+        emissive = emissive if isinstance(emissive, dict) else None
+        if base is not None and emissive is not None:
+            chosen = self._texture_uv_set(base, f"materials[{material_index}].baseColorTexture")
+            other = self._texture_uv_set(emissive, f"materials[{material_index}].emissiveTexture")
+            if chosen[0] != other[0] or not _same_matrix(chosen[1], other[1]):
+                warnings.warn(f"{self.path.name}: materials[{material_index}].emissiveTexture reads "
+                              "other UVs (texCoord or KHR_texture_transform) than its "
+                              "baseColorTexture; it is sampled with the base colour's UVs")
+            return chosen
+        if base is None and emissive is not None:
+            return self._texture_uv_set(emissive, f"materials[{material_index}].emissiveTexture")
+        return self._texture_uv_set(base or {}, f"materials[{material_index}].baseColorTexture")
+
+    def _texture_uv_set(self, info: dict, where: str) -> tuple[int, np.ndarray | None]:
+        """(TEXCOORD_n, KHR_texture_transform matrix or None) of one glTF textureInfo."""
         uv_set = int(info.get("texCoord", 0))
         transform = info.get("extensions", {}).get(extensions.TEXTURE_TRANSFORM)
         if transform is None:
             return uv_set, None
-        where = f"materials[{material_index}].baseColorTexture"
         if not isinstance(transform, dict):
             raise self.error(f"{where}.{extensions.TEXTURE_TRANSFORM} must be an object")
         try:
@@ -502,36 +541,6 @@ class GltfReader:
         except (SceneError, TypeError, ValueError) as e:
             raise self.error(f"cameras[{cam_index}]: {e}") from e
 
-    def _light_defs(self) -> list:
-        lights = self.doc.get("extensions", {}).get("KHR_lights_punctual", {}).get("lights", [])
-        for i, light in enumerate(lights):
-            kind = light.get("type") if isinstance(light, dict) else None
-            if kind not in ("spot", "directional", "point"):
-                raise self.error(f"KHR_lights_punctual light {i} has unsupported type {kind!r} "
-                                 "(supported: spot, directional, point)")
-        return lights
-
-    def light(self, light_def, light_index, world):
-        """SpotLight / DirectionalLight / PointLight placed by the node."""
-        kind = light_def["type"]
-        pose = rigid(world)
-        direction = -pose[:3, 2]  # a light shines down its local −Z
-        common = dict(color=light_def.get("color", [1.0, 1.0, 1.0]),
-                      intensity=float(light_def.get("intensity", 1.0)),
-                      name=light_def.get("name") or f"light{light_index}")
-        try:
-            if kind == "directional":
-                return DirectionalLight(direction, **common)
-            if kind == "point":
-                return PointLight(pose[:3, 3], range=light_def.get("range"), **common)
-            spot = light_def.get("spot", {})
-            return SpotLight(pose[:3, 3], direction, range=light_def.get("range"),
-                             inner_cone_angle=float(spot.get("innerConeAngle", 0.0)),
-                             outer_cone_angle=float(spot.get("outerConeAngle", math.pi / 4)),
-                             **common)
-        except (SceneError, TypeError, ValueError) as e:
-            raise self.error(f"KHR_lights_punctual light {light_index}: {e}") from e
-
     # --- assembly
 
     def load(self, light_given: bool) -> Scene:
@@ -547,7 +556,8 @@ class GltfReader:
                 default_index.append(len(materials) - 1)
             return default_index[0]
 
-        light_defs = self._light_defs()
+        lights_of_file = GltfLights(self)
+        scene_nodes = set()
         meshes, cameras, lights, used = [], [], [], set()
         skipped = 0
         attached = {}  # node index → (meshes, cameras, lights) made for it (animation.py)
@@ -569,13 +579,12 @@ class GltfReader:
                 cam = self.camera(index, node["camera"], world)
                 if cam is not None:
                     cameras.append(cam)
-            light_ref = node.get("extensions", {}).get("KHR_lights_punctual", {}).get("light")
-            if light_ref is not None:
-                if not isinstance(light_ref, int) or not 0 <= light_ref < len(light_defs):
-                    raise self.error(f"nodes[{index}] refers to KHR_lights_punctual light "
-                                     f"{light_ref!r}, but the file defines {len(light_defs)}")
-                lights.append(self.light(light_defs[light_ref], light_ref, world))
+            scene_nodes.add(index)
+            light = lights_of_file.node_light(index, node, world)
+            if light is not None:
+                lights.append(light)
             attached[index] = (meshes[counts[0]:], cameras[counts[1]:], lights[counts[2]:])
+        lights_of_file.warn_unrendered(scene_nodes, self.entries("nodes"))
         if not meshes:
             detail = f" ({skipped} non-triangle primitives skipped)" if skipped else ""
             raise self.error(f"contains no triangle meshes{detail}")

@@ -11,7 +11,7 @@ from ..scene import Camera, DirectionalLight, PointLight, Scene, SpotLight
 from .builtins import BUILTIN_SCENES, builtin_scene
 from .gltf import load_gltf
 from .obj import load_obj
-from .specs import CAMERA_SPEC, DIRECTIONAL_SPEC, SPOT_SPEC, parse_camera_spec, parse_light_spec
+from .specs import CAMERA_SPEC, light_spec_forms, parse_camera_spec, parse_light_spec
 
 __all__ = ["SCENE_SUFFIXES", "choose_lights", "load_scene", "parse_camera_spec",
            "parse_light_spec", "require_camera_and_light"]
@@ -96,17 +96,19 @@ def choose_lights(scene: Scene, choice: str | None = None, given: int = 0) -> Sc
 
 
 def require_camera_and_light(scene: Scene):
-    """Return (camera, light), or raise SceneError saying what to pass for whichever is missing."""
+    """Return (camera, light), or raise SceneError saying what to pass for whichever is missing.
+    A scene with an emissive material needs no light (light None): its emitters light it."""
     problems = []
     if scene.camera is None:
         problems.append(
             f"scene '{scene.name}' has no camera: add a perspective camera to the file, or pass "
             f"camera=Camera.look_at(...) (CLI: --camera {CAMERA_SPEC})")
-    if scene.light is None:
+    if scene.light is None and not any(m.emits for m in scene.materials):
         problems.append(
-            f"scene '{scene.name}' has no spot or directional light: add a KHR_lights_punctual "
-            f"spot/directional light to the file, or pass light=SpotLight.look_at(...) / "
-            f"DirectionalLight(...) (CLI: --light {SPOT_SPEC} or --light {DIRECTIONAL_SPEC})")
+            f"scene '{scene.name}' has no light: add a KHR_lights_punctual spot, point or "
+            f"directional light to the file, or pass light=SpotLight.look_at(...), "
+            f"PointLight(...) or DirectionalLight(...) (CLI: --light "
+            f"{light_spec_forms(' or --light ', ' or --light ')})")
     if problems:
         raise SceneError("; ".join(problems))
     return scene.camera, scene.light

@@ -2,15 +2,17 @@
 structures, see every buffer and the per-pass GPU timings.
 
 `Viewer` holds the scene, a `Renderer`, a camera controller (`OrbitCamera`: orbit, pan, zoom,
-fly) and a light controller (`LightController`: aim, move, cone, intensity), both in
-controls.py, the current debug view (state.py) and the HUD (hud.py). Its logic runs without
-a window: `handle_event` takes rendercanvas event dicts (the field names of rendercanvas 2.7:
-`event_type`, `x`, `y`, `button`, `buttons`, `modifiers`, `dx`, `dy`, `key`, `width`, `height`,
-`pixel_ratio`), and `draw()` renders with the Renderer,
-reading back only the buffer the current view shows. With a canvas, `draw()` then uploads the
-view's 8-bit image into a texture and blits it onto the canvas (presentation.py), and the HUD
-(imgui-bundle through `wgpu.utils.imgui`, or text drawn into the image with Pillow) goes on top.
-On rendercanvas's offscreen canvas `canvas.draw()` returns exactly what a window would show.
+fly) and a light controller per light (`LightController`: aim, move, cone, intensity; the
+selected one is `light_ctl`, light_views.LightSet), the current debug view (state.py, and the
+lights' own RSM and shadow-map views, light_views.py) and the HUD (hud.py). Its logic runs
+without a window: `handle_event` takes rendercanvas event dicts (the field names of
+rendercanvas 2.7: `event_type`, `x`, `y`, `button`, `buttons`, `modifiers`, `dx`, `dy`, `key`,
+`width`, `height`, `pixel_ratio`), and `draw()` renders with the Renderer, reading back only
+the buffer the current view shows. With a canvas, `draw()` then uploads the view's 8-bit image
+into a texture and blits it onto the canvas (presentation.py), or with present="gpu" (the
+window's) blits the renderer's display texture itself, and the HUD (imgui-bundle through
+`wgpu.utils.imgui`, or text drawn into the image with Pillow) goes on top. On rendercanvas's
+offscreen canvas `canvas.draw()` returns exactly what a window would show.
 
 `wgpu-il view [SCENE]` opens it in a glfw window (cli/view.py, window.py: `run_window`);
 `python -m wgpu_il.viewer [SCENE]` does the same. The key bindings are in `BINDINGS` (shown in
@@ -47,12 +49,17 @@ from .controls import (
     MAX_DT,
     VERTICAL_KEYS,
     ZOOM_PER_NOTCH,
-    LightController,
     OrbitCamera,
     as_scene,
     unit,
 )
 from .hud import draw_text_hud, hud_lines, imgui_panel
+from .light_views import (
+    LightActions,
+    LightSet,
+    light_debug_image,
+    parse_light_view,
+)
 from .presentation import Presenter
 from .state import (
     EXTRA_VIEW_PREFIXES,
@@ -66,7 +73,7 @@ from .state import (
 )
 
 
-class Viewer:
+class Viewer(LightActions):
     """The interactive viewer. `canvas` is a rendercanvas canvas (glfw window, offscreen canvas)
     or None to run headless: then `draw()` just returns the display image.
 
@@ -76,10 +83,15 @@ class Viewer:
     lavapipe, else 1), `screenshot_dir`, `frames_in_flight` (1: every draw shows the frame it
     rendered; 2, the window's: a draw submits a frame and shows the one before it, so CPU and
     GPU work at once — frameloop.FrameLoop, overflowed frames flagged on the HUD and fixed from
-    the next one). Every other keyword is a render setting (`RenderSettings`)."""
+    the next one). `present`: "image" shows each frame's display image read back into numpy
+    (`last_image`; the text HUD and the debug views always take this path), "gpu" (the
+    window's) blits the renderer's display texture onto the canvas on the GPU for the final
+    view, reading nothing back but for a screenshot. Every other keyword is a render setting
+    (`RenderSettings`)."""
 
     def __init__(self, canvas=None, scene="cornell", *, size=(640, 480), renderer=None, hud="auto",
-                 render_scale=None, screenshot_dir=".", frames_in_flight: int = 1, **settings):
+                 render_scale=None, screenshot_dir=".", frames_in_flight: int = 1,
+                 present: str = "image", **settings):
         from ..renderer import Renderer
 
         self.scene = as_scene(scene)
@@ -98,10 +110,16 @@ class Viewer:
         if not 0 < render_scale <= 4:
             raise WgpuIlError(f"render scale must be in (0, 4], got {render_scale}")
         self.render_scale = float(render_scale)
+        if present not in ("image", "gpu"):
+            raise WgpuIlError(f"present must be 'image' or 'gpu', got {present!r}")
+        self.present_mode = present
+        self._direct = False  # this draw's frame is shown from the display texture
         self.screenshot_dir = Path(screenshot_dir)
         bounds = self.scene.bounds()
         self.camera_ctl = OrbitCamera(self.scene.camera, bounds)
-        self.light_ctl = LightController(self.scene.light, self.camera_ctl.extent)
+        #: every scene light with its controller; the selected one is `light_ctl`
+        self.lights = LightSet(self.scene.lights, self.camera_ctl.extent)
+        self._capture = None  # LightCapture, made when a light's debug view is first shown
         self.view = "final"
         self.hud_visible = True
         self.status = ""
@@ -248,7 +266,7 @@ class Viewer:
             cam.pan(dx, dy, self.logical_size[1])
         elif mode == "aim_light":
             self.light_ctl.aim(dx * AIM_RADIANS_PER_PIXEL, dy * AIM_RADIANS_PER_PIXEL, cam.right, cam.up)
-        elif mode == "move_light" and self.light_ctl.is_spot:
+        elif mode == "move_light" and self.light_ctl.has_position:
             depth = float(np.dot(self.light_ctl.position - cam.eye, cam.forward))
             s = cam.metres_per_pixel(self.logical_size[1], depth if depth > 0 else None)
             self.light_ctl.move((dx * cam.right - dy * cam.up) * s)
@@ -321,8 +339,15 @@ class Viewer:
 
     # -- actions (keys, panel) -----------------------------------------------------------
 
+    @property
+    def light_ctl(self):
+        """The selected light's controller (what the light keys, drags and panel move)."""
+        return self.lights.current
+
     def close(self):
         self.closed = True
+        if self._capture is not None:
+            self._capture.detach()
         if self.canvas is not None:
             self.canvas.close()
 
@@ -339,7 +364,7 @@ class Viewer:
 
     def reset_light(self):
         self.light_ctl.reset()
-        self._say("light reset")
+        self._say(f"{self.lights.describe()}: reset")
 
     def step_cone(self, sign: int):
         self.light_ctl.step_cone(sign * CONE_STEP)
@@ -428,12 +453,21 @@ class Viewer:
         self.set_view(views[(i + step) % len(views)])
 
     def set_view(self, name: str):
-        if name != "final" and name not in produced_buffers(self.renderer):
+        parsed = parse_light_view(name)
+        if parsed is not None:
+            if parsed[1] not in self.light_channels(parsed[0]):
+                self._say(f"{name} is not shown now (light off, or not produced with the "
+                          "current settings)")
+        elif name != "final" and name not in produced_buffers(self.renderer):
             self._say(f"{name} is not produced with the current settings")
         self.view = name
 
     def effective_view(self) -> str:
-        """The chosen view, or "final" while the settings do not produce it (e.g. IL off)."""
+        """The chosen view, or "final" while the settings do not produce it (e.g. IL off) or
+        its light is off."""
+        parsed = parse_light_view(self.view)
+        if parsed is not None:
+            return self.view if parsed[1] in self.light_channels(parsed[0]) else "final"
         if self.view == "final" or self.view in produced_buffers(self.renderer):
             return self.view
         return "final"
@@ -456,10 +490,20 @@ class Viewer:
         view = self.effective_view()
         frame = self._render_frame(view)
         if frame is None:  # the first frame in flight: nothing new to show yet
-            return self.last_image
+            return None if self._direct else self.last_image
         view = frame.stats.get("view", view)
-        if view == "final":
+        parsed = parse_light_view(view)
+        if parsed is not None:
+            image, data = light_debug_image(self._capture, parsed[1], self.renderer.settings.exposure)
+            if image is None:  # not captured (the light went off meanwhile)
+                view, image = "final", frame.image
+            else:
+                frame.buffers[view] = data  # the screenshot's linear data
+        elif view == "final":
             image = frame.image
+            if image is None:  # presented from the display texture (present="gpu")
+                self.last_frame, self.last_view = frame, view
+                return None
         else:
             image = picture(view, frame.buffers[view], self.renderer.settings.exposure)
         self.last_frame, self.last_view = frame, view
@@ -470,24 +514,37 @@ class Viewer:
         """This draw's Frame: render() with one frame in flight; else submit a frame and return
         the oldest one in flight once `frames_in_flight` are (None before that, unless nothing
         has been shown yet)."""
-        buffers = () if view == "final" else [view]
+        parsed = parse_light_view(view)
+        buffers = () if view == "final" or parsed is not None else [view]
+        self._direct = direct = self._presents_texture(view)
         camera = self.camera_ctl.camera()
-        # the controlled light first, the scene's others with it
-        lights = [self.light_ctl.light(), *self.scene.lights[1:]]
+        lights, indices = self.lights.frame_lights()  # the lights that are on
+        self._aim_capture(lights, indices, parsed)
         if self.frames_in_flight <= 1:
-            return self.renderer.render(self.scene, camera=camera, lights=lights, buffers=buffers)
+            return self.renderer.render(self.scene, camera=camera, lights=lights, buffers=buffers,
+                                        read_image=not direct)
         from ..frameloop import FrameLoop, FrameRequest
 
         if self._loop is None or self._loop.renderer is not self.renderer:
             self._loop = FrameLoop(self.renderer, depth=self.frames_in_flight, recover="flag")
         loop = self._loop
+        loop.read_image = not direct  # read when this frame is submitted (FrameLoop.submit)
         loop.submit(self.scene, FrameRequest(camera, lights=lights, tag=view), buffers=buffers)
-        if len(loop.pending) < loop.depth and self.last_image is not None:
+        # keep `depth` in flight once something can be shown meanwhile: the display texture
+        # (it holds the newest frame) or the last image
+        showable = self.last_frame is not None if direct else self.last_image is not None
+        if len(loop.pending) < loop.depth and showable:
             return None
         tag = loop.pending[0].request.tag
         frame = loop.collect()
         frame.stats["view"] = tag  # the view that frame was rendered for
         return frame
+
+    def _presents_texture(self, view) -> bool:
+        """This frame goes onto the canvas from the display texture, not read back."""
+        return (self.present_mode == "gpu" and self._present is not None
+                and self._present.can_present_textures and view == "final"
+                and self.hud != "text" and not self._screenshot_pending)
 
     def real_fps(self) -> float:
         """Frames presented per wall second, over the last second."""
@@ -513,28 +570,41 @@ class Viewer:
             while self._presented and now - self._presented[0] > 1.0:
                 self._presented.popleft()
         display = image
-        if self.hud == "text" and self.hud_visible:
+        if self.hud == "text" and self.hud_visible and image is not None:
             size = self.canvas.get_physical_size() if self.canvas is not None else None
             display = draw_text_hud(image, self.hud_lines(), size)
         self.last_display = display
         if self._present is not None:
-            self._present.present(display)
+            if display is None:  # present="gpu": the newest frame, straight from the GPU
+                self._present.present_texture(self.renderer.textures.texture("display"))
+            else:
+                self._present.present(display)
             if self._imgui is not None:
                 self._imgui.render()
         self.frames += 1
-        if self._screenshot_pending:
+        if self._screenshot_pending and self._has_picture():
             self._screenshot_pending = False
             self.screenshot()
         return display
+
+    def _has_picture(self) -> bool:
+        """The last frame was read back (a screenshot can be taken of it)."""
+        return (self.last_frame is not None and self.last_image is not None
+                and (self.last_view != "final" or self.last_frame.image is not None))
 
     # -- screenshots ---------------------------------------------------------------------
 
     def request_screenshot(self):
         """Save the last frame now, or the next one if nothing was drawn yet."""
-        if self.last_image is None:
+        if self.last_frame is None:
             self._screenshot_pending = True
-        else:
-            self.screenshot()
+            return
+        if not self._has_picture():  # shown from the GPU (present="gpu"): read it back now
+            frame = self.renderer.render(self.scene, camera=self.camera_ctl.camera(),
+                                         lights=self.lights.frame_lights()[0], buffers=())
+            self.last_frame, self.last_view = frame, "final"
+            self.last_image = np.ascontiguousarray(frame.image[..., :3], np.uint8)
+        self.screenshot()
 
     def screenshot(self, stem: str | Path | None = None) -> tuple[Path, Path]:
         """Write STEM.png (the view's display image, no HUD) and STEM.exr (its linear data:
@@ -545,7 +615,7 @@ class Viewer:
             raise WgpuIlError("nothing drawn yet: no screenshot")
         view = self.last_view
         if stem is None:
-            tag = view.replace(".", "-")
+            tag = view.replace(".", "-").replace("/", "-")
             n = 0
             while True:
                 stem = self.screenshot_dir / f"{self.scene.name}-{tag}-{n:03d}"

@@ -24,7 +24,7 @@ import wgpu
 from ... import gpu as g
 from ...bindings import Group, Storage, Uniform, compute_pipelines
 from ...errors import DeviceLimitError, PoolOverflowError, SceneError
-from ...layouts import GRID_PARAMS, LIST_END, NODES_FULL
+from ...layouts import BIG_FULL, GRID_PARAMS, LIST_END, NODES_FULL
 
 NODE_BYTES = 8  # {triangle, next}: two u32
 #: workgroup size of the 1D build dispatches: 64 invocations fill a wave on every vendor
@@ -136,9 +136,23 @@ class ShadowStructure:
             cls._trace_group = Group(cls.trace_bindings, f"{cls.mode} trace")
         return cls._trace_group
 
-    #: built in the light's space (its projection): one light's only. World-space structures
-    #: (grid, BVH, ...) are built once per frame and traced for every light's VPLs
+    #: built in the light's space (its projection): the renderer keeps one instance per light
+    #: view (`for_another_view`), each built in the light loop before that view's blocked IL.
+    #: World-space structures (grid, BVH, ...) are built once per frame and traced for every
+    #: light's VPLs
     light_space = False
+
+    def for_another_view(self) -> ShadowStructure:
+        """A light-space structure's instance for one more light view of the frame: its own
+        buffers (lists, pool, state block, uniforms: the views' builds are recorded into one
+        encoder, after every queue write has landed), possibly sharing pipelines."""
+        return type(self)(self.gpu)
+
+    @staticmethod
+    def stats_over_views(structures) -> dict:
+        """Frame.stats of a frame's instances, view 0 first (one per light view for a
+        light-space structure, else just the one)."""
+        return structures[0].stats()
 
     def prepare_frame(self, ctx) -> None:
         """Resolve this frame's structure from `ctx` (a FrameContext: scene, gpu_scene,
@@ -197,7 +211,8 @@ class StructureBuild(ShadowStructure):
     count_name = "nodes"  # what state[0] counts
     build_bindings: tuple = ()
 
-    def __init__(self, gpu, shader: str, storage_limit: int | None, **constants):
+    def __init__(self, gpu, shader: str, storage_limit: int | None, pipelines=None,
+                 **constants):
         self.gpu = gpu
         self.device = d = gpu.device
         #: the largest buffer a shader may bind; tests lower it to provoke PoolOverflowError
@@ -209,7 +224,9 @@ class StructureBuild(ShadowStructure):
             cls._build_group = Group(cls.build_bindings, f"{self.label} build")
         self.build_group = cls._build_group
         main, args = [0], [0, 1]
-        self.pipelines = compute_pipelines(
+        # `pipelines`: another instance's (light-space structures, one instance per light view:
+        # the light map's four take ~100 ms to make on lavapipe)
+        self.pipelines = pipelines or compute_pipelines(
             d, shader, {0: self.build_group, 1: BIG_ARGS},
             ["clear", "insert", "prepare_big", "insert_big"],
             entry_groups={"clear": main, "insert": main, "prepare_big": args, "insert_big": main},
@@ -249,6 +266,32 @@ class StructureBuild(ShadowStructure):
             self._bind_group = self.build_group.bind_group(self.device, resources)
             self._bind_key = key
 
+    def build_resources(self) -> dict:
+        """Binding name → buffer for the build's own bindings: all of `build_bindings` but the
+        geometry, the blocker ranges, the state block and the big-triangle queue (`record`)."""
+        raise NotImplementedError
+
+    #: list heads or flag words the clear stage empties (one invocation each)
+    clear_items = 0
+
+    def record(self, encoder, timer):
+        """Write the uniforms, bind the geometry, the state block, the queue and the subclass's
+        `build_resources()`, and record the four-stage build over `clear_items`."""
+        self.write_params()
+        positions, indices = self._geometry
+        self._bind(self.generation + (id(self.state), id(self.big)), {
+            **self.build_resources(), "positions": positions, "indices": indices,
+            "blocker_ranges": self.ranges, "state": self.state, "big": self.big})
+        self.record_build(encoder, timer, self.clear_items, self.setup.triangles)
+
+    def _check_big_queue(self, st: dict, build: str, each_covers: str, fix: str):
+        """check()'s queue step: PoolOverflowError when more big triangles (each covering more
+        than `each_covers`) were queued than the queue holds."""
+        if st["overflow"] & BIG_FULL:
+            raise PoolOverflowError(
+                f"{build}: {st['big']} triangles each cover more than {each_covers}; at most "
+                f"{BIG_CAPACITY} such triangles per frame: {fix}")
+
     def record_build(self, encoder, timer, clear_items: int, triangles: int):
         """Record the build as one timed compute pass of four stages: clear `clear_items` list
         heads or flag words, insert every blocker triangle, then queue the big triangles and
@@ -282,8 +325,9 @@ class ListStructureBuild(StructureBuild):
     its sizing from an estimate or the `node_capacity` setting, its growth on overflow, the
     packed vertices the trace tests, and the lists walked on the CPU."""
 
-    def __init__(self, gpu, shader: str, storage_limit: int | None, **constants):
-        super().__init__(gpu, shader, storage_limit, **constants)
+    def __init__(self, gpu, shader: str, storage_limit: int | None, pipelines=None,
+                 **constants):
+        super().__init__(gpu, shader, storage_limit, pipelines, **constants)
         self.nodes = self.packed = None
         self.capacity = 0
         self._requested = _UNSET  # node_capacity setting the pool was last started from
@@ -392,8 +436,11 @@ def blocker_ranges(scene, gpu_scene, blockers) -> np.ndarray:
 
 
 def blocker_bounds(scene, gpu_scene, blockers, ranges) -> np.ndarray:
-    """(2, 3) min/max corner of the chosen meshes' vertices: from their contiguous vertex ranges
+    """(2, 3) min/max corner of the chosen meshes' vertices (`blockers` None: every mesh, the
+    scene's bounds, float64; GpuScene keeps them current): from their contiguous vertex ranges
     (GpuScene.ranges) when the scene has them, else by gathering the triangles' vertices."""
+    if blockers is None:
+        return np.array(gpu_scene.bounds, np.float64)
     points = gpu_scene.world_positions
     mesh_ranges = getattr(gpu_scene, "ranges", None)
     if mesh_ranges is not None and len(mesh_ranges) == len(scene.meshes):

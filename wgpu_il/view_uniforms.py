@@ -1,0 +1,65 @@
+"""The frame's views as packed uniform slots (uniforms.py): the camera's CameraUniforms and
+every light view's uniforms (its kind's struct, lights.py), packed again only when their inputs
+change. Out of renderer.py, which adds them to the frame's uniforms first (Renderer.begin_frame).
+
+Why cached: packing the camera with its 4×4 inverse costs ~0.05 ms of Python, a spot light's
+projection with its look-at matrix and the pack ~0.1 ms a light
+(benchmarks/results/frameloop-profile-lavapipe.md); most frames of a sequence repeat both."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .layouts import CAMERA
+from .projection import camera_clip_from_world, camera_ray_basis
+
+
+def value_key(obj) -> tuple:
+    """A comparable key of a camera's or light's values (numpy arrays by their bytes)."""
+    return (type(obj), tuple(v.tobytes() if isinstance(v, np.ndarray)
+                             else repr(v) if isinstance(v, (list, dict)) else v
+                             for v in vars(obj).values()))
+
+
+class ViewUniforms:
+    """The last frame's packed camera and light views (one per renderer)."""
+
+    def __init__(self):
+        self._camera = None  # (camera and image size, its packed uniforms, clip_from_world)
+        #: (light's kind and values, scene bounds, RSM and shadow map sizes) → [(projection,
+        #: packed uniforms)] per view, for the lights of the last frame
+        self._lights: dict = {}
+
+    def camera(self, camera, width: int, height: int) -> bytes:
+        """The camera's packed CameraUniforms for a `width`×`height` image."""
+        key = (value_key(camera), width, height)
+        if self._camera is None or self._camera[0] != key:
+            clip = camera_clip_from_world(camera, width / height)
+            raw = CAMERA.pack(
+                clip_from_world=clip, world_from_clip=np.linalg.inv(clip),
+                eye=[*camera.position, 1.0], viewport=[width, height, 1 / width, 1 / height],
+                **camera_ray_basis(camera, width / height)).tobytes()
+            self._camera = (key, raw, clip)
+        return self._camera[1]
+
+    @property
+    def clip_from_world(self):
+        """The clip_from_world of the camera last packed."""
+        return self._camera[2]
+
+    def light_views(self, lights, kinds, bounds, rsm_size: int, shadow_map_size: int) -> list:
+        """Every light's views, (light, kind, projection, packed uniforms): one for a spot or
+        directional light, six for a point light."""
+        sizes = (np.asarray(bounds).tobytes(), rsm_size, shadow_map_size)
+        cache, self._lights = self._lights, {}
+        views = []
+        for light, kind in zip(lights, kinds):
+            key = (kind.name, value_key(light), sizes)
+            packed = cache.get(key) or self._lights.get(key)
+            if packed is None:
+                packed = [(projection, kind.pack(light, projection, rsm_size,
+                                                 shadow_map_size).tobytes())
+                          for projection in kind.projections(light, bounds, rsm_size)]
+            self._lights[key] = packed
+            views += [(light, kind, projection, raw) for projection, raw in packed]
+        return views
