@@ -11,7 +11,7 @@ import pytest
 from wgpu_il.bindings import Group, Texture, Uniform
 from wgpu_il.layouts import CAMERA, TONEMAP_PARAMS
 from wgpu_il.scene import Camera, PointLight
-from wgpu_il.scenes.builtins import make_cornell, make_occluder
+from wgpu_il.scenes.builtins import make_cornell, make_cornell_lamp, make_occluder
 from wgpu_il.uniforms import SLOT_ALIGNMENT, FrameUniforms, Packed
 
 SMALL = dict(rsm_size=32, kernel=5)
@@ -116,6 +116,7 @@ def _same(a, b, what):
 
 
 @pytest.mark.gpu
+@pytest.mark.filterwarnings("ignore:max_shadowed_lights")
 def test_caches_follow_changes_between_frames():
     """One renderer taken through a sequence of changes (settings that change pass params,
     pipelines or the frame's passes, the image size, the camera, the light, the light count,
@@ -124,8 +125,10 @@ def test_caches_follow_changes_between_frames():
     change that invalidates it. Consecutive frames differ, so a stale cache would show."""
     from wgpu_il import Renderer
 
-    scene, other = make_cornell(), make_occluder()
+    scene, other, lamp = make_cornell(), make_occluder(), make_cornell_lamp()
     light = scene.light
+    second = dataclasses.replace(light, position=light.position + np.array([-0.2, -0.1, 0.1]),
+                                 intensity=0.5 * light.intensity, name="second")
     point = PointLight(position=np.array([0.1, 0.45, 0.1]), intensity=0.5)
     moved = dataclasses.replace(light, position=light.position + np.array([0.1, 0.0, 0.0]))
     steps = [  # (what, settings changed, size, scene, camera, lights)
@@ -145,6 +148,13 @@ def test_caches_follow_changes_between_frames():
         # (a first temporal frame has no history: as without it, so the camera moves too)
         ("temporal", {"temporal": 0.5}, (32, 24), scene, _moved_camera(scene, 0.08), None),
         ("shadows off", {"shadows": "off", "temporal": 0.0}, (32, 24), scene, None, None),
+        # the newcomers on the same uniforms: a light over the shadow budget (UnshadowedDirectPass
+        # at its view's offset), the emissive view's passes, a light map per light view
+        ("shadow budget", {"shadows": "grid", "max_shadowed_lights": 1}, (32, 24), scene, None,
+         [moved, point]),
+        ("emitters", {}, (32, 24), lamp, None, None),
+        ("light map per view", {"shadows": "lightmap", "max_shadowed_lights": None,
+                                "lightmap_size": 64}, (32, 24), scene, None, [light, second]),
     ]
     kept = Renderer(24, 16, **SMALL)
     settings = dict(SMALL)
@@ -203,3 +213,26 @@ def test_growth_in_the_middle_of_a_frame_keeps_the_image():
         assert len(got) == len(want)
         for a, b in zip(got, want):
             _same(a, b, "pipelined")
+
+
+@pytest.mark.gpu
+@pytest.mark.filterwarnings("ignore:max_shadowed_lights")
+def test_growth_with_the_emissive_view_and_an_unshadowed_light():
+    """From one slot, grown while recording a frame with the emissive meshes' view (its gather,
+    upsampling, blocked IL and blur on their own param slots) and a light over the
+    `max_shadowed_lights` budget (its direct light at its view's offset): the frame of a
+    renderer that never grows."""
+    from wgpu_il import Renderer
+
+    lamp = make_cornell_lamp()
+    lights = [PointLight(position=np.array([0.1, 0.45, 0.1]), intensity=0.5),
+              PointLight(position=np.array([-0.2, 0.3, 0.0]), intensity=0.3)]
+    kw = dict(shadows="grid", max_shadowed_lights=1, emissive_vpls=16, **SMALL)
+    normal = Renderer(24, 16, **kw)
+    tiny = Renderer(24, 16, **kw)
+    tiny.uniforms = FrameUniforms(tiny.device, initial_bytes=1)
+    expected = normal.render(lamp, lights=lights, buffers=())
+    assert expected.stats["emissive_vpls"] == 16
+    assert (expected.stats["lights"], expected.stats["shadowed_lights"]) == (2, 1)
+    _same(tiny.render(lamp, lights=lights, buffers=()), expected, "emissive + unshadowed")
+    assert tiny.uniforms.capacity >= 4 * tiny.uniforms.alignment
