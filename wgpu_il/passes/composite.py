@@ -22,9 +22,9 @@ class CompositePass(ComputePass):
     name = "composite"
     shader = "composite.wgsl"
     bindings = (Uniform("params", COMPOSITE_PARAMS, dynamic=True), Texture("direct"),
-                Texture("il_irradiance"),
-                Texture("blocked_irradiance"), Texture("gbuffer_packed", "uint"),
-                Texture("emissive_texel", "uint"), Storage("emission", "array<vec4f>"),
+                Texture("il_irradiance"), Texture("blocked_irradiance"),
+                Texture("gbuffer_packed", "uint"), Texture("emissive_texel", "uint"),
+                Storage("emission", "array<vec4f>"),
                 StorageTexture("indirect_out"), StorageTexture("hdr_out"))
     outputs = (Output("indirect", "rgba32float", "full"), Output("hdr", "rgba32float", "full"))
     placeholders = PLACEHOLDERS
