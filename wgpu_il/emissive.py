@@ -190,8 +190,9 @@ def unlit_lights(scene, settings) -> list:
 
 
 class EmissiveIndirectPass(IndirectLightPass):
-    """The full gather over the emissive VPLs (its own instance: its chunk uniforms must not
-    be shared with a light's gather of another VPL count in the same frame)."""
+    """The full gather over the emissive VPLs. Its own instance: its chunk params (slots of the
+    frame's uniforms, param_slot) are packed from this view's VPL count, so a light's gather of
+    another count in the same frame does not re-pack them every view."""
     name = "emissive_indirect"
 
 

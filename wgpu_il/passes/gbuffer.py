@@ -15,6 +15,7 @@ the UVs, which the G-buffer does not keep (keeping them would cost 4-8 bytes too
 
 from __future__ import annotations
 
+from .. import gpu as g
 from ..bindings import StorageTexture, Texture, Uniform
 from ..gpu_scene import CAMERA_VIEW, MATERIAL_GROUP
 from ..layouts import CAMERA
@@ -28,7 +29,7 @@ class GBufferUnpackPass(ComputePass):
     name = "gbuffer_unpack"
     shader = "gbuffer_unpack.wgsl"
     uses_frame = False  # it writes the G-buffer the FRAME group binds
-    bindings = (Uniform("camera", CAMERA), Texture("packed", "uint"), Texture("depth", "float"),
+    bindings = (Uniform("camera", CAMERA, dynamic=True), Texture("packed", "uint"), Texture("depth", "float"),
                 StorageTexture("position_out"), StorageTexture("normal_out"),
                 StorageTexture("albedo_out"))
     outputs = (
@@ -40,10 +41,10 @@ class GBufferUnpackPass(ComputePass):
     def record(self, encoder, ctx):
         t = ctx.textures
         bg = self.bind(ctx.generation, {
-            "camera": ctx.camera_buffer, "packed": t["gbuffer.packed"], "depth": t["gbuffer.depth"],
+            "camera": ctx.uniforms, "packed": t["gbuffer.packed"], "depth": t["gbuffer.depth"],
             "position_out": t["gbuffer.position"], "normal_out": t["gbuffer.normal"],
             "albedo_out": t["gbuffer.albedo"]})
-        self.dispatch(encoder, ctx, bg, *ctx.full)
+        self.dispatch(encoder, ctx, bg, *ctx.full, (ctx.camera_offset,))
 
 
 class GBufferPass(Pass):
@@ -85,12 +86,13 @@ class GBufferPass(Pass):
             targets.append("gbuffer.emissive_texel")
             pipelines, formats = self.emissive_pipelines(), EMISSIVE_TARGETS
         rp = encoder.begin_render_pass(
-            label=self.name,
+            label=g.pass_label(self.name),
             color_attachments=[{"view": textures[name], "load_op": "load", "store_op": "store"}
                                for name in targets],
             depth_stencil_attachment={"view": textures["gbuffer.depth"], "depth_clear_value": 1.0,
                                       "depth_load_op": "clear", "depth_store_op": "store"},
             timestamp_writes=ctx.timer.writes(self.name))
-        ctx.gpu_scene.draw_bundled(rp, pipelines, ctx.camera_view, formats)
+        ctx.gpu_scene.draw_bundled(rp, pipelines, ctx.camera_view, formats,
+                                   view_offset=ctx.camera_offset)
         rp.end()
         self.unpack.record(encoder, ctx)

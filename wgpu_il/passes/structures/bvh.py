@@ -218,10 +218,11 @@ class BvhStructure(ShadowStructure):
 
     def write_params(self):
         s, n = self.setup, self.leaves
-        self.device.queue.write_buffer(self.params, 0, BVH_PARAMS.pack(
+        # skipped when unchanged (every frame writes them; most frames repeat them)
+        g.write_uniform(self.device.queue, self.params, BVH_PARAMS.pack(
             origin=[*s.lo, s.offset], scale=[*s.scale, s.pad],
             dims=[n, 4 * (n - 1), n, 0], walk=[-(-n // LIST_CHUNK) + 1, len(s.ranges), 0, 0]))
-        self.device.queue.write_buffer(self.brute_params, 0, GRID_PARAMS.pack(
+        g.write_uniform(self.device.queue, self.brute_params, GRID_PARAMS.pack(
             origin=[0.0, 0.0, 0.0, s.offset], cell=[0.0] * 4, inv_cell=[0.0] * 4,
             dims=[0, 0, n, 0], walk=[0, len(s.ranges), 0, 0]))
 
@@ -253,7 +254,7 @@ class BvhStructure(ShadowStructure):
         full = not (self.refit and self._built_for == self._topology)
         leaves = dispatch_2d(self.gpu, n, WORKGROUP, self.max_groups)
         nodes = dispatch_2d(self.gpu, 2 * n - 1, WORKGROUP, self.max_groups)
-        cp = encoder.begin_compute_pass(label=self.name, timestamp_writes=timer.writes(self.name))
+        cp = encoder.begin_compute_pass(label=g.pass_label(self.name), timestamp_writes=timer.writes(self.name))
         p = self.pipelines
         if full:
             cp.set_bind_group(0, self._bind_group)
