@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # The open issues' GPU targets, measured in capped steps (device time is scarce, and a machine
 # held idle for 30 s goes back: each part fits one call, the parts run back to back).
-#   bash benchmarks/gpu_targets.sh OUTDIR PART     PART: frame (issues 13, 14, 15) | scale (16, 17)
+#   bash benchmarks/gpu_targets.sh OUTDIR PART     PART: all (everything, most wanted first, within
+#   DEADLINE seconds) | frame (issues 13, 14, 15) | scale (16, 17)
 # Every step writes its JSON into OUTDIR and logs to OUTDIR/log-PART.txt; copied into
 # benchmarks/results/ afterwards. At most 8 files come back from a lent machine: keep it so.
 set -uo pipefail
@@ -12,16 +13,54 @@ PY=${PYTHON:-python3}
 B="$PY -m wgpu_il.bench"
 LOG="$OUT/log-$PART.txt"
 mkdir -p "$OUT"
-step() {  # step SECONDS COMMAND...: run with a cap, log how it went
+DEADLINE=${DEADLINE:-100000}  # seconds: a step whose cap would end past it is skipped
+step() {  # step SECONDS COMMAND...: run with a cap (cut to the deadline), log how it went
   local cap=$1; shift
-  local t0=$SECONDS
+  local t0=$SECONDS left=$((DEADLINE - SECONDS))
+  if [ "$left" -lt 20 ]; then echo "=== SKIPPED (deadline): $*" | tee -a "$LOG"; return; fi
+  [ "$cap" -gt "$left" ] && cap=$left
   echo "=== $* (cap ${cap}s)" | tee -a "$LOG"
   timeout "$cap" "$@" 2>&1 | grep -v '^\s*$' | cut -c1-220 | tee -a "$LOG"
   echo "=== exit ${PIPESTATUS[0]} after $((SECONDS - t0)) s" | tee -a "$LOG"
+  # everything so far in one file (a lent machine returns at most 8 files)
+  [ -n "${TARBALL:-}" ] && tar -czf "$TARBALL.tmp" -C "$OUT" --exclude='*.tar.gz*' . && mv "$TARBALL.tmp" "$TARBALL"
 }
 $PY -m wgpu_il info 2>&1 | head -4 | tee -a "$LOG"
 nvidia-smi --query-gpu=name,clocks.sm,clocks.max.sm,temperature.gpu --format=csv 2>&1 | tee -a "$LOG"
 case "$PART" in
+all)
+  # every part, most wanted first, inside DEADLINE seconds; results in OUTDIR/results.tar.gz
+  # (other trees: OTHER=DIR runs issue 13's default frame from that tree's package too)
+  export TARBALL="$OUT/results.tar.gz"
+  step 120 $B cornell atrium@100k --sizes 1280x1024 --il hybrid,kernel --shadows off,grid \
+    --frames 20 --warmup 3 --pipelined 300 --depth 3 --out "$OUT/frameloop.json"
+  step 150 $B atrium@10k atrium@100k atrium@1M --sizes 1280x1024 --il kernel \
+    --shadows grid,bvh,proxies --frames 10 --warmup 2 --pipelined 100 --out "$OUT/bvh-curve.json"
+  step 90 $PY benchmarks/light_cost.py --size 1280x1024 --shadows off,grid --frames 20 \
+    --pipelined 200 --out "$OUT/light-cost.json"
+  if [ -n "${OTHER:-}" ]; then
+    step 90 env PYTHONPATH="/tmp/site:$OTHER" $PY -m wgpu_il.bench cornell occluder \
+      --sizes 1280x1024 --il hybrid --shadows auto,off --set far_shadow_stride=4,1 --frames 30 \
+      --warmup 3 --pipelined 300 --out "$OUT/issue13-default.json"
+    step 50 env PYTHONPATH="/tmp/site:$OTHER" $PY -m wgpu_il.bench cornell occluder \
+      --sizes 1280x1024 --il kernel --shadows grid,off --frames 30 --warmup 3 --pipelined 0 \
+      --out "$OUT/issue13-kernel.json"
+  fi
+  step 60 $PY benchmarks/viewer_present.py --size 1280x1024 --frames 300 --shadows off,grid \
+    --out "$OUT/viewer-present.json"
+  step 60 $B cornell atrium@1M --sizes 1280x1024 --il kernel --shadows bvh \
+    --set bvh_refit=false,true --set direct_shadows=map,traced --frames 10 --warmup 2 \
+    --pipelined 0 --out "$OUT/bvh-refit-direct.json"
+  step 50 $PY benchmarks/structure_views.py --size 1280x1024 --shadows grid,lightmap \
+    --rounds 7 --out "$OUT/structure-views.json"
+  step 100 $PY benchmarks/batch_throughput.py --spec benchmarks/batch_1000_gpu.json --workers 1 \
+    --no-kill --out "$OUT/batch-1000.json"
+  step 90 $B atrium@5M --sizes 1280x1024 --il kernel --shadows bvh,proxies,grid --frames 3 \
+    --warmup 1 --pipelined 0 --out "$OUT/bvh-5m.json"
+  step 60 $B cornell --sizes 1280x1024 --il hybrid --shadows off,grid --set far_vpls=16,32 \
+    --set shadow_map_size=1024,2048 --frames 20 --warmup 3 --pipelined 0 \
+    --out "$OUT/fidelity-cost.json"
+  ;;
 frame)
   # issue 14 (wall-clock FPS of 300 pipelined frames vs GPU-time FPS, CPU ms) and issue 13
   # (the hybrid default vs the talk's kernel, with and without grid shadows)
