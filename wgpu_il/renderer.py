@@ -499,7 +499,7 @@ class Renderer:
             sizes = {"full": full, "il": s.il_size, "rsm": (s.rsm_size, s.rsm_size),
                      "vpl": (s.vpl_size, s.vpl_size), "shadow": s.shadow_size,
                      "shadow_map": (self.shadow_map_size(),) * 2,
-                     "far_vpl": (s.far_size, s.far_size), "far_il": far_field_size(*full)}
+                     "far_vpl": (2 * s.far_size, s.far_size), "far_il": far_field_size(*full)}
             self._sizes_cache = cached = (s, sizes)
         return cached[1]
 

@@ -45,20 +45,18 @@ fn load_vpl(x: vec3f, n: vec3f, t: vec2i) -> Vpl {
     return v;
 }
 
-// Coarse VPL c of the hybrid gather's far field, with the flux the kernel leaves to it (the far
-// field pass's weighting, common/far_field.wgsl). Other modes bind the VPL map as far_* and
-// never read it.
-fn load_far_vpl(x: vec3f, n: vec3f, c: vec2i, k: KernelAnchor) -> Vpl {
+// Coarse VPL i of the hybrid gather's far field (two orientation groups per cluster), with the
+// flux the kernel leaves to it (the far field pass's weighting, common/far_field.wgsl). Other
+// modes bind the VPL map as far_* and never read it.
+fn load_far_vpl(x: vec3f, n: vec3f, i: u32, k: KernelAnchor) -> Vpl {
     var v = Vpl(vec3f(0.0), vec3f(0.0), vec3f(0.0));
-    let xc = textureLoad(far_position, c, 0);
-    if (xc.w == 0.0) {
+    let c = coarse_vpl(far_position, far_normal, far_flux_map, rsm_flux, rsm_normal, i, k);
+    if (all(c.phi == vec3f(0.0))) {
         return v;
     }
-    let cluster = textureLoad(far_flux_map, c, 0);
-    v.position = xc.xyz;
-    v.normal = textureLoad(far_normal, c, 0).xyz;
-    let phi = far_flux(rsm_flux, c, cluster.rgb, k);
-    v.irradiance = vpl_irradiance(x, n, v.position, v.normal, phi, cluster.w, params.scale.z);
+    v.position = c.position;
+    v.normal = c.normal;
+    v.irradiance = vpl_irradiance(x, n, c.position, c.normal, c.phi, c.area, params.scale.z);
     return v;
 }
 
@@ -110,8 +108,7 @@ fn trace_pixel(id: vec3u) -> PixelTrace {
             var vpl: Vpl;
             if (IL_MODE == IL_HYBRID && v >= kernel_vpls) {
                 // the far field: coarse VPL v − (K+1)², weighted inside load_far_vpl
-                let c = v - kernel_vpls;
-                vpl = load_far_vpl(x, n, vec2i(i32(c % FAR_SIZE), i32(c / FAR_SIZE)), k);
+                vpl = load_far_vpl(x, n, v - kernel_vpls, k);
                 w = 1.0;
             } else {
                 vpl = load_vpl(x, n, texel);

@@ -1,5 +1,5 @@
-// Far field of the hybrid gather: at each (¼-res) pixel, Σ over all C×C coarse VPLs of their
-// irradiance, each with the flux the near-field kernel does not gather (common/far_field.wgsl).
+// Far field of the hybrid gather: at each (¼-res) pixel, Σ over all 2·C×C coarse VPLs (two
+// orientation groups per cluster, far_vpl_split.wgsl) of their irradiance, each with the flux the near-field kernel does not gather (common/far_field.wgsl).
 // The near field is indirect.wgsl's kernel mode, unchanged.
 #include <layouts>
 #include <bindings>
@@ -26,22 +26,13 @@ fn main(@builtin(global_invocation_id) id: vec3u) {
     let k = kernel_anchor(light_view.clip_from_world, params.scale.w, x);
     var irradiance = vec3f(0.0);
     // Loop bounds are override constants (no uniform control flow: lavapipe's per-dispatch
-    // pipeline copies), C² ≤ 16,384 iterations (settings: far_vpls ≤ 128).
-    for (var cy = 0; cy < i32(FAR_SIZE); cy++) {
-        for (var cx = 0; cx < i32(FAR_SIZE); cx++) {
-            let c = vec2i(cx, cy);
-            let xc = textureLoad(far_position, c, 0);
-            if (xc.w == 0.0) {
-                continue;
-            }
-            let cluster = textureLoad(far_flux_map, c, 0);  // rgb: Φ_c, w: the cluster's area
-            let phi = far_flux(fine_flux, c, cluster.rgb, k);
-            if (all(phi == vec3f(0.0))) {
-                continue;
-            }
-            let nc = textureLoad(far_normal, c, 0).xyz;
-            irradiance += vpl_irradiance(x, n, xc.xyz, nc, phi, cluster.w, params.scale.z);
+    // pipeline copies), 2·C² ≤ 32,768 iterations (settings: far_vpls ≤ 128).
+    for (var i = 0u; i < 2u * FAR_SIZE * FAR_SIZE; i++) {
+        let v = coarse_vpl(far_position, far_normal, far_flux_map, fine_flux, fine_normal, i, k);
+        if (all(v.phi == vec3f(0.0))) {
+            continue;
         }
+        irradiance += vpl_irradiance(x, n, v.position, v.normal, v.phi, v.area, params.scale.z);
     }
     textureStore(far_out, vec2i(id.xy), vec4f(irradiance, 1.0));
 }

@@ -27,7 +27,7 @@ from .structures.base import WORKGROUP as LINEAR_WORKGROUP
 
 #: naive4's per-texel weights (four bilinearly blended K×K kernels) sum to the nine-block ones,
 #: so the blocked pass weighs both the same way; "hybrid" traces the kernel's (K+1)² VPLs, then
-#: the far field's C² coarse ones (passes/far_field.py)
+#: the far field's 2C² coarse ones (two orientation groups per cluster, passes/far_field.py)
 IL_MODES = {**IL_MODE_CODES, "naive4": IL_KERNEL}
 #: 8×8 pixels per workgroup, as the other image passes
 WORKGROUP = 8
@@ -104,7 +104,7 @@ class BlockedLightPass(Pass):
         if self.mode == "full":
             return map_size * map_size, map_size
         if self.mode == "hybrid":
-            return (self.kernel_size + 1) ** 2 + self.far_size ** 2, self.kernel_size + 1
+            return (self.kernel_size + 1) ** 2 + 2 * self.far_size ** 2, self.kernel_size + 1
         return (self.kernel_size + 1) ** 2, self.kernel_size + 1
 
     def _layout_chunks(self, count: int, pixels: int) -> tuple[int, int]:

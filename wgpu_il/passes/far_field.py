@@ -23,7 +23,6 @@ from ..layouts import IL_PARAMS, UPSAMPLE_PARAMS
 from .base import ComputePass, Output
 from .indirect import receiver_step
 from .upsample import DEPTH_SHARPNESS, MIN_WEIGHT, NORMAL_POWER, BilateralUpsamplePass
-from .vpl_map import VplMapPass
 
 #: far-field resolution as a fraction of the output (it is smooth; ¼ as the blocked IL)
 FAR_FIELD_SCALE = 0.25
@@ -45,9 +44,10 @@ def far_field_shape(settings) -> tuple[int, int]:
 
 
 def far_vpl_evaluations(settings) -> int:
-    """VPLs the far field evaluates per frame: C² per ¼-res pixel."""
+    """Coarse VPLs the far field visits per frame: 2C² per ¼-res pixel (two orientation groups
+    per cluster; an empty group B costs a texture load, not an evaluation)."""
     far = far_field_size(settings.width, settings.height)
-    return far[0] * far[1] * settings.far_size ** 2
+    return far[0] * far[1] * 2 * settings.far_size ** 2
 
 
 class NearUpsamplePass(BilateralUpsamplePass):
@@ -59,13 +59,18 @@ class NearUpsamplePass(BilateralUpsamplePass):
     outputs = (Output(target, "rgba32float", "full"),)
 
 
-class FarVplMapPass(VplMapPass):
-    """The coarse VPL map: 2^Lc×2^Lc RSM texels per VPL (Lc = log2(R / C)), summed flux and area,
-    flux-weighted normal, the position snapped to the block's texel nearest the flux-weighted
-    mean — vpl_downsample.wgsl at another level, as the kernel's VPL map (SNAP_TO_SURFACE)."""
+class FarVplMapPass(ComputePass):
+    """The coarse VPL map, 2C×C: each cluster of q×q texels of the fine VPL map (the one the
+    kernel gathers, ctx.vpls) as up to two VPLs, one per orientation group of its texels'
+    normals (far_vpl_split.wgsl says how and why): summed flux and area, flux-weighted normal,
+    the position snapped to the group's texel nearest its flux-weighted mean."""
 
     name = "far_vpl_map"
-    prefix = "vplfar"
+    shader = "far_vpl_split.wgsl"
+    uses_frame = False
+    bindings = (Texture("fine_position"), Texture("fine_normal"), Texture("fine_flux"),
+                StorageTexture("vpl_position"), StorageTexture("vpl_normal"),
+                StorageTexture("vpl_flux"))
     outputs = (
         Output("vplfar.position", "rgba32float", "far_vpl"),
         Output("vplfar.normal", "rgba32float", "far_vpl"),
@@ -73,8 +78,22 @@ class FarVplMapPass(VplMapPass):
     )
 
     @staticmethod
-    def merge_level(settings) -> int:
-        return (settings.rsm_size // settings.far_size).bit_length() - 1
+    def key(settings):
+        return far_field_shape(settings)
+
+    def constants(self, settings):
+        far_size, cluster = far_field_shape(settings)
+        return {"FAR_SIZE": far_size, "CLUSTER": cluster}
+
+    def record(self, encoder, ctx):
+        t = ctx.textures
+        prefix, _ = ctx.vpls
+        bg = self.bind((ctx.generation, prefix), {
+            "fine_position": t[f"{prefix}.position"], "fine_normal": t[f"{prefix}.normal"],
+            "fine_flux": t[f"{prefix}.flux"], "vpl_position": t["vplfar.position"],
+            "vpl_normal": t["vplfar.normal"], "vpl_flux": t["vplfar.flux"]})
+        far_size = ctx.sizes["far_vpl"][1]
+        self.dispatch(encoder, ctx, bg, far_size, far_size)
 
 
 class FarFieldPass(ComputePass):
@@ -82,7 +101,8 @@ class FarFieldPass(ComputePass):
     shader = "far_field.wgsl"
     # params.size: far-field w, h, full w, h; params.scale: full-res pixels per far-field pixel,
     # d_min², the fine VPL map's side (the one the near-field kernel gathers)
-    bindings = (Uniform("params", IL_PARAMS), Texture("fine_flux"), Texture("far_position"),
+    bindings = (Uniform("params", IL_PARAMS), Texture("fine_flux"), Texture("fine_normal"),
+                Texture("far_position"),
                 Texture("far_normal"), Texture("far_flux_map"), StorageTexture("far_out"))
     outputs = (Output("il.far_lowres", "rgba32float", "far_il"),)
 
@@ -110,6 +130,7 @@ class FarFieldPass(ComputePass):
             rows=[0, 0, 1, 1]))
         bg = self.bind((ctx.generation, prefix), {
             "params": self.params, "fine_flux": t[f"{prefix}.flux"],
+            "fine_normal": t[f"{prefix}.normal"],
             "far_position": t["vplfar.position"], "far_normal": t["vplfar.normal"],
             "far_flux_map": t["vplfar.flux"], "far_out": t["il.far_lowres"]})
         self.dispatch(encoder, ctx, bg, *low_size)

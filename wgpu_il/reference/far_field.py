@@ -6,6 +6,9 @@ inside or outside the kernel.
 - `kernel_weights`  w(t) of every fine texel for one receiver: the nine-block weights in the
                     (K+1)² union, 0 elsewhere (0 everywhere when the receiver has no kernel)
 - `far_fluxes`      Φ_c − Σ_{t∈c} w(t)·Φ_t per cluster and channel (= Φ_c·(1 − w̄_c))
+- `split_clusters`  the coarse VPL map (far_vpl_split.wgsl): up to two orientation groups of
+                    fine texels per cluster, 2C×C
+- `group_fluxes`    Φ_g − Σ_{t∈g} w(t)·Φ_t per group and channel
 - `far_field`       the far-field buffer the GPU pass should produce
 """
 
@@ -48,10 +51,83 @@ def far_fluxes(fine_flux, weights, cluster: int) -> np.ndarray:
     return total - near
 
 
+#: far_vpl_split.wgsl SPLIT_COS: group A holds the texels within 60° of the brightest one's normal
+SPLIT_COS = 0.5
+LUMINANCE = np.array([0.2126, 0.7152, 0.0722])
+
+
+def texel_groups(normals, na, nb, has_b: bool) -> np.ndarray:
+    """far_group: 0 (A) where a normal is at least as near na as nb (or there is no B), else 1."""
+    if not has_b:
+        return np.zeros(len(normals), int)
+    return np.where(normals @ na >= normals @ nb, 0, 1)
+
+
+def split_clusters(fine_vpls, cluster: int):
+    """The 2C×C coarse VPL map from the fine one (position, normal, flux: S×S×4 each): cluster c's
+    group A at [cy, cx], group B at [cy, cx + C]. Returns (position, normal, flux) and, per
+    cluster, (na, nb, has_b) as the far field's group test reads them."""
+    fp, fn, ff = (np.asarray(a, float) for a in fine_vpls)
+    c = fp.shape[0] // cluster
+    pos, nor, flux = (np.zeros((c, 2 * c, 4)) for _ in range(3))
+    for cy in range(c):
+        for cx in range(c):
+            block = (slice(cy * cluster, (cy + 1) * cluster), slice(cx * cluster, (cx + 1) * cluster))
+            p, n, f = (a[block].reshape(-1, 4) for a in (fp, fn, ff))
+            live = p[:, 3] != 0
+            if not live.any():
+                continue
+            p, n, f = p[live], n[live, :3], f[live]
+            w = f[:, :3] @ LUMINANCE
+            seed = n[int(np.argmax(w))]  # the first brightest texel in row order, as the shader
+            in_a = n @ seed >= SPLIT_COS
+
+            def mean_normal(sel, fallback):
+                m = (w[sel, None] * n[sel]).sum(0)
+                length = np.linalg.norm(m)
+                return m / length if length > 0 else fallback
+
+            na, nb, has_b = mean_normal(in_a, seed), mean_normal(~in_a, -seed), bool((~in_a).any())
+            groups = texel_groups(n, na, nb, has_b)
+            for g, normal in ((0, na), (1, nb)):
+                out = (cy, cx + g * c)
+                nor[out][:3] = normal
+                sel = groups == g
+                if not sel.any():
+                    continue
+                ws = w[sel]
+                mean = ((ws[:, None] * p[sel, :3]).sum(0) / ws.sum() if ws.sum() > 0
+                        else p[sel, :3].mean(0))
+                members = p[sel, :3]
+                pos[out] = [*members[np.argmin(((members - mean) ** 2).sum(1))], 1.0]
+                flux[out] = f[sel].sum(0)
+    return pos, nor, flux
+
+
+def group_fluxes(fine_vpls, coarse_normal, coarse_position, weights, cluster: int) -> np.ndarray:
+    """C×2C×3: each group's flux less what the kernel gathers of its fine texels (the group of a
+    texel by texel_groups with the cluster's stored normals, as common/far_field.wgsl)."""
+    fp, fn, ff = (np.asarray(a, float) for a in fine_vpls)
+    c = fp.shape[0] // cluster
+    out = np.zeros((c, 2 * c, 3))
+    for cy in range(c):
+        for cx in range(c):
+            block = (slice(cy * cluster, (cy + 1) * cluster), slice(cx * cluster, (cx + 1) * cluster))
+            n, f, w = fn[block][..., :3].reshape(-1, 3), ff[block][..., :3].reshape(-1, 3), weights[block].ravel()
+            live = fp[block][..., 3].ravel() != 0
+            has_b = coarse_position[cy, cx + c, 3] != 0
+            groups = texel_groups(n, coarse_normal[cy, cx, :3], coarse_normal[cy, cx + c, :3], has_b)
+            for g in (0, 1):
+                sel = live & (groups == g)
+                out[cy, cx + g * c] = ((1 - w[sel, None]) * f[sel]).sum(0)
+    return out
+
+
 def far_field(gbuffer_position, gbuffer_normal, fine_vpls, coarse_vpls, clip_from_world,
               k: int, d_min: float, scale: float = 0.25) -> np.ndarray:
     """The far field (low-res H×W×3 irradiance) at `scale` of the G-buffer's size.
-    fine_vpls / coarse_vpls: (position, normal, flux) read back, S×S×4 and C×C×4."""
+    fine_vpls / coarse_vpls: (position, normal, flux) read back, S×S×4 and C×2C×4 (the GPU's
+    coarse map, whose groups split_clusters checks separately)."""
     full_h, full_w = gbuffer_position.shape[:2]
     low_w, low_h = il_size((full_w, full_h), scale)
     size, c = fine_vpls[0].shape[0], coarse_vpls[0].shape[0]
@@ -67,7 +143,7 @@ def far_field(gbuffer_position, gbuffer_normal, fine_vpls, coarse_vpls, clip_fro
             x, n = pos[:3], gbuffer_normal[py, px, :3].astype(float)
             t0, sub, valid = kernel_anchor(clip_from_world, size, x)
             w = kernel_weights(t0, sub, valid, k, size)
-            phi = np.maximum(far_fluxes(fine_vpls[2], w, size // c), 0.0)
+            phi = group_fluxes(fine_vpls, cn, cp, w, size // c)
             out[qy, qx] = vpl_irradiance(x, n, cp[live][:, :3], cn[live][:, :3], phi[live],
                                          d_min, cf[live][:, 3]).sum(0)
     return out

@@ -1,0 +1,165 @@
+// The hybrid gather's coarse VPL map, split by orientation (docs/VPL_FORM_FACTOR.md "2. Hybrid
+// gather"): each cluster of CLUSTER×CLUSTER texels of the fine VPL map (the one the near-field
+// kernel gathers) becomes up to two coarse VPLs, one per group of its texels' normals. Group A
+// is every texel no further than acos(SPLIT_COS) from the normal of the cluster's brightest
+// texel, group B the rest; then each texel goes to the group whose (flux-weighted mean) normal it
+// is nearer (far_group in common/far_field.wgsl, the same test the far field's kernel
+// subtraction uses, so each group's Φ_g − Σ_{t∈g} w(t)Φ_t ≥ 0 exactly).
+//
+// Why: one VPL per cluster merges the floor and the wall at their junction into one normal half
+// way between them, which faces neither: on the Cornell floor the 16² far field had 64–86 % of
+// what its fine texels give (the floor's bottom-third share 66.6 % shadowed against 81 % for the
+// full gather); split, 85–94 %. Only clusters that straddle an edge get a B (25 of the Cornell
+// box's 206 lit clusters at 16²), so it adds few VPLs.
+//
+// Layout: output texel (cx, cy) is cluster c's group A, (cx + FAR_SIZE, cy) its group B;
+// position.w = 0 marks an empty group. Each VPL: flux and area summed, normal the flux-weighted
+// mean of its group's, position its group's texel nearest the group's flux-weighted mean.
+#include <layouts>
+#include <bindings>
+#include "common/rsm_kernel.wgsl"
+#include "common/far_field.wgsl"
+
+override WORKGROUP: u32 = 8;
+// cos of the widest angle between a texel's normal and the seed's within group A: 60° (0.5)
+// recovered the most of the split's gain on the Cornell floor (0.8 and 0.95 a little less)
+override SPLIT_COS: f32 = 0.5;
+
+struct Group {
+    flux: vec3f,
+    area: f32,
+    weighted_position: vec3f,
+    weighted_normal: vec3f,
+    weight: f32,
+    count: u32,
+}
+
+fn luminance(phi: vec3f) -> f32 {
+    return dot(phi, vec3f(0.2126, 0.7152, 0.0722));
+}
+
+fn empty_group() -> Group {
+    return Group(vec3f(0.0), 0.0, vec3f(0.0), vec3f(0.0), 0.0, 0u);
+}
+
+fn mean_normal(g: Group, fallback: vec3f) -> vec3f {
+    let len = length(g.weighted_normal);
+    return select(fallback, g.weighted_normal / len, len > 0.0);
+}
+
+fn store_group(out: vec2i, g: Group, normal: vec3f, base: vec2i, group: u32, na: vec3f,
+               nb: vec3f, has_b: bool) {
+    // the normal is kept even for an empty group: the far field's group test reads both
+    textureStore(vpl_normal, out, vec4f(normal, 0.0));
+    if (g.count == 0u) {
+        textureStore(vpl_position, out, vec4f(0.0));
+        textureStore(vpl_flux, out, vec4f(0.0));
+        return;
+    }
+    var mean = g.weighted_position / max(g.weight, 1e-30);
+    if (g.weight <= 0.0) {
+        mean = g.weighted_position / f32(g.count);  // unlit texels only: their plain mean
+    }
+    // snap onto the group's texel nearest the mean (vpl_downsample.wgsl SNAP_TO_SURFACE says why)
+    let q = i32(CLUSTER);
+    var nearest = 3.4e38;
+    var snapped = mean;
+    for (var y = 0; y < q; y++) {
+        for (var x = 0; x < q; x++) {
+            let t = base + vec2i(x, y);
+            let p = textureLoad(fine_position, t, 0);
+            if (p.w == 0.0 || far_group(textureLoad(fine_normal, t, 0).xyz, na, nb, has_b) != group) {
+                continue;
+            }
+            let d = dot(p.xyz - mean, p.xyz - mean);
+            if (d < nearest) {
+                nearest = d;
+                snapped = p.xyz;
+            }
+        }
+    }
+    textureStore(vpl_position, out, vec4f(snapped, 1.0));
+    textureStore(vpl_flux, out, vec4f(g.flux, g.area));
+}
+
+@compute @workgroup_size(WORKGROUP, WORKGROUP)
+fn main(@builtin(global_invocation_id) id: vec3u) {
+    if (id.x >= FAR_SIZE || id.y >= FAR_SIZE) {
+        return;
+    }
+    let q = i32(CLUSTER);
+    let base = vec2i(id.xy) * q;
+    // 1. the seed: the brightest texel's normal
+    var seed = vec3f(0.0);
+    var brightest = -1.0;
+    for (var y = 0; y < q; y++) {
+        for (var x = 0; x < q; x++) {
+            let t = base + vec2i(x, y);
+            if (textureLoad(fine_position, t, 0).w == 0.0) {
+                continue;
+            }
+            let w = luminance(textureLoad(fine_flux, t, 0).rgb);
+            if (w > brightest) {
+                brightest = w;
+                seed = textureLoad(fine_normal, t, 0).xyz;
+            }
+        }
+    }
+    // 2. the groups' mean normals by the seed's cone
+    var a = empty_group();
+    var b = empty_group();
+    for (var y = 0; y < q; y++) {
+        for (var x = 0; x < q; x++) {
+            let t = base + vec2i(x, y);
+            if (textureLoad(fine_position, t, 0).w == 0.0) {
+                continue;
+            }
+            let n = textureLoad(fine_normal, t, 0).xyz;
+            let w = luminance(textureLoad(fine_flux, t, 0).rgb);
+            if (dot(n, seed) >= SPLIT_COS) {
+                a.weighted_normal += w * n;
+                a.count++;
+            } else {
+                b.weighted_normal += w * n;
+                b.count++;
+            }
+        }
+    }
+    let na = mean_normal(a, seed);
+    let has_b = b.count > 0u;
+    let nb = mean_normal(b, -seed);
+    // 3. every texel to the nearer group's normal: the groups the far field subtracts by
+    a = empty_group();
+    b = empty_group();
+    for (var y = 0; y < q; y++) {
+        for (var x = 0; x < q; x++) {
+            let t = base + vec2i(x, y);
+            let p = textureLoad(fine_position, t, 0);
+            if (p.w == 0.0) {
+                continue;
+            }
+            let n = textureLoad(fine_normal, t, 0).xyz;
+            let texel = textureLoad(fine_flux, t, 0);
+            let w = luminance(texel.rgb);
+            var g = empty_group();
+            if (far_group(n, na, nb, has_b) == 0u) {
+                g = a;
+            } else {
+                g = b;
+            }
+            g.flux += texel.rgb;
+            g.area += texel.w;
+            g.weighted_position += w * p.xyz;
+            g.weight += w;
+            g.count++;
+            if (far_group(n, na, nb, has_b) == 0u) {
+                a = g;
+            } else {
+                b = g;
+            }
+        }
+    }
+    let out = vec2i(id.xy);
+    store_group(out, a, na, base, 0u, na, nb, has_b);
+    store_group(out + vec2i(i32(FAR_SIZE), 0), b, nb, base, 1u, na, nb, has_b);
+}
