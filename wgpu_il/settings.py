@@ -98,7 +98,11 @@ class RenderSettings:
     #: light's view and walls, boxes and floor exchange light; L = 0 gathers raw RSM texels,
     #: which at R = 256 reaches only ~6% of the view (light barely leaves its own surface).
     #: L = 3 reaches further but its 64×-flux VPLs show as blotches near receivers.
-    vpl_level: int = 2
+    #: None: 2, and 1 for il="hybrid" (`vpl_map_level`), whose far field reaches what the
+    #: kernel does not: at L = 2 its 4×4-texel VPLs merge a floor and a wall at their junction
+    #: into one normal facing neither (against the path tracer, hybrid + grid shadows: Cornell
+    #: bottom third 89 % at L = 2, 94 % at L = 1; occluder top third 90 % and 99 %)
+    vpl_level: int | None = None
     #: il="hybrid": coarse VPLs per side C of the far field (C² clusters over the whole light's
     #: view, each R/C RSM texels on a side). 16: 256 VPLs per ¼-res pixel. At 32 the far field
     #: took 0.42 ms on an H200 at 1280×1024 (IL + upsampling 0.74 ms, over the 0.6 ms budget) and
@@ -218,6 +222,8 @@ class RenderSettings:
         for name in ("width", "height", "rsm_size", "kernel", "pcf_radius", "vpl_level",
                      "far_vpls"):
             v = getattr(self, name)
+            if name == "vpl_level" and v is None:
+                continue
             if not isinstance(v, int) or isinstance(v, bool):
                 raise SettingsError(f"{name} must be an integer, got {v!r}")
         if self.width < 1 or self.height < 1:
@@ -230,13 +236,13 @@ class RenderSettings:
             raise SettingsError(f"kernel size K must be odd and ≥ 1, got {self.kernel}")
         if self.kernel > self.rsm_size:
             raise SettingsError(f"kernel size K={self.kernel} exceeds the RSM size {self.rsm_size}")
-        if self.vpl_level < 0 or self.rsm_size % (1 << self.vpl_level):
-            raise SettingsError(f"vpl_level {self.vpl_level} must be ≥ 0 and 2^level must divide "
+        if self.vpl_map_level < 0 or self.rsm_size % (1 << self.vpl_map_level):
+            raise SettingsError(f"vpl_level {self.vpl_map_level} must be ≥ 0 and 2^level must divide "
                                 f"rsm_size {self.rsm_size}")
         if self.il in ("kernel", "naive4", "hybrid") and self.kernel > self.vpl_size:
             raise SettingsError(
                 f"kernel size K={self.kernel} exceeds the VPL map ({self.vpl_size}² texels = "
-                f"rsm_size {self.rsm_size} / 2^vpl_level {self.vpl_level}); lower vpl_level or K")
+                f"rsm_size {self.rsm_size} / 2^vpl_level {self.vpl_map_level}); lower vpl_level or K")
         if not 1 <= self.far_vpls <= 128 or self.far_vpls & (self.far_vpls - 1):
             raise SettingsError(f"far_vpls must be a power of two in 1..128, got {self.far_vpls}")
         if not 0 <= self.pcf_radius <= 4:
@@ -281,8 +287,16 @@ class RenderSettings:
         return min(self.far_vpls, self.vpl_size)
 
     @property
+    def vpl_map_level(self) -> int:
+        """L of the VPL map the kernel gathers: vpl_level, or by default 1 for il="hybrid" and
+        2 otherwise (vpl_level says why)."""
+        if self.vpl_level is not None:
+            return self.vpl_level
+        return 1 if self.il == "hybrid" else 2
+
+    @property
     def vpl_size(self) -> int:
-        return self.rsm_size >> self.vpl_level
+        return self.rsm_size >> self.vpl_map_level
 
     @property
     def il_size(self) -> tuple[int, int]:

@@ -10,7 +10,7 @@ from .base import ComputePass, Output
 
 def vpl_map_on(settings) -> bool:
     """The kernel gathers from a merged level (the full gather reads the RSM itself)."""
-    return settings.il in ("kernel", "naive4", "hybrid") and settings.vpl_level > 0
+    return settings.il in ("kernel", "naive4", "hybrid") and settings.vpl_map_level > 0
 
 
 class VplMapPass(ComputePass):
@@ -38,7 +38,7 @@ class VplMapPass(ComputePass):
     @staticmethod
     def merge_level(settings) -> int:
         """L: 2^L×2^L RSM texels per merged VPL."""
-        return settings.vpl_level
+        return settings.vpl_map_level
 
     def __init__(self, gpu, settings, light_kind=None):
         super().__init__(gpu, settings)

@@ -31,7 +31,7 @@ def hud_lines(viewer, timings: bool = True) -> list[str]:
                  f"{s.width}x{s.height} of {cw}x{ch}")
     view = viewer.effective_view()
     lines.append(f"view: {view}" + ("" if view == viewer.view else f" ({viewer.view} not produced)"))
-    il = "off" if s.il == "off" else f"{s.il} K={s.kernel} L={s.vpl_level} scale {s.il_scale:g}"
+    il = "off" if s.il == "off" else f"{s.il} K={s.kernel} L={s.vpl_map_level} scale {s.il_scale:g}"
     lines.append(f"IL {il}")
     n = grid_value(viewer.renderer)
     # the grid N of a structure built on a grid (its setup has one: grid, occupancy)
