@@ -294,21 +294,29 @@ def test_cli_reference_errors_are_one_line(capsys, argv, message):
 #: may not grow, energy shares may not move further from 100 %. After an improvement, tighten
 #: the figures here (and rerun examples/fidelity_table.py).
 RECORDED = {
-    # the default: the kernel as near field + the coarse VPLs as far field; without indirect
-    # shadows it has the light the boxes would block (113 % of the reference's energy)
-    # (far_vpls = 16; at 32: indirect 0.147, thirds 1.115 / 1.190 / 1.092)
-    ("cornell", "hybrid"): {"direct_rel_rmse": 0.0297, "indirect_rel_rmse": 0.1553, "whole": 1.134,
-                            "top": 1.138, "middle": 1.172, "bottom": 1.071, "ceiling": 1.135},
+    # the default: the kernel as near field (VPL level 1) + the coarse VPLs as far field (two
+    # orientation groups per cluster), indirect shadows "auto" (the grid here), one in four weak
+    # far VPLs traced: issue 13's targets are ≥ 90 % in every third and indirect rel. RMSE ≤ 0.25
+    ("cornell", "default"): {"direct_rel_rmse": 0.0297, "indirect_rel_rmse": 0.078, "whole": 0.9992,
+                             "top": 1.0337, "middle": 0.981, "bottom": 0.9315, "ceiling": 1.0397},
+    # the same without indirect shadows: it has the light the boxes would block (114 %)
+    ("cornell", "hybrid"): {"direct_rel_rmse": 0.0297, "indirect_rel_rmse": 0.1473, "whole": 1.1399,
+                            "top": 1.1228, "middle": 1.1815, "bottom": 1.1304, "ceiling": 1.1078},
     ("cornell", "kernel"): {"direct_rel_rmse": 0.0297, "indirect_rel_rmse": 0.9055, "whole": 0.1887,
                             "top": 0.0, "middle": 0.1933, "bottom": 0.6847, "ceiling": 0.0},
     ("cornell", "full-grid"): {"direct_rel_rmse": 0.0297, "indirect_rel_rmse": 0.0661,
                                "whole": 0.9766, "top": 0.9952, "middle": 0.9781, "bottom": 0.9251,
                                "ceiling": 0.995},
-    # "shadow" left out: the default traces no indirect shadows, and the floor behind the blocker
-    # keeps ~400× the reference's (tiny) indirect light there
-    ("occluder", "hybrid"): {"direct_rel_rmse": 0.0004, "indirect_rel_rmse": 0.5152,
-                             "whole": 1.364, "top": 0.949, "middle": 0.972, "bottom": 1.705,
-                             "clear": 0.993},
+    # "shadow": the floor behind the blocker keeps 6.6× the reference's (tiny) indirect light
+    # (the blocked IL is traced at ¼ resolution and blurred, smearing the shadow's edge into it)
+    ("occluder", "default"): {"direct_rel_rmse": 0.0004, "indirect_rel_rmse": 0.083, "whole": 0.9872,
+                              "top": 0.9918, "middle": 0.9675, "bottom": 1.0038, "shadow": 6.64,
+                              "clear": 1.0018},
+    # "shadow" left out: without indirect shadows the floor behind the blocker keeps ~400× the
+    # reference's (tiny) indirect light there
+    ("occluder", "hybrid"): {"direct_rel_rmse": 0.0004, "indirect_rel_rmse": 0.5227,
+                             "whole": 1.3807, "top": 0.9918, "middle": 0.988, "bottom": 1.7215,
+                             "clear": 1.0018},
     ("occluder", "kernel"): {"direct_rel_rmse": 0.0004, "indirect_rel_rmse": 0.9047,
                              "whole": 0.0828, "top": 0.0, "middle": 0.182, "bottom": 0.0,
                              "shadow": 0.0, "clear": 0.0},
@@ -318,8 +326,21 @@ RECORDED = {
                                 "shadow": 6.0203, "clear": 0.9978},
 }
 MARGIN = 0.01
-SETTINGS = {"hybrid": {"il": "hybrid"}, "kernel": {"il": "kernel"},
+#: "default" is every default setting; the others pin their shadows so that a change of the
+#: default indirect shadows does not move them
+SETTINGS = {"default": {}, "hybrid": {"il": "hybrid", "shadows": "off"},
+            "kernel": {"il": "kernel", "shadows": "off"},
             "full-grid": {"il": "full", "rsm_size": 128, "shadows": "grid"}}
+
+
+def test_default_meets_issue_13_targets():
+    """The recorded default figures meet the issue's targets on both scenes (the regression
+    test below keeps the renderer at them): ≥ 90 % of the reference's one-bounce energy in every
+    third, indirect rel. RMSE ≤ 0.25, direct rel. RMSE ≤ 0.03."""
+    for scene_name in ("cornell", "occluder"):
+        r = RECORDED[(scene_name, "default")]
+        assert r["indirect_rel_rmse"] <= 0.25 - MARGIN and r["direct_rel_rmse"] <= 0.03
+        assert min(r[t] for t in ("top", "middle", "bottom")) >= 0.9 + MARGIN, scene_name
 
 
 @pytest.fixture(scope="module")

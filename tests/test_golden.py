@@ -16,9 +16,13 @@ FAILURES = Path(__file__).parent / "_failures"
 
 CASES = {
     "cornell_direct": ("cornell", dict(il="off")),
-    "cornell_kernel": ("cornell", dict(il="kernel", kernel=7, rsm_size=64, vpl_level=1)),
-    "cornell_default": ("cornell", dict()),  # il="hybrid", 256² RSM, 1024² shadow map
-    "occluder_kernel": ("occluder", dict(il="kernel", kernel=7, rsm_size=64, vpl_level=1)),
+    # the kernel cases pin shadows="off" (the default became "auto"): they show the gather alone
+    "cornell_kernel": ("cornell", dict(il="kernel", kernel=7, rsm_size=64, vpl_level=1,
+                                       shadows="off")),
+    # il="hybrid", 256² RSM, 1024² shadow map, indirect shadows "auto" (the grid here)
+    "cornell_default": ("cornell", dict()),
+    "occluder_kernel": ("occluder", dict(il="kernel", kernel=7, rsm_size=64, vpl_level=1,
+                                         shadows="off")),
 }
 
 

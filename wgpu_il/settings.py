@@ -122,13 +122,29 @@ class RenderSettings:
     #: the patch it stands for (R_j² = A_j/π, docs/VPL_FORM_FACTOR.md), which is already
     #: bounded as d → 0, so no clamp is needed: 0. (The old point form needed 5 cm.)
     d_min: float = setting(0.0, flag="--d-min", help="VPL distance clamp in metres (default %(default)s)")
-    #: indirect shadows: "off" or a registered structure (shadow_modes(); "brute": the reference)
+    #: indirect shadows: "off", a registered structure (shadow_modes(); "brute": the reference)
+    #: or "auto" (the grid below AUTO_BVH_MIN_TRIANGLES blocker triangles, the BVH from there,
+    #: passes/structures/bvh.py). "auto" by default: without indirect shadows light leaks
+    #: behind blockers (against the path tracer the occluder's bottom third got 172 % of the
+    #: bounced light and indirect rel. RMSE 0.52; with them 100 % and 0.083, docs/FIDELITY.md)
     shadows: str = setting(
-        "off", flag="--shadows", choices=shadow_modes,
+        "auto", flag="--shadows", choices=shadow_modes,
         help="indirect shadows: a 3D grid of triangle lists, a light-space 2D map of triangle lists "
              "(plain or depth-bucketed), an occupancy-only grid (approximate), every triangle per "
              "segment (the reference), or none (default %(default)s; docs/SHADOW_STRUCTURES.md "
              "compares them)")
+    #: il="hybrid" with indirect shadows: the far field's weak coarse VPLs (below twice the mean
+    #: far contribution of their chunk, passes/blocked.py FAR_IMPORTANCE) are traced one in S,
+    #: interleaved over the coarse map and the pixels (the 5×5 blur mixes neighbours' subsets),
+    #: and the untraced ones are blocked in the ratio of the traced weak ones; 1 traces every
+    #: one. Far segments are long (7–8 grid steps each against the kernel's 3–4) and were two
+    #: thirds of the hybrid's. Cornell / occluder at 256², grid: S = 4 traces 48 % / 42 % of the
+    #: segments of S = 1 at indirect rel. RMSE 0.078 / 0.083 (S = 1: 0.077 / 0.083; S = 8:
+    #: 0.081 / 0.089)
+    far_shadow_stride: int = setting(
+        4, flag="--far-shadow-stride", metavar="S",
+        help="--il hybrid with indirect shadows: trace one in S of the far field's weak VPLs, the "
+             "rest blocked in their ratio (1: all; default %(default)s)")
     #: grid cells per axis N (N³ cells); None: automatic. The triangle-list grid takes
     #: N ≈ 1.5·∛(blocker triangles), 8…128 (8…32 on a CPU adapter such as lavapipe), where a
     #: segment's cell steps and triangle tests cost about the same (passes/structures/base.py,
@@ -220,7 +236,7 @@ class RenderSettings:
                 raise SettingsError(f"{name} must be one of {list(options)}, got {getattr(self, name)!r}")
 
         for name in ("width", "height", "rsm_size", "kernel", "pcf_radius", "vpl_level",
-                     "far_vpls"):
+                     "far_vpls", "far_shadow_stride"):
             v = getattr(self, name)
             if name == "vpl_level" and v is None:
                 continue
@@ -243,6 +259,8 @@ class RenderSettings:
             raise SettingsError(
                 f"kernel size K={self.kernel} exceeds the VPL map ({self.vpl_size}² texels = "
                 f"rsm_size {self.rsm_size} / 2^vpl_level {self.vpl_map_level}); lower vpl_level or K")
+        if not 1 <= self.far_shadow_stride <= 64:
+            raise SettingsError(f"far_shadow_stride must be in 1..64, got {self.far_shadow_stride}")
         if not 1 <= self.far_vpls <= 128 or self.far_vpls & (self.far_vpls - 1):
             raise SettingsError(f"far_vpls must be a power of two in 1..128, got {self.far_vpls}")
         if not 0 <= self.pcf_radius <= 4:

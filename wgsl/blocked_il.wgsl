@@ -19,6 +19,14 @@
 #include <structure>
 
 override WORKGROUP: u32 = 8;
+// il="hybrid": one in FAR_TRACE_STRIDE of the far field's weak VPLs is traced (1: all of them);
+// a far VPL is weak below FAR_IMPORTANCE × the chunk's mean far contribution (passes/blocked.py)
+override FAR_TRACE_STRIDE: u32 = 1u;
+override FAR_IMPORTANCE: f32 = 1.0;
+
+fn luminance(e: vec3f) -> f32 {
+    return dot(e, vec3f(0.2126, 0.7152, 0.0722));
+}
 
 struct Vpl {
     irradiance: vec3f,
@@ -93,6 +101,27 @@ fn trace_pixel(id: vec3u) -> PixelTrace {
     let last = min(first + blocked.vpls.y, blocked.vpls.x);
     var v = first;
     let kernel_vpls = (KERNEL_SIZE + 1u) * (KERNEL_SIZE + 1u);
+    // hybrid: the far field's weak VPLs (below FAR_IMPORTANCE × the chunk's mean far
+    // contribution) are traced one in FAR_TRACE_STRIDE, interleaved over the coarse map and
+    // the pixels; the untraced ones are taken as blocked in the ratio of the traced weak ones
+    var far_mean = 0.0;
+    let thin_far = IL_MODE == IL_HYBRID && FAR_TRACE_STRIDE > 1u && last > kernel_vpls;
+    if (thin_far) {
+        var total = 0.0;
+        var count = 0.0;
+        for (var u = max(first, kernel_vpls); u < last; u++) {
+            let l = luminance(load_far_vpl(x, n, u - kernel_vpls, k).irradiance);
+            if (l > 0.0) {
+                total += l;
+                count += 1.0;
+            }
+        }
+        far_mean = total / max(count, 1.0);
+    }
+    let parity = (id.x + id.y) % FAR_TRACE_STRIDE;
+    var weak_traced = vec3f(0.0);
+    var weak_blocked = vec3f(0.0);
+    var weak_skipped = vec3f(0.0);
     if (IL_MODE == IL_FULL || IL_MODE == IL_HYBRID || k.valid) {
         for (; v < last; v++) {
             let ij = vec2i(i32(v % blocked.vpls.w), i32(v / blocked.vpls.w));
@@ -106,16 +135,26 @@ fn trace_pixel(id: vec3u) -> PixelTrace {
                 w = select(0.0, w, k.valid);
             }
             var vpl: Vpl;
+            var weak = false;
             if (IL_MODE == IL_HYBRID && v >= kernel_vpls) {
                 // the far field: coarse VPL v − (K+1)², weighted inside load_far_vpl
                 vpl = load_far_vpl(x, n, v - kernel_vpls, k);
                 w = 1.0;
+                weak = thin_far && luminance(vpl.irradiance) < FAR_IMPORTANCE * far_mean;
             } else {
                 vpl = load_vpl(x, n, texel);
             }
             let e = w * vpl.irradiance;
             if (all(e == vec3f(0.0))) {
                 continue;  // no contribution: nothing to block
+            }
+            if (weak) {
+                let c = far_vpl_index(v - kernel_vpls).cluster;
+                if (u32(c.x + c.y) % FAR_TRACE_STRIDE != parity) {
+                    weak_skipped += e;
+                    continue;
+                }
+                weak_traced += e;
             }
             r.segments++;
             let tr = trace_segment(receiver, vpl.position + offset * vpl.normal);
@@ -126,10 +165,16 @@ fn trace_pixel(id: vec3u) -> PixelTrace {
             r.complete = r.complete && tr.complete;
             if (tr.blocked) {
                 r.sum += e;
+                if (weak) {
+                    weak_blocked += e;
+                }
             }
         }
         r.complete = r.complete && v == last;
     }
+    let ratio = select(vec3f(0.0), weak_blocked / max(weak_traced, vec3f(1e-30)),
+                       weak_traced > vec3f(0.0));
+    r.sum += weak_skipped * ratio;
     return r;
 }
 

@@ -41,6 +41,12 @@ VPL_CHUNK = 64
 #: are lifted off their surfaces along the normals already (BlockedParams lift.x, the structure's `offset`); this only
 #: rejects the surfaces themselves where the lift is lost to rounding (0.1 mm on a 1 m segment)
 EPS_T = 1e-4
+#: il="hybrid", far_shadow_stride > 1: a far VPL is weak, and traced one in far_shadow_stride
+#: (interleaved over the coarse map and the pixels, the rest blocked in the traced ones' ratio),
+#: below this many times the mean far contribution of its chunk of VPLs. Cornell and occluder
+#: at 256², grid, stride 4 (settings.py): 1.0 cut 44 % / 46 % of the segments, 2.0 52 % / 58 %,
+#: with indirect rel. RMSE 0.077 → 0.078 and 0.083 → 0.083 either way
+FAR_IMPORTANCE = 2.0
 #: the bind group of the trace's structure (its trace_bindings)
 STRUCTURE_GROUP = 2
 #: group 0 of blocked_il.wgsl
@@ -66,12 +72,13 @@ class BlockedLightPass(Pass):
     @staticmethod
     def key(settings):
         """il="hybrid" adds the far field's C and q (coarse VPLs per side, fine texels per coarse
-        VPL side): its segments are the kernel's (K+1)² then the C²."""
+        VPL side) and far_shadow_stride: its segments are the kernel's (K+1)² then the 2C²."""
         far = far_field_shape(settings) if settings.il == "hybrid" else (1, 1)
-        return (settings.il, settings.kernel, settings.shadows, *far)
+        stride = settings.far_shadow_stride if settings.il == "hybrid" else 1
+        return (settings.il, settings.kernel, settings.shadows, *far, stride)
 
     def __init__(self, gpu, settings, light_kind=None):
-        il_mode, kernel_size, structure, far_size, cluster = self.key(settings)
+        il_mode, kernel_size, structure, far_size, cluster, stride = self.key(settings)
         self.far_size = far_size
         self.gpu = gpu
         self.device = d = gpu.device
@@ -82,7 +89,8 @@ class BlockedLightPass(Pass):
             d, "blocked_il.wgsl", {0: BINDINGS, FRAME_GROUP: FRAME, STRUCTURE_GROUP: cls.trace_group()},
             ["trace", "resolve"], includes={"structure": cls.trace_shader}, WORKGROUP=WORKGROUP,
             IL_MODE=IL_MODES[il_mode], KERNEL_SIZE=kernel_size, LIST_CHUNK=LIST_CHUNK, EPS_T=EPS_T,
-            FAR_SIZE=far_size, CLUSTER=cluster)
+            FAR_SIZE=far_size, CLUSTER=cluster, FAR_TRACE_STRIDE=stride,
+            FAR_IMPORTANCE=FAR_IMPORTANCE)
         self.il_params = g.uniform_buffer(d, IL_PARAMS, "blocked IL params")
         self.params = g.uniform_buffer(d, BLOCKED_PARAMS, "blocked params")
         self.stats = d.create_buffer(label="blocked stats", size=48, usage=wgpu.BufferUsage.STORAGE
