@@ -63,6 +63,13 @@ def texel_groups(normals, na, nb, has_b: bool) -> np.ndarray:
     return np.where(normals @ na >= normals @ nb, 0, 1)
 
 
+def _mean_normal(w, normals, sel, fallback):
+    """The flux-weighted mean normal of the selected texels, unit length (fallback if 0)."""
+    m = (w[sel, None] * normals[sel]).sum(0)
+    length = np.linalg.norm(m)
+    return m / length if length > 0 else fallback
+
+
 def split_clusters(fine_vpls, cluster: int):
     """The 2C×C coarse VPL map from the fine one (position, normal, flux: S×S×4 each): cluster c's
     group A at [cy, cx], group B at [cy, cx + C]. Returns (position, normal, flux) and, per
@@ -82,12 +89,8 @@ def split_clusters(fine_vpls, cluster: int):
             seed = n[int(np.argmax(w))]  # the first brightest texel in row order, as the shader
             in_a = n @ seed >= SPLIT_COS
 
-            def mean_normal(sel, fallback):
-                m = (w[sel, None] * n[sel]).sum(0)
-                length = np.linalg.norm(m)
-                return m / length if length > 0 else fallback
-
-            na, nb, has_b = mean_normal(in_a, seed), mean_normal(~in_a, -seed), bool((~in_a).any())
+            na = _mean_normal(w, n, in_a, seed)
+            nb, has_b = _mean_normal(w, n, ~in_a, -seed), bool((~in_a).any())
             groups = texel_groups(n, na, nb, has_b)
             for g, normal in ((0, na), (1, nb)):
                 out = (cy, cx + g * c)
