@@ -34,9 +34,12 @@ from wgpu_il.views import srgb_encode, to_uint8
 #: the full gather reads every RSM texel for every pixel: a 128² RSM (16,384 VPLs) keeps it
 #: affordable on lavapipe, as the issue measured it
 FULL = {"il": "full", "rsm_size": 128}
-ROWS = ([({"il": mode} if mode != "full" else dict(FULL), "off")
-         for mode in ("hybrid", "kernel", "naive4", "full", "off")]
-        + [({"il": "hybrid"}, "grid")]
+#: the default first: hybrid with shadows="auto" (the grid in both scenes); every other row names
+#: its shadows, so that "off" rows show the gathers alone
+ROWS = ([({"il": "hybrid"}, "auto")]
+        + [({"il": mode} if mode != "full" else dict(FULL), "off")
+           for mode in ("hybrid", "kernel", "naive4", "full", "off")]
+        + [({"il": "hybrid"}, "grid"), ({"il": "hybrid", "far_shadow_stride": 1}, "grid")]
         + [({"il": "kernel"}, s) for s in ("grid", "lightmap", "occupancy", "brute")]
         + [(dict(FULL), s) for s in ("grid", "occupancy", "brute")])
 #: rows left out unless --all: the light map under the full gather took 1,009 s on lavapipe for
@@ -44,10 +47,10 @@ ROWS = ([({"il": mode} if mode != "full" else dict(FULL), "off")
 #: image (the same figures to the last digit when measured)
 SLOW_ROWS = [(dict(FULL), "lightmap")]
 #: (label, settings) of the rows drawn as pictures
-PICTURES = (("hybrid", {"il": "hybrid"}), ("kernel", {"il": "kernel"}),
+PICTURES = (("hybrid", {"il": "hybrid", "shadows": "auto"}), ("kernel", {"il": "kernel"}),
             ("full-grid", dict(FULL, shadows="grid")))
 #: --quick: the default (hybrid), the kernel and the full gather with grid shadows only
-QUICK_ROWS = [({"il": "hybrid"}, "off"), ({"il": "kernel"}, "off"), (dict(FULL), "grid")]
+QUICK_ROWS = [({"il": "hybrid"}, "auto"), ({"il": "kernel"}, "off"), (dict(FULL), "grid")]
 BEGIN, END = "<!-- fidelity-table -->", "<!-- /fidelity-table -->"
 
 
@@ -74,6 +77,11 @@ def _percentile(a: np.ndarray, valid: np.ndarray) -> float:
 
 def _label(settings: dict, shadows: str) -> tuple[str, str]:
     il = settings["il"] + (f" (RSM {settings['rsm_size']}²)" if "rsm_size" in settings else "")
+    if "far_shadow_stride" in settings:
+        il += ", every far VPL traced" if settings["far_shadow_stride"] == 1 else \
+            f", far stride {settings['far_shadow_stride']}"
+    if (settings, shadows) == ({"il": "hybrid"}, "auto"):
+        il += " (default)"
     return il, shadows
 
 
@@ -117,7 +125,8 @@ def _defaults() -> dict:
     from wgpu_il.settings import RenderSettings
 
     d = RenderSettings()
-    return {"il": d.il, "rsm_size": d.rsm_size, "shadows": d.shadows}
+    return {"il": d.il, "rsm_size": d.rsm_size, "shadows": d.shadows,
+            "far_shadow_stride": d.far_shadow_stride}
 
 
 def _pct(v: float) -> str:
