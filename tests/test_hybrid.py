@@ -82,7 +82,8 @@ def test_partition_of_unity():
 def test_hybrid_has_the_full_gathers_energy():
     """On the Cornell box the kernel alone gathers a fraction of the light (its 16² VPLs of the
     64² map reach ~1/16 of the view: 0 %, 12 %, 53 % of the full gather by third at 96²); near +
-    far has the full gather's energy in every third (measured 1.016, 0.991, 0.930). The bottom
+    far (level 1, split clusters) has the full gather's energy in every third (measured 1.023,
+    0.976, 0.956; level 2 with one VPL per cluster: 1.016, 0.991, 0.930). The bottom
     third's loss comes from merging RSM texels at all, not from the far field's 8×8 clusters
     (before snapping VPLs onto surfaces the far field had 0.89 of full − kernel there, and 0.90
     with far_vpls = 64, the kernel's own 4×4 VPLs as far field): close to a corner a merged

@@ -107,10 +107,12 @@ class RenderSettings:
     #: view, each R/C RSM texels on a side). 16: 256 VPLs per ¼-res pixel. At 32 the far field
     #: took 0.42 ms on an H200 at 1280×1024 (IL + upsampling 0.74 ms, over the 0.6 ms budget) and
     #: its traced segments made the grid-shadowed frame 2.9× the kernel's; 16 costs a quarter of
-    #: that. Against the path tracer (Cornell, 256²) 16 gives indirect rel. RMSE 0.155 (32: 0.147)
-    #: without indirect shadows and 0.114 (0.085) with grid shadows, every third of the image
-    #: keeping ≥ 107 % (≥ 87 % shadowed) of the reference's energy. A VPL map smaller than C is
-    #: used as it is (far_size)
+    #: that. Each cluster is up to two VPLs, one per orientation group (far_vpl_split.wgsl).
+    #: Against the path tracer (Cornell, 256², VPL level 1, split clusters) 16 gives indirect
+    #: rel. RMSE 0.147 without indirect shadows and 0.078 with the default ones, every third
+    #: keeping ≥ 112 % (≥ 93 % shadowed) of the reference's energy; 32 gained nothing shadowed
+    #: (level 2: bottom third 89.3 % at 16, 88.8 % at 32). A VPL map smaller than C is used as
+    #: it is (far_size)
     far_vpls: int = setting(
         16, flag="--far-vpls", metavar="C",
         help="--il hybrid: coarse VPLs per side of the far field (C×C, power of two, default "
