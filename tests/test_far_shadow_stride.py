@@ -27,7 +27,7 @@ def test_thinned_far_shadows_keep_the_blocked_light(name):
     image = np.sqrt(((indirect - indirect_all) ** 2).sum() / (indirect_all ** 2).sum())
     print(f"{name}: segments {segments_all} -> {segments} ({segments / segments_all:.0%}), blocked "
           f"light {total:.3f} of tracing all, indirect image rel. difference {image:.4f}")
-    # measured: Cornell 48 % of the segments, blocked 1.034, image 0.011; occluder 41 %, 1.002, 0.011
+    # measured: Cornell 47 % of the segments, blocked 1.028, image 0.010; occluder 41 %, 1.002, 0.011
     assert segments < 0.6 * segments_all
     assert abs(total - 1) < 0.05
     assert image < 0.05

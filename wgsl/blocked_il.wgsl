@@ -109,8 +109,18 @@ fn trace_pixel(id: vec3u) -> PixelTrace {
     if (thin_far) {
         var total = 0.0;
         var count = 0.0;
+        // with each cluster's whole flux: three loads per VPL, none of the fine texels that
+        // far_flux reads where the kernel's border crosses a cluster (a threshold needs no more)
         for (var u = max(first, kernel_vpls); u < last; u++) {
-            let l = luminance(load_far_vpl(x, n, u - kernel_vpls, k).irradiance);
+            let t = far_vpl_index(u - kernel_vpls).texel;
+            let xc = textureLoad(far_position, t, 0);
+            if (xc.w == 0.0) {
+                continue;
+            }
+            let cluster = textureLoad(far_flux_map, t, 0);
+            let nc = textureLoad(far_normal, t, 0).xyz;
+            let l = luminance(vpl_irradiance(x, n, xc.xyz, nc, cluster.rgb, cluster.w,
+                                             params.scale.z));
             if (l > 0.0) {
                 total += l;
                 count += 1.0;
