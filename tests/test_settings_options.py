@@ -23,6 +23,7 @@ NON_DEFAULT = {
     "direct_shadows": ("traced", "traced"), "shadow_proxies": ("ellipsoids", "ellipsoids"),
     "bvh_refit": (None, True),  # a switch (bool setting): the flag alone, no value
     "shadow_map_size": ("512", 512), "max_il_lights": ("2", 2), "far_vpls": ("16", 16),
+    "far_shadow_stride": ("2", 2),
 }
 
 

@@ -209,7 +209,7 @@ def test_frame_buffers_timings_and_stats():
     g = r.render(make_occluder(), buffers=["grid.occupancy"])
     assert set(g.buffers) == {"grid.occupancy"}
     np.testing.assert_array_equal(g.buffers["grid.occupancy"], occupancy)
-    off = Renderer(48, 40, **OCCLUDER).render(make_occluder())
+    off = Renderer(48, 40, shadows="off", **OCCLUDER).render(make_occluder())
     assert not any(k.startswith(("shadow.", "grid.")) for k in off.buffers)
 
 

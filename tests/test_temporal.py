@@ -8,7 +8,9 @@ import pytest
 import wgpu_il
 from wgpu_il import Renderer, SpotLight
 
-SMALL = dict(rsm_size=64, kernel=5, vpl_level=1)
+# shadows off: these tests are about the filter of the IL (the default indirect shadows "auto"
+# would subtract the blocked IL from it)
+SMALL = dict(rsm_size=64, kernel=5, vpl_level=1, shadows="off")
 
 
 def test_first_frame_and_static_scene_equal_the_unfiltered_il():

@@ -98,10 +98,13 @@ class RenderSettings:
     #: light's view and walls, boxes and floor exchange light; L = 0 gathers raw RSM texels,
     #: which at R = 256 reaches only ~6% of the view (light barely leaves its own surface).
     #: L = 3 reaches further but its 64×-flux VPLs show as blotches near receivers.
-    #: None: 2, and 1 for il="hybrid" (`vpl_map_level`), whose far field reaches what the
-    #: kernel does not: at L = 2 its 4×4-texel VPLs merge a floor and a wall at their junction
-    #: into one normal facing neither (against the path tracer, hybrid + grid shadows: Cornell
-    #: bottom third 89 % at L = 2, 94 % at L = 1; occluder top third 90 % and 99 %)
+    #: None: 2, and 1 for il="hybrid" with an RSM of ≥ 256² (`vpl_map_level`), whose far field
+    #: reaches what the kernel does not: at L = 2 its 4×4-texel VPLs merge a floor and a wall at
+    #: their junction into one normal facing neither (against the path tracer, hybrid + grid
+    #: shadows: Cornell bottom third 89 % at L = 2, 94 % at L = 1; occluder top third 90 % and
+    #: 99 %). Smaller RSMs keep 2: at 64², L = 1 left the kernel half a 32² map and the floor of
+    #: a point-lit box a 6.4 % step at a cube seam (13.6 % from the full gather) against 2.9 %
+    #: (6.0 %) at L = 2 (tests/test_point_light.py)
     vpl_level: int | None = None
     #: il="hybrid": coarse VPLs per side C of the far field (C² clusters over the whole light's
     #: view, each R/C RSM texels on a side). 16: 256 VPLs per ¼-res pixel. At 32 the far field
@@ -308,11 +311,11 @@ class RenderSettings:
 
     @property
     def vpl_map_level(self) -> int:
-        """L of the VPL map the kernel gathers: vpl_level, or by default 1 for il="hybrid" and
-        2 otherwise (vpl_level says why)."""
+        """L of the VPL map the kernel gathers: vpl_level, or by default 1 for il="hybrid" with
+        rsm_size ≥ 256 and 2 otherwise (vpl_level says why)."""
         if self.vpl_level is not None:
             return self.vpl_level
-        return 1 if self.il == "hybrid" else 2
+        return 1 if self.il == "hybrid" and self.rsm_size >= 256 else 2
 
     @property
     def vpl_size(self) -> int:
