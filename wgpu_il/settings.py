@@ -98,15 +98,24 @@ class RenderSettings:
     #: light's view and walls, boxes and floor exchange light; L = 0 gathers raw RSM texels,
     #: which at R = 256 reaches only ~6% of the view (light barely leaves its own surface).
     #: L = 3 reaches further but its 64×-flux VPLs show as blotches near receivers.
-    vpl_level: int = 2
+    #: None: 2, and 1 for il="hybrid" with an RSM of ≥ 256² (`vpl_map_level`), whose far field
+    #: reaches what the kernel does not: at L = 2 its 4×4-texel VPLs merge a floor and a wall at
+    #: their junction into one normal facing neither (against the path tracer, hybrid + grid
+    #: shadows: Cornell bottom third 89 % at L = 2, 94 % at L = 1; occluder top third 90 % and
+    #: 99 %). Smaller RSMs keep 2: at 64², L = 1 left the kernel half a 32² map and the floor of
+    #: a point-lit box a 6.4 % step at a cube seam (13.6 % from the full gather) against 2.9 %
+    #: (6.0 %) at L = 2 (tests/test_point_light.py)
+    vpl_level: int | None = None
     #: il="hybrid": coarse VPLs per side C of the far field (C² clusters over the whole light's
     #: view, each R/C RSM texels on a side). 16: 256 VPLs per ¼-res pixel. At 32 the far field
     #: took 0.42 ms on an H200 at 1280×1024 (IL + upsampling 0.74 ms, over the 0.6 ms budget) and
     #: its traced segments made the grid-shadowed frame 2.9× the kernel's; 16 costs a quarter of
-    #: that. Against the path tracer (Cornell, 256²) 16 gives indirect rel. RMSE 0.155 (32: 0.147)
-    #: without indirect shadows and 0.114 (0.085) with grid shadows, every third of the image
-    #: keeping ≥ 107 % (≥ 87 % shadowed) of the reference's energy. A VPL map smaller than C is
-    #: used as it is (far_size)
+    #: that. Each cluster is up to two VPLs, one per orientation group (far_vpl_split.wgsl).
+    #: Against the path tracer (Cornell, 256², VPL level 1, split clusters) 16 gives indirect
+    #: rel. RMSE 0.147 without indirect shadows and 0.078 with the default ones, every third
+    #: keeping ≥ 112 % (≥ 93 % shadowed) of the reference's energy; 32 gained nothing shadowed
+    #: (level 2: bottom third 89.3 % at 16, 88.8 % at 32). A VPL map smaller than C is used as
+    #: it is (far_size)
     far_vpls: int = setting(
         16, flag="--far-vpls", metavar="C",
         help="--il hybrid: coarse VPLs per side of the far field (C×C, power of two, default "
@@ -118,13 +127,29 @@ class RenderSettings:
     #: the patch it stands for (R_j² = A_j/π, docs/VPL_FORM_FACTOR.md), which is already
     #: bounded as d → 0, so no clamp is needed: 0. (The old point form needed 5 cm.)
     d_min: float = setting(0.0, flag="--d-min", help="VPL distance clamp in metres (default %(default)s)")
-    #: indirect shadows: "off" or a registered structure (shadow_modes(); "brute": the reference)
+    #: indirect shadows: "off", a registered structure (shadow_modes(); "brute": the reference)
+    #: or "auto" (the grid below AUTO_BVH_MIN_TRIANGLES blocker triangles, the BVH from there,
+    #: passes/structures/bvh.py). "auto" by default: without indirect shadows light leaks
+    #: behind blockers (against the path tracer the occluder's bottom third got 172 % of the
+    #: bounced light and indirect rel. RMSE 0.52; with them 100 % and 0.083, docs/FIDELITY.md)
     shadows: str = setting(
-        "off", flag="--shadows", choices=shadow_modes,
+        "auto", flag="--shadows", choices=shadow_modes,
         help="indirect shadows: a 3D grid of triangle lists, a light-space 2D map of triangle lists "
              "(plain or depth-bucketed), an occupancy-only grid (approximate), every triangle per "
              "segment (the reference), or none (default %(default)s; docs/SHADOW_STRUCTURES.md "
              "compares them)")
+    #: il="hybrid" with indirect shadows: the far field's weak coarse VPLs (below twice the mean
+    #: far contribution of their chunk, passes/blocked.py FAR_IMPORTANCE) are traced one in S,
+    #: interleaved over the coarse map and the pixels (the 5×5 blur mixes neighbours' subsets),
+    #: and the untraced ones are blocked in the ratio of the traced weak ones; 1 traces every
+    #: one. Far segments are long (7–8 grid steps each against the kernel's 3–4) and were two
+    #: thirds of the hybrid's. Cornell / occluder at 256², grid: S = 4 traces 48 % / 42 % of the
+    #: segments of S = 1 at indirect rel. RMSE 0.078 / 0.083 (S = 1: 0.077 / 0.083; S = 8:
+    #: 0.081 / 0.089)
+    far_shadow_stride: int = setting(
+        4, flag="--far-shadow-stride", metavar="S",
+        help="--il hybrid with indirect shadows: trace one in S of the far field's weak VPLs, the "
+             "rest blocked in their ratio (1: all; default %(default)s)")
     #: grid cells per axis N (N³ cells); None: automatic. The triangle-list grid takes
     #: N ≈ 1.5·∛(blocker triangles), 8…128 (8…32 on a CPU adapter such as lavapipe), where a
     #: segment's cell steps and triangle tests cost about the same (passes/structures/base.py,
@@ -237,8 +262,10 @@ class RenderSettings:
                 raise SettingsError(f"{name} must be one of {list(options)}, got {getattr(self, name)!r}")
 
         for name in ("width", "height", "rsm_size", "kernel", "pcf_radius", "vpl_level",
-                     "far_vpls", "emissive_vpls"):
+                     "far_vpls", "emissive_vpls", "far_shadow_stride"):
             v = getattr(self, name)
+            if name == "vpl_level" and v is None:
+                continue
             if not isinstance(v, int) or isinstance(v, bool):
                 raise SettingsError(f"{name} must be an integer, got {v!r}")
         if self.width < 1 or self.height < 1:
@@ -251,13 +278,15 @@ class RenderSettings:
             raise SettingsError(f"kernel size K must be odd and ≥ 1, got {self.kernel}")
         if self.kernel > self.rsm_size:
             raise SettingsError(f"kernel size K={self.kernel} exceeds the RSM size {self.rsm_size}")
-        if self.vpl_level < 0 or self.rsm_size % (1 << self.vpl_level):
-            raise SettingsError(f"vpl_level {self.vpl_level} must be ≥ 0 and 2^level must divide "
+        if self.vpl_map_level < 0 or self.rsm_size % (1 << self.vpl_map_level):
+            raise SettingsError(f"vpl_level {self.vpl_map_level} must be ≥ 0 and 2^level must divide "
                                 f"rsm_size {self.rsm_size}")
         if self.il in ("kernel", "naive4", "hybrid") and self.kernel > self.vpl_size:
             raise SettingsError(
                 f"kernel size K={self.kernel} exceeds the VPL map ({self.vpl_size}² texels = "
-                f"rsm_size {self.rsm_size} / 2^vpl_level {self.vpl_level}); lower vpl_level or K")
+                f"rsm_size {self.rsm_size} / 2^vpl_level {self.vpl_map_level}); lower vpl_level or K")
+        if not 1 <= self.far_shadow_stride <= 64:
+            raise SettingsError(f"far_shadow_stride must be in 1..64, got {self.far_shadow_stride}")
         if not 1 <= self.far_vpls <= 128 or self.far_vpls & (self.far_vpls - 1):
             raise SettingsError(f"far_vpls must be a power of two in 1..128, got {self.far_vpls}")
         if not 0 <= self.emissive_vpls <= 16384:
@@ -309,8 +338,16 @@ class RenderSettings:
         return min(self.far_vpls, self.vpl_size)
 
     @property
+    def vpl_map_level(self) -> int:
+        """L of the VPL map the kernel gathers: vpl_level, or by default 1 for il="hybrid" with
+        rsm_size ≥ 256 and 2 otherwise (vpl_level says why)."""
+        if self.vpl_level is not None:
+            return self.vpl_level
+        return 1 if self.il == "hybrid" and self.rsm_size >= 256 else 2
+
+    @property
     def vpl_size(self) -> int:
-        return self.rsm_size >> self.vpl_level
+        return self.rsm_size >> self.vpl_map_level
 
     @property
     def il_size(self) -> tuple[int, int]:

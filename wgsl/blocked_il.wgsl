@@ -20,6 +20,14 @@
 #include <structure>
 
 override WORKGROUP: u32 = 8;
+// il="hybrid": one in FAR_TRACE_STRIDE of the far field's weak VPLs is traced (1: all of them);
+// a far VPL is weak below FAR_IMPORTANCE × the chunk's mean far contribution (passes/blocked.py)
+override FAR_TRACE_STRIDE: u32 = 1u;
+override FAR_IMPORTANCE: f32 = 1.0;
+
+fn luminance(e: vec3f) -> f32 {
+    return dot(e, vec3f(0.2126, 0.7152, 0.0722));
+}
 
 struct Vpl {
     irradiance: vec3f,
@@ -46,20 +54,18 @@ fn load_vpl(x: vec3f, n: vec3f, t: vec2i) -> Vpl {
     return v;
 }
 
-// Coarse VPL c of the hybrid gather's far field, with the flux the kernel leaves to it (the far
-// field pass's weighting, common/far_field.wgsl). Other modes bind the VPL map as far_* and
-// never read it.
-fn load_far_vpl(x: vec3f, n: vec3f, c: vec2i, k: KernelAnchor) -> Vpl {
+// Coarse VPL i of the hybrid gather's far field (two orientation groups per cluster), with the
+// flux the kernel leaves to it (the far field pass's weighting, common/far_field.wgsl). Other
+// modes bind the VPL map as far_* and never read it.
+fn load_far_vpl(x: vec3f, n: vec3f, i: u32, k: KernelAnchor) -> Vpl {
     var v = Vpl(vec3f(0.0), vec3f(0.0), vec3f(0.0));
-    let xc = textureLoad(far_position, c, 0);
-    if (xc.w == 0.0) {
+    let c = coarse_vpl(far_position, far_normal, far_flux_map, rsm_flux, rsm_normal, i, k);
+    if (all(c.phi == vec3f(0.0))) {
         return v;
     }
-    let cluster = textureLoad(far_flux_map, c, 0);
-    v.position = xc.xyz;
-    v.normal = textureLoad(far_normal, c, 0).xyz;
-    let phi = far_flux(rsm_flux, c, cluster.rgb, k);
-    v.irradiance = vpl_irradiance(x, n, v.position, v.normal, phi, cluster.w, params.scale.z);
+    v.position = c.position;
+    v.normal = c.normal;
+    v.irradiance = vpl_irradiance(x, n, c.position, c.normal, c.phi, c.area, params.scale.z);
     return v;
 }
 
@@ -95,6 +101,37 @@ fn trace_pixel(id: vec3u) -> PixelTrace {
     let last = min(first + blocked.vpls.y, blocked.vpls.x);
     var v = first;
     let kernel_vpls = (KERNEL_SIZE + 1u) * (KERNEL_SIZE + 1u);
+    // hybrid: the far field's weak VPLs (below FAR_IMPORTANCE × the chunk's mean far
+    // contribution) are traced one in FAR_TRACE_STRIDE, interleaved over the coarse map and
+    // the pixels; the untraced ones are taken as blocked in the ratio of the traced weak ones
+    var far_mean = 0.0;
+    let thin_far = IL_MODE == IL_HYBRID && FAR_TRACE_STRIDE > 1u && last > kernel_vpls;
+    if (thin_far) {
+        var total = 0.0;
+        var count = 0.0;
+        // with each cluster's whole flux: three loads per VPL, none of the fine texels that
+        // far_flux reads where the kernel's border crosses a cluster (a threshold needs no more)
+        for (var u = max(first, kernel_vpls); u < last; u++) {
+            let t = far_vpl_index(u - kernel_vpls).texel;
+            let xc = textureLoad(far_position, t, 0);
+            if (xc.w == 0.0) {
+                continue;
+            }
+            let cluster = textureLoad(far_flux_map, t, 0);
+            let nc = textureLoad(far_normal, t, 0).xyz;
+            let l = luminance(vpl_irradiance(x, n, xc.xyz, nc, cluster.rgb, cluster.w,
+                                             params.scale.z));
+            if (l > 0.0) {
+                total += l;
+                count += 1.0;
+            }
+        }
+        far_mean = total / max(count, 1.0);
+    }
+    let parity = (id.x + id.y) % FAR_TRACE_STRIDE;
+    var weak_traced = vec3f(0.0);
+    var weak_blocked = vec3f(0.0);
+    var weak_skipped = vec3f(0.0);
     if (IL_MODE == IL_FULL || IL_MODE == IL_HYBRID || k.valid) {
         for (; v < last; v++) {
             let ij = vec2i(i32(v % blocked.vpls.w), i32(v / blocked.vpls.w));
@@ -108,17 +145,26 @@ fn trace_pixel(id: vec3u) -> PixelTrace {
                 w = select(0.0, w, k.valid);
             }
             var vpl: Vpl;
+            var weak = false;
             if (IL_MODE == IL_HYBRID && v >= kernel_vpls) {
                 // the far field: coarse VPL v − (K+1)², weighted inside load_far_vpl
-                let c = v - kernel_vpls;
-                vpl = load_far_vpl(x, n, vec2i(i32(c % FAR_SIZE), i32(c / FAR_SIZE)), k);
+                vpl = load_far_vpl(x, n, v - kernel_vpls, k);
                 w = 1.0;
+                weak = thin_far && luminance(vpl.irradiance) < FAR_IMPORTANCE * far_mean;
             } else {
                 vpl = load_vpl(x, n, texel);
             }
             let e = w * vpl.irradiance;
             if (all(e == vec3f(0.0))) {
                 continue;  // no contribution: nothing to block
+            }
+            if (weak) {
+                let c = far_vpl_index(v - kernel_vpls).cluster;
+                if (u32(c.x + c.y) % FAR_TRACE_STRIDE != parity) {
+                    weak_skipped += e;
+                    continue;
+                }
+                weak_traced += e;
             }
             r.segments++;
             let tr = trace_segment(receiver, vpl.position + offset * vpl.normal);
@@ -129,10 +175,16 @@ fn trace_pixel(id: vec3u) -> PixelTrace {
             r.complete = r.complete && tr.complete;
             if (tr.blocked) {
                 r.sum += e;
+                if (weak) {
+                    weak_blocked += e;
+                }
             }
         }
         r.complete = r.complete && v == last;
     }
+    let ratio = select(vec3f(0.0), weak_blocked / max(weak_traced, vec3f(1e-30)),
+                       weak_traced > vec3f(0.0));
+    r.sum += weak_skipped * ratio;
     return r;
 }
 

@@ -28,7 +28,7 @@ from .structures.base import WORKGROUP as LINEAR_WORKGROUP
 
 #: naive4's per-texel weights (four bilinearly blended K×K kernels) sum to the nine-block ones,
 #: so the blocked pass weighs both the same way; "hybrid" traces the kernel's (K+1)² VPLs, then
-#: the far field's C² coarse ones (passes/far_field.py)
+#: the far field's 2C² coarse ones (two orientation groups per cluster, passes/far_field.py)
 IL_MODES = {**IL_MODE_CODES, "naive4": IL_KERNEL}
 #: 8×8 pixels per workgroup, as the other image passes
 WORKGROUP = 8
@@ -42,6 +42,12 @@ VPL_CHUNK = 64
 #: are lifted off their surfaces along the normals already (BlockedParams lift.x, the structure's `offset`); this only
 #: rejects the surfaces themselves where the lift is lost to rounding (0.1 mm on a 1 m segment)
 EPS_T = 1e-4
+#: il="hybrid", far_shadow_stride > 1: a far VPL is weak, and traced one in far_shadow_stride
+#: (interleaved over the coarse map and the pixels, the rest blocked in the traced ones' ratio),
+#: below this many times the mean far contribution of its chunk of VPLs. Cornell and occluder
+#: at 256², grid, stride 4 (settings.py): 1.0 cut 44 % / 46 % of the segments, 2.0 52 % / 58 %,
+#: with indirect rel. RMSE 0.077 → 0.078 and 0.083 → 0.083 either way
+FAR_IMPORTANCE = 2.0
 #: the bind group of the trace's structure (its trace_bindings)
 STRUCTURE_GROUP = 2
 #: group 0 of blocked_il.wgsl
@@ -68,12 +74,13 @@ class BlockedLightPass(Pass):
     @staticmethod
     def key(settings):
         """il="hybrid" adds the far field's C and q (coarse VPLs per side, fine texels per coarse
-        VPL side): its segments are the kernel's (K+1)² then the C²."""
+        VPL side) and far_shadow_stride: its segments are the kernel's (K+1)² then the 2C²."""
         far = far_field_shape(settings) if settings.il == "hybrid" else (1, 1)
-        return (settings.il, settings.kernel, settings.shadows, *far)
+        stride = settings.far_shadow_stride if settings.il == "hybrid" else 1
+        return (settings.il, settings.kernel, settings.shadows, *far, stride)
 
     def __init__(self, gpu, settings, light_kind=None):
-        il_mode, kernel_size, structure, far_size, cluster = self.key(settings)
+        il_mode, kernel_size, structure, far_size, cluster, stride = self.key(settings)
         self.far_size = far_size
         self.gpu = gpu
         self.device = d = gpu.device
@@ -84,7 +91,8 @@ class BlockedLightPass(Pass):
             d, "blocked_il.wgsl", {0: BINDINGS, FRAME_GROUP: FRAME, STRUCTURE_GROUP: cls.trace_group()},
             ["trace", "resolve"], includes={"structure": cls.trace_shader}, WORKGROUP=WORKGROUP,
             IL_MODE=IL_MODES[il_mode], KERNEL_SIZE=kernel_size, LIST_CHUNK=LIST_CHUNK, EPS_T=EPS_T,
-            FAR_SIZE=far_size, CLUSTER=cluster)
+            FAR_SIZE=far_size, CLUSTER=cluster, FAR_TRACE_STRIDE=stride,
+            FAR_IMPORTANCE=FAR_IMPORTANCE)
         self.il_params, self.params = Packed(), Packed()
         self.stats = d.create_buffer(label="blocked stats", size=48, usage=wgpu.BufferUsage.STORAGE
                                      | wgpu.BufferUsage.COPY_SRC | wgpu.BufferUsage.COPY_DST)
@@ -106,7 +114,7 @@ class BlockedLightPass(Pass):
         if self.mode == "full":
             return map_size * map_size, map_size
         if self.mode == "hybrid":
-            return (self.kernel_size + 1) ** 2 + self.far_size ** 2, self.kernel_size + 1
+            return (self.kernel_size + 1) ** 2 + 2 * self.far_size ** 2, self.kernel_size + 1
         return (self.kernel_size + 1) ** 2, self.kernel_size + 1
 
     def _layout_chunks(self, count: int, pixels: int) -> tuple[int, int]:
