@@ -14,7 +14,8 @@ from wgpu_il.scene import Camera, PointLight
 from wgpu_il.scenes.builtins import make_cornell, make_cornell_lamp, make_occluder
 from wgpu_il.uniforms import SLOT_ALIGNMENT, FrameUniforms, Packed
 
-SMALL = dict(rsm_size=32, kernel=5)
+#: shadows pinned off (the default "auto" traces the grid): the cache test turns them on as a change
+SMALL = dict(rsm_size=32, kernel=5, shadows="off")
 
 
 def test_dynamic_declarations():
@@ -99,7 +100,7 @@ def test_one_uniform_write_a_frame_and_none_when_still():
     from wgpu_il import Renderer
 
     scene = make_cornell()
-    r = Renderer(24, 16, shadows="grid", **SMALL)
+    r = Renderer(24, 16, **{**SMALL, "shadows": "grid"})
     r.render(scene, buffers=(), read_image=False)
     writes = r.uniforms.writes
     for _ in range(3):
@@ -179,8 +180,8 @@ def test_growth_at_every_slot_keeps_the_image():
     from wgpu_il import Renderer
 
     scene = make_cornell()
-    expected = Renderer(24, 16, shadows="grid", **SMALL).render(scene, buffers=())
-    r = Renderer(24, 16, shadows="grid", **SMALL)
+    expected = Renderer(24, 16, **{**SMALL, "shadows": "grid"}).render(scene, buffers=())
+    r = Renderer(24, 16, **{**SMALL, "shadows": "grid"})
     slots = len(r.uniforms.data) // r.uniforms.alignment if r.render(scene, buffers=()) else 0
     assert slots >= 10  # camera, light, and the params of ten passes or more (some shared)
     for k in range(1, slots + 1):
@@ -198,8 +199,8 @@ def test_growth_in_the_middle_of_a_frame_keeps_the_image():
     scene = make_cornell()
     point = PointLight(position=np.array([0.1, 0.45, 0.1]), intensity=0.5)
     for lights in ([scene.light], [scene.light, point]):
-        normal = Renderer(24, 16, shadows="grid", **SMALL)
-        tiny = Renderer(24, 16, shadows="grid", **SMALL)
+        normal = Renderer(24, 16, **{**SMALL, "shadows": "grid"})
+        tiny = Renderer(24, 16, **{**SMALL, "shadows": "grid"})
         tiny.uniforms = FrameUniforms(tiny.device, initial_bytes=1)
         expected = normal.render(scene, lights=lights, buffers=())
         _same(tiny.render(scene, lights=lights, buffers=()), expected, f"{len(lights)} lights")
@@ -207,7 +208,7 @@ def test_growth_in_the_middle_of_a_frame_keeps_the_image():
         assert tiny.uniforms.capacity >= 4 * tiny.uniforms.alignment
         requests = [(_moved_camera(scene, 0.01 * i), lights) for i in range(3)]
         want = [normal.render(scene, c, lights=ls, buffers=()) for c, ls in requests]
-        piped = Renderer(24, 16, shadows="grid", **SMALL)
+        piped = Renderer(24, 16, **{**SMALL, "shadows": "grid"})
         piped.uniforms = FrameUniforms(piped.device, initial_bytes=1)
         got = list(piped.frames(scene, requests))
         assert len(got) == len(want)
@@ -227,7 +228,7 @@ def test_growth_with_the_emissive_view_and_an_unshadowed_light():
     lamp = make_cornell_lamp()
     lights = [PointLight(position=np.array([0.1, 0.45, 0.1]), intensity=0.5),
               PointLight(position=np.array([-0.2, 0.3, 0.0]), intensity=0.3)]
-    kw = dict(shadows="grid", max_shadowed_lights=1, emissive_vpls=16, **SMALL)
+    kw = dict(SMALL, shadows="grid", max_shadowed_lights=1, emissive_vpls=16)
     normal = Renderer(24, 16, **kw)
     tiny = Renderer(24, 16, **kw)
     tiny.uniforms = FrameUniforms(tiny.device, initial_bytes=1)
