@@ -310,7 +310,10 @@ def test_an_interrupt_that_lands_in_a_finalizer_is_delivered_again(capsys, signa
     try:
         with cli_session(), pytest.raises(KeyboardInterrupt) as caught:
             FreedMidFrame()  # dropped at once: __del__ raises into the unraisable hook
-            for _ in range(2000):  # ordinary code, where the re-delivered signal raises
+            # ordinary code, where the re-delivered signal raises (5 ms later from a helper
+            # thread; up to 10 s on a loaded 2-core CI host, where 2 s was once not enough)
+            deadline = time.monotonic() + 10.0
+            while time.monotonic() < deadline:
                 time.sleep(0.001)
     finally:
         wio.restore_signal_handlers(previous)
