@@ -30,36 +30,32 @@ nvidia-smi --query-gpu=name,clocks.sm,clocks.max.sm,temperature.gpu --format=csv
 case "$PART" in
 all)
   # every part, most wanted first, inside DEADLINE seconds; results in OUTDIR/results.tar.gz
-  # (other trees: OTHER=DIR runs issue 13's default frame from that tree's package too)
+  # (OTHER=DIR: issue 13's default-frame steps import the package from that tree)
   export TARBALL="$OUT/results.tar.gz"
-  step 120 $B cornell atrium@100k --sizes 1280x1024 --il hybrid,kernel --shadows off,grid \
-    --frames 20 --warmup 3 --pipelined 300 --depth 3 --out "$OUT/frameloop.json"
-  step 150 $B atrium@10k atrium@100k atrium@1M --sizes 1280x1024 --il kernel \
-    --shadows grid,bvh,proxies --frames 10 --warmup 2 --pipelined 100 --out "$OUT/bvh-curve.json"
-  step 90 $PY benchmarks/light_cost.py --size 1280x1024 --shadows off,grid --frames 20 \
-    --pipelined 200 --out "$OUT/light-cost.json"
+  step 110 $B cornell atrium@100k --sizes 1280x1024 --il hybrid,kernel --shadows off,grid \
+    --frames 15 --warmup 3 --pipelined 300 --depth 3 --out "$OUT/frameloop.json"
+  step 70 $PY benchmarks/light_cost.py --size 1280x1024 --shadows grid --frames 10 \
+    --pipelined 100 --out "$OUT/light-cost.json"
+  step 110 $B atrium@100k atrium@1M --sizes 1280x1024 --il kernel --shadows grid,bvh,proxies \
+    --frames 8 --warmup 2 --pipelined 60 --out "$OUT/bvh-curve.json"
   if [ -n "${OTHER:-}" ]; then
-    step 90 env PYTHONPATH="/tmp/site:$OTHER" $PY -m wgpu_il.bench cornell occluder \
-      --sizes 1280x1024 --il hybrid --shadows auto,off --set far_shadow_stride=4,1 --frames 30 \
-      --warmup 3 --pipelined 300 --out "$OUT/issue13-default.json"
-    step 50 env PYTHONPATH="/tmp/site:$OTHER" $PY -m wgpu_il.bench cornell occluder \
-      --sizes 1280x1024 --il kernel --shadows grid,off --frames 30 --warmup 3 --pipelined 0 \
-      --out "$OUT/issue13-kernel.json"
+    step 70 env PYTHONPATH="/tmp/site:$OTHER" $PY -m wgpu_il.bench cornell occluder \
+      --sizes 1280x1024 --il hybrid --shadows auto,off --set far_shadow_stride=4,1 --frames 20 \
+      --warmup 3 --pipelined 0 --out "$OUT/issue13-default.json"
   fi
   step 60 $PY benchmarks/viewer_present.py --size 1280x1024 --frames 300 --shadows off,grid \
     --out "$OUT/viewer-present.json"
   step 60 $B cornell atrium@1M --sizes 1280x1024 --il kernel --shadows bvh \
     --set bvh_refit=false,true --set direct_shadows=map,traced --frames 10 --warmup 2 \
     --pipelined 0 --out "$OUT/bvh-refit-direct.json"
+  step 60 $B atrium@10k --sizes 1280x1024 --il kernel --shadows grid,bvh,proxies \
+    --frames 10 --warmup 2 --pipelined 60 --out "$OUT/bvh-curve-10k.json"
   step 50 $PY benchmarks/structure_views.py --size 1280x1024 --shadows grid,lightmap \
     --rounds 7 --out "$OUT/structure-views.json"
   step 100 $PY benchmarks/batch_throughput.py --spec benchmarks/batch_1000_gpu.json --workers 1 \
     --no-kill --out "$OUT/batch-1000.json"
   step 90 $B atrium@5M --sizes 1280x1024 --il kernel --shadows bvh,proxies,grid --frames 3 \
     --warmup 1 --pipelined 0 --out "$OUT/bvh-5m.json"
-  step 60 $B cornell --sizes 1280x1024 --il hybrid --shadows off,grid --set far_vpls=16,32 \
-    --set shadow_map_size=1024,2048 --frames 20 --warmup 3 --pipelined 0 \
-    --out "$OUT/fidelity-cost.json"
   ;;
 frame)
   # issue 14 (wall-clock FPS of 300 pipelined frames vs GPU-time FPS, CPU ms) and issue 13
