@@ -31,10 +31,16 @@ def test_far_field_matches_numpy(rsm_size, level, far, k):
         expected = far_ref.split_clusters(fine, cluster)
         split = int((expected[0][:, far:, 3] != 0).sum())
         print(f"seed={seed}: {split} of {int((expected[0][:, :far, 3] != 0).sum())} clusters split")
-        np.testing.assert_array_equal(coarse[0][..., 3], expected[0][..., 3],
-                                      err_msg=f"vplfar coverage seed={seed}")
+        # a cluster whose split hangs on a float32 rounding (a near-tie of the brightest
+        # texels, a normal at the split cosine or equally near both group normals) may be split
+        # either way on random inputs (seen once in ~10 CI runs): compared everywhere else
+        ambiguous = np.tile(_ambiguous_clusters(fine, cluster, far), (1, 2))
+        differ = coarse[0][..., 3] != expected[0][..., 3]
+        assert not np.any(differ & ~ambiguous), (
+            f"vplfar coverage seed={seed}: split differently at {np.argwhere(differ & ~ambiguous)}")
+        clear = ~(np.tile(differ[:, :far] | differ[:, far:], (1, 2)))
         for name, got, want in zip(("normal", "flux"), coarse[1:], expected[1:]):
-            np.testing.assert_allclose(got, want, rtol=1e-5, atol=1e-6,
+            np.testing.assert_allclose(got[clear], want[clear], rtol=1e-5, atol=1e-6,
                                        err_msg=f"vplfar.{name} seed={seed}")
         # snapped onto a texel of the group's cluster, no further from the group's mean than
         # numpy's choice (ties between equally near texels may break either way in float32)
@@ -51,6 +57,41 @@ def test_far_field_matches_numpy(rsm_size, level, far, k):
         print(f"seed={seed}: far field max rel. error {err.max():.2e}, "
               f"{np.count_nonzero(want.sum(-1))} lit pixels of {want.shape[0] * want.shape[1]}")
         assert err.max() < 1e-3, f"seed={seed}"
+
+
+#: relative margin under which a split decision counts as a float32 rounding (f32 ulp ~6e-8,
+#: the shader's sums of up to 64 texels ~1e-6)
+SPLIT_MARGIN = 1e-5
+
+
+def _ambiguous_clusters(fine_vpls, cluster: int, far: int) -> np.ndarray:
+    """(far, far) bool: clusters whose split (far_ref.split_clusters) has a decision within
+    SPLIT_MARGIN of flipping: the brightest texel's choice, a texel against the split cosine,
+    a texel between the two group normals."""
+    fp, fn, ff = (np.asarray(a, float) for a in fine_vpls)
+    out = np.zeros((far, far), bool)
+    for cy in range(far):
+        for cx in range(far):
+            block = (slice(cy * cluster, (cy + 1) * cluster), slice(cx * cluster, (cx + 1) * cluster))
+            p, n, f = (a[block].reshape(-1, 4) for a in (fp, fn, ff))
+            live = p[:, 3] != 0
+            if not live.any():
+                continue
+            n, w = n[live, :3], f[live, :3] @ far_ref.LUMINANCE
+            seed = n[int(np.argmax(w))]
+            # texels about as bright as the brightest, facing elsewhere: either may seed
+            rivals = w >= w.max() * (1 - SPLIT_MARGIN)
+            near_tie = bool(np.any(np.abs(n[rivals] - seed).max(-1) > 1e-6))
+            at_cos = np.abs(n @ seed - far_ref.SPLIT_COS).min() < SPLIT_MARGIN
+            in_a = n @ seed >= far_ref.SPLIT_COS
+            between = False
+            if (~in_a).any():
+                na = (w[in_a, None] * n[in_a]).sum(0)
+                nb = (w[~in_a, None] * n[~in_a]).sum(0)
+                na, nb = (v / max(np.linalg.norm(v), 1e-30) for v in (na, nb))
+                between = np.abs(n @ na - n @ nb).min() < SPLIT_MARGIN
+            out[cy, cx] = near_tie or at_cos or between
+    return out
 
 
 def test_partition_of_unity():
