@@ -180,6 +180,13 @@ def test_cycling_covers_every_light_and_names_it(make_viewer, renderer, scene):
     assert views == ["final", *[f"light0/{c}" for c in CHANNELS], "light1/shadow_map.depth",
                      "light2/shadow_map.depth"]
     renderer.configure(max_il_lights=None)
+    # a light beyond the shadow budget draws no shadow map: no view of one (it would show
+    # another light's)
+    renderer.configure(max_shadowed_lights=2)
+    assert viewer.available_light_views() == [
+        "final", *[f"light{i}/{c}" for i in range(2) for c in CHANNELS],
+        *[f"light2/{c}" for c in CHANNELS if c != "shadow_map.depth"]]
+    renderer.configure(max_shadowed_lights=None)
     # a light switched off is skipped
     key(viewer, "1")
     key(viewer, "o")

@@ -108,13 +108,15 @@ class LightSet:
 def light_channels(renderer, lights, light_index: int) -> list[str]:
     """The debug channels light `light_index` of the frame's `lights` has with the renderer's
     settings: the RSM's while it casts indirect light (the `max_il_lights` budget), the shadow
-    map while direct shadows are shadow-mapped."""
+    map while direct shadows are shadow-mapped and the light is within `max_shadowed_lights`
+    (beyond it no shadow map is drawn: the texture would still hold another light's)."""
     s = renderer.settings
     produced = set(renderer.buffer_names())
     channels = []
     if s.max_il_lights is None or light_index < s.max_il_lights:
         channels += [c for c in RSM_CHANNELS if c in produced]
-    if "shadow_map.depth" in produced:
+    shadowed = s.max_shadowed_lights is None or light_index < s.max_shadowed_lights
+    if "shadow_map.depth" in produced and shadowed:
         channels.append("shadow_map.depth")
     return channels
 
