@@ -11,7 +11,7 @@ import pytest
 
 from wgpu_il.errors import SettingsError
 
-from conftest import box_mesh, plane_mesh
+from conftest import box_mesh, plane_mesh, spot_radiance
 
 #: the blocker between the lights and the floor (a 1 m × 1 m slab 0.9…1.0 m high)
 BLOCKER = (np.array([-0.5, 0.9, -0.5]), np.array([0.5, 1.0, 0.5]))
@@ -48,14 +48,13 @@ def _analytic_direct(x, light, albedo=0.5):
     """L = ρ/π · c·I · f(α) · cos θ / r² on the floor (normal +y), unshadowed (numpy)."""
     from wgpu_il import SpotLight
 
-    v = light.position - x
-    r2 = (v**2).sum(-1)
-    to_light = v / np.sqrt(r2)[..., None]
-    f = np.ones(r2.shape)
+    up = np.array([0.0, 1.0, 0.0])
     if isinstance(light, SpotLight):
-        cos_i, cos_o = math.cos(light.inner_cone_angle), math.cos(light.outer_cone_angle)
-        f = np.clip((-(to_light @ light.direction) - cos_o) / (cos_i - cos_o), 0, 1) ** 2
-    return albedo / np.pi * light.radiant_color * (f * np.maximum(to_light[..., 1], 0) / r2)[..., None]
+        return spot_radiance(light, albedo, x, up)
+    v = light.position - x  # a point light: no cone
+    r2 = (v**2).sum(-1)
+    cos_theta = np.maximum((v @ up) / np.sqrt(r2), 0)
+    return albedo / np.pi * light.radiant_color * (cos_theta / r2)[..., None]
 
 
 @pytest.mark.gpu

@@ -297,15 +297,11 @@ class RenderSettings:
             raise SettingsError(f"d_min must be ≥ 0 metres, got {self.d_min}")
         if not (isinstance(self.temporal, (int, float)) and 0 <= self.temporal < 1):
             raise SettingsError(f"temporal (history weight) must be in [0, 1), got {self.temporal!r}")
-        if self.max_il_lights is not None and (
-                not isinstance(self.max_il_lights, int) or self.max_il_lights < 1):
-            raise SettingsError(f"max_il_lights must be an integer ≥ 1 (il='off' for none), got "
-                                f"{self.max_il_lights!r}")
-        if self.max_shadowed_lights is not None and (
-                not isinstance(self.max_shadowed_lights, int)
-                or isinstance(self.max_shadowed_lights, bool) or self.max_shadowed_lights < 1):
-            raise SettingsError(f"max_shadowed_lights must be an integer ≥ 1 (the first light is "
-                                f"always shadowed), got {self.max_shadowed_lights!r}")
+        for name, why in (("max_il_lights", "il='off' for none"),
+                          ("max_shadowed_lights", "the first light is always shadowed")):
+            v = getattr(self, name)  # the light budgets: None (every light) or a count ≥ 1
+            if v is not None and (not isinstance(v, int) or isinstance(v, bool) or v < 1):
+                raise SettingsError(f"{name} must be an integer ≥ 1 ({why}), got {v!r}")
         if not -40 <= self.exposure <= 40:
             raise SettingsError(f"exposure must be within ±40 EV, got {self.exposure}")
         choice("shadow_scale", choices("shadow_scale"))
