@@ -40,7 +40,7 @@ all)
     --frames 8 --warmup 2 --pipelined 60 --out "$OUT/bvh-curve.json"
   if [ -n "${OTHER:-}" ]; then
     step 70 env PYTHONPATH="/tmp/site:$OTHER" $PY -m wgpu_il.bench cornell occluder \
-      --sizes 1280x1024 --il hybrid --shadows auto,off --set far_shadow_stride=4,1 --frames 20 \
+      --sizes 1280x1024 --il hybrid --shadows auto,off --set far_shadow_stride=4,8,1 --frames 20 \
       --warmup 3 --pipelined 0 --out "$OUT/issue13-default.json"
   fi
   step 60 $PY benchmarks/viewer_present.py --size 1280x1024 --frames 300 --shadows off,grid \
