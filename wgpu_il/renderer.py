@@ -22,6 +22,7 @@ from .lights import SPOT, light_kind
 from .passes.base import FrameContext, Textures, shadows_on, temporal_on
 from .passes.blocked import BlockedLightPass, StructureBuildPass
 from .passes.blocked_blur import BlockedBlurPass
+from .passes.bounce2 import BOUNCE2_PASSES, bounce2_on, bounce2_vpl_size
 from .passes.composite import CompositePass
 from .passes.direct import DirectLightPass, UnshadowedDirectPass
 from .passes.direct_traced import DirectTracedPass, direct_map_on, direct_traced_on
@@ -87,6 +88,7 @@ FRAME_PASSES = (
     (StructureBuildPass, shadows_on),     # 5. the shadow structure's build (passes/structures)
     (BlockedLightPass, shadows_on),       # 6. blocked IL at low resolution
     (BlockedBlurPass, shadows_on),        # 7. its bilateral blur + upsampling
+    *((cls, bounce2_on) for cls in BOUNCE2_PASSES),  # 7c. bounces=2: passes/bounce2.py
     (TemporalFilterPass, temporal_on),    # 7b. net IL blended with last frame's, reprojected
     (CompositePass, _always),             # 8. composite
     (TemporalHistoryPass, temporal_on),   # 7b. this frame becomes next frame's history
@@ -99,7 +101,8 @@ FRAME_PASSES = (
 #: is per light view: view_structures.py); the temporal filter, composite and tonemap of the
 #: light-summed textures. Every other pass runs once per light.
 ONCE_BEFORE_LIGHTS = (GBufferPass, StructureBuildPass)
-ONCE_AFTER_LIGHTS = (TemporalFilterPass, CompositePass, TemporalHistoryPass, TonemapPass)
+ONCE_AFTER_LIGHTS = (*BOUNCE2_PASSES, TemporalFilterPass, CompositePass, TemporalHistoryPass,
+                     TonemapPass)
 #: what a light over the `max_il_lights` budget records: its direct light only
 DIRECT_PASSES = (ShadowMapPass, DirectLightPass, DirectTracedPass)
 #: what a light over the `max_shadowed_lights` budget does not record: its shadow map (raster),
@@ -525,7 +528,8 @@ class Renderer:
                      "vpl": (s.vpl_size, s.vpl_size), "shadow": s.shadow_size,
                      "shadow_map": (self.shadow_map_size(),) * 2,
                      "far_vpl": (2 * s.far_size, s.far_size), "far_il": far_field_size(*full),
-                     "emissive": (vpl_side(s.emissive_vpls),) * 2}
+                     "emissive": (vpl_side(s.emissive_vpls),) * 2,
+                     "bounce2_vpl": bounce2_vpl_size(s)}
             self._sizes_cache = cached = (s, sizes)
         return cached[1]
 

@@ -243,6 +243,21 @@ class RenderSettings:
         256, flag="--emissive-vpls", metavar="N",
         help="VPLs on the emissive meshes, which light the scene (0: emitters only seen; "
              "default %(default)s)")
+    #: indirect bounces: 1 (the RSM's one bounce) or 2, which adds a second bounce gathered
+    #: from the camera's own view (passes/bounce2.py, docs/PIPELINE.md "A second bounce"): the
+    #: visible surfaces re-emit their shadowed first-bounce light as secondary VPLs. 1 by default:
+    #: the images stay bit-identical to before, and the second bounce misses what the camera
+    #: does not see (docs/FIDELITY.md measures both against the path tracer's two bounces)
+    bounces: int = setting(1, flag="--bounces", metavar="N",
+                           help="indirect bounces, 1 or 2: 2 adds a second bounce from the "
+                                "surfaces the camera sees (default %(default)s)")
+    #: bounces=2: the screen is cut into G×G tiles, each up to two secondary VPLs (one per
+    #: orientation group of its pixels, as the far field's clusters), gathered at every
+    #: ¼-res pixel: 2G² VPLs. 32: Cornell two-bounce figures in docs/FIDELITY.md
+    bounce2_grid: int = setting(
+        32, flag="--bounce2-grid", metavar="G",
+        help="--bounces 2: screen tiles per side G, each up to two secondary VPLs (default "
+             "%(default)s)")
     #: fill every compute output with NaN before each frame, so unwritten texels show up (tests)
     poison: bool = False
 
@@ -262,7 +277,7 @@ class RenderSettings:
                 raise SettingsError(f"{name} must be one of {list(options)}, got {getattr(self, name)!r}")
 
         for name in ("width", "height", "rsm_size", "kernel", "pcf_radius", "vpl_level",
-                     "far_vpls", "emissive_vpls", "far_shadow_stride"):
+                     "far_vpls", "emissive_vpls", "far_shadow_stride", "bounces", "bounce2_grid"):
             v = getattr(self, name)
             if name == "vpl_level" and v is None:
                 continue
@@ -285,6 +300,12 @@ class RenderSettings:
             raise SettingsError(
                 f"kernel size K={self.kernel} exceeds the VPL map ({self.vpl_size}² texels = "
                 f"rsm_size {self.rsm_size} / 2^vpl_level {self.vpl_map_level}); lower vpl_level or K")
+        if self.bounces not in (1, 2) or isinstance(self.bounces, bool):
+            raise SettingsError(f"bounces must be 1 or 2 (2 adds a second indirect bounce from "
+                                f"the camera's view), got {self.bounces!r}")
+        if not 1 <= self.bounce2_grid <= 64:
+            raise SettingsError(f"bounce2_grid must be in 1..64 (screen tiles per side), got "
+                                f"{self.bounce2_grid}")
         if not 1 <= self.far_shadow_stride <= 64:
             raise SettingsError(f"far_shadow_stride must be in 1..64, got {self.far_shadow_stride}")
         if not 1 <= self.far_vpls <= 128 or self.far_vpls & (self.far_vpls - 1):

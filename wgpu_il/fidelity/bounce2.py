@@ -132,6 +132,43 @@ def load_two_bounce(name: str, scene: Scene | None = None) -> dict:
     return out
 
 
+def measure_two_bounce(scene: Scene, name: str | None = None, renderer=None,
+                       two_bounce: dict | None = None, **settings) -> dict:
+    """Our render of `scene` (with `settings`, e.g. bounces=1 or 2) against the references:
+    the indirect light (first + second bounce, the "indirect" buffer) against the one-bounce
+    reference + the two-bounce one, the whole image (direct + indirect) against direct + both,
+    and the second bounce alone (ours: the render minus the same settings at bounces=1)
+    against the two-bounce reference. Each: rel. RMSE and energy share per image third, over
+    the reference's valid pixels (compare.py)."""
+    from .compare import regions, relative_rmse, energy_share, render_buffers
+    from .reference import check_reference_matches, load_reference
+
+    name = name or scene.name
+    ref = load_reference(name)
+    check_reference_matches(ref, scene)
+    two = two_bounce if two_bounce is not None else load_two_bounce(name, scene)
+    direct, indirect, _ = render_buffers(scene, ref, renderer, **settings)
+    masks = {k: m for k, m in regions(ref, scene).items()
+             if k in ("whole", "top", "middle", "bottom")}
+    reference_12 = ref.indirect + two["indirect2"]
+
+    def figures(ours, truth):
+        return {"rel_rmse": relative_rmse(ours, truth, masks["whole"]),
+                "share": {k: energy_share(ours, truth, m) for k, m in masks.items()}}
+
+    out = {"indirect": figures(indirect, reference_12),
+           "image": figures(direct + indirect, ref.direct + reference_12),
+           "reference_noise": {"indirect1": ref.info.get("indirect_noise_rel_rmse"),
+                               "indirect2": two["info"].get("indirect2_noise_rel_rmse")},
+           "reference_bounce2_fraction": float(
+               two["indirect2"][masks["whole"]].sum() / reference_12[masks["whole"]].sum())}
+    if settings.get("bounces", 1) == 2:
+        one = dict(settings, bounces=1)
+        _, first, _ = render_buffers(scene, ref, renderer, **one)
+        out["bounce2"] = figures(indirect - first, two["indirect2"])
+    return out
+
+
 def main(argv=None):
     """python -m wgpu_il.fidelity.bounce2 SCENE [--spp N] [-o DIR]: trace and save."""
     import argparse
