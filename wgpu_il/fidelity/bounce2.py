@@ -29,8 +29,16 @@ import numpy as np
 
 from ..io import atomic_path
 from ..scene import Scene
-from .reference import (DEFAULT_SEED, SCHEMA, ReferenceDataError, _relative, _trace,
-                        edge_free, scene_fingerprint, wavefront_spp)
+from .reference import (
+    DEFAULT_SEED,
+    SCHEMA,
+    ReferenceDataError,
+    _relative,
+    _trace,
+    edge_free,
+    scene_fingerprint,
+    wavefront_spp,
+)
 
 #: samples per pixel of the committed two-bounce references (256²): 1024 took ~10 minutes
 #: a scene on the shared 2-core development machine (references/*_bounce2.json: seconds)
@@ -140,7 +148,7 @@ def measure_two_bounce(scene: Scene, name: str | None = None, renderer=None,
     and the second bounce alone (ours: the render minus the same settings at bounces=1)
     against the two-bounce reference. Each: rel. RMSE and energy share per image third, over
     the reference's valid pixels (compare.py)."""
-    from .compare import regions, relative_rmse, energy_share, render_buffers
+    from .compare import energy_share, regions, relative_rmse, render_buffers
     from .reference import check_reference_matches, load_reference
 
     name = name or scene.name

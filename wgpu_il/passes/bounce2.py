@@ -108,7 +108,7 @@ class Bounce2UpsamplePass(FarUpsamplePass):
     the bilateral upsampling of bounce2.lowres: far_upsample.wgsl, the far field's own."""
 
     name = "bounce2_upsample"
-    outputs = (Output("bounce2.first", "rgba32float", "full", scratch=True),
+    outputs = (Output("bounce2.first", "rgba32float", "full"),  # the first bounce alone
                Output("il.upsampled", "rgba32float", "full"))
 
     def record(self, encoder, ctx):
