@@ -22,7 +22,7 @@ from .lights import SPOT, light_kind
 from .passes.base import FrameContext, Textures, shadows_on, temporal_on
 from .passes.blocked import BlockedLightPass, StructureBuildPass
 from .passes.blocked_blur import BlockedBlurPass
-from .passes.bounce2 import BOUNCE2_PASSES, bounce2_on, bounce2_vpl_size
+from .passes.bounce2 import BOUNCE2_PASSES, bounce2_gather_size, bounce2_on, bounce2_vpl_size
 from .passes.composite import CompositePass
 from .passes.direct import DirectLightPass, UnshadowedDirectPass
 from .passes.direct_traced import DirectTracedPass, direct_map_on, direct_traced_on
@@ -529,7 +529,7 @@ class Renderer:
                      "shadow_map": (self.shadow_map_size(),) * 2,
                      "far_vpl": (2 * s.far_size, s.far_size), "far_il": far_field_size(*full),
                      "emissive": (vpl_side(s.emissive_vpls),) * 2,
-                     "bounce2_vpl": bounce2_vpl_size(s)}
+                     "bounce2_vpl": bounce2_vpl_size(s), "bounce2_il": bounce2_gather_size(s)}
             self._sizes_cache = cached = (s, sizes)
         return cached[1]
 

@@ -19,7 +19,7 @@ from __future__ import annotations
 from ..bindings import StorageTexture, Texture, Uniform
 from ..layouts import IL_PARAMS, UPSAMPLE_PARAMS
 from .base import ComputePass, Output, shadows_on
-from .far_field import FarUpsamplePass, far_field_size
+from .far_field import FarUpsamplePass
 from .indirect import receiver_step
 from .upsample import DEPTH_SHARPNESS, MIN_WEIGHT, NORMAL_POWER
 
@@ -37,11 +37,23 @@ def bounce2_vpl_size(settings) -> tuple[int, int]:
     return (2 * settings.bounce2_grid, settings.bounce2_grid)
 
 
+#: the gather's resolution: one receiver per BOUNCE2_STEP² full-res pixels, as the far field.
+#: The second bounce is smooth: against a ½-res gather (256², bounce 2 alone) ¼ res is 7.1 %
+#: rel. RMSE on the Cornell box and 12.5 % on the occluder, ⅛ res 14.5 % and 21.3 %, each
+#: within 1.2 % in energy; ⅛ would make the gather 4× cheaper
+BOUNCE2_STEP = 4
+
+
+def bounce2_gather_size(settings) -> tuple[int, int]:
+    """The gather's (width, height): ceil(full / BOUNCE2_STEP), the rounding of il_size."""
+    return (-(-settings.width // BOUNCE2_STEP), -(-settings.height // BOUNCE2_STEP))
+
+
 def bounce2_evaluations(settings) -> int:
     """VPL slots the gather visits per frame: 2G² per ¼-res pixel (an empty one costs a texture
     load, not an evaluation)."""
-    far = far_field_size(settings.width, settings.height)
-    return far[0] * far[1] * 2 * settings.bounce2_grid ** 2
+    low = bounce2_gather_size(settings)
+    return low[0] * low[1] * 2 * settings.bounce2_grid ** 2
 
 
 class Bounce2VplPass(ComputePass):
@@ -80,7 +92,7 @@ class Bounce2GatherPass(ComputePass):
     shader = "bounce2_gather.wgsl"
     bindings = (Uniform("params", IL_PARAMS, dynamic=True), Texture("vpl_position"),
                 Texture("vpl_normal"), Texture("vpl_flux"), StorageTexture("bounce_out"))
-    outputs = (Output("bounce2.lowres", "rgba32float", "far_il"),)
+    outputs = (Output("bounce2.lowres", "rgba32float", "bounce2_il"),)
 
     @staticmethod
     def key(settings):
@@ -91,7 +103,7 @@ class Bounce2GatherPass(ComputePass):
 
     def record(self, encoder, ctx):
         t, full = ctx.textures, ctx.full
-        low = ctx.sizes["far_il"]
+        low = ctx.sizes["bounce2_il"]
         d_min, grid = ctx.settings.d_min, ctx.settings.bounce2_grid
         params = self.param_slot(ctx, (low, full, d_min, grid), lambda: IL_PARAMS.pack(
             size=[*low, *full], scale=[*receiver_step(low, full), d_min ** 2, 2 * grid],
@@ -112,7 +124,7 @@ class Bounce2UpsamplePass(FarUpsamplePass):
                Output("il.upsampled", "rgba32float", "full"))
 
     def record(self, encoder, ctx):
-        t, low, full = ctx.textures, ctx.sizes["far_il"], ctx.full
+        t, low, full = ctx.textures, ctx.sizes["bounce2_il"], ctx.full
         # a compute-side copy: at 1280×1024, 21 MB read and written
         encoder.copy_texture_to_texture({"texture": t.texture("il.upsampled")},
                                         {"texture": t.texture("bounce2.first")},
