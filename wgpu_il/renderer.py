@@ -22,7 +22,7 @@ from .lights import SPOT, light_kind
 from .passes.base import FrameContext, Textures, shadows_on, temporal_on
 from .passes.blocked import BlockedLightPass, StructureBuildPass
 from .passes.blocked_blur import BlockedBlurPass
-from .passes.bounce2 import BOUNCE2_PASSES, bounce2_gather_size, bounce2_on, bounce2_vpl_size
+from .passes.bounce2 import BOUNCE2_PASSES, bounce2_evaluations, bounce2_gather_size, bounce2_on, bounce2_vpl_size
 from .passes.composite import CompositePass
 from .passes.direct import DirectLightPass, UnshadowedDirectPass
 from .passes.direct_traced import DirectTracedPass, direct_map_on, direct_traced_on
@@ -98,8 +98,8 @@ FRAME_PASSES = (
 
 #: passes recorded once per frame however many lights there are (before and after the light
 #: loop): the G-buffer and the world-space shadow structure's build (a light-space structure's
-#: is per light view: view_structures.py); the temporal filter, composite and tonemap of the
-#: light-summed textures. Every other pass runs once per light.
+#: is per light view: view_structures.py); the second bounce, temporal filter, composite and
+#: tonemap of the light-summed textures. Every other pass runs once per light.
 ONCE_BEFORE_LIGHTS = (GBufferPass, StructureBuildPass)
 ONCE_AFTER_LIGHTS = (*BOUNCE2_PASSES, TemporalFilterPass, CompositePass, TemporalHistoryPass,
                      TonemapPass)
@@ -563,6 +563,8 @@ class Renderer:
                 stats["far_field_pixels"] = far[0] * far[1]
                 stats["vpl_evaluations"] += far_vpl_evaluations(s)
             stats["vpl_evaluations"] *= ctx.light_stats[3]
+        if bounce2_on(s):  # once a frame, after the light sums (passes/bounce2.py)
+            stats["bounce2_vpl_slots"] = bounce2_evaluations(s)
         stats["lights"], stats["light_views"], stats["il_lights"] = ctx.light_stats[:3]
         stats["shadowed_lights"] = ctx.light_stats[4]
         stats["emissive_vpls"] = self._emissive.count(ctx)

@@ -33,10 +33,11 @@ from .reference import (
     DEFAULT_SEED,
     SCHEMA,
     ReferenceDataError,
-    _relative,
-    _trace,
     edge_free,
+    primary_hits,
+    relative_difference,
     scene_fingerprint,
+    trace_paths,
     wavefront_spp,
 )
 
@@ -64,10 +65,8 @@ def render_two_bounce(scene: Scene, width: int = 256, height: int = 256,
     mi = import_mitsuba(variant)
     t0 = time.perf_counter()
     scene_mi = mitsuba_scene(mi, scene, lights[0])
-    from .reference import _primary
-
-    mesh, normal, position, _ = _primary(mi, scene_mi, scene, camera, width, height)
-    direct = _trace(mi, dr, scene_mi, camera, width, height, 2, 1, seed)
+    mesh, normal, position, _ = primary_hits(mi, scene_mi, scene, camera, width, height)
+    direct = trace_paths(mi, dr, scene_mi, camera, width, height, 2, 1, seed)
     chunk = wavefront_spp(spp, width * height)
     per_half = -(-spp // (2 * chunk))
     spp = 2 * per_half * chunk
@@ -76,8 +75,8 @@ def render_two_bounce(scene: Scene, width: int = 256, height: int = 256,
     most_negative = 0.0
     for k in range(2 * per_half):
         wave_seed = seed * 2_000_003 + 17 + k  # not the one-bounce references' seeds
-        up_to_two = _trace(mi, dr, scene_mi, camera, width, height, 4, chunk, wave_seed)
-        up_to_one = _trace(mi, dr, scene_mi, camera, width, height, 3, chunk, wave_seed)
+        up_to_two = trace_paths(mi, dr, scene_mi, camera, width, height, 4, chunk, wave_seed)
+        up_to_one = trace_paths(mi, dr, scene_mi, camera, width, height, 3, chunk, wave_seed)
         difference = up_to_two - up_to_one
         # the same samples: every pixel's sum of two-bounce paths is ≥ 0 up to float rounding
         most_negative = min(most_negative, float(difference.min()))
@@ -101,8 +100,8 @@ def render_two_bounce(scene: Scene, width: int = 256, height: int = 256,
         "integrator": "path: indirect2 = max_depth 4 minus max_depth 3 on the same samples; "
                       "indirect1 = max_depth 3 minus direct (max_depth 2)",
         "wavefront_spp": chunk, "seconds": round(time.perf_counter() - t0, 1),
-        "indirect2_noise_rel_rmse": round(_relative(a2 - b2, indirect2, valid) / 2, 5),
-        "indirect1_noise_rel_rmse": round(_relative(a1 - b1, indirect1, valid) / 2, 5),
+        "indirect2_noise_rel_rmse": round(relative_difference(a2 - b2, indirect2, valid) / 2, 5),
+        "indirect1_noise_rel_rmse": round(relative_difference(a1 - b1, indirect1, valid) / 2, 5),
         "most_negative_wavefront_sum": most_negative,
         "created": datetime.datetime.now(datetime.UTC).strftime("%Y-%m-%dT%H:%M:%SZ"),
     }
@@ -196,8 +195,14 @@ def main(argv=None):
         print(f"\r{args.scene}: {done}/{spp} spp, {seconds:.0f} s", end="", file=sys.stderr,
               flush=True)
 
-    result = render_two_bounce(scene, args.size, args.size, args.spp, progress=progress)
-    npz, meta = save_two_bounce(result, args.output, args.scene)
+    from ..errors import WgpuIlError
+
+    try:
+        result = render_two_bounce(scene, args.size, args.size, args.spp, progress=progress)
+        npz, meta = save_two_bounce(result, args.output, args.scene)
+    except WgpuIlError as e:
+        print(f"\nwgpu-il: error: {e}", file=sys.stderr)
+        raise SystemExit(1) from None
     print(f"\nwrote {npz}, {meta}: {json.dumps(result['info'])}")
 
 

@@ -415,3 +415,7 @@ def check_reference_matches(ref: Reference, scene: Scene):
             f"reference {ref.info.get('scene')!r} was made of another version of scene "
             f"{scene.name!r} (geometry, materials, light or camera differ): regenerate it with "
             f"`wgpu-il reference {scene.name} -o DIR`")
+
+
+#: the tracing helpers under public names, for the two-bounce reference (bounce2.py)
+trace_paths, primary_hits, relative_difference = _trace, _primary, _relative
