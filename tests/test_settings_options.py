@@ -26,6 +26,7 @@ NON_DEFAULT = {
     "max_shadowed_lights": ("3", 3),
     "emissive_vpls": ("64", 64),
     "far_shadow_stride": ("2", 2),
+    "bounces": ("2", 2), "bounce2_grid": ("16", 16),
 }
 
 
