@@ -169,7 +169,9 @@ def test_one_bounce_is_bit_identical_and_two_add_light():
 @pytest.mark.parametrize("changes, words", [({"bounces": 3}, "bounces must be 1 or 2"),
                                             ({"bounces": True}, "bounces must be an integer"),
                                             ({"bounce2_grid": 0}, "bounce2_grid must be in 1..64"),
-                                            ({"bounce2_grid": 65}, "bounce2_grid must be in")])
+                                            ({"bounce2_grid": 65}, "bounce2_grid must be in"),
+                                            ({"bounces": 2, "bounce2_grid": 1, "width": 1200,
+                                              "height": 1000}, "tiles of a 1200×1000 image")])
 def test_bad_settings_are_one_line(changes, words):
     from wgpu_il.settings import RenderSettings
 

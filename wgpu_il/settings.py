@@ -306,6 +306,11 @@ class RenderSettings:
         if not 1 <= self.bounce2_grid <= 64:
             raise SettingsError(f"bounce2_grid must be in 1..64 (screen tiles per side), got "
                                 f"{self.bounce2_grid}")
+        tile = -(-self.width // self.bounce2_grid) * -(-self.height // self.bounce2_grid)
+        if self.bounces == 2 and tile > 1 << 20:
+            # bounce2_vpls.wgsl: 4 loops of ⌈tile/64⌉ per lane, under lavapipe's 65,535 in all
+            raise SettingsError(f"bounce2_grid {self.bounce2_grid} makes {tile}-pixel tiles of a "
+                                f"{self.width}×{self.height} image (at most {1 << 20}): raise it")
         if not 1 <= self.far_shadow_stride <= 64:
             raise SettingsError(f"far_shadow_stride must be in 1..64, got {self.far_shadow_stride}")
         if not 1 <= self.far_vpls <= 128 or self.far_vpls & (self.far_vpls - 1):
