@@ -54,6 +54,9 @@ all)
     --rounds 7 --out "$OUT/structure-views.json"
   step 100 $PY benchmarks/batch_throughput.py --spec benchmarks/batch_1000_gpu.json --workers 1 \
     --no-kill --out "$OUT/batch-1000.json"
+  # issue 13 item 5: what the second bounce costs (bounces=2, screen tiles G = 16, 32)
+  step 45 $B cornell --sizes 1280x1024 --il hybrid --shadows off,auto --set bounces=1,2 \
+    --set bounce2_grid=16,32 --frames 10 --warmup 2 --pipelined 0 --out "$OUT/bounce2.json"
   step 90 $B atrium@5M --sizes 1280x1024 --il kernel --shadows bvh,proxies,grid --frames 3 \
     --warmup 1 --pipelined 0 --out "$OUT/bvh-5m.json"
   ;;
