@@ -334,6 +334,102 @@ def test_worker_processes_and_ray_write_the_same_bytes_as_one_renderer(tmp_path)
         ray.shutdown()
     assert on_ray.done == 4 and on_ray.failed == 0
     assert tree_digest(tmp_path / "ray") == expected
+    records, _ = read_records(tmp_path / "ray" / "manifest.jsonl")
+    assert len({r["worker"] for r in records}) == 2  # both actors rendered
+    nodes = {r["node"] for r in records}  # the Ray node that rendered each job
+    assert len(nodes) == 1 and all(isinstance(n, str) and len(n) >= 16 for n in nodes), nodes
+    assert {r["node"] for r in read_records(tmp_path / "processes" / "manifest.jsonl")[0]} == {None}
+
+
+class FakeRay:
+    """Just enough of Ray's API for run_ray's scheduling: actors whose node dies after
+    `lives[i]` jobs (then every job sent to them fails, as Ray's ActorDiedError does); ray.wait
+    returns results in submission order."""
+
+    class exceptions:
+        class RayError(Exception):
+            pass
+
+        class RayActorError(RayError):
+            pass
+
+    class Ref:  # an object ref: hashable by identity
+        def __init__(self, number, job, alive):
+            self.number, self.job, self.alive = number, job, alive
+
+    def __init__(self, nodes: int, lives: list[int]):
+        self.node_count, self.lives, self.actors, self.sent = nodes, lives, 0, []
+
+    def is_initialized(self):
+        return True
+
+    def cluster_resources(self):
+        return {"CPU": float(self.node_count)}
+
+    def nodes(self):
+        return [{"Alive": True, "Resources": {"CPU": 1.0}}] * self.node_count
+
+    def remote(self, **options):
+        assert options["num_gpus"] == 0 and options["scheduling_strategy"] == "SPREAD"
+        fake = self
+
+        class ActorClass:
+            @staticmethod
+            def remote(*args):
+                number = fake.actors
+                fake.actors += 1
+                served = []
+
+                class Run:
+                    @staticmethod
+                    def remote(job):
+                        served.append(job)
+                        alive = len(served) <= fake.lives[number]
+                        fake.sent.append((number, job))
+                        return FakeRay.Ref(number, job, alive)
+
+                return type("Actor", (), {"run": Run})()
+
+        return lambda cls: ActorClass
+
+    def wait(self, refs, num_returns):
+        return refs[:num_returns], refs[num_returns:]
+
+    def get(self, ref):
+        number, job, alive = ref.number, ref.job, ref.alive
+        if not alive:
+            raise self.exceptions.RayActorError("The actor died unexpectedly before finishing "
+                                                "this task.\nmore lines")
+        return {"job": job.id, "status": "done", "worker": f"w{number}", "node": f"n{number}"}
+
+
+def test_a_dead_ray_actor_fails_only_its_jobs_in_flight_and_gets_no_more(monkeypatch, tmp_path):
+    """A node that drops out fails the jobs in flight on its actor; the rest go to the live
+    actors (before: each job sent to the dead actor failed at once, so it drained the queue
+    into failures). With every actor dead, the rest fail with one line saying so."""
+    from wgpu_il.batch import engines
+
+    jobs = expand_jobs(parse_spec(six_jobs(cameras=[{**ORBIT, "count": 4}]), tmp_path))  # 12
+    fake = FakeRay(nodes=2, lives=[99, 1])  # actor 1's node dies during its second job
+    monkeypatch.setitem(sys.modules, "ray", fake)
+    records = []
+    engines.run_ray(jobs, tmp_path, tmp_path, records.append)
+    assert fake.actors == 2  # one actor per node by default
+    failed = [r for r in records if r["status"] == "failed"]
+    # actor 1 had two jobs in flight (IN_FLIGHT_PER_WORKER) and took one more after its first
+    assert [r["job"] for r in failed] == [jobs[3].id, jobs[6].id]
+    assert all(r["node"] == "n1" and "RayActorError: The actor died" in r["error"] for r in failed)
+    assert sorted(r["job"] for r in records) == sorted(j.id for j in jobs)  # each job once
+    assert len(fake.sent) == len(jobs)  # nothing sent to the dead actor after it died
+
+    fake = FakeRay(nodes=2, lives=[1, 1])
+    monkeypatch.setitem(sys.modules, "ray", fake)
+    records = []
+    engines.run_ray(jobs, tmp_path, tmp_path, records.append)
+    assert len(records) == len(jobs) and sum(r["status"] == "done" for r in records) == 2
+    assert records[-1]["error"].startswith("every Ray actor died")
+    with pytest.warns(UserWarning, match="room for 2 actor"):
+        assert engines.ray_actor_count(FakeRay(nodes=2, lives=[]), workers=3) == (2, False)
 
 
 def test_ray_engine_without_ray_says_what_to_install(tmp_path, capsys, monkeypatch):

@@ -15,6 +15,7 @@ import os
 import queue
 import signal
 import sys
+import warnings
 from pathlib import Path
 
 from ..errors import WgpuIlError
@@ -145,9 +146,17 @@ def run_processes(jobs, out_dir, base_dir, on_record, workers: int, adapter_indi
 # -- Ray -------------------------------------------------------------------------------------
 
 
+#: the driver's settings that a Ray actor's Renderer reads from its environment. An actor on
+#: another machine inherits the environment of that machine's `ray start`, not the driver's, so
+#: these are passed along (as a runtime_env, only when set: an empty one costs nothing)
+FORWARDED_ENV = ("WGPU_IL_BACKEND", "WGPU_IL_ADAPTER", "WGPU_IL_MEMORY_BUDGET_MB",
+                 "WGPU_IL_PASS_LABELS")
+
+
 class RayWorker:
     """A Worker as a Ray actor. With num_gpus=1 Ray hands it one GPU id of its node (and sets
-    CUDA_VISIBLE_DEVICES to it, which Vulkan ignores): that id is the adapter index."""
+    CUDA_VISIBLE_DEVICES to it, which Vulkan ignores): that id is the adapter index. Its records
+    carry the Ray node id, which tells apart two nodes of one host that share a hostname."""
 
     def __init__(self, out_dir, base_dir, use_gpu: bool):
         import ray
@@ -159,62 +168,110 @@ class RayWorker:
                 raise WgpuIlError(f"Ray gave this actor GPU id {ids[0]!r}, not an index: start "
                                   "Ray with CUDA_VISIBLE_DEVICES unset or set to indices")
             index = int(ids[0]) if ids else None
+        self.node_id = ray.get_runtime_context().get_node_id()
         self.worker = Worker(out_dir, base_dir, index)
 
     def run(self, job):
-        return self.worker.run(job)
+        return {**self.worker.run(job), "node": self.node_id}
+
+
+def _connect_ray(ray, address: str | None, workers: int | None) -> bool:
+    """Join the cluster at `address` (RAY_ADDRESS when none is given), or start a Ray instance
+    here; True when this call started the connection (and so must end it)."""
+    if ray.is_initialized():
+        return False
+    address = address or os.environ.get("RAY_ADDRESS") or None
+    try:
+        if address:
+            ray.init(address=address, log_to_driver=False)
+        else:
+            # "local": a fresh instance even where `ray start` runs on this machine; plain
+            # ray.init() would join that cluster and then refuse num_cpus (a ValueError)
+            ray.init(address="local", include_dashboard=False, log_to_driver=False,
+                     num_cpus=max(os.cpu_count() or 1, workers or 1))
+    except ConnectionError as e:
+        raise WgpuIlError(f"cannot reach the Ray cluster at {address}: {e}; start it with "
+                          "`ray start --head` or leave the address out") from None
+    return True
+
+
+def ray_actor_count(ray, workers: int | None) -> tuple[int, bool]:
+    """(actors, use GPUs): one per GPU of the cluster with GPUs, else one per node that has a
+    CPU (lavapipe spreads a frame over its machine's cores already); `workers` asks for
+    another count. Never more than can run at once: an actor holds its GPU and CPU for its
+    life, so one beyond them would never start and the jobs queued on it would wait forever."""
+    resources = ray.cluster_resources()
+    gpus, cpus = int(resources.get("GPU", 0)), int(resources.get("CPU", 0))
+    if cpus < 1:
+        raise WgpuIlError("the Ray cluster has no CPU for an actor (each takes 1): start its "
+                          "nodes with `ray start ... --num-cpus=N`, N ≥ 1")
+    if gpus:
+        possible, default = min(gpus, cpus), gpus
+    else:
+        nodes = [n for n in ray.nodes() if n.get("Alive") and n.get("Resources", {}).get("CPU", 0) >= 1]
+        possible, default = cpus, max(1, len(nodes))
+    count = min(workers or default, possible)
+    if workers and count < workers:
+        warnings.warn(f"--workers {workers}: the Ray cluster has {gpus} GPU(s) and {cpus} CPU(s), "
+                      f"room for {count} actor(s); starting {count}", stacklevel=2)
+    return count, gpus > 0
 
 
 def run_ray(jobs, out_dir, base_dir, on_record, address: str | None = None,
             workers: int | None = None):
     """The jobs on Ray actors: on the cluster at `address`, or on a Ray instance started here.
-    One actor per GPU of the cluster (num_gpus=1 each) or, without GPUs (lavapipe), `workers`
-    actors (default 1) with num_gpus=0. Actors write the files themselves, so on several machines
-    DIR must be shared storage mounted at the same path."""
+    One actor per GPU of the cluster (num_gpus=1 each) or, without GPUs (lavapipe), one per
+    node (num_gpus=0), spread over the nodes. Actors write the files themselves, so on several
+    machines DIR must be shared storage mounted at the same path. An actor that dies (its node
+    dropped out) fails the jobs in flight on it and gets no more; the others render the rest."""
     try:
         import ray
     except ImportError:
         raise WgpuIlError("--ray needs Ray: pip install 'wgpu_il[distributed]'") from None
-    started_here = not ray.is_initialized()
-    if started_here:
-        try:
-            if address:
-                ray.init(address=address, log_to_driver=False)
-            else:
-                ray.init(include_dashboard=False, log_to_driver=False,
-                         num_cpus=max(os.cpu_count() or 1, workers or 1))
-        except ConnectionError as e:
-            raise WgpuIlError(f"cannot reach the Ray cluster at {address}: {e}; start it with "
-                              "`ray start --head` or leave the address out") from None
+    started_here = _connect_ray(ray, address, workers)
     try:
-        gpus = int(ray.cluster_resources().get("GPU", 0))
-        use_gpu = gpus > 0
-        # with GPUs, one actor per GPU at most: an actor with num_gpus=1 beyond that would
-        # wait for a free GPU forever
-        count = min(workers or gpus, gpus) if use_gpu else (workers or 1)
-        actor_class = ray.remote(num_gpus=1 if use_gpu else 0, num_cpus=1)(RayWorker)
+        count, use_gpu = ray_actor_count(ray, workers)
+        env = {name: os.environ[name] for name in FORWARDED_ENV if os.environ.get(name)}
+        options = {"num_gpus": 1 if use_gpu else 0, "num_cpus": 1,
+                   "scheduling_strategy": "SPREAD"}  # one per node before two on one
+        if env:
+            options["runtime_env"] = {"env_vars": env}
+        actor_class = ray.remote(**options)(RayWorker)
         actors = [actor_class.remote(str(Path(out_dir).resolve()), str(Path(base_dir).resolve()),
                                      use_gpu) for _ in range(count)]
         pending = list(reversed(jobs))
-        in_flight = {}  # object ref → (actor, job)
+        in_flight = {}  # object ref → (actor number, job)
+        dead: set[int] = set()
+        seen_on: dict[int, tuple] = {}  # actor number → (node id, worker) of its last record
 
-        def submit(actor):
-            if pending:
+        def submit(slot):
+            if pending and slot not in dead:
                 job = pending.pop()
-                in_flight[actor.run.remote(job)] = (actor, job)
+                in_flight[actors[slot].run.remote(job)] = (slot, job)
 
-        for actor in actors:
+        for slot in range(len(actors)):
             for _ in range(IN_FLIGHT_PER_WORKER):
-                submit(actor)
+                submit(slot)
         while in_flight:
             done, _ = ray.wait(list(in_flight), num_returns=1)
-            actor, job = in_flight.pop(done[0])
+            slot, job = in_flight.pop(done[0])
             try:
                 record = ray.get(done[0])
+                seen_on[slot] = (record.get("node"), record.get("worker"))
             except ray.exceptions.RayError as e:
-                record = _failed(job, f"Ray: {type(e).__name__}: {str(e).splitlines()[0]}")
+                if isinstance(e, ray.exceptions.RayActorError):
+                    # gone for good (actors are not restarted): a job sent to it would fail at
+                    # once, and the dead actor would drain the queue into failures
+                    dead.add(slot)
+                node, worker = seen_on.get(slot, (None, None))
+                record = {**_failed(job, f"Ray: {type(e).__name__}: {str(e).splitlines()[0]}"),
+                          "node": node, "worker": worker}
             on_record(record)
-            submit(actor)
+            submit(slot)
+            if pending and not in_flight:  # every actor died
+                for job in reversed(pending):
+                    on_record(_failed(job, "every Ray actor died (their nodes left the cluster?)"))
+                pending.clear()
     finally:
         if started_here:
             ray.shutdown()

@@ -90,7 +90,8 @@ def _run_locked(spec, jobs, out_dir, workers, ray, ray_address, progress, limit,
                 "error": record.get("error"), "files": record.get("files", {}),
                 "timings": record.get("timings", {}), "device": record.get("device"),
                 "adapter_index": record.get("adapter_index"),
-                "worker": record.get("worker", host), "revision": rev,
+                "worker": record.get("worker", host), "node": record.get("node"),
+                "revision": rev,
                 "finished": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())}
         manifest.append(full)
         if record["status"] == "done":
