@@ -1,10 +1,40 @@
 import math
 import os
+import signal
 
 import numpy as np
 import pytest
 
 os.environ.setdefault("XDG_RUNTIME_DIR", "/tmp")
+
+# A test process started as a background job of a non-interactive shell (`pytest ... &`, as a
+# CI launcher may) inherits SIGINT ignored (POSIX), and Python then installs no
+# KeyboardInterrupt handler: the tests of the CLI's interrupt handling (test_hardening's
+# finalizer re-delivery, through _thread.interrupt_main, which does nothing for an ignored
+# signal) need what an interactive `wgpu-il` has. Reproduced: that test alone failed when
+# pytest was started with `&`, and passed in the foreground; no test changes SIGINT.
+if signal.getsignal(signal.SIGINT) in (signal.SIG_IGN, signal.SIG_DFL):
+    signal.signal(signal.SIGINT, signal.default_int_handler)
+
+#: signals whose Python handlers every test must leave as it found them
+WATCHED_SIGNALS = ("SIGINT", "SIGTERM", "SIGHUP")
+
+
+@pytest.fixture(autouse=True)
+def _signal_handlers_left_as_found():
+    """A handler a test leaves behind (ray.init's SIGTERM handler, a restore that misses) changes
+    what every later test of interrupts sees, and only in full runs: fail that test instead."""
+    watched = [getattr(signal, name) for name in WATCHED_SIGNALS if hasattr(signal, name)]
+    before = {sig: signal.getsignal(sig) for sig in watched}
+    yield
+    changed = [f"{sig.name}: {before[sig]!r} -> {signal.getsignal(sig)!r}" for sig in watched
+               if signal.getsignal(sig) != before[sig]]
+    if changed:
+        for sig in watched:  # the next test starts from the handlers this one found
+            if before[sig] is not None:
+                signal.signal(sig, before[sig])
+        pytest.fail(f"the test left signal handlers changed ({'; '.join(changed)}); restore "
+                    "them", pytrace=False)
 
 
 def pytest_addoption(parser):

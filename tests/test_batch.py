@@ -327,7 +327,9 @@ def test_worker_processes_and_ray_write_the_same_bytes_as_one_renderer(tmp_path)
     records, _ = read_records(tmp_path / "processes" / "manifest.jsonl")
     assert len({r["worker"] for r in records}) == 2  # both workers rendered
     ray = pytest.importorskip("ray", reason="the Ray engine needs wgpu_il[distributed]")
+    sigterm = signal.getsignal(signal.SIGTERM)
     ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
+    signal.signal(signal.SIGTERM, sigterm)  # ray.init leaves its own (conftest checks)
     try:
         on_ray = run_batch(spec, tmp_path / "ray", ray=True, workers=2, progress=False)
     finally:
@@ -357,8 +359,9 @@ class FakeRay:
         def __init__(self, number, job, alive):
             self.number, self.job, self.alive = number, job, alive
 
-    def __init__(self, nodes: int, lives: list[int]):
+    def __init__(self, nodes: int, lives: list[int], unshared=()):
         self.node_count, self.lives, self.actors, self.sent = nodes, lives, 0, []
+        self.unshared = unshared  # actors that do not see the driver's DIR
 
     def is_initialized(self):
         return True
@@ -400,7 +403,28 @@ class FakeRay:
         if not alive:
             raise self.exceptions.RayActorError("The actor died unexpectedly before finishing "
                                                 "this task.\nmore lines")
+        if number in self.unshared:
+            return {"job": job.id, "status": "failed", "node": f"n{number}", "unusable": True,
+                    "error": "DIR is not the folder this batch writes: --out must be shared storage"}
         return {"job": job.id, "status": "done", "worker": f"w{number}", "node": f"n{number}"}
+
+
+def test_a_ray_actor_that_does_not_see_the_drivers_folder_says_so(monkeypatch, tmp_path):
+    """An actor on a node without the shared DIR would write the files to its own disk (and
+    every rerun would render them again): it fails its jobs with one line instead."""
+    from wgpu_il.batch import engines
+
+    fake_ray = type(sys)("ray")
+    fake_ray.get_runtime_context = lambda: type("Context", (), {"get_node_id": lambda self: "ab" * 28})()
+    monkeypatch.setitem(sys.modules, "ray", fake_ray)
+    (tmp_path / "manifest.lock").write_text("token-1")
+    job = expand_jobs(parse_spec(six_jobs(), tmp_path))[0]
+    assert engines.RayWorker(tmp_path, tmp_path, use_gpu=False, token="token-1").unshared is None
+    elsewhere = engines.RayWorker(tmp_path / "local-disk", tmp_path, use_gpu=False, token="token-1")
+    record = elsewhere.run(job)
+    assert record["status"] == "failed" and record["unusable"] and record["node"] == "ab" * 28
+    assert "must be shared storage mounted at the same path on every node" in record["error"]
+    assert not (tmp_path / "local-disk").exists()  # nothing written there
 
 
 def test_a_dead_ray_actor_fails_only_its_jobs_in_flight_and_gets_no_more(monkeypatch, tmp_path):
@@ -427,7 +451,15 @@ def test_a_dead_ray_actor_fails_only_its_jobs_in_flight_and_gets_no_more(monkeyp
     records = []
     engines.run_ray(jobs, tmp_path, tmp_path, records.append)
     assert len(records) == len(jobs) and sum(r["status"] == "done" for r in records) == 2
-    assert records[-1]["error"].startswith("every Ray actor died")
+    assert records[-1]["error"].startswith("no Ray actor is left to render it")
+
+    fake = FakeRay(nodes=2, lives=[99, 99], unshared={1})  # node 1 lacks the shared DIR
+    monkeypatch.setitem(sys.modules, "ray", fake)
+    records = []
+    engines.run_ray(jobs, tmp_path, tmp_path, records.append)
+    failed = [r for r in records if r["status"] == "failed"]
+    assert len(failed) == 2 and all("shared storage" in r["error"] for r in failed)
+    assert len(records) == len(jobs) and "unusable" not in failed[0]  # the other 10 on node 0
     with pytest.warns(UserWarning, match="room for 2 actor"):
         assert engines.ray_actor_count(FakeRay(nodes=2, lives=[]), workers=3) == (2, False)
 

@@ -306,10 +306,6 @@ def test_an_interrupt_that_lands_in_a_finalizer_is_delivered_again(capsys, signa
         def __del__(self):
             raise KeyboardInterrupt() if signum == signal.SIGINT else wio.Terminated(signum)
 
-    # the CLI process's SIGINT handler, whatever an earlier test left (re-delivery goes through
-    # _thread.interrupt_main, which does nothing for a signal without a Python handler: in full
-    # CI runs, and only there, this test saw none)
-    previous_int = signal.signal(signal.SIGINT, signal.default_int_handler)
     previous = wio.install_signal_handlers()
     try:
         with cli_session(), pytest.raises(KeyboardInterrupt) as caught:
@@ -321,7 +317,6 @@ def test_an_interrupt_that_lands_in_a_finalizer_is_delivered_again(capsys, signa
                 time.sleep(0.001)
     finally:
         wio.restore_signal_handlers(previous)
-        signal.signal(signal.SIGINT, previous_int)
     assert getattr(caught.value, "signum", signal.SIGINT) == signum
     assert capsys.readouterr().err == ""  # neither a warning nor "Exception ignored in"
 

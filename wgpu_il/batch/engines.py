@@ -10,15 +10,20 @@ says, so an environment that hides CUDA devices does not keep two Vulkan process
 from __future__ import annotations
 
 import ctypes
+import logging
 import multiprocessing
 import os
 import queue
 import signal
+import socket
 import sys
+import time
 import warnings
 from pathlib import Path
 
 from ..errors import WgpuIlError
+from ..io import restore_signal_handlers
+from .manifest import LOCK
 from .worker import Worker
 
 #: jobs queued per worker ahead of the one it renders (keeps a worker busy between results)
@@ -158,9 +163,22 @@ class RayWorker:
     CUDA_VISIBLE_DEVICES to it, which Vulkan ignores): that id is the adapter index. Its records
     carry the Ray node id, which tells apart two nodes of one host that share a hostname."""
 
-    def __init__(self, out_dir, base_dir, use_gpu: bool):
+    def __init__(self, out_dir, base_dir, use_gpu: bool, token: str | None = None):
         import ray
 
+        self.node_id = ray.get_runtime_context().get_node_id()
+        # the folder the driver writes, seen from this node? (DIR/manifest.lock holds the
+        # batch's token); else its files would land on this machine's own disk, and every
+        # rerun would render them again
+        lock = Path(out_dir) / LOCK
+        try:
+            seen = lock.read_text() if token is not None else None
+        except OSError:
+            seen = ""
+        self.unshared = None if seen == token else (
+            f"{out_dir} on {socket.gethostname()} (Ray node {self.node_id[:12]}) is not the "
+            f"folder this batch writes ({LOCK} there lacks its token): --out must be shared "
+            "storage mounted at the same path on every node")
         index = None
         if use_gpu:
             ids = ray.get_gpu_ids()
@@ -168,10 +186,12 @@ class RayWorker:
                 raise WgpuIlError(f"Ray gave this actor GPU id {ids[0]!r}, not an index: start "
                                   "Ray with CUDA_VISIBLE_DEVICES unset or set to indices")
             index = int(ids[0]) if ids else None
-        self.node_id = ray.get_runtime_context().get_node_id()
         self.worker = Worker(out_dir, base_dir, index)
 
     def run(self, job):
+        if self.unshared:  # the driver sends this actor no more jobs
+            return {**_failed(job, self.unshared), "node": self.node_id, "unusable": True,
+                    "worker": f"{socket.gethostname()}:{os.getpid()}"}
         return {**self.worker.run(job), "node": self.node_id}
 
 
@@ -181,17 +201,23 @@ def _connect_ray(ray, address: str | None, workers: int | None) -> bool:
     if ray.is_initialized():
         return False
     address = address or os.environ.get("RAY_ADDRESS") or None
+    # ray.init installs its own SIGTERM handler (sys.exit(15)) and never puts the previous one
+    # back: the batch's SIGTERM-as-interrupt (exit 143, temporaries removed) would be lost
+    handlers = {sig: signal.getsignal(sig) for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)}
     try:
         if address:
-            ray.init(address=address, log_to_driver=False)
+            # WARNING: no "Connecting to existing Ray cluster" INFO lines in the CLI's output
+            ray.init(address=address, log_to_driver=False, logging_level=logging.WARNING)
         else:
             # "local": a fresh instance even where `ray start` runs on this machine; plain
             # ray.init() would join that cluster and then refuse num_cpus (a ValueError)
             ray.init(address="local", include_dashboard=False, log_to_driver=False,
-                     num_cpus=max(os.cpu_count() or 1, workers or 1))
+                     logging_level=logging.WARNING, num_cpus=max(os.cpu_count() or 1, workers or 1))
     except ConnectionError as e:
         raise WgpuIlError(f"cannot reach the Ray cluster at {address}: {e}; start it with "
                           "`ray start --head` or leave the address out") from None
+    finally:
+        restore_signal_handlers(handlers)
     return True
 
 
@@ -237,8 +263,10 @@ def run_ray(jobs, out_dir, base_dir, on_record, address: str | None = None,
         if env:
             options["runtime_env"] = {"env_vars": env}
         actor_class = ray.remote(**options)(RayWorker)
+        token = f"{socket.gethostname()}:{os.getpid()}:{time.time_ns()}"
+        (Path(out_dir) / LOCK).write_text(token)  # the lock stays held: same file, same inode
         actors = [actor_class.remote(str(Path(out_dir).resolve()), str(Path(base_dir).resolve()),
-                                     use_gpu) for _ in range(count)]
+                                     use_gpu, token) for _ in range(count)]
         pending = list(reversed(jobs))
         in_flight = {}  # object ref → (actor number, job)
         dead: set[int] = set()
@@ -258,6 +286,8 @@ def run_ray(jobs, out_dir, base_dir, on_record, address: str | None = None,
             try:
                 record = ray.get(done[0])
                 seen_on[slot] = (record.get("node"), record.get("worker"))
+                if record.pop("unusable", False):
+                    dead.add(slot)
             except ray.exceptions.RayError as e:
                 if isinstance(e, ray.exceptions.RayActorError):
                     # gone for good (actors are not restarted): a job sent to it would fail at
@@ -270,7 +300,8 @@ def run_ray(jobs, out_dir, base_dir, on_record, address: str | None = None,
             submit(slot)
             if pending and not in_flight:  # every actor died
                 for job in reversed(pending):
-                    on_record(_failed(job, "every Ray actor died (their nodes left the cluster?)"))
+                    on_record(_failed(job, "no Ray actor is left to render it (each died, or "
+                                           "cannot see DIR: see the first error)"))
                 pending.clear()
     finally:
         if started_here:

@@ -16,6 +16,9 @@ from .. import io
 from .spec import Job
 
 MANIFEST = "manifest.jsonl"
+#: held (flock) by the batch writing DIR; on Ray it also carries the batch's token, which each
+#: actor reads back to prove it sees the same folder (shared storage)
+LOCK = "manifest.lock"
 REVISION_ENV = "WGPU_IL_REVISION"
 
 

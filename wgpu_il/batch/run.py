@@ -18,11 +18,9 @@ from pathlib import Path
 
 from ..errors import WgpuIlError
 from . import engines
-from .manifest import Manifest, is_complete, revision
+from .manifest import LOCK, Manifest, is_complete, revision
 from .spec import expand_jobs, load_spec
 from .worker import remove_stale_temporaries
-
-LOCK = "manifest.lock"
 
 
 @dataclass
