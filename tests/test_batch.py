@@ -440,8 +440,9 @@ def test_a_dead_ray_actor_fails_only_its_jobs_in_flight_and_gets_no_more(monkeyp
     engines.run_ray(jobs, tmp_path, tmp_path, records.append)
     assert fake.actors == 2  # one actor per node by default
     failed = [r for r in records if r["status"] == "failed"]
-    # actor 1 had two jobs in flight (IN_FLIGHT_PER_WORKER) and took one more after its first
-    assert [r["job"] for r in failed] == [jobs[3].id, jobs[6].id]
+    # jobs go round robin, 2 in flight per actor (IN_FLIGHT_PER_WORKER): actor 1 had jobs 1
+    # and 3, took job 5 after job 1 and died during job 3: 3 and 5 were in flight on it
+    assert [r["job"] for r in failed] == [jobs[3].id, jobs[5].id]
     assert all(r["node"] == "n1" and "RayActorError: The actor died" in r["error"] for r in failed)
     assert sorted(r["job"] for r in records) == sorted(j.id for j in jobs)  # each job once
     assert len(fake.sent) == len(jobs)  # nothing sent to the dead actor after it died

@@ -257,6 +257,7 @@ def run_ray(jobs, out_dir, base_dir, on_record, address: str | None = None,
     started_here = _connect_ray(ray, address, workers)
     try:
         count, use_gpu = ray_actor_count(ray, workers)
+        count = min(count, len(jobs))  # an actor without a job would only start up
         env = {name: os.environ[name] for name in FORWARDED_ENV if os.environ.get(name)}
         options = {"num_gpus": 1 if use_gpu else 0, "num_cpus": 1,
                    "scheduling_strategy": "SPREAD"}  # one per node before two on one
@@ -277,8 +278,8 @@ def run_ray(jobs, out_dir, base_dir, on_record, address: str | None = None,
                 job = pending.pop()
                 in_flight[actors[slot].run.remote(job)] = (slot, job)
 
-        for slot in range(len(actors)):
-            for _ in range(IN_FLIGHT_PER_WORKER):
+        for _ in range(IN_FLIGHT_PER_WORKER):
+            for slot in range(len(actors)):  # round robin: 2 jobs on 2 nodes run on both
                 submit(slot)
         while in_flight:
             done, _ = ray.wait(list(in_flight), num_returns=1)
