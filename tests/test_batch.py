@@ -327,13 +327,142 @@ def test_worker_processes_and_ray_write_the_same_bytes_as_one_renderer(tmp_path)
     records, _ = read_records(tmp_path / "processes" / "manifest.jsonl")
     assert len({r["worker"] for r in records}) == 2  # both workers rendered
     ray = pytest.importorskip("ray", reason="the Ray engine needs wgpu_il[distributed]")
+    sigterm = signal.getsignal(signal.SIGTERM)
     ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
+    signal.signal(signal.SIGTERM, sigterm)  # ray.init leaves its own (conftest checks)
     try:
         on_ray = run_batch(spec, tmp_path / "ray", ray=True, workers=2, progress=False)
     finally:
         ray.shutdown()
     assert on_ray.done == 4 and on_ray.failed == 0
     assert tree_digest(tmp_path / "ray") == expected
+    records, _ = read_records(tmp_path / "ray" / "manifest.jsonl")
+    assert len({r["worker"] for r in records}) == 2  # both actors rendered
+    nodes = {r["node"] for r in records}  # the Ray node that rendered each job
+    assert len(nodes) == 1 and all(isinstance(n, str) and len(n) >= 16 for n in nodes), nodes
+    assert {r["node"] for r in read_records(tmp_path / "processes" / "manifest.jsonl")[0]} == {None}
+
+
+class FakeRay:
+    """Just enough of Ray's API for run_ray's scheduling: actors whose node dies after
+    `lives[i]` jobs (then every job sent to them fails, as Ray's ActorDiedError does); ray.wait
+    returns results in submission order."""
+
+    class exceptions:
+        class RayError(Exception):
+            pass
+
+        class RayActorError(RayError):
+            pass
+
+    class Ref:  # an object ref: hashable by identity
+        def __init__(self, number, job, alive):
+            self.number, self.job, self.alive = number, job, alive
+
+    def __init__(self, nodes: int, lives: list[int], unshared=()):
+        self.node_count, self.lives, self.actors, self.sent = nodes, lives, 0, []
+        self.unshared = unshared  # actors that do not see the driver's DIR
+
+    def is_initialized(self):
+        return True
+
+    def cluster_resources(self):
+        return {"CPU": float(self.node_count)}
+
+    def nodes(self):
+        return [{"Alive": True, "Resources": {"CPU": 1.0}}] * self.node_count
+
+    def remote(self, **options):
+        assert options["num_gpus"] == 0 and options["scheduling_strategy"] == "SPREAD"
+        fake = self
+
+        class ActorClass:
+            @staticmethod
+            def remote(*args):
+                number = fake.actors
+                fake.actors += 1
+                served = []
+
+                class Run:
+                    @staticmethod
+                    def remote(job):
+                        served.append(job)
+                        alive = len(served) <= fake.lives[number]
+                        fake.sent.append((number, job))
+                        return FakeRay.Ref(number, job, alive)
+
+                return type("Actor", (), {"run": Run})()
+
+        return lambda cls: ActorClass
+
+    def wait(self, refs, num_returns):
+        return refs[:num_returns], refs[num_returns:]
+
+    def get(self, ref):
+        number, job, alive = ref.number, ref.job, ref.alive
+        if not alive:
+            raise self.exceptions.RayActorError("The actor died unexpectedly before finishing "
+                                                "this task.\nmore lines")
+        if number in self.unshared:
+            return {"job": job.id, "status": "failed", "node": f"n{number}", "unusable": True,
+                    "error": "DIR is not the folder this batch writes: --out must be shared storage"}
+        return {"job": job.id, "status": "done", "worker": f"w{number}", "node": f"n{number}"}
+
+
+def test_a_ray_actor_that_does_not_see_the_drivers_folder_says_so(monkeypatch, tmp_path):
+    """An actor on a node without the shared DIR would write the files to its own disk (and
+    every rerun would render them again): it fails its jobs with one line instead."""
+    from wgpu_il.batch import engines
+
+    fake_ray = type(sys)("ray")
+    fake_ray.get_runtime_context = lambda: type("Context", (), {"get_node_id": lambda self: "ab" * 28})()
+    monkeypatch.setitem(sys.modules, "ray", fake_ray)
+    (tmp_path / "manifest.lock").write_text("token-1")
+    job = expand_jobs(parse_spec(six_jobs(), tmp_path))[0]
+    assert engines.RayWorker(tmp_path, tmp_path, use_gpu=False, token="token-1").unshared is None
+    elsewhere = engines.RayWorker(tmp_path / "local-disk", tmp_path, use_gpu=False, token="token-1")
+    record = elsewhere.run(job)
+    assert record["status"] == "failed" and record["unusable"] and record["node"] == "ab" * 28
+    assert "must be shared storage mounted at the same path on every node" in record["error"]
+    assert not (tmp_path / "local-disk").exists()  # nothing written there
+
+
+def test_a_dead_ray_actor_fails_only_its_jobs_in_flight_and_gets_no_more(monkeypatch, tmp_path):
+    """A node that drops out fails the jobs in flight on its actor; the rest go to the live
+    actors (before: each job sent to the dead actor failed at once, so it drained the queue
+    into failures). With every actor dead, the rest fail with one line saying so."""
+    from wgpu_il.batch import engines
+
+    jobs = expand_jobs(parse_spec(six_jobs(cameras=[{**ORBIT, "count": 4}]), tmp_path))  # 12
+    fake = FakeRay(nodes=2, lives=[99, 1])  # actor 1's node dies during its second job
+    monkeypatch.setitem(sys.modules, "ray", fake)
+    records = []
+    engines.run_ray(jobs, tmp_path, tmp_path, records.append)
+    assert fake.actors == 2  # one actor per node by default
+    failed = [r for r in records if r["status"] == "failed"]
+    # jobs go round robin, 2 in flight per actor (IN_FLIGHT_PER_WORKER): actor 1 had jobs 1
+    # and 3, took job 5 after job 1 and died during job 3: 3 and 5 were in flight on it
+    assert [r["job"] for r in failed] == [jobs[3].id, jobs[5].id]
+    assert all(r["node"] == "n1" and "RayActorError: The actor died" in r["error"] for r in failed)
+    assert sorted(r["job"] for r in records) == sorted(j.id for j in jobs)  # each job once
+    assert len(fake.sent) == len(jobs)  # nothing sent to the dead actor after it died
+
+    fake = FakeRay(nodes=2, lives=[1, 1])
+    monkeypatch.setitem(sys.modules, "ray", fake)
+    records = []
+    engines.run_ray(jobs, tmp_path, tmp_path, records.append)
+    assert len(records) == len(jobs) and sum(r["status"] == "done" for r in records) == 2
+    assert records[-1]["error"].startswith("no Ray actor is left to render it")
+
+    fake = FakeRay(nodes=2, lives=[99, 99], unshared={1})  # node 1 lacks the shared DIR
+    monkeypatch.setitem(sys.modules, "ray", fake)
+    records = []
+    engines.run_ray(jobs, tmp_path, tmp_path, records.append)
+    failed = [r for r in records if r["status"] == "failed"]
+    assert len(failed) == 2 and all("shared storage" in r["error"] for r in failed)
+    assert len(records) == len(jobs) and "unusable" not in failed[0]  # the other 10 on node 0
+    with pytest.warns(UserWarning, match="room for 2 actor"):
+        assert engines.ray_actor_count(FakeRay(nodes=2, lives=[]), workers=3) == (2, False)
 
 
 def test_ray_engine_without_ray_says_what_to_install(tmp_path, capsys, monkeypatch):

@@ -18,11 +18,9 @@ from pathlib import Path
 
 from ..errors import WgpuIlError
 from . import engines
-from .manifest import Manifest, is_complete, revision
+from .manifest import LOCK, Manifest, is_complete, revision
 from .spec import expand_jobs, load_spec
 from .worker import remove_stale_temporaries
-
-LOCK = "manifest.lock"
 
 
 @dataclass
@@ -90,7 +88,8 @@ def _run_locked(spec, jobs, out_dir, workers, ray, ray_address, progress, limit,
                 "error": record.get("error"), "files": record.get("files", {}),
                 "timings": record.get("timings", {}), "device": record.get("device"),
                 "adapter_index": record.get("adapter_index"),
-                "worker": record.get("worker", host), "revision": rev,
+                "worker": record.get("worker", host), "node": record.get("node"),
+                "revision": rev,
                 "finished": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())}
         manifest.append(full)
         if record["status"] == "done":
