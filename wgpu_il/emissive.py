@@ -40,6 +40,19 @@ SEED = 0x15E
 #: the light of a scene lit by its emitters alone: the punctual passes run for it, at zero
 #: intensity (an RSM and a shadow map of nothing: their cost stays, their light is 0)
 UNLIT = DirectionalLight((0.0, -1.0, 0.0), intensity=0.0, name="none (emitters only)")
+
+
+class EmissiveMeshes:
+    """The emissive meshes as one member of the light budget (light_budget.py): the frame's last
+    light, one view, counted against `max_il_lights` (beyond it the emitters light nothing: the
+    camera still sees their emission, the composite's) and `max_shadowed_lights` (beyond it
+    their IL is gathered but its indirect shadows are not traced). It has no direct light."""
+    name = "emissive meshes"
+    over_il_budget = "seen, lighting nothing"
+    over_shadow_budget = "their indirect light not shadowed"
+
+
+EMISSIVE_MESHES = EmissiveMeshes()
 #: the emissive VPL textures (size "emissive": S×S with S = ceil(√N); unused texels w = 0)
 OUTPUTS = tuple(Output(f"emissive.{name}", "rgba32float", "emissive")
                 for name in ("position", "normal", "flux"))
@@ -248,10 +261,11 @@ class EmissiveLight:
         """The textures the view needs (allocated with the frame's, before it is recorded)."""
         return list(OUTPUTS) + [o for p in self.passes(settings) for o in p.outputs]
 
-    def view(self, ctx, index: int):
+    def view(self, ctx, index: int, shadowed: bool = True):
         """The frame's emissive light view (light view `index`, after the punctual lights'), or
         None when no emitting triangle has area: ctx with the full-gather settings and the
-        emissive VPLs as its VPL source."""
+        emissive VPLs as its VPL source; `shadowed`: within `max_shadowed_lights` (its
+        indirect shadows traced when they are on)."""
         s = ctx.settings
         vpls = self.prepare(ctx.scene, ctx.gpu_scene, ctx.textures, s.emissive_vpls)
         if vpls is None:
@@ -259,7 +273,8 @@ class EmissiveLight:
         if self._full is None or self._full[0] is not s:
             self._full = (s, full_gather_settings(s))  # one object while the settings stand
         return ctx.replace(settings=self._full[1], vpls=("emissive", vpl_side(s.emissive_vpls)),
-                           light_index=index, light_il=True, emissive_view=True)
+                           light_index=index, light_il=True, light_shadowed=shadowed,
+                           emissive_view=True)
 
     def _instance(self, cls, settings):
         key = (cls, cls.key(settings))
@@ -267,13 +282,15 @@ class EmissiveLight:
             self._passes[key] = cls(self.gpu, settings)
         return self._passes[key]
 
-    def passes(self, settings) -> list:
-        """The view's passes, in frame order, for the frame's `settings` (full gather)."""
+    def passes(self, settings, shadowed: bool = True) -> list:
+        """The view's passes, in frame order, for the frame's `settings` (full gather); the
+        trace and its blur only with indirect shadows on and the view `shadowed` (within
+        `max_shadowed_lights`)."""
         from .passes.base import shadows_on
 
         full = full_gather_settings(settings)
         chosen = [EmissiveIndirectPass, EmissiveUpsamplePass]
-        if shadows_on(full):
+        if shadows_on(full) and shadowed:
             chosen += [EmissiveBlockedPass, EmissiveBlurPass]
         return [self._instance(cls, full) for cls in chosen]
 
@@ -283,11 +300,11 @@ class EmissiveLight:
         own BlockedLightPass, whose counters (the checks after the frame) and VPL chunking the
         emissive trace shares, so that loops cut short by the driver are seen and split for
         both."""
-        for p in self.passes(ctx.settings):
+        for p in self.passes(ctx.settings, ctx.light_shadowed):
             if isinstance(p, EmissiveBlockedPass) and frame_blocked is not None:
                 p.stats, p.chunk = frame_blocked.stats, frame_blocked.chunk
             p.record(encoder, ctx)
-        light_sum.add_light(encoder, ctx, direct=False)
+        light_sum.add_light(encoder, ctx, direct=False, blocked=ctx.light_shadowed)
 
     def count(self, ctx) -> int:
         """Emissive VPLs of the frame of `ctx` (Frame.stats["emissive_vpls"]): 0 without the

@@ -1,7 +1,12 @@
 """The light budget (docs/ARCHITECTURE.md "The light budget"): which of a frame's lights cast
 indirect light (`max_il_lights`) and which are shadowed (`max_shadowed_lights`: a direct shadow
 map or traced direct shadows, and indirect shadows), in scene order, a point light counting
-once for its six faces; and the one message that says what was done to the others."""
+once for its six faces, the emissive meshes (emissive.EMISSIVE_MESHES: one light view of every
+emitter's VPLs) once, last; and the one message that says what was done to the others.
+
+A member may say what the budgets take from it (`over_il_budget`, `over_shadow_budget`: a few
+words after its name in the message) where the punctual lights' words do not fit: the emissive
+meshes have no direct light to keep, only the IL they cast."""
 
 from __future__ import annotations
 
@@ -13,19 +18,28 @@ def among(light, lights) -> bool:
     return any(light is each for each in lights)
 
 
-def light_names(lights) -> str:
-    return ", ".join(getattr(each, "name", "") or type(each).__name__ for each in lights)
+def light_names(lights, note: str | None = None) -> str:
+    """The lights by name; with `note`, each one's own words for it (an attribute) in brackets."""
+    def name(each):
+        text = getattr(each, "name", "") or type(each).__name__
+        words = getattr(each, note, None) if note else None
+        return f"{text} ({words})" if words else text
+
+    return ", ".join(map(name, lights))
 
 
 @dataclass(frozen=True)
 class LightBudget:
-    lights: tuple        # every light of the frame, in order
+    lights: tuple        # every light of the frame, in order (the emissive meshes last)
     il_lights: tuple     # the first max_il_lights of them
     shadowed: tuple      # the first max_shadowed_lights of them
 
     @classmethod
-    def of(cls, settings, lights) -> LightBudget:
-        lights = tuple(lights)
+    def of(cls, settings, lights, emissive=None) -> LightBudget:
+        """The budget of the punctual `lights` and, when the frame has them, the `emissive`
+        meshes (one member, after the lights: a light budget of the scene's lights keeps the
+        same lights whether or not the scene also emits)."""
+        lights = tuple(lights) + ((emissive,) if emissive is not None else ())
         il, shadowed = settings.max_il_lights, settings.max_shadowed_lights
         return cls(lights, lights if il is None else lights[:il],
                    lights if shadowed is None else lights[:shadowed])
@@ -54,9 +68,10 @@ class LightBudget:
         if direct_only:
             parts.append(f"max_il_lights={settings.max_il_lights}: {len(direct_only)} of {n} "
                          f"lights are lit directly only (no indirect light): "
-                         f"{light_names(direct_only)}")
+                         f"{light_names(direct_only, 'over_il_budget')}")
         if unshadowed:
             parts.append(f"max_shadowed_lights={settings.max_shadowed_lights}: "
                          f"{len(unshadowed)} of {n} lights are lit without shadows (no shadow "
-                         f"map, no indirect shadows): {light_names(unshadowed)}")
+                         f"map, no indirect shadows): "
+                         f"{light_names(unshadowed, 'over_shadow_budget')}")
         return "; ".join(parts) or None

@@ -14,7 +14,7 @@ import wgpu
 from . import gpu as g
 from .bindings import FRAME, frame_resources
 from .device import get_gpu
-from .emissive import EmissiveLight, unlit_lights, vpl_side
+from .emissive import EMISSIVE_MESHES, UNLIT, EmissiveLight, unlit_lights, vpl_side
 from .errors import PoolOverflowError, SceneError, SettingsError
 from .gpu_scene import CAMERA_VIEW, LIGHT_VIEW, GpuScene, material_layout
 from .light_budget import LightBudget
@@ -448,15 +448,19 @@ class Renderer:
         # every light's views: one for a spot or directional light, six for a point light
         views = self._views.light_views(lights, kinds, gpu_scene.bounds, s.rsm_size,
                                         self.shadow_map_size())
-        budget = LightBudget.of(s, lights)
+        # the emissive meshes: the budget's last light (emissive.EmissiveMeshes); UNLIT, the
+        # zero light of an emitters-only scene, is no member (it lights nothing to budget)
+        emissive = self._emissive.wanted(s, scene)
+        budget = LightBudget.of(s, [each for each in lights if each is not UNLIT],
+                                EMISSIVE_MESHES if emissive else None)
         self._warn_budget(budget)
+        emissive = emissive and budget.casts_il(EMISSIVE_MESHES)
         passes = self.active_passes()
         for other in dict.fromkeys(kinds[1:]):
             if other is not kind:
                 self._light_kind = other
                 passes = passes + self.active_passes()
         self._light_kind = kind
-        emissive = self._emissive.wanted(s, scene)
         sizes = self._sizes()
         # the same passes, views and sizes as the last frame: every texture is there already
         textures_key = (tuple(map(id, passes)), len(views) + emissive > 1, emissive, sizes,
@@ -497,12 +501,17 @@ class Renderer:
         # before the emissive view: it traces view 0's structure (a complete map answers any
         # segment exactly), never a light-space map of its own
         self.view_structures.prepare(self._frame_lights)
-        emissive_view = self._emissive.view(ctx, len(views)) if emissive else None
+        emissive_view = (self._emissive.view(ctx, len(views),
+                                             budget.is_shadowed(EMISSIVE_MESHES))
+                         if emissive else None)
         if emissive_view is not None:
             self._frame_lights.append(emissive_view)
         ctx.light_views = tuple(self._frame_lights)
-        ctx.light_stats = (len(lights), len(views), len(budget.il_lights),
-                           sum(budget.casts_il(v[0]) for v in views), len(budget.shadowed))
+        # lights, IL and shadowed lights: the budget's members (the emissive meshes one of
+        # them); the views that gather an RSM: the first always
+        ctx.light_stats = (len(budget.lights), len(views), len(budget.il_lights),
+                           1 + sum(budget.casts_il(v[0]) for v in views[1:]),
+                           len(budget.shadowed))
         if structure is not None:
             structure.prepare_frame(ctx)
             setup = getattr(structure, "setup", None)

@@ -215,23 +215,25 @@ class RenderSettings:
         help="weight of the reprojected history in the indirect light, 0 = off; 0.8 cuts the "
              "kernel's flicker under a moving light (default %(default)s)")
     #: the light budget: how many of the frame's lights (in scene order; a point light counts
-    #: once for its six faces) cast indirect light (RSM, VPLs, IL, blocked IL); the others are
-    #: lit directly only, and the renderer warns once naming them. None: every light. Each IL
-    #: light costs about one single-light frame above the G-buffer.
+    #: once for its six faces; the emissive meshes once, last) cast indirect light (RSM, VPLs,
+    #: IL, blocked IL); the others are lit directly only (emissive meshes beyond it are seen
+    #: but light nothing), and the renderer warns once naming them. None: every light. Each
+    #: IL light costs about one single-light frame above the G-buffer.
     max_il_lights: int | None = setting(
         None, flag="--max-il-lights", metavar="N",
-        help="at most N lights cast indirect light; the others are lit directly only "
-             "(default: every light)")
+        help="at most N lights cast indirect light (the emissive meshes count as the last "
+             "light); the others are lit directly only (default: every light)")
     #: the shadow budget: how many of the frame's lights (in scene order; a point light counts
-    #: once for its six faces) have a direct shadow map (or traced direct shadows) and indirect
-    #: shadows; the others are lit directly without a shadow, and their indirect light (within
-    #: max_il_lights) is not shadowed. Their shadow map is never rasterised (depth-only raster:
-    #: ~0.15 ms a 1024² map on the H100 at worst, six for a point light) and their blocked IL
-    #: never traced. At least 1: the first light always gets everything. None: every light.
+    #: once for its six faces; the emissive meshes once, last) have a direct shadow map (or
+    #: traced direct shadows) and indirect shadows; the others are lit directly without a
+    #: shadow, and their indirect light (within max_il_lights) is not shadowed. Their shadow
+    #: map is never rasterised (depth-only raster: ~0.15 ms a 1024² map on the H100 at worst,
+    #: six for a point light) and their blocked IL never traced. At least 1: the first light always gets everything. None: every light.
     max_shadowed_lights: int | None = setting(
         None, flag="--max-shadowed-lights", metavar="N",
-        help="at most N lights have direct shadows and indirect shadows; the others are lit "
-             "without shadows (default: every light)")
+        help="at most N lights have direct shadows and indirect shadows (the emissive meshes "
+             "count as the last light); the others are lit without shadows (default: every "
+             "light)")
     #: VPLs sampled on the emissive meshes (area-weighted, stratified, fixed seed), which light
     #: the scene as one more light view: every VPL gathered for every receiver and traced for
     #: indirect shadows (emissive.py); 0 = emitters are only seen, not lit from. 256 (16², the

@@ -122,6 +122,10 @@ def scene_fingerprint(scene: Scene, light=None, camera=None) -> str:
         add(np.int64([m.double_sided]))
         if m.texture is not None:
             add(m.texture)
+        if m.emits:  # (a material that emits nothing hashes as before emission was read)
+            add(np.round(m.emissive_radiance.astype(np.float64), 6))
+            if m.emissive_texture is not None:
+                add(m.emissive_texture)
     for each in [light] if light is not None else scene.lights:
         if isinstance(each, SpotLight):
             add(np.round(np.concatenate([each.position, each.direction, each.radiant_color,
@@ -252,11 +256,15 @@ def render_reference(scene: Scene, width: int = DEFAULT_SIZE[0], height: int = D
         raise ReferenceDataError(f"reference size must be at least 3×3, got {width}×{height}")
     camera, lights = scene.camera, list(scene.lights)
     if any(m.emits for m in scene.materials):
-        # the traced direct light assumes delta lights; emitters are area lights, not yet
-        # traced here (render_emission covers the emission the camera sees)
-        raise ReferenceDataError(f"scene {scene.name!r} has emissive materials, which the path-"
-                                 "traced references do not include yet: use a scene without "
-                                 "emission (the comparison would be wrong, not just noisy)")
+        if not lights and camera is not None:  # lit by its emitters alone (issue 15)
+            return render_emitter_reference(scene, width, height, spp, seed, variant, progress)
+        # the traced direct light assumes delta lights; emitters are area lights, traced only
+        # in a scene without a punctual light (render_emitter_reference)
+        raise ReferenceDataError(f"scene {scene.name!r} has emissive materials and punctual "
+                                 "lights, which the path-traced references do not include "
+                                 "together yet: use a scene without emission, or one lit by "
+                                 "its emitters alone (the comparison would be wrong, not just "
+                                 "noisy)")
     if camera is None or not lights:
         raise ReferenceDataError(f"scene {scene.name!r} needs a camera and a light for a reference")
     mi = import_mitsuba(variant)
@@ -325,6 +333,74 @@ def render_reference(scene: Scene, width: int = DEFAULT_SIZE[0], height: int = D
                      mesh=mesh, position=position, valid=valid, info=info,
                      direct_lights=(np.stack(direct_lights).astype(np.float32)
                                     if len(lights) > 1 else None))
+
+
+# The path-traced reference of a scene lit by its emissive meshes alone (issue 15): what our
+# emissive light view (wgpu_il/emissive.py) is measured against.
+#
+# Mitsuba's `path` integrator with the emissive materials as `area` emitters
+# (mitsuba_scene.emitter_dict, front side only), driven with our pixel-centre camera rays:
+#
+# - `direct` = the emission the camera sees: `max_depth` 1 with the emitters shown (one
+#   deterministic sample, as `render_emission`);
+# - `indirect` = the emitters' light reflected once, camera → x → emitter: `max_depth` 2 with the
+#   emitters hidden (emitter sampling and BSDF sampling, MIS-weighted). In path-tracer terms it is
+#   the direct light of area lights; in ours it is the emissive view's gather (ρ/π·Σ_j E_j minus
+#   its blocked part), which the composite adds to the `indirect` buffer, so `compare.measure`'s
+#   indirect figures are those of the emitters' light. Our pipeline bounces the emitters' light
+#   no further (the emissive view has no RSM), so no deeper path is part of the comparison.
+#
+# The estimate is the mean of two independent halves (even and odd wavefronts) and `noise` its
+# relative RMSE, as in reference.py. Stored as any reference (save_reference, load_reference);
+# its JSON says `"emitters": true`.
+
+
+def render_emitter_reference(scene: Scene, width: int, height: int, spp: int, seed: int,
+                             variant: str | None = None, progress=None):
+    """The Reference of `scene` (emissive, no punctual light) at width×height pixel centres:
+    emission seen (`direct`) and the emitters' light one bounce (`indirect`), `spp` samples a
+    pixel (rounded up to whole wavefronts, two halves)."""
+    import drjit as dr
+
+    from .mitsuba_scene import import_mitsuba, mitsuba_scene
+
+    mi = import_mitsuba(variant)
+    t0 = time.perf_counter()
+    camera = scene.camera
+    scene_mi = mitsuba_scene(mi, scene, emitters=True)
+    mesh, normal, position, _ = _primary(mi, scene_mi, scene, camera, width, height)
+    seen = _trace(mi, dr, scene_mi, camera, width, height, 1, 1, seed, hide_emitters=False)
+    chunk = wavefront_spp(spp, width * height)
+    per_half = -(-spp // (2 * chunk))
+    spp = 2 * per_half * chunk
+    halves = [np.zeros((height, width, 3)), np.zeros((height, width, 3))]
+    for k in range(2 * per_half):
+        halves[k % 2] += _trace(mi, dr, scene_mi, camera, width, height, 2, chunk,
+                                seed * 1_000_003 + 1 + k, hide_emitters=True)
+        if progress is not None:
+            progress((k + 1) * chunk, spp, time.perf_counter() - t0)
+    a, b = (half / (per_half * chunk) for half in halves)
+    light = (a + b) / 2
+    valid = edge_free(mesh, normal, position, camera.position)
+    noise = _relative(a - b, light, valid) / 2
+    info = {
+        "schema": SCHEMA, "scene": scene.name, "fingerprint": scene_fingerprint(scene),
+        "width": width, "height": height, "spp": spp, "seed": seed,
+        "variant": mi.variant(), "mitsuba": mi.__version__, "drjit": dr.__version__,
+        "emitters": True,
+        "integrator": "path with the emissive meshes as area emitters: direct = the emission "
+                      "seen (max_depth 1, emitters shown), indirect = the emitters' light one "
+                      "bounce (max_depth 2, emitters hidden)",
+        "sampler": f"{SAMPLER}, {chunk} samples per pixel per wavefront",
+        "camera_rays": "pixel centres, no anti-aliasing",
+        "seconds": round(time.perf_counter() - t0, 1), "wavefront_spp": chunk,
+        "indirect_noise_rel_rmse": round(noise, 5),
+        "indirect_noise_rel_rmse_half_vs_half": round(2 * noise, 5),
+        "valid_pixels": int(valid.sum()),
+        "created": datetime.datetime.now(datetime.UTC).strftime("%Y-%m-%dT%H:%M:%SZ"),
+    }
+    return Reference(direct=seen.astype(np.float32), indirect=light.astype(np.float32),
+                     mesh=mesh, position=position, valid=valid, info=info)
 
 
 def _light_summary(light) -> dict:
