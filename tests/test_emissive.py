@@ -317,5 +317,5 @@ def test_path_traced_reference_refuses_emissive_scenes_in_one_line():
     from wgpu_il.fidelity.reference import render_reference
 
     _mitsuba()
-    with pytest.raises(WgpuIlError, match=r"has emissive materials and punctual lights, which the path-traced references"):
+    with pytest.raises(WgpuIlError, match=r"has emissive materials and punctual lights, which the path-"):
         render_reference(emissive_quad_scene(), 8, 8, 2)

@@ -228,7 +228,8 @@ class RenderSettings:
     #: traced direct shadows) and indirect shadows; the others are lit directly without a
     #: shadow, and their indirect light (within max_il_lights) is not shadowed. Their shadow
     #: map is never rasterised (depth-only raster: ~0.15 ms a 1024² map on the H100 at worst,
-    #: six for a point light) and their blocked IL never traced. At least 1: the first light always gets everything. None: every light.
+    #: six for a point light) and their blocked IL never traced. At least 1: the first light
+    #: always gets everything. None: every light.
     max_shadowed_lights: int | None = setting(
         None, flag="--max-shadowed-lights", metavar="N",
         help="at most N lights have direct shadows and indirect shadows (the emissive meshes "

@@ -7,7 +7,9 @@ neighbourhood: `reference.edge_free`), RGB summed:
 
 - direct rel. RMSE = ‖d − d_ref‖ / ‖d_ref‖, d our "direct" buffer;
 - indirect rel. RMSE = ‖i − i_ref‖ / ‖i_ref‖, i our "indirect" buffer, the composite's
-  ρ/π·max(E − E_blocked, 0) (passes/composite.py): direct + indirect is the frame;
+  ρ/π·max(E − E_blocked, 0) (passes/composite.py): direct + indirect is the frame (against an
+  emitters-only reference, `"emitters": true` in its JSON, "indirect" is the emitters' light
+  one bounce, our emissive view's, and "direct" the emission seen: the frame less indirect);
 - indirect energy share of a region = Σ i / Σ i_ref over the region's valid pixels: 100 % is
   all of the bounced light, 19 % means four fifths are missing; above 100 %, light arrives that
   should not (e.g. no indirect shadow behind a blocker). Regions: the whole image, its thirds
@@ -113,7 +115,13 @@ def render_buffers(scene: Scene, ref: Reference, renderer=None, **settings):
     else:
         renderer.configure(width=width, height=height, **settings)
     frame = renderer.render(scene, buffers=["direct", "indirect"])
-    return frame.buffers["direct"][..., :3], frame.buffers["indirect"][..., :3], frame
+    indirect = frame.buffers["indirect"][..., :3]
+    if ref.info.get("emitters"):
+        # an emitters-only reference (reference.render_emitter_reference): its direct part is
+        # the emission the camera sees, which the composite adds beside `direct` (zero here:
+        # no punctual light), so ours is the frame less its indirect part
+        return frame.color - indirect, indirect, frame
+    return frame.buffers["direct"][..., :3], indirect, frame
 
 
 def compare(scene: Scene, ref: Reference, renderer=None, **settings) -> dict:
