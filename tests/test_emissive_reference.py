@@ -72,3 +72,14 @@ def test_emitter_reference_matches_the_form_factor_integral():
     lamp = ref.mesh == 1  # seen nearly edge-on: no pixel of it is edge-free
     assert lamp.sum() >= 8 and np.allclose(ref.direct[lamp], L_E, rtol=1e-6)
     assert np.all(ref.direct[ref.mesh == 0] == 0)
+
+
+def test_emitters_only_direct_only_reference_is_refused_in_one_line():
+    """--direct-only of an emitters-only scene would hold none of its light: refused (before
+    Mitsuba is needed), as is a scene of emitters and punctual lights (test_emissive.py)."""
+    from wgpu_il.errors import WgpuIlError
+    from wgpu_il.fidelity.reference import render_reference
+    from wgpu_il.scenes.builtins import make_cornell_lamp
+
+    with pytest.raises(WgpuIlError, match=r"lit by its emitters alone.*leave --direct-only out"):
+        render_reference(make_cornell_lamp(), 8, 8, 2, indirect=False)

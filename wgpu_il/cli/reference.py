@@ -4,7 +4,8 @@
     wgpu-il compare-reference SCENE [--reference PATH.npz] [--json] [render options...]
 
 `reference` path-traces SCENE's direct and one-bounce indirect light (of every light of the
-scene, or those --lights keeps) with Mitsuba 3 (the `[reference]` extra) into DIR/NAME.npz +
+scene, or those --lights keeps; of a scene lit by its emitters alone, the emission seen and the
+emitters' light one bounce) with Mitsuba 3 (the `[reference]` extra) into DIR/NAME.npz +
 NAME.json; --direct-only skips the indirect light. `compare-reference` renders SCENE at the
 reference's size with the given options and prints the relative RMSE of the direct and
 indirect light and the indirect energy share per region (compare.py says what they mean).
@@ -63,7 +64,9 @@ def cmd_reference(args):
     npz, meta = save_reference(ref, folder, name)
     info = ref.info
     noise = info["indirect_noise_rel_rmse"]
-    print(f"wrote {npz} and {meta}: {width}×{height}, {len(scene.lights)} light(s), "
+    lit = ("lit by its emitters alone" if info.get("emitters")
+           else f"{len(scene.lights)} light(s)")
+    print(f"wrote {npz} and {meta}: {width}×{height}, {lit}, "
           f"{info['spp']} spp ({info['variant']}, Mitsuba {info['mitsuba']}) in "
           f"{info['seconds']:.0f} s; "
           + ("direct light only" if noise is None else f"indirect noise (rel. RMSE) {noise:.4f}"))

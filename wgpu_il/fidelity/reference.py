@@ -257,6 +257,11 @@ def render_reference(scene: Scene, width: int = DEFAULT_SIZE[0], height: int = D
     camera, lights = scene.camera, list(scene.lights)
     if any(m.emits for m in scene.materials):
         if not lights and camera is not None:  # lit by its emitters alone (issue 15)
+            if not indirect:
+                raise ReferenceDataError(
+                    f"scene {scene.name!r} is lit by its emitters alone: all of its light is "
+                    "the traced one-bounce part, so a direct-only reference has none; leave "
+                    "--direct-only out")
             return render_emitter_reference(scene, width, height, spp, seed, variant, progress)
         # the traced direct light assumes delta lights; emitters are area lights, traced only
         # in a scene without a punctual light (render_emitter_reference)
