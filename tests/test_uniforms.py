@@ -220,9 +220,9 @@ def test_growth_in_the_middle_of_a_frame_keeps_the_image():
 @pytest.mark.filterwarnings("ignore:max_shadowed_lights")
 def test_growth_with_the_emissive_view_and_an_unshadowed_light():
     """From one slot, grown while recording a frame with the emissive meshes' view (its gather,
-    upsampling, blocked IL and blur on their own param slots) and a light over the
-    `max_shadowed_lights` budget (its direct light at its view's offset): the frame of a
-    renderer that never grows."""
+    upsampling, blocked IL and blur on their own param slots) and, with a light over the
+    `max_shadowed_lights` budget (its direct light at its view's offset; the emissive meshes,
+    the budget's last light, then untraced), the frame of a renderer that never grows."""
     from wgpu_il import Renderer
 
     lamp = make_cornell_lamp()
@@ -234,6 +234,13 @@ def test_growth_with_the_emissive_view_and_an_unshadowed_light():
     tiny.uniforms = FrameUniforms(tiny.device, initial_bytes=1)
     expected = normal.render(lamp, lights=lights, buffers=())
     assert expected.stats["emissive_vpls"] == 16
-    assert (expected.stats["lights"], expected.stats["shadowed_lights"]) == (2, 1)
+    # the two point lights and the emissive meshes, one of them shadowed
+    assert (expected.stats["lights"], expected.stats["shadowed_lights"]) == (3, 1)
     _same(tiny.render(lamp, lights=lights, buffers=()), expected, "emissive + unshadowed")
     assert tiny.uniforms.capacity >= 4 * tiny.uniforms.alignment
+    for r in (normal, tiny):  # every light traced: the emissive trace and blur's slots too
+        r.configure(max_shadowed_lights=None)
+    tiny.uniforms = FrameUniforms(tiny.device, initial_bytes=1)  # from one slot again
+    expected = normal.render(lamp, lights=lights, buffers=())
+    assert expected.stats["shadowed_lights"] == 3
+    _same(tiny.render(lamp, lights=lights, buffers=()), expected, "emissive traced")
