@@ -176,11 +176,12 @@ def test_moving_the_emitter_rebuilds_its_vpls():
     np.testing.assert_allclose(r._emissive.vpls.position[:, 1], HEIGHT + 0.1, atol=1e-6)
 
 
-@pytest.mark.parametrize("shadows", ["brute", "grid"])
-def test_emissive_vpls_cast_indirect_shadows_through_the_structure(shadows):
-    """A box between lamp and floor: the emissive view's shadow.blocked_lowres (the frame's
-    last) = Σ_j E_j·[segment j blocked] with numpy brute-force visibility, to float32 (grazing
-    segments bounded by their share), and the shadow shows on the floor."""
+@pytest.mark.parametrize("shadows, scale", [("brute", None), ("grid", None), ("grid", 1.0)])
+def test_emissive_vpls_cast_indirect_shadows_through_the_structure(shadows, scale):
+    """A box between lamp and floor: the emissive view's emissive.blocked_lowres (at the
+    lights' shadow_scale, or its own emissive_shadow_scale) = Σ_j E_j·[segment j blocked] with
+    numpy brute-force visibility, to float32 (grazing segments bounded by their share), and the
+    shadow shows on the floor."""
     from test_shadows import receivers
 
     from wgpu_il import Renderer
@@ -189,16 +190,17 @@ def test_emissive_vpls_cast_indirect_shadows_through_the_structure(shadows):
 
     scene = lamp_scene(blocker=True)
     r = Renderer(48, 40, il="hybrid", shadows=shadows, grid=8, shadow_scale=0.5,
-                 emissive_vpls=64)
-    f = r.render(scene, buffers=["shadow.blocked_lowres", "gbuffer.position", "gbuffer.normal",
+                 emissive_vpls=64, emissive_shadow_scale=scale)
+    f = r.render(scene, buffers=["emissive.blocked_lowres", "gbuffer.position", "gbuffer.normal",
                                  "indirect"])
-    x, n, fg = receivers(f, r.settings)
+    x, n, fg = receivers(f, r.settings.replace(shadow_scale=scale or 0.5))
+    assert fg.shape[::-1] == r.settings.emissive_shadow_size
     gpu_scene = r.upload(scene)
     position, normal, flux = vpl_texels(r._emissive.vpls, vpl_side(64))
     ref = blocked_il(x, n, position, normal, flux, gpu_scene.world_positions,
                      gpu_scene.world_triangles, mode="full", d_min=r.settings.d_min,
                      offset=f.stats["shadow_offset"], eps_t=EPS_T)
-    gpu = f.buffers["shadow.blocked_lowres"][fg]
+    gpu = f.buffers["emissive.blocked_lowres"][fg]
     err = np.abs(gpu[:, :3] - ref["blocked"])
     allowed = ref["ambiguous"] + 1e-4 * (ref["blocked"] + ref["ambiguous"]) + 1e-7
     assert np.all(err <= allowed), f"max excess {np.max(err - allowed):.3g}"
@@ -284,3 +286,26 @@ def test_builtin_cornell_lamp_is_lit_by_its_lamp():
     seen = (p[..., 3] > 0) & (np.abs(p[..., 1] - height) < 1e-4)
     np.testing.assert_allclose(f.color[seen] - f.buffers["direct"][seen][:, :3],
                                np.broadcast_to(lamp.emissive_radiance, (seen.sum(), 3)), rtol=1e-5)
+
+
+def test_emissive_shadow_scale_is_the_emissive_views_alone():
+    """emissive_shadow_scale changes the emissive trace's resolution only: a spot's blocked IL
+    (shadow.blocked_lowres, at shadow_scale) is bit for bit the same, the emissive view's is at
+    its own size; a scale that is not one of shadow_scale's is refused in one line."""
+    from test_emissive_budget import _lamp_and_spot
+
+    from wgpu_il import Renderer
+    from wgpu_il.errors import SettingsError
+
+    with pytest.raises(SettingsError, match=r"emissive_shadow_scale must be one of \[1\.0, 0\.5, "
+                                            r"0\.25\], got 0\.3"):
+        Renderer(8, 8, emissive_shadow_scale=0.3)
+    scene = _lamp_and_spot()
+    parts = ["shadow.blocked_lowres", "emissive.blocked_lowres"]
+    kw = dict(shadows="grid", emissive_vpls=16)
+    same = Renderer(40, 32, **kw).render(scene, buffers=parts).buffers
+    finer = Renderer(40, 32, emissive_shadow_scale=1.0, **kw).render(scene, buffers=parts).buffers
+    np.testing.assert_array_equal(finer["shadow.blocked_lowres"], same["shadow.blocked_lowres"])
+    assert same["emissive.blocked_lowres"].shape[:2] == (8, 10)  # ¼, as the spot's
+    assert finer["emissive.blocked_lowres"].shape[:2] == (32, 40)
+    assert finer["emissive.blocked_lowres"][..., :3].max() > 0

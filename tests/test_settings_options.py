@@ -24,7 +24,7 @@ NON_DEFAULT = {
     "bvh_refit": (None, True),  # a switch (bool setting): the flag alone, no value
     "shadow_map_size": ("512", 512), "max_il_lights": ("2", 2), "far_vpls": ("16", 16),
     "max_shadowed_lights": ("3", 3),
-    "emissive_vpls": ("64", 64),
+    "emissive_vpls": ("64", 64), "emissive_shadow_scale": ("1.0", 1.0),
     "far_shadow_stride": ("2", 2),
 }
 

@@ -214,11 +214,16 @@ class EmissiveUpsamplePass(BilateralUpsamplePass):
 
 
 class EmissiveBlockedPass(BlockedLightPass):
+    """The emissive view's trace, at its own resolution (`emissive_shadow_scale`: the emitters'
+    shadows are sharper than the IL's) into its own texture."""
     name = "emissive_blocked"
+    lowres, lowres_size = "emissive.blocked_lowres", "emissive_shadow"
+    outputs = (Output(lowres, "rgba32float", lowres_size),)
 
 
 class EmissiveBlurPass(BlockedBlurPass):
     name = "emissive_blocked_blur"
+    lowres, lowres_size = EmissiveBlockedPass.lowres, EmissiveBlockedPass.lowres_size
 
 
 def full_gather_settings(settings):

@@ -198,7 +198,8 @@ class FrameLoop:
             self.first_submit = t0
         structure = ctx.structure
         buffers = self.buffers if buffers is None else buffers
-        names = self._texture_names(passes, structure, buffers)
+        names = self._texture_names(self.renderer.readable_passes(ctx, passes), structure,
+                                    buffers)
         slot = self.slots[self.submitted % self.depth]
         encoder = r.encode_frame(ctx)
         timer_names = list(r.timer.names)

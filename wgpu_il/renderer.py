@@ -378,7 +378,7 @@ class Renderer:
         occupancy = debug is not None and (buffers == "all" or debug in buffers)
         if occupancy and buffers != "all":
             buffers = [b for b in buffers if b != debug]
-        names = self.readback_names(passes, buffers, read_image)
+        names = self.readback_names(self.readable_passes(ctx, passes), buffers, read_image)
         if not names and not self.timer.enabled and structure is None:
             # nothing is read back that would wait for the frame: wait for it here, so that a
             # render() call still ends with the frame done (benchmarks time it). Not
@@ -534,7 +534,8 @@ class Renderer:
                      "vpl": (s.vpl_size, s.vpl_size), "shadow": s.shadow_size,
                      "shadow_map": (self.shadow_map_size(),) * 2,
                      "far_vpl": (2 * s.far_size, s.far_size), "far_il": far_field_size(*full),
-                     "emissive": (vpl_side(s.emissive_vpls),) * 2}
+                     "emissive": (vpl_side(s.emissive_vpls),) * 2,
+                     "emissive_shadow": s.emissive_shadow_size}
             self._sizes_cache = cached = (s, sizes)
         return cached[1]
 
@@ -697,6 +698,14 @@ class Renderer:
         structure = self.structure
         debug = structure.debug_buffer if structure is not None else None
         return names + ([debug] if debug else [])
+    def readable_passes(self, ctx, passes) -> list:
+        """`passes` and, when the frame of `ctx` has the emissive view, its passes: their
+        textures (emissive.blocked_lowres) can be read back too."""
+        if any(c.emissive_view for c in ctx.light_views):
+            view = ctx.light_views[-1]
+            return list(passes) + self._emissive.passes(ctx.settings, view.light_shadowed)
+        return passes
+
     def readback_names(self, passes, buffers, read_image=True) -> list[str]:
         """The textures a frame of `passes` reads back for `buffers` (and the image)."""
         produced = self._texture_buffer_names(passes)

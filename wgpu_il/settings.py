@@ -246,6 +246,14 @@ class RenderSettings:
         256, flag="--emissive-vpls", metavar="N",
         help="VPLs on the emissive meshes, which light the scene (0: emitters only seen; "
              "default %(default)s)")
+    #: the emissive view's blocked-IL resolution, as shadow_scale for the lights' (None: the
+    #: same). The emitters' light is direct light of area lights, whose shadows are sharper
+    #: than the IL's: in cornell_lamp against Mitsuba (docs/FIDELITY.md) ¼ leaves a rel. RMSE of
+    #: 0.0425, ½ 0.0203, 1 0.0088, at 4× and 16× the ¼ trace's segments (emissive_vpls a pixel)
+    emissive_shadow_scale: float | None = setting(
+        None, flag="--emissive-shadow-scale", choices=SHADOW_SCALES,
+        help="the emissive meshes' blocked-IL resolution as a fraction of the image; their "
+             "shadows are sharper than the IL's (default: --shadow-scale's)")
     #: fill every compute output with NaN before each frame, so unwritten texels show up (tests)
     poison: bool = False
 
@@ -308,6 +316,8 @@ class RenderSettings:
         if not -40 <= self.exposure <= 40:
             raise SettingsError(f"exposure must be within ±40 EV, got {self.exposure}")
         choice("shadow_scale", choices("shadow_scale"))
+        if self.emissive_shadow_scale is not None:
+            choice("emissive_shadow_scale", choices("emissive_shadow_scale"))
         for name, low, high in (("grid", 1, 1024), ("node_capacity", 1, 1 << 32),
                                 ("lightmap_size", 8, 2048), ("shadow_map_size", 16, 16384)):
             v = getattr(self, name)
@@ -329,6 +339,14 @@ class RenderSettings:
     def shadow_size(self) -> tuple[int, int]:
         """Blocked-IL resolution (the same rounding as il_size)."""
         step = round(1 / self.shadow_scale)
+        return (-(-self.width // step), -(-self.height // step))
+
+    @property
+    def emissive_shadow_size(self) -> tuple[int, int]:
+        """The emissive view's blocked-IL resolution (emissive_shadow_scale, else shadow_size)."""
+        if self.emissive_shadow_scale is None:
+            return self.shadow_size
+        step = round(1 / self.emissive_shadow_scale)
         return (-(-self.width // step), -(-self.height // step))
 
     @property

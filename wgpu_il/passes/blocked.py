@@ -69,7 +69,9 @@ BINDINGS = Group((Uniform("params", IL_PARAMS, dynamic=True),
 
 class BlockedLightPass(Pass):
     name = "blocked"
-    outputs = (Output("shadow.blocked_lowres", "rgba32float", "shadow"),)
+    #: the blocked irradiance's texture and its size's name (the emissive view has its own)
+    lowres, lowres_size = "shadow.blocked_lowres", "shadow"
+    outputs = (Output(lowres, "rgba32float", lowres_size),)
 
     @staticmethod
     def key(settings):
@@ -129,7 +131,7 @@ class BlockedLightPass(Pass):
         as the IL pass gathers them, ("rsm", R) or ("vpl", R / 2^L). il="hybrid" also binds the
         coarse VPL map vplfar.*."""
         d, t, structure = self.device, ctx.textures, ctx.structure
-        low_size, full_size = ctx.sizes["shadow"], ctx.full
+        low_size, full_size = ctx.sizes[self.lowres_size], ctx.full
         prefix, side = ctx.vpls
         d_min = ctx.settings.d_min
         il_params = ctx.uniforms.add(self.il_params(
@@ -157,7 +159,7 @@ class BlockedLightPass(Pass):
                 "params": ctx.uniforms, "blocked": ctx.uniforms,
                 "rsm_position": t[f"{prefix}.position"], "rsm_normal": t[f"{prefix}.normal"],
                 "rsm_flux": t[f"{prefix}.flux"], "partial": self.partial, "stats": self.stats,
-                "blocked_out": t["shadow.blocked_lowres"],
+                "blocked_out": t[self.lowres],
                 **{f"far_{k}": t[f"{far}.{k}"] for k in ("position", "normal")},
                 "far_flux_map": t[f"{far}.flux"]})
             self._bind_key = key

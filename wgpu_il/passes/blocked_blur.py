@@ -21,16 +21,18 @@ class BlockedBlurPass(ComputePass):
     shader = "blocked_blur.wgsl"
     bindings = (Uniform("params", BLUR_PARAMS, dynamic=True), Texture("lowres"), StorageTexture("blurred_out"))
     outputs = (Output("shadow.blocked", "rgba32float", "full"),)
+    #: what it blurs: BlockedLightPass's texture and its size's name (the emissive view's own)
+    lowres, lowres_size = "shadow.blocked_lowres", "shadow"
 
     def constants(self, settings):
         return {"RADIUS": RADIUS}
 
     def record(self, encoder, ctx):
-        t, low, full = ctx.textures, ctx.sizes["shadow"], ctx.full
+        t, low, full = ctx.textures, ctx.sizes[self.lowres_size], ctx.full
         # Same depth/normal weights as the IL upsampling, so both stop at the same edges.
         params = self.param_slot(ctx, (low, full), lambda: BLUR_PARAMS.pack(
             size=[*low, *full], weights=[NORMAL_POWER, DEPTH_SHARPNESS, MIN_WEIGHT, SIGMA]))
         bg = self.bind(ctx.generation, {"params": ctx.uniforms,
-                                        "lowres": t["shadow.blocked_lowres"],
+                                        "lowres": t[self.lowres],
                                         "blurred_out": t["shadow.blocked"]})
         self.dispatch(encoder, ctx, bg, *full, (params,))
