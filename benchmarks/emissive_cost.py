@@ -7,6 +7,10 @@
 2. Emitters as a light: `cornell_lamp` at emissive_vpls 0, 64, 256, 1024, with shadows off and
    grid: the emissive view's passes (emissive_indirect, emissive_upsample, emissive_blocked,
    emissive_blocked_blur) and the frame.
+3. The emissive trace's own resolution (issue 15): `cornell_lamp`, 256 VPLs, grid, at
+   emissive_shadow_scale ¼ (the default: shadow_scale's), ½ and 1, which take its rel. RMSE
+   against Mitsuba from 0.0425 to 0.0203 and 0.0088 (docs/FIDELITY.md): the cost of choosing
+   a finer default.
 
     .venv/bin/python benchmarks/emissive_cost.py [--size 1280x1024] [--frames 30] [--warmup 5]
 
@@ -67,6 +71,10 @@ def main():
             renderer = Renderer(width, height, emissive_vpls=count, shadows=shadows)
             show(f"cornell_lamp, {count} VPLs, shadows {shadows}",
                  median_timings(renderer, lamp, args.frames, args.warmup), keys)
+    for scale in (0.25, 0.5, 1.0):
+        renderer = Renderer(width, height, shadows="grid", emissive_shadow_scale=scale)
+        show(f"cornell_lamp, 256 VPLs, emissive trace at {scale}",
+             median_timings(renderer, lamp, args.frames, args.warmup), keys)
 
 
 if __name__ == "__main__":
