@@ -14,7 +14,7 @@ import wgpu
 from . import gpu as g
 from .bindings import FRAME, frame_resources
 from .device import get_gpu
-from .emissive import EmissiveLight, unlit_lights, vpl_side
+from .emissive import EMISSIVE_MESHES, UNLIT, EmissiveLight, unlit_lights, vpl_side
 from .errors import PoolOverflowError, SceneError, SettingsError
 from .gpu_scene import CAMERA_VIEW, LIGHT_VIEW, GpuScene, material_layout
 from .light_budget import LightBudget
@@ -381,7 +381,7 @@ class Renderer:
         occupancy = debug is not None and (buffers == "all" or debug in buffers)
         if occupancy and buffers != "all":
             buffers = [b for b in buffers if b != debug]
-        names = self.readback_names(passes, buffers, read_image)
+        names = self.readback_names(self.readable_passes(ctx, passes), buffers, read_image)
         if not names and not self.timer.enabled and structure is None:
             # nothing is read back that would wait for the frame: wait for it here, so that a
             # render() call still ends with the frame done (benchmarks time it). Not
@@ -451,15 +451,19 @@ class Renderer:
         # every light's views: one for a spot or directional light, six for a point light
         views = self._views.light_views(lights, kinds, gpu_scene.bounds, s.rsm_size,
                                         self.shadow_map_size())
-        budget = LightBudget.of(s, lights)
+        # the emissive meshes: the budget's last light (emissive.EmissiveMeshes); UNLIT, the
+        # zero light of an emitters-only scene, is no member (it lights nothing to budget)
+        emissive = self._emissive.wanted(s, scene)
+        budget = LightBudget.of(s, [each for each in lights if each is not UNLIT],
+                                EMISSIVE_MESHES if emissive else None)
         self._warn_budget(budget)
+        emissive = emissive and budget.casts_il(EMISSIVE_MESHES)
         passes = self.active_passes()
         for other in dict.fromkeys(kinds[1:]):
             if other is not kind:
                 self._light_kind = other
                 passes = passes + self.active_passes()
         self._light_kind = kind
-        emissive = self._emissive.wanted(s, scene)
         sizes = self._sizes()
         # the same passes, views and sizes as the last frame: every texture is there already
         textures_key = (tuple(map(id, passes)), len(views) + emissive > 1, emissive, sizes,
@@ -500,12 +504,17 @@ class Renderer:
         # before the emissive view: it traces view 0's structure (a complete map answers any
         # segment exactly), never a light-space map of its own
         self.view_structures.prepare(self._frame_lights)
-        emissive_view = self._emissive.view(ctx, len(views)) if emissive else None
+        emissive_view = (self._emissive.view(ctx, len(views),
+                                             budget.is_shadowed(EMISSIVE_MESHES))
+                         if emissive else None)
         if emissive_view is not None:
             self._frame_lights.append(emissive_view)
         ctx.light_views = tuple(self._frame_lights)
-        ctx.light_stats = (len(lights), len(views), len(budget.il_lights),
-                           sum(budget.casts_il(v[0]) for v in views), len(budget.shadowed))
+        # lights, IL and shadowed lights: the budget's members (the emissive meshes one of
+        # them); the views that gather an RSM: the first always
+        ctx.light_stats = (len(budget.lights), len(views), len(budget.il_lights),
+                           1 + sum(budget.casts_il(v[0]) for v in views[1:]),
+                           len(budget.shadowed))
         if structure is not None:
             structure.prepare_frame(ctx)
             setup = getattr(structure, "setup", None)
@@ -529,7 +538,8 @@ class Renderer:
                      "shadow_map": (self.shadow_map_size(),) * 2,
                      "far_vpl": (2 * s.far_size, s.far_size), "far_il": far_field_size(*full),
                      "emissive": (vpl_side(s.emissive_vpls),) * 2,
-                     "bounce2_vpl": bounce2_vpl_size(s), "bounce2_il": bounce2_gather_size(s)}
+                     "bounce2_vpl": bounce2_vpl_size(s), "bounce2_il": bounce2_gather_size(s),
+                     "emissive_shadow": s.emissive_shadow_size}
             self._sizes_cache = cached = (s, sizes)
         return cached[1]
 
@@ -694,6 +704,14 @@ class Renderer:
         structure = self.structure
         debug = structure.debug_buffer if structure is not None else None
         return names + ([debug] if debug else [])
+    def readable_passes(self, ctx, passes) -> list:
+        """`passes` and, when the frame of `ctx` has the emissive view, its passes: their
+        textures (emissive.blocked_lowres) can be read back too."""
+        if any(c.emissive_view for c in ctx.light_views):
+            view = ctx.light_views[-1]
+            return list(passes) + self._emissive.passes(ctx.settings, view.light_shadowed)
+        return passes
+
     def readback_names(self, passes, buffers, read_image=True) -> list[str]:
         """The textures a frame of `passes` reads back for `buffers` (and the image)."""
         produced = self._texture_buffer_names(passes)

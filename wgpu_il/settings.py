@@ -215,23 +215,26 @@ class RenderSettings:
         help="weight of the reprojected history in the indirect light, 0 = off; 0.8 cuts the "
              "kernel's flicker under a moving light (default %(default)s)")
     #: the light budget: how many of the frame's lights (in scene order; a point light counts
-    #: once for its six faces) cast indirect light (RSM, VPLs, IL, blocked IL); the others are
-    #: lit directly only, and the renderer warns once naming them. None: every light. Each IL
-    #: light costs about one single-light frame above the G-buffer.
+    #: once for its six faces; the emissive meshes once, last) cast indirect light (RSM, VPLs,
+    #: IL, blocked IL); the others are lit directly only (emissive meshes beyond it are seen
+    #: but light nothing), and the renderer warns once naming them. None: every light. Each
+    #: IL light costs about one single-light frame above the G-buffer.
     max_il_lights: int | None = setting(
         None, flag="--max-il-lights", metavar="N",
-        help="at most N lights cast indirect light; the others are lit directly only "
-             "(default: every light)")
+        help="at most N lights cast indirect light (the emissive meshes count as the last "
+             "light); the others are lit directly only (default: every light)")
     #: the shadow budget: how many of the frame's lights (in scene order; a point light counts
-    #: once for its six faces) have a direct shadow map (or traced direct shadows) and indirect
-    #: shadows; the others are lit directly without a shadow, and their indirect light (within
-    #: max_il_lights) is not shadowed. Their shadow map is never rasterised (depth-only raster:
-    #: ~0.15 ms a 1024² map on the H100 at worst, six for a point light) and their blocked IL
-    #: never traced. At least 1: the first light always gets everything. None: every light.
+    #: once for its six faces; the emissive meshes once, last) have a direct shadow map (or
+    #: traced direct shadows) and indirect shadows; the others are lit directly without a
+    #: shadow, and their indirect light (within max_il_lights) is not shadowed. Their shadow
+    #: map is never rasterised (depth-only raster: ~0.15 ms a 1024² map on the H100 at worst,
+    #: six for a point light) and their blocked IL never traced. At least 1: the first light
+    #: always gets everything. None: every light.
     max_shadowed_lights: int | None = setting(
         None, flag="--max-shadowed-lights", metavar="N",
-        help="at most N lights have direct shadows and indirect shadows; the others are lit "
-             "without shadows (default: every light)")
+        help="at most N lights have direct shadows and indirect shadows (the emissive meshes "
+             "count as the last light); the others are lit without shadows (default: every "
+             "light)")
     #: VPLs sampled on the emissive meshes (area-weighted, stratified, fixed seed), which light
     #: the scene as one more light view: every VPL gathered for every receiver and traced for
     #: indirect shadows (emissive.py); 0 = emitters are only seen, not lit from. 256 (16², the
@@ -258,6 +261,14 @@ class RenderSettings:
         32, flag="--bounce2-grid", metavar="G",
         help="--bounces 2: screen tiles per side G, each up to two secondary VPLs (default "
              "%(default)s)")
+    #: the emissive view's blocked-IL resolution, as shadow_scale for the lights' (None: the
+    #: same). The emitters' light is direct light of area lights, whose shadows are sharper
+    #: than the IL's: in cornell_lamp against Mitsuba (docs/FIDELITY.md) ¼ leaves a rel. RMSE of
+    #: 0.0425, ½ 0.0203, 1 0.0088, at 4× and 16× the ¼ trace's segments (emissive_vpls a pixel)
+    emissive_shadow_scale: float | None = setting(
+        None, flag="--emissive-shadow-scale", choices=SHADOW_SCALES,
+        help="the emissive meshes' blocked-IL resolution as a fraction of the image; their "
+             "shadows are sharper than the IL's (default: --shadow-scale's)")
     #: fill every compute output with NaN before each frame, so unwritten texels show up (tests)
     poison: bool = False
 
@@ -331,6 +342,8 @@ class RenderSettings:
         if not -40 <= self.exposure <= 40:
             raise SettingsError(f"exposure must be within ±40 EV, got {self.exposure}")
         choice("shadow_scale", choices("shadow_scale"))
+        if self.emissive_shadow_scale is not None:
+            choice("emissive_shadow_scale", choices("emissive_shadow_scale"))
         for name, low, high in (("grid", 1, 1024), ("node_capacity", 1, 1 << 32),
                                 ("lightmap_size", 8, 2048), ("shadow_map_size", 16, 16384)):
             v = getattr(self, name)
@@ -352,6 +365,14 @@ class RenderSettings:
     def shadow_size(self) -> tuple[int, int]:
         """Blocked-IL resolution (the same rounding as il_size)."""
         step = round(1 / self.shadow_scale)
+        return (-(-self.width // step), -(-self.height // step))
+
+    @property
+    def emissive_shadow_size(self) -> tuple[int, int]:
+        """The emissive view's blocked-IL resolution (emissive_shadow_scale, else shadow_size)."""
+        if self.emissive_shadow_scale is None:
+            return self.shadow_size
+        step = round(1 / self.emissive_shadow_scale)
         return (-(-self.width // step), -(-self.height // step))
 
     @property
