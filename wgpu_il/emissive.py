@@ -160,6 +160,22 @@ def sample_emissive_vpls(scene, gpu_scene, count: int, seed: int = SEED) -> Emis
                         triangles=int(np.count_nonzero(double_area)))
 
 
+def emitters_have_area(scene) -> bool:
+    """Some emitting triangle has area in the world: sample_emissive_vpls finds VPLs to place
+    (the emissive view exists), told from the CPU scene before any upload, with the float32
+    world positions the GPU copy holds (gpu_scene.world_attributes) and the same test."""
+    from .gpu_scene import world_attributes
+
+    for mesh in scene.meshes:
+        if not scene.materials[mesh.material].emits or mesh.triangle_count == 0:
+            continue
+        corners = world_attributes(mesh)[0][mesh.indices.astype(np.int64)].astype(np.float64)
+        a, b, c = corners[:, 0], corners[:, 1], corners[:, 2]
+        if np.linalg.norm(np.cross(b - a, c - a), axis=1).sum() > 0:
+            return True
+    return False
+
+
 def vpl_texels(vpls: EmissiveVpls, side: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The S×S×4 float32 position (w = 1 for a VPL, 0 for an unused texel), normal and flux
     (w = area) textures the gather reads (row-major, VPL i at texel (i % S, i // S))."""
@@ -185,17 +201,17 @@ def emissive_irradiance(vpls: EmissiveVpls, x, n, d_min: float = 0.0) -> np.ndar
     return total
 
 
-def unlit_lights(scene, settings) -> list:
+def unlit_lights(scene, settings, stacklevel: int = 4) -> list:
     """The lights of a frame whose scene has none: [UNLIT] when it emits (its emitters light it;
     the punctual passes need a light), with a warning when they cannot (il off or no emissive
-    VPLs); else [] (the renderer's "no light" error)."""
+    VPLs), `stacklevel` naming the user's call; else [] (the renderer's "no light" error)."""
     if not any(m.emits for m in scene.materials):
         return []
     if not EmissiveLight.wanted(settings, scene):
         import warnings
 
         warnings.warn(f"scene {scene.name!r} has no light, and with il='off' or emissive_vpls=0 "
-                      "its emitters light nothing: only they show", stacklevel=4)
+                      "its emitters light nothing: only they show", stacklevel=stacklevel)
     return [UNLIT]
 
 

@@ -6,35 +6,28 @@ from __future__ import annotations
 
 import dataclasses
 import time
-from dataclasses import dataclass, field
+import warnings
 
-import numpy as np
 import wgpu
 
 from . import gpu as g
 from .bindings import FRAME, frame_resources
 from .device import get_gpu
-from .emissive import EMISSIVE_MESHES, UNLIT, EmissiveLight, unlit_lights, vpl_side
+from .emissive import EmissiveLight
 from .errors import PoolOverflowError, SceneError, SettingsError
+from .frame import Frame, frame_stats  # Frame: wgpu_il.renderer.Frame, as before frame.py
+from .frame_plan import BudgetWarning, LightPlan, requested_lights
+from .frame_sizes import frame_sizes
 from .gpu_scene import CAMERA_VIEW, LIGHT_VIEW, GpuScene, material_layout
-from .light_budget import LightBudget
-from .lights import SPOT, light_kind
+from .lights import SPOT
 from .passes.base import FrameContext, Textures, shadows_on, temporal_on
 from .passes.blocked import BlockedLightPass, StructureBuildPass
 from .passes.blocked_blur import BlockedBlurPass
-from .passes.bounce2 import BOUNCE2_PASSES, bounce2_evaluations, bounce2_gather_size, bounce2_on, bounce2_vpl_size
+from .passes.bounce2 import BOUNCE2_PASSES, bounce2_on
 from .passes.composite import CompositePass
 from .passes.direct import DirectLightPass, UnshadowedDirectPass
 from .passes.direct_traced import DirectTracedPass, direct_map_on, direct_traced_on
-from .passes.far_field import (
-    FarFieldPass,
-    FarUpsamplePass,
-    FarVplMapPass,
-    NearUpsamplePass,
-    far_field_size,
-    far_vpl_evaluations,
-    hybrid_on,
-)
+from .passes.far_field import FarFieldPass, FarUpsamplePass, FarVplMapPass, NearUpsamplePass, hybrid_on
 from .passes.gbuffer import GBufferPass
 from .passes.indirect import IndirectLightPass
 from .passes.light_sum import LightSumPass
@@ -46,6 +39,7 @@ from .passes.temporal import TemporalFilterPass, TemporalHistoryPass
 from .passes.tonemap import TonemapPass
 from .passes.upsample import BilateralUpsamplePass
 from .passes.vpl_map import VplMapPass, vpl_map_on
+from .readback import readback_names, split_image, texture_names
 from .scene import Camera, Scene
 from .settings import RenderSettings
 from .uniforms import FrameUniforms
@@ -111,26 +105,6 @@ SHADOW_PASSES = (ShadowMapPass, DirectLightPass, DirectTracedPass, BlockedLightP
                  BlockedBlurPass, StructureBuildPass)
 
 
-@dataclass
-class Frame:
-    """One rendered frame: linear radiance, the display image, named buffers and GPU timings."""
-
-    color: np.ndarray | None  # H×W×3 float32 linear radiance, W/(sr·m²) per unit RGB
-    image: np.ndarray | None  # H×W×3 uint8 sRGB (both None from render(read_image=False))
-    buffers: dict[str, np.ndarray] = field(default_factory=dict)
-    timings: dict[str, float] = field(default_factory=dict)  # pass → GPU ms; empty if unsupported
-    stats: dict[str, float] = field(default_factory=dict)
-    cpu_ms: float = 0.0
-
-    def _repr_png_(self) -> bytes | None:
-        """Jupyter shows a Frame as its display image (PNG bytes; None without an image)."""
-        if self.image is None:
-            return None
-        import imageio.v3 as iio
-
-        return iio.imwrite("<bytes>", self.image, extension=".png")
-
-
 class Renderer:
     def __init__(self, width: int = 640, height: int = 512, **settings):
         self.gpu = get_gpu()
@@ -163,6 +137,8 @@ class Renderer:
         self._textures_key = None  # (passes, several lights, sizes, textures) last ensured
         self._fence = None  # a 4-byte buffer read back to wait for the GPU (no timestamps)
         self._light_sum = None
+        #: one warning per set of lights over the light budget (frame_plan.py)
+        self._warn_budget = BudgetWarning()
         self._emissive = EmissiveLight(self.gpu)  # emissive meshes as a light view (emissive.py)
         #: the FrameContext of each light of the last frame (one: the single-light frame)
         self._frame_lights: list[FrameContext] = []
@@ -420,27 +396,14 @@ class Renderer:
         `light` may be one light or a list of them (as `lights`); None: the scene's lights.
         The frame's per-view contexts travel on ctx.light_views (encode_frame records them)."""
         camera = camera or scene.camera
-        if isinstance(light, (list, tuple)):
-            if lights is not None:
-                raise SceneError("pass light= (one light) or lights=[...], not both")
-            light, lights = None, list(light)
-        if light is not None and lights is not None:
-            raise SceneError("pass light= (one light) or lights=[...], not both")
-        if lights is None:
-            lights = [light] if light is not None else list(scene.lights)
-        lights = [each for each in lights if each is not None]
-        lights = lights or unlit_lights(scene, self.settings)  # emitters alone (emissive.py)
-        light = lights[0] if lights else None
+        lights = requested_lights(scene, self.settings, light, lights)
         if camera is None:
             raise SceneError(f"scene {scene.name!r} has no camera: pass camera=Camera.look_at(...) "
                              "(CLI: --camera EX,EY,EZ:TX,TY,TZ[:YFOV_DEG])")
-        if light is None:
-            raise SceneError(f"scene {scene.name!r} has no light: pass light=SpotLight(...), "
-                             "PointLight(...) or DirectionalLight(...) (CLI: --light "
-                             "spot:PX,PY,PZ:TX,TY,TZ:CANDELA, point:PX,PY,PZ:CANDELA or "
-                             "directional:DX,DY,DZ:LUX)")
-        kinds = [light_kind(each) for each in lights]
-        self._light_kind = kind = kinds[0]
+        # which lights, their kinds and the light budget (frame_plan.py)
+        plan = LightPlan.of(self.settings, scene, lights)
+        lights, light, budget, emissive = plan.lights, plan.lights[0], plan.budget, plan.emissive
+        self._light_kind = kind = plan.kinds[0]
         s = self.settings
         gpu_scene = self.upload(scene)
         if is_alias(s.shadows) and self.shadows_on():  # "auto" picks by this frame's blockers
@@ -449,17 +412,11 @@ class Renderer:
         s = self.frame_settings
         structure = self.structure
         # every light's views: one for a spot or directional light, six for a point light
-        views = self._views.light_views(lights, kinds, gpu_scene.bounds, s.rsm_size,
+        views = self._views.light_views(lights, plan.kinds, gpu_scene.bounds, s.rsm_size,
                                         self.shadow_map_size())
-        # the emissive meshes: the budget's last light (emissive.EmissiveMeshes); UNLIT, the
-        # zero light of an emitters-only scene, is no member (it lights nothing to budget)
-        emissive = self._emissive.wanted(s, scene)
-        budget = LightBudget.of(s, [each for each in lights if each is not UNLIT],
-                                EMISSIVE_MESHES if emissive else None)
-        self._warn_budget(budget)
-        emissive = emissive and budget.casts_il(EMISSIVE_MESHES)
+        self._warn_budget(budget, self.settings)
         passes = self.active_passes()
-        for other in dict.fromkeys(kinds[1:]):
+        for other in dict.fromkeys(plan.kinds[1:]):
             if other is not kind:
                 self._light_kind = other
                 passes = passes + self.active_passes()
@@ -495,26 +452,16 @@ class Renderer:
             ctx.direct_bvh = self.structure_for("bvh")
             if ctx.direct_bvh is not structure:
                 ctx.direct_bvh.prepare_frame(ctx)
-        self._frame_lights = [ctx] + [
-            ctx.replace(light=view[0], light_kind=view[1], projection=view[2],
-                        light_offset=view_offsets[i], light_index=i,
-                        light_il=budget.casts_il(view[0]),
-                        light_shadowed=budget.is_shadowed(view[0]))
-            for i, view in enumerate(views) if i > 0]
+        self._frame_lights = plan.view_contexts(ctx, views, view_offsets)
         # before the emissive view: it traces view 0's structure (a complete map answers any
         # segment exactly), never a light-space map of its own
         self.view_structures.prepare(self._frame_lights)
-        emissive_view = (self._emissive.view(ctx, len(views),
-                                             budget.is_shadowed(EMISSIVE_MESHES))
+        emissive_view = (self._emissive.view(ctx, len(views), plan.emissive_shadowed)
                          if emissive else None)
         if emissive_view is not None:
             self._frame_lights.append(emissive_view)
         ctx.light_views = tuple(self._frame_lights)
-        # lights, IL and shadowed lights: the budget's members (the emissive meshes one of
-        # them); the views that gather an RSM: the first always
-        ctx.light_stats = (len(budget.lights), len(views), len(budget.il_lights),
-                           1 + sum(budget.casts_il(v[0]) for v in views[1:]),
-                           len(budget.shadowed))
+        ctx.light_stats = plan.light_stats(views)
         if structure is not None:
             structure.prepare_frame(ctx)
             setup = getattr(structure, "setup", None)
@@ -523,25 +470,16 @@ class Renderer:
         self.frame_context = ctx
         if s.poison:
             # not the temporal history, which carries last frame's light over
-            self._poison(o.name for p in passes for o in p.outputs
-                         if not o.name.startswith("temporal."))
+            self.textures.poison(o.name for p in passes for o in p.outputs
+                                 if not o.name.startswith("temporal."))
         return ctx, passes
 
     def _sizes(self) -> dict:
-        """The frame's resolutions by name, made once per (frame) settings object."""
+        """The frame's resolutions by name (frame_sizes.py), made once per (frame) settings."""
         s = self.frame_settings
-        cached = self._sizes_cache
-        if cached is None or cached[0] is not s:
-            full = (s.width, s.height)
-            sizes = {"full": full, "il": s.il_size, "rsm": (s.rsm_size, s.rsm_size),
-                     "vpl": (s.vpl_size, s.vpl_size), "shadow": s.shadow_size,
-                     "shadow_map": (self.shadow_map_size(),) * 2,
-                     "far_vpl": (2 * s.far_size, s.far_size), "far_il": far_field_size(*full),
-                     "emissive": (vpl_side(s.emissive_vpls),) * 2,
-                     "bounce2_vpl": bounce2_vpl_size(s), "bounce2_il": bounce2_gather_size(s),
-                     "emissive_shadow": s.emissive_shadow_size}
-            self._sizes_cache = cached = (s, sizes)
-        return cached[1]
+        if self._sizes_cache is None or self._sizes_cache[0] is not s:
+            self._sizes_cache = (s, frame_sizes(s, self.shadow_map_size()))
+        return self._sizes_cache[1]
 
     def encode_frame(self, ctx, label: str = "frame"):
         """A command encoder with the frame recorded (not finished)."""
@@ -553,31 +491,10 @@ class Renderer:
                    cpu_ms: float) -> Frame:
         """The Frame of `ctx` from its read-back textures (`data`: name → array, "hdr" and
         "display" the image), GPU timings and shadow statistics."""
-        s, gpu_scene, projection = ctx.settings, ctx.gpu_scene, ctx.projection
-        full, low, rsm = ctx.sizes["full"], ctx.sizes["il"], ctx.sizes["rsm"]
-        hdr = data.pop("hdr", None)
-        display = data.pop("display", None)
-        if hdr is not None and (buffers == "all" or "hdr" in buffers):
-            data["hdr"] = hdr
-        if display is not None and (buffers == "all" or "display" in buffers):
-            data["display"] = display
-        stats = {"pixels": full[0] * full[1], "triangles": gpu_scene.triangle_count,
-                 "rsm_texels": rsm[0] * rsm[1], "rsm_texel_side": projection.texel_side}
-        if s.il != "off":
-            indirect = self._instance_of(IndirectLightPass, s)
-            per_pixel = indirect.vpl_evaluations_per_pixel(ctx.vpls[1])
-            stats["il_pixels"] = low[0] * low[1]
-            stats["vpl_evaluations"] = low[0] * low[1] * per_pixel
-            if s.il == "hybrid":
-                far = far_field_size(*full)
-                stats["far_field_pixels"] = far[0] * far[1]
-                stats["vpl_evaluations"] += far_vpl_evaluations(s)
-            stats["vpl_evaluations"] *= ctx.light_stats[3]
-        if bounce2_on(s):  # once a frame, after the light sums (passes/bounce2.py)
-            stats["bounce2_vpl_slots"] = bounce2_evaluations(s)
-        stats["lights"], stats["light_views"], stats["il_lights"] = ctx.light_stats[:3]
-        stats["shadowed_lights"] = ctx.light_stats[4]
-        stats["emissive_vpls"] = self._emissive.count(ctx)
+        hdr, display = split_image(data, buffers)
+        per_pixel = (self._instance_of(IndirectLightPass, ctx.settings).vpl_evaluations_per_pixel(
+            ctx.vpls[1]) if ctx.settings.il != "off" else 0)
+        stats = frame_stats(ctx, per_pixel, self._emissive.count(ctx))
         stats.update(shadow_stats)
         return Frame(color=None if hdr is None else hdr[..., :3].copy(),
                      image=None if display is None else display[..., :3].copy(), buffers=data,
@@ -684,60 +601,36 @@ class Renderer:
             if isinstance(p, ONCE_AFTER_LIGHTS):
                 p.record(encoder, first)
 
-    def _warn_budget(self, budget):
-        """One warning per renderer and set of lights over the light budget, saying what was
-        done to each (light_budget.py): never dropped silently, never a warning every frame.
-        The CLI prints it as one `wgpu-il: warning:` line (messages.cli_session)."""
-        message = budget.message(self.settings)
-        if message is not None and budget.key() != getattr(self, "_budget_warned", None):
-            import warnings
-
-            warnings.warn(message, stacklevel=3)
-        self._budget_warned = budget.key()
-
-    def _texture_buffer_names(self, passes) -> list[str]:
-        return list(dict.fromkeys(o.name for p in passes for o in p.outputs if not o.scratch))
-
-    def buffer_names(self) -> list[str]:
-        """Every name `render(buffers=[...])` accepts with the current settings."""
-        names = self._texture_buffer_names(self.active_passes())
+    def buffer_names(self, scene: Scene | None = None, light=None, lights=None) -> list[str]:
+        """Every name `render(scene, light=light, lights=lights, buffers=[...])` accepts with
+        the current settings (frames() the same but the structure's debug buffer): the textures
+        of the passes readable_passes gives, with the emissive view's when the light plan the
+        frame would make has it (frame_plan.py), and the structure's debug view. Without a
+        scene: those of a scene that does not emit."""
+        passes = self.active_passes()
+        if scene is not None:
+            with warnings.catch_warnings():  # the frame warns of its lights, not its listing
+                warnings.simplefilter("ignore")
+                plan = LightPlan.of(self.settings, scene,
+                                    requested_lights(scene, self.settings, light, lights))
+            if plan.has_emissive_view(scene):
+                passes = self._with_emissive(passes, self.frame_settings, plan.emissive_shadowed)
         structure = self.structure
         debug = structure.debug_buffer if structure is not None else None
-        return names + ([debug] if debug else [])
+        return texture_names(passes) + ([debug] if debug else [])
+
     def readable_passes(self, ctx, passes) -> list:
-        """`passes` and, when the frame of `ctx` has the emissive view, its passes: their
-        textures (emissive.blocked_lowres) can be read back too."""
-        if any(c.emissive_view for c in ctx.light_views):
-            view = ctx.light_views[-1]
-            return list(passes) + self._emissive.passes(ctx.settings, view.light_shadowed)
-        return passes
+        """The passes whose textures the frame of `ctx` can read back: `passes` and, when the
+        frame has the emissive view, that view's (emissive.blocked_lowres)."""
+        view = next((c for c in ctx.light_views if c.emissive_view), None)
+        return passes if view is None else self._with_emissive(passes, ctx.settings,
+                                                               view.light_shadowed)
+
+    def _with_emissive(self, passes, settings, shadowed: bool) -> list:
+        """`passes` and the emissive view's, for the frame's `settings`: the one place both the
+        listing (buffer_names) and the read-back (readable_passes) take them from."""
+        return list(passes) + self._emissive.passes(settings, shadowed)
 
     def readback_names(self, passes, buffers, read_image=True) -> list[str]:
         """The textures a frame of `passes` reads back for `buffers` (and the image)."""
-        produced = self._texture_buffer_names(passes)
-        image = ["hdr", "display"]
-        if buffers == "all":
-            wanted = [n for n in produced if read_image or n not in image]
-        else:
-            wanted = list(buffers)
-            unknown = [n for n in wanted if n not in produced]
-            if unknown:
-                raise SceneError(f"unknown buffer(s) {unknown}; this frame has {produced}")
-            if not read_image and any(n in image for n in wanted):
-                raise SceneError("buffers 'hdr' and 'display' are the image itself: "
-                                 "render(read_image=False) does not read them back")
-        return list(dict.fromkeys(wanted + (image if read_image else [])))
-
-    def _poison(self, names):
-        for name in names:
-            tex = self.textures.texture(name)
-            spec = self.textures.specs[name]
-            if spec.render_target and not spec.loaded:
-                continue  # cleared by their render pass anyway
-            texel, dtype, channels = g.FORMATS[tex.format]
-            w, h = tex.size[0], tex.size[1]
-            garbage = {np.float32: np.nan, np.uint32: 0xABABABAB}.get(dtype, 0xAB)
-            fill = np.full((h, w, channels), garbage, dtype)
-            self.device.queue.write_texture({"texture": tex}, fill,
-                                            {"bytes_per_row": w * texel, "rows_per_image": h}, (w, h, 1))
-
+        return readback_names(passes, buffers, read_image)

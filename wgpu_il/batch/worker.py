@@ -106,7 +106,7 @@ class Worker:
         scene = self._scene(job.scene)
         camera, light = make_camera(job.camera), make_light(job.light)
         wanted = [o.name for o in job.outputs if o.is_buffer]
-        available = renderer.buffer_names()
+        available = renderer.buffer_names(scene, light=light)  # as render() below
         missing = [n for n in wanted if n not in available]
         if missing:
             raise JobError(f"output(s) {missing} are not produced with these settings; this "

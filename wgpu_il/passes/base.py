@@ -7,6 +7,7 @@ from __future__ import annotations
 import dataclasses
 from dataclasses import dataclass
 
+import numpy as np
 import wgpu
 
 from .. import gpu as g
@@ -66,6 +67,20 @@ class Textures:
     def generation(self):
         """Changes whenever any texture was reallocated: bind groups must then be rebuilt."""
         return (id(self), self._generation)
+
+    def poison(self, names):
+        """Fill textures `names` with garbage (NaN, 0xABABABAB) before a frame (the `poison`
+        setting): a pass that reads a texel nobody wrote this frame then shows it."""
+        for name in names:
+            tex, spec = self.textures[name], self.specs[name]
+            if spec.render_target and not spec.loaded:
+                continue  # cleared by their render pass anyway
+            texel, dtype, channels = g.FORMATS[tex.format]
+            w, h = tex.size[0], tex.size[1]
+            garbage = {np.float32: np.nan, np.uint32: 0xABABABAB}.get(dtype, 0xAB)
+            fill = np.full((h, w, channels), garbage, dtype)
+            self.device.queue.write_texture({"texture": tex}, fill,
+                                            {"bytes_per_row": w * texel, "rows_per_image": h}, (w, h, 1))
 
 
 @dataclass

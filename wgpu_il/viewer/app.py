@@ -440,8 +440,13 @@ class Viewer(LightActions):
         e = float(np.clip(self.renderer.settings.exposure + sign * EXPOSURE_STEP, -40, 40))
         self.set_setting("exposure", e)
 
+    def produced_buffers(self) -> list[str]:
+        """The buffers a frame of the scene lit by the lights that are on has (the emissive
+        view's too when the scene emits)."""
+        return produced_buffers(self.renderer, self.scene, self.lights.frame_lights()[0])
+
     def available_views(self) -> list[str]:
-        produced = produced_buffers(self.renderer)
+        produced = self.produced_buffers()
         views = ["final"] + [v for v in VIEW_ORDER[1:] if v in produced]
         views += [b for b in produced if b not in views and b not in HIDDEN_BUFFERS
                   and any(b.startswith(p) or p in b for p in EXTRA_VIEW_PREFIXES)]
@@ -458,7 +463,7 @@ class Viewer(LightActions):
             if parsed[1] not in self.light_channels(parsed[0]):
                 self._say(f"{name} is not shown now (light off, or not produced with the "
                           "current settings)")
-        elif name != "final" and name not in produced_buffers(self.renderer):
+        elif name != "final" and name not in self.produced_buffers():
             self._say(f"{name} is not produced with the current settings")
         self.view = name
 
@@ -468,7 +473,7 @@ class Viewer(LightActions):
         parsed = parse_light_view(self.view)
         if parsed is not None:
             return self.view if parsed[1] in self.light_channels(parsed[0]) else "final"
-        if self.view == "final" or self.view in produced_buffers(self.renderer):
+        if self.view == "final" or self.view in self.produced_buffers():
             return self.view
         return "final"
 

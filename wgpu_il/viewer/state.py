@@ -47,7 +47,7 @@ def shadows_traced(renderer) -> bool:
     return renderer.shadows_on()
 
 
-def produced_buffers(renderer) -> list[str]:
-    """Names of the buffers the renderer's current settings produce (what `render(buffers=[...])`
-    accepts)."""
-    return list(renderer.buffer_names())
+def produced_buffers(renderer, scene=None, lights=None) -> list[str]:
+    """Names of the buffers the renderer's current settings produce for `scene` lit by `lights`
+    (what `render(scene, lights=lights, buffers=[...])` accepts: Renderer.buffer_names)."""
+    return list(renderer.buffer_names(scene, lights=lights))

@@ -1,0 +1,56 @@
+"""Renderer.buffer_names(scene) lists exactly what a frame of that scene reads back: every listed
+name is in Frame.buffers of render(buffers="all") and of frames(buffers="all") (frames() but
+the structure's debug view, which only render() reads), and nothing is read back unlisted. The
+emissive view's own texture (emissive.blocked_lowres) is the case that used to differ: it is
+listed when the light plan has the view traced, and not when the budget leaves it untraced or
+unrecorded."""
+
+import pytest
+from test_emissive_vpls import lamp_scene
+
+
+def cornell():
+    import wgpu_il
+
+    return wgpu_il.load_scene("cornell")
+
+
+SMALL = dict(rsm_size=32, kernel=3, vpl_level=0, emissive_vpls=16, grid=8)
+
+CASES = {
+    # (scene, settings, emissive.blocked_lowres listed)
+    "emitters and a spot, traced": (lambda: lamp_scene(light=True, blocker=True),
+                                    dict(shadows="grid"), True),
+    "emitters alone": (lambda: lamp_scene(light=False, blocker=True), dict(shadows="brute"), True),
+    "emitters beyond max_shadowed_lights": (lambda: lamp_scene(light=True, blocker=True),
+                                            dict(shadows="brute", max_shadowed_lights=1), False),
+    "emitters beyond max_il_lights": (lambda: lamp_scene(light=True, blocker=True),
+                                      dict(shadows="brute", max_il_lights=1), False),
+    "bounces=2": (cornell, dict(shadows="grid", bounces=2), False),
+}
+
+
+@pytest.mark.gpu
+@pytest.mark.parametrize("case", list(CASES))
+def test_listed_buffers_are_exactly_the_readable_ones(case):
+    import warnings
+
+    from wgpu_il import Renderer
+
+    make_scene, settings, emissive_traced = CASES[case]
+    scene = make_scene()
+    r = Renderer(24, 16, **SMALL, **settings)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # the budget's warning: what it says is tested elsewhere
+        listed = r.buffer_names(scene)
+        rendered = set(r.render(scene, buffers="all").buffers)
+        piped = set(next(iter(r.frames(scene, [None], depth=2, buffers="all"))).buffers)
+    debug = r.structure.debug_buffer if r.structure is not None else None
+    assert len(listed) == len(set(listed))
+    assert set(listed) == rendered, (sorted(set(listed) - rendered), sorted(rendered - set(listed)))
+    assert set(listed) - {debug} == piped
+    assert ("emissive.blocked_lowres" in listed) == emissive_traced
+    if case == "bounces=2":
+        assert {"bounce2.position", "bounce2.normal", "bounce2.flux", "bounce2.lowres"} <= rendered
+    # a list of every listed name reads back too (render() checks a list against the same names)
+    assert set(r.render(scene, buffers=listed).buffers) >= set(listed)

@@ -1,0 +1,56 @@
+"""What a rendered frame returns: `Frame` (wgpu_il.renderer.Frame, re-exported there) and the
+statistics of Frame.stats that follow from the frame's settings, sizes and light plan (the
+indirect shadows' come from their counters: Renderer.shadow_stats)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .passes.bounce2 import bounce2_evaluations, bounce2_on
+from .passes.far_field import far_field_size, far_vpl_evaluations
+
+
+@dataclass
+class Frame:
+    """One rendered frame: linear radiance, the display image, named buffers and GPU timings."""
+
+    color: np.ndarray | None  # H×W×3 float32 linear radiance, W/(sr·m²) per unit RGB
+    image: np.ndarray | None  # H×W×3 uint8 sRGB (both None from render(read_image=False))
+    buffers: dict[str, np.ndarray] = field(default_factory=dict)
+    timings: dict[str, float] = field(default_factory=dict)  # pass → GPU ms; empty if unsupported
+    stats: dict[str, float] = field(default_factory=dict)
+    cpu_ms: float = 0.0
+
+    def _repr_png_(self) -> bytes | None:
+        """Jupyter shows a Frame as its display image (PNG bytes; None without an image)."""
+        if self.image is None:
+            return None
+        import imageio.v3 as iio
+
+        return iio.imwrite("<bytes>", self.image, extension=".png")
+
+
+def frame_stats(ctx, vpl_evaluations_per_pixel: int, emissive_vpls: int) -> dict:
+    """Frame.stats of the frame of `ctx` but its indirect shadows': pixels, triangles, RSM
+    texels, the VPL evaluations of the IL gathers (`vpl_evaluations_per_pixel`: the indirect
+    pass's, per low-resolution pixel and IL-casting view), the second bounce's VPL slots, the
+    light counts (LightPlan.light_stats) and the emissive view's VPLs (0 without it)."""
+    s, full, low, rsm = ctx.settings, ctx.sizes["full"], ctx.sizes["il"], ctx.sizes["rsm"]
+    stats = {"pixels": full[0] * full[1], "triangles": ctx.gpu_scene.triangle_count,
+             "rsm_texels": rsm[0] * rsm[1], "rsm_texel_side": ctx.projection.texel_side}
+    if s.il != "off":
+        stats["il_pixels"] = low[0] * low[1]
+        stats["vpl_evaluations"] = low[0] * low[1] * vpl_evaluations_per_pixel
+        if s.il == "hybrid":
+            far = far_field_size(*full)
+            stats["far_field_pixels"] = far[0] * far[1]
+            stats["vpl_evaluations"] += far_vpl_evaluations(s)
+        stats["vpl_evaluations"] *= ctx.light_stats[3]
+    if bounce2_on(s):  # once a frame, after the light sums (passes/bounce2.py)
+        stats["bounce2_vpl_slots"] = bounce2_evaluations(s)
+    stats["lights"], stats["light_views"], stats["il_lights"] = ctx.light_stats[:3]
+    stats["shadowed_lights"] = ctx.light_stats[4]
+    stats["emissive_vpls"] = emissive_vpls
+    return stats

@@ -1,0 +1,103 @@
+"""The frame's light plan, decided before anything is recorded: which lights the frame renders
+(those passed, the scene's, or emissive.UNLIT for a scene lit by its emitters alone), their
+kinds, the light budget with the emissive meshes as its last member (light_budget.py), the
+flags each light view's context carries, and the light counts of Frame.stats.
+
+Renderer.begin_frame records what the plan says, and Renderer.buffer_names reads the same plan
+to list the emissive view's texture, so that the listing and the read-back agree."""
+
+from __future__ import annotations
+
+import warnings
+from dataclasses import dataclass
+
+from .emissive import EMISSIVE_MESHES, UNLIT, EmissiveLight, emitters_have_area, unlit_lights
+from .errors import SceneError
+from .light_budget import LightBudget
+from .lights import light_kind
+
+
+def requested_lights(scene, settings, light=None, lights=None, stacklevel: int = 5) -> list:
+    """The punctual lights a frame of `scene` is asked for: `light` (one, or a list as
+    `lights`), else `lights`, else the scene's; [UNLIT] for a scene without any that emits
+    (its emitters light it: emissive.unlit_lights, whose warning names the caller of render()
+    or frames() at the default `stacklevel`); else [] (LightPlan.of's error)."""
+    if isinstance(light, (list, tuple)):
+        if lights is not None:
+            raise SceneError("pass light= (one light) or lights=[...], not both")
+        light, lights = None, list(light)
+    if light is not None and lights is not None:
+        raise SceneError("pass light= (one light) or lights=[...], not both")
+    if lights is None:
+        lights = [light] if light is not None else list(scene.lights)
+    lights = [each for each in lights if each is not None]
+    return lights or unlit_lights(scene, settings, stacklevel)
+
+
+@dataclass(frozen=True)
+class LightPlan:
+    lights: tuple        # the frame's punctual lights, in order (UNLIT: emitters alone)
+    kinds: tuple         # their lights.LightKind
+    budget: LightBudget  # the punctual lights and, last, the emissive meshes when wanted
+    emissive: bool       # the emissive view is recorded: wanted and within max_il_lights
+
+    @classmethod
+    def of(cls, settings, scene, lights: list) -> LightPlan:
+        """The plan of a frame of `scene` lit by `lights` (requested_lights) with `settings`;
+        no light at all is an error naming the fix."""
+        if not lights:
+            raise SceneError(f"scene {scene.name!r} has no light: pass light=SpotLight(...), "
+                             "PointLight(...) or DirectionalLight(...) (CLI: --light "
+                             "spot:PX,PY,PZ:TX,TY,TZ:CANDELA, point:PX,PY,PZ:CANDELA or "
+                             "directional:DX,DY,DZ:LUX)")
+        # the emissive meshes: the budget's last light (emissive.EmissiveMeshes); UNLIT, the
+        # zero light of an emitters-only scene, is no member (it lights nothing to budget)
+        wanted = EmissiveLight.wanted(settings, scene)
+        budget = LightBudget.of(settings, [each for each in lights if each is not UNLIT],
+                                EMISSIVE_MESHES if wanted else None)
+        return cls(tuple(lights), tuple(light_kind(each) for each in lights), budget,
+                   wanted and budget.casts_il(EMISSIVE_MESHES))
+
+    @property
+    def emissive_shadowed(self) -> bool:
+        """The emissive view is within `max_shadowed_lights` (its trace recorded)."""
+        return self.budget.is_shadowed(EMISSIVE_MESHES)
+
+    def has_emissive_view(self, scene) -> bool:
+        """The frame records the emissive view: it is in the plan and the emitting triangles
+        have area (as EmissiveLight.view finds from the VPLs it samples on them)."""
+        return self.emissive and emitters_have_area(scene)
+
+    def view_contexts(self, ctx, views, view_offsets) -> list:
+        """The FrameContext of each light view (`views`: ViewUniforms.light_views), `ctx` the
+        first's: each at its uniform slot, with what the budget records for its light."""
+        return [ctx] + [
+            ctx.replace(light=view[0], light_kind=view[1], projection=view[2],
+                        light_offset=view_offsets[i], light_index=i,
+                        light_il=self.budget.casts_il(view[0]),
+                        light_shadowed=self.budget.is_shadowed(view[0]))
+            for i, view in enumerate(views) if i > 0]
+
+    def light_stats(self, views) -> tuple:
+        """FrameContext.light_stats: lights, IL and shadowed lights count the budget's members
+        (the emissive meshes one of them); of the views, those that gather an RSM: the first
+        always."""
+        budget = self.budget
+        return (len(budget.lights), len(views), len(budget.il_lights),
+                1 + sum(budget.casts_il(v[0]) for v in views[1:]), len(budget.shadowed))
+
+
+class BudgetWarning:
+    """One warning per renderer and set of lights over the light budget, saying what was done
+    to each (light_budget.py): never dropped silently, never a warning every frame. The CLI
+    prints it as one `wgpu-il: warning:` line (messages.cli_session)."""
+
+    def __init__(self):
+        self._warned = None  # LightBudget.key() of the last frame
+
+    def __call__(self, budget: LightBudget, settings):
+        message = budget.message(settings)
+        if message is not None and budget.key() != self._warned:
+            # stacklevel 3: the caller of begin_frame (render() or FrameLoop.submit)
+            warnings.warn(message, stacklevel=3)
+        self._warned = budget.key()
