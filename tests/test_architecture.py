@@ -1,17 +1,24 @@
 """The package's import graph, read from the source with ast (nothing is imported): no cycle
 among wgpu_il's modules, no core module importing a tool, no `_private` name imported from
-another module, no module longer than MAX_LINES. Imports inside functions count too: a lazy
-import still ties the two modules together."""
+another module, no module longer than MAX_LINES (the renderer: RENDERER_MAX_LINES). Imports
+inside functions count too: a lazy import still ties the two modules together."""
 
 import ast
 from pathlib import Path
 
 PACKAGE = Path(__file__).resolve().parent.parent / "wgpu_il"
-MAX_LINES = 750
+#: docs/STYLE.md: modules under ~700 lines
+MAX_LINES = 700
+#: renderer.py was cut from 743 to 636 lines by moving the light plan (frame_plan.py), the size
+#: table (frame_sizes.py), read-back naming (readback.py) and Frame (frame.py) out of it; this
+#: keeps it from growing back (a new concern gets a module of its own, as those did)
+RENDERER = PACKAGE / "renderer.py"
+RENDERER_MAX_LINES = 650
 #: the renderer and what it is built from; none of it may depend on a tool
 CORE = ("wgpu_il.renderer", "wgpu_il.passes", "wgpu_il.gpu", "wgpu_il.gpu_scene", "wgpu_il.scene",
         "wgpu_il.settings", "wgpu_il.io", "wgpu_il.device", "wgpu_il.layouts", "wgpu_il.shaders",
-        "wgpu_il.reference", "wgpu_il.views", "wgpu_il.projection", "wgpu_il.errors")
+        "wgpu_il.reference", "wgpu_il.views", "wgpu_il.projection", "wgpu_il.errors",
+        "wgpu_il.frame", "wgpu_il.frame_plan", "wgpu_il.frame_sizes", "wgpu_il.readback")
 #: the applications built on it
 TOOLS = ("wgpu_il.cli", "wgpu_il.bench", "wgpu_il.viewer", "wgpu_il.animate")
 
@@ -123,9 +130,13 @@ def test_no_private_names_imported_across_modules():
 
 
 def test_modules_are_short():
-    long = {str(p.relative_to(PACKAGE.parent)): n for p in modules().values()
-            if (n := len(p.read_text(encoding="utf-8").splitlines())) > MAX_LINES}
-    assert long == {}, f"modules over {MAX_LINES} lines: {long}"
+    def cap(path):
+        return RENDERER_MAX_LINES if path == RENDERER else MAX_LINES
+
+    long = {str(p.relative_to(PACKAGE.parent)): (n, cap(p)) for p in modules().values()
+            if (n := len(p.read_text(encoding="utf-8").splitlines())) > cap(p)}
+    assert RENDERER in modules().values()
+    assert long == {}, f"modules over their cap (lines, cap): {long}"
 
 
 def test_subcommands_do_not_import_the_command_line_main():
