@@ -15,6 +15,16 @@ def cornell():
     return wgpu_il.load_scene("cornell")
 
 
+def flat_lamp():
+    """The lamp scaled to nothing: its material emits, but no emitting triangle has area, so no
+    VPL is placed and the frame records no emissive view."""
+    import numpy as np
+
+    scene = lamp_scene(light=True, blocker=True)
+    scene.meshes[1].transform = np.diag([0.0, 0.0, 0.0, 1.0])
+    return scene
+
+
 SMALL = dict(rsm_size=32, kernel=3, vpl_level=0, emissive_vpls=16, grid=8)
 
 CASES = {
@@ -26,6 +36,7 @@ CASES = {
                                             dict(shadows="brute", max_shadowed_lights=1), False),
     "emitters beyond max_il_lights": (lambda: lamp_scene(light=True, blocker=True),
                                       dict(shadows="brute", max_il_lights=1), False),
+    "emitters without area": (flat_lamp, dict(shadows="brute"), False),
     "bounces=2": (cornell, dict(shadows="grid", bounces=2), False),
 }
 

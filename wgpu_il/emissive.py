@@ -256,6 +256,19 @@ class EmissiveLight:
         self._key = None
         self._passes: dict = {}
         self._full = None  # (frame settings, their full-gather copy)
+        self._area = None  # (emitting meshes' key, emitters_have_area)
+
+    def has_area(self, scene) -> bool:
+        """emitters_have_area(scene), again only when an emitting mesh moved (its transform, as
+        GpuScene.sync tells) or the emitting meshes changed: the viewer lists its buffers every
+        draw (Renderer.buffer_names), and re-transforming the emitters costs ~0.2 ms a call."""
+        key = (id(scene), tuple((i, mesh.material, id(mesh.positions), id(mesh.indices),
+                                 np.asarray(mesh.transform).tobytes())
+                                for i, mesh in enumerate(scene.meshes)
+                                if scene.materials[mesh.material].emits))
+        if self._area is None or self._area[0] != key:
+            self._area = (key, emitters_have_area(scene))
+        return self._area[1]
 
     @staticmethod
     def wanted(settings, scene) -> bool:

@@ -11,7 +11,7 @@ from __future__ import annotations
 import warnings
 from dataclasses import dataclass
 
-from .emissive import EMISSIVE_MESHES, UNLIT, EmissiveLight, emitters_have_area, unlit_lights
+from .emissive import EMISSIVE_MESHES, UNLIT, EmissiveLight, unlit_lights
 from .errors import SceneError
 from .light_budget import LightBudget
 from .lights import light_kind
@@ -62,11 +62,6 @@ class LightPlan:
     def emissive_shadowed(self) -> bool:
         """The emissive view is within `max_shadowed_lights` (its trace recorded)."""
         return self.budget.is_shadowed(EMISSIVE_MESHES)
-
-    def has_emissive_view(self, scene) -> bool:
-        """The frame records the emissive view: it is in the plan and the emitting triangles
-        have area (as EmissiveLight.view finds from the VPLs it samples on them)."""
-        return self.emissive and emitters_have_area(scene)
 
     def view_contexts(self, ctx, views, view_offsets) -> list:
         """The FrameContext of each light view (`views`: ViewUniforms.light_views), `ctx` the

@@ -613,7 +613,8 @@ class Renderer:
                 warnings.simplefilter("ignore")
                 plan = LightPlan.of(self.settings, scene,
                                     requested_lights(scene, self.settings, light, lights))
-            if plan.has_emissive_view(scene):
+            # recorded when planned and its VPLs have emitting area to go on (emissive.py)
+            if plan.emissive and self._emissive.has_area(scene):
                 passes = self._with_emissive(passes, self.frame_settings, plan.emissive_shadowed)
         structure = self.structure
         debug = structure.debug_buffer if structure is not None else None
