@@ -1,5 +1,6 @@
-"""The second indirect bounce (bounces=2, passes/bounce2.py): the GPU's secondary VPLs and their
-gather against the numpy mirror (reference/bounce2.py) on fresh random scenes; the radiometry
+"""The second indirect bounce (bounces=2, passes/bounce2.py): the GPU's secondary VPLs, their dense
+list and its gather against the numpy mirror (reference/bounce2.py) on fresh random scenes, the
+list's count in Frame.stats with frames in flight too; the radiometry
 pinned on a uniformly lit floor and wall (the flux of the tiles = ρ·E1·area, the wall's E2 =
 the floor's form-factor integral); bounces=1 bit-identical; settings refused in one line."""
 
@@ -26,8 +27,11 @@ def _first_bounce(frame):
 @pytest.mark.parametrize("grid, shadows", [(4, "off"), (3, "grid")])
 def test_secondary_vpls_and_gather_match_numpy(grid, shadows):
     """bounce2.* (2G×G) = the numpy tiles of the frame's own G-buffer and first bounce; the
-    ¼-res E2 = the numpy gather of the GPU's VPLs; il.upsampled = first bounce + upsampled E2."""
+    VPL list = the map's VPLs, bit for bit, in row-major slot order (the list is NaN-poisoned:
+    a gather reading past its count shows); the ¼-res E2 = the numpy gather of that list;
+    il.upsampled = first bounce + upsampled E2; the frame again is bit-identical."""
     from wgpu_il import Renderer
+    from wgpu_il.passes.bounce2 import Bounce2GatherPass
 
     for seed in seeds(1):
         scene = random_scene(seed)
@@ -53,8 +57,16 @@ def test_secondary_vpls_and_gather_match_numpy(grid, shadows):
                                        err_msg=f"bounce2.{name} seed={seed}")
         lit = same & (want[0][..., 3] != 0)
         np.testing.assert_allclose(got[1][lit][:, :3], want[1][lit][:, :3], atol=1e-4)
-        e2 = ref.gather(b["gbuffer.position"], b["gbuffer.normal"], *got,
-                        b["bounce2.lowres"].shape[1::-1])
+        gather = next(p for p in renderer.active_passes() if isinstance(p, Bounce2GatherPass))
+        packed = gather.compact.read_list()
+        listed = ref.vpl_list(*got)
+        assert packed["count"] == len(listed[0]) == frame.stats["bounce2_vpls"] > 0
+        assert len(listed[0]) < 2 * grid * grid, "no empty slot to skip: the check is idle"
+        for name, w in zip(("position", "normal", "flux"), listed):
+            np.testing.assert_array_equal(packed[name], w, err_msg=f"list {name}, seed={seed}")
+        low = b["bounce2.lowres"].shape[1::-1]
+        assert frame.stats["bounce2_vpl_slots"] == low[0] * low[1] * packed["count"]
+        e2 = ref.gather(b["gbuffer.position"], b["gbuffer.normal"], *listed, low)
         lowres = b["bounce2.lowres"][..., :3]
         assert not np.isnan(lowres).any(), f"bounce2.lowres unwritten (seed={seed})"
         err = np.abs(lowres - e2) / (np.abs(e2) + 1e-4 * np.abs(e2).max())
@@ -63,6 +75,25 @@ def test_secondary_vpls_and_gather_match_numpy(grid, shadows):
         assert err.max() < 1e-3 and e2.max() > 0, f"seed={seed}"
         added = b["il.upsampled"][..., :3] - b["bounce2.first"][..., :3]
         assert added.min() >= -1e-6 and added.max() > 0
+        again = renderer.render(scene, buffers=["bounce2.lowres"])
+        assert np.array_equal(again.buffers["bounce2.lowres"], b["bounce2.lowres"])
+        assert np.array_equal(again.image, frame.image) and np.array_equal(again.color, frame.color)
+
+
+def test_vpl_count_of_each_frame_in_flight():
+    """Frames in flight (Renderer.frames, depth 3) each report their own list's count: a camera
+    that moves from frame to frame changes it, and each equals render()'s for that camera."""
+    from wgpu_il import Camera, Renderer
+
+    scene = _corner_scene()
+    cameras = [Camera.look_at((x, 1.6, 3.2), (0, 0.55, -0.3), yfov_degrees=60)
+               for x in (0.0, 2.5, -2.5, 4.0)]
+    renderer = Renderer(48, 40, bounces=2, bounce2_grid=8, shadows="off", rsm_size=64)
+    alone = [renderer.render(scene, camera=c, buffers=()).stats["bounce2_vpls"] for c in cameras]
+    piped = [f.stats["bounce2_vpls"] for f in renderer.frames(scene, [(c, None) for c in cameras],
+                                                              depth=3, read_image=False)]
+    print(f"VPLs per frame: {alone}")
+    assert piped == alone and len(set(alone)) > 1
 
 
 def _corner_scene():

@@ -22,7 +22,7 @@ from .lights import SPOT, light_kind
 from .passes.base import FrameContext, Textures, shadows_on, temporal_on
 from .passes.blocked import BlockedLightPass, StructureBuildPass
 from .passes.blocked_blur import BlockedBlurPass
-from .passes.bounce2 import BOUNCE2_PASSES, bounce2_evaluations, bounce2_gather_size, bounce2_on, bounce2_vpl_size
+from .passes.bounce2 import BOUNCE2_PASSES, Bounce2GatherPass, bounce2_gather_size, bounce2_on, bounce2_vpl_size
 from .passes.composite import CompositePass
 from .passes.direct import DirectLightPass, UnshadowedDirectPass
 from .passes.direct_traced import DirectTracedPass, direct_map_on, direct_traced_on
@@ -574,7 +574,7 @@ class Renderer:
                 stats["vpl_evaluations"] += far_vpl_evaluations(s)
             stats["vpl_evaluations"] *= ctx.light_stats[3]
         if bounce2_on(s):  # once a frame, after the light sums (passes/bounce2.py)
-            stats["bounce2_vpl_slots"] = bounce2_evaluations(s)
+            stats.update(self._instance_of(Bounce2GatherPass, s).frame_stats(ctx))
         stats["lights"], stats["light_views"], stats["il_lights"] = ctx.light_stats[:3]
         stats["shadowed_lights"] = ctx.light_stats[4]
         stats["emissive_vpls"] = self._emissive.count(ctx)

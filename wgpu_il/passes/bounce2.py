@@ -4,9 +4,12 @@ After the first bounce of every light is summed and upsampled, the surfaces the 
 re-emit it: the G-buffer is cut into G×G screen tiles, and each tile's pixels (albedo ρ,
 shadowed first-bounce irradiance E1 = il.upsampled − shadow.blocked, world footprint A) become
 up to two secondary VPLs of flux Σ ρ·E1·A, one per orientation group, as the far field's
-clusters (`Bounce2VplPass`, bounce2_vpls.wgsl). Every ¼-res pixel gathers all 2G² of them with
-the VPL disk form factor of the other gathers (`Bounce2GatherPass`, bounce2_gather.wgsl), and
-the result, bilaterally upsampled with the far field's upsampler, is added into il.upsampled
+clusters (`Bounce2VplPass`, bounce2_vpls.wgsl). The map's 2G² slots are about half empty
+(a tile whose pixels face one way has no group B, a sky tile neither): the ones that hold a VPL
+are packed into a dense list in slot order (`Bounce2CompactPass`, bounce2_compact.wgsl, a
+stable one-workgroup compaction), and every ¼-res pixel gathers that list with the VPL disk
+form factor of the other gathers (`Bounce2GatherPass`, bounce2_gather.wgsl). The result,
+bilaterally upsampled with the far field's upsampler, is added into il.upsampled
 (`Bounce2UpsamplePass`): the composite, the temporal filter and the light sums see E1 + E2
 without a change, and shade it ρ/π·(E1 + E2 − blocked).
 
@@ -16,7 +19,11 @@ surfaces, back faces), and the second bounce's own shadows (it is gathered unocc
 
 from __future__ import annotations
 
-from ..bindings import StorageTexture, Texture, Uniform
+import numpy as np
+import wgpu
+
+from .. import gpu as g
+from ..bindings import Storage, StorageTexture, Texture, Uniform
 from ..layouts import IL_PARAMS, UPSAMPLE_PARAMS
 from .base import ComputePass, Output, shadows_on
 from .far_field import FarUpsamplePass
@@ -49,11 +56,16 @@ def bounce2_gather_size(settings) -> tuple[int, int]:
     return (-(-settings.width // BOUNCE2_STEP), -(-settings.height // BOUNCE2_STEP))
 
 
-def bounce2_evaluations(settings) -> int:
-    """VPL slots the gather visits per frame: 2G² per ¼-res pixel (an empty one costs a texture
-    load, not an evaluation)."""
+def bounce2_vpl_capacity(settings) -> int:
+    """Slots of the secondary VPL map, 2G²: the most VPLs the list holds."""
+    return 2 * settings.bounce2_grid ** 2
+
+
+def bounce2_evaluations(settings, vpls: int | None = None) -> int:
+    """VPLs the gather visits per frame: `vpls` (the list's count; default the map's 2G² slots,
+    the most there can be) per ¼-res pixel."""
     low = bounce2_gather_size(settings)
-    return low[0] * low[1] * 2 * settings.bounce2_grid ** 2
+    return low[0] * low[1] * (bounce2_vpl_capacity(settings) if vpls is None else vpls)
 
 
 class Bounce2VplPass(ComputePass):
@@ -85,14 +97,25 @@ class Bounce2VplPass(ComputePass):
         self.dispatch(encoder, ctx, bg, grid * self.workgroup, grid * self.workgroup)
 
 
-class Bounce2GatherPass(ComputePass):
-    """E2 at ¼ res: every secondary VPL at every receiver (params as the far field's)."""
+#: the VPL list's bytes (wgsl/common/bounce2_list.wgsl Bounce2VplList): the count in a 16-byte
+#: head (the array's alignment), then position, normal, flux (3 vec4f) per VPL
+LIST_HEAD_BYTES = 16
+LIST_VPL_BYTES = 48
+#: frames whose VPL count may wait to be read at once (Renderer.frames() keeps `depth` in flight)
+MAX_STAGED_COUNTS = 64
 
-    name = "bounce2_gather"
-    shader = "bounce2_gather.wgsl"
-    bindings = (Uniform("params", IL_PARAMS, dynamic=True), Texture("vpl_position"),
-                Texture("vpl_normal"), Texture("vpl_flux"), StorageTexture("bounce_out"))
-    outputs = (Output("bounce2.lowres", "rgba32float", "bounce2_il"),)
+
+class Bounce2CompactPass(ComputePass):
+    """The secondary VPL map's VPLs packed into `vpl_list`, in row-major slot order (one
+    workgroup, a prefix sum: bounce2_compact.wgsl). Recorded by Bounce2GatherPass, which reads
+    the list; each frame's count is also copied aside for its Frame.stats (`vpl_count`)."""
+
+    name = "bounce2_compact"
+    shader = "bounce2_compact.wgsl"
+    workgroup = 16  # 16×16 = the shader's LANES
+    uses_frame = False
+    bindings = (Texture("vpl_position"), Texture("vpl_normal"), Texture("vpl_flux"),
+                Storage("vpl_list", "Bounce2VplList", rw=True))
 
     @staticmethod
     def key(settings):
@@ -101,7 +124,98 @@ class Bounce2GatherPass(ComputePass):
     def constants(self, settings):
         return {"GRID": settings.bounce2_grid}
 
+    def __init__(self, gpu, settings, light_kind=None):
+        super().__init__(gpu, settings)
+        size = LIST_HEAD_BYTES + LIST_VPL_BYTES * bounce2_vpl_capacity(settings)
+        self.vpl_list = self.device.create_buffer(
+            label="bounce2 VPL list", size=size, mapped_at_creation=bool(settings.poison),
+            usage=wgpu.BufferUsage.STORAGE | wgpu.BufferUsage.COPY_SRC)
+        if settings.poison:
+            # NaN everywhere (the count 2³² − 1): a gather reading past the count, or a count
+            # never written, shows in the image
+            self.vpl_list.write_mapped(np.full(size // 4, 0xFFFFFFFF, np.uint32).tobytes())
+            self.vpl_list.unmap()
+        #: id(ctx) → (ctx, a 16-byte read-back buffer holding that frame's list head)
+        self._staged: dict[int, tuple] = {}
+        self._free: list = []
+
     def record(self, encoder, ctx):
+        t = ctx.textures
+        bg = self.bind(ctx.generation, {
+            "vpl_position": t["bounce2.position"], "vpl_normal": t["bounce2.normal"],
+            "vpl_flux": t["bounce2.flux"], "vpl_list": self.vpl_list})
+        self.dispatch(encoder, ctx, bg, self.workgroup, self.workgroup)  # one workgroup
+        # the frame's count, into a read-back buffer of its own: with frames in flight the list
+        # holds a later frame's by the time this one is collected (frameloop.py)
+        staged = self._staged.get(id(ctx))
+        if staged is None or staged[0] is not ctx:
+            if len(self._staged) >= MAX_STAGED_COUNTS:  # frames never collected (errors)
+                self._free.append(self._staged.pop(next(iter(self._staged)))[1])
+            buffer = self._free.pop() if self._free else self.device.create_buffer(
+                label="bounce2 VPL count", size=LIST_HEAD_BYTES,
+                usage=wgpu.BufferUsage.COPY_DST | wgpu.BufferUsage.MAP_READ)
+            staged = self._staged[id(ctx)] = (ctx, buffer)
+        encoder.copy_buffer_to_buffer(self.vpl_list, 0, staged[1], 0, LIST_HEAD_BYTES)
+
+    def vpl_count(self, ctx) -> int | None:
+        """The VPLs in the list of the frame of `ctx` (once; waits for that frame, not for the
+        frames after it). None: the pass did not record that frame."""
+        staged = self._staged.pop(id(ctx), None)
+        if staged is None or staged[0] is not ctx:
+            return None
+        buffer = staged[1]
+        try:
+            # as frameloop.map_for_reading: wgpu-py's own mode for a buffer written by work
+            # already submitted (no empty submit first); plain READ where it is missing
+            promise = buffer.map_async("READ_NOSYNC")
+        except (KeyError, ValueError, TypeError):
+            promise = buffer.map_async(wgpu.MapMode.READ)
+        promise.sync_wait()
+        count = int(np.frombuffer(buffer.read_mapped(0, 4), np.uint32)[0])
+        buffer.unmap()
+        self._free.append(buffer)
+        return count
+
+    def read_list(self) -> dict[str, np.ndarray]:
+        """The list as it is now (tests): position, normal, flux, each count × 4, in list order."""
+        raw = g.read_buffer(self.device, self.vpl_list)
+        count = int(raw[0])
+        vpls = raw[LIST_HEAD_BYTES // 4:].view(np.float32)[:count * 12].reshape(count, 3, 4)
+        return {"count": count, "position": vpls[:, 0], "normal": vpls[:, 1], "flux": vpls[:, 2]}
+
+
+class Bounce2GatherPass(ComputePass):
+    """E2 at ¼ res: every VPL of the list at every receiver (params as the far field's). Records
+    the compaction (`compact`, timed as bounce2_compact) first: it owns the list it reads."""
+
+    name = "bounce2_gather"
+    shader = "bounce2_gather.wgsl"
+    bindings = (Uniform("params", IL_PARAMS, dynamic=True), Storage("vpl_list", "Bounce2VplList"),
+                StorageTexture("bounce_out"))
+    outputs = (Output("bounce2.lowres", "rgba32float", "bounce2_il"),)
+
+    @staticmethod
+    def key(settings):
+        return (settings.bounce2_grid, settings.poison)
+
+    def constants(self, settings):
+        return {"GRID": settings.bounce2_grid}
+
+    def __init__(self, gpu, settings, light_kind=None):
+        super().__init__(gpu, settings)
+        self.compact = Bounce2CompactPass(gpu, settings)
+
+    def frame_stats(self, ctx) -> dict:
+        """Frame.stats of the second bounce from the frame's own VPL count: bounce2_vpls, the
+        VPLs in the list (of 2G² slots), and bounce2_vpl_slots, the VPLs the gather visited
+        (¼-res pixels × bounce2_vpls)."""
+        vpls = self.compact.vpl_count(ctx)
+        if vpls is None:  # this frame not recorded by this pass (not through the renderer)
+            return {"bounce2_vpl_slots": bounce2_evaluations(ctx.settings)}
+        return {"bounce2_vpls": vpls, "bounce2_vpl_slots": bounce2_evaluations(ctx.settings, vpls)}
+
+    def record(self, encoder, ctx):
+        self.compact.record(encoder, ctx)
         t, full = ctx.textures, ctx.full
         low = ctx.sizes["bounce2_il"]
         d_min, grid = ctx.settings.d_min, ctx.settings.bounce2_grid
@@ -109,8 +223,7 @@ class Bounce2GatherPass(ComputePass):
             size=[*low, *full], scale=[*receiver_step(low, full), d_min ** 2, 2 * grid],
             rows=[0, 0, 1, 1]))
         bg = self.bind(ctx.generation, {
-            "params": ctx.uniforms, "vpl_position": t["bounce2.position"],
-            "vpl_normal": t["bounce2.normal"], "vpl_flux": t["bounce2.flux"],
+            "params": ctx.uniforms, "vpl_list": self.compact.vpl_list,
             "bounce_out": t["bounce2.lowres"]})
         self.dispatch(encoder, ctx, bg, *low, (params,))
 

@@ -1,5 +1,6 @@
 """numpy mirror of the second bounce (passes/bounce2.py): the secondary VPLs of G×G screen tiles
-(wgsl/bounce2_vpls.wgsl) and their gather (wgsl/bounce2_gather.wgsl), in float64."""
+(wgsl/bounce2_vpls.wgsl), their dense list (wgsl/bounce2_compact.wgsl) and its gather
+(wgsl/bounce2_gather.wgsl), in float64."""
 
 from __future__ import annotations
 
@@ -83,13 +84,23 @@ def _mean_normal(weighted, fallback):
     return weighted / length if length > 0 else fallback
 
 
+def vpl_list(vpl_position, vpl_normal, vpl_flux):
+    """The map's VPLs as bounce2_compact.wgsl packs them: (position, normal, flux), each N × 4,
+    of the slots with position.w ≠ 0 in row-major order of the 2G×G map (tile row by tile row,
+    each row's group A VPLs, then its group B VPLs)."""
+    used = vpl_position[..., 3] != 0
+    return vpl_position[used], vpl_normal[used], vpl_flux[used]
+
+
 def gather(gbuffer_position, gbuffer_normal, vpl_position, vpl_normal, vpl_flux, low_size,
            d_min: float = 0.0):
-    """E2 at every low-res pixel (low_h × low_w × 3): Σ over the secondary VPLs of the disk
-    form factor (reference/indirect.vpl_irradiance), background 0."""
-    used = vpl_position[..., 3] != 0
-    xj, nj = vpl_position[used][:, :3], vpl_normal[used][:, :3]
-    phi, area = vpl_flux[used][:, :3], vpl_flux[used][:, 3]
+    """E2 at every low-res pixel (low_h × low_w × 3): Σ over the secondary VPLs (the map's, or
+    the list's: N × 4 each) of the disk form factor (reference/indirect.vpl_irradiance),
+    background 0."""
+    if vpl_position.ndim == 3:
+        vpl_position, vpl_normal, vpl_flux = vpl_list(vpl_position, vpl_normal, vpl_flux)
+    xj, nj = vpl_position[:, :3], vpl_normal[:, :3]
+    phi, area = vpl_flux[:, :3], vpl_flux[:, 3]
     out = np.zeros((low_size[1], low_size[0], 3))
     for qx, qy, x, n in lowres_receivers(gbuffer_position, gbuffer_normal, low_size):
         out[qy, qx] = vpl_irradiance(x, n, xj, nj, phi, d_min, area).sum(0)
