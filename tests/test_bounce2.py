@@ -27,11 +27,10 @@ def _first_bounce(frame):
 @pytest.mark.parametrize("grid, shadows", [(4, "off"), (3, "grid")])
 def test_secondary_vpls_and_gather_match_numpy(grid, shadows):
     """bounce2.* (2G×G) = the numpy tiles of the frame's own G-buffer and first bounce; the
-    VPL list = the map's VPLs, bit for bit, in row-major slot order (the list is NaN-poisoned:
-    a gather reading past its count shows); the ¼-res E2 = the numpy gather of that list;
+    VPL list = the map's VPLs, bit for bit, in row-major slot order, and nothing past its count
+    (poison mode: a gather reading past the count would add NaN); the ¼-res E2 = the numpy gather of that list;
     il.upsampled = first bounce + upsampled E2; the frame again is bit-identical."""
     from wgpu_il import Renderer
-    from wgpu_il.passes.bounce2 import Bounce2GatherPass
 
     for seed in seeds(1):
         scene = random_scene(seed)
@@ -57,15 +56,16 @@ def test_secondary_vpls_and_gather_match_numpy(grid, shadows):
                                        err_msg=f"bounce2.{name} seed={seed}")
         lit = same & (want[0][..., 3] != 0)
         np.testing.assert_allclose(got[1][lit][:, :3], want[1][lit][:, :3], atol=1e-4)
-        gather = next(p for p in renderer.active_passes() if isinstance(p, Bounce2GatherPass))
-        packed = gather.compact.read_list()
         listed = ref.vpl_list(*got)
-        assert packed["count"] == len(listed[0]) == frame.stats["bounce2_vpls"] > 0
-        assert len(listed[0]) < 2 * grid * grid, "no empty slot to skip: the check is idle"
+        count = frame.stats["bounce2_vpls"]
+        assert count == len(listed[0]) > 0
+        assert count < 2 * grid * grid, f"seed={seed}: no empty slot to skip, the check is idle"
         for name, w in zip(("position", "normal", "flux"), listed):
-            np.testing.assert_array_equal(packed[name], w, err_msg=f"list {name}, seed={seed}")
+            packed = b[f"bounce2.list_{name}"].reshape(-1, 4)  # VPL i at texel i, row-major
+            np.testing.assert_array_equal(packed[:count], w, err_msg=f"list {name}, seed={seed}")
+            assert np.isnan(packed[count:]).all(), f"list {name} written past its count"
         low = b["bounce2.lowres"].shape[1::-1]
-        assert frame.stats["bounce2_vpl_slots"] == low[0] * low[1] * packed["count"]
+        assert frame.stats["bounce2_vpl_slots"] == low[0] * low[1] * count
         e2 = ref.gather(b["gbuffer.position"], b["gbuffer.normal"], *listed, low)
         lowres = b["bounce2.lowres"][..., :3]
         assert not np.isnan(lowres).any(), f"bounce2.lowres unwritten (seed={seed})"

@@ -1,8 +1,8 @@
 // The second bounce's VPL list (docs/PIPELINE.md "A second bounce"): the slots of the 2·GRID ×
 // GRID secondary VPL map (bounce2_vpls.wgsl) that hold a VPL (position.w ≠ 0), packed into a
-// dense list (common/bounce2_list.wgsl) so that the gather visits only them. About half of the
-// slots are empty (a tile whose pixels face one way has no group B; sky tiles have neither):
-// 978 VPLs of 2048 slots on the Cornell box at 640×512, G = 32.
+// dense list (common/bounce2_list.wgsl: the list textures and the count) so that the gather
+// visits only them. About half of the slots are empty (a tile whose pixels face one way has no
+// group B; sky tiles have neither): 978 VPLs of 2048 slots on the Cornell box at 640×512, G = 32.
 //
 // A stable compaction: one workgroup of LANES lanes, lane l owning the slots
 // [l·per_lane, (l+1)·per_lane) in row-major order of the map; each lane counts its VPLs, a
@@ -21,11 +21,6 @@ const LANES: u32 = 256u;
 
 var<workgroup> lane_total: array<u32, 256>;
 
-fn slot_texel(i: u32) -> vec2i {
-    let width = 2u * GRID;
-    return vec2i(i32(i % width), i32(i / width));
-}
-
 @compute @workgroup_size(WORKGROUP, WORKGROUP)
 fn main(@builtin(local_invocation_index) lane: u32) {
     let slots = 2u * GRID * GRID;
@@ -34,7 +29,7 @@ fn main(@builtin(local_invocation_index) lane: u32) {
     let end = min(begin + per_lane, slots);
     var mine = 0u;
     for (var i = begin; i < end; i++) {
-        if (textureLoad(vpl_position, slot_texel(i), 0).w != 0.0) {
+        if (textureLoad(vpl_position, bounce2_list_texel(i), 0).w != 0.0) {
             mine++;
         }
     }
@@ -52,15 +47,17 @@ fn main(@builtin(local_invocation_index) lane: u32) {
     }
     var at = lane_total[lane] - mine;  // VPLs in the lanes before this one
     for (var i = begin; i < end; i++) {
-        let t = slot_texel(i);
+        let t = bounce2_list_texel(i);
         let position = textureLoad(vpl_position, t, 0);
         if (position.w != 0.0) {
-            vpl_list.vpls[at] = Bounce2Vpl(position, textureLoad(vpl_normal, t, 0),
-                                           textureLoad(vpl_flux, t, 0));
+            let to = bounce2_list_texel(at);
+            textureStore(list_position, to, position);
+            textureStore(list_normal, to, textureLoad(vpl_normal, t, 0));
+            textureStore(list_flux, to, textureLoad(vpl_flux, t, 0));
             at++;
         }
     }
     if (lane == LANES - 1u) {
-        vpl_list.count = lane_total[lane];
+        vpl_count[0] = lane_total[lane];
     }
 }

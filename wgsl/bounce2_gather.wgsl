@@ -20,11 +20,13 @@ fn gathered(low: vec2u, surface: LowresReceiver) -> vec3f {
     // the loop's bound is the list's count, read from a storage buffer: data-dependent control
     // flow (a bound from a uniform alone makes Mesa 22.3 copy the pipeline on every dispatch),
     // and ≤ 2·G² ≤ 8192 iterations (bounce2_grid ≤ 64), under lavapipe's 65,535 an invocation
-    let count = min(vpl_list.count, 2u * GRID * GRID);
+    let count = min(vpl_count[0], 2u * GRID * GRID);
     for (var i = 0u; i < count; i++) {
-        let vpl = vpl_list.vpls[i];  // flux.rgb: Φ, flux.w: the tile group's area
-        irradiance += vpl_irradiance(x, n, vpl.position.xyz, vpl.normal.xyz, vpl.flux.rgb,
-                                     vpl.flux.w, params.scale.z);
+        let t = bounce2_list_texel(i);
+        let phi = textureLoad(list_flux, t, 0);  // rgb: Φ, w: the tile group's area
+        irradiance += vpl_irradiance(x, n, textureLoad(list_position, t, 0).xyz,
+                                     textureLoad(list_normal, t, 0).xyz, phi.rgb, phi.w,
+                                     params.scale.z);
     }
     return irradiance;
 }

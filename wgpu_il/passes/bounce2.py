@@ -22,7 +22,6 @@ from __future__ import annotations
 import numpy as np
 import wgpu
 
-from .. import gpu as g
 from ..bindings import Storage, StorageTexture, Texture, Uniform
 from ..layouts import IL_PARAMS, UPSAMPLE_PARAMS
 from .base import ComputePass, Output, shadows_on
@@ -97,25 +96,28 @@ class Bounce2VplPass(ComputePass):
         self.dispatch(encoder, ctx, bg, grid * self.workgroup, grid * self.workgroup)
 
 
-#: the VPL list's bytes (wgsl/common/bounce2_list.wgsl Bounce2VplList): the count in a 16-byte
-#: head (the array's alignment), then position, normal, flux (3 vec4f) per VPL
-LIST_HEAD_BYTES = 16
-LIST_VPL_BYTES = 48
+#: the dense VPL list (wgsl/common/bounce2_list.wgsl): VPL i at texel (i mod 2G, i div 2G) of
+#: textures of the map's size, its count in a storage buffer (the gather's loop bound)
+LIST_OUTPUTS = tuple(Output(f"bounce2.list_{name}", "rgba32float", "bounce2_vpl")
+                     for name in ("position", "normal", "flux"))
+COUNT_BYTES = 16  # the count, and room to grow
 #: frames whose VPL count may wait to be read at once (Renderer.frames() keeps `depth` in flight)
 MAX_STAGED_COUNTS = 64
 
 
 class Bounce2CompactPass(ComputePass):
-    """The secondary VPL map's VPLs packed into `vpl_list`, in row-major slot order (one
-    workgroup, a prefix sum: bounce2_compact.wgsl). Recorded by Bounce2GatherPass, which reads
-    the list; each frame's count is also copied aside for its Frame.stats (`vpl_count`)."""
+    """The secondary VPL map's VPLs packed into the list textures in row-major slot order, the
+    count into `vpl_count` (one workgroup, a prefix sum: bounce2_compact.wgsl). Recorded by
+    Bounce2GatherPass, which reads the list; each frame's count is also copied aside for its
+    Frame.stats (`vpl_count_of`)."""
 
     name = "bounce2_compact"
     shader = "bounce2_compact.wgsl"
     workgroup = 16  # 16×16 = the shader's LANES
     uses_frame = False
     bindings = (Texture("vpl_position"), Texture("vpl_normal"), Texture("vpl_flux"),
-                Storage("vpl_list", "Bounce2VplList", rw=True))
+                StorageTexture("list_position"), StorageTexture("list_normal"),
+                StorageTexture("list_flux"), Storage("vpl_count", "array<u32, 4>", rw=True))
 
     @staticmethod
     def key(settings):
@@ -126,16 +128,15 @@ class Bounce2CompactPass(ComputePass):
 
     def __init__(self, gpu, settings, light_kind=None):
         super().__init__(gpu, settings)
-        size = LIST_HEAD_BYTES + LIST_VPL_BYTES * bounce2_vpl_capacity(settings)
-        self.vpl_list = self.device.create_buffer(
-            label="bounce2 VPL list", size=size, mapped_at_creation=bool(settings.poison),
+        self.vpl_count = self.device.create_buffer(
+            label="bounce2 VPL count", size=COUNT_BYTES, mapped_at_creation=bool(settings.poison),
             usage=wgpu.BufferUsage.STORAGE | wgpu.BufferUsage.COPY_SRC)
         if settings.poison:
-            # NaN everywhere (the count 2³² − 1): a gather reading past the count, or a count
-            # never written, shows in the image
-            self.vpl_list.write_mapped(np.full(size // 4, 0xFFFFFFFF, np.uint32).tobytes())
-            self.vpl_list.unmap()
-        #: id(ctx) → (ctx, a 16-byte read-back buffer holding that frame's list head)
+            # 2³² − 1 until the compaction writes it: a count never written has the gather read
+            # every slot of the list textures, which poison mode fills with NaN
+            self.vpl_count.write_mapped(np.full(COUNT_BYTES // 4, 0xFFFFFFFF, np.uint32).tobytes())
+            self.vpl_count.unmap()
+        #: id(ctx) → (ctx, a read-back buffer holding that frame's count)
         self._staged: dict[int, tuple] = {}
         self._free: list = []
 
@@ -143,21 +144,23 @@ class Bounce2CompactPass(ComputePass):
         t = ctx.textures
         bg = self.bind(ctx.generation, {
             "vpl_position": t["bounce2.position"], "vpl_normal": t["bounce2.normal"],
-            "vpl_flux": t["bounce2.flux"], "vpl_list": self.vpl_list})
+            "vpl_flux": t["bounce2.flux"], "list_position": t["bounce2.list_position"],
+            "list_normal": t["bounce2.list_normal"], "list_flux": t["bounce2.list_flux"],
+            "vpl_count": self.vpl_count})
         self.dispatch(encoder, ctx, bg, self.workgroup, self.workgroup)  # one workgroup
-        # the frame's count, into a read-back buffer of its own: with frames in flight the list
-        # holds a later frame's by the time this one is collected (frameloop.py)
+        # the frame's count, into a read-back buffer of its own: with frames in flight the
+        # count buffer holds a later frame's by the time this one is collected (frameloop.py)
         staged = self._staged.get(id(ctx))
         if staged is None or staged[0] is not ctx:
             if len(self._staged) >= MAX_STAGED_COUNTS:  # frames never collected (errors)
                 self._free.append(self._staged.pop(next(iter(self._staged)))[1])
             buffer = self._free.pop() if self._free else self.device.create_buffer(
-                label="bounce2 VPL count", size=LIST_HEAD_BYTES,
+                label="bounce2 VPL count read-back", size=COUNT_BYTES,
                 usage=wgpu.BufferUsage.COPY_DST | wgpu.BufferUsage.MAP_READ)
             staged = self._staged[id(ctx)] = (ctx, buffer)
-        encoder.copy_buffer_to_buffer(self.vpl_list, 0, staged[1], 0, LIST_HEAD_BYTES)
+        encoder.copy_buffer_to_buffer(self.vpl_count, 0, staged[1], 0, COUNT_BYTES)
 
-    def vpl_count(self, ctx) -> int | None:
+    def vpl_count_of(self, ctx) -> int | None:
         """The VPLs in the list of the frame of `ctx` (once; waits for that frame, not for the
         frames after it). None: the pass did not record that frame."""
         staged = self._staged.pop(id(ctx), None)
@@ -176,23 +179,18 @@ class Bounce2CompactPass(ComputePass):
         self._free.append(buffer)
         return count
 
-    def read_list(self) -> dict[str, np.ndarray]:
-        """The list as it is now (tests): position, normal, flux, each count × 4, in list order."""
-        raw = g.read_buffer(self.device, self.vpl_list)
-        count = int(raw[0])
-        vpls = raw[LIST_HEAD_BYTES // 4:].view(np.float32)[:count * 12].reshape(count, 3, 4)
-        return {"count": count, "position": vpls[:, 0], "normal": vpls[:, 1], "flux": vpls[:, 2]}
-
 
 class Bounce2GatherPass(ComputePass):
     """E2 at ¼ res: every VPL of the list at every receiver (params as the far field's). Records
-    the compaction (`compact`, timed as bounce2_compact) first: it owns the list it reads."""
+    the compaction (`compact`, timed as bounce2_compact) first: it writes the list (declared
+    here, in `outputs`) and owns the count the gather's loop runs to."""
 
     name = "bounce2_gather"
     shader = "bounce2_gather.wgsl"
-    bindings = (Uniform("params", IL_PARAMS, dynamic=True), Storage("vpl_list", "Bounce2VplList"),
+    bindings = (Uniform("params", IL_PARAMS, dynamic=True), Texture("list_position"),
+                Texture("list_normal"), Texture("list_flux"), Storage("vpl_count", "array<u32, 4>"),
                 StorageTexture("bounce_out"))
-    outputs = (Output("bounce2.lowres", "rgba32float", "bounce2_il"),)
+    outputs = (*LIST_OUTPUTS, Output("bounce2.lowres", "rgba32float", "bounce2_il"))
 
     @staticmethod
     def key(settings):
@@ -209,7 +207,7 @@ class Bounce2GatherPass(ComputePass):
         """Frame.stats of the second bounce from the frame's own VPL count: bounce2_vpls, the
         VPLs in the list (of 2G² slots), and bounce2_vpl_slots, the VPLs the gather visited
         (¼-res pixels × bounce2_vpls)."""
-        vpls = self.compact.vpl_count(ctx)
+        vpls = self.compact.vpl_count_of(ctx)
         if vpls is None:  # this frame not recorded by this pass (not through the renderer)
             return {"bounce2_vpl_slots": bounce2_evaluations(ctx.settings)}
         return {"bounce2_vpls": vpls, "bounce2_vpl_slots": bounce2_evaluations(ctx.settings, vpls)}
@@ -223,8 +221,9 @@ class Bounce2GatherPass(ComputePass):
             size=[*low, *full], scale=[*receiver_step(low, full), d_min ** 2, 2 * grid],
             rows=[0, 0, 1, 1]))
         bg = self.bind(ctx.generation, {
-            "params": ctx.uniforms, "vpl_list": self.compact.vpl_list,
-            "bounce_out": t["bounce2.lowres"]})
+            "params": ctx.uniforms, "list_position": t["bounce2.list_position"],
+            "list_normal": t["bounce2.list_normal"], "list_flux": t["bounce2.list_flux"],
+            "vpl_count": self.compact.vpl_count, "bounce_out": t["bounce2.lowres"]})
         self.dispatch(encoder, ctx, bg, *low, (params,))
 
 
