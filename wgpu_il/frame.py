@@ -8,7 +8,6 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .passes.bounce2 import bounce2_evaluations, bounce2_on
 from .passes.far_field import far_field_size, far_vpl_evaluations
 
 
@@ -35,8 +34,9 @@ class Frame:
 def frame_stats(ctx, vpl_evaluations_per_pixel: int, emissive_vpls: int) -> dict:
     """Frame.stats of the frame of `ctx` but its indirect shadows': pixels, triangles, RSM
     texels, the VPL evaluations of the IL gathers (`vpl_evaluations_per_pixel`: the indirect
-    pass's, per low-resolution pixel and IL-casting view), the second bounce's VPL slots, the
-    light counts (LightPlan.light_stats) and the emissive view's VPLs (0 without it)."""
+    pass's, per low-resolution pixel and IL-casting view), the light counts
+    (LightPlan.light_stats) and the emissive view's VPLs (0 without it); the second bounce's
+    own figures come from its gather pass (Bounce2GatherPass.frame_stats)."""
     s, full, low, rsm = ctx.settings, ctx.sizes["full"], ctx.sizes["il"], ctx.sizes["rsm"]
     stats = {"pixels": full[0] * full[1], "triangles": ctx.gpu_scene.triangle_count,
              "rsm_texels": rsm[0] * rsm[1], "rsm_texel_side": ctx.projection.texel_side}
@@ -48,8 +48,6 @@ def frame_stats(ctx, vpl_evaluations_per_pixel: int, emissive_vpls: int) -> dict
             stats["far_field_pixels"] = far[0] * far[1]
             stats["vpl_evaluations"] += far_vpl_evaluations(s)
         stats["vpl_evaluations"] *= ctx.light_stats[3]
-    if bounce2_on(s):  # once a frame, after the light sums (passes/bounce2.py)
-        stats["bounce2_vpl_slots"] = bounce2_evaluations(s)
     stats["lights"], stats["light_views"], stats["il_lights"] = ctx.light_stats[:3]
     stats["shadowed_lights"] = ctx.light_stats[4]
     stats["emissive_vpls"] = emissive_vpls

@@ -23,7 +23,7 @@ from .lights import SPOT
 from .passes.base import FrameContext, Textures, shadows_on, temporal_on
 from .passes.blocked import BlockedLightPass, StructureBuildPass
 from .passes.blocked_blur import BlockedBlurPass
-from .passes.bounce2 import BOUNCE2_PASSES, bounce2_on
+from .passes.bounce2 import BOUNCE2_PASSES, Bounce2GatherPass, bounce2_on
 from .passes.composite import CompositePass
 from .passes.direct import DirectLightPass, UnshadowedDirectPass
 from .passes.direct_traced import DirectTracedPass, direct_map_on, direct_traced_on
@@ -495,6 +495,8 @@ class Renderer:
         per_pixel = (self._instance_of(IndirectLightPass, ctx.settings).vpl_evaluations_per_pixel(
             ctx.vpls[1]) if ctx.settings.il != "off" else 0)
         stats = frame_stats(ctx, per_pixel, self._emissive.count(ctx))
+        if bounce2_on(ctx.settings):  # this frame's own VPL count (passes/bounce2.py)
+            stats.update(self._instance_of(Bounce2GatherPass, ctx.settings).frame_stats(ctx))
         stats.update(shadow_stats)
         return Frame(color=None if hdr is None else hdr[..., :3].copy(),
                      image=None if display is None else display[..., :3].copy(), buffers=data,
