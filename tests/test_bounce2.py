@@ -202,10 +202,28 @@ def test_one_bounce_is_bit_identical_and_two_add_light():
                                             ({"bounce2_grid": 0}, "bounce2_grid must be in 1..64"),
                                             ({"bounce2_grid": 65}, "bounce2_grid must be in"),
                                             ({"bounces": 2, "bounce2_grid": 1, "width": 1200,
-                                              "height": 1000}, "tiles of a 1200×1000 image")])
+                                              "height": 1000}, "tiles of a 1200×1000 image"),
+                                            # 2^20 - 1 pixels: 4·16384 + 24 loop iterations a
+                                            # lane, past lavapipe's 65,535 (misplaced VPLs)
+                                            ({"bounces": 2, "bounce2_grid": 1, "width": 1023,
+                                              "height": 1025}, "at most 1048128")])
 def test_bad_settings_are_one_line(changes, words):
     from wgpu_il.settings import RenderSettings
 
     with pytest.raises(SettingsError, match=words) as info:
         RenderSettings(**changes)
     assert "\n" not in str(info.value)
+
+
+def test_the_largest_tile_is_within_the_loop_limit():
+    """BOUNCE2_MAX_TILE is the largest tile whose lanes stay within lavapipe's 65,535 loop
+    iterations (4 loops of ⌈tile/64⌉ and 4 reductions of 6, bounce2_vpls.wgsl); a tile that
+    large is accepted, and so is any tile with the IL off (no second bounce runs)."""
+    from wgpu_il.settings import BOUNCE2_MAX_TILE, RenderSettings
+
+    def iterations(tile):
+        return 4 * -(-tile // 64) + 24
+
+    assert iterations(BOUNCE2_MAX_TILE) <= 65535 < iterations(BOUNCE2_MAX_TILE + 1)
+    RenderSettings(width=1024, height=BOUNCE2_MAX_TILE // 1024, bounces=2, bounce2_grid=1)
+    RenderSettings(width=1023, height=1025, bounces=2, bounce2_grid=1, il="off")

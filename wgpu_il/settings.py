@@ -14,6 +14,12 @@ from dataclasses import dataclass
 from .errors import SettingsError
 from .passes.structures import mode_names
 
+#: bounces=2: the most pixels a screen tile may hold. Each lane of bounce2_vpls.wgsl's 64 runs
+#: 4 loops of ⌈tile/64⌉ iterations and 4 reductions of 6, and lavapipe ends an invocation's
+#: loops after 65,535 iterations in all: 4·⌈tile/64⌉ + 24 ≤ 65,535 (2^20 pixels would be 65,560,
+#: and their VPLs came out misplaced, without an error)
+BOUNCE2_MAX_TILE = 64 * ((65535 - 24) // 4)
+
 
 def shadow_modes() -> tuple[str, ...]:
     """"off" and every registered indirect-shadow structure (passes/structures: "grid", a
@@ -318,10 +324,10 @@ class RenderSettings:
             raise SettingsError(f"bounce2_grid must be in 1..64 (screen tiles per side), got "
                                 f"{self.bounce2_grid}")
         tile = -(-self.width // self.bounce2_grid) * -(-self.height // self.bounce2_grid)
-        if self.bounces == 2 and tile > 1 << 20:
-            # bounce2_vpls.wgsl: 4 loops of ⌈tile/64⌉ per lane, under lavapipe's 65,535 in all
+        if self.bounces == 2 and self.il != "off" and tile > BOUNCE2_MAX_TILE:
             raise SettingsError(f"bounce2_grid {self.bounce2_grid} makes {tile}-pixel tiles of a "
-                                f"{self.width}×{self.height} image (at most {1 << 20}): raise it")
+                                f"{self.width}×{self.height} image (at most "
+                                f"{BOUNCE2_MAX_TILE}): raise it")
         if not 1 <= self.far_shadow_stride <= 64:
             raise SettingsError(f"far_shadow_stride must be in 1..64, got {self.far_shadow_stride}")
         if not 1 <= self.far_vpls <= 128 or self.far_vpls & (self.far_vpls - 1):
