@@ -129,3 +129,22 @@ def test_emitters_over_the_shadow_budget_gather_untraced(monkeypatch):
     assert traced == [1] and alone.stats["emissive_vpls"] == 256
     assert (alone.stats["lights"], alone.stats["il_lights"], alone.stats["shadowed_lights"]) \
         == (1, 1, 1)
+
+
+@pytest.mark.gpu
+def test_emitters_without_area_are_no_member_of_the_budget():
+    """A material that emits on meshes of no area places no VPL and records no emissive view,
+    so the budget neither names it in its warning nor counts it in the stats (it used to: the
+    review of 2026-12-17 found 'emissive meshes (their indirect light not shadowed)' said of a
+    lamp scaled to nothing)."""
+    from wgpu_il import Renderer
+
+    scene = _lamp_and_spot()
+    lamp = next(i for i, mesh in enumerate(scene.meshes)
+                if scene.materials[mesh.material].emits)
+    scene.meshes[lamp].transform = np.diag([0.0, 0.0, 0.0, 1.0])
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # one punctual light within both budgets: no warning
+        frame = Renderer(*SIZE, shadows="grid", max_shadowed_lights=1).render(scene, buffers=())
+    assert (frame.stats["lights"], frame.stats["il_lights"], frame.stats["shadowed_lights"],
+            frame.stats["emissive_vpls"]) == (1, 1, 1, 0)

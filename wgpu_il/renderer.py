@@ -401,7 +401,7 @@ class Renderer:
             raise SceneError(f"scene {scene.name!r} has no camera: pass camera=Camera.look_at(...) "
                              "(CLI: --camera EX,EY,EZ:TX,TY,TZ[:YFOV_DEG])")
         # which lights, their kinds and the light budget (frame_plan.py)
-        plan = LightPlan.of(self.settings, scene, lights)
+        plan = LightPlan.of(self.settings, scene, lights, self._emissive.has_area)
         lights, light, budget, emissive = plan.lights, plan.lights[0], plan.budget, plan.emissive
         self._light_kind = kind = plan.kinds[0]
         s = self.settings
@@ -614,9 +614,9 @@ class Renderer:
             with warnings.catch_warnings():  # the frame warns of its lights, not its listing
                 warnings.simplefilter("ignore")
                 plan = LightPlan.of(self.settings, scene,
-                                    requested_lights(scene, self.settings, light, lights))
-            # recorded when planned and its VPLs have emitting area to go on (emissive.py)
-            if plan.emissive and self._emissive.has_area(scene):
+                                    requested_lights(scene, self.settings, light, lights),
+                                    self._emissive.has_area)
+            if plan.emissive:  # planned: wanted, with emitting area, within max_il_lights
                 passes = self._with_emissive(passes, self.frame_settings, plan.emissive_shadowed)
         structure = self.structure
         debug = structure.debug_buffer if structure is not None else None
