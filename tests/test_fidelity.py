@@ -267,6 +267,7 @@ def test_cli_compare_reference_with_the_committed_one(capsys):
     (["compare-reference", "cornell", "--width", "100"], "the reference is 256×256"),
     (["compare-reference", "occluder", "--light", "spot:0,1,0:0,0,0:10"], "another version"),
     (["compare-reference", "cornell", "--reference", "/nonexistent/x.npz"], "no reference"),
+    (["compare-reference", "cornell", "--bounces", "2"], "drop --bounces 2"),
     (["reference", "cornell", "--spp", "1"], "--spp must be at least 2"),
     (["reference", "cornell", "--size", "2x2"], "--size"),
     (["reference", "cornell", "-o", "/nonexistent/folder"], "no such folder"),

@@ -124,11 +124,24 @@ def render_buffers(scene: Scene, ref: Reference, renderer=None, **settings):
     return frame.buffers["direct"][..., :3], indirect, frame
 
 
+def refuse_two_bounces(renderer, settings: dict):
+    """The references compare() and compare_lights() use hold one indirect bounce: a render
+    with bounces=2 would read as too bright (Cornell: 135 % of the energy), so it is refused
+    and pointed at the two-bounce reference (fidelity/bounce2.py measure_two_bounce)."""
+    bounces = settings.get("bounces", renderer.settings.bounces if renderer is not None else 1)
+    if bounces != 1:
+        raise ReferenceDataError(
+            "compare-reference measures one bounce against the one-bounce reference: drop "
+            "--bounces 2, or measure the second bounce against the two-bounce reference "
+            "(python examples/bounce2_fidelity_table.py; docs/FIDELITY.md 'Two bounces')")
+
+
 def compare(scene: Scene, ref: Reference, renderer=None, **settings) -> dict:
     """Render `scene` with `settings` and measure it against `ref` (which must have been made
     of this scene: `reference.check_reference_matches`)."""
     from .reference import check_reference_matches
 
+    refuse_two_bounces(renderer, settings)
     check_reference_matches(ref, scene)
     direct, indirect, _ = render_buffers(scene, ref, renderer, **settings)
     return measure(direct, indirect, ref, scene)
@@ -141,6 +154,7 @@ def compare_lights(scene: Scene, ref: Reference, renderer=None, **settings) -> d
     from ..renderer import Renderer
     from .reference import check_reference_matches
 
+    refuse_two_bounces(renderer, settings)
     check_reference_matches(ref, scene)
     per_light_ref = ref.per_light_direct
     if len(per_light_ref) != len(scene.lights):
