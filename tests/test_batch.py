@@ -465,6 +465,32 @@ def test_a_dead_ray_actor_fails_only_its_jobs_in_flight_and_gets_no_more(monkeyp
         assert engines.ray_actor_count(FakeRay(nodes=2, lives=[]), workers=3) == (2, False)
 
 
+def test_ray_actors_with_gpus_fit_each_node():
+    """With GPUs an actor takes one GPU and one CPU of the same node: a node of 4 GPUs and 1 CPU
+    beside a CPU-only node of 8 holds one actor, not min(4, 9) (three would never start, and the
+    jobs queued on them would wait forever); GPU nodes without a CPU are a one-line error."""
+    from wgpu_il.batch import engines
+    from wgpu_il.errors import WgpuIlError
+
+    class Cluster:
+        def __init__(self, *nodes):
+            self.resources = nodes
+
+        def cluster_resources(self):
+            return {k: sum(n.get(k, 0) for n in self.resources) for k in ("GPU", "CPU")}
+
+        def nodes(self):
+            return [{"Alive": True, "Resources": n} for n in self.resources]
+
+    lopsided = Cluster({"GPU": 4.0, "CPU": 1.0}, {"CPU": 8.0})
+    with pytest.warns(UserWarning, match="room for 1 actor"):
+        assert engines.ray_actor_count(lopsided, workers=None) == (1, True)
+    assert engines.ray_actor_count(Cluster({"GPU": 2.0, "CPU": 16.0}, {"GPU": 2.0, "CPU": 2.0}),
+                                   workers=None) == (4, True)
+    with pytest.raises(WgpuIlError, match="no node of the Ray cluster has both a GPU and a CPU"):
+        engines.ray_actor_count(Cluster({"GPU": 2.0, "CPU": 0.0}, {"CPU": 4.0}), workers=None)
+
+
 def test_ray_engine_without_ray_says_what_to_install(tmp_path, capsys, monkeypatch):
     monkeypatch.setitem(sys.modules, "ray", None)  # as if Ray were not installed
     code = main(["batch", str(write_spec(tmp_path, six_jobs())), "--out", str(tmp_path / "o"),

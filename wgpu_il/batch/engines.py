@@ -231,15 +231,26 @@ def ray_actor_count(ray, workers: int | None) -> tuple[int, bool]:
     if cpus < 1:
         raise WgpuIlError("the Ray cluster has no CPU for an actor (each takes 1): start its "
                           "nodes with `ray start ... --num-cpus=N`, N ≥ 1")
+    alive = [n.get("Resources", {}) for n in ray.nodes() if n.get("Alive")]
     if gpus:
-        possible, default = min(gpus, cpus), gpus
+        # per node: an actor takes one GPU and one CPU of the same machine, so a node of 4 GPUs
+        # and 1 CPU holds one actor, whatever CPUs another node has
+        possible = sum(min(int(r.get("GPU", 0)), int(r.get("CPU", 0))) for r in alive)
+        default = gpus
+        if possible < 1:
+            raise WgpuIlError("no node of the Ray cluster has both a GPU and a CPU for an actor "
+                              "(each takes 1 of each): start the GPU nodes with `ray start ... "
+                              "--num-cpus=N`, N ≥ 1")
     else:
-        nodes = [n for n in ray.nodes() if n.get("Alive") and n.get("Resources", {}).get("CPU", 0) >= 1]
+        nodes = [r for r in alive if r.get("CPU", 0) >= 1]
         possible, default = cpus, max(1, len(nodes))
-    count = min(workers or default, possible)
-    if workers and count < workers:
-        warnings.warn(f"--workers {workers}: the Ray cluster has {gpus} GPU(s) and {cpus} CPU(s), "
-                      f"room for {count} actor(s); starting {count}", stacklevel=2)
+    wanted = workers or default
+    count = min(wanted, possible)
+    if count < wanted:
+        asked = f"--workers {workers}" if workers else f"one actor per GPU ({gpus})"
+        warnings.warn(f"{asked}: the Ray cluster has {gpus} GPU(s) and {cpus} CPU(s), "
+                      f"room for {count} actor(s) (a GPU and a CPU of one node each with GPUs); "
+                      f"starting {count}", stacklevel=2)
     return count, gpus > 0
 
 

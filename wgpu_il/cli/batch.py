@@ -18,8 +18,10 @@ def add_parser(sub) -> argparse.ArgumentParser:
     p.add_argument("spec", help="job spec file (.json, .yaml); see examples/batch_cornell.json")
     p.add_argument("--out", required=True, metavar="DIR", help="dataset folder (made if missing)")
     p.add_argument("--workers", type=int, metavar="N",
-                   help="worker processes (or Ray actors without GPUs), each with its own "
-                        "Renderer and adapter (default: one per GPU, 1 on lavapipe)")
+                   help="worker processes (with --ray: actors), each with its own Renderer "
+                        "and adapter (default: one per GPU; without GPUs 1 process, or with "
+                        "--ray one actor per node; --ray never starts more than the cluster "
+                        "can run)")
     p.add_argument("--ray", nargs="?", const="", default=None, metavar="ADDRESS",
                    help="run the workers as Ray actors (num_gpus=1 each on GPUs) on the cluster "
                         "at ADDRESS (e.g. 10.0.0.1:6379 or auto), or on a Ray instance started "
