@@ -12,7 +12,6 @@ import warnings
 from dataclasses import dataclass
 
 from .emissive import EMISSIVE_MESHES, UNLIT, EmissiveLight, unlit_lights
-from .emissive import emitters_have_area as plain_emitters_have_area
 from .errors import SceneError
 from .light_budget import LightBudget
 from .lights import light_kind
@@ -43,12 +42,12 @@ class LightPlan:
     emissive: bool       # the emissive view is recorded: wanted and within max_il_lights
 
     @classmethod
-    def of(cls, settings, scene, lights: list, emitters_have_area=None) -> LightPlan:
+    def of(cls, settings, scene, lights: list, emitters_have_area) -> LightPlan:
         """The plan of a frame of `scene` lit by `lights` (requested_lights) with `settings`;
         no light at all is an error naming the fix. `emitters_have_area(scene)` (the renderer's
-        cached EmissiveLight.has_area; emissive.emitters_have_area when not given): emitting
-        materials on meshes of no area light nothing, so they are no member of the budget
-        (no warning names them, the stats do not count them)."""
+        cached EmissiveLight.has_area): emitting materials on meshes of no area light nothing,
+        so they are no member of the budget (no warning names them, the stats do not count
+        them)."""
         if not lights:
             raise SceneError(f"scene {scene.name!r} has no light: pass light=SpotLight(...), "
                              "PointLight(...) or DirectionalLight(...) (CLI: --light "
@@ -56,8 +55,7 @@ class LightPlan:
                              "directional:DX,DY,DZ:LUX)")
         # the emissive meshes: the budget's last light (emissive.EmissiveMeshes); UNLIT, the
         # zero light of an emitters-only scene, is no member (it lights nothing to budget)
-        area = emitters_have_area or plain_emitters_have_area
-        wanted = EmissiveLight.wanted(settings, scene) and area(scene)
+        wanted = EmissiveLight.wanted(settings, scene) and emitters_have_area(scene)
         budget = LightBudget.of(settings, [each for each in lights if each is not UNLIT],
                                 EMISSIVE_MESHES if wanted else None)
         return cls(tuple(lights), tuple(light_kind(each) for each in lights), budget,
