@@ -25,9 +25,7 @@ override WORKGROUP: u32 = 8;
 override FAR_TRACE_STRIDE: u32 = 1u;
 override FAR_IMPORTANCE: f32 = 1.0;
 
-fn luminance(e: vec3f) -> f32 {
-    return dot(e, vec3f(0.2126, 0.7152, 0.0722));
-}
+// luminance: common/orientation_groups.wgsl (through common/far_field.wgsl)
 
 struct Vpl {
     irradiance: vec3f,

@@ -15,6 +15,8 @@
 // (lavapipe's per-dispatch pipeline copies).
 #include <layouts>
 #include <bindings>
+// luminance, mean_normal, far_group (the far field's clusters' orientation groups)
+#include "common/orientation_groups.wgsl"
 
 override WORKGROUP: u32 = 8;       // 8×8 = LANES lanes per tile
 override GRID: u32 = 32u;          // G: tiles per side
@@ -36,10 +38,6 @@ struct Patch {
     normal: vec3f,
     flux: vec3f,   // ρ·E1·A
     area: f32,     // A: the pixel's footprint on its surface (m²)
-}
-
-fn luminance(phi: vec3f) -> f32 {
-    return dot(phi, vec3f(0.2126, 0.7152, 0.0722));
 }
 
 struct Tile {
@@ -123,19 +121,6 @@ fn reduce_extremes(lane: u32, a_largest: bool, b_largest: bool) {
     }
 }
 
-fn mean_normal(weighted: vec3f, fallback: vec3f) -> vec3f {
-    let len = length(weighted);
-    return select(fallback, weighted / len, len > 0.0);
-}
-
-// far_group of common/far_field.wgsl: the nearer group normal, A on a tie
-fn group_of(n: vec3f, na: vec3f, nb: vec3f, has_b: bool) -> u32 {
-    if (!has_b) {
-        return 0u;
-    }
-    return select(1u, 0u, dot(n, na) >= dot(n, nb));
-}
-
 fn store_vpl(out: vec2i, flux_area: vec4f, normal: vec3f, snapped: Patch) {
     textureStore(vpl_normal, out, vec4f(normal, 0.0));
     if (!snapped.valid || luminance(flux_area.rgb) <= 0.0) {
@@ -205,7 +190,7 @@ fn main(@builtin(workgroup_id) group: vec3u, @builtin(local_invocation_index) la
             continue;
         }
         let w = luminance(p.flux);
-        if (group_of(p.normal, na, nb, has_b) == 0u) {
+        if (far_group(p.normal, na, nb, has_b) == 0u) {
             flux_a += vec4f(p.flux, p.area);
             place_a += vec4f(w * p.position, w);
         } else {
@@ -233,7 +218,7 @@ fn main(@builtin(workgroup_id) group: vec3u, @builtin(local_invocation_index) la
         if (!p.valid) {
             continue;
         }
-        if (group_of(p.normal, na, nb, has_b) == 0u) {
+        if (far_group(p.normal, na, nb, has_b) == 0u) {
             let d = dot(p.position - mean_a, p.position - mean_a);
             if (d < near_a.x) {
                 near_a = vec4f(d, f32(i), 0.0, 0.0);

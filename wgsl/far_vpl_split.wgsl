@@ -34,17 +34,8 @@ struct Group {
     count: u32,
 }
 
-fn luminance(phi: vec3f) -> f32 {
-    return dot(phi, vec3f(0.2126, 0.7152, 0.0722));
-}
-
 fn empty_group() -> Group {
     return Group(vec3f(0.0), 0.0, vec3f(0.0), vec3f(0.0), 0.0, 0u);
-}
-
-fn mean_normal(g: Group, fallback: vec3f) -> vec3f {
-    let len = length(g.weighted_normal);
-    return select(fallback, g.weighted_normal / len, len > 0.0);
 }
 
 fn store_group(out: vec2i, g: Group, normal: vec3f, base: vec2i, group: u32, na: vec3f,
@@ -125,9 +116,9 @@ fn main(@builtin(global_invocation_id) id: vec3u) {
             }
         }
     }
-    let na = mean_normal(a, seed);
+    let na = mean_normal(a.weighted_normal, seed);
     let has_b = b.count > 0u;
-    let nb = mean_normal(b, -seed);
+    let nb = mean_normal(b.weighted_normal, -seed);
     // 3. every texel to the nearer group's normal: the groups the far field subtracts by
     a = empty_group();
     b = empty_group();

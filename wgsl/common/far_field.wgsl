@@ -8,15 +8,8 @@
 override FAR_SIZE: u32 = 32u;  // C: coarse VPLs per side of the light's view
 override CLUSTER: u32 = 2u;    // q: fine VPL-map texels per coarse VPL, per side
 
-// The group (0: A, 1: B) of a fine texel of normal n in a cluster whose groups have the normals
-// na and nb (has_b: B is not empty): the nearer normal, A on a tie. far_vpl_split.wgsl builds
-// the groups with this test and far_flux subtracts the kernel's part with it.
-fn far_group(n: vec3f, na: vec3f, nb: vec3f, has_b: bool) -> u32 {
-    if (!has_b) {
-        return 0u;
-    }
-    return select(1u, 0u, dot(n, na) >= dot(n, nb));
-}
+// far_group: the group (0: A, 1: B) of a fine texel in its cluster (common/orientation_groups.wgsl)
+#include "common/orientation_groups.wgsl"
 
 // The kernel's weight w of fine texel column (row) i of the (K+1)-wide union: the nine-block
 // weight inside it, 0 outside.
