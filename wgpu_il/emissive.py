@@ -29,7 +29,7 @@ import math
 import numpy as np
 
 from .passes.base import Output
-from .passes.blocked import BlockedLightPass
+from .passes.blocked import OWN_STATS_WORDS, BlockedLightPass
 from .passes.blocked_blur import BlockedBlurPass
 from .passes.indirect import IndirectLightPass
 from .passes.upsample import BilateralUpsamplePass
@@ -231,10 +231,15 @@ class EmissiveUpsamplePass(BilateralUpsamplePass):
 
 class EmissiveBlockedPass(BlockedLightPass):
     """The emissive view's trace, at its own resolution (`emissive_shadow_scale`: the emitters'
-    shadows are sharper than the IL's) into its own texture."""
+    shadows are sharper than the IL's) into its own texture. It counts into the lights' trace's
+    stats buffer (one copy per frame in flight), in its own words there: its own check splits
+    its own VPL chunks, sized by its own pixels and VPL count, and names its own settings."""
     name = "emissive_blocked"
     lowres, lowres_size = "emissive.blocked_lowres", "emissive_shadow"
     outputs = (Output(lowres, "rgba32float", lowres_size),)
+    own_stats = OWN_STATS_WORDS[1]
+    label = "the emissive meshes' blocked IL"
+    smaller_trace = "lower emissive_shadow_scale or emissive_vpls"
 
 
 class EmissiveBlurPass(BlockedBlurPass):
@@ -331,14 +336,21 @@ class EmissiveLight:
     def record(self, encoder, ctx, light_sum, frame_blocked=None):
         """The view: gather, upsample and (shadows on) trace and blur, then its IL and blocked
         IL into the lights' sums (`light_sum`, no direct light). `frame_blocked`: the frame's
-        own BlockedLightPass, whose counters (the checks after the frame) and VPL chunking the
-        emissive trace shares, so that loops cut short by the driver are seen and split for
-        both."""
+        own BlockedLightPass, whose stats buffer the emissive trace counts into (its own
+        words: each trace is checked, and its VPLs split, on its own; Renderer.trace_passes)."""
         for p in self.passes(ctx.settings, ctx.light_shadowed):
             if isinstance(p, EmissiveBlockedPass) and frame_blocked is not None:
-                p.stats, p.chunk = frame_blocked.stats, frame_blocked.chunk
+                p.stats = frame_blocked.stats
             p.record(encoder, ctx)
         light_sum.add_light(encoder, ctx, direct=False, blocked=ctx.light_shadowed)
+
+    def traced(self, ctx) -> list:
+        """The view's trace pass, in a list, when frame `ctx` records it (an emissive view
+        within max_shadowed_lights, indirect shadows on), else []: the checks after the frame
+        ask it about its own invocations."""
+        if not any(c.emissive_view and c.light_shadowed for c in ctx.light_views):
+            return []
+        return [p for p in self.passes(ctx.settings) if isinstance(p, EmissiveBlockedPass)]
 
     def count(self, ctx) -> int:
         """Emissive VPLs of the frame of `ctx` (Frame.stats["emissive_vpls"]): 0 without the

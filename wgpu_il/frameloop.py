@@ -298,7 +298,7 @@ class FrameLoop:
         checks on this frame's own counters. A check that fails grows that structure (or splits
         the VPL chunks) for the frames recorded next; returns (complete, shadow stats)."""
         r, ctx = self.renderer, frame.ctx
-        blocked = r._instance_of(BlockedLightPass, ctx.settings)
+        traces = r.trace_passes(ctx)  # the lights' trace and the emissive view's, if traced
         complete = True
         for structure, at in frame.state_offsets:
             structure.late_state = [int(w) for w in small[at:at + STATE_BYTES].view(np.uint32)]
@@ -309,10 +309,10 @@ class FrameLoop:
         if not frame.state_offsets:
             complete = ctx.structure.check()  # a structure without a state block: checked now
         words = small[frame.stats_offset:frame.stats_offset + BLOCKED_STATS_BYTES].view(np.uint32)
-        st = blocked.read_stats(words)
+        st = traces[0].read_stats(words)
         if complete:
-            complete = blocked.check(st)
-        return complete, r.shadow_stats(ctx, blocked, st)
+            complete = all([each.check(st) for each in traces])  # each splits its own VPLs
+        return complete, r.shadow_stats(ctx, traces, st)
 
     def _late_direct_check(self, frame, small: np.ndarray):
         """The traced direct shadows' checks (BVH build, traces cut short) on this frame's own

@@ -47,7 +47,8 @@ from .view_structures import ViewStructures, builds_per_view, frame_structures
 from .view_uniforms import ViewUniforms
 
 #: frames re-recorded at most per render for indirect shadows: one grid pool growth (to 1.25×
-#: the nodes counted) plus up to three VPL-chunk splits (64 → 16 → 4 → 1) always suffice
+#: the nodes counted) plus up to three VPL-chunk splits (64 → 16 → 4 → 1; the lights' and the
+#: emissive view's traces split in the same rebuilds) always suffice
 MAX_SHADOW_REBUILDS = 8
 
 
@@ -274,11 +275,11 @@ class Renderer:
         grows, on loops cut short by the driver each invocation gets fewer VPLs; then the frame
         is re-recorded. Never a silently wrong image: what cannot be fixed raises
         (PoolOverflowError, DeviceLimitError)."""
-        structures, blocked = self.frame_structures(ctx), self.passes["blocked"]
+        structures, traces = self.frame_structures(ctx), self.trace_passes(ctx)
         for _ in range(MAX_SHADOW_REBUILDS):
             if all([each.check() for each in structures]):  # every view's, each grows its pool
-                st = blocked.read_stats()
-                if blocked.check(st):
+                st = traces[0].read_stats()
+                if all([each.check(st) for each in traces]):  # each its own words and VPLs
                     break
             encoder = self.device.create_command_encoder(label="frame (rebuilt)")
             self._record_frame(encoder, ctx)
@@ -286,10 +287,18 @@ class Renderer:
         else:
             raise PoolOverflowError(f"indirect shadows still incomplete after "
                                     f"{MAX_SHADOW_REBUILDS} rebuilds of the frame")
-        return self.shadow_stats(ctx, blocked, st)
+        return self.shadow_stats(ctx, traces, st)
 
-    def shadow_stats(self, ctx, blocked, st: dict) -> dict:
-        """Frame.stats of the indirect shadows from the blocked pass's counters `st`."""
+    def trace_passes(self, ctx) -> list:
+        """The blocked-IL passes frame `ctx` records, the lights' first, then the emissive
+        view's when traced: they share the first's stats buffer, each its own words of it."""
+        return [self._instance_of(BlockedLightPass, ctx.settings), *self._emissive.traced(ctx)]
+
+    def shadow_stats(self, ctx, traces, st: dict) -> dict:
+        """Frame.stats of the indirect shadows from the blocked passes' (trace_passes) counters
+        `st`; the VPLs per invocation and retraces are the lights' trace's, and as
+        `<name>_vpl_chunk` / `<name>_retraces` each other trace's (emissive_blocked_...)."""
+        blocked = traces[0]
         s, structure = ctx.settings, ctx.structure
         stats = {"segments_traced": st["segments"], "shadow_pixels": s.shadow_size[0] * s.shadow_size[1],
                  "shadow_offset": structure.offset,
@@ -300,6 +309,9 @@ class Renderer:
                  "mean_triangle_tests": st["visits"] / max(st["segments"], 1),
                  "vpl_chunk": blocked.chunk,
                  "blocked_retraces": blocked.retraces}
+        for other in traces[1:]:
+            stats.update({f"{other.name}_vpl_chunk": other.chunk,
+                          f"{other.name}_retraces": other.retraces})
         stats.update(structure.stats_over_views(self.frame_structures(ctx)))
         if is_alias(self.settings.shadows):  # "auto": which structure it picked, and why
             stats.update(shadow_structure=s.shadows,  # the frame's own (frames in flight)

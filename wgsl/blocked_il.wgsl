@@ -24,6 +24,10 @@ override WORKGROUP: u32 = 8;
 // a far VPL is weak below FAR_IMPORTANCE × the chunk's mean far contribution (passes/blocked.py)
 override FAR_TRACE_STRIDE: u32 = 1u;
 override FAR_IMPORTANCE: f32 = 1.0;
+// The first of this trace's own three words of `stats` (most DDA steps, most triangles of one
+// segment, invocations cut short): 2 for the lights' trace, 9 for the emissive view's, so that
+// each pass checks its own (passes/blocked.py OWN_STATS_WORDS)
+override OWN_STATS: u32 = 2u;
 
 // luminance: common/orientation_groups.wgsl (through common/far_field.wgsl)
 
@@ -244,14 +248,14 @@ fn trace(@builtin(global_invocation_id) id: vec3u, @builtin(local_invocation_ind
             if (old + segments < old) {
                 atomicAdd(&stats[1], 1u);  // carry: the count is 64-bit
             }
-            atomicMax(&stats[2], atomicLoad(&wg_most_steps));
-            atomicMax(&stats[3], atomicLoad(&wg_most_visits));
+            atomicMax(&stats[OWN_STATS], atomicLoad(&wg_most_steps));
+            atomicMax(&stats[OWN_STATS + 1u], atomicLoad(&wg_most_visits));
             add_wide_global(5u, atomicLoad(&wg_totals[0]), atomicLoad(&wg_totals[1]));
             add_wide_global(7u, atomicLoad(&wg_totals[2]), atomicLoad(&wg_totals[3]));
         }
         let incomplete = atomicLoad(&wg_incomplete);
         if (incomplete > 0u) {
-            atomicAdd(&stats[4], incomplete);
+            atomicAdd(&stats[OWN_STATS + 2u], incomplete);
         }
     }
 }

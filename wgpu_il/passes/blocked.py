@@ -50,6 +50,11 @@ EPS_T = 1e-4
 FAR_IMPORTANCE = 2.0
 #: the bind group of the trace's structure (its trace_bindings)
 STRUCTURE_GROUP = 2
+#: where each trace of a frame keeps its own three words of the shared `stats` block (its most DDA
+#: steps of one segment, most triangles of one segment, invocations cut short): the lights'
+#: trace at 2, the emissive view's (emissive.py) at 9, so that each pass checks, splits and
+#: names the fix of its own trace; the sums (segments, steps, visits) are shared
+OWN_STATS_WORDS = (2, 9)
 #: group 0 of blocked_il.wgsl
 BINDINGS = Group((Uniform("params", IL_PARAMS, dynamic=True),
                   Uniform("blocked", BLOCKED_PARAMS, dynamic=True),
@@ -58,7 +63,8 @@ BINDINGS = Group((Uniform("params", IL_PARAMS, dynamic=True),
                   # [0] segments traced (low word), [1] high word, [2] most DDA steps of one
                   # segment, [3] most triangles tested for one segment, [4] invocations whose
                   # loops were cut short, [5] [6] DDA steps in all (low, high word), [7] [8]
-                  # triangle tests in all (low, high word)
+                  # triangle tests in all (low, high word); [9] [10] [11] the emissive view's
+                  # trace's [2] [3] [4] (OWN_STATS_WORDS)
                   Storage("stats", "array<atomic<u32>, 12>", rw=True),
                   StorageTexture("blocked_out"),
                   # il="hybrid": the far field's coarse VPLs (passes/far_field.py); other modes
@@ -72,6 +78,12 @@ class BlockedLightPass(Pass):
     #: the blocked irradiance's texture and its size's name (the emissive view has its own)
     lowres, lowres_size = "shadow.blocked_lowres", "shadow"
     outputs = (Output(lowres, "rgba32float", lowres_size),)
+    #: the first of this trace's own words of the stats block (OWN_STATS_WORDS)
+    own_stats = OWN_STATS_WORDS[0]
+    #: what its messages call this trace, and the settings that shrink it: when the partial sums
+    #: of too many VPLs per invocation cannot fit the storage binding, fewer pixels or VPLs
+    label = "blocked IL"
+    smaller_trace = "lower shadow_scale or the VPL count (il='kernel', smaller rsm_size)"
 
     @staticmethod
     def key(settings):
@@ -94,7 +106,7 @@ class BlockedLightPass(Pass):
             ["trace", "resolve"], includes={"structure": cls.trace_shader}, WORKGROUP=WORKGROUP,
             IL_MODE=IL_MODES[il_mode], KERNEL_SIZE=kernel_size, LIST_CHUNK=LIST_CHUNK, EPS_T=EPS_T,
             FAR_SIZE=far_size, CLUSTER=cluster, FAR_TRACE_STRIDE=stride,
-            FAR_IMPORTANCE=FAR_IMPORTANCE)
+            FAR_IMPORTANCE=FAR_IMPORTANCE, OWN_STATS=self.own_stats)
         self.il_params, self.params = Packed(), Packed()
         self.stats = d.create_buffer(label="blocked stats", size=48, usage=wgpu.BufferUsage.STORAGE
                                      | wgpu.BufferUsage.COPY_SRC | wgpu.BufferUsage.COPY_DST)
@@ -109,6 +121,7 @@ class BlockedLightPass(Pass):
         self._structure_groups: dict[int, tuple] = {}
         self._chunks = 1
         self._used_chunk = VPL_CHUNK  # VPLs per invocation in the last record (memory may force more)
+        self._pixels = self._vpls = 0  # the last record's receivers and VPLs per receiver
 
     def vpls_per_pixel(self, map_size: int) -> tuple[int, int]:
         """(VPLs per pixel, their row length): the (K+1)² union of the kernels, or every texel
@@ -142,7 +155,8 @@ class BlockedLightPass(Pass):
         count, row = self.vpls_per_pixel(side)
         pixels = low_size[0] * low_size[1]
         chunk, chunks = self._layout_chunks(count, pixels)
-        self._chunks, self._used_chunk = chunks, chunk
+        # this trace's own sizes, for its check's message
+        self._chunks, self._used_chunk, self._pixels, self._vpls = chunks, chunk, pixels, count
         lift = structure.offset
         params = ctx.uniforms.add(self.params((count, chunk, chunks, row, lift), lambda: (
             BLOCKED_PARAMS.pack(vpls=[count, chunk, chunks, row], lift=[lift, 0.0, 0.0, 0.0]))))
@@ -153,7 +167,9 @@ class BlockedLightPass(Pass):
             self.partial = d.create_buffer(label="blocked partial sums", size=size,
                                            usage=wgpu.BufferUsage.STORAGE)
         far = "vplfar" if self.mode == "hybrid" else prefix
-        key = (ctx.generation, id(self.partial), prefix)
+        # the stats buffer too: the emissive view's trace binds the lights' (emissive.py), which
+        # another frame's settings may swap for another instance's
+        key = (ctx.generation, id(self.partial), id(self.stats), prefix)
         if key != self._bind_key:
             self._bind_group = BINDINGS.bind_group(d, {
                 "params": ctx.uniforms, "blocked": ctx.uniforms,
@@ -194,30 +210,39 @@ class BlockedLightPass(Pass):
 
     def read_stats(self, words=None) -> dict:
         """The trace's counters; `words`: the stats buffer's u32 words read back already (a
-        frame in flight's copy), else read now (waits for the GPU)."""
+        frame in flight's copy), else read now (waits for the GPU). The frame's sums, the most
+        and the cut-short count over every trace of it, and `own`: each trace's own words by
+        their first (OWN_STATS_WORDS), as its check() reads them."""
         w = [int(x) for x in (g.read_buffer(self.device, self.stats) if words is None else words)]
-        return {"segments": w[0] + (w[1] << 32), "max_steps": w[2], "max_visits": w[3],
-                "truncated": w[4], "steps": w[5] + (w[6] << 32), "visits": w[7] + (w[8] << 32)}
+        own = {at: {"max_steps": w[at], "max_visits": w[at + 1], "truncated": w[at + 2]}
+               for at in OWN_STATS_WORDS}
+        return {"segments": w[0] + (w[1] << 32), "steps": w[5] + (w[6] << 32),
+                "visits": w[7] + (w[8] << 32),
+                "max_steps": max(o["max_steps"] for o in own.values()),
+                "max_visits": max(o["max_visits"] for o in own.values()),
+                "truncated": sum(o["truncated"] for o in own.values()), "own": own}
 
     def check(self, stats: dict) -> bool:
-        """True when every invocation's loops ran to a real exit. Otherwise (a driver limit on
-        loop iterations, e.g. lavapipe's 65,535 per invocation) fewer VPLs go to each invocation
-        and the caller retraces; one VPL per invocation and still cut short: DeviceLimitError."""
-        if not stats["truncated"]:
+        """True when every invocation of THIS trace (its own words of `stats`) ran its loops to a
+        real exit. Otherwise (a driver limit on loop iterations, e.g. lavapipe's 65,535 per
+        invocation) fewer VPLs go to each of its invocations and the caller retraces; one VPL
+        per invocation and still cut short, or memory forcing more VPLs per invocation than
+        that: DeviceLimitError, naming this trace's own settings (`smaller_trace`)."""
+        mine = stats["own"][self.own_stats]
+        if not mine["truncated"]:
             return True
+        what = f"{self.label} ({self.structure}): {mine['truncated']} invocations were cut short"
         if self._used_chunk > self.chunk:
             raise DeviceLimitError(
-                f"blocked IL ({self.structure}): {stats['truncated']} invocations were cut short "
-                f"by the GPU driver's loop-iteration limit, and {self._used_chunk} VPLs per "
-                f"invocation is the fewest for which {self._chunks} partial sums per pixel fit the "
-                f"{self.storage_limit >> 20} MiB storage binding limit: lower shadow_scale or the "
-                "VPL count (il='kernel', smaller rsm_size)")
+                f"{what} by the GPU driver's loop-iteration limit, and {self._used_chunk} VPLs per "
+                f"invocation is the fewest for which {self._chunks} partial sums per pixel "
+                f"({self._pixels} pixels, {self._vpls} VPLs each) fit the "
+                f"{self.storage_limit / 2 ** 20:.3g} MiB storage binding limit: {self.smaller_trace}")
         if self.chunk == 1:
             raise DeviceLimitError(
-                f"blocked IL ({self.structure}): {stats['truncated']} invocations were cut short "
-                f"by the GPU driver's loop-iteration limit even with one VPL each (a segment "
-                f"tested up to {stats['max_visits']} triangles in {stats['max_steps']} cells). "
-                + self.loop_advice)
+                f"{what} by the GPU driver's loop-iteration limit even with one VPL each (a "
+                f"segment tested up to {mine['max_visits']} triangles in {mine['max_steps']} "
+                "cells). " + self.loop_advice)
         self.chunk = max(1, self.chunk // 4)
         self.retraces += 1
         return False
