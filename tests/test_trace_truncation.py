@@ -7,8 +7,8 @@ lights'. The loops are cut for real: brute force against ~1,200 triangles, 64 VP
 
 import numpy as np
 import pytest
-
 from test_emissive_vpls import lamp_scene
+
 from wgpu_il.scenes.builtins import make_cornell
 
 #: the tiny triangles under the floor that brute force tests for every unblocked segment
