@@ -18,9 +18,10 @@ is the command docs/BATCH.md gives a user, run as a subprocess:
 3. two nodes (A + B): the same, jobs per Ray node from the manifest's `node` field, files
    equal to step 2's byte for byte;
 4. drop-out: the same command; once a third of the jobs are in the manifest, node B's process
-   tree is SIGKILLed (as a machine losing power). The run must fail only the jobs in flight on
-   B's actor, render the rest on A and exit 1; after node B is started again, rerunning the
-   same command must render exactly the failed jobs, skip the rest, and end with step 2's files.
+   tree is SIGKILLed (as a machine losing power). The jobs in flight on B's actor must go to A
+   (manifest `attempts` 2) and the run render everything there and exit 0, with step 2's
+   files; after node B is started again, rerunning the same command must render exactly the
+   jobs that failed (none, unless a job ran out of attempts) and skip the rest.
 
 What one host cannot show: the two nodes share 2 cores, one file system and the loopback
 network, so nothing here measures network or shared-storage throughput. Results go to a JSON
@@ -285,6 +286,11 @@ def main(argv=None):
         failed = [r for r in dropped["records"] if r["status"] == "failed"]
         drop["failed_jobs"] = [{"job": r["job"], "node": (r.get("node") or "?")[:12],
                                 "error": r["error"]} for r in failed]
+        # the jobs in flight on B's actor when it died, rendered again on A
+        drop["requeued_jobs"] = [{"job": r["job"], "node": (r.get("node") or "?")[:12],
+                                  "attempts": r.get("attempts")} for r in dropped["records"]
+                                 if (r.get("attempts") or 1) > 1]
+        drop["files_equal_one_node"] = digest(work / "drop") == reference
         result["drop_out"] = drop
         print("node B dropped:", json.dumps(drop), flush=True)
 
@@ -353,9 +359,14 @@ def markdown(r: dict) -> str:
               f"processes) SIGKILLed {k.get('after_seconds', 0):.1f} s in, with "
               f"{k.get('lines_at_kill')} of {r['jobs']} jobs in the manifest. The command went on "
               f"on node A and ended with exit status {d['exit_status']} after {d['wall_seconds']:.1f} s: "
-              f"{d['done']} done, {d['failed']} failed. It printed:", "", "```"]
-    lines += d["cli_output"] + ["```", "", "The failed jobs (the ones in flight on node B's actor):", ""]
-    lines += [f"* `{f['job']}` on node `{f['node']}`: {f['error']}" for f in d["failed_jobs"]]
+              f"{d['done']} done, {d['failed']} failed; files equal to the uninterrupted "
+              f"one-node run: {d.get('files_equal_one_node')}. It printed:", "", "```"]
+    lines += d["cli_output"] + ["```", "", "The jobs in flight on node B's actor, sent again "
+                                "(manifest `attempts`):", ""]
+    lines += [f"* `{q['job']}`: rendered on node `{q['node']}`, attempt {q['attempts']}"
+              for q in d.get("requeued_jobs", [])] or ["* none"]
+    lines += ["", "The failed jobs:", ""]
+    lines += [f"* `{f['job']}` on node `{f['node']}`: {f['error']}" for f in d["failed_jobs"]] or ["* none"]
     lines += ["", f"After node B was started again, the same command rendered {a['done']} job(s) "
               f"({a['failed']} failed) in {a['wall_seconds']:.1f} s, exit status {a['exit_status']}; "
               f"exactly the failed jobs: {a['rendered_exactly_the_failed_jobs']}; files equal to the "

@@ -345,8 +345,10 @@ def test_worker_processes_and_ray_write_the_same_bytes_as_one_renderer(tmp_path)
 
 class FakeRay:
     """Just enough of Ray's API for run_ray's scheduling: actors whose node dies after
-    `lives[i]` jobs (then every job sent to them fails, as Ray's ActorDiedError does); ray.wait
-    returns results in submission order."""
+    `lives[i]` jobs (then every job sent to them fails, as Ray's ActorDiedError does, with
+    `died`, RayActorError or its ActorUnavailableError); ray.wait returns results in submission
+    order. `unshared`: actors that do not see the driver's DIR; `poison`: job indices that kill
+    every actor they are sent to; `broken`: job indices that fail inside the renderer."""
 
     class exceptions:
         class RayError(Exception):
@@ -355,13 +357,19 @@ class FakeRay:
         class RayActorError(RayError):
             pass
 
+        class ActorUnavailableError(RayActorError):
+            pass
+
     class Ref:  # an object ref: hashable by identity
         def __init__(self, number, job, alive):
             self.number, self.job, self.alive = number, job, alive
 
-    def __init__(self, nodes: int, lives: list[int], unshared=()):
-        self.node_count, self.lives, self.actors, self.sent = nodes, lives, 0, []
+    def __init__(self, nodes: int, lives: list[int], unshared=(), poison=(), broken=(),
+                 died=None):
+        self.node_count, self.lives, self.actors, self.sent = nodes, list(lives), 0, []
         self.unshared = unshared  # actors that do not see the driver's DIR
+        self.poison, self.broken = poison, broken
+        self.died = died or self.exceptions.RayActorError
 
     def is_initialized(self):
         return True
@@ -387,6 +395,8 @@ class FakeRay:
                     @staticmethod
                     def remote(job):
                         served.append(job)
+                        if job.index in fake.poison:  # its node goes down while rendering it
+                            fake.lives[number] = min(fake.lives[number], len(served) - 1)
                         alive = len(served) <= fake.lives[number]
                         fake.sent.append((number, job))
                         return FakeRay.Ref(number, job, alive)
@@ -401,11 +411,13 @@ class FakeRay:
     def get(self, ref):
         number, job, alive = ref.number, ref.job, ref.alive
         if not alive:
-            raise self.exceptions.RayActorError("The actor died unexpectedly before finishing "
-                                                "this task.\nmore lines")
+            raise self.died("The actor died unexpectedly before finishing this task.\nmore lines")
         if number in self.unshared:
             return {"job": job.id, "status": "failed", "node": f"n{number}", "unusable": True,
                     "error": "DIR is not the folder this batch writes: --out must be shared storage"}
+        if job.index in self.broken:
+            return {"job": job.id, "status": "failed", "worker": f"w{number}",
+                    "node": f"n{number}", "error": "scene: the renderer refused it"}
         return {"job": job.id, "status": "done", "worker": f"w{number}", "node": f"n{number}"}
 
 
@@ -427,40 +439,46 @@ def test_a_ray_actor_that_does_not_see_the_drivers_folder_says_so(monkeypatch, t
     assert not (tmp_path / "local-disk").exists()  # nothing written there
 
 
-def test_a_dead_ray_actor_fails_only_its_jobs_in_flight_and_gets_no_more(monkeypatch, tmp_path):
-    """A node that drops out fails the jobs in flight on its actor; the rest go to the live
-    actors (before: each job sent to the dead actor failed at once, so it drained the queue
-    into failures). With every actor dead, the rest fail with one line saying so."""
+@pytest.mark.parametrize("died", ["RayActorError", "ActorUnavailableError"])
+def test_a_dead_ray_actors_jobs_go_to_the_actors_left(monkeypatch, tmp_path, died):
+    """A node that drops out: the jobs in flight on its actor go to the live actors (attempt 2)
+    and the batch finishes; the dead actor gets nothing more (before: each job sent to it
+    failed at once, so it drained the queue into failures). With every actor dead, the jobs
+    in flight fail with their own error and the rest with one line saying no actor is left."""
     from wgpu_il.batch import engines
 
     jobs = expand_jobs(parse_spec(six_jobs(cameras=[{**ORBIT, "count": 4}]), tmp_path))  # 12
-    fake = FakeRay(nodes=2, lives=[99, 1])  # actor 1's node dies during its second job
+    fake = FakeRay(nodes=2, lives=[99, 1], died=getattr(FakeRay.exceptions, died))
     monkeypatch.setitem(sys.modules, "ray", fake)
     records = []
-    engines.run_ray(jobs, tmp_path, tmp_path, records.append)
+    with pytest.warns(UserWarning, match=rf"node n1 is gone \(Ray: {died}: The actor died[^\n]*\); "
+                                         r"its jobs go to the 1 Ray actor\(s\) left"):
+        engines.run_ray(jobs, tmp_path, tmp_path, records.append)
     assert fake.actors == 2  # one actor per node by default
-    failed = [r for r in records if r["status"] == "failed"]
+    assert all(r["status"] == "done" for r in records) and len(records) == len(jobs)
     # jobs go round robin, 2 in flight per actor (IN_FLIGHT_PER_WORKER): actor 1 had jobs 1
-    # and 3, took job 5 after job 1 and died during job 3: 3 and 5 were in flight on it
-    assert [r["job"] for r in failed] == [jobs[3].id, jobs[5].id]
-    assert all(r["node"] == "n1" and "RayActorError: The actor died" in r["error"] for r in failed)
+    # and 3, took job 5 after job 1 and died during job 3: 3 and 5 went to actor 0
+    again = {r["job"]: r for r in records if r["attempts"] == 2}
+    assert sorted(again) == [jobs[3].id, jobs[5].id]
+    assert all(r["node"] == "n0" for r in again.values())
+    assert all(r["attempts"] == 1 for r in records if r["job"] not in again)
     assert sorted(r["job"] for r in records) == sorted(j.id for j in jobs)  # each job once
-    assert len(fake.sent) == len(jobs)  # nothing sent to the dead actor after it died
+    assert len(fake.sent) == len(jobs) + 2  # nothing sent to the dead actor after it died
+    assert [j.index for n, j in fake.sent if n == 1] == [1, 3, 5]
 
     fake = FakeRay(nodes=2, lives=[1, 1])
     monkeypatch.setitem(sys.modules, "ray", fake)
     records = []
-    engines.run_ray(jobs, tmp_path, tmp_path, records.append)
+    with pytest.warns(UserWarning) as caught:
+        engines.run_ray(jobs, tmp_path, tmp_path, records.append)
+    assert [str(w.message).split("; ")[-1] for w in caught] == [
+        "its jobs go to the 1 Ray actor(s) left", "no Ray actor is left"]
     assert len(records) == len(jobs) and sum(r["status"] == "done" for r in records) == 2
-    assert records[-1]["error"].startswith("no Ray actor is left to render it")
-
-    fake = FakeRay(nodes=2, lives=[99, 99], unshared={1})  # node 1 lacks the shared DIR
-    monkeypatch.setitem(sys.modules, "ray", fake)
-    records = []
-    engines.run_ray(jobs, tmp_path, tmp_path, records.append)
-    failed = [r for r in records if r["status"] == "failed"]
-    assert len(failed) == 2 and all("shared storage" in r["error"] for r in failed)
-    assert len(records) == len(jobs) and "unusable" not in failed[0]  # the other 10 on node 0
+    own = [r for r in records if "RayActorError" in (r.get("error") or "")]
+    assert len(own) == 3 and records[-1]["error"].startswith("no Ray actor is left to render it")
+    # job 2 went back to the queue when actor 0 died, and actor 1 died before it took it
+    assert {r["job"]: r["attempts"] for r in records}[jobs[2].id] == 1
+    assert sorted(r["job"] for r in records) == sorted(j.id for j in jobs)
     with pytest.warns(UserWarning, match="room for 2 actor"):
         assert engines.ray_actor_count(FakeRay(nodes=2, lives=[]), workers=3) == (2, False)
 

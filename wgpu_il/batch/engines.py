@@ -30,6 +30,11 @@ from .worker import Worker
 IN_FLIGHT_PER_WORKER = 2
 #: replacement workers started after crashes (a segfault in a driver) before giving up
 MAX_RESTARTS = 4
+#: times one job is sent to Ray actors at most: an actor that dies (its node dropped out) or
+#: cannot see DIR hands its jobs in flight to the actors left, but a job that kills every actor
+#: it touches (a driver crash it alone provokes) fails on its third actor instead of taking
+#: the whole cluster down one actor at a time
+MAX_RAY_ATTEMPTS = 3
 
 
 def gpu_adapter_count() -> int:
@@ -260,7 +265,8 @@ def run_ray(jobs, out_dir, base_dir, on_record, address: str | None = None,
     One actor per GPU of the cluster (num_gpus=1 each) or, without GPUs (lavapipe), one per
     node (num_gpus=0), spread over the nodes. Actors write the files themselves, so on several
     machines DIR must be shared storage mounted at the same path. An actor that dies (its node
-    dropped out) fails the jobs in flight on it and gets no more; the others render the rest."""
+    dropped out) or cannot see DIR gets no more jobs, and its jobs in flight go to the actors
+    left (_schedule_on_actors)."""
     try:
         import ray
     except ImportError:
@@ -279,42 +285,76 @@ def run_ray(jobs, out_dir, base_dir, on_record, address: str | None = None,
         (Path(out_dir) / LOCK).write_text(token)  # the lock stays held: same file, same inode
         actors = [actor_class.remote(str(Path(out_dir).resolve()), str(Path(base_dir).resolve()),
                                      use_gpu, token) for _ in range(count)]
-        pending = list(reversed(jobs))
-        in_flight = {}  # object ref → (actor number, job)
-        dead: set[int] = set()
-        seen_on: dict[int, tuple] = {}  # actor number → (node id, worker) of its last record
-
-        def submit(slot):
-            if pending and slot not in dead:
-                job = pending.pop()
-                in_flight[actors[slot].run.remote(job)] = (slot, job)
-
-        for _ in range(IN_FLIGHT_PER_WORKER):
-            for slot in range(len(actors)):  # round robin: 2 jobs on 2 nodes run on both
-                submit(slot)
-        while in_flight:
-            done, _ = ray.wait(list(in_flight), num_returns=1)
-            slot, job = in_flight.pop(done[0])
-            try:
-                record = ray.get(done[0])
-                seen_on[slot] = (record.get("node"), record.get("worker"))
-                if record.pop("unusable", False):
-                    dead.add(slot)
-            except ray.exceptions.RayError as e:
-                if isinstance(e, ray.exceptions.RayActorError):
-                    # gone for good (actors are not restarted): a job sent to it would fail at
-                    # once, and the dead actor would drain the queue into failures
-                    dead.add(slot)
-                node, worker = seen_on.get(slot, (None, None))
-                record = {**_failed(job, f"Ray: {type(e).__name__}: {str(e).splitlines()[0]}"),
-                          "node": node, "worker": worker}
-            on_record(record)
-            submit(slot)
-            if pending and not in_flight:  # every actor died
-                for job in reversed(pending):
-                    on_record(_failed(job, "no Ray actor is left to render it (each died, or "
-                                           "cannot see DIR: see the first error)"))
-                pending.clear()
+        _schedule_on_actors(ray, actors, jobs, on_record)
     finally:
         if started_here:
             ray.shutdown()
+
+
+def _schedule_on_actors(ray, actors, jobs, on_record):
+    """`jobs` over Ray `actors`, IN_FLIGHT_PER_WORKER queued on each, round robin; on_record
+    gets each job's record with its `attempts` (the actors it was sent to). An actor that turns
+    out unusable (its `unusable` record: it cannot see DIR) or gone (RayActorError, which
+    ActorUnavailableError is) gets no more jobs, and the jobs it held go back to the front of
+    the queue for the actors left, each sent MAX_RAY_ATTEMPTS times at most; with no actor
+    left, a job fails with its own error and the jobs never sent with one line saying so. A job
+    that fails inside the renderer (a bad scene, a GPU limit) is a record like any other: its
+    actor is fine, and rendering it again would fail again."""
+    pending = list(reversed(jobs))  # popped from the end: a job handed back is appended
+    in_flight = {}  # object ref → (actor number, job)
+    load = [0] * len(actors)  # jobs in flight per actor
+    dead: set[int] = set()
+    attempts: dict[int, int] = {}  # job index → actors it was sent to
+    seen_on: dict[int, tuple] = {}  # actor number → (node id, worker) of its last record
+
+    def fill():
+        for depth in range(1, IN_FLIGHT_PER_WORKER + 1):
+            for slot in range(len(actors)):  # round robin: 2 jobs on 2 nodes run on both
+                if pending and slot not in dead and load[slot] < depth:
+                    job = pending.pop()
+                    attempts[job.index] = attempts.get(job.index, 0) + 1
+                    load[slot] += 1
+                    in_flight[actors[slot].run.remote(job)] = (slot, job)
+
+    fill()
+    while in_flight:
+        done, _ = ray.wait(list(in_flight), num_returns=1)
+        slot, job = in_flight.pop(done[0])
+        load[slot] -= 1
+        lost = None  # why this actor can render nothing more
+        try:
+            record = ray.get(done[0])
+            seen_on[slot] = (record.get("node"), record.get("worker"))
+            if record.pop("unusable", False):
+                lost = record["error"]
+        except ray.exceptions.RayError as e:
+            node, worker = seen_on.get(slot, (None, None))
+            error = f"Ray: {type(e).__name__}: {str(e).splitlines()[0]}"
+            record = {**_failed(job, error), "node": node, "worker": worker}
+            if isinstance(e, ray.exceptions.RayActorError):
+                # gone for good (actors are not restarted): a job sent to it would fail at
+                # once, and the dead actor would drain the queue into failures
+                lost = f"the Ray actor on node {(node or '?')[:12]} is gone ({error})"
+        if lost is not None:
+            if slot not in dead:
+                dead.add(slot)
+                left = len(actors) - len(dead)
+                warnings.warn(f"{lost}; its jobs go to the {left} Ray actor(s) left" if left
+                              else f"{lost}; no Ray actor is left", stacklevel=3)
+            tries = attempts[job.index]
+            if tries < MAX_RAY_ATTEMPTS and len(dead) < len(actors):
+                pending.append(job)  # next in line, for an actor that is left
+                fill()
+                continue
+            if tries > 1:
+                record["error"] += (f" (after {tries} attempts: each actor it was sent to died "
+                                    "or could not see DIR)")
+        record["attempts"] = attempts[job.index]
+        on_record(record)
+        fill()
+        if pending and not in_flight:  # every actor died
+            for job in reversed(pending):
+                on_record({**_failed(job, "no Ray actor is left to render it (each died, or "
+                                          "cannot see DIR: see the first error)"),
+                           "attempts": attempts.get(job.index, 0)})
+            pending.clear()
