@@ -48,7 +48,7 @@ def test_emissive_trace_splits_its_own_vpls_and_names_its_own_settings():
     r = Renderer(8, 8, il="kernel", rsm_size=16, kernel=3, shadows="brute", shadow_scale=0.5,
                  emissive_vpls=64, emissive_shadow_scale=1.0)
     f = r.render(scene, buffers=())
-    assert f.stats["emissive_blocked_retraces"] == 1 and f.stats["emissive_blocked_vpl_chunk"] == 16
+    assert f.stats["emissive_blocked_retraces"] == 1 and f.stats["emissive_vpl_chunk"] == 16
     assert f.stats["blocked_retraces"] == 0 and f.stats["vpl_chunk"] == 64
     emissive = r.trace_passes(r.frame_context)[1]
     assert emissive.name == "emissive_blocked"

@@ -240,6 +240,7 @@ class EmissiveBlockedPass(BlockedLightPass):
     own_stats = OWN_STATS_WORDS[1]
     label = "the emissive meshes' blocked IL"
     smaller_trace = "lower emissive_shadow_scale or emissive_vpls"
+    stats_prefix = "emissive_"
 
 
 class EmissiveBlurPass(BlockedBlurPass):

@@ -47,8 +47,7 @@ from .view_structures import ViewStructures, builds_per_view, frame_structures
 from .view_uniforms import ViewUniforms
 
 #: frames re-recorded at most per render for indirect shadows: one grid pool growth (to 1.25×
-#: the nodes counted) plus up to three VPL-chunk splits (64 → 16 → 4 → 1; the lights' and the
-#: emissive view's traces split in the same rebuilds) always suffice
+#: the nodes counted) plus up to three VPL-chunk splits (64 → 16 → 4 → 1) always suffice
 MAX_SHADOW_REBUILDS = 8
 
 
@@ -290,15 +289,11 @@ class Renderer:
         return self.shadow_stats(ctx, traces, st)
 
     def trace_passes(self, ctx) -> list:
-        """The blocked-IL passes frame `ctx` records, the lights' first, then the emissive
-        view's when traced: they share the first's stats buffer, each its own words of it."""
+        """Frame `ctx`'s blocked-IL passes: the lights', then the emissive view's if traced."""
         return [self._instance_of(BlockedLightPass, ctx.settings), *self._emissive.traced(ctx)]
 
     def shadow_stats(self, ctx, traces, st: dict) -> dict:
-        """Frame.stats of the indirect shadows from the blocked passes' (trace_passes) counters
-        `st`; the VPLs per invocation and retraces are the lights' trace's, and as
-        `<name>_vpl_chunk` / `<name>_retraces` each other trace's (emissive_blocked_...)."""
-        blocked = traces[0]
+        """Frame.stats of the indirect shadows from the trace_passes' shared counters `st`."""
         s, structure = ctx.settings, ctx.structure
         stats = {"segments_traced": st["segments"], "shadow_pixels": s.shadow_size[0] * s.shadow_size[1],
                  "shadow_offset": structure.offset,
@@ -306,12 +301,9 @@ class Renderer:
                  "max_triangle_tests": st["max_visits"],
                  # per traced segment, on average: where the trace's time goes
                  "mean_dda_steps": st["steps"] / max(st["segments"], 1),
-                 "mean_triangle_tests": st["visits"] / max(st["segments"], 1),
-                 "vpl_chunk": blocked.chunk,
-                 "blocked_retraces": blocked.retraces}
-        for other in traces[1:]:
-            stats.update({f"{other.name}_vpl_chunk": other.chunk,
-                          f"{other.name}_retraces": other.retraces})
+                 "mean_triangle_tests": st["visits"] / max(st["segments"], 1)}
+        for trace in traces:  # vpl_chunk, blocked_retraces; emissive_vpl_chunk, ...
+            stats.update(trace.chunk_stats())
         stats.update(structure.stats_over_views(self.frame_structures(ctx)))
         if is_alias(self.settings.shadows):  # "auto": which structure it picked, and why
             stats.update(shadow_structure=s.shadows,  # the frame's own (frames in flight)

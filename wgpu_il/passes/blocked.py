@@ -84,6 +84,8 @@ class BlockedLightPass(Pass):
     #: of too many VPLs per invocation cannot fit the storage binding, fewer pixels or VPLs
     label = "blocked IL"
     smaller_trace = "lower shadow_scale or the VPL count (il='kernel', smaller rsm_size)"
+    #: the prefix of its Frame.stats (chunk_stats)
+    stats_prefix = ""
 
     @staticmethod
     def key(settings):
@@ -221,6 +223,12 @@ class BlockedLightPass(Pass):
                 "max_steps": max(o["max_steps"] for o in own.values()),
                 "max_visits": max(o["max_visits"] for o in own.values()),
                 "truncated": sum(o["truncated"] for o in own.values()), "own": own}
+
+    def chunk_stats(self) -> dict:
+        """Frame.stats of its VPL chunks: VPLs per invocation now and the retraces that split
+        them (`vpl_chunk`, `blocked_retraces`; the emissive view's `emissive_vpl_chunk`, ...)."""
+        return {f"{self.stats_prefix}vpl_chunk": self.chunk,
+                f"{self.stats_prefix}blocked_retraces": self.retraces}
 
     def check(self, stats: dict) -> bool:
         """True when every invocation of THIS trace (its own words of `stats`) ran its loops to a
