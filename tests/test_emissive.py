@@ -87,9 +87,17 @@ def test_emissive_quad_is_exactly_its_radiance():
 
 
 def srgb_rounding_bound(linear):
-    """Half a 10-bit step of the sRGB curve (common/emissive_texel.wgsl), relative to `linear`."""
+    """Half a 10-bit step of the sRGB curve (common/emissive_texel.wgsl), relative to `linear`:
+    the largest |L(s ± ½ step) / L(s) − 1| of the exact piecewise curve. The derivative of the
+    power segment alone, 2.4·h/(s + 0.055), is under it in the linear segment (s ≤ 0.04045,
+    L ≤ 0.0031: there it is h/s), where a dark texel failed this test 1 run in ~10 (2.4 % against
+    1.9 %, on one random texture in 400)."""
+    linear = np.asarray(linear, np.float64)
     srgb = np.where(linear <= 0.0031308, 12.92 * linear, 1.055 * linear ** (1 / 2.4) - 0.055)
-    return 2.4 * (0.5 / 1023) / (srgb + 0.055)
+    half_step = 0.5 / 1023
+    up = srgb_to_linear(srgb + half_step) / linear - 1
+    down = 1 - srgb_to_linear(np.maximum(srgb - half_step, 0)) / linear
+    return np.maximum(up, down)
 
 
 def test_emissive_texture_times_factor_times_strength():
@@ -100,23 +108,34 @@ def test_emissive_texture_times_factor_times_strength():
     from the 16-bit G-buffer albedo): within the emissive texel's 10-bit sRGB rounding. Against
     numpy's exact decode and bilinear sample: within lavapipe's approximate sRGB decode of
     sampled textures (1.8 % on an sRGB 30/255 texel, measured here: the base colour texture
-    shares it) and its 8-bit sub-texel weights."""
+    shares it) and its 8-bit sub-texel weights. Three textures: flat, random, and random dark
+    (the sRGB curve's linear segment, where the 10-bit rounding is coarsest)."""
     factor, strength = np.float32([0.8, 1.0, 0.5]), 4.0
     flat = np.full((3, 5, 4), [200, 90, 30, 255], np.uint8)
-    rng = np.random.default_rng()
+    seed = np.random.SeedSequence().entropy
+    print(f"random texture seed {seed}")  # to replay a failure
+    rng = np.random.default_rng(seed)
     varied = rng.integers(0, 256, (4, 6, 4), dtype=np.uint8)
-    varied[..., 3] = 255
-    for texture, uvs in ((flat, None), (varied, np.array([[0, 0], [2, 0], [2, 1.5], [0, 1.5]]))):
+    # and dark texels every run: the sRGB curve's linear segment (≤ 10/255) rounds coarsest
+    dark = rng.integers(0, 11, (4, 6, 4), dtype=np.uint8)
+    varied[..., 3] = dark[..., 3] = 255
+    tiled = np.array([[0, 0], [2, 0], [2, 1.5], [0, 1.5]])
+    for texture, uvs in ((flat, None), (varied, tiled), (dark, tiled)):
         scene = emissive_quad_scene(factor, strength, texture, uvs, base_texture=texture)
         frame = render(scene, 96, 72, buffers=["direct", "gbuffer.position", "gbuffer.albedo"])
         inside, uv = quad_pixels(frame.buffers["gbuffer.position"])
         emitted = (frame.color - frame.buffers["direct"][..., :3])[inside]
         gpu_texel = frame.buffers["gbuffer.albedo"][..., :3][inside].astype(np.float64)
         expected = gpu_texel * factor * strength
-        relative = np.abs(emitted / np.maximum(expected, 1e-30) - 1)
+        # a texel the 16-bit albedo rounds to 0 is under half a 10-bit step too: it emits 0
+        black = gpu_texel == 0
+        assert np.all(emitted[black] == 0)
+        relative = np.abs(emitted[~black] / expected[~black] - 1)
         # + the G-buffer albedo's 16-bit rounding (half a step), relative, and float32 pow
-        bound = srgb_rounding_bound(gpu_texel) + (0.5 / 65535) / gpu_texel + 1e-5
-        print(f"emissive texel vs the GPU's sample: max {relative.max():.2e} relative")
+        texel = gpu_texel[~black]
+        bound = srgb_rounding_bound(texel) + (0.5 / 65535) / texel + 1e-5
+        print(f"emissive texel vs the GPU's sample: max {relative.max():.2e} relative, "
+              f"{relative.max() / bound[relative.argmax()]:.2f} of its bound")
         assert np.all(relative <= bound)
 
         exact = bilinear_repeat(srgb_to_linear(texture[..., :3] / 255.0),
@@ -124,8 +143,11 @@ def test_emissive_texture_times_factor_times_strength():
         exact = exact * factor * strength
         rel_rmse = np.sqrt(np.mean((emitted - exact) ** 2) / np.mean(exact ** 2))
         print(f"emissive texture vs numpy's decode and bilinear sample: rel. RMSE {rel_rmse:.2e}")
-        assert rel_rmse < 6e-3 and np.abs(emitted - exact).max() < 0.02 * exact.max()
-        if texture is varied:
+        # lavapipe samples dark sRGB texels coarsest: the base colour of the same texture is
+        # 2.6 % rel. RMSE from numpy on the dark one (0.13-0.23 % on the others), measured here
+        rmse_bound, max_bound = (0.05, 0.06) if texture is dark else (6e-3, 0.02)
+        assert rel_rmse < rmse_bound and np.abs(emitted - exact).max() < max_bound * exact.max()
+        if texture is not flat:
             assert emitted.std() > 0.2 * emitted.mean()  # the texture shows
             # the wrong decode (sRGB values read as linear) would be far off
             wrong = bilinear_repeat(texture[..., :3] / 255.0, uv[inside] * [2.0, 1.5]) * factor * strength

@@ -2,7 +2,8 @@
 // texel of the emissive texture, each channel sRGB-encoded with the exact IEC 61966-2-1 curve
 // into 10 bits (bits 0-9 r, 10-19 g, 20-29 b). Four times finer than the 8-bit sRGB texture it
 // was sampled from: the round trip is within half a 10-bit step, ≤ 2.4·(0.5/1023)/(s + 0.055)
-// relative (0.5 % at s = 0.2, 0.15 % at s = 0.8; tests/test_emissive.py). An rgba8unorm-srgb
+// relative on the power segment (0.5 % at s = 0.2, 0.15 % at s = 0.8) and (0.5/1023)/s on the
+// linear one (s ≤ 0.04045: 2 % at s = 0.024; tests/test_emissive.py). An rgba8unorm-srgb
 // target of the same 4 bytes would round filtered texels to 8-bit sRGB steps (4× coarser);
 // rgba16float would be 0.05 % but 8 bytes a pixel.
 
