@@ -133,21 +133,22 @@ def test_traced_direct_checks_read_the_frames_own_counters(shadows):
     the BVH's max walk is the copy's."""
     from wgpu_il import Renderer
     from wgpu_il.errors import DeviceLimitError
-    from wgpu_il.frameloop import DIRECT_STATS_BYTES, STATE_BYTES
+    from wgpu_il.frame_counters import state_key
 
     scene = make_cornell()
     r = Renderer(24, 16, shadows=shadows, direct_shadows="traced", **SMALL)
     loop = FrameLoop(r, depth=2)
     frame = loop.submit(scene)
-    assert frame.direct_offset is not None and frame.direct_state_offset is not None
-    if shadows == "bvh":  # one BVH for both: its state block is copied once
-        assert frame.direct_state_offset == frame.state_offsets[0][1]
-    small = np.zeros(frame.small_bytes, np.uint8)
-    words = small[frame.direct_state_offset:frame.direct_state_offset + STATE_BYTES].view(np.uint32)
-    words[0] = 7  # max_walk of the frame's copy
+    counters, bvh_state = frame.counters, state_key(frame.ctx.direct_bvh)
+    assert "direct" in counters and bvh_state in counters
+    states = [key for key in counters.offsets if isinstance(key, tuple) and key[0] == "state"]
+    # one BVH for both (bvh): its state block is copied once; off: the direct shadows' alone
+    assert states == [bvh_state]
+    small = np.zeros(counters.end, np.uint8)
+    counters.words(small, bvh_state)[0] = 7  # max_walk of the frame's copy
     loop._late_direct_check(frame, small)
     assert frame.ctx.direct_bvh.last_state["max_walk"] == 7
-    small[frame.direct_offset:frame.direct_offset + DIRECT_STATS_BYTES].view(np.uint32)[0] = 3
+    counters.words(small, "direct")[0] = 3
     with pytest.raises(DeviceLimitError, match="3 pixels"):
         loop._late_direct_check(frame, small)
     assert frame.ctx.direct_bvh.late_state is None  # set only for the check

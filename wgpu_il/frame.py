@@ -35,8 +35,9 @@ def frame_stats(ctx, vpl_evaluations_per_pixel: int, emissive_vpls: int) -> dict
     """Frame.stats of the frame of `ctx` but its indirect shadows': pixels, triangles, RSM
     texels, the VPL evaluations of the IL gathers (`vpl_evaluations_per_pixel`: the indirect
     pass's, per low-resolution pixel and IL-casting view), the light counts
-    (LightPlan.light_stats) and the emissive view's VPLs (0 without it); the second bounce's
-    own figures come from its gather pass (Bounce2GatherPass.frame_stats)."""
+    (LightPlan.light_stats) and the emissive view's VPLs (0 without it); the figures read
+    from the frame's counters (the second bounce's VPL count) come from those
+    (frame_counters.py, Renderer.make_frame)."""
     s, full, low, rsm = ctx.settings, ctx.sizes["full"], ctx.sizes["il"], ctx.sizes["rsm"]
     stats = {"pixels": full[0] * full[1], "triangles": ctx.gpu_scene.triangle_count,
              "rsm_texels": rsm[0] * rsm[1], "rsm_texel_side": ctx.projection.texel_side}

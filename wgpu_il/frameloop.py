@@ -5,12 +5,17 @@ render() waits for its own frame: the shadow structure's counters, the timestamp
 are read back before it returns, so CPU and GPU take turns (H100, cornell 1280×1024: GPU 1.03 ms
 a frame, 3.34 ms wall per render()). Here frame i is recorded and submitted while frames
 i-1 … i-depth+1 are still on the GPU. Everything a frame reads back (timestamps, the structure's
-state block, the blocked pass's counters, the requested textures) is copied, in the frame's own
-command buffer, into read-back buffers of a ring of `depth` slots and mapped asynchronously
-(GPUBuffer.map_async); frame i is collected (mapped, checked, turned into a Frame) just before
-frame i+depth is submitted into its slot. The queue runs submissions in order, so the frames in
-flight can share every texture, uniform, query set and structure buffer: only the read-back
-buffers need one copy per slot, and the ring bounds them (no growth over any number of frames).
+state block, the blocked pass's counters, the second bounce's VPL count, the requested textures)
+is copied, in the frame's own command buffer, into read-back buffers of a ring of `depth` slots
+and mapped asynchronously (GPUBuffer.map_async); frame i is collected (mapped, checked, turned
+into a Frame) just before frame i+depth is submitted into its slot. The queue runs submissions
+in order, so the frames in flight can share every texture, uniform, query set and structure
+buffer: only the read-back buffers need one copy per slot, and the ring bounds them (no growth
+over any number of frames).
+The counters a frame carries, and where each lies in its slot, are what its passes declare
+(frame_counters.py: `Pass.frame_counters`, laid out by `CounterLayout` after the timestamps):
+those reported in Frame.stats (the second bounce's VPL count) are read from the frame's copy,
+the others by the late checks below.
 
 Indirect-shadow checks are done late, on the frame's own copy of the counters: a pool overflow
 (or loops cut short by the driver) grows the structure (or splits the VPL chunks) for the frames
@@ -34,15 +39,9 @@ import wgpu
 
 from . import gpu as g
 from .errors import SceneError
+from .frame_counters import CounterLayout, frame_counters, state_key
 from .passes.blocked import BlockedLightPass
 from .passes.direct_traced import DirectTracedPass, direct_traced_on
-
-#: bytes of the blocked pass's counters (passes/blocked.py BINDINGS "stats") and of a structure
-#: build's state block (passes/structures/base.py StructureBuild.state)
-BLOCKED_STATS_BYTES = 48
-STATE_BYTES = 16
-#: bytes of the traced direct shadows' counters (passes/direct_traced.py BINDINGS "stats")
-DIRECT_STATS_BYTES = 16
 
 
 @dataclass
@@ -85,8 +84,9 @@ def as_request(item) -> FrameRequest:
 
 
 class _Slot:
-    """One ring slot's read-back buffer: the frame's timestamps, the structures' state blocks
-    (one per light view for a light-space structure) and the blocked pass's counters, then the
+    """One ring slot's read-back buffer: the frame's timestamps and counters (CounterLayout:
+    the structures' state blocks, one per light view for a light-space structure, the blocked
+    pass's and the traced direct shadows' counters, the second bounce's VPL count), then the
     textures read back (256-byte aligned rows, so each texture starts aligned): one buffer and
     one map per frame. It grows to the largest frame it has held and stays."""
 
@@ -119,7 +119,9 @@ class _Slot:
 
 
 def aligned_small_bytes(small_bytes: int) -> int:
-    return -(-small_bytes // 256) * 256
+    """The timestamps and counters rounded up to 256 bytes, where the textures start; never 0:
+    a frame that reads nothing back still maps its slot, which is how its end is waited for."""
+    return max(-(-small_bytes // 256) * 256, 256)
 
 
 def map_for_reading(buffer):
@@ -141,19 +143,14 @@ class _InFlight:
     slot: _Slot
     ctx: object
     timer_names: list
-    #: (structure, where its state block lies in slot.buffer), view 0's first: every light
-    #: view's instance of a light-space structure, else the one structure; () without a block
-    state_offsets: tuple
-    stats_offset: int | None     # where the blocked pass's counters lie
-    direct_offset: int | None    # where the traced direct pass's counters lie
-    direct_state_offset: int | None  # its BVH's state block (view 0's when it is the structure)
+    #: where each of the frame's counters lies in slot.buffer, after the timestamps
+    counters: CounterLayout
     direct: object               # the frame's DirectTracedPass (of its light kind), or None
     textures: dict               # name → texture copied into slot.buffer
     offsets: dict                # name → its offset there
     buffers: object              # the Frame.buffers asked for ("all", names or ())
     cpu_ms: float                # upload and recording (Python), not the submit
     submitted: float
-    small_bytes: int             # the counters before the textures in slot.buffer
     submit_ms: float = 0.0       # queue.submit (the driver)
     promises: list = field(default_factory=list)
 
@@ -204,40 +201,15 @@ class FrameLoop:
         encoder = r.encode_frame(ctx)
         timer_names = list(r.timer.names)
         textures = {n: r.textures.texture(n) for n in names}
-        structures = r.frame_structures(ctx) if structure is not None else []
-        with_state = [each for each in structures
-                      if getattr(each, "state", None) is not None and hasattr(each, "read_state")]
-        small_bytes = (r.timer.bytes_per_frame + STATE_BYTES * len(with_state)
-                       + BLOCKED_STATS_BYTES + DIRECT_STATS_BYTES + STATE_BYTES)
+        # every counter the frame's passes declare, after room for the most timestamps
+        counters = CounterLayout(frame_counters(passes, ctx), start=r.timer.bytes_per_frame)
         # (re)allocates the slot's buffer before any copy into it
-        offsets = slot.layout(textures, small_bytes)
-        offset = r.timer.copy_to(encoder, slot.buffer, 0)
-        state_offsets, stats_offset = [], None
-        if structure is not None:
-            for each in with_state:  # every light view's instance of a light-space structure
-                state_offsets.append((each, offset))
-                encoder.copy_buffer_to_buffer(each.state, 0, slot.buffer, offset, STATE_BYTES)
-                offset += STATE_BYTES
-            blocked = r._instance_of(BlockedLightPass, ctx.settings)
-            stats_offset = offset
-            encoder.copy_buffer_to_buffer(blocked.stats, 0, slot.buffer, offset,
-                                          BLOCKED_STATS_BYTES)
-            offset += BLOCKED_STATS_BYTES
-        direct = direct_offset = direct_state_offset = None
-        if direct_traced_on(ctx.settings):
-            # the traced direct shadows' cut-trace counter and their BVH's state block, checked
-            # late as the indirect shadows' (DirectTracedPass.check)
+        offsets = slot.layout(textures, counters.end)
+        r.timer.copy_to(encoder, slot.buffer, 0)
+        counters.copy(encoder, slot.buffer)
+        direct = None
+        if direct_traced_on(ctx.settings):  # checked late as the indirect shadows are
             direct = next(p for p in passes if isinstance(p, DirectTracedPass))
-            direct_offset = offset
-            encoder.copy_buffer_to_buffer(direct.stats, 0, slot.buffer, offset, DIRECT_STATS_BYTES)
-            offset += DIRECT_STATS_BYTES
-            if ctx.direct_bvh is structure and state_offsets:
-                direct_state_offset = state_offsets[0][1]
-            else:
-                direct_state_offset = offset
-                encoder.copy_buffer_to_buffer(ctx.direct_bvh.state, 0, slot.buffer, offset,
-                                              STATE_BYTES)
-                offset += STATE_BYTES
         for name, tex in textures.items():
             g.copy_texture_to(encoder, tex, slot.buffer, offsets[name])
         command_buffer = encoder.finish()
@@ -246,9 +218,8 @@ class FrameLoop:
         # finish, so there it holds most of a frame; elsewhere it queues and returns
         r.device.queue.submit([command_buffer])
         t2 = time.perf_counter()
-        frame = _InFlight(self.submitted, request, slot, ctx, timer_names, tuple(state_offsets),
-                          stats_offset, direct_offset, direct_state_offset, direct, textures,
-                          offsets, buffers, (t1 - t0) * 1e3, t2, small_bytes,
+        frame = _InFlight(self.submitted, request, slot, ctx, timer_names, counters, direct,
+                          textures, offsets, buffers, (t1 - t0) * 1e3, t2,
                           submit_ms=(t2 - t1) * 1e3)
         # mapped asynchronously: the device's poll thread resolves these when the frame is done
         frame.promises = [map_for_reading(slot.buffer)]
@@ -271,13 +242,13 @@ class FrameLoop:
         self.last_done = time.perf_counter()
         slot, r, ctx = frame.slot, self.renderer, frame.ctx
         buf = slot.buffer
-        small = np.frombuffer(buf.read_mapped(0, aligned_small_bytes(frame.small_bytes)),
+        small = np.frombuffer(buf.read_mapped(0, aligned_small_bytes(frame.counters.end)),
                               np.uint8).copy()
         data = {name: g.texture_from_mapped(buf, tex, frame.offsets[name])
                 for name, tex in frame.textures.items()}
         buf.unmap()
         timings = g.timings_ms(frame.timer_names, small[:16 * len(frame.timer_names)].tobytes())
-        if frame.direct_offset is not None:
+        if frame.direct is not None:
             self._late_direct_check(frame, small)
         complete, shadow_stats = True, {}
         if ctx.structure is not None:
@@ -287,7 +258,8 @@ class FrameLoop:
             self.overflowed += 1
             if self.recover == "rerender":
                 return self._rerender(frame)
-        out = r.make_frame(ctx, data, frame.buffers, timings, shadow_stats, frame.cpu_ms)
+        out = r.make_frame(ctx, data, frame.buffers, timings, shadow_stats, frame.cpu_ms,
+                           frame.counters.stats(small))
         out.stats["frame_index"] = frame.index
         out.stats["overflowed"] = not complete
         out.stats["submit_ms"] = frame.submit_ms
@@ -297,19 +269,21 @@ class FrameLoop:
         """The structures' (every light view's, for a light-space one) and the blocked pass's
         checks on this frame's own counters. A check that fails grows that structure (or splits
         the VPL chunks) for the frames recorded next; returns (complete, shadow stats)."""
-        r, ctx = self.renderer, frame.ctx
+        r, ctx, counters = self.renderer, frame.ctx, frame.counters
         blocked = r._instance_of(BlockedLightPass, ctx.settings)
         complete = True
-        for structure, at in frame.state_offsets:
-            structure.late_state = [int(w) for w in small[at:at + STATE_BYTES].view(np.uint32)]
+        # view 0's first; those without a state block are checked now, from their buffers
+        structures = r.frame_structures(ctx)
+        with_state = [each for each in structures if state_key(each) in counters]
+        for structure in with_state:
+            structure.late_state = [int(w) for w in counters.words(small, state_key(structure))]
             try:
                 complete = structure.check() and complete  # each view's checked, each grows
             finally:
                 structure.late_state = None
-        if not frame.state_offsets:
+        if not with_state:
             complete = ctx.structure.check()  # a structure without a state block: checked now
-        words = small[frame.stats_offset:frame.stats_offset + BLOCKED_STATS_BYTES].view(np.uint32)
-        st = blocked.read_stats(words)
+        st = blocked.read_stats(counters.words(small, "blocked"))
         if complete:
             complete = blocked.check(st)
         return complete, r.shadow_stats(ctx, blocked, st)
@@ -317,13 +291,11 @@ class FrameLoop:
     def _late_direct_check(self, frame, small: np.ndarray):
         """The traced direct shadows' checks (BVH build, traces cut short) on this frame's own
         counters; what they find cannot be fixed by re-rendering, so it raises, as render() does."""
-        ctx = frame.ctx
+        ctx, counters = frame.ctx, frame.counters
         direct, bvh = frame.direct, ctx.direct_bvh
-        at = frame.direct_state_offset
-        bvh.late_state = [int(w) for w in small[at:at + STATE_BYTES].view(np.uint32)]
+        bvh.late_state = [int(w) for w in counters.words(small, state_key(bvh))]
         try:
-            at = frame.direct_offset
-            direct.check(ctx, small[at:at + DIRECT_STATS_BYTES].view(np.uint32))
+            direct.check(ctx, counters.words(small, "direct"))
         finally:
             bvh.late_state = None
 

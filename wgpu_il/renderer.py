@@ -16,6 +16,7 @@ from .device import get_gpu
 from .emissive import EmissiveLight
 from .errors import PoolOverflowError, SceneError, SettingsError
 from .frame import Frame, frame_stats  # Frame: wgpu_il.renderer.Frame, as before frame.py
+from .frame_counters import frame_counters, read_counter_stats
 from .frame_plan import BudgetWarning, LightPlan, requested_lights
 from .frame_sizes import frame_sizes
 from .gpu_scene import CAMERA_VIEW, LIGHT_VIEW, GpuScene, material_layout
@@ -23,7 +24,7 @@ from .lights import SPOT
 from .passes.base import FrameContext, Textures, shadows_on, temporal_on
 from .passes.blocked import BlockedLightPass, StructureBuildPass
 from .passes.blocked_blur import BlockedBlurPass
-from .passes.bounce2 import BOUNCE2_PASSES, Bounce2GatherPass, bounce2_on
+from .passes.bounce2 import BOUNCE2_PASSES, bounce2_on
 from .passes.composite import CompositePass
 from .passes.direct import DirectLightPass, UnshadowedDirectPass
 from .passes.direct_traced import DirectTracedPass, direct_map_on, direct_traced_on
@@ -367,7 +368,9 @@ class Renderer:
         timings = self.timer.read()
         if occupancy:
             data[debug] = structure.debug_view()
-        return self.make_frame(ctx, data, buffers, timings, shadow_stats, cpu_ms)
+        # the counters' Frame.stats, after any re-recording of the frame (_finish_shadows)
+        counter_stats = read_counter_stats(self.device, frame_counters(passes, ctx))
+        return self.make_frame(ctx, data, buffers, timings, shadow_stats, cpu_ms, counter_stats)
 
     def _wait_for_gpu(self):
         """Return once the work submitted so far is done (a 4-byte read-back after it)."""
@@ -488,15 +491,16 @@ class Renderer:
         return encoder
 
     def make_frame(self, ctx, data: dict, buffers, timings: dict, shadow_stats: dict,
-                   cpu_ms: float) -> Frame:
+                   cpu_ms: float, counter_stats: dict) -> Frame:
         """The Frame of `ctx` from its read-back textures (`data`: name → array, "hdr" and
-        "display" the image), GPU timings and shadow statistics."""
+        "display" the image), GPU timings, shadow statistics and the statistics of the counters
+        its passes declare (frame_counters.py: the second bounce's VPL count), each read from
+        this frame's own values."""
         hdr, display = split_image(data, buffers)
         per_pixel = (self._instance_of(IndirectLightPass, ctx.settings).vpl_evaluations_per_pixel(
             ctx.vpls[1]) if ctx.settings.il != "off" else 0)
         stats = frame_stats(ctx, per_pixel, self._emissive.count(ctx))
-        if bounce2_on(ctx.settings):  # this frame's own VPL count (passes/bounce2.py)
-            stats.update(self._instance_of(Bounce2GatherPass, ctx.settings).frame_stats(ctx))
+        stats.update(counter_stats)
         stats.update(shadow_stats)
         return Frame(color=None if hdr is None else hdr[..., :3].copy(),
                      image=None if display is None else display[..., :3].copy(), buffers=data,

@@ -183,6 +183,11 @@ class Pass:
     def record(self, encoder, ctx: FrameContext):
         raise NotImplementedError
 
+    def frame_counters(self, ctx: FrameContext) -> tuple:
+        """The counters (frame_counters.Counter) the frame of `ctx` reads back from this pass:
+        none unless the pass keeps some."""
+        return ()
+
 
 class ComputePass(Pass):
     """A full-screen compute pass: one pipeline on its `bindings` (group 0) and, when

@@ -17,8 +17,10 @@ import wgpu
 from .. import gpu as g
 from ..bindings import FRAME, FRAME_GROUP, Group, Storage, StorageTexture, Texture, Uniform, compute_pipelines, merge
 from ..errors import DeviceLimitError
+from ..frame_counters import BLOCKED_STATS_BYTES, STATE_BYTES, Counter, state_key
 from ..layouts import BLOCKED_PARAMS, IL_KERNEL, IL_MODE_CODES, IL_PARAMS
 from ..uniforms import Packed
+from ..view_structures import frame_structures
 from .base import Output, Pass
 from .far_field import far_field_shape
 from .indirect import receiver_step
@@ -192,6 +194,10 @@ class BlockedLightPass(Pass):
                     self.device, structure.trace_resources()), structure)
         return cached[1]
 
+    def frame_counters(self, ctx):
+        """The trace's counters (`stats`), read after the frame by `read_stats` and `check`."""
+        return (Counter("blocked", self.stats, BLOCKED_STATS_BYTES),)
+
     def read_stats(self, words=None) -> dict:
         """The trace's counters; `words`: the stats buffer's u32 words read back already (a
         frame in flight's copy), else read now (waits for the GPU)."""
@@ -276,3 +282,11 @@ class StructureBuildPass(Pass):
 
     def record(self, encoder, ctx):
         ctx.structure.record_frame(encoder, ctx)
+
+    def frame_counters(self, ctx):
+        """The state block of every structure instance the frame builds (one per light view
+        for a light-space structure), view 0's first; a structure without one is checked from
+        its own buffers after the frame."""
+        return tuple(Counter(state_key(each), each.state, STATE_BYTES)
+                     for each in frame_structures(ctx)
+                     if getattr(each, "state", None) is not None and hasattr(each, "read_state"))

@@ -23,6 +23,7 @@ import numpy as np
 import wgpu
 
 from ..bindings import Storage, StorageTexture, Texture, Uniform
+from ..frame_counters import Counter
 from ..layouts import IL_PARAMS, UPSAMPLE_PARAMS
 from .base import ComputePass, Output, shadows_on
 from .far_field import FarUpsamplePass
@@ -101,15 +102,13 @@ class Bounce2VplPass(ComputePass):
 LIST_OUTPUTS = tuple(Output(f"bounce2.list_{name}", "rgba32float", "bounce2_vpl")
                      for name in ("position", "normal", "flux"))
 COUNT_BYTES = 16  # the count, and room to grow
-#: frames whose VPL count may wait to be read at once (Renderer.frames() keeps `depth` in flight)
-MAX_STAGED_COUNTS = 64
 
 
 class Bounce2CompactPass(ComputePass):
     """The secondary VPL map's VPLs packed into the list textures in row-major slot order, the
     count into `vpl_count` (one workgroup, a prefix sum: bounce2_compact.wgsl). Recorded by
-    Bounce2GatherPass, which reads the list; each frame's count is also copied aside for its
-    Frame.stats (`vpl_count_of`)."""
+    Bounce2GatherPass, which reads the list and declares the count as the frame's counter
+    (its Frame.stats: `Bounce2GatherPass.frame_counters`)."""
 
     name = "bounce2_compact"
     shader = "bounce2_compact.wgsl"
@@ -136,9 +135,6 @@ class Bounce2CompactPass(ComputePass):
             # every slot of the list textures, which poison mode fills with NaN
             self.vpl_count.write_mapped(np.full(COUNT_BYTES // 4, 0xFFFFFFFF, np.uint32).tobytes())
             self.vpl_count.unmap()
-        #: id(ctx) → (ctx, a read-back buffer holding that frame's count)
-        self._staged: dict[int, tuple] = {}
-        self._free: list = []
 
     def record(self, encoder, ctx):
         t = ctx.textures
@@ -148,36 +144,6 @@ class Bounce2CompactPass(ComputePass):
             "list_normal": t["bounce2.list_normal"], "list_flux": t["bounce2.list_flux"],
             "vpl_count": self.vpl_count})
         self.dispatch(encoder, ctx, bg, self.workgroup, self.workgroup)  # one workgroup
-        # the frame's count, into a read-back buffer of its own: with frames in flight the
-        # count buffer holds a later frame's by the time this one is collected (frameloop.py)
-        staged = self._staged.get(id(ctx))
-        if staged is None or staged[0] is not ctx:
-            if len(self._staged) >= MAX_STAGED_COUNTS:  # frames never collected (errors)
-                self._free.append(self._staged.pop(next(iter(self._staged)))[1])
-            buffer = self._free.pop() if self._free else self.device.create_buffer(
-                label="bounce2 VPL count read-back", size=COUNT_BYTES,
-                usage=wgpu.BufferUsage.COPY_DST | wgpu.BufferUsage.MAP_READ)
-            staged = self._staged[id(ctx)] = (ctx, buffer)
-        encoder.copy_buffer_to_buffer(self.vpl_count, 0, staged[1], 0, COUNT_BYTES)
-
-    def vpl_count_of(self, ctx) -> int | None:
-        """The VPLs in the list of the frame of `ctx` (once; waits for that frame, not for the
-        frames after it). None: the pass did not record that frame."""
-        staged = self._staged.pop(id(ctx), None)
-        if staged is None or staged[0] is not ctx:
-            return None
-        buffer = staged[1]
-        try:
-            # as frameloop.map_for_reading: wgpu-py's own mode for a buffer written by work
-            # already submitted (no empty submit first); plain READ where it is missing
-            promise = buffer.map_async("READ_NOSYNC")
-        except (KeyError, ValueError, TypeError):
-            promise = buffer.map_async(wgpu.MapMode.READ)
-        promise.sync_wait()
-        count = int(np.frombuffer(buffer.read_mapped(0, 4), np.uint32)[0])
-        buffer.unmap()
-        self._free.append(buffer)
-        return count
 
 
 class Bounce2GatherPass(ComputePass):
@@ -203,14 +169,13 @@ class Bounce2GatherPass(ComputePass):
         super().__init__(gpu, settings)
         self.compact = Bounce2CompactPass(gpu, settings)
 
-    def frame_stats(self, ctx) -> dict:
-        """Frame.stats of the second bounce from the frame's own VPL count: bounce2_vpls, the
-        VPLs in the list (of 2G² slots), and bounce2_vpl_slots, the VPLs the gather visited
-        (¼-res pixels × bounce2_vpls)."""
-        vpls = self.compact.vpl_count_of(ctx)
-        if vpls is None:  # this frame not recorded by this pass (not through the renderer)
-            return {"bounce2_vpl_slots": bounce2_evaluations(ctx.settings)}
-        return {"bounce2_vpls": vpls, "bounce2_vpl_slots": bounce2_evaluations(ctx.settings, vpls)}
+    def frame_counters(self, ctx):
+        """The list's count, read back with the frame (frame_counters.py: with frames in flight
+        the count buffer holds a later frame's by the time this one is collected, so the frame
+        carries its own copy) into its Frame.stats (`count_stats`)."""
+        settings = ctx.settings
+        return (Counter("bounce2_vpls", self.compact.vpl_count, COUNT_BYTES,
+                        stats=lambda words: count_stats(settings, int(words[0]))),)
 
     def record(self, encoder, ctx):
         self.compact.record(encoder, ctx)
@@ -225,6 +190,13 @@ class Bounce2GatherPass(ComputePass):
             "list_normal": t["bounce2.list_normal"], "list_flux": t["bounce2.list_flux"],
             "vpl_count": self.compact.vpl_count, "bounce_out": t["bounce2.lowres"]})
         self.dispatch(encoder, ctx, bg, *low, (params,))
+
+
+def count_stats(settings, vpls: int) -> dict:
+    """Frame.stats of the second bounce from the frame's own VPL count: bounce2_vpls, the VPLs
+    in the list (of 2G² slots), and bounce2_vpl_slots, the VPLs the gather visited (¼-res
+    pixels × bounce2_vpls)."""
+    return {"bounce2_vpls": vpls, "bounce2_vpl_slots": bounce2_evaluations(settings, vpls)}
 
 
 class Bounce2UpsamplePass(FarUpsamplePass):

@@ -18,6 +18,7 @@ import wgpu
 from .. import gpu as g
 from ..bindings import FRAME, FRAME_GROUP, Group, Storage, StorageTexture, Uniform, compute_pipelines
 from ..errors import DeviceLimitError
+from ..frame_counters import DIRECT_STATS_BYTES, STATE_BYTES, Counter, state_key
 from ..layouts import DIRECT_TRACED_PARAMS
 from ..lights import UNIFORM_BYTES
 from ..uniforms import Packed
@@ -95,6 +96,13 @@ class DirectTracedPass(Pass):
         cp.dispatch_workgroups(g.workgroups(self.gpu, ctx.full[0], WORKGROUP),
                                g.workgroups(self.gpu, ctx.full[1], WORKGROUP), 1)
         cp.end()
+
+    def frame_counters(self, ctx):
+        """The cut-trace counter and the BVH's state block (the one the indirect shadows carry
+        when they trace the same BVH), read after the frame by `check`."""
+        bvh = ctx.direct_bvh
+        return (Counter("direct", self.stats, DIRECT_STATS_BYTES),
+                Counter(state_key(bvh), bvh.state, STATE_BYTES))
 
     def check(self, ctx, stats_words=None) -> None:
         """After the frame: the BVH build's check, and raise when any pixel's trace was cut
