@@ -1,6 +1,7 @@
 """The second indirect bounce (bounces=2, passes/bounce2.py): the GPU's secondary VPLs, their dense
 list and its gather against the numpy mirror (reference/bounce2.py) on fresh random scenes, the
-list's count in Frame.stats with frames in flight too; the radiometry
+list's count in Frame.stats with frames in flight too (carried in the frame loop's slot with
+the other counters, no read-back buffer of its own); the radiometry
 pinned on a uniformly lit floor and wall (the flux of the tiles = ρ·E1·area, the wall's E2 =
 the floor's form-factor integral); bounces=1 bit-identical; settings refused in one line."""
 
@@ -94,6 +95,63 @@ def test_vpl_count_of_each_frame_in_flight():
                                                               depth=3, read_image=False)]
     print(f"VPLs per frame: {alone}")
     assert piped == alone and len(set(alone)) > 1
+
+
+#: Frame.stats keys only the frame loop sets (its bookkeeping, not the frame's counters)
+LOOP_ONLY_STATS = ("frame_index", "overflowed", "submit_ms")
+
+
+def test_counters_of_frames_in_flight_travel_in_their_slot():
+    """The second bounce's VPL count travels in the frame loop's slot with the other counters
+    (frame_counters.py): frames in flight (depth 3, 2 and 1, a camera and a spot light that move, so
+    the count changes from frame to frame; indirect shadows on, so the blocked pass's counters
+    and the grid's state block share the region) report every stat render() gives for the
+    same frame, and no pass keeps a read-back buffer of its own (a per-frame one would grow
+    with the frames in flight)."""
+    import wgpu
+
+    from wgpu_il import Camera, Renderer, SpotLight
+
+    scene = _corner_scene()
+    requests = [(Camera.look_at((x, 1.6, 3.2), (0, 0.55, -0.3), yfov_degrees=60),
+                 SpotLight.look_at((-x / 2, 1.5, 0.5), (x / 4, 0, -0.5 * (i % 2)), intensity=1.0))
+                for i, x in enumerate((0.0, 2.5, -2.5, 4.0, 1.0))]
+    kw = dict(bounces=2, bounce2_grid=8, shadows="grid", rsm_size=32, kernel=5, vpl_level=0)
+    renderer = Renderer(40, 32, **kw)
+    expected = [renderer.render(scene, camera=c, light=light, buffers=()).stats
+                for c, light in requests]
+    counts = [st["bounce2_vpls"] for st in expected]
+    print(f"VPLs per frame: {counts}")
+    assert len(set(counts)) > 2, counts
+    for depth in (3, 2, 1):
+        got = [f.stats for f in renderer.frames(scene, requests, depth=depth, read_image=False)]
+        assert len(got) == len(expected)
+        for i, (a, b) in enumerate(zip(got, expected)):
+            assert not a["overflowed"]
+            a = {k: v for k, v in a.items() if k not in LOOP_ONLY_STATS}
+            assert a == b, f"depth {depth}, frame {i}: {set(a.items()) ^ set(b.items())}"
+    readback = [(where, buf) for p in renderer._pass_cache.values()
+                for where, buf in _buffers_in(p, type(p).__name__)
+                if buf.usage & wgpu.BufferUsage.MAP_READ]
+    assert not readback, readback
+
+
+def _buffers_in(obj, where, depth=4):
+    """(where, buffer) of every GPU buffer `obj` (a pass) holds: in its attributes, its
+    sub-passes' (the gather's compaction) and the containers they hold."""
+    import wgpu
+
+    from wgpu_il.passes.base import Pass
+
+    if isinstance(obj, wgpu.GPUBuffer):
+        yield where, obj
+    elif depth and isinstance(obj, Pass):
+        for name, value in vars(obj).items():
+            yield from _buffers_in(value, f"{where}.{name}", depth - 1)
+    elif depth and isinstance(obj, (dict, list, tuple)):
+        values = obj.values() if isinstance(obj, dict) else obj
+        for i, value in enumerate(values):
+            yield from _buffers_in(value, f"{where}[{i}]", depth - 1)
 
 
 def _corner_scene():
