@@ -88,7 +88,7 @@ def test_frames_in_flight_check_each_trace_on_its_own_words():
     own word splits the emissive VPLs alone (the frame is incomplete), one in the lights' word
     the lights' alone, and the counts of both add up in Frame.stats' reading."""
     from wgpu_il import Renderer
-    from wgpu_il.frameloop import BLOCKED_STATS_BYTES, FrameLoop
+    from wgpu_il.frameloop import FrameLoop
     from wgpu_il.passes.blocked import OWN_STATS_WORDS
 
     r = Renderer(24, 16, il="kernel", rsm_size=16, kernel=3, vpl_level=0, shadows="grid",
@@ -97,8 +97,8 @@ def test_frames_in_flight_check_each_trace_on_its_own_words():
     frame = loop.submit(lamp_scene(blocker=True))
     lights, emissive = r.trace_passes(frame.ctx)
     assert (lights.own_stats, emissive.own_stats) == OWN_STATS_WORDS
-    small = np.zeros(frame.small_bytes, np.uint8)
-    words = small[frame.stats_offset:frame.stats_offset + BLOCKED_STATS_BYTES].view(np.uint32)
+    small = np.zeros(frame.counters.end, np.uint8)
+    words = frame.counters.words(small, "blocked")  # a view: writing it writes `small`
     assert loop._late_shadow_check(frame, small)[0]
     words[emissive.own_stats + 2] = 5
     complete, stats = loop._late_shadow_check(frame, small)
