@@ -40,7 +40,6 @@ import wgpu
 from . import gpu as g
 from .errors import SceneError
 from .frame_counters import CounterLayout, frame_counters, state_key
-from .passes.blocked import BlockedLightPass
 from .passes.direct_traced import DirectTracedPass, direct_traced_on
 
 
@@ -270,7 +269,7 @@ class FrameLoop:
         checks on this frame's own counters. A check that fails grows that structure (or splits
         the VPL chunks) for the frames recorded next; returns (complete, shadow stats)."""
         r, ctx, counters = self.renderer, frame.ctx, frame.counters
-        blocked = r._instance_of(BlockedLightPass, ctx.settings)
+        traces = r.trace_passes(ctx)  # the lights' trace and the emissive view's, if traced
         complete = True
         # view 0's first; those without a state block are checked now, from their buffers
         structures = r.frame_structures(ctx)
@@ -283,10 +282,10 @@ class FrameLoop:
                 structure.late_state = None
         if not with_state:
             complete = ctx.structure.check()  # a structure without a state block: checked now
-        st = blocked.read_stats(counters.words(small, "blocked"))
+        st = traces[0].read_stats(counters.words(small, "blocked"))  # the traces' shared block
         if complete:
-            complete = blocked.check(st)
-        return complete, r.shadow_stats(ctx, blocked, st)
+            complete = all([each.check(st) for each in traces])  # each splits its own VPLs
+        return complete, r.shadow_stats(ctx, traces, st)
 
     def _late_direct_check(self, frame, small: np.ndarray):
         """The traced direct shadows' checks (BVH build, traces cut short) on this frame's own

@@ -275,11 +275,11 @@ class Renderer:
         grows, on loops cut short by the driver each invocation gets fewer VPLs; then the frame
         is re-recorded. Never a silently wrong image: what cannot be fixed raises
         (PoolOverflowError, DeviceLimitError)."""
-        structures, blocked = self.frame_structures(ctx), self.passes["blocked"]
+        structures, traces = self.frame_structures(ctx), self.trace_passes(ctx)
         for _ in range(MAX_SHADOW_REBUILDS):
             if all([each.check() for each in structures]):  # every view's, each grows its pool
-                st = blocked.read_stats()
-                if blocked.check(st):
+                st = traces[0].read_stats()
+                if all([each.check(st) for each in traces]):  # each its own words and VPLs
                     break
             encoder = self.device.create_command_encoder(label="frame (rebuilt)")
             self._record_frame(encoder, ctx)
@@ -287,10 +287,14 @@ class Renderer:
         else:
             raise PoolOverflowError(f"indirect shadows still incomplete after "
                                     f"{MAX_SHADOW_REBUILDS} rebuilds of the frame")
-        return self.shadow_stats(ctx, blocked, st)
+        return self.shadow_stats(ctx, traces, st)
 
-    def shadow_stats(self, ctx, blocked, st: dict) -> dict:
-        """Frame.stats of the indirect shadows from the blocked pass's counters `st`."""
+    def trace_passes(self, ctx) -> list:
+        """Frame `ctx`'s blocked-IL passes: the lights', then the emissive view's if traced."""
+        return [self._instance_of(BlockedLightPass, ctx.settings), *self._emissive.traced(ctx)]
+
+    def shadow_stats(self, ctx, traces, st: dict) -> dict:
+        """Frame.stats of the indirect shadows from the trace_passes' shared counters `st`."""
         s, structure = ctx.settings, ctx.structure
         stats = {"segments_traced": st["segments"], "shadow_pixels": s.shadow_size[0] * s.shadow_size[1],
                  "shadow_offset": structure.offset,
@@ -298,9 +302,9 @@ class Renderer:
                  "max_triangle_tests": st["max_visits"],
                  # per traced segment, on average: where the trace's time goes
                  "mean_dda_steps": st["steps"] / max(st["segments"], 1),
-                 "mean_triangle_tests": st["visits"] / max(st["segments"], 1),
-                 "vpl_chunk": blocked.chunk,
-                 "blocked_retraces": blocked.retraces}
+                 "mean_triangle_tests": st["visits"] / max(st["segments"], 1)}
+        for trace in traces:  # vpl_chunk, blocked_retraces; emissive_vpl_chunk, ...
+            stats.update(trace.chunk_stats())
         stats.update(structure.stats_over_views(self.frame_structures(ctx)))
         if is_alias(self.settings.shadows):  # "auto": which structure it picked, and why
             stats.update(shadow_structure=s.shadows,  # the frame's own (frames in flight)
