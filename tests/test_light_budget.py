@@ -214,3 +214,32 @@ def test_traced_direct_shadows_skip_the_unshadowed_light():
     margin = np.array([0.05, 0.0, 0.05])
     under = floor & _segment_hits_box(x, LIGHT_AT, BLOCKER[0] + margin, BLOCKER[1] - margin)
     assert under.sum() > 10 and both["direct"][..., 0][under].max() == 0
+
+
+@pytest.mark.gpu
+def test_the_same_light_object_twice_is_two_members_of_the_budget():
+    """lights=[L, L] is two lights (both are rendered, their light summed), so the budgets cut
+    the second as they cut an equal copy: with max_il_lights=1 it casts no IL, with
+    max_shadowed_lights=1 it traces nothing, and the stats and the warning say so. (The review
+    of 2026-12-17 found the budget deciding by identity: the second L counted as the first, the
+    frame's IL was twice the budget's, il_lights said 1 and no warning was given.)"""
+    import copy
+
+    from wgpu_il import Renderer
+    from wgpu_il.scenes.builtins import make_cornell
+
+    scene = make_cornell()
+    light = scene.light
+    parts = ["indirect", "shadow.blocked"]
+    for budget in ({"max_il_lights": 1}, {"max_shadowed_lights": 1}):
+        r = Renderer(40, 32, shadows="grid", rsm_size=64, **budget)
+        with pytest.warns(UserWarning, match=f"{next(iter(budget))}=1: 1 of 2 lights"):
+            same = r.render(scene, lights=[light, light], buffers=parts)
+        with pytest.warns(UserWarning, match=f"{next(iter(budget))}=1: 1 of 2 lights"):
+            twin = r.render(scene, lights=[light, copy.copy(light)], buffers=parts)
+        for name in parts:
+            np.testing.assert_array_equal(same.buffers[name], twin.buffers[name], err_msg=name)
+        for stat in ("lights", "il_lights", "shadowed_lights", "light_views"):
+            assert same.stats[stat] == twin.stats[stat], (budget, stat)
+        assert (same.stats["il_lights"], same.stats["shadowed_lights"]) == (
+            (1, 2) if "max_il_lights" in budget else (2, 1))

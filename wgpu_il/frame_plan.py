@@ -69,20 +69,37 @@ class LightPlan:
     def view_contexts(self, ctx, views, view_offsets) -> list:
         """The FrameContext of each light view (`views`: ViewUniforms.light_views), `ctx` the
         first's: each at its uniform slot, with what the budget records for its light."""
+        members = self.view_members(views)
         return [ctx] + [
             ctx.replace(light=view[0], light_kind=view[1], projection=view[2],
                         light_offset=view_offsets[i], light_index=i,
-                        light_il=self.budget.casts_il(view[0]),
-                        light_shadowed=self.budget.is_shadowed(view[0]))
+                        light_il=members[i] is not None and self.budget.casts_il_at(members[i]),
+                        light_shadowed=(members[i] is not None
+                                        and self.budget.is_shadowed_at(members[i])))
             for i, view in enumerate(views) if i > 0]
+
+    def view_members(self, views) -> list:
+        """Each view's light as its position among the budget's members (None: UNLIT, no
+        member). The views follow `lights` in order, one per light and six for a point light
+        (projection.face 0..5), so a light's first view (face −1 or 0) starts the next light:
+        by position, not identity, as lights=[L, L] renders L twice (light_budget.py)."""
+        members, light, member = [], -1, -1
+        for view in views:
+            if view[2].face <= 0:
+                light += 1
+                if self.lights[light] is not UNLIT:
+                    member += 1
+            members.append(None if self.lights[light] is UNLIT else member)
+        return members
 
     def light_stats(self, views) -> tuple:
         """FrameContext.light_stats: lights, IL and shadowed lights count the budget's members
         (the emissive meshes one of them); of the views, those that gather an RSM: the first
         always."""
-        budget = self.budget
+        budget, members = self.budget, self.view_members(views)
         return (len(budget.lights), len(views), len(budget.il_lights),
-                1 + sum(budget.casts_il(v[0]) for v in views[1:]), len(budget.shadowed))
+                1 + sum(m is not None and budget.casts_il_at(m) for m in members[1:]),
+                len(budget.shadowed))
 
 
 class BudgetWarning:

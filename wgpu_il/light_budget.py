@@ -50,20 +50,28 @@ class LightBudget:
     def is_shadowed(self, light) -> bool:
         return among(light, self.shadowed)
 
+    def casts_il_at(self, position: int) -> bool:
+        """Member `position` (of `lights`) casts IL. By position, not identity: lights=[L, L]
+        renders L twice, and the second is over max_il_lights=1 as an equal copy would be."""
+        return position < len(self.il_lights)
+
+    def is_shadowed_at(self, position: int) -> bool:
+        return position < len(self.shadowed)
+
     def traces(self, light) -> bool:
         """Its indirect shadows are traced: it casts IL and is shadowed."""
         return self.casts_il(light) and self.is_shadowed(light)
 
     def key(self) -> tuple:
         """Which lights are over which budget (a new warning when this changes)."""
-        return (tuple(id(x) for x in self.lights if not self.casts_il(x)),
-                tuple(id(x) for x in self.lights if not self.is_shadowed(x)))
+        return (tuple(id(x) for i, x in enumerate(self.lights) if not self.casts_il_at(i)),
+                tuple(id(x) for i, x in enumerate(self.lights) if not self.is_shadowed_at(i)))
 
     def message(self, settings) -> str | None:
         """What was done to the lights over the budget, one sentence per budget; None when
         every light is rendered in full."""
-        direct_only = [x for x in self.lights if not self.casts_il(x)]
-        unshadowed = [x for x in self.lights if not self.is_shadowed(x)]
+        direct_only = [x for i, x in enumerate(self.lights) if not self.casts_il_at(i)]
+        unshadowed = [x for i, x in enumerate(self.lights) if not self.is_shadowed_at(i)]
         n, parts = len(self.lights), []
         if direct_only:
             parts.append(f"max_il_lights={settings.max_il_lights}: {len(direct_only)} of {n} "
