@@ -40,11 +40,20 @@ def test_budget_counts_the_emissive_meshes_last_and_names_them():
     b = LightBudget.of(s, [sun, moon], EMISSIVE_MESHES)
     assert b.casts_il(moon) and not b.casts_il(EMISSIVE_MESHES)
     assert not b.is_shadowed(moon) and not b.is_shadowed(EMISSIVE_MESHES)
+    # beyond max_il_lights the emitters light nothing, so there is nothing of theirs to shadow:
+    # not counted shadowed, nor named unshadowed (the review of 2026-12-17 found "emissive
+    # meshes (their indirect light not shadowed)" said of emitters lighting nothing, and
+    # shadowed_lights counting them)
+    assert b.shadowed == (sun,)
     assert b.message(s) == (
         "max_il_lights=2: 1 of 3 lights are lit directly only (no indirect light): emissive "
-        "meshes (seen, lighting nothing); max_shadowed_lights=1: 2 of 3 lights are lit without "
-        "shadows (no shadow map, no indirect shadows): moon, emissive meshes (their indirect "
-        "light not shadowed)")
+        "meshes (seen, lighting nothing); max_shadowed_lights=1: 1 of 3 lights are lit without "
+        "shadows (no shadow map, no indirect shadows): moon")
+    s = RenderSettings(max_il_lights=1)
+    b = LightBudget.of(s, [sun], EMISSIVE_MESHES)
+    assert b.shadowed == (sun,) and not b.is_shadowed(EMISSIVE_MESHES)
+    assert b.message(s) == ("max_il_lights=1: 1 of 2 lights are lit directly only (no indirect "
+                            "light): emissive meshes (seen, lighting nothing)")
     s = RenderSettings(max_shadowed_lights=2)
     b = LightBudget.of(s, [sun, moon], EMISSIVE_MESHES)
     assert b.traces(moon) and b.casts_il(EMISSIVE_MESHES) and not b.traces(EMISSIVE_MESHES)
@@ -74,7 +83,8 @@ def test_emitters_over_the_il_budget_give_the_frame_without_emissive_il():
     np.testing.assert_array_equal(over.color, without.color)
     np.testing.assert_array_equal(over.buffers["indirect"], without.buffers["indirect"])
     assert over.stats["emissive_vpls"] == 0
-    assert (over.stats["lights"], over.stats["il_lights"]) == (2, 1)
+    # nothing of the emitters' is shadowed: they cast no IL and have no direct light
+    assert (over.stats["lights"], over.stats["il_lights"], over.stats["shadowed_lights"]) == (2, 1, 1)
     lamp = scene.materials[-1].emissive_radiance
     p = over.buffers["gbuffer.position"]
     seen = (p[..., 3] > 0) & (np.abs(p[..., 1] - (0.555 - 0.001)) < 1e-4)

@@ -48,6 +48,7 @@ class EmissiveMeshes:
     camera still sees their emission, the composite's) and `max_shadowed_lights` (beyond it
     their IL is gathered but its indirect shadows are not traced). It has no direct light."""
     name = "emissive meshes"
+    direct_light = False  # beyond max_il_lights nothing of theirs is left to shadow
     over_il_budget = "seen, lighting nothing"
     over_shadow_budget = "their indirect light not shadowed"
 

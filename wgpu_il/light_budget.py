@@ -28,6 +28,12 @@ def light_names(lights, note: str | None = None) -> str:
     return ", ".join(map(name, lights))
 
 
+def _has_direct_light(light) -> bool:
+    """A punctual light has direct light to shadow; a member saying `direct_light = False`
+    (emissive.EmissiveMeshes) has only the IL it casts."""
+    return getattr(light, "direct_light", True)
+
+
 @dataclass(frozen=True)
 class LightBudget:
     lights: tuple        # every light of the frame, in order (the emissive meshes last)
@@ -41,8 +47,12 @@ class LightBudget:
         same lights whether or not the scene also emits)."""
         lights = tuple(lights) + ((emissive,) if emissive is not None else ())
         il, shadowed = settings.max_il_lights, settings.max_shadowed_lights
-        return cls(lights, lights if il is None else lights[:il],
-                   lights if shadowed is None else lights[:shadowed])
+        il_lights = lights if il is None else lights[:il]
+        shadowed = lights if shadowed is None else lights[:shadowed]
+        # a member without direct light (the emissive meshes, last) beyond max_il_lights
+        # lights nothing: it has nothing to shadow, so it is neither shadowed nor unshadowed
+        return cls(lights, il_lights, tuple(
+            x for i, x in enumerate(shadowed) if i < len(il_lights) or _has_direct_light(x)))
 
     def casts_il(self, light) -> bool:
         return among(light, self.il_lights)
@@ -71,7 +81,8 @@ class LightBudget:
         """What was done to the lights over the budget, one sentence per budget; None when
         every light is rendered in full."""
         direct_only = [x for i, x in enumerate(self.lights) if not self.casts_il_at(i)]
-        unshadowed = [x for i, x in enumerate(self.lights) if not self.is_shadowed_at(i)]
+        unshadowed = [x for i, x in enumerate(self.lights) if not self.is_shadowed_at(i)
+                      and (self.casts_il_at(i) or _has_direct_light(x))]
         n, parts = len(self.lights), []
         if direct_only:
             parts.append(f"max_il_lights={settings.max_il_lights}: {len(direct_only)} of {n} "
