@@ -158,3 +158,24 @@ def test_emitters_without_area_are_no_member_of_the_budget():
         frame = Renderer(*SIZE, shadows="grid", max_shadowed_lights=1).render(scene, buffers=())
     assert (frame.stats["lights"], frame.stats["il_lights"], frame.stats["shadowed_lights"],
             frame.stats["emissive_vpls"]) == (1, 1, 1, 0)
+
+
+@pytest.mark.gpu
+def test_emitters_only_scene_whose_emitters_have_no_area_is_warned_of():
+    """A scene with no light but emitters of no area renders unlit (nothing lights it, nothing
+    is seen): said in one warning, as the same scene with emissive_vpls=0 is (the review of
+    2026-12-17 found it rendered black without a word)."""
+    from wgpu_il import Renderer
+    from wgpu_il.scenes.builtins import make_cornell_lamp
+
+    scene = make_cornell_lamp()
+    lamp = next(i for i, mesh in enumerate(scene.meshes)
+                if scene.materials[mesh.material].emits)
+    scene.meshes[lamp].transform = np.diag([0.0, 0.0, 0.0, 1.0])
+    with pytest.warns(UserWarning, match=r"^scene 'cornell_lamp' has no light, and its emitting "
+                                         r"meshes have no area: nothing lights it$"):
+        frame = Renderer(*SIZE).render(scene, buffers=())
+    assert frame.stats["lights"] == 0 and frame.color.max() == 0
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # the listing does not warn
+        Renderer(*SIZE).buffer_names(scene)

@@ -56,6 +56,13 @@ class LightPlan:
         # the emissive meshes: the budget's last light (emissive.EmissiveMeshes); UNLIT, the
         # zero light of an emitters-only scene, is no member (it lights nothing to budget)
         wanted = EmissiveLight.wanted(settings, scene) and emitters_have_area(scene)
+        if len(lights) == 1 and lights[0] is UNLIT and EmissiveLight.wanted(settings, scene) \
+                and not wanted:
+            # lit by its emitters alone, which have no area: not a frame of the emitters' light
+            # (as unlit_lights warns when il="off" or emissive_vpls=0 leave them dark);
+            # stacklevel 4: the caller of render() or frames()
+            warnings.warn(f"scene {scene.name!r} has no light, and its emitting meshes have no "
+                          "area: nothing lights it", stacklevel=4)
         budget = LightBudget.of(settings, [each for each in lights if each is not UNLIT],
                                 EMISSIVE_MESHES if wanted else None)
         return cls(tuple(lights), tuple(light_kind(each) for each in lights), budget,
