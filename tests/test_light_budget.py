@@ -243,3 +243,28 @@ def test_the_same_light_object_twice_is_two_members_of_the_budget():
             assert same.stats[stat] == twin.stats[stat], (budget, stat)
         assert (same.stats["il_lights"], same.stats["shadowed_lights"]) == (
             (1, 2) if "max_il_lights" in budget else (2, 1))
+
+
+def test_view_members_follow_the_lights_by_position():
+    """Each light view's budget member: a point light's six faces one member, the same point
+    light object twice two members, UNLIT none (no GPU: views as light_views makes them)."""
+    from types import SimpleNamespace
+
+    from wgpu_il.emissive import UNLIT
+    from wgpu_il.frame_plan import LightPlan
+    from wgpu_il.light_budget import LightBudget
+    from wgpu_il.scene import PointLight
+    from wgpu_il.settings import RenderSettings
+
+    point, spot = PointLight(position=[0, 1, 0], intensity=1.0), SimpleNamespace(name="spot")
+
+    def views_of(lights):
+        return [(light, None, SimpleNamespace(face=face), b"")
+                for light in lights for face in (range(6) if light is point else (-1,))]
+
+    budget = LightBudget.of(RenderSettings(max_il_lights=1), [point, point, spot])
+    plan = LightPlan((point, point, spot), (None,) * 3, budget, False)
+    assert plan.view_members(views_of([point, point, spot])) == [0] * 6 + [1] * 6 + [2]
+    assert plan.light_stats(views_of([point, point, spot]))[3] == 6  # the first point's faces
+    alone = LightPlan((UNLIT,), (None,), LightBudget.of(RenderSettings(), []), False)
+    assert alone.view_members(views_of([UNLIT])) == [None]
