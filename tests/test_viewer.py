@@ -622,3 +622,42 @@ def test_notebook_viewer_without_jupyter_rfb_is_one_line(monkeypatch):
     with pytest.raises(WgpuIlError, match=r"jupyter_rfb.*wgpu_il\[notebook\]") as info:
         jupyter_canvas_class()
     assert "\n" not in str(info.value)
+
+
+def test_settings_panel_shows_a_default_of_none_as_the_default():
+    """emissive_shadow_scale's default None (shadow_scale's resolution) has choices 1, ½, ¼: the
+    panel's combo shows it as the default, and picking a scale sets it (the review of
+    2026-12-17 found the combo showing "1", the resolution of 16× the segments, for None).
+    A stand-in imgui records what the panel shows."""
+    from types import SimpleNamespace
+
+    from wgpu_il.settings import RenderSettings
+    from wgpu_il.viewer.hud import _panel_settings
+
+    class Imgui:
+        def __init__(self, pick=None):
+            self.shown, self.pick = {}, pick
+
+        def combo(self, name, i, labels):
+            self.shown[name] = labels[i]
+            if name == "emissive_shadow_scale" and self.pick is not None:
+                return True, labels.index(self.pick)
+            return False, i
+
+        def __getattr__(self, widget):  # every other widget: left as it is
+            return lambda name, value=None, *rest: (False, value)
+
+    def panel(settings, pick=None):
+        chosen = {}
+        viewer = SimpleNamespace(renderer=SimpleNamespace(settings=settings, grid_size=lambda: 32),
+                                 set_setting=lambda name, value: chosen.update({name: value}))
+        imgui = Imgui(pick)
+        _panel_settings(viewer, imgui)
+        return imgui.shown["emissive_shadow_scale"], chosen
+
+    shown, chosen = panel(RenderSettings())
+    assert shown.startswith("default") and chosen == {}
+    assert panel(RenderSettings(), pick="0.5")[1] == {"emissive_shadow_scale": 0.5}
+    assert panel(RenderSettings(emissive_shadow_scale=1.0)) == ("1", {})
+    assert panel(RenderSettings(emissive_shadow_scale=1.0), pick=shown)[1] == {
+        "emissive_shadow_scale": None}

@@ -172,7 +172,12 @@ def _panel_settings(viewer, imgui):
         choices = setting_choices(name)
         new = value
         if choices:
-            labels = [f"{c:g}" if isinstance(c, float) else str(c) for c in choices]
+            if field.default is None:
+                # None is a value too: the setting's own default (emissive_shadow_scale:
+                # shadow_scale's resolution), not the first choice
+                choices = (None, *choices)
+            labels = ["default" if c is None else f"{c:g}" if isinstance(c, float) else str(c)
+                      for c in choices]
             i = choices.index(value) if value in choices else 0
             changed, i = imgui.combo(name, i, labels)
             new = choices[i] if changed else value
