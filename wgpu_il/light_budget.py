@@ -38,7 +38,7 @@ def _has_direct_light(light) -> bool:
 class LightBudget:
     lights: tuple        # every light of the frame, in order (the emissive meshes last)
     il_lights: tuple     # the first max_il_lights of them
-    shadowed: tuple      # the first max_shadowed_lights of them
+    shadowed: tuple      # the first max_shadowed_lights of them (those with something to shadow)
 
     @classmethod
     def of(cls, settings, lights, emissive=None) -> LightBudget:
@@ -55,6 +55,8 @@ class LightBudget:
             x for i, x in enumerate(shadowed) if i < len(il_lights) or _has_direct_light(x)))
 
     def casts_il(self, light) -> bool:
+        """`light` (by identity: a member the frame has once, as the emissive meshes) casts IL;
+        a light view's member is decided by position (`casts_il_at`)."""
         return among(light, self.il_lights)
 
     def is_shadowed(self, light) -> bool:
