@@ -40,11 +40,20 @@ def test_budget_counts_the_emissive_meshes_last_and_names_them():
     b = LightBudget.of(s, [sun, moon], EMISSIVE_MESHES)
     assert b.casts_il(moon) and not b.casts_il(EMISSIVE_MESHES)
     assert not b.is_shadowed(moon) and not b.is_shadowed(EMISSIVE_MESHES)
+    # beyond max_il_lights the emitters light nothing, so there is nothing of theirs to shadow:
+    # not counted shadowed, nor named unshadowed (the review of 2026-12-17 found "emissive
+    # meshes (their indirect light not shadowed)" said of emitters lighting nothing, and
+    # shadowed_lights counting them)
+    assert b.shadowed == (sun,)
     assert b.message(s) == (
         "max_il_lights=2: 1 of 3 lights are lit directly only (no indirect light): emissive "
-        "meshes (seen, lighting nothing); max_shadowed_lights=1: 2 of 3 lights are lit without "
-        "shadows (no shadow map, no indirect shadows): moon, emissive meshes (their indirect "
-        "light not shadowed)")
+        "meshes (seen, lighting nothing); max_shadowed_lights=1: 1 of 3 lights are lit without "
+        "shadows (no shadow map, no indirect shadows): moon")
+    s = RenderSettings(max_il_lights=1)
+    b = LightBudget.of(s, [sun], EMISSIVE_MESHES)
+    assert b.shadowed == (sun,) and not b.is_shadowed(EMISSIVE_MESHES)
+    assert b.message(s) == ("max_il_lights=1: 1 of 2 lights are lit directly only (no indirect "
+                            "light): emissive meshes (seen, lighting nothing)")
     s = RenderSettings(max_shadowed_lights=2)
     b = LightBudget.of(s, [sun, moon], EMISSIVE_MESHES)
     assert b.traces(moon) and b.casts_il(EMISSIVE_MESHES) and not b.traces(EMISSIVE_MESHES)
@@ -74,7 +83,8 @@ def test_emitters_over_the_il_budget_give_the_frame_without_emissive_il():
     np.testing.assert_array_equal(over.color, without.color)
     np.testing.assert_array_equal(over.buffers["indirect"], without.buffers["indirect"])
     assert over.stats["emissive_vpls"] == 0
-    assert (over.stats["lights"], over.stats["il_lights"]) == (2, 1)
+    # nothing of the emitters' is shadowed: they cast no IL and have no direct light
+    assert (over.stats["lights"], over.stats["il_lights"], over.stats["shadowed_lights"]) == (2, 1, 1)
     lamp = scene.materials[-1].emissive_radiance
     p = over.buffers["gbuffer.position"]
     seen = (p[..., 3] > 0) & (np.abs(p[..., 1] - (0.555 - 0.001)) < 1e-4)
@@ -148,3 +158,24 @@ def test_emitters_without_area_are_no_member_of_the_budget():
         frame = Renderer(*SIZE, shadows="grid", max_shadowed_lights=1).render(scene, buffers=())
     assert (frame.stats["lights"], frame.stats["il_lights"], frame.stats["shadowed_lights"],
             frame.stats["emissive_vpls"]) == (1, 1, 1, 0)
+
+
+@pytest.mark.gpu
+def test_emitters_only_scene_whose_emitters_have_no_area_is_warned_of():
+    """A scene with no light but emitters of no area renders unlit (nothing lights it, nothing
+    is seen): said in one warning, as the same scene with emissive_vpls=0 is (the review of
+    2026-12-17 found it rendered black without a word)."""
+    from wgpu_il import Renderer
+    from wgpu_il.scenes.builtins import make_cornell_lamp
+
+    scene = make_cornell_lamp()
+    lamp = next(i for i, mesh in enumerate(scene.meshes)
+                if scene.materials[mesh.material].emits)
+    scene.meshes[lamp].transform = np.diag([0.0, 0.0, 0.0, 1.0])
+    with pytest.warns(UserWarning, match=r"^scene 'cornell_lamp' has no light, and its emitting "
+                                         r"meshes have no area: nothing lights it$"):
+        frame = Renderer(*SIZE).render(scene, buffers=())
+    assert frame.stats["lights"] == 0 and frame.color.max() == 0
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # the listing does not warn
+        Renderer(*SIZE).buffer_names(scene)

@@ -28,11 +28,17 @@ def light_names(lights, note: str | None = None) -> str:
     return ", ".join(map(name, lights))
 
 
+def _has_direct_light(light) -> bool:
+    """A punctual light has direct light to shadow; a member saying `direct_light = False`
+    (emissive.EmissiveMeshes) has only the IL it casts."""
+    return getattr(light, "direct_light", True)
+
+
 @dataclass(frozen=True)
 class LightBudget:
     lights: tuple        # every light of the frame, in order (the emissive meshes last)
     il_lights: tuple     # the first max_il_lights of them
-    shadowed: tuple      # the first max_shadowed_lights of them
+    shadowed: tuple      # the first max_shadowed_lights of them (those with something to shadow)
 
     @classmethod
     def of(cls, settings, lights, emissive=None) -> LightBudget:
@@ -41,14 +47,28 @@ class LightBudget:
         same lights whether or not the scene also emits)."""
         lights = tuple(lights) + ((emissive,) if emissive is not None else ())
         il, shadowed = settings.max_il_lights, settings.max_shadowed_lights
-        return cls(lights, lights if il is None else lights[:il],
-                   lights if shadowed is None else lights[:shadowed])
+        il_lights = lights if il is None else lights[:il]
+        shadowed = lights if shadowed is None else lights[:shadowed]
+        # a member without direct light (the emissive meshes, last) beyond max_il_lights
+        # lights nothing: it has nothing to shadow, so it is neither shadowed nor unshadowed
+        return cls(lights, il_lights, tuple(
+            x for i, x in enumerate(shadowed) if i < len(il_lights) or _has_direct_light(x)))
 
     def casts_il(self, light) -> bool:
+        """`light` (by identity: a member the frame has once, as the emissive meshes) casts IL;
+        a light view's member is decided by position (`casts_il_at`)."""
         return among(light, self.il_lights)
 
     def is_shadowed(self, light) -> bool:
         return among(light, self.shadowed)
+
+    def casts_il_at(self, position: int) -> bool:
+        """Member `position` (of `lights`) casts IL. By position, not identity: lights=[L, L]
+        renders L twice, and the second is over max_il_lights=1 as an equal copy would be."""
+        return position < len(self.il_lights)
+
+    def is_shadowed_at(self, position: int) -> bool:
+        return position < len(self.shadowed)
 
     def traces(self, light) -> bool:
         """Its indirect shadows are traced: it casts IL and is shadowed."""
@@ -56,14 +76,15 @@ class LightBudget:
 
     def key(self) -> tuple:
         """Which lights are over which budget (a new warning when this changes)."""
-        return (tuple(id(x) for x in self.lights if not self.casts_il(x)),
-                tuple(id(x) for x in self.lights if not self.is_shadowed(x)))
+        return (tuple(id(x) for i, x in enumerate(self.lights) if not self.casts_il_at(i)),
+                tuple(id(x) for i, x in enumerate(self.lights) if not self.is_shadowed_at(i)))
 
     def message(self, settings) -> str | None:
         """What was done to the lights over the budget, one sentence per budget; None when
         every light is rendered in full."""
-        direct_only = [x for x in self.lights if not self.casts_il(x)]
-        unshadowed = [x for x in self.lights if not self.is_shadowed(x)]
+        direct_only = [x for i, x in enumerate(self.lights) if not self.casts_il_at(i)]
+        unshadowed = [x for i, x in enumerate(self.lights) if not self.is_shadowed_at(i)
+                      and (self.casts_il_at(i) or _has_direct_light(x))]
         n, parts = len(self.lights), []
         if direct_only:
             parts.append(f"max_il_lights={settings.max_il_lights}: {len(direct_only)} of {n} "
