@@ -315,3 +315,31 @@ def test_driver_loop_limit_is_detected():
         assert not r["structure_complete"][0], "lavapipe's loop limit went unnoticed"
     else:
         assert r["structure_complete"][0]
+
+
+def test_auto_shadows_report_each_frames_own_choice_with_frames_in_flight(monkeypatch):
+    """With 3 frames in flight, a frame's shadow_structure and its why are that frame's, not
+    the latest frame's: the blocker count falls under the threshold after frame 1 (the box's
+    two blocks leave), so frames 0-1 trace the BVH and frames 2-3 the grid."""
+    from wgpu_il import Renderer
+    from wgpu_il.passes.structures import bvh
+    from wgpu_il.scenes.builtins import make_cornell
+
+    monkeypatch.setattr(bvh, "AUTO_BVH_MIN_TRIANGLES", 30)
+    monkeypatch.setattr(bvh, "AUTO_BVH_MIN_TRIANGLES_CPU", 30)
+    scene = make_cornell()
+    full, walls = list(scene.meshes), [m for m in scene.meshes if len(m.indices) <= 2]
+    assert sum(len(m.indices) for m in walls) < 30 <= sum(len(m.indices) for m in full)
+
+    def requests():
+        for i in range(4):
+            scene.meshes = full if i < 2 else walls
+            yield None
+
+    r = Renderer(32, 24, rsm_size=16, kernel=3, vpl_level=0, shadows="auto", shadow_scale=0.5)
+    frames = list(r.frames(scene, requests(), depth=3, buffers=()))
+    counts = [sum(len(m.indices) for m in meshes) for meshes in (full, full, walls, walls)]
+    for frame, count in zip(frames, counts):
+        print(frame.stats["shadow_structure"], frame.stats["shadow_structure_why"])
+        assert frame.stats["shadow_structure"] == ("bvh" if count >= 30 else "grid")
+        assert f"{count} blocker triangles" in frame.stats["shadow_structure_why"]

@@ -308,7 +308,7 @@ class Renderer:
         stats.update(structure.stats_over_views(self.frame_structures(ctx)))
         if is_alias(self.settings.shadows):  # "auto": which structure it picked, and why
             stats.update(shadow_structure=s.shadows,  # the frame's own (frames in flight)
-                         shadow_structure_why=self._shadow_choice_why)
+                         shadow_structure_why=ctx.shadow_structure_why)
         return stats
 
     def frame_structures(self, ctx) -> list:
@@ -453,7 +453,8 @@ class Renderer:
             camera_view=camera_view, light_view=light_view,
             frame_group=self._frame_bind_group(), scene=scene, gpu_scene=gpu_scene, light=light,
             light_kind=kind, projection=views[0][2], structure=structure,
-            vpls=self.vpl_source(), light_count=len(views), uniform_mark=uniforms.mark())
+            vpls=self.vpl_source(), light_count=len(views), uniform_mark=uniforms.mark(),
+            shadow_structure_why=self._shadow_choice_why)
         if direct_traced_on(s):
             # one BVH instance: the indirect shadows' own when shadows="bvh" (one build a frame)
             ctx.direct_bvh = self.structure_for("bvh")
