@@ -27,6 +27,13 @@ step() {  # step SECONDS COMMAND...: run with a cap (cut to the deadline), log h
 }
 $PY -m wgpu_il info 2>&1 | head -4 | tee -a "$LOG"
 nvidia-smi --query-gpu=name,clocks.sm,clocks.max.sm,temperature.gpu --format=csv 2>&1 | tee -a "$LOG"
+# shared compute passes (frame_encoder.py) against separate ones: if the frames differ here,
+# every step runs separate passes (WGPU_IL_SEPARATE_PASSES=1) rather than measure a wrong frame
+echo "=== shared compute passes check" | tee -a "$LOG"
+if ! timeout 90 $PY benchmarks/shared_passes_check.py 2>&1 | cut -c1-900 | tee -a "$LOG"; then
+  export WGPU_IL_SEPARATE_PASSES=1
+  echo "=== shared compute passes failed: every step below runs separate passes" | tee -a "$LOG"
+fi
 case "$PART" in
 all)
   # every part, most wanted first, inside DEADLINE seconds; results in OUTDIR/results.tar.gz
@@ -43,6 +50,10 @@ all)
       --sizes 1280x1024 --il hybrid --shadows auto,off --set far_shadow_stride=4,8,1 --frames 20 \
       --warmup 3 --pipelined 0 --out "$OUT/issue13-default.json"
   fi
+  # frame_encoder.py: the same frames with one compute pass per pass (CPU ms, per-pass GPU ms)
+  step 40 env WGPU_IL_SEPARATE_PASSES=1 $B cornell --sizes 1280x1024 --il hybrid \
+    --shadows off,grid --frames 15 --warmup 3 --pipelined 300 --depth 3 \
+    --out "$OUT/separate-passes.json"
   step 60 $PY benchmarks/viewer_present.py --size 1280x1024 --frames 300 --shadows off,grid \
     --out "$OUT/viewer-present.json"
   step 60 $B cornell atrium@1M --sizes 1280x1024 --il kernel --shadows bvh \

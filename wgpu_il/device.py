@@ -23,8 +23,9 @@ ADAPTER_INDEX_ENV = "WGPU_IL_ADAPTER_INDEX"
 BACKEND_ENV = "WGPU_IL_BACKEND"
 
 #: Features used when the adapter has them. Timestamps give per-pass GPU times; without them
-#: Frame.timings is empty. float32-filterable lets the viewer sample rgba32float debug views.
-OPTIONAL_FEATURES = ("timestamp-query", "float32-filterable")
+#: Frame.timings is empty. Timestamps inside passes let a frame's compute passes share one
+#: (frame_encoder.py). float32-filterable lets the viewer sample rgba32float debug views.
+OPTIONAL_FEATURES = ("timestamp-query", "timestamp-query-inside-passes", "float32-filterable")
 
 #: Limits we take at the adapter's maximum rather than WebGPU's defaults: the G-buffer and the
 #: RSM write three rgba32float targets (48 bytes/sample, default limit 32); node pools and

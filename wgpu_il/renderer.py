@@ -17,6 +17,7 @@ from .emissive import EmissiveLight
 from .errors import PoolOverflowError, SceneError, SettingsError
 from .frame import Frame, frame_stats  # Frame: wgpu_il.renderer.Frame, as before frame.py
 from .frame_counters import frame_counters, read_counter_stats
+from .frame_encoder import FrameEncoder, merges_compute_passes
 from .frame_plan import BudgetWarning, LightPlan, requested_lights
 from .frame_sizes import frame_sizes
 from .gpu_scene import CAMERA_VIEW, LIGHT_VIEW, GpuScene, material_layout
@@ -119,6 +120,7 @@ class Renderer:
         self._view_groups_cache = None  # (uniforms generation, CAMERA_VIEW group, LIGHT_VIEW group)
         self.textures = Textures(d)
         self.timer = g.GpuTimer(self.gpu)
+        self._merge = merges_compute_passes(self.gpu, self.timer)
         self._pass_cache: dict[tuple, object] = {}  # (class, key(settings), light kind) → pass
         self._active = None  # (settings, light kind, [passes]) of the last resolve
         self._structures: dict[str, object] = {}  # shadows mode → ShadowStructure
@@ -281,8 +283,7 @@ class Renderer:
                 st = traces[0].read_stats()
                 if all([each.check(st) for each in traces]):  # each its own words and VPLs
                     break
-            encoder = self.device.create_command_encoder(label="frame (rebuilt)")
-            self._record_frame(encoder, ctx)
+            encoder = self.encode_frame(ctx, label="frame (rebuilt)")
             self.device.queue.submit([encoder.finish()])
         else:
             raise PoolOverflowError(f"indirect shadows still incomplete after "
@@ -490,8 +491,9 @@ class Renderer:
         return self._sizes_cache[1]
 
     def encode_frame(self, ctx, label: str = "frame"):
-        """A command encoder with the frame recorded (not finished)."""
-        encoder = self.device.create_command_encoder(label=label)
+        """A command encoder with the frame recorded (not finished): its consecutive compute
+        passes share one where the per-pass timestamps allow (frame_encoder.py)."""
+        encoder = FrameEncoder(self.device.create_command_encoder(label=label), self._merge)
         self._record_frame(encoder, ctx)
         return encoder
 

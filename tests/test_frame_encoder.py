@@ -1,0 +1,118 @@
+"""frame_encoder.py: a frame's consecutive compute passes share one WebGPU compute pass, with each
+pass's own timestamps written inside it. The frame is bit for bit the frame of separate passes,
+Frame.timings names the same passes, and any other encoder command ends the shared pass."""
+
+import numpy as np
+import pytest
+
+
+class FakePass:
+    def __init__(self, log, name):
+        self.log, self.name = log, name
+
+    def __getattr__(self, command):
+        return lambda *args: self.log.append((self.name, command, *args))
+
+
+class FakeEncoder:
+    def __init__(self):
+        self.log, self.passes = [], 0
+
+    def begin_compute_pass(self, label="", timestamp_writes=None):
+        self.passes += 1
+        self.log.append(("encoder", "begin_compute_pass", label, timestamp_writes))
+        return FakePass(self.log, f"pass{self.passes}")
+
+    def copy_buffer_to_buffer(self, *args):
+        self.log.append(("encoder", "copy_buffer_to_buffer"))
+
+    def finish(self):
+        self.log.append(("encoder", "finish"))
+        return "command buffer"
+
+
+def writes(i):
+    return {"query_set": "qs", "beginning_of_pass_write_index": 2 * i,
+            "end_of_pass_write_index": 2 * i + 1}
+
+
+def record(encoder, names, first=0):
+    for i, name in enumerate(names, first):
+        cp = encoder.begin_compute_pass(label=name, timestamp_writes=writes(i))
+        cp.set_pipeline(f"{name} pipeline")
+        cp.dispatch_workgroups(4, 2, 1)
+        cp.end()
+
+
+def test_consecutive_passes_share_one_and_other_commands_end_it(monkeypatch):
+    from wgpu_il import frame_encoder
+
+    raw = FakeEncoder()
+    monkeypatch.setattr(frame_encoder, "write_timestamp",
+                        lambda cp, qs, index: raw.log.append((cp.name, "timestamp", index)))
+    encoder = frame_encoder.FrameEncoder(raw, merge=True)
+    record(encoder, ["a", "b"])
+    encoder.copy_buffer_to_buffer("x", 0, "y", 0, 16)  # ends the shared pass first
+    record(encoder, ["c"], first=2)
+    assert encoder.finish() == "command buffer"
+    assert encoder.compute_passes == raw.passes == 2
+    commands = [entry[:3] for entry in raw.log]
+    assert commands == [
+        ("encoder", "begin_compute_pass", "compute"),
+        ("pass1", "push_debug_group", "a"), ("pass1", "timestamp", 0),
+        ("pass1", "set_pipeline", "a pipeline"), ("pass1", "dispatch_workgroups", 4),
+        ("pass1", "timestamp", 1), ("pass1", "pop_debug_group"),
+        ("pass1", "push_debug_group", "b"), ("pass1", "timestamp", 2),
+        ("pass1", "set_pipeline", "b pipeline"), ("pass1", "dispatch_workgroups", 4),
+        ("pass1", "timestamp", 3), ("pass1", "pop_debug_group"),
+        ("pass1", "end"),
+        ("encoder", "copy_buffer_to_buffer"),
+        ("encoder", "begin_compute_pass", "compute"),
+        ("pass2", "push_debug_group", "c"), ("pass2", "timestamp", 4),
+        ("pass2", "set_pipeline", "c pipeline"), ("pass2", "dispatch_workgroups", 4),
+        ("pass2", "timestamp", 5), ("pass2", "pop_debug_group"),
+        ("pass2", "end"),
+        ("encoder", "finish")]
+
+    # merge off: every pass its own, with its timestamps at the pass's boundaries
+    raw = FakeEncoder()
+    encoder = frame_encoder.FrameEncoder(raw, merge=False)
+    record(encoder, ["a", "b"])
+    encoder.finish()
+    assert raw.passes == 2
+    assert [e[3] for e in raw.log if e[1] == "begin_compute_pass"] == [writes(0), writes(1)]
+
+
+@pytest.mark.parametrize("shadows", ["off", "grid"])
+def test_shared_compute_passes_render_the_same_frame(shadows):
+    """The default gather plus the second bounce (the most compute passes a frame records),
+    with separate and shared compute passes: the same pixels and buffers bit for bit, the same
+    timed passes, and fewer real compute passes."""
+    from wgpu_il import Renderer
+    from wgpu_il.scenes.builtins import make_cornell
+
+    scene = make_cornell()
+    r = Renderer(48, 40, rsm_size=32, kernel=5, shadows=shadows, bounces=2, bounce2_grid=8)
+    buffers = ["direct", "il.upsampled", "bounce2.lowres", "indirect"]
+    if shadows != "off":
+        buffers.append("shadow.blocked_lowres")
+    frames, real = {}, {}
+    for merge in (False, True):
+        r._merge = merge
+        frames[merge] = r.render(scene, buffers=buffers)
+        ctx, _ = r.begin_frame(scene)
+        encoder = r.encode_frame(ctx)
+        r.device.queue.submit([encoder.finish()])
+        real[merge] = encoder.compute_passes
+    separate, shared = frames[False], frames[True]
+    np.testing.assert_array_equal(shared.color, separate.color)
+    for name in buffers:
+        np.testing.assert_array_equal(shared.buffers[name], separate.buffers[name])
+    if r.timer.enabled:
+        assert list(shared.timings) == list(separate.timings)
+        passes = {k: v for k, v in shared.timings.items() if k != "frame"}
+        assert all(np.isfinite(v) and v >= 0 for v in passes.values())
+        # the passes run one after another inside the shared pass: their sum is the frame's
+        assert sum(passes.values()) <= shared.timings["frame"] * 1.001 + 1e-3
+    print(f"shadows={shadows}: {real[False]} compute passes separate, {real[True]} shared")
+    assert real[True] < real[False] // 2

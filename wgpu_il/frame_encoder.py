@@ -1,0 +1,101 @@
+"""A frame's command encoder that runs consecutive compute passes inside one WebGPU compute pass.
+
+Every Pass records as if it had a compute pass of its own (`begin_compute_pass(label=...,
+timestamp_writes=...)`, its dispatches, `end()`). FrameEncoder turns a run of those into one
+real compute pass: the first begins it, the others continue it, and anything else asked of the
+encoder (a render pass, a copy, a resolve, finish) ends it first. Each pass keeps its own two
+timestamps, written inside the shared pass at the same query indices (the device feature
+`timestamp-query-inside-passes`), so Frame.timings names the same passes with the same meaning:
+a timestamp after a pass's dispatches, before the next's.
+
+Why: beginning and ending a compute pass that writes timestamps cost 41 µs of Python and
+wgpu-native recording on lavapipe (this repository's CI host); a dispatch in an open pass with its
+two timestamps 22 µs (10 one-workgroup dispatches, medians of 300 recordings). The default frame
+records 10-14 compute passes: ~0.25 ms of its ~1.4 ms CPU recording (issue 14's target: 0.7 ms).
+WebGPU orders the dispatches of one compute pass as it orders separate passes (each dispatch is
+its own usage scope), so the frame is bit for bit the same (tests/test_frame_encoder.py).
+
+Without timestamps inside passes but with pass timestamps (an adapter lacking the feature), each
+pass keeps a real compute pass of its own, as before. WGPU_IL_SEPARATE_PASSES=1 forces that too
+(to compare, or to give a GPU capture one pass per Pass).
+"""
+
+from __future__ import annotations
+
+import os
+
+from wgpu.backends.wgpu_native.extras import write_timestamp
+
+SEPARATE_PASSES = os.environ.get("WGPU_IL_SEPARATE_PASSES", "") not in ("", "0")
+
+
+def merges_compute_passes(gpu, timer) -> bool:
+    """Whether a frame's compute passes can share one pass with the per-pass timestamps kept."""
+    if SEPARATE_PASSES:
+        return False
+    return not timer.enabled or "timestamp-query-inside-passes" in gpu.features
+
+
+class FrameEncoder:
+    """`encoder` (a GPUCommandEncoder) with consecutive compute passes merged into one (`merge`).
+    Every attribute but begin_compute_pass is the encoder's, after the shared pass is ended."""
+
+    def __init__(self, encoder, merge: bool):
+        self.encoder = encoder
+        self.merge = merge
+        self._open = None  # the shared compute pass, while one is open
+        self.compute_passes = 0  # real compute passes begun (tests, benchmarks)
+
+    def begin_compute_pass(self, label: str = "", timestamp_writes=None):
+        if not self.merge:
+            self.compute_passes += 1
+            return self.encoder.begin_compute_pass(label=label, timestamp_writes=timestamp_writes)
+        if self._open is None:
+            self.compute_passes += 1
+            self._open = self.encoder.begin_compute_pass(label="compute" if label else "")
+        return PassInSharedCompute(self._open, label, timestamp_writes)
+
+    def end_compute(self):
+        """End the shared compute pass, if one is open (before any other encoder command)."""
+        if self._open is not None:
+            self._open.end()
+            self._open = None
+
+    def __getattr__(self, name):
+        # only for names this class lacks: the encoder's own commands
+        self.end_compute()
+        return getattr(self.encoder, name)
+
+
+class PassInSharedCompute:
+    """One Pass's share of the shared compute pass: its commands go to the shared pass, its
+    timestamps are written around them, its label is a debug group."""
+
+    __slots__ = ("_pass", "_label", "_timestamps")
+
+    def __init__(self, shared, label: str, timestamp_writes):
+        self._pass, self._label, self._timestamps = shared, label, timestamp_writes
+        if label:
+            shared.push_debug_group(label)
+        if timestamp_writes:
+            write_timestamp(shared, timestamp_writes["query_set"],
+                            timestamp_writes["beginning_of_pass_write_index"])
+
+    def set_pipeline(self, pipeline):
+        self._pass.set_pipeline(pipeline)
+
+    def set_bind_group(self, index, bind_group, *offsets):
+        self._pass.set_bind_group(index, bind_group, *offsets)
+
+    def dispatch_workgroups(self, x, y=1, z=1):
+        self._pass.dispatch_workgroups(x, y, z)
+
+    def dispatch_workgroups_indirect(self, buffer, offset):
+        self._pass.dispatch_workgroups_indirect(buffer, offset)
+
+    def end(self):
+        if self._timestamps:
+            write_timestamp(self._pass, self._timestamps["query_set"],
+                            self._timestamps["end_of_pass_write_index"])
+        if self._label:
+            self._pass.pop_debug_group()
