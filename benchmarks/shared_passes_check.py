@@ -30,7 +30,7 @@ def main(argv=None) -> int:
         r = Renderer(width, height, shadows=shadows)
         frames, timings = {}, {}
         for merge in (False, True):
-            r._merge = merge
+            r.shared_compute_passes = merge
             runs = [r.render(scene, buffers=["direct", "indirect"]) for _ in range(a.frames + 1)][1:]
             frames[merge] = runs[-1]
             timings[merge] = {k: statistics.median(f.timings[k] for f in runs)

@@ -98,7 +98,7 @@ def test_shared_compute_passes_render_the_same_frame(shadows):
         buffers.append("shadow.blocked_lowres")
     frames, real = {}, {}
     for merge in (False, True):
-        r._merge = merge
+        r.shared_compute_passes = merge
         frames[merge] = r.render(scene, buffers=buffers)
         ctx, _ = r.begin_frame(scene)
         encoder = r.encode_frame(ctx)

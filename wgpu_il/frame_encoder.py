@@ -11,7 +11,9 @@ a timestamp after a pass's dispatches, before the next's.
 Why: beginning and ending a compute pass that writes timestamps cost 41 µs of Python and
 wgpu-native recording on lavapipe (this repository's CI host); a dispatch in an open pass with its
 two timestamps 22 µs (10 one-workgroup dispatches, medians of 300 recordings). The default frame
-records 10-14 compute passes: ~0.25 ms of its ~1.4 ms CPU recording (issue 14's target: 0.7 ms).
+records 14-17 compute passes and now begins 3-4: encode_frame + finish fell 1.12 → 0.97 ms
+without shadows and 1.25 → 1.06 ms with grid shadows (cornell 16×16, interleaved medians;
+issue 14's target for a frame's CPU: 0.7 ms).
 WebGPU orders the dispatches of one compute pass as it orders separate passes (each dispatch is
 its own usage scope), so the frame is bit for bit the same (tests/test_frame_encoder.py).
 

@@ -120,7 +120,7 @@ class Renderer:
         self._view_groups_cache = None  # (uniforms generation, CAMERA_VIEW group, LIGHT_VIEW group)
         self.textures = Textures(d)
         self.timer = g.GpuTimer(self.gpu)
-        self._merge = merges_compute_passes(self.gpu, self.timer)
+        self.shared_compute_passes = merges_compute_passes(self.gpu, self.timer)
         self._pass_cache: dict[tuple, object] = {}  # (class, key(settings), light kind) → pass
         self._active = None  # (settings, light kind, [passes]) of the last resolve
         self._structures: dict[str, object] = {}  # shadows mode → ShadowStructure
@@ -493,7 +493,7 @@ class Renderer:
     def encode_frame(self, ctx, label: str = "frame"):
         """A command encoder with the frame recorded (not finished): its consecutive compute
         passes share one where the per-pass timestamps allow (frame_encoder.py)."""
-        encoder = FrameEncoder(self.device.create_command_encoder(label=label), self._merge)
+        encoder = FrameEncoder(self.device.create_command_encoder(label=label), self.shared_compute_passes)
         self._record_frame(encoder, ctx)
         return encoder
 

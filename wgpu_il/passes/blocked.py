@@ -112,7 +112,7 @@ class BlockedLightPass(Pass):
             FAR_SIZE=far_size, CLUSTER=cluster, FAR_TRACE_STRIDE=stride,
             FAR_IMPORTANCE=FAR_IMPORTANCE, OWN_STATS=self.own_stats)
         self.il_params, self.params = Packed(), Packed()
-        self.stats = d.create_buffer(label="blocked stats", size=48, usage=wgpu.BufferUsage.STORAGE
+        self.stats = d.create_buffer(label="blocked stats", size=BLOCKED_STATS_BYTES, usage=wgpu.BufferUsage.STORAGE
                                      | wgpu.BufferUsage.COPY_SRC | wgpu.BufferUsage.COPY_DST)
         self.storage_limit = gpu.limit("max-storage-buffer-binding-size")
         self.chunk = VPL_CHUNK

@@ -60,7 +60,7 @@ class DirectTracedPass(Pass):
             includes={"light": light_kind.shader, "structure": BvhStructure.trace_shader},
             WORKGROUP=WORKGROUP, LIST_CHUNK=LIST_CHUNK, EPS_T=EPS_T)["main"]
         self.params = Packed()
-        self.stats = d.create_buffer(label="direct traced stats", size=16,
+        self.stats = d.create_buffer(label="direct traced stats", size=DIRECT_STATS_BYTES,
                                      usage=wgpu.BufferUsage.STORAGE | wgpu.BufferUsage.COPY_SRC
                                      | wgpu.BufferUsage.COPY_DST)
         self._bind_key = self._bind_group = None
