@@ -56,13 +56,15 @@ def test_budget_counts_the_emissive_meshes_last_and_names_them():
                             "light): emissive meshes (seen, lighting nothing)")
     s = RenderSettings(max_shadowed_lights=2)
     b = LightBudget.of(s, [sun, moon], EMISSIVE_MESHES)
-    assert b.traces(moon) and b.casts_il(EMISSIVE_MESHES) and not b.traces(EMISSIVE_MESHES)
+    assert b.casts_il(moon) and b.is_shadowed(moon)
+    assert b.casts_il(EMISSIVE_MESHES) and not b.is_shadowed(EMISSIVE_MESHES)
     # the same lights without emitters: the same decisions for them, no message
     assert LightBudget.of(s, [sun, moon]).message(s) is None
     # lit by its emitters alone: they are the first member, within every budget
     alone = LightBudget.of(RenderSettings(max_il_lights=1, max_shadowed_lights=1), [],
                            EMISSIVE_MESHES)
-    assert alone.traces(EMISSIVE_MESHES) and alone.message(RenderSettings()) is None
+    assert alone.casts_il(EMISSIVE_MESHES) and alone.is_shadowed(EMISSIVE_MESHES)
+    assert alone.message(RenderSettings()) is None
 
 
 @pytest.mark.gpu
@@ -179,3 +181,20 @@ def test_emitters_only_scene_whose_emitters_have_no_area_is_warned_of():
     with warnings.catch_warnings():
         warnings.simplefilter("error")  # the listing does not warn
         Renderer(*SIZE).buffer_names(scene)
+
+
+@pytest.mark.gpu
+def test_shadowed_lights_counts_the_emitters_only_with_indirect_shadows():
+    """The emissive meshes have no direct light: their only shadow is their traced indirect
+    shadow, so with shadows="off" they are not a shadowed light, while the spot keeps its
+    shadow map (the review of 2026-12-17 found them counted either way). With il="off" they
+    light nothing and are no light of the frame at all."""
+    from wgpu_il import Renderer
+
+    scene = _lamp_and_spot()
+    counted = {}
+    for shadows, il in (("grid", "kernel"), ("off", "kernel"), ("grid", "off")):
+        stats = Renderer(16, 16, shadows=shadows, il=il, emissive_vpls=16).render(scene).stats
+        counted[shadows, il] = (stats["lights"], stats["shadowed_lights"])
+    assert counted == {("grid", "kernel"): (2, 2), ("off", "kernel"): (2, 1),
+                       ("grid", "off"): (1, 1)}

@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 from .emissive import EMISSIVE_MESHES, UNLIT, EmissiveLight, unlit_lights
 from .errors import SceneError
-from .light_budget import LightBudget
+from .light_budget import LightBudget, has_direct_light
 from .lights import light_kind
 
 
@@ -99,14 +99,17 @@ class LightPlan:
             members.append(None if self.lights[light] is UNLIT else member)
         return members
 
-    def light_stats(self, views) -> tuple:
+    def light_stats(self, views, indirect_shadows: bool = True) -> tuple:
         """FrameContext.light_stats: lights, IL and shadowed lights count the budget's members
         (the emissive meshes one of them); of the views, those that gather an RSM: the first
-        always."""
+        always. A member without direct light (the emissive meshes) is shadowed only by its
+        traced indirect shadows, so without them (`indirect_shadows` False: shadows="off" or
+        il="off") it is not counted as shadowed; a punctual light keeps its shadow map."""
         budget, members = self.budget, self.view_members(views)
+        shadowed = sum(indirect_shadows or has_direct_light(x) for x in budget.shadowed)
         return (len(budget.lights), len(views), len(budget.il_lights),
                 1 + sum(m is not None and budget.casts_il_at(m) for m in members[1:]),
-                len(budget.shadowed))
+                shadowed)
 
 
 class BudgetWarning:

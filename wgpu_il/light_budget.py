@@ -28,7 +28,7 @@ def light_names(lights, note: str | None = None) -> str:
     return ", ".join(map(name, lights))
 
 
-def _has_direct_light(light) -> bool:
+def has_direct_light(light) -> bool:
     """A punctual light has direct light to shadow; a member saying `direct_light = False`
     (emissive.EmissiveMeshes) has only the IL it casts."""
     return getattr(light, "direct_light", True)
@@ -52,7 +52,7 @@ class LightBudget:
         # a member without direct light (the emissive meshes, last) beyond max_il_lights
         # lights nothing: it has nothing to shadow, so it is neither shadowed nor unshadowed
         return cls(lights, il_lights, tuple(
-            x for i, x in enumerate(shadowed) if i < len(il_lights) or _has_direct_light(x)))
+            x for i, x in enumerate(shadowed) if i < len(il_lights) or has_direct_light(x)))
 
     def casts_il(self, light) -> bool:
         """`light` (by identity: a member the frame has once, as the emissive meshes) casts IL;
@@ -70,10 +70,6 @@ class LightBudget:
     def is_shadowed_at(self, position: int) -> bool:
         return position < len(self.shadowed)
 
-    def traces(self, light) -> bool:
-        """Its indirect shadows are traced: it casts IL and is shadowed."""
-        return self.casts_il(light) and self.is_shadowed(light)
-
     def key(self) -> tuple:
         """Which lights are over which budget (a new warning when this changes)."""
         return (tuple(id(x) for i, x in enumerate(self.lights) if not self.casts_il_at(i)),
@@ -84,7 +80,7 @@ class LightBudget:
         every light is rendered in full."""
         direct_only = [x for i, x in enumerate(self.lights) if not self.casts_il_at(i)]
         unshadowed = [x for i, x in enumerate(self.lights) if not self.is_shadowed_at(i)
-                      and (self.casts_il_at(i) or _has_direct_light(x))]
+                      and (self.casts_il_at(i) or has_direct_light(x))]
         n, parts = len(self.lights), []
         if direct_only:
             parts.append(f"max_il_lights={settings.max_il_lights}: {len(direct_only)} of {n} "

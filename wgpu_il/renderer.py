@@ -470,7 +470,7 @@ class Renderer:
         if emissive_view is not None:
             self._frame_lights.append(emissive_view)
         ctx.light_views = tuple(self._frame_lights)
-        ctx.light_stats = plan.light_stats(views)
+        ctx.light_stats = plan.light_stats(views, shadows_on(ctx.settings))
         if structure is not None:
             structure.prepare_frame(ctx)
             setup = getattr(structure, "setup", None)
