@@ -1,5 +1,5 @@
 """Ray batches finish on the actors that are left: the jobs of an actor that cannot see DIR or
-dies go to the others (each sent MAX_RAY_ATTEMPTS times at most), a job that fails inside the
+dies go to the others (each sent MAX_JOB_ATTEMPTS times at most), a job that fails inside the
 renderer is not sent again, and the manifest records each job's `attempts`. Ray's scheduling is
 faked (test_batch.FakeRay: actors in this process), so these take a second or two."""
 
@@ -37,13 +37,13 @@ def test_jobs_of_an_actor_that_cannot_see_dir_go_to_the_others(monkeypatch, tmp_
 
 
 def test_a_job_that_kills_every_actor_fails_after_its_attempts(monkeypatch, tmp_path):
-    """Job 0 takes down each of the four actors it is sent to: after MAX_RAY_ATTEMPTS (3) it
+    """Job 0 takes down each of the four actors it is sent to: after MAX_JOB_ATTEMPTS (3) it
     fails with its Ray error and the count, three actors are lost, the fourth renders the rest
     (the jobs in flight on the lost ones sent again); job 5 fails inside the renderer and is
     not sent again."""
-    from wgpu_il.batch import engines
+    from wgpu_il.batch import engines, schedule
 
-    assert engines.MAX_RAY_ATTEMPTS == 3
+    assert schedule.MAX_JOB_ATTEMPTS == 3
     jobs = twelve_jobs(tmp_path)
     fake = FakeRay(nodes=4, lives=[99] * 4, poison={0}, broken={5})
     monkeypatch.setitem(sys.modules, "ray", fake)

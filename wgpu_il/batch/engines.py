@@ -13,28 +13,22 @@ import ctypes
 import logging
 import multiprocessing
 import os
-import queue
 import signal
 import socket
 import sys
 import time
 import warnings
+from multiprocessing import connection
 from pathlib import Path
 
 from ..errors import WgpuIlError
 from ..io import restore_signal_handlers
 from .manifest import LOCK
+from .schedule import JobQueue
 from .worker import Worker
 
-#: jobs queued per worker ahead of the one it renders (keeps a worker busy between results)
-IN_FLIGHT_PER_WORKER = 2
-#: replacement workers started after crashes (a segfault in a driver) before giving up
+#: replacement worker processes started after crashes (a segfault in a driver) before giving up
 MAX_RESTARTS = 4
-#: times one job is sent to Ray actors at most: an actor that dies (its node dropped out) or
-#: cannot see DIR hands its jobs in flight to the actors left, but a job that kills every actor
-#: it touches (a driver crash it alone provokes) fails on its third actor instead of taking
-#: the whole cluster down one actor at a time
-MAX_RAY_ATTEMPTS = 3
 
 
 def gpu_adapter_count() -> int:
@@ -77,80 +71,175 @@ def _die_with_parent():
             pass
 
 
-def _worker_main(out_dir, base_dir, adapter_index, tasks, results):
+def worker_process_main(out_dir, base_dir, adapter_index, jobs, results):
+    """A local worker process: renders each job the pipe `jobs` brings until None, sending
+    ("start", job index) on `results` before it and ("record", job index, record) after it."""
     _die_with_parent()
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the batch process's to handle
     worker = Worker(out_dir, base_dir, adapter_index)
     while True:
-        job = tasks.get()
+        try:
+            job = jobs.recv()
+        except EOFError:  # the batch process closed its end: it is gone
+            return
         if job is None:
             return
-        results.put(("start", job.index, os.getpid()))
-        results.put(("record", job.index, worker.run(job)))
+        results.send(("start", job.index))
+        results.send(("record", job.index, worker.run(job)))
+
+
+class _WorkerProcess:
+    """One local worker process and its own two pipes (jobs in, results out). Own pipes, not
+    queues shared by every worker: a worker killed while writing would leave a shared queue's
+    lock held (every other worker then blocks) or half a message in it, and jobs taken from a
+    shared queue by a worker that dies before saying "start" would be lost to the batch."""
+
+    def __init__(self, ctx, slot: int, adapter_index, out_dir, base_dir):
+        job_reader, self.jobs = ctx.Pipe(duplex=False)
+        self.results, result_writer = ctx.Pipe(duplex=False)
+        self.process = ctx.Process(target=worker_process_main, daemon=True, args=(
+            str(out_dir), str(base_dir), adapter_index, job_reader, result_writer))
+        self.process.start()
+        # the worker's ends, closed here: else its death would never read as EOF
+        job_reader.close()
+        result_writer.close()
+        self.slot, self.adapter_index = slot, adapter_index
+        self.rendering = None  # the job index it said "start" for, until its record
+        self.broken = False  # a pipe to it read EOF or refused a write: it died
+
+    def send(self, job) -> None:
+        try:
+            self.jobs.send(job)
+        except OSError:  # BrokenPipeError: it died; the main loop sees its sentinel
+            self.broken = True
+
+    def receive(self) -> list:
+        """The messages it has sent so far (all of them, once it is dead)."""
+        messages = []
+        try:
+            while self.results.poll():
+                messages.append(self.results.recv())
+        except (EOFError, OSError):  # EOF, or a message cut short by its death
+            self.broken = True
+        return messages
+
+    def how_it_ended(self) -> str:
+        self.process.join(5)  # its pipe read EOF: it is exiting
+        if self.process.exitcode is None:
+            self.process.kill()
+            self.process.join(5)
+        code = self.process.exitcode
+        if code is not None and code < 0:
+            try:
+                return f"killed by {signal.Signals(-code).name}"
+            except ValueError:
+                return f"killed by signal {-code}"
+        return f"exit code {code}"
+
+    def close(self) -> None:
+        self.jobs.close()
+        self.results.close()
 
 
 def run_processes(jobs, out_dir, base_dir, on_record, workers: int, adapter_indices=None):
     """`workers` processes, worker i on adapter adapter_indices[i] (default: i modulo the GPU
-    count, or no index on a machine without GPUs). A worker that dies takes only its current
-    job with it (recorded as failed); a replacement starts on the same adapter."""
+    count, or no index on a machine without GPUs), IN_FLIGHT_PER_WORKER jobs handed to each
+    at a time. A worker that dies (a driver segfault, an OOM kill) is replaced on the same
+    adapter (MAX_RESTARTS times in all; after that its jobs go to the workers left) with one
+    warning, and the jobs it held go back to the front of the line: the one it had started
+    counts an attempt (started MAX_JOB_ATTEMPTS times, it fails), the ones queued behind it
+    do not. Each record carries `attempts` (the workers that started the job). With no worker
+    left, every job not done fails saying so."""
     if adapter_indices is None:
         gpus = gpu_adapter_count()
         adapter_indices = [i % gpus for i in range(workers)] if gpus else [None] * workers
     ctx = multiprocessing.get_context("spawn")  # never fork a process that may hold a device
-    tasks, results = ctx.Queue(), ctx.Queue()
+    line = JobQueue(jobs, len(adapter_indices))
     by_index = {job.index: job for job in jobs}
-    processes: dict[int, tuple] = {}  # pid → (process, adapter index)
-    running: dict[int, int] = {}  # pid → job index it started
+    unfinished = set(by_index)  # jobs without a record yet
+    live: dict[int, _WorkerProcess] = {}  # slot → its worker process
     restarts = 0
 
-    def start(adapter_index):
-        p = ctx.Process(target=_worker_main, args=(str(out_dir), str(base_dir), adapter_index,
-                                                   tasks, results), daemon=True)
-        p.start()
-        processes[p.pid] = (p, adapter_index)
+    def start(slot):
+        live[slot] = _WorkerProcess(ctx, slot, adapter_indices[slot], out_dir, base_dir)
+
+    def end(index, record):
+        record["attempts"] = line.attempts.get(index, 0)
+        unfinished.discard(index)
+        on_record(record)
+
+    def take(worker, message):
+        kind, index = message[0], message[1]
+        if kind == "start":
+            worker.rendering = index
+            line.attempt(by_index[index])
+        else:
+            worker.rendering = None
+            line.finish(worker.slot, by_index[index])
+            end(index, message[2])
+
+    def lose(worker):
+        nonlocal restarts
+        slot, how, pid = worker.slot, worker.how_it_ended(), worker.process.pid
+        for message in worker.receive():  # what it sent before it died
+            take(worker, message)
+        worker.close()
+        del live[slot]
+        if restarts < MAX_RESTARTS and (line.waiting or line.held[slot]):
+            restarts += 1
+            start(slot)
+            fate = (f"a replacement starts on its adapter: {len(live)} worker process(es) at "
+                    "work")
+        else:
+            line.close(slot)
+            fate = (f"its jobs go to the {len(live)} worker process(es) left" if live
+                    else "no worker process is left")
+        rendering = by_index.get(worker.rendering)
+        doing = f"while rendering job {rendering.id}" if rendering else "before it started a job"
+        warnings.warn(f"worker process {pid} (adapter {worker.adapter_index}) died ({how}) "
+                      f"{doing}; {fate}", stacklevel=3)
+        for job in reversed(list(line.held[slot])):  # last first: they stay in their order
+            if line.retry(slot, job):
+                continue
+            tries = line.attempts.get(job.index, 0)
+            if job is not rendering:
+                error = "no worker process is left to render it (each died: see the warnings)"
+            elif tries > 1:
+                error = (f"worker process {pid} died ({how}) while rendering it (after {tries} "
+                         "attempts: each worker process that started it died)")
+            else:
+                error = f"worker process {pid} died ({how}) while rendering it"
+            end(job.index, _failed(job, error))
 
     try:
-        for index in adapter_indices:
-            start(index)
-        for job in jobs:
-            tasks.put(job)
-        for _ in processes:
-            tasks.put(None)
-        remaining = set(by_index)
-        while remaining:
-            try:
-                kind, index, payload = results.get(timeout=1.0)
-            except queue.Empty:
-                for pid, (p, adapter_index) in list(processes.items()):
-                    if p.is_alive() or p.exitcode == 0:
-                        continue
-                    del processes[pid]
-                    lost = running.pop(pid, None)
-                    if lost is not None and lost in remaining:
-                        remaining.discard(lost)
-                        on_record(_failed(by_index[lost], f"worker process died (exit code "
-                                                          f"{p.exitcode}) while rendering it"))
-                    if restarts < MAX_RESTARTS and remaining:
-                        restarts += 1
-                        start(adapter_index)
-                        tasks.put(None)
-                if not any(p.is_alive() for p, _ in processes.values()) and remaining:
-                    for index in sorted(remaining):
-                        on_record(_failed(by_index[index], "every worker process died"))
-                    return
-                continue
-            if kind == "start":
-                running[payload] = index
-            elif index in remaining:
-                remaining.discard(index)
-                running = {pid: i for pid, i in running.items() if i != index}
-                on_record(payload)
+        for slot in range(len(adapter_indices)):
+            start(slot)
+        while unfinished and live:
+            for slot, job in line.hand_out():
+                live[slot].send(job)
+            workers_now = list(live.values())
+            ready = set(connection.wait([w.results for w in workers_now]
+                                        + [w.process.sentinel for w in workers_now]))
+            for worker in workers_now:
+                if worker.results in ready:
+                    for message in worker.receive():
+                        take(worker, message)
+                if worker.broken or worker.process.sentinel in ready:
+                    lose(worker)
+        for index in sorted(unfinished):  # no worker is left
+            end(index, _failed(by_index[index], "no worker process is left to render it (each "
+                                                "died: see the warnings)"))
+        for worker in live.values():
+            worker.send(None)  # done: it exits and lets its device go
+        for worker in live.values():
+            worker.process.join(5)
     finally:
-        for p, _ in processes.values():
-            if p.is_alive():
-                p.terminate()
-        for p, _ in processes.values():
-            p.join(5)
+        for worker in live.values():
+            if worker.process.is_alive():
+                worker.process.terminate()
+        for worker in live.values():
+            worker.process.join(5)
+            worker.close()
 
 
 # -- Ray -------------------------------------------------------------------------------------
@@ -292,35 +381,27 @@ def run_ray(jobs, out_dir, base_dir, on_record, address: str | None = None,
 
 
 def _schedule_on_actors(ray, actors, jobs, on_record):
-    """`jobs` over Ray `actors`, IN_FLIGHT_PER_WORKER queued on each, round robin; on_record
-    gets each job's record with its `attempts` (the actors it was sent to). An actor that turns
-    out unusable (its `unusable` record: it cannot see DIR) or gone (RayActorError, which
-    ActorUnavailableError is) gets no more jobs, and the jobs it held go back to the front of
-    the queue for the actors left, each sent MAX_RAY_ATTEMPTS times at most; with no actor
-    left, a job fails with its own error and the jobs never sent with one line saying so. A job
-    that fails inside the renderer (a bad scene, a GPU limit) is a record like any other: its
-    actor is fine, and rendering it again would fail again."""
-    pending = list(reversed(jobs))  # popped from the end: a job handed back is appended
+    """`jobs` over Ray `actors` (schedule.JobQueue: IN_FLIGHT_PER_WORKER on each, round robin);
+    on_record gets each job's record with its `attempts` (the actors it was sent to). An actor
+    that turns out unusable (its `unusable` record: it cannot see DIR) or gone (RayActorError,
+    which ActorUnavailableError is) gets no more jobs, and the jobs it held go back to the
+    front of the line for the actors left, each sent MAX_JOB_ATTEMPTS times at most; with no
+    actor left, a job fails with its own error and the jobs never sent with one line saying
+    so. A job that fails inside the renderer (a bad scene, a GPU limit) is a record like any
+    other: its actor is fine, and rendering it again would fail again."""
+    line = JobQueue(jobs, len(actors))
     in_flight = {}  # object ref → (actor number, job)
-    load = [0] * len(actors)  # jobs in flight per actor
-    dead: set[int] = set()
-    attempts: dict[int, int] = {}  # job index → actors it was sent to
     seen_on: dict[int, tuple] = {}  # actor number → (node id, worker) of its last record
 
     def fill():
-        for depth in range(1, IN_FLIGHT_PER_WORKER + 1):
-            for slot in range(len(actors)):  # round robin: 2 jobs on 2 nodes run on both
-                if pending and slot not in dead and load[slot] < depth:
-                    job = pending.pop()
-                    attempts[job.index] = attempts.get(job.index, 0) + 1
-                    load[slot] += 1
-                    in_flight[actors[slot].run.remote(job)] = (slot, job)
+        for slot, job in line.hand_out():
+            line.attempt(job)  # an actor cannot say when it starts a job: each send counts
+            in_flight[actors[slot].run.remote(job)] = (slot, job)
 
     fill()
     while in_flight:
         done, _ = ray.wait(list(in_flight), num_returns=1)
         slot, job = in_flight.pop(done[0])
-        load[slot] -= 1
         lost = None  # why this actor can render nothing more
         try:
             record = ray.get(done[0])
@@ -335,26 +416,26 @@ def _schedule_on_actors(ray, actors, jobs, on_record):
                 # gone for good (actors are not restarted): a job sent to it would fail at
                 # once, and the dead actor would drain the queue into failures
                 lost = f"the Ray actor on node {(node or '?')[:12]} is gone ({error})"
-        if lost is not None:
-            if slot not in dead:
-                dead.add(slot)
-                left = len(actors) - len(dead)
+        if lost is None:
+            line.finish(slot, job)
+        else:
+            if slot not in line.closed:
+                line.close(slot)
+                left = line.open_slots
                 warnings.warn(f"{lost}; its jobs go to the {left} Ray actor(s) left" if left
                               else f"{lost}; no Ray actor is left", stacklevel=3)
-            tries = attempts[job.index]
-            if tries < MAX_RAY_ATTEMPTS and len(dead) < len(actors):
-                pending.append(job)  # next in line, for an actor that is left
+            if line.retry(slot, job):  # next in line, for an actor that is left
                 fill()
                 continue
+            tries = line.attempts[job.index]
             if tries > 1:
                 record["error"] += (f" (after {tries} attempts: each actor it was sent to died "
                                     "or could not see DIR)")
-        record["attempts"] = attempts[job.index]
+        record["attempts"] = line.attempts[job.index]
         on_record(record)
         fill()
-        if pending and not in_flight:  # every actor died
-            for job in reversed(pending):
+        if line.waiting and not in_flight:  # every actor died
+            for job in line.take_waiting():
                 on_record({**_failed(job, "no Ray actor is left to render it (each died, or "
                                           "cannot see DIR: see the first error)"),
-                           "attempts": attempts.get(job.index, 0)})
-            pending.clear()
+                           "attempts": line.attempts.get(job.index, 0)})
