@@ -25,10 +25,12 @@ from ..errors import WgpuIlError
 from ..io import restore_signal_handlers
 from .manifest import LOCK
 from .schedule import JobQueue
-from .worker import Worker
+from .worker import Worker, remove_stale_temporaries
 
 #: replacement worker processes started after crashes (a segfault in a driver) before giving up
 MAX_RESTARTS = 4
+#: the error of a job that no local worker process was left to render
+NO_WORKER_LEFT = "no worker process is left to render it (each died: see the warnings)"
 
 
 def gpu_adapter_count() -> int:
@@ -185,31 +187,35 @@ def run_processes(jobs, out_dir, base_dir, on_record, workers: int, adapter_indi
             take(worker, message)
         worker.close()
         del live[slot]
-        if restarts < MAX_RESTARTS and (line.waiting or line.held[slot]):
+        work_left = line.waiting or any(line.has_tries_left(j) for j in line.held[slot])
+        if restarts < MAX_RESTARTS and work_left:
             restarts += 1
             start(slot)
-            fate = (f"a replacement starts on its adapter: {len(live)} worker process(es) at "
-                    "work")
+            fate = f"a replacement starts: {len(live)} worker process(es) at work"
         else:
             line.close(slot)
             fate = (f"its jobs go to the {len(live)} worker process(es) left" if live
                     else "no worker process is left")
         rendering = by_index.get(worker.rendering)
         doing = f"while rendering job {rendering.id}" if rendering else "before it started a job"
-        warnings.warn(f"worker process {pid} (adapter {worker.adapter_index}) died ({how}) "
-                      f"{doing}; {fate}", stacklevel=3)
+        adapter = "" if worker.adapter_index is None else f" (adapter {worker.adapter_index})"
+        warnings.warn(f"worker process {pid}{adapter} died ({how}) {doing}; {fate}",
+                      stacklevel=3)
+        if rendering is not None:  # a write it cut short left a temporary file; it is dead
+            remove_stale_temporaries(out_dir, rendering)
         for job in reversed(list(line.held[slot])):  # last first: they stay in their order
             if line.retry(slot, job):
                 continue
             tries = line.attempts.get(job.index, 0)
             if job is not rendering:
-                error = "no worker process is left to render it (each died: see the warnings)"
+                error = NO_WORKER_LEFT
             elif tries > 1:
                 error = (f"worker process {pid} died ({how}) while rendering it (after {tries} "
                          "attempts: each worker process that started it died)")
             else:
                 error = f"worker process {pid} died ({how}) while rendering it"
-            end(job.index, _failed(job, error))
+            end(job.index, {**_failed(job, error), "adapter_index": worker.adapter_index,
+                            "worker": f"{socket.gethostname()}:{pid}"})
 
     try:
         for slot in range(len(adapter_indices)):
@@ -227,8 +233,7 @@ def run_processes(jobs, out_dir, base_dir, on_record, workers: int, adapter_indi
                 if worker.broken or worker.process.sentinel in ready:
                     lose(worker)
         for index in sorted(unfinished):  # no worker is left
-            end(index, _failed(by_index[index], "no worker process is left to render it (each "
-                                                "died: see the warnings)"))
+            end(index, _failed(by_index[index], NO_WORKER_LEFT))
         for worker in live.values():
             worker.send(None)  # done: it exits and lets its device go
         for worker in live.values():

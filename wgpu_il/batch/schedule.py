@@ -60,12 +60,15 @@ class JobQueue:
     def close(self, slot: int) -> None:
         self.closed.add(slot)
 
+    def has_tries_left(self, job) -> bool:
+        return self.attempts.get(job.index, 0) < MAX_JOB_ATTEMPTS
+
     def retry(self, slot: int, job) -> bool:
         """`job` leaves `slot`, whose worker was lost, and goes to the front of the line (next
         to be handed out) if it has tries left and an open slot is left to take it. False: it
         is to fail. Hand back a lost worker's jobs last first to keep them in their order."""
         self.held[slot].remove(job)
-        if self.attempts.get(job.index, 0) >= MAX_JOB_ATTEMPTS or not self.open_slots:
+        if not self.has_tries_left(job) or not self.open_slots:
             return False
         self._waiting.append(job)
         return True

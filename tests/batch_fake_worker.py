@@ -1,0 +1,47 @@
+"""What tests/test_batch_local_requeue.py runs in its local worker processes: the real
+engines.worker_process_main (its pipes and messages, PR_SET_PDEATHSIG, SIGINT ignored) around a
+Worker that renders nothing and SIGKILLs its own process on the jobs DIR/fake_worker.json lists,
+as a driver crash that only those jobs provoke would. Without a GPU device and its pipelines a
+process starts in about a second instead of several."""
+
+import json
+import os
+import signal
+import socket
+from pathlib import Path
+
+PLAN = "fake_worker.json"
+
+
+def write_plan(out_dir: Path, crash_on=(), die_before_first_job=False):
+    """crash_on: job indices whose worker dies while rendering them; die_before_first_job: the
+    first worker process to start dies before it reads a job (holding the jobs sent to it)."""
+    (Path(out_dir) / PLAN).write_text(json.dumps({"crash_on": sorted(crash_on),
+                                                  "die_before_first_job": die_before_first_job}))
+
+
+class CrashingWorker:
+    def __init__(self, out_dir, base_dir=".", adapter_index=None):
+        self.crash_on = set(json.loads((Path(out_dir) / PLAN).read_text())["crash_on"])
+        self.adapter_index = adapter_index
+
+    def run(self, job) -> dict:
+        if job.index in self.crash_on:
+            os.kill(os.getpid(), signal.SIGKILL)
+        return {"job": job.id, "index": job.index, "key": job.key, "status": "done",
+                "error": None, "files": {}, "timings": {}, "device": "fake",
+                "adapter_index": self.adapter_index,
+                "worker": f"{socket.gethostname()}:{os.getpid()}"}
+
+
+def crashing_worker_main(out_dir, base_dir, adapter_index, jobs, results):
+    from wgpu_il.batch import engines
+
+    if json.loads((Path(out_dir) / PLAN).read_text())["die_before_first_job"]:
+        try:
+            os.close(os.open(Path(out_dir) / "died-before-first-job", os.O_CREAT | os.O_EXCL))
+            os.kill(os.getpid(), signal.SIGKILL)
+        except FileExistsError:  # another worker was first
+            pass
+    engines.Worker = CrashingWorker  # this process's own engines module: the batch's is untouched
+    engines.worker_process_main(out_dir, base_dir, adapter_index, jobs, results)
