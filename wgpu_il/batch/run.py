@@ -89,7 +89,8 @@ def _run_locked(spec, jobs, out_dir, workers, ray, ray_address, progress, limit,
                 "timings": record.get("timings", {}), "device": record.get("device"),
                 "adapter_index": record.get("adapter_index"),
                 "worker": record.get("worker", host), "node": record.get("node"),
-                # the workers it was handed to: more than 1 where Ray actors were lost under it
+                # the workers that tried it (local: started it; Ray: it was sent to): more
+                # than 1 where a worker died under it
                 "attempts": record.get("attempts", 1), "revision": rev,
                 "finished": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())}
         manifest.append(full)
