@@ -8,26 +8,34 @@ import json
 import os
 import signal
 import socket
+import time
 from pathlib import Path
 
 PLAN = "fake_worker.json"
 
 
-def write_plan(out_dir: Path, crash_on=(), die_before_first_job=False):
-    """crash_on: job indices whose worker dies while rendering them; die_before_first_job: the
+def write_plan(out_dir: Path, crash_on=(), hang_on=(), die_before_first_job=False):
+    """crash_on: job indices whose worker dies while rendering them; hang_on: job indices whose
+    worker never finishes them (it writes DIR/hanging-PID first); die_before_first_job: the
     first worker process to start dies before it reads a job (holding the jobs sent to it)."""
-    (Path(out_dir) / PLAN).write_text(json.dumps({"crash_on": sorted(crash_on),
-                                                  "die_before_first_job": die_before_first_job}))
+    Path(out_dir).mkdir(parents=True, exist_ok=True)
+    (Path(out_dir) / PLAN).write_text(json.dumps({
+        "crash_on": sorted(crash_on), "hang_on": sorted(hang_on),
+        "die_before_first_job": die_before_first_job}))
 
 
 class CrashingWorker:
     def __init__(self, out_dir, base_dir=".", adapter_index=None):
-        self.crash_on = set(json.loads((Path(out_dir) / PLAN).read_text())["crash_on"])
-        self.adapter_index = adapter_index
+        plan = json.loads((Path(out_dir) / PLAN).read_text())
+        self.crash_on, self.hang_on = set(plan["crash_on"]), set(plan["hang_on"])
+        self.out_dir, self.adapter_index = Path(out_dir), adapter_index
 
     def run(self, job) -> dict:
         if job.index in self.crash_on:
             os.kill(os.getpid(), signal.SIGKILL)
+        if job.index in self.hang_on:
+            (self.out_dir / f"hanging-{os.getpid()}").touch()
+            time.sleep(3600)
         return {"job": job.id, "index": job.index, "key": job.key, "status": "done",
                 "error": None, "files": {}, "timings": {}, "device": "fake",
                 "adapter_index": self.adapter_index,

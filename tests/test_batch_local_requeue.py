@@ -164,3 +164,32 @@ def test_with_every_worker_dead_the_jobs_left_fail_saying_so(monkeypatch, tmp_pa
     assert len(own) == 1 and re.fullmatch(r"worker process \d+ died \(killed by SIGKILL\) while "
                                           r"rendering it( \(after 2 attempts: .*\))?",
                                           own[0]["error"]), own
+
+
+def test_sigterm_ends_a_batch_of_worker_processes_at_once_and_leaves_none(monkeypatch, tmp_path):
+    """SIGTERM (run_batch reads it as Ctrl-C) while both workers are inside a job: run_batch
+    raises KeyboardInterrupt within seconds (the CLI then exits 130), and no worker process
+    outlives it."""
+    out = tmp_path / "out"
+    monkeypatch.setattr(engines, "worker_process_main", crashing_worker_main)
+    write_plan(out, hang_on=range(6))
+
+    def terminate_once_both_hang():
+        deadline = time.monotonic() + 60
+        while time.monotonic() < deadline and len(list(out.glob("hanging-*"))) < 2:
+            time.sleep(0.01)
+        sent.append(time.monotonic())
+        signal.pthread_kill(threading.main_thread().ident, signal.SIGTERM)
+
+    sent = []
+    signaller = threading.Thread(target=terminate_once_both_hang)
+    signaller.start()
+    try:
+        with pytest.raises(KeyboardInterrupt):
+            run_batch(write_spec(tmp_path, TINY), out, workers=2, progress=False)
+    finally:
+        signaller.join()
+    assert len(list(out.glob("hanging-*"))) == 2
+    assert time.monotonic() - sent[0] < 10  # not waiting for the jobs (an hour each)
+    assert worker_processes(os.getpid()) == []
+    assert read_records(out / "manifest.jsonl") == ([], 0)

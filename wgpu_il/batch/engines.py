@@ -224,8 +224,10 @@ def run_processes(jobs, out_dir, base_dir, on_record, workers: int, adapter_indi
             for slot, job in line.hand_out():
                 live[slot].send(job)
             workers_now = list(live.values())
+            # a timeout only so that a Ctrl-C another thread (tqdm's monitor) took is raised
+            # here within a second: Python runs signal handlers in the main thread
             ready = set(connection.wait([w.results for w in workers_now]
-                                        + [w.process.sentinel for w in workers_now]))
+                                        + [w.process.sentinel for w in workers_now], timeout=1))
             for worker in workers_now:
                 if worker.results in ready:
                     for message in worker.receive():
