@@ -111,3 +111,25 @@ def test_frames_in_flight_check_each_trace_on_its_own_words():
     words[emissive.own_stats + 2] = 2
     assert lights.read_stats(words)["truncated"] == 5
     loop.collect()
+
+
+def test_frames_in_flight_split_the_vpls_once():
+    """The lights' trace cut short at 64 VPLs an invocation, fitting at 16 (render(): one
+    retrace), with 4 frames in flight, all recorded at 64: each frame's check sees the split
+    an earlier frame's made since it was recorded and retraces with it, rather than splitting
+    again (before the fix: 64 → 16 → 4 → 1, then DeviceLimitError 'even with one VPL each' at
+    depth 4; chunk 1 for the rest of the sequence at depth 3)."""
+    from wgpu_il import Renderer
+
+    if not on_lavapipe():
+        pytest.skip("needs lavapipe's loop limit")
+    scene = under_floor(make_cornell(), 2000)
+    kw = dict(il="kernel", rsm_size=32, kernel=7, vpl_level=0, shadows="brute",
+              shadow_scale=0.5)
+    expected = Renderer(24, 16, **kw).render(scene, buffers=())
+    assert (expected.stats["vpl_chunk"], expected.stats["blocked_retraces"]) == (16, 1)
+    frames = list(Renderer(24, 16, **kw).frames(scene, [None] * 5, depth=4))
+    assert [f.stats.get("rerendered", False) for f in frames] == [True] * 4 + [False]
+    for i, f in enumerate(frames):
+        assert (f.stats["vpl_chunk"], f.stats["blocked_retraces"]) == (16, 1), i
+        np.testing.assert_array_equal(f.color, expected.color, err_msg=f"frame {i}")

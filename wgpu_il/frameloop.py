@@ -151,6 +151,10 @@ class _InFlight:
     cpu_ms: float                # upload and recording (Python), not the submit
     submitted: float
     submit_ms: float = 0.0       # queue.submit (the driver)
+    #: each blocked-IL trace's chunking as this frame recorded it (BlockedLightPass.recorded):
+    #: checked against it, a frame recorded before an earlier frame's check split the VPLs
+    #: retraces with that split rather than splitting again
+    trace_layouts: list = field(default_factory=list)
     promises: list = field(default_factory=list)
 
 
@@ -222,6 +226,8 @@ class FrameLoop:
                           submit_ms=(t2 - t1) * 1e3)
         # mapped asynchronously: the device's poll thread resolves these when the frame is done
         frame.promises = [map_for_reading(slot.buffer)]
+        if structure is not None:
+            frame.trace_layouts = [each.recorded for each in r.trace_passes(ctx)]
         self.pending.append(frame)
         self.submitted += 1
         return frame
@@ -284,7 +290,8 @@ class FrameLoop:
             complete = ctx.structure.check()  # a structure without a state block: checked now
         st = traces[0].read_stats(counters.words(small, "blocked"))  # the traces' shared block
         if complete:
-            complete = all([each.check(st) for each in traces])  # each splits its own VPLs
+            complete = all([each.check(st, recorded)  # each splits its own VPLs, once
+                            for each, recorded in zip(traces, frame.trace_layouts)])
         return complete, r.shadow_stats(ctx, traces, st)
 
     def _late_direct_check(self, frame, small: np.ndarray):

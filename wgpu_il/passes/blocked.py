@@ -11,6 +11,8 @@ is their sum, read from a 64-bit counter.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 import wgpu
 
@@ -75,6 +77,19 @@ BINDINGS = Group((Uniform("params", IL_PARAMS, dynamic=True),
                  "blocked")
 
 
+@dataclass(frozen=True)
+class TraceLayout:
+    """How one record of a trace spread its VPLs: `requested` VPLs per invocation (the pass's
+    `chunk` then), `used` (memory may force more), `chunks` partial sums per pixel, `pixels`
+    receivers, `vpls` VPLs per receiver."""
+
+    requested: int
+    used: int
+    chunks: int
+    pixels: int
+    vpls: int
+
+
 class BlockedLightPass(Pass):
     name = "blocked"
     #: the blocked irradiance's texture and its size's name (the emissive view has its own)
@@ -123,9 +138,8 @@ class BlockedLightPass(Pass):
         #: id(structure) → (its trace_generation, its trace bind group, it): one per structure
         #: instance traced (a light-space structure has one per light view of the frame)
         self._structure_groups: dict[int, tuple] = {}
-        self._chunks = 1
-        self._used_chunk = VPL_CHUNK  # VPLs per invocation in the last record (memory may force more)
-        self._pixels = self._vpls = 0  # the last record's receivers and VPLs per receiver
+        #: the last record's chunking (TraceLayout)
+        self.recorded = TraceLayout(VPL_CHUNK, VPL_CHUNK, 1, 0, 0)
 
     def vpls_per_pixel(self, map_size: int) -> tuple[int, int]:
         """(VPLs per pixel, their row length): the (K+1)² union of the kernels, or every texel
@@ -159,8 +173,8 @@ class BlockedLightPass(Pass):
         count, row = self.vpls_per_pixel(side)
         pixels = low_size[0] * low_size[1]
         chunk, chunks = self._layout_chunks(count, pixels)
-        # this trace's own sizes, for its check's message
-        self._chunks, self._used_chunk, self._pixels, self._vpls = chunks, chunk, pixels, count
+        # this record's chunking, for its check (a frame in flight keeps its own: frameloop.py)
+        self.recorded = TraceLayout(self.chunk, chunk, chunks, pixels, count)
         lift = structure.offset
         params = ctx.uniforms.add(self.params((count, chunk, chunks, row, lift), lambda: (
             BLOCKED_PARAMS.pack(vpls=[count, chunk, chunks, row], lift=[lift, 0.0, 0.0, 0.0]))))
@@ -236,21 +250,27 @@ class BlockedLightPass(Pass):
         return {f"{self.stats_prefix}vpl_chunk": self.chunk,
                 f"{self.stats_prefix}blocked_retraces": self.retraces}
 
-    def check(self, stats: dict) -> bool:
+    def check(self, stats: dict, recorded: TraceLayout | None = None) -> bool:
         """True when every invocation of THIS trace (its own words of `stats`) ran its loops to a
         real exit. Otherwise (a driver limit on loop iterations, e.g. lavapipe's 65,535 per
         invocation) fewer VPLs go to each of its invocations and the caller retraces; one VPL
         per invocation and still cut short, or memory forcing more VPLs per invocation than
-        that: DeviceLimitError, naming this trace's own settings (`smaller_trace`)."""
+        that: DeviceLimitError, naming this trace's own settings (`smaller_trace`).
+        `recorded`: the chunking the checked frame was traced with (a frame in flight's, which
+        an earlier frame's check may have split since: it retraces with that split, not
+        another), else the last record's."""
         mine = stats["own"][self.own_stats]
         if not mine["truncated"]:
             return True
+        recorded = recorded or self.recorded
+        if recorded.requested > self.chunk:
+            return False  # split already, after this frame was recorded: retrace with that
         what = f"{self.label} ({self.structure}): {mine['truncated']} invocations were cut short"
-        if self._used_chunk > self.chunk:
+        if recorded.used > self.chunk:
             raise DeviceLimitError(
-                f"{what} by the GPU driver's loop-iteration limit, and {self._used_chunk} VPLs per "
-                f"invocation is the fewest for which {self._chunks} partial sums per pixel "
-                f"({self._pixels} pixels, {self._vpls} VPLs each) fit the "
+                f"{what} by the GPU driver's loop-iteration limit, and {recorded.used} VPLs per "
+                f"invocation is the fewest for which {recorded.chunks} partial sums per pixel "
+                f"({recorded.pixels} pixels, {recorded.vpls} VPLs each) fit the "
                 f"{self.storage_limit / 2 ** 20:.3g} MiB storage binding limit: {self.smaller_trace}")
         if self.chunk == 1:
             raise DeviceLimitError(
