@@ -106,6 +106,28 @@ def test_pool_overflow_in_flight_is_flagged_and_recovered():
         np.testing.assert_array_equal(f.color, reference.color)
 
 
+@pytest.mark.parametrize("recover", ["rerender", "flag"])
+def test_overflow_in_flight_keeps_render_stats(recover):
+    """shadows="auto" (the grid here) with a 16-node pool overflowing in all 3 frames in flight:
+    the pool grows once, so every frame reports render()'s grid_rebuilds (1), and a re-rendered
+    frame still names the structure "auto" picked and why (it ran with the auto settings, not
+    the resolved ones)."""
+    from wgpu_il import Renderer
+
+    scene = make_occluder()
+    kw = dict(rsm_size=32, kernel=5, vpl_level=0, shadows="auto", node_capacity=16)
+    single = Renderer(32, 24, **kw)
+    expected = [single.render(scene, buffers=()) for _ in range(4)]
+    got = list(Renderer(32, 24, **kw).frames(scene, [None] * 4, depth=3, recover=recover))
+    assert [f.stats["overflowed"] for f in got] == [True] * 3 + [False]
+    for i, (a, b) in enumerate(zip(got, expected)):
+        for key in ("shadow_structure", "shadow_structure_why", "grid_rebuilds",
+                    "grid_capacity"):
+            assert a.stats.get(key) == b.stats[key], (i, key)
+        if recover == "rerender" or i == 3:
+            np.testing.assert_array_equal(a.color, b.color, err_msg=f"frame {i}")
+
+
 def test_ring_stays_bounded():
     """300 pipelined frames: the read-back ring holds depth slots whatever the frame count,
     and the device's live buffer count does not grow."""

@@ -155,6 +155,9 @@ class _InFlight:
     #: checked against it, a frame recorded before an earlier frame's check split the VPLs
     #: retraces with that split rather than splitting again
     trace_layouts: list = field(default_factory=list)
+    #: the renderer's settings the frame was recorded with (ctx.settings has an alias such as
+    #: shadows="auto" resolved): a re-render runs these, and reports the alias's choice
+    settings: object = None
     promises: list = field(default_factory=list)
 
 
@@ -223,7 +226,7 @@ class FrameLoop:
         t2 = time.perf_counter()
         frame = _InFlight(self.submitted, request, slot, ctx, timer_names, counters, direct,
                           textures, offsets, buffers, (t1 - t0) * 1e3, t2,
-                          submit_ms=(t2 - t1) * 1e3)
+                          submit_ms=(t2 - t1) * 1e3, settings=r.settings)
         # mapped asynchronously: the device's poll thread resolves these when the frame is done
         frame.promises = [map_for_reading(slot.buffer)]
         if structure is not None:
@@ -311,7 +314,7 @@ class FrameLoop:
         r = self.renderer
         camera, light = prepared(frame.request, frame.ctx.scene)
         settings = r.settings
-        r.settings = frame.ctx.settings
+        r.settings = frame.settings
         try:
             out = r.render(frame.ctx.scene, camera, light, buffers=frame.buffers,
                            read_image=self.read_image)

@@ -374,7 +374,7 @@ class ListStructureBuild(StructureBuild):
 
     def _grow_on_overflow(self, st: dict, too_big) -> bool:
         """check()'s pool step: True when the lists were complete; else grow the pool to
-        GROWTH × what was needed (the caller rebuilds) and return False, or raise
+        GROWTH × what was needed, if larger (the caller rebuilds), and return False, or raise
         PoolOverflowError(too_big(needed, limit_nodes)) beyond the binding limit."""
         if not st["overflow"] & NODES_FULL:
             return True
@@ -382,8 +382,12 @@ class ListStructureBuild(StructureBuild):
         limit_nodes = self.storage_limit // NODE_BYTES
         if needed > limit_nodes:
             raise PoolOverflowError(too_big(needed, limit_nodes))
-        self._allocate(min(math.ceil(needed * GROWTH), limit_nodes))
-        self.rebuilds += 1
+        # never smaller: with frames in flight, frames recorded before an earlier frame's check
+        # grew the pool come back overflowed too (they are retraced, the pool grown once)
+        grown = max(self.capacity, min(math.ceil(needed * GROWTH), limit_nodes))
+        if grown > self.capacity:
+            self._allocate(grown)
+            self.rebuilds += 1
         return False
 
     def read_lists(self):
