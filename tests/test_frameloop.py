@@ -162,7 +162,8 @@ def test_traced_direct_checks_read_the_frames_own_counters(shadows):
     loop = FrameLoop(r, depth=2)
     frame = loop.submit(scene)
     counters, bvh_state = frame.counters, state_key(frame.ctx.direct_bvh)
-    assert "direct" in counters and bvh_state in counters
+    direct = frame.direct[0].stats_key
+    assert direct in counters and bvh_state in counters
     states = [key for key in counters.offsets if isinstance(key, tuple) and key[0] == "state"]
     # one BVH for both (bvh): its state block is copied once; off: the direct shadows' alone
     assert states == [bvh_state]
@@ -170,7 +171,7 @@ def test_traced_direct_checks_read_the_frames_own_counters(shadows):
     counters.words(small, bvh_state)[0] = 7  # max_walk of the frame's copy
     loop._late_direct_check(frame, small)
     assert frame.ctx.direct_bvh.last_state["max_walk"] == 7
-    counters.words(small, "direct")[0] = 3
+    counters.words(small, direct)[0] = 3
     with pytest.raises(DeviceLimitError, match="3 pixels"):
         loop._late_direct_check(frame, small)
     assert frame.ctx.direct_bvh.late_state is None  # set only for the check
@@ -179,6 +180,43 @@ def test_traced_direct_checks_read_the_frames_own_counters(shadows):
     walk = frame.ctx.direct_bvh.last_state["max_walk"]
     r.render(scene, buffers=())
     assert walk == frame.ctx.direct_bvh.last_state["max_walk"] != 7
+
+
+def test_traced_direct_checks_every_light_kind(monkeypatch):
+    """direct_shadows="traced" with a spot and a point light: each light kind has its own
+    DirectTracedPass (its own shader, its own cut-trace counter). Every one is carried in the
+    frame's counters and checked (a cut-short count in the point light's raises, in render()
+    and in frames()), and each is cleared by the frame (a stale count does not raise)."""
+    from wgpu_il import Renderer
+    from wgpu_il.errors import DeviceLimitError
+    from wgpu_il.passes.direct_traced import DirectTracedPass
+    from wgpu_il.scene import PointLight
+
+    scene = make_cornell()
+    lights = [scene.light, PointLight(position=np.array([0.1, 0.45, 0.1]), intensity=0.5)]
+    r = Renderer(24, 16, shadows="off", direct_shadows="traced", **SMALL)
+    r.render(scene, lights=lights, buffers=())
+    directs = {p.light_kind_name: p for p in r._pass_cache.values()
+               if isinstance(p, DirectTracedPass)}
+    assert set(directs) == {"spot", "point"}
+    for p in directs.values():  # stale counts, from before the frame
+        r.device.queue.write_buffer(p.stats, 0, np.full(4, 5, np.uint32))
+    checked = []
+    check = DirectTracedPass.check
+    monkeypatch.setattr(DirectTracedPass, "check", lambda self, *args: (
+        checked.append(self.light_kind_name), check(self, *args))[1])
+    r.render(scene, lights=lights, buffers=())
+    assert sorted(checked) == ["point", "spot"]
+
+    loop = FrameLoop(r, depth=2)
+    frame = loop.submit(scene, FrameRequest(lights=lights))
+    keys = [directs[kind].stats_key for kind in ("spot", "point")]
+    assert all(key in frame.counters for key in keys) and keys[0] != keys[1]
+    small = np.zeros(frame.counters.end, np.uint8)
+    frame.counters.words(small, keys[1])[0] = 3
+    with pytest.raises(DeviceLimitError, match="3 pixels"):
+        loop._late_direct_check(frame, small)
+    loop.collect()
 
 
 def test_pipelined_multi_light_frames_equal_single_renders():

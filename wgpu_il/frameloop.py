@@ -40,7 +40,7 @@ import wgpu
 from . import gpu as g
 from .errors import SceneError
 from .frame_counters import CounterLayout, frame_counters, state_key
-from .passes.direct_traced import DirectTracedPass, direct_traced_on
+from .passes.direct_traced import DirectTracedPass
 
 
 @dataclass
@@ -144,7 +144,7 @@ class _InFlight:
     timer_names: list
     #: where each of the frame's counters lies in slot.buffer, after the timestamps
     counters: CounterLayout
-    direct: object               # the frame's DirectTracedPass (of its light kind), or None
+    direct: list                 # the frame's DirectTracedPasses (one per light kind)
     textures: dict               # name → texture copied into slot.buffer
     offsets: dict                # name → its offset there
     buffers: object              # the Frame.buffers asked for ("all", names or ())
@@ -213,9 +213,8 @@ class FrameLoop:
         offsets = slot.layout(textures, counters.end)
         r.timer.copy_to(encoder, slot.buffer, 0)
         counters.copy(encoder, slot.buffer)
-        direct = None
-        if direct_traced_on(ctx.settings):  # checked late as the indirect shadows are
-            direct = next(p for p in passes if isinstance(p, DirectTracedPass))
+        # checked late as the indirect shadows are: one per light kind, each its own counter
+        direct = list(dict.fromkeys(p for p in passes if isinstance(p, DirectTracedPass)))
         for name, tex in textures.items():
             g.copy_texture_to(encoder, tex, slot.buffer, offsets[name])
         command_buffer = encoder.finish()
@@ -256,7 +255,7 @@ class FrameLoop:
                 for name, tex in frame.textures.items()}
         buf.unmap()
         timings = g.timings_ms(frame.timer_names, small[:16 * len(frame.timer_names)].tobytes())
-        if frame.direct is not None:
+        if frame.direct:
             self._late_direct_check(frame, small)
         complete, shadow_stats = True, {}
         if ctx.structure is not None:
@@ -301,10 +300,11 @@ class FrameLoop:
         """The traced direct shadows' checks (BVH build, traces cut short) on this frame's own
         counters; what they find cannot be fixed by re-rendering, so it raises, as render() does."""
         ctx, counters = frame.ctx, frame.counters
-        direct, bvh = frame.direct, ctx.direct_bvh
+        bvh = ctx.direct_bvh
         bvh.late_state = [int(w) for w in counters.words(small, state_key(bvh))]
         try:
-            direct.check(ctx, counters.words(small, "direct"))
+            for direct in frame.direct:  # each light kind's pass, on its own counter
+                direct.check(ctx, counters.words(small, direct.stats_key))
         finally:
             bvh.late_state = None
 

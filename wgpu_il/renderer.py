@@ -355,8 +355,8 @@ class Renderer:
         # CPU time of uploading and encoding the frame; it excludes the waits that follow
         # (the shadow passes' counter read-back, the buffer read-back)
         cpu_ms = (time.perf_counter() - t0) * 1e3
-        if direct_traced_on(ctx.settings):
-            self.passes["direct"].check(ctx)
+        for direct in dict.fromkeys(p for p in passes if isinstance(p, DirectTracedPass)):
+            direct.check(ctx)  # one per light kind of the frame, each on its own counter
         shadow_stats = self._finish_shadows(ctx) if structure is not None else {}
         # the structure's debug view (its debug_buffer) is read from its buffers
         debug = structure.debug_buffer if structure is not None else None
@@ -400,7 +400,7 @@ class Renderer:
 
     def begin_frame(self, scene: Scene, camera: Camera | None = None, light=None, lights=None):
         """Upload the scene, allocate textures, write the uniforms and prepare the structure and
-        the temporal history: the frame's (FrameContext, active passes), ready to encode.
+        the temporal history: (FrameContext, the active passes of each light kind it has).
         `light` may be one light or a list of them (as `lights`); None: the scene's lights.
         The frame's per-view contexts travel on ctx.light_views (encode_frame records them)."""
         camera = camera or scene.camera
@@ -439,7 +439,6 @@ class Renderer:
                                  + list(CompositePass.placeholders) + sum_outputs
                                  + (self._emissive.outputs(s) if emissive else []), sizes)
             self._textures_key = (*textures_key[:4], self.textures.generation())
-        passes = self.active_passes()
         # the frame's uniforms: the camera first, then each light view (offsets that stay the
         # same from frame to frame: render bundles bake them), then the passes' params as they
         # are recorded (encode_frame, from `uniform_mark` on)

@@ -54,6 +54,9 @@ class DirectTracedPass(Pass):
     def __init__(self, gpu, settings=None, light_kind=None):
         self.gpu = gpu
         self.device = d = gpu.device
+        #: one instance per light kind (its shader includes the kind's): each counts the cut
+        #: traces of its own kind's light views, into its own `stats`
+        self.light_kind_name = light_kind.name
         self.pipeline = compute_pipelines(
             d, "direct_traced.wgsl",
             {0: BINDINGS, FRAME_GROUP: FRAME, TRACE_GROUP: BvhStructure.trace_group()},
@@ -85,7 +88,7 @@ class DirectTracedPass(Pass):
             self._trace_bind_group = BvhStructure.trace_group().bind_group(
                 self.device, bvh.trace_resources())
             self._trace_key = trace_key
-        if ctx.light_index == 0:  # several lights: every light's cut traces are counted
+        if self._first_view_traced(ctx):  # then every later view's of the kind is counted
             encoder.clear_buffer(self.stats, 0, self.stats.size)
         cp = encoder.begin_compute_pass(label=g.pass_label(self.name),
                                         timestamp_writes=ctx.timer.writes(self.name))
@@ -97,11 +100,24 @@ class DirectTracedPass(Pass):
                                g.workgroups(self.gpu, ctx.full[1], WORKGROUP), 1)
         cp.end()
 
+    def _first_view_traced(self, ctx) -> bool:
+        """`ctx` is the first light view of the frame this instance traces: no view before it
+        of the same light kind has shadowed direct light (a spot and a point light: the point
+        light's instance starts at the point light's first face, not at view 0)."""
+        return not any(c.light_index < ctx.light_index and c.light_shadowed
+                       and not c.emissive_view and c.light_kind.name == self.light_kind_name
+                       for c in ctx.light_views)
+
+    @property
+    def stats_key(self) -> tuple:
+        """The key of this instance's cut-trace counter among the frame's counters."""
+        return ("direct", self.light_kind_name)
+
     def frame_counters(self, ctx):
         """The cut-trace counter and the BVH's state block (the one the indirect shadows carry
         when they trace the same BVH), read after the frame by `check`."""
         bvh = ctx.direct_bvh
-        return (Counter("direct", self.stats, DIRECT_STATS_BYTES),
+        return (Counter(self.stats_key, self.stats, DIRECT_STATS_BYTES),
                 Counter(state_key(bvh), bvh.state, STATE_BYTES))
 
     def check(self, ctx, stats_words=None) -> None:
