@@ -128,6 +128,27 @@ def test_overflow_in_flight_keeps_render_stats(recover):
             np.testing.assert_array_equal(a.color, b.color, err_msg=f"frame {i}")
 
 
+def test_overflow_in_flight_with_temporal_equals_render_sequence():
+    """temporal=0.5, a moving camera and light, a 16-node pool overflowing in the first 3
+    frames in flight (recover="rerender"): every frame is bit for bit the frame of render()
+    called once per request. Before, the re-rendered frame 0 blended frame 2's history (rel.
+    RMSE 0.0086 against render()'s) and frame 3 that of the re-rendered frame 0 (0.012)."""
+    from wgpu_il import Renderer
+
+    scene = make_occluder()
+    requests = moving_requests(scene, 5)
+    kw = dict(rsm_size=32, kernel=5, vpl_level=0, shadows="grid", node_capacity=16,
+              temporal=0.5)
+    single = Renderer(32, 24, **kw)
+    expected = [single.render(scene, q.camera, q.light, buffers=()) for q in requests]
+    loop = FrameLoop(Renderer(32, 24, **kw), depth=3)
+    got = list(loop.run(scene, requests))
+    assert [f.stats.get("rerendered", False) for f in got] == [True] * 3 + [False] * 2
+    assert [f.stats["frame_index"] for f in got] == list(range(5)) and loop.collected == 5
+    for i, (a, b) in enumerate(zip(got, expected)):
+        np.testing.assert_array_equal(a.color, b.color, err_msg=f"frame {i}")
+
+
 def test_ring_stays_bounded():
     """300 pipelined frames: the read-back ring holds depth slots whatever the frame count,
     and the device's live buffer count does not grow."""

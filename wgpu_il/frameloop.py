@@ -40,6 +40,7 @@ import wgpu
 from . import gpu as g
 from .errors import SceneError
 from .frame_counters import CounterLayout, frame_counters, state_key
+from .passes.base import temporal_on
 from .passes.direct_traced import DirectTracedPass
 
 
@@ -178,6 +179,8 @@ class FrameLoop:
         self.recover = recover
         self.slots = [_Slot(renderer.device) for _ in range(depth)]
         self.pending: deque[_InFlight] = deque()
+        #: frames rendered again already, to be returned before any in flight (_rerender)
+        self.ready: deque = deque()
         self.submitted = 0
         self.collected = 0
         self.overflowed = 0
@@ -243,6 +246,8 @@ class FrameLoop:
 
     def collect(self):
         """The oldest frame in flight as a Frame (waits for it if it is not done yet)."""
+        if self.ready:
+            return self.ready.popleft()
         frame = self.pending.popleft()
         for promise in frame.promises:
             promise.sync_wait()
@@ -310,7 +315,28 @@ class FrameLoop:
 
     def _rerender(self, frame):
         """An overflowed frame again, through render() (which checks and re-renders until the
-        frame is complete), after the frames in flight (the queue keeps their order)."""
+        frame is complete), after the frames in flight (the queue keeps their order). With the
+        temporal filter, the frames in flight after it blended this frame's incomplete light
+        and overwrote the history it blended: they are rendered again too, in order, each
+        from the one before, and this frame from no history when it had none (the first
+        frame's pool overflowing: then every frame is render()'s of the same sequence)."""
+        if temporal_on(frame.ctx.settings):
+            later = list(self.pending)
+            self.pending.clear()
+            for each in later:  # their slots are free again, their images unused
+                for promise in each.promises:
+                    promise.sync_wait()
+                each.slot.buffer.unmap()
+            if not frame.ctx.temporal[0]:
+                self.renderer.reset_history()
+            out = self._render_again(frame)
+            self.ready.extend(self._render_again(each) for each in later)
+            self.collected += len(later)
+            return out
+        return self._render_again(frame)
+
+    def _render_again(self, frame):
+        """`frame` rendered again with render(), with its request and settings."""
         r = self.renderer
         camera, light = prepared(frame.request, frame.ctx.scene)
         settings = r.settings
@@ -340,12 +366,12 @@ class FrameLoop:
             if request is _END:
                 break
             self.submit(scene, request)
-        while self.pending:
+        while self.pending or self.ready:
             yield self.collect()
 
     def drain(self) -> list:
         """Collect every frame still in flight."""
-        return [self.collect() for _ in range(len(self.pending))]
+        return [self.collect() for _ in range(len(self.pending) + len(self.ready))]
 
     def wall_fps(self) -> float | None:
         """Frames collected per wall second, first submit to the last frame done."""
