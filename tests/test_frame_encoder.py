@@ -116,3 +116,29 @@ def test_shared_compute_passes_render_the_same_frame(shadows):
         assert sum(passes.values()) <= shared.timings["frame"] * 1.001 + 1e-3
     print(f"shadows={shadows}: {real[False]} compute passes separate, {real[True]} shared")
     assert real[True] < real[False] // 2
+
+
+def test_frames_of_more_passes_than_the_query_set_are_timed_whole():
+    """Four point lights (24 light views, grid shadows) time 314 passes, more than the 256 the
+    query set first holds: the frame is recorded again with a larger set, so render() and
+    frames() give every pass's timing (before: RuntimeError 'too many timed passes in one
+    frame'), and the frames in flight equal render()'s."""
+    from wgpu_il import Renderer
+    from wgpu_il.frameloop import FrameRequest
+    from wgpu_il.scene import PointLight
+    from wgpu_il.scenes.builtins import make_cornell
+
+    scene = make_cornell()
+    lights = [PointLight(position=np.array([0.1 * k - 0.3, 0.45, 0.1]), intensity=0.2)
+              for k in range(4)]
+    r = Renderer(16, 16, rsm_size=16, kernel=3, vpl_level=0, shadows="grid")
+    if not r.timer.enabled:
+        pytest.skip("no timestamps on this adapter")
+    frame = r.render(scene, lights=lights, buffers=())
+    assert len(r.timer.names) == 314 and r.timer.max_passes == 512
+    assert frame.stats["light_views"] == 24
+    piped = list(r.frames(scene, [FrameRequest(lights=lights)] * 2, depth=2))
+    for f in piped:
+        np.testing.assert_array_equal(f.color, frame.color)
+        assert list(f.timings) == list(frame.timings)
+        assert f.timings["frame"] >= max(v for k, v in f.timings.items() if k != "frame")

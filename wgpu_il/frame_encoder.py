@@ -38,6 +38,16 @@ def merges_compute_passes(gpu, timer) -> bool:
     return not timer.enabled or "timestamp-query-inside-passes" in gpu.features
 
 
+def encode(device, merge: bool, timer, record, label: str) -> FrameEncoder:
+    """A FrameEncoder with `record(encoder)` done; recorded again when the frame timed more
+    passes than the timer's query set held (GpuTimer.grow): an unfinished encoder is dropped."""
+    while True:
+        encoder = FrameEncoder(device.create_command_encoder(label=label), merge)
+        record(encoder)
+        if not timer.grow():
+            return encoder
+
+
 class FrameEncoder:
     """`encoder` (a GPUCommandEncoder) with consecutive compute passes merged into one (`merge`).
     Every attribute but begin_compute_pass is the encoder's, after the shared pass is ended."""

@@ -132,31 +132,55 @@ def read_buffer(device, buffer, dtype=np.uint32) -> np.ndarray:
 class GpuTimer:
     """Per-pass GPU time from timestamp queries (beginning and end of each pass)."""
 
-    MAX_PASSES = 256  # the full IL gather alone may take R²/16384 chunked dispatches
+    #: passes timed per frame at first; a frame timing more grows the query set (`grow`)
+    MAX_PASSES = 256
+    #: the most: a WebGPU query set holds at most 4096 queries
+    LIMIT_PASSES = 2048
 
     def __init__(self, gpu):
         self.enabled = gpu.has_timestamps
         self.device = gpu.device
         self.names: list[str] = []
+        self.max_passes = self.MAX_PASSES
+        self._wanted = 0  # passes the frame asked to time (beyond max_passes: untimed)
         if self.enabled:
-            n = 2 * self.MAX_PASSES
-            self.query_set = self.device.create_query_set(type=wgpu.QueryType.timestamp, count=n)
-            self.resolved = self.device.create_buffer(
-                size=8 * n, usage=wgpu.BufferUsage.QUERY_RESOLVE | wgpu.BufferUsage.COPY_SRC)
+            self._allocate()
+
+    def _allocate(self):
+        n = 2 * self.max_passes
+        self.query_set = self.device.create_query_set(type=wgpu.QueryType.timestamp, count=n)
+        self.resolved = self.device.create_buffer(
+            size=8 * n, usage=wgpu.BufferUsage.QUERY_RESOLVE | wgpu.BufferUsage.COPY_SRC)
 
     def begin_frame(self):
         self.names = []
+        self._wanted = 0
 
     def writes(self, name: str):
-        """timestamp_writes for the next pass, or None without timestamp support."""
+        """timestamp_writes for the next pass, or None without timestamp support (or beyond
+        the query set: the frame is then recorded again after `grow`)."""
         if not self.enabled:
             return None
+        self._wanted += 1
         i = len(self.names)
-        if i >= self.MAX_PASSES:
-            raise RuntimeError("too many timed passes in one frame")
+        if i >= self.max_passes:
+            return None
         self.names.append(name)
         return {"query_set": self.query_set, "beginning_of_pass_write_index": 2 * i,
                 "end_of_pass_write_index": 2 * i + 1}
+
+    def grow(self) -> bool:
+        """After recording a frame: True when it asked to time more passes than the query set
+        holds (many light views: a point light's six faces record ~80 timed passes), after
+        growing it to hold them; the caller records the frame again (its timestamps would
+        miss passes). Beyond LIMIT_PASSES the rest stay untimed."""
+        if self._wanted <= self.max_passes or self.max_passes >= self.LIMIT_PASSES:
+            return False
+        while self.max_passes < min(self._wanted, self.LIMIT_PASSES):
+            self.max_passes *= 2
+        self.max_passes = min(self.max_passes, self.LIMIT_PASSES)
+        self._allocate()  # the frames in flight keep the old set: their copies are recorded
+        return True
 
     def resolve(self, encoder):
         if self.enabled and self.names:
@@ -174,8 +198,8 @@ class GpuTimer:
 
     @property
     def bytes_per_frame(self) -> int:
-        """Most bytes copy_to copies for one frame."""
-        return 16 * self.MAX_PASSES if self.enabled else 0
+        """Most bytes copy_to copies for one frame (of the query set now)."""
+        return 16 * self.max_passes if self.enabled else 0
 
     def read(self) -> dict[str, float]:
         """Milliseconds per pass (summed when a name repeats) plus 'frame': first start to last end."""

@@ -17,7 +17,7 @@ from .emissive import EmissiveLight
 from .errors import PoolOverflowError, SceneError, SettingsError
 from .frame import Frame, frame_stats  # Frame: wgpu_il.renderer.Frame, as before frame.py
 from .frame_counters import frame_counters, read_counter_stats
-from .frame_encoder import FrameEncoder, merges_compute_passes
+from .frame_encoder import encode, merges_compute_passes
 from .frame_plan import BudgetWarning, LightPlan, requested_lights
 from .frame_sizes import frame_sizes
 from .gpu_scene import CAMERA_VIEW, LIGHT_VIEW, GpuScene, material_layout
@@ -491,10 +491,10 @@ class Renderer:
 
     def encode_frame(self, ctx, label: str = "frame"):
         """A command encoder with the frame recorded (not finished): its consecutive compute
-        passes share one where the per-pass timestamps allow (frame_encoder.py)."""
-        encoder = FrameEncoder(self.device.create_command_encoder(label=label), self.shared_compute_passes)
-        self._record_frame(encoder, ctx)
-        return encoder
+        passes share one where the per-pass timestamps allow (frame_encoder.py), every pass
+        timed (a frame of more passes than the query set held is recorded again)."""
+        return encode(self.device, self.shared_compute_passes, self.timer,
+                      lambda encoder: self._record_frame(encoder, ctx), label)
 
     def make_frame(self, ctx, data: dict, buffers, timings: dict, shadow_stats: dict,
                    cpu_ms: float, counter_stats: dict) -> Frame:
