@@ -81,6 +81,30 @@ def test_timings_belong_to_their_frame():
             assert ("blocked" in f.timings) == shadows
 
 
+def test_shadow_structure_stats_follow_each_frames_settings():
+    """shadows switched between "auto" and "grid" while frames are in flight: a frame names the
+    structure "auto" picked (and why) when its own settings were "auto", as render() does,
+    whatever the renderer's settings are when it is collected (before: none of the "auto"
+    frames did, and the "grid" frame after one did)."""
+    from wgpu_il import Renderer
+
+    scene = make_cornell()
+    r = Renderer(24, 16, rsm_size=16, kernel=3, vpl_level=0)
+    loop = FrameLoop(r, depth=2, read_image=False)
+    modes = ["auto", "grid", "auto", "bvh"]
+    frames = []
+    for mode in modes:
+        if len(loop.pending) == loop.depth:
+            frames.append(loop.collect())
+        r.configure(shadows=mode)
+        loop.submit(scene)
+    frames += loop.drain()
+    for mode, f in zip(modes, frames):
+        assert ("shadow_structure" in f.stats) == (mode == "auto"), mode
+        assert ("shadow_structure_why" in f.stats) == (mode == "auto"), mode
+    assert frames[0].stats["shadow_structure"] == "grid"  # a small scene on lavapipe
+
+
 def test_pool_overflow_in_flight_is_flagged_and_recovered():
     """A 16-node pool overflows in the first frames in flight. Live (recover="flag"): those
     frames come back flagged, the pool grows, later frames are complete and equal render()'s.

@@ -307,8 +307,8 @@ class Renderer:
         for trace in traces:  # vpl_chunk, blocked_retraces; emissive_vpl_chunk, ...
             stats.update(trace.chunk_stats())
         stats.update(structure.stats_over_views(self.frame_structures(ctx)))
-        if is_alias(self.settings.shadows):  # "auto": which structure it picked, and why
-            stats.update(shadow_structure=s.shadows,  # the frame's own (frames in flight)
+        if ctx.shadow_structure_why is not None:  # the frame's shadows were "auto": its pick, why
+            stats.update(shadow_structure=s.shadows,  # (the frame's own: frames in flight)
                          shadow_structure_why=ctx.shadow_structure_why)
         return stats
 
@@ -454,7 +454,7 @@ class Renderer:
             frame_group=self._frame_bind_group(), scene=scene, gpu_scene=gpu_scene, light=light,
             light_kind=kind, projection=views[0][2], structure=structure,
             vpls=self.vpl_source(), light_count=len(views), uniform_mark=uniforms.mark(),
-            shadow_structure_why=self._shadow_choice_why)
+            shadow_structure_why=self._shadow_choice_why if is_alias(self.settings.shadows) else None)
         if direct_traced_on(s):
             # one BVH instance: the indirect shadows' own when shadows="bvh" (one build a frame)
             ctx.direct_bvh = self.structure_for("bvh")

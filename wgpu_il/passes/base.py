@@ -105,7 +105,8 @@ class FrameContext:
     light_kind: object = None   # lights.LightKind
     projection: object = None   # its RSM projection (projection.LightProjection)
     structure: object = None    # the ShadowStructure traced this frame (None: shadows off)
-    #: shadows="auto": why it picked `structure` for this frame (frames in flight report it)
+    #: shadows="auto": why it picked `structure` for this frame (frames in flight report it);
+    #: None when the frame's shadows setting names a structure
     shadow_structure_why: str | None = None
     vpls: tuple = ("rsm", 0)    # texture prefix and side of the VPLs gathered
     #: direct_shadows="traced": the BVH its segments are traced through (else None)
