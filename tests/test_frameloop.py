@@ -105,6 +105,34 @@ def test_shadow_structure_stats_follow_each_frames_settings():
     assert frames[0].stats["shadow_structure"] == "grid"  # a small scene on lavapipe
 
 
+def test_structure_and_emissive_stats_are_each_frames_own():
+    """`grid` and `emissive_vpls` changed between frames in flight (cornell_lamp, grid shadows):
+    each frame reports its own grid N and emissive VPL count, as render() does, not those of
+    the frame recorded after it (before: frame 0 said N 16 and 64 VPLs, frame 1 N 8 and 16)."""
+    from wgpu_il import Renderer
+    from wgpu_il.scenes.builtins import make_cornell_lamp
+
+    scene = make_cornell_lamp()
+    changes = [dict(grid=8, emissive_vpls=16), dict(grid=16, emissive_vpls=64),
+               dict(grid=8, emissive_vpls=16)]
+    kw = dict(rsm_size=16, kernel=3, vpl_level=0, shadows="grid")
+    r, single = Renderer(24, 16, **kw), Renderer(24, 16, **kw)
+    loop = FrameLoop(r, depth=2, read_image=False)
+    frames, expected = [], []
+    for change in changes:
+        if len(loop.pending) == loop.depth:
+            frames.append(loop.collect())
+        r.configure(**change)
+        loop.submit(scene)
+        single.configure(**change)
+        expected.append(single.render(scene, buffers=(), read_image=False))
+    frames += loop.drain()
+    for i, (a, b) in enumerate(zip(frames, expected)):
+        for key in ("grid", "emissive_vpls", "grid_nodes", "shadow_offset", "segments_traced"):
+            assert a.stats[key] == b.stats[key], (i, key)
+    assert [f.stats["grid"] for f in frames] == [8, 16, 8]
+
+
 def test_pool_overflow_in_flight_is_flagged_and_recovered():
     """A 16-node pool overflows in the first frames in flight. Live (recover="flag"): those
     frames come back flagged, the pool grows, later frames are complete and equal render()'s.

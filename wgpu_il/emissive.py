@@ -355,6 +355,8 @@ class EmissiveLight:
         return [p for p in self.passes(ctx.settings) if isinstance(p, EmissiveBlockedPass)]
 
     def count(self, ctx) -> int:
-        """Emissive VPLs of the frame of `ctx` (Frame.stats["emissive_vpls"]): 0 without the
-        view."""
-        return len(self.vpls) if any(c.emissive_view for c in ctx.light_views) else 0
+        """Emissive VPLs of the frame of `ctx` (Frame.stats["emissive_vpls"]): its view's
+        emissive_vpls (sample_emissive_vpls places exactly that many), 0 without the view.
+        From the frame's own settings, not `vpls`: a frame in flight is collected after later
+        frames sampled theirs."""
+        return next((c.settings.emissive_vpls for c in ctx.light_views if c.emissive_view), 0)

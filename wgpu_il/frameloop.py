@@ -159,6 +159,9 @@ class _InFlight:
     #: the renderer's settings the frame was recorded with (ctx.settings has an alias such as
     #: shadows="auto" resolved): a re-render runs these, and reports the alias's choice
     settings: object = None
+    #: each structure instance the frame traces with its setup then (grid N, box, offset):
+    #: its check and Frame.stats read the frame's, not a later frame's
+    setups: list = field(default_factory=list)
     promises: list = field(default_factory=list)
 
 
@@ -233,6 +236,7 @@ class FrameLoop:
         frame.promises = [map_for_reading(slot.buffer)]
         if structure is not None:
             frame.trace_layouts = [each.recorded for each in r.trace_passes(ctx)]
+            frame.setups = [(each, each.setup) for each in r.frame_structures(ctx)]
         self.pending.append(frame)
         self.submitted += 1
         return frame
@@ -279,8 +283,18 @@ class FrameLoop:
 
     def _late_shadow_check(self, frame, small: np.ndarray):
         """The structures' (every light view's, for a light-space one) and the blocked pass's
-        checks on this frame's own counters. A check that fails grows that structure (or splits
-        the VPL chunks) for the frames recorded next; returns (complete, shadow stats)."""
+        checks on this frame's own counters and setups. A check that fails grows that structure
+        (or splits the VPL chunks) for the frames recorded next; returns (complete, stats)."""
+        current = [(each, each.setup) for each, _ in frame.setups]
+        for each, setup in frame.setups:
+            each.setup = setup
+        try:
+            return self._check_shadows(frame, small)
+        finally:
+            for each, setup in current:
+                each.setup = setup
+
+    def _check_shadows(self, frame, small: np.ndarray):
         r, ctx, counters = self.renderer, frame.ctx, frame.counters
         traces = r.trace_passes(ctx)  # the lights' trace and the emissive view's, if traced
         complete = True
