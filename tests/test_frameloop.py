@@ -81,6 +81,58 @@ def test_timings_belong_to_their_frame():
             assert ("blocked" in f.timings) == shadows
 
 
+def test_shadow_structure_stats_follow_each_frames_settings():
+    """shadows switched between "auto" and "grid" while frames are in flight: a frame names the
+    structure "auto" picked (and why) when its own settings were "auto", as render() does,
+    whatever the renderer's settings are when it is collected (before: none of the "auto"
+    frames did, and the "grid" frame after one did)."""
+    from wgpu_il import Renderer
+
+    scene = make_cornell()
+    r = Renderer(24, 16, rsm_size=16, kernel=3, vpl_level=0)
+    loop = FrameLoop(r, depth=2, read_image=False)
+    modes = ["auto", "grid", "auto", "bvh"]
+    frames = []
+    for mode in modes:
+        if len(loop.pending) == loop.depth:
+            frames.append(loop.collect())
+        r.configure(shadows=mode)
+        loop.submit(scene)
+    frames += loop.drain()
+    for mode, f in zip(modes, frames):
+        assert ("shadow_structure" in f.stats) == (mode == "auto"), mode
+        assert ("shadow_structure_why" in f.stats) == (mode == "auto"), mode
+    assert frames[0].stats["shadow_structure"] == "grid"  # a small scene on lavapipe
+
+
+def test_structure_and_emissive_stats_are_each_frames_own():
+    """`grid` and `emissive_vpls` changed between frames in flight (cornell_lamp, grid shadows):
+    each frame reports its own grid N and emissive VPL count, as render() does, not those of
+    the frame recorded after it (before: frame 0 said N 16 and 64 VPLs, frame 1 N 8 and 16)."""
+    from wgpu_il import Renderer
+    from wgpu_il.scenes.builtins import make_cornell_lamp
+
+    scene = make_cornell_lamp()
+    changes = [dict(grid=8, emissive_vpls=16), dict(grid=16, emissive_vpls=64),
+               dict(grid=8, emissive_vpls=16)]
+    kw = dict(rsm_size=16, kernel=3, vpl_level=0, shadows="grid")
+    r, single = Renderer(24, 16, **kw), Renderer(24, 16, **kw)
+    loop = FrameLoop(r, depth=2, read_image=False)
+    frames, expected = [], []
+    for change in changes:
+        if len(loop.pending) == loop.depth:
+            frames.append(loop.collect())
+        r.configure(**change)
+        loop.submit(scene)
+        single.configure(**change)
+        expected.append(single.render(scene, buffers=(), read_image=False))
+    frames += loop.drain()
+    for i, (a, b) in enumerate(zip(frames, expected)):
+        for key in ("grid", "emissive_vpls", "grid_nodes", "shadow_offset", "segments_traced"):
+            assert a.stats[key] == b.stats[key], (i, key)
+    assert [f.stats["grid"] for f in frames] == [8, 16, 8]
+
+
 def test_pool_overflow_in_flight_is_flagged_and_recovered():
     """A 16-node pool overflows in the first frames in flight. Live (recover="flag"): those
     frames come back flagged, the pool grows, later frames are complete and equal render()'s.
@@ -104,6 +156,49 @@ def test_pool_overflow_in_flight_is_flagged_and_recovered():
     assert frames[0].stats.get("rerendered")
     for f in frames:
         np.testing.assert_array_equal(f.color, reference.color)
+
+
+@pytest.mark.parametrize("recover", ["rerender", "flag"])
+def test_overflow_in_flight_keeps_render_stats(recover):
+    """shadows="auto" (the grid here) with a 16-node pool overflowing in all 3 frames in flight:
+    the pool grows once, so every frame reports render()'s grid_rebuilds (1), and a re-rendered
+    frame still names the structure "auto" picked and why (it ran with the auto settings, not
+    the resolved ones)."""
+    from wgpu_il import Renderer
+
+    scene = make_occluder()
+    kw = dict(rsm_size=32, kernel=5, vpl_level=0, shadows="auto", node_capacity=16)
+    single = Renderer(32, 24, **kw)
+    expected = [single.render(scene, buffers=()) for _ in range(4)]
+    got = list(Renderer(32, 24, **kw).frames(scene, [None] * 4, depth=3, recover=recover))
+    assert [f.stats["overflowed"] for f in got] == [True] * 3 + [False]
+    for i, (a, b) in enumerate(zip(got, expected)):
+        for key in ("shadow_structure", "shadow_structure_why", "grid_rebuilds",
+                    "grid_capacity"):
+            assert a.stats.get(key) == b.stats[key], (i, key)
+        if recover == "rerender" or i == 3:
+            np.testing.assert_array_equal(a.color, b.color, err_msg=f"frame {i}")
+
+
+def test_overflow_in_flight_with_temporal_equals_render_sequence():
+    """temporal=0.5, a moving camera and light, a 16-node pool overflowing in the first 3
+    frames in flight (recover="rerender"): every frame is bit for bit the frame of render()
+    called once per request. Before, the re-rendered frame 0 blended frame 2's history (rel.
+    RMSE 0.0086 against render()'s) and frame 3 that of the re-rendered frame 0 (0.012)."""
+    from wgpu_il import Renderer
+
+    scene = make_occluder()
+    requests = moving_requests(scene, 5)
+    kw = dict(rsm_size=32, kernel=5, vpl_level=0, shadows="grid", node_capacity=16,
+              temporal=0.5)
+    single = Renderer(32, 24, **kw)
+    expected = [single.render(scene, q.camera, q.light, buffers=()) for q in requests]
+    loop = FrameLoop(Renderer(32, 24, **kw), depth=3)
+    got = list(loop.run(scene, requests))
+    assert [f.stats.get("rerendered", False) for f in got] == [True] * 3 + [False] * 2
+    assert [f.stats["frame_index"] for f in got] == list(range(5)) and loop.collected == 5
+    for i, (a, b) in enumerate(zip(got, expected)):
+        np.testing.assert_array_equal(a.color, b.color, err_msg=f"frame {i}")
 
 
 def test_ring_stays_bounded():
@@ -140,7 +235,8 @@ def test_traced_direct_checks_read_the_frames_own_counters(shadows):
     loop = FrameLoop(r, depth=2)
     frame = loop.submit(scene)
     counters, bvh_state = frame.counters, state_key(frame.ctx.direct_bvh)
-    assert "direct" in counters and bvh_state in counters
+    direct = frame.direct[0].stats_key
+    assert direct in counters and bvh_state in counters
     states = [key for key in counters.offsets if isinstance(key, tuple) and key[0] == "state"]
     # one BVH for both (bvh): its state block is copied once; off: the direct shadows' alone
     assert states == [bvh_state]
@@ -148,7 +244,7 @@ def test_traced_direct_checks_read_the_frames_own_counters(shadows):
     counters.words(small, bvh_state)[0] = 7  # max_walk of the frame's copy
     loop._late_direct_check(frame, small)
     assert frame.ctx.direct_bvh.last_state["max_walk"] == 7
-    counters.words(small, "direct")[0] = 3
+    counters.words(small, direct)[0] = 3
     with pytest.raises(DeviceLimitError, match="3 pixels"):
         loop._late_direct_check(frame, small)
     assert frame.ctx.direct_bvh.late_state is None  # set only for the check
@@ -157,6 +253,43 @@ def test_traced_direct_checks_read_the_frames_own_counters(shadows):
     walk = frame.ctx.direct_bvh.last_state["max_walk"]
     r.render(scene, buffers=())
     assert walk == frame.ctx.direct_bvh.last_state["max_walk"] != 7
+
+
+def test_traced_direct_checks_every_light_kind(monkeypatch):
+    """direct_shadows="traced" with a spot and a point light: each light kind has its own
+    DirectTracedPass (its own shader, its own cut-trace counter). Every one is carried in the
+    frame's counters and checked (a cut-short count in the point light's raises, in render()
+    and in frames()), and each is cleared by the frame (a stale count does not raise)."""
+    from wgpu_il import Renderer
+    from wgpu_il.errors import DeviceLimitError
+    from wgpu_il.passes.direct_traced import DirectTracedPass
+    from wgpu_il.scene import PointLight
+
+    scene = make_cornell()
+    lights = [scene.light, PointLight(position=np.array([0.1, 0.45, 0.1]), intensity=0.5)]
+    r = Renderer(24, 16, shadows="off", direct_shadows="traced", **SMALL)
+    r.render(scene, lights=lights, buffers=())
+    directs = {p.light_kind_name: p for p in r._pass_cache.values()
+               if isinstance(p, DirectTracedPass)}
+    assert set(directs) == {"spot", "point"}
+    for p in directs.values():  # stale counts, from before the frame
+        r.device.queue.write_buffer(p.stats, 0, np.full(4, 5, np.uint32))
+    checked = []
+    check = DirectTracedPass.check
+    monkeypatch.setattr(DirectTracedPass, "check", lambda self, *args: (
+        checked.append(self.light_kind_name), check(self, *args))[1])
+    r.render(scene, lights=lights, buffers=())
+    assert sorted(checked) == ["point", "spot"]
+
+    loop = FrameLoop(r, depth=2)
+    frame = loop.submit(scene, FrameRequest(lights=lights))
+    keys = [directs[kind].stats_key for kind in ("spot", "point")]
+    assert all(key in frame.counters for key in keys) and keys[0] != keys[1]
+    small = np.zeros(frame.counters.end, np.uint8)
+    frame.counters.words(small, keys[1])[0] = 3
+    with pytest.raises(DeviceLimitError, match="3 pixels"):
+        loop._late_direct_check(frame, small)
+    loop.collect()
 
 
 def test_pipelined_multi_light_frames_equal_single_renders():

@@ -40,7 +40,8 @@ import wgpu
 from . import gpu as g
 from .errors import SceneError
 from .frame_counters import CounterLayout, frame_counters, state_key
-from .passes.direct_traced import DirectTracedPass, direct_traced_on
+from .passes.base import temporal_on
+from .passes.direct_traced import DirectTracedPass
 
 
 @dataclass
@@ -144,13 +145,23 @@ class _InFlight:
     timer_names: list
     #: where each of the frame's counters lies in slot.buffer, after the timestamps
     counters: CounterLayout
-    direct: object               # the frame's DirectTracedPass (of its light kind), or None
+    direct: list                 # the frame's DirectTracedPasses (one per light kind)
     textures: dict               # name → texture copied into slot.buffer
     offsets: dict                # name → its offset there
     buffers: object              # the Frame.buffers asked for ("all", names or ())
     cpu_ms: float                # upload and recording (Python), not the submit
     submitted: float
     submit_ms: float = 0.0       # queue.submit (the driver)
+    #: each blocked-IL trace's chunking as this frame recorded it (BlockedLightPass.recorded):
+    #: checked against it, a frame recorded before an earlier frame's check split the VPLs
+    #: retraces with that split rather than splitting again
+    trace_layouts: list = field(default_factory=list)
+    #: the renderer's settings the frame was recorded with (ctx.settings has an alias such as
+    #: shadows="auto" resolved): a re-render runs these, and reports the alias's choice
+    settings: object = None
+    #: each structure instance the frame traces with its setup then (grid N, box, offset):
+    #: its check and Frame.stats read the frame's, not a later frame's
+    setups: list = field(default_factory=list)
     promises: list = field(default_factory=list)
 
 
@@ -171,6 +182,8 @@ class FrameLoop:
         self.recover = recover
         self.slots = [_Slot(renderer.device) for _ in range(depth)]
         self.pending: deque[_InFlight] = deque()
+        #: frames rendered again already, to be returned before any in flight (_rerender)
+        self.ready: deque = deque()
         self.submitted = 0
         self.collected = 0
         self.overflowed = 0
@@ -206,9 +219,8 @@ class FrameLoop:
         offsets = slot.layout(textures, counters.end)
         r.timer.copy_to(encoder, slot.buffer, 0)
         counters.copy(encoder, slot.buffer)
-        direct = None
-        if direct_traced_on(ctx.settings):  # checked late as the indirect shadows are
-            direct = next(p for p in passes if isinstance(p, DirectTracedPass))
+        # checked late as the indirect shadows are: one per light kind, each its own counter
+        direct = list(dict.fromkeys(p for p in passes if isinstance(p, DirectTracedPass)))
         for name, tex in textures.items():
             g.copy_texture_to(encoder, tex, slot.buffer, offsets[name])
         command_buffer = encoder.finish()
@@ -219,9 +231,12 @@ class FrameLoop:
         t2 = time.perf_counter()
         frame = _InFlight(self.submitted, request, slot, ctx, timer_names, counters, direct,
                           textures, offsets, buffers, (t1 - t0) * 1e3, t2,
-                          submit_ms=(t2 - t1) * 1e3)
+                          submit_ms=(t2 - t1) * 1e3, settings=r.settings)
         # mapped asynchronously: the device's poll thread resolves these when the frame is done
         frame.promises = [map_for_reading(slot.buffer)]
+        if structure is not None:
+            frame.trace_layouts = [each.recorded for each in r.trace_passes(ctx)]
+            frame.setups = [(each, each.setup) for each in r.frame_structures(ctx)]
         self.pending.append(frame)
         self.submitted += 1
         return frame
@@ -235,6 +250,8 @@ class FrameLoop:
 
     def collect(self):
         """The oldest frame in flight as a Frame (waits for it if it is not done yet)."""
+        if self.ready:
+            return self.ready.popleft()
         frame = self.pending.popleft()
         for promise in frame.promises:
             promise.sync_wait()
@@ -247,7 +264,7 @@ class FrameLoop:
                 for name, tex in frame.textures.items()}
         buf.unmap()
         timings = g.timings_ms(frame.timer_names, small[:16 * len(frame.timer_names)].tobytes())
-        if frame.direct is not None:
+        if frame.direct:
             self._late_direct_check(frame, small)
         complete, shadow_stats = True, {}
         if ctx.structure is not None:
@@ -266,8 +283,18 @@ class FrameLoop:
 
     def _late_shadow_check(self, frame, small: np.ndarray):
         """The structures' (every light view's, for a light-space one) and the blocked pass's
-        checks on this frame's own counters. A check that fails grows that structure (or splits
-        the VPL chunks) for the frames recorded next; returns (complete, shadow stats)."""
+        checks on this frame's own counters and setups. A check that fails grows that structure
+        (or splits the VPL chunks) for the frames recorded next; returns (complete, stats)."""
+        current = [(each, each.setup) for each, _ in frame.setups]
+        for each, setup in frame.setups:
+            each.setup = setup
+        try:
+            return self._check_shadows(frame, small)
+        finally:
+            for each, setup in current:
+                each.setup = setup
+
+    def _check_shadows(self, frame, small: np.ndarray):
         r, ctx, counters = self.renderer, frame.ctx, frame.counters
         traces = r.trace_passes(ctx)  # the lights' trace and the emissive view's, if traced
         complete = True
@@ -284,27 +311,50 @@ class FrameLoop:
             complete = ctx.structure.check()  # a structure without a state block: checked now
         st = traces[0].read_stats(counters.words(small, "blocked"))  # the traces' shared block
         if complete:
-            complete = all([each.check(st) for each in traces])  # each splits its own VPLs
+            complete = all([each.check(st, recorded)  # each splits its own VPLs, once
+                            for each, recorded in zip(traces, frame.trace_layouts)])
         return complete, r.shadow_stats(ctx, traces, st)
 
     def _late_direct_check(self, frame, small: np.ndarray):
         """The traced direct shadows' checks (BVH build, traces cut short) on this frame's own
         counters; what they find cannot be fixed by re-rendering, so it raises, as render() does."""
         ctx, counters = frame.ctx, frame.counters
-        direct, bvh = frame.direct, ctx.direct_bvh
+        bvh = ctx.direct_bvh
         bvh.late_state = [int(w) for w in counters.words(small, state_key(bvh))]
         try:
-            direct.check(ctx, counters.words(small, "direct"))
+            for direct in frame.direct:  # each light kind's pass, on its own counter
+                direct.check(ctx, counters.words(small, direct.stats_key))
         finally:
             bvh.late_state = None
 
     def _rerender(self, frame):
         """An overflowed frame again, through render() (which checks and re-renders until the
-        frame is complete), after the frames in flight (the queue keeps their order)."""
+        frame is complete), after the frames in flight (the queue keeps their order). With the
+        temporal filter, the frames in flight after it blended this frame's incomplete light
+        and overwrote the history it blended: they are rendered again too, in order, each
+        from the one before, and this frame from no history when it had none (the first
+        frame's pool overflowing: then every frame is render()'s of the same sequence)."""
+        if temporal_on(frame.ctx.settings):
+            later = list(self.pending)
+            self.pending.clear()
+            for each in later:  # their slots are free again, their images unused
+                for promise in each.promises:
+                    promise.sync_wait()
+                each.slot.buffer.unmap()
+            if not frame.ctx.temporal[0]:
+                self.renderer.reset_history()
+            out = self._render_again(frame)
+            self.ready.extend(self._render_again(each) for each in later)
+            self.collected += len(later)
+            return out
+        return self._render_again(frame)
+
+    def _render_again(self, frame):
+        """`frame` rendered again with render(), with its request and settings."""
         r = self.renderer
         camera, light = prepared(frame.request, frame.ctx.scene)
         settings = r.settings
-        r.settings = frame.ctx.settings
+        r.settings = frame.settings
         try:
             out = r.render(frame.ctx.scene, camera, light, buffers=frame.buffers,
                            read_image=self.read_image)
@@ -330,12 +380,12 @@ class FrameLoop:
             if request is _END:
                 break
             self.submit(scene, request)
-        while self.pending:
+        while self.pending or self.ready:
             yield self.collect()
 
     def drain(self) -> list:
         """Collect every frame still in flight."""
-        return [self.collect() for _ in range(len(self.pending))]
+        return [self.collect() for _ in range(len(self.pending) + len(self.ready))]
 
     def wall_fps(self) -> float | None:
         """Frames collected per wall second, first submit to the last frame done."""

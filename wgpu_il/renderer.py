@@ -17,7 +17,7 @@ from .emissive import EmissiveLight
 from .errors import PoolOverflowError, SceneError, SettingsError
 from .frame import Frame, frame_stats  # Frame: wgpu_il.renderer.Frame, as before frame.py
 from .frame_counters import frame_counters, read_counter_stats
-from .frame_encoder import FrameEncoder, merges_compute_passes
+from .frame_encoder import encode, merges_compute_passes
 from .frame_plan import BudgetWarning, LightPlan, requested_lights
 from .frame_sizes import frame_sizes
 from .gpu_scene import CAMERA_VIEW, LIGHT_VIEW, GpuScene, material_layout
@@ -307,8 +307,8 @@ class Renderer:
         for trace in traces:  # vpl_chunk, blocked_retraces; emissive_vpl_chunk, ...
             stats.update(trace.chunk_stats())
         stats.update(structure.stats_over_views(self.frame_structures(ctx)))
-        if is_alias(self.settings.shadows):  # "auto": which structure it picked, and why
-            stats.update(shadow_structure=s.shadows,  # the frame's own (frames in flight)
+        if ctx.shadow_structure_why is not None:  # the frame's shadows were "auto": its pick, why
+            stats.update(shadow_structure=s.shadows,  # (the frame's own: frames in flight)
                          shadow_structure_why=ctx.shadow_structure_why)
         return stats
 
@@ -355,8 +355,8 @@ class Renderer:
         # CPU time of uploading and encoding the frame; it excludes the waits that follow
         # (the shadow passes' counter read-back, the buffer read-back)
         cpu_ms = (time.perf_counter() - t0) * 1e3
-        if direct_traced_on(ctx.settings):
-            self.passes["direct"].check(ctx)
+        for direct in dict.fromkeys(p for p in passes if isinstance(p, DirectTracedPass)):
+            direct.check(ctx)  # one per light kind of the frame, each on its own counter
         shadow_stats = self._finish_shadows(ctx) if structure is not None else {}
         # the structure's debug view (its debug_buffer) is read from its buffers
         debug = structure.debug_buffer if structure is not None else None
@@ -400,7 +400,7 @@ class Renderer:
 
     def begin_frame(self, scene: Scene, camera: Camera | None = None, light=None, lights=None):
         """Upload the scene, allocate textures, write the uniforms and prepare the structure and
-        the temporal history: the frame's (FrameContext, active passes), ready to encode.
+        the temporal history: (FrameContext, the active passes of each light kind it has).
         `light` may be one light or a list of them (as `lights`); None: the scene's lights.
         The frame's per-view contexts travel on ctx.light_views (encode_frame records them)."""
         camera = camera or scene.camera
@@ -439,7 +439,6 @@ class Renderer:
                                  + list(CompositePass.placeholders) + sum_outputs
                                  + (self._emissive.outputs(s) if emissive else []), sizes)
             self._textures_key = (*textures_key[:4], self.textures.generation())
-        passes = self.active_passes()
         # the frame's uniforms: the camera first, then each light view (offsets that stay the
         # same from frame to frame: render bundles bake them), then the passes' params as they
         # are recorded (encode_frame, from `uniform_mark` on)
@@ -455,7 +454,7 @@ class Renderer:
             frame_group=self._frame_bind_group(), scene=scene, gpu_scene=gpu_scene, light=light,
             light_kind=kind, projection=views[0][2], structure=structure,
             vpls=self.vpl_source(), light_count=len(views), uniform_mark=uniforms.mark(),
-            shadow_structure_why=self._shadow_choice_why)
+            shadow_structure_why=self._shadow_choice_why if is_alias(self.settings.shadows) else None)
         if direct_traced_on(s):
             # one BVH instance: the indirect shadows' own when shadows="bvh" (one build a frame)
             ctx.direct_bvh = self.structure_for("bvh")
@@ -492,10 +491,10 @@ class Renderer:
 
     def encode_frame(self, ctx, label: str = "frame"):
         """A command encoder with the frame recorded (not finished): its consecutive compute
-        passes share one where the per-pass timestamps allow (frame_encoder.py)."""
-        encoder = FrameEncoder(self.device.create_command_encoder(label=label), self.shared_compute_passes)
-        self._record_frame(encoder, ctx)
-        return encoder
+        passes share one where the per-pass timestamps allow (frame_encoder.py), every pass
+        timed (a frame of more passes than the query set held is recorded again)."""
+        return encode(self.device, self.shared_compute_passes, self.timer,
+                      lambda encoder: self._record_frame(encoder, ctx), label)
 
     def make_frame(self, ctx, data: dict, buffers, timings: dict, shadow_stats: dict,
                    cpu_ms: float, counter_stats: dict) -> Frame:
