@@ -241,6 +241,42 @@ def test_spot_and_directional_lights(tmp_path):
         3.0, 4.0, "bulb")
 
 
+@pytest.mark.parametrize("scale", [[-1, 1, 1], [1, -1, 1], [1, 1, -1], [-2, 3, 0.5]],
+                         ids=["mirror-x", "mirror-y", "mirror-z", "scaled-mirror"])
+def test_a_mirrored_node_aims_its_light_and_camera_along_its_transformed_minus_z(tmp_path, scale):
+    """KHR_lights_punctual: a light inherits its node's transform, so it shines along the
+    node's world matrix applied to −Z (three.js parents a target at (0, 0, −1); Blender aims a
+    light along its object's −Z), which a mirror across Z turns round. A camera looks down the
+    same axis with the node's +Y up. Before the fix the pose was the polar decomposition's
+    rotation with an arbitrary column flipped for a mirror: under this rotation the lights of
+    all four nodes shone 102° (mirror-z 78°, scaled-mirror 180°) away from that axis, and the
+    cameras looked as far off."""
+    axis, angle = np.array([0.2, 0.9, 0.4]) / np.linalg.norm([0.2, 0.9, 0.4]), 1.1
+    k = np.array([[0, -axis[2], axis[1]], [axis[2], 0, -axis[0]], [-axis[1], axis[0], 0]])
+    rotation = np.eye(3) + math.sin(angle) * k + (1 - math.cos(angle)) * k @ k  # Rodrigues
+    along = -np.sign(scale[2]) * rotation[:, 2]  # R·S·(0, 0, −1), normalised
+    up = np.sign(scale[1]) * rotation[:, 1]
+    b = GltfBuilder()
+    b.add("nodes", {"mesh": b.mesh()})
+    b.doc["extensions"] = {"KHR_lights_punctual": {"lights": [{"type": "spot"}]}}
+    pose = {"translation": [1, 2, 3], "scale": scale,
+            "rotation": [*(axis * math.sin(angle / 2)), math.cos(angle / 2)]}
+    b.add("nodes", {**pose, "extensions": {"KHR_lights_punctual": {"light": 0}}})
+    b.add("cameras", {"type": "perspective", "perspective": {"yfov": 0.7, "znear": 0.05}})
+    b.add("nodes", {**pose, "camera": 0})
+    scene = load_scene(b.write(tmp_path))
+    np.testing.assert_allclose(scene.light.direction, along, atol=1e-12)
+    np.testing.assert_allclose(scene.light.position, [1, 2, 3], atol=1e-12)
+    camera = scene.camera.world_from_camera[:3, :3]
+    np.testing.assert_allclose(scene.camera.forward, along, atol=1e-12)
+    np.testing.assert_allclose(camera[:, 1], up, atol=1e-12)  # (its image stays unmirrored)
+    np.testing.assert_allclose(camera.T @ camera, np.eye(3), atol=1e-12)
+    assert np.linalg.det(camera) > 0
+    # posed again (an animation, set_node_transform: scenes/animation.py), the same aim
+    scene.set_node_transform(scene.nodes[1].name, translation=[1, 2, 3])
+    np.testing.assert_allclose(scene.light.direction, along, atol=1e-12)
+
+
 def test_a_point_light_alone_is_enough(tmp_path):
     b = GltfBuilder()
     b.add("nodes", {"mesh": b.mesh()})

@@ -73,14 +73,33 @@ def decompose(matrix) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 
 
 def rigid(m: np.ndarray) -> np.ndarray:
-    """`m` with scale (and shear) removed: the nearest rotation (polar decomposition), same
-    translation. Cameras and lights must not be scaled, but files do it anyway."""
-    u, _, vt = np.linalg.svd(m[:3, :3])
-    if np.linalg.det(u @ vt) < 0:  # a mirror: take the nearest proper rotation instead
-        u[:, -1] *= -1
+    """`m` with scale (and shear) removed: a proper rotation and the same translation, the pose
+    of a camera or light on that node (cameras and lights must not be scaled, but files do it
+    anyway). Without a mirror, the nearest rotation (polar decomposition). With one (det < 0),
+    the rotation that keeps the node's −Z axis exactly (where a light shines, as
+    KHR_lights_punctual lights inherit their node's transform, and a camera looks) and its +Y
+    as near as it can (Gram–Schmidt), so X flips: a rigid pose cannot mirror an image. (The
+    polar decomposition's nearest proper rotation, used for mirrors before, flipped whichever
+    axis its SVD listed last: a mirrored light shone up to 180° away from its node's −Z.)"""
+    m = np.asarray(m, np.float64)
     out = np.eye(4)
-    out[:3, :3] = u @ vt
     out[:3, 3] = m[:3, 3]
+    u, _, vt = np.linalg.svd(m[:3, :3])
+    out[:3, :3] = u @ vt
+    if np.linalg.det(u @ vt) > 0:
+        return out
+    z, y = m[:3, 2], m[:3, 1]
+    z_length = float(np.linalg.norm(z))
+    if z_length > 1e-12 and np.isfinite(z_length):
+        z = z / z_length
+        y = y - float(np.dot(y, z)) * z
+        y_length = float(np.linalg.norm(y))
+        if y_length > 1e-9 * float(np.linalg.norm(m[:3, 1])):
+            y = y / y_length
+            out[:3, :3] = np.column_stack([np.cross(y, z), y, z])
+            return out
+    u[:, -1] *= -1  # a degenerate mirror (a zero-scale axis): some proper rotation near it
+    out[:3, :3] = u @ vt
     return out
 
 
