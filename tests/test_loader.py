@@ -248,9 +248,8 @@ def test_a_mirrored_node_aims_its_light_and_camera_along_its_transformed_minus_z
     node's world matrix applied to −Z (three.js parents a target at (0, 0, −1); Blender aims a
     light along its object's −Z), which a mirror across Z turns round. A camera looks down the
     same axis with the node's +Y up. Before the fix the pose was the polar decomposition's
-    rotation with an arbitrary column flipped for a mirror: under this rotation the lights of
-    all four nodes shone 102° (mirror-z 78°, scaled-mirror 180°) away from that axis, and the
-    cameras looked as far off."""
+    rotation with an arbitrary column flipped for a mirror: under this rotation the light shone
+    127° away from that axis (scaled-mirror: 180°, straight back), the camera looked as far off."""
     axis, angle = np.array([0.2, 0.9, 0.4]) / np.linalg.norm([0.2, 0.9, 0.4]), 1.1
     k = np.array([[0, -axis[2], axis[1]], [axis[2], 0, -axis[0]], [-axis[1], axis[0], 0]])
     rotation = np.eye(3) + math.sin(angle) * k + (1 - math.cos(angle)) * k @ k  # Rodrigues
