@@ -36,6 +36,8 @@ def test_point_and_ranged_specs():
     ("point:0,1,0:-3", "non-negative"),
     ("spot:0,2,0:0,0,0:10:50:20:0", "RANGE must be a positive distance.*spot:PX"),
     ("spot:0,2,0:0,0,0:10:50:20:6:7", "is not of the form"),
+    # a cone one shadow map cannot hold: says the limit and what to use instead
+    ("spot:0,2,0:0,0,0:10:89", "89° is above 85°.*at most 85°.*point light"),
     ("area:0,1,0:3", "is not of the form"),
 ])
 def test_bad_specs_say_what_is_wrong_in_one_line(bad, says):

@@ -271,7 +271,10 @@ class SpotLight:
         if self.outer_cone_angle > MAX_SPOT_OUTER_CONE:
             # The RSM is a perspective projection of the outer cone: beyond ~85° its texels
             # stretch without bound and the RSM loses all resolution at the centre.
-            raise SceneError("spot outer cone angle above 85° cannot be captured by one shadow map")
+            raise SceneError(
+                f"spot outer cone angle {math.degrees(self.outer_cone_angle):.4g}° is above "
+                f"{MAX_SPOT_OUTER_DEGREES:g}°, the widest one shadow map can capture: use at most "
+                f"{MAX_SPOT_OUTER_DEGREES:g}°, or a point light for light over a wider angle")
 
     @classmethod
     def look_at(cls, position, target, **kw) -> SpotLight:
