@@ -14,7 +14,11 @@ struct LightSample {
     window: f32,
 }
 
-// glTF KHR_lights_punctual's recommended smooth range cutoff; inv_range 0: no range (exactly 1).
+// The smooth range cutoff clamp(1 − (d/range)⁴, 0, 1)²: the square of KHR_lights_punctual's
+// recommended max(min(1 − (d/range)⁴, 1), 0) (Karis 2013; three.js and Filament square it too), so
+// that the light reaches zero at the range with zero slope, not with a kink (the spec allows any
+// smooth falloff near the range). At d = 0.8·range it is 0.35 where the spec's is 0.59.
+// inv_range 0: no range (exactly 1).
 fn range_window(r2: f32, inv_range: f32) -> f32 {
     let q = r2 * inv_range * inv_range;
     let w = clamp(1.0 - q * q, 0.0, 1.0);
