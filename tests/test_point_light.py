@@ -171,3 +171,49 @@ def test_range_is_the_gltf_smooth_cutoff(kind, direct_shadows):
     rel = np.abs(direct - expected)[inside] / expected[inside]
     assert rel.max() < 0.01, rel.max()
     assert np.all(direct[window == 0] == 0)
+
+
+@pytest.mark.gpu
+def test_cube_rsm_flux_per_texel_and_per_face():
+    """The six faces' RSMs as the GPU writes them (captured after each face's passes:
+    viewer/light_views.LightCapture): per texel Φ_j = ρ·c·I·ΔΩ_j·window(r_j), ΔΩ_j =
+    a²/(1+u²+v²)^{3/2} from the texel's own (u, v) (docs/PIPELINE.md "Cube RSM"); without a
+    range, in a closed room, every face reflects ρ·c·I·4π/6 wherever the light is (the faces
+    partition the sphere), and the six sum to ρ·c·I·4π. Measured (R = 32): per texel within 5e-6
+    rel., each face and the total 2.4e-4 over (the midpoint rule's error)."""
+    from wgpu_il import Renderer
+    from wgpu_il.viewer.light_views import LightCapture
+
+    scene = _room_with_point_light()
+    light = scene.light
+    light.position = np.array([0.3, 0.2, -0.6])
+    light.color = np.array([1.0, 0.5, 0.25])
+    R, rho = 32, 0.7
+    a = 2.0 / R
+    u = (np.arange(R) + 0.5) * a - 1.0
+    solid_angle = a * a / (1 + u[None, :] ** 2 + u[:, None] ** 2) ** 1.5
+    renderer = Renderer(16, 16, rsm_size=R, il="off", shadows="off")
+    capture = LightCapture(renderer)
+    for reach in (None, 1.2):
+        light.range = reach
+        capture.aim(light, ["rsm.flux", "rsm.position"])
+        renderer.render(scene, buffers=())
+        faces = capture.arrays()
+        total = 0.0
+        for face in range(6):
+            flux = faces[(face, "rsm.flux")][..., :3].astype(np.float64)
+            position = faces[(face, "rsm.position")]
+            assert np.all(position[..., 3] == 1), "the room fills every face"
+            d2 = ((position[..., :3] - light.position) ** 2).sum(-1)
+            window = 1.0 if reach is None else np.clip(1 - (d2 / reach**2) ** 2, 0, 1) ** 2
+            expected = rho * light.radiant_color * (solid_angle * window)[..., None]
+            np.testing.assert_allclose(flux, expected, rtol=1e-5, atol=1e-6 * expected.max())
+            if reach is None:
+                share = flux.sum((0, 1)) / (rho * light.radiant_color * 4 * math.pi / 6)
+                assert np.abs(share - 1).max() < 1e-3, (face, share)
+            total += flux.sum((0, 1))
+        if reach is None:
+            assert np.abs(total / (rho * light.radiant_color * 4 * math.pi) - 1).max() < 1e-3
+        else:
+            assert total[0] < 0.9 * rho * 4 * math.pi  # the range took some: the test can fail
+    capture.detach()
