@@ -35,6 +35,17 @@ def test_unsupported_light_is_a_scene_error():
         light_kind(object())
 
 
+def test_every_light_kind_is_importable_from_the_package():
+    """`from wgpu_il import PointLight` works as it does for the other kinds (the no-light
+    error tells users to pass PointLight(...)); before, it raised ImportError."""
+    import wgpu_il
+    from wgpu_il.lights import LIGHT_KINDS
+
+    for kind in LIGHT_KINDS.values():
+        name = kind.scene_type.__name__
+        assert getattr(wgpu_il, name) is kind.scene_type and name in wgpu_il.__all__, name
+
+
 @pytest.mark.gpu
 def test_switching_light_kinds_matches_fresh_renderers(spot_over_plane):
     """Spot → directional → spot in one renderer (its RSM and direct pipelines are per kind):

@@ -2,11 +2,12 @@
 indirect shadows (after Gruen & Thibieroz, GDC 2010), on WebGPU through wgpu-py."""
 
 from .errors import DeviceLimitError, PoolOverflowError, SceneError, SettingsError, WgpuIlError
-from .scene import Camera, DirectionalLight, Material, Mesh, Scene, SpotLight
+from .scene import Camera, DirectionalLight, Material, Mesh, PointLight, Scene, SpotLight
 
 __version__ = "0.1.0"
 
-__all__ = ["Camera", "DirectionalLight", "Material", "Mesh", "Scene", "SpotLight", "load_scene",
+__all__ = ["Camera", "DirectionalLight", "Material", "Mesh", "PointLight", "Scene", "SpotLight",
+           "load_scene",
            "Renderer", "Frame", "RenderSettings", "WgpuIlError", "SceneError", "SettingsError",
            "DeviceLimitError", "PoolOverflowError"]
 
