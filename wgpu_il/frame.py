@@ -13,7 +13,12 @@ from .passes.far_field import far_field_size, far_vpl_evaluations
 
 @dataclass
 class Frame:
-    """One rendered frame: linear radiance, the display image, named buffers and GPU timings."""
+    """One rendered frame: linear radiance, the display image, named buffers and GPU timings.
+
+    With several light views (stats["light_views"] > 1: several lights, or a point light's six
+    cube faces) `direct`, `il.upsampled` and `shadow.blocked` are summed over them, but the
+    per-view intermediates (rsm.*, shadow_map.depth, vpl.*, il.lowres, ...) hold the last view's
+    only; Renderer.light_view_hooks (viewer/light_views.LightCapture) copy out each view's."""
 
     color: np.ndarray | None  # H×W×3 float32 linear radiance, W/(sr·m²) per unit RGB
     image: np.ndarray | None  # H×W×3 uint8 sRGB (both None from render(read_image=False))

@@ -39,6 +39,26 @@ def buffer_picture(name: str, data, exposure: float):
     return picture(name, data, exposure)
 
 
+def warn_if_one_view(renderer, name: str, views: int):
+    """Warn (one line) when buffer `name` holds only the last of the frame's `views` light
+    views: every per-light pass (RSM, shadow map, VPL maps, IL gather, blocked IL) writes the
+    same textures view after view, and only direct, il.upsampled and shadow.blocked are summed
+    over them (passes/light_sum.py); the G-buffer and the passes after the light loop run once."""
+    import warnings
+
+    from ..passes.light_sum import SUMMED
+    from ..renderer import ONCE_AFTER_LIGHTS, ONCE_BEFORE_LIGHTS
+
+    once = ONCE_BEFORE_LIGHTS + ONCE_AFTER_LIGHTS
+    per_view = {o.name for p in renderer.active_passes() if not isinstance(p, once)
+                for o in p.outputs} - set(SUMMED)
+    if views > 1 and name in per_view:
+        warnings.warn(f"buffer {name} holds the last of the frame's {views} light views only "
+                      "(a point light has six, one per cube face): render one light with one "
+                      "view (--light spot:... or directional:...) to see it whole, or see each "
+                      "light's own in `wgpu-il view`", stacklevel=2)
+
+
 def run(args):
     from .. import io
     from ..renderer import Renderer
@@ -55,6 +75,7 @@ def run(args):
     frame = renderer.render(scene, buffers=[args.buffer] if args.buffer else ())
     t2 = time.perf_counter()
     if args.buffer:
+        warn_if_one_view(renderer, args.buffer, frame.stats.get("light_views", 1))
         data = frame.buffers[args.buffer]
         io.save(out, buffer_picture(args.buffer, data, args.exposure)
                 if out.suffix.lower() == ".png" else data)
