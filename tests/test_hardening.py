@@ -118,6 +118,20 @@ def test_scene_numbers_out_of_float32_range_are_refused(make, match):
         (check_light if hasattr(obj, "intensity") else check_camera)(obj)
 
 
+@pytest.mark.parametrize("reach", [np.float32(2.5), np.int64(3), np.float64(2.0), 2])
+def test_a_light_range_of_any_real_number_type_is_taken(reach):
+    """A numpy scalar range (read from an array) is a range: check_light refused
+    np.float32(2.5) and np.int64(3) with "range must be a positive finite number", which
+    they are. Refused stay what is not a positive finite real (bool, NaN, 0, a string)."""
+    from wgpu_il.numeric import check_light
+    from wgpu_il.scene import PointLight
+
+    check_light(PointLight([0, 1, 0], range=reach))
+    for bad in (True, np.nan, 0.0, -1, "2"):
+        with pytest.raises(WgpuIlError, match="range must be a positive finite number"):
+            check_light(PointLight([0, 1, 0], range=bad))
+
+
 # ----------------------------------------------------------------------------- limits
 
 

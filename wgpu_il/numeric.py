@@ -12,6 +12,7 @@ the final image is checked for NaN/Inf before anything is written.
 from __future__ import annotations
 
 import math
+import numbers
 import warnings
 
 import numpy as np
@@ -95,7 +96,9 @@ def check_light(light, what: str = "light") -> None:
     if hasattr(light, "position"):
         _check_vector(light.position, f"{name} position")
     rng = getattr(light, "range", None)
-    if rng is not None and not (isinstance(rng, (int, float)) and math.isfinite(rng) and rng > 0):
+    # any real number type (numpy scalars too: a range read from an array), not a bool
+    real = isinstance(rng, numbers.Real) and not isinstance(rng, (bool, np.bool_))
+    if rng is not None and not (real and math.isfinite(rng) and rng > 0):
         raise SceneError(f"{name}: range must be a positive finite number, got {rng!r}")
 
 
