@@ -47,6 +47,37 @@ def test_every_light_kind_is_importable_from_the_package():
 
 
 @pytest.mark.gpu
+@pytest.mark.parametrize("kind", ["spot", "directional"])
+def test_a_direction_assigned_unnormalised_renders_as_its_unit_vector(kind):
+    """Moving a light between frames by assigning its fields (`light.direction = target −
+    light.position`) is as good as constructing it: the direction is a direction whatever its
+    length. Before, the packed uniforms took it as given: a directional light's direct light
+    scaled with |d| (2× for d = (0, −2, 0)), a spot's cone falloff saw cos α × |d|."""
+    from wgpu_il import Camera, DirectionalLight, Material, Renderer, Scene, SpotLight
+
+    from conftest import plane_mesh
+
+    unit = np.array([0.3, -1.0, 0.2]) / np.linalg.norm([0.3, -1.0, 0.2])
+    make = (lambda d: SpotLight([0.1, 1.5, 0], d, intensity=4.0, outer_cone_angle=0.6,
+                                inner_cone_angle=0.4)) if kind == "spot" else (
+        lambda d: DirectionalLight(d, intensity=2.0))
+    scene = Scene([plane_mesh(half=2)], [Material("grey", [0.6, 0.6, 0.6, 1])],
+                  [Camera.look_at((0, 3, 0.001), (0, 0, 0), up=(0, 0, -1), yfov_degrees=60)],
+                  [make(unit)])
+    renderer = Renderer(24, 24, rsm_size=64, kernel=5, shadows="off")
+    names = ["direct", "rsm.flux"]
+    reference = renderer.render(scene, buffers=names).buffers
+    moved = make(unit)
+    moved.direction = 2.5 * unit  # assigned, not constructed: no __post_init__
+    got = renderer.render(scene, lights=[moved], buffers=names).buffers
+    for name in names:
+        scale = np.abs(reference[name][..., :3]).max()
+        assert scale > 0, name
+        error = np.abs(got[name][..., :3] - reference[name][..., :3]).max() / scale
+        assert error < 1e-5, (name, error)
+
+
+@pytest.mark.gpu
 def test_switching_light_kinds_matches_fresh_renderers(spot_over_plane):
     """Spot → directional → spot in one renderer (its RSM and direct pipelines are per kind):
     each frame equals a fresh renderer's, bit for bit."""

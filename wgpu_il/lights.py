@@ -28,6 +28,7 @@ from .projection import (
     cube_face_projection,
     directional_projection,
     spot_projection,
+    unit_direction,
 )
 from .scene import DirectionalLight, PointLight, SpotLight
 
@@ -87,12 +88,12 @@ def inverse_range(light) -> float:
 def _spot_fields(light: SpotLight, projection: LightProjection) -> dict:
     cos_i, cos_o = np.cos(light.inner_cone_angle), np.cos(light.outer_cone_angle)
     return dict(position=[*light.position, inverse_range(light)],
-                direction=[*light.direction, 0.0], radiant=[*light.radiant_color, 0.0],
+                direction=[*unit_direction(light), 0.0], radiant=[*light.radiant_color, 0.0],
                 cone=[cos_i, cos_o, 1 / max(1e-3, cos_i - cos_o), projection.tan_half_fov])
 
 
 def _directional_fields(light: DirectionalLight, projection: LightProjection) -> dict:
-    return dict(direction=[*light.direction, 0.0], radiant=[*light.radiant_color, 0.0])
+    return dict(direction=[*unit_direction(light), 0.0], radiant=[*light.radiant_color, 0.0])
 
 
 SPOT = LightKind("spot", SpotLight, SPOT_LIGHT, "lights/spot.wgsl",

@@ -7,6 +7,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .errors import SceneError
 from .scene import Camera, look_at_matrix
 
 
@@ -47,6 +48,19 @@ def _box_corners(lo, hi) -> np.ndarray:
     return np.array([[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2])])
 
 
+def unit_direction(light) -> np.ndarray:
+    """A spot or directional light's direction as a unit vector: the constructor normalises
+    it, but a field assigned between frames (`light.direction = target − light.position`)
+    keeps the length it was given, and every use (cone falloff, n·l, the RSM's patch area, the
+    orthographic RSM's eye) wants the direction alone."""
+    d = np.asarray(light.direction, np.float64).reshape(-1)
+    length = float(np.linalg.norm(d)) if d.shape == (3,) else 0.0
+    if not (np.isfinite(length) and length > 1e-12):
+        raise SceneError(f"light {getattr(light, 'name', '')!r}: direction must be 3 finite "
+                         f"numbers, not the zero vector, got {light.direction!r}")
+    return d / length
+
+
 @dataclass
 class LightProjection:
     """The RSM's projection and the per-texel measures docs/PIPELINE.md defines."""
@@ -70,7 +84,7 @@ def spot_projection(light, bounds, resolution: int) -> LightProjection:
     """A spot light's RSM: the perspective view of the outer cone (docs/PIPELINE.md)."""
     lo, hi = (np.asarray(b, float) for b in bounds)
     corners = _box_corners(lo, hi)
-    world_from_light = look_at_matrix(light.position, light.position + light.direction)
+    world_from_light = look_at_matrix(light.position, light.position + unit_direction(light))
     view = np.linalg.inv(world_from_light)
     depth = -(corners @ view[:3, :3].T + view[:3, 3])[:, 2]
     zfar = max(float(depth.max()) * 1.01, 1e-3)
@@ -88,7 +102,7 @@ def directional_projection(light, bounds, resolution: int) -> LightProjection:
     corners = _box_corners(lo, hi)
     centre = (lo + hi) / 2
     radius = max(float(np.linalg.norm(hi - lo)) / 2, 1e-3)
-    eye = centre - light.direction * radius * 2
+    eye = centre - unit_direction(light) * radius * 2
     view = np.linalg.inv(look_at_matrix(eye, centre))
     local = corners @ view[:3, :3].T + view[:3, 3]
     # Square texels: one half-extent for both axes, fitted to the scene's box; a 1% margin
