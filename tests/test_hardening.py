@@ -128,8 +128,10 @@ def test_a_light_range_of_any_real_number_type_is_taken(reach):
 
     check_light(PointLight([0, 1, 0], range=reach))
     for bad in (True, np.nan, 0.0, -1, "2"):
+        light = PointLight([0, 1, 0])
+        light.range = bad  # assigned after construction (which refuses it too)
         with pytest.raises(WgpuIlError, match="range must be a positive finite number"):
-            check_light(PointLight([0, 1, 0], range=bad))
+            check_light(light)
 
 
 # ----------------------------------------------------------------------------- limits

@@ -46,6 +46,28 @@ def test_every_light_kind_is_importable_from_the_package():
         assert getattr(wgpu_il, name) is kind.scene_type and name in wgpu_il.__all__, name
 
 
+@pytest.mark.parametrize("make", ["spot", "point"])
+def test_a_range_that_is_no_distance_is_refused_when_the_light_is_made(make):
+    """glTF `range` is a distance > 0 (None: no cutoff). A light built in Python with range
+    −2 or 0 rendered with no cutoff at all (lights.inverse_range reads "not > 0" as none) and
+    range "3" raised a raw TypeError at render time; now each is a one-line SceneError when
+    the light is made, and a numpy scalar is kept as a float."""
+    from wgpu_il.errors import SceneError
+    from wgpu_il.scene import PointLight, SpotLight
+
+    def light(reach):
+        if make == "spot":
+            return SpotLight([0, 1, 0], [0, -1, 0], range=reach)
+        return PointLight([0, 1, 0], range=reach)
+
+    for bad in (-2.0, 0, float("nan"), float("inf"), "3", True):
+        with pytest.raises(SceneError, match="range must be a positive finite distance"):
+            light(bad)
+    assert light(None).range is None
+    kept = light(np.float32(2.5)).range
+    assert kept == 2.5 and type(kept) is float
+
+
 @pytest.mark.gpu
 @pytest.mark.parametrize("kind", ["spot", "directional"])
 def test_a_direction_assigned_unnormalised_renders_as_its_unit_vector(kind):

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import numbers
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -54,6 +55,17 @@ def _light_colour(color, intensity) -> np.ndarray:
     if np.any(color < 0) or not (intensity >= 0 and math.isfinite(intensity)):
         raise SceneError("light colour and intensity must be non-negative")
     return color
+
+
+def _light_range(reach, what: str) -> float | None:
+    """glTF `range`: None (no cutoff) or a positive finite distance in metres, as a float."""
+    if reach is None:
+        return None
+    real = isinstance(reach, numbers.Real) and not isinstance(reach, (bool, np.bool_))
+    if not (real and math.isfinite(reach) and reach > 0):
+        raise SceneError(f"{what} range must be a positive finite distance in metres (None: no "
+                         f"cutoff), got {reach!r}")
+    return float(reach)
 
 
 @dataclass
@@ -261,6 +273,7 @@ class SpotLight:
         self.position = _vec3(self.position, "spot light position")
         self.direction = _normalized(self.direction, "spot light direction")
         self.color = _light_colour(self.color, self.intensity)
+        self.range = _light_range(self.range, "spot light")
         # inner = outer is a hard edge (Blender's Spot Blend 0 exports it): the glTF falloff's
         # scale 1/max(1e-3, cos inner − cos outer) keeps it finite
         if not (0.0 <= self.inner_cone_angle <= self.outer_cone_angle <= math.pi / 2
@@ -318,6 +331,7 @@ class PointLight:
     def __post_init__(self):
         self.position = _vec3(self.position, "point light position")
         self.color = _light_colour(self.color, self.intensity)
+        self.range = _light_range(self.range, "point light")
 
     @property
     def radiant_color(self) -> np.ndarray:
