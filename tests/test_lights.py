@@ -46,6 +46,27 @@ def test_every_light_kind_is_importable_from_the_package():
         assert getattr(wgpu_il, name) is kind.scene_type and name in wgpu_il.__all__, name
 
 
+def test_a_copied_scene_moves_its_lights_on_their_own():
+    """Scene.copy() promises lights that can be moved independently; a copied light shared
+    its position, direction and colour arrays with the original, so `copy.light.position[1]
+    += 1` (or an in-place colour change) moved the original's light too."""
+    from wgpu_il.scene import DirectionalLight, PointLight, Scene, SpotLight
+
+    lights = [SpotLight([0, 1, 0], [0, -1, 0]), PointLight([1, 2, 3]),
+              DirectionalLight([0, -1, 0])]
+    scene = Scene(lights=lights)
+    before = [{k: np.array(v) for k, v in vars(x).items() if isinstance(v, np.ndarray)}
+              for x in lights]
+    copy = scene.copy()
+    for light in copy.lights:
+        for value in vars(light).values():
+            if isinstance(value, np.ndarray):
+                value += 0.25  # in place
+    for light, fields in zip(scene.lights, before):
+        for name, value in fields.items():
+            np.testing.assert_array_equal(getattr(light, name), value, err_msg=name)
+
+
 @pytest.mark.parametrize("make", ["spot", "point"])
 def test_a_range_that_is_no_distance_is_refused_when_the_light_is_made(make):
     """glTF `range` is a distance > 0 (None: no cutoff). A light built in Python with range

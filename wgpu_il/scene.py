@@ -391,7 +391,10 @@ class Scene:
         meshes = [dataclasses.replace(m, transform=m.transform.copy()) for m in self.meshes]
         cameras = [dataclasses.replace(c, world_from_camera=c.world_from_camera.copy())
                    for c in self.cameras]
-        lights = [dataclasses.replace(light) for light in self.lights]
+        # their own arrays: replace() hands the same position/direction/colour arrays over
+        lights = [dataclasses.replace(light, **{k: v.copy() for k, v in vars(light).items()
+                                                if isinstance(v, np.ndarray)})
+                  for light in self.lights]
         new = {id(a): b for a, b in zip(self.meshes + self.cameras + self.lights,
                                         meshes + cameras + lights)}
         nodes = [n.remapped(new) for n in self.nodes]
