@@ -35,6 +35,91 @@ def test_unsupported_light_is_a_scene_error():
         light_kind(object())
 
 
+def test_every_light_kind_is_importable_from_the_package():
+    """`from wgpu_il import PointLight` works as it does for the other kinds (the no-light
+    error tells users to pass PointLight(...)); before, it raised ImportError."""
+    import wgpu_il
+    from wgpu_il.lights import LIGHT_KINDS
+
+    for kind in LIGHT_KINDS.values():
+        name = kind.scene_type.__name__
+        assert getattr(wgpu_il, name) is kind.scene_type and name in wgpu_il.__all__, name
+
+
+def test_a_copied_scene_moves_its_lights_on_their_own():
+    """Scene.copy() promises lights that can be moved independently; a copied light shared
+    its position, direction and colour arrays with the original, so `copy.light.position[1]
+    += 1` (or an in-place colour change) moved the original's light too."""
+    from wgpu_il.scene import DirectionalLight, PointLight, Scene, SpotLight
+
+    lights = [SpotLight([0, 1, 0], [0, -1, 0]), PointLight([1, 2, 3]),
+              DirectionalLight([0, -1, 0])]
+    scene = Scene(lights=lights)
+    before = [{k: np.array(v) for k, v in vars(x).items() if isinstance(v, np.ndarray)}
+              for x in lights]
+    copy = scene.copy()
+    for light in copy.lights:
+        for value in vars(light).values():
+            if isinstance(value, np.ndarray):
+                value += 0.25  # in place
+    for light, fields in zip(scene.lights, before):
+        for name, value in fields.items():
+            np.testing.assert_array_equal(getattr(light, name), value, err_msg=name)
+
+
+@pytest.mark.parametrize("make", ["spot", "point"])
+def test_a_range_that_is_no_distance_is_refused_when_the_light_is_made(make):
+    """glTF `range` is a distance > 0 (None: no cutoff). A light built in Python with range
+    −2 or 0 rendered with no cutoff at all (lights.inverse_range reads "not > 0" as none) and
+    range "3" raised a raw TypeError at render time; now each is a one-line SceneError when
+    the light is made, and a numpy scalar is kept as a float."""
+    from wgpu_il.errors import SceneError
+    from wgpu_il.scene import PointLight, SpotLight
+
+    def light(reach):
+        if make == "spot":
+            return SpotLight([0, 1, 0], [0, -1, 0], range=reach)
+        return PointLight([0, 1, 0], range=reach)
+
+    for bad in (-2.0, 0, float("nan"), float("inf"), "3", True):
+        with pytest.raises(SceneError, match="range must be a positive finite distance"):
+            light(bad)
+    assert light(None).range is None
+    kept = light(np.float32(2.5)).range
+    assert kept == 2.5 and type(kept) is float
+
+
+@pytest.mark.gpu
+@pytest.mark.parametrize("kind", ["spot", "directional"])
+def test_a_direction_assigned_unnormalised_renders_as_its_unit_vector(kind):
+    """Moving a light between frames by assigning its fields (`light.direction = target −
+    light.position`) is as good as constructing it: the direction is a direction whatever its
+    length. Before, the packed uniforms took it as given: a directional light's direct light
+    scaled with |d| (2× for d = (0, −2, 0)), a spot's cone falloff saw cos α × |d|."""
+    from wgpu_il import Camera, DirectionalLight, Material, Renderer, Scene, SpotLight
+
+    from conftest import plane_mesh
+
+    unit = np.array([0.3, -1.0, 0.2]) / np.linalg.norm([0.3, -1.0, 0.2])
+    make = (lambda d: SpotLight([0.1, 1.5, 0], d, intensity=4.0, outer_cone_angle=0.6,
+                                inner_cone_angle=0.4)) if kind == "spot" else (
+        lambda d: DirectionalLight(d, intensity=2.0))
+    scene = Scene([plane_mesh(half=2)], [Material("grey", [0.6, 0.6, 0.6, 1])],
+                  [Camera.look_at((0, 3, 0.001), (0, 0, 0), up=(0, 0, -1), yfov_degrees=60)],
+                  [make(unit)])
+    renderer = Renderer(24, 24, rsm_size=64, kernel=5, shadows="off")
+    names = ["direct", "rsm.flux"]
+    reference = renderer.render(scene, buffers=names).buffers
+    moved = make(unit)
+    moved.direction = 2.5 * unit  # assigned, not constructed: no __post_init__
+    got = renderer.render(scene, lights=[moved], buffers=names).buffers
+    for name in names:
+        scale = np.abs(reference[name][..., :3]).max()
+        assert scale > 0, name
+        error = np.abs(got[name][..., :3] - reference[name][..., :3]).max() / scale
+        assert error < 1e-5, (name, error)
+
+
 @pytest.mark.gpu
 def test_switching_light_kinds_matches_fresh_renderers(spot_over_plane):
     """Spot → directional → spot in one renderer (its RSM and direct pipelines are per kind):
