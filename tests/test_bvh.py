@@ -343,3 +343,32 @@ def test_auto_shadows_report_each_frames_own_choice_with_frames_in_flight(monkey
         print(frame.stats["shadow_structure"], frame.stats["shadow_structure_why"])
         assert frame.stats["shadow_structure"] == ("bvh" if count >= 30 else "grid")
         assert f"{count} blocker triangles" in frame.stats["shadow_structure_why"]
+
+
+def test_refit_follows_blockers_that_moved_in_the_index_buffer():
+    """shadow_blockers=("tall_box",) with bvh_refit, then the mesh list reordered (same
+    triangle count: GpuScene reuses its buffers, the box's triangles now at 12-23 instead of
+    10-21): the BVH must rebuild over the new range, not refit the old one (before: it kept
+    triangles 10-21, half of them the short box's, and 143 of 4000 segments differed from brute
+    force)."""
+    from wgpu_il import Renderer
+    from wgpu_il.passes.blocked import trace_segments
+    from wgpu_il.scenes.builtins import make_cornell
+
+    scene = make_cornell()
+    r = Renderer(16, 16, rsm_size=16, kernel=3, vpl_level=0, shadows="bvh", bvh_refit=True,
+                 shadow_blockers=("tall_box",))
+    r.render(scene, buffers=())
+    bvh = r.structure_for("bvh")
+    before = bvh.setup.ranges.tolist()
+    scene.meshes = scene.meshes[::-1]
+    f = r.render(scene, buffers=())
+    assert bvh.setup.ranges.tolist() != before and f.stats["bvh_update"] == "build"
+    first, count = bvh.setup.ranges[0]
+    np.testing.assert_array_equal(np.sort(bvh.read_build()["order"]), np.arange(first, first + count))
+    rng = np.random.default_rng(0)
+    lo, hi = r.gpu_scene.bounds
+    p0, p1 = (rng.uniform(lo, hi, (4000, 3)).astype(np.float32) for _ in range(2))
+    t = trace_segments(bvh, p0, p1)
+    assert t["brute"].sum() > 500
+    np.testing.assert_array_equal(t["structure"], t["brute"])

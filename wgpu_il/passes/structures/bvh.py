@@ -157,12 +157,13 @@ class BvhStructure(ShadowStructure):
                          scene_offset(gpu_scene), int(ranges[:, 1].sum()))
         self.configure(gpu_scene.positions, gpu_scene.indices, setup,
                        topology=(id(gpu_scene), id(gpu_scene.indices), gpu_scene.triangle_count,
-                                 chosen))
+                                 chosen, ranges.tobytes()))
 
     def configure(self, positions, indices, setup: BvhSetup, topology=None):
         """Bind world-space geometry buffers (also used directly by the tests). `topology`
         identifies the triangle set: a refit reuses the hierarchy only while it is unchanged
-        (None: the buffers' identity and the ranges)."""
+        (None: the buffers' identity and the ranges). It includes the ranges: a reordered mesh
+        list of the same size keeps GpuScene's buffers but moves the blockers' triangles."""
         n = setup.triangles
         if n < 1:
             raise DeviceLimitError("bvh: no blocker triangles")
