@@ -345,6 +345,29 @@ def test_auto_shadows_report_each_frames_own_choice_with_frames_in_flight(monkey
         assert f"{count} blocker triangles" in frame.stats["shadow_structure_why"]
 
 
+def test_refit_first_frame_recorded_twice_is_built():
+    """A frame recorded again because it timed more passes than the query set held
+    (frame_encoder.encode drops the first recording) still holds the full build: with
+    bvh_refit the dropped recording had marked the hierarchy built, so the submitted one only
+    refit a never-built tree (before: DeviceLimitError, 65 invocations 'cut short' walking
+    zeroed nodes; and bvh_builds 2 for one frame without refit)."""
+    from wgpu_il import Renderer
+    from wgpu_il.scenes.builtins import make_cornell
+
+    settings = dict(rsm_size=16, kernel=3, vpl_level=0, shadow_scale=0.5)
+    brute = Renderer(32, 24, shadows="brute", **settings).render(make_cornell())
+    for refit in (False, True):
+        r = Renderer(32, 24, shadows="bvh", bvh_refit=refit, **settings)
+        if not r.timer.enabled:
+            pytest.skip("no timestamps on this adapter: frames are never recorded twice")
+        r.timer.max_passes = 4  # every frame times more: the first is recorded again
+        f = r.render(make_cornell())
+        assert r.timer.max_passes > 4
+        assert (f.stats["bvh_update"], f.stats["bvh_builds"], f.stats["bvh_refits"]) == ("build", 1, 0)
+        np.testing.assert_array_equal(f.buffers["shadow.blocked_lowres"],
+                                      brute.buffers["shadow.blocked_lowres"])
+
+
 def test_refit_follows_blockers_that_moved_in_the_index_buffer():
     """shadow_blockers=("tall_box",) with bvh_refit, then the mesh list reordered (same
     triangle count: GpuScene reuses its buffers, the box's triangles now at 12-23 instead of

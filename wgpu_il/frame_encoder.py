@@ -41,8 +41,9 @@ def merges_compute_passes(gpu, timer) -> bool:
 def encode(device, merge: bool, timer, record, label: str) -> FrameEncoder:
     """A FrameEncoder with `record(encoder)` done; recorded again when the frame timed more
     passes than the timer's query set held (GpuTimer.grow): an unfinished encoder is dropped."""
+    frame = object()  # the same for every recording of this frame (FrameEncoder.frame)
     while True:
-        encoder = FrameEncoder(device.create_command_encoder(label=label), merge)
+        encoder = FrameEncoder(device.create_command_encoder(label=label), merge, frame)
         record(encoder)
         if not timer.grow():
             return encoder
@@ -52,9 +53,12 @@ class FrameEncoder:
     """`encoder` (a GPUCommandEncoder) with consecutive compute passes merged into one (`merge`).
     Every attribute but begin_compute_pass is the encoder's, after the shared pass is ended."""
 
-    def __init__(self, encoder, merge: bool):
+    def __init__(self, encoder, merge: bool, frame=None):
         self.encoder = encoder
         self.merge = merge
+        #: one token per frame, shared by its recordings: state a pass changes while recording
+        #: (the BVH's "built" mark) is rolled back when a dropped recording is recorded again
+        self.frame = frame if frame is not None else object()
         self._open = None  # the shared compute pass, while one is open
         self.compute_passes = 0  # real compute passes begun (tests, benchmarks)
 

@@ -137,6 +137,8 @@ class BvhStructure(ShadowStructure):
         self._topology = None      # what the hierarchy depends on (set by prepare/configure)
         self._built_for = None     # _topology of the last full build recorded
         self._recorded_frame = None  # the encoder the build was last recorded into (shared builds)
+        #: the frame (FrameEncoder.frame) last recorded, and what its first recording changed
+        self._frame = self._before_frame = None
         self.builds = self.refits = 0
         self.last_record = None    # "build" or "refit"
         self.last_state: dict | None = None
@@ -280,9 +282,18 @@ class BvhStructure(ShadowStructure):
     def record_frame(self, encoder, ctx):
         """Record the build unless this frame's encoder holds it already: the traced direct
         shadows (passes/direct_traced.py) and the indirect shadows share one build per frame."""
-        if self._recorded_frame is not encoder:
-            self.record(encoder, ctx.timer)
-            self._recorded_frame = encoder
+        if self._recorded_frame is encoder:
+            return
+        frame = getattr(encoder, "frame", None)
+        if frame is not None and frame is self._frame:
+            # the same frame recorded again (frame_encoder.encode: the timer's query set grew)
+            # and its first recording dropped: record what that one would have, not a refit of
+            # a build that never ran
+            self._built_for, self.builds, self.refits = self._before_frame
+        else:
+            self._frame, self._before_frame = frame, (self._built_for, self.builds, self.refits)
+        self.record(encoder, ctx.timer)
+        self._recorded_frame = encoder
 
     def read_state(self) -> dict:
         """The state block; a frame loop sets `late_state` (the u32 words of a frame in flight's
