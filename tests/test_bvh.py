@@ -395,3 +395,42 @@ def test_refit_follows_blockers_that_moved_in_the_index_buffer():
     t = trace_segments(bvh, p0, p1)
     assert t["brute"].sum() > 500
     np.testing.assert_array_equal(t["structure"], t["brute"])
+
+
+def test_auto_shadows_pick_the_grid_where_the_bvh_exceeds_the_binding_limit(monkeypatch):
+    """shadows="auto" (the default) never picks a BVH this GPU cannot bind: 1.5M blocker
+    triangles need a 160 MiB packed node buffer, over the 128 MiB storage binding limit, so
+    'auto' takes the grid (before: 'bvh', and the frame raised DeviceLimitError telling the user
+    to choose shadows='grid' by hand); 1M triangles (107 MiB) still get the BVH. In the frame
+    the renderer passes its own limit (a BVH made too big for it here: the grid, and why)."""
+    from wgpu_il import Renderer
+    from wgpu_il.passes.structures import bvh
+    from wgpu_il.scenes.builtins import make_cornell
+
+    limit = 128 << 20
+    mode, why = bvh.choose_structure(1_500_000, storage_limit=limit)
+    assert mode == "grid" and "160 MiB" in why and "128 MiB" in why
+    assert bvh.choose_structure(1_000_000, storage_limit=limit)[0] == "bvh"
+    monkeypatch.setattr(bvh, "AUTO_BVH_MIN_TRIANGLES", 30)
+    monkeypatch.setattr(bvh, "AUTO_BVH_MIN_TRIANGLES_CPU", 30)
+    monkeypatch.setattr(bvh, "buffer_sizes", lambda n: {"packed": 1 << 40})
+    f = Renderer(16, 16, rsm_size=16, kernel=3, vpl_level=0, shadows="auto").render(
+        make_cornell(), buffers=())
+    assert f.stats["shadow_structure"] == "grid" and "storage binding" in f.stats["shadow_structure_why"]
+
+
+def test_traced_direct_shadows_beyond_the_binding_limit_name_their_own_fix():
+    """direct_shadows="traced" with a BVH too big to bind: the one-line error names the fix
+    that applies, direct_shadows='map' (before: 'use shadows='grid'', already the setting)."""
+    from wgpu_il import Renderer
+    from wgpu_il.errors import DeviceLimitError
+    from wgpu_il.scenes.builtins import make_cornell
+
+    r = Renderer(16, 16, rsm_size=16, kernel=3, vpl_level=0, shadows="grid",
+                 direct_shadows="traced")
+    r.structure_for("bvh").storage_limit = 2048  # the Cornell box's 34 triangles need 3.7 KiB
+    with pytest.raises(DeviceLimitError) as err:
+        r.render(make_cornell(), buffers=())
+    message = str(err.value)
+    print(message)
+    assert "direct_shadows='map'" in message and "shadows='grid'" not in message

@@ -194,8 +194,8 @@ class Renderer:
         s = self.settings
         if not is_alias(s.shadows):
             return s
-        mode, why = resolve(s.shadows, self._blocker_triangles,
-                            self.gpu.info.get("adapter_type") == "CPU")
+        mode, why = resolve(s.shadows, self._blocker_triangles, self.gpu.info.get("adapter_type")
+                            == "CPU", self.gpu.limit("max-storage-buffer-binding-size"))
         if self._resolved is None or self._resolved[0] is not s or self._resolved[1].shadows != mode:
             # the same object while the choice stands, so the pass cache and active list hold
             self._resolved = (s, dataclasses.replace(s, shadows=mode))

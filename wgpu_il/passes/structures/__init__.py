@@ -20,7 +20,8 @@ from .proxies import ProxyStructure
 #: shadows mode → structure class, in the order the CLI, the viewer and compare-shadows list them
 STRUCTURES: dict[str, type[ShadowStructure]] = {}
 #: shadows modes that name no structure but choose one per frame: mode → chooser(blocker
-#: triangles, cpu adapter) → (structure mode, why). "auto": the grid or the BVH (bvh.py)
+#: triangles, cpu adapter, storage_limit=) → (structure mode, why). "auto": the grid or the BVH
+#: (bvh.py)
 ALIASES: dict[str, object] = {}
 
 
@@ -37,7 +38,8 @@ def unregister(mode: str) -> None:
 
 
 def register_alias(mode: str, chooser) -> None:
-    """A `shadows` mode resolved per frame by `chooser(blocker_triangles, cpu)` → (mode, why)."""
+    """A `shadows` mode resolved per frame by `chooser(blocker_triangles, cpu, storage_limit=)`
+    → (mode, why)."""
     if mode in STRUCTURES or mode == "off":
         raise ValueError(f"alias {mode!r} would shadow a structure")
     ALIASES[mode] = chooser
@@ -56,11 +58,13 @@ def is_alias(mode: str) -> bool:
     return mode in ALIASES
 
 
-def resolve(mode: str, blocker_triangles: int, cpu: bool) -> tuple[str, str | None]:
+def resolve(mode: str, blocker_triangles: int, cpu: bool,
+            storage_limit: int | None = None) -> tuple[str, str | None]:
     """(structure mode, why) for a `shadows` value: itself for a structure, the chooser's pick
-    for an alias."""
+    for an alias (`storage_limit`: the GPU's storage binding size, so that it picks a structure
+    that fits)."""
     if mode in ALIASES:
-        return ALIASES[mode](blocker_triangles, cpu)
+        return ALIASES[mode](blocker_triangles, cpu, storage_limit=storage_limit)
     return mode, None
 
 

@@ -73,15 +73,34 @@ BUILD_BINDINGS = Group((
 ), "bvh build")
 
 
-def choose_structure(blocker_triangles: int, cpu: bool = False) -> tuple[str, str]:
+def buffer_sizes(n: int) -> dict:
+    """Bytes of each build buffer for n blocker triangles (each must fit one storage binding)."""
+    return {"keys": 4 * n, "values": 4 * n, "keys_swap": 4 * n, "values_swap": 4 * n,
+            "counts": counts_bytes(n), "children": 8 * max(n - 1, 1),
+            "parents": 4 * (2 * n - 1), "bounds": 32 * (2 * n - 1),
+            "packed": max(16 * (4 * (n - 1) + 3 * n), 48)}
+
+
+def mib(nbytes: int) -> str:
+    return f"{nbytes / (1 << 20):.3g} MiB"
+
+
+def choose_structure(blocker_triangles: int, cpu: bool = False,
+                     storage_limit: int | None = None) -> tuple[str, str]:
     """The indirect-shadow structure for shadows="auto": ("grid" or "bvh", why). `cpu`: the
-    adapter is a CPU (lavapipe), whose crossover lies elsewhere (AUTO_BVH_MIN_TRIANGLES_CPU)."""
+    adapter is a CPU (lavapipe), whose crossover lies elsewhere (AUTO_BVH_MIN_TRIANGLES_CPU).
+    `storage_limit`: the GPU's storage binding size; a BVH whose buffers exceed it is never
+    picked (the grid's lists hold ~3× more triangles within the same limit)."""
     t = int(blocker_triangles)
     name = "AUTO_BVH_MIN_TRIANGLES_CPU" if cpu else "AUTO_BVH_MIN_TRIANGLES"
     least = AUTO_BVH_MIN_TRIANGLES_CPU if cpu else AUTO_BVH_MIN_TRIANGLES
     if t < least:
         return "grid", (f"{t} blocker triangles < {least} ({name}): the grid walks fewer steps "
                         "in small scenes")
+    largest = max(buffer_sizes(max(t, 1)).values())
+    if storage_limit is not None and largest > storage_limit:
+        return "grid", (f"{t} blocker triangles: the BVH would need a {mib(largest)} buffer, "
+                        f"beyond this GPU's {mib(storage_limit)} storage binding limit")
     return "bvh", (f"{t} blocker triangles ≥ {least} ({name}): the BVH's walk grows with log T, "
                    "the grid's lists with detail")
 
@@ -119,6 +138,8 @@ class BvhStructure(ShadowStructure):
         self.max_groups = gpu.limit("max-compute-workgroups-per-dimension")
         #: refit instead of rebuilding while the triangle set is unchanged (the bvh_refit setting)
         self.refit = refit
+        #: the advice of the binding-limit error (prepare_frame names the settings that apply)
+        self.too_big_fix = "use shadows='grid' or restrict shadow_blockers"
         self.pipelines = compute_pipelines(d, "bvh_build.wgsl", {0: BUILD_BINDINGS},
                                            ["morton", "hierarchy", "clear", "refit", "pack"],
                                            WORKGROUP=WORKGROUP)
@@ -147,6 +168,11 @@ class BvhStructure(ShadowStructure):
 
     def prepare_frame(self, ctx):
         self.refit = ctx.settings.bvh_refit
+        # what to tell the user when the BVH cannot be bound: the settings that stop using it
+        fixes = [f for f, uses in (("shadows='grid'", ctx.structure is self),
+                                   ("direct_shadows='map'", ctx.direct_bvh is self)) if uses]
+        if fixes:
+            self.too_big_fix = f"use {' and '.join(fixes)} or restrict shadow_blockers"
         self.prepare(ctx.scene, ctx.gpu_scene, ctx.settings.shadow_blockers)
 
     def prepare(self, scene, gpu_scene, blockers=None):
@@ -171,18 +197,15 @@ class BvhStructure(ShadowStructure):
             raise DeviceLimitError("bvh: no blocker triangles")
         if topology is None:
             topology = (id(positions), id(indices), setup.ranges.tobytes())
-        sizes = {"keys": 4 * n, "values": 4 * n, "keys_swap": 4 * n, "values_swap": 4 * n,
-                 "counts": counts_bytes(n), "children": 8 * max(n - 1, 1),
-                 "parents": 4 * (2 * n - 1), "bounds": 32 * (2 * n - 1),
-                 "packed": max(16 * (4 * (n - 1) + 3 * n), 48)}
+        sizes = buffer_sizes(n)
         too_big = {k: v for k, v in sizes.items() if v > self.storage_limit}
         if too_big:
             name, size = max(too_big.items(), key=lambda kv: kv[1])
             raise DeviceLimitError(
-                f"bvh: {n} blocker triangles need a {size >> 20} MiB {name} buffer, beyond this "
-                f"GPU's {self.storage_limit >> 20} MiB storage binding limit (about "
-                f"{self.storage_limit // PACKED_BYTES_PER_TRIANGLE} triangles): use "
-                "shadows='grid' or restrict shadow_blockers")
+                f"bvh: {n} blocker triangles need a {mib(size)} {name} buffer, beyond this "
+                f"GPU's {mib(self.storage_limit)} storage binding limit (about "
+                f"{self.storage_limit // PACKED_BYTES_PER_TRIANGLE} triangles): "
+                f"{self.too_big_fix}")
         blocks = -(-n // 2048)
         if blocks > self.max_groups:
             raise DeviceLimitError(f"bvh: {n} triangles need {blocks} radix-sort workgroups, "
