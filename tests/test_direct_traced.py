@@ -104,3 +104,39 @@ def test_cli_bvh_and_traced_direct_options(tmp_path):
                  "--kernel", "3", "--shadows", "bvh", "--bvh-refit", "--direct-shadows", "traced",
                  "-o", str(out)]) == 0
     assert out.stat().st_size > 0
+
+
+def test_traced_direct_shadows_far_from_the_origin_have_no_acne():
+    """The Cornell box moved 10 km away (x and z + 1e4 m: float32 positions there step by 1 mm):
+    the pixels lit at the origin stay lit. The lift off the receiver (5e-4 of the scene's
+    diagonal: 0.48 mm) was below the G-buffer position's rounding there, so segments started
+    under their own surface (before: 202 of the 644 lit pixels dark; after: 3, at the shadow
+    edges); the lift now has a floor of a few float32 steps of the largest coordinate."""
+    from wgpu_il import Renderer
+    from wgpu_il.scene import Camera, SpotLight
+
+    def cornell_at(shift):
+        scene = make_cornell()
+        for mesh in scene.meshes:
+            moved = np.array(mesh.transform, float)
+            moved[:3, 3] += shift
+            mesh.transform = moved
+        light, camera = scene.light, scene.camera
+        scene.lights = [SpotLight(position=np.asarray(light.position) + shift,
+                                  direction=light.direction, intensity=light.intensity,
+                                  outer_cone_angle=light.outer_cone_angle,
+                                  inner_cone_angle=light.inner_cone_angle)]
+        scene.cameras = [Camera.look_at(np.array([0.0, 0.2775, 1.0775]) + shift,
+                                        np.array([0.0, 0.2775, 0.0]) + shift, yfov_degrees=39.3)]
+        return scene
+
+    lit = {}
+    for shift in (0.0, 1e4):
+        r = Renderer(48, 40, direct_shadows="traced", il="off", rsm_size=16, kernel=3, vpl_level=0)
+        direct = r.render(cornell_at(np.array([shift, 0.0, shift])), buffers=["direct"])
+        lit[shift] = direct.buffers["direct"][..., :3].sum(-1) > 0
+    lost = int((lit[0.0] & ~lit[1e4]).sum())
+    print(f"lit at the origin {int(lit[0.0].sum())}, dark 10 km away {lost}; lift "
+          f"{r.structure_for('bvh').setup.offset * 1e3:.2f} mm")
+    assert lit[0.0].sum() > 400
+    assert lost <= 0.01 * lit[0.0].sum()

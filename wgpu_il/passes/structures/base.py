@@ -40,6 +40,12 @@ BOX_PAD = 1e-3
 #: diagonal: 5e-4 is 3 mm in the 5.9 m occluder scene and 0.5 mm in the Cornell box: far above
 #: f32 rounding of positions (~1e-7 of the scene) and below any gap between real surfaces
 SHADOW_OFFSET = 5e-4
+#: ... but at least this many float32 epsilons of the scene's largest coordinate: far from the
+#: origin the G-buffer's positions round by more than that share of the diagonal (the Cornell box
+#: 10 km away: positions step by 1 mm, the lift was 0.48 mm and 188 of 937 lit pixels shadowed
+#: themselves with traced direct shadows). 2 removed that acne there, 4 leaves a margin for
+#: other rasterisers' interpolation; it is inactive near the origin (a 10 m scene: 5 µm)
+OFFSET_FLOAT32_STEPS = 4
 #: automatic grid size N ≈ AUTO_GRID_PER_CBRT·∛T for T blocker triangles. A segment's cost is
 #: about a·N cell steps plus b·T/N² triangle tests (surfaces fill ~N² of the N³ cells), which is
 #: least at N ∝ ∛T. The factor is fitted on an H200 (1280×1024, K = 15): the atrium's 81k
@@ -92,9 +98,12 @@ def dispatch_2d(gpu, count: int, workgroup: int, max_groups: int | None = None):
 
 
 def scene_offset(gpu_scene) -> float:
-    """The endpoint lift in metres (SHADOW_OFFSET of the scene's bounding diagonal)."""
-    lo, hi = gpu_scene.bounds
-    return SHADOW_OFFSET * float(np.linalg.norm(np.asarray(hi) - np.asarray(lo)))
+    """The endpoint lift in metres: SHADOW_OFFSET of the scene's bounding diagonal, at least
+    OFFSET_FLOAT32_STEPS float32 steps of its largest coordinate."""
+    lo, hi = np.asarray(gpu_scene.bounds[0], np.float64), np.asarray(gpu_scene.bounds[1], np.float64)
+    largest = float(np.max(np.abs(np.concatenate([lo, hi]))))
+    return max(SHADOW_OFFSET * float(np.linalg.norm(hi - lo)),
+               OFFSET_FLOAT32_STEPS * float(np.finfo(np.float32).eps) * largest)
 
 
 class ShadowStructure:
