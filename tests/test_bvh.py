@@ -434,3 +434,42 @@ def test_traced_direct_shadows_beyond_the_binding_limit_name_their_own_fix():
     message = str(err.value)
     print(message)
     assert "direct_shadows='map'" in message and "shadows='grid'" not in message
+
+
+def test_refit_rebuilds_once_the_tree_has_grown_loose(gpu):
+    """bvh_refit on a tree whose geometry moved far: the build measures its tree (the internal
+    boxes' surface area over the root's, the expected nodes a random line enters: numpy's
+    reference.tree_area within 1%), and check() has the next frame rebuild once a refit's
+    measure passes REFIT_MAX_GROWTH × the last build's. Half of a 2000-triangle soup moved 3 m
+    (its box's width): before, the refit was kept for good at 2.3× the nodes per segment of a
+    rebuild; a 0.1 m move keeps refitting."""
+    from wgpu_il.passes.blocked import trace_segments
+    from wgpu_il.passes.structures.bvh import REFIT_MAX_GROWTH
+
+    rng = np.random.default_rng(3)
+    tris = random_scene(rng, 2000)
+    half = rng.permutation(len(tris))[:len(tris) // 2]
+    for shift, rebuilds in ((0.1, False), (3.0, True)):
+        bvh, pos = build(gpu, tris, refit=True)
+        built = bvh.last_state["tree_area"]
+        want = ref.tree_area(bvh.read_build()["bounds"], len(tris))
+        assert built == pytest.approx(want, rel=0.01)
+        moved = tris.copy()
+        moved[half] += np.float32([shift, 0.0, 0.0])
+        gpu.device.queue.write_buffer(pos, 0, moved.reshape(-1))
+        record(gpu, bvh)  # a refit; its check sees the loose tree
+        refit = bvh.last_state["tree_area"]
+        assert bvh.last_record == "refit"
+        assert refit == pytest.approx(ref.tree_area(bvh.read_build()["bounds"], len(tris)), rel=0.01)
+        lo, hi = moved.reshape(-1, 3).min(0), moved.reshape(-1, 3).max(0)
+        p0, p1, _ = grazing_segments(rng, moved, 2000, lo, hi)
+        loose = trace_segments(bvh, p0, p1)["steps"].mean()
+        record(gpu, bvh)
+        tight = trace_segments(bvh, p0, p1)["steps"].mean()
+        print(f"shift {shift}: tree area {built:.1f} built, {refit:.1f} refit "
+              f"({refit / built:.2f}×); nodes per segment {loose:.1f} → {tight:.1f}, "
+              f"{bvh.last_record}")
+        assert (refit > REFIT_MAX_GROWTH * built) == rebuilds
+        assert bvh.last_record == ("build" if rebuilds else "refit")
+        if rebuilds:
+            assert tight < 0.6 * loose

@@ -161,7 +161,8 @@ BVH_PARAMS = Struct("BvhParams", [
     ("dims", "vec4u"),           # x: leaves n, y: first packed leaf (vec4f index, 4·(n − 1)),
                                  # z: blocker triangles (= n), w: unused
     ("walk", "vec4u"),           # x: outer trace iterations, ceil(n / LIST_CHUNK) + 1;
-                                 # y: blocker range count; z, w: unused
+                                 # y: blocker range count; z: the build's tag (bvh.py TREE_*,
+                                 # copied into state[3]); w: unused
 ])
 
 DIRECT_TRACED_PARAMS = Struct("DirectTracedParams", [

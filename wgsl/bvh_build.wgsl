@@ -12,7 +12,7 @@
 //   refit      one invocation per leaf: its triangle's vertices → the packed leaf, its box; then
 //              up the tree, merging the box into each ancestor with atomicMin/atomicMax
 //   pack       one invocation per internal node: both children's boxes (padded) and references
-//              → the trace's node (structures/bvh.wgsl)
+//              → the trace's node (structures/bvh.wgsl); the boxes' areas → state[2]
 //
 // Node ids: internal 0 … n − 2 (0 the root), leaf k (sorted position) n − 1 + k.
 //
@@ -45,7 +45,7 @@ const REF_BIAS: u32 = 0x00800000u;
 // radix_sort.wgsl); children (n − 1, ≥ 1), parents (2n − 1); bounds (per node 8 atomic words:
 // min x y z, max x y z as order-preserving bits, 2 unused); packed (trace nodes, 4 vec4f per
 // internal node, then 3 vec4f per leaf); state ([0] most ancestors a leaf walked, [1] overflow
-// bits).
+// bits, [2] the tree's looseness in 1/64ths (pack), [3] which build the tree is: walk.z).
 
 // Float bits whose unsigned order is the floats' order (negative floats: all bits flipped).
 fn ordered_bits(f: f32) -> u32 {
@@ -229,17 +229,50 @@ fn trace_ref(node: u32) -> f32 {
     return bitcast<f32>(r + REF_BIAS);
 }
 
-@compute @workgroup_size(WORKGROUP)
-fn pack(@builtin(global_invocation_id) id: vec3u, @builtin(num_workgroups) groups: vec3u) {
-    let i = linear_index(id, groups);
-    if (i + 1u >= bvh.dims.x) {
-        return;
+// The tree's looseness (reference/bvh.py tree_area): each internal node's box area over the
+// root's, in 1/65536ths (≤ 2^22 per workgroup of 64), summed in the workgroup, then added to
+// state[2] in AREA_UNIT-ths (64: (n − 1)·64 fits a u32 up to 67M triangles).
+const AREA_NODE_UNIT: f32 = 65536.0;
+const AREA_SHIFT: u32 = 10u;  // 65536 / 2^10 = AREA_UNIT = 64 per root area
+var<workgroup> workgroup_area: atomic<u32>;
+
+fn box_area(node: u32) -> f32 {
+    var e: vec3f;
+    for (var c = 0u; c < 3u; c++) {
+        e[c] = max(from_ordered_bits(atomicLoad(&bounds[8u * node + 3u + c]))
+                   - from_ordered_bits(atomicLoad(&bounds[8u * node + c])), 0.0);
     }
-    let c = children[i];
-    let a = node_box(c.x);
-    let b = node_box(c.y);
-    packed[4u * i] = vec4f(a[0], trace_ref(c.x));
-    packed[4u * i + 1u] = vec4f(a[1], trace_ref(c.y));
-    packed[4u * i + 2u] = vec4f(b[0], 0.0);
-    packed[4u * i + 3u] = vec4f(b[1], 0.0);
+    return 2.0 * (e.x * e.y + e.y * e.z + e.z * e.x);
+}
+
+@compute @workgroup_size(WORKGROUP)
+fn pack(@builtin(global_invocation_id) id: vec3u, @builtin(num_workgroups) groups: vec3u,
+        @builtin(local_invocation_index) local: u32) {
+    // zeroed here: lavapipe carries workgroup memory over from the previous workgroup (its
+    // implicit zero-initialisation did not: the sum came out 17× too large over 32 workgroups)
+    if (local == 0u) {
+        atomicStore(&workgroup_area, 0u);
+    }
+    workgroupBarrier();
+    let i = linear_index(id, groups);
+    if (i == 0u) {
+        atomicStore(&state[3], bvh.walk.z);  // which build this tree is (BvhStructure.check)
+    }
+    if (i + 1u < bvh.dims.x) {
+        let c = children[i];
+        let a = node_box(c.x);
+        let b = node_box(c.y);
+        packed[4u * i] = vec4f(a[0], trace_ref(c.x));
+        packed[4u * i + 1u] = vec4f(a[1], trace_ref(c.y));
+        packed[4u * i + 2u] = vec4f(b[0], 0.0);
+        packed[4u * i + 3u] = vec4f(b[1], 0.0);
+        let root = box_area(0u);
+        let share = select(0.0, clamp(box_area(i) / root, 0.0, 1.0), root > 0.0);
+        atomicAdd(&workgroup_area, u32(share * AREA_NODE_UNIT + 0.5));
+    }
+    workgroupBarrier();
+    if (local == 0u) {
+        let sum = atomicLoad(&workgroup_area);
+        atomicAdd(&state[2], (sum + (1u << (AREA_SHIFT - 1u))) >> AREA_SHIFT);
+    }
 }

@@ -136,6 +136,19 @@ def build(tris: np.ndarray, lo, hi) -> dict:
             "parents": parents, "bounds": node_bounds(tris[order], children), "scale": scale}
 
 
+def tree_area(bounds: np.ndarray, n: int) -> float:
+    """The internal nodes' box surface areas summed, over the root's: the expected number of
+    internal nodes a random line through the root box enters (the surface-area heuristic's
+    traversal term), which a refit of moved geometry inflates (bvh_build.wgsl `pack` sums it
+    per workgroup; 0 for a flat root box or a single leaf)."""
+    if n < 2:
+        return 0.0
+    b = np.asarray(bounds, np.float64)[:n - 1]
+    e = np.maximum(b[:, 1] - b[:, 0], 0.0)
+    area = 2.0 * (e[:, 0] * e[:, 1] + e[:, 1] * e[:, 2] + e[:, 2] * e[:, 0])
+    return float(np.clip(area / area[0], 0.0, 1.0).sum()) if area[0] > 0 else 0.0
+
+
 def check_hierarchy(children: np.ndarray, parents: np.ndarray, n: int) -> dict:
     """Structural checks of a hierarchy, whichever built it: every node but the root is the
     child of exactly one node, its parent pointer agrees, and a walk from the root reaches each

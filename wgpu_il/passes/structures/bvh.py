@@ -11,7 +11,9 @@ Morton codes of the triangle box centres over the blocker box → stable 8 × 4-
 Karras' internal nodes → leaf boxes merged up the tree with atomics → the trace's nodes (both
 child boxes per node). A **refit** (`bvh_refit=True`) keeps the sort and hierarchy of the last
 full build while the triangle set stays the same (meshes only moved: GpuScene rewrites positions
-in place) and redoes only the boxes: cheaper, but the tree fits the moved geometry less well.
+in place) and redoes only the boxes: cheaper, but the tree fits the moved geometry less well;
+once it measures REFIT_MAX_GROWTH times looser than its build (state[2], checked after the
+frame), the next frame rebuilds.
 Buffers are sized from the triangle count, exactly: no pool to overflow; past the storage-binding
 limit `configure` raises DeviceLimitError, and the build's own depth check raises in `check()`.
 
@@ -58,6 +60,17 @@ MAX_DEPTH = 64
 #: 983 tests per segment, BVH 43 nodes + 1.3 tests): the curves cross near 15k triangles there.
 #: The GPU value is PROVISIONAL, to be measured on the H100 (benchmarks/gpu_session.sh,
 #: bvh-scaling step) and set where the two trace times cross.
+#: bvh_refit: a refit whose tree measures more than this many times the last full build's
+#: looseness (reference/bvh.py tree_area: the internal boxes' areas over the root's, ~ nodes a
+#: random segment enters) has the next frame rebuild. Half of a 2000-triangle soup moved
+#: across: 1/3 of the box's width, 1.42× the measure and 1.31× the nodes per segment of a
+#: rebuild; its whole width, 2.4× and 2.3× (tests/test_bvh.py)
+REFIT_MAX_GROWTH = 1.5
+#: state[3] (BvhParams walk.z): the build generation the tree belongs to, TREE_FULL set when
+#: this frame built it (a refit keeps its build's generation)
+TREE_FULL = 0x80000000
+#: state[2] counts the looseness in these units
+AREA_UNIT = 64
 AUTO_BVH_MIN_TRIANGLES = 8192
 AUTO_BVH_MIN_TRIANGLES_CPU = 16384
 #: trace node (4 vec4f) per internal node + 3 vec4f per leaf
@@ -161,6 +174,9 @@ class BvhStructure(ShadowStructure):
         #: the frame (FrameEncoder.frame) last recorded, and what its first recording changed
         self._frame = self._before_frame = None
         self.builds = self.refits = 0
+        self.quality_rebuilds = 0  # rebuilds because a refit had grown loose (REFIT_MAX_GROWTH)
+        self._tag = 0              # BvhParams walk.z of the last record: generation | TREE_FULL
+        self._build_area = None    # (generation, tree_area) of the last full build checked
         self.last_record = None    # "build" or "refit"
         self.last_state: dict | None = None
 
@@ -247,7 +263,8 @@ class BvhStructure(ShadowStructure):
         # skipped when unchanged (every frame writes them; most frames repeat them)
         g.write_uniform(self.device.queue, self.params, BVH_PARAMS.pack(
             origin=[*s.lo, s.offset], scale=[*s.scale, s.pad],
-            dims=[n, 4 * (n - 1), n, 0], walk=[-(-n // LIST_CHUNK) + 1, len(s.ranges), 0, 0]))
+            dims=[n, 4 * (n - 1), n, 0],
+            walk=[-(-n // LIST_CHUNK) + 1, len(s.ranges), self._tag, 0]))
         g.write_uniform(self.device.queue, self.brute_params, GRID_PARAMS.pack(
             origin=[0.0, 0.0, 0.0, s.offset], cell=[0.0] * 4, inv_cell=[0.0] * 4,
             dims=[0, 0, n, 0], walk=[0, len(s.ranges), 0, 0]))
@@ -274,10 +291,11 @@ class BvhStructure(ShadowStructure):
     def record(self, encoder, timer):
         """Record the build: a full one, or with `refit` and an unchanged triangle set since the
         last full build, only the boxes."""
-        self.write_params()
         self._bind()
         n = self.leaves
         full = not (self.refit and self._built_for == self._topology)
+        self._tag = (self.builds + 1) | TREE_FULL if full else self.builds
+        self.write_params()
         leaves = dispatch_2d(self.gpu, n, WORKGROUP, self.max_groups)
         nodes = dispatch_2d(self.gpu, 2 * n - 1, WORKGROUP, self.max_groups)
         cp = encoder.begin_compute_pass(label=g.pass_label(self.name), timestamp_writes=timer.writes(self.name))
@@ -322,8 +340,10 @@ class BvhStructure(ShadowStructure):
         """The state block; a frame loop sets `late_state` (the u32 words of a frame in flight's
         copy of it, as for StructureBuild) to check that frame without waiting for the GPU."""
         words = getattr(self, "late_state", None)
-        walk, overflow, _, _ = g.read_buffer(self.device, self.state) if words is None else words
-        return {"max_walk": int(walk), "overflow": int(overflow)}
+        walk, overflow, area, tag = g.read_buffer(self.device, self.state) if words is None else words
+        return {"max_walk": int(walk), "overflow": int(overflow),
+                "tree_area": int(area) / AREA_UNIT, "generation": int(tag) & ~TREE_FULL,
+                "full_build": bool(int(tag) & TREE_FULL)}
 
     def check(self) -> bool:
         """After a frame: True (no pool to grow); raises when a leaf's walk up the tree was cut
@@ -334,13 +354,28 @@ class BvhStructure(ShadowStructure):
                 f"bvh build: a leaf has more than {MAX_DEPTH} ancestors among the "
                 f"{self.leaves} blocker triangles, which a Karras tree over 30-bit codes cannot: "
                 "use shadows='grid' and report this scene")
+        self._check_looseness(st)
         return True
+
+    def _check_looseness(self, st: dict):
+        """Remember a full build's tree_area; after a refit of the latest build (no newer one
+        recorded since) that measures more than REFIT_MAX_GROWTH times it, have the next record
+        rebuild (the frames in flight recorded before that stay refits)."""
+        if st["full_build"]:
+            self._build_area = (st["generation"], st["tree_area"])
+        elif (self._build_area is not None and st["generation"] == self._build_area[0] == self.builds
+              and self._built_for is not None
+              and st["tree_area"] > REFIT_MAX_GROWTH * self._build_area[1]):
+            self._built_for = None
+            self.quality_rebuilds += 1
 
     def stats(self) -> dict:
         """Frame.stats entries of the last frame."""
         st = self.last_state or {}
         return {"bvh_leaves": self.leaves, "bvh_builds": self.builds, "bvh_refits": self.refits,
                 "bvh_update": self.last_record, "bvh_max_walk": st.get("max_walk", 0),
+                "bvh_tree_area": st.get("tree_area", 0.0),
+                "bvh_quality_rebuilds": self.quality_rebuilds,
                 "bvh_bytes": self.memory_bytes()}
 
     def memory_bytes(self) -> int:
