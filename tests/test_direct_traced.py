@@ -140,3 +140,21 @@ def test_traced_direct_shadows_far_from_the_origin_have_no_acne():
           f"{r.structure_for('bvh').setup.offset * 1e3:.2f} mm")
     assert lit[0.0].sum() > 400
     assert lost <= 0.01 * lit[0.0].sum()
+
+
+def test_traced_direct_shadows_cut_short_raise_naming_the_fix(monkeypatch):
+    """Segments whose BVH walk the loop bound cuts short (the pass's inner loop forced to one
+    step: the walk then stops after ⌈n / 32768⌉ + 1 = 2 nodes, as lavapipe's 65,535-iteration
+    limit stops a long walk) are counted on the GPU and raised after the frame, by render() and
+    by frames(), never returned as lit pixels."""
+    from wgpu_il import Renderer
+    from wgpu_il.errors import DeviceLimitError
+    from wgpu_il.passes import direct_traced
+
+    monkeypatch.setattr(direct_traced, "LIST_CHUNK", 1)
+    r = Renderer(16, 16, direct_shadows="traced", il="off", rsm_size=16, kernel=3, vpl_level=0)
+    with pytest.raises(DeviceLimitError, match=r"\d+ pixels' shadow segments were cut short.*"
+                                               r"direct_shadows='map'"):
+        r.render(make_cornell(), buffers=())
+    with pytest.raises(DeviceLimitError, match="cut short"):
+        list(r.frames(make_cornell(), [None] * 3, depth=2, buffers=()))
