@@ -473,3 +473,23 @@ def test_refit_rebuilds_once_the_tree_has_grown_loose(gpu):
         assert bvh.last_record == ("build" if rebuilds else "refit")
         if rebuilds:
             assert tight < 0.6 * loose
+
+
+def test_frames_in_flight_report_their_own_bvh_update():
+    """With 3 frames in flight and bvh_refit, each frame's bvh_update / bvh_builds / bvh_refits
+    are its own (read from its own copy of the state block), as render() gives them one frame
+    at a time (before: every frame reported the latest recorded: frame 0, the build, said
+    'refit' with bvh_refits 2)."""
+    from wgpu_il import Renderer
+    from wgpu_il.scenes.builtins import make_cornell
+
+    settings = dict(rsm_size=16, kernel=3, vpl_level=0, shadows="bvh", bvh_refit=True,
+                    shadow_scale=0.5)
+    scene = make_cornell()
+    one = Renderer(16, 16, **settings)
+    want = [one.render(scene, buffers=()).stats for _ in range(4)]
+    got = [f.stats for f in Renderer(16, 16, **settings).frames(scene, [None] * 4, depth=3,
+                                                                 buffers=())]
+    keys = ("bvh_update", "bvh_builds", "bvh_refits", "bvh_leaves", "bvh_tree_area")
+    assert [want[i]["bvh_update"] for i in range(4)] == ["build", "refit", "refit", "refit"]
+    assert [[s[k] for k in keys] for s in got] == [[s[k] for k in keys] for s in want]

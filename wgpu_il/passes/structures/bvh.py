@@ -66,9 +66,12 @@ MAX_DEPTH = 64
 #: across: 1/3 of the box's width, 1.42× the measure and 1.31× the nodes per segment of a
 #: rebuild; its whole width, 2.4× and 2.3× (tests/test_bvh.py)
 REFIT_MAX_GROWTH = 1.5
-#: state[3] (BvhParams walk.z): the build generation the tree belongs to, TREE_FULL set when
-#: this frame built it (a refit keeps its build's generation)
+#: state[3] (BvhParams walk.z): the record's number (builds + refits so far, this one counted),
+#: TREE_FULL set when it was a full build: a frame in flight's check and stats know which
+#: record its own state block came from
 TREE_FULL = 0x80000000
+#: records remembered for the stats of frames in flight (far more than frames are in flight)
+RECORDS_KEPT = 64
 #: state[2] counts the looseness in these units
 AREA_UNIT = 64
 AUTO_BVH_MIN_TRIANGLES = 8192
@@ -175,8 +178,10 @@ class BvhStructure(ShadowStructure):
         self._frame = self._before_frame = None
         self.builds = self.refits = 0
         self.quality_rebuilds = 0  # rebuilds because a refit had grown loose (REFIT_MAX_GROWTH)
-        self._tag = 0              # BvhParams walk.z of the last record: generation | TREE_FULL
-        self._build_area = None    # (generation, tree_area) of the last full build checked
+        self._tag = 0              # BvhParams walk.z of the last record: number | TREE_FULL
+        self._last_build = 0       # the number of the last full build recorded
+        self._build_area = None    # (record number, tree_area) of the last full build checked
+        self._records: dict[int, tuple] = {}  # number → (builds, refits, "build"/"refit")
         self.last_record = None    # "build" or "refit"
         self.last_state: dict | None = None
 
@@ -294,7 +299,8 @@ class BvhStructure(ShadowStructure):
         self._bind()
         n = self.leaves
         full = not (self.refit and self._built_for == self._topology)
-        self._tag = (self.builds + 1) | TREE_FULL if full else self.builds
+        number = self.builds + self.refits + 1
+        self._tag = number | (TREE_FULL if full else 0)
         self.write_params()
         leaves = dispatch_2d(self.gpu, n, WORKGROUP, self.max_groups)
         nodes = dispatch_2d(self.gpu, 2 * n - 1, WORKGROUP, self.max_groups)
@@ -315,10 +321,13 @@ class BvhStructure(ShadowStructure):
         cp.end()
         if full:
             self._built_for = self._topology
+            self._last_build = number
             self.builds += 1
         else:
             self.refits += 1
         self.last_record = "build" if full else "refit"
+        self._records[number] = (self.builds, self.refits, self.last_record)
+        self._records.pop(number - RECORDS_KEPT, None)
 
     def record_frame(self, encoder, ctx):
         """Record the build unless this frame's encoder holds it already: the traced direct
@@ -330,9 +339,10 @@ class BvhStructure(ShadowStructure):
             # the same frame recorded again (frame_encoder.encode: the timer's query set grew)
             # and its first recording dropped: record what that one would have, not a refit of
             # a build that never ran
-            self._built_for, self.builds, self.refits = self._before_frame
+            self._built_for, self.builds, self.refits, self._last_build = self._before_frame
         else:
-            self._frame, self._before_frame = frame, (self._built_for, self.builds, self.refits)
+            self._frame = frame
+            self._before_frame = (self._built_for, self.builds, self.refits, self._last_build)
         self.record(encoder, ctx.timer)
         self._recorded_frame = encoder
 
@@ -342,7 +352,7 @@ class BvhStructure(ShadowStructure):
         words = getattr(self, "late_state", None)
         walk, overflow, area, tag = g.read_buffer(self.device, self.state) if words is None else words
         return {"max_walk": int(walk), "overflow": int(overflow),
-                "tree_area": int(area) / AREA_UNIT, "generation": int(tag) & ~TREE_FULL,
+                "tree_area": int(area) / AREA_UNIT, "record": int(tag) & ~TREE_FULL,
                 "full_build": bool(int(tag) & TREE_FULL)}
 
     def check(self) -> bool:
@@ -358,22 +368,26 @@ class BvhStructure(ShadowStructure):
         return True
 
     def _check_looseness(self, st: dict):
-        """Remember a full build's tree_area; after a refit of the latest build (no newer one
-        recorded since) that measures more than REFIT_MAX_GROWTH times it, have the next record
-        rebuild (the frames in flight recorded before that stay refits)."""
+        """Remember a full build's tree_area; after a refit of the latest build (recorded after
+        it, no newer build since) that measures more than REFIT_MAX_GROWTH times it, have the
+        next record rebuild (the frames in flight recorded before that stay refits)."""
         if st["full_build"]:
-            self._build_area = (st["generation"], st["tree_area"])
-        elif (self._build_area is not None and st["generation"] == self._build_area[0] == self.builds
-              and self._built_for is not None
+            self._build_area = (st["record"], st["tree_area"])
+        elif (self._build_area is not None and self._build_area[0] == self._last_build
+              and st["record"] > self._last_build and self._built_for is not None
               and st["tree_area"] > REFIT_MAX_GROWTH * self._build_area[1]):
             self._built_for = None
             self.quality_rebuilds += 1
 
     def stats(self) -> dict:
-        """Frame.stats entries of the last frame."""
+        """Frame.stats entries of the last frame checked: with frames in flight, its own record's
+        (the state block names it) and setup, not the latest recorded."""
         st = self.last_state or {}
-        return {"bvh_leaves": self.leaves, "bvh_builds": self.builds, "bvh_refits": self.refits,
-                "bvh_update": self.last_record, "bvh_max_walk": st.get("max_walk", 0),
+        builds, refits, update = self._records.get(st.get("record"),
+                                                   (self.builds, self.refits, self.last_record))
+        return {"bvh_leaves": self.setup.triangles if self.setup else self.leaves,
+                "bvh_builds": builds, "bvh_refits": refits,
+                "bvh_update": update, "bvh_max_walk": st.get("max_walk", 0),
                 "bvh_tree_area": st.get("tree_area", 0.0),
                 "bvh_quality_rebuilds": self.quality_rebuilds,
                 "bvh_bytes": self.memory_bytes()}
