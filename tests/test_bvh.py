@@ -343,3 +343,153 @@ def test_auto_shadows_report_each_frames_own_choice_with_frames_in_flight(monkey
         print(frame.stats["shadow_structure"], frame.stats["shadow_structure_why"])
         assert frame.stats["shadow_structure"] == ("bvh" if count >= 30 else "grid")
         assert f"{count} blocker triangles" in frame.stats["shadow_structure_why"]
+
+
+def test_refit_first_frame_recorded_twice_is_built():
+    """A frame recorded again because it timed more passes than the query set held
+    (frame_encoder.encode drops the first recording) still holds the full build: with
+    bvh_refit the dropped recording had marked the hierarchy built, so the submitted one only
+    refit a never-built tree (before: DeviceLimitError, 65 invocations 'cut short' walking
+    zeroed nodes; and bvh_builds 2 for one frame without refit)."""
+    from wgpu_il import Renderer
+    from wgpu_il.scenes.builtins import make_cornell
+
+    settings = dict(rsm_size=16, kernel=3, vpl_level=0, shadow_scale=0.5)
+    brute = Renderer(32, 24, shadows="brute", **settings).render(make_cornell())
+    for refit in (False, True):
+        r = Renderer(32, 24, shadows="bvh", bvh_refit=refit, **settings)
+        if not r.timer.enabled:
+            pytest.skip("no timestamps on this adapter: frames are never recorded twice")
+        r.timer.max_passes = 4  # every frame times more: the first is recorded again
+        f = r.render(make_cornell())
+        assert r.timer.max_passes > 4
+        assert (f.stats["bvh_update"], f.stats["bvh_builds"], f.stats["bvh_refits"]) == ("build", 1, 0)
+        np.testing.assert_array_equal(f.buffers["shadow.blocked_lowres"],
+                                      brute.buffers["shadow.blocked_lowres"])
+
+
+def test_refit_follows_blockers_that_moved_in_the_index_buffer():
+    """shadow_blockers=("tall_box",) with bvh_refit, then the mesh list reordered (same
+    triangle count: GpuScene reuses its buffers, the box's triangles now at 12-23 instead of
+    10-21): the BVH must rebuild over the new range, not refit the old one (before: it kept
+    triangles 10-21, half of them the short box's, and 143 of 4000 segments differed from brute
+    force)."""
+    from wgpu_il import Renderer
+    from wgpu_il.passes.blocked import trace_segments
+    from wgpu_il.scenes.builtins import make_cornell
+
+    scene = make_cornell()
+    r = Renderer(16, 16, rsm_size=16, kernel=3, vpl_level=0, shadows="bvh", bvh_refit=True,
+                 shadow_blockers=("tall_box",))
+    r.render(scene, buffers=())
+    bvh = r.structure_for("bvh")
+    before = bvh.setup.ranges.tolist()
+    scene.meshes = scene.meshes[::-1]
+    f = r.render(scene, buffers=())
+    assert bvh.setup.ranges.tolist() != before and f.stats["bvh_update"] == "build"
+    first, count = bvh.setup.ranges[0]
+    np.testing.assert_array_equal(np.sort(bvh.read_build()["order"]), np.arange(first, first + count))
+    rng = np.random.default_rng(0)
+    lo, hi = r.gpu_scene.bounds
+    p0, p1 = (rng.uniform(lo, hi, (4000, 3)).astype(np.float32) for _ in range(2))
+    t = trace_segments(bvh, p0, p1)
+    assert t["brute"].sum() > 500
+    np.testing.assert_array_equal(t["structure"], t["brute"])
+
+
+def test_auto_shadows_pick_the_grid_where_the_bvh_exceeds_the_binding_limit(monkeypatch):
+    """shadows="auto" (the default) never picks a BVH this GPU cannot bind: 1.5M blocker
+    triangles need a 160 MiB packed node buffer, over the 128 MiB storage binding limit, so
+    'auto' takes the grid (before: 'bvh', and the frame raised DeviceLimitError telling the user
+    to choose shadows='grid' by hand); 1M triangles (107 MiB) still get the BVH. In the frame
+    the renderer passes its own limit (a BVH made too big for it here: the grid, and why)."""
+    from wgpu_il import Renderer
+    from wgpu_il.passes.structures import bvh
+    from wgpu_il.scenes.builtins import make_cornell
+
+    limit = 128 << 20
+    mode, why = bvh.choose_structure(1_500_000, storage_limit=limit)
+    assert mode == "grid" and "160 MiB" in why and "128 MiB" in why
+    assert bvh.choose_structure(1_000_000, storage_limit=limit)[0] == "bvh"
+    monkeypatch.setattr(bvh, "AUTO_BVH_MIN_TRIANGLES", 30)
+    monkeypatch.setattr(bvh, "AUTO_BVH_MIN_TRIANGLES_CPU", 30)
+    monkeypatch.setattr(bvh, "buffer_sizes", lambda n: {"packed": 1 << 40})
+    f = Renderer(16, 16, rsm_size=16, kernel=3, vpl_level=0, shadows="auto").render(
+        make_cornell(), buffers=())
+    assert f.stats["shadow_structure"] == "grid" and "storage binding" in f.stats["shadow_structure_why"]
+
+
+def test_traced_direct_shadows_beyond_the_binding_limit_name_their_own_fix():
+    """direct_shadows="traced" with a BVH too big to bind: the one-line error names the fix
+    that applies, direct_shadows='map' (before: 'use shadows='grid'', already the setting)."""
+    from wgpu_il import Renderer
+    from wgpu_il.errors import DeviceLimitError
+    from wgpu_il.scenes.builtins import make_cornell
+
+    r = Renderer(16, 16, rsm_size=16, kernel=3, vpl_level=0, shadows="grid",
+                 direct_shadows="traced")
+    r.structure_for("bvh").storage_limit = 2048  # the Cornell box's 34 triangles need 3.7 KiB
+    with pytest.raises(DeviceLimitError) as err:
+        r.render(make_cornell(), buffers=())
+    message = str(err.value)
+    print(message)
+    assert "direct_shadows='map'" in message and "shadows='grid'" not in message
+
+
+def test_refit_rebuilds_once_the_tree_has_grown_loose(gpu):
+    """bvh_refit on a tree whose geometry moved far: the build measures its tree (the internal
+    boxes' surface area over the root's, the expected nodes a random line enters: numpy's
+    reference.tree_area within 1%), and check() has the next frame rebuild once a refit's
+    measure passes REFIT_MAX_GROWTH × the last build's. Half of a 2000-triangle soup moved 3 m
+    (its box's width): before, the refit was kept for good at 2.3× the nodes per segment of a
+    rebuild; a 0.1 m move keeps refitting."""
+    from wgpu_il.passes.blocked import trace_segments
+    from wgpu_il.passes.structures.bvh import REFIT_MAX_GROWTH
+
+    rng = np.random.default_rng(3)
+    tris = random_scene(rng, 2000)
+    half = rng.permutation(len(tris))[:len(tris) // 2]
+    for shift, rebuilds in ((0.1, False), (3.0, True)):
+        bvh, pos = build(gpu, tris, refit=True)
+        built = bvh.last_state["tree_area"]
+        want = ref.tree_area(bvh.read_build()["bounds"], len(tris))
+        assert built == pytest.approx(want, rel=0.01)
+        moved = tris.copy()
+        moved[half] += np.float32([shift, 0.0, 0.0])
+        gpu.device.queue.write_buffer(pos, 0, moved.reshape(-1))
+        record(gpu, bvh)  # a refit; its check sees the loose tree
+        refit = bvh.last_state["tree_area"]
+        assert bvh.last_record == "refit"
+        assert refit == pytest.approx(ref.tree_area(bvh.read_build()["bounds"], len(tris)), rel=0.01)
+        lo, hi = moved.reshape(-1, 3).min(0), moved.reshape(-1, 3).max(0)
+        p0, p1, _ = grazing_segments(rng, moved, 2000, lo, hi)
+        loose = trace_segments(bvh, p0, p1)["steps"].mean()
+        record(gpu, bvh)
+        tight = trace_segments(bvh, p0, p1)["steps"].mean()
+        print(f"shift {shift}: tree area {built:.1f} built, {refit:.1f} refit "
+              f"({refit / built:.2f}×); nodes per segment {loose:.1f} → {tight:.1f}, "
+              f"{bvh.last_record}")
+        assert (refit > REFIT_MAX_GROWTH * built) == rebuilds
+        assert bvh.last_record == ("build" if rebuilds else "refit")
+        if rebuilds:
+            assert tight < 0.6 * loose
+
+
+def test_frames_in_flight_report_their_own_bvh_update():
+    """With 3 frames in flight and bvh_refit, each frame's bvh_update / bvh_builds / bvh_refits
+    are its own (read from its own copy of the state block), as render() gives them one frame
+    at a time (before: every frame reported the latest recorded: frame 0, the build, said
+    'refit' with bvh_refits 2)."""
+    from wgpu_il import Renderer
+    from wgpu_il.scenes.builtins import make_cornell
+
+    settings = dict(rsm_size=16, kernel=3, vpl_level=0, shadows="bvh", bvh_refit=True,
+                    shadow_scale=0.5)
+    scene = make_cornell()
+    one = Renderer(16, 16, **settings)
+    want = [one.render(scene, buffers=()).stats for _ in range(4)]
+    got = [f.stats for f in Renderer(16, 16, **settings).frames(scene, [None] * 4, depth=3,
+                                                                 buffers=())]
+    keys = ("bvh_update", "bvh_builds", "bvh_refits", "bvh_leaves", "bvh_tree_area")
+    assert [want[i]["bvh_update"] for i in range(4)] == ["build", "refit", "refit", "refit"]
+    assert [[s[k] for k in keys] for s in got] == [[s[k] for k in keys] for s in want]

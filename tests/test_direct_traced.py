@@ -104,3 +104,57 @@ def test_cli_bvh_and_traced_direct_options(tmp_path):
                  "--kernel", "3", "--shadows", "bvh", "--bvh-refit", "--direct-shadows", "traced",
                  "-o", str(out)]) == 0
     assert out.stat().st_size > 0
+
+
+def test_traced_direct_shadows_far_from_the_origin_have_no_acne():
+    """The Cornell box moved 10 km away (x and z + 1e4 m: float32 positions there step by 1 mm):
+    the pixels lit at the origin stay lit. The lift off the receiver (5e-4 of the scene's
+    diagonal: 0.48 mm) was below the G-buffer position's rounding there, so segments started
+    under their own surface (before: 202 of the 644 lit pixels dark; after: 3, at the shadow
+    edges); the lift now has a floor of a few float32 steps of the largest coordinate."""
+    from wgpu_il import Renderer
+    from wgpu_il.scene import Camera, SpotLight
+
+    def cornell_at(shift):
+        scene = make_cornell()
+        for mesh in scene.meshes:
+            moved = np.array(mesh.transform, float)
+            moved[:3, 3] += shift
+            mesh.transform = moved
+        light, camera = scene.light, scene.camera
+        scene.lights = [SpotLight(position=np.asarray(light.position) + shift,
+                                  direction=light.direction, intensity=light.intensity,
+                                  outer_cone_angle=light.outer_cone_angle,
+                                  inner_cone_angle=light.inner_cone_angle)]
+        scene.cameras = [Camera.look_at(np.array([0.0, 0.2775, 1.0775]) + shift,
+                                        np.array([0.0, 0.2775, 0.0]) + shift, yfov_degrees=39.3)]
+        return scene
+
+    lit = {}
+    for shift in (0.0, 1e4):
+        r = Renderer(48, 40, direct_shadows="traced", il="off", rsm_size=16, kernel=3, vpl_level=0)
+        direct = r.render(cornell_at(np.array([shift, 0.0, shift])), buffers=["direct"])
+        lit[shift] = direct.buffers["direct"][..., :3].sum(-1) > 0
+    lost = int((lit[0.0] & ~lit[1e4]).sum())
+    print(f"lit at the origin {int(lit[0.0].sum())}, dark 10 km away {lost}; lift "
+          f"{r.structure_for('bvh').setup.offset * 1e3:.2f} mm")
+    assert lit[0.0].sum() > 400
+    assert lost <= 0.01 * lit[0.0].sum()
+
+
+def test_traced_direct_shadows_cut_short_raise_naming_the_fix(monkeypatch):
+    """Segments whose BVH walk the loop bound cuts short (the pass's inner loop forced to one
+    step: the walk then stops after ⌈n / 32768⌉ + 1 = 2 nodes, as lavapipe's 65,535-iteration
+    limit stops a long walk) are counted on the GPU and raised after the frame, by render() and
+    by frames(), never returned as lit pixels."""
+    from wgpu_il import Renderer
+    from wgpu_il.errors import DeviceLimitError
+    from wgpu_il.passes import direct_traced
+
+    monkeypatch.setattr(direct_traced, "LIST_CHUNK", 1)
+    r = Renderer(16, 16, direct_shadows="traced", il="off", rsm_size=16, kernel=3, vpl_level=0)
+    with pytest.raises(DeviceLimitError, match=r"\d+ pixels' shadow segments were cut short.*"
+                                               r"direct_shadows='map'"):
+        r.render(make_cornell(), buffers=())
+    with pytest.raises(DeviceLimitError, match="cut short"):
+        list(r.frames(make_cornell(), [None] * 3, depth=2, buffers=()))

@@ -11,7 +11,9 @@ Morton codes of the triangle box centres over the blocker box → stable 8 × 4-
 Karras' internal nodes → leaf boxes merged up the tree with atomics → the trace's nodes (both
 child boxes per node). A **refit** (`bvh_refit=True`) keeps the sort and hierarchy of the last
 full build while the triangle set stays the same (meshes only moved: GpuScene rewrites positions
-in place) and redoes only the boxes: cheaper, but the tree fits the moved geometry less well.
+in place) and redoes only the boxes: cheaper, but the tree fits the moved geometry less well;
+once it measures REFIT_MAX_GROWTH times looser than its build (state[2], checked after the
+frame), the next frame rebuilds.
 Buffers are sized from the triangle count, exactly: no pool to overflow; past the storage-binding
 limit `configure` raises DeviceLimitError, and the build's own depth check raises in `check()`.
 
@@ -58,6 +60,20 @@ MAX_DEPTH = 64
 #: 983 tests per segment, BVH 43 nodes + 1.3 tests): the curves cross near 15k triangles there.
 #: The GPU value is PROVISIONAL, to be measured on the H100 (benchmarks/gpu_session.sh,
 #: bvh-scaling step) and set where the two trace times cross.
+#: bvh_refit: a refit whose tree measures more than this many times the last full build's
+#: looseness (reference/bvh.py tree_area: the internal boxes' areas over the root's, ~ nodes a
+#: random segment enters) has the next frame rebuild. Half of a 2000-triangle soup moved
+#: across: 1/3 of the box's width, 1.42× the measure and 1.31× the nodes per segment of a
+#: rebuild; its whole width, 2.4× and 2.3× (tests/test_bvh.py)
+REFIT_MAX_GROWTH = 1.5
+#: state[3] (BvhParams walk.z): the record's number (builds + refits so far, this one counted),
+#: TREE_FULL set when it was a full build: a frame in flight's check and stats know which
+#: record its own state block came from
+TREE_FULL = 0x80000000
+#: records remembered for the stats of frames in flight (far more than frames are in flight)
+RECORDS_KEPT = 64
+#: state[2] counts the looseness in these units
+AREA_UNIT = 64
 AUTO_BVH_MIN_TRIANGLES = 8192
 AUTO_BVH_MIN_TRIANGLES_CPU = 16384
 #: trace node (4 vec4f) per internal node + 3 vec4f per leaf
@@ -73,15 +89,34 @@ BUILD_BINDINGS = Group((
 ), "bvh build")
 
 
-def choose_structure(blocker_triangles: int, cpu: bool = False) -> tuple[str, str]:
+def buffer_sizes(n: int) -> dict:
+    """Bytes of each build buffer for n blocker triangles (each must fit one storage binding)."""
+    return {"keys": 4 * n, "values": 4 * n, "keys_swap": 4 * n, "values_swap": 4 * n,
+            "counts": counts_bytes(n), "children": 8 * max(n - 1, 1),
+            "parents": 4 * (2 * n - 1), "bounds": 32 * (2 * n - 1),
+            "packed": max(16 * (4 * (n - 1) + 3 * n), 48)}
+
+
+def mib(nbytes: int) -> str:
+    return f"{nbytes / (1 << 20):.3g} MiB"
+
+
+def choose_structure(blocker_triangles: int, cpu: bool = False,
+                     storage_limit: int | None = None) -> tuple[str, str]:
     """The indirect-shadow structure for shadows="auto": ("grid" or "bvh", why). `cpu`: the
-    adapter is a CPU (lavapipe), whose crossover lies elsewhere (AUTO_BVH_MIN_TRIANGLES_CPU)."""
+    adapter is a CPU (lavapipe), whose crossover lies elsewhere (AUTO_BVH_MIN_TRIANGLES_CPU).
+    `storage_limit`: the GPU's storage binding size; a BVH whose buffers exceed it is never
+    picked (the grid's lists hold ~3× more triangles within the same limit)."""
     t = int(blocker_triangles)
     name = "AUTO_BVH_MIN_TRIANGLES_CPU" if cpu else "AUTO_BVH_MIN_TRIANGLES"
     least = AUTO_BVH_MIN_TRIANGLES_CPU if cpu else AUTO_BVH_MIN_TRIANGLES
     if t < least:
         return "grid", (f"{t} blocker triangles < {least} ({name}): the grid walks fewer steps "
                         "in small scenes")
+    largest = max(buffer_sizes(max(t, 1)).values())
+    if storage_limit is not None and largest > storage_limit:
+        return "grid", (f"{t} blocker triangles: the BVH would need a {mib(largest)} buffer, "
+                        f"beyond this GPU's {mib(storage_limit)} storage binding limit")
     return "bvh", (f"{t} blocker triangles ≥ {least} ({name}): the BVH's walk grows with log T, "
                    "the grid's lists with detail")
 
@@ -119,6 +154,8 @@ class BvhStructure(ShadowStructure):
         self.max_groups = gpu.limit("max-compute-workgroups-per-dimension")
         #: refit instead of rebuilding while the triangle set is unchanged (the bvh_refit setting)
         self.refit = refit
+        #: the advice of the binding-limit error (prepare_frame names the settings that apply)
+        self.too_big_fix = "use shadows='grid' or restrict shadow_blockers"
         self.pipelines = compute_pipelines(d, "bvh_build.wgsl", {0: BUILD_BINDINGS},
                                            ["morton", "hierarchy", "clear", "refit", "pack"],
                                            WORKGROUP=WORKGROUP)
@@ -137,7 +174,14 @@ class BvhStructure(ShadowStructure):
         self._topology = None      # what the hierarchy depends on (set by prepare/configure)
         self._built_for = None     # _topology of the last full build recorded
         self._recorded_frame = None  # the encoder the build was last recorded into (shared builds)
+        #: the frame (FrameEncoder.frame) last recorded, and what its first recording changed
+        self._frame = self._before_frame = None
         self.builds = self.refits = 0
+        self.quality_rebuilds = 0  # rebuilds because a refit had grown loose (REFIT_MAX_GROWTH)
+        self._tag = 0              # BvhParams walk.z of the last record: number | TREE_FULL
+        self._last_build = 0       # the number of the last full build recorded
+        self._build_area = None    # (record number, tree_area) of the last full build checked
+        self._records: dict[int, tuple] = {}  # number → (builds, refits, "build"/"refit")
         self.last_record = None    # "build" or "refit"
         self.last_state: dict | None = None
 
@@ -145,6 +189,11 @@ class BvhStructure(ShadowStructure):
 
     def prepare_frame(self, ctx):
         self.refit = ctx.settings.bvh_refit
+        # what to tell the user when the BVH cannot be bound: the settings that stop using it
+        fixes = [f for f, uses in (("shadows='grid'", ctx.structure is self),
+                                   ("direct_shadows='map'", ctx.direct_bvh is self)) if uses]
+        if fixes:
+            self.too_big_fix = f"use {' and '.join(fixes)} or restrict shadow_blockers"
         self.prepare(ctx.scene, ctx.gpu_scene, ctx.settings.shadow_blockers)
 
     def prepare(self, scene, gpu_scene, blockers=None):
@@ -157,29 +206,27 @@ class BvhStructure(ShadowStructure):
                          scene_offset(gpu_scene), int(ranges[:, 1].sum()))
         self.configure(gpu_scene.positions, gpu_scene.indices, setup,
                        topology=(id(gpu_scene), id(gpu_scene.indices), gpu_scene.triangle_count,
-                                 chosen))
+                                 chosen, ranges.tobytes()))
 
     def configure(self, positions, indices, setup: BvhSetup, topology=None):
         """Bind world-space geometry buffers (also used directly by the tests). `topology`
         identifies the triangle set: a refit reuses the hierarchy only while it is unchanged
-        (None: the buffers' identity and the ranges)."""
+        (None: the buffers' identity and the ranges). It includes the ranges: a reordered mesh
+        list of the same size keeps GpuScene's buffers but moves the blockers' triangles."""
         n = setup.triangles
         if n < 1:
             raise DeviceLimitError("bvh: no blocker triangles")
         if topology is None:
             topology = (id(positions), id(indices), setup.ranges.tobytes())
-        sizes = {"keys": 4 * n, "values": 4 * n, "keys_swap": 4 * n, "values_swap": 4 * n,
-                 "counts": counts_bytes(n), "children": 8 * max(n - 1, 1),
-                 "parents": 4 * (2 * n - 1), "bounds": 32 * (2 * n - 1),
-                 "packed": max(16 * (4 * (n - 1) + 3 * n), 48)}
+        sizes = buffer_sizes(n)
         too_big = {k: v for k, v in sizes.items() if v > self.storage_limit}
         if too_big:
             name, size = max(too_big.items(), key=lambda kv: kv[1])
             raise DeviceLimitError(
-                f"bvh: {n} blocker triangles need a {size >> 20} MiB {name} buffer, beyond this "
-                f"GPU's {self.storage_limit >> 20} MiB storage binding limit (about "
-                f"{self.storage_limit // PACKED_BYTES_PER_TRIANGLE} triangles): use "
-                "shadows='grid' or restrict shadow_blockers")
+                f"bvh: {n} blocker triangles need a {mib(size)} {name} buffer, beyond this "
+                f"GPU's {mib(self.storage_limit)} storage binding limit (about "
+                f"{self.storage_limit // PACKED_BYTES_PER_TRIANGLE} triangles): "
+                f"{self.too_big_fix}")
         blocks = -(-n // 2048)
         if blocks > self.max_groups:
             raise DeviceLimitError(f"bvh: {n} triangles need {blocks} radix-sort workgroups, "
@@ -221,7 +268,8 @@ class BvhStructure(ShadowStructure):
         # skipped when unchanged (every frame writes them; most frames repeat them)
         g.write_uniform(self.device.queue, self.params, BVH_PARAMS.pack(
             origin=[*s.lo, s.offset], scale=[*s.scale, s.pad],
-            dims=[n, 4 * (n - 1), n, 0], walk=[-(-n // LIST_CHUNK) + 1, len(s.ranges), 0, 0]))
+            dims=[n, 4 * (n - 1), n, 0],
+            walk=[-(-n // LIST_CHUNK) + 1, len(s.ranges), self._tag, 0]))
         g.write_uniform(self.device.queue, self.brute_params, GRID_PARAMS.pack(
             origin=[0.0, 0.0, 0.0, s.offset], cell=[0.0] * 4, inv_cell=[0.0] * 4,
             dims=[0, 0, n, 0], walk=[0, len(s.ranges), 0, 0]))
@@ -248,10 +296,12 @@ class BvhStructure(ShadowStructure):
     def record(self, encoder, timer):
         """Record the build: a full one, or with `refit` and an unchanged triangle set since the
         last full build, only the boxes."""
-        self.write_params()
         self._bind()
         n = self.leaves
         full = not (self.refit and self._built_for == self._topology)
+        number = self.builds + self.refits + 1
+        self._tag = number | (TREE_FULL if full else 0)
+        self.write_params()
         leaves = dispatch_2d(self.gpu, n, WORKGROUP, self.max_groups)
         nodes = dispatch_2d(self.gpu, 2 * n - 1, WORKGROUP, self.max_groups)
         cp = encoder.begin_compute_pass(label=g.pass_label(self.name), timestamp_writes=timer.writes(self.name))
@@ -271,24 +321,39 @@ class BvhStructure(ShadowStructure):
         cp.end()
         if full:
             self._built_for = self._topology
+            self._last_build = number
             self.builds += 1
         else:
             self.refits += 1
         self.last_record = "build" if full else "refit"
+        self._records[number] = (self.builds, self.refits, self.last_record)
+        self._records.pop(number - RECORDS_KEPT, None)
 
     def record_frame(self, encoder, ctx):
         """Record the build unless this frame's encoder holds it already: the traced direct
         shadows (passes/direct_traced.py) and the indirect shadows share one build per frame."""
-        if self._recorded_frame is not encoder:
-            self.record(encoder, ctx.timer)
-            self._recorded_frame = encoder
+        if self._recorded_frame is encoder:
+            return
+        frame = getattr(encoder, "frame", None)
+        if frame is not None and frame is self._frame:
+            # the same frame recorded again (frame_encoder.encode: the timer's query set grew)
+            # and its first recording dropped: record what that one would have, not a refit of
+            # a build that never ran
+            self._built_for, self.builds, self.refits, self._last_build = self._before_frame
+        else:
+            self._frame = frame
+            self._before_frame = (self._built_for, self.builds, self.refits, self._last_build)
+        self.record(encoder, ctx.timer)
+        self._recorded_frame = encoder
 
     def read_state(self) -> dict:
         """The state block; a frame loop sets `late_state` (the u32 words of a frame in flight's
         copy of it, as for StructureBuild) to check that frame without waiting for the GPU."""
         words = getattr(self, "late_state", None)
-        walk, overflow, _, _ = g.read_buffer(self.device, self.state) if words is None else words
-        return {"max_walk": int(walk), "overflow": int(overflow)}
+        walk, overflow, area, tag = g.read_buffer(self.device, self.state) if words is None else words
+        return {"max_walk": int(walk), "overflow": int(overflow),
+                "tree_area": int(area) / AREA_UNIT, "record": int(tag) & ~TREE_FULL,
+                "full_build": bool(int(tag) & TREE_FULL)}
 
     def check(self) -> bool:
         """After a frame: True (no pool to grow); raises when a leaf's walk up the tree was cut
@@ -299,13 +364,32 @@ class BvhStructure(ShadowStructure):
                 f"bvh build: a leaf has more than {MAX_DEPTH} ancestors among the "
                 f"{self.leaves} blocker triangles, which a Karras tree over 30-bit codes cannot: "
                 "use shadows='grid' and report this scene")
+        self._check_looseness(st)
         return True
 
+    def _check_looseness(self, st: dict):
+        """Remember a full build's tree_area; after a refit of the latest build (recorded after
+        it, no newer build since) that measures more than REFIT_MAX_GROWTH times it, have the
+        next record rebuild (the frames in flight recorded before that stay refits)."""
+        if st["full_build"]:
+            self._build_area = (st["record"], st["tree_area"])
+        elif (self._build_area is not None and self._build_area[0] == self._last_build
+              and st["record"] > self._last_build and self._built_for is not None
+              and st["tree_area"] > REFIT_MAX_GROWTH * self._build_area[1]):
+            self._built_for = None
+            self.quality_rebuilds += 1
+
     def stats(self) -> dict:
-        """Frame.stats entries of the last frame."""
+        """Frame.stats entries of the last frame checked: with frames in flight, its own record's
+        (the state block names it) and setup, not the latest recorded."""
         st = self.last_state or {}
-        return {"bvh_leaves": self.leaves, "bvh_builds": self.builds, "bvh_refits": self.refits,
-                "bvh_update": self.last_record, "bvh_max_walk": st.get("max_walk", 0),
+        builds, refits, update = self._records.get(st.get("record"),
+                                                   (self.builds, self.refits, self.last_record))
+        return {"bvh_leaves": self.setup.triangles if self.setup else self.leaves,
+                "bvh_builds": builds, "bvh_refits": refits,
+                "bvh_update": update, "bvh_max_walk": st.get("max_walk", 0),
+                "bvh_tree_area": st.get("tree_area", 0.0),
+                "bvh_quality_rebuilds": self.quality_rebuilds,
                 "bvh_bytes": self.memory_bytes()}
 
     def memory_bytes(self) -> int:
