@@ -41,8 +41,16 @@ def test_secondary_vpls_and_gather_match_numpy(grid, shadows):
         b = frame.buffers
         got = vpl_buffers(frame, "bounce2")
         assert got[0].shape[:2] == (grid, 2 * grid)
+        ties = {}
         want = ref.secondary_vpls(b["gbuffer.position"], b["gbuffer.normal"],
-                                  b["gbuffer.albedo"], _first_bounce(frame), scene.camera, grid)
+                                  b["gbuffer.albedo"], _first_bounce(frame), scene.camera, grid,
+                                  ties)
+        # a group's position is its pixel nearest its mean: where two pixels tie (to float32
+        # rounding; seed 1960118423 has one), the GPU's pick must be one of them
+        for slot, candidates in ties.items():
+            picked = got[0][slot][:3]
+            if len(candidates) > 1 and np.abs(candidates - picked).max(-1).min() < 1e-5:
+                want[0][slot][:3] = picked
         # a tile's split may hang on a float32 rounding (near-tied brightest pixels, a normal at
         # the split cosine): its two groups' total is the same either way, so compare that first
         total_got = got[2][:, :grid] + got[2][:, grid:]

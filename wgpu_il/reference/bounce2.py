@@ -37,12 +37,20 @@ def pixel_patches(position, normal, albedo, e1, camera, width: int, height: int)
     return valid, np.where(valid[..., None], flux, 0), np.where(valid, area, 0)
 
 
-def secondary_vpls(position, normal, albedo, e1, camera, grid: int):
+#: a pixel as near the group's mean as the nearest, to within float32 rounding of the distance
+#: (the GPU sums and compares in float32): either is the group's position
+NEAREST_TIE = 1e-4
+
+
+def secondary_vpls(position, normal, albedo, e1, camera, grid: int, ties: dict | None = None):
     """The 2G×G secondary VPL maps (position with w = 1 for a VPL, normal, flux with w = area),
     as bounce2_vpls.wgsl builds them: per tile the brightest pixel's normal seeds group A (within
     60°), B the rest, each pixel then to the nearer group normal; sums of flux and area, the
     luminance-weighted mean normal, the position of the group's pixel nearest its
-    luminance-weighted mean. `e1`: the shadowed first-bounce irradiance (H×W×3)."""
+    luminance-weighted mean. `e1`: the shadowed first-bounce irradiance (H×W×3). `ties`, when
+    given, gets (row, column) → the positions (k × 3) of every pixel of that slot's group as
+    near its mean as the nearest (NEAREST_TIE): two pixels equidistant from the mean (seen:
+    d² 0.00506165 both) are both right."""
     height, width = position.shape[:2]
     valid, flux, area = pixel_patches(position, normal, albedo, e1, camera, width, height)
     tw, th = -(-width // grid), -(-height // grid)
@@ -73,8 +81,11 @@ def secondary_vpls(position, normal, albedo, e1, camera, grid: int):
                 if not members.any() or (f[members] @ LUMINANCE).sum() <= 0 or weight <= 0:
                     continue
                 mean = (w[members, None] * p[members]).sum(0) / weight
-                nearest = p[members][int(np.argmin(np.sum((p[members] - mean) ** 2, -1)))]
+                d2 = np.sum((p[members] - mean) ** 2, -1)
+                nearest = p[members][int(np.argmin(d2))]
                 out_p[out] = [*nearest, 1.0]
+                if ties is not None:
+                    ties[out] = p[members][d2 <= d2.min() * (1 + NEAREST_TIE) + 1e-12]
                 out_f[out] = [*f[members].sum(0), a[members].sum()]
     return out_p, out_n, out_f
 
