@@ -493,3 +493,21 @@ def test_frames_in_flight_report_their_own_bvh_update():
     keys = ("bvh_update", "bvh_builds", "bvh_refits", "bvh_leaves", "bvh_tree_area")
     assert [want[i]["bvh_update"] for i in range(4)] == ["build", "refit", "refit", "refit"]
     assert [[s[k] for k in keys] for s in got] == [[s[k] for k in keys] for s in want]
+
+
+def test_scene_beyond_the_binding_limit_names_how_many_triangles_fit(monkeypatch):
+    """The scene's own buffers past the storage-binding limit: one DeviceLimitError line saying
+    how far to decimate (the triangles that would fit), before anything is uploaded."""
+    from wgpu_il import Renderer
+    from wgpu_il.errors import DeviceLimitError
+    from wgpu_il.scenes.builtins import make_cornell
+
+    r = Renderer(16, 16, shadows="off")
+    limits = dict(r.gpu.limits, **{"max-storage-buffer-binding-size": 256})
+    monkeypatch.setattr(r.gpu, "limits", limits)
+    with pytest.raises(DeviceLimitError, match=r"^scene 'cornell': 34 triangles need 0.0 MiB "
+                       r"buffers, beyond this GPU's 0.0 MiB storage binding limit: decimate it "
+                       r"to under \d+ triangles") as e:
+        r.render(make_cornell())
+    fits = int(str(e.value).split("under ")[1].split()[0])
+    assert 0 < fits < 34 and "\n" not in str(e.value)

@@ -121,7 +121,7 @@ def test_traced_direct_shadows_far_from_the_origin_have_no_acne():
             moved = np.array(mesh.transform, float)
             moved[:3, 3] += shift
             mesh.transform = moved
-        light, camera = scene.light, scene.camera
+        light = scene.light
         scene.lights = [SpotLight(position=np.asarray(light.position) + shift,
                                   direction=light.direction, intensity=light.intensity,
                                   outer_cone_angle=light.outer_cone_angle,

@@ -145,7 +145,8 @@ def test_point_light_adds_to_a_spot():
 @pytest.mark.parametrize("direct_shadows", ["map", "traced"])
 def test_range_is_the_gltf_smooth_cutoff(kind, direct_shadows):
     """glTF `range`: L = ρ/π·c·I·cos θ·clamp(1 − (d/range)⁴, 0, 1)²/d² (the square of the spec's
-    recommended window: common/lighting.wgsl says why), for point and spot lights, shadow-mapped or traced; beyond the range, no light."""
+    recommended window: common/lighting.wgsl says why), for point and spot lights,
+    shadow-mapped or traced; beyond the range, no light."""
     from wgpu_il import Renderer, SpotLight
 
     scene = _point_over_plane()

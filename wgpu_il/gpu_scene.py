@@ -17,6 +17,7 @@ from .bindings import Group, Sampler, Texture, Uniform
 from .errors import DeviceLimitError, SceneError
 from .layouts import CAMERA, EMISSIVE_NONE, MATERIAL
 from .lights import UNIFORM_BYTES
+from .limits import mib
 from .scene import Scene, normal_matrix
 
 VERTEX_BUFFERS = [
@@ -235,10 +236,12 @@ class GpuScene:
         positions, normals, uvs, triangles, self.draws = world_geometry(scene)
         top = self.gpu.limit("max-storage-buffer-binding-size")
         if triangles.nbytes > top or positions.nbytes > top:
+            need = max(triangles.nbytes, positions.nbytes)
             raise DeviceLimitError(
-                f"scene {scene.name!r}: {len(triangles)} triangles need "
-                f"{max(triangles.nbytes, positions.nbytes) >> 20} MiB buffers, beyond this GPU's "
-                f"{top >> 20} MiB storage binding limit")
+                f"scene {scene.name!r}: {len(triangles)} triangles need {mib(need)} buffers, "
+                f"beyond this GPU's {mib(top)} storage binding limit: decimate "
+                f"it to under {len(triangles) * top // need} triangles (e.g. trimesh's "
+                "simplify_quadric_decimation) or render on a GPU with a larger limit")
         reuse = (self.positions is not None and self.positions.size == positions.nbytes
                  and self.indices.size == triangles.nbytes)
         if reuse:

@@ -52,7 +52,7 @@ def memory_budget() -> int:
     return (min(candidates) // 2) if candidates else DEFAULT_BUDGET
 
 
-def _mib(n: int) -> str:
+def mib(n: int) -> str:
     return f"{n / (1 << 20):,.1f} MiB" if n < (1 << 40) else f"{n / (1 << 40):,.3g} TiB"
 
 
@@ -61,8 +61,8 @@ def check_allocation(nbytes: int, what: str, fix: str = "") -> None:
     budget = memory_budget()
     if nbytes > budget:
         hint = f"; {fix}" if fix else ""
-        raise ResourceLimitError(f"{what} needs {_mib(nbytes)}, beyond the memory budget of "
-                                 f"{_mib(budget)} (set {BUDGET_ENV} to change it){hint}")
+        raise ResourceLimitError(f"{what} needs {mib(nbytes)}, beyond the memory budget of "
+                                 f"{mib(budget)} (set {BUDGET_ENV} to change it){hint}")
 
 
 def check_frame_plan(frames: int, fps: float, what: str) -> None:
@@ -89,8 +89,8 @@ def check_declared_elements(count: int, ncomp: int, itemsize: int, source_bytes:
     allowed = max(64 << 20, 1000 * source_bytes)
     if nbytes > allowed:
         raise ResourceLimitError(
-            f"{what} declares {count:,} elements without data ({_mib(nbytes)} of zeros) in a "
-            f"file of {source_bytes:,} bytes; refusing (limit {_mib(allowed)})")
+            f"{what} declares {count:,} elements without data ({mib(nbytes)} of zeros) in a "
+            f"file of {source_bytes:,} bytes; refusing (limit {mib(allowed)})")
     check_allocation(nbytes, what)
 
 
@@ -154,7 +154,7 @@ def check_scene_for_gpu(scene, gpu) -> None:
     if vertices * 16 > largest or triangles * 12 > largest:
         raise DeviceLimitError(
             f"scene {scene.name!r}: {vertices:,} vertices / {triangles:,} triangles exceed this "
-            f"GPU's largest buffer ({_mib(largest)}, {gpu.name})")
+            f"GPU's largest buffer ({mib(largest)}, {gpu.name})")
     check_allocation(2 * nbytes, f"scene {scene.name!r} ({triangles:,} triangles) on the GPU")
 
 
