@@ -63,18 +63,28 @@ def hostile_results(tmp_path_factory):
     cases = all_cases()
     work = tmp_path_factory.mktemp("hostile")
     bounds = np.linspace(0, len(cases), BATCHES + 1).astype(int)
-    records, raw_stderr = [], []
+    records, raw_stderr, running = [], [], []
+    # the batches at once: most cases are parsing and refusing, one core each (CI has two)
     for b, (start, end) in enumerate(zip(bounds[:-1], bounds[1:])):
         results = work / f"results{b}.json"
-        proc = subprocess.run(
+        proc = subprocess.Popen(
             [sys.executable, "-m", "hostile.driver", str(start), str(end), str(work / f"b{b}"),
-             str(results)], cwd=TESTS, env=_env(), capture_output=True, text=True,
-            timeout=BATCH_SECONDS, preexec_fn=_limit_address_space(BATCH_ADDRESS_SPACE))
+             str(results)], cwd=TESTS, env=_env(), stdout=subprocess.PIPE,
+            stderr=subprocess.PIPE, text=True,
+            preexec_fn=_limit_address_space(BATCH_ADDRESS_SPACE))
+        running.append((b, start, end, results, proc))
+    for b, start, end, results, proc in running:
+        try:
+            _, stderr = proc.communicate(timeout=BATCH_SECONDS)
+        except subprocess.TimeoutExpired:
+            for *_, other in running:
+                other.kill()
+            raise
         got = json.loads(results.read_text()) if results.exists() else []
         assert proc.returncode == 0 and len(got) == end - start, (
-            f"batch {b} died after {len(got)} of {end - start} cases: {proc.stderr[-2000:]}")
+            f"batch {b} died after {len(got)} of {end - start} cases: {stderr[-2000:]}")
         records += got
-        raw_stderr.append(proc.stderr)
+        raw_stderr.append(stderr)
     return list(zip(cases, records)), "".join(raw_stderr)
 
 
