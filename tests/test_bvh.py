@@ -409,7 +409,7 @@ def test_auto_shadows_pick_the_grid_where_the_bvh_exceeds_the_binding_limit(monk
 
     limit = 128 << 20
     mode, why = bvh.choose_structure(1_500_000, storage_limit=limit)
-    assert mode == "grid" and "160 MiB" in why and "128 MiB" in why
+    assert mode == "grid" and "160.2 MiB" in why and "128.0 MiB" in why
     assert bvh.choose_structure(1_000_000, storage_limit=limit)[0] == "bvh"
     monkeypatch.setattr(bvh, "AUTO_BVH_MIN_TRIANGLES", 30)
     monkeypatch.setattr(bvh, "AUTO_BVH_MIN_TRIANGLES_CPU", 30)

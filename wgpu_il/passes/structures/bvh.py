@@ -31,6 +31,7 @@ from ... import gpu as g
 from ...bindings import Group, Storage, Uniform, compute_pipelines
 from ...errors import DeviceLimitError, PoolOverflowError
 from ...layouts import BVH_PARAMS, GRID_PARAMS
+from ...limits import mib
 from ...reference import bvh as reference
 from ..radix_sort import RadixSort, counts_bytes
 from .base import (
@@ -95,10 +96,6 @@ def buffer_sizes(n: int) -> dict:
             "counts": counts_bytes(n), "children": 8 * max(n - 1, 1),
             "parents": 4 * (2 * n - 1), "bounds": 32 * (2 * n - 1),
             "packed": max(16 * (4 * (n - 1) + 3 * n), 48)}
-
-
-def mib(nbytes: int) -> str:
-    return f"{nbytes / (1 << 20):.3g} MiB"
 
 
 def choose_structure(blocker_triangles: int, cpu: bool = False,
