@@ -12,14 +12,13 @@ the final image is checked for NaN/Inf before anything is written.
 from __future__ import annotations
 
 import math
-import numbers
 import warnings
 
 import numpy as np
 
 from .errors import SceneError, SettingsError, WgpuIlError
+from .scene import is_distance, vertex_normals
 from .scene import normal_matrix as normal_matrix  # re-exported: it lives with the Mesh it serves
-from .scene import vertex_normals
 
 #: Largest world coordinate, metres (positions, camera and light placement). 1e9 m: squared
 #: distances (1e18) and the cross products of the ray tests stay far from float32's 3.4e38.
@@ -96,9 +95,7 @@ def check_light(light, what: str = "light") -> None:
     if hasattr(light, "position"):
         _check_vector(light.position, f"{name} position")
     rng = getattr(light, "range", None)
-    # any real number type (numpy scalars too: a range read from an array), not a bool
-    real = isinstance(rng, numbers.Real) and not isinstance(rng, (bool, np.bool_))
-    if rng is not None and not (real and math.isfinite(rng) and rng > 0):
+    if rng is not None and not is_distance(rng):
         raise SceneError(f"{name}: range must be a positive finite number, got {rng!r}")
 
 

@@ -57,12 +57,18 @@ def _light_colour(color, intensity) -> np.ndarray:
     return color
 
 
+def is_distance(value) -> bool:
+    """A positive finite real number of any type (numpy scalars too: a range read from an
+    array), not a bool."""
+    real = isinstance(value, numbers.Real) and not isinstance(value, (bool, np.bool_))
+    return real and math.isfinite(value) and value > 0
+
+
 def _light_range(reach, what: str) -> float | None:
     """glTF `range`: None (no cutoff) or a positive finite distance in metres, as a float."""
     if reach is None:
         return None
-    real = isinstance(reach, numbers.Real) and not isinstance(reach, (bool, np.bool_))
-    if not (real and math.isfinite(reach) and reach > 0):
+    if not is_distance(reach):
         raise SceneError(f"{what} range must be a positive finite distance in metres (None: no "
                          f"cutoff), got {reach!r}")
     return float(reach)
