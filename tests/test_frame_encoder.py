@@ -142,3 +142,31 @@ def test_frames_of_more_passes_than_the_query_set_are_timed_whole():
         np.testing.assert_array_equal(f.color, frame.color)
         assert list(f.timings) == list(frame.timings)
         assert f.timings["frame"] >= max(v for k, v in f.timings.items() if k != "frame")
+
+
+def test_passes_past_the_query_set_limit_are_counted_and_said_once(monkeypatch):
+    """Past GpuTimer.LIMIT_PASSES a frame's last passes go untimed: a warning says so once (not
+    every frame), and each such frame's stats count them, in render() and in frames()."""
+    import warnings
+
+    from wgpu_il import Renderer
+    from wgpu_il.frameloop import FrameRequest
+    from wgpu_il.gpu import GpuTimer
+    from wgpu_il.scene import PointLight
+    from wgpu_il.scenes.builtins import make_cornell
+
+    monkeypatch.setattr(GpuTimer, "LIMIT_PASSES", GpuTimer.MAX_PASSES)  # 256 < the 314 wanted
+    scene = make_cornell()
+    lights = [PointLight(position=np.array([0.1 * k - 0.3, 0.45, 0.1]), intensity=0.2)
+              for k in range(4)]
+    r = Renderer(16, 16, rsm_size=16, kernel=3, vpl_level=0, shadows="grid")
+    if not r.timer.enabled:
+        pytest.skip("no timestamps on this adapter")
+    assert r.render(scene, buffers=()).stats["untimed_passes"] == 0  # one spot: all timed
+    with pytest.warns(UserWarning, match=r"records 314 timed passes .* last 58 are untimed"):
+        frame = r.render(scene, lights=lights, buffers=())
+    assert frame.stats["untimed_passes"] == 58 and len(r.timer.names) == 256
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # said once per renderer, not once a frame
+        piped = list(r.frames(scene, [FrameRequest(lights=lights)] * 2, depth=2))
+    assert [f.stats["untimed_passes"] for f in piped] == [58, 58]

@@ -152,6 +152,7 @@ class _InFlight:
     cpu_ms: float                # upload and recording (Python), not the submit
     submitted: float
     submit_ms: float = 0.0       # queue.submit (the driver)
+    untimed_passes: int = 0      # passes past the timer's query set (GpuTimer.untimed)
     #: each blocked-IL trace's chunking as this frame recorded it (BlockedLightPass.recorded):
     #: checked against it, a frame recorded before an earlier frame's check split the VPLs
     #: retraces with that split rather than splitting again
@@ -231,7 +232,8 @@ class FrameLoop:
         t2 = time.perf_counter()
         frame = _InFlight(self.submitted, request, slot, ctx, timer_names, counters, direct,
                           textures, offsets, buffers, (t1 - t0) * 1e3, t2,
-                          submit_ms=(t2 - t1) * 1e3, settings=r.settings)
+                          submit_ms=(t2 - t1) * 1e3, settings=r.settings,
+                          untimed_passes=r.timer.untimed)
         # mapped asynchronously: the device's poll thread resolves these when the frame is done
         frame.promises = [map_for_reading(slot.buffer)]
         if structure is not None:
@@ -275,7 +277,7 @@ class FrameLoop:
             if self.recover == "rerender":
                 return self._rerender(frame)
         out = r.make_frame(ctx, data, frame.buffers, timings, shadow_stats, frame.cpu_ms,
-                           frame.counters.stats(small))
+                           frame.counters.stats(small) | {"untimed_passes": frame.untimed_passes})
         out.stats["frame_index"] = frame.index
         out.stats["overflowed"] = not complete
         out.stats["submit_ms"] = frame.submit_ms

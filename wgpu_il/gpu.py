@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import warnings
 
 import numpy as np
 import wgpu
@@ -143,6 +144,7 @@ class GpuTimer:
         self.names: list[str] = []
         self.max_passes = self.MAX_PASSES
         self._wanted = 0  # passes the frame asked to time (beyond max_passes: untimed)
+        self._warned_untimed = False  # said once per timer: every frame past the limit repeats it
         if self.enabled:
             self._allocate()
 
@@ -173,14 +175,29 @@ class GpuTimer:
         """After recording a frame: True when it asked to time more passes than the query set
         holds (many light views: a point light's six faces record ~80 timed passes), after
         growing it to hold them; the caller records the frame again (its timestamps would
-        miss passes). Beyond LIMIT_PASSES the rest stay untimed."""
-        if self._wanted <= self.max_passes or self.max_passes >= self.LIMIT_PASSES:
+        miss passes). Beyond LIMIT_PASSES the rest stay untimed: said once (a warning), and
+        counted in every such frame's stats ("untimed_passes")."""
+        if self._wanted <= self.max_passes:
+            return False
+        if self.max_passes >= self.LIMIT_PASSES:
+            if not self._warned_untimed:
+                self._warned_untimed = True
+                warnings.warn(
+                    f"a frame records {self._wanted} timed passes and a timestamp query set "
+                    f"holds {self.LIMIT_PASSES}: the last {self.untimed} are untimed, so its GPU "
+                    "ms cover only the timed ones (Frame.stats['untimed_passes']); lower the "
+                    "light budget (max_shadowed_lights, max_il_lights) to time them all")
             return False
         while self.max_passes < min(self._wanted, self.LIMIT_PASSES):
             self.max_passes *= 2
         self.max_passes = min(self.max_passes, self.LIMIT_PASSES)
         self._allocate()  # the frames in flight keep the old set: their copies are recorded
         return True
+
+    @property
+    def untimed(self) -> int:
+        """Passes of the frame recorded last that asked for timestamps and got none."""
+        return max(self._wanted - len(self.names), 0) if self.enabled else 0
 
     def resolve(self, encoder):
         if self.enabled and self.names:

@@ -374,7 +374,8 @@ class Renderer:
         if occupancy:
             data[debug] = structure.debug_view()
         # the counters' Frame.stats, after any re-recording of the frame (_finish_shadows)
-        counter_stats = read_counter_stats(self.device, frame_counters(passes, ctx))
+        counter_stats = read_counter_stats(self.device, frame_counters(passes, ctx)) | {
+            "untimed_passes": self.timer.untimed}  # past GpuTimer.LIMIT_PASSES (it warns once)
         return self.make_frame(ctx, data, buffers, timings, shadow_stats, cpu_ms, counter_stats)
 
     def _wait_for_gpu(self):
