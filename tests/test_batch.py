@@ -348,7 +348,9 @@ class FakeRay:
     `lives[i]` jobs (then every job sent to them fails, as Ray's ActorDiedError does, with
     `died`, RayActorError or its ActorUnavailableError); ray.wait returns results in submission
     order. `unshared`: actors that do not see the driver's DIR; `poison`: job indices that kill
-    every actor they are sent to; `broken`: job indices that fail inside the renderer."""
+    every actor they are sent to; `broken`: job indices that fail inside the renderer; `hang`:
+    job indices that never finish (nor do the jobs behind them on their actor) until
+    ray.kill kills the actor."""
 
     class exceptions:
         class RayError(Exception):
@@ -365,11 +367,12 @@ class FakeRay:
             self.number, self.job, self.alive = number, job, alive
 
     def __init__(self, nodes: int, lives: list[int], unshared=(), poison=(), broken=(),
-                 died=None):
+                 died=None, hang=()):
         self.node_count, self.lives, self.actors, self.sent = nodes, list(lives), 0, []
         self.unshared = unshared  # actors that do not see the driver's DIR
         self.poison, self.broken = poison, broken
         self.died = died or self.exceptions.RayActorError
+        self.hang, self.killed = hang, set()
 
     def is_initialized(self):
         return True
@@ -401,15 +404,29 @@ class FakeRay:
                         fake.sent.append((number, job))
                         return FakeRay.Ref(number, job, alive)
 
-                return type("Actor", (), {"run": Run})()
+                return type("Actor", (), {"run": Run, "number": number})()
 
         return lambda cls: ActorClass
 
-    def wait(self, refs, num_returns):
-        return refs[:num_returns], refs[num_returns:]
+    def wait(self, refs, num_returns, timeout=None):
+        stuck, ready = set(), []  # actors whose job hangs: it and the jobs behind it wait
+        for ref in refs:
+            if ref.number not in self.killed and (ref.number in stuck or ref.job.index in self.hang):
+                stuck.add(ref.number)
+            else:
+                ready.append(ref)
+        if not ready:
+            assert timeout is not None, "ray.wait without a timeout would wait forever"
+            time.sleep(timeout)
+        return ready[:num_returns], [r for r in refs if r not in ready[:num_returns]]
+
+    def kill(self, actor, no_restart=True):
+        self.killed.add(actor.number)
 
     def get(self, ref):
         number, job, alive = ref.number, ref.job, ref.alive
+        if number in self.killed:
+            raise self.exceptions.RayActorError("The actor was killed by ray.kill.\nmore lines")
         if not alive:
             raise self.died("The actor died unexpectedly before finishing this task.\nmore lines")
         if number in self.unshared:

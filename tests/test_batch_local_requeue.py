@@ -131,7 +131,7 @@ def test_a_job_that_kills_every_worker_fails_after_its_attempts(monkeypatch, tmp
     poisoned = by_index.pop(0)
     assert poisoned["status"] == "failed" and poisoned["attempts"] == 3
     assert re.fullmatch(r"worker process \d+ died \(killed by SIGKILL\) while rendering it "
-                        r"\(after 3 attempts: each worker process that started it died\)",
+                        r"\(after 3 attempts: each worker process that started it died or hung\)",
                         poisoned["error"]), poisoned["error"]
     assert all(r["status"] == "done" and r["attempts"] == 1 for r in by_index.values())
     pids = {str(w.message).split()[2] for w in caught}
@@ -193,3 +193,41 @@ def test_sigterm_ends_a_batch_of_worker_processes_at_once_and_leaves_none(monkey
     assert time.monotonic() - sent[0] < 10  # not waiting for the jobs (an hour each)
     assert worker_processes(os.getpid()) == []
     assert read_records(out / "manifest.jsonl") == ([], 0)
+
+
+def test_a_hung_worker_is_killed_after_the_job_timeout_and_its_job_fails_after_its_attempts(
+        monkeypatch, tmp_path):
+    """Job 0 hangs every worker that starts it (a driver that never returns): with
+    job_timeout each such worker is killed as hung (one warning each naming the job) and
+    replaced, job 0 fails after its attempts saying so, and the other jobs are done (before:
+    the batch waited forever)."""
+    monkeypatch.setattr(schedule, "MAX_JOB_ATTEMPTS", 2)  # two hangs of 0.5 s, not three
+    monkeypatch.setattr(engines, "worker_process_main", crashing_worker_main)
+    write_plan(tmp_path, hang_on={0})
+    records = []
+    t0 = time.monotonic()
+    with pytest.warns(UserWarning, match=r"worker process \d+ hung \(no result 0.5 s after it "
+                                         r"started the job: killed\) while rendering job "
+                                         r"00000_cornell") as caught:
+        engines.run_processes(six_jobs(tmp_path), tmp_path, tmp_path, records.append, 2,
+                              [None] * 2, job_timeout=0.5)
+    assert time.monotonic() - t0 < 30  # not waiting for the hour the fake job sleeps
+    assert len(caught) == 2 and len(list(tmp_path.glob("hanging-*"))) == 2
+    by_index = {r["index"]: r for r in records}
+    assert sorted(by_index) == list(range(6))
+    hung = by_index.pop(0)
+    assert hung["status"] == "failed" and hung["attempts"] == 2
+    assert re.fullmatch(r"worker process \d+ hung \(no result 0.5 s after it started the job: "
+                        r"killed\) while rendering it \(after 2 attempts: each worker process "
+                        r"that started it died or hung\)", hung["error"]), hung["error"]
+    assert all(r["status"] == "done" for r in by_index.values())
+    assert worker_processes(os.getpid()) == []
+
+
+def test_job_timeout_out_of_range_is_one_line(tmp_path, capsys):
+    for bad in ("0", "-3", "nan"):
+        assert main(["batch", str(write_spec(tmp_path, TINY)), "--out", str(tmp_path / "o"),
+                     "--job-timeout", bad]) == 1
+        err = capsys.readouterr().err
+        assert err.startswith("wgpu-il: error: --job-timeout must be a number of seconds above "
+                              "0") and err.count("\n") == 1, err

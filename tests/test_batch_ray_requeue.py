@@ -56,8 +56,8 @@ def test_a_job_that_kills_every_actor_fails_after_its_attempts(monkeypatch, tmp_
     poisoned = by_job[jobs[0].id]
     assert poisoned["status"] == "failed" and poisoned["attempts"] == 3
     assert poisoned["error"].startswith("Ray: RayActorError: The actor died unexpectedly")
-    assert poisoned["error"].endswith("(after 3 attempts: each actor it was sent to died or "
-                                      "could not see DIR)")
+    assert poisoned["error"].endswith("(after 3 attempts: each actor it was sent to died, "
+                                      "hung or could not see DIR)")
     assert [n for n, j in fake.sent if j.index == 0] == [0, 1, 2]  # three actors, one each
     broken = by_job[jobs[5].id]
     assert broken["status"] == "failed" and broken["attempts"] == 1
@@ -129,3 +129,33 @@ def test_manifest_records_attempts_of_real_workers_behind_an_actor_without_dir(
     assert {r["node"] for r in records} == {"00" * 28}
     assert all((tmp_path / "out" / r["job"] / "image.png").is_file() for r in records)
     assert not local_disk.exists()
+
+
+def test_an_actor_that_hangs_is_killed_after_the_job_timeout(monkeypatch, tmp_path):
+    """Job 2 never finishes on any actor (a driver that never returns): with job_timeout the
+    actor running it is killed (ray.kill) as hung, with one warning naming the job, and its
+    jobs (2 and job 4, queued behind it) go to the other actor, which renders everything else
+    and then hangs on job 2 too: jobs 2 and 4 fail saying so (before: the batch waited
+    forever)."""
+    from wgpu_il.batch import engines
+
+    jobs = twelve_jobs(tmp_path)
+    fake = FakeRay(nodes=2, lives=[99, 99], hang={2})
+    monkeypatch.setitem(sys.modules, "ray", fake)
+    records = []
+    with pytest.warns(UserWarning) as caught:
+        engines.run_ray(jobs, tmp_path, tmp_path, records.append, job_timeout=0.2)
+    hung = f"hung (no result 0.2 s after it started job {jobs[2].id}: killed)"
+    assert [str(w.message) for w in caught] == [
+        f"the Ray actor on node n0 {hung}; its jobs go to the 1 Ray actor(s) left",
+        f"the Ray actor on node n1 {hung}; no Ray actor is left"]
+    assert fake.killed == {0, 1}
+    by_job = {r["job"]: r for r in records}
+    assert len(records) == len(jobs) == len(by_job)
+    failed = {r["job"]: r for r in records if r["status"] != "done"}
+    assert sorted(failed) == [jobs[2].id, jobs[4].id]
+    for r in failed.values():
+        assert r["attempts"] == 2 and r["error"] == (
+            f"the Ray actor on node n1 {hung} (after 2 attempts: each actor it was sent to "
+            "died, hung or could not see DIR)")
+    assert [j.index for n, j in fake.sent if n == 0] == [0, 2, 4]  # none after it was killed

@@ -107,7 +107,9 @@ class _WorkerProcess:
         result_writer.close()
         self.slot, self.adapter_index = slot, adapter_index
         self.rendering = None  # the job index it said "start" for, until its record
+        self.started = 0.0  # time.monotonic() of that "start"
         self.broken = False  # a pipe to it read EOF or refused a write: it died
+        self.hung = None  # why it was killed for taking too long (job_timeout), if it was
 
     def send(self, job) -> None:
         try:
@@ -125,7 +127,18 @@ class _WorkerProcess:
             self.broken = True
         return messages
 
+    def kill_if_hung(self, job_timeout: float | None, now: float) -> None:
+        """SIGKILL it if it has rendered one job for longer than `job_timeout` seconds (a
+        driver that never returns): the main loop then loses it as a dead worker."""
+        if (job_timeout is not None and self.rendering is not None and self.hung is None
+                and now - self.started > job_timeout):
+            self.hung = f"no result {job_timeout:g} s after it started the job: killed"
+            self.process.kill()
+
     def how_it_ended(self) -> str:
+        if self.hung is not None:
+            self.process.join(5)
+            return self.hung
         self.process.join(5)  # its pipe read EOF: it is exiting
         if self.process.exitcode is None:
             self.process.kill()
@@ -143,7 +156,8 @@ class _WorkerProcess:
         self.results.close()
 
 
-def run_processes(jobs, out_dir, base_dir, on_record, workers: int, adapter_indices=None):
+def run_processes(jobs, out_dir, base_dir, on_record, workers: int, adapter_indices=None,
+                  job_timeout: float | None = None):
     """`workers` processes, worker i on adapter adapter_indices[i] (default: i modulo the GPU
     count, or no index on a machine without GPUs), IN_FLIGHT_PER_WORKER jobs handed to each
     at a time. A worker that dies (a driver segfault, an OOM kill) is replaced on the same
@@ -151,7 +165,8 @@ def run_processes(jobs, out_dir, base_dir, on_record, workers: int, adapter_indi
     warning, and the jobs it held go back to the front of the line: the one it had started
     counts an attempt (started MAX_JOB_ATTEMPTS times, it fails), the ones queued behind it
     do not. Each record carries `attempts` (the workers that started the job). With no worker
-    left, every job not done fails saying so."""
+    left, every job not done fails saying so. `job_timeout`: seconds one job may take before
+    its worker counts as hung, is killed and is lost the same way (None: no limit)."""
     if adapter_indices is None:
         gpus = gpu_adapter_count()
         adapter_indices = [i % gpus for i in range(workers)] if gpus else [None] * workers
@@ -173,7 +188,7 @@ def run_processes(jobs, out_dir, base_dir, on_record, workers: int, adapter_indi
     def take(worker, message):
         kind, index = message[0], message[1]
         if kind == "start":
-            worker.rendering = index
+            worker.rendering, worker.started = index, time.monotonic()
             line.attempt(by_index[index])
         else:
             worker.rendering = None
@@ -199,7 +214,8 @@ def run_processes(jobs, out_dir, base_dir, on_record, workers: int, adapter_indi
         rendering = by_index.get(worker.rendering)
         doing = f"while rendering job {rendering.id}" if rendering else "before it started a job"
         adapter = "" if worker.adapter_index is None else f" (adapter {worker.adapter_index})"
-        warnings.warn(f"worker process {pid}{adapter} died ({how}) {doing}; {fate}",
+        ended = "hung" if worker.hung else "died"
+        warnings.warn(f"worker process {pid}{adapter} {ended} ({how}) {doing}; {fate}",
                       stacklevel=3)
         if rendering is not None:  # a write it cut short left a temporary file; it is dead
             remove_stale_temporaries(out_dir, rendering)
@@ -210,10 +226,10 @@ def run_processes(jobs, out_dir, base_dir, on_record, workers: int, adapter_indi
             if job is not rendering:
                 error = NO_WORKER_LEFT
             elif tries > 1:
-                error = (f"worker process {pid} died ({how}) while rendering it (after {tries} "
-                         "attempts: each worker process that started it died)")
+                error = (f"worker process {pid} {ended} ({how}) while rendering it (after "
+                         f"{tries} attempts: each worker process that started it died or hung)")
             else:
-                error = f"worker process {pid} died ({how}) while rendering it"
+                error = f"worker process {pid} {ended} ({how}) while rendering it"
             end(job.index, {**_failed(job, error), "adapter_index": worker.adapter_index,
                             "worker": f"{socket.gethostname()}:{pid}"})
 
@@ -225,15 +241,19 @@ def run_processes(jobs, out_dir, base_dir, on_record, workers: int, adapter_indi
                 live[slot].send(job)
             workers_now = list(live.values())
             # a timeout only so that a Ctrl-C another thread (tqdm's monitor) took is raised
-            # here within a second: Python runs signal handlers in the main thread
+            # here within a second (Python runs signal handlers in the main thread), and a hung
+            # worker is seen within a quarter of job_timeout
             ready = set(connection.wait([w.results for w in workers_now]
-                                        + [w.process.sentinel for w in workers_now], timeout=1))
+                                        + [w.process.sentinel for w in workers_now],
+                                        timeout=min(1.0, (job_timeout or 4.0) / 4)))
             for worker in workers_now:
                 if worker.results in ready:
                     for message in worker.receive():
                         take(worker, message)
                 if worker.broken or worker.process.sentinel in ready:
                     lose(worker)
+                else:
+                    worker.kill_if_hung(job_timeout, time.monotonic())
         for index in sorted(unfinished):  # no worker is left
             end(index, _failed(by_index[index], NO_WORKER_LEFT))
         for worker in live.values():
@@ -356,13 +376,14 @@ def ray_actor_count(ray, workers: int | None) -> tuple[int, bool]:
 
 
 def run_ray(jobs, out_dir, base_dir, on_record, address: str | None = None,
-            workers: int | None = None):
+            workers: int | None = None, job_timeout: float | None = None):
     """The jobs on Ray actors: on the cluster at `address`, or on a Ray instance started here.
     One actor per GPU of the cluster (num_gpus=1 each) or, without GPUs (lavapipe), one per
     node (num_gpus=0), spread over the nodes. Actors write the files themselves, so on several
     machines DIR must be shared storage mounted at the same path. An actor that dies (its node
     dropped out) or cannot see DIR gets no more jobs, and its jobs in flight go to the actors
-    left (_schedule_on_actors)."""
+    left (_schedule_on_actors), as do those of an actor killed for taking more than
+    `job_timeout` seconds over one job."""
     try:
         import ray
     except ImportError:
@@ -381,13 +402,13 @@ def run_ray(jobs, out_dir, base_dir, on_record, address: str | None = None,
         (Path(out_dir) / LOCK).write_text(token)  # the lock stays held: same file, same inode
         actors = [actor_class.remote(str(Path(out_dir).resolve()), str(Path(base_dir).resolve()),
                                      use_gpu, token) for _ in range(count)]
-        _schedule_on_actors(ray, actors, jobs, on_record)
+        _schedule_on_actors(ray, actors, jobs, on_record, job_timeout)
     finally:
         if started_here:
             ray.shutdown()
 
 
-def _schedule_on_actors(ray, actors, jobs, on_record):
+def _schedule_on_actors(ray, actors, jobs, on_record, job_timeout: float | None = None):
     """`jobs` over Ray `actors` (schedule.JobQueue: IN_FLIGHT_PER_WORKER on each, round robin);
     on_record gets each job's record with its `attempts` (the actors it was sent to). An actor
     that turns out unusable (its `unusable` record: it cannot see DIR) or gone (RayActorError,
@@ -395,20 +416,44 @@ def _schedule_on_actors(ray, actors, jobs, on_record):
     front of the line for the actors left, each sent MAX_JOB_ATTEMPTS times at most; with no
     actor left, a job fails with its own error and the jobs never sent with one line saying
     so. A job that fails inside the renderer (a bad scene, a GPU limit) is a record like any
-    other: its actor is fine, and rendering it again would fail again."""
+    other: its actor is fine, and rendering it again would fail again. An actor that takes
+    more than `job_timeout` seconds over one job (its clock starts when the job before it on
+    that actor ends: an actor runs its jobs in order) is killed and lost the same way."""
     line = JobQueue(jobs, len(actors))
     in_flight = {}  # object ref → (actor number, job)
     seen_on: dict[int, tuple] = {}  # actor number → (node id, worker) of its last record
+    started: dict[int, float] = {}  # actor number → when the job it runs now began, about
+    hung: dict[int, str] = {}  # actor number → why it was killed (job_timeout)
+
+    def busy(slot) -> bool:
+        return any(s == slot for s, _ in in_flight.values())
 
     def fill():
         for slot, job in line.hand_out():
             line.attempt(job)  # an actor cannot say when it starts a job: each send counts
+            if not busy(slot):
+                started[slot] = time.monotonic()
             in_flight[actors[slot].run.remote(job)] = (slot, job)
+
+    def kill_the_hung():
+        now = time.monotonic()
+        for slot in {s for s, _ in in_flight.values()} - hung.keys():
+            if now - started[slot] > job_timeout:
+                head = next(j for s, j in in_flight.values() if s == slot)
+                hung[slot] = (f"no result {job_timeout:g} s after it started job {head.id}: "
+                              "killed")
+                ray.kill(actors[slot], no_restart=True)  # its jobs then fail: RayActorError
 
     fill()
     while in_flight:
-        done, _ = ray.wait(list(in_flight), num_returns=1)
+        tick = None if job_timeout is None else min(1.0, job_timeout / 4)
+        done, _ = ray.wait(list(in_flight), num_returns=1, timeout=tick)
+        if not done:
+            kill_the_hung()
+            continue
         slot, job = in_flight.pop(done[0])
+        if busy(slot):
+            started[slot] = time.monotonic()  # its next job begins
         lost = None  # why this actor can render nothing more
         try:
             record = ray.get(done[0])
@@ -419,7 +464,10 @@ def _schedule_on_actors(ray, actors, jobs, on_record):
             node, worker = seen_on.get(slot, (None, None))
             error = f"Ray: {type(e).__name__}: {str(e).splitlines()[0]}"
             record = {**_failed(job, error), "node": node, "worker": worker}
-            if isinstance(e, ray.exceptions.RayActorError):
+            if slot in hung:
+                record["error"] = f"the Ray actor on node {(node or '?')[:12]} hung ({hung[slot]})"
+                lost = record["error"]
+            elif isinstance(e, ray.exceptions.RayActorError):
                 # gone for good (actors are not restarted): a job sent to it would fail at
                 # once, and the dead actor would drain the queue into failures
                 lost = f"the Ray actor on node {(node or '?')[:12]} is gone ({error})"
@@ -436,8 +484,8 @@ def _schedule_on_actors(ray, actors, jobs, on_record):
                 continue
             tries = line.attempts[job.index]
             if tries > 1:
-                record["error"] += (f" (after {tries} attempts: each actor it was sent to died "
-                                    "or could not see DIR)")
+                record["error"] += (f" (after {tries} attempts: each actor it was sent to died, "
+                                    "hung or could not see DIR)")
         record["attempts"] = line.attempts[job.index]
         on_record(record)
         fill()

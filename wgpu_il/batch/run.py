@@ -43,11 +43,17 @@ def _sigterm_as_interrupt(signum, frame):
 
 def run_batch(spec_path, out_dir, workers: int | None = None, ray: bool = False,
               ray_address: str | None = None, progress: bool = True, limit: int | None = None,
-              adapter_indices: list[int] | None = None) -> BatchResult:
+              adapter_indices: list[int] | None = None,
+              job_timeout: float | None = None) -> BatchResult:
     """Render the spec's jobs that are not complete in `out_dir`. `workers`: local worker
     processes (default one per GPU, 1 on lavapipe; 1 renders in this process). `ray`: Ray
     actors instead, on `ray_address` or a Ray instance started here. `limit`: render at most
-    this many of the pending jobs (benchmarks, tests)."""
+    this many of the pending jobs (benchmarks, tests). `job_timeout`: seconds one job may take
+    before its worker counts as hung, is killed and its jobs go to the others (a hang never
+    ends a batch otherwise); one worker then runs in a process of its own, since this process
+    cannot kill a render of its own that never returns."""
+    if job_timeout is not None and not job_timeout > 0:  # also NaN
+        raise WgpuIlError(f"--job-timeout must be a number of seconds above 0, got {job_timeout}")
     spec_path = Path(spec_path)
     spec = load_spec(spec_path)
     jobs = expand_jobs(spec)
@@ -58,13 +64,13 @@ def run_batch(spec_path, out_dir, workers: int | None = None, ray: bool = False,
     lock = _lock(out_dir)
     try:
         return _run_locked(spec, jobs, out_dir, workers, ray, ray_address, progress, limit,
-                           adapter_indices)
+                           adapter_indices, job_timeout)
     finally:
         lock.close()
 
 
 def _run_locked(spec, jobs, out_dir, workers, ray, ray_address, progress, limit,
-                adapter_indices) -> BatchResult:
+                adapter_indices, job_timeout) -> BatchResult:
     manifest = Manifest(out_dir)
     pending = [j for j in jobs if not is_complete(j, manifest.records.get(j.id), out_dir)]
     result = BatchResult(total=len(jobs), skipped=len(jobs) - len(pending))
@@ -109,15 +115,16 @@ def _run_locked(spec, jobs, out_dir, workers, ray, ray_address, progress, limit,
         if not pending:
             pass
         elif ray:
-            engines.run_ray(pending, out_dir, spec.base_dir, on_record, ray_address, workers)
+            engines.run_ray(pending, out_dir, spec.base_dir, on_record, ray_address, workers,
+                            job_timeout)
         else:
             count = workers if workers is not None else engines.default_workers()
             count = min(count, len(pending))
-            if count == 1 and adapter_indices is None:
+            if count == 1 and adapter_indices is None and job_timeout is None:
                 engines.run_inline(pending, out_dir, spec.base_dir, on_record)
             else:
                 engines.run_processes(pending, out_dir, spec.base_dir, on_record, count,
-                                      adapter_indices)
+                                      adapter_indices, job_timeout)
     finally:
         result.seconds = time.perf_counter() - t0
         signal.signal(signal.SIGTERM, previous)

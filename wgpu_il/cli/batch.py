@@ -27,6 +27,10 @@ def add_parser(sub) -> argparse.ArgumentParser:
                         "at ADDRESS (e.g. 10.0.0.1:6379 or auto), or on a Ray instance started "
                         "here when no address is given (needs wgpu_il[distributed])")
     p.add_argument("--limit", type=int, metavar="K", help="render at most K of the pending jobs")
+    p.add_argument("--job-timeout", type=float, metavar="SECONDS",
+                   help="kill a worker (process or Ray actor) that takes longer than this over "
+                        "one job, as hung, and give its jobs to the others (a job that hangs "
+                        "every worker fails after 3 attempts); default: no limit")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(func=cmd_batch)
     return p
@@ -37,7 +41,7 @@ def cmd_batch(args):
 
     result = run_batch(args.spec, args.out, workers=args.workers, ray=args.ray is not None,
                        ray_address=args.ray or None, progress=not args.no_progress,
-                       limit=args.limit)
+                       limit=args.limit, job_timeout=args.job_timeout)
     report(f"batch: {result.done} rendered, {result.skipped} already done, {result.failed} failed "
            f"of {result.total} jobs in {result.seconds:.1f} s ({result.jobs_per_second:.2f} jobs/s) "
            f"→ {args.out}")
