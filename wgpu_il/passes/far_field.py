@@ -98,6 +98,7 @@ class FarVplMapPass(ComputePass):
 class FarFieldPass(ComputePass):
     name = "far_field"
     shader = "far_field.wgsl"
+    workgroup = 8  # far_field.wgsl's TILE (64): one coarse VPL per invocation of a workgroup
     # params.size: far-field w, h, full w, h; params.scale: full-res pixels per far-field pixel,
     # d_min², the fine VPL map's side (the one the near-field kernel gathers)
     bindings = (Uniform("params", IL_PARAMS, dynamic=True), Texture("fine_flux"),
