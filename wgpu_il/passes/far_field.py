@@ -66,6 +66,7 @@ class FarVplMapPass(ComputePass):
 
     name = "far_vpl_map"
     shader = "far_vpl_split.wgsl"
+    workgroup = 8  # far_vpl_split.wgsl's LANES (64): one workgroup per cluster
     uses_frame = False
     bindings = (Texture("fine_position"), Texture("fine_normal"), Texture("fine_flux"),
                 StorageTexture("vpl_position"), StorageTexture("vpl_normal"),
@@ -91,7 +92,8 @@ class FarVplMapPass(ComputePass):
             "fine_position": t[f"{prefix}.position"], "fine_normal": t[f"{prefix}.normal"],
             "fine_flux": t[f"{prefix}.flux"], "vpl_position": t["vplfar.position"],
             "vpl_normal": t["vplfar.normal"], "vpl_flux": t["vplfar.flux"]})
-        far_size = ctx.sizes["far_vpl"][1]
+        # one 8×8 workgroup per cluster (far_vpl_split.wgsl): far_size² workgroups
+        far_size = ctx.sizes["far_vpl"][1] * self.workgroup
         self.dispatch(encoder, ctx, bg, far_size, far_size)
 
 
