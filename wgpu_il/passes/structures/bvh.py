@@ -59,8 +59,10 @@ MAX_DEPTH = 64
 #: (320×256, K = 15, wall ms of the shadow work; grid N = 32, the CPU cap): cornell grid 586 /
 #: BVH 1164, atrium 9.6k 2010 / 2460, atrium 81k 9777 / 2064, atrium 422k 36090 / 4002 (grid
 #: 983 tests per segment, BVH 43 nodes + 1.3 tests): the curves cross near 15k triangles there.
-#: The GPU value is PROVISIONAL, to be measured on the H100 (benchmarks/gpu_session.sh,
-#: bvh-scaling step) and set where the two trace times cross.
+#: H100 (2026-12-17, 1280×1024, K = 15, kernel; benchmarks/results/h100-2026-12-17.md): cornell
+#: grid 2.128 / BVH 2.111 ms (even), atrium 10k 6.245 / 4.014 (the BVH 1.56× faster), 81k
+#: 13.54 / 4.84: on the GPU the curves cross below 10k triangles (the smallest atrium has 9,580),
+#: so 8192 stays until a scene between 34 and 10k triangles is measured.
 #: bvh_refit: a refit whose tree measures more than this many times the last full build's
 #: looseness (reference/bvh.py tree_area: the internal boxes' areas over the root's, ~ nodes a
 #: random segment enters) has the next frame rebuild. Half of a 2000-triangle soup moved
