@@ -16,6 +16,7 @@ import wgpu
 from .bindings import Group, Sampler, Texture, Uniform
 from .errors import DeviceLimitError, SceneError
 from .layouts import CAMERA, EMISSIVE_NONE, MATERIAL
+from .light_near import NearGeometry
 from .lights import UNIFORM_BYTES
 from .limits import mib
 from .scene import Scene, normal_matrix
@@ -181,6 +182,8 @@ class GpuScene:
             usage=wgpu.BufferUsage.STORAGE | wgpu.BufferUsage.COPY_DST)
         self.positions = self.normals = self.uvs = self.indices = None
         self.version = 0
+        #: the light views' near planes from these triangles (light_near.py)
+        self.near_geometry = NearGeometry(self)
         self.last_upload = UploadStats()
         self._bundles = {}  # (id(pipelines), view offset) → (what the bundle was recorded from, render bundle)
         self.upload_geometry(scene)
@@ -226,6 +229,8 @@ class GpuScene:
             self._flipped[i] = flipped
         self._update_bounds()
         self.version += 1
+        for i in changed:
+            self.mesh_versions[i] = self.version
         self.last_upload = UploadStats(False, len(changed), nbytes,
                                        (time.perf_counter() - t0) * 1e3)
 
@@ -277,9 +282,17 @@ class GpuScene:
             if r.vertex_count else None for r in self.ranges]
         self._update_bounds()
         self.version += 1
+        #: per mesh, the `version` at which its vertices were last written (light_near.py
+        #: keeps per-triangle boxes until it changes)
+        self.mesh_versions = [self.version] * len(scene.meshes)
         nbytes = positions.nbytes + normals.nbytes + uvs.nbytes + triangles.nbytes
         self.last_upload = UploadStats(True, len(scene.meshes), nbytes,
                                        (time.perf_counter() - t0) * 1e3)
+
+    @property
+    def mesh_bounds(self) -> list:
+        """Per mesh, its world-space (lo, hi) box, or None for a mesh without vertices."""
+        return self._mesh_bounds
 
     def _update_bounds(self):
         boxes = [b for b in self._mesh_bounds if b is not None]

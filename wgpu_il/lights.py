@@ -59,7 +59,8 @@ class LightKind:
     scene_type: type              # the scene's light class
     struct: Struct                # its uniforms (starts with LIGHT_VIEW_FIELDS)
     shader: str                   # the <light> include: wgsl/lights/<name>.wgsl
-    #: light → list of RSM projections (one for spot and directional; six for a cube)
+    #: (light, scene bounds, RSM size, light_near.NearGeometry or None) → list of RSM
+    #: projections (one for spot and directional; six for a cube)
     projections: Callable[..., list[LightProjection]]
     #: (light, projection) → the kind's own fields of `struct` (besides the view's)
     fields: Callable[..., dict]
@@ -97,16 +98,19 @@ def _directional_fields(light: DirectionalLight, projection: LightProjection) ->
 
 
 SPOT = LightKind("spot", SpotLight, SPOT_LIGHT, "lights/spot.wgsl",
-                 lambda light, bounds, r: [spot_projection(light, bounds, r)], _spot_fields)
+                 lambda light, bounds, r, near=None: [spot_projection(light, bounds, r, near)],
+                 _spot_fields)
 DIRECTIONAL = LightKind("directional", DirectionalLight, DIRECTIONAL_LIGHT,
                         "lights/directional.wgsl",
-                        lambda light, bounds, r: [directional_projection(light, bounds, r)],
+                        lambda light, bounds, r, near=None: [directional_projection(light, bounds,
+                                                                                    r)],
                         _directional_fields)
 
 
 
-def _point_projections(light: PointLight, bounds, resolution: int) -> list[LightProjection]:
-    return [cube_face_projection(light, bounds, resolution, face)
+def _point_projections(light: PointLight, bounds, resolution: int,
+                       near=None) -> list[LightProjection]:
+    return [cube_face_projection(light, bounds, resolution, face, near)
             for face in range(len(CUBE_FACES))]
 
 

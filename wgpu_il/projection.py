@@ -8,6 +8,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .errors import SceneError
+from .light_near import NEAR_FAR_RATIO
 from .scene import Camera, look_at_matrix
 
 
@@ -80,7 +81,16 @@ class LightProjection:
         return self.texel_side ** 2
 
 
-def spot_projection(light, bounds, resolution: int) -> LightProjection:
+def near_plane(light, view, tan_half: float, zfar: float, near_geometry) -> float:
+    """A perspective light view's near distance: light_near.NearGeometry's (the nearest
+    geometry the view sees, within depth precision's bounds), or without the scene's
+    triangles (near_geometry None: the tests' projections of a bare box) NEAR_FAR_RATIO·zfar."""
+    if near_geometry is None:
+        return zfar * NEAR_FAR_RATIO
+    return near_geometry.near_plane(light.position, view, tan_half, zfar)
+
+
+def spot_projection(light, bounds, resolution: int, near_geometry=None) -> LightProjection:
     """A spot light's RSM: the perspective view of the outer cone (docs/PIPELINE.md)."""
     lo, hi = (np.asarray(b, float) for b in bounds)
     corners = _box_corners(lo, hi)
@@ -88,11 +98,13 @@ def spot_projection(light, bounds, resolution: int) -> LightProjection:
     view = np.linalg.inv(world_from_light)
     depth = -(corners @ view[:3, :3].T + view[:3, 3])[:, 2]
     zfar = max(float(depth.max()) * 1.01, 1e-3)
-    # Near plane: a thousandth of the far distance keeps depth32float precise enough for
-    # shadows and clips nothing that a light placed on a surface can see.
-    znear = zfar * 1e-3
     tan_half = math.tan(light.outer_cone_angle)
-    proj = perspective(2 * light.outer_cone_angle, 1.0, znear, zfar)
+    # Near plane: a thousandth of the far distance, or nearer where geometry is (light_near.py
+    # says why and measures depth32float's precision). Far plane: at infinity (light_near.py:
+    # one at 1.01× the box's farthest corner lost whole faces to float32 rounding); the depth
+    # 1 − n/z keeps the same precision as the finite one to 1/1000 (n/f ≤ 10⁻³)
+    znear = near_plane(light, view, tan_half, zfar, near_geometry)
+    proj = perspective(2 * light.outer_cone_angle, 1.0, znear, None)
     return LightProjection(proj @ view, resolution, 2 * tan_half / resolution, tan_half, True)
 
 
@@ -121,7 +133,8 @@ def directional_projection(light, bounds, resolution: int) -> LightProjection:
 CUBE_FACES = tuple((axis, sign) for axis in range(3) for sign in (1.0, -1.0))
 
 
-def cube_face_projection(light, bounds, resolution: int, face: int) -> LightProjection:
+def cube_face_projection(light, bounds, resolution: int, face: int,
+                         near_geometry=None) -> LightProjection:
     """Face `face` (CUBE_FACES) of a point light's cube: a 90° square perspective view along
     the face's axis. Texel solid angle ΔΩ = a²/(1+u²+v²)^{3/2} = a² cos³β, as a spot's with
     tan(fov/2) = 1 (docs/PIPELINE.md "Cube RSM for a point light")."""
@@ -133,6 +146,6 @@ def cube_face_projection(light, bounds, resolution: int, face: int) -> LightProj
     view = np.linalg.inv(look_at_matrix(light.position, light.position + forward))
     depth = -(corners @ view[:3, :3].T + view[:3, 3])[:, 2]
     zfar = max(float(depth.max()) * 1.01, 1e-3)
-    znear = zfar * 1e-3
-    proj = perspective(math.pi / 2, 1.0, znear, zfar)
+    znear = near_plane(light, view, 1.0, zfar, near_geometry)  # both planes as the spot's
+    proj = perspective(math.pi / 2, 1.0, znear, None)
     return LightProjection(proj @ view, resolution, 2.0 / resolution, 1.0, True, face)

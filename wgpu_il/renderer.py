@@ -421,7 +421,8 @@ class Renderer:
         structure = self.structure
         # every light's views: one for a spot or directional light, six for a point light
         views = self._views.light_views(lights, plan.kinds, gpu_scene.bounds, s.rsm_size,
-                                        self.shadow_map_size())
+                                        self.shadow_map_size(), gpu_scene.near_geometry,
+                                        (id(gpu_scene), gpu_scene.version))
         self._warn_budget(budget, self.settings)
         passes = self.active_passes()
         for other in dict.fromkeys(plan.kinds[1:]):

@@ -47,10 +47,12 @@ class ViewUniforms:
         """The clip_from_world of the camera last packed."""
         return self._camera[2]
 
-    def light_views(self, lights, kinds, bounds, rsm_size: int, shadow_map_size: int) -> list:
+    def light_views(self, lights, kinds, bounds, rsm_size: int, shadow_map_size: int,
+                    near=None, geometry_version=None) -> list:
         """Every light's views, (light, kind, projection, packed uniforms): one for a spot or
-        directional light, six for a point light."""
-        sizes = (np.asarray(bounds).tobytes(), rsm_size, shadow_map_size)
+        directional light, six for a point light. `near`: the scene's light_near.NearGeometry
+        (the perspective views' near planes), whose triangles are those of `geometry_version`."""
+        sizes = (np.asarray(bounds).tobytes(), rsm_size, shadow_map_size, geometry_version)
         cache, self._lights = self._lights, {}
         views = []
         for light, kind in zip(lights, kinds):
@@ -59,7 +61,7 @@ class ViewUniforms:
             if packed is None:
                 packed = [(projection, kind.pack(light, projection, rsm_size,
                                                  shadow_map_size).tobytes())
-                          for projection in kind.projections(light, bounds, rsm_size)]
+                          for projection in kind.projections(light, bounds, rsm_size, near)]
             self._lights[key] = packed
             views += [(light, kind, projection, raw) for projection, raw in packed]
         return views
