@@ -264,13 +264,16 @@ class ComputePass(Pass):
 
 def scene_pipelines(device, shader: str, targets: list[str], groups: dict, label: str,
                     depth_bias_slope_scale: float = 0.0, constants: dict | None = None,
-                    includes: dict | None = None, fragment_entry: str = "fs_main"):
+                    includes: dict | None = None, fragment_entry: str = "fs_main",
+                    cull_single_sided: bool = True):
     """Rasterisation pipelines for the scene: {double_sided: pipeline}, on the layouts of
     `groups` (index → bindings.Group, declared to the shader by `#include <bindings>`).
     Single-sided glTF surfaces are culled from behind; double-sided ones are drawn from both
     sides. `constants`: WGSL override constants of the fragment stage. No `targets`: a depth-only
     pipeline without a fragment stage (the direct light's shadow map). `fragment_entry`: the
-    fragment entry point writing those targets."""
+    fragment entry point writing those targets. `cull_single_sided=False`: single-sided
+    surfaces are drawn from behind too (the light's views: a surface blocks light from either
+    side, docs/FIDELITY.md "single-sided")."""
     module = device.create_shader_module(label=shader, code=shaders.load(
         shader, bindings=wgsl_for(groups), **(includes or {})))
     layout = device.create_pipeline_layout(
@@ -282,7 +285,8 @@ def scene_pipelines(device, shader: str, targets: list[str], groups: dict, label
             layout=layout,
             vertex={"module": module, "entry_point": "vs_main", "buffers": VERTEX_BUFFERS},
             primitive={"topology": "triangle-list", "front_face": "ccw",
-                       "cull_mode": "none" if double_sided else "back"},
+                       "cull_mode": "back" if cull_single_sided and not double_sided
+                       else "none"},
             depth_stencil={"format": "depth32float", "depth_write_enabled": True,
                            "depth_compare": "less",
                            "depth_bias_slope_scale": depth_bias_slope_scale},

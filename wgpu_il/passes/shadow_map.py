@@ -46,10 +46,16 @@ class ShadowMapPass(Pass):
         # their own (2×2 bilinear), where a sloped surface's depth differs by up to ~1 slope.
         # A fragment biased past the far plane is dropped and leaves depth 1 (lit): harmless
         # here, since only the farthest surface can be pushed there and nothing lies behind it.
+        # Single-sided surfaces are drawn from behind too: they are opaque from both sides
+        # (docs/FIDELITY.md "single-sided"; the traced direct shadows and Mitsuba agree). Culled
+        # from behind, a directional light above the Cornell box shone through its ceiling's
+        # back and lit 430 of 5120 pixels (80×64) where the trace lit 13. A closed mesh keeps
+        # its nearest (front) faces in the map as before: the back faces lie behind them.
         self.pipelines = scene_pipelines(self.device, "shadow_map.wgsl", [],
                                          {0: LIGHT_VIEW, 1: MATERIAL_GROUP}, "shadow map",
                                          depth_bias_slope_scale=SLOPE_BIAS,
-                                         includes={"light": light_kind.shader})
+                                         includes={"light": light_kind.shader},
+                                         cull_single_sided=False)
 
     def record(self, encoder, ctx):
         rp = encoder.begin_render_pass(
