@@ -37,3 +37,41 @@ def test_shadow_map_agrees_with_the_trace_through_a_single_sided_ceiling():
         # the shadow map's edges: a few % of the lit pixels, and a few pixels on small counts
         assert abs(mapped - traced) <= max(0.05 * traced, 4), (kind, mapped, traced)
     assert lit["directional", "traced"] > 100  # the light through the open front: can fail
+
+
+@pytest.mark.gpu
+def test_no_vpls_behind_a_single_sided_ceiling():
+    """The RSM draws single-sided back faces too, reflecting nothing: a spot and a point light
+    above the Cornell box see the outsides of its single-sided ceiling and walls, so no VPL lies
+    inside the box, which gets no IL from them as it gets no direct light. Measured (R = 32,
+    32×24): before, the RSM saw the floor and boxes through the ceiling: the spot's held
+    2.42 W of flux per unit intensity (309 texels) and gave a mean IL of 0.219, the point
+    light's −y face 2.53 W (804 texels); after, 0 and 0. The point light's side faces keep
+    one texel row on each wall's inside just under the ceiling's edge, 0.28 W, before and after:
+    the RSM's slope bias pushes the ceiling, seen edge-on there, behind the wall's top."""
+    from wgpu_il import Renderer
+    from wgpu_il.scene import PointLight, SpotLight
+    from wgpu_il.scenes.builtins import make_cornell
+    from wgpu_il.viewer.light_views import LightCapture
+
+    scene = make_cornell()
+    lights = [SpotLight(position=(0.0, 0.8, 0.0), direction=(0, -1, 0), intensity=1.0,
+                        outer_cone_angle=np.radians(60), inner_cone_angle=np.radians(45)),
+              PointLight(position=(0.0, 0.8, 0.0), intensity=1.0)]
+    renderer = Renderer(32, 24, rsm_size=32, il="full", shadows="off")
+    capture = LightCapture(renderer)
+    for light in lights:
+        capture.aim(light, ["rsm.flux", "rsm.position"])
+        frame = renderer.render(scene, light=light, buffers=["il.upsampled"])
+        faces = capture.arrays()
+        # the view looking down (the spot's, the point light's −y face) sees only the outside
+        down = 0 if isinstance(light, SpotLight) else 3
+        covered = int((faces[down, "rsm.position"][..., 3] == 1).sum())
+        assert covered > 300, covered  # the ceiling's and walls' backs are drawn
+        assert faces[down, "rsm.flux"][..., :3].max() == 0
+        if isinstance(light, SpotLight):
+            assert frame.buffers["il.upsampled"][..., :3].max() == 0
+        else:
+            total = sum(float(t[..., :3].sum()) for (_, n), t in faces.items() if n == "rsm.flux")
+            assert total < 0.4, total  # the three wall-top rows (0.28 W)
+    capture.detach()

@@ -11,6 +11,9 @@ override SLOPE_BIAS: f32 = 2.5;
 // a texel seen edge-on covers an unbounded area, and its disk would spread Φ_j over all of it.
 // 0.1 caps A_j at 10× the texel's footprint perpendicular to the light (84° incidence).
 const MIN_PATCH_COSINE: f32 = 0.1;
+// false in the pipeline of single-sided materials (passes/rsm.py): they are drawn from behind
+// too, since they block the light, but their back faces reflect nothing.
+override DOUBLE_SIDED: bool = true;
 // The largest depth below 1 (the clear value, which the "less" depth test never passes).
 const BELOW_ONE: f32 = 0.99999994;
 
@@ -49,10 +52,11 @@ fn fs_main(in: Varyings, @builtin(front_facing) front_facing: bool) -> RsmOut {
     // a² m² / cos θ_s for a directional light (1/r² is 1 there: sample_light's inv_r2).
     let cos_surface = max(abs(dot(normal, s.to_light)), MIN_PATCH_COSINE);
     let area = texel_measure / (s.inv_r2 * cos_surface);
+    let reflects = DOUBLE_SIDED || front_facing;
     var out: RsmOut;
     out.position = vec4f(in.world, 1.0);
     out.normal = vec4f(normal, 0.0);
-    out.flux = vec4f(flux, area);
+    out.flux = select(vec4f(0.0), vec4f(flux, area), reflects);
     out.depth = depth;
     return out;
 }

@@ -265,7 +265,7 @@ class ComputePass(Pass):
 def scene_pipelines(device, shader: str, targets: list[str], groups: dict, label: str,
                     depth_bias_slope_scale: float = 0.0, constants: dict | None = None,
                     includes: dict | None = None, fragment_entry: str = "fs_main",
-                    cull_single_sided: bool = True):
+                    cull_single_sided: bool = True, sided_constant: str | None = None):
     """Rasterisation pipelines for the scene: {double_sided: pipeline}, on the layouts of
     `groups` (index → bindings.Group, declared to the shader by `#include <bindings>`).
     Single-sided glTF surfaces are culled from behind; double-sided ones are drawn from both
@@ -273,7 +273,8 @@ def scene_pipelines(device, shader: str, targets: list[str], groups: dict, label
     pipeline without a fragment stage (the direct light's shadow map). `fragment_entry`: the
     fragment entry point writing those targets. `cull_single_sided=False`: single-sided
     surfaces are drawn from behind too (the light's views: a surface blocks light from either
-    side, docs/FIDELITY.md "single-sided")."""
+    side, docs/FIDELITY.md "single-sided"). `sided_constant`: a WGSL override constant of the
+    fragment stage set to whether the pipeline is the double-sided one."""
     module = device.create_shader_module(label=shader, code=shaders.load(
         shader, bindings=wgsl_for(groups), **(includes or {})))
     layout = device.create_pipeline_layout(
@@ -293,6 +294,8 @@ def scene_pipelines(device, shader: str, targets: list[str], groups: dict, label
             fragment=None if not targets else {
                 "module": module, "entry_point": fragment_entry,
                 "targets": [{"format": f} for f in targets],
-                "constants": {k: float(v) for k, v in (constants or {}).items()}},
+                "constants": {k: float(v) for k, v in {
+                    **(constants or {}),
+                    **({sided_constant: double_sided} if sided_constant else {})}.items()}},
         )
     return pipelines

@@ -32,10 +32,16 @@ class RsmPass(Pass):
             Output("rsm.flux", fmt, "rsm", render_target=True),
             Output("rsm.depth", "depth32float", "rsm", render_target=True),
         )
+        # Single-sided surfaces are drawn from behind too, as in the shadow map: they block the
+        # light (docs/FIDELITY.md "single-sided"), so what lies behind them gets no VPLs; their
+        # back faces reflect nothing (rsm.wgsl DOUBLE_SIDED: flux and patch area 0). Culled, a
+        # spot above the Cornell box put its VPLs on the floor through the ceiling and lit the
+        # box's inside with IL from a light that cannot reach it (tests/test_single_sided_shadows.py).
         self.pipelines = scene_pipelines(self.device, "rsm.wgsl", [fmt] * 3,
                                          {0: LIGHT_VIEW, 1: MATERIAL_GROUP}, "rsm",
                                          constants={"SLOPE_BIAS": SLOPE_BIAS},
-                                         includes={"light": light_kind.shader})
+                                         includes={"light": light_kind.shader},
+                                         cull_single_sided=False, sided_constant="DOUBLE_SIDED")
 
     def record(self, encoder, ctx):
         textures = ctx.textures
