@@ -106,7 +106,7 @@ def test_rsm_keeps_the_floor_under_a_light_1mm_above_it(kind):
         falloff = np.clip((cos3 ** (1 / 3) - cos_o) / (cos_i - cos_o), 0, 1) ** 2
         expected = ALBEDO * light.radiant_color[0] * (a * a * cos3 * falloff).sum()
     total, missing = 0.0, 0
-    for (face, name), texels in faces.items():
+    for (_, name), texels in faces.items():
         if name == "rsm.position":
             missing += int((texels[..., 3] != 1).sum())
         else:

@@ -96,6 +96,7 @@ class NearGeometry:
     def __init__(self, gpu_scene):
         self.gpu_scene = gpu_scene
         self._boxes: dict = {}  # mesh index → (its write version, triangle lo, triangle hi)
+        self._meshes = None  # (the latest mesh version, every mesh's lo, hi)
 
     def _triangle_boxes(self, index: int):
         scene = self.gpu_scene
@@ -109,18 +110,26 @@ class NearGeometry:
             self._boxes[index] = cached
         return cached[1], cached[2]
 
+    def _mesh_boxes(self):
+        """Every mesh's box as two M×3 arrays (an empty mesh: lo = +inf, never near)."""
+        scene = self.gpu_scene
+        stamp = max(scene.mesh_versions, default=0)
+        if self._meshes is None or self._meshes[0] != stamp:
+            empty = (np.full(3, np.inf), np.full(3, -np.inf))
+            boxes = [b if b is not None and r.triangle_count else empty
+                     for b, r in zip(scene.mesh_bounds, scene.ranges)]
+            self._meshes = (stamp, np.array([b[0] for b in boxes], float).reshape(-1, 3),
+                            np.array([b[1] for b in boxes], float).reshape(-1, 3))
+        return self._meshes[1], self._meshes[2]
+
     def triangles_near(self, point: np.ndarray, radius: float) -> np.ndarray:
         """World corners (T×3×3, float64) of every triangle whose box lies within `radius`."""
         scene = self.gpu_scene
         found = []
-        for index, box in enumerate(scene.mesh_bounds):
+        mesh_lo, mesh_hi = self._mesh_boxes()
+        for index in np.flatnonzero(_box_distance(mesh_lo, mesh_hi, point) <= radius):
             r = scene.ranges[index]
-            if box is None or r.triangle_count == 0:
-                continue
-            if _box_distance(np.asarray(box[0], float)[None], np.asarray(box[1], float)[None],
-                             point)[0] > radius:
-                continue
-            lo, hi = self._triangle_boxes(index)
+            lo, hi = self._triangle_boxes(int(index))
             near = np.flatnonzero(_box_distance(lo, hi, point) <= radius)
             if len(near):
                 tri = scene.world_triangles[r.first_triangle + near]
