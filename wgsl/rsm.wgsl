@@ -14,6 +14,7 @@ const MIN_PATCH_COSINE: f32 = 0.1;
 // false in the pipeline of single-sided materials (passes/rsm.py): they are drawn from behind
 // too, since they block the light, but their back faces reflect nothing.
 override DOUBLE_SIDED: bool = true;
+const BACK_FACE_DEPTH_OFFSET: f32 = 4e-6;
 // The largest depth below 1 (the clear value, which the "less" depth test never passes).
 const BELOW_ONE: f32 = 0.99999994;
 
@@ -39,7 +40,21 @@ fn fs_main(in: Varyings, @builtin(front_facing) front_facing: bool) -> RsmOut {
     // clamped depth still lies behind the surface, so the shadow test is unchanged there.
     let z = in.clip.z;
     let slope = max(abs(dpdx(z)), abs(dpdy(z)));
-    let depth = min(z + SLOPE_BIAS * slope, max(z, BELOW_ONE));
+    // A single-sided back face (it blocks the light but reflects nothing) must lose to the front
+    // faces of its own closed mesh, whose biased depth can lie behind it: a box's near side,
+    // seen steeply, has a larger depth slope than its parallel far side (over a plane the slope
+    // of depth falls as 1/distance), and near the box's vertical edges a side seen edge-on has
+    // a larger slope still. With the front faces' bias alone, 50 texels of the Cornell box's
+    // 256² RSM on the tall box's silhouette went to its far side's back face and lost their flux
+    // (the cornell_default golden: 2476 of 96×72 pixels changed, 1.0 % rel. RMSE); with 4× the
+    // bias on back faces 10 texels (1543 pixels, 0.48 %); with 16× none. 4·10⁻⁶ of depth more
+    // makes a back face lose a tie with a coplanar front face (the boxes' bottoms on the floor;
+    // ~0.3 mm at 0.5 m with n = 0.5 mm: Δz = Δd·z²/n). A back face the light sees face-on (a
+    // ceiling from above) has no slope, hence no bias, and blocks as it should.
+    let back_face = !(DOUBLE_SIDED || front_facing);
+    let bias = select(SLOPE_BIAS * slope, 16.0 * SLOPE_BIAS * slope + BACK_FACE_DEPTH_OFFSET,
+                      back_face);
+    let depth = min(z + bias, max(z, BELOW_ONE));
     // The fragment sits on its texel's central ray, so the direction light → fragment is the
     // texel direction: cos β (solid-angle term) and cos α (cone falloff) are the same angle.
     let s = sample_light(light, in.world);
