@@ -136,3 +136,27 @@ def test_a_shade_1mm_from_the_light_casts_its_shadow(kind):
     # without the shade the same wall is lit (the spot's cone: 516 of 576): the test can fail
     frame = Renderer(24, 24, il="off", shadows="off").render(_room(light), buffers=["direct"])
     assert (frame.buffers["direct"][..., :3].max(-1) > 0).sum() > 500
+
+
+@pytest.mark.gpu
+def test_near_plane_follows_a_moving_shade():
+    """The near plane is found again when geometry moves (GpuScene.mesh_versions, the light
+    views' cache keyed by the geometry's version): a shade 0.3 m in front of a light 10 mm above
+    the floor (near plane 1.5 mm: the floor is farther) hides little of the +x wall; moved to
+    1.2 mm in front of it, all of it, in the same renderer's next frame."""
+    from wgpu_il import Renderer
+    from wgpu_il.scene import PointLight
+
+    light = PointLight(position=(LIGHT_AT[0], -0.99, 0.0), intensity=2.0)
+    scene = _room(light)
+    x = LIGHT_AT[0] + 1.2e-3
+    scene.meshes.append(box_mesh([x, -1.0, -0.01], [x + 2e-4, -0.98, 0.01], "shade"))
+    away = np.eye(4)
+    away[0, 3] = 0.3
+    renderer = Renderer(24, 24, il="off", shadows="off")
+    lit = []
+    for transform in (away, np.eye(4)):
+        scene.meshes[-1].transform = transform
+        direct = renderer.render(scene, buffers=["direct"]).buffers["direct"]
+        lit.append(int((direct[..., :3].max(-1) > 0).sum()))
+    assert lit[0] > 500 and lit[1] == 0, lit
