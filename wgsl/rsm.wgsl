@@ -11,6 +11,10 @@ override SLOPE_BIAS: f32 = 2.5;
 // a texel seen edge-on covers an unbounded area, and its disk would spread Φ_j over all of it.
 // 0.1 caps A_j at 10× the texel's footprint perpendicular to the light (84° incidence).
 const MIN_PATCH_COSINE: f32 = 0.1;
+// false in the pipeline of single-sided materials (passes/rsm.py): they are drawn from behind
+// too, since they block the light, but their back faces reflect nothing.
+override DOUBLE_SIDED: bool = true;
+const BACK_FACE_DEPTH_OFFSET: f32 = 4e-6;
 // The largest depth below 1 (the clear value, which the "less" depth test never passes).
 const BELOW_ONE: f32 = 0.99999994;
 
@@ -30,13 +34,28 @@ fn vs_main(v: VertexIn) -> Varyings {
 fn fs_main(in: Varyings, @builtin(front_facing) front_facing: bool) -> RsmOut {
     let albedo = material_albedo(in.uv);
     // The rasteriser's slope-scaled bias (m = max |∂z/∂x|, |∂z/∂y|), kept in front of the far
-    // plane: the light's far plane hugs the scene, and the far ends of sloped surfaces (the
-    // bottoms of walls under a spot, a floor's far side under a tilted light) would otherwise be
-    // biased past 1 and dropped by the depth test, flux and shadow-map depth with them. A
+    // plane: a directional light's far plane hugs the scene (a spot's and a cube face's is at
+    // infinity, projection.py, but a steep enough slope still reaches 1), and the far ends of
+    // sloped surfaces (a floor's far side under a tilted light) would otherwise be biased past
+    // 1 and dropped by the depth test, flux and shadow-map depth with them. A
     // clamped depth still lies behind the surface, so the shadow test is unchanged there.
     let z = in.clip.z;
     let slope = max(abs(dpdx(z)), abs(dpdy(z)));
-    let depth = min(z + SLOPE_BIAS * slope, max(z, BELOW_ONE));
+    // A single-sided back face (it blocks the light but reflects nothing) must lose to the front
+    // faces of its own closed mesh, whose biased depth can lie behind it: a box's near side,
+    // seen steeply, has a larger depth slope than its parallel far side (over a plane the slope
+    // of depth falls as 1/distance), and near the box's vertical edges a side seen edge-on has
+    // a larger slope still. With the front faces' bias alone, 50 texels of the Cornell box's
+    // 256² RSM on the tall box's silhouette went to its far side's back face and lost their flux
+    // (the cornell_default golden: 2476 of 96×72 pixels changed, 1.0 % rel. RMSE); with 4× the
+    // bias on back faces 10 texels (1543 pixels, 0.48 %); with 16× none. 4·10⁻⁶ of depth more
+    // makes a back face lose a tie with a coplanar front face (the boxes' bottoms on the floor;
+    // ~0.3 mm at 0.5 m with n = 0.5 mm: Δz = Δd·z²/n). A back face the light sees face-on (a
+    // ceiling from above) has no slope, hence no bias, and blocks as it should.
+    let back_face = !(DOUBLE_SIDED || front_facing);
+    let bias = select(SLOPE_BIAS * slope, 16.0 * SLOPE_BIAS * slope + BACK_FACE_DEPTH_OFFSET,
+                      back_face);
+    let depth = min(z + bias, max(z, BELOW_ONE));
     // The fragment sits on its texel's central ray, so the direction light → fragment is the
     // texel direction: cos β (solid-angle term) and cos α (cone falloff) are the same angle.
     let s = sample_light(light, in.world);
@@ -49,10 +68,11 @@ fn fs_main(in: Varyings, @builtin(front_facing) front_facing: bool) -> RsmOut {
     // a² m² / cos θ_s for a directional light (1/r² is 1 there: sample_light's inv_r2).
     let cos_surface = max(abs(dot(normal, s.to_light)), MIN_PATCH_COSINE);
     let area = texel_measure / (s.inv_r2 * cos_surface);
+    let reflects = DOUBLE_SIDED || front_facing;
     var out: RsmOut;
     out.position = vec4f(in.world, 1.0);
     out.normal = vec4f(normal, 0.0);
-    out.flux = vec4f(flux, area);
+    out.flux = select(vec4f(0.0), vec4f(flux, area), reflects);
     out.depth = depth;
     return out;
 }
