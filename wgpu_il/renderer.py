@@ -188,9 +188,8 @@ class Renderer:
 
     @property
     def frame_settings(self) -> RenderSettings:
-        """The settings the frame runs: `settings`, with a `shadows` alias ("auto") resolved
-        through the structure registry to the structure it picks for the blocker triangle count
-        of the last frame (of 0 before any)."""
+        """`settings` with a `shadows` alias ("auto") resolved by the structure registry to
+        what it picks for the last frame's blocker triangle count (0 before any)."""
         s = self.settings
         if not is_alias(s.shadows):
             return s
@@ -365,17 +364,17 @@ class Renderer:
             buffers = [b for b in buffers if b != debug]
         names = self.readback_names(self.readable_passes(ctx, passes), buffers, read_image)
         if not names and not self.timer.enabled and structure is None:
-            # nothing is read back that would wait for the frame: wait for it here, so that a
-            # render() call still ends with the frame done (benchmarks time it). Not
-            # queue.on_submitted_work_done_sync(): wgpu-py 0.32's raises a cffi TypeError
+            # nothing read back would wait for the frame: wait here, so render() ends with the
+            # frame done (benchmarks time it); not queue.on_submitted_work_done_sync(), whose
+            # wgpu-py 0.32 version raises a cffi TypeError
             self._wait_for_gpu()
         data = g.read_textures(self.device, {n: self.textures.texture(n) for n in names})
         timings = self.timer.read()
         if occupancy:
             data[debug] = structure.debug_view()
-        # the counters' Frame.stats, after any re-recording of the frame (_finish_shadows)
+        # the counters' Frame.stats after any re-recording (_finish_shadows); untimed passes
         counter_stats = read_counter_stats(self.device, frame_counters(passes, ctx)) | {
-            "untimed_passes": self.timer.untimed}  # past GpuTimer.LIMIT_PASSES (it warns once)
+            "untimed_passes": self.timer.untimed}
         return self.make_frame(ctx, data, buffers, timings, shadow_stats, cpu_ms, counter_stats)
 
     def _wait_for_gpu(self):
