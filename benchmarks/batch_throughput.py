@@ -4,7 +4,9 @@
         [--out benchmarks/results/batch-lavapipe.json]
 
 1. single renderer: one Renderer renders every job's camera and light in a loop, reading back
-   the same image + AOVs as the batch but writing nothing: frames/s.
+   the same image + AOVs as the batch but writing nothing: frames/s, of render() calls and of
+   the pipelined loop (Renderer.frames, 3 in flight): the second is issue 17's baseline (the
+   batch ≥ 0.9 × one renderer's pipelined frame rate), "over_pipelined_single" per batch row.
 2. batch: `run_batch` of the same spec into a fresh folder, per worker count: jobs/s (with
    the spec parsing, scene loading, worker start-up, file writing and manifest).
 3. kill and resume: `wgpu-il batch` in a subprocess, SIGKILLed once half the jobs are in the
@@ -37,6 +39,9 @@ from wgpu_il.batch import expand_jobs, load_spec  # noqa: E402
 from wgpu_il.batch.manifest import read_records, revision  # noqa: E402
 from wgpu_il.batch.run import run_batch  # noqa: E402
 
+#: frames in flight of the single renderer's pipelined loop (the bench's default)
+PIPELINED_DEPTH = 3
+
 
 def digest(folder: Path) -> dict:
     return {str(p.relative_to(folder)): hashlib.sha256(p.read_bytes()).hexdigest()
@@ -64,7 +69,25 @@ def single_renderer(spec_path: Path, repeats: int = 1) -> dict:
     seconds = time.perf_counter() - t1
     frames = repeats * len(jobs)
     return {"frames": frames, "seconds": seconds, "frames_per_second": frames / seconds,
-            "setup_seconds": setup, "buffers": buffers, "device": renderer.gpu.name}
+            "setup_seconds": setup, "buffers": buffers, "device": renderer.gpu.name,
+            "pipelined": pipelined_renderer(renderer, scene, jobs, buffers, repeats)}
+
+
+def pipelined_renderer(renderer, scene, jobs, buffers, repeats: int = 1,
+                       depth: int = PIPELINED_DEPTH) -> dict:
+    """Issue 17's baseline, "the pipelined frame rate of one renderer": the same jobs' cameras
+    and lights through Renderer.frames' loop (`depth` in flight), reading back the same image
+    and buffers; frames per second from the first submit to the last frame done."""
+    from wgpu_il.batch.samplers import make_camera, make_light
+    from wgpu_il.frameloop import FrameLoop, FrameRequest
+
+    requests = [FrameRequest(camera=make_camera(job.camera), light=make_light(job.light))
+                for _ in range(repeats) for job in jobs]
+    loop = FrameLoop(renderer, depth=depth, buffers=buffers)
+    frames = sum(1 for _ in loop.run(scene, requests))
+    seconds = loop.last_done - loop.first_submit
+    return {"frames": frames, "depth": depth, "seconds": seconds,
+            "frames_per_second": frames / seconds, "buffers": buffers}
 
 
 def kill_and_resume(spec_path: Path, folder: Path, reference: dict) -> dict:
@@ -133,7 +156,9 @@ def main(argv=None):
     result["single_renderer"] = single_renderer(spec_path)
     result["device"] = result["single_renderer"]["device"]
     print(f"single renderer: {result['single_renderer']['frames_per_second']:.2f} frames/s "
-          f"({result['single_renderer']['frames']} frames) on {result['device']}", flush=True)
+          f"({result['single_renderer']['frames']} frames), pipelined "
+          f"{result['single_renderer']['pipelined']['frames_per_second']:.2f} frames/s, on "
+          f"{result['device']}", flush=True)
     result["batch"] = []
     with tempfile.TemporaryDirectory(prefix="batch-bench-") as tmp:
         reference = None
@@ -152,7 +177,11 @@ def main(argv=None):
                       if first.get(rec["worker"]) != rec["timings"]["job_ms"] / 1e3]
             row = {"workers": workers, "done": r.done, "failed": r.failed,
                    "render_loop_seconds": r.seconds, "wall_seconds": wall,
-                   "jobs_per_second": r.done / wall, "files": len(files),
+                   "jobs_per_second": r.done / wall,
+                   # issue 17's figure: ≥ 0.9 × one renderer's pipelined frame rate
+                   "over_pipelined_single": r.done / wall
+                   / result["single_renderer"]["pipelined"]["frames_per_second"],
+                   "files": len(files),
                    "bytes": sum((folder / f).stat().st_size for f in files),
                    "files_equal_first_run": files == reference,
                    "worker_first_job_seconds": sorted(first.values()),
@@ -182,10 +211,19 @@ def markdown(r: dict) -> str:
              f"| single Renderer, read-back only, no files | {s['frames']} | {s['seconds']:.1f} | "
              f"{s['frames_per_second']:.2f} | 1.00 | {s['setup_seconds']:.1f} | "
              f"{1e3 / s['frames_per_second']:.0f} (mean) |"]
+    p = s.get("pipelined")
+    if p:  # issue 17's baseline: the batch's ratio column is against this row
+        lines.append(f"| single Renderer, pipelined ({p['depth']} in flight), read-back only | "
+                     f"{p['frames']} | {p['seconds']:.1f} | {p['frames_per_second']:.2f} | "
+                     f"{p['frames_per_second'] / s['frames_per_second']:.2f} | – | "
+                     f"{1e3 / p['frames_per_second']:.0f} (mean) |")
+    baseline = (p or s)["frames_per_second"]
     for b in r["batch"]:
         lines.append(f"| `wgpu-il batch --workers {b['workers']}` (whole run) | {b['done']} | "
                      f"{b['wall_seconds']:.1f} | {b['jobs_per_second']:.2f} | "
-                     f"{b['jobs_per_second'] / s['frames_per_second']:.2f} | "
+                     f"{b['jobs_per_second'] / s['frames_per_second']:.2f}"
+                     + (f" ({b['jobs_per_second'] / baseline:.2f} of pipelined)" if p else "")
+                     + " | "
                      f"{', '.join(f'{x:.1f}' for x in b['worker_first_job_seconds'])} | "
                      f"{b['steady_job_ms_median']:.0f} |")
     lines += ["", f"The machine's 1-minute load average at the start: {r.get('load_average_1min', '?')} "

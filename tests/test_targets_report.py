@@ -132,3 +132,25 @@ def test_batch_verdict_is_against_the_pipelined_frame_rate(targets_report):
     doc["single_renderer"]["pipelined"] = {"frames_per_second": 125.0}
     (v,) = targets_report.issue17({"batch-1000.json": doc})
     assert (v.figure, v.status, v.off_target) == (pytest.approx(0.76), "FAIL", "")
+
+
+def test_batch_benchmark_measures_the_pipelined_baseline(tmp_path):
+    """benchmarks/batch_throughput.py's single renderer gives issue 17's baseline: the pipelined
+    loop's frame rate over the same jobs and read-backs, beside the render() loop's."""
+    spec_path = tmp_path / "tiny.json"
+    spec_path.write_text(json.dumps({
+        "name": "tiny", "seed": 3, "scenes": ["cornell"],
+        "cameras": [{"sampler": "orbit", "count": 2, "distance": [1.9, 2.3],
+                     "azimuth_deg": [-20, 20], "elevation_deg": [0, 20], "yfov_deg": 42}],
+        "lights": ["scene"], "settings": {"width": 8, "height": 8, "il": "off",
+                                          "rsm_size": 16},
+        "outputs": ["image", "direct"]}))
+    spec = importlib.util.spec_from_file_location("batch_throughput",
+                                                  ROOT / "benchmarks" / "batch_throughput.py")
+    bench = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(bench)
+    single = bench.single_renderer(spec_path)
+    assert single["frames"] == 2 and single["frames_per_second"] > 0
+    piped = single["pipelined"]
+    assert piped["frames"] == 2 and piped["depth"] == 3 and piped["frames_per_second"] > 0
+    assert piped["buffers"] == ["direct"]
