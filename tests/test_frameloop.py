@@ -315,3 +315,20 @@ def test_pipelined_multi_light_frames_equal_single_renders():
         np.testing.assert_array_equal(c.color, b.color, err_msg=f"frame {i}")
         assert a.stats["light_views"] == 7
     assert not np.array_equal(got[0].color, got[-1].color)
+
+
+def test_pipelined_frames_with_proxy_shadows():
+    """shadows="proxies" keeps no structure setup (nothing is built on the GPU): the loop's
+    late checks must not need one (it raised AttributeError, which stopped gpu_targets.sh's
+    BVH curve step at its first proxies configuration). Frames equal render()'s."""
+    from wgpu_il import Renderer
+
+    scene = make_cornell()
+    requests = moving_requests(scene, 2)
+    renderer = Renderer(16, 16, shadows="proxies", **SMALL)
+    expected = [renderer.render(scene, q.camera, q.light, buffers=()) for q in requests]
+    got = list(renderer.frames(scene, requests, depth=2))
+    for a, b in zip(got, expected):
+        np.testing.assert_array_equal(a.color, b.color)
+        assert a.stats["segments_traced"] == b.stats["segments_traced"] > 0
+        assert not a.stats["overflowed"]

@@ -150,6 +150,10 @@ class ShadowStructure:
     #: World-space structures (grid, BVH, ...) are built once per frame and traced for every
     #: light's VPLs
     light_space = False
+    #: what the frame's build was set up with (grid N and box, pool size, offset, ...), which
+    #: the pipelined loop keeps per frame in flight for its late check (frameloop.py); None
+    #: for a structure that builds nothing on the GPU (proxies)
+    setup = None
 
     def for_another_view(self) -> ShadowStructure:
         """A light-space structure's instance for one more light view of the frame: its own
