@@ -332,3 +332,26 @@ def test_pipelined_frames_with_proxy_shadows():
         np.testing.assert_array_equal(a.color, b.color)
         assert a.stats["segments_traced"] == b.stats["segments_traced"] > 0
         assert not a.stats["overflowed"]
+
+
+def test_wall_clock_starts_at_the_first_submit():
+    """Issue 14's wall-clock FPS runs from the first submit to the last frame done: the first
+    frame's preparation and recording (here a 0.5 s `prepare`) come before it and do not count."""
+    import time
+
+    from wgpu_il import Renderer
+
+    scene = make_cornell()
+    renderer = Renderer(8, 8, il="off", rsm_size=16)
+    renderer.render(scene, buffers=())  # pipelines made
+
+    def slow(_scene):
+        time.sleep(0.5)
+
+    loop = FrameLoop(renderer, depth=2, read_image=False)
+    t0 = time.perf_counter()
+    frames = list(loop.run(scene, [FrameRequest(prepare=slow), None]))
+    total = time.perf_counter() - t0
+    assert len(frames) == 2 and total >= 0.5
+    assert loop.last_done - loop.first_submit < total - 0.45
+    assert loop.wall_fps() == pytest.approx(2 / (loop.last_done - loop.first_submit))

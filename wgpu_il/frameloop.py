@@ -203,8 +203,6 @@ class FrameLoop:
         t0 = time.perf_counter()
         camera, light = prepared(request, scene)
         ctx, passes = r.begin_frame(scene, camera, light)
-        if self.first_submit is None:
-            self.first_submit = t0
         structure = ctx.structure
         buffers = self.buffers if buffers is None else buffers
         names = self._texture_names(self.renderer.readable_passes(ctx, passes), structure,
@@ -225,6 +223,10 @@ class FrameLoop:
             g.copy_texture_to(encoder, tex, slot.buffer, offsets[name])
         command_buffer = encoder.finish()
         t1 = time.perf_counter()
+        # the wall clock of wall_fps (issue 14) starts here, at the first submit: the first
+        # frame's preparation and recording come before the GPU has anything to do
+        if self.first_submit is None:
+            self.first_submit = t1
         # the driver's time: on lavapipe (Mesa 22.3) a submit waits for the frame before it to
         # finish, so there it holds most of a frame; elsewhere it queues and returns
         r.device.queue.submit([command_buffer])
