@@ -149,7 +149,8 @@ def main(argv=None):
     jobs = expand_jobs(load_spec(spec_path))
     result = {"schema": "wgpu_il.batch-benchmark/1",
               "created": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
-              "revision": revision(), "spec": str(spec_path.relative_to(ROOT)),
+              "revision": revision(), "spec": str(spec_path.relative_to(ROOT) if spec_path.is_relative_to(ROOT)
+                                        else spec_path),
               "jobs": len(jobs), "settings": jobs[0].settings,
               "outputs": [o.filename for o in jobs[0].outputs], "cpu_count": os.cpu_count(),
               "load_average_1min": os.getloadavg()[0]}
