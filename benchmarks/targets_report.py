@@ -35,6 +35,9 @@ MIN_PIPELINED = 300
 #: issue 16: "the Cornell box no slower than with today's grid", within the run-to-run spread
 #: of two configurations' medians
 NO_SLOWER = 1.05
+#: issue 13: "today's kernel + grid frame" when the folder has none of that scene (H100,
+#: 1280×1024, K = 15: benchmarks/results/h100-final.json, the run the issue quotes)
+FILED_KERNEL_GRID_MS = {"cornell": 1.996, "occluder": 1.441, "atrium@100k": 11.974}
 
 
 def median(stat) -> float | None:
@@ -88,7 +91,7 @@ def adapter(doc) -> str:
     return str(device.get("adapter", device)) if isinstance(device, dict) else str(device)
 
 
-def conditions(doc, size=None, pipelined=None) -> str:
+def conditions(doc, size=None, pipelined=None, frames_are="pipelined frames") -> str:
     """What of the target's conditions (an H100, 1280×1024, ≥ 300 pipelined frames) the
     measurement lacks: "" when it has them all."""
     off = []
@@ -98,7 +101,7 @@ def conditions(doc, size=None, pipelined=None) -> str:
     if size is not None and tuple(size) != TARGET_SIZE:
         off.append(f"{size[0]}×{size[1]}")
     if pipelined is not None and pipelined < MIN_PIPELINED:
-        off.append(f"{pipelined} pipelined frames")
+        off.append(f"{pipelined} {frames_are}")
     return ", ".join(off)
 
 
@@ -165,16 +168,21 @@ def issue13(docs) -> list[Verdict]:
                                label("frameloop.json", off, "il", "shadows", "shadow_map_size"),
                                pass_ms(off, "shadow_map"), 0.15,
                                off_target=row_conditions(fl, off)))
-    # the default frame (shadows auto) at each far-field shadow stride, if measured
+    # the default frame (shadows auto) at each far-field shadow stride, if measured, against
+    # the same run's kernel + grid frame, else the one the issue was filed with
     default = docs.get("issue13-default.json")
     for row in bench_rows(default, shadows="auto"):
         scene = row.get("scene_spec")
         kernel = first(bench_rows(fl, scene, il="kernel", shadows="grid"))
+        baseline, against = frame_ms(kernel), "frameloop.json kernel + grid"
+        off = row_conditions(default, row)
+        if baseline is None and scene in FILED_KERNEL_GRID_MS:
+            baseline = FILED_KERNEL_GRID_MS[scene]
+            against = f"h100-final.json kernel + grid {baseline} ms"
         out.append(Verdict(13, f"{scene}: default frame (shadows auto) / kernel + grid frame",
                            label("issue13-default.json", row, "far_shadow_stride")
-                           + " / frameloop.json kernel + grid",
-                           ratio(frame_ms(row), frame_ms(kernel)), 1.5,
-                           off_target=row_conditions(default, row)))
+                           + f" / {against}", ratio(frame_ms(row), baseline), 1.5,
+                           off_target=off))
     return out
 
 
@@ -202,7 +210,7 @@ def issue14(docs) -> list[Verdict]:
                            f"viewer-present.json: shadows={shadows} texture"
                            if texture else "viewer-present.json: no such row",
                            texture.get("over_bench_wall_fps"), 0.8, "min",
-                           conditions(viewer, size, frames) if viewer else ""))
+                           conditions(viewer, size, frames, "frames") if viewer else ""))
     return out
 
 

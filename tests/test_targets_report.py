@@ -154,3 +154,14 @@ def test_batch_benchmark_measures_the_pipelined_baseline(tmp_path):
     piped = single["pipelined"]
     assert piped["frames"] == 2 and piped["depth"] == 3 and piped["frames_per_second"] > 0
     assert piped["buffers"] == ["direct"]
+
+
+def test_default_frame_falls_back_to_the_filed_kernel_grid_frame(targets_report):
+    """issue13-default.json measures the occluder, which frameloop.json does not: its ratio is
+    then against the kernel + grid frame the issue was filed with (h100-final.json)."""
+    default = {"device": H100, "results": [
+        bench_row("occluder", 2.0, {}, shadows="auto", far_shadow_stride=4)]}
+    (v,) = [v for v in targets_report.issue13({"issue13-default.json": default})
+            if v.target.startswith("occluder")]
+    assert v.figure == pytest.approx(2.0 / 1.441) and v.status == "PASS"
+    assert "h100-final.json" in v.source
