@@ -265,7 +265,8 @@ class FrameLoop:
         data = {name: g.texture_from_mapped(buf, tex, frame.offsets[name])
                 for name, tex in frame.textures.items()}
         buf.unmap()
-        timings = g.timings_ms(frame.timer_names, small[:16 * len(frame.timer_names)].tobytes())
+        timings = g.timings_ms(frame.timer_names, small[:16 * len(frame.timer_names)].tobytes(),
+                               r.timer.period_ns)
         if frame.direct:
             self._late_direct_check(frame, small)
         complete, shadow_stats = True, {}

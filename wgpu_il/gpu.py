@@ -140,6 +140,8 @@ class GpuTimer:
     def __init__(self, gpu):
         self.enabled = gpu.has_timestamps
         self.device = gpu.device
+        #: ns per timestamp tick (timestamp_period_ns): timings_ms scales the ticks by it
+        self.period_ns = timestamp_period_ns(gpu.device) if self.enabled else 1.0
         self.names: list[str] = []
         self.max_passes = self.MAX_PASSES
         self._wanted = 0  # passes the frame asked to time (beyond max_passes: untimed)
@@ -206,17 +208,35 @@ class GpuTimer:
         if not self.enabled or not self.names:
             return {}
         return timings_ms(self.names, self.device.queue.read_buffer(self.resolved, 0,
-                                                                     16 * len(self.names)))
+                                                                     16 * len(self.names)),
+                          self.period_ns)
 
 
-def timings_ms(names: list[str], raw) -> dict[str, float]:
+def timestamp_period_ns(device) -> float:
+    """Nanoseconds per timestamp tick of `device`'s queue. WebGPU promises timestamps in ns, but
+    wgpu-native resolves the GPU's raw ticks unless its instance asks for a normalising compute
+    pass (WGPUInstanceFlag_AutomaticTimestampNormalization): 1.0 on NVIDIA's Vulkan driver and
+    on lavapipe, 52.08 on Intel GPUs, for example. wgpu-py 0.32 has no public call for it, so
+    this asks wgpu-native (wgpuQueueGetTimestampPeriod); 1.0 where that is not there."""
+    try:
+        from wgpu.backends.wgpu_native._api import libf
+
+        period = float(libf.wgpuQueueGetTimestampPeriod(device.queue._internal))
+    except Exception:  # noqa: BLE001 (another wgpu-py: no such function or handle)
+        return 1.0
+    return period if np.isfinite(period) and period > 0 else 1.0
+
+
+def timings_ms(names: list[str], raw, period_ns: float = 1.0) -> dict[str, float]:
     """Pass name → GPU ms (summed when a name repeats) plus 'frame' (first start to last end) from
-    the resolved begin/end timestamps of `names` (raw bytes, 16 per pass)."""
+    the resolved begin/end timestamps of `names` (raw bytes, 16 per pass), `period_ns` ns a tick
+    (GpuTimer.period_ns)."""
     if not names:
         return {}
     ticks = np.frombuffer(raw, np.uint64, count=2 * len(names)).astype(np.int64).reshape(-1, 2)
+    to_ms = period_ns * 1e-6
     out: dict[str, float] = {}
     for name, (start, end) in zip(names, ticks):
-        out[name] = out.get(name, 0.0) + max(int(end - start), 0) * 1e-6  # ns → ms
-    out["frame"] = max(int(ticks[:, 1].max() - ticks[:, 0].min()), 0) * 1e-6
+        out[name] = out.get(name, 0.0) + max(int(end - start), 0) * to_ms
+    out["frame"] = max(int(ticks[:, 1].max() - ticks[:, 0].min()), 0) * to_ms
     return out
