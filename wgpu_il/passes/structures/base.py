@@ -130,10 +130,6 @@ class ShadowStructure:
     #: an approximate structure blocks at least this share of the random segments brute force
     #: blocks in the Cornell box (tests/test_shadows.py): the occupancy grid over-blocks (0.9)
     min_blocked_share = 0.9
-    #: what a frame is built with (grid size, box, offset, node estimate), saved with each
-    #: frame in flight and checked against its counters (frameloop.py); None for a structure
-    #: with nothing sized per frame (the proxies are fitted on the CPU)
-    setup = None
 
     @classmethod
     def grid_size(cls, settings, cpu: bool, blocker_triangles: int) -> int:
