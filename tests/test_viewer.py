@@ -661,3 +661,25 @@ def test_settings_panel_shows_a_default_of_none_as_the_default():
     assert panel(RenderSettings(emissive_shadow_scale=1.0)) == ("1", {})
     assert panel(RenderSettings(emissive_shadow_scale=1.0), pick=shown)[1] == {
         "emissive_shadow_scale": None}
+
+
+# ----------------------------------------------------------------------------- review: state bugs
+
+
+def test_screenshots_of_a_scene_named_like_its_file_keep_their_names(make_viewer, tmp_path):
+    """A scene loaded from a file is named after it ("cornell.glb"): its screenshot stem
+    "cornell.glb-final-000" went through Path.with_suffix, which took ".glb-final-000" for a
+    suffix, so the first screenshot was written as cornell.png / cornell.exr and the second
+    never finished (every numbered stem mapped onto that same existing cornell.png)."""
+    from wgpu_il.scenes.builtins import builtin_scene
+
+    scene = builtin_scene("cornell")
+    scene.name = "cornell.glb"
+    viewer, canvas = make_viewer(scene)
+    shot(canvas)
+    key(viewer, "p")
+    first = sorted(p.name for p in tmp_path.iterdir())
+    assert first == ["cornell.glb-final-000.exr", "cornell.glb-final-000.png"], first
+    key(viewer, "p")  # never overwrites, and ends
+    assert (tmp_path / "cornell.glb-final-001.png").is_file()
+    assert (tmp_path / "cornell.glb-final-001.exr").is_file()

@@ -619,19 +619,24 @@ class Viewer(LightActions):
         if self.last_frame is None:
             raise WgpuIlError("nothing drawn yet: no screenshot")
         view = self.last_view
+        def named(stem: Path, extension: str) -> Path:
+            # STEM + extension, not Path.with_suffix: a scene loaded from a file is named after
+            # it ("cornell.glb"), and with_suffix took ".glb-final-000" for the stem's suffix
+            return stem.with_name(stem.name + extension)
+
         if stem is None:
             tag = view.replace(".", "-").replace("/", "-")
             n = 0
             while True:
                 stem = self.screenshot_dir / f"{self.scene.name}-{tag}-{n:03d}"
-                if not (stem.with_suffix(".png").exists() or stem.with_suffix(".exr").exists()):
+                if not (named(stem, ".png").exists() or named(stem, ".exr").exists()):
                     break
                 n += 1
         stem = Path(stem)
         linear = self.last_frame.color if view == "final" else self.last_frame.buffers[view]
         try:
-            png = io.save(stem.with_suffix(".png"), self.last_image)
-            exr = io.save(stem.with_suffix(".exr"), np.asarray(linear, np.float32))
+            png = io.save(named(stem, ".png"), self.last_image)
+            exr = io.save(named(stem, ".exr"), np.asarray(linear, np.float32))
         except WgpuIlError as e:
             self._say(f"screenshot failed: {e}")
             raise
