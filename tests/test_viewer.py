@@ -683,3 +683,31 @@ def test_screenshots_of_a_scene_named_like_its_file_keep_their_names(make_viewer
     key(viewer, "p")  # never overwrites, and ends
     assert (tmp_path / "cornell.glb-final-001.png").is_file()
     assert (tmp_path / "cornell.glb-final-001.exr").is_file()
+
+
+class FakeClock:
+    def __init__(self, start=100.0):
+        self.now = start
+
+    def perf_counter(self):
+        return self.now
+
+
+def test_hud_frame_rate_of_frames_slower_than_a_second(make_viewer, monkeypatch):
+    """The HUD's FPS counts the frames presented over the last second: with frames 2 s apart
+    (a large scene on lavapipe) only the newest one was left in that window, and the HUD said
+    0.0 FPS for a viewer presenting 0.5 frames a second."""
+    import wgpu_il.viewer.app as app
+
+    viewer, canvas = make_viewer()
+    clock = FakeClock()
+    monkeypatch.setattr(app, "time", clock)
+    for _ in range(3):
+        viewer.draw()
+        clock.now += 2.0
+    assert viewer.real_fps() == pytest.approx(0.5)
+    assert viewer.hud_lines()[0].lstrip().startswith("0.5 FPS"), viewer.hud_lines()[0]
+    for _ in range(9):  # then 10 frames a second: the last second's frames only
+        viewer.draw()
+        clock.now += 0.1
+    assert viewer.real_fps() == pytest.approx(10.0)

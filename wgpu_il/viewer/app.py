@@ -552,7 +552,8 @@ class Viewer(LightActions):
                 and self.hud != "text" and not self._screenshot_pending)
 
     def real_fps(self) -> float:
-        """Frames presented per wall second, over the last second."""
+        """Frames presented per wall second, over the last second (over the last two frames
+        when they are further apart)."""
         p = self._presented
         if len(p) < 2 or p[-1] <= p[0]:
             return 0.0
@@ -572,7 +573,9 @@ class Viewer(LightActions):
         image = self.render_view()
         if self.last_frame is not shown:  # a new frame is presented
             self._presented.append(now)
-            while self._presented and now - self._presented[0] > 1.0:
+            # the last second's frames, but always the newest two: frames more than a second
+            # apart (a large scene on lavapipe) left one, and the HUD said 0.0 FPS
+            while len(self._presented) > 2 and now - self._presented[0] > 1.0:
                 self._presented.popleft()
         display = image
         if self.hud == "text" and self.hud_visible and image is not None:
