@@ -86,6 +86,21 @@ def sweep_axis(light, camera) -> np.ndarray:
     return axis / n if n > 1e-6 else np.array([0.0, 1.0, 0.0])
 
 
+def check_light_sweep(light, scene_name: str = "the scene") -> None:
+    """SettingsError unless `light` (the first light, the one --light-sweep swings) has a
+    direction: a point light shines every way and a scene lit by its emitters alone has none."""
+    if light is None:
+        raise SettingsError(f"--light-sweep swings the first light's direction, and "
+                            f"{scene_name} has no light (its emitters light it): add one "
+                            "(--light spot:... or directional:...) or leave out --light-sweep")
+    if not hasattr(light, "direction"):
+        kind = type(light).__name__.replace("Light", "").lower()
+        raise SettingsError(f"--light-sweep swings the first light's direction, and "
+                            f"{getattr(light, 'name', '') or kind!r} is a {kind} light, which "
+                            "shines every way: put a spot or directional light first (--light "
+                            "spot:... or directional:...) or leave out --light-sweep")
+
+
 def swept_light(light, angle: float, axis):
     """`light` with its direction turned by `angle` radians about `axis` (a spot keeps its
     position)."""
@@ -151,6 +166,8 @@ def render_sequence(scene, output: str, renderer, frames: int | None = None, fps
     writer = open_output(str(output), fps, linear, quality)
     if camera is None or light is None:
         require_camera_and_light(scene)
+    if light_sweep:
+        check_light_sweep(light or scene.light, repr(scene.name))
 
     s = renderer.settings
     check_plan(writer, frames, fps, (s.width, s.height))

@@ -58,7 +58,7 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
 
 
 def run(args):
-    from ..animate import open_output, render_sequence
+    from ..animate import check_light_sweep, open_output, render_sequence
     from ..renderer import Renderer
 
     if args.frames is not None and args.frames < 1:
@@ -68,6 +68,8 @@ def run(args):
     check_render_options(args)
     check_render_memory(args.width, args.height, args.rsm_size, args.shadow_map_size)  # before anything is allocated
     scene = load_scene_from_args(args)
+    if args.light_sweep:  # before the renderer is made: a point light has no direction
+        check_light_sweep(scene.light, repr(scene.name))
     renderer = Renderer(args.width, args.height, **settings_from_args(args))
     check_scene_for_gpu(scene, renderer.gpu)
     animation = args.animation

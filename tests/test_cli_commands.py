@@ -1,0 +1,32 @@
+"""The subcommands' option handling (animate, bench, compare-shadows, render, view): each bad
+or contradictory option is one line naming the fix and exit status 1, found before any frame
+is rendered where it can be; no traceback, no "internal error"."""
+
+import pytest
+
+from wgpu_il.cli import main
+
+TINY = ["--width", "16", "--height", "16", "--rsm-size", "16", "--kernel", "3"]
+
+
+def run(capsys, *argv):
+    code = main(list(argv))
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+@pytest.mark.parametrize("scene, lights, named", [
+    ("cornell", ["--light", "point:0,1.5,0:5"], "'point' is a point light"),
+    ("cornell", ["--light", "point:0,1.5,0:5", "--light", "spot:0,1.9,0:0,0,0:10"], "point light"),
+    ("cornell_lamp", [], "has no light"),
+])
+def test_animate_light_sweep_needs_a_first_light_with_a_direction(tmp_path, capsys, scene,
+                                                                  lights, named):
+    """--light-sweep swings the first light's direction: with a point light first it was an
+    internal error (AttributeError: 'PointLight' object has no attribute 'direction'), with a
+    scene lit by its emitters alone the same for None, after the renderer was made."""
+    code, _, err = run(capsys, "animate", scene, "-o", str(tmp_path / "f" / "%04d.png"),
+                       "--frames", "2", "--light-sweep", *lights, *TINY)
+    assert code == 1 and "internal error" not in err, err
+    assert named in err and "--light spot:" in err and len(err.strip().splitlines()) == 1, err
+    assert not (tmp_path / "f").exists()
