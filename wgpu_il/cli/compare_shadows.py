@@ -43,7 +43,18 @@ def _parse_scene_set(items) -> dict:
     return out
 
 
+def check_counts(args) -> None:
+    """The frame and repeat counts, before any work: --frames 0 was an internal error after
+    the first scene's set-up, --repeat 0 left the wall-clock columns empty (a median of
+    nothing), a negative --warmup was taken for 0."""
+    for option, value, low in (("--frames", args.frames, 1), ("--warmup", args.warmup, 0),
+                               ("--repeat", args.repeat, 1)):
+        if value < low:
+            raise SettingsError(f"{option} must be at least {low}, got {value}")
+
+
 def run(args):
+    check_counts(args)
     sizes = parse_sizes(args.size)
     if len(sizes) != 1:
         raise SettingsError("--size: one WIDTHxHEIGHT")
@@ -63,6 +74,12 @@ def run(args):
     if out.suffix.lower() != ".json":
         raise SettingsError(f"--out {out}: the results file must end in .json")
     markdown = Path(args.markdown) if args.markdown else out.with_suffix(".md")
+    for option, path in (("--out", out), ("--markdown", markdown)):
+        if path.is_dir():  # found after every scene was measured, the results were lost
+            raise SettingsError(f"{option} {path} is a directory: name a file in it")
+    if markdown.resolve() == out.resolve():
+        raise SettingsError(f"--markdown {markdown} is the results file (--out): name another "
+                            "file, or leave --markdown out (--out with .md)")
     command = ["wgpu-il", "compare-shadows", *scenes, "--size", args.size,
                "--structures", args.structures, "--kernel", str(args.kernel),
                "--rsm-size", str(args.rsm_size), "--il", args.il,
