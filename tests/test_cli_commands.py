@@ -52,3 +52,16 @@ def test_compare_shadows_refuses_bad_counts_and_outputs_before_measuring(tmp_pat
                          *options)
     assert code == 1 and message in err and "internal error" not in err, err
     assert out == "" and not (tmp_path / "c.json").exists()
+
+
+def test_bench_repeated_set_sweeps_every_value():
+    """`--set pcf_radius=0 --set pcf_radius=2` benchmarked pcf_radius 2 only (the second
+    replaced the first) while the results file's "command" listed both."""
+    from wgpu_il.bench.options import BenchOptions, parse_set
+
+    assert parse_set(["pcf_radius=0", "pcf_radius=2", "pcf_radius=2,3"]) == {"pcf_radius": [0, 2, 3]}
+    assert parse_set(["pcf_radius=1", "shadow_map_size=none,64"]) == {
+        "pcf_radius": [1], "shadow_map_size": [None, 64]}
+    options = BenchOptions(sizes=[(16, 16)], kernels=[3], rsm_sizes=[16],
+                           extra=parse_set(["pcf_radius=0", "pcf_radius=2"]))
+    assert [kw["pcf_radius"] for _, kw in options.configurations()] == [0, 2]

@@ -70,7 +70,8 @@ def parse_shadows(text: str, modes=None) -> list[str]:
 
 def parse_set(items: list[str]) -> dict[str, list]:
     """`--set NAME=V1,V2`: sweep any RenderSettings field, values typed by the field's
-    annotation (int, float, bool, str; `none` for optional fields; tuples as A+B+C)."""
+    annotation (int, float, bool, str; `none` for optional fields; tuples as A+B+C). A
+    repeated NAME sweeps the values of all its --set options, each value once."""
     fields = {f.name: f for f in dataclasses.fields(RenderSettings)}
     dedicated = {"width", "height", "kernel", "shadows", "rsm_size", "il", "il_scale"}
     out: dict[str, list] = {}
@@ -87,7 +88,13 @@ def parse_set(items: list[str]) -> dict[str, list]:
         annotation = fields[name].type
         if not isinstance(annotation, str):
             annotation = getattr(annotation, "__name__", str(annotation))
-        out[name] = [parse_value(v, annotation, name) for v in split_items(values, f"--set {name}")]
+        # a repeated --set NAME adds its values to the sweep (it replaced the earlier ones,
+        # while the results' "command" listed both)
+        swept = out.setdefault(name, [])
+        for text in split_items(values, f"--set {name}"):
+            value = parse_value(text, annotation, name)
+            if value not in swept:
+                swept.append(value)
     return out
 
 
