@@ -711,3 +711,26 @@ def test_hud_frame_rate_of_frames_slower_than_a_second(make_viewer, monkeypatch)
         viewer.draw()
         clock.now += 0.1
     assert viewer.real_fps() == pytest.approx(10.0)
+
+
+def test_a_failed_screenshot_is_the_status_line_not_an_exception(make_viewer, tmp_path, capsys):
+    """The screenshot key into a folder that is not there raised WgpuIlError out of the key
+    handler (and out of draw() for a screenshot taken at the next frame): in the window,
+    rendercanvas logged it as a traceback. Now the HUD's status line says why; `wgpu-il view
+    --screenshot-dir` names a missing folder before the window opens."""
+    from wgpu_il.cli import main
+
+    missing = tmp_path / "missing"
+    viewer, canvas = make_viewer()
+    viewer.screenshot_dir = missing
+    key(viewer, "p")  # nothing drawn yet: taken after the next frame, in draw()
+    shot(canvas)
+    assert "screenshot failed" in viewer.status and "does not exist" in viewer.status
+    viewer.status = ""
+    key(viewer, "p")
+    assert "screenshot failed" in viewer.status and viewer.screenshots == []
+    assert not missing.exists()
+    capsys.readouterr()
+    assert main(["view", "--screenshot-dir", str(missing), "--frames", "1"]) == 1
+    err = capsys.readouterr().err
+    assert "--screenshot-dir" in err and "no such folder" in err and len(err.splitlines()) == 1

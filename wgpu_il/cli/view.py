@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+from pathlib import Path
 
 from ..errors import WgpuIlError
 from .common import light_specs, run_alone
@@ -48,6 +49,9 @@ def run(args):
         raise WgpuIlError(f"--frames must be at least 1, got {args.frames}")
     if args.max_fps is not None and not args.max_fps >= 1:
         raise WgpuIlError(f"--max-fps must be at least 1, got {args.max_fps}")
+    if not Path(args.screenshot_dir).is_dir():  # found at the first screenshot, too late
+        raise WgpuIlError(f"--screenshot-dir {args.screenshot_dir}: no such folder; create it "
+                          "or name an existing one")
     camera = parse_camera_spec(args.camera) if args.camera else None
     lights = [parse_light_spec(spec) for spec in light_specs(args) if spec]
     scene = choose_lights(load_scene(args.scene, camera=camera, lights=lights),

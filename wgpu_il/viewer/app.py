@@ -592,7 +592,7 @@ class Viewer(LightActions):
         self.frames += 1
         if self._screenshot_pending and self._has_picture():
             self._screenshot_pending = False
-            self.screenshot()
+            self._save_screenshot()
         return display
 
     def _has_picture(self) -> bool:
@@ -603,7 +603,10 @@ class Viewer(LightActions):
     # -- screenshots ---------------------------------------------------------------------
 
     def request_screenshot(self):
-        """Save the last frame now, or the next one if nothing was drawn yet."""
+        """Save the last frame now, or the next one if nothing was drawn yet (the key, the
+        panel's button). A failure (a missing or unwritable folder, a full disk) is the HUD's
+        status line, not an exception: raised inside the window's event or draw handler it was
+        a traceback on the terminal (rendercanvas logs it) and the viewer went on anyway."""
         if self.last_frame is None:
             self._screenshot_pending = True
             return
@@ -612,7 +615,13 @@ class Viewer(LightActions):
                                          lights=self.lights.frame_lights()[0], buffers=())
             self.last_frame, self.last_view = frame, "final"
             self.last_image = np.ascontiguousarray(frame.image[..., :3], np.uint8)
-        self.screenshot()
+        self._save_screenshot()
+
+    def _save_screenshot(self):
+        try:
+            self.screenshot()
+        except WgpuIlError:
+            pass  # screenshot() said why in the status line
 
     def screenshot(self, stem: str | Path | None = None) -> tuple[Path, Path]:
         """Write STEM.png (the view's display image, no HUD) and STEM.exr (its linear data:
