@@ -734,3 +734,23 @@ def test_a_failed_screenshot_is_the_status_line_not_an_exception(make_viewer, tm
     assert main(["view", "--screenshot-dir", str(missing), "--frames", "1"]) == 1
     err = capsys.readouterr().err
     assert "--screenshot-dir" in err and "no such folder" in err and len(err.splitlines()) == 1
+
+
+def test_a_scene_its_emitters_light_looks_as_render_shows_it(make_viewer, renderer):
+    """The Cornell lamp has no punctual light: `as_scene` gave the viewer a spot light so that
+    it always has one to control, and that spot lit the box too, so the viewer's picture was
+    not the scene's (a pixel 99 of 255 brighter than `render`'s at 32×32). The added light now starts off
+    (the o key turns it on); with every light off the frame is the emitters' alone."""
+    from wgpu_il.scenes.builtins import builtin_scene
+
+    scene = builtin_scene("cornell_lamp")
+    expected = renderer.render(scene).image[..., :3]
+    viewer, canvas = make_viewer(scene)
+    image = shot(canvas)
+    assert viewer.lights.enabled == [False] and "off" in viewer.lights.describe()
+    np.testing.assert_array_equal(image, expected)
+    key(viewer, "o")  # the spot on: brighter
+    assert float(shot(canvas).astype(float).mean()) > float(expected.astype(float).mean()) + 1
+    key(viewer, "o")  # and off again: the emitters' light alone, not a black frame
+    assert "the emitters alone" in viewer.status
+    np.testing.assert_array_equal(shot(canvas), expected)

@@ -118,7 +118,8 @@ class Viewer(LightActions):
         bounds = self.scene.bounds()
         self.camera_ctl = OrbitCamera(self.scene.camera, bounds)
         #: every scene light with its controller; the selected one is `light_ctl`
-        self.lights = LightSet(self.scene.lights, self.camera_ctl.extent)
+        self.lights = LightSet(self.scene.lights, self.camera_ctl.extent,
+                               emits=any(m.emits for m in self.scene.materials))
         self._capture = None  # LightCapture, made when a light's debug view is first shown
         self.view = "final"
         self.hud_visible = True

@@ -105,6 +105,11 @@ def default_camera(scene: Scene) -> Camera:
     return Camera.look_at(eye, centre, yfov_degrees=45.0)
 
 
+#: the name of the light `as_scene` adds to a scene without one (the viewer starts it switched
+#: off when the scene's emitters light it)
+DEFAULT_LIGHT_NAME = "viewer_spot"
+
+
 def default_light(scene: Scene) -> SpotLight:
     """A spot light above the scene's bounds, aimed at their centre, covering them."""
     lo, hi = scene.bounds()
@@ -112,7 +117,7 @@ def default_light(scene: Scene) -> SpotLight:
     position = centre + np.array([0.15, 1.0, 0.25]) * radius * 1.5
     return SpotLight.look_at(position, centre, intensity=3.0 * radius**2,
                              inner_cone_angle=math.radians(35), outer_cone_angle=math.radians(50),
-                             name="viewer_spot")
+                             name=DEFAULT_LIGHT_NAME)
 
 
 # ----------------------------------------------------------------------------- camera
@@ -309,7 +314,9 @@ class LightController:
 
 def as_scene(scene) -> Scene:
     """A Scene from a Scene, a file path or a built-in name; a missing camera or light gets a
-    default one (the viewer is for exploring: it frames what is there and lights it)."""
+    default one (the viewer is for exploring: it frames what is there and lights it; a scene
+    lit by its emitters alone gets the light too, which the Viewer starts switched off, so
+    that it shows what `render` does)."""
     if not isinstance(scene, Scene):
         from ..scenes.load import load_scene
 

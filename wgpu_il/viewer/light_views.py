@@ -20,7 +20,7 @@ import dataclasses
 import numpy as np
 
 from ..views import debug_view
-from .controls import LightController
+from .controls import DEFAULT_LIGHT_NAME, LightController
 
 #: the per-light debug views, in cycling order: the RSM's flux, normals and depth, then the
 #: direct light's shadow map
@@ -57,11 +57,17 @@ class LightSet:
     """Every light of the scene with its controller; `selected` is the one the light controls
     (keys, drags, wheel, panel) act on, `enabled[i]` whether light i is rendered."""
 
-    def __init__(self, lights, extent: float):
+    def __init__(self, lights, extent: float, emits: bool = False):
         if not lights:
             raise ValueError("the viewer needs at least one light (controls.as_scene adds one)")
         self.controllers = [LightController(light, extent) for light in lights]
-        self.enabled = [True] * len(lights)
+        #: the scene's emitters light it: with every light off, the frame has none but them
+        self.emits = emits
+        # the light as_scene adds to a scene its emitters light starts off: the picture is then
+        # the scene as `render` shows it (the spot added light the Cornell lamp never had)
+        self.home_enabled = [not (emits and getattr(light, "name", None) == DEFAULT_LIGHT_NAME)
+                             for light in lights]
+        self.enabled = list(self.home_enabled)
         self.selected = 0
 
     def __len__(self) -> int:
@@ -85,15 +91,19 @@ class LightSet:
         return self.enabled[i]
 
     def reset(self):
-        """Every light back to the scene's, and on."""
+        """Every light back to the scene's, and on (the added default light of a scene its
+        emitters light: off)."""
         for c in self.controllers:
             c.reset()
-        self.enabled = [True] * len(self)
+        self.enabled = list(self.home_enabled)
 
     def frame_lights(self) -> tuple[list, list[int]]:
         """(the lights to render, the index of each among all lights). With every light off,
-        the selected light at zero intensity (a black frame: the renderer needs one light)."""
+        none for a scene its emitters light (the renderer lights it by them alone), else the
+        selected light at zero intensity (a black frame: the renderer needs one light)."""
         indices = [i for i, on in enumerate(self.enabled) if on]
+        if not indices and self.emits:
+            return [], []
         if not indices:
             dark = dataclasses.replace(self.current.light(), intensity=0.0)
             return [dark], [self.selected]
@@ -252,7 +262,8 @@ class LightActions:
         """Switch the selected light (or light `index`) on or off."""
         self.lights.toggle(index)
         i = self.lights.selected if index is None else index
-        note = "" if any(self.lights.enabled) else " (every light off: a black frame)"
+        note = ("" if any(self.lights.enabled) else " (every light off: the emitters alone)"
+                if self.lights.emits else " (every light off: a black frame)")
         self._say(f"{self.lights.describe(i)}{note}")
 
     def light_channels(self, index: int) -> list[str]:
