@@ -65,3 +65,17 @@ def test_bench_repeated_set_sweeps_every_value():
     options = BenchOptions(sizes=[(16, 16)], kernels=[3], rsm_sizes=[16],
                            extra=parse_set(["pcf_radius=0", "pcf_radius=2"]))
     assert [kw["pcf_radius"] for _, kw in options.configurations()] == [0, 2]
+
+
+@pytest.mark.parametrize("seed", ["-1", "5000"])
+def test_reference_seed_out_of_the_samplers_range(tmp_path, capsys, seed):
+    """The path tracer seeds wavefront k with seed·1,000,003 + 1 + k, a 32-bit integer: --seed -1
+    or 5000 was an internal error (TypeError: seed(): incompatible function arguments) once
+    Mitsuba had loaded the scene. Now refused first, naming the range."""
+    from wgpu_il.cli.reference import MAX_SEED
+
+    assert MAX_SEED * 1_000_003 + 1 + 10**6 < 2**32  # room for a million wavefronts
+    code, out, err = run(capsys, "reference", "cornell", "--seed", seed, "--size", "8x8",
+                         "--spp", "2", "-o", str(tmp_path), "-q")
+    assert code == 1 and f"--seed must be in 0..{MAX_SEED}" in err and "internal" not in err, err
+    assert list(tmp_path.iterdir()) == []

@@ -34,6 +34,12 @@ def _size(text: str) -> tuple[int, int]:
     return w, h
 
 
+#: the largest --seed: fidelity/reference.py seeds the sampler of wavefront k with
+#: seed·1,000,003 + 1 + k, a Dr.Jit UInt32, so the seed times 1,000,003 must leave room below
+#: 2^32 (--seed 5000, or -1, was an internal error: a TypeError from Sampler.seed)
+MAX_SEED = (2**32 - 1) // 1_000_003 - 1
+
+
 def _scene_name(spec: str) -> str:
     path = Path(spec)
     return path.stem if path.suffix else spec.replace(":", "_")
@@ -45,6 +51,9 @@ def cmd_reference(args):
     width, height = _size(args.size)
     if args.spp < 2:
         raise SettingsError(f"--spp must be at least 2, got {args.spp}")
+    if not 0 <= args.seed <= MAX_SEED:
+        raise SettingsError(f"--seed must be in 0..{MAX_SEED} (the path tracer's seeds are "
+                            f"32-bit), got {args.seed}")
     folder = Path(args.output)
     if not folder.is_dir():
         raise SettingsError(f"-o {folder}: no such folder (it must exist)")
@@ -104,7 +113,8 @@ def add_parser(sub):
                    help="indirect samples per pixel, rounded up to whole wavefronts (default %(default)s)")
     p.add_argument("--size", default=f"{DEFAULT_SIZE[0]}x{DEFAULT_SIZE[1]}", metavar="WxH",
                    help="image size (default %(default)s)")
-    p.add_argument("--seed", type=int, default=DEFAULT_SEED, help="random seed (default %(default)s)")
+    p.add_argument("--seed", type=int, default=DEFAULT_SEED,
+                   help=f"random seed, 0..{MAX_SEED} (default %(default)s)")
     p.add_argument("--variant", help="Mitsuba variant (default: llvm_ad_rgb, else cuda_ad_rgb)")
     p.add_argument("--camera", metavar="EX,EY,EZ:TX,TY,TZ[:YFOV_DEG]",
                    help="camera at E looking at T (overrides the scene's)")
