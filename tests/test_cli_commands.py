@@ -79,3 +79,18 @@ def test_reference_seed_out_of_the_samplers_range(tmp_path, capsys, seed):
                          "--spp", "2", "-o", str(tmp_path), "-q")
     assert code == 1 and f"--seed must be in 0..{MAX_SEED}" in err and "internal" not in err, err
     assert list(tmp_path.iterdir()) == []
+
+
+def test_render_into_a_missing_folder_is_refused_before_rendering(tmp_path, capsys, monkeypatch):
+    """-o into a folder that does not exist failed only when the finished frame was written:
+    the whole render (minutes for a large scene on lavapipe) was lost first."""
+    from wgpu_il import renderer
+
+    def no_renderer(*args, **kwargs):
+        raise AssertionError("a Renderer was made before the output folder was checked")
+
+    monkeypatch.setattr(renderer, "Renderer", no_renderer)
+    target = tmp_path / "missing" / "out.png"
+    code, out, err = run(capsys, "render", "cornell", "-o", str(target), *TINY)
+    assert code == 1 and "does not exist" in err and "mkdir -p" in err, err
+    assert out == "" and not target.parent.exists()

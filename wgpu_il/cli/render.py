@@ -5,6 +5,7 @@ from __future__ import annotations
 import time
 from pathlib import Path
 
+from ..errors import SettingsError
 from ..limits import check_render_memory, check_scene_for_gpu
 from ..messages import check_gpu_errors, report
 from ..numeric import check_image, check_render_options
@@ -65,6 +66,10 @@ def run(args):
 
     name = Path(args.scene).stem if Path(args.scene).suffix else args.scene
     out = io.check_output_path(args.output or f"{name}.png")
+    folder = out.parent
+    if not folder.is_dir():  # else found only when the finished frame is written
+        raise SettingsError(f"-o {out}: folder {folder} does not exist; create it "
+                            f"(mkdir -p {folder}) or write elsewhere")
     check_render_options(args)
     check_render_memory(args.width, args.height, args.rsm_size, args.shadow_map_size)  # before anything is allocated
     scene = load_scene_from_args(args)
