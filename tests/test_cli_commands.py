@@ -94,3 +94,17 @@ def test_render_into_a_missing_folder_is_refused_before_rendering(tmp_path, caps
     code, out, err = run(capsys, "render", "cornell", "-o", str(target), *TINY)
     assert code == 1 and "does not exist" in err and "mkdir -p" in err, err
     assert out == "" and not target.parent.exists()
+
+
+@pytest.mark.parametrize("scene, options, message", [
+    ("cornell4", ["--lights", "5"], "scene 'cornell4' has 4 lights; ask for at most 4"),
+    ("cornell", ["--light", "point:0,1,0:1", "--light", "point:0,1.5,0:1", "--lights", "4"],
+     "has 3 lights; ask for at most 3"),  # the --light lights come first, then the scene's
+    ("cornell_lamp", ["--lights", "2"], "has no light (its emitters light it)"),
+])
+def test_lights_count_beyond_the_scenes_lights(tmp_path, capsys, scene, options, message):
+    """--lights N asks for the first N lights: with fewer in the scene it rendered those,
+    saying nothing, as if N had been honoured."""
+    code, out, err = run(capsys, "render", scene, "-o", str(tmp_path / "x.png"), *options, *TINY)
+    assert code == 1 and message in err and len(err.strip().splitlines()) == 1, err
+    assert not (tmp_path / "x.png").exists()

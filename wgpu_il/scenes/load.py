@@ -83,6 +83,13 @@ def choose_lights(scene: Scene, choice: str | None = None, given: int = 0) -> Sc
             keep = 0
         if keep < 1:
             raise SettingsError(f"--lights must be all, first or a count ≥ 1, got {choice!r}")
+        if keep > len(scene.lights):  # rendered the lights there were, saying nothing
+            have = len(scene.lights)
+            raise SettingsError(f"--lights {choice}: scene '{scene.name}' has "
+                                f"{have if have else 'no'} light{'' if have == 1 else 's'}; "
+                                f"ask for at most {have} (or all)" if have else
+                                f"--lights {choice}: scene '{scene.name}' has no light (its "
+                                "emitters light it); leave --lights out or add --light")
     dropped = scene.lights[keep:]
     if dropped and choice is not None:
         import warnings
