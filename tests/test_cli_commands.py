@@ -108,3 +108,18 @@ def test_lights_count_beyond_the_scenes_lights(tmp_path, capsys, scene, options,
     code, out, err = run(capsys, "render", scene, "-o", str(tmp_path / "x.png"), *options, *TINY)
     assert code == 1 and message in err and len(err.strip().splitlines()) == 1, err
     assert not (tmp_path / "x.png").exists()
+
+
+@pytest.mark.parametrize("options, message", [
+    (["--light", ""], "is not of the form spot:"),
+    (["--camera", ""], "is not of the form EX,EY,EZ"),
+    (["--screenshot"], "give --frames"),
+])
+def test_view_reads_its_options_as_render_does(capsys, monkeypatch, options, message):
+    """`wgpu-il view --light ''` (or --camera '') left the empty spec out, where `render` says
+    it is malformed; --screenshot without --frames was ignored: no screenshot, nothing said.
+    (Checked before the window opens: no display is needed.)"""
+    monkeypatch.delenv("DISPLAY", raising=False)
+    monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
+    code, out, err = run(capsys, "view", "cornell", *options)
+    assert code == 1 and message in err and "no display" not in err, err

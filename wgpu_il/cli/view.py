@@ -52,8 +52,12 @@ def run(args):
     if not Path(args.screenshot_dir).is_dir():  # found at the first screenshot, too late
         raise WgpuIlError(f"--screenshot-dir {args.screenshot_dir}: no such folder; create it "
                           "or name an existing one")
-    camera = parse_camera_spec(args.camera) if args.camera else None
-    lights = [parse_light_spec(spec) for spec in light_specs(args) if spec]
+    if args.screenshot and args.frames is None:  # else silently no screenshot
+        raise WgpuIlError("--screenshot is taken when --frames N have been drawn: give --frames "
+                          "too (in a window opened without it, press p)")
+    # as `render` reads them: an empty --camera or --light is an error, not left out
+    camera = parse_camera_spec(args.camera) if args.camera is not None else None
+    lights = [parse_light_spec(spec) for spec in light_specs(args)]
     scene = choose_lights(load_scene(args.scene, camera=camera, lights=lights),
                           getattr(args, "lights", None), len(lights))
     run_window(scene, args.width, args.height, frames=args.frames, screenshot=args.screenshot,
