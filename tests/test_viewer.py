@@ -754,3 +754,18 @@ def test_a_scene_its_emitters_light_looks_as_render_shows_it(make_viewer, render
     key(viewer, "o")  # and off again: the emitters' light alone, not a black frame
     assert "the emitters alone" in viewer.status
     np.testing.assert_array_equal(shot(canvas), expected)
+
+
+def test_the_il_mode_key_cycles_what_its_help_says(make_viewer, renderer):
+    """The m key's help (HUD, `wgpu-il view --help`) said "IL mode (kernel, naive4, full)",
+    leaving out hybrid, the default it cycles through too."""
+    from wgpu_il.viewer.controls import key_help
+
+    (what,) = [what for keys, what in key_help() if keys == "m"]
+    named = set(what[what.index("(") + 1:what.index(")")].split(", "))
+    viewer, _ = make_viewer()
+    seen = set()
+    for _ in range(8):
+        key(viewer, "m")
+        seen.add(renderer.settings.il)
+    assert seen == named, (seen, what)

@@ -44,7 +44,8 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     p.add_argument("--orbit-degrees", type=float, default=360.0,
                    help="orbit angle over the whole sequence (default %(default)s: a loop)")
     p.add_argument("--light-sweep", action="store_true",
-                   help="swing the light's direction across the view during the sequence")
+                   help="swing the first light's direction across the view during the "
+                        "sequence (a spot or directional light: a point light has none)")
     p.add_argument("--sweep-degrees", type=float, default=30.0,
                    help="total swing of --light-sweep, centred on the light's own direction "
                         "(default %(default)s)")

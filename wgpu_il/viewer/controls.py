@@ -59,7 +59,7 @@ BINDINGS = (
     ("v / V", "next / previous debug view", (("v", False), ("Tab", False)), "next_view", (1,)),
     ("", "", (("V", True), ("Tab", True)), "next_view", (-1,)),
     ("i", "indirect light on/off", (("i", False),), "toggle_il", ()),
-    ("m", "IL mode (kernel, naive4, full)", (("m", False),), "cycle_setting", ("il", 1)),
+    ("m", "IL mode (hybrid, kernel, naive4, full)", (("m", False),), "cycle_setting", ("il", 1)),
     ("k / K", "kernel size +2 / -2", (("k", False),), "step_kernel", (1,)),
     ("", "", (("K", True),), "step_kernel", (-1,)),
     ("l", "IL resolution scale", (("l", False),), "cycle_setting", ("il_scale", 1)),
