@@ -123,3 +123,24 @@ def test_view_reads_its_options_as_render_does(capsys, monkeypatch, options, mes
     monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
     code, out, err = run(capsys, "view", "cornell", *options)
     assert code == 1 and message in err and "no display" not in err, err
+
+
+def test_bench_takes_a_scene_its_emitters_light(tmp_path, capsys, monkeypatch):
+    """`bench cornell_lamp` was refused, "needs a camera and a light", though the lamp scene has
+    a camera and its emitters light it (render, animate and compare-shadows take it); a scene
+    without a camera is still refused, naming --camera's form."""
+    from wgpu_il.bench import run as bench_run
+    from wgpu_il.errors import WgpuIlError
+
+    measured = []
+
+    def fake_measure(scene, spec, kw, *args, **kwargs):
+        measured.append(scene.name)
+        raise WgpuIlError("not measured here")
+
+    monkeypatch.setattr(bench_run, "measure", fake_measure)
+    code, out, err = run(capsys, "bench", "cornell_lamp", "--sizes", "16x16", "--rsm-size", "16",
+                         "--kernel", "3", "--frames", "1", "--warmup", "0", "--pipelined", "0",
+                         "--out", str(tmp_path / "b.json"))
+    assert measured == ["cornell_lamp"], err
+    assert code == 1 and "1 of 1 configurations failed" in err and "needs a camera" not in err

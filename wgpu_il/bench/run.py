@@ -103,7 +103,7 @@ import dataclasses
 import datetime
 import sys
 
-from ..errors import SettingsError, WgpuIlError
+from ..errors import WgpuIlError
 from .measure import pipelined_frames, renderer_for, summarize, timed_frames
 from .memory import MEMORY_METHOD, renderer_gpu_memory, wgpu_resource_mem
 from .options import DEFAULT_DEPTH, DEFAULT_PIPELINED, BenchOptions, resolve_scene_spec
@@ -226,7 +226,7 @@ def run_bench(options: BenchOptions, out=None, command=None, log=print) -> dict:
     """Run every configuration of `options`; returns the results document (and writes it to
     `out` after every configuration when given). Failed configurations carry "error"."""
     from ..device import get_gpu
-    from ..scenes.load import load_scene
+    from ..scenes.load import load_scene, require_camera_and_light
 
     configs = options.configurations()
     gpu = get_gpu()
@@ -236,8 +236,9 @@ def run_bench(options: BenchOptions, out=None, command=None, log=print) -> dict:
     scenes = {}
     for spec in dict.fromkeys(s for s, _ in configs):
         scenes[spec] = load_scene(resolve_scene_spec(spec))
-        if scenes[spec].camera is None or scenes[spec].light is None:
-            raise SettingsError(f"bench: scene {spec!r} needs a camera and a light")
+        # a camera and a light, or emitters that light it (as `render` asks): "needs a camera
+        # and a light" refused the Cornell lamp, which has a camera and is lit by its lamp
+        require_camera_and_light(scenes[spec])
     doc = {
         "schema": SCHEMA,
         "created": datetime.datetime.now(datetime.UTC).isoformat(timespec="seconds"),
