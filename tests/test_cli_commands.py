@@ -144,3 +144,30 @@ def test_bench_takes_a_scene_its_emitters_light(tmp_path, capsys, monkeypatch):
                          "--out", str(tmp_path / "b.json"))
     assert measured == ["cornell_lamp"], err
     assert code == 1 and "1 of 1 configurations failed" in err and "needs a camera" not in err
+
+
+def test_a_frame_pattern_may_number_folders(tmp_path):
+    """`-o shots/%02d/beauty.png`: only frame 0's folder was made, so frame 1 failed ("folder
+    shots/01 does not exist") after two frames had been rendered. Every frame's folder is made
+    as needed, and an abort still removes the folders it made."""
+    import numpy as np
+
+    from wgpu_il.writers import FrameSequence
+
+    class Frame:
+        image = np.full((4, 6, 3), 200, np.uint8)
+        color = np.ones((4, 6, 3), np.float32)
+
+    frames = FrameSequence(str(tmp_path / "shots" / "%02d" / "beauty.png"), linear=False)
+    frames.open((6, 4))
+    for _ in range(3):
+        frames.write(Frame())
+    assert frames.close() == f"3 frames {tmp_path}/shots/%02d/beauty.png"
+    assert sorted(str(p.relative_to(tmp_path)) for p in tmp_path.rglob("*.png")) == [
+        "shots/00/beauty.png", "shots/01/beauty.png", "shots/02/beauty.png"]
+    aborted = FrameSequence(str(tmp_path / "other" / "%02d" / "x.png"), linear=False)
+    aborted.open((6, 4))
+    aborted.write(Frame())
+    aborted.write(Frame())
+    aborted.abort()
+    assert not (tmp_path / "other").exists()

@@ -98,9 +98,17 @@ class FrameSequence:
         self.staged: list[tuple[Path, Path]] = []  # (hidden staged file, final name)
 
     def open(self, size):
-        folder = Path(self.pattern % 0).parent
+        self.created = []  # folders we make, outermost first: removed if left empty
+        self._make_folder(Path(self.pattern % 0).parent)
+
+    def _make_folder(self, folder: Path):
+        """The frame's folder, made if missing: a pattern may number folders too
+        (frames/%04d/beauty.png), and frame 1's folder was then missing after frame 0's had
+        been rendered and written."""
+        if folder.is_dir():
+            return
         missing = [p for p in (folder, *folder.parents) if not p.exists()]
-        self.created = missing[::-1]  # folders we make, outermost first: removed if left empty
+        self.created += missing[::-1]
         try:
             folder.mkdir(parents=True, exist_ok=True)
         except OSError as e:
@@ -110,6 +118,7 @@ class FrameSequence:
     def write(self, frame):
         _check_frame(frame)
         final = Path(self.pattern % self.count)
+        self._make_folder(final.parent)
         staged = io.make_temporary(final)
         try:
             io.save(staged, frame.color if self.linear else frame.image, shown_as=final)
