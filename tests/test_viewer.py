@@ -769,3 +769,21 @@ def test_the_il_mode_key_cycles_what_its_help_says(make_viewer, renderer):
         key(viewer, "m")
         seen.add(renderer.settings.il)
     assert seen == named, (seen, what)
+
+
+def test_orbiting_over_the_top_keeps_turning_with_the_drag(make_viewer):
+    """Orbit the Cornell box's camera up to the ±89° pitch limit and drag sideways: the camera
+    came from Camera.look_at with +Y up, which within 2.6° of vertical swaps in another up, so
+    the view snapped to one heading there and stopped turning (its right stayed (1, 0.017, 0)
+    whatever the drag). Now the camera's axes are the controller's at every pitch."""
+    viewer, _ = make_viewer()
+    drag(viewer, (20, 10), (20, 1000))  # far past the limit
+    cam = viewer.camera_ctl
+    assert abs(math.degrees(cam.pitch)) == pytest.approx(89.0)
+    for dx in (0, 60, 60, 200):
+        drag(viewer, (10, 10), (10 + dx, 10))
+        m = cam.camera().world_from_camera
+        np.testing.assert_allclose(m[:3, 0], cam.right, atol=1e-9)
+        np.testing.assert_allclose(-m[:3, 2], cam.forward, atol=1e-9)
+        np.testing.assert_allclose(m[:3, 3], cam.eye, atol=1e-9)
+        np.testing.assert_allclose(m[:3, :3].T @ m[:3, :3], np.eye(3), atol=1e-9)

@@ -175,8 +175,13 @@ class OrbitCamera:
         if self.at_home:
             return self.home
         h = self.home
-        return Camera.look_at(self.eye, self.target, up=(0, 1, 0), yfov_degrees=math.degrees(h.yfov),
-                              aspect=h.aspect, znear=h.znear, zfar=h.zfar)
+        # the frame from yaw and pitch themselves, not Camera.look_at with +Y up: within 2.6°
+        # of vertical look_at swaps in another up, so at the ±89° pitch limit the view
+        # snapped to one heading and stopped turning with the drag
+        right, forward = self.right, self.forward
+        m = np.eye(4)
+        m[:3, 0], m[:3, 1], m[:3, 2], m[:3, 3] = right, np.cross(right, forward), -forward, self.eye
+        return Camera(m, h.yfov, aspect=h.aspect, znear=h.znear, zfar=h.zfar)
 
     def metres_per_pixel(self, viewport_height: float, depth: float | None = None) -> float:
         """World size of one (logical) pixel at `depth` (default: the target's) in front of the eye."""
