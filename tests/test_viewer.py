@@ -787,3 +787,27 @@ def test_orbiting_over_the_top_keeps_turning_with_the_drag(make_viewer):
         np.testing.assert_allclose(-m[:3, 2], cam.forward, atol=1e-9)
         np.testing.assert_allclose(m[:3, 3], cam.eye, atol=1e-9)
         np.testing.assert_allclose(m[:3, :3].T @ m[:3, :3], np.eye(3), atol=1e-9)
+
+
+@pytest.mark.parametrize("up", [(0, 0, -1), (1, 0, 0)])
+def test_a_plan_view_camera_pans_the_way_it_looks(up):
+    """A home camera looking straight down (a plan view): the controller took its yaw from
+    atan2 of two zeros, so its right pointed against the camera's (a pan moved the scene the
+    wrong way) and the first move turned the view by up to 180°; its pitch, −90°, was beyond
+    the orbit's ±89°. Now the controller's right is the camera's, and a small pan keeps the
+    view's axes within the 1° the pitch limit leaves."""
+    from wgpu_il.scene import Camera
+    from wgpu_il.scenes.builtins import builtin_scene
+    from wgpu_il.viewer.controls import PITCH_LIMIT, OrbitCamera
+
+    home = Camera.look_at((0.0, 3.0, 0.0), (0.0, 0.0, 0.0), up=up)
+    controller = OrbitCamera(home, builtin_scene("cornell").bounds())
+    np.testing.assert_allclose(controller.right, home.world_from_camera[:3, 0], atol=1e-9)
+    assert abs(controller.pitch) <= PITCH_LIMIT
+    controller.pan(10, 0, 100)
+    moved = controller.camera().world_from_camera
+    for axis in range(3):  # right, up, back: at most 1° (plus rounding) off the home camera's
+        cosine = float(np.dot(moved[:3, axis], home.world_from_camera[:3, axis]))
+        assert cosine > math.cos(math.radians(1.01)), (axis, moved[:3, :3])
+    shift = moved[:3, 3] - home.world_from_camera[:3, 3]
+    assert float(np.dot(shift, home.world_from_camera[:3, 0])) < 0  # the eye moves left

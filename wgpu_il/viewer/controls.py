@@ -146,8 +146,16 @@ class OrbitCamera:
         along = float(np.dot(self.centre - eye, forward))
         self.distance = along if along > 0.05 * self.extent else 0.5 * self.extent
         self.target = eye + forward * self.distance
-        self.pitch = math.asin(float(np.clip(forward[1], -1, 1)))
-        self.yaw = math.atan2(-forward[0], -forward[2])
+        # within the orbit's pitch range: a camera looking straight down (a plan view) had
+        # pitch −90°, past the ±89° every move clamps it to
+        self.pitch = float(np.clip(math.asin(float(np.clip(forward[1], -1, 1))),
+                                   -PITCH_LIMIT, PITCH_LIMIT))
+        if math.hypot(forward[0], forward[2]) > 1e-3:
+            self.yaw = math.atan2(-forward[0], -forward[2])
+        else:  # looking straight up or down: the yaw is the camera's right (cos yaw, 0, −sin yaw),
+            # not atan2 of two zeros, which turned the first pan the wrong way and the view by 90°
+            right = np.asarray(self.home.world_from_camera, np.float64)[:3, 0]
+            self.yaw = math.atan2(-right[2], right[0])
         self.at_home = True
 
     # -- derived frame ---------------------------------------------------------------------
