@@ -171,3 +171,12 @@ def test_a_frame_pattern_may_number_folders(tmp_path):
     aborted.write(Frame())
     aborted.abort()
     assert not (tmp_path / "other").exists()
+
+
+def test_bench_report_with_out_is_refused(tmp_path, capsys):
+    """`bench --report a.json --out b.json` wrote the report and never b.json, saying nothing
+    about the --out it ignored."""
+    code, out, err = run(capsys, "bench", "--report", str(tmp_path / "a.json"),
+                         "--out", str(tmp_path / "b.json"))
+    assert code == 1 and "leave out --out" in err and "--report-dir" in err, err
+    assert list(tmp_path.iterdir()) == []

@@ -48,6 +48,10 @@ def run(args):
         if args.scenes:
             raise SettingsError("bench --report turns result files into a report; give either "
                                 "SCENE... (to run) or --report RESULTS.json... (not both)")
+        if args.out:  # else silently not written: a report run writes no results file
+            raise SettingsError(f"bench --report writes REPORT.md and plots, not a results file: "
+                                f"leave out --out {args.out} (--report-dir DIR says where the "
+                                "report goes)")
         make_report(args.report, args.report_dir)
         return
     options = options_from_args(args)
