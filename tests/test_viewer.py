@@ -811,3 +811,26 @@ def test_a_plan_view_camera_pans_the_way_it_looks(up):
         assert cosine > math.cos(math.radians(1.01)), (axis, moved[:3, :3])
     shift = moved[:3, 3] - home.world_from_camera[:3, 3]
     assert float(np.dot(shift, home.world_from_camera[:3, 0])) < 0  # the eye moves left
+
+
+def test_the_structure_debug_view_with_frames_in_flight(make_viewer, renderer):
+    """With two frames in flight (the window's), the view key reaches the indirect-shadow
+    structure's own debug buffer (grid.occupancy), which is read from the structure after its
+    frame: the frame loop raised SceneError ("use render(), not the pipelined frames()") at
+    every draw. That view now renders one frame at a time, and shows what render() reads."""
+    viewer, canvas = make_viewer(frames_in_flight=2)
+    renderer.configure(shadows="grid", il="kernel")
+    shot(canvas)
+    shot(canvas)  # frames in flight before the switch
+    assert "grid.occupancy" in viewer.available_views()
+    viewer.set_view("grid.occupancy")
+    shot(canvas)
+    assert viewer.last_view == "grid.occupancy"
+    expected = renderer.render(viewer.scene, camera=viewer.camera_ctl.camera(),
+                               buffers=["grid.occupancy"]).buffers["grid.occupancy"]
+    np.testing.assert_array_equal(viewer.last_frame.buffers["grid.occupancy"], expected)
+    assert expected.any()
+    viewer.set_view("final")  # and back to frames in flight
+    shot(canvas)
+    shot(canvas)
+    assert viewer.last_view == "final" and viewer.last_image.std() > 5

@@ -526,7 +526,13 @@ class Viewer(LightActions):
         camera = self.camera_ctl.camera()
         lights, indices = self.lights.frame_lights()  # the lights that are on
         self._aim_capture(lights, indices, parsed)
-        if self.frames_in_flight <= 1:
+        # the structure's own debug view (grid.occupancy, ...) is read from the structure after
+        # its frame, which frames in flight cannot do (FrameLoop raised SceneError at every
+        # draw, a traceback in the window): that view renders one frame at a time
+        debug = getattr(self.renderer.structure, "debug_buffer", None)
+        if self.frames_in_flight <= 1 or (debug is not None and view == debug):
+            if self._loop is not None and (self._loop.pending or self._loop.ready):
+                self._loop.drain()  # older than this frame: not shown
             return self.renderer.render(self.scene, camera=camera, lights=lights, buffers=buffers,
                                         read_image=not direct)
         from ..frameloop import FrameLoop, FrameRequest
