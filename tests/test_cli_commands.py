@@ -114,11 +114,15 @@ def test_lights_count_beyond_the_scenes_lights(tmp_path, capsys, scene, options,
     (["--light", ""], "is not of the form spot:"),
     (["--camera", ""], "is not of the form EX,EY,EZ"),
     (["--screenshot"], "give --frames"),
+    (["--width", "0"], "image size must be at least 1×1"),
+    (["--kernel", "4"], "kernel size K must be odd"),
+    (["--exposure", "nan"], "--exposure must be a finite number"),
 ])
 def test_view_reads_its_options_as_render_does(capsys, monkeypatch, options, message):
     """`wgpu-il view --light ''` (or --camera '') left the empty spec out, where `render` says
-    it is malformed; --screenshot without --frames was ignored: no screenshot, nothing said.
-    (Checked before the window opens: no display is needed.)"""
+    it is malformed; --screenshot without --frames was ignored: no screenshot, nothing said;
+    a bad setting (--width 0, --kernel 4) was found only once the window had opened. (All
+    checked before the window opens: no display is needed.)"""
     monkeypatch.delenv("DISPLAY", raising=False)
     monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
     code, out, err = run(capsys, "view", "cornell", *options)

@@ -45,6 +45,12 @@ def run(args):
     from ..scenes.load import choose_lights, load_scene, parse_camera_spec, parse_light_spec
     from ..viewer.window import run_window
 
+    from ..numeric import check_render_options
+    from ..settings import RenderSettings
+
+    # every setting before the window opens (else a window flashed up, then the error)
+    check_render_options(args)
+    RenderSettings(width=args.width, height=args.height, **settings_from_args(args))
     if args.frames is not None and args.frames < 1:
         raise WgpuIlError(f"--frames must be at least 1, got {args.frames}")
     if args.max_fps is not None and not args.max_fps >= 1:
