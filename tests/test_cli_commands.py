@@ -184,3 +184,18 @@ def test_bench_report_with_out_is_refused(tmp_path, capsys):
                          "--out", str(tmp_path / "b.json"))
     assert code == 1 and "leave out --out" in err and "--report-dir" in err, err
     assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize("command", ["render", "view", "animate", "export-scene", "reference",
+                                     "compare-reference"])
+def test_scene_help_names_every_built_in_scene(capsys, command):
+    """The SCENE help of render, export-scene and reference said "a built-in scene: cornell,
+    occluder", two of the five (cornell4, cornell_lamp and atrium were missing)."""
+    from wgpu_il.scenes.builtins import BUILTIN_SCENES
+
+    with pytest.raises(SystemExit):
+        main([command, "--help"])
+    text = " ".join(capsys.readouterr().out.split())
+    for name in BUILTIN_SCENES:
+        assert name in text, (command, name)
+    assert "atrium:N" in text

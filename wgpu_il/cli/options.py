@@ -14,6 +14,15 @@ from ..scenes.specs import light_spec_forms
 SIZE_SETTINGS = ("width", "height")
 
 
+def builtin_scene_names() -> str:
+    """The built-in scenes for a SCENE argument's help: "atrium (atrium:N: detail N), cornell,
+    ..." (the help once listed two of five)."""
+    from ..scenes.builtins import BUILTIN_SCENES, PARAMETRIC_SCENES
+
+    return ", ".join(f"{n} ({n}:N: detail N)" if n in PARAMETRIC_SCENES else n
+                     for n in sorted(BUILTIN_SCENES))
+
+
 def _value_type(f: dataclasses.Field):
     """The text → value conversion of field `f`: its `parse`, or int/float/str from its
     default or (for optional fields) its annotation."""

@@ -21,7 +21,7 @@ from pathlib import Path
 from ..errors import SettingsError
 from ..fidelity.reference import DEFAULT_SEED, DEFAULT_SIZE, DEFAULT_SPP
 from .common import load_scene_from_args
-from .options import add_render_options, settings_from_args
+from .options import add_render_options, builtin_scene_names, settings_from_args
 
 
 def _size(text: str) -> tuple[int, int]:
@@ -106,7 +106,8 @@ def add_parser(sub):
     """Add `reference` and `compare-reference` to the CLI's subparsers."""
     p = sub.add_parser("reference", help="path-trace the direct and one-bounce indirect ground "
                        "truth of a scene with Mitsuba 3 (needs the [reference] extra)")
-    p.add_argument("scene", help="a .gltf/.glb/.obj file or a built-in scene: cornell, occluder")
+    p.add_argument("scene", help=f"a .gltf/.glb/.obj file or a built-in scene: "
+                                 f"{builtin_scene_names()}")
     p.add_argument("-o", "--output", default=".", metavar="DIR",
                    help="folder for NAME.npz and NAME.json (default: the current folder)")
     p.add_argument("--spp", type=int, default=DEFAULT_SPP,
@@ -129,7 +130,7 @@ def add_parser(sub):
 
     p = sub.add_parser("compare-reference", help="measure a render against a scene's "
                        "path-traced reference: rel. RMSE and indirect energy share per region")
-    p.add_argument("scene", help="a scene file or a built-in scene: cornell, occluder")
+    p.add_argument("scene", help=f"a scene file or a built-in scene: {builtin_scene_names()}")
     p.add_argument("--reference", metavar="PATH.npz",
                    help="the reference (default: the committed one of a built-in scene)")
     p.add_argument("--json", action="store_true", help="print the figures as JSON")

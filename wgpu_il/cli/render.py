@@ -10,13 +10,14 @@ from ..limits import check_render_memory, check_scene_for_gpu
 from ..messages import check_gpu_errors, report
 from ..numeric import check_image, check_render_options
 from .common import load_scene_from_args
-from .options import add_render_options, settings_from_args
+from .options import add_render_options, builtin_scene_names, settings_from_args
 
 
 def add_parser(subparsers):
     p = subparsers.add_parser("render", help="render a scene to an image or buffer file")
     p.add_argument("scene", nargs="?", default="cornell",
-                   help="a .gltf/.glb/.obj file or a built-in scene: cornell, occluder (default %(default)s)")
+                   help=f"a .gltf/.glb/.obj file or a built-in scene: {builtin_scene_names()} "
+                        "(default %(default)s)")
     p.add_argument("-o", "--output", help="output file; .png (sRGB), .exr or .npy (linear float32). "
                    "Default: SCENE.png")
     p.add_argument("--buffer", metavar="NAME",

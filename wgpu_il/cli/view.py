@@ -7,7 +7,7 @@ from pathlib import Path
 
 from ..errors import WgpuIlError
 from .common import light_specs, run_alone
-from .options import add_render_options, settings_from_args
+from .options import add_render_options, builtin_scene_names, settings_from_args
 
 
 def add_parser(subparsers) -> argparse.ArgumentParser:
@@ -21,7 +21,8 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
                     "run it under Xvfb).", epilog="keys and mouse:\n" + keys,
         formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("scene", nargs="?", default="cornell",
-                   help="a .gltf/.glb/.obj file or a built-in scene (default %(default)s)")
+                   help=f"a .gltf/.glb/.obj file or a built-in scene: {builtin_scene_names()} "
+                        "(default %(default)s)")
     add_render_options(p)  # --width/--height are the window's size here
     p.add_argument("--scale", type=float, default=None,
                    help="render resolution as a fraction of the window "
@@ -42,11 +43,10 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
 
 
 def run(args):
-    from ..scenes.load import choose_lights, load_scene, parse_camera_spec, parse_light_spec
-    from ..viewer.window import run_window
-
     from ..numeric import check_render_options
+    from ..scenes.load import choose_lights, load_scene, parse_camera_spec, parse_light_spec
     from ..settings import RenderSettings
+    from ..viewer.window import run_window
 
     # every setting before the window opens (else a window flashed up, then the error)
     check_render_options(args)
