@@ -38,13 +38,15 @@ def test_animate_light_sweep_needs_a_first_light_with_a_direction(tmp_path, caps
     (["--warmup", "-1"], "--warmup must be at least 0, got -1"),
     (["--markdown", "{tmp}"], "is a directory"),
     (["--markdown", "{tmp}/c.json"], "is the results file"),
+    (["--structures", ","], "--structures: none given"),
 ])
 def test_compare_shadows_refuses_bad_counts_and_outputs_before_measuring(tmp_path, capsys,
                                                                          options, message):
     """--frames 0 was an internal error (AttributeError: 'NoneType' object has no attribute
     'stats') after the first scene was set up; --repeat 0 wrote tables with empty wall-clock
     columns; --warmup -1 ran as 0; --markdown naming a directory failed only after every scene
-    was measured, and --markdown naming the --out file overwrote the results with the table."""
+    was measured, and --markdown naming the --out file overwrote the results with the table;
+    --structures naming none (",") measured the baseline and wrote an empty table."""
     options = [o.replace("{tmp}", str(tmp_path)) for o in options]
     code, out, err = run(capsys, "compare-shadows", "cornell", "--size", "16x16", "--structures",
                          "grid", "--rsm-size", "16", "--kernel", "3", "--frames", "1",

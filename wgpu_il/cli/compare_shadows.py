@@ -64,6 +64,8 @@ def run(args):
     unknown = [s for s in structures if s not in known]
     if unknown:
         raise SettingsError(f"--structures: unknown {unknown}; this build has {known}")
+    if not structures:  # else an empty table after the baseline's frames
+        raise SettingsError(f"--structures: none given; name one or more of {known}")
     settings = {"kernel": args.kernel, "rsm_size": args.rsm_size, "il": args.il}
     settings.update(parse_assignment(item, "--set") for item in args.set)
     scene_settings = {k: dict(v) for k, v in SCENE_SETTINGS.items()}
