@@ -834,3 +834,26 @@ def test_the_structure_debug_view_with_frames_in_flight(make_viewer, renderer):
     shot(canvas)
     shot(canvas)
     assert viewer.last_view == "final" and viewer.last_image.std() > 5
+
+
+def test_keys_typed_into_the_imgui_panel_are_not_the_viewers(make_viewer, renderer):
+    """While a panel field has the keyboard (a value being typed), wgpu's ImguiRenderer stops
+    the events of letters, digits and named keys only: "-", ".", ",", "=", "[" and "]" still
+    reached the viewer, so typing "-0.5" into a field also lowered the exposure and "1.5"
+    raised the light's intensity."""
+    pytest.importorskip("imgui_bundle", reason="the imgui HUD needs imgui-bundle")
+    viewer, canvas = make_viewer(size=(240, 180), hud="imgui")
+    shot(canvas)
+    io = viewer._imgui.backend.io
+    light = viewer.light_ctl
+    intensity, exposure, cone = light.intensity, renderer.settings.exposure, light.outer
+    io.want_capture_keyboard = True  # what imgui sets while a field is being edited
+    for name in ("-", ".", "[", "q"):  # each one way: exposure, intensity, cone, quit
+        canvas.submit_event({"event_type": "key_down", "key": name, "modifiers": ()})
+        canvas.submit_event({"event_type": "key_up", "key": name, "modifiers": ()})
+    canvas._process_events()
+    assert renderer.settings.exposure == exposure and light.intensity == intensity
+    assert light.outer == cone and not canvas.get_closed()
+    io.want_capture_keyboard = False
+    key(viewer, "-")
+    assert renderer.settings.exposure == exposure - 0.5

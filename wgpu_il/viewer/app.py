@@ -221,6 +221,8 @@ class Viewer(LightActions):
         if kind == "wheel":
             return self._wheel(event, mods)
         if kind == "key_down":
+            if self._imgui_has_keyboard():
+                return False
             return self._key_down(event.get("key", ""), mods)
         if kind == "key_up":
             key = event.get("key", "")
@@ -230,6 +232,17 @@ class Viewer(LightActions):
             self.logical_size = (float(event.get("width", 1)), float(event.get("height", 1)))
             return True
         return False
+
+    def _imgui_has_keyboard(self) -> bool:
+        """A panel field has the keyboard (a value being typed): its keys are not the viewer's.
+        wgpu's ImguiRenderer stops only the letter, digit and named keys' events, so typing
+        "-0.5" or "1.5" into a field also stepped the exposure and the light's intensity."""
+        if self._imgui is None:
+            return False
+        try:
+            return bool(self._imgui.backend.io.want_capture_keyboard)
+        except AttributeError:
+            return False
 
     def _pointer_down(self, event, mods) -> bool:
         button = event.get("button", 1)
