@@ -201,3 +201,19 @@ def test_scene_help_names_every_built_in_scene(capsys, command):
     for name in BUILTIN_SCENES:
         assert name in text, (command, name)
     assert "atrium:N" in text
+
+
+def test_reference_takes_every_light_option():
+    """`reference --light A --light B` traced B alone: its --light was a plain option, so the
+    second replaced the first without a word, where render and compare-reference render both."""
+    from wgpu_il.cli.common import load_scene_from_args
+    from wgpu_il.cli.parser import build_parser
+
+    lights = ["--light", "point:0,1,0:1", "--light", "spot:0,1.9,0:0,0,0:10"]
+    for command in ("reference", "compare-reference", "render"):
+        args = build_parser().parse_args([command, "cornell", *lights])
+        scene = load_scene_from_args(args)
+        assert [type(light).__name__ for light in scene.lights] == ["PointLight", "SpotLight"], command
+        args = build_parser().parse_args([command, "cornell", *lights, "--lights", "first"])
+        with pytest.warns(UserWarning, match="rendering 1 of"):
+            assert len(load_scene_from_args(args).lights) == 1

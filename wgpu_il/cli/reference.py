@@ -21,7 +21,7 @@ from pathlib import Path
 from ..errors import SettingsError
 from ..fidelity.reference import DEFAULT_SEED, DEFAULT_SIZE, DEFAULT_SPP
 from .common import load_scene_from_args
-from .options import add_render_options, builtin_scene_names, settings_from_args
+from .options import add_light_options, add_render_options, builtin_scene_names, settings_from_args
 
 
 def _size(text: str) -> tuple[int, int]:
@@ -119,10 +119,9 @@ def add_parser(sub):
     p.add_argument("--variant", help="Mitsuba variant (default: llvm_ad_rgb, else cuda_ad_rgb)")
     p.add_argument("--camera", metavar="EX,EY,EZ:TX,TY,TZ[:YFOV_DEG]",
                    help="camera at E looking at T (overrides the scene's)")
-    p.add_argument("--light", metavar="SPEC", help="light spec as for `render` (overrides the scene's)")
-    p.add_argument("--lights", metavar="all|first|N", default=None,
-                   help="which of the scene's lights to trace: all (the default), first, or the "
-                        "first N")
+    # --light repeatable and --lights as for `render` (a second --light replaced the first,
+    # silently: a one-light reference of a two-light command line)
+    add_light_options(p)
     p.add_argument("--direct-only", action="store_true",
                    help="trace only the direct light (exact with one sample per light)")
     p.add_argument("-q", "--quiet", action="store_true", help="no progress on stderr")
