@@ -220,3 +220,42 @@ def test_the_light_keys_move_the_selected_light_only(scene):
     assert lights.selected == 0 and lights.current.light() is spot
     lights.reset()
     assert lights.frame_lights()[0] == [spot, point, sun]
+
+
+class _FakeImgui:
+    """Stands in for imgui_bundle.imgui in the panel's code: every widget unchanged, except
+    the combo named `pick` (label, index), which returns that index as the user's choice."""
+
+    def __init__(self, pick):
+        self.pick = pick
+
+    def __getattr__(self, name):
+        def widget(*args, **kwargs):
+            if name == "combo" and args and args[0] == self.pick[0]:
+                return True, self.pick[1]
+            if name in ("combo", "checkbox", "slider_float", "slider_angle", "slider_int",
+                        "input_int", "drag_float"):
+                return False, args[1]
+            if name in ("button", "collapsing_header"):
+                return False
+            return None
+
+        class Flags:  # imgui.TreeNodeFlags_.default_open and the like
+            def __getattr__(self, _):
+                return 0
+
+        return Flags() if name.endswith("_") else widget
+
+
+def test_the_panels_light_view_list_selects_the_light_it_shows(make_viewer):
+    """Picking "light2/rsm.flux" in the imgui panel's light-view list showed light 2's RSM
+    while the light keys and drags went on moving light 0: the b key selects the light whose
+    view it shows, the panel did not."""
+    from wgpu_il.viewer.hud import _panel_body
+
+    viewer = make_viewer()
+    views = viewer.available_light_views()
+    target = views.index("light2/rsm.flux")
+    assert viewer.lights.selected == 0
+    _panel_body(viewer, _FakeImgui(("light view", target)))
+    assert viewer.view == "light2/rsm.flux" and viewer.lights.selected == 2

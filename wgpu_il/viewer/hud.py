@@ -132,7 +132,7 @@ def _panel_body(viewer, imgui):
     current = light_views.index(viewer.view) if viewer.view in light_views else 0
     changed, i = imgui.combo("light view", current, light_views)
     if changed:
-        viewer.set_view(light_views[i])
+        viewer.show_light_view(light_views[i])
     light = viewer.light_ctl
     changed, v = imgui.slider_float("intensity", light.intensity, light.home.intensity / 64,
                                     light.home.intensity * 64, "%.3g",

@@ -287,9 +287,15 @@ class LightActions:
         i = views.index(self.view) if self.view in views else 0
         if self.view not in views and step < 0:
             i = 0
-        self.set_view(views[(i + step) % len(views)])
+        self.show_light_view(views[(i + step) % len(views)])
+
+    def show_light_view(self, name: str):
+        """Show `name` ("final" or a light's debug view, light_view_name); the light it shows
+        becomes the selected one, as with the b key (the panel's "light view" list left the
+        light controls on another light than the one shown)."""
+        self.set_view(name)
         parsed = parse_light_view(self.view)
-        if parsed is not None:
+        if parsed is not None and parsed[0] < len(self.lights):
             self.lights.select(parsed[0])
 
     def _aim_capture(self, lights, indices, parsed):
