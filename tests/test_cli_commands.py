@@ -39,6 +39,7 @@ def test_animate_light_sweep_needs_a_first_light_with_a_direction(tmp_path, caps
     (["--markdown", "{tmp}"], "is a directory"),
     (["--markdown", "{tmp}/c.json"], "is the results file"),
     (["--structures", ","], "--structures: none given"),
+    (["--scene-set", "occluder:rsm_size=32"], "'occluder' is not one of the scenes compared"),
 ])
 def test_compare_shadows_refuses_bad_counts_and_outputs_before_measuring(tmp_path, capsys,
                                                                          options, message):
@@ -46,7 +47,8 @@ def test_compare_shadows_refuses_bad_counts_and_outputs_before_measuring(tmp_pat
     'stats') after the first scene was set up; --repeat 0 wrote tables with empty wall-clock
     columns; --warmup -1 ran as 0; --markdown naming a directory failed only after every scene
     was measured, and --markdown naming the --out file overwrote the results with the table;
-    --structures naming none (",") measured the baseline and wrote an empty table."""
+    --structures naming none (",") measured the baseline and wrote an empty table; a
+    --scene-set for a scene not compared was dropped without a word."""
     options = [o.replace("{tmp}", str(tmp_path)) for o in options]
     code, out, err = run(capsys, "compare-shadows", "cornell", "--size", "16x16", "--structures",
                          "grid", "--rsm-size", "16", "--kernel", "3", "--frames", "1",

@@ -69,9 +69,12 @@ def run(args):
     settings = {"kernel": args.kernel, "rsm_size": args.rsm_size, "il": args.il}
     settings.update(parse_assignment(item, "--set") for item in args.set)
     scene_settings = {k: dict(v) for k, v in SCENE_SETTINGS.items()}
-    for spec, values in _parse_scene_set(args.scene_set).items():
-        scene_settings.setdefault(spec, {}).update(values)
     scenes = list(args.scenes) or list(SCENES)
+    for spec, values in _parse_scene_set(args.scene_set).items():
+        if spec not in scenes:  # else dropped without a word (a typo, or atrium for atrium:5)
+            raise SettingsError(f"--scene-set {spec}:...: {spec!r} is not one of the scenes "
+                                f"compared ({' '.join(scenes)}); name one of them")
+        scene_settings.setdefault(spec, {}).update(values)
     out = Path(args.out)
     if out.suffix.lower() != ".json":
         raise SettingsError(f"--out {out}: the results file must end in .json")
