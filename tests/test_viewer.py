@@ -661,3 +661,199 @@ def test_settings_panel_shows_a_default_of_none_as_the_default():
     assert panel(RenderSettings(emissive_shadow_scale=1.0)) == ("1", {})
     assert panel(RenderSettings(emissive_shadow_scale=1.0), pick=shown)[1] == {
         "emissive_shadow_scale": None}
+
+
+# ----------------------------------------------------------------------------- review: state bugs
+
+
+def test_screenshots_of_a_scene_named_like_its_file_keep_their_names(make_viewer, tmp_path):
+    """A scene loaded from a file is named after it ("cornell.glb"): its screenshot stem
+    "cornell.glb-final-000" went through Path.with_suffix, which took ".glb-final-000" for a
+    suffix, so the first screenshot was written as cornell.png / cornell.exr and the second
+    never finished (every numbered stem mapped onto that same existing cornell.png)."""
+    from wgpu_il.scenes.builtins import builtin_scene
+
+    scene = builtin_scene("cornell")
+    scene.name = "cornell.glb"
+    viewer, canvas = make_viewer(scene)
+    shot(canvas)
+    key(viewer, "p")
+    first = sorted(p.name for p in tmp_path.iterdir())
+    assert first == ["cornell.glb-final-000.exr", "cornell.glb-final-000.png"], first
+    key(viewer, "p")  # never overwrites, and ends
+    assert (tmp_path / "cornell.glb-final-001.png").is_file()
+    assert (tmp_path / "cornell.glb-final-001.exr").is_file()
+
+
+class FakeClock:
+    def __init__(self, start=100.0):
+        self.now = start
+
+    def perf_counter(self):
+        return self.now
+
+
+def test_hud_frame_rate_of_frames_slower_than_a_second(make_viewer, monkeypatch):
+    """The HUD's FPS counts the frames presented over the last second: with frames 2 s apart
+    (a large scene on lavapipe) only the newest one was left in that window, and the HUD said
+    0.0 FPS for a viewer presenting 0.5 frames a second."""
+    import wgpu_il.viewer.app as app
+
+    viewer, canvas = make_viewer()
+    clock = FakeClock()
+    monkeypatch.setattr(app, "time", clock)
+    for _ in range(3):
+        viewer.draw()
+        clock.now += 2.0
+    assert viewer.real_fps() == pytest.approx(0.5)
+    assert viewer.hud_lines()[0].lstrip().startswith("0.5 FPS"), viewer.hud_lines()[0]
+    for _ in range(9):  # then 10 frames a second: the last second's frames only
+        viewer.draw()
+        clock.now += 0.1
+    assert viewer.real_fps() == pytest.approx(10.0)
+
+
+def test_a_failed_screenshot_is_the_status_line_not_an_exception(make_viewer, tmp_path, capsys):
+    """The screenshot key into a folder that is not there raised WgpuIlError out of the key
+    handler (and out of draw() for a screenshot taken at the next frame): in the window,
+    rendercanvas logged it as a traceback. Now the HUD's status line says why; `wgpu-il view
+    --screenshot-dir` names a missing folder before the window opens."""
+    from wgpu_il.cli import main
+
+    missing = tmp_path / "missing"
+    viewer, canvas = make_viewer()
+    viewer.screenshot_dir = missing
+    key(viewer, "p")  # nothing drawn yet: taken after the next frame, in draw()
+    shot(canvas)
+    assert "screenshot failed" in viewer.status and "does not exist" in viewer.status
+    viewer.status = ""
+    key(viewer, "p")
+    assert "screenshot failed" in viewer.status and viewer.screenshots == []
+    assert not missing.exists()
+    capsys.readouterr()
+    assert main(["view", "--screenshot-dir", str(missing), "--frames", "1"]) == 1
+    err = capsys.readouterr().err
+    assert "--screenshot-dir" in err and "no such folder" in err and len(err.splitlines()) == 1
+
+
+def test_a_scene_its_emitters_light_looks_as_render_shows_it(make_viewer, renderer):
+    """The Cornell lamp has no punctual light: `as_scene` gave the viewer a spot light so that
+    it always has one to control, and that spot lit the box too, so the viewer's picture was
+    not the scene's (a pixel 99 of 255 brighter than `render`'s at 32×32). The added light now starts off
+    (the o key turns it on); with every light off the frame is the emitters' alone."""
+    from wgpu_il.scenes.builtins import builtin_scene
+
+    scene = builtin_scene("cornell_lamp")
+    expected = renderer.render(scene).image[..., :3]
+    viewer, canvas = make_viewer(scene)
+    image = shot(canvas)
+    assert viewer.lights.enabled == [False] and "off" in viewer.lights.describe()
+    np.testing.assert_array_equal(image, expected)
+    key(viewer, "o")  # the spot on: brighter
+    assert float(shot(canvas).astype(float).mean()) > float(expected.astype(float).mean()) + 1
+    key(viewer, "o")  # and off again: the emitters' light alone, not a black frame
+    assert "the emitters alone" in viewer.status
+    np.testing.assert_array_equal(shot(canvas), expected)
+
+
+def test_the_il_mode_key_cycles_what_its_help_says(make_viewer, renderer):
+    """The m key's help (HUD, `wgpu-il view --help`) said "IL mode (kernel, naive4, full)",
+    leaving out hybrid, the default it cycles through too."""
+    from wgpu_il.viewer.controls import key_help
+
+    (what,) = [what for keys, what in key_help() if keys == "m"]
+    named = set(what[what.index("(") + 1:what.index(")")].split(", "))
+    viewer, _ = make_viewer()
+    seen = set()
+    for _ in range(8):
+        key(viewer, "m")
+        seen.add(renderer.settings.il)
+    assert seen == named, (seen, what)
+
+
+def test_orbiting_over_the_top_keeps_turning_with_the_drag(make_viewer):
+    """Orbit the Cornell box's camera up to the ±89° pitch limit and drag sideways: the camera
+    came from Camera.look_at with +Y up, which within 2.6° of vertical swaps in another up, so
+    the view snapped to one heading there and stopped turning (its right stayed (1, 0.017, 0)
+    whatever the drag). Now the camera's axes are the controller's at every pitch."""
+    viewer, _ = make_viewer()
+    drag(viewer, (20, 10), (20, 1000))  # far past the limit
+    cam = viewer.camera_ctl
+    assert abs(math.degrees(cam.pitch)) == pytest.approx(89.0)
+    for dx in (0, 60, 60, 200):
+        drag(viewer, (10, 10), (10 + dx, 10))
+        m = cam.camera().world_from_camera
+        np.testing.assert_allclose(m[:3, 0], cam.right, atol=1e-9)
+        np.testing.assert_allclose(-m[:3, 2], cam.forward, atol=1e-9)
+        np.testing.assert_allclose(m[:3, 3], cam.eye, atol=1e-9)
+        np.testing.assert_allclose(m[:3, :3].T @ m[:3, :3], np.eye(3), atol=1e-9)
+
+
+@pytest.mark.parametrize("up", [(0, 0, -1), (1, 0, 0)])
+def test_a_plan_view_camera_pans_the_way_it_looks(up):
+    """A home camera looking straight down (a plan view): the controller took its yaw from
+    atan2 of two zeros, so its right pointed against the camera's (a pan moved the scene the
+    wrong way) and the first move turned the view by up to 180°; its pitch, −90°, was beyond
+    the orbit's ±89°. Now the controller's right is the camera's, and a small pan keeps the
+    view's axes within the 1° the pitch limit leaves."""
+    from wgpu_il.scene import Camera
+    from wgpu_il.scenes.builtins import builtin_scene
+    from wgpu_il.viewer.controls import PITCH_LIMIT, OrbitCamera
+
+    home = Camera.look_at((0.0, 3.0, 0.0), (0.0, 0.0, 0.0), up=up)
+    controller = OrbitCamera(home, builtin_scene("cornell").bounds())
+    np.testing.assert_allclose(controller.right, home.world_from_camera[:3, 0], atol=1e-9)
+    assert abs(controller.pitch) <= PITCH_LIMIT
+    controller.pan(10, 0, 100)
+    moved = controller.camera().world_from_camera
+    for axis in range(3):  # right, up, back: at most 1° (plus rounding) off the home camera's
+        cosine = float(np.dot(moved[:3, axis], home.world_from_camera[:3, axis]))
+        assert cosine > math.cos(math.radians(1.01)), (axis, moved[:3, :3])
+    shift = moved[:3, 3] - home.world_from_camera[:3, 3]
+    assert float(np.dot(shift, home.world_from_camera[:3, 0])) < 0  # the eye moves left
+
+
+def test_the_structure_debug_view_with_frames_in_flight(make_viewer, renderer):
+    """With two frames in flight (the window's), the view key reaches the indirect-shadow
+    structure's own debug buffer (grid.occupancy), which is read from the structure after its
+    frame: the frame loop raised SceneError ("use render(), not the pipelined frames()") at
+    every draw. That view now renders one frame at a time, and shows what render() reads."""
+    viewer, canvas = make_viewer(frames_in_flight=2)
+    renderer.configure(shadows="grid", il="kernel")
+    shot(canvas)
+    shot(canvas)  # frames in flight before the switch
+    assert "grid.occupancy" in viewer.available_views()
+    viewer.set_view("grid.occupancy")
+    shot(canvas)
+    assert viewer.last_view == "grid.occupancy"
+    expected = renderer.render(viewer.scene, camera=viewer.camera_ctl.camera(),
+                               buffers=["grid.occupancy"]).buffers["grid.occupancy"]
+    np.testing.assert_array_equal(viewer.last_frame.buffers["grid.occupancy"], expected)
+    assert expected.any()
+    viewer.set_view("final")  # and back to frames in flight
+    shot(canvas)
+    shot(canvas)
+    assert viewer.last_view == "final" and viewer.last_image.std() > 5
+
+
+def test_keys_typed_into_the_imgui_panel_are_not_the_viewers(make_viewer, renderer):
+    """While a panel field has the keyboard (a value being typed), wgpu's ImguiRenderer stops
+    the events of letters, digits and named keys only: "-", ".", ",", "=", "[" and "]" still
+    reached the viewer, so typing "-0.5" into a field also lowered the exposure and "1.5"
+    raised the light's intensity."""
+    pytest.importorskip("imgui_bundle", reason="the imgui HUD needs imgui-bundle")
+    viewer, canvas = make_viewer(size=(240, 180), hud="imgui")
+    shot(canvas)
+    io = viewer._imgui.backend.io
+    light = viewer.light_ctl
+    intensity, exposure, cone = light.intensity, renderer.settings.exposure, light.outer
+    io.want_capture_keyboard = True  # what imgui sets while a field is being edited
+    for name in ("-", ".", "[", "q"):  # each one way: exposure, intensity, cone, quit
+        canvas.submit_event({"event_type": "key_down", "key": name, "modifiers": ()})
+        canvas.submit_event({"event_type": "key_up", "key": name, "modifiers": ()})
+    canvas._process_events()
+    assert renderer.settings.exposure == exposure and light.intensity == intensity
+    assert light.outer == cone and not canvas.get_closed()
+    io.want_capture_keyboard = False
+    key(viewer, "-")
+    assert renderer.settings.exposure == exposure - 0.5

@@ -11,7 +11,7 @@ from ..limits import check_render_memory, check_scene_for_gpu
 from ..messages import note, report
 from ..numeric import check_animate_options, check_render_options
 from .common import load_scene_from_args, run_alone
-from .options import add_render_options, settings_from_args
+from .options import add_render_options, builtin_scene_names, settings_from_args
 
 
 def add_parser(subparsers) -> argparse.ArgumentParser:
@@ -22,7 +22,8 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
         "(if any), optionally orbiting the camera and sweeping the light. Ctrl-C keeps the "
         "completed frames; a video is finalised with the frames rendered so far.")
     p.add_argument("scene", nargs="?", default="cornell",
-                   help="a .gltf/.glb/.obj file or a built-in scene (default %(default)s)")
+                   help=f"a .gltf/.glb/.obj file or a built-in scene: {builtin_scene_names()} "
+                        "(default %(default)s)")
     p.add_argument("-o", "--output", required=True,
                    help="out.mp4 (needs imageio-ffmpeg), out.gif, or numbered frames such as "
                         "frames/%%04d.png (sRGB) or frames/%%04d.exr (linear radiance)")
@@ -44,7 +45,8 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     p.add_argument("--orbit-degrees", type=float, default=360.0,
                    help="orbit angle over the whole sequence (default %(default)s: a loop)")
     p.add_argument("--light-sweep", action="store_true",
-                   help="swing the light's direction across the view during the sequence")
+                   help="swing the first light's direction across the view during the "
+                        "sequence (a spot or directional light: a point light has none)")
     p.add_argument("--sweep-degrees", type=float, default=30.0,
                    help="total swing of --light-sweep, centred on the light's own direction "
                         "(default %(default)s)")
@@ -58,7 +60,7 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
 
 
 def run(args):
-    from ..animate import open_output, render_sequence
+    from ..animate import check_light_sweep, open_output, render_sequence
     from ..renderer import Renderer
 
     if args.frames is not None and args.frames < 1:
@@ -68,6 +70,8 @@ def run(args):
     check_render_options(args)
     check_render_memory(args.width, args.height, args.rsm_size, args.shadow_map_size)  # before anything is allocated
     scene = load_scene_from_args(args)
+    if args.light_sweep:  # before the renderer is made: a point light has no direction
+        check_light_sweep(scene.light, repr(scene.name))
     renderer = Renderer(args.width, args.height, **settings_from_args(args))
     check_scene_for_gpu(scene, renderer.gpu)
     animation = args.animation

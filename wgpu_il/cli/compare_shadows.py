@@ -43,7 +43,18 @@ def _parse_scene_set(items) -> dict:
     return out
 
 
+def check_counts(args) -> None:
+    """The frame and repeat counts, before any work: --frames 0 was an internal error after
+    the first scene's set-up, --repeat 0 left the wall-clock columns empty (a median of
+    nothing), a negative --warmup was taken for 0."""
+    for option, value, low in (("--frames", args.frames, 1), ("--warmup", args.warmup, 0),
+                               ("--repeat", args.repeat, 1)):
+        if value < low:
+            raise SettingsError(f"{option} must be at least {low}, got {value}")
+
+
 def run(args):
+    check_counts(args)
     sizes = parse_sizes(args.size)
     if len(sizes) != 1:
         raise SettingsError("--size: one WIDTHxHEIGHT")
@@ -53,16 +64,27 @@ def run(args):
     unknown = [s for s in structures if s not in known]
     if unknown:
         raise SettingsError(f"--structures: unknown {unknown}; this build has {known}")
+    if not structures:  # else an empty table after the baseline's frames
+        raise SettingsError(f"--structures: none given; name one or more of {known}")
     settings = {"kernel": args.kernel, "rsm_size": args.rsm_size, "il": args.il}
     settings.update(parse_assignment(item, "--set") for item in args.set)
     scene_settings = {k: dict(v) for k, v in SCENE_SETTINGS.items()}
-    for spec, values in _parse_scene_set(args.scene_set).items():
-        scene_settings.setdefault(spec, {}).update(values)
     scenes = list(args.scenes) or list(SCENES)
+    for spec, values in _parse_scene_set(args.scene_set).items():
+        if spec not in scenes:  # else dropped without a word (a typo, or atrium for atrium:5)
+            raise SettingsError(f"--scene-set {spec}:...: {spec!r} is not one of the scenes "
+                                f"compared ({' '.join(scenes)}); name one of them")
+        scene_settings.setdefault(spec, {}).update(values)
     out = Path(args.out)
     if out.suffix.lower() != ".json":
         raise SettingsError(f"--out {out}: the results file must end in .json")
     markdown = Path(args.markdown) if args.markdown else out.with_suffix(".md")
+    for option, path in (("--out", out), ("--markdown", markdown)):
+        if path.is_dir():  # found after every scene was measured, the results were lost
+            raise SettingsError(f"{option} {path} is a directory: name a file in it")
+    if markdown.resolve() == out.resolve():
+        raise SettingsError(f"--markdown {markdown} is the results file (--out): name another "
+                            "file, or leave --markdown out (--out with .md)")
     command = ["wgpu-il", "compare-shadows", *scenes, "--size", args.size,
                "--structures", args.structures, "--kernel", str(args.kernel),
                "--rsm-size", str(args.rsm_size), "--il", args.il,

@@ -21,7 +21,7 @@ from pathlib import Path
 from ..errors import SettingsError
 from ..fidelity.reference import DEFAULT_SEED, DEFAULT_SIZE, DEFAULT_SPP
 from .common import load_scene_from_args
-from .options import add_render_options, settings_from_args
+from .options import add_light_options, add_render_options, builtin_scene_names, settings_from_args
 
 
 def _size(text: str) -> tuple[int, int]:
@@ -32,6 +32,12 @@ def _size(text: str) -> tuple[int, int]:
     if not (3 <= w <= 8192 and 3 <= h <= 8192):
         raise SettingsError(f"--size {text!r}: width and height must be in 3..8192")
     return w, h
+
+
+#: the largest --seed: fidelity/reference.py seeds the sampler of wavefront k with
+#: seed·1,000,003 + 1 + k, a Dr.Jit UInt32, so the seed times 1,000,003 must leave room below
+#: 2^32 (--seed 5000, or -1, was an internal error: a TypeError from Sampler.seed)
+MAX_SEED = (2**32 - 1) // 1_000_003 - 1
 
 
 def _scene_name(spec: str) -> str:
@@ -45,6 +51,9 @@ def cmd_reference(args):
     width, height = _size(args.size)
     if args.spp < 2:
         raise SettingsError(f"--spp must be at least 2, got {args.spp}")
+    if not 0 <= args.seed <= MAX_SEED:
+        raise SettingsError(f"--seed must be in 0..{MAX_SEED} (the path tracer's seeds are "
+                            f"32-bit), got {args.seed}")
     folder = Path(args.output)
     if not folder.is_dir():
         raise SettingsError(f"-o {folder}: no such folder (it must exist)")
@@ -97,21 +106,22 @@ def add_parser(sub):
     """Add `reference` and `compare-reference` to the CLI's subparsers."""
     p = sub.add_parser("reference", help="path-trace the direct and one-bounce indirect ground "
                        "truth of a scene with Mitsuba 3 (needs the [reference] extra)")
-    p.add_argument("scene", help="a .gltf/.glb/.obj file or a built-in scene: cornell, occluder")
+    p.add_argument("scene", help=f"a .gltf/.glb/.obj file or a built-in scene: "
+                                 f"{builtin_scene_names()}")
     p.add_argument("-o", "--output", default=".", metavar="DIR",
                    help="folder for NAME.npz and NAME.json (default: the current folder)")
     p.add_argument("--spp", type=int, default=DEFAULT_SPP,
                    help="indirect samples per pixel, rounded up to whole wavefronts (default %(default)s)")
     p.add_argument("--size", default=f"{DEFAULT_SIZE[0]}x{DEFAULT_SIZE[1]}", metavar="WxH",
                    help="image size (default %(default)s)")
-    p.add_argument("--seed", type=int, default=DEFAULT_SEED, help="random seed (default %(default)s)")
+    p.add_argument("--seed", type=int, default=DEFAULT_SEED,
+                   help=f"random seed, 0..{MAX_SEED} (default %(default)s)")
     p.add_argument("--variant", help="Mitsuba variant (default: llvm_ad_rgb, else cuda_ad_rgb)")
     p.add_argument("--camera", metavar="EX,EY,EZ:TX,TY,TZ[:YFOV_DEG]",
                    help="camera at E looking at T (overrides the scene's)")
-    p.add_argument("--light", metavar="SPEC", help="light spec as for `render` (overrides the scene's)")
-    p.add_argument("--lights", metavar="all|first|N", default=None,
-                   help="which of the scene's lights to trace: all (the default), first, or the "
-                        "first N")
+    # --light repeatable and --lights as for `render` (a second --light replaced the first,
+    # silently: a one-light reference of a two-light command line)
+    add_light_options(p)
     p.add_argument("--direct-only", action="store_true",
                    help="trace only the direct light (exact with one sample per light)")
     p.add_argument("-q", "--quiet", action="store_true", help="no progress on stderr")
@@ -119,7 +129,7 @@ def add_parser(sub):
 
     p = sub.add_parser("compare-reference", help="measure a render against a scene's "
                        "path-traced reference: rel. RMSE and indirect energy share per region")
-    p.add_argument("scene", help="a scene file or a built-in scene: cornell, occluder")
+    p.add_argument("scene", help=f"a scene file or a built-in scene: {builtin_scene_names()}")
     p.add_argument("--reference", metavar="PATH.npz",
                    help="the reference (default: the committed one of a built-in scene)")
     p.add_argument("--json", action="store_true", help="print the figures as JSON")

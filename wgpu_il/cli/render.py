@@ -5,17 +5,19 @@ from __future__ import annotations
 import time
 from pathlib import Path
 
+from ..errors import SettingsError
 from ..limits import check_render_memory, check_scene_for_gpu
 from ..messages import check_gpu_errors, report
 from ..numeric import check_image, check_render_options
 from .common import load_scene_from_args
-from .options import add_render_options, settings_from_args
+from .options import add_render_options, builtin_scene_names, settings_from_args
 
 
 def add_parser(subparsers):
     p = subparsers.add_parser("render", help="render a scene to an image or buffer file")
     p.add_argument("scene", nargs="?", default="cornell",
-                   help="a .gltf/.glb/.obj file or a built-in scene: cornell, occluder (default %(default)s)")
+                   help=f"a .gltf/.glb/.obj file or a built-in scene: {builtin_scene_names()} "
+                        "(default %(default)s)")
     p.add_argument("-o", "--output", help="output file; .png (sRGB), .exr or .npy (linear float32). "
                    "Default: SCENE.png")
     p.add_argument("--buffer", metavar="NAME",
@@ -65,6 +67,10 @@ def run(args):
 
     name = Path(args.scene).stem if Path(args.scene).suffix else args.scene
     out = io.check_output_path(args.output or f"{name}.png")
+    folder = out.parent
+    if not folder.is_dir():  # else found only when the finished frame is written
+        raise SettingsError(f"-o {out}: folder {folder} does not exist; create it "
+                            f"(mkdir -p {folder}) or write elsewhere")
     check_render_options(args)
     check_render_memory(args.width, args.height, args.rsm_size, args.shadow_map_size)  # before anything is allocated
     scene = load_scene_from_args(args)

@@ -3,10 +3,11 @@
 from __future__ import annotations
 
 import argparse
+from pathlib import Path
 
 from ..errors import WgpuIlError
 from .common import light_specs, run_alone
-from .options import add_render_options, settings_from_args
+from .options import add_render_options, builtin_scene_names, settings_from_args
 
 
 def add_parser(subparsers) -> argparse.ArgumentParser:
@@ -20,7 +21,8 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
                     "run it under Xvfb).", epilog="keys and mouse:\n" + keys,
         formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("scene", nargs="?", default="cornell",
-                   help="a .gltf/.glb/.obj file or a built-in scene (default %(default)s)")
+                   help=f"a .gltf/.glb/.obj file or a built-in scene: {builtin_scene_names()} "
+                        "(default %(default)s)")
     add_render_options(p)  # --width/--height are the window's size here
     p.add_argument("--scale", type=float, default=None,
                    help="render resolution as a fraction of the window "
@@ -41,15 +43,27 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
 
 
 def run(args):
+    from ..numeric import check_render_options
     from ..scenes.load import choose_lights, load_scene, parse_camera_spec, parse_light_spec
+    from ..settings import RenderSettings
     from ..viewer.window import run_window
 
+    # every setting before the window opens (else a window flashed up, then the error)
+    check_render_options(args)
+    RenderSettings(width=args.width, height=args.height, **settings_from_args(args))
     if args.frames is not None and args.frames < 1:
         raise WgpuIlError(f"--frames must be at least 1, got {args.frames}")
     if args.max_fps is not None and not args.max_fps >= 1:
         raise WgpuIlError(f"--max-fps must be at least 1, got {args.max_fps}")
-    camera = parse_camera_spec(args.camera) if args.camera else None
-    lights = [parse_light_spec(spec) for spec in light_specs(args) if spec]
+    if not Path(args.screenshot_dir).is_dir():  # found at the first screenshot, too late
+        raise WgpuIlError(f"--screenshot-dir {args.screenshot_dir}: no such folder; create it "
+                          "or name an existing one")
+    if args.screenshot and args.frames is None:  # else silently no screenshot
+        raise WgpuIlError("--screenshot is taken when --frames N have been drawn: give --frames "
+                          "too (in a window opened without it, press p)")
+    # as `render` reads them: an empty --camera or --light is an error, not left out
+    camera = parse_camera_spec(args.camera) if args.camera is not None else None
+    lights = [parse_light_spec(spec) for spec in light_specs(args)]
     scene = choose_lights(load_scene(args.scene, camera=camera, lights=lights),
                           getattr(args, "lights", None), len(lights))
     run_window(scene, args.width, args.height, frames=args.frames, screenshot=args.screenshot,

@@ -118,7 +118,8 @@ class Viewer(LightActions):
         bounds = self.scene.bounds()
         self.camera_ctl = OrbitCamera(self.scene.camera, bounds)
         #: every scene light with its controller; the selected one is `light_ctl`
-        self.lights = LightSet(self.scene.lights, self.camera_ctl.extent)
+        self.lights = LightSet(self.scene.lights, self.camera_ctl.extent,
+                               emits=any(m.emits for m in self.scene.materials))
         self._capture = None  # LightCapture, made when a light's debug view is first shown
         self.view = "final"
         self.hud_visible = True
@@ -220,6 +221,8 @@ class Viewer(LightActions):
         if kind == "wheel":
             return self._wheel(event, mods)
         if kind == "key_down":
+            if self._imgui_has_keyboard():
+                return False
             return self._key_down(event.get("key", ""), mods)
         if kind == "key_up":
             key = event.get("key", "")
@@ -229,6 +232,17 @@ class Viewer(LightActions):
             self.logical_size = (float(event.get("width", 1)), float(event.get("height", 1)))
             return True
         return False
+
+    def _imgui_has_keyboard(self) -> bool:
+        """A panel field has the keyboard (a value being typed): its keys are not the viewer's.
+        wgpu's ImguiRenderer stops only the letter, digit and named keys' events, so typing
+        "-0.5" or "1.5" into a field also stepped the exposure and the light's intensity."""
+        if self._imgui is None:
+            return False
+        try:
+            return bool(self._imgui.backend.io.want_capture_keyboard)
+        except AttributeError:
+            return False
 
     def _pointer_down(self, event, mods) -> bool:
         button = event.get("button", 1)
@@ -525,7 +539,13 @@ class Viewer(LightActions):
         camera = self.camera_ctl.camera()
         lights, indices = self.lights.frame_lights()  # the lights that are on
         self._aim_capture(lights, indices, parsed)
-        if self.frames_in_flight <= 1:
+        # the structure's own debug view (grid.occupancy, ...) is read from the structure after
+        # its frame, which frames in flight cannot do (FrameLoop raised SceneError at every
+        # draw, a traceback in the window): that view renders one frame at a time
+        debug = getattr(self.renderer.structure, "debug_buffer", None)
+        if self.frames_in_flight <= 1 or (debug is not None and view == debug):
+            if self._loop is not None and (self._loop.pending or self._loop.ready):
+                self._loop.drain()  # older than this frame: not shown
             return self.renderer.render(self.scene, camera=camera, lights=lights, buffers=buffers,
                                         read_image=not direct)
         from ..frameloop import FrameLoop, FrameRequest
@@ -552,7 +572,8 @@ class Viewer(LightActions):
                 and self.hud != "text" and not self._screenshot_pending)
 
     def real_fps(self) -> float:
-        """Frames presented per wall second, over the last second."""
+        """Frames presented per wall second, over the last second (over the last two frames
+        when they are further apart)."""
         p = self._presented
         if len(p) < 2 or p[-1] <= p[0]:
             return 0.0
@@ -572,7 +593,9 @@ class Viewer(LightActions):
         image = self.render_view()
         if self.last_frame is not shown:  # a new frame is presented
             self._presented.append(now)
-            while self._presented and now - self._presented[0] > 1.0:
+            # the last second's frames, but always the newest two: frames more than a second
+            # apart (a large scene on lavapipe) left one, and the HUD said 0.0 FPS
+            while len(self._presented) > 2 and now - self._presented[0] > 1.0:
                 self._presented.popleft()
         display = image
         if self.hud == "text" and self.hud_visible and image is not None:
@@ -589,7 +612,7 @@ class Viewer(LightActions):
         self.frames += 1
         if self._screenshot_pending and self._has_picture():
             self._screenshot_pending = False
-            self.screenshot()
+            self._save_screenshot()
         return display
 
     def _has_picture(self) -> bool:
@@ -600,7 +623,10 @@ class Viewer(LightActions):
     # -- screenshots ---------------------------------------------------------------------
 
     def request_screenshot(self):
-        """Save the last frame now, or the next one if nothing was drawn yet."""
+        """Save the last frame now, or the next one if nothing was drawn yet (the key, the
+        panel's button). A failure (a missing or unwritable folder, a full disk) is the HUD's
+        status line, not an exception: raised inside the window's event or draw handler it was
+        a traceback on the terminal (rendercanvas logs it) and the viewer went on anyway."""
         if self.last_frame is None:
             self._screenshot_pending = True
             return
@@ -609,7 +635,13 @@ class Viewer(LightActions):
                                          lights=self.lights.frame_lights()[0], buffers=())
             self.last_frame, self.last_view = frame, "final"
             self.last_image = np.ascontiguousarray(frame.image[..., :3], np.uint8)
-        self.screenshot()
+        self._save_screenshot()
+
+    def _save_screenshot(self):
+        try:
+            self.screenshot()
+        except WgpuIlError:
+            pass  # screenshot() said why in the status line
 
     def screenshot(self, stem: str | Path | None = None) -> tuple[Path, Path]:
         """Write STEM.png (the view's display image, no HUD) and STEM.exr (its linear data:
@@ -619,19 +651,24 @@ class Viewer(LightActions):
         if self.last_frame is None:
             raise WgpuIlError("nothing drawn yet: no screenshot")
         view = self.last_view
+        def named(stem: Path, extension: str) -> Path:
+            # STEM + extension, not Path.with_suffix: a scene loaded from a file is named after
+            # it ("cornell.glb"), and with_suffix took ".glb-final-000" for the stem's suffix
+            return stem.with_name(stem.name + extension)
+
         if stem is None:
             tag = view.replace(".", "-").replace("/", "-")
             n = 0
             while True:
                 stem = self.screenshot_dir / f"{self.scene.name}-{tag}-{n:03d}"
-                if not (stem.with_suffix(".png").exists() or stem.with_suffix(".exr").exists()):
+                if not (named(stem, ".png").exists() or named(stem, ".exr").exists()):
                     break
                 n += 1
         stem = Path(stem)
         linear = self.last_frame.color if view == "final" else self.last_frame.buffers[view]
         try:
-            png = io.save(stem.with_suffix(".png"), self.last_image)
-            exr = io.save(stem.with_suffix(".exr"), np.asarray(linear, np.float32))
+            png = io.save(named(stem, ".png"), self.last_image)
+            exr = io.save(named(stem, ".exr"), np.asarray(linear, np.float32))
         except WgpuIlError as e:
             self._say(f"screenshot failed: {e}")
             raise

@@ -59,7 +59,7 @@ BINDINGS = (
     ("v / V", "next / previous debug view", (("v", False), ("Tab", False)), "next_view", (1,)),
     ("", "", (("V", True), ("Tab", True)), "next_view", (-1,)),
     ("i", "indirect light on/off", (("i", False),), "toggle_il", ()),
-    ("m", "IL mode (kernel, naive4, full)", (("m", False),), "cycle_setting", ("il", 1)),
+    ("m", "IL mode (hybrid, kernel, naive4, full)", (("m", False),), "cycle_setting", ("il", 1)),
     ("k / K", "kernel size +2 / -2", (("k", False),), "step_kernel", (1,)),
     ("", "", (("K", True),), "step_kernel", (-1,)),
     ("l", "IL resolution scale", (("l", False),), "cycle_setting", ("il_scale", 1)),
@@ -105,6 +105,11 @@ def default_camera(scene: Scene) -> Camera:
     return Camera.look_at(eye, centre, yfov_degrees=45.0)
 
 
+#: the name of the light `as_scene` adds to a scene without one (the viewer starts it switched
+#: off when the scene's emitters light it)
+DEFAULT_LIGHT_NAME = "viewer_spot"
+
+
 def default_light(scene: Scene) -> SpotLight:
     """A spot light above the scene's bounds, aimed at their centre, covering them."""
     lo, hi = scene.bounds()
@@ -112,7 +117,7 @@ def default_light(scene: Scene) -> SpotLight:
     position = centre + np.array([0.15, 1.0, 0.25]) * radius * 1.5
     return SpotLight.look_at(position, centre, intensity=3.0 * radius**2,
                              inner_cone_angle=math.radians(35), outer_cone_angle=math.radians(50),
-                             name="viewer_spot")
+                             name=DEFAULT_LIGHT_NAME)
 
 
 # ----------------------------------------------------------------------------- camera
@@ -141,8 +146,16 @@ class OrbitCamera:
         along = float(np.dot(self.centre - eye, forward))
         self.distance = along if along > 0.05 * self.extent else 0.5 * self.extent
         self.target = eye + forward * self.distance
-        self.pitch = math.asin(float(np.clip(forward[1], -1, 1)))
-        self.yaw = math.atan2(-forward[0], -forward[2])
+        # within the orbit's pitch range: a camera looking straight down (a plan view) had
+        # pitch −90°, past the ±89° every move clamps it to
+        self.pitch = float(np.clip(math.asin(float(np.clip(forward[1], -1, 1))),
+                                   -PITCH_LIMIT, PITCH_LIMIT))
+        if math.hypot(forward[0], forward[2]) > 1e-3:
+            self.yaw = math.atan2(-forward[0], -forward[2])
+        else:  # looking straight up or down: the yaw is the camera's right (cos yaw, 0, −sin yaw),
+            # not atan2 of two zeros, which turned the first pan the wrong way and the view by 90°
+            right = np.asarray(self.home.world_from_camera, np.float64)[:3, 0]
+            self.yaw = math.atan2(-right[2], right[0])
         self.at_home = True
 
     # -- derived frame ---------------------------------------------------------------------
@@ -170,8 +183,13 @@ class OrbitCamera:
         if self.at_home:
             return self.home
         h = self.home
-        return Camera.look_at(self.eye, self.target, up=(0, 1, 0), yfov_degrees=math.degrees(h.yfov),
-                              aspect=h.aspect, znear=h.znear, zfar=h.zfar)
+        # the frame from yaw and pitch themselves, not Camera.look_at with +Y up: within 2.6°
+        # of vertical look_at swaps in another up, so at the ±89° pitch limit the view
+        # snapped to one heading and stopped turning with the drag
+        right, forward = self.right, self.forward
+        m = np.eye(4)
+        m[:3, 0], m[:3, 1], m[:3, 2], m[:3, 3] = right, np.cross(right, forward), -forward, self.eye
+        return Camera(m, h.yfov, aspect=h.aspect, znear=h.znear, zfar=h.zfar)
 
     def metres_per_pixel(self, viewport_height: float, depth: float | None = None) -> float:
         """World size of one (logical) pixel at `depth` (default: the target's) in front of the eye."""
@@ -309,7 +327,9 @@ class LightController:
 
 def as_scene(scene) -> Scene:
     """A Scene from a Scene, a file path or a built-in name; a missing camera or light gets a
-    default one (the viewer is for exploring: it frames what is there and lights it)."""
+    default one (the viewer is for exploring: it frames what is there and lights it; a scene
+    lit by its emitters alone gets the light too, which the Viewer starts switched off, so
+    that it shows what `render` does)."""
     if not isinstance(scene, Scene):
         from ..scenes.load import load_scene
 

@@ -1,0 +1,221 @@
+"""The subcommands' option handling (animate, bench, compare-shadows, render, view): each bad
+or contradictory option is one line naming the fix and exit status 1, found before any frame
+is rendered where it can be; no traceback, no "internal error"."""
+
+import pytest
+
+from wgpu_il.cli import main
+
+TINY = ["--width", "16", "--height", "16", "--rsm-size", "16", "--kernel", "3"]
+
+
+def run(capsys, *argv):
+    code = main(list(argv))
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+@pytest.mark.parametrize("scene, lights, named", [
+    ("cornell", ["--light", "point:0,1.5,0:5"], "'point' is a point light"),
+    ("cornell", ["--light", "point:0,1.5,0:5", "--light", "spot:0,1.9,0:0,0,0:10"], "point light"),
+    ("cornell_lamp", [], "has no light"),
+])
+def test_animate_light_sweep_needs_a_first_light_with_a_direction(tmp_path, capsys, scene,
+                                                                  lights, named):
+    """--light-sweep swings the first light's direction: with a point light first it was an
+    internal error (AttributeError: 'PointLight' object has no attribute 'direction'), with a
+    scene lit by its emitters alone the same for None, after the renderer was made."""
+    code, _, err = run(capsys, "animate", scene, "-o", str(tmp_path / "f" / "%04d.png"),
+                       "--frames", "2", "--light-sweep", *lights, *TINY)
+    assert code == 1 and "internal error" not in err, err
+    assert named in err and "--light spot:" in err and len(err.strip().splitlines()) == 1, err
+    assert not (tmp_path / "f").exists()
+
+
+@pytest.mark.parametrize("options, message", [
+    (["--frames", "0"], "--frames must be at least 1, got 0"),
+    (["--repeat", "0"], "--repeat must be at least 1, got 0"),
+    (["--warmup", "-1"], "--warmup must be at least 0, got -1"),
+    (["--markdown", "{tmp}"], "is a directory"),
+    (["--markdown", "{tmp}/c.json"], "is the results file"),
+    (["--structures", ","], "--structures: none given"),
+    (["--scene-set", "occluder:rsm_size=32"], "'occluder' is not one of the scenes compared"),
+])
+def test_compare_shadows_refuses_bad_counts_and_outputs_before_measuring(tmp_path, capsys,
+                                                                         options, message):
+    """--frames 0 was an internal error (AttributeError: 'NoneType' object has no attribute
+    'stats') after the first scene was set up; --repeat 0 wrote tables with empty wall-clock
+    columns; --warmup -1 ran as 0; --markdown naming a directory failed only after every scene
+    was measured, and --markdown naming the --out file overwrote the results with the table;
+    --structures naming none (",") measured the baseline and wrote an empty table; a
+    --scene-set for a scene not compared was dropped without a word."""
+    options = [o.replace("{tmp}", str(tmp_path)) for o in options]
+    code, out, err = run(capsys, "compare-shadows", "cornell", "--size", "16x16", "--structures",
+                         "grid", "--rsm-size", "16", "--kernel", "3", "--frames", "1",
+                         "--warmup", "0", "--repeat", "1", "--out", str(tmp_path / "c.json"),
+                         *options)
+    assert code == 1 and message in err and "internal error" not in err, err
+    assert out == "" and not (tmp_path / "c.json").exists()
+
+
+def test_bench_repeated_set_sweeps_every_value():
+    """`--set pcf_radius=0 --set pcf_radius=2` benchmarked pcf_radius 2 only (the second
+    replaced the first) while the results file's "command" listed both."""
+    from wgpu_il.bench.options import BenchOptions, parse_set
+
+    assert parse_set(["pcf_radius=0", "pcf_radius=2", "pcf_radius=2,3"]) == {"pcf_radius": [0, 2, 3]}
+    assert parse_set(["pcf_radius=1", "shadow_map_size=none,64"]) == {
+        "pcf_radius": [1], "shadow_map_size": [None, 64]}
+    options = BenchOptions(sizes=[(16, 16)], kernels=[3], rsm_sizes=[16],
+                           extra=parse_set(["pcf_radius=0", "pcf_radius=2"]))
+    assert [kw["pcf_radius"] for _, kw in options.configurations()] == [0, 2]
+
+
+@pytest.mark.parametrize("seed", ["-1", "5000"])
+def test_reference_seed_out_of_the_samplers_range(tmp_path, capsys, seed):
+    """The path tracer seeds wavefront k with seed·1,000,003 + 1 + k, a 32-bit integer: --seed -1
+    or 5000 was an internal error (TypeError: seed(): incompatible function arguments) once
+    Mitsuba had loaded the scene. Now refused first, naming the range."""
+    from wgpu_il.cli.reference import MAX_SEED
+
+    assert MAX_SEED * 1_000_003 + 1 + 10**6 < 2**32  # room for a million wavefronts
+    code, out, err = run(capsys, "reference", "cornell", "--seed", seed, "--size", "8x8",
+                         "--spp", "2", "-o", str(tmp_path), "-q")
+    assert code == 1 and f"--seed must be in 0..{MAX_SEED}" in err and "internal" not in err, err
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_render_into_a_missing_folder_is_refused_before_rendering(tmp_path, capsys, monkeypatch):
+    """-o into a folder that does not exist failed only when the finished frame was written:
+    the whole render (minutes for a large scene on lavapipe) was lost first."""
+    from wgpu_il import renderer
+
+    def no_renderer(*args, **kwargs):
+        raise AssertionError("a Renderer was made before the output folder was checked")
+
+    monkeypatch.setattr(renderer, "Renderer", no_renderer)
+    target = tmp_path / "missing" / "out.png"
+    code, out, err = run(capsys, "render", "cornell", "-o", str(target), *TINY)
+    assert code == 1 and "does not exist" in err and "mkdir -p" in err, err
+    assert out == "" and not target.parent.exists()
+
+
+@pytest.mark.parametrize("scene, options, message", [
+    ("cornell4", ["--lights", "5"], "scene 'cornell4' has 4 lights; ask for at most 4"),
+    ("cornell", ["--light", "point:0,1,0:1", "--light", "point:0,1.5,0:1", "--lights", "4"],
+     "has 3 lights; ask for at most 3"),  # the --light lights come first, then the scene's
+    ("cornell_lamp", ["--lights", "2"], "has no light (its emitters light it)"),
+])
+def test_lights_count_beyond_the_scenes_lights(tmp_path, capsys, scene, options, message):
+    """--lights N asks for the first N lights: with fewer in the scene it rendered those,
+    saying nothing, as if N had been honoured."""
+    code, out, err = run(capsys, "render", scene, "-o", str(tmp_path / "x.png"), *options, *TINY)
+    assert code == 1 and message in err and len(err.strip().splitlines()) == 1, err
+    assert not (tmp_path / "x.png").exists()
+
+
+@pytest.mark.parametrize("options, message", [
+    (["--light", ""], "is not of the form spot:"),
+    (["--camera", ""], "is not of the form EX,EY,EZ"),
+    (["--screenshot"], "give --frames"),
+    (["--width", "0"], "image size must be at least 1×1"),
+    (["--kernel", "4"], "kernel size K must be odd"),
+    (["--exposure", "nan"], "--exposure must be a finite number"),
+])
+def test_view_reads_its_options_as_render_does(capsys, monkeypatch, options, message):
+    """`wgpu-il view --light ''` (or --camera '') left the empty spec out, where `render` says
+    it is malformed; --screenshot without --frames was ignored: no screenshot, nothing said;
+    a bad setting (--width 0, --kernel 4) was found only once the window had opened. (All
+    checked before the window opens: no display is needed.)"""
+    monkeypatch.delenv("DISPLAY", raising=False)
+    monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
+    code, out, err = run(capsys, "view", "cornell", *options)
+    assert code == 1 and message in err and "no display" not in err, err
+
+
+def test_bench_takes_a_scene_its_emitters_light(tmp_path, capsys, monkeypatch):
+    """`bench cornell_lamp` was refused, "needs a camera and a light", though the lamp scene has
+    a camera and its emitters light it (render, animate and compare-shadows take it); a scene
+    without a camera is still refused, naming --camera's form."""
+    from wgpu_il.bench import run as bench_run
+    from wgpu_il.errors import WgpuIlError
+
+    measured = []
+
+    def fake_measure(scene, spec, kw, *args, **kwargs):
+        measured.append(scene.name)
+        raise WgpuIlError("not measured here")
+
+    monkeypatch.setattr(bench_run, "measure", fake_measure)
+    code, out, err = run(capsys, "bench", "cornell_lamp", "--sizes", "16x16", "--rsm-size", "16",
+                         "--kernel", "3", "--frames", "1", "--warmup", "0", "--pipelined", "0",
+                         "--out", str(tmp_path / "b.json"))
+    assert measured == ["cornell_lamp"], err
+    assert code == 1 and "1 of 1 configurations failed" in err and "needs a camera" not in err
+
+
+def test_a_frame_pattern_may_number_folders(tmp_path):
+    """`-o shots/%02d/beauty.png`: only frame 0's folder was made, so frame 1 failed ("folder
+    shots/01 does not exist") after two frames had been rendered. Every frame's folder is made
+    as needed, and an abort still removes the folders it made."""
+    import numpy as np
+
+    from wgpu_il.writers import FrameSequence
+
+    class Frame:
+        image = np.full((4, 6, 3), 200, np.uint8)
+        color = np.ones((4, 6, 3), np.float32)
+
+    frames = FrameSequence(str(tmp_path / "shots" / "%02d" / "beauty.png"), linear=False)
+    frames.open((6, 4))
+    for _ in range(3):
+        frames.write(Frame())
+    assert frames.close() == f"3 frames {tmp_path}/shots/%02d/beauty.png"
+    assert sorted(str(p.relative_to(tmp_path)) for p in tmp_path.rglob("*.png")) == [
+        "shots/00/beauty.png", "shots/01/beauty.png", "shots/02/beauty.png"]
+    aborted = FrameSequence(str(tmp_path / "other" / "%02d" / "x.png"), linear=False)
+    aborted.open((6, 4))
+    aborted.write(Frame())
+    aborted.write(Frame())
+    aborted.abort()
+    assert not (tmp_path / "other").exists()
+
+
+def test_bench_report_with_out_is_refused(tmp_path, capsys):
+    """`bench --report a.json --out b.json` wrote the report and never b.json, saying nothing
+    about the --out it ignored."""
+    code, out, err = run(capsys, "bench", "--report", str(tmp_path / "a.json"),
+                         "--out", str(tmp_path / "b.json"))
+    assert code == 1 and "leave out --out" in err and "--report-dir" in err, err
+    assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize("command", ["render", "view", "animate", "export-scene", "reference",
+                                     "compare-reference"])
+def test_scene_help_names_every_built_in_scene(capsys, command):
+    """The SCENE help of render, export-scene and reference said "a built-in scene: cornell,
+    occluder", two of the five (cornell4, cornell_lamp and atrium were missing)."""
+    from wgpu_il.scenes.builtins import BUILTIN_SCENES
+
+    with pytest.raises(SystemExit):
+        main([command, "--help"])
+    text = " ".join(capsys.readouterr().out.split())
+    for name in BUILTIN_SCENES:
+        assert name in text, (command, name)
+    assert "atrium:N" in text
+
+
+def test_reference_takes_every_light_option():
+    """`reference --light A --light B` traced B alone: its --light was a plain option, so the
+    second replaced the first without a word, where render and compare-reference render both."""
+    from wgpu_il.cli.common import load_scene_from_args
+    from wgpu_il.cli.parser import build_parser
+
+    lights = ["--light", "point:0,1,0:1", "--light", "spot:0,1.9,0:0,0,0:10"]
+    for command in ("reference", "compare-reference", "render"):
+        args = build_parser().parse_args([command, "cornell", *lights])
+        scene = load_scene_from_args(args)
+        assert [type(light).__name__ for light in scene.lights] == ["PointLight", "SpotLight"], command
+        args = build_parser().parse_args([command, "cornell", *lights, "--lights", "first"])
+        with pytest.warns(UserWarning, match="rendering 1 of"):
+            assert len(load_scene_from_args(args).lights) == 1
