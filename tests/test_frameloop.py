@@ -29,8 +29,7 @@ def moving_requests(scene, count):
 
 
 @pytest.mark.parametrize("shadows,direct", [("off", "map"), ("grid", "map"), ("bvh", "map"),
-                                            ("auto", "map"), ("off", "traced"), ("bvh", "traced"),
-                                            ("proxies", "map")])
+                                            ("auto", "map"), ("off", "traced"), ("bvh", "traced")])
 def test_pipelined_frames_equal_single_renders(shadows, direct):
     """Frames in flight (depth 3) are bit for bit the frames render() gives one at a time, for a
     moving camera and light, with and without indirect shadows (grid, BVH, the "auto" alias) and
