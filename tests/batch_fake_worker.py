@@ -42,6 +42,15 @@ class CrashingWorker:
                 "worker": f"{socket.gethostname()}:{os.getpid()}"}
 
 
+    def stream(self, take):
+        """One job at a time (Worker.stream's events): "start", then its record."""
+        from wgpu_il.batch.worker import END
+
+        while (job := take(block=True)) is not END:
+            yield ("start", job)
+            yield ("record", job, self.run(job))
+
+
 def crashing_worker_main(out_dir, base_dir, adapter_index, jobs, results):
     from wgpu_il.batch import engines
 

@@ -96,11 +96,13 @@ def texture_from_mapped(buf, tex, offset: int = 0) -> np.ndarray:
     w, h = tex.size[0], tex.size[1]
     row = texture_row_bytes(tex)
     raw = np.frombuffer(buf.read_mapped(offset, row * h, copy=False), np.uint8)
-    raw = raw.reshape(h, row)[:, : w * texel]
-    texels = np.ascontiguousarray(raw).view(dtype).reshape(h, w, channels)
+    # a view of the mapped rows without their padding (each row's texels are contiguous, so
+    # it can be viewed as texels), then ONE copy out of the mapped memory: before, a padded
+    # row (width × texel not a multiple of 256) was copied twice, 2 × 4 MiB a 512² float AOV
+    texels = raw.reshape(h, row)[:, : w * texel].view(dtype).reshape(h, w, channels)
     if dtype == np.float16:
         return texels.astype(np.float32)  # buffers are float32 to their readers
-    return texels.copy()
+    return np.array(texels, order="C")
 
 
 def readback_buffer(device, tex, label="readback"):

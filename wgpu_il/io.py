@@ -303,6 +303,70 @@ def _verify_npy(expected_shape):
     return verify
 
 
+def png_bytes(array: np.ndarray, compress_level: int = 1) -> bytes:
+    """An 8-bit H×W×3 (RGB) or H×W×4 (RGBA) array as a PNG file's bytes: every row "Sub"
+    filtered (each byte minus the one a pixel to its left), deflated by zlib at
+    `compress_level`. The batch's writer (batch/writing.py): numpy and zlib release the GIL,
+    so writer threads encode in parallel with the renderer, and it is deterministic (the
+    same bytes for the same array and zlib). 512² Cornell-like image, level 1, on the loaded
+    2-core lavapipe machine: 71 ms and 484 KB against Pillow's 143 ms and 477 KB (Pillow's
+    default level 6: 416 ms, 412 KB)."""
+    import struct
+    import zlib
+
+    a = np.ascontiguousarray(array)
+    if a.dtype != np.uint8 or a.ndim != 3 or a.shape[2] not in (3, 4):
+        raise SettingsError(f"PNG rows need an 8-bit H×W×3 or H×W×4 array, got {a.dtype} "
+                            f"{tuple(a.shape)}")
+    h, w, c = a.shape
+    flat = a.reshape(h, w * c)
+    rows = np.empty((h, 1 + w * c), np.uint8)
+    rows[:, 0] = 1  # the "Sub" filter (PNG spec 9.2), byte arithmetic modulo 256
+    rows[:, 1:1 + c] = flat[:, :c]
+    np.subtract(flat[:, c:], flat[:, :-c], out=rows[:, 1 + c:])
+
+    def chunk(kind: bytes, data: bytes) -> bytes:
+        return (struct.pack(">I", len(data)) + kind + data
+                + struct.pack(">I", zlib.crc32(kind + data)))
+
+    header = struct.pack(">IIBBBBB", w, h, 8, {3: 2, 4: 6}[c], 0, 0, 0)  # 8 bits, RGB/RGBA
+    return (b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", header)
+            + chunk(b"IDAT", zlib.compress(rows.data, compress_level)) + chunk(b"IEND", b""))
+
+
+def npy_parts(array: np.ndarray) -> list:
+    """The bytes `numpy.save` writes for `array`, as [header, the array's own memory] (no copy
+    of a C-contiguous array): a writer hashes and writes them without encoding twice."""
+    a = np.ascontiguousarray(array)
+    if a.dtype.hasobject:
+        raise SettingsError("an .npy output holds numbers, not Python objects")
+    from io import BytesIO  # the standard library's (this module is wgpu_il.io)
+
+    header = BytesIO()
+    np.lib.format.write_array_header_1_0(header, np.lib.format.header_data_from_array_1_0(a))
+    return [header.getvalue(), memoryview(a.reshape(-1)).cast("B")]
+
+
+def save_bytes(path, parts, shown_as=None) -> Path:
+    """Write the already encoded `parts` (bytes-like, in order) to `path` whole or not at all
+    (atomic_path): the file is checked to hold exactly their length before it is renamed into
+    place, which is what save()'s read-back checks catch of a cut-short write."""
+    path = Path(path)
+    size = sum(len(memoryview(p).cast("B")) for p in parts)
+
+    def verify(tmp: Path):
+        if tmp.stat().st_size != size:
+            raise OutputError(f"cannot write {shown_as or path}: {tmp.stat().st_size} of "
+                              f"{size} bytes written (disk full?); the existing file is "
+                              "untouched")
+
+    with atomic_path(path, verify, shown_as) as tmp:
+        with open(tmp, "wb") as f:
+            for part in parts:
+                f.write(part)
+    return path
+
+
 def save(path, array: np.ndarray, shown_as=None):
     """Write `array` to `path`: uint8 H×W×3/4 → PNG; float arrays → EXR or NPY as given.
     Messages name `shown_as` (default: `path`), e.g. the final name of a staged frame."""

@@ -25,7 +25,7 @@ from ..errors import WgpuIlError
 from ..io import restore_signal_handlers
 from .manifest import LOCK
 from .schedule import JobQueue
-from .worker import Worker, remove_stale_temporaries
+from .worker import END, Worker, remove_stale_temporaries
 
 #: replacement worker processes started after crashes (a segfault in a driver) before giving up
 MAX_RESTARTS = 4
@@ -55,8 +55,14 @@ def _failed(job, error: str) -> dict:
 def run_inline(jobs, out_dir, base_dir, on_record, adapter_index=None):
     """One worker in this process: no start-up cost, the default on a single adapter."""
     worker = Worker(out_dir, base_dir, adapter_index)
-    for job in jobs:
-        on_record(worker.run(job))
+    jobs = iter(jobs)
+    events = worker.stream(lambda block: next(jobs, END))
+    try:
+        for event in events:
+            if event[0] == "record":
+                on_record(event[2])
+    finally:
+        events.close()  # an interrupt: the writes under way end before this returns
 
 
 # -- local worker processes --------------------------------------------------------------------
@@ -74,20 +80,29 @@ def _die_with_parent():
 
 
 def worker_process_main(out_dir, base_dir, adapter_index, jobs, results):
-    """A local worker process: renders each job the pipe `jobs` brings until None, sending
-    ("start", job index) on `results` before it and ("record", job index, record) after it."""
+    """A local worker process: renders the jobs the pipe `jobs` brings until None, sending
+    ("start", job index) on `results` as it begins each and ("record", job index, record)
+    once its files are written. It renders a job while the one before it is written
+    (Worker.stream), so two jobs may be started at once; it takes a job only when the pipe
+    has one ready, else it finishes the oldest, whose record brings the next."""
     _die_with_parent()
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the batch process's to handle
     worker = Worker(out_dir, base_dir, adapter_index)
-    while True:
+
+    def take(block: bool):
+        if not block and not jobs.poll():
+            return None
         try:
             job = jobs.recv()
         except EOFError:  # the batch process closed its end: it is gone
-            return
-        if job is None:
-            return
-        results.send(("start", job.index))
-        results.send(("record", job.index, worker.run(job)))
+            return END
+        return END if job is None else job
+
+    try:
+        for event in worker.stream(take):
+            results.send((event[0], event[1].index, *event[2:]))
+    except OSError:  # BrokenPipeError: the batch process is gone (PR_SET_PDEATHSIG kills us)
+        return
 
 
 class _WorkerProcess:
@@ -106,8 +121,9 @@ class _WorkerProcess:
         job_reader.close()
         result_writer.close()
         self.slot, self.adapter_index = slot, adapter_index
-        self.rendering = None  # the job index it said "start" for, until its record
-        self.started = 0.0  # time.monotonic() of that "start"
+        #: job index → time.monotonic() of its "start", until its record (two at most: it
+        #: renders one while the one before it is written)
+        self.rendering: dict[int, float] = {}
         self.broken = False  # a pipe to it read EOF or refused a write: it died
         self.hung = None  # why it was killed for taking too long (job_timeout), if it was
 
@@ -130,8 +146,8 @@ class _WorkerProcess:
     def kill_if_hung(self, job_timeout: float | None, now: float) -> None:
         """SIGKILL it if it has rendered one job for longer than `job_timeout` seconds (a
         driver that never returns): the main loop then loses it as a dead worker."""
-        if (job_timeout is not None and self.rendering is not None and self.hung is None
-                and now - self.started > job_timeout):
+        if (job_timeout is not None and self.hung is None
+                and any(now - started > job_timeout for started in self.rendering.values())):
             self.hung = f"no result {job_timeout:g} s after it started the job: killed"
             self.process.kill()
 
@@ -188,10 +204,10 @@ def run_processes(jobs, out_dir, base_dir, on_record, workers: int, adapter_indi
     def take(worker, message):
         kind, index = message[0], message[1]
         if kind == "start":
-            worker.rendering, worker.started = index, time.monotonic()
+            worker.rendering[index] = time.monotonic()
             line.attempt(by_index[index])
         else:
-            worker.rendering = None
+            worker.rendering.pop(index, None)
             line.finish(worker.slot, by_index[index])
             end(index, message[2])
 
@@ -211,19 +227,20 @@ def run_processes(jobs, out_dir, base_dir, on_record, workers: int, adapter_indi
             line.close(slot)
             fate = (f"its jobs go to the {len(live)} worker process(es) left" if live
                     else "no worker process is left")
-        rendering = by_index.get(worker.rendering)
-        doing = f"while rendering job {rendering.id}" if rendering else "before it started a job"
+        rendering = [by_index[index] for index in worker.rendering]  # in the order started
+        doing = (f"while rendering job {' and '.join(job.id for job in rendering)}"
+                 if rendering else "before it started a job")
         adapter = "" if worker.adapter_index is None else f" (adapter {worker.adapter_index})"
         ended = "hung" if worker.hung else "died"
         warnings.warn(f"worker process {pid}{adapter} {ended} ({how}) {doing}; {fate}",
                       stacklevel=3)
-        if rendering is not None:  # a write it cut short left a temporary file; it is dead
-            remove_stale_temporaries(out_dir, rendering)
+        for job in rendering:  # a write it cut short left a temporary file; it is dead
+            remove_stale_temporaries(out_dir, job)
         for job in reversed(list(line.held[slot])):  # last first: they stay in their order
             if line.retry(slot, job):
                 continue
             tries = line.attempts.get(job.index, 0)
-            if job is not rendering:
+            if job not in rendering:
                 error = NO_WORKER_LEFT
             elif tries > 1:
                 error = (f"worker process {pid} {ended} ({how}) while rendering it (after "
