@@ -4,7 +4,10 @@
         [--out benchmarks/results/batch-lavapipe.json]
 
 1. single renderer: one Renderer renders every job's camera and light in a loop, reading back
-   the same image + AOVs as the batch but writing nothing: frames/s.
+   the same image + AOVs as the batch but writing nothing: frames/s, with the synchronous
+   render() and with the pipelined frames() (3 frames in flight, each from a fresh temporal
+   history as a batch job is): the rate issue 17's target names ("throughput per worker
+   within 10 % of a single renderer's pipelined frame rate").
 2. batch: `run_batch` of the same spec into a fresh folder, per worker count: jobs/s (with
    the spec parsing, scene loading, worker start-up, file writing and manifest).
 3. kill and resume: `wgpu-il batch` in a subprocess, SIGKILLed once half the jobs are in the
@@ -43,9 +46,10 @@ def digest(folder: Path) -> dict:
             for p in sorted(folder.rglob("*")) if p.is_file() and p.name not in ("manifest.jsonl", "manifest.lock")}
 
 
-def single_renderer(spec_path: Path, repeats: int = 1) -> dict:
+def single_renderer(spec_path: Path, repeats: int = 1, depth: int = 3) -> dict:
     from wgpu_il.batch.samplers import make_camera, make_light
     from wgpu_il.batch.spec import load_job_scene
+    from wgpu_il.frameloop import FrameRequest
     from wgpu_il.renderer import Renderer
 
     spec = load_spec(spec_path)
@@ -63,7 +67,22 @@ def single_renderer(spec_path: Path, repeats: int = 1) -> dict:
                             buffers=buffers)
     seconds = time.perf_counter() - t1
     frames = repeats * len(jobs)
+
+    def fresh_history(scene):
+        renderer.reset_history()
+
+    requests = [FrameRequest(camera=make_camera(job.camera), light=make_light(job.light),
+                             prepare=fresh_history) for job in jobs]
+    for _ in renderer.frames(scene, requests[:depth], depth=depth, buffers=buffers):
+        pass  # the ring's read-back buffers made
+    t2 = time.perf_counter()
+    for _ in range(repeats):
+        for _ in renderer.frames(scene, requests, depth=depth, buffers=buffers):
+            pass
+    pipelined = time.perf_counter() - t2
     return {"frames": frames, "seconds": seconds, "frames_per_second": frames / seconds,
+            "pipelined_depth": depth, "pipelined_seconds": pipelined,
+            "pipelined_frames_per_second": frames / pipelined,
             "setup_seconds": setup, "buffers": buffers, "device": renderer.gpu.name}
 
 
@@ -133,7 +152,9 @@ def main(argv=None):
     result["single_renderer"] = single_renderer(spec_path)
     result["device"] = result["single_renderer"]["device"]
     print(f"single renderer: {result['single_renderer']['frames_per_second']:.2f} frames/s "
-          f"({result['single_renderer']['frames']} frames) on {result['device']}", flush=True)
+          f"render(), {result['single_renderer']['pipelined_frames_per_second']:.2f} frames/s "
+          f"pipelined frames() ({result['single_renderer']['frames']} frames) on "
+          f"{result['device']}", flush=True)
     result["batch"] = []
     with tempfile.TemporaryDirectory(prefix="batch-bench-") as tmp:
         reference = None
@@ -152,14 +173,22 @@ def main(argv=None):
                       if first.get(rec["worker"]) != rec["timings"]["job_ms"] / 1e3]
             row = {"workers": workers, "done": r.done, "failed": r.failed,
                    "render_loop_seconds": r.seconds, "wall_seconds": wall,
-                   "jobs_per_second": r.done / wall, "files": len(files),
+                   "jobs_per_second": r.done / wall,
+                   "vs_pipelined_single_renderer": r.done / wall
+                   / result["single_renderer"]["pipelined_frames_per_second"],
+                   "files": len(files),
                    "bytes": sum((folder / f).stat().st_size for f in files),
                    "files_equal_first_run": files == reference,
                    "worker_first_job_seconds": sorted(first.values()),
                    "steady_job_ms_median": 1e3 * float(np.median(steady)) if steady else None}
+            for part in ("setup_ms", "render_ms", "write_ms"):  # each job's own, median
+                values = [rec["timings"][part] for rec in records if part in rec["timings"]]
+                row[f"{part[:-3]}_ms_median"] = float(np.median(values)) if values else None
             result["batch"].append(row)
             print(f"batch, {workers} worker(s): {row['jobs_per_second']:.2f} jobs/s "
-                  f"({r.done} jobs in {wall:.1f} s)", flush=True)
+                  f"({r.done} jobs in {wall:.1f} s; "
+                  f"{row['vs_pipelined_single_renderer']:.2f}× the pipelined single renderer)",
+                  flush=True)
         if not args.no_kill:
             result["kill_and_resume"] = kill_and_resume(spec_path, Path(tmp) / "killed", reference)
             print(json.dumps(result["kill_and_resume"], indent=1), flush=True)
@@ -176,20 +205,30 @@ def markdown(r: dict) -> str:
              f"`{r['spec']}`: {r['jobs']} jobs of {r['settings']['width']}×{r['settings']['height']} "
              f"(RSM {r['settings']['rsm_size']}², K = {r['settings']['kernel']}, IL {r['settings']['il']}, "
              f"shadows {r['settings']['shadows']}), outputs {', '.join(r['outputs'])}.", "",
-             "| engine | jobs (frames) | seconds | jobs/s (frames/s) | vs single renderer | "
-             "first job per worker (s) | later jobs, median ms |",
-             "|---|---:|---:|---:|---:|---:|---:|",
-             f"| single Renderer, read-back only, no files | {s['frames']} | {s['seconds']:.1f} | "
-             f"{s['frames_per_second']:.2f} | 1.00 | {s['setup_seconds']:.1f} | "
-             f"{1e3 / s['frames_per_second']:.0f} (mean) |"]
+             "| engine | jobs (frames) | seconds | jobs/s (frames/s) | vs pipelined single "
+             "renderer | first job per worker (s) | later jobs, median ms (start to record) | "
+             "render / write ms, median |",
+             "|---|---:|---:|---:|---:|---:|---:|---:|",
+             f"| single Renderer, render(), read-back only, no files | {s['frames']} | "
+             f"{s['seconds']:.1f} | {s['frames_per_second']:.2f} | "
+             f"{s['frames_per_second'] / s['pipelined_frames_per_second']:.2f} | "
+             f"{s['setup_seconds']:.1f} | {1e3 / s['frames_per_second']:.0f} (mean) | |",
+             f"| single Renderer, frames() {s['pipelined_depth']} in flight, read-back only, "
+             f"no files | {s['frames']} | {s['pipelined_seconds']:.1f} | "
+             f"{s['pipelined_frames_per_second']:.2f} | 1.00 | | "
+             f"{1e3 / s['pipelined_frames_per_second']:.0f} (mean) | |"]
     for b in r["batch"]:
         lines.append(f"| `wgpu-il batch --workers {b['workers']}` (whole run) | {b['done']} | "
                      f"{b['wall_seconds']:.1f} | {b['jobs_per_second']:.2f} | "
-                     f"{b['jobs_per_second'] / s['frames_per_second']:.2f} | "
+                     f"{b['jobs_per_second'] / s['pipelined_frames_per_second']:.2f} | "
                      f"{', '.join(f'{x:.1f}' for x in b['worker_first_job_seconds'])} | "
-                     f"{b['steady_job_ms_median']:.0f} |")
+                     f"{b['steady_job_ms_median']:.0f} | "
+                     f"{b.get('render_ms_median') or 0:.0f} / {b.get('write_ms_median') or 0:.0f} |")
     lines += ["", f"The machine's 1-minute load average at the start: {r.get('load_average_1min', '?')} "
-              f"on {r['cpu_count']} cores (shared). The single renderer's first frame includes "
+              f"on {r['cpu_count']} cores (shared). A batch worker keeps several jobs in flight "
+              "(rendering the next while writer threads write the last), so a job's time from "
+              "its start to its record is longer than the time between records; jobs/s is the "
+              "whole run's. The single renderer's first frame includes "
               "opening the device; the in-process batch then reuses that device, so its first "
               "job is short. A worker process opens its own device and compiles its own "
               "pipelines: on lavapipe that start-up costs more than the whole batch."]
