@@ -160,9 +160,9 @@ def main(argv=None):
         reference = None
         for workers in [int(w) for w in args.workers.split(",")]:
             folder = Path(tmp) / f"w{workers}"
-            t0 = time.perf_counter()
+            t0, cpu0 = time.perf_counter(), os.times()
             r = run_batch(spec_path, folder, workers=workers, progress=False)
-            wall = time.perf_counter() - t0
+            wall, cpu1 = time.perf_counter() - t0, os.times()
             files = digest(folder)
             reference = reference or files
             records, _ = read_records(folder / "manifest.jsonl")
@@ -174,6 +174,10 @@ def main(argv=None):
             row = {"workers": workers, "done": r.done, "failed": r.failed,
                    "render_loop_seconds": r.seconds, "wall_seconds": wall,
                    "jobs_per_second": r.done / wall,
+                   # this process's CPU time (every thread: lavapipe's too), less sensitive
+                   # than the wall time to the load of a shared machine; no worker processes
+                   "cpu_ms_per_job": 1e3 * (cpu1.user + cpu1.system - cpu0.user - cpu0.system)
+                   / max(r.done, 1),
                    "vs_pipelined_single_renderer": r.done / wall
                    / result["single_renderer"]["pipelined_frames_per_second"],
                    "files": len(files),
