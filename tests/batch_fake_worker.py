@@ -14,20 +14,23 @@ from pathlib import Path
 PLAN = "fake_worker.json"
 
 
-def write_plan(out_dir: Path, crash_on=(), hang_on=(), die_before_first_job=False):
+def write_plan(out_dir: Path, crash_on=(), hang_on=(), die_before_first_job=False,
+               overlap=False):
     """crash_on: job indices whose worker dies while rendering them; hang_on: job indices whose
     worker never finishes them (it writes DIR/hanging-PID first); die_before_first_job: the
-    first worker process to start dies before it reads a job (holding the jobs sent to it)."""
+    first worker process to start dies before it reads a job (holding the jobs sent to it);
+    overlap: a worker starts the next job before the record of the one it renders."""
     Path(out_dir).mkdir(parents=True, exist_ok=True)
     (Path(out_dir) / PLAN).write_text(json.dumps({
         "crash_on": sorted(crash_on), "hang_on": sorted(hang_on),
-        "die_before_first_job": die_before_first_job}))
+        "die_before_first_job": die_before_first_job, "overlap": overlap}))
 
 
 class CrashingWorker:
     def __init__(self, out_dir, base_dir=".", adapter_index=None):
         plan = json.loads((Path(out_dir) / PLAN).read_text())
         self.crash_on, self.hang_on = set(plan["crash_on"]), set(plan["hang_on"])
+        self.overlap, self.ended = plan.get("overlap", False), False
         self.out_dir, self.adapter_index = Path(out_dir), adapter_index
 
     def run(self, job) -> dict:
@@ -43,12 +46,30 @@ class CrashingWorker:
 
 
     def stream(self, take):
-        """One job at a time (Worker.stream's events): "start", then its record."""
+        """Worker.stream's events: one job at a time ("start", then its record), or with the
+        plan's `overlap` as the real worker does, the next job started (when the pipe has one
+        and neither is to be rendered alone) before the first one's record."""
         from wgpu_il.batch.worker import END
 
-        while (job := take(block=True)) is not END:
-            yield ("start", job)
-            yield ("record", job, self.run(job))
+        while (first := take(block=True)) is not END:
+            first, alone = first
+            yield ("start", first)
+            held = [first]
+            if self.overlap and not alone:
+                second = take(block=False)
+                if second is END:
+                    self.ended = True
+                elif second is not None and not second[1]:
+                    yield ("start", second[0])
+                    held.append(second[0])
+                elif second is not None:  # to be rendered alone: after the first
+                    yield ("record", first, self.run(first))
+                    yield ("start", second[0])
+                    held = [second[0]]
+            for job in held:
+                yield ("record", job, self.run(job))
+            if self.ended:
+                return
 
 
 def crashing_worker_main(out_dir, base_dir, adapter_index, jobs, results):

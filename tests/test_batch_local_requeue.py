@@ -138,6 +138,30 @@ def test_a_job_that_kills_every_worker_fails_after_its_attempts(monkeypatch, tmp
     assert len(pids) == 3 and not pids & {r["worker"].split(":")[1] for r in by_index.values()}
 
 
+def test_jobs_started_together_on_a_worker_that_dies_are_rendered_alone_after(monkeypatch,
+                                                                              tmp_path):
+    """A worker renders a job while the one before it is written, so it can die with two
+    started: here job 0 kills every worker that starts it, and the one worker had started job
+    1 beside it. Both count an attempt (one warning names both), then each is rendered alone:
+    job 0 fails after its attempts (2 here, for a shorter test) and job 1, innocent, is done
+    at its second (before that rule it was started beside job 0 again and failed with it);
+    the others are done at their first."""
+    monkeypatch.setattr(schedule, "MAX_JOB_ATTEMPTS", 2)
+    with pytest.warns(UserWarning, match="died") as caught:
+        records = run_crashing_workers(monkeypatch, tmp_path, workers=1, crash_on={0},
+                                       overlap=True)
+    assert len(caught) == 2
+    assert re.search(r"while rendering job 00000_\S+ and 00001_\S+; a replacement",
+                     str(caught[0].message)), caught[0].message
+    assert all(re.search(r"while rendering job 00000_\S+; a replacement", str(w.message))
+               for w in caught[1:]), [str(w.message) for w in caught]
+    by_index = {r["index"]: r for r in records}
+    assert by_index[0]["status"] == "failed" and by_index[0]["attempts"] == 2
+    assert by_index[1]["status"] == "done" and by_index[1]["attempts"] == 2
+    assert all(by_index[i]["status"] == "done" and by_index[i]["attempts"] == 1
+               for i in range(2, 6))
+
+
 def test_jobs_sent_to_a_worker_that_dies_before_starting_them_are_not_lost(monkeypatch,
                                                                            tmp_path):
     """A worker killed before it reads its first job (before: the jobs it had taken from the

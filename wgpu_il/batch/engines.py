@@ -80,11 +80,12 @@ def _die_with_parent():
 
 
 def worker_process_main(out_dir, base_dir, adapter_index, jobs, results):
-    """A local worker process: renders the jobs the pipe `jobs` brings until None, sending
-    ("start", job index) on `results` as it begins each and ("record", job index, record)
-    once its files are written. It renders a job while the one before it is written
-    (Worker.stream), so two jobs may be started at once; it takes a job only when the pipe
-    has one ready, else it finishes the oldest, whose record brings the next."""
+    """A local worker process: renders the jobs the pipe `jobs` brings as (job, alone) until
+    None, sending ("start", job index) on `results` as it begins each and ("record", job
+    index, record) once its files are written. It renders a job while the one before it is
+    written (Worker.stream), so two jobs may be started at once, except a job sent `alone`,
+    which it renders with no other in flight; it takes a job only when the pipe has one
+    ready, else it finishes the oldest, whose record brings the next."""
     _die_with_parent()
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the batch process's to handle
     worker = Worker(out_dir, base_dir, adapter_index)
@@ -96,7 +97,7 @@ def worker_process_main(out_dir, base_dir, adapter_index, jobs, results):
             job = jobs.recv()
         except EOFError:  # the batch process closed its end: it is gone
             return END
-        return END if job is None else job
+        return END if job is None else job  # (job, alone)
 
     try:
         for event in worker.stream(take):
@@ -127,9 +128,10 @@ class _WorkerProcess:
         self.broken = False  # a pipe to it read EOF or refused a write: it died
         self.hung = None  # why it was killed for taking too long (job_timeout), if it was
 
-    def send(self, job) -> None:
+    def send(self, job, alone: bool = False) -> None:
+        """`job` (None: no more), `alone`: to be rendered with no other job in flight."""
         try:
-            self.jobs.send(job)
+            self.jobs.send(None if job is None else (job, alone))
         except OSError:  # BrokenPipeError: it died; the main loop sees its sentinel
             self.broken = True
 
@@ -190,6 +192,10 @@ def run_processes(jobs, out_dir, base_dir, on_record, workers: int, adapter_indi
     line = JobQueue(jobs, len(adapter_indices))
     by_index = {job.index: job for job in jobs}
     unfinished = set(by_index)  # jobs without a record yet
+    #: jobs a worker had started together with another when it died: which of them killed
+    #: it is not known, so each is rendered alone from then on (else a job started beside
+    #: one that kills every worker would fail with it after MAX_JOB_ATTEMPTS)
+    alone: set[int] = set()
     live: dict[int, _WorkerProcess] = {}  # slot → its worker process
     restarts = 0
 
@@ -228,6 +234,8 @@ def run_processes(jobs, out_dir, base_dir, on_record, workers: int, adapter_indi
             fate = (f"its jobs go to the {len(live)} worker process(es) left" if live
                     else "no worker process is left")
         rendering = [by_index[index] for index in worker.rendering]  # in the order started
+        if len(rendering) > 1:
+            alone.update(job.index for job in rendering)
         doing = (f"while rendering job {' and '.join(job.id for job in rendering)}"
                  if rendering else "before it started a job")
         adapter = "" if worker.adapter_index is None else f" (adapter {worker.adapter_index})"
@@ -255,7 +263,7 @@ def run_processes(jobs, out_dir, base_dir, on_record, workers: int, adapter_indi
             start(slot)
         while unfinished and live:
             for slot, job in line.hand_out():
-                live[slot].send(job)
+                live[slot].send(job, job.index in alone)
             workers_now = list(live.values())
             # a timeout only so that a Ctrl-C another thread (tqdm's monitor) took is raised
             # here within a second (Python runs signal handlers in the main thread), and a hung

@@ -79,18 +79,27 @@ class Worker:
         ("start", job) as each begins and ("record", job, record) as each ends, in job order.
         `take(block=False)` returns None when no job is there yet (the stream then finishes
         its oldest job rather than wait), END when none will come; `take(block=True)` (with
-        nothing in flight) waits for one. Closed early (an interrupt), the writes under way
-        end and the jobs not recorded are dropped."""
+        nothing in flight) waits for one. A job may come as (job, alone): alone=True renders
+        it with no other job in flight (engines.run_processes: a job whose worker died while
+        it had several started). Closed early (an interrupt), the writes under way end and
+        the jobs not recorded are dropped."""
         pipeline, ended = self.pipeline, False
         try:
             while True:
                 if not ended and len(pipeline) < in_flight:
                     job = take(block=len(pipeline) == 0)
+                    alone = False
+                    if isinstance(job, tuple):
+                        job, alone = job
                     if job is END:
                         ended = True
                     elif job is not None:
+                        while alone and len(pipeline):  # the jobs before it end first
+                            yield ("record", *pipeline.finish_oldest())
                         yield ("start", job)
                         pipeline.start(job)
+                        if alone:
+                            yield ("record", *pipeline.finish_oldest())
                         for done in pipeline.ready():
                             yield ("record", *done)
                         continue
