@@ -308,9 +308,10 @@ def png_bytes(array: np.ndarray, compress_level: int = 1) -> bytes:
     filtered (each byte minus the one a pixel to its left), deflated by zlib at
     `compress_level`. The batch's writer (batch/writing.py): numpy and zlib release the GIL,
     so writer threads encode in parallel with the renderer, and it is deterministic (the
-    same bytes for the same array and zlib). 512² Cornell-like image, level 1, on the loaded
-    2-core lavapipe machine: 71 ms and 484 KB against Pillow's 143 ms and 477 KB (Pillow's
-    default level 6: 416 ms, 412 KB)."""
+    same bytes for the same array and zlib). A 512² Cornell box render on the loaded 2-core
+    lavapipe machine: 40 ms and 171 KB at level 1, against 64 ms and 160 KB for Pillow at
+    level 1 and 240 ms and 114 KB for imageio/Pillow at its default level 6 (what io.save
+    writes)."""
     import struct
     import zlib
 

@@ -23,10 +23,12 @@ import numpy as np
 from .. import io
 from .spec import Job
 
-#: zlib level of the batch's PNGs. 1 rather than zlib's default 6: on a 512² render (lavapipe
-#: machine, loaded) level 1 encodes in 71 ms to 484 KB against 251 ms and 469 KB at level 6,
-#: 1.03× the bytes for a third of the time (benchmarks/results/batch-pipelined-lavapipe.md).
-#: PNG is lossless at every level: the pixels are the same.
+#: zlib level of the batch's PNGs. 1 rather than zlib's default 6: a 512² Cornell box render
+#: (lavapipe machine, loaded) encodes in 40 ms to 171 KB, against 167 ms and 111 KB at level 6
+#: and 240 ms and 114 KB through imageio/Pillow (before): 1.5× the PNG's bytes, 0.3 % of a job
+#: of 512² with 4 float AOVs (16.9 MB), for a sixth of the time
+#: (benchmarks/results/batch-pipelined-lavapipe.md). PNG is lossless at every level: the
+#: pixels are the same.
 BATCH_PNG_LEVEL = 1
 
 
