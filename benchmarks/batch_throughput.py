@@ -71,13 +71,16 @@ def single_renderer(spec_path: Path, repeats: int = 1, depth: int = 3) -> dict:
     def fresh_history(scene):
         renderer.reset_history()
 
-    requests = [FrameRequest(camera=make_camera(job.camera), light=make_light(job.light),
-                             prepare=fresh_history) for job in jobs]
-    for _ in renderer.frames(scene, requests[:depth], depth=depth, buffers=buffers):
+    def requests(jobs):  # each camera and light made as its frame is recorded, as above
+        for job in jobs:
+            yield FrameRequest(camera=make_camera(job.camera), light=make_light(job.light),
+                               prepare=fresh_history)
+
+    for _ in renderer.frames(scene, requests(jobs[:depth]), depth=depth, buffers=buffers):
         pass  # the ring's read-back buffers made
     t2 = time.perf_counter()
     for _ in range(repeats):
-        for _ in renderer.frames(scene, requests, depth=depth, buffers=buffers):
+        for _ in renderer.frames(scene, requests(jobs), depth=depth, buffers=buffers):
             pass
     pipelined = time.perf_counter() - t2
     return {"frames": frames, "seconds": seconds, "frames_per_second": frames / seconds,
