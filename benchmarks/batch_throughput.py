@@ -4,9 +4,10 @@
         [--out benchmarks/results/batch-lavapipe.json]
 
 1. single renderer: one Renderer renders every job's camera and light in a loop, reading back
-   the same image + AOVs as the batch but writing nothing: frames/s, of render() calls and of
-   the pipelined loop (Renderer.frames, 3 in flight): the second is issue 17's baseline (the
-   batch ≥ 0.9 × one renderer's pipelined frame rate), "over_pipelined_single" per batch row.
+   the same image + AOVs as the batch but writing nothing: frames/s, with the synchronous
+   render() and with the pipelined frames() (3 frames in flight, each from a fresh temporal
+   history as a batch job is): the rate issue 17's target names ("throughput per worker
+   within 10 % of a single renderer's pipelined frame rate").
 2. batch: `run_batch` of the same spec into a fresh folder, per worker count: jobs/s (with
    the spec parsing, scene loading, worker start-up, file writing and manifest).
 3. kill and resume: `wgpu-il batch` in a subprocess, SIGKILLed once half the jobs are in the
@@ -39,18 +40,16 @@ from wgpu_il.batch import expand_jobs, load_spec  # noqa: E402
 from wgpu_il.batch.manifest import read_records, revision  # noqa: E402
 from wgpu_il.batch.run import run_batch  # noqa: E402
 
-#: frames in flight of the single renderer's pipelined loop (the bench's default)
-PIPELINED_DEPTH = 3
-
 
 def digest(folder: Path) -> dict:
     return {str(p.relative_to(folder)): hashlib.sha256(p.read_bytes()).hexdigest()
             for p in sorted(folder.rglob("*")) if p.is_file() and p.name not in ("manifest.jsonl", "manifest.lock")}
 
 
-def single_renderer(spec_path: Path, repeats: int = 1) -> dict:
+def single_renderer(spec_path: Path, repeats: int = 1, depth: int = 3) -> dict:
     from wgpu_il.batch.samplers import make_camera, make_light
     from wgpu_il.batch.spec import load_job_scene
+    from wgpu_il.frameloop import FrameRequest
     from wgpu_il.renderer import Renderer
 
     spec = load_spec(spec_path)
@@ -68,26 +67,29 @@ def single_renderer(spec_path: Path, repeats: int = 1) -> dict:
                             buffers=buffers)
     seconds = time.perf_counter() - t1
     frames = repeats * len(jobs)
+
+    def fresh_history(scene):
+        renderer.reset_history()
+
+    def requests(jobs):  # each camera and light made as its frame is recorded, as above
+        for job in jobs:
+            yield FrameRequest(camera=make_camera(job.camera), light=make_light(job.light),
+                               prepare=fresh_history)
+
+    for _ in renderer.frames(scene, requests(jobs[:depth]), depth=depth, buffers=buffers):
+        pass  # the ring's read-back buffers made
+    t2 = time.perf_counter()
+    for _ in range(repeats):
+        for _ in renderer.frames(scene, requests(jobs), depth=depth, buffers=buffers):
+            pass
+    pipelined = time.perf_counter() - t2
     return {"frames": frames, "seconds": seconds, "frames_per_second": frames / seconds,
-            "setup_seconds": setup, "buffers": buffers, "device": renderer.gpu.name,
-            "pipelined": pipelined_renderer(renderer, scene, jobs, buffers, repeats)}
-
-
-def pipelined_renderer(renderer, scene, jobs, buffers, repeats: int = 1,
-                       depth: int = PIPELINED_DEPTH) -> dict:
-    """Issue 17's baseline, "the pipelined frame rate of one renderer": the same jobs' cameras
-    and lights through Renderer.frames' loop (`depth` in flight), reading back the same image
-    and buffers; frames per second from the first submit to the last frame done."""
-    from wgpu_il.batch.samplers import make_camera, make_light
-    from wgpu_il.frameloop import FrameLoop, FrameRequest
-
-    requests = [FrameRequest(camera=make_camera(job.camera), light=make_light(job.light))
-                for _ in range(repeats) for job in jobs]
-    loop = FrameLoop(renderer, depth=depth, buffers=buffers)
-    frames = sum(1 for _ in loop.run(scene, requests))
-    seconds = loop.last_done - loop.first_submit
-    return {"frames": frames, "depth": depth, "seconds": seconds,
-            "frames_per_second": frames / seconds, "buffers": buffers}
+            "pipelined_depth": depth, "pipelined_seconds": pipelined,
+            "pipelined_frames_per_second": frames / pipelined,
+            # the same figures as one record (benchmarks/targets_report.py reads this)
+            "pipelined": {"frames": frames, "depth": depth, "seconds": pipelined,
+                          "frames_per_second": frames / pipelined, "buffers": buffers},
+            "setup_seconds": setup, "buffers": buffers, "device": renderer.gpu.name}
 
 
 def kill_and_resume(spec_path: Path, folder: Path, reference: dict) -> dict:
@@ -149,25 +151,24 @@ def main(argv=None):
     jobs = expand_jobs(load_spec(spec_path))
     result = {"schema": "wgpu_il.batch-benchmark/1",
               "created": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
-              "revision": revision(), "spec": str(spec_path.relative_to(ROOT) if spec_path.is_relative_to(ROOT)
-                                        else spec_path),
+              "revision": revision(), "spec": str(spec_path.relative_to(ROOT)),
               "jobs": len(jobs), "settings": jobs[0].settings,
               "outputs": [o.filename for o in jobs[0].outputs], "cpu_count": os.cpu_count(),
               "load_average_1min": os.getloadavg()[0]}
     result["single_renderer"] = single_renderer(spec_path)
     result["device"] = result["single_renderer"]["device"]
     print(f"single renderer: {result['single_renderer']['frames_per_second']:.2f} frames/s "
-          f"({result['single_renderer']['frames']} frames), pipelined "
-          f"{result['single_renderer']['pipelined']['frames_per_second']:.2f} frames/s, on "
+          f"render(), {result['single_renderer']['pipelined_frames_per_second']:.2f} frames/s "
+          f"pipelined frames() ({result['single_renderer']['frames']} frames) on "
           f"{result['device']}", flush=True)
     result["batch"] = []
     with tempfile.TemporaryDirectory(prefix="batch-bench-") as tmp:
         reference = None
         for workers in [int(w) for w in args.workers.split(",")]:
             folder = Path(tmp) / f"w{workers}"
-            t0 = time.perf_counter()
+            t0, cpu0 = time.perf_counter(), os.times()
             r = run_batch(spec_path, folder, workers=workers, progress=False)
-            wall = time.perf_counter() - t0
+            wall, cpu1 = time.perf_counter() - t0, os.times()
             files = digest(folder)
             reference = reference or files
             records, _ = read_records(folder / "manifest.jsonl")
@@ -179,17 +180,28 @@ def main(argv=None):
             row = {"workers": workers, "done": r.done, "failed": r.failed,
                    "render_loop_seconds": r.seconds, "wall_seconds": wall,
                    "jobs_per_second": r.done / wall,
-                   # issue 17's figure: ≥ 0.9 × one renderer's pipelined frame rate
+                   # this process's CPU time (every thread: lavapipe's too), less sensitive
+                   # than the wall time to the load of a shared machine; no worker processes
+                   "cpu_ms_per_job": 1e3 * (cpu1.user + cpu1.system - cpu0.user - cpu0.system)
+                   / max(r.done, 1),
+                   "vs_pipelined_single_renderer": r.done / wall
+                   / result["single_renderer"]["pipelined_frames_per_second"],
+                   # issue 17's figure under the name targets_report.py reads
                    "over_pipelined_single": r.done / wall
-                   / result["single_renderer"]["pipelined"]["frames_per_second"],
+                   / result["single_renderer"]["pipelined_frames_per_second"],
                    "files": len(files),
                    "bytes": sum((folder / f).stat().st_size for f in files),
                    "files_equal_first_run": files == reference,
                    "worker_first_job_seconds": sorted(first.values()),
                    "steady_job_ms_median": 1e3 * float(np.median(steady)) if steady else None}
+            for part in ("setup_ms", "render_ms", "write_ms"):  # each job's own, median
+                values = [rec["timings"][part] for rec in records if part in rec["timings"]]
+                row[f"{part[:-3]}_ms_median"] = float(np.median(values)) if values else None
             result["batch"].append(row)
             print(f"batch, {workers} worker(s): {row['jobs_per_second']:.2f} jobs/s "
-                  f"({r.done} jobs in {wall:.1f} s)", flush=True)
+                  f"({r.done} jobs in {wall:.1f} s; "
+                  f"{row['vs_pipelined_single_renderer']:.2f}× the pipelined single renderer)",
+                  flush=True)
         if not args.no_kill:
             result["kill_and_resume"] = kill_and_resume(spec_path, Path(tmp) / "killed", reference)
             print(json.dumps(result["kill_and_resume"], indent=1), flush=True)
@@ -206,29 +218,30 @@ def markdown(r: dict) -> str:
              f"`{r['spec']}`: {r['jobs']} jobs of {r['settings']['width']}×{r['settings']['height']} "
              f"(RSM {r['settings']['rsm_size']}², K = {r['settings']['kernel']}, IL {r['settings']['il']}, "
              f"shadows {r['settings']['shadows']}), outputs {', '.join(r['outputs'])}.", "",
-             "| engine | jobs (frames) | seconds | jobs/s (frames/s) | vs single renderer | "
-             "first job per worker (s) | later jobs, median ms |",
-             "|---|---:|---:|---:|---:|---:|---:|",
-             f"| single Renderer, read-back only, no files | {s['frames']} | {s['seconds']:.1f} | "
-             f"{s['frames_per_second']:.2f} | 1.00 | {s['setup_seconds']:.1f} | "
-             f"{1e3 / s['frames_per_second']:.0f} (mean) |"]
-    p = s.get("pipelined")
-    if p:  # issue 17's baseline: the batch's ratio column is against this row
-        lines.append(f"| single Renderer, pipelined ({p['depth']} in flight), read-back only | "
-                     f"{p['frames']} | {p['seconds']:.1f} | {p['frames_per_second']:.2f} | "
-                     f"{p['frames_per_second'] / s['frames_per_second']:.2f} | – | "
-                     f"{1e3 / p['frames_per_second']:.0f} (mean) |")
-    baseline = (p or s)["frames_per_second"]
+             "| engine | jobs (frames) | seconds | jobs/s (frames/s) | vs pipelined single "
+             "renderer | first job per worker (s) | later jobs, median ms (start to record) | "
+             "render / write ms, median |",
+             "|---|---:|---:|---:|---:|---:|---:|---:|",
+             f"| single Renderer, render(), read-back only, no files | {s['frames']} | "
+             f"{s['seconds']:.1f} | {s['frames_per_second']:.2f} | "
+             f"{s['frames_per_second'] / s['pipelined_frames_per_second']:.2f} | "
+             f"{s['setup_seconds']:.1f} | {1e3 / s['frames_per_second']:.0f} (mean) | |",
+             f"| single Renderer, frames() {s['pipelined_depth']} in flight, read-back only, "
+             f"no files | {s['frames']} | {s['pipelined_seconds']:.1f} | "
+             f"{s['pipelined_frames_per_second']:.2f} | 1.00 | | "
+             f"{1e3 / s['pipelined_frames_per_second']:.0f} (mean) | |"]
     for b in r["batch"]:
         lines.append(f"| `wgpu-il batch --workers {b['workers']}` (whole run) | {b['done']} | "
                      f"{b['wall_seconds']:.1f} | {b['jobs_per_second']:.2f} | "
-                     f"{b['jobs_per_second'] / s['frames_per_second']:.2f}"
-                     + (f" ({b['jobs_per_second'] / baseline:.2f} of pipelined)" if p else "")
-                     + " | "
+                     f"{b['jobs_per_second'] / s['pipelined_frames_per_second']:.2f} | "
                      f"{', '.join(f'{x:.1f}' for x in b['worker_first_job_seconds'])} | "
-                     f"{b['steady_job_ms_median']:.0f} |")
+                     f"{b['steady_job_ms_median']:.0f} | "
+                     f"{b.get('render_ms_median') or 0:.0f} / {b.get('write_ms_median') or 0:.0f} |")
     lines += ["", f"The machine's 1-minute load average at the start: {r.get('load_average_1min', '?')} "
-              f"on {r['cpu_count']} cores (shared). The single renderer's first frame includes "
+              f"on {r['cpu_count']} cores (shared). A batch worker keeps several jobs in flight "
+              "(rendering the next while writer threads write the last), so a job's time from "
+              "its start to its record is longer than the time between records; jobs/s is the "
+              "whole run's. The single renderer's first frame includes "
               "opening the device; the in-process batch then reuses that device, so its first "
               "job is short. A worker process opens its own device and compiles its own "
               "pipelines: on lavapipe that start-up costs more than the whole batch."]
