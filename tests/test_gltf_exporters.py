@@ -146,8 +146,10 @@ def test_trimesh_glb_geometry_material_and_render(tmp_path):
     floor_mesh, box_mesh = by_size
     assert np.allclose(_world_triangles(box_mesh), np.sort(box.triangles.reshape(-1, 9), axis=0), atol=1e-6)
     assert np.allclose(_world_triangles(floor_mesh), np.sort(floor.triangles.reshape(-1, 9), axis=0), atol=1e-6)
-    # the floor's UVs back in glTF's convention (v down), per vertex
-    assert np.allclose(floor_mesh.uvs, QUAD_UVS, atol=1e-6)
+    # the floor's UVs back in glTF's convention (v down), per triangle corner (trimesh wrote
+    # no normals: each triangle has its own vertices, for its flat normal)
+    assert np.allclose(floor_mesh.uvs[floor_mesh.indices.ravel()],
+                       QUAD_UVS[np.ravel(QUAD_INDICES)], atol=1e-6)
     box_material = scene.materials[box_mesh.material]
     assert np.allclose(box_material.base_color[:3], np.array([51, 204, 102]) / 255, atol=2e-3)
     texture = scene.materials[floor_mesh.material].texture
@@ -179,7 +181,8 @@ def test_texture_transform_matches_a_numpy_reference(tmp_path, ext):
     r = ext.get("rotation", 0.0)
     u, v = QUAD_UVS[:, 0] * sx, QUAD_UVS[:, 1] * sy
     expected = np.stack([math.cos(r) * u - math.sin(r) * v + ox, math.sin(r) * u + math.cos(r) * v + oy], 1)
-    assert np.allclose(mesh.uvs, expected, atol=1e-6)
+    # per triangle corner: the file has no normals, so each triangle has its own (flat) vertices
+    assert np.allclose(mesh.uvs[mesh.indices.ravel()], expected[np.ravel(QUAD_INDICES)], atol=1e-6)
 
 
 def test_texture_offset_swaps_the_rendered_halves(tmp_path):
@@ -212,10 +215,12 @@ def test_draco_mesh_decodes_to_the_source_arrays_and_renders(tmp_path):
                             draco=True, extensions_used=["KHR_draco_mesh_compression"],
                             extensions_required=["KHR_draco_mesh_compression"], color=(0.5, 0.7, 0.9, 1))
     (mesh,) = load_scene(path, light=LIGHT).meshes
-    # 16-bit quantization over a 2 m range: ≤ 2/65535 per coordinate
-    assert mesh.positions.shape == positions.shape and np.abs(mesh.positions - positions).max() < 4e-5
-    assert np.array_equal(mesh.indices.reshape(-1), indices)
-    assert np.abs(mesh.uvs - uvs).max() < 1e-3
+    # 16-bit quantization over a 2 m range: ≤ 2/65535 per coordinate; per triangle corner (no
+    # normals in the file: each triangle has its own vertices, for its flat normal)
+    corners = mesh.indices.reshape(-1)
+    assert len(corners) == len(indices)
+    assert np.abs(mesh.positions[corners] - positions[indices]).max() < 4e-5
+    assert np.abs(mesh.uvs[corners] - uvs[indices]).max() < 1e-3
     scene = load_scene(path, light=LIGHT)
     assert np.allclose(scene.materials[0].base_color, [0.5, 0.7, 0.9, 1])
     albedo = _albedo(scene)

@@ -491,6 +491,13 @@ class GltfReader:
             raise self.error(f"{what} has {len(indices)} indices, not a multiple of 3")
         if len(indices) and int(indices.max()) >= n:
             raise self.error(f"{what}: an index refers past its {n} vertices")
+        if normals is None:
+            # glTF 3.7.2.1: without NORMAL, clients MUST use flat normals. Mesh would average
+            # the faces at shared vertices (a cube's corner shaded as a curved surface), so
+            # every triangle gets its own three vertices, whose normals are its face's.
+            positions = positions[indices]
+            uvs = uvs[indices] if uvs is not None else None
+            indices = np.arange(len(indices), dtype=np.uint32)
         try:
             return Mesh(name=name, positions=positions, indices=indices, material=material,
                         normals=normals, uvs=uvs, transform=world)

@@ -1,0 +1,52 @@
+"""glTF primitives as the spec reads them (no GPU): normals a file leaves out, triangle strips
+and fans, and the UV set a texture names. Each case is a hand-built file (test_loader's
+GltfBuilder) checked against the spec's own rule, computed here in numpy."""
+
+from __future__ import annotations
+
+import warnings
+
+import numpy as np
+import pytest
+from test_loader import GltfBuilder
+
+from wgpu_il.scenes.load import load_scene
+
+#: a floor triangle (face normal +Y) and a wall triangle (face normal −Z) sharing the edge 0–1
+CORNER = [[0, 0, 0], [1, 0, 0], [0, 0, -1], [0, 1, 0]]
+CORNER_INDICES = [0, 1, 2, 0, 3, 1]
+
+
+def face_normals(mesh) -> np.ndarray:
+    """(T, 3) unit face normals of `mesh`'s triangles, counter-clockwise front."""
+    p = mesh.positions.astype(np.float64)[mesh.indices]
+    n = np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0])
+    return n / np.linalg.norm(n, axis=1, keepdims=True)
+
+
+def test_a_primitive_without_normals_gets_flat_normals(tmp_path):
+    """glTF 2.0 §3.7.2.1: "When normals are not specified, client implementations MUST
+    calculate flat normals". Shared vertices were given smooth (averaged) normals: the
+    corner's two faces shaded as one curved surface, 45° off at the shared edge."""
+    b = GltfBuilder()
+    b.add("nodes", {"mesh": b.mesh(b.primitive(positions=CORNER, indices=CORNER_INDICES))})
+    mesh, = load_scene(b.write(tmp_path)).meshes
+
+    faces = face_normals(mesh)
+    np.testing.assert_allclose(faces, [[0, 1, 0], [0, 0, -1]], atol=1e-7)
+    # every corner of every triangle carries its face's normal
+    np.testing.assert_allclose(mesh.normals[mesh.indices], np.repeat(faces[:, None], 3, 1),
+                               atol=1e-6)
+    # the triangles themselves are unchanged
+    np.testing.assert_array_equal(mesh.positions[mesh.indices],
+                                  np.float32(CORNER)[np.reshape(CORNER_INDICES, (-1, 3))])
+
+
+def test_a_primitive_with_normals_keeps_them_shared(tmp_path):
+    b = GltfBuilder()
+    normals = b.accessor(np.tile(np.float32([0, 1, 0]), (4, 1)))
+    b.add("nodes", {"mesh": b.mesh(b.primitive(positions=CORNER, indices=CORNER_INDICES,
+                                               NORMAL=normals))})
+    mesh, = load_scene(b.write(tmp_path)).meshes
+    assert len(mesh.positions) == 4
+    np.testing.assert_array_equal(mesh.normals, np.tile([0, 1, 0], (4, 1)))
