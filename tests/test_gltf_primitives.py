@@ -50,3 +50,33 @@ def test_a_primitive_with_normals_keeps_them_shared(tmp_path):
     mesh, = load_scene(b.write(tmp_path)).meshes
     assert len(mesh.positions) == 4
     np.testing.assert_array_equal(mesh.normals, np.tile([0, 1, 0], (4, 1)))
+
+
+def spec_triangles(mode: int, vertices) -> np.ndarray:
+    """glTF 3.7.2.1's topology formulas, written out: strip p_i = {v_i, v_(i+1+i%2),
+    v_(i+2-i%2)}, fan p_i = {v_(i+1), v_(i+2), v_0}."""
+    v, n = list(vertices), len(vertices)
+    if mode == 5:
+        return np.array([[v[i], v[i + 1 + i % 2], v[i + 2 - i % 2]] for i in range(n - 2)])
+    return np.array([[v[i + 1], v[i + 2], v[0]] for i in range(n - 2)])
+
+
+@pytest.mark.parametrize("mode", [5, 6])
+@pytest.mark.parametrize("indexed", [False, True])
+def test_triangle_strips_and_fans_are_triangulated(tmp_path, mode, indexed):
+    """TRIANGLE_STRIP and TRIANGLE_FAN are triangles too (glTF 3.7.2.1), yet such primitives
+    were skipped with a warning, and a file of only strips was refused ("contains no triangle
+    meshes")."""
+    ring = [[np.cos(a), 0.0, -np.sin(a)] for a in np.linspace(0, np.pi, 5)]
+    positions = [[0, 0, 0]] + ring if mode == 6 else [[x, 0, z] for x in range(3) for z in (0, -1)]
+    order = list(range(len(positions)))[::-1] if indexed else list(range(len(positions)))
+    b = GltfBuilder()
+    prim = {"attributes": {"POSITION": b.accessor(positions)}, "mode": mode}
+    if indexed:
+        prim["indices"] = b.accessor(order, 5123)
+    b.add("nodes", {"mesh": b.mesh(prim)})
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # nothing skipped, nothing to say
+        mesh, = load_scene(b.write(tmp_path)).meshes
+    expected = np.float32(positions)[spec_triangles(mode, order)]
+    np.testing.assert_array_equal(mesh.positions[mesh.indices], expected)

@@ -74,6 +74,23 @@ _NORMALIZE_DIVISOR = {5120: 127.0, 5121: 255.0, 5122: 32767.0, 5123: 65535.0, 51
 _MODE_NAMES = {0: "POINTS", 1: "LINES", 2: "LINE_LOOP", 3: "LINE_STRIP", 4: "TRIANGLES",
                5: "TRIANGLE_STRIP", 6: "TRIANGLE_FAN"}
 
+_TRIANGLE_MODES = (4, 5, 6)  # TRIANGLES, TRIANGLE_STRIP, TRIANGLE_FAN
+
+
+def _triangle_list(mode: int, vertices: np.ndarray) -> np.ndarray:
+    """The triangles (flat, 3 per triangle) of a primitive's vertex sequence in `mode`, by glTF
+    3.7.2.1's formulas: strip p_i = {v_i, v_(i+1+i%2), v_(i+2-i%2)} (every other triangle
+    swapped, so all keep the strip's winding), fan p_i = {v_(i+1), v_(i+2), v_0}."""
+    if mode == 4:
+        return vertices
+    i = np.arange(max(len(vertices) - 2, 0))
+    if mode == 5:
+        corners = np.stack([i, i + 1 + i % 2, i + 2 - i % 2], axis=1)
+    else:
+        corners = np.stack([i + 1, i + 2, np.zeros_like(i)], axis=1)
+    return vertices[corners].reshape(-1)
+
+
 _GLB_MAGIC = b"glTF"
 _CHUNK_JSON = 0x4E4F534A
 _CHUNK_BIN = 0x004E4942
@@ -452,9 +469,10 @@ class GltfReader:
         """One Mesh for a triangle primitive, or None (with a warning) for anything else."""
         what = f"meshes[{mesh_index}].primitives[{prim_index}]"
         mode = prim.get("mode", 4)
-        if mode != 4:
+        if mode not in _TRIANGLE_MODES:
             warnings.warn(f"{self.path.name}: {what} has mode {mode} "
-                          f"({_MODE_NAMES.get(mode, 'unknown')}); only TRIANGLES are rendered: skipped")
+                          f"({_MODE_NAMES.get(mode, 'unknown')}); only triangles (TRIANGLES, strips, fans) "
+                          "are rendered: skipped")
             return None
         attributes = prim.get("attributes", {})
         if "POSITION" not in attributes:
@@ -483,8 +501,9 @@ class GltfReader:
                 indices = self.accessor(prim["indices"], f"{what}.indices", as_float=False).reshape(-1)
                 if indices.dtype.kind != "u":
                     raise self.error(f"{what}.indices must be unsigned integers")
-            else:  # non-indexed: every three consecutive vertices form a triangle
+            else:  # non-indexed: the vertices in order
                 indices = np.arange(n, dtype=np.uint32)
+            indices = _triangle_list(mode, indices)
         if uvs is not None and uv_matrix is not None:
             uvs = extensions.apply_texture_transform(uvs, uv_matrix)
         if len(indices) % 3:
