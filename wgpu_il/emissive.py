@@ -5,7 +5,8 @@ A frame whose scene has emitting materials (Material.emits) gets one more light 
 the punctual lights: `emissive_vpls` VPLs sampled on the emitting triangles (area-weighted,
 stratified, seeded: the same VPLs every frame while nothing moves), each carrying the radiant
 flux of its share of the area. A Lambertian emitter of radiance L_e and area A emits
-Φ = π·L_e·A from its front side (the counter-clockwise face, as glTF's front face), so VPL j,
+Φ = π·L_e·A from its front side (the counter-clockwise face, as glTF's front face; a
+double-sided material as much again from its back face, sampled as a second face), so VPL j,
 standing for A/N of the emitters' total area A, carries Φ_j = π·L_e(x_j)·A/N and the patch area
 A/N of the VPL disk form (docs/VPL_FORM_FACTOR.md). E_j at a receiver is then the usual
 Φ_j/π·cos θ_j·cos θ/(d² + A_j/π), which for A_j → 0 is the emitter's L_e·cos θ_j·cos θ/d²·A/N:
@@ -72,16 +73,20 @@ class EmissiveVpls:
     normal: np.ndarray    # (N, 3) unit face normals: the emitting (front) side
     flux: np.ndarray      # (N, 3) W per RGB unit: π·L_e(x_j)·A/N
     area: np.ndarray      # (N,) m²: A/N each
-    total_area: float     # A, the emitting triangles' area
-    triangles: int        # emitting triangles sampled
+    total_area: float     # A, the emitting faces' area (a double-sided triangle's counts twice)
+    triangles: int        # emitting faces sampled (a double-sided triangle is two)
 
     def __len__(self):
         return len(self.position)
 
 
 def emitting_triangles(scene, gpu_scene):
-    """World-space corners (T, 3, 3), uvs (T, 3, 2) and material index (T,) of every triangle
-    whose material emits, from the GPU copy's world-space geometry (winding as drawn)."""
+    """World-space corners (T, 3, 3), uvs (T, 3, 2) and material index (T,) of every emitting
+    face, from the GPU copy's world-space geometry (winding as drawn): each triangle whose
+    material emits, and for a double-sided material the same triangle again, wound the other
+    way, for its back face (the camera sees both faces glow: glTF doubleSided shades the back
+    face with its normal reversed, and Blender writes doubleSided for every material without
+    backface culling, so its emission panels emit from both faces there too)."""
     corners, uvs, materials = [], [], []
     for mesh, r in zip(scene.meshes, gpu_scene.ranges):
         material = scene.materials[mesh.material]
@@ -89,6 +94,8 @@ def emitting_triangles(scene, gpu_scene):
             continue
         tri = gpu_scene.world_triangles[r.first_triangle:r.first_triangle + r.triangle_count]
         tri = tri.astype(np.int64)
+        if material.double_sided:
+            tri = np.concatenate([tri, tri[:, [0, 2, 1]]])
         corners.append(gpu_scene.world_positions[tri].astype(np.float64))
         uvs.append(mesh.uvs[tri - r.first_vertex].astype(np.float64))
         materials.append(np.full(len(tri), mesh.material))
