@@ -80,3 +80,19 @@ def test_triangle_strips_and_fans_are_triangulated(tmp_path, mode, indexed):
         mesh, = load_scene(b.write(tmp_path)).meshes
     expected = np.float32(positions)[spec_triangles(mode, order)]
     np.testing.assert_array_equal(mesh.positions[mesh.indices], expected)
+
+
+@pytest.mark.parametrize("info", [{"texCoord": 1}, {}])
+def test_a_texture_on_uvs_the_primitive_lacks_is_warned(tmp_path, info):
+    """A baseColorTexture reading TEXCOORD_1 (or TEXCOORD_0) of a primitive without that
+    attribute was sampled at uv (0, 0) for every vertex, without a word: one flat colour."""
+    b = GltfBuilder()
+    b.add("textures", {"source": b.png(np.full((2, 2, 4), 200, np.uint8))})
+    b.add("materials", {"pbrMetallicRoughness": {"baseColorTexture": {"index": 0, **info}}})
+    uv0 = b.accessor([[0, 0], [1, 0], [0, 1]])
+    attributes = {"TEXCOORD_0": uv0} if info else {}
+    b.add("nodes", {"mesh": b.mesh(b.primitive(material=0, **attributes))})
+    name = f"TEXCOORD_{info.get('texCoord', 0)}"
+    with pytest.warns(UserWarning, match=rf"meshes\[0\]\.primitives\[0\] has no {name}") as caught:
+        load_scene(b.write(tmp_path))
+    assert len(caught) == 1 and "\n" not in str(caught[0].message)

@@ -322,7 +322,8 @@ def test_texture_from_external_png(tmp_path):
     b.add("images", {"uri": "albedo.png"})
     b.add("textures", {"source": 0})
     b.add("materials", {"pbrMetallicRoughness": {"baseColorTexture": {"index": 0}}})
-    b.add("nodes", {"mesh": b.mesh(b.primitive(material=0))})
+    uv = b.accessor([[0, 0], [1, 0], [0, 1]])
+    b.add("nodes", {"mesh": b.mesh(b.primitive(material=0, TEXCOORD_0=uv))})
     texture = load_scene(b.write(tmp_path, mode="bin")).materials[0].texture
     assert texture.shape == (3, 4, 4)
     np.testing.assert_array_equal(texture[..., :3], pixels)

@@ -401,6 +401,15 @@ class GltfReader:
             return self._texture_uv_set(emissive, f"materials[{material_index}].emissiveTexture")
         return self._texture_uv_set(base or {}, f"materials[{material_index}].baseColorTexture")
 
+    def _has_texture(self, material_index) -> bool:
+        """The material reads a base colour or emissive texture (so its mesh needs UVs)."""
+        if material_index is None:
+            return False
+        mat = self._item("materials", material_index, "a primitive")
+        base = mat.get("pbrMetallicRoughness", {}).get("baseColorTexture")
+        emits = any(c != 0 for c in mat.get("emissiveFactor", []) if isinstance(c, (int, float)))
+        return isinstance(base, dict) or (emits and isinstance(mat.get("emissiveTexture"), dict))
+
     def _texture_uv_set(self, info: dict, where: str) -> tuple[int, np.ndarray | None]:
         """(TEXCOORD_n, KHR_texture_transform matrix or None) of one glTF textureInfo."""
         uv_set = int(info.get("texCoord", 0))
@@ -506,6 +515,9 @@ class GltfReader:
             indices = _triangle_list(mode, indices)
         if uvs is not None and uv_matrix is not None:
             uvs = extensions.apply_texture_transform(uvs, uv_matrix)
+        if uvs is None and self._has_texture(texture_material):
+            warnings.warn(f"{self.path.name}: {what} has no {uv_key}, which its material's "
+                          "texture reads: the texture is sampled at uv (0, 0) all over")
         if len(indices) % 3:
             raise self.error(f"{what} has {len(indices)} indices, not a multiple of 3")
         if len(indices) and int(indices.max()) >= n:
