@@ -1,10 +1,13 @@
-"""What the scene readers share: paths a scene file may refer to, and unique mesh names."""
+"""What the scene readers share: paths a scene file may refer to, texture images as 8-bit RGBA,
+and unique mesh names."""
 
 from __future__ import annotations
 
 import os
 import urllib.parse
 from pathlib import Path
+
+import numpy as np
 
 from ..errors import SceneError
 
@@ -28,6 +31,17 @@ def resolve_inside(folder: Path, uri: str, where: str) -> Path:
     if not target.is_file():
         raise SceneError(f"{where} refers to {rel!r}, which does not exist (looked for {target})")
     return target
+
+
+def rgba8(image) -> np.ndarray:
+    """H×W×4 uint8 of a PIL image. 16-bit greyscale (PIL modes I;16*, and I for it in older
+    Pillows) is rounded to 8 bits by hand: Pillow's convert("RGBA") clips it at 255 of 65535,
+    so every texel above 0.4 % grey came out white."""
+    if image.mode.startswith("I"):
+        wide = np.clip(np.asarray(image).astype(np.int64), 0, 65535)
+        grey = ((wide + 128) // 257).astype(np.uint8)
+        return np.stack([grey, grey, grey, np.full_like(grey, 255)], axis=-1)
+    return np.array(image.convert("RGBA"), dtype=np.uint8)
 
 
 def unique_name(base: str, used: set) -> str:

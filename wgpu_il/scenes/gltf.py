@@ -30,7 +30,7 @@ from ..errors import SceneError
 from ..limits import ResourceLimitError, check_declared_elements, check_image_size
 from ..scene import Camera, Material, Mesh, Scene
 from . import gltf_extensions as extensions
-from .files import resolve_inside, unique_name
+from .files import resolve_inside, rgba8, unique_name
 from .gltf_lights import GltfLights
 from .transforms import quat_matrix, rigid
 
@@ -41,7 +41,7 @@ def _decode_image(data: bytes, where: str) -> np.ndarray:
     try:
         with Image.open(io.BytesIO(data)) as im:
             check_image_size(im.width, im.height, where)  # from the header, before decoding
-            return np.array(im.convert("RGBA"), dtype=np.uint8)
+            return rgba8(im)
     except ResourceLimitError:
         raise
     except Exception as e:  # PIL raises many types (UnidentifiedImageError, OSError, ...)

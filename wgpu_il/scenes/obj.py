@@ -10,7 +10,7 @@ import numpy as np
 
 from ..errors import SceneError
 from ..scene import Material, Mesh, Scene
-from .files import resolve_inside, unique_name
+from .files import resolve_inside, rgba8, unique_name
 
 
 def _obj_side_file(obj_path: Path, name: str, what: str) -> Path | None:
@@ -76,7 +76,7 @@ def _obj_material(tm_material, colours, materials, by_name) -> int:
     else:
         base = [1.0, 1.0, 1.0, 1.0]
     image = getattr(tm_material, "image", None)
-    texture = np.array(image.convert("RGBA"), np.uint8) if image is not None else None
+    texture = rgba8(image) if image is not None else None
     # OBJ has no face-culling convention, and real-world OBJ files often mix windings:
     # culling back faces would punch holes into them, so OBJ materials are double-sided.
     materials.append(Material(name=key, base_color=base, texture=texture, double_sided=True))

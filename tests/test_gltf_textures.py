@@ -1,0 +1,52 @@
+"""Texture images as a scene file stores them (no GPU): every PNG pixel format decodes to the
+8-bit RGBA texel a viewer shows. Reference: the 8-bit image the test encodes, exactly."""
+
+from __future__ import annotations
+
+import numpy as np
+from PIL import Image
+from test_loader import GltfBuilder
+
+from wgpu_il.scenes.load import load_scene
+
+GREY = np.array([[0, 17, 128, 255], [200, 3, 90, 254]], np.uint8)
+
+
+def textured_triangle(b: GltfBuilder, image: int):
+    b.add("textures", {"source": image})
+    b.add("materials", {"pbrMetallicRoughness": {"baseColorTexture": {"index": 0}}})
+    uv = b.accessor([[0, 0], [1, 0], [0, 1]])
+    b.add("nodes", {"mesh": b.mesh(b.primitive(material=0, TEXCOORD_0=uv))})
+
+
+def test_a_16_bit_grey_png_decodes_to_its_8_bit_values(tmp_path):
+    """PIL opens a 16-bit greyscale PNG as mode I;16, and convert("RGBA") clips it at 255 of
+    65535: every texel above 0.4 % grey came out white."""
+    b = GltfBuilder()
+    wide = GREY.astype(np.uint16) * 257  # the 8-bit values, exactly, in 16 bits
+    path = tmp_path / "grey16.png"
+    Image.fromarray(wide).save(path)
+    assert Image.open(path).mode.startswith("I;16")
+    b.add("images", {"uri": "grey16.png"})
+    textured_triangle(b, 0)
+    texture = load_scene(b.write(tmp_path, mode="bin")).materials[0].texture
+    for channel in range(3):
+        np.testing.assert_array_equal(texture[..., channel], GREY)
+    assert np.all(texture[..., 3] == 255)
+
+
+def test_an_8_bit_grey_png_still_decodes(tmp_path):
+    b = GltfBuilder()
+    grey = b.png(GREY)
+    textured_triangle(b, grey)
+    texture = load_scene(b.write(tmp_path)).materials[0].texture
+    np.testing.assert_array_equal(texture[..., 0], GREY)
+
+
+def test_an_obj_map_kd_of_16_bit_grey_decodes_too(tmp_path):
+    Image.fromarray(GREY.astype(np.uint16) * 257).save(tmp_path / "t.png")
+    (tmp_path / "t.mtl").write_text("newmtl tex\nKd 1 1 1\nmap_Kd t.png\n")
+    (tmp_path / "t.obj").write_text("mtllib t.mtl\nv 0 0 0\nv 1 0 0\nv 1 1 0\nvt 0 0\nvt 1 0\n"
+                                    "vt 1 1\nusemtl tex\nf 1/1 2/2 3/3\n")
+    texture = load_scene(tmp_path / "t.obj").materials[0].texture
+    np.testing.assert_array_equal(texture[..., 1], GREY)
