@@ -3,7 +3,10 @@
 
 from __future__ import annotations
 
+import warnings
+
 import numpy as np
+import pytest
 from PIL import Image
 from test_loader import GltfBuilder
 
@@ -50,3 +53,54 @@ def test_an_obj_map_kd_of_16_bit_grey_decodes_too(tmp_path):
                                     "vt 1 1\nusemtl tex\nf 1/1 2/2 3/3\n")
     texture = load_scene(tmp_path / "t.obj").materials[0].texture
     np.testing.assert_array_equal(texture[..., 1], GREY)
+
+
+def load_warnings(path) -> list[str]:
+    with pytest.warns(UserWarning) as caught:
+        load_scene(path)
+    messages = [str(w.message) for w in caught]
+    assert all("\n" not in m for m in messages)
+    return messages
+
+
+def test_what_the_renderer_does_not_draw_is_said_in_one_line_each(tmp_path):
+    """Vertex colours, alpha modes and non-REPEAT / NEAREST samplers change what a glTF viewer
+    shows, and were dropped without a word: a vertex-coloured mesh rendered white, leaves cut
+    out by alphaMode MASK rendered as opaque cards. One line each, naming where."""
+    b = GltfBuilder()
+    b.add("samplers", {"wrapS": 33071, "wrapT": 33648, "magFilter": 9728})
+    b.add("samplers", {})  # the defaults (REPEAT, linear): nothing to say
+    image = b.png(np.full((2, 2, 4), 200, np.uint8))
+    b.add("textures", {"source": image, "sampler": 0})
+    b.add("textures", {"source": image, "sampler": 1})
+    b.add("materials", {"name": "leaf", "alphaMode": "MASK",
+                        "pbrMetallicRoughness": {"baseColorTexture": {"index": 0}}})
+    b.add("materials", {"name": "glass", "alphaMode": "BLEND",
+                        "pbrMetallicRoughness": {"baseColorTexture": {"index": 1}}})
+    b.add("materials", {"name": "opaque", "alphaMode": "OPAQUE"})
+    uv = b.accessor([[0, 0], [1, 0], [0, 1]])
+    colours = b.accessor(np.float32([[1, 0, 0], [0, 1, 0], [0, 0, 1]]))
+    mesh = b.mesh(b.primitive(material=0, TEXCOORD_0=uv, COLOR_0=colours),
+                  b.primitive(material=1, TEXCOORD_0=uv), b.primitive(material=2))
+    b.add("nodes", {"mesh": mesh})
+    messages = load_warnings(b.write(tmp_path))
+    assert len(messages) == 3, messages
+    colour, alpha, sampler = sorted(messages, key=lambda m: ("COLOR_0" not in m, "alpha" not in m))
+    assert "meshes[0].primitives[0]" in colour and "COLOR_0" in colour
+    assert "'leaf'" in alpha and "'glass'" in alpha and "'opaque'" not in alpha
+    assert "MASK" in alpha and "BLEND" in alpha and "opaque" in alpha
+    assert "samplers[0]" in sampler and "samplers[1]" not in sampler
+    assert "CLAMP_TO_EDGE" in sampler and "MIRRORED_REPEAT" in sampler and "NEAREST" in sampler
+
+
+def test_a_plain_file_has_nothing_to_say(tmp_path):
+    b = GltfBuilder()
+    b.add("samplers", {"wrapS": 10497, "magFilter": 9729, "minFilter": 9987})
+    b.add("textures", {"source": b.png(np.full((2, 2, 4), 200, np.uint8)), "sampler": 0})
+    b.add("materials", {"alphaMode": "OPAQUE",
+                        "pbrMetallicRoughness": {"baseColorTexture": {"index": 0}}})
+    textured_triangle_uv = b.accessor([[0, 0], [1, 0], [0, 1]])
+    b.add("nodes", {"mesh": b.mesh(b.primitive(material=0, TEXCOORD_0=textured_triangle_uv))})
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        load_scene(b.write(tmp_path))

@@ -32,6 +32,7 @@ from ..scene import Camera, Material, Mesh, Scene
 from . import gltf_extensions as extensions
 from .files import resolve_inside, rgba8, unique_name
 from .gltf_lights import GltfLights
+from .gltf_not_drawn import ALPHA, VERTEX_COLOURS, NotDrawn
 from .transforms import quat_matrix, rigid
 
 
@@ -111,6 +112,8 @@ class GltfReader:
         self._buffers: dict[int, memoryview] = {}
         self._accessors: dict[tuple[int, bool], np.ndarray] = {}
         self._images: dict[int, np.ndarray] = {}
+        #: what the file asks for that the renderer does not draw (warned after the whole file)
+        self.not_drawn = NotDrawn(path.name)
 
     # --- errors and JSON access
 
@@ -335,6 +338,9 @@ class GltfReader:
 
     def _texture_image(self, tex_index, what: str) -> np.ndarray | None:
         tex = self._item("textures", tex_index, what)
+        if tex.get("sampler") is not None:
+            sampler = self._item("samplers", tex["sampler"], what)
+            self.not_drawn.sampler(tex["sampler"], sampler)
         source = tex.get("source")
         if source is None:  # e.g. EXT_texture_webp keeps its source in the extension
             source = next((e.get("source") for e in tex.get("extensions", {}).values()
@@ -352,6 +358,9 @@ class GltfReader:
         if (not isinstance(factor, list) or len(factor) != 4
                 or not all(isinstance(c, (int, float)) for c in factor)):
             raise self.error(f"materials[{index}].baseColorFactor must be 4 numbers")
+        if mat.get("alphaMode", "OPAQUE") in ("MASK", "BLEND"):
+            self.not_drawn.note(ALPHA, f"{mat.get('name') or f'materials[{index}]'!r} "
+                                       f"({mat['alphaMode']})")
         texture = None
         if "baseColorTexture" in pbr:
             texture = self._texture_image(pbr["baseColorTexture"].get("index"),
@@ -484,6 +493,8 @@ class GltfReader:
                           "are rendered: skipped")
             return None
         attributes = prim.get("attributes", {})
+        if any(isinstance(key, str) and key.startswith("COLOR_") for key in attributes):
+            self.not_drawn.note(VERTEX_COLOURS, what)
         if "POSITION" not in attributes:
             warnings.warn(f"{self.path.name}: {what} has no POSITION attribute: skipped")
             return None
@@ -623,6 +634,7 @@ class GltfReader:
                 lights.append(light)
             attached[index] = (meshes[counts[0]:], cameras[counts[1]:], lights[counts[2]:])
         lights_of_file.warn_unrendered(scene_nodes, self.entries("nodes"))
+        self.not_drawn.warn()
         if not meshes:
             detail = f" ({skipped} non-triangle primitives skipped)" if skipped else ""
             raise self.error(f"contains no triangle meshes{detail}")

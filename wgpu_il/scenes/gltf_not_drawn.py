@@ -1,0 +1,51 @@
+"""What a glTF file may ask for that the renderer does not draw, said in one warning line per
+kind, naming where (never dropped without a word): vertex colours, alpha modes, and samplers
+other than the renderer's one (GpuScene: REPEAT both ways, linear filtering, no mipmaps)."""
+
+from __future__ import annotations
+
+import warnings
+
+REPEAT = 10497
+WRAP_NAMES = {33071: "CLAMP_TO_EDGE", 33648: "MIRRORED_REPEAT", REPEAT: "REPEAT"}
+NEAREST_FILTERS = (9728, 9984, 9986)  # NEAREST, NEAREST_MIPMAP_NEAREST, NEAREST_MIPMAP_LINEAR
+
+VERTEX_COLOURS, ALPHA, SAMPLER = "vertex colours", "alpha", "sampler"
+MESSAGES = {
+    VERTEX_COLOURS: "vertex colours (COLOR_0) are not drawn, only the material's base colour: "
+                    "{where}",
+    ALPHA: "alpha (alphaMode MASK or BLEND) is not drawn, the material is rendered opaque: "
+           "{where}",
+    SAMPLER: "textures are sampled with REPEAT wrapping and linear filtering, not as asked by "
+             "{where}",
+}
+#: places named per kind: the warning stays one line however many a file has
+NAMED_PER_KIND = 6
+
+
+class NotDrawn:
+    """Kind → the places of one file that ask for it; `warn` says each kind in one line."""
+
+    def __init__(self, file_name: str):
+        self.file_name = file_name
+        self.places: dict[str, list[str]] = {}
+
+    def note(self, kind: str, where: str):
+        places = self.places.setdefault(kind, [])
+        if where not in places:
+            places.append(where)
+
+    def sampler(self, index: int, sampler: dict):
+        """Note glTF samplers[index] when it asks for other wrapping or filtering."""
+        asks = [f"{axis} {WRAP_NAMES.get(sampler[axis], repr(sampler[axis]))}"
+                for axis in ("wrapS", "wrapT") if sampler.get(axis, REPEAT) != REPEAT]
+        asks += [f"{key} NEAREST" for key in ("magFilter", "minFilter")
+                 if sampler.get(key) in NEAREST_FILTERS]
+        if asks:
+            self.note(SAMPLER, f"samplers[{index}] ({', '.join(asks)})")
+
+    def warn(self):
+        for kind, places in self.places.items():
+            more = len(places) - NAMED_PER_KIND
+            where = ", ".join(places[:NAMED_PER_KIND]) + (f" and {more} more" if more > 0 else "")
+            warnings.warn(f"{self.file_name}: {MESSAGES[kind].format(where=where)}")
