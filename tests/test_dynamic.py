@@ -165,7 +165,7 @@ def test_sync_writes_only_the_changed_ranges(gpu):
     moved = scene.mesh("short_box").transform.copy()
     moved[:3, 3] += (0.02, 0.05, -0.03)
     scene.set_transform("short_box", moved)
-    assert gs.sync(scene) == [6] and gs.version == version + 1
+    assert gs.sync(scene) == [6] and gs.version > version
     assert gs.last_upload.meshes == 1 and not gs.last_upload.full
     mirror = scene.mesh("tall_box").transform @ np.diag([-1.0, 1, 1, 1])
     scene.set_transform("tall_box", mirror)

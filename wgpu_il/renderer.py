@@ -20,7 +20,7 @@ from .frame_counters import frame_counters, read_counter_stats
 from .frame_encoder import encode, merges_compute_passes
 from .frame_plan import BudgetWarning, LightPlan, requested_lights
 from .frame_sizes import frame_sizes
-from .gpu_scene import CAMERA_VIEW, LIGHT_VIEW, GpuScene, material_layout
+from .gpu_scene import CAMERA_VIEW, LIGHT_VIEW, GpuScene, material_key, material_layout
 from .lights import SPOT
 from .passes.base import FrameContext, Textures, shadows_on, temporal_on
 from .passes.blocked import BlockedLightPass, StructureBuildPass
@@ -321,8 +321,10 @@ class Renderer:
 
     def upload(self, scene: Scene) -> GpuScene:
         """The scene's GPU copy; only meshes whose transform changed since the last frame are
-        re-uploaded, into their own buffer ranges (GpuScene.sync: `last_upload`, `version`)."""
-        if self._scene_cache and self._scene_cache[0] is scene:
+        re-uploaded, into their own buffer ranges (GpuScene.sync: `last_upload`, `version`).
+        Materials edited since (a colour, an emission strength, a texture): uploaded afresh."""
+        if (self._scene_cache and self._scene_cache[0] is scene
+                and self._scene_cache[1].material_key == material_key(scene.materials)):
             gpu_scene = self._scene_cache[1]
             gpu_scene.sync(scene)
         else:
