@@ -91,8 +91,10 @@ def test_a_texture_on_uvs_the_primitive_lacks_is_warned(tmp_path, info):
     b.add("materials", {"pbrMetallicRoughness": {"baseColorTexture": {"index": 0, **info}}})
     uv0 = b.accessor([[0, 0], [1, 0], [0, 1]])
     attributes = {"TEXCOORD_0": uv0} if info else {}
-    b.add("nodes", {"mesh": b.mesh(b.primitive(material=0, **attributes))})
+    b.add("nodes", {"mesh": b.mesh(*(b.primitive(material=0, **attributes) for _ in range(2)))})
     name = f"TEXCOORD_{info.get('texCoord', 0)}"
-    with pytest.warns(UserWarning, match=rf"meshes\[0\]\.primitives\[0\] has no {name}") as caught:
+    with pytest.warns(UserWarning, match=rf"meshes\[0\]\.primitives\[0\] \(no {name}\)") as caught:
         load_scene(b.write(tmp_path))
+    # one line for the file, however many primitives lack the UVs
     assert len(caught) == 1 and "\n" not in str(caught[0].message)
+    assert f"meshes[0].primitives[1] (no {name})" in str(caught[0].message)

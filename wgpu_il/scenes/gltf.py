@@ -32,7 +32,7 @@ from ..scene import Camera, Material, Mesh, Scene
 from . import gltf_extensions as extensions
 from .files import resolve_inside, rgba8, unique_name
 from .gltf_lights import GltfLights
-from .gltf_not_drawn import ALPHA, VERTEX_COLOURS, NotDrawn
+from .gltf_not_drawn import ALPHA, NO_UVS, VERTEX_COLOURS, NotDrawn
 from .transforms import quat_matrix, rigid
 
 
@@ -527,8 +527,7 @@ class GltfReader:
         if uvs is not None and uv_matrix is not None:
             uvs = extensions.apply_texture_transform(uvs, uv_matrix)
         if uvs is None and self._has_texture(texture_material):
-            warnings.warn(f"{self.path.name}: {what} has no {uv_key}, which its material's "
-                          "texture reads: the texture is sampled at uv (0, 0) all over")
+            self.not_drawn.note(NO_UVS, f"{what} (no {uv_key})")
         if len(indices) % 3:
             raise self.error(f"{what} has {len(indices)} indices, not a multiple of 3")
         if len(indices) and int(indices.max()) >= n:
