@@ -98,3 +98,18 @@ def test_a_texture_on_uvs_the_primitive_lacks_is_warned(tmp_path, info):
     # one line for the file, however many primitives lack the UVs
     assert len(caught) == 1 and "\n" not in str(caught[0].message)
     assert f"meshes[0].primitives[1] (no {name})" in str(caught[0].message)
+
+
+def test_many_skipped_primitives_are_one_line(tmp_path):
+    """A CAD export with hundreds of LINES primitives printed a warning line for each."""
+    b = GltfBuilder()
+    lines = [{"attributes": {"POSITION": b.accessor([[0, 0, 0], [1, 0, 0]])}, "mode": mode}
+             for mode in [0] + [1] * 9 + [3]]
+    b.add("nodes", {"mesh": b.mesh(b.primitive(), *lines)})
+    with pytest.warns(UserWarning) as caught:
+        scene = load_scene(b.write(tmp_path))
+    assert len(scene.meshes) == 1
+    messages = [str(w.message) for w in caught]
+    assert len(messages) == 1 and "\n" not in messages[0], messages
+    assert "meshes[0].primitives[1] (mode 0, POINTS)" in messages[0]
+    assert "meshes[0].primitives[2] (mode 1, LINES)" in messages[0] and "and 5 more" in messages[0]

@@ -32,7 +32,7 @@ from ..scene import Camera, Material, Mesh, Scene
 from . import gltf_extensions as extensions
 from .files import resolve_inside, rgba8, unique_name
 from .gltf_lights import GltfLights
-from .gltf_not_drawn import ALPHA, NO_UVS, VERTEX_COLOURS, NotDrawn
+from .gltf_not_drawn import ALPHA, NO_POSITIONS, NO_UVS, NOT_TRIANGLES, VERTEX_COLOURS, NotDrawn
 from .transforms import quat_matrix, rigid
 
 
@@ -488,15 +488,14 @@ class GltfReader:
         what = f"meshes[{mesh_index}].primitives[{prim_index}]"
         mode = prim.get("mode", 4)
         if mode not in _TRIANGLE_MODES:
-            warnings.warn(f"{self.path.name}: {what} has mode {mode} "
-                          f"({_MODE_NAMES.get(mode, 'unknown')}); only triangles (TRIANGLES, strips, fans) "
-                          "are rendered: skipped")
+            self.not_drawn.note(NOT_TRIANGLES, f"{what} (mode {mode}, "
+                                               f"{_MODE_NAMES.get(mode, 'unknown')})")
             return None
         attributes = prim.get("attributes", {})
         if any(isinstance(key, str) and key.startswith("COLOR_") for key in attributes):
             self.not_drawn.note(VERTEX_COLOURS, what)
         if "POSITION" not in attributes:
-            warnings.warn(f"{self.path.name}: {what} has no POSITION attribute: skipped")
+            self.not_drawn.note(NO_POSITIONS, what)
             return None
         material = prim.get("material")
         texture_material = material

@@ -1,5 +1,6 @@
 """What a glTF file may ask for that the renderer does not draw, said in one warning line per
-kind, naming where (never dropped without a word): vertex colours, alpha modes, samplers other
+kind, naming where (never dropped without a word): points and lines, primitives without
+positions, vertex colours, alpha modes, samplers other
 than the renderer's one (GpuScene: REPEAT both ways, linear filtering, no mipmaps), and
 textures on primitives without the UV set they read."""
 
@@ -12,7 +13,10 @@ WRAP_NAMES = {33071: "CLAMP_TO_EDGE", 33648: "MIRRORED_REPEAT", REPEAT: "REPEAT"
 NEAREST_FILTERS = (9728, 9984, 9986)  # NEAREST, NEAREST_MIPMAP_NEAREST, NEAREST_MIPMAP_LINEAR
 
 VERTEX_COLOURS, ALPHA, SAMPLER, NO_UVS = "vertex colours", "alpha", "sampler", "no uvs"
+NOT_TRIANGLES, NO_POSITIONS = "not triangles", "no positions"
 MESSAGES = {
+    NOT_TRIANGLES: "only triangles (TRIANGLES, strips, fans) are drawn; skipped: {where}",
+    NO_POSITIONS: "primitives without a POSITION attribute are skipped: {where}",
     NO_UVS: "a texture is sampled at uv (0, 0) all over where its primitive lacks the UV set it "
             "reads: {where}",
     VERTEX_COLOURS: "vertex colours (COLOR_0) are not drawn, only the material's base colour: "
