@@ -113,3 +113,22 @@ def test_many_skipped_primitives_are_one_line(tmp_path):
     assert len(messages) == 1 and "\n" not in messages[0], messages
     assert "meshes[0].primitives[1] (mode 0, POINTS)" in messages[0]
     assert "meshes[0].primitives[2] (mode 1, LINES)" in messages[0] and "and 5 more" in messages[0]
+
+
+@pytest.mark.parametrize("node_weights, lift", [(None, 0.5), ([1.0], 1.0), ([0.0], 0.0)])
+def test_morph_targets_at_their_default_weights(tmp_path, node_weights, lift):
+    """glTF 3.7.2.2: a primitive's rendered positions are POSITION + Σ w_i · target_i, with
+    the node's `weights` if it has them, else the mesh's. The targets were ignored without a
+    word: a face exported with a default expression rendered neutral."""
+    b = GltfBuilder()
+    target = b.accessor(np.float32([[0, 0, 0], [0, 0, 0], [0, 1, 0]]))
+    prim = b.primitive()
+    prim["targets"] = [{"POSITION": target}]
+    mesh = b.add("meshes", {"primitives": [prim], "weights": [0.5]})
+    node = {"mesh": mesh}
+    if node_weights is not None:
+        node["weights"] = node_weights
+    b.add("nodes", node)
+    mesh, = load_scene(b.write(tmp_path)).meshes
+    np.testing.assert_allclose(mesh.positions[mesh.indices[0]],
+                               [[0, 0, 0], [1, 0, 0], [0, 1 + lift, 0]], atol=1e-7)

@@ -12,7 +12,8 @@ interpolation along the shorter arc; CUBICSPLINE is the Hermite spline through t
 the file's in/out tangents (scaled by the key interval), rotations normalised afterwards.
 Before the first key a channel holds the first value, after the last the last one (or, with
 `loop=True`, time wraps over the animation's [start, end]). Morph-target `weights` channels
-are not supported (the renderer has no morph targets): they are skipped with a warning.
+are not supported (morph targets are drawn at their default weights, when the file is read):
+they are skipped with a warning.
 """
 
 from __future__ import annotations

@@ -483,8 +483,9 @@ class GltfReader:
 
     # --- meshes
 
-    def primitive_mesh(self, mesh_index, prim_index, prim, world, name, default_mat):
-        """One Mesh for a triangle primitive, or None (with a warning) for anything else."""
+    def primitive_mesh(self, mesh_index, prim_index, prim, world, name, default_mat, weights=()):
+        """One Mesh for a triangle primitive, or None (with a warning) for anything else;
+        `weights`: its morph targets' (the node's, else the mesh's)."""
         what = f"meshes[{mesh_index}].primitives[{prim_index}]"
         mode = prim.get("mode", 4)
         if mode not in _TRIANGLE_MODES:
@@ -516,6 +517,7 @@ class GltfReader:
             n = len(positions)
             normals = self._vertex_attribute(attributes, "NORMAL", 3, what, n)
             uvs = self._vertex_attribute(attributes, uv_key, 2, what, n)
+            positions, normals = self._morphed(prim, weights, positions, normals, what)
             if "indices" in prim:
                 indices = self.accessor(prim["indices"], f"{what}.indices", as_float=False).reshape(-1)
                 if indices.dtype.kind != "u":
@@ -543,6 +545,35 @@ class GltfReader:
                         normals=normals, uvs=uvs, transform=world)
         except SceneError as e:
             raise self.error(str(e)) from e
+
+    def _morphed(self, prim, weights, positions, normals, what):
+        """POSITION and NORMAL at the morph targets' weights (glTF 3.7.2.2: the attribute plus
+        Σ w_i · the target's displacement); the accessors' cached arrays stay as read."""
+        targets = prim.get("targets", [])
+        if not isinstance(targets, list) or not all(isinstance(t, dict) for t in targets):
+            raise self.error(f"{what}.targets must be an array of objects")
+        n = len(positions)
+        for i, target in enumerate(targets):
+            w = weights[i] if i < len(weights) else 0.0
+            if w == 0.0:
+                continue
+            where = f"{what}.targets[{i}]"
+            offset = self._vertex_attribute(target, "POSITION", 3, where, n)
+            if offset is not None:
+                positions = (positions + np.float32(w) * offset).astype(np.float32)
+            offset = self._vertex_attribute(target, "NORMAL", 3, where, n)
+            if offset is not None and normals is not None:
+                normals = (normals + np.float32(w) * offset).astype(np.float32)
+        return positions, normals
+
+    def _weights(self, node: dict, mesh: dict, index: int) -> list[float]:
+        """The morph weights node `index` renders its mesh with: its own, else the mesh's."""
+        weights = node.get("weights", mesh.get("weights", []))
+        if (not isinstance(weights, list) or not all(isinstance(w, (int, float))
+                                                     and not isinstance(w, bool) for w in weights)
+                or not np.all(np.isfinite(np.asarray(weights, np.float64)))):
+            raise self.error(f"nodes[{index}]: morph target weights must be finite numbers")
+        return [float(w) for w in weights]
 
     def _draco_primitive(self, draco, what):
         """(positions, indices, {attribute: values}) of a KHR_draco_mesh_compression primitive;
@@ -615,9 +646,11 @@ class GltfReader:
                 mesh = self._item("meshes", node["mesh"], f"nodes[{index}]")
                 prims = mesh.get("primitives", [])
                 base = node.get("name") or mesh.get("name") or f"mesh{node['mesh']}"
+                weights = self._weights(node, mesh, index)
                 for k, prim in enumerate(prims):
                     name = unique_name(base if len(prims) == 1 else f"{base}.{k}", used)
-                    m = self.primitive_mesh(node["mesh"], k, prim, world, name, default_material)
+                    m = self.primitive_mesh(node["mesh"], k, prim, world, name, default_material,
+                                            weights)
                     if m is None:
                         skipped += 1
                     else:
