@@ -132,3 +132,36 @@ def test_morph_targets_at_their_default_weights(tmp_path, node_weights, lift):
     mesh, = load_scene(b.write(tmp_path)).meshes
     np.testing.assert_allclose(mesh.positions[mesh.indices[0]],
                                [[0, 0, 0], [1, 0, 0], [0, 1 + lift, 0]], atol=1e-7)
+
+
+def test_a_skinned_mesh_is_drawn_at_its_joints_pose(tmp_path):
+    """glTF 3.7.3: a skinned mesh's vertices are Σ_k w_k · (world(joint_k) · inverseBind_k) · v,
+    and the transform of the node that carries the mesh MUST be ignored. Skins were ignored:
+    a character was drawn in its bind-space coordinates through its node's transform (here 10 m
+    off to the side) instead of where its skeleton stands."""
+    b = GltfBuilder()
+    ibm = np.stack([np.eye(4), np.eye(4)])
+    ibm[1, :3, 3] = (0, 0, -2)  # joint 1 stands at z = 2 in the bind pose: J1 = identity
+    ibm_accessor = b.accessor(ibm.transpose(0, 2, 1).reshape(2, 16), kind="MAT4")  # column-major
+    joints = b.accessor(np.uint8([[0, 0, 0, 0], [1, 0, 0, 0], [0, 1, 0, 0]]), 5121, kind="VEC4")
+    weights = b.accessor(np.float32([[1, 0, 0, 0], [1, 0, 0, 0], [0.5, 0.5, 0, 0]]), kind="VEC4")
+    prim = b.primitive(JOINTS_0=joints, WEIGHTS_0=weights)
+    skeleton = b.add("nodes", {"translation": [0, 1, 0], "children": [2]})  # joint 0
+    b.add("skins", {"joints": [0, 2], "inverseBindMatrices": ibm_accessor})
+    b.add("nodes", {"mesh": b.mesh(prim), "skin": 0, "translation": [10, 0, 0]})
+    b.add("nodes", {"translation": [0, -1, 2]})  # joint 1, world (0, 0, 2)
+    b.doc["scenes"] = [{"nodes": [skeleton, 1]}]
+    mesh, = load_scene(b.write(tmp_path)).meshes
+    world = mesh.world_positions()[mesh.indices[0]]
+    np.testing.assert_allclose(world, [[0, 1, 0], [1, 0, 0], [0, 1.5, 0]], atol=1e-6)
+
+    # an animation of the mesh's node must not move it (placed by its joints), and the file is
+    # told that its skinned meshes stay at the file's pose
+    times = b.accessor(np.float32([0, 1]))
+    moves = b.accessor(np.float32([[10, 0, 0], [20, 0, 0]]))
+    b.add("animations", {"samplers": [{"input": times, "output": moves}],
+                         "channels": [{"sampler": 0, "target": {"node": 1, "path": "translation"}}]})
+    with pytest.warns(UserWarning, match=r"skinned meshes are drawn at the file's pose.*nodes\[1\]"):
+        scene = load_scene(b.write(tmp_path, "animated"))
+    scene.evaluate(1.0)
+    np.testing.assert_allclose(scene.meshes[0].world_positions()[mesh.indices[0]], world, atol=1e-6)

@@ -29,10 +29,20 @@ import numpy as np
 from ..errors import SceneError
 from ..limits import ResourceLimitError, check_declared_elements, check_image_size
 from ..scene import Camera, Material, Mesh, Scene
+from . import gltf_deform as deform
 from . import gltf_extensions as extensions
 from .files import resolve_inside, rgba8, unique_name
 from .gltf_lights import GltfLights
-from .gltf_not_drawn import ALPHA, NO_POSITIONS, NO_UVS, NOT_TRIANGLES, VERTEX_COLOURS, NotDrawn
+from .gltf_not_drawn import (
+    ALPHA,
+    NO_POSITIONS,
+    NO_UVS,
+    NOT_TRIANGLES,
+    SKIN_ANIMATION,
+    SKINNED_DRACO,
+    VERTEX_COLOURS,
+    NotDrawn,
+)
 from .transforms import quat_matrix, rigid
 
 
@@ -126,7 +136,7 @@ class GltfReader:
             raise self.error(f"top-level '{key}' must be an array")
         return value
 
-    def _item(self, key: str, index, what: str) -> dict:
+    def item(self, key: str, index, what: str) -> dict:
         items = self.entries(key)
         if not isinstance(index, int) or isinstance(index, bool) or not 0 <= index < len(items):
             raise self.error(f"{what} refers to {key}[{index!r}], but the file has {len(items)}")
@@ -209,7 +219,7 @@ class GltfReader:
     def buffer(self, index) -> memoryview:
         if index in self._buffers:
             return self._buffers[index]
-        buf = self._item("buffers", index, "a bufferView")
+        buf = self.item("buffers", index, "a bufferView")
         where = f"buffers[{index}]"
         uri = buf.get("uri")
         if uri is not None and not isinstance(uri, str):
@@ -236,7 +246,7 @@ class GltfReader:
         return f"{self.path.name}: {what}"
 
     def buffer_view(self, index, what: str) -> tuple[memoryview, int | None]:
-        bv = self._item("bufferViews", index, what)
+        bv = self.item("bufferViews", index, what)
         data = self.buffer(bv.get("buffer"))
         offset, length = bv.get("byteOffset", 0), bv.get("byteLength")
         if not isinstance(length, int) or not isinstance(offset, int) or offset < 0 or length < 0:
@@ -276,7 +286,7 @@ class GltfReader:
         key = (index, as_float)
         if key in self._accessors:
             return self._accessors[key]
-        acc = self._item("accessors", index, what)
+        acc = self.item("accessors", index, what)
         what = f"accessors[{index}] ({what})"
         ctype, atype, count = acc.get("componentType"), acc.get("type"), acc.get("count")
         if ctype not in _COMPONENT_DTYPES or atype not in _TYPE_COMPONENTS:
@@ -322,7 +332,7 @@ class GltfReader:
     def image(self, index, what: str) -> np.ndarray:
         if index in self._images:
             return self._images[index]
-        img = self._item("images", index, what)
+        img = self.item("images", index, what)
         where = self._where(f"images[{index}]")
         if "bufferView" in img:
             data, _ = self.buffer_view(img["bufferView"], f"images[{index}]")
@@ -337,9 +347,9 @@ class GltfReader:
         return pixels
 
     def _texture_image(self, tex_index, what: str) -> np.ndarray | None:
-        tex = self._item("textures", tex_index, what)
+        tex = self.item("textures", tex_index, what)
         if tex.get("sampler") is not None:
-            sampler = self._item("samplers", tex["sampler"], what)
+            sampler = self.item("samplers", tex["sampler"], what)
             self.not_drawn.sampler(tex["sampler"], sampler)
         source = tex.get("source")
         if source is None:  # e.g. EXT_texture_webp keeps its source in the extension
@@ -351,7 +361,7 @@ class GltfReader:
         return self.image(source, f"textures[{tex_index}]")
 
     def material(self, index: int) -> Material:
-        mat = self._item("materials", index, "a primitive")
+        mat = self.item("materials", index, "a primitive")
         pbr = mat.get("pbrMetallicRoughness", {})
         # Read straight from the JSON: the factor is a float, never quantized.
         factor = pbr.get("baseColorFactor", [1.0, 1.0, 1.0, 1.0])
@@ -393,7 +403,7 @@ class GltfReader:
         the base colour texture is sampled with the base colour's, with a warning."""
         if material_index is None:
             return 0, None
-        mat = self._item("materials", material_index, "a primitive")
+        mat = self.item("materials", material_index, "a primitive")
         base = mat.get("pbrMetallicRoughness", {}).get("baseColorTexture")
         emissive = mat.get("emissiveTexture")
         base = base if isinstance(base, dict) else None
@@ -414,7 +424,7 @@ class GltfReader:
         """The material reads a base colour or emissive texture (so its mesh needs UVs)."""
         if material_index is None:
             return False
-        mat = self._item("materials", material_index, "a primitive")
+        mat = self.item("materials", material_index, "a primitive")
         base = mat.get("pbrMetallicRoughness", {}).get("baseColorTexture")
         emits = any(c != 0 for c in mat.get("emissiveFactor", []) if isinstance(c, (int, float)))
         return isinstance(base, dict) or (emits and isinstance(mat.get("emissiveTexture"), dict))
@@ -461,7 +471,7 @@ class GltfReader:
         scenes = self.entries("scenes")
         if scenes:
             index = self.doc.get("scene", 0)
-            return list(self._item("scenes", index, "the default 'scene'").get("nodes", []))
+            return list(self.item("scenes", index, "the default 'scene'").get("nodes", []))
         # No scenes: every node that is nobody's child is a root.
         children = {c for n in self.entries("nodes") for c in n.get("children", [])}
         return [i for i in range(len(self.entries("nodes"))) if i not in children]
@@ -472,7 +482,7 @@ class GltfReader:
         seen = set()
         while stack:
             index, parent = stack.pop()
-            node = self._item("nodes", index, "a scene or node")
+            node = self.item("nodes", index, "a scene or node")
             if index in seen:
                 raise self.error(f"nodes[{index}] is reached twice: the node hierarchy has a cycle "
                                  "or a node with two parents")
@@ -483,9 +493,11 @@ class GltfReader:
 
     # --- meshes
 
-    def primitive_mesh(self, mesh_index, prim_index, prim, world, name, default_mat, weights=()):
+    def primitive_mesh(self, mesh_index, prim_index, prim, world, name, default_mat, weights=(),
+                       skin=None):
         """One Mesh for a triangle primitive, or None (with a warning) for anything else;
-        `weights`: its morph targets' (the node's, else the mesh's)."""
+        `weights`: its morph targets' (the node's, else the mesh's); `skin`: its node's joint
+        matrices (gltf_deform), which replace the node's transform."""
         what = f"meshes[{mesh_index}].primitives[{prim_index}]"
         mode = prim.get("mode", 4)
         if mode not in _TRIANGLE_MODES:
@@ -508,16 +520,23 @@ class GltfReader:
         uv_set, uv_matrix = self._uv_set(texture_material)
         uv_key = f"TEXCOORD_{uv_set}"
         draco = prim.get("extensions", {}).get(extensions.DRACO)
+        if draco is not None and skin is not None:
+            self.not_drawn.note(SKINNED_DRACO, what)
+            skin = None
         if draco is not None:  # the accessors only describe the decoded data
             positions, indices, decoded = self._draco_primitive(draco, what)
             n = len(positions)
             normals, uvs = decoded.get("NORMAL"), decoded.get(uv_key)
         else:
-            positions = self._vertex_attribute(attributes, "POSITION", 3, what)
+            positions = self.vertex_attribute(attributes, "POSITION", 3, what)
             n = len(positions)
-            normals = self._vertex_attribute(attributes, "NORMAL", 3, what, n)
-            uvs = self._vertex_attribute(attributes, uv_key, 2, what, n)
-            positions, normals = self._morphed(prim, weights, positions, normals, what)
+            normals = self.vertex_attribute(attributes, "NORMAL", 3, what, n)
+            uvs = self.vertex_attribute(attributes, uv_key, 2, what, n)
+            positions, normals = deform.morphed(self, prim, weights, positions, normals, what)
+            if skin is not None:
+                positions, normals, mirrored = deform.skin_vertices(self, attributes, skin,
+                                                                   positions, normals, what)
+                world = np.eye(4)  # glTF 3.7.3: the skinned mesh node's transform is ignored
             if "indices" in prim:
                 indices = self.accessor(prim["indices"], f"{what}.indices", as_float=False).reshape(-1)
                 if indices.dtype.kind != "u":
@@ -525,6 +544,10 @@ class GltfReader:
             else:  # non-indexed: the vertices in order
                 indices = np.arange(n, dtype=np.uint32)
             indices = _triangle_list(mode, indices)
+            if skin is not None and len(indices) % 3 == 0 and len(indices):
+                flip = np.repeat(mirrored[indices[0::3].astype(np.int64)], 3)
+                swapped = indices.reshape(-1, 3)[:, [0, 2, 1]].reshape(-1)
+                indices = np.where(flip, swapped, indices)  # a mirroring blend, as a node's
         if uvs is not None and uv_matrix is not None:
             uvs = extensions.apply_texture_transform(uvs, uv_matrix)
         if uvs is None and self._has_texture(texture_material):
@@ -546,35 +569,6 @@ class GltfReader:
         except SceneError as e:
             raise self.error(str(e)) from e
 
-    def _morphed(self, prim, weights, positions, normals, what):
-        """POSITION and NORMAL at the morph targets' weights (glTF 3.7.2.2: the attribute plus
-        Σ w_i · the target's displacement); the accessors' cached arrays stay as read."""
-        targets = prim.get("targets", [])
-        if not isinstance(targets, list) or not all(isinstance(t, dict) for t in targets):
-            raise self.error(f"{what}.targets must be an array of objects")
-        n = len(positions)
-        for i, target in enumerate(targets):
-            w = weights[i] if i < len(weights) else 0.0
-            if w == 0.0:
-                continue
-            where = f"{what}.targets[{i}]"
-            offset = self._vertex_attribute(target, "POSITION", 3, where, n)
-            if offset is not None:
-                positions = (positions + np.float32(w) * offset).astype(np.float32)
-            offset = self._vertex_attribute(target, "NORMAL", 3, where, n)
-            if offset is not None and normals is not None:
-                normals = (normals + np.float32(w) * offset).astype(np.float32)
-        return positions, normals
-
-    def _weights(self, node: dict, mesh: dict, index: int) -> list[float]:
-        """The morph weights node `index` renders its mesh with: its own, else the mesh's."""
-        weights = node.get("weights", mesh.get("weights", []))
-        if (not isinstance(weights, list) or not all(isinstance(w, (int, float))
-                                                     and not isinstance(w, bool) for w in weights)
-                or not np.all(np.isfinite(np.asarray(weights, np.float64)))):
-            raise self.error(f"nodes[{index}]: morph target weights must be finite numbers")
-        return [float(w) for w in weights]
-
     def _draco_primitive(self, draco, what):
         """(positions, indices, {attribute: values}) of a KHR_draco_mesh_compression primitive;
         the accessors of such a primitive only describe the decoded data."""
@@ -592,7 +586,7 @@ class GltfReader:
                 raise self.error(f"{where} {key} has {len(values)} entries for {len(positions)} vertices")
         return positions, indices, decoded  # the caller checks the indices as for any primitive
 
-    def _vertex_attribute(self, attributes, key, ncomp, what, count=None):
+    def vertex_attribute(self, attributes, key, ncomp, what, count=None):
         if key not in attributes:
             return None
         values = self.accessor(attributes[key], f"{what} {key}")
@@ -605,7 +599,7 @@ class GltfReader:
     # --- cameras and lights
 
     def camera(self, node_index, cam_index, world) -> Camera | None:
-        cam = self._item("cameras", cam_index, f"nodes[{node_index}]")
+        cam = self.item("cameras", cam_index, f"nodes[{node_index}]")
         if cam.get("type") != "perspective":
             warnings.warn(f"{self.path.name}: cameras[{cam_index}] is {cam.get('type')!r}; only "
                           "perspective cameras are supported: skipped")
@@ -639,18 +633,21 @@ class GltfReader:
         meshes, cameras, lights, used = [], [], [], set()
         skipped = 0
         attached = {}  # node index → (meshes, cameras, lights) made for it (animation.py)
+        worlds = {index: world for index, _, world in self.walk()}  # joints anywhere in it
         for index, node, world in self.walk():
             self.context = f"nodes[{index}]"
+            skin = (deform.joint_matrices(self, node["skin"], worlds, index)
+                    if node.get("skin") is not None and "mesh" in node else None)
             counts = len(meshes), len(cameras), len(lights)
             if "mesh" in node:
-                mesh = self._item("meshes", node["mesh"], f"nodes[{index}]")
+                mesh = self.item("meshes", node["mesh"], f"nodes[{index}]")
                 prims = mesh.get("primitives", [])
                 base = node.get("name") or mesh.get("name") or f"mesh{node['mesh']}"
-                weights = self._weights(node, mesh, index)
+                weights = deform.node_weights(self, node, mesh, index)
                 for k, prim in enumerate(prims):
                     name = unique_name(base if len(prims) == 1 else f"{base}.{k}", used)
                     m = self.primitive_mesh(node["mesh"], k, prim, world, name, default_material,
-                                            weights)
+                                            weights, skin)
                     if m is None:
                         skipped += 1
                     else:
@@ -663,7 +660,12 @@ class GltfReader:
             light = lights_of_file.node_light(index, node, world)
             if light is not None:
                 lights.append(light)
-            attached[index] = (meshes[counts[0]:], cameras[counts[1]:], lights[counts[2]:])
+            # a skinned mesh is placed by its joints, not its node: animating the node must
+            # not move it (it stays at the file's pose)
+            own = [] if skin is not None else meshes[counts[0]:]
+            if skin is not None and self.entries("animations"):
+                self.not_drawn.note(SKIN_ANIMATION, f"nodes[{index}]")
+            attached[index] = (own, cameras[counts[1]:], lights[counts[2]:])
         lights_of_file.warn_unrendered(scene_nodes, self.entries("nodes"))
         self.not_drawn.warn()
         if not meshes:

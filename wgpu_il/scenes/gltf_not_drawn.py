@@ -14,7 +14,12 @@ NEAREST_FILTERS = (9728, 9984, 9986)  # NEAREST, NEAREST_MIPMAP_NEAREST, NEAREST
 
 VERTEX_COLOURS, ALPHA, SAMPLER, NO_UVS = "vertex colours", "alpha", "sampler", "no uvs"
 NOT_TRIANGLES, NO_POSITIONS = "not triangles", "no positions"
+SKIN_ANIMATION, SKINNED_DRACO = "skin animation", "skinned draco"
 MESSAGES = {
+    SKIN_ANIMATION: "skinned meshes are drawn at the file's pose: animations do not move them: "
+                    "{where}",
+    SKINNED_DRACO: "Draco-compressed skinned meshes are drawn unskinned, through their node's "
+                   "transform: {where}",
     NOT_TRIANGLES: "only triangles (TRIANGLES, strips, fans) are drawn; skipped: {where}",
     NO_POSITIONS: "primitives without a POSITION attribute are skipped: {where}",
     NO_UVS: "a texture is sampled at uv (0, 0) all over where its primitive lacks the UV set it "

@@ -1,0 +1,104 @@
+"""Deformed glTF meshes at the file's pose, when the file is read: morph targets at their
+default weights (3.7.2.2) and skins (3.7.3).
+
+Morph targets: POSITION and NORMAL plus Σ w_i · the target's displacement, with the node's
+`weights`, else the mesh's (animated weights are skipped: animation.py).
+
+Skins: a skinned mesh's vertices go through its joints' world matrices, and the transform of
+the node carrying the mesh is ignored, as the spec requires. Linear blend skinning on the CPU:
+v' = Σ_k w_k · (world(joint_k) · inverseBind_k) · v, over every JOINTS_n / WEIGHTS_n set.
+
+Normals are carried by the blended 3×3 (exact for rotations and uniform scale; Mesh normalises
+them), and a triangle whose blended matrix mirrors has its winding reversed, as a mirroring node
+transform does. Animations move nodes, not the skinned vertices: a skinned mesh stays at the
+file's pose (animation.py; the reader says so).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+def joint_matrices(reader, skin_index, worlds: dict, node_index: int) -> np.ndarray:
+    """(J, 4, 4) world(joint_k) · inverseBind_k of glTF skins[skin_index]."""
+    skin = reader.item("skins", skin_index, f"nodes[{node_index}].skin")
+    joints = skin.get("joints")
+    if not isinstance(joints, list) or not joints:
+        raise reader.error(f"skins[{skin_index}] needs a non-empty joints array")
+    missing = [j for j in joints if j not in worlds]
+    if missing:
+        raise reader.error(f"skins[{skin_index}] has joint nodes[{missing[0]!r}], which is not in "
+                           "the scene's node hierarchy")
+    if skin.get("inverseBindMatrices") is None:  # glTF: identity matrices
+        inverse_bind = np.tile(np.eye(4), (len(joints), 1, 1))
+    else:
+        raw = reader.accessor(skin["inverseBindMatrices"], f"skins[{skin_index}] "
+                              "inverseBindMatrices").astype(np.float64)
+        if raw.shape != (len(joints), 16):
+            raise reader.error(f"skins[{skin_index}].inverseBindMatrices must be {len(joints)} "
+                               f"MAT4, one per joint; has shape {raw.shape}")
+        inverse_bind = raw.reshape(-1, 4, 4).transpose(0, 2, 1)  # column-major in the file
+        if not np.all(np.isfinite(inverse_bind)):
+            raise reader.error(f"skins[{skin_index}].inverseBindMatrices are not finite")
+    return np.stack([worlds[j] for j in joints]) @ inverse_bind
+
+
+def skin_vertices(reader, attributes: dict, matrices: np.ndarray, positions, normals, what):
+    """World-space (positions, normals, mirrored per vertex) of a skinned primitive."""
+    n = len(positions)
+    blended = np.zeros((n, 4, 4))
+    sets = 0
+    while f"JOINTS_{sets}" in attributes and f"WEIGHTS_{sets}" in attributes:
+        joints = reader.accessor(attributes[f"JOINTS_{sets}"], f"{what} JOINTS_{sets}",
+                                 as_float=False)
+        weights = reader.accessor(attributes[f"WEIGHTS_{sets}"], f"{what} WEIGHTS_{sets}")
+        if joints.shape != (n, 4) or weights.shape != (n, 4):
+            raise reader.error(f"{what} JOINTS_{sets} and WEIGHTS_{sets} must be VEC4, one per "
+                               "vertex")
+        if joints.dtype.kind != "u" or (joints.size and int(joints.max()) >= len(matrices)):
+            raise reader.error(f"{what} JOINTS_{sets} refers past its skin's {len(matrices)} "
+                               "joints")
+        blended += np.einsum("vc,vcij->vij", weights.astype(np.float64),
+                             matrices[joints.astype(np.int64)])
+        sets += 1
+    if sets == 0:
+        raise reader.error(f"{what} is on a node with a skin but has no JOINTS_0/WEIGHTS_0")
+    p = np.einsum("vij,vj->vi", blended[:, :3, :3], positions.astype(np.float64))
+    p += blended[:, :3, 3]
+    if not np.all(np.isfinite(p)):
+        raise reader.error(f"{what}: skinned positions are not finite")
+    if normals is not None:
+        normals = np.einsum("vij,vj->vi", blended[:, :3, :3],
+                            normals.astype(np.float64)).astype(np.float32)
+    mirrored = np.linalg.det(blended[:, :3, :3]) < 0
+    return p.astype(np.float32), normals, mirrored
+
+
+def morphed(reader, prim, weights, positions, normals, what):
+    """POSITION and NORMAL at the morph targets' weights (glTF 3.7.2.2: the attribute plus
+    Σ w_i · the target's displacement); the accessors' cached arrays stay as read."""
+    targets = prim.get("targets", [])
+    if not isinstance(targets, list) or not all(isinstance(t, dict) for t in targets):
+        raise reader.error(f"{what}.targets must be an array of objects")
+    n = len(positions)
+    for i, target in enumerate(targets):
+        w = weights[i] if i < len(weights) else 0.0
+        if w == 0.0:
+            continue
+        where = f"{what}.targets[{i}]"
+        offset = reader.vertex_attribute(target, "POSITION", 3, where, n)
+        if offset is not None:
+            positions = (positions + np.float32(w) * offset).astype(np.float32)
+        offset = reader.vertex_attribute(target, "NORMAL", 3, where, n)
+        if offset is not None and normals is not None:
+            normals = (normals + np.float32(w) * offset).astype(np.float32)
+    return positions, normals
+
+def node_weights(reader, node: dict, mesh: dict, index: int) -> list[float]:
+    """The morph weights node `index` renders its mesh with: its own, else the mesh's."""
+    weights = node.get("weights", mesh.get("weights", []))
+    if (not isinstance(weights, list) or not all(isinstance(w, (int, float))
+                                                 and not isinstance(w, bool) for w in weights)
+            or not np.all(np.isfinite(np.asarray(weights, np.float64)))):
+        raise reader.error(f"nodes[{index}]: morph target weights must be finite numbers")
+    return [float(w) for w in weights]
