@@ -104,3 +104,25 @@ def test_a_plain_file_has_nothing_to_say(tmp_path):
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         load_scene(b.write(tmp_path))
+
+
+def test_an_emissive_texture_beyond_the_gpus_limit_is_one_line():
+    """The GPU's texture limit was checked for base colour textures only: a wide emissive
+    texture reached create_texture and ended in wgpu's validation error."""
+    from wgpu_il.errors import DeviceLimitError
+    from wgpu_il.limits import check_scene_for_gpu
+    from wgpu_il.scene import Material, Mesh, Scene
+
+    class SmallGpu:  # what check_scene_for_gpu reads of a device.Gpu
+        name, limits = "a GPU of 4096² textures", {}
+
+        def limit(self, name):
+            return 4096
+
+    wide = np.zeros((2, 4097, 4), np.uint8)
+    glow = Material("glow", emissive=[1, 1, 1], emissive_texture=wide)
+    scene = Scene([Mesh("tri", [[0, 0, 0], [1, 0, 0], [0, 1, 0]], [[0, 1, 2]])], [glow])
+    with pytest.raises(DeviceLimitError, match=r"material 'glow': its emissive texture is 4097×2"):
+        check_scene_for_gpu(scene, SmallGpu())
+    glow.emissive = np.zeros(3, np.float32)  # not emitting: its texture is never uploaded
+    check_scene_for_gpu(scene, SmallGpu())

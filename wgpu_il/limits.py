@@ -138,11 +138,16 @@ def check_scene_for_gpu(scene, gpu) -> None:
     """The scene's textures and geometry against the GPU's limits and the memory budget."""
     top = gpu.limit("max-texture-dimension-2d")
     for m in scene.materials:
-        if m.texture is not None:
-            h, w = m.texture.shape[:2]
+        # the emissive texture is uploaded only when the material emits (GpuScene._material)
+        uploaded = (("texture", m.texture),
+                    ("emissive texture", m.emissive_texture if m.emits else None))
+        for what, texture in uploaded:
+            if texture is None:
+                continue
+            h, w = texture.shape[:2]
             if w > top or h > top:
                 raise DeviceLimitError(
-                    f"material {m.name!r}: its texture is {w}×{h}, beyond this GPU's texture "
+                    f"material {m.name!r}: its {what} is {w}×{h}, beyond this GPU's texture "
                     f"limit of {top}×{top} ({gpu.name}); scale the image down")
     vertices = sum(len(m.positions) for m in scene.meshes)
     triangles = scene.triangle_count
