@@ -126,3 +126,19 @@ def test_an_emissive_texture_beyond_the_gpus_limit_is_one_line():
         check_scene_for_gpu(scene, SmallGpu())
     glow.emissive = np.zeros(3, np.float32)  # not emitting: its texture is never uploaded
     check_scene_for_gpu(scene, SmallGpu())
+
+
+def test_every_upload_checks_the_textures_against_the_gpu():
+    """The check ran in `wgpu-il render` and `animate` only: Renderer.render (the Python API,
+    the viewer, batch) ended in wgpu's GPUValidationError for a texture past the limit."""
+    from wgpu_il.device import get_gpu
+    from wgpu_il.errors import DeviceLimitError
+    from wgpu_il.gpu_scene import GpuScene, material_layout
+    from wgpu_il.scene import Material, Mesh, Scene
+
+    gpu = get_gpu()
+    wide = np.zeros((1, gpu.limit("max-texture-dimension-2d") + 1, 4), np.uint8)
+    scene = Scene([Mesh("tri", [[0, 0, 0], [1, 0, 0], [0, 1, 0]], [[0, 1, 2]])],
+                  [Material("wide", texture=wide)])
+    with pytest.raises(DeviceLimitError, match="material 'wide': its texture is"):
+        GpuScene(gpu, scene, material_layout(gpu.device))

@@ -18,7 +18,7 @@ from .bindings import Group, Sampler, Texture, Uniform
 from .errors import DeviceLimitError, SceneError
 from .layouts import CAMERA, EMISSIVE_NONE, MATERIAL
 from .lights import UNIFORM_BYTES
-from .limits import mib
+from .limits import check_scene_for_gpu, mib
 from .scene import Scene, normal_matrix
 
 VERTEX_BUFFERS = [
@@ -181,6 +181,7 @@ class GpuScene:
     """
 
     def __init__(self, gpu, scene: Scene, material_bgl):
+        check_scene_for_gpu(scene, gpu)  # textures and sizes past the GPU's limits: one line
         self.gpu = gpu
         self.device = device = gpu.device
         self.material_bgl = material_bgl
