@@ -165,3 +165,18 @@ def test_a_skinned_mesh_is_drawn_at_its_joints_pose(tmp_path):
         scene = load_scene(b.write(tmp_path, "animated"))
     scene.evaluate(1.0)
     np.testing.assert_allclose(scene.meshes[0].world_positions()[mesh.indices[0]], world, atol=1e-6)
+
+
+def test_unsharing_for_flat_normals_is_checked_against_the_memory_budget(tmp_path, monkeypatch):
+    """A small file of many indices into few vertices unshares into ~100 B an index: refused
+    in one line before allocating, beyond the budget (here 1 MiB), naming the fix."""
+    from wgpu_il.limits import BUDGET_ENV, ResourceLimitError
+
+    b = GltfBuilder()
+    prim = b.primitive(indices=None)
+    prim["indices"] = b.accessor(np.tile(np.uint8([0, 1, 2]), 4000), 5121)  # 12 kB of file
+    b.add("nodes", {"mesh": b.mesh(prim)})
+    path = b.write(tmp_path)
+    monkeypatch.setenv(BUDGET_ENV, "1")
+    with pytest.raises(ResourceLimitError, match="flat normals.*add NORMAL"):
+        load_scene(path)

@@ -27,7 +27,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import SceneError
-from ..limits import ResourceLimitError, check_declared_elements, check_image_size
+from ..limits import ResourceLimitError, check_allocation, check_declared_elements, check_image_size
 from ..scene import Camera, Material, Mesh, Scene
 from . import gltf_deform as deform
 from . import gltf_extensions as extensions
@@ -559,7 +559,10 @@ class GltfReader:
         if normals is None:
             # glTF 3.7.2.1: without NORMAL, clients MUST use flat normals. Mesh would average
             # the faces at shared vertices (a cube's corner shaded as a curved surface), so
-            # every triangle gets its own three vertices, whose normals are its face's.
+            # every triangle gets its own three vertices, whose normals are its face's
+            # (~100 B an index with the normals' float64 work: checked before allocating).
+            check_allocation(len(indices) * 100, f"{self.path.name}: {what} unshared for its "
+                             "flat normals", "add NORMAL to the file")
             positions = positions[indices]
             uvs = uvs[indices] if uvs is not None else None
             indices = np.arange(len(indices), dtype=np.uint32)
