@@ -320,9 +320,8 @@ class Renderer:
     # -- scene ---------------------------------------------------------------------------------
 
     def upload(self, scene: Scene) -> GpuScene:
-        """The scene's GPU copy; only meshes whose transform changed since the last frame are
-        re-uploaded, into their own buffer ranges (GpuScene.sync: `last_upload`, `version`).
-        Materials edited since (a colour, an emission strength, a texture): uploaded afresh."""
+        """The scene's GPU copy; only meshes moved since the last frame are re-uploaded (GpuScene.sync:
+        `last_upload`, `version`); edited materials (gpu_scene.material_key): all afresh."""
         if (self._scene_cache and self._scene_cache[0] is scene
                 and self._scene_cache[1].material_key == material_key(scene.materials)):
             gpu_scene = self._scene_cache[1]
