@@ -7,6 +7,7 @@ counter-clockwise front-face convention holds on the GPU.
 
 from __future__ import annotations
 
+import itertools
 import time
 from dataclasses import dataclass
 
@@ -18,7 +19,7 @@ from .errors import DeviceLimitError, SceneError
 from .layouts import CAMERA, EMISSIVE_NONE, MATERIAL
 from .light_near import NearGeometry
 from .lights import UNIFORM_BYTES
-from .limits import mib
+from .limits import check_scene_for_gpu, mib
 from .scene import Scene, normal_matrix
 
 VERTEX_BUFFERS = [
@@ -143,6 +144,21 @@ def _structure_key(scene: Scene) -> tuple:
                   scene.materials[m.material].double_sided) for m in scene.meshes)
 
 
+def material_key(materials) -> tuple:
+    """What the GPU copy holds of the materials (its material bind groups, emission table and
+    emissive VPLs): factors, strength, sides, textures by identity (assign a new image rather
+    than editing one in place). Renderer.upload compares it every frame: 29 µs for the atrium's 7 (lavapipe machine)."""
+    return tuple((np.asarray(m.base_color, np.float32).tobytes(),
+                  np.asarray(m.emissive, np.float32).tobytes(), float(m.emissive_strength),
+                  bool(m.double_sided), id(m.texture), id(m.emissive_texture))
+                 for m in materials)
+
+
+#: GpuScene versions, unique across every GpuScene of the process: passes key what they derive
+#: from the geometry on (id(gpu_scene), version), and a new GpuScene may reuse a freed one's id
+_versions = itertools.count(1)
+
+
 @dataclass
 class UploadStats:
     """What the last `sync` / `upload_geometry` sent to the GPU."""
@@ -166,6 +182,7 @@ class GpuScene:
     """
 
     def __init__(self, gpu, scene: Scene, material_bgl):
+        check_scene_for_gpu(scene, gpu)  # textures and sizes past the GPU's limits: one line
         self.gpu = gpu
         self.device = device = gpu.device
         self.material_bgl = material_bgl
@@ -184,6 +201,7 @@ class GpuScene:
         self.version = 0
         #: the light views' near planes from these triangles (light_near.py)
         self.near_geometry = NearGeometry(self)
+        self.material_key = material_key(scene.materials)
         self.last_upload = UploadStats()
         self._bundles = {}  # (id(pipelines), view offset) → (what the bundle was recorded from, render bundle)
         self.upload_geometry(scene)
@@ -228,7 +246,7 @@ class GpuScene:
                 nbytes += tri.nbytes
             self._flipped[i] = flipped
         self._update_bounds()
-        self.version += 1
+        self.version = next(_versions)
         for i in changed:
             self.mesh_versions[i] = self.version
         self.last_upload = UploadStats(False, len(changed), nbytes,
@@ -281,7 +299,7 @@ class GpuScene:
              positions[r.first_vertex:r.first_vertex + r.vertex_count].max(axis=0))
             if r.vertex_count else None for r in self.ranges]
         self._update_bounds()
-        self.version += 1
+        self.version = next(_versions)
         #: per mesh, the `version` at which its vertices were last written (light_near.py
         #: keeps per-triangle boxes until it changes)
         self.mesh_versions = [self.version] * len(scene.meshes)

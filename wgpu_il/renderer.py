@@ -20,7 +20,7 @@ from .frame_counters import frame_counters, read_counter_stats
 from .frame_encoder import encode, merges_compute_passes
 from .frame_plan import BudgetWarning, LightPlan, requested_lights
 from .frame_sizes import frame_sizes
-from .gpu_scene import CAMERA_VIEW, LIGHT_VIEW, GpuScene, material_layout
+from .gpu_scene import CAMERA_VIEW, LIGHT_VIEW, GpuScene, material_key, material_layout
 from .lights import SPOT
 from .passes.base import FrameContext, Textures, shadows_on, temporal_on
 from .passes.blocked import BlockedLightPass, StructureBuildPass
@@ -319,9 +319,10 @@ class Renderer:
     # -- scene ---------------------------------------------------------------------------------
 
     def upload(self, scene: Scene) -> GpuScene:
-        """The scene's GPU copy; only meshes whose transform changed since the last frame are
-        re-uploaded, into their own buffer ranges (GpuScene.sync: `last_upload`, `version`)."""
-        if self._scene_cache and self._scene_cache[0] is scene:
+        """The scene's GPU copy; only meshes moved since the last frame are re-uploaded (GpuScene.sync:
+        `last_upload`, `version`); edited materials (gpu_scene.material_key): all afresh."""
+        if (self._scene_cache and self._scene_cache[0] is scene
+                and self._scene_cache[1].material_key == material_key(scene.materials)):
             gpu_scene = self._scene_cache[1]
             gpu_scene.sync(scene)
         else:
@@ -351,8 +352,7 @@ class Renderer:
         ctx, passes = self.begin_frame(scene, camera, light, lights)
         structure = ctx.structure
         self.device.queue.submit([self.encode_frame(ctx).finish()])
-        # CPU time of uploading and encoding the frame; it excludes the waits that follow
-        # (the shadow passes' counter read-back, the buffer read-back)
+        # CPU ms of the upload and recording, without the read-backs' waits that follow
         cpu_ms = (time.perf_counter() - t0) * 1e3
         for direct in dict.fromkeys(p for p in passes if isinstance(p, DirectTracedPass)):
             direct.check(ctx)  # one per light kind of the frame, each on its own counter

@@ -27,11 +27,22 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import SceneError
-from ..limits import ResourceLimitError, check_declared_elements, check_image_size
+from ..limits import ResourceLimitError, check_allocation, check_declared_elements, check_image_size
 from ..scene import Camera, Material, Mesh, Scene
+from . import gltf_deform as deform
 from . import gltf_extensions as extensions
-from .files import resolve_inside, unique_name
+from .files import resolve_inside, rgba8, unique_name
 from .gltf_lights import GltfLights
+from .gltf_not_drawn import (
+    ALPHA,
+    NO_POSITIONS,
+    NO_UVS,
+    NOT_TRIANGLES,
+    SKIN_ANIMATION,
+    SKINNED_DRACO,
+    VERTEX_COLOURS,
+    NotDrawn,
+)
 from .transforms import quat_matrix, rigid
 
 
@@ -41,7 +52,7 @@ def _decode_image(data: bytes, where: str) -> np.ndarray:
     try:
         with Image.open(io.BytesIO(data)) as im:
             check_image_size(im.width, im.height, where)  # from the header, before decoding
-            return np.array(im.convert("RGBA"), dtype=np.uint8)
+            return rgba8(im)
     except ResourceLimitError:
         raise
     except Exception as e:  # PIL raises many types (UnidentifiedImageError, OSError, ...)
@@ -74,6 +85,23 @@ _NORMALIZE_DIVISOR = {5120: 127.0, 5121: 255.0, 5122: 32767.0, 5123: 65535.0, 51
 _MODE_NAMES = {0: "POINTS", 1: "LINES", 2: "LINE_LOOP", 3: "LINE_STRIP", 4: "TRIANGLES",
                5: "TRIANGLE_STRIP", 6: "TRIANGLE_FAN"}
 
+_TRIANGLE_MODES = (4, 5, 6)  # TRIANGLES, TRIANGLE_STRIP, TRIANGLE_FAN
+
+
+def _triangle_list(mode: int, vertices: np.ndarray) -> np.ndarray:
+    """The triangles (flat, 3 per triangle) of a primitive's vertex sequence in `mode`, by glTF
+    3.7.2.1's formulas: strip p_i = {v_i, v_(i+1+i%2), v_(i+2-i%2)} (every other triangle
+    swapped, so all keep the strip's winding), fan p_i = {v_(i+1), v_(i+2), v_0}."""
+    if mode == 4:
+        return vertices
+    i = np.arange(max(len(vertices) - 2, 0))
+    if mode == 5:
+        corners = np.stack([i, i + 1 + i % 2, i + 2 - i % 2], axis=1)
+    else:
+        corners = np.stack([i + 1, i + 2, np.zeros_like(i)], axis=1)
+    return vertices[corners].reshape(-1)
+
+
 _GLB_MAGIC = b"glTF"
 _CHUNK_JSON = 0x4E4F534A
 _CHUNK_BIN = 0x004E4942
@@ -94,6 +122,8 @@ class GltfReader:
         self._buffers: dict[int, memoryview] = {}
         self._accessors: dict[tuple[int, bool], np.ndarray] = {}
         self._images: dict[int, np.ndarray] = {}
+        #: what the file asks for that the renderer does not draw (warned after the whole file)
+        self.not_drawn = NotDrawn(path.name)
 
     # --- errors and JSON access
 
@@ -106,7 +136,7 @@ class GltfReader:
             raise self.error(f"top-level '{key}' must be an array")
         return value
 
-    def _item(self, key: str, index, what: str) -> dict:
+    def item(self, key: str, index, what: str) -> dict:
         items = self.entries(key)
         if not isinstance(index, int) or isinstance(index, bool) or not 0 <= index < len(items):
             raise self.error(f"{what} refers to {key}[{index!r}], but the file has {len(items)}")
@@ -189,7 +219,7 @@ class GltfReader:
     def buffer(self, index) -> memoryview:
         if index in self._buffers:
             return self._buffers[index]
-        buf = self._item("buffers", index, "a bufferView")
+        buf = self.item("buffers", index, "a bufferView")
         where = f"buffers[{index}]"
         uri = buf.get("uri")
         if uri is not None and not isinstance(uri, str):
@@ -216,7 +246,7 @@ class GltfReader:
         return f"{self.path.name}: {what}"
 
     def buffer_view(self, index, what: str) -> tuple[memoryview, int | None]:
-        bv = self._item("bufferViews", index, what)
+        bv = self.item("bufferViews", index, what)
         data = self.buffer(bv.get("buffer"))
         offset, length = bv.get("byteOffset", 0), bv.get("byteLength")
         if not isinstance(length, int) or not isinstance(offset, int) or offset < 0 or length < 0:
@@ -256,7 +286,7 @@ class GltfReader:
         key = (index, as_float)
         if key in self._accessors:
             return self._accessors[key]
-        acc = self._item("accessors", index, what)
+        acc = self.item("accessors", index, what)
         what = f"accessors[{index}] ({what})"
         ctype, atype, count = acc.get("componentType"), acc.get("type"), acc.get("count")
         if ctype not in _COMPONENT_DTYPES or atype not in _TYPE_COMPONENTS:
@@ -302,7 +332,7 @@ class GltfReader:
     def image(self, index, what: str) -> np.ndarray:
         if index in self._images:
             return self._images[index]
-        img = self._item("images", index, what)
+        img = self.item("images", index, what)
         where = self._where(f"images[{index}]")
         if "bufferView" in img:
             data, _ = self.buffer_view(img["bufferView"], f"images[{index}]")
@@ -317,7 +347,10 @@ class GltfReader:
         return pixels
 
     def _texture_image(self, tex_index, what: str) -> np.ndarray | None:
-        tex = self._item("textures", tex_index, what)
+        tex = self.item("textures", tex_index, what)
+        if tex.get("sampler") is not None:
+            sampler = self.item("samplers", tex["sampler"], what)
+            self.not_drawn.sampler(tex["sampler"], sampler)
         source = tex.get("source")
         if source is None:  # e.g. EXT_texture_webp keeps its source in the extension
             source = next((e.get("source") for e in tex.get("extensions", {}).values()
@@ -328,13 +361,16 @@ class GltfReader:
         return self.image(source, f"textures[{tex_index}]")
 
     def material(self, index: int) -> Material:
-        mat = self._item("materials", index, "a primitive")
+        mat = self.item("materials", index, "a primitive")
         pbr = mat.get("pbrMetallicRoughness", {})
         # Read straight from the JSON: the factor is a float, never quantized.
         factor = pbr.get("baseColorFactor", [1.0, 1.0, 1.0, 1.0])
         if (not isinstance(factor, list) or len(factor) != 4
                 or not all(isinstance(c, (int, float)) for c in factor)):
             raise self.error(f"materials[{index}].baseColorFactor must be 4 numbers")
+        if mat.get("alphaMode", "OPAQUE") in ("MASK", "BLEND"):
+            self.not_drawn.note(ALPHA, f"{mat.get('name') or f'materials[{index}]'!r} "
+                                       f"({mat['alphaMode']})")
         texture = None
         if "baseColorTexture" in pbr:
             texture = self._texture_image(pbr["baseColorTexture"].get("index"),
@@ -367,7 +403,7 @@ class GltfReader:
         the base colour texture is sampled with the base colour's, with a warning."""
         if material_index is None:
             return 0, None
-        mat = self._item("materials", material_index, "a primitive")
+        mat = self.item("materials", material_index, "a primitive")
         base = mat.get("pbrMetallicRoughness", {}).get("baseColorTexture")
         emissive = mat.get("emissiveTexture")
         base = base if isinstance(base, dict) else None
@@ -383,6 +419,15 @@ class GltfReader:
         if base is None and emissive is not None:
             return self._texture_uv_set(emissive, f"materials[{material_index}].emissiveTexture")
         return self._texture_uv_set(base or {}, f"materials[{material_index}].baseColorTexture")
+
+    def _has_texture(self, material_index) -> bool:
+        """The material reads a base colour or emissive texture (so its mesh needs UVs)."""
+        if material_index is None:
+            return False
+        mat = self.item("materials", material_index, "a primitive")
+        base = mat.get("pbrMetallicRoughness", {}).get("baseColorTexture")
+        emits = any(c != 0 for c in mat.get("emissiveFactor", []) if isinstance(c, (int, float)))
+        return isinstance(base, dict) or (emits and isinstance(mat.get("emissiveTexture"), dict))
 
     def _texture_uv_set(self, info: dict, where: str) -> tuple[int, np.ndarray | None]:
         """(TEXCOORD_n, KHR_texture_transform matrix or None) of one glTF textureInfo."""
@@ -426,7 +471,7 @@ class GltfReader:
         scenes = self.entries("scenes")
         if scenes:
             index = self.doc.get("scene", 0)
-            return list(self._item("scenes", index, "the default 'scene'").get("nodes", []))
+            return list(self.item("scenes", index, "the default 'scene'").get("nodes", []))
         # No scenes: every node that is nobody's child is a root.
         children = {c for n in self.entries("nodes") for c in n.get("children", [])}
         return [i for i in range(len(self.entries("nodes"))) if i not in children]
@@ -437,7 +482,7 @@ class GltfReader:
         seen = set()
         while stack:
             index, parent = stack.pop()
-            node = self._item("nodes", index, "a scene or node")
+            node = self.item("nodes", index, "a scene or node")
             if index in seen:
                 raise self.error(f"nodes[{index}] is reached twice: the node hierarchy has a cycle "
                                  "or a node with two parents")
@@ -448,17 +493,22 @@ class GltfReader:
 
     # --- meshes
 
-    def primitive_mesh(self, mesh_index, prim_index, prim, world, name, default_mat):
-        """One Mesh for a triangle primitive, or None (with a warning) for anything else."""
+    def primitive_mesh(self, mesh_index, prim_index, prim, world, name, default_mat, weights=(),
+                       skin=None):
+        """One Mesh for a triangle primitive, or None (with a warning) for anything else;
+        `weights`: its morph targets' (the node's, else the mesh's); `skin`: its node's joint
+        matrices (gltf_deform), which replace the node's transform."""
         what = f"meshes[{mesh_index}].primitives[{prim_index}]"
         mode = prim.get("mode", 4)
-        if mode != 4:
-            warnings.warn(f"{self.path.name}: {what} has mode {mode} "
-                          f"({_MODE_NAMES.get(mode, 'unknown')}); only TRIANGLES are rendered: skipped")
+        if mode not in _TRIANGLE_MODES:
+            self.not_drawn.note(NOT_TRIANGLES, f"{what} (mode {mode}, "
+                                               f"{_MODE_NAMES.get(mode, 'unknown')})")
             return None
         attributes = prim.get("attributes", {})
+        if any(isinstance(key, str) and key.startswith("COLOR_") for key in attributes):
+            self.not_drawn.note(VERTEX_COLOURS, what)
         if "POSITION" not in attributes:
-            warnings.warn(f"{self.path.name}: {what} has no POSITION attribute: skipped")
+            self.not_drawn.note(NO_POSITIONS, what)
             return None
         material = prim.get("material")
         texture_material = material
@@ -470,27 +520,52 @@ class GltfReader:
         uv_set, uv_matrix = self._uv_set(texture_material)
         uv_key = f"TEXCOORD_{uv_set}"
         draco = prim.get("extensions", {}).get(extensions.DRACO)
+        if draco is not None and skin is not None:
+            self.not_drawn.note(SKINNED_DRACO, what)
+            skin = None
         if draco is not None:  # the accessors only describe the decoded data
             positions, indices, decoded = self._draco_primitive(draco, what)
             n = len(positions)
             normals, uvs = decoded.get("NORMAL"), decoded.get(uv_key)
         else:
-            positions = self._vertex_attribute(attributes, "POSITION", 3, what)
+            positions = self.vertex_attribute(attributes, "POSITION", 3, what)
             n = len(positions)
-            normals = self._vertex_attribute(attributes, "NORMAL", 3, what, n)
-            uvs = self._vertex_attribute(attributes, uv_key, 2, what, n)
+            normals = self.vertex_attribute(attributes, "NORMAL", 3, what, n)
+            uvs = self.vertex_attribute(attributes, uv_key, 2, what, n)
+            positions, normals = deform.morphed(self, prim, weights, positions, normals, what)
+            if skin is not None:
+                positions, normals, mirrored = deform.skin_vertices(self, attributes, skin,
+                                                                   positions, normals, what)
+                world = np.eye(4)  # glTF 3.7.3: the skinned mesh node's transform is ignored
             if "indices" in prim:
                 indices = self.accessor(prim["indices"], f"{what}.indices", as_float=False).reshape(-1)
                 if indices.dtype.kind != "u":
                     raise self.error(f"{what}.indices must be unsigned integers")
-            else:  # non-indexed: every three consecutive vertices form a triangle
+            else:  # non-indexed: the vertices in order
                 indices = np.arange(n, dtype=np.uint32)
+            indices = _triangle_list(mode, indices)
+            if skin is not None and len(indices) % 3 == 0 and len(indices):
+                flip = np.repeat(mirrored[indices[0::3].astype(np.int64)], 3)
+                swapped = indices.reshape(-1, 3)[:, [0, 2, 1]].reshape(-1)
+                indices = np.where(flip, swapped, indices)  # a mirroring blend, as a node's
         if uvs is not None and uv_matrix is not None:
             uvs = extensions.apply_texture_transform(uvs, uv_matrix)
+        if uvs is None and self._has_texture(texture_material):
+            self.not_drawn.note(NO_UVS, f"{what} (no {uv_key})")
         if len(indices) % 3:
             raise self.error(f"{what} has {len(indices)} indices, not a multiple of 3")
         if len(indices) and int(indices.max()) >= n:
             raise self.error(f"{what}: an index refers past its {n} vertices")
+        if normals is None:
+            # glTF 3.7.2.1: without NORMAL, clients MUST use flat normals. Mesh would average
+            # the faces at shared vertices (a cube's corner shaded as a curved surface), so
+            # every triangle gets its own three vertices, whose normals are its face's
+            # (~100 B an index with the normals' float64 work: checked before allocating).
+            check_allocation(len(indices) * 100, f"{self.path.name}: {what} unshared for its "
+                             "flat normals", "add NORMAL to the file")
+            positions = positions[indices]
+            uvs = uvs[indices] if uvs is not None else None
+            indices = np.arange(len(indices), dtype=np.uint32)
         try:
             return Mesh(name=name, positions=positions, indices=indices, material=material,
                         normals=normals, uvs=uvs, transform=world)
@@ -514,7 +589,7 @@ class GltfReader:
                 raise self.error(f"{where} {key} has {len(values)} entries for {len(positions)} vertices")
         return positions, indices, decoded  # the caller checks the indices as for any primitive
 
-    def _vertex_attribute(self, attributes, key, ncomp, what, count=None):
+    def vertex_attribute(self, attributes, key, ncomp, what, count=None):
         if key not in attributes:
             return None
         values = self.accessor(attributes[key], f"{what} {key}")
@@ -527,7 +602,7 @@ class GltfReader:
     # --- cameras and lights
 
     def camera(self, node_index, cam_index, world) -> Camera | None:
-        cam = self._item("cameras", cam_index, f"nodes[{node_index}]")
+        cam = self.item("cameras", cam_index, f"nodes[{node_index}]")
         if cam.get("type") != "perspective":
             warnings.warn(f"{self.path.name}: cameras[{cam_index}] is {cam.get('type')!r}; only "
                           "perspective cameras are supported: skipped")
@@ -561,16 +636,21 @@ class GltfReader:
         meshes, cameras, lights, used = [], [], [], set()
         skipped = 0
         attached = {}  # node index → (meshes, cameras, lights) made for it (animation.py)
+        worlds = {index: world for index, _, world in self.walk()}  # joints anywhere in it
         for index, node, world in self.walk():
             self.context = f"nodes[{index}]"
+            skin = (deform.joint_matrices(self, node["skin"], worlds, index)
+                    if node.get("skin") is not None and "mesh" in node else None)
             counts = len(meshes), len(cameras), len(lights)
             if "mesh" in node:
-                mesh = self._item("meshes", node["mesh"], f"nodes[{index}]")
+                mesh = self.item("meshes", node["mesh"], f"nodes[{index}]")
                 prims = mesh.get("primitives", [])
                 base = node.get("name") or mesh.get("name") or f"mesh{node['mesh']}"
+                weights = deform.node_weights(self, node, mesh, index)
                 for k, prim in enumerate(prims):
                     name = unique_name(base if len(prims) == 1 else f"{base}.{k}", used)
-                    m = self.primitive_mesh(node["mesh"], k, prim, world, name, default_material)
+                    m = self.primitive_mesh(node["mesh"], k, prim, world, name, default_material,
+                                            weights, skin)
                     if m is None:
                         skipped += 1
                     else:
@@ -583,8 +663,14 @@ class GltfReader:
             light = lights_of_file.node_light(index, node, world)
             if light is not None:
                 lights.append(light)
-            attached[index] = (meshes[counts[0]:], cameras[counts[1]:], lights[counts[2]:])
+            # a skinned mesh is placed by its joints, not its node: animating the node must
+            # not move it (it stays at the file's pose)
+            own = [] if skin is not None else meshes[counts[0]:]
+            if skin is not None and self.entries("animations"):
+                self.not_drawn.note(SKIN_ANIMATION, f"nodes[{index}]")
+            attached[index] = (own, cameras[counts[1]:], lights[counts[2]:])
         lights_of_file.warn_unrendered(scene_nodes, self.entries("nodes"))
+        self.not_drawn.warn()
         if not meshes:
             detail = f" ({skipped} non-triangle primitives skipped)" if skipped else ""
             raise self.error(f"contains no triangle meshes{detail}")
