@@ -133,8 +133,11 @@ def test_hybrid_has_the_full_gathers_energy():
     from wgpu_il import Renderer
 
     scene = wgpu_il.load_scene("cornell")
-    il = {mode: Renderer(96, 96, il=mode).render(scene).buffers["il.upsampled"][..., :3]
-          for mode in ("kernel", "hybrid", "full")}
+    # shadows off and one buffer read back: il.upsampled is the unshadowed IL (the blocked IL is
+    # its own texture), bit-identical to the default settings' (checked), and the full gather's
+    # blocked pass (every VPL traced per pixel) took 92 of this test's 103 s on lavapipe
+    il = {mode: Renderer(96, 96, il=mode, shadows="off").render(scene, buffers=["il.upsampled"])
+          .buffers["il.upsampled"][..., :3] for mode in ("kernel", "hybrid", "full")}
     for third in range(3):
         rows = slice(32 * third, 32 * (third + 1))
         energy = {m: float(v[rows].sum()) for m, v in il.items()}
