@@ -267,16 +267,23 @@ def tiny_disk(tmp_path):
     subprocess.run(["umount", str(mnt)], capture_output=True)
 
 
-def test_disk_full_for_every_writer(tiny_disk):
+def test_disk_full_for_every_writer(tiny_disk, capfd):
     """On a nearly full disk every writer fails with one line, leaves the existing output as
-    it was and no temporary file."""
-    runs = {"out.png": ["render", "cornell", "--width", "256", "--height", "256"],
-            "out.exr": ["render", "cornell", "--width", "256", "--height", "256"],
-            "out.npy": ["render", "cornell", "--width", "256", "--height", "256"],
-            "out.mp4": ["animate", "cornell", "--frames", "48", "--width", "320", "--height",
-                        "240", "--orbit", "--il", "off"],
-            "out.gif": ["animate", "cornell", "--frames", "12", "--width", "256", "--height",
-                        "256", "--orbit", "--il", "off"]}
+    it was and no temporary file. Through the CLI's main() in this process (five subprocesses
+    paid wgpu's start and the pipelines' compilation each: 31 s of this test); capfd reads the
+    file descriptors, so what bypasses sys.stderr (ffmpeg, Mesa) still counts as a line."""
+    from wgpu_il.cli import main
+
+    # each output is more than the 8 kB left (measured: png 128² 14 kB, exr and npy 64²
+    # 47-49 kB, mp4 24 frames of 128² 26 kB, gif 8 frames of 96² 26 kB)
+    small = ["--rsm-size", "32", "--kernel", "3"]
+    runs = {"out.png": ["render", "cornell", "--width", "128", "--height", "128", *small],
+            "out.exr": ["render", "cornell", "--width", "64", "--height", "64", *small],
+            "out.npy": ["render", "cornell", "--width", "64", "--height", "64", *small],
+            "out.mp4": ["animate", "cornell", "--frames", "24", "--width", "128", "--height",
+                        "128", "--orbit", "--il", "off", *small],
+            "out.gif": ["animate", "cornell", "--frames", "8", "--width", "96", "--height",
+                        "96", "--orbit", "--il", "off", *small]}
     for name, argv in runs.items():
         for old in tiny_disk.glob("fill-*"):
             old.unlink()
@@ -288,9 +295,12 @@ def test_disk_full_for_every_writer(tiny_disk):
                 f.write(b"\0" * max(st.f_bavail * st.f_frsize - (8 << 10), 0))
         except OSError:  # already (nearly) full: all the better
             pass
-        proc = subprocess.run([*CLI, *argv[:2], "-o", str(target), *argv[2:]], env=_env(),
-                              capture_output=True, text=True, timeout=300)
-        line = _one_line_error(proc)
-        assert "no space left" in line.lower(), line
+        capfd.readouterr()
+        code = main([*argv[:2], "-o", str(target), *argv[2:]])
+        out, err = capfd.readouterr()
+        lines = [ln for ln in err.splitlines() if ln.strip()]
+        assert code == 1, (name, err)
+        assert len(lines) == 1 and ERROR_LINE.match(lines[0]), (name, err)
+        assert "no space left" in lines[0].lower(), lines[0]
         assert target.read_bytes() == SENTINEL
         assert not [p.name for p in tiny_disk.rglob(".*")], name
