@@ -9,7 +9,6 @@ as one line each. A Blender-exported file is not among them: no Blender runs off
 from __future__ import annotations
 
 import math
-import subprocess
 import sys
 import warnings
 
@@ -275,22 +274,27 @@ def test_unread_used_extensions_are_warned_not_dropped(tmp_path):
     assert not any("KHR_materials_emissive_strength" in t for t in texts), texts  # read (issue 15)
 
 
-def test_cli_warns_in_one_line_and_refuses_in_one_line(tmp_path):
+def test_cli_warns_in_one_line_and_refuses_in_one_line(tmp_path, capfd):
+    """Through the CLI's main() in this process (two subprocesses paid wgpu's start and the
+    pipelines' compilation: 16 s); capfd reads the file descriptors, so a line that bypasses
+    sys.stderr still counts."""
+    from wgpu_il.cli import main
+
     used = _write_pygltflib(tmp_path / "u.glb", QUAD_POSITIONS, QUAD_INDICES,
                             extensions_used=["KHR_materials_sheen"])
     refused = _write_pygltflib(tmp_path / "m.glb", QUAD_POSITIONS, QUAD_INDICES,
                                extensions_required=["EXT_meshopt_compression"])
     light = "--light", "spot:0,3,0:0,0,0:20:60"
-    base = [sys.executable, "-m", "wgpu_il", "render", "--width", "32", "--height", "32", *light,
-            "--camera", "0,2.2,0.001:0,0,0"]
-    ok = subprocess.run([*base, str(used), "-o", str(tmp_path / "u.png")], capture_output=True, text=True,
-                        timeout=120)
-    assert ok.returncode == 0, ok.stderr
-    assert [ln for ln in ok.stderr.splitlines() if ln] == [
-        ln for ln in ok.stderr.splitlines() if ln.startswith("wgpu-il: warning: ") and "KHR_materials_sheen" in ln]
-    assert ok.stderr.count("\n") == 1
-    bad = subprocess.run([*base, str(refused), "-o", str(tmp_path / "m.png")], capture_output=True, text=True,
-                         timeout=120)
-    lines = [ln for ln in bad.stderr.splitlines() if ln]
-    assert bad.returncode == 1 and len(lines) == 1 and "EXT_meshopt_compression" in lines[0], bad.stderr
+    base = ["render", "--width", "32", "--height", "32", *light, "--camera", "0,2.2,0.001:0,0,0"]
+    capfd.readouterr()
+    code = main([*base, str(used), "-o", str(tmp_path / "u.png")])
+    stderr = capfd.readouterr().err
+    assert code == 0, stderr
+    assert [ln for ln in stderr.splitlines() if ln] == [
+        ln for ln in stderr.splitlines() if ln.startswith("wgpu-il: warning: ") and "KHR_materials_sheen" in ln]
+    assert stderr.count("\n") == 1
+    code = main([*base, str(refused), "-o", str(tmp_path / "m.png")])
+    stderr = capfd.readouterr().err
+    lines = [ln for ln in stderr.splitlines() if ln]
+    assert code == 1 and len(lines) == 1 and "EXT_meshopt_compression" in lines[0], stderr
     assert not (tmp_path / "m.png").exists()
