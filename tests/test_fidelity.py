@@ -120,11 +120,17 @@ def test_reference_one_bounce_matches_numeric_integral():
     keep = floor_radiance > 0
     y, floor_radiance, area = y[keep], floor_radiance[keep], (2 / n) ** 2
     p = ref.position[on_wall].astype(np.float64)
-    v = p[:, None, :] - y[None, :, :]  # floor → wall
-    r2 = np.sum(v * v, -1)
-    cos_floor = v[..., 1] / np.sqrt(r2)
-    cos_wall = v[..., 0] / np.sqrt(r2)  # wall normal −X: cos = −n·(−v̂) = v̂_x
-    irradiance = np.sum(floor_radiance * cos_floor * cos_wall / r2, -1) * area
+    # 64 wall pixels × the floor grid at a time, by component: the same operations in the same
+    # order as one (pixels, grid, 3) array (bit-identical, checked), without its ~0.5 GB of
+    # temporaries, which took 16 of this test's 24 s
+    irradiance = []
+    for rows in range(0, len(p), 64):
+        vx, vy, vz = (p[rows:rows + 64, None, k] - y[None, :, k] for k in range(3))  # floor → wall
+        r2 = vx * vx + vy * vy + vz * vz
+        cos_floor = vy / np.sqrt(r2)
+        cos_wall = vx / np.sqrt(r2)  # wall normal −X: cos = −n·(−v̂) = v̂_x
+        irradiance.append(np.sum(floor_radiance * cos_floor * cos_wall / r2, -1) * area)
+    irradiance = np.concatenate(irradiance)
     expected = rho_wall / math.pi * irradiance
     got = ref.indirect[on_wall][:, 0].astype(np.float64)
     noise = ref.info["indirect_noise_rel_rmse"]
