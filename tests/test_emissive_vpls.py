@@ -42,12 +42,18 @@ def lamp_irradiance(x, n=240):
     rule on n² cells of the lamp (cos θ_e = cos θ_r = h/r: E = L_e ∫ h²/r⁴ dA)."""
     u = ((np.arange(n) + 0.5) / n * 2 - 1) * HALF
     gx, gz = np.meshgrid(u, u)
-    dx = x[:, 0][:, None] - gx.ravel()[None]
-    dz = x[:, 2][:, None] - gz.ravel()[None]
-    h = HEIGHT - x[:, 1][:, None]
-    r2 = dx * dx + dz * dz + h * h
     cell = (2 * HALF / n) ** 2
-    return (np.sum(h * h / (r2 * r2), axis=1) * cell)[:, None] * L_E
+    # 64 points at a time: the same sums row by row (bit-identical, checked), without
+    # (P, n²) temporaries of ~0.3 GB at 700 points (10.4 -> 1.8 s on lavapipe's loaded host)
+    irradiance = []
+    for rows in range(0, len(x), 64):
+        q = x[rows:rows + 64]
+        dx = q[:, 0][:, None] - gx.ravel()[None]
+        dz = q[:, 2][:, None] - gz.ravel()[None]
+        h = HEIGHT - q[:, 1][:, None]
+        r2 = dx * dx + dz * dz + h * h
+        irradiance.append(np.sum(h * h / (r2 * r2), axis=1) * cell)
+    return np.concatenate(irradiance)[:, None] * L_E
 
 
 def floor_points(count=400, extent=1.2, seed=0):
