@@ -8,8 +8,8 @@ exit 1 (2 for usage errors), or exit 0 with a finite, not-black image; no traceb
 temporary file left, the existing output untouched.
 
 Per-case subprocesses cover what one process cannot: signals, a closed or full stdout, the
-environment (backend, XDG_RUNTIME_DIR), a real memory limit, a full disk (tmpfs when we may
-mount one). In-process tests pin the individual mechanisms (zero-scale nodes, normal repair,
+environment (backend, XDG_RUNTIME_DIR), a real memory limit. A full disk (tmpfs when we may
+mount one) goes through main() in this process, its file descriptors captured. In-process tests pin the individual mechanisms (zero-scale nodes, normal repair,
 the NaN check, verified writers) against references.
 """
 
