@@ -9,7 +9,8 @@ temporary file left, the existing output untouched.
 
 Per-case subprocesses cover what one process cannot: signals, a closed or full stdout, the
 environment (backend, XDG_RUNTIME_DIR), a real memory limit. A full disk (tmpfs when we may
-mount one) goes through main() in this process, its file descriptors captured. In-process tests pin the individual mechanisms (zero-scale nodes, normal repair,
+mount one) goes through main() in this process, its file descriptors captured. In-process
+tests pin the individual mechanisms (zero-scale nodes, normal repair,
 the NaN check, verified writers) against references.
 """
 
