@@ -82,14 +82,23 @@ def _render(tmp_path, backend, shadows, name, cli=CLI):
 
 
 @pytest.mark.parametrize("shadows", ["off", "grid"])
-def test_gl_render_matches_vulkan(tmp_path, gl_adapter, shadows):
+def test_gl_render_matches_vulkan(tmp_path, gl_adapter, gpu, capsys, shadows):
     if gl_adapter["missing"]:
         pytest.skip(f"{gl_adapter['device']} (OpenGL) lacks {'; '.join(gl_adapter['missing'])}")
     gl, gl_out = _render(tmp_path, "opengl", shadows, "gl")
     assert gl.returncode == 0 and gl.stderr == "", gl.stderr  # no driver report on stderr
     assert "(OpenGL)" in gl.stdout
-    vk, vk_out = _render(tmp_path, "vulkan", shadows, "vk")
-    assert vk.returncode == 0, vk.stderr
+    if str(gpu.info.get("backend_type", "")).lower() == "vulkan":
+        # the Vulkan render through main() in this process, whose device is Vulkan already (a
+        # subprocess paid wgpu's start and the pipelines' compilation: ~3 s, 10 s under load)
+        from wgpu_il.cli import main
+
+        vk_out = tmp_path / "vk.npy"
+        code = main(["render", "cornell", "-o", str(vk_out), *SIZE, "--shadows", shadows])
+        assert code == 0, capsys.readouterr().err
+    else:
+        vk, vk_out = _render(tmp_path, "vulkan", shadows, "vk")
+        assert vk.returncode == 0, vk.stderr
     a, b = np.load(gl_out)[..., :3].astype(np.float64), np.load(vk_out)[..., :3].astype(np.float64)
     rmse = np.sqrt(np.mean((a - b) ** 2)) / np.sqrt(np.mean(b ** 2))
     assert np.all(np.isfinite(a)) and b.mean() > 0.05
