@@ -66,7 +66,6 @@ class FarVplMapPass(ComputePass):
 
     name = "far_vpl_map"
     shader = "far_vpl_split.wgsl"
-    workgroup = 8  # far_vpl_split.wgsl's LANES (64): one workgroup per cluster
     uses_frame = False
     bindings = (Texture("fine_position"), Texture("fine_normal"), Texture("fine_flux"),
                 StorageTexture("vpl_position"), StorageTexture("vpl_normal"),
@@ -92,15 +91,13 @@ class FarVplMapPass(ComputePass):
             "fine_position": t[f"{prefix}.position"], "fine_normal": t[f"{prefix}.normal"],
             "fine_flux": t[f"{prefix}.flux"], "vpl_position": t["vplfar.position"],
             "vpl_normal": t["vplfar.normal"], "vpl_flux": t["vplfar.flux"]})
-        # one 8×8 workgroup per cluster (far_vpl_split.wgsl): far_size² workgroups
-        far_size = ctx.sizes["far_vpl"][1] * self.workgroup
+        far_size = ctx.sizes["far_vpl"][1]
         self.dispatch(encoder, ctx, bg, far_size, far_size)
 
 
 class FarFieldPass(ComputePass):
     name = "far_field"
     shader = "far_field.wgsl"
-    workgroup = 8  # far_field.wgsl's TILE (64): one coarse VPL per invocation of a workgroup
     # params.size: far-field w, h, full w, h; params.scale: full-res pixels per far-field pixel,
     # d_min², the fine VPL map's side (the one the near-field kernel gathers)
     bindings = (Uniform("params", IL_PARAMS, dynamic=True), Texture("fine_flux"),

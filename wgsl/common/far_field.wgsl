@@ -77,51 +77,25 @@ struct CoarseVpl {
     area: f32,
 }
 
-// What the far field needs of coarse VPL i whatever the receiver: read once per workgroup
-// (far_field.wgsl's shared tile), then weighted per receiver by far_flux.
-struct FarCluster {
-    position: vec4f,   // xyz: the VPL; w = 0: an empty group (nothing to add)
-    na: vec4f,         // xyz: group A's normal; w: 1 when the cluster has a group B
-    nb: vec4f,         // xyz: group B's normal
-    flux: vec4f,       // rgb: Φ_g, w: the group's area
-}
-
-fn far_cluster(far_position: texture_2d<f32>, far_normal: texture_2d<f32>,
-               far_flux_map: texture_2d<f32>, i: u32) -> FarCluster {
-    let f = far_vpl_index(i);
-    let xc = textureLoad(far_position, f.texel, 0);
-    if (xc.w == 0.0) {
-        return FarCluster(vec4f(0.0), vec4f(0.0), vec4f(0.0), vec4f(0.0));
-    }
-    let b = f.cluster + vec2i(i32(FAR_SIZE), 0);
-    let has_b = textureLoad(far_position, b, 0).w != 0.0;
-    return FarCluster(xc, vec4f(textureLoad(far_normal, f.cluster, 0).xyz, select(0.0, 1.0, has_b)),
-                      vec4f(textureLoad(far_normal, b, 0).xyz, 0.0),
-                      textureLoad(far_flux_map, f.texel, 0));
-}
-
-// Coarse VPL i (its FarCluster `c`) at a receiver with kernel anchor k: where it is, and the
-// flux the kernel leaves to it (far_flux). An empty group has phi 0.
-fn weighted_vpl(fine_flux: texture_2d<f32>, fine_normal: texture_2d<f32>, c: FarCluster, i: u32,
-                k: KernelAnchor) -> CoarseVpl {
-    var v = CoarseVpl(vec3f(0.0), vec3f(0.0), vec3f(0.0), 0.0);
-    if (c.position.w == 0.0) {
-        return v;
-    }
-    let f = far_vpl_index(i);
-    v.position = c.position.xyz;
-    v.normal = select(c.na.xyz, c.nb.xyz, f.group == 1u);
-    v.area = c.flux.w;
-    v.phi = far_flux(fine_flux, fine_normal, f.cluster, f.group, c.na.xyz, c.nb.xyz,
-                     c.na.w != 0.0, c.flux.rgb, k);
-    return v;
-}
-
-// Coarse VPL i of the far field at a receiver with kernel anchor k (far_cluster, then
-// weighted_vpl).
+// Coarse VPL i of the far field at a receiver with kernel anchor k: where it is, and the flux
+// the kernel leaves to it (far_flux). An empty group has phi 0.
 fn coarse_vpl(far_position: texture_2d<f32>, far_normal: texture_2d<f32>,
               far_flux_map: texture_2d<f32>, fine_flux: texture_2d<f32>,
               fine_normal: texture_2d<f32>, i: u32, k: KernelAnchor) -> CoarseVpl {
-    return weighted_vpl(fine_flux, fine_normal,
-                        far_cluster(far_position, far_normal, far_flux_map, i), i, k);
+    var v = CoarseVpl(vec3f(0.0), vec3f(0.0), vec3f(0.0), 0.0);
+    let f = far_vpl_index(i);
+    let xc = textureLoad(far_position, f.texel, 0);
+    if (xc.w == 0.0) {
+        return v;
+    }
+    let b = f.cluster + vec2i(i32(FAR_SIZE), 0);
+    let na = textureLoad(far_normal, f.cluster, 0).xyz;
+    let nb = textureLoad(far_normal, b, 0).xyz;
+    let has_b = textureLoad(far_position, b, 0).w != 0.0;
+    let cluster = textureLoad(far_flux_map, f.texel, 0);  // rgb: Φ_g, w: the group's area
+    v.position = xc.xyz;
+    v.normal = select(na, nb, f.group == 1u);
+    v.area = cluster.w;
+    v.phi = far_flux(fine_flux, fine_normal, f.cluster, f.group, na, nb, has_b, cluster.rgb, k);
+    return v;
 }
