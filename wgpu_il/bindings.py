@@ -21,6 +21,7 @@ the G-buffer textures. The renderer builds its bind group once per texture gener
 
 from __future__ import annotations
 
+import weakref
 from dataclasses import dataclass
 
 import wgpu
@@ -214,17 +215,32 @@ def compute_pipelines(device, shader, groups: dict, entries=("main",), includes=
     `includes`: the shader's named generated includes besides <bindings> (e.g. <structure>)."""
     from . import shaders
 
-    module = device.create_shader_module(
-        label=str(shader), code=shaders.load(shader, bindings=wgsl_for(groups),
-                                             **(includes or {})))
+    code = shaders.load(shader, bindings=wgsl_for(groups), **(includes or {}))
     consts = {k: float(v) for k, v in constants.items()}
     top = max(groups) + 1 if groups else 0
-    pipelines = {}
+    plan = {}  # entry → its bind group layouts
     for e in entries:
         used = (entry_groups or {}).get(e, range(top))
-        layouts = [groups[i].layout(device) for i in range(max(used) + 1)] if groups else []
-        pipelines[e] = device.create_compute_pipeline(
+        plan[e] = [groups[i].layout(device) for i in range(max(used) + 1)] if groups else []
+    # the same source, constants and layouts give the same pipelines: a Renderer made after
+    # another (the test suite makes ~214) reuses them instead of compiling its own (~0.3 s of
+    # CPU each on lavapipe, ~2.6 s for the first)
+    key = (code, tuple(sorted(consts.items())),
+           tuple((e, tuple(id(layout) for layout in layouts)) for e, layouts in plan.items()))
+    try:
+        cache = _PIPELINE_CACHE.setdefault(device, {})
+    except TypeError:  # a device that cannot be weakly referenced: no cache
+        cache = {}
+    if key not in cache:
+        module = device.create_shader_module(label=str(shader), code=code)
+        cache[key] = {e: device.create_compute_pipeline(
             label=f"{shader}:{e}",
             layout=device.create_pipeline_layout(bind_group_layouts=layouts),
             compute={"module": module, "entry_point": e, "constants": consts})
-    return pipelines
+            for e, layouts in plan.items()}
+    return dict(cache[key])
+
+
+#: device → {(source, constants, layouts): {entry: pipeline}} (compute_pipelines); weak, so a
+#: device's pipelines go with it
+_PIPELINE_CACHE: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
