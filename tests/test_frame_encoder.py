@@ -118,22 +118,29 @@ def test_shared_compute_passes_render_the_same_frame(shadows):
     assert real[True] < real[False] // 2
 
 
-def test_frames_of_more_passes_than_the_query_set_are_timed_whole():
-    """Four point lights (24 light views, grid shadows) time 314 passes, more than the 256 the
-    query set first holds: the frame is recorded again with a larger set, so render() and
-    frames() give every pass's timing (before: RuntimeError 'too many timed passes in one
-    frame'), and the frames in flight equal render()'s."""
+def four_point_lights():
+    """The Cornell box, four point lights (24 light views: 314 timed passes with grid shadows)
+    and a 16×16 renderer with timestamps (else the test is skipped)."""
     from wgpu_il import Renderer
-    from wgpu_il.frameloop import FrameRequest
     from wgpu_il.scene import PointLight
     from wgpu_il.scenes.builtins import make_cornell
 
-    scene = make_cornell()
     lights = [PointLight(position=np.array([0.1 * k - 0.3, 0.45, 0.1]), intensity=0.2)
               for k in range(4)]
     r = Renderer(16, 16, rsm_size=16, kernel=3, vpl_level=0, shadows="grid")
     if not r.timer.enabled:
         pytest.skip("no timestamps on this adapter")
+    return make_cornell(), lights, r
+
+
+def test_frames_of_more_passes_than_the_query_set_are_timed_whole():
+    """Four point lights (24 light views, grid shadows) time 314 passes, more than the 256 the
+    query set first holds: the frame is recorded again with a larger set, so render() and
+    frames() give every pass's timing (before: RuntimeError 'too many timed passes in one
+    frame'), and the frames in flight equal render()'s."""
+    from wgpu_il.frameloop import FrameRequest
+
+    scene, lights, r = four_point_lights()
     frame = r.render(scene, lights=lights, buffers=())
     assert len(r.timer.names) == 314 and r.timer.max_passes == 512
     assert frame.stats["light_views"] == 24
@@ -149,19 +156,11 @@ def test_passes_past_the_query_set_limit_are_counted_and_said_once(monkeypatch):
     every frame), and each such frame's stats count them, in render() and in frames()."""
     import warnings
 
-    from wgpu_il import Renderer
     from wgpu_il.frameloop import FrameRequest
     from wgpu_il.gpu import GpuTimer
-    from wgpu_il.scene import PointLight
-    from wgpu_il.scenes.builtins import make_cornell
 
     monkeypatch.setattr(GpuTimer, "LIMIT_PASSES", GpuTimer.MAX_PASSES)  # 256 < the 314 wanted
-    scene = make_cornell()
-    lights = [PointLight(position=np.array([0.1 * k - 0.3, 0.45, 0.1]), intensity=0.2)
-              for k in range(4)]
-    r = Renderer(16, 16, rsm_size=16, kernel=3, vpl_level=0, shadows="grid")
-    if not r.timer.enabled:
-        pytest.skip("no timestamps on this adapter")
+    scene, lights, r = four_point_lights()
     assert r.render(scene, buffers=()).stats["untimed_passes"] == 0  # one spot: all timed
     with pytest.warns(UserWarning, match=r"records 314 timed passes .* last 58 are untimed"):
         frame = r.render(scene, lights=lights, buffers=())
