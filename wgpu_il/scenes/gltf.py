@@ -636,8 +636,9 @@ class GltfReader:
         meshes, cameras, lights, used = [], [], [], set()
         skipped = 0
         attached = {}  # node index → (meshes, cameras, lights) made for it (animation.py)
-        worlds = {index: world for index, _, world in self.walk()}  # joints anywhere in it
-        for index, node, world in self.walk():
+        walked = list(self.walk())  # once: the skins' joints may be anywhere in it
+        worlds = {index: world for index, _, world in walked}
+        for index, node, world in walked:
             self.context = f"nodes[{index}]"
             skin = (deform.joint_matrices(self, node["skin"], worlds, index)
                     if node.get("skin") is not None and "mesh" in node else None)
