@@ -154,10 +154,9 @@ class _WorkerProcess:
             self.process.kill()
 
     def how_it_ended(self) -> str:
+        self.process.join(5)  # its pipe read EOF (or kill_if_hung killed it): it is exiting
         if self.hung is not None:
-            self.process.join(5)
             return self.hung
-        self.process.join(5)  # its pipe read EOF: it is exiting
         if self.process.exitcode is None:
             self.process.kill()
             self.process.join(5)
