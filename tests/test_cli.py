@@ -49,19 +49,20 @@ def test_render_buffer(tmp_path, capsys):
 
 def test_a_buffer_of_one_light_view_says_which_view_it_holds(tmp_path, capsys):
     """With several light views (a point light's six faces, several lights) the per-view
-    intermediates (rsm.*, shadow_map.depth, vpl.*, il.lowres, ...) hold only the last view's:
-    --buffer il.lowres of a point light wrote the −z face's share of the IL (1.3% of the
-    wall's in the floor-and-wall scene), with nothing said. Now one warning line says so and
-    what to do; a light-summed buffer, and any buffer of a one-view frame, warn nothing."""
+    intermediates (rsm.*, shadow_map.depth, vpl.*, ...) hold only the last view's: --buffer
+    il.lowres of a point light wrote the −z face's share of the IL (1.3% of the wall's in the
+    floor-and-wall scene), with nothing said. Now one warning line says so and what to do; a
+    light-summed buffer (il.lowres is one now: light_sum.py), and any buffer of a one-view
+    frame, warn nothing."""
     point = ["--light", "point:0,0.3,0:0.05"]
-    for name in ("il.lowres",):
+    for name in ("vpl.flux",):
         code, _, err = run(capsys, "render", "cornell", *point, "--buffer", name,
                            "-o", str(tmp_path / f"{name}.npy"), *SMALL)
         assert code == 0 and (tmp_path / f"{name}.npy").exists(), err
         lines = [line for line in err.splitlines() if "warning" in line]
         assert len(lines) == 1 and f"{name} holds the last of the frame's 6 light views" in lines[0] \
             and "one light" in lines[0], err
-    for name in ("il.upsampled",):
+    for name in ("il.upsampled", "il.lowres", "shadow.blocked_lowres"):
         code, _, err = run(capsys, "render", "cornell", *point, "--buffer", name,
                            "-o", str(tmp_path / f"{name}.npy"), *SMALL)
         assert code == 0 and "warning" not in err, err

@@ -127,7 +127,7 @@ def test_vpl_estimate_converges_to_the_form_factor_integral():
 
 @pytest.mark.parametrize("light", [True, False], ids=["with-a-spot", "emitters-only"])
 def test_gpu_gather_of_the_emissive_vpls_matches_numpy_and_the_integral(light):
-    """il.lowres of the emissive view (the frame's last) = numpy Σ of the same VPLs at the
+    """emissive.il_lowres (the emissive view's gather) = numpy Σ of the same VPLs at the
     receivers, to float32; the floor's radiance ρ/π·E against the form-factor integral (the
     gather's upsampling included) within 2 % rel. RMSE at the default 256 VPLs. A scene with no
     punctual light renders lit by its emitters alone."""
@@ -135,7 +135,8 @@ def test_gpu_gather_of_the_emissive_vpls_matches_numpy_and_the_integral(light):
 
     scene = lamp_scene(light=light)
     r = Renderer(64, 48, il="hybrid")
-    f = r.render(scene, buffers=["il.lowres", "indirect", "gbuffer.position", "gbuffer.normal"])
+    f = r.render(scene, buffers=["emissive.il_lowres", "indirect", "gbuffer.position",
+                                 "gbuffer.normal"])
     assert f.stats["emissive_vpls"] == 256
     s = r.settings
     low = s.il_size
@@ -147,7 +148,7 @@ def test_gpu_gather_of_the_emissive_vpls_matches_numpy_and_the_integral(light):
     fg = pos[..., 3] > 0
     ref = emissive_irradiance(r._emissive.vpls, pos[fg][:, :3].astype(np.float64),
                               nor[fg][:, :3].astype(np.float64))
-    gpu = f.buffers["il.lowres"][fg][:, :3]
+    gpu = f.buffers["emissive.il_lowres"][fg][:, :3]
     assert ref.max() > 0.5
     np.testing.assert_allclose(gpu, ref, rtol=2e-4, atol=1e-6 * ref.max())
 

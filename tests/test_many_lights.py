@@ -32,11 +32,13 @@ def test_two_lights_are_the_sum_of_each_alone(il):
     a, b = scene.light, _second_spot()
     sun = DirectionalLight(direction=(0.25, -0.35, -1.0), intensity=0.5)
     r = Renderer(48, 40, il=il, shadows="grid", **SMALL)
-    names = PARTS + ["hdr", "gbuffer.albedo"]
+    # the low-res parts too: the views are summed there, then upsampled and blurred once
+    lowres = ["il.lowres", "shadow.blocked_lowres"] + (["il.far_lowres"] if il == "hybrid" else [])
+    names = PARTS + lowres + ["hdr", "gbuffer.albedo"]
     alone = [r.render(scene, lights=[x], buffers=names).buffers for x in (a, b, sun)]
     together = r.render(scene, lights=[a, b, sun], buffers=names)
     assert together.stats["lights"] == 3
-    for part in PARTS:
+    for part in PARTS + lowres:
         summed = sum(f[part][..., :3] for f in alone)
         got = together.buffers[part][..., :3]
         scale = np.abs(summed).max()

@@ -229,12 +229,16 @@ def unlit_lights(scene, settings, stacklevel: int = 4) -> list:
 class EmissiveIndirectPass(IndirectLightPass):
     """The full gather over the emissive VPLs. Its own instance: its chunk params (slots of the
     frame's uniforms, param_slot) are packed from this view's VPL count, so a light's gather of
-    another count in the same frame does not re-pack them every view."""
+    another count in the same frame does not re-pack them every view. Its own texture: the
+    punctual views' il.lowres is their sum (passes/light_sum.py)."""
     name = "emissive_indirect"
+    target = "emissive.il_lowres"
+    outputs = (Output(target, "rgba32float", "il"),)
 
 
 class EmissiveUpsamplePass(BilateralUpsamplePass):
     name = "emissive_upsample"
+    source = EmissiveIndirectPass.target
 
 
 class EmissiveBlockedPass(BlockedLightPass):

@@ -21,13 +21,14 @@ from .frame_encoder import encode, merges_compute_passes
 from .frame_plan import BudgetWarning, LightPlan, requested_lights
 from .frame_sizes import frame_sizes
 from .gpu_scene import CAMERA_VIEW, LIGHT_VIEW, GpuScene, material_key, material_layout
+from .light_loop import record_light_views
 from .lights import SPOT
 from .passes.base import FrameContext, Textures, shadows_on, temporal_on
 from .passes.blocked import BlockedLightPass, StructureBuildPass
 from .passes.blocked_blur import BlockedBlurPass
 from .passes.bounce2 import BOUNCE2_PASSES, bounce2_on
 from .passes.composite import CompositePass
-from .passes.direct import DirectLightPass, UnshadowedDirectPass
+from .passes.direct import DirectLightPass
 from .passes.direct_traced import DirectTracedPass, direct_map_on, direct_traced_on
 from .passes.far_field import FarFieldPass, FarUpsamplePass, FarVplMapPass, NearUpsamplePass, hybrid_on
 from .passes.gbuffer import GBufferPass
@@ -45,7 +46,7 @@ from .readback import readback_names, split_image, texture_names
 from .scene import Camera, Scene
 from .settings import RenderSettings
 from .uniforms import FrameUniforms
-from .view_structures import ViewStructures, builds_per_view, frame_structures
+from .view_structures import ViewStructures, frame_structures
 from .view_uniforms import ViewUniforms
 
 #: frames re-recorded at most per render for indirect shadows: one grid pool growth (to 1.25×
@@ -92,19 +93,6 @@ FRAME_PASSES = (
 )
 
 
-#: passes recorded once per frame however many lights there are (before and after the light
-#: loop): the G-buffer and the world-space shadow structure's build (a light-space structure's
-#: is per light view: view_structures.py); the second bounce, temporal filter, composite and
-#: tonemap of the light-summed textures. Every other pass runs once per light.
-ONCE_BEFORE_LIGHTS = (GBufferPass, StructureBuildPass)
-ONCE_AFTER_LIGHTS = (*BOUNCE2_PASSES, TemporalFilterPass, CompositePass, TemporalHistoryPass,
-                     TonemapPass)
-#: what a light over the `max_il_lights` budget records: its direct light only
-DIRECT_PASSES = (ShadowMapPass, DirectLightPass, DirectTracedPass)
-#: what a light over the `max_shadowed_lights` budget does not record: its shadow map (raster),
-#: shadowed direct light (UnshadowedDirectPass instead) and its blocked IL
-SHADOW_PASSES = (ShadowMapPass, DirectLightPass, DirectTracedPass, BlockedLightPass,
-                 BlockedBlurPass, StructureBuildPass)
 
 
 class Renderer:
@@ -556,7 +544,7 @@ class Renderer:
 
     def _record_frame(self, encoder, ctx):
         """The frame: FRAME_PASSES that are on, in order; with several lights, the per-light
-        ones once per light (_record_lights)."""
+        ones once per light (light_loop.record_light_views)."""
         # the passes' params are added again from the frame's light views on (a frame recorded
         # once more after an overflow gets the same slots), then written with one write_buffer
         self.uniforms.rewind(ctx.uniform_mark)
@@ -565,7 +553,7 @@ class Renderer:
         # them even once the next frame has begun
         contexts = ctx.light_views or (ctx,)
         if len(contexts) > 1:
-            self._record_lights(encoder, list(contexts))
+            record_light_views(self, encoder, list(contexts))
         else:
             for p in self.active_passes():
                 p.record(encoder, ctx)
@@ -573,46 +561,6 @@ class Renderer:
                 hook(encoder, ctx)
         self.timer.resolve(encoder)
         self.uniforms.flush(self.device.queue)
-
-    def _record_lights(self, encoder, contexts):
-        """Several lights: the G-buffer and the structure's build once (a light-space
-        structure's: per light, before its blocked IL); for each light its
-        passes (RSM, shadow map, direct, VPL maps, IL, blocked IL) into the per-light textures,
-        summed after each (passes/light_sum.py); then temporal, composite and tonemap once."""
-        first = contexts[0]
-        self._light_kind = first.light_kind
-        before = tuple(cls for cls in ONCE_BEFORE_LIGHTS  # a light map: built per light view
-                       if not (cls is StructureBuildPass and builds_per_view(first)))
-        once = before + ONCE_AFTER_LIGHTS
-        for p in self.active_passes():
-            if isinstance(p, before):
-                p.record(encoder, first)
-        if self._light_sum is None:
-            self._light_sum = LightSumPass(self.gpu, self.settings)
-        self._light_sum.begin()
-        for c in contexts:
-            self._light_kind = c.light_kind
-            if c.emissive_view:  # its own passes, no direct light (emissive.py)
-                self._emissive.record(encoder, c, self._light_sum, self._instance_of(
-                    BlockedLightPass, first.settings) if shadows_on(c.settings) else None)
-                continue
-            for p in self.active_passes():
-                if isinstance(p, once) or not (c.light_il or isinstance(p, DIRECT_PASSES)):
-                    continue
-                if not c.light_shadowed and isinstance(p, SHADOW_PASSES):
-                    # over the shadow budget: no shadow map, no trace; lit with visibility 1
-                    if isinstance(p, (DirectLightPass, DirectTracedPass)):
-                        self._instance(UnshadowedDirectPass).record(encoder, c)
-                    continue
-                p.record(encoder, c)
-            for hook in self.light_view_hooks:
-                hook(encoder, c)
-            self._light_sum.add_light(encoder, c, il=c.light_il, blocked=c.light_shadowed)
-        self._light_sum.finish(encoder, first)
-        self._light_kind = first.light_kind
-        for p in self.active_passes():
-            if isinstance(p, ONCE_AFTER_LIGHTS):
-                p.record(encoder, first)
 
     def buffer_names(self, scene: Scene | None = None, light=None, lights=None) -> list[str]:
         """Every name `render(scene, light=light, lights=lights, buffers=[...])` accepts with

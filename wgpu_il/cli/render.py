@@ -43,17 +43,17 @@ def buffer_picture(name: str, data, exposure: float):
 
 def warn_if_one_view(renderer, name: str, views: int):
     """Warn (one line) when buffer `name` holds only the last of the frame's `views` light
-    views: every per-light pass (RSM, shadow map, VPL maps, IL gather, blocked IL) writes the
-    same textures view after view, and only direct, il.upsampled and shadow.blocked are summed
-    over them (passes/light_sum.py); the G-buffer and the passes after the light loop run once."""
+    views: every per-light pass (RSM, shadow map, VPL maps) writes the same textures view after
+    view; the direct light, the IL and blocked IL (low-res and upsampled) are summed over them
+    (passes/light_sum.py); the G-buffer and the passes after the light loop run once."""
     import warnings
 
-    from ..passes.light_sum import SUMMED
-    from ..renderer import ONCE_AFTER_LIGHTS, ONCE_BEFORE_LIGHTS
+    from ..light_loop import ONCE_AFTER_LIGHTS, ONCE_BEFORE_LIGHTS, UPSAMPLING_PASSES
+    from ..passes.light_sum import LOWRES_SUMMED, SUMMED
 
-    once = ONCE_BEFORE_LIGHTS + ONCE_AFTER_LIGHTS
+    once = ONCE_BEFORE_LIGHTS + ONCE_AFTER_LIGHTS + UPSAMPLING_PASSES
     per_view = {o.name for p in renderer.active_passes() if not isinstance(p, once)
-                for o in p.outputs} - set(SUMMED)
+                for o in p.outputs} - set(SUMMED) - set(LOWRES_SUMMED)
     if views > 1 and name in per_view:
         warnings.warn(f"buffer {name} holds the last of the frame's {views} light views only "
                       "(a point light has six, one per cube face): render one light with one "

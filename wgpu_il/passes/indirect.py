@@ -39,7 +39,9 @@ class IndirectLightPass(ComputePass):
     bindings = (Uniform("params", IL_PARAMS, dynamic=True), Texture("rsm_position"), Texture("rsm_normal"),
                 Texture("rsm_flux"), StorageTexture("il_out"),
                 Storage("partial_sum", "array<vec4f>", rw=True))
-    outputs = (Output("il.lowres", "rgba32float", "il"),)
+    #: the low-res IL it writes (the emissive view's gather has its own, emissive.py)
+    target = "il.lowres"
+    outputs = (Output(target, "rgba32float", "il"),)
 
     @staticmethod
     def key(settings):
@@ -90,6 +92,6 @@ class IndirectLightPass(ComputePass):
         bg = self.bind((ctx.generation, prefix), {
             "params": ctx.uniforms, "rsm_position": t[f"{prefix}.position"],
             "rsm_normal": t[f"{prefix}.normal"], "rsm_flux": t[f"{prefix}.flux"],
-            "il_out": t["il.lowres"], "partial_sum": self.partial_sum})
+            "il_out": t[self.target], "partial_sum": self.partial_sum})
         for params in slots:
             self.dispatch(encoder, ctx, bg, *low_size, (params,))
