@@ -95,7 +95,9 @@ def test_point_light_in_a_closed_box_is_seamless():
     hybrid gather (kernel clamped to each face + the far field over each face's coarse VPLs)
     stays within a measured bound of it with no step larger than the bound. Measured (64²,
     R = 64): direct 1.1e-5 max rel.; largest step between neighbouring pixels 1.7% of the mean
-    (full), 2.9% (hybrid); hybrid vs full 6.0% max of the mean."""
+    (full), 2.9% (hybrid); hybrid vs full 12.9% max of the mean (6.0% when each face's far
+    field had a whole light's C: 16 per side of a 16² VPL map, every coarse VPL one texel;
+    a face has C/2 now, lights.POINT far_divisor)."""
     from wgpu_il import Renderer
 
     scene = _room_with_point_light()
@@ -116,7 +118,7 @@ def test_point_light_in_a_closed_box_is_seamless():
     for mode, bound in (("full", 0.03), ("hybrid", 0.06)):
         steps = max(np.abs(np.diff(il[mode], axis=a)).max() for a in (0, 1))
         assert steps < bound * mean, (mode, steps / mean)
-    assert np.abs(il["hybrid"] - il["full"]).max() < 0.08 * mean
+    assert np.abs(il["hybrid"] - il["full"]).max() < 0.15 * mean
 
 
 @pytest.mark.gpu

@@ -16,9 +16,10 @@ class Frame:
     """One rendered frame: linear radiance, the display image, named buffers and GPU timings.
 
     With several light views (stats["light_views"] > 1: several lights, or a point light's six
-    cube faces) `direct`, `il.upsampled` and `shadow.blocked` are summed over them, but the
-    per-view intermediates (rsm.*, shadow_map.depth, vpl.*, il.lowres, ...) hold the last view's
-    only; Renderer.light_view_hooks (viewer/light_views.LightCapture) copy out each view's."""
+    cube faces) `direct`, the IL and the blocked IL (il.lowres, il.far_lowres,
+    shadow.blocked_lowres, il.upsampled, shadow.blocked) are summed over them, but the per-view
+    intermediates (rsm.*, shadow_map.depth, vpl.*, vplfar.*) hold the last view's only;
+    Renderer.light_view_hooks (viewer/light_views.LightCapture) copy out each view's."""
 
     color: np.ndarray | None  # H×W×3 float32 linear radiance, W/(sr·m²) per unit RGB
     image: np.ndarray | None  # H×W×3 uint8 sRGB (both None from render(read_image=False))
@@ -49,11 +50,13 @@ def frame_stats(ctx, vpl_evaluations_per_pixel: int, emissive_vpls: int) -> dict
     if s.il != "off":
         stats["il_pixels"] = low[0] * low[1]
         stats["vpl_evaluations"] = low[0] * low[1] * vpl_evaluations_per_pixel
+        stats["vpl_evaluations"] *= ctx.light_stats[3]
         if s.il == "hybrid":
             far = far_field_size(*full)
             stats["far_field_pixels"] = far[0] * far[1]
-            stats["vpl_evaluations"] += far_vpl_evaluations(s)
-        stats["vpl_evaluations"] *= ctx.light_stats[3]
+            # each IL view's far field at its light kind's C (LightKind.far_divisor)
+            views = [c for c in (ctx.light_views or (ctx,)) if c.light_il and not c.emissive_view]
+            stats["vpl_evaluations"] += sum(far_vpl_evaluations(s, c.light_kind) for c in views)
     stats["lights"], stats["light_views"], stats["il_lights"] = ctx.light_stats[:3]
     stats["shadowed_lights"] = ctx.light_stats[4]
     stats["emissive_vpls"] = emissive_vpls

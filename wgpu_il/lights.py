@@ -64,6 +64,10 @@ class LightKind:
     projections: Callable[..., list[LightProjection]]
     #: (light, projection) → the kind's own fields of `struct` (besides the view's)
     fields: Callable[..., dict]
+    #: il="hybrid": each of the kind's views has far_vpls / far_divisor coarse VPLs per side
+    #: (passes/far_field.py far_field_shape), so that a light of several views does not pay
+    #: for the far field of each as if it were a whole light (POINT says why)
+    far_divisor: int = 1
 
     def pack(self, light, projection: LightProjection, rsm_size: int,
              shadow_map_size: int) -> np.ndarray:
@@ -124,9 +128,15 @@ def _point_fields(light: PointLight, projection: LightProjection) -> dict:
 
 #: a point light: six faces, each rendered as one light view (shadow map, RSM, IL, blocked IL)
 #: of a 90° square perspective; the face's `<light>` lights only the directions whose major
-#: axis is its own (wgsl/lights/point.wgsl), so the six faces partition the sphere
+#: axis is its own (wgsl/lights/point.wgsl), so the six faces partition the sphere.
+#: far_divisor 2: each face's far field has C/2 coarse VPLs per side, six faces 1.5× a spot's
+#: C² (at C, 6×: on the H100 the point light's far field took 4.17 ms and its blocked IL, whose
+#: far segments follow the coarse VPLs, 9.26 ms, against a spot's 0.53 and 1.40). A face spans
+#: 90°, the Cornell spot's view 120°: per unit of its image plane C/2 is 0.75× the spot's
+#: density. Point-lit Cornell at 160×128 against the full gather (every RSM texel, no shadows):
+#: rel. RMSE 0.143 at C, 0.146 at C/2 (0.168 at C/4); energy 99.3 %, 97.8 % (93.9 %)
 POINT = LightKind("point", PointLight, POINT_LIGHT, "lights/point.wgsl", _point_projections,
-                  _point_fields)
+                  _point_fields, far_divisor=2)
 
 #: scene light class → its kind: the one place a light's type is looked at
 LIGHT_KINDS: dict[type, LightKind] = {k.scene_type: k for k in (SPOT, DIRECTIONAL, POINT)}

@@ -172,8 +172,9 @@ def temporal_on(settings) -> bool:
 class Pass:
     """The pass shape. `name` (timed pass, and the key of Renderer.passes), `outputs`
     (textures it writes), `key(settings)` (what its pipelines depend on: a new key, a new
-    instance; the renderer keeps one per key), `light_dependent` (its shaders include the light
-    kind's `<light>`: instances are kept per light kind too) and `record(encoder, ctx)`."""
+    instance; the renderer keeps one per key), `light_dependent` (its pipelines depend on the
+    light kind: its shaders include the kind's `<light>`, or its far field has the kind's C,
+    far_field.py: instances are kept per light kind too) and `record(encoder, ctx)`."""
 
     name = ""
     outputs: tuple[Output, ...] = ()

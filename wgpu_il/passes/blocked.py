@@ -114,18 +114,17 @@ class BlockedLightPass(Pass):
 
     def __init__(self, gpu, settings, light_kind=None):
         il_mode, kernel_size, structure, far_size, cluster, stride = self.key(settings)
-        self.far_size = far_size
+        self.settings = settings
         self.gpu = gpu
         self.device = d = gpu.device
         self.mode, self.kernel_size, self.structure = il_mode, kernel_size, structure
-        cls = structure_class(structure)
-        self.loop_advice = cls.loop_advice
-        self.pipelines = compute_pipelines(
-            d, "blocked_il.wgsl", {0: BINDINGS, FRAME_GROUP: FRAME, STRUCTURE_GROUP: cls.trace_group()},
-            ["trace", "resolve"], includes={"structure": cls.trace_shader}, WORKGROUP=WORKGROUP,
-            IL_MODE=IL_MODES[il_mode], KERNEL_SIZE=kernel_size, LIST_CHUNK=LIST_CHUNK, EPS_T=EPS_T,
-            FAR_SIZE=far_size, CLUSTER=cluster, FAR_TRACE_STRIDE=stride,
-            FAR_IMPORTANCE=FAR_IMPORTANCE, OWN_STATS=self.own_stats)
+        self.stride = stride
+        self.loop_advice = structure_class(structure).loop_advice
+        #: (C, q) of a light kind's far field (LightKind.far_divisor) → the pipelines tracing
+        #: it: one instance for every kind, so that the frame's traces share one stats block,
+        #: one chunking and one check (trace_passes)
+        self._pipelines: dict[tuple, dict] = {}
+        self.pipelines = self.pipelines_for(light_kind)
         self.il_params, self.params = Packed(), Packed()
         self.stats = d.create_buffer(label="blocked stats", size=BLOCKED_STATS_BYTES, usage=wgpu.BufferUsage.STORAGE
                                      | wgpu.BufferUsage.COPY_SRC | wgpu.BufferUsage.COPY_DST)
@@ -141,13 +140,31 @@ class BlockedLightPass(Pass):
         #: the last record's chunking (TraceLayout)
         self.recorded = TraceLayout(VPL_CHUNK, VPL_CHUNK, 1, 0, 0)
 
-    def vpls_per_pixel(self, map_size: int) -> tuple[int, int]:
-        """(VPLs per pixel, their row length): the (K+1)² union of the kernels, or every texel
-        of the VPL map (`full`: the RSM)."""
+    def pipelines_for(self, light_kind) -> dict:
+        """The trace and resolve pipelines of a view of `light_kind`: its far field's (C, q)."""
+        far = far_field_shape(self.settings, light_kind) if self.mode == "hybrid" else (1, 1)
+        pipelines = self._pipelines.get(far)
+        if pipelines is None:
+            cls = structure_class(self.structure)
+            pipelines = self._pipelines[far] = compute_pipelines(
+                self.device, "blocked_il.wgsl",
+                {0: BINDINGS, FRAME_GROUP: FRAME, STRUCTURE_GROUP: cls.trace_group()},
+                ["trace", "resolve"], includes={"structure": cls.trace_shader},
+                WORKGROUP=WORKGROUP, IL_MODE=IL_MODES[self.mode], KERNEL_SIZE=self.kernel_size,
+                LIST_CHUNK=LIST_CHUNK, EPS_T=EPS_T, FAR_SIZE=far[0], CLUSTER=far[1],
+                FAR_TRACE_STRIDE=self.stride, FAR_IMPORTANCE=FAR_IMPORTANCE,
+                OWN_STATS=self.own_stats)
+        return pipelines
+
+    def vpls_per_pixel(self, map_size: int, light_kind=None) -> tuple[int, int]:
+        """(VPLs per pixel, their row length): the (K+1)² union of the kernels (hybrid: and
+        the 2C² coarse VPLs of a view of `light_kind`), or every texel of the VPL map (`full`:
+        the RSM)."""
         if self.mode == "full":
             return map_size * map_size, map_size
         if self.mode == "hybrid":
-            return (self.kernel_size + 1) ** 2 + 2 * self.far_size ** 2, self.kernel_size + 1
+            far = far_field_shape(self.settings, light_kind)[0]
+            return (self.kernel_size + 1) ** 2 + 2 * far ** 2, self.kernel_size + 1
         return (self.kernel_size + 1) ** 2, self.kernel_size + 1
 
     def _layout_chunks(self, count: int, pixels: int) -> tuple[int, int]:
@@ -170,7 +187,7 @@ class BlockedLightPass(Pass):
                 size=[*low_size, *full_size],
                 # the same receivers as the IL pass
                 scale=[*receiver_step(low_size, full_size), d_min ** 2, side], rows=[0, 0, 1, 1])))
-        count, row = self.vpls_per_pixel(side)
+        count, row = self.vpls_per_pixel(side, ctx.light_kind)
         pixels = low_size[0] * low_size[1]
         chunk, chunks = self._layout_chunks(count, pixels)
         # this record's chunking, for its check (a frame in flight keeps its own: frameloop.py)
@@ -209,9 +226,10 @@ class BlockedLightPass(Pass):
         cp.set_bind_group(0, self._bind_group, (il_params, params))
         cp.set_bind_group(FRAME_GROUP, ctx.frame_group, ctx.frame_offsets)
         cp.set_bind_group(STRUCTURE_GROUP, structure_group)
-        cp.set_pipeline(self.pipelines["trace"])
+        pipelines = self.pipelines_for(ctx.light_kind)
+        cp.set_pipeline(pipelines["trace"])
         cp.dispatch_workgroups(gx, gy, chunks)
-        cp.set_pipeline(self.pipelines["resolve"])
+        cp.set_pipeline(pipelines["resolve"])
         cp.dispatch_workgroups(gx, gy, 1)
         cp.end()
 

@@ -37,16 +37,19 @@ def far_field_size(width: int, height: int) -> tuple[int, int]:
     return (-(-width // step), -(-height // step))
 
 
-def far_field_shape(settings) -> tuple[int, int]:
-    """(C, q): coarse VPLs per side, and fine VPL-map texels per coarse VPL side."""
-    return settings.far_size, settings.vpl_size // settings.far_size
+def far_field_shape(settings, light_kind=None) -> tuple[int, int]:
+    """(C, q): coarse VPLs per side, and fine VPL-map texels per coarse VPL side, of a view of
+    `light_kind` (its far_divisor: a cube face has C/2; None: a whole light's C)."""
+    far = max(1, settings.far_size // getattr(light_kind, "far_divisor", 1))
+    return far, settings.vpl_size // far
 
 
-def far_vpl_evaluations(settings) -> int:
-    """Coarse VPLs the far field visits per frame: 2C² per ¼-res pixel (two orientation groups
-    per cluster; an empty group B costs a texture load, not an evaluation)."""
+def far_vpl_evaluations(settings, light_kind=None) -> int:
+    """Coarse VPLs the far field of one view of `light_kind` visits per frame: 2C² per ¼-res
+    pixel (two orientation groups per cluster; an empty group B costs a texture load, not an
+    evaluation)."""
     far = far_field_size(settings.width, settings.height)
-    return far[0] * far[1] * 2 * settings.far_size ** 2
+    return far[0] * far[1] * 2 * far_field_shape(settings, light_kind)[0] ** 2
 
 
 class NearUpsamplePass(BilateralUpsamplePass):
@@ -67,6 +70,9 @@ class FarVplMapPass(ComputePass):
     name = "far_vpl_map"
     shader = "far_vpl_split.wgsl"
     uses_frame = False
+    #: one instance per light kind: its views' C (LightKind.far_divisor); the 2C×C map fills the
+    #: top left of the frame's vplfar.* textures (sized for a whole light's C)
+    light_dependent = True
     bindings = (Texture("fine_position"), Texture("fine_normal"), Texture("fine_flux"),
                 StorageTexture("vpl_position"), StorageTexture("vpl_normal"),
                 StorageTexture("vpl_flux"))
@@ -80,8 +86,12 @@ class FarVplMapPass(ComputePass):
     def key(settings):
         return far_field_shape(settings)
 
+    def __init__(self, gpu, settings, light_kind=None):
+        self.far_shape = far_field_shape(settings, light_kind)
+        super().__init__(gpu, settings, light_kind)
+
     def constants(self, settings):
-        far_size, cluster = far_field_shape(settings)
+        far_size, cluster = self.far_shape
         return {"FAR_SIZE": far_size, "CLUSTER": cluster}
 
     def record(self, encoder, ctx):
@@ -91,7 +101,7 @@ class FarVplMapPass(ComputePass):
             "fine_position": t[f"{prefix}.position"], "fine_normal": t[f"{prefix}.normal"],
             "fine_flux": t[f"{prefix}.flux"], "vpl_position": t["vplfar.position"],
             "vpl_normal": t["vplfar.normal"], "vpl_flux": t["vplfar.flux"]})
-        far_size = ctx.sizes["far_vpl"][1]
+        far_size = self.far_shape[0]
         self.dispatch(encoder, ctx, bg, far_size, far_size)
 
 
@@ -104,18 +114,21 @@ class FarFieldPass(ComputePass):
                 Texture("fine_normal"), Texture("far_position"), Texture("far_normal"),
                 Texture("far_flux_map"), StorageTexture("far_out"))
     outputs = (Output("il.far_lowres", "rgba32float", "far_il"),)
+    #: one instance per light kind, for its views' C (LightKind.far_divisor)
+    light_dependent = True
 
     @staticmethod
     def key(settings):
         return (settings.kernel, *far_field_shape(settings))
 
     def constants(self, settings):
-        far_size, cluster = far_field_shape(settings)
+        far_size, cluster = self.far_shape
         return {"KERNEL_SIZE": settings.kernel, "FAR_SIZE": far_size, "CLUSTER": cluster}
 
     def __init__(self, gpu, settings, light_kind=None):
-        super().__init__(gpu, settings)
-        self.far_size = settings.far_size
+        self.far_shape = far_field_shape(settings, light_kind)
+        super().__init__(gpu, settings, light_kind)
+        self.far_size = self.far_shape[0]
 
     def record(self, encoder, ctx):
         """Weighs the coarse VPLs by the fine VPLs of ctx.vpls, the map the kernel gathers."""
