@@ -12,7 +12,7 @@ from wgpu_il.reference import far_field as far_ref
 from wgpu_il.reference import indirect as ref
 
 
-# (64, 0, 4, 5): clusters of 16×16 fine texels (the default 256² RSM at VPL level 0)
+# (64, 0, 4, 5): clusters of 16×16 texels, more than the split's 64 invocations per cluster
 @pytest.mark.parametrize("rsm_size, level, far, k", [(64, 1, 8, 5), (64, 2, 4, 3), (32, 0, 8, 7),
                                                      (64, 0, 4, 5)])
 def test_far_field_matches_numpy(rsm_size, level, far, k):

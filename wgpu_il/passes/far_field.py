@@ -69,6 +69,7 @@ class FarVplMapPass(ComputePass):
 
     name = "far_vpl_map"
     shader = "far_vpl_split.wgsl"
+    workgroup = 8  # far_vpl_split.wgsl's LANES (64): one workgroup per cluster
     uses_frame = False
     #: one instance per light kind: its views' C (LightKind.far_divisor); the 2C×C map fills the
     #: top left of the frame's vplfar.* textures (sized for a whole light's C)
@@ -101,7 +102,8 @@ class FarVplMapPass(ComputePass):
             "fine_position": t[f"{prefix}.position"], "fine_normal": t[f"{prefix}.normal"],
             "fine_flux": t[f"{prefix}.flux"], "vpl_position": t["vplfar.position"],
             "vpl_normal": t["vplfar.normal"], "vpl_flux": t["vplfar.flux"]})
-        far_size = self.far_shape[0]
+        # one 8×8 workgroup per cluster (far_vpl_split.wgsl): far_size² workgroups
+        far_size = self.far_shape[0] * self.workgroup
         self.dispatch(encoder, ctx, bg, far_size, far_size)
 
 
