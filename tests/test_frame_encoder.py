@@ -119,7 +119,7 @@ def test_shared_compute_passes_render_the_same_frame(shadows):
 
 
 def four_point_lights():
-    """The Cornell box, four point lights (24 light views: 268 timed passes with grid shadows)
+    """The Cornell box, four point lights (24 light views: 276 timed passes with grid shadows)
     and a 16×16 renderer with timestamps (else the test is skipped)."""
     from wgpu_il import Renderer
     from wgpu_il.scene import PointLight
@@ -134,7 +134,7 @@ def four_point_lights():
 
 
 def test_frames_of_more_passes_than_the_query_set_are_timed_whole():
-    """Four point lights (24 light views, grid shadows) time 268 passes, more than the 256 the
+    """Four point lights (24 light views, grid shadows) time 276 passes, more than the 256 the
     query set first holds: the frame is recorded again with a larger set, so render() and
     frames() give every pass's timing (before: RuntimeError 'too many timed passes in one
     frame'), and the frames in flight equal render()'s."""
@@ -142,7 +142,7 @@ def test_frames_of_more_passes_than_the_query_set_are_timed_whole():
 
     scene, lights, r = four_point_lights()
     frame = r.render(scene, lights=lights, buffers=())
-    assert len(r.timer.names) == 268 and r.timer.max_passes == 512
+    assert len(r.timer.names) == 276 and r.timer.max_passes == 512
     assert frame.stats["light_views"] == 24
     piped = list(r.frames(scene, [FrameRequest(lights=lights)] * 2, depth=2))
     for f in piped:
@@ -159,13 +159,13 @@ def test_passes_past_the_query_set_limit_are_counted_and_said_once(monkeypatch):
     from wgpu_il.frameloop import FrameRequest
     from wgpu_il.gpu import GpuTimer
 
-    monkeypatch.setattr(GpuTimer, "LIMIT_PASSES", GpuTimer.MAX_PASSES)  # 256 < the 268 wanted
+    monkeypatch.setattr(GpuTimer, "LIMIT_PASSES", GpuTimer.MAX_PASSES)  # 256 < the 276 wanted
     scene, lights, r = four_point_lights()
     assert r.render(scene, buffers=()).stats["untimed_passes"] == 0  # one spot: all timed
-    with pytest.warns(UserWarning, match=r"records 268 timed passes .* last 12 are untimed"):
+    with pytest.warns(UserWarning, match=r"records 276 timed passes .* last 20 are untimed"):
         frame = r.render(scene, lights=lights, buffers=())
-    assert frame.stats["untimed_passes"] == 12 and len(r.timer.names) == 256
+    assert frame.stats["untimed_passes"] == 20 and len(r.timer.names) == 256
     with warnings.catch_warnings():
         warnings.simplefilter("error")  # said once per renderer, not once a frame
         piped = list(r.frames(scene, [FrameRequest(lights=lights)] * 2, depth=2))
-    assert [f.stats["untimed_passes"] for f in piped] == [12, 12]
+    assert [f.stats["untimed_passes"] for f in piped] == [20, 20]

@@ -246,11 +246,13 @@ class ComputePass(Pass):
             group = self._bind_groups[full_key] = self.group.bind_group(self.device, resources)
         return group
 
-    def dispatch(self, encoder, ctx, bind_group, width: int, height: int, offsets=()):
-        """One compute pass: group 0 (`offsets`: its dynamic uniforms' slots), the FRAME group."""
+    def dispatch(self, encoder, ctx, bind_group, width: int, height: int, offsets=(),
+                 pipeline=None):
+        """One compute pass: group 0 (`offsets`: its dynamic uniforms' slots), the FRAME group;
+        `pipeline`: another entry point of the pass's shader than main's."""
         cp = encoder.begin_compute_pass(label=g.pass_label(self.name),
                                         timestamp_writes=ctx.timer.writes(self.name))
-        cp.set_pipeline(self.pipeline)
+        cp.set_pipeline(pipeline or self.pipeline)
         cp.set_bind_group(0, bind_group, offsets)
         if self.uses_frame:
             cp.set_bind_group(FRAME_GROUP, ctx.frame_group, ctx.frame_offsets)

@@ -18,13 +18,17 @@ textures and one write per summed texture and light view, compute writes (cheap 
 Arrays would save those copies but need every pass's shaders to take a layer index.
 
 Per texture, the first view is copied into sum 0; the k-th (k ≥ 1) adds sum (k−1)%2 to its own
-into sum k%2; the final sum is copied back. A light over the `max_il_lights` budget adds its
+into sum k%2; the final sum is copied back. The copies are compute dispatches (the shader's
+`copy`), timed with the sums: on the H100 the frames of several views spent ~2.4 ms outside
+every timed pass (spot + spot: 9.41 ms against 7.04 ms of passes; one spot 3.65 against 3.59)
+whatever their number of views, with six full-res texture copies the only commands between the
+passes; a compute pass of the same texels (a light sum) took 0.026 ms. A light over the `max_il_lights` budget adds its
 direct light only; one over the `max_shadowed_lights` budget adds no blocked IL. A single light
 never reaches this pass (bit-identical frames)."""
 
 from __future__ import annotations
 
-from ..bindings import StorageTexture, Texture
+from ..bindings import StorageTexture, Texture, compute_pipelines
 from .base import ComputePass, Output, shadows_on
 
 #: the full-res textures summed over light views, each with its two ping-pong sums
@@ -63,6 +67,11 @@ class LightSumPass(ComputePass):
     bindings = (Texture("contribution"), Texture("sum_before"), StorageTexture("sum_out"))
     outputs = SUM_OUTPUTS
 
+    def __init__(self, gpu, settings=None, light_kind=None):
+        super().__init__(gpu, settings, light_kind)
+        self.copy_pipeline = compute_pipelines(self.device, self.shader, {0: self.group},
+                                               ["copy"], WORKGROUP=self.workgroup)["copy"]
+
     def begin(self):
         """A new frame: no light summed yet."""
         self.counts = {}
@@ -83,13 +92,20 @@ class LightSumPass(ComputePass):
             self.counts[name] = index + 1
             target = sum_names(name)[index % 2]
             if index == 0:
-                _copy(encoder, t.texture(name), t.texture(target))
+                self._copy(encoder, ctx, name, target)
                 continue
             before = sum_names(name)[(index - 1) % 2]
             # one key a frame: the groups of every (texture, sum) pair are kept side by side
             bg = self.bind(ctx.generation, {
                 "contribution": t[name], "sum_before": t[before], "sum_out": t[target]})
             self.dispatch(encoder, ctx, bg, *ctx.sizes[LOWRES_SUMMED.get(name, "full")])
+
+    def _copy(self, encoder, ctx, source: str, target: str):
+        """Texture `source` into `target` (the same size) by the shader's `copy`."""
+        t = ctx.textures
+        bg = self.bind(ctx.generation, {"contribution": t[source], "sum_before": t[source],
+                                        "sum_out": t[target]})
+        self.dispatch(encoder, ctx, bg, *t.texture(source).size[:2], pipeline=self.copy_pipeline)
 
     def finish_lowres(self, encoder, ctx):
         """The punctual views' low-res sums back into their textures, for the one upsampling."""
@@ -100,13 +116,7 @@ class LightSumPass(ComputePass):
         self._copy_back(encoder, ctx, SUMMED)
 
     def _copy_back(self, encoder, ctx, names):
-        t = ctx.textures
         for name in names:
             count = self.counts.get(name, 0)
             if count:
-                _copy(encoder, t.texture(sum_names(name)[(count - 1) % 2]), t.texture(name))
-
-
-def _copy(encoder, source, target):
-    encoder.copy_texture_to_texture({"texture": source}, {"texture": target},
-                                    (source.size[0], source.size[1], 1))
+                self._copy(encoder, ctx, sum_names(name)[(count - 1) % 2], name)
