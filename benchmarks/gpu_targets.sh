@@ -87,7 +87,7 @@ all)
   step 60 $PY benchmarks/viewer_present.py --size 1280x1024 --frames 300 --shadows off,grid \
     --out "$OUT/viewer-present.json"
   step 60 $B cornell atrium@1M --sizes 1280x1024 --il kernel --shadows bvh \
-    --set bvh_refit=false,true --set direct_shadows=map,traced --frames 10 --warmup 2 \
+    --set bvh_refit=false,true --set direct_shadows=map,traced --set structure_builds=every-frame --frames 10 --warmup 2 \
     --pipelined 0 --out "$OUT/bvh-refit-direct.json"
   step 60 $B atrium@10k --sizes 1280x1024 --il kernel --shadows grid,bvh,proxies \
     --frames 10 --warmup 2 --pipelined 60 --out "$OUT/bvh-curve-10k.json"
@@ -126,7 +126,7 @@ scale)
   step 170 $B atrium@10k atrium@100k atrium@1M --sizes 1280x1024 --il kernel \
     --shadows grid,bvh,proxies --frames 10 --warmup 2 --pipelined 100 --out "$OUT/bvh-curve.json"
   step 80 $B cornell atrium@1M --sizes 1280x1024 --il kernel --shadows bvh \
-    --set bvh_refit=false,true --set direct_shadows=map,traced --frames 10 --warmup 2 \
+    --set bvh_refit=false,true --set direct_shadows=map,traced --set structure_builds=every-frame --frames 10 --warmup 2 \
     --pipelined 0 --out "$OUT/bvh-refit-direct.json"
   step 110 $B atrium@5M --sizes 1280x1024 --il kernel --shadows bvh,proxies,grid --frames 3 \
     --warmup 1 --pipelined 0 --out "$OUT/bvh-5m.json"

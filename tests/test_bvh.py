@@ -484,7 +484,7 @@ def test_frames_in_flight_report_their_own_bvh_update():
     from wgpu_il.scenes.builtins import make_cornell
 
     settings = dict(rsm_size=16, kernel=3, vpl_level=0, shadows="bvh", bvh_refit=True,
-                    shadow_scale=0.5)
+                    shadow_scale=0.5, structure_builds="every-frame")  # a static scene: refits
     scene = make_cornell()
     one = Renderer(16, 16, **settings)
     want = [one.render(scene, buffers=()).stats for _ in range(4)]

@@ -74,12 +74,13 @@ def test_traced_direct_shadows_equal_brute_force_visibility(make, light):
 
 def test_one_bvh_serves_direct_and_indirect_shadows():
     """shadows="bvh" with traced direct shadows builds the BVH once per frame (before the direct
-    pass) and gives the same blocked indirect light as with the shadow map."""
+    pass; structure_builds="every-frame": a static scene's frames would keep the first) and
+    gives the same blocked indirect light as with the shadow map."""
     from wgpu_il import Renderer
 
     scene = make_cornell()
     settings = dict(SETTINGS, rsm_size=32, shadows="bvh", shadow_scale=0.5)
-    r = Renderer(48, 40, direct_shadows="traced", **settings)
+    r = Renderer(48, 40, direct_shadows="traced", structure_builds="every-frame", **settings)
     first = r.render(scene)
     r.render(scene)
     assert r.structure_for("bvh").builds == 2

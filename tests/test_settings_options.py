@@ -27,6 +27,7 @@ NON_DEFAULT = {
     "emissive_vpls": ("64", 64), "emissive_shadow_scale": ("1.0", 1.0),
     "far_shadow_stride": ("2", 2),
     "bounces": ("2", 2), "bounce2_grid": ("16", 16),
+    "structure_builds": ("every-frame", "every-frame"),
 }
 
 

@@ -63,6 +63,8 @@ SHADOW_SCALES = (1.0, 0.5, 0.25)
 #: direct-light visibility: "map" (the RSM's depth as a PCF-filtered shadow map) or "traced" (one
 #: segment per pixel to the light through the BVH of shadows="bvh": hard, exact shadows)
 DIRECT_SHADOW_MODES = ("map", "traced")
+#: when a world-space shadow structure is built (the `structure_builds` setting)
+STRUCTURE_BUILDS = ("on-change", "every-frame")
 #: shadows="proxies": the fitted primitive per blocker mesh
 PROXY_KINDS = ("boxes", "ellipsoids")
 
@@ -195,6 +197,16 @@ class RenderSettings:
         False, flag="--bvh-refit",
         help="--shadows bvh: refit the last build's boxes while only transforms change, instead "
              "of rebuilding (default %(default)s)")
+    #: world-space shadow structures (the grid, the BVH): "on-change" builds one only when the
+    #: blocker geometry changed since the last build recorded (a mesh moved, the mesh list, the
+    #: blockers or the grid changed, the pool grew), else the frame traces the last one; "every-
+    #: frame" builds each frame (benchmarks of the build). On the H100 a static frame spent
+    #: 0.19–0.29 ms (Cornell, grid) and 1.31 ms (atrium@1M, BVH) rebuilding what it had.
+    #: Light-space maps follow their light and are built every frame either way
+    structure_builds: str = setting(
+        "on-change", flag="--structure-builds", choices=STRUCTURE_BUILDS,
+        help="world-space shadow structures: build only when the blocker geometry changed, or "
+             "every frame (default %(default)s)")
     #: direct-light shadows: "map" or "traced" (DIRECT_SHADOW_MODES); traced shadows are cast by
     #: the shadow_blockers (None: every mesh), through the same BVH as shadows="bvh" (built once
     #: per frame when both are on)
@@ -302,8 +314,10 @@ class RenderSettings:
                 raise SettingsError(f"{name} must be an integer, got {v!r}")
         if self.width < 1 or self.height < 1:
             raise SettingsError(f"image size must be at least 1×1, got {self.width}×{self.height}")
-        for name in ("il", "tonemap", "shadows", "il_scale", "direct_shadows", "shadow_proxies"):
-            choice(name, choices(name))
+        for f in dataclasses.fields(self):  # every setting declared with its choices
+            optional = f.default is None and getattr(self, f.name) is None  # None: "the same as"
+            if f.metadata.get("choices") is not None and not optional:
+                choice(f.name, choices(f.name))
         if self.rsm_size < 8:
             raise SettingsError(f"rsm_size must be at least 8, got {self.rsm_size}")
         if self.kernel < 1 or self.kernel % 2 == 0:

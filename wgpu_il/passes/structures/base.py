@@ -252,6 +252,12 @@ class StructureBuild(ShadowStructure):
         self.head = self.ranges = None
         self.setup = None
         self.rebuilds = 0  # pool growths since this pass was made
+        #: frames that traced the last build instead of recording one (structure_builds)
+        self.kept = 0
+        #: build_key() of the last build recorded; the frame (FrameEncoder.frame) last recorded
+        #: and that key before it (a frame recorded again had its first recording dropped)
+        self._built_key = None
+        self._frame = self._key_before_frame = None
         self.last_state: dict | None = None  # read_state() of the last check()
         self._geometry = None  # (positions, indices) buffers bound
         self._bind_group = None
@@ -286,6 +292,28 @@ class StructureBuild(ShadowStructure):
 
     #: list heads or flag words the clear stage empties (one invocation each)
     clear_items = 0
+
+    def build_key(self):
+        """What a build recorded now is of (the geometry's version, the setup, every buffer it
+        writes), or None: build every frame (a light-space structure: its light moves it)."""
+        return None
+
+    def record_frame(self, encoder, ctx):
+        """Pass 5's call: the build, unless structure_builds="on-change" and nothing it reads
+        changed since the last build recorded (the frame traces that one; the state block
+        keeps its counts, which the frame's check reads again)."""
+        frame = getattr(encoder, "frame", None)
+        if frame is not None and frame is self._frame:
+            self._built_key = self._key_before_frame  # its first recording was dropped
+        else:
+            self._frame, self._key_before_frame = frame, self._built_key
+        key = self.build_key()
+        if (ctx.settings.structure_builds == "on-change" and key is not None
+                and key == self._built_key):
+            self.kept += 1
+            return
+        self.record(encoder, ctx.timer)
+        self._built_key = key
 
     def record(self, encoder, timer):
         """Write the uniforms, bind the geometry, the state block, the queue and the subclass's

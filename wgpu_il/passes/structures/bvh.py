@@ -172,16 +172,20 @@ class BvhStructure(ShadowStructure):
         self._bind_group = None
         self._topology = None      # what the hierarchy depends on (set by prepare/configure)
         self._built_for = None     # _topology of the last full build recorded
+        #: the geometry's identity and version (prepare; None from configure: always built) and
+        #: what the last build or refit recorded was of: a frame of the same keeps it
+        self._version = None
+        self._recorded_key = None
         self._recorded_frame = None  # the encoder the build was last recorded into (shared builds)
         #: the frame (FrameEncoder.frame) last recorded, and what its first recording changed
         self._frame = self._before_frame = None
-        self.builds = self.refits = 0
+        self.builds = self.refits = self.kept = 0
         self.quality_rebuilds = 0  # rebuilds because a refit had grown loose (REFIT_MAX_GROWTH)
         self._tag = 0              # BvhParams walk.z of the last record: number | TREE_FULL
         self._last_build = 0       # the number of the last full build recorded
         self._build_area = None    # (record number, tree_area) of the last full build checked
-        self._records: dict[int, tuple] = {}  # number → (builds, refits, "build"/"refit")
-        self.last_record = None    # "build" or "refit"
+        self._records: dict[int, tuple] = {}  # number → (builds, refits, "build"/"refit"/"kept")
+        self.last_record = None    # "build", "refit" or "kept"
         self.last_state: dict | None = None
 
     # -- configuration ---------------------------------------------------------------------------
@@ -206,6 +210,7 @@ class BvhStructure(ShadowStructure):
         self.configure(gpu_scene.positions, gpu_scene.indices, setup,
                        topology=(id(gpu_scene), id(gpu_scene.indices), gpu_scene.triangle_count,
                                  chosen, ranges.tobytes()))
+        self._version = (id(gpu_scene), gpu_scene.version)
 
     def configure(self, positions, indices, setup: BvhSetup, topology=None):
         """Bind world-space geometry buffers (also used directly by the tests). `topology`
@@ -213,6 +218,7 @@ class BvhStructure(ShadowStructure):
         (None: the buffers' identity and the ranges). It includes the ranges: a reordered mesh
         list of the same size keeps GpuScene's buffers but moves the blockers' triangles."""
         n = setup.triangles
+        self._version = None  # prepare() sets it after: a direct configure is always built
         if n < 1:
             raise DeviceLimitError("bvh: no blocker triangles")
         if topology is None:
@@ -298,7 +304,7 @@ class BvhStructure(ShadowStructure):
         self._bind()
         n = self.leaves
         full = not (self.refit and self._built_for == self._topology)
-        number = self.builds + self.refits + 1
+        number = self.builds + self.refits + self.kept + 1
         self._tag = number | (TREE_FULL if full else 0)
         self.write_params()
         leaves = dispatch_2d(self.gpu, n, WORKGROUP, self.max_groups)
@@ -325,7 +331,26 @@ class BvhStructure(ShadowStructure):
         else:
             self.refits += 1
         self.last_record = "build" if full else "refit"
+        self._recorded_key = self._record_key()
         self._records[number] = (self.builds, self.refits, self.last_record)
+        self._records.pop(number - RECORDS_KEPT, None)
+
+    def _record_key(self):
+        """What a build or refit recorded now is of (None: always build): the triangle set,
+        the geometry's version and the buffers it writes."""
+        if self._version is None:
+            return None
+        return (self._topology, self._version, tuple(id(b) for b in self.buffers.values()))
+
+    def _keep(self):
+        """A frame of the geometry the last record built: nothing recorded; its number goes
+        into the state block (queued before this frame's commands, after the earlier frames'),
+        so that its check and stats name it "kept"."""
+        number = self.builds + self.refits + self.kept + 1
+        self.device.queue.write_buffer(self.state, 12, np.array([number], np.uint32))
+        self.kept += 1
+        self.last_record = "kept"
+        self._records[number] = (self.builds, self.refits, "kept")
         self._records.pop(number - RECORDS_KEPT, None)
 
     def record_frame(self, encoder, ctx):
@@ -338,11 +363,17 @@ class BvhStructure(ShadowStructure):
             # the same frame recorded again (frame_encoder.encode: the timer's query set grew)
             # and its first recording dropped: record what that one would have, not a refit of
             # a build that never ran
-            self._built_for, self.builds, self.refits, self._last_build = self._before_frame
+            (self._built_for, self.builds, self.refits, self.kept, self._last_build,
+             self._recorded_key) = self._before_frame
         else:
             self._frame = frame
-            self._before_frame = (self._built_for, self.builds, self.refits, self._last_build)
-        self.record(encoder, ctx.timer)
+            self._before_frame = (self._built_for, self.builds, self.refits, self.kept,
+                                  self._last_build, self._recorded_key)
+        if (ctx.settings.structure_builds == "on-change" and self._built_for == self._topology
+                and self._recorded_key is not None and self._recorded_key == self._record_key()):
+            self._keep()
+        else:
+            self.record(encoder, ctx.timer)
         self._recorded_frame = encoder
 
     def read_state(self) -> dict:

@@ -128,7 +128,9 @@ class GridPass(ListStructureBuild):
         self.reserve(node_capacity)
 
     def configure(self, positions, indices, setup: GridSetup):
-        """Bind raw world-space geometry buffers (also used directly by the tests)."""
+        """Bind raw world-space geometry buffers (also used directly by the tests: then every
+        frame builds, build_key None)."""
+        self._setup_key = None  # prepare() sets it after
         n = setup.n
         if not 1 <= n <= 1024:
             raise DeviceLimitError(f"grid N={n} out of range 1..1024")
@@ -152,6 +154,14 @@ class GridPass(ListStructureBuild):
                 *(id(b) for b in self._geometry))
 
     trace_generation = generation
+
+    def build_key(self):
+        """The setup prepare() resolved (the geometry's version, N, the blockers; None after a
+        direct configure), the pool and every buffer the build writes."""
+        if self._setup_key is None:
+            return None
+        return (self._setup_key, self.generation, self.capacity, id(self.state), id(self.big),
+                self.big_capacity)
 
     def trace_resources(self) -> dict:
         positions, indices = self._geometry
