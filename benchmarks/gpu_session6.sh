@@ -7,7 +7,9 @@
 #   3. issue 13: the default frame of OTHER_TREE (the shared-memory far field) against this
 #      tree's, interleaved (the far field's pass times tell them apart);
 #   4. issue 14: the viewer's present path at 3 frames in flight against 2;
-#   5. issue 16: the atrium@1M grid row and the pipelined proxies.
+#   5. issue 16: atrium@1M with the BVH kept while nothing moves (structure_builds, the new
+#      default) against built every frame, with the shadow map and traced direct shadows; the
+#      atrium@1M grid row and the pipelined proxies.
 # Prepare (here):
 #   mkdir -p .other/base .other/tree
 #   git archive 9259bc3 wgpu_il wgsl benchmarks | tar -x -C .other/base
@@ -42,6 +44,7 @@ for i in 1 2; do
 done
 step 45 python3 benchmarks/viewer_present.py --size 1280x1024 --frames 300 --shadows off,grid --targets texture --frames-in-flight 3 --out $R/viewer-fif3.json
 step 45 python3 benchmarks/viewer_present.py --size 1280x1024 --frames 300 --shadows off,grid --targets texture --frames-in-flight 2 --out $R/viewer-fif2.json
+step 70 $B atrium@1M atrium@100k --sizes 1280x1024 --il kernel --shadows bvh --set structure_builds=on-change,every-frame --set direct_shadows=map,traced --frames 8 --warmup 2 --pipelined 60 --out $R/atrium-bvh-kept.json
 step 60 $B atrium@1M atrium@100k --sizes 1280x1024 --il kernel --shadows grid,proxies --frames 8 --warmup 2 --pipelined 60 --out $R/atrium-grid-proxies.json
 echo "done at $SECONDS s" >> $LOG
 tar -czf $OUT/ab.tar.gz.tmp -C $R . && mv $OUT/ab.tar.gz.tmp $OUT/ab.tar.gz
