@@ -92,7 +92,9 @@ def test_shared_compute_passes_render_the_same_frame(shadows):
     from wgpu_il.scenes.builtins import make_cornell
 
     scene = make_cornell()
-    r = Renderer(48, 40, rsm_size=32, kernel=5, shadows=shadows, bounces=2, bounce2_grid=8)
+    # every frame the same passes: a static scene's second frame would keep the grid
+    r = Renderer(48, 40, rsm_size=32, kernel=5, shadows=shadows, bounces=2, bounce2_grid=8,
+                 structure_builds="every-frame")
     buffers = ["direct", "il.upsampled", "bounce2.lowres", "indirect"]
     if shadows != "off":
         buffers.append("shadow.blocked_lowres")
@@ -127,7 +129,8 @@ def four_point_lights():
 
     lights = [PointLight(position=np.array([0.1 * k - 0.3, 0.45, 0.1]), intensity=0.2)
               for k in range(4)]
-    r = Renderer(16, 16, rsm_size=16, kernel=3, vpl_level=0, shadows="grid")
+    r = Renderer(16, 16, rsm_size=16, kernel=3, vpl_level=0, shadows="grid",
+                 structure_builds="every-frame")  # every frame times the same passes
     if not r.timer.enabled:
         pytest.skip("no timestamps on this adapter")
     return make_cornell(), lights, r
