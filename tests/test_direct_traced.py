@@ -159,3 +159,25 @@ def test_traced_direct_shadows_cut_short_raise_naming_the_fix(monkeypatch):
         r.render(make_cornell(), buffers=())
     with pytest.raises(DeviceLimitError, match="cut short"):
         list(r.frames(make_cornell(), [None] * 3, depth=2, buffers=()))
+
+
+def test_auto_direct_shadows_trace_through_the_bvh_when_the_indirect_shadows_do():
+    """direct_shadows="auto" (the default): traced when the frame's indirect shadows go through
+    the BVH (its one build serves both: the same frame as "traced"), the shadow map otherwise
+    (the same frame as "map"), and the map when no indirect shadows are traced at all."""
+    from wgpu_il import Renderer
+    from wgpu_il.passes.direct import DirectLightPass
+    from wgpu_il.passes.direct_traced import DirectTracedPass
+
+    scene = make_cornell()
+    settings = dict(SETTINGS, rsm_size=32, shadow_scale=0.5)
+    for shadows, il, chosen in (("bvh", "kernel", "traced"), ("grid", "kernel", "map"),
+                                ("bvh", "off", "map")):
+        auto = Renderer(32, 24, shadows=shadows, il=il, **settings)
+        frame = auto.render(scene, buffers=["direct"])
+        explicit = Renderer(32, 24, shadows=shadows, il=il, direct_shadows=chosen, **settings)
+        want = explicit.render(scene, buffers=["direct"])
+        np.testing.assert_array_equal(frame.buffers["direct"], want.buffers["direct"])
+        passes = auto.active_passes()
+        assert any(isinstance(p, DirectTracedPass) for p in passes) == (chosen == "traced")
+        assert any(type(p) is DirectLightPass for p in passes) == (chosen == "map")

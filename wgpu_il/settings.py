@@ -60,9 +60,10 @@ IL_MODES = ("hybrid", "kernel", "naive4", "full", "off")
 IL_SCALES = (1.0, 0.5, 0.25)
 TONEMAPS = ("aces", "reinhard", "clamp")
 SHADOW_SCALES = (1.0, 0.5, 0.25)
-#: direct-light visibility: "map" (the RSM's depth as a PCF-filtered shadow map) or "traced" (one
-#: segment per pixel to the light through the BVH of shadows="bvh": hard, exact shadows)
-DIRECT_SHADOW_MODES = ("map", "traced")
+#: direct-light visibility: "map" (the RSM's depth as a PCF-filtered shadow map), "traced" (one
+#: segment per pixel to the light through the BVH of shadows="bvh": hard, exact shadows) or
+#: "auto": traced when the indirect shadows go through the BVH anyway, else the map
+DIRECT_SHADOW_MODES = ("auto", "map", "traced")
 #: when a world-space shadow structure is built (the `structure_builds` setting)
 STRUCTURE_BUILDS = ("on-change", "every-frame")
 #: shadows="proxies": the fitted primitive per blocker mesh
@@ -207,13 +208,14 @@ class RenderSettings:
         "on-change", flag="--structure-builds", choices=STRUCTURE_BUILDS,
         help="world-space shadow structures: build only when the blocker geometry changed, or "
              "every frame (default %(default)s)")
-    #: direct-light shadows: "map" or "traced" (DIRECT_SHADOW_MODES); traced shadows are cast by
+    #: direct-light shadows: "auto", "map" or "traced" (DIRECT_SHADOW_MODES); traced shadows are cast by
     #: the shadow_blockers (None: every mesh), through the same BVH as shadows="bvh" (built once
     #: per frame when both are on)
     direct_shadows: str = setting(
-        "map", flag="--direct-shadows", choices=DIRECT_SHADOW_MODES,
-        help="direct-light shadows: the RSM depth as a PCF shadow map, or one segment per pixel "
-             "to the light through the BVH (exact, hard) (default %(default)s)")
+        "auto", flag="--direct-shadows", choices=DIRECT_SHADOW_MODES,
+        help="direct-light shadows: one segment per pixel to the light through the BVH (exact, "
+             "hard) when the indirect shadows use it, else the RSM depth as a PCF shadow map "
+             "(auto); always the map; always traced (default %(default)s)")
     #: shadows="proxies": the primitive each blocker mesh casts its indirect shadow through,
     #: "boxes" (oriented bounding boxes) or "ellipsoids" (fitted to the vertices' second moments)
     shadow_proxies: str = setting(
