@@ -17,6 +17,7 @@ _TYPES = {
     "i32": (4, 4, np.int32, ()),
     "vec2f": (8, 8, np.float32, (2,)),
     "vec2u": (8, 8, np.uint32, (2,)),
+    "vec3f": (16, 12, np.float32, (3,)),  # 12 bytes: a following f32 or u32 fills its vec4's w
     "vec4f": (16, 16, np.float32, (4,)),
     "vec4u": (16, 16, np.uint32, (4,)),
     "vec4i": (16, 16, np.int32, (4,)),
@@ -202,9 +203,25 @@ BLUR_PARAMS = Struct("BlurParams", [
     ("weights", "vec4f"),        # normal power, depth sharpness, min weight, spatial σ (low-res texels)
 ])
 
+#: one coarse VPL of the hybrid gather's far field (passes/far_field.py FarVplMapPass): the far
+#: field and the blocked IL read them from a storage buffer, at the same index in every
+#: invocation (a broadcast load per warp), not from the coarse map's textures (five texture
+#: loads per VPL, bound by the texture units' issue rate on NVIDIA). Record i is the coarse map's
+#: texel (i mod 2C, i div 2C): cluster c's group A at c.y·2C + c.x, its group B C records on.
+COARSE_VPL_RECORD = Struct("CoarseVplRecord", [
+    ("position", "vec3f"),       # the group's VPL: its texel nearest its flux-weighted mean
+    ("area", "f32"),             # Σ of its texels' patch areas
+    ("normal", "vec3f"),         # the group's flux-weighted mean normal, kept for an empty group
+                                 # (the kernel's subtraction tests a texel against both groups')
+    ("flags", "u32"),            # COARSE_VPL_LIVE: the group has texels; COARSE_VPL_HAS_B: the
+                                 # cluster's group B has texels (the same bit in A and B)
+    ("flux", "vec3f"),           # Φ_g: Σ of its texels' flux (0 for an empty group)
+    ("unused", "f32"),
+])
+
 ALL = [CAMERA, LIGHT_VIEW, SPOT_LIGHT, DIRECTIONAL_LIGHT, POINT_LIGHT, MATERIAL, IL_PARAMS, UPSAMPLE_PARAMS,
        COMPOSITE_PARAMS, TEMPORAL_PARAMS, TONEMAP_PARAMS, GRID_PARAMS, BLOCKED_PARAMS, BLUR_PARAMS,
-       LIGHTMAP_PARAMS, BVH_PARAMS, RADIX_PARAMS, DIRECT_TRACED_PARAMS]
+       LIGHTMAP_PARAMS, BVH_PARAMS, RADIX_PARAMS, DIRECT_TRACED_PARAMS, COARSE_VPL_RECORD]
 
 
 #: numeric codes shared by host and shaders, emitted as WGSL `const`s by `#include <layouts>`
@@ -220,6 +237,8 @@ TONEMAP_CODES = {"aces": 0, "reinhard": 1, "clamp": 2}
 #: the high 16 bits of the packed G-buffer texel's w (common/gbuffer_packing.wgsl): a surface
 #: that does not emit; an emitting one stores 1 + its material index (never 0: "drawn")
 EMISSIVE_NONE = 0xFFFF
+#: CoarseVplRecord.flags bits
+COARSE_VPL_LIVE, COARSE_VPL_HAS_B = 1, 2
 
 CONSTANTS = [
     ("IL_KERNEL", "u32", IL_KERNEL),   # nine-block smooth kernel: (K+1)² evaluations
@@ -230,6 +249,8 @@ CONSTANTS = [
     ("BIG_FULL", "u32", BIG_FULL),      # more big triangles than the queue holds
     ("LIST_END", "u32", LIST_END),
     ("EMISSIVE_NONE", "u32", EMISSIVE_NONE),
+    ("COARSE_VPL_LIVE", "u32", COARSE_VPL_LIVE),    # CoarseVplRecord.flags: the group has texels
+    ("COARSE_VPL_HAS_B", "u32", COARSE_VPL_HAS_B),  # its cluster's group B has texels
     ("TONEMAP_ACES", "f32", TONEMAP_CODES["aces"]),          # Narkowicz's fit of ACES
     ("TONEMAP_REINHARD", "f32", TONEMAP_CODES["reinhard"]),  # x / (1 + x)
     ("TONEMAP_CLAMP", "f32", TONEMAP_CODES["clamp"]),        # exposure only

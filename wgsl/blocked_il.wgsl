@@ -14,6 +14,7 @@
 #include "common/rsm_kernel.wgsl"
 #include "common/lowres_receiver.wgsl"
 #include "common/far_field.wgsl"
+#include "common/coarse_vpls.wgsl"
 // The shadow structure's trace, chosen when the pipeline is made (passes/structures/): it
 // defines trace_segment(p0, p1) -> Trace and its bindings come from the structure's
 // trace_bindings (group 2); `blocked.lift.x` is the structure's endpoint lift.
@@ -57,11 +58,11 @@ fn load_vpl(x: vec3f, n: vec3f, t: vec2i) -> Vpl {
 }
 
 // Coarse VPL i of the hybrid gather's far field (two orientation groups per cluster), with the
-// flux the kernel leaves to it (the far field pass's weighting, common/far_field.wgsl). Other
-// modes bind the VPL map as far_* and never read it.
+// flux the kernel leaves to it (the far field pass's weighting, common/coarse_vpls.wgsl). Other
+// modes bind a placeholder record and never read it.
 fn load_far_vpl(x: vec3f, n: vec3f, i: u32, k: KernelAnchor) -> Vpl {
     var v = Vpl(vec3f(0.0), vec3f(0.0), vec3f(0.0));
-    let c = coarse_vpl(far_position, far_normal, far_flux_map, rsm_flux, rsm_normal, i, k);
+    let c = coarse_vpl(rsm_flux, rsm_normal, i, k);
     if (all(c.phi == vec3f(0.0))) {
         return v;
     }
@@ -111,17 +112,15 @@ fn trace_pixel(id: vec3u) -> PixelTrace {
     if (thin_far) {
         var total = 0.0;
         var count = 0.0;
-        // with each cluster's whole flux: three loads per VPL, none of the fine texels that
-        // far_flux reads where the kernel's border crosses a cluster (a threshold needs no more)
+        // with each group's whole flux: its record alone, none of the fine texels that
+        // far_flux_border reads where the kernel's border crosses a cluster (a threshold needs
+        // no more)
         for (var u = max(first, kernel_vpls); u < last; u++) {
-            let t = far_vpl_index(u - kernel_vpls).texel;
-            let xc = textureLoad(far_position, t, 0);
-            if (xc.w == 0.0) {
+            let c = coarse_vpls[u - kernel_vpls];
+            if ((c.flags & COARSE_VPL_LIVE) == 0u) {
                 continue;
             }
-            let cluster = textureLoad(far_flux_map, t, 0);
-            let nc = textureLoad(far_normal, t, 0).xyz;
-            let l = luminance(vpl_irradiance(x, n, xc.xyz, nc, cluster.rgb, cluster.w,
+            let l = luminance(vpl_irradiance(x, n, c.position, c.normal, c.flux, c.area,
                                              params.scale.z));
             if (l > 0.0) {
                 total += l;

@@ -1,12 +1,15 @@
 // Far field of the hybrid gather: at each (¼-res) pixel, Σ over all 2·C×C coarse VPLs (two
-// orientation groups per cluster, far_vpl_split.wgsl) of their irradiance, each with the flux the near-field kernel does not gather (common/far_field.wgsl).
-// The near field is indirect.wgsl's kernel mode, unchanged.
+// orientation groups per cluster, far_vpl_split.wgsl) of their irradiance, each with the flux
+// the near-field kernel does not gather (common/far_field.wgsl), read from their records
+// (common/coarse_vpls.wgsl: the same record in every invocation at once). The near field is
+// indirect.wgsl's kernel mode, unchanged.
 #include <layouts>
 #include <bindings>
 #include "common/lighting.wgsl"
 #include "common/rsm_kernel.wgsl"
 #include "common/lowres_gather.wgsl"
 #include "common/far_field.wgsl"
+#include "common/coarse_vpls.wgsl"
 
 // Σ over the coarse VPLs at low-res pixel `low`.
 fn gathered(low: vec2u, surface: LowresReceiver) -> vec3f {
@@ -17,7 +20,7 @@ fn gathered(low: vec2u, surface: LowresReceiver) -> vec3f {
     // Loop bounds are override constants (no uniform control flow: lavapipe's per-dispatch
     // pipeline copies), 2·C² ≤ 32,768 iterations (settings: far_vpls ≤ 128).
     for (var i = 0u; i < 2u * FAR_SIZE * FAR_SIZE; i++) {
-        let v = coarse_vpl(far_position, far_normal, far_flux_map, fine_flux, fine_normal, i, k);
+        let v = coarse_vpl(fine_flux, fine_normal, i, k);
         if (all(v.phi == vec3f(0.0))) {
             continue;
         }

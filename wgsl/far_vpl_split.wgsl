@@ -14,7 +14,10 @@
 //
 // Layout: output texel (cx, cy) is cluster c's group A, (cx + FAR_SIZE, cy) its group B;
 // position.w = 0 marks an empty group. Each VPL: flux and area summed, normal the flux-weighted
-// mean of its group's, position its group's texel nearest the group's flux-weighted mean.
+// mean of its group's, position its group's texel nearest the group's flux-weighted mean. The
+// same values go to record cy·2·FAR_SIZE + cx (+ FAR_SIZE) of `coarse_vpls` (CoarseVplRecord,
+// layouts.py), which the far field and the blocked IL read (common/coarse_vpls.wgsl); the map's
+// textures are the coarse map as Frame.buffers shows it.
 #include <layouts>
 #include <bindings>
 #include "common/rsm_kernel.wgsl"
@@ -42,9 +45,13 @@ fn store_group(out: vec2i, g: Group, normal: vec3f, base: vec2i, group: u32, na:
                nb: vec3f, has_b: bool) {
     // the normal is kept even for an empty group: the far field's group test reads both
     textureStore(vpl_normal, out, vec4f(normal, 0.0));
+    let record = u32(out.y) * 2u * FAR_SIZE + u32(out.x);
+    let cluster_flags = select(0u, COARSE_VPL_HAS_B, has_b);
     if (g.count == 0u) {
         textureStore(vpl_position, out, vec4f(0.0));
         textureStore(vpl_flux, out, vec4f(0.0));
+        coarse_vpls[record] = CoarseVplRecord(vec3f(0.0), 0.0, normal, cluster_flags, vec3f(0.0),
+                                              0.0);
         return;
     }
     var mean = g.weighted_position / max(g.weight, 1e-30);
@@ -71,6 +78,8 @@ fn store_group(out: vec2i, g: Group, normal: vec3f, base: vec2i, group: u32, na:
     }
     textureStore(vpl_position, out, vec4f(snapped, 1.0));
     textureStore(vpl_flux, out, vec4f(g.flux, g.area));
+    coarse_vpls[record] = CoarseVplRecord(snapped, g.area, normal,
+                                          cluster_flags | COARSE_VPL_LIVE, g.flux, 0.0);
 }
 
 @compute @workgroup_size(WORKGROUP, WORKGROUP)

@@ -32,11 +32,13 @@ class Output:
 
 
 class Textures:
-    """Named textures of the frame, (re)allocated when a resolution changes."""
+    """Named textures of the frame, (re)allocated when a resolution changes, and named storage
+    buffers that a pass writes and later passes of the frame bind (`buffer`)."""
 
     def __init__(self, device):
         self.device = device
         self.textures: dict[str, wgpu.GPUTexture] = {}
+        self.buffers: dict[str, wgpu.GPUBuffer] = {}
         self.specs: dict[str, Output] = {}
         self.views: dict[str, object] = {}
         self._generation = 0
@@ -60,6 +62,18 @@ class Textures:
 
     def __getitem__(self, name):
         return self.views[name]
+
+    def buffer(self, name: str, size: int) -> wgpu.GPUBuffer:
+        """Storage buffer `name` of at least `size` bytes, the same one for every pass that asks
+        (the far field's coarse VPL records: passes/far_field.py). Made on first use, replaced
+        by a larger one when a pass needs more; never shrunk or destroyed here, so that a frame
+        recorded already keeps the one it bound (its bind groups key on the buffer's id, not on
+        the texture generation, which would restart the temporal history)."""
+        buffer = self.buffers.get(name)
+        if buffer is None or buffer.size < size:
+            buffer = self.buffers[name] = self.device.create_buffer(
+                label=name, size=size, usage=wgpu.BufferUsage.STORAGE | wgpu.BufferUsage.COPY_SRC)
+        return buffer
 
     def texture(self, name):
         return self.textures[name]

@@ -20,11 +20,11 @@ from .. import gpu as g
 from ..bindings import FRAME, FRAME_GROUP, Group, Storage, StorageTexture, Texture, Uniform, compute_pipelines, merge
 from ..errors import DeviceLimitError
 from ..frame_counters import BLOCKED_STATS_BYTES, STATE_BYTES, Counter, state_key
-from ..layouts import BLOCKED_PARAMS, IL_KERNEL, IL_MODE_CODES, IL_PARAMS
+from ..layouts import BLOCKED_PARAMS, COARSE_VPL_RECORD, IL_KERNEL, IL_MODE_CODES, IL_PARAMS
 from ..uniforms import Packed
 from ..view_structures import frame_structures
 from .base import Output, Pass
-from .far_field import far_field_shape
+from .far_field import COARSE_VPLS_BINDING, coarse_vpl_records, far_field_shape
 from .indirect import receiver_step
 from .structures import structure_class
 from .structures.base import BRUTE_BINDINGS, LIST_CHUNK, dispatch_2d
@@ -71,9 +71,9 @@ BINDINGS = Group((Uniform("params", IL_PARAMS, dynamic=True),
                   # trace's [2] [3] [4] (OWN_STATS_WORDS)
                   Storage("stats", "array<atomic<u32>, 12>", rw=True),
                   StorageTexture("blocked_out"),
-                  # il="hybrid": the far field's coarse VPLs (passes/far_field.py); other modes
-                  # bind the VPL map here again and never read it
-                  Texture("far_position"), Texture("far_normal"), Texture("far_flux_map")),
+                  # il="hybrid": the far field's coarse VPL records (passes/far_field.py); other
+                  # modes bind a placeholder here and never read it
+                  COARSE_VPLS_BINDING),
                  "blocked")
 
 
@@ -133,6 +133,10 @@ class BlockedLightPass(Pass):
         self.chunk = VPL_CHUNK
         self.retraces = 0
         self.partial = None
+        #: what the other modes bind as the coarse VPL records (one record, never read)
+        self.no_coarse_vpls = None if il_mode == "hybrid" else d.create_buffer(
+            label="blocked: no coarse VPLs", size=COARSE_VPL_RECORD.size,
+            usage=wgpu.BufferUsage.STORAGE)
         self._bind_group = None
         self._bind_key = None
         #: id(structure) → (its trace_generation, its trace bind group, it): one per structure
@@ -160,7 +164,7 @@ class BlockedLightPass(Pass):
     def record(self, encoder, ctx):
         """Traces ctx.structure for the VPLs of ctx.vpls: (prefix, side) of the VPL textures,
         as the IL pass gathers them, ("rsm", R) or ("vpl", R / 2^L). il="hybrid" also binds the
-        coarse VPL map vplfar.*."""
+        coarse VPLs' records (passes/far_field.py COARSE_VPLS)."""
         d, t, structure = self.device, ctx.textures, ctx.structure
         low_size, full_size = ctx.sizes[self.lowres_size], ctx.full
         prefix, side = ctx.vpls
@@ -184,18 +188,17 @@ class BlockedLightPass(Pass):
                 self.partial.destroy()
             self.partial = d.create_buffer(label="blocked partial sums", size=size,
                                            usage=wgpu.BufferUsage.STORAGE)
-        far = "vplfar" if self.mode == "hybrid" else prefix
+        coarse_vpls = (coarse_vpl_records(ctx, self.far_size) if self.mode == "hybrid"
+                       else self.no_coarse_vpls)
         # the stats buffer too: the emissive view's trace binds the lights' (emissive.py), which
         # another frame's settings may swap for another instance's
-        key = (ctx.generation, id(self.partial), id(self.stats), prefix)
+        key = (ctx.generation, id(self.partial), id(self.stats), prefix, id(coarse_vpls))
         if key != self._bind_key:
             self._bind_group = BINDINGS.bind_group(d, {
                 "params": ctx.uniforms, "blocked": ctx.uniforms,
                 "rsm_position": t[f"{prefix}.position"], "rsm_normal": t[f"{prefix}.normal"],
                 "rsm_flux": t[f"{prefix}.flux"], "partial": self.partial, "stats": self.stats,
-                "blocked_out": t[self.lowres],
-                **{f"far_{k}": t[f"{far}.{k}"] for k in ("position", "normal")},
-                "far_flux_map": t[f"{far}.flux"]})
+                "blocked_out": t[self.lowres], "coarse_vpls": coarse_vpls})
             self._bind_key = key
         structure_group = self._structure_group(structure)
         if ctx.light_index == 0:

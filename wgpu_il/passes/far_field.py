@@ -17,8 +17,8 @@ field, into il.upsampled, which the composite reads in every mode).
 
 from __future__ import annotations
 
-from ..bindings import StorageTexture, Texture, Uniform
-from ..layouts import IL_PARAMS, UPSAMPLE_PARAMS
+from ..bindings import Storage, StorageTexture, Texture, Uniform
+from ..layouts import COARSE_VPL_RECORD, IL_PARAMS, UPSAMPLE_PARAMS
 from .base import ComputePass, Output
 from .indirect import receiver_step
 from .upsample import DEPTH_SHARPNESS, MIN_WEIGHT, NORMAL_POWER, BilateralUpsamplePass
@@ -42,6 +42,21 @@ def far_field_shape(settings) -> tuple[int, int]:
     return settings.far_size, settings.vpl_size // settings.far_size
 
 
+#: the frame's storage buffer of the coarse VPLs' records (Textures.buffer): FarVplMapPass
+#: writes them beside the coarse map, the far field and the blocked IL read them
+COARSE_VPLS = "vplfar.records"
+
+
+def coarse_vpl_records(ctx, far_size: int):
+    """The frame's buffer of the 2C² coarse VPL records (layouts.COARSE_VPL_RECORD), C =
+    `far_size`: the same buffer for the pass that writes them and those that read them."""
+    return ctx.textures.buffer(COARSE_VPLS, 2 * far_size ** 2 * COARSE_VPL_RECORD.size)
+
+
+#: how the passes that read the records declare them (wgsl/common/coarse_vpls.wgsl)
+COARSE_VPLS_BINDING = Storage("coarse_vpls", f"array<{COARSE_VPL_RECORD.name}>")
+
+
 def far_vpl_evaluations(settings) -> int:
     """Coarse VPLs the far field visits per frame: 2C² per ¼-res pixel (two orientation groups
     per cluster; an empty group B costs a texture load, not an evaluation)."""
@@ -62,14 +77,16 @@ class FarVplMapPass(ComputePass):
     """The coarse VPL map, 2C×C: each cluster of q×q texels of the fine VPL map (the one the
     kernel gathers, ctx.vpls) as up to two VPLs, one per orientation group of its texels'
     normals (far_vpl_split.wgsl says how and why): summed flux and area, flux-weighted normal,
-    the position snapped to the group's texel nearest its flux-weighted mean."""
+    the position snapped to the group's texel nearest its flux-weighted mean. The same VPLs go
+    to their records (COARSE_VPLS), which the far field and the blocked IL read."""
 
     name = "far_vpl_map"
     shader = "far_vpl_split.wgsl"
     uses_frame = False
     bindings = (Texture("fine_position"), Texture("fine_normal"), Texture("fine_flux"),
                 StorageTexture("vpl_position"), StorageTexture("vpl_normal"),
-                StorageTexture("vpl_flux"))
+                StorageTexture("vpl_flux"),
+                Storage("coarse_vpls", f"array<{COARSE_VPL_RECORD.name}>", rw=True))
     outputs = (
         Output("vplfar.position", "rgba32float", "far_vpl"),
         Output("vplfar.normal", "rgba32float", "far_vpl"),
@@ -84,13 +101,18 @@ class FarVplMapPass(ComputePass):
         far_size, cluster = far_field_shape(settings)
         return {"FAR_SIZE": far_size, "CLUSTER": cluster}
 
+    def __init__(self, gpu, settings, light_kind=None):
+        super().__init__(gpu, settings)
+        self.far_size = settings.far_size
+
     def record(self, encoder, ctx):
         t = ctx.textures
         prefix, _ = ctx.vpls
         bg = self.bind((ctx.generation, prefix), {
             "fine_position": t[f"{prefix}.position"], "fine_normal": t[f"{prefix}.normal"],
             "fine_flux": t[f"{prefix}.flux"], "vpl_position": t["vplfar.position"],
-            "vpl_normal": t["vplfar.normal"], "vpl_flux": t["vplfar.flux"]})
+            "vpl_normal": t["vplfar.normal"], "vpl_flux": t["vplfar.flux"],
+            "coarse_vpls": coarse_vpl_records(ctx, self.far_size)})
         far_size = ctx.sizes["far_vpl"][1]
         self.dispatch(encoder, ctx, bg, far_size, far_size)
 
@@ -101,8 +123,7 @@ class FarFieldPass(ComputePass):
     # params.size: far-field w, h, full w, h; params.scale: full-res pixels per far-field pixel,
     # d_min², the fine VPL map's side (the one the near-field kernel gathers)
     bindings = (Uniform("params", IL_PARAMS, dynamic=True), Texture("fine_flux"),
-                Texture("fine_normal"), Texture("far_position"), Texture("far_normal"),
-                Texture("far_flux_map"), StorageTexture("far_out"))
+                Texture("fine_normal"), COARSE_VPLS_BINDING, StorageTexture("far_out"))
     outputs = (Output("il.far_lowres", "rgba32float", "far_il"),)
 
     @staticmethod
@@ -129,8 +150,7 @@ class FarFieldPass(ComputePass):
         bg = self.bind((ctx.generation, prefix), {
             "params": ctx.uniforms, "fine_flux": t[f"{prefix}.flux"],
             "fine_normal": t[f"{prefix}.normal"],
-            "far_position": t["vplfar.position"], "far_normal": t["vplfar.normal"],
-            "far_flux_map": t["vplfar.flux"], "far_out": t["il.far_lowres"]})
+            "coarse_vpls": coarse_vpl_records(ctx, self.far_size), "far_out": t["il.far_lowres"]})
         self.dispatch(encoder, ctx, bg, *low_size, (params,))
 
 

@@ -3,7 +3,8 @@
 // texels of the fine VPL map the smooth kernel gathers from (far_vpl_split.wgsl), weighted so
 // that near + far counts every fine texel once. The coarse map is 2·FAR_SIZE × FAR_SIZE: group A
 // of cluster c at c, group B at c + (FAR_SIZE, 0). Needs common/rsm_kernel.wgsl (KERNEL_SIZE,
-// KernelAnchor, nine_block_weight).
+// KernelAnchor, nine_block_weight). The passes that gather the coarse VPLs read them from their
+// records (common/coarse_vpls.wgsl), not from the map's textures.
 
 override FAR_SIZE: u32 = 32u;  // C: coarse VPLs per side of the light's view
 override CLUSTER: u32 = 2u;    // q: fine VPL-map texels per coarse VPL, per side
@@ -20,27 +21,38 @@ fn kernel_weight_1d(i: i32, s: f32) -> f32 {
     return nine_block_weight(i, s);
 }
 
-// The part of coarse VPL (cluster c, group g)'s flux phi_g that the near field does not gather:
-// Φ_g − Σ_{t∈c, t∈g} w(t)·Φ_t per colour channel, so near + far holds every fine texel's flux
-// once. na, nb, has_b: the cluster's group normals (far_group). Clusters wholly outside the
-// union need no fine texels (all of Φ_g), those wholly inside its interior (w = 1) none either
-// (nothing left); only the ~4·K/q clusters its border crosses read their q² fine texels. A
-// receiver not in front of the light gets no kernel: all of Φ_g.
-fn far_flux(fine_flux: texture_2d<f32>, fine_normal: texture_2d<f32>, c: vec2i, g: u32,
-            na: vec3f, nb: vec3f, has_b: bool, phi_g: vec3f, k: KernelAnchor) -> vec3f {
+// Where cluster c lies against the kernel's (K+1)² union of a receiver with anchor k, which
+// says how much of a coarse VPL's flux Φ_g the near field leaves to the far field:
+const FAR_OUTSIDE: u32 = 0u;  // wholly outside the union, or no kernel: all of Φ_g
+const FAR_INSIDE: u32 = 1u;   // wholly in its interior (w = 1): nothing
+const FAR_BORDER: u32 = 2u;   // its border crosses the cluster: far_flux_border
+// Only the ~4·K/q clusters the border crosses need their q² fine texels. A receiver not in
+// front of the light gets no kernel.
+fn far_coverage(c: vec2i, k: KernelAnchor) -> u32 {
     if (!k.valid) {
-        return phi_g;
+        return FAR_OUTSIDE;
     }
     let q = i32(CLUSTER);
     let lo = c * q - k.origin;  // the cluster's first fine texel in union coordinates
     let hi = lo + vec2i(q - 1);
     let last = i32(KERNEL_SIZE);
     if (any(hi < vec2i(0)) || any(lo > vec2i(last))) {
-        return phi_g;
+        return FAR_OUTSIDE;
     }
     if (all(lo >= vec2i(1)) && all(hi <= vec2i(last - 1))) {
-        return vec3f(0.0);
+        return FAR_INSIDE;
     }
+    return FAR_BORDER;
+}
+
+// The part of coarse VPL (cluster c, group g)'s flux phi_g that the near field does not gather,
+// for a cluster the kernel's border crosses (far_coverage): Φ_g − Σ_{t∈c, t∈g} w(t)·Φ_t per
+// colour channel, so near + far holds every fine texel's flux once. na, nb, has_b: the
+// cluster's group normals (far_group).
+fn far_flux_border(fine_flux: texture_2d<f32>, fine_normal: texture_2d<f32>, c: vec2i, g: u32,
+                   na: vec3f, nb: vec3f, has_b: bool, phi_g: vec3f, k: KernelAnchor) -> vec3f {
+    let q = i32(CLUSTER);
+    let lo = c * q - k.origin;
     var near = vec3f(0.0);
     for (var y = 0; y < q; y++) {
         let wy = kernel_weight_1d(lo.y + y, k.sub.y);
@@ -75,27 +87,4 @@ struct CoarseVpl {
     normal: vec3f,
     phi: vec3f,   // the flux the kernel leaves to it (0: nothing to add)
     area: f32,
-}
-
-// Coarse VPL i of the far field at a receiver with kernel anchor k: where it is, and the flux
-// the kernel leaves to it (far_flux). An empty group has phi 0.
-fn coarse_vpl(far_position: texture_2d<f32>, far_normal: texture_2d<f32>,
-              far_flux_map: texture_2d<f32>, fine_flux: texture_2d<f32>,
-              fine_normal: texture_2d<f32>, i: u32, k: KernelAnchor) -> CoarseVpl {
-    var v = CoarseVpl(vec3f(0.0), vec3f(0.0), vec3f(0.0), 0.0);
-    let f = far_vpl_index(i);
-    let xc = textureLoad(far_position, f.texel, 0);
-    if (xc.w == 0.0) {
-        return v;
-    }
-    let b = f.cluster + vec2i(i32(FAR_SIZE), 0);
-    let na = textureLoad(far_normal, f.cluster, 0).xyz;
-    let nb = textureLoad(far_normal, b, 0).xyz;
-    let has_b = textureLoad(far_position, b, 0).w != 0.0;
-    let cluster = textureLoad(far_flux_map, f.texel, 0);  // rgb: Φ_g, w: the group's area
-    v.position = xc.xyz;
-    v.normal = select(na, nb, f.group == 1u);
-    v.area = cluster.w;
-    v.phi = far_flux(fine_flux, fine_normal, f.cluster, f.group, na, nb, has_b, cluster.rgb, k);
-    return v;
 }

@@ -1,0 +1,40 @@
+// The hybrid gather's coarse VPLs as the far field (far_field.wgsl) and the blocked IL
+// (blocked_il.wgsl) gather them: from the records far_vpl_split.wgsl writes beside the coarse
+// map (CoarseVplRecord, layouts.py), bound as `coarse_vpls: array<CoarseVplRecord>`. Every
+// invocation reads the same record at the same time, so a warp issues one broadcast load per
+// vec4 where the map's textures cost it five texture loads per VPL (an H100 issues few texture
+// instructions per clock: the far field gathered ~80 G VPL/s there against the kernel's ~390).
+// Needs common/far_field.wgsl.
+
+// Coarse VPL i of the far field at a receiver with kernel anchor k: where it is, and the flux
+// the kernel leaves to it. phi 0 (and nothing else set): nothing to add, for an empty or unlit
+// group or one the kernel gathers wholly. The same sums as the map's texels would give: the
+// records hold their values bit for bit.
+fn coarse_vpl(fine_flux: texture_2d<f32>, fine_normal: texture_2d<f32>, i: u32,
+              k: KernelAnchor) -> CoarseVpl {
+    var v = CoarseVpl(vec3f(0.0), vec3f(0.0), vec3f(0.0), 0.0);
+    let f = far_vpl_index(i);
+    let coverage = far_coverage(f.cluster, k);
+    if (coverage == FAR_INSIDE) {
+        return v;  // the kernel gathers all of it: nothing to read
+    }
+    let r = coarse_vpls[i];
+    var phi = r.flux;  // FAR_OUTSIDE: all of Φ_g (0 for an empty group)
+    if (coverage == FAR_BORDER && any(phi != vec3f(0.0))) {
+        // the fine texels' group test needs both group normals: the other group's record is
+        // FAR_SIZE on (A's partner B) or back (B's partner A)
+        let is_b = f.group == 1u;
+        let other = coarse_vpls[select(i + FAR_SIZE, i - FAR_SIZE, is_b)].normal;
+        phi = far_flux_border(fine_flux, fine_normal, f.cluster, f.group,
+                              select(r.normal, other, is_b), select(other, r.normal, is_b),
+                              (r.flags & COARSE_VPL_HAS_B) != 0u, phi, k);
+    }
+    if (all(phi == vec3f(0.0))) {
+        return v;
+    }
+    v.position = r.position;
+    v.normal = r.normal;
+    v.area = r.area;
+    v.phi = phi;
+    return v;
+}
