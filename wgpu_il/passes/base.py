@@ -71,8 +71,10 @@ class Textures:
         the texture generation, which would restart the temporal history)."""
         buffer = self.buffers.get(name)
         if buffer is None or buffer.size < size:
+            # written as storage, read as storage or as a uniform array (the coarse VPL records)
             buffer = self.buffers[name] = self.device.create_buffer(
-                label=name, size=size, usage=wgpu.BufferUsage.STORAGE | wgpu.BufferUsage.COPY_SRC)
+                label=name, size=size, usage=wgpu.BufferUsage.STORAGE | wgpu.BufferUsage.UNIFORM
+                | wgpu.BufferUsage.COPY_SRC)
         return buffer
 
     def texture(self, name):
@@ -215,6 +217,11 @@ class ComputePass(Pass):
     bindings: tuple = ()
     uses_frame = True
 
+    def extra_groups(self, settings) -> dict:
+        """Bind groups the pipeline has after group 0 and FRAME: index → bindings.Group (the far
+        field's coarse VPL records); `dispatch(..., extra=...)` binds them."""
+        return {}
+
     def __init__(self, gpu, settings=None, light_kind=None):
         self.gpu = gpu
         self.device = gpu.device
@@ -225,6 +232,7 @@ class ComputePass(Pass):
         groups = {0: self.group}
         if self.uses_frame:
             groups[FRAME_GROUP] = FRAME
+        groups.update(self.extra_groups(settings))
         includes = {"light": light_kind.shader} if self.light_dependent else {}
         self.pipeline = compute_pipelines(self.device, self.shader, groups, includes=includes,
                                           WORKGROUP=self.workgroup,
@@ -259,14 +267,17 @@ class ComputePass(Pass):
             group = self._bind_groups[full_key] = self.group.bind_group(self.device, resources)
         return group
 
-    def dispatch(self, encoder, ctx, bind_group, width: int, height: int, offsets=()):
-        """One compute pass: group 0 (`offsets`: its dynamic uniforms' slots), the FRAME group."""
+    def dispatch(self, encoder, ctx, bind_group, width: int, height: int, offsets=(), extra=None):
+        """One compute pass: group 0 (`offsets`: its dynamic uniforms' slots), the FRAME group,
+        `extra`: index → bind group of the extra_groups."""
         cp = encoder.begin_compute_pass(label=g.pass_label(self.name),
                                         timestamp_writes=ctx.timer.writes(self.name))
         cp.set_pipeline(self.pipeline)
         cp.set_bind_group(0, bind_group, offsets)
         if self.uses_frame:
             cp.set_bind_group(FRAME_GROUP, ctx.frame_group, ctx.frame_offsets)
+        for index, group in (extra or {}).items():
+            cp.set_bind_group(index, group)
         size, counts = self._workgroups
         if size != (width, height):
             counts = (g.workgroups(self.gpu, width, self.workgroup),

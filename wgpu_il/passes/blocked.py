@@ -24,7 +24,7 @@ from ..layouts import BLOCKED_PARAMS, COARSE_VPL_RECORD, IL_KERNEL, IL_MODE_CODE
 from ..uniforms import Packed
 from ..view_structures import frame_structures
 from .base import Output, Pass
-from .far_field import COARSE_VPLS_BINDING, coarse_vpl_records, far_field_shape
+from .far_field import CoarseVplRecords, coarse_vpl_records, far_field_shape
 from .indirect import receiver_step
 from .structures import structure_class
 from .structures.base import BRUTE_BINDINGS, LIST_CHUNK, dispatch_2d
@@ -54,6 +54,9 @@ EPS_T = 1e-4
 FAR_IMPORTANCE = 2.0
 #: the bind group of the trace's structure (its trace_bindings)
 STRUCTURE_GROUP = 2
+#: il="hybrid": the far field's coarse VPL records (passes/far_field.py CoarseVplRecords); other
+#: modes bind a placeholder there and never read it
+RECORDS_GROUP = 3
 #: where each trace of a frame keeps its own three words of the shared `stats` block (its most DDA
 #: steps of one segment, most triangles of one segment, invocations cut short): the lights'
 #: trace at 2, the emissive view's (emissive.py) at 9, so that each pass checks, splits and
@@ -70,10 +73,7 @@ BINDINGS = Group((Uniform("params", IL_PARAMS, dynamic=True),
                   # triangle tests in all (low, high word); [9] [10] [11] the emissive view's
                   # trace's [2] [3] [4] (OWN_STATS_WORDS)
                   Storage("stats", "array<atomic<u32>, 12>", rw=True),
-                  StorageTexture("blocked_out"),
-                  # il="hybrid": the far field's coarse VPL records (passes/far_field.py); other
-                  # modes bind a placeholder here and never read it
-                  COARSE_VPLS_BINDING),
+                  StorageTexture("blocked_out")),
                  "blocked")
 
 
@@ -115,13 +115,15 @@ class BlockedLightPass(Pass):
     def __init__(self, gpu, settings, light_kind=None):
         il_mode, kernel_size, structure, far_size, cluster, stride = self.key(settings)
         self.far_size = far_size
+        self.records = CoarseVplRecords(far_size)
         self.gpu = gpu
         self.device = d = gpu.device
         self.mode, self.kernel_size, self.structure = il_mode, kernel_size, structure
         cls = structure_class(structure)
         self.loop_advice = cls.loop_advice
         self.pipelines = compute_pipelines(
-            d, "blocked_il.wgsl", {0: BINDINGS, FRAME_GROUP: FRAME, STRUCTURE_GROUP: cls.trace_group()},
+            d, "blocked_il.wgsl", {0: BINDINGS, FRAME_GROUP: FRAME, STRUCTURE_GROUP: cls.trace_group(),
+                                   RECORDS_GROUP: self.records.group},
             ["trace", "resolve"], includes={"structure": cls.trace_shader}, WORKGROUP=WORKGROUP,
             IL_MODE=IL_MODES[il_mode], KERNEL_SIZE=kernel_size, LIST_CHUNK=LIST_CHUNK, EPS_T=EPS_T,
             FAR_SIZE=far_size, CLUSTER=cluster, FAR_TRACE_STRIDE=stride,
@@ -133,10 +135,10 @@ class BlockedLightPass(Pass):
         self.chunk = VPL_CHUNK
         self.retraces = 0
         self.partial = None
-        #: what the other modes bind as the coarse VPL records (one record, never read)
+        #: what the other modes bind as the coarse VPL records (C = 1: two, never read)
         self.no_coarse_vpls = None if il_mode == "hybrid" else d.create_buffer(
-            label="blocked: no coarse VPLs", size=COARSE_VPL_RECORD.size,
-            usage=wgpu.BufferUsage.STORAGE)
+            label="blocked: no coarse VPLs", size=self.records.count * COARSE_VPL_RECORD.size,
+            usage=wgpu.BufferUsage.STORAGE | wgpu.BufferUsage.UNIFORM)
         self._bind_group = None
         self._bind_key = None
         #: id(structure) → (its trace_generation, its trace bind group, it): one per structure
@@ -192,13 +194,13 @@ class BlockedLightPass(Pass):
                        else self.no_coarse_vpls)
         # the stats buffer too: the emissive view's trace binds the lights' (emissive.py), which
         # another frame's settings may swap for another instance's
-        key = (ctx.generation, id(self.partial), id(self.stats), prefix, id(coarse_vpls))
+        key = (ctx.generation, id(self.partial), id(self.stats), prefix)
         if key != self._bind_key:
             self._bind_group = BINDINGS.bind_group(d, {
                 "params": ctx.uniforms, "blocked": ctx.uniforms,
                 "rsm_position": t[f"{prefix}.position"], "rsm_normal": t[f"{prefix}.normal"],
                 "rsm_flux": t[f"{prefix}.flux"], "partial": self.partial, "stats": self.stats,
-                "blocked_out": t[self.lowres], "coarse_vpls": coarse_vpls})
+                "blocked_out": t[self.lowres]})
             self._bind_key = key
         structure_group = self._structure_group(structure)
         if ctx.light_index == 0:
@@ -212,6 +214,7 @@ class BlockedLightPass(Pass):
         cp.set_bind_group(0, self._bind_group, (il_params, params))
         cp.set_bind_group(FRAME_GROUP, ctx.frame_group, ctx.frame_offsets)
         cp.set_bind_group(STRUCTURE_GROUP, structure_group)
+        cp.set_bind_group(RECORDS_GROUP, self.records.bind_group(d, coarse_vpls))
         cp.set_pipeline(self.pipelines["trace"])
         cp.dispatch_workgroups(gx, gy, chunks)
         cp.set_pipeline(self.pipelines["resolve"])

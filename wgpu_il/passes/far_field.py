@@ -17,7 +17,7 @@ field, into il.upsampled, which the composite reads in every mode).
 
 from __future__ import annotations
 
-from ..bindings import Storage, StorageTexture, Texture, Uniform
+from ..bindings import Group, Storage, StorageTexture, Texture, Uniform
 from ..layouts import COARSE_VPL_RECORD, IL_PARAMS, UPSAMPLE_PARAMS
 from .base import ComputePass, Output
 from .indirect import receiver_step
@@ -42,19 +42,63 @@ def far_field_shape(settings) -> tuple[int, int]:
     return settings.far_size, settings.vpl_size // settings.far_size
 
 
-#: the frame's storage buffer of the coarse VPLs' records (Textures.buffer): FarVplMapPass
-#: writes them beside the coarse map, the far field and the blocked IL read them
+#: the frame's buffer of the coarse VPLs' records (Textures.buffer): FarVplMapPass writes them
+#: beside the coarse map, the far field and the blocked IL read them
 COARSE_VPLS = "vplfar.records"
+#: the records fit a uniform binding up to WebGPU's default maxUniformBufferBindingSize (64 KiB:
+#: 2C² × 48 B for C ≤ 16, the default far_vpls); more are read as storage. A uniform array read
+#: at the same index by every invocation is a constant-cache broadcast on NVIDIA, and on
+#: lavapipe a vector gather, where a storage load is a loop over the SIMD lanes (Mesa 22.3
+#: lp_bld_nir_soa.c emit_load_mem): the far field at 320×256 took 290 ms with storage records
+#: against 180 ms with the map's textures (cornell, C = 16)
+UNIFORM_RECORDS_BYTES = 65536
+
+
+def coarse_vpl_count(far_size: int) -> int:
+    return 2 * far_size ** 2
 
 
 def coarse_vpl_records(ctx, far_size: int):
     """The frame's buffer of the 2C² coarse VPL records (layouts.COARSE_VPL_RECORD), C =
     `far_size`: the same buffer for the pass that writes them and those that read them."""
-    return ctx.textures.buffer(COARSE_VPLS, 2 * far_size ** 2 * COARSE_VPL_RECORD.size)
+    return ctx.textures.buffer(COARSE_VPLS, coarse_vpl_count(far_size) * COARSE_VPL_RECORD.size)
 
 
-#: how the passes that read the records declare them (wgsl/common/coarse_vpls.wgsl)
-COARSE_VPLS_BINDING = Storage("coarse_vpls", f"array<{COARSE_VPL_RECORD.name}>")
+def records_in_uniform(far_size: int) -> bool:
+    return coarse_vpl_count(far_size) * COARSE_VPL_RECORD.size <= UNIFORM_RECORDS_BYTES
+
+
+#: far size C → the bind group the readers bind the records in (made once: pipelines made
+#: later reuse the same layouts, bindings.compute_pipelines)
+_RECORD_GROUPS: dict[int, Group] = {}
+
+
+class CoarseVplRecords:
+    """How a pass reads the coarse VPL records: `group`, their own bind group, `coarse_vpls` as a
+    uniform array of 2C² records when they fit one (records_in_uniform), else as a storage array
+    (the same WGSL either way, common/coarse_vpls.wgsl). Their own group, not a binding of the
+    pass's group 0: lavapipe (Mesa 22.3) crashed running the far field with the uniform array in
+    group 0 beside `params` (not as group 2)."""
+
+    def __init__(self, far_size: int):
+        self.count = coarse_vpl_count(far_size)
+        self.far_size = far_size
+        self.group = _RECORD_GROUPS.get(far_size)
+        if self.group is None:
+            record = COARSE_VPL_RECORD
+            declaration = (Uniform("coarse_vpls", f"array<{record.name}, {self.count}>",
+                                   size=self.count * record.size)
+                           if records_in_uniform(far_size)
+                           else Storage("coarse_vpls", f"array<{record.name}>"))
+            self.group = _RECORD_GROUPS[far_size] = Group((declaration,), "coarse VPL records")
+        self._bound = (None, None)  # (buffer, its bind group)
+
+    def bind_group(self, device, buffer):
+        """The bind group of `buffer`'s first 2C² records (made again only for a new buffer)."""
+        if self._bound[0] is not buffer:
+            self._bound = (buffer, self.group.bind_group(device, {"coarse_vpls": {
+                "buffer": buffer, "offset": 0, "size": self.count * COARSE_VPL_RECORD.size}}))
+        return self._bound[1]
 
 
 def far_vpl_evaluations(settings) -> int:
@@ -123,7 +167,9 @@ class FarFieldPass(ComputePass):
     # params.size: far-field w, h, full w, h; params.scale: full-res pixels per far-field pixel,
     # d_min², the fine VPL map's side (the one the near-field kernel gathers)
     bindings = (Uniform("params", IL_PARAMS, dynamic=True), Texture("fine_flux"),
-                Texture("fine_normal"), COARSE_VPLS_BINDING, StorageTexture("far_out"))
+                Texture("fine_normal"), StorageTexture("far_out"))
+    #: the bind group of the coarse VPL records (CoarseVplRecords)
+    records_group = 2
     outputs = (Output("il.far_lowres", "rgba32float", "far_il"),)
 
     @staticmethod
@@ -134,9 +180,9 @@ class FarFieldPass(ComputePass):
         far_size, cluster = far_field_shape(settings)
         return {"KERNEL_SIZE": settings.kernel, "FAR_SIZE": far_size, "CLUSTER": cluster}
 
-    def __init__(self, gpu, settings, light_kind=None):
-        super().__init__(gpu, settings)
-        self.far_size = settings.far_size
+    def extra_groups(self, settings):
+        self.records = CoarseVplRecords(settings.far_size)
+        return {self.records_group: self.records.group}
 
     def record(self, encoder, ctx):
         """Weighs the coarse VPLs by the fine VPLs of ctx.vpls, the map the kernel gathers."""
@@ -150,8 +196,10 @@ class FarFieldPass(ComputePass):
         bg = self.bind((ctx.generation, prefix), {
             "params": ctx.uniforms, "fine_flux": t[f"{prefix}.flux"],
             "fine_normal": t[f"{prefix}.normal"],
-            "coarse_vpls": coarse_vpl_records(ctx, self.far_size), "far_out": t["il.far_lowres"]})
-        self.dispatch(encoder, ctx, bg, *low_size, (params,))
+            "far_out": t["il.far_lowres"]})
+        records = self.records.bind_group(self.device,
+                                          coarse_vpl_records(ctx, self.records.far_size))
+        self.dispatch(encoder, ctx, bg, *low_size, (params,), {self.records_group: records})
 
 
 class FarUpsamplePass(ComputePass):

@@ -18,23 +18,28 @@ fn coarse_vpl(fine_flux: texture_2d<f32>, fine_normal: texture_2d<f32>, i: u32,
     if (coverage == FAR_INSIDE) {
         return v;  // the kernel gathers all of it: nothing to read
     }
-    let r = coarse_vpls[i];
-    var phi = r.flux;  // FAR_OUTSIDE: all of Φ_g (0 for an empty group)
-    if (coverage == FAR_BORDER && any(phi != vec3f(0.0))) {
+    // the flux first: an empty group (most clusters have no group B) needs nothing else
+    var phi = coarse_vpls[i].flux;  // FAR_OUTSIDE: all of Φ_g
+    if (all(phi == vec3f(0.0))) {
+        return v;
+    }
+    let normal = coarse_vpls[i].normal;
+    if (coverage == FAR_BORDER) {
         // the fine texels' group test needs both group normals: the other group's record is
         // FAR_SIZE on (A's partner B) or back (B's partner A)
         let is_b = f.group == 1u;
         let other = coarse_vpls[select(i + FAR_SIZE, i - FAR_SIZE, is_b)].normal;
+        let has_b = (coarse_vpls[i].flags & COARSE_VPL_HAS_B) != 0u;
         phi = far_flux_border(fine_flux, fine_normal, f.cluster, f.group,
-                              select(r.normal, other, is_b), select(other, r.normal, is_b),
-                              (r.flags & COARSE_VPL_HAS_B) != 0u, phi, k);
+                              select(normal, other, is_b), select(other, normal, is_b), has_b,
+                              phi, k);
+        if (all(phi == vec3f(0.0))) {
+            return v;
+        }
     }
-    if (all(phi == vec3f(0.0))) {
-        return v;
-    }
-    v.position = r.position;
-    v.normal = r.normal;
-    v.area = r.area;
+    v.position = coarse_vpls[i].position;
+    v.normal = normal;
+    v.area = coarse_vpls[i].area;
     v.phi = phi;
     return v;
 }
