@@ -68,9 +68,9 @@ def records_in_uniform(far_size: int) -> bool:
     return coarse_vpl_count(far_size) * COARSE_VPL_RECORD.size <= UNIFORM_RECORDS_BYTES
 
 
-#: far size C → the bind group the readers bind the records in (made once: pipelines made
-#: later reuse the same layouts, bindings.compute_pipelines)
-_RECORD_GROUPS: dict[int, Group] = {}
+#: (far size C, uniform?) → the bind group the readers bind the records in (made once: pipelines
+#: made later reuse the same layouts, bindings.compute_pipelines)
+_RECORD_GROUPS: dict[tuple[int, bool], Group] = {}
 
 
 class CoarseVplRecords:
@@ -83,14 +83,15 @@ class CoarseVplRecords:
     def __init__(self, far_size: int):
         self.count = coarse_vpl_count(far_size)
         self.far_size = far_size
-        self.group = _RECORD_GROUPS.get(far_size)
+        self.uniform = records_in_uniform(far_size)
+        self.group = _RECORD_GROUPS.get((far_size, self.uniform))
         if self.group is None:
             record = COARSE_VPL_RECORD
             declaration = (Uniform("coarse_vpls", f"array<{record.name}, {self.count}>",
-                                   size=self.count * record.size)
-                           if records_in_uniform(far_size)
+                                   size=self.count * record.size) if self.uniform
                            else Storage("coarse_vpls", f"array<{record.name}>"))
-            self.group = _RECORD_GROUPS[far_size] = Group((declaration,), "coarse VPL records")
+            self.group = _RECORD_GROUPS[(far_size, self.uniform)] = Group(
+                (declaration,), "coarse VPL records")
         self._bound = (None, None)  # (buffer, its bind group)
 
     def bind_group(self, device, buffer):
