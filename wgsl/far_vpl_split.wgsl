@@ -41,12 +41,12 @@ fn empty_group() -> Group {
     return Group(vec3f(0.0), 0.0, vec3f(0.0), vec3f(0.0), 0.0, 0u);
 }
 
+// cluster_flags: the record's COARSE_VPL_HAS_B, the same in both groups' records
 fn store_group(out: vec2i, g: Group, normal: vec3f, base: vec2i, group: u32, na: vec3f,
-               nb: vec3f, has_b: bool) {
+               nb: vec3f, has_b: bool, cluster_flags: u32) {
     // the normal is kept even for an empty group: the far field's group test reads both
     textureStore(vpl_normal, out, vec4f(normal, 0.0));
     let record = u32(out.y) * 2u * FAR_SIZE + u32(out.x);
-    let cluster_flags = select(0u, COARSE_VPL_HAS_B, has_b);
     if (g.count == 0u) {
         textureStore(vpl_position, out, vec4f(0.0));
         textureStore(vpl_flux, out, vec4f(0.0));
@@ -160,6 +160,9 @@ fn main(@builtin(global_invocation_id) id: vec3u) {
         }
     }
     let out = vec2i(id.xy);
-    store_group(out, a, na, base, 0u, na, nb, has_b);
-    store_group(out + vec2i(i32(FAR_SIZE), 0), b, nb, base, 1u, na, nb, has_b);
+    // HAS_B: group B kept texels in step 3, as the map's B texel shows it (a B that step 3 left
+    // empty has no texel nearer nb: tested without it, every texel goes to A as in step 3)
+    let cluster_flags = select(0u, COARSE_VPL_HAS_B, b.count > 0u);
+    store_group(out, a, na, base, 0u, na, nb, has_b, cluster_flags);
+    store_group(out + vec2i(i32(FAR_SIZE), 0), b, nb, base, 1u, na, nb, has_b, cluster_flags);
 }

@@ -1,0 +1,82 @@
+"""The hybrid far field's coarse VPL records (layouts.COARSE_VPL_RECORD, passes/far_field.py
+CoarseVplRecords): what FarVplMapPass writes there is the coarse map of its textures bit for
+bit (which test_hybrid.py compares with the numpy split), and the far field and the blocked IL
+read the same light from them whether they bind them as a uniform array (C ≤ 16) or as storage
+(C ≥ 32): the same WGSL, common/coarse_vpls.wgsl."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from test_indirect import random_scene, seeds, vpl_buffers
+
+from wgpu_il.layouts import COARSE_VPL_HAS_B, COARSE_VPL_LIVE, COARSE_VPL_RECORD
+from wgpu_il.passes import far_field
+
+#: a 64² RSM merged once (32² VPL map), C = 8 (4×4 texels per cluster), a 5-wide kernel
+SMALL = dict(il="hybrid", rsm_size=64, vpl_level=1, far_vpls=8, kernel=5, poison=True)
+
+
+def _records(renderer) -> np.ndarray:
+    """The frame's records (C = SMALL's far_vpls), as numpy structured records."""
+    from wgpu_il import gpu as g
+
+    count = far_field.coarse_vpl_count(renderer.settings.far_size)
+    buffer = renderer.textures.buffers[far_field.COARSE_VPLS]
+    raw = g.read_buffer(renderer.device, buffer, np.uint8)[:count * COARSE_VPL_RECORD.size]
+    return raw.view(COARSE_VPL_RECORD.dtype)
+
+
+def test_records_hold_the_coarse_map():
+    """Record cy·2C + cx = texel (cx, cy) of vplfar.*: position, normal, flux and area bit for
+    bit; LIVE where the texel's position.w marks a group, HAS_B where its cluster's B does."""
+    from wgpu_il import Renderer
+
+    for seed in seeds(1):
+        renderer = Renderer(24, 20, **SMALL)
+        frame = renderer.render(random_scene(seed))
+        position, normal, flux = vpl_buffers(frame, "vplfar")
+        c = renderer.settings.far_size
+        records = _records(renderer).reshape(c, 2 * c)
+        live = position[..., 3] != 0
+        assert live.any() and (~live).any(), f"seed={seed}: nothing to tell apart"
+        has_b = np.tile(live[:, c:], (1, 2))
+        for name, want in (("position", position[..., :3]), ("normal", normal[..., :3]),
+                           ("flux", flux[..., :3]), ("area", flux[..., 3])):
+            np.testing.assert_array_equal(records[name], want, err_msg=f"{name} seed={seed}")
+        np.testing.assert_array_equal((records["flags"] & COARSE_VPL_LIVE) != 0, live)
+        np.testing.assert_array_equal((records["flags"] & COARSE_VPL_HAS_B) != 0, has_b)
+        print(f"seed={seed}: {int(live[:, :c].sum())} clusters lit, {int(live[:, c:].sum())} split")
+
+
+def test_uniform_and_storage_records_give_the_same_light(monkeypatch):
+    """The far field and the blocked IL (brute force, far_shadow_stride 4: the weak far VPLs'
+    mean reads the records too) from uniform records and from storage ones: the same texels,
+    bit for bit."""
+    from wgpu_il import Renderer
+
+    names = ("il.far_lowres", "shadow.blocked_lowres")
+    for seed in seeds(1):
+        scene = random_scene(seed)
+        out = {}
+        for uniform in (True, False):
+            if not uniform:  # what C ≥ 32 gets
+                monkeypatch.setattr(far_field, "UNIFORM_RECORDS_BYTES", 0)
+            renderer = Renderer(24, 20, **SMALL, shadows="brute", far_shadow_stride=4)
+            assert renderer.passes["far_field"].records.uniform is uniform
+            assert renderer.passes["blocked"].records.uniform is uniform
+            out[uniform] = renderer.render(scene, buffers=list(names)).buffers
+        for name in names:
+            got, want = out[False][name], out[True][name]
+            assert np.any(want[..., :3] != 0), f"{name} seed={seed}: nothing to compare"
+            np.testing.assert_array_equal(got, want, err_msg=f"{name} seed={seed}")
+
+
+@pytest.mark.parametrize("far_vpls, uniform", [(16, True), (32, False)])
+def test_records_binding_by_size(far_vpls, uniform):
+    """2C² records of 48 B: C = 16 (24 KiB) fits a uniform binding (64 KiB), C = 32 does not."""
+    assert COARSE_VPL_RECORD.size == 48
+    assert far_field.records_in_uniform(far_vpls) is uniform
+    group = far_field.CoarseVplRecords(far_vpls).group
+    assert group.wgsl(2).startswith("@group(2) @binding(0) var<uniform>" if uniform
+                                    else "@group(2) @binding(0) var<storage, read>")
