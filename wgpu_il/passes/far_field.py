@@ -104,7 +104,7 @@ class CoarseVplRecords:
 
 def far_vpl_evaluations(settings) -> int:
     """Coarse VPLs the far field visits per frame: 2C² per ¼-res pixel (two orientation groups
-    per cluster; an empty group B costs a texture load, not an evaluation)."""
+    per cluster; an empty group B costs a record load, not an evaluation)."""
     far = far_field_size(settings.width, settings.height)
     return far[0] * far[1] * 2 * settings.far_size ** 2
 
