@@ -1,10 +1,12 @@
 // The hybrid gather's coarse VPLs as the far field (far_field.wgsl) and the blocked IL
 // (blocked_il.wgsl) gather them: from the records far_vpl_split.wgsl writes beside the coarse
-// map (CoarseVplRecord, layouts.py), bound as `coarse_vpls: array<CoarseVplRecord>`. Every
-// invocation reads the same record at the same time, so a warp issues one broadcast load per
-// vec4 where the map's textures cost it five texture loads per VPL (an H100 issues few texture
-// instructions per clock: the far field gathered ~80 G VPL/s there against the kernel's ~390).
-// Needs common/far_field.wgsl.
+// map (CoarseVplRecord, layouts.py), bound as `coarse_vpls`, an array of CoarseVplRecord in
+// their own bind group: a uniform array when the 2C² records fit one (C ≤ 16), else storage
+// (passes/far_field.py CoarseVplRecords). Every invocation reads the same record at the same
+// time: a broadcast from the constant cache (or one load per warp) where the map's textures cost
+// five texture loads per VPL and invocation (an H100 issues few texture instructions per clock:
+// the far field gathered ~80 G VPL/s there against the kernel's ~390). Needs
+// common/far_field.wgsl.
 
 // Coarse VPL i of the far field at a receiver with kernel anchor k: where it is, and the flux
 // the kernel leaves to it. phi 0 (and nothing else set): nothing to add, for an empty or unlit
