@@ -204,10 +204,11 @@ BLUR_PARAMS = Struct("BlurParams", [
 ])
 
 #: one coarse VPL of the hybrid gather's far field (passes/far_field.py FarVplMapPass): the far
-#: field and the blocked IL read them from a storage buffer, at the same index in every
-#: invocation (a broadcast load per warp), not from the coarse map's textures (five texture
-#: loads per VPL, bound by the texture units' issue rate on NVIDIA). Record i is the coarse map's
-#: texel (i mod 2C, i div 2C): cluster c's group A at c.y·2C + c.x, its group B C records on.
+#: field and the blocked IL read them from a buffer (a uniform array for C ≤ 16, else storage:
+#: CoarseVplRecords), at the same index in every invocation (a broadcast per warp), not from the
+#: coarse map's textures (five texture loads per VPL, bound by the texture units' issue rate on
+#: NVIDIA). Record i is the coarse map's texel (i mod 2C, i div 2C): cluster c's group A at
+#: c.y·2C + c.x, its group B C records on.
 COARSE_VPL_RECORD = Struct("CoarseVplRecord", [
     ("position", "vec3f"),       # the group's VPL: its texel nearest its flux-weighted mean
     ("area", "f32"),             # Σ of its texels' patch areas
