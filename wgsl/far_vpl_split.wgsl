@@ -41,9 +41,19 @@ fn empty_group() -> Group {
     return Group(vec3f(0.0), 0.0, vec3f(0.0), vec3f(0.0), 0.0, 0u);
 }
 
-// cluster_flags: the record's COARSE_VPL_HAS_B, the same in both groups' records
-fn store_group(out: vec2i, g: Group, normal: vec3f, base: vec2i, group: u32, na: vec3f,
-               nb: vec3f, has_b: bool, cluster_flags: u32) {
+// The flux-weighted mean position of a non-empty group (its plain mean if all its texels are
+// unlit): what the group's VPL is snapped onto the nearest texel of.
+fn group_mean(g: Group) -> vec3f {
+    var mean = g.weighted_position / max(g.weight, 1e-30);
+    if (g.weight <= 0.0) {
+        mean = g.weighted_position / f32(g.count);  // unlit texels only: their plain mean
+    }
+    return mean;
+}
+
+// One group's coarse VPL at `out` of the map and in its record. cluster_flags: the record's
+// COARSE_VPL_HAS_B, the same in both groups' records.
+fn store_group(out: vec2i, g: Group, normal: vec3f, snapped: vec3f, cluster_flags: u32) {
     // the normal is kept even for an empty group: the far field's group test reads both
     textureStore(vpl_normal, out, vec4f(normal, 0.0));
     let record = u32(out.y) * 2u * FAR_SIZE + u32(out.x);
@@ -54,34 +64,16 @@ fn store_group(out: vec2i, g: Group, normal: vec3f, base: vec2i, group: u32, na:
                                               0.0);
         return;
     }
-    var mean = g.weighted_position / max(g.weight, 1e-30);
-    if (g.weight <= 0.0) {
-        mean = g.weighted_position / f32(g.count);  // unlit texels only: their plain mean
-    }
-    // snap onto the group's texel nearest the mean (vpl_downsample.wgsl SNAP_TO_SURFACE says why)
-    let q = i32(CLUSTER);
-    var nearest = 3.4e38;
-    var snapped = mean;
-    for (var y = 0; y < q; y++) {
-        for (var x = 0; x < q; x++) {
-            let t = base + vec2i(x, y);
-            let p = textureLoad(fine_position, t, 0);
-            if (p.w == 0.0 || far_group(textureLoad(fine_normal, t, 0).xyz, na, nb, has_b) != group) {
-                continue;
-            }
-            let d = dot(p.xyz - mean, p.xyz - mean);
-            if (d < nearest) {
-                nearest = d;
-                snapped = p.xyz;
-            }
-        }
-    }
     textureStore(vpl_position, out, vec4f(snapped, 1.0));
     textureStore(vpl_flux, out, vec4f(g.flux, g.area));
     coarse_vpls[record] = CoarseVplRecord(snapped, g.area, normal,
                                           cluster_flags | COARSE_VPL_LIVE, g.flux, 0.0);
 }
 
+// Each loop below loads a texel's three values before it tests any: independent loads that a
+// GPU issues together, where a load behind a test of the previous one waited for it (one
+// invocation per cluster walks its q² texels four times; the map took 0.126 ms per light view on
+// an H100 for 512 VPLs, latency with the GPU idle).
 @compute @workgroup_size(WORKGROUP, WORKGROUP)
 fn main(@builtin(global_invocation_id) id: vec3u) {
     if (id.x >= FAR_SIZE || id.y >= FAR_SIZE) {
@@ -89,19 +81,18 @@ fn main(@builtin(global_invocation_id) id: vec3u) {
     }
     let q = i32(CLUSTER);
     let base = vec2i(id.xy) * q;
-    // 1. the seed: the brightest texel's normal
+    // 1. the seed: the brightest texel's normal (the first of equally bright ones)
     var seed = vec3f(0.0);
     var brightest = -1.0;
     for (var y = 0; y < q; y++) {
         for (var x = 0; x < q; x++) {
             let t = base + vec2i(x, y);
-            if (textureLoad(fine_position, t, 0).w == 0.0) {
-                continue;
-            }
+            let live = textureLoad(fine_position, t, 0).w != 0.0;
             let w = luminance(textureLoad(fine_flux, t, 0).rgb);
-            if (w > brightest) {
+            let n = textureLoad(fine_normal, t, 0).xyz;
+            if (live && w > brightest) {
                 brightest = w;
-                seed = textureLoad(fine_normal, t, 0).xyz;
+                seed = n;
             }
         }
     }
@@ -111,11 +102,12 @@ fn main(@builtin(global_invocation_id) id: vec3u) {
     for (var y = 0; y < q; y++) {
         for (var x = 0; x < q; x++) {
             let t = base + vec2i(x, y);
-            if (textureLoad(fine_position, t, 0).w == 0.0) {
-                continue;
-            }
+            let live = textureLoad(fine_position, t, 0).w != 0.0;
             let n = textureLoad(fine_normal, t, 0).xyz;
             let w = luminance(textureLoad(fine_flux, t, 0).rgb);
+            if (!live) {
+                continue;
+            }
             if (dot(n, seed) >= SPLIT_COS) {
                 a.weighted_normal += w * n;
                 a.count++;
@@ -135,11 +127,11 @@ fn main(@builtin(global_invocation_id) id: vec3u) {
         for (var x = 0; x < q; x++) {
             let t = base + vec2i(x, y);
             let p = textureLoad(fine_position, t, 0);
+            let n = textureLoad(fine_normal, t, 0).xyz;
+            let texel = textureLoad(fine_flux, t, 0);
             if (p.w == 0.0) {
                 continue;
             }
-            let n = textureLoad(fine_normal, t, 0).xyz;
-            let texel = textureLoad(fine_flux, t, 0);
             let w = luminance(texel.rgb);
             var g = empty_group();
             if (far_group(n, na, nb, has_b) == 0u) {
@@ -159,10 +151,41 @@ fn main(@builtin(global_invocation_id) id: vec3u) {
             }
         }
     }
+    // 4. each group's VPL snapped onto its texel nearest its mean, both groups in one walk
+    // (vpl_downsample.wgsl SNAP_TO_SURFACE says why; the first of equally near ones)
+    let mean_a = group_mean(a);
+    let mean_b = group_mean(b);
+    var nearest_a = 3.4e38;
+    var nearest_b = 3.4e38;
+    var snapped_a = mean_a;
+    var snapped_b = mean_b;
+    for (var y = 0; y < q; y++) {
+        for (var x = 0; x < q; x++) {
+            let t = base + vec2i(x, y);
+            let p = textureLoad(fine_position, t, 0);
+            let n = textureLoad(fine_normal, t, 0).xyz;
+            if (p.w == 0.0) {
+                continue;
+            }
+            if (far_group(n, na, nb, has_b) == 0u) {
+                let d = dot(p.xyz - mean_a, p.xyz - mean_a);
+                if (d < nearest_a) {
+                    nearest_a = d;
+                    snapped_a = p.xyz;
+                }
+            } else {
+                let d = dot(p.xyz - mean_b, p.xyz - mean_b);
+                if (d < nearest_b) {
+                    nearest_b = d;
+                    snapped_b = p.xyz;
+                }
+            }
+        }
+    }
     let out = vec2i(id.xy);
     // HAS_B: group B kept texels in step 3, as the map's B texel shows it (a B that step 3 left
     // empty has no texel nearer nb: tested without it, every texel goes to A as in step 3)
     let cluster_flags = select(0u, COARSE_VPL_HAS_B, b.count > 0u);
-    store_group(out, a, na, base, 0u, na, nb, has_b, cluster_flags);
-    store_group(out + vec2i(i32(FAR_SIZE), 0), b, nb, base, 1u, na, nb, has_b, cluster_flags);
+    store_group(out, a, na, snapped_a, cluster_flags);
+    store_group(out + vec2i(i32(FAR_SIZE), 0), b, nb, snapped_b, cluster_flags);
 }
