@@ -1,8 +1,9 @@
 """The hybrid far field's coarse VPL records (layouts.COARSE_VPL_RECORD, passes/far_field.py
 CoarseVplRecords): what FarVplMapPass writes there is the coarse map of its textures bit for
 bit (which test_hybrid.py compares with the numpy split), and the far field and the blocked IL
-read the same light from them whether they bind them as a uniform array (C ≤ 16) or as storage
-(C ≥ 32): the same WGSL, common/coarse_vpls.wgsl."""
+read the same light whether they bind the records as a uniform array (C ≤ 16), as storage
+(C ≥ 32 on a GPU; common/coarse_vpl_buffer.wgsl either way) or the map's textures instead
+(C ≥ 32 on lavapipe: common/coarse_vpl_map.wgsl)."""
 
 from __future__ import annotations
 
@@ -49,34 +50,38 @@ def test_records_hold_the_coarse_map():
         print(f"seed={seed}: {int(live[:, :c].sum())} clusters lit, {int(live[:, c:].sum())} split")
 
 
-def test_uniform_and_storage_records_give_the_same_light(monkeypatch):
+def test_every_records_binding_gives_the_same_light(monkeypatch):
     """The far field and the blocked IL (brute force, far_shadow_stride 4: the weak far VPLs'
-    mean reads the records too) from uniform records and from storage ones: the same texels,
-    bit for bit."""
+    mean reads the records too) from uniform records, storage records and the map's textures:
+    the same texels, bit for bit."""
     from wgpu_il import Renderer
 
     names = ("il.far_lowres", "shadow.blocked_lowres")
     for seed in seeds(1):
         scene = random_scene(seed)
         out = {}
-        for uniform in (True, False):
-            if not uniform:  # what C ≥ 32 gets
-                monkeypatch.setattr(far_field, "UNIFORM_RECORDS_BYTES", 0)
+        for binding in ("uniform", "storage", "map"):
+            monkeypatch.setattr(far_field, "records_binding", lambda far_size, cpu: binding)
             renderer = Renderer(24, 20, **SMALL, shadows="brute", far_shadow_stride=4)
-            assert renderer.passes["far_field"].records.uniform is uniform
-            assert renderer.passes["blocked"].records.uniform is uniform
-            out[uniform] = renderer.render(scene, buffers=list(names)).buffers
+            assert renderer.passes["far_field"].records.binding == binding
+            assert renderer.passes["blocked"].records.binding == binding
+            out[binding] = renderer.render(scene, buffers=list(names)).buffers
         for name in names:
-            got, want = out[False][name], out[True][name]
+            want = out["uniform"][name]
             assert np.any(want[..., :3] != 0), f"{name} seed={seed}: nothing to compare"
-            np.testing.assert_array_equal(got, want, err_msg=f"{name} seed={seed}")
+            for binding in ("storage", "map"):
+                np.testing.assert_array_equal(out[binding][name], want,
+                                              err_msg=f"{name} from {binding} seed={seed}")
 
 
-@pytest.mark.parametrize("far_vpls, uniform", [(16, True), (32, False)])
-def test_records_binding_by_size(far_vpls, uniform):
-    """2C² records of 48 B: C = 16 (24 KiB) fits a uniform binding (64 KiB), C = 32 does not."""
+@pytest.mark.parametrize("far_vpls, cpu, binding", [(16, False, "uniform"), (16, True, "uniform"),
+                                                    (32, False, "storage"), (32, True, "map")])
+def test_records_binding_by_size_and_adapter(far_vpls, cpu, binding):
+    """2C² records of 48 B: C = 16 (24 KiB) fits a uniform binding (64 KiB), C = 32 does not:
+    storage on a GPU, the map's textures on lavapipe."""
     assert COARSE_VPL_RECORD.size == 48
-    assert far_field.records_in_uniform(far_vpls) is uniform
-    group = far_field.CoarseVplRecords(far_vpls).group
-    assert group.wgsl(2).startswith("@group(2) @binding(0) var<uniform>" if uniform
-                                    else "@group(2) @binding(0) var<storage, read>")
+    assert far_field.records_binding(far_vpls, cpu) == binding
+    group = far_field.CoarseVplRecords(far_vpls, cpu).group
+    first = {"uniform": "var<uniform> coarse_vpls", "storage": "var<storage, read> coarse_vpls",
+             "map": "var far_position: texture_2d<f32>"}[binding]
+    assert group.wgsl(2).startswith(f"@group(2) @binding(0) {first}")

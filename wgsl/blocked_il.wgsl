@@ -14,7 +14,8 @@
 #include "common/rsm_kernel.wgsl"
 #include "common/lowres_receiver.wgsl"
 #include "common/far_field.wgsl"
-#include "common/coarse_vpls.wgsl"
+// the coarse VPLs' records or the map's textures (passes/far_field.py CoarseVplRecords)
+#include <coarse_vpls>
 // The shadow structure's trace, chosen when the pipeline is made (passes/structures/): it
 // defines trace_segment(p0, p1) -> Trace and its bindings come from the structure's
 // trace_bindings (group 2); `blocked.lift.x` is the structure's endpoint lift.
@@ -58,7 +59,7 @@ fn load_vpl(x: vec3f, n: vec3f, t: vec2i) -> Vpl {
 }
 
 // Coarse VPL i of the hybrid gather's far field (two orientation groups per cluster), with the
-// flux the kernel leaves to it (the far field pass's weighting, common/coarse_vpls.wgsl). Other
+// flux the kernel leaves to it (the far field pass's weighting, common/coarse_vpl_buffer.wgsl). Other
 // modes bind a placeholder record and never read it.
 fn load_far_vpl(x: vec3f, n: vec3f, i: u32, k: KernelAnchor) -> Vpl {
     var v = Vpl(vec3f(0.0), vec3f(0.0), vec3f(0.0));
@@ -116,7 +117,7 @@ fn trace_pixel(id: vec3u) -> PixelTrace {
         // far_flux_border reads where the kernel's border crosses a cluster (a threshold needs
         // no more)
         for (var u = max(first, kernel_vpls); u < last; u++) {
-            let c = coarse_vpls[u - kernel_vpls];
+            let c = coarse_record(u - kernel_vpls);
             if ((c.flags & COARSE_VPL_LIVE) == 0u) {
                 continue;
             }

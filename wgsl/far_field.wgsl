@@ -1,7 +1,7 @@
 // Far field of the hybrid gather: at each (¼-res) pixel, Σ over all 2·C×C coarse VPLs (two
 // orientation groups per cluster, far_vpl_split.wgsl) of their irradiance, each with the flux
 // the near-field kernel does not gather (common/far_field.wgsl), read from their records
-// (common/coarse_vpls.wgsl: the same record in every invocation at once). The near field is
+// (common/coarse_vpl_buffer.wgsl: the same record in every invocation at once). The near field is
 // indirect.wgsl's kernel mode, unchanged.
 #include <layouts>
 #include <bindings>
@@ -9,7 +9,8 @@
 #include "common/rsm_kernel.wgsl"
 #include "common/lowres_gather.wgsl"
 #include "common/far_field.wgsl"
-#include "common/coarse_vpls.wgsl"
+// the coarse VPLs' records or the map's textures (passes/far_field.py CoarseVplRecords)
+#include <coarse_vpls>
 
 // Σ over the coarse VPLs at low-res pixel `low`.
 fn gathered(low: vec2u, surface: LowresReceiver) -> vec3f {

@@ -16,7 +16,7 @@
 // position.w = 0 marks an empty group. Each VPL: flux and area summed, normal the flux-weighted
 // mean of its group's, position its group's texel nearest the group's flux-weighted mean. The
 // same values go to record cy·2·FAR_SIZE + cx (+ FAR_SIZE) of `coarse_vpls` (CoarseVplRecord,
-// layouts.py), which the far field and the blocked IL read (common/coarse_vpls.wgsl); the map's
+// layouts.py), which the far field and the blocked IL read (common/coarse_vpl_buffer.wgsl); the map's
 // textures are the coarse map as Frame.buffers shows it.
 #include <layouts>
 #include <bindings>

@@ -222,6 +222,11 @@ class ComputePass(Pass):
         field's coarse VPL records); `dispatch(..., extra=...)` binds them."""
         return {}
 
+    def extra_includes(self, settings) -> dict:
+        """Generated includes of the shader besides <bindings> (and the light kind's <light>):
+        name → WGSL file (the far field's <coarse_vpls>)."""
+        return {}
+
     def __init__(self, gpu, settings=None, light_kind=None):
         self.gpu = gpu
         self.device = gpu.device
@@ -234,6 +239,7 @@ class ComputePass(Pass):
             groups[FRAME_GROUP] = FRAME
         groups.update(self.extra_groups(settings))
         includes = {"light": light_kind.shader} if self.light_dependent else {}
+        includes.update(self.extra_includes(settings))
         self.pipeline = compute_pipelines(self.device, self.shader, groups, includes=includes,
                                           WORKGROUP=self.workgroup,
                                           **self.constants(settings))["main"]

@@ -24,7 +24,7 @@ from ..layouts import BLOCKED_PARAMS, COARSE_VPL_RECORD, IL_KERNEL, IL_MODE_CODE
 from ..uniforms import Packed
 from ..view_structures import frame_structures
 from .base import Output, Pass
-from .far_field import CoarseVplRecords, coarse_vpl_records, far_field_shape
+from .far_field import CoarseVplRecords, far_field_shape
 from .indirect import receiver_step
 from .structures import structure_class
 from .structures.base import BRUTE_BINDINGS, LIST_CHUNK, dispatch_2d
@@ -115,7 +115,7 @@ class BlockedLightPass(Pass):
     def __init__(self, gpu, settings, light_kind=None):
         il_mode, kernel_size, structure, far_size, cluster, stride = self.key(settings)
         self.far_size = far_size
-        self.records = CoarseVplRecords(far_size)
+        self.records = CoarseVplRecords(far_size, gpu.info.get("adapter_type") == "CPU")
         self.gpu = gpu
         self.device = d = gpu.device
         self.mode, self.kernel_size, self.structure = il_mode, kernel_size, structure
@@ -124,7 +124,8 @@ class BlockedLightPass(Pass):
         self.pipelines = compute_pipelines(
             d, "blocked_il.wgsl", {0: BINDINGS, FRAME_GROUP: FRAME, STRUCTURE_GROUP: cls.trace_group(),
                                    RECORDS_GROUP: self.records.group},
-            ["trace", "resolve"], includes={"structure": cls.trace_shader}, WORKGROUP=WORKGROUP,
+            ["trace", "resolve"], includes={"structure": cls.trace_shader, **self.records.includes},
+            WORKGROUP=WORKGROUP,
             IL_MODE=IL_MODES[il_mode], KERNEL_SIZE=kernel_size, LIST_CHUNK=LIST_CHUNK, EPS_T=EPS_T,
             FAR_SIZE=far_size, CLUSTER=cluster, FAR_TRACE_STRIDE=stride,
             FAR_IMPORTANCE=FAR_IMPORTANCE, OWN_STATS=self.own_stats)
@@ -190,8 +191,6 @@ class BlockedLightPass(Pass):
                 self.partial.destroy()
             self.partial = d.create_buffer(label="blocked partial sums", size=size,
                                            usage=wgpu.BufferUsage.STORAGE)
-        coarse_vpls = (coarse_vpl_records(ctx, self.far_size) if self.mode == "hybrid"
-                       else self.no_coarse_vpls)
         # the stats buffer too: the emissive view's trace binds the lights' (emissive.py), which
         # another frame's settings may swap for another instance's
         key = (ctx.generation, id(self.partial), id(self.stats), prefix)
@@ -214,7 +213,7 @@ class BlockedLightPass(Pass):
         cp.set_bind_group(0, self._bind_group, (il_params, params))
         cp.set_bind_group(FRAME_GROUP, ctx.frame_group, ctx.frame_offsets)
         cp.set_bind_group(STRUCTURE_GROUP, structure_group)
-        cp.set_bind_group(RECORDS_GROUP, self.records.bind_group(d, coarse_vpls))
+        cp.set_bind_group(RECORDS_GROUP, self.records.bind_group(d, ctx, self.no_coarse_vpls))
         cp.set_pipeline(self.pipelines["trace"])
         cp.dispatch_workgroups(gx, gy, chunks)
         cp.set_pipeline(self.pipelines["resolve"])

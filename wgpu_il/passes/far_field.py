@@ -68,37 +68,64 @@ def records_in_uniform(far_size: int) -> bool:
     return coarse_vpl_count(far_size) * COARSE_VPL_RECORD.size <= UNIFORM_RECORDS_BYTES
 
 
-#: (far size C, uniform?) → the bind group the readers bind the records in (made once: pipelines
-#: made later reuse the same layouts, bindings.compute_pipelines)
-_RECORD_GROUPS: dict[tuple[int, bool], Group] = {}
+def records_binding(far_size: int, cpu: bool) -> str:
+    """How the passes that gather the coarse VPLs bind them: "uniform" (the records as a uniform
+    array, when they fit one), else "storage" (the records as storage) on a GPU, "map" (the
+    coarse map's textures, the same values) on a CPU adapter: lavapipe's storage loads loop over
+    the SIMD lanes one by one (the far field at 320×256, C = 32: 690 ms of CPU with storage
+    records against 450 ms with the map's textures)."""
+    if records_in_uniform(far_size):
+        return "uniform"
+    return "map" if cpu else "storage"
+
+
+#: records_binding → the WGSL that reads the coarse VPLs (<coarse_vpls>)
+RECORD_SOURCES = {"uniform": "common/coarse_vpl_buffer.wgsl",
+                  "storage": "common/coarse_vpl_buffer.wgsl", "map": "common/coarse_vpl_map.wgsl"}
+#: the coarse map's textures by the names the "map" binding declares
+MAP_TEXTURES = {"far_position": "vplfar.position", "far_normal": "vplfar.normal",
+                "far_flux_map": "vplfar.flux"}
+#: (C, binding) → the bind group the readers bind the records in (made once: pipelines made
+#: later reuse the same layouts, bindings.compute_pipelines)
+_RECORD_GROUPS: dict[tuple[int, str], Group] = {}
 
 
 class CoarseVplRecords:
-    """How a pass reads the coarse VPL records: `group`, their own bind group, `coarse_vpls` as a
-    uniform array of 2C² records when they fit one (records_in_uniform), else as a storage array
-    (the same WGSL either way, common/coarse_vpls.wgsl). Their own group, not a binding of the
-    pass's group 0: lavapipe (Mesa 22.3) crashed running the far field with the uniform array in
-    group 0 beside `params` (not as group 2)."""
+    """How a pass reads the coarse VPLs: `group`, their own bind group, as records_binding says
+    (a uniform array of the 2C² records, storage, or the map's textures), and `includes`, the
+    WGSL that reads them (<coarse_vpls>: coarse_vpl and coarse_record either way). Their own
+    group, not bindings of the pass's group 0: lavapipe (Mesa 22.3) crashed running the far
+    field with the uniform array in group 0 beside `params` (not as group 2)."""
 
-    def __init__(self, far_size: int):
+    def __init__(self, far_size: int, cpu: bool):
         self.count = coarse_vpl_count(far_size)
         self.far_size = far_size
-        self.uniform = records_in_uniform(far_size)
-        self.group = _RECORD_GROUPS.get((far_size, self.uniform))
+        self.binding = records_binding(far_size, cpu)
+        self.includes = {"coarse_vpls": RECORD_SOURCES[self.binding]}
+        self.group = _RECORD_GROUPS.get((far_size, self.binding))
         if self.group is None:
             record = COARSE_VPL_RECORD
-            declaration = (Uniform("coarse_vpls", f"array<{record.name}, {self.count}>",
-                                   size=self.count * record.size) if self.uniform
-                           else Storage("coarse_vpls", f"array<{record.name}>"))
-            self.group = _RECORD_GROUPS[(far_size, self.uniform)] = Group(
-                (declaration,), "coarse VPL records")
-        self._bound = (None, None)  # (buffer, its bind group)
+            declarations = {
+                "uniform": (Uniform("coarse_vpls", f"array<{record.name}, {self.count}>",
+                                    size=self.count * record.size),),
+                "storage": (Storage("coarse_vpls", f"array<{record.name}>"),),
+                "map": tuple(Texture(name) for name in MAP_TEXTURES)}[self.binding]
+            self.group = _RECORD_GROUPS[(far_size, self.binding)] = Group(
+                declarations, "coarse VPL records")
+        self._bound = (None, None)  # (what it binds, its bind group)
 
-    def bind_group(self, device, buffer):
-        """The bind group of `buffer`'s first 2C² records (made again only for a new buffer)."""
-        if self._bound[0] is not buffer:
-            self._bound = (buffer, self.group.bind_group(device, {"coarse_vpls": {
-                "buffer": buffer, "offset": 0, "size": self.count * COARSE_VPL_RECORD.size}}))
+    def bind_group(self, device, ctx, buffer=None):
+        """The bind group of the frame's coarse VPLs (`buffer`: these records instead), made
+        again only when the buffer or the textures are new."""
+        if self.binding == "map":
+            key = ctx.textures.generation()
+            resources = {name: ctx.textures[texture] for name, texture in MAP_TEXTURES.items()}
+        else:
+            key = buffer if buffer is not None else coarse_vpl_records(ctx, self.far_size)
+            resources = {"coarse_vpls": {"buffer": key, "offset": 0,
+                                         "size": self.count * COARSE_VPL_RECORD.size}}
+        if self._bound[0] != key:
+            self._bound = (key, self.group.bind_group(device, resources))
         return self._bound[1]
 
 
@@ -182,8 +209,12 @@ class FarFieldPass(ComputePass):
         return {"KERNEL_SIZE": settings.kernel, "FAR_SIZE": far_size, "CLUSTER": cluster}
 
     def extra_groups(self, settings):
-        self.records = CoarseVplRecords(settings.far_size)
+        self.records = CoarseVplRecords(settings.far_size,
+                                        self.gpu.info.get("adapter_type") == "CPU")
         return {self.records_group: self.records.group}
+
+    def extra_includes(self, settings):
+        return self.records.includes
 
     def record(self, encoder, ctx):
         """Weighs the coarse VPLs by the fine VPLs of ctx.vpls, the map the kernel gathers."""
@@ -198,8 +229,7 @@ class FarFieldPass(ComputePass):
             "params": ctx.uniforms, "fine_flux": t[f"{prefix}.flux"],
             "fine_normal": t[f"{prefix}.normal"],
             "far_out": t["il.far_lowres"]})
-        records = self.records.bind_group(self.device,
-                                          coarse_vpl_records(ctx, self.records.far_size))
+        records = self.records.bind_group(self.device, ctx)
         self.dispatch(encoder, ctx, bg, *low_size, (params,), {self.records_group: records})
 
 

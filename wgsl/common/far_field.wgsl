@@ -4,7 +4,8 @@
 // that near + far counts every fine texel once. The coarse map is 2·FAR_SIZE × FAR_SIZE: group A
 // of cluster c at c, group B at c + (FAR_SIZE, 0). Needs common/rsm_kernel.wgsl (KERNEL_SIZE,
 // KernelAnchor, nine_block_weight). The passes that gather the coarse VPLs read them from their
-// records (common/coarse_vpls.wgsl), not from the map's textures.
+// records (common/coarse_vpl_buffer.wgsl; on lavapipe at C ≥ 32 from the map's textures,
+// common/coarse_vpl_map.wgsl).
 
 override FAR_SIZE: u32 = 32u;  // C: coarse VPLs per side of the light's view
 override CLUSTER: u32 = 2u;    // q: fine VPL-map texels per coarse VPL, per side
