@@ -61,7 +61,8 @@ def test_every_records_binding_gives_the_same_light(monkeypatch):
         scene = random_scene(seed)
         out = {}
         for binding in ("uniform", "storage", "map"):
-            monkeypatch.setattr(far_field, "records_binding", lambda far_size, cpu: binding)
+            monkeypatch.setattr(far_field, "records_binding",
+                                lambda far_size, cpu, binding=binding: binding)
             renderer = Renderer(24, 20, **SMALL, shadows="brute", far_shadow_stride=4)
             assert renderer.passes["far_field"].records.binding == binding
             assert renderer.passes["blocked"].records.binding == binding
