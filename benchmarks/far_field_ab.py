@@ -9,7 +9,12 @@ PYTHONPATH, a warm-up of ≥ 1 s, then 100 frames with no read-back), but with i
 1280×1024: far_vpls 16 (records in a uniform array) and 32 (in storage), without shadows and with
 the grid. Prints and writes the median GPU ms of each pass per tree and configuration; the GPU
 clock moves a figure by ±12 % from minute to minute, so compare the rounds, not one pair.
-FAR_AB_SMOKE=1: a lavapipe smoke run (320×256, 5 frames, one configuration).
+FAR_AB_SMOKE=1: a lavapipe smoke run (320×256, 5 frames, one configuration). A tree given as
+NAME=DIR#storage reads the records from storage at every C (passes/far_field.py
+UNIFORM_RECORDS_BYTES = 0; on lavapipe that is the map's textures), to compare the two bindings
+of C = 16 on the same GPU:
+
+    python3 benchmarks/far_field_ab.py OUT.json before=MAIN uniform=DIR storage=DIR#storage
 """
 
 from __future__ import annotations
@@ -35,7 +40,10 @@ sys.meta_path[:] = [f for f in sys.meta_path if "editable" not in repr(f).lower(
 import numpy as np
 import wgpu_il
 from wgpu_il import Renderer, load_scene
-configs, (w, h), frames, warmup_s, names = json.loads(sys.argv[1])
+configs, (w, h), frames, warmup_s, names, storage = json.loads(sys.argv[1])
+if storage:
+    from wgpu_il.passes import far_field
+    far_field.UNIFORM_RECORDS_BYTES = 0
 for spec, shadows, far in configs:
     scene = load_scene(spec)
     r = Renderer(w, h, il="hybrid", shadows=shadows, far_vpls=far)
@@ -57,11 +65,12 @@ for spec, shadows, far in configs:
 
 
 def run_tree(name: str, folder: str) -> list[dict]:
+    folder, _, variant = folder.partition("#")
     env = dict(os.environ)
     others = [p for p in env.get("PYTHONPATH", "").split(os.pathsep)
               if p and os.path.abspath(p) != os.path.abspath(os.getcwd())]
     env["PYTHONPATH"] = os.pathsep.join([os.path.abspath(folder), *others])
-    args = json.dumps([CONFIGS, SIZE, FRAMES, WARMUP_S, PASSES])
+    args = json.dumps([CONFIGS, SIZE, FRAMES, WARMUP_S, PASSES, variant == "storage"])
     out = subprocess.run([sys.executable, "-c", CHILD, args], cwd=folder, env=env,
                          capture_output=True, text=True, timeout=300)
     if out.returncode != 0:
