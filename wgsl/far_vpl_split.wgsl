@@ -104,16 +104,24 @@ fn group_mean(g: Sums) -> vec3f {
     return g.weighted_position / max(g.weight, 1e-30);
 }
 
-fn store_group(out: vec2i, g: Sums, normal: vec3f, snapped: vec3f) {
+// One group's coarse VPL at `out` of the map and in its record (cy·2·FAR_SIZE + cx of
+// `coarse_vpls`, layouts.COARSE_VPL_RECORD, which the far field and the blocked IL read).
+// cluster_flags: the record's COARSE_VPL_HAS_B, the same in both groups' records.
+fn store_group(out: vec2i, g: Sums, normal: vec3f, snapped: vec3f, cluster_flags: u32) {
     // the normal is kept even for an empty group: the far field's group test reads both
     textureStore(vpl_normal, out, vec4f(normal, 0.0));
+    let record = u32(out.y) * 2u * FAR_SIZE + u32(out.x);
     if (g.count == 0.0) {
         textureStore(vpl_position, out, vec4f(0.0));
         textureStore(vpl_flux, out, vec4f(0.0));
+        coarse_vpls[record] = CoarseVplRecord(vec3f(0.0), 0.0, normal, cluster_flags, vec3f(0.0),
+                                              0.0);
         return;
     }
     textureStore(vpl_position, out, vec4f(snapped, 1.0));
     textureStore(vpl_flux, out, vec4f(g.flux, g.area));
+    coarse_vpls[record] = CoarseVplRecord(snapped, g.area, normal,
+                                          cluster_flags | COARSE_VPL_LIVE, g.flux, 0.0);
 }
 
 @compute @workgroup_size(WORKGROUP, WORKGROUP)
@@ -231,7 +239,9 @@ fn main(@builtin(workgroup_id) cluster: vec3u, @builtin(local_invocation_index) 
             snapped_b = textureLoad(fine_position, cluster_texel(base, u32(lane_b[0].y)), 0).xyz;
         }
         let out = vec2i(cluster.xy);
-        store_group(out, a, na, snapped_a);
-        store_group(out + vec2i(i32(FAR_SIZE), 0), b, nb, snapped_b);
+        // HAS_B: group B kept texels after the reassignment, as the map's B texel shows it
+        let cluster_flags = select(0u, COARSE_VPL_HAS_B, b.count > 0.0);
+        store_group(out, a, na, snapped_a, cluster_flags);
+        store_group(out + vec2i(i32(FAR_SIZE), 0), b, nb, snapped_b, cluster_flags);
     }
 }

@@ -32,11 +32,13 @@ class Output:
 
 
 class Textures:
-    """Named textures of the frame, (re)allocated when a resolution changes."""
+    """Named textures of the frame, (re)allocated when a resolution changes, and named storage
+    buffers that a pass writes and later passes of the frame bind (`buffer`)."""
 
     def __init__(self, device):
         self.device = device
         self.textures: dict[str, wgpu.GPUTexture] = {}
+        self.buffers: dict[str, wgpu.GPUBuffer] = {}
         self.specs: dict[str, Output] = {}
         self.views: dict[str, object] = {}
         self._generation = 0
@@ -60,6 +62,20 @@ class Textures:
 
     def __getitem__(self, name):
         return self.views[name]
+
+    def buffer(self, name: str, size: int) -> wgpu.GPUBuffer:
+        """Storage buffer `name` of at least `size` bytes, the same one for every pass that asks
+        (the far field's coarse VPL records: passes/far_field.py). Made on first use, replaced
+        by a larger one when a pass needs more; never shrunk or destroyed here, so that a frame
+        recorded already keeps the one it bound (its bind groups key on the buffer's id, not on
+        the texture generation, which would restart the temporal history)."""
+        buffer = self.buffers.get(name)
+        if buffer is None or buffer.size < size:
+            # written as storage, read as storage or as a uniform array (the coarse VPL records)
+            buffer = self.buffers[name] = self.device.create_buffer(
+                label=name, size=size, usage=wgpu.BufferUsage.STORAGE | wgpu.BufferUsage.UNIFORM
+                | wgpu.BufferUsage.COPY_SRC)
+        return buffer
 
     def texture(self, name):
         return self.textures[name]
@@ -202,6 +218,16 @@ class ComputePass(Pass):
     bindings: tuple = ()
     uses_frame = True
 
+    def extra_groups(self, settings) -> dict:
+        """Bind groups the pipeline has after group 0 and FRAME: index → bindings.Group (the far
+        field's coarse VPL records); `dispatch(..., extra=...)` binds them."""
+        return {}
+
+    def extra_includes(self, settings) -> dict:
+        """Generated includes of the shader besides <bindings> (and the light kind's <light>):
+        name → WGSL file (the far field's <coarse_vpls>)."""
+        return {}
+
     def __init__(self, gpu, settings=None, light_kind=None):
         self.gpu = gpu
         self.device = gpu.device
@@ -212,7 +238,9 @@ class ComputePass(Pass):
         groups = {0: self.group}
         if self.uses_frame:
             groups[FRAME_GROUP] = FRAME
+        groups.update(self.extra_groups(settings))
         includes = {"light": light_kind.shader} if self.light_dependent else {}
+        includes.update(self.extra_includes(settings))
         self.pipeline = compute_pipelines(self.device, self.shader, groups, includes=includes,
                                           WORKGROUP=self.workgroup,
                                           **self.constants(settings))["main"]
@@ -246,16 +274,19 @@ class ComputePass(Pass):
             group = self._bind_groups[full_key] = self.group.bind_group(self.device, resources)
         return group
 
-    def dispatch(self, encoder, ctx, bind_group, width: int, height: int, offsets=(),
+    def dispatch(self, encoder, ctx, bind_group, width: int, height: int, offsets=(), extra=None,
                  pipeline=None):
-        """One compute pass: group 0 (`offsets`: its dynamic uniforms' slots), the FRAME group;
-        `pipeline`: another entry point of the pass's shader than main's."""
+        """One compute pass: group 0 (`offsets`: its dynamic uniforms' slots), the FRAME group,
+        `extra`: index → bind group of the extra_groups; `pipeline`: another entry point of the
+        pass's shader than main's."""
         cp = encoder.begin_compute_pass(label=g.pass_label(self.name),
                                         timestamp_writes=ctx.timer.writes(self.name))
         cp.set_pipeline(pipeline or self.pipeline)
         cp.set_bind_group(0, bind_group, offsets)
         if self.uses_frame:
             cp.set_bind_group(FRAME_GROUP, ctx.frame_group, ctx.frame_offsets)
+        for index, group in (extra or {}).items():
+            cp.set_bind_group(index, group)
         size, counts = self._workgroups
         if size != (width, height):
             counts = (g.workgroups(self.gpu, width, self.workgroup),

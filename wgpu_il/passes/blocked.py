@@ -20,11 +20,11 @@ from .. import gpu as g
 from ..bindings import FRAME, FRAME_GROUP, Group, Storage, StorageTexture, Texture, Uniform, compute_pipelines, merge
 from ..errors import DeviceLimitError
 from ..frame_counters import BLOCKED_STATS_BYTES, STATE_BYTES, Counter, state_key
-from ..layouts import BLOCKED_PARAMS, IL_KERNEL, IL_MODE_CODES, IL_PARAMS
+from ..layouts import BLOCKED_PARAMS, COARSE_VPL_RECORD, IL_KERNEL, IL_MODE_CODES, IL_PARAMS
 from ..uniforms import Packed
 from ..view_structures import frame_structures
 from .base import Output, Pass
-from .far_field import far_field_shape
+from .far_field import CoarseVplRecords, far_field_shape
 from .indirect import receiver_step
 from .structures import structure_class
 from .structures.base import BRUTE_BINDINGS, LIST_CHUNK, dispatch_2d
@@ -54,6 +54,9 @@ EPS_T = 1e-4
 FAR_IMPORTANCE = 2.0
 #: the bind group of the trace's structure (its trace_bindings)
 STRUCTURE_GROUP = 2
+#: il="hybrid": the far field's coarse VPL records (passes/far_field.py CoarseVplRecords); other
+#: modes bind a placeholder there and never read it
+RECORDS_GROUP = 3
 #: where each trace of a frame keeps its own three words of the shared `stats` block (its most DDA
 #: steps of one segment, most triangles of one segment, invocations cut short): the lights'
 #: trace at 2, the emissive view's (emissive.py) at 9, so that each pass checks, splits and
@@ -70,10 +73,7 @@ BINDINGS = Group((Uniform("params", IL_PARAMS, dynamic=True),
                   # triangle tests in all (low, high word); [9] [10] [11] the emissive view's
                   # trace's [2] [3] [4] (OWN_STATS_WORDS)
                   Storage("stats", "array<atomic<u32>, 12>", rw=True),
-                  StorageTexture("blocked_out"),
-                  # il="hybrid": the far field's coarse VPLs (passes/far_field.py); other modes
-                  # bind the VPL map here again and never read it
-                  Texture("far_position"), Texture("far_normal"), Texture("far_flux_map")),
+                  StorageTexture("blocked_out")),
                  "blocked")
 
 
@@ -115,15 +115,19 @@ class BlockedLightPass(Pass):
     def __init__(self, gpu, settings, light_kind=None):
         il_mode, kernel_size, structure, far_size, cluster, stride = self.key(settings)
         self.settings = settings
+        self.cpu = gpu.info.get("adapter_type") == "CPU"
         self.gpu = gpu
         self.device = d = gpu.device
         self.mode, self.kernel_size, self.structure = il_mode, kernel_size, structure
         self.stride = stride
         self.loop_advice = structure_class(structure).loop_advice
-        #: (C, q) of a light kind's far field (LightKind.far_divisor) → the pipelines tracing
-        #: it: one instance for every kind, so that the frame's traces share one stats block,
-        #: one chunking and one check (trace_passes)
+        #: (C, q) of a light kind's far field (LightKind.far_divisor) → its coarse VPL records'
+        #: binding (CoarseVplRecords) and the pipelines tracing it: one instance for every
+        #: kind, so that the frame's traces share one stats block, one chunking and one check
+        #: (trace_passes)
+        self._records: dict[tuple, CoarseVplRecords] = {}
         self._pipelines: dict[tuple, dict] = {}
+        self.records = self.records_for(light_kind)
         self.pipelines = self.pipelines_for(light_kind)
         self.il_params, self.params = Packed(), Packed()
         self.stats = d.create_buffer(label="blocked stats", size=BLOCKED_STATS_BYTES, usage=wgpu.BufferUsage.STORAGE
@@ -132,6 +136,10 @@ class BlockedLightPass(Pass):
         self.chunk = VPL_CHUNK
         self.retraces = 0
         self.partial = None
+        #: what the other modes bind as the coarse VPL records (C = 1: two, never read)
+        self.no_coarse_vpls = None if il_mode == "hybrid" else d.create_buffer(
+            label="blocked: no coarse VPLs", size=self.records.count * COARSE_VPL_RECORD.size,
+            usage=wgpu.BufferUsage.STORAGE | wgpu.BufferUsage.UNIFORM)
         self._bind_group = None
         self._bind_key = None
         #: id(structure) → (its trace_generation, its trace bind group, it): one per structure
@@ -140,16 +148,29 @@ class BlockedLightPass(Pass):
         #: the last record's chunking (TraceLayout)
         self.recorded = TraceLayout(VPL_CHUNK, VPL_CHUNK, 1, 0, 0)
 
+    def _far_shape(self, light_kind) -> tuple[int, int]:
+        return far_field_shape(self.settings, light_kind) if self.mode == "hybrid" else (1, 1)
+
+    def records_for(self, light_kind) -> CoarseVplRecords:
+        """How a view of `light_kind` reads its far field's coarse VPL records."""
+        far = self._far_shape(light_kind)
+        records = self._records.get(far)
+        if records is None:
+            records = self._records[far] = CoarseVplRecords(far[0], self.cpu)
+        return records
+
     def pipelines_for(self, light_kind) -> dict:
         """The trace and resolve pipelines of a view of `light_kind`: its far field's (C, q)."""
-        far = far_field_shape(self.settings, light_kind) if self.mode == "hybrid" else (1, 1)
+        far = self._far_shape(light_kind)
         pipelines = self._pipelines.get(far)
         if pipelines is None:
             cls = structure_class(self.structure)
+            records = self.records_for(light_kind)
             pipelines = self._pipelines[far] = compute_pipelines(
                 self.device, "blocked_il.wgsl",
-                {0: BINDINGS, FRAME_GROUP: FRAME, STRUCTURE_GROUP: cls.trace_group()},
-                ["trace", "resolve"], includes={"structure": cls.trace_shader},
+                {0: BINDINGS, FRAME_GROUP: FRAME, STRUCTURE_GROUP: cls.trace_group(),
+                 RECORDS_GROUP: records.group},
+                ["trace", "resolve"], includes={"structure": cls.trace_shader, **records.includes},
                 WORKGROUP=WORKGROUP, IL_MODE=IL_MODES[self.mode], KERNEL_SIZE=self.kernel_size,
                 LIST_CHUNK=LIST_CHUNK, EPS_T=EPS_T, FAR_SIZE=far[0], CLUSTER=far[1],
                 FAR_TRACE_STRIDE=self.stride, FAR_IMPORTANCE=FAR_IMPORTANCE,
@@ -177,7 +198,7 @@ class BlockedLightPass(Pass):
     def record(self, encoder, ctx):
         """Traces ctx.structure for the VPLs of ctx.vpls: (prefix, side) of the VPL textures,
         as the IL pass gathers them, ("rsm", R) or ("vpl", R / 2^L). il="hybrid" also binds the
-        coarse VPL map vplfar.*."""
+        coarse VPLs' records (passes/far_field.py COARSE_VPLS)."""
         d, t, structure = self.device, ctx.textures, ctx.structure
         low_size, full_size = ctx.sizes[self.lowres_size], ctx.full
         prefix, side = ctx.vpls
@@ -201,7 +222,6 @@ class BlockedLightPass(Pass):
                 self.partial.destroy()
             self.partial = d.create_buffer(label="blocked partial sums", size=size,
                                            usage=wgpu.BufferUsage.STORAGE)
-        far = "vplfar" if self.mode == "hybrid" else prefix
         # the stats buffer too: the emissive view's trace binds the lights' (emissive.py), which
         # another frame's settings may swap for another instance's
         key = (ctx.generation, id(self.partial), id(self.stats), prefix)
@@ -210,9 +230,7 @@ class BlockedLightPass(Pass):
                 "params": ctx.uniforms, "blocked": ctx.uniforms,
                 "rsm_position": t[f"{prefix}.position"], "rsm_normal": t[f"{prefix}.normal"],
                 "rsm_flux": t[f"{prefix}.flux"], "partial": self.partial, "stats": self.stats,
-                "blocked_out": t[self.lowres],
-                **{f"far_{k}": t[f"{far}.{k}"] for k in ("position", "normal")},
-                "far_flux_map": t[f"{far}.flux"]})
+                "blocked_out": t[self.lowres]})
             self._bind_key = key
         structure_group = self._structure_group(structure)
         if ctx.light_index == 0:
@@ -226,6 +244,8 @@ class BlockedLightPass(Pass):
         cp.set_bind_group(0, self._bind_group, (il_params, params))
         cp.set_bind_group(FRAME_GROUP, ctx.frame_group, ctx.frame_offsets)
         cp.set_bind_group(STRUCTURE_GROUP, structure_group)
+        records = self.records_for(ctx.light_kind)
+        cp.set_bind_group(RECORDS_GROUP, records.bind_group(d, ctx, self.no_coarse_vpls))
         pipelines = self.pipelines_for(ctx.light_kind)
         cp.set_pipeline(pipelines["trace"])
         cp.dispatch_workgroups(gx, gy, chunks)

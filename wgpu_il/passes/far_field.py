@@ -17,8 +17,8 @@ field, into il.upsampled, which the composite reads in every mode).
 
 from __future__ import annotations
 
-from ..bindings import StorageTexture, Texture, Uniform
-from ..layouts import IL_PARAMS, UPSAMPLE_PARAMS
+from ..bindings import Group, Storage, StorageTexture, Texture, Uniform
+from ..layouts import COARSE_VPL_RECORD, IL_PARAMS, UPSAMPLE_PARAMS
 from .base import ComputePass, Output
 from .indirect import receiver_step
 from .upsample import DEPTH_SHARPNESS, MIN_WEIGHT, NORMAL_POWER, BilateralUpsamplePass
@@ -44,9 +44,96 @@ def far_field_shape(settings, light_kind=None) -> tuple[int, int]:
     return far, settings.vpl_size // far
 
 
+#: the frame's buffer of the coarse VPLs' records (Textures.buffer): FarVplMapPass writes them
+#: beside the coarse map, the far field and the blocked IL read them
+COARSE_VPLS = "vplfar.records"
+#: the records fit a uniform binding up to WebGPU's default maxUniformBufferBindingSize (64 KiB:
+#: 2C² × 48 B for C ≤ 16, the default far_vpls); more are read as storage. A uniform array read
+#: at the same index by every invocation is a constant-cache broadcast on NVIDIA, and on
+#: lavapipe a vector gather, where a storage load is a loop over the SIMD lanes (Mesa 22.3
+#: lp_bld_nir_soa.c emit_load_mem): the far field at 320×256 took 290 ms with storage records
+#: against 180 ms with the map's textures (cornell, C = 16)
+UNIFORM_RECORDS_BYTES = 65536
+
+
+def coarse_vpl_count(far_size: int) -> int:
+    return 2 * far_size ** 2
+
+
+def coarse_vpl_records(ctx, far_size: int):
+    """The frame's buffer of the 2C² coarse VPL records (layouts.COARSE_VPL_RECORD), C =
+    `far_size`: the same buffer for the pass that writes them and those that read them."""
+    return ctx.textures.buffer(COARSE_VPLS, coarse_vpl_count(far_size) * COARSE_VPL_RECORD.size)
+
+
+def records_in_uniform(far_size: int) -> bool:
+    return coarse_vpl_count(far_size) * COARSE_VPL_RECORD.size <= UNIFORM_RECORDS_BYTES
+
+
+def records_binding(far_size: int, cpu: bool) -> str:
+    """How the passes that gather the coarse VPLs bind them: "uniform" (the records as a uniform
+    array, when they fit one), else "storage" (the records as storage) on a GPU, "map" (the
+    coarse map's textures, the same values) on a CPU adapter: lavapipe's storage loads loop over
+    the SIMD lanes one by one (the far field at 320×256, C = 32: 690 ms of CPU with storage
+    records against 450 ms with the map's textures)."""
+    if records_in_uniform(far_size):
+        return "uniform"
+    return "map" if cpu else "storage"
+
+
+#: records_binding → the WGSL that reads the coarse VPLs (<coarse_vpls>)
+RECORD_SOURCES = {"uniform": "common/coarse_vpl_buffer.wgsl",
+                  "storage": "common/coarse_vpl_buffer.wgsl", "map": "common/coarse_vpl_map.wgsl"}
+#: the coarse map's textures by the names the "map" binding declares
+MAP_TEXTURES = {"far_position": "vplfar.position", "far_normal": "vplfar.normal",
+                "far_flux_map": "vplfar.flux"}
+#: (C, binding) → the bind group the readers bind the records in (made once: pipelines made
+#: later reuse the same layouts, bindings.compute_pipelines)
+_RECORD_GROUPS: dict[tuple[int, str], Group] = {}
+
+
+class CoarseVplRecords:
+    """How a pass reads the coarse VPLs: `group`, their own bind group, as records_binding says
+    (a uniform array of the 2C² records, storage, or the map's textures), and `includes`, the
+    WGSL that reads them (<coarse_vpls>: coarse_vpl and coarse_record either way). Their own
+    group, not bindings of the pass's group 0: lavapipe (Mesa 22.3) crashed running the far
+    field with the uniform array in group 0 beside `params` (not as group 2)."""
+
+    def __init__(self, far_size: int, cpu: bool):
+        self.count = coarse_vpl_count(far_size)
+        self.far_size = far_size
+        self.binding = records_binding(far_size, cpu)
+        self.includes = {"coarse_vpls": RECORD_SOURCES[self.binding]}
+        self.group = _RECORD_GROUPS.get((far_size, self.binding))
+        if self.group is None:
+            record = COARSE_VPL_RECORD
+            declarations = {
+                "uniform": (Uniform("coarse_vpls", f"array<{record.name}, {self.count}>",
+                                    size=self.count * record.size),),
+                "storage": (Storage("coarse_vpls", f"array<{record.name}>"),),
+                "map": tuple(Texture(name) for name in MAP_TEXTURES)}[self.binding]
+            self.group = _RECORD_GROUPS[(far_size, self.binding)] = Group(
+                declarations, "coarse VPL records")
+        self._bound = (None, None)  # (what it binds, its bind group)
+
+    def bind_group(self, device, ctx, buffer=None):
+        """The bind group of the frame's coarse VPLs (`buffer`: these records instead), made
+        again only when the buffer or the textures are new."""
+        if self.binding == "map":
+            key = ctx.textures.generation()
+            resources = {name: ctx.textures[texture] for name, texture in MAP_TEXTURES.items()}
+        else:
+            key = buffer if buffer is not None else coarse_vpl_records(ctx, self.far_size)
+            resources = {"coarse_vpls": {"buffer": key, "offset": 0,
+                                         "size": self.count * COARSE_VPL_RECORD.size}}
+        if self._bound[0] != key:
+            self._bound = (key, self.group.bind_group(device, resources))
+        return self._bound[1]
+
+
 def far_vpl_evaluations(settings, light_kind=None) -> int:
     """Coarse VPLs the far field of one view of `light_kind` visits per frame: 2C² per ¼-res
-    pixel (two orientation groups per cluster; an empty group B costs a texture load, not an
+    pixel (two orientation groups per cluster; an empty group B costs a record load, not an
     evaluation)."""
     far = far_field_size(settings.width, settings.height)
     return far[0] * far[1] * 2 * far_field_shape(settings, light_kind)[0] ** 2
@@ -65,7 +152,8 @@ class FarVplMapPass(ComputePass):
     """The coarse VPL map, 2C×C: each cluster of q×q texels of the fine VPL map (the one the
     kernel gathers, ctx.vpls) as up to two VPLs, one per orientation group of its texels'
     normals (far_vpl_split.wgsl says how and why): summed flux and area, flux-weighted normal,
-    the position snapped to the group's texel nearest its flux-weighted mean."""
+    the position snapped to the group's texel nearest its flux-weighted mean. The same VPLs go
+    to their records (COARSE_VPLS), which the far field and the blocked IL read."""
 
     name = "far_vpl_map"
     shader = "far_vpl_split.wgsl"
@@ -76,7 +164,8 @@ class FarVplMapPass(ComputePass):
     light_dependent = True
     bindings = (Texture("fine_position"), Texture("fine_normal"), Texture("fine_flux"),
                 StorageTexture("vpl_position"), StorageTexture("vpl_normal"),
-                StorageTexture("vpl_flux"))
+                StorageTexture("vpl_flux"),
+                Storage("coarse_vpls", f"array<{COARSE_VPL_RECORD.name}>", rw=True))
     outputs = (
         Output("vplfar.position", "rgba32float", "far_vpl"),
         Output("vplfar.normal", "rgba32float", "far_vpl"),
@@ -101,7 +190,8 @@ class FarVplMapPass(ComputePass):
         bg = self.bind((ctx.generation, prefix), {
             "fine_position": t[f"{prefix}.position"], "fine_normal": t[f"{prefix}.normal"],
             "fine_flux": t[f"{prefix}.flux"], "vpl_position": t["vplfar.position"],
-            "vpl_normal": t["vplfar.normal"], "vpl_flux": t["vplfar.flux"]})
+            "vpl_normal": t["vplfar.normal"], "vpl_flux": t["vplfar.flux"],
+            "coarse_vpls": coarse_vpl_records(ctx, self.far_shape[0])})
         # one 8×8 workgroup per cluster (far_vpl_split.wgsl): far_size² workgroups
         far_size = self.far_shape[0] * self.workgroup
         self.dispatch(encoder, ctx, bg, far_size, far_size)
@@ -113,8 +203,9 @@ class FarFieldPass(ComputePass):
     # params.size: far-field w, h, full w, h; params.scale: full-res pixels per far-field pixel,
     # d_min², the fine VPL map's side (the one the near-field kernel gathers)
     bindings = (Uniform("params", IL_PARAMS, dynamic=True), Texture("fine_flux"),
-                Texture("fine_normal"), Texture("far_position"), Texture("far_normal"),
-                Texture("far_flux_map"), StorageTexture("far_out"))
+                Texture("fine_normal"), StorageTexture("far_out"))
+    #: the bind group of the coarse VPL records (CoarseVplRecords)
+    records_group = 2
     outputs = (Output("il.far_lowres", "rgba32float", "far_il"),)
     #: one instance per light kind, for its views' C (LightKind.far_divisor)
     light_dependent = True
@@ -129,8 +220,15 @@ class FarFieldPass(ComputePass):
 
     def __init__(self, gpu, settings, light_kind=None):
         self.far_shape = far_field_shape(settings, light_kind)
+        self.records = CoarseVplRecords(self.far_shape[0], gpu.info.get("adapter_type") == "CPU")
         super().__init__(gpu, settings, light_kind)
         self.far_size = self.far_shape[0]
+
+    def extra_groups(self, settings):
+        return {self.records_group: self.records.group}
+
+    def extra_includes(self, settings):
+        return self.records.includes
 
     def record(self, encoder, ctx):
         """Weighs the coarse VPLs by the fine VPLs of ctx.vpls, the map the kernel gathers."""
@@ -144,9 +242,9 @@ class FarFieldPass(ComputePass):
         bg = self.bind((ctx.generation, prefix), {
             "params": ctx.uniforms, "fine_flux": t[f"{prefix}.flux"],
             "fine_normal": t[f"{prefix}.normal"],
-            "far_position": t["vplfar.position"], "far_normal": t["vplfar.normal"],
-            "far_flux_map": t["vplfar.flux"], "far_out": t["il.far_lowres"]})
-        self.dispatch(encoder, ctx, bg, *low_size, (params,))
+            "far_out": t["il.far_lowres"]})
+        records = self.records.bind_group(self.device, ctx)
+        self.dispatch(encoder, ctx, bg, *low_size, (params,), {self.records_group: records})
 
 
 class FarUpsamplePass(ComputePass):
