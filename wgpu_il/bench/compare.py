@@ -115,8 +115,11 @@ def _isolated(device, record, sync_buffer, repeat: int) -> float:
 
 def measure_structure(scene, mode: str, settings: dict, frames: int, warmup: int,
                       repeat: int) -> dict:
-    """Render `scene` with shadows=`mode` and measure it (see the module docstring)."""
-    with renderer_for({**settings, "shadows": mode}) as (renderer, _):
+    """Render `scene` with shadows=`mode` and measure it (see the module docstring). Every
+    structure renders the same direct light (the shadow map: direct_shadows "auto" would trace
+    it through the BVH alone) and builds every frame (its build is a column of the table)."""
+    pinned = {"direct_shadows": "map", "structure_builds": "every-frame", **settings}
+    with renderer_for({**pinned, "shadows": mode}) as (renderer, _):
         series = timed_frames(renderer, scene, frames, warmup)
         timings, frame = series.timings, series.last
         color = renderer.render(scene, buffers=()).color  # the image error's frame
