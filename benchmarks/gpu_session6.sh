@@ -31,7 +31,7 @@ step() { local cap=$1; shift; local left=$((DEADLINE - SECONDS))
   echo "=== exit ${PIPESTATUS[0]} at $SECONDS s" | tee -a $LOG
   tar -czf $OUT/ab.tar.gz.tmp -C $R . && mv $OUT/ab.tar.gz.tmp $OUT/ab.tar.gz; }
 B="python3 -m wgpu_il.bench"
-LC="benchmarks/light_cost.py --size 1280x1024 --shadows grid --frames 10 --pipelined 60"
+LC="benchmarks/light_cost.py --size 1280x1024 --shadows grid --frames ${LC_FRAMES:-10} --pipelined ${LC_PIPELINED:-60}"
 FF="cornell --sizes 1280x1024 --il hybrid --shadows off,grid --frames 15 --warmup 3 --pipelined 100 --depth 3"
 nvidia-smi --query-gpu=name,clocks.sm,clocks.max.sm,temperature.gpu --format=csv >> $LOG 2>&1
 git log --oneline -1 >> $LOG 2>&1
@@ -39,6 +39,10 @@ lc() { step 75 bash -c "cd ${BASE_TREE:?} && python3 $LC --out $R/light-cost-bas
         step 75 python3 $LC --out $R/light-cost-this-$1.json; }
 lc 1
 step 70 $B atrium@1M atrium@100k --sizes 1280x1024 --il kernel --shadows bvh --set structure_builds=on-change,every-frame --set direct_shadows=map,traced --frames 8 --warmup 2 --pipelined 60 --out $R/atrium-bvh-kept.json
+if [ "$DEADLINE" -lt 400 ]; then  # a short run: one far-field round before the long batch
+  step 40 bash -c "cd ${OTHER_TREE:?} && $B $FF --out $R/ff-other-0.json"
+  step 40 $B $FF --out $R/ff-this-0.json
+fi
 step 200 python3 benchmarks/batch_throughput.py --spec benchmarks/batch_1000_gpu.json --workers 1 --no-kill --out $R/batch-1000.json
 for i in 1 2; do
   step 40 bash -c "cd ${OTHER_TREE:?} && $B $FF --out $R/ff-other-$i.json"
