@@ -77,6 +77,11 @@ class FrameEncoder:
             self._open.end()
             self._open = None
 
+    def command_encoder(self):
+        """The GPUCommandEncoder, the shared compute pass ended (to record into it directly)."""
+        self.end_compute()
+        return self.encoder
+
     def __getattr__(self, name):
         # only for names this class lacks: the encoder's own commands
         self.end_compute()

@@ -19,6 +19,7 @@ from .. import gpu as g
 from ..bindings import StorageTexture, Texture, Uniform
 from ..gpu_scene import CAMERA_VIEW, MATERIAL_GROUP
 from ..layouts import CAMERA
+from ..render_passes import RenderPassDescriptors
 from .base import ComputePass, Output, Pass, scene_pipelines
 
 #: the G-buffer's targets for a scene with an emissive texture (fs_emissive)
@@ -63,6 +64,7 @@ class GBufferPass(Pass):
 
     def __init__(self, gpu, settings=None, light_kind=None):
         self.device = gpu.device
+        self.render_passes = RenderPassDescriptors()  # the same every frame: built once
         self.pipelines = scene_pipelines(self.device, "gbuffer.wgsl", ["rgba32uint"],
                                          {0: CAMERA_VIEW, 1: MATERIAL_GROUP}, "gbuffer")
         self._emissive_pipelines = None  # made on the first scene with an emissive texture
@@ -85,8 +87,8 @@ class GBufferPass(Pass):
         if ctx.gpu_scene.emissive_textured:
             targets.append("gbuffer.emissive_texel")
             pipelines, formats = self.emissive_pipelines(), EMISSIVE_TARGETS
-        rp = encoder.begin_render_pass(
-            label=g.pass_label(self.name),
+        rp = self.render_passes.begin(
+            encoder, label=g.pass_label(self.name),
             color_attachments=[{"view": textures[name], "load_op": "load", "store_op": "store"}
                                for name in targets],
             depth_stencil_attachment={"view": textures["gbuffer.depth"], "depth_clear_value": 1.0,

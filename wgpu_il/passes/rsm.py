@@ -6,6 +6,7 @@ from __future__ import annotations
 
 from .. import gpu as g
 from ..gpu_scene import LIGHT_VIEW, MATERIAL_GROUP
+from ..render_passes import RenderPassDescriptors
 from .base import Output, Pass, scene_pipelines
 
 #: Slope-scaled depth bias of the shadow map, in depth slopes per texel: PCF compares a receiver
@@ -23,6 +24,7 @@ class RsmPass(Pass):
 
     def __init__(self, gpu, settings=None, light_kind=None):
         self.device = gpu.device
+        self.render_passes = RenderPassDescriptors()  # the same every frame: built once
         # rgba32float, or rgba16float where the device cannot render to it (wgpu's GL backend on
         # llvmpipe: Gpu.float_target_format, probed in backend_probe.py)
         fmt = gpu.float_target_format
@@ -47,8 +49,8 @@ class RsmPass(Pass):
         textures = ctx.textures
         colour = [{"view": textures[o.name], "load_op": "clear", "store_op": "store",
                    "clear_value": (0, 0, 0, 0)} for o in self.outputs[:3]]
-        rp = encoder.begin_render_pass(
-            label=g.pass_label(self.name), color_attachments=colour,
+        rp = self.render_passes.begin(
+            encoder, label=g.pass_label(self.name), color_attachments=colour,
             depth_stencil_attachment={"view": textures["rsm.depth"], "depth_clear_value": 1.0,
                                       "depth_load_op": "clear", "depth_store_op": "store"},
             timestamp_writes=ctx.timer.writes(self.name))

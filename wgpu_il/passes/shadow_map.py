@@ -12,6 +12,7 @@ from __future__ import annotations
 
 from .. import gpu as g
 from ..gpu_scene import LIGHT_VIEW, MATERIAL_GROUP
+from ..render_passes import RenderPassDescriptors
 from .base import Output, Pass, scene_pipelines
 from .rsm import SLOPE_BIAS
 
@@ -41,6 +42,7 @@ class ShadowMapPass(Pass):
 
     def __init__(self, gpu, settings=None, light_kind=None):
         self.device = gpu.device
+        self.render_passes = RenderPassDescriptors()  # the same every frame: built once
         # The rasteriser's slope-scaled bias, in depth slopes per texel as the RSM's (rsm.py):
         # PCF taps in the receiver's tangent plane compare against texels up to ~1 texel off
         # their own (2×2 bilinear), where a sloped surface's depth differs by up to ~1 slope.
@@ -58,8 +60,8 @@ class ShadowMapPass(Pass):
                                          cull_single_sided=False)
 
     def record(self, encoder, ctx):
-        rp = encoder.begin_render_pass(
-            label=g.pass_label(self.name), color_attachments=[],
+        rp = self.render_passes.begin(
+            encoder, label=g.pass_label(self.name), color_attachments=[],
             depth_stencil_attachment={"view": ctx.textures["shadow_map.depth"],
                                       "depth_clear_value": 1.0, "depth_load_op": "clear",
                                       "depth_store_op": "store"},
