@@ -58,8 +58,8 @@ def main(argv=None):
         sys.path.insert(0, a.tree)
     import wgpu_il
     from wgpu_il import Renderer
-    from wgpu_il.frameloop import FrameLoop
     from wgpu_il.bench.options import resolve_scene_spec
+    from wgpu_il.frameloop import FrameLoop
     from wgpu_il.scenes.load import load_scene
 
     print(f"# wgpu_il from {wgpu_il.__file__}", flush=True)
