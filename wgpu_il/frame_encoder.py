@@ -28,6 +28,16 @@ import os
 
 from wgpu.backends.wgpu_native.extras import write_timestamp
 
+try:  # the wgpu-native functions wgpu-py 0.32's compute pass methods call (with error capture)
+    from wgpu.backends.wgpu_native._api import GPUComputePassEncoder as _NativeComputePass
+    from wgpu.backends.wgpu_native._api import ffi as _ffi
+    from wgpu.backends.wgpu_native._api import libf as _libf
+
+    _NATIVE = all(hasattr(_libf, f"wgpuComputePassEncoder{name}") for name in (
+        "SetPipeline", "SetBindGroup", "DispatchWorkgroups", "WriteTimestamp"))
+except ImportError:  # pragma: no cover (another wgpu-py)
+    _NATIVE = False
+
 SEPARATE_PASSES = os.environ.get("WGPU_IL_SEPARATE_PASSES", "") not in ("", "0")
 
 
@@ -69,7 +79,7 @@ class FrameEncoder:
         if self._open is None:
             self.compute_passes += 1
             self._open = self.encoder.begin_compute_pass(label="compute" if label else "")
-        return PassInSharedCompute(self._open, label, timestamp_writes)
+        return shared_pass_class(self._open)(self._open, label, timestamp_writes)
 
     def end_compute(self):
         """End the shared compute pass, if one is open (before any other encoder command)."""
@@ -120,3 +130,71 @@ class PassInSharedCompute:
                             self._timestamps["end_of_pass_write_index"])
         if self._label:
             self._pass.pop_debug_group()
+
+
+#: dynamic offsets as the C array wgpu-native reads (during the call only): the same few
+#: tuples every frame (the passes' uniform slots), so each is made once
+_OFFSETS: dict[tuple, object] = {}
+
+
+def _c_offsets(offsets) -> object:
+    offsets = tuple(offsets)
+    c = _OFFSETS.get(offsets)
+    if c is None:
+        if len(_OFFSETS) > 4096:
+            _OFFSETS.clear()
+        c = _OFFSETS[offsets] = _ffi.new("uint32_t[]", offsets)
+    return c
+
+
+class NativePassInSharedCompute(PassInSharedCompute):
+    """PassInSharedCompute calling the wgpu-native functions that wgpu-py's methods call
+    (through the same error-capturing `libf`), without its per-call argument handling.
+
+    Why: a frame records ~13 compute passes of ~5 such calls each, and wgpu-py's side of a
+    call (list and cffi array of the offsets, keep-alive bookkeeping, extras.write_timestamp's
+    checks) is about as long as the native call: set_bind_group 2.9 -> 1.7 us, write_timestamp
+    2.1 -> 1.6 us on lavapipe. The bind groups, pipelines and query sets passed stay referenced
+    by the passes that made them (wgpu-core holds its own references once recorded)."""
+
+    __slots__ = ("_raw",)
+
+    def __init__(self, shared, label: str, timestamp_writes):
+        self._pass, self._label, self._timestamps = shared, label, timestamp_writes
+        self._raw = shared._internal
+        if label:
+            shared.push_debug_group(label)
+        if timestamp_writes:
+            _libf.wgpuComputePassEncoderWriteTimestamp(
+                self._raw, timestamp_writes["query_set"]._internal,
+                timestamp_writes["beginning_of_pass_write_index"])
+
+    def set_pipeline(self, pipeline):
+        _libf.wgpuComputePassEncoderSetPipeline(self._raw, pipeline._internal)
+
+    def set_bind_group(self, index, bind_group, offsets=()):
+        _libf.wgpuComputePassEncoderSetBindGroup(self._raw, index, bind_group._internal,
+                                                 len(offsets), _c_offsets(offsets))
+
+    def dispatch_workgroups(self, x, y=1, z=1):
+        _libf.wgpuComputePassEncoderDispatchWorkgroups(self._raw, x, y, z)
+
+    def end(self):
+        if self._timestamps:
+            _libf.wgpuComputePassEncoderWriteTimestamp(
+                self._raw, self._timestamps["query_set"]._internal,
+                self._timestamps["end_of_pass_write_index"])
+        if self._label:
+            self._pass.pop_debug_group()
+
+
+#: WGPU_IL_PLAIN_CALLS=1: every call through wgpu-py's methods (to compare)
+NATIVE_CALLS = _NATIVE and os.environ.get("WGPU_IL_PLAIN_CALLS", "") in ("", "0")
+
+
+def shared_pass_class(shared) -> type:
+    """What a Pass gets of the shared compute pass `shared`: direct native calls on wgpu-py's
+    own compute pass, its methods on anything else (tests' stand-ins)."""
+    if NATIVE_CALLS and isinstance(shared, _NativeComputePass):
+        return NativePassInSharedCompute
+    return PassInSharedCompute
