@@ -47,9 +47,14 @@ class RenderPassDescriptors:
     """One pass's render-pass descriptors (see the module docstring); `begin` takes the keywords
     of GPUCommandEncoder.begin_render_pass."""
 
-    def __init__(self, limit: int = 16):
+    def __init__(self, limit: int = 64):
+        #: entries kept at most: one per light view and descriptor (four point lights: 24)
         self.limit = limit
         self._structs: dict[tuple, object] = {}
+
+    def __len__(self) -> int:
+        """Descriptors held."""
+        return len(self._structs)
 
     def begin(self, encoder, *, label: str = "", color_attachments,
               depth_stencil_attachment=None, timestamp_writes=None):
