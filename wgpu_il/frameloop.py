@@ -189,6 +189,7 @@ class FrameLoop:
         self.collected = 0
         self.overflowed = 0
         self.rerendered = 0
+        self._names = None  # (passes and buffers, the texture names they read back)
         self.first_submit: float | None = None
         self.last_done: float | None = None
 
@@ -250,7 +251,12 @@ class FrameLoop:
         if debug is not None and buffers != "all" and debug in buffers:
             raise SceneError(f"buffer {debug!r} is read from the structure after the frame: "
                              "use render(), not the pipelined frames()")
-        return self.renderer.readback_names(passes, buffers, self.read_image)
+        # the same passes and buffers as the last frame: the same names (walking every pass's
+        # outputs again took 7 µs a frame on lavapipe; the key holds the passes themselves)
+        key = (tuple(passes), buffers if isinstance(buffers, str) else tuple(buffers))
+        if self._names is None or self._names[0] != key:
+            self._names = (key, self.renderer.readback_names(passes, buffers, self.read_image))
+        return self._names[1]
 
     def collect(self):
         """The oldest frame in flight as a Frame (waits for it if it is not done yet)."""
