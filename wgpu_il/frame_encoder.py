@@ -28,13 +28,19 @@ import os
 
 from wgpu.backends.wgpu_native.extras import write_timestamp
 
-try:  # the wgpu-native functions wgpu-py 0.32's compute pass methods call (with error capture)
+try:  # the wgpu-native functions wgpu-py 0.32's methods call (through libf: errors captured)
+    from wgpu.backends.wgpu_native import _api as _native
     from wgpu.backends.wgpu_native._api import GPUComputePassEncoder as _NativeComputePass
     from wgpu.backends.wgpu_native._api import ffi as _ffi
     from wgpu.backends.wgpu_native._api import libf as _libf
 
-    _NATIVE = all(hasattr(_libf, f"wgpuComputePassEncoder{name}") for name in (
-        "SetPipeline", "SetBindGroup", "DispatchWorkgroups", "WriteTimestamp"))
+    _NATIVE = all(hasattr(_libf, f"wgpu{name}") for name in (
+        "ComputePassEncoderSetPipeline", "ComputePassEncoderSetBindGroup",
+        "ComputePassEncoderDispatchWorkgroups", "ComputePassEncoderWriteTimestamp",
+        "DeviceCreateCommandEncoder", "CommandEncoderBeginComputePass",
+        "CommandEncoderFinish")) and all(hasattr(_native, name) for name in (
+        "new_struct_p", "to_c_string_view", "GPUDevice", "GPUCommandEncoder",
+        "GPUCommandBuffer"))
 except ImportError:  # pragma: no cover (another wgpu-py)
     _NATIVE = False
 
@@ -53,7 +59,7 @@ def encode(device, merge: bool, timer, record, label: str) -> FrameEncoder:
     passes than the timer's query set held (GpuTimer.grow): an unfinished encoder is dropped."""
     frame = object()  # the same for every recording of this frame (FrameEncoder.frame)
     while True:
-        encoder = FrameEncoder(device.create_command_encoder(label=label), merge, frame)
+        encoder = FrameEncoder(create_command_encoder(device, label), merge, frame)
         record(encoder)
         if not timer.grow():
             return encoder
@@ -78,7 +84,7 @@ class FrameEncoder:
             return self.encoder.begin_compute_pass(label=label, timestamp_writes=timestamp_writes)
         if self._open is None:
             self.compute_passes += 1
-            self._open = self.encoder.begin_compute_pass(label="compute" if label else "")
+            self._open = begin_compute_pass(self.encoder, "compute" if label else "")
         return shared_pass_class(self._open)(self._open, label, timestamp_writes)
 
     def end_compute(self):
@@ -91,6 +97,15 @@ class FrameEncoder:
         """The GPUCommandEncoder, the shared compute pass ended (to record into it directly)."""
         self.end_compute()
         return self.encoder
+
+    def finish(self):
+        """The command buffer (the shared compute pass ended first)."""
+        self.end_compute()
+        if not (NATIVE_CALLS and isinstance(self.encoder, _native.GPUCommandEncoder)):
+            return self.encoder.finish()
+        raw = _libf.wgpuCommandEncoderFinish(self.encoder._internal,
+                                             _descriptor("WGPUCommandBufferDescriptor *", ""))
+        return _native.GPUCommandBuffer("", raw, self.encoder._device)
 
     def __getattr__(self, name):
         # only for names this class lacks: the encoder's own commands
@@ -198,3 +213,37 @@ def shared_pass_class(shared) -> type:
     if NATIVE_CALLS and isinstance(shared, _NativeComputePass):
         return NativePassInSharedCompute
     return PassInSharedCompute
+
+
+#: (C type, label) → a descriptor of nothing but its label: wgpu-py builds one in Python for
+#: every command encoder, compute pass and command buffer (~4-8 µs each); wgpu-native reads it
+#: during the call only, so one of each serves every frame
+_LABELLED: dict[tuple, object] = {}
+
+
+def _descriptor(ctype: str, label: str):
+    struct = _LABELLED.get((ctype, label))
+    if struct is None:
+        struct = _LABELLED[ctype, label] = _native.new_struct_p(
+            ctype, label=_native.to_c_string_view(label))
+    return struct
+
+
+def create_command_encoder(device, label: str):
+    """device.create_command_encoder(label=label), from a descriptor made once: 13 -> 5 µs on
+    lavapipe (one a frame)."""
+    if not (NATIVE_CALLS and isinstance(device, _native.GPUDevice)):
+        return device.create_command_encoder(label=label)
+    raw = _libf.wgpuDeviceCreateCommandEncoder(
+        device._internal, _descriptor("WGPUCommandEncoderDescriptor *", label))
+    return _native.GPUCommandEncoder(label, raw, device)
+
+
+def begin_compute_pass(encoder, label: str):
+    """encoder.begin_compute_pass(label=label) without timestamps (the shared pass writes them
+    inside), from a descriptor made once: begin + end 10 -> 6 µs on lavapipe (2-4 a frame)."""
+    if not (NATIVE_CALLS and isinstance(encoder, _native.GPUCommandEncoder)):
+        return encoder.begin_compute_pass(label=label)
+    raw = _libf.wgpuCommandEncoderBeginComputePass(
+        encoder._internal, _descriptor("WGPUComputePassDescriptor *", label))
+    return _NativeComputePass(label, raw, encoder._device)
