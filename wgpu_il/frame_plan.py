@@ -121,8 +121,10 @@ class BudgetWarning:
         self._warned = None  # LightBudget.key() of the last frame
 
     def __call__(self, budget: LightBudget, settings):
-        message = budget.message(settings)
-        if message is not None and budget.key() != self._warned:
-            # stacklevel 3: the caller of begin_frame (render() or FrameLoop.submit)
-            warnings.warn(message, stacklevel=3)
-        self._warned = budget.key()
+        key = budget.key()
+        if key != self._warned:  # (the message only then: every frame asks)
+            message = budget.message(settings)
+            if message is not None:
+                # stacklevel 3: the caller of begin_frame (render() or FrameLoop.submit)
+                warnings.warn(message, stacklevel=3)
+        self._warned = key

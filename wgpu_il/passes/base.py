@@ -236,7 +236,7 @@ class ComputePass(Pass):
         """Group 0 from named `resources`, rebuilt only when `key` (texture generation) or the
         resources bound change. Several lights per frame bind their own uniform buffers to the
         same pass: one bind group is kept per (key, resources), all dropped when `key` changes."""
-        full_key = (key, tuple(id(r) for r in resources.values()))
+        full_key = (key, tuple(map(id, resources.values())))
         if key != self._bind_key:
             self._bind_groups = {}
             self._bind_key = key
