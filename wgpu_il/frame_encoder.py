@@ -169,8 +169,8 @@ class NativePassInSharedCompute(PassInSharedCompute):
     Why: a frame records ~13 compute passes of ~5 such calls each, and wgpu-py's side of a
     call (list and cffi array of the offsets, keep-alive bookkeeping, extras.write_timestamp's
     checks) is about as long as the native call: set_bind_group 2.9 -> 1.7 us, write_timestamp
-    2.1 -> 1.6 us on lavapipe. The bind groups, pipelines and query sets passed stay referenced
-    by the passes that made them (wgpu-core holds its own references once recorded)."""
+    2.1 -> 1.6 us on lavapipe. Nothing else differs: wgpu-py keeps nothing alive for a compute
+    pass either (its `_maybe_keep_alive` does nothing there)."""
 
     __slots__ = ("_raw",)
 
