@@ -10,12 +10,15 @@ import pytest
 def test_cached_descriptors_follow_their_attachments(gpu):
     from wgpu_il import gpu as g
     from wgpu_il.frame_encoder import FrameEncoder
-    from wgpu_il.render_passes import RenderPassDescriptors
+    from wgpu_il.render_passes import CACHED, RenderPassDescriptors
 
     d = gpu.device
     a, b = (g.texture(d, name, (4, 2), "rgba32float", g.TARGET_RW) for name in ("a", "b"))
     views = {"a": a.create_view(), "b": b.create_view()}
     descriptors = RenderPassDescriptors()
+
+    def held(n):  # descriptors kept: none when every pass is begun by wgpu-py's own method
+        return n if CACHED else 0
 
     def clear(name, value, load_op="clear"):
         # through a FrameEncoder, as the frame's passes begin theirs
@@ -34,13 +37,13 @@ def test_cached_descriptors_follow_their_attachments(gpu):
     clear("a", (1, 2, 3, 4))  # the same descriptor: built once
     got = texels()
     assert np.all(got["a"] == [1, 2, 3, 4]) and np.all(got["b"] == [5, 6, 7, 8])
-    assert len(descriptors) == 2
+    assert len(descriptors) == held(2)
     clear("a", (0, 0, 0, 9))  # another clear value
     clear("b", (9, 9, 9, 9), load_op="load")  # loaded: b keeps what it holds
     got = texels()
     assert np.all(got["a"] == [0, 0, 0, 9]) and np.all(got["b"] == [5, 6, 7, 8])
-    assert len(descriptors) == 4
+    assert len(descriptors) == held(4)
 
     descriptors.limit = 4  # full: starts over, and still begins the pass asked for
     clear("b", (3, 3, 3, 3))
-    assert np.all(texels()["b"] == [3, 3, 3, 3]) and len(descriptors) == 1
+    assert np.all(texels()["b"] == [3, 3, 3, 3]) and len(descriptors) == held(1)
