@@ -28,6 +28,22 @@ import os
 
 from wgpu.backends.wgpu_native.extras import write_timestamp
 
+try:  # the wgpu-native functions wgpu-py 0.32's methods call (through libf: errors captured)
+    from wgpu.backends.wgpu_native import _api as _native
+    from wgpu.backends.wgpu_native._api import GPUComputePassEncoder as _NativeComputePass
+    from wgpu.backends.wgpu_native._api import ffi as _ffi
+    from wgpu.backends.wgpu_native._api import libf as _libf
+
+    _NATIVE = all(hasattr(_libf, f"wgpu{name}") for name in (
+        "ComputePassEncoderSetPipeline", "ComputePassEncoderSetBindGroup",
+        "ComputePassEncoderDispatchWorkgroups", "ComputePassEncoderWriteTimestamp",
+        "DeviceCreateCommandEncoder", "CommandEncoderBeginComputePass",
+        "CommandEncoderFinish")) and all(hasattr(_native, name) for name in (
+        "new_struct_p", "to_c_string_view", "GPUDevice", "GPUCommandEncoder",
+        "GPUCommandBuffer"))
+except ImportError:  # pragma: no cover (another wgpu-py)
+    _NATIVE = False
+
 SEPARATE_PASSES = os.environ.get("WGPU_IL_SEPARATE_PASSES", "") not in ("", "0")
 
 
@@ -43,7 +59,7 @@ def encode(device, merge: bool, timer, record, label: str) -> FrameEncoder:
     passes than the timer's query set held (GpuTimer.grow): an unfinished encoder is dropped."""
     frame = object()  # the same for every recording of this frame (FrameEncoder.frame)
     while True:
-        encoder = FrameEncoder(device.create_command_encoder(label=label), merge, frame)
+        encoder = FrameEncoder(create_command_encoder(device, label), merge, frame)
         record(encoder)
         if not timer.grow():
             return encoder
@@ -68,14 +84,28 @@ class FrameEncoder:
             return self.encoder.begin_compute_pass(label=label, timestamp_writes=timestamp_writes)
         if self._open is None:
             self.compute_passes += 1
-            self._open = self.encoder.begin_compute_pass(label="compute" if label else "")
-        return PassInSharedCompute(self._open, label, timestamp_writes)
+            self._open = begin_compute_pass(self.encoder, "compute" if label else "")
+        return shared_pass_class(self._open)(self._open, label, timestamp_writes)
 
     def end_compute(self):
         """End the shared compute pass, if one is open (before any other encoder command)."""
         if self._open is not None:
             self._open.end()
             self._open = None
+
+    def command_encoder(self):
+        """The GPUCommandEncoder, the shared compute pass ended (to record into it directly)."""
+        self.end_compute()
+        return self.encoder
+
+    def finish(self):
+        """The command buffer (the shared compute pass ended first)."""
+        self.end_compute()
+        if not (NATIVE_CALLS and isinstance(self.encoder, _native.GPUCommandEncoder)):
+            return self.encoder.finish()
+        raw = _libf.wgpuCommandEncoderFinish(self.encoder._internal,
+                                             _descriptor("WGPUCommandBufferDescriptor *", ""))
+        return _native.GPUCommandBuffer("", raw, self.encoder._device)
 
     def __getattr__(self, name):
         # only for names this class lacks: the encoder's own commands
@@ -115,3 +145,105 @@ class PassInSharedCompute:
                             self._timestamps["end_of_pass_write_index"])
         if self._label:
             self._pass.pop_debug_group()
+
+
+#: dynamic offsets as the C array wgpu-native reads (during the call only): the same few
+#: tuples every frame (the passes' uniform slots), so each is made once
+_OFFSETS: dict[tuple, object] = {}
+
+
+def _c_offsets(offsets) -> object:
+    offsets = tuple(offsets)
+    c = _OFFSETS.get(offsets)
+    if c is None:
+        if len(_OFFSETS) > 4096:
+            _OFFSETS.clear()
+        c = _OFFSETS[offsets] = _ffi.new("uint32_t[]", offsets)
+    return c
+
+
+class NativePassInSharedCompute(PassInSharedCompute):
+    """PassInSharedCompute calling the wgpu-native functions that wgpu-py's methods call
+    (through the same error-capturing `libf`), without its per-call argument handling.
+
+    Why: a frame records ~13 compute passes of ~5 such calls each, and wgpu-py's side of a
+    call (list and cffi array of the offsets, keep-alive bookkeeping, extras.write_timestamp's
+    checks) is about as long as the native call: set_bind_group 2.9 -> 1.7 us, write_timestamp
+    2.1 -> 1.6 us on lavapipe. Nothing else differs: wgpu-py keeps nothing alive for a compute
+    pass either (its `_maybe_keep_alive` does nothing there)."""
+
+    __slots__ = ("_raw",)
+
+    def __init__(self, shared, label: str, timestamp_writes):
+        self._pass, self._label, self._timestamps = shared, label, timestamp_writes
+        self._raw = shared._internal
+        if label:
+            shared.push_debug_group(label)
+        if timestamp_writes:
+            _libf.wgpuComputePassEncoderWriteTimestamp(
+                self._raw, timestamp_writes["query_set"]._internal,
+                timestamp_writes["beginning_of_pass_write_index"])
+
+    def set_pipeline(self, pipeline):
+        _libf.wgpuComputePassEncoderSetPipeline(self._raw, pipeline._internal)
+
+    def set_bind_group(self, index, bind_group, offsets=()):
+        _libf.wgpuComputePassEncoderSetBindGroup(self._raw, index, bind_group._internal,
+                                                 len(offsets), _c_offsets(offsets))
+
+    def dispatch_workgroups(self, x, y=1, z=1):
+        _libf.wgpuComputePassEncoderDispatchWorkgroups(self._raw, x, y, z)
+
+    def end(self):
+        if self._timestamps:
+            _libf.wgpuComputePassEncoderWriteTimestamp(
+                self._raw, self._timestamps["query_set"]._internal,
+                self._timestamps["end_of_pass_write_index"])
+        if self._label:
+            self._pass.pop_debug_group()
+
+
+#: WGPU_IL_PLAIN_CALLS=1: every call through wgpu-py's methods (to compare)
+NATIVE_CALLS = _NATIVE and os.environ.get("WGPU_IL_PLAIN_CALLS", "") in ("", "0")
+
+
+def shared_pass_class(shared) -> type:
+    """What a Pass gets of the shared compute pass `shared`: direct native calls on wgpu-py's
+    own compute pass, its methods on anything else (tests' stand-ins)."""
+    if NATIVE_CALLS and isinstance(shared, _NativeComputePass):
+        return NativePassInSharedCompute
+    return PassInSharedCompute
+
+
+#: (C type, label) → a descriptor of nothing but its label: wgpu-py builds one in Python for
+#: every command encoder, compute pass and command buffer (~4-8 µs each); wgpu-native reads it
+#: during the call only, so one of each serves every frame
+_LABELLED: dict[tuple, object] = {}
+
+
+def _descriptor(ctype: str, label: str):
+    struct = _LABELLED.get((ctype, label))
+    if struct is None:
+        struct = _LABELLED[ctype, label] = _native.new_struct_p(
+            ctype, label=_native.to_c_string_view(label))
+    return struct
+
+
+def create_command_encoder(device, label: str):
+    """device.create_command_encoder(label=label), from a descriptor made once: 13 -> 5 µs on
+    lavapipe (one a frame)."""
+    if not (NATIVE_CALLS and isinstance(device, _native.GPUDevice)):
+        return device.create_command_encoder(label=label)
+    raw = _libf.wgpuDeviceCreateCommandEncoder(
+        device._internal, _descriptor("WGPUCommandEncoderDescriptor *", label))
+    return _native.GPUCommandEncoder(label, raw, device)
+
+
+def begin_compute_pass(encoder, label: str):
+    """encoder.begin_compute_pass(label=label) without timestamps (the shared pass writes them
+    inside), from a descriptor made once: begin + end 10 -> 6 µs on lavapipe (2-4 a frame)."""
+    if not (NATIVE_CALLS and isinstance(encoder, _native.GPUCommandEncoder)):
+        return encoder.begin_compute_pass(label=label)
+    raw = _libf.wgpuCommandEncoderBeginComputePass(
+        encoder._internal, _descriptor("WGPUComputePassDescriptor *", label))
+    return _NativeComputePass(label, raw, encoder._device)
