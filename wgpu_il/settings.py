@@ -363,9 +363,6 @@ class RenderSettings:
                 raise SettingsError(f"{name} must be an integer ≥ 1 ({why}), got {v!r}")
         if not -40 <= self.exposure <= 40:
             raise SettingsError(f"exposure must be within ±40 EV, got {self.exposure}")
-        choice("shadow_scale", choices("shadow_scale"))
-        if self.emissive_shadow_scale is not None:
-            choice("emissive_shadow_scale", choices("emissive_shadow_scale"))
         for name, low, high in (("grid", 1, 1024), ("node_capacity", 1, 1 << 32),
                                 ("lightmap_size", 8, 2048), ("shadow_map_size", 16, 16384)):
             v = getattr(self, name)
