@@ -15,9 +15,10 @@ from __future__ import annotations
 
 import json
 import os
-import subprocess
 import sys
 import time
+
+from tree_runner import run_in_tree  # benchmarks/, this script's own folder
 
 CONFIGS = [("cornell", "off"), ("cornell", "grid"), ("atrium:4", "off"), ("atrium:4", "grid")]
 #: a smoke run on lavapipe: BEFORE_AFTER_SMOKE=1 (160×128, 3 frames, cornell only)
@@ -60,20 +61,7 @@ for spec, shadows in configs:
 
 
 def run_tree(name: str, folder: str) -> list[dict]:
-    # the tree first; the checkout this script runs from (on PYTHONPATH for GPU runs) dropped
-    env = dict(os.environ)
-    others = [p for p in env.get("PYTHONPATH", "").split(os.pathsep)
-              if p and os.path.abspath(p) != os.path.abspath(os.getcwd())]
-    env["PYTHONPATH"] = os.pathsep.join([os.path.abspath(folder), *others])
-    args = json.dumps([CONFIGS, SIZE, FRAMES, WARMUP_S])
-    out = subprocess.run([sys.executable, "-c", CHILD, args], cwd=folder, env=env,
-                         capture_output=True, text=True, timeout=240)
-    if out.returncode != 0:
-        raise SystemExit(f"{name}: exit {out.returncode}: {out.stderr.strip().splitlines()[-1:]}")
-    rows = [json.loads(line) for line in out.stdout.splitlines() if line.startswith("{")]
-    for row in rows:
-        row["tree"] = name
-    return rows
+    return run_in_tree(name, folder, CHILD, [CONFIGS, SIZE, FRAMES, WARMUP_S], 240)
 
 
 def main(argv: list[str]) -> int:

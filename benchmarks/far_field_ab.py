@@ -21,8 +21,9 @@ from __future__ import annotations
 
 import json
 import os
-import subprocess
 import sys
+
+from tree_runner import run_in_tree  # benchmarks/, this script's own folder
 
 CONFIGS = [("cornell", "off", 16), ("cornell", "off", 32), ("cornell", "grid", 16),
            ("occluder", "off", 16)]
@@ -66,19 +67,8 @@ for spec, shadows, far in configs:
 
 def run_tree(name: str, folder: str) -> list[dict]:
     folder, _, variant = folder.partition("#")
-    env = dict(os.environ)
-    others = [p for p in env.get("PYTHONPATH", "").split(os.pathsep)
-              if p and os.path.abspath(p) != os.path.abspath(os.getcwd())]
-    env["PYTHONPATH"] = os.pathsep.join([os.path.abspath(folder), *others])
-    args = json.dumps([CONFIGS, SIZE, FRAMES, WARMUP_S, PASSES, variant == "storage"])
-    out = subprocess.run([sys.executable, "-c", CHILD, args], cwd=folder, env=env,
-                         capture_output=True, text=True, timeout=300)
-    if out.returncode != 0:
-        raise SystemExit(f"{name}: exit {out.returncode}: {out.stderr.strip().splitlines()[-1:]}")
-    rows = [json.loads(line) for line in out.stdout.splitlines() if line.startswith("{")]
-    for row in rows:
-        row["tree"] = name
-    return rows
+    return run_in_tree(name, folder, CHILD,
+                       [CONFIGS, SIZE, FRAMES, WARMUP_S, PASSES, variant == "storage"], 300)
 
 
 def main(argv: list[str]) -> int:

@@ -10,15 +10,7 @@
 # against 2 with a cProfile of its draws, the atrium@1M grid row and the pipelined proxies.
 # Results: $OUT/ab.tar.gz (one file: a lent machine returns at most 8).
 set -uo pipefail
-R=$OUT/r; mkdir -p $R; LOG=$R/log.txt
-DEADLINE=${DEADLINE:-300}
-step() { local cap=$1; shift; local left=$((DEADLINE - SECONDS))
-  if [ "$left" -lt 15 ]; then echo "SKIPPED $*" >> $LOG; return; fi
-  [ "$cap" -gt "$left" ] && cap=$left
-  echo "=== $* (cap $cap)" | tee -a $LOG
-  timeout $cap "$@" 2>&1 | grep -v '^\s*$' | cut -c1-260 | tee -a $LOG
-  echo "=== exit ${PIPESTATUS[0]} at $SECONDS s" | tee -a $LOG
-  tar -czf $OUT/ab.tar.gz.tmp -C $R . && mv $OUT/ab.tar.gz.tmp $OUT/ab.tar.gz; }
+source benchmarks/device_steps.sh  # $R, $LOG, DEADLINE and step()
 FF="cornell occluder --sizes 1280x1024 --il hybrid --shadows off,grid --frames 15 --warmup 3 --pipelined 100 --depth 3"
 B="python3 -m wgpu_il.bench"
 nvidia-smi --query-gpu=name,clocks.sm,clocks.max.sm,temperature.gpu --format=csv >> $LOG 2>&1

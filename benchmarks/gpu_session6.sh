@@ -20,16 +20,7 @@
 #   source .gl/setup.sh && BASE_TREE=.other/base OTHER_TREE=.other/tree DEADLINE=540 bash benchmarks/gpu_session6.sh
 # Results: $OUT/ab.tar.gz (one file: a lent machine returns at most 8).
 set -uo pipefail
-R=$OUT/r; mkdir -p $R; LOG=$R/log.txt
-DEADLINE=${DEADLINE:-300}
-HERE=$(pwd)
-step() { local cap=$1; shift; local left=$((DEADLINE - SECONDS))
-  if [ "$left" -lt 15 ]; then echo "SKIPPED $*" >> $LOG; return; fi
-  [ "$cap" -gt "$left" ] && cap=$left
-  echo "=== $* (cap $cap)" | tee -a $LOG
-  timeout $cap "$@" 2>&1 | grep -v '^\s*$' | cut -c1-260 | tee -a $LOG
-  echo "=== exit ${PIPESTATUS[0]} at $SECONDS s" | tee -a $LOG
-  tar -czf $OUT/ab.tar.gz.tmp -C $R . && mv $OUT/ab.tar.gz.tmp $OUT/ab.tar.gz; }
+source benchmarks/device_steps.sh  # $R, $LOG, DEADLINE and step()
 B="python3 -m wgpu_il.bench"
 LC="benchmarks/light_cost.py --size 1280x1024 --shadows grid --frames ${LC_FRAMES:-10} --pipelined ${LC_PIPELINED:-60}"
 FF="cornell --sizes 1280x1024 --il hybrid --shadows off,grid --frames 15 --warmup 3 --pipelined 100 --depth 3"
