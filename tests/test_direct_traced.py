@@ -4,7 +4,7 @@ the light through the GPU BVH, against float64 brute-force visibility of the sam
 import numpy as np
 import pytest
 
-from wgpu_il.scene import DirectionalLight
+from wgpu_il.scene import DirectionalLight, PointLight
 from wgpu_il.scenes.builtins import make_cornell, make_occluder
 
 SETTINGS = dict(rsm_size=64, kernel=7, vpl_level=0)
@@ -31,7 +31,8 @@ def expected_visibility(frame, renderer, scene, light):
         v = light.position - x
         to_light = v / np.linalg.norm(v, axis=1, keepdims=True)
         p1 = np.broadcast_to(light.position, x.shape)
-        in_cone = (-to_light @ light.direction) > np.cos(light.outer_cone_angle) + 1e-4
+        in_cone = (np.ones(len(x), bool) if isinstance(light, PointLight)
+                   else (-to_light @ light.direction) > np.cos(light.outer_cone_angle) + 1e-4)
     gpu_scene = renderer.upload(scene)
     tris = gpu_scene.world_positions[gpu_scene.world_triangles].astype(np.float32)
     hit, graze = segment_hits(p0.astype(np.float32), p1.astype(np.float32), tris)
@@ -39,8 +40,11 @@ def expected_visibility(frame, renderer, scene, light):
     return fg, facing & in_cone & ~hit, hit, graze < 1
 
 
-@pytest.mark.parametrize("make,light", [(make_cornell, None), (make_occluder, None),
-                                        (make_occluder, DirectionalLight([0.3, -1.0, 0.6], intensity=2.0))])
+@pytest.mark.parametrize("make,light", [
+    (make_cornell, None), (make_occluder, None),
+    (make_occluder, DirectionalLight([0.3, -1.0, 0.6], intensity=2.0)),
+    # a point light's six cube faces, each drawing half the shadow map's side (lights.POINT)
+    (make_cornell, PointLight([0.12, 0.36, 0.1], intensity=0.3))])
 def test_traced_direct_shadows_equal_brute_force_visibility(make, light):
     """Every non-grazing pixel is lit exactly when float64 brute force finds the light's segment
     clear (and the pixel faces the light inside its cone); lit pixels carry the full unshadowed

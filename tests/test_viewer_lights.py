@@ -93,10 +93,16 @@ def test_light_debug_views_are_the_textures_read_back(make_viewer, renderer, sce
     sun_map, _ = shown_data(viewer, "light2/shadow_map.depth")
     assert not np.array_equal(spot_map, sun_map)
 
-    # the point light: 3 columns (X, Y, Z) × 2 rows (+, −) of its cube faces
+    # the point light: 3 columns (X, Y, Z) × 2 rows (+, −) of its cube faces; a face's shadow
+    # map is the top left 1/shadow_map_divisor of the texture (lights.POINT), shown cropped
+    from wgpu_il.lights import POINT
+
     alone = renderer.render(scene, lights=[point], buffers=list(CHANNELS)).buffers
     for channel in CHANNELS:
         atlas, image = shown_data(viewer, f"light1/{channel}")
+        if channel == "shadow_map.depth":
+            drawn = alone[channel].shape[0] // POINT.shadow_map_divisor
+            alone[channel] = alone[channel][:drawn, :drawn]
         side = alone[channel].shape[0]
         assert atlas.shape[:2] == (2 * side, 3 * side), channel
         faces = [atlas[r * side:(r + 1) * side, c * side:(c + 1) * side]

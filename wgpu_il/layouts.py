@@ -86,7 +86,8 @@ LIGHT_VIEW_FIELDS = [
     ("rsm", "vec4f"),            # R, 1/R, texel side a (spot: on the image plane at distance 1;
                                  # directional: metres), texel area a² (sr at the axis / m²)
     ("shadow", "vec4f"),         # the direct light's shadow map (passes/shadow_map.py): normal offset
-                                 # (texels), texel side and PCF radius (units of rsm.z), side S
+                                 # (texels), texel side and PCF radius (units of rsm.z), the share
+                                 # of the map's side the view draws (top left; a cube face: ½)
 ]
 LIGHT_VIEW = Struct("LightView", LIGHT_VIEW_FIELDS)
 

@@ -68,6 +68,10 @@ class LightKind:
     #: (passes/far_field.py far_field_shape), so that a light of several views does not pay
     #: for the far field of each as if it were a whole light (POINT says why)
     far_divisor: int = 1
+    #: each of the kind's views rasterises its shadow map at shadow_map_size / this per side,
+    #: into the top left of the frame's map (light.shadow.w: the share of the map's side its
+    #: lookups scale to; POINT says why)
+    shadow_map_divisor: int = 1
 
     def pack(self, light, projection: LightProjection, rsm_size: int,
              shadow_map_size: int) -> np.ndarray:
@@ -75,11 +79,12 @@ class LightKind:
         and the direct light's own shadow_map_size² shadow map (passes/shadow_map.py), both
         through the same projection."""
         side = projection.texel_side
+        drawn = max(1, shadow_map_size // self.shadow_map_divisor)  # the view's own map side
         return self.struct.pack(
             clip_from_world=projection.clip_from_world,
             rsm=[rsm_size, 1 / rsm_size, side, projection.texel_area],
-            shadow=[SHADOW_NORMAL_OFFSET, side * rsm_size / shadow_map_size,
-                    pcf_radius(side, rsm_size), shadow_map_size],
+            shadow=[SHADOW_NORMAL_OFFSET, side * rsm_size / drawn,
+                    pcf_radius(side, rsm_size), drawn / shadow_map_size],
             **self.fields(light, projection))
 
 
@@ -134,9 +139,14 @@ def _point_fields(light: PointLight, projection: LightProjection) -> dict:
 #: far segments follow the coarse VPLs, 9.26 ms, against a spot's 0.53 and 1.40). A face spans
 #: 90°, the Cornell spot's view 120°: per unit of its image plane C/2 is 0.75× the spot's
 #: density. Point-lit Cornell at 160×128 against the full gather (every RSM texel, no shadows):
-#: rel. RMSE 0.143 at C, 0.146 at C/2 (0.168 at C/4); energy 99.3 %, 97.8 % (93.9 %)
+#: rel. RMSE 0.143 at C, 0.146 at C/2 (0.168 at C/4); energy 99.3 %, 97.8 % (93.9 %).
+#: shadow_map_divisor 2: each face's shadow map is S/2 per side (six faces 1.5× a spot's S²
+#: texels): the raster is output-bound on the H100, 0.15 ms a 1024² view (0.91 ms of a point
+#: light's frame), and a face spans 90° where the Cornell spot's map spans 120°. Point-lit
+#: Cornell at 192×160 against the traced (exact) direct light: rel. RMSE 0.0124 with S per face,
+#: 0.0149 with S/2; lit/shadowed agreement 99.66 %, 99.56 %
 POINT = LightKind("point", PointLight, POINT_LIGHT, "lights/point.wgsl", _point_projections,
-                  _point_fields, far_divisor=2)
+                  _point_fields, far_divisor=2, shadow_map_divisor=2)
 
 #: scene light class → its kind: the one place a light's type is looked at
 LIGHT_KINDS: dict[type, LightKind] = {k.scene_type: k for k in (SPOT, DIRECTIONAL, POINT)}

@@ -23,8 +23,9 @@ fn tangent_basis(n: vec3f) -> mat2x3f {
 
 // Fraction of the light that reaches x, filtered over the shadow map (its own size, not the
 // RSM's: passes/shadow_map.py). light.shadow = (normal offset in texels, texel side of the map,
-// PCF radius, map side S); sides and radius in the units of light.rsm.z, which the light kind's
-// view_scale turns into metres at x (wgsl/lights/).
+// PCF radius, the share of the texture's side the view's map fills); sides and radius in the
+// units of light.rsm.z, which the light kind's view_scale turns into metres at x
+// (wgsl/lights/).
 fn light_visibility(x: vec3f, n: vec3f, to_light: vec3f) -> f32 {
     if (!SHADOWED) {
         return 1.0;  // over the shadow budget: the stand-in shadow map is never read
@@ -53,7 +54,9 @@ fn light_visibility(x: vec3f, n: vec3f, to_light: vec3f) -> f32 {
             let ndc = clip.xyz / max(clip.w, 1e-20);
             let uv = vec2f(ndc.x * 0.5 + 0.5, 0.5 - ndc.y * 0.5);
             let outside = clip.w <= 0.0 || any(uv < vec2f(0.0)) || any(uv > vec2f(1.0));
-            let v = textureSampleCompareLevel(shadow_map, shadow_sampler, uv, ndc.z);
+            // the view's map is the top left light.shadow.w of the texture (a cube face: ½)
+            let v = textureSampleCompareLevel(shadow_map, shadow_sampler, uv * light.shadow.w,
+                                              ndc.z);
             lit += select(v, 1.0, outside);
         }
     }

@@ -43,6 +43,8 @@ class ShadowMapPass(Pass):
     def __init__(self, gpu, settings=None, light_kind=None):
         self.device = gpu.device
         self.render_passes = RenderPassDescriptors()  # the same every frame: built once
+        #: the kind's views draw S / divisor per side, into the map's top left (lights.POINT)
+        self.divisor = light_kind.shadow_map_divisor
         # The rasteriser's slope-scaled bias, in depth slopes per texel as the RSM's (rsm.py):
         # PCF taps in the receiver's tangent plane compare against texels up to ~1 texel off
         # their own (2×2 bilinear), where a sloped surface's depth differs by up to ~1 slope.
@@ -66,6 +68,9 @@ class ShadowMapPass(Pass):
                                       "depth_clear_value": 1.0, "depth_load_op": "clear",
                                       "depth_store_op": "store"},
             timestamp_writes=ctx.timer.writes(self.name))
+        if self.divisor > 1:  # the rest of the map stays cleared (1: lit, never looked up)
+            side = max(1, ctx.sizes["shadow_map"][0] // self.divisor)
+            rp.set_viewport(0, 0, side, side, 0.0, 1.0)
         ctx.gpu_scene.draw_bundled(rp, self.pipelines, ctx.light_view, [],
                                    view_offset=ctx.light_offset)
         rp.end()

@@ -216,7 +216,14 @@ def light_debug_data(capture: LightCapture, channel: str) -> np.ndarray | None:
     faces = sorted(face for face, name in arrays if name == channel)
     if not faces:
         return None
-    return face_atlas([arrays[(face, channel)] for face in faces])
+    data = [arrays[(face, channel)] for face in faces]
+    if channel == "shadow_map.depth" and len(faces) > 1:
+        # a cube face draws the top left of the map (lights.POINT shadow_map_divisor)
+        from ..lights import POINT
+
+        data = [d[:d.shape[0] // POINT.shadow_map_divisor, :d.shape[1] // POINT.shadow_map_divisor]
+                for d in data]
+    return face_atlas(data)
 
 
 def light_debug_image(capture: LightCapture, channel: str, exposure_ev: float = 0.0):
