@@ -184,7 +184,7 @@ class BlockedLightPass(Pass):
         if self.mode == "full":
             return map_size * map_size, map_size
         if self.mode == "hybrid":
-            far = far_field_shape(self.settings, light_kind)[0]
+            far = self._far_shape(light_kind)[0]
             return (self.kernel_size + 1) ** 2 + 2 * far ** 2, self.kernel_size + 1
         return (self.kernel_size + 1) ** 2, self.kernel_size + 1
 

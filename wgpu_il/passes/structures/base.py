@@ -175,10 +175,46 @@ class ShadowStructure:
     def record(self, encoder, timer) -> None:
         """Record the build (nothing for a structure without one)."""
 
+    #: build_key() of the last build recorded; the frame (FrameEncoder.frame) last recorded and
+    #: frame_state() before it; frames that traced the last build instead of recording one
+    _built_key = None
+    _frame = _before_frame = None
+    kept = 0
+
     def record_frame(self, encoder, ctx) -> None:
-        """Pass 5's call (StructureBuildPass): `record`, unless a structure shares its build
-        with an earlier pass of the same frame (the BVH with traced direct shadows)."""
-        self.record(encoder, ctx.timer)
+        """Pass 5's call (StructureBuildPass): `record`, unless structure_builds="on-change"
+        and what a build would be of (`build_key`) is what the last one recorded was of: then
+        `keep` (the frame traces that build). A frame recorded again (frame_encoder.encode:
+        the timer's query set grew) had its first recording dropped: what that one changed
+        (`frame_state`) is restored first, so that it records what the dropped one would have."""
+        frame = getattr(encoder, "frame", None)
+        if frame is not None and frame is self._frame:
+            self.restore_frame_state(self._before_frame)
+        else:
+            self._frame, self._before_frame = frame, self.frame_state()
+        key = self.build_key()
+        if (ctx.settings.structure_builds == "on-change" and key is not None
+                and key == self._built_key):
+            self.keep()
+        else:
+            self.record(encoder, ctx.timer)
+            self._built_key = self.build_key()  # what the recorded build is of
+
+    def build_key(self):
+        """What a build recorded now would be of (the geometry's version, the setup, every buffer
+        it writes), or None: build every frame (a light-space structure: its light moves it)."""
+        return None
+
+    def keep(self) -> None:
+        """A frame that traces the last build: nothing recorded."""
+        self.kept += 1
+
+    def frame_state(self):
+        """What recording a frame changes here (restored when that recording is dropped)."""
+        return self._built_key
+
+    def restore_frame_state(self, state) -> None:
+        self._built_key = state
 
     def check(self) -> bool:
         """After the frame's submit: True when the structure was complete; False after growing
@@ -252,12 +288,6 @@ class StructureBuild(ShadowStructure):
         self.head = self.ranges = None
         self.setup = None
         self.rebuilds = 0  # pool growths since this pass was made
-        #: frames that traced the last build instead of recording one (structure_builds)
-        self.kept = 0
-        #: build_key() of the last build recorded; the frame (FrameEncoder.frame) last recorded
-        #: and that key before it (a frame recorded again had its first recording dropped)
-        self._built_key = None
-        self._frame = self._key_before_frame = None
         self.last_state: dict | None = None  # read_state() of the last check()
         self._geometry = None  # (positions, indices) buffers bound
         self._bind_group = None
@@ -293,27 +323,6 @@ class StructureBuild(ShadowStructure):
     #: list heads or flag words the clear stage empties (one invocation each)
     clear_items = 0
 
-    def build_key(self):
-        """What a build recorded now is of (the geometry's version, the setup, every buffer it
-        writes), or None: build every frame (a light-space structure: its light moves it)."""
-        return None
-
-    def record_frame(self, encoder, ctx):
-        """Pass 5's call: the build, unless structure_builds="on-change" and nothing it reads
-        changed since the last build recorded (the frame traces that one; the state block
-        keeps its counts, which the frame's check reads again)."""
-        frame = getattr(encoder, "frame", None)
-        if frame is not None and frame is self._frame:
-            self._built_key = self._key_before_frame  # its first recording was dropped
-        else:
-            self._frame, self._key_before_frame = frame, self._built_key
-        key = self.build_key()
-        if (ctx.settings.structure_builds == "on-change" and key is not None
-                and key == self._built_key):
-            self.kept += 1
-            return
-        self.record(encoder, ctx.timer)
-        self._built_key = key
 
     def record(self, encoder, timer):
         """Write the uniforms, bind the geometry, the state block, the queue and the subclass's

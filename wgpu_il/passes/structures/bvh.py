@@ -173,14 +173,10 @@ class BvhStructure(ShadowStructure):
         self._bind_group = None
         self._topology = None      # what the hierarchy depends on (set by prepare/configure)
         self._built_for = None     # _topology of the last full build recorded
-        #: the geometry's identity and version (prepare; None from configure: always built) and
-        #: what the last build or refit recorded was of: a frame of the same keeps it
+        #: the geometry's identity and version (prepare; None from configure: always built)
         self._version = None
-        self._recorded_key = None
         self._recorded_frame = None  # the encoder the build was last recorded into (shared builds)
-        #: the frame (FrameEncoder.frame) last recorded, and what its first recording changed
-        self._frame = self._before_frame = None
-        self.builds = self.refits = self.kept = 0
+        self.builds = self.refits = 0
         self.quality_rebuilds = 0  # rebuilds because a refit had grown loose (REFIT_MAX_GROWTH)
         self._tag = 0              # BvhParams walk.z of the last record: number | TREE_FULL
         self._prepared = None      # prepare's inputs when they last resolved the setup
@@ -346,18 +342,18 @@ class BvhStructure(ShadowStructure):
         else:
             self.refits += 1
         self.last_record = "build" if full else "refit"
-        self._recorded_key = self._record_key()
         self._records[number] = (self.builds, self.refits, self.last_record)
         self._records.pop(number - RECORDS_KEPT, None)
 
-    def _record_key(self):
-        """What a build or refit recorded now is of (None: always build): the triangle set,
-        the geometry's version and the buffers it writes."""
-        if self._version is None:
+    def build_key(self):
+        """What a build or refit recorded now would be of: the triangle set, the geometry's
+        version and the buffers it writes; None (record) after a direct configure, or while
+        no valid hierarchy of this triangle set was built (a loose refit's next frame)."""
+        if self._version is None or self._built_for != self._topology:
             return None
         return (self._topology, self._version, tuple(id(b) for b in self.buffers.values()))
 
-    def _keep(self):
+    def keep(self):
         """A frame of the geometry the last record built: nothing recorded; its number goes
         into the state block (queued before this frame's commands, after the earlier frames'),
         so that its check and stats name it "kept"."""
@@ -369,27 +365,23 @@ class BvhStructure(ShadowStructure):
         self._records.pop(number - RECORDS_KEPT, None)
 
     def record_frame(self, encoder, ctx):
-        """Record the build unless this frame's encoder holds it already: the traced direct
-        shadows (passes/direct_traced.py) and the indirect shadows share one build per frame."""
+        """Record the build (or keep the last: ShadowStructure.record_frame) unless this frame's
+        encoder holds it already: the traced direct shadows (passes/direct_traced.py) and the
+        indirect shadows share one build per frame."""
         if self._recorded_frame is encoder:
             return
-        frame = getattr(encoder, "frame", None)
-        if frame is not None and frame is self._frame:
-            # the same frame recorded again (frame_encoder.encode: the timer's query set grew)
-            # and its first recording dropped: record what that one would have, not a refit of
-            # a build that never ran
-            (self._built_for, self.builds, self.refits, self.kept, self._last_build,
-             self._recorded_key) = self._before_frame
-        else:
-            self._frame = frame
-            self._before_frame = (self._built_for, self.builds, self.refits, self.kept,
-                                  self._last_build, self._recorded_key)
-        if (ctx.settings.structure_builds == "on-change" and self._built_for == self._topology
-                and self._recorded_key is not None and self._recorded_key == self._record_key()):
-            self._keep()
-        else:
-            self.record(encoder, ctx.timer)
+        super().record_frame(encoder, ctx)
         self._recorded_frame = encoder
+
+    def frame_state(self):
+        """What recording a frame changes: a dropped recording's build or refit is recorded
+        again, not a refit of a build that never ran."""
+        return (self._built_key, self._built_for, self.builds, self.refits, self.kept,
+                self._last_build)
+
+    def restore_frame_state(self, state):
+        (self._built_key, self._built_for, self.builds, self.refits, self.kept,
+         self._last_build) = state
 
     def read_state(self) -> dict:
         """The state block; a frame loop sets `late_state` (the u32 words of a frame in flight's
