@@ -330,6 +330,40 @@ def test_emission_matches_mitsuba_area_emitter():
         assert np.all(reference[mesh == 0] == 0)
 
 
+def test_double_sided_emission_matches_mitsuba_from_behind():
+    """A double-sided emissive quad seen from behind: we show its emission (either face of a
+    double-sided material emits), and so does the Mitsuba reference, whose `area` emitter is
+    one-sided, through the back copy mitsuba_scene gives such a mesh (without it the reference
+    saw 0 there). A single-sided one stays dark from behind in both."""
+    from test_fidelity import _mitsuba
+
+    from wgpu_il import Camera
+    from wgpu_il.fidelity.reference import render_emission
+
+    _mitsuba()
+    for double_sided in (True, False):
+        scene = emissive_quad_scene((0.8, 1.0, 0.5), 4.0)
+        scene.materials[1].double_sided = double_sided
+        scene.cameras = [Camera.look_at((0, 1, -3), (0, 1, 0), yfov_degrees=50)]
+        w, h = 80, 60
+        reference, mesh = render_emission(scene, w, h)
+        frame = render(scene, w, h)
+        inside, _ = quad_pixels(frame.buffers["gbuffer.position"])
+        ours = (frame.color - frame.buffers["direct"][..., :3])
+        if double_sided:
+            inside &= mesh == 1  # the back copy's hits count as the quad's
+            assert inside.sum() > 800
+            expected = 4.0 * np.array([0.8, 1.0, 0.5])
+            np.testing.assert_allclose(reference[inside], np.broadcast_to(expected, (inside.sum(), 3)),
+                                       rtol=1e-5)
+            np.testing.assert_allclose(ours[inside], reference[inside], rtol=1e-5, atol=1e-6)
+        else:
+            behind = mesh == 1
+            assert behind.sum() > 800  # Mitsuba hits the quad, but it sends nothing backwards
+            assert np.all(reference[behind] == 0)
+            assert np.all(np.abs(ours[behind]) < 1e-6)
+
+
 def test_path_traced_reference_refuses_emissive_scenes_in_one_line():
     """render_reference traces delta lights only: an emitting scene is refused, not compared
     wrongly (its emission is checked through render_emission instead)."""

@@ -293,7 +293,8 @@ def material_emission_texture(material) -> np.ndarray | None:
 def emitter_dict(mi, material) -> dict:
     """glTF emission as Mitsuba's `area` emitter: `radiance` L_e = emissive × strength ×
     texture (W/(sr·m²) per RGB unit, as our candela are W/sr), baked like the albedo into a
-    linear bitmap (bilinear, repeat, raw). Mitsuba's area light emits on the front side only."""
+    linear bitmap (bilinear, repeat, raw). Mitsuba's area light emits on the front side only
+    (a double-sided material's back gets its own emitter: `mitsuba_scene`'s back copy)."""
     texture = material_emission_texture(material)
     if texture is None:
         radiance = {"type": "rgb", "value": [float(x) for x in material.emissive_radiance]}
@@ -303,14 +304,29 @@ def emitter_dict(mi, material) -> dict:
     return {"type": "area", "radiance": radiance}
 
 
-def _mesh(mi, mesh, index: int, bsdf, emitter=None):
+#: the back copy of a double-sided emitter (mitsuba_scene) lies this far behind the surface, as a
+#: fraction of the scene's bounding-box diagonal (0.1 mm in a 1 m box): far enough that a ray
+#: from either side meets its own side's copy first at single precision, near enough that
+#: nothing lit or seen moves measurably
+BACK_EMITTER_OFFSET = 1e-4
+#: shape id suffix of the back copy (`_primary` maps it to the same mesh)
+BACK_SUFFIX = "_back"
+
+
+def _mesh(mi, mesh, index: int, bsdf, emitter=None, back_offset: float | None = None):
+    """`mesh` as a Mitsuba mesh; `back_offset` (metres): its back-facing copy instead, the
+    winding and normals reversed and every vertex moved that far back along its normal."""
     positions, normals = world_attributes(mesh)
     triangles = mesh.indices[:, [0, 2, 1]] if mesh.flips_winding() else mesh.indices
+    name = mesh_id(index)
+    if back_offset is not None:
+        positions = positions - back_offset * normals
+        normals, triangles, name = -normals, triangles[:, [0, 2, 1]], name + BACK_SUFFIX
     props = mi.Properties()
     props["bsdf"] = bsdf
     if emitter is not None:
         props["emitter"] = emitter
-    m = mi.Mesh(mesh_id(index), len(positions), len(triangles), props=props,
+    m = mi.Mesh(name, len(positions), len(triangles), props=props,
                 has_vertex_normals=True, has_vertex_texcoords=True)
     params = mi.traverse(m)
     params["vertex_positions"] = mi.Float(positions.astype(np.float32).ravel())
@@ -352,7 +368,13 @@ def light_dict(mi, light) -> dict:
 def mitsuba_scene(mi, scene: Scene, light=None, emitters: bool = False):
     """The Mitsuba scene of `scene` lit by `light` (default: scene.light, the one light our
     renderer uses), without a sensor: camera rays come from `camera_rays`. `emitters`: the
-    emissive materials' meshes become `area` emitters (then the scene needs no light)."""
+    emissive materials' meshes become `area` emitters (then the scene needs no light).
+
+    Mitsuba's `area` emitter shines from the front face only, and ours from both faces of a
+    double-sided material (seen from either side, and sampled once per face as VPLs): such a
+    mesh gets a back copy with reversed normals and its own emitter, BACK_EMITTER_OFFSET of the
+    scene's diagonal behind it, so that a ray from the back meets the copy (and its emission)
+    before the front."""
     light = light or scene.light
     if light is None and not (emitters and any(m.emits for m in scene.materials)):
         raise WgpuIlError(f"scene {scene.name!r} has no light to render a reference with")
@@ -366,7 +388,16 @@ def mitsuba_scene(mi, scene: Scene, light=None, emitters: bool = False):
             emitter = (mi.load_dict(emitter_dict(mi, material))
                        if emitters and material.emits else None)
             desc[mesh_id(i)] = _mesh(mi, mesh, i, bsdfs[mesh.material], emitter)
+            if emitter is not None and material.double_sided:
+                back = mi.load_dict(emitter_dict(mi, material))
+                desc[mesh_id(i) + BACK_SUFFIX] = _mesh(mi, mesh, i, bsdfs[mesh.material], back,
+                                                       back_offset=_back_offset(scene))
     return mi.load_dict(desc)
+
+
+def _back_offset(scene: Scene) -> float:
+    lo, hi = scene.bounds()
+    return BACK_EMITTER_OFFSET * float(np.linalg.norm(np.asarray(hi) - np.asarray(lo)))
 
 
 def pixel_centre_directions(camera, width: int, height: int) -> np.ndarray:

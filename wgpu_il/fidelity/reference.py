@@ -176,14 +176,14 @@ def _to_numpy(value, n: int, channels: int) -> np.ndarray:
 
 def _primary(mi, scene_mi, scene, camera, width, height):
     """Mesh index, geometric normal, position and back-face flag of each pixel-centre hit."""
-    from .mitsuba_scene import camera_rays, mesh_id
+    from .mitsuba_scene import BACK_SUFFIX, camera_rays, mesh_id
 
     ray = camera_rays(mi, camera, width, height)
     si = scene_mi.ray_intersect(ray)
     n = width * height
     hit = np.asarray(si.is_valid(), bool)
     index = np.full(n, NO_MESH, np.uint8)
-    ids = {mesh_id(i): i for i in range(len(scene.meshes))}
+    ids = {mesh_id(i) + suffix: i for i in range(len(scene.meshes)) for suffix in ("", BACK_SUFFIX)}
     for shape in scene_mi.shapes():
         mask = np.asarray(si.shape == mi.ShapePtr(shape), bool) & hit
         index[mask] = ids[shape.id()]
