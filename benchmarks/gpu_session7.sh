@@ -3,7 +3,8 @@
 # a cap; steps past DEADLINE seconds are skipped and logged as such):
 #   1. issues 13 and 14: cornell and atrium@100k, hybrid and kernel, shadows off and grid, 300
 #      pipelined frames (frameloop.json: the IL + upsampling ms, hybrid+grid / kernel+grid, wall
-#      FPS / GPU FPS, CPU ms per frame);
+#      FPS / GPU FPS, CPU ms per frame); then hybrid + grid with the far field pass instead of
+#      the blocked trace's fused far field (WGPU_IL_SEPARATE_FAR_FIELD=1);
 #   2. issue 15: the light costs of this tree against BASE_TREE (before the sixth session's
 #      low-res light sums, the point light's C/2 far field and S/2 shadow maps), A, B, A, B;
 #   3. issue 14: CPU ms per frame (benchmarks/frame_cpu.py) of this tree against S6_TREE (the
@@ -30,6 +31,10 @@ nvidia-smi --query-gpu=name,clocks.sm,clocks.max.sm,temperature.gpu --format=csv
 git log --oneline -1 >> $LOG 2>&1
 step 110 $B cornell atrium@100k --sizes 1280x1024 --il hybrid,kernel --shadows off,grid \
   --frames 15 --warmup 3 --pipelined 300 --depth 3 --out $R/frameloop.json
+# the far field fused into the blocked-IL trace (passes/far_field.py FUSE_FAR_FIELD) against
+# the separate far field pass, same frames
+step 45 env WGPU_IL_SEPARATE_FAR_FIELD=1 $B cornell atrium@100k --sizes 1280x1024 --il hybrid \
+  --shadows grid --frames 15 --warmup 3 --pipelined 100 --depth 3 --out $R/separate-far-field.json
 step 75 bash -c "cd ${BASE_TREE:?} && python3 $LC --out $R/light-cost-base-1.json"
 step 75 python3 $LC --out $R/light-cost.json
 step 50 python3 $CPU --json $R/frame-cpu-this-1.json
