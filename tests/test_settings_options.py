@@ -25,7 +25,7 @@ NON_DEFAULT = {
     "shadow_map_size": ("512", 512), "max_il_lights": ("2", 2), "far_vpls": ("16", 16),
     "max_shadowed_lights": ("3", 3),
     "emissive_vpls": ("64", 64), "emissive_shadow_scale": ("1.0", 1.0),
-    "far_shadow_stride": ("2", 2),
+    "far_shadow_stride": ("2", 2), "near_shadows": ("stride4", "stride4"),
     "bounces": ("2", 2), "bounce2_grid": ("16", 16),
     "structure_builds": ("every-frame", "every-frame"),
 }

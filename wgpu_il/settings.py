@@ -66,6 +66,10 @@ SHADOW_SCALES = (1.0, 0.5, 0.25)
 DIRECT_SHADOW_MODES = ("auto", "map", "traced")
 #: when a world-space shadow structure is built (the `structure_builds` setting)
 STRUCTURE_BUILDS = ("on-change", "every-frame")
+#: how the kernel's VPLs are traced (the `near_shadows` setting; passes/blocked.py
+#: NEAR_SHADOW_UNITS gives each its group side G and stride S)
+NEAR_SHADOWS = ("all", "merge2", "merge4", "stride2", "stride4", "stride8", "stride16",
+                "merge2-stride2", "merge2-stride4")
 #: shadows="proxies": the fitted primitive per blocker mesh
 PROXY_KINDS = ("boxes", "ellipsoids")
 
@@ -159,6 +163,15 @@ class RenderSettings:
         4, flag="--far-shadow-stride", metavar="S",
         help="--il hybrid with indirect shadows: trace one in S of the far field's weak VPLs, the "
              "rest blocked in their ratio (1: all; default %(default)s)")
+    #: il="hybrid" with indirect shadows: how the kernel's (K+1)² = 256 VPLs are traced
+    #: (passes/blocked.py NEAR_SHADOW_UNITS): "all" one segment each; "mergeG" the union's
+    #: texels in G×G groups, one segment per group to its contribution-weighted centroid carrying the
+    #: group's summed contribution (deterministic, superposition exact); "strideS" one in S
+    #: traced per pixel, interleaved, the rest blocked in the traced ones' ratio
+    near_shadows: str = setting(
+        "all", flag="--near-shadows", choices=NEAR_SHADOWS,
+        help="--il hybrid with indirect shadows: trace each of the kernel's VPLs (all), one "
+             "segment per G×G group of them (mergeG) or one in S (strideS) (default %(default)s)")
     #: grid cells per axis N (N³ cells); None: automatic. The triangle-list grid takes
     #: N ≈ 1.5·∛(blocker triangles), 8…128 (8…32 on a CPU adapter such as lavapipe), where a
     #: segment's cell steps and triangle tests cost about the same (passes/structures/base.py,

@@ -26,6 +26,10 @@ override WORKGROUP: u32 = 8;
 // a far VPL is weak below FAR_IMPORTANCE × the chunk's mean far contribution (passes/blocked.py)
 override FAR_TRACE_STRIDE: u32 = 1u;
 override FAR_IMPORTANCE: f32 = 1.0;
+// the kernel's (K+1)² VPLs (passes/blocked.py NEAR_SHADOWS): NEAR_GROUP² texels merged into one
+// segment (1: each its own), and one in NEAR_STRIDE of those units traced (1: all)
+override NEAR_GROUP: u32 = 1u;
+override NEAR_STRIDE: u32 = 1u;
 // The first of this trace's own three words of `stats` (most DDA steps, most triangles of one
 // segment, invocations cut short): 2 for the lights' trace, 9 for the emissive view's, so that
 // each pass checks its own (passes/blocked.py OWN_STATS_WORDS)
@@ -89,6 +93,49 @@ fn add_wide(a: vec2u, b: u32) -> vec2u {
     return vec2u(low, a.y + select(0u, 1u, low < b));
 }
 
+// A traced segment's far end and the contribution its visibility decides: one VPL, or (near
+// field, NEAR_GROUP > 1) a group of the kernel's texels merged into one segment
+struct Unit {
+    e: vec3f,        // Σ w·E of the unit's VPLs (0: nothing to block)
+    end: vec3f,      // the segment's far end, lifted off the VPL's surface
+}
+
+// Near unit u of the (K+1)² union (kernel, naive4, hybrid): texel u (NEAR_GROUP 1) or the
+// NEAR_GROUP² texels of group u, traced to their contribution-weighted centroid (the texels'
+// lifted ends weighted by luminance(w·E)), the group's summed contribution behind it. A group
+// with one contributing texel ends exactly at that texel.
+fn near_unit(x: vec3f, n: vec3f, k: KernelAnchor, u: u32, row: u32, offset: f32) -> Unit {
+    var unit = Unit(vec3f(0.0), vec3f(0.0));
+    let g = vec2i(i32(u % row), i32(u / row)) * i32(NEAR_GROUP);
+    var weighted = vec3f(0.0);
+    var total = 0.0;
+    var count = 0u;
+    for (var t = 0u; t < NEAR_GROUP * NEAR_GROUP; t++) {
+        let ij = g + vec2i(i32(t % NEAR_GROUP), i32(t / NEAR_GROUP));
+        if (any(ij > vec2i(i32(KERNEL_SIZE)))) {
+            continue;  // K + 1 not a multiple of NEAR_GROUP: the last groups are partial
+        }
+        // nine-block weights (naive4's per-texel weights sum to the same)
+        let w = nine_block_weight(ij.x, k.sub.x) * nine_block_weight(ij.y, k.sub.y);
+        let vpl = load_vpl(x, n, k.origin + ij);
+        let e = w * vpl.irradiance;
+        if (all(e == vec3f(0.0))) {
+            continue;
+        }
+        let end = vpl.position + offset * vpl.normal;
+        let l = max(luminance(e), 1e-30);
+        unit.e += e;
+        unit.end = end;
+        weighted += l * end;
+        total += l;
+        count++;
+    }
+    if (count > 1u) {
+        unit.end = weighted / total;
+    }
+    return unit;
+}
+
 // One pixel's chunk of VPLs (the body of `trace`).
 fn trace_pixel(id: vec3u) -> PixelTrace {
     var r = PixelTrace(vec3f(0.0), 0u, 0u, 0u, vec2u(0u), vec2u(0u), true);
@@ -104,20 +151,32 @@ fn trace_pixel(id: vec3u) -> PixelTrace {
     let first = id.z * blocked.vpls.y;
     let last = min(first + blocked.vpls.y, blocked.vpls.x);
     var v = first;
-    let kernel_vpls = (KERNEL_SIZE + 1u) * (KERNEL_SIZE + 1u);
+    // the near field's units: the (K+1)² union's texels, or their NEAR_GROUP² groups
+    // (blocked.vpls.w units a row); il="full": none (every VPL is one of the RSM's texels)
+    let groups = (KERNEL_SIZE + NEAR_GROUP) / NEAR_GROUP;
+    let near_units = select(groups * groups, 0u, IL_MODE == IL_FULL);
+    // A receiver outside the light's view, or whose (K+1)² window lies wholly outside the VPL
+    // map (most of a point light's cube faces' receivers), has no kernel: its near units are
+    // skipped at once instead of one early-out texture load each
+    let map = i32(params.scale.w);
+    let outside = !k.valid || any(k.origin + vec2i(i32(KERNEL_SIZE)) < vec2i(0))
+                  || any(k.origin >= vec2i(map));
+    if (IL_MODE != IL_FULL && outside) {
+        v = max(v, min(near_units, last));
+    }
     // hybrid: the far field's weak VPLs (below FAR_IMPORTANCE × the chunk's mean far
     // contribution) are traced one in FAR_TRACE_STRIDE, interleaved over the coarse map and
     // the pixels; the untraced ones are taken as blocked in the ratio of the traced weak ones
     var far_mean = 0.0;
-    let thin_far = IL_MODE == IL_HYBRID && FAR_TRACE_STRIDE > 1u && last > kernel_vpls;
+    let thin_far = IL_MODE == IL_HYBRID && FAR_TRACE_STRIDE > 1u && last > near_units;
     if (thin_far) {
         var total = 0.0;
         var count = 0.0;
         // with each group's whole flux: its record alone, none of the fine texels that
         // far_flux_border reads where the kernel's border crosses a cluster (a threshold needs
         // no more)
-        for (var u = max(first, kernel_vpls); u < last; u++) {
-            let c = coarse_record(u - kernel_vpls);
+        for (var u = max(first, near_units); u < last; u++) {
+            let c = coarse_record(u - near_units);
             if ((c.flags & COARSE_VPL_LIVE) == 0u) {
                 continue;
             }
@@ -131,63 +190,79 @@ fn trace_pixel(id: vec3u) -> PixelTrace {
         far_mean = total / max(count, 1.0);
     }
     let parity = (id.x + id.y) % FAR_TRACE_STRIDE;
+    let near_parity = (id.x + id.y) % NEAR_STRIDE;
+    // the thinned units' contributions: traced, of those blocked, untraced (far, near)
     var weak_traced = vec3f(0.0);
     var weak_blocked = vec3f(0.0);
     var weak_skipped = vec3f(0.0);
-    if (IL_MODE == IL_FULL || IL_MODE == IL_HYBRID || k.valid) {
-        for (; v < last; v++) {
-            let ij = vec2i(i32(v % blocked.vpls.w), i32(v / blocked.vpls.w));
-            var texel = ij;
-            var w = 1.0;  // full: every texel weighs 1
-            if (IL_MODE != IL_FULL) {
-                // kernel (and naive4, whose per-texel weights sum to the same): nine-block weights
-                texel = k.origin + ij;
-                w = nine_block_weight(ij.x, k.sub.x) * nine_block_weight(ij.y, k.sub.y);
-                // a receiver outside the light's view has no kernel (hybrid: far field only)
-                w = select(0.0, w, k.valid);
+    var near_traced = vec3f(0.0);
+    var near_blocked = vec3f(0.0);
+    var near_skipped = vec3f(0.0);
+    for (; v < last; v++) {
+        var unit = Unit(vec3f(0.0), vec3f(0.0));
+        var weak = false;
+        // near field, NEAR_STRIDE > 1: one of the thinned units
+        let thin = IL_MODE != IL_FULL && NEAR_STRIDE > 1u && v < near_units;
+        // (the far field's branch first: with the full gather's first, lavapipe (Mesa 22.3,
+        // LLVM 15) crashed running the hybrid's pipeline)
+        if (IL_MODE == IL_HYBRID && v >= near_units) {
+            // hybrid's far field: coarse VPL v − near_units, weighted inside load_far_vpl
+            let vpl = load_far_vpl(x, n, v - near_units, k);
+            unit = Unit(vpl.irradiance, vpl.position + offset * vpl.normal);
+            weak = thin_far && luminance(vpl.irradiance) < FAR_IMPORTANCE * far_mean;
+        } else if (IL_MODE == IL_FULL) {
+            // full: every texel of the RSM, weighing 1
+            let vpl = load_vpl(x, n, vec2i(i32(v % blocked.vpls.w), i32(v / blocked.vpls.w)));
+            unit = Unit(vpl.irradiance, vpl.position + offset * vpl.normal);
+        } else {
+            unit = near_unit(x, n, k, v, blocked.vpls.w, offset);
+        }
+        let e = unit.e;
+        if (all(e == vec3f(0.0))) {
+            continue;  // no contribution: nothing to block
+        }
+        if (weak) {
+            let c = far_vpl_index(v - near_units).cluster;
+            if (u32(c.x + c.y) % FAR_TRACE_STRIDE != parity) {
+                weak_skipped += e;
+                continue;
             }
-            var vpl: Vpl;
-            var weak = false;
-            if (IL_MODE == IL_HYBRID && v >= kernel_vpls) {
-                // the far field: coarse VPL v − (K+1)², weighted inside load_far_vpl
-                vpl = load_far_vpl(x, n, v - kernel_vpls, k);
-                w = 1.0;
-                weak = thin_far && luminance(vpl.irradiance) < FAR_IMPORTANCE * far_mean;
-            } else {
-                vpl = load_vpl(x, n, texel);
+            weak_traced += e;
+        }
+        if (thin) {
+            // the units' own diagonals, shifted by one each pixel (the 5×5 blur mixes them)
+            if ((v % blocked.vpls.w + v / blocked.vpls.w) % NEAR_STRIDE != near_parity) {
+                near_skipped += e;
+                continue;
             }
-            let e = w * vpl.irradiance;
-            if (all(e == vec3f(0.0))) {
-                continue;  // no contribution: nothing to block
-            }
+            near_traced += e;
+        }
+        r.segments++;
+        let tr = trace_segment(receiver, unit.end);
+        r.most_steps = max(r.most_steps, tr.steps);
+        r.most_visits = max(r.most_visits, tr.visits);
+        r.steps = add_wide(r.steps, tr.steps);
+        r.visits = add_wide(r.visits, tr.visits);
+        r.complete = r.complete && tr.complete;
+        if (tr.blocked) {
+            r.sum += e;
             if (weak) {
-                let c = far_vpl_index(v - kernel_vpls).cluster;
-                if (u32(c.x + c.y) % FAR_TRACE_STRIDE != parity) {
-                    weak_skipped += e;
-                    continue;
-                }
-                weak_traced += e;
+                weak_blocked += e;
             }
-            r.segments++;
-            let tr = trace_segment(receiver, vpl.position + offset * vpl.normal);
-            r.most_steps = max(r.most_steps, tr.steps);
-            r.most_visits = max(r.most_visits, tr.visits);
-            r.steps = add_wide(r.steps, tr.steps);
-            r.visits = add_wide(r.visits, tr.visits);
-            r.complete = r.complete && tr.complete;
-            if (tr.blocked) {
-                r.sum += e;
-                if (weak) {
-                    weak_blocked += e;
-                }
+            if (thin) {
+                near_blocked += e;
             }
         }
-        r.complete = r.complete && v == last;
     }
-    let ratio = select(vec3f(0.0), weak_blocked / max(weak_traced, vec3f(1e-30)),
-                       weak_traced > vec3f(0.0));
-    r.sum += weak_skipped * ratio;
+    r.complete = r.complete && v == last;
+    r.sum += weak_skipped * blocked_ratio(weak_blocked, weak_traced)
+             + near_skipped * blocked_ratio(near_blocked, near_traced);
     return r;
+}
+
+// The blocked share of the traced thinned contributions, per channel (none traced: 0)
+fn blocked_ratio(blocked_part: vec3f, traced: vec3f) -> vec3f {
+    return select(vec3f(0.0), blocked_part / max(traced, vec3f(1e-30)), traced > vec3f(0.0));
 }
 
 // The workgroup's share of `stats`, gathered here first: one global atomic per workgroup and

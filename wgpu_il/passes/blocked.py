@@ -52,6 +52,14 @@ EPS_T = 1e-4
 #: at 256², grid, stride 4 (settings.py): 1.0 cut 44 % / 46 % of the segments, 2.0 52 % / 58 %,
 #: with indirect rel. RMSE 0.077 → 0.078 and 0.083 → 0.083 either way
 FAR_IMPORTANCE = 2.0
+#: il="hybrid": how the kernel's (K+1)² VPLs are traced (settings.py near_shadows, which says
+#: why; its choices are settings.NEAR_SHADOWS): each → (G, S), the union's texels merged in G×G
+#: groups, one segment per group to its contribution-weighted centroid carrying the group's
+#: summed contribution, and one in S of those units traced per pixel (interleaved, the rest
+#: blocked in the traced ones' ratio)
+NEAR_SHADOW_UNITS = {"all": (1, 1), "merge2": (2, 1), "merge4": (4, 1), "stride2": (1, 2),
+                     "stride4": (1, 4), "stride8": (1, 8), "stride16": (1, 16),
+                     "merge2-stride2": (2, 2), "merge2-stride4": (2, 4)}
 #: the bind group of the trace's structure (its trace_bindings)
 STRUCTURE_GROUP = 2
 #: il="hybrid": the far field's coarse VPL records (passes/far_field.py CoarseVplRecords); other
@@ -107,13 +115,18 @@ class BlockedLightPass(Pass):
     @staticmethod
     def key(settings):
         """il="hybrid" adds the far field's C and q (coarse VPLs per side, fine texels per coarse
-        VPL side) and far_shadow_stride: its segments are the kernel's (K+1)² then the 2C²."""
-        far = far_field_shape(settings) if settings.il == "hybrid" else (1, 1)
-        stride = settings.far_shadow_stride if settings.il == "hybrid" else 1
-        return (settings.il, settings.kernel, settings.shadows, *far, stride)
+        VPL side), far_shadow_stride and near_shadows' (G, S): its segments are the kernel's
+        ((K+1)/G)² units then the 2C²."""
+        hybrid = settings.il == "hybrid"
+        far = far_field_shape(settings) if hybrid else (1, 1)
+        stride = settings.far_shadow_stride if hybrid else 1
+        near = NEAR_SHADOW_UNITS[settings.near_shadows] if hybrid else (1, 1)
+        return (settings.il, settings.kernel, settings.shadows, *far, stride, *near)
 
     def __init__(self, gpu, settings, light_kind=None):
-        il_mode, kernel_size, structure, far_size, cluster, stride = self.key(settings)
+        il_mode, kernel_size, structure, far_size, cluster, stride, *near = self.key(settings)
+        #: (G, S) of the kernel's VPLs (NEAR_SHADOW_UNITS)
+        self.near_group, self.near_stride = near
         self.settings = settings
         self.cpu = gpu.info.get("adapter_type") == "CPU"
         self.gpu = gpu
@@ -174,19 +187,20 @@ class BlockedLightPass(Pass):
                 WORKGROUP=WORKGROUP, IL_MODE=IL_MODES[self.mode], KERNEL_SIZE=self.kernel_size,
                 LIST_CHUNK=LIST_CHUNK, EPS_T=EPS_T, FAR_SIZE=far[0], CLUSTER=far[1],
                 FAR_TRACE_STRIDE=self.stride, FAR_IMPORTANCE=FAR_IMPORTANCE,
-                OWN_STATS=self.own_stats)
+                NEAR_GROUP=self.near_group, NEAR_STRIDE=self.near_stride, OWN_STATS=self.own_stats)
         return pipelines
 
     def vpls_per_pixel(self, map_size: int, light_kind=None) -> tuple[int, int]:
-        """(VPLs per pixel, their row length): the (K+1)² union of the kernels (hybrid: and
-        the 2C² coarse VPLs of a view of `light_kind`), or every texel of the VPL map (`full`:
-        the RSM)."""
+        """(VPLs per pixel, their row length): the (K+1)² union of the kernels as ((K+1)/G)²
+        units of G×G texels (G = 1 but in hybrid, NEAR_SHADOW_UNITS; hybrid: then the 2C² coarse
+        VPLs of a view of `light_kind`), or every texel of the VPL map (`full`: the RSM)."""
         if self.mode == "full":
             return map_size * map_size, map_size
+        row = -(-(self.kernel_size + 1) // self.near_group)
         if self.mode == "hybrid":
             far = self._far_shape(light_kind)[0]
-            return (self.kernel_size + 1) ** 2 + 2 * far ** 2, self.kernel_size + 1
-        return (self.kernel_size + 1) ** 2, self.kernel_size + 1
+            return row * row + 2 * far ** 2, row
+        return row * row, row
 
     def _layout_chunks(self, count: int, pixels: int) -> tuple[int, int]:
         chunk = min(self.chunk, count)
@@ -220,8 +234,10 @@ class BlockedLightPass(Pass):
         if self.partial is None or self.partial.size < size:
             if self.partial is not None:
                 self.partial.destroy()
+            # COPY_SRC: tests read the near field's chunks back (test_near_shadows.py)
             self.partial = d.create_buffer(label="blocked partial sums", size=size,
-                                           usage=wgpu.BufferUsage.STORAGE)
+                                           usage=wgpu.BufferUsage.STORAGE
+                                           | wgpu.BufferUsage.COPY_SRC)
         # the stats buffer too: the emissive view's trace binds the lights' (emissive.py), which
         # another frame's settings may swap for another instance's
         key = (ctx.generation, id(self.partial), id(self.stats), prefix)

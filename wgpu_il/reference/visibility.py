@@ -4,7 +4,9 @@
   candidate cell, with each pair's separation margin so tests can tell rounding from bugs;
 - `segment_hits`: brute-force segment/triangle visibility with a grazing margin per segment;
 - `blocked_il`: Σ of the blocked VPL contributions of every low-res pixel, from read-back
-  G-buffer and RSM buffers, with the kernel's weights (docs/PIPELINE.md "The smooth kernel").
+  G-buffer and RSM buffers, with the kernel's weights (docs/PIPELINE.md "The smooth kernel");
+  `near_group` / `near_stride`: the kernel's texels merged in G×G groups and thinned one in S
+  (settings.py near_shadows, passes/blocked.py NEAR_SHADOW_UNITS).
 """
 
 from __future__ import annotations
@@ -154,17 +156,60 @@ def kernel_texels(light_clip, x, rsm_size: int, kernel: int):
     return origin[:, None, :] + ij[None], w, sub, valid
 
 
+def _luminance(e):
+    return e @ np.array([0.2126, 0.7152, 0.0722])
+
+
+def near_units(e, ends, kernel: int, group: int):
+    """The kernel's (K+1)² VPLs (P, (K+1)², ...) as units of group×group texels: per receiver
+    and unit (P, U) the summed contribution e (P, U, 3) and the segment's far end (P, U, 3), the
+    contributing texels' ends weighted by luminance(e) (one texel: its own end exactly)."""
+    side = kernel + 1
+    row = -(-side // group)
+    j, i = np.divmod(np.arange(side * side), side)
+    unit = (j // group) * row + i // group  # the union's texels in row-major (j, i) order
+    p = len(e)
+    live = np.any(e != 0, axis=-1)
+    lum = np.where(live, np.maximum(_luminance(e), 1e-30), 0.0)
+    ue = np.zeros((p, row * row, 3))
+    weighted = np.zeros((p, row * row, 3))
+    total = np.zeros((p, row * row))
+    count = np.zeros((p, row * row), np.int64)
+    single = np.zeros((p, row * row, 3))
+    for t in range(side * side):
+        u = unit[t]
+        ue[:, u] += e[:, t]
+        weighted[:, u] += lum[:, t, None] * ends[:, t]
+        total[:, u] += lum[:, t]
+        count[:, u] += live[:, t]
+        single[:, u] = np.where(live[:, t, None], ends[:, t], single[:, u])
+    with np.errstate(invalid="ignore", divide="ignore"):
+        end = np.where((count > 1)[..., None], weighted / total[..., None], single)
+    return ue, end, row
+
+
 def blocked_il(receivers, normals, rsm_position, rsm_normal, rsm_flux, points, triangles, *,
                mode: str, light_clip=None, kernel: int = 15, d_min: float = 0.01,
-               offset: float = 0.0, eps_t: float = 1e-4):
+               offset: float = 0.0, eps_t: float = 1e-4, near_group: int = 1,
+               near_stride: int = 1, pixels=None, chunk: int = 64):
     """Σ_j w_j·E_j·[segment j blocked] for receivers (P, 3) with normals (P, 3), VPLs from the
     read-back RSM (R, R, 4) textures, blockers = all `triangles` of `points`.
 
+    mode "kernel" (the kernel's union, as the kernel, naive4 and hybrid gathers trace it) with
+    `near_group` G > 1: the union's texels in G×G groups, one segment per group to its
+    contribution-weighted centroid, blocking the group's summed contribution; `near_stride`
+    S > 1: of the units, those with (ux + uy) % S == (px + py) % S are traced (`pixels`: (P, 2)
+    low-res pixel (x, y) of each receiver), the others blocked in the ratio (per channel) of the
+    traced ones of the same invocation (`chunk` units each, as passes/blocked.py spreads them).
+
     Returns a dict: "blocked" (P, 3) with grazing segments counted as unblocked, "ambiguous"
     (P, 3) the contribution of grazing segments (segment_hits' graze < 1: either answer is
-    right in float32), "segments" (P,) VPLs with a non-zero
-    contribution, "near_texel_edge" (P,) receivers whose RSM projection lies within 1e-3 texels
-    of a texel boundary (the GPU's kernel anchor may then differ by one texel)."""
+    right in float32; thinned: with the share of the untraced ones their ratio moves), "segments"
+    (P,) segments traced (units with a non-zero contribution, thinned: traced ones),
+    "marginal_segments" (P,) units float32 may find a contribution in or not (every VPL of
+    them at a cosine within 1e-4 of 0: coplanar neighbours), "near_texel_edge" (P,) receivers
+    whose RSM projection lies within 1e-3 texels of a texel boundary (the GPU's kernel anchor
+    may then differ by one texel)."""
     receivers, normals = np.asarray(receivers, np.float64), np.asarray(normals, np.float64)
     rsm = len(rsm_position)
     tris = np.asarray(points, np.float64)[np.asarray(triangles)]
@@ -188,16 +233,57 @@ def blocked_il(receivers, normals, rsm_position, rsm_normal, rsm_flux, points, t
     e = weights[..., None] * vpl_irradiance(receivers[:, None], normals[:, None], xj[..., :3],
                                             nj, phi, d_min, area)
     e = np.where(present[..., None], e, 0.0)
-    traced = np.any(e > 0, axis=-1)
+    ends = xj[..., :3] + offset * nj
+    v = receivers[:, None] - xj[..., :3]
+    with np.errstate(invalid="ignore", divide="ignore"):
+        w = v / np.linalg.norm(v, axis=-1, keepdims=True)
+    cosine = np.minimum(np.sum(nj * w, -1), -np.sum(normals[:, None] * w, -1))
+    robust = np.any(e != 0, axis=-1) & (cosine >= 1e-4)
+    unsure_texel = present & (weights > 0) & (np.abs(cosine) < 1e-4)
+    if mode == "full" or (near_group == 1 and near_stride == 1):
+        units, row = ends, None
+    else:
+        # a unit is robust if one of its VPLs is, unsure if one is and none robust
+        robust, unsure_texel = (near_units(np.repeat(a[..., None], 3, -1).astype(float), ends,
+                                           kernel, near_group)[0][..., 0] > 0
+                                for a in (robust, unsure_texel))
+        e, units, row = near_units(e, ends, kernel, near_group)
+    live = np.any(e > 0, axis=-1)
+    u_index = np.arange(e.shape[1])[None]
+    if row is not None and near_stride > 1:
+        px = np.asarray(pixels)
+        phase = (u_index % row + u_index // row) % near_stride
+        traced = live & (phase == (px[:, 0:1] + px[:, 1:2]) % near_stride)
+    else:
+        traced = live
     pi, vi = np.nonzero(traced)
     a = receivers[pi] + offset * normals[pi]
-    b = xj[pi, vi, :3] + offset * nj[pi, vi]
-    hit, graze = segment_hits(a, b, tris, eps_t)
+    hit, graze = segment_hits(a, units[pi, vi], tris, eps_t)
     sure = hit & (graze >= 1)
     unsure = graze < 1
     blocked = np.zeros((p, 3))
     ambiguous = np.zeros((p, 3))
     np.add.at(blocked, pi[sure], e[pi[sure], vi[sure]])
     np.add.at(ambiguous, pi[unsure], e[pi[unsure], vi[unsure]])
+    if row is not None and near_stride > 1:
+        # the untraced units of each invocation's chunk, blocked in its traced ones' ratio
+        chunks = -(-e.shape[1] // chunk)
+        c_of = np.arange(e.shape[1]) // chunk
+        t_sum, b_sum, a_sum = (np.zeros((p, chunks, 3)) for _ in range(3))
+        np.add.at(t_sum, (pi, c_of[vi]), e[pi, vi])
+        np.add.at(b_sum, (pi[sure], c_of[vi[sure]]), e[pi[sure], vi[sure]])
+        np.add.at(a_sum, (pi[unsure], c_of[vi[unsure]]), e[pi[unsure], vi[unsure]])
+        skipped = np.zeros((p, chunks, 3))
+        sp, sv = np.nonzero(live & ~traced)
+        np.add.at(skipped, (sp, c_of[sv]), e[sp, sv])
+        with np.errstate(invalid="ignore", divide="ignore"):
+            ratio = np.where(t_sum > 0, b_sum / t_sum, 0.0)
+            moves = np.where(t_sum > 0, a_sum / t_sum, 0.0)
+        blocked += (skipped * ratio).sum(axis=1)
+        ambiguous += (skipped * moves).sum(axis=1)
+    # units whose every VPL sees the receiver (or is seen) at a cosine within 1e-4 of 0, which
+    # float32 positions decide either way: the GPU may trace them or not
+    marginal = (unsure_texel & ~robust).sum(axis=1)
     return {"blocked": blocked, "ambiguous": ambiguous, "segments": traced.sum(axis=1),
-            "near_texel_edge": near, "segment_count": len(pi), "grazing_segments": int(unsure.sum())}
+            "marginal_segments": marginal, "near_texel_edge": near, "segment_count": len(pi),
+            "grazing_segments": int(unsure.sum())}
