@@ -80,10 +80,10 @@ FRAME_PASSES = (
     (BilateralUpsamplePass, _single_gather),  # 4. bilateral upsampling
     (NearUpsamplePass, hybrid_on),        # 4. hybrid: the near field's upsampling
     (FarVplMapPass, hybrid_on),           # 3b. hybrid: the coarse VPL map of the far field
-    (FarFieldPass, hybrid_on),            # 3b. hybrid: the far field at ¼ res
-    (FarUpsamplePass, hybrid_on),         # 4b. hybrid: near + upsampled far → il.upsampled
+    (FarFieldPass, hybrid_on),            # 3b. hybrid: the far field at ¼ res (or by pass 6)
     (StructureBuildPass, shadows_on),     # 5. the shadow structure's build (passes/structures)
-    (BlockedLightPass, shadows_on),       # 6. blocked IL at low resolution
+    (BlockedLightPass, shadows_on),       # 6. blocked IL at low resolution (+ far field: fused)
+    (FarUpsamplePass, hybrid_on),         # 4b. hybrid: near + upsampled far → il.upsampled
     (BlockedBlurPass, shadows_on),        # 7. its bilateral blur + upsampling
     *((cls, bounce2_on) for cls in BOUNCE2_PASSES),  # 7c. bounces=2: passes/bounce2.py
     (TemporalFilterPass, temporal_on),    # 7b. net IL blended with last frame's, reprojected

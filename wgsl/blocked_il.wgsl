@@ -8,6 +8,11 @@
 //            stops an invocation's loops after 65,535 iterations in total) and adds parallelism.
 //            Writes the chunk's partial sum (rgb, segments traced) to `partial`.
 //   resolve  one invocation per pixel: Σ over chunks → blocked_out (rgb, alpha = segments traced).
+//
+// FUSED_FAR (il="hybrid", the trace at the far field's resolution: passes/far_field.py
+// far_field_fused): the loop weighs every coarse VPL of the far field anyway, so it also sums
+// them, exactly as far_field.wgsl does, into the second half of `partial`, and resolve writes
+// that sum to far_out (il.far_lowres): the far field pass is then not recorded.
 #include <layouts>
 #include <bindings>
 #include "common/lighting.wgsl"
@@ -34,6 +39,7 @@ override NEAR_STRIDE: u32 = 1u;
 // segment, invocations cut short): 2 for the lights' trace, 9 for the emissive view's, so that
 // each pass checks its own (passes/blocked.py OWN_STATS_WORDS)
 override OWN_STATS: u32 = 2u;
+override FUSED_FAR: bool = false;
 
 // luminance: common/orientation_groups.wgsl (through common/far_field.wgsl)
 
@@ -79,6 +85,8 @@ fn load_far_vpl(x: vec3f, n: vec3f, i: u32, k: KernelAnchor) -> Vpl {
 
 struct PixelTrace {
     sum: vec3f,        // the blocked VPLs' irradiance
+    far: vec3f,        // FUSED_FAR: the far field's irradiance, every coarse VPL of the chunk
+    surface: bool,     // the receiver is a surface (not background)
     segments: u32,
     most_steps: u32,
     most_visits: u32,
@@ -138,11 +146,12 @@ fn near_unit(x: vec3f, n: vec3f, k: KernelAnchor, u: u32, row: u32, offset: f32)
 
 // One pixel's chunk of VPLs (the body of `trace`).
 fn trace_pixel(id: vec3u) -> PixelTrace {
-    var r = PixelTrace(vec3f(0.0), 0u, 0u, 0u, vec2u(0u), vec2u(0u), true);
+    var r = PixelTrace(vec3f(0.0), vec3f(0.0), false, 0u, 0u, 0u, vec2u(0u), vec2u(0u), true);
     let surface = lowres_receiver(id.xy);
     if (surface.position.w == 0.0) {
         return r;  // background
     }
+    r.surface = true;
     let x = surface.position.xyz;
     let n = surface.normal;
     let k = kernel_anchor(light_view.clip_from_world, params.scale.w, x);
@@ -209,6 +218,7 @@ fn trace_pixel(id: vec3u) -> PixelTrace {
             // hybrid's far field: coarse VPL v − near_units, weighted inside load_far_vpl
             let vpl = load_far_vpl(x, n, v - near_units, k);
             unit = Unit(vpl.irradiance, vpl.position + offset * vpl.normal);
+            r.far += vpl.irradiance;  // FUSED_FAR: far_field.wgsl's sum
             weak = thin_far && luminance(vpl.irradiance) < FAR_IMPORTANCE * far_mean;
         } else if (IL_MODE == IL_FULL) {
             // full: every texel of the RSM, weighing 1
@@ -303,7 +313,13 @@ fn trace(@builtin(global_invocation_id) id: vec3u, @builtin(local_invocation_ind
     // No early return: every invocation must reach the barrier below.
     if (id.x < params.size.x && id.y < params.size.y) {
         let r = trace_pixel(id);
-        partial[(id.z * params.size.y + id.y) * params.size.x + id.x] = vec4f(r.sum, f32(r.segments));
+        let at = (id.z * params.size.y + id.y) * params.size.x + id.x;
+        partial[at] = vec4f(r.sum, f32(r.segments));
+        if (FUSED_FAR) {
+            // alpha as far_field.wgsl's: 1 on a surface (chunk 0's; the resolve sums them)
+            let surface_once = select(0.0, 1.0, r.surface && id.z == 0u);
+            partial[blocked.vpls.z * params.size.x * params.size.y + at] = vec4f(r.far, surface_once);
+        }
         if (r.segments > 0u) {
             atomicAdd(&wg_segments, r.segments);  // ≤ 64 × 65,536: no overflow
             atomicMax(&wg_most_steps, r.most_steps);
@@ -341,8 +357,17 @@ fn resolve(@builtin(global_invocation_id) id: vec3u) {
         return;
     }
     var sum = vec4f(0.0);
+    var far = vec4f(0.0);
+    let far_base = blocked.vpls.z * params.size.x * params.size.y;
     for (var c = 0u; c < blocked.vpls.z; c++) {
-        sum += partial[(c * params.size.y + id.y) * params.size.x + id.x];
+        let at = (c * params.size.y + id.y) * params.size.x + id.x;
+        sum += partial[at];
+        if (FUSED_FAR) {
+            far += partial[far_base + at];
+        }
     }
     textureStore(blocked_out, vec2i(id.xy), sum);
+    if (FUSED_FAR) {
+        textureStore(far_out, vec2i(id.xy), far);
+    }
 }

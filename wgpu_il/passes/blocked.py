@@ -24,7 +24,7 @@ from ..layouts import BLOCKED_PARAMS, COARSE_VPL_RECORD, IL_KERNEL, IL_MODE_CODE
 from ..uniforms import Packed
 from ..view_structures import frame_structures
 from .base import Output, Pass
-from .far_field import CoarseVplRecords, far_field_shape
+from .far_field import CoarseVplRecords, far_field_fused, far_field_shape
 from .indirect import receiver_step
 from .structures import structure_class
 from .structures.base import BRUTE_BINDINGS, LIST_CHUNK, dispatch_2d
@@ -81,7 +81,10 @@ BINDINGS = Group((Uniform("params", IL_PARAMS, dynamic=True),
                   # triangle tests in all (low, high word); [9] [10] [11] the emissive view's
                   # trace's [2] [3] [4] (OWN_STATS_WORDS)
                   Storage("stats", "array<atomic<u32>, 12>", rw=True),
-                  StorageTexture("blocked_out")),
+                  StorageTexture("blocked_out"),
+                  # FUSED_FAR: the far field il.far_lowres (passes/far_field.py far_field_fused);
+                  # otherwise a 1×1 placeholder, never written
+                  StorageTexture("far_out")),
                  "blocked")
 
 
@@ -141,7 +144,7 @@ class BlockedLightPass(Pass):
         self._records: dict[tuple, CoarseVplRecords] = {}
         self._pipelines: dict[tuple, dict] = {}
         self.records = self.records_for(light_kind)
-        self.pipelines = self.pipelines_for(light_kind)
+        self.pipelines = self.pipelines_for(light_kind, far_field_fused(settings))
         self.il_params, self.params = Packed(), Packed()
         self.stats = d.create_buffer(label="blocked stats", size=BLOCKED_STATS_BYTES, usage=wgpu.BufferUsage.STORAGE
                                      | wgpu.BufferUsage.COPY_SRC | wgpu.BufferUsage.COPY_DST)
@@ -153,6 +156,10 @@ class BlockedLightPass(Pass):
         self.no_coarse_vpls = None if il_mode == "hybrid" else d.create_buffer(
             label="blocked: no coarse VPLs", size=self.records.count * COARSE_VPL_RECORD.size,
             usage=wgpu.BufferUsage.STORAGE | wgpu.BufferUsage.UNIFORM)
+        #: far_out of the traces that do not write the far field (FUSED_FAR off)
+        self.no_far_out = d.create_texture(
+            label="blocked: no far field", size=(1, 1, 1), format=wgpu.TextureFormat.rgba32float,
+            usage=wgpu.TextureUsage.STORAGE_BINDING).create_view()
         self._bind_group = None
         self._bind_key = None
         #: id(structure) → (its trace_generation, its trace bind group, it): one per structure
@@ -172,14 +179,15 @@ class BlockedLightPass(Pass):
             records = self._records[far] = CoarseVplRecords(far[0], self.cpu)
         return records
 
-    def pipelines_for(self, light_kind) -> dict:
-        """The trace and resolve pipelines of a view of `light_kind`: its far field's (C, q)."""
+    def pipelines_for(self, light_kind, fused: bool = False) -> dict:
+        """The trace and resolve pipelines of a view of `light_kind`: its far field's (C, q);
+        `fused`: they also write its far field (passes/far_field.py far_field_fused)."""
         far = self._far_shape(light_kind)
-        pipelines = self._pipelines.get(far)
+        pipelines = self._pipelines.get((*far, fused))
         if pipelines is None:
             cls = structure_class(self.structure)
             records = self.records_for(light_kind)
-            pipelines = self._pipelines[far] = compute_pipelines(
+            pipelines = self._pipelines[(*far, fused)] = compute_pipelines(
                 self.device, "blocked_il.wgsl",
                 {0: BINDINGS, FRAME_GROUP: FRAME, STRUCTURE_GROUP: cls.trace_group(),
                  RECORDS_GROUP: records.group},
@@ -187,7 +195,8 @@ class BlockedLightPass(Pass):
                 WORKGROUP=WORKGROUP, IL_MODE=IL_MODES[self.mode], KERNEL_SIZE=self.kernel_size,
                 LIST_CHUNK=LIST_CHUNK, EPS_T=EPS_T, FAR_SIZE=far[0], CLUSTER=far[1],
                 FAR_TRACE_STRIDE=self.stride, FAR_IMPORTANCE=FAR_IMPORTANCE,
-                NEAR_GROUP=self.near_group, NEAR_STRIDE=self.near_stride, OWN_STATS=self.own_stats)
+                NEAR_GROUP=self.near_group, NEAR_STRIDE=self.near_stride, OWN_STATS=self.own_stats,
+                FUSED_FAR=fused)
         return pipelines
 
     def vpls_per_pixel(self, map_size: int, light_kind=None) -> tuple[int, int]:
@@ -202,9 +211,9 @@ class BlockedLightPass(Pass):
             return row * row + 2 * far ** 2, row
         return row * row, row
 
-    def _layout_chunks(self, count: int, pixels: int) -> tuple[int, int]:
+    def _layout_chunks(self, count: int, pixels: int, fused: bool = False) -> tuple[int, int]:
         chunk = min(self.chunk, count)
-        per_chunk_bytes = 16 * pixels
+        per_chunk_bytes = 16 * pixels * (2 if fused else 1)  # fused: the far field's sums too
         max_chunks = max(1, min(65535, self.storage_limit // per_chunk_bytes))
         chunk = max(chunk, -(-count // max_chunks))  # the partial sums must fit one binding
         return chunk, -(-count // chunk)
@@ -224,13 +233,14 @@ class BlockedLightPass(Pass):
                 scale=[*receiver_step(low_size, full_size), d_min ** 2, side], rows=[0, 0, 1, 1])))
         count, row = self.vpls_per_pixel(side, ctx.light_kind)
         pixels = low_size[0] * low_size[1]
-        chunk, chunks = self._layout_chunks(count, pixels)
+        fused = far_field_fused(ctx.settings, ctx.light_shadowed)
+        chunk, chunks = self._layout_chunks(count, pixels, fused)
         # this record's chunking, for its check (a frame in flight keeps its own: frameloop.py)
         self.recorded = TraceLayout(self.chunk, chunk, chunks, pixels, count)
         lift = structure.offset
         params = ctx.uniforms.add(self.params((count, chunk, chunks, row, lift), lambda: (
             BLOCKED_PARAMS.pack(vpls=[count, chunk, chunks, row], lift=[lift, 0.0, 0.0, 0.0]))))
-        size = 16 * pixels * chunks
+        size = 16 * pixels * chunks * (2 if fused else 1)
         if self.partial is None or self.partial.size < size:
             if self.partial is not None:
                 self.partial.destroy()
@@ -240,13 +250,14 @@ class BlockedLightPass(Pass):
                                            | wgpu.BufferUsage.COPY_SRC)
         # the stats buffer too: the emissive view's trace binds the lights' (emissive.py), which
         # another frame's settings may swap for another instance's
-        key = (ctx.generation, id(self.partial), id(self.stats), prefix)
+        key = (ctx.generation, id(self.partial), id(self.stats), prefix, fused)
         if key != self._bind_key:
             self._bind_group = BINDINGS.bind_group(d, {
                 "params": ctx.uniforms, "blocked": ctx.uniforms,
                 "rsm_position": t[f"{prefix}.position"], "rsm_normal": t[f"{prefix}.normal"],
                 "rsm_flux": t[f"{prefix}.flux"], "partial": self.partial, "stats": self.stats,
-                "blocked_out": t[self.lowres]})
+                "blocked_out": t[self.lowres],
+                "far_out": t["il.far_lowres"] if fused else self.no_far_out})
             self._bind_key = key
         structure_group = self._structure_group(structure)
         if ctx.light_index == 0:
@@ -262,7 +273,7 @@ class BlockedLightPass(Pass):
         cp.set_bind_group(STRUCTURE_GROUP, structure_group)
         records = self.records_for(ctx.light_kind)
         cp.set_bind_group(RECORDS_GROUP, records.bind_group(d, ctx, self.no_coarse_vpls))
-        pipelines = self.pipelines_for(ctx.light_kind)
+        pipelines = self.pipelines_for(ctx.light_kind, fused)
         cp.set_pipeline(pipelines["trace"])
         cp.dispatch_workgroups(gx, gy, chunks)
         cp.set_pipeline(pipelines["resolve"])

@@ -12,14 +12,17 @@ kernel), so it runs at ¼ resolution and is bilaterally upsampled onto the near 
 Passes, in frame order after the indirect pass: `NearUpsamplePass` (the near field to full res,
 il.near_upsampled), `FarVplMapPass` (the C×C coarse VPL map, from the RSM), `FarFieldPass` (the
 far field at ¼ res), `FarUpsamplePass` (full-res IL = upsampled near field + upsampled far
-field, into il.upsampled, which the composite reads in every mode).
+field, into il.upsampled, which the composite reads in every mode; after the blocked IL, which
+may write the far field itself: `far_field_fused`).
 """
 
 from __future__ import annotations
 
+import os
+
 from ..bindings import Group, Storage, StorageTexture, Texture, Uniform
 from ..layouts import COARSE_VPL_RECORD, IL_PARAMS, UPSAMPLE_PARAMS
-from .base import ComputePass, Output
+from .base import ComputePass, Output, shadows_on
 from .indirect import receiver_step
 from .upsample import DEPTH_SHARPNESS, MIN_WEIGHT, NORMAL_POWER, BilateralUpsamplePass
 
@@ -27,8 +30,27 @@ from .upsample import DEPTH_SHARPNESS, MIN_WEIGHT, NORMAL_POWER, BilateralUpsamp
 FAR_FIELD_SCALE = 0.25
 
 
+#: With indirect shadows the blocked-IL trace (passes/blocked.py) weighs every coarse VPL of the
+#: far field at every receiver anyway, to decide which to trace: where it runs at the far field's
+#: resolution it also sums them into il.far_lowres (blocked_il.wgsl FUSED_FAR), the same sum as
+#: far_field.wgsl's, and the far field pass is not recorded. On the H100 (1280×1024, cornell,
+#: hybrid + grid, rev 2bc4562) the far field pass took 0.53 ms of the 3.66 ms frame, and the
+#: hybrid frame was 1.72× the kernel's (issue 13's target: ≤ 1.5×); on lavapipe it was 14 % of
+#: that frame. False (or WGPU_IL_SEPARATE_FAR_FIELD=1, to compare): always the separate pass
+#: (tests/test_far_field_fused.py compares the two).
+FUSE_FAR_FIELD = os.environ.get("WGPU_IL_SEPARATE_FAR_FIELD", "") in ("", "0")
+
+
 def hybrid_on(settings) -> bool:
     return settings.il == "hybrid"
+
+
+def far_field_fused(settings, light_shadowed: bool = True) -> bool:
+    """Whether a light view's far field comes from its blocked-IL trace (FUSE_FAR_FIELD): the
+    hybrid gather with indirect shadows traced for the view (`light_shadowed`: within the
+    shadow budget), at the far field's resolution (shadow_scale ¼)."""
+    return (FUSE_FAR_FIELD and settings.il == "hybrid" and shadows_on(settings) and light_shadowed
+            and settings.shadow_scale == FAR_FIELD_SCALE)
 
 
 def far_field_size(width: int, height: int) -> tuple[int, int]:
@@ -231,7 +253,10 @@ class FarFieldPass(ComputePass):
         return self.records.includes
 
     def record(self, encoder, ctx):
-        """Weighs the coarse VPLs by the fine VPLs of ctx.vpls, the map the kernel gathers."""
+        """Weighs the coarse VPLs by the fine VPLs of ctx.vpls, the map the kernel gathers
+        (nothing where the view's blocked-IL trace writes its far field: far_field_fused)."""
+        if far_field_fused(ctx.settings, ctx.light_shadowed):
+            return
         t, full_size = ctx.textures, ctx.full
         low_size = ctx.sizes["far_il"]
         prefix, side = ctx.vpls
