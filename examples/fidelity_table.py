@@ -39,7 +39,8 @@ FULL = {"il": "full", "rsm_size": 128}
 ROWS = ([({"il": "hybrid"}, "auto")]
         + [({"il": mode} if mode != "full" else dict(FULL), "off")
            for mode in ("hybrid", "kernel", "naive4", "full", "off")]
-        + [({"il": "hybrid"}, "grid"), ({"il": "hybrid", "far_shadow_stride": 1}, "grid")]
+        + [({"il": "hybrid"}, "grid"), ({"il": "hybrid", "far_shadow_stride": 1}, "grid"),
+           ({"il": "hybrid", "near_shadows": "all"}, "grid")]
         + [({"il": "kernel"}, s) for s in ("grid", "lightmap", "occupancy", "brute")]
         + [(dict(FULL), s) for s in ("grid", "occupancy", "brute")])
 #: rows left out unless --all: the light map under the full gather took 1,009 s on lavapipe for
@@ -80,6 +81,9 @@ def _label(settings: dict, shadows: str) -> tuple[str, str]:
     if "far_shadow_stride" in settings:
         il += ", every far VPL traced" if settings["far_shadow_stride"] == 1 else \
             f", far stride {settings['far_shadow_stride']}"
+    if "near_shadows" in settings:
+        il += (", every kernel VPL traced" if settings["near_shadows"] == "all"
+               else f", kernel VPLs {settings['near_shadows']}")
     if (settings, shadows) == ({"il": "hybrid"}, "auto"):
         il += " (default)"
     return il, shadows

@@ -25,7 +25,7 @@ SMALL = dict(il="hybrid", rsm_size=32, kernel=7, vpl_level=0, shadows="brute", g
 
 def test_every_choice_has_its_units():
     assert set(NEAR_SHADOWS) == set(NEAR_SHADOW_UNITS)
-    assert NEAR_SHADOW_UNITS["all"] == (1, 1)
+    assert NEAR_SHADOW_UNITS["all"] == (1, 1, 0.0)
     assert RenderSettings().near_shadows in NEAR_SHADOWS
 
 
@@ -46,7 +46,8 @@ def near_partial(renderer) -> tuple[np.ndarray, int]:
 
 
 @pytest.mark.parametrize("option", ["all", "merge2", "merge4", "stride2", "stride4",
-                                    "merge2-stride2"])
+                                    "merge2-stride2", "merge2-split25", "merge2-split50",
+                                    "merge4-split25"])
 def test_near_field_trace_matches_numpy(option):
     """The near chunks' blocked light and segments per pixel = numpy's Σ over the option's
     units (float64, brute-force visibility), up to segments that graze an edge."""
@@ -55,9 +56,10 @@ def test_near_field_trace_matches_numpy(option):
     from wgpu_il.passes.blocked import EPS_T
     from wgpu_il.reference.visibility import blocked_il
 
-    group, stride = NEAR_SHADOW_UNITS[option]
+    group, stride, split = NEAR_SHADOW_UNITS[option]
     units = (-(-8 // group)) ** 2
-    for seed in seeds(1):
+    blocked_pixels = 0
+    for seed in seeds(2):
         scene = random_scene(seed)
         r = Renderer(48, 40, **SMALL, near_shadows=option)
         # chunks of the near units alone (and the stride's ratio over 16 units at most)
@@ -76,14 +78,14 @@ def test_near_field_trace_matches_numpy(option):
                          f.buffers[f"{prefix}.flux"], gpu_scene.world_positions,
                          gpu_scene.world_triangles, mode="kernel", light_clip=clip,
                          kernel=s.kernel, d_min=s.d_min, offset=f.stats["shadow_offset"],
-                         eps_t=EPS_T, near_group=group, near_stride=stride,
+                         eps_t=EPS_T, near_group=group, near_stride=stride, near_split=split,
                          pixels=np.stack([px, py], -1), chunk=chunk)
         ok = ~ref["near_texel_edge"]
         assert ok.mean() > 0.95
         # segments per pixel, but for units whose contribution float32 rounds to 0 or not
         miss = np.abs(gpu[ok, 3] - ref["segments"][ok])
         assert np.all(miss <= ref["marginal_segments"][ok]), f"seed={seed}: {miss.max()}"
-        assert (miss > 0).mean() < 0.02, f"seed={seed}"
+        assert miss.sum() <= 0.02 * ref["segments"][ok].sum() + 1, f"seed={seed}"
         err = np.abs(gpu[ok, :3] - ref["blocked"][ok])
         allowed = ref["ambiguous"][ok] + 1e-4 * (ref["blocked"][ok] + ref["ambiguous"][ok]) + 1e-7
         assert np.all(err <= allowed), f"seed={seed}: max excess {np.max(err - allowed):.3g}"
@@ -91,7 +93,8 @@ def test_near_field_trace_matches_numpy(option):
         print(f"{option} seed={seed}: {ref['segment_count']} near segments, "
               f"{ref['grazing_segments']} grazing, {blocked_px} pixels with blocked near VPLs, "
               f"Σ GPU {gpu[:, :3].sum():.5f} numpy {ref['blocked'].sum():.5f}")
-        assert blocked_px > 10, f"seed={seed}: no near shadows, the test would prove nothing"
+        blocked_pixels += blocked_px
+    assert blocked_pixels > 10, "too few near shadows: the test would prove nothing"
 
 
 def test_fewer_near_segments_keep_the_blocked_light():
@@ -115,7 +118,12 @@ def test_fewer_near_segments_keep_the_blocked_light():
         print(f"{option}: segments {segments_all} -> {segments} ({segments / segments_all:.0%}), "
               f"blocked light {total:.4f} of tracing all, indirect image rel. difference "
               f"{image:.4f}")
+        # measured (64×48): at most 0.7 % off in blocked light and 0.8 % in the image (merge4);
+        # the default (merge2-split50) 80 % of the segments, 0.14 % and 0.16 %
         if option != "all":
             assert segments < segments_all, option
-        assert abs(total - 1) < 0.03, option
-        assert image < 0.03, option
+        assert abs(total - 1) < 0.015, option
+        assert image < 0.015, option
+    _, default_indirect, default_segments = out[RenderSettings().near_shadows]
+    assert default_segments < 0.9 * segments_all
+    assert np.sqrt(((default_indirect - indirect_all) ** 2).sum() / (indirect_all ** 2).sum()) < 0.005

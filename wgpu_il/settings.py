@@ -69,7 +69,8 @@ STRUCTURE_BUILDS = ("on-change", "every-frame")
 #: how the kernel's VPLs are traced (the `near_shadows` setting; passes/blocked.py
 #: NEAR_SHADOW_UNITS gives each its group side G and stride S)
 NEAR_SHADOWS = ("all", "merge2", "merge4", "stride2", "stride4", "stride8", "stride16",
-                "merge2-stride2", "merge2-stride4")
+                "merge2-stride2", "merge2-stride4", "merge2-split25", "merge2-split50",
+                "merge4-split25")
 #: shadows="proxies": the fitted primitive per blocker mesh
 PROXY_KINDS = ("boxes", "ellipsoids")
 
@@ -165,13 +166,28 @@ class RenderSettings:
              "rest blocked in their ratio (1: all; default %(default)s)")
     #: il="hybrid" with indirect shadows: how the kernel's (K+1)² = 256 VPLs are traced
     #: (passes/blocked.py NEAR_SHADOW_UNITS): "all" one segment each; "mergeG" the union's
-    #: texels in G×G groups, one segment per group to its contribution-weighted centroid carrying the
-    #: group's summed contribution (deterministic, superposition exact); "strideS" one in S
-    #: traced per pixel, interleaved, the rest blocked in the traced ones' ratio
+    #: texels in G×G groups, one segment per group to its contribution-weighted centroid
+    #: carrying the group's summed contribution (deterministic, superposition exact);
+    #: "-splitP": a group whose VPLs span more than P % of the distance to it (a depth step of
+    #: the light's view: the centroid floats off every surface) is traced texel by texel;
+    #: "strideS" one in S per pixel, interleaved, the rest blocked in the traced ones' ratio.
+    #: The kernel's segments are a third of the traced ones at most (Cornell 256², grid: 24 of
+    #: 75 a ¼-res pixel, most kernel texels being coplanar with the receiver; occluder 5 %).
+    #: merge2-split50 traces 34 % of them (Cornell; all segments 79 %, occluder 96.5 %) at
+    #: indirect rel. RMSE 0.0783 → 0.0783 and 0.0830 → 0.0830, thirds within 0.05 %, the
+    #: indirect image within 0.06 % of tracing every one; cornell4 (128², RSM 128) 69 % of
+    #: the segments, image within 0.54 %, no seam at the cube faces. Plain merge2 (65 %) put
+    #: 3.8 % of cornell4's indirect light in false shadows (up to half the mean on the tall
+    #: box: groups across a depth step), split at 100 % 2.5 %. The strides were as exact
+    #: (stride4: 0.03 %) but a SIMD group pays for a unit where any of its lanes traces it, and
+    #: neighbouring pixels trace different ones: on lavapipe their blocked ms stayed those of
+    #: "all", merge2's fell 22–30 % (timestamps at shadow_scale 1, load 3–5: noisy; the split's
+    #: cost is for the H100 to tell). benchmarks/results/near-shadow-lavapipe-2026-12-17.md
     near_shadows: str = setting(
-        "all", flag="--near-shadows", choices=NEAR_SHADOWS,
+        "merge2-split50", flag="--near-shadows", choices=NEAR_SHADOWS,
         help="--il hybrid with indirect shadows: trace each of the kernel's VPLs (all), one "
-             "segment per G×G group of them (mergeG) or one in S (strideS) (default %(default)s)")
+             "segment per G×G group of them (mergeG; -splitP: texel by texel where a group "
+             "spans more than P %% of its distance) or one in S (strideS) (default %(default)s)")
     #: grid cells per axis N (N³ cells); None: automatic. The triangle-list grid takes
     #: N ≈ 1.5·∛(blocker triangles), 8…128 (8…32 on a CPU adapter such as lavapipe), where a
     #: segment's cell steps and triangle tests cost about the same (passes/structures/base.py,

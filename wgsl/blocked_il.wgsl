@@ -30,6 +30,9 @@ override FAR_IMPORTANCE: f32 = 1.0;
 // segment (1: each its own), and one in NEAR_STRIDE of those units traced (1: all)
 override NEAR_GROUP: u32 = 1u;
 override NEAR_STRIDE: u32 = 1u;
+// a merged group is traced texel by texel when its VPLs' bounds span more than NEAR_SPLIT × the
+// distance to its centroid (0: never)
+override NEAR_SPLIT: f32 = 0.0;
 // The first of this trace's own three words of `stats` (most DDA steps, most triangles of one
 // segment, invocations cut short): 2 for the lights' trace, 9 for the emissive view's, so that
 // each pass checks its own (passes/blocked.py OWN_STATS_WORDS)
@@ -98,6 +101,9 @@ fn add_wide(a: vec2u, b: u32) -> vec2u {
 struct Unit {
     e: vec3f,        // Σ w·E of the unit's VPLs (0: nothing to block)
     end: vec3f,      // the segment's far end, lifted off the VPL's surface
+    lo: vec3f,       // the bounds of the contributing VPLs' lifted ends
+    hi: vec3f,
+    count: u32,      // contributing VPLs
 }
 
 // Near unit u of the (K+1)² union (kernel, naive4, hybrid): texel u (NEAR_GROUP 1) or the
@@ -105,20 +111,17 @@ struct Unit {
 // lifted ends weighted by luminance(w·E)), the group's summed contribution behind it. A group
 // with one contributing texel ends exactly at that texel.
 fn near_unit(x: vec3f, n: vec3f, k: KernelAnchor, u: u32, row: u32, offset: f32) -> Unit {
-    var unit = Unit(vec3f(0.0), vec3f(0.0));
+    var unit = Unit(vec3f(0.0), vec3f(0.0), vec3f(3e38), vec3f(-3e38), 0u);
     let g = vec2i(i32(u % row), i32(u / row)) * i32(NEAR_GROUP);
     var weighted = vec3f(0.0);
     var total = 0.0;
-    var count = 0u;
     for (var t = 0u; t < NEAR_GROUP * NEAR_GROUP; t++) {
         let ij = g + vec2i(i32(t % NEAR_GROUP), i32(t / NEAR_GROUP));
         if (any(ij > vec2i(i32(KERNEL_SIZE)))) {
             continue;  // K + 1 not a multiple of NEAR_GROUP: the last groups are partial
         }
-        // nine-block weights (naive4's per-texel weights sum to the same)
-        let w = nine_block_weight(ij.x, k.sub.x) * nine_block_weight(ij.y, k.sub.y);
-        let vpl = load_vpl(x, n, k.origin + ij);
-        let e = w * vpl.irradiance;
+        let vpl = near_vpl(x, n, k, ij);
+        let e = vpl.irradiance;
         if (all(e == vec3f(0.0))) {
             continue;
         }
@@ -126,14 +129,58 @@ fn near_unit(x: vec3f, n: vec3f, k: KernelAnchor, u: u32, row: u32, offset: f32)
         let l = max(luminance(e), 1e-30);
         unit.e += e;
         unit.end = end;
+        unit.lo = min(unit.lo, end);
+        unit.hi = max(unit.hi, end);
         weighted += l * end;
         total += l;
-        count++;
+        unit.count++;
     }
-    if (count > 1u) {
+    if (unit.count > 1u) {
         unit.end = weighted / total;
     }
     return unit;
+}
+
+// Texel ij of the union with its nine-block weight in the irradiance (naive4's per-texel
+// weights sum to the same)
+fn near_vpl(x: vec3f, n: vec3f, k: KernelAnchor, ij: vec2i) -> Vpl {
+    var vpl = load_vpl(x, n, k.origin + ij);
+    vpl.irradiance *= nine_block_weight(ij.x, k.sub.x) * nine_block_weight(ij.y, k.sub.y);
+    return vpl;
+}
+
+// Trace receiver → end into r's counters; true when blocked
+fn trace_into(r: ptr<function, PixelTrace>, receiver: vec3f, end: vec3f) -> bool {
+    (*r).segments++;
+    let tr = trace_segment(receiver, end);
+    (*r).most_steps = max((*r).most_steps, tr.steps);
+    (*r).most_visits = max((*r).most_visits, tr.visits);
+    (*r).steps = add_wide((*r).steps, tr.steps);
+    (*r).visits = add_wide((*r).visits, tr.visits);
+    (*r).complete = (*r).complete && tr.complete;
+    return tr.blocked;
+}
+
+// A group too spread out to merge (NEAR_SPLIT): each contributing texel its own segment; the
+// blocked ones' contribution
+fn trace_group_texels(r: ptr<function, PixelTrace>, x: vec3f, n: vec3f, k: KernelAnchor,
+                      u: u32, row: u32, offset: f32, receiver: vec3f) -> vec3f {
+    var blocked_part = vec3f(0.0);
+    let g = vec2i(i32(u % row), i32(u / row)) * i32(NEAR_GROUP);
+    for (var t = 0u; t < NEAR_GROUP * NEAR_GROUP; t++) {
+        let ij = g + vec2i(i32(t % NEAR_GROUP), i32(t / NEAR_GROUP));
+        if (any(ij > vec2i(i32(KERNEL_SIZE)))) {
+            continue;
+        }
+        let vpl = near_vpl(x, n, k, ij);
+        if (all(vpl.irradiance == vec3f(0.0))) {
+            continue;
+        }
+        if (trace_into(r, receiver, vpl.position + offset * vpl.normal)) {
+            blocked_part += vpl.irradiance;
+        }
+    }
+    return blocked_part;
 }
 
 // One pixel's chunk of VPLs (the body of `trace`).
@@ -199,7 +246,7 @@ fn trace_pixel(id: vec3u) -> PixelTrace {
     var near_blocked = vec3f(0.0);
     var near_skipped = vec3f(0.0);
     for (; v < last; v++) {
-        var unit = Unit(vec3f(0.0), vec3f(0.0));
+        var unit: Unit;
         var weak = false;
         // near field, NEAR_STRIDE > 1: one of the thinned units
         let thin = IL_MODE != IL_FULL && NEAR_STRIDE > 1u && v < near_units;
@@ -208,12 +255,14 @@ fn trace_pixel(id: vec3u) -> PixelTrace {
         if (IL_MODE == IL_HYBRID && v >= near_units) {
             // hybrid's far field: coarse VPL v − near_units, weighted inside load_far_vpl
             let vpl = load_far_vpl(x, n, v - near_units, k);
-            unit = Unit(vpl.irradiance, vpl.position + offset * vpl.normal);
+            unit = Unit(vpl.irradiance, vpl.position + offset * vpl.normal, vec3f(0.0),
+                        vec3f(0.0), 1u);
             weak = thin_far && luminance(vpl.irradiance) < FAR_IMPORTANCE * far_mean;
         } else if (IL_MODE == IL_FULL) {
             // full: every texel of the RSM, weighing 1
             let vpl = load_vpl(x, n, vec2i(i32(v % blocked.vpls.w), i32(v / blocked.vpls.w)));
-            unit = Unit(vpl.irradiance, vpl.position + offset * vpl.normal);
+            unit = Unit(vpl.irradiance, vpl.position + offset * vpl.normal, vec3f(0.0),
+                        vec3f(0.0), 1u);
         } else {
             unit = near_unit(x, n, k, v, blocked.vpls.w, offset);
         }
@@ -237,21 +286,23 @@ fn trace_pixel(id: vec3u) -> PixelTrace {
             }
             near_traced += e;
         }
-        r.segments++;
-        let tr = trace_segment(receiver, unit.end);
-        r.most_steps = max(r.most_steps, tr.steps);
-        r.most_visits = max(r.most_visits, tr.visits);
-        r.steps = add_wide(r.steps, tr.steps);
-        r.visits = add_wide(r.visits, tr.visits);
-        r.complete = r.complete && tr.complete;
-        if (tr.blocked) {
-            r.sum += e;
-            if (weak) {
-                weak_blocked += e;
-            }
-            if (thin) {
-                near_blocked += e;
-            }
+        // a merged group whose VPLs spread over more than NEAR_SPLIT × its distance (across a
+        // depth step of the light's view, where the centroid floats off every surface) is
+        // traced texel by texel
+        let split = NEAR_SPLIT > 0.0 && unit.count > 1u
+                    && length(unit.hi - unit.lo) > NEAR_SPLIT * length(unit.end - receiver);
+        var blocked_part = vec3f(0.0);
+        if (split) {
+            blocked_part = trace_group_texels(&r, x, n, k, v, blocked.vpls.w, offset, receiver);
+        } else if (trace_into(&r, receiver, unit.end)) {
+            blocked_part = e;
+        }
+        r.sum += blocked_part;
+        if (weak) {
+            weak_blocked += blocked_part;
+        }
+        if (thin) {
+            near_blocked += blocked_part;
         }
     }
     r.complete = r.complete && v == last;

@@ -53,13 +53,17 @@ EPS_T = 1e-4
 #: with indirect rel. RMSE 0.077 → 0.078 and 0.083 → 0.083 either way
 FAR_IMPORTANCE = 2.0
 #: il="hybrid": how the kernel's (K+1)² VPLs are traced (settings.py near_shadows, which says
-#: why; its choices are settings.NEAR_SHADOWS): each → (G, S), the union's texels merged in G×G
-#: groups, one segment per group to its contribution-weighted centroid carrying the group's
-#: summed contribution, and one in S of those units traced per pixel (interleaved, the rest
-#: blocked in the traced ones' ratio)
-NEAR_SHADOW_UNITS = {"all": (1, 1), "merge2": (2, 1), "merge4": (4, 1), "stride2": (1, 2),
-                     "stride4": (1, 4), "stride8": (1, 8), "stride16": (1, 16),
-                     "merge2-stride2": (2, 2), "merge2-stride4": (2, 4)}
+#: why; its choices are settings.NEAR_SHADOWS): each → (G, S, split), the union's texels merged
+#: in G×G groups, one segment per group to its contribution-weighted centroid carrying the
+#: group's summed contribution, unless its VPLs' bounds span more than split × the distance to
+#: that centroid (0: never; then each its own segment); and one in S of those units traced per
+#: pixel (interleaved, the rest blocked in the traced ones' ratio)
+NEAR_SHADOW_UNITS = {"all": (1, 1, 0.0), "merge2": (2, 1, 0.0), "merge4": (4, 1, 0.0),
+                     "stride2": (1, 2, 0.0), "stride4": (1, 4, 0.0), "stride8": (1, 8, 0.0),
+                     "stride16": (1, 16, 0.0), "merge2-stride2": (2, 2, 0.0),
+                     "merge2-stride4": (2, 4, 0.0), "merge2-split25": (2, 1, 0.25),
+                     "merge2-split50": (2, 1, 0.5),
+                     "merge4-split25": (4, 1, 0.25)}
 #: the bind group of the trace's structure (its trace_bindings)
 STRUCTURE_GROUP = 2
 #: il="hybrid": the far field's coarse VPL records (passes/far_field.py CoarseVplRecords); other
@@ -115,18 +119,18 @@ class BlockedLightPass(Pass):
     @staticmethod
     def key(settings):
         """il="hybrid" adds the far field's C and q (coarse VPLs per side, fine texels per coarse
-        VPL side), far_shadow_stride and near_shadows' (G, S): its segments are the kernel's
+        VPL side), far_shadow_stride and near_shadows' (G, S, split): its segments are the kernel's
         ((K+1)/G)² units then the 2C²."""
         hybrid = settings.il == "hybrid"
         far = far_field_shape(settings) if hybrid else (1, 1)
         stride = settings.far_shadow_stride if hybrid else 1
-        near = NEAR_SHADOW_UNITS[settings.near_shadows] if hybrid else (1, 1)
+        near = NEAR_SHADOW_UNITS[settings.near_shadows] if hybrid else (1, 1, 0.0)
         return (settings.il, settings.kernel, settings.shadows, *far, stride, *near)
 
     def __init__(self, gpu, settings, light_kind=None):
         il_mode, kernel_size, structure, far_size, cluster, stride, *near = self.key(settings)
-        #: (G, S) of the kernel's VPLs (NEAR_SHADOW_UNITS)
-        self.near_group, self.near_stride = near
+        #: (G, S, split) of the kernel's VPLs (NEAR_SHADOW_UNITS)
+        self.near_group, self.near_stride, self.near_split = near
         self.settings = settings
         self.cpu = gpu.info.get("adapter_type") == "CPU"
         self.gpu = gpu
@@ -187,7 +191,8 @@ class BlockedLightPass(Pass):
                 WORKGROUP=WORKGROUP, IL_MODE=IL_MODES[self.mode], KERNEL_SIZE=self.kernel_size,
                 LIST_CHUNK=LIST_CHUNK, EPS_T=EPS_T, FAR_SIZE=far[0], CLUSTER=far[1],
                 FAR_TRACE_STRIDE=self.stride, FAR_IMPORTANCE=FAR_IMPORTANCE,
-                NEAR_GROUP=self.near_group, NEAR_STRIDE=self.near_stride, OWN_STATS=self.own_stats)
+                NEAR_GROUP=self.near_group, NEAR_STRIDE=self.near_stride, NEAR_SPLIT=self.near_split,
+                OWN_STATS=self.own_stats)
         return pipelines
 
     def vpls_per_pixel(self, map_size: int, light_kind=None) -> tuple[int, int]:

@@ -160,10 +160,12 @@ def _luminance(e):
     return e @ np.array([0.2126, 0.7152, 0.0722])
 
 
-def near_units(e, ends, kernel: int, group: int):
+def near_units(e, ends, kernel: int, group: int) -> dict:
     """The kernel's (K+1)² VPLs (P, (K+1)², ...) as units of group×group texels: per receiver
-    and unit (P, U) the summed contribution e (P, U, 3) and the segment's far end (P, U, 3), the
-    contributing texels' ends weighted by luminance(e) (one texel: its own end exactly)."""
+    and unit (P, U) the summed contribution "e" (P, U, 3) and the segment's far "end" (P, U, 3),
+    the contributing texels' ends weighted by luminance(e) (one texel: its own end exactly),
+    their "count" and the diagonal of their ends' bounds ("extent"); "row" units a row and
+    "unit" the unit of each texel of the union."""
     side = kernel + 1
     row = -(-side // group)
     j, i = np.divmod(np.arange(side * side), side)
@@ -176,6 +178,8 @@ def near_units(e, ends, kernel: int, group: int):
     total = np.zeros((p, row * row))
     count = np.zeros((p, row * row), np.int64)
     single = np.zeros((p, row * row, 3))
+    lo = np.full((p, row * row, 3), np.inf)
+    hi = np.full((p, row * row, 3), -np.inf)
     for t in range(side * side):
         u = unit[t]
         ue[:, u] += e[:, t]
@@ -183,15 +187,19 @@ def near_units(e, ends, kernel: int, group: int):
         total[:, u] += lum[:, t]
         count[:, u] += live[:, t]
         single[:, u] = np.where(live[:, t, None], ends[:, t], single[:, u])
+        lo[:, u] = np.where(live[:, t, None], np.minimum(lo[:, u], ends[:, t]), lo[:, u])
+        hi[:, u] = np.where(live[:, t, None], np.maximum(hi[:, u], ends[:, t]), hi[:, u])
     with np.errstate(invalid="ignore", divide="ignore"):
         end = np.where((count > 1)[..., None], weighted / total[..., None], single)
-    return ue, end, row
+    extent = np.where(count > 1, np.linalg.norm(np.where(count[..., None] > 1, hi - lo, 0.0),
+                                                axis=-1), 0.0)
+    return {"e": ue, "end": end, "count": count, "extent": extent, "row": row, "unit": unit}
 
 
 def blocked_il(receivers, normals, rsm_position, rsm_normal, rsm_flux, points, triangles, *,
                mode: str, light_clip=None, kernel: int = 15, d_min: float = 0.01,
                offset: float = 0.0, eps_t: float = 1e-4, near_group: int = 1,
-               near_stride: int = 1, pixels=None, chunk: int = 64):
+               near_stride: int = 1, near_split: float = 0.0, pixels=None, chunk: int = 64):
     """Σ_j w_j·E_j·[segment j blocked] for receivers (P, 3) with normals (P, 3), VPLs from the
     read-back RSM (R, R, 4) textures, blockers = all `triangles` of `points`.
 
@@ -200,7 +208,10 @@ def blocked_il(receivers, normals, rsm_position, rsm_normal, rsm_flux, points, t
     contribution-weighted centroid, blocking the group's summed contribution; `near_stride`
     S > 1: of the units, those with (ux + uy) % S == (px + py) % S are traced (`pixels`: (P, 2)
     low-res pixel (x, y) of each receiver), the others blocked in the ratio (per channel) of the
-    traced ones of the same invocation (`chunk` units each, as passes/blocked.py spreads them).
+    traced ones of the same invocation (`chunk` units each, as passes/blocked.py spreads them);
+    `near_split` > 0: a group whose contributing VPLs' ends span (their bounds' diagonal) more
+    than near_split × the distance from the lifted receiver to its centroid is traced texel by
+    texel.
 
     Returns a dict: "blocked" (P, 3) with grazing segments counted as unblocked, "ambiguous"
     (P, 3) the contribution of grazing segments (segment_hits' graze < 1: either answer is
@@ -240,14 +251,23 @@ def blocked_il(receivers, normals, rsm_position, rsm_normal, rsm_flux, points, t
     cosine = np.minimum(np.sum(nj * w, -1), -np.sum(normals[:, None] * w, -1))
     robust = np.any(e != 0, axis=-1) & (cosine >= 1e-4)
     unsure_texel = present & (weights > 0) & (np.abs(cosine) < 1e-4)
+    lifted = receivers + offset * normals
+    texel_e, texel_unsure = e, unsure_texel
+    split = None
     if mode == "full" or (near_group == 1 and near_stride == 1):
         units, row = ends, None
     else:
         # a unit is robust if one of its VPLs is, unsure if one is and none robust
         robust, unsure_texel = (near_units(np.repeat(a[..., None], 3, -1).astype(float), ends,
-                                           kernel, near_group)[0][..., 0] > 0
+                                           kernel, near_group)["e"][..., 0] > 0
                                 for a in (robust, unsure_texel))
-        e, units, row = near_units(e, ends, kernel, near_group)
+        u = near_units(e, ends, kernel, near_group)
+        e, units, row, unit_of = u["e"], u["end"], u["row"], u["unit"]
+        if near_split > 0:
+            reach = near_split * np.linalg.norm(units - lifted[:, None], axis=-1)
+            split = (u["count"] > 1) & (u["extent"] > reach)
+            # float32 may decide a group on the threshold either way: its texels' segments
+            borderline = (u["count"] > 1) & (np.abs(u["extent"] - reach) < 1e-4 * reach + 1e-6)
     live = np.any(e > 0, axis=-1)
     u_index = np.arange(e.shape[1])[None]
     if row is not None and near_stride > 1:
@@ -256,34 +276,49 @@ def blocked_il(receivers, normals, rsm_position, rsm_normal, rsm_flux, points, t
         traced = live & (phase == (px[:, 0:1] + px[:, 1:2]) % near_stride)
     else:
         traced = live
-    pi, vi = np.nonzero(traced)
-    a = receivers[pi] + offset * normals[pi]
-    hit, graze = segment_hits(a, units[pi, vi], tris, eps_t)
+    # the segments: (pixel, unit, contribution, far end) of every traced unit, or of every
+    # contributing texel of a traced unit that is split
+    if split is None:
+        pi, vi = np.nonzero(traced)
+        seg_e, seg_end = e[pi, vi], units[pi, vi]
+    else:
+        mp, mu = np.nonzero(traced & ~split)
+        texel_live = np.any(texel_e != 0, axis=-1)
+        sp, st = np.nonzero((traced & split)[:, unit_of] & texel_live)
+        pi, vi = np.concatenate([mp, sp]), np.concatenate([mu, unit_of[st]])
+        seg_e = np.concatenate([e[mp, mu], texel_e[sp, st]])
+        seg_end = np.concatenate([units[mp, mu], ends[sp, st]])
+    hit, graze = segment_hits(lifted[pi], seg_end, tris, eps_t)
     sure = hit & (graze >= 1)
     unsure = graze < 1
-    blocked = np.zeros((p, 3))
-    ambiguous = np.zeros((p, 3))
-    np.add.at(blocked, pi[sure], e[pi[sure], vi[sure]])
-    np.add.at(ambiguous, pi[unsure], e[pi[unsure], vi[unsure]])
+    blocked_unit = np.zeros(e.shape)
+    ambiguous_unit = np.zeros(e.shape)
+    np.add.at(blocked_unit, (pi[sure], vi[sure]), seg_e[sure])
+    np.add.at(ambiguous_unit, (pi[unsure], vi[unsure]), seg_e[unsure])
+    blocked, ambiguous = blocked_unit.sum(axis=1), ambiguous_unit.sum(axis=1)
     if row is not None and near_stride > 1:
         # the untraced units of each invocation's chunk, blocked in its traced ones' ratio
         chunks = -(-e.shape[1] // chunk)
         c_of = np.arange(e.shape[1]) // chunk
-        t_sum, b_sum, a_sum = (np.zeros((p, chunks, 3)) for _ in range(3))
-        np.add.at(t_sum, (pi, c_of[vi]), e[pi, vi])
-        np.add.at(b_sum, (pi[sure], c_of[vi[sure]]), e[pi[sure], vi[sure]])
-        np.add.at(a_sum, (pi[unsure], c_of[vi[unsure]]), e[pi[unsure], vi[unsure]])
-        skipped = np.zeros((p, chunks, 3))
-        sp, sv = np.nonzero(live & ~traced)
-        np.add.at(skipped, (sp, c_of[sv]), e[sp, sv])
+        t_sum, b_sum, a_sum, skipped = (np.zeros((p, chunks, 3)) for _ in range(4))
+        for sums, source, mask in ((t_sum, e, traced), (b_sum, blocked_unit, traced),
+                                   (a_sum, ambiguous_unit, traced), (skipped, e, live & ~traced)):
+            mp_, mu_ = np.nonzero(mask)
+            np.add.at(sums, (mp_, c_of[mu_]), source[mp_, mu_])
         with np.errstate(invalid="ignore", divide="ignore"):
             ratio = np.where(t_sum > 0, b_sum / t_sum, 0.0)
             moves = np.where(t_sum > 0, a_sum / t_sum, 0.0)
         blocked += (skipped * ratio).sum(axis=1)
         ambiguous += (skipped * moves).sum(axis=1)
+    segments = np.bincount(pi, minlength=p)
     # units whose every VPL sees the receiver (or is seen) at a cosine within 1e-4 of 0, which
     # float32 positions decide either way: the GPU may trace them or not
     marginal = (unsure_texel & ~robust).sum(axis=1)
-    return {"blocked": blocked, "ambiguous": ambiguous, "segments": traced.sum(axis=1),
+    if split is not None:
+        # and in groups traced texel by texel (or that may be), each unsure texel
+        marginal = marginal + np.where(borderline & traced, u["count"] - 1, 0).sum(axis=1)
+        maybe_split = (traced & (split | borderline))[:, unit_of]
+        marginal = marginal + (maybe_split & texel_unsure).sum(axis=1)
+    return {"blocked": blocked, "ambiguous": ambiguous, "segments": segments,
             "marginal_segments": marginal, "near_texel_edge": near, "segment_count": len(pi),
             "grazing_segments": int(unsure.sum())}
