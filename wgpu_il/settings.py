@@ -181,7 +181,7 @@ class RenderSettings:
     #: box: groups across a depth step), split at 100 % 2.5 %. The strides were as exact
     #: (stride4: 0.03 %) but a SIMD group pays for a unit where any of its lanes traces it, and
     #: neighbouring pixels trace different ones: on lavapipe their blocked ms stayed those of
-    #: "all", merge2's fell 22–30 % (timestamps at shadow_scale 1, load 3–5: noisy; the split's
+    #: "all", merge2's fell 22–31 % (timestamps at shadow_scale 1, load 3–5: noisy; the split's
     #: cost is for the H100 to tell). benchmarks/results/near-shadow-lavapipe-2026-12-17.md
     near_shadows: str = setting(
         "merge2-split50", flag="--near-shadows", choices=NEAR_SHADOWS,

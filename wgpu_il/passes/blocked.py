@@ -40,7 +40,9 @@ WORKGROUP = 8
 #: 64 segments × (≤ 3N DDA steps + the triangles listed along the way) stays inside lavapipe's
 #: 65,535 loop iterations per invocation for grids up to N = 64 with lists of ~900 nodes per
 #: segment, and at K = 15 gives a GPU four invocations per pixel to hide memory latency with.
-#: When an invocation is cut short anyway the renderer retraces with a quarter of this.
+#: When an invocation is cut short anyway the renderer retraces with a quarter of this. (The
+#: near field's units: near_shadows "-split" traces a spread-out 2×2 group texel by texel, up
+#: to four segments in one unit, which that retrace covers too.)
 VPL_CHUNK = 64
 #: hits closer than this to a segment's ends (as a fraction of the segment) are ignored: the ends
 #: are lifted off their surfaces along the normals already (BlockedParams lift.x, the structure's `offset`); this only
