@@ -1,6 +1,8 @@
 // Blocked indirect light: for each low-res pixel, the irradiance of the kernel's VPLs whose segment
 // to the receiver is blocked by a triangle (docs/PIPELINE.md "Indirect shadows"). Same receiver, kernel
-// anchor and per-VPL weights as the IL pass, so IL − blocked = Σ_j w_j·E_j·V_j exactly.
+// anchor and per-VPL weights as the IL pass, so IL − blocked = Σ_j w_j·E_j·V_j exactly when each
+// VPL is traced; il="hybrid" traces the kernel's texels as NEAR_GROUP² groups that share one
+// segment (settings.py near_shadows), and one in FAR_TRACE_STRIDE of the far field's weak VPLs.
 //
 // Entry points, in one compute pass:
 //   trace    one invocation per (pixel, chunk of VPLs): dispatch z is the chunk. Spreading a
