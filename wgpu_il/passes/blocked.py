@@ -24,7 +24,7 @@ from ..layouts import BLOCKED_PARAMS, COARSE_VPL_RECORD, IL_KERNEL, IL_MODE_CODE
 from ..uniforms import Packed
 from ..view_structures import frame_structures
 from .base import Output, Pass
-from .far_field import CoarseVplRecords, far_field_shape
+from .far_field import CoarseVplRecords, far_field_fused, far_field_shape
 from .indirect import receiver_step
 from .structures import structure_class
 from .structures.base import BRUTE_BINDINGS, LIST_CHUNK, dispatch_2d
@@ -40,7 +40,9 @@ WORKGROUP = 8
 #: 64 segments × (≤ 3N DDA steps + the triangles listed along the way) stays inside lavapipe's
 #: 65,535 loop iterations per invocation for grids up to N = 64 with lists of ~900 nodes per
 #: segment, and at K = 15 gives a GPU four invocations per pixel to hide memory latency with.
-#: When an invocation is cut short anyway the renderer retraces with a quarter of this.
+#: When an invocation is cut short anyway the renderer retraces with a quarter of this. (The
+#: near field's units: near_shadows "-split" traces a spread-out 2×2 group texel by texel, up
+#: to four segments in one unit, which that retrace covers too.)
 VPL_CHUNK = 64
 #: hits closer than this to a segment's ends (as a fraction of the segment) are ignored: the ends
 #: are lifted off their surfaces along the normals already (BlockedParams lift.x, the structure's `offset`); this only
@@ -52,6 +54,18 @@ EPS_T = 1e-4
 #: at 256², grid, stride 4 (settings.py): 1.0 cut 44 % / 46 % of the segments, 2.0 52 % / 58 %,
 #: with indirect rel. RMSE 0.077 → 0.078 and 0.083 → 0.083 either way
 FAR_IMPORTANCE = 2.0
+#: il="hybrid": how the kernel's (K+1)² VPLs are traced (settings.py near_shadows, which says
+#: why; its choices are settings.NEAR_SHADOWS): each → (G, S, split), the union's texels merged
+#: in G×G groups, one segment per group to its contribution-weighted centroid carrying the
+#: group's summed contribution, unless its VPLs' bounds span more than split × the distance to
+#: that centroid (0: never; then each its own segment); and one in S of those units traced per
+#: pixel (interleaved, the rest blocked in the traced ones' ratio)
+NEAR_SHADOW_UNITS = {"all": (1, 1, 0.0), "merge2": (2, 1, 0.0), "merge4": (4, 1, 0.0),
+                     "stride2": (1, 2, 0.0), "stride4": (1, 4, 0.0), "stride8": (1, 8, 0.0),
+                     "stride16": (1, 16, 0.0), "merge2-stride2": (2, 2, 0.0),
+                     "merge2-stride4": (2, 4, 0.0), "merge2-split25": (2, 1, 0.25),
+                     "merge2-split50": (2, 1, 0.5),
+                     "merge4-split25": (4, 1, 0.25)}
 #: the bind group of the trace's structure (its trace_bindings)
 STRUCTURE_GROUP = 2
 #: il="hybrid": the far field's coarse VPL records (passes/far_field.py CoarseVplRecords); other
@@ -73,7 +87,10 @@ BINDINGS = Group((Uniform("params", IL_PARAMS, dynamic=True),
                   # triangle tests in all (low, high word); [9] [10] [11] the emissive view's
                   # trace's [2] [3] [4] (OWN_STATS_WORDS)
                   Storage("stats", "array<atomic<u32>, 12>", rw=True),
-                  StorageTexture("blocked_out")),
+                  StorageTexture("blocked_out"),
+                  # FUSED_FAR: the far field il.far_lowres (passes/far_field.py far_field_fused);
+                  # otherwise a 1×1 placeholder, never written
+                  StorageTexture("far_out")),
                  "blocked")
 
 
@@ -107,13 +124,18 @@ class BlockedLightPass(Pass):
     @staticmethod
     def key(settings):
         """il="hybrid" adds the far field's C and q (coarse VPLs per side, fine texels per coarse
-        VPL side) and far_shadow_stride: its segments are the kernel's (K+1)² then the 2C²."""
-        far = far_field_shape(settings) if settings.il == "hybrid" else (1, 1)
-        stride = settings.far_shadow_stride if settings.il == "hybrid" else 1
-        return (settings.il, settings.kernel, settings.shadows, *far, stride)
+        VPL side), far_shadow_stride and near_shadows' (G, S, split): its segments are the kernel's
+        ((K+1)/G)² units then the 2C²."""
+        hybrid = settings.il == "hybrid"
+        far = far_field_shape(settings) if hybrid else (1, 1)
+        stride = settings.far_shadow_stride if hybrid else 1
+        near = NEAR_SHADOW_UNITS[settings.near_shadows] if hybrid else (1, 1, 0.0)
+        return (settings.il, settings.kernel, settings.shadows, *far, stride, *near)
 
     def __init__(self, gpu, settings, light_kind=None):
-        il_mode, kernel_size, structure, far_size, cluster, stride = self.key(settings)
+        il_mode, kernel_size, structure, far_size, cluster, stride, *near = self.key(settings)
+        #: (G, S, split) of the kernel's VPLs (NEAR_SHADOW_UNITS)
+        self.near_group, self.near_stride, self.near_split = near
         self.settings = settings
         self.cpu = gpu.info.get("adapter_type") == "CPU"
         self.gpu = gpu
@@ -128,7 +150,7 @@ class BlockedLightPass(Pass):
         self._records: dict[tuple, CoarseVplRecords] = {}
         self._pipelines: dict[tuple, dict] = {}
         self.records = self.records_for(light_kind)
-        self.pipelines = self.pipelines_for(light_kind)
+        self.pipelines = self.pipelines_for(light_kind, far_field_fused(settings))
         self.il_params, self.params = Packed(), Packed()
         self.stats = d.create_buffer(label="blocked stats", size=BLOCKED_STATS_BYTES, usage=wgpu.BufferUsage.STORAGE
                                      | wgpu.BufferUsage.COPY_SRC | wgpu.BufferUsage.COPY_DST)
@@ -140,6 +162,10 @@ class BlockedLightPass(Pass):
         self.no_coarse_vpls = None if il_mode == "hybrid" else d.create_buffer(
             label="blocked: no coarse VPLs", size=self.records.count * COARSE_VPL_RECORD.size,
             usage=wgpu.BufferUsage.STORAGE | wgpu.BufferUsage.UNIFORM)
+        #: far_out of the traces that do not write the far field (FUSED_FAR off)
+        self.no_far_out = d.create_texture(
+            label="blocked: no far field", size=(1, 1, 1), format=wgpu.TextureFormat.rgba32float,
+            usage=wgpu.TextureUsage.STORAGE_BINDING).create_view()
         self._bind_group = None
         self._bind_key = None
         #: id(structure) → (its trace_generation, its trace bind group, it): one per structure
@@ -159,14 +185,15 @@ class BlockedLightPass(Pass):
             records = self._records[far] = CoarseVplRecords(far[0], self.cpu)
         return records
 
-    def pipelines_for(self, light_kind) -> dict:
-        """The trace and resolve pipelines of a view of `light_kind`: its far field's (C, q)."""
+    def pipelines_for(self, light_kind, fused: bool = False) -> dict:
+        """The trace and resolve pipelines of a view of `light_kind`: its far field's (C, q);
+        `fused`: they also write its far field (passes/far_field.py far_field_fused)."""
         far = self._far_shape(light_kind)
-        pipelines = self._pipelines.get(far)
+        pipelines = self._pipelines.get((*far, fused))
         if pipelines is None:
             cls = structure_class(self.structure)
             records = self.records_for(light_kind)
-            pipelines = self._pipelines[far] = compute_pipelines(
+            pipelines = self._pipelines[(*far, fused)] = compute_pipelines(
                 self.device, "blocked_il.wgsl",
                 {0: BINDINGS, FRAME_GROUP: FRAME, STRUCTURE_GROUP: cls.trace_group(),
                  RECORDS_GROUP: records.group},
@@ -174,23 +201,25 @@ class BlockedLightPass(Pass):
                 WORKGROUP=WORKGROUP, IL_MODE=IL_MODES[self.mode], KERNEL_SIZE=self.kernel_size,
                 LIST_CHUNK=LIST_CHUNK, EPS_T=EPS_T, FAR_SIZE=far[0], CLUSTER=far[1],
                 FAR_TRACE_STRIDE=self.stride, FAR_IMPORTANCE=FAR_IMPORTANCE,
-                OWN_STATS=self.own_stats)
+                NEAR_GROUP=self.near_group, NEAR_STRIDE=self.near_stride, NEAR_SPLIT=self.near_split,
+                OWN_STATS=self.own_stats, FUSED_FAR=fused)
         return pipelines
 
     def vpls_per_pixel(self, map_size: int, light_kind=None) -> tuple[int, int]:
-        """(VPLs per pixel, their row length): the (K+1)² union of the kernels (hybrid: and
-        the 2C² coarse VPLs of a view of `light_kind`), or every texel of the VPL map (`full`:
-        the RSM)."""
+        """(VPLs per pixel, their row length): the (K+1)² union of the kernels as ((K+1)/G)²
+        units of G×G texels (G = 1 but in hybrid, NEAR_SHADOW_UNITS; hybrid: then the 2C² coarse
+        VPLs of a view of `light_kind`), or every texel of the VPL map (`full`: the RSM)."""
         if self.mode == "full":
             return map_size * map_size, map_size
+        row = -(-(self.kernel_size + 1) // self.near_group)
         if self.mode == "hybrid":
             far = self._far_shape(light_kind)[0]
-            return (self.kernel_size + 1) ** 2 + 2 * far ** 2, self.kernel_size + 1
-        return (self.kernel_size + 1) ** 2, self.kernel_size + 1
+            return row * row + 2 * far ** 2, row
+        return row * row, row
 
-    def _layout_chunks(self, count: int, pixels: int) -> tuple[int, int]:
+    def _layout_chunks(self, count: int, pixels: int, fused: bool = False) -> tuple[int, int]:
         chunk = min(self.chunk, count)
-        per_chunk_bytes = 16 * pixels
+        per_chunk_bytes = 16 * pixels * (2 if fused else 1)  # fused: the far field's sums too
         max_chunks = max(1, min(65535, self.storage_limit // per_chunk_bytes))
         chunk = max(chunk, -(-count // max_chunks))  # the partial sums must fit one binding
         return chunk, -(-count // chunk)
@@ -210,27 +239,31 @@ class BlockedLightPass(Pass):
                 scale=[*receiver_step(low_size, full_size), d_min ** 2, side], rows=[0, 0, 1, 1])))
         count, row = self.vpls_per_pixel(side, ctx.light_kind)
         pixels = low_size[0] * low_size[1]
-        chunk, chunks = self._layout_chunks(count, pixels)
+        fused = far_field_fused(ctx.settings, ctx.light_shadowed)
+        chunk, chunks = self._layout_chunks(count, pixels, fused)
         # this record's chunking, for its check (a frame in flight keeps its own: frameloop.py)
         self.recorded = TraceLayout(self.chunk, chunk, chunks, pixels, count)
         lift = structure.offset
         params = ctx.uniforms.add(self.params((count, chunk, chunks, row, lift), lambda: (
             BLOCKED_PARAMS.pack(vpls=[count, chunk, chunks, row], lift=[lift, 0.0, 0.0, 0.0]))))
-        size = 16 * pixels * chunks
+        size = 16 * pixels * chunks * (2 if fused else 1)
         if self.partial is None or self.partial.size < size:
             if self.partial is not None:
                 self.partial.destroy()
+            # COPY_SRC: tests read the near field's chunks back (test_near_shadows.py)
             self.partial = d.create_buffer(label="blocked partial sums", size=size,
-                                           usage=wgpu.BufferUsage.STORAGE)
+                                           usage=wgpu.BufferUsage.STORAGE
+                                           | wgpu.BufferUsage.COPY_SRC)
         # the stats buffer too: the emissive view's trace binds the lights' (emissive.py), which
         # another frame's settings may swap for another instance's
-        key = (ctx.generation, id(self.partial), id(self.stats), prefix)
+        key = (ctx.generation, id(self.partial), id(self.stats), prefix, fused)
         if key != self._bind_key:
             self._bind_group = BINDINGS.bind_group(d, {
                 "params": ctx.uniforms, "blocked": ctx.uniforms,
                 "rsm_position": t[f"{prefix}.position"], "rsm_normal": t[f"{prefix}.normal"],
                 "rsm_flux": t[f"{prefix}.flux"], "partial": self.partial, "stats": self.stats,
-                "blocked_out": t[self.lowres]})
+                "blocked_out": t[self.lowres],
+                "far_out": t["il.far_lowres"] if fused else self.no_far_out})
             self._bind_key = key
         structure_group = self._structure_group(structure)
         if ctx.light_index == 0:
@@ -246,7 +279,7 @@ class BlockedLightPass(Pass):
         cp.set_bind_group(STRUCTURE_GROUP, structure_group)
         records = self.records_for(ctx.light_kind)
         cp.set_bind_group(RECORDS_GROUP, records.bind_group(d, ctx, self.no_coarse_vpls))
-        pipelines = self.pipelines_for(ctx.light_kind)
+        pipelines = self.pipelines_for(ctx.light_kind, fused)
         cp.set_pipeline(pipelines["trace"])
         cp.dispatch_workgroups(gx, gy, chunks)
         cp.set_pipeline(pipelines["resolve"])
