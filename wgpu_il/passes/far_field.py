@@ -35,9 +35,10 @@ FAR_FIELD_SCALE = 0.25
 #: resolution it also sums them into il.far_lowres (blocked_il.wgsl FUSED_FAR), the same sum as
 #: far_field.wgsl's, and the far field pass is not recorded. On the H100 (1280×1024, cornell,
 #: hybrid + grid, rev 2bc4562) the far field pass took 0.53 ms of the 3.66 ms frame, and the
-#: hybrid frame was 1.72× the kernel's (issue 13's target: ≤ 1.5×); on lavapipe it was 14 % of
-#: that frame. False (or WGPU_IL_SEPARATE_FAR_FIELD=1, to compare): always the separate pass
-#: (tests/test_far_field_fused.py compares the two).
+#: hybrid frame was 1.72× the kernel's (issue 13's target: ≤ 1.5×). On lavapipe (cornell
+#: 320×256, hybrid + grid, medians of 4 frames, interleaved, load ~4) the frame fell from
+#: 1512–1827 ms to 902–1264 ms. False (or WGPU_IL_SEPARATE_FAR_FIELD=1, to compare): always the
+#: separate pass (tests/test_far_field_fused.py compares the two).
 FUSE_FAR_FIELD = os.environ.get("WGPU_IL_SEPARATE_FAR_FIELD", "") in ("", "0")
 
 
