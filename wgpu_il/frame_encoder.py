@@ -77,26 +77,51 @@ class FrameEncoder:
         self.frame = frame if frame is not None else object()
         self._open = None  # the shared compute pass, while one is open
         self.compute_passes = 0  # real compute passes begun (tests, benchmarks)
+        #: while a frame_replay.FrameReplay records: the list every command is logged to, in
+        #: order, with the objects it binds (frame_replay.py replays it); None otherwise
+        self.log = None
 
     def begin_compute_pass(self, label: str = "", timestamp_writes=None):
+        log = self.log
         if not self.merge:
             self.compute_passes += 1
+            if log is not None:
+                log.append(UNREPLAYABLE)
             return self.encoder.begin_compute_pass(label=label, timestamp_writes=timestamp_writes)
         if self._open is None:
             self.compute_passes += 1
             self._open = begin_compute_pass(self.encoder, "compute" if label else "")
-        return shared_pass_class(self._open)(self._open, label, timestamp_writes)
+            if log is not None:
+                log.append(("cbegin", "compute" if label else ""))
+        cp = shared_pass_class(self._open)(self._open, label, timestamp_writes)
+        return cp if log is None else LoggedPass(cp, log, label, timestamp_writes)
 
     def end_compute(self):
         """End the shared compute pass, if one is open (before any other encoder command)."""
         if self._open is not None:
             self._open.end()
             self._open = None
+            if self.log is not None:
+                self.log.append(("cend",))
 
     def command_encoder(self):
         """The GPUCommandEncoder, the shared compute pass ended (to record into it directly)."""
         self.end_compute()
+        if self.log is not None:
+            self.log.append(UNREPLAYABLE)  # what is recorded into it directly is not logged
         return self.encoder
+
+    def begin_render_pass_from(self, struct, label: str, key):
+        """A render pass begun from a WGPURenderPassDescriptor built already (render_passes.py;
+        `key`: what it was built from), the shared compute pass ended first."""
+        self.end_compute()
+        encoder = self.encoder
+        raw = _libf.wgpuCommandEncoderBeginRenderPass(encoder._internal, struct)
+        rp = _native.GPURenderPassEncoder(label, raw, encoder._device)
+        if self.log is None:
+            return rp
+        self.log.append(("rbegin", label, key, struct))
+        return LoggedCommands(rp, self.log, "r")
 
     def finish(self):
         """The command buffer (the shared compute pass ended first)."""
@@ -110,7 +135,80 @@ class FrameEncoder:
     def __getattr__(self, name):
         # only for names this class lacks: the encoder's own commands
         self.end_compute()
-        return getattr(self.encoder, name)
+        attr = getattr(self.encoder, name)
+        if self.log is None or not callable(attr):
+            return attr
+        return LoggedCommands(self.encoder, self.log, "enc").call(name, attr)
+
+
+#: logged in place of a command that a replay cannot repeat (frame_replay.py records the frame
+#: every time then)
+UNREPLAYABLE = ("unreplayable",)
+
+
+class LoggedCommands:
+    """A GPUCommandEncoder's or GPURenderPassEncoder's commands, each logged (`tag`, name,
+    args, kwargs) before it is made. A command that returns something (a pass begun through
+    it) logs UNREPLAYABLE: what is recorded into the result is not logged."""
+
+    __slots__ = ("_target", "_log", "_tag")
+
+    def __init__(self, target, log, tag):
+        self._target, self._log, self._tag = target, log, tag
+
+    def call(self, name, method):
+        def logged(*args, **kwargs):
+            self._log.append((self._tag, name, args, kwargs))
+            out = method(*args, **kwargs)
+            if out is not None:
+                self._log.append(UNREPLAYABLE)
+            return out
+        return logged
+
+    def __getattr__(self, name):
+        attr = getattr(self._target, name)
+        return self.call(name, attr) if callable(attr) else attr
+
+
+class LoggedPass:
+    """A Pass's share of the shared compute pass (`inner`, which makes the commands), each
+    command also logged: ("ts", query set, index), ("pipe", pipeline), ("bind", index, group,
+    offsets), ("disp", x, y, z), ("dispi", buffer, offset), ("push", label), ("pop",)."""
+
+    __slots__ = ("_inner", "_log", "_label", "_timestamps")
+
+    def __init__(self, inner, log, label, timestamp_writes):
+        self._inner, self._log, self._label = inner, log, label
+        self._timestamps = timestamp_writes
+        if label:
+            log.append(("push", label))
+        if timestamp_writes:
+            log.append(("ts", timestamp_writes["query_set"],
+                        timestamp_writes["beginning_of_pass_write_index"]))
+
+    def set_pipeline(self, pipeline):
+        self._log.append(("pipe", pipeline))
+        self._inner.set_pipeline(pipeline)
+
+    def set_bind_group(self, index, bind_group, offsets=()):
+        self._log.append(("bind", index, bind_group, tuple(offsets)))
+        self._inner.set_bind_group(index, bind_group, offsets)
+
+    def dispatch_workgroups(self, x, y=1, z=1):
+        self._log.append(("disp", x, y, z))
+        self._inner.dispatch_workgroups(x, y, z)
+
+    def dispatch_workgroups_indirect(self, buffer, offset):
+        self._log.append(("dispi", buffer, offset))
+        self._inner.dispatch_workgroups_indirect(buffer, offset)
+
+    def end(self):
+        if self._timestamps:
+            self._log.append(("ts", self._timestamps["query_set"],
+                              self._timestamps["end_of_pass_write_index"]))
+        if self._label:
+            self._log.append(("pop",))
+        self._inner.end()
 
 
 class PassInSharedCompute:

@@ -65,8 +65,8 @@ class RenderPassDescriptors:
                 label=label, color_attachments=color_attachments,
                 depth_stencil_attachment=depth_stencil_attachment,
                 timestamp_writes=timestamp_writes)
-        command_encoder = (encoder.command_encoder() if isinstance(encoder, FrameEncoder)
-                           else encoder)
+        frame = isinstance(encoder, FrameEncoder)
+        command_encoder = encoder.encoder if frame else encoder
         key = (label, tuple(_frozen(c) for c in color_attachments),
                _frozen(depth_stencil_attachment), _frozen(timestamp_writes))
         struct = self._structs.get(key)
@@ -76,6 +76,8 @@ class RenderPassDescriptors:
             struct = self._structs[key] = _descriptor(
                 command_encoder, label, color_attachments, depth_stencil_attachment,
                 timestamp_writes)
+        if frame:  # the shared compute pass ended first; logged while a replay records
+            return encoder.begin_render_pass_from(struct, label, key)
         raw = _native.libf.wgpuCommandEncoderBeginRenderPass(command_encoder._internal, struct)
         return _native.GPURenderPassEncoder(label, raw, command_encoder._device)
 

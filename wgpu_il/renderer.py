@@ -19,6 +19,7 @@ from .frame import Frame, frame_stats  # Frame: wgpu_il.renderer.Frame, as befor
 from .frame_counters import frame_counters, read_counter_stats
 from .frame_encoder import encode, merges_compute_passes
 from .frame_plan import BudgetWarning, LightPlan, requested_lights
+from .frame_replay import FrameReplay
 from .frame_sizes import frame_sizes
 from .gpu_scene import CAMERA_VIEW, LIGHT_VIEW, GpuScene, material_key, material_layout
 from .light_loop import record_light_views
@@ -109,6 +110,7 @@ class Renderer:
         self.textures = Textures(d)
         self.timer = g.GpuTimer(self.gpu)
         self.shared_compute_passes = merges_compute_passes(self.gpu, self.timer)
+        self.replay = FrameReplay()  # a still frame's passes replayed (frame_replay.py)
         self._pass_cache: dict[tuple, object] = {}  # (class, key(settings), light kind) → pass
         self._active = None  # (settings, light kind, [passes]) of the last resolve
         self._structures: dict[str, object] = {}  # shadows mode → ShadowStructure
@@ -554,11 +556,8 @@ class Renderer:
         contexts = ctx.light_views or (ctx,)
         if len(contexts) > 1:
             record_light_views(self, encoder, list(contexts))
-        else:
-            for p in self.active_passes():
-                p.record(encoder, ctx)
-            for hook in self.light_view_hooks:
-                hook(encoder, ctx)
+        else:  # recorded, or the last frame's recording replayed (frame_replay.py)
+            self.replay.record(encoder, ctx, self.active_passes(), self.light_view_hooks)
         self.timer.resolve(encoder)
         self.uniforms.flush(self.device.queue)
 

@@ -1,0 +1,152 @@
+"""frame_replay.py: a frame's passes recorded once and replayed while its key holds. Replayed
+frames are bit for bit the frames recorded afresh (moving camera and light, with and without
+indirect shadows, a pool overflow in flight), whatever changes the key records again, and the
+check mode (every frame recorded and compared with what its key would replay) finds a key that
+misses an input."""
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from wgpu_il.frame_replay import FrameReplay, ReplayMismatch
+from wgpu_il.frameloop import FrameRequest
+from wgpu_il.scene import Camera
+from wgpu_il.scenes.builtins import make_cornell, make_occluder
+
+pytestmark = pytest.mark.gpu
+
+SMALL = dict(rsm_size=32, kernel=5, vpl_level=0)
+BUFFERS = ("direct", "il.upsampled", "indirect")
+
+
+def requests(scene, count, still=3):
+    """`still` frames of the scene's own camera and light, then a camera that dollies and a
+    light that swings (every frame differs)."""
+    cam, light = scene.camera, scene.light
+    target = cam.position + cam.forward
+    out = [FrameRequest() for _ in range(still)]
+    for i in range(1, count + 1):
+        eye = cam.position + np.array([0.04 * i, 0.02 * i, 0.0])
+        camera = Camera.look_at(eye, target, yfov_degrees=np.degrees(cam.yfov))
+        moved = dataclasses.replace(light, position=light.position + np.array([0.03 * i, 0, 0]))
+        out.append(FrameRequest(camera=camera, light=moved))
+    return out
+
+
+def renderer(replay: bool, **kw):
+    from wgpu_il import Renderer
+
+    r = Renderer(40, 32, **{**SMALL, **kw})
+    r.replay.enabled = replay
+    return r
+
+
+@pytest.mark.parametrize("shadows", ["off", "grid"])
+def test_replayed_frames_equal_recorded_ones(shadows):
+    """Three still frames, then five of a moving camera and light, through the pipelined loop:
+    with replay, all but the first two frames are replayed (the first makes the passes' buffers
+    and builds the grid, the second is recorded for replay), and every image and buffer equals
+    the frames recorded every time."""
+    scene = make_cornell()
+    seq = requests(scene, 5)
+    buffers = BUFFERS + (("shadow.blocked",) if shadows != "off" else ())
+    recorded = renderer(False, shadows=shadows)
+    expected = list(recorded.frames(scene, seq, buffers=buffers))
+    replayed = renderer(True, shadows=shadows)
+    got = list(replayed.frames(scene, seq, buffers=buffers))
+    assert recorded.replay.replayed == 0
+    assert replayed.replay.replayed == len(seq) - 2
+    for i, (a, b) in enumerate(zip(got, expected)):
+        np.testing.assert_array_equal(a.image, b.image, err_msg=f"frame {i}")
+        for name in buffers:
+            np.testing.assert_array_equal(a.buffers[name], b.buffers[name], err_msg=name)
+        assert set(a.timings) == set(b.timings)
+        if shadows != "off":
+            assert a.stats["segments_traced"] == b.stats["segments_traced"] > 0
+            assert a.stats["grid_nodes"] == b.stats["grid_nodes"]
+    assert not np.array_equal(got[0].image, got[-1].image)
+
+
+def test_what_changes_the_key_records_again():
+    """A still frame replays; new settings, a new size and a moved mesh record afresh (then
+    replay again), and a frame of other settings in between drops the recording."""
+    scene = make_cornell()
+    r = renderer(True, shadows="grid")
+    counts = []
+
+    def frame(**changes):
+        if changes:
+            r.configure(**changes)
+        r.render(scene, buffers=())
+        counts.append((r.replay.recorded, r.replay.replayed))
+
+    frame()
+    frame()  # the grid kept: recorded (the first frame built it)
+    frame()  # replayed
+    assert counts == [(1, 0), (2, 0), (2, 1)]
+    frame(exposure=1.0)  # the tonemap's params
+    frame()
+    assert counts[-2:] == [(3, 1), (3, 2)]
+    frame(width=48, height=32)  # new textures, new sizes: the passes' buffers grow
+    frame()  # recorded for replay
+    frame()
+    assert counts[-3:] == [(4, 2), (5, 2), (5, 3)]
+    moved = np.eye(4)
+    moved[:3, 3] = (0.01, 0.0, 0.0)
+    scene.set_transform(scene.meshes[0].name, moved)
+    frame()  # a new geometry version: the grid builds again
+    frame()  # kept: recorded
+    frame()
+    assert counts[-3:] == [(6, 3), (7, 3), (7, 4)]
+
+
+def test_pool_overflow_in_flight_with_replay():
+    """A 16-node pool overflowing in the first frames in flight (recover="flag"): replayed
+    frames are flagged as the recorded ones are, and once the pool has grown every frame equals
+    render()'s."""
+    from wgpu_il import Renderer
+
+    scene = make_occluder()
+    kw = dict(rsm_size=32, kernel=5, vpl_level=0, shadows="grid")
+    reference = Renderer(48, 40, **kw).render(scene, buffers=())
+    live = Renderer(48, 40, node_capacity=16, **kw)
+    frames = list(live.frames(scene, [None] * 8, depth=3, recover="flag"))
+    flagged = [f.stats["overflowed"] for f in frames]
+    assert flagged[0] and not any(flagged[4:]), flagged
+    assert live.replay.replayed > 0
+    for f in frames[4:]:
+        np.testing.assert_array_equal(f.color, reference.color)
+
+
+@pytest.mark.parametrize("shadows", ["off", "grid"])
+def test_check_mode_finds_every_frame_what_its_key_replays(shadows):
+    """Check mode over still frames, a moving camera and light, a settings change and a pool
+    overflow: every frame whose key matched recorded exactly the log it would have replayed."""
+    scene = make_occluder()
+    r = renderer(True, shadows=shadows, node_capacity=16)
+    r.replay.check = True
+    list(r.frames(scene, requests(scene, 4), depth=3, recover="flag"))
+    r.configure(exposure=0.5)
+    list(r.frames(scene, requests(scene, 2), depth=3, recover="rerender"))
+    assert r.replay.replayed == 0 and r.replay.checked >= 6
+
+
+def test_check_mode_finds_a_key_that_misses_an_input(monkeypatch):
+    """A key blind to the settings: the tonemap's new exposure records another uniform slot
+    than the log of the same key holds, and check mode says so."""
+    scene = make_cornell()
+    r = renderer(True, shadows="off")
+    r.replay.check = True
+    original = FrameReplay.key
+
+    def blind(self, encoder, ctx, passes, hooks):
+        key, keep = original(self, encoder, ctx, passes, hooks)
+        return (None if key is None else "the same"), keep
+
+    monkeypatch.setattr(FrameReplay, "key", blind)
+    r.render(scene, buffers=())
+    r.render(scene, buffers=())  # the same frame: it checks
+    r.configure(exposure=1.5)
+    with pytest.raises(ReplayMismatch, match="uniform slots"):
+        r.render(scene, buffers=())

@@ -1,0 +1,303 @@
+"""A frame's passes recorded once and replayed while nothing they record from changed.
+
+Recording a single-light frame runs every pass's Python (`Pass.record`: parameter keys, bind
+group caches, descriptors, dispatch sizes) to make ~90 native calls that are the same from one
+still frame to the next. FrameReplay logs what the passes record (frame_encoder.FrameEncoder.log:
+every compute-pass, render-pass and encoder command, with the objects it binds), the uniform
+slots they add (FrameUniforms.add, in order), the timer's pass names and each blocked-IL
+trace's chunking; the next frame with the same `key` makes the same native calls from that log
+instead of running the passes (a loop over prepared cffi arguments), adds the same uniform
+slots (whose bytes it checks: the same offsets) and sets the same timer and trace state.
+
+The key holds everything the replayable passes (REPLAYABLE: the single-light frame of every
+`il` mode, with or without indirect shadows; no temporal filter, second bounce, traced direct
+light, emissive view, several light views or light-view hooks) record from: the frame's settings
+object, light kind and passes, the texture and uniform-buffer generations, the bind groups and
+sizes of the FrameContext, the uniform slots of its camera and light views (their number and
+bytes; not their contents: those passes read the camera and the light through their offsets
+only, so a moving camera or light replays), the scene's geometry buffers and version, the timer's query
+set, the frame's storage buffers and the per-frame state of the passes that keep some (the
+blocked pass's VPL chunk and buffers, the indirect pass's partial sums). The structure's build
+pass is never replayed: it runs at its place in the log every frame (StructureBuildPass.record,
+so its keep-or-build decision and its `kept` count are the frame's own), and a frame is kept
+for replay only when that pass recorded nothing (a kept build, or brute force); the key holds
+the structure's build_key and whether it keeps, so a frame that must build records afresh. A
+frame whose recording logged a command the log cannot repeat (a plain render pass, the encoder
+taken directly, a uniform buffer grown mid-frame) is recorded every time.
+
+One recording is kept: the last frame's, replayed only by the frame right after it with the
+same key (a frame of other settings in between records again), so the passes' own caches
+(Packed params, bind groups, workgroup counts) already hold what that key records.
+
+WGPU_IL_FRAME_REPLAY=0 records every frame (to compare). WGPU_IL_CHECK_REPLAY=1 (or
+`FrameReplay.check`) records every frame and, where a replay would have been made, checks that
+the recording equals the log replayed (ReplayMismatch otherwise): tests/test_frame_replay.py
+runs frame sequences that way.
+"""
+
+from __future__ import annotations
+
+import os
+
+from . import frame_encoder as fe
+from .frame_encoder import UNREPLAYABLE
+from .passes.blocked import BlockedLightPass, StructureBuildPass
+from .passes.blocked_blur import BlockedBlurPass
+from .passes.composite import CompositePass
+from .passes.direct import DirectLightPass
+from .passes.far_field import FarFieldPass, FarUpsamplePass, FarVplMapPass, NearUpsamplePass
+from .passes.gbuffer import GBufferPass
+from .passes.indirect import IndirectLightPass
+from .passes.rsm import RsmPass
+from .passes.shadow_map import ShadowMapPass
+from .passes.tonemap import TonemapPass
+from .passes.upsample import BilateralUpsamplePass
+from .passes.vpl_map import VplMapPass
+
+#: the pass classes (exactly these, not subclasses) whose record() reads nothing but what the
+#: key holds; a frame with any other pass is recorded every time
+REPLAYABLE = frozenset((
+    GBufferPass, RsmPass, ShadowMapPass, DirectLightPass, VplMapPass, IndirectLightPass,
+    BilateralUpsamplePass, NearUpsamplePass, FarVplMapPass, FarFieldPass, FarUpsamplePass,
+    StructureBuildPass, BlockedLightPass, BlockedBlurPass, CompositePass, TonemapPass))
+#: passes run at their place in every replay (they decide per frame, and record nothing then)
+LIVE = frozenset((StructureBuildPass,))
+
+ENABLED = os.environ.get("WGPU_IL_FRAME_REPLAY", "") != "0"
+CHECK = os.environ.get("WGPU_IL_CHECK_REPLAY", "") not in ("", "0")
+
+
+class ReplayError(RuntimeError):
+    """A replay found the frame not to be what was recorded (never silently used)."""
+
+
+class ReplayMismatch(ReplayError):
+    """Check mode: a frame's recording differs from the log its key would have replayed."""
+
+
+class _Tripwire:
+    """What a LIVE pass records into during a replay: its frame token, and nothing else."""
+
+    __slots__ = ("frame",)
+
+    def __init__(self, frame):
+        self.frame = frame
+
+    def __getattr__(self, name):
+        raise ReplayError(f"a replayed frame's live pass recorded a command ({name}): its "
+                          "recording recorded none")
+
+
+class Recording:
+    """One frame's log (FrameEncoder.log) and what else its passes set: the uniform slots added
+    (bytes and offsets, in order), the timer's names and wanted count, each trace's layout."""
+
+    __slots__ = ("key", "keep", "log", "slots", "names", "wanted", "layouts", "ops")
+
+    def __init__(self, key, keep, log, slots, names, wanted, layouts):
+        self.key, self.keep, self.log, self.slots = key, keep, log, slots
+        self.names, self.wanted, self.layouts = names, wanted, layouts
+        self.ops = None  # compiled on first replay
+
+    def same(self, other) -> str | None:
+        """None when `other` recorded what this did, else what differs first."""
+        if self.slots != other.slots:
+            return "uniform slots"
+        if (self.names, self.wanted) != (other.names, other.wanted):
+            return "timer names"
+        if self.layouts != other.layouts:
+            return "trace layouts"
+        if len(self.log) != len(other.log):
+            return f"{len(self.log)} commands recorded, {len(other.log)} replayed"
+        for i, (a, b) in enumerate(zip(self.log, other.log)):
+            if a[0] == "rbegin":  # the descriptor struct by what it was built from
+                a, b = a[:3], b[:3]
+            if len(a) != len(b) or any(x is not y and x != y for x, y in zip(a, b)):
+                return f"command {i}: {a!r} recorded, {b!r} replayed"
+        return None
+
+    def compile(self):
+        """The log as (code, ...) tuples of the native calls and their prepared arguments. The
+        compute-pass commands call wgpu-native without wgpu-py's error capture (`lib`, not
+        `libf`): wgpu-native validates them when the encoder is finished, and reports what it
+        finds there (wgpuCommandEncoderFinish, through `libf`: raised as GPUValidationError);
+        the capture's Python (a thread-local stack pushed and popped) was ~1 µs of each call."""
+        L, ops = fe._native.lib, []
+        for op in self.log:
+            tag = op[0]
+            if tag == "pipe":
+                ops.append((1, L.wgpuComputePassEncoderSetPipeline, (op[1]._internal,)))
+            elif tag == "bind":
+                ops.append((1, L.wgpuComputePassEncoderSetBindGroup,
+                            (op[1], op[2]._internal, len(op[3]), fe._c_offsets(op[3]))))
+            elif tag == "disp":
+                ops.append((1, L.wgpuComputePassEncoderDispatchWorkgroups, op[1:]))
+            elif tag == "dispi":
+                ops.append((1, L.wgpuComputePassEncoderDispatchWorkgroupsIndirect,
+                            (op[1]._internal, op[2])))
+            elif tag == "ts":
+                ops.append((1, L.wgpuComputePassEncoderWriteTimestamp,
+                            (op[1]._internal, op[2])))
+            elif tag == "cbegin":
+                ops.append((0, op[1]))
+            elif tag == "cend":
+                ops.append((2,))
+            elif tag in ("push", "pop"):
+                ops.append((3, f"{tag}_debug_group", op[1:]))
+            elif tag == "enc":
+                ops.append((4, op[1], op[2], op[3]))
+            elif tag == "rbegin":
+                ops.append((5, op[1], op[2], op[3]))
+            elif tag == "r":
+                ops.append((6, op[1], op[2], op[3]))
+            elif tag == "live":
+                ops.append((7, op[1]))
+            else:  # pragma: no cover (a frame with UNREPLAYABLE is never kept)
+                raise ReplayError(f"cannot replay {op!r}")
+        self.ops = ops
+        return ops
+
+
+def replayable_encoder(encoder) -> bool:
+    """The frame's encoder merges compute passes and calls wgpu-native directly (the calls the
+    replay makes)."""
+    return (isinstance(encoder, fe.FrameEncoder) and encoder.merge and fe.NATIVE_CALLS
+            and isinstance(encoder.encoder, fe._native.GPUCommandEncoder))
+
+
+class FrameReplay:
+    """The renderer's replay of its single-light frames (see the module docstring)."""
+
+    def __init__(self):
+        self.enabled = ENABLED
+        self.check = CHECK
+        self.last: Recording | None = None
+        self.replayed = 0  # frames replayed (tests, benchmarks)
+        self.recorded = 0  # frames recorded
+        self.checked = 0  # check mode: recordings compared with the log they would replay
+
+    def key(self, encoder, ctx, passes, hooks):
+        """(key, objects it names by id), or (None, None): this frame is recorded."""
+        if (not self.enabled or hooks or len(ctx.light_views) > 1 or ctx.direct_bvh is not None
+                or ctx.emissive_view or not replayable_encoder(encoder)):
+            return None, None
+        keep = [ctx.settings, ctx.light_kind, ctx.frame_group, ctx.camera_view, ctx.light_view,
+                ctx.sizes, *passes]
+        state = []
+        for p in passes:
+            cls = type(p)
+            if cls not in REPLAYABLE:
+                return None, None
+            if cls is BlockedLightPass:
+                keep += (p.partial, p.stats)
+                state.append((p.chunk, id(p.partial), id(p.stats)))
+            elif cls is IndirectLightPass:
+                keep.append(p.partial_sum)
+                state.append(id(p.partial_sum))
+        structure = ctx.structure
+        if structure is not None:
+            build = structure.build_key()
+            kept = (ctx.settings.structure_builds == "on-change" and build is not None
+                    and build == structure._built_key)
+            resources = tuple(structure.trace_resources().values())
+            keep += (structure, *resources)
+            state.append((id(structure), build, kept, tuple(map(id, resources))))
+        gs, timer, u = ctx.gpu_scene, ctx.timer, ctx.uniforms
+        mark = ctx.uniform_mark  # the camera's and light views' slots, then the passes'
+        scene = (gs, gs.positions, gs.normals, gs.uvs, gs.indices, gs.draws, gs.materials,
+                 gs.emission, timer.query_set, *ctx.textures.buffers.values())
+        keep += scene
+        key = (tuple(map(id, keep)), tuple(state), ctx.generation, ctx.vpls, ctx.camera_offset,
+               ctx.light_offset, ctx.light_index, ctx.light_count, ctx.light_il,
+               ctx.light_shadowed, gs.version, gs.emissive_textured, timer.enabled,
+               timer.max_passes, len(ctx.textures.buffers), mark,
+               u._ends[mark - 1] if mark else 0)
+        return key, keep
+
+    def record(self, encoder, ctx, passes, hooks=()):
+        """Record `passes` (then `hooks`) of the frame of `ctx` into `encoder`, or replay the
+        last frame's recording when its key is this frame's."""
+        key, keep = self.key(encoder, ctx, passes, hooks)
+        last = self.last
+        hit = key is not None and last is not None and last.key == key
+        if hit and not self.check and self._replay(last, encoder, ctx):
+            self.replayed += 1
+            return
+        recording = self._record(encoder, ctx, passes, hooks, key, keep)
+        if hit and self.check:
+            self.checked += 1
+            what = recording.same(last) if recording is not None else "not replayable"
+            if what is not None:
+                raise ReplayMismatch(f"a frame of the same replay key recorded differently: "
+                                     f"{what}")
+        self.last = recording
+        self.recorded += 1
+
+    def _record(self, encoder, ctx, passes, hooks, key, keep):
+        u, timer = ctx.uniforms, ctx.timer
+        mark, generation = u.mark(), u.generation
+        log = encoder.log = [] if key is not None else None
+        try:
+            for p in passes:
+                if log is not None and type(p) in LIVE:
+                    log.append(("live", p))
+                    n = len(log)
+                    p.record(encoder, ctx)
+                    if len(log) != n:  # it recorded something (a build): not repeatable
+                        log.append(UNREPLAYABLE)
+                else:
+                    p.record(encoder, ctx)
+            for hook in hooks:
+                hook(encoder, ctx)
+        finally:
+            encoder.log = None
+        if log is None or UNREPLAYABLE in log or u.generation != generation or u._retired:
+            return None
+        # kept only when the recording changed nothing of its own key (a buffer a pass made on
+        # its first frame, a bind group's generation): the next frame then records from what
+        # this one recorded from
+        if self.key(encoder, ctx, passes, hooks)[0] != key:
+            return None
+        tail = u._order[mark:]
+        slots = [(raw, u._slots[raw]) for raw in tail]
+        layouts = [(p, p.recorded) for p in passes if type(p) is BlockedLightPass]
+        return Recording(key, keep, log, slots, list(timer.names), timer._wanted, layouts)
+
+    def _replay(self, rec: Recording, encoder, ctx) -> bool:
+        """Replay `rec`; False (nothing recorded) when a uniform slot would not be where the
+        recording had it (a pass's params equal to this frame's camera or light-view bytes
+        share their slot): the frame is recorded then."""
+        u, timer = ctx.uniforms, ctx.timer
+        mark = u.mark()
+        for raw, offset in rec.slots:
+            if u.add(raw) != offset:
+                u.rewind(mark)
+                return False
+        timer.names = list(rec.names)
+        timer._wanted = rec.wanted
+        for p, layout in rec.layouts:
+            p.recorded = layout
+        ops = rec.ops or rec.compile()
+        cur = rp = None
+        for op in ops:
+            code = op[0]
+            if code == 1:
+                op[1](cur, *op[2])
+            elif code == 0:
+                encoder.compute_passes += 1
+                encoder._open = fe.begin_compute_pass(encoder.encoder, op[1])
+                cur = encoder._open._internal
+            elif code == 2:
+                encoder.end_compute()
+                cur = None
+            elif code == 3:
+                getattr(encoder._open, op[1])(*op[2])
+            elif code == 4:
+                getattr(encoder.encoder, op[1])(*op[2], **op[3])
+            elif code == 5:
+                rp = encoder.begin_render_pass_from(op[3], op[1], op[2])
+            elif code == 6:
+                getattr(rp, op[1])(*op[2], **op[3])
+            else:
+                op[1].record(_Tripwire(encoder.frame), ctx)
+        return True
