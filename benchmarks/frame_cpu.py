@@ -29,7 +29,8 @@ import sys
 
 
 def native_calls(run_frames) -> int:
-    """wgpu-py calls into wgpu-native (its `proxy_func` wrapper) while `run_frames()` runs."""
+    """wgpu-py calls into wgpu-native (its `proxy_func` wrapper) while `run_frames()` runs; a
+    replayed frame's compute- and render-pass calls skip that wrapper (main() adds them)."""
     from wgpu.backends.wgpu_native import _helpers
 
     prof = cProfile.Profile()
@@ -77,7 +78,12 @@ def main(argv=None):
                 return [f.cpu_ms for f in loop.run(scene, [None] * n)]
 
             frames(2 * a.depth)  # the ring's buffers made
-            calls = native_calls(lambda: frames(10)) / 10
+            replay = getattr(r, "replay", None)  # frame_replay.py (absent before it)
+            replayed = replay.replayed if replay is not None else 0
+            calls = native_calls(lambda: frames(10))
+            if replay is not None and replay.last is not None:  # its calls skip wgpu-py's wrapper
+                calls += (replay.replayed - replayed) * replay.last.raw_calls
+            calls /= 10
             rounds = [statistics.median(frames(a.frames)) for _ in range(a.rounds)]
             chosen = r.frame_settings.shadows
             print(f"{scene_name} {a.size} il={a.il} shadows={shadows} ({chosen}): CPU ms per "

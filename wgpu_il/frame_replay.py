@@ -97,7 +97,7 @@ class Recording:
     def __init__(self, key, keep, log, slots, names, wanted, layouts):
         self.key, self.keep, self.log, self.slots = key, keep, log, slots
         self.names, self.wanted, self.layouts = names, wanted, layouts
-        self.ops = None  # compiled on first replay
+        self.ops = None  # compile(): the native calls a replay makes
 
     def same(self, other) -> str | None:
         """None when `other` recorded what this did, else what differs first."""
@@ -116,6 +116,11 @@ class Recording:
                 return f"command {i}: {a!r} recorded, {b!r} replayed"
         return None
 
+    @property
+    def raw_calls(self) -> int:
+        """wgpu-native calls a replay makes without wgpu-py's wrapper (benchmarks count them)."""
+        return sum({1: 1, 6: 1, 8: 2}.get(op[0], 0) for op in self.ops or ())
+
     def compile(self):
         """The log as (code, ...) tuples of the native calls and their prepared arguments. The
         compute-pass commands call wgpu-native without wgpu-py's error capture (`lib`, not
@@ -123,11 +128,19 @@ class Recording:
         finds there (wgpuCommandEncoderFinish, through `libf`: raised as GPUValidationError);
         the capture's Python (a thread-local stack pushed and popped) was ~1 µs of each call."""
         L, ops = fe._native.lib, []
+        bound = {}  # index → (group, offsets) set last in the open compute pass
         for op in self.log:
             tag = op[0]
             if tag == "pipe":
                 ops.append((1, L.wgpuComputePassEncoderSetPipeline, (op[1]._internal,)))
             elif tag == "bind":
+                last = bound.get(op[1])
+                if last is not None and last[0] is op[2] and last[1] == op[3]:
+                    # set already in this pass (the FRAME group of consecutive passes): a bind
+                    # group stays set across set_pipeline (WebGPU; wgpu-core binds it again
+                    # itself where a new pipeline layout disturbs it)
+                    continue
+                bound[op[1]] = op[2:]
                 ops.append((1, L.wgpuComputePassEncoderSetBindGroup,
                             (op[1], op[2]._internal, len(op[3]), fe._c_offsets(op[3]))))
             elif tag == "disp":
@@ -139,6 +152,7 @@ class Recording:
                 ops.append((1, L.wgpuComputePassEncoderWriteTimestamp,
                             (op[1]._internal, op[2])))
             elif tag == "cbegin":
+                bound = {}
                 ops.append((0, op[1]))
             elif tag == "cend":
                 ops.append((2,))
@@ -147,13 +161,19 @@ class Recording:
             elif tag == "enc":
                 ops.append((4, op[1], op[2], op[3]))
             elif tag == "rbegin":
-                ops.append((5, op[1], op[2], op[3]))
-            elif tag == "r":
-                ops.append((6, op[1], op[2], op[3]))
+                ops.append((5, op[3]))
+            elif tag == "r" and op[1] == "execute_bundles" and not op[3]:
+                bundles = op[2][0]
+                ops.append((6, L.wgpuRenderPassEncoderExecuteBundles, (len(bundles), fe._ffi.new(
+                    "WGPURenderBundle[]", [b._internal for b in bundles]))))
+            elif tag == "r" and op[1] == "set_viewport" and not op[3]:
+                ops.append((6, L.wgpuRenderPassEncoderSetViewport, tuple(map(float, op[2]))))
+            elif tag == "r" and op[1] == "end" and not op[2] and not op[3]:
+                ops.append((8,))
             elif tag == "live":
                 ops.append((7, op[1]))
-            else:  # pragma: no cover (a frame with UNREPLAYABLE is never kept)
-                raise ReplayError(f"cannot replay {op!r}")
+            else:  # another render-pass command, or UNREPLAYABLE: recorded every frame
+                return None
         self.ops = ops
         return ops
 
@@ -261,7 +281,8 @@ class FrameReplay:
         tail = u._order[mark:]
         slots = [(raw, u._slots[raw]) for raw in tail]
         layouts = [(p, p.recorded) for p in passes if type(p) is BlockedLightPass]
-        return Recording(key, keep, log, slots, list(timer.names), timer._wanted, layouts)
+        rec = Recording(key, keep, log, slots, list(timer.names), timer._wanted, layouts)
+        return rec if rec.compile() is not None else None
 
     def _replay(self, rec: Recording, encoder, ctx) -> bool:
         """Replay `rec`; False (nothing recorded) when a uniform slot would not be where the
@@ -277,9 +298,8 @@ class FrameReplay:
         timer._wanted = rec.wanted
         for p, layout in rec.layouts:
             p.recorded = layout
-        ops = rec.ops or rec.compile()
-        cur = rp = None
-        for op in ops:
+        lib, cur, rp, raw = fe._native.lib, None, None, encoder.encoder._internal
+        for op in rec.ops:
             code = op[0]
             if code == 1:
                 op[1](cur, *op[2])
@@ -294,10 +314,15 @@ class FrameReplay:
                 getattr(encoder._open, op[1])(*op[2])
             elif code == 4:
                 getattr(encoder.encoder, op[1])(*op[2], **op[3])
-            elif code == 5:
-                rp = encoder.begin_render_pass_from(op[3], op[1], op[2])
             elif code == 6:
-                getattr(rp, op[1])(*op[2], **op[3])
+                op[1](rp, *op[2])
+            elif code == 5:
+                encoder.end_compute()
+                rp = fe._libf.wgpuCommandEncoderBeginRenderPass(raw, op[1])
+            elif code == 8:
+                lib.wgpuRenderPassEncoderEnd(rp)
+                lib.wgpuRenderPassEncoderRelease(rp)  # what wgpu-py's pass object does once gone
+                rp = None
             else:
                 op[1].record(_Tripwire(encoder.frame), ctx)
         return True
