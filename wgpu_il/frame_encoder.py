@@ -96,6 +96,14 @@ class FrameEncoder:
         cp = shared_pass_class(self._open)(self._open, label, timestamp_writes)
         return cp if log is None else LoggedPass(cp, log, label, timestamp_writes)
 
+    def begin_shared_pass(self, label: str):
+        """Begin the shared compute pass for commands made directly (a replay:
+        frame_replay.py); returns it (its wgpu-native handle is `._internal`)."""
+        self.end_compute()
+        self.compute_passes += 1
+        self._open = begin_compute_pass(self.encoder, label)
+        return self._open
+
     def end_compute(self):
         """End the shared compute pass, if one is open (before any other encoder command)."""
         if self._open is not None:
@@ -250,7 +258,7 @@ class PassInSharedCompute:
 _OFFSETS: dict[tuple, object] = {}
 
 
-def _c_offsets(offsets) -> object:
+def c_offsets(offsets) -> object:
     offsets = tuple(offsets)
     c = _OFFSETS.get(offsets)
     if c is None:
@@ -287,7 +295,7 @@ class NativePassInSharedCompute(PassInSharedCompute):
 
     def set_bind_group(self, index, bind_group, offsets=()):
         _libf.wgpuComputePassEncoderSetBindGroup(self._raw, index, bind_group._internal,
-                                                 len(offsets), _c_offsets(offsets))
+                                                 len(offsets), c_offsets(offsets))
 
     def dispatch_workgroups(self, x, y=1, z=1):
         _libf.wgpuComputePassEncoderDispatchWorkgroups(self._raw, x, y, z)
@@ -303,6 +311,12 @@ class NativePassInSharedCompute(PassInSharedCompute):
 
 #: WGPU_IL_PLAIN_CALLS=1: every call through wgpu-py's methods (to compare)
 NATIVE_CALLS = _NATIVE and os.environ.get("WGPU_IL_PLAIN_CALLS", "") in ("", "0")
+#: what frame_replay.py calls: wgpu-native's functions with wgpu-py's error capture (`libf`)
+#: and without (`lib`), cffi, wgpu-py's command encoder class, the dynamic offsets' C arrays
+LIBF = _libf if _NATIVE else None
+LIB = _native.lib if _NATIVE else None
+FFI = _ffi if _NATIVE else None
+NATIVE_ENCODER = _native.GPUCommandEncoder if _NATIVE else None
 
 
 def shared_pass_class(shared) -> type:

@@ -2,7 +2,11 @@
 
 Recording a single-light frame runs every pass's Python (`Pass.record`: parameter keys, bind
 group caches, descriptors, dispatch sizes) to make ~90 native calls that are the same from one
-still frame to the next. FrameReplay logs what the passes record (frame_encoder.FrameEncoder.log:
+frame to the next. Why: that Python alone (the passes recording into an encoder that does
+nothing) took 0.38 ms of cornell's 64×64 grid frame on lavapipe, more than the ~0.3 ms its
+native calls and wgpu-native's finish take; a replay of the same frame is its native calls,
+~0.3 µs of Python each, and the key (~35 µs). benchmarks/results/frame-cpu-lavapipe-2026-12-17b.md
+has the loop's CPU ms before and after. FrameReplay logs what the passes record (frame_encoder.FrameEncoder.log:
 every compute-pass, render-pass and encoder command, with the objects it binds), the uniform
 slots they add (FrameUniforms.add, in order), the timer's pass names and each blocked-IL
 trace's chunking; the next frame with the same `key` makes the same native calls from that log
@@ -92,18 +96,18 @@ class Recording:
     """One frame's log (FrameEncoder.log) and what else its passes set: the uniform slots added
     (bytes and offsets, in order), the timer's names and wanted count, each trace's layout."""
 
-    __slots__ = ("key", "keep", "log", "slots", "names", "wanted", "layouts", "ops")
+    __slots__ = ("key", "keep", "log", "slots", "timer", "layouts", "ops")
 
-    def __init__(self, key, keep, log, slots, names, wanted, layouts):
+    def __init__(self, key, keep, log, slots, timer, layouts):
         self.key, self.keep, self.log, self.slots = key, keep, log, slots
-        self.names, self.wanted, self.layouts = names, wanted, layouts
+        self.timer, self.layouts = timer, layouts
         self.ops = None  # compile(): the native calls a replay makes
 
     def same(self, other) -> str | None:
         """None when `other` recorded what this did, else what differs first."""
         if self.slots != other.slots:
             return "uniform slots"
-        if (self.names, self.wanted) != (other.names, other.wanted):
+        if self.timer != other.timer:
             return "timer names"
         if self.layouts != other.layouts:
             return "trace layouts"
@@ -127,7 +131,7 @@ class Recording:
         `libf`): wgpu-native validates them when the encoder is finished, and reports what it
         finds there (wgpuCommandEncoderFinish, through `libf`: raised as GPUValidationError);
         the capture's Python (a thread-local stack pushed and popped) was ~1 µs of each call."""
-        L, ops = fe._native.lib, []
+        L, ops = fe.LIB, []
         bound = {}  # index → (group, offsets) set last in the open compute pass
         for op in self.log:
             tag = op[0]
@@ -142,7 +146,7 @@ class Recording:
                     continue
                 bound[op[1]] = op[2:]
                 ops.append((1, L.wgpuComputePassEncoderSetBindGroup,
-                            (op[1], op[2]._internal, len(op[3]), fe._c_offsets(op[3]))))
+                            (op[1], op[2]._internal, len(op[3]), fe.c_offsets(op[3]))))
             elif tag == "disp":
                 ops.append((1, L.wgpuComputePassEncoderDispatchWorkgroups, op[1:]))
             elif tag == "dispi":
@@ -164,7 +168,7 @@ class Recording:
                 ops.append((5, op[3]))
             elif tag == "r" and op[1] == "execute_bundles" and not op[3]:
                 bundles = op[2][0]
-                ops.append((6, L.wgpuRenderPassEncoderExecuteBundles, (len(bundles), fe._ffi.new(
+                ops.append((6, L.wgpuRenderPassEncoderExecuteBundles, (len(bundles), fe.FFI.new(
                     "WGPURenderBundle[]", [b._internal for b in bundles]))))
             elif tag == "r" and op[1] == "set_viewport" and not op[3]:
                 ops.append((6, L.wgpuRenderPassEncoderSetViewport, tuple(map(float, op[2]))))
@@ -182,7 +186,7 @@ def replayable_encoder(encoder) -> bool:
     """The frame's encoder merges compute passes and calls wgpu-native directly (the calls the
     replay makes)."""
     return (isinstance(encoder, fe.FrameEncoder) and encoder.merge and fe.NATIVE_CALLS
-            and isinstance(encoder.encoder, fe._native.GPUCommandEncoder))
+            and isinstance(encoder.encoder, fe.NATIVE_ENCODER))
 
 
 class FrameReplay:
@@ -216,9 +220,7 @@ class FrameReplay:
                 state.append(id(p.partial_sum))
         structure = ctx.structure
         if structure is not None:
-            build = structure.build_key()
-            kept = (ctx.settings.structure_builds == "on-change" and build is not None
-                    and build == structure._built_key)
+            build, kept = structure.build_key(), structure.keeps(ctx)
             resources = tuple(structure.trace_resources().values())
             keep += (structure, *resources)
             state.append((id(structure), build, kept, tuple(map(id, resources))))
@@ -231,7 +233,7 @@ class FrameReplay:
                ctx.light_offset, ctx.light_index, ctx.light_count, ctx.light_il,
                ctx.light_shadowed, gs.version, gs.emissive_textured, timer.enabled,
                timer.max_passes, len(ctx.textures.buffers), mark,
-               u._ends[mark - 1] if mark else 0)
+               u.end_of(mark))
         return key, keep
 
     def record(self, encoder, ctx, passes, hooks=()):
@@ -271,17 +273,16 @@ class FrameReplay:
                 hook(encoder, ctx)
         finally:
             encoder.log = None
-        if log is None or UNREPLAYABLE in log or u.generation != generation or u._retired:
+        if log is None or UNREPLAYABLE in log or u.generation != generation or u.outgrown:
             return None
         # kept only when the recording changed nothing of its own key (a buffer a pass made on
         # its first frame, a bind group's generation): the next frame then records from what
         # this one recorded from
         if self.key(encoder, ctx, passes, hooks)[0] != key:
             return None
-        tail = u._order[mark:]
-        slots = [(raw, u._slots[raw]) for raw in tail]
+        slots = u.slots_since(mark)
         layouts = [(p, p.recorded) for p in passes if type(p) is BlockedLightPass]
-        rec = Recording(key, keep, log, slots, list(timer.names), timer._wanted, layouts)
+        rec = Recording(key, keep, log, slots, timer.frame_state(), layouts)
         return rec if rec.compile() is not None else None
 
     def _replay(self, rec: Recording, encoder, ctx) -> bool:
@@ -294,31 +295,30 @@ class FrameReplay:
             if u.add(raw) != offset:
                 u.rewind(mark)
                 return False
-        timer.names = list(rec.names)
-        timer._wanted = rec.wanted
+        timer.restore_frame_state(rec.timer)
         for p, layout in rec.layouts:
             p.recorded = layout
-        lib, cur, rp, raw = fe._native.lib, None, None, encoder.encoder._internal
+        lib, shared, cur, rp = fe.LIB, None, None, None
+        raw = encoder.encoder._internal
         for op in rec.ops:
             code = op[0]
             if code == 1:
                 op[1](cur, *op[2])
             elif code == 0:
-                encoder.compute_passes += 1
-                encoder._open = fe.begin_compute_pass(encoder.encoder, op[1])
-                cur = encoder._open._internal
+                shared = encoder.begin_shared_pass(op[1])
+                cur = shared._internal
             elif code == 2:
                 encoder.end_compute()
                 cur = None
             elif code == 3:
-                getattr(encoder._open, op[1])(*op[2])
+                getattr(shared, op[1])(*op[2])
             elif code == 4:
                 getattr(encoder.encoder, op[1])(*op[2], **op[3])
             elif code == 6:
                 op[1](rp, *op[2])
             elif code == 5:
                 encoder.end_compute()
-                rp = fe._libf.wgpuCommandEncoderBeginRenderPass(raw, op[1])
+                rp = fe.LIBF.wgpuCommandEncoderBeginRenderPass(raw, op[1])
             elif code == 8:
                 lib.wgpuRenderPassEncoderEnd(rp)
                 lib.wgpuRenderPassEncoderRelease(rp)  # what wgpu-py's pass object does once gone

@@ -175,6 +175,14 @@ class GpuTimer:
         return {"query_set": self.query_set, "beginning_of_pass_write_index": 2 * i,
                 "end_of_pass_write_index": 2 * i + 1}
 
+    def frame_state(self) -> tuple:
+        """The passes the frame recorded so far asked to time: (names, how many asked), which
+        a replayed frame sets again (frame_replay.py)."""
+        return (tuple(self.names), self._wanted)
+
+    def restore_frame_state(self, state: tuple):
+        self.names, self._wanted = list(state[0]), state[1]
+
     def grow(self) -> bool:
         """After recording a frame: True when it asked to time more passes than the query set
         holds (many light views: a point light's six faces record ~80 timed passes), after

@@ -89,6 +89,20 @@ class FrameUniforms:
     def mark(self) -> int:
         return len(self._order)
 
+    def slots_since(self, mark: int) -> list[tuple[bytes, int]]:
+        """(bytes, offset) of each slot added after `mark`, in order (adding them again after a
+        rewind to `mark` rebuilds the same frame: frame_replay.py)."""
+        return [(raw, self._slots[raw]) for raw in self._order[mark:]]
+
+    def end_of(self, mark: int) -> int:
+        """Bytes the first `mark` slots take."""
+        return self._ends[mark - 1] if mark else 0
+
+    @property
+    def outgrown(self) -> bool:
+        """A buffer was outgrown during this frame (its commands bind two buffers)."""
+        return bool(self._retired)
+
     def rewind(self, mark: int):
         """Drop the slots added after `mark` (and reopen the frame): recording again from there
         adds the same slots at the same offsets."""

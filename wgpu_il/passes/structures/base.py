@@ -192,13 +192,19 @@ class ShadowStructure:
             self.restore_frame_state(self._before_frame)
         else:
             self._frame, self._before_frame = frame, self.frame_state()
-        key = self.build_key()
-        if (ctx.settings.structure_builds == "on-change" and key is not None
-                and key == self._built_key):
+        if self.keeps(ctx):
             self.keep()
         else:
             self.record(encoder, ctx.timer)
             self._built_key = self.build_key()  # what the recorded build is of
+
+    def keeps(self, ctx) -> bool:
+        """Whether the frame of `ctx` traces the last build (record_frame then keeps it): what a
+        build would be of is what the last one recorded was of, with structure_builds
+        "on-change" (frame_replay.py keys a replay on it too)."""
+        key = self.build_key()
+        return (ctx.settings.structure_builds == "on-change" and key is not None
+                and key == self._built_key)
 
     def build_key(self):
         """What a build recorded now would be of (the geometry's version, the setup, every buffer
