@@ -9,12 +9,19 @@ import dataclasses
 import numpy as np
 import pytest
 
+from wgpu_il import frame_encoder, frame_replay, render_passes
 from wgpu_il.frame_replay import FrameReplay, ReplayMismatch
 from wgpu_il.frameloop import FrameRequest
 from wgpu_il.scene import Camera
 from wgpu_il.scenes.builtins import make_cornell, make_occluder
 
-pytestmark = pytest.mark.gpu
+#: a frame replays only with its compute passes shared and its calls and render passes native
+#: (WGPU_IL_SEPARATE_PASSES, WGPU_IL_PLAIN_CALLS, WGPU_IL_PLAIN_RENDER_PASSES or
+#: WGPU_IL_FRAME_REPLAY=0 record every frame)
+REPLAYS = (frame_replay.ENABLED and frame_encoder.NATIVE_CALLS and render_passes.CACHED
+           and not frame_encoder.SEPARATE_PASSES)
+pytestmark = [pytest.mark.gpu,
+              pytest.mark.skipif(not REPLAYS, reason="frames are recorded every time here")]
 
 SMALL = dict(rsm_size=32, kernel=5, vpl_level=0)
 BUFFERS = ("direct", "il.upsampled", "indirect")

@@ -17,6 +17,10 @@ issue 14's target for a frame's CPU: 0.7 ms).
 WebGPU orders the dispatches of one compute pass as it orders separate passes (each dispatch is
 its own usage scope), so the frame is bit for bit the same (tests/test_frame_encoder.py).
 
+While a frame_replay.FrameReplay records a frame, `FrameEncoder.log` is a list and every command
+made through the encoder is logged too (LoggedPass, LoggedCommands), with the objects it binds,
+so that the next frame of the same key can make the same calls without running the passes.
+
 Without timestamps inside passes but with pass timestamps (an adapter lacking the feature), each
 pass keeps a real compute pass of its own, as before. WGPU_IL_SEPARATE_PASSES=1 forces that too
 (to compare, or to give a GPU capture one pass per Pass).
