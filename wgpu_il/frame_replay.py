@@ -5,29 +5,32 @@ group caches, descriptors, dispatch sizes) to make ~90 native calls that are the
 frame to the next. Why: that Python alone (the passes recording into an encoder that does
 nothing) took 0.38 ms of cornell's 64×64 grid frame on lavapipe, more than the ~0.3 ms its
 native calls and wgpu-native's finish take; a replay of the same frame is its native calls,
-~0.3 µs of Python each, and the key (~35 µs). benchmarks/results/frame-cpu-lavapipe-2026-12-17b.md
-has the loop's CPU ms before and after. FrameReplay logs what the passes record (frame_encoder.FrameEncoder.log:
-every compute-pass, render-pass and encoder command, with the objects it binds), the uniform
-slots they add (FrameUniforms.add, in order), the timer's pass names and each blocked-IL
-trace's chunking; the next frame with the same `key` makes the same native calls from that log
-instead of running the passes (a loop over prepared cffi arguments), adds the same uniform
-slots (whose bytes it checks: the same offsets) and sets the same timer and trace state.
+~0.3 µs of Python each, and the key (~35 µs); benchmarks/results/frame-cpu-lavapipe-2026-12-17b.md
+has the loop's CPU ms before and after. FrameReplay logs what the passes record
+(frame_encoder.FrameEncoder.log: every compute-pass, render-pass and encoder command, with the
+objects it binds), the uniform slots they add (FrameUniforms.add, in order), the timer's pass
+names and each blocked-IL trace's chunking; the next frame with the same `key` makes the same
+native calls from that log instead of running the passes (a loop over prepared cffi
+arguments; a bind group already set with the same offsets in the same compute pass is not set
+again), adds the same uniform slots (each must land at its recorded offset, else the frame is
+recorded) and sets the same timer and trace state.
 
 The key holds everything the replayable passes (REPLAYABLE: the single-light frame of every
 `il` mode, with or without indirect shadows; no temporal filter, second bounce, traced direct
 light, emissive view, several light views or light-view hooks) record from: the frame's settings
 object, light kind and passes, the texture and uniform-buffer generations, the bind groups and
-sizes of the FrameContext, the uniform slots of its camera and light views (their number and
-bytes; not their contents: those passes read the camera and the light through their offsets
-only, so a moving camera or light replays), the scene's geometry buffers and version, the timer's query
-set, the frame's storage buffers and the per-frame state of the passes that keep some (the
+sizes of the FrameContext, how many uniform slots and bytes its camera and light views take
+(not what they hold: those passes read the camera and the light through the slots' offsets
+only, so a moving camera or light replays), the scene's geometry buffers and version, the
+timer's query set, the frame's storage buffers and the per-frame state of the passes that keep some (the
 blocked pass's VPL chunk and buffers, the indirect pass's partial sums). The structure's build
 pass is never replayed: it runs at its place in the log every frame (StructureBuildPass.record,
 so its keep-or-build decision and its `kept` count are the frame's own), and a frame is kept
 for replay only when that pass recorded nothing (a kept build, or brute force); the key holds
 the structure's build_key and whether it keeps, so a frame that must build records afresh. A
 frame whose recording logged a command the log cannot repeat (a plain render pass, the encoder
-taken directly, a uniform buffer grown mid-frame) is recorded every time.
+taken directly, a uniform buffer grown mid-frame), or that changed its own key (a buffer a
+pass made on its first frame), is recorded again next frame.
 
 One recording is kept: the last frame's, replayed only by the frame right after it with the
 same key (a frame of other settings in between records again), so the passes' own caches
