@@ -180,9 +180,10 @@ class RenderSettings:
     #: 3.8 % of cornell4's indirect light in false shadows (up to half the mean on the tall
     #: box: groups across a depth step), split at 100 % 2.5 %. The strides were as exact
     #: (stride4: 0.03 %) but a SIMD group pays for a unit where any of its lanes traces it, and
-    #: neighbouring pixels trace different ones: on lavapipe their blocked ms stayed those of
-    #: "all", merge2's fell 22–31 % (timestamps at shadow_scale 1, load 3–5: noisy; the split's
-    #: cost is for the H100 to tell). benchmarks/results/near-shadow-lavapipe-2026-12-17.md
+    #: neighbouring pixels trace different ones (far_shadow_stride 4 halved the far segments
+    #: and no H100 frame time); merging cuts every lane's units. Lavapipe's blocked ms (load
+    #: 3–5) could not rank the options: the H100 must time merge2-split50 against merge2 and
+    #: all. benchmarks/results/near-shadow-lavapipe-2026-12-17.md
     near_shadows: str = setting(
         "merge2-split50", flag="--near-shadows", choices=NEAR_SHADOWS,
         help="--il hybrid with indirect shadows: trace each of the kernel's VPLs (all), one "
