@@ -46,8 +46,7 @@ def near_partial(renderer) -> tuple[np.ndarray, int]:
 
 
 @pytest.mark.parametrize("option", ["all", "merge2", "merge4", "stride2", "stride4",
-                                    "merge2-stride2", "merge2-split25", "merge2-split50",
-                                    "merge4-split25"])
+                                    "merge2-stride2", "merge2-split25", "merge2-split50"])
 def test_near_field_trace_matches_numpy(option):
     """The near chunks' blocked light and segments per pixel = numpy's Σ over the option's
     units (float64, brute-force visibility), up to segments that graze an edge."""

@@ -69,8 +69,7 @@ STRUCTURE_BUILDS = ("on-change", "every-frame")
 #: how the kernel's VPLs are traced (the `near_shadows` setting; passes/blocked.py
 #: NEAR_SHADOW_UNITS gives each its group side G and stride S)
 NEAR_SHADOWS = ("all", "merge2", "merge4", "stride2", "stride4", "stride8", "stride16",
-                "merge2-stride2", "merge2-stride4", "merge2-split25", "merge2-split50",
-                "merge4-split25")
+                "merge2-stride2", "merge2-stride4", "merge2-split25", "merge2-split50")
 #: shadows="proxies": the fitted primitive per blocker mesh
 PROXY_KINDS = ("boxes", "ellipsoids")
 

@@ -106,6 +106,10 @@ struct Unit {
     lo: vec3f,       // the bounds of the contributing VPLs' lifted ends
     hi: vec3f,
     count: u32,      // contributing VPLs
+    // NEAR_SPLIT > 0 (NEAR_GROUP 2): each texel's lifted end and contribution, kept for a
+    // split group so that it need not load them again
+    ends: array<vec3f, 4>,
+    es: array<vec3f, 4>,
 }
 
 // Near unit u of the (K+1)² union (kernel, naive4, hybrid): texel u (NEAR_GROUP 1) or the
@@ -113,7 +117,9 @@ struct Unit {
 // lifted ends weighted by luminance(w·E)), the group's summed contribution behind it. A group
 // with one contributing texel ends exactly at that texel.
 fn near_unit(x: vec3f, n: vec3f, k: KernelAnchor, u: u32, row: u32, offset: f32) -> Unit {
-    var unit = Unit(vec3f(0.0), vec3f(0.0), vec3f(3e38), vec3f(-3e38), 0u);
+    var unit: Unit;
+    unit.lo = vec3f(3e38);
+    unit.hi = vec3f(-3e38);
     let g = vec2i(i32(u % row), i32(u / row)) * i32(NEAR_GROUP);
     var weighted = vec3f(0.0);
     var total = 0.0;
@@ -124,10 +130,14 @@ fn near_unit(x: vec3f, n: vec3f, k: KernelAnchor, u: u32, row: u32, offset: f32)
         }
         let vpl = near_vpl(x, n, k, ij);
         let e = vpl.irradiance;
+        let end = vpl.position + offset * vpl.normal;
+        if (NEAR_SPLIT > 0.0) {
+            unit.ends[t % 4u] = end;
+            unit.es[t % 4u] = e;
+        }
         if (all(e == vec3f(0.0))) {
             continue;
         }
-        let end = vpl.position + offset * vpl.normal;
         let l = max(luminance(e), 1e-30);
         unit.e += e;
         unit.end = end;
@@ -163,23 +173,17 @@ fn trace_into(r: ptr<function, PixelTrace>, receiver: vec3f, end: vec3f) -> bool
     return tr.blocked;
 }
 
-// A group too spread out to merge (NEAR_SPLIT): each contributing texel its own segment; the
-// blocked ones' contribution
-fn trace_group_texels(r: ptr<function, PixelTrace>, x: vec3f, n: vec3f, k: KernelAnchor,
-                      u: u32, row: u32, offset: f32, receiver: vec3f) -> vec3f {
+// A group too spread out to merge (NEAR_SPLIT, NEAR_GROUP 2): each contributing texel its own
+// segment; the blocked ones' contribution
+fn trace_group_texels(r: ptr<function, PixelTrace>, unit: Unit, receiver: vec3f) -> vec3f {
     var blocked_part = vec3f(0.0);
-    let g = vec2i(i32(u % row), i32(u / row)) * i32(NEAR_GROUP);
-    for (var t = 0u; t < NEAR_GROUP * NEAR_GROUP; t++) {
-        let ij = g + vec2i(i32(t % NEAR_GROUP), i32(t / NEAR_GROUP));
-        if (any(ij > vec2i(i32(KERNEL_SIZE)))) {
-            continue;
+    for (var t = 0u; t < 4u; t++) {
+        let e = unit.es[t];
+        if (all(e == vec3f(0.0))) {
+            continue;  // no contribution, or outside the union (its slot stays zero)
         }
-        let vpl = near_vpl(x, n, k, ij);
-        if (all(vpl.irradiance == vec3f(0.0))) {
-            continue;
-        }
-        if (trace_into(r, receiver, vpl.position + offset * vpl.normal)) {
-            blocked_part += vpl.irradiance;
+        if (trace_into(r, receiver, unit.ends[t])) {
+            blocked_part += e;
         }
     }
     return blocked_part;
@@ -257,14 +261,16 @@ fn trace_pixel(id: vec3u) -> PixelTrace {
         if (IL_MODE == IL_HYBRID && v >= near_units) {
             // hybrid's far field: coarse VPL v − near_units, weighted inside load_far_vpl
             let vpl = load_far_vpl(x, n, v - near_units, k);
-            unit = Unit(vpl.irradiance, vpl.position + offset * vpl.normal, vec3f(0.0),
-                        vec3f(0.0), 1u);
+            unit.e = vpl.irradiance;
+            unit.end = vpl.position + offset * vpl.normal;
+            unit.count = 1u;
             weak = thin_far && luminance(vpl.irradiance) < FAR_IMPORTANCE * far_mean;
         } else if (IL_MODE == IL_FULL) {
             // full: every texel of the RSM, weighing 1
             let vpl = load_vpl(x, n, vec2i(i32(v % blocked.vpls.w), i32(v / blocked.vpls.w)));
-            unit = Unit(vpl.irradiance, vpl.position + offset * vpl.normal, vec3f(0.0),
-                        vec3f(0.0), 1u);
+            unit.e = vpl.irradiance;
+            unit.end = vpl.position + offset * vpl.normal;
+            unit.count = 1u;
         } else {
             unit = near_unit(x, n, k, v, blocked.vpls.w, offset);
         }
@@ -295,7 +301,7 @@ fn trace_pixel(id: vec3u) -> PixelTrace {
                     && length(unit.hi - unit.lo) > NEAR_SPLIT * length(unit.end - receiver);
         var blocked_part = vec3f(0.0);
         if (split) {
-            blocked_part = trace_group_texels(&r, x, n, k, v, blocked.vpls.w, offset, receiver);
+            blocked_part = trace_group_texels(&r, unit, receiver);
         } else if (trace_into(&r, receiver, unit.end)) {
             blocked_part = e;
         }

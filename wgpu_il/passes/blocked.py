@@ -64,8 +64,10 @@ NEAR_SHADOW_UNITS = {"all": (1, 1, 0.0), "merge2": (2, 1, 0.0), "merge4": (4, 1,
                      "stride2": (1, 2, 0.0), "stride4": (1, 4, 0.0), "stride8": (1, 8, 0.0),
                      "stride16": (1, 16, 0.0), "merge2-stride2": (2, 2, 0.0),
                      "merge2-stride4": (2, 4, 0.0), "merge2-split25": (2, 1, 0.25),
-                     "merge2-split50": (2, 1, 0.5),
-                     "merge4-split25": (4, 1, 0.25)}
+                     "merge2-split50": (2, 1, 0.5)}
+#: a split group keeps its texels' ends and contributions for the split (blocked_il.wgsl Unit):
+#: four of them
+assert all(g <= 2 for g, _, split in NEAR_SHADOW_UNITS.values() if split > 0)
 #: the bind group of the trace's structure (its trace_bindings)
 STRUCTURE_GROUP = 2
 #: il="hybrid": the far field's coarse VPL records (passes/far_field.py CoarseVplRecords); other
