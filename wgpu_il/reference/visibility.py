@@ -308,6 +308,13 @@ def blocked_il(receivers, normals, rsm_position, rsm_normal, rsm_flux, points, t
         with np.errstate(invalid="ignore", divide="ignore"):
             ratio = np.where(t_sum > 0, b_sum / t_sum, 0.0)
             moves = np.where(t_sum > 0, a_sum / t_sum, 0.0)
+        # a chunk whose traced units include one float32 may find a contribution in or not
+        # (marginal, below) may get any ratio: its untraced units' light is ambiguous
+        flips = np.zeros((p, chunks))
+        fp, fu = np.nonzero((unsure_texel & ~robust) & (phase == (px[:, 0:1] + px[:, 1:2])
+                                                         % near_stride))
+        np.add.at(flips, (fp, c_of[fu]), 1.0)
+        moves = np.where(flips[..., None] > 0, 1.0, moves)
         blocked += (skipped * ratio).sum(axis=1)
         ambiguous += (skipped * moves).sum(axis=1)
     segments = np.bincount(pi, minlength=p)
