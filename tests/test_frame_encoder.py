@@ -129,8 +129,10 @@ def four_point_lights():
 
     lights = [PointLight(position=np.array([0.1 * k - 0.3, 0.45, 0.1]), intensity=0.2)
               for k in range(4)]
-    r = Renderer(16, 16, rsm_size=16, kernel=3, vpl_level=0, shadows="grid",
-                 structure_builds="every-frame")  # every frame times the same passes
+    # every frame times the same passes; shadow_scale ½: each view's far field is its own pass,
+    # not fused into the blocked-IL trace (passes/far_field.py far_field_fused), as 276 counts
+    r = Renderer(16, 16, rsm_size=16, kernel=3, vpl_level=0, shadows="grid", shadow_scale=0.5,
+                 structure_builds="every-frame")
     if not r.timer.enabled:
         pytest.skip("no timestamps on this adapter")
     return make_cornell(), lights, r
