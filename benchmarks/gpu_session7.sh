@@ -35,9 +35,15 @@ step 110 $B cornell atrium@100k --sizes 1280x1024 --il hybrid,kernel --shadows o
 # the separate far field pass, same frames
 step 45 env WGPU_IL_SEPARATE_FAR_FIELD=1 $B cornell atrium@100k --sizes 1280x1024 --il hybrid \
   --shadows grid --frames 15 --warmup 3 --pipelined 100 --depth 3 --out $R/separate-far-field.json
-step 75 bash -c "cd ${BASE_TREE:?} && python3 $LC --out $R/light-cost-base-1.json"
-step 75 python3 $LC --out $R/light-cost.json
-step 50 python3 $CPU --json $R/frame-cpu-this-1.json
+if [ "$DEADLINE" -lt 350 ]; then  # a short run: this tree's target figures before any A/B
+  step 75 python3 $LC --out $R/light-cost.json
+  step 50 python3 $CPU --json $R/frame-cpu-this-1.json
+  step 75 bash -c "cd ${BASE_TREE:?} && python3 $LC --out $R/light-cost-base-1.json"
+else
+  step 75 bash -c "cd ${BASE_TREE:?} && python3 $LC --out $R/light-cost-base-1.json"
+  step 75 python3 $LC --out $R/light-cost.json
+  step 50 python3 $CPU --json $R/frame-cpu-this-1.json
+fi
 step 50 python3 $CPU --tree ${S6_TREE:?} --json $R/frame-cpu-s6-1.json
 step 70 $B atrium@1M atrium@100k --sizes 1280x1024 --il kernel --shadows bvh --set structure_builds=on-change,every-frame --set direct_shadows=map,traced --frames 8 --warmup 2 --pipelined 60 --out $R/atrium-bvh-kept.json
 step 150 python3 benchmarks/batch_throughput.py --spec benchmarks/batch_1000_gpu.json --workers 1 --no-kill --out $R/batch-1000.json
