@@ -24,6 +24,13 @@ pytestmark = [pytest.mark.gpu,
               pytest.mark.skipif(not REPLAYS, reason="frames are recorded every time here")]
 
 SMALL = dict(rsm_size=32, kernel=5, vpl_level=0)
+
+
+@pytest.fixture(autouse=True)
+def _replays_counted(monkeypatch):
+    """These tests count replays: a suite run with WGPU_IL_CHECK_REPLAY=1 (every frame
+    recorded and checked) still replays here, but where a test turns check mode on itself."""
+    monkeypatch.setattr(frame_replay, "CHECK", False)
 BUFFERS = ("direct", "il.upsampled", "indirect")
 
 
