@@ -38,6 +38,10 @@ def test_fused_far_field_equals_the_far_field_pass(monkeypatch):
     fused, separate = _frames(monkeypatch, load_scene("cornell"))
     assert "far_field" not in fused.timings and "far_field" in separate.timings
     _assert_same(fused, separate)
+    # the far field's evaluations are the trace's, which the bench's VPL rate leaves out
+    far_vpls = 2 * RenderSettings().far_vpls ** 2
+    assert fused.stats["far_vpl_evaluations_in_trace"] == fused.stats["far_field_pixels"] * far_vpls
+    assert "far_vpl_evaluations_in_trace" not in separate.stats
 
 
 @pytest.mark.filterwarnings("ignore:max_shadowed_lights=1")

@@ -145,10 +145,12 @@ def measure(scene, scene_spec: str, kw: dict, frames: int, warmup: int, tick=lam
                            for t in timings)
     stats = jsonable(dict(series.last.stats))
     vpl_rate = None
-    # il="hybrid" counts the far field's evaluations too: divide by both gathers' time
+    # il="hybrid" counts the far field's evaluations too: divide by both gathers' time (a far
+    # field evaluated inside the blocked-IL trace has no pass of its own: left out of both)
     gather_ms = sum(passes[n]["median"] for n in ("indirect", "far_field") if passes.get(n))
     if "vpl_evaluations" in stats and passes.get("indirect") and gather_ms > 0:
-        vpl_rate = stats["vpl_evaluations"] / (gather_ms * 1e-3)
+        evaluations = stats["vpl_evaluations"] - stats.get("far_vpl_evaluations_in_trace", 0)
+        vpl_rate = evaluations / (gather_ms * 1e-3)
     seg_pass = seg_rate = None
     if "segments_traced" in stats:
         seg_pass = trace_pass(names)
