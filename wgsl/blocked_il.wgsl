@@ -217,13 +217,10 @@ fn trace_pixel(id: vec3u) -> PixelTrace {
     // (blocked.vpls.w units a row); il="full": none (every VPL is one of the RSM's texels)
     let groups = (KERNEL_SIZE + NEAR_GROUP) / NEAR_GROUP;
     let near_units = select(groups * groups, 0u, IL_MODE == IL_FULL);
-    // A receiver outside the light's view, or whose (K+1)² window lies wholly outside the VPL
-    // map (most of a point light's cube faces' receivers), has no kernel: its near units are
-    // skipped at once instead of one early-out texture load each
-    let map = i32(params.scale.w);
-    let outside = !k.valid || any(k.origin + vec2i(i32(KERNEL_SIZE)) < vec2i(0))
-                  || any(k.origin >= vec2i(map));
-    if (IL_MODE != IL_FULL && outside) {
+    // A receiver without a kernel (kernel_anchor: outside the light's view, or its union
+    // wholly off the map, as most of a point light's cube faces' receivers) skips its near
+    // units at once
+    if (IL_MODE != IL_FULL && !k.valid) {
         v = max(v, min(near_units, last));
     }
     // hybrid: the far field's weak VPLs (below FAR_IMPORTANCE × the chunk's mean far

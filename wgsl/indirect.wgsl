@@ -53,14 +53,7 @@ fn gathered(low: vec2u, surface: LowresReceiver) -> vec3f {
         partial_sum[index] = vec4f(irradiance, 1.0);
     } else {
         let k = kernel_anchor(light_view.clip_from_world, params.scale.w, x);
-        // A receiver whose (K+1)² window lies wholly outside the VPL map gathers nothing: most
-        // receivers of a point light's cube face (in front of its plane, outside its frustum)
-        // skip the window's texels at once instead of one early-out load each (as
-        // blocked_il.wgsl's near units)
-        let map = i32(params.scale.w);
-        let outside = any(k.origin + vec2i(i32(KERNEL_SIZE)) < vec2i(0))
-                      || any(k.origin >= vec2i(map));
-        if (k.valid && !outside) {
+        if (k.valid) {  // in front of the light, its union on the map (kernel_anchor)
             if (IL_MODE == IL_KERNEL) {
                 // Nine-block form: each of the (K+1)² texels once, with separable weights
                 // wx·wy where the first/last column (row) weighs (1 − s) / s and inner ones 1.

@@ -15,7 +15,8 @@ fn receiver_pixel(low: vec2u, scale: vec2f, full_size: vec2u) -> vec2i {
 struct KernelAnchor {
     origin: vec2i,  // texel (0, 0) of the (K+1)×(K+1) union: t0 − (K−1)/2
     sub: vec2f,     // (stx, sty) ∈ [0,1)²: the receiver's position past t0
-    valid: bool,    // false when the receiver does not project into the light's view
+    valid: bool,    // false when the receiver does not project into the light's view, or its
+                    // union lies wholly outside the map (then it gathers nothing)
 }
 
 // Project x into the texel space of a map_size² VPL map (the RSM or a merged level of it);
@@ -29,6 +30,12 @@ fn kernel_anchor(clip_from_world: mat4x4f, map_size: f32, x: vec3f) -> KernelAnc
     let t0 = floor(texel);
     a.sub = texel - t0;
     a.origin = vec2i(t0) - vec2i(i32(KERNEL_SIZE - 1u) / 2);
+    // A union wholly off the map holds no texel: its gathers skip it at once instead of one
+    // early-out load per texel (most receivers of a point light's cube face are in front of
+    // its plane but outside its frustum), and the far field leaves every cluster all its flux,
+    // as it would anyway
+    a.valid = a.valid && all(a.origin + vec2i(i32(KERNEL_SIZE)) >= vec2i(0))
+              && all(a.origin < vec2i(i32(map_size)));
     return a;
 }
 
