@@ -45,6 +45,9 @@ override NEAR_SPLIT: f32 = 0.0;
 // each pass checks its own (passes/blocked.py OWN_STATS_WORDS)
 override OWN_STATS: u32 = 2u;
 override FUSED_FAR: bool = false;
+// the thinned units a pixel traces are collected in a bit mask per window of this many
+// units and traced after it (trace_pixel)
+const DEFER_WINDOW: u32 = 64u;
 
 // luminance: common/orientation_groups.wgsl (through common/far_field.wgsl)
 
@@ -197,6 +200,42 @@ fn trace_group_texels(r: ptr<function, PixelTrace>, unit: Unit, receiver: vec3f)
     return blocked_part;
 }
 
+// Unit v of a pixel's VPLs: near-field unit v (the (K+1)² union's texels or groups), the full
+// gather's texel v, or (hybrid, v ≥ near_units) coarse VPL v − near_units of the far field,
+// weighted inside load_far_vpl
+fn unit_at(x: vec3f, n: vec3f, k: KernelAnchor, v: u32, near_units: u32, offset: f32) -> Unit {
+    var unit: Unit;
+    // (the far field's branch first: with the full gather's first, lavapipe (Mesa 22.3,
+    // LLVM 15) crashed running the hybrid's pipeline)
+    if (IL_MODE == IL_HYBRID && v >= near_units) {
+        let vpl = load_far_vpl(x, n, v - near_units, k);
+        unit.e = vpl.irradiance;
+        unit.end = vpl.position + offset * vpl.normal;
+        unit.count = 1u;
+    } else if (IL_MODE == IL_FULL) {
+        // full: every texel of the RSM, weighing 1
+        let vpl = load_vpl(x, n, vec2i(i32(v % blocked.vpls.w), i32(v / blocked.vpls.w)));
+        unit.e = vpl.irradiance;
+        unit.end = vpl.position + offset * vpl.normal;
+        unit.count = 1u;
+    } else {
+        unit = near_unit(x, n, k, v, blocked.vpls.w, offset);
+    }
+    return unit;
+}
+
+// Trace a unit from the receiver: the part of its contribution that is blocked. A merged group
+// whose VPLs spread over more than NEAR_SPLIT × its distance (across a depth step of the
+// light's view, where the centroid floats off every surface) is traced texel by texel.
+fn trace_unit(r: ptr<function, PixelTrace>, unit: Unit, receiver: vec3f) -> vec3f {
+    let split = NEAR_SPLIT > 0.0 && unit.count > 1u
+                && length(unit.hi - unit.lo) > NEAR_SPLIT * length(unit.end - receiver);
+    if (split) {
+        return trace_group_texels(r, unit, receiver);
+    }
+    return select(vec3f(0.0), unit.e, trace_into(r, receiver, unit.end));
+}
+
 // One pixel's chunk of VPLs (the body of `trace`).
 fn trace_pixel(id: vec3u) -> PixelTrace {
     var r = PixelTrace(vec3f(0.0), vec3f(0.0), false, 0u, 0u, 0u, vec2u(0u), vec2u(0u), true);
@@ -257,67 +296,65 @@ fn trace_pixel(id: vec3u) -> PixelTrace {
     var near_traced = vec3f(0.0);
     var near_blocked = vec3f(0.0);
     var near_skipped = vec3f(0.0);
-    for (; v < last; v++) {
-        var unit: Unit;
-        var weak = false;
-        // near field, NEAR_STRIDE > 1: one of the thinned units
-        let thin = IL_MODE != IL_FULL && NEAR_STRIDE > 1u && v < near_units;
-        // (the far field's branch first: with the full gather's first, lavapipe (Mesa 22.3,
-        // LLVM 15) crashed running the hybrid's pipeline)
-        if (IL_MODE == IL_HYBRID && v >= near_units) {
-            // hybrid's far field: coarse VPL v − near_units, weighted inside load_far_vpl
-            let vpl = load_far_vpl(x, n, v - near_units, k);
-            unit.e = vpl.irradiance;
-            unit.end = vpl.position + offset * vpl.normal;
-            unit.count = 1u;
-            r.far += vpl.irradiance;  // FUSED_FAR: far_field.wgsl's sum
-            weak = thin_far && luminance(vpl.irradiance) < FAR_IMPORTANCE * far_mean;
-        } else if (IL_MODE == IL_FULL) {
-            // full: every texel of the RSM, weighing 1
-            let vpl = load_vpl(x, n, vec2i(i32(v % blocked.vpls.w), i32(v / blocked.vpls.w)));
-            unit.e = vpl.irradiance;
-            unit.end = vpl.position + offset * vpl.normal;
-            unit.count = 1u;
-        } else {
-            unit = near_unit(x, n, k, v, blocked.vpls.w, offset);
-        }
-        let e = unit.e;
-        if (all(e == vec3f(0.0))) {
-            continue;  // no contribution: nothing to block
-        }
-        if (weak) {
-            let c = far_vpl_index(v - near_units).cluster;
-            if (u32(c.x + c.y) % FAR_TRACE_STRIDE != parity) {
-                weak_skipped += e;
+    // The thinned units this pixel traces (one in FAR_TRACE_STRIDE / NEAR_STRIDE) are traced
+    // after each window of DEFER_WINDOW units, from a bit mask, rather than where the walk
+    // meets them: neighbouring pixels trace different ones (parity), so in the walk a SIMD
+    // group would stop at every unit that any of its lanes traces, and pay the full stride-1
+    // cost (the H100, rev 2bc4562: far_shadow_stride 4 halved the far segments and none of the
+    // frame time). From the masks every lane traces its own next unit at each step, so the
+    // group's steps are the most one lane traces. Same units, same sums, in the same order
+    // within each of the thinned sums.
+    for (var window = v; window < last; window += DEFER_WINDOW) {
+        let window_end = min(window + DEFER_WINDOW, last);
+        var deferred = array<u32, 2>(0u, 0u);
+        for (v = window; v < window_end; v++) {
+            let far = IL_MODE == IL_HYBRID && v >= near_units;
+            let unit = unit_at(x, n, k, v, near_units, offset);
+            let e = unit.e;
+            if (far) {
+                r.far += e;  // FUSED_FAR: far_field.wgsl's sum
+            }
+            if (all(e == vec3f(0.0))) {
+                continue;  // no contribution: nothing to block
+            }
+            // hybrid's far field: a weak VPL of a thinned far field
+            let weak = far && thin_far && luminance(e) < FAR_IMPORTANCE * far_mean;
+            // near field, NEAR_STRIDE > 1: one of the thinned units
+            let thin = IL_MODE != IL_FULL && NEAR_STRIDE > 1u && v < near_units;
+            if (weak) {
+                let c = far_vpl_index(v - near_units).cluster;
+                if (u32(c.x + c.y) % FAR_TRACE_STRIDE != parity) {
+                    weak_skipped += e;
+                    continue;
+                }
+            } else if (thin) {
+                // the units' own diagonals, shifted by one each pixel (the 5×5 blur mixes them)
+                if ((v % blocked.vpls.w + v / blocked.vpls.w) % NEAR_STRIDE != near_parity) {
+                    near_skipped += e;
+                    continue;
+                }
+            }
+            if (weak || thin) {
+                let bit = v - window;
+                deferred[bit / 32u] |= 1u << (bit % 32u);
                 continue;
             }
-            weak_traced += e;
+            r.sum += trace_unit(&r, unit, receiver);
         }
-        if (thin) {
-            // the units' own diagonals, shifted by one each pixel (the 5×5 blur mixes them)
-            if ((v % blocked.vpls.w + v / blocked.vpls.w) % NEAR_STRIDE != near_parity) {
-                near_skipped += e;
-                continue;
+        for (var word = 0u; word < 2u; word++) {
+            for (var bits = deferred[word]; bits != 0u; bits &= bits - 1u) {
+                let u = window + 32u * word + countTrailingZeros(bits);
+                let unit = unit_at(x, n, k, u, near_units, offset);
+                let blocked_part = trace_unit(&r, unit, receiver);
+                r.sum += blocked_part;
+                if (IL_MODE == IL_HYBRID && u >= near_units) {
+                    weak_traced += unit.e;
+                    weak_blocked += blocked_part;
+                } else {
+                    near_traced += unit.e;
+                    near_blocked += blocked_part;
+                }
             }
-            near_traced += e;
-        }
-        // a merged group whose VPLs spread over more than NEAR_SPLIT × its distance (across a
-        // depth step of the light's view, where the centroid floats off every surface) is
-        // traced texel by texel
-        let split = NEAR_SPLIT > 0.0 && unit.count > 1u
-                    && length(unit.hi - unit.lo) > NEAR_SPLIT * length(unit.end - receiver);
-        var blocked_part = vec3f(0.0);
-        if (split) {
-            blocked_part = trace_group_texels(&r, unit, receiver);
-        } else if (trace_into(&r, receiver, unit.end)) {
-            blocked_part = e;
-        }
-        r.sum += blocked_part;
-        if (weak) {
-            weak_blocked += blocked_part;
-        }
-        if (thin) {
-            near_blocked += blocked_part;
         }
     }
     r.complete = r.complete && v == last;
