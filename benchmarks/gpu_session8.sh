@@ -1,0 +1,68 @@
+#!/usr/bin/env bash
+# The eighth session's measurements (the seventh's, gpu_session7.sh, never ran: no device came)
+# plus the blocked trace's deferred thinned units (PRE_TREE, fc34806, is the tree before them).
+# The seventh session's measurements were for one warm GPU machine, most wanted first (each step has
+# a cap; steps past DEADLINE seconds are skipped and logged as such):
+#   1. issues 13 and 14: cornell and atrium@100k, hybrid and kernel, shadows off and grid, 300
+#      pipelined frames (frameloop.json: the IL + upsampling ms, hybrid+grid / kernel+grid, wall
+#      FPS / GPU FPS, CPU ms per frame); then hybrid + grid with the far field pass instead of
+#      the blocked trace's fused far field (WGPU_IL_SEPARATE_FAR_FIELD=1);
+#   2. issue 15: the light costs of this tree against BASE_TREE (before the sixth session's
+#      low-res light sums, the point light's C/2 far field and S/2 shadow maps), A, B, A, B;
+#   3. issue 14: CPU ms per frame (benchmarks/frame_cpu.py) of this tree against S6_TREE (the
+#      sixth session's end), interleaved;
+#   4. issue 16: atrium@1M/100k with the BVH kept while nothing moves against built every frame;
+#   5. issue 17: the 1000-job batch against one renderer's pipelined rate;
+#   6. issue 13: the shared-memory far field (OTHER_TREE) against this tree's; the viewer's
+#      present path at 3 frames in flight.
+# Prepare (here):
+#   mkdir -p .other/base .other/tree .other/s6
+#   git archive 9259bc3 wgpu_il wgsl benchmarks | tar -x -C .other/base
+#   git archive farfield-tiled wgpu_il wgsl | tar -x -C .other/tree
+#   git archive c2ecafe wgpu_il wgsl benchmarks | tar -x -C .other/s6
+#   git archive fc34806 wgpu_il wgsl benchmarks | tar -x -C .other/pre
+# run: carry [".gl", ".whl", ".other"], command:
+#   source .gl/setup.sh && BASE_TREE=.other/base OTHER_TREE=.other/tree S6_TREE=.other/s6 PRE_TREE=.other/pre DEADLINE=480 bash benchmarks/gpu_session8.sh
+# Results: $OUT/ab.tar.gz (one file: a lent machine returns at most 8).
+set -uo pipefail
+source benchmarks/device_steps.sh  # $R, $LOG, DEADLINE and step()
+B="python3 -m wgpu_il.bench"
+LC="benchmarks/light_cost.py --size 1280x1024 --shadows grid --frames ${LC_FRAMES:-10} --pipelined ${LC_PIPELINED:-60}"
+CPU="benchmarks/frame_cpu.py --size 1280x1024 --scenes cornell,atrium@100k --shadows grid,off --frames 300 --rounds 2"
+FF="cornell --sizes 1280x1024 --il hybrid --shadows off,grid --frames 15 --warmup 3 --pipelined 100 --depth 3"
+nvidia-smi --query-gpu=name,clocks.sm,clocks.max.sm,temperature.gpu --format=csv >> $LOG 2>&1
+git log --oneline -1 >> $LOG 2>&1
+step 110 $B cornell atrium@100k --sizes 1280x1024 --il hybrid,kernel --shadows off,grid \
+  --frames 15 --warmup 3 --pipelined 300 --depth 3 --out $R/frameloop.json
+# the far field fused into the blocked-IL trace (passes/far_field.py FUSE_FAR_FIELD) against
+# the separate far field pass, same frames
+step 45 env WGPU_IL_SEPARATE_FAR_FIELD=1 $B cornell atrium@100k --sizes 1280x1024 --il hybrid \
+  --shadows grid --frames 15 --warmup 3 --pipelined 100 --depth 3 --out $R/separate-far-field.json
+# the deferred thinned units (blocked_il.wgsl DEFER_WINDOW) against the walk's own (PRE_TREE):
+# with far_shadow_stride 4 the far segments halve; did the time? (stride 1: the same work)
+DS="cornell atrium@100k --sizes 1280x1024 --il hybrid --shadows grid --set far_shadow_stride=1,4 --frames 12 --warmup 3 --pipelined 0"
+step 40 bash -c "cd ${PRE_TREE:?} && $B $DS --out $R/defer-pre-1.json"
+step 40 $B $DS --out $R/defer-this-1.json
+if [ "$DEADLINE" -lt 350 ]; then  # a short run: this tree's target figures before any A/B
+  step 75 python3 $LC --out $R/light-cost.json
+  step 50 python3 $CPU --json $R/frame-cpu-this-1.json
+  step 75 bash -c "cd ${BASE_TREE:?} && python3 $LC --out $R/light-cost-base-1.json"
+else
+  step 75 bash -c "cd ${BASE_TREE:?} && python3 $LC --out $R/light-cost-base-1.json"
+  step 75 python3 $LC --out $R/light-cost.json
+  step 50 python3 $CPU --json $R/frame-cpu-this-1.json
+fi
+step 50 python3 $CPU --tree ${S6_TREE:?} --json $R/frame-cpu-s6-1.json
+step 70 $B atrium@1M atrium@100k --sizes 1280x1024 --il kernel --shadows bvh --set structure_builds=on-change,every-frame --set direct_shadows=map,traced --frames 8 --warmup 2 --pipelined 60 --out $R/atrium-bvh-kept.json
+step 150 python3 benchmarks/batch_throughput.py --spec benchmarks/batch_1000_gpu.json --workers 1 --no-kill --out $R/batch-1000.json
+step 40 bash -c "cd ${OTHER_TREE:?} && $B $FF --out $R/ff-other-1.json"
+step 40 $B $FF --out $R/ff-this-1.json
+step 45 python3 benchmarks/viewer_present.py --size 1280x1024 --frames 300 --shadows off,grid --targets texture --frames-in-flight 3 --out $R/viewer-present.json
+step 40 bash -c "cd ${PRE_TREE:?} && $B $DS --out $R/defer-pre-2.json"
+step 40 $B $DS --out $R/defer-this-2.json
+step 75 bash -c "cd ${BASE_TREE:?} && python3 $LC --out $R/light-cost-base-2.json"
+step 75 python3 $LC --out $R/light-cost-this-2.json
+step 50 python3 $CPU --tree ${S6_TREE:?} --json $R/frame-cpu-s6-2.json
+step 50 python3 $CPU --json $R/frame-cpu-this-2.json
+echo "done at $SECONDS s" >> $LOG
+tar -czf $OUT/ab.tar.gz.tmp -C $R . && mv $OUT/ab.tar.gz.tmp $OUT/ab.tar.gz
