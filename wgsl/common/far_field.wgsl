@@ -54,10 +54,15 @@ fn far_flux_border(fine_flux: texture_2d<f32>, fine_normal: texture_2d<f32>, c: 
                    na: vec3f, nb: vec3f, has_b: bool, phi_g: vec3f, k: KernelAnchor) -> vec3f {
     let q = i32(CLUSTER);
     let lo = c * q - k.origin;
+    // only the cluster's texels inside the union (union coordinates 0 … K): the others weigh
+    // 0. A K = 15 union over q = 8 clusters (the defaults) crosses up to 3×3 of them, so
+    // walking every texel of each took 9·64 steps for the union's 256 texels.
+    let first = clamp(-lo, vec2i(0), vec2i(q));
+    let end = clamp(vec2i(i32(KERNEL_SIZE) + 1) - lo, vec2i(0), vec2i(q));
     var near = vec3f(0.0);
-    for (var y = 0; y < q; y++) {
+    for (var y = first.y; y < end.y; y++) {
         let wy = kernel_weight_1d(lo.y + y, k.sub.y);
-        for (var x = 0; x < q; x++) {
+        for (var x = first.x; x < end.x; x++) {
             let w = kernel_weight_1d(lo.x + x, k.sub.x) * wy;
             let t = c * q + vec2i(x, y);
             if (w == 0.0 || far_group(textureLoad(fine_normal, t, 0).xyz, na, nb, has_b) != g) {
