@@ -38,11 +38,13 @@ step 110 $B cornell atrium@100k --sizes 1280x1024 --il hybrid,kernel --shadows o
 # the separate far field pass, same frames
 step 45 env WGPU_IL_SEPARATE_FAR_FIELD=1 $B cornell atrium@100k --sizes 1280x1024 --il hybrid \
   --shadows grid --frames 15 --warmup 3 --pipelined 100 --depth 3 --out $R/separate-far-field.json
-# the deferred thinned units (blocked_il.wgsl DEFER_WINDOW) against the walk's own (PRE_TREE):
+# the deferred thinned units (blocked_il.wgsl DEFER_WINDOW) and the far field border walk over
+# the union only (common/far_field.wgsl far_flux_border) against PRE_TREE (shadows off: the far
+# field pass alone):
 # with far_shadow_stride 4 the far segments halve; did the time? (stride 1: the same work)
-DS="cornell atrium@100k --sizes 1280x1024 --il hybrid --shadows grid --set far_shadow_stride=1,4 --frames 12 --warmup 3 --pipelined 0"
-step 40 bash -c "cd ${PRE_TREE:?} && $B $DS --out $R/defer-pre-1.json"
-step 40 $B $DS --out $R/defer-this-1.json
+DS="cornell atrium@100k --sizes 1280x1024 --il hybrid --shadows off,grid --set far_shadow_stride=1,4 --frames 10 --warmup 2 --pipelined 0"
+step 60 bash -c "cd ${PRE_TREE:?} && $B $DS --out $R/defer-pre-1.json"
+step 60 $B $DS --out $R/defer-this-1.json
 if [ "$DEADLINE" -lt 350 ]; then  # a short run: this tree's target figures before any A/B
   step 75 python3 $LC --out $R/light-cost.json
   step 50 python3 $CPU --json $R/frame-cpu-this-1.json
@@ -58,8 +60,8 @@ step 150 python3 benchmarks/batch_throughput.py --spec benchmarks/batch_1000_gpu
 step 40 bash -c "cd ${OTHER_TREE:?} && $B $FF --out $R/ff-other-1.json"
 step 40 $B $FF --out $R/ff-this-1.json
 step 45 python3 benchmarks/viewer_present.py --size 1280x1024 --frames 300 --shadows off,grid --targets texture --frames-in-flight 3 --out $R/viewer-present.json
-step 40 bash -c "cd ${PRE_TREE:?} && $B $DS --out $R/defer-pre-2.json"
-step 40 $B $DS --out $R/defer-this-2.json
+step 60 bash -c "cd ${PRE_TREE:?} && $B $DS --out $R/defer-pre-2.json"
+step 60 $B $DS --out $R/defer-this-2.json
 step 75 bash -c "cd ${BASE_TREE:?} && python3 $LC --out $R/light-cost-base-2.json"
 step 75 python3 $LC --out $R/light-cost-this-2.json
 step 50 python3 $CPU --tree ${S6_TREE:?} --json $R/frame-cpu-s6-2.json
