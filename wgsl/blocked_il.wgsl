@@ -117,10 +117,6 @@ struct Unit {
     lo: vec3f,       // the bounds of the contributing VPLs' lifted ends
     hi: vec3f,
     count: u32,      // contributing VPLs
-    // NEAR_SPLIT > 0 (NEAR_GROUP 2): each texel's lifted end and contribution, kept for a
-    // split group so that it need not load them again
-    ends: array<vec3f, 4>,
-    es: array<vec3f, 4>,
 }
 
 // Near unit u of the (K+1)² union (kernel, naive4, hybrid): texel u (NEAR_GROUP 1) or the
@@ -142,10 +138,6 @@ fn near_unit(x: vec3f, n: vec3f, k: KernelAnchor, u: u32, row: u32, offset: f32)
         let vpl = near_vpl(x, n, k, ij);
         let e = vpl.irradiance;
         let end = vpl.position + offset * vpl.normal;
-        if (NEAR_SPLIT > 0.0) {
-            unit.ends[t % 4u] = end;
-            unit.es[t % 4u] = e;
-        }
         if (all(e == vec3f(0.0))) {
             continue;
         }
@@ -184,16 +176,27 @@ fn trace_into(r: ptr<function, PixelTrace>, receiver: vec3f, end: vec3f) -> bool
     return tr.blocked;
 }
 
-// A group too spread out to merge (NEAR_SPLIT, NEAR_GROUP 2): each contributing texel its own
-// segment; the blocked ones' contribution
-fn trace_group_texels(r: ptr<function, PixelTrace>, unit: Unit, receiver: vec3f) -> vec3f {
+// A group too spread out to merge (NEAR_SPLIT, NEAR_GROUP 2): each contributing texel of near
+// unit u its own segment; the blocked ones' contribution. The texels are loaded again (as
+// near_unit loads them: the same values, bit for bit) rather than kept in the Unit: four ends
+// and contributions (24 floats) were live through every unit of the walk, near or far, for the
+// few groups that split. Lavapipe (cornell 320×256, hybrid + grid) cannot tell the two apart
+// (frame medians 1223 and 1222 ms at load 3); a GPU's trace keeps 24 fewer live registers.
+fn trace_group_texels(r: ptr<function, PixelTrace>, x: vec3f, n: vec3f, k: KernelAnchor, u: u32,
+                      row: u32, offset: f32, receiver: vec3f) -> vec3f {
+    let g = vec2i(i32(u % row), i32(u / row)) * i32(NEAR_GROUP);
     var blocked_part = vec3f(0.0);
-    for (var t = 0u; t < 4u; t++) {
-        let e = unit.es[t];
-        if (all(e == vec3f(0.0))) {
-            continue;  // no contribution, or outside the union (its slot stays zero)
+    for (var t = 0u; t < NEAR_GROUP * NEAR_GROUP; t++) {
+        let ij = g + vec2i(i32(t % NEAR_GROUP), i32(t / NEAR_GROUP));
+        if (any(ij > vec2i(i32(KERNEL_SIZE)))) {
+            continue;  // outside the union: a partial group
         }
-        if (trace_into(r, receiver, unit.ends[t])) {
+        let vpl = near_vpl(x, n, k, ij);
+        let e = vpl.irradiance;
+        if (all(e == vec3f(0.0))) {
+            continue;  // no contribution
+        }
+        if (trace_into(r, receiver, vpl.position + offset * vpl.normal)) {
             blocked_part += e;
         }
     }
@@ -227,11 +230,12 @@ fn unit_at(x: vec3f, n: vec3f, k: KernelAnchor, v: u32, near_units: u32, offset:
 // Trace a unit from the receiver: the part of its contribution that is blocked. A merged group
 // whose VPLs spread over more than NEAR_SPLIT × its distance (across a depth step of the
 // light's view, where the centroid floats off every surface) is traced texel by texel.
-fn trace_unit(r: ptr<function, PixelTrace>, unit: Unit, receiver: vec3f) -> vec3f {
+fn trace_unit(r: ptr<function, PixelTrace>, unit: Unit, receiver: vec3f, x: vec3f, n: vec3f,
+              k: KernelAnchor, v: u32, offset: f32) -> vec3f {
     let split = NEAR_SPLIT > 0.0 && unit.count > 1u
                 && length(unit.hi - unit.lo) > NEAR_SPLIT * length(unit.end - receiver);
     if (split) {
-        return trace_group_texels(r, unit, receiver);
+        return trace_group_texels(r, x, n, k, v, blocked.vpls.w, offset, receiver);
     }
     return select(vec3f(0.0), unit.e, trace_into(r, receiver, unit.end));
 }
@@ -339,13 +343,13 @@ fn trace_pixel(id: vec3u) -> PixelTrace {
                 deferred[bit / 32u] |= 1u << (bit % 32u);
                 continue;
             }
-            r.sum += trace_unit(&r, unit, receiver);
+            r.sum += trace_unit(&r, unit, receiver, x, n, k, v, offset);
         }
         for (var word = 0u; word < 2u; word++) {
             for (var bits = deferred[word]; bits != 0u; bits &= bits - 1u) {
                 let u = window + 32u * word + countTrailingZeros(bits);
                 let unit = unit_at(x, n, k, u, near_units, offset);
-                let blocked_part = trace_unit(&r, unit, receiver);
+                let blocked_part = trace_unit(&r, unit, receiver, x, n, k, u, offset);
                 r.sum += blocked_part;
                 if (IL_MODE == IL_HYBRID && u >= near_units) {
                     weak_traced += unit.e;
