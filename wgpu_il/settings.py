@@ -178,9 +178,12 @@ class RenderSettings:
     #: the segments, image within 0.54 %, no seam at the cube faces. Plain merge2 (65 %) put
     #: 3.8 % of cornell4's indirect light in false shadows (up to half the mean on the tall
     #: box: groups across a depth step), split at 100 % 2.5 %. The strides were as exact
-    #: (stride4: 0.03 %) but a SIMD group pays for a unit where any of its lanes traces it, and
+    #: (stride4: 0.03 %) but a SIMD group paid for a unit where any of its lanes traced it, and
     #: neighbouring pixels trace different ones (far_shadow_stride 4 halved the far segments
-    #: and no H100 frame time); merging cuts every lane's units. Lavapipe's blocked ms (load
+    #: and no H100 frame time, rev 2bc4562); merging cuts every lane's units. Since then the
+    #: strided units are traced after each window of 64 from a per-lane mask, every lane its
+    #: own next unit in step (blocked_il.wgsl DEFER_WINDOW), which should make a stride's
+    #: segments cost what they count: unmeasured on a GPU. Lavapipe's blocked ms (load
     #: 3–5) could not rank the options: the H100 must time merge2-split50 against merge2 and
     #: all. benchmarks/results/near-shadow-lavapipe-2026-12-17.md
     near_shadows: str = setting(
