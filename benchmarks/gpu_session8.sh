@@ -32,6 +32,23 @@ CPU="benchmarks/frame_cpu.py --size 1280x1024 --scenes cornell,atrium@100k --sha
 FF="cornell --sizes 1280x1024 --il hybrid --shadows off,grid --frames 15 --warmup 3 --pipelined 100 --depth 3"
 nvidia-smi --query-gpu=name,clocks.sm,clocks.max.sm,temperature.gpu --format=csv >> $LOG 2>&1
 git log --oneline -1 >> $LOG 2>&1
+DS="cornell atrium@100k --sizes 1280x1024 --il hybrid --shadows off,grid --set far_shadow_stride=1,4 --frames 10 --warmup 2 --pipelined 0"
+if [ "$DEADLINE" -lt 350 ]; then
+  # a short run (little device time left): this tree's target figures first, then the A/B of
+  # the deferred trace and the far flux walk on cornell only
+  step 90 $B cornell atrium@100k --sizes 1280x1024 --il hybrid,kernel --shadows off,grid \
+    --frames 10 --warmup 2 --pipelined 200 --depth 3 --out $R/frameloop.json
+  step 60 python3 $LC --out $R/light-cost.json
+  DSC="cornell --sizes 1280x1024 --il hybrid --shadows off,grid --set far_shadow_stride=1,4 --frames 10 --warmup 2 --pipelined 0"
+  step 35 bash -c "cd ${PRE_TREE:?} && $B $DSC --out $R/defer-pre-1.json"
+  step 35 $B $DSC --out $R/defer-this-1.json
+  step 45 python3 $CPU --json $R/frame-cpu-this-1.json
+  step 50 python3 $CPU --tree ${S6_TREE:?} --json $R/frame-cpu-s6-1.json
+  step 70 $B atrium@1M atrium@100k --sizes 1280x1024 --il kernel --shadows bvh --set structure_builds=on-change,every-frame --set direct_shadows=map,traced --frames 8 --warmup 2 --pipelined 60 --out $R/atrium-bvh-kept.json
+  echo "done at $SECONDS s" >> $LOG
+  tar -czf $OUT/ab.tar.gz.tmp -C $R . && mv $OUT/ab.tar.gz.tmp $OUT/ab.tar.gz
+  exit 0
+fi
 step 110 $B cornell atrium@100k --sizes 1280x1024 --il hybrid,kernel --shadows off,grid \
   --frames 15 --warmup 3 --pipelined 300 --depth 3 --out $R/frameloop.json
 # the far field fused into the blocked-IL trace (passes/far_field.py FUSE_FAR_FIELD) against
@@ -42,18 +59,11 @@ step 45 env WGPU_IL_SEPARATE_FAR_FIELD=1 $B cornell atrium@100k --sizes 1280x102
 # the union only (common/far_field.wgsl far_flux_border) against PRE_TREE (shadows off: the far
 # field pass alone):
 # with far_shadow_stride 4 the far segments halve; did the time? (stride 1: the same work)
-DS="cornell atrium@100k --sizes 1280x1024 --il hybrid --shadows off,grid --set far_shadow_stride=1,4 --frames 10 --warmup 2 --pipelined 0"
 step 60 bash -c "cd ${PRE_TREE:?} && $B $DS --out $R/defer-pre-1.json"
 step 60 $B $DS --out $R/defer-this-1.json
-if [ "$DEADLINE" -lt 350 ]; then  # a short run: this tree's target figures before any A/B
-  step 75 python3 $LC --out $R/light-cost.json
-  step 50 python3 $CPU --json $R/frame-cpu-this-1.json
-  step 75 bash -c "cd ${BASE_TREE:?} && python3 $LC --out $R/light-cost-base-1.json"
-else
-  step 75 bash -c "cd ${BASE_TREE:?} && python3 $LC --out $R/light-cost-base-1.json"
-  step 75 python3 $LC --out $R/light-cost.json
-  step 50 python3 $CPU --json $R/frame-cpu-this-1.json
-fi
+step 75 bash -c "cd ${BASE_TREE:?} && python3 $LC --out $R/light-cost-base-1.json"
+step 75 python3 $LC --out $R/light-cost.json
+step 50 python3 $CPU --json $R/frame-cpu-this-1.json
 step 50 python3 $CPU --tree ${S6_TREE:?} --json $R/frame-cpu-s6-1.json
 step 70 $B atrium@1M atrium@100k --sizes 1280x1024 --il kernel --shadows bvh --set structure_builds=on-change,every-frame --set direct_shadows=map,traced --frames 8 --warmup 2 --pipelined 60 --out $R/atrium-bvh-kept.json
 step 150 python3 benchmarks/batch_throughput.py --spec benchmarks/batch_1000_gpu.json --workers 1 --no-kill --out $R/batch-1000.json
