@@ -49,8 +49,44 @@ def record(gpu, bvh):
     assert bvh.check()
 
 
+def assert_wide_nodes(nodes, bounds, children, pad):
+    """4-wide trace nodes (reference.pack_wide's layout, the GPU's or numpy's) against the exact
+    boxes `bounds` of their hierarchy: each slot names the right grandchild (a leaf child
+    itself); its dequantised box contains the exact box and the padded one the trace tests
+    (conservative: lower bounds rounded down, upper up), by less than one step of the node's
+    scale more (tight); an empty slot is WIDE_EMPTY with the whole node's box. Returns the
+    number of empty slots."""
+    n = (len(bounds) + 1) // 2
+    u = ref.unpack_wide(nodes)
+    slots = ref.wide_slots(children, n)
+    valid = slots >= 0
+    want_refs = np.where(slots >= n - 1, ref.LEAF | (slots - (n - 1)), slots)
+    np.testing.assert_array_equal(u["refs"], np.where(valid, want_refs, ref.WIDE_EMPTY))
+    box = u["boxes"][valid]                                       # (slots, lo/hi, axis)
+    exact = np.asarray(bounds, np.float32)[slots[valid]]
+    padded = ref.padded_bounds(bounds, pad)[slots[valid]]
+    step = np.broadcast_to(u["scale"][:, None, :], valid.shape + (3,))[valid]
+    assert np.all(box[:, 0] <= exact[:, 0]) and np.all(box[:, 1] >= exact[:, 1]), \
+        "a quantised box cuts into its exact box"
+    # the GPU pads in float32 too: an ulp either way of numpy's padding
+    assert np.all(box[:, 0] <= np.nextafter(padded[:, 0], np.float32(np.inf)))
+    assert np.all(box[:, 1] >= np.nextafter(padded[:, 1], -np.float32(np.inf)))
+    assert np.all(padded[:, 0] - box[:, 0] <= step) and np.all(box[:, 1] - padded[:, 1] <= step), \
+        "a quantised bound lies more than one step outside its box"
+    # dequantising rounds nothing: origin + q·scale in float64 is the float32 box
+    exact64 = (u["origin"][:, None, None, :].astype(np.float64)
+               + u["q"].astype(np.float64) * u["scale"][:, None, None, :])
+    np.testing.assert_array_equal(exact64, u["boxes"].astype(np.float64))
+    empty = ~valid
+    assert np.all(u["q"][empty][:, 0] == 0) and np.all(u["q"][empty][:, 1] == ref.QUANT_MAX)
+    return int(empty.sum())
+
+
 def assert_matches_reference(bvh, tris):
-    """The GPU build equals reference.build bit for bit, and is a valid hierarchy."""
+    """The GPU build equals reference.build bit for bit, and is a valid hierarchy; its 4-wide
+    trace nodes are conservative and tight (assert_wide_nodes) and equal reference.pack_wide's
+    (bit for bit on lavapipe; a GPU that fuses the box padding's multiply-add may move an
+    origin by a quantisation step)."""
     setup = bvh.setup
     want = ref.build(tris, setup.lo, setup.hi)
     got = bvh.read_build()
@@ -62,6 +98,10 @@ def assert_matches_reference(bvh, tris):
     np.testing.assert_array_equal(got["bounds"], want["bounds"])
     np.testing.assert_array_equal(got["leaves"], tris[want["order"]])
     shape = ref.check_hierarchy(got["children"], got["parents"], n)
+    assert_wide_nodes(got["nodes"], got["bounds"], got["children"], setup.pad)
+    wide = ref.pack_wide(want["bounds"], want["children"], setup.pad)
+    same = np.all(got["nodes"] == wide, axis=1)
+    assert same.mean() >= 0.99 if n > 100 else same.all(), f"{int((~same).sum())} nodes ≠ numpy"
     if n > 1:  # every parent box contains its children's
         kids = got["bounds"][got["children"].reshape(-1)].reshape(n - 1, 2, 2, 3)
         parent = got["bounds"][:n - 1]
@@ -93,12 +133,96 @@ def test_two_dimensional_dispatch_builds_the_same(gpu):
     assert_matches_reference(bvh, tris)
 
 
+def awkward_scene(rng, count):
+    """Triangles the quantisation finds hard: millimetre triangles 3 km from the origin (their
+    float32 spacing, 0.24 mm, near the box padding), negative coordinates, flat ones (a zero
+    extent on an axis: a box of padding alone) and metre-sized ones beside them in one node."""
+    tris = random_scene(rng, count).astype(np.float64)
+    far = rng.random(count) < 0.4
+    tris[far] = tris[far, :1] + (tris[far] - tris[far, :1]) * 0.002 + np.array([-3000.0, 2500.0, 1.0])
+    flat = rng.random(count) < 0.3
+    axis = rng.integers(0, 3)
+    tris[flat, :, axis] = tris[flat, :1, axis]
+    return tris.astype(np.float32)
+
+
+@pytest.mark.parametrize("seed", [40, 41, 42])
+def test_quantised_boxes_contain_their_exact_boxes(seed):
+    """reference.pack_wide alone (no GPU), over random and awkward scenes: every slot's 8-bit box
+    contains its exact and its padded box, by less than one quantisation step more, and
+    dequantises exactly (assert_wide_nodes)."""
+    rng = np.random.default_rng(seed)
+    for tris in (random_scene(rng, 500), awkward_scene(rng, 500)):
+        pts = tris.reshape(-1, 3)
+        lo, hi = pts.min(0).astype(np.float64), pts.max(0).astype(np.float64)
+        built = ref.build(tris, lo, hi)
+        pad = 1e-5 * float(np.max(hi - lo))
+        empty = assert_wide_nodes(ref.pack_wide(built["bounds"], built["children"], pad),
+                                  built["bounds"], built["children"], pad)
+        assert empty > 0  # every tree has leaf children: some nodes hold fewer than 4
+
+
+def test_gpu_quantises_awkward_boxes_as_numpy(gpu):
+    """The GPU's pack over the awkward scene: the same nodes as numpy's and conservative; and
+    its traversal still equals brute force (the quantisation never culls a triangle)."""
+    from wgpu_il.passes.blocked import trace_segments
+
+    rng = np.random.default_rng(43)
+    tris = awkward_scene(rng, 800)
+    bvh, _ = build(gpu, tris)
+    assert_matches_reference(bvh, tris)
+    far = tris[:, 0, 0] < -1000
+    for group in (far, ~far):  # segments among the far millimetre triangles and the others
+        t = tris[group]
+        lo, hi = t.reshape(-1, 3).min(0), t.reshape(-1, 3).max(0)
+        p0, p1, _ = grazing_segments(rng, t, 2000, lo - 0.1 * (hi - lo), hi + 0.1 * (hi - lo))
+        r = trace_segments(bvh, p0, p1)
+        assert r["structure_complete"].all() and int(r["brute"].sum()) > 50
+        np.testing.assert_array_equal(r["structure"], r["brute"])
+
+
+def test_empty_slots_are_never_entered(gpu):
+    """A node with a leaf child has fewer than 4 grandchildren: its empty slots' boxes are the
+    whole node, so every walk through it enters their boxes and only the WIDE_EMPTY reference
+    turns them away. Segments aimed through such nodes: the numpy walk meets empty boxes
+    thousands of times, and the GPU's steps and triangle tests equal it segment for segment
+    (an empty slot taken for a leaf would add a test; for a node, steps)."""
+    from wgpu_il.passes.blocked import trace_segments
+
+    rng = np.random.default_rng(50)
+    tris = random_scene(rng, 120)
+    bvh, _ = build(gpu, tris)
+    got = bvh.read_build()
+    u = ref.unpack_wide(got["nodes"])
+    with_empty = np.nonzero((u["refs"] == ref.WIDE_EMPTY).any(axis=1))[0]
+    assert len(with_empty) > 10
+    # through the node's box: from a random point outside to the box centre's mirror image
+    boxes = u["boxes"][with_empty]
+    centre = 0.5 * (boxes[:, :, 0].min(axis=1) + boxes[:, :, 1].max(axis=1))
+    pick = centre[rng.integers(0, len(centre), 1500)]
+    p0 = (pick + rng.normal(0, 1.0, pick.shape)).astype(np.float32)
+    p1 = (2 * pick - p0).astype(np.float32)
+    r = trace_segments(bvh, p0, p1)
+    assert r["structure_complete"].all()
+    np.testing.assert_array_equal(r["structure"], r["brute"])
+    built = ref.build(tris, bvh.setup.lo, bvh.setup.hi)
+    counts = {}
+    walks = [ref.trace(built, tris, p0[i], p1[i], pad=bvh.setup.pad, nodes=got["nodes"],
+                       counts=counts) for i in range(len(p0))]
+    print(f"{len(with_empty)} of {len(got['nodes'])} nodes with empty slots; empty boxes entered "
+          f"{counts.get('empty_boxes_entered', 0)} times over {len(p0)} segments")
+    assert counts.get("empty_boxes_entered", 0) > 1000
+    np.testing.assert_array_equal([w[1] for w in walks], r["steps"])
+    np.testing.assert_array_equal([w[2] for w in walks], r["visits"])
+
+
 @pytest.mark.parametrize("seed,count", [(20, 60), (21, 150), (22, 400), (23, 1), (24, 2), (25, 3)])
 def test_traversal_matches_brute_force(gpu, seed, count):
     """≥ 10,000 segments over three scenes (and BVHs of 1, 2, 3 leaves): the BVH walk finds a hit exactly when the
     brute-force loop over every triangle does (the same Möller–Trumbore, so any difference would
     be a box that wrongly culled a triangle), both agree with float64 except for grazing
-    segments, and nodes visited / triangles tested equal the numpy reference traversal."""
+    segments, and nodes fetched / triangles tested equal the numpy reference traversal of the
+    4-wide nodes, which fetches under 3/4 of the binary walk's nodes."""
     from wgpu_il.passes.blocked import trace_segments
     from wgpu_il.reference.visibility import segment_hits
 
@@ -128,6 +252,12 @@ def test_traversal_matches_brute_force(gpu, seed, count):
     same = [ref.trace(built, tris, p0[i], p1[i], pad=bvh.setup.pad)
             == (r["structure"][i], r["steps"][i], r["visits"][i]) for i in sample]
     assert np.mean(same) >= 0.99, f"walk differs from the reference in {300 - sum(same)} of 300"
+    if count > 3:  # the reference's own binary walk fetches about twice the nodes
+        binary = np.mean([ref.trace_binary(built, tris, p0[i], p1[i], pad=bvh.setup.pad)[1]
+                          for i in sample[:100]])
+        print(f"reference walks: 4-wide {r['steps'][sample[:100]].mean():.2f} nodes, binary "
+              f"{binary:.2f}")
+        assert r["steps"][sample[:100]].mean() < 0.75 * binary
 
 
 def test_refit_after_moving_equals_a_rebuild(gpu):
@@ -148,8 +278,13 @@ def test_refit_after_moving_equals_a_rebuild(gpu):
     after = bvh.read_build()
     np.testing.assert_array_equal(after["order"], before["order"])
     np.testing.assert_array_equal(after["children"], before["children"])
-    np.testing.assert_array_equal(after["bounds"],
-                                  ref.node_bounds(moved[before["order"]], before["children"]))
+    refit_bounds = ref.node_bounds(moved[before["order"]], before["children"])
+    np.testing.assert_array_equal(after["bounds"], refit_bounds)
+    # the pack ran after the refit: the kept hierarchy's 4-wide nodes over the moved boxes
+    assert_wide_nodes(after["nodes"], after["bounds"], after["children"], bvh.setup.pad)
+    np.testing.assert_array_equal(after["nodes"],
+                                  ref.pack_wide(refit_bounds, before["children"], bvh.setup.pad))
+    assert not np.array_equal(after["nodes"], before["nodes"])
     rebuilt, _ = build(gpu, moved)
     assert_matches_reference(rebuilt, moved)
     lo, hi = moved.reshape(-1, 3).min(0) - 0.3, moved.reshape(-1, 3).max(0) + 0.3
@@ -293,22 +428,23 @@ def test_auto_shadows_choose_by_blocker_count(monkeypatch):
 
 
 def test_driver_loop_limit_is_detected():
-    """A segment gliding along a row of 70,000 coplanar tiny triangles, just above their plane:
-    it enters every (padded) box and hits none, so the walk visits every node. On lavapipe the
+    """A segment gliding along a row of 200,000 coplanar tiny triangles, just above their plane:
+    it enters every (padded) box and hits none, so the walk fetches every node it can reach
+    (70,000 took 39,874 4-wide nodes and 140,000 took 60,453: within the limit). On lavapipe the
     loops are cut short after 65,535 iterations; the trace must say it is incomplete, not
     'clear'."""
     from wgpu_il.device import get_gpu
     from wgpu_il.passes.blocked import trace_segments
 
     gpu = get_gpu()
-    count = 70_000
+    count = 200_000
     base = np.array([[0.0, 0.0, 0.0], [0.0008, 0.0, 0.0], [0.0, 0.0008, 0.0]])
     tris = (base[None] + np.c_[np.arange(count) * 0.001, np.zeros(count),
                                np.zeros(count)][:, None, :]).astype(np.float32)
     bvh, _ = build(gpu, tris)
     lift = np.float32(0.5 * bvh.setup.pad)  # inside every box's padding, above every triangle
     p0 = np.array([[-0.01, 0.0001, lift]], np.float32)
-    r = trace_segments(bvh, p0, np.array([[71.0, 0.0001, lift]], np.float32))
+    r = trace_segments(bvh, p0, np.array([[201.0, 0.0001, lift]], np.float32))
     print(f"nodes visited {r['steps'][0]}, triangles tested {r['visits'][0]}")
     assert not r["structure"][0]
     if gpu.info.get("adapter_type") == "CPU":

@@ -11,8 +11,10 @@
 //   clear      one invocation per node: internal boxes emptied; state reset
 //   refit      one invocation per leaf: its triangle's vertices → the packed leaf, its box; then
 //              up the tree, merging the box into each ancestor with atomicMin/atomicMax
-//   pack       one invocation per internal node: both children's boxes (padded) and references
-//              → the trace's node (structures/bvh.wgsl); the boxes' areas → state[2]
+//   pack       one invocation per internal node i: the padded boxes of i's grandchildren (a
+//              leaf child stands for itself), quantised, and their references → the trace's
+//              4-wide node i (structures/bvh.wgsl, reference/bvh.py pack_wide); the internal
+//              boxes' areas → state[2]
 //
 // Node ids: internal 0 … n − 2 (0 the root), leaf k (sorted position) n − 1 + k.
 //
@@ -35,16 +37,17 @@ override WORKGROUP: u32 = 64;
 const MAX_DEPTH: u32 = 64u;
 const DEPTH_FULL: u32 = 1u;   // state[1] bit: a leaf walked more than MAX_DEPTH ancestors
 const END: u32 = 0xffffffffu;
-// trace references: a leaf's sorted index with LEAF set, stored + REF_BIAS so that the f32 it is
-// bitcast into is a normal positive float (no denormal that a driver could flush to zero)
+// trace references (the packed buffer is u32 words: no float bit pattern a driver could flush):
+// an internal node's id, a leaf's sorted index with LEAF set, WIDE_EMPTY for an unused slot
 const LEAF: u32 = 0x40000000u;
-const REF_BIAS: u32 = 0x00800000u;
+const WIDE_EMPTY: u32 = 0xffffffffu;
+const QUANT_MAX: f32 = 255.0;
 
 // Bindings (BvhStructure.build_bindings): bvh (BvhParams, layouts.py), positions, indices,
 // blocker_ranges; keys, values (n Morton codes / triangle indices, sorted in place by
 // radix_sort.wgsl); children (n − 1, ≥ 1), parents (2n − 1); bounds (per node 8 atomic words:
-// min x y z, max x y z as order-preserving bits, 2 unused); packed (trace nodes, 4 vec4f per
-// internal node, then 3 vec4f per leaf); state ([0] most ancestors a leaf walked, [1] overflow
+// min x y z, max x y z as order-preserving bits, 2 unused); packed (u32 words: the 4-wide trace
+// node of each internal node, 4 vec4u, then 3 vertices per leaf, float bits); state ([0] most ancestors a leaf walked, [1] overflow
 // bits, [2] the tree's looseness in 1/64ths (pack), [3] which build the tree is: walk.z).
 
 // Float bits whose unsigned order is the floats' order (negative floats: all bits flipped).
@@ -175,9 +178,9 @@ fn refit(@builtin(global_invocation_id) id: vec3u, @builtin(num_workgroups) grou
     }
     let t = load_triangle(values[k]);
     let base = bvh.dims.y + 3u * k;
-    packed[base] = vec4f(t.a, 0.0);
-    packed[base + 1u] = vec4f(t.b, 0.0);
-    packed[base + 2u] = vec4f(t.c, 0.0);
+    packed[base] = bitcast<vec4u>(vec4f(t.a, 0.0));
+    packed[base + 1u] = bitcast<vec4u>(vec4f(t.b, 0.0));
+    packed[base + 2u] = bitcast<vec4u>(vec4f(t.c, 0.0));
     let lo = min(min(t.a, t.b), t.c);
     let hi = max(max(t.a, t.b), t.c);
     let lo_bits = vec3u(ordered_bits(lo.x), ordered_bits(lo.y), ordered_bits(lo.z));
@@ -223,10 +226,98 @@ fn node_box(node: u32) -> array<vec3f, 2> {
     return b;
 }
 
-fn trace_ref(node: u32) -> f32 {
+fn trace_ref(node: u32) -> u32 {
     let leaves = bvh.dims.x - 1u;
-    let r = select(node, LEAF | (node - leaves), node >= leaves);
-    return bitcast<f32>(r + REF_BIAS);
+    return select(node, LEAF | (node - leaves), node >= leaves);
+}
+
+// 2^(k − 127) for biased exponents k in 1 … 254
+fn pow2_biased(k: vec3i) -> vec3f {
+    return bitcast<vec3f>(vec3u(k) << vec3u(23u));
+}
+
+fn exponent_bits(x: vec3f) -> vec3i {
+    return vec3i((bitcast<vec3u>(x) >> vec3u(23u)) & vec3u(0xffu));
+}
+
+// The per-axis scale exponents of a 4-wide node over [lo, hi] (reference/bvh.py wide_exponents):
+// the smallest power of two s whose 255 steps from lo rounded down to a multiple of s reach hi,
+// and at least twice the f32 spacing of the node's largest coordinate, so that origin + q·s is
+// exact in f32 (a multiple of s below 2^24·s): the trace's dequantised box is then exactly the
+// conservative one chosen here, with no rounding to fix up.
+fn wide_exponents(lo: vec3f, hi: vec3f) -> vec3i {
+    let x = (hi - lo) * (1.0 / QUANT_MAX);
+    let round_up = select(vec3i(0), vec3i(1), (bitcast<vec3u>(x) & vec3u(0x7fffffu)) != vec3u(0u));
+    var k = max(max(exponent_bits(x) + round_up, exponent_bits(max(abs(lo), abs(hi))) - 22),
+                vec3i(1));
+    for (var r = 0; r < 3; r++) {  // floor and ceil may add a step at each end
+        let inv = pow2_biased(254 - k);
+        let span = ceil(hi * inv) - floor(lo * inv);
+        k = min(select(k, k + 1, span > vec3f(QUANT_MAX)), vec3i(253));
+    }
+    return k;
+}
+
+fn quantised_bytes(q: array<vec3f, 4>, axis: u32) -> u32 {
+    return u32(q[0][axis]) | (u32(q[1][axis]) << 8u) | (u32(q[2][axis]) << 16u)
+           | (u32(q[3][axis]) << 24u);
+}
+
+// Internal node i's 4-wide trace node: its grandchildren (a leaf child stands for itself), left
+// child's first; slots beyond them empty (WIDE_EMPTY, box = the whole node).
+fn pack_wide(i: u32) {
+    let n = bvh.dims.x;
+    let c = children[i];
+    var slots = array<u32, 4>(WIDE_EMPTY, WIDE_EMPTY, WIDE_EMPTY, WIDE_EMPTY);
+    var count = 0u;
+    for (var k = 0u; k < 2u; k++) {
+        let child = c[k];
+        if (child + 1u >= n) {
+            slots[count] = child;
+            count += 1u;
+        } else {
+            let g = children[child];
+            slots[count] = g.x;
+            slots[count + 1u] = g.y;
+            count += 2u;
+        }
+    }
+    var lo: array<vec3f, 4>;
+    var hi: array<vec3f, 4>;
+    let first = node_box(slots[0]);
+    var node_lo = first[0];
+    var node_hi = first[1];
+    for (var k = 0u; k < count; k++) {
+        let b = node_box(slots[k]);
+        lo[k] = b[0];
+        hi[k] = b[1];
+        node_lo = min(node_lo, b[0]);
+        node_hi = max(node_hi, b[1]);
+    }
+    let e = wide_exponents(node_lo, node_hi);
+    let inv = pow2_biased(254 - e);
+    let base = floor(node_lo * inv);
+    var q_lo: array<vec3f, 4>;
+    var q_hi: array<vec3f, 4>;
+    var refs = vec4u(WIDE_EMPTY);
+    for (var k = 0u; k < 4u; k++) {
+        if (k < count) {
+            // conservative: the lower bound down, the upper bound up (origin + q·s is exact)
+            q_lo[k] = clamp(floor(lo[k] * inv) - base, vec3f(0.0), vec3f(QUANT_MAX));
+            q_hi[k] = clamp(ceil(hi[k] * inv) - base, vec3f(0.0), vec3f(QUANT_MAX));
+            refs[k] = trace_ref(slots[k]);
+        } else {
+            q_lo[k] = vec3f(0.0);
+            q_hi[k] = vec3f(QUANT_MAX);
+        }
+    }
+    let origin = base * pow2_biased(e);
+    let ev = vec3u(e);
+    packed[4u * i] = vec4u(bitcast<vec3u>(origin), ev.x | (ev.y << 8u) | (ev.z << 16u));
+    packed[4u * i + 1u] = refs;
+    packed[4u * i + 2u] = vec4u(quantised_bytes(q_lo, 0u), quantised_bytes(q_lo, 1u),
+                                quantised_bytes(q_lo, 2u), quantised_bytes(q_hi, 0u));
+    packed[4u * i + 3u] = vec4u(quantised_bytes(q_hi, 1u), quantised_bytes(q_hi, 2u), 0u, 0u);
 }
 
 // The tree's looseness (reference/bvh.py tree_area): each internal node's box area over the
@@ -259,13 +350,7 @@ fn pack(@builtin(global_invocation_id) id: vec3u, @builtin(num_workgroups) group
         atomicStore(&state[3], bvh.walk.z);  // which build this tree is (BvhStructure.check)
     }
     if (i + 1u < bvh.dims.x) {
-        let c = children[i];
-        let a = node_box(c.x);
-        let b = node_box(c.y);
-        packed[4u * i] = vec4f(a[0], trace_ref(c.x));
-        packed[4u * i + 1u] = vec4f(a[1], trace_ref(c.y));
-        packed[4u * i + 2u] = vec4f(b[0], 0.0);
-        packed[4u * i + 3u] = vec4f(b[1], 0.0);
+        pack_wide(i);
         let root = box_area(0u);
         let share = select(0.0, clamp(box_area(i) / root, 0.0, 1.0), root > 0.0);
         atomicAdd(&workgroup_area, u32(share * AREA_NODE_UNIT + 0.5));

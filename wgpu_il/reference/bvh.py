@@ -1,4 +1,5 @@
-"""Numpy reference of the GPU BVH (passes/bvh.py, wgsl/bvh_build.wgsl, common/bvh_trace.wgsl):
+"""Numpy reference of the GPU BVH (passes/structures/bvh.py, wgsl/bvh_build.wgsl,
+wgsl/structures/bvh.wgsl):
 the same LBVH build (Karras 2012) step by step, written plainly for tests and readers.
 
 1. Morton codes: each triangle's bounding-box centre, quantised to 1024 steps per axis of the
@@ -7,7 +8,10 @@ the same LBVH build (Karras 2012) step by step, written plainly for tests and re
 3. Karras' internal nodes: node i of the n − 1 covers a range of sorted leaves whose split is
    where the longest common prefix of the codes drops (ties broken on the leaf index).
 4. Bounding boxes: leaf = triangle box; internal = union of its children.
-5. Traversal of a segment: depth first, both child boxes tested, first hit ends it.
+5. Trace nodes (`pack_wide`): per internal node the 4 boxes of its grandchildren, quantised
+   to 8 bits per bound in 64 bytes (CWBVH-style, Ylitie et al. 2017).
+6. Traversal of a segment (`trace`): depth first over the 4-wide nodes, the 4 boxes tested per
+   node, first hit ends it (`trace_binary`: the binary walk it replaced, for comparison).
 
 Node ids as on the GPU: internal nodes 0 … n − 2 (0 is the root), leaf k is n − 1 + k.
 """
@@ -211,20 +215,26 @@ def _hits(tri, p0, d, eps_t) -> bool:
     return eps_t < t < 1 - eps_t
 
 
-def trace(ref: dict, tris: np.ndarray, p0, p1, eps_t: float = 1e-4, pad: float = 0.0):
-    """(blocked, nodes visited, triangles tested) of segment p0 → p1 through a `build` result
-    in common/bvh_trace.wgsl's order: at each node both child boxes, leaves tested at once,
-    the nearer inner child next, the other on the stack. Box tests in float32 as on the GPU,
-    triangle tests in float64 (slow: for small cases)."""
-    tris = np.asarray(tris, np.float64)[ref["order"]]
+def _segment(p0, p1):
     p0 = np.asarray(p0, np.float32)
     d = np.asarray(p1, np.float32) - p0
-    n = len(tris)
-    d64 = d.astype(np.float64)
-    if n == 1:
-        return _hits(tris[0], p0.astype(np.float64), d64, eps_t), 0, 1
     with np.errstate(divide="ignore"):
         inv = np.float32(1) / np.where(d == 0, np.float32(1e-30), d)
+    return p0, d, inv
+
+
+def trace_binary(ref: dict, tris: np.ndarray, p0, p1, eps_t: float = 1e-4, pad: float = 0.0):
+    """(blocked, nodes visited, triangles tested) of segment p0 → p1 through the binary nodes
+    of a `build` result, as the trace walked them before the 4-wide nodes (revision fc34806;
+    tests/test_bvh.py compares the steps): at each node both child boxes, leaves tested at
+    once, the nearer inner child next, the other on the stack.
+    Box tests in float32 as on the GPU, triangle tests in float64 (slow: for small cases)."""
+    tris = np.asarray(tris, np.float64)[ref["order"]]
+    p0, d, inv = _segment(p0, p1)
+    n = len(tris)
+    o64, d64 = p0.astype(np.float64), d.astype(np.float64)
+    if n == 1:
+        return _hits(tris[0], o64, d64, eps_t), 0, 1
     boxes = padded_bounds(ref["bounds"], pad)
     children = ref["children"].astype(np.int64)
     stack, node, steps, visits = [], 0, 0, 0
@@ -235,7 +245,7 @@ def trace(ref: dict, tris: np.ndarray, p0, p1, eps_t: float = 1e-4, pad: float =
             t = _box_entry(boxes[child, 0], boxes[child, 1], p0, inv)
             if t <= 1.0 and child >= n - 1:
                 visits += 1
-                if _hits(tris[child - (n - 1)], p0.astype(np.float64), d64, eps_t):
+                if _hits(tris[child - (n - 1)], o64, d64, eps_t):
                     return True, steps, visits
             elif t <= 1.0:
                 go.append(child)
@@ -246,6 +256,188 @@ def trace(ref: dict, tris: np.ndarray, p0, p1, eps_t: float = 1e-4, pad: float =
             node = go[near]
         elif go:
             node = go[0]
+        elif stack:
+            node = stack.pop()
+        else:
+            return False, steps, visits
+
+
+# -- the 4-wide trace nodes (bvh_build.wgsl pack, wgsl/structures/bvh.wgsl) ----------------------
+#
+# Node i (one per binary internal node, 16 u32 = 64 bytes, one cache line) holds i's
+# grandchildren: for each child of i, the child itself when it is a leaf, else its two children
+# (2 to 4 slots, in that order: left child's, then right child's). The trace starts at node 0
+# and only ever fetches the nodes its slots name, so it reads the nodes of binary nodes at even
+# depth below a visited node; the others' entries are written and never read.
+#
+# Words: 0–2 origin xyz (float32 bits); 3 the per-axis scale exponents (biased as float32's,
+# x | y << 8 | z << 16: scale = 2^(e − 127)); 4–7 the slots' references; 8–13 the slots'
+# quantised bounds, one word per bound (lo x, lo y, lo z, hi x, hi y, hi z), slot c in byte c;
+# 14–15 zero. A slot's box is origin + q · scale, exact in float32 (see `wide_exponents`).
+# References: an internal node's id, LEAF | k for sorted leaf k, WIDE_EMPTY for no slot. An
+# empty slot's box is the whole node (q 0 … 255), so a trace that did not check the reference
+# would enter it on every walk through the node (tests/test_bvh.py would see it).
+
+LEAF = 0x40000000
+WIDE_EMPTY = 0xFFFFFFFF
+QUANT_MAX = 255
+#: float32 1/255, as the WGSL constant `1.0 / 255.0` rounds
+INV_QUANT = np.float32(1.0 / 255.0)
+WIDE_WORDS = 16
+
+
+def wide_slots(children: np.ndarray, n: int) -> np.ndarray:
+    """(n − 1, 4) int64: per internal node the nodes of its 4-wide entry (a leaf child itself,
+    an internal child's two children), −1 for an empty slot."""
+    slots = np.full((max(n - 1, 0), 4), -1, np.int64)
+    ch = np.asarray(children, np.int64)
+    for i in range(n - 1):
+        k = 0
+        for c in ch[i]:
+            if c >= n - 1:
+                slots[i, k] = c
+                k += 1
+            else:
+                slots[i, k:k + 2] = ch[c]
+                k += 2
+    return slots
+
+
+def _exponent_bits(x: np.ndarray) -> np.ndarray:
+    return ((np.asarray(x, np.float32).view(np.uint32) >> np.uint32(23)) & np.uint32(0xFF)).astype(np.int64)
+
+
+def _pow2(biased: np.ndarray) -> np.ndarray:
+    """2^(biased − 127) as float32 (biased in 1 … 254)."""
+    return (np.asarray(biased, np.uint32) << np.uint32(23)).view(np.float32)
+
+
+def wide_exponents(node_lo: np.ndarray, node_hi: np.ndarray) -> np.ndarray:
+    """Biased per-axis scale exponents k (float32 arithmetic, as bvh_build.wgsl's pack): the
+    smallest power of two s = 2^(k − 127) whose 255 steps, from the node's lower bound rounded
+    down to a multiple of s, reach its upper bound, and at least twice the float32 spacing
+    (ulp) of the node's largest coordinate. The latter makes every origin + q · s a multiple of
+    s below 2^24 · s in magnitude: exact in float32, so dequantising rounds nothing and the
+    box test sees exactly the conservative bounds the pack chose (no fix-up of the rounding)."""
+    lo, hi = np.asarray(node_lo, np.float32), np.asarray(node_hi, np.float32)
+    x = (hi - lo) * INV_QUANT
+    xb = x.view(np.uint32)
+    k = _exponent_bits(x) + ((xb & np.uint32(0x7FFFFF)) != 0)
+    k = np.maximum(np.maximum(k, _exponent_bits(np.maximum(np.abs(lo), np.abs(hi))) - 22), 1)
+    for _ in range(3):  # floor/ceil may add a step at each end: 2 doublings at most
+        inv = _pow2(254 - k)
+        span = np.ceil(hi * inv) - np.floor(lo * inv)
+        k = np.minimum(np.where(span > QUANT_MAX, k + 1, k), 253)
+    return k
+
+
+def pack_wide(bounds: np.ndarray, children: np.ndarray, pad: float) -> np.ndarray:
+    """(n − 1, 16) uint32: the 4-wide nodes of a hierarchy with boxes `bounds` (2n − 1, 2, 3),
+    padded as the trace tests them (`padded_bounds`), quantised conservatively: lower bounds
+    rounded down, upper bounds up, to the node's grid (bvh_build.wgsl pack, word for word)."""
+    n = (len(bounds) + 1) // 2
+    nodes = np.zeros((max(n - 1, 0), WIDE_WORDS), np.uint32)
+    if n < 2:
+        return nodes
+    boxes = padded_bounds(bounds, pad)
+    slots = wide_slots(children, n)
+    valid = slots >= 0
+    sb = boxes[np.where(valid, slots, 0)]                       # (n − 1, 4, 2, 3)
+    big = np.float32(np.finfo(np.float32).max)
+    node_lo = np.where(valid[..., None], sb[:, :, 0], big).min(axis=1)
+    node_hi = np.where(valid[..., None], sb[:, :, 1], -big).max(axis=1)
+    k = wide_exponents(node_lo, node_hi)                        # (n − 1, 3)
+    inv = _pow2(254 - k)[:, None, :]
+    base = np.floor(node_lo * inv[:, 0])
+    qlo = np.clip(np.floor(sb[:, :, 0] * inv) - base[:, None], 0, QUANT_MAX)
+    qhi = np.clip(np.ceil(sb[:, :, 1] * inv) - base[:, None], 0, QUANT_MAX)
+    qlo = np.where(valid[..., None], qlo, 0).astype(np.uint32)  # empty: the whole node
+    qhi = np.where(valid[..., None], qhi, QUANT_MAX).astype(np.uint32)
+    nodes[:, 0:3] = (base * _pow2(k)).astype(np.float32).view(np.uint32)
+    nodes[:, 3] = (k[:, 0] | (k[:, 1] << 8) | (k[:, 2] << 16)).astype(np.uint32)
+    leaf = slots >= n - 1
+    nodes[:, 4:8] = np.where(valid, np.where(leaf, LEAF | (slots - (n - 1)), slots),
+                             WIDE_EMPTY).astype(np.uint32)
+    shift = (8 * np.arange(4, dtype=np.uint32))[None, :]
+    for axis in range(3):
+        nodes[:, 8 + axis] = (qlo[:, :, axis] << shift).sum(axis=1, dtype=np.uint32)
+        nodes[:, 11 + axis] = (qhi[:, :, axis] << shift).sum(axis=1, dtype=np.uint32)
+    return nodes
+
+
+def unpack_wide(nodes: np.ndarray) -> dict:
+    """The 4-wide nodes read back: refs (m, 4) uint32, origin (m, 3), scale (m, 3) and the
+    dequantised boxes (m, 4, 2, 3), float32, computed as the trace computes them."""
+    nodes = np.asarray(nodes, np.uint32).reshape(-1, WIDE_WORDS)
+    origin = nodes[:, 0:3].copy().view(np.float32)
+    k = (nodes[:, 3:4] >> (8 * np.arange(3, dtype=np.uint32))) & np.uint32(0xFF)
+    scale = _pow2(k)
+    shift = 8 * np.arange(4, dtype=np.uint32)
+    q = ((nodes[:, 8:14, None] >> shift[None, None, :]) & np.uint32(0xFF)).astype(np.float32)
+    q = q.transpose(0, 2, 1).reshape(-1, 4, 2, 3)               # (m, slot, lo/hi, axis)
+    boxes = origin[:, None, None, :] + q * scale[:, None, None, :]
+    return {"refs": nodes[:, 4:8], "origin": origin, "exponents": k, "scale": scale,
+            "q": q, "boxes": boxes.astype(np.float32)}
+
+
+def trace(ref: dict, tris: np.ndarray, p0, p1, eps_t: float = 1e-4, pad: float = 0.0,
+          nodes: np.ndarray | None = None, counts: dict | None = None):
+    """(blocked, nodes fetched, triangles tested) of segment p0 → p1 through the 4-wide nodes
+    (`pack_wide` of a `build` result, or `nodes` as given: the GPU's) in wgsl/structures/bvh.wgsl's
+    order: per node the 4 slot boxes (the segment in the node's frame: one multiply-add per
+    bound, float32 as on the GPU); every hit leaf's triangle tested (the 4 slots are
+    written out on the GPU: all run), a hit ends it; the hit internal slots sorted by entry t
+    (the same 5 compare-swaps as the GPU), the nearest next, the others on the stack. Triangle
+    tests in float64 (slow: for small cases). `counts` (a dict) gets "empty_boxes_entered":
+    how often an empty slot's box was hit and its reference turned it away."""
+    tris = np.asarray(tris, np.float64)[ref["order"]]
+    p0, d, inv = _segment(p0, p1)
+    n = len(tris)
+    o64, d64 = p0.astype(np.float64), d.astype(np.float64)
+    if n == 1:
+        return _hits(tris[0], o64, d64, eps_t), 0, 1
+    if nodes is None:
+        nodes = pack_wide(ref["bounds"], ref["children"], pad)
+    wide = ref.get("_unpacked")
+    if wide is None or wide[0] is not nodes:
+        wide = (nodes, unpack_wide(nodes))
+        ref["_unpacked"] = wide
+    unpacked = wide[1]
+    refs, q, origin, scale = unpacked["refs"], unpacked["q"], unpacked["origin"], unpacked["scale"]
+    zero, one = np.float32(0), np.float32(1)
+    stack, node, steps, visits = [], 0, 0, 0
+    while True:
+        steps += 1
+        # the GPU's box test: t = q · (scale · inv) + (origin − p0) · inv, float32, not fused
+        step = scale[node] * inv
+        base = (origin[node] - p0) * inv
+        a = q[node, :, 0] * step + base                          # (slot, axis)
+        b = q[node, :, 1] * step + base
+        t_in = np.maximum(np.minimum(a, b).max(axis=1), zero)
+        t_out = np.minimum(np.maximum(a, b).min(axis=1), one)
+        t = [2.0] * 4
+        r = [int(x) for x in refs[node]]
+        blocked = False
+        for c in range(4):
+            if not t_in[c] <= t_out[c]:
+                continue
+            if r[c] == WIDE_EMPTY:
+                if counts is not None:
+                    counts["empty_boxes_entered"] = counts.get("empty_boxes_entered", 0) + 1
+            elif r[c] >= LEAF:
+                visits += 1
+                blocked = _hits(tris[r[c] - LEAF], o64, d64, eps_t) or blocked
+            else:
+                t[c] = float(t_in[c])
+        if blocked:
+            return True, steps, visits
+        for a, b in ((0, 1), (2, 3), (0, 2), (1, 3), (1, 2)):
+            if t[b] < t[a]:
+                t[a], t[b], r[a], r[b] = t[b], t[a], r[b], r[a]
+        hits = sum(x <= 1.0 for x in t)
+        if hits:
+            stack.extend(r[k] for k in range(hits - 1, 0, -1))  # the farthest deepest
+            node = r[0]
         elif stack:
             node = stack.pop()
         else:

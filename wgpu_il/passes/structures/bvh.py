@@ -89,7 +89,7 @@ BUILD_BINDINGS = Group((
     Storage("blocker_ranges", "array<vec2u>"), Storage("keys", rw=True),
     Storage("values", rw=True), Storage("children", "array<vec2u>", rw=True),
     Storage("parents", rw=True), Storage("bounds", "array<atomic<u32>>", rw=True),
-    Storage("packed", "array<vec4f>", rw=True), Storage("state", "array<atomic<u32>, 4>", rw=True),
+    Storage("packed", "array<vec4u>", rw=True), Storage("state", "array<atomic<u32>, 4>", rw=True),
 ), "bvh build")
 
 
@@ -144,7 +144,7 @@ class BvhStructure(ShadowStructure):
     name = "bvh_build"
     label = "bvh"
     trace_shader = "structures/bvh.wgsl"
-    trace_bindings = (Uniform("bvh", BVH_PARAMS), Storage("bvh_nodes", "array<vec4f>"))
+    trace_bindings = (Uniform("bvh", BVH_PARAMS), Storage("bvh_nodes", "array<vec4u>"))
     loop_advice = "Use shadows='grid', or fewer shadow_blockers"
 
     def __init__(self, gpu, storage_limit: int | None = None, refit: bool = False):
@@ -439,18 +439,20 @@ class BvhStructure(ShadowStructure):
     def read_build(self) -> dict:
         """The built structure in numpy, node ids as in reference/bvh.py: sorted codes,
         order (triangle per sorted leaf), children (n − 1, 2), parents (2n − 1),
-        bounds (2n − 1, 2, 3) float32 (unpadded), packed leaf vertices (n, 3, 3)."""
+        bounds (2n − 1, 2, 3) float32 (unpadded), packed leaf vertices (n, 3, 3), the 4-wide
+        trace nodes (n − 1, 16) uint32 (reference.pack_wide's layout)."""
         d, b, n = self.device, self.buffers, self.leaves
         bits = g.read_buffer(d, b["bounds"]).reshape(-1, 8)[:, :6]
         neg = (bits & np.uint32(0x80000000)) == 0  # ordered bits of a negative float
         raw = np.where(neg, ~bits, bits & np.uint32(0x7FFFFFFF)).astype(np.uint32)
-        packed = g.read_buffer(d, b["packed"], np.float32).reshape(-1, 4)
-        leaves = packed[4 * (n - 1):4 * (n - 1) + 3 * n, :3].reshape(n, 3, 3)
+        words = g.read_buffer(d, b["packed"]).reshape(-1, 4)
+        leaves = words[4 * (n - 1):4 * (n - 1) + 3 * n, :3].view(np.float32).reshape(n, 3, 3)
         return {"sorted_codes": g.read_buffer(d, b["keys"])[:n],
                 "order": g.read_buffer(d, b["values"])[:n],
                 "children": g.read_buffer(d, b["children"]).reshape(-1, 2)[:max(n - 1, 0)],
                 "parents": g.read_buffer(d, b["parents"])[:2 * n - 1],
-                "bounds": raw.view(np.float32).reshape(-1, 2, 3), "leaves": leaves}
+                "bounds": raw.view(np.float32).reshape(-1, 2, 3), "leaves": leaves,
+                "nodes": words[:4 * (n - 1)].reshape(-1, reference.WIDE_WORDS)}
 
     def depth(self) -> int:
         """The deepest leaf's depth (a CPU walk of the read-back hierarchy)."""
