@@ -160,7 +160,7 @@ BVH_PARAMS = Struct("BvhParams", [
     ("origin", "vec4f"),         # xyz: min corner of the blocker box (the Morton grid's origin);
                                  # w: endpoint lift (m), as GridParams origin.w
     ("scale", "vec4f"),          # xyz: Morton steps per metre (1024 / box extent); w: box padding (m)
-    ("dims", "vec4u"),           # x: leaves n, y: first packed leaf (vec4f index, 4·(n − 1)),
+    ("dims", "vec4u"),           # x: leaves n, y: first packed leaf (vec4u index, 4·(n − 1)),
                                  # z: blocker triangles (= n), w: unused
     ("walk", "vec4u"),           # x: outer trace iterations, ceil(n / LIST_CHUNK) + 1;
                                  # y: blocker range count; z: the build's tag (bvh.py TREE_*,
