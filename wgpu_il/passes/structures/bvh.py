@@ -13,9 +13,10 @@ internal node a 4-wide node of its grandchildren's boxes, quantised to 8 bits pe
 64-byte line (CWBVH-style; wgsl/structures/bvh.wgsl says why, reference/bvh.py pack_wide is the
 layout). The binary node (both child boxes, 64 bytes) fetched 42.8 nodes per segment on
 atrium@100k; the 4-wide one 22.7 (lavapipe 320×256, K = 15; docs/SHADOW_STRUCTURES.md,
-benchmarks/results/bvh-wide-lavapipe-2026-12-17.md). A **refit** (`bvh_refit=True`) keeps the sort and hierarchy of the last
-full build while the triangle set stays the same (meshes only moved: GpuScene rewrites positions
-in place) and redoes only the boxes: cheaper, but the tree fits the moved geometry less well;
+benchmarks/results/bvh-wide-lavapipe-2026-12-17.md). A **refit** (`bvh_refit=True`) keeps the
+sort and hierarchy of the last full build while the triangle set stays the same (meshes only
+moved: GpuScene rewrites positions in place) and redoes only the boxes, then packs again:
+cheaper, but the tree fits the moved geometry less well;
 once it measures REFIT_MAX_GROWTH times looser than its build (state[2], checked after the
 frame), the next frame rebuilds.
 Buffers are sized from the triangle count, exactly: no pool to overflow; past the storage-binding
