@@ -51,14 +51,14 @@ def record(gpu, bvh):
 
 def assert_wide_nodes(nodes, bounds, children, pad):
     """4-wide trace nodes (reference.pack_wide's layout, the GPU's or numpy's) against the exact
-    boxes `bounds` of their hierarchy: each slot names the right grandchild (a leaf child
-    itself); its dequantised box contains the exact box and the padded one the trace tests
+    boxes `bounds` of their hierarchy: each slot names the node reference.wide_slots picks; its
+    dequantised box contains the exact box and the padded one the trace tests
     (conservative: lower bounds rounded down, upper up), by less than one step of the node's
     scale more (tight); an empty slot is WIDE_EMPTY with the whole node's box. Returns the
     number of empty slots."""
     n = (len(bounds) + 1) // 2
     u = ref.unpack_wide(nodes)
-    slots = ref.wide_slots(children, n)
+    slots = ref.wide_slots(children, n, bounds)
     valid = slots >= 0
     want_refs = np.where(slots >= n - 1, ref.LEAF | (slots - (n - 1)), slots)
     np.testing.assert_array_equal(u["refs"], np.where(valid, want_refs, ref.WIDE_EMPTY))
@@ -182,11 +182,12 @@ def test_gpu_quantises_awkward_boxes_as_numpy(gpu):
 
 
 def test_empty_slots_are_never_entered(gpu):
-    """A node with a leaf child has fewer than 4 grandchildren: its empty slots' boxes are the
-    whole node, so every walk through it enters their boxes and only the WIDE_EMPTY reference
-    turns them away. Segments aimed through such nodes: the numpy walk meets empty boxes
-    thousands of times, and the GPU's steps and triangle tests equal it segment for segment
-    (an empty slot taken for a leaf would add a test; for a node, steps)."""
+    """A node whose children open into fewer than 4 nodes (leaves reached on both sides): its
+    empty slots' boxes are the whole node, so every walk through it enters their boxes and
+    only the WIDE_EMPTY reference turns them away. Segments aimed through such nodes: the
+    numpy walk meets empty boxes thousands of times (2,767 over 1,500 segments), and the GPU's
+    steps and triangle tests equal it segment for segment (an empty slot taken for a leaf would
+    add a test; for a node, steps)."""
     from wgpu_il.passes.blocked import trace_segments
 
     rng = np.random.default_rng(50)

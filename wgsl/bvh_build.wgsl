@@ -11,10 +11,10 @@
 //   clear      one invocation per node: internal boxes emptied; state reset
 //   refit      one invocation per leaf: its triangle's vertices → the packed leaf, its box; then
 //              up the tree, merging the box into each ancestor with atomicMin/atomicMax
-//   pack       one invocation per internal node i: the padded boxes of i's grandchildren (a
-//              leaf child stands for itself), quantised, and their references → the trace's
-//              4-wide node i (structures/bvh.wgsl, reference/bvh.py pack_wide); the internal
-//              boxes' areas → state[2]
+//   pack       one invocation per internal node i: up to 4 nodes below it (its children, the
+//              largest inner one opened twice), their padded boxes quantised, and their
+//              references → the trace's 4-wide node i (structures/bvh.wgsl, reference/bvh.py
+//              pack_wide, wide_slots); the internal boxes' areas → state[2]
 //
 // Node ids: internal 0 … n − 2 (0 the root), leaf k (sorted position) n − 1 + k.
 //
@@ -258,29 +258,54 @@ fn wide_exponents(lo: vec3f, hi: vec3f) -> vec3i {
     return k;
 }
 
+// x + y + z extent of a node's exact box (no product: no fused multiply-add to round it
+// differently from numpy's)
+fn box_size(node: u32) -> f32 {
+    var e: vec3f;
+    for (var c = 0u; c < 3u; c++) {
+        e[c] = from_ordered_bits(atomicLoad(&bounds[8u * node + 3u + c]))
+               - from_ordered_bits(atomicLoad(&bounds[8u * node + c]));
+    }
+    return (e.x + e.y) + e.z;
+}
+
 fn quantised_bytes(q: array<vec3f, 4>, axis: u32) -> u32 {
     return u32(q[0][axis]) | (u32(q[1][axis]) << 8u) | (u32(q[2][axis]) << 16u)
            | (u32(q[3][axis]) << 24u);
 }
 
-// Internal node i's 4-wide trace node: its grandchildren (a leaf child stands for itself), left
-// child's first; slots beyond them empty (WIDE_EMPTY, box = the whole node).
+// Internal node i's 4-wide trace node. Its slots: i's two children, then twice the inner slot
+// of the largest box (x + y + z extent) opened into its children (the left in its place, the
+// right at the end): a local greedy collapse, no pass of its own, since every internal node has
+// its entry and the trace fetches only those its slots name. Against i's grandchildren (a leaf
+// child standing for itself) it cut the steps per segment 22.7 → 21.5 on atrium@100k and
+// 6.4 → 5.5 on cornell (lavapipe 320×256, K = 15): it fills a leaf child's node and opens the
+// larger side first. Slots beyond them (both sides down to leaves) empty: WIDE_EMPTY, box =
+// the whole node.
 fn pack_wide(i: u32) {
     let n = bvh.dims.x;
     let c = children[i];
-    var slots = array<u32, 4>(WIDE_EMPTY, WIDE_EMPTY, WIDE_EMPTY, WIDE_EMPTY);
-    var count = 0u;
-    for (var k = 0u; k < 2u; k++) {
-        let child = c[k];
-        if (child + 1u >= n) {
-            slots[count] = child;
-            count += 1u;
-        } else {
-            let g = children[child];
-            slots[count] = g.x;
-            slots[count + 1u] = g.y;
-            count += 2u;
+    var slots = array<u32, 4>(c.x, c.y, WIDE_EMPTY, WIDE_EMPTY);
+    var count = 2u;
+    for (var r = 0u; r < 2u; r++) {
+        var best = 4u;
+        var best_size = -1.0;
+        for (var k = 0u; k < count; k++) {
+            if (slots[k] + 1u < n) {
+                let size = box_size(slots[k]);
+                if (size > best_size) {
+                    best = k;
+                    best_size = size;
+                }
+            }
         }
+        if (best == 4u) {
+            break;
+        }
+        let g = children[slots[best]];
+        slots[best] = g.x;
+        slots[count] = g.y;
+        count += 1u;
     }
     var lo: array<vec3f, 4>;
     var hi: array<vec3f, 4>;

@@ -8,8 +8,8 @@ the same LBVH build (Karras 2012) step by step, written plainly for tests and re
 3. Karras' internal nodes: node i of the n − 1 covers a range of sorted leaves whose split is
    where the longest common prefix of the codes drops (ties broken on the leaf index).
 4. Bounding boxes: leaf = triangle box; internal = union of its children.
-5. Trace nodes (`pack_wide`): per internal node the 4 boxes of its grandchildren, quantised
-   to 8 bits per bound in 64 bytes (CWBVH-style, Ylitie et al. 2017).
+5. Trace nodes (`pack_wide`): per internal node the boxes of up to 4 nodes below it
+   (`wide_slots`), quantised to 8 bits per bound in 64 bytes (CWBVH-style, Ylitie et al. 2017).
 6. Traversal of a segment (`trace`): depth first over the 4-wide nodes, the 4 boxes tested per
    node, first hit ends it (`trace_binary`: the binary walk it replaced, for comparison).
 
@@ -264,11 +264,10 @@ def trace_binary(ref: dict, tris: np.ndarray, p0, p1, eps_t: float = 1e-4, pad: 
 
 # -- the 4-wide trace nodes (bvh_build.wgsl pack, wgsl/structures/bvh.wgsl) ----------------------
 #
-# Node i (one per binary internal node, 16 u32 = 64 bytes, one cache line) holds i's
-# grandchildren: for each child of i, the child itself when it is a leaf, else its two children
-# (2 to 4 slots, in that order: left child's, then right child's). The trace starts at node 0
-# and only ever fetches the nodes its slots name, so it reads the nodes of binary nodes at even
-# depth below a visited node; the others' entries are written and never read.
+# Node i (one per binary internal node, 16 u32 = 64 bytes, one cache line) holds up to 4 nodes
+# below i (`wide_slots` with bounds: i's children, the largest inner one opened twice). The
+# trace starts at node 0 and only ever fetches the nodes its slots name; the others' entries
+# are written and never read (no collapse pass: every node has its entry).
 #
 # Words: 0–2 origin xyz (float32 bits); 3 the per-axis scale exponents (biased as float32's,
 # x | y << 8 | z << 16: scale = 2^(e − 127)); 4–7 the slots' references; 8–13 the slots'
@@ -286,20 +285,43 @@ INV_QUANT = np.float32(1.0 / 255.0)
 WIDE_WORDS = 16
 
 
-def wide_slots(children: np.ndarray, n: int) -> np.ndarray:
-    """(n − 1, 4) int64: per internal node the nodes of its 4-wide entry (a leaf child itself,
-    an internal child's two children), −1 for an empty slot."""
+def wide_slots(children: np.ndarray, n: int, bounds: np.ndarray | None = None) -> np.ndarray:
+    """(n − 1, 4) int64: per internal node the nodes of its 4-wide entry, −1 for an empty slot.
+    With `bounds` (the exact boxes, float32), as bvh_build.wgsl's pack: from its two children,
+    twice open the inner slot of the largest box (x + y + z extent; the first on ties) into its
+    two children, the left in its place and the right at the end. Without: its grandchildren
+    (a leaf child itself), the simpler form it replaced (22.7 against 21.5 steps per segment on
+    atrium@100k, 6.4 against 5.5 on cornell)."""
     slots = np.full((max(n - 1, 0), 4), -1, np.int64)
     ch = np.asarray(children, np.int64)
+    if bounds is not None:
+        b = np.asarray(bounds, np.float32)
+        e = b[:, 1] - b[:, 0]
+        size = (e[:, 0] + e[:, 1]) + e[:, 2]
     for i in range(n - 1):
-        k = 0
-        for c in ch[i]:
-            if c >= n - 1:
-                slots[i, k] = c
-                k += 1
-            else:
-                slots[i, k:k + 2] = ch[c]
-                k += 2
+        if bounds is None:
+            k = 0
+            for c in ch[i]:
+                if c >= n - 1:
+                    slots[i, k] = c
+                    k += 1
+                else:
+                    slots[i, k:k + 2] = ch[c]
+                    k += 2
+            continue
+        row = [int(ch[i, 0]), int(ch[i, 1])]
+        for _ in range(2):
+            inner = [k for k, c in enumerate(row) if c < n - 1]
+            if not inner:
+                break
+            best = inner[0]
+            for k in inner[1:]:
+                if size[row[k]] > size[row[best]]:
+                    best = k
+            left, right = (int(x) for x in ch[row[best]])
+            row[best] = left
+            row.append(right)
+        slots[i, :len(row)] = row
     return slots
 
 
@@ -340,7 +362,7 @@ def pack_wide(bounds: np.ndarray, children: np.ndarray, pad: float) -> np.ndarra
     if n < 2:
         return nodes
     boxes = padded_bounds(bounds, pad)
-    slots = wide_slots(children, n)
+    slots = wide_slots(children, n, bounds)
     valid = slots >= 0
     sb = boxes[np.where(valid, slots, 0)]                       # (n − 1, 4, 2, 3)
     big = np.float32(np.finfo(np.float32).max)

@@ -5,9 +5,10 @@
 //
 // Why 4-wide: the binary walk (one 64-byte node, both child boxes, per step, Aila & Laine 2009)
 // fetched ~43 nodes per segment on atrium@100k and traced 0.83 G segments/s on the H100:
-// bound by the node fetches. Node i here holds the 4 grandchildren of binary node i in the same
-// 64 bytes (CWBVH-style 8-bit boxes, Ylitie et al. 2017), so a step descends two binary levels
-// for one cache line. Measured steps per segment: docs/SHADOW_STRUCTURES.md (the BVH).
+// bound by the node fetches. Node i here holds up to 4 nodes below binary node i (its children,
+// the largest inner one opened twice: bvh_build.wgsl pack_wide) in the same 64 bytes
+// (CWBVH-style 8-bit boxes, Ylitie et al. 2017), so a step descends about two binary levels for
+// one cache line: 42.8 → 21.5 steps per segment on atrium@100k (docs/SHADOW_STRUCTURES.md).
 //
 // Bindings (BvhStructure.trace_bindings):
 //   bvh: BvhParams — dims.x leaves n, dims.y first packed leaf (vec4u index), walk.x outer

@@ -9,10 +9,11 @@ Why beside the grid: a uniform grid puts many triangles in the cells near detail
 The build, in one compute pass (bvh_build.wgsl, radix_sort.wgsl through passes/radix_sort.py):
 Morton codes of the triangle box centres over the blocker box → stable 8 × 4-bit radix sort →
 Karras' internal nodes → leaf boxes merged up the tree with atomics → the trace's nodes: per
-internal node a 4-wide node of its grandchildren's boxes, quantised to 8 bits per bound in one
+internal node a 4-wide node of the boxes of up to 4 nodes below it (its children, the largest
+opened twice), quantised to 8 bits per bound in one
 64-byte line (CWBVH-style; wgsl/structures/bvh.wgsl says why, reference/bvh.py pack_wide is the
 layout). The binary node (both child boxes, 64 bytes) fetched 42.8 nodes per segment on
-atrium@100k; the 4-wide one 22.7 (lavapipe 320×256, K = 15; docs/SHADOW_STRUCTURES.md,
+atrium@100k; the 4-wide one 21.5 (lavapipe 320×256, K = 15; docs/SHADOW_STRUCTURES.md,
 benchmarks/results/bvh-wide-lavapipe-2026-12-17.md). A **refit** (`bvh_refit=True`) keeps the
 sort and hierarchy of the last full build while the triangle set stays the same (meshes only
 moved: GpuScene rewrites positions in place) and redoes only the boxes, then packs again:
