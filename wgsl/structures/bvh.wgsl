@@ -110,8 +110,9 @@ fn trace_segment(p0: vec3f, p1: vec3f) -> Trace {
             // The 4 slot boxes at once (lane c = slot c), the segment taken into the node's frame
             // as CWBVH does: t = q · (scale / d) + (origin − p0) / d per bound, one multiply-add
             // (the scale is a power of two: scale · inv is exact). The binary walk's box test
-            // took 3 more operations per bound; lavapipe is bound by them (trace ms:
-            // benchmarks/results/bvh-wide-lavapipe-2026-12-17.md).
+            // took 3 more operations per bound, and lavapipe is bound by them: with them these
+            // 4-box steps traced atrium@100k slower than the binary ones (1,510 against 1,203 ms
+            // wall), without them 0.77× its CPU time (benchmarks/results/bvh-wide-lavapipe-*).
             // The near plane per axis is the lower bound where d > 0, else the upper (inv is
             // never 0): the same t as min/max of both (rounding is monotone), fewer operations.
             let e = (vec3u(head.w) >> vec3u(0u, 8u, 16u)) & vec3u(0xffu);

@@ -69,7 +69,10 @@ MAX_DEPTH = 64
 #: H100 (2026-12-17, 1280×1024, K = 15, kernel; benchmarks/results/h100-2026-12-17.md): cornell
 #: grid 2.128 / BVH 2.111 ms (even), atrium 10k 6.245 / 4.014 (the BVH 1.56× faster), 81k
 #: 13.54 / 4.84: on the GPU the curves cross below 10k triangles (the smallest atrium has 9,580),
-#: so 8192 stays until a scene between 34 and 10k triangles is measured.
+#: so 8192 stays until a scene between 34 and 10k triangles is measured. (These are the binary
+#: nodes' figures; the 4-wide nodes trace atrium 9.6k and 81k faster still and cornell evenly on
+#: lavapipe, benchmarks/results/bvh-wide-lavapipe-2026-12-17.md, which would move the crossovers
+#: down, not up: the thresholds stay.)
 #: bvh_refit: a refit whose tree measures more than this many times the last full build's
 #: looseness (reference/bvh.py tree_area: the internal boxes' areas over the root's, ~ nodes a
 #: random segment enters) has the next frame rebuild. Half of a 2000-triangle soup moved
