@@ -8,10 +8,16 @@ Why beside the grid: a uniform grid puts many triangles in the cells near detail
 
 The build, in one compute pass (bvh_build.wgsl, radix_sort.wgsl through passes/radix_sort.py):
 Morton codes of the triangle box centres over the blocker box → stable 8 × 4-bit radix sort →
-Karras' internal nodes → leaf boxes merged up the tree with atomics → the trace's nodes (both
-child boxes per node). A **refit** (`bvh_refit=True`) keeps the sort and hierarchy of the last
-full build while the triangle set stays the same (meshes only moved: GpuScene rewrites positions
-in place) and redoes only the boxes: cheaper, but the tree fits the moved geometry less well;
+Karras' internal nodes → leaf boxes merged up the tree with atomics → the trace's nodes: per
+internal node a 4-wide node of the boxes of up to 4 nodes below it (its children, the largest
+opened twice), quantised to 8 bits per bound in one
+64-byte line (CWBVH-style; wgsl/structures/bvh.wgsl says why, reference/bvh.py pack_wide is the
+layout). The binary node (both child boxes, 64 bytes) fetched 42.8 nodes per segment on
+atrium@100k; the 4-wide one 21.5 (lavapipe 320×256, K = 15; docs/SHADOW_STRUCTURES.md,
+benchmarks/results/bvh-wide-lavapipe-2026-12-17.md). A **refit** (`bvh_refit=True`) keeps the
+sort and hierarchy of the last full build while the triangle set stays the same (meshes only
+moved: GpuScene rewrites positions in place) and redoes only the boxes, then packs again:
+cheaper, but the tree fits the moved geometry less well;
 once it measures REFIT_MAX_GROWTH times looser than its build (state[2], checked after the
 frame), the next frame rebuilds.
 Buffers are sized from the triangle count, exactly: no pool to overflow; past the storage-binding
@@ -63,7 +69,10 @@ MAX_DEPTH = 64
 #: H100 (2026-12-17, 1280×1024, K = 15, kernel; benchmarks/results/h100-2026-12-17.md): cornell
 #: grid 2.128 / BVH 2.111 ms (even), atrium 10k 6.245 / 4.014 (the BVH 1.56× faster), 81k
 #: 13.54 / 4.84: on the GPU the curves cross below 10k triangles (the smallest atrium has 9,580),
-#: so 8192 stays until a scene between 34 and 10k triangles is measured.
+#: so 8192 stays until a scene between 34 and 10k triangles is measured. (These are the binary
+#: nodes' figures; the 4-wide nodes trace atrium 9.6k and 81k faster still and cornell evenly on
+#: lavapipe, benchmarks/results/bvh-wide-lavapipe-2026-12-17.md, which would move the crossovers
+#: down, not up: the thresholds stay.)
 #: bvh_refit: a refit whose tree measures more than this many times the last full build's
 #: looseness (reference/bvh.py tree_area: the internal boxes' areas over the root's, ~ nodes a
 #: random segment enters) has the next frame rebuild. Half of a 2000-triangle soup moved
@@ -80,7 +89,7 @@ RECORDS_KEPT = 64
 AREA_UNIT = 64
 AUTO_BVH_MIN_TRIANGLES = 8192
 AUTO_BVH_MIN_TRIANGLES_CPU = 16384
-#: trace node (4 vec4f) per internal node + 3 vec4f per leaf
+#: 4-wide trace node (64 bytes) per internal node + 3 vertices (vec4) per leaf
 PACKED_BYTES_PER_TRIANGLE = 7 * 16
 
 #: what bvh_build.wgsl binds (group 0 of every entry point)
@@ -89,7 +98,7 @@ BUILD_BINDINGS = Group((
     Storage("blocker_ranges", "array<vec2u>"), Storage("keys", rw=True),
     Storage("values", rw=True), Storage("children", "array<vec2u>", rw=True),
     Storage("parents", rw=True), Storage("bounds", "array<atomic<u32>>", rw=True),
-    Storage("packed", "array<vec4f>", rw=True), Storage("state", "array<atomic<u32>, 4>", rw=True),
+    Storage("packed", "array<vec4u>", rw=True), Storage("state", "array<atomic<u32>, 4>", rw=True),
 ), "bvh build")
 
 
@@ -144,7 +153,7 @@ class BvhStructure(ShadowStructure):
     name = "bvh_build"
     label = "bvh"
     trace_shader = "structures/bvh.wgsl"
-    trace_bindings = (Uniform("bvh", BVH_PARAMS), Storage("bvh_nodes", "array<vec4f>"))
+    trace_bindings = (Uniform("bvh", BVH_PARAMS), Storage("bvh_nodes", "array<vec4u>"))
     loop_advice = "Use shadows='grid', or fewer shadow_blockers"
 
     def __init__(self, gpu, storage_limit: int | None = None, refit: bool = False):
@@ -439,18 +448,20 @@ class BvhStructure(ShadowStructure):
     def read_build(self) -> dict:
         """The built structure in numpy, node ids as in reference/bvh.py: sorted codes,
         order (triangle per sorted leaf), children (n − 1, 2), parents (2n − 1),
-        bounds (2n − 1, 2, 3) float32 (unpadded), packed leaf vertices (n, 3, 3)."""
+        bounds (2n − 1, 2, 3) float32 (unpadded), packed leaf vertices (n, 3, 3), the 4-wide
+        trace nodes (n − 1, 16) uint32 (reference.pack_wide's layout)."""
         d, b, n = self.device, self.buffers, self.leaves
         bits = g.read_buffer(d, b["bounds"]).reshape(-1, 8)[:, :6]
         neg = (bits & np.uint32(0x80000000)) == 0  # ordered bits of a negative float
         raw = np.where(neg, ~bits, bits & np.uint32(0x7FFFFFFF)).astype(np.uint32)
-        packed = g.read_buffer(d, b["packed"], np.float32).reshape(-1, 4)
-        leaves = packed[4 * (n - 1):4 * (n - 1) + 3 * n, :3].reshape(n, 3, 3)
+        words = g.read_buffer(d, b["packed"]).reshape(-1, 4)
+        leaves = words[4 * (n - 1):4 * (n - 1) + 3 * n, :3].view(np.float32).reshape(n, 3, 3)
         return {"sorted_codes": g.read_buffer(d, b["keys"])[:n],
                 "order": g.read_buffer(d, b["values"])[:n],
                 "children": g.read_buffer(d, b["children"]).reshape(-1, 2)[:max(n - 1, 0)],
                 "parents": g.read_buffer(d, b["parents"])[:2 * n - 1],
-                "bounds": raw.view(np.float32).reshape(-1, 2, 3), "leaves": leaves}
+                "bounds": raw.view(np.float32).reshape(-1, 2, 3), "leaves": leaves,
+                "nodes": words[:4 * (n - 1)].reshape(-1, reference.WIDE_WORDS)}
 
     def depth(self) -> int:
         """The deepest leaf's depth (a CPU walk of the read-back hierarchy)."""
