@@ -2,8 +2,9 @@
 // the GPU every frame (Karras 2012, "Maximizing parallelism in the construction of BVHs, octrees,
 // and k-d trees"). wgpu_il/reference/bvh.py is the same build in numpy.
 //
-// Entry points, in this order inside one compute pass (a full build; a refit runs the last
-// three only, on the hierarchy of the last full build):
+// Entry points of the atomic box pass (WGPU_IL_ATOMIC_REFIT=1), in this order inside one compute
+// pass (a full build; a refit runs the last three only, on the hierarchy of the last full
+// build); the default level box pass replaces clear and refit's walk (below):
 //   morton     one invocation per blocker triangle: its box centre's 30-bit Morton code over the
 //              blocker box → keys, the triangle → values (radix_sort.wgsl then sorts them)
 //   hierarchy  one invocation per internal node (n − 1): Karras' range and split search over the
@@ -16,15 +17,51 @@
 //
 // Node ids: internal 0 … n − 2 (0 the root), leaf k (sorted position) n − 1 + k.
 //
-// Why the boxes go up by atomics without a "second child computes the parent" flag: WGSL atomics
-// are relaxed, so one invocation's box stores are not ordered before its flag increment as seen
-// by another workgroup; the sibling could read a stale box. Instead each box is six atomic u32
-// (order-preserving float bits, so atomicMin/Max order floats), each leaf merges its own box into
-// its ancestors and stops at the first ancestor where none of the six atomics changed anything.
-// That is correct with per-location coherence alone: a node's final minimum (say) was written by
-// an invocation whose atomic changed it, and that invocation carries the same value on up.
-// The work stays small: leaves that do not extend an ancestor stop there (the record values of
-// a random order: ~ln(k) of the k leaves below a node reach it).
+// The boxes, level by level (the default; BvhStructure, passes/structures/bvh.py): WGSL atomics
+// are relaxed and there is no global memory fence, so the classic "second child to arrive
+// computes the parent" refit is not correct here: one invocation's box stores are not ordered
+// before its flag increment as seen by another workgroup, and the sibling could read a stale box.
+// What is ordered is one dispatch before the next in the same compute pass (each dispatch's
+// storage writes are visible to the later ones). So the full build also sorts the internal nodes
+// by height (a node with two leaf children is 1, a parent 1 + the larger of its children's), and
+// the box pass is one dispatch for the leaves and then one per height, bottom-up, each node the
+// union of its two children's boxes by plain loads and stores (atomicLoad / atomicStore, no
+// read-modify-write: `bounds` stays atomic for the A/B pass and pack): every child is lower,
+// so its box was stored by an earlier dispatch. Height, not depth from the root: a node's height
+// is the longest path below it, so its children's are lower whatever the tree's shape; the
+// depths would need a walk down from the root, the heights go up with the build's leaves.
+//   heights_up    one invocation per leaf, up the tree: each internal node's word of `heights`
+//                 gets its children's heights + 1, one byte lane per child, by one atomicOr each;
+//                 the second to arrive (the other lane already set in what its atomicOr returned)
+//                 knows both and goes on up with the node's height, the first stops. All that
+//                 passes between invocations is in that one word, which per-location coherence
+//                 orders (a box is six words: it cannot go up this way). 2 atomics per node.
+//   level_count   one invocation per internal node: its height h → a rank among the nodes of
+//                 height h (a histogram in workgroup memory, then one global atomicAdd per height
+//                 present in the workgroup: the global counters of the low heights would contend)
+//   level_scan    one invocation: the heights' counts → their starts in level_nodes, each level's
+//                 indirect dispatch (level_args), the tree's height and overflow bit (level_info)
+//   level_scatter one invocation per internal node → level_nodes[start of its height + rank]
+//   refit         (REFIT_ATOMIC = 0) the leaves' boxes only; the tree's height → state[0]
+//   refit_level   one dispatch per height 1 … (at most MAX_DEPTH), one invocation per node of
+//                 that height (level_info bound at its level's 256-byte slice): its box = the
+//                 union of its children's (min / max of the order-preserving bits: the same u32
+//                 the atomics leave, so the packed nodes are bit-identical to theirs)
+// A refit reruns refit, refit_level and pack on the kept level lists. With REFIT_ATOMIC = 1
+// (WGPU_IL_ATOMIC_REFIT=1, for the A/B) the boxes go up by atomics as before: clear, then each
+// leaf merges its box into its ancestors with atomicMin/atomicMax on the six words and stops at
+// the first ancestor where none changed anything. That is correct with per-location coherence
+// alone (a node's final minimum was written by an invocation whose atomic changed it, and that
+// invocation carries the same value on up), but atomic-bound: on the H100 at 1M triangles the
+// full build took 1.31 ms and the refit (clear, refit, pack) 0.64 ms.
+// Estimate (not measured; H100, 1M triangles, tree height H ~ 40-60): the level passes cost a
+// refit 1 + H dispatches of ~2-3 µs each (launch + the barrier between dependent dispatches:
+// ~0.1-0.15 ms, the bulk) plus ~80 B per internal node (two child boxes of 32 B, the children,
+// the store) and ~130 B per leaf (indices, vertices, the packed leaf, its box), ~210 MB at
+// ~2.5 TB/s ≈ 0.08 ms; with pack's ~0.05 ms a refit of ~0.25-0.3 ms. The full build adds
+// heights_up (2 uncontended atomics per node), the count, scan and scatter (~4 dispatches,
+// ~20 MB), and records all MAX_DEPTH level dispatches (the tree's height is not known yet; a
+// refit records the height the last build's check read back), ~64 × 2 µs.
 #include <layouts>
 #include <bindings>
 #include "common/blocker_triangles.wgsl"
@@ -35,6 +72,18 @@ override WORKGROUP: u32 = 64;
 const MAX_DEPTH: u32 = 64u;
 const DEPTH_FULL: u32 = 1u;   // state[1] bit: a leaf walked more than MAX_DEPTH ancestors
 const END: u32 = 0xffffffffu;
+// 1: the atomic box pass (clear + refit's walk up); 0: the level-synchronous one (see above)
+override REFIT_ATOMIC: u32 = 0u;
+// level_info (atomic u32): per height h = 1 … LEVELS the words [LEVEL_STRIDE·(h − 1)]: start in
+// level_nodes, [+ 1]: count; then LEVEL_META: the tree's height, + 1: overflow bits, + 2: the
+// GPU's workgroups per dimension (written by the host). 256-byte slices: the largest storage
+// offset alignment WebGPU allows, so each level's slice can be bound alone (refit_level).
+// heights (atomic u32, n − 1): heights_up's two lanes per node, then level_count's
+// rank << 7 | height. level_nodes (n − 1): the internal nodes by height. level_args: 3 u32 per
+// height, its dispatch_workgroups_indirect.
+const LEVELS: u32 = 64u;
+const LEVEL_STRIDE: u32 = 64u;
+const LEVEL_META: u32 = 4096u;  // LEVELS · LEVEL_STRIDE
 // trace references: a leaf's sorted index with LEAF set, stored + REF_BIAS so that the f32 it is
 // bitcast into is a normal positive float (no denormal that a driver could flush to zero)
 const LEAF: u32 = 0x40000000u;
@@ -107,6 +156,7 @@ fn hierarchy(@builtin(global_invocation_id) id: vec3u, @builtin(num_workgroups) 
     if (index + 1u >= n) {
         return;
     }
+    atomicStore(&heights[index], 0u);  // heights_up's two lanes (the level box pass)
     let i = i32(index);
     // direction of the node's range: towards the neighbour sharing the longer prefix
     let d = select(-1, 1, delta(i, i + 1) - delta(i, i - 1) > 0);
@@ -187,6 +237,15 @@ fn refit(@builtin(global_invocation_id) id: vec3u, @builtin(num_workgroups) grou
         atomicStore(&bounds[8u * leaf + c], lo_bits[c]);
         atomicStore(&bounds[8u * leaf + 3u + c], hi_bits[c]);
     }
+    if (REFIT_ATOMIC == 0u) {
+        if (k == 0u) {  // the state block (clear's, in the atomic pass): the levels' height
+            atomicStore(&state[0], atomicLoad(&level_info[LEVEL_META]));
+            atomicStore(&state[1], atomicLoad(&level_info[LEVEL_META + 1u]));
+            atomicStore(&state[2], 0u);
+            atomicStore(&state[3], 0u);
+        }
+        return;  // the internal boxes: refit_level, one dispatch per height
+    }
     var node = parents[leaf];
     var walked = 0u;
     for (; walked < MAX_DEPTH; walked++) {
@@ -206,6 +265,129 @@ fn refit(@builtin(global_invocation_id) id: vec3u, @builtin(num_workgroups) grou
     atomicMax(&state[0], walked);
     if (walked == MAX_DEPTH && node != END) {
         atomicOr(&state[1], DEPTH_FULL);
+    }
+}
+
+// --- the level lists (full build, level box pass; see the header) ------------------------------
+
+@compute @workgroup_size(WORKGROUP)
+fn heights_up(@builtin(global_invocation_id) id: vec3u, @builtin(num_workgroups) groups: vec3u) {
+    let k = linear_index(id, groups);
+    let n = bvh.dims.x;
+    if (k < LEVELS) {
+        atomicStore(&level_info[LEVEL_STRIDE * k + 1u], 0u);  // counted by level_count, later
+    }
+    if (k >= n) {
+        return;
+    }
+    var child = n - 1u + k;
+    var node = parents[child];
+    var h = 0u;  // the child's height
+    for (var s = 0u; s <= MAX_DEPTH; s++) {
+        // h = MAX_DEPTH: the parent would be higher than the levels hold; it stays half done,
+        // and so does the root (level_scan: the overflow bit)
+        if (node == END || h >= MAX_DEPTH) {
+            break;
+        }
+        let side = select(0u, 8u, children[node].y == child);
+        let old = atomicOr(&heights[node], (h + 1u) << side);
+        let other = (old >> (8u - side)) & 0xffu;
+        if (other == 0u) {
+            break;  // the sibling is not done yet: its invocation goes on from here
+        }
+        h = max(h + 1u, other);  // 1 + max(h, the sibling's height)
+        child = node;
+        node = parents[node];
+    }
+}
+
+var<workgroup> level_hist: array<atomic<u32>, LEVELS>;
+var<workgroup> level_base: array<u32, LEVELS>;
+
+@compute @workgroup_size(WORKGROUP)
+fn level_count(@builtin(global_invocation_id) id: vec3u, @builtin(num_workgroups) groups: vec3u,
+               @builtin(local_invocation_index) local: u32) {
+    for (var t = local; t < LEVELS; t += WORKGROUP) {
+        atomicStore(&level_hist[t], 0u);  // (lavapipe keeps workgroup memory between groups)
+    }
+    workgroupBarrier();
+    let i = linear_index(id, groups);
+    let inner = i + 1u < bvh.dims.x;
+    var h = 0u;
+    var rank = 0u;
+    if (inner) {
+        let w = atomicLoad(&heights[i]);
+        let a = w & 0xffu;
+        let b = (w >> 8u) & 0xffu;
+        if (a != 0u && b != 0u) {  // both children done (not so above a height past MAX_DEPTH)
+            h = max(a, b);
+            rank = atomicAdd(&level_hist[h - 1u], 1u);
+        }
+    }
+    workgroupBarrier();
+    for (var t = local; t < LEVELS; t += WORKGROUP) {
+        let c = atomicLoad(&level_hist[t]);
+        if (c != 0u) {
+            level_base[t] = atomicAdd(&level_info[LEVEL_STRIDE * t + 1u], c);
+        }
+    }
+    workgroupBarrier();
+    if (inner) {
+        let r = level_base[max(h, 1u) - 1u] + rank;
+        atomicStore(&heights[i], select(0u, (r << 7u) | h, h != 0u));
+    }
+}
+
+@compute @workgroup_size(1)
+fn level_scan() {
+    let top = atomicLoad(&level_info[LEVEL_META + 2u]);
+    var start = 0u;
+    for (var t = 0u; t < LEVELS; t++) {
+        let count = atomicLoad(&level_info[LEVEL_STRIDE * t + 1u]);
+        atomicStore(&level_info[LEVEL_STRIDE * t], start);
+        start += count;
+        let g = (count + WORKGROUP - 1u) / WORKGROUP;
+        let x = min(g, top);  // beyond the per-dimension limit: over y (linear_index)
+        level_args[3u * t] = x;
+        level_args[3u * t + 1u] = select(0u, (g + x - 1u) / max(x, 1u), x > 0u);
+        level_args[3u * t + 2u] = 1u;
+    }
+    // the root's height (level_count left 0 for a half-done node: a leaf deeper than MAX_DEPTH)
+    let several = bvh.dims.x > 1u;
+    let root = select(0u, atomicLoad(&heights[0]) & 0x7fu, several);
+    atomicStore(&level_info[LEVEL_META], root);
+    atomicStore(&level_info[LEVEL_META + 1u], select(0u, DEPTH_FULL, several && root == 0u));
+}
+
+@compute @workgroup_size(WORKGROUP)
+fn level_scatter(@builtin(global_invocation_id) id: vec3u, @builtin(num_workgroups) groups: vec3u) {
+    let i = linear_index(id, groups);
+    if (i + 1u >= bvh.dims.x) {
+        return;
+    }
+    let w = atomicLoad(&heights[i]);
+    let h = w & 0x7fu;
+    if (h != 0u) {
+        level_nodes[atomicLoad(&level_info[LEVEL_STRIDE * (h - 1u)]) + (w >> 7u)] = i;
+    }
+}
+
+// One height's nodes: level_info is bound at that level's slice ([0] start, [1] count), read
+// from storage (a bound that is a uniform alone would have lavapipe (Mesa 22.3) inline it into
+// a fresh pipeline copy at every dispatch and never free it).
+@compute @workgroup_size(WORKGROUP)
+fn refit_level(@builtin(global_invocation_id) id: vec3u, @builtin(num_workgroups) groups: vec3u) {
+    let i = linear_index(id, groups);
+    if (i >= atomicLoad(&level_info[1])) {
+        return;
+    }
+    let node = level_nodes[atomicLoad(&level_info[0]) + i];
+    let c = children[node];
+    for (var a = 0u; a < 3u; a++) {
+        atomicStore(&bounds[8u * node + a], min(atomicLoad(&bounds[8u * c.x + a]),
+                                                atomicLoad(&bounds[8u * c.y + a])));
+        atomicStore(&bounds[8u * node + 3u + a], max(atomicLoad(&bounds[8u * c.x + 3u + a]),
+                                                     atomicLoad(&bounds[8u * c.y + 3u + a])));
     }
 }
 

@@ -22,6 +22,7 @@ wgpu_il/reference/bvh.py is the same build in numpy (tests/test_bvh.py compares 
 
 from __future__ import annotations
 
+import os
 from dataclasses import dataclass
 
 import numpy as np
@@ -54,6 +55,16 @@ BOX_PAD = 1e-5
 #: tree of 30-bit codes: reported rather than trusted)
 DEPTH_FULL = 1
 MAX_DEPTH = 64
+#: the box pass: False (the default) level by level, one dispatch per tree height, plain loads
+#: and stores (bvh_build.wgsl's header says why it is correct and what it costs); True (or
+#: WGPU_IL_ATOMIC_REFIT=1, for the A/B) each leaf's box merged into its ancestors by atomics
+ATOMIC_REFIT = os.environ.get("WGPU_IL_ATOMIC_REFIT", "") not in ("", "0")
+#: heights the level lists hold (bvh_build.wgsl LEVELS: a deeper tree is DEPTH_FULL), each
+#: level's [start, count] in its own LEVEL_SLICE bytes of level_info (WebGPU's largest storage
+#: offset alignment: every level's slice can be bound alone), then the meta words
+LEVELS = MAX_DEPTH
+LEVEL_SLICE = 256
+LEVEL_META = LEVELS * LEVEL_SLICE // 4
 #: shadows="auto": the grid below this many blocker triangles, the BVH from it on. The grid wins
 #: in tiny scenes (cornell, 34 triangles: 4.9 tests and 4.4 cells per segment against the BVH's
 #: 11 nodes); the BVH's walk grows with log T where the grid's lists grow with detail. Lavapipe
@@ -86,6 +97,8 @@ PACKED_BYTES_PER_TRIANGLE = 7 * 16
 #: what bvh_build.wgsl binds (group 0 of every entry point)
 BUILD_BINDINGS = Group((
     Uniform("bvh", BVH_PARAMS), Storage("positions", "array<f32>"), Storage("indices"),
+    Storage("heights", "array<atomic<u32>>", rw=True), Storage("level_nodes", rw=True),
+    Storage("level_info", "array<atomic<u32>>", rw=True), Storage("level_args", rw=True),
     Storage("blocker_ranges", "array<vec2u>"), Storage("keys", rw=True),
     Storage("values", rw=True), Storage("children", "array<vec2u>", rw=True),
     Storage("parents", rw=True), Storage("bounds", "array<atomic<u32>>", rw=True),
@@ -98,7 +111,10 @@ def buffer_sizes(n: int) -> dict:
     return {"keys": 4 * n, "values": 4 * n, "keys_swap": 4 * n, "values_swap": 4 * n,
             "counts": counts_bytes(n), "children": 8 * max(n - 1, 1),
             "parents": 4 * (2 * n - 1), "bounds": 32 * (2 * n - 1),
-            "packed": max(16 * (4 * (n - 1) + 3 * n), 48)}
+            "packed": max(16 * (4 * (n - 1) + 3 * n), 48),
+            # the level box pass: per internal node its height (then rank), the nodes by height
+            "heights": 4 * max(n - 1, 1), "level_nodes": 4 * max(n - 1, 1),
+            "level_info": LEVEL_SLICE * (LEVELS + 1), "level_args": 12 * LEVELS}
 
 
 def choose_structure(blocker_triangles: int, cpu: bool = False,
@@ -147,7 +163,8 @@ class BvhStructure(ShadowStructure):
     trace_bindings = (Uniform("bvh", BVH_PARAMS), Storage("bvh_nodes", "array<vec4f>"))
     loop_advice = "Use shadows='grid', or fewer shadow_blockers"
 
-    def __init__(self, gpu, storage_limit: int | None = None, refit: bool = False):
+    def __init__(self, gpu, storage_limit: int | None = None, refit: bool = False,
+                 atomic_refit: bool | None = None):
         self.gpu = gpu
         self.device = d = gpu.device
         self.storage_limit = storage_limit or gpu.limit("max-storage-buffer-binding-size")
@@ -156,9 +173,19 @@ class BvhStructure(ShadowStructure):
         self.refit = refit
         #: the advice of the binding-limit error (prepare_frame names the settings that apply)
         self.too_big_fix = "use shadows='grid' or restrict shadow_blockers"
-        self.pipelines = compute_pipelines(d, "bvh_build.wgsl", {0: BUILD_BINDINGS},
-                                           ["morton", "hierarchy", "clear", "refit", "pack"],
-                                           WORKGROUP=WORKGROUP)
+        #: the box pass (ATOMIC_REFIT): atomics up the tree, or level by level
+        self.atomic_refit = ATOMIC_REFIT if atomic_refit is None else bool(atomic_refit)
+        entries = ["morton", "hierarchy", "clear", "refit", "pack"]
+        if not self.atomic_refit:
+            entries += ["heights_up", "level_count", "level_scan", "level_scatter", "refit_level"]
+        self.pipelines = compute_pipelines(d, "bvh_build.wgsl", {0: BUILD_BINDINGS}, entries,
+                                           WORKGROUP=WORKGROUP,
+                                           REFIT_ATOMIC=int(self.atomic_refit))
+        #: bound at level_args in the level dispatches (level_args itself is their indirect
+        #: buffer there, which a writable binding of it would conflict with)
+        self._no_args = d.create_buffer(label="bvh no level args", size=16, usage=STORAGE_RW)
+        self._level_groups = []    # bind group per height: level_info at that level's slice
+        self._height = None        # (build number, tree height) read back by check()
         self.sort = RadixSort(gpu)
         self.params = g.uniform_buffer(d, BVH_PARAMS, "bvh params")
         #: brute force's uniform (trace_resources: tests trace the BVH beside brute force)
@@ -246,8 +273,9 @@ class BvhStructure(ShadowStructure):
         if n != self.leaves:
             for b in self.buffers.values():
                 b.destroy()
+            indirect = {"level_args": wgpu.BufferUsage.INDIRECT}
             self.buffers = {k: self.device.create_buffer(label=f"bvh {k}", size=v,
-                                                         usage=STORAGE_RW)
+                                                         usage=STORAGE_RW | indirect.get(k, 0))
                             for k, v in sizes.items()}
             self.leaves = n
             self._built_for = None
@@ -299,12 +327,21 @@ class BvhStructure(ShadowStructure):
 
     def _bind(self):
         b = self.buffers
-        key = (id(b["keys"]), id(self.ranges), *(id(x) for x in self._geometry))
+        key = (id(b["keys"]), id(self.ranges), *(id(x) for x in self._geometry), self.max_groups)
         if key != self._bind_key:
             positions, indices = self._geometry
-            self._bind_group = BUILD_BINDINGS.bind_group(self.device, {
-                "bvh": self.params, "positions": positions, "indices": indices,
-                "blocker_ranges": self.ranges, "state": self.state, **b})
+            resources = {"bvh": self.params, "positions": positions, "indices": indices,
+                         "blocker_ranges": self.ranges, "state": self.state, **b}
+            self._bind_group = BUILD_BINDINGS.bind_group(self.device, resources)
+            if not self.atomic_refit:
+                info = b["level_info"]
+                self._level_groups = [BUILD_BINDINGS.bind_group(self.device, {
+                    **resources, "level_args": self._no_args,
+                    "level_info": {"buffer": info, "offset": LEVEL_SLICE * h, "size": LEVEL_SLICE}})
+                    for h in range(LEVELS)]
+                # level_scan's per-dimension limit (its level dispatches spread over y past it)
+                self.device.queue.write_buffer(info, 4 * (LEVEL_META + 2),
+                                               np.array([self.max_groups], np.uint32))
             self.sort.bind(self.leaves, b["keys"], b["values"], b["keys_swap"], b["values_swap"],
                            b["counts"])
             self._bind_key = key
@@ -331,7 +368,24 @@ class BvhStructure(ShadowStructure):
             cp.set_pipeline(p["hierarchy"])
             cp.dispatch_workgroups(*leaves, 1)
         cp.set_bind_group(0, self._bind_group)
-        for entry, size in (("clear", nodes), ("refit", leaves), ("pack", leaves)):
+        if self.atomic_refit:
+            passes = (("clear", nodes), ("refit", leaves), ("pack", leaves))
+        else:
+            if full:  # the internal nodes by height (bvh_build.wgsl's header)
+                for entry, size in (("heights_up", leaves), ("level_count", leaves),
+                                    ("level_scan", (1, 1)), ("level_scatter", leaves)):
+                    cp.set_pipeline(p[entry])
+                    cp.dispatch_workgroups(*size, 1)
+            cp.set_pipeline(p["refit"])
+            cp.dispatch_workgroups(*leaves, 1)
+            cp.set_pipeline(p["refit_level"])
+            args = self.buffers["level_args"]
+            for h in range(self._levels_to_record(full)):
+                cp.set_bind_group(0, self._level_groups[h])
+                cp.dispatch_workgroups_indirect(args, 12 * h)
+            cp.set_bind_group(0, self._bind_group)
+            passes = (("pack", leaves),)
+        for entry, size in passes:
             cp.set_pipeline(p[entry])
             cp.dispatch_workgroups(*size, 1)
         cp.end()
@@ -344,6 +398,14 @@ class BvhStructure(ShadowStructure):
         self.last_record = "build" if full else "refit"
         self._records[number] = (self.builds, self.refits, self.last_record)
         self._records.pop(number - RECORDS_KEPT, None)
+
+    def _levels_to_record(self, full: bool) -> int:
+        """Level dispatches of the box pass: every height a tree may have (LEVELS) for a full
+        build, whose height the GPU finds; a refit of the build whose check read its height
+        back, that many (the empty dispatches above the root cost ~2 µs each on a GPU)."""
+        if not full and self._height is not None and self._height[0] == self._last_build:
+            return min(self._height[1], LEVELS)
+        return LEVELS
 
     def build_key(self):
         """What a build or refit recorded now would be of: the triangle set, the geometry's
@@ -401,6 +463,8 @@ class BvhStructure(ShadowStructure):
                 f"bvh build: a leaf has more than {MAX_DEPTH} ancestors among the "
                 f"{self.leaves} blocker triangles, which a Karras tree over 30-bit codes cannot: "
                 "use shadows='grid' and report this scene")
+        if st["full_build"] and not self.atomic_refit:
+            self._height = (st["record"], st["max_walk"])  # the level pass: the tree's height
         self._check_looseness(st)
         return True
 
@@ -451,6 +515,16 @@ class BvhStructure(ShadowStructure):
                 "children": g.read_buffer(d, b["children"]).reshape(-1, 2)[:max(n - 1, 0)],
                 "parents": g.read_buffer(d, b["parents"])[:2 * n - 1],
                 "bounds": raw.view(np.float32).reshape(-1, 2, 3), "leaves": leaves}
+
+    def read_levels(self) -> dict:
+        """The level box pass's lists (tests): per height 1 … LEVELS its nodes (arrays of
+        internal node ids, in the order the GPU ranked them), the tree's height and overflow."""
+        info = g.read_buffer(self.device, self.buffers["level_info"])
+        nodes = g.read_buffer(self.device, self.buffers["level_nodes"])
+        slices = info[:LEVEL_META].reshape(LEVELS, -1)
+        return {"levels": [nodes[s:s + c] for s, c in slices[:, :2]],
+                "height": int(info[LEVEL_META]), "overflow": int(info[LEVEL_META + 1]),
+                "args": g.read_buffer(self.device, self.buffers["level_args"]).reshape(LEVELS, 3)}
 
     def depth(self) -> int:
         """The deepest leaf's depth (a CPU walk of the read-back hierarchy)."""
