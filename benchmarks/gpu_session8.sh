@@ -12,6 +12,7 @@
 #   3. issue 14: CPU ms per frame (benchmarks/frame_cpu.py) of this tree against S6_TREE (the
 #      sixth session's end), interleaved;
 #   4. issue 16: atrium@1M/100k with the BVH kept while nothing moves against built every frame;
+#      the BVH's level box pass against the atomic one (WGPU_IL_ATOMIC_REFIT=1), build and refit;
 #   5. issue 17: the 1000-job batch against one renderer's pipelined rate;
 #   6. issue 13: the shared-memory far field (OTHER_TREE) against this tree's; the viewer's
 #      present path at 3 frames in flight.
@@ -56,6 +57,14 @@ else
 fi
 step 50 python3 $CPU --tree ${S6_TREE:?} --json $R/frame-cpu-s6-1.json
 step 70 $B atrium@1M atrium@100k --sizes 1280x1024 --il kernel --shadows bvh --set structure_builds=on-change,every-frame --set direct_shadows=map,traced --frames 8 --warmup 2 --pipelined 60 --out $R/atrium-bvh-kept.json
+# issue 16: the BVH's box pass level by level (the default) against the atomic pass
+# (WGPU_IL_ATOMIC_REFIT=1): the bvh_build pass's ms of the build (bvh_refit=false) and of the
+# refit (true) at 1M (and 100k), interleaved A B A B (targets: build <= 1 ms, refit <= 0.3 ms)
+BR="atrium@1M atrium@100k --sizes 1280x1024 --il kernel --shadows bvh --set bvh_refit=false,true --set structure_builds=every-frame --frames 10 --warmup 2 --pipelined 0"
+step 45 $B $BR --out $R/bvh-box-level-1.json
+step 45 env WGPU_IL_ATOMIC_REFIT=1 $B $BR --out $R/bvh-box-atomic-1.json
+step 45 $B $BR --out $R/bvh-box-level-2.json
+step 45 env WGPU_IL_ATOMIC_REFIT=1 $B $BR --out $R/bvh-box-atomic-2.json
 step 150 python3 benchmarks/batch_throughput.py --spec benchmarks/batch_1000_gpu.json --workers 1 --no-kill --out $R/batch-1000.json
 step 40 bash -c "cd ${OTHER_TREE:?} && $B $FF --out $R/ff-other-1.json"
 step 40 $B $FF --out $R/ff-this-1.json

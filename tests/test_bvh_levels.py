@@ -75,7 +75,10 @@ def assert_levels_cover_the_tree(bvh, want):
     got = bvh.read_levels()
     wanted = bvh_levels.level_lists(want["children"], n)
     height = len(wanted)
-    assert got["height"] == height and got["overflow"] == 0
+    assert got["height"] == height and got["overflow"] & 0xFF == 0
+    counts = [len(x) for x in wanted] + [0]
+    tail = min(t for t in range(height + 1) if max(counts[t:]) <= 256)
+    assert got["overflow"] >> 8 == tail  # refit_tail's first level
     assert bvh.last_state["max_walk"] == height
     for level, nodes in enumerate(wanted):
         np.testing.assert_array_equal(np.sort(got["levels"][level]), nodes, err_msg=f"height {level + 1}")
@@ -100,7 +103,19 @@ def test_level_pass_equals_reference_and_atomic_pass(gpu, name):
         bvh_levels.level_bounds(tris[want["order"]], want["children"]), want["bounds"])
     got = assert_levels_cover_the_tree(level, want)
     assert got["height"] == shape["depth"]  # the root's height: the deepest leaf's ancestors
-    np.testing.assert_array_equal(packed_words(gpu, level), packed_words(gpu, atomic))
+    words = packed_words(gpu, atomic)
+    np.testing.assert_array_equal(packed_words(gpu, level), words)
+    # built again, the boxes zeroed first: the top levels from the last build's tail on in one
+    # workgroup (refit_tail), then all of them there (levels wider than its 256 invocations)
+    for tail in (None, 0):
+        if tail is not None:
+            level._height = (*level._height[:2], tail)
+        bounds = level.buffers["bounds"]  # (the same tree: stale boxes would pass for new)
+        gpu.device.queue.write_buffer(bounds, 0, np.zeros(bounds.size // 4, np.uint32))
+        record(gpu, level)
+        assert level.last_record == "build"
+        assert_matches_reference(level, tris)
+        np.testing.assert_array_equal(packed_words(gpu, level), words)
     print(f"{name}: {len(tris)} triangles, height {got['height']}, widest level "
           f"{max((len(x) for x in got['levels']), default=0)}")
     if name == "skewed-93":
@@ -126,7 +141,8 @@ def test_refit_of_the_same_geometry_equals_the_build(gpu):
     bvh, pos = build(gpu, tris, atomic=False, refit=True)
     built, words = bvh.read_build(), packed_words(gpu, bvh)
     height = bvh.read_levels()["height"]
-    assert bvh._levels_to_record(full=False) == height
+    apart, levels = bvh._levels_to_record(full=False)
+    assert levels == height and 0 < apart < height  # the narrow top in refit_tail
     moved = tris.copy()
     moved[:500] += np.float32([0.5, 0.2, -0.3])
     gpu.device.queue.write_buffer(pos, 0, moved.reshape(-1))

@@ -47,7 +47,10 @@
 //                 that height (level_info bound at its level's 256-byte slice): its box = the
 //                 union of its children's (min / max of the order-preserving bits: the same u32
 //                 the atomics leave, so the packed nodes are bit-identical to theirs)
-// A refit reruns refit, refit_level and pack on the kept level lists. With REFIT_ATOMIC = 1
+//   refit_tail    one workgroup: the levels from a given one on (the host's choice: those above
+//                 the last build's lowest level of ≤ TAIL_GROUP nodes from which all are), a
+//                 storageBarrier between levels: the tree's narrow top without a dispatch each
+// A refit reruns refit, refit_level, refit_tail and pack on the kept level lists. With REFIT_ATOMIC = 1
 // (WGPU_IL_ATOMIC_REFIT=1, for the A/B) the boxes go up by atomics as before: clear, then each
 // leaf merges its box into its ancestors with atomicMin/atomicMax on the six words and stops at
 // the first ancestor where none changed anything. That is correct with per-location coherence
@@ -84,6 +87,8 @@ override REFIT_ATOMIC: u32 = 0u;
 const LEVELS: u32 = 64u;
 const LEVEL_STRIDE: u32 = 64u;
 const LEVEL_META: u32 = 4096u;  // LEVELS · LEVEL_STRIDE
+const TAIL_GROUP: u32 = 256u;   // refit_tail's invocations: the widest level it takes
+const TAIL_SHIFT: u32 = 8u;     // state[1] (and LEVEL_META + 1): the tail's first level << 8
 // trace references: a leaf's sorted index with LEAF set, stored + REF_BIAS so that the f32 it is
 // bitcast into is a normal positive float (no denormal that a driver could flush to zero)
 const LEAF: u32 = 0x40000000u;
@@ -238,7 +243,7 @@ fn refit(@builtin(global_invocation_id) id: vec3u, @builtin(num_workgroups) grou
         atomicStore(&bounds[8u * leaf + 3u + c], hi_bits[c]);
     }
     if (REFIT_ATOMIC == 0u) {
-        if (k == 0u) {  // the state block (clear's, in the atomic pass): the levels' height
+        if (k == 0u) {  // the state block (clear's, in the atomic pass): the tree's height etc.
             atomicStore(&state[0], atomicLoad(&level_info[LEVEL_META]));
             atomicStore(&state[1], atomicLoad(&level_info[LEVEL_META + 1u]));
             atomicStore(&state[2], 0u);
@@ -356,7 +361,17 @@ fn level_scan() {
     let several = bvh.dims.x > 1u;
     let root = select(0u, atomicLoad(&heights[0]) & 0x7fu, several);
     atomicStore(&level_info[LEVEL_META], root);
-    atomicStore(&level_info[LEVEL_META + 1u], select(0u, DEPTH_FULL, several && root == 0u));
+    // the lowest level from which on every level fits refit_tail's one pass (state[1] bits
+    // 8-15: the host records a dispatch per level below it, the tail does the rest)
+    var tail = LEVELS;
+    for (var t = LEVELS; t > 0u; t--) {
+        if (atomicLoad(&level_info[LEVEL_STRIDE * (t - 1u) + 1u]) > TAIL_GROUP) {
+            break;
+        }
+        tail = t - 1u;
+    }
+    atomicStore(&level_info[LEVEL_META + 1u],
+                select(0u, DEPTH_FULL, several && root == 0u) | (tail << TAIL_SHIFT));
 }
 
 @compute @workgroup_size(WORKGROUP)
@@ -372,6 +387,18 @@ fn level_scatter(@builtin(global_invocation_id) id: vec3u, @builtin(num_workgrou
     }
 }
 
+// Node `node`'s box: the union of its children's (stored by an earlier dispatch, or before the
+// tail's last storageBarrier)
+fn merge_children(node: u32) {
+    let c = children[node];
+    for (var a = 0u; a < 3u; a++) {
+        atomicStore(&bounds[8u * node + a], min(atomicLoad(&bounds[8u * c.x + a]),
+                                                atomicLoad(&bounds[8u * c.y + a])));
+        atomicStore(&bounds[8u * node + 3u + a], max(atomicLoad(&bounds[8u * c.x + 3u + a]),
+                                                     atomicLoad(&bounds[8u * c.y + 3u + a])));
+    }
+}
+
 // One height's nodes: level_info is bound at that level's slice ([0] start, [1] count), read
 // from storage (a bound that is a uniform alone would have lavapipe (Mesa 22.3) inline it into
 // a fresh pipeline copy at every dispatch and never free it).
@@ -381,13 +408,25 @@ fn refit_level(@builtin(global_invocation_id) id: vec3u, @builtin(num_workgroups
     if (i >= atomicLoad(&level_info[1])) {
         return;
     }
-    let node = level_nodes[atomicLoad(&level_info[0]) + i];
-    let c = children[node];
-    for (var a = 0u; a < 3u; a++) {
-        atomicStore(&bounds[8u * node + a], min(atomicLoad(&bounds[8u * c.x + a]),
-                                                atomicLoad(&bounds[8u * c.y + a])));
-        atomicStore(&bounds[8u * node + 3u + a], max(atomicLoad(&bounds[8u * c.x + 3u + a]),
-                                                     atomicLoad(&bounds[8u * c.y + 3u + a])));
+    merge_children(level_nodes[atomicLoad(&level_info[0]) + i]);
+}
+
+// The levels from the one whose slice level_info is bound at to the last (LEVELS), in one
+// workgroup, a storageBarrier between levels (it orders storage within a workgroup): the top of
+// the tree, where a level holds a few nodes, without a dispatch each (~2-3 µs on a GPU, launch
+// and the barrier between dependent dispatches; here ~1 µs a level: three dependent loads). The
+// bound is the binding's length (uniform: the barriers stay in uniform control flow); levels
+// past the root's are empty.
+@compute @workgroup_size(TAIL_GROUP)
+fn refit_tail(@builtin(local_invocation_index) local: u32) {
+    let levels = arrayLength(&level_info) / LEVEL_STRIDE - 1u;
+    for (var t = 0u; t < levels; t++) {
+        let start = atomicLoad(&level_info[LEVEL_STRIDE * t]);
+        let count = atomicLoad(&level_info[LEVEL_STRIDE * t + 1u]);
+        for (var i = local; i < count; i += TAIL_GROUP) {
+            merge_children(level_nodes[start + i]);
+        }
+        storageBarrier();
     }
 }
 

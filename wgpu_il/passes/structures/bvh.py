@@ -65,6 +65,9 @@ ATOMIC_REFIT = os.environ.get("WGPU_IL_ATOMIC_REFIT", "") not in ("", "0")
 LEVELS = MAX_DEPTH
 LEVEL_SLICE = 256
 LEVEL_META = LEVELS * LEVEL_SLICE // 4
+#: state[1] bits 8-15 (bvh_build.wgsl level_scan): the lowest level from which on every level
+#: holds ≤ 256 nodes, which refit_tail takes in one workgroup instead of a dispatch each
+TAIL_SHIFT = 8
 #: shadows="auto": the grid below this many blocker triangles, the BVH from it on. The grid wins
 #: in tiny scenes (cornell, 34 triangles: 4.9 tests and 4.4 cells per segment against the BVH's
 #: 11 nodes); the BVH's walk grows with log T where the grid's lists grow with detail. Lavapipe
@@ -177,15 +180,18 @@ class BvhStructure(ShadowStructure):
         self.atomic_refit = ATOMIC_REFIT if atomic_refit is None else bool(atomic_refit)
         entries = ["morton", "hierarchy", "clear", "refit", "pack"]
         if not self.atomic_refit:
-            entries += ["heights_up", "level_count", "level_scan", "level_scatter", "refit_level"]
+            entries += ["heights_up", "level_count", "level_scan", "level_scatter", "refit_level",
+                        "refit_tail"]
         self.pipelines = compute_pipelines(d, "bvh_build.wgsl", {0: BUILD_BINDINGS}, entries,
                                            WORKGROUP=WORKGROUP,
                                            REFIT_ATOMIC=int(self.atomic_refit))
         #: bound at level_args in the level dispatches (level_args itself is their indirect
         #: buffer there, which a writable binding of it would conflict with)
         self._no_args = d.create_buffer(label="bvh no level args", size=16, usage=STORAGE_RW)
-        self._level_groups = []    # bind group per height: level_info at that level's slice
-        self._height = None        # (build number, tree height) read back by check()
+        #: bind groups per height h: level_info at h's slice (refit_level), from h's slice to
+        #: the end (refit_tail)
+        self._level_groups = self._tail_groups = []
+        self._height = None        # (build number, tree height, tail's first level): check()
         self.sort = RadixSort(gpu)
         self.params = g.uniform_buffer(d, BVH_PARAMS, "bvh params")
         #: brute force's uniform (trace_resources: tests trace the BVH beside brute force)
@@ -335,10 +341,12 @@ class BvhStructure(ShadowStructure):
             self._bind_group = BUILD_BINDINGS.bind_group(self.device, resources)
             if not self.atomic_refit:
                 info = b["level_info"]
-                self._level_groups = [BUILD_BINDINGS.bind_group(self.device, {
-                    **resources, "level_args": self._no_args,
-                    "level_info": {"buffer": info, "offset": LEVEL_SLICE * h, "size": LEVEL_SLICE}})
-                    for h in range(LEVELS)]
+                def at(h, size):
+                    return BUILD_BINDINGS.bind_group(self.device, {
+                        **resources, "level_args": self._no_args,
+                        "level_info": {"buffer": info, "offset": LEVEL_SLICE * h, "size": size}})
+                self._level_groups = [at(h, LEVEL_SLICE) for h in range(LEVELS)]
+                self._tail_groups = [at(h, LEVEL_SLICE * (LEVELS + 1 - h)) for h in range(LEVELS)]
                 # level_scan's per-dimension limit (its level dispatches spread over y past it)
                 self.device.queue.write_buffer(info, 4 * (LEVEL_META + 2),
                                                np.array([self.max_groups], np.uint32))
@@ -380,9 +388,14 @@ class BvhStructure(ShadowStructure):
             cp.dispatch_workgroups(*leaves, 1)
             cp.set_pipeline(p["refit_level"])
             args = self.buffers["level_args"]
-            for h in range(self._levels_to_record(full)):
+            apart, height = self._levels_to_record(full)
+            for h in range(apart):
                 cp.set_bind_group(0, self._level_groups[h])
                 cp.dispatch_workgroups_indirect(args, 12 * h)
+            if apart < height:  # the narrow top: one workgroup, level after level
+                cp.set_pipeline(p["refit_tail"])
+                cp.set_bind_group(0, self._tail_groups[apart])
+                cp.dispatch_workgroups(1, 1, 1)
             cp.set_bind_group(0, self._bind_group)
             passes = (("pack", leaves),)
         for entry, size in passes:
@@ -399,13 +412,19 @@ class BvhStructure(ShadowStructure):
         self._records[number] = (self.builds, self.refits, self.last_record)
         self._records.pop(number - RECORDS_KEPT, None)
 
-    def _levels_to_record(self, full: bool) -> int:
-        """Level dispatches of the box pass: every height a tree may have (LEVELS) for a full
-        build, whose height the GPU finds; a refit of the build whose check read its height
-        back, that many (the empty dispatches above the root cost ~2 µs each on a GPU)."""
-        if not full and self._height is not None and self._height[0] == self._last_build:
-            return min(self._height[1], LEVELS)
-        return LEVELS
+    def _levels_to_record(self, full: bool) -> tuple[int, int]:
+        """(levels dispatched one by one, levels in all) of the box pass, refit_tail taking
+        the rest: a refit of the build whose check read its shape back, its levels below the
+        narrow top, then the tail up to its height; a full build, whose shape the GPU finds,
+        as the last build read back (the tail takes any level above, however wide: correct
+        whatever the new tree), or, with none read back yet, a dispatch for every height a
+        tree may have (LEVELS; empty dispatches above the root cost ~2 µs each on a GPU)."""
+        if self._height is None:
+            return LEVELS, LEVELS
+        number, height, tail = self._height
+        if not full and number == self._last_build:
+            return min(tail, height), height
+        return min(tail, LEVELS), LEVELS
 
     def build_key(self):
         """What a build or refit recorded now would be of: the triangle set, the geometry's
@@ -458,13 +477,14 @@ class BvhStructure(ShadowStructure):
         """After a frame: True (no pool to grow); raises when a leaf's walk up the tree was cut
         short (the boxes would be wrong)."""
         st = self.last_state = self.read_state()
-        if st["overflow"] & DEPTH_FULL:
+        if st["overflow"] & DEPTH_FULL:  # (bits 8-15: the level pass's TAIL_SHIFT)
             raise PoolOverflowError(
                 f"bvh build: a leaf has more than {MAX_DEPTH} ancestors among the "
                 f"{self.leaves} blocker triangles, which a Karras tree over 30-bit codes cannot: "
                 "use shadows='grid' and report this scene")
         if st["full_build"] and not self.atomic_refit:
-            self._height = (st["record"], st["max_walk"])  # the level pass: the tree's height
+            # the level pass: the tree's height and where its narrow top begins
+            self._height = (st["record"], st["max_walk"], st["overflow"] >> TAIL_SHIFT)
         self._check_looseness(st)
         return True
 
