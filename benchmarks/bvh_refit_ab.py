@@ -73,6 +73,10 @@ def main(argv=None):
             assert structure.last_record == key
             out[f"{key}_wall_ms"], out[f"{key}_cpu_ms"] = wall, cpu
             out["leaves"], out["height"] = s["bvh_leaves"], s["bvh_max_walk"]
+            if refit and not structure.atomic_refit:  # the level pass's dispatches, its tree
+                out["levels_apart"], _ = structure._levels_to_record(full=False)
+                out["level_counts"] = [len(x) for x in structure.read_levels()["levels"]
+                                       if len(x)]
     root = os.path.dirname(os.path.dirname(os.path.abspath(wgpu_il.__file__)))
     out["revision"] = subprocess.run(["git", "-C", root, "rev-parse", "--short", "HEAD"],
                                      capture_output=True, text=True).stdout.strip() or root
