@@ -39,7 +39,7 @@
 //   level_count   one invocation per internal node: its height h → a rank among the nodes of
 //                 height h (a histogram in workgroup memory, then one global atomicAdd per height
 //                 present in the workgroup: the global counters of the low heights would contend)
-//   level_scan    one invocation: the heights' counts → their starts in level_nodes, each level's
+//   level_scan    one workgroup: the heights' counts → their starts in level_nodes, each level's
 //                 indirect dispatch (level_args), the tree's height and overflow bit (level_info)
 //   level_scatter one invocation per internal node → level_nodes[start of its height + rank]
 //   refit         (REFIT_ATOMIC = 0) the leaves' boxes only; the tree's height → state[0]
@@ -343,35 +343,44 @@ fn level_count(@builtin(global_invocation_id) id: vec3u, @builtin(num_workgroups
     }
 }
 
-@compute @workgroup_size(1)
-fn level_scan() {
-    let top = atomicLoad(&level_info[LEVEL_META + 2u]);
-    var start = 0u;
-    for (var t = 0u; t < LEVELS; t++) {
-        let count = atomicLoad(&level_info[LEVEL_STRIDE * t + 1u]);
-        atomicStore(&level_info[LEVEL_STRIDE * t], start);
-        start += count;
-        let g = (count + WORKGROUP - 1u) / WORKGROUP;
-        let x = min(g, top);  // beyond the per-dimension limit: over y (linear_index)
-        level_args[3u * t] = x;
-        level_args[3u * t + 1u] = select(0u, (g + x - 1u) / max(x, 1u), x > 0u);
-        level_args[3u * t + 2u] = 1u;
-    }
-    // the root's height (level_count left 0 for a half-done node: a leaf deeper than MAX_DEPTH)
-    let several = bvh.dims.x > 1u;
-    let root = select(0u, atomicLoad(&heights[0]) & 0x7fu, several);
-    atomicStore(&level_info[LEVEL_META], root);
-    // the lowest level from which on every level fits refit_tail's one pass (state[1] bits
-    // 8-15: the host records a dispatch per level below it, the tail does the rest)
-    var tail = LEVELS;
-    for (var t = LEVELS; t > 0u; t--) {
-        if (atomicLoad(&level_info[LEVEL_STRIDE * (t - 1u) + 1u]) > TAIL_GROUP) {
-            break;
+var<workgroup> level_start: array<u32, LEVELS>;
+var<workgroup> level_width: array<u32, LEVELS>;
+
+// One workgroup, an invocation per level (the counts' loads and the starts' and arguments'
+// stores in parallel; only the 64-entry prefix sum is one invocation's, in workgroup memory)
+@compute @workgroup_size(LEVELS)
+fn level_scan(@builtin(local_invocation_index) t: u32) {
+    let count = atomicLoad(&level_info[LEVEL_STRIDE * t + 1u]);
+    level_width[t] = count;
+    workgroupBarrier();
+    if (t == 0u) {
+        var start = 0u;
+        var tail = LEVELS;  // the lowest level from which on every level has ≤ TAIL_GROUP nodes
+        var narrow = true;
+        for (var k = 0u; k < LEVELS; k++) {
+            level_start[k] = start;
+            start += level_width[k];
         }
-        tail = t - 1u;
+        for (var k = LEVELS; k > 0u; k--) {
+            narrow = narrow && level_width[k - 1u] <= TAIL_GROUP;
+            tail = select(tail, k - 1u, narrow);
+        }
+        // the root's height (level_count left 0 for a half-done node: a leaf deeper than
+        // MAX_DEPTH); the tail's first level in state[1] bits 8-15: the host dispatches the
+        // levels below it one by one, refit_tail the rest
+        let several = bvh.dims.x > 1u;
+        let root = select(0u, atomicLoad(&heights[0]) & 0x7fu, several);
+        atomicStore(&level_info[LEVEL_META], root);
+        atomicStore(&level_info[LEVEL_META + 1u],
+                    select(0u, DEPTH_FULL, several && root == 0u) | (tail << TAIL_SHIFT));
     }
-    atomicStore(&level_info[LEVEL_META + 1u],
-                select(0u, DEPTH_FULL, several && root == 0u) | (tail << TAIL_SHIFT));
+    workgroupBarrier();
+    atomicStore(&level_info[LEVEL_STRIDE * t], level_start[t]);
+    let g = (count + WORKGROUP - 1u) / WORKGROUP;
+    let x = min(g, atomicLoad(&level_info[LEVEL_META + 2u]));  // past the per-dimension limit: y
+    level_args[3u * t] = x;
+    level_args[3u * t + 1u] = select(0u, (g + x - 1u) / max(x, 1u), x > 0u);
+    level_args[3u * t + 2u] = 1u;
 }
 
 @compute @workgroup_size(WORKGROUP)

@@ -17,6 +17,17 @@ frame), the next frame rebuilds.
 Buffers are sized from the triangle count, exactly: no pool to overflow; past the storage-binding
 limit `configure` raises DeviceLimitError, and the build's own depth check raises in `check()`.
 
+The boxes go up **level by level** (the default): the full build also sorts the internal nodes
+by height (heights_up, level_count, level_scan, level_scatter: the lists are kept with the
+hierarchy for the refits), then the leaves' boxes are stored and each height is one dispatch,
+bottom-up (dispatch_workgroups_indirect from GPU-written counts; each level's [start, count] in
+its own 256-byte slice of level_info, bound alone, so that no branch depends on a uniform alone:
+lavapipe's pipeline leak), every node the union of its children's; the narrow top of the tree
+(levels of ≤ 256 nodes, as the last build read back) in one workgroup (refit_tail). Same boxes,
+to the bit, as the atomic pass before it (ATOMIC_REFIT, WGPU_IL_ATOMIC_REFIT=1, for the A/B);
+bvh_build.wgsl's header says why it is correct under WGSL's relaxed atomics and what it costs;
+reference/bvh_levels.py is its numpy reference (tests/test_bvh_levels.py).
+
 wgpu_il/reference/bvh.py is the same build in numpy (tests/test_bvh.py compares them).
 """
 
