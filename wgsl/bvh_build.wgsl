@@ -57,14 +57,20 @@
 // alone (a node's final minimum was written by an invocation whose atomic changed it, and that
 // invocation carries the same value on up), but atomic-bound: on the H100 at 1M triangles the
 // full build took 1.31 ms and the refit (clear, refit, pack) 0.64 ms.
-// Estimate (not measured; H100, 1M triangles, tree height H ~ 40-60): the level passes cost a
-// refit 1 + H dispatches of ~2-3 µs each (launch + the barrier between dependent dispatches:
-// ~0.1-0.15 ms, the bulk) plus ~80 B per internal node (two child boxes of 32 B, the children,
-// the store) and ~130 B per leaf (indices, vertices, the packed leaf, its box), ~210 MB at
-// ~2.5 TB/s ≈ 0.08 ms; with pack's ~0.05 ms a refit of ~0.25-0.3 ms. The full build adds
-// heights_up (2 uncontended atomics per node), the count, scan and scatter (~4 dispatches,
-// ~20 MB), and records all MAX_DEPTH level dispatches (the tree's height is not known yet; a
-// refit records the height the last build's check read back), ~64 × 2 µs.
+// Estimate, not measured (H100, atrium@1M, 1.03M triangles; the dispatch cost is assumed, not
+// measured here): atrium@100k's tree is 25 levels high, 48% of its nodes at height 1, each level
+// ~0.55× the one below, 11 levels of > 256 nodes (lavapipe read-back; the levels are the
+// tree's, whatever the device); at 1M say ~29 levels, ~15 of them dispatched and the tail's
+// ~14 at ~1 µs each (three dependent loads a level). A refit: ~17 dispatches (refit, ~15 levels,
+// the tail, pack) × ~2-3 µs (launch + the barrier between dependent dispatches) ≈ 0.04-0.05 ms;
+// bytes: ~130 per leaf (indices, vertices, the packed leaf, its 32-byte box) and ~130 per
+// internal node in 32-byte sectors (its list entry, children, two child boxes, its box) ≈
+// 270 MB at ~2.5 TB/s ≈ 0.11 ms; with pack (~0.05-0.08 ms: 64 bytes written, the child boxes
+// read) ≈ 0.2-0.25 ms, against the atomic walk's ~0.5 ms of the measured 0.64 ms. A full build
+// adds to the morton / sort / hierarchy ~0.75 ms (1.31 ms less the atomic clear, walk and pack):
+// heights_up (2M uncontended atomicOr, ~2 parent steps per leaf), level_count, level_scan,
+// level_scatter (~30 MB, 4 dispatches) ≈ 0.05-0.08 ms, and the same box pass: ≈ 1.0-1.1 ms,
+// at the 1 ms target rather than under it: the rest is the sort's 24 dispatches and the codes.
 #include <layouts>
 #include <bindings>
 #include "common/blocker_triangles.wgsl"
