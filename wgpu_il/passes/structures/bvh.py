@@ -199,9 +199,10 @@ class BvhStructure(ShadowStructure):
         #: bound at level_args in the level dispatches (level_args itself is their indirect
         #: buffer there, which a writable binding of it would conflict with)
         self._no_args = d.create_buffer(label="bvh no level args", size=16, usage=STORAGE_RW)
-        #: bind groups per height h: level_info at h's slice (refit_level), from h's slice to
-        #: the end (refit_tail)
-        self._level_groups = self._tail_groups = []
+        #: bind groups made as first used, (h, tail) → level_info at height h's slice
+        #: (refit_level) or from it to the end (refit_tail); emptied when the buffers change
+        self._level_groups: dict[tuple[int, bool], object] = {}
+        self._level_resources = None
         self._height = None        # (build number, tree height, tail's first level): check()
         self.sort = RadixSort(gpu)
         self.params = g.uniform_buffer(d, BVH_PARAMS, "bvh params")
@@ -351,15 +352,9 @@ class BvhStructure(ShadowStructure):
                          "blocker_ranges": self.ranges, "state": self.state, **b}
             self._bind_group = BUILD_BINDINGS.bind_group(self.device, resources)
             if not self.atomic_refit:
-                info = b["level_info"]
-                def at(h, size):
-                    return BUILD_BINDINGS.bind_group(self.device, {
-                        **resources, "level_args": self._no_args,
-                        "level_info": {"buffer": info, "offset": LEVEL_SLICE * h, "size": size}})
-                self._level_groups = [at(h, LEVEL_SLICE) for h in range(LEVELS)]
-                self._tail_groups = [at(h, LEVEL_SLICE * (LEVELS + 1 - h)) for h in range(LEVELS)]
+                self._level_groups, self._level_resources = {}, resources
                 # level_scan's per-dimension limit (its level dispatches spread over y past it)
-                self.device.queue.write_buffer(info, 4 * (LEVEL_META + 2),
+                self.device.queue.write_buffer(b["level_info"], 4 * (LEVEL_META + 2),
                                                np.array([self.max_groups], np.uint32))
             self.sort.bind(self.leaves, b["keys"], b["values"], b["keys_swap"], b["values_swap"],
                            b["counts"])
@@ -401,11 +396,11 @@ class BvhStructure(ShadowStructure):
             args = self.buffers["level_args"]
             apart, height = self._levels_to_record(full)
             for h in range(apart):
-                cp.set_bind_group(0, self._level_groups[h])
+                cp.set_bind_group(0, self._level_group(h))
                 cp.dispatch_workgroups_indirect(args, 12 * h)
             if apart < height:  # the narrow top: one workgroup, level after level
                 cp.set_pipeline(p["refit_tail"])
-                cp.set_bind_group(0, self._tail_groups[apart])
+                cp.set_bind_group(0, self._level_group(apart, tail=True))
                 cp.dispatch_workgroups(1, 1, 1)
             cp.set_bind_group(0, self._bind_group)
             passes = (("pack", leaves),)
@@ -422,6 +417,18 @@ class BvhStructure(ShadowStructure):
         self.last_record = "build" if full else "refit"
         self._records[number] = (self.builds, self.refits, self.last_record)
         self._records.pop(number - RECORDS_KEPT, None)
+
+    def _level_group(self, h: int, tail: bool = False):
+        """Group 0 with level_info bound at height h's slice alone (refit_level) or from it on
+        (refit_tail), level_args at a stand-in (the dispatches' indirect buffer)."""
+        key = (h, tail)
+        if key not in self._level_groups:
+            size = LEVEL_SLICE * (LEVELS + 1 - h if tail else 1)
+            self._level_groups[key] = BUILD_BINDINGS.bind_group(self.device, {
+                **self._level_resources, "level_args": self._no_args,
+                "level_info": {"buffer": self.buffers["level_info"], "offset": LEVEL_SLICE * h,
+                               "size": size}})
+        return self._level_groups[key]
 
     def _levels_to_record(self, full: bool) -> tuple[int, int]:
         """(levels dispatched one by one, levels in all) of the box pass, refit_tail taking
