@@ -81,20 +81,6 @@ override WORKGROUP: u32 = 64;
 const MAX_DEPTH: u32 = 64u;
 const DEPTH_FULL: u32 = 1u;   // state[1] bit: a leaf walked more than MAX_DEPTH ancestors
 const END: u32 = 0xffffffffu;
-// 1: the atomic box pass (clear + refit's walk up); 0: the level-synchronous one (see above)
-override REFIT_ATOMIC: u32 = 0u;
-// level_info (atomic u32): per height h = 1 … LEVELS the words [LEVEL_STRIDE·(h − 1)]: start in
-// level_nodes, [+ 1]: count; then LEVEL_META: the tree's height, + 1: overflow bits, + 2: the
-// GPU's workgroups per dimension (written by the host). 256-byte slices: the largest storage
-// offset alignment WebGPU allows, so each level's slice can be bound alone (refit_level).
-// heights (atomic u32, n − 1): heights_up's two lanes per node, then level_count's
-// rank << 7 | height. level_nodes (n − 1): the internal nodes by height. level_args: 3 u32 per
-// height, its dispatch_workgroups_indirect.
-const LEVELS: u32 = 64u;
-const LEVEL_STRIDE: u32 = 64u;
-const LEVEL_META: u32 = 4096u;  // LEVELS · LEVEL_STRIDE
-const TAIL_GROUP: u32 = 256u;   // refit_tail's invocations: the widest level it takes
-const TAIL_SHIFT: u32 = 8u;     // state[1] (and LEVEL_META + 1): the tail's first level << 8
 // trace references: a leaf's sorted index with LEAF set, stored + REF_BIAS so that the f32 it is
 // bitcast into is a normal positive float (no denormal that a driver could flush to zero)
 const LEAF: u32 = 0x40000000u;
@@ -280,6 +266,21 @@ fn refit(@builtin(global_invocation_id) id: vec3u, @builtin(num_workgroups) grou
 }
 
 // --- the level lists (full build, level box pass; see the header) ------------------------------
+
+// 1: the atomic box pass (clear + refit's walk up); 0: the level-synchronous one (see above)
+override REFIT_ATOMIC: u32 = 0u;
+// level_info (atomic u32): per height h = 1 … LEVELS the words [LEVEL_STRIDE·(h − 1)]: start in
+// level_nodes, [+ 1]: count; then LEVEL_META: the tree's height, + 1: overflow bits, + 2: the
+// GPU's workgroups per dimension (written by the host). 256-byte slices: the largest storage
+// offset alignment WebGPU allows, so each level's slice can be bound alone (refit_level).
+// heights (atomic u32, n − 1): heights_up's two lanes per node, then level_count's
+// rank << 7 | height. level_nodes (n − 1): the internal nodes by height. level_args: 3 u32 per
+// height, its dispatch_workgroups_indirect.
+const LEVELS: u32 = 64u;
+const LEVEL_STRIDE: u32 = 64u;
+const LEVEL_META: u32 = 4096u;  // LEVELS · LEVEL_STRIDE
+const TAIL_GROUP: u32 = 256u;   // refit_tail's invocations: the widest level it takes
+const TAIL_SHIFT: u32 = 8u;     // state[1] (and LEVEL_META + 1): the tail's first level << 8
 
 @compute @workgroup_size(WORKGROUP)
 fn heights_up(@builtin(global_invocation_id) id: vec3u, @builtin(num_workgroups) groups: vec3u) {
