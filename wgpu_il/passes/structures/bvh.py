@@ -487,7 +487,10 @@ class BvhStructure(ShadowStructure):
         copy of it, as for StructureBuild) to check that frame without waiting for the GPU."""
         words = getattr(self, "late_state", None)
         walk, overflow, area, tag = g.read_buffer(self.device, self.state) if words is None else words
-        return {"max_walk": int(walk), "overflow": int(overflow),
+        # max_walk: the level pass's tree height (the atomic pass's longest walk, which stops
+        # early); overflow bits 8-15: the level pass's first tail level (TAIL_SHIFT)
+        return {"max_walk": int(walk), "overflow": int(overflow) & 0xFF,
+                "tail_from": int(overflow) >> TAIL_SHIFT,
                 "tree_area": int(area) / AREA_UNIT, "record": int(tag) & ~TREE_FULL,
                 "full_build": bool(int(tag) & TREE_FULL)}
 
@@ -495,14 +498,14 @@ class BvhStructure(ShadowStructure):
         """After a frame: True (no pool to grow); raises when a leaf's walk up the tree was cut
         short (the boxes would be wrong)."""
         st = self.last_state = self.read_state()
-        if st["overflow"] & DEPTH_FULL:  # (bits 8-15: the level pass's TAIL_SHIFT)
+        if st["overflow"] & DEPTH_FULL:
             raise PoolOverflowError(
                 f"bvh build: a leaf has more than {MAX_DEPTH} ancestors among the "
                 f"{self.leaves} blocker triangles, which a Karras tree over 30-bit codes cannot: "
                 "use shadows='grid' and report this scene")
         if st["full_build"] and not self.atomic_refit:
             # the level pass: the tree's height and where its narrow top begins
-            self._height = (st["record"], st["max_walk"], st["overflow"] >> TAIL_SHIFT)
+            self._height = (st["record"], st["max_walk"], st["tail_from"])
         self._check_looseness(st)
         return True
 
