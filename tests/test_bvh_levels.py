@@ -109,7 +109,7 @@ def test_level_pass_equals_reference_and_atomic_pass(gpu, name):
     # workgroup (refit_tail), then all of them there (levels wider than its 256 invocations)
     for tail in (None, 0):
         if tail is not None:
-            level._height = (*level._height[:2], tail)
+            level._height = (*level._height[:2], tail, level._height[3])
         bounds = level.buffers["bounds"]  # (the same tree: stale boxes would pass for new)
         gpu.device.queue.write_buffer(bounds, 0, np.zeros(bounds.size // 4, np.uint32))
         record(gpu, level)

@@ -203,7 +203,9 @@ class BvhStructure(ShadowStructure):
         #: (refit_level) or from it to the end (refit_tail); emptied when the buffers change
         self._level_groups: dict[tuple[int, bool], object] = {}
         self._level_resources = None
-        self._height = None        # (build number, tree height, tail's first level): check()
+        #: (build number, tree height, tail's first level, leaves) of the last full build
+        #: checked (check())
+        self._height = None
         self.sort = RadixSort(gpu)
         self.params = g.uniform_buffer(d, BVH_PARAMS, "bvh params")
         #: brute force's uniform (trace_resources: tests trace the BVH beside brute force)
@@ -434,12 +436,13 @@ class BvhStructure(ShadowStructure):
         """(levels dispatched one by one, levels in all) of the box pass, refit_tail taking
         the rest: a refit of the build whose check read its shape back, its levels below the
         narrow top, then the tail up to its height; a full build, whose shape the GPU finds,
-        as the last build read back (the tail takes any level above, however wide: correct
-        whatever the new tree), or, with none read back yet, a dispatch for every height a
-        tree may have (LEVELS; empty dispatches above the root cost ~2 µs each on a GPU)."""
-        if self._height is None:
+        as the last build of as many leaves read back (the tail takes any level above, however
+        wide: correct whatever the new tree, but one workgroup: a scene of another size would
+        pass its wide levels through it), or else a dispatch for every height a tree may have
+        (LEVELS; empty dispatches above the root cost ~2 µs each on a GPU)."""
+        if self._height is None or self._height[3] != self.leaves:
             return LEVELS, LEVELS
-        number, height, tail = self._height
+        number, height, tail, _ = self._height
         if not full and number == self._last_build:
             return min(tail, height), height
         return min(tail, LEVELS), LEVELS
@@ -505,7 +508,7 @@ class BvhStructure(ShadowStructure):
                 "use shadows='grid' and report this scene")
         if st["full_build"] and not self.atomic_refit:
             # the level pass: the tree's height and where its narrow top begins
-            self._height = (st["record"], st["max_walk"], st["tail_from"])
+            self._height = (st["record"], st["max_walk"], st["tail_from"], self.leaves)
         self._check_looseness(st)
         return True
 
