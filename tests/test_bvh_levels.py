@@ -155,3 +155,27 @@ def test_refit_of_the_same_geometry_equals_the_build(gpu):
     assert bvh.last_record == "refit" and bvh.refits == 2
     np.testing.assert_array_equal(bvh.read_build()["bounds"], built["bounds"])
     np.testing.assert_array_equal(packed_words(gpu, bvh), words)
+
+
+def test_a_tree_higher_than_the_levels_is_reported(gpu):
+    """A node left half done (what heights_up leaves above a height past MAX_DEPTH, which a
+    Karras tree of 30-bit codes cannot reach) leaves the root without a height: level_scan sets
+    the depth bit, the leaf pass copies it into the state block and check() raises."""
+    from wgpu_il.errors import PoolOverflowError
+    from wgpu_il.passes.structures.base import WORKGROUP, dispatch_2d
+
+    bvh, _ = build(gpu, random_scene(np.random.default_rng(12), 300), atomic=False)
+    assert bvh.read_levels()["overflow"] & 1 == 0
+    heights = bvh.buffers["heights"]
+    gpu.device.queue.write_buffer(heights, 0, np.zeros(1, np.uint32))  # the root: no height
+    encoder = gpu.device.create_command_encoder()
+    cp = encoder.begin_compute_pass()
+    cp.set_bind_group(0, bvh._bind_group)
+    for entry, size in (("level_scan", (1, 1)), ("refit", dispatch_2d(gpu, bvh.leaves, WORKGROUP))):
+        cp.set_pipeline(bvh.pipelines[entry])
+        cp.dispatch_workgroups(*size, 1)
+    cp.end()
+    gpu.device.queue.submit([encoder.finish()])
+    assert bvh.read_levels()["overflow"] & 1
+    with pytest.raises(PoolOverflowError, match="more than 64 ancestors"):
+        bvh.check()
