@@ -2,8 +2,9 @@
 // the GPU every frame (Karras 2012, "Maximizing parallelism in the construction of BVHs, octrees,
 // and k-d trees"). wgpu_il/reference/bvh.py is the same build in numpy.
 //
-// Entry points, in this order inside one compute pass (a full build; a refit runs the last
-// three only, on the hierarchy of the last full build):
+// Entry points of the atomic box pass (WGPU_IL_ATOMIC_REFIT=1), in this order inside one compute
+// pass (a full build; a refit runs the last three only, on the hierarchy of the last full
+// build); the default level box pass replaces clear and refit's walk (below):
 //   morton     one invocation per blocker triangle: its box centre's 30-bit Morton code over the
 //              blocker box → keys, the triangle → values (radix_sort.wgsl then sorts them)
 //   hierarchy  one invocation per internal node (n − 1): Karras' range and split search over the
@@ -18,15 +19,60 @@
 //
 // Node ids: internal 0 … n − 2 (0 the root), leaf k (sorted position) n − 1 + k.
 //
-// Why the boxes go up by atomics without a "second child computes the parent" flag: WGSL atomics
-// are relaxed, so one invocation's box stores are not ordered before its flag increment as seen
-// by another workgroup; the sibling could read a stale box. Instead each box is six atomic u32
-// (order-preserving float bits, so atomicMin/Max order floats), each leaf merges its own box into
-// its ancestors and stops at the first ancestor where none of the six atomics changed anything.
-// That is correct with per-location coherence alone: a node's final minimum (say) was written by
-// an invocation whose atomic changed it, and that invocation carries the same value on up.
-// The work stays small: leaves that do not extend an ancestor stop there (the record values of
-// a random order: ~ln(k) of the k leaves below a node reach it).
+// The boxes, level by level (the default; BvhStructure, passes/structures/bvh.py): WGSL atomics
+// are relaxed and there is no global memory fence, so the classic "second child to arrive
+// computes the parent" refit is not correct here: one invocation's box stores are not ordered
+// before its flag increment as seen by another workgroup, and the sibling could read a stale box.
+// What is ordered is one dispatch before the next in the same compute pass (each dispatch's
+// storage writes are visible to the later ones). So the full build also sorts the internal nodes
+// by height (a node with two leaf children is 1, a parent 1 + the larger of its children's), and
+// the box pass is one dispatch for the leaves and then one per height, bottom-up, each node the
+// union of its two children's boxes by plain loads and stores (atomicLoad / atomicStore, no
+// read-modify-write: `bounds` stays atomic for the A/B pass and pack): every child is lower,
+// so its box was stored by an earlier dispatch. Height, not depth from the root: a node's height
+// is the longest path below it, so its children's are lower whatever the tree's shape; the
+// depths would need a walk down from the root, the heights go up with the build's leaves.
+//   heights_up    one invocation per leaf, up the tree: each internal node's word of `heights`
+//                 gets its children's heights + 1, one byte lane per child, by one atomicOr each;
+//                 the second to arrive (the other lane already set in what its atomicOr returned)
+//                 knows both and goes on up with the node's height, the first stops. All that
+//                 passes between invocations is in that one word, which per-location coherence
+//                 orders (a box is six words: it cannot go up this way). 2 atomics per node.
+//   level_count   one invocation per internal node: its height h → a rank among the nodes of
+//                 height h (a histogram in workgroup memory, then one global atomicAdd per height
+//                 present in the workgroup: the global counters of the low heights would contend)
+//   level_scan    one workgroup: the heights' counts → their starts in level_nodes, each level's
+//                 indirect dispatch (level_args), the tree's height and overflow bit (level_info)
+//   level_scatter one invocation per internal node → level_nodes[start of its height + rank]
+//   refit         (REFIT_ATOMIC = 0) the leaves' boxes only; the tree's height → state[0]
+//   refit_level   one dispatch per height 1 … (at most MAX_DEPTH), one invocation per node of
+//                 that height (level_info bound at its level's 256-byte slice): its box = the
+//                 union of its children's (min / max of the order-preserving bits: the same u32
+//                 the atomics leave, so the packed nodes are bit-identical to theirs)
+//   refit_tail    one workgroup: the levels from a given one on (the host's choice: those above
+//                 the last build's lowest level of ≤ TAIL_GROUP nodes from which all are), a
+//                 storageBarrier between levels: the tree's narrow top without a dispatch each
+// A refit reruns refit, refit_level, refit_tail and pack on the kept level lists. With REFIT_ATOMIC = 1
+// (WGPU_IL_ATOMIC_REFIT=1, for the A/B) the boxes go up by atomics as before: clear, then each
+// leaf merges its box into its ancestors with atomicMin/atomicMax on the six words and stops at
+// the first ancestor where none changed anything. That is correct with per-location coherence
+// alone (a node's final minimum was written by an invocation whose atomic changed it, and that
+// invocation carries the same value on up), but atomic-bound: on the H100 at 1M triangles the
+// full build took 1.31 ms and the refit (clear, refit, pack) 0.64 ms.
+// Estimate, not measured (H100, atrium@1M, 1.03M triangles; the dispatch cost is assumed, not
+// measured here): atrium@100k's tree is 25 levels high, 48% of its nodes at height 1, each level
+// ~0.55× the one below, 11 levels of > 256 nodes (lavapipe read-back; the levels are the
+// tree's, whatever the device); at 1M say ~29 levels, ~15 of them dispatched and the tail's
+// ~14 at ~1 µs each (three dependent loads a level). A refit: ~17 dispatches (refit, ~15 levels,
+// the tail, pack) × ~2-3 µs (launch + the barrier between dependent dispatches) ≈ 0.04-0.05 ms;
+// bytes: ~130 per leaf (indices, vertices, the packed leaf, its 32-byte box) and ~130 per
+// internal node in 32-byte sectors (its list entry, children, two child boxes, its box) ≈
+// 270 MB at ~2.5 TB/s ≈ 0.11 ms; with pack (~0.05-0.08 ms: 64 bytes written, the child boxes
+// read) ≈ 0.2-0.25 ms, against the atomic walk's ~0.5 ms of the measured 0.64 ms. A full build
+// adds to the morton / sort / hierarchy ~0.75 ms (1.31 ms less the atomic clear, walk and pack):
+// heights_up (2M uncontended atomicOr, ~2 parent steps per leaf), level_count, level_scan,
+// level_scatter (~30 MB, 4 dispatches) ≈ 0.05-0.08 ms, and the same box pass: ≈ 1.0-1.1 ms,
+// at the 1 ms target rather than under it: the rest is the sort's 24 dispatches and the codes.
 #include <layouts>
 #include <bindings>
 #include "common/blocker_triangles.wgsl"
@@ -110,6 +156,7 @@ fn hierarchy(@builtin(global_invocation_id) id: vec3u, @builtin(num_workgroups) 
     if (index + 1u >= n) {
         return;
     }
+    atomicStore(&heights[index], 0u);  // heights_up's two lanes (the level box pass)
     let i = i32(index);
     // direction of the node's range: towards the neighbour sharing the longer prefix
     let d = select(-1, 1, delta(i, i + 1) - delta(i, i - 1) > 0);
@@ -190,6 +237,15 @@ fn refit(@builtin(global_invocation_id) id: vec3u, @builtin(num_workgroups) grou
         atomicStore(&bounds[8u * leaf + c], lo_bits[c]);
         atomicStore(&bounds[8u * leaf + 3u + c], hi_bits[c]);
     }
+    if (REFIT_ATOMIC == 0u) {
+        if (k == 0u) {  // the state block (clear's, in the atomic pass): the tree's height etc.
+            atomicStore(&state[0], atomicLoad(&level_info[LEVEL_META]));
+            atomicStore(&state[1], atomicLoad(&level_info[LEVEL_META + 1u]));
+            atomicStore(&state[2], 0u);
+            atomicStore(&state[3], 0u);
+        }
+        return;  // the internal boxes: refit_level, one dispatch per height
+    }
     var node = parents[leaf];
     var walked = 0u;
     for (; walked < MAX_DEPTH; walked++) {
@@ -209,6 +265,187 @@ fn refit(@builtin(global_invocation_id) id: vec3u, @builtin(num_workgroups) grou
     atomicMax(&state[0], walked);
     if (walked == MAX_DEPTH && node != END) {
         atomicOr(&state[1], DEPTH_FULL);
+    }
+}
+
+// --- the level lists (full build, level box pass; see the header) ------------------------------
+
+// 1: the atomic box pass (clear + refit's walk up); 0: the level-synchronous one (see above)
+override REFIT_ATOMIC: u32 = 0u;
+// level_info (atomic u32): per height h = 1 … LEVELS the words [LEVEL_STRIDE·(h − 1)]: start in
+// level_nodes, [+ 1]: count; then LEVEL_META: the tree's height, + 1: overflow bits, + 2: the
+// GPU's workgroups per dimension (written by the host). 256-byte slices: the largest storage
+// offset alignment WebGPU allows, so each level's slice can be bound alone (refit_level).
+// heights (atomic u32, n − 1): heights_up's two lanes per node, then level_count's
+// rank << 7 | height. level_nodes (n − 1): the internal nodes by height. level_args: 3 u32 per
+// height, its dispatch_workgroups_indirect.
+const LEVELS: u32 = 64u;
+const LEVEL_STRIDE: u32 = 64u;
+const LEVEL_META: u32 = 4096u;  // LEVELS · LEVEL_STRIDE
+const TAIL_GROUP: u32 = 256u;   // refit_tail's invocations: the widest level it takes
+const TAIL_SHIFT: u32 = 8u;     // state[1] (and LEVEL_META + 1): the tail's first level << 8
+
+@compute @workgroup_size(WORKGROUP)
+fn heights_up(@builtin(global_invocation_id) id: vec3u, @builtin(num_workgroups) groups: vec3u) {
+    let k = linear_index(id, groups);
+    let n = bvh.dims.x;
+    if (k < LEVELS) {
+        atomicStore(&level_info[LEVEL_STRIDE * k + 1u], 0u);  // counted by level_count, later
+    }
+    if (k >= n) {
+        return;
+    }
+    var child = n - 1u + k;
+    var node = parents[child];
+    var h = 0u;  // the child's height
+    for (var s = 0u; s <= MAX_DEPTH; s++) {
+        // h = MAX_DEPTH: the parent would be higher than the levels hold; it stays half done,
+        // and so does the root (level_scan: the overflow bit)
+        if (node == END || h >= MAX_DEPTH) {
+            break;
+        }
+        let side = select(0u, 8u, children[node].y == child);
+        let old = atomicOr(&heights[node], (h + 1u) << side);
+        let other = (old >> (8u - side)) & 0xffu;
+        if (other == 0u) {
+            break;  // the sibling is not done yet: its invocation goes on from here
+        }
+        h = max(h + 1u, other);  // 1 + max(h, the sibling's height)
+        child = node;
+        node = parents[node];
+    }
+}
+
+var<workgroup> level_hist: array<atomic<u32>, LEVELS>;
+var<workgroup> level_base: array<u32, LEVELS>;
+
+@compute @workgroup_size(WORKGROUP)
+fn level_count(@builtin(global_invocation_id) id: vec3u, @builtin(num_workgroups) groups: vec3u,
+               @builtin(local_invocation_index) local: u32) {
+    for (var t = local; t < LEVELS; t += WORKGROUP) {
+        atomicStore(&level_hist[t], 0u);  // (lavapipe keeps workgroup memory between groups)
+    }
+    workgroupBarrier();
+    let i = linear_index(id, groups);
+    let inner = i + 1u < bvh.dims.x;
+    var h = 0u;
+    var rank = 0u;
+    if (inner) {
+        let w = atomicLoad(&heights[i]);
+        let a = w & 0xffu;
+        let b = (w >> 8u) & 0xffu;
+        if (a != 0u && b != 0u) {  // both children done (not so above a height past MAX_DEPTH)
+            h = max(a, b);
+            rank = atomicAdd(&level_hist[h - 1u], 1u);
+        }
+    }
+    workgroupBarrier();
+    for (var t = local; t < LEVELS; t += WORKGROUP) {
+        let c = atomicLoad(&level_hist[t]);
+        if (c != 0u) {
+            level_base[t] = atomicAdd(&level_info[LEVEL_STRIDE * t + 1u], c);
+        }
+    }
+    workgroupBarrier();
+    if (inner) {
+        let r = level_base[max(h, 1u) - 1u] + rank;
+        atomicStore(&heights[i], select(0u, (r << 7u) | h, h != 0u));
+    }
+}
+
+var<workgroup> level_start: array<u32, LEVELS>;
+var<workgroup> level_width: array<u32, LEVELS>;
+
+// One workgroup, an invocation per level (the counts' loads and the starts' and arguments'
+// stores in parallel; only the 64-entry prefix sum is one invocation's, in workgroup memory)
+@compute @workgroup_size(LEVELS)
+fn level_scan(@builtin(local_invocation_index) t: u32) {
+    let count = atomicLoad(&level_info[LEVEL_STRIDE * t + 1u]);
+    level_width[t] = count;
+    workgroupBarrier();
+    if (t == 0u) {
+        var start = 0u;
+        var tail = LEVELS;  // the lowest level from which on every level has ≤ TAIL_GROUP nodes
+        var narrow = true;
+        for (var k = 0u; k < LEVELS; k++) {
+            level_start[k] = start;
+            start += level_width[k];
+        }
+        for (var k = LEVELS; k > 0u; k--) {
+            narrow = narrow && level_width[k - 1u] <= TAIL_GROUP;
+            tail = select(tail, k - 1u, narrow);
+        }
+        // the root's height (level_count left 0 for a half-done node: a leaf deeper than
+        // MAX_DEPTH); the tail's first level in state[1] bits 8-15: the host dispatches the
+        // levels below it one by one, refit_tail the rest
+        let several = bvh.dims.x > 1u;
+        let root = select(0u, atomicLoad(&heights[0]) & 0x7fu, several);
+        atomicStore(&level_info[LEVEL_META], root);
+        atomicStore(&level_info[LEVEL_META + 1u],
+                    select(0u, DEPTH_FULL, several && root == 0u) | (tail << TAIL_SHIFT));
+    }
+    workgroupBarrier();
+    atomicStore(&level_info[LEVEL_STRIDE * t], level_start[t]);
+    let g = (count + WORKGROUP - 1u) / WORKGROUP;
+    let x = min(g, atomicLoad(&level_info[LEVEL_META + 2u]));  // past the per-dimension limit: y
+    level_args[3u * t] = x;
+    level_args[3u * t + 1u] = select(0u, (g + x - 1u) / max(x, 1u), x > 0u);
+    level_args[3u * t + 2u] = 1u;
+}
+
+@compute @workgroup_size(WORKGROUP)
+fn level_scatter(@builtin(global_invocation_id) id: vec3u, @builtin(num_workgroups) groups: vec3u) {
+    let i = linear_index(id, groups);
+    if (i + 1u >= bvh.dims.x) {
+        return;
+    }
+    let w = atomicLoad(&heights[i]);
+    let h = w & 0x7fu;
+    if (h != 0u) {
+        level_nodes[atomicLoad(&level_info[LEVEL_STRIDE * (h - 1u)]) + (w >> 7u)] = i;
+    }
+}
+
+// Node `node`'s box: the union of its children's (stored by an earlier dispatch, or before the
+// tail's last storageBarrier)
+fn merge_children(node: u32) {
+    let c = children[node];
+    for (var a = 0u; a < 3u; a++) {
+        atomicStore(&bounds[8u * node + a], min(atomicLoad(&bounds[8u * c.x + a]),
+                                                atomicLoad(&bounds[8u * c.y + a])));
+        atomicStore(&bounds[8u * node + 3u + a], max(atomicLoad(&bounds[8u * c.x + 3u + a]),
+                                                     atomicLoad(&bounds[8u * c.y + 3u + a])));
+    }
+}
+
+// One height's nodes: level_info is bound at that level's slice ([0] start, [1] count), read
+// from storage (a bound that is a uniform alone would have lavapipe (Mesa 22.3) inline it into
+// a fresh pipeline copy at every dispatch and never free it).
+@compute @workgroup_size(WORKGROUP)
+fn refit_level(@builtin(global_invocation_id) id: vec3u, @builtin(num_workgroups) groups: vec3u) {
+    let i = linear_index(id, groups);
+    if (i >= atomicLoad(&level_info[1])) {
+        return;
+    }
+    merge_children(level_nodes[atomicLoad(&level_info[0]) + i]);
+}
+
+// The levels from the one whose slice level_info is bound at to the last (LEVELS), in one
+// workgroup, a storageBarrier between levels (it orders storage within a workgroup): the top of
+// the tree, where a level holds a few nodes, without a dispatch each (~2-3 µs on a GPU, launch
+// and the barrier between dependent dispatches; here ~1 µs a level: three dependent loads). The
+// bound is the binding's length (uniform: the barriers stay in uniform control flow); levels
+// past the root's are empty.
+@compute @workgroup_size(TAIL_GROUP)
+fn refit_tail(@builtin(local_invocation_index) local: u32) {
+    let levels = arrayLength(&level_info) / LEVEL_STRIDE - 1u;
+    for (var t = 0u; t < levels; t++) {
+        let start = atomicLoad(&level_info[LEVEL_STRIDE * t]);
+        let count = atomicLoad(&level_info[LEVEL_STRIDE * t + 1u]);
+        for (var i = local; i < count; i += TAIL_GROUP) {
+            merge_children(level_nodes[start + i]);
+        }
+        storageBarrier();
     }
 }
 

@@ -23,11 +23,23 @@ frame), the next frame rebuilds.
 Buffers are sized from the triangle count, exactly: no pool to overflow; past the storage-binding
 limit `configure` raises DeviceLimitError, and the build's own depth check raises in `check()`.
 
+The boxes go up **level by level** (the default): the full build also sorts the internal nodes
+by height (heights_up, level_count, level_scan, level_scatter: the lists are kept with the
+hierarchy for the refits), then the leaves' boxes are stored and each height is one dispatch,
+bottom-up (dispatch_workgroups_indirect from GPU-written counts; each level's [start, count] in
+its own 256-byte slice of level_info, bound alone, so that no branch depends on a uniform alone:
+lavapipe's pipeline leak), every node the union of its children's; the narrow top of the tree
+(levels of ≤ 256 nodes, as the last build read back) in one workgroup (refit_tail). Same boxes,
+to the bit, as the atomic pass before it (ATOMIC_REFIT, WGPU_IL_ATOMIC_REFIT=1, for the A/B);
+bvh_build.wgsl's header says why it is correct under WGSL's relaxed atomics and what it costs;
+reference/bvh_levels.py is its numpy reference (tests/test_bvh_levels.py).
+
 wgpu_il/reference/bvh.py is the same build in numpy (tests/test_bvh.py compares them).
 """
 
 from __future__ import annotations
 
+import os
 from dataclasses import dataclass
 
 import numpy as np
@@ -60,6 +72,19 @@ BOX_PAD = 1e-5
 #: tree of 30-bit codes: reported rather than trusted)
 DEPTH_FULL = 1
 MAX_DEPTH = 64
+#: the box pass: False (the default) level by level, one dispatch per tree height, plain loads
+#: and stores (bvh_build.wgsl's header says why it is correct and what it costs); True (or
+#: WGPU_IL_ATOMIC_REFIT=1, for the A/B) each leaf's box merged into its ancestors by atomics
+ATOMIC_REFIT = os.environ.get("WGPU_IL_ATOMIC_REFIT", "") not in ("", "0")
+#: heights the level lists hold (bvh_build.wgsl LEVELS: a deeper tree is DEPTH_FULL), each
+#: level's [start, count] in its own LEVEL_SLICE bytes of level_info (WebGPU's largest storage
+#: offset alignment: every level's slice can be bound alone), then the meta words
+LEVELS = MAX_DEPTH
+LEVEL_SLICE = 256
+LEVEL_META = LEVELS * LEVEL_SLICE // 4
+#: state[1] bits 8-15 (bvh_build.wgsl level_scan): the lowest level from which on every level
+#: holds ≤ 256 nodes, which refit_tail takes in one workgroup instead of a dispatch each
+TAIL_SHIFT = 8
 #: shadows="auto": the grid below this many blocker triangles, the BVH from it on. The grid wins
 #: in tiny scenes (cornell, 34 triangles: 4.9 tests and 4.4 cells per segment against the BVH's
 #: 11 nodes); the BVH's walk grows with log T where the grid's lists grow with detail. Lavapipe
@@ -95,6 +120,8 @@ PACKED_BYTES_PER_TRIANGLE = 7 * 16
 #: what bvh_build.wgsl binds (group 0 of every entry point)
 BUILD_BINDINGS = Group((
     Uniform("bvh", BVH_PARAMS), Storage("positions", "array<f32>"), Storage("indices"),
+    Storage("heights", "array<atomic<u32>>", rw=True), Storage("level_nodes", rw=True),
+    Storage("level_info", "array<atomic<u32>>", rw=True), Storage("level_args", rw=True),
     Storage("blocker_ranges", "array<vec2u>"), Storage("keys", rw=True),
     Storage("values", rw=True), Storage("children", "array<vec2u>", rw=True),
     Storage("parents", rw=True), Storage("bounds", "array<atomic<u32>>", rw=True),
@@ -107,7 +134,10 @@ def buffer_sizes(n: int) -> dict:
     return {"keys": 4 * n, "values": 4 * n, "keys_swap": 4 * n, "values_swap": 4 * n,
             "counts": counts_bytes(n), "children": 8 * max(n - 1, 1),
             "parents": 4 * (2 * n - 1), "bounds": 32 * (2 * n - 1),
-            "packed": max(16 * (4 * (n - 1) + 3 * n), 48)}
+            "packed": max(16 * (4 * (n - 1) + 3 * n), 48),
+            # the level box pass: per internal node its height (then rank), the nodes by height
+            "heights": 4 * max(n - 1, 1), "level_nodes": 4 * max(n - 1, 1),
+            "level_info": LEVEL_SLICE * (LEVELS + 1), "level_args": 12 * LEVELS}
 
 
 def choose_structure(blocker_triangles: int, cpu: bool = False,
@@ -156,7 +186,8 @@ class BvhStructure(ShadowStructure):
     trace_bindings = (Uniform("bvh", BVH_PARAMS), Storage("bvh_nodes", "array<vec4u>"))
     loop_advice = "Use shadows='grid', or fewer shadow_blockers"
 
-    def __init__(self, gpu, storage_limit: int | None = None, refit: bool = False):
+    def __init__(self, gpu, storage_limit: int | None = None, refit: bool = False,
+                 atomic_refit: bool | None = None):
         self.gpu = gpu
         self.device = d = gpu.device
         self.storage_limit = storage_limit or gpu.limit("max-storage-buffer-binding-size")
@@ -165,9 +196,25 @@ class BvhStructure(ShadowStructure):
         self.refit = refit
         #: the advice of the binding-limit error (prepare_frame names the settings that apply)
         self.too_big_fix = "use shadows='grid' or restrict shadow_blockers"
-        self.pipelines = compute_pipelines(d, "bvh_build.wgsl", {0: BUILD_BINDINGS},
-                                           ["morton", "hierarchy", "clear", "refit", "pack"],
-                                           WORKGROUP=WORKGROUP)
+        #: the box pass (ATOMIC_REFIT): atomics up the tree, or level by level
+        self.atomic_refit = ATOMIC_REFIT if atomic_refit is None else bool(atomic_refit)
+        entries = ["morton", "hierarchy", "clear", "refit", "pack"]
+        if not self.atomic_refit:
+            entries += ["heights_up", "level_count", "level_scan", "level_scatter", "refit_level",
+                        "refit_tail"]
+        self.pipelines = compute_pipelines(d, "bvh_build.wgsl", {0: BUILD_BINDINGS}, entries,
+                                           WORKGROUP=WORKGROUP,
+                                           REFIT_ATOMIC=int(self.atomic_refit))
+        #: bound at level_args in the level dispatches (level_args itself is their indirect
+        #: buffer there, which a writable binding of it would conflict with)
+        self._no_args = d.create_buffer(label="bvh no level args", size=16, usage=STORAGE_RW)
+        #: bind groups made as first used, (h, tail) → level_info at height h's slice
+        #: (refit_level) or from it to the end (refit_tail); emptied when the buffers change
+        self._level_groups: dict[tuple[int, bool], object] = {}
+        self._level_resources = None
+        #: (build number, tree height, tail's first level, leaves) of the last full build
+        #: checked (check())
+        self._height = None
         self.sort = RadixSort(gpu)
         self.params = g.uniform_buffer(d, BVH_PARAMS, "bvh params")
         #: brute force's uniform (trace_resources: tests trace the BVH beside brute force)
@@ -255,8 +302,9 @@ class BvhStructure(ShadowStructure):
         if n != self.leaves:
             for b in self.buffers.values():
                 b.destroy()
+            indirect = {"level_args": wgpu.BufferUsage.INDIRECT}
             self.buffers = {k: self.device.create_buffer(label=f"bvh {k}", size=v,
-                                                         usage=STORAGE_RW)
+                                                         usage=STORAGE_RW | indirect.get(k, 0))
                             for k, v in sizes.items()}
             self.leaves = n
             self._built_for = None
@@ -308,12 +356,17 @@ class BvhStructure(ShadowStructure):
 
     def _bind(self):
         b = self.buffers
-        key = (id(b["keys"]), id(self.ranges), *(id(x) for x in self._geometry))
+        key = (id(b["keys"]), id(self.ranges), *(id(x) for x in self._geometry), self.max_groups)
         if key != self._bind_key:
             positions, indices = self._geometry
-            self._bind_group = BUILD_BINDINGS.bind_group(self.device, {
-                "bvh": self.params, "positions": positions, "indices": indices,
-                "blocker_ranges": self.ranges, "state": self.state, **b})
+            resources = {"bvh": self.params, "positions": positions, "indices": indices,
+                         "blocker_ranges": self.ranges, "state": self.state, **b}
+            self._bind_group = BUILD_BINDINGS.bind_group(self.device, resources)
+            if not self.atomic_refit:
+                self._level_groups, self._level_resources = {}, resources
+                # level_scan's per-dimension limit (its level dispatches spread over y past it)
+                self.device.queue.write_buffer(b["level_info"], 4 * (LEVEL_META + 2),
+                                               np.array([self.max_groups], np.uint32))
             self.sort.bind(self.leaves, b["keys"], b["values"], b["keys_swap"], b["values_swap"],
                            b["counts"])
             self._bind_key = key
@@ -340,7 +393,29 @@ class BvhStructure(ShadowStructure):
             cp.set_pipeline(p["hierarchy"])
             cp.dispatch_workgroups(*leaves, 1)
         cp.set_bind_group(0, self._bind_group)
-        for entry, size in (("clear", nodes), ("refit", leaves), ("pack", leaves)):
+        if self.atomic_refit:
+            passes = (("clear", nodes), ("refit", leaves), ("pack", leaves))
+        else:
+            if full:  # the internal nodes by height (bvh_build.wgsl's header)
+                for entry, size in (("heights_up", leaves), ("level_count", leaves),
+                                    ("level_scan", (1, 1)), ("level_scatter", leaves)):
+                    cp.set_pipeline(p[entry])
+                    cp.dispatch_workgroups(*size, 1)
+            cp.set_pipeline(p["refit"])
+            cp.dispatch_workgroups(*leaves, 1)
+            cp.set_pipeline(p["refit_level"])
+            args = self.buffers["level_args"]
+            apart, height = self._levels_to_record(full)
+            for h in range(apart):
+                cp.set_bind_group(0, self._level_group(h))
+                cp.dispatch_workgroups_indirect(args, 12 * h)
+            if apart < height:  # the narrow top: one workgroup, level after level
+                cp.set_pipeline(p["refit_tail"])
+                cp.set_bind_group(0, self._level_group(apart, tail=True))
+                cp.dispatch_workgroups(1, 1, 1)
+            cp.set_bind_group(0, self._bind_group)
+            passes = (("pack", leaves),)
+        for entry, size in passes:
             cp.set_pipeline(p[entry])
             cp.dispatch_workgroups(*size, 1)
         cp.end()
@@ -353,6 +428,33 @@ class BvhStructure(ShadowStructure):
         self.last_record = "build" if full else "refit"
         self._records[number] = (self.builds, self.refits, self.last_record)
         self._records.pop(number - RECORDS_KEPT, None)
+
+    def _level_group(self, h: int, tail: bool = False):
+        """Group 0 with level_info bound at height h's slice alone (refit_level) or from it on
+        (refit_tail), level_args at a stand-in (the dispatches' indirect buffer)."""
+        key = (h, tail)
+        if key not in self._level_groups:
+            size = LEVEL_SLICE * (LEVELS + 1 - h if tail else 1)
+            self._level_groups[key] = BUILD_BINDINGS.bind_group(self.device, {
+                **self._level_resources, "level_args": self._no_args,
+                "level_info": {"buffer": self.buffers["level_info"], "offset": LEVEL_SLICE * h,
+                               "size": size}})
+        return self._level_groups[key]
+
+    def _levels_to_record(self, full: bool) -> tuple[int, int]:
+        """(levels dispatched one by one, levels in all) of the box pass, refit_tail taking
+        the rest: a refit of the build whose check read its shape back, its levels below the
+        narrow top, then the tail up to its height; a full build, whose shape the GPU finds,
+        as the last build of as many leaves read back (the tail takes any level above, however
+        wide: correct whatever the new tree, but one workgroup: a scene of another size would
+        pass its wide levels through it), or else a dispatch for every height a tree may have
+        (LEVELS; empty dispatches above the root cost ~2 µs each on a GPU)."""
+        if self._height is None or self._height[3] != self.leaves:
+            return LEVELS, LEVELS
+        number, height, tail, _ = self._height
+        if not full and number == self._last_build:
+            return min(tail, height), height
+        return min(tail, LEVELS), LEVELS
 
     def build_key(self):
         """What a build or refit recorded now would be of: the triangle set, the geometry's
@@ -397,7 +499,10 @@ class BvhStructure(ShadowStructure):
         copy of it, as for StructureBuild) to check that frame without waiting for the GPU."""
         words = getattr(self, "late_state", None)
         walk, overflow, area, tag = g.read_buffer(self.device, self.state) if words is None else words
-        return {"max_walk": int(walk), "overflow": int(overflow),
+        # max_walk: the level pass's tree height (the atomic pass's longest walk, which stops
+        # early); overflow bits 8-15: the level pass's first tail level (TAIL_SHIFT)
+        return {"max_walk": int(walk), "overflow": int(overflow) & 0xFF,
+                "tail_from": int(overflow) >> TAIL_SHIFT,
                 "tree_area": int(area) / AREA_UNIT, "record": int(tag) & ~TREE_FULL,
                 "full_build": bool(int(tag) & TREE_FULL)}
 
@@ -410,6 +515,9 @@ class BvhStructure(ShadowStructure):
                 f"bvh build: a leaf has more than {MAX_DEPTH} ancestors among the "
                 f"{self.leaves} blocker triangles, which a Karras tree over 30-bit codes cannot: "
                 "use shadows='grid' and report this scene")
+        if st["full_build"] and not self.atomic_refit:
+            # the level pass: the tree's height and where its narrow top begins
+            self._height = (st["record"], st["max_walk"], st["tail_from"], self.leaves)
         self._check_looseness(st)
         return True
 
@@ -462,6 +570,16 @@ class BvhStructure(ShadowStructure):
                 "parents": g.read_buffer(d, b["parents"])[:2 * n - 1],
                 "bounds": raw.view(np.float32).reshape(-1, 2, 3), "leaves": leaves,
                 "nodes": words[:4 * (n - 1)].reshape(-1, reference.WIDE_WORDS)}
+
+    def read_levels(self) -> dict:
+        """The level box pass's lists (tests): per height 1 … LEVELS its nodes (arrays of
+        internal node ids, in the order the GPU ranked them), the tree's height and overflow."""
+        info = g.read_buffer(self.device, self.buffers["level_info"])
+        nodes = g.read_buffer(self.device, self.buffers["level_nodes"])
+        slices = info[:LEVEL_META].reshape(LEVELS, -1)
+        return {"levels": [nodes[s:s + c] for s, c in slices[:, :2]],
+                "height": int(info[LEVEL_META]), "overflow": int(info[LEVEL_META + 1]),
+                "args": g.read_buffer(self.device, self.buffers["level_args"]).reshape(LEVELS, 3)}
 
     def depth(self) -> int:
         """The deepest leaf's depth (a CPU walk of the read-back hierarchy)."""
