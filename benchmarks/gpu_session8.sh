@@ -33,6 +33,7 @@ CPU="benchmarks/frame_cpu.py --size 1280x1024 --scenes cornell,atrium@100k --sha
 FF="cornell --sizes 1280x1024 --il hybrid --shadows off,grid --frames 15 --warmup 3 --pipelined 100 --depth 3"
 nvidia-smi --query-gpu=name,clocks.sm,clocks.max.sm,temperature.gpu --format=csv >> $LOG 2>&1
 git log --oneline -1 >> $LOG 2>&1
+BR="atrium@1M atrium@100k --sizes 1280x1024 --il kernel --shadows bvh --set bvh_refit=false,true --set structure_builds=every-frame --frames 10 --warmup 2 --pipelined 0"
 DS="cornell atrium@100k --sizes 1280x1024 --il hybrid --shadows off,grid --set far_shadow_stride=1,4 --frames 10 --warmup 2 --pipelined 0"
 if [ "$DEADLINE" -lt 350 ]; then
   # a short run (little device time left): this tree's target figures first, then the A/B of
@@ -40,6 +41,8 @@ if [ "$DEADLINE" -lt 350 ]; then
   step 90 $B cornell atrium@100k --sizes 1280x1024 --il hybrid,kernel --shadows off,grid \
     --frames 10 --warmup 2 --pipelined 200 --depth 3 --out $R/frameloop.json
   step 60 python3 $LC --out $R/light-cost.json
+  step 45 $B $BR --out $R/bvh-box-level-1.json
+  step 45 env WGPU_IL_ATOMIC_REFIT=1 $B $BR --out $R/bvh-box-atomic-1.json
   DSC="cornell --sizes 1280x1024 --il hybrid --shadows off,grid --set far_shadow_stride=1,4 --frames 10 --warmup 2 --pipelined 0"
   step 35 bash -c "cd ${PRE_TREE:?} && $B $DSC --out $R/defer-pre-1.json"
   step 35 $B $DSC --out $R/defer-this-1.json
@@ -70,7 +73,6 @@ step 70 $B atrium@1M atrium@100k --sizes 1280x1024 --il kernel --shadows bvh --s
 # issue 16: the BVH's box pass level by level (the default) against the atomic pass
 # (WGPU_IL_ATOMIC_REFIT=1): the bvh_build pass's ms of the build (bvh_refit=false) and of the
 # refit (true) at 1M (and 100k), interleaved A B A B (targets: build <= 1 ms, refit <= 0.3 ms)
-BR="atrium@1M atrium@100k --sizes 1280x1024 --il kernel --shadows bvh --set bvh_refit=false,true --set structure_builds=every-frame --frames 10 --warmup 2 --pipelined 0"
 step 45 $B $BR --out $R/bvh-box-level-1.json
 step 45 env WGPU_IL_ATOMIC_REFIT=1 $B $BR --out $R/bvh-box-atomic-1.json
 step 45 $B $BR --out $R/bvh-box-level-2.json
