@@ -18,7 +18,9 @@ import json
 import os
 import subprocess
 import sys
-import time
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from isolated_timing import isolated_ms  # noqa: E402
 
 
 def main(argv=None):
@@ -43,17 +45,7 @@ def main(argv=None):
     scene = load_scene(resolve_scene_spec(a.scene))
 
     def isolated(device, record, sync):
-        def once(rec):
-            encoder = device.create_command_encoder()
-            rec(encoder)
-            t, c = time.perf_counter(), time.process_time()
-            device.queue.submit([encoder.finish()])
-            device.queue.read_buffer(sync, 0, 4)
-            return (time.perf_counter() - t) * 1e3, (time.process_time() - c) * 1e3
-        empty = [once(lambda e: None) for _ in range(a.repeat)]
-        full = [once(record) for _ in range(a.repeat)]
-        return tuple(max(float(np.median([f[k] for f in full]) - np.median([e[k] for e in empty])),
-                         0.0) for k in (0, 1))
+        return isolated_ms(device, record, sync, a.repeat)
 
     out = {"scene": a.scene, "size": a.size, "atomic_refit": bvh_module.ATOMIC_REFIT}
     for refit in (False, True):

@@ -17,6 +17,9 @@ import os
 import subprocess
 import sys
 
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from isolated_timing import isolated_ms  # noqa: E402
+
 
 def main(argv=None):
     ap = argparse.ArgumentParser()
@@ -30,7 +33,6 @@ def main(argv=None):
     ap.add_argument("--set", action="append", default=[])
     a = ap.parse_args(argv)
 
-    import time
 
     import numpy as np
 
@@ -49,20 +51,7 @@ def main(argv=None):
     scene = load_scene(resolve_scene_spec(a.scene))
 
     def isolated(device, record, sync):
-        """(wall ms, process CPU ms) medians of `repeat` submissions of what `record` records,
-        less an empty submission's; the CPU time (lavapipe's worker threads are this
-        process's) is the steadier figure on a machine shared with other work."""
-        def once(rec):
-            encoder = device.create_command_encoder()
-            rec(encoder)
-            t, c = time.perf_counter(), time.process_time()
-            device.queue.submit([encoder.finish()])
-            device.queue.read_buffer(sync, 0, 4)
-            return (time.perf_counter() - t) * 1e3, (time.process_time() - c) * 1e3
-        empty = [once(lambda e: None) for _ in range(a.repeat)]
-        full = [once(record) for _ in range(a.repeat)]
-        return tuple(max(float(np.median([f[k] for f in full]) - np.median([e[k] for e in empty])),
-                         0.0) for k in (0, 1))
+        return isolated_ms(device, record, sync, a.repeat)
 
     with renderer_for(settings) as (renderer, _):
         series = timed_frames(renderer, scene, a.frames, a.warmup)

@@ -6,7 +6,7 @@ included, on random and degenerate trees; a refit of unchanged geometry equals t
 import numpy as np
 import pytest
 import wgpu
-from test_bvh import NoTimer, assert_matches_reference, random_scene
+from test_bvh import assert_matches_reference, random_scene, record
 
 from wgpu_il.reference import bvh as ref
 from wgpu_il.reference import bvh_levels
@@ -28,13 +28,6 @@ def build(gpu, tris, atomic, lo=None, hi=None, refit=False, max_groups=None):
     bvh.configure(pos, idx, BvhSetup(lo, hi, np.array([[0, len(tris)]], np.uint32), 0.0, len(tris)))
     record(gpu, bvh)
     return bvh, pos
-
-
-def record(gpu, bvh):
-    encoder = gpu.device.create_command_encoder()
-    bvh.record(encoder, NoTimer())
-    gpu.device.queue.submit([encoder.finish()])
-    assert bvh.check()
 
 
 def packed_words(gpu, bvh):
