@@ -164,3 +164,128 @@ def test_check_mode_finds_a_key_that_misses_an_input(monkeypatch):
     r.configure(exposure=1.5)
     with pytest.raises(ReplayMismatch, match="uniform slots"):
         r.render(scene, buffers=())
+
+
+def _changes(scene):
+    """Changes of every input a frame's preparation or its replay key could miss, each
+    `change(scene, renderer, view)` with `view` the frames' {"camera", "light"} (None: the
+    scene's own)."""
+    cam = scene.camera
+
+    def camera(s, r, view):
+        eye = cam.position + np.array([0.05, 0.03, 0.0])
+        view["camera"] = Camera.look_at(eye, cam.position + cam.forward, yfov_degrees=40.0)
+
+    def light_in_place(s, r, view):  # the scene's own light, its array edited in place
+        s.light.position[2] += 0.03
+
+    def light_passed(s, r, view):
+        view["light"] = dataclasses.replace(s.light, position=s.light.position
+                                            + np.array([0.04, 0, 0]))
+
+    def passed_light_in_place(s, r, view):
+        view["light"].intensity *= 0.8
+
+    def settings(s, r, view):
+        r.configure(exposure=0.7, kernel=3)
+
+    def size(s, r, view):
+        r.resize(44, 36)
+
+    def mesh_moved(s, r, view):
+        moved = np.eye(4)
+        moved[:3, 3] = (0.02, 0.0, 0.01)
+        s.set_transform(s.meshes[-1].name, moved)
+
+    def transform_in_place(s, r, view):
+        s.meshes[-2].transform[0, 3] += 0.015
+
+    def material_in_place(s, r, view):
+        s.materials[s.meshes[0].material].base_color[:3] *= 0.5
+
+    return [camera, light_in_place, light_passed, passed_light_in_place, settings, size,
+            mesh_moved, transform_in_place, material_in_place]
+
+
+@pytest.mark.parametrize("shadows", ["off", "grid"])
+@pytest.mark.parametrize("pipelined", [False, True])
+def test_a_change_between_frames_reaches_the_next_frame(shadows, pipelined):
+    """Still frames (replayed), then each input changed in turn (camera, the scene's light
+    edited in place, a light passed and then edited in place, settings, size, a moved mesh,
+    a transform and a material colour edited in place): the first frame after each change
+    equals a fresh renderer's frame of the changed state, through render() and through the
+    pipelined loop, and the frames after it replay again. No frame is stale."""
+    from wgpu_il import Renderer
+
+    scene = make_cornell()
+    r = renderer(True, shadows=shadows)
+    view = {"camera": None, "light": None}
+
+    def frames():
+        request = FrameRequest(camera=view["camera"], light=view["light"])
+        if pipelined:
+            return list(r.frames(scene, [request] * 3, buffers=BUFFERS))
+        return [r.render(scene, view["camera"], view["light"], buffers=BUFFERS)
+                for _ in range(3)]
+
+    before = frames()[-1]
+    assert r.replay.replayed > 0
+    for change in _changes(scene):
+        replayed = r.replay.replayed
+        change(scene, r, view)
+        got = frames()
+        s = r.settings
+        fresh = Renderer(s.width, s.height, **{f.name: getattr(s, f.name)
+                                               for f in dataclasses.fields(s)
+                                               if f.name not in ("width", "height")})
+        want = fresh.render(scene, view["camera"], view["light"], buffers=BUFFERS)
+        assert not np.array_equal(got[0].image, before.image), change.__name__
+        for i, f in enumerate(got):  # the first frame after the change, and the replayed ones
+            np.testing.assert_array_equal(f.image, want.image, err_msg=f"{change.__name__} {i}")
+            for name in BUFFERS:
+                np.testing.assert_array_equal(f.buffers[name], want.buffers[name],
+                                              err_msg=f"{change.__name__} {i}: {name}")
+        assert r.replay.replayed > replayed, f"{change.__name__}: replays again after it"
+        before = got[-1]
+
+
+def test_consecutive_passes_share_their_boundary_timestamp():
+    """Inside the frame's shared compute pass a pass begins at the end timestamp of the one
+    before it: fewer queries than two a pass, every pass still timed (the same names as with
+    separate compute passes), the passes' times adding up to at most the frame's."""
+    scene = make_cornell()
+    r = renderer(True, shadows="grid")
+    if not r.timer.enabled:
+        pytest.skip("no timestamps on this adapter")
+    frames = list(r.frames(scene, [None] * 4))
+    queries, names = r.timer.queries, r.timer.names
+    assert len(queries) == len(names) and r.timer.query_count < 2 * len(names)
+    shared = [i for i in range(1, len(queries)) if queries[i][0] == queries[i - 1][1]]
+    assert len(shared) >= 8, queries  # the compute passes after the raster ones
+    assert sorted({q for pair in queries for q in pair}) == list(range(r.timer.query_count))
+    r.shared_compute_passes = False  # one compute pass each: two timestamps each
+    separate = r.render(scene, buffers=())
+    assert r.timer.query_count == 2 * len(r.timer.names)
+    for f in frames[1:]:  # (the first builds the grid: one more pass)
+        assert list(f.timings) == list(separate.timings)
+        passes = [v for k, v in f.timings.items() if k != "frame"]
+        assert all(np.isfinite(v) and v >= 0 for v in passes)
+        assert sum(passes) <= f.timings["frame"] * 1.001 + 1e-3
+
+
+def test_the_blocked_stats_are_zeroed_by_each_frame():
+    """The blocked trace's counters start each frame at zero (the frame's first trace zeroes
+    them inside its compute pass): garbage written into them between frames changes nothing,
+    replayed or not."""
+    scene = make_cornell()
+    r = renderer(True, shadows="grid")
+    reference = [r.render(scene, buffers=()) for _ in range(3)][-1]
+    assert r.replay.replayed > 0
+    stats = r.passes["blocked"].stats
+    for _ in range(2):
+        r.device.queue.write_buffer(stats, 0, np.full(stats.size // 4, 7777, np.uint32))
+        f = r.render(scene, buffers=())
+        for key in ("segments_traced", "max_dda_steps", "max_triangle_tests", "mean_dda_steps"):
+            assert f.stats[key] == reference.stats[key], key
+    (piped,) = list(r.frames(scene, [None]))[-1:]
+    assert piped.stats["segments_traced"] == reference.stats["segments_traced"]

@@ -63,7 +63,7 @@ def encode(device, merge: bool, timer, record, label: str) -> FrameEncoder:
     passes than the timer's query set held (GpuTimer.grow): an unfinished encoder is dropped."""
     frame = object()  # the same for every recording of this frame (FrameEncoder.frame)
     while True:
-        encoder = FrameEncoder(create_command_encoder(device, label), merge, frame)
+        encoder = FrameEncoder(create_command_encoder(device, label), merge, frame, timer)
         record(encoder)
         if not timer.grow():
             return encoder
@@ -71,11 +71,15 @@ def encode(device, merge: bool, timer, record, label: str) -> FrameEncoder:
 
 class FrameEncoder:
     """`encoder` (a GPUCommandEncoder) with consecutive compute passes merged into one (`merge`).
-    Every attribute but begin_compute_pass is the encoder's, after the shared pass is ended."""
+    Every attribute but begin_compute_pass is the encoder's, after the shared pass is ended.
+    With the frame's `timer` (gpu.GpuTimer), a pass that begins in the shared pass right after
+    another ended there begins at that one's end timestamp (GpuTimer.share)."""
 
-    def __init__(self, encoder, merge: bool, frame=None):
+    def __init__(self, encoder, merge: bool, frame=None, timer=None):
         self.encoder = encoder
         self.merge = merge
+        self.timer = timer
+        self._last = None  # the last Pass's share of the open shared pass (its timestamps)
         #: one token per frame, shared by its recordings: state a pass changes while recording
         #: (the BVH's "built" mark) is rolled back when a dropped recording is recorded again
         self.frame = frame if frame is not None else object()
@@ -92,13 +96,21 @@ class FrameEncoder:
             if log is not None:
                 log.append(UNREPLAYABLE)
             return self.encoder.begin_compute_pass(label=label, timestamp_writes=timestamp_writes)
+        shared = False  # this pass begins at the end timestamp of the one before it
         if self._open is None:
             self.compute_passes += 1
             self._open = begin_compute_pass(self.encoder, "compute" if label else "")
             if log is not None:
                 log.append(("cbegin", "compute" if label else ""))
-        cp = shared_pass_class(self._open)(self._open, label, timestamp_writes)
-        return cp if log is None else LoggedPass(cp, log, label, timestamp_writes)
+        elif timestamp_writes and self.timer is not None:
+            last = self._last
+            # ended, with its end timestamp last in the shared pass: nothing came after it
+            if last is not None and last._ended and last._timestamps:
+                shared = self.timer.share(timestamp_writes,
+                                          last._timestamps["end_of_pass_write_index"])
+        cp = self._last = shared_pass_class(self._open)(self._open, label, timestamp_writes,
+                                                        not shared)
+        return cp if log is None else LoggedPass(cp, log, label, timestamp_writes, not shared)
 
     def begin_shared_pass(self, label: str):
         """Begin the shared compute pass for commands made directly (a replay:
@@ -112,7 +124,7 @@ class FrameEncoder:
         """End the shared compute pass, if one is open (before any other encoder command)."""
         if self._open is not None:
             self._open.end()
-            self._open = None
+            self._open = self._last = None
             if self.log is not None:
                 self.log.append(("cend",))
 
@@ -189,12 +201,12 @@ class LoggedPass:
 
     __slots__ = ("_inner", "_log", "_label", "_timestamps")
 
-    def __init__(self, inner, log, label, timestamp_writes):
+    def __init__(self, inner, log, label, timestamp_writes, write_begin=True):
         self._inner, self._log, self._label = inner, log, label
         self._timestamps = timestamp_writes
         if label:
             log.append(("push", label))
-        if timestamp_writes:
+        if timestamp_writes and write_begin:
             log.append(("ts", timestamp_writes["query_set"],
                         timestamp_writes["beginning_of_pass_write_index"]))
 
@@ -225,15 +237,17 @@ class LoggedPass:
 
 class PassInSharedCompute:
     """One Pass's share of the shared compute pass: its commands go to the shared pass, its
-    timestamps are written around them, its label is a debug group."""
+    timestamps are written around them (the beginning's not when `write_begin` is False: the
+    pass before it ended there, GpuTimer.share), its label is a debug group."""
 
-    __slots__ = ("_pass", "_label", "_timestamps")
+    __slots__ = ("_pass", "_label", "_timestamps", "_ended")
 
-    def __init__(self, shared, label: str, timestamp_writes):
+    def __init__(self, shared, label: str, timestamp_writes, write_begin=True):
         self._pass, self._label, self._timestamps = shared, label, timestamp_writes
+        self._ended = False
         if label:
             shared.push_debug_group(label)
-        if timestamp_writes:
+        if timestamp_writes and write_begin:
             write_timestamp(shared, timestamp_writes["query_set"],
                             timestamp_writes["beginning_of_pass_write_index"])
 
@@ -255,6 +269,7 @@ class PassInSharedCompute:
                             self._timestamps["end_of_pass_write_index"])
         if self._label:
             self._pass.pop_debug_group()
+        self._ended = True
 
 
 #: dynamic offsets as the C array wgpu-native reads (during the call only): the same few
@@ -284,12 +299,13 @@ class NativePassInSharedCompute(PassInSharedCompute):
 
     __slots__ = ("_raw",)
 
-    def __init__(self, shared, label: str, timestamp_writes):
+    def __init__(self, shared, label: str, timestamp_writes, write_begin=True):
         self._pass, self._label, self._timestamps = shared, label, timestamp_writes
         self._raw = shared._internal
+        self._ended = False
         if label:
             shared.push_debug_group(label)
-        if timestamp_writes:
+        if timestamp_writes and write_begin:
             _libf.wgpuComputePassEncoderWriteTimestamp(
                 self._raw, timestamp_writes["query_set"]._internal,
                 timestamp_writes["beginning_of_pass_write_index"])
@@ -311,6 +327,7 @@ class NativePassInSharedCompute(PassInSharedCompute):
                 self._timestamps["end_of_pass_write_index"])
         if self._label:
             self._pass.pop_debug_group()
+        self._ended = True
 
 
 #: WGPU_IL_PLAIN_CALLS=1: every call through wgpu-py's methods (to compare)

@@ -143,6 +143,9 @@ class _InFlight:
     slot: _Slot
     ctx: object
     timer_names: list
+    #: each timed pass's (begin, end) query (GpuTimer.queries: a pass may begin at the end of
+    #: the one before it)
+    timer_queries: list
     #: where each of the frame's counters lies in slot.buffer, after the timestamps
     counters: CounterLayout
     direct: list                 # the frame's DirectTracedPasses (one per light kind)
@@ -211,7 +214,7 @@ class FrameLoop:
                                     buffers)
         slot = self.slots[self.submitted % self.depth]
         encoder = r.encode_frame(ctx)
-        timer_names = list(r.timer.names)
+        timer_names, timer_queries = r.timer.layout()
         textures = {n: r.textures.texture(n) for n in names}
         # every counter the frame's passes declare, after room for the most timestamps
         counters = CounterLayout(frame_counters(passes, ctx), start=r.timer.bytes_per_frame)
@@ -233,8 +236,8 @@ class FrameLoop:
         # finish, so there it holds most of a frame; elsewhere it queues and returns
         r.device.queue.submit([command_buffer])
         t2 = time.perf_counter()
-        frame = _InFlight(self.submitted, request, slot, ctx, timer_names, counters, direct,
-                          textures, offsets, buffers, (t1 - t0) * 1e3, t2,
+        frame = _InFlight(self.submitted, request, slot, ctx, timer_names, timer_queries,
+                          counters, direct, textures, offsets, buffers, (t1 - t0) * 1e3, t2,
                           submit_ms=(t2 - t1) * 1e3, settings=r.settings,
                           untimed_passes=r.timer.untimed)
         # mapped asynchronously: the device's poll thread resolves these when the frame is done
@@ -273,8 +276,9 @@ class FrameLoop:
         data = {name: g.texture_from_mapped(buf, tex, frame.offsets[name])
                 for name, tex in frame.textures.items()}
         buf.unmap()
-        timings = g.timings_ms(frame.timer_names, small[:16 * len(frame.timer_names)].tobytes(),
-                               r.timer.period_ns)
+        n = max((end for _, end in frame.timer_queries), default=-1) + 1
+        timings = g.timings_ms(frame.timer_names, small[:8 * n].tobytes(), r.timer.period_ns,
+                               frame.timer_queries)
         if frame.direct:
             self._late_direct_check(frame, small)
         complete, shadow_stats = True, {}

@@ -133,7 +133,12 @@ def read_buffer(device, buffer, dtype=np.uint32) -> np.ndarray:
 
 
 class GpuTimer:
-    """Per-pass GPU time from timestamp queries (beginning and end of each pass)."""
+    """Per-pass GPU time from timestamp queries (beginning and end of each pass). A pass that
+    begins right where the one before it ended, inside one shared compute pass with nothing
+    between them (frame_encoder.py), begins at that pass's end query (`share`): one timestamp
+    written instead of two, the same figures (the two were written back to back). Why: a
+    timestamp write was ~1.7 µs of a replayed frame's native calls and its finish on lavapipe,
+    and the default frame's 11 compute passes in a row wrote 22 of them."""
 
     #: passes timed per frame at first; a frame timing more grows the query set (`grow`)
     MAX_PASSES = 256
@@ -146,6 +151,9 @@ class GpuTimer:
         #: ns per timestamp tick (timestamp_period_ns): timings_ms scales the ticks by it
         self.period_ns = timestamp_period_ns(gpu.device) if self.enabled else 1.0
         self.names: list[str] = []
+        #: (begin, end) query index of each pass in `names`, and the queries the frame uses
+        self.queries: list[tuple[int, int]] = []
+        self.query_count = 0
         self.max_passes = self.MAX_PASSES
         self._wanted = 0  # passes the frame asked to time (beyond max_passes: untimed)
         self._warned_untimed = False  # said once per timer: every frame past the limit repeats it
@@ -160,6 +168,8 @@ class GpuTimer:
 
     def begin_frame(self):
         self.names = []
+        self.queries = []
+        self.query_count = 0
         self._wanted = 0
 
     def writes(self, name: str):
@@ -172,16 +182,39 @@ class GpuTimer:
         if i >= self.max_passes:
             return None
         self.names.append(name)
-        return {"query_set": self.query_set, "beginning_of_pass_write_index": 2 * i,
-                "end_of_pass_write_index": 2 * i + 1}
+        begin = self.query_count
+        self.query_count += 2
+        self.queries.append((begin, begin + 1))
+        return {"query_set": self.query_set, "beginning_of_pass_write_index": begin,
+                "end_of_pass_write_index": begin + 1}
+
+    def share(self, writes: dict, previous_end: int) -> bool:
+        """Let the pass of `writes` (the last one given) begin at query `previous_end`, the end
+        of the pass right before it (nothing recorded between them): its end moves down to
+        the query after that, and its begin is not written. False (nothing changed) unless
+        `writes` is the last pair handed out and directly follows `previous_end`."""
+        begin = writes["beginning_of_pass_write_index"]
+        if (begin != self.query_count - 2 or previous_end != begin - 1
+                or writes["query_set"] is not self.query_set):
+            return False
+        writes["beginning_of_pass_write_index"] = previous_end
+        writes["end_of_pass_write_index"] = begin
+        self.queries[-1] = (previous_end, begin)
+        self.query_count -= 1
+        return True
 
     def frame_state(self) -> tuple:
-        """The passes the frame recorded so far asked to time: (names, how many asked), which
-        a replayed frame sets again (frame_replay.py)."""
-        return (tuple(self.names), self._wanted)
+        """The passes the frame recorded so far asked to time: (names, how many asked, their
+        queries, queries used), which a replayed frame sets again (frame_replay.py)."""
+        return (tuple(self.names), self._wanted, tuple(self.queries), self.query_count)
 
     def restore_frame_state(self, state: tuple):
         self.names, self._wanted = list(state[0]), state[1]
+        self.queries, self.query_count = list(state[2]), state[3]
+
+    def layout(self) -> tuple:
+        """(names, queries) of the frame recorded last: what timings_ms reads its ticks by."""
+        return (list(self.names), list(self.queries))
 
     def grow(self) -> bool:
         """After recording a frame: True when it asked to time more passes than the query set
@@ -213,7 +246,7 @@ class GpuTimer:
 
     def resolve(self, encoder):
         if self.enabled and self.names:
-            encoder.resolve_query_set(self.query_set, 0, 2 * len(self.names), self.resolved, 0)
+            encoder.resolve_query_set(self.query_set, 0, self.query_count, self.resolved, 0)
 
     def copy_to(self, encoder, buffer, offset: int = 0) -> int:
         """Record the copy of this frame's resolved timestamps into `buffer` at `offset` (a
@@ -221,7 +254,7 @@ class GpuTimer:
         their passes, resolves and copies in submission order); returns the bytes copied."""
         if not self.enabled or not self.names:
             return 0
-        size = 16 * len(self.names)
+        size = 8 * self.query_count
         encoder.copy_buffer_to_buffer(self.resolved, 0, buffer, offset, size)
         return size
 
@@ -234,9 +267,8 @@ class GpuTimer:
         """Milliseconds per pass (summed when a name repeats) plus 'frame': first start to last end."""
         if not self.enabled or not self.names:
             return {}
-        return timings_ms(self.names, self.device.queue.read_buffer(self.resolved, 0,
-                                                                     16 * len(self.names)),
-                          self.period_ns)
+        return timings_ms(self.names, self.device.queue.read_buffer(
+            self.resolved, 0, 8 * self.query_count), self.period_ns, self.queries)
 
 
 def timestamp_period_ns(device) -> float:
@@ -254,13 +286,20 @@ def timestamp_period_ns(device) -> float:
     return period if np.isfinite(period) and period > 0 else 1.0
 
 
-def timings_ms(names: list[str], raw, period_ns: float = 1.0) -> dict[str, float]:
+def timings_ms(names: list[str], raw, period_ns: float = 1.0,
+               queries=None) -> dict[str, float]:
     """Pass name → GPU ms (summed when a name repeats) plus 'frame' (first start to last end) from
-    the resolved begin/end timestamps of `names` (raw bytes, 16 per pass), `period_ns` ns a tick
-    (GpuTimer.period_ns)."""
+    the resolved timestamps (raw bytes, 8 per query), `period_ns` ns a tick
+    (GpuTimer.period_ns). `queries`: each pass's (begin, end) query index (GpuTimer.queries);
+    None: 2i and 2i + 1 for pass i."""
     if not names:
         return {}
-    ticks = np.frombuffer(raw, np.uint64, count=2 * len(names)).astype(np.int64).reshape(-1, 2)
+    if queries is None:
+        ticks = np.frombuffer(raw, np.uint64, count=2 * len(names)).astype(np.int64)
+        ticks = ticks.reshape(-1, 2)
+    else:
+        at = np.asarray(queries, np.int64)
+        ticks = np.frombuffer(raw, np.uint64, count=int(at.max()) + 1).astype(np.int64)[at]
     to_ms = period_ns * 1e-6
     out: dict[str, float] = {}
     for name, (start, end) in zip(names, ticks):

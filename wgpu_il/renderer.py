@@ -71,9 +71,11 @@ def _single_gather(settings) -> bool:
 #: The frame, in docs/PIPELINE.md's order: (pass class, enabled(settings)). Passes that are on
 #: get their textures allocated and are recorded in this order (docs/ARCHITECTURE.md).
 FRAME_PASSES = (
-    (GBufferPass, _always),               # 1. G-buffer from the camera
+    # the raster passes first, the G-buffer's (its unpack a compute pass) last: the compute
+    # passes after it then share one WebGPU compute pass (frame_encoder.py), one fewer to begin
     (RsmPass, _always),                   # 2. RSM from the light (VPLs)
     (ShadowMapPass, direct_map_on),       # 2c. the direct light's shadow map (depth, own size)
+    (GBufferPass, _always),               # 1. G-buffer from the camera (+ its unpack)
     (DirectLightPass, direct_map_on),     # direct light: G-buffer and shadow map only
     (DirectTracedPass, direct_traced_on), # or its shadows traced through the BVH (built here)
     (VplMapPass, vpl_map_on),             # 2b. RSM texels merged into the VPL map

@@ -353,6 +353,15 @@ fn add_wide_global(i: u32, low: u32, high: u32) {
     atomicAdd(&stats[i + 1u], high + select(0u, 1u, old + low < old));
 }
 
+// The frame's first trace zeroes the shared stats block itself (one invocation a word), a
+// dispatch before its trace inside the compute pass the frame's passes share: a clear_buffer
+// there ended that pass and began another (frame_encoder.py; passes/blocked.py says what that
+// cost).
+@compute @workgroup_size(12)
+fn clear_stats(@builtin(local_invocation_index) local: u32) {
+    atomicStore(&stats[local], 0u);
+}
+
 @compute @workgroup_size(WORKGROUP, WORKGROUP, 1)
 fn trace(@builtin(global_invocation_id) id: vec3u, @builtin(local_invocation_index) local: u32) {
     // Zeroed here, not trusted to start at 0: lavapipe's workgroup memory held garbage.

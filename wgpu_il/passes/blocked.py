@@ -199,7 +199,7 @@ class BlockedLightPass(Pass):
                 self.device, "blocked_il.wgsl",
                 {0: BINDINGS, FRAME_GROUP: FRAME, STRUCTURE_GROUP: cls.trace_group(),
                  RECORDS_GROUP: records.group},
-                ["trace", "resolve"], includes={"structure": cls.trace_shader, **records.includes},
+                ["clear_stats", "trace", "resolve"], includes={"structure": cls.trace_shader, **records.includes},
                 WORKGROUP=WORKGROUP, IL_MODE=IL_MODES[self.mode], KERNEL_SIZE=self.kernel_size,
                 LIST_CHUNK=LIST_CHUNK, EPS_T=EPS_T, FAR_SIZE=far[0], CLUSTER=far[1],
                 FAR_TRACE_STRIDE=self.stride, FAR_IMPORTANCE=FAR_IMPORTANCE,
@@ -268,10 +268,6 @@ class BlockedLightPass(Pass):
                 "far_out": t["il.far_lowres"] if fused else self.no_far_out})
             self._bind_key = key
         structure_group = self._structure_group(structure)
-        if ctx.light_index == 0:
-            # several lights: the stats (truncation above all) accumulate over every light's
-            # trace, so that the check after the frame sees each of them
-            encoder.clear_buffer(self.stats, 0, self.stats.size)
         gx = g.workgroups(self.gpu, low_size[0], WORKGROUP)
         gy = g.workgroups(self.gpu, low_size[1], WORKGROUP)
         cp = encoder.begin_compute_pass(label=g.pass_label(self.name),
@@ -282,6 +278,13 @@ class BlockedLightPass(Pass):
         records = self.records_for(ctx.light_kind)
         cp.set_bind_group(RECORDS_GROUP, records.bind_group(d, ctx, self.no_coarse_vpls))
         pipelines = self.pipelines_for(ctx.light_kind, fused)
+        if ctx.light_index == 0:
+            # the stats zeroed by the frame's first trace (several lights: they accumulate over
+            # every light's trace, so that the check after the frame sees each of them), by a
+            # dispatch: an encoder.clear_buffer ended the frame's shared compute pass and began
+            # another, ~30 µs of a replayed frame's native calls and its finish on lavapipe
+            cp.set_pipeline(pipelines["clear_stats"])
+            cp.dispatch_workgroups(1)
         cp.set_pipeline(pipelines["trace"])
         cp.dispatch_workgroups(gx, gy, chunks)
         cp.set_pipeline(pipelines["resolve"])
