@@ -3,7 +3,7 @@ part of it Frame.cpu_ms counts: prepare, begin_frame and its steps, the recordin
 the ring's copies, finish), medians over frames, in µs.
 
     python benchmarks/frame_cpu_parts.py [--size 64x64] [--scene cornell] [--shadows grid]
-        [--il hybrid] [--frames 300] [--clock wall|thread] [--tree PATH]
+        [--il hybrid] [--frames 300] [--clock wall|thread] [--isolated] [--tree PATH]
 
 Each part is a function wrapped by a timer (inclusive: a part's time holds the parts it
 calls, which are indented under it); the wrappers themselves cost ~0.5 µs a call, so the sum
@@ -11,7 +11,10 @@ runs over Frame.cpu_ms by about that times the calls listed. Parts a tree lacks 
 so `--tree` compares another source tree's parts (before/after a change). `--clock thread`
 times the parts in this thread's CPU time (time.thread_time: a syscall, ~0.5 µs more a call)
 instead of wall time: on lavapipe the frames in flight run on the same cores and preempt the
-recording, which wall time counts (Frame.cpu_ms is wall time)."""
+recording, which wall time counts (Frame.cpu_ms is wall time). `--isolated`: nothing is
+submitted or mapped (each frame's command buffer is dropped), so no frame runs on lavapipe
+while the next is recorded: the CPU work of a frame alone, as on a machine whose GPU is not
+its CPU."""
 
 from __future__ import annotations
 
@@ -26,7 +29,8 @@ PARTS = (
     ("wgpu_il.frameloop", "prepared", 1),
     ("wgpu_il.renderer", "Renderer.begin_frame", 1),
     ("wgpu_il.renderer", "requested_lights", 2),
-    ("wgpu_il.frame_plan", "LightPlan.of", 2),
+    ("wgpu_il.frame_plan", "LightPlans.__call__", 2),
+    ("wgpu_il.frame_plan", "LightPlan.of", 3),
     ("wgpu_il.renderer", "Renderer.upload", 2),
     ("wgpu_il.gpu_scene", "GpuScene.sync", 3),
     ("wgpu_il.renderer", "material_key", 3),
@@ -107,6 +111,7 @@ def main(argv=None):
     ap.add_argument("--frames", type=int, default=300)
     ap.add_argument("--depth", type=int, default=3)
     ap.add_argument("--clock", choices=("wall", "thread"), default="wall")
+    ap.add_argument("--isolated", action="store_true")
     a = ap.parse_args(argv)
     if a.tree:
         sys.path.insert(0, a.tree)
@@ -128,8 +133,19 @@ def main(argv=None):
     for times in found.values():
         times.clear()
     loop = FrameLoop(r, depth=a.depth, read_image=False, recover="flag")
-    cpu = [f.cpu_ms for f in loop.run(scene, [None] * a.frames)]
-    print(f"{a.scene} {a.size} il={a.il} shadows={a.shadows}, {a.clock} clock: Frame.cpu_ms median "
+    if a.isolated:
+        from wgpu_il import frameloop
+
+        r.device.queue.submit = lambda command_buffers: None
+        frameloop.map_for_reading = lambda buffer: None
+        cpu = []
+        for _ in range(a.frames):
+            cpu.append(loop.submit(scene).cpu_ms)
+            loop.pending.clear()
+    else:
+        cpu = [f.cpu_ms for f in loop.run(scene, [None] * a.frames)]
+    mode = ", isolated" if a.isolated else ""
+    print(f"{a.scene} {a.size} il={a.il} shadows={a.shadows}, {a.clock} clock{mode}: Frame.cpu_ms median "
           f"{statistics.median(cpu) * 1e3:.0f} µs of {a.frames} frames (instrumented)")
     n = len(cpu)
     for module, name, depth in PARTS:

@@ -18,7 +18,7 @@ the structures', the blocked pass's, the traced direct shadows')."""
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 import wgpu
@@ -31,12 +31,12 @@ BLOCKED_STATS_BYTES = 48
 DIRECT_STATS_BYTES = 16
 
 
-@dataclass(frozen=True)
-class Counter:
+class Counter(NamedTuple):
     """`nbytes` from the start of `buffer` (COPY_SRC), read back with the frame under `key`.
     A key declared twice in one frame is carried once (the BVH's state block when the direct
     and the indirect shadows trace the same BVH). `stats`: (uint32 words) → the Frame.stats
-    the frame's copy gives, for a counter reported rather than checked."""
+    the frame's copy gives, for a counter reported rather than checked. (A named tuple, not a
+    frozen dataclass: made by every frame's passes, 0.3 µs instead of 1.5 µs a counter.)"""
 
     key: object
     buffer: object
@@ -52,8 +52,18 @@ def state_key(structure) -> tuple:
 
 def frame_counters(passes, ctx) -> list[Counter]:
     """The counters the frame of `ctx` carries: every pass's own, in frame order (each pass
-    once; `passes` may list a pass twice for frames of several light kinds)."""
-    return [c for p in dict.fromkeys(passes) for c in p.frame_counters(ctx)]
+    once; `passes` may list a pass twice for frames of several light kinds). Passes that keep
+    none (their class has the base Pass.frame_counters, which returns none) are not asked."""
+    global _NONE
+    if _NONE is None:
+        from .passes.base import Pass  # (here: the passes import this module)
+
+        _NONE = Pass.frame_counters
+    return [c for p in dict.fromkeys(passes) if type(p).frame_counters is not _NONE
+            for c in p.frame_counters(ctx)]
+
+
+_NONE = None  # Pass.frame_counters, which declares none
 
 
 class CounterLayout:
@@ -63,8 +73,9 @@ class CounterLayout:
     def __init__(self, counters, start: int = 0):
         self.counters: dict[object, Counter] = {}
         self.offsets: dict[object, int] = {}
+        self.start, self._declared = start, list(counters)
         offset = start
-        for c in counters:
+        for c in self._declared:
             if c.key in self.counters:
                 continue
             if c.nbytes % 4:
@@ -74,6 +85,12 @@ class CounterLayout:
             offset += c.nbytes
         #: bytes of the region: `start` and every counter
         self.end = offset
+
+    def same(self, counters, start: int) -> bool:
+        """This layout is the one of `counters` from `start` (a frame of the same counters as
+        the frame before it reuses its layout)."""
+        return (start == self.start and len(counters) == len(self._declared)
+                and all(a == b for a, b in zip(counters, self._declared)))
 
     def __contains__(self, key) -> bool:
         return key in self.offsets

@@ -13,7 +13,10 @@ wgpu-native recording on lavapipe (this repository's CI host); a dispatch in an 
 two timestamps 22 µs (10 one-workgroup dispatches, medians of 300 recordings). The default frame
 records 14-17 compute passes and now begins 3-4: encode_frame + finish fell 1.12 → 0.97 ms
 without shadows and 1.25 → 1.06 ms with grid shadows (cornell 16×16, interleaved medians;
-issue 14's target for a frame's CPU: 0.7 ms).
+issue 14's target for a frame's CPU: 0.7 ms). Since the raster passes come first
+(renderer.FRAME_PASSES) and the blocked trace zeroes its counters by a dispatch, the
+single-light frame begins one; with `timer`, consecutive passes in it share their boundary
+timestamp (GpuTimer.share: 12 compute-pass timestamps instead of 22 in cornell's grid frame).
 WebGPU orders the dispatches of one compute pass as it orders separate passes (each dispatch is
 its own usage scope), so the frame is bit for bit the same (tests/test_frame_encoder.py).
 
@@ -42,7 +45,8 @@ try:  # the wgpu-native functions wgpu-py 0.32's methods call (through libf: err
         "ComputePassEncoderSetPipeline", "ComputePassEncoderSetBindGroup",
         "ComputePassEncoderDispatchWorkgroups", "ComputePassEncoderWriteTimestamp",
         "DeviceCreateCommandEncoder", "CommandEncoderBeginComputePass",
-        "CommandEncoderFinish")) and all(hasattr(_native, name) for name in (
+        "CommandEncoderFinish", "CommandEncoderCopyBufferToBuffer",
+        "CommandEncoderResolveQuerySet")) and all(hasattr(_native, name) for name in (
         "new_struct_p", "to_c_string_view", "GPUDevice", "GPUCommandEncoder",
         "GPUCommandBuffer"))
 except ImportError:  # pragma: no cover (another wgpu-py)
@@ -150,11 +154,38 @@ class FrameEncoder:
     def finish(self):
         """The command buffer (the shared compute pass ended first)."""
         self.end_compute()
-        if not (NATIVE_CALLS and isinstance(self.encoder, _native.GPUCommandEncoder)):
+        if not self._native():
             return self.encoder.finish()
         raw = _libf.wgpuCommandEncoderFinish(self.encoder._internal,
                                              _descriptor("WGPUCommandBufferDescriptor *", ""))
         return _native.GPUCommandBuffer("", raw, self.encoder._device)
+
+    def copy_buffer_to_buffer(self, source, source_offset, destination, destination_offset,
+                              size):
+        """The encoder's copy_buffer_to_buffer; outside a logged recording straight to
+        wgpu-native (the frame loop's copies of timestamps and counters into its ring)."""
+        if self.log is not None or not self._native():
+            return self.__getattr__("copy_buffer_to_buffer")(
+                source, source_offset, destination, destination_offset, size)
+        self.end_compute()
+        _libf.wgpuCommandEncoderCopyBufferToBuffer(
+            self.encoder._internal, source._internal, int(source_offset),
+            destination._internal, int(destination_offset), int(size))
+
+    def resolve_query_set(self, query_set, first_query, query_count, destination,
+                          destination_offset):
+        """The encoder's resolve_query_set; outside a logged recording straight to wgpu-native
+        (the timer's resolve, once a frame)."""
+        if self.log is not None or not self._native():
+            return self.__getattr__("resolve_query_set")(
+                query_set, first_query, query_count, destination, destination_offset)
+        self.end_compute()
+        _libf.wgpuCommandEncoderResolveQuerySet(
+            self.encoder._internal, query_set._internal, int(first_query), int(query_count),
+            destination._internal, int(destination_offset))
+
+    def _native(self) -> bool:
+        return NATIVE_CALLS and isinstance(self.encoder, _native.GPUCommandEncoder)
 
     def __getattr__(self, name):
         # only for names this class lacks: the encoder's own commands

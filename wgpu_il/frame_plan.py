@@ -76,6 +76,8 @@ class LightPlan:
     def view_contexts(self, ctx, views, view_offsets) -> list:
         """The FrameContext of each light view (`views`: ViewUniforms.light_views), `ctx` the
         first's: each at its uniform slot, with what the budget records for its light."""
+        if len(views) == 1:  # the single-light frame: its context alone
+            return [ctx]
         members = self.view_members(views)
         return [ctx] + [
             ctx.replace(light=view[0], light_kind=view[1], projection=view[2],
@@ -112,6 +114,31 @@ class LightPlan:
                 shadowed)
 
 
+class LightPlans:
+    """LightPlan.of, the last frame's plan again when its inputs are: the same settings object,
+    the same lights (by identity, in order: a plan depends on their kinds and positions, never
+    their values) and the same answer to whether the emissive meshes are wanted (their
+    materials' emission and area, asked every frame). Why: the plan's budget and dataclasses
+    took ~10 µs of every frame's preparation on lavapipe. A frame of UNLIT (its warning is the
+    plan's own) is planned afresh."""
+
+    def __init__(self):
+        self._last = None  # (settings, lights, wanted, LightPlan)
+
+    def __call__(self, settings, scene, lights: list, emitters_have_area) -> LightPlan:
+        if not lights or any(each is UNLIT for each in lights):
+            return LightPlan.of(settings, scene, lights, emitters_have_area)
+        wanted = EmissiveLight.wanted(settings, scene) and emitters_have_area(scene)
+        last = self._last
+        if (last is not None and last[0] is settings and last[2] == wanted
+                and len(last[1]) == len(lights)
+                and all(a is b for a, b in zip(last[1], lights))):
+            return last[3]
+        plan = LightPlan.of(settings, scene, lights, emitters_have_area)
+        self._last = (settings, tuple(lights), wanted, plan)
+        return plan
+
+
 class BudgetWarning:
     """One warning per renderer and set of lights over the light budget, saying what was done
     to each (light_budget.py): never dropped silently, never a warning every frame. The CLI
@@ -119,8 +146,12 @@ class BudgetWarning:
 
     def __init__(self):
         self._warned = None  # LightBudget.key() of the last frame
+        self._budget = None  # the last frame's budget (LightPlans gives the same again)
 
     def __call__(self, budget: LightBudget, settings):
+        if budget is self._budget:  # the same key: said already, if at all
+            return
+        self._budget = budget
         key = budget.key()
         if key != self._warned:  # (the message only then: every frame asks)
             message = budget.message(settings)

@@ -1,19 +1,21 @@
 """A frame's passes recorded once and replayed while nothing they record from changed.
 
 Recording a single-light frame runs every pass's Python (`Pass.record`: parameter keys, bind
-group caches, descriptors, dispatch sizes) to make ~90 native calls that are the same from one
-frame to the next. Why: that Python alone (the passes recording into an encoder that does
-nothing) took 0.38 ms of cornell's 64×64 grid frame on lavapipe, more than the ~0.3 ms its
-native calls and wgpu-native's finish take; a replay of the same frame is its native calls,
-~0.3 µs of Python each, and the key (~35 µs); benchmarks/results/frame-cpu-lavapipe-2026-12-17b.md
+group caches, descriptors, dispatch sizes) to make ~70 native calls that are the same from one
+frame to the next (cornell's grid frame: 65, its compute passes in one shared compute pass).
+Why: that Python alone (the passes recording into an encoder that does nothing) took 0.38 ms
+of cornell's 64×64 grid frame on lavapipe, more than the ~0.3 ms its native calls and
+wgpu-native's finish take; a replay of the same frame is its native calls, ~0.3 µs of Python
+each, and the key (~35 µs); benchmarks/results/frame-cpu-lavapipe-2026-12-17b.md
 has the loop's CPU ms before and after. FrameReplay logs what the passes record
 (frame_encoder.FrameEncoder.log: every compute-pass, render-pass and encoder command, with the
 objects it binds), the uniform slots they add (FrameUniforms.add, in order), the timer's pass
 names and each blocked-IL trace's chunking; the next frame with the same `key` makes the same
 native calls from that log instead of running the passes (a loop over prepared cffi
-arguments; a bind group already set with the same offsets in the same compute pass is not set
-again), adds the same uniform slots (each must land at its recorded offset, else the frame is
-recorded) and sets the same timer and trace state.
+arguments, each run of compute-pass calls one inner loop; a bind group already set with the
+same offsets in the same compute pass is not set again), adds the same uniform slots (each
+must land at its recorded offset, else the frame is recorded) and sets the same timer and
+trace state.
 
 The key holds everything the replayable passes (REPLAYABLE: the single-light frame of every
 `il` mode, with or without indirect shadows; no temporal filter, second bounce, traced direct
@@ -126,7 +128,8 @@ class Recording:
     @property
     def raw_calls(self) -> int:
         """wgpu-native calls a replay makes without wgpu-py's wrapper (benchmarks count them)."""
-        return sum({1: 1, 6: 1, 8: 2}.get(op[0], 0) for op in self.ops or ())
+        return sum(len(op[1]) if op[0] == 1 else {6: 1, 8: 2}.get(op[0], 0)
+                   for op in self.ops or ())
 
     def compile(self):
         """The log as (code, ...) tuples of the native calls and their prepared arguments. The
@@ -181,8 +184,18 @@ class Recording:
                 ops.append((7, op[1]))
             else:  # another render-pass command, or UNREPLAYABLE: recorded every frame
                 return None
-        self.ops = ops
-        return ops
+        # consecutive compute-pass calls as one op of (function, arguments) pairs: the replay
+        # loops over them without testing each one's code
+        grouped = []
+        for op in ops:
+            if op[0] != 1:
+                grouped.append(op)
+            elif grouped and grouped[-1][0] == 1:
+                grouped[-1][1].append(op[1:])
+            else:
+                grouped.append((1, [op[1:]]))
+        self.ops = grouped
+        return grouped
 
 
 def replayable_encoder(encoder) -> bool:
@@ -305,8 +318,9 @@ class FrameReplay:
         raw = encoder.encoder._internal
         for op in rec.ops:
             code = op[0]
-            if code == 1:
-                op[1](cur, *op[2])
+            if code == 1:  # a run of compute-pass calls
+                for call, args in op[1]:
+                    call(cur, *args)
             elif code == 0:
                 shared = encoder.begin_shared_pass(op[1])
                 cur = shared._internal

@@ -193,6 +193,7 @@ class FrameLoop:
         self.overflowed = 0
         self.rerendered = 0
         self._names = None  # (passes and buffers, the texture names they read back)
+        self._counters = None  # the last frame's CounterLayout
         self.first_submit: float | None = None
         self.last_done: float | None = None
 
@@ -216,8 +217,12 @@ class FrameLoop:
         encoder = r.encode_frame(ctx)
         timer_names, timer_queries = r.timer.layout()
         textures = {n: r.textures.texture(n) for n in names}
-        # every counter the frame's passes declare, after room for the most timestamps
-        counters = CounterLayout(frame_counters(passes, ctx), start=r.timer.bytes_per_frame)
+        # every counter the frame's passes declare, after room for the most timestamps (the
+        # last frame's layout when it was of the same counters: ~5 µs a frame on lavapipe)
+        declared, start = frame_counters(passes, ctx), r.timer.bytes_per_frame
+        counters = self._counters
+        if counters is None or not counters.same(declared, start):
+            counters = self._counters = CounterLayout(declared, start=start)
         # (re)allocates the slot's buffer before any copy into it
         offsets = slot.layout(textures, counters.end)
         r.timer.copy_to(encoder, slot.buffer, 0)

@@ -139,9 +139,10 @@ def _structure_key(scene: Scene) -> tuple:
     """What forces a full re-upload: the mesh list, their arrays (by identity) or materials.
     Arrays are compared by identity: assign new arrays to a Mesh rather than editing them in
     place (or call `GpuScene.upload_geometry`)."""
-    return tuple((id(m), id(m.positions), id(m.normals), id(m.uvs), id(m.indices),
-                  len(m.positions), len(m.indices), m.material,
-                  scene.materials[m.material].double_sided) for m in scene.meshes)
+    materials = scene.materials
+    return [(id(m), id(m.positions), id(m.normals), id(m.uvs), id(m.indices),
+             len(m.positions), len(m.indices), m.material, materials[m.material].double_sided)
+            for m in scene.meshes]
 
 
 def material_key(materials) -> tuple:
@@ -214,8 +215,10 @@ class GpuScene:
         if _structure_key(scene) != self._structure:
             self.upload_geometry(scene)
             return list(range(len(scene.meshes)))
-        changed = [i for i, m in enumerate(scene.meshes)
-                   if np.asarray(m.transform).tobytes() != self._transforms[i]]
+        transforms = [np.asarray(m.transform).tobytes() for m in scene.meshes]
+        # compared as one list first: a still scene (most frames) makes no per-mesh test
+        changed = ([] if transforms == self._transforms else
+                   [i for i, raw in enumerate(transforms) if raw != self._transforms[i]])
         if changed:
             self.update_meshes(scene, changed)
         else:

@@ -18,7 +18,7 @@ from .errors import PoolOverflowError, SceneError, SettingsError
 from .frame import Frame, frame_stats  # Frame: wgpu_il.renderer.Frame, as before frame.py
 from .frame_counters import frame_counters, read_counter_stats
 from .frame_encoder import encode, merges_compute_passes
-from .frame_plan import BudgetWarning, LightPlan, requested_lights
+from .frame_plan import BudgetWarning, LightPlan, LightPlans, requested_lights
 from .frame_replay import FrameReplay
 from .frame_sizes import frame_sizes
 from .gpu_scene import CAMERA_VIEW, LIGHT_VIEW, GpuScene, material_key, material_layout
@@ -38,7 +38,7 @@ from .passes.light_sum import LightSumPass
 from .passes.rsm import RsmPass
 from .passes.shadow_map import ShadowMapPass, shadow_map_side
 from .passes.structures import STRUCTURES, is_alias, resolve, structure_class
-from .passes.structures.base import blocker_ranges
+from .passes.structures.base import blocker_triangle_count
 from .passes.temporal import TemporalFilterPass, TemporalHistoryPass
 from .passes.tonemap import TonemapPass
 from .passes.upsample import BilateralUpsamplePass
@@ -134,6 +134,7 @@ class Renderer:
         self._light_sum = None
         #: one warning per set of lights over the light budget (frame_plan.py)
         self._warn_budget = BudgetWarning()
+        self._plans = LightPlans()  # LightPlan.of, the last one while its inputs repeat
         self._emissive = EmissiveLight(self.gpu)  # emissive meshes as a light view (emissive.py)
         #: the FrameContext of each light of the last frame (one: the single-light frame)
         self._frame_lights: list[FrameContext] = []
@@ -401,14 +402,13 @@ class Renderer:
             raise SceneError(f"scene {scene.name!r} has no camera: pass camera=Camera.look_at(...) "
                              "(CLI: --camera EX,EY,EZ:TX,TY,TZ[:YFOV_DEG])")
         # which lights, their kinds and the light budget (frame_plan.py)
-        plan = LightPlan.of(self.settings, scene, lights, self._emissive.has_area)
+        plan = self._plans(self.settings, scene, lights, self._emissive.has_area)
         lights, light, budget, emissive = plan.lights, plan.lights[0], plan.budget, plan.emissive
         self._light_kind = kind = plan.kinds[0]
         s = self.settings
         gpu_scene = self.upload(scene)
         if is_alias(s.shadows) and self.shadows_on():  # "auto" picks by this frame's blockers
-            self._blocker_triangles = int(
-                blocker_ranges(scene, gpu_scene, s.shadow_blockers)[:, 1].sum())
+            self._blocker_triangles = blocker_triangle_count(scene, gpu_scene, s.shadow_blockers)
         s = self.frame_settings
         structure = self.structure
         # every light's views: one for a spot or directional light, six for a point light
@@ -542,8 +542,9 @@ class Renderer:
         key = (id(scene), self.textures.generation(), self.settings)
         valid = self._history is not None and self._history[0] == key
         previous = self._history[1] if valid else clip
-        self._temporal_state = (valid, previous, camera.position)
-        self._history = (key, clip) if self.temporal_on() else None
+        on = self.temporal_on()  # the eye only for the temporal pass (2 µs a frame otherwise)
+        self._temporal_state = (valid, previous, camera.position if on else None)
+        self._history = (key, clip) if on else None
         return self._temporal_state
 
     def _record_frame(self, encoder, ctx):

@@ -15,10 +15,11 @@ from .projection import camera_clip_from_world, camera_ray_basis
 
 
 def value_key(obj) -> tuple:
-    """A comparable key of a camera's or light's values (numpy arrays by their bytes)."""
-    return (type(obj), tuple(v.tobytes() if isinstance(v, np.ndarray)
-                             else repr(v) if isinstance(v, (list, dict)) else v
-                             for v in vars(obj).values()))
+    """A comparable key of a camera's or light's values (numpy arrays by their bytes; a list
+    comprehension: 3.5 -> 2.5 µs a light on lavapipe, twice a frame)."""
+    return (type(obj), *[v.tobytes() if isinstance(v, np.ndarray)
+                         else repr(v) if isinstance(v, (list, dict)) else v
+                         for v in vars(obj).values()])
 
 
 class ViewUniforms:
@@ -51,8 +52,11 @@ class ViewUniforms:
                     near=None, geometry_version=None) -> list:
         """Every light's views, (light, kind, projection, packed uniforms): one for a spot or
         directional light, six for a point light. `near`: the scene's light_near.NearGeometry
-        (the perspective views' near planes), whose triangles are those of `geometry_version`."""
-        sizes = (np.asarray(bounds).tobytes(), rsm_size, shadow_map_size, geometry_version)
+        (the perspective views' near planes), whose triangles are those of `geometry_version`,
+        which `bounds` are the bounds of too when it is given (GpuScene: its bounds change
+        with its version, so they are keyed by it, not by their bytes)."""
+        box = geometry_version if geometry_version is not None else np.asarray(bounds).tobytes()
+        sizes = (box, rsm_size, shadow_map_size, geometry_version)
         cache, self._lights = self._lights, {}
         views = []
         for light, kind in zip(lights, kinds):

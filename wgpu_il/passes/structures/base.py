@@ -495,6 +495,14 @@ def blocker_ranges(scene, gpu_scene, blockers) -> np.ndarray:
     return np.array(ranges, np.uint32)
 
 
+def blocker_triangle_count(scene, gpu_scene, blockers) -> int:
+    """The triangles of blocker_ranges: every one's without blockers, asked every frame (the
+    automatic grid size), so without the ranges' numpy then (~15 µs a frame on lavapipe)."""
+    if blockers is None:
+        return int(gpu_scene.triangle_count)
+    return int(blocker_ranges(scene, gpu_scene, blockers)[:, 1].sum())
+
+
 def blocker_bounds(scene, gpu_scene, blockers, ranges) -> np.ndarray:
     """(2, 3) min/max corner of the chosen meshes' vertices (`blockers` None: every mesh, the
     scene's bounds, float64; GpuScene keeps them current): from their contiguous vertex ranges

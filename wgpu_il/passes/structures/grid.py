@@ -29,6 +29,7 @@ from .base import (
     ListStructureBuild,
     blocker_bounds,
     blocker_ranges,
+    blocker_triangle_count,
     grid_box,
     scene_offset,
 )
@@ -96,7 +97,7 @@ class GridPass(ListStructureBuild):
 
     def prepare_frame(self, ctx):
         s = ctx.settings
-        triangles = int(blocker_ranges(ctx.scene, ctx.gpu_scene, s.shadow_blockers)[:, 1].sum())
+        triangles = blocker_triangle_count(ctx.scene, ctx.gpu_scene, s.shadow_blockers)
         self.prepare(ctx.scene, ctx.gpu_scene, self.grid_size(s, ctx.cpu, triangles),
                      s.shadow_blockers, s.node_capacity)
 
