@@ -4,6 +4,7 @@ copies, finish; not queue.submit), without the rest of the bench.
 
     python benchmarks/frame_cpu.py [--size 64x64] [--scenes cornell] [--shadows auto,off]
         [--il hybrid] [--frames 300] [--rounds 3] [--tree PATH] [--profile N] [--json OUT]
+        [--clock wall|thread]
 
 Each configuration is one Renderer at the defaults but the size (a tiny size keeps the GPU's
 work small, so that on lavapipe the figure is Python and wgpu-native), warmed up, then `frames`
@@ -12,6 +13,11 @@ bench's `--pipelined`); printed: the median Frame.cpu_ms of each round, and the 
 calls a frame makes. `--tree` imports wgpu_il from another source tree (`git archive REV
 wgpu_il wgsl | tar -x -C DIR`): run before and after alternately, on a noisy machine several
 times. `--profile N`: cProfile of N frames of the first configuration, top entries.
+
+`--clock thread`: Frame.cpu_ms in this thread's CPU time (time.thread_time in place of the
+loop's perf_counter) instead of wall time: on a machine other jobs load (lavapipe's own frames
+in flight among them), wall time counts the recording's preemption; thread time counts its
+work (it still runs slower beside them: caches, a shared core).
 
 On the H100 host, at the bench's size: `python benchmarks/frame_cpu.py --size 1280x1024
 --scenes cornell,atrium@100k --shadows auto,off --frames 300`.
@@ -54,10 +60,18 @@ def main(argv=None):
     ap.add_argument("--profile", type=int, default=0)
     ap.add_argument("--top", type=int, default=30)
     ap.add_argument("--json", default=None)
+    ap.add_argument("--clock", choices=("wall", "thread"), default="wall")
     a = ap.parse_args(argv)
     if a.tree:
         sys.path.insert(0, a.tree)
     import wgpu_il
+    if a.clock == "thread":
+        import time
+        import types
+
+        from wgpu_il import frameloop
+
+        frameloop.time = types.SimpleNamespace(perf_counter=time.thread_time)
     from wgpu_il import Renderer
     from wgpu_il.bench.options import resolve_scene_spec
     from wgpu_il.frameloop import FrameLoop
@@ -86,12 +100,13 @@ def main(argv=None):
             calls /= 10
             rounds = [statistics.median(frames(a.frames)) for _ in range(a.rounds)]
             chosen = r.frame_settings.shadows
-            print(f"{scene_name} {a.size} il={a.il} shadows={shadows} ({chosen}): CPU ms per "
+            print(f"{scene_name} {a.size} il={a.il} shadows={shadows} ({chosen}), {a.clock} clock: "
+                  "CPU ms per "
                   f"frame, median of {a.frames}, rounds: "
                   + " ".join(f"{m:.3f}" for m in rounds)
                   + f"; median {statistics.median(rounds):.3f}; {calls:.0f} native calls a frame",
                   flush=True)
-            results.append({"scene": scene_name, "size": a.size, "il": a.il,
+            results.append({"scene": scene_name, "size": a.size, "il": a.il, "clock": a.clock,
                             "shadows": shadows, "structure": chosen, "rounds_ms": rounds,
                             "median_ms": statistics.median(rounds), "native_calls": calls})
             if a.profile and len(results) == 1:

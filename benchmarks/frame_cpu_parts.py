@@ -3,7 +3,8 @@ part of it Frame.cpu_ms counts: prepare, begin_frame and its steps, the recordin
 the ring's copies, finish), medians over frames, in µs.
 
     python benchmarks/frame_cpu_parts.py [--size 64x64] [--scene cornell] [--shadows grid]
-        [--il hybrid] [--frames 300] [--clock wall|thread] [--isolated] [--tree PATH]
+        [--il hybrid] [--frames 300] [--clock wall|thread] [--isolated] [--profile N]
+        [--tree PATH]
 
 Each part is a function wrapped by a timer (inclusive: a part's time holds the parts it
 calls, which are indented under it); the wrappers themselves cost ~0.5 µs a call, so the sum
@@ -14,7 +15,9 @@ instead of wall time: on lavapipe the frames in flight run on the same cores and
 recording, which wall time counts (Frame.cpu_ms is wall time). `--isolated`: nothing is
 submitted or mapped (each frame's command buffer is dropped), so no frame runs on lavapipe
 while the next is recorded: the CPU work of a frame alone, as on a machine whose GPU is not
-its CPU."""
+its CPU. `--profile N`: then a cProfile of N more frames (isolated with --isolated, the only
+way its top entries are the frame's own: in the loop, queue.submit's wait for lavapipe leads),
+by own time."""
 
 from __future__ import annotations
 
@@ -112,6 +115,8 @@ def main(argv=None):
     ap.add_argument("--depth", type=int, default=3)
     ap.add_argument("--clock", choices=("wall", "thread"), default="wall")
     ap.add_argument("--isolated", action="store_true")
+    ap.add_argument("--profile", type=int, default=0)
+    ap.add_argument("--top", type=int, default=25)
     a = ap.parse_args(argv)
     if a.tree:
         sys.path.insert(0, a.tree)
@@ -158,6 +163,42 @@ def main(argv=None):
         sums = [sum(times[i:i + k]) for i in range(0, len(times) - k + 1, k)]
         print(f"{'  ' * depth}{name:<{40 - 2 * depth}} {statistics.median(sums) * 1e6:7.1f} µs"
               f"  ({per_frame:.0f}×)")
+    if a.profile:
+        import cProfile
+        import io
+        import pstats
+
+        for module, name in found:  # the wrappers off again
+            owner = importlib_module(module)
+            if "." in name:
+                cls_name, attr = name.split(".")
+                owner = getattr(owner, cls_name)
+            else:
+                attr = name
+            raw = owner.__dict__[attr] if isinstance(owner, type) else getattr(owner, attr)
+            if isinstance(raw, classmethod):
+                setattr(owner, attr, classmethod(raw.__func__.__wrapped__))
+            else:
+                setattr(owner, attr, raw.__wrapped__)
+        prof = cProfile.Profile()
+        prof.enable()
+        for _ in range(a.profile):
+            loop.submit(scene)
+            if a.isolated:
+                loop.pending.clear()
+            else:
+                loop.collect()
+        prof.disable()
+        out = io.StringIO()
+        pstats.Stats(prof, stream=out).sort_stats("tottime").print_stats(a.top)
+        print(f"## cProfile of {a.profile} frames' FrameLoop.submit{mode}, by own time")
+        print("\n".join(line for line in out.getvalue().splitlines() if line.strip()))
+
+
+def importlib_module(name):
+    import importlib
+
+    return importlib.import_module(name)
 
 
 if __name__ == "__main__":

@@ -94,6 +94,39 @@ def _moved_camera(scene, dx):
 
 
 @pytest.mark.gpu
+def test_add_slots_adds_a_recorded_frames_slots_at_their_offsets(gpu):
+    """add_slots (a replayed frame's params, frame_replay.py) leaves the uniforms as the same
+    add()s one by one do, and adds nothing where one of them would not land at its recorded
+    offset: a slot already there (add would share it), another start, past the capacity."""
+    d = gpu.device
+    raws = [np.full(n, v, np.float32).tobytes() for n, v in ((52, 1.0), (4, 2.0), (70, 3.0))]
+    one = FrameUniforms(d, initial_bytes=8 * SLOT_ALIGNMENT)
+    one.begin()
+    one.add(raws[0])
+    mark = one.mark()
+    offsets = [one.add(raw) for raw in raws[1:]]
+    slots = one.slots_since(mark)
+    assert [o for _, o in slots] == offsets
+    bulk = FrameUniforms(d, initial_bytes=8 * SLOT_ALIGNMENT)
+    bulk.begin()
+    bulk.add(raws[0])
+    assert bulk.add_slots(slots)
+    assert bulk.data == one.data and bulk.slots_since(mark) == slots
+    assert bulk.end_of(bulk.mark()) == one.end_of(one.mark())
+    assert bulk.add(raws[2]) == offsets[-1]  # found, as add() finds its own
+    for first in ([], [raws[1]], [raws[0], raws[2]]):  # another start; a slot there already
+        other = FrameUniforms(d, initial_bytes=8 * SLOT_ALIGNMENT)
+        other.begin()
+        for raw in first:
+            other.add(raw)
+        before = bytes(other.data)
+        assert not other.add_slots(slots) and bytes(other.data) == before
+    small = FrameUniforms(d, initial_bytes=2 * SLOT_ALIGNMENT)  # the last slot past it
+    small.begin()
+    small.add(raws[0])
+    assert not small.add_slots(slots) and small.mark() == 1
+
+
 def test_one_uniform_write_a_frame_and_none_when_still():
     """A still frame writes no uniform at all; a moving camera (or light) one write_buffer a
     frame, however many passes have params."""

@@ -306,11 +306,8 @@ class FrameReplay:
         recording had it (a pass's params equal to this frame's camera or light-view bytes
         share their slot): the frame is recorded then."""
         u, timer = ctx.uniforms, ctx.timer
-        mark = u.mark()
-        for raw, offset in rec.slots:
-            if u.add(raw) != offset:
-                u.rewind(mark)
-                return False
+        if not u.add_slots(rec.slots):  # all at once, each at its offset, or none
+            return False
         timer.restore_frame_state(rec.timer)
         for p, layout in rec.layouts:
             p.recorded = layout

@@ -295,14 +295,15 @@ def timings_ms(names: list[str], raw, period_ns: float = 1.0,
     if not names:
         return {}
     if queries is None:
-        ticks = np.frombuffer(raw, np.uint64, count=2 * len(names)).astype(np.int64)
-        ticks = ticks.reshape(-1, 2)
-    else:
-        at = np.asarray(queries, np.int64)
-        ticks = np.frombuffer(raw, np.uint64, count=int(at.max()) + 1).astype(np.int64)[at]
+        queries = [(2 * i, 2 * i + 1) for i in range(len(names))]
+    count = max(end for _, end in queries) + 1
+    # as Python ints (int64 as before: a tick past 2^63 reads negative, as numpy's did): the
+    # per-pass loop over numpy scalars took ~60 µs of every collected frame on lavapipe
+    ticks = np.frombuffer(raw, np.uint64, count=count).astype(np.int64).tolist()
     to_ms = period_ns * 1e-6
     out: dict[str, float] = {}
-    for name, (start, end) in zip(names, ticks):
-        out[name] = out.get(name, 0.0) + max(int(end - start), 0) * to_ms
-    out["frame"] = max(int(ticks[:, 1].max() - ticks[:, 0].min()), 0) * to_ms
+    for name, (begin, end) in zip(names, queries):
+        out[name] = out.get(name, 0.0) + max(ticks[end] - ticks[begin], 0) * to_ms
+    out["frame"] = max(max(ticks[end] for _, end in queries)
+                       - min(ticks[begin] for begin, _ in queries), 0) * to_ms
     return out

@@ -139,6 +139,34 @@ class FrameUniforms:
             self.flush(self.device.queue)
         return offset
 
+    def add_slots(self, slots) -> bool:
+        """add() of each of `slots` ((bytes, offset) in order, as slots_since gave them for a
+        frame recorded before) at once, when each would land at its recorded offset: the first
+        where the frame's bytes end now, none of them a slot already (add would find it
+        there), all inside the buffer. Else False, and nothing added. A replayed frame adds
+        ~10 slots: one by one ~1.5 µs each on lavapipe."""
+        if not slots:
+            return True
+        data, found = self.data, self._slots
+        if slots[0][1] != len(data) or any(raw in found for raw, _ in slots):
+            return False
+        ends, blob = [], bytearray()
+        for raw, offset in slots:
+            if offset != len(data) + len(blob):
+                return False
+            blob += raw
+            pad = -len(raw) % self.alignment
+            if pad:
+                blob += self._zeros[:pad]
+            ends.append(len(data) + len(blob))
+        if ends[-1] > self._capacity or not self._open:
+            return False
+        data += blob
+        found.update(slots)
+        self._order.extend(raw for raw, _ in slots)
+        self._ends.extend(ends)
+        return True
+
     def pack(self, struct, **values) -> int:
         """add() of `struct` packed from `values` (not cached: prefer a pass's Packed)."""
         return self.add(struct.pack(**values).tobytes())
