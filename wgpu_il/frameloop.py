@@ -143,6 +143,9 @@ class _InFlight:
     slot: _Slot
     ctx: object
     timer_names: list
+    #: each timed pass's (begin, end) query (GpuTimer.queries: a pass may begin at the end of
+    #: the one before it)
+    timer_queries: list
     #: where each of the frame's counters lies in slot.buffer, after the timestamps
     counters: CounterLayout
     direct: list                 # the frame's DirectTracedPasses (one per light kind)
@@ -190,6 +193,7 @@ class FrameLoop:
         self.overflowed = 0
         self.rerendered = 0
         self._names = None  # (passes and buffers, the texture names they read back)
+        self._counters = None  # the last frame's CounterLayout
         self.first_submit: float | None = None
         self.last_done: float | None = None
 
@@ -211,10 +215,14 @@ class FrameLoop:
                                     buffers)
         slot = self.slots[self.submitted % self.depth]
         encoder = r.encode_frame(ctx)
-        timer_names = list(r.timer.names)
+        timer_names, timer_queries = r.timer.layout()
         textures = {n: r.textures.texture(n) for n in names}
-        # every counter the frame's passes declare, after room for the most timestamps
-        counters = CounterLayout(frame_counters(passes, ctx), start=r.timer.bytes_per_frame)
+        # every counter the frame's passes declare, after room for the most timestamps (the
+        # last frame's layout when it was of the same counters: ~5 µs a frame on lavapipe)
+        declared, start = frame_counters(passes, ctx), r.timer.bytes_per_frame
+        counters = self._counters
+        if counters is None or not counters.same(declared, start):
+            counters = self._counters = CounterLayout(declared, start=start)
         # (re)allocates the slot's buffer before any copy into it
         offsets = slot.layout(textures, counters.end)
         r.timer.copy_to(encoder, slot.buffer, 0)
@@ -233,8 +241,8 @@ class FrameLoop:
         # finish, so there it holds most of a frame; elsewhere it queues and returns
         r.device.queue.submit([command_buffer])
         t2 = time.perf_counter()
-        frame = _InFlight(self.submitted, request, slot, ctx, timer_names, counters, direct,
-                          textures, offsets, buffers, (t1 - t0) * 1e3, t2,
+        frame = _InFlight(self.submitted, request, slot, ctx, timer_names, timer_queries,
+                          counters, direct, textures, offsets, buffers, (t1 - t0) * 1e3, t2,
                           submit_ms=(t2 - t1) * 1e3, settings=r.settings,
                           untimed_passes=r.timer.untimed)
         # mapped asynchronously: the device's poll thread resolves these when the frame is done
@@ -273,8 +281,9 @@ class FrameLoop:
         data = {name: g.texture_from_mapped(buf, tex, frame.offsets[name])
                 for name, tex in frame.textures.items()}
         buf.unmap()
-        timings = g.timings_ms(frame.timer_names, small[:16 * len(frame.timer_names)].tobytes(),
-                               r.timer.period_ns)
+        n = max((end for _, end in frame.timer_queries), default=-1) + 1
+        timings = g.timings_ms(frame.timer_names, small[:8 * n].tobytes(), r.timer.period_ns,
+                               frame.timer_queries)
         if frame.direct:
             self._late_direct_check(frame, small)
         complete, shadow_stats = True, {}
