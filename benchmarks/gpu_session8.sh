@@ -35,6 +35,17 @@ nvidia-smi --query-gpu=name,clocks.sm,clocks.max.sm,temperature.gpu --format=csv
 git log --oneline -1 >> $LOG 2>&1
 BR="atrium@1M atrium@100k --sizes 1280x1024 --il kernel --shadows bvh --set bvh_refit=false,true --set structure_builds=every-frame --frames 10 --warmup 2 --pipelined 0"
 DS="cornell atrium@100k --sizes 1280x1024 --il hybrid --shadows off,grid --set far_shadow_stride=1,4 --frames 10 --warmup 2 --pipelined 0"
+if [ "$DEADLINE" -lt 200 ]; then
+  # the last few minutes of device time: cornell's target figures alone (issues 13, 14, 15)
+  step 70 $B cornell --sizes 1280x1024 --il hybrid,kernel --shadows off,grid \
+    --frames 8 --warmup 2 --pipelined 150 --depth 3 --out $R/frameloop.json
+  step 60 python3 benchmarks/light_cost.py --size 1280x1024 --shadows grid --frames 5 --warmup 2 \
+    --pipelined 30 --out $R/light-cost.json
+  step 40 $B $BR --out $R/bvh-box-level-1.json
+  echo "done at $SECONDS s" >> $LOG
+  tar -czf $OUT/ab.tar.gz.tmp -C $R . && mv $OUT/ab.tar.gz.tmp $OUT/ab.tar.gz
+  exit 0
+fi
 if [ "$DEADLINE" -lt 350 ]; then
   # a short run (little device time left): this tree's target figures first, then the A/B of
   # the deferred trace and the far flux walk on cornell only
