@@ -1,8 +1,9 @@
 #!/usr/bin/env bash
-# The eighth session's measurements (the seventh's, gpu_session7.sh, never ran: no device came)
-# plus the blocked trace's deferred thinned units (PRE_TREE, fc34806, is the tree before them).
-# The seventh session's measurements were for one warm GPU machine, most wanted first (each step has
-# a cap; steps past DEADLINE seconds are skipped and logged as such):
+# The eighth session's measurements for one warm GPU machine: the seventh's (gpu_session7.sh
+# never ran: no device came), plus, against PRE_TREE (fc34806, the tree before them), the blocked
+# trace's deferred thinned units and the far flux walk over the kernel's union only. Most wanted
+# first; each step has a cap, and steps past DEADLINE seconds are skipped and logged as such.
+# DEADLINE < 350 and < 200 take shorter paths (this tree's target figures first):
 #   1. issues 13 and 14: cornell and atrium@100k, hybrid and kernel, shadows off and grid, 300
 #      pipelined frames (frameloop.json: the IL + upsampling ms, hybrid+grid / kernel+grid, wall
 #      FPS / GPU FPS, CPU ms per frame); then hybrid + grid with the far field pass instead of
@@ -17,7 +18,7 @@
 #   6. issue 13: the shared-memory far field (OTHER_TREE) against this tree's; the viewer's
 #      present path at 3 frames in flight.
 # Prepare (here):
-#   mkdir -p .other/base .other/tree .other/s6
+#   mkdir -p .other/base .other/tree .other/s6 .other/pre
 #   git archive 9259bc3 wgpu_il wgsl benchmarks | tar -x -C .other/base
 #   git archive farfield-tiled wgpu_il wgsl | tar -x -C .other/tree
 #   git archive c2ecafe wgpu_il wgsl benchmarks | tar -x -C .other/s6
