@@ -45,9 +45,13 @@ def near_partial(renderer) -> tuple[np.ndarray, int]:
     return partial[:near // layout.used].astype(np.float64).sum(axis=0), layout.used
 
 
-@pytest.mark.parametrize("option", ["all", "merge2", "merge4", "stride2", "stride4",
-                                    "merge2-stride2", "merge2-split25", "merge2-split50"])
-def test_near_field_trace_matches_numpy(option):
+@pytest.mark.parametrize("option,kernel,chunk", [
+    *((o, 7, 16) for o in ("all", "merge2", "merge4", "stride2", "stride4", "merge2-stride2",
+                           "merge2-split25", "merge2-split50")),
+    # K = 15: a chunk of all 256 units, four of the trace's 64-unit windows, each of whose
+    # strided units are traced after it from its mask (blocked_il.wgsl DEFER_WINDOW)
+    ("stride4", 15, 256)])
+def test_near_field_trace_matches_numpy(option, kernel, chunk):
     """The near chunks' blocked light and segments per pixel = numpy's Σ over the option's
     units (float64, brute-force visibility), up to segments that graze an edge."""
     from wgpu_il import Renderer
@@ -56,13 +60,13 @@ def test_near_field_trace_matches_numpy(option):
     from wgpu_il.reference.visibility import blocked_il
 
     group, stride, split = NEAR_SHADOW_UNITS[option]
-    units = (-(-8 // group)) ** 2
+    units = (-(-(kernel + 1) // group)) ** 2
     blocked_pixels = 0
     for seed in seeds(2):
         scene = random_scene(seed)
-        r = Renderer(48, 40, **SMALL, near_shadows=option)
-        # chunks of the near units alone (and the stride's ratio over 16 units at most)
-        r.passes["blocked"].chunk = min(16, units)
+        r = Renderer(48, 40, **{**SMALL, "kernel": kernel}, near_shadows=option)
+        # chunks of the near units alone (and the stride's ratio over `chunk` units at most)
+        r.passes["blocked"].chunk = min(chunk, units)
         f = r.render(scene, buffers=["gbuffer.position", "gbuffer.normal", "rsm.position",
                                      "rsm.normal", "rsm.flux", "shadow.blocked_lowres"])
         s = r.settings
