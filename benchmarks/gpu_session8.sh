@@ -2,7 +2,8 @@
 # The eighth session's measurements for one warm GPU machine: the seventh's (its script, since
 # removed, never ran: no device came), plus, against PRE_TREE (fc34806, the tree before them),
 # the blocked trace's deferred thinned units and the far flux walk over the kernel's union
-# only. Most wanted first; each step has a cap, and steps past DEADLINE seconds are skipped and logged as such.
+# only. Most wanted first; each step has a cap, and steps past DEADLINE seconds are skipped
+# and logged as such.
 # DEADLINE < 350 and < 200 take shorter paths (this tree's target figures first):
 #   1. issues 13 and 14: cornell and atrium@100k, hybrid and kernel, shadows off and grid, 300
 #      pipelined frames (frameloop.json: the IL + upsampling ms, hybrid+grid / kernel+grid, wall
