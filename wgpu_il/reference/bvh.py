@@ -215,12 +215,15 @@ def _hits(tri, p0, d, eps_t) -> bool:
     return eps_t < t < 1 - eps_t
 
 
-def _segment(p0, p1):
+def _walk_start(ref: dict, tris, p0, p1):
+    """A walk's inputs: the triangles in the build's sorted order (float64), the segment's start
+    and 1/d in float32 as on the GPU (d's zero components as 1e-30), start and d in float64."""
     p0 = np.asarray(p0, np.float32)
     d = np.asarray(p1, np.float32) - p0
     with np.errstate(divide="ignore"):
         inv = np.float32(1) / np.where(d == 0, np.float32(1e-30), d)
-    return p0, d, inv
+    return (np.asarray(tris, np.float64)[ref["order"]], p0, inv, p0.astype(np.float64),
+            d.astype(np.float64))
 
 
 def trace_binary(ref: dict, tris: np.ndarray, p0, p1, eps_t: float = 1e-4, pad: float = 0.0):
@@ -229,10 +232,8 @@ def trace_binary(ref: dict, tris: np.ndarray, p0, p1, eps_t: float = 1e-4, pad: 
     tests/test_bvh.py compares the steps): at each node both child boxes, leaves tested at
     once, the nearer inner child next, the other on the stack.
     Box tests in float32 as on the GPU, triangle tests in float64 (slow: for small cases)."""
-    tris = np.asarray(tris, np.float64)[ref["order"]]
-    p0, d, inv = _segment(p0, p1)
+    tris, p0, inv, o64, d64 = _walk_start(ref, tris, p0, p1)
     n = len(tris)
-    o64, d64 = p0.astype(np.float64), d.astype(np.float64)
     if n == 1:
         return _hits(tris[0], o64, d64, eps_t), 0, 1
     boxes = padded_bounds(ref["bounds"], pad)
@@ -412,10 +413,8 @@ def trace(ref: dict, tris: np.ndarray, p0, p1, eps_t: float = 1e-4, pad: float =
     (the same 5 compare-swaps as the GPU), the nearest next, the others on the stack. Triangle
     tests in float64 (slow: for small cases). `counts` (a dict) gets "empty_boxes_entered":
     how often an empty slot's box was hit and its reference turned it away."""
-    tris = np.asarray(tris, np.float64)[ref["order"]]
-    p0, d, inv = _segment(p0, p1)
+    tris, p0, inv, o64, d64 = _walk_start(ref, tris, p0, p1)
     n = len(tris)
-    o64, d64 = p0.astype(np.float64), d.astype(np.float64)
     if n == 1:
         return _hits(tris[0], o64, d64, eps_t), 0, 1
     if nodes is None:

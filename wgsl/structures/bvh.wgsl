@@ -36,18 +36,6 @@ const BVH_EMPTY: u32 = 0xffffffffu;
 // as incomplete rather than drop a subtree.
 const BVH_STACK: u32 = 96u;
 
-// Entry parameter of o + t·d, t ∈ [0, 1], into the box [lo, hi]; 2 when it misses. `inv` is
-// 1 / d with zero components replaced by 1e30 (finite, so no 0 · ∞ NaN on a slab face).
-fn bvh_box_entry(lo: vec3f, hi: vec3f, o: vec3f, inv: vec3f) -> f32 {
-    let ta = (lo - o) * inv;
-    let tb = (hi - o) * inv;
-    let near = min(ta, tb);
-    let far = max(ta, tb);
-    let t_in = max(max(near.x, near.y), max(near.z, 0.0));
-    let t_out = min(min(far.x, far.y), min(far.z, 1.0));
-    return select(2.0, t_in, t_in <= t_out);
-}
-
 fn bvh_leaf_hit(leaf: u32, o: vec3f, d: vec3f) -> bool {
     let v = bvh.dims.y + 3u * leaf;
     return hit_triangle(bitcast<vec3f>(bvh_nodes[v].xyz), bitcast<vec3f>(bvh_nodes[v + 1u].xyz),
