@@ -41,7 +41,8 @@ if [ "$DEADLINE" -lt 200 ]; then
   # the last few minutes of device time: cornell's target figures alone (issues 13, 14, 15)
   step 70 $B cornell --sizes 1280x1024 --il hybrid,kernel --shadows off,grid \
     --frames 8 --warmup 2 --pipelined 150 --depth 3 --out $R/frameloop.json
-  step 60 python3 benchmarks/light_cost.py --size 1280x1024 --shadows grid --frames 5 --warmup 2 \
+  step 80 python3 benchmarks/light_cost.py --size 1280x1024 --shadows grid --frames 5 --warmup 2 \
+    --trace-budget shared,per-light \
     --pipelined 30 --out $R/light-cost.json
   step 40 $B $BR --out $R/bvh-box-level-1.json
   echo "done at $SECONDS s" >> $LOG
@@ -53,7 +54,7 @@ if [ "$DEADLINE" -lt 350 ]; then
   # the deferred trace and the far flux walk on cornell only
   step 90 $B cornell atrium@100k --sizes 1280x1024 --il hybrid,kernel --shadows off,grid \
     --frames 10 --warmup 2 --pipelined 200 --depth 3 --out $R/frameloop.json
-  step 60 python3 $LC --out $R/light-cost.json
+  step 90 python3 $LC --trace-budget shared,per-light --out $R/light-cost.json
   step 45 $B $BR --out $R/bvh-box-level-1.json
   step 45 env WGPU_IL_ATOMIC_REFIT=1 $B $BR --out $R/bvh-box-atomic-1.json
   DSC="cornell --sizes 1280x1024 --il hybrid --shadows off,grid --set far_shadow_stride=1,4 --frames 10 --warmup 2 --pipelined 0"
@@ -79,7 +80,7 @@ step 45 env WGPU_IL_SEPARATE_FAR_FIELD=1 $B cornell atrium@100k --sizes 1280x102
 step 60 bash -c "cd ${PRE_TREE:?} && $B $DS --out $R/defer-pre-1.json"
 step 60 $B $DS --out $R/defer-this-1.json
 step 75 bash -c "cd ${BASE_TREE:?} && python3 $LC --out $R/light-cost-base-1.json"
-step 75 python3 $LC --out $R/light-cost.json
+step 100 python3 $LC --trace-budget shared,per-light --out $R/light-cost.json
 step 50 python3 $CPU --json $R/frame-cpu-this-1.json
 step 50 python3 $CPU --tree ${S6_TREE:?} --json $R/frame-cpu-s6-1.json
 step 70 $B atrium@1M atrium@100k --sizes 1280x1024 --il kernel --shadows bvh --set structure_builds=on-change,every-frame --set direct_shadows=map,traced --frames 8 --warmup 2 --pipelined 60 --out $R/atrium-bvh-kept.json
@@ -97,7 +98,7 @@ step 45 python3 benchmarks/viewer_present.py --size 1280x1024 --frames 300 --sha
 step 60 bash -c "cd ${PRE_TREE:?} && $B $DS --out $R/defer-pre-2.json"
 step 60 $B $DS --out $R/defer-this-2.json
 step 75 bash -c "cd ${BASE_TREE:?} && python3 $LC --out $R/light-cost-base-2.json"
-step 75 python3 $LC --out $R/light-cost-this-2.json
+step 100 python3 $LC --trace-budget shared,per-light --out $R/light-cost-this-2.json
 step 50 python3 $CPU --tree ${S6_TREE:?} --json $R/frame-cpu-s6-2.json
 step 50 python3 $CPU --json $R/frame-cpu-this-2.json
 echo "done at $SECONDS s" >> $LOG

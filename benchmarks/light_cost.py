@@ -65,8 +65,9 @@ def measure(name, scene, settings, frames, warmup, pipelined):
            "above_gbuffer_ms": frame_ms - gbuffer_ms if frame_ms else None,
            "passes_ms": per_pass, "pipelined": loop, "stats": series.last.stats}
     wall = f", wall {loop['wall_fps']:.0f} FPS" if loop and loop.get("wall_fps") else ""
-    print(f"{settings['shadows']:>5} {name:<12} frame {frame_ms:.3f} ms ({row['gpu_fps']:.0f} FPS)"
-          f", above G-buffer {row['above_gbuffer_ms']:.3f} ms{wall}", flush=True)
+    print(f"{settings['shadows']:>5} {settings.get('trace_budget', 'shared'):>9} {name:<12} "
+          f"frame {frame_ms:.3f} ms ({row['gpu_fps']:.0f} FPS), above G-buffer "
+          f"{row['above_gbuffer_ms']:.3f} ms{wall}", flush=True)
     return row
 
 
@@ -94,6 +95,9 @@ def main(argv=None):
     parser.add_argument("--warmup", type=int, default=3)
     parser.add_argument("--pipelined", type=int, default=200)
     parser.add_argument("--variants", default="spot,spot+spot,point,directional,cornell4")
+    parser.add_argument("--trace-budget", default="shared",
+                        help="comma list of trace_budget settings (wgpu_il/trace_budget.py); "
+                             "results other than shared's are keyed SHADOWS+BUDGET")
     parser.add_argument("--out", default=str(ROOT / "benchmarks" / "results" / "light-cost.json"))
     args = parser.parse_args(argv)
     (width, height), = parse_sizes(args.size)
@@ -101,13 +105,16 @@ def main(argv=None):
     doc = {"benchmark": "light_cost", "argv": sys.argv[1:], **git_revision(), "host": host_info(),
            "size": [width, height], "results": {}}
     for shadows in args.shadows.split(","):
-        settings = {"width": width, "height": height, "shadows": shadows}
-        rows = [measure(name, variants[name], settings, args.frames, args.warmup, args.pipelined)
-                for name in args.variants.split(",")]
-        doc["results"][shadows] = {"rows": rows, "derived": derived(rows)}
-        print(f"{shadows:>5} derived: " + ", ".join(
-            f"{k} {v:.3f}" for k, v in doc["results"][shadows]["derived"].items()
-            if v is not None and math.isfinite(v)), flush=True)
+        for budget in args.trace_budget.split(","):
+            settings = {"width": width, "height": height, "shadows": shadows,
+                        "trace_budget": budget}
+            rows = [measure(name, variants[name], settings, args.frames, args.warmup,
+                            args.pipelined) for name in args.variants.split(",")]
+            key = shadows if budget == "shared" else f"{shadows}+{budget}"
+            doc["results"][key] = {"rows": rows, "derived": derived(rows)}
+            print(f"{key:>5} derived: " + ", ".join(
+                f"{k} {v:.3f}" for k, v in doc["results"][key]["derived"].items()
+                if v is not None and math.isfinite(v)), flush=True)
     from wgpu_il.device import get_gpu
 
     doc["device"] = device_info(get_gpu())

@@ -123,7 +123,9 @@ def test_lightmap_lights_together_are_the_sum_of_each_alone(lights):
 
     chosen = light_sets()[lights]
     scene = make_cornell()
-    r = Renderer(*SIZE, shadows="lightmap", **KW)
+    # each view traced as if alone (the shared budget thins a view by its share of the frame's
+    # lights: tests/test_trace_budget.py)
+    r = Renderer(*SIZE, shadows="lightmap", trace_budget="per-light", **KW)
     alone = [r.render(scene, lights=[x], buffers=PARTS).buffers for x in chosen]
     together = r.render(scene, lights=chosen, buffers=PARTS).buffers
     for part in PARTS:

@@ -31,7 +31,9 @@ def test_two_lights_are_the_sum_of_each_alone(il):
     scene = make_cornell()
     a, b = scene.light, _second_spot()
     sun = DirectionalLight(direction=(0.25, -0.35, -1.0), intensity=0.5)
-    r = Renderer(48, 40, il=il, shadows="grid", **SMALL)
+    # each view traced as if alone: the shared trace budget thins a view by its share of the
+    # frame's lights (tests/test_trace_budget.py), which alone it does not have
+    r = Renderer(48, 40, il=il, shadows="grid", trace_budget="per-light", **SMALL)
     # the low-res parts too: the views are summed there, then upsampled and blurred once
     lowres = ["il.lowres", "shadow.blocked_lowres"] + (["il.far_lowres"] if il == "hybrid" else [])
     names = PARTS + lowres + ["hdr", "gbuffer.albedo"]

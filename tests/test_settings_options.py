@@ -28,6 +28,7 @@ NON_DEFAULT = {
     "far_shadow_stride": ("2", 2), "near_shadows": ("stride4", "stride4"),
     "bounces": ("2", 2), "bounce2_grid": ("16", 16),
     "structure_builds": ("every-frame", "every-frame"),
+    "trace_budget": ("per-light", "per-light"),
 }
 
 

@@ -326,7 +326,7 @@ class EmissiveLight:
             self._full = (s, full_gather_settings(s))  # one object while the settings stand
         return ctx.replace(settings=self._full[1], vpls=("emissive", vpl_side(s.emissive_vpls)),
                            light_index=index, light_il=True, light_shadowed=shadowed,
-                           emissive_view=True)
+                           emissive_view=True, trace_thinning=1)
 
     def _instance(self, cls, settings):
         key = (cls, cls.key(settings))

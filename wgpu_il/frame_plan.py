@@ -15,6 +15,8 @@ from .emissive import EMISSIVE_MESHES, UNLIT, EmissiveLight, unlit_lights
 from .errors import SceneError
 from .light_budget import LightBudget, has_direct_light
 from .lights import light_kind
+from .passes.base import shadows_on
+from .trace_budget import view_thinning
 
 
 def requested_lights(scene, settings, light=None, lights=None, stacklevel: int = 5) -> list:
@@ -79,12 +81,16 @@ class LightPlan:
         if len(views) == 1:  # the single-light frame: its context alone
             return [ctx]
         members = self.view_members(views)
+        il = [m is not None and self.budget.casts_il_at(m) for m in members]
+        shadowed = [m is not None and self.budget.is_shadowed_at(m) for m in members]
+        il[0] = shadowed[0] = True  # the first light always gets everything (LightBudget)
+        thinning = view_thinning(ctx.settings, views, [
+            a and b for a, b in zip(il, shadowed)] if shadows_on(ctx.settings) else [False] * len(views))
+        ctx.trace_thinning = thinning[0]
         return [ctx] + [
             ctx.replace(light=view[0], light_kind=view[1], projection=view[2],
-                        light_offset=view_offsets[i], light_index=i,
-                        light_il=members[i] is not None and self.budget.casts_il_at(members[i]),
-                        light_shadowed=(members[i] is not None
-                                        and self.budget.is_shadowed_at(members[i])))
+                        light_offset=view_offsets[i], light_index=i, light_il=il[i],
+                        light_shadowed=shadowed[i], trace_thinning=thinning[i])
             for i, view in enumerate(views) if i > 0]
 
     def view_members(self, views) -> list:

@@ -72,6 +72,10 @@ class LightKind:
     #: into the top left of the frame's map (light.shadow.w: the share of the map's side its
     #: lookups scale to; POINT says why)
     shadow_map_divisor: int = 1
+    #: (light, projection) → the luminance of the radiant flux the light sends into that view
+    #: (W, Rec. 709 weights): what the views of a frame share its trace budget by
+    #: (trace_budget.py)
+    view_power: Callable[..., float] = lambda light, projection: 0.0
 
     def pack(self, light, projection: LightProjection, rsm_size: int,
              shadow_map_size: int) -> np.ndarray:
@@ -106,14 +110,44 @@ def _directional_fields(light: DirectionalLight, projection: LightProjection) ->
     return dict(direction=[*unit_direction(light), 0.0], radiant=[*light.radiant_color, 0.0])
 
 
+#: Rec. 709 luminance weights (common/orientation_groups.wgsl `luminance`)
+LUMINANCE = (0.2126, 0.7152, 0.0722)
+
+
+def luminance(rgb) -> float:
+    return float(sum(w * float(c) for w, c in zip(LUMINANCE, rgb)))
+
+
+def _spot_power(light: SpotLight, projection: LightProjection) -> float:
+    """I·∫ falloff dΩ over the outer cone, with spot.wgsl's falloff t² where t = (cos α −
+    cos_o) / max(1e-3, cos_i − cos_o) clamped to [0, 1]: with u = cos α and w that width,
+    2π·(w/3 + 1 − cos_o − w), or 2π·(1 − cos_o)³ / (3w²) where t never reaches 1."""
+    cos_i, cos_o = np.cos(light.inner_cone_angle), np.cos(light.outer_cone_angle)
+    w = max(1e-3, cos_i - cos_o)
+    cone = w / 3 + (1 - cos_o - w) if cos_o + w <= 1 else (1 - cos_o) ** 3 / (3 * w * w)
+    return luminance(light.radiant_color) * 2 * np.pi * float(cone)
+
+
+def _directional_power(light: DirectionalLight, projection: LightProjection) -> float:
+    """E × the area of the orthographic view fitted to the scene's bounds (its RSM's side
+    in metres, squared)."""
+    side = projection.resolution * projection.texel_side
+    return luminance(light.radiant_color) * side * side
+
+
+def _point_face_power(light: PointLight, projection: LightProjection) -> float:
+    """I·4π/6: a face sees a sixth of the sphere."""
+    return luminance(light.radiant_color) * 4 * np.pi / 6
+
+
 SPOT = LightKind("spot", SpotLight, SPOT_LIGHT, "lights/spot.wgsl",
                  lambda light, bounds, r, near=None: [spot_projection(light, bounds, r, near)],
-                 _spot_fields)
+                 _spot_fields, view_power=_spot_power)
 DIRECTIONAL = LightKind("directional", DirectionalLight, DIRECTIONAL_LIGHT,
                         "lights/directional.wgsl",
                         lambda light, bounds, r, near=None: [directional_projection(light, bounds,
                                                                                     r)],
-                        _directional_fields)
+                        _directional_fields, view_power=_directional_power)
 
 
 
@@ -146,7 +180,8 @@ def _point_fields(light: PointLight, projection: LightProjection) -> dict:
 #: Cornell at 192×160 against the traced (exact) direct light: rel. RMSE 0.0124 with S per face,
 #: 0.0149 with S/2; lit/shadowed agreement 99.66 %, 99.56 %
 POINT = LightKind("point", PointLight, POINT_LIGHT, "lights/point.wgsl", _point_projections,
-                  _point_fields, far_divisor=2, shadow_map_divisor=2)
+                  _point_fields, far_divisor=2, shadow_map_divisor=2,
+                  view_power=_point_face_power)
 
 #: scene light class → its kind: the one place a light's type is looked at
 LIGHT_KINDS: dict[type, LightKind] = {k.scene_type: k for k in (SPOT, DIRECTIONAL, POINT)}

@@ -13,6 +13,7 @@ from dataclasses import dataclass
 
 from .errors import SettingsError
 from .passes.structures import mode_names
+from .trace_budget import TRACE_BUDGETS
 
 #: bounces=2: the most pixels a screen tile may hold. Each lane of bounce2_vpls.wgsl's 64 runs
 #: 4 loops of ⌈tile/64⌉ iterations and 4 reductions of 6, and lavapipe ends an invocation's
@@ -287,6 +288,18 @@ class RenderSettings:
         help="at most N lights have direct shadows and indirect shadows (the emissive meshes "
              "count as the last light); the others are lit without shadows (default: every "
              "light)")
+    #: several lights, il="hybrid" with indirect shadows: "shared" traces about one light's
+    #: segments for the whole frame, each light view thinning its weak far VPLs and kernel
+    #: units by the inverse of its share of the lights' power (trace_budget.py); "per-light"
+    #: traces each view as if it were alone. Lavapipe 128², grid, against every VPL traced:
+    #: cornell4 176,627 segments (0.56× per-light's) at indirect rel. RMSE 0.0181 (per-light
+    #: 0.0073), a point light alone 0.55× at 0.0107 (0.0028); the time saved is a GPU's to say
+    #: (benchmarks/light_cost.py --trace-budget shared,per-light)
+    trace_budget: str = setting(
+        "shared", flag="--trace-budget", choices=TRACE_BUDGETS,
+        help="several lights with --il hybrid and indirect shadows: share one light's trace "
+             "among the light views by their power (shared), or trace each as if alone "
+             "(per-light) (default %(default)s)")
     #: VPLs sampled on the emissive meshes (area-weighted, stratified, fixed seed), which light
     #: the scene as one more light view: every VPL gathered for every receiver and traced for
     #: indirect shadows (emissive.py); 0 = emitters are only seen, not lit from. 256 (16², the

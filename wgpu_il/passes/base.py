@@ -137,6 +137,9 @@ class FrameContext:
     #: this light view has its shadow map (or traced direct shadows) and its blocked IL (false
     #: beyond the `max_shadowed_lights` budget: lit with visibility 1, renderer.SHADOW_PASSES)
     light_shadowed: bool = True
+    #: this light view's share of the frame's trace budget (trace_budget.py): its blocked IL
+    #: thins its units this many times more than a light alone would (1: as alone)
+    trace_thinning: int = 1
     #: the emissive meshes' view (emissive.py): its own VPLs and passes, no direct light
     emissive_view: bool = False
     #: the frame's light views, this context first (Renderer.begin_frame; () outside a frame)

@@ -187,23 +187,38 @@ class BlockedLightPass(Pass):
             records = self._records[far] = CoarseVplRecords(far[0], self.cpu)
         return records
 
-    def pipelines_for(self, light_kind, fused: bool = False) -> dict:
+    def thinned(self, far_size: int, thinning: int) -> tuple[int, int]:
+        """(FAR_TRACE_STRIDE, NEAR_STRIDE) of a view thinned `thinning` times (trace_budget.py
+        says why the importance threshold stays). The strides interleave by diagonals, the far
+        field's (c.x + c.y, 2C − 1 of them) and the near units' (2·row − 1), so each is capped
+        at C and at the row: a larger one leaves some pixels' parity without a unit to trace,
+        and their untraced units unblocked."""
+        if thinning == 1:
+            return self.stride, self.near_stride
+        row = -(-(self.kernel_size + 1) // self.near_group)
+        return (max(self.stride, min(self.stride * thinning, far_size)),
+                max(self.near_stride, min(self.near_stride * thinning, row)))
+
+    def pipelines_for(self, light_kind, fused: bool = False, thinning: int = 1) -> dict:
         """The trace and resolve pipelines of a view of `light_kind`: its far field's (C, q);
-        `fused`: they also write its far field (passes/far_field.py far_field_fused)."""
+        `fused`: they also write its far field (passes/far_field.py far_field_fused);
+        `thinning`: its share of the frame's trace budget (FrameContext.trace_thinning)."""
         far = self._far_shape(light_kind)
-        pipelines = self._pipelines.get((*far, fused))
+        far_stride, near_stride = self.thinned(far[0], thinning)
+        key = (*far, fused, far_stride, near_stride)
+        pipelines = self._pipelines.get(key)
         if pipelines is None:
             cls = structure_class(self.structure)
             records = self.records_for(light_kind)
-            pipelines = self._pipelines[(*far, fused)] = compute_pipelines(
+            pipelines = self._pipelines[key] = compute_pipelines(
                 self.device, "blocked_il.wgsl",
                 {0: BINDINGS, FRAME_GROUP: FRAME, STRUCTURE_GROUP: cls.trace_group(),
                  RECORDS_GROUP: records.group},
                 ["clear_stats", "trace", "resolve"], includes={"structure": cls.trace_shader, **records.includes},
                 WORKGROUP=WORKGROUP, IL_MODE=IL_MODES[self.mode], KERNEL_SIZE=self.kernel_size,
                 LIST_CHUNK=LIST_CHUNK, EPS_T=EPS_T, FAR_SIZE=far[0], CLUSTER=far[1],
-                FAR_TRACE_STRIDE=self.stride, FAR_IMPORTANCE=FAR_IMPORTANCE,
-                NEAR_GROUP=self.near_group, NEAR_STRIDE=self.near_stride, NEAR_SPLIT=self.near_split,
+                FAR_TRACE_STRIDE=far_stride, FAR_IMPORTANCE=FAR_IMPORTANCE,
+                NEAR_GROUP=self.near_group, NEAR_STRIDE=near_stride, NEAR_SPLIT=self.near_split,
                 OWN_STATS=self.own_stats, FUSED_FAR=fused)
         return pipelines
 
@@ -277,7 +292,7 @@ class BlockedLightPass(Pass):
         cp.set_bind_group(STRUCTURE_GROUP, structure_group)
         records = self.records_for(ctx.light_kind)
         cp.set_bind_group(RECORDS_GROUP, records.bind_group(d, ctx, self.no_coarse_vpls))
-        pipelines = self.pipelines_for(ctx.light_kind, fused)
+        pipelines = self.pipelines_for(ctx.light_kind, fused, ctx.trace_thinning)
         if ctx.light_index == 0:
             # the stats zeroed by the frame's first trace (several lights: they accumulate over
             # every light's trace, so that the check after the frame sees each of them), by a

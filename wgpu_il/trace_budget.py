@@ -1,0 +1,75 @@
+"""One trace budget for a frame's light views (the `trace_budget` setting; docs/PIPELINE.md
+"One trace budget for several lights").
+
+With il="hybrid" and indirect shadows, each light view's blocked-IL trace thins its weak far
+VPLs (one in far_shadow_stride traced) and, by near_shadows, its kernel's units; the untraced
+ones are blocked in the ratio of the traced ones. Traced alone, every view would trace what a
+single light traces, so a frame's segments grow with its views: on the H100 (rev 2bc4562) an
+extra spot cost 1.86× the single light's frame above the G-buffer and cornell4's nine views
+29.7 ms, most of it the traces.
+
+"shared" (the default) gives each view a share of one light's trace instead: a view that
+carries the fraction f of the frame's traced light power multiplies its far stride and its
+kernel units' stride by 1/f (a power of two, 1…MAX_THINNING; BlockedLightPass.thinned caps
+each at what its interleave can spread). A spot or directional light alone traces as before;
+a point light alone shares one view's budget among its six faces. The power is the
+kind's estimate of the flux it sends into the view (LightKind.view_power): thinning changes
+which segments estimate each view's blocked ratio, never what is summed, so a poor estimate
+costs noise, not light. The far importance threshold (passes/blocked.py FAR_IMPORTANCE) stays:
+a view's strong far VPLs are its nearby bright ones, which block unlike the rest.
+
+Lavapipe, 128², il="hybrid", grid, against every VPL traced (per-light, far_shadow_stride 1,
+near_shadows "all"): segments, indirect rel. RMSE, energy (benchmarks/trace_budget_fidelity.py,
+benchmarks/results/trace-budget-lavapipe-2026-12-17.md):
+
+light_cost.py's lights: per-light → shared (its thinning)
+- spot: 60,692 segments, 0.0095, 99.85 % → the same (1)
+- spot + spot: 137,116, 0.0090, 99.77 % → 102,144 (0.74×), 0.0146, 99.71 % (1 and 4: the
+  corner spot's 40° cone carries a fifth of the power)
+- point: 89,536, 0.0028, 100.02 % → 49,209 (0.55×), 0.0107, 99.90 % (8 each face)
+- cornell4 (nine views): 313,616, 0.0073, 99.82 % → 176,627 (0.56×), 0.0181, 100.24 % (2, then
+  16)
+
+Raising the far importance threshold by the thinning as well traced cornell4 in 86,552 (0.28×)
+at 0.0449 and 97.98 %, by its square root 94,983 at 0.0330 and 98.82 %: strong VPLs taken as
+weak were blocked in the ratio of the weak ones, unlike themselves. So the threshold stays.
+"""
+
+from __future__ import annotations
+
+import math
+
+#: the most a view's thinning multiplies its strides by: a view with 1/16 of the frame's power
+#: still traces its strong far VPLs and one in 16 of its near units
+MAX_THINNING = 16
+#: the `trace_budget` setting's choices
+TRACE_BUDGETS = ("shared", "per-light")
+
+
+def thinning_for(powers) -> list[int]:
+    """The thinning of each traced view of power `powers[i]`: 2^round(log2(Σ/p)) clamped to
+    1…MAX_THINNING; a view with no power (nothing of it to block) the most; all 1 when no
+    view has power."""
+    total = float(sum(p for p in powers if p > 0))
+    if not total > 0 or not math.isfinite(total):
+        return [1] * len(powers)
+    out = []
+    for p in powers:
+        if not p > 0:
+            out.append(MAX_THINNING)
+            continue
+        exponent = round(math.log2(total / p))
+        out.append(int(min(MAX_THINNING, max(1, 2 ** exponent))))
+    return out
+
+
+def view_thinning(settings, views, traced) -> list[int]:
+    """Each of `views` ((light, kind, projection, …), light_views' order) its trace thinning:
+    1 for every view unless trace_budget="shared" with il="hybrid" and more than one view
+    whose blocked IL is traced (`traced[i]`); an untraced view 1 (it traces nothing)."""
+    ones = [1] * len(views)
+    if settings.trace_budget != "shared" or settings.il != "hybrid" or sum(traced) < 2:
+        return ones
+    powers = [view[1].view_power(view[0], view[2]) for view, t in zip(views, traced) if t]
+    shares = iter(thinning_for(powers))
+    return [next(shares) if t else 1 for t in traced]
