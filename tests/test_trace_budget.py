@@ -86,6 +86,8 @@ def test_shared_budget_traces_less_and_changes_only_the_blocked_light():
             for name in names:
                 assert np.array_equal(alone[name], single[name]), name
     assert thinning["per-light"] == [1] * 9
+    assert "trace_thinning" not in frames["per-light"].stats
+    assert frames["shared"].stats["trace_thinning"] == thinning["shared"]  # said out loud
     # the ceiling spot carries most of the power; the others are thinned, most by far
     assert thinning["shared"][0] <= 2 and max(thinning["shared"]) >= 8, thinning["shared"]
     shared, per, exact = frames["shared"], frames["per-light"], frames["exact"]

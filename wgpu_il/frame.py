@@ -65,5 +65,10 @@ def frame_stats(ctx, vpl_evaluations_per_pixel: int, emissive_vpls: int) -> dict
                 stats["far_vpl_evaluations_in_trace"] = in_trace
     stats["lights"], stats["light_views"], stats["il_lights"] = ctx.light_stats[:3]
     stats["shadowed_lights"] = ctx.light_stats[4]
+    thinning = [c.trace_thinning for c in ctx.light_views if not c.emissive_view]
+    if any(m > 1 for m in thinning):
+        # the shared trace budget's strides multiplier per light view (trace_budget.py): what
+        # the frame's blocked IL traced fewer segments for
+        stats["trace_thinning"] = thinning
     stats["emissive_vpls"] = emissive_vpls
     return stats
