@@ -1,9 +1,10 @@
 """The smoke subset on wgpu's OpenGL/GLES backend (Mesa llvmpipe through EGL in CI).
 
 The GL device is probed for what the passes need (wgpu_il/backend_probe.py). On Mesa llvmpipe 15
-(Debian 12) rgba32float is not renderable, so the RSM renders into rgba16float there; everything
-else runs unchanged. Cornell at 64² (il=kernel; shadows off and grid) must then match the Vulkan
-render; a capability the probe finds missing must end the CLI with one line naming it.
+(Debian 12) rgba32float is not renderable, which no pass needs (the raster passes write packed
+integer targets); everything runs unchanged. Cornell at 64² (il=kernel; shadows off and grid) must
+then match the Vulkan render; a capability the probe finds missing must end the CLI with one line
+naming it.
 """
 
 from __future__ import annotations
@@ -21,12 +22,11 @@ CLI = [sys.executable, "-m", "wgpu_il"]
 SIZE = ["--width", "64", "--height", "64", "--il", "kernel"]
 ERROR_LINE = re.compile(r"^wgpu-il: error: \S.*$")
 #: Relative RMSE allowed between the GL and Vulkan renders of cornell at 64². Measured on
-#: llvmpipe 15 (GL: RSM in rgba16float; Vulkan: rgba32float): 1.28e-4 with shadows off and grid
-#: alike, all of it the RSM's half floats (GL with an rgba16float RSM against Vulkan with one:
-#: 9.6e-7). Other modes measured once: il=full 4.0e-4, occupancy 2.4e-4, naive4, lightmap,
-#: brute, temporal 1.3e-4. With main's direct shadow map (merged later) cornell/grid measured
-#: 2.4e-4. The bound leaves 4× headroom over the smoke cases.
-GL_VS_VULKAN_RMSE = 1e-3
+#: llvmpipe 15: 2.6e-6 with shadows off and grid alike, since the RSM's raster writes packed
+#: integer targets on both (passes/rsm.py). Before, GL rendered the RSM into rgba16float
+#: (rgba32float is not renderable there) and measured 1.28e-4, all of it the half floats. The
+#: bound leaves ~40× headroom.
+GL_VS_VULKAN_RMSE = 1e-4
 
 _GL_ADAPTER = """
 import json, wgpu
@@ -35,8 +35,7 @@ from wgpu_il.backend_probe import probe
 prepare_environment()
 gl = [a for a in wgpu.gpu.enumerate_adapters_sync() if a.info.get("backend_type") == "OpenGL"]
 found = probe(gl[0].request_device_sync()) if gl else None
-print(json.dumps(found and {"device": gl[0].info["device"], "missing": found.missing,
-                            "float_target_format": found.float_target_format}))
+print(json.dumps(found and {"device": gl[0].info["device"], "missing": found.missing}))
 """
 
 # The CLI with one more required capability, one the GL backend lacks (shader-f16 is not among
@@ -117,13 +116,12 @@ def test_gl_refusal_is_one_line_naming_the_missing_capability(tmp_path, gl_adapt
 
 
 def test_the_probes_pass_on_vulkan(gpu):
-    """The probe pipelines are valid WebGPU: on the Vulkan device every one succeeds and the
-    RSM keeps rgba32float, so what GL lacks is the GL driver's, not a broken probe."""
-    from wgpu_il.backend_probe import REQUIRED, probe
+    """The probe pipelines are valid WebGPU: on the Vulkan device every one succeeds, so what GL
+    lacks is the GL driver's, not a broken probe."""
+    from wgpu_il.backend_probe import RENDER_TARGETS, REQUIRED, probe
 
     found = probe(gpu.device)
-    assert len(REQUIRED) >= 3 and found.missing == [] and found.float_target_format == "rgba32float"
-    assert gpu.float_target_format == "rgba32float"  # Vulkan is not probed at all
+    assert len(REQUIRED) >= 3 and len(RENDER_TARGETS) == 2 and found.missing == []
 
 
 class _RefusingDevice:
@@ -158,26 +156,13 @@ def test_probe_work_arounds_and_refusals_are_one_line_and_quiet():
     handler.emit = seen.append
     logger.addHandler(handler)
     try:
-        half = probe(_RefusingDevice(renders=("rgba16float",)))
+        some = probe(_RefusingDevice(renders=("rgba32uint",)))
         neither = probe(_RefusingDevice())
     finally:
         logger.removeHandler(handler)
-    assert half.float_target_format == "rgba16float" and len(half.missing) == len(REQUIRED)
-    assert len(neither.missing) == len(REQUIRED) + 1 and "render targets (needed by the RSM)" in neither.missing[0]
+    assert some.missing[0] == "rg32uint render targets (needed by the RSM)"
+    assert len(some.missing) == len(REQUIRED) + 1
+    assert len(neither.missing) == len(REQUIRED) + 2
+    assert neither.missing[0] == "rgba32uint render targets (needed by the G-buffer and the RSM)"
     assert all("\n" not in m for m in neither.missing)
     assert seen == [] and not logger.disabled  # the driver's report is not printed, logging restored
-
-
-def test_rgba16float_targets_read_back_as_float32(gpu):
-    """The RSM's fallback format reads back like the others (Frame.buffers are float32)."""
-    import wgpu
-
-    from wgpu_il import gpu as g
-
-    values = (np.arange(4 * 5 * 4, dtype=np.float32).reshape(5, 4, 4) / 8).astype(np.float16)
-    tex = g.texture(gpu.device, "probe", (4, 5), "rgba16float",
-                    usage=wgpu.TextureUsage.COPY_SRC | wgpu.TextureUsage.COPY_DST)
-    gpu.device.queue.write_texture({"texture": tex}, values, {"bytes_per_row": 4 * 8, "rows_per_image": 5},
-                                   (4, 5, 1))
-    back = g.read_textures(gpu.device, {"t": tex})["t"]
-    assert back.dtype == np.float32 and np.array_equal(back, values.astype(np.float32))

@@ -5,10 +5,11 @@ pipeline creation, with a multi-line shader-translation or format report. We pro
 passes rely on with tiny pipelines, once per device, and either work around what is missing or
 turn it into one line naming each capability and the passes that need it.
 
-Measured on Mesa llvmpipe 15 through EGL (wgpu 0.32): rgba32float is not renderable there, so the
-RSM renders into rgba16float instead (`float_target_format`: on Vulkan lavapipe that changes
-cornell at 64² by a relative RMSE of 1.3e-4); `textureLoad` from a `texture_depth_2d` does not
-translate to GLSL, so gbuffer_unpack.wgsl reads its depth as an unfilterable-float texture on
+Measured on Mesa llvmpipe 15 through EGL (wgpu 0.32): rgba32float is not renderable there, which
+no pass needs: the raster passes write packed integer targets (the G-buffer's and the RSM's,
+unpacked into rgba32float by compute passes), the shadow maps depth only. Until the RSM was
+packed it rendered into rgba16float on GL. `textureLoad` from a `texture_depth_2d` does not
+translate to GLSL, so the unpack passes read their depth as an unfilterable-float texture on
 every backend (WebGPU allows depth32float there). Timestamp queries need no probe: without them
 Frame.timings is empty.
 """
@@ -18,8 +19,8 @@ from __future__ import annotations
 import logging
 from dataclasses import dataclass, field
 
-#: The preferred float render-target format and its fallback, each probed as a render pipeline.
-FLOAT_TARGETS = ("rgba32float", "rgba16float")
+#: (render-target format, who draws it), each probed as a render pipeline: missing → refused.
+RENDER_TARGETS = (("rgba32uint", "the G-buffer and the RSM"), ("rg32uint", "the RSM"))
 
 #: (capability, who needs it, WGSL compute probe) that have no work-around: missing → refused.
 REQUIRED = (
@@ -31,20 +32,18 @@ REQUIRED = (
      "@group(0) @binding(1) var s: sampler_comparison;\n"
      "@group(0) @binding(2) var<storage, read_write> o: array<f32>;\n"
      "@compute @workgroup_size(1) fn main() { o[0] = textureSampleCompareLevel(d, s, vec2f(0.5), 0.5); }\n"),
-    ("textureLoad from depth textures read as float", "gbuffer_unpack.wgsl",
+    ("textureLoad from depth textures read as float", "gbuffer_unpack.wgsl, rsm_unpack.wgsl",
      "@group(0) @binding(0) var d: texture_2d<f32>;\n"
      "@group(0) @binding(1) var<storage, read_write> o: array<f32>;\n"
      "@compute @workgroup_size(1) fn main() { o[0] = textureLoad(d, vec2i(0), 0).x; }\n"),
 )
 
 _FRAGMENT = ("@vertex fn vs(@builtin(vertex_index) i: u32) -> @builtin(position) vec4f { return vec4f(0.0); }\n"
-             "@fragment fn fs() -> @location(0) vec4f { return vec4f(1.0); }\n")
+             "@fragment fn fs() -> @location(0) vec4u { return vec4u(1u); }\n")
 
 
 @dataclass
 class Capabilities:
-    #: the format of float render targets (the RSM): rgba32float unless the device cannot
-    float_target_format: str = "rgba32float"
     #: 'capability (needed by ...)' for each one missing with no work-around
     missing: list[str] = field(default_factory=list)
 
@@ -81,13 +80,10 @@ def _compute_fails(device, source: str) -> bool:
 
 
 def probe(device) -> Capabilities:
-    """What `device` can do of what the passes need, with the work-arounds chosen."""
+    """What `device` lacks of what the passes need."""
     found = Capabilities()
-    renderable = [fmt for fmt in FLOAT_TARGETS if not _render_target_fails(device, fmt)]
-    if renderable:
-        found.float_target_format = renderable[0]
-    else:
-        found.missing.append(f"{' or '.join(FLOAT_TARGETS)} render targets (needed by the RSM)")
+    found.missing += [f"{fmt} render targets (needed by {needed_by})"
+                      for fmt, needed_by in RENDER_TARGETS if _render_target_fails(device, fmt)]
     found.missing += [f"{capability} (needed by {needed_by})" for capability, needed_by, source in REQUIRED
                       if _compute_fails(device, source)]
     return found

@@ -6,8 +6,7 @@ adapter by name (case-insensitive); `WGPU_IL_ADAPTER_INDEX=<i>` picks the i-th o
 adapters (GPUs before CPU rasterisers, else in Vulkan's order): several identical GPUs share one
 name, so a process per GPU (wgpu_il.batch) needs the index. `WGPU_IL_BACKEND=opengl` (or `any`)
 allows wgpu's OpenGL/GLES backend: its device is probed for what the passes need
-(backend_probe.py): what has a work-around gets it (the RSM in rgba16float where rgba32float is
-not renderable), anything else is refused with one line naming each missing capability.
+(backend_probe.py): anything it lacks is refused with one line naming each missing capability.
 """
 
 from __future__ import annotations
@@ -51,8 +50,6 @@ class Gpu:
     info: dict
     features: frozenset
     limits: dict
-    #: float render-target format (the RSM): rgba16float where rgba32float is not renderable
-    float_target_format: str = "rgba32float"
 
     @property
     def name(self) -> str:
@@ -134,7 +131,6 @@ def get_gpu() -> Gpu:
         raise DeviceLimitError(f"the adapter {adapter.info.get('device')} "
                                f"({adapter.info.get('backend_type')}) refused a device: "
                                f"{one_line(e)[:200]}") from None
-    float_target = "rgba32float"
     if str(adapter.info.get("backend_type", "")).lower() != "vulkan":
         # probed, not assumed: wgpu's GL backend lacks some of it on some drivers (~5 ms)
         from .backend_probe import probe
@@ -144,9 +140,7 @@ def get_gpu() -> Gpu:
             raise DeviceLimitError(
                 f"the {adapter.info.get('backend_type')} adapter {adapter.info.get('device')} lacks "
                 f"{'; '.join(found.missing)}; use Vulkan ({BACKEND_ENV}=vulkan, the default)")
-        float_target = found.float_target_format
-    return Gpu(adapter, device, dict(adapter.info), frozenset(device.features), dict(device.limits),
-               float_target)
+    return Gpu(adapter, device, dict(adapter.info), frozenset(device.features), dict(device.limits))
 
 
 def describe(gpu: Gpu | None = None) -> str:
@@ -157,8 +151,6 @@ def describe(gpu: Gpu | None = None) -> str:
              f"backend:  {gpu.info.get('backend_type')}",
              f"driver:   {gpu.info.get('description')}",
              f"features: {', '.join(sorted(gpu.features))}"]
-    if gpu.float_target_format != "rgba32float":  # a GL work-around (backend_probe.py)
-        lines.append(f"RSM targets: {gpu.float_target_format} (rgba32float is not renderable here)")
     lines += ["limits:"]
     lines += [f"  {k}: {v}" for k, v in sorted(gpu.limits.items())]
     return "\n".join(lines)

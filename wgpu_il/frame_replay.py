@@ -57,7 +57,7 @@ from .passes.direct import DirectLightPass
 from .passes.far_field import FarFieldPass, FarUpsamplePass, FarVplMapPass, NearUpsamplePass
 from .passes.gbuffer import GBufferPass
 from .passes.indirect import IndirectLightPass
-from .passes.rsm import RsmPass
+from .passes.rsm import RsmPass, RsmUnpackPass
 from .passes.shadow_map import ShadowMapPass
 from .passes.tonemap import TonemapPass
 from .passes.upsample import BilateralUpsamplePass
@@ -66,7 +66,7 @@ from .passes.vpl_map import VplMapPass
 #: the pass classes (exactly these, not subclasses) whose record() reads nothing but what the
 #: key holds; a frame with any other pass is recorded every time
 REPLAYABLE = frozenset((
-    GBufferPass, RsmPass, ShadowMapPass, DirectLightPass, VplMapPass, IndirectLightPass,
+    GBufferPass, RsmPass, RsmUnpackPass, ShadowMapPass, DirectLightPass, VplMapPass, IndirectLightPass,
     BilateralUpsamplePass, NearUpsamplePass, FarVplMapPass, FarFieldPass, FarUpsamplePass,
     StructureBuildPass, BlockedLightPass, BlockedBlurPass, CompositePass, TonemapPass))
 #: passes run at their place in every replay (they decide per frame, and record nothing then)

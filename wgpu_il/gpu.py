@@ -35,8 +35,8 @@ FORMATS = {
     "depth32float": (4, np.float32, 1),
     "r32uint": (4, np.uint32, 1),
     "rgba32uint": (16, np.uint32, 4),
+    "rg32uint": (8, np.uint32, 2),  # the packed RSM's albedo (common/rsm_packing.wgsl)
     "r32float": (4, np.float32, 1),
-    "rgba16float": (8, np.float16, 4),  # the RSM where rgba32float cannot be rendered (GL)
 }
 
 

@@ -105,8 +105,9 @@ def check_image_size(width: int, height: int, what: str) -> None:
 
 #: Host and GPU bytes per image pixel and per RSM texel, all buffers of a frame together
 #: (G-buffer 64 B, direct/IL/composite targets, readback): an upper estimate for the budget.
+#: The RSM's texel: 96 B, plus the 24 of its packed raster targets (passes/rsm.py).
 BYTES_PER_PIXEL = 192
-BYTES_PER_RSM_TEXEL = 96
+BYTES_PER_RSM_TEXEL = 120
 
 
 def check_render_memory(width: int, height: int, rsm_size: int,

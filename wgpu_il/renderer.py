@@ -35,7 +35,7 @@ from .passes.far_field import FarFieldPass, FarUpsamplePass, FarVplMapPass, Near
 from .passes.gbuffer import GBufferPass
 from .passes.indirect import IndirectLightPass
 from .passes.light_sum import LightSumPass
-from .passes.rsm import RsmPass
+from .passes.rsm import RsmPass, RsmUnpackPass
 from .passes.shadow_map import ShadowMapPass, shadow_map_side
 from .passes.structures import STRUCTURES, is_alias, resolve, structure_class
 from .passes.structures.base import blocker_triangle_count
@@ -76,6 +76,7 @@ FRAME_PASSES = (
     (RsmPass, _always),                   # 2. RSM from the light (VPLs)
     (ShadowMapPass, direct_map_on),       # 2c. the direct light's shadow map (depth, own size)
     (GBufferPass, _always),               # 1. G-buffer from the camera (+ its unpack)
+    (RsmUnpackPass, _always),             # 2. the RSM's packed texels → position, normal, flux
     (DirectLightPass, direct_map_on),     # direct light: G-buffer and shadow map only
     (DirectTracedPass, direct_traced_on), # or its shadows traced through the BVH (built here)
     (VplMapPass, vpl_map_on),             # 2b. RSM texels merged into the VPL map

@@ -1,16 +1,15 @@
-// Reflective shadow map: from the light, each texel's world position, normal and reflected flux Φ.
+// Reflective shadow map, rasterised from the light: per texel the surface's world position, normal,
+// albedo and whether it reflects, packed into 24 bytes (common/rsm_packing.wgsl), and the
+// biased depth the lightmap and the drawn test read. rsm_unpack.wgsl turns them into the
+// position, normal and reflected flux Φ every later pass reads (passes/rsm.py says why two steps).
 #include <layouts>
 #include <bindings>
 #include <light>
 #include "common/material.wgsl"
-
+#include "common/rsm_packing.wgsl"
 
 // Slope-scaled depth bias of the shadow map, in depth slopes per texel (passes/rsm.py says why).
 override SLOPE_BIAS: f32 = 2.5;
-// The VPL patch's cos θ_s (surface normal · direction to the light) is clamped to at least this:
-// a texel seen edge-on covers an unbounded area, and its disk would spread Φ_j over all of it.
-// 0.1 caps A_j at 10× the texel's footprint perpendicular to the light (84° incidence).
-const MIN_PATCH_COSINE: f32 = 0.1;
 // false in the pipeline of single-sided materials (passes/rsm.py): they are drawn from behind
 // too, since they block the light, but their back faces reflect nothing.
 override DOUBLE_SIDED: bool = true;
@@ -19,10 +18,9 @@ const BACK_FACE_DEPTH_OFFSET: f32 = 4e-6;
 const BELOW_ONE: f32 = 0.99999994;
 
 struct RsmOut {
-    @location(0) position: vec4f,  // w = 1 where a surface was drawn (cleared to 0)
-    @location(1) normal: vec4f,
-    @location(2) flux: vec4f,      // rgb: Φ_j in W (per unit RGB), w: the patch's area A_j in m²
-    @builtin(frag_depth) depth: f32,
+    @location(0) surface: vec4u,  // rsm.packed: position (3 × f32), octahedral normal
+    @location(1) albedo: vec2u,   // rsm.albedo: 16-bit albedo, the reflects flag
+    @builtin(frag_depth) depth: f32,  // below 1 exactly where a surface was drawn
 }
 
 @vertex
@@ -56,23 +54,10 @@ fn fs_main(in: Varyings, @builtin(front_facing) front_facing: bool) -> RsmOut {
     let bias = select(SLOPE_BIAS * slope, 16.0 * SLOPE_BIAS * slope + BACK_FACE_DEPTH_OFFSET,
                       back_face);
     let depth = min(z + bias, max(z, BELOW_ONE));
-    // The fragment sits on its texel's central ray, so the direction light → fragment is the
-    // texel direction: cos β (solid-angle term) and cos α (cone falloff) are the same angle.
-    let s = sample_light(light, in.world);
-    // ΔΩ_j = a² cos³β sr (spot) or A_j = a² m² perpendicular to the light (directional)
-    let texel_measure = rsm_texel_measure(light, s.cos_alpha);
-    let flux = albedo * light.radiant.rgb * (cone_falloff(light, s.cos_alpha) * s.window)
-        * texel_measure;
     let normal = facing_normal(in.normal, front_facing);
-    // The patch the texel covers (docs/VPL_FORM_FACTOR.md): A_j = ΔΩ_j·r_j²/cos θ_s for a spot,
-    // a² m² / cos θ_s for a directional light (1/r² is 1 there: sample_light's inv_r2).
-    let cos_surface = max(abs(dot(normal, s.to_light)), MIN_PATCH_COSINE);
-    let area = texel_measure / (s.inv_r2 * cos_surface);
-    let reflects = DOUBLE_SIDED || front_facing;
     var out: RsmOut;
-    out.position = vec4f(in.world, 1.0);
-    out.normal = vec4f(normal, 0.0);
-    out.flux = select(vec4f(0.0), vec4f(flux, area), reflects);
+    out.surface = pack_rsm_surface(in.world, normal);
+    out.albedo = pack_rsm_albedo(albedo, DOUBLE_SIDED || front_facing);
     out.depth = depth;
     return out;
 }

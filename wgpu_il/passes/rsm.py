@@ -1,13 +1,28 @@
-"""Pass 2, reflective shadow map: rasterise from the light into position, normal, reflected flux
-and depth (the direct light has its own shadow map, passes/shadow_map.py). The flux depends on the light kind
-(its `<light>` include, lights.py): one pipeline per kind."""
+"""Pass 2, reflective shadow map: rasterise from the light, then unpack into position, normal and
+reflected flux (the direct light has its own shadow map, passes/shadow_map.py).
+
+Two steps, as the G-buffer (passes/gbuffer.py): the raster writes the biased depth and 24 packed
+bytes a texel (world position, octahedral normal, 16-bit albedo and whether the surface reflects:
+common/rsm_packing.wgsl), and a compute pass (RsmUnpackPass, after the frame's raster passes so
+that it joins the frame's one compute pass) derives the flux from them and writes the three
+rgba32float textures every later pass reads. The H100's raster output costs ~0.05 ms per byte per
+pixel at 1.3 MP (the project brief, benchmarks/raster_probe.py): the 48 bytes of three float
+targets took 0.114 ms a 256² view (rev 2bc4562, light-cost.json: 0.71 ms of a point light's six
+faces), 24 bytes should take about half, and compute writes cost ~100× less. The flux depends on
+the light kind (its `<light>` include, lights.py): one unpack pipeline per kind; the raster needs
+only the light's view."""
 
 from __future__ import annotations
 
 from .. import gpu as g
+from ..bindings import StorageTexture, Texture, Uniform
 from ..gpu_scene import LIGHT_VIEW, MATERIAL_GROUP
+from ..lights import UNIFORM_BYTES
 from ..render_passes import RenderPassDescriptors
-from .base import Output, Pass, scene_pipelines
+from .base import ComputePass, Output, Pass, scene_pipelines
+
+#: the raster's packed targets (common/rsm_packing.wgsl)
+PACKED_TARGETS = ["rgba32uint", "rg32uint"]
 
 #: Slope-scaled depth bias of the shadow map, in depth slopes per texel: PCF compares a receiver
 #: against texels up to ~2 texels away (3×3 taps of 2×2 bilinear), where a sloped surface's own
@@ -18,28 +33,54 @@ from .base import Output, Pass, scene_pipelines
 SLOPE_BIAS = 2.5
 
 
+class RsmUnpackPass(ComputePass):
+    """The packed RSM texel → rsm.position (w = 1 on a surface, 0 elsewhere), rsm.normal and
+    rsm.flux (rgb: Φ_j in W per unit RGB, w: the patch's area A_j in m²): rsm_unpack.wgsl."""
+
+    name = "rsm_unpack"
+    shader = "rsm_unpack.wgsl"
+    light_dependent = True
+    uses_frame = False
+    bindings = (Uniform("light", "LightUniforms", dynamic=True, size=UNIFORM_BYTES),
+                Texture("packed", "uint"), Texture("packed_albedo", "uint"),
+                Texture("depth", "float"), StorageTexture("position_out"),
+                StorageTexture("normal_out"), StorageTexture("flux_out"))
+    outputs = (
+        Output("rsm.position", "rgba32float", "rsm"),
+        Output("rsm.normal", "rgba32float", "rsm"),
+        Output("rsm.flux", "rgba32float", "rsm"),
+    )
+
+    def record(self, encoder, ctx):
+        t = ctx.textures
+        bg = self.bind(ctx.generation, {
+            "light": ctx.uniforms, "packed": t["rsm.packed"], "packed_albedo": t["rsm.albedo_packed"],
+            "depth": t["rsm.depth"], "position_out": t["rsm.position"],
+            "normal_out": t["rsm.normal"], "flux_out": t["rsm.flux"]})
+        self.dispatch(encoder, ctx, bg, *ctx.sizes["rsm"], (ctx.light_offset,))
+
+
 class RsmPass(Pass):
     name = "rsm"
     light_dependent = True
+    outputs = (
+        # stale where nothing is drawn (loaded, not cleared: on the H100 a clear of the G-buffer's
+        # packed target cost as much as drawing it); the depth, cleared, says where
+        Output("rsm.packed", "rgba32uint", "rsm", render_target=True, scratch=True, loaded=True),
+        Output("rsm.albedo_packed", "rg32uint", "rsm", render_target=True, scratch=True,
+               loaded=True),
+        Output("rsm.depth", "depth32float", "rsm", render_target=True),
+    )
 
     def __init__(self, gpu, settings=None, light_kind=None):
         self.device = gpu.device
         self.render_passes = RenderPassDescriptors()  # the same every frame: built once
-        # rgba32float, or rgba16float where the device cannot render to it (wgpu's GL backend on
-        # llvmpipe: Gpu.float_target_format, probed in backend_probe.py)
-        fmt = gpu.float_target_format
-        self.outputs = (
-            Output("rsm.position", fmt, "rsm", render_target=True),
-            Output("rsm.normal", fmt, "rsm", render_target=True),
-            Output("rsm.flux", fmt, "rsm", render_target=True),
-            Output("rsm.depth", "depth32float", "rsm", render_target=True),
-        )
         # Single-sided surfaces are drawn from behind too, as in the shadow map: they block the
         # light (docs/FIDELITY.md "single-sided"), so what lies behind them gets no VPLs; their
         # back faces reflect nothing (rsm.wgsl DOUBLE_SIDED: flux and patch area 0). Culled, a
         # spot above the Cornell box put its VPLs on the floor through the ceiling and lit the
         # box's inside with IL from a light that cannot reach it (tests/test_single_sided_shadows.py).
-        self.pipelines = scene_pipelines(self.device, "rsm.wgsl", [fmt] * 3,
+        self.pipelines = scene_pipelines(self.device, "rsm.wgsl", PACKED_TARGETS,
                                          {0: LIGHT_VIEW, 1: MATERIAL_GROUP}, "rsm",
                                          constants={"SLOPE_BIAS": SLOPE_BIAS},
                                          includes={"light": light_kind.shader},
@@ -47,14 +88,13 @@ class RsmPass(Pass):
 
     def record(self, encoder, ctx):
         textures = ctx.textures
-        colour = [{"view": textures[o.name], "load_op": "clear", "store_op": "store",
-                   "clear_value": (0, 0, 0, 0)} for o in self.outputs[:3]]
+        colour = [{"view": textures[o.name], "load_op": "load", "store_op": "store"}
+                  for o in self.outputs[:2]]
         rp = self.render_passes.begin(
             encoder, label=g.pass_label(self.name), color_attachments=colour,
             depth_stencil_attachment={"view": textures["rsm.depth"], "depth_clear_value": 1.0,
                                       "depth_load_op": "clear", "depth_store_op": "store"},
             timestamp_writes=ctx.timer.writes(self.name))
-        ctx.gpu_scene.draw_bundled(rp, self.pipelines, ctx.light_view,
-                                   [o.format for o in self.outputs[:3]],
+        ctx.gpu_scene.draw_bundled(rp, self.pipelines, ctx.light_view, PACKED_TARGETS,
                                    view_offset=ctx.light_offset)
         rp.end()
