@@ -90,7 +90,7 @@ def test_shared_budget_traces_less_and_changes_only_the_blocked_light():
     assert thinning["shared"][0] <= 2 and max(thinning["shared"]) >= 8, thinning["shared"]
     shared, per, exact = frames["shared"], frames["per-light"], frames["exact"]
     segments = {k: f.stats["segments_traced"] for k, f in frames.items()}
-    assert segments["shared"] < 0.8 * segments["per-light"] < segments["exact"], segments
+    assert segments["shared"] < 0.5 * segments["per-light"] < segments["exact"], segments
     for name in ("direct", "il.upsampled", "il.far_lowres"):
         assert np.array_equal(shared.buffers[name], per.buffers[name]), name
     blocked = {k: f.buffers["shadow.blocked"][..., :3] for k, f in frames.items()}
@@ -104,6 +104,5 @@ def test_shared_budget_traces_less_and_changes_only_the_blocked_light():
     rel_shared, energy_shared = error("shared")
     rel_per, _ = error("per-light")
     # measured at this size: per-light 0.0xx, shared 0.0xx (see trace_budget.py for 128²)
-    print("budget", thinning["shared"], segments, rel_per, rel_shared, energy_shared)
     assert rel_shared < 0.05 and abs(energy_shared - 1) < 0.02, (rel_shared, energy_shared)
     assert rel_per < rel_shared < 6 * rel_per + 0.01, (rel_per, rel_shared)

@@ -292,8 +292,8 @@ class RenderSettings:
     #: segments for the whole frame, each light view thinning its weak far VPLs and kernel
     #: units by the inverse of its share of the lights' power (trace_budget.py); "per-light"
     #: traces each view as if it were alone. Lavapipe 128², grid, against every VPL traced:
-    #: cornell4 176,627 segments (0.56× per-light's) at indirect rel. RMSE 0.0181 (per-light
-    #: 0.0073), a point light alone 0.55× at 0.0107 (0.0028); the time saved is a GPU's to say
+    #: cornell4 114,793 segments (0.37× per-light's) at indirect rel. RMSE 0.0205 (per-light
+    #: 0.0073), a point light alone 0.46× at 0.0128 (0.0028); the time saved is a GPU's to say
     #: (benchmarks/light_cost.py --trace-budget shared,per-light)
     trace_budget: str = setting(
         "shared", flag="--trace-budget", choices=TRACE_BUDGETS,

@@ -10,29 +10,31 @@ extra spot cost 1.86× the single light's frame above the G-buffer and cornell4'
 
 "shared" (the default) gives each view a share of one light's trace instead: a view that
 carries the fraction f of the frame's traced light power multiplies its far stride and its
-kernel units' stride by 1/f (a power of two, 1…MAX_THINNING; BlockedLightPass.thinned caps
-each at what its interleave can spread). A spot or directional light alone traces as before;
-a point light alone shares one view's budget among its six faces. The power is the
-kind's estimate of the flux it sends into the view (LightKind.view_power): thinning changes
-which segments estimate each view's blocked ratio, never what is summed, so a poor estimate
-costs noise, not light. The far importance threshold (passes/blocked.py FAR_IMPORTANCE) stays:
-a view's strong far VPLs are its nearby bright ones, which block unlike the rest.
+kernel units' stride by m = 1/f (a power of two, 1…MAX_THINNING), and from m = 8 on also traces
+one in m/4 of its strong far VPLs, blocking the others in the traced strong ones' ratio
+(passes/blocked.py STRONG_SHARE; BlockedLightPass.thinned caps each stride at what its
+interleave can spread). A spot or directional light alone traces as before; a point light
+alone shares one view's budget among its six faces. The power is the kind's estimate of the
+flux it sends into the view (LightKind.view_power): thinning changes which segments estimate
+each view's blocked ratio, never what is summed, so a poor estimate costs noise, not light.
 
 Lavapipe, 128², il="hybrid", grid, against every VPL traced (per-light, far_shadow_stride 1,
 near_shadows "all"): segments, indirect rel. RMSE, energy (benchmarks/trace_budget_fidelity.py,
-benchmarks/results/trace-budget-lavapipe-2026-12-17.md):
+benchmarks/results/trace-budget-lavapipe-2026-12-17.md).
 
 light_cost.py's lights: per-light → shared (its thinning)
 - spot: 60,692 segments, 0.0095, 99.85 % → the same (1)
 - spot + spot: 137,116, 0.0090, 99.77 % → 102,144 (0.74×), 0.0146, 99.71 % (1 and 4: the
   corner spot's 40° cone carries a fifth of the power)
-- point: 89,536, 0.0028, 100.02 % → 49,209 (0.55×), 0.0107, 99.90 % (8 each face)
-- cornell4 (nine views): 313,616, 0.0073, 99.82 % → 176,627 (0.56×), 0.0181, 100.24 % (2, then
+- point: 89,536, 0.0028, 100.02 % → 40,887 (0.46×), 0.0128, 99.88 % (8 each face)
+- cornell4 (nine views): 313,616, 0.0073, 99.82 % → 114,793 (0.37×), 0.0205, 100.01 % (2, then
   16)
 
-Raising the far importance threshold by the thinning as well traced cornell4 in 86,552 (0.28×)
-at 0.0449 and 97.98 %, by its square root 94,983 at 0.0330 and 98.82 %: strong VPLs taken as
-weak were blocked in the ratio of the weak ones, unlike themselves. So the threshold stays.
+The strong far VPLs are a view's nearby bright ones, which block unlike the weak ones: counted
+among the weak instead (the importance threshold raised m times), cornell4 traced 86,552
+segments (0.28×) at 0.0449 and lost 2 % of its indirect light to false shadow; their own ratio
+keeps the energy within 0.1 %. The strides alone (strong ones all traced): 176,627 (0.56×) at
+0.0181; one in m/2 strong ones: 104,461 (0.33×) at 0.0255.
 """
 
 from __future__ import annotations

@@ -33,6 +33,10 @@ override WORKGROUP: u32 = 8;
 // a far VPL is weak below FAR_IMPORTANCE × the chunk's mean far contribution (passes/blocked.py)
 override FAR_TRACE_STRIDE: u32 = 1u;
 override FAR_IMPORTANCE: f32 = 1.0;
+// and one in FAR_STRONG_STRIDE of its strong ones (1: all), the untraced ones blocked in the ratio
+// of the traced strong ones (else of the traced weak ones): a view with a small share of the
+// frame's power under the shared trace budget (trace_budget.py, passes/blocked.py STRONG_SHARE)
+override FAR_STRONG_STRIDE: u32 = 1u;
 // the kernel's (K+1)² VPLs (passes/blocked.py NEAR_SHADOWS): NEAR_GROUP² texels merged into one
 // segment (1: each its own), and one in NEAR_STRIDE of those units traced (1: all)
 override NEAR_GROUP: u32 = 1u;
@@ -297,6 +301,11 @@ fn trace_pixel(id: vec3u) -> PixelTrace {
     var weak_traced = vec3f(0.0);
     var weak_blocked = vec3f(0.0);
     var weak_skipped = vec3f(0.0);
+    var strong_traced = vec3f(0.0);
+    var strong_blocked = vec3f(0.0);
+    var strong_skipped = vec3f(0.0);
+    // the strong ones interleave on other diagonals than the weak ones (c.x + 2c.y)
+    let strong_parity = (id.x + 2u * id.y) % FAR_STRONG_STRIDE;
     var near_traced = vec3f(0.0);
     var near_blocked = vec3f(0.0);
     var near_skipped = vec3f(0.0);
@@ -325,10 +334,17 @@ fn trace_pixel(id: vec3u) -> PixelTrace {
             let weak = far && thin_far && luminance(e) < FAR_IMPORTANCE * far_mean;
             // near field, NEAR_STRIDE > 1: one of the thinned units
             let thin = IL_MODE != IL_FULL && NEAR_STRIDE > 1u && v < near_units;
+            let strong = far && thin_far && !weak && FAR_STRONG_STRIDE > 1u;
             if (weak) {
                 let c = far_vpl_index(v - near_units).cluster;
                 if (u32(c.x + c.y) % FAR_TRACE_STRIDE != parity) {
                     weak_skipped += e;
+                    continue;
+                }
+            } else if (strong) {
+                let c = far_vpl_index(v - near_units).cluster;
+                if (u32(c.x + 2 * c.y) % FAR_STRONG_STRIDE != strong_parity) {
+                    strong_skipped += e;
                     continue;
                 }
             } else if (thin) {
@@ -338,7 +354,7 @@ fn trace_pixel(id: vec3u) -> PixelTrace {
                     continue;
                 }
             }
-            if (weak || thin) {
+            if (weak || strong || thin) {
                 let bit = v - window;
                 deferred[bit / 32u] |= 1u << (bit % 32u);
                 continue;
@@ -351,7 +367,11 @@ fn trace_pixel(id: vec3u) -> PixelTrace {
                 let unit = unit_at(x, n, k, u, near_units, offset);
                 let blocked_part = trace_unit(&r, unit, receiver, x, n, k, u, offset);
                 r.sum += blocked_part;
-                if (IL_MODE == IL_HYBRID && u >= near_units) {
+                if (IL_MODE == IL_HYBRID && u >= near_units
+                        && luminance(unit.e) >= FAR_IMPORTANCE * far_mean) {
+                    strong_traced += unit.e;
+                    strong_blocked += blocked_part;
+                } else if (IL_MODE == IL_HYBRID && u >= near_units) {
                     weak_traced += unit.e;
                     weak_blocked += blocked_part;
                 } else {
@@ -362,7 +382,10 @@ fn trace_pixel(id: vec3u) -> PixelTrace {
         }
     }
     r.complete = r.complete && v == last;
-    r.sum += weak_skipped * blocked_ratio(weak_blocked, weak_traced)
+    let strong_ratio = select(blocked_ratio(weak_blocked, weak_traced),
+                              blocked_ratio(strong_blocked, strong_traced),
+                              any(strong_traced > vec3f(0.0)));
+    r.sum += strong_skipped * strong_ratio + weak_skipped * blocked_ratio(weak_blocked, weak_traced)
              + near_skipped * blocked_ratio(near_blocked, near_traced);
     return r;
 }

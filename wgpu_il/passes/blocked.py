@@ -54,6 +54,11 @@ EPS_T = 1e-4
 #: at 256², grid, stride 4 (settings.py): 1.0 cut 44 % / 46 % of the segments, 2.0 52 % / 58 %,
 #: with indirect rel. RMSE 0.077 → 0.078 and 0.083 → 0.083 either way
 FAR_IMPORTANCE = 2.0
+#: a view thinned m times by the shared trace budget (trace_budget.py) traces one in m / this of
+#: its strong far VPLs, in their own ratio: cornell4 at 128² (thinning 2, then 16) traced 0.37× the
+#: per-light segments at indirect rel. RMSE 0.0205 (strong ones untouched: 0.56×, 0.0181; m / 2:
+#: 0.33×, 0.0255; counted weak instead, their ratio the weak ones': 0.28×, 0.0449)
+STRONG_SHARE = 4
 #: il="hybrid": how the kernel's (K+1)² VPLs are traced (settings.py near_shadows, which says
 #: why; its choices are settings.NEAR_SHADOWS): each → (G, S, split), the union's texels merged
 #: in G×G groups, one segment per group to its contribution-weighted centroid carrying the
@@ -187,25 +192,27 @@ class BlockedLightPass(Pass):
             records = self._records[far] = CoarseVplRecords(far[0], self.cpu)
         return records
 
-    def thinned(self, far_size: int, thinning: int) -> tuple[int, int]:
-        """(FAR_TRACE_STRIDE, NEAR_STRIDE) of a view thinned `thinning` times (trace_budget.py
-        says why the importance threshold stays). The strides interleave by diagonals, the far
-        field's (c.x + c.y, 2C − 1 of them) and the near units' (2·row − 1), so each is capped
-        at C and at the row: a larger one leaves some pixels' parity without a unit to trace,
-        and their untraced units unblocked."""
+    def thinned(self, far_size: int, thinning: int) -> tuple[int, int, int]:
+        """(FAR_TRACE_STRIDE, NEAR_STRIDE, FAR_STRONG_STRIDE) of a view thinned `thinning` times
+        (trace_budget.py): its far and near strides times `thinning`, and one in
+        thinning / STRONG_SHARE of its strong far VPLs traced. The strides interleave by
+        diagonals, the far field's (c.x + c.y, 2C − 1 of them; the strong ones' c.x + 2c.y) and
+        the near units' (2·row − 1), so each is capped at C and at the row: a larger one leaves
+        some pixels' parity without a unit to trace, and their untraced units unblocked."""
         if thinning == 1:
-            return self.stride, self.near_stride
+            return self.stride, self.near_stride, 1
         row = -(-(self.kernel_size + 1) // self.near_group)
         return (max(self.stride, min(self.stride * thinning, far_size)),
-                max(self.near_stride, min(self.near_stride * thinning, row)))
+                max(self.near_stride, min(self.near_stride * thinning, row)),
+                max(1, min(thinning // STRONG_SHARE, far_size)))
 
     def pipelines_for(self, light_kind, fused: bool = False, thinning: int = 1) -> dict:
         """The trace and resolve pipelines of a view of `light_kind`: its far field's (C, q);
         `fused`: they also write its far field (passes/far_field.py far_field_fused);
         `thinning`: its share of the frame's trace budget (FrameContext.trace_thinning)."""
         far = self._far_shape(light_kind)
-        far_stride, near_stride = self.thinned(far[0], thinning)
-        key = (*far, fused, far_stride, near_stride)
+        far_stride, near_stride, strong = self.thinned(far[0], thinning)
+        key = (*far, fused, far_stride, near_stride, strong)
         pipelines = self._pipelines.get(key)
         if pipelines is None:
             cls = structure_class(self.structure)
@@ -217,7 +224,7 @@ class BlockedLightPass(Pass):
                 ["clear_stats", "trace", "resolve"], includes={"structure": cls.trace_shader, **records.includes},
                 WORKGROUP=WORKGROUP, IL_MODE=IL_MODES[self.mode], KERNEL_SIZE=self.kernel_size,
                 LIST_CHUNK=LIST_CHUNK, EPS_T=EPS_T, FAR_SIZE=far[0], CLUSTER=far[1],
-                FAR_TRACE_STRIDE=far_stride, FAR_IMPORTANCE=FAR_IMPORTANCE,
+                FAR_TRACE_STRIDE=far_stride, FAR_IMPORTANCE=FAR_IMPORTANCE, FAR_STRONG_STRIDE=strong,
                 NEAR_GROUP=self.near_group, NEAR_STRIDE=near_stride, NEAR_SPLIT=self.near_split,
                 OWN_STATS=self.own_stats, FUSED_FAR=fused)
         return pipelines
