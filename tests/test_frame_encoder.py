@@ -130,7 +130,7 @@ def four_point_lights():
     lights = [PointLight(position=np.array([0.1 * k - 0.3, 0.45, 0.1]), intensity=0.2)
               for k in range(4)]
     # every frame times the same passes; shadow_scale ½: each view's far field is its own pass,
-    # not fused into the blocked-IL trace (passes/far_field.py far_field_fused), as 276 counts
+    # not fused into the blocked-IL trace (passes/far_field.py far_field_fused), as 300 counts
     r = Renderer(16, 16, rsm_size=16, kernel=3, vpl_level=0, shadows="grid", shadow_scale=0.5,
                  structure_builds="every-frame")
     if not r.timer.enabled:
@@ -139,7 +139,7 @@ def four_point_lights():
 
 
 def test_frames_of_more_passes_than_the_query_set_are_timed_whole():
-    """Four point lights (24 light views, grid shadows) time 276 passes, more than the 256 the
+    """Four point lights (24 light views, grid shadows) time 300 passes, more than the 256 the
     query set first holds: the frame is recorded again with a larger set, so render() and
     frames() give every pass's timing (before: RuntimeError 'too many timed passes in one
     frame'), and the frames in flight equal render()'s."""
@@ -147,7 +147,7 @@ def test_frames_of_more_passes_than_the_query_set_are_timed_whole():
 
     scene, lights, r = four_point_lights()
     frame = r.render(scene, lights=lights, buffers=())
-    assert len(r.timer.names) == 276 and r.timer.max_passes == 512
+    assert len(r.timer.names) == 300 and r.timer.max_passes == 512
     assert frame.stats["light_views"] == 24
     piped = list(r.frames(scene, [FrameRequest(lights=lights)] * 2, depth=2))
     for f in piped:

@@ -130,7 +130,9 @@ def test_point_light_adds_to_a_spot():
 
     scene = make_cornell()
     point = PointLight(position=[0.1, 0.3, 0.1], intensity=0.05)
-    r = Renderer(40, 32, rsm_size=64, shadows="grid")
+    # each view traced as if alone: the shared trace budget thins a view by its share of the
+    # frame's lights (tests/test_trace_budget.py), which alone it does not have
+    r = Renderer(40, 32, rsm_size=64, shadows="grid", trace_budget="per-light")
     names = ["direct", "il.upsampled", "shadow.blocked"]
     a = r.render(scene, lights=[scene.light], buffers=names).buffers
     b = r.render(scene, lights=[point], buffers=names).buffers
