@@ -121,7 +121,7 @@ def test_shared_compute_passes_render_the_same_frame(shadows):
 
 
 def four_point_lights():
-    """The Cornell box, four point lights (24 light views: 276 timed passes with grid shadows)
+    """The Cornell box, four point lights (24 light views: 300 timed passes with grid shadows)
     and a 16×16 renderer with timestamps (else the test is skipped)."""
     from wgpu_il import Renderer
     from wgpu_il.scene import PointLight
@@ -164,13 +164,13 @@ def test_passes_past_the_query_set_limit_are_counted_and_said_once(monkeypatch):
     from wgpu_il.frameloop import FrameRequest
     from wgpu_il.gpu import GpuTimer
 
-    monkeypatch.setattr(GpuTimer, "LIMIT_PASSES", GpuTimer.MAX_PASSES)  # 256 < the 276 wanted
+    monkeypatch.setattr(GpuTimer, "LIMIT_PASSES", GpuTimer.MAX_PASSES)  # 256 < the 300 wanted
     scene, lights, r = four_point_lights()
     assert r.render(scene, buffers=()).stats["untimed_passes"] == 0  # one spot: all timed
-    with pytest.warns(UserWarning, match=r"records 276 timed passes .* last 20 are untimed"):
+    with pytest.warns(UserWarning, match=r"records 300 timed passes .* last 44 are untimed"):
         frame = r.render(scene, lights=lights, buffers=())
-    assert frame.stats["untimed_passes"] == 20 and len(r.timer.names) == 256
+    assert frame.stats["untimed_passes"] == 44 and len(r.timer.names) == 256
     with warnings.catch_warnings():
         warnings.simplefilter("error")  # said once per renderer, not once a frame
         piped = list(r.frames(scene, [FrameRequest(lights=lights)] * 2, depth=2))
-    assert [f.stats["untimed_passes"] for f in piped] == [20, 20]
+    assert [f.stats["untimed_passes"] for f in piped] == [44, 44]

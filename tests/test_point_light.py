@@ -211,7 +211,9 @@ def test_cube_rsm_flux_per_texel_and_per_face():
             assert np.all(position[..., 3] == 1), "the room fills every face"
             d2 = ((position[..., :3] - light.position) ** 2).sum(-1)
             window = 1.0 if reach is None else np.clip(1 - (d2 / reach**2) ** 2, 0, 1) ** 2
-            expected = rho * light.radiant_color * (solid_angle * window)[..., None]
+            # the RSM keeps albedo as 16-bit unorm (wgsl/common/rsm_packing.wgsl): ρ to its step
+            stored = np.round(rho * 65535) / 65535
+            expected = stored * light.radiant_color * (solid_angle * window)[..., None]
             np.testing.assert_allclose(flux, expected, rtol=1e-5, atol=1e-6 * expected.max())
             if reach is None:
                 share = flux.sum((0, 1)) / (rho * light.radiant_color * 4 * math.pi / 6)
