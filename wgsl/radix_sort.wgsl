@@ -1,6 +1,7 @@
-// Stable least-significant-digit radix sort of (u32 key, u32 value) pairs, 4 bits per pass
-// (passes/radix_sort.py runs 8 passes for 32-bit keys, ping-ponging two buffer pairs). One pass is
-// three dispatches inside one compute pass (WebGPU makes each dispatch's storage writes visible
+// Stable least-significant-digit radix sort of (u32 key, u32 value) pairs, DIGIT_BITS bits per
+// pass (passes/radix_sort.py runs ⌈key_bits / DIGIT_BITS⌉ passes, ping-ponging two buffer pairs:
+// the BVH's 30-bit Morton codes take 6 passes of 5 bits, 32-bit keys 7 and a copy back). One pass
+// is three dispatches inside one compute pass (WebGPU makes each dispatch's storage writes visible
 // to the next):
 //   count    one workgroup per block of BLOCK = THREADS × PER_THREAD keys: the block's digit
 //            histogram → counts[digit · blocks + block]
@@ -9,44 +10,65 @@
 //   scatter  one workgroup per block: each key goes to its digit's start + the number of keys
 //            of that digit before it in the block. Thread t owns keys t·PER_THREAD … of the block
 //            in order, and threads rank in order: the sort is stable.
+//   copy     (an odd pass count only) the swap pair back into the first: the result's place.
 //
-// Loop bounds are constants or come from arrayLength (not from a uniform: Mesa 22.3 lavapipe
-// recompiles, and leaks, a pipeline per dispatch when a loop bound is a uniform's value). The
-// scan's one workgroup walks 16 · blocks counts: 256 threads × ⌈16·blocks / 256⌉ iterations,
-// below lavapipe's 65,535 per invocation up to 2^20 blocks (2^31 keys).
+// Per-digit counts within a block are ≤ BLOCK = 2048 < 2^16, so they travel as u16 pairs (digits
+// 2w and 2w + 1 in word w, low half first): the scatter's rank table of 32 digits × 128 threads
+// is then 16 × 128 u32 = 8 KiB (32 × 128 u32 would be all of WebGPU's 16 KiB of workgroup
+// memory), and one add ranks two digits (the halves never carry: their sums stay ≤ 2048).
+//
+// Loop bounds are constants, override constants or come from arrayLength (not from a uniform:
+// Mesa 22.3 lavapipe recompiles, and leaks, a pipeline per dispatch when a loop bound is a
+// uniform's value). The scan's one workgroup walks DIGITS · blocks counts: 256 threads ×
+// ⌈32 · blocks / 256⌉ iterations twice, below lavapipe's 65,535 per invocation up to 262,072
+// blocks (radix_sort.py max_keys; the 65,535 workgroups of one dispatch come first).
 
 const THREADS: u32 = 128u;
 const PER_THREAD: u32 = 16u;
 const BLOCK: u32 = 2048u;  // THREADS × PER_THREAD
-const DIGITS: u32 = 16u;
 const SCAN_THREADS: u32 = 256u;
+const MAX_DIGITS: u32 = 32u;
+const MAX_WORDS: u32 = 16u;  // MAX_DIGITS / 2: u16 pairs
+// 1 … 5 (radix_sort.py RadixSort(bits=…)): the arrays are sized for 5, the loops run to DIGITS
+override DIGIT_BITS: u32 = 5u;
+override DIGITS: u32 = 1u << DIGIT_BITS;
+override WORDS: u32 = (DIGITS + 1u) / 2u;
 
 // Bindings (radix_sort.RADIX_BINDINGS): radix (RadixParams: digit.x shift of this pass's digit
-// (0, 4, … 28), y key count, z blocks ⌈count / BLOCK⌉), keys_in, values_in, keys_out,
-// values_out, and counts (16 · blocks entries, exactly: the scan's bound is its arrayLength).
+// (0, DIGIT_BITS, …), y key count, z blocks ⌈count / BLOCK⌉), keys_in, values_in, keys_out,
+// values_out, and counts (DIGITS · blocks entries, exactly: the scan's bound is its arrayLength).
 #include <layouts>
 #include <bindings>
 
-var<workgroup> histogram: array<atomic<u32>, 16>;
-// scatter: per digit, keys of that digit owned by each thread (then their exclusive prefix)
-var<workgroup> ranks: array<array<u32, 128>, 16>;
-var<workgroup> scan_sums: array<u32, 256>;
+var<workgroup> histogram: array<atomic<u32>, MAX_DIGITS>;
+// scatter: per digit pair, keys of those digits owned by each thread (then their exclusive
+// prefix within the block), u16 pairs
+var<workgroup> ranks: array<array<u32, THREADS>, MAX_WORDS>;
+// scatter: where this block's keys of each digit start (from the scan)
+var<workgroup> starts: array<u32, MAX_DIGITS>;
+var<workgroup> scan_sums: array<u32, SCAN_THREADS>;
 
 fn digit_of(key: u32) -> u32 {
-    return (key >> radix.digit.x) & 15u;
+    return (key >> radix.digit.x) & (DIGITS - 1u);
+}
+
+// 1 in digit d's half of word d / 2
+fn unit(d: u32) -> u32 {
+    return 1u << ((d & 1u) << 4u);
 }
 
 // How many of the PER_THREAD keys from `first` (one thread's, in count and scatter) have each
-// digit; keys past the count are not counted.
-fn digit_counts(first: u32) -> array<u32, 16> {
-    var mine: array<u32, 16>;
-    for (var d = 0u; d < DIGITS; d++) {
-        mine[d] = 0u;
+// digit, as u16 pairs; keys past the count are not counted.
+fn digit_counts(first: u32) -> array<u32, MAX_WORDS> {
+    var mine: array<u32, MAX_WORDS>;
+    for (var w = 0u; w < MAX_WORDS; w++) {
+        mine[w] = 0u;
     }
     for (var k = 0u; k < PER_THREAD; k++) {
         let i = first + k;
         if (i < radix.digit.y) {
-            mine[digit_of(keys_in[i])] += 1u;
+            let d = digit_of(keys_in[i]);
+            mine[d >> 1u] += unit(d);
         }
     }
     return mine;
@@ -59,10 +81,14 @@ fn count(@builtin(workgroup_id) group: vec3u, @builtin(local_invocation_index) t
     }
     workgroupBarrier();
     let first = group.x * BLOCK + t * PER_THREAD;
-    var mine = digit_counts(first);
-    for (var d = 0u; d < DIGITS; d++) {
-        if (mine[d] > 0u) {
-            atomicAdd(&histogram[d], mine[d]);
+    let mine = digit_counts(first);
+    for (var w = 0u; w < WORDS; w++) {
+        let pair = mine[w];
+        if ((pair & 0xffffu) > 0u) {
+            atomicAdd(&histogram[2u * w], pair & 0xffffu);
+        }
+        if ((pair >> 16u) > 0u) {
+            atomicAdd(&histogram[2u * w + 1u], pair >> 16u);
         }
     }
     workgroupBarrier();
@@ -112,13 +138,16 @@ fn scan(@builtin(local_invocation_index) t: u32) {
 fn scatter(@builtin(workgroup_id) group: vec3u, @builtin(local_invocation_index) t: u32) {
     let first = group.x * BLOCK + t * PER_THREAD;
     var mine = digit_counts(first);
-    for (var d = 0u; d < DIGITS; d++) {
-        ranks[d][t] = mine[d];
+    for (var w = 0u; w < WORDS; w++) {
+        ranks[w][t] = mine[w];
+    }
+    if (t < DIGITS) {
+        starts[t] = counts[t * radix.digit.z + group.x];
     }
     workgroupBarrier();
-    // 16 threads, one per digit, turn their row into exclusive prefixes over the threads
-    if (t < DIGITS) {
-        var running = counts[t * radix.digit.z + group.x];
+    // WORDS threads, one per digit pair, turn their row into exclusive prefixes over the threads
+    if (t < WORDS) {
+        var running = 0u;
         for (var u = 0u; u < THREADS; u++) {
             let c = ranks[t][u];
             ranks[t][u] = running;
@@ -126,18 +155,32 @@ fn scatter(@builtin(workgroup_id) group: vec3u, @builtin(local_invocation_index)
         }
     }
     workgroupBarrier();
-    for (var d = 0u; d < DIGITS; d++) {
-        mine[d] = ranks[d][t];
+    for (var w = 0u; w < WORDS; w++) {
+        mine[w] = ranks[w][t];
     }
     for (var k = 0u; k < PER_THREAD; k++) {
         let i = first + k;
         if (i < radix.digit.y) {
             let key = keys_in[i];
             let d = digit_of(key);
-            let dst = mine[d];
-            mine[d] = dst + 1u;
+            let pair = mine[d >> 1u];
+            let dst = starts[d] + ((pair >> ((d & 1u) << 4u)) & 0xffffu);
+            mine[d >> 1u] = pair + unit(d);
             keys_out[dst] = key;
             values_out[dst] = values_in[i];
+        }
+    }
+}
+
+// An odd pass count's last step: the pairs back where the caller reads them (bound from the
+// swap pair to the first), one workgroup per block, consecutive threads on consecutive keys.
+@compute @workgroup_size(128)
+fn copy(@builtin(workgroup_id) group: vec3u, @builtin(local_invocation_index) t: u32) {
+    for (var k = 0u; k < PER_THREAD; k++) {
+        let i = group.x * BLOCK + k * THREADS + t;
+        if (i < radix.digit.y) {
+            keys_out[i] = keys_in[i];
+            values_out[i] = values_in[i];
         }
     }
 }

@@ -1,7 +1,10 @@
-"""Stable LSD radix sort of (u32 key, u32 value) pairs on the GPU (wgsl/radix_sort.wgsl): 4-bit
-digits, 8 passes for 32-bit keys, ping-ponging two buffer pairs so that the result lands back in
-the first pair. Used by the BVH build (passes/structures/bvh.py) to sort Morton codes; any pass
-that sorts keys can record it into its own compute pass."""
+"""Stable LSD radix sort of (u32 key, u32 value) pairs on the GPU (wgsl/radix_sort.wgsl):
+`bits`-bit digits (5 by default), ⌈key_bits / bits⌉ passes of three dispatches (count, scan,
+scatter), ping-ponging two buffer pairs so that the result lands back in the first pair (an odd
+pass count ends with one copy dispatch from the swap pair). Used by the BVH build
+(passes/structures/bvh.py) to sort its 30-bit Morton codes: 6 passes, 18 dispatches (4-bit
+digits over 32 bits took 8 passes, 24 dispatches, the last sorting bits 28-29 of keys whose bits
+30-31 are zero). Any pass that sorts keys can record it into its own compute pass."""
 
 from __future__ import annotations
 
@@ -12,11 +15,13 @@ from ..bindings import Group, Storage, Uniform, compute_pipelines
 from ..errors import DeviceLimitError
 from ..layouts import RADIX_PARAMS
 
-#: 4-bit digits, 8 passes for 32-bit keys, blocks of 2048 keys (radix_sort.wgsl: 128 threads ×
-#: 16 keys per workgroup)
-RADIX_BITS, RADIX_PASSES, RADIX_BLOCK = 4, 8, 2048
-DIGITS = 1 << RADIX_BITS
-
+#: digit width by default, and the widest radix_sort.wgsl holds (its workgroup arrays: 32 digits'
+#: histogram, a 16 × 128-word rank table of u16 pairs); blocks of 2048 keys (128 threads × 16)
+RADIX_BITS, MAX_RADIX_BITS, RADIX_BLOCK = 5, 5, 2048
+#: the scan's one workgroup: SCAN_THREADS invocations, each two loops of ⌈DIGITS · blocks /
+#: SCAN_THREADS⌉ iterations and 2 · 8 of the Hillis–Steele steps, all below lavapipe's 65,535
+#: loop iterations per invocation (radix_sort.wgsl's header)
+SCAN_THREADS, LOOP_LIMIT = 256, 65535
 RADIX_BINDINGS = Group((Uniform("radix", RADIX_PARAMS), Storage("keys_in"), Storage("values_in"),
                         Storage("keys_out", rw=True), Storage("values_out", rw=True),
                         Storage("counts", rw=True)), "radix sort")
@@ -26,48 +31,84 @@ def sort_blocks(count: int) -> int:
     return max(1, -(-count // RADIX_BLOCK))
 
 
-def counts_bytes(count: int) -> int:
+def counts_bytes(count: int, bits: int = RADIX_BITS) -> int:
     """Size of the digit-count scratch buffer for `count` keys (its length bounds the scan)."""
-    return 4 * DIGITS * sort_blocks(count)
+    return 4 * (1 << bits) * sort_blocks(count)
+
+
+def passes_for(key_bits: int, bits: int = RADIX_BITS) -> int:
+    return -(-key_bits // bits)
+
+
+def max_keys(bits: int, max_groups: int) -> int:
+    """The most keys one sort takes: the count and scatter dispatches' workgroups (one per block,
+    at most `max_groups`) and the scan's loop budget (the first binds: 65,535 workgroups are
+    134,215,680 keys; the scan's budget allows 262,072 blocks at 5 bits)."""
+    digits = 1 << bits
+    scan_blocks = ((LOOP_LIMIT - 16) // 2 * SCAN_THREADS) // digits
+    return min(max_groups, scan_blocks) * RADIX_BLOCK
 
 
 class RadixSort:
-    """The sort's pipelines and per-pass uniforms; `bind` names the buffers, `record` sorts."""
+    """The sort's pipelines and per-pass uniforms; `bind` names the buffers, `record` sorts.
+    `key_bits`: the keys' width (bits at and above it must be zero: they are not sorted);
+    `bits`: the digit width, 1 … 5."""
 
-    def __init__(self, gpu):
+    def __init__(self, gpu, key_bits: int = 32, bits: int = RADIX_BITS):
+        if not 1 <= key_bits <= 32:
+            raise ValueError(f"radix sort: key_bits {key_bits} is not in 1 … 32")
+        if not 1 <= bits <= MAX_RADIX_BITS:
+            raise ValueError(f"radix sort: digit bits {bits} is not in 1 … {MAX_RADIX_BITS}")
         self.gpu = gpu
         self.device = d = gpu.device
+        self.key_bits, self.bits = key_bits, bits
+        self.passes = passes_for(key_bits, bits)
         self.pipelines = compute_pipelines(d, "radix_sort.wgsl", {0: RADIX_BINDINGS},
-                                           ["count", "scan", "scatter"])
+                                           ["count", "scan", "scatter", "copy"],
+                                           DIGIT_BITS=bits)
         self.params = [d.create_buffer(
             label=f"radix pass {i}", size=RADIX_PARAMS.size,
             usage=wgpu.BufferUsage.UNIFORM | wgpu.BufferUsage.COPY_DST)
-            for i in range(RADIX_PASSES)]
+            for i in range(self.passes)]
         self.count = 0
         self.groups = None
+        self.copy_group = None
+
+    def counts_bytes(self, count: int) -> int:
+        return counts_bytes(count, self.bits)
+
+    @property
+    def dispatches(self) -> int:
+        return 3 * self.passes + self.passes % 2
 
     def bind(self, count: int, keys, values, keys_swap, values_swap, counts):
         """Sort `count` pairs in (keys, values), through (keys_swap, values_swap) and `counts`
-        (counts_bytes(count) bytes)."""
+        (self.counts_bytes(count) bytes)."""
         blocks = sort_blocks(count)
         top = self.gpu.limit("max-compute-workgroups-per-dimension")
-        if blocks > top:
-            raise DeviceLimitError(f"radix sort: {count} keys need {blocks} workgroups, beyond "
-                                   f"this GPU's {top} per dispatch")
+        if count > max_keys(self.bits, top):
+            raise DeviceLimitError(
+                f"radix sort: {count} keys need {blocks} workgroups, beyond the "
+                f"{max_keys(self.bits, top)} keys one sort takes on this GPU ({top} workgroups "
+                f"per dispatch)")
         if count != self.count:
             for i, buf in enumerate(self.params):
                 self.device.queue.write_buffer(buf, 0, RADIX_PARAMS.pack(
-                    digit=np.array([RADIX_BITS * i, count, blocks, 0], np.uint32)))
+                    digit=np.array([self.bits * i, count, blocks, 0], np.uint32)))
             self.count = count
         pairs = [(keys, values), (keys_swap, values_swap)]
-        self.groups = [RADIX_BINDINGS.bind_group(self.device, {
-            "radix": self.params[i], "keys_in": pairs[i % 2][0], "values_in": pairs[i % 2][1],
-            "keys_out": pairs[1 - i % 2][0], "values_out": pairs[1 - i % 2][1], "counts": counts})
-            for i in range(RADIX_PASSES)]
+
+        def group(i, source):
+            return RADIX_BINDINGS.bind_group(self.device, {
+                "radix": self.params[i], "keys_in": pairs[source][0],
+                "values_in": pairs[source][1], "keys_out": pairs[1 - source][0],
+                "values_out": pairs[1 - source][1], "counts": counts})
+        self.groups = [group(i, i % 2) for i in range(self.passes)]
+        # an odd count leaves the result in the swap pair: copy reads it from there
+        self.copy_group = group(0, 1) if self.passes % 2 else None
 
     def record(self, cp):
-        """Record the 8 passes into compute pass `cp` (an even count: the result is back in
-        keys/values)."""
+        """Record the passes into compute pass `cp`; the result is back in keys/values."""
         blocks = sort_blocks(self.count)
         for group in self.groups:
             cp.set_bind_group(0, group)
@@ -76,6 +117,10 @@ class RadixSort:
             cp.set_pipeline(self.pipelines["scan"])
             cp.dispatch_workgroups(1, 1, 1)
             cp.set_pipeline(self.pipelines["scatter"])
+            cp.dispatch_workgroups(blocks, 1, 1)
+        if self.copy_group is not None:
+            cp.set_bind_group(0, self.copy_group)
+            cp.set_pipeline(self.pipelines["copy"])
             cp.dispatch_workgroups(blocks, 1, 1)
 
     def memory_bytes(self) -> int:

@@ -7,7 +7,8 @@ Why beside the grid: a uniform grid puts many triangles in the cells near detail
 82 in the 81k-triangle atrium, 220 at 1M), while a BVH's cost grows with log T.
 
 The build, in one compute pass (bvh_build.wgsl, radix_sort.wgsl through passes/radix_sort.py):
-Morton codes of the triangle box centres over the blocker box → stable 8 × 4-bit radix sort →
+Morton codes of the triangle box centres over the blocker box → stable 6 × 5-bit radix sort of the
+30-bit codes (18 dispatches; 8 × 4-bit, 24 dispatches, before) →
 Karras' internal nodes → leaf boxes merged up the tree with atomics → the trace's nodes: per
 internal node a 4-wide node of the boxes of up to 4 nodes below it (its children, the largest
 opened twice), quantised to 8 bits per bound in one
@@ -52,7 +53,7 @@ from ...layouts import BVH_PARAMS, GRID_PARAMS
 from ...limits import mib
 from ...reference import bvh as reference
 from ...uniforms import Packed
-from ..radix_sort import RadixSort, counts_bytes
+from ..radix_sort import RADIX_BITS, RadixSort, counts_bytes, sort_blocks
 from .base import (
     LIST_CHUNK,
     STORAGE_RW,
@@ -132,7 +133,7 @@ BUILD_BINDINGS = Group((
 def buffer_sizes(n: int) -> dict:
     """Bytes of each build buffer for n blocker triangles (each must fit one storage binding)."""
     return {"keys": 4 * n, "values": 4 * n, "keys_swap": 4 * n, "values_swap": 4 * n,
-            "counts": counts_bytes(n), "children": 8 * max(n - 1, 1),
+            "counts": counts_bytes(n, RADIX_BITS), "children": 8 * max(n - 1, 1),
             "parents": 4 * (2 * n - 1), "bounds": 32 * (2 * n - 1),
             "packed": max(16 * (4 * (n - 1) + 3 * n), 48),
             # the level box pass: per internal node its height (then rank), the nodes by height
@@ -215,7 +216,7 @@ class BvhStructure(ShadowStructure):
         #: (build number, tree height, tail's first level, leaves) of the last full build
         #: checked (check())
         self._height = None
-        self.sort = RadixSort(gpu)
+        self.sort = RadixSort(gpu, key_bits=3 * reference.MORTON_BITS, bits=RADIX_BITS)
         self.params = g.uniform_buffer(d, BVH_PARAMS, "bvh params")
         #: brute force's uniform (trace_resources: tests trace the BVH beside brute force)
         self.brute_params = g.uniform_buffer(d, GRID_PARAMS, "bvh brute params")
@@ -295,7 +296,7 @@ class BvhStructure(ShadowStructure):
                 f"GPU's {mib(self.storage_limit)} storage binding limit (about "
                 f"{self.storage_limit // PACKED_BYTES_PER_TRIANGLE} triangles): "
                 f"{self.too_big_fix}")
-        blocks = -(-n // 2048)
+        blocks = sort_blocks(n)
         if blocks > self.max_groups:
             raise DeviceLimitError(f"bvh: {n} triangles need {blocks} radix-sort workgroups, "
                                    f"beyond this GPU's {self.max_groups} per dispatch")
