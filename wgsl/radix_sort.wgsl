@@ -137,7 +137,7 @@ fn scan(@builtin(local_invocation_index) t: u32) {
 @compute @workgroup_size(128)
 fn scatter(@builtin(workgroup_id) group: vec3u, @builtin(local_invocation_index) t: u32) {
     let first = group.x * BLOCK + t * PER_THREAD;
-    var mine = digit_counts(first);
+    let mine = digit_counts(first);
     for (var w = 0u; w < WORDS; w++) {
         ranks[w][t] = mine[w];
     }
@@ -155,17 +155,20 @@ fn scatter(@builtin(workgroup_id) group: vec3u, @builtin(local_invocation_index)
         }
     }
     workgroupBarrier();
+    // where this thread's next key of each digit goes
+    var next: array<u32, MAX_DIGITS>;
     for (var w = 0u; w < WORDS; w++) {
-        mine[w] = ranks[w][t];
+        let pair = ranks[w][t];
+        next[2u * w] = starts[2u * w] + (pair & 0xffffu);
+        next[2u * w + 1u] = starts[(2u * w + 1u) & (MAX_DIGITS - 1u)] + (pair >> 16u);
     }
     for (var k = 0u; k < PER_THREAD; k++) {
         let i = first + k;
         if (i < radix.digit.y) {
             let key = keys_in[i];
             let d = digit_of(key);
-            let pair = mine[d >> 1u];
-            let dst = starts[d] + ((pair >> ((d & 1u) << 4u)) & 0xffffu);
-            mine[d >> 1u] = pair + unit(d);
+            let dst = next[d];
+            next[d] = dst + 1u;
             keys_out[dst] = key;
             values_out[dst] = values_in[i];
         }
