@@ -8,7 +8,9 @@ WGPU_IL_ATOMIC_REFIT selects (passes/structures/bvh.py ATOMIC_REFIT); run it onc
 interleaved. Prints one JSON line:
 
     WGPU_IL_ATOMIC_REFIT=0|1 PYTHONPATH=. python benchmarks/bvh_refit_ab.py SCENE
-        [--size 128x96] [--frames 5] [--warmup 1] [--repeat 7]
+        [--size 128x96] [--frames 5] [--warmup 1] [--repeat 7] [--only build|refit]
+
+(--only build: the full build alone, e.g. the radix sort's A/B, benchmarks/radix_sort_ab.py.)
 """
 
 from __future__ import annotations
@@ -30,6 +32,7 @@ def main(argv=None):
     ap.add_argument("--frames", type=int, default=5)
     ap.add_argument("--warmup", type=int, default=1)
     ap.add_argument("--repeat", type=int, default=7)
+    ap.add_argument("--only", choices=("build", "refit"))
     a = ap.parse_args(argv)
 
     import numpy as np
@@ -48,7 +51,7 @@ def main(argv=None):
         return isolated_ms(device, record, sync, a.repeat)
 
     out = {"scene": a.scene, "size": a.size, "atomic_refit": bvh_module.ATOMIC_REFIT}
-    for refit in (False, True):
+    for refit in {None: (False, True), "build": (False,), "refit": (True,)}[a.only]:
         settings = {"width": w, "height": h, "il": "kernel", "shadows": "bvh",
                     "direct_shadows": "map", "structure_builds": "every-frame",
                     "bvh_refit": refit}

@@ -54,7 +54,7 @@ def main(argv=None):
                          capture_output=True, text=True).stdout.strip()
     out = {"revision": rev or root, "tree": root, "key_bits": a.key_bits, "repeat": a.repeat,
            **shape, "load_before": os.getloadavg()[0]}
-    for n in (int(s) for s in a.sizes.split(",")):
+    def measure(n):
         rng = np.random.default_rng(n)
         keys = rng.integers(0, 1 << a.key_bits, n, dtype=np.uint64).astype(np.uint32)
         values = np.arange(n, dtype=np.uint32)
@@ -83,8 +83,11 @@ def main(argv=None):
         # isolated_ms subtracts an empty submission: subtract the copies' time instead
         copy_wall, copy_cpu = isolated_ms(d, copies, c, a.repeat)
         wall, cpu = isolated_ms(d, sorted_, c, a.repeat)
-        out[str(n)] = {"wall_ms": round(wall - copy_wall, 3), "cpu_ms": round(cpu - copy_cpu, 3),
-                       "copy_wall_ms": round(copy_wall, 3)}
+        return {"wall_ms": round(wall - copy_wall, 3), "cpu_ms": round(cpu - copy_cpu, 3),
+                "copy_wall_ms": round(copy_wall, 3)}
+
+    for n in (int(x) for x in a.sizes.split(",")):
+        out[str(n)] = measure(n)
     out["load_after"] = os.getloadavg()[0]
     print(json.dumps(out))
 

@@ -91,10 +91,10 @@ def test_too_many_keys_is_a_device_limit_error(gpu):
     with pytest.raises(DeviceLimitError, match="6144 keys one sort takes"):
         sort.bind(3 * RADIX_BLOCK + 1, None, None, None, None, None)
     assert max_keys(5, 65535) == 65535 * RADIX_BLOCK  # the dispatch binds before the scan
-    # a GPU of more workgroups: the scan's 65,535-iteration budget binds (2 loops of ⌈32 ·
-    # blocks / 256⌉ and its 8 + 8 steps)
-    assert max_keys(5, 10**6) == 262072 * RADIX_BLOCK
-    assert 2 * -(-32 * 262072 // 256) + 16 <= 65535 < 2 * -(-32 * 262080 // 256) + 16
+    # a GPU of more workgroups: the scan's 65,535-iteration budget binds (per digit's
+    # workgroup 2 loops of ⌈blocks / 64⌉ and its 6 + 6 steps), at ~2.1M blocks
+    assert max_keys(5, 10**8) == 2096704 * RADIX_BLOCK
+    assert 2 * -(-2096704 // 64) + 12 <= 65535 < 2 * -(-2096768 // 64) + 12
 
 
 def test_bad_widths_are_refused(gpu):

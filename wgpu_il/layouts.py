@@ -174,7 +174,7 @@ DIRECT_TRACED_PARAMS = Struct("DirectTracedParams", [
 ])
 
 RADIX_PARAMS = Struct("RadixParams", [
-    ("digit", "vec4u"),          # x: shift of this pass's 4-bit digit, y: key count, z: blocks
+    ("digit", "vec4u"),          # x: shift of this pass's digit (radix_sort.wgsl DIGIT_BITS), y: key count, z: blocks
 ])
 
 LIGHTMAP_PARAMS = Struct("LightmapParams", [

@@ -5,8 +5,11 @@
 // to the next):
 //   count    one workgroup per block of BLOCK = THREADS × PER_THREAD keys: the block's digit
 //            histogram → counts[digit · blocks + block]
-//   scan     one workgroup: exclusive prefix sum over `counts` in place (digit-major order, so
-//            counts[d · blocks + b] becomes where block b's keys of digit d start)
+//   scan     one workgroup per digit d: the exclusive prefix of its row in place
+//            (counts[d · blocks + b] becomes how many keys of digit d the blocks before b hold)
+//            and the row's total after the rows; scatter adds the lower digits' totals. (One
+//            workgroup over all the rows walked 32 · blocks counts: 61 steps per
+//            invocation, twice, at 1M keys; one per digit walks 8.)
 //   scatter  one workgroup per block: each key goes to its digit's start + the number of keys
 //            of that digit before it in the block. Thread t owns keys t·PER_THREAD … of the block
 //            in order, and threads rank in order: the sort is stable.
@@ -19,14 +22,16 @@
 //
 // Loop bounds are constants, override constants or come from arrayLength (not from a uniform:
 // Mesa 22.3 lavapipe recompiles, and leaks, a pipeline per dispatch when a loop bound is a
-// uniform's value). The scan's one workgroup walks DIGITS · blocks counts: 256 threads ×
-// ⌈32 · blocks / 256⌉ iterations twice, below lavapipe's 65,535 per invocation up to 262,072
-// blocks (radix_sort.py max_keys; the 65,535 workgroups of one dispatch come first).
+// uniform's value). The scan's workgroups walk `blocks` counts each: 64 threads ×
+// ⌈blocks / 64⌉ iterations twice, below lavapipe's 65,535 per invocation up to ~2.1M blocks
+// (radix_sort.py max_keys; the 65,535 workgroups of one dispatch, 134M keys, come first).
 
 const THREADS: u32 = 128u;
 const PER_THREAD: u32 = 16u;
 const BLOCK: u32 = 2048u;  // THREADS × PER_THREAD
-const SCAN_THREADS: u32 = 256u;
+// 64, not 256: lavapipe runs a workgroup's barriers invocation by invocation (32 workgroups of 256
+// took 2.9 ms a scan at 1M keys against 0.7 for the one of 256 before; 64 keeps 8 steps a thread)
+const SCAN_THREADS: u32 = 64u;
 const MAX_DIGITS: u32 = 32u;
 const MAX_WORDS: u32 = 16u;  // MAX_DIGITS / 2: u16 pairs
 // 1 … 5 (radix_sort.py RadixSort(bits=…)): the arrays are sized for 5, the loops run to DIGITS
@@ -36,7 +41,8 @@ override WORDS: u32 = (DIGITS + 1u) / 2u;
 
 // Bindings (radix_sort.RADIX_BINDINGS): radix (RadixParams: digit.x shift of this pass's digit
 // (0, DIGIT_BITS, …), y key count, z blocks ⌈count / BLOCK⌉), keys_in, values_in, keys_out,
-// values_out, and counts (DIGITS · blocks entries, exactly: the scan's bound is its arrayLength).
+// values_out, and counts (DIGITS · (blocks + 1) entries, exactly: the scan's bound is its
+// arrayLength; the last DIGITS are the digits' totals).
 #include <layouts>
 #include <bindings>
 
@@ -46,6 +52,8 @@ var<workgroup> histogram: array<atomic<u32>, MAX_DIGITS>;
 var<workgroup> ranks: array<array<u32, THREADS>, MAX_WORDS>;
 // scatter: where this block's keys of each digit start (from the scan)
 var<workgroup> starts: array<u32, MAX_DIGITS>;
+// scatter: each digit's keys in all (the scan's row totals)
+var<workgroup> totals: array<u32, MAX_DIGITS>;
 var<workgroup> scan_sums: array<u32, SCAN_THREADS>;
 
 fn digit_of(key: u32) -> u32 {
@@ -57,7 +65,7 @@ fn unit(d: u32) -> u32 {
     return 1u << ((d & 1u) << 4u);
 }
 
-// How many of the PER_THREAD keys from `first` (one thread's, in count and scatter) have each
+// How many of the PER_THREAD keys from `first` (one thread's, in scatter) have each
 // digit, as u16 pairs; keys past the count are not counted.
 fn digit_counts(first: u32) -> array<u32, MAX_WORDS> {
     var mine: array<u32, MAX_WORDS>;
@@ -74,6 +82,8 @@ fn digit_counts(first: u32) -> array<u32, MAX_WORDS> {
     return mine;
 }
 
+// One workgroup atomic per key: on lavapipe 24.5-25.3 ms a pass at 1M keys against 28-30 for
+// per-thread u16-pair counts and 32 atomics per thread (the 4-bit sort's count: 22.5-26).
 @compute @workgroup_size(128)
 fn count(@builtin(workgroup_id) group: vec3u, @builtin(local_invocation_index) t: u32) {
     if (t < DIGITS) {
@@ -81,14 +91,10 @@ fn count(@builtin(workgroup_id) group: vec3u, @builtin(local_invocation_index) t
     }
     workgroupBarrier();
     let first = group.x * BLOCK + t * PER_THREAD;
-    let mine = digit_counts(first);
-    for (var w = 0u; w < WORDS; w++) {
-        let pair = mine[w];
-        if ((pair & 0xffffu) > 0u) {
-            atomicAdd(&histogram[2u * w], pair & 0xffffu);
-        }
-        if ((pair >> 16u) > 0u) {
-            atomicAdd(&histogram[2u * w + 1u], pair >> 16u);
+    for (var k = 0u; k < PER_THREAD; k++) {
+        let i = first + k;
+        if (i < radix.digit.y) {
+            atomicAdd(&histogram[digit_of(keys_in[i])], 1u);
         }
     }
     workgroupBarrier();
@@ -97,22 +103,26 @@ fn count(@builtin(workgroup_id) group: vec3u, @builtin(local_invocation_index) t
     }
 }
 
-@compute @workgroup_size(256)
-fn scan(@builtin(local_invocation_index) t: u32) {
-    let total = arrayLength(&counts);
-    let chunk = (total + SCAN_THREADS - 1u) / SCAN_THREADS;
+// One workgroup per digit d: the exclusive prefix of row d (counts[d · blocks + b] over the
+// blocks b) in place, and the row's total to counts[DIGITS · blocks + d] (scatter adds the
+// totals of the digits below its own). Thread t walks ⌈blocks / 64⌉ consecutive counts twice.
+@compute @workgroup_size(64)
+fn scan(@builtin(workgroup_id) group: vec3u, @builtin(local_invocation_index) t: u32) {
+    let blocks = arrayLength(&counts) / DIGITS - 1u;
+    let row = group.x * blocks;
+    let chunk = (blocks + SCAN_THREADS - 1u) / SCAN_THREADS;
     let start = t * chunk;
     var sum = 0u;
     for (var k = 0u; k < chunk; k++) {
-        let i = start + k;
-        if (i >= total) {
+        let b = start + k;
+        if (b >= blocks) {
             break;
         }
-        sum += counts[i];
+        sum += counts[row + b];
     }
     scan_sums[t] = sum;
     workgroupBarrier();
-    // Hillis–Steele inclusive scan of the 256 chunk sums (read, barrier, write, barrier)
+    // Hillis–Steele inclusive scan of the 64 chunk sums (read, barrier, write, barrier)
     for (var offset = 1u; offset < SCAN_THREADS; offset *= 2u) {
         var add = 0u;
         if (t >= offset) {
@@ -122,15 +132,18 @@ fn scan(@builtin(local_invocation_index) t: u32) {
         scan_sums[t] += add;
         workgroupBarrier();
     }
-    var running = scan_sums[t] - sum;  // exclusive: counts before this chunk
+    var running = scan_sums[t] - sum;  // exclusive: this digit's keys in the blocks before
     for (var k = 0u; k < chunk; k++) {
-        let i = start + k;
-        if (i >= total) {
+        let b = start + k;
+        if (b >= blocks) {
             break;
         }
-        let c = counts[i];
-        counts[i] = running;
+        let c = counts[row + b];
+        counts[row + b] = running;
         running += c;
+    }
+    if (t == SCAN_THREADS - 1u) {
+        counts[DIGITS * blocks + group.x] = scan_sums[t];
     }
 }
 
@@ -142,9 +155,18 @@ fn scatter(@builtin(workgroup_id) group: vec3u, @builtin(local_invocation_index)
         ranks[w][t] = mine[w];
     }
     if (t < DIGITS) {
-        starts[t] = counts[t * radix.digit.z + group.x];
+        totals[t] = counts[DIGITS * radix.digit.z + t];
     }
     workgroupBarrier();
+    // where this block's keys of digit t start: the keys of lower digits, then digit t's in the
+    // blocks before (≤ 31 workgroup reads: the 32 totals' prefix, redone by every block)
+    if (t < DIGITS) {
+        var below = 0u;
+        for (var u = 0u; u < t; u++) {
+            below += totals[u];
+        }
+        starts[t] = below + counts[t * radix.digit.z + group.x];
+    }
     // WORDS threads, one per digit pair, turn their row into exclusive prefixes over the threads
     if (t < WORDS) {
         var running = 0u;

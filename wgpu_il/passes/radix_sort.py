@@ -18,10 +18,11 @@ from ..layouts import RADIX_PARAMS
 #: digit width by default, and the widest radix_sort.wgsl holds (its workgroup arrays: 32 digits'
 #: histogram, a 16 × 128-word rank table of u16 pairs); blocks of 2048 keys (128 threads × 16)
 RADIX_BITS, MAX_RADIX_BITS, RADIX_BLOCK = 5, 5, 2048
-#: the scan's one workgroup: SCAN_THREADS invocations, each two loops of ⌈DIGITS · blocks /
-#: SCAN_THREADS⌉ iterations and 2 · 8 of the Hillis–Steele steps, all below lavapipe's 65,535
-#: loop iterations per invocation (radix_sort.wgsl's header)
-SCAN_THREADS, LOOP_LIMIT = 256, 65535
+#: the scan: one workgroup of SCAN_THREADS invocations per digit, each two loops of ⌈blocks /
+#: SCAN_THREADS⌉ iterations and 2 · 6 Hillis–Steele steps, below lavapipe's 65,535 loop
+#: iterations per invocation up to ~2.1M blocks (radix_sort.wgsl's header): the 65,535
+#: workgroups of one dispatch bind first
+SCAN_THREADS, LOOP_LIMIT = 64, 65535
 RADIX_BINDINGS = Group((Uniform("radix", RADIX_PARAMS), Storage("keys_in"), Storage("values_in"),
                         Storage("keys_out", rw=True), Storage("values_out", rw=True),
                         Storage("counts", rw=True)), "radix sort")
@@ -32,8 +33,9 @@ def sort_blocks(count: int) -> int:
 
 
 def counts_bytes(count: int, bits: int = RADIX_BITS) -> int:
-    """Size of the digit-count scratch buffer for `count` keys (its length bounds the scan)."""
-    return 4 * (1 << bits) * sort_blocks(count)
+    """Size of the digit-count scratch buffer for `count` keys: per digit a count per block,
+    then the digits' totals (its length bounds the scan)."""
+    return 4 * (1 << bits) * (sort_blocks(count) + 1)
 
 
 def passes_for(key_bits: int, bits: int = RADIX_BITS) -> int:
@@ -42,10 +44,9 @@ def passes_for(key_bits: int, bits: int = RADIX_BITS) -> int:
 
 def max_keys(bits: int, max_groups: int) -> int:
     """The most keys one sort takes: the count and scatter dispatches' workgroups (one per block,
-    at most `max_groups`) and the scan's loop budget (the first binds: 65,535 workgroups are
-    134,215,680 keys; the scan's budget allows 262,072 blocks at 5 bits)."""
-    digits = 1 << bits
-    scan_blocks = ((LOOP_LIMIT - 16) // 2 * SCAN_THREADS) // digits
+    at most `max_groups`: 65,535 are 134,215,680 keys) and the scan's loop budget (~2.1M blocks,
+    never the first)."""
+    scan_blocks = (LOOP_LIMIT - 12) // 2 * SCAN_THREADS
     return min(max_groups, scan_blocks) * RADIX_BLOCK
 
 
@@ -63,6 +64,7 @@ class RadixSort:
         self.device = d = gpu.device
         self.key_bits, self.bits = key_bits, bits
         self.passes = passes_for(key_bits, bits)
+        self.digits = 1 << bits
         self.pipelines = compute_pipelines(d, "radix_sort.wgsl", {0: RADIX_BINDINGS},
                                            ["count", "scan", "scatter", "copy"],
                                            DIGIT_BITS=bits)
@@ -115,7 +117,7 @@ class RadixSort:
             cp.set_pipeline(self.pipelines["count"])
             cp.dispatch_workgroups(blocks, 1, 1)
             cp.set_pipeline(self.pipelines["scan"])
-            cp.dispatch_workgroups(1, 1, 1)
+            cp.dispatch_workgroups(self.digits, 1, 1)
             cp.set_pipeline(self.pipelines["scatter"])
             cp.dispatch_workgroups(blocks, 1, 1)
         if self.copy_group is not None:
