@@ -5,7 +5,11 @@ input), and the copies alone, submitted as often, are subtracted (benchmarks/iso
 medians of wall and process CPU ms; lavapipe's worker threads are this process's). Whichever
 wgpu_il PYTHONPATH imports is measured, so run it once per revision, interleaved (A B A B):
 
-    PYTHONPATH=TREE python benchmarks/radix_sort_ab.py [--sizes 100000,1000000] [--repeat 15]
+    [WGPU_IL_RADIX_LOCAL=0|1] PYTHONPATH=TREE python benchmarks/radix_sort_ab.py
+        [--sizes 100000,1000000] [--repeat 15]
+
+(WGPU_IL_RADIX_LOCAL=1: the scatter through workgroup memory, passes/radix_sort.py
+LOCAL_SCATTER.)
 
 Prints one JSON line (revision, load, per size: wall_ms, cpu_ms, passes, dispatches). The
 result of the last sort is checked against numpy's stable argsort first: no timing of a wrong
@@ -43,7 +47,8 @@ def main(argv=None):
     try:
         sort = rs.RadixSort(gpu, key_bits=a.key_bits)
         counts = sort.counts_bytes
-        shape = {"passes": sort.passes, "dispatches": sort.dispatches, "bits": sort.bits}
+        shape = {"passes": sort.passes, "dispatches": sort.dispatches, "bits": sort.bits,
+                 "local_scatter": getattr(sort, "local", False)}
     except TypeError:  # before key_bits: 8 passes of 4 bits whatever the keys
         sort = rs.RadixSort(gpu)
         counts = rs.counts_bytes

@@ -42,11 +42,12 @@ def gpu_sort(gpu, sort, keys, values):
             np.frombuffer(d.queue.read_buffer(v), np.uint32))
 
 
+@pytest.mark.parametrize("local", [True, False], ids=["local", "direct"])
 @pytest.mark.parametrize("key_bits,bits", WIDTHS)
-def test_sort_equals_numpy_stable_argsort(gpu, key_bits, bits):
+def test_sort_equals_numpy_stable_argsort(gpu, key_bits, bits, local):
     """Sorted keys and, for equal keys, values in their input order: numpy's stable argsort,
     through one RadixSort rebound at each size (its per-pass uniforms rewritten)."""
-    sort = RadixSort(gpu, key_bits=key_bits, bits=bits)
+    sort = RadixSort(gpu, key_bits=key_bits, bits=bits, local=local)
     assert sort.passes == -(-key_bits // bits)
     assert sort.dispatches == 3 * sort.passes + sort.passes % 2
     for count in SIZES:
@@ -61,11 +62,12 @@ def test_sort_equals_numpy_stable_argsort(gpu, key_bits, bits):
             assert got_keys[-1] == (1 << key_bits) - 1 and got_keys[0] == 0
 
 
+@pytest.mark.parametrize("local", [True, False], ids=["local", "direct"])
 @pytest.mark.parametrize("key_bits,bits", [(30, 5), (32, 5)])
-def test_skewed_digits(gpu, key_bits, bits):
+def test_skewed_digits(gpu, key_bits, bits, local):
     """All keys equal (every block's keys in one digit: 2048 in one u16 half of the rank table),
     and keys that differ only in the top digit: still numpy's stable order."""
-    sort = RadixSort(gpu, key_bits=key_bits, bits=bits)
+    sort = RadixSort(gpu, key_bits=key_bits, bits=bits, local=local)
     n = 2 * RADIX_BLOCK + 300
     rng = np.random.default_rng(key_bits)
     top = (rng.integers(0, 2, n).astype(np.uint32) << np.uint32(key_bits - 1))

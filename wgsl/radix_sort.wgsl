@@ -54,6 +54,9 @@ var<workgroup> ranks: array<array<u32, THREADS>, MAX_WORDS>;
 var<workgroup> starts: array<u32, MAX_DIGITS>;
 // scatter: each digit's keys in all (the scan's row totals)
 var<workgroup> totals: array<u32, MAX_DIGITS>;
+// scatter_local: the block's keys of each digit, and where each digit's start in the block
+var<workgroup> histogram_plain: array<u32, MAX_DIGITS>;
+var<workgroup> local_starts: array<u32, MAX_DIGITS>;
 var<workgroup> scan_sums: array<u32, SCAN_THREADS>;
 
 fn digit_of(key: u32) -> u32 {
@@ -193,6 +196,103 @@ fn scatter(@builtin(workgroup_id) group: vec3u, @builtin(local_invocation_index)
             next[d] = dst + 1u;
             keys_out[dst] = key;
             values_out[dst] = values_in[i];
+        }
+    }
+}
+
+// scatter with the block sorted in workgroup memory first (CUB / Onesweep style): each key is
+// placed at its rank in the block (digit by digit, stable), then consecutive threads write
+// consecutive keys of the locally sorted block, so that a digit's run lands in consecutive
+// addresses (the direct scatter's threads each write a different digit's run at a time: on a
+// GPU a 32-byte write per key). The rank table, read into registers first, is then the exchange
+// buffer (2048 words: the keys, then the values). Same destinations as scatter's.
+@compute @workgroup_size(128)
+fn scatter_local(@builtin(workgroup_id) group: vec3u, @builtin(local_invocation_index) t: u32) {
+    let blocks = radix.digit.z;
+    let first = group.x * BLOCK + t * PER_THREAD;
+    let in_block = min(BLOCK, radix.digit.y - group.x * BLOCK);
+    let mine = digit_counts(first);
+    for (var w = 0u; w < WORDS; w++) {
+        ranks[w][t] = mine[w];
+    }
+    // the block's keys of digit t (the scan's prefixes: the next block's start less its own)
+    if (t < DIGITS) {
+        let total = counts[DIGITS * blocks + t];
+        totals[t] = total;
+        let start = counts[t * blocks + group.x];
+        var end = total;
+        if (group.x + 1u < blocks) {
+            end = counts[t * blocks + group.x + 1u];
+        }
+        histogram_plain[t] = end - start;
+        starts[t] = start;
+    }
+    workgroupBarrier();
+    if (t < DIGITS) {
+        var below = 0u;        // keys of lower digits in all blocks
+        var below_here = 0u;   // and in this block
+        for (var u = 0u; u < t; u++) {
+            below += totals[u];
+            below_here += histogram_plain[u];
+        }
+        local_starts[t] = below_here;
+        // global destination less local position (u32: wraps, and wraps back when added to)
+        starts[t] = below + starts[t] - below_here;
+    }
+    if (t < WORDS) {
+        var running = 0u;
+        for (var u = 0u; u < THREADS; u++) {
+            let c = ranks[t][u];
+            ranks[t][u] = running;
+            running += c;
+        }
+    }
+    workgroupBarrier();
+    var next: array<u32, MAX_DIGITS>;  // this thread's next key of each digit: its local place
+    for (var w = 0u; w < WORDS; w++) {
+        let pair = ranks[w][t];
+        next[2u * w] = local_starts[2u * w] + (pair & 0xffffu);
+        next[2u * w + 1u] = local_starts[(2u * w + 1u) & (MAX_DIGITS - 1u)] + (pair >> 16u);
+    }
+    workgroupBarrier();  // every rank read: the table is the exchange buffer now
+    var places: array<u32, PER_THREAD>;
+    for (var k = 0u; k < PER_THREAD; k++) {
+        let i = first + k;
+        places[k] = 0u;
+        if (i < radix.digit.y) {
+            let key = keys_in[i];
+            let d = digit_of(key);
+            let j = next[d];
+            next[d] = j + 1u;
+            places[k] = j;
+            ranks[j / THREADS][j % THREADS] = key;
+        }
+    }
+    workgroupBarrier();
+    var dsts: array<u32, PER_THREAD>;
+    for (var m = 0u; m < PER_THREAD; m++) {
+        let j = m * THREADS + t;
+        dsts[m] = 0u;
+        if (j < in_block) {
+            let key = ranks[m][t];
+            let dst = starts[digit_of(key)] + j;
+            dsts[m] = dst;
+            keys_out[dst] = key;
+        }
+    }
+    workgroupBarrier();
+    for (var k = 0u; k < PER_THREAD; k++) {
+        let i = first + k;
+        if (i < radix.digit.y) {
+            let j = places[k];
+            ranks[j / THREADS][j % THREADS] = values_in[i];
+        }
+    }
+    workgroupBarrier();
+    for (var m = 0u; m < PER_THREAD; m++) {
+        let j = m * THREADS + t;
+        if (j < in_block) {
+            values_out[dsts[m]] = ranks[m][t];
         }
     }
 }

@@ -8,6 +8,8 @@ digits over 32 bits took 8 passes, 24 dispatches, the last sorting bits 28-29 of
 
 from __future__ import annotations
 
+import os
+
 import numpy as np
 import wgpu
 
@@ -23,6 +25,13 @@ RADIX_BITS, MAX_RADIX_BITS, RADIX_BLOCK = 5, 5, 2048
 #: iterations per invocation up to ~2.1M blocks (radix_sort.wgsl's header): the 65,535
 #: workgroups of one dispatch bind first
 SCAN_THREADS, LOOP_LIMIT = 64, 65535
+#: the scatter: False (the default) each thread writes its own keys where they go
+#: (radix_sort.wgsl scatter); True (WGPU_IL_RADIX_LOCAL=1) each block is sorted in workgroup
+#: memory first and consecutive threads write consecutive keys (scatter_local): on a GPU a
+#: digit's run is then written in whole sectors, not one 32-byte sector per key, but on
+#: lavapipe it took 1.7× the direct scatter's time (128-130 ms against 75-78 a pass at 1M keys:
+#: its four more barriers); not yet measured on a GPU, hence off
+LOCAL_SCATTER = os.environ.get("WGPU_IL_RADIX_LOCAL", "") not in ("", "0")
 RADIX_BINDINGS = Group((Uniform("radix", RADIX_PARAMS), Storage("keys_in"), Storage("values_in"),
                         Storage("keys_out", rw=True), Storage("values_out", rw=True),
                         Storage("counts", rw=True)), "radix sort")
@@ -55,7 +64,7 @@ class RadixSort:
     `key_bits`: the keys' width (bits at and above it must be zero: they are not sorted);
     `bits`: the digit width, 1 … 5."""
 
-    def __init__(self, gpu, key_bits: int = 32, bits: int = RADIX_BITS):
+    def __init__(self, gpu, key_bits: int = 32, bits: int = RADIX_BITS, local=None):
         if not 1 <= key_bits <= 32:
             raise ValueError(f"radix sort: key_bits {key_bits} is not in 1 … 32")
         if not 1 <= bits <= MAX_RADIX_BITS:
@@ -65,8 +74,9 @@ class RadixSort:
         self.key_bits, self.bits = key_bits, bits
         self.passes = passes_for(key_bits, bits)
         self.digits = 1 << bits
+        self.local = LOCAL_SCATTER if local is None else bool(local)
         self.pipelines = compute_pipelines(d, "radix_sort.wgsl", {0: RADIX_BINDINGS},
-                                           ["count", "scan", "scatter", "copy"],
+                                           ["count", "scan", "scatter", "scatter_local", "copy"],
                                            DIGIT_BITS=bits)
         self.params = [d.create_buffer(
             label=f"radix pass {i}", size=RADIX_PARAMS.size,
@@ -118,7 +128,7 @@ class RadixSort:
             cp.dispatch_workgroups(blocks, 1, 1)
             cp.set_pipeline(self.pipelines["scan"])
             cp.dispatch_workgroups(self.digits, 1, 1)
-            cp.set_pipeline(self.pipelines["scatter"])
+            cp.set_pipeline(self.pipelines["scatter_local" if self.local else "scatter"])
             cp.dispatch_workgroups(blocks, 1, 1)
         if self.copy_group is not None:
             cp.set_bind_group(0, self.copy_group)
