@@ -12,7 +12,8 @@
 //            invocation, twice, at 1M keys; one per digit walks 8.)
 //   scatter  one workgroup per block: each key goes to its digit's start + the number of keys
 //            of that digit before it in the block. Thread t owns keys t·PER_THREAD … of the block
-//            in order, and threads rank in order: the sort is stable.
+//            in order, and threads rank in order: the sort is stable. (scatter_local, with
+//            WGPU_IL_RADIX_LOCAL=1: the same destinations, written through workgroup memory.)
 //   copy     (an odd pass count only) the swap pair back into the first: the result's place.
 //
 // Per-digit counts within a block are ≤ BLOCK = 2048 < 2^16, so they travel as u16 pairs (digits
@@ -153,7 +154,22 @@ fn scan(@builtin(workgroup_id) group: vec3u, @builtin(local_invocation_index) t:
 @compute @workgroup_size(128)
 fn scatter(@builtin(workgroup_id) group: vec3u, @builtin(local_invocation_index) t: u32) {
     let first = group.x * BLOCK + t * PER_THREAD;
-    let mine = digit_counts(first);
+    // the thread's keys, read once here (not again for the writes)
+    var own: array<u32, PER_THREAD>;
+    var mine: array<u32, MAX_WORDS>;
+    for (var w = 0u; w < MAX_WORDS; w++) {
+        mine[w] = 0u;
+    }
+    for (var k = 0u; k < PER_THREAD; k++) {
+        let i = first + k;
+        own[k] = 0u;
+        if (i < radix.digit.y) {
+            let key = keys_in[i];
+            own[k] = key;
+            let d = digit_of(key);
+            mine[d >> 1u] += unit(d);
+        }
+    }
     for (var w = 0u; w < WORDS; w++) {
         ranks[w][t] = mine[w];
     }
@@ -190,7 +206,7 @@ fn scatter(@builtin(workgroup_id) group: vec3u, @builtin(local_invocation_index)
     for (var k = 0u; k < PER_THREAD; k++) {
         let i = first + k;
         if (i < radix.digit.y) {
-            let key = keys_in[i];
+            let key = own[k];
             let d = digit_of(key);
             let dst = next[d];
             next[d] = dst + 1u;
