@@ -11,7 +11,8 @@ wgpu_il PYTHONPATH imports is measured, so run it once per revision, interleaved
 (WGPU_IL_RADIX_LOCAL=1: the scatter through workgroup memory, passes/radix_sort.py
 LOCAL_SCATTER.)
 
-Prints one JSON line (revision, load, per size: wall_ms, cpu_ms, passes, dispatches). The
+Prints one JSON line (revision, load, per size: wall_ms, cpu_ms, and on a GPU with timestamps
+gpu_ms, the sort's compute pass by the GPU's clock, median of `repeat`; passes, dispatches). The
 result of the last sort is checked against numpy's stable argsort first: no timing of a wrong
 sort. A tree from before key_bits (rev a1ddc85 and older) is sorted with its own 8 × 4 bits."""
 
@@ -39,10 +40,14 @@ def main(argv=None):
 
     import wgpu_il
     from wgpu_il.device import get_gpu
+    from wgpu_il.gpu import GpuTimer
     from wgpu_il.passes import radix_sort as rs
 
     gpu = get_gpu()
     d = gpu.device
+    # lavapipe's timestamps inside one pass are unreliable: host timing alone there
+    timestamps = bool(gpu.has_timestamps) and gpu.info.get("adapter_type") != "CPU"
+    timer = GpuTimer(gpu) if timestamps else None
     usage = wgpu.BufferUsage.STORAGE | wgpu.BufferUsage.COPY_SRC | wgpu.BufferUsage.COPY_DST
     try:
         sort = rs.RadixSort(gpu, key_bits=a.key_bits)
@@ -72,11 +77,14 @@ def main(argv=None):
             encoder.copy_buffer_to_buffer(fresh_k, 0, k, 0, 4 * n)
             encoder.copy_buffer_to_buffer(fresh_v, 0, v, 0, 4 * n)
 
-        def sorted_(encoder):
+        def sorted_(encoder, timer=None):
             copies(encoder)
-            cp = encoder.begin_compute_pass()
+            cp = encoder.begin_compute_pass(
+                timestamp_writes=timer.writes("sort") if timer else None)
             sort.record(cp)
             cp.end()
+            if timer:
+                timer.resolve(encoder)
 
         encoder = d.create_command_encoder()
         sorted_(encoder)
@@ -88,8 +96,18 @@ def main(argv=None):
         # isolated_ms subtracts an empty submission: subtract the copies' time instead
         copy_wall, copy_cpu = isolated_ms(d, copies, c, a.repeat)
         wall, cpu = isolated_ms(d, sorted_, c, a.repeat)
-        return {"wall_ms": round(wall - copy_wall, 3), "cpu_ms": round(cpu - copy_cpu, 3),
-                "copy_wall_ms": round(copy_wall, 3)}
+        result = {"wall_ms": round(wall - copy_wall, 3), "cpu_ms": round(cpu - copy_cpu, 3),
+                  "copy_wall_ms": round(copy_wall, 3)}
+        if timestamps:  # a GPU's own clock: the sort's compute pass, begin to end
+            ms = []
+            for _ in range(a.repeat):
+                timer.begin_frame()
+                encoder = d.create_command_encoder()
+                sorted_(encoder, timer)
+                d.queue.submit([encoder.finish()])
+                ms.append(timer.read()["sort"])
+            result["gpu_ms"] = round(float(np.median(ms)), 4)
+        return result
 
     for n in (int(x) for x in a.sizes.split(",")):
         out[str(n)] = measure(n)

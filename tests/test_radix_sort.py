@@ -8,7 +8,7 @@ import pytest
 import wgpu
 
 from wgpu_il.errors import DeviceLimitError
-from wgpu_il.passes.radix_sort import RADIX_BLOCK, RadixSort, max_keys
+from wgpu_il.passes.radix_sort import RADIX_BLOCK, RadixSort, max_keys, one_scan_max
 
 USAGE = wgpu.BufferUsage.STORAGE | wgpu.BufferUsage.COPY_SRC | wgpu.BufferUsage.COPY_DST
 SIZES = [1, 2, 37, RADIX_BLOCK - 1, RADIX_BLOCK, RADIX_BLOCK + 1, 3 * RADIX_BLOCK + 517, 20011]
@@ -42,12 +42,18 @@ def gpu_sort(gpu, sort, keys, values):
             np.frombuffer(d.queue.read_buffer(v), np.uint32))
 
 
-@pytest.mark.parametrize("local", [True, False], ids=["local", "direct"])
+#: (scatter through workgroup memory, blocks up to which the scan is one workgroup): the scan
+#: per digit (a GPU's default) with either scatter, and the one-workgroup scan (a CPU's)
+VARIANTS = {"direct": (False, 0), "local": (True, 0), "one-scan": (False, 10**6)}
+
+
+@pytest.mark.parametrize("variant", VARIANTS)
 @pytest.mark.parametrize("key_bits,bits", WIDTHS)
-def test_sort_equals_numpy_stable_argsort(gpu, key_bits, bits, local):
+def test_sort_equals_numpy_stable_argsort(gpu, key_bits, bits, variant):
     """Sorted keys and, for equal keys, values in their input order: numpy's stable argsort,
     through one RadixSort rebound at each size (its per-pass uniforms rewritten)."""
-    sort = RadixSort(gpu, key_bits=key_bits, bits=bits, local=local)
+    local, small = VARIANTS[variant]
+    sort = RadixSort(gpu, key_bits=key_bits, bits=bits, local=local, one_scan_blocks=small)
     assert sort.passes == -(-key_bits // bits)
     assert sort.dispatches == 3 * sort.passes + sort.passes % 2
     for count in SIZES:
@@ -62,12 +68,13 @@ def test_sort_equals_numpy_stable_argsort(gpu, key_bits, bits, local):
             assert got_keys[-1] == (1 << key_bits) - 1 and got_keys[0] == 0
 
 
-@pytest.mark.parametrize("local", [True, False], ids=["local", "direct"])
+@pytest.mark.parametrize("variant", VARIANTS)
 @pytest.mark.parametrize("key_bits,bits", [(30, 5), (32, 5)])
-def test_skewed_digits(gpu, key_bits, bits, local):
+def test_skewed_digits(gpu, key_bits, bits, variant):
     """All keys equal (every block's keys in one digit: 2048 in one u16 half of the rank table),
     and keys that differ only in the top digit: still numpy's stable order."""
-    sort = RadixSort(gpu, key_bits=key_bits, bits=bits, local=local)
+    local, small = VARIANTS[variant]
+    sort = RadixSort(gpu, key_bits=key_bits, bits=bits, local=local, one_scan_blocks=small)
     n = 2 * RADIX_BLOCK + 300
     rng = np.random.default_rng(key_bits)
     top = (rng.integers(0, 2, n).astype(np.uint32) << np.uint32(key_bits - 1))
@@ -77,6 +84,22 @@ def test_skewed_digits(gpu, key_bits, bits, local):
         order = np.argsort(keys, kind="stable")
         assert np.array_equal(got_keys, keys[order])
         assert np.array_equal(got_values, values[order])
+
+
+def test_scan_either_side_of_its_switch(gpu):
+    """One RadixSort whose scan is one workgroup up to 3 blocks, rebound at 3 blocks and at 4
+    (one workgroup per digit): numpy's order at both; the one-workgroup scan's bound."""
+    sort = RadixSort(gpu, key_bits=30, one_scan_blocks=3)
+    assert sort.one_scan_blocks == 3
+    for count in (3 * RADIX_BLOCK, 3 * RADIX_BLOCK + 1):
+        rng = np.random.default_rng(count)
+        keys = random_keys(rng, count, 30)
+        values = np.arange(count, dtype=np.uint32)
+        got_keys, got_values = gpu_sort(gpu, sort, keys, values)
+        order = np.argsort(keys, kind="stable")
+        assert np.array_equal(got_values, values[order]) and np.array_equal(got_keys, keys[order])
+    # 2 threads a row at 5 bits: 2 · 32,759 iterations and 1 step, within 65,535
+    assert one_scan_max(5) == 65518 and RadixSort(gpu, 30, one_scan_blocks=10**6).one_scan_blocks == 65518
 
 
 def test_too_many_keys_is_a_device_limit_error(gpu):

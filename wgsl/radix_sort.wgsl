@@ -5,11 +5,13 @@
 // to the next):
 //   count    one workgroup per block of BLOCK = THREADS × PER_THREAD keys: the block's digit
 //            histogram → counts[digit · blocks + block]
-//   scan     one workgroup per digit d: the exclusive prefix of its row in place
-//            (counts[d · blocks + b] becomes how many keys of digit d the blocks before b hold)
-//            and the row's total after the rows; scatter adds the lower digits' totals. (One
-//            workgroup over all the rows walked 32 · blocks counts: 61 steps per
-//            invocation, twice, at 1M keys; one per digit walks 8.)
+//   scan     one workgroup per digit d on a GPU (SCAN_ROWS 1), one for all digits on a CPU
+//            adapter (SCAN_ROWS = DIGITS: lavapipe's cost is per workgroup): the exclusive
+//            prefix of each digit's row in place (counts[d · blocks + b] becomes how many keys
+//            of digit d the blocks before b hold) and the row's total after the rows; scatter
+//            adds the lower digits' totals. (The 4-bit sort's one workgroup over all the rows
+//            in digit-major order walked 31 counts per invocation, twice, at 1M keys, and 5-bit
+//            digits would have made it 61; one workgroup per digit walks 8.)
 //   scatter  one workgroup per block: each key goes to its digit's start + the number of keys
 //            of that digit before it in the block. Thread t owns keys t·PER_THREAD … of the block
 //            in order, and threads rank in order: the sort is stable. (scatter_local, with
@@ -23,9 +25,10 @@
 //
 // Loop bounds are constants, override constants or come from arrayLength (not from a uniform:
 // Mesa 22.3 lavapipe recompiles, and leaks, a pipeline per dispatch when a loop bound is a
-// uniform's value). The scan's workgroups walk `blocks` counts each: 64 threads ×
-// ⌈blocks / 64⌉ iterations twice, below lavapipe's 65,535 per invocation up to ~2.1M blocks
-// (radix_sort.py max_keys; the 65,535 workgroups of one dispatch, 134M keys, come first).
+// uniform's value). The scan walks ⌈blocks / (64 / SCAN_ROWS)⌉ counts per invocation twice: per
+// digit below lavapipe's 65,535 per invocation up to ~2.1M blocks (radix_sort.py max_keys; the
+// 65,535 workgroups of one dispatch, 134M keys, come first), all digits in one workgroup (2
+// threads a row at 5 bits) up to 65,518 blocks (radix_sort.py one_scan_max; past it, per digit).
 
 const THREADS: u32 = 128u;
 const PER_THREAD: u32 = 16u;
@@ -39,6 +42,8 @@ const MAX_WORDS: u32 = 16u;  // MAX_DIGITS / 2: u16 pairs
 override DIGIT_BITS: u32 = 5u;
 override DIGITS: u32 = 1u << DIGIT_BITS;
 override WORDS: u32 = (DIGITS + 1u) / 2u;
+// digits per scan workgroup: 1 (DIGITS workgroups of 64) or DIGITS (one workgroup)
+override SCAN_ROWS: u32 = 1u;
 
 // Bindings (radix_sort.RADIX_BINDINGS): radix (RadixParams: digit.x shift of this pass's digit
 // (0, DIGIT_BITS, …), y key count, z blocks ⌈count / BLOCK⌉), keys_in, values_in, keys_out,
@@ -107,15 +112,20 @@ fn count(@builtin(workgroup_id) group: vec3u, @builtin(local_invocation_index) t
     }
 }
 
-// One workgroup per digit d: the exclusive prefix of row d (counts[d · blocks + b] over the
-// blocks b) in place, and the row's total to counts[DIGITS · blocks + d] (scatter adds the
-// totals of the digits below its own). Thread t walks ⌈blocks / 64⌉ consecutive counts twice.
+// SCAN_ROWS digits per workgroup (1, or all DIGITS in one workgroup: radix_sort.py picks it by
+// the block count), SCAN_THREADS / SCAN_ROWS threads per digit d: the exclusive prefix of row d
+// (counts[d · blocks + b] over the blocks b) in place, and the row's total to
+// counts[DIGITS · blocks + d] (scatter adds the totals of the digits below its own). Each thread
+// walks ⌈blocks / its row's threads⌉ consecutive counts twice.
 @compute @workgroup_size(64)
 fn scan(@builtin(workgroup_id) group: vec3u, @builtin(local_invocation_index) t: u32) {
     let blocks = arrayLength(&counts) / DIGITS - 1u;
-    let row = group.x * blocks;
-    let chunk = (blocks + SCAN_THREADS - 1u) / SCAN_THREADS;
-    let start = t * chunk;
+    let lanes = SCAN_THREADS / SCAN_ROWS;  // threads per row
+    let digit = group.x * SCAN_ROWS + t / lanes;
+    let lane = t % lanes;
+    let row = digit * blocks;
+    let chunk = (blocks + lanes - 1u) / lanes;
+    let start = lane * chunk;
     var sum = 0u;
     for (var k = 0u; k < chunk; k++) {
         let b = start + k;
@@ -126,10 +136,10 @@ fn scan(@builtin(workgroup_id) group: vec3u, @builtin(local_invocation_index) t:
     }
     scan_sums[t] = sum;
     workgroupBarrier();
-    // Hillis–Steele inclusive scan of the 64 chunk sums (read, barrier, write, barrier)
-    for (var offset = 1u; offset < SCAN_THREADS; offset *= 2u) {
+    // Hillis–Steele inclusive scan of each row's chunk sums (read, barrier, write, barrier)
+    for (var offset = 1u; offset < lanes; offset *= 2u) {
         var add = 0u;
-        if (t >= offset) {
+        if (lane >= offset) {
             add = scan_sums[t - offset];
         }
         workgroupBarrier();
@@ -146,8 +156,8 @@ fn scan(@builtin(workgroup_id) group: vec3u, @builtin(local_invocation_index) t:
         counts[row + b] = running;
         running += c;
     }
-    if (t == SCAN_THREADS - 1u) {
-        counts[DIGITS * blocks + group.x] = scan_sums[t];
+    if (lane == lanes - 1u) {
+        counts[DIGITS * blocks + digit] = scan_sums[t];
     }
 }
 

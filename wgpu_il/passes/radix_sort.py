@@ -27,6 +27,20 @@ RADIX_BITS, MAX_RADIX_BITS, RADIX_BLOCK = 5, 5, 2048
 #: iterations per invocation up to ~2.1M blocks (radix_sort.wgsl's header): the 65,535
 #: workgroups of one dispatch bind first
 SCAN_THREADS, LOOP_LIMIT = 64, 65535
+#: on a CPU adapter the scan is one workgroup (all digits' rows, 64 / DIGITS threads a row):
+#: lavapipe's fixed cost per workgroup made the 32 workgroups' scan 0.4-0.6 ms a pass more (1M
+#: keys: 1.13-1.54 ms against 0.70-0.97; 100k: 0.83-1.16 against 0.39-0.63), and the 6-pass
+#: sort of 34 keys 1.9-2.8× the 8-pass one's time. A GPU runs the 32 at once and keeps them.
+#: Up to one_scan_max(bits) blocks (its loop budget); past it, one workgroup per digit.
+
+
+def one_scan_max(bits: int) -> int:
+    """The most blocks the one-workgroup scan walks within lavapipe's loop budget: each thread
+    2 · ⌈blocks / lanes⌉ iterations and log2(lanes) steps (65,518 at 5 bits)."""
+    lanes = SCAN_THREADS >> bits
+    return (LOOP_LIMIT - 16) // 2 * lanes
+
+
 #: the scatter: False (the default) each thread writes its own keys where they go
 #: (radix_sort.wgsl scatter); True (WGPU_IL_RADIX_LOCAL=1) each block is sorted in workgroup
 #: memory first and consecutive threads write consecutive keys (scatter_local): on a GPU a
@@ -64,9 +78,12 @@ def max_keys(bits: int, max_groups: int) -> int:
 class RadixSort:
     """The sort's pipelines and per-pass uniforms; `bind` names the buffers, `record` sorts.
     `key_bits`: the keys' width (bits at and above it must be zero: they are not sorted);
-    `bits`: the digit width, 1 … 5."""
+    `bits`: the digit width, 1 … 5; `local`: the scatter through workgroup memory (None:
+    LOCAL_SCATTER); `one_scan_blocks`: up to how many blocks the scan is one workgroup (None:
+    one_scan_max(bits) on a CPU adapter, 0 on a GPU; at most one_scan_max(bits))."""
 
-    def __init__(self, gpu, key_bits: int = 32, bits: int = RADIX_BITS, local=None):
+    def __init__(self, gpu, key_bits: int = 32, bits: int = RADIX_BITS, local=None,
+                 one_scan_blocks=None):
         if not 1 <= key_bits <= 32:
             raise ValueError(f"radix sort: key_bits {key_bits} is not in 1 … 32")
         if not 1 <= bits <= MAX_RADIX_BITS:
@@ -80,6 +97,13 @@ class RadixSort:
         self.pipelines = compute_pipelines(d, "radix_sort.wgsl", {0: RADIX_BINDINGS},
                                            ["count", "scan", "scatter", "scatter_local", "copy"],
                                            DIGIT_BITS=bits)
+        # every digit's row in one scan workgroup (on a CPU adapter)
+        self.scan_one = compute_pipelines(d, "radix_sort.wgsl", {0: RADIX_BINDINGS}, ["scan"],
+                                          DIGIT_BITS=bits, SCAN_ROWS=self.digits)["scan"]
+        cpu = getattr(gpu, "info", {}).get("adapter_type") == "CPU"
+        self.one_scan_blocks = min(
+            one_scan_max(bits) if one_scan_blocks is None and cpu else int(one_scan_blocks or 0),
+            one_scan_max(bits))
         self.params = [d.create_buffer(
             label=f"radix pass {i}", size=RADIX_PARAMS.size,
             usage=wgpu.BufferUsage.UNIFORM | wgpu.BufferUsage.COPY_DST)
@@ -128,8 +152,12 @@ class RadixSort:
             cp.set_bind_group(0, group)
             cp.set_pipeline(self.pipelines["count"])
             cp.dispatch_workgroups(blocks, 1, 1)
-            cp.set_pipeline(self.pipelines["scan"])
-            cp.dispatch_workgroups(self.digits, 1, 1)
+            if blocks <= self.one_scan_blocks:
+                cp.set_pipeline(self.scan_one)
+                cp.dispatch_workgroups(1, 1, 1)
+            else:
+                cp.set_pipeline(self.pipelines["scan"])
+                cp.dispatch_workgroups(self.digits, 1, 1)
             cp.set_pipeline(self.pipelines["scatter_local" if self.local else "scatter"])
             cp.dispatch_workgroups(blocks, 1, 1)
         if self.copy_group is not None:
