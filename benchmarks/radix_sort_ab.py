@@ -6,7 +6,7 @@ medians of wall and process CPU ms; lavapipe's worker threads are this process's
 wgpu_il PYTHONPATH imports is measured, so run it once per revision, interleaved (A B A B):
 
     [WGPU_IL_RADIX_LOCAL=0|1] PYTHONPATH=TREE python benchmarks/radix_sort_ab.py
-        [--sizes 100000,1000000] [--repeat 15]
+        [--sizes 100000,1000000] [--repeat 15] [--timestamps auto|on|off]
 
 (WGPU_IL_RADIX_LOCAL=1: the scatter through workgroup memory, passes/radix_sort.py
 LOCAL_SCATTER.)
@@ -33,6 +33,8 @@ def main(argv=None):
     ap.add_argument("--sizes", default="100000,1000000")
     ap.add_argument("--repeat", type=int, default=15)
     ap.add_argument("--key-bits", type=int, default=30)
+    ap.add_argument("--timestamps", choices=("auto", "on", "off"), default="auto",
+                    help="gpu_ms from timestamp queries (auto: on a GPU, not on a CPU adapter)")
     a = ap.parse_args(argv)
 
     import numpy as np
@@ -46,7 +48,8 @@ def main(argv=None):
     gpu = get_gpu()
     d = gpu.device
     # lavapipe's timestamps inside one pass are unreliable: host timing alone there
-    timestamps = bool(gpu.has_timestamps) and gpu.info.get("adapter_type") != "CPU"
+    timestamps = bool(gpu.has_timestamps) and (
+        a.timestamps == "on" or (a.timestamps == "auto" and gpu.info.get("adapter_type") != "CPU"))
     timer = GpuTimer(gpu) if timestamps else None
     usage = wgpu.BufferUsage.STORAGE | wgpu.BufferUsage.COPY_SRC | wgpu.BufferUsage.COPY_DST
     try:

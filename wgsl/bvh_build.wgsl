@@ -74,9 +74,9 @@
 // level_scatter (~30 MB, 4 dispatches) ≈ 0.05-0.08 ms, and the same box pass: ≈ 1.0-1.1 ms,
 // at the 1 ms target rather than under it: the rest is the sort and the codes. The sort is now
 // 6 passes of 5 bits over the 30-bit codes, 18 dispatches, and its scan one workgroup per digit
-// (8 × 4 bits, 24 dispatches, one scan workgroup, before; lavapipe at 1M keys: 0.73× the wall
-// time, 0.77× the CPU, benchmarks/results/radix-sort-lavapipe-2026-12-17.md; not yet measured on
-// the H100).
+// (8 × 4 bits, 24 dispatches, one scan workgroup, before; lavapipe: the sort 0.73× the CPU time
+// at 1M keys, the build 0.82× at atrium@1M, benchmarks/results/radix-sort-lavapipe-2026-12-17.md;
+// not yet measured on the H100).
 #include <layouts>
 #include <bindings>
 #include "common/blocker_triangles.wgsl"

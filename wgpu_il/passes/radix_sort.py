@@ -4,7 +4,7 @@ scatter), ping-ponging two buffer pairs so that the result lands back in the fir
 pass count ends with one copy dispatch from the swap pair). Used by the BVH build
 (passes/structures/bvh.py) to sort its 30-bit Morton codes: 6 passes, 18 dispatches (4-bit
 digits over 32 bits took 8 passes, 24 dispatches, the last sorting bits 28-29 of keys whose bits
-30-31 are zero; lavapipe, 1M keys: 0.73× the wall time, 0.77× the CPU,
+30-31 are zero; lavapipe: 0.73× the CPU time at 1M keys, 0.76× at 100k,
 benchmarks/results/radix-sort-lavapipe-2026-12-17.md). Any pass that sorts keys can record it
 into its own compute pass."""
 

@@ -8,8 +8,8 @@ Why beside the grid: a uniform grid puts many triangles in the cells near detail
 
 The build, in one compute pass (bvh_build.wgsl, radix_sort.wgsl through passes/radix_sort.py):
 Morton codes of the triangle box centres over the blocker box → stable 6 × 5-bit radix sort of the
-30-bit codes (18 dispatches; 8 × 4-bit, 24 dispatches, before: lavapipe ~0.8× the sort's time,
-benchmarks/results/radix-sort-lavapipe-2026-12-17.md) →
+30-bit codes (18 dispatches; 8 × 4-bit, 24 dispatches, before: on lavapipe the build at
+atrium@1M takes 0.82× the CPU time, benchmarks/results/radix-sort-lavapipe-2026-12-17.md) →
 Karras' internal nodes → leaf boxes merged up the tree with atomics → the trace's nodes: per
 internal node a 4-wide node of the boxes of up to 4 nodes below it (its children, the largest
 opened twice), quantised to 8 bits per bound in one
