@@ -11,7 +11,7 @@
 //            of digit d the blocks before b hold) and the row's total after the rows; scatter
 //            adds the lower digits' totals. (The 4-bit sort's one workgroup over all the rows
 //            in digit-major order walked 31 counts per invocation, twice, at 1M keys, and 5-bit
-//            digits would have made it 61; one workgroup per digit walks 8.)
+//            digits would have made it 62; one workgroup per digit walks 8.)
 //   scatter  one workgroup per block: each key goes to its digit's start + the number of keys
 //            of that digit before it in the block. Thread t owns keys t·PER_THREAD … of the block
 //            in order, and threads rank in order: the sort is stable. (scatter_local, with
