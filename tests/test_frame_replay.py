@@ -289,3 +289,78 @@ def test_the_blocked_stats_are_zeroed_by_each_frame():
             assert f.stats[key] == reference.stats[key], key
     (piped,) = list(r.frames(scene, [None]))[-1:]
     assert piped.stats["segments_traced"] == reference.stats["segments_traced"]
+
+
+def light_set_requests(scene, count, still=3):
+    """Frames of three lights (the ceiling spot, a point light, a sun): `still` frames as they
+    are, then the spot swinging and the point light rising (every frame differs)."""
+    from wgpu_il import DirectionalLight, PointLight
+
+    spot = scene.light
+    bulb = PointLight(position=(0.1, 0.3, 0.1), intensity=0.05, name="bulb")
+    sun = DirectionalLight(direction=(0.25, -0.35, -1.0), intensity=0.5, name="sun")
+    out = [FrameRequest(lights=[spot, bulb, sun]) for _ in range(still)]
+    for i in range(1, count + 1):
+        moved = dataclasses.replace(spot, position=spot.position + np.array([0.02 * i, 0, 0]))
+        risen = dataclasses.replace(bulb, position=(0.1, 0.3 + 0.01 * i, 0.1))
+        out.append(FrameRequest(lights=[moved, risen, sun]))
+    return out
+
+
+@pytest.mark.parametrize("shadows", ["off", "grid"])
+def test_several_light_views_replay_as_recorded(shadows):
+    """A frame of several light views (a spot, a point light's six faces, a sun,
+    the light sums between them: eight views) replays too: all but the first two frames of a sequence with
+    moving lights, every image and buffer bit for bit the frames recorded every time, and the
+    light views' stats (the shared trace budget's thinning among them) the same."""
+    scene = make_cornell()
+    seq = light_set_requests(scene, 4)
+    buffers = BUFFERS + (("shadow.blocked",) if shadows != "off" else ())
+    recorded = renderer(False, shadows=shadows)
+    expected = list(recorded.frames(scene, seq, buffers=buffers))
+    replayed = renderer(True, shadows=shadows)
+    got = list(replayed.frames(scene, seq, buffers=buffers))
+    assert replayed.replay.replayed == len(seq) - 2
+    for i, (a, b) in enumerate(zip(got, expected)):
+        assert a.stats["light_views"] == 8
+        np.testing.assert_array_equal(a.image, b.image, err_msg=f"frame {i}")
+        for name in buffers:
+            np.testing.assert_array_equal(a.buffers[name], b.buffers[name], err_msg=name)
+        assert a.stats.get("trace_thinning") == b.stats.get("trace_thinning")
+        if shadows != "off":
+            assert a.stats["segments_traced"] == b.stats["segments_traced"] > 0
+    assert not np.array_equal(got[0].image, got[-1].image)
+
+
+@pytest.mark.filterwarnings("ignore:max_shadowed_lights=1")
+def test_light_view_changes_record_again_and_check_mode_agrees():
+    """Check mode over frames of several lights whose key changes: a light over the shadow
+    budget (its unshadowed direct light), a brighter sun that changes the views' shares of the
+    trace budget (its thinning, hence the blocked trace's pipelines), a light added: each
+    frame whose key matched recorded exactly what it would have replayed; and replaying, each
+    such change records afresh and then replays."""
+    scene = make_cornell()
+    seq = light_set_requests(scene, 0, still=3)
+    spot, bulb, sun = seq[0].lights
+    bright = dataclasses.replace(sun, intensity=sun.intensity * 40)
+    second = dataclasses.replace(spot, position=spot.position + np.array([0.1, 0, 0]))
+    steps = [([spot, bulb, sun], {}), ([spot, bulb, bright], {}),
+             ([spot, bulb, bright], {"max_shadowed_lights": 1}), ([spot, bulb, sun, second], {})]
+    for check in (True, False):
+        r = renderer(True, shadows="grid")
+        r.replay.check = check
+        thinning, done = [], []
+        for lights, changes in steps:
+            if changes:
+                r.configure(**changes)
+            for _ in range(3):
+                before = (r.replay.recorded, r.replay.replayed)
+                f = r.render(scene, lights=lights, buffers=())
+                done.append("replayed" if r.replay.replayed > before[1] else "recorded")
+            thinning.append(f.stats.get("trace_thinning"))
+        if check:
+            assert r.replay.replayed == 0 and r.replay.checked >= len(steps)
+        else:  # each step's first frame is recorded (its key is new), its last replayed
+            assert done[0::3] == ["recorded"] * len(steps), done
+            assert done[2::3] == ["replayed"] * len(steps), done
+    assert thinning[0] != thinning[1]  # the brighter sun took more of the trace budget

@@ -17,9 +17,9 @@ same offsets in the same compute pass is not set again), adds the same uniform s
 must land at its recorded offset, else the frame is recorded) and sets the same timer and
 trace state.
 
-The key holds everything the replayable passes (REPLAYABLE: the single-light frame of every
-`il` mode, with or without indirect shadows; no temporal filter, second bounce, traced direct
-light, emissive view, several light views or light-view hooks) record from: the frame's settings
+The key holds everything the replayable passes (REPLAYABLE: the frame of every `il` mode, with
+or without indirect shadows, of one light view or several; no temporal filter, second bounce,
+traced direct light, emissive view, light-space structures or light-view hooks) record from: the frame's settings
 object, light kind and passes, the texture and uniform-buffer generations, the bind groups and
 sizes of the FrameContext, how many uniform slots and bytes its camera and light views take
 (not what they hold: those passes read the camera and the light through the slots' offsets
@@ -33,6 +33,13 @@ the structure's build_key and whether it keeps, so a frame that must build recor
 frame whose recording logged a command the log cannot repeat (a plain render pass, the encoder
 taken directly, a uniform buffer grown mid-frame), or that changed its own key (a buffer a
 pass made on its first frame), is recorded again next frame.
+
+A frame of several light views (light_loop.record_light_views: each view's passes, the light
+sums between them) replays the same way: its key is the single frame's over every pass instance
+it records (light_loop.light_view_passes) plus each view's kind, uniform slot, budget flags,
+trace thinning and VPL source (views_key). Why: cornell4's nine views recorded ~600 native
+calls through ~110 passes' Python, 4.5 ms of a 6.3 ms isolated frame on the lavapipe host
+(benchmarks/results/frame-cpu-lavapipe-2026-12-17d.md has before and after).
 
 One recording is kept: the last frame's, replayed only by the frame right after it with the
 same key (a frame of other settings in between records again), so the passes' own caches
@@ -53,10 +60,11 @@ from .frame_encoder import UNREPLAYABLE
 from .passes.blocked import BlockedLightPass, StructureBuildPass
 from .passes.blocked_blur import BlockedBlurPass
 from .passes.composite import CompositePass
-from .passes.direct import DirectLightPass
+from .passes.direct import DirectLightPass, UnshadowedDirectPass
 from .passes.far_field import FarFieldPass, FarUpsamplePass, FarVplMapPass, NearUpsamplePass
 from .passes.gbuffer import GBufferPass
 from .passes.indirect import IndirectLightPass
+from .passes.light_sum import LightSumPass
 from .passes.rsm import RsmPass, RsmUnpackPass
 from .passes.shadow_map import ShadowMapPass
 from .passes.tonemap import TonemapPass
@@ -68,7 +76,10 @@ from .passes.vpl_map import VplMapPass
 REPLAYABLE = frozenset((
     GBufferPass, RsmPass, RsmUnpackPass, ShadowMapPass, DirectLightPass, VplMapPass, IndirectLightPass,
     BilateralUpsamplePass, NearUpsamplePass, FarVplMapPass, FarFieldPass, FarUpsamplePass,
-    StructureBuildPass, BlockedLightPass, BlockedBlurPass, CompositePass, TonemapPass))
+    StructureBuildPass, BlockedLightPass, BlockedBlurPass, CompositePass, TonemapPass,
+    # several light views (light_loop.record_light_views): their sums, and the direct light of
+    # a view over the shadow budget
+    LightSumPass, UnshadowedDirectPass))
 #: passes run at their place in every replay (they decide per frame, and record nothing then)
 LIVE = frozenset((StructureBuildPass,))
 
@@ -205,6 +216,20 @@ def replayable_encoder(encoder) -> bool:
             and isinstance(encoder.encoder, fe.NATIVE_ENCODER))
 
 
+def record_pass(encoder, p, ctx):
+    """`p.record(encoder, ctx)`; while a recording logs (encoder.log), a LIVE pass is logged as
+    itself, to run at its place in every replay, and as UNREPLAYABLE if it recorded anything."""
+    log = getattr(encoder, "log", None)
+    if log is None or type(p) not in LIVE:
+        p.record(encoder, ctx)
+        return
+    log.append(("live", p))
+    n = len(log)
+    p.record(encoder, ctx)
+    if len(log) != n:  # it recorded something (a build): not repeatable
+        log.append(UNREPLAYABLE)
+
+
 class FrameReplay:
     """The renderer's replay of its single-light frames (see the module docstring)."""
 
@@ -221,6 +246,27 @@ class FrameReplay:
         if (not self.enabled or hooks or len(ctx.light_views) > 1 or ctx.direct_bvh is not None
                 or ctx.emissive_view or not replayable_encoder(encoder)):
             return None, None
+        return self._key(ctx, passes)
+
+    def views_key(self, encoder, ctx, contexts, passes, hooks):
+        """key() of a frame of several light views (`contexts`, ctx first; `passes`: every pass
+        instance it records, light_loop.light_view_passes): the single frame's key of those
+        passes, and each view's kind, uniform slot, index, budget flags, trace thinning and
+        VPL source. Not with the emissive view (its own recording path), traced direct light,
+        light-space structures (one per view, built in the loop) or light-view hooks."""
+        from .view_structures import builds_per_view
+
+        if (not self.enabled or hooks or ctx.direct_bvh is not None or builds_per_view(ctx)
+                or any(c.emissive_view for c in contexts) or not replayable_encoder(encoder)):
+            return None, None
+        key, keep = self._key(ctx, passes)
+        if key is None:
+            return None, None
+        views = tuple((c.light_kind.name, c.light_offset, c.light_index, c.light_il,
+                       c.light_shadowed, c.trace_thinning, c.vpls) for c in contexts)
+        return (key, views), keep
+
+    def _key(self, ctx, passes):
         keep = [ctx.settings, ctx.light_kind, ctx.frame_group, ctx.camera_view, ctx.light_view,
                 ctx.sizes, *passes]
         state = []
@@ -255,13 +301,29 @@ class FrameReplay:
     def record(self, encoder, ctx, passes, hooks=()):
         """Record `passes` (then `hooks`) of the frame of `ctx` into `encoder`, or replay the
         last frame's recording when its key is this frame's."""
-        key, keep = self.key(encoder, ctx, passes, hooks)
+        def body():
+            for p in passes:
+                record_pass(encoder, p, ctx)
+            for hook in hooks:
+                hook(encoder, ctx)
+
+        self._record_or_replay(encoder, ctx, passes,
+                               lambda: self.key(encoder, ctx, passes, hooks), body)
+
+    def record_views(self, encoder, ctx, contexts, passes, body, hooks=()):
+        """The same for a frame of several light views: `body()` records them
+        (light_loop.record_light_views), `passes` every pass instance it records."""
+        self._record_or_replay(encoder, ctx, passes, lambda: self.views_key(
+            encoder, ctx, contexts, passes, hooks), body)
+
+    def _record_or_replay(self, encoder, ctx, passes, key_of, body):
+        key, keep = key_of()
         last = self.last
         hit = key is not None and last is not None and last.key == key
         if hit and not self.check and self._replay(last, encoder, ctx):
             self.replayed += 1
             return
-        recording = self._record(encoder, ctx, passes, hooks, key, keep)
+        recording = self._record(encoder, ctx, passes, key, keep, key_of, body)
         if hit and self.check:
             self.checked += 1
             what = recording.same(last) if recording is not None else "not replayable"
@@ -271,22 +333,12 @@ class FrameReplay:
         self.last = recording
         self.recorded += 1
 
-    def _record(self, encoder, ctx, passes, hooks, key, keep):
+    def _record(self, encoder, ctx, passes, key, keep, key_of, body):
         u, timer = ctx.uniforms, ctx.timer
         mark, generation = u.mark(), u.generation
         log = encoder.log = [] if key is not None else None
         try:
-            for p in passes:
-                if log is not None and type(p) in LIVE:
-                    log.append(("live", p))
-                    n = len(log)
-                    p.record(encoder, ctx)
-                    if len(log) != n:  # it recorded something (a build): not repeatable
-                        log.append(UNREPLAYABLE)
-                else:
-                    p.record(encoder, ctx)
-            for hook in hooks:
-                hook(encoder, ctx)
+            body()
         finally:
             encoder.log = None
         if log is None or UNREPLAYABLE in log or u.generation != generation or u.outgrown:
@@ -294,7 +346,7 @@ class FrameReplay:
         # kept only when the recording changed nothing of its own key (a buffer a pass made on
         # its first frame, a bind group's generation): the next frame then records from what
         # this one recorded from
-        if self.key(encoder, ctx, passes, hooks)[0] != key:
+        if key_of()[0] != key:
             return None
         slots = u.slots_since(mark)
         layouts = [(p, p.recorded) for p in passes if type(p) is BlockedLightPass]

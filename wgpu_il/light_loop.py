@@ -5,6 +5,7 @@ docs/ARCHITECTURE.md, "Several lights per frame"."""
 
 from __future__ import annotations
 
+from .frame_replay import record_pass
 from .passes.base import shadows_on
 from .passes.blocked import BlockedLightPass, StructureBuildPass
 from .passes.blocked_blur import BlockedBlurPass
@@ -51,10 +52,8 @@ def record_light_views(renderer, encoder, contexts):
     once = before + ONCE_AFTER_LIGHTS + UPSAMPLING_PASSES
     for p in renderer.active_passes():
         if isinstance(p, before):
-            p.record(encoder, first)
-    if renderer._light_sum is None:
-        renderer._light_sum = LightSumPass(renderer.gpu, renderer.settings)
-    light_sum = renderer._light_sum
+            record_pass(encoder, p, first)  # the structure's build: live in a replay
+    light_sum = light_sum_pass(renderer)
     light_sum.begin()
     for c in contexts:
         if c.emissive_view:  # the last view: after the punctual views' upsampling
@@ -69,7 +68,7 @@ def record_light_views(renderer, encoder, contexts):
                 if isinstance(p, (DirectLightPass, DirectTracedPass)):
                     renderer._instance(UnshadowedDirectPass).record(encoder, c)
                 continue
-            p.record(encoder, c)
+            record_pass(encoder, p, c)
         for hook in renderer.light_view_hooks:
             hook(encoder, c)
         light_sum.add_light(encoder, c, il=c.light_il, blocked=c.light_shadowed, lowres=True)
@@ -77,7 +76,7 @@ def record_light_views(renderer, encoder, contexts):
     renderer._light_kind = first.light_kind
     for p in renderer.active_passes():
         if isinstance(p, UPSAMPLING_PASSES):
-            p.record(encoder, first)
+            record_pass(encoder, p, first)
     if emissive is not None:  # its own passes, no direct light (emissive.py)
         light_sum.add_light(encoder, first, direct=False)
         renderer._emissive.record(encoder, emissive, light_sum, renderer._instance_of(
@@ -85,4 +84,30 @@ def record_light_views(renderer, encoder, contexts):
     light_sum.finish(encoder, first)
     for p in renderer.active_passes():
         if isinstance(p, ONCE_AFTER_LIGHTS):
-            p.record(encoder, first)
+            record_pass(encoder, p, first)
+
+
+def light_sum_pass(renderer) -> LightSumPass:
+    if renderer._light_sum is None:
+        renderer._light_sum = LightSumPass(renderer.gpu, renderer.settings)
+    return renderer._light_sum
+
+
+def light_view_passes(renderer, contexts) -> list:
+    """Every pass instance a frame of several light views records (record_light_views): each
+    of its light kinds' active passes, the light sum, and the unshadowed direct light of a view
+    over the shadow budget; what FrameReplay.views_key keys a replay by."""
+    kinds = {}
+    for c in contexts:
+        kinds.setdefault(c.light_kind.name, c.light_kind)
+    saved, passes = renderer._light_kind, []
+    try:
+        for kind in kinds.values():
+            renderer._light_kind = kind
+            passes += renderer.active_passes()
+            if any(not c.light_shadowed and c.light_kind is kind for c in contexts):
+                passes.append(renderer._instance(UnshadowedDirectPass))
+    finally:
+        renderer._light_kind = saved
+    passes.append(light_sum_pass(renderer))
+    return list({id(p): p for p in passes}.values())

@@ -22,7 +22,7 @@ from .frame_plan import BudgetWarning, LightPlan, LightPlans, requested_lights
 from .frame_replay import FrameReplay
 from .frame_sizes import frame_sizes
 from .gpu_scene import CAMERA_VIEW, LIGHT_VIEW, GpuScene, material_key, material_layout
-from .light_loop import record_light_views
+from .light_loop import light_view_passes, record_light_views
 from .lights import SPOT
 from .passes.base import FrameContext, Textures, shadows_on, temporal_on
 from .passes.blocked import BlockedLightPass, StructureBuildPass
@@ -115,7 +115,9 @@ class Renderer:
         self.shared_compute_passes = merges_compute_passes(self.gpu, self.timer)
         self.replay = FrameReplay()  # a still frame's passes replayed (frame_replay.py)
         self._pass_cache: dict[tuple, object] = {}  # (class, key(settings), light kind) → pass
-        self._active = None  # (settings, light kind, [passes]) of the last resolve
+        #: (settings, {light kind: [passes]}) of the last resolves: a frame of several kinds
+        #: asks for each kind's every frame
+        self._active = (None, {})
         self._structures: dict[str, object] = {}  # shadows mode → ShadowStructure
         #: a light-space structure's instances of light views 1.. (view_structures.py)
         self.view_structures = ViewStructures(self.structure_for)
@@ -198,9 +200,13 @@ class Renderer:
     def active_passes(self) -> list:
         """The passes the current settings run, in frame order (FRAME_PASSES)."""
         s, kind = self.frame_settings, self._light_kind
-        if self._active is None or self._active[0] is not s or self._active[1] is not kind:
-            self._active = (s, kind, [self._instance(cls) for cls, on in FRAME_PASSES if on(s)])
-        return self._active[2]
+        if self._active[0] is not s:
+            self._active = (s, {})
+        passes = self._active[1].get(id(kind))  # the kinds are lights.py's, never freed
+        if passes is None:
+            passes = self._active[1][id(kind)] = [self._instance(cls) for cls, on in FRAME_PASSES
+                                              if on(s)]
+        return passes
 
     @property
     def passes(self) -> dict:
@@ -558,8 +564,11 @@ class Renderer:
         # the frame's own views (ctx.light_views, made by begin_frame): a frame in flight keeps
         # them even once the next frame has begun
         contexts = ctx.light_views or (ctx,)
-        if len(contexts) > 1:
-            record_light_views(self, encoder, list(contexts))
+        if len(contexts) > 1:  # recorded, or replayed (frame_replay.py)
+            views = list(contexts)
+            self.replay.record_views(encoder, ctx, views, light_view_passes(self, views),
+                                     lambda: record_light_views(self, encoder, views),
+                                     self.light_view_hooks)
         else:  # recorded, or the last frame's recording replayed (frame_replay.py)
             self.replay.record(encoder, ctx, self.active_passes(), self.light_view_hooks)
         self.timer.resolve(encoder)
