@@ -66,12 +66,13 @@ def thinning_for(powers) -> list[int]:
 
 
 def view_thinning(settings, views, traced) -> list[int]:
-    """Each of `views` ((light, kind, projection, …), light_views' order) its trace thinning:
+    """Each of `views` ((light, kind, projection, uniforms, power): ViewUniforms.light_views,
+    whose power is computed when the light's view is packed) its trace thinning:
     1 for every view unless trace_budget="shared" with il="hybrid" and more than one view
     whose blocked IL is traced (`traced[i]`); an untraced view 1 (it traces nothing)."""
     ones = [1] * len(views)
     if settings.trace_budget != "shared" or settings.il != "hybrid" or sum(traced) < 2:
         return ones
-    powers = [view[1].view_power(view[0], view[2]) for view, t in zip(views, traced) if t]
+    powers = [view[4] for view, t in zip(views, traced) if t]
     shares = iter(thinning_for(powers))
     return [next(shares) if t else 1 for t in traced]

@@ -50,7 +50,8 @@ class ViewUniforms:
 
     def light_views(self, lights, kinds, bounds, rsm_size: int, shadow_map_size: int,
                     near=None, geometry_version=None) -> list:
-        """Every light's views, (light, kind, projection, packed uniforms): one for a spot or
+        """Every light's views, (light, kind, projection, packed uniforms, the power it sends
+        into the view: LightKind.view_power, the trace budget's share): one for a spot or
         directional light, six for a point light. `near`: the scene's light_near.NearGeometry
         (the perspective views' near planes), whose triangles are those of `geometry_version`,
         which `bounds` are the bounds of too when it is given (GpuScene: its bounds change
@@ -64,8 +65,9 @@ class ViewUniforms:
             packed = cache.get(key) or self._lights.get(key)
             if packed is None:
                 packed = [(projection, kind.pack(light, projection, rsm_size,
-                                                 shadow_map_size).tobytes())
+                                                 shadow_map_size).tobytes(),
+                           kind.view_power(light, projection))
                           for projection in kind.projections(light, bounds, rsm_size, near)]
             self._lights[key] = packed
-            views += [(light, kind, projection, raw) for projection, raw in packed]
+            views += [(light, kind, *view) for view in packed]
         return views

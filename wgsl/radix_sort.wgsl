@@ -161,6 +161,19 @@ fn scan(@builtin(workgroup_id) group: vec3u, @builtin(local_invocation_index) t:
     }
 }
 
+// WORDS threads, one per digit pair, turn their row of `ranks` into exclusive prefixes over
+// the threads (both scatters; a workgroupBarrier after it)
+fn rank_prefixes(t: u32) {
+    if (t < WORDS) {
+        var running = 0u;
+        for (var u = 0u; u < THREADS; u++) {
+            let c = ranks[t][u];
+            ranks[t][u] = running;
+            running += c;
+        }
+    }
+}
+
 @compute @workgroup_size(128)
 fn scatter(@builtin(workgroup_id) group: vec3u, @builtin(local_invocation_index) t: u32) {
     let first = group.x * BLOCK + t * PER_THREAD;
@@ -196,15 +209,7 @@ fn scatter(@builtin(workgroup_id) group: vec3u, @builtin(local_invocation_index)
         }
         starts[t] = below + counts[t * radix.digit.z + group.x];
     }
-    // WORDS threads, one per digit pair, turn their row into exclusive prefixes over the threads
-    if (t < WORDS) {
-        var running = 0u;
-        for (var u = 0u; u < THREADS; u++) {
-            let c = ranks[t][u];
-            ranks[t][u] = running;
-            running += c;
-        }
-    }
+    rank_prefixes(t);
     workgroupBarrier();
     // where this thread's next key of each digit goes
     var next: array<u32, MAX_DIGITS>;
@@ -265,14 +270,7 @@ fn scatter_local(@builtin(workgroup_id) group: vec3u, @builtin(local_invocation_
         // global destination less local position (u32: wraps, and wraps back when added to)
         starts[t] = below + starts[t] - below_here;
     }
-    if (t < WORDS) {
-        var running = 0u;
-        for (var u = 0u; u < THREADS; u++) {
-            let c = ranks[t][u];
-            ranks[t][u] = running;
-            running += c;
-        }
-    }
+    rank_prefixes(t);
     workgroupBarrier();
     var next: array<u32, MAX_DIGITS>;  // this thread's next key of each digit: its local place
     for (var w = 0u; w < WORDS; w++) {

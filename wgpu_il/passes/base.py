@@ -4,6 +4,7 @@ pipeline helpers built on `bindings` (docs/ARCHITECTURE.md "How to add a pass").
 
 from __future__ import annotations
 
+import copy
 import dataclasses
 from dataclasses import dataclass
 
@@ -175,8 +176,15 @@ class FrameContext:
         return (self.camera_offset, self.light_offset)
 
     def replace(self, **changes) -> FrameContext:
-        """A copy with some fields changed (e.g. timer=... to record a pass untimed)."""
-        return dataclasses.replace(self, **changes)
+        """A copy with some fields changed (e.g. timer=... to record a pass untimed): a shallow
+        copy, as dataclasses.replace makes, without its __init__ over every field (23 µs a
+        copy against ~3; a frame of nine light views makes eight)."""
+        unknown = changes.keys() - self.__dataclass_fields__.keys()
+        if unknown:
+            raise TypeError(f"FrameContext has no field {', '.join(sorted(unknown))}")
+        new = copy.copy(self)
+        new.__dict__.update(changes)
+        return new
 
 
 def shadows_on(settings) -> bool:
