@@ -17,7 +17,9 @@
 #      the BVH's level box pass against the atomic one (WGPU_IL_ATOMIC_REFIT=1), build and refit;
 #   5. issue 17: the 1000-job batch against one renderer's pipelined rate;
 #   6. issue 13: the shared-memory far field (OTHER_TREE) against this tree's; the viewer's
-#      present path at 3 frames in flight.
+#      present path at 3 frames in flight;
+#   (ninth session) light_cost.py with the shared trace budget against per-light, and the BVH's
+#   radix sort alone against PRE_TREE's.
 # Prepare (here):
 #   mkdir -p .other/base .other/tree .other/s6 .other/pre
 #   git archive 9259bc3 wgpu_il wgsl benchmarks | tar -x -C .other/base
@@ -91,6 +93,11 @@ step 45 $B $BR --out $R/bvh-box-level-1.json
 step 45 env WGPU_IL_ATOMIC_REFIT=1 $B $BR --out $R/bvh-box-atomic-1.json
 step 45 $B $BR --out $R/bvh-box-level-2.json
 step 45 env WGPU_IL_ATOMIC_REFIT=1 $B $BR --out $R/bvh-box-atomic-2.json
+# the BVH's radix sort alone (benchmarks/radix_sort_ab.py, 100k and 1M keys): 6 passes of 5 bits
+# (this tree) against 8 of 4 (PRE_TREE), and the scatter through workgroup memory
+step 30 bash -c "PYTHONPATH=${PRE_TREE:?} python3 benchmarks/radix_sort_ab.py --repeat 30 > $R/radix-pre.json"
+step 30 bash -c "PYTHONPATH=. python3 benchmarks/radix_sort_ab.py --repeat 30 > $R/radix-this.json"
+step 30 bash -c "WGPU_IL_RADIX_LOCAL=1 PYTHONPATH=. python3 benchmarks/radix_sort_ab.py --repeat 30 > $R/radix-local.json"
 step 150 python3 benchmarks/batch_throughput.py --spec benchmarks/batch_1000_gpu.json --workers 1 --no-kill --out $R/batch-1000.json
 step 40 bash -c "cd ${OTHER_TREE:?} && $B $FF --out $R/ff-other-1.json"
 step 40 $B $FF --out $R/ff-this-1.json
