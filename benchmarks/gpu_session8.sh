@@ -71,6 +71,10 @@ if [ "$DEADLINE" -lt 350 ]; then
 fi
 step 110 $B cornell atrium@100k --sizes 1280x1024 --il hybrid,kernel --shadows off,grid \
   --frames 15 --warmup 3 --pipelined 300 --depth 3 --out $R/frameloop.json
+# issue 15 first (the ninth session's shared trace budget against per-light, and the light
+# costs before the sixth session), then the rest
+step 100 python3 $LC --trace-budget shared,per-light --out $R/light-cost.json
+step 75 bash -c "cd ${BASE_TREE:?} && python3 $LC --out $R/light-cost-base-1.json"
 # the far field fused into the blocked-IL trace (passes/far_field.py FUSE_FAR_FIELD) against
 # the separate far field pass, same frames
 step 45 env WGPU_IL_SEPARATE_FAR_FIELD=1 $B cornell atrium@100k --sizes 1280x1024 --il hybrid \
@@ -81,8 +85,6 @@ step 45 env WGPU_IL_SEPARATE_FAR_FIELD=1 $B cornell atrium@100k --sizes 1280x102
 # with far_shadow_stride 4 the far segments halve; did the time? (stride 1: the same work)
 step 60 bash -c "cd ${PRE_TREE:?} && $B $DS --out $R/defer-pre-1.json"
 step 60 $B $DS --out $R/defer-this-1.json
-step 75 bash -c "cd ${BASE_TREE:?} && python3 $LC --out $R/light-cost-base-1.json"
-step 100 python3 $LC --trace-budget shared,per-light --out $R/light-cost.json
 step 50 python3 $CPU --json $R/frame-cpu-this-1.json
 step 50 python3 $CPU --tree ${S6_TREE:?} --json $R/frame-cpu-s6-1.json
 step 70 $B atrium@1M atrium@100k --sizes 1280x1024 --il kernel --shadows bvh --set structure_builds=on-change,every-frame --set direct_shadows=map,traced --frames 8 --warmup 2 --pipelined 60 --out $R/atrium-bvh-kept.json
