@@ -28,7 +28,7 @@ class ViewUniforms:
     def __init__(self):
         self._camera = None  # (camera and image size, its packed uniforms, clip_from_world)
         #: (light's kind and values, scene bounds, RSM and shadow map sizes) → [(projection,
-        #: packed uniforms)] per view, for the lights of the last frame
+        #: packed uniforms, view power)] per view, for the lights of the last frame
         self._lights: dict = {}
 
     def camera(self, camera, width: int, height: int) -> bytes:
