@@ -354,13 +354,16 @@ def test_report_survives_a_closed_stdout(monkeypatch):
     messages.report("wrote x")  # no exception
 
 
-def test_usage_errors_are_one_line_with_status_2(capsys):
+@pytest.mark.parametrize("argv", [["render", "--width", "abc"],
+                                  ["render", "--trace-budget", "bogus"], ["render", "--no-such"]])
+def test_usage_errors_are_one_line_with_status_1(capsys, argv):
     from wgpu_il.cli import main
 
     with pytest.raises(SystemExit) as e:
-        main(["render", "--width", "abc"])
+        main(argv)
     err = capsys.readouterr().err
-    assert e.value.code == 2 and err.count("\n") == 1 and "--width" in err and "--help" in err
+    assert e.value.code == 1 and err.count("\n") == 1 and "--help" in err, err
+    assert argv[1] in err
 
 
 # ----------------------------------------------------------------------------- loader property

@@ -187,8 +187,9 @@ def cli_session():
 
 class OneLineParser(argparse.ArgumentParser):
     """An ArgumentParser whose usage errors are one line (`wgpu-il render: error: ... (see
-    wgpu-il render --help)`) and exit with status 2, the Unix convention for usage errors."""
+    wgpu-il render --help)`) and exit with status 1, as every other bad input does (the
+    project's rule for out-of-range options, rather than argparse's 2)."""
 
     def error(self, message):
         _stderr_line(f"{self.prog}: error: {one_line(message)} (see {self.prog} --help)")
-        self.exit(2)
+        self.exit(1)
