@@ -103,10 +103,11 @@ def test_hostile_cases_are_clean(hostile_results):
 
 def test_hostile_cases_cover_each_outcome(hostile_results):
     """The suite must be able to fail: it holds cases of every expected outcome, and the
-    outcomes happened (usage errors exit 2, errors 1, valid oddities render)."""
+    outcomes happened (usage errors and errors exit 1, valid oddities render)."""
     pairs, _ = hostile_results
     codes = collections.Counter(r["code"] for _, r in pairs)
-    assert codes[0] >= 15 and codes[1] >= 200 and codes[2] >= 15, codes
+    usage = sum(c.expect == "usage" for c, _ in pairs)
+    assert codes[0] >= 15 and codes[1] >= 215 and usage >= 15, (codes, usage)
     ok_images = [float(r["output"][6:]) for c, r in pairs
                  if c.expect == "ok" and r["output"].startswith("image:")]
     assert len(ok_images) >= 10 and min(ok_images) > 2.0

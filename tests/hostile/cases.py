@@ -4,7 +4,7 @@ the same list and runs a slice of it.
 
 Each case: `cls` (the class it is counted under), `name`, `argv` (with `{d}` for the case's own
 folder), `files` (name → bytes, created in that folder), `expect` ("error": exit 1, one
-`wgpu-il: error:` line; "usage": exit 2, one line; "ok": exit 0, only warning lines, and the
+`wgpu-il: error:` line; "usage": exit 1 too, one line naming `--help`; "ok": exit 0, only warning lines, and the
 output is a finite, not-black image), `output` (the file an error must leave untouched; an
 "old" copy is put there first).
 """

@@ -29,9 +29,10 @@ def problems(case, record: dict) -> list[str]:
     warnings = [ln for ln in lines if WARNING_LINE.match(ln)]
     others = [ln for ln in lines if not WARNING_LINE.match(ln)]
     if expect in ("error", "usage"):
-        want = 1 if expect == "error" else 2
-        if code != want:
-            found.append(f"exit {code}, expected {want}")
+        if code != 1:  # bad input of every kind exits 1 (messages.OneLineParser says why)
+            found.append(f"exit {code}, expected 1")
+        if expect == "usage" and "--help" not in err:
+            found.append("a usage error that does not name --help")
         if len(others) != 1 or not ERROR_LINE.match(others[0]):
             found.append(f"stderr is not one error line: {lines[:3]!r}")
         if any(len(ln) > 700 for ln in lines):
