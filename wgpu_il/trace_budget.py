@@ -20,7 +20,8 @@ each view's blocked ratio, never what is summed, so a poor estimate costs noise,
 
 Lavapipe, 128², il="hybrid", grid, against every VPL traced (per-light, far_shadow_stride 1,
 near_shadows "all"): segments, indirect rel. RMSE, energy (benchmarks/trace_budget_fidelity.py,
-benchmarks/results/trace-budget-lavapipe-2026-12-17.md).
+benchmarks/results/trace-budget-lavapipe-2026-12-17.md; rev b2ecfdd: with the packed RSM since,
+the counts are 0.2–2 % lower at the same ratios and errors).
 
 light_cost.py's lights: per-light → shared (its thinning)
 - spot: 60,692 segments, 0.0095, 99.85 % → the same (1)
@@ -41,8 +42,8 @@ from __future__ import annotations
 
 import math
 
-#: the most a view's thinning multiplies its strides by: a view with 1/16 of the frame's power
-#: still traces its strong far VPLs and one in 16 of its near units
+#: the most a view's thinning multiplies its strides by: a view with 1/16 of the frame's power or
+#: less still traces one in 4 of its strong far VPLs and, within the caps, one in 16 of the rest
 MAX_THINNING = 16
 #: the `trace_budget` setting's choices
 TRACE_BUDGETS = ("shared", "per-light")
