@@ -70,6 +70,7 @@ from .passes.shadow_map import ShadowMapPass
 from .passes.tonemap import TonemapPass
 from .passes.upsample import BilateralUpsamplePass
 from .passes.vpl_map import VplMapPass
+from .view_structures import builds_per_view
 
 #: the pass classes (exactly these, not subclasses) whose record() reads nothing but what the
 #: key holds; a frame with any other pass is recorded every time
@@ -254,8 +255,6 @@ class FrameReplay:
         passes, and each view's kind, uniform slot, index, budget flags, trace thinning and
         VPL source. Not with the emissive view (its own recording path), traced direct light,
         light-space structures (one per view, built in the loop) or light-view hooks."""
-        from .view_structures import builds_per_view
-
         if (not self.enabled or hooks or ctx.direct_bvh is not None or builds_per_view(ctx)
                 or any(c.emissive_view for c in contexts) or not replayable_encoder(encoder)):
             return None, None
