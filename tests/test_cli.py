@@ -87,6 +87,23 @@ def test_help_documents_every_option(capsys):
         assert option in text
 
 
+@pytest.mark.parametrize("argv, prog", [
+    (["render", "cornell", "--no-such-option"], "wgpu-il render"),
+    (["bench", "--frames", "2", "--zzz", "1"], "wgpu-il bench"),
+    (["render", "--kernel", "abc"], "wgpu-il render"),
+    (["--no-such-option"], "wgpu-il"),
+])
+def test_usage_errors_name_the_subcommand_and_exit_1(capsys, argv, prog):
+    """An unknown option of a subcommand was reported by the top-level parser, pointing at
+    `wgpu-il --help`, which does not list the subcommand's options."""
+    with pytest.raises(SystemExit) as e:
+        main(argv)
+    err = capsys.readouterr().err
+    assert e.value.code == 1
+    assert err.count("\n") == 1 and err.startswith(f"{prog}: error: "), err
+    assert err.rstrip().endswith(f"(see {prog} --help)"), err
+
+
 def test_info(capsys):
     code, out, _ = run(capsys, "info")
     assert code == 0 and "adapter:" in out and "Vulkan" in out and "max-texture-dimension-2d" in out

@@ -4,7 +4,7 @@ The bulk: ~350 generated cases (tests/hostile/cases.py: broken and malicious glT
 files, numbers beyond float32, resource bombs, options at their extremes) run through the CLI's
 main() in a few subprocesses under an address-space limit (RLIMIT_AS) and a time limit
 (tests/hostile/driver.py); each must end cleanly (tests/hostile/check.py): one error line and
-exit 1 (2 for usage errors), or exit 0 with a finite, not-black image; no traceback, no
+exit 1 (usage errors too), or exit 0 with a finite, not-black image; no traceback, no
 temporary file left, the existing output untouched.
 
 Per-case subprocesses cover what one process cannot: signals, a closed or full stdout, the

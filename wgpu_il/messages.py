@@ -193,3 +193,21 @@ class OneLineParser(argparse.ArgumentParser):
     def error(self, message):
         _stderr_line(f"{self.prog}: error: {one_line(message)} (see {self.prog} --help)")
         self.exit(1)
+
+    def parse_args(self, args=None, namespace=None):
+        # argparse reports a subcommand's unknown options from the top-level parser
+        # ("wgpu-il: error: unrecognized arguments ... (see wgpu-il --help)"), whose help does
+        # not list them: report them from the subcommand that was given instead.
+        parsed, extra = self.parse_known_args(args, namespace)
+        if extra:
+            self._parser_of(parsed).error(f"unrecognized arguments: {' '.join(extra)}")
+        return parsed
+
+    def _parser_of(self, parsed) -> argparse.ArgumentParser:
+        """The subcommand's parser that parsed `parsed`, or this one without subcommands."""
+        for action in self._actions:
+            if isinstance(action, argparse._SubParsersAction):
+                chosen = action.choices.get(getattr(parsed, action.dest, None))
+                if chosen is not None:
+                    return chosen
+        return self
