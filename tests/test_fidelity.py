@@ -291,14 +291,14 @@ RECORDED = {
     # the default: the kernel as near field (VPL level 1) + the coarse VPLs as far field (two
     # orientation groups per cluster), indirect shadows "auto" (the grid here), one in four weak
     # far VPLs traced: issue 13's targets are ≥ 90 % in every third and indirect rel. RMSE ≤ 0.25
-    ("cornell", "default"): {"direct_rel_rmse": 0.0297, "indirect_rel_rmse": 0.078, "whole": 0.9992,
+    ("cornell", "default"): {"direct_rel_rmse": 0.0290, "indirect_rel_rmse": 0.078, "whole": 0.9992,
                              "top": 1.0337, "middle": 0.981, "bottom": 0.9315, "ceiling": 1.0397},
     # the same without indirect shadows: it has the light the boxes would block (114 %)
-    ("cornell", "hybrid"): {"direct_rel_rmse": 0.0297, "indirect_rel_rmse": 0.1473, "whole": 1.1399,
+    ("cornell", "hybrid"): {"direct_rel_rmse": 0.0290, "indirect_rel_rmse": 0.1473, "whole": 1.1399,
                             "top": 1.1228, "middle": 1.1815, "bottom": 1.1304, "ceiling": 1.1078},
-    ("cornell", "kernel"): {"direct_rel_rmse": 0.0297, "indirect_rel_rmse": 0.9055, "whole": 0.1887,
+    ("cornell", "kernel"): {"direct_rel_rmse": 0.0290, "indirect_rel_rmse": 0.9055, "whole": 0.1887,
                             "top": 0.0, "middle": 0.1933, "bottom": 0.6847, "ceiling": 0.0},
-    ("cornell", "full-grid"): {"direct_rel_rmse": 0.0297, "indirect_rel_rmse": 0.0661,
+    ("cornell", "full-grid"): {"direct_rel_rmse": 0.0290, "indirect_rel_rmse": 0.0661,
                                "whole": 0.9766, "top": 0.9952, "middle": 0.9781, "bottom": 0.9251,
                                "ceiling": 0.995},
     # "shadow": the floor behind the blocker keeps 6.6× the reference's (tiny) indirect light

@@ -44,7 +44,10 @@ SHADOW_NORMAL_OFFSET = 0.5
 #: against exact ray casting (benchmarks/fidelity_measure.py) at S = 2048 is 0.014 without PCF,
 #: 0.032 with a 1024-texel radius, 0.017 with this one. (A fraction of the scene's size fails on
 #: scenes with a large ground plane: 4 cm on a 20 m plane.) A map coarser than this widens the
-#: radius to half of one of its own texels (direct.wgsl): S = 1024 gives 0.030.
+#: radius to 0.35 of one of its own texels (direct.wgsl). The reference's point-like spot casts
+#: hard shadows, so less filtering is closer to it: at S = 1024 the floor at 0.35 texels gives
+#: 0.0290, at 0.5 0.0301, at 0.75 0.0335, and one bilinear tap alone 0.0285; 0.35 keeps the
+#: 3×3 taps that anti-alias the edge within a texel.
 PCF_REFERENCE_SIZE = 4096
 
 

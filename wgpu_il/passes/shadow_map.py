@@ -19,8 +19,9 @@ from .rsm import SLOPE_BIAS
 #: default side S of the shadow map: 1024, on a GPU and on a CPU adapter (lavapipe). Depth-only
 #: raster output costs these GPUs ~0.05 ms per byte per pixel per 1.3 MP: 2048² took 0.566 ms on
 #: an H200 (Cornell, 1280×1024; benchmarks/results/h200-fidelity.json), over the 0.15 ms budget,
-#: and bought little: the Cornell box's direct light is 0.0297 rel. RMSE from the path tracer at
-#: 1024², 0.0185 at 2048² (target ≤ 0.03). The PCF radius, a fixed world size whatever S is, and
+#: and bought little: the Cornell box's direct light is 0.0290 rel. RMSE from the path tracer at
+#: 1024² (with direct.wgsl's PCF floor of 0.35 texels; 0.0301 at half a texel), 0.0185 at 2048²
+#: (target ≤ 0.03). The PCF radius, a fixed world size whatever S is, and
 #: the normal offset are lights.py's (PCF_REFERENCE_SIZE, SHADOW_NORMAL_OFFSET).
 DEFAULT_SIZE_GPU, DEFAULT_SIZE_CPU = 1024, 1024
 
