@@ -78,6 +78,8 @@ step 110 $B cornell atrium@100k --sizes 1280x1024 --il hybrid,kernel --shadows o
 # issue 15 first (the ninth session's shared trace budget against per-light, and the light
 # costs before the sixth session), then the rest
 step 100 python3 $LC --trace-budget shared,per-light --out $R/light-cost.json
+# issue 14: the viewer's present path at the window's frames in flight ("auto": 3 on a GPU)
+step 45 python3 benchmarks/viewer_present.py --size 1280x1024 --frames 300 --shadows off,grid --targets texture --out $R/viewer-present.json
 step 75 bash -c "cd ${BASE_TREE:?} && python3 $LC --out $R/light-cost-base-1.json"
 # the far field fused into the blocked-IL trace (passes/far_field.py FUSE_FAR_FIELD) against
 # the separate far field pass, same frames
@@ -107,7 +109,9 @@ step 30 bash -c "WGPU_IL_RADIX_LOCAL=1 PYTHONPATH=. python3 benchmarks/radix_sor
 step 150 python3 benchmarks/batch_throughput.py --spec benchmarks/batch_1000_gpu.json --workers 1 --no-kill --out $R/batch-1000.json
 step 40 bash -c "cd ${OTHER_TREE:?} && $B $FF --out $R/ff-other-1.json"
 step 40 $B $FF --out $R/ff-this-1.json
-step 45 python3 benchmarks/viewer_present.py --size 1280x1024 --frames 300 --shadows off,grid --targets texture --frames-in-flight 3 --out $R/viewer-present.json
+# the window's frames in flight: "auto" (3 on a GPU) against the 2 of rev 2bc4562 (0.56x/0.65x
+# the bench's real FPS: the poll thread resolves a read-back one submission late)
+step 45 python3 benchmarks/viewer_present.py --size 1280x1024 --frames 300 --shadows off,grid --targets texture --frames-in-flight 2 --out $R/viewer-present-2.json
 step 60 bash -c "cd ${PRE_TREE:?} && $B $DS --out $R/defer-pre-2.json"
 step 60 $B $DS --out $R/defer-this-2.json
 step 75 bash -c "cd ${BASE_TREE:?} && python3 $LC --out $R/light-cost-base-2.json"

@@ -150,6 +150,7 @@ def measure(scene, size, shadows: str, args, settings: dict) -> dict:
                         frames_in_flight=args.frames_in_flight, present=present)
         result = timed_draws(canvas.draw, args.frames, args.warmup)
         result["hud_fps"] = viewer.real_fps()  # what the HUD shows: presents per wall second
+        result["frames_in_flight"] = viewer.frames_in_flight  # "auto" resolved
         result["over_bench_wall_fps"] = result["wall_fps"] / bench["wall_fps"]
         out[target] = result
         viewer.close()
@@ -171,7 +172,9 @@ def main(argv=None) -> int:
     ap.add_argument("--targets", default=",".join(TARGETS),
                     help="comma-separated, of: " + ", ".join(TARGETS) + " (default: all)")
     ap.add_argument("--scale", type=float, default=1.0, help="render scale (viewer --scale)")
-    ap.add_argument("--frames-in-flight", type=int, default=2, help="the window's: 2")
+    ap.add_argument("--frames-in-flight", type=lambda v: v if v == "auto" else int(v),
+                    default="auto", help="the window's: auto (viewer/app.py "
+                    "WINDOW_FRAMES_IN_FLIGHT: 3 on a GPU, 2 on a CPU adapter)")
     ap.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
                     help="a render setting (repeatable), e.g. --set rsm_size=256")
     ap.add_argument("--out", default=str(DEFAULT_OUT))

@@ -585,6 +585,34 @@ def test_frames_in_flight_show_the_previous_draws_frame(make_viewer):
     assert "FPS" in piped.hud_lines()[0]
 
 
+def test_three_frames_in_flight_collect_the_oldest(make_viewer, monkeypatch):
+    """frames_in_flight="auto" (the window's) keeps 3 in flight on a GPU, 2 on lavapipe
+    (app.WINDOW_FRAMES_IN_FLIGHT: the poll thread resolves read-backs a submission late, so 2
+    drained the H100 every frame). With 3, a draw collects the frame two draws old: an orbit
+    shows on the third draw after it, bit for bit the synchronous viewer's image."""
+    from wgpu_il.viewer import app
+
+    auto, _ = make_viewer(frames_in_flight="auto")
+    cpu = auto.gpu.info.get("adapter_type") == "CPU"
+    assert auto.frames_in_flight == app.WINDOW_FRAMES_IN_FLIGHT["CPU" if cpu else "GPU"]
+    assert app.WINDOW_FRAMES_IN_FLIGHT == {"GPU": 3, "CPU": 2}
+
+    sync, _ = make_viewer()
+    before = sync.draw()
+    drag(sync, (32, 24), (44, 24))
+    after = sync.draw()
+    piped, _ = make_viewer(frames_in_flight=3)
+    np.testing.assert_array_equal(piped.draw(), before)  # the first draw waits for its frame
+    for _ in range(2):  # two more submitted, the first collected once three are in flight
+        np.testing.assert_array_equal(piped.draw(), before)
+    drag(piped, (32, 24), (44, 24))
+    shown = [piped.draw() for _ in range(3)]
+    for image in shown[:2]:
+        np.testing.assert_array_equal(image, before)  # frames of the draws before the orbit
+    np.testing.assert_array_equal(shown[2], after)
+    assert len(piped._loop.pending) == 2
+
+
 # --- in a notebook (notebook.py): jupyter_rfb is not a test dependency (23 packages with
 # IPython and ipywidgets), so the canvas class is swapped for the offscreen one where it is missing
 

@@ -72,6 +72,14 @@ from .state import (
     shadow_structures,
 )
 
+#: frames in flight of the window (frames_in_flight="auto"). wgpu-py's poll thread waits for the
+#: newest submission, so a frame's read-back resolves one submission late: with 2 in flight the
+#: collect of the previous frame waited for the one just submitted, and the GPU idled while the
+#: next was recorded (H100, 1280×1024, rev 2bc4562: 0.56× the bench's real FPS without shadows,
+#: 0.65× with grid shadows; the bench keeps 3 for that reason, bench/options.py). On a CPU
+#: adapter the "GPU" is these cores, so a third frame adds latency and no overlap.
+WINDOW_FRAMES_IN_FLIGHT = {"GPU": 3, "CPU": 2}
+
 
 class Viewer(LightActions):
     """The interactive viewer. `canvas` is a rendercanvas canvas (glfw window, offscreen canvas)
@@ -81,13 +89,13 @@ class Viewer(LightActions):
     "text", "off" or "auto": imgui when imgui-bundle imports, else text; off when headless), `render_scale`
     (render resolution as a fraction of the canvas; None: 0.5 on a CPU adapter such as
     lavapipe, else 1), `screenshot_dir`, `frames_in_flight` (1: every draw shows the frame it
-    rendered; 2, the window's: a draw submits a frame and shows the one before it, so CPU and
+    rendered; N > 1: a draw submits a frame and collects the oldest of N in flight, so CPU and
     GPU work at once — frameloop.FrameLoop, overflowed frames flagged on the HUD and fixed from
-    the next one). `present`: "image" shows each frame's display image read back into numpy
-    (`last_image`; the text HUD and the debug views always take this path), "gpu" (the
-    window's) blits the renderer's display texture onto the canvas on the GPU for the final
-    view, reading nothing back but for a screenshot. Every other keyword is a render setting
-    (`RenderSettings`)."""
+    the next one; "auto", the window's: WINDOW_FRAMES_IN_FLIGHT). `present`: "image" shows
+    each frame's display image read back into numpy (`last_image`; the text HUD and the debug
+    views always take this path), "gpu" (the window's) blits the renderer's display texture
+    onto the canvas on the GPU for the final view, reading nothing back but for a screenshot.
+    Every other keyword is a render setting (`RenderSettings`)."""
 
     def __init__(self, canvas=None, scene="cornell", *, size=(640, 480), renderer=None, hud="auto",
                  render_scale=None, screenshot_dir=".", frames_in_flight: int = 1,
@@ -139,6 +147,9 @@ class Viewer(LightActions):
         self._shift = False
         self._last_draw_time = None
         self._presented = deque()  # wall times of the frames presented in the last second
+        if frames_in_flight == "auto":
+            cpu = self.gpu.info.get("adapter_type") == "CPU"
+            frames_in_flight = WINDOW_FRAMES_IN_FLIGHT["CPU" if cpu else "GPU"]
         self.frames_in_flight = max(1, int(frames_in_flight))
         self._loop = None  # the FrameLoop when frames_in_flight > 1
         self._screenshot_pending = False

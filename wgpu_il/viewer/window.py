@@ -48,9 +48,11 @@ def run_window(scene="cornell", width: int = 640, height: int = 512, *, frames: 
     scene = as_scene(scene)
     canvas = RenderCanvas(size=(width, height), title=f"wgpu-il view: {scene.name} ($fps FPS)",
                           **options)
-    # two frames in flight: a draw submits a frame and presents the one before it
-    # the display texture blitted on the GPU, nothing read back (Viewer present="gpu")
-    viewer = Viewer(canvas, scene, **{"frames_in_flight": 2, "present": "gpu", **viewer_options})
+    # frames in flight (app.WINDOW_FRAMES_IN_FLIGHT: 3 on a GPU, 2 on lavapipe): a draw submits
+    # a frame and collects the oldest; the display texture holding the newest is blitted on the
+    # GPU, nothing read back (Viewer present="gpu")
+    viewer = Viewer(canvas, scene, **{"frames_in_flight": "auto", "present": "gpu",
+                                      **viewer_options})
     if frames is not None:
         def draw_counted():
             viewer.draw()
