@@ -51,6 +51,28 @@ def test_normal_matrix_is_the_inverse_transpose_and_survives_zero_scale():
     assert np.all(normal_matrix(np.zeros((3, 3))) == 0)
 
 
+def test_normals_lost_to_a_flattening_transform_are_the_flat_geometrys():
+    """A scale of 0 along one axis maps the normals lying in the flattened plane to zero (a
+    sphere squashed into a disk, at its rim): the shaders would normalize them into NaN. They
+    take the flattened mesh's own normals; the others keep the inverse transpose's."""
+    from wgpu_il.scene import Mesh, vertex_normals
+
+    ring = np.linspace(0, 2 * np.pi, 8, endpoint=False)
+    rim = np.stack([np.cos(ring), np.zeros(8), np.sin(ring)], axis=1)  # normals along the rim
+    positions = np.concatenate([[[0.0, 1.0, 0.0]], rim]).astype(np.float32)
+    normals = np.concatenate([[[0.0, 1.0, 0.0]], rim]).astype(np.float32)
+    indices = np.array([[0, 1 + (k + 1) % 8, 1 + k] for k in range(8)], np.uint32)
+    mesh = Mesh(name="disk", positions=positions, normals=normals, indices=indices,
+                transform=np.diag([1.0, 0.0, 1.0, 1.0]))
+    world = mesh.world_normals()
+    assert np.all(np.isfinite(world))
+    np.testing.assert_allclose(np.linalg.norm(world, axis=1), 1.0, atol=1e-6)
+    np.testing.assert_allclose(world[0], [0.0, 1.0, 0.0], atol=1e-7)  # kept: along the y axis
+    flat = vertex_normals(mesh.world_positions(), indices)
+    np.testing.assert_allclose(world[1:], flat[1:], atol=1e-7)  # the disk's own: ±y
+    assert np.all(np.abs(world[1:, 1]) > 0.999)
+
+
 def _cornell_without(name):
     from wgpu_il.scenes.builtins import builtin_scene
 

@@ -170,8 +170,15 @@ class Mesh:
     def world_normals(self) -> np.ndarray:
         matrix = normal_matrix(self.transform[:3, :3])  # zero scale too: no inverse needed
         n = self.normals.astype(np.float64) @ matrix.T
-        n /= np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-30)
-        return n.astype(np.float32)
+        length = np.linalg.norm(n, axis=1)
+        # a transform that flattens the mesh (scale 0 along one axis) maps the normals that lie
+        # in the flattened plane to zero: a sphere squashed into a disk, at its rim; the shaders'
+        # normalize() would make those NaN, so they take the flattened geometry's own normals
+        lost = length <= 1e-9 * max(float(length.max(initial=0.0)), 1e-30)
+        if lost.any():
+            n[lost] = vertex_normals(self.world_positions(), self.indices)[lost]
+            length[lost] = 1.0
+        return (n / np.maximum(length, 1e-30)[:, None]).astype(np.float32)
 
     def flips_winding(self) -> bool:
         """A mirroring transform turns counter-clockwise front faces clockwise (glTF 3.7.4)."""
