@@ -85,6 +85,11 @@ step 75 bash -c "cd ${BASE_TREE:?} && python3 $LC --out $R/light-cost-base-1.jso
 # the separate far field pass, same frames
 step 45 env WGPU_IL_SEPARATE_FAR_FIELD=1 $B cornell atrium@100k --sizes 1280x1024 --il hybrid \
   --shadows grid --frames 15 --warmup 3 --pipelined 100 --depth 3 --out $R/separate-far-field.json
+# the coarse VPL records as storage instead of a uniform array (WGPU_IL_STORAGE_RECORDS=1): the
+# blocked IL's lanes read different records, which a constant cache serves one at a time; the
+# baseline is frameloop.json's hybrid rows (the blocked pass's and the far field's ms)
+step 45 env WGPU_IL_STORAGE_RECORDS=1 $B cornell atrium@100k --sizes 1280x1024 --il hybrid \
+  --shadows off,grid --frames 15 --warmup 3 --pipelined 0 --out $R/storage-records.json
 # the deferred thinned units (blocked_il.wgsl DEFER_WINDOW) and the far field border walk over
 # the union only (common/far_field.wgsl far_flux_border) against PRE_TREE (shadows off: the far
 # field pass alone):

@@ -86,3 +86,12 @@ def test_records_binding_by_size_and_adapter(far_vpls, cpu, binding):
     first = {"uniform": "var<uniform> coarse_vpls", "storage": "var<storage, read> coarse_vpls",
              "map": "var far_position: texture_2d<f32>"}[binding]
     assert group.wgsl(2).startswith(f"@group(2) @binding(0) {first}")
+
+
+@pytest.mark.parametrize("far_vpls, cpu, binding", [(16, False, "storage"), (16, True, "uniform"),
+                                                    (32, False, "storage"), (32, True, "map")])
+def test_storage_records_for_a_gpu_s_a_b(monkeypatch, far_vpls, cpu, binding):
+    """WGPU_IL_STORAGE_RECORDS=1 binds the records as storage on a GPU where a uniform array
+    fits (the A/B of the blocked IL's divergent record reads); lavapipe keeps its choice."""
+    monkeypatch.setattr(far_field, "STORAGE_RECORDS", True)
+    assert far_field.records_binding(far_vpls, cpu) == binding

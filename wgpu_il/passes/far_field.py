@@ -99,9 +99,18 @@ def records_binding(far_size: int, cpu: bool) -> str:
     coarse map's textures, the same values) on a CPU adapter: lavapipe's storage loads loop over
     the SIMD lanes one by one (the far field at 320×256, C = 32: 690 ms of CPU with storage
     records against 450 ms with the map's textures)."""
+    if STORAGE_RECORDS and not cpu:
+        return "storage"
     if records_in_uniform(far_size):
         return "uniform"
     return "map" if cpu else "storage"
+
+
+#: WGPU_IL_STORAGE_RECORDS=1 (a GPU's A/B): storage records even where a uniform array fits. The
+#: far field reads record i in every invocation at once (a constant-cache broadcast), but the
+#: blocked IL's lanes read different records (a lane without a kernel skips ahead; the deferred
+#: units each lane's own), which an NVIDIA constant cache serves one address at a time
+STORAGE_RECORDS = os.environ.get("WGPU_IL_STORAGE_RECORDS", "") not in ("", "0")
 
 
 #: records_binding → the WGSL that reads the coarse VPLs (<coarse_vpls>)
