@@ -81,6 +81,10 @@ step 100 python3 $LC --trace-budget shared,per-light --out $R/light-cost.json
 # issue 14: the viewer's present path at the window's frames in flight ("auto": 3 on a GPU)
 step 45 python3 benchmarks/viewer_present.py --size 1280x1024 --frames 300 --shadows off,grid --targets texture --out $R/viewer-present.json
 step 75 bash -c "cd ${BASE_TREE:?} && python3 $LC --out $R/light-cost-base-1.json"
+# the thinned views' far field at half their C (WGPU_IL_FAR_THIN=1, off by default): what it
+# saves of cornell4's frame (lavapipe: segments 0.37x -> 0.32x of per-light, rel. RMSE 0.0205 ->
+# 0.0241 against every VPL traced)
+step 90 env WGPU_IL_FAR_THIN=1 python3 $LC --out $R/light-cost-farthin.json
 # the far field fused into the blocked-IL trace (passes/far_field.py FUSE_FAR_FIELD) against
 # the separate far field pass, same frames
 step 45 env WGPU_IL_SEPARATE_FAR_FIELD=1 $B cornell atrium@100k --sizes 1280x1024 --il hybrid \

@@ -108,3 +108,34 @@ def test_shared_budget_traces_less_and_changes_only_the_blocked_light():
     # measured at this size: per-light 0.0xx, shared 0.0xx (see trace_budget.py for 128²)
     assert rel_shared < 0.05 and abs(energy_shared - 1) < 0.02, (rel_shared, energy_shared)
     assert rel_per < rel_shared < 6 * rel_per + 0.01, (rel_per, rel_shared)
+
+
+@pytest.mark.gpu
+def test_far_thin_walks_fewer_coarse_vpls_and_keeps_the_light(monkeypatch):
+    """WGPU_IL_FAR_THIN (an A/B for a GPU, off by default): the spot and directional views the
+    budget thins 8× or more gather their far field at half their C. Their far VPLs per pixel
+    fall to a quarter; the indirect light stays within a bound of every VPL traced."""
+    from wgpu_il import Renderer
+    from wgpu_il.passes import far_field
+
+    scene, lights = _lights()
+    kw = dict(il="hybrid", shadows="grid", rsm_size=64)
+    frames = {}
+    for thin in (False, True):
+        monkeypatch.setattr(far_field, "FAR_THIN", thin)
+        r = Renderer(64, 48, **kw)
+        frames[thin] = r.render(scene, lights=lights, buffers=["indirect"])
+        thinned = [c for c in r._frame_lights if far_field.view_far_thinned(c)]
+        assert bool(thinned) == thin
+        assert all(c.trace_thinning >= far_field.FAR_THIN_AT and c.light_kind.far_divisor == 1
+                   for c in thinned)
+    exact = Renderer(64, 48, trace_budget="per-light", far_shadow_stride=1, near_shadows="all",
+                     **kw).render(scene, lights=lights, buffers=["indirect"])
+    evaluations = {k: f.stats["vpl_evaluations"] for k, f in frames.items()}
+    assert evaluations[True] < evaluations[False], evaluations
+    truth = exact.buffers["indirect"][..., :3]
+    ours = frames[True].buffers["indirect"][..., :3]
+    rel = float(np.sqrt(np.mean((ours - truth) ** 2) / np.mean(truth ** 2)))
+    # measured at this size: 2,064,384 evaluations against 2,211,840, rel. RMSE 0.0256 and
+    # 98.9 % of the energy
+    assert rel < 0.06 and abs(float(ours.sum() / truth.sum()) - 1) < 0.03, rel

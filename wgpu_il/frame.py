@@ -8,7 +8,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .passes.far_field import far_field_fused, far_field_size, far_vpl_evaluations
+from .passes.far_field import far_field_fused, far_field_size, far_vpl_evaluations, view_far_thinned
 
 
 @dataclass
@@ -56,11 +56,13 @@ def frame_stats(ctx, vpl_evaluations_per_pixel: int, emissive_vpls: int) -> dict
             stats["far_field_pixels"] = far[0] * far[1]
             # each IL view's far field at its light kind's C (LightKind.far_divisor)
             views = [c for c in (ctx.light_views or (ctx,)) if c.light_il and not c.emissive_view]
-            stats["vpl_evaluations"] += sum(far_vpl_evaluations(s, c.light_kind) for c in views)
+            stats["vpl_evaluations"] += sum(far_vpl_evaluations(s, c.light_kind,
+                                                                view_far_thinned(c))
+                                            for c in views)
             # of those, the far fields the blocked-IL trace evaluates (far_field_fused): no
             # gather pass's time holds them (the bench's VPL rate leaves them out)
-            in_trace = sum(far_vpl_evaluations(s, c.light_kind) for c in views
-                           if far_field_fused(s, c.light_shadowed))
+            in_trace = sum(far_vpl_evaluations(s, c.light_kind, view_far_thinned(c))
+                           for c in views if far_field_fused(s, c.light_shadowed))
             if in_trace:
                 stats["far_vpl_evaluations_in_trace"] = in_trace
     stats["lights"], stats["light_views"], stats["il_lights"] = ctx.light_stats[:3]

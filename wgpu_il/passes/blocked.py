@@ -24,7 +24,7 @@ from ..layouts import BLOCKED_PARAMS, COARSE_VPL_RECORD, IL_KERNEL, IL_MODE_CODE
 from ..uniforms import Packed
 from ..view_structures import frame_structures
 from .base import Output, Pass
-from .far_field import CoarseVplRecords, far_field_fused, far_field_shape
+from .far_field import CoarseVplRecords, far_field_fused, far_field_shape, view_far_thinned
 from .indirect import receiver_step
 from .structures import structure_class
 from .structures.base import BRUTE_BINDINGS, LIST_CHUNK, dispatch_2d
@@ -181,12 +181,14 @@ class BlockedLightPass(Pass):
         #: the last record's chunking (TraceLayout)
         self.recorded = TraceLayout(VPL_CHUNK, VPL_CHUNK, 1, 0, 0)
 
-    def _far_shape(self, light_kind) -> tuple[int, int]:
-        return far_field_shape(self.settings, light_kind) if self.mode == "hybrid" else (1, 1)
+    def _far_shape(self, light_kind, thin: bool = False) -> tuple[int, int]:
+        return (far_field_shape(self.settings, light_kind, thin) if self.mode == "hybrid"
+                else (1, 1))
 
-    def records_for(self, light_kind) -> CoarseVplRecords:
-        """How a view of `light_kind` reads its far field's coarse VPL records."""
-        far = self._far_shape(light_kind)
+    def records_for(self, light_kind, thin: bool = False) -> CoarseVplRecords:
+        """How a view of `light_kind` reads its far field's coarse VPL records (`thin`: a
+        thinned view's far field, passes/far_field.py view_far_thinned)."""
+        far = self._far_shape(light_kind, thin)
         records = self._records.get(far)
         if records is None:
             records = self._records[far] = CoarseVplRecords(far[0], self.cpu)
@@ -206,17 +208,19 @@ class BlockedLightPass(Pass):
                 max(self.near_stride, min(self.near_stride * thinning, row)),
                 max(1, min(thinning // STRONG_SHARE, far_size)))
 
-    def pipelines_for(self, light_kind, fused: bool = False, thinning: int = 1) -> dict:
+    def pipelines_for(self, light_kind, fused: bool = False, thinning: int = 1,
+                      thin: bool = False) -> dict:
         """The trace and resolve pipelines of a view of `light_kind`: its far field's (C, q);
         `fused`: they also write its far field (passes/far_field.py far_field_fused);
-        `thinning`: its share of the frame's trace budget (FrameContext.trace_thinning)."""
-        far = self._far_shape(light_kind)
+        `thinning`: its share of the frame's trace budget (FrameContext.trace_thinning);
+        `thin`: its far field at half its kind's C (view_far_thinned)."""
+        far = self._far_shape(light_kind, thin)
         far_stride, near_stride, strong = self.thinned(far[0], thinning)
         key = (*far, fused, far_stride, near_stride, strong)
         pipelines = self._pipelines.get(key)
         if pipelines is None:
             cls = structure_class(self.structure)
-            records = self.records_for(light_kind)
+            records = self.records_for(light_kind, thin)
             pipelines = self._pipelines[key] = compute_pipelines(
                 self.device, "blocked_il.wgsl",
                 {0: BINDINGS, FRAME_GROUP: FRAME, STRUCTURE_GROUP: cls.trace_group(),
@@ -229,7 +233,7 @@ class BlockedLightPass(Pass):
                 OWN_STATS=self.own_stats, FUSED_FAR=fused)
         return pipelines
 
-    def vpls_per_pixel(self, map_size: int, light_kind=None) -> tuple[int, int]:
+    def vpls_per_pixel(self, map_size: int, light_kind=None, thin: bool = False) -> tuple[int, int]:
         """(VPLs per pixel, their row length): the (K+1)² union of the kernels as ((K+1)/G)²
         units of G×G texels (G = 1 but in hybrid, NEAR_SHADOW_UNITS; hybrid: then the 2C² coarse
         VPLs of a view of `light_kind`), or every texel of the VPL map (`full`: the RSM)."""
@@ -237,7 +241,7 @@ class BlockedLightPass(Pass):
             return map_size * map_size, map_size
         row = -(-(self.kernel_size + 1) // self.near_group)
         if self.mode == "hybrid":
-            far = self._far_shape(light_kind)[0]
+            far = self._far_shape(light_kind, thin)[0]
             return row * row + 2 * far ** 2, row
         return row * row, row
 
@@ -261,7 +265,8 @@ class BlockedLightPass(Pass):
                 size=[*low_size, *full_size],
                 # the same receivers as the IL pass
                 scale=[*receiver_step(low_size, full_size), d_min ** 2, side], rows=[0, 0, 1, 1])))
-        count, row = self.vpls_per_pixel(side, ctx.light_kind)
+        thin = view_far_thinned(ctx)
+        count, row = self.vpls_per_pixel(side, ctx.light_kind, thin)
         pixels = low_size[0] * low_size[1]
         fused = far_field_fused(ctx.settings, ctx.light_shadowed)
         chunk, chunks = self._layout_chunks(count, pixels, fused)
@@ -297,9 +302,9 @@ class BlockedLightPass(Pass):
         cp.set_bind_group(0, self._bind_group, (il_params, params))
         cp.set_bind_group(FRAME_GROUP, ctx.frame_group, ctx.frame_offsets)
         cp.set_bind_group(STRUCTURE_GROUP, structure_group)
-        records = self.records_for(ctx.light_kind)
+        records = self.records_for(ctx.light_kind, thin)
         cp.set_bind_group(RECORDS_GROUP, records.bind_group(d, ctx, self.no_coarse_vpls))
-        pipelines = self.pipelines_for(ctx.light_kind, fused, ctx.trace_thinning)
+        pipelines = self.pipelines_for(ctx.light_kind, fused, ctx.trace_thinning, thin)
         if ctx.light_index == 0:
             # the stats zeroed by the frame's first trace (several lights: they accumulate over
             # every light's trace, so that the check after the frame sees each of them), by a

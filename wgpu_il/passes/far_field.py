@@ -20,7 +20,7 @@ from __future__ import annotations
 
 import os
 
-from ..bindings import Group, Storage, StorageTexture, Texture, Uniform
+from ..bindings import Group, Storage, StorageTexture, Texture, Uniform, compute_pipelines
 from ..layouts import COARSE_VPL_RECORD, IL_PARAMS, UPSAMPLE_PARAMS
 from .base import ComputePass, Output, shadows_on
 from .indirect import receiver_step
@@ -60,11 +60,38 @@ def far_field_size(width: int, height: int) -> tuple[int, int]:
     return (-(-width // step), -(-height // step))
 
 
-def far_field_shape(settings, light_kind=None) -> tuple[int, int]:
+def far_field_shape(settings, light_kind=None, thin: bool = False) -> tuple[int, int]:
     """(C, q): coarse VPLs per side, and fine VPL-map texels per coarse VPL side, of a view of
-    `light_kind` (its far_divisor: a cube face has C/2; None: a whole light's C)."""
-    far = max(1, settings.far_size // getattr(light_kind, "far_divisor", 1))
+    `light_kind` (its far_divisor: a cube face has C/2; None: a whole light's C); `thin`: half
+    that again (view_far_thinned)."""
+    divisor = getattr(light_kind, "far_divisor", 1) * (2 if thin else 1)
+    far = max(1, settings.far_size // divisor)
     return far, settings.vpl_size // far
+
+
+#: WGPU_IL_FAR_THIN=1 (an A/B for a GPU, off by default): a light view the shared trace budget
+#: thins FAR_THIN_AT times or more (trace_budget.py: it carries ~1/8 of the frame's light power
+#: or less) gathers its far field at half its kind's C per side, when the far field comes from
+#: its blocked-IL trace (far_field_fused), which then walks a quarter of its coarse VPLs. After
+#: the budget the fused far field still walks every view's 2C² coarse VPLs (cornell4: 2,304 a
+#: pixel; thin: 1,536). Lavapipe, cornell4 128² against every VPL traced: 0.32x per-light's
+#: segments instead of 0.37x, indirect rel. RMSE 0.0241 instead of 0.0205, energy 99.44 %
+#: instead of 100.00 % (benchmarks/results/trace-budget-lavapipe-2026-12-17.md); what it saves
+#: in time waits for the H100 (benchmarks/gpu_session8.sh)
+FAR_THIN = os.environ.get("WGPU_IL_FAR_THIN", "") not in ("", "0")
+FAR_THIN_AT = 8
+
+
+def view_far_thinned(ctx) -> bool:
+    """The light view of `ctx` gathers its far field at half its kind's C (FAR_THIN)."""
+    return (FAR_THIN and ctx.trace_thinning >= FAR_THIN_AT
+            and getattr(ctx.light_kind, "far_divisor", 1) == 1
+            and far_field_fused(ctx.settings, ctx.light_shadowed))
+
+
+def view_far_shape(ctx) -> tuple[int, int]:
+    """(C, q) of the far field of the light view of `ctx`."""
+    return far_field_shape(ctx.settings, ctx.light_kind, view_far_thinned(ctx))
 
 
 #: the frame's buffer of the coarse VPLs' records (Textures.buffer): FarVplMapPass writes them
@@ -163,12 +190,12 @@ class CoarseVplRecords:
         return self._bound[1]
 
 
-def far_vpl_evaluations(settings, light_kind=None) -> int:
+def far_vpl_evaluations(settings, light_kind=None, thin: bool = False) -> int:
     """Coarse VPLs the far field of one view of `light_kind` visits per frame: 2C² per ¼-res
     pixel (two orientation groups per cluster; an empty group B costs a record load, not an
-    evaluation)."""
+    evaluation); `thin`: a thinned view's (view_far_thinned)."""
     far = far_field_size(settings.width, settings.height)
-    return far[0] * far[1] * 2 * far_field_shape(settings, light_kind)[0] ** 2
+    return far[0] * far[1] * 2 * far_field_shape(settings, light_kind, thin)[0] ** 2
 
 
 class NearUpsamplePass(BilateralUpsamplePass):
@@ -210,23 +237,36 @@ class FarVplMapPass(ComputePass):
 
     def __init__(self, gpu, settings, light_kind=None):
         self.far_shape = far_field_shape(settings, light_kind)
+        self._shaped: dict[tuple, object] = {}
         super().__init__(gpu, settings, light_kind)
 
     def constants(self, settings):
         far_size, cluster = self.far_shape
         return {"FAR_SIZE": far_size, "CLUSTER": cluster}
 
+    def pipeline_for(self, shape):
+        """The pipeline of far-field shape `shape` (a thinned view's: view_far_shape)."""
+        if shape == self.far_shape:
+            return self.pipeline
+        pipeline = self._shaped.get(shape)
+        if pipeline is None:
+            pipeline = self._shaped[shape] = compute_pipelines(
+                self.device, self.shader, {0: self.group}, WORKGROUP=self.workgroup,
+                FAR_SIZE=shape[0], CLUSTER=shape[1])["main"]
+        return pipeline
+
     def record(self, encoder, ctx):
         t = ctx.textures
         prefix, _ = ctx.vpls
+        shape = view_far_shape(ctx)
         bg = self.bind((ctx.generation, prefix), {
             "fine_position": t[f"{prefix}.position"], "fine_normal": t[f"{prefix}.normal"],
             "fine_flux": t[f"{prefix}.flux"], "vpl_position": t["vplfar.position"],
             "vpl_normal": t["vplfar.normal"], "vpl_flux": t["vplfar.flux"],
-            "coarse_vpls": coarse_vpl_records(ctx, self.far_shape[0])})
+            "coarse_vpls": coarse_vpl_records(ctx, shape[0])})
         # one 8×8 workgroup per cluster (far_vpl_split.wgsl): far_size² workgroups
-        far_size = self.far_shape[0] * self.workgroup
-        self.dispatch(encoder, ctx, bg, far_size, far_size)
+        far_size = shape[0] * self.workgroup
+        self.dispatch(encoder, ctx, bg, far_size, far_size, pipeline=self.pipeline_for(shape))
 
 
 class FarFieldPass(ComputePass):
