@@ -57,6 +57,27 @@ def test_two_lights_are_the_sum_of_each_alone(il):
 
 
 @pytest.mark.gpu
+def test_light_order_does_not_matter():
+    """A point light before a spot (and a sun) aborted the process: the spot's trace grew the
+    blocked pass's buffer of partial sums and destroyed the one the point light's faces had
+    just bound (a panic in wgpuQueueSubmit). Every order renders the same light, to float
+    summation order."""
+    from wgpu_il import DirectionalLight, PointLight, Renderer
+    from wgpu_il.scenes.builtins import make_cornell
+
+    scene = make_cornell()
+    lights = [PointLight(position=(0.0, 0.3, 0.0), intensity=0.2), scene.light,
+              DirectionalLight(direction=(0.2, -1.0, 0.1), intensity=0.5)]
+    r = Renderer(32, 24, shadows="grid", **SMALL)  # il="hybrid", the default
+    images = [r.render(scene, lights=[lights[k] for k in order], buffers=()).color
+              for order in ((0, 1, 2), (1, 0, 2), (2, 1, 0), (0, 2, 1))]
+    for image in images[1:]:
+        assert np.all(np.isfinite(image))
+        rel = np.sqrt(np.mean((image - images[0]) ** 2) / np.mean(images[0] ** 2))
+        assert rel < 1e-4, rel
+
+
+@pytest.mark.gpu
 def test_one_light_is_unchanged_by_the_light_loop():
     """A single-light frame takes the old path: bit-identical to render(light=...), also after
     several-light frames in the same renderer (bind groups per light buffer)."""

@@ -277,8 +277,10 @@ class BlockedLightPass(Pass):
             BLOCKED_PARAMS.pack(vpls=[count, chunk, chunks, row], lift=[lift, 0.0, 0.0, 0.0]))))
         size = 16 * pixels * chunks * (2 if fused else 1)
         if self.partial is None or self.partial.size < size:
-            if self.partial is not None:
-                self.partial.destroy()
+            # the old buffer is released, never destroyed: the frame's earlier light views (a
+            # point light's faces, with half the far field's VPLs, before a spot) have recorded
+            # dispatches that bind it, and a destroyed buffer fails the frame's submit (a panic
+            # in wgpu-native that aborted the process); wgpu frees it once they are done
             # COPY_SRC: tests read the near field's chunks back (test_near_shadows.py)
             self.partial = d.create_buffer(label="blocked partial sums", size=size,
                                            usage=wgpu.BufferUsage.STORAGE
