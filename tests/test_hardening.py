@@ -98,6 +98,23 @@ def test_a_zero_scale_node_renders_as_if_it_were_absent(renderer):
     assert _rel_rmse(full, b) > 20 * max(err, 1e-4)  # the box does matter when visible
 
 
+def test_a_scene_of_only_mirrored_meshes_renders_mirrored(renderer):
+    """Every mesh under a mirroring transform (a root node flipping an axis, as exporters do)
+    failed the upload: the triangles' swapped winding came out Fortran-ordered. Mirrored in x
+    with its light, the Cornell box renders as the built-in's image flipped left to right (the
+    camera sits on the mirror plane): the same light, up to the rasterisation of edge pixels."""
+    scene, _ = _cornell_without("tall_box")
+    mirrored = scene.copy()
+    for mesh in mirrored.meshes:
+        mesh.transform = np.diag([-1.0, 1.0, 1.0, 1.0]) @ mesh.transform
+    mirrored.light.position = mirrored.light.position * [-1.0, 1.0, 1.0]
+    reference = renderer.render(scene, buffers=()).color
+    image = renderer.render(mirrored, buffers=()).color[:, ::-1]
+    assert np.all(np.isfinite(image))
+    assert abs(image.mean() / reference.mean() - 1) < 0.01
+    assert _rel_rmse(image, reference) < 0.2
+
+
 def test_nan_and_zero_normals_are_regenerated_with_a_warning(renderer):
     from wgpu_il.numeric import check_scene
 

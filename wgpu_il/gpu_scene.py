@@ -96,7 +96,10 @@ def emission_table(materials) -> np.ndarray:
 
 def _mesh_triangles(mesh, base: int) -> np.ndarray:
     tri = mesh.indices.astype(np.int64) + base
-    return tri[:, [0, 2, 1]] if mesh.flips_winding() else tri
+    # C order either way: the column swap gives a Fortran-ordered array, which a scene of only
+    # mirrored meshes passed to the upload whole ("memoryview: casts are restricted to
+    # C-contiguous views")
+    return np.ascontiguousarray(tri[:, [0, 2, 1]]) if mesh.flips_winding() else tri
 
 
 def world_attributes(mesh) -> tuple[np.ndarray, np.ndarray]:
@@ -131,8 +134,9 @@ def world_geometry(scene: Scene):
         first += len(tri)
     if first == 0:
         raise SceneError(f"scene {scene.name!r} has no triangles to render")
-    return (np.concatenate(positions), np.concatenate(normals), np.concatenate(uvs),
-            np.concatenate(triangles).astype(np.uint32), draws)
+    return tuple(np.ascontiguousarray(np.concatenate(parts)) for parts in (
+        positions, normals, uvs)) + (np.ascontiguousarray(np.concatenate(triangles), np.uint32),
+                                     draws)
 
 
 def _structure_key(scene: Scene) -> tuple:
