@@ -6,8 +6,14 @@ override WORKGROUP: u32 = 8;
 
 
 
+// Narkowicz's fit of ACES. Above SATURATED the fit is past 1 (it tends to 2.51/2.43), so the
+// clamp gives 1 whatever x is; without the min, x·x overflowed float32 beyond ~1.8e19 and
+// inf/inf = NaN was clamped to black: a 1e15 cd light at +20 EV drew its lit floor black.
+const SATURATED: f32 = 1e4;
+
 fn aces(x: vec3f) -> vec3f {
-    return clamp((x * (2.51 * x + 0.03)) / (x * (2.43 * x + 0.59) + 0.14), vec3f(0.0), vec3f(1.0));
+    let y = min(x, vec3f(SATURATED));
+    return clamp((y * (2.51 * y + 0.03)) / (y * (2.43 * y + 0.59) + 0.14), vec3f(0.0), vec3f(1.0));
 }
 
 // IEC 61966-2-1 sRGB transfer function (the storage format is plain unorm, so we encode here).
@@ -29,6 +35,7 @@ fn main(@builtin(global_invocation_id) id: vec3u) {
         mapped = aces(linear);
     } else if (params.exposure.y == TONEMAP_REINHARD) {
         mapped = linear / (1.0 + linear);
+        mapped = select(mapped, vec3f(1.0), linear > vec3f(1e30));  // inf / inf: white, not NaN
     }
     textureStore(display_out, vec2i(id.xy), vec4f(srgb_encode(mapped), 1.0));
 }
