@@ -546,3 +546,22 @@ def test_a_reader_that_goes_away_is_not_an_error():
     proc.stdout.close()
     _, err = proc.communicate(timeout=60)
     assert proc.returncode == 0 and err == b"", err
+
+
+def test_triangles_too_large_for_lavapipe_are_warned_about(renderer):
+    """lavapipe drops parts of triangles over ~4e5 m (a ±1e6 m floor of two triangles rendered
+    black, exit 0): on a CPU adapter such a scene is named in a warning; a scene whose
+    box is smaller than the limit is not measured at all."""
+    from wgpu_il.gpu_scene import CPU_MAX_EDGE_M
+
+    scene, _ = _cornell_without("tall_box")
+    if renderer.gpu.info.get("adapter_type") != "CPU":
+        pytest.skip("the warning is lavapipe's")
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        renderer.render(scene, buffers=())
+    huge = scene.copy()
+    floor = huge.mesh("floor")
+    floor.transform = np.diag([2 * CPU_MAX_EDGE_M / 0.556, 1.0, 1.0, 1.0]) @ floor.transform
+    with pytest.warns(UserWarning, match=r"'cornell'.*edges up to 2e\+05 m.*subdivide"):
+        renderer.render(huge, buffers=())

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import itertools
 import time
+import warnings
 from dataclasses import dataclass
 
 import numpy as np
@@ -31,6 +32,11 @@ VERTEX_BUFFERS = [
 #: render bundles kept per GpuScene (draw_bundled): one per raster pass's pipelines and view
 #: slot; 512 covers 85 point lights' six faces for the RSM and the shadow map
 MAX_BUNDLES = 512
+#: lavapipe (llvmpipe, Mesa 22.3) drops parts of very large triangles: a floor of two triangles
+#: ±2e5 m wide rendered whole (camera 3.5 m away), ±5e5 m and ±1e6 m black, and the same floor
+#: subdivided into 49,152 triangles rendered at ±1e6 m. On a CPU adapter a scene with a longer
+#: triangle edge is warned about (audit 10 #4: a silently black image otherwise)
+CPU_MAX_EDGE_M = 1e5
 
 #: group 1 of the scene rasterisation (G-buffer, RSM): one bind group per material
 MATERIAL_GROUP = Group((Uniform("material", MATERIAL), Texture("base_color_texture", "filterable"),
@@ -137,6 +143,20 @@ def world_geometry(scene: Scene):
     return tuple(np.ascontiguousarray(np.concatenate(parts)) for parts in (
         positions, normals, uvs)) + (np.ascontiguousarray(np.concatenate(triangles), np.uint32),
                                      draws)
+
+
+def warn_of_huge_triangles(scene: Scene, positions: np.ndarray, triangles: np.ndarray):
+    """Warn where lavapipe would drop parts of the scene's triangles (CPU_MAX_EDGE_M)."""
+    if float(np.max(positions.max(axis=0) - positions.min(axis=0))) <= CPU_MAX_EDGE_M:
+        return  # no edge can be longer than the scene's box (what nearly every scene takes)
+    corners = positions[triangles]  # T×3×3
+    longest = float(np.max(np.abs(corners - np.roll(corners, 1, axis=1)).max(axis=2), initial=0))
+    if longest > CPU_MAX_EDGE_M:
+        warnings.warn(f"scene {scene.name!r} has triangles with edges up to {longest:.3g} m: "
+                      f"lavapipe (llvmpipe) drops parts of triangles this large (a 1e6 m floor "
+                      f"of two triangles rendered black); subdivide them to under "
+                      f"{CPU_MAX_EDGE_M:g} m (e.g. trimesh's subdivide_to_size), or render on "
+                      "a GPU", stacklevel=2)
 
 
 def _structure_key(scene: Scene) -> tuple:
@@ -290,6 +310,8 @@ class GpuScene:
             self.indices = d.create_buffer_with_data(
                 label="indices", data=triangles,
                 usage=wgpu.BufferUsage.INDEX | wgpu.BufferUsage.STORAGE | copy)
+        if self.gpu.info.get("adapter_type") == "CPU":
+            warn_of_huge_triangles(scene, positions, triangles)
         self.triangle_count = len(triangles)
         self.vertex_count = len(positions)
         self.world_positions = positions  # kept for the CPU references and the grid's bounds
