@@ -44,6 +44,15 @@ WORKGROUP = 8
 #: near field's units: near_shadows "-split" traces a spread-out 2×2 group texel by texel, up
 #: to four segments in one unit, which that retrace covers too.)
 VPL_CHUNK = 64
+#: the thinned units' blocked share is estimated per invocation, from the ones it traces: a
+#: chunk split by the retraces (lavapipe's loop limit) down to a few VPLs has a thinned unit's
+#: stratum with nothing traced, and its skipped units counted unblocked. With a light map on
+#: the atrium (chunk 64 → 16 → 4 → 1) three quarters of the weak far VPLs lost their shadows:
+#: the indirect light 4.3 % from the grid's, 5.7 % with no shadows at all (audit 10 #5). A chunk
+#: split below 16 (the retraces go 64, 16, 4, 1) traces every unit instead, as far_shadow_stride
+#: 1 would (exact); 16 VPLs still hold a few traced units of each stride (the near field's
+#: strides match numpy there: tests/test_near_shadows.py). A GPU never splits
+MIN_THINNED_CHUNK = 16
 #: hits closer than this to a segment's ends (as a fraction of the segment) are ignored: the ends
 #: are lifted off their surfaces along the normals already (BlockedParams lift.x, the structure's `offset`); this only
 #: rejects the surfaces themselves where the lift is lost to rounding (0.1 mm on a 1 m segment)
@@ -156,13 +165,13 @@ class BlockedLightPass(Pass):
         #: (trace_passes)
         self._records: dict[tuple, CoarseVplRecords] = {}
         self._pipelines: dict[tuple, dict] = {}
+        self.chunk = VPL_CHUNK  # VPLs per invocation (check() splits it; thinned() reads it)
         self.records = self.records_for(light_kind)
         self.pipelines = self.pipelines_for(light_kind, far_field_fused(settings))
         self.il_params, self.params = Packed(), Packed()
         self.stats = d.create_buffer(label="blocked stats", size=BLOCKED_STATS_BYTES, usage=wgpu.BufferUsage.STORAGE
                                      | wgpu.BufferUsage.COPY_SRC | wgpu.BufferUsage.COPY_DST)
         self.storage_limit = gpu.limit("max-storage-buffer-binding-size")
-        self.chunk = VPL_CHUNK
         self.retraces = 0
         self.partial = None
         #: what the other modes bind as the coarse VPL records (C = 1: two, never read)
@@ -200,7 +209,10 @@ class BlockedLightPass(Pass):
         thinning / STRONG_SHARE of its strong far VPLs traced. The strides interleave by
         diagonals, the far field's (c.x + c.y, 2C − 1 of them; the strong ones' c.x + 2c.y) and
         the near units' (2·row − 1), so each is capped at C and at the row: a larger one leaves
-        some pixels' parity without a unit to trace, and their untraced units unblocked."""
+        some pixels' parity without a unit to trace, and their untraced units unblocked.
+        Below MIN_THINNED_CHUNK VPLs an invocation nothing is thinned: see there."""
+        if self.chunk < MIN_THINNED_CHUNK:
+            return 1, 1, 1
         if thinning == 1:
             return self.stride, self.near_stride, 1
         row = -(-(self.kernel_size + 1) // self.near_group)
