@@ -2,6 +2,8 @@
 or contradictory option is one line naming the fix and exit status 1, found before any frame
 is rendered where it can be; no traceback, no "internal error"."""
 
+import sys
+
 import pytest
 
 from wgpu_il.cli import main
@@ -82,6 +84,19 @@ def test_reference_seed_out_of_the_samplers_range(tmp_path, capsys, seed):
     code, out, err = run(capsys, "reference", "cornell", "--seed", seed, "--size", "8x8",
                          "--spp", "2", "-o", str(tmp_path), "-q")
     assert code == 1 and f"--seed must be in 0..{MAX_SEED}" in err and "internal" not in err, err
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_reference_without_mitsuba_names_the_extra(tmp_path, capsys, monkeypatch):
+    """Without the [reference] extra, `wgpu-il reference` was "internal error:
+    ModuleNotFoundError: No module named 'drjit' ... please report it": render_reference
+    imported drjit before import_mitsuba, whose message names the install."""
+    monkeypatch.setitem(sys.modules, "drjit", None)  # `import drjit` raises ModuleNotFoundError
+    monkeypatch.setitem(sys.modules, "mitsuba", None)
+    code, out, err = run(capsys, "reference", "cornell", "--size", "8x8", "--spp", "2",
+                         "-o", str(tmp_path), "-q")
+    assert code == 1 and "pip install 'wgpu_il[reference]'" in err, err
+    assert "internal error" not in err and len(err.strip().splitlines()) == 1, err
     assert list(tmp_path.iterdir()) == []
 
 

@@ -52,8 +52,6 @@ def render_two_bounce(scene: Scene, width: int = 256, height: int = 256,
     """{"indirect2": H×W×3 (exactly two diffuse bounces), "indirect1": H×W×3 (exactly one),
     "info": {...}} for `scene` (its camera, its one light: one delta light keeps the direct
     light deterministic)."""
-    import drjit as dr
-
     from .mitsuba_scene import import_mitsuba, mitsuba_scene
 
     if spp < 2:
@@ -63,6 +61,7 @@ def render_two_bounce(scene: Scene, width: int = 256, height: int = 256,
         raise ReferenceDataError(f"scene {scene.name!r}: the two-bounce reference needs a camera, "
                                  "exactly one light and no emissive material")
     mi = import_mitsuba(variant)
+    import drjit as dr  # after import_mitsuba, whose ImportError names the extra
     t0 = time.perf_counter()
     scene_mi = mitsuba_scene(mi, scene, lights[0])
     mesh, normal, position, _ = primary_hits(mi, scene_mi, scene, camera, width, height)

@@ -225,14 +225,13 @@ def render_emission(scene: Scene, width: int, height: int, variant: str | None =
     path integrator at max_depth 1 with the emissive materials as `area` emitters
     (mitsuba_scene.emitter_dict), and the mesh index of each pixel's hit. Deterministic: one
     ray per pixel centre, no light transport. `render_reference` leaves emission out."""
-    import drjit as dr
-
     from .mitsuba_scene import import_mitsuba, mitsuba_scene
 
     camera = scene.camera
     if camera is None:
         raise ReferenceDataError(f"scene {scene.name!r} needs a camera for a reference")
     mi = import_mitsuba(variant)
+    import drjit as dr  # after import_mitsuba, whose ImportError names the extra
     scene_mi = mitsuba_scene(mi, scene, emitters=True)
     mesh, _, _, _ = _primary(mi, scene_mi, scene, camera, width, height)
     emitted = _trace(mi, dr, scene_mi, camera, width, height, 1, 1, DEFAULT_SEED,
@@ -246,8 +245,6 @@ def render_reference(scene: Scene, width: int = DEFAULT_SIZE[0], height: int = D
     """Trace the reference of `scene` (its first camera, every one of its lights) at
     width×height pixel centres with `spp` indirect samples per pixel and light (none with
     `indirect=False`). `progress(done_spp, spp, seconds)` is called after each wavefront."""
-    import drjit as dr
-
     from .mitsuba_scene import import_mitsuba, mitsuba_scene
 
     if spp < 2:
@@ -273,6 +270,7 @@ def render_reference(scene: Scene, width: int = DEFAULT_SIZE[0], height: int = D
     if camera is None or not lights:
         raise ReferenceDataError(f"scene {scene.name!r} needs a camera and a light for a reference")
     mi = import_mitsuba(variant)
+    import drjit as dr  # after import_mitsuba, whose ImportError names the extra
     t0 = time.perf_counter()
     scenes_mi = [mitsuba_scene(mi, scene, light) for light in lights]  # one light each
     mesh, normal, position, back = _primary(mi, scenes_mi[0], scene, camera, width, height)
@@ -365,11 +363,10 @@ def render_emitter_reference(scene: Scene, width: int, height: int, spp: int, se
     """The Reference of `scene` (emissive, no punctual light) at width×height pixel centres:
     emission seen (`direct`) and the emitters' light one bounce (`indirect`), `spp` samples a
     pixel (rounded up to whole wavefronts, two halves)."""
-    import drjit as dr
-
     from .mitsuba_scene import import_mitsuba, mitsuba_scene
 
     mi = import_mitsuba(variant)
+    import drjit as dr  # after import_mitsuba, whose ImportError names the extra
     t0 = time.perf_counter()
     camera = scene.camera
     scene_mi = mitsuba_scene(mi, scene, emitters=True)
