@@ -64,3 +64,19 @@ def test_default_install_opens_the_viewer_window(tmp_path):
     picture = iio.imread(tmp_path / "cornell-final-000.png")
     assert picture.shape == (72, 96, 3)
     assert picture.std() > 10 and len(np.unique(picture.reshape(-1, 3), axis=0)) > 50  # not blank
+
+
+def test_readme_names_the_extra_its_mp4_example_needs():
+    """The README's `animate ... -o sweep.mp4` example failed after the documented install
+    (setup.sh installs [view], not [anim]) and the README did not say why; the extra's
+    imageio-ffmpeg is a 29 MB wheel with its own ffmpeg binary, so it stays an extra and the
+    example names it."""
+    lines = (ROOT / "README.md").read_text().splitlines()
+    (i,) = [i for i, line in enumerate(lines) if line.startswith("wgpu-il animate") and ".mp4" in line]
+    j = i + 1  # the example's comment continues on lines that start with spaces and '#'
+    while lines[j].lstrip().startswith("#") and lines[j].startswith(" "):
+        j += 1
+    comment = " ".join(lines[i:j])
+    assert "[anim]" in comment, comment
+    extras = importlib.metadata.metadata("wgpu_il").get_all("Provides-Extra")
+    assert "anim" in extras and "imageio-ffmpeg" not in core_requirements()
