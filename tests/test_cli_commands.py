@@ -7,6 +7,7 @@ import sys
 import pytest
 
 from wgpu_il.cli import main
+from wgpu_il.errors import SettingsError
 
 TINY = ["--width", "16", "--height", "16", "--rsm-size", "16", "--kernel", "3"]
 
@@ -118,7 +119,7 @@ def test_render_into_a_missing_folder_is_refused_before_rendering(tmp_path, caps
 @pytest.mark.parametrize("scene, options, message", [
     ("cornell4", ["--lights", "5"], "scene 'cornell4' has 4 lights; ask for at most 4"),
     ("cornell", ["--light", "point:0,1,0:1", "--light", "point:0,1.5,0:1", "--lights", "4"],
-     "has 3 lights; ask for at most 3"),  # the --light lights come first, then the scene's
+     "3 lights to choose from (the 2 --light ones, then the scene's 1); ask for at most 3"),
     ("cornell_lamp", ["--lights", "2"], "has no light (its emitters light it)"),
 ])
 def test_lights_count_beyond_the_scenes_lights(tmp_path, capsys, scene, options, message):
@@ -234,3 +235,32 @@ def test_reference_takes_every_light_option():
         args = build_parser().parse_args([command, "cornell", *lights, "--lights", "first"])
         with pytest.warns(UserWarning, match="rendering 1 of"):
             assert len(load_scene_from_args(args).lights) == 1
+
+
+def test_lights_picks_from_the_given_lights_then_the_scenes(capsys):
+    """`--light` said it "overrides the scene's lights", but with `--lights all|N` the scene's
+    came back after the given ones, and `--light A --light B --lights 1` warned "rendering 1
+    of the scene's 3 lights" for a scene of one. The help, README and warning now say what
+    --lights counts: the --light ones, then the scene's."""
+    from wgpu_il.cli.common import load_scene_from_args
+    from wgpu_il.cli.parser import build_parser
+
+    spot, spot2 = "spot:0,0.5,0:0,0,0:1:60", "spot:0,0.4,0:0,0,0:2:50"
+    parse = build_parser().parse_args
+    scene = load_scene_from_args(parse(["render", "cornell", "--light", spot]))
+    assert len(scene.lights) == 1  # --light alone replaces the scene's lights
+    scene = load_scene_from_args(parse(["render", "cornell", "--light", spot, "--lights", "2"]))
+    assert [light.name for light in scene.lights][1:] == ["ceiling_spot"]
+    with pytest.warns(UserWarning, match=r"rendering 1 of 3 lights \(the 2 --light ones, then "
+                                         r"the scene's 1\) \(--lights 1\)"):
+        load_scene_from_args(parse(["render", "cornell", "--light", spot, "--light", spot2,
+                                    "--lights", "1"]))
+    with pytest.raises(SettingsError, match=r"--lights 3: 2 lights to choose from \(the --light "
+                                            r"one, then the scene's 1\)"):
+        load_scene_from_args(parse(["render", "cornell", "--light", spot, "--lights", "3"]))
+    with pytest.raises(SystemExit):
+        main(["render", "--help"])
+    text = " ".join(capsys.readouterr().out.split())
+    assert "replaces the scene's lights, unless --lights is given too" in text
+    assert "of the --light ones followed by the scene's" in text
+    assert "overrides the scene's lights" not in text

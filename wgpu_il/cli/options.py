@@ -70,10 +70,12 @@ def add_light_options(parser: argparse.ArgumentParser):
     """--light (repeatable: several lights) and --lights (which of the scene's to render)."""
     parser.add_argument("--light", metavar="SPEC", action="append",
                         help=f"{light_spec_forms()} (RANGE: glTF's smooth cutoff in metres; "
-                             "overrides the scene's lights; repeat it for several lights)")
+                             "replaces the scene's lights, unless --lights is given too; "
+                             "repeat it for several lights)")
     parser.add_argument("--lights", metavar="all|first|N", default=None,
-                        help="which of the scene's lights to render: all (the default without "
-                             "--light), the first, or the first N; each has its own shadow "
+                        help="which lights to render, of the --light ones followed by the "
+                             "scene's: all, the first, or the first N (default: the --light "
+                             "ones if any, else all of the scene's); each has its own shadow "
                              "map, RSM, indirect light and indirect shadows")
 
 

@@ -66,10 +66,11 @@ def _load(path_or_name, light_given: bool) -> Scene:
 
 def choose_lights(scene: Scene, choice: str | None = None, given: int = 0) -> Scene:
     """Keep the lights a frame renders (the renderer renders every one of `scene.lights`):
-    `choice` "all", "first" or a count N (the first N); None: the `given` lights (--light
-    options, which come first) if any, else all. The lights a `choice` leaves out are named
-    in a warning: never dropped silently. (--light replaces the scene's lights, as its help
-    says: the user named the lights to render, and nothing is dropped behind their back.)"""
+    `choice` "all", "first" or a count N (the first N) of the `given` lights (--light
+    options, which come first) followed by the file's; None: the `given` lights if any, else
+    all. The lights a `choice` leaves out are named in a warning: never dropped silently.
+    (Without --lights, --light replaces the scene's lights: the user named the lights to
+    render, and nothing is dropped behind their back; `--light X --lights all` adds X to them.)"""
     if choice is None:
         keep = given if given else len(scene.lights)
     elif choice == "all":
@@ -85,7 +86,10 @@ def choose_lights(scene: Scene, choice: str | None = None, given: int = 0) -> Sc
             raise SettingsError(f"--lights must be all, first or a count ≥ 1, got {choice!r}")
         if keep > len(scene.lights):  # rendered the lights there were, saying nothing
             have = len(scene.lights)
-            raise SettingsError(f"--lights {choice}: scene '{scene.name}' has "
+            raise SettingsError(f"--lights {choice}: {have} lights to choose from"
+                                f"{_given_first(given, have)}; ask for at most {have} (or all)"
+                                if given else
+                                f"--lights {choice}: scene '{scene.name}' has "
                                 f"{have if have else 'no'} light{'' if have == 1 else 's'}; "
                                 f"ask for at most {have} (or all)" if have else
                                 f"--lights {choice}: scene '{scene.name}' has no light (its "
@@ -96,10 +100,20 @@ def choose_lights(scene: Scene, choice: str | None = None, given: int = 0) -> Sc
 
         why = f"--lights {choice}"
         names = ", ".join(getattr(each, "name", "") or type(each).__name__ for each in dropped)
-        warnings.warn(f"rendering {keep} of the scene's {len(scene.lights)} lights ({why}); "
+        of = (f"{len(scene.lights)} lights{_given_first(given, len(scene.lights))}" if given
+              else f"the scene's {len(scene.lights)} lights")
+        warnings.warn(f"rendering {keep} of {of} ({why}); "
                       f"not rendered: {names} (--lights all renders every one)", stacklevel=2)
     del scene.lights[keep:]
     return scene
+
+
+def _given_first(given: int, total: int) -> str:
+    """" (the 2 --light ones, then the scene's 1)": what a --lights count counts, with --light."""
+    if not given:
+        return ""
+    ones = "the --light one" if given == 1 else f"the {given} --light ones"
+    return f" ({ones}, then the scene's {total - given})"
 
 
 def require_camera_and_light(scene: Scene):
