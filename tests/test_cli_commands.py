@@ -121,6 +121,9 @@ def test_render_into_a_missing_folder_is_refused_before_rendering(tmp_path, caps
     ("cornell", ["--light", "point:0,1,0:1", "--light", "point:0,1.5,0:1", "--lights", "4"],
      "3 lights to choose from (the 2 --light ones, then the scene's 1); ask for at most 3"),
     ("cornell_lamp", ["--lights", "2"], "has no light (its emitters light it)"),
+    # --lights first was accepted (rc 0) where --lights 1 was refused
+    ("cornell_lamp", ["--lights", "first"], "--lights first: scene 'cornell_lamp' has no light "
+                                            "(its emitters light it)"),
 ])
 def test_lights_count_beyond_the_scenes_lights(tmp_path, capsys, scene, options, message):
     """--lights N asks for the first N lights: with fewer in the scene it rendered those,

@@ -75,11 +75,9 @@ def choose_lights(scene: Scene, choice: str | None = None, given: int = 0) -> Sc
         keep = given if given else len(scene.lights)
     elif choice == "all":
         keep = len(scene.lights)
-    elif choice == "first":
-        keep = 1
     else:
         try:
-            keep = int(choice)
+            keep = 1 if choice == "first" else int(choice)  # first: a count, checked as 1 is
         except ValueError:
             keep = 0
         if keep < 1:
