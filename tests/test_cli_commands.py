@@ -267,3 +267,17 @@ def test_lights_picks_from_the_given_lights_then_the_scenes(capsys):
     assert "replaces the scene's lights, unless --lights is given too" in text
     assert "of the --light ones followed by the scene's" in text
     assert "overrides the scene's lights" not in text
+
+
+def test_buffer_without_output_has_its_own_name_and_size(tmp_path, capsys, monkeypatch):
+    """`render cornell --buffer rsm.flux` with no -o wrote cornell.png, the final image's
+    default name (replacing one rendered before), and said "32×24", the frame's size, for a
+    256×256 RSM."""
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "cornell.png").write_bytes(b"the final image")
+    code, out, err = run(capsys, "render", "cornell", "--buffer", "rsm.flux", "--width", "16",
+                         "--height", "12", "--rsm-size", "32", "--kernel", "3")
+    assert code == 0, err
+    assert (tmp_path / "cornell.png").read_bytes() == b"the final image"
+    assert (tmp_path / "cornell.rsm.flux.png").is_file()
+    assert "wrote cornell.rsm.flux.png (buffer rsm.flux, 32×32, 4 channels; frame 16×12," in out + err

@@ -19,7 +19,7 @@ def add_parser(subparsers):
                    help=f"a .gltf/.glb/.obj file or a built-in scene: {builtin_scene_names()} "
                         "(default %(default)s)")
     p.add_argument("-o", "--output", help="output file; .png (sRGB), .exr or .npy (linear float32). "
-                   "Default: SCENE.png")
+                   "Default: SCENE.png (with --buffer NAME: SCENE.NAME.png)")
     p.add_argument("--buffer", metavar="NAME",
                    help="write an intermediate buffer instead, e.g. gbuffer.normal, rsm.flux, il.lowres, direct")
     add_render_options(p)
@@ -39,6 +39,17 @@ def buffer_picture(name: str, data, exposure: float):
         return to_uint8(heat(np.log1p(data.astype(np.float64)) / np.log1p(top) if top > 0
                              else np.zeros(data.shape)))
     return picture(name, data, exposure)
+
+
+def buffer_shape(data) -> str:
+    """A buffer's own size for the "wrote ..." line (not the frame's: the RSM, the light map and
+    the grid have theirs): "256×256, 4 channels", "128×128" or "8×8×8 volume"."""
+    shape = data.shape
+    if data.ndim == 2:
+        return f"{shape[1]}×{shape[0]}"
+    if data.ndim == 3 and shape[2] <= 4:
+        return f"{shape[1]}×{shape[0]}, {shape[2]} channel{'' if shape[2] == 1 else 's'}"
+    return "×".join(str(n) for n in shape[::-1]) + " volume"
 
 
 def warn_if_one_view(renderer, name: str, views: int):
@@ -66,7 +77,10 @@ def run(args):
     from ..renderer import Renderer
 
     name = Path(args.scene).stem if Path(args.scene).suffix else args.scene
-    out = io.check_output_path(args.output or f"{name}.png")
+    # a buffer's default name is its own: SCENE.png is the final image's, which a buffer
+    # written there would replace
+    out = io.check_output_path(args.output or (f"{name}.{args.buffer}.png" if args.buffer
+                                               else f"{name}.png"))
     folder = out.parent
     if not folder.is_dir():  # else found only when the finished frame is written
         raise SettingsError(f"-o {out}: folder {folder} does not exist; create it "
@@ -80,19 +94,21 @@ def run(args):
     t1 = time.perf_counter()
     frame = renderer.render(scene, buffers=[args.buffer] if args.buffer else ())
     t2 = time.perf_counter()
+    size = f"{args.width}×{args.height}"
     if args.buffer:
         warn_if_one_view(renderer, args.buffer, frame.stats.get("light_views", 1))
         data = frame.buffers[args.buffer]
         io.save(out, buffer_picture(args.buffer, data, args.exposure)
                 if out.suffix.lower() == ".png" else data)
-        what = f"buffer {args.buffer}"
+        what = f"buffer {args.buffer}, {buffer_shape(data)}; frame {size}"
     else:
         check_image(frame.color)  # NaN/Inf pixels are an error to report, not a file to write
         check_gpu_errors()
         io.save(out, frame.image if out.suffix.lower() == ".png" else frame.color)
-        what = "sRGB image" if out.suffix.lower() == ".png" else "linear radiance (float32)"
+        what = (f"sRGB image, {size}" if out.suffix.lower() == ".png"
+                else f"linear radiance (float32), {size}")
     gpu_ms = frame.timings.get("frame")
     gpu = f"{gpu_ms:.2f} ms GPU, " if gpu_ms is not None else ""
-    report(f"wrote {out} ({what}, {args.width}×{args.height}, {scene.triangle_count} triangles) — "
+    report(f"wrote {out} ({what}, {scene.triangle_count} triangles) — "
            f"frame {gpu}{(t2 - t1) * 1e3:.0f} ms wall (+{(t1 - t0) * 1e3:.0f} ms setup) "
            f"on {renderer.gpu.name}")
