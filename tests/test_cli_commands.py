@@ -281,3 +281,21 @@ def test_buffer_without_output_has_its_own_name_and_size(tmp_path, capsys, monke
     assert (tmp_path / "cornell.png").read_bytes() == b"the final image"
     assert (tmp_path / "cornell.rsm.flux.png").is_file()
     assert "wrote cornell.rsm.flux.png (buffer rsm.flux, 32×32, 4 channels; frame 16×12," in out + err
+
+
+@pytest.mark.parametrize("argv", [
+    ["render", "cornell", "-o", ""], ["animate", "cornell", "-o", ""],
+    ["reference", "cornell", "-o", ""], ["export-scene", "cornell", ""],
+    ["batch", "spec.json", "--out", ""], ["bench", "cornell", "--out", ""],
+    ["compare-shadows", "cornell", "--markdown", ""],
+])
+def test_an_empty_output_path_is_a_usage_error(tmp_path, capsys, monkeypatch, argv):
+    """`-o ""` (an unset shell variable, typically) wrote SCENE.png into the current folder
+    (`render`), replacing a file of that name; `reference -o ""` wrote into the current
+    folder. Now one usage line and exit status 1, with nothing written."""
+    monkeypatch.chdir(tmp_path)
+    with pytest.raises(SystemExit) as exit_status:  # argparse's usage error (OneLineParser)
+        main(argv)
+    err = capsys.readouterr().err
+    assert exit_status.value.code == 1 and "an empty path" in err and len(err.strip().splitlines()) == 1, err
+    assert list(tmp_path.iterdir()) == []

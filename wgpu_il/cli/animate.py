@@ -11,7 +11,7 @@ from ..limits import check_render_memory, check_scene_for_gpu
 from ..messages import note, report
 from ..numeric import check_animate_options, check_render_options
 from .common import load_scene_from_args, run_alone
-from .options import add_render_options, builtin_scene_names, settings_from_args
+from .options import add_render_options, builtin_scene_names, output_path, settings_from_args
 
 
 def add_parser(subparsers) -> argparse.ArgumentParser:
@@ -24,7 +24,7 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     p.add_argument("scene", nargs="?", default="cornell",
                    help=f"a .gltf/.glb/.obj file or a built-in scene: {builtin_scene_names()} "
                         "(default %(default)s)")
-    p.add_argument("-o", "--output", required=True,
+    p.add_argument("-o", "--output", required=True, type=output_path,
                    help="out.mp4 (needs imageio-ffmpeg), out.gif, or numbered frames such as "
                         "frames/%%04d.png (sRGB) or frames/%%04d.exr (linear radiance)")
     p.add_argument("--frames", type=int,

@@ -6,6 +6,7 @@ import argparse
 
 from ..errors import WgpuIlError
 from ..messages import report
+from .options import output_path
 
 
 def add_parser(sub) -> argparse.ArgumentParser:
@@ -16,7 +17,7 @@ def add_parser(sub) -> argparse.ArgumentParser:
             "per job and DIR/manifest.jsonl. A rerun skips finished jobs. docs/BATCH.md "
             "describes the spec."))
     p.add_argument("spec", help="job spec file (.json, .yaml); see examples/batch_cornell.json")
-    p.add_argument("--out", required=True, metavar="DIR", help="dataset folder (made if missing)")
+    p.add_argument("--out", required=True, metavar="DIR", type=output_path, help="dataset folder (made if missing)")
     p.add_argument("--workers", type=int, metavar="N",
                    help="worker processes (with --ray: actors), each with its own Renderer "
                         "and adapter (default: one per GPU; without GPUs 1 process, or with "

@@ -28,6 +28,7 @@ from ..bench.report import make_report
 from ..bench.run import run_bench
 from ..errors import SettingsError, WgpuIlError
 from .common import run_alone
+from .options import output_path
 
 
 def options_from_args(args) -> BenchOptions:
@@ -106,7 +107,7 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
                         "('real') FPS; 0: none (default %(default)s)")
     p.add_argument("--depth", type=int, default=DEFAULT_DEPTH,
                    help="frames in flight of the pipelined frames (default %(default)s)")
-    p.add_argument("--out", help="results file (.json); default results/bench-DATE-TIME.json")
+    p.add_argument("--out", type=output_path, help="results file (.json); default results/bench-DATE-TIME.json")
     p.add_argument("--report", nargs="+", metavar="RESULTS.json",
                    help="write a markdown table and plots from result files instead of running")
     p.add_argument("--report-dir", metavar="DIR",

@@ -14,6 +14,7 @@ from ..bench.options import parse_sizes, parse_value
 from ..errors import SettingsError
 from ..settings import RenderSettings
 from .common import run_alone
+from .options import output_path
 
 
 def parse_assignment(text: str, option: str) -> tuple[str, object]:
@@ -125,9 +126,9 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     p.add_argument("--warmup", type=int, default=2, help="untimed frames first (default %(default)s)")
     p.add_argument("--repeat", type=int, default=5,
                    help="isolated submissions per pass (default %(default)s)")
-    p.add_argument("--out", default="results/shadow_structures.json",
+    p.add_argument("--out", default="results/shadow_structures.json", type=output_path,
                    help="results file (.json; default %(default)s)")
-    p.add_argument("--markdown", help="table file (default: --out with .md)")
+    p.add_argument("--markdown", type=output_path, help="table file (default: --out with .md)")
     p.set_defaults(func=run)
     return p
 

@@ -4,13 +4,13 @@ from __future__ import annotations
 
 from ..errors import WgpuIlError
 from ..messages import report
-from .options import builtin_scene_names
+from .options import builtin_scene_names, output_path
 
 
 def add_parser(subparsers):
     p = subparsers.add_parser("export-scene", help="write a built-in scene as standard glTF")
     p.add_argument("name", help=f"built-in scene: {builtin_scene_names()}")
-    p.add_argument("output", help="output .gltf or .glb file")
+    p.add_argument("output", type=output_path, help="output .gltf or .glb file")
     p.set_defaults(func=run)
     return p
 

@@ -23,6 +23,16 @@ def builtin_scene_names() -> str:
                      for n in sorted(BUILTIN_SCENES))
 
 
+def output_path(text: str) -> str:
+    """The `type` of an output option: an empty path is a usage error. `-o ""` (typically an
+    unset shell variable) otherwise fell back to the default name, SCENE.png in the current
+    folder, replacing a file of that name."""
+    if not text:
+        raise argparse.ArgumentTypeError("an empty path (an unset shell variable?): name the "
+                                         "file or folder to write")
+    return text
+
+
 def _value_type(f: dataclasses.Field):
     """The text → value conversion of field `f`: its `parse`, or int/float/str from its
     default or (for optional fields) its annotation."""

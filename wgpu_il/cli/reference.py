@@ -21,7 +21,13 @@ from pathlib import Path
 from ..errors import SettingsError
 from ..fidelity.reference import DEFAULT_SEED, DEFAULT_SIZE, DEFAULT_SPP
 from .common import load_scene_from_args
-from .options import add_light_options, add_render_options, builtin_scene_names, settings_from_args
+from .options import (
+    add_light_options,
+    add_render_options,
+    builtin_scene_names,
+    output_path,
+    settings_from_args,
+)
 
 
 def _size(text: str) -> tuple[int, int]:
@@ -108,7 +114,7 @@ def add_parser(sub):
                        "truth of a scene with Mitsuba 3 (needs the [reference] extra)")
     p.add_argument("scene", help=f"a .gltf/.glb/.obj file or a built-in scene: "
                                  f"{builtin_scene_names()}")
-    p.add_argument("-o", "--output", default=".", metavar="DIR",
+    p.add_argument("-o", "--output", default=".", metavar="DIR", type=output_path,
                    help="folder for NAME.npz and NAME.json (default: the current folder)")
     p.add_argument("--spp", type=int, default=DEFAULT_SPP,
                    help="indirect samples per pixel, rounded up to whole wavefronts (default %(default)s)")

@@ -10,7 +10,7 @@ from ..limits import check_render_memory, check_scene_for_gpu
 from ..messages import check_gpu_errors, report
 from ..numeric import check_image, check_render_options
 from .common import load_scene_from_args
-from .options import add_render_options, builtin_scene_names, settings_from_args
+from .options import add_render_options, builtin_scene_names, output_path, settings_from_args
 
 
 def add_parser(subparsers):
@@ -18,7 +18,7 @@ def add_parser(subparsers):
     p.add_argument("scene", nargs="?", default="cornell",
                    help=f"a .gltf/.glb/.obj file or a built-in scene: {builtin_scene_names()} "
                         "(default %(default)s)")
-    p.add_argument("-o", "--output", help="output file; .png (sRGB), .exr or .npy (linear float32). "
+    p.add_argument("-o", "--output", type=output_path, help="output file; .png (sRGB), .exr or .npy (linear float32). "
                    "Default: SCENE.png (with --buffer NAME: SCENE.NAME.png)")
     p.add_argument("--buffer", metavar="NAME",
                    help="write an intermediate buffer instead, e.g. gbuffer.normal, rsm.flux, il.lowres, direct")
