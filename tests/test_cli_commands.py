@@ -299,3 +299,27 @@ def test_an_empty_output_path_is_a_usage_error(tmp_path, capsys, monkeypatch, ar
     err = capsys.readouterr().err
     assert exit_status.value.code == 1 and "an empty path" in err and len(err.strip().splitlines()) == 1, err
     assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize("argv, blocker", [
+    (["batch", "examples/batch_cornell.json", "--no-progress", "--out", "{tmp}/afile/sub"],
+     "{tmp}/afile"),
+    (["batch", "examples/batch_cornell.json", "--no-progress", "--out", "/dev/null/x"],
+     "/dev/null"),
+    (["bench", "cornell", "--sizes", "16x12", "--frames", "1", "--warmup", "0", "--pipelined",
+      "0", "--out", "{tmp}/afile/x.json"], "{tmp}/afile"),
+])
+def test_an_output_folder_under_a_file_is_one_line(tmp_path, capsys, argv, blocker):
+    """`batch --out afile/sub` (afile a regular file) was "internal error: NotADirectoryError",
+    `bench --out afile/x.json` "internal error: FileExistsError", after the benchmark had run;
+    render, export-scene and animate said it in one line."""
+    from pathlib import Path
+
+    (tmp_path / "afile").write_text("a file")
+    argv = [a.replace("{tmp}", str(tmp_path)) for a in argv]
+    root = Path(__file__).resolve().parent.parent
+    argv = [str(root / a) if a.startswith("examples/") else a for a in argv]
+    code, out, err = run(capsys, *argv)
+    assert code == 1 and "internal error" not in err and len(err.strip().splitlines()) == 1, err
+    assert f"{blocker.replace('{tmp}', str(tmp_path))} is not a folder" in err, err
+    assert (tmp_path / "afile").read_text() == "a file"

@@ -178,6 +178,21 @@ def _umask() -> int:
     return umask
 
 
+def make_folder(folder, option: str) -> Path:
+    """`mkdir -p folder` for the output option `option` (e.g. "--out set/"): a regular file on
+    the way (afile/sub, /dev/null/x) or a permission error is one line naming the path, where
+    it was an "internal error: NotADirectoryError" (batch) or FileExistsError (bench)."""
+    folder = Path(folder)
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+    except OSError as e:
+        blocker = next((p for p in (folder, *folder.parents) if p.exists()), None)
+        why = (f"{blocker} is not a folder" if blocker is not None and not blocker.is_dir()
+               else os_error_text(e))
+        raise OutputError(f"{option}: cannot create the folder {folder}: {why}") from None
+    return folder
+
+
 def make_temporary(path: Path, suffix: str | None = None) -> Path:
     """A new, registered, hidden temporary file beside `path` (same folder: rename is atomic)."""
     path = Path(path)

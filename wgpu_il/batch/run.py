@@ -17,6 +17,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from ..errors import WgpuIlError
+from ..io import make_folder
 from . import engines
 from .manifest import LOCK, Manifest, is_complete, revision
 from .spec import expand_jobs, load_spec
@@ -60,7 +61,7 @@ def run_batch(spec_path, out_dir, workers: int | None = None, ray: bool = False,
     out_dir = Path(out_dir)
     if out_dir.exists() and not out_dir.is_dir():
         raise WgpuIlError(f"--out {out_dir} is a file; give a folder for the dataset")
-    out_dir.mkdir(parents=True, exist_ok=True)
+    make_folder(out_dir, f"--out {out_dir}")
     lock = _lock(out_dir)
     try:
         return _run_locked(spec, jobs, out_dir, workers, ray, ray_address, progress, limit,

@@ -27,6 +27,7 @@ from ..bench.provenance import write_json
 from ..bench.report import make_report
 from ..bench.run import run_bench
 from ..errors import SettingsError, WgpuIlError
+from ..io import make_folder
 from .common import run_alone
 from .options import output_path
 
@@ -62,6 +63,7 @@ def run(args):
         raise SettingsError(f"--out {out}: the results file must end in .json")
     if out.is_dir():
         raise SettingsError(f"--out {out} is a directory")
+    make_folder(out.parent, f"--out {out}")  # before the run, whose results are written there
     command = ["wgpu-il", "bench", *options.scenes, "--sizes", args.sizes, "--kernel", args.kernel,
                "--shadows", args.shadows, "--rsm-size", args.rsm_size, "--il", args.il,
                "--il-scale", args.il_scale, *(a for s in args.set for a in ("--set", s)),

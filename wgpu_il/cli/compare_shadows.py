@@ -12,6 +12,7 @@ from .. import settings as settings_module
 from ..bench.compare import SCENE_SETTINGS, SCENES, STRUCTURES, markdown_table, run_compare
 from ..bench.options import parse_sizes, parse_value
 from ..errors import SettingsError
+from ..io import make_folder
 from ..settings import RenderSettings
 from .common import run_alone
 from .options import output_path
@@ -83,6 +84,8 @@ def run(args):
     for option, path in (("--out", out), ("--markdown", markdown)):
         if path.is_dir():  # found after every scene was measured, the results were lost
             raise SettingsError(f"{option} {path} is a directory: name a file in it")
+    for option, path in (("--out", out), ("--markdown", markdown)):
+        make_folder(path.parent, f"{option} {path}")  # before the scenes are measured
     if markdown.resolve() == out.resolve():
         raise SettingsError(f"--markdown {markdown} is the results file (--out): name another "
                             "file, or leave --markdown out (--out with .md)")
