@@ -179,6 +179,20 @@ def test_declared_sizes_are_bounded_by_the_file_and_the_budget(monkeypatch):
         check_frame_plan(10**9, 24, "seq")
 
 
+@pytest.mark.parametrize("value", ["abc", "nan", "inf", "0", "-1", "-0.5"])
+def test_a_memory_budget_not_above_zero_is_refused(monkeypatch, value):
+    """WGPU_IL_MEMORY_BUDGET_MB=0 or -1 was clamped to 1 MiB without a word (every render then
+    failed "beyond the memory budget of 1.0 MiB"), where abc was refused; inf was an internal
+    error (OverflowError)."""
+    from wgpu_il.errors import WgpuIlError
+    from wgpu_il.limits import memory_budget
+
+    monkeypatch.setenv("WGPU_IL_MEMORY_BUDGET_MB", value)
+    with pytest.raises(WgpuIlError, match=f"WGPU_IL_MEMORY_BUDGET_MB='{value}' is not a "
+                                          "positive number of MiB"):
+        memory_budget()
+
+
 # ----------------------------------------------------------------------------- writers
 
 

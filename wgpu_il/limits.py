@@ -8,6 +8,7 @@ validation errors, MemoryError) into the same one-line `WgpuIlError`s.
 
 from __future__ import annotations
 
+import math
 import os
 import resource
 
@@ -42,9 +43,12 @@ def memory_budget() -> int:
     env = os.environ.get(BUDGET_ENV, "").strip()
     if env:
         try:
-            return max(int(float(env) * (1 << 20)), 1 << 20)
+            budget = float(env)
         except ValueError:
-            raise WgpuIlError(f"{BUDGET_ENV}={env!r} is not a number of MiB") from None
+            budget = math.nan
+        if not 0 < budget < math.inf:  # 0 or -1 was clamped to 1 MiB without a word; NaN, inf
+            raise WgpuIlError(f"{BUDGET_ENV}={env!r} is not a positive number of MiB")
+        return max(int(budget * (1 << 20)), 1 << 20)
     candidates = [m for m in (_available_memory(),) if m]
     soft, _ = resource.getrlimit(resource.RLIMIT_AS)
     if soft not in (resource.RLIM_INFINITY, -1) and soft > 0:
