@@ -323,3 +323,16 @@ def test_an_output_folder_under_a_file_is_one_line(tmp_path, capsys, argv, block
     assert code == 1 and "internal error" not in err and len(err.strip().splitlines()) == 1, err
     assert f"{blocker.replace('{tmp}', str(tmp_path))} is not a folder" in err, err
     assert (tmp_path / "afile").read_text() == "a file"
+
+
+def test_values_starting_with_a_minus_and_a_digit_are_values():
+    """argparse reads only -5 and -.5 as negative numbers: `--exposure -1e3` was "argument
+    --exposure: expected one argument", and so was a camera at negative x (`--camera
+    -1,1,3:0,0,0`)."""
+    from wgpu_il.cli.parser import build_parser
+
+    args = build_parser().parse_args(["render", "cornell", "--exposure", "-1e3", "--camera",
+                                      "-1,1,3:0,0,0:45", "--pcf", "-1"])
+    assert args.exposure == -1000.0 and args.camera == "-1,1,3:0,0,0:45" and args.pcf_radius == -1
+    args = build_parser().parse_args(["animate", "cornell", "-o", "x.gif", "--start", "-2.5e-1"])
+    assert args.start == -0.25

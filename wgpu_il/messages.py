@@ -13,6 +13,7 @@ import argparse
 import contextlib
 import logging
 import os
+import re
 import sys
 import warnings
 
@@ -189,6 +190,14 @@ class OneLineParser(argparse.ArgumentParser):
     """An ArgumentParser whose usage errors are one line (`wgpu-il render: error: ... (see
     wgpu-il render --help)`) and exit with status 1, as every other bad input does (the
     project's rule for out-of-range options, rather than argparse's 2)."""
+
+    def __init__(self, *args, **kwargs):
+        super().__init__(*args, **kwargs)
+        # argparse reads only -5 and -.5 as negative numbers: `--exposure -1e3` and `--camera
+        # -1,1,3:0,0,0` were taken for options ("expected one argument"). No option of ours
+        # starts with '-' and a digit, so every such word is a value. (A private attribute of
+        # argparse, set in its __init__; subcommands' parsers are OneLineParsers too.)
+        self._negative_number_matcher = re.compile(r"^-\.?\d")
 
     def error(self, message):
         _stderr_line(f"{self.prog}: error: {one_line(message)} (see {self.prog} --help)")
