@@ -336,3 +336,21 @@ def test_values_starting_with_a_minus_and_a_digit_are_values():
     assert args.exposure == -1000.0 and args.camera == "-1,1,3:0,0,0:45" and args.pcf_radius == -1
     args = build_parser().parse_args(["animate", "cornell", "-o", "x.gif", "--start", "-2.5e-1"])
     assert args.start == -0.25
+
+
+def test_compare_reference_names_a_missing_json_and_has_no_none_defaults(tmp_path, capsys):
+    """`compare-reference --reference bad.npz`, the .npz there but no .json beside it, said
+    "no reference 'bad.npz'"; its --help showed "--width WIDTH ... (default None)"."""
+    import shutil
+    from importlib import resources
+
+    npz = tmp_path / "bad.npz"
+    with resources.as_file(resources.files("wgpu_il.fidelity") / "references" / "cornell.npz") as f:
+        shutil.copy(f, npz)
+    code, out, err = run(capsys, "compare-reference", "cornell", "--reference", str(npz))
+    assert code == 1 and f"reference {npz} has no bad.json beside it" in err, err
+    assert len(err.strip().splitlines()) == 1
+    with pytest.raises(SystemExit):
+        main(["compare-reference", "--help"])
+    text = " ".join(capsys.readouterr().out.split())
+    assert "None" not in text and "--width WIDTH image width in pixels: the reference's" in text

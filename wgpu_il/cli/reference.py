@@ -22,6 +22,7 @@ from ..errors import SettingsError
 from ..fidelity.reference import DEFAULT_SEED, DEFAULT_SIZE, DEFAULT_SPP
 from .common import load_scene_from_args
 from .options import (
+    SIZE_SETTINGS,
     add_light_options,
     add_render_options,
     builtin_scene_names,
@@ -139,7 +140,10 @@ def add_parser(sub):
     p.add_argument("--reference", metavar="PATH.npz",
                    help="the reference (default: the committed one of a built-in scene)")
     p.add_argument("--json", action="store_true", help="print the figures as JSON")
-    add_render_options(p)
-    # the image size is the reference's: --width/--height only to say the same
-    p.set_defaults(width=None, height=None,
-                   func=cmd_compare_reference)
+    add_render_options(p, exclude=SIZE_SETTINGS)
+    # the image size is the reference's: --width/--height only to say the same (render's
+    # options, whose help showed "(default None)" here)
+    for side in SIZE_SETTINGS:
+        p.add_argument(f"--{side}", type=int, help=f"image {side} in pixels: the reference's, "
+                       "which is the default (a different one is refused)")
+    p.set_defaults(func=cmd_compare_reference)

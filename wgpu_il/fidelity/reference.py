@@ -465,6 +465,11 @@ def load_reference(path_or_name) -> Reference:
     else:
         npz_file = builtin_reference_path(text)
         json_file = resources.files("wgpu_il.fidelity") / "references" / f"{text}.json"
+    if npz_file.is_file() and not json_file.is_file():  # else "no reference", of a file that is there
+        raise ReferenceDataError(
+            f"reference {npz_file} has no {json_file.name} beside it (its scene, camera, lights "
+            f"and sampling): `wgpu-il reference` writes the two together; put that .json next "
+            f"to it, or make the reference again")
     if not npz_file.is_file() or not json_file.is_file():
         raise ReferenceDataError(
             f"no reference {path_or_name!r} ({npz_file} and its .json); make one with "
