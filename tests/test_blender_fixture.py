@@ -120,6 +120,8 @@ def test_blender_edge_spots_load_hard_edge_and_narrowed_half_sphere():
     assert wide.outer_cone_angle == widest
     assert wide.inner_cone_angle == pytest.approx(math.radians(90) * (1 - 0.3), abs=1e-6)
     assert len(caught) == 1 and "'HalfSphere'" in caught[0] and "clamped to 85°" in caught[0]
+    # π/2 in float32 is glTF's 90° limit, not "90°, beyond glTF's 90°"
+    assert "beyond glTF" not in caught[0], caught[0]
     for light, (location, energy, _, _) in zip(scene.lights, edge.values()):
         np.testing.assert_allclose(light.direction, [0, -1, 0], atol=1e-6)  # Blender's −Z
         np.testing.assert_allclose(light.position, _y_up(location), atol=1e-6)

@@ -204,3 +204,20 @@ def test_many_lights_and_long_names_keep_the_warning_one_short_line(tmp_path):
     text = str(caught[0].message)
     assert len(text) < MAX_LINE and one_line(text) == text, len(text)
     assert text.startswith("lights.gltf: 40 of the file's 41 lights") and "and 34 more" in text
+
+
+@pytest.mark.parametrize("outer, beyond", [
+    (math.pi / 2, False), (1.5707964, False),  # 90° and its float32 as Blender writes it
+    (float(np.float32(math.pi / 2)), False), (math.radians(90.01), True), (math.radians(120), True),
+])
+def test_a_float32_right_angle_cone_is_not_beyond_gltfs_90(tmp_path, outer, beyond):
+    """A spot cone of exactly 90° stored as float32 (1.5707964 > π/2 in float64) was warned
+    "(lights[0]: 90°, beyond glTF's 90°)": a valid file called invalid, in a message that
+    contradicts itself. Both are clamped to 85°, said once."""
+    path = _write(tmp_path, _document([{"type": "spot", "name": "half",
+                                        "spot": {"outerConeAngle": outer}}], [0]))
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        load_scene(path)
+    (text,) = [str(w.message) for w in caught]
+    assert "clamped to 85°" in text and ("beyond glTF's 90°" in text) == beyond, text

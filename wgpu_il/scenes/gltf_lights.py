@@ -121,7 +121,8 @@ class GltfLights:
         inner = float(spot.get("innerConeAngle", 0.0))
         outer = written = float(spot.get("outerConeAngle", math.pi / 4))
         if outer > MAX_SPOT_OUTER_CONE and math.isfinite(outer):
-            beyond = ", beyond glTF's 90°" if outer > math.pi / 2 else ""
+            # a float32 90° (Blender's, 1.5707964) is glTF's limit itself, not beyond it
+            beyond = ", beyond glTF's 90°" if outer > math.pi / 2 * (1 + 2**-23) else ""
             self._note(index, CLAMPED, f"{_degrees(outer)}{beyond}")
             outer = MAX_SPOT_OUTER_CONE
         if inner >= outer > 0 and math.isfinite(inner):
