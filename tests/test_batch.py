@@ -572,3 +572,20 @@ def test_frame_shows_as_png_in_jupyter():
     assert png[:8] == b"\x89PNG\r\n\x1a\n"
     np.testing.assert_array_equal(iio.imread(png), frame.image)
     assert Frame(color=None, image=None)._repr_png_() is None
+
+
+def test_a_scenes_load_warning_is_printed_once(tmp_path, capsys):
+    """batch loads each scene twice (for the spec's samplers, then to render it), and printed
+    its load warnings twice: Python's once-per-place registry is reset by any catch_warnings
+    in between. One warning line per skipped item."""
+    (tmp_path / "floor.obj").write_text("mtllib missing.mtl\nv -1 0 -1\nv 1 0 -1\nv 1 0 1\n"
+                                        "v -1 0 1\nf 1 3 2\nf 1 4 3\n")
+    spec = write_spec(tmp_path, {"scenes": ["floor.obj"], "cameras": [dict(ORBIT, count=1)],
+                                 "lights": [dict(SPOTS, count=1)],
+                                 "settings": {"width": 16, "height": 12, "rsm_size": 16,
+                                              "kernel": 3}, "outputs": ["image"]})
+    code = main(["batch", str(spec), "--out", str(tmp_path / "set"), "--no-progress"])
+    err = capsys.readouterr().err
+    assert code == 0, err
+    lines = [line for line in err.splitlines() if "missing.mtl" in line]
+    assert len(lines) == 1 and lines[0].startswith("wgpu-il: warning:"), err

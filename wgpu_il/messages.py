@@ -94,8 +94,18 @@ def report(text: str) -> None:
         _silence_stdout()
 
 
+#: the warnings a cli_session has printed: each distinct one goes out once. Python's own
+#: "once per place" registry forgets what it has shown whenever a filter changes (any
+#: catch_warnings: Renderer.buffer_names has one), so `batch` printed a scene's load warnings
+#: twice: when it checked the spec and when it rendered the scene.
+_shown: set[str] = set()
+
+
 def _show_warning(message, category, filename, lineno, file=None, line=None):
-    warning(message)
+    text = str(message)
+    if text not in _shown:
+        _shown.add(text)
+        warning(message)
 
 
 def _deliver_again(interrupt: KeyboardInterrupt) -> None:
@@ -176,6 +186,7 @@ def cli_session():
         # handler no longer prints library records in their own multi-line format.
         handler = _OneLineLogHandler(logging.ERROR)
         gpu_errors.clear()
+        _shown.clear()
         root = logging.getLogger()
         root.addHandler(handler)
         try:
