@@ -401,6 +401,26 @@ def test_animate_writes_a_readable_video(tmp_path, capsys, suffix):
     assert _video_frames(out) == 6
 
 
+def test_a_gif_says_the_rate_it_plays_at_and_its_merged_frames(tmp_path, capsys):
+    """GIF delays are 10 ms steps: --fps 24 is stored as 40 ms a frame, which plays at 25 fps,
+    but animate said "at 24 fps"; and pillow keeps a run of identical frames as one (a static
+    sequence of 4 read back as 1 frame of 160 ms, whatever its disposal/optimize options),
+    without a word."""
+    from PIL import Image
+
+    out = tmp_path / "still.gif"
+    code, stdout, err = run_animate(capsys, "cornell", "-o", str(out), "--frames", "4", *TINY)
+    assert code == 0, err
+    with Image.open(out) as im:
+        assert im.n_frames == 1 and im.info["duration"] == 160  # 4 × 40 ms, played as 1 frame
+    assert "40 ms a frame: a GIF's delays are 10 ms steps, so it plays at 25 fps, not 24" in stdout
+    assert "stored as 1: a GIF keeps a run of identical frames as one" in stdout
+    assert "at 25 fps" in stdout and "at 24 fps" not in stdout
+    code, stdout, err = run_animate(capsys, "cornell", "-o", str(out), "--frames", "3", "--orbit",
+                                    "--fps", "25", *TINY)
+    assert code == 0 and f"wrote {out} (3 frames), " in stdout and "at 25 fps" in stdout, stdout
+
+
 def _video_frames(path: Path) -> int:
     if path.suffix == ".gif":
         import imageio.v3 as iio

@@ -117,6 +117,7 @@ class SequenceResult:
     seconds: float  # wall time
     description: str  # what was written
     interrupted: bool = False
+    fps: float | None = None  # the rate the file plays at (a GIF's: its 10 ms delay steps)
 
 
 def _progress(total: int, enabled: bool | None):
@@ -230,4 +231,5 @@ def render_sequence(scene, output: str, renderer, frames: int | None = None, fps
     finally:
         if bar is not None:
             bar.close()
-    return SequenceResult(writer.count, frames, time.perf_counter() - t0, what)
+    return SequenceResult(writer.count, frames, time.perf_counter() - t0, what,
+                          fps=getattr(writer, "played_fps", fps))

@@ -18,6 +18,7 @@ encoder) removes the temporaries and leaves the existing output as it was.
 from __future__ import annotations
 
 import contextlib
+import math
 import os
 import re
 import tempfile
@@ -404,7 +405,12 @@ class GifVideo(_TempVideo):
         if not fps >= GIF_MIN_FPS:
             raise SettingsError(f"{path.name}: a GIF frame lasts at most 655.35 s, so --fps must "
                                 f"be at least {GIF_MIN_FPS:.4f} (got {fps:g}); or write an .mp4")
+        # GIF delays are in 10 ms steps: 1000/fps rounded to the nearest step, so the file
+        # plays at played_fps (24 fps is stored as 40 ms, which plays at 25 fps)
+        self.delay_ms = max(10, int(round(100.0 / fps)) * 10)
+        self.played_fps = 1000.0 / self.delay_ms
         self.frames: list[np.ndarray] = []
+        self.stored = 0  # frames in the file: pillow keeps a run of identical frames as one
 
     def open(self, size):
         self._make_tmp()
@@ -418,10 +424,25 @@ class GifVideo(_TempVideo):
         super()._verify()
         from PIL import Image
 
-        with Image.open(self.tmp) as im:  # pillow merges identical consecutive frames
+        # pillow merges identical consecutive frames into one, their delays summed, whatever
+        # its disposal/optimize options (Pillow 13: the merge comes first): the file plays
+        # the same, with fewer frames, and close() says so
+        with Image.open(self.tmp) as im:
             n = getattr(im, "n_frames", 1)
             im.seek(n - 1)
             im.load()
+        self.stored = n
+
+    def close(self) -> str:
+        written = super().close()
+        notes = []
+        if not math.isclose(self.played_fps, self.fps, rel_tol=1e-9):
+            notes.append(f"{self.delay_ms} ms a frame: a GIF's delays are 10 ms steps, so it "
+                         f"plays at {self.played_fps:.4g} fps, not {self.fps:g}")
+        if 0 < self.stored < self.count:
+            notes.append(f"stored as {self.stored}: a GIF keeps a run of identical frames as "
+                         "one, with their delays summed")
+        return written[:-1] + "".join(f"; {n}" for n in notes) + ")"
 
     def _close_writer(self, quietly=False):
         frames, self.frames = self.frames, []
@@ -430,10 +451,8 @@ class GifVideo(_TempVideo):
         try:
             import imageio.v3 as iio
 
-            # GIF delays are in 10 ms steps: round 1000/fps to the nearest step.
-            duration = max(10, int(round(100.0 / self.fps)) * 10)
             iio.imwrite(self.tmp, np.stack(frames), extension=".gif", plugin="pillow",
-                        duration=duration, loop=0)
+                        duration=self.delay_ms, loop=0)
         except Exception as e:
             if not quietly:
                 raise OutputError(f"cannot write {self.path}: {os_error_text(e)}; the existing "

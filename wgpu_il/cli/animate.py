@@ -87,7 +87,7 @@ def run(args):
             e.reported = True  # run_parsed adds no second line
         raise
     ms = result.seconds * 1e3 / max(result.frames, 1)
-    report(f"wrote {result.description}, {args.width}×{args.height} at {args.fps:g} fps, "
+    report(f"wrote {result.description}, {args.width}×{args.height} at {result.fps:g} fps, "
            f"{scene.triangle_count} triangles — {result.seconds:.1f} s ({ms:.0f} ms/frame) on "
            f"{renderer.gpu.name}")
 
