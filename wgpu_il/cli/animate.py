@@ -32,7 +32,8 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
                         f"{DEFAULT_FRAMES} without animations)")
     p.add_argument("--fps", type=float, default=24.0,
                    help="frames per second: of the video, and the animation time step 1/FPS "
-                        "(default %(default)s)")
+                        "(default %(default)s; a GIF's delays are 10 ms steps, so it plays at "
+                        "the nearest such rate: 24 as 25)")
     p.add_argument("--start", type=float, default=0.0,
                    help="animation time of the first frame, seconds (default %(default)s)")
     p.add_argument("--loop", action="store_true",
