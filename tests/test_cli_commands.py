@@ -2,9 +2,12 @@
 or contradictory option is one line naming the fix and exit status 1, found before any frame
 is rendered where it can be; no traceback, no "internal error"."""
 
+import sys
+
 import pytest
 
 from wgpu_il.cli import main
+from wgpu_il.errors import SettingsError
 
 TINY = ["--width", "16", "--height", "16", "--rsm-size", "16", "--kernel", "3"]
 
@@ -85,6 +88,19 @@ def test_reference_seed_out_of_the_samplers_range(tmp_path, capsys, seed):
     assert list(tmp_path.iterdir()) == []
 
 
+def test_reference_without_mitsuba_names_the_extra(tmp_path, capsys, monkeypatch):
+    """Without the [reference] extra, `wgpu-il reference` was "internal error:
+    ModuleNotFoundError: No module named 'drjit' ... please report it": render_reference
+    imported drjit before import_mitsuba, whose message names the install."""
+    monkeypatch.setitem(sys.modules, "drjit", None)  # `import drjit` raises ModuleNotFoundError
+    monkeypatch.setitem(sys.modules, "mitsuba", None)
+    code, out, err = run(capsys, "reference", "cornell", "--size", "8x8", "--spp", "2",
+                         "-o", str(tmp_path), "-q")
+    assert code == 1 and "pip install 'wgpu_il[reference]'" in err, err
+    assert "internal error" not in err and len(err.strip().splitlines()) == 1, err
+    assert list(tmp_path.iterdir()) == []
+
+
 def test_render_into_a_missing_folder_is_refused_before_rendering(tmp_path, capsys, monkeypatch):
     """-o into a folder that does not exist failed only when the finished frame was written:
     the whole render (minutes for a large scene on lavapipe) was lost first."""
@@ -103,8 +119,11 @@ def test_render_into_a_missing_folder_is_refused_before_rendering(tmp_path, caps
 @pytest.mark.parametrize("scene, options, message", [
     ("cornell4", ["--lights", "5"], "scene 'cornell4' has 4 lights; ask for at most 4"),
     ("cornell", ["--light", "point:0,1,0:1", "--light", "point:0,1.5,0:1", "--lights", "4"],
-     "has 3 lights; ask for at most 3"),  # the --light lights come first, then the scene's
+     "3 lights to choose from (the 2 --light ones, then the scene's 1); ask for at most 3"),
     ("cornell_lamp", ["--lights", "2"], "has no light (its emitters light it)"),
+    # --lights first was accepted (rc 0) where --lights 1 was refused
+    ("cornell_lamp", ["--lights", "first"], "--lights first: scene 'cornell_lamp' has no light "
+                                            "(its emitters light it)"),
 ])
 def test_lights_count_beyond_the_scenes_lights(tmp_path, capsys, scene, options, message):
     """--lights N asks for the first N lights: with fewer in the scene it rendered those,
@@ -219,3 +238,119 @@ def test_reference_takes_every_light_option():
         args = build_parser().parse_args([command, "cornell", *lights, "--lights", "first"])
         with pytest.warns(UserWarning, match="rendering 1 of"):
             assert len(load_scene_from_args(args).lights) == 1
+
+
+def test_lights_picks_from_the_given_lights_then_the_scenes(capsys):
+    """`--light` said it "overrides the scene's lights", but with `--lights all|N` the scene's
+    came back after the given ones, and `--light A --light B --lights 1` warned "rendering 1
+    of the scene's 3 lights" for a scene of one. The help, README and warning now say what
+    --lights counts: the --light ones, then the scene's."""
+    from wgpu_il.cli.common import load_scene_from_args
+    from wgpu_il.cli.parser import build_parser
+
+    spot, spot2 = "spot:0,0.5,0:0,0,0:1:60", "spot:0,0.4,0:0,0,0:2:50"
+    parse = build_parser().parse_args
+    scene = load_scene_from_args(parse(["render", "cornell", "--light", spot]))
+    assert len(scene.lights) == 1  # --light alone replaces the scene's lights
+    scene = load_scene_from_args(parse(["render", "cornell", "--light", spot, "--lights", "2"]))
+    assert [light.name for light in scene.lights][1:] == ["ceiling_spot"]
+    with pytest.warns(UserWarning, match=r"rendering 1 of 3 lights \(the 2 --light ones, then "
+                                         r"the scene's 1\) \(--lights 1\)"):
+        load_scene_from_args(parse(["render", "cornell", "--light", spot, "--light", spot2,
+                                    "--lights", "1"]))
+    with pytest.raises(SettingsError, match=r"--lights 3: 2 lights to choose from \(the --light "
+                                            r"one, then the scene's 1\)"):
+        load_scene_from_args(parse(["render", "cornell", "--light", spot, "--lights", "3"]))
+    with pytest.raises(SystemExit):
+        main(["render", "--help"])
+    text = " ".join(capsys.readouterr().out.split())
+    assert "replaces the scene's lights, unless --lights is given too" in text
+    assert "of the --light ones followed by the scene's" in text
+    assert "overrides the scene's lights" not in text
+
+
+def test_buffer_without_output_has_its_own_name_and_size(tmp_path, capsys, monkeypatch):
+    """`render cornell --buffer rsm.flux` with no -o wrote cornell.png, the final image's
+    default name (replacing one rendered before), and said "32×24", the frame's size, for a
+    256×256 RSM."""
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "cornell.png").write_bytes(b"the final image")
+    code, out, err = run(capsys, "render", "cornell", "--buffer", "rsm.flux", "--width", "16",
+                         "--height", "12", "--rsm-size", "32", "--kernel", "3")
+    assert code == 0, err
+    assert (tmp_path / "cornell.png").read_bytes() == b"the final image"
+    assert (tmp_path / "cornell.rsm.flux.png").is_file()
+    assert "wrote cornell.rsm.flux.png (buffer rsm.flux, 32×32, 4 channels; frame 16×12," in out + err
+
+
+@pytest.mark.parametrize("argv", [
+    ["render", "cornell", "-o", ""], ["animate", "cornell", "-o", ""],
+    ["reference", "cornell", "-o", ""], ["export-scene", "cornell", ""],
+    ["batch", "spec.json", "--out", ""], ["bench", "cornell", "--out", ""],
+    ["compare-shadows", "cornell", "--markdown", ""],
+])
+def test_an_empty_output_path_is_a_usage_error(tmp_path, capsys, monkeypatch, argv):
+    """`-o ""` (an unset shell variable, typically) wrote SCENE.png into the current folder
+    (`render`), replacing a file of that name; `reference -o ""` wrote into the current
+    folder. Now one usage line and exit status 1, with nothing written."""
+    monkeypatch.chdir(tmp_path)
+    with pytest.raises(SystemExit) as exit_status:  # argparse's usage error (OneLineParser)
+        main(argv)
+    err = capsys.readouterr().err
+    assert exit_status.value.code == 1 and "an empty path" in err and len(err.strip().splitlines()) == 1, err
+    assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize("argv, blocker", [
+    (["batch", "examples/batch_cornell.json", "--no-progress", "--out", "{tmp}/afile/sub"],
+     "{tmp}/afile"),
+    (["batch", "examples/batch_cornell.json", "--no-progress", "--out", "/dev/null/x"],
+     "/dev/null"),
+    (["bench", "cornell", "--sizes", "16x12", "--frames", "1", "--warmup", "0", "--pipelined",
+      "0", "--out", "{tmp}/afile/x.json"], "{tmp}/afile"),
+])
+def test_an_output_folder_under_a_file_is_one_line(tmp_path, capsys, argv, blocker):
+    """`batch --out afile/sub` (afile a regular file) was "internal error: NotADirectoryError",
+    `bench --out afile/x.json` "internal error: FileExistsError", after the benchmark had run;
+    render, export-scene and animate said it in one line."""
+    from pathlib import Path
+
+    (tmp_path / "afile").write_text("a file")
+    argv = [a.replace("{tmp}", str(tmp_path)) for a in argv]
+    root = Path(__file__).resolve().parent.parent
+    argv = [str(root / a) if a.startswith("examples/") else a for a in argv]
+    code, out, err = run(capsys, *argv)
+    assert code == 1 and "internal error" not in err and len(err.strip().splitlines()) == 1, err
+    assert f"{blocker.replace('{tmp}', str(tmp_path))} is not a folder" in err, err
+    assert (tmp_path / "afile").read_text() == "a file"
+
+
+def test_values_starting_with_a_minus_and_a_digit_are_values():
+    """argparse reads only -5 and -.5 as negative numbers: `--exposure -1e3` was "argument
+    --exposure: expected one argument", and so was a camera at negative x (`--camera
+    -1,1,3:0,0,0`)."""
+    from wgpu_il.cli.parser import build_parser
+
+    args = build_parser().parse_args(["render", "cornell", "--exposure", "-1e3", "--camera",
+                                      "-1,1,3:0,0,0:45", "--pcf", "-1"])
+    assert args.exposure == -1000.0 and args.camera == "-1,1,3:0,0,0:45" and args.pcf_radius == -1
+    args = build_parser().parse_args(["animate", "cornell", "-o", "x.gif", "--start", "-2.5e-1"])
+    assert args.start == -0.25
+
+
+def test_compare_reference_names_a_missing_json_and_has_no_none_defaults(tmp_path, capsys):
+    """`compare-reference --reference bad.npz`, the .npz there but no .json beside it, said
+    "no reference 'bad.npz'"; its --help showed "--width WIDTH ... (default None)"."""
+    import shutil
+    from importlib import resources
+
+    npz = tmp_path / "bad.npz"
+    with resources.as_file(resources.files("wgpu_il.fidelity") / "references" / "cornell.npz") as f:
+        shutil.copy(f, npz)
+    code, out, err = run(capsys, "compare-reference", "cornell", "--reference", str(npz))
+    assert code == 1 and f"reference {npz} has no bad.json beside it" in err, err
+    assert len(err.strip().splitlines()) == 1
+    with pytest.raises(SystemExit):
+        main(["compare-reference", "--help"])
+    text = " ".join(capsys.readouterr().out.split())
+    assert "None" not in text and "--width WIDTH image width in pixels: the reference's" in text

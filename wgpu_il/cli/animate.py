@@ -11,7 +11,7 @@ from ..limits import check_render_memory, check_scene_for_gpu
 from ..messages import note, report
 from ..numeric import check_animate_options, check_render_options
 from .common import load_scene_from_args, run_alone
-from .options import add_render_options, builtin_scene_names, settings_from_args
+from .options import add_render_options, builtin_scene_names, output_path, settings_from_args
 
 
 def add_parser(subparsers) -> argparse.ArgumentParser:
@@ -24,7 +24,7 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     p.add_argument("scene", nargs="?", default="cornell",
                    help=f"a .gltf/.glb/.obj file or a built-in scene: {builtin_scene_names()} "
                         "(default %(default)s)")
-    p.add_argument("-o", "--output", required=True,
+    p.add_argument("-o", "--output", required=True, type=output_path,
                    help="out.mp4 (needs imageio-ffmpeg), out.gif, or numbered frames such as "
                         "frames/%%04d.png (sRGB) or frames/%%04d.exr (linear radiance)")
     p.add_argument("--frames", type=int,
@@ -32,7 +32,8 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
                         f"{DEFAULT_FRAMES} without animations)")
     p.add_argument("--fps", type=float, default=24.0,
                    help="frames per second: of the video, and the animation time step 1/FPS "
-                        "(default %(default)s)")
+                        "(default %(default)s; a GIF's delays are 10 ms steps, so it plays at "
+                        "the nearest such rate: 24 as 25)")
     p.add_argument("--start", type=float, default=0.0,
                    help="animation time of the first frame, seconds (default %(default)s)")
     p.add_argument("--loop", action="store_true",
@@ -87,7 +88,7 @@ def run(args):
             e.reported = True  # run_parsed adds no second line
         raise
     ms = result.seconds * 1e3 / max(result.frames, 1)
-    report(f"wrote {result.description}, {args.width}×{args.height} at {args.fps:g} fps, "
+    report(f"wrote {result.description}, {args.width}×{args.height} at {result.fps:g} fps, "
            f"{scene.triangle_count} triangles — {result.seconds:.1f} s ({ms:.0f} ms/frame) on "
            f"{renderer.gpu.name}")
 

@@ -27,7 +27,9 @@ from ..bench.provenance import write_json
 from ..bench.report import make_report
 from ..bench.run import run_bench
 from ..errors import SettingsError, WgpuIlError
+from ..io import make_folder
 from .common import run_alone
+from .options import output_path
 
 
 def options_from_args(args) -> BenchOptions:
@@ -61,6 +63,7 @@ def run(args):
         raise SettingsError(f"--out {out}: the results file must end in .json")
     if out.is_dir():
         raise SettingsError(f"--out {out} is a directory")
+    make_folder(out.parent, f"--out {out}")  # before the run, whose results are written there
     command = ["wgpu-il", "bench", *options.scenes, "--sizes", args.sizes, "--kernel", args.kernel,
                "--shadows", args.shadows, "--rsm-size", args.rsm_size, "--il", args.il,
                "--il-scale", args.il_scale, *(a for s in args.set for a in ("--set", s)),
@@ -106,7 +109,7 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
                         "('real') FPS; 0: none (default %(default)s)")
     p.add_argument("--depth", type=int, default=DEFAULT_DEPTH,
                    help="frames in flight of the pipelined frames (default %(default)s)")
-    p.add_argument("--out", help="results file (.json); default results/bench-DATE-TIME.json")
+    p.add_argument("--out", type=output_path, help="results file (.json); default results/bench-DATE-TIME.json")
     p.add_argument("--report", nargs="+", metavar="RESULTS.json",
                    help="write a markdown table and plots from result files instead of running")
     p.add_argument("--report-dir", metavar="DIR",

@@ -12,8 +12,10 @@ from .. import settings as settings_module
 from ..bench.compare import SCENE_SETTINGS, SCENES, STRUCTURES, markdown_table, run_compare
 from ..bench.options import parse_sizes, parse_value
 from ..errors import SettingsError
+from ..io import make_folder
 from ..settings import RenderSettings
 from .common import run_alone
+from .options import output_path
 
 
 def parse_assignment(text: str, option: str) -> tuple[str, object]:
@@ -82,6 +84,8 @@ def run(args):
     for option, path in (("--out", out), ("--markdown", markdown)):
         if path.is_dir():  # found after every scene was measured, the results were lost
             raise SettingsError(f"{option} {path} is a directory: name a file in it")
+    for option, path in (("--out", out), ("--markdown", markdown)):
+        make_folder(path.parent, f"{option} {path}")  # before the scenes are measured
     if markdown.resolve() == out.resolve():
         raise SettingsError(f"--markdown {markdown} is the results file (--out): name another "
                             "file, or leave --markdown out (--out with .md)")
@@ -125,9 +129,9 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     p.add_argument("--warmup", type=int, default=2, help="untimed frames first (default %(default)s)")
     p.add_argument("--repeat", type=int, default=5,
                    help="isolated submissions per pass (default %(default)s)")
-    p.add_argument("--out", default="results/shadow_structures.json",
+    p.add_argument("--out", default="results/shadow_structures.json", type=output_path,
                    help="results file (.json; default %(default)s)")
-    p.add_argument("--markdown", help="table file (default: --out with .md)")
+    p.add_argument("--markdown", type=output_path, help="table file (default: --out with .md)")
     p.set_defaults(func=run)
     return p
 

@@ -23,6 +23,16 @@ def builtin_scene_names() -> str:
                      for n in sorted(BUILTIN_SCENES))
 
 
+def output_path(text: str) -> str:
+    """The `type` of an output option: an empty path is a usage error. `-o ""` (typically an
+    unset shell variable) otherwise fell back to the default name, SCENE.png in the current
+    folder, replacing a file of that name."""
+    if not text:
+        raise argparse.ArgumentTypeError("an empty path (an unset shell variable?): name the "
+                                         "file or folder to write")
+    return text
+
+
 def _value_type(f: dataclasses.Field):
     """The text → value conversion of field `f`: its `parse`, or int/float/str from its
     default or (for optional fields) its annotation."""
@@ -70,10 +80,12 @@ def add_light_options(parser: argparse.ArgumentParser):
     """--light (repeatable: several lights) and --lights (which of the scene's to render)."""
     parser.add_argument("--light", metavar="SPEC", action="append",
                         help=f"{light_spec_forms()} (RANGE: glTF's smooth cutoff in metres; "
-                             "overrides the scene's lights; repeat it for several lights)")
+                             "replaces the scene's lights, unless --lights is given too; "
+                             "repeat it for several lights)")
     parser.add_argument("--lights", metavar="all|first|N", default=None,
-                        help="which of the scene's lights to render: all (the default without "
-                             "--light), the first, or the first N; each has its own shadow "
+                        help="which lights to render, of the --light ones followed by the "
+                             "scene's: all, the first, or the first N (default: the --light "
+                             "ones if any, else all of the scene's); each has its own shadow "
                              "map, RSM, indirect light and indirect shadows")
 
 
