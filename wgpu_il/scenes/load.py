@@ -111,9 +111,11 @@ def require_camera_and_light(scene: Scene):
             f"scene '{scene.name}' has no camera: add a perspective camera to the file, or pass "
             f"camera=Camera.look_at(...) (CLI: --camera {CAMERA_SPEC})")
     if scene.light is None and not any(m.emits for m in scene.materials):
+        # the fix a file of its type can carry: OBJ has no lights, only MTL emission
+        in_file = ("an emissive material (MTL Ke) to the file" if scene.name.lower().endswith(".obj")
+                   else "a KHR_lights_punctual spot, point or directional light to the file")
         problems.append(
-            f"scene '{scene.name}' has no light: add a KHR_lights_punctual spot, point or "
-            f"directional light to the file, or pass light=SpotLight.look_at(...), "
+            f"scene '{scene.name}' has no light: add {in_file}, or pass light=SpotLight.look_at(...), "
             f"PointLight(...) or DirectionalLight(...) (CLI: --light "
             f"{light_spec_forms(' or --light ', ' or --light ')})")
     if problems:

@@ -39,10 +39,12 @@ def _mtl_files(obj_path: Path, text: str) -> list[Path]:
     return files
 
 
-def _parse_mtl_colours(obj_path: Path, files: list[Path]) -> dict[str, list[float]]:
-    """name -> [Kd r, g, b, d] read as floats: trimesh rounds Kd to 8 bits, we want it exact.
-    Texture maps are only checked here (that they stay inside the folder); trimesh loads them."""
+def _parse_mtl_colours(obj_path: Path, files: list[Path]):
+    """(name -> [Kd r, g, b, d], name -> Ke r, g, b) read as floats: trimesh rounds Kd to 8
+    bits, we want it exact, and it drops Ke. Texture maps are only checked here (that they stay
+    inside the folder); trimesh loads them."""
     colours: dict[str, list[float]] = {}
+    emission: dict[str, list[float]] = {}
     current = None
     for f in files:
         for line in f.read_text(errors="replace").splitlines():
@@ -57,14 +59,16 @@ def _parse_mtl_colours(obj_path: Path, files: list[Path]) -> dict[str, list[floa
                     colours[current][:3] = [float(w) for w in words[1:4]]
                 elif words[0] == "d" and current is not None and len(words) >= 2:
                     colours[current][3] = float(words[1])
+                elif words[0] == "Ke" and current is not None and len(words) >= 4:
+                    emission[current] = [float(w) for w in words[1:4]]
                 elif words[0].startswith("map_") and len(words) > 1:
                     _obj_side_file(obj_path, words[-1], f"{f.name} {words[0]}")
             except ValueError as e:
                 raise SceneError(f"{f.name}: malformed line {line.strip()!r}: {e}") from e
-    return colours
+    return colours, emission
 
 
-def _obj_material(tm_material, colours, materials, by_name) -> int:
+def _obj_material(tm_material, colours, emission, materials, by_name) -> int:
     name = getattr(tm_material, "name", None) if tm_material is not None else None
     key = name or "default"
     if key in by_name:
@@ -79,16 +83,76 @@ def _obj_material(tm_material, colours, materials, by_name) -> int:
     texture = rgba8(image) if image is not None else None
     # OBJ has no face-culling convention, and real-world OBJ files often mix windings:
     # culling back faces would punch holes into them, so OBJ materials are double-sided.
-    materials.append(Material(name=key, base_color=base, texture=texture, double_sided=True))
+    # MTL's Ke has no unit of its own: it is read as glTF's emissiveFactor × emissiveStrength
+    # is (scene.py), emitted radiance in W/(sr·m²) per unit of RGB, so `Ke 50 50 50` is a
+    # lamp as bright as a glTF emitter of factor 1 and strength 50
+    materials.append(Material(name=key, base_color=base, texture=texture, double_sided=True,
+                              emissive=emission.get(name, [0.0, 0.0, 0.0])))
     by_name[key] = len(materials) - 1
     return by_name[key]
+
+
+def _check_elements(path: Path, text: str, materials: dict) -> None:
+    """What trimesh reads silently, or wrongly: `l` / `p` elements are dropped (warned, as glTF
+    points and lines are), a `usemtl` the .mtl files do not define is drawn with the default
+    material (warned), and face indices trimesh does not check are refused in one line naming
+    the line: 0 (OBJ counts from 1; trimesh took it as vertex 1, or the last) and `vt` / `vn`
+    indices past the file's (the vertex index trimesh refuses itself)."""
+    counts = {"v": 0, "vt": 0, "vn": 0}
+    totals = {key: 0 for key in counts}
+    for line in text.splitlines():
+        words = line.split(None, 1)
+        if words and words[0] in totals:
+            totals[words[0]] += 1
+    skipped, undefined = {"l": 0, "p": 0}, []
+    for number, line in enumerate(text.splitlines(), 1):
+        words = line.split()
+        if not words:
+            continue
+        key = words[0]
+        if key in counts:
+            counts[key] += 1
+        elif key in skipped:
+            skipped[key] += 1
+        elif key == "usemtl" and len(words) > 1:
+            name = " ".join(words[1:])
+            if name not in materials and name not in undefined:
+                undefined.append(name)
+        elif key == "f":
+            for corner in words[1:]:
+                for value, kind in zip(corner.split("/"), ("v", "vt", "vn")):
+                    if not value:
+                        continue
+                    try:
+                        index = int(value)
+                    except ValueError:
+                        continue  # trimesh's own parse error says what is wrong with it
+                    # negative: relative to the elements so far; positive: any of the file's
+                    bad = index == 0 or (index < 0 and -index > counts[kind]) or index > totals[kind]
+                    if bad:
+                        have = counts[kind] if index < 0 else totals[kind]
+                        raise SceneError(
+                            f"{path.name}: line {number} {line.strip()[:80]!r}: {kind} index "
+                            f"{index} is out of range ({have} {kind} element"
+                            f"{'' if have == 1 else 's'}; OBJ indices count from 1, or back "
+                            f"from -1) (in {path})")
+    if skipped["l"] or skipped["p"]:
+        what = ", ".join(f"{n} {'line' if k == 'l' else 'point'} element{'' if n == 1 else 's'} "
+                         f"({k})" for k, n in skipped.items() if n)
+        warnings.warn(f"{path.name}: only faces are drawn; skipped: {what}")
+    if undefined:
+        names = ", ".join(repr(n) for n in undefined[:6]) + (
+            f" and {len(undefined) - 6} more" if len(undefined) > 6 else "")
+        warnings.warn(f"{path.name}: usemtl {names} not defined in its .mtl files: drawn with "
+                      "the default material")
 
 
 def load_obj(path: Path) -> Scene:
     import trimesh  # imported here: it is slow to import and only OBJ files need it
 
     text = path.read_text(errors="replace")
-    colours = _parse_mtl_colours(path, _mtl_files(path, text))
+    colours, emission = _parse_mtl_colours(path, _mtl_files(path, text))
+    _check_elements(path, text, colours)
     # trimesh computes normals when a file has none; keep ours (area-weighted) in that case,
     # and the file's own when it has `vn` lines.
     has_normals = any(line.startswith("vn ") for line in text.splitlines())
@@ -117,7 +181,8 @@ def load_obj(path: Path) -> Scene:
             meshes.append(Mesh(
                 name=unique_name(str(geom_name), used), positions=geom.vertices,
                 indices=geom.faces, normals=geom.vertex_normals if has_normals else None, uvs=uv,
-                material=_obj_material(getattr(visual, "material", None), colours, materials, by_name),
+                material=_obj_material(getattr(visual, "material", None), colours, emission,
+                                       materials, by_name),
                 transform=transform))
         except SceneError as e:
             raise SceneError(f"{path.name}: {e} (in {path})") from e

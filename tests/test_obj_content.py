@@ -1,0 +1,92 @@
+"""OBJ/MTL content that trimesh reads silently or wrongly (audit 10, issues 8 and 9): MTL `Ke`
+emission, `l` / `p` elements, face index 0, out-of-range `vt` / `vn` indices and undefined
+`usemtl` names. No GPU."""
+
+from __future__ import annotations
+
+import warnings
+
+import numpy as np
+import pytest
+
+from wgpu_il.errors import SceneError
+from wgpu_il.scenes.load import load_scene, require_camera_and_light
+
+QUAD = "v -1 0 -1\nv 1 0 -1\nv 1 0 1\nv -1 0 1\nvt 0 0\nvt 1 0\nvt 1 1\n"
+
+
+def _write(folder, name, text):
+    path = folder / name
+    path.write_text(text)
+    return path
+
+
+def _load(path):
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        scene = load_scene(path)
+    return scene, [str(w.message) for w in caught]
+
+
+def test_mtl_ke_is_the_materials_emission(tmp_path):
+    """`Ke` was read for nothing: the lamp of an emissive-only OBJ did not emit, and the file was
+    refused for having no light, with advice to add a glTF extension."""
+    _write(tmp_path, "e.mtl", "newmtl lamp\nKd 0.8 0.8 0.8\nKe 50 40 30\nnewmtl white\nKd 0.8 0.8 0.8\n")
+    path = _write(tmp_path, "e.obj", "mtllib e.mtl\n" + QUAD + "usemtl white\nf 1 3 2\n"
+                  "usemtl lamp\nf 1 4 3\n")
+    scene, caught = _load(path)
+    assert caught == []
+    by_name = {m.name: m for m in scene.materials}
+    # the same radiance as glTF's emissiveFactor × emissiveStrength: W/(sr·m²) per unit of RGB
+    np.testing.assert_array_equal(by_name["lamp"].emissive_radiance, np.float32([50, 40, 30]))
+    assert by_name["lamp"].emits and not by_name["white"].emits
+    camera = load_scene("cornell").camera
+    scene.cameras.append(camera)
+    assert require_camera_and_light(scene) == (camera, None)  # its lamp lights it
+
+
+def test_an_obj_without_light_is_told_of_mtl_ke_not_a_gltf_extension(tmp_path):
+    scene, _ = _load(_write(tmp_path, "plain.obj", QUAD + "f 1 3 2\n"))
+    scene.cameras.append(load_scene("cornell").camera)
+    with pytest.raises(SceneError, match=r"'plain\.obj' has no light: add an emissive material "
+                                         r"\(MTL Ke\) to the file, or pass light=") as error:
+        require_camera_and_light(scene)
+    assert "KHR_lights_punctual" not in str(error.value)
+
+
+def test_lines_and_points_are_warned_as_skipped(tmp_path):
+    scene, caught = _load(_write(tmp_path, "lines.obj", QUAD + "l 1 2\nl 2 3 4\np 3\nf 1 3 2\n"))
+    assert scene.triangle_count == 1
+    assert caught == ["lines.obj: only faces are drawn; skipped: 2 line elements (l), "
+                      "1 point element (p)"]
+
+
+@pytest.mark.parametrize("face, what", [
+    ("f 0 1 2", r"line 8 'f 0 1 2': v index 0 is out of range \(4 v elements; OBJ indices "
+                r"count from 1"),
+    ("f 1/9 3/3 2/2", r"line 8 'f 1/9 3/3 2/2': vt index 9 is out of range \(3 vt elements"),
+    ("f 1/1/2 3/3/1 2/2/1", r"line 9 .*: vn index 2 is out of range \(1 vn element;"),
+    ("f 1//-2 3//1 2//1", r"line 9 .*: vn index -2 is out of range \(1 vn element;"),
+])
+def test_bad_face_indices_are_one_line_errors_naming_the_line(tmp_path, face, what):
+    """A face index 0 (OBJ counts from 1) was drawn anyway, and a `vt` past the file's was
+    accepted; both silently."""
+    normal = "vn 0 1 0\n" if "vn" in what else ""
+    path = _write(tmp_path, "bad.obj", QUAD + normal + face + "\n")
+    with pytest.raises(SceneError, match=r"^bad\.obj: " + what):
+        load_scene(path)
+
+
+def test_relative_indices_in_range_still_load(tmp_path):
+    scene, caught = _load(_write(tmp_path, "rel.obj", QUAD + "vn 0 1 0\nf -4/-3/-1 -2/-1/-1 -3/-2/-1\n"))
+    assert caught == [] and scene.triangle_count == 1
+
+
+def test_an_undefined_usemtl_is_warned(tmp_path):
+    _write(tmp_path, "m.mtl", "newmtl red\nKd 1 0 0\n")
+    path = _write(tmp_path, "um.obj", "mtllib m.mtl\n" + QUAD + "usemtl nosuch\nf 1 3 2\n"
+                  "usemtl red\nf 1 4 3\n")
+    scene, caught = _load(path)
+    assert scene.triangle_count == 2
+    assert caught == ["um.obj: usemtl 'nosuch' not defined in its .mtl files: drawn with the "
+                      "default material"]
