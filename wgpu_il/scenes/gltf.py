@@ -35,6 +35,7 @@ from .files import resolve_inside, rgba8, unique_name
 from .gltf_lights import GltfLights
 from .gltf_not_drawn import (
     ALPHA,
+    BRIGHT_BASE,
     NO_POSITIONS,
     NO_UVS,
     NOT_TRIANGLES,
@@ -43,7 +44,7 @@ from .gltf_not_drawn import (
     VERTEX_COLOURS,
     NotDrawn,
 )
-from .transforms import quat_matrix, rigid
+from .transforms import decompose, quat_matrix, rigid
 
 
 def _decode_image(data: bytes, where: str) -> np.ndarray:
@@ -56,7 +57,10 @@ def _decode_image(data: bytes, where: str) -> np.ndarray:
     except ResourceLimitError:
         raise
     except Exception as e:  # PIL raises many types (UnidentifiedImageError, OSError, ...)
-        raise SceneError(f"{where} could not be decoded as an image (PNG/JPEG): {e}") from e
+        # not PIL's text: "cannot identify image file <_io.BytesIO object at 0x...>" names
+        # our buffer, not the file's image
+        why = "" if isinstance(e, Image.UnidentifiedImageError) else f" ({type(e).__name__}: {e})"
+        raise SceneError(f"{where} is not a decodable PNG or JPEG image{why}") from e
 
 
 def _same_matrix(a, b) -> bool:
@@ -122,6 +126,7 @@ class GltfReader:
         self._buffers: dict[int, memoryview] = {}
         self._accessors: dict[tuple[int, bool], np.ndarray] = {}
         self._images: dict[int, np.ndarray] = {}
+        self.parents: dict[int, int | None] = {}  # walked node → its parent (walk)
         #: what the file asks for that the renderer does not draw (warned after the whole file)
         self.not_drawn = NotDrawn(path.name)
 
@@ -204,12 +209,23 @@ class GltfReader:
         if version.split(".")[0] != "2":
             raise self.error(f"has glTF asset.version {version!r}; only glTF 2.x is supported "
                              "(convert glTF 1.0 files with e.g. Blender or gltf-pipeline)")
+        for key in ("extensionsRequired", "extensionsUsed"):
+            names = self.doc.get(key, [])
+            # a string here ("KHR_foo") would be read as no extension at all: a file that
+            # requires one it cannot have rendered as if it required nothing
+            if not isinstance(names, list) or not all(isinstance(e, str) for e in names):
+                raise self.error(f"malformed glTF: '{key}' must be an array of extension names, "
+                                 f"got {json.dumps(names)[:80]}")
         for ext in extensions.unsupported_required(self.doc):
             if ext == extensions.MESHOPT:
                 raise self.error(extensions.MESHOPT_REFUSAL)
             raise self.error(f"requires the glTF extension {ext}, which is not supported")
+        # a material's own extensions are named with the materials that use them (the
+        # material-properties warning, NotDrawn.material): said once, not here too
+        on_materials = {key for mat in self.doc.get("materials", []) if isinstance(mat, dict)
+                        and isinstance(mat.get("extensions"), dict) for key in mat["extensions"]}
         ignored = [e for e in extensions.ignored_used(self.doc)
-                   if e not in self.doc.get("extensionsRequired", [])]
+                   if e not in self.doc.get("extensionsRequired", []) and e not in on_materials]
         if ignored:  # messages.cli_session prints this as one `wgpu-il: warning:` line
             warnings.warn(f"{self.path.name}: uses glTF extension(s) {', '.join(ignored)}, which "
                           "wgpu_il does not read: the scene may differ from the author's viewer")
@@ -368,6 +384,11 @@ class GltfReader:
         if (not isinstance(factor, list) or len(factor) != 4
                 or not all(isinstance(c, (int, float)) for c in factor)):
             raise self.error(f"materials[{index}].baseColorFactor must be 4 numbers")
+        label = mat.get("name") or f"material{index}"
+        if any(c > 1 for c in factor):
+            self.not_drawn.note(BRIGHT_BASE, f"materials[{index}] {label!r} "
+                                             f"({', '.join(f'{c:g}' for c in factor)})")
+        self.not_drawn.material(index, label, self._unshaded(mat, pbr))
         if mat.get("alphaMode", "OPAQUE") in ("MASK", "BLEND"):
             self.not_drawn.note(ALPHA, f"{mat.get('name') or f'materials[{index}]'!r} "
                                        f"({mat['alphaMode']})")
@@ -395,6 +416,33 @@ class GltfReader:
                             emissive_strength=strength)
         except SceneError as e:
             raise self.error(str(e)) from e
+
+    @staticmethod
+    def _unshaded(mat: dict, pbr: dict) -> list[str]:
+        """What material `mat` sets that Lambertian shading ignores, for the one warning.
+        metallic/roughness only where the file makes the material a metal it authored: a
+        metallicFactor above 0 (glTF's default is 1) together with a metallicRoughnessTexture,
+        a metallicFactor below 1 or a roughnessFactor below 1. A material at glTF's defaults
+        (metallic 1, roughness 1, no texture) is not named, whether the file leaves them unset
+        (trimesh's and converters' files, which mean a diffuse material) or writes them out
+        (pygltflib writes its defaults): a warning for every such file would be noise hiding
+        the files that do ask for a metal, and a fully rough metal is the one diffuse shading
+        comes closest to. (Blender writes only what differs from the defaults: its metal is
+        an unset metallicFactor with a roughnessFactor below 1, named.) Roughness alone on a
+        dielectric (metallicFactor 0) is not named either: what diffuse shading loses there,
+        the few-percent specular lobe, it loses for every dielectric whatever its roughness."""
+        def number(key):
+            value = pbr.get(key, 1.0)
+            return float(value) if isinstance(value, (int, float)) else 1.0
+
+        metallic, rough = number("metallicFactor"), number("roughnessFactor")
+        texture = isinstance(pbr.get("metallicRoughnessTexture"), dict)
+        ignored = ["metallic/roughness"] if metallic > 0 and (texture or metallic < 1
+                                                              or rough < 1) else []
+        ignored += [key for key in ("normalTexture", "occlusionTexture") if key in mat]
+        ignored += sorted(str(key) for key in (mat.get("extensions") or {})
+                          if key != extensions.EMISSIVE_STRENGTH)
+        return ignored
 
     def _uv_set(self, material_index) -> tuple[int, np.ndarray | None]:
         """Which TEXCOORD_n the material's textures read and the 3×3 UV matrix of
@@ -478,18 +526,35 @@ class GltfReader:
 
     def walk(self):
         """Yield (node index, node, world matrix) depth-first, in document order."""
-        stack = [(i, np.eye(4)) for i in reversed(self._root_nodes())]
+        stack = [(i, np.eye(4), None) for i in reversed(self._root_nodes())]
         seen = set()
         while stack:
-            index, parent = stack.pop()
+            index, parent, parent_index = stack.pop()
             node = self.item("nodes", index, "a scene or node")
             if index in seen:
                 raise self.error(f"nodes[{index}] is reached twice: the node hierarchy has a cycle "
                                  "or a node with two parents")
             seen.add(index)
+            self.parents[index] = parent_index
             world = parent @ self.local_matrix(node, index)
             yield index, node, world
-            stack.extend((c, world) for c in reversed(node.get("children", [])))
+            stack.extend((c, world, index) for c in reversed(node.get("children", [])))
+
+    def rotation(self, index: int) -> np.ndarray:
+        """The 3×3 world rotation of walked node `index`: its and its ancestors' rotations
+        alone, scales left out. A zero-scale node's world matrix has lost it (all zeros), yet
+        a light on such a node still shines where its rotation points (GltfLights.light)."""
+        r = np.eye(3)
+        while index is not None:
+            node = self.entries("nodes")[index]
+            if "matrix" in node:
+                local = quat_matrix(decompose(self.local_matrix(node, index))[1])
+            else:
+                q = np.asarray(node.get("rotation", [0, 0, 0, 1]), np.float64)
+                local = quat_matrix(q / np.linalg.norm(q))  # local_matrix checked it
+            r = local @ r
+            index = self.parents[index]
+        return r
 
     # --- meshes
 

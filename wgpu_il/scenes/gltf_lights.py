@@ -26,6 +26,8 @@ from __future__ import annotations
 import math
 import warnings
 
+import numpy as np
+
 from ..errors import SceneError
 from ..scene import MAX_SPOT_OUTER_CONE, DirectionalLight, PointLight, SpotLight
 from .transforms import rigid
@@ -85,10 +87,11 @@ class GltfLights:
             raise self.reader.error(f"nodes[{node_index}] refers to KHR_lights_punctual light "
                                     f"{ref!r}, but the file defines {len(self.defs)}")
         self.instanced.add(ref)
-        return self.light(ref, world)
+        return self.light(ref, world, node_index)
 
-    def light(self, index: int, world):
-        """SpotLight / DirectionalLight / PointLight of light `index` placed by `world`."""
+    def light(self, index: int, world, node_index: int | None = None):
+        """SpotLight / DirectionalLight / PointLight of light `index` placed by `world`, the
+        world matrix of walked node `node_index`."""
         d = self.defs[index]
         kind = d.get("type")
         if kind not in KINDS:
@@ -99,6 +102,12 @@ class GltfLights:
                 else repr(d["extensions"])
             self._note(index, NO_EXTENSIONS, names)
         pose = rigid(world)
+        singular = np.linalg.svd(np.asarray(world, np.float64)[:3, :3], compute_uv=False)
+        if node_index is not None and not singular[-1] > 1e-12 * max(singular[0], 1e-300):
+            # a zero scale (legal glTF, used to hide things) leaves no rotation in the matrix,
+            # and rigid() would pick some rotation: the node's rotations still say where it
+            # points (the light itself is a point: scale does not shrink it)
+            pose[:3, :3] = self.reader.rotation(node_index)
         direction = -pose[:3, 2]  # a light shines down its local −Z
         common = dict(color=d.get("color", [1.0, 1.0, 1.0]),
                       intensity=float(d.get("intensity", 1.0)), name=self.name(index))

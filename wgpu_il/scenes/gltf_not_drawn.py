@@ -1,8 +1,10 @@
 """What a glTF file may ask for that the renderer does not draw, said in one warning line per
 kind, naming where (never dropped without a word): points and lines, primitives without
 positions, vertex colours, alpha modes, samplers other
-than the renderer's one (GpuScene: REPEAT both ways, linear filtering, no mipmaps), and
-textures on primitives without the UV set they read."""
+than the renderer's one (GpuScene: REPEAT both ways, linear filtering, no mipmaps), textures on
+primitives without the UV set they read, base colours above 1, and material properties the
+Lambertian shading does not use (metallic/roughness, normal and occlusion maps, material
+extensions)."""
 
 from __future__ import annotations
 
@@ -15,7 +17,10 @@ NEAREST_FILTERS = (9728, 9984, 9986)  # NEAREST, NEAREST_MIPMAP_NEAREST, NEAREST
 VERTEX_COLOURS, ALPHA, SAMPLER, NO_UVS = "vertex colours", "alpha", "sampler", "no uvs"
 NOT_TRIANGLES, NO_POSITIONS = "not triangles", "no positions"
 SKIN_ANIMATION, SKINNED_DRACO = "skin animation", "skinned draco"
+BRIGHT_BASE = "base colour above 1"
 MESSAGES = {
+    BRIGHT_BASE: "baseColorFactor components above 1 (glTF keeps them in [0, 1]) are drawn as "
+                 "1: {where}",
     SKIN_ANIMATION: "skinned meshes are drawn at the file's pose: animations do not move them: "
                     "{where}",
     SKINNED_DRACO: "Draco-compressed skinned meshes are drawn unskinned, through their node's "
@@ -33,6 +38,8 @@ MESSAGES = {
 }
 #: places named per kind: the warning stays one line however many a file has
 NAMED_PER_KIND = 6
+#: characters of a material's name in the warning (a long name must not fill the line)
+NAME_CHARS = 40
 
 
 class NotDrawn:
@@ -41,6 +48,8 @@ class NotDrawn:
     def __init__(self, file_name: str):
         self.file_name = file_name
         self.places: dict[str, list[str]] = {}
+        #: the material properties a material sets that are not shaded → the materials
+        self.unshaded: dict[tuple[str, ...], list[str]] = {}
 
     def note(self, kind: str, where: str):
         places = self.places.setdefault(kind, [])
@@ -56,8 +65,22 @@ class NotDrawn:
         if asks:
             self.note(SAMPLER, f"samplers[{index}] ({', '.join(asks)})")
 
+    def material(self, index: int, name, ignored: list[str]):
+        """Note glTF materials[index] (`name`), which sets the properties `ignored`."""
+        if ignored:
+            name = str(name) if len(str(name)) <= NAME_CHARS else str(name)[:NAME_CHARS - 1] + "…"
+            self.unshaded.setdefault(tuple(ignored), []).append(f"materials[{index}] {name!r}")
+
     def warn(self):
         for kind, places in self.places.items():
-            more = len(places) - NAMED_PER_KIND
-            where = ", ".join(places[:NAMED_PER_KIND]) + (f" and {more} more" if more > 0 else "")
-            warnings.warn(f"{self.file_name}: {MESSAGES[kind].format(where=where)}")
+            warnings.warn(f"{self.file_name}: {MESSAGES[kind].format(where=_listed(places))}")
+        if self.unshaded:  # one line for every material: grouped by what each sets
+            groups = "; ".join(f"{', '.join(ignored)} of {_listed(materials)}"
+                               for ignored, materials in self.unshaded.items())
+            warnings.warn(f"{self.file_name}: material properties ignored (wgpu_il shades "
+                          f"Lambertian diffuse: base colour and emission only): {groups}")
+
+
+def _listed(places: list[str]) -> str:
+    more = len(places) - NAMED_PER_KIND
+    return ", ".join(places[:NAMED_PER_KIND]) + (f" and {more} more" if more > 0 else "")
