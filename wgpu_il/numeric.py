@@ -5,8 +5,10 @@ so a coordinate of 1e20 (or a node scaled by 1e30) turns whole images black or N
 any error; a light of 1e39 cd is already infinite in float32.
 
 Also: normals that are NaN or zero-length are regenerated from the geometry (with a warning),
-a zero-scale node (legal glTF, used to hide things) gets an invertible-free normal matrix, and
-the final image is checked for NaN/Inf before anything is written.
+a zero-scale node (legal glTF, used to hide things) gets an invertible-free normal matrix, a
+scene whose triangles all have zero area is refused, and the final image is checked for NaN/Inf
+before anything is written. The renderer checks again what the Python API may have edited
+since loading (check_synced, check_frame_lights), only where something changed.
 """
 
 from __future__ import annotations
@@ -88,30 +90,140 @@ def check_camera(camera, what: str = "camera") -> None:
 def check_light(light, what: str = "light") -> None:
     name = f"{what} {getattr(light, 'name', '')!r}".strip()
     radiant = np.asarray(light.color, np.float64) * float(light.intensity)
-    if not np.all(np.isfinite(radiant)) or float(radiant.max(initial=0.0)) > MAX_RADIANT:
+    if not np.all(np.isfinite(radiant)):
+        raise SceneError(f"{name}: colour × intensity is not finite (NaN or infinity)")
+    if float(radiant.min(initial=0.0)) < 0:
+        raise SceneError(f"{name}: colour and intensity must be non-negative")
+    if float(radiant.max(initial=0.0)) > MAX_RADIANT:
         raise SceneError(f"{name}: colour × intensity {float(np.max(radiant)):.3g} exceeds "
                          f"{MAX_RADIANT:g} (cd or lux): float32 radiometry would overflow to "
                          "infinity; lower the intensity")
     if hasattr(light, "position"):
         _check_vector(light.position, f"{name} position")
+    if hasattr(light, "direction") and not np.all(np.isfinite(np.asarray(light.direction, float))):
+        raise SceneError(f"{name} direction is not finite")
     rng = getattr(light, "range", None)
     if rng is not None and not is_distance(rng):
         raise SceneError(f"{name}: range must be a positive finite number, got {rng!r}")
 
 
-def check_scene(scene) -> None:
-    """Refuse non-finite or out-of-range numbers anywhere in `scene`; repair bad normals."""
+def _light_fine(light) -> bool:
+    """check_light's tests in plain Python on lists (~1 µs a light against check_light's
+    ~17 µs), for the check of every frame's lights: True when check_light would pass. A sum
+    is NaN or infinite when any of its terms is, and NaN fails every comparison."""
+    try:
+        intensity = float(light.intensity)
+        c = _floats(light.color)
+        radiant = (c[0] + c[1] + c[2]) * intensity
+        fine = (len(c) == 3 and math.isfinite(radiant) and min(c) >= 0 and intensity >= 0
+                and max(c) * intensity <= MAX_RADIANT)
+        if fine and hasattr(light, "position"):
+            p = _floats(light.position)
+            fine = len(p) == 3 and max(abs(p[0]), abs(p[1]), abs(p[2])) <= MAX_COORDINATE \
+                and math.isfinite(p[0] + p[1] + p[2])
+        if fine and hasattr(light, "direction"):
+            d = _floats(light.direction)
+            fine = len(d) == 3 and math.isfinite(d[0] + d[1] + d[2])
+    except (TypeError, ValueError, IndexError):
+        return False
+    reach = getattr(light, "range", None)
+    return fine and (reach is None or is_distance(reach))
+
+
+def _floats(v) -> list:
+    """A light's vector as a list of floats (tolist() alone for the usual numpy array)."""
+    return v.tolist() if isinstance(v, np.ndarray) and v.ndim == 1 else \
+        np.asarray(v, np.float64).reshape(-1).tolist()
+
+
+def check_frame_lights(lights) -> None:
+    """check_light for each of a frame's lights, every frame: the Python API may edit a light
+    between frames (`L.intensity = nan` gave a NaN frame without an error)."""
+    for light in lights:
+        if not _light_fine(light):
+            check_light(light)
+            raise SceneError(f"light {getattr(light, 'name', '')!r}: colour, intensity, position, "
+                             "direction or range is malformed")  # what check_light let by
+
+
+def check_synced(scene, gpu_scene, moved) -> bool:
+    """check_scene on the render path, for scenes the Python API edits after load_scene
+    checked them (a NaN position ended in "cannot convert float NaN to integer" from the grid,
+    an index past a mesh's vertices rendered silently), at near-zero cost a frame: after
+    `gpu_scene.sync(scene)` (`moved`: the mesh indices it returned), the whole scene when it
+    uploaded everything (new mesh arrays or a new mesh list), the moved meshes' placement when
+    only transforms changed, nothing for a still scene (Renderer.upload checks a scene it
+    uploads afresh with check_scene before the upload). True when normals were repaired, so
+    the caller syncs again to upload them; on an error the caller forgets its GPU copy, so
+    that the next frame checks the scene again."""
+    if not moved:
+        return False
+    if gpu_scene.last_upload.full:
+        return check_scene(scene) > 0
+    for i in moved:
+        check_placement(scene.meshes[i])
+    return False
+
+
+def check_placement(mesh) -> None:
+    """`mesh`'s node transform and world-space bounds: finite and within ±MAX_COORDINATE."""
+    m = np.asarray(mesh.transform, np.float64)
+    _check_vector(m, f"mesh {mesh.name!r}: node transform")
+    if len(mesh.positions):
+        lo, hi = mesh.positions.min(axis=0).astype(np.float64), mesh.positions.max(axis=0)
+        # the farthest corner of the placed bounding box along each axis: |centre| + half
+        # extent, without the eight corners (this runs for every moved mesh, every frame)
+        centre = m[:3, :3] @ ((lo + hi) / 2) + m[:3, 3]
+        _check_vector(np.abs(centre) + np.abs(m[:3, :3]) @ ((hi - lo) / 2),
+                      f"mesh {mesh.name!r}: its world-space bounds")
+
+
+def check_mesh(mesh, materials: int) -> int:
+    """What Mesh checks when it is made, again (the Python API may assign new arrays or
+    indices later), and its placement; bad normals repaired: returns how many."""
+    n = len(mesh.positions)
+    if np.shape(mesh.positions) != (n, 3) or np.ndim(mesh.indices) != 2 \
+            or np.shape(mesh.indices)[1] != 3:
+        raise SceneError(f"mesh {mesh.name!r}: positions must be N×3 and indices M×3 arrays")
+    if not np.all(np.isfinite(mesh.positions)):
+        raise SceneError(f"mesh {mesh.name!r}: positions contain NaN or infinity")
+    if len(mesh.indices) and not 0 <= int(mesh.indices.min()) <= int(mesh.indices.max()) < n:
+        raise SceneError(f"mesh {mesh.name!r}: an index refers past its {n} vertices")
+    if len(mesh.normals) != n or len(mesh.uvs) != n:
+        raise SceneError(f"mesh {mesh.name!r}: normals/uvs must have one entry per vertex")
+    if not 0 <= mesh.material < materials:
+        raise SceneError(f"mesh {mesh.name!r} refers to material {mesh.material}, but the "
+                         f"scene has {materials}")
+    check_placement(mesh)
+    repaired = repair_normals(mesh)
+    if not np.all(np.isfinite(mesh.uvs)):
+        raise SceneError(f"mesh {mesh.name!r}: texture coordinates contain NaN or infinity")
+    return repaired
+
+
+def check_area(scene) -> None:
+    """Refuse a scene whose triangles all have zero area where they are placed (a zero scale
+    on every mesh's node, or only degenerate triangles): it would render all black, without a
+    word. One mesh of area is enough (a zero-scale node hiding some meshes is legal glTF, and
+    they are just not drawn). Skipped for a scene with animations: another pose may scale
+    its meshes up. No triangles at all is GpuScene's error, the same words."""
+    if scene.animations or scene.triangle_count == 0:
+        return
     for mesh in scene.meshes:
-        _check_vector(mesh.transform, f"mesh {mesh.name!r}: node transform")
-        if len(mesh.positions):
-            lo, hi = mesh.positions.min(axis=0), mesh.positions.max(axis=0)
-            corners = np.array([[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1])
-                                for z in (lo[2], hi[2])], np.float64)
-            world = corners @ mesh.transform[:3, :3].T + mesh.transform[:3, 3]
-            _check_vector(world, f"mesh {mesh.name!r}: its world-space bounds")
-        repair_normals(mesh)
-        if not np.all(np.isfinite(mesh.uvs)):
-            raise SceneError(f"mesh {mesh.name!r}: texture coordinates contain NaN or infinity")
+        p = mesh.world_positions().astype(np.float64)  # what the GPU gets: float32
+        tri = p[mesh.indices]
+        if np.any(np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]) != 0):
+            return
+    raise SceneError(f"scene {scene.name!r} has no triangles to render: all "
+                     f"{scene.triangle_count} have zero area where they are placed (a zero "
+                     "scale on their nodes, or degenerate triangles)")
+
+
+def check_scene(scene) -> int:
+    """Refuse non-finite or out-of-range numbers anywhere in `scene`, out-of-range indices
+    and a scene of zero area; repair bad normals (returns how many)."""
+    repaired = sum(check_mesh(mesh, len(scene.materials)) for mesh in scene.meshes)
+    check_area(scene)
     for i, camera in enumerate(scene.cameras):
         check_camera(camera, f"camera {i}")
     for light in scene.lights:
@@ -121,6 +233,7 @@ def check_scene(scene) -> None:
             values = ch.sampler.output
             limit = MAX_COORDINATE if ch.path == "translation" else 1e6
             _check_vector(values, f"animation {anim.name!r} {ch.path} values", limit)
+    return repaired
 
 
 def check_image(color: np.ndarray, what: str = "the rendered image") -> None:

@@ -24,6 +24,7 @@ from .frame_sizes import frame_sizes
 from .gpu_scene import CAMERA_VIEW, LIGHT_VIEW, GpuScene, material_key, material_layout
 from .light_loop import light_view_passes, record_light_views
 from .lights import SPOT
+from .numeric import check_frame_lights, check_scene, check_synced
 from .passes.base import FrameContext, Textures, shadows_on, temporal_on
 from .passes.blocked import BlockedLightPass, StructureBuildPass
 from .passes.blocked_blur import BlockedBlurPass
@@ -321,11 +322,19 @@ class Renderer:
     def upload(self, scene: Scene) -> GpuScene:
         """The scene's GPU copy; only meshes moved since the last frame are re-uploaded (GpuScene.sync:
         `last_upload`, `version`); edited materials (gpu_scene.material_key): all afresh."""
+        # the scene checked again (numeric.check_synced): the API may have edited it since
+        # load_scene checked it; a still scene costs nothing
         if (self._scene_cache and self._scene_cache[0] is scene
                 and self._scene_cache[1].material_key == material_key(scene.materials)):
             gpu_scene = self._scene_cache[1]
-            gpu_scene.sync(scene)
+            try:
+                if check_synced(scene, gpu_scene, gpu_scene.sync(scene)):
+                    gpu_scene.sync(scene)  # the repaired normals
+            except SceneError:
+                self._scene_cache = None  # its GPU copy holds what was refused
+                raise
         else:
+            check_scene(scene)
             gpu_scene = GpuScene(self.gpu, scene, self.material_bgl)
         self._scene_cache = (scene, gpu_scene, gpu_scene.version)
         return gpu_scene
@@ -405,6 +414,7 @@ class Renderer:
         The frame's per-view contexts travel on ctx.light_views (encode_frame records them)."""
         camera = camera or scene.camera
         lights = requested_lights(scene, self.settings, light, lights)
+        check_frame_lights(lights)  # edited since they were made? (~2 µs a light)
         if camera is None:
             raise SceneError(f"scene {scene.name!r} has no camera: pass camera=Camera.look_at(...) "
                              "(CLI: --camera EX,EY,EZ:TX,TY,TZ[:YFOV_DEG])")

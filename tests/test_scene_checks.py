@@ -1,0 +1,136 @@
+"""The scene checked where it is rendered, not only where it is loaded (audit 10, issues 10
+and 17): a scene whose triangles all have zero area is refused like one with no triangles, and
+the Python API's edits after load_scene (a NaN light intensity, an index past a mesh's
+vertices, a NaN position) are refused in one line by the next render, at near-zero cost for a
+still scene."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from test_loader import GltfBuilder
+
+from wgpu_il.errors import SceneError
+from wgpu_il.scene import PointLight, SpotLight
+from wgpu_il.scenes.builtins import builtin_scene
+from wgpu_il.scenes.load import load_scene
+
+LIGHT = SpotLight.look_at((0, 3, 0), (0, 0, 0))
+QUAD = [[0, 0, 0], [1, 0, 0], [0, 0, -1], [1, 0, -1]]
+
+
+@pytest.mark.parametrize("case", ["zero scale", "degenerate"])
+def test_a_scene_of_zero_area_is_refused_as_one_without_triangles(tmp_path, case):
+    """All black with exit 0, before: a mesh node of scale 0 or only degenerate triangles."""
+    b = GltfBuilder()
+    if case == "zero scale":
+        b.add("nodes", {"mesh": b.mesh(b.primitive(QUAD, (0, 1, 2, 1, 3, 2))), "scale": [0, 0, 0]})
+    else:
+        b.add("nodes", {"mesh": b.mesh(b.primitive([[0, 0, 0], [1, 1, 1], [2, 2, 2]]))})
+    with pytest.raises(SceneError, match=r"^scene 'z\.gltf' has no triangles to render: all "
+                                         rf"{2 if case == 'zero scale' else 1} have zero area "
+                                         r"where they are placed \(a zero scale on their nodes, "
+                                         r"or degenerate triangles\)$"):
+        load_scene(b.write(tmp_path, "z"), light=LIGHT)
+
+
+def test_one_mesh_of_area_is_enough(tmp_path):
+    """A zero-scale node hiding some meshes is legal glTF (test_hardening renders one)."""
+    b = GltfBuilder()
+    mesh = b.mesh(b.primitive(QUAD, (0, 1, 2, 1, 3, 2)))
+    b.add("nodes", {"mesh": mesh, "scale": [0, 0, 0]})
+    b.add("nodes", {"mesh": mesh, "translation": [0, 1, 0]})
+    assert load_scene(b.write(tmp_path, "h"), light=LIGHT).triangle_count == 4
+
+
+@pytest.fixture(scope="module")
+def renderer(gpu):
+    from wgpu_il import Renderer
+
+    return Renderer(32, 24, il="kernel", shadows="off")
+
+
+def test_a_light_edited_to_nan_is_refused_by_the_next_render(renderer):
+    scene = builtin_scene("cornell")
+    light = PointLight((0, 0.3, 0), intensity=1.0)
+    assert np.isfinite(renderer.render(scene, light=light, buffers=()).color).all()
+    light.intensity = float("nan")
+    with pytest.raises(SceneError, match=r"^light 'point': colour × intensity is not finite"):
+        renderer.render(scene, light=light, buffers=())
+    light.intensity, light.position = 1.0, np.array([0.0, np.inf, 0.0])
+    with pytest.raises(SceneError, match=r"^light 'point' position is not finite"):
+        renderer.render(scene, light=light, buffers=())
+
+
+def test_an_index_edited_past_the_vertices_is_refused_and_then_renders_again(renderer):
+    """The same Renderer had uploaded the scene: the new indices reach it by GpuScene.sync."""
+    scene = builtin_scene("cornell")
+    good = renderer.render(scene, buffers=()).color
+    mesh = scene.meshes[0]
+    indices = mesh.indices
+    bad = indices.copy()
+    bad[0, 0] = 999
+    mesh.indices = bad
+    with pytest.raises(SceneError, match=rf"^mesh {mesh.name!r}: an index refers past its 4 vertices"):
+        renderer.render(scene, buffers=())
+    with pytest.raises(SceneError, match="an index refers past"):  # checked again, not cached
+        renderer.render(scene, buffers=())
+    mesh.indices = indices
+    np.testing.assert_array_equal(renderer.render(scene, buffers=()).color, good)
+
+
+def test_a_nan_position_is_the_loaders_one_line_not_the_grids_valueerror(gpu):
+    from wgpu_il import Renderer
+
+    scene = builtin_scene("cornell")
+    positions = scene.meshes[0].positions.copy()
+    positions[0, 0] = np.nan
+    scene.meshes[0].positions = positions
+    with pytest.raises(SceneError, match=r"^mesh 'floor': positions contain NaN or infinity$"):
+        Renderer(32, 24, shadows="grid").render(scene, buffers=())
+
+
+def test_a_moved_mesh_is_checked_where_it_is_placed(renderer):
+    scene = builtin_scene("cornell")
+    renderer.render(scene, buffers=())
+    scene.meshes[1].transform = np.diag([1e12, 1, 1, 1]).astype(float)
+    with pytest.raises(SceneError, match=r"node transform reaches 1e\+12, beyond ±1e\+09"):
+        renderer.render(scene, buffers=())
+
+
+def test_a_still_scene_is_not_checked_again(renderer, monkeypatch):
+    """The whole check (numeric.check_scene) runs when the renderer uploads a scene afresh, not
+    every frame: a still scene's frames pay ~0.4 µs for it, and ~3 µs a light."""
+    import wgpu_il.numeric as numeric
+    import wgpu_il.renderer as module
+
+    calls = []
+    checked = numeric.check_scene
+    monkeypatch.setattr(module, "check_scene", lambda s: calls.append(s) or checked(s))
+    monkeypatch.setattr(numeric, "check_scene", lambda s: calls.append(s) or checked(s))
+    scene = builtin_scene("cornell")
+    for _ in range(3):
+        renderer.render(scene, buffers=())
+    assert calls == [scene]
+
+
+@pytest.mark.parametrize("attr, value, match", [
+    ("intensity", float("nan"), "is not finite"), ("intensity", -1.0, "non-negative"),
+    ("intensity", 1e30, "exceeds 1e"), ("color", np.array([1, np.nan, 1.0]), "is not finite"),
+    ("color", np.array([1, -1, 1.0]), "non-negative"),
+    ("position", np.array([0, 1e10, 0.0]), "position reaches 1e"),
+    ("position", np.array([np.nan, 0, 0.0]), "position is not finite"),
+    ("direction", np.array([np.inf, 0, 0.0]), "direction is not finite"),
+    ("range", -1.0, "range must be a positive"), ("range", float("nan"), "range must be a positive"),
+])
+def test_every_frame_light_check_refuses_what_check_light_does(attr, value, match):
+    """check_frame_lights' fast path (plain Python, every frame) lets nothing by that
+    check_light (numpy, at load) refuses."""
+    from wgpu_il.numeric import check_frame_lights, check_light
+
+    light = SpotLight.look_at((0, 1, 0), (0, 0, 0))
+    check_frame_lights([light])
+    setattr(light, attr, value)
+    for check in (check_light, check_frame_lights):
+        with pytest.raises(SceneError, match=match):
+            check(light if check is check_light else [light])
