@@ -77,6 +77,15 @@ def test_bad_face_indices_are_one_line_errors_naming_the_line(tmp_path, face, wh
         load_scene(path)
 
 
+@pytest.mark.parametrize("faces", ["f 1//1 3//1 2//1\r\nf 1//1 4//1 3//1\r\n",  # no vt, CRLF
+                                   "f 1 3 2\nf 1/1/1 4/2/1 3/3/1\n",  # corners of mixed forms
+                                   "f 1/1 3/3 2/2 4/1\n"])  # a quad
+def test_faces_in_range_load_without_a_word(tmp_path, faces):
+    """The numpy screen (obj._faces_in_range) and the line loop behind it agree on these."""
+    scene, caught = _load(_write(tmp_path, "ok.obj", QUAD + "vn 0 1 0\n" + faces))
+    assert caught == [] and scene.triangle_count == 2
+
+
 def test_relative_indices_in_range_still_load(tmp_path):
     scene, caught = _load(_write(tmp_path, "rel.obj", QUAD + "vn 0 1 0\nf -4/-3/-1 -2/-1/-1 -3/-2/-1\n"))
     assert caught == [] and scene.triangle_count == 1

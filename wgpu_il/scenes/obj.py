@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import io
+import re
 import warnings
 from pathlib import Path
 
@@ -98,44 +99,15 @@ def _check_elements(path: Path, text: str, materials: dict) -> None:
     material (warned), and face indices trimesh does not check are refused in one line naming
     the line: 0 (OBJ counts from 1; trimesh took it as vertex 1, or the last) and `vt` / `vn`
     indices past the file's (the vertex index trimesh refuses itself)."""
-    counts = {"v": 0, "vt": 0, "vn": 0}
-    totals = {key: 0 for key in counts}
-    for line in text.splitlines():
-        words = line.split(None, 1)
-        if words and words[0] in totals:
-            totals[words[0]] += 1
-    skipped, undefined = {"l": 0, "p": 0}, []
-    for number, line in enumerate(text.splitlines(), 1):
-        words = line.split()
-        if not words:
-            continue
-        key = words[0]
-        if key in counts:
-            counts[key] += 1
-        elif key in skipped:
-            skipped[key] += 1
-        elif key == "usemtl" and len(words) > 1:
-            name = " ".join(words[1:])
-            if name not in materials and name not in undefined:
-                undefined.append(name)
-        elif key == "f":
-            for corner in words[1:]:
-                for value, kind in zip(corner.split("/"), ("v", "vt", "vn")):
-                    if not value:
-                        continue
-                    try:
-                        index = int(value)
-                    except ValueError:
-                        continue  # trimesh's own parse error says what is wrong with it
-                    # negative: relative to the elements so far; positive: any of the file's
-                    bad = index == 0 or (index < 0 and -index > counts[kind]) or index > totals[kind]
-                    if bad:
-                        have = counts[kind] if index < 0 else totals[kind]
-                        raise SceneError(
-                            f"{path.name}: line {number} {line.strip()[:80]!r}: {kind} index "
-                            f"{index} is out of range ({have} {kind} element"
-                            f"{'' if have == 1 else 's'}; OBJ indices count from 1, or back "
-                            f"from -1) (in {path})")
+    if not _faces_in_range(text):
+        _find_bad_index(path, text)
+    elements = re.findall(r"^[ \t]*([lp])[ \t]", text, re.M)
+    skipped = {k: elements.count(k) for k in ("l", "p")}
+    undefined = []
+    for name in re.findall(r"^[ \t]*usemtl[ \t]+(.*?)\s*$", text, re.M):
+        name = " ".join(name.split())
+        if name and name not in materials and name not in undefined:
+            undefined.append(name)
     if skipped["l"] or skipped["p"]:
         what = ", ".join(f"{n} {'line' if k == 'l' else 'point'} element{'' if n == 1 else 's'} "
                          f"({k})" for k, n in skipped.items() if n)
@@ -145,6 +117,64 @@ def _check_elements(path: Path, text: str, materials: dict) -> None:
             f" and {len(undefined) - 6} more" if len(undefined) > 6 else "")
         warnings.warn(f"{path.name}: usemtl {names} not defined in its .mtl files: drawn with "
                       "the default material")
+
+
+def _faces_in_range(text: str) -> bool:
+    """True when every face index is certainly in range, read with numpy (a line loop in
+    Python took as long as trimesh's parse of a 180k-face file; this takes a tenth of it);
+    False sends the file to `_find_bad_index`'s line loop: a bad index, or what this does not
+    read (relative indices, whose range depends on the elements before each face; corners
+    of mixed forms; anything not a number)."""
+    faces = " ".join(re.findall(r"^[ \t]*f[ \t]+(.*)", text, re.M))
+    corners = faces.split()
+    forms = {c.count("/") for c in corners}
+    if not corners or "-" in faces or len(forms) != 1 or max(forms) > 2:
+        return not corners
+    try:  # `a//c` has no vt: -1 stands for it
+        values = np.loadtxt([faces.replace("//", "/-1/").replace("/", " ")], np.int64, ndmin=1)
+    except ValueError:
+        return False
+    values = values.reshape(len(corners), -1)
+    totals = [text.count(f"\n{key} ") + text.count(f"\n{key}\t") + text.startswith(f"{key} ")
+              for key in ("v", "vt", "vn")]
+    for column, total in zip(values.T, totals):
+        used = column[column != -1]
+        if len(used) and not (used.min() >= 1 and used.max() <= total):
+            return False
+    return True
+
+
+def _find_bad_index(path: Path, text: str) -> None:
+    """The face line with an index of 0 or out of range, as a SceneError naming it (none: what
+    `_faces_in_range` could not read is in range)."""
+    counts = {"v": 0, "vt": 0, "vn": 0}
+    totals = dict(counts)
+    for line in text.splitlines():
+        words = line.split(None, 1)
+        if words and words[0] in totals:
+            totals[words[0]] += 1
+    for number, line in enumerate(text.splitlines(), 1):
+        words = line.split()
+        if not words:
+            continue
+        if words[0] in counts:
+            counts[words[0]] += 1
+        if words[0] != "f":
+            continue
+        for corner in words[1:]:
+            for value, kind in zip(corner.split("/"), ("v", "vt", "vn")):
+                try:
+                    index = int(value)
+                except ValueError:
+                    continue  # empty (`1//3`), or trimesh's own parse error says what it is
+                # negative: relative to the elements so far; positive: any of the file's
+                if index == 0 or (index < 0 and -index > counts[kind]) or index > totals[kind]:
+                    have = counts[kind] if index < 0 else totals[kind]
+                    raise SceneError(
+                        f"{path.name}: line {number} {line.strip()[:80]!r}: {kind} index "
+                        f"{index} is out of range ({have} {kind} element"
+                        f"{'' if have == 1 else 's'}; OBJ indices count from 1, or back "
+                        f"from -1) (in {path})")
 
 
 def load_obj(path: Path) -> Scene:
