@@ -32,7 +32,6 @@ PARTS = (
     ("wgpu_il.frameloop", "prepared", 1),
     ("wgpu_il.renderer", "Renderer.begin_frame", 1),
     ("wgpu_il.renderer", "requested_lights", 2),
-    ("wgpu_il.renderer", "check_frame_lights", 2),
     ("wgpu_il.frame_plan", "LightPlans.__call__", 2),
     ("wgpu_il.frame_plan", "LightPlan.of", 3),
     ("wgpu_il.renderer", "Renderer.upload", 2),

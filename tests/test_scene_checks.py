@@ -100,7 +100,7 @@ def test_a_moved_mesh_is_checked_where_it_is_placed(renderer):
 
 def test_a_still_scene_is_not_checked_again(renderer, monkeypatch):
     """The whole check (numeric.check_scene) runs when the renderer uploads a scene afresh, not
-    every frame: a still scene's frames pay ~0.4 µs for it, and ~3 µs a light."""
+    every frame: a still scene's frames pay ~0.4 µs for it (and still lights nothing)."""
     import wgpu_il.numeric as numeric
     import wgpu_il.renderer as module
 
@@ -114,6 +114,7 @@ def test_a_still_scene_is_not_checked_again(renderer, monkeypatch):
     assert calls == [scene]
 
 
+
 @pytest.mark.parametrize("attr, value, match", [
     ("intensity", float("nan"), "is not finite"), ("intensity", -1.0, "non-negative"),
     ("intensity", 1e30, "exceeds 1e"), ("color", np.array([1, np.nan, 1.0]), "is not finite"),
@@ -123,14 +124,17 @@ def test_a_still_scene_is_not_checked_again(renderer, monkeypatch):
     ("direction", np.array([np.inf, 0, 0.0]), "direction is not finite"),
     ("range", -1.0, "range must be a positive"), ("range", float("nan"), "range must be a positive"),
 ])
-def test_every_frame_light_check_refuses_what_check_light_does(attr, value, match):
-    """check_frame_lights' fast path (plain Python, every frame) lets nothing by that
-    check_light (numpy, at load) refuses."""
-    from wgpu_il.numeric import check_frame_lights, check_light
+def test_a_light_edited_after_a_frame_is_checked_by_the_next(attr, value, match):
+    """view_uniforms packs a light anew when its values change: there check_light runs."""
+    from wgpu_il.lights import light_kind
+    from wgpu_il.view_uniforms import ViewUniforms
 
     light = SpotLight.look_at((0, 1, 0), (0, 0, 0))
-    check_frame_lights([light])
-    setattr(light, attr, value)
-    for check in (check_light, check_frame_lights):
-        with pytest.raises(SceneError, match=match):
-            check(light if check is check_light else [light])
+    views, bounds = ViewUniforms(), (np.full(3, -1.0), np.full(3, 1.0))
+    views.light_views([light], [light_kind(light)], bounds, 64, 64)
+    if attr == "position":
+        getattr(light, attr)[:] = value  # in place, as the README's edits between frames may
+    else:
+        setattr(light, attr, value)
+    with pytest.raises(SceneError, match=match):
+        views.light_views([light], [light_kind(light)], bounds, 64, 64)

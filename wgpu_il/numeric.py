@@ -8,7 +8,8 @@ Also: normals that are NaN or zero-length are regenerated from the geometry (wit
 a zero-scale node (legal glTF, used to hide things) gets an invertible-free normal matrix, a
 scene whose triangles all have zero area is refused, and the final image is checked for NaN/Inf
 before anything is written. The renderer checks again what the Python API may have edited
-since loading (check_synced, check_frame_lights), only where something changed.
+since loading (check_synced; check_light where view_uniforms packs a light's new values), only
+where something changed.
 """
 
 from __future__ import annotations
@@ -105,45 +106,6 @@ def check_light(light, what: str = "light") -> None:
     rng = getattr(light, "range", None)
     if rng is not None and not is_distance(rng):
         raise SceneError(f"{name}: range must be a positive finite number, got {rng!r}")
-
-
-def _light_fine(light) -> bool:
-    """check_light's tests in plain Python on lists (~1 µs a light against check_light's
-    ~17 µs), for the check of every frame's lights: True when check_light would pass. A sum
-    is NaN or infinite when any of its terms is, and NaN fails every comparison."""
-    try:
-        intensity = float(light.intensity)
-        c = _floats(light.color)
-        radiant = (c[0] + c[1] + c[2]) * intensity
-        fine = (len(c) == 3 and math.isfinite(radiant) and min(c) >= 0 and intensity >= 0
-                and max(c) * intensity <= MAX_RADIANT)
-        if fine and hasattr(light, "position"):
-            p = _floats(light.position)
-            fine = len(p) == 3 and max(abs(p[0]), abs(p[1]), abs(p[2])) <= MAX_COORDINATE \
-                and math.isfinite(p[0] + p[1] + p[2])
-        if fine and hasattr(light, "direction"):
-            d = _floats(light.direction)
-            fine = len(d) == 3 and math.isfinite(d[0] + d[1] + d[2])
-    except (TypeError, ValueError, IndexError):
-        return False
-    reach = getattr(light, "range", None)
-    return fine and (reach is None or is_distance(reach))
-
-
-def _floats(v) -> list:
-    """A light's vector as a list of floats (tolist() alone for the usual numpy array)."""
-    return v.tolist() if isinstance(v, np.ndarray) and v.ndim == 1 else \
-        np.asarray(v, np.float64).reshape(-1).tolist()
-
-
-def check_frame_lights(lights) -> None:
-    """check_light for each of a frame's lights, every frame: the Python API may edit a light
-    between frames (`L.intensity = nan` gave a NaN frame without an error)."""
-    for light in lights:
-        if not _light_fine(light):
-            check_light(light)
-            raise SceneError(f"light {getattr(light, 'name', '')!r}: colour, intensity, position, "
-                             "direction or range is malformed")  # what check_light let by
 
 
 def check_synced(scene, gpu_scene, moved) -> bool:

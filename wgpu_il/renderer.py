@@ -24,7 +24,7 @@ from .frame_sizes import frame_sizes
 from .gpu_scene import CAMERA_VIEW, LIGHT_VIEW, GpuScene, material_key, material_layout
 from .light_loop import light_view_passes, record_light_views
 from .lights import SPOT
-from .numeric import check_frame_lights, check_scene, check_synced
+from .numeric import check_scene, check_synced
 from .passes.base import FrameContext, Textures, shadows_on, temporal_on
 from .passes.blocked import BlockedLightPass, StructureBuildPass
 from .passes.blocked_blur import BlockedBlurPass
@@ -414,7 +414,6 @@ class Renderer:
         The frame's per-view contexts travel on ctx.light_views (encode_frame records them)."""
         camera = camera or scene.camera
         lights = requested_lights(scene, self.settings, light, lights)
-        check_frame_lights(lights)  # edited since they were made? (~2 µs a light)
         if camera is None:
             raise SceneError(f"scene {scene.name!r} has no camera: pass camera=Camera.look_at(...) "
                              "(CLI: --camera EX,EY,EZ:TX,TY,TZ[:YFOV_DEG])")

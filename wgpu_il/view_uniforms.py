@@ -11,6 +11,7 @@ from __future__ import annotations
 import numpy as np
 
 from .layouts import CAMERA
+from .numeric import check_light
 from .projection import camera_clip_from_world, camera_ray_basis
 
 
@@ -64,6 +65,10 @@ class ViewUniforms:
             key = (kind.name, value_key(light), sizes)
             packed = cache.get(key) or self._lights.get(key)
             if packed is None:
+                # values no frame of this renderer has rendered: checked as the loader checks
+                # them (the Python API may edit a light between frames: `L.intensity = nan`
+                # gave a NaN frame), here where a still light costs nothing
+                check_light(light)
                 packed = [(projection, kind.pack(light, projection, rsm_size,
                                                  shadow_map_size).tobytes(),
                            kind.view_power(light, projection))
