@@ -1,8 +1,9 @@
-"""What the scene readers share: paths a scene file may refer to, texture images as 8-bit RGBA,
-and unique mesh names."""
+"""What the scene readers share: paths a scene file may refer to, texture images as 8-bit RGBA
+(and decoding them from a file's bytes), and unique mesh names."""
 
 from __future__ import annotations
 
+import io
 import os
 import urllib.parse
 from pathlib import Path
@@ -10,6 +11,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import SceneError
+from ..limits import ResourceLimitError, check_image_size
 
 
 def resolve_inside(folder: Path, uri: str, where: str) -> Path:
@@ -42,6 +44,23 @@ def rgba8(image) -> np.ndarray:
         grey = ((wide + 128) // 257).astype(np.uint8)
         return np.stack([grey, grey, grey, np.full_like(grey, 255)], axis=-1)
     return np.array(image.convert("RGBA"), dtype=np.uint8)
+
+
+def decode_image(data: bytes, where: str) -> np.ndarray:
+    """The H×W×4 uint8 texels of a PNG or JPEG file's bytes (SceneError naming `where`)."""
+    from PIL import Image  # imported here: only files with images need it
+
+    try:
+        with Image.open(io.BytesIO(data)) as im:
+            check_image_size(im.width, im.height, where)  # from the header, before decoding
+            return rgba8(im)
+    except ResourceLimitError:
+        raise
+    except Exception as e:  # PIL raises many types (UnidentifiedImageError, OSError, ...)
+        # not PIL's text: "cannot identify image file <_io.BytesIO object at 0x...>" names
+        # our buffer, not the file's image
+        why = "" if isinstance(e, Image.UnidentifiedImageError) else f" ({type(e).__name__}: {e})"
+        raise SceneError(f"{where} is not a decodable PNG or JPEG image{why}") from e
 
 
 def unique_name(base: str, used: set) -> str:

@@ -18,7 +18,6 @@ from __future__ import annotations
 
 import base64
 import binascii
-import io
 import json
 import struct
 import warnings
@@ -27,15 +26,14 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import SceneError
-from ..limits import ResourceLimitError, check_allocation, check_declared_elements, check_image_size
+from ..limits import check_allocation, check_declared_elements
 from ..scene import Camera, Material, Mesh, Scene
 from . import gltf_deform as deform
 from . import gltf_extensions as extensions
-from .files import resolve_inside, rgba8, unique_name
+from .files import decode_image, resolve_inside, unique_name
 from .gltf_lights import GltfLights
 from .gltf_not_drawn import (
     ALPHA,
-    BRIGHT_BASE,
     NO_POSITIONS,
     NO_UVS,
     NOT_TRIANGLES,
@@ -44,23 +42,7 @@ from .gltf_not_drawn import (
     VERTEX_COLOURS,
     NotDrawn,
 )
-from .transforms import decompose, quat_matrix, rigid
-
-
-def _decode_image(data: bytes, where: str) -> np.ndarray:
-    from PIL import Image
-
-    try:
-        with Image.open(io.BytesIO(data)) as im:
-            check_image_size(im.width, im.height, where)  # from the header, before decoding
-            return rgba8(im)
-    except ResourceLimitError:
-        raise
-    except Exception as e:  # PIL raises many types (UnidentifiedImageError, OSError, ...)
-        # not PIL's text: "cannot identify image file <_io.BytesIO object at 0x...>" names
-        # our buffer, not the file's image
-        why = "" if isinstance(e, Image.UnidentifiedImageError) else f" ({type(e).__name__}: {e})"
-        raise SceneError(f"{where} is not a decodable PNG or JPEG image{why}") from e
+from .transforms import quat_matrix, rigid
 
 
 def _same_matrix(a, b) -> bool:
@@ -209,23 +191,17 @@ class GltfReader:
         if version.split(".")[0] != "2":
             raise self.error(f"has glTF asset.version {version!r}; only glTF 2.x is supported "
                              "(convert glTF 1.0 files with e.g. Blender or gltf-pipeline)")
-        for key in ("extensionsRequired", "extensionsUsed"):
-            names = self.doc.get(key, [])
-            # a string here ("KHR_foo") would be read as no extension at all: a file that
-            # requires one it cannot have rendered as if it required nothing
-            if not isinstance(names, list) or not all(isinstance(e, str) for e in names):
-                raise self.error(f"malformed glTF: '{key}' must be an array of extension names, "
-                                 f"got {json.dumps(names)[:80]}")
+        malformed = extensions.malformed_lists(self.doc)
+        if malformed:
+            raise self.error(malformed)
         for ext in extensions.unsupported_required(self.doc):
             if ext == extensions.MESHOPT:
                 raise self.error(extensions.MESHOPT_REFUSAL)
             raise self.error(f"requires the glTF extension {ext}, which is not supported")
-        # a material's own extensions are named with the materials that use them (the
-        # material-properties warning, NotDrawn.material): said once, not here too
-        on_materials = {key for mat in self.doc.get("materials", []) if isinstance(mat, dict)
-                        and isinstance(mat.get("extensions"), dict) for key in mat["extensions"]}
+        # a material's own extensions are named with its material (NotDrawn.material), once
         ignored = [e for e in extensions.ignored_used(self.doc)
-                   if e not in self.doc.get("extensionsRequired", []) and e not in on_materials]
+                   if e not in self.doc.get("extensionsRequired", [])
+                   and e not in extensions.on_materials(self.doc)]
         if ignored:  # messages.cli_session prints this as one `wgpu-il: warning:` line
             warnings.warn(f"{self.path.name}: uses glTF extension(s) {', '.join(ignored)}, which "
                           "wgpu_il does not read: the scene may differ from the author's viewer")
@@ -359,7 +335,7 @@ class GltfReader:
                     else resolve_inside(self.folder, uri, where).read_bytes())
         else:
             raise self.error(f"images[{index}] has neither a uri nor a bufferView")
-        self._images[index] = pixels = _decode_image(data, where)
+        self._images[index] = pixels = decode_image(data, where)
         return pixels
 
     def _texture_image(self, tex_index, what: str) -> np.ndarray | None:
@@ -384,11 +360,7 @@ class GltfReader:
         if (not isinstance(factor, list) or len(factor) != 4
                 or not all(isinstance(c, (int, float)) for c in factor)):
             raise self.error(f"materials[{index}].baseColorFactor must be 4 numbers")
-        label = mat.get("name") or f"material{index}"
-        if any(c > 1 for c in factor):
-            self.not_drawn.note(BRIGHT_BASE, f"materials[{index}] {label!r} "
-                                             f"({', '.join(f'{c:g}' for c in factor)})")
-        self.not_drawn.material(index, label, self._unshaded(mat, pbr))
+        self.not_drawn.material(index, mat, pbr, factor)
         if mat.get("alphaMode", "OPAQUE") in ("MASK", "BLEND"):
             self.not_drawn.note(ALPHA, f"{mat.get('name') or f'materials[{index}]'!r} "
                                        f"({mat['alphaMode']})")
@@ -416,33 +388,6 @@ class GltfReader:
                             emissive_strength=strength)
         except SceneError as e:
             raise self.error(str(e)) from e
-
-    @staticmethod
-    def _unshaded(mat: dict, pbr: dict) -> list[str]:
-        """What material `mat` sets that Lambertian shading ignores, for the one warning.
-        metallic/roughness only where the file makes the material a metal it authored: a
-        metallicFactor above 0 (glTF's default is 1) together with a metallicRoughnessTexture,
-        a metallicFactor below 1 or a roughnessFactor below 1. A material at glTF's defaults
-        (metallic 1, roughness 1, no texture) is not named, whether the file leaves them unset
-        (trimesh's and converters' files, which mean a diffuse material) or writes them out
-        (pygltflib writes its defaults): a warning for every such file would be noise hiding
-        the files that do ask for a metal, and a fully rough metal is the one diffuse shading
-        comes closest to. (Blender writes only what differs from the defaults: its metal is
-        an unset metallicFactor with a roughnessFactor below 1, named.) Roughness alone on a
-        dielectric (metallicFactor 0) is not named either: what diffuse shading loses there,
-        the few-percent specular lobe, it loses for every dielectric whatever its roughness."""
-        def number(key):
-            value = pbr.get(key, 1.0)
-            return float(value) if isinstance(value, (int, float)) else 1.0
-
-        metallic, rough = number("metallicFactor"), number("roughnessFactor")
-        texture = isinstance(pbr.get("metallicRoughnessTexture"), dict)
-        ignored = ["metallic/roughness"] if metallic > 0 and (texture or metallic < 1
-                                                              or rough < 1) else []
-        ignored += [key for key in ("normalTexture", "occlusionTexture") if key in mat]
-        ignored += sorted(str(key) for key in (mat.get("extensions") or {})
-                          if key != extensions.EMISSIVE_STRENGTH)
-        return ignored
 
     def _uv_set(self, material_index) -> tuple[int, np.ndarray | None]:
         """Which TEXCOORD_n the material's textures read and the 3×3 UV matrix of
@@ -539,22 +484,6 @@ class GltfReader:
             world = parent @ self.local_matrix(node, index)
             yield index, node, world
             stack.extend((c, world, index) for c in reversed(node.get("children", [])))
-
-    def rotation(self, index: int) -> np.ndarray:
-        """The 3×3 world rotation of walked node `index`: its and its ancestors' rotations
-        alone, scales left out. A zero-scale node's world matrix has lost it (all zeros), yet
-        a light on such a node still shines where its rotation points (GltfLights.light)."""
-        r = np.eye(3)
-        while index is not None:
-            node = self.entries("nodes")[index]
-            if "matrix" in node:
-                local = quat_matrix(decompose(self.local_matrix(node, index))[1])
-            else:
-                q = np.asarray(node.get("rotation", [0, 0, 0, 1]), np.float64)
-                local = quat_matrix(q / np.linalg.norm(q))  # local_matrix checked it
-            r = local @ r
-            index = self.parents[index]
-        return r
 
     # --- meshes
 

@@ -9,6 +9,7 @@ enough to depend on, so a file that requires it gets one line saying so and how 
 
 from __future__ import annotations
 
+import json
 import math
 
 import numpy as np
@@ -31,6 +32,24 @@ MESHOPT_REFUSAL = (f"uses {MESHOPT}, which wgpu_il cannot decode (no maintained 
                    "`gltf-transform copy` after `gltf-transform meshopt --decode`")
 DRACO_MISSING = (f"uses {DRACO}; decoding it needs the DracoPy package: "
                  "pip install 'wgpu_il[gltf]' (or pip install DracoPy)")
+
+
+def malformed_lists(doc: dict) -> str | None:
+    """What is wrong with extensionsRequired / extensionsUsed (None: arrays of names). A string
+    there ("KHR_foo") was read as no extension at all: a file that requires one it cannot have
+    rendered as if it required nothing."""
+    for key in ("extensionsRequired", "extensionsUsed"):
+        names = doc.get(key, [])
+        if not isinstance(names, list) or not all(isinstance(e, str) for e in names):
+            return (f"malformed glTF: '{key}' must be an array of extension names, got "
+                    f"{json.dumps(names)[:80]}")
+    return None
+
+
+def on_materials(doc: dict) -> set[str]:
+    """The extensions some material carries (the material-properties warning names them)."""
+    return {key for mat in doc.get("materials", []) if isinstance(mat, dict)
+            and isinstance(mat.get("extensions"), dict) for key in mat["extensions"]}
 
 
 def unsupported_required(doc: dict) -> list[str]:

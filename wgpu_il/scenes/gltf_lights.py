@@ -30,7 +30,7 @@ import numpy as np
 
 from ..errors import SceneError
 from ..scene import MAX_SPOT_OUTER_CONE, DirectionalLight, PointLight, SpotLight
-from .transforms import rigid
+from .transforms import decompose, quat_matrix, rigid
 
 #: the KHR_lights_punctual types this renderer renders
 KINDS = ("spot", "directional", "point")
@@ -107,7 +107,7 @@ class GltfLights:
             # a zero scale (legal glTF, used to hide things) leaves no rotation in the matrix,
             # and rigid() would pick some rotation: the node's rotations still say where it
             # points (the light itself is a point: scale does not shrink it)
-            pose[:3, :3] = self.reader.rotation(node_index)
+            pose[:3, :3] = node_rotation(self.reader, node_index)
         direction = -pose[:3, 2]  # a light shines down its local −Z
         common = dict(color=d.get("color", [1.0, 1.0, 1.0]),
                       intensity=float(d.get("intensity", 1.0)), name=self.name(index))
@@ -180,3 +180,20 @@ class GltfLights:
                 parts.append(f"{kind}: {shown}")
         return (f"{self.reader.path.name}: {len(self.notes)} of the file's {len(self.defs)} "
                 f"lights are not rendered in full. " + "; ".join(parts))
+
+
+def node_rotation(reader, index: int) -> np.ndarray:
+    """The 3×3 world rotation of `reader`'s walked node `index`: its and its ancestors' rotations
+    alone, scales left out. A zero-scale node's world matrix has lost it (all zeros), yet
+    a light on such a node still shines where its rotation points (GltfLights.light)."""
+    r = np.eye(3)
+    while index is not None:
+        node = reader.entries("nodes")[index]
+        if "matrix" in node:
+            local = quat_matrix(decompose(reader.local_matrix(node, index))[1])
+        else:
+            q = np.asarray(node.get("rotation", [0, 0, 0, 1]), np.float64)
+            local = quat_matrix(q / np.linalg.norm(q))  # local_matrix checked it
+        r = local @ r
+        index = reader.parents[index]
+    return r

@@ -10,6 +10,9 @@ from __future__ import annotations
 
 import warnings
 
+#: the material extension whose data is read (Material.emissive_strength): never named
+EMISSIVE_STRENGTH = "KHR_materials_emissive_strength"
+
 REPEAT = 10497
 WRAP_NAMES = {33071: "CLAMP_TO_EDGE", 33648: "MIRRORED_REPEAT", REPEAT: "REPEAT"}
 NEAREST_FILTERS = (9728, 9984, 9986)  # NEAREST, NEAREST_MIPMAP_NEAREST, NEAREST_MIPMAP_LINEAR
@@ -65,10 +68,16 @@ class NotDrawn:
         if asks:
             self.note(SAMPLER, f"samplers[{index}] ({', '.join(asks)})")
 
-    def material(self, index: int, name, ignored: list[str]):
-        """Note glTF materials[index] (`name`), which sets the properties `ignored`."""
+    def material(self, index: int, mat: dict, pbr: dict, factor: list):
+        """Note what glTF materials[index] (`mat`, its pbrMetallicRoughness `pbr` and checked
+        baseColorFactor `factor`) sets that is not drawn as written."""
+        name = str(mat.get("name") or f"material{index}")
+        name = name if len(name) <= NAME_CHARS else name[:NAME_CHARS - 1] + "…"
+        if any(c > 1 for c in factor):
+            self.note(BRIGHT_BASE, f"materials[{index}] {name!r} "
+                                   f"({', '.join(f'{c:g}' for c in factor)})")
+        ignored = unshaded(mat, pbr)
         if ignored:
-            name = str(name) if len(str(name)) <= NAME_CHARS else str(name)[:NAME_CHARS - 1] + "…"
             self.unshaded.setdefault(tuple(ignored), []).append(f"materials[{index}] {name!r}")
 
     def warn(self):
@@ -84,3 +93,30 @@ class NotDrawn:
 def _listed(places: list[str]) -> str:
     more = len(places) - NAMED_PER_KIND
     return ", ".join(places[:NAMED_PER_KIND]) + (f" and {more} more" if more > 0 else "")
+
+
+def unshaded(mat: dict, pbr: dict) -> list[str]:
+    """What material `mat` sets that Lambertian shading ignores, for the one warning.
+    metallic/roughness only where the file makes the material a metal it authored: a
+    metallicFactor above 0 (glTF's default is 1) together with a metallicRoughnessTexture,
+    a metallicFactor below 1 or a roughnessFactor below 1. A material at glTF's defaults
+    (metallic 1, roughness 1, no texture) is not named, whether the file leaves them unset
+    (trimesh's and converters' files, which mean a diffuse material) or writes them out
+    (pygltflib writes its defaults): a warning for every such file would be noise hiding
+    the files that do ask for a metal, and a fully rough metal is the one diffuse shading
+    comes closest to. (Blender writes only what differs from the defaults: its metal is
+    an unset metallicFactor with a roughnessFactor below 1, named.) Roughness alone on a
+    dielectric (metallicFactor 0) is not named either: what diffuse shading loses there,
+    the few-percent specular lobe, it loses for every dielectric whatever its roughness."""
+    def number(key):
+        value = pbr.get(key, 1.0)
+        return float(value) if isinstance(value, (int, float)) else 1.0
+
+    metallic, rough = number("metallicFactor"), number("roughnessFactor")
+    texture = isinstance(pbr.get("metallicRoughnessTexture"), dict)
+    ignored = ["metallic/roughness"] if metallic > 0 and (texture or metallic < 1
+                                                          or rough < 1) else []
+    ignored += [key for key in ("normalTexture", "occlusionTexture") if key in mat]
+    ignored += sorted(str(key) for key in (mat.get("extensions") or {})
+                      if key != EMISSIVE_STRENGTH)
+    return ignored
