@@ -36,6 +36,7 @@ PARTS = (
     ("wgpu_il.frame_plan", "LightPlan.of", 3),
     ("wgpu_il.renderer", "Renderer.upload", 2),
     ("wgpu_il.gpu_scene", "GpuScene.sync", 3),
+    ("wgpu_il.renderer", "check_synced", 3),
     ("wgpu_il.renderer", "material_key", 3),
     ("wgpu_il.view_uniforms", "ViewUniforms.light_views", 2),
     ("wgpu_il.frame_plan", "BudgetWarning.__call__", 2),

@@ -18,7 +18,6 @@ from __future__ import annotations
 
 import base64
 import binascii
-import io
 import json
 import struct
 import warnings
@@ -27,11 +26,11 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import SceneError
-from ..limits import ResourceLimitError, check_allocation, check_declared_elements, check_image_size
+from ..limits import check_allocation, check_declared_elements
 from ..scene import Camera, Material, Mesh, Scene
 from . import gltf_deform as deform
 from . import gltf_extensions as extensions
-from .files import resolve_inside, rgba8, unique_name
+from .files import decode_image, resolve_inside, unique_name
 from .gltf_lights import GltfLights
 from .gltf_not_drawn import (
     ALPHA,
@@ -44,19 +43,6 @@ from .gltf_not_drawn import (
     NotDrawn,
 )
 from .transforms import quat_matrix, rigid
-
-
-def _decode_image(data: bytes, where: str) -> np.ndarray:
-    from PIL import Image
-
-    try:
-        with Image.open(io.BytesIO(data)) as im:
-            check_image_size(im.width, im.height, where)  # from the header, before decoding
-            return rgba8(im)
-    except ResourceLimitError:
-        raise
-    except Exception as e:  # PIL raises many types (UnidentifiedImageError, OSError, ...)
-        raise SceneError(f"{where} could not be decoded as an image (PNG/JPEG): {e}") from e
 
 
 def _same_matrix(a, b) -> bool:
@@ -122,6 +108,7 @@ class GltfReader:
         self._buffers: dict[int, memoryview] = {}
         self._accessors: dict[tuple[int, bool], np.ndarray] = {}
         self._images: dict[int, np.ndarray] = {}
+        self.parents: dict[int, int | None] = {}  # walked node → its parent (walk)
         #: what the file asks for that the renderer does not draw (warned after the whole file)
         self.not_drawn = NotDrawn(path.name)
 
@@ -204,12 +191,17 @@ class GltfReader:
         if version.split(".")[0] != "2":
             raise self.error(f"has glTF asset.version {version!r}; only glTF 2.x is supported "
                              "(convert glTF 1.0 files with e.g. Blender or gltf-pipeline)")
+        malformed = extensions.malformed_lists(self.doc)
+        if malformed:
+            raise self.error(malformed)
         for ext in extensions.unsupported_required(self.doc):
             if ext == extensions.MESHOPT:
                 raise self.error(extensions.MESHOPT_REFUSAL)
             raise self.error(f"requires the glTF extension {ext}, which is not supported")
+        # a material's own extensions are named with its material (NotDrawn.material), once
         ignored = [e for e in extensions.ignored_used(self.doc)
-                   if e not in self.doc.get("extensionsRequired", [])]
+                   if e not in self.doc.get("extensionsRequired", [])
+                   and e not in extensions.on_materials(self.doc)]
         if ignored:  # messages.cli_session prints this as one `wgpu-il: warning:` line
             warnings.warn(f"{self.path.name}: uses glTF extension(s) {', '.join(ignored)}, which "
                           "wgpu_il does not read: the scene may differ from the author's viewer")
@@ -343,7 +335,7 @@ class GltfReader:
                     else resolve_inside(self.folder, uri, where).read_bytes())
         else:
             raise self.error(f"images[{index}] has neither a uri nor a bufferView")
-        self._images[index] = pixels = _decode_image(data, where)
+        self._images[index] = pixels = decode_image(data, where)
         return pixels
 
     def _texture_image(self, tex_index, what: str) -> np.ndarray | None:
@@ -368,6 +360,7 @@ class GltfReader:
         if (not isinstance(factor, list) or len(factor) != 4
                 or not all(isinstance(c, (int, float)) for c in factor)):
             raise self.error(f"materials[{index}].baseColorFactor must be 4 numbers")
+        self.not_drawn.material(index, mat, pbr, factor)
         if mat.get("alphaMode", "OPAQUE") in ("MASK", "BLEND"):
             self.not_drawn.note(ALPHA, f"{mat.get('name') or f'materials[{index}]'!r} "
                                        f"({mat['alphaMode']})")
@@ -478,18 +471,19 @@ class GltfReader:
 
     def walk(self):
         """Yield (node index, node, world matrix) depth-first, in document order."""
-        stack = [(i, np.eye(4)) for i in reversed(self._root_nodes())]
+        stack = [(i, np.eye(4), None) for i in reversed(self._root_nodes())]
         seen = set()
         while stack:
-            index, parent = stack.pop()
+            index, parent, parent_index = stack.pop()
             node = self.item("nodes", index, "a scene or node")
             if index in seen:
                 raise self.error(f"nodes[{index}] is reached twice: the node hierarchy has a cycle "
                                  "or a node with two parents")
             seen.add(index)
+            self.parents[index] = parent_index
             world = parent @ self.local_matrix(node, index)
             yield index, node, world
-            stack.extend((c, world) for c in reversed(node.get("children", [])))
+            stack.extend((c, world, index) for c in reversed(node.get("children", [])))
 
     # --- meshes
 

@@ -1,12 +1,17 @@
 """What a glTF file may ask for that the renderer does not draw, said in one warning line per
 kind, naming where (never dropped without a word): points and lines, primitives without
 positions, vertex colours, alpha modes, samplers other
-than the renderer's one (GpuScene: REPEAT both ways, linear filtering, no mipmaps), and
-textures on primitives without the UV set they read."""
+than the renderer's one (GpuScene: REPEAT both ways, linear filtering, no mipmaps), textures on
+primitives without the UV set they read, base colours above 1, and material properties the
+Lambertian shading does not use (metallic/roughness, normal and occlusion maps, material
+extensions)."""
 
 from __future__ import annotations
 
 import warnings
+
+#: the material extension whose data is read (Material.emissive_strength): never named
+EMISSIVE_STRENGTH = "KHR_materials_emissive_strength"
 
 REPEAT = 10497
 WRAP_NAMES = {33071: "CLAMP_TO_EDGE", 33648: "MIRRORED_REPEAT", REPEAT: "REPEAT"}
@@ -15,7 +20,10 @@ NEAREST_FILTERS = (9728, 9984, 9986)  # NEAREST, NEAREST_MIPMAP_NEAREST, NEAREST
 VERTEX_COLOURS, ALPHA, SAMPLER, NO_UVS = "vertex colours", "alpha", "sampler", "no uvs"
 NOT_TRIANGLES, NO_POSITIONS = "not triangles", "no positions"
 SKIN_ANIMATION, SKINNED_DRACO = "skin animation", "skinned draco"
+BRIGHT_BASE = "base colour above 1"
 MESSAGES = {
+    BRIGHT_BASE: "baseColorFactor components above 1 (glTF keeps them in [0, 1]) are drawn as "
+                 "1: {where}",
     SKIN_ANIMATION: "skinned meshes are drawn at the file's pose: animations do not move them: "
                     "{where}",
     SKINNED_DRACO: "Draco-compressed skinned meshes are drawn unskinned, through their node's "
@@ -33,6 +41,8 @@ MESSAGES = {
 }
 #: places named per kind: the warning stays one line however many a file has
 NAMED_PER_KIND = 6
+#: characters of a material's name in the warning (a long name must not fill the line)
+NAME_CHARS = 40
 
 
 class NotDrawn:
@@ -41,6 +51,8 @@ class NotDrawn:
     def __init__(self, file_name: str):
         self.file_name = file_name
         self.places: dict[str, list[str]] = {}
+        #: the material properties a material sets that are not shaded → the materials
+        self.unshaded: dict[tuple[str, ...], list[str]] = {}
 
     def note(self, kind: str, where: str):
         places = self.places.setdefault(kind, [])
@@ -56,8 +68,55 @@ class NotDrawn:
         if asks:
             self.note(SAMPLER, f"samplers[{index}] ({', '.join(asks)})")
 
+    def material(self, index: int, mat: dict, pbr: dict, factor: list):
+        """Note what glTF materials[index] (`mat`, its pbrMetallicRoughness `pbr` and checked
+        baseColorFactor `factor`) sets that is not drawn as written."""
+        name = str(mat.get("name") or f"material{index}")
+        name = name if len(name) <= NAME_CHARS else name[:NAME_CHARS - 1] + "…"
+        if any(c > 1 for c in factor):
+            self.note(BRIGHT_BASE, f"materials[{index}] {name!r} "
+                                   f"({', '.join(f'{c:g}' for c in factor)})")
+        ignored = unshaded(mat, pbr)
+        if ignored:
+            self.unshaded.setdefault(tuple(ignored), []).append(f"materials[{index}] {name!r}")
+
     def warn(self):
         for kind, places in self.places.items():
-            more = len(places) - NAMED_PER_KIND
-            where = ", ".join(places[:NAMED_PER_KIND]) + (f" and {more} more" if more > 0 else "")
-            warnings.warn(f"{self.file_name}: {MESSAGES[kind].format(where=where)}")
+            warnings.warn(f"{self.file_name}: {MESSAGES[kind].format(where=_listed(places))}")
+        if self.unshaded:  # one line for every material: grouped by what each sets
+            groups = "; ".join(f"{', '.join(ignored)} of {_listed(materials)}"
+                               for ignored, materials in self.unshaded.items())
+            warnings.warn(f"{self.file_name}: material properties ignored (wgpu_il shades "
+                          f"Lambertian diffuse: base colour and emission only): {groups}")
+
+
+def _listed(places: list[str]) -> str:
+    more = len(places) - NAMED_PER_KIND
+    return ", ".join(places[:NAMED_PER_KIND]) + (f" and {more} more" if more > 0 else "")
+
+
+def unshaded(mat: dict, pbr: dict) -> list[str]:
+    """What material `mat` sets that Lambertian shading ignores, for the one warning.
+    metallic/roughness only where the file makes the material a metal it authored: a
+    metallicFactor above 0 (glTF's default is 1) together with a metallicRoughnessTexture,
+    a metallicFactor below 1 or a roughnessFactor below 1. A material at glTF's defaults
+    (metallic 1, roughness 1, no texture) is not named, whether the file leaves them unset
+    (trimesh's and converters' files, which mean a diffuse material) or writes them out
+    (pygltflib writes its defaults): a warning for every such file would be noise hiding
+    the files that do ask for a metal, and a fully rough metal is the one diffuse shading
+    comes closest to. (Blender writes only what differs from the defaults: its metal is
+    an unset metallicFactor with a roughnessFactor below 1, named.) Roughness alone on a
+    dielectric (metallicFactor 0) is not named either: what diffuse shading loses there,
+    the few-percent specular lobe, it loses for every dielectric whatever its roughness."""
+    def number(key):
+        value = pbr.get(key, 1.0)
+        return float(value) if isinstance(value, (int, float)) else 1.0
+
+    metallic, rough = number("metallicFactor"), number("roughnessFactor")
+    texture = isinstance(pbr.get("metallicRoughnessTexture"), dict)
+    ignored = ["metallic/roughness"] if metallic > 0 and (texture or metallic < 1
+                                                          or rough < 1) else []
+    ignored += [key for key in ("normalTexture", "occlusionTexture") if key in mat]
+    ignored += sorted(str(key) for key in (mat.get("extensions") or {})
+                      if key != EMISSIVE_STRENGTH)
+    return ignored

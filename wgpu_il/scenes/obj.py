@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import io
+import re
 import warnings
 from pathlib import Path
 
@@ -39,10 +40,12 @@ def _mtl_files(obj_path: Path, text: str) -> list[Path]:
     return files
 
 
-def _parse_mtl_colours(obj_path: Path, files: list[Path]) -> dict[str, list[float]]:
-    """name -> [Kd r, g, b, d] read as floats: trimesh rounds Kd to 8 bits, we want it exact.
-    Texture maps are only checked here (that they stay inside the folder); trimesh loads them."""
+def _parse_mtl_colours(obj_path: Path, files: list[Path]):
+    """(name -> [Kd r, g, b, d], name -> Ke r, g, b) read as floats: trimesh rounds Kd to 8
+    bits, we want it exact, and it drops Ke. Texture maps are only checked here (that they stay
+    inside the folder); trimesh loads them."""
     colours: dict[str, list[float]] = {}
+    emission: dict[str, list[float]] = {}
     current = None
     for f in files:
         for line in f.read_text(errors="replace").splitlines():
@@ -57,14 +60,16 @@ def _parse_mtl_colours(obj_path: Path, files: list[Path]) -> dict[str, list[floa
                     colours[current][:3] = [float(w) for w in words[1:4]]
                 elif words[0] == "d" and current is not None and len(words) >= 2:
                     colours[current][3] = float(words[1])
+                elif words[0] == "Ke" and current is not None and len(words) >= 4:
+                    emission[current] = [float(w) for w in words[1:4]]
                 elif words[0].startswith("map_") and len(words) > 1:
                     _obj_side_file(obj_path, words[-1], f"{f.name} {words[0]}")
             except ValueError as e:
                 raise SceneError(f"{f.name}: malformed line {line.strip()!r}: {e}") from e
-    return colours
+    return colours, emission
 
 
-def _obj_material(tm_material, colours, materials, by_name) -> int:
+def _obj_material(tm_material, colours, emission, materials, by_name) -> int:
     name = getattr(tm_material, "name", None) if tm_material is not None else None
     key = name or "default"
     if key in by_name:
@@ -79,16 +84,105 @@ def _obj_material(tm_material, colours, materials, by_name) -> int:
     texture = rgba8(image) if image is not None else None
     # OBJ has no face-culling convention, and real-world OBJ files often mix windings:
     # culling back faces would punch holes into them, so OBJ materials are double-sided.
-    materials.append(Material(name=key, base_color=base, texture=texture, double_sided=True))
+    # MTL's Ke has no unit of its own: it is read as glTF's emissiveFactor × emissiveStrength
+    # is (scene.py), emitted radiance in W/(sr·m²) per unit of RGB, so `Ke 50 50 50` is a
+    # lamp as bright as a glTF emitter of factor 1 and strength 50
+    materials.append(Material(name=key, base_color=base, texture=texture, double_sided=True,
+                              emissive=emission.get(name, [0.0, 0.0, 0.0])))
     by_name[key] = len(materials) - 1
     return by_name[key]
+
+
+def _check_elements(path: Path, text: str, materials: dict) -> None:
+    """What trimesh reads silently, or wrongly: `l` / `p` elements are dropped (warned, as glTF
+    points and lines are), a `usemtl` the .mtl files do not define is drawn with the default
+    material (warned), and face indices trimesh does not check are refused in one line naming
+    the line: 0 (OBJ counts from 1; trimesh took it as vertex 1, or the last) and `vt` / `vn`
+    indices past the file's (the vertex index trimesh refuses itself)."""
+    if not _faces_in_range(text):
+        _find_bad_index(path, text)
+    elements = re.findall(r"^[ \t]*([lp])[ \t]", text, re.M)
+    skipped = {k: elements.count(k) for k in ("l", "p")}
+    undefined = []
+    for name in re.findall(r"^[ \t]*usemtl[ \t]+(.*?)\s*$", text, re.M):
+        name = " ".join(name.split())
+        if name and name not in materials and name not in undefined:
+            undefined.append(name)
+    if skipped["l"] or skipped["p"]:
+        what = ", ".join(f"{n} {'line' if k == 'l' else 'point'} element{'' if n == 1 else 's'} "
+                         f"({k})" for k, n in skipped.items() if n)
+        warnings.warn(f"{path.name}: only faces are drawn; skipped: {what}")
+    if undefined:
+        names = ", ".join(repr(n) for n in undefined[:6]) + (
+            f" and {len(undefined) - 6} more" if len(undefined) > 6 else "")
+        warnings.warn(f"{path.name}: usemtl {names} not defined in its .mtl files: drawn with "
+                      "the default material")
+
+
+def _faces_in_range(text: str) -> bool:
+    """True when every face index is certainly in range, read with numpy (a line loop in
+    Python took as long as trimesh's parse of a 180k-face file; this takes a tenth of it);
+    False sends the file to `_find_bad_index`'s line loop: a bad index, or what this does not
+    read (relative indices, whose range depends on the elements before each face; corners
+    of mixed forms; anything not a number)."""
+    faces = " ".join(re.findall(r"^[ \t]*f[ \t]+(.*)", text, re.M))
+    corners = faces.split()
+    forms = {c.count("/") for c in corners}
+    if not corners or "-" in faces or len(forms) != 1 or max(forms) > 2:
+        return not corners
+    try:  # `a//c` has no vt: -1 stands for it
+        values = np.loadtxt([faces.replace("//", "/-1/").replace("/", " ")], np.int64, ndmin=1)
+    except ValueError:
+        return False
+    values = values.reshape(len(corners), -1)
+    totals = [text.count(f"\n{key} ") + text.count(f"\n{key}\t") + text.startswith(f"{key} ")
+              for key in ("v", "vt", "vn")]
+    for column, total in zip(values.T, totals):
+        used = column[column != -1]
+        if len(used) and not (used.min() >= 1 and used.max() <= total):
+            return False
+    return True
+
+
+def _find_bad_index(path: Path, text: str) -> None:
+    """The face line with an index of 0 or out of range, as a SceneError naming it (none: what
+    `_faces_in_range` could not read is in range)."""
+    counts = {"v": 0, "vt": 0, "vn": 0}
+    totals = dict(counts)
+    for line in text.splitlines():
+        words = line.split(None, 1)
+        if words and words[0] in totals:
+            totals[words[0]] += 1
+    for number, line in enumerate(text.splitlines(), 1):
+        words = line.split()
+        if not words:
+            continue
+        if words[0] in counts:
+            counts[words[0]] += 1
+        if words[0] != "f":
+            continue
+        for corner in words[1:]:
+            for value, kind in zip(corner.split("/"), ("v", "vt", "vn")):
+                try:
+                    index = int(value)
+                except ValueError:
+                    continue  # empty (`1//3`), or trimesh's own parse error says what it is
+                # negative: relative to the elements so far; positive: any of the file's
+                if index == 0 or (index < 0 and -index > counts[kind]) or index > totals[kind]:
+                    have = counts[kind] if index < 0 else totals[kind]
+                    raise SceneError(
+                        f"{path.name}: line {number} {line.strip()[:80]!r}: {kind} index "
+                        f"{index} is out of range ({have} {kind} element"
+                        f"{'' if have == 1 else 's'}; OBJ indices count from 1, or back "
+                        f"from -1) (in {path})")
 
 
 def load_obj(path: Path) -> Scene:
     import trimesh  # imported here: it is slow to import and only OBJ files need it
 
     text = path.read_text(errors="replace")
-    colours = _parse_mtl_colours(path, _mtl_files(path, text))
+    colours, emission = _parse_mtl_colours(path, _mtl_files(path, text))
+    _check_elements(path, text, colours)
     # trimesh computes normals when a file has none; keep ours (area-weighted) in that case,
     # and the file's own when it has `vn` lines.
     has_normals = any(line.startswith("vn ") for line in text.splitlines())
@@ -117,7 +211,8 @@ def load_obj(path: Path) -> Scene:
             meshes.append(Mesh(
                 name=unique_name(str(geom_name), used), positions=geom.vertices,
                 indices=geom.faces, normals=geom.vertex_normals if has_normals else None, uvs=uv,
-                material=_obj_material(getattr(visual, "material", None), colours, materials, by_name),
+                material=_obj_material(getattr(visual, "material", None), colours, emission,
+                                       materials, by_name),
                 transform=transform))
         except SceneError as e:
             raise SceneError(f"{path.name}: {e} (in {path})") from e
