@@ -201,6 +201,28 @@ def test_overflow_in_flight_with_temporal_equals_render_sequence():
         np.testing.assert_array_equal(a.color, b.color, err_msg=f"frame {i}")
 
 
+@pytest.mark.parametrize("depth", [2, 3])
+def test_a_long_sequence_goes_on_after_a_temporal_re_render(depth):
+    """After an overflow with the temporal filter, the frames in flight are re-rendered and
+    wait in `ready`; run() then submitted until the ring was full, collected one of the ready
+    ones (which frees no slot) and the next submit raised "the ring is full". Every request
+    comes out, each render()'s frame of the same sequence."""
+    from wgpu_il import Renderer
+
+    scene = make_occluder()
+    requests = moving_requests(scene, 3 * depth + 2)
+    kw = dict(rsm_size=32, kernel=5, vpl_level=0, shadows="grid", node_capacity=16,
+              temporal=0.5)
+    single = Renderer(32, 24, **kw)
+    expected = [single.render(scene, q.camera, q.light, buffers=()) for q in requests]
+    loop = FrameLoop(Renderer(32, 24, **kw), depth=depth)
+    got = list(loop.run(scene, requests))
+    assert any(f.stats.get("rerendered", False) for f in got)
+    assert [f.stats["frame_index"] for f in got] == list(range(len(requests)))
+    for i, (a, b) in enumerate(zip(got, expected)):
+        np.testing.assert_array_equal(a.color, b.color, err_msg=f"frame {i}")
+
+
 def test_ring_stays_bounded():
     """300 pipelined frames: the read-back ring holds depth slots whatever the frame count,
     and the device's live buffer count does not grow."""

@@ -394,7 +394,9 @@ class FrameLoop:
         to that frame's state)."""
         requests = iter(requests)
         while True:
-            if len(self.pending) >= self.depth:
+            # the frames an overflow re-rendered (`ready`, older than any in flight) first: a
+            # collect of one of them frees no slot, and the next submit found the ring full
+            while self.ready or len(self.pending) >= self.depth:
                 yield self.collect()
             request = next(requests, _END)
             if request is _END:
