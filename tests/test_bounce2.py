@@ -263,6 +263,24 @@ def test_one_bounce_is_bit_identical_and_two_add_light():
     assert added.min() >= -1e-5 and added.sum() > 0
 
 
+def test_frames_of_several_views_do_not_carry_the_last_second_bounce():
+    """With several light views the second bounce's upsampler (a FarUpsamplePass) was also
+    recorded in the views' upsampling, before this frame's second bounce: it added the last
+    frame's into il.upsampled, and a reused renderer's repeated frame crept 4–9 % brighter.
+    The same frame again is a fresh renderer's, bit for bit."""
+    from wgpu_il import Renderer, SpotLight
+    from wgpu_il.scenes.builtins import builtin_scene
+
+    scene = builtin_scene("cornell")
+    lights = [SpotLight.look_at([0, 0.45, 0.1], [0, 0, 0]),
+              SpotLight.look_at([0.1, 0.45, 0.1], [0, 0, 0])]
+    kw = dict(rsm_size=32, kernel=3, shadows="off", bounces=2)
+    fresh = Renderer(32, 24, **kw).render(scene, lights=lights, buffers=()).color
+    reused = Renderer(32, 24, **kw)
+    for _ in range(3):
+        np.testing.assert_array_equal(reused.render(scene, lights=lights, buffers=()).color, fresh)
+
+
 @pytest.mark.parametrize("changes, words", [({"bounces": 3}, "bounces must be 1 or 2"),
                                             ({"bounces": True}, "bounces must be an integer"),
                                             ({"bounce2_grid": 0}, "bounce2_grid must be in 1..64"),

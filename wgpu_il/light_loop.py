@@ -75,7 +75,10 @@ def record_light_views(renderer, encoder, contexts):
     light_sum.finish_lowres(encoder, first)
     renderer._light_kind = first.light_kind
     for p in renderer.active_passes():
-        if isinstance(p, UPSAMPLING_PASSES):
+        # not the second bounce's upsampler, a FarUpsamplePass too: recorded here, before this
+        # frame's second bounce, it added the last frame's into il.upsampled, and a reused
+        # renderer's frames of several views drifted brighter (4–9 %, 47 % after a mesh moved)
+        if isinstance(p, UPSAMPLING_PASSES) and not isinstance(p, ONCE_AFTER_LIGHTS):
             record_pass(encoder, p, first)
     if emissive is not None:  # its own passes, no direct light (emissive.py)
         light_sum.add_light(encoder, first, direct=False)
