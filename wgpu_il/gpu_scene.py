@@ -102,10 +102,7 @@ def emission_table(materials) -> np.ndarray:
 
 def _mesh_triangles(mesh, base: int) -> np.ndarray:
     tri = mesh.indices.astype(np.int64) + base
-    # C order either way: the column swap gives a Fortran-ordered array, which a scene of only
-    # mirrored meshes passed to the upload whole ("memoryview: casts are restricted to
-    # C-contiguous views")
-    return np.ascontiguousarray(tri[:, [0, 2, 1]]) if mesh.flips_winding() else tri
+    return tri[:, [0, 2, 1]] if mesh.flips_winding() else tri  # Fortran-ordered when swapped
 
 
 def world_attributes(mesh) -> tuple[np.ndarray, np.ndarray]:
@@ -140,9 +137,12 @@ def world_geometry(scene: Scene):
         first += len(tri)
     if first == 0:
         raise SceneError(f"scene {scene.name!r} has no triangles to render")
-    return tuple(np.ascontiguousarray(np.concatenate(parts)) for parts in (
-        positions, normals, uvs)) + (np.ascontiguousarray(np.concatenate(triangles), np.uint32),
-                                     draws)
+    # C order, which the upload needs: np.concatenate keeps its inputs' layout when all are
+    # Fortran-ordered (a scene of only mirrored meshes: "memoryview: casts are restricted to
+    # C-contiguous views"), and so does astype
+    p, n, uv, tri = (np.ascontiguousarray(np.concatenate(parts))
+                     for parts in (positions, normals, uvs, triangles))
+    return p, n, uv, tri.astype(np.uint32), draws
 
 
 def warn_of_huge_triangles(scene: Scene, positions: np.ndarray, triangles: np.ndarray):

@@ -82,10 +82,10 @@ def run(args):
         raise SettingsError(f"--out {out}: the results file must end in .json")
     markdown = Path(args.markdown) if args.markdown else out.with_suffix(".md")
     for option, path in (("--out", out), ("--markdown", markdown)):
-        if path.is_dir():  # found after every scene was measured, the results were lost
+        # both found before the scenes are measured (after, the results were lost)
+        if path.is_dir():
             raise SettingsError(f"{option} {path} is a directory: name a file in it")
-    for option, path in (("--out", out), ("--markdown", markdown)):
-        make_folder(path.parent, f"{option} {path}")  # before the scenes are measured
+        make_folder(path.parent, f"{option} {path}")
     if markdown.resolve() == out.resolve():
         raise SettingsError(f"--markdown {markdown} is the results file (--out): name another "
                             "file, or leave --markdown out (--out with .md)")

@@ -84,14 +84,14 @@ def choose_lights(scene: Scene, choice: str | None = None, given: int = 0) -> Sc
             raise SettingsError(f"--lights must be all, first or a count ≥ 1, got {choice!r}")
         if keep > len(scene.lights):  # rendered the lights there were, saying nothing
             have = len(scene.lights)
-            raise SettingsError(f"--lights {choice}: {have} lights to choose from"
-                                f"{_given_first(given, have)}; ask for at most {have} (or all)"
-                                if given else
-                                f"--lights {choice}: scene '{scene.name}' has "
-                                f"{have if have else 'no'} light{'' if have == 1 else 's'}; "
-                                f"ask for at most {have} (or all)" if have else
-                                f"--lights {choice}: scene '{scene.name}' has no light (its "
-                                "emitters light it); leave --lights out or add --light")
+            if given:
+                what = f"{have} lights to choose from{_given_first(given, have)}"
+            elif have:
+                what = f"scene '{scene.name}' has {have} light{'' if have == 1 else 's'}"
+            else:
+                raise SettingsError(f"--lights {choice}: scene '{scene.name}' has no light (its "
+                                    "emitters light it); leave --lights out or add --light")
+            raise SettingsError(f"--lights {choice}: {what}; ask for at most {have} (or all)")
     dropped = scene.lights[keep:]
     if dropped and choice is not None:
         import warnings
