@@ -128,3 +128,39 @@ def test_a_zero_scale_light_node_shines_where_its_rotation_points(tmp_path, kind
     np.testing.assert_allclose(light.direction, [math.sin(a), -math.cos(a), 0], atol=1e-9)
     if kind == "spot":  # the position is the world matrix's, as for any scale
         np.testing.assert_allclose(light.position, [-4 * math.sin(a), 4 * math.cos(a), 0], atol=1e-9)
+
+
+def test_an_animated_zero_scale_node_keeps_its_rotation_for_its_light_and_camera(tmp_path):
+    """The loader kept a zero-scale node's rotation, but each animated frame re-posed its light
+    and camera with rigid() of the emptied world matrix: the spot turned to the parent's −Z at
+    the first evaluate() and the camera looked elsewhere."""
+    from wgpu_il.scenes.animation import evaluate
+
+    b = GltfBuilder()
+    b.add("nodes", {"mesh": b.mesh()})
+    b.doc["extensions"] = {"KHR_lights_punctual": {"lights": [{"type": "spot"}]}}
+    b.doc["extensionsUsed"] = ["KHR_lights_punctual"]
+    b.add("cameras", {"type": "perspective", "perspective": {"yfov": 0.8, "znear": 0.1}})
+    turn = [0, 0, math.sin(math.radians(30)), math.cos(math.radians(30))]  # 60° about +Z
+    child = b.add("nodes", {"rotation": [-math.sqrt(0.5), 0, 0, math.sqrt(0.5)],  # −Z → −Y
+                            "scale": [0, 0, 0], "translation": [0, 2, 0], "camera": 0,
+                            "extensions": {"KHR_lights_punctual": {"light": 0}}})
+    b.add("nodes", {"rotation": turn, "scale": [2, 2, 2], "children": [child]})
+    b.add("scenes", {"nodes": [0, 2]})
+    times = b.accessor([0.0, 1.0], min=[0.0], max=[1.0])
+    moves = b.accessor([[0, 2, 0], [0, 4, 0]])
+    b.add("animations", {"samplers": [{"input": times, "output": moves}],
+                         "channels": [{"sampler": 0, "target": {"node": child,
+                                                                "path": "translation"}}]})
+    scene = load_scene(b.write(tmp_path, "za"))
+    a = math.radians(60)
+    down = [math.sin(a), -math.cos(a), 0]  # the child's −Y turned 60° about +Z
+    for t in (None, 0.5, 1.0):
+        if t is not None:
+            evaluate(scene, t)
+        light, = scene.lights
+        np.testing.assert_allclose(light.direction, down, atol=1e-9)
+        look = -scene.camera.world_from_camera[:3, 2]  # a camera looks down its −Z
+        np.testing.assert_allclose(look, down, atol=1e-9)
+    # at t = 1 the child sits at (0, 4, 0) in its parent, which scales by 2 and turns 60°
+    np.testing.assert_allclose(light.position, [-8 * math.sin(a), 8 * math.cos(a), 0], atol=1e-9)

@@ -25,7 +25,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..errors import SceneError
-from .transforms import decompose, rigid, slerp, trs_matrix
+from .transforms import decompose, posed, quat_matrix, slerp, trs_matrix
 
 INTERPOLATIONS = ("LINEAR", "STEP", "CUBICSPLINE")
 PATHS = {"translation": 3, "rotation": 4, "scale": 3}
@@ -63,6 +63,13 @@ class Node:
         return trs_matrix(pose.get("translation", t), pose.get("rotation", r),
                           pose.get("scale", s))
 
+    def local_rotation(self) -> np.ndarray:
+        """The 3×3 rotation of local_matrix(), scale left out (kept where a zero scale empties
+        the matrix: posed())."""
+        base = self.rotation if self.matrix is None else decompose(self.matrix)[1]
+        q = np.asarray(self.pose.get("rotation", base), np.float64)
+        return quat_matrix(q / np.linalg.norm(q))
+
     def remapped(self, new: dict) -> Node:
         """A copy whose meshes/cameras/lights are replaced through `new` (id → object)."""
         return Node(self.name, self.translation.copy(), self.rotation.copy(), self.scale.copy(),
@@ -92,14 +99,24 @@ def world_matrices(nodes: list[Node]) -> list[np.ndarray]:
     return world
 
 
+def world_rotation(nodes: list[Node], index: int) -> np.ndarray:
+    """The 3×3 product of node `index`'s and its ancestors' rotations, scales left out."""
+    r = np.eye(3)
+    while index is not None:
+        r = nodes[index].local_rotation() @ r
+        index = nodes[index].parent
+    return r
+
+
 def apply_nodes(scene) -> None:
-    """Move every mesh, camera and light attached to a node to its node's current world pose."""
-    for node, world in zip(scene.nodes, world_matrices(scene.nodes)):
+    """Move every mesh, camera and light attached to a node to its node's current world pose
+    (a zero-scale node's cameras and lights keep their nodes' rotations, as when loaded)."""
+    for index, (node, world) in enumerate(zip(scene.nodes, world_matrices(scene.nodes))):
         for mesh in node.meshes:
             if mesh.transform.shape != (4, 4) or not np.array_equal(mesh.transform, world):
                 mesh.transform = world.copy()
         if node.cameras or node.lights:
-            pose = rigid(world)
+            pose = posed(world, lambda index=index: world_rotation(scene.nodes, index))
             for cam in node.cameras:
                 cam.world_from_camera = pose.copy()
             direction = -pose[:3, 2] / np.linalg.norm(pose[:3, 2])

@@ -31,7 +31,7 @@ from ..scene import Camera, Material, Mesh, Scene
 from . import gltf_deform as deform
 from . import gltf_extensions as extensions
 from .files import decode_image, resolve_inside, unique_name
-from .gltf_lights import GltfLights
+from .gltf_lights import GltfLights, node_rotation
 from .gltf_not_drawn import (
     ALPHA,
     NO_POSITIONS,
@@ -42,7 +42,7 @@ from .gltf_not_drawn import (
     VERTEX_COLOURS,
     NotDrawn,
 )
-from .transforms import quat_matrix, rigid
+from .transforms import posed, quat_matrix
 
 
 def _same_matrix(a, b) -> bool:
@@ -603,7 +603,8 @@ class GltfReader:
             return None
         p = cam.get("perspective", {})
         try:
-            return Camera(world_from_camera=rigid(world), yfov=float(p["yfov"]),
+            pose = posed(world, lambda: node_rotation(self, node_index))
+            return Camera(world_from_camera=pose, yfov=float(p["yfov"]),
                           aspect=p.get("aspectRatio"), znear=float(p["znear"]), zfar=p.get("zfar"))
         except KeyError as e:
             raise self.error(f"cameras[{cam_index}].perspective has no {e.args[0]}") from e

@@ -30,7 +30,7 @@ import numpy as np
 
 from ..errors import SceneError
 from ..scene import MAX_SPOT_OUTER_CONE, DirectionalLight, PointLight, SpotLight
-from .transforms import decompose, quat_matrix, rigid
+from .transforms import decompose, posed, quat_matrix, rigid
 
 #: the KHR_lights_punctual types this renderer renders
 KINDS = ("spot", "directional", "point")
@@ -101,13 +101,8 @@ class GltfLights:
             names = ", ".join(map(str, d["extensions"])) if isinstance(d["extensions"], dict) \
                 else repr(d["extensions"])
             self._note(index, NO_EXTENSIONS, names)
-        pose = rigid(world)
-        singular = np.linalg.svd(np.asarray(world, np.float64)[:3, :3], compute_uv=False)
-        if node_index is not None and not singular[-1] > 1e-12 * max(singular[0], 1e-300):
-            # a zero scale (legal glTF, used to hide things) leaves no rotation in the matrix,
-            # and rigid() would pick some rotation: the node's rotations still say where it
-            # points (the light itself is a point: scale does not shrink it)
-            pose[:3, :3] = node_rotation(self.reader, node_index)
+        pose = rigid(world) if node_index is None else \
+            posed(world, lambda: node_rotation(self.reader, node_index))
         direction = -pose[:3, 2]  # a light shines down its local −Z
         common = dict(color=d.get("color", [1.0, 1.0, 1.0]),
                       intensity=float(d.get("intensity", 1.0)), name=self.name(index))

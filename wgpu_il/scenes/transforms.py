@@ -103,6 +103,24 @@ def rigid(m: np.ndarray) -> np.ndarray:
     return out
 
 
+def lost_rotation(m: np.ndarray) -> bool:
+    """Whether `m`'s 3×3 part has a zero scale on some axis (legal glTF, used to hide things):
+    its columns then no longer say where the node points, and rigid() would pick a rotation."""
+    singular = np.linalg.svd(np.asarray(m, np.float64)[:3, :3], compute_uv=False)
+    return not singular[-1] > 1e-12 * max(singular[0], 1e-300)
+
+
+def posed(world: np.ndarray, rotation) -> np.ndarray:
+    """The rigid pose of a camera or light on a node of world matrix `world`: rigid(world),
+    except where a zero scale has lost the rotation; then `rotation()`, the 3×3 product of the
+    node's and its ancestors' rotations alone (the camera or light is a point: scale does not
+    shrink it, and the node's rotations still say where it looks)."""
+    pose = rigid(world)
+    if lost_rotation(world):
+        pose[:3, :3] = rotation()
+    return pose
+
+
 def placement(x: float, y: float, z: float, yaw_degrees: float = 0.0) -> np.ndarray:
     """World-from-object matrix: rotate about +Y by `yaw_degrees`, then translate."""
     a = math.radians(yaw_degrees)
