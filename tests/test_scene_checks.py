@@ -138,3 +138,42 @@ def test_a_light_edited_after_a_frame_is_checked_by_the_next(attr, value, match)
         setattr(light, attr, value)
     with pytest.raises(SceneError, match=match):
         views.light_views([light], [light_kind(light)], bounds, 64, 64)
+
+
+@pytest.mark.parametrize("edit, match", [
+    (lambda c: c.world_from_camera.__setitem__((0, 3), np.nan), "is not finite"),
+    (lambda c: c.world_from_camera.__setitem__((1, 3), 1e10), "reaches 1e"),
+    (lambda c: c.world_from_camera[:3, :3].__imul__(2.0), "must be a rotation"),
+    (lambda c: c.world_from_camera[:3, 2].__imul__(-1.0), "must be a rotation"),  # a mirror
+    (lambda c: c.world_from_camera[:3, 2].__imul__(0.0), "must be a rotation"),
+    (lambda c: c.world_from_camera.__setitem__((3, 0), 0.5), "must be a rotation"),
+    (lambda c: setattr(c, "yfov", 1e-9), "below the smallest"),
+    (lambda c: setattr(c, "yfov", 4.0), "must be below 180°"),
+    (lambda c: setattr(c, "znear", -1.0), "znear"),
+    (lambda c: setattr(c, "zfar", 1e-3), r"zfar \(0.001\) must exceed znear"),
+    (lambda c: setattr(c, "aspect", float("inf")), "aspect ratio"),
+])
+def test_a_camera_edited_after_a_frame_is_checked_by_the_next(edit, match):
+    """view_uniforms packs the camera anew when its values change: there check_camera runs (a
+    scaled matrix had drawn rays and raster of two different cameras; a singular one raised
+    numpy's LinAlgError from the inverse)."""
+    from wgpu_il.scene import Camera
+    from wgpu_il.view_uniforms import ViewUniforms
+
+    camera, views = Camera.look_at((0, 1, 3), (0, 1, 0)), ViewUniforms()
+    views.camera(camera, 64, 48)
+    edit(camera)
+    with pytest.raises(SceneError, match=match):
+        views.camera(camera, 64, 48)
+
+
+def test_a_camera_passed_to_render_is_checked_and_a_good_one_renders_after(renderer):
+    from wgpu_il.scene import Camera
+
+    scene = builtin_scene("cornell")
+    camera = Camera(np.diag([1.0, 1.0, 0.0, 1.0]))  # a zero Z axis
+    camera.world_from_camera[:3, 3] = (0, 0.5, 2.5)
+    with pytest.raises(SceneError, match=r"^camera: world_from_camera must be a rotation"):
+        renderer.render(scene, camera=camera, buffers=())
+    camera.world_from_camera[2, 2] = 1.0
+    assert np.isfinite(renderer.render(scene, camera=camera, buffers=()).color).all()

@@ -73,16 +73,44 @@ def _check_vector(v, what: str, limit: float = MAX_COORDINATE):
                          "cannot resolve it); move or scale it closer to the origin")
 
 
+def _is_rigid(matrix) -> bool:
+    """Whether `matrix` is a rotation and a translation (1e-4 off orthonormal at most). The ray
+    basis reads a camera's axes and the raster its matrix's inverse: the two agree only for a
+    rotation (a scale, a mirror, a zero axis or a projective row drew two different images).
+    Plain Python, as check_camera runs on every moved camera's frame: 3 µs (check_camera 13),
+    against 110 for numpy's allclose and det."""
+    m = np.asarray(matrix, np.float64)
+    if m.shape != (4, 4):
+        return False
+    (a, b, c, _), (d, e, f, _), (g, h, i, _), last = m.tolist()
+    if last != [0.0, 0.0, 0.0, 1.0]:
+        return False
+    x, y, z = (a, d, g), (b, e, h), (c, f, i)  # the columns: the camera's axes in the world
+    for u, v, want in ((x, x, 1), (y, y, 1), (z, z, 1), (x, y, 0), (y, z, 0), (x, z, 0)):
+        if not abs(u[0] * v[0] + u[1] * v[1] + u[2] * v[2] - want) <= 1e-4:
+            return False
+    return a * (e * i - f * h) - b * (d * i - f * g) + c * (d * h - e * g) > 0  # no mirror
+
+
 def check_camera(camera, what: str = "camera") -> None:
     _check_vector(camera.world_from_camera, f"{what} position/orientation")
+    if not _is_rigid(camera.world_from_camera):
+        raise SceneError(f"{what}: world_from_camera must be a rotation and a translation (no "
+                         "scale, mirror or projection); build it with Camera.look_at or "
+                         "wgpu_il.scenes.transforms.rigid")
     if not camera.yfov >= MIN_YFOV:
         raise SceneError(f"{what} field of view {math.degrees(camera.yfov):.3g}° is below the "
                          f"smallest supported {math.degrees(MIN_YFOV):g}°")
     if not (math.isfinite(camera.znear) and MIN_ZNEAR <= camera.znear <= MAX_COORDINATE):
         raise SceneError(f"{what} znear {camera.znear:g} must be in [{MIN_ZNEAR:g}, "
                          f"{MAX_COORDINATE:g}] m")
+    if not camera.yfov < math.pi:
+        raise SceneError(f"{what} field of view {math.degrees(camera.yfov):.3g}° must be below "
+                         "180°")
     if camera.zfar is not None and not (math.isfinite(camera.zfar) and camera.zfar <= 1e30):
         raise SceneError(f"{what} zfar {camera.zfar:g} must be finite (or absent: infinite)")
+    if camera.zfar is not None and not camera.zfar > camera.znear:
+        raise SceneError(f"{what} zfar ({camera.zfar:g}) must exceed znear ({camera.znear:g})")
     if camera.aspect is not None and not (math.isfinite(camera.aspect)
                                           and 1e-4 <= camera.aspect <= 1e4):
         raise SceneError(f"{what} aspect ratio {camera.aspect:g} must be in [1e-4, 1e4]")

@@ -11,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 
 from .layouts import CAMERA
-from .numeric import check_light
+from .numeric import check_camera, check_light
 from .projection import camera_clip_from_world, camera_ray_basis
 
 
@@ -36,6 +36,7 @@ class ViewUniforms:
         """The camera's packed CameraUniforms for a `width`×`height` image."""
         key = (value_key(camera), width, height)
         if self._camera is None or self._camera[0] != key:
+            check_camera(camera)  # new values (an edited camera too): before they are packed
             clip = camera_clip_from_world(camera, width / height)
             raw = CAMERA.pack(
                 clip_from_world=clip, world_from_clip=np.linalg.inv(clip),
