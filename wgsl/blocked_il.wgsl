@@ -320,6 +320,9 @@ fn trace_pixel(id: vec3u) -> PixelTrace {
     for (var window = v; window < last; window += DEFER_WINDOW) {
         let window_end = min(window + DEFER_WINDOW, last);
         var deferred = array<u32, 2>(0u, 0u);
+        // which deferred units are strong far ones, kept rather than classified again below
+        // (a second luminance test might round otherwise and move a unit between the ratios)
+        var deferred_strong = array<u32, 2>(0u, 0u);
         for (v = window; v < window_end; v++) {
             let far = IL_MODE == IL_HYBRID && v >= near_units;
             let unit = unit_at(x, n, k, v, near_units, offset);
@@ -357,18 +360,19 @@ fn trace_pixel(id: vec3u) -> PixelTrace {
             if (weak || strong || thin) {
                 let bit = v - window;
                 deferred[bit / 32u] |= 1u << (bit % 32u);
+                deferred_strong[bit / 32u] |= select(0u, 1u << (bit % 32u), strong);
                 continue;
             }
             r.sum += trace_unit(&r, unit, receiver, x, n, k, v, offset);
         }
         for (var word = 0u; word < 2u; word++) {
             for (var bits = deferred[word]; bits != 0u; bits &= bits - 1u) {
-                let u = window + 32u * word + countTrailingZeros(bits);
+                let bit = countTrailingZeros(bits);
+                let u = window + 32u * word + bit;
                 let unit = unit_at(x, n, k, u, near_units, offset);
                 let blocked_part = trace_unit(&r, unit, receiver, x, n, k, u, offset);
                 r.sum += blocked_part;
-                if (IL_MODE == IL_HYBRID && u >= near_units
-                        && luminance(unit.e) >= FAR_IMPORTANCE * far_mean) {
+                if ((deferred_strong[word] & (1u << bit)) != 0u) {
                     strong_traced += unit.e;
                     strong_blocked += blocked_part;
                 } else if (IL_MODE == IL_HYBRID && u >= near_units) {
