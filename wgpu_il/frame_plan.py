@@ -14,7 +14,7 @@ from dataclasses import dataclass
 from .emissive import EMISSIVE_MESHES, UNLIT, EmissiveLight, unlit_lights
 from .errors import SceneError
 from .light_budget import LightBudget, has_direct_light
-from .lights import light_kind
+from .lights import light_kind, registry_version
 from .passes.base import shadows_on
 from .trace_budget import view_thinning
 
@@ -123,7 +123,8 @@ class LightPlan:
 class LightPlans:
     """LightPlan.of, the last frame's plan again when its inputs are: the same settings object,
     the same lights (by identity, in order: a plan depends on their kinds and positions, never
-    their values) and the same answer to whether the emissive meshes are wanted (their
+    their values), the same light-kind registry and the same answer to whether the emissive
+    meshes are wanted (their
     materials' emission and area, asked every frame). Why: the plan's budget and dataclasses
     took ~10 µs of every frame's preparation on lavapipe. A frame of UNLIT (its warning is the
     plan's own) is planned afresh."""
@@ -134,7 +135,8 @@ class LightPlans:
     def __call__(self, settings, scene, lights: list, emitters_have_area) -> LightPlan:
         if not lights or any(each is UNLIT for each in lights):
             return LightPlan.of(settings, scene, lights, emitters_have_area)
-        wanted = EmissiveLight.wanted(settings, scene) and emitters_have_area(scene)
+        wanted = (EmissiveLight.wanted(settings, scene) and emitters_have_area(scene),
+                  registry_version())  # a kind (un)registered since: its lights looked up again
         last = self._last
         if (last is not None and last[0] is settings and last[2] == wanted
                 and len(last[1]) == len(lights)

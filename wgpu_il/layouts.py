@@ -267,7 +267,28 @@ def _wgsl_value(wgsl_type: str, value) -> str:
     return repr(float(value))
 
 
+#: structs declared by `#include <layouts>` besides ALL: those of light kinds registered from
+#: outside the package (lights.register_light_kind), by name
+DECLARED: dict[str, Struct] = {}
+
+
+def declare_struct(struct: Struct) -> None:
+    """Declare `struct` in `#include <layouts>` too (nothing for one of ALL). A ValueError for
+    a different struct of a name already declared: WGSL refuses two."""
+    if struct in ALL:
+        return
+    other = DECLARED.get(struct.name) or next((s for s in ALL if s.name == struct.name), None)
+    if other is not None and other is not struct:
+        raise ValueError(f"a struct named {struct.name} is declared already")
+    DECLARED[struct.name] = struct
+
+
+def forget_struct(struct: Struct) -> None:
+    if DECLARED.get(struct.name) is struct:
+        del DECLARED[struct.name]
+
+
 def wgsl_declarations() -> str:
     consts = "".join(f"const {name}: {t} = {_wgsl_value(t, v)};\n" for name, t, v in CONSTANTS)
     return ("// Generated from wgpu_il/layouts.py: edit there, not here.\n" + consts + "\n"
-            + "\n".join(s.wgsl for s in ALL))
+            + "\n".join(s.wgsl for s in [*ALL, *DECLARED.values()]))

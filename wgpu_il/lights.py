@@ -1,27 +1,32 @@
 """Lights as a model: each light kind maps a scene light to its uniforms (one typed struct per
-kind, layouts.SPOT_LIGHT / DIRECTIONAL_LIGHT, as pygfx does) and to its RSM projection(s); its
-WGSL (`wgsl/lights/<kind>.wgsl`, the `<light>` include of the RSM and direct-light passes)
-aliases the struct to LightUniforms and defines the kind's radiometry: cone_falloff,
-sample_light, view_scale, rsm_texel_measure. No shader branches on the light's type.
+kind, layouts.SPOT_LIGHT / DIRECTIONAL_LIGHT / POINT_LIGHT, as pygfx does) and to its RSM
+projection(s); its WGSL (the `<light>` include of the RSM, shadow-map and direct-light passes:
+`wgsl/lights/<kind>.wgsl`, or any absolute path) aliases the struct to LightUniforms and defines
+the kind's radiometry: cone_falloff, sample_light, view_scale, rsm_texel_measure,
+shadow_segment_end. No shader branches on the light's type.
 
 Every kind's struct begins with layouts.LIGHT_VIEW_FIELDS (projection, RSM texel measures,
 shadow offsets), so the passes that need only the light's view (IL gather, blocked IL) bind
 any kind's buffer as `LightView` and do not depend on the kind.
 
-Room to grow (a later issue): a point light is a kind whose `projections` returns six cube
-faces, and N lights a list of (kind, uniforms) per frame; the renderer asks the kind for its
-projections and, today, renders the first (the only one for spot and directional lights).
+The kinds are a registry (`register_light_kind`, `unregister_light_kind`): the built-in spot,
+directional and point lights are registered below, and a kind added from outside the package
+the same way (examples/add_light_kind.py, tested by tests/test_example_light_kind.py). Every
+place that looks at a light's type goes through `light_kind`; per-kind knowledge lives in the
+LightKind's fields.
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 
+from . import layouts, shaders
 from .errors import SceneError
-from .layouts import DIRECTIONAL_LIGHT, POINT_LIGHT, SPOT_LIGHT, Struct
+from .layouts import DIRECTIONAL_LIGHT, LIGHT_VIEW_FIELDS, POINT_LIGHT, SPOT_LIGHT, Struct
 from .projection import (
     CUBE_FACES,
     LightProjection,
@@ -31,6 +36,7 @@ from .projection import (
     unit_direction,
 )
 from .scene import DirectionalLight, PointLight, SpotLight
+from .uniforms import SLOT_ALIGNMENT
 
 #: normal offset of the shadow lookup, in shadow-map texels (direct.wgsl scales it by slope).
 #: The offset also moves shadow edges: Cornell 256² direct rel. RMSE against the path tracer at
@@ -61,7 +67,9 @@ class LightKind:
     name: str
     scene_type: type              # the scene's light class
     struct: Struct                # its uniforms (starts with LIGHT_VIEW_FIELDS)
-    shader: str                   # the <light> include: wgsl/lights/<name>.wgsl
+    #: the <light> include: a path under wgsl/ ("lights/<name>.wgsl"), or an absolute path (a
+    #: kind added outside the package: shaders.read)
+    shader: str
     #: (light, scene bounds, RSM size, light_near.NearGeometry or None) → list of RSM
     #: projections (one for spot and directional; six for a cube)
     projections: Callable[..., list[LightProjection]]
@@ -186,11 +194,81 @@ POINT = LightKind("point", PointLight, POINT_LIGHT, "lights/point.wgsl", _point_
                   _point_fields, far_divisor=2, shadow_map_divisor=2,
                   view_power=_point_face_power)
 
-#: scene light class → its kind: the one place a light's type is looked at
-LIGHT_KINDS: dict[type, LightKind] = {k.scene_type: k for k in (SPOT, DIRECTIONAL, POINT)}
+#: scene light class → its kind: the one place a light's type is looked at (light_kind). Kept
+#: by register_light_kind / unregister_light_kind
+LIGHT_KINDS: dict[type, LightKind] = {}
 
-#: bytes of the largest kind's uniforms: one buffer serves every kind
-UNIFORM_BYTES = max(k.struct.size for k in LIGHT_KINDS.values())
+#: bytes of one light view's uniforms as the passes bind them: every kind's struct must fit
+#: (register_light_kind refuses a larger one). Fixed rather than the largest registered struct:
+#: the passes' binding declarations are made at import (passes/direct.py, rsm.py, gpu_scene.py),
+#: before a kind from outside the package is registered, and the frame's uniform slots are
+#: SLOT_ALIGNMENT apart anyway (uniforms.py), so a binding this wide always lies inside the buffer
+UNIFORM_BYTES = SLOT_ALIGNMENT
+
+#: changes with every registration: caches keyed by the lights' identity (frame_plan.LightPlans)
+#: add it, so a light whose kind was unregistered is looked up (and refused) again
+_registry_version = 0
+
+
+def registry_version() -> int:
+    return _registry_version
+
+
+def register_light_kind(kind: LightKind) -> LightKind:
+    """Make `kind` the kind of `kind.scene_type` lights (and of their subclasses): the renderer,
+    the loader's `light=` check and the `<layouts>` include (its struct) then know it. A
+    ValueError for a kind that cannot work: a struct that does not begin with
+    layouts.LIGHT_VIEW_FIELDS or is wider than UNIFORM_BYTES, a name or struct name another
+    kind has (pipelines are cached by kind name), a scene type another kind has, a missing
+    absolute shader file."""
+    global _registry_version
+    problems = []
+    if list(kind.struct.fields[:len(LIGHT_VIEW_FIELDS)]) != list(LIGHT_VIEW_FIELDS):
+        problems.append(f"its struct {kind.struct.name} must begin with "
+                        "layouts.LIGHT_VIEW_FIELDS")
+    if kind.struct.size > UNIFORM_BYTES:
+        problems.append(f"its struct {kind.struct.name} is {kind.struct.size} bytes, more "
+                        f"than the {UNIFORM_BYTES} a light view's slot holds")
+    for other in LIGHT_KINDS.values():
+        if other is kind:
+            continue
+        if other.name == kind.name:
+            problems.append(f"the name {kind.name!r} is taken ({other.scene_type.__name__}'s kind)")
+        if other.struct.name == kind.struct.name and other.struct is not kind.struct:
+            problems.append(f"the struct name {kind.struct.name} is taken ({other.name!r}'s)")
+    if kind.scene_type in LIGHT_KINDS and LIGHT_KINDS[kind.scene_type] is not kind:
+        problems.append(f"{kind.scene_type.__name__} already has the kind "
+                        f"{LIGHT_KINDS[kind.scene_type].name!r} (unregister it first)")
+    if Path(kind.shader).is_absolute() and not Path(kind.shader).is_file():
+        problems.append(f"its shader {kind.shader} does not exist")
+    if problems:
+        raise ValueError(f"light kind {kind.name!r}: " + "; ".join(problems))
+    layouts.declare_struct(kind.struct)
+    LIGHT_KINDS[kind.scene_type] = kind
+    shaders.clear_cache()  # sources loaded before declared the structs known then
+    _registry_version += 1
+    return kind
+
+
+def unregister_light_kind(kind: LightKind | str) -> None:
+    """Forget a kind (a LightKind or its name); its lights are then an unsupported type."""
+    global _registry_version
+    name = kind if isinstance(kind, str) else kind.name
+    for cls, each in list(LIGHT_KINDS.items()):
+        if each.name == name:
+            del LIGHT_KINDS[cls]
+            layouts.forget_struct(each.struct)
+            shaders.clear_cache()
+    _registry_version += 1
+
+
+def light_type_names() -> list[str]:
+    """The registered scene light classes' names (for messages naming what is supported)."""
+    return [k.scene_type.__name__ for k in LIGHT_KINDS.values()]
+
+
+for _kind in (SPOT, DIRECTIONAL, POINT):
+    register_light_kind(_kind)
 
 
 def light_kind(light) -> LightKind:
@@ -198,7 +276,7 @@ def light_kind(light) -> LightKind:
         if cls in LIGHT_KINDS:
             return LIGHT_KINDS[cls]
     raise SceneError(f"unsupported light type {type(light).__name__}; supported: "
-                     f"{[k.scene_type.__name__ for k in LIGHT_KINDS.values()]}")
+                     f"{', '.join(light_type_names())} (lights.register_light_kind adds a kind)")
 
 
 def light_projection(light, bounds, resolution: int) -> LightProjection:

@@ -39,6 +39,12 @@ def load(name, bindings: str | None = None, **includes) -> str:
     return _load(str(name), bindings, tuple(sorted((k, str(v)) for k, v in includes.items())))
 
 
+def clear_cache() -> None:
+    """Forget the sources loaded so far: `#include <layouts>` declares other structs now (a
+    light kind was registered or unregistered: lights.register_light_kind)."""
+    _load.cache_clear()
+
+
 @functools.cache
 def _load(name: str, bindings: str | None, includes: tuple) -> str:
     files = dict(includes)

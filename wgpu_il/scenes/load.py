@@ -6,8 +6,9 @@ from __future__ import annotations
 from pathlib import Path
 
 from ..errors import SceneError, SettingsError
+from ..lights import light_kind, light_type_names
 from ..numeric import check_scene
-from ..scene import Camera, DirectionalLight, PointLight, Scene, SpotLight
+from ..scene import Camera, Scene
 from .builtins import BUILTIN_SCENES, builtin_scene
 from .gltf import load_gltf
 from .obj import load_obj
@@ -30,9 +31,11 @@ def load_scene(path_or_name, camera: Camera | None = None, light=None, lights=()
     if camera is not None and not isinstance(camera, Camera):
         raise SettingsError(f"camera must be a Camera, got {type(camera).__name__}")
     for each in given:
-        if not isinstance(each, (SpotLight, DirectionalLight, PointLight)):
-            raise SettingsError("light must be a SpotLight, DirectionalLight or PointLight, got "
-                                f"{type(each).__name__}")
+        try:
+            light_kind(each)  # a registered kind's light (lights.register_light_kind)
+        except SceneError:
+            raise SettingsError(f"light must be a {' or '.join(light_type_names())}, got "
+                                f"{type(each).__name__}") from None
 
     scene = _load(path_or_name, light_given=bool(given))
     if camera is not None:

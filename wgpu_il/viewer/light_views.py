@@ -142,6 +142,8 @@ class LightCapture:
         self.names: tuple = ()      # the textures to copy (CHANNELS the frame produces)
         self.buffer = None          # MAP_READ | COPY_DST, grown as needed
         self.layout: dict = {}      # (face, name) → (offset, texture) of the last frame
+        #: the captured light's kind's shadow_map_divisor: its views draw that share of the map
+        self.shadow_map_divisor = 1
         renderer.light_view_hooks.append(self.record)
 
     def detach(self):
@@ -163,6 +165,7 @@ class LightCapture:
         face = max(cube_face, 0)
         if face == 0:
             self.layout = {}
+            self.shadow_map_divisor = ctx.light_kind.shadow_map_divisor
         textures = [(n, ctx.textures.texture(n)) for n in self.names]
         per_face = sum(g.texture_row_bytes(t) * t.size[1] for _, t in textures)
         self._ensure(per_face * (6 if cube_face >= 0 else 1))
@@ -217,12 +220,10 @@ def light_debug_data(capture: LightCapture, channel: str) -> np.ndarray | None:
     if not faces:
         return None
     data = [arrays[(face, channel)] for face in faces]
-    if channel == "shadow_map.depth" and len(faces) > 1:
-        # a cube face draws the top left of the map (lights.POINT shadow_map_divisor)
-        from ..lights import POINT
-
-        data = [d[:d.shape[0] // POINT.shadow_map_divisor, :d.shape[1] // POINT.shadow_map_divisor]
-                for d in data]
+    divisor = capture.shadow_map_divisor
+    if channel == "shadow_map.depth" and divisor > 1:
+        # the kind's views draw the top left of the map (LightKind.shadow_map_divisor: a cube face)
+        data = [d[:d.shape[0] // divisor, :d.shape[1] // divisor] for d in data]
     return face_atlas(data)
 
 
