@@ -27,13 +27,15 @@ the uniform cone's I·2π·(1 − cos b) as c → b.
     python examples/add_light_kind.py [WIDTH HEIGHT]
 
 renders a plane lit by a LinearSpotLight from 2 m above and prints how far the direct light is
-from the closed form E above, how far it would be with glTF's falloff, and the flux its RSM
-reflects against ρ·Φ.
+from the closed form E above, how far it would be with glTF's falloff, the flux its RSM
+reflects against ρ·Φ and, where Mitsuba is installed, how far it is from Mitsuba's own `spot`
+emitter (the kind's `mitsuba` entry: the path-traced reference, wgpu_il.fidelity, uses it).
 
 How it is tested: tests/test_example_light_kind.py imports this file, registers the kind,
-renders it on lavapipe against the closed form per pixel, alone and together with a built-in
-spot in one frame, checks view_power against a numeric integral of f and the RSM's flux, and
-that an unregistered kind's light is a one-line SceneError.
+renders it on lavapipe against the closed form per pixel (shadow-mapped, traced, behind a
+blocker), alone and together with a built-in spot in one frame, against Mitsuba's `spot`
+emitter, checks view_power against a numeric integral of f and the RSM's flux, and that an
+unregistered kind's light is a one-line SceneError.
 """
 
 from __future__ import annotations
@@ -130,11 +132,24 @@ def _view_power(light: LinearSpotLight, projection) -> float:
     return luminance(light.radiant_color) * cone_integral(light)
 
 
+def _mitsuba(mi, light: LinearSpotLight) -> dict:
+    """Mitsuba's own `spot` emitter, for the path-traced reference (wgpu_il.fidelity): this kind
+    is that emitter, so the reference needs no plugin of ours. Mitsuba takes the angles in
+    degrees and shines along the emitter's local +z: to_world looks from the position along
+    the axis."""
+    p, d = light.position, unit_direction(light)
+    up = [0.0, 1.0, 0.0] if abs(d[1]) < 0.9 else [1.0, 0.0, 0.0]
+    return {"type": "spot", "intensity": {"type": "rgb", "value": list(light.radiant_color)},
+            "cutoff_angle": math.degrees(light.cutoff_angle),
+            "beam_width": math.degrees(light.beam_width),
+            "to_world": mi.ScalarTransform4f().look_at(origin=list(p), target=list(p + d), up=up)}
+
+
 LINEAR_SPOT = LightKind(
     "linear-spot", LinearSpotLight, LINEAR_SPOT_LIGHT,
     str(Path(__file__).resolve().with_name("linear_spot.wgsl")),
     lambda light, bounds, r, near=None: [spot_projection(light, bounds, r, near)],
-    _fields, view_power=_view_power)
+    _fields, view_power=_view_power, mitsuba=_mitsuba)
 
 register_light_kind(LINEAR_SPOT)  # the one registry line: now a LinearSpotLight renders
 
@@ -188,6 +203,16 @@ def main(width: int = 96, height: int = 80):
     print(f"linear-spot on a plane, {width}×{height}: direct light within "
           f"{error:.2%} of ρ/π·I·f(α)·cosθ/d² (glTF's falloff would be {gltf_error:.0%} off); "
           f"RSM flux / (ρ·Φ) = {share.mean():.4f}; Φ/I = {cone_integral(light):.5f} sr")
+    try:  # Mitsuba (the optional [reference] extra) traces its own `spot` emitter
+        from wgpu_il.fidelity.mitsuba_scene import ReferenceUnavailable
+        from wgpu_il.fidelity.reference import render_reference
+
+        ref = render_reference(scene, width, height, spp=2, indirect=False).direct
+    except (ImportError, ReferenceUnavailable) as e:
+        print(f"(no Mitsuba reference: {e})")
+    else:
+        print(f"Mitsuba 3's spot emitter: max |direct − Mitsuba| = "
+              f"{np.abs(direct - ref).max() / ref.max():.2%} of its peak")
     return frame, error, share
 
 

@@ -221,6 +221,33 @@ def test_with_a_built_in_spot_it_is_the_sum_of_each_alone(example):
         assert np.abs(got - summed).max() < 1e-5 * np.abs(summed).max(), part
 
 
+def test_it_renders_as_mitsubas_own_spot_emitter(example):
+    """The path-traced reference (wgpu_il.fidelity) lights the kind with Mitsuba's built-in
+    `spot` plugin (LightKind.mitsuba): its direct light is the closed form, and the renderer's
+    is Mitsuba's per pixel, a tilted light so the cone's footprint is no circle (measured: 0.55 %
+    at most, at the cutoff's edge, where float32 acos meets the ramp's slope)."""
+    from wgpu_il import Renderer
+    from wgpu_il.fidelity.mitsuba_scene import ReferenceUnavailable, import_mitsuba
+    from wgpu_il.fidelity.reference import NO_MESH, render_reference
+
+    try:
+        import_mitsuba()
+    except ReferenceUnavailable as e:
+        pytest.skip(f"Mitsuba reference renderer unavailable ({e})")
+    light = _light(example, direction=[0, -1, 0.2])
+    scene = example.plane_scene(light)
+    ref = render_reference(scene, 48, 40, spp=2, indirect=False)
+    hit = ref.mesh != NO_MESH
+    want, _ = closed_form(light, 0.5, ref.position.astype(np.float64))
+    peak = want.max()
+    np.testing.assert_allclose(ref.direct[hit], want[hit], rtol=2e-3, atol=1e-4 * peak)
+    ours = Renderer(48, 40, il="off").render(scene, buffers=["direct"]).buffers["direct"][..., :3]
+    lit = hit & (ref.direct[..., 0] > 0.02 * ref.direct[..., 0].max())
+    assert lit.sum() > 300
+    assert (np.abs(ours - ref.direct)[lit] / ref.direct[lit]).max() < 0.01
+    assert np.abs(ours - ref.direct).max() < 1e-3 * peak
+
+
 def test_unregistered_it_is_a_one_line_scene_error(example):
     """Unregistered (or a light class no kind was registered for), render() raises the
     one-line SceneError naming the supported types, and load_scene(light=...) its SettingsError;

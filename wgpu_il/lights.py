@@ -87,6 +87,11 @@ class LightKind:
     #: (W, Rec. 709 weights): what the views of a frame share its trace budget by
     #: (trace_budget.py)
     view_power: Callable[..., float] = lambda light, projection: 0.0
+    #: (mi, light) → the Mitsuba emitter dict that lights as this kind does, for the path-traced
+    #: reference (fidelity/mitsuba_scene.py light_dict). None: the built-in kinds' emitters are
+    #: the reference's own (their glTF falloffs as Python plugins: mitsuba_scene.EMITTERS); a
+    #: kind from outside without one has no reference (a one-line error says so)
+    mitsuba: Callable[..., dict] | None = None
 
     def pack(self, light, projection: LightProjection, rsm_size: int,
              shadow_map_size: int) -> np.ndarray:

@@ -36,7 +36,8 @@ import numpy as np
 
 from ..errors import WgpuIlError
 from ..gpu_scene import world_attributes
-from ..scene import DirectionalLight, PointLight, Scene, SpotLight
+from ..lights import light_kind
+from ..scene import Scene
 
 #: Mitsuba variants in order of preference. The reference needs a vectorised (JIT) variant:
 #: it traces one wavefront of pixel-centre rays. `llvm_ad_rgb` runs on the CPU through libLLVM,
@@ -346,23 +347,38 @@ def _inverse_range(light) -> float:
     return 1.0 / float(light.range) if getattr(light, "range", None) else 0.0
 
 
+def _spot_dict(mi, light) -> dict:
+    return {"type": SPOT_PLUGIN, "position": [float(x) for x in light.position],
+            "direction": [float(x) for x in light.direction],
+            "intensity": [float(x) for x in light.radiant_color],
+            "cos_inner": math.cos(light.inner_cone_angle),
+            "cos_outer": math.cos(light.outer_cone_angle),
+            "inv_range": _inverse_range(light)}
+
+
+def _point_dict(mi, light) -> dict:
+    return {"type": POINT_PLUGIN, "position": [float(x) for x in light.position],
+            "intensity": [float(x) for x in light.radiant_color],
+            "inv_range": _inverse_range(light)}
+
+
+def _directional_dict(mi, light) -> dict:
+    return {"type": "directional", "direction": [float(x) for x in light.direction],
+            "irradiance": {"type": "rgb", "value": [float(x) for x in light.radiant_color]}}
+
+
+#: the built-in light kinds' emitters (lights.py kind name → (mi, light) → emitter dict); a kind
+#: added outside the package brings its own (LightKind.mitsuba)
+EMITTERS = {"spot": _spot_dict, "point": _point_dict, "directional": _directional_dict}
+
+
 def light_dict(mi, light) -> dict:
-    if isinstance(light, SpotLight):
-        return {"type": SPOT_PLUGIN, "position": [float(x) for x in light.position],
-                "direction": [float(x) for x in light.direction],
-                "intensity": [float(x) for x in light.radiant_color],
-                "cos_inner": math.cos(light.inner_cone_angle),
-                "cos_outer": math.cos(light.outer_cone_angle),
-                "inv_range": _inverse_range(light)}
-    if isinstance(light, PointLight):
-        return {"type": POINT_PLUGIN, "position": [float(x) for x in light.position],
-                "intensity": [float(x) for x in light.radiant_color],
-                "inv_range": _inverse_range(light)}
-    if isinstance(light, DirectionalLight):
-        return {"type": "directional", "direction": [float(x) for x in light.direction],
-                "irradiance": {"type": "rgb", "value": [float(x) for x in light.radiant_color]}}
-    raise WgpuIlError(f"the reference supports spot, point and directional lights, not "
-                      f"{type(light).__name__}")
+    kind = light_kind(light)  # a SceneError for a light type no kind was registered for
+    make = kind.mitsuba or EMITTERS.get(kind.name)
+    if make is None:
+        raise WgpuIlError(f"the reference has no Mitsuba emitter for light kind {kind.name!r}: "
+                          "give its LightKind a `mitsuba` (examples/add_light_kind.py does)")
+    return make(mi, light)
 
 
 def mitsuba_scene(mi, scene: Scene, light=None, emitters: bool = False):

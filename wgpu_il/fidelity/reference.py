@@ -134,6 +134,13 @@ def scene_fingerprint(scene: Scene, light=None, camera=None) -> str:
             add(np.round(np.concatenate([[1.0], each.position, each.radiant_color]), 6))
         elif isinstance(each, DirectionalLight):
             add(np.round(np.concatenate([each.direction, each.radiant_color]), 6))
+        else:  # a kind added outside the package (lights.register_light_kind): its class's name
+            # and every number of its fields (the built-in kinds' above stay as the committed
+            # references' fingerprints were made)
+            h.update(type(each).__name__.encode())
+            for _, value in sorted(vars(each).items()):
+                if isinstance(value, (int, float, np.ndarray)) and not isinstance(value, bool):
+                    add(np.round(np.asarray(value, np.float64).ravel(), 6))
         if getattr(each, "range", None) is not None:
             add(np.round(np.float64([each.range]), 6))
     camera = camera or scene.camera
