@@ -58,6 +58,17 @@ from wgpu_il.scene import MAX_SPOT_OUTER_CONE
 HARD_EDGE = 1e-6
 
 
+def check_angles(light) -> None:
+    """Its angles, when it is made and (the kind's `check`) when a frame packs values edited
+    since; colour × intensity, position and direction are numeric.check_light's."""
+    b, c = light.beam_width, light.cutoff_angle
+    if not (0.0 <= b <= c <= MAX_SPOT_OUTER_CONE and c > 0.0):
+        raise SceneError(
+            "linear spot angles must satisfy 0 ≤ beam_width ≤ cutoff_angle ≤ "
+            f"{math.degrees(MAX_SPOT_OUTER_CONE):g}°, cutoff > 0, got beam_width={b:.4g}, "
+            f"cutoff_angle={c:.4g} rad")
+
+
 @dataclass
 class LinearSpotLight:
     """Mitsuba 3's `spot` emitter: angles in radians, 0 ≤ beam_width ≤ cutoff_angle ≤ 85° (the
@@ -78,12 +89,7 @@ class LinearSpotLight:
         self.color = np.asarray(self.color, np.float64).reshape(3)
         if self.beam_width is None:
             self.beam_width = 0.75 * self.cutoff_angle
-        if not (0.0 <= self.beam_width <= self.cutoff_angle <= MAX_SPOT_OUTER_CONE
-                and self.cutoff_angle > 0.0):
-            raise SceneError(
-                "linear spot angles must satisfy 0 ≤ beam_width ≤ cutoff_angle ≤ "
-                f"{math.degrees(MAX_SPOT_OUTER_CONE):g}°, cutoff > 0, got beam_width="
-                f"{self.beam_width:.4g}, cutoff_angle={self.cutoff_angle:.4g} rad")
+        check_angles(self)
 
     @property
     def radiant_color(self) -> np.ndarray:
@@ -149,7 +155,7 @@ LINEAR_SPOT = LightKind(
     "linear-spot", LinearSpotLight, LINEAR_SPOT_LIGHT,
     str(Path(__file__).resolve().with_name("linear_spot.wgsl")),
     lambda light, bounds, r, near=None: [spot_projection(light, bounds, r, near)],
-    _fields, view_power=_view_power, mitsuba=_mitsuba)
+    _fields, view_power=_view_power, mitsuba=_mitsuba, check=check_angles)
 
 register_light_kind(LINEAR_SPOT)  # the one registry line: now a LinearSpotLight renders
 

@@ -282,6 +282,20 @@ def test_unregistered_it_is_a_one_line_scene_error(example):
         r.render(scene, lights=[Unknown()], buffers=())
 
 
+def test_its_angles_edited_after_a_frame_are_checked_by_the_next(example):
+    """The kind's `check` runs where a frame packs values edited since it last rendered."""
+    from wgpu_il import Renderer
+    from wgpu_il.errors import SceneError
+
+    light = _light(example)
+    scene = example.plane_scene(light)
+    r = Renderer(16, 16, il="off")
+    r.render(scene, buffers=())
+    light.beam_width = light.cutoff_angle + 0.1
+    with pytest.raises(SceneError, match="linear spot angles must satisfy"):
+        r.render(scene, buffers=())
+
+
 def test_a_kind_that_cannot_work_is_refused(example):
     """register_light_kind refuses (ValueError, nothing registered) a struct without the light
     view's fields first, one too wide for a light view's slot, a taken name and a missing

@@ -146,3 +146,23 @@ def test_switching_light_kinds_matches_fresh_renderers(spot_over_plane):
     d = r.render(spot_over_plane, light=directional, buffers=["direct"]).buffers["direct"]
     np.testing.assert_allclose(d[..., :3].reshape(-1, 3), np.tile(expected, (40 * 32, 1)),
                                rtol=1e-4)
+
+
+@pytest.mark.parametrize("inner, outer, match", [
+    (0.1, 2.0, "must satisfy 0 ≤ inner ≤ outer ≤ π/2"), (0.1, float("nan"), "must satisfy"),
+    (0.9, 0.5, "must satisfy"), (0.1, math.radians(88), "is above 85°")])
+def test_a_spot_cone_edited_after_a_frame_is_checked_by_the_next(inner, outer, match):
+    """lights.SPOT's `check` (scene.check_spot_cone, SpotLight's own check when made) runs where
+    view_uniforms packs new values: an outer cone edited to 2 rad between frames packed
+    tan(2) < 0 into the spot's projection, a NaN one a NaN frame, with no error."""
+    from wgpu_il.errors import SceneError
+    from wgpu_il.lights import light_kind
+    from wgpu_il.scene import SpotLight
+    from wgpu_il.view_uniforms import ViewUniforms
+
+    light = SpotLight.look_at((0, 1, 0), (0, 0, 0))
+    views, bounds = ViewUniforms(), (np.full(3, -1.0), np.full(3, 1.0))
+    views.light_views([light], [light_kind(light)], bounds, 64, 64)
+    light.inner_cone_angle, light.outer_cone_angle = inner, outer
+    with pytest.raises(SceneError, match=match):
+        views.light_views([light], [light_kind(light)], bounds, 64, 64)

@@ -35,7 +35,7 @@ from .projection import (
     spot_projection,
     unit_direction,
 )
-from .scene import DirectionalLight, PointLight, SpotLight
+from .scene import DirectionalLight, PointLight, SpotLight, check_spot_cone
 from .uniforms import SLOT_ALIGNMENT
 
 #: normal offset of the shadow lookup, in shadow-map texels (direct.wgsl scales it by slope).
@@ -92,6 +92,11 @@ class LightKind:
     #: the reference's own (their glTF falloffs as Python plugins: mitsuba_scene.EMITTERS); a
     #: kind from outside without one has no reference (a one-line error says so)
     mitsuba: Callable[..., dict] | None = None
+    #: (light) → None, or a SceneError: the kind's own checks of a light's values (its cone),
+    #: besides numeric.check_light's shared ones (colour × intensity, position, direction,
+    #: range); both run where view_uniforms packs values no frame has rendered (an edit between
+    #: frames too)
+    check: Callable[..., None] | None = None
 
     def pack(self, light, projection: LightProjection, rsm_size: int,
              shadow_map_size: int) -> np.ndarray:
@@ -158,7 +163,7 @@ def _point_face_power(light: PointLight, projection: LightProjection) -> float:
 
 SPOT = LightKind("spot", SpotLight, SPOT_LIGHT, "lights/spot.wgsl",
                  lambda light, bounds, r, near=None: [spot_projection(light, bounds, r, near)],
-                 _spot_fields, view_power=_spot_power)
+                 _spot_fields, view_power=_spot_power, check=check_spot_cone)
 DIRECTIONAL = LightKind("directional", DirectionalLight, DIRECTIONAL_LIGHT,
                         "lights/directional.wgsl",
                         lambda light, bounds, r, near=None: [directional_projection(light, bounds,

@@ -272,6 +272,26 @@ MAX_SPOT_OUTER_DEGREES = 85.0
 MAX_SPOT_OUTER_CONE = math.radians(MAX_SPOT_OUTER_DEGREES)
 
 
+def check_spot_cone(light) -> None:
+    """A SpotLight's cone angles, when it is made and (lights.SPOT's `check`) when a frame packs
+    values edited since: an outer cone edited to 2 rad between frames packed tan(2) < 0 into its
+    projection, and a NaN one a NaN frame."""
+    inner, outer = light.inner_cone_angle, light.outer_cone_angle
+    # inner = outer is a hard edge (Blender's Spot Blend 0 exports it): the glTF falloff's
+    # scale 1/max(1e-3, cos inner − cos outer) keeps it finite
+    if not (0.0 <= inner <= outer <= math.pi / 2 and outer > 0.0):
+        raise SceneError(
+            "spot cone angles must satisfy 0 ≤ inner ≤ outer ≤ π/2 (glTF), outer > 0, got "
+            f"inner={inner:.4g}, outer={outer:.4g} rad")
+    if outer > MAX_SPOT_OUTER_CONE:
+        # The RSM is a perspective projection of the outer cone: beyond ~85° its texels
+        # stretch without bound and the RSM loses all resolution at the centre.
+        raise SceneError(
+            f"spot outer cone angle {math.degrees(outer):.4g}° is above "
+            f"{MAX_SPOT_OUTER_DEGREES:g}°, the widest one shadow map can capture: use at most "
+            f"{MAX_SPOT_OUTER_DEGREES:g}°, or a point light for light over a wider angle")
+
+
 @dataclass
 class SpotLight:
     """glTF KHR_lights_punctual spot light; cone angles in radians, 0 ≤ inner ≤ outer ≤ π/2
@@ -291,20 +311,7 @@ class SpotLight:
         self.direction = _normalized(self.direction, "spot light direction")
         self.color = _light_colour(self.color, self.intensity)
         self.range = _light_range(self.range, "spot light")
-        # inner = outer is a hard edge (Blender's Spot Blend 0 exports it): the glTF falloff's
-        # scale 1/max(1e-3, cos inner − cos outer) keeps it finite
-        if not (0.0 <= self.inner_cone_angle <= self.outer_cone_angle <= math.pi / 2
-                and self.outer_cone_angle > 0.0):
-            raise SceneError(
-                "spot cone angles must satisfy 0 ≤ inner ≤ outer ≤ π/2 (glTF), outer > 0, got "
-                f"inner={self.inner_cone_angle:.4g}, outer={self.outer_cone_angle:.4g} rad")
-        if self.outer_cone_angle > MAX_SPOT_OUTER_CONE:
-            # The RSM is a perspective projection of the outer cone: beyond ~85° its texels
-            # stretch without bound and the RSM loses all resolution at the centre.
-            raise SceneError(
-                f"spot outer cone angle {math.degrees(self.outer_cone_angle):.4g}° is above "
-                f"{MAX_SPOT_OUTER_DEGREES:g}°, the widest one shadow map can capture: use at most "
-                f"{MAX_SPOT_OUTER_DEGREES:g}°, or a point light for light over a wider angle")
+        check_spot_cone(self)
 
     @classmethod
     def look_at(cls, position, target, **kw) -> SpotLight:

@@ -70,6 +70,8 @@ class ViewUniforms:
                 # them (the Python API may edit a light between frames: `L.intensity = nan`
                 # gave a NaN frame), here where a still light costs nothing
                 check_light(light)
+                if kind.check is not None:
+                    kind.check(light)  # its own values (a spot's cone)
                 packed = [(projection, kind.pack(light, projection, rsm_size,
                                                  shadow_map_size).tobytes(),
                            kind.view_power(light, projection))
