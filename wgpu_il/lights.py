@@ -267,7 +267,8 @@ def unregister_light_kind(kind: LightKind | str) -> None:
     for cls, each in list(LIGHT_KINDS.items()):
         if each.name == name:
             del LIGHT_KINDS[cls]
-            layouts.forget_struct(each.struct)
+            if all(other.struct is not each.struct for other in LIGHT_KINDS.values()):
+                layouts.forget_struct(each.struct)  # (unless another kind shares it)
             shaders.clear_cache()
     _registry_version += 1
 
