@@ -267,7 +267,7 @@ def test_unregistered_it_is_a_one_line_scene_error(example):
                                              r"supported: SpotLight, DirectionalLight, PointLight"
                                              r" \(lights.register_light_kind adds a kind\)$"):
             r.render(scene, buffers=())
-        with pytest.raises(SettingsError, match="light must be a SpotLight or DirectionalLight "
+        with pytest.raises(SettingsError, match="light must be a SpotLight, DirectionalLight "
                                                 "or PointLight, got LinearSpotLight"):
             load_scene("cornell", light=light)
     finally:

@@ -34,7 +34,8 @@ def load_scene(path_or_name, camera: Camera | None = None, light=None, lights=()
         try:
             light_kind(each)  # a registered kind's light (lights.register_light_kind)
         except SceneError:
-            raise SettingsError(f"light must be a {' or '.join(light_type_names())}, got "
+            *most, last = light_type_names()
+            raise SettingsError(f"light must be a {', '.join(most)} or {last}, got "
                                 f"{type(each).__name__}") from None
 
     scene = _load(path_or_name, light_given=bool(given))
