@@ -16,6 +16,7 @@ from .errors import SceneError
 from .light_budget import LightBudget, has_direct_light
 from .lights import light_kind
 from .passes.base import shadows_on
+from .scene import light_list
 from .trace_budget import view_thinning
 
 
@@ -32,6 +33,8 @@ def requested_lights(scene, settings, light=None, lights=None, stacklevel: int =
         raise SceneError("pass light= (one light) or lights=[...], not both")
     if lights is None:
         lights = [light] if light is not None else list(scene.lights)
+    else:
+        lights = light_list(lights)
     lights = [each for each in lights if each is not None]
     return lights or unlit_lights(scene, settings, stacklevel)
 

@@ -38,10 +38,12 @@ import numpy as np
 import wgpu
 
 from . import gpu as g
-from .errors import SceneError
+from .arguments import prepared_pair, request_pair
+from .errors import SceneError, SettingsError
 from .frame_counters import CounterLayout, frame_counters, state_key
 from .passes.base import temporal_on
 from .passes.direct_traced import DirectTracedPass
+from .scene import light_list
 
 
 @dataclass
@@ -66,11 +68,11 @@ _END = object()
 def prepared(request: FrameRequest, scene):
     """Run the request's `prepare` on `scene`; the frame's (camera, light or list of lights)."""
     camera = request.camera
-    light = request.light if request.lights is None else list(request.lights)
+    light = request.light if request.lights is None else light_list(request.lights)
     if request.prepare is not None:
         chosen = request.prepare(scene)
         if chosen is not None:
-            camera, light = chosen
+            camera, light = prepared_pair(chosen)
     return camera, light
 
 
@@ -79,7 +81,7 @@ def as_request(item) -> FrameRequest:
         return item
     if item is None:
         return FrameRequest()
-    camera, light = item
+    camera, light = request_pair(item)
     return FrameRequest(camera=camera, light=light)
 
 
@@ -176,9 +178,9 @@ class FrameLoop:
     def __init__(self, renderer, depth: int = 3, buffers=(), read_image: bool = True,
                  recover: str = "rerender"):
         if depth < 1:
-            raise SceneError(f"frames in flight must be at least 1, got {depth}")
+            raise SettingsError(f"frames in flight must be at least 1, got {depth}")
         if recover not in ("rerender", "flag"):
-            raise SceneError(f"recover must be 'rerender' or 'flag', got {recover!r}")
+            raise SettingsError(f"recover must be 'rerender' or 'flag', got {recover!r}")
         self.renderer = renderer
         self.depth = depth
         self.buffers = buffers

@@ -11,6 +11,7 @@ import warnings
 import wgpu
 
 from . import gpu as g
+from .arguments import buffer_request, check_scene_argument, frame_camera, frames_in_flight, request_iterator
 from .bindings import FRAME, frame_resources
 from .device import get_gpu
 from .emissive import EmissiveLight
@@ -351,13 +352,14 @@ class Renderer:
         """Render one frame. `light` (one) or `lights` (a list) replace the scene's lights;
         by default every light of `scene.lights` is rendered, each with its own shadow map, RSM,
         IL and blocked IL, summed (passes/light_sum.py). `buffers`: "all" reads every intermediate buffer back into
-        Frame.buffers, a list names the ones wanted, () none (fastest: benchmarks, viewer).
+        Frame.buffers, a name or a list names the ones wanted, () none (fastest: benchmarks, viewer).
         `read_image=False` skips reading back the frame itself too (Frame.color and .image are
         None): benchmarks use it, since a 1280×1024 float read-back takes longer than the frame
         and a GPU left idle that long lowers its clocks, which skews the timings.
 
         render() waits for its frame (checks, read-backs); `frames()` keeps several in flight."""
         t0 = time.perf_counter()
+        buffers = buffer_request(buffers)
         ctx, passes = self.begin_frame(scene, camera, light, lights)
         structure = ctx.structure
         self.device.queue.submit([self.encode_frame(ctx).finish()])
@@ -403,16 +405,18 @@ class Renderer:
         sequences); "flag" yields it with stats["overflowed"] set (live loops)."""
         from .frameloop import FrameLoop
 
-        loop = FrameLoop(self, depth=depth, buffers=buffers, read_image=read_image,
-                         recover=recover)
-        return loop.run(scene, requests)
+        check_scene_argument(scene, "frames()")  # here, not at the first frame the caller pulls
+        loop = FrameLoop(self, depth=frames_in_flight(depth), buffers=buffer_request(buffers),
+                         read_image=read_image, recover=recover)
+        return loop.run(scene, request_iterator(requests))
 
     def begin_frame(self, scene: Scene, camera: Camera | None = None, light=None, lights=None):
         """Upload the scene, allocate textures, write the uniforms and prepare the structure and
         the temporal history: (FrameContext, the active passes of each light kind it has).
         `light` may be one light or a list of them (as `lights`); None: the scene's lights.
         The frame's per-view contexts travel on ctx.light_views (encode_frame records them)."""
-        camera = camera or scene.camera
+        check_scene_argument(scene)
+        camera = frame_camera(scene, camera)
         lights = requested_lights(scene, self.settings, light, lights)
         if camera is None:
             raise SceneError(f"scene {scene.name!r} has no camera: pass camera=Camera.look_at(...) "
@@ -591,6 +595,7 @@ class Renderer:
         scene: those of a scene that does not emit."""
         passes = self.active_passes()
         if scene is not None:
+            check_scene_argument(scene, "buffer_names()")
             with warnings.catch_warnings():  # the frame warns of its lights, not its listing
                 warnings.simplefilter("ignore")
                 plan = LightPlan.of(self.settings, scene,

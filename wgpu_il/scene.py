@@ -358,6 +358,18 @@ class PointLight:
 Light = SpotLight | DirectionalLight | PointLight
 
 
+def light_list(lights, what: str = "lights=") -> list:
+    """`lights` (a list, tuple or other iterable of lights) as a list; one light given there
+    is an error naming light= (list() of it ended in "'SpotLight' object is not iterable")."""
+    if isinstance(lights, (SpotLight, PointLight, DirectionalLight, str)):
+        raise SceneError(f"{what} takes a list of lights, got one {type(lights).__name__}: pass "
+                         "light=... for one light, or lights=[...]")
+    try:
+        return list(lights)
+    except TypeError:
+        raise SceneError(f"{what} takes a list of lights, got {type(lights).__name__}") from None
+
+
 @dataclass
 class Scene:
     meshes: list[Mesh] = field(default_factory=list)

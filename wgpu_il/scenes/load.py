@@ -7,7 +7,7 @@ from pathlib import Path
 
 from ..errors import SceneError, SettingsError
 from ..numeric import check_scene
-from ..scene import Camera, DirectionalLight, PointLight, Scene, SpotLight
+from ..scene import Camera, DirectionalLight, PointLight, Scene, SpotLight, light_list
 from .builtins import BUILTIN_SCENES, builtin_scene
 from .gltf import load_gltf
 from .obj import load_obj
@@ -26,7 +26,7 @@ def load_scene(path_or_name, camera: Camera | None = None, light=None, lights=()
     `scene.lights`, so they are the ones `scene.camera` / `scene.light` return; the file's own
     follow them (`choose_lights` picks which of them a frame renders).
     """
-    given = ([light] if light is not None else []) + list(lights)
+    given = ([light] if light is not None else []) + light_list(lights)
     if camera is not None and not isinstance(camera, Camera):
         raise SettingsError(f"camera must be a Camera, got {type(camera).__name__}")
     for each in given:

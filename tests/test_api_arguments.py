@@ -1,0 +1,97 @@
+"""The Python API's call arguments of the wrong type get one line naming the fix at the call
+(audit 11, E): render("cornell") ended in "'str' object has no attribute 'camera'",
+camera="front" in vars() of view_uniforms.py, lights=<one light> in "'SpotLight' object is
+not iterable", buffers="rsm.flux" was read as the buffers 'r', 's', 'm', ..., and a frames()
+request of the wrong shape in "not enough values to unpack"."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from wgpu_il.errors import SceneError, SettingsError
+from wgpu_il.scenes.builtins import builtin_scene
+from wgpu_il.scenes.load import load_scene
+
+
+@pytest.fixture(scope="module")
+def renderer(gpu):
+    from wgpu_il import Renderer
+
+    return Renderer(32, 24, il="kernel", shadows="off", rsm_size=32, kernel=3)
+
+
+@pytest.fixture(scope="module")
+def cornell():
+    return builtin_scene("cornell")
+
+
+@pytest.mark.parametrize("call, error, match", [
+    (lambda r, s: r.render("cornell"), SceneError,
+     r"^render\(\) takes a wgpu_il\.Scene, got str: load it first, scene = "
+     r"wgpu_il\.load_scene\('cornell'\)$"),
+    (lambda r, s: r.render(None), SceneError, r"^render\(\) takes a wgpu_il\.Scene, got NoneType$"),
+    (lambda r, s: r.buffer_names("cornell"), SceneError, r"^buffer_names\(\) takes a wgpu_il\.Scene"),
+    (lambda r, s: r.frames("cornell", [None]), SceneError, r"^frames\(\) takes a wgpu_il\.Scene"),
+    (lambda r, s: r.render(s, camera="front"), SceneError,
+     r"^camera= must be a wgpu_il\.Camera \(Camera\.look_at\(eye, target\)\), got str$"),
+    (lambda r, s: r.render(s, lights=s.lights[0]), SceneError,
+     r"^lights= takes a list of lights, got one SpotLight: pass light=\.\.\. for one light"),
+    (lambda r, s: r.render(s, buffers=None), SettingsError,
+     r"^buffers must be 'all', a buffer name or a list of names"),
+    (lambda r, s: r.render(s, buffers=[1]), SettingsError, r"^buffers must be 'all'"),
+    (lambda r, s: r.frames(s, None), SettingsError, r"^frames\(\) takes an iterable of requests"),
+    (lambda r, s: r.frames(s, [None], depth=2.5), SettingsError,
+     r"^frames in flight \(depth\) must be an integer ≥ 1, got 2\.5$"),
+    (lambda r, s: r.frames(s, [None], depth="3"), SettingsError, r"must be an integer ≥ 1, got '3'"),
+    (lambda r, s: r.frames(s, [None], depth=0), SettingsError, r"must be an integer ≥ 1, got 0"),
+    (lambda r, s: list(r.frames(s, [{}])), SettingsError,
+     r"^each frames\(\) request must be a FrameRequest, a \(camera, light\) pair or None"),
+    (lambda r, s: list(r.frames(s, [s.lights[0]])), SettingsError, r"^each frames\(\) request"),
+    (lambda r, s: load_scene("cornell", lights=s.lights[0]), SceneError,
+     r"^lights= takes a list of lights, got one SpotLight"),
+])
+def test_a_wrong_argument_is_one_line_at_the_call(renderer, cornell, call, error, match):
+    with pytest.raises(error, match=match):
+        call(renderer, cornell)
+
+
+def test_a_scene_holding_a_wrong_object_is_named(renderer):
+    """The light plan reads the materials before the upload checks them."""
+    scene = builtin_scene("cornell")
+    scene.materials.append("x")
+    with pytest.raises(SceneError, match=r"^scene 'cornell': materials\[3\] must be a "
+                                         r"wgpu_il\.Material, got str$"):
+        renderer.render(scene, buffers=())
+    scene = builtin_scene("cornell")
+    scene.cameras[0] = "x"
+    with pytest.raises(SceneError, match=r"^the camera of scene 'cornell' must be a wgpu_il\.Camera"):
+        renderer.render(scene, buffers=())
+
+
+def test_a_frame_requests_prepare_must_return_a_pair(renderer, cornell):
+    from wgpu_il.frameloop import FrameRequest
+
+    with pytest.raises(SettingsError, match=r"^a FrameRequest's prepare\(scene\) must return None "
+                                            r"or a \(camera, light\) pair, got 'x'$"):
+        list(renderer.frames(cornell, [FrameRequest(prepare=lambda s: "x")]))
+    with pytest.raises(SceneError, match=r"^lights= takes a list of lights"):
+        list(renderer.frames(cornell, [FrameRequest(lights=cornell.lights[0])]))
+
+
+def test_one_buffer_name_as_a_string_is_that_buffer(renderer, cornell):
+    """As the CLI's --buffer NAME: render(scene, buffers="rsm.flux")."""
+    one = renderer.render(cornell, buffers="rsm.flux")
+    assert sorted(one.buffers) == ["rsm.flux"]
+    listed = renderer.render(cornell, buffers=["rsm.flux"])
+    np.testing.assert_array_equal(one.buffers["rsm.flux"], listed.buffers["rsm.flux"])
+    frame, = renderer.frames(cornell, [None], buffers="rsm.flux")
+    np.testing.assert_array_equal(frame.buffers["rsm.flux"], listed.buffers["rsm.flux"])
+
+
+def test_requests_of_every_documented_form_and_a_numpy_depth_render(renderer, cornell):
+    frames = list(renderer.frames(cornell, [None, (None, None), (cornell.camera, cornell.lights)],
+                                  depth=np.int64(2)))
+    assert len(frames) == 3
+    for f in frames[1:]:
+        np.testing.assert_array_equal(f.color, frames[0].color)
