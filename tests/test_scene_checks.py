@@ -177,3 +177,146 @@ def test_a_camera_passed_to_render_is_checked_and_a_good_one_renders_after(rende
         renderer.render(scene, camera=camera, buffers=())
     camera.world_from_camera[2, 2] = 1.0
     assert np.isfinite(renderer.render(scene, camera=camera, buffers=()).color).all()
+
+
+# -- audit 11, A: what the constructors check holds for edited objects too -------------------
+
+@pytest.mark.parametrize("attr, value, match", [
+    ("outer_cone_angle", 1.55, r"^light 'spot' outer cone angle 88\.81° is above 85°"),
+    ("outer_cone_angle", 3.0, r"^light 'spot' cone angles must satisfy 0 ≤ inner ≤ outer ≤ π/2"),
+    ("inner_cone_angle", 1.0, r"^light 'spot' cone angles must satisfy 0 ≤ inner ≤ outer"),
+    ("outer_cone_angle", "0.5", r"^light 'spot' outer cone angle must be a number, got '0\.5'$"),
+    ("position", (0, 0.5), r"^light 'spot': position must be 3 numbers, got \(0, 0\.5\)$"),
+    ("direction", np.zeros(2), r"^light 'spot': direction must be 3 numbers"),
+    ("color", 2.0, r"^light 'spot': color must be 3 numbers, got 2\.0$"),
+    ("intensity", "2", r"^light 'spot': intensity must be a number, got '2'$"),
+])
+def test_a_spot_edited_past_its_classs_rules_is_refused_by_the_next_frame(attr, value, match):
+    """A 172° cone and an inner angle past the outer one rendered without a word (SpotLight
+    refuses both); a 2-vector position ended in numpy's broadcast error in projection.py."""
+    from wgpu_il.lights import light_kind
+    from wgpu_il.view_uniforms import ViewUniforms
+
+    light = SpotLight.look_at((0, 1, 0), (0, 0, 0))
+    views, bounds = ViewUniforms(), (np.full(3, -1.0), np.full(3, 1.0))
+    views.light_views([light], [light_kind(light)], bounds, 64, 64)
+    setattr(light, attr, value)
+    with pytest.raises(SceneError, match=match):
+        views.light_views([light], [light_kind(light)], bounds, 64, 64)
+
+
+@pytest.mark.parametrize("edit, match", [
+    (lambda m: setattr(m, "base_color", np.array([np.nan, 1, 1, 1])), "base colour must be 3 or 4"),
+    (lambda m: setattr(m, "base_color", np.array([-1, 1, 1, 1.0])), "base colour must be 3 or 4"),
+    (lambda m: (setattr(m, "emissive", np.ones(3)), setattr(m, "emissive_strength", -3.0)),
+     "emissive strength must be a non-negative finite number, got -3"),
+    (lambda m: setattr(m, "texture", np.full((4, 4, 4), 0.5, np.float32)),
+     r"texture must be an H×W×3/4 uint8 image"),
+    (lambda m: setattr(m, "base_color", "red"), "base colour must be 3 or 4 non-negative numbers, got 'red'"),
+])
+def test_a_material_edited_past_its_classs_rules_is_refused_by_the_next_frame(renderer, edit, match):
+    """A NaN or negative base colour, a negative emissive strength and a float texture
+    rendered without a word (the last as garbage texels)."""
+    scene = builtin_scene("cornell")
+    renderer.render(scene, buffers=())
+    edit(scene.materials[0])
+    with pytest.raises(SceneError, match=rf"^material 'white': {match}"):
+        renderer.render(scene, buffers=())
+
+
+@pytest.mark.parametrize("attr, value", [
+    ("base_color", np.array([0.2, 0.5, 0.9])),         # RGB: numpy's broadcast error in layouts.py
+    ("texture", np.full((4, 4, 3), 90, np.uint8)),      # RGB: wgpu's "overrunning the bounds"
+    ("emissive", (0.5, 0.25, 0.0)),                     # a tuple: "can't multiply sequence"
+])
+def test_a_material_edited_as_its_constructor_accepts_renders_as_one_made_so(renderer, attr, value):
+    import dataclasses
+
+    from wgpu_il import Material
+
+    scene = builtin_scene("cornell")
+    renderer.render(scene, buffers=())
+    setattr(scene.materials[0], attr, value)
+    edited = renderer.render(scene, buffers=()).color
+    made = dataclasses.replace(scene, materials=[
+        Material(**{**vars(m), attr: value}) if i == 0 else m for i, m in enumerate(scene.materials)])
+    np.testing.assert_array_equal(edited, renderer.render(made, buffers=()).color)
+
+
+@pytest.mark.parametrize("edit, match", [
+    (lambda m: setattr(m, "transform", np.eye(3)),
+     r"^mesh 'floor': transform must be a 4×4 matrix, got an array of shape \(3, 3\)$"),
+    (lambda m: setattr(m, "positions", m.positions.tolist()),
+     r"^mesh 'floor': positions must be a numpy array \(assign np\.asarray\(\.\.\.\)\), got list$"),
+])
+def test_a_mesh_edited_to_a_wrong_shape_or_type_is_one_line(renderer, edit, match):
+    """An IndexError from gpu_scene.world_attributes, an AttributeError from numeric.py."""
+    scene = builtin_scene("cornell")
+    renderer.render(scene, buffers=())
+    edit(scene.meshes[0])
+    with pytest.raises(SceneError, match=match):
+        renderer.render(scene, buffers=())
+    assert np.isfinite(renderer.render(builtin_scene("cornell"), buffers=()).color).all()
+
+
+def test_a_camera_edited_to_a_string_is_one_line(renderer):
+    scene = builtin_scene("cornell")
+    renderer.render(scene, buffers=())
+    scene.cameras[0].yfov = "0.5"
+    with pytest.raises(SceneError, match=r"^camera yfov must be a number, got '0\.5'$"):
+        renderer.render(scene, buffers=())
+
+
+# -- audit 11, B and F: the constructors refuse wrong shapes and types in one line ------------
+
+def _mesh(positions=((0, 0, 0), (1, 0, 0), (0, 1, 0)), indices=(0, 1, 2), **kw):
+    from wgpu_il import Mesh
+
+    return Mesh("m", np.asarray(positions, dtype=float) if not isinstance(positions, str)
+                else positions, indices, **kw)
+
+
+@pytest.mark.parametrize("make, match", [
+    # reshape(-1, 3) read 3 homogeneous points as 4 points of garbage, silently
+    (lambda: _mesh(np.zeros((3, 4))), r"^mesh 'm': positions must be an N×3 array \(or N·3 flat "
+                                      r"values\), got shape \(3, 4\)$"),
+    (lambda: _mesh(np.zeros((6, 2))), r"got shape \(6, 2\)$"),
+    (lambda: _mesh(indices=[0.5, 1, 2]), r"^mesh 'm': indices must be whole numbers ≥ 0$"),  # was 0
+    (lambda: _mesh(indices=[-1, 1, 2]), r"^mesh 'm': indices must be whole numbers ≥ 0, got -1$"),
+    (lambda: _mesh(indices=[0, 1]), r"^mesh 'm': indices must be an M×3 array"),
+    (lambda: _mesh(transform=np.eye(3)), r"^mesh 'm': transform must be a 4×4 matrix"),
+    (lambda: _mesh(material="x"), r"^mesh 'm': material must be an index into Scene\.materials"),
+    (lambda: _mesh(normals=np.zeros((3, 4))), r"^mesh 'm': normals must be an N×3 array"),
+])
+def test_a_mesh_of_wrong_shapes_is_refused_not_reinterpreted(make, match):
+    with pytest.raises(SceneError, match=match):
+        make()
+
+
+def test_flat_and_whole_float_arrays_are_still_meshes():
+    m = _mesh(np.zeros(9), indices=[0.0, 1.0, 2.0], material=np.int64(0))
+    assert m.positions.shape == (3, 3) and m.indices.tolist() == [[0, 1, 2]]
+    assert type(m.material) is int
+
+
+@pytest.mark.parametrize("make, match", [
+    ("Camera(yfov='1')", r"^camera yfov must be a number, got '1'$"),
+    ("Camera(world_from_camera=np.eye(3))", r"^camera world_from_camera must be a 4×4 matrix"),
+    ("Camera(world_from_camera='x')", r"^camera world_from_camera must be a 4×4 matrix, got 'x'$"),
+    ("SpotLight((0, 1, 0), (0, -1, 0), outer_cone_angle='0.5')",
+     r"^spot outer cone angle must be a number"),
+    ("SpotLight((0, 1, 0), (0, -1, 0), intensity=None)", r"^light intensity must be a number"),
+    ("PointLight('abc')", r"^point light position must be 3 finite numbers, got 'abc'$"),
+    ("DirectionalLight('down')", r"^directional light direction must be 3 finite numbers"),
+    ("Material(base_color='red')", r"^material 'default': base colour must be 3 or 4"),
+    ("Material(emissive_strength=None)", r"^material 'default': emissive strength must be a number"),
+    ("Scene(meshes='abc')", r"^Scene meshes must be a list of Mesh objects, got 'abc'$"),
+])
+def test_scene_classes_refuse_wrong_types_in_one_line(make, match):
+    """Python's "'<' not supported between instances of 'float' and 'str'" and numpy's "could
+    not convert string to float" / "cannot reshape array of size 9" before."""
+    import wgpu_il
+
+    with pytest.raises(SceneError, match=match):
+        eval(make, {"np": np, **{n: getattr(wgpu_il, n) for n in (
+            "Camera", "SpotLight", "PointLight", "DirectionalLight", "Material", "Scene")}})

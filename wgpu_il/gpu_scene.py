@@ -21,7 +21,7 @@ from .layouts import CAMERA, EMISSIVE_NONE, MATERIAL
 from .light_near import NearGeometry
 from .lights import UNIFORM_BYTES
 from .limits import check_scene_for_gpu, mib
-from .scene import Scene, normal_matrix
+from .scene import Scene, matrix4, normal_matrix
 
 VERTEX_BUFFERS = [
     {"array_stride": 12, "attributes": [{"shader_location": 0, "format": "float32x3", "offset": 0}]},
@@ -110,7 +110,9 @@ def world_attributes(mesh) -> tuple[np.ndarray, np.ndarray]:
     world_normals give, with fewer temporaries: this runs for every moved mesh every frame).
     Both the full upload and the per-mesh update use it, so a mesh moved back to where it was
     gets bit-identical vertices."""
-    m = np.asarray(mesh.transform, np.float64)
+    # checked here, before numeric.check_synced sees the moved mesh: an assigned 3×3 rotation
+    # ended in an IndexError below
+    m = matrix4(mesh.transform, f"mesh {mesh.name!r}: transform")
     positions = mesh.positions @ m[:3, :3].T  # float32 @ float64: computed in float64
     positions += m[:3, 3]
     # (M⁻¹)ᵀ applied to row vectors; defined for zero-scale nodes too (scene.normal_matrix)
@@ -173,10 +175,15 @@ def material_key(materials) -> tuple:
     """What the GPU copy holds of the materials (its material bind groups, emission table and
     emissive VPLs): factors, strength, sides, textures by identity (assign a new image rather
     than editing one in place). Renderer.upload compares it every frame: 29 µs for the atrium's 7 (lavapipe machine)."""
-    return tuple((np.asarray(m.base_color, np.float32).tobytes(),
-                  np.asarray(m.emissive, np.float32).tobytes(), float(m.emissive_strength),
-                  bool(m.double_sided), id(m.texture), id(m.emissive_texture))
-                 for m in materials)
+    try:
+        return tuple((np.asarray(m.base_color, np.float32).tobytes(),
+                      np.asarray(m.emissive, np.float32).tobytes(), float(m.emissive_strength),
+                      bool(m.double_sided), id(m.texture), id(m.emissive_texture))
+                     for m in materials)
+    except (TypeError, ValueError):
+        # a value the Python API assigned that is no number ("red"): a key no upload has, so
+        # that Renderer.upload checks the materials (numeric.check_material names it)
+        return None
 
 
 #: GpuScene versions, unique across every GpuScene of the process: passes key what they derive

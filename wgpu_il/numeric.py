@@ -8,8 +8,9 @@ Also: normals that are NaN or zero-length are regenerated from the geometry (wit
 a zero-scale node (legal glTF, used to hide things) gets an invertible-free normal matrix, a
 scene whose triangles all have zero area is refused, and the final image is checked for NaN/Inf
 before anything is written. The renderer checks again what the Python API may have edited
-since loading (check_synced; check_light where view_uniforms packs a light's new values), only
-where something changed.
+since loading (check_synced; check_light where view_uniforms packs a light's new values;
+check_material when the materials changed), by the rules the scene classes check when they are
+made, only where something changed.
 """
 
 from __future__ import annotations
@@ -20,7 +21,19 @@ import warnings
 import numpy as np
 
 from .errors import SceneError, SettingsError, WgpuIlError
-from .scene import is_distance, vertex_normals
+from .scene import (
+    Camera,
+    DirectionalLight,
+    Material,
+    Mesh,
+    PointLight,
+    SpotLight,
+    check_cone,
+    is_distance,
+    matrix4,
+    real_number,
+    vertex_normals,
+)
 from .scene import normal_matrix as normal_matrix  # re-exported: it lives with the Mesh it serves
 
 #: Largest world coordinate, metres (positions, camera and light placement). 1e9 m: squared
@@ -93,6 +106,13 @@ def _is_rigid(matrix) -> bool:
 
 
 def check_camera(camera, what: str = "camera") -> None:
+    if not isinstance(camera, Camera):
+        raise SceneError(f"{what} must be a wgpu_il.Camera (Camera.look_at(eye, target)), got "
+                         f"{type(camera).__name__}")
+    # what Camera checks when it is made: the Python API may have assigned a string since
+    for name in ("yfov", "znear", "zfar", "aspect"):
+        if name in ("yfov", "znear") or getattr(camera, name) is not None:
+            real_number(getattr(camera, name), f"{what} {name}")
     _check_vector(camera.world_from_camera, f"{what} position/orientation")
     if not _is_rigid(camera.world_from_camera):
         raise SceneError(f"{what}: world_from_camera must be a rotation and a translation (no "
@@ -117,7 +137,25 @@ def check_camera(camera, what: str = "camera") -> None:
 
 
 def check_light(light, what: str = "light") -> None:
+    """What the light's class checks when it is made, again, before its values are packed
+    (the Python API may edit a light between frames: a 172° cone, an inner angle past the
+    outer one or a 2-vector position rendered without a word or failed deep in numpy), and
+    its numbers against float32's range. Nothing is converted: the light's arrays stay the
+    caller's (a prepare() may write them in place)."""
     name = f"{what} {getattr(light, 'name', '')!r}".strip()
+    if not isinstance(light, (SpotLight, DirectionalLight, PointLight)):
+        raise SceneError(f"{name} must be a SpotLight, PointLight or DirectionalLight, got "
+                         f"{type(light).__name__}")
+    for attr in ("position", "direction", "color"):
+        value = getattr(light, attr, None)
+        if attr != "color" and not hasattr(light, attr):
+            continue
+        if not (isinstance(value, (np.ndarray, list, tuple)) and np.shape(value) == (3,)
+                and np.asarray(value).dtype.kind in "iuf"):
+            raise SceneError(f"{name}: {attr} must be 3 numbers, got {value!r}")
+    real_number(light.intensity, f"{name}: intensity")
+    if isinstance(light, SpotLight):
+        check_cone(light.inner_cone_angle, light.outer_cone_angle, name)
     radiant = np.asarray(light.color, np.float64) * float(light.intensity)
     if not np.all(np.isfinite(radiant)):
         raise SceneError(f"{name}: colour × intensity is not finite (NaN or infinity)")
@@ -157,7 +195,7 @@ def check_synced(scene, gpu_scene, moved) -> bool:
 
 def check_placement(mesh) -> None:
     """`mesh`'s node transform and world-space bounds: finite and within ±MAX_COORDINATE."""
-    m = np.asarray(mesh.transform, np.float64)
+    m = matrix4(mesh.transform, f"mesh {mesh.name!r}: transform")  # as Mesh reads it
     _check_vector(m, f"mesh {mesh.name!r}: node transform")
     if len(mesh.positions):
         lo, hi = mesh.positions.min(axis=0).astype(np.float64), mesh.positions.max(axis=0)
@@ -171,6 +209,12 @@ def check_placement(mesh) -> None:
 def check_mesh(mesh, materials: int) -> int:
     """What Mesh checks when it is made, again (the Python API may assign new arrays or
     indices later), and its placement; bad normals repaired: returns how many."""
+    if not isinstance(mesh, Mesh):
+        raise SceneError(f"scene meshes must be wgpu_il.Mesh objects, got {type(mesh).__name__}")
+    for attr in ("positions", "indices", "normals", "uvs"):
+        if not isinstance(getattr(mesh, attr), np.ndarray):  # a list assigned: no .min()
+            raise SceneError(f"mesh {mesh.name!r}: {attr} must be a numpy array (assign "
+                             f"np.asarray(...)), got {type(getattr(mesh, attr)).__name__}")
     n = len(mesh.positions)
     if np.shape(mesh.positions) != (n, 3) or np.ndim(mesh.indices) != 2 \
             or np.shape(mesh.indices)[1] != 3:
@@ -209,9 +253,25 @@ def check_area(scene) -> None:
                      "scale on their nodes, or degenerate triangles)")
 
 
+def check_material(material, index: int) -> None:
+    """What Material checks when it is made, again, with its conversions (RGB base colour to
+    RGBA, an RGB or grey texture to RGBA, tuples to arrays): the Python API may have edited it
+    since (a NaN or negative base colour and a negative emissive strength rendered without a
+    word, a float texture as garbage, an RGB one ended in a wgpu copy error). Only what is not
+    in the canonical form is replaced: a valid array stays the same object (gpu_scene's
+    material_key holds textures by identity)."""
+    if not isinstance(material, Material):
+        raise SceneError(f"scene materials[{index}] must be a wgpu_il.Material, got "
+                         f"{type(material).__name__}")
+    Material.__post_init__(material)
+
+
 def check_scene(scene) -> int:
     """Refuse non-finite or out-of-range numbers anywhere in `scene`, out-of-range indices
-    and a scene of zero area; repair bad normals (returns how many)."""
+    and a scene of zero area; repair bad normals (returns how many). Materials are checked
+    (and brought to their canonical form) as Material does it."""
+    for i, material in enumerate(scene.materials):
+        check_material(material, i)
     repaired = sum(check_mesh(mesh, len(scene.materials)) for mesh in scene.meshes)
     check_area(scene)
     for i, camera in enumerate(scene.cameras):

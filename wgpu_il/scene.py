@@ -20,11 +20,68 @@ import numpy as np
 from .errors import SceneError
 
 
+def real_number(value, what: str) -> float:
+    """`value` as a float when it is a real number (numpy scalars too; not a bool, not a
+    string), else a SceneError naming `what`: a string or None met the range checks' `<` and
+    ended in Python's "'<' not supported between instances of 'float' and 'str'"."""
+    if isinstance(value, numbers.Real) and not isinstance(value, (bool, np.bool_)):
+        return float(value)
+    raise SceneError(f"{what} must be a number, got {value!r}")
+
+
+def _floats(v, what: str, shape: str) -> np.ndarray:
+    """`v` as a float64 array, or a SceneError saying what `what` must be (`shape`): numpy's
+    own "could not convert string to float" names neither the value nor the fix."""
+    try:
+        return np.asarray(v, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise SceneError(f"{what} must be {shape}, got {v!r}") from None
+
+
+def _float32_vector(v, what: str, shape: str) -> np.ndarray:
+    """`v` as a flat float32 array: `v` itself when it is one already (numeric.check_material
+    runs Material's checks again on edited materials, and an array the caller holds stays the
+    material's)."""
+    if isinstance(v, np.ndarray) and v.dtype == np.float32 and v.ndim == 1:
+        return v
+    return _floats(v, what, shape).astype(np.float32).reshape(-1)
+
+
 def _vec3(v, what) -> np.ndarray:
-    a = np.asarray(v, dtype=np.float64).reshape(-1)
+    a = _floats(v, what, "3 finite numbers").reshape(-1)
     if a.shape != (3,) or not np.all(np.isfinite(a)):
         raise SceneError(f"{what} must be 3 finite numbers, got {v!r}")
     return a
+
+
+def matrix4(m, what: str) -> np.ndarray:
+    """A 4×4 float64 matrix from `m` (4×4, or its 16 values row by row), else a SceneError:
+    a 3×3 rotation given for a transform ended in numpy's "cannot reshape array of size 9"."""
+    a = _floats(m, what, "a 4×4 matrix")
+    if a.size != 16:
+        raise SceneError(f"{what} must be a 4×4 matrix, got an array of shape {a.shape}")
+    return a.reshape(4, 4)
+
+
+def check_cone(inner, outer, what: str = "spot") -> None:
+    """A spot's cone angles (radians): 0 ≤ inner ≤ outer ≤ 85°, the widest one shadow map and
+    RSM hold. SpotLight checks them when it is made and numeric.check_light again before a
+    frame packs them (an edited `outer_cone_angle = 3.0` rendered a 172° cone without a word)."""
+    inner, outer = real_number(inner, f"{what} inner cone angle"), real_number(
+        outer, f"{what} outer cone angle")
+    # inner = outer is a hard edge (Blender's Spot Blend 0 exports it): the glTF falloff's
+    # scale 1/max(1e-3, cos inner − cos outer) keeps it finite
+    if not (0.0 <= inner <= outer <= math.pi / 2 and outer > 0.0):
+        raise SceneError(
+            f"{what} cone angles must satisfy 0 ≤ inner ≤ outer ≤ π/2 (glTF), outer > 0, got "
+            f"inner={inner:.4g}, outer={outer:.4g} rad")
+    if outer > MAX_SPOT_OUTER_CONE:
+        # The RSM is a perspective projection of the outer cone: beyond ~85° its texels
+        # stretch without bound and the RSM loses all resolution at the centre.
+        raise SceneError(
+            f"{what} outer cone angle {math.degrees(outer):.4g}° is above "
+            f"{MAX_SPOT_OUTER_DEGREES:g}°, the widest one shadow map can capture: use at most "
+            f"{MAX_SPOT_OUTER_DEGREES:g}°, or a point light for light over a wider angle")
 
 
 def _normalized(v, what) -> np.ndarray:
@@ -52,6 +109,7 @@ def _texture_rgba(texture, what: str) -> np.ndarray | None:
 def _light_colour(color, intensity) -> np.ndarray:
     """A light's colour as a float64 3-vector; colour and intensity checked non-negative."""
     color = _vec3(color, "light colour")
+    intensity = real_number(intensity, "light intensity")
     if np.any(color < 0) or not (intensity >= 0 and math.isfinite(intensity)):
         raise SceneError("light colour and intensity must be non-negative")
     return color
@@ -93,18 +151,20 @@ class Material:
     emissive_strength: float = 1.0
 
     def __post_init__(self):
-        c = np.asarray(self.base_color, np.float32).reshape(-1)
+        c = _float32_vector(self.base_color, f"material {self.name!r}: base colour",
+                            "3 or 4 non-negative numbers")
         if c.shape == (3,):
             c = np.append(c, np.float32(1.0))
         if c.shape != (4,) or not np.all(np.isfinite(c)) or np.any(c < 0):
             raise SceneError(f"material {self.name!r}: base colour must be 3 or 4 non-negative numbers")
         self.base_color = c
         self.texture = _texture_rgba(self.texture, f"material {self.name!r}: texture")
-        e = np.asarray(self.emissive, np.float32).reshape(-1)
+        e = _float32_vector(self.emissive, f"material {self.name!r}: emissive",
+                            "3 non-negative numbers")
         if e.shape != (3,) or not np.all(np.isfinite(e)) or np.any(e < 0):
             raise SceneError(f"material {self.name!r}: emissive must be 3 non-negative numbers")
         self.emissive = e
-        strength = float(self.emissive_strength)
+        strength = real_number(self.emissive_strength, f"material {self.name!r}: emissive strength")
         if not (strength >= 0 and math.isfinite(strength)):
             raise SceneError(f"material {self.name!r}: emissive strength must be a non-negative "
                              f"finite number, got {self.emissive_strength!r}")
@@ -117,7 +177,10 @@ class Material:
     @property
     def emissive_radiance(self) -> np.ndarray:
         """emissive × strength (float32 RGB): L_e where the emissive texture is white."""
-        return (self.emissive * np.float32(self.emissive_strength)).astype(np.float32)
+        # asarray: the Python API may have assigned a tuple since (numeric.check_material
+        # makes it an array, but the light plan asks before the upload checks it)
+        return (np.asarray(self.emissive, np.float32)
+                * np.float32(self.emissive_strength)).astype(np.float32)
 
     @property
     def emits(self) -> bool:
@@ -127,6 +190,37 @@ class Material:
             # frame asks each material (frame_plan.LightPlan; 3 materials: 34 -> 8 us, lavapipe)
             return False
         return bool(np.any(self.emissive_radiance > 0))
+
+
+def _rows(values, width: int, what: str) -> np.ndarray:
+    """An (N, width) C-ordered float32 array from N×width or N·width flat values. Any other
+    shape is refused: reshape(-1, 3) alone read 3 homogeneous (x, y, z, w) points as 4
+    points of garbage, without a word."""
+    a = values
+    if not isinstance(a, np.ndarray) or a.dtype.kind not in "iuf":  # float32 stays uncopied
+        a = _floats(values, what, f"an N×{width} array of numbers")
+    if not (a.ndim == 2 and a.shape[1] == width) and not (a.ndim == 1 and a.size % width == 0):
+        raise SceneError(f"{what} must be an N×{width} array (or N·{width} flat values), got "
+                         f"shape {a.shape}")
+    return np.ascontiguousarray(a, np.float32).reshape(-1, width)
+
+
+def _indices(values, what: str) -> np.ndarray:
+    """An (M, 3) uint32 array of vertex indices from M×3 or 3M flat whole numbers ≥ 0 (floats
+    too, when whole: some tools write them so). uint32 alone turned 0.5 into 0 and −1 into
+    4294967295, which the range check then called "past its vertices"."""
+    a = np.asarray(values)
+    if a.dtype.kind not in "iuf" and a.size:
+        raise SceneError(f"{what}: indices must be whole numbers, got dtype {a.dtype}")
+    if not (a.ndim == 2 and a.shape[1] == 3) and not (a.ndim == 1 and a.size % 3 == 0):
+        raise SceneError(f"{what}: indices must be an M×3 array (or 3M flat values), got "
+                         f"shape {a.shape}")
+    # (unsigned ones, as the loaders give, need no pass over them: 5M triangles' worth)
+    if a.size and a.dtype.kind == "f" and not (np.all(np.isfinite(a)) and np.all(a == np.round(a))):
+        raise SceneError(f"{what}: indices must be whole numbers ≥ 0")
+    if a.size and a.dtype.kind != "u" and a.min() < 0:
+        raise SceneError(f"{what}: indices must be whole numbers ≥ 0, got {a.min()}")
+    return np.ascontiguousarray(a, np.uint32).reshape(-1, 3)
 
 
 @dataclass
@@ -142,8 +236,8 @@ class Mesh:
     transform: np.ndarray = field(default_factory=lambda: np.eye(4))  # world from object
 
     def __post_init__(self):
-        self.positions = np.ascontiguousarray(self.positions, np.float32).reshape(-1, 3)
-        self.indices = np.ascontiguousarray(self.indices, np.uint32).reshape(-1, 3)
+        self.positions = _rows(self.positions, 3, f"mesh {self.name!r}: positions")
+        self.indices = _indices(self.indices, f"mesh {self.name!r}")
         n = len(self.positions)
         if len(self.indices) and int(self.indices.max()) >= n:
             raise SceneError(f"mesh {self.name!r}: an index refers past its {n} vertices")
@@ -151,13 +245,17 @@ class Mesh:
             raise SceneError(f"mesh {self.name!r}: positions contain NaN or infinity")
         if self.normals is None:
             self.normals = vertex_normals(self.positions, self.indices)
-        self.normals = np.ascontiguousarray(self.normals, np.float32).reshape(-1, 3)
+        self.normals = _rows(self.normals, 3, f"mesh {self.name!r}: normals")
         if self.uvs is None:
             self.uvs = np.zeros((n, 2), np.float32)
-        self.uvs = np.ascontiguousarray(self.uvs, np.float32).reshape(-1, 2)
+        self.uvs = _rows(self.uvs, 2, f"mesh {self.name!r}: uvs")
         if len(self.normals) != n or len(self.uvs) != n:
             raise SceneError(f"mesh {self.name!r}: normals/uvs must have one entry per vertex")
-        self.transform = np.asarray(self.transform, np.float64).reshape(4, 4)
+        self.transform = matrix4(self.transform, f"mesh {self.name!r}: transform")
+        if not isinstance(self.material, numbers.Integral) or isinstance(self.material, bool):
+            raise SceneError(f"mesh {self.name!r}: material must be an index into "
+                             f"Scene.materials, got {self.material!r}")
+        self.material = int(self.material)
 
     @property
     def triangle_count(self) -> int:
@@ -242,7 +340,10 @@ class Camera:
     zfar: float | None = None  # None: infinite far plane (glTF allows it)
 
     def __post_init__(self):
-        self.world_from_camera = np.asarray(self.world_from_camera, np.float64).reshape(4, 4)
+        self.world_from_camera = matrix4(self.world_from_camera, "camera world_from_camera")
+        for name in ("yfov", "znear") + (("zfar",) if self.zfar is not None else ()) + (
+                ("aspect",) if self.aspect is not None else ()):
+            real_number(getattr(self, name), f"camera {name}")
         if not (0.0 < self.yfov < math.pi):
             raise SceneError(f"camera yfov must be in (0, π) radians, got {self.yfov}")
         if not self.znear > 0:
@@ -291,20 +392,7 @@ class SpotLight:
         self.direction = _normalized(self.direction, "spot light direction")
         self.color = _light_colour(self.color, self.intensity)
         self.range = _light_range(self.range, "spot light")
-        # inner = outer is a hard edge (Blender's Spot Blend 0 exports it): the glTF falloff's
-        # scale 1/max(1e-3, cos inner − cos outer) keeps it finite
-        if not (0.0 <= self.inner_cone_angle <= self.outer_cone_angle <= math.pi / 2
-                and self.outer_cone_angle > 0.0):
-            raise SceneError(
-                "spot cone angles must satisfy 0 ≤ inner ≤ outer ≤ π/2 (glTF), outer > 0, got "
-                f"inner={self.inner_cone_angle:.4g}, outer={self.outer_cone_angle:.4g} rad")
-        if self.outer_cone_angle > MAX_SPOT_OUTER_CONE:
-            # The RSM is a perspective projection of the outer cone: beyond ~85° its texels
-            # stretch without bound and the RSM loses all resolution at the centre.
-            raise SceneError(
-                f"spot outer cone angle {math.degrees(self.outer_cone_angle):.4g}° is above "
-                f"{MAX_SPOT_OUTER_DEGREES:g}°, the widest one shadow map can capture: use at most "
-                f"{MAX_SPOT_OUTER_DEGREES:g}°, or a point light for light over a wider angle")
+        check_cone(self.inner_cone_angle, self.outer_cone_angle)
 
     @classmethod
     def look_at(cls, position, target, **kw) -> SpotLight:
@@ -383,6 +471,11 @@ class Scene:
     animations: list = field(default_factory=list)
 
     def __post_init__(self):
+        for what, items, cls in (("meshes", self.meshes, Mesh), ("materials", self.materials,
+                                                                 Material)):
+            if isinstance(items, (str, bytes)) or not all(isinstance(x, cls) for x in items):
+                raise SceneError(f"Scene {what} must be a list of {cls.__name__} objects, got "
+                                 f"{items!r:.80}")
         for m in self.meshes:
             if not 0 <= m.material < len(self.materials):
                 raise SceneError(f"mesh {m.name!r} refers to material {m.material}, "
