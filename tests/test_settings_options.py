@@ -95,3 +95,44 @@ def test_a_new_setting_reaches_the_command_line_by_being_declared(monkeypatch):
     registry.append("z")  # registered later: a valid choice of the next parser
     assert parser().parse_args(["--structure", "z"]).structure == "z"
     assert settings_module.choices("structure") == ("x", "y", "z")
+
+
+# -- audit 11, C and D: settings given from Python -----------------------------------------
+
+def test_numpy_scalars_are_plain_numbers():
+    """Sizes from an array's shape are np.int64: "width must be an integer, got np.int64(32)"
+    refused an integer, "temporal must be in [0, 1), got np.float32(0.5)" a number in range."""
+    import numpy as np
+
+    s = RenderSettings(width=np.int64(32), height=np.int32(24), kernel=np.int64(5),
+                       rsm_size=np.uint16(64), temporal=np.float32(0.5), exposure=np.float64(1))
+    assert (s.width, s.height, s.kernel, s.rsm_size, s.temporal) == (32, 24, 5, 64, 0.5)
+    assert {type(s.width), type(s.kernel), type(s.rsm_size), type(s.temporal)} == {int, float}
+    assert type(s.replace(kernel=np.int8(3)).kernel) is int
+
+
+@pytest.mark.parametrize("values, match", [
+    ({"exposure": "1"}, r"^exposure must be a number, got '1'$"),
+    ({"exposure": None}, r"^exposure must be a number, got None$"),
+    ({"d_min": "x"}, r"^d_min must be a number, got 'x'$"),
+    ({"poison": "yes"}, r"^poison must be True or False, got 'yes'$"),
+    ({"kernl": 9}, r"^unknown setting\(s\) \['kernl'\] \('kernl': did you mean 'kernel'\?\); known: "),
+    ({"rsm_size": 33}, r"^rsm_size 33 must be a multiple of 4 \(the VPL map merges 4² RSM texels "
+                       r"at vpl_level 2, its default here\)$"),
+])
+def test_a_setting_of_the_wrong_type_or_name_is_one_settings_error(values, match):
+    """Python's "'<=' not supported between instances of 'int' and 'str'" and the dataclass's
+    "__init__() got an unexpected keyword argument" before; the rsm_size error named
+    vpl_level, which the user had not set."""
+    with pytest.raises(SettingsError, match=match):
+        RenderSettings.create(**values)
+
+
+def test_the_renderer_and_the_viewer_name_an_unknown_setting(gpu):
+    from wgpu_il import Renderer
+    from wgpu_il.viewer import Viewer
+
+    for make in (lambda: Renderer(32, 24, kernl=9), lambda: Viewer(None, "cornell", size=(32, 24),
+                                                                   kernl=9)):
+        with pytest.raises(SettingsError, match=r"did you mean 'kernel'\?"):
+            make()

@@ -105,7 +105,7 @@ class Renderer:
     def __init__(self, width: int = 640, height: int = 512, **settings):
         self.gpu = get_gpu()
         self.device = self.gpu.device
-        self.settings = RenderSettings(width=width, height=height, **settings)
+        self.settings = RenderSettings.create(width=width, height=height, **settings)
         self._check_limits(self.settings)
         d = self.device
         self.material_bgl = material_layout(d)

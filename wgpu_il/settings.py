@@ -9,6 +9,8 @@ there (`fields()`, `choices()`). A field without `flag` is not a command-line op
 from __future__ import annotations
 
 import dataclasses
+import difflib
+import numbers
 from dataclasses import dataclass
 
 from .errors import SettingsError
@@ -338,13 +340,31 @@ class RenderSettings:
     poison: bool = False
 
     def __post_init__(self):
+        self._plain_numbers()
         self.validate()
 
+    def _plain_numbers(self):
+        """numpy scalars as Python ints and floats: sizes taken from an array's shape are
+        np.int64, and "width must be an integer, got np.int64(32)" refused an integer (bools
+        stay what they are, for validate to refuse where a number is wanted)."""
+        for f in dataclasses.fields(self):
+            v = getattr(self, f.name)
+            if type(v) in (int, float, bool) or isinstance(v, (bool, str)) or v is None:
+                continue
+            if isinstance(v, numbers.Integral):
+                setattr(self, f.name, int(v))
+            elif isinstance(v, numbers.Real) and f.name not in _BOOLS:
+                setattr(self, f.name, float(v))
+
+    @classmethod
+    def create(cls, **values) -> RenderSettings:
+        """RenderSettings(**values), an unknown name a SettingsError as in replace() (the
+        dataclass's own TypeError named neither the known settings nor a near one)."""
+        unknown_settings(values)
+        return cls(**values)
+
     def replace(self, **changes) -> RenderSettings:
-        unknown = set(changes) - {f.name for f in dataclasses.fields(self)}
-        if unknown:
-            raise SettingsError(f"unknown setting(s) {sorted(unknown)}; known: "
-                                f"{[f.name for f in dataclasses.fields(self)]}")
+        unknown_settings(changes)
         return dataclasses.replace(self, **changes)
 
     def validate(self):
@@ -359,6 +379,10 @@ class RenderSettings:
                 continue
             if not isinstance(v, int) or isinstance(v, bool):
                 raise SettingsError(f"{name} must be an integer, got {v!r}")
+        for name in ("exposure", "d_min"):  # a string met the range checks' `<=` that follow
+            v = getattr(self, name)
+            if not isinstance(v, (int, float)) or isinstance(v, bool):
+                raise SettingsError(f"{name} must be a number, got {v!r}")
         if self.width < 1 or self.height < 1:
             raise SettingsError(f"image size must be at least 1×1, got {self.width}×{self.height}")
         for f in dataclasses.fields(self):  # every setting declared with its choices
@@ -371,6 +395,12 @@ class RenderSettings:
             raise SettingsError(f"kernel size K must be odd and ≥ 1, got {self.kernel}")
         if self.kernel > self.rsm_size:
             raise SettingsError(f"kernel size K={self.kernel} exceeds the RSM size {self.rsm_size}")
+        if self.vpl_level is None and self.rsm_size % (1 << self.vpl_map_level):
+            # the default level: name rsm_size, which the user set, not vpl_level, which not
+            raise SettingsError(f"rsm_size {self.rsm_size} must be a multiple of "
+                                f"{1 << self.vpl_map_level} (the VPL map merges "
+                                f"{1 << self.vpl_map_level}² RSM texels at vpl_level "
+                                f"{self.vpl_map_level}, its default here)")
         if self.vpl_map_level < 0 or self.rsm_size % (1 << self.vpl_map_level):
             raise SettingsError(f"vpl_level {self.vpl_map_level} must be ≥ 0 and 2^level must divide "
                                 f"rsm_size {self.rsm_size}")
@@ -417,8 +447,9 @@ class RenderSettings:
             v = getattr(self, name)
             if not isinstance(v, int) or isinstance(v, bool) or not low <= v <= high:
                 raise SettingsError(f"{name} must be an integer in {low}..{high}, got {v!r}")
-        if not isinstance(self.bvh_refit, bool):
-            raise SettingsError(f"bvh_refit must be True or False, got {self.bvh_refit!r}")
+        for name in sorted(_BOOLS):
+            if not isinstance(getattr(self, name), bool):
+                raise SettingsError(f"{name} must be True or False, got {getattr(self, name)!r}")
         if self.shadow_blockers is not None and (
                 isinstance(self.shadow_blockers, str) or not self.shadow_blockers
                 or not all(isinstance(b, str) for b in self.shadow_blockers)):
@@ -460,6 +491,20 @@ class RenderSettings:
     def il_size(self) -> tuple[int, int]:
         step = round(1 / self.il_scale)
         return (-(-self.width // step), -(-self.height // step))
+
+
+#: the settings that are True or False
+_BOOLS = frozenset({"bvh_refit", "poison"})
+
+
+def unknown_settings(names) -> None:
+    """A SettingsError naming the names that are no setting, a near one of each, and the known."""
+    known = [f.name for f in fields()]
+    unknown = sorted(set(names) - set(known))
+    if unknown:
+        near = {n: difflib.get_close_matches(n, known, n=1) for n in unknown}
+        hint = "".join(f" ({n!r}: did you mean {m[0]!r}?)" for n, m in near.items() if m)
+        raise SettingsError(f"unknown setting(s) {unknown}{hint}; known: {known}")
 
 
 def fields() -> tuple[dataclasses.Field, ...]:
