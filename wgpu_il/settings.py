@@ -150,10 +150,12 @@ class RenderSettings:
     #: bounced light and indirect rel. RMSE 0.52; with them 100 % and 0.083, docs/FIDELITY.md)
     shadows: str = setting(
         "auto", flag="--shadows", choices=shadow_modes,
-        help="indirect shadows: a 3D grid of triangle lists, a light-space 2D map of triangle lists "
-             "(plain or depth-bucketed), an occupancy-only grid (approximate), every triangle per "
-             "segment (the reference), or none (default %(default)s; docs/SHADOW_STRUCTURES.md "
-             "compares them)")
+        help="indirect shadows: grid (a 3D grid of triangle lists), lightmap and lightmap-buckets "
+             "(a light-space 2D map of triangle lists, plain or depth-bucketed), occupancy (a flag "
+             "per grid cell, approximate), bvh (a BVH built on the GPU), proxies (each mesh's "
+             "fitted box or ellipsoid, approximate), brute (every triangle per segment, the "
+             "reference), auto (grid or bvh by the blocker triangle count) or off (default "
+             "%(default)s; docs/SHADOW_STRUCTURES.md compares them)")
     #: il="hybrid" with indirect shadows: the far field's weak coarse VPLs (below twice the mean
     #: far contribution of their chunk, passes/blocked.py FAR_IMPORTANCE) are traced one in S,
     #: interleaved over the coarse map and the pixels (the 5×5 blur mixes neighbours' subsets),

@@ -1,0 +1,39 @@
+"""What the README and docs/ name exists (audit 11, G): docs/ARCHITECTURE.md had a light kind
+define `shadow_texel_world`, which no light's WGSL defines, and a new setting's CLI option
+written in "cli.py", which is no file (the option is generated from the field); the render
+options' --shadows help described five of its nine choices."""
+
+from __future__ import annotations
+
+import re
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+DOCS = [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md"))]
+
+
+def test_every_python_file_the_docs_name_exists():
+    present = {p.name for d in ("wgpu_il", "tests", "examples", "benchmarks")
+               for p in (ROOT / d).rglob("*.py")}
+    named = {(doc.name, m) for doc in DOCS
+             for m in re.findall(r"[A-Za-z0-9_/.-]+\.py\b", doc.read_text(encoding="utf-8"))}
+    assert {(doc, m) for doc, m in named if Path(m).name not in present} == set()
+
+
+def test_the_light_kind_functions_the_architecture_names_are_each_kinds():
+    text = (ROOT / "docs" / "ARCHITECTURE.md").read_text(encoding="utf-8")
+    section = text.split("## How to add a light kind", 1)[1].split("\n## ", 1)[0]
+    functions = re.findall(r"`(\w+)`", section.split("the functions", 1)[1].split("Add it to", 1)[0])
+    assert "cone_falloff" in functions and "shadow_segment_end" in functions
+    for wgsl in sorted((ROOT / "wgsl" / "lights").glob("*.wgsl")):
+        defined = set(re.findall(r"^fn (\w+)\(", wgsl.read_text(encoding="utf-8"), re.M))
+        assert set(functions) <= defined, (wgsl.name, set(functions) - defined)
+
+
+def test_the_shadows_help_names_every_choice():
+    from wgpu_il.settings import choices, field
+
+    help_text = field("shadows").metadata["help"]
+    missing = [c for c in choices("shadows") if not re.search(rf"(?<![\w-]){re.escape(c)}(?![\w-])",
+                                                                help_text)]
+    assert missing == []
