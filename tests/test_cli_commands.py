@@ -354,3 +354,44 @@ def test_compare_reference_names_a_missing_json_and_has_no_none_defaults(tmp_pat
         main(["compare-reference", "--help"])
     text = " ".join(capsys.readouterr().out.split())
     assert "None" not in text and "--width WIDTH image width in pixels: the reference's" in text
+
+
+@pytest.mark.parametrize("options, message", [
+    # --limit -1 rendered all jobs but the last (pending[:-1]) and exited 0
+    (["--limit", "-1"], "--limit must be an integer of at least 1, got -1 (leave it out for every "
+                        "pending job)"),
+    (["--limit", "0"], "--limit must be an integer of at least 1, got 0 (leave it out for every "
+                       "pending job)"),
+    (["--workers", "0"], "--workers must be an integer of at least 1, got 0"),
+])
+def test_batch_counts_below_one_are_one_line_and_nothing_is_written(tmp_path, capsys, options,
+                                                                   message):
+    from pathlib import Path
+
+    spec = Path(__file__).resolve().parents[1] / "examples" / "batch_cornell.json"
+    code, _, err = run(capsys, "batch", str(spec), "--out", str(tmp_path / "set"), *options,
+                       "--no-progress")
+    assert (code, err.strip()) == (1, f"wgpu-il: error: {message}")
+    assert not (tmp_path / "set").exists()
+
+
+@pytest.mark.parametrize("args, kw, message", [
+    ((None, "set"), {}, "run_batch() takes the spec's path (a str or Path), got NoneType"),
+    (("SPEC", None), {}, "run_batch() takes the dataset folder (a str or Path), got NoneType"),
+    (("SPEC", "set"), {"workers": "2"}, "--workers must be an integer of at least 1, got '2'"),
+    (("SPEC", "set"), {"job_timeout": "5"}, "--job-timeout must be a number of seconds above 0, "
+                                            "got '5'"),
+])
+def test_run_batch_arguments_of_the_wrong_type_are_one_line(tmp_path, args, kw, message):
+    """Python's TypeErrors from Path(None) and from `"2" < 1` before."""
+    from pathlib import Path
+
+    from wgpu_il.batch import run_batch
+    from wgpu_il.errors import WgpuIlError
+
+    spec = str(Path(__file__).resolve().parents[1] / "examples" / "batch_cornell.json")
+    args = tuple(spec if a == "SPEC" else str(tmp_path / a) if a == "set" else a for a in args)
+    with pytest.raises(WgpuIlError) as info:
+        run_batch(*args, **kw)
+    assert str(info.value) == message
+    assert not (tmp_path / "set").exists()

@@ -10,6 +10,8 @@ at its recorded size; failed and unfinished jobs are rendered again.
 
 from __future__ import annotations
 
+import numbers
+import os
 import platform
 import signal
 import time
@@ -53,8 +55,11 @@ def run_batch(spec_path, out_dir, workers: int | None = None, ray: bool = False,
     before its worker counts as hung, is killed and its jobs go to the others (a hang never
     ends a batch otherwise); one worker then runs in a process of its own, since this process
     cannot kill a render of its own that never returns."""
-    if job_timeout is not None and not job_timeout > 0:  # also NaN
-        raise WgpuIlError(f"--job-timeout must be a number of seconds above 0, got {job_timeout}")
+    _check_counts(workers, limit, job_timeout)
+    for what, path in (("the spec's path", spec_path), ("the dataset folder", out_dir)):
+        if not isinstance(path, (str, os.PathLike)):
+            raise WgpuIlError(f"run_batch() takes {what} (a str or Path), got "
+                              f"{type(path).__name__}")
     spec_path = Path(spec_path)
     spec = load_spec(spec_path)
     jobs = expand_jobs(spec)
@@ -70,6 +75,21 @@ def run_batch(spec_path, out_dir, workers: int | None = None, ray: bool = False,
         lock.close()
 
 
+def _check_counts(workers, limit, job_timeout) -> None:
+    """The counts before anything is read or locked: --limit -1 rendered all jobs but the last
+    (pending[:-1]) with status 0, and workers="2" or job_timeout="5" from Python met `<` in a
+    TypeError."""
+    for flag, value in (("--workers", workers), ("--limit", limit)):
+        if value is not None and (not isinstance(value, numbers.Integral)
+                                  or isinstance(value, bool) or value < 1):
+            raise WgpuIlError(f"{flag} must be an integer of at least 1, got {value!r}"
+                              + (" (leave it out for every pending job)" if flag == "--limit" else ""))
+    if job_timeout is not None and not (isinstance(job_timeout, numbers.Real)
+                                        and not isinstance(job_timeout, bool)
+                                        and job_timeout > 0):  # also NaN
+        raise WgpuIlError(f"--job-timeout must be a number of seconds above 0, got {job_timeout!r}")
+
+
 def _run_locked(spec, jobs, out_dir, workers, ray, ray_address, progress, limit,
                 adapter_indices, job_timeout) -> BatchResult:
     manifest = Manifest(out_dir)
@@ -79,8 +99,6 @@ def _run_locked(spec, jobs, out_dir, workers, ray, ray_address, progress, limit,
         remove_stale_temporaries(out_dir, job)
     if limit is not None:
         pending = pending[:limit]
-    if workers is not None and workers < 1:
-        raise WgpuIlError(f"--workers must be at least 1, got {workers}")
 
     from tqdm import tqdm
 
