@@ -395,3 +395,15 @@ def test_run_batch_arguments_of_the_wrong_type_are_one_line(tmp_path, args, kw, 
         run_batch(*args, **kw)
     assert str(info.value) == message
     assert not (tmp_path / "set").exists()
+
+
+@pytest.mark.parametrize("command, option, value, message", [
+    ("compare-shadows", "--size", "0x0", "--size: '0x0': width and height must be at least 1"),
+    ("compare-shadows", "--size", "abc", "--size: 'abc' is not WIDTHxHEIGHT (e.g. 1280x1024)"),
+    ("bench", "--sizes", "0x24", "--sizes: '0x24': width and height must be at least 1"),
+])
+def test_a_bad_size_names_the_option_given(capsys, command, option, value, message):
+    """compare-shadows --size 0x0 said '--sizes: ... is not WIDTHxHEIGHT' (bench's option, and
+    a size of no pixels is a WIDTHxHEIGHT)."""
+    code, _, err = run(capsys, command, "cornell", option, value)
+    assert (code, err.strip()) == (1, f"wgpu-il: error: {message}")

@@ -22,12 +22,15 @@ DEFAULT_DEPTH = 3
 DEFAULT_WARMUP = 3
 DEFAULTS = RenderSettings()
 
-def parse_sizes(text: str) -> list[tuple[int, int]]:
+def parse_sizes(text: str, option: str = "--sizes") -> list[tuple[int, int]]:
+    """WIDTHxHEIGHT items of `option` (compare-shadows' is --size: the message named --sizes)."""
     sizes = []
-    for item in split_items(text, "--sizes"):
+    for item in split_items(text, option):
         m = re.fullmatch(r"(\d+)[x×X](\d+)", item)
-        if not m or int(m[1]) < 1 or int(m[2]) < 1:
-            raise SettingsError(f"--sizes: {item!r} is not WIDTHxHEIGHT (e.g. 1280x1024)")
+        if not m:
+            raise SettingsError(f"{option}: {item!r} is not WIDTHxHEIGHT (e.g. 1280x1024)")
+        if int(m[1]) < 1 or int(m[2]) < 1:  # a size, of no pixels
+            raise SettingsError(f"{option}: {item!r}: width and height must be at least 1")
         sizes.append((int(m[1]), int(m[2])))
     return sizes
 

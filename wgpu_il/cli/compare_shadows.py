@@ -57,7 +57,7 @@ def check_counts(args) -> None:
 
 def run(args):
     check_counts(args)
-    sizes = parse_sizes(args.size)
+    sizes = parse_sizes(args.size, "--size")
     if len(sizes) != 1:
         raise SettingsError("--size: one WIDTHxHEIGHT")
     (width, height), = sizes
