@@ -95,3 +95,25 @@ def test_requests_of_every_documented_form_and_a_numpy_depth_render(renderer, co
     assert len(frames) == 3
     for f in frames[1:]:
         np.testing.assert_array_equal(f.color, frames[0].color)
+
+
+@pytest.mark.parametrize("value", [None, 42, ""])
+def test_load_scene_of_no_path_or_name_is_one_line(value):
+    """pathlib's "expected str, bytes or os.PathLike object, not NoneType"; "" was the current
+    folder: "scene file '.' is not a regular file"."""
+    with pytest.raises(SceneError, match=r"^load_scene\(\) takes a scene file's path or a built-in "
+                                         r"scene's name \(atrium, cornell, .*\), got "):
+        load_scene(value)
+
+
+@pytest.mark.parametrize("options, match", [
+    ({"frames_in_flight": 0}, r"^frames_in_flight must be 'auto' or an integer ≥ 1, got 0$"),  # was 1
+    ({"frames_in_flight": "x"}, r"^frames_in_flight must be 'auto' or an integer ≥ 1, got 'x'$"),
+    ({"renderer": "x"}, r"^renderer must be a wgpu_il\.Renderer \(or None: a new one\), got str$"),
+])
+def test_viewer_options_of_the_wrong_type_are_one_line(gpu, options, match):
+    from wgpu_il.errors import WgpuIlError
+    from wgpu_il.viewer import Viewer
+
+    with pytest.raises(WgpuIlError, match=match):
+        Viewer(None, "cornell", size=(32, 24), rsm_size=32, kernel=3, **options)

@@ -3,6 +3,7 @@ by name; and `require_camera_and_light` for callers that render it."""
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 from ..errors import SceneError, SettingsError
@@ -43,6 +44,11 @@ def load_scene(path_or_name, camera: Camera | None = None, light=None, lights=()
 
 
 def _load(path_or_name, light_given: bool) -> Scene:
+    if not isinstance(path_or_name, (str, os.PathLike)) or path_or_name == "":
+        # pathlib's "expected str, bytes or os.PathLike object, not NoneType", and "" was the
+        # current folder ("scene file '.' is not a regular file")
+        raise SceneError(f"load_scene() takes a scene file's path or a built-in scene's name "
+                         f"({', '.join(sorted(BUILTIN_SCENES))}), got {path_or_name!r}")
     path = Path(path_or_name)
     # A real file wins over a built-in of the same name: the user asked for that file.
     # Built-ins may take a parameter: "atrium:4" is the atrium at detail 4.

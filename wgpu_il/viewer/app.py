@@ -25,6 +25,7 @@ works without the `view` extra.
 
 from __future__ import annotations
 
+import numbers
 import time
 from collections import deque
 from pathlib import Path
@@ -107,6 +108,9 @@ class Viewer(LightActions):
         self.size = (int(size[0]), int(size[1]))
         if renderer is None:
             renderer = Renderer(*self.size, **settings)
+        elif not isinstance(renderer, Renderer):  # an AttributeError on .gpu below
+            raise WgpuIlError(f"renderer must be a wgpu_il.Renderer (or None: a new one), got "
+                              f"{type(renderer).__name__}")
         elif settings:
             renderer.configure(**settings)
         self.renderer = renderer
@@ -150,7 +154,11 @@ class Viewer(LightActions):
         if frames_in_flight == "auto":
             cpu = self.gpu.info.get("adapter_type") == "CPU"
             frames_in_flight = WINDOW_FRAMES_IN_FLIGHT["CPU" if cpu else "GPU"]
-        self.frames_in_flight = max(1, int(frames_in_flight))
+        if not isinstance(frames_in_flight, numbers.Integral) or isinstance(frames_in_flight, bool) \
+                or frames_in_flight < 1:  # 0 was taken as 1 without a word, "x" int()'s error
+            raise WgpuIlError(f"frames_in_flight must be 'auto' or an integer ≥ 1, got "
+                              f"{frames_in_flight!r}")
+        self.frames_in_flight = int(frames_in_flight)
         self._loop = None  # the FrameLoop when frames_in_flight > 1
         self._screenshot_pending = False
         self.logical_size = tuple(float(v) for v in self.size)
