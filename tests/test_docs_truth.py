@@ -37,3 +37,20 @@ def test_the_shadows_help_names_every_choice():
     missing = [c for c in choices("shadows") if not re.search(rf"(?<![\w-]){re.escape(c)}(?![\w-])",
                                                                 help_text)]
     assert missing == []
+
+
+def test_the_docs_name_the_default_structure_and_the_grids_automatic_size():
+    """docs/SHADOW_STRUCTURES.md called `grid` "the default, everywhere" (the default is `auto`,
+    which takes the BVH for dense scenes), and docs/PIPELINE.md gave the grid a default N of
+    64 (32 on lavapipe), the occupancy grid's, not the grid's automatic size."""
+    from wgpu_il.passes.structures import base
+    from wgpu_il.settings import RenderSettings
+
+    text = (ROOT / "docs" / "SHADOW_STRUCTURES.md").read_text(encoding="utf-8")
+    section = text.split("\n## Which structure when\n", 1)[1].split("\n## ", 1)[0]
+    assert re.findall(r"\*\*`([\w-]+)`, the default", section) == [RenderSettings().shadows]
+    auto = (f"{base.AUTO_GRID_PER_CBRT:g}·∛(blocker triangles) within {base.AUTO_GRID_MIN}…"
+            f"{base.AUTO_GRID_MAX}, {base.AUTO_GRID_MIN}…{base.AUTO_GRID_MAX_CPU} on")
+    pipeline = (ROOT / "docs" / "PIPELINE.md").read_text(encoding="utf-8")
+    grid = pipeline.split("## Indirect shadows: 3D grid of triangle lists", 1)[1].split("\n- Buffers", 1)[0]
+    assert auto in " ".join(grid.split())
