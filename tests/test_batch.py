@@ -160,6 +160,10 @@ BAD_SPECS = [
      "sweep 'kernel' must be a non-empty list"),
     ({"scenes": ["cornell"], "outputs": ["image"], "settings": {"kernel": 5}, "sweep": {"kernel": [3]}},
      "both in 'settings' and in 'sweep'"),
+    # audit 11: it passed the spec and failed every job after rendering it
+    ({"scenes": ["cornell"], "outputs": ["grid.occupancy:exr"], "settings": {"shadows": "grid"}},
+     "output 'grid.occupancy:exr': grid.occupancy is a 3D volume (N×N×N cells), which a 2D EXR "
+     "image cannot hold; write grid.occupancy:npy"),
 ]
 
 
@@ -589,3 +593,12 @@ def test_a_scenes_load_warning_is_printed_once(tmp_path, capsys):
     assert code == 0, err
     lines = [line for line in err.splitlines() if "missing.mtl" in line]
     assert len(lines) == 1 and lines[0].startswith("wgpu-il: warning:"), err
+
+
+def test_the_volume_buffers_are_the_grids_debug_views():
+    """VOLUME_BUFFERS is a list beside the structures: it must name their 3D debug buffers."""
+    from wgpu_il.batch.spec import VOLUME_BUFFERS
+    from wgpu_il.passes.structures.grid import GridPass
+    from wgpu_il.passes.structures.occupancy import OccupancyPass
+
+    assert {GridPass.debug_buffer, OccupancyPass.debug_buffer} == set(VOLUME_BUFFERS)
