@@ -544,3 +544,21 @@ def test_mp4_without_imageio_ffmpeg_says_what_to_install(tmp_path, capsys, monke
     code, _, err = run_animate(capsys, "cornell", "-o", str(tmp_path / "c.mp4"), *TINY)
     assert code == 1 and "imageio-ffmpeg" in err and "wgpu_il[anim]" in err
     assert not list(tmp_path.iterdir())
+
+
+def test_node_edits_and_times_of_the_wrong_type_are_one_line_and_change_nothing(tmp_path):
+    """set_node_transform(name, translation=..., scale="x") set the translation before numpy's
+    "could not convert string to float" (the node left half moved), and evaluate("x") ended in
+    math.isfinite's TypeError (audit 11)."""
+    scene = load_scene(_write_animated_gltf(tmp_path / "anim.gltf"))
+    mover = scene.node("mover")
+    before = (mover.translation.copy(), mover.scale.copy())
+    with pytest.raises(SceneError, match=r"^node 'mover': scale must be 3 finite numbers, got 'x'$"):
+        scene.set_node_transform("mover", translation=(1, 2, 3), scale="x")
+    np.testing.assert_array_equal(mover.translation, before[0])
+    np.testing.assert_array_equal(mover.scale, before[1])
+    with pytest.raises(SceneError, match=r"^node 'mover': translation must be 3 finite numbers$"):
+        scene.set_node_transform("mover", scale=(2, 2, 2), translation=(1, 2))
+    np.testing.assert_array_equal(mover.scale, before[1])
+    with pytest.raises(SceneError, match=r"^animation time must be a number of seconds, got 'x'$"):
+        scene.evaluate("x")

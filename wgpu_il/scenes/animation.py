@@ -19,6 +19,7 @@ they are skipped with a warning.
 from __future__ import annotations
 
 import math
+import numbers
 import warnings
 from dataclasses import dataclass, field
 
@@ -132,26 +133,40 @@ def set_node_transform(scene, name, matrix=None, *, translation=None, rotation=N
     if matrix is not None:
         if translation is not None or rotation is not None or scale is not None:
             raise SceneError("give either a matrix or translation/rotation/scale, not both")
-        m = np.array(matrix, np.float64)
+        m = _numbers(matrix, f"transform of node {name!r} must be a finite 4×4 matrix")
         if m.shape != (4, 4) or not np.all(np.isfinite(m)):
             raise SceneError(f"transform of node {name!r} must be a finite 4×4 matrix")
         node.translation, node.rotation, node.scale = decompose(m)
         node.matrix = m
     else:
-        if node.matrix is not None:  # switch to TRS, starting from the matrix's
-            node.translation, node.rotation, node.scale = decompose(node.matrix)
-            node.matrix = None
+        # every value checked before any is set: a bad scale after a good translation left the
+        # node half moved (and a string ended in numpy's "could not convert string to float")
+        given = {}
         for value, key in ((translation, "translation"), (rotation, "rotation"), (scale, "scale")):
             if value is not None:
-                v = np.array(value, np.float64).reshape(-1)
+                what = f"node {name!r}: {key} must be {PATHS[key]} finite numbers"
+                v = _numbers(value, what).reshape(-1)
                 if v.shape != (PATHS[key],) or not np.all(np.isfinite(v)):
-                    raise SceneError(f"node {name!r}: {key} must be {PATHS[key]} finite numbers")
+                    raise SceneError(what)
                 if key == "rotation":
                     if not np.linalg.norm(v) > 1e-12:
                         raise SceneError(f"node {name!r}: rotation must be a non-zero quaternion")
                     v = v / np.linalg.norm(v)
-                setattr(node, key, v)
+                given[key] = v
+        if node.matrix is not None:  # switch to TRS, starting from the matrix's
+            node.translation, node.rotation, node.scale = decompose(node.matrix)
+            node.matrix = None
+        for key, v in given.items():
+            setattr(node, key, v)
     apply_nodes(scene)
+
+
+def _numbers(value, message: str) -> np.ndarray:
+    """`value` as a float64 array, or a SceneError with `message`."""
+    try:
+        return np.array(value, np.float64)
+    except (TypeError, ValueError):
+        raise SceneError(f"{message}, got {value!r}") from None
 
 
 # ----------------------------------------------------------------------------- animations
@@ -281,6 +296,8 @@ def find_animation(scene, which) -> Animation:
 def evaluate(scene, t: float, animation=None, loop: bool = False) -> None:
     """Pose `scene` at time `t`: `animation` (name, index or Animation), or all of them."""
     anims = scene.animations if animation is None else [find_animation(scene, animation)]
+    if not isinstance(t, numbers.Real) or isinstance(t, bool):  # math.isfinite's TypeError
+        raise SceneError(f"animation time must be a number of seconds, got {t!r}")
     if not math.isfinite(t):
         raise SceneError(f"animation time must be finite, got {t}")
     for node in scene.nodes:
