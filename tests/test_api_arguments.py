@@ -110,10 +110,13 @@ def test_load_scene_of_no_path_or_name_is_one_line(value):
     ({"frames_in_flight": 0}, r"^frames_in_flight must be 'auto' or an integer ≥ 1, got 0$"),  # was 1
     ({"frames_in_flight": "x"}, r"^frames_in_flight must be 'auto' or an integer ≥ 1, got 'x'$"),
     ({"renderer": "x"}, r"^renderer must be a wgpu_il\.Renderer \(or None: a new one\), got str$"),
+    ({"size": (32,)}, r"^size must be \(width, height\) in whole pixels ≥ 1, got \(32,\)$"),
+    ({"size": "ab"}, r"^size must be \(width, height\) in whole pixels ≥ 1, got 'ab'$"),
+    ({"screenshot_dir": 123}, r"^screenshot_dir must be a folder's path, got 123$"),
 ])
 def test_viewer_options_of_the_wrong_type_are_one_line(gpu, options, match):
     from wgpu_il.errors import WgpuIlError
     from wgpu_il.viewer import Viewer
 
     with pytest.raises(WgpuIlError, match=match):
-        Viewer(None, "cornell", size=(32, 24), rsm_size=32, kernel=3, **options)
+        Viewer(None, "cornell", **{"size": (32, 24), **options}, rsm_size=32, kernel=3)

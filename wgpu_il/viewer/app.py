@@ -26,6 +26,7 @@ works without the `view` extra.
 from __future__ import annotations
 
 import numbers
+import os
 import time
 from collections import deque
 from pathlib import Path
@@ -105,6 +106,10 @@ class Viewer(LightActions):
 
         self.scene = as_scene(scene)
         self.canvas = canvas
+        if not (isinstance(size, (tuple, list)) and len(size) == 2
+                and all(isinstance(v, numbers.Integral) and not isinstance(v, bool) and v >= 1
+                        for v in size)):  # size[1]'s IndexError, int("ab")'s ValueError
+            raise WgpuIlError(f"size must be (width, height) in whole pixels ≥ 1, got {size!r}")
         self.size = (int(size[0]), int(size[1]))
         if renderer is None:
             renderer = Renderer(*self.size, **settings)
@@ -126,6 +131,8 @@ class Viewer(LightActions):
             raise WgpuIlError(f"present must be 'image' or 'gpu', got {present!r}")
         self.present_mode = present
         self._direct = False  # this draw's frame is shown from the display texture
+        if not isinstance(screenshot_dir, (str, os.PathLike)):  # pathlib's TypeError
+            raise WgpuIlError(f"screenshot_dir must be a folder's path, got {screenshot_dir!r}")
         self.screenshot_dir = Path(screenshot_dir)
         bounds = self.scene.bounds()
         self.camera_ctl = OrbitCamera(self.scene.camera, bounds)
