@@ -25,8 +25,6 @@ works without the `view` extra.
 
 from __future__ import annotations
 
-import numbers
-import os
 import time
 from collections import deque
 from pathlib import Path
@@ -62,6 +60,7 @@ from .light_views import (
     light_debug_image,
     parse_light_view,
 )
+from .options import check_viewer_options
 from .presentation import Presenter
 from .state import (
     EXTRA_VIEW_PREFIXES,
@@ -104,18 +103,12 @@ class Viewer(LightActions):
                  present: str = "image", **settings):
         from ..renderer import Renderer
 
+        self.size, self.screenshot_dir = check_viewer_options(size, renderer, screenshot_dir,
+                                                              frames_in_flight)
         self.scene = as_scene(scene)
         self.canvas = canvas
-        if not (isinstance(size, (tuple, list)) and len(size) == 2
-                and all(isinstance(v, numbers.Integral) and not isinstance(v, bool) and v >= 1
-                        for v in size)):  # size[1]'s IndexError, int("ab")'s ValueError
-            raise WgpuIlError(f"size must be (width, height) in whole pixels ≥ 1, got {size!r}")
-        self.size = (int(size[0]), int(size[1]))
         if renderer is None:
             renderer = Renderer(*self.size, **settings)
-        elif not isinstance(renderer, Renderer):  # an AttributeError on .gpu below
-            raise WgpuIlError(f"renderer must be a wgpu_il.Renderer (or None: a new one), got "
-                              f"{type(renderer).__name__}")
         elif settings:
             renderer.configure(**settings)
         self.renderer = renderer
@@ -131,9 +124,6 @@ class Viewer(LightActions):
             raise WgpuIlError(f"present must be 'image' or 'gpu', got {present!r}")
         self.present_mode = present
         self._direct = False  # this draw's frame is shown from the display texture
-        if not isinstance(screenshot_dir, (str, os.PathLike)):  # pathlib's TypeError
-            raise WgpuIlError(f"screenshot_dir must be a folder's path, got {screenshot_dir!r}")
-        self.screenshot_dir = Path(screenshot_dir)
         bounds = self.scene.bounds()
         self.camera_ctl = OrbitCamera(self.scene.camera, bounds)
         #: every scene light with its controller; the selected one is `light_ctl`
@@ -161,11 +151,7 @@ class Viewer(LightActions):
         if frames_in_flight == "auto":
             cpu = self.gpu.info.get("adapter_type") == "CPU"
             frames_in_flight = WINDOW_FRAMES_IN_FLIGHT["CPU" if cpu else "GPU"]
-        if not isinstance(frames_in_flight, numbers.Integral) or isinstance(frames_in_flight, bool) \
-                or frames_in_flight < 1:  # 0 was taken as 1 without a word, "x" int()'s error
-            raise WgpuIlError(f"frames_in_flight must be 'auto' or an integer ≥ 1, got "
-                              f"{frames_in_flight!r}")
-        self.frames_in_flight = int(frames_in_flight)
+        self.frames_in_flight = int(frames_in_flight)  # checked: check_viewer_options
         self._loop = None  # the FrameLoop when frames_in_flight > 1
         self._screenshot_pending = False
         self.logical_size = tuple(float(v) for v in self.size)
