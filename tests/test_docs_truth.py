@@ -54,3 +54,12 @@ def test_the_docs_name_the_default_structure_and_the_grids_automatic_size():
     pipeline = (ROOT / "docs" / "PIPELINE.md").read_text(encoding="utf-8")
     grid = pipeline.split("## Indirect shadows: 3D grid of triangle lists", 1)[1].split("\n- Buffers", 1)[0]
     assert auto in " ".join(grid.split())
+
+
+def test_the_batch_docs_table_has_every_spec_key():
+    """docs/BATCH.md's key table left out `name`, which examples/batch_cornell.json uses."""
+    from wgpu_il.batch.spec import TOP_KEYS
+
+    text = (ROOT / "docs" / "BATCH.md").read_text(encoding="utf-8")
+    table = text.split("| key | meaning |", 1)[1].split("\n\n", 1)[0]
+    assert sorted(re.findall(r"^\| `(\w+)` \|", table, re.M)) == sorted(TOP_KEYS)
