@@ -92,14 +92,28 @@ def measure(scene_name: str, settings: dict, frames: int = 24, step_degrees: flo
             for b in buffers}
 
 
+def label(scene: str, settings: dict) -> str:
+    """A case's row label, from the settings it renders with: the hand-written labels said
+    "kernel K=15 L=2 R=256 (defaults)" after the default became the hybrid gather at L=1."""
+    from wgpu_il.settings import RenderSettings
+
+    s = RenderSettings(**settings)
+    given = ", ".join(f"{k}={v}" for k, v in settings.items())
+    return (f"{scene}, il={s.il} K={s.kernel} L={s.vpl_map_level} R={s.rsm_size} "
+            f"({given or 'defaults'})")
+
+
+def case(scene: str, settings: dict, buffers=("indirect",)) -> tuple:
+    return (label(scene, settings), scene, settings, buffers)
+
+
 CASES = [
     # (label, scene, settings, buffers)
-    ("cornell, kernel K=15 L=2 R=256 (defaults)", "cornell", {}, ("indirect",)),
-    ("cornell, defaults + temporal filter α=0.8", "cornell", {"temporal": 0.8}, ("indirect",)),
-    ("cornell, defaults + grid shadows + temporal α=0.8", "cornell",
-     {"temporal": 0.8, "shadows": "grid"}, ("indirect",)),
-    ("cornell, kernel K=15 L=0 R=256", "cornell", {"vpl_level": 0}, ("indirect",)),
-    ("cornell, full gather R=64", "cornell", {"il": "full", "rsm_size": 64}, ("indirect",)),
+    case("cornell", {}),
+    case("cornell", {"temporal": 0.8}),
+    case("cornell", {"temporal": 0.8, "shadows": "grid"}),
+    case("cornell", {"vpl_level": 0}),
+    case("cornell", {"il": "full", "rsm_size": 64}),
 ]
 
 
@@ -111,12 +125,10 @@ def shadow_cases():
         # il="full": the occluder's floor regions are outside the spot's view (no kernel reach)
         settings = {"il": "full", "rsm_size": 32, "shadows": mode}
         buffers = ("indirect",) if mode == "off" else ("indirect", "shadow.blocked")
-        cases.append((f"occluder, full gather R=32, shadows={mode}", "occluder", settings,
-                      buffers))
+        cases.append(case("occluder", settings, buffers))
     for mode in SHADOW_MODES:
-        if mode != "off":  # the default kernel with indirect shadows: the boxes' shadows
-            cases.append((f"cornell, kernel (defaults), shadows={mode}", "cornell",
-                          {"shadows": mode}, ("indirect", "shadow.blocked")))
+        if mode != "off":  # the default gather with indirect shadows: the boxes' shadows
+            cases.append(case("cornell", {"shadows": mode}, ("indirect", "shadow.blocked")))
     return cases
 
 

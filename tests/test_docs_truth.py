@@ -63,3 +63,23 @@ def test_the_batch_docs_table_has_every_spec_key():
     text = (ROOT / "docs" / "BATCH.md").read_text(encoding="utf-8")
     table = text.split("| key | meaning |", 1)[1].split("\n\n", 1)[0]
     assert sorted(re.findall(r"^\| `(\w+)` \|", table, re.M)) == sorted(TOP_KEYS)
+
+
+def test_the_temporal_stability_example_labels_each_case_by_what_it_renders(gpu):
+    """examples/temporal_stability.py labelled its default case "kernel K=15 L=2 R=256
+    (defaults)" and "cornell, kernel (defaults), shadows=..." after the default became the
+    hybrid gather at L=1: its table named the wrong gather."""
+    import importlib.util
+
+    from wgpu_il.settings import RenderSettings
+
+    spec = importlib.util.spec_from_file_location("temporal_stability",
+                                                  ROOT / "examples" / "temporal_stability.py")
+    example = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(example)
+    for label, scene, settings, _ in example.CASES + example.shadow_cases():
+        s = RenderSettings(**settings)
+        assert label.startswith(f"{scene}, il={s.il} K={s.kernel} L={s.vpl_map_level} "
+                                f"R={s.rsm_size} ("), label
+    result = example.measure("cornell", {"rsm_size": 32, "kernel": 3}, frames=3, size=(32, 24))
+    assert result["indirect"] and all(r["mean"] > 0 for r in result["indirect"].values())
