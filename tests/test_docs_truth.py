@@ -83,3 +83,17 @@ def test_the_temporal_stability_example_labels_each_case_by_what_it_renders(gpu)
                                 f"R={s.rsm_size} ("), label
     result = example.measure("cornell", {"rsm_size": 32, "kernel": 3}, frames=3, size=(32, 24))
     assert result["indirect"] and all(r["mean"] > 0 for r in result["indirect"].values())
+
+
+def test_the_readmes_python_api_block_runs_as_written(gpu):
+    """The README's Python API example, at 32×24 instead of 640×512: every name it uses
+    exists and every buffer it reads is there (the audit ran it by hand)."""
+    text = (ROOT / "README.md").read_text(encoding="utf-8")
+    block = text.split("## Python API", 1)[1].split("```python\n", 1)[1].split("```", 1)[0]
+    assert "Renderer(640, 512" in block
+    namespace: dict = {}
+    exec(compile(block.replace("Renderer(640, 512", "Renderer(32, 24"), "README.md", "exec"),
+         namespace)
+    frame = namespace["frame"]
+    assert frame.color.shape == (24, 32, 3) and frame.image.dtype.name == "uint8"
+    assert {"gbuffer", "rsm", "frame"} <= set(frame.timings) or not frame.timings
