@@ -50,6 +50,12 @@ def cornell():
     (lambda r, s: list(r.frames(s, [s.lights[0]])), SettingsError, r"^each frames\(\) request"),
     (lambda r, s: load_scene("cornell", lights=s.lights[0]), SceneError,
      r"^lights= takes a list of lights, got one SpotLight"),
+    (lambda r, s: r.render(s, read_image="no"), SettingsError,  # read the image back
+     r"^read_image must be True or False, got 'no'$"),
+    (lambda r, s: r.frames(s, [None], read_image=None), SettingsError, r"^read_image must be"),
+    (lambda r, s: s.set_node_transform("floor", np.eye(4)), SceneError,  # "it has []"
+     r"^scene 'cornell' has no node hierarchy \(only glTF files have one\); move its mesh with "
+     r"scene\.mesh\('floor'\)\.transform$"),
 ])
 def test_a_wrong_argument_is_one_line_at_the_call(renderer, cornell, call, error, match):
     with pytest.raises(error, match=match):

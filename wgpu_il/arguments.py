@@ -60,6 +60,13 @@ def buffer_request(buffers):
     return names
 
 
+def read_image_flag(read_image) -> bool:
+    """render()/frames()' `read_image`: True or False (read_image="no" read the image back)."""
+    if not isinstance(read_image, bool):
+        raise SettingsError(f"read_image must be True or False, got {read_image!r}")
+    return read_image
+
+
 def frames_in_flight(depth) -> int:
     """frames()'s `depth` as an int ≥ 1."""
     if not isinstance(depth, numbers.Integral) or isinstance(depth, bool) or depth < 1:

@@ -11,7 +11,14 @@ import warnings
 import wgpu
 
 from . import gpu as g
-from .arguments import buffer_request, check_scene_argument, frame_camera, frames_in_flight, request_iterator
+from .arguments import (
+    buffer_request,
+    check_scene_argument,
+    frame_camera,
+    frames_in_flight,
+    read_image_flag,
+    request_iterator,
+)
 from .bindings import FRAME, frame_resources
 from .device import get_gpu
 from .emissive import EmissiveLight
@@ -359,7 +366,7 @@ class Renderer:
 
         render() waits for its frame (checks, read-backs); `frames()` keeps several in flight."""
         t0 = time.perf_counter()
-        buffers = buffer_request(buffers)
+        buffers, read_image = buffer_request(buffers), read_image_flag(read_image)
         ctx, passes = self.begin_frame(scene, camera, light, lights)
         structure = ctx.structure
         self.device.queue.submit([self.encode_frame(ctx).finish()])
@@ -407,7 +414,7 @@ class Renderer:
 
         check_scene_argument(scene, "frames()")  # here, not at the first frame the caller pulls
         loop = FrameLoop(self, depth=frames_in_flight(depth), buffers=buffer_request(buffers),
-                         read_image=read_image, recover=recover)
+                         read_image=read_image_flag(read_image), recover=recover)
         return loop.run(scene, request_iterator(requests))
 
     def begin_frame(self, scene: Scene, camera: Camera | None = None, light=None, lights=None):

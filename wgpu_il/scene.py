@@ -542,6 +542,11 @@ class Scene:
         for n in self.nodes:
             if n.name == name:
                 return n
+        if not self.nodes and any(m.name == name for m in self.meshes):
+            # built-in and OBJ scenes have meshes but no node hierarchy: "it has []" left the
+            # user with nothing to try
+            raise SceneError(f"scene {self.name!r} has no node hierarchy (only glTF files "
+                             f"have one); move its mesh with scene.mesh({name!r}).transform")
         raise SceneError(f"scene {self.name!r} has no node named {name!r}; "
                          f"it has {[n.name for n in self.nodes]}")
 
