@@ -311,6 +311,9 @@ def test_flat_and_whole_float_arrays_are_still_meshes():
     ("Material(base_color='red')", r"^material 'default': base colour must be 3 or 4"),
     ("Material(emissive_strength=None)", r"^material 'default': emissive strength must be a number"),
     ("Scene(meshes='abc')", r"^Scene meshes must be a list of Mesh objects, got 'abc'$"),
+    # numpy's "operands could not be broadcast" / "could not convert string to float"
+    ("Camera.look_at((0, 0, 1), (0, 0))", r"^target must be 3 finite numbers, got \(0, 0\)$"),
+    ("SpotLight.look_at((0, 1, 0), 'x')", r"^spot light target must be 3 finite numbers, got 'x'$"),
 ])
 def test_scene_classes_refuse_wrong_types_in_one_line(make, match):
     """Python's "'<' not supported between instances of 'float' and 'str'" and numpy's "could

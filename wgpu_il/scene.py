@@ -317,7 +317,7 @@ def vertex_normals(positions: np.ndarray, indices: np.ndarray) -> np.ndarray:
 def look_at_matrix(eye, target, up=(0.0, 1.0, 0.0)) -> np.ndarray:
     """World-from-local matrix of an object at `eye` whose −Z axis points at `target`."""
     eye = _vec3(eye, "eye")
-    forward = _normalized(np.asarray(target, float) - eye, "look direction (target − eye)")
+    forward = _normalized(_vec3(target, "target") - eye, "look direction (target − eye)")
     up = _normalized(up, "up")
     if abs(float(np.dot(forward, up))) > 0.999:  # looking along up: pick another up
         up = np.array([0.0, 0.0, -1.0]) if abs(forward[2]) < 0.9 else np.array([1.0, 0.0, 0.0])
@@ -397,7 +397,7 @@ class SpotLight:
     @classmethod
     def look_at(cls, position, target, **kw) -> SpotLight:
         p = _vec3(position, "spot light position")
-        return cls(p, np.asarray(target, float) - p, **kw)
+        return cls(p, _vec3(target, "spot light target") - p, **kw)
 
     @property
     def radiant_color(self) -> np.ndarray:
