@@ -8,6 +8,8 @@ from __future__ import annotations
 import re
 from pathlib import Path
 
+import numpy as np
+
 ROOT = Path(__file__).resolve().parents[1]
 DOCS = [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md"))]
 
@@ -97,3 +99,23 @@ def test_the_readmes_python_api_block_runs_as_written(gpu):
     frame = namespace["frame"]
     assert frame.color.shape == (24, 32, 3) and frame.image.dtype.name == "uint8"
     assert {"gbuffer", "rsm", "frame"} <= set(frame.timings) or not frame.timings
+
+
+def test_arrays_are_compared_by_identity_as_the_docs_say(gpu):
+    """README and ARCHITECTURE said the upload compares the scene's arrays every frame "since
+    arrays may be edited in place", but vertex arrays and textures are compared by identity:
+    an edit in place of a mesh's positions rendered the old geometry without a word. What the
+    docs now say is what happens: in place is not seen, a new array is."""
+    from wgpu_il import Renderer
+    from wgpu_il.scenes.builtins import builtin_scene
+
+    readme = " ".join((ROOT / "README.md").read_text(encoding="utf-8").split())
+    assert "compared by identity, not content" in readme and "edit in place of one of those is not seen" in readme
+    renderer = Renderer(32, 24, il="kernel", shadows="off", rsm_size=32, kernel=3)
+    scene = builtin_scene("cornell")
+    before = renderer.render(scene, buffers=()).color
+    box = scene.meshes[5]
+    box.positions[:] += np.float32([0.1, 0.0, 0.0])  # in place: not seen
+    np.testing.assert_array_equal(renderer.render(scene, buffers=()).color, before)
+    box.positions = box.positions.copy()  # a new array: seen
+    assert not np.array_equal(renderer.render(scene, buffers=()).color, before)
