@@ -3,12 +3,13 @@ by name; and `require_camera_and_light` for callers that render it."""
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 from ..errors import SceneError, SettingsError
 from ..lights import light_kind, light_type_names
 from ..numeric import check_scene
-from ..scene import Camera, Scene
+from ..scene import Camera, Scene, light_list
 from .builtins import BUILTIN_SCENES, builtin_scene
 from .gltf import load_gltf
 from .obj import load_obj
@@ -27,7 +28,7 @@ def load_scene(path_or_name, camera: Camera | None = None, light=None, lights=()
     `scene.lights`, so they are the ones `scene.camera` / `scene.light` return; the file's own
     follow them (`choose_lights` picks which of them a frame renders).
     """
-    given = ([light] if light is not None else []) + list(lights)
+    given = ([light] if light is not None else []) + light_list(lights)
     if camera is not None and not isinstance(camera, Camera):
         raise SettingsError(f"camera must be a Camera, got {type(camera).__name__}")
     for each in given:
@@ -47,6 +48,11 @@ def load_scene(path_or_name, camera: Camera | None = None, light=None, lights=()
 
 
 def _load(path_or_name, light_given: bool) -> Scene:
+    if not isinstance(path_or_name, (str, os.PathLike)) or path_or_name == "":
+        # pathlib's "expected str, bytes or os.PathLike object, not NoneType", and "" was the
+        # current folder ("scene file '.' is not a regular file")
+        raise SceneError(f"load_scene() takes a scene file's path or a built-in scene's name "
+                         f"({', '.join(sorted(BUILTIN_SCENES))}), got {path_or_name!r}")
     path = Path(path_or_name)
     # A real file wins over a built-in of the same name: the user asked for that file.
     # Built-ins may take a parameter: "atrium:4" is the atrium at detail 4.

@@ -60,6 +60,7 @@ from .light_views import (
     light_debug_image,
     parse_light_view,
 )
+from .options import check_viewer_options
 from .presentation import Presenter
 from .state import (
     EXTRA_VIEW_PREFIXES,
@@ -102,9 +103,10 @@ class Viewer(LightActions):
                  present: str = "image", **settings):
         from ..renderer import Renderer
 
+        self.size, self.screenshot_dir = check_viewer_options(size, renderer, screenshot_dir,
+                                                              frames_in_flight)
         self.scene = as_scene(scene)
         self.canvas = canvas
-        self.size = (int(size[0]), int(size[1]))
         if renderer is None:
             renderer = Renderer(*self.size, **settings)
         elif settings:
@@ -122,7 +124,6 @@ class Viewer(LightActions):
             raise WgpuIlError(f"present must be 'image' or 'gpu', got {present!r}")
         self.present_mode = present
         self._direct = False  # this draw's frame is shown from the display texture
-        self.screenshot_dir = Path(screenshot_dir)
         bounds = self.scene.bounds()
         self.camera_ctl = OrbitCamera(self.scene.camera, bounds)
         #: every scene light with its controller; the selected one is `light_ctl`
@@ -150,7 +151,7 @@ class Viewer(LightActions):
         if frames_in_flight == "auto":
             cpu = self.gpu.info.get("adapter_type") == "CPU"
             frames_in_flight = WINDOW_FRAMES_IN_FLIGHT["CPU" if cpu else "GPU"]
-        self.frames_in_flight = max(1, int(frames_in_flight))
+        self.frames_in_flight = int(frames_in_flight)  # checked: check_viewer_options
         self._loop = None  # the FrameLoop when frames_in_flight > 1
         self._screenshot_pending = False
         self.logical_size = tuple(float(v) for v in self.size)
