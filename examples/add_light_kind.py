@@ -58,13 +58,13 @@ from wgpu_il.scene import MAX_SPOT_OUTER_CONE
 HARD_EDGE = 1e-6
 
 
-def check_angles(light) -> None:
+def check_angles(light, what: str = "linear spot") -> None:
     """Its angles, when it is made and (the kind's `check`) when a frame packs values edited
     since; colour × intensity, position and direction are numeric.check_light's."""
     b, c = light.beam_width, light.cutoff_angle
     if not (0.0 <= b <= c <= MAX_SPOT_OUTER_CONE and c > 0.0):
         raise SceneError(
-            "linear spot angles must satisfy 0 ≤ beam_width ≤ cutoff_angle ≤ "
+            f"{what} angles must satisfy 0 ≤ beam_width ≤ cutoff_angle ≤ "
             f"{math.degrees(MAX_SPOT_OUTER_CONE):g}°, cutoff > 0, got beam_width={b:.4g}, "
             f"cutoff_angle={c:.4g} rad")
 

@@ -25,7 +25,8 @@ def test_every_python_file_the_docs_name_exists():
 def test_the_light_kind_functions_the_architecture_names_are_each_kinds():
     text = (ROOT / "docs" / "ARCHITECTURE.md").read_text(encoding="utf-8")
     section = text.split("## How to add a light kind", 1)[1].split("\n## ", 1)[0]
-    functions = re.findall(r"`(\w+)`", section.split("the functions", 1)[1].split("Add it to", 1)[0])
+    listed = section.split("the functions", 1)[1].split("The passes", 1)[0]
+    functions = re.findall(r"`(\w+)`", re.sub(r"\([^)]*\)", "", listed))  # not the asides
     assert "cone_falloff" in functions and "shadow_segment_end" in functions
     for wgsl in sorted((ROOT / "wgsl" / "lights").glob("*.wgsl")):
         defined = set(re.findall(r"^fn (\w+)\(", wgsl.read_text(encoding="utf-8"), re.M))

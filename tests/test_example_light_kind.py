@@ -292,7 +292,7 @@ def test_its_angles_edited_after_a_frame_are_checked_by_the_next(example):
     r = Renderer(16, 16, il="off")
     r.render(scene, buffers=())
     light.beam_width = light.cutoff_angle + 0.1
-    with pytest.raises(SceneError, match="linear spot angles must satisfy"):
+    with pytest.raises(SceneError, match="^light 'linear spot' angles must satisfy"):
         r.render(scene, buffers=())
 
 

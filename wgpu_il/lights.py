@@ -92,10 +92,10 @@ class LightKind:
     #: the reference's own (their glTF falloffs as Python plugins: mitsuba_scene.EMITTERS); a
     #: kind from outside without one has no reference (a one-line error says so)
     mitsuba: Callable[..., dict] | None = None
-    #: (light) → None, or a SceneError: the kind's own checks of a light's values (its cone),
-    #: besides numeric.check_light's shared ones (colour × intensity, position, direction,
-    #: range); both run where view_uniforms packs values no frame has rendered (an edit between
-    #: frames too)
+    #: (light, what) → None, or a SceneError whose message begins with `what` (the light's
+    #: name): the kind's own checks of a light's values (its cone), which numeric.check_light
+    #: runs after its shared ones (colour × intensity, position, direction, range) at load and
+    #: where view_uniforms packs values no frame has rendered (an edit between frames too)
     check: Callable[..., None] | None = None
 
     def pack(self, light, projection: LightProjection, rsm_size: int,

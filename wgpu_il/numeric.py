@@ -21,14 +21,11 @@ import warnings
 import numpy as np
 
 from .errors import SceneError, SettingsError, WgpuIlError
+from .lights import light_kind
 from .scene import (
     Camera,
-    DirectionalLight,
     Material,
     Mesh,
-    PointLight,
-    SpotLight,
-    check_cone,
     is_distance,
     matrix4,
     real_number,
@@ -143,9 +140,7 @@ def check_light(light, what: str = "light") -> None:
     its numbers against float32's range. Nothing is converted: the light's arrays stay the
     caller's (a prepare() may write them in place)."""
     name = f"{what} {getattr(light, 'name', '')!r}".strip()
-    if not isinstance(light, (SpotLight, DirectionalLight, PointLight)):
-        raise SceneError(f"{name} must be a SpotLight, PointLight or DirectionalLight, got "
-                         f"{type(light).__name__}")
+    kind = light_kind(light)  # a registered kind's light, or the one-line SceneError
     for attr in ("position", "direction", "color"):
         value = getattr(light, attr, None)
         if attr != "color" and not hasattr(light, attr):
@@ -154,8 +149,8 @@ def check_light(light, what: str = "light") -> None:
                 and np.asarray(value).dtype.kind in "iuf"):
             raise SceneError(f"{name}: {attr} must be 3 numbers, got {value!r}")
     real_number(light.intensity, f"{name}: intensity")
-    if isinstance(light, SpotLight):
-        check_cone(light.inner_cone_angle, light.outer_cone_angle, name)
+    if kind.check is not None:
+        kind.check(light, name)  # its own values (a spot's cone)
     radiant = np.asarray(light.color, np.float64) * float(light.intensity)
     if not np.all(np.isfinite(radiant)):
         raise SceneError(f"{name}: colour × intensity is not finite (NaN or infinity)")

@@ -373,11 +373,11 @@ MAX_SPOT_OUTER_DEGREES = 85.0
 MAX_SPOT_OUTER_CONE = math.radians(MAX_SPOT_OUTER_DEGREES)
 
 
-def check_spot_cone(light) -> None:
+def check_spot_cone(light, what: str = "spot") -> None:
     """A SpotLight's cone angles (check_cone), when it is made and (lights.SPOT's `check`) when
     a frame packs values edited since: an outer cone edited to 2 rad between frames packed
     tan(2) < 0 into its projection, and a NaN one a NaN frame."""
-    check_cone(light.inner_cone_angle, light.outer_cone_angle)
+    check_cone(light.inner_cone_angle, light.outer_cone_angle, what)
 
 
 @dataclass

@@ -69,9 +69,7 @@ class ViewUniforms:
                 # values no frame of this renderer has rendered: checked as the loader checks
                 # them (the Python API may edit a light between frames: `L.intensity = nan`
                 # gave a NaN frame), here where a still light costs nothing
-                check_light(light)
-                if kind.check is not None:
-                    kind.check(light)  # its own values (a spot's cone)
+                check_light(light)  # the shared checks, then the kind's (kind.check)
                 packed = [(projection, kind.pack(light, projection, rsm_size,
                                                  shadow_map_size).tobytes(),
                            kind.view_power(light, projection))
