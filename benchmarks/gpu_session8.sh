@@ -39,8 +39,11 @@ nvidia-smi --query-gpu=name,clocks.sm,clocks.max.sm,temperature.gpu --format=csv
 git log --oneline -1 >> $LOG 2>&1
 # first, whether the GPU renders what lavapipe does: the path-traced references (lavapipe at
 # 58b7727: cornell direct 0.0290, indirect 0.0783, thirds 103/98/93 %; occluder 0.0004, 0.083)
-step 40 python3 -m wgpu_il compare-reference cornell
-step 30 python3 -m wgpu_il compare-reference occluder
+# (SKIP_REFERENCE=1: a last short run's seconds go to the target figures)
+if [ "${SKIP_REFERENCE:-0}" != 1 ]; then
+  step 40 python3 -m wgpu_il compare-reference cornell
+  step 30 python3 -m wgpu_il compare-reference occluder
+fi
 BR="atrium@1M atrium@100k --sizes 1280x1024 --il kernel --shadows bvh --set bvh_refit=false,true --set structure_builds=every-frame --frames 10 --warmup 2 --pipelined 0"
 DS="cornell atrium@100k --sizes 1280x1024 --il hybrid --shadows off,grid --set far_shadow_stride=1,4 --frames 10 --warmup 2 --pipelined 0"
 if [ "$DEADLINE" -lt 200 ]; then
