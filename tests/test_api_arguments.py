@@ -26,6 +26,12 @@ def cornell():
     return builtin_scene("cornell")
 
 
+def _with_lights(scene, lights):
+    scene = builtin_scene(scene.name)
+    scene.lights[:] = lights
+    return scene
+
+
 @pytest.mark.parametrize("call, error, match", [
     (lambda r, s: r.render("cornell"), SceneError,
      r"^render\(\) takes a wgpu_il\.Scene, got str: load it first, scene = "
@@ -53,6 +59,12 @@ def cornell():
     (lambda r, s: r.render(s, read_image="no"), SettingsError,  # read the image back
      r"^read_image must be True or False, got 'no'$"),
     (lambda r, s: r.frames(s, [None], read_image=None), SettingsError, r"^read_image must be"),
+    # None among the lights was dropped: the frame rendered short of a light, without a word
+    (lambda r, s: r.render(s, lights=[s.light, None]), SceneError,
+     r"^lights= holds None at index 1: pass lights, or leave light= and lights= out"),
+    (lambda r, s: r.render(s, light=[None]), SceneError, r"^lights= holds None at index 0"),
+    (lambda r, s: r.render(_with_lights(s, [None]), buffers=()),
+     SceneError, r"^scene 'cornell''s lights holds None at index 0"),
     (lambda r, s: s.set_node_transform("floor", np.eye(4)), SceneError,  # "it has []"
      r"^scene 'cornell' has no node hierarchy \(only glTF files have one\); move its mesh with "
      r"scene\.mesh\('floor'\)\.transform$"),

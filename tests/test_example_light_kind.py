@@ -294,6 +294,10 @@ def test_its_angles_edited_after_a_frame_are_checked_by_the_next(example):
     light.beam_width = light.cutoff_angle + 0.1
     with pytest.raises(SceneError, match="^light 'linear spot' angles must satisfy"):
         r.render(scene, buffers=())
+    # one light of this kind passed as lights= is named as one light, as a built-in's is
+    with pytest.raises(SceneError, match="^lights= takes a list of lights, got one "
+                                         "LinearSpotLight: pass light="):
+        r.render(scene, lights=_light(example), buffers=())
 
 
 def test_a_kind_that_cannot_work_is_refused(example):

@@ -31,11 +31,15 @@ def requested_lights(scene, settings, light=None, lights=None, stacklevel: int =
         light, lights = None, list(light)
     if light is not None and lights is not None:
         raise SceneError("pass light= (one light) or lights=[...], not both")
+    where = "lights="
     if lights is None:
+        where = f"scene {scene.name!r}'s lights" if light is None else "light="
         lights = [light] if light is not None else list(scene.lights)
     else:
         lights = light_list(lights)
-    lights = [each for each in lights if each is not None]
+    if None in lights:  # dropped silently before: the frame rendered short of a light
+        raise SceneError(f"{where} holds None at index {lights.index(None)}: pass lights, or "
+                         "leave light= and lights= out for the scene's own")
     return lights or unlit_lights(scene, settings, stacklevel)
 
 

@@ -456,7 +456,8 @@ Light = SpotLight | DirectionalLight | PointLight
 def light_list(lights, what: str = "lights=") -> list:
     """`lights` (a list, tuple or other iterable of lights) as a list; one light given there
     is an error naming light= (list() of it ended in "'SpotLight' object is not iterable")."""
-    if isinstance(lights, (SpotLight, PointLight, DirectionalLight, str)):
+    # one light of any kind (a registered one from outside the package too: it has an intensity)
+    if isinstance(lights, str) or hasattr(lights, "intensity"):
         raise SceneError(f"{what} takes a list of lights, got one {type(lights).__name__}: pass "
                          "light=... for one light, or lights=[...]")
     try:
