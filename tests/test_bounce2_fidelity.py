@@ -66,3 +66,21 @@ def test_second_bounce_does_not_slip_back(renderer, name):
             if abs(1 - got["share"][region]) > abs(1 - share) + MARGIN:
                 worse.append(f"{what} share ({region}) {got['share'][region]:.3f}, recorded {share}")
     assert not worse, f"{name}: " + "; ".join(worse)
+
+
+def test_a_noisier_run_does_not_replace_a_reference_without_force(tmp_path, capsys):
+    """`python -m wgpu_il.fidelity.bounce2 cornell --spp 4` replaced the committed 1452-spp
+    reference (its default folder) without a word (audit 11): refused before any tracing."""
+    import json
+
+    from wgpu_il.fidelity.bounce2 import main
+
+    meta = tmp_path / "cornell_bounce2.json"
+    meta.write_text(json.dumps({"spp": 1452}))
+    with pytest.raises(SystemExit) as exit_:
+        main(["cornell", "--spp", "4", "-o", str(tmp_path)])
+    assert exit_.value.code == 1
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("wgpu-il: error: ") and "made with 1452 spp" in err[0]
+    assert "--force" in err[0] and json.loads(meta.read_text()) == {"spp": 1452}
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["cornell_bounce2.json"]

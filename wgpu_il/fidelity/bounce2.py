@@ -175,6 +175,23 @@ def measure_two_bounce(scene: Scene, name: str | None = None, renderer=None,
     return out
 
 
+def check_replacing(folder: Path, name: str, spp: int, force: bool) -> None:
+    """Refuse, before any tracing, to replace folder/NAME_bounce2 made with more samples per
+    pixel than `spp`: the default folder is the package's committed reference (1452 spp for
+    Cornell), which a trial run at --spp 4 replaced without a word (audit 11)."""
+    meta = folder / f"{name}_bounce2.json"
+    if force or not meta.is_file():
+        return
+    try:
+        made = int(json.loads(meta.read_text())["spp"])
+    except (OSError, ValueError, KeyError, TypeError):
+        return  # unreadable: nothing worth keeping
+    if made > spp:
+        raise ReferenceDataError(f"{meta} was made with {made} spp: --spp {spp} would replace "
+                                 "it with a noisier one; pass --force, or -o DIR for another "
+                                 "folder")
+
+
 def main(argv=None):
     """python -m wgpu_il.fidelity.bounce2 SCENE [--spp N] [-o DIR]: trace and save."""
     import argparse
@@ -187,14 +204,21 @@ def main(argv=None):
     p.add_argument("--spp", type=int, default=DEFAULT_SPP)
     p.add_argument("--size", type=int, default=256)
     p.add_argument("-o", "--output", default=str(Path(__file__).parent / "references"))
+    p.add_argument("--force", action="store_true",
+                   help="replace a reference of more samples per pixel than --spp")
     args = p.parse_args(argv)
     scene = builtins.builtin_scene(args.scene)
+    from ..errors import WgpuIlError
+
+    try:
+        check_replacing(Path(args.output), args.scene, args.spp, args.force)
+    except WgpuIlError as e:
+        print(f"wgpu-il: error: {e}", file=sys.stderr)
+        raise SystemExit(1) from None
 
     def progress(done, spp, seconds):
         print(f"\r{args.scene}: {done}/{spp} spp, {seconds:.0f} s", end="", file=sys.stderr,
               flush=True)
-
-    from ..errors import WgpuIlError
 
     try:
         result = render_two_bounce(scene, args.size, args.size, args.spp, progress=progress)
