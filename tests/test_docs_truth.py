@@ -9,6 +9,7 @@ import re
 from pathlib import Path
 
 import numpy as np
+import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 DOCS = [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md"))]
@@ -105,18 +106,21 @@ def test_the_readmes_python_api_block_runs_as_written(gpu):
 def test_arrays_are_compared_by_identity_as_the_docs_say(gpu):
     """README and ARCHITECTURE said the upload compares the scene's arrays every frame "since
     arrays may be edited in place", but vertex arrays and textures are compared by identity:
-    an edit in place of a mesh's positions rendered the old geometry without a word. What the
-    docs now say is what happens: in place is not seen, a new array is."""
+    an edit in place of a mesh's positions rendered the old geometry without a word. Now the
+    upload marks them read-only (the edit fails at its line), as the README says, and a new
+    array is seen."""
     from wgpu_il import Renderer
     from wgpu_il.scenes.builtins import builtin_scene
 
     readme = " ".join((ROOT / "README.md").read_text(encoding="utf-8").split())
-    assert "compared by identity, not content" in readme and "edit in place of one of those is not seen" in readme
+    assert "compared by identity, not content" in readme
+    assert "Once uploaded they are read-only, so an edit in place fails at its own line" in readme
     renderer = Renderer(32, 24, il="kernel", shadows="off", rsm_size=32, kernel=3)
     scene = builtin_scene("cornell")
     before = renderer.render(scene, buffers=()).color
     box = scene.meshes[5]
-    box.positions[:] += np.float32([0.1, 0.0, 0.0])  # in place: not seen
+    with pytest.raises(ValueError, match="read-only"):
+        box.positions[:] += np.float32([0.1, 0.0, 0.0])  # in place: refused, not ignored
     np.testing.assert_array_equal(renderer.render(scene, buffers=()).color, before)
-    box.positions = box.positions.copy()  # a new array: seen
+    box.positions = box.positions + np.float32([0.1, 0.0, 0.0])  # a new array: seen
     assert not np.array_equal(renderer.render(scene, buffers=()).color, before)

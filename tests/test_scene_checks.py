@@ -323,3 +323,31 @@ def test_scene_classes_refuse_wrong_types_in_one_line(make, match):
     with pytest.raises(SceneError, match=match):
         eval(make, {"np": np, **{n: getattr(wgpu_il, n) for n in (
             "Camera", "SpotLight", "PointLight", "DirectionalLight", "Material", "Scene")}})
+
+
+def test_an_uploaded_array_edited_in_place_fails_at_the_edit_and_a_new_one_renders(renderer):
+    """The upload compares a mesh's arrays and a material's textures by identity: an edit in
+    place rendered the old geometry without a word (audit 11). Uploaded, they are read-only."""
+    scene = builtin_scene("cornell")
+    before = renderer.render(scene, buffers=()).color
+    mesh = scene.meshes[-1]
+    for array in (mesh.positions, mesh.normals, mesh.indices):
+        with pytest.raises(ValueError, match="read-only"):
+            array[0] = array[1]
+    with pytest.raises(ValueError, match="read-only"):
+        mesh.positions += 0.05  # in place, as `+=` on an array is
+    mesh.positions = mesh.positions + np.float32(0.05)  # a new array: uploaded again
+    after = renderer.render(scene, buffers=()).color
+    assert not np.array_equal(before, after)
+    assert not mesh.positions.flags.writeable  # the new one is frozen in its turn
+
+
+def test_an_uploaded_texture_is_read_only(renderer):
+    from wgpu_il.scene import Material
+
+    scene = builtin_scene("cornell")
+    texture = np.full((4, 4, 4), 200, np.uint8)
+    scene.materials[0] = Material(texture=texture)
+    renderer.render(scene, buffers=())
+    with pytest.raises(ValueError, match="read-only"):
+        scene.materials[0].texture[0, 0] = 0

@@ -161,6 +161,17 @@ def warn_of_huge_triangles(scene: Scene, positions: np.ndarray, triangles: np.nd
                       "a GPU", stacklevel=2)
 
 
+def freeze(*arrays) -> None:
+    """Mark uploaded arrays read-only. The upload compares a mesh's arrays and a material's
+    textures by identity (hashing them every frame would cost more than the frame), so an edit
+    in place was not seen: the old geometry rendered without a word. Read-only, the edit fails
+    at the caller's line (numpy's "assignment destination is read-only"); assigning a new array
+    (`mesh.positions = moved`) re-uploads."""
+    for a in arrays:
+        if isinstance(a, np.ndarray):
+            a.flags.writeable = False
+
+
 def _structure_key(scene: Scene) -> tuple:
     """What forces a full re-upload: the mesh list, their arrays (by identity) or materials.
     Arrays are compared by identity: assign new arrays to a Mesh rather than editing them in
@@ -328,6 +339,8 @@ class GpuScene:
             self.ranges.append(MeshRange(vertex, len(m.positions), triangle, len(m.indices)))
             vertex, triangle = vertex + len(m.positions), triangle + len(m.indices)
         self._structure = _structure_key(scene)
+        for m in scene.meshes:
+            freeze(m.positions, m.normals, m.uvs, m.indices)
         self._transforms = [np.asarray(m.transform).tobytes() for m in scene.meshes]
         self._flipped = [m.flips_winding() for m in scene.meshes]
         self._mesh_bounds = [
@@ -355,6 +368,7 @@ class GpuScene:
         self.bounds = (lo.astype(np.float64), hi.astype(np.float64))
 
     def _upload_texture(self, image: np.ndarray, label: str):
+        freeze(image)
         h, w = image.shape[:2]
         tex = self.device.create_texture(
             label=label, size=(w, h, 1), format="rgba8unorm-srgb",
