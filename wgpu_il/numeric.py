@@ -26,6 +26,7 @@ from .scene import (
     Camera,
     Material,
     Mesh,
+    camera_numbers,
     is_distance,
     matrix4,
     real_number,
@@ -106,10 +107,7 @@ def check_camera(camera, what: str = "camera") -> None:
     if not isinstance(camera, Camera):
         raise SceneError(f"{what} must be a wgpu_il.Camera (Camera.look_at(eye, target)), got "
                          f"{type(camera).__name__}")
-    # what Camera checks when it is made: the Python API may have assigned a string since
-    for name in ("yfov", "znear", "zfar", "aspect"):
-        if name in ("yfov", "znear") or getattr(camera, name) is not None:
-            real_number(getattr(camera, name), f"{what} {name}")
+    camera_numbers(camera, what)  # as Camera checks them: the API may have assigned a string
     _check_vector(camera.world_from_camera, f"{what} position/orientation")
     if not _is_rigid(camera.world_from_camera):
         raise SceneError(f"{what}: world_from_camera must be a rotation and a translation (no "

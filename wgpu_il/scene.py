@@ -329,6 +329,16 @@ def look_at_matrix(eye, target, up=(0.0, 1.0, 0.0)) -> np.ndarray:
     return m
 
 
+def camera_numbers(camera, what: str = "camera") -> None:
+    """A camera's yfov and znear, and zfar and aspect when given, are real numbers: when it is
+    made and (numeric.check_camera) when a frame packs it (a string assigned since met the
+    range checks' `<`)."""
+    for name in ("yfov", "znear", "zfar", "aspect"):
+        value = getattr(camera, name)
+        if value is not None or name in ("yfov", "znear"):
+            real_number(value, f"{what} {name}")
+
+
 @dataclass
 class Camera:
     """A perspective camera (glTF `perspective`)."""
@@ -341,9 +351,7 @@ class Camera:
 
     def __post_init__(self):
         self.world_from_camera = matrix4(self.world_from_camera, "camera world_from_camera")
-        for name in ("yfov", "znear") + (("zfar",) if self.zfar is not None else ()) + (
-                ("aspect",) if self.aspect is not None else ()):
-            real_number(getattr(self, name), f"camera {name}")
+        camera_numbers(self)
         if not (0.0 < self.yfov < math.pi):
             raise SceneError(f"camera yfov must be in (0, π) radians, got {self.yfov}")
         if not self.znear > 0:

@@ -351,7 +351,7 @@ class RenderSettings:
         stay what they are, for validate to refuse where a number is wanted)."""
         for f in dataclasses.fields(self):
             v = getattr(self, f.name)
-            if type(v) in (int, float, bool) or isinstance(v, (bool, str)) or v is None:
+            if v is None or isinstance(v, (bool, str)) or type(v) in (int, float):
                 continue
             if isinstance(v, numbers.Integral):
                 setattr(self, f.name, int(v))
@@ -397,13 +397,12 @@ class RenderSettings:
             raise SettingsError(f"kernel size K must be odd and ≥ 1, got {self.kernel}")
         if self.kernel > self.rsm_size:
             raise SettingsError(f"kernel size K={self.kernel} exceeds the RSM size {self.rsm_size}")
-        if self.vpl_level is None and self.rsm_size % (1 << self.vpl_map_level):
-            # the default level: name rsm_size, which the user set, not vpl_level, which not
-            raise SettingsError(f"rsm_size {self.rsm_size} must be a multiple of "
-                                f"{1 << self.vpl_map_level} (the VPL map merges "
-                                f"{1 << self.vpl_map_level}² RSM texels at vpl_level "
-                                f"{self.vpl_map_level}, its default here)")
         if self.vpl_map_level < 0 or self.rsm_size % (1 << self.vpl_map_level):
+            if self.vpl_level is None:  # the default level: name rsm_size, which the user set
+                raise SettingsError(f"rsm_size {self.rsm_size} must be a multiple of "
+                                    f"{1 << self.vpl_map_level} (the VPL map merges "
+                                    f"{1 << self.vpl_map_level}² RSM texels at vpl_level "
+                                    f"{self.vpl_map_level}, its default here)")
             raise SettingsError(f"vpl_level {self.vpl_map_level} must be ≥ 0 and 2^level must divide "
                                 f"rsm_size {self.rsm_size}")
         if self.il in ("kernel", "naive4", "hybrid") and self.kernel > self.vpl_size:
