@@ -29,8 +29,11 @@ def test_the_light_kind_functions_the_architecture_names_are_each_kinds():
     listed = section.split("the functions", 1)[1].split("The passes", 1)[0]
     functions = re.findall(r"`(\w+)`", re.sub(r"\([^)]*\)", "", listed))  # not the asides
     assert "cone_falloff" in functions and "shadow_segment_end" in functions
-    for wgsl in sorted((ROOT / "wgsl" / "lights").glob("*.wgsl")):
-        defined = set(re.findall(r"^fn (\w+)\(", wgsl.read_text(encoding="utf-8"), re.M))
+    from wgpu_il import shaders
+
+    for wgsl in sorted((ROOT / "wgsl" / "lights").glob("*.wgsl")):  # with its includes
+        source = shaders.load(f"lights/{wgsl.name}")
+        defined = set(re.findall(r"^fn (\w+)\(", source, re.M))
         assert set(functions) <= defined, (wgsl.name, set(functions) - defined)
 
 
