@@ -261,8 +261,14 @@ def test_failed_job_is_recorded_and_the_batch_goes_on(tmp_path, capsys):
     done = [r for r in records if r["status"] == "done"]
     assert len(done) == 2 and all((out / r["job"] / "shadow.blocked.npy").is_file() for r in done)
     mtimes = {r["job"]: (out / r["job"] / "image.png").stat().st_mtime_ns for r in done}
-    rerun = run_batch(path, out, progress=False)
+    rerun = run_batch(path, out)  # progress on, into pytest's captured stderr: not a terminal
     assert (rerun.skipped, rerun.done, rerun.failed) == (2, 0, 2)
+    lines = capsys.readouterr().err.splitlines()
+    # whole lines for a log, no carriage-return redraws, and the last state said once
+    assert not any("\r" in line for line in lines)
+    assert sum("job" in line and "failed:" in line and "not produced" in line for line in lines) == 2
+    assert lines[-1].startswith("batch: 4/4 jobs (2 already done, 2 failed), ")
+    assert sum(line.startswith("batch: 4/4 jobs") for line in lines) == 1
     assert mtimes == {j: (out / j / "image.png").stat().st_mtime_ns for j in mtimes}
     assert len(by_status) == 4
 

@@ -100,12 +100,9 @@ def _run_locked(spec, jobs, out_dir, workers, ray, ray_address, progress, limit,
     if limit is not None:
         pending = pending[:limit]
 
-    from tqdm import tqdm
-
     rev, host = revision(), platform.node()
     by_id = {job.id: job for job in pending}
-    bar = tqdm(total=result.total, initial=result.skipped, unit="job", disable=not progress,
-               dynamic_ncols=True, desc="batch")
+    bar = _progress_bar(result.total, result.skipped, progress)
 
     def on_record(record: dict):
         job = by_id[record["job"]]
@@ -150,6 +147,57 @@ def _run_locked(spec, jobs, out_dir, workers, ray, ray_address, progress, limit,
         bar.close()
         manifest.close()
     return result
+
+
+def _progress_bar(total: int, initial: int, enabled: bool):
+    """tqdm's bar on a terminal. Into a log (a pipe, a file, CI) tqdm's carriage-return redraws
+    pile up on one line, its last state twice; there a line every few seconds says the same."""
+    import sys
+
+    if enabled and not sys.stderr.isatty():
+        return _LogProgress(total, initial, sys.stderr)
+    from tqdm import tqdm
+
+    return tqdm(total=total, initial=initial, unit="job", disable=not enabled,
+                dynamic_ncols=True, desc="batch")
+
+
+class _LogProgress:
+    """The part of tqdm's interface `_run_locked` uses, as whole lines: one when a job ends at
+    most every `interval` seconds, and the last when the batch ends."""
+
+    def __init__(self, total: int, initial: int, stream, interval: float = 10.0):
+        self.total, self.n, self.initial = total, initial, initial
+        self.stream, self.interval = stream, interval
+        self.failed = 0
+        self.t0 = self.last = time.perf_counter()
+
+    def write(self, text: str):
+        print(text, file=self.stream, flush=True)
+
+    def set_postfix(self, failed: int = 0, refresh: bool = False):
+        self.failed = failed
+
+    def update(self, count: int = 1):
+        self.n += count
+        now = time.perf_counter()
+        if now - self.last >= self.interval or self.n == self.total:
+            self.last = now
+            self._line(now)
+
+    def close(self):
+        if self.last == self.t0 or self.n != self.total:  # nothing said yet, or stopped early
+            self._line(time.perf_counter())
+
+    def _line(self, now: float):
+        run = self.n - self.initial
+        seconds = now - self.t0
+        rate = run / seconds if seconds > 0 else 0.0
+        left = (self.total - self.n) / rate if rate > 0 else None
+        eta = f", {left:.0f} s left" if left is not None and self.n < self.total else ""
+        self.write(f"batch: {self.n}/{self.total} jobs ({self.initial} already done, "
+                   f"{self.failed} failed), {rate:.2f} jobs/s{eta}")
+        self.last = now
 
 
 def _lock(out_dir: Path):
