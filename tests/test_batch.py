@@ -198,6 +198,20 @@ def test_yaml_spec_equals_json_spec(tmp_path):
     assert [j.describe() for j in from_yaml] == [j.describe() for j in from_json]
 
 
+def test_yaml_spec_reads_exponent_floats_as_numbers(tmp_path):
+    """PyYAML's YAML 1.1 reads `1e3` (no dot) as a string; a spec reads it as JSON would, and a
+    quoted "1e3" stays a string, which the settings refuse."""
+    pytest.importorskip("yaml")
+    text = ("scenes: [cornell]\ncameras: [scene]\nlights: [scene]\noutputs: [image]\n"
+            "settings: {width: 64, height: 64, rsm_size: 64, exposure: 1e0, d_min: 2E-2}\n")
+    (tmp_path / "s.yaml").write_text(text)
+    settings = expand_jobs(load_spec(tmp_path / "s.yaml"))[0].settings
+    assert settings["exposure"] == 1.0 and settings["d_min"] == 0.02
+    (tmp_path / "q.yaml").write_text(text.replace("exposure: 1e0", 'exposure: "1e0"'))
+    with pytest.raises(SpecError, match="exposure must be a number, got '1e0'"):
+        expand_jobs(load_spec(tmp_path / "q.yaml"))
+
+
 # ----------------------------------------------------------------------------- rendering
 
 

@@ -115,7 +115,7 @@ def load_spec(path) -> BatchSpec:
             raise SpecError(f"{path}: YAML specs need PyYAML (pip install pyyaml), or write the "
                             "spec as JSON") from None
         try:
-            data = yaml.safe_load(text)
+            data = yaml.load(text, Loader=_yaml_loader(yaml))  # noqa: S506 — a SafeLoader
         except yaml.YAMLError as e:
             mark = getattr(e, "problem_mark", None)
             where = f" at line {mark.line + 1}" if mark else ""
@@ -126,6 +126,22 @@ def load_spec(path) -> BatchSpec:
         except json.JSONDecodeError as e:
             raise SpecError(f"{path}: not valid JSON at line {e.lineno} column {e.colno}: {e.msg}") from None
     return parse_spec(data, base_dir=path.parent)
+
+
+def _yaml_loader(yaml):
+    """PyYAML's SafeLoader, reading floats as YAML 1.2 and JSON do: PyYAML follows YAML 1.1,
+    where `1e3` and `2E-4` (no dot) are strings, so `exposure: 1e3` would fail as "not a
+    number" in a spec that looks right."""
+    import re
+
+    class SpecLoader(yaml.SafeLoader):
+        pass
+
+    SpecLoader.add_implicit_resolver(
+        "tag:yaml.org,2002:float",
+        re.compile(r"""^[-+]?(?:[0-9][0-9_]*(?:\.[0-9_]*)?|\.[0-9_]+)[eE][-+]?[0-9]+$""", re.X),
+        list("-+0123456789."))
+    return SpecLoader
 
 
 def parse_spec(data, base_dir=".") -> BatchSpec:
