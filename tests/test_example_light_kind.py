@@ -282,6 +282,41 @@ def test_unregistered_it_is_a_one_line_scene_error(example):
         r.render(scene, lights=[Unknown()], buffers=())
 
 
+def test_another_kind_under_its_name_gets_its_own_passes(example, tmp_path):
+    """Unregistered, and another kind registered under the same name (here its WGSL with the
+    falloff halved), the renderer that drew the first draws the second: its passes, packed
+    uniforms and replays are keyed by the kind, not by the name (a name key gave the old
+    kind's image)."""
+    import dataclasses
+
+    from wgpu_il import Renderer
+    from wgpu_il.lights import register_light_kind, unregister_light_kind
+
+    source = Path(example.LINEAR_SPOT.shader).read_text()
+    falloff = "return clamp((light.cone.x - alpha) * light.cone.y, 0.0, 1.0);"
+    assert source.count(falloff) == 1
+    halved = tmp_path / "half_linear_spot.wgsl"
+    halved.write_text(source.replace(falloff, f"return 0.5 * {falloff[len('return '):]}"))
+    light = _light(example)
+    scene = example.plane_scene(light)
+    r = Renderer(32, 32, il="off")
+    for _ in range(2):  # the second frame replays the first's recording
+        before = r.render(scene, buffers=["direct"]).buffers["direct"][..., :3]
+    unregister_light_kind(example.LINEAR_SPOT)
+    try:
+        register_light_kind(dataclasses.replace(example.LINEAR_SPOT, shader=str(halved)))
+        for _ in range(2):
+            after = r.render(scene, buffers=["direct"]).buffers["direct"][..., :3]
+            lit = before > 0.02 * before.max()
+            assert lit.sum() > 100
+            np.testing.assert_allclose(after[lit], 0.5 * before[lit], rtol=1e-5)
+    finally:
+        unregister_light_kind("linear-spot")
+        register_light_kind(example.LINEAR_SPOT)
+    np.testing.assert_array_equal(r.render(scene, buffers=["direct"]).buffers["direct"][..., :3],
+                                  before)
+
+
 def test_its_angles_edited_after_a_frame_are_checked_by_the_next(example):
     """The kind's `check` runs where a frame packs values edited since it last rendered."""
     from wgpu_il import Renderer

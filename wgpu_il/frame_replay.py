@@ -261,7 +261,7 @@ class FrameReplay:
         key, keep = self._key(ctx, passes)
         if key is None:
             return None, None
-        views = tuple((c.light_kind.name, c.light_offset, c.light_index, c.light_il,
+        views = tuple((c.light_kind.key, c.light_offset, c.light_index, c.light_il,
                        c.light_shadowed, c.trace_thinning, c.vpls) for c in contexts)
         return (key, views), keep
 

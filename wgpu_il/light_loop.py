@@ -102,7 +102,7 @@ def light_view_passes(renderer, contexts) -> list:
     over the shadow budget; what FrameReplay.views_key keys a replay by."""
     kinds = {}
     for c in contexts:
-        kinds.setdefault(c.light_kind.name, c.light_kind)
+        kinds.setdefault(c.light_kind.key, c.light_kind)
     saved, passes = renderer._light_kind, []
     try:
         for kind in kinds.values():

@@ -18,6 +18,7 @@ LightKind's fields.
 
 from __future__ import annotations
 
+import itertools
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
@@ -62,6 +63,10 @@ def pcf_radius(texel_side: float, rsm_size: int) -> float:
     return texel_side * rsm_size / PCF_REFERENCE_SIZE
 
 
+#: one number per LightKind made (LightKind.key)
+_kind_serials = itertools.count()
+
+
 @dataclass(frozen=True)
 class LightKind:
     name: str
@@ -97,6 +102,11 @@ class LightKind:
     #: runs after its shared ones (colour × intensity, position, direction, range) at load and
     #: where view_uniforms packs values no frame has rendered (an edit between frames too)
     check: Callable[..., None] | None = None
+
+    def __post_init__(self):
+        # what caches of pipelines and packed uniforms key a kind by: its name alone would let
+        # another kind registered under an unregistered kind's name reuse the old one's passes
+        object.__setattr__(self, "key", (self.name, next(_kind_serials)))
 
     def pack(self, light, projection: LightProjection, rsm_size: int,
              shadow_map_size: int) -> np.ndarray:
@@ -229,8 +239,8 @@ def register_light_kind(kind: LightKind) -> LightKind:
     the loader's `light=` check and the `<layouts>` include (its struct) then know it. A
     ValueError for a kind that cannot work: a struct that does not begin with
     layouts.LIGHT_VIEW_FIELDS or is wider than UNIFORM_BYTES, a name or struct name another
-    kind has (pipelines are cached by kind name), a scene type another kind has, a missing
-    absolute shader file."""
+    kind has (the name is in pass labels and messages, the struct's in the WGSL), a scene
+    type another kind has, a missing absolute shader file."""
     global _registry_version
     problems = []
     if list(kind.struct.fields[:len(LIGHT_VIEW_FIELDS)]) != list(LIGHT_VIEW_FIELDS):

@@ -183,7 +183,7 @@ class Renderer:
     # -- the passes ----------------------------------------------------------------------------
 
     def _instance(self, cls):
-        kind = self._light_kind.name if getattr(cls, "light_dependent", False) else None
+        kind = self._light_kind.key if getattr(cls, "light_dependent", False) else None
         s = self.frame_settings
         key = (cls, cls.key(s), kind)
         p = self._pass_cache.get(key)
@@ -535,7 +535,7 @@ class Renderer:
     def _instance_of(self, cls, settings):
         """The pass instance of `cls` for `settings` (the settings a frame in flight was
         recorded with, which may differ from the current ones)."""
-        kind = self._light_kind.name if getattr(cls, "light_dependent", False) else None
+        kind = self._light_kind.key if getattr(cls, "light_dependent", False) else None
         return self._pass_cache[(cls, cls.key(settings), kind)]
 
     def _frame_bind_group(self):

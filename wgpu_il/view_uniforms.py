@@ -63,7 +63,7 @@ class ViewUniforms:
         cache, self._lights = self._lights, {}
         views = []
         for light, kind in zip(lights, kinds):
-            key = (kind.name, value_key(light), sizes)
+            key = (kind.key, value_key(light), sizes)
             packed = cache.get(key) or self._lights.get(key)
             if packed is None:
                 # values no frame of this renderer has rendered: checked as the loader checks

@@ -63,7 +63,7 @@ class DirectTracedPass(Pass):
         self.device = d = gpu.device
         #: one instance per light kind (its shader includes the kind's): each counts the cut
         #: traces of its own kind's light views, into its own `stats`
-        self.light_kind_name = light_kind.name
+        self.light_kind_key = light_kind.key
         self.pipeline = compute_pipelines(
             d, "direct_traced.wgsl",
             {0: BINDINGS, FRAME_GROUP: FRAME, TRACE_GROUP: BvhStructure.trace_group()},
@@ -112,13 +112,13 @@ class DirectTracedPass(Pass):
         of the same light kind has shadowed direct light (a spot and a point light: the point
         light's instance starts at the point light's first face, not at view 0)."""
         return not any(c.light_index < ctx.light_index and c.light_shadowed
-                       and not c.emissive_view and c.light_kind.name == self.light_kind_name
+                       and not c.emissive_view and c.light_kind.key == self.light_kind_key
                        for c in ctx.light_views)
 
     @property
     def stats_key(self) -> tuple:
         """The key of this instance's cut-trace counter among the frame's counters."""
-        return ("direct", self.light_kind_name)
+        return ("direct", self.light_kind_key)
 
     def frame_counters(self, ctx):
         """The cut-trace counter and the BVH's state block (the one the indirect shadows carry
