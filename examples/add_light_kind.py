@@ -31,6 +31,12 @@ from the closed form E above, how far it would be with glTF's falloff, the flux 
 reflects against ρ·Φ and, where Mitsuba is installed, how far it is from Mitsuba's own `spot`
 emitter (the kind's `mitsuba` entry: the path-traced reference, wgpu_il.fidelity, uses it).
 
+Its `SPEC` gives it a text form, `--light linear-spot:PX,PY,PZ:TX,TY,TZ:INTENSITY[:CUTOFF_DEG
+[:BEAM_DEG]]`, and a batch spec's `{"type": "linear-spot", ...}`. The command line and batch
+workers know it once it is installed: a package whose pyproject names this module as an entry
+point, `[project.entry-points."wgpu_il.light_kinds"]` `linear-spot = "my_package.add_light_kind"`
+(tests/test_light_kind_plugins.py installs it so and renders both forms).
+
 How it is tested: tests/test_example_light_kind.py imports this file, registers the kind,
 renders it on lavapipe against the closed form per pixel (shadow-mapped, traced, behind a
 blocker), alone and together with a built-in spot in one frame, against Mitsuba's `spot`
@@ -49,6 +55,7 @@ import numpy as np
 
 from wgpu_il.errors import SceneError
 from wgpu_il.layouts import LIGHT_VIEW_FIELDS, Struct
+from wgpu_il.light_specs import Field, LightSpec
 from wgpu_il.lights import LightKind, luminance, register_light_kind
 from wgpu_il.projection import spot_projection, unit_direction
 from wgpu_il.scene import MAX_SPOT_OUTER_CONE
@@ -151,11 +158,33 @@ def _mitsuba(mi, light: LinearSpotLight) -> dict:
             "to_world": mi.ScalarTransform4f().look_at(origin=list(p), target=list(p + d), up=up)}
 
 
+def _from_spec(values: dict) -> LinearSpotLight:
+    """The light of its text or mapping form (SPEC), angles in degrees as Mitsuba's."""
+    direction = np.subtract(values["target"], values["position"])
+    if not np.linalg.norm(direction) > 0:
+        raise SceneError("a linear spot's target must differ from its position")
+    beam = values.get("beam_deg")
+    return LinearSpotLight(values["position"], direction, intensity=values["intensity"],
+                           color=values.get("color", np.ones(3)),
+                           cutoff_angle=math.radians(values["cutoff_deg"]),
+                           beam_width=None if beam is None else math.radians(beam))
+
+
+#: its light as text, `--light linear-spot:0,2,0:0,0,0:10:35:15` (where this module has
+#: registered the kind: in the process, or through the `wgpu_il.light_kinds` entry point of an
+#: installed package), and as a batch spec's {"type": "linear-spot", "position": ..., ...}
+SPEC = LightSpec("linear-spot", (
+    Field("position", 3, "PX,PY,PZ"), Field("target", 3, "TX,TY,TZ"),
+    Field("intensity", 1, "INTENSITY"),
+    Field("cutoff_deg", 1, "CUTOFF_DEG", default=20.0, cli_required=False),
+    Field("beam_deg", 1, "BEAM_DEG", default=None, cli_required=False),  # None: ¾ of the cutoff
+    Field("color", 3, None, default=None)), _from_spec)
+
 LINEAR_SPOT = LightKind(
     "linear-spot", LinearSpotLight, LINEAR_SPOT_LIGHT,
     str(Path(__file__).resolve().with_name("linear_spot.wgsl")),
     lambda light, bounds, r, near=None: [spot_projection(light, bounds, r, near)],
-    _fields, view_power=_view_power, mitsuba=_mitsuba, check=check_angles)
+    _fields, view_power=_view_power, mitsuba=_mitsuba, check=check_angles, spec=SPEC)
 
 register_light_kind(LINEAR_SPOT)  # the one registry line: now a LinearSpotLight renders
 

@@ -126,6 +126,41 @@ def test_sampled_cameras_and_lights_lie_where_the_spec_says():
     assert np.all(positions.max(0) - positions.min(0) > 0.4 * (shrunk_hi - shrunk_lo))
 
 
+def test_point_lights_explicit_and_sampled():
+    """A point light as an explicit entry (with glTF's range and a colour) and from the point
+    sampler: normalised as the --light text form reads it, inside the shrunk bounds, and made
+    into the PointLight a job renders."""
+    from wgpu_il import load_scene
+    from wgpu_il.batch.samplers import make_light
+    from wgpu_il.scene import PointLight
+    from wgpu_il.scenes.specs import parse_light_spec
+
+    explicit = {"type": "point", "position": [0, 0.4, 0], "intensity": 2, "range": 1.5,
+                "color": [1, 0.5, 0.25]}
+    spec = {"seed": 2, "scenes": ["cornell"], "outputs": ["image"],
+            "lights": [explicit, {"sampler": "point", "count": 10, "intensity": [1, 3],
+                                  "margin": 0.2, "range": [2, 4]}]}
+    jobs = expand_jobs(parse_spec(spec))
+    lights = [j.light for j in jobs]
+    assert lights[0] == {"type": "point", "position": [0.0, 0.4, 0.0], "intensity": 2.0,
+                         "range": 1.5, "color": [1.0, 0.5, 0.25]}
+    made = make_light(lights[0])
+    text = parse_light_spec("point:0,0.4,0:2:1.5")
+    assert isinstance(made, PointLight) and made.range == text.range == 1.5
+    np.testing.assert_array_equal(made.position, text.position)
+    np.testing.assert_allclose(made.color, [1, 0.5, 0.25])
+    lo, hi = load_scene("cornell").bounds()
+    shrunk_lo, shrunk_hi = lo + 0.2 * (hi - lo), hi - 0.2 * (hi - lo)
+    sampled = lights[1:]
+    assert len({json.dumps(light) for light in sampled}) == 10
+    for light in sampled:
+        assert sorted(light) == ["intensity", "position", "range", "type"]
+        p = np.array(light["position"])
+        assert np.all(p >= shrunk_lo) and np.all(p <= shrunk_hi)
+        assert 1 <= light["intensity"] <= 3 and 2 <= light["range"] <= 4
+        assert isinstance(make_light(light), PointLight)
+
+
 BAD_SPECS = [
     ([], "is a mapping"),
     ({"scenes": [], "outputs": ["image"]}, "'scenes' must be a non-empty list"),
@@ -149,7 +184,18 @@ BAD_SPECS = [
      "lights[0]: a light needs \"type\""),
     ({"scenes": ["cornell"], "outputs": ["image"],
       "lights": [{"type": "spot", "position": [0, 1, 0], "target": [0, 0, 0], "outer_deg": 89}]},
-     "lights[0]: 'outer_deg'"),
+     "lights[0]: spot outer cone angle 89° is above 85°"),
+    ({"scenes": ["cornell"], "outputs": ["image"],
+      "lights": [{"type": "point", "position": [0, 1, 0], "range": 0}]},
+     "lights[0]: 'range' must be a positive distance in metres (leave it out for no cutoff), got 0"),
+    ({"scenes": ["cornell"], "outputs": ["image"],
+      "lights": [{"type": "point", "position": [0, 1, 0], "target": [0, 0, 0]}]},
+     "lights[0]: a point light has no key(s) ['target']"),
+    ({"scenes": ["cornell"], "outputs": ["image"], "lights": [{"type": "point"}]},
+     "lights[0]: a point light needs 'position'"),
+    ({"scenes": ["cornell"], "outputs": ["image"],
+      "lights": [{"type": "directional", "direction": [0, -1], "lux": 2}]},
+     "lights[0]: 'direction' must be a list of 3 numbers, got [0, -1]"),
     ({"scenes": ["cornell"], "outputs": ["image"], "lights": [{"sampler": "sun", "lux": -1}]},
      "lights[0]: 'lux'"),
     ({"scenes": ["cornell"], "outputs": ["image"], "settings": {"kernal": 5}},

@@ -264,11 +264,11 @@ def test_unregistered_it_is_a_one_line_scene_error(example):
     unregister_light_kind(example.LINEAR_SPOT)
     try:
         with pytest.raises(SceneError, match=r"unsupported light type LinearSpotLight; "
-                                             r"supported: SpotLight, DirectionalLight, PointLight"
+                                             r"supported: SpotLight, PointLight, DirectionalLight"
                                              r" \(lights.register_light_kind adds a kind\)$"):
             r.render(scene, buffers=())
-        with pytest.raises(SettingsError, match="light must be a SpotLight, DirectionalLight "
-                                                "or PointLight, got LinearSpotLight"):
+        with pytest.raises(SettingsError, match="light must be a SpotLight, PointLight "
+                                                "or DirectionalLight, got LinearSpotLight"):
             load_scene("cornell", light=light)
     finally:
         register_light_kind(example.LINEAR_SPOT)

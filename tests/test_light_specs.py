@@ -7,8 +7,11 @@ import numpy as np
 import pytest
 
 from wgpu_il.errors import SettingsError
+from wgpu_il.lights import light_specs
 from wgpu_il.scene import DirectionalLight, PointLight, SpotLight
-from wgpu_il.scenes.specs import LIGHT_SPECS, parse_light_spec
+from wgpu_il.scenes.specs import parse_light_spec
+
+LIGHT_SPECS = [spec.form for spec in light_specs()]
 
 
 def test_point_and_ranged_specs():
@@ -26,19 +29,21 @@ def test_point_and_ranged_specs():
 
 
 @pytest.mark.parametrize("bad, says", [
-    ("point:0,1,0", "is not of the form spot:.*, point:PX,PY,PZ:CANDELA\\[:RANGE\\] or directional:"),
+    # a known type with too few or too many parts: its own form
+    ("point:0,1,0", "is not of the form point:PX,PY,PZ:CANDELA\\[:RANGE\\]$"),
     ("point:0,1:3", "expected 3 comma-separated numbers.*point:PX,PY,PZ:CANDELA"),
     ("point:0,1,0:x", "expected a number|expected 1 comma"),
     ("point:0,1,0:3:0", "RANGE must be a positive distance in metres"),
     ("point:0,1,0:3:-2", "RANGE must be a positive distance"),
-    ("point:0,1,0:3:nan", "expected 1 comma-separated numbers"),
+    ("point:0,1,0:3:nan", "expected a number where it says 'nan'"),
     ("point:0,1,0:3:4:5", "is not of the form"),
     ("point:0,1,0:-3", "non-negative"),
     ("spot:0,2,0:0,0,0:10:50:20:0", "RANGE must be a positive distance.*spot:PX"),
     ("spot:0,2,0:0,0,0:10:50:20:6:7", "is not of the form"),
     # a cone one shadow map cannot hold: says the limit and what to use instead
     ("spot:0,2,0:0,0,0:10:89", "89° is above 85°.*at most 85°.*point light"),
-    ("area:0,1,0:3", "is not of the form"),
+    # an unknown type: every form
+    ("area:0,1,0:3", "is not of the form spot:.*, point:PX,PY,PZ:CANDELA\\[:RANGE\\] or directional:"),
 ])
 def test_bad_specs_say_what_is_wrong_in_one_line(bad, says):
     import re
@@ -90,3 +95,45 @@ def test_point_light_option_renders_with_its_range(tmp_path, capsys):
         images.append(np.load(out))
     full, short = images
     assert full.mean() > 0 and short.mean() < 0.5 * full.mean(), (full.mean(), short.mean())
+
+
+@pytest.mark.parametrize("text, mapping", [
+    ("spot:0,2,0:0,0,0:10:50:20:6", {"type": "spot", "position": [0, 2, 0], "target": [0, 0, 0],
+                                     "intensity": 10, "outer_deg": 50, "inner_deg": 20, "range": 6}),
+    ("spot:1,2,0:0,0,1:3", {"type": "spot", "position": [1, 2, 0], "target": [0, 0, 1],
+                            "intensity": 3}),
+    ("point:0.1,0.4,-0.2:2.5:3", {"type": "point", "position": [0.1, 0.4, -0.2], "intensity": 2.5,
+                                  "range": 3}),
+    ("directional:0,-1,0.5:2", {"type": "directional", "direction": [0, -1, 0.5], "lux": 2}),
+])
+def test_text_and_mapping_forms_give_the_same_light(text, mapping):
+    """One table of fields per kind (light_specs.py) reads both the command line's text and a
+    batch spec's mapping: the same light, field by field."""
+    import dataclasses
+
+    from wgpu_il.lights import light_spec
+
+    spec = light_spec(mapping["type"])
+    a, b = parse_light_spec(text), spec.make(spec.normalise(mapping))
+    assert type(a) is type(b)
+    for f in dataclasses.fields(a):
+        x, y = getattr(a, f.name), getattr(b, f.name)
+        if isinstance(x, np.ndarray):
+            np.testing.assert_allclose(x, y, rtol=1e-12)
+        else:
+            assert x == pytest.approx(y) if isinstance(x, float) else x == y, f.name
+
+
+def test_a_kind_whose_spec_type_is_taken_is_refused():
+    import dataclasses
+
+    from wgpu_il.lights import POINT, light_spec, register_light_kind
+
+    class OtherPoint(PointLight):
+        pass
+
+    clash = dataclasses.replace(POINT, name="other-point", scene_type=OtherPoint,
+                                spec=dataclasses.replace(light_spec("point"), type="Point"))
+    with pytest.raises(ValueError, match="the light spec type 'Point' is taken \\('point'"):
+        register_light_kind(clash)
+    assert light_spec("point") is POINT.spec

@@ -26,8 +26,9 @@ from pathlib import Path
 import numpy as np
 
 from . import layouts, shaders
-from .errors import SceneError
+from .errors import SceneError, WgpuIlError
 from .layouts import DIRECTIONAL_LIGHT, LIGHT_VIEW_FIELDS, POINT_LIGHT, SPOT_LIGHT, Struct
+from .light_specs import DIRECTIONAL_SPEC, POINT_SPEC, SPOT_SPEC, LightSpec
 from .projection import (
     CUBE_FACES,
     LightProjection,
@@ -102,6 +103,9 @@ class LightKind:
     #: runs after its shared ones (colour × intensity, position, direction, range) at load and
     #: where view_uniforms packs values no frame has rendered (an edit between frames too)
     check: Callable[..., None] | None = None
+    #: the kind's light as text (`--light type:…`) and as a mapping (a batch spec's light):
+    #: light_specs.LightSpec; None: the Python API only
+    spec: LightSpec | None = None
 
     def __post_init__(self):
         # what caches of pipelines and packed uniforms key a kind by: its name alone would let
@@ -173,12 +177,13 @@ def _point_face_power(light: PointLight, projection: LightProjection) -> float:
 
 SPOT = LightKind("spot", SpotLight, SPOT_LIGHT, "lights/spot.wgsl",
                  lambda light, bounds, r, near=None: [spot_projection(light, bounds, r, near)],
-                 _spot_fields, view_power=_spot_power, check=check_spot_cone)
+                 _spot_fields, view_power=_spot_power, check=check_spot_cone, spec=SPOT_SPEC)
 DIRECTIONAL = LightKind("directional", DirectionalLight, DIRECTIONAL_LIGHT,
                         "lights/directional.wgsl",
                         lambda light, bounds, r, near=None: [directional_projection(light, bounds,
                                                                                     r)],
-                        _directional_fields, view_power=_directional_power)
+                        _directional_fields, view_power=_directional_power,
+                        spec=DIRECTIONAL_SPEC)
 
 
 
@@ -212,7 +217,7 @@ def _point_fields(light: PointLight, projection: LightProjection) -> dict:
 #: 0.0149 with S/2; lit/shadowed agreement 99.66 %, 99.56 %
 POINT = LightKind("point", PointLight, POINT_LIGHT, "lights/point.wgsl", _point_projections,
                   _point_fields, far_divisor=2, shadow_map_divisor=2,
-                  view_power=_point_face_power)
+                  view_power=_point_face_power, spec=POINT_SPEC)
 
 #: scene light class → its kind: the one place a light's type is looked at (light_kind). Kept
 #: by register_light_kind / unregister_light_kind
@@ -254,6 +259,10 @@ def register_light_kind(kind: LightKind) -> LightKind:
             continue
         if other.name == kind.name:
             problems.append(f"the name {kind.name!r} is taken ({other.scene_type.__name__}'s kind)")
+        if (kind.spec is not None and other.spec is not None
+                and other.spec.type.lower() == kind.spec.type.lower()):
+            problems.append(f"the light spec type {kind.spec.type!r} is taken "
+                            f"({other.name!r}'s)")
         if other.struct.name == kind.struct.name and other.struct is not kind.struct:
             problems.append(f"the struct name {kind.struct.name} is taken ({other.name!r}'s)")
     if kind.scene_type in LIGHT_KINDS and LIGHT_KINDS[kind.scene_type] is not kind:
@@ -288,8 +297,59 @@ def light_type_names() -> list[str]:
     return [k.scene_type.__name__ for k in LIGHT_KINDS.values()]
 
 
-for _kind in (SPOT, DIRECTIONAL, POINT):
+for _kind in (SPOT, POINT, DIRECTIONAL):  # the order messages and --help list them in
     register_light_kind(_kind)
+
+
+#: the entry-point group through which an installed package adds light kinds, each entry a
+#: module that registers its kinds when imported, a LightKind, or a function that registers:
+#:   [project.entry-points."wgpu_il.light_kinds"]
+#:   linear-spot = "my_package.linear_spot"
+#: The command line, run_batch and every batch worker (a spawned process or a Ray actor, which
+#: imports nothing the parent registered by hand) load them: load_light_kind_plugins
+PLUGIN_GROUP = "wgpu_il.light_kinds"
+_plugins_loaded = False
+
+
+def load_light_kind_plugins() -> None:
+    """Load the installed packages' light kinds (PLUGIN_GROUP), once per process. A plugin that
+    fails to load is a one-line WgpuIlError naming it and its package: a kind half there would
+    turn its lights into 'unsupported' errors in some processes and not in others."""
+    global _plugins_loaded
+    if _plugins_loaded:
+        return
+    _plugins_loaded = True
+    from importlib.metadata import entry_points
+
+    for entry in entry_points(group=PLUGIN_GROUP):
+        package = f" (package {entry.dist.name})" if getattr(entry, "dist", None) else ""
+        try:
+            loaded = entry.load()
+            if isinstance(loaded, LightKind):
+                if loaded not in LIGHT_KINDS.values():
+                    register_light_kind(loaded)
+            elif callable(loaded):
+                loaded()
+        except Exception as e:  # noqa: BLE001 — any failure of outside code, said in one line
+            text = " ".join(str(e).split()) or type(e).__name__
+            raise WgpuIlError(f"light kind plugin {entry.name!r} = {entry.value!r}{package} "
+                              f"failed to load: {type(e).__name__}: {text}; fix or uninstall "
+                              "it") from None
+
+
+def light_spec(type_name: str) -> LightSpec | None:
+    """The text and mapping form of the registered kind whose spec is named `type_name`
+    (any case), or None."""
+    wanted = str(type_name).strip().lower()
+    for kind in LIGHT_KINDS.values():
+        if kind.spec is not None and kind.spec.type.lower() == wanted:
+            return kind.spec
+    return None
+
+
+def light_specs() -> list[LightSpec]:
+    """Every registered kind's text and mapping form, in registration order."""
+    return [k.spec for k in LIGHT_KINDS.values() if k.spec is not None]
 
 
 def light_kind(light) -> LightKind:

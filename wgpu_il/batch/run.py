@@ -20,6 +20,7 @@ from pathlib import Path
 
 from ..errors import WgpuIlError
 from ..io import make_folder
+from ..lights import load_light_kind_plugins
 from . import engines
 from .manifest import LOCK, Manifest, is_complete, revision
 from .spec import expand_jobs, load_spec
@@ -56,6 +57,7 @@ def run_batch(spec_path, out_dir, workers: int | None = None, ray: bool = False,
     ends a batch otherwise); one worker then runs in a process of its own, since this process
     cannot kill a render of its own that never returns."""
     _check_counts(workers, limit, job_timeout)
+    load_light_kind_plugins()  # the spec's lights may be of an installed kind
     for what, path in (("the spec's path", spec_path), ("the dataset folder", out_dir)):
         if not isinstance(path, (str, os.PathLike)):
             raise WgpuIlError(f"run_batch() takes {what} (a str or Path), got "

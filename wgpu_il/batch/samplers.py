@@ -7,6 +7,7 @@ light from it (`make_camera`, `make_light`):
 
   orbit  camera on a sphere around the centre of the scene's bounds, looking at the centre
   spot   spot light at a uniform point inside the (shrunk) bounds, aimed at another uniform point
+  point  point light at a uniform point inside the (shrunk) bounds
   sun    directional light from an elevation/azimuth range
 """
 
@@ -18,7 +19,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import SceneError
-from ..scene import Camera, DirectionalLight, SpotLight
+from ..light_specs import LightSpecError
+from ..lights import PLUGIN_GROUP, light_spec, light_specs
+from ..scene import Camera
 
 #: generator streams, so cameras and lights of the same index draw different numbers
 CAMERA_STREAM, LIGHT_STREAM = 1, 2
@@ -137,6 +140,29 @@ class SpotLights(Sampler):
 
 
 @dataclass(frozen=True)
+class PointLights(Sampler):
+    intensity: tuple  # candela
+    margin: float  # fraction of the bounds' extent kept free at each side for the position
+    range: tuple | None  # glTF's range in metres, or None: no cutoff
+    KEYS = ("sampler", "count", "intensity", "margin", "range")
+
+    @classmethod
+    def from_spec(cls, e):
+        _only(e, cls.KEYS, "the point sampler")
+        reach = _range(e, "range", None, 1e-6) if e.get("range") is not None else None
+        return cls(_count(e), _range(e, "intensity", [20, 60], 0),
+                   _range(e, "margin", 0.1, 0, 0.45)[0], reach)
+
+    def draw(self, rng, bounds) -> dict:
+        lo, hi = bounds
+        light = {"type": "point", "position": _points(lo, hi, self.margin, rng).tolist(),
+                 "intensity": _uniform(rng, self.intensity)}
+        if self.range is not None:
+            light["range"] = _uniform(rng, self.range)
+        return light
+
+
+@dataclass(frozen=True)
 class SunLights(Sampler):
     lux: tuple
     elevation_deg: tuple  # of the sun above the horizon
@@ -158,11 +184,9 @@ class SunLights(Sampler):
 
 
 CAMERA_SAMPLERS = {"orbit": OrbitCameras}
-LIGHT_SAMPLERS = {"spot": SpotLights, "sun": SunLights}
+LIGHT_SAMPLERS = {"spot": SpotLights, "point": PointLights, "sun": SunLights}
 
 CAMERA_KEYS = ("eye", "target", "yfov_deg")
-SPOT_KEYS = ("type", "position", "target", "intensity", "outer_deg", "inner_deg", "color")
-SUN_KEYS = ("type", "direction", "lux", "color")
 
 
 def check_camera(entry: dict) -> dict:
@@ -178,29 +202,20 @@ def check_camera(entry: dict) -> dict:
 
 
 def check_light(entry: dict) -> dict:
-    """An explicit spot {"type": "spot", "position", "target", "intensity" (cd), "outer_deg",
-    "inner_deg"} or sun {"type": "directional", "direction", "lux"}, normalised and checked."""
-    kind = entry.get("type")
-    if kind == "spot":
-        _only(entry, SPOT_KEYS, "a spot light")
-        light = {"type": "spot", "position": _vec(entry, "position"), "target": _vec(entry, "target"),
-                 "intensity": _range(entry, "intensity", 40.0, 0)[0],
-                 "outer_deg": _range(entry, "outer_deg", 45.0, 1, 85)[0],
-                 "inner_deg": _range(entry, "inner_deg", 0.0, 0, 85)[0]}
-    elif kind == "directional":
-        _only(entry, SUN_KEYS, "a directional light")
-        light = {"type": "directional", "direction": _vec(entry, "direction"),
-                 "lux": _range(entry, "lux", 3.0, 0)[0]}
-    else:
-        raise SamplerError(f"a light needs \"type\": \"spot\" or \"directional\" (or \"sampler\": "
-                           f"\"spot\"/\"sun\"), got type {kind!r}")
-    if "color" in entry:
-        light["color"] = _vec(entry, "color")
+    """An explicit light {"type": TYPE, ...}: any registered kind's mapping form
+    (light_specs.py: spot {"position", "target", "intensity" (cd), "outer_deg", "inner_deg",
+    "range", "color"}, point {"position", "intensity" (cd), "range", "color"}, directional
+    {"direction", "lux", "color"}), normalised and checked."""
+    spec = light_spec(entry.get("type", "")) if isinstance(entry.get("type"), str) else None
+    if spec is None:
+        types = ", ".join(repr(s.type) for s in light_specs())
+        raise SamplerError(f"a light needs \"type\": one of {types} (or \"sampler\": "
+                           f"{'/'.join(repr(name) for name in LIGHT_SAMPLERS)}), got type "
+                           f"{entry.get('type')!r}")
     try:
-        make_light(light)
-    except SceneError as e:
+        return spec.normalise(entry)
+    except LightSpecError as e:
         raise SamplerError(str(e)) from None
-    return light
 
 
 def make_camera(c: dict) -> Camera | None:
@@ -211,12 +226,14 @@ def make_camera(c: dict) -> Camera | None:
 
 
 def make_light(light: dict):
-    """The SpotLight/DirectionalLight of a job's light dict; None for the scene's own."""
+    """The scene light of a job's light dict (its kind's LightSpec.make); None for the scene's
+    own."""
     if light.get("scene"):
         return None
-    colour = light.get("color", [1.0, 1.0, 1.0])
-    if light["type"] == "spot":
-        return SpotLight.look_at(light["position"], light["target"], intensity=light["intensity"],
-                                 outer_cone_angle=math.radians(light["outer_deg"]),
-                                 inner_cone_angle=math.radians(light["inner_deg"]), color=colour)
-    return DirectionalLight(light["direction"], intensity=light["lux"], color=colour)
+    spec = light_spec(light["type"])
+    if spec is None:  # registered in the batch's process by hand, not installed as a plugin
+        raise SceneError(f"light type {light['type']!r} is not registered in this worker "
+                         f"process: install its kind as a {PLUGIN_GROUP!r} entry point (a "
+                         "worker process or Ray actor loads only those), or render with "
+                         "workers=1")
+    return spec.make(light)

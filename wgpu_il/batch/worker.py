@@ -42,6 +42,9 @@ class Worker:
     def __init__(self, out_dir, base_dir=".", adapter_index: int | None = None):
         if adapter_index is not None:
             os.environ[ADAPTER_INDEX_ENV] = str(adapter_index)
+        from ..lights import load_light_kind_plugins
+
+        load_light_kind_plugins()  # a spawned process or actor has only the installed kinds
         self.out_dir = Path(out_dir)
         self.base_dir = Path(base_dir)
         self.adapter_index = adapter_index

@@ -17,6 +17,10 @@ def run_parsed(args) -> int:
 
 def run_alone(add_parser, command: str, argv=None) -> int:
     """`wgpu-il COMMAND ARGV` with only this subcommand registered (for `python -m ...`)."""
+    from ..lights import load_light_kind_plugins
+
+    if code := run_safely(load_light_kind_plugins):  # before the help that lists their forms
+        return code
     parser = OneLineParser(prog="wgpu-il")
     add_parser(parser.add_subparsers(dest="command", required=True))
     return run_parsed(parser.parse_args([command, *(sys.argv[1:] if argv is None else argv)]))

@@ -5,7 +5,9 @@ from __future__ import annotations
 import argparse
 import sys
 
+from ..lights import load_light_kind_plugins
 from ..messages import OneLineParser
+from ..safety import run_safely
 from . import animate, batch, bench, compare_shadows, export_scene, info, reference, render, view
 from .common import run_parsed
 
@@ -24,7 +26,8 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv=None) -> int:
-    return run_parsed(build_parser().parse_args(argv))
+    # the installed light kinds first: --light's help lists their forms
+    return run_safely(load_light_kind_plugins) or run_parsed(build_parser().parse_args(argv))
 
 
 if __name__ == "__main__":
