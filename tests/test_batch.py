@@ -191,6 +191,16 @@ BAD_SPECS = [
     ({"scenes": ["cornell"], "outputs": ["image"],
       "lights": [{"type": "point", "position": [0, 1, 0], "target": [0, 0, 0]}]},
      "lights[0]: a point light has no key(s) ['target']"),
+    ({"scenes": ["cornell"], "outputs": ["image"], "lights": [{"group": []}]},
+     "'lights[0].group' must be a non-empty list of entries"),
+    ({"scenes": ["cornell"], "outputs": ["image"], "lights": [{"group": ["scene"], "count": 2}]},
+     "lights[0]: a group is {\"group\": [lights]} alone, got the key(s) ['count'] beside it"),
+    ({"scenes": ["cornell"], "outputs": ["image"],
+      "lights": [{"group": ["scene", {"group": ["scene"]}]}]},
+     "lights[0].group: a group cannot hold another group"),
+    ({"scenes": ["cornell"], "outputs": ["image"],
+      "lights": [{"group": ["scene", {"type": "point", "position": [0, 1, 0], "range": -1}]}]},
+     "lights[0].group[1]: 'range' must be a positive distance"),
     ({"scenes": ["cornell"], "outputs": ["image"], "lights": [{"type": "point"}]},
      "lights[0]: a point light needs 'position'"),
     ({"scenes": ["cornell"], "outputs": ["image"],
@@ -298,6 +308,40 @@ def test_six_job_batch_equals_single_renders(tmp_path):
     assert sum(im.std() > 5 for im in images) >= 4  # most are lit (random spots can miss)
     again = run_batch(write_spec(tmp_path, six_jobs()), out, progress=False)
     assert (again.done, again.skipped) == (0, 6)
+
+
+@pytest.mark.gpu
+def test_a_light_group_lights_one_job_with_all_its_members(tmp_path):
+    """{"group": [the scene's light, an explicit spot, 2 sampled point lights]}: one job, the
+    manifest records the four, and its image is render(lights=[...]) of them; the group's draws
+    are its own (not the point sampler's beside it) and stay put when the spot changes."""
+    import imageio.v3 as iio
+
+    from wgpu_il import load_scene
+    from wgpu_il.batch.samplers import make_light
+    from wgpu_il.renderer import Renderer
+
+    spot = {"type": "spot", "position": [0.3, 0.45, 0.1], "target": [0, 0, 0], "intensity": 0.6}
+    points = {"sampler": "point", "count": 2, "intensity": [0.05, 0.1], "margin": 0.25}
+    spec = six_jobs(cameras=["scene"], lights=[{"group": ["scene", spot, points]}, points],
+                    outputs=["image"])
+    out = tmp_path / "out"
+    result = run_batch(write_spec(tmp_path, spec), out, progress=False)
+    assert (result.total, result.done) == (3, 3)
+    records, _ = read_records(out / "manifest.jsonl")
+    group = records[0]["light"]["group"]
+    assert [m.get("type", "scene") for m in group] == ["scene", "spot", "point", "point"]
+    assert group[2]["position"] not in (records[1]["light"]["position"],
+                                        records[2]["light"]["position"])
+    scene = load_scene("cornell")
+    lights = make_light(records[0]["light"], scene)
+    assert len(lights) == 4 and lights[0] is scene.lights[0]
+    frame = Renderer(**SMALL).render(scene, lights=lights, buffers=())
+    np.testing.assert_array_equal(iio.imread(out / records[0]["job"] / "image.png"), frame.image)
+    moved = dict(spot, intensity=0.9)
+    again = expand_jobs(parse_spec(six_jobs(cameras=["scene"], lights=[
+        {"group": ["scene", moved, points]}])))
+    assert again[0].light["group"][2:] == group[2:] and again[0].light["group"][1] != group[1]
 
 
 def test_failed_job_is_recorded_and_the_batch_goes_on(tmp_path, capsys):

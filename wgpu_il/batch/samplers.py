@@ -225,11 +225,17 @@ def make_camera(c: dict) -> Camera | None:
     return Camera.look_at(c["eye"], c["target"], yfov_degrees=c["yfov_deg"])
 
 
-def make_light(light: dict):
+def make_light(light: dict, scene=None):
     """The scene light of a job's light dict (its kind's LightSpec.make); None for the scene's
-    own."""
+    own; for a group {"group": [...]}, the list of its lights, a {"scene": true} member standing
+    for `scene`'s own lights."""
     if light.get("scene"):
         return None
+    if "group" in light:
+        lights = []
+        for member in light["group"]:
+            lights += list(scene.lights) if member.get("scene") else [make_light(member)]
+        return lights
     spec = light_spec(light["type"])
     if spec is None:  # registered in the batch's process by hand, not installed as a plugin
         raise SceneError(f"light type {light['type']!r} is not registered in this worker "

@@ -163,7 +163,7 @@ def parse_spec(data, base_dir=".") -> BatchSpec:
     cameras = _entries(data.get("cameras", ["scene"]), "cameras", samplers.CAMERA_SAMPLERS,
                        samplers.check_camera)
     lights = _entries(data.get("lights", ["scene"]), "lights", samplers.LIGHT_SAMPLERS,
-                      samplers.check_light)
+                      samplers.check_light, groups=True)
     settings = data.get("settings", {})
     if not isinstance(settings, dict):
         raise SpecError(f"'settings' must be a mapping of RenderSettings fields, got {settings!r}")
@@ -183,17 +183,37 @@ def parse_spec(data, base_dir=".") -> BatchSpec:
     return spec
 
 
-def _entries(value, what, sampler_kinds, check_explicit) -> list:
+@dataclass(frozen=True)
+class LightGroup:
+    """A lights entry {"group": [entries]}: one job lit by all of them together, each member an
+    explicit light, a sampler (its `count` draws all in the group) or "scene" (the scene's own
+    lights)."""
+
+    members: list
+
+
+def _entries(value, what, sampler_kinds, check_explicit, groups: bool = False) -> list:
     if isinstance(value, (dict, str)):
         value = [value]
     if not isinstance(value, list) or not value:
         raise SpecError(f"'{what}' must be a non-empty list of entries (explicit, sampler or "
-                        f"\"scene\"), got {value!r}")
+                        f"\"scene\"{', or a group' if groups else ''}), got {value!r}")
     entries = []
     for i, entry in enumerate(value):
         where = f"{what}[{i}]"
         if entry == "scene":
             entries.append("scene")
+        elif groups and isinstance(entry, dict) and "group" in entry:
+            if set(entry) != {"group"}:
+                raise SpecError(f"{where}: a group is {{\"group\": [lights]}} alone, got the "
+                                f"key(s) {sorted(set(entry) - {'group'})} beside it")
+            members = entry["group"]
+            if isinstance(members, list) and any(isinstance(m, dict) and "group" in m
+                                                 for m in members):
+                raise SpecError(f"{where}.group: a group cannot hold another group; list "
+                                "their lights in one")
+            entries.append(LightGroup(_entries(members, f"{where}.group", sampler_kinds,
+                                               check_explicit)))
         elif isinstance(entry, dict) and "sampler" in entry:
             kind = entry["sampler"]
             if kind not in sampler_kinds:
@@ -290,7 +310,9 @@ def expand_jobs(spec: BatchSpec) -> list[Job]:
         if any(c == {"scene": True} for c in cameras) and scene.camera is None:
             raise SpecError(f"scene {scene_ref!r} has no camera of its own: give 'cameras' "
                             "explicitly or through the orbit sampler")
-        if any(light == {"scene": True} for light in lights) and scene.light is None:
+        wants_own = [light for light in lights if light == {"scene": True}] + [
+            m for light in lights for m in light.get("group", ()) if m == {"scene": True}]
+        if wants_own and scene.light is None:
             raise SpecError(f"scene {scene_ref!r} has no light of its own: give 'lights' "
                             "explicitly or through the spot/sun samplers")
         label = scene_label(scene_ref)
@@ -315,6 +337,18 @@ def _realise(entries, seed, scene_index, stream, bounds) -> list[dict]:
             for j in range(entry.count):
                 rng = np.random.default_rng([seed, scene_index, stream, e, j])
                 out.append(entry.draw(rng, bounds))
+        elif isinstance(entry, LightGroup):
+            # member m's draw j from (…, e, m, j): a group's draws differ from those of a
+            # sampler entry beside it, and do not move when another member changes
+            group = []
+            for m, member in enumerate(entry.members):
+                if isinstance(member, samplers.Sampler):
+                    group += [member.draw(np.random.default_rng([seed, scene_index, stream, e,
+                                                                 m, j]), bounds)
+                              for j in range(member.count)]
+                else:
+                    group.append({"scene": True} if member == "scene" else member)
+            out.append({"group": group})
         else:
             out.append(entry)
     return out
