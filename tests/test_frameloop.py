@@ -291,7 +291,7 @@ def test_traced_direct_checks_every_light_kind(monkeypatch):
     lights = [scene.light, PointLight(position=np.array([0.1, 0.45, 0.1]), intensity=0.5)]
     r = Renderer(24, 16, shadows="off", direct_shadows="traced", **SMALL)
     r.render(scene, lights=lights, buffers=())
-    directs = {p.light_kind_name: p for p in r._pass_cache.values()
+    directs = {p.light_kind_key[0]: p for p in r._pass_cache.values()
                if isinstance(p, DirectTracedPass)}
     assert set(directs) == {"spot", "point"}
     for p in directs.values():  # stale counts, from before the frame
@@ -299,7 +299,7 @@ def test_traced_direct_checks_every_light_kind(monkeypatch):
     checked = []
     check = DirectTracedPass.check
     monkeypatch.setattr(DirectTracedPass, "check", lambda self, *args: (
-        checked.append(self.light_kind_name), check(self, *args))[1])
+        checked.append(self.light_kind_key[0]), check(self, *args))[1])
     r.render(scene, lights=lights, buffers=())
     assert sorted(checked) == ["point", "spot"]
 
