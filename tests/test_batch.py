@@ -216,6 +216,24 @@ BAD_SPECS = [
      "sweep 'kernel' must be a non-empty list"),
     ({"scenes": ["cornell"], "outputs": ["image"], "settings": {"kernel": 5}, "sweep": {"kernel": [3]}},
      "both in 'settings' and in 'sweep'"),
+    # review 12: a JSON integer too large for a float (Python's json reads it whole) was an
+    # internal OverflowError, in a light's mapping, a sampler's range and a camera alike
+    ({"scenes": ["cornell"], "outputs": ["image"],
+      "lights": [{"type": "point", "position": [0, 1, 0], "intensity": 10 ** 400}]},
+     "lights[0]: 'intensity' must be a number, got 1000"),
+    ({"scenes": ["cornell"], "outputs": ["image"],
+      "lights": [{"sampler": "point", "intensity": [1, 10 ** 400]}]},
+     "lights[0]: 'intensity' must be a number or a [low, high] pair"),
+    ({"scenes": ["cornell"], "outputs": ["image"],
+      "cameras": [{"eye": [10 ** 400, 0, 0], "target": [0, 0, 0]}]},
+     "cameras[0]: 'eye' must be a list of 3 numbers"),
+    # review 12: null (YAML's `intensity:` with its value forgotten) rendered the default
+    ({"scenes": ["cornell"], "outputs": ["image"],
+      "lights": [{"type": "spot", "position": [0, 1, 0], "target": [0, 0, 0], "intensity": None}]},
+     "lights[0]: 'intensity' must be a number, got None"),
+    ({"scenes": ["cornell"], "outputs": ["image"],
+      "lights": [{"type": "directional", "direction": [0, -1, 0], "lux": None}]},
+     "lights[0]: 'lux' must be a number, got None"),
     # audit 11: it passed the spec and failed every job after rendering it
     ({"scenes": ["cornell"], "outputs": ["grid.occupancy:exr"], "settings": {"shadows": "grid"}},
      "output 'grid.occupancy:exr': grid.occupancy is a 3D volume (N×N×N cells), which a 2D EXR "

@@ -137,3 +137,20 @@ def test_a_kind_whose_spec_type_is_taken_is_refused():
     with pytest.raises(ValueError, match="the light spec type 'Point' is taken \\('point'"):
         register_light_kind(clash)
     assert light_spec("point") is POINT.spec
+
+
+def test_null_is_none_only_where_none_is_the_default():
+    """A mapping's null leaves out range and color (no cutoff, white), as leaving the key out
+    does; for a field with a default of its own it is refused (review 12: `intensity: null`
+    rendered 40 cd), and a required one says what it must be."""
+    from wgpu_il.light_specs import LightSpecError
+    from wgpu_il.lights import light_spec
+
+    spot = light_spec("spot")
+    base = {"type": "spot", "position": [0, 1, 0], "target": [0, 0, 0]}
+    assert spot.normalise({**base, "range": None, "color": None}) == spot.normalise(base)
+    for key, says in (("intensity", "'intensity' must be a number, got None"),
+                      ("outer_deg", "'outer_deg' must be a number, got None"),
+                      ("target", "'target' must be a list of 3 numbers, got None")):
+        with pytest.raises(LightSpecError, match=says):
+            spot.normalise({**base, key: None})

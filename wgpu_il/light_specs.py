@@ -26,6 +26,18 @@ from .scene import DirectionalLight, PointLight, SpotLight
 REQUIRED = object()
 
 
+def is_finite_number(value) -> bool:
+    """`value` is a real number (not a bool) that a float holds finitely: JSON reads a 400-digit
+    integer as a Python int, whose float() raised OverflowError (an internal error, not the
+    key's one-line message)."""
+    if not isinstance(value, numbers.Real) or isinstance(value, bool):
+        return False
+    try:
+        return math.isfinite(float(value))
+    except OverflowError:
+        return False
+
+
 class LightSpecError(ValueError):
     """A light's text or mapping is malformed (the command line raises it as a SettingsError
     naming the text; a batch spec prefixes where the entry is)."""
@@ -47,9 +59,8 @@ class Field:
     def read(self, value, where: str):
         """`value` as a float or a list of floats, finite (a LightSpecError naming `where`)."""
         values = value if isinstance(value, (list, tuple)) else [value]
-        numbers_only = all(isinstance(v, numbers.Real) and not isinstance(v, bool) for v in values)
         if self.size == 1 and isinstance(value, (list, tuple)) or len(values) != self.size \
-                or not numbers_only or not all(math.isfinite(float(v)) for v in values):
+                or not all(map(is_finite_number, values)):
             what = "a number" if self.size == 1 else f"a list of {self.size} numbers"
             raise LightSpecError(f"{where} must be {what}, got {value!r}")
         if self.positive and not float(values[0]) > 0:
@@ -124,7 +135,10 @@ class LightSpec:
     def _normalise(self, given: dict, label) -> dict:
         light = {"type": self.type}
         for f in self.fields:
-            if f.name in given and given[f.name] is not None:
+            # null stands for "none" only where that is the field's default (range, color):
+            # `intensity: null` (YAML's `intensity:` with its value forgotten) is refused, not
+            # rendered with the default
+            if f.name in given and (given[f.name] is not None or f.default is not None):
                 light[f.name] = f.read(given[f.name], label(f))
             elif f.default is REQUIRED:
                 raise LightSpecError(f"a {self.type} light needs {f.name!r}")

@@ -19,7 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import SceneError
-from ..light_specs import LightSpecError
+from ..light_specs import LightSpecError, is_finite_number
 from ..lights import PLUGIN_GROUP, light_spec, light_specs
 from ..scene import Camera
 
@@ -35,8 +35,7 @@ def _range(entry: dict, key: str, default, low=-math.inf, high=math.inf) -> tupl
     """A number or a [lo, hi] pair, within [low, high]."""
     v = entry.get(key, default)
     pair = v if isinstance(v, list) else [v, v]
-    if (len(pair) != 2 or not all(isinstance(x, (int, float)) and not isinstance(x, bool)
-                                  for x in pair)):
+    if len(pair) != 2 or not all(map(is_finite_number, pair)):
         raise SamplerError(f"{key!r} must be a number or a [low, high] pair, got {v!r}")
     a, b = float(pair[0]), float(pair[1])
     if not (low <= a <= b <= high):
@@ -52,8 +51,7 @@ def _uniform(rng, pair) -> float:
 
 def _vec(entry, key, default=None) -> list[float]:
     v = entry.get(key, default)
-    if (not isinstance(v, list) or len(v) != 3
-            or not all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in v)):
+    if not isinstance(v, list) or len(v) != 3 or not all(map(is_finite_number, v)):
         raise SamplerError(f"{key!r} must be a list of 3 numbers, got {v!r}")
     return [float(x) for x in v]
 
