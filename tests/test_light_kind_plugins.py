@@ -110,3 +110,67 @@ def test_a_plugin_that_fails_to_load_is_one_line(tmp_path):
         "fake-broken) failed to load: ModuleNotFoundError: No module named "
         "'no_such_module_anywhere'; fix or uninstall it"), done.stderr
     assert not (tmp_path / "o.png").exists()
+
+
+#: the example's kind, unregistered again: the entry point itself must give it
+UNREGISTERED = LINEAR_SPOT_PLUGIN + """
+from wgpu_il.lights import unregister_light_kind
+unregister_light_kind(module.LINEAR_SPOT)
+"""
+
+
+@pytest.mark.parametrize("entry, text, says", [
+    # review 12: each was passed over in silence, and its lights were 'not of the form'
+    ("plugin_spec:SPEC", UNREGISTERED + "SPEC = module.SPEC\n",
+     "failed to load: TypeError: it names a LightSpec, not a LightKind: an entry point names a "
+     "module that registers its kinds, a LightKind, or a function that registers or returns "
+     "them; fix or uninstall it"),
+    ("plugin_text:KIND", UNREGISTERED + "KIND = 'linear-spot'\n",
+     "failed to load: TypeError: it names a str, not a LightKind"),
+    ("plugin_returns:kinds", UNREGISTERED + "def kinds():\n    return {'a': 1}\n",
+     "failed to load: TypeError: its function kinds() returned a dict, not a LightKind"),
+    # review 12: a module that ends the process when imported ended the command silently, 3
+    ("plugin_exits", "raise SystemExit(3)\n", "failed to load: SystemExit: 3; fix or uninstall"),
+    ("plugin_clash", UNREGISTERED + "import dataclasses\nfrom wgpu_il.lights import "
+     "register_light_kind\nregister_light_kind(dataclasses.replace(module.LINEAR_SPOT, "
+     "spec=dataclasses.replace(module.SPEC, type='SPOT')))\n",
+     "failed to load: ValueError: light kind 'linear-spot': the light spec type 'SPOT' is taken"),
+])
+def test_an_entry_point_that_gives_no_light_kind_is_one_line(tmp_path, entry, text, says):
+    site = install(tmp_path / "site", "fake-odd", entry, text)
+    done = wgpu_il(site, "render", "--help")
+    assert done.returncode == 1 and done.stderr.count("\n") == 1, done.stderr
+    assert done.stderr.startswith(f"wgpu-il: error: light kind plugin 'fake-odd' = {entry!r} "
+                                  "(package fake-odd) "), done.stderr
+    assert says in done.stderr, done.stderr
+
+
+@pytest.mark.parametrize("entry, text", [
+    ("plugin_kind:LINEAR_SPOT", UNREGISTERED + "LINEAR_SPOT = module.LINEAR_SPOT\n"),
+    ("plugin_returns:kinds", UNREGISTERED + "def kinds():\n    return [module.LINEAR_SPOT]\n"),
+    ("plugin_registers:add", UNREGISTERED + "def add():\n    from wgpu_il.lights import "
+     "register_light_kind\n    register_light_kind(module.LINEAR_SPOT)\n"),
+])
+def test_an_entry_point_may_name_a_kind_or_a_function(tmp_path, entry, text):
+    """A LightKind, a function that returns its kinds (review 12: they were dropped) and one
+    that registers them: the help lists the kind's form."""
+    site = install(tmp_path / "site", "fake-kind", entry, text)
+    done = wgpu_il(site, "render", "--help")
+    assert done.returncode == 0, done.stderr
+    assert FORM in "".join(done.stdout.split())
+
+
+def test_a_failed_plugin_fails_every_later_load_too(tmp_path):
+    """run_batch() again in the same process (a notebook): the plugins after the one that
+    failed never loaded, so the failure is said again (review 12: it went on without them)."""
+    site = install(tmp_path / "site", "fake-broken", "no_such_module_anywhere")
+    code = ("from wgpu_il.lights import load_light_kind_plugins\n"
+            "for _ in range(2):\n"
+            "    try:\n        load_light_kind_plugins()\n"
+            "    except Exception as e:\n        print(type(e).__name__, e)\n")
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(site), str(ROOT)])}
+    done = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True,
+                          text=True, timeout=120)
+    lines = done.stdout.splitlines()
+    assert len(lines) == 2 and lines[0] == lines[1], done.stdout + done.stderr
+    assert lines[0].startswith("WgpuIlError light kind plugin 'fake-broken'")

@@ -2,6 +2,7 @@
 and point lights; a bad spec is one line naming every form, exit 1 from the command line."""
 
 import math
+import re
 
 import numpy as np
 import pytest
@@ -154,3 +155,35 @@ def test_null_is_none_only_where_none_is_the_default():
                       ("target", "'target' must be a list of 3 numbers, got None")):
         with pytest.raises(LightSpecError, match=says):
             spot.normalise({**base, key: None})
+
+
+@pytest.mark.parametrize("change, says", [
+    # review 12: registered, then never matched (the text's type ends at its first ':')
+    ({"type": "my:point"}, "its spec type 'my:point' is not one word without ':'"),
+    ({"type": "my point"}, "its spec type 'my point' is not one word"),
+    ({"type": ""}, "its spec type '' is not one word"),
+    # a field "type" overwrote the mapping's type
+    ({"fields_add": ("type",)}, "repeat one or include 'type'"),
+    ({"fields_add": ("intensity",)}, "repeat one or include 'type'"),
+    # the text "point:P:C:R" would give R to the optional field before it: its form lied
+    ({"reorder": True}, "list one the text must give after one it may leave out"),
+])
+def test_a_spec_that_cannot_be_read_is_refused_at_registration(change, says):
+    import dataclasses
+
+    from wgpu_il.light_specs import Field
+    from wgpu_il.lights import POINT, light_spec, register_light_kind
+
+    class OtherPoint(PointLight):
+        pass
+
+    spec = dataclasses.replace(light_spec("point"), type=change.get("type", "other-point"))
+    if "fields_add" in change:
+        spec = dataclasses.replace(spec, fields=spec.fields + (Field(change["fields_add"][0]),))
+    if change.get("reorder"):
+        position, intensity, reach, colour = spec.fields
+        spec = dataclasses.replace(spec, fields=(reach, position, intensity, colour))
+    kind = dataclasses.replace(POINT, name="other-point", scene_type=OtherPoint, spec=spec)
+    with pytest.raises(ValueError, match=f"light kind 'other-point': .*{re.escape(says)}"):
+        register_light_kind(kind)
+    assert light_spec("point") is POINT.spec

@@ -77,6 +77,24 @@ class LightSpec:
     fields: tuple[Field, ...]
     make: Callable[[dict], object]
 
+    def problems(self) -> list[str]:
+        """Why the spec cannot be read (register_light_kind refuses such a kind): its type is
+        the text's first word, so a ':' or a space in it, or none, could never be matched; a
+        field named "type" would overwrite the mapping's type; the text gives its fields in
+        order, so one it must give after one it may leave out would take that one's place."""
+        problems = []
+        if not isinstance(self.type, str) or not self.type or ":" in self.type \
+                or any(c.isspace() for c in self.type):
+            problems.append(f"its spec type {self.type!r} is not one word without ':'")
+        names = [f.name for f in self.fields]
+        if "type" in names or len(set(names)) != len(names):
+            problems.append(f"its spec's field names {names} repeat one or include 'type'")
+        required = [f.cli_required for f in self.text_fields]
+        if required != sorted(required, reverse=True):
+            problems.append(f"its spec's text fields {[f.cli for f in self.text_fields]} list "
+                            "one the text must give after one it may leave out")
+        return problems
+
     @property
     def form(self) -> str:
         """The text form for help and messages: spot:PX,PY,PZ:…[:OUTER_DEG[:INNER_DEG]]."""

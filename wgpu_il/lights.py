@@ -19,6 +19,7 @@ LightKind's fields.
 from __future__ import annotations
 
 import itertools
+import types
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
@@ -244,7 +245,8 @@ def register_light_kind(kind: LightKind) -> LightKind:
     the loader's `light=` check and the `<layouts>` include (its struct) then know it. A
     ValueError for a kind that cannot work: a struct that does not begin with
     layouts.LIGHT_VIEW_FIELDS or is wider than UNIFORM_BYTES, a name or struct name another
-    kind has (the name is in pass labels and messages, the struct's in the WGSL), a scene
+    kind has (the name is in pass labels and messages, the struct's in the WGSL), a spec type
+    another kind's has (any case) or a spec that cannot be read (LightSpec.problems), a scene
     type another kind has, a missing absolute shader file."""
     global _registry_version
     problems = []
@@ -254,6 +256,8 @@ def register_light_kind(kind: LightKind) -> LightKind:
     if kind.struct.size > UNIFORM_BYTES:
         problems.append(f"its struct {kind.struct.name} is {kind.struct.size} bytes, more "
                         f"than the {UNIFORM_BYTES} a light view's slot holds")
+    if kind.spec is not None:
+        problems += kind.spec.problems()
     for other in LIGHT_KINDS.values():
         if other is kind:
             continue
@@ -302,20 +306,26 @@ for _kind in (SPOT, POINT, DIRECTIONAL):  # the order messages and --help list t
 
 
 #: the entry-point group through which an installed package adds light kinds, each entry a
-#: module that registers its kinds when imported, a LightKind, or a function that registers:
+#: module that registers its kinds when imported, a LightKind, or a function that registers or
+#: returns them:
 #:   [project.entry-points."wgpu_il.light_kinds"]
 #:   linear-spot = "my_package.linear_spot"
 #: The command line, run_batch and every batch worker (a spawned process or a Ray actor, which
 #: imports nothing the parent registered by hand) load them: load_light_kind_plugins
 PLUGIN_GROUP = "wgpu_il.light_kinds"
 _plugins_loaded = False
+#: the message of the plugin that failed to load, said again by every later call: the plugins
+#: after it never loaded, so a second run_batch() in the same process would go on without them
+_plugin_failure: str | None = None
 
 
 def load_light_kind_plugins() -> None:
     """Load the installed packages' light kinds (PLUGIN_GROUP), once per process. A plugin that
     fails to load is a one-line WgpuIlError naming it and its package: a kind half there would
     turn its lights into 'unsupported' errors in some processes and not in others."""
-    global _plugins_loaded
+    global _plugins_loaded, _plugin_failure
+    if _plugin_failure is not None:
+        raise WgpuIlError(_plugin_failure)
     if _plugins_loaded:
         return
     _plugins_loaded = True
@@ -324,17 +334,37 @@ def load_light_kind_plugins() -> None:
     for entry in entry_points(group=PLUGIN_GROUP):
         package = f" (package {entry.dist.name})" if getattr(entry, "dist", None) else ""
         try:
-            loaded = entry.load()
-            if isinstance(loaded, LightKind):
-                if loaded not in LIGHT_KINDS.values():
-                    register_light_kind(loaded)
-            elif callable(loaded):
-                loaded()
-        except Exception as e:  # noqa: BLE001 — any failure of outside code, said in one line
+            _load_plugin(entry.load())
+        # any failure of outside code, said in one line; SystemExit too (a module that parses
+        # sys.argv when imported ended the command silently, with its own exit status)
+        except (Exception, SystemExit) as e:  # noqa: BLE001
             text = " ".join(str(e).split()) or type(e).__name__
-            raise WgpuIlError(f"light kind plugin {entry.name!r} = {entry.value!r}{package} "
-                              f"failed to load: {type(e).__name__}: {text}; fix or uninstall "
-                              "it") from None
+            _plugin_failure = (f"light kind plugin {entry.name!r} = {entry.value!r}{package} "
+                               f"failed to load: {type(e).__name__}: {text}; fix or uninstall it")
+            raise WgpuIlError(_plugin_failure) from None
+
+
+def _load_plugin(loaded) -> None:
+    """Register what an entry point names: a module has registered its kinds when imported; a
+    LightKind, or a function's returned LightKind(s), are registered here. Anything else (its
+    LightSpec, say) is refused: passed over, its lights were 'not of the form' errors."""
+    if isinstance(loaded, types.ModuleType):
+        return
+    if callable(loaded) and not isinstance(loaded, LightKind):
+        name = getattr(loaded, "__name__", type(loaded).__name__)
+        loaded = loaded()  # it registers, or returns its kinds
+        if loaded is None:
+            return
+        what = f"its function {name}() returned"
+    else:
+        what = "it names"
+    kinds = list(loaded) if isinstance(loaded, (list, tuple)) else [loaded]
+    if not kinds or not all(isinstance(k, LightKind) for k in kinds):
+        raise TypeError(f"{what} a {type(loaded).__name__}, not a LightKind: an entry point "
+                        "names a module that registers its kinds, a LightKind, or a function "
+                        "that registers or returns them")
+    for kind in kinds:
+        register_light_kind(kind)  # (a kind registered already: nothing new)
 
 
 def light_spec(type_name: str) -> LightSpec | None:
