@@ -198,6 +198,9 @@ BAD_SPECS = [
     ({"scenes": ["cornell"], "outputs": ["image"],
       "lights": [{"group": ["scene", {"group": ["scene"]}]}]},
      "lights[0].group: a group cannot hold another group"),
+    # review 12: a group alone in a group was refused as a light without a "type"
+    ({"scenes": ["cornell"], "outputs": ["image"], "lights": [{"group": {"group": ["scene"]}}]},
+     "lights[0].group: a group cannot hold another group"),
     ({"scenes": ["cornell"], "outputs": ["image"],
       "lights": [{"group": ["scene", {"type": "point", "position": [0, 1, 0], "range": -1}]}]},
      "lights[0].group[1]: 'range' must be a positive distance"),

@@ -208,8 +208,10 @@ def _entries(value, what, sampler_kinds, check_explicit, groups: bool = False) -
                 raise SpecError(f"{where}: a group is {{\"group\": [lights]}} alone, got the "
                                 f"key(s) {sorted(set(entry) - {'group'})} beside it")
             members = entry["group"]
-            if isinstance(members, list) and any(isinstance(m, dict) and "group" in m
-                                                 for m in members):
+            # one member may stand alone, as _entries reads it: {"group": {"group": [...]}} is
+            # a nested group too (it was refused as a light without a "type")
+            listed = members if isinstance(members, list) else [members]
+            if any(isinstance(m, dict) and "group" in m for m in listed):
                 raise SpecError(f"{where}.group: a group cannot hold another group; list "
                                 "their lights in one")
             entries.append(LightGroup(_entries(members, f"{where}.group", sampler_kinds,
@@ -314,7 +316,7 @@ def expand_jobs(spec: BatchSpec) -> list[Job]:
             m for light in lights for m in light.get("group", ()) if m == {"scene": True}]
         if wants_own and scene.light is None:
             raise SpecError(f"scene {scene_ref!r} has no light of its own: give 'lights' "
-                            "explicitly or through the spot/sun samplers")
+                            "explicitly or through the spot/point/sun samplers")
         label = scene_label(scene_ref)
         for (ci, camera), (li, light), (si, combo) in itertools.product(
                 enumerate(cameras), enumerate(lights), enumerate(combos)):
