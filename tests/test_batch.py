@@ -230,6 +230,13 @@ BAD_SPECS = [
     ({"scenes": ["cornell"], "outputs": ["image"],
       "cameras": [{"eye": [10 ** 400, 0, 0], "target": [0, 0, 0]}]},
      "cameras[0]: 'eye' must be a list of 3 numbers"),
+    # review 12: the spec passed and each job it lit failed, after the batch had started
+    ({"scenes": ["cornell"], "outputs": ["image"],
+      "lights": [{"type": "point", "position": [0, 0.4, 0], "intensity": 1e20}]},
+     "lights[0]: light 'point': colour × intensity 1e+20 exceeds 1e+15"),
+    ({"scenes": ["cornell"], "outputs": ["image"],
+      "lights": [{"type": "spot", "position": [1e300, 1, 0], "target": [0, 0, 0]}]},
+     "lights[0]: light 'spot' position reaches 1e+300, beyond ±1e+09"),
     # review 12: null (YAML's `intensity:` with its value forgotten) rendered the default
     ({"scenes": ["cornell"], "outputs": ["image"],
       "lights": [{"type": "spot", "position": [0, 1, 0], "target": [0, 0, 0], "intensity": None}]},
