@@ -372,6 +372,25 @@ def test_a_light_group_lights_one_job_with_all_its_members(tmp_path):
     assert again[0].light["group"][2:] == group[2:] and again[0].light["group"][1] != group[1]
 
 
+def test_log_progress_stopped_early_says_no_time_left():
+    """Into a log, the line said when a batch stops short (Ctrl-C, --limit) gives where it
+    stopped but no time left (review 12: "23 s left" of a batch that had ended); one still
+    running does."""
+    import io
+
+    from wgpu_il.batch.run import _LogProgress
+
+    stream = io.StringIO()
+    bar = _LogProgress(total=10, initial=2, stream=stream, interval=0.0)
+    bar.update(1)
+    bar.set_postfix(failed=1)
+    bar.update(1)
+    bar.close()
+    lines = stream.getvalue().splitlines()
+    assert len(lines) == 3 and "s left" in lines[0] and "s left" not in lines[-1], lines
+    assert lines[-1].startswith("batch: 4/10 jobs (2 already done, 1 failed), ")
+
+
 def test_failed_job_is_recorded_and_the_batch_goes_on(tmp_path, capsys):
     """shadow.blocked exists only with indirect shadows on: the 'off' jobs fail, one line each
     in the manifest, the 'grid' jobs render; the command exits 1 with one line; a rerun retries

@@ -189,14 +189,16 @@ class _LogProgress:
 
     def close(self):
         if self.last == self.t0 or self.n != self.total:  # nothing said yet, or stopped early
-            self._line(time.perf_counter())
+            self._line(time.perf_counter(), ended=True)
 
-    def _line(self, now: float):
+    def _line(self, now: float, ended: bool = False):
         run = self.n - self.initial
         seconds = now - self.t0
         rate = run / seconds if seconds > 0 else 0.0
         left = (self.total - self.n) / rate if rate > 0 else None
-        eta = f", {left:.0f} s left" if left is not None and self.n < self.total else ""
+        # no time left once it has ended (Ctrl-C, --limit): nothing more is coming
+        eta = f", {left:.0f} s left" if left is not None and self.n < self.total \
+            and not ended else ""
         self.write(f"batch: {self.n}/{self.total} jobs ({self.initial} already done, "
                    f"{self.failed} failed), {rate:.2f} jobs/s{eta}")
         self.last = now
