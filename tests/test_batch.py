@@ -230,6 +230,11 @@ BAD_SPECS = [
     ({"scenes": ["cornell"], "outputs": ["image"],
       "cameras": [{"eye": [10 ** 400, 0, 0], "target": [0, 0, 0]}]},
      "cameras[0]: 'eye' must be a list of 3 numbers"),
+    # review 12: an internal TypeError (a list is unhashable)
+    ({"scenes": ["cornell"], "outputs": ["image"], "lights": [{"sampler": ["spot"]}]},
+     "lights[0]: unknown sampler ['spot']; lights samplers: ['point', 'spot', 'sun']"),
+    ({"scenes": ["cornell"], "outputs": ["image"], "cameras": [{"sampler": {"orbit": 1}}]},
+     "cameras[0]: unknown sampler {'orbit': 1}; cameras samplers: ['orbit']"),
     # review 12: the spec passed and each job it lit failed, after the batch had started
     ({"scenes": ["cornell"], "outputs": ["image"],
       "lights": [{"type": "point", "position": [0, 0.4, 0], "intensity": 1e20}]},

@@ -218,7 +218,8 @@ def _entries(value, what, sampler_kinds, check_explicit, groups: bool = False) -
                                                check_explicit)))
         elif isinstance(entry, dict) and "sampler" in entry:
             kind = entry["sampler"]
-            if kind not in sampler_kinds:
+            # (a list or mapping there is no sampler's name: `in` of it raised TypeError)
+            if not isinstance(kind, str) or kind not in sampler_kinds:
                 raise SpecError(f"{where}: unknown sampler {kind!r}; {what} samplers: "
                                 f"{sorted(sampler_kinds)}")
             try:
