@@ -230,6 +230,10 @@ BAD_SPECS = [
     ({"scenes": ["cornell"], "outputs": ["image"],
       "cameras": [{"eye": [10 ** 400, 0, 0], "target": [0, 0, 0]}]},
      "cameras[0]: 'eye' must be a list of 3 numbers"),
+    # review 12: an internal ValueError (math domain error) of the draws, each infinite
+    ({"scenes": ["cornell"], "outputs": ["image"],
+      "cameras": [{"sampler": "orbit", "azimuth_deg": [-1e308, 1e308]}]},
+     "cameras[0]: 'azimuth_deg' = [-1e+308, 1e+308] is a range wider than a float holds"),
     # review 12: an internal TypeError (a list is unhashable)
     ({"scenes": ["cornell"], "outputs": ["image"], "lights": [{"sampler": ["spot"]}]},
      "lights[0]: unknown sampler ['spot']; lights samplers: ['point', 'spot', 'sun']"),

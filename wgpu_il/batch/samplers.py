@@ -40,6 +40,8 @@ def _range(entry: dict, key: str, default, low=-math.inf, high=math.inf) -> tupl
     a, b = float(pair[0]), float(pair[1])
     if not (low <= a <= b <= high):
         raise SamplerError(f"{key!r} = {v!r} must satisfy {low:g} ≤ low ≤ high ≤ {high:g}")
+    if not math.isfinite(b - a):  # each draw would be infinite: sin(inf) was an internal error
+        raise SamplerError(f"{key!r} = {v!r} is a range wider than a float holds")
     return a, b
 
 
