@@ -198,6 +198,9 @@ BAD_SPECS = [
     ({"scenes": ["cornell"], "outputs": ["image"],
       "lights": [{"group": ["scene", {"group": ["scene"]}]}]},
      "lights[0].group: a group cannot hold another group"),
+    # review 12: a group alone in a group was refused as a light without a "type"
+    ({"scenes": ["cornell"], "outputs": ["image"], "lights": [{"group": {"group": ["scene"]}}]},
+     "lights[0].group: a group cannot hold another group"),
     ({"scenes": ["cornell"], "outputs": ["image"],
       "lights": [{"group": ["scene", {"type": "point", "position": [0, 1, 0], "range": -1}]}]},
      "lights[0].group[1]: 'range' must be a positive distance"),
@@ -216,6 +219,40 @@ BAD_SPECS = [
      "sweep 'kernel' must be a non-empty list"),
     ({"scenes": ["cornell"], "outputs": ["image"], "settings": {"kernel": 5}, "sweep": {"kernel": [3]}},
      "both in 'settings' and in 'sweep'"),
+    # review 12: a JSON integer too large for a float (Python's json reads it whole) was an
+    # internal OverflowError, in a light's mapping, a sampler's range and a camera alike
+    ({"scenes": ["cornell"], "outputs": ["image"],
+      "lights": [{"type": "point", "position": [0, 1, 0], "intensity": 10 ** 400}]},
+     "lights[0]: 'intensity' must be a number, got 1000"),
+    ({"scenes": ["cornell"], "outputs": ["image"],
+      "lights": [{"sampler": "point", "intensity": [1, 10 ** 400]}]},
+     "lights[0]: 'intensity' must be a number or a [low, high] pair"),
+    ({"scenes": ["cornell"], "outputs": ["image"],
+      "cameras": [{"eye": [10 ** 400, 0, 0], "target": [0, 0, 0]}]},
+     "cameras[0]: 'eye' must be a list of 3 numbers"),
+    # review 12: an internal ValueError (math domain error) of the draws, each infinite
+    ({"scenes": ["cornell"], "outputs": ["image"],
+      "cameras": [{"sampler": "orbit", "azimuth_deg": [-1e308, 1e308]}]},
+     "cameras[0]: 'azimuth_deg' = [-1e+308, 1e+308] is a range wider than a float holds"),
+    # review 12: an internal TypeError (a list is unhashable)
+    ({"scenes": ["cornell"], "outputs": ["image"], "lights": [{"sampler": ["spot"]}]},
+     "lights[0]: unknown sampler ['spot']; lights samplers: ['point', 'spot', 'sun']"),
+    ({"scenes": ["cornell"], "outputs": ["image"], "cameras": [{"sampler": {"orbit": 1}}]},
+     "cameras[0]: unknown sampler {'orbit': 1}; cameras samplers: ['orbit']"),
+    # review 12: the spec passed and each job it lit failed, after the batch had started
+    ({"scenes": ["cornell"], "outputs": ["image"],
+      "lights": [{"type": "point", "position": [0, 0.4, 0], "intensity": 1e20}]},
+     "lights[0]: light 'point': colour × intensity 1e+20 exceeds 1e+15"),
+    ({"scenes": ["cornell"], "outputs": ["image"],
+      "lights": [{"type": "spot", "position": [1e300, 1, 0], "target": [0, 0, 0]}]},
+     "lights[0]: light 'spot' position reaches 1e+300, beyond ±1e+09"),
+    # review 12: null (YAML's `intensity:` with its value forgotten) rendered the default
+    ({"scenes": ["cornell"], "outputs": ["image"],
+      "lights": [{"type": "spot", "position": [0, 1, 0], "target": [0, 0, 0], "intensity": None}]},
+     "lights[0]: 'intensity' must be a number, got None"),
+    ({"scenes": ["cornell"], "outputs": ["image"],
+      "lights": [{"type": "directional", "direction": [0, -1, 0], "lux": None}]},
+     "lights[0]: 'lux' must be a number, got None"),
     # audit 11: it passed the spec and failed every job after rendering it
     ({"scenes": ["cornell"], "outputs": ["grid.occupancy:exr"], "settings": {"shadows": "grid"}},
      "output 'grid.occupancy:exr': grid.occupancy is a 3D volume (N×N×N cells), which a 2D EXR "
@@ -342,6 +379,25 @@ def test_a_light_group_lights_one_job_with_all_its_members(tmp_path):
     again = expand_jobs(parse_spec(six_jobs(cameras=["scene"], lights=[
         {"group": ["scene", moved, points]}])))
     assert again[0].light["group"][2:] == group[2:] and again[0].light["group"][1] != group[1]
+
+
+def test_log_progress_stopped_early_says_no_time_left():
+    """Into a log, the line said when a batch stops short (Ctrl-C, --limit) gives where it
+    stopped but no time left (review 12: "23 s left" of a batch that had ended); one still
+    running does."""
+    import io
+
+    from wgpu_il.batch.run import _LogProgress
+
+    stream = io.StringIO()
+    bar = _LogProgress(total=10, initial=2, stream=stream, interval=0.0)
+    bar.update(1)
+    bar.set_postfix(failed=1)
+    bar.update(1)
+    bar.close()
+    lines = stream.getvalue().splitlines()
+    assert len(lines) == 3 and "s left" in lines[0] and "s left" not in lines[-1], lines
+    assert lines[-1].startswith("batch: 4/10 jobs (2 already done, 1 failed), ")
 
 
 def test_failed_job_is_recorded_and_the_batch_goes_on(tmp_path, capsys):

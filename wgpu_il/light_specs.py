@@ -26,6 +26,18 @@ from .scene import DirectionalLight, PointLight, SpotLight
 REQUIRED = object()
 
 
+def is_finite_number(value) -> bool:
+    """`value` is a real number (not a bool) that a float holds finitely: JSON reads a 400-digit
+    integer as a Python int, whose float() raised OverflowError (an internal error, not the
+    key's one-line message)."""
+    if not isinstance(value, numbers.Real) or isinstance(value, bool):
+        return False
+    try:
+        return math.isfinite(float(value))
+    except OverflowError:
+        return False
+
+
 class LightSpecError(ValueError):
     """A light's text or mapping is malformed (the command line raises it as a SettingsError
     naming the text; a batch spec prefixes where the entry is)."""
@@ -47,9 +59,8 @@ class Field:
     def read(self, value, where: str):
         """`value` as a float or a list of floats, finite (a LightSpecError naming `where`)."""
         values = value if isinstance(value, (list, tuple)) else [value]
-        numbers_only = all(isinstance(v, numbers.Real) and not isinstance(v, bool) for v in values)
         if self.size == 1 and isinstance(value, (list, tuple)) or len(values) != self.size \
-                or not numbers_only or not all(math.isfinite(float(v)) for v in values):
+                or not all(map(is_finite_number, values)):
             what = "a number" if self.size == 1 else f"a list of {self.size} numbers"
             raise LightSpecError(f"{where} must be {what}, got {value!r}")
         if self.positive and not float(values[0]) > 0:
@@ -65,6 +76,24 @@ class LightSpec:
     type: str                    # the text form's first word and the mapping's "type"
     fields: tuple[Field, ...]
     make: Callable[[dict], object]
+
+    def problems(self) -> list[str]:
+        """Why the spec cannot be read (register_light_kind refuses such a kind): its type is
+        the text's first word, so a ':' or a space in it, or none, could never be matched; a
+        field named "type" would overwrite the mapping's type; the text gives its fields in
+        order, so one it must give after one it may leave out would take that one's place."""
+        problems = []
+        if not isinstance(self.type, str) or not self.type or ":" in self.type \
+                or any(c.isspace() for c in self.type):
+            problems.append(f"its spec type {self.type!r} is not one word without ':'")
+        names = [f.name for f in self.fields]
+        if "type" in names or len(set(names)) != len(names):
+            problems.append(f"its spec's field names {names} repeat one or include 'type'")
+        required = [f.cli_required for f in self.text_fields]
+        if required != sorted(required, reverse=True):
+            problems.append(f"its spec's text fields {[f.cli for f in self.text_fields]} list "
+                            "one the text must give after one it may leave out")
+        return problems
 
     @property
     def form(self) -> str:
@@ -114,9 +143,13 @@ class LightSpec:
         if unknown:
             raise LightSpecError(f"a {self.type} light has no key(s) {unknown}; its keys: "
                                  f"{[f.name for f in self.fields]}")
+        from .numeric import check_light  # (it imports lights, which imports this module)
+
         light = self._normalise(entry, lambda f: repr(f.name))
         try:
-            self.make(light)
+            # and what a frame checks of it (colour × intensity within float32's range, a
+            # position within ±1e9): a batch refused such a light only in each job it lit
+            check_light(self.make(light))
         except SceneError as e:
             raise LightSpecError(str(e)) from None
         return light
@@ -124,7 +157,10 @@ class LightSpec:
     def _normalise(self, given: dict, label) -> dict:
         light = {"type": self.type}
         for f in self.fields:
-            if f.name in given and given[f.name] is not None:
+            # null stands for "none" only where that is the field's default (range, color):
+            # `intensity: null` (YAML's `intensity:` with its value forgotten) is refused, not
+            # rendered with the default
+            if f.name in given and (given[f.name] is not None or f.default is not None):
                 light[f.name] = f.read(given[f.name], label(f))
             elif f.default is REQUIRED:
                 raise LightSpecError(f"a {self.type} light needs {f.name!r}")
