@@ -187,3 +187,20 @@ def test_a_spec_that_cannot_be_read_is_refused_at_registration(change, says):
     with pytest.raises(ValueError, match=f"light kind 'other-point': .*{re.escape(says)}"):
         register_light_kind(kind)
     assert light_spec("point") is POINT.spec
+
+
+def test_a_far_light_is_refused_without_a_numpy_warning():
+    """A light 1e300 m away: its direction is a unit vector (the norm of so long a vector
+    overflowed in numpy, a raw RuntimeWarning with a source line), and the frame's check
+    refuses the position in one line."""
+    import warnings
+
+    from wgpu_il.errors import SceneError
+    from wgpu_il.numeric import check_light
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        light = SpotLight.look_at([0, 1e300, 0], [0, 0, 0])
+        np.testing.assert_array_equal(light.direction, [0, -1, 0])
+        with pytest.raises(SceneError, match="position reaches 1e\\+300"):
+            check_light(light, "light 'spot'")

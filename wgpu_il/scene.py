@@ -86,10 +86,14 @@ def check_cone(inner, outer, what: str = "spot") -> None:
 
 def _normalized(v, what) -> np.ndarray:
     a = _vec3(v, what)
-    n = np.linalg.norm(a)
+    # scaled by its largest component first: the norm of a finite vector beyond ~1e154 (a
+    # light at 1e300) overflows in numpy with a raw RuntimeWarning, and the unit vector is 0
+    scale = float(np.max(np.abs(a)))
+    unit = a / scale if scale > 0 else a
+    n = scale * float(np.linalg.norm(unit))
     if n < 1e-12:
         raise SceneError(f"{what} must not be the zero vector")
-    return a / n
+    return unit / float(np.linalg.norm(unit))
 
 
 def _texture_rgba(texture, what: str) -> np.ndarray | None:
