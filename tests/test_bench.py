@@ -5,6 +5,7 @@ clearly."""
 import argparse
 import json
 import os
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -291,6 +292,43 @@ def test_report_errors(tmp_path, capsys):
     assert "does not exist" in capsys.readouterr().err
     assert run_cli(["bench", "cornell", "--report", str(bad)]) == 1
     assert "not both" in capsys.readouterr().err
+
+
+def test_report_outputs_are_written_whole_or_not_at_all(tmp_path, capsys, monkeypatch):
+    """A file in the way of --report-dir, or a folder in the way of a plot, is one line (they
+    were "internal error" lines); a plot's write that fails midway leaves the last report's
+    plot as it was (savefig wrote onto it directly) and no temporary file."""
+    from matplotlib.figure import Figure
+
+    sample = tmp_path / "sample.json"
+    sample.write_text(json.dumps(_sample_results()))
+    blocker = tmp_path / "afile"
+    blocker.write_bytes(b"")
+    for folder in (blocker, blocker / "sub"):
+        assert run_cli(["bench", "--report", str(sample), "--report-dir", str(folder)]) == 1
+        err = capsys.readouterr().err
+        assert f"--report-dir {folder}: cannot create the folder" in err
+        assert "afile is not a folder" in err and "internal error" not in err
+    out = tmp_path / "report"
+    (out / "time_vs_kernel.png").mkdir(parents=True)
+    assert run_cli(["bench", "--report", str(sample), "--report-dir", str(out)]) == 1
+    err = capsys.readouterr().err
+    assert f"cannot write {out / 'time_vs_kernel.png'}: is a directory" in err
+    assert "internal error" not in err and len(err.strip().splitlines()) == 1
+    (out / "time_vs_kernel.png").rmdir()
+    assert run_cli(["bench", "--report", str(sample), "--report-dir", str(out)]) == 0
+    before = {p.name: p.read_bytes() for p in out.iterdir()}
+    real_savefig = Figure.savefig
+
+    def interrupted(self, path, *args, **kwargs):  # half a PNG, then Ctrl-C
+        real_savefig(self, path, *args, **kwargs)
+        Path(path).write_bytes(Path(path).read_bytes()[:100])
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(Figure, "savefig", interrupted)
+    with pytest.raises(KeyboardInterrupt):
+        report.make_report([sample], out, log=lambda *a: None)
+    assert {p.name: p.read_bytes() for p in out.iterdir()} == before  # no temporary either
 
 
 def test_missing_matplotlib_says_how_to_install(monkeypatch, tmp_path):

@@ -9,6 +9,7 @@ import math
 from pathlib import Path
 
 from ..errors import SettingsError, WgpuIlError
+from ..io import atomic_path, make_folder
 from ..settings import RenderSettings
 
 SCHEMA = "wgpu_il.bench/1"
@@ -314,8 +315,14 @@ def _plot(plt, panels, x_of, x_label, title, path, xlog=False, tick=lambda x, r:
     fig.suptitle(title)
     legend_in = 0.22 * -(-len(handles) // ncol) + 0.15  # legend height, inches
     fig.tight_layout(rect=(0, legend_in / fig.get_figheight(), 1, 0.96))
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    # staged and renamed like REPORT.md: savefig wrote straight onto the plot, so a failure
+    # or Ctrl-C mid-write left a cut-short PNG in place of the last report's, and a folder in
+    # its place was an "internal error: IsADirectoryError"
+    try:
+        with atomic_path(path) as tmp:
+            fig.savefig(tmp, dpi=110, format="png")
+    finally:
+        plt.close(fig)
 
 
 def _fmt_value(v):
@@ -328,7 +335,8 @@ def make_report(paths, out_dir=None, log=print) -> Path:
     """Write out_dir/REPORT.md and PNG plots from result files; returns the report's path."""
     docs = load_results(paths)
     out_dir = Path(out_dir) if out_dir else Path(docs[0]["_path"]).parent
-    out_dir.mkdir(parents=True, exist_ok=True)
+    # a file on the way is one line naming it (it was an "internal error: FileExistsError")
+    make_folder(out_dir, f"--report-dir {out_dir}")
     rows = _rows(docs)
     failed = [(Path(d["_path"]).name, r) for d in docs for r in d.get("results", []) if "error" in r]
     plt = _require_matplotlib()
@@ -393,8 +401,6 @@ def make_report(paths, out_dir=None, log=print) -> Path:
         md += ["## Plots", "", "No sweep in these results has two or more resolutions, kernel "
                "sizes or triangle counts with everything else fixed, so there is nothing to plot.", ""]
     path = out_dir / "REPORT.md"
-    from ..io import atomic_path
-
     with atomic_path(path) as tmp:
         tmp.write_text("\n".join(md) + "\n", encoding="utf-8")
     log(f"wrote {path}" + (f" and {', '.join(n for n, _ in plots)}" if plots else ""))
