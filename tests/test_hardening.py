@@ -347,6 +347,51 @@ def test_partial_names_never_replace_files(tmp_path):
     assert partial_path(target).name == "v.partial-2.mp4"
 
 
+def test_a_symlinked_output_is_written_through_the_link(tmp_path):
+    """`-o link.png` updates the file the link names (as cp and `>` do): the rename onto the
+    link replaced it with a regular file and left its target stale. The temporary goes
+    beside the target, whose folder may be another file system's."""
+    from wgpu_il.scenes.builtins import builtin_scene
+    from wgpu_il.scenes.export import export_gltf
+
+    (tmp_path / "real").mkdir()
+    for name, write in (("img.png", lambda p: wio.save(p, np.full((4, 4, 3), 9, np.uint8))),
+                        ("scene.glb", lambda p: export_gltf(builtin_scene("cornell"), p))):
+        target, link = tmp_path / "real" / name, tmp_path / name
+        target.write_bytes(SENTINEL)
+        link.symlink_to(target)
+        write(link)
+        assert link.is_symlink() and link.resolve() == target
+        assert target.read_bytes() != SENTINEL and target.stat().st_size > 0
+    assert sorted(p.name for p in (tmp_path / "real").iterdir()) == ["img.png", "scene.glb"]
+    assert wio.live_temporaries() == []
+
+
+def test_a_long_file_name_is_written(tmp_path):
+    """A 250-byte name is a valid file name; its temporary's (".NAME.XXXXXXXX.png") is not, and
+    `-o` of it failed with "file name too long" after the render: the temporary's name is
+    cut to fit. A batch job's stale temporaries are still found under the cut name."""
+    from types import SimpleNamespace
+
+    from wgpu_il.batch.spec import Output
+    from wgpu_il.batch.worker import remove_stale_temporaries
+    from wgpu_il.scenes.builtins import builtin_scene
+    from wgpu_il.scenes.export import export_gltf
+
+    stem = "é" * 60 + "x" * (250 - 120 - 4)  # 2-byte characters: the cut is in bytes
+    png, glb = tmp_path / f"{stem}.png", tmp_path / f"{stem}.glb"
+    assert len(png.name.encode()) == 250
+    wio.save(png, np.full((4, 4, 3), 9, np.uint8))
+    export_gltf(builtin_scene("cornell"), glb)
+    assert sorted(tmp_path.iterdir()) == [glb, png] and wio.live_temporaries() == []
+    job = SimpleNamespace(id="job", outputs=[Output(stem, "npy")])
+    (tmp_path / "job").mkdir()
+    stale = wio.make_temporary(tmp_path / "job" / f"{stem}.npy")
+    assert len(stale.name.encode()) <= 255
+    assert remove_stale_temporaries(tmp_path, job) == 1 and not stale.exists()
+    wio.discard_temporary(stale)
+
+
 # ----------------------------------------------------------------------------- messages
 
 

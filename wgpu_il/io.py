@@ -193,14 +193,38 @@ def make_folder(folder, option: str) -> Path:
     return folder
 
 
-def make_temporary(path: Path, suffix: str | None = None) -> Path:
-    """A new, registered, hidden temporary file beside `path` (same folder: rename is atomic)."""
+#: bytes in one path component on Linux/macOS file systems
+MAX_NAME_BYTES = 255
+
+
+def written_path(path) -> Path:
+    """The file that writing `path` replaces: a symlink's target, so that the rename updates
+    the file the link names (as `cp` or a shell's `>` do) — renaming onto the link itself
+    replaced it with a regular file and left its target stale; any other path as given."""
     path = Path(path)
-    folder = path.parent if str(path.parent) else Path(".")
+    return Path(os.path.realpath(path)) if path.is_symlink() else path
+
+
+def temporary_prefix(name: str, suffix: str) -> str:
+    """`.NAME.`, the start of a temporary file's name beside NAME (mkstemp adds 8 characters
+    and `suffix`), with NAME cut short where the whole would pass the file system's 255 bytes:
+    `-o` of a valid 240-byte name was refused ("file name too long") after the render, for the
+    temporary's name alone."""
+    room = MAX_NAME_BYTES - len(os.fsencode(suffix)) - 8 - 2
+    return "." + os.fsdecode(os.fsencode(name)[:max(room, 1)]) + "."
+
+
+def make_temporary(path: Path, suffix: str | None = None) -> Path:
+    """A new, registered, hidden temporary file beside `path` (same folder: rename is atomic;
+    beside a symlink's target, which `publish` replaces)."""
+    path = Path(path)
+    real = written_path(path)
+    folder = real.parent if str(real.parent) else Path(".")
     if not folder.is_dir():
         raise OutputError(f"cannot write {path}: folder {folder} does not exist")
+    suffix = suffix or path.suffix
     try:
-        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=suffix or path.suffix,
+        fd, tmp = tempfile.mkstemp(prefix=temporary_prefix(real.name, suffix), suffix=suffix,
                                    dir=folder)
     except OSError as e:
         raise OutputError(f"cannot write {path}: {os_error_text(e)}") from None
@@ -209,10 +233,11 @@ def make_temporary(path: Path, suffix: str | None = None) -> Path:
 
 
 def publish(tmp: Path, path: Path) -> None:
-    """Give `tmp` the usual permissions and rename it onto `path`."""
+    """Give `tmp` the usual permissions and rename it onto `path` (a symlink: onto its
+    target, see `written_path`)."""
     try:
         os.chmod(tmp, 0o666 & ~_umask())  # mkstemp makes 0600
-        os.replace(tmp, path)
+        os.replace(tmp, written_path(path))
     except OSError as e:
         raise OutputError(f"cannot write {path}: {os_error_text(e)}") from None
     _live_temporaries.discard(Path(tmp))

@@ -10,9 +10,11 @@ jobs in flight, the GPU rendering the next while threads write the files of the 
 
 from __future__ import annotations
 
+import glob
 import os
 from pathlib import Path
 
+from .. import io
 from ..device import ADAPTER_INDEX_ENV
 from .pipeline import JOBS_IN_FLIGHT, JobPipeline
 from .spec import Job, load_job_scene
@@ -24,12 +26,14 @@ END = object()
 
 def remove_stale_temporaries(out_dir: Path, job: Job) -> int:
     """Temporary files a killed writer left in the job's folder (io.atomic_path names them
-    `.FILENAME.XXXXXXXX.EXT`); the visible files are always whole."""
+    `.FILENAME.XXXXXXXX.EXT`, FILENAME cut short in a long name: io.temporary_prefix); the
+    visible files are always whole."""
     folder, removed = job_folder(out_dir, job), 0
     if not folder.is_dir():
         return 0
     for output in job.outputs:
-        for stale in folder.glob(f".{output.filename}.*"):
+        prefix = io.temporary_prefix(output.filename, Path(output.filename).suffix)
+        for stale in folder.glob(glob.escape(prefix) + "*"):
             stale.unlink(missing_ok=True)
             removed += 1
     return removed

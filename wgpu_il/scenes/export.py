@@ -20,6 +20,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import SceneError
+from ..io import temporary_prefix, written_path
 from ..scene import Camera, DirectionalLight, PointLight, Scene, SpotLight, look_at_matrix
 from .gltf_extensions import EMISSIVE_STRENGTH
 
@@ -320,7 +321,11 @@ def _write_atomically(path: Path, data: bytes):
     old file or the new one, never half of one, and a failure leaves no stray file behind."""
     if path.is_dir():
         raise SceneError(f"cannot export to '{path}': it is a directory")
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.{secrets.token_hex(4)}.tmp")
+    # a symlink's target is what gets replaced (not the link: see io.written_path), and the
+    # temporary's name is cut to fit beside a long file name (io.temporary_prefix)
+    target = written_path(path)
+    tail = f"{os.getpid()}.{secrets.token_hex(4)}.tmp"
+    tmp = target.with_name(temporary_prefix(target.name, tail) + tail)
     try:
         # os.open (not mkstemp) so the file gets the usual umask-based permissions, not 0600.
         fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666)
@@ -332,7 +337,7 @@ def _write_atomically(path: Path, data: bytes):
             f.write(data)
             f.flush()
             os.fsync(f.fileno())
-        os.replace(tmp, path)
+        os.replace(tmp, target)
     except BaseException as e:
         try:
             os.unlink(tmp)
