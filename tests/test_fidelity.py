@@ -245,6 +245,36 @@ def _cli(capsys, *argv):
     return code, out, err
 
 
+def test_a_reference_pair_is_written_whole_or_not_at_all(tmp_path):
+    """A NAME.json that cannot be written (here a folder of its name) leaves the existing
+    NAME.npz as it was: the .npz was renamed into place first, beside the old .json."""
+    from wgpu_il import io as wio
+    from wgpu_il.fidelity.bounce2 import save_two_bounce
+    from wgpu_il.fidelity.reference import save_reference
+
+    h, w = 4, 5
+    ref = Reference(direct=np.ones((h, w, 3), np.float32), indirect=np.zeros((h, w, 3), np.float32),
+                    mesh=np.zeros((h, w), np.uint8), position=np.zeros((h, w, 3), np.float32),
+                    valid=np.ones((h, w), bool), info={"scene": "cornell"})
+    two = {"indirect2": np.zeros((h, w, 3), np.float32),
+           "indirect1": np.zeros((h, w, 3), np.float32), "info": {"scene": "cornell"}}
+    for save, npz, meta in ((lambda: save_reference(ref, tmp_path), "cornell.npz", "cornell.json"),
+                            (lambda: save_two_bounce(two, tmp_path, "cornell"),
+                             "cornell_bounce2.npz", "cornell_bounce2.json")):
+        (tmp_path / npz).write_bytes(b"the old reference")
+        (tmp_path / meta).mkdir()
+        with pytest.raises(wio.OutputError, match=f"cannot write {tmp_path / meta}"):
+            save()
+        assert (tmp_path / npz).read_bytes() == b"the old reference"
+        (tmp_path / meta).rmdir()
+        save()
+        assert (tmp_path / npz).read_bytes() != b"the old reference"
+        assert json.loads((tmp_path / meta).read_text()) == {"scene": "cornell"}
+    assert sorted(p.name for p in tmp_path.iterdir()) == [
+        "cornell.json", "cornell.npz", "cornell_bounce2.json", "cornell_bounce2.npz"]
+    assert wio.live_temporaries() == []
+
+
 def test_cli_reference_round_trip(tmp_path, capsys):
     """`wgpu-il reference` writes NAME.npz + NAME.json that `compare-reference --reference`
     reads; with the IL off our indirect share is 0 and the direct light matches."""

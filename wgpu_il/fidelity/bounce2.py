@@ -112,12 +112,13 @@ def save_two_bounce(result: dict, folder, name: str) -> tuple[Path, Path]:
     """folder/NAME_bounce2.npz and .json, each written whole or not at all."""
     folder = Path(folder)
     npz, meta = folder / f"{name}_bounce2.npz", folder / f"{name}_bounce2.json"
+    # staged together, the .npz renamed last: as fidelity.reference.save_reference
     with atomic_path(npz) as tmp:
         with open(tmp, "wb") as f:
             np.savez_compressed(f, indirect2=result["indirect2"].astype(np.float16),
                                 indirect1=result["indirect1"].astype(np.float16))
-    with atomic_path(meta) as tmp:
-        tmp.write_text(json.dumps(result["info"], indent=1) + "\n")
+        with atomic_path(meta) as tmp_meta:
+            tmp_meta.write_text(json.dumps(result["info"], indent=1) + "\n")
     return npz, meta
 
 

@@ -440,18 +440,21 @@ _STORED = {"direct": np.float16, "indirect": np.float16, "position": np.float16,
 
 
 def save_reference(ref: Reference, folder, name: str | None = None) -> tuple[Path, Path]:
-    """Write folder/NAME.npz and folder/NAME.json (each whole or not at all)."""
+    """Write folder/NAME.npz and folder/NAME.json (the pair whole or not at all)."""
     folder = Path(folder)
     name = name or ref.info.get("scene", "scene")
     npz, meta = folder / f"{name}.npz", folder / f"{name}.json"
     arrays = {k: getattr(ref, k).astype(t) for k, t in _STORED.items()}
     if ref.direct_lights is not None:
         arrays["direct_lights"] = ref.direct_lights.astype(np.float16)
+    # the pair is staged together and the .npz renamed into place only once its .json is:
+    # written one after the other, a .json that could not be written (a folder of its name,
+    # a full disk) left the new .npz beside the old .json, a pair of two references
     with atomic_path(npz) as tmp:
         with open(tmp, "wb") as f:
             np.savez_compressed(f, **arrays)
-    with atomic_path(meta) as tmp:
-        tmp.write_text(json.dumps(ref.info, indent=1) + "\n")
+        with atomic_path(meta) as tmp_meta:
+            tmp_meta.write_text(json.dumps(ref.info, indent=1) + "\n")
     return npz, meta
 
 
