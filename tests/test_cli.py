@@ -42,7 +42,10 @@ def test_render_buffer(tmp_path, capsys):
     n = np.load(tmp_path / "n.npy")
     covered = n[..., :3].any(-1)
     np.testing.assert_allclose(np.linalg.norm(n[covered][:, :3], axis=-1), 1, atol=1e-5)
-    assert run(capsys, "render", "cornell", "--buffer", "rsm.flux", "-o", str(tmp_path / "f.png"), *SMALL)[0] == 0
+    assert "as a picture" not in out  # .npy: the values themselves
+    code, out, err = run(capsys, "render", "cornell", "--buffer", "rsm.flux", "-o", str(tmp_path / "f.png"), *SMALL)
+    assert code == 0, err
+    assert "4 channels, as a picture (.exr or .npy keep its values)" in out
     code, _, err = run(capsys, "render", "cornell", "--buffer", "nonsense", "-o", str(tmp_path / "x.png"), *SMALL)
     assert code == 1 and "unknown buffer" in err and "gbuffer.normal" in err
 

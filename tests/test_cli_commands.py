@@ -280,7 +280,9 @@ def test_buffer_without_output_has_its_own_name_and_size(tmp_path, capsys, monke
     assert code == 0, err
     assert (tmp_path / "cornell.png").read_bytes() == b"the final image"
     assert (tmp_path / "cornell.rsm.flux.png").is_file()
-    assert "wrote cornell.rsm.flux.png (buffer rsm.flux, 32×32, 4 channels; frame 16×12," in out + err
+    # a .png of it is a picture, not its values, and the line says so
+    assert ("wrote cornell.rsm.flux.png (buffer rsm.flux, 32×32, 4 channels, as a picture "
+            "(.exr or .npy keep its values); frame 16×12,") in out + err
 
 
 @pytest.mark.parametrize("argv", [

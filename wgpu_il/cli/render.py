@@ -98,9 +98,14 @@ def run(args):
     if args.buffer:
         warn_if_one_view(renderer, args.buffer, frame.stats.get("light_views", 1))
         data = frame.buffers[args.buffer]
-        io.save(out, buffer_picture(args.buffer, data, args.exposure)
-                if out.suffix.lower() == ".png" else data)
-        what = f"buffer {args.buffer}, {buffer_shape(data)}; frame {size}"
+        png = out.suffix.lower() == ".png"
+        io.save(out, buffer_picture(args.buffer, data, args.exposure) if png else data)
+        # a .png of a buffer of numbers is a picture of it (normals as colours, depths and
+        # counts as heat maps, radiance scaled to its 99th percentile, a 4th channel left
+        # out), not its values: said, where the line read as if the buffer had been written
+        shown = (", as a picture (.exr or .npy keep its values)"
+                 if png and data.dtype != "uint8" else "")
+        what = f"buffer {args.buffer}, {buffer_shape(data)}{shown}; frame {size}"
     else:
         check_image(frame.color)  # NaN/Inf pixels are an error to report, not a file to write
         check_gpu_errors()
