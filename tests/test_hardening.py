@@ -338,6 +338,29 @@ def test_a_frame_interrupted_mid_save_is_not_kept_as_finished(tmp_path, monkeypa
     assert sorted(p.name for p in tmp_path.iterdir()) == ["00.partial.png", "01.partial.png"]
 
 
+def test_a_frame_name_taken_by_a_folder_leaves_every_frame_as_it_was(tmp_path):
+    """A folder in the way of frame 1 is found before frame 0 replaces the last sequence's."""
+    from wgpu_il.writers import FrameSequence
+
+    class Frame:
+        color = np.zeros((8, 8, 3), np.float32)
+        image = np.full((8, 8, 3), 7, np.uint8)
+
+    (tmp_path / "00.png").write_bytes(SENTINEL)
+    (tmp_path / "01.png").mkdir()
+    frames = FrameSequence(str(tmp_path / "%02d.png"), linear=False)
+    frames.open((8, 8))
+    for _ in range(2):
+        frames.write(Frame())
+    with pytest.raises(wio.OutputError) as failed:
+        frames.close()
+    frames.abort()
+    assert (tmp_path / "00.png").read_bytes() == SENTINEL
+    assert "01.png: it is a directory; the existing frames" in str(failed.value)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["00.png", "01.png"]
+    assert wio.live_temporaries() == []
+
+
 def test_partial_names_never_replace_files(tmp_path):
     from wgpu_il.writers import partial_path
 

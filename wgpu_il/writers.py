@@ -136,6 +136,13 @@ class FrameSequence:
         return self.published + len(self.staged)
 
     def close(self) -> str:
+        # every name checked before any frame is renamed into place: a folder in the way of
+        # frame 1 failed only once frame 0 had replaced the last sequence's (one new frame
+        # among old ones)
+        for _, final in self.staged:
+            if io.written_path(final).is_dir():
+                raise OutputError(f"cannot write {final}: it is a directory; the existing "
+                                  f"frames of {self.pattern} are untouched")
         for staged, final in self.staged:
             io.publish(staged, final)
         self.published, self.staged = self.count, []
