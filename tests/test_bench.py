@@ -331,6 +331,39 @@ def test_report_outputs_are_written_whole_or_not_at_all(tmp_path, capsys, monkey
     assert {p.name: p.read_bytes() for p in out.iterdir()} == before  # no temporary either
 
 
+def test_an_interrupted_rerun_leaves_the_results_file_as_it_was(tmp_path, capsys, monkeypatch):
+    """The results are kept after every configuration beside an existing --out (they went onto
+    it: Ctrl-C in a rerun left 1 of its N results), the interrupt says where, and a finished
+    run replaces the file and removes them."""
+    from wgpu_il.bench.provenance import write_json
+
+    out = tmp_path / "r.json"
+    out.write_text('{"the": "previous results"}')
+    doc = {"results": [{"scene": "cornell"}], "device": {"adapter": "Sample GPU"}}
+
+    def interrupted(options, out=None, command=None):
+        write_json(doc, out)  # one configuration measured
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(bench_cli, "run_bench", interrupted)
+    assert run_cli(["bench", "cornell", "--out", str(out)]) == 130
+    partial = tmp_path / "r.partial.json"
+    assert out.read_text() == '{"the": "previous results"}'
+    assert json.loads(partial.read_text()) == doc
+    assert (f"interrupted: the configurations measured so far are in {partial} ({out} "
+            "untouched)") in capsys.readouterr().err
+    def finished(options, out=None, command=None):
+        write_json(doc, out)
+        return doc
+
+    monkeypatch.setattr(bench_cli, "run_bench", finished)
+    assert run_cli(["bench", "cornell", "--out", str(out)]) == 0
+    assert json.loads(out.read_text()) == doc
+    # this run's own checkpoint (r.partial-2.json, r.partial.json being taken) is gone
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["r.json", "r.partial.json"]
+    capsys.readouterr()
+
+
 def test_missing_matplotlib_says_how_to_install(monkeypatch, tmp_path):
     import builtins
 

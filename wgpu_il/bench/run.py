@@ -85,7 +85,9 @@ JSON schema ("wgpu_il.bench/1")
     STATS = {"median": ms, "p10": ms, "p90": ms, "min": ms, "max": ms, "mean": ms, "n": int}
 
 GPU timings are null (and FPS null) on adapters without timestamp queries. Results are written
-atomically after every configuration, so an interrupted sweep keeps what it measured.
+atomically after every configuration, so an interrupted sweep keeps what it measured: into
+--out, or beside an existing --out as NAME.partial.json until the sweep is done (an
+interrupted rerun leaves the earlier results file as it was; the message names the partial).
 
 Reporting
 ---------

@@ -28,6 +28,7 @@ from ..bench.report import make_report
 from ..bench.run import run_bench
 from ..errors import SettingsError, WgpuIlError
 from ..io import make_folder
+from ..writers import partial_path
 from .common import run_alone
 from .options import output_path
 
@@ -69,8 +70,22 @@ def run(args):
                "--il-scale", args.il_scale, *(a for s in args.set for a in ("--set", s)),
                "--frames", str(args.frames), "--warmup", str(args.warmup),
                "--pipelined", str(args.pipelined), "--depth", str(args.depth), "--out", str(out)]
-    doc = run_bench(options, out=out, command=command)
+    # an existing results file is replaced by a finished run only: until then the results are
+    # kept after every configuration beside it (NAME.partial.json), where they went onto --out
+    # itself, so Ctrl-C in a rerun left 1 of its N results there, and "interrupted" said nothing
+    checkpoint = partial_path(out) if out.exists() else out
+    try:
+        doc = run_bench(options, out=checkpoint, command=command)
+    except KeyboardInterrupt as e:
+        kept = (f"the configurations measured so far are in {checkpoint}"
+                if checkpoint.exists() else "no configuration was measured")
+        untouched = f" ({out} untouched)" if checkpoint != out and out.exists() else ""
+        interrupt = KeyboardInterrupt(f"interrupted: {kept}{untouched}")
+        interrupt.signum = getattr(e, "signum", None)  # SIGTERM/SIGHUP: its exit status
+        raise interrupt from None
     write_json(doc, out)
+    if checkpoint != out:
+        checkpoint.unlink(missing_ok=True)
     print(f"wrote {out} ({len(doc['results'])} configurations on {doc['device']['adapter']})")
     failed = [r for r in doc["results"] if "error" in r]
     if args.report_dir:
