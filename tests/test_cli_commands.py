@@ -61,6 +61,43 @@ def test_compare_shadows_refuses_bad_counts_and_outputs_before_measuring(tmp_pat
     assert out == "" and not (tmp_path / "c.json").exists()
 
 
+def test_an_interrupted_compare_shadows_rerun_leaves_its_files_as_they_were(tmp_path, capsys,
+                                                                          monkeypatch):
+    """Each scene's results went onto --out and the table: Ctrl-C in a rerun left the first
+    scene's in place of every scene's. They are kept beside them until the run is done."""
+    import json
+
+    from wgpu_il.bench.provenance import write_json
+    from wgpu_il.cli import compare_shadows
+
+    out, table = tmp_path / "c.json", tmp_path / "c.md"
+    out.write_text('{"the": "previous results"}')
+    table.write_text("the previous table\n")
+    doc = {"scenes": [{"scene": "cornell"}], "device": {"adapter": "Sample GPU"}}
+
+    def measured(*args, stop):
+        write_json(doc, args[-3])  # the first scene's results and table, as run_compare
+        args[-2].write_text("one scene\n")
+        if stop:
+            raise KeyboardInterrupt
+        return doc
+
+    argv = ["compare-shadows", "cornell", "--structures", "grid", "--out", str(out)]
+    monkeypatch.setattr(compare_shadows, "run_compare", lambda *a: measured(*a, stop=True))
+    code, _, err = run(capsys, *argv)
+    partial, partial_table = tmp_path / "c.partial.json", tmp_path / "c.partial.md"
+    assert code == 130 and out.read_text() == '{"the": "previous results"}'
+    assert table.read_text() == "the previous table\n"
+    assert (f"the scenes measured so far are in {partial} and {partial_table} ({out} and "
+            f"{table} untouched)") in err
+    monkeypatch.setattr(compare_shadows, "markdown_table", lambda doc: ["a table"])
+    monkeypatch.setattr(compare_shadows, "run_compare", lambda *a: measured(*a, stop=False))
+    assert run(capsys, *argv)[0] == 0
+    assert json.loads(out.read_text()) == doc and table.read_text() == "one scene\n"
+    assert sorted(p.name for p in tmp_path.iterdir()) == [
+        "c.json", "c.md", "c.partial.json", "c.partial.md"]  # the first run's, as it said
+
+
 def test_bench_repeated_set_sweeps_every_value():
     """`--set pcf_radius=0 --set pcf_radius=2` benchmarked pcf_radius 2 only (the second
     replaced the first) while the results file's "command" listed both."""

@@ -12,8 +12,9 @@ from .. import settings as settings_module
 from ..bench.compare import SCENE_SETTINGS, SCENES, STRUCTURES, markdown_table, run_compare
 from ..bench.options import parse_sizes, parse_value
 from ..errors import SettingsError
-from ..io import make_folder
+from ..io import make_folder, publish
 from ..settings import RenderSettings
+from ..writers import partial_path
 from .common import run_alone
 from .options import output_path
 
@@ -96,8 +97,26 @@ def run(args):
                *(a for s in args.set for a in ("--set", s)), "--frames", str(args.frames),
                "--warmup", str(args.warmup), "--repeat", str(args.repeat), "--out", str(out)]
     t0 = time.perf_counter()
-    doc = run_compare(scenes, width, height, structures, settings, scene_settings, args.frames,
-                      args.warmup, args.repeat, out, markdown, command)
+    # as for bench: an existing results file and table are replaced by a finished run only;
+    # until then each scene's results go beside them (NAME.partial.json/.md): written onto
+    # --out itself, Ctrl-C in a rerun left the first scene's results in place of every scene's
+    now = {path: partial_path(path) if path.exists() else path for path in (out, markdown)}
+    try:
+        doc = run_compare(scenes, width, height, structures, settings, scene_settings,
+                          args.frames, args.warmup, args.repeat, now[out], now[markdown],
+                          command)
+    except KeyboardInterrupt as e:
+        kept = [str(p) for p in now.values() if p.exists()]
+        untouched = [str(p) for p, partial in now.items() if partial != p and p.exists()]
+        interrupt = KeyboardInterrupt(
+            "interrupted: " + (f"the scenes measured so far are in {' and '.join(kept)}"
+                               if kept else "no scene was measured")
+            + (f" ({' and '.join(untouched)} untouched)" if untouched else ""))
+        interrupt.signum = getattr(e, "signum", None)  # SIGTERM/SIGHUP: its exit status
+        raise interrupt from None
+    for path, partial in now.items():
+        if partial != path:
+            publish(partial, path)  # whole already: renamed into place
     print("\n".join(markdown_table(doc)))
     print(f"wrote {out} and {markdown} ({time.perf_counter() - t0:.0f} s on "
           f"{doc['device']['adapter']})")
