@@ -388,6 +388,15 @@ def test_a_symlinked_output_is_written_through_the_link(tmp_path):
         assert target.read_bytes() != SENTINEL and target.stat().st_size > 0
     assert sorted(p.name for p in (tmp_path / "real").iterdir()) == ["img.png", "scene.glb"]
     assert wio.live_temporaries() == []
+    # a link into a missing folder: the message names that folder, not the link's
+    from wgpu_il.errors import SceneError
+
+    (tmp_path / "lost.glb").symlink_to(tmp_path / "gone" / "x.glb")
+    with pytest.raises(SceneError, match=f"folder '{tmp_path / 'gone'}'"):
+        export_gltf(builtin_scene("cornell"), tmp_path / "lost.glb")
+    (tmp_path / "lost.png").symlink_to(tmp_path / "gone" / "x.png")
+    with pytest.raises(wio.OutputError, match=f"folder {tmp_path / 'gone'} does not exist"):
+        wio.save(tmp_path / "lost.png", np.full((4, 4, 3), 9, np.uint8))
 
 
 def test_a_long_file_name_is_written(tmp_path):

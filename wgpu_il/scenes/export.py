@@ -331,7 +331,7 @@ def _write_atomically(path: Path, data: bytes):
         fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666)
     except OSError as e:
         raise SceneError(f"cannot export to '{path}': {e.strerror} "
-                         f"(folder '{path.parent}')") from e
+                         f"(folder '{target.parent}')") from e
     try:
         with os.fdopen(fd, "wb") as f:
             f.write(data)
