@@ -8,6 +8,7 @@ from __future__ import annotations
 import copy
 import errno
 import json
+import re
 import sys
 import warnings
 from pathlib import Path
@@ -368,6 +369,22 @@ def test_partial_names_never_replace_files(tmp_path):
     assert partial_path(target).name == "v.partial.mp4"
     (tmp_path / "v.partial.mp4").write_bytes(b"x")
     assert partial_path(target).name == "v.partial-2.mp4"
+
+
+@pytest.mark.parametrize("name, data, says", [
+    ("x.npy", [1.0, 2.0], "writes a numpy array, got list"),  # an AttributeError
+    ("x.exr", np.zeros((4, 4, 3), np.complex64), "complex64; .exr holds real numbers"),
+    ("x.png", np.zeros((4, 4, 7), np.uint8), "not shape (4, 4, 7)"),  # "read back as 7×4"
+    ("x.npy", np.array([None, 1]), "numbers, not Python objects"),  # pickled
+])
+def test_data_a_format_cannot_hold_is_one_line_before_writing(tmp_path, name, data, says):
+    """save() of data its format cannot hold is refused up front: complex numbers to .exr
+    were a raw ComplexWarning, their imaginary parts dropped."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        with pytest.raises(SettingsError, match=re.escape(says)):
+            wio.save(tmp_path / name, data)
+    assert list(tmp_path.iterdir()) == [] and wio.live_temporaries() == []
 
 
 def test_a_symlinked_output_is_written_through_the_link(tmp_path):

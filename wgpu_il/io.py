@@ -413,8 +413,21 @@ def save(path, array: np.ndarray, shown_as=None):
     Messages name `shown_as` (default: `path`), e.g. the final name of a staged frame."""
     path = check_output_path(path)
     suffix = path.suffix.lower()
+    # what each format cannot hold is refused here, in one line: a list was an AttributeError,
+    # complex numbers to .exr a raw ComplexWarning (their imaginary parts dropped), an 8-bit
+    # H×W×7 array to .png "read back as 7×4", object arrays to .npy were pickled
+    if not isinstance(array, np.ndarray):
+        raise SettingsError(f"{path}: save() writes a numpy array, got {type(array).__name__} "
+                            "(np.asarray(...) it first)")
+    if array.dtype.hasobject or (suffix == ".exr" and array.dtype.kind not in "biuf"):
+        raise SettingsError(f"{path}: the data is of type {array.dtype}; {suffix} holds "
+                            + ("numbers, not Python objects" if array.dtype.hasobject
+                               else "real numbers (write .npy)"))
     if suffix == ".png" and array.dtype != np.uint8:
         raise SettingsError(f"{path}: PNG holds 8-bit display images; use .exr or .npy for float data")
+    if suffix == ".png" and not (array.ndim == 2 or (array.ndim == 3 and array.shape[2] in (3, 4))):
+        raise SettingsError(f"{path}: PNG holds H×W images, grey or of 3 or 4 channels, not "
+                            f"shape {tuple(array.shape)}; write .npy")
     if suffix == ".exr":
         check_exr_shape(array, path)
     verify = {".png": _verify_png, ".exr": _verify_exr, ".npy": _verify_npy}[suffix](array.shape)
