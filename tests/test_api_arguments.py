@@ -138,3 +138,17 @@ def test_viewer_options_of_the_wrong_type_are_one_line(gpu, options, match):
 
     with pytest.raises(WgpuIlError, match=match):
         Viewer(None, "cornell", **{"size": (32, 24), **options}, rsm_size=32, kernel=3)
+
+
+def test_export_gltf_arguments_are_one_line(tmp_path, cornell):
+    """export_gltf("cornell", ...) was "'str' object has no attribute 'name'", a path of None
+    a TypeError from pathlib."""
+    from wgpu_il.scenes.export import export_gltf
+
+    with pytest.raises(SceneError, match=r"^export_gltf\(\) takes a wgpu_il\.Scene, got str: "
+                                         r"load it first"):
+        export_gltf("cornell", tmp_path / "x.glb")
+    with pytest.raises(SceneError, match=r"^export_gltf\(\) writes to a path \(a str or "
+                                         r"Path\), got NoneType$"):
+        export_gltf(cornell, None)
+    assert list(tmp_path.iterdir()) == []

@@ -19,6 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..arguments import check_scene_argument
 from ..errors import SceneError
 from ..io import temporary_prefix, written_path
 from ..scene import Camera, DirectionalLight, PointLight, Scene, SpotLight, look_at_matrix
@@ -30,6 +31,12 @@ _ARRAY_BUFFER, _ELEMENT_ARRAY_BUFFER = 34962, 34963
 
 def export_gltf(scene: Scene, path) -> Path:
     """Write `scene` to `path` (.gltf: JSON with a base64 buffer; .glb: binary) atomically."""
+    # the arguments' types in one line, as Renderer.render's: a scene's name ("cornell") was
+    # "'str' object has no attribute 'name'", a path of None a TypeError from pathlib
+    check_scene_argument(scene, "export_gltf()")
+    if not isinstance(path, (str, os.PathLike)):
+        raise SceneError(f"export_gltf() writes to a path (a str or Path), got "
+                         f"{type(path).__name__}")
     path = Path(path)
     suffix = path.suffix.lower()
     if suffix not in (".gltf", ".glb"):
