@@ -712,3 +712,20 @@ def test_the_volume_buffers_are_the_grids_debug_views():
     from wgpu_il.passes.structures.occupancy import OccupancyPass
 
     assert {GridPass.debug_buffer, OccupancyPass.debug_buffer} == set(VOLUME_BUFFERS)
+
+
+def test_a_file_in_the_way_of_a_job_folder_is_one_line(tmp_path):
+    """It was "FileExistsError: [Errno 17] File exists: ... (at pathlib.py:1116)" in the
+    job's record and the batch's summary."""
+    from types import SimpleNamespace
+
+    from wgpu_il.batch.spec import Output
+    from wgpu_il.batch.writing import write_job_files
+    from wgpu_il.io import OutputError
+
+    (tmp_path / "job").write_bytes(b"")
+    job = SimpleNamespace(id="job", outputs=[Output("image", "png")])
+    frame = SimpleNamespace(image=np.zeros((4, 4, 3), np.uint8))
+    with pytest.raises(OutputError, match=f"^job job: cannot create the folder {tmp_path / 'job'}: "
+                                          f"{tmp_path / 'job'} is not a folder$"):
+        write_job_files(tmp_path, job, frame)

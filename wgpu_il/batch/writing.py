@@ -77,7 +77,9 @@ def write_job_files(out_dir: Path, job: Job, frame) -> tuple[dict, float]:
     and the files before it stay whole: the job is recorded failed and renders again."""
     t0 = time.perf_counter()
     folder = job_folder(out_dir, job)
-    folder.mkdir(parents=True, exist_ok=True)
+    # a file in the way is one line naming it (it was "FileExistsError: [Errno 17] File
+    # exists: ... (at pathlib.py:1116)" in the record and the summary)
+    io.make_folder(folder, f"job {job.id}")
     files = {}
     for output in job.outputs:
         path = io.check_output_path(folder / output.filename)
