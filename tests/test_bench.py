@@ -5,6 +5,7 @@ clearly."""
 import argparse
 import json
 import os
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -291,6 +292,76 @@ def test_report_errors(tmp_path, capsys):
     assert "does not exist" in capsys.readouterr().err
     assert run_cli(["bench", "cornell", "--report", str(bad)]) == 1
     assert "not both" in capsys.readouterr().err
+
+
+def test_report_outputs_are_written_whole_or_not_at_all(tmp_path, capsys, monkeypatch):
+    """A file in the way of --report-dir, or a folder in the way of a plot, is one line (they
+    were "internal error" lines); a plot's write that fails midway leaves the last report's
+    plot as it was (savefig wrote onto it directly) and no temporary file."""
+    from matplotlib.figure import Figure
+
+    sample = tmp_path / "sample.json"
+    sample.write_text(json.dumps(_sample_results()))
+    blocker = tmp_path / "afile"
+    blocker.write_bytes(b"")
+    for folder in (blocker, blocker / "sub"):
+        assert run_cli(["bench", "--report", str(sample), "--report-dir", str(folder)]) == 1
+        err = capsys.readouterr().err
+        assert f"--report-dir {folder}: cannot create the folder" in err
+        assert "afile is not a folder" in err and "internal error" not in err
+    out = tmp_path / "report"
+    (out / "time_vs_kernel.png").mkdir(parents=True)
+    assert run_cli(["bench", "--report", str(sample), "--report-dir", str(out)]) == 1
+    err = capsys.readouterr().err
+    assert f"cannot write {out / 'time_vs_kernel.png'}: is a directory" in err
+    assert "internal error" not in err and len(err.strip().splitlines()) == 1
+    (out / "time_vs_kernel.png").rmdir()
+    assert run_cli(["bench", "--report", str(sample), "--report-dir", str(out)]) == 0
+    before = {p.name: p.read_bytes() for p in out.iterdir()}
+    real_savefig = Figure.savefig
+
+    def interrupted(self, path, *args, **kwargs):  # half a PNG, then Ctrl-C
+        real_savefig(self, path, *args, **kwargs)
+        Path(path).write_bytes(Path(path).read_bytes()[:100])
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(Figure, "savefig", interrupted)
+    with pytest.raises(KeyboardInterrupt):
+        report.make_report([sample], out, log=lambda *a: None)
+    assert {p.name: p.read_bytes() for p in out.iterdir()} == before  # no temporary either
+
+
+def test_an_interrupted_rerun_leaves_the_results_file_as_it_was(tmp_path, capsys, monkeypatch):
+    """The results are kept after every configuration beside an existing --out (they went onto
+    it: Ctrl-C in a rerun left 1 of its N results), the interrupt says where, and a finished
+    run replaces the file and removes them."""
+    from wgpu_il.bench.provenance import write_json
+
+    out = tmp_path / "r.json"
+    out.write_text('{"the": "previous results"}')
+    doc = {"results": [{"scene": "cornell"}], "device": {"adapter": "Sample GPU"}}
+
+    def interrupted(options, out=None, command=None):
+        write_json(doc, out)  # one configuration measured
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(bench_cli, "run_bench", interrupted)
+    assert run_cli(["bench", "cornell", "--out", str(out)]) == 130
+    partial = tmp_path / "r.partial.json"
+    assert out.read_text() == '{"the": "previous results"}'
+    assert json.loads(partial.read_text()) == doc
+    assert (f"interrupted: the configurations measured so far are in {partial} ({out} "
+            "untouched)") in capsys.readouterr().err
+    def finished(options, out=None, command=None):
+        write_json(doc, out)
+        return doc
+
+    monkeypatch.setattr(bench_cli, "run_bench", finished)
+    assert run_cli(["bench", "cornell", "--out", str(out)]) == 0
+    assert json.loads(out.read_text()) == doc
+    # this run's own checkpoint (r.partial-2.json, r.partial.json being taken) is gone
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["r.json", "r.partial.json"]
+    capsys.readouterr()
 
 
 def test_missing_matplotlib_says_how_to_install(monkeypatch, tmp_path):

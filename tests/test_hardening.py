@@ -8,6 +8,7 @@ from __future__ import annotations
 import copy
 import errno
 import json
+import re
 import sys
 import warnings
 from pathlib import Path
@@ -338,6 +339,29 @@ def test_a_frame_interrupted_mid_save_is_not_kept_as_finished(tmp_path, monkeypa
     assert sorted(p.name for p in tmp_path.iterdir()) == ["00.partial.png", "01.partial.png"]
 
 
+def test_a_frame_name_taken_by_a_folder_leaves_every_frame_as_it_was(tmp_path):
+    """A folder in the way of frame 1 is found before frame 0 replaces the last sequence's."""
+    from wgpu_il.writers import FrameSequence
+
+    class Frame:
+        color = np.zeros((8, 8, 3), np.float32)
+        image = np.full((8, 8, 3), 7, np.uint8)
+
+    (tmp_path / "00.png").write_bytes(SENTINEL)
+    (tmp_path / "01.png").mkdir()
+    frames = FrameSequence(str(tmp_path / "%02d.png"), linear=False)
+    frames.open((8, 8))
+    for _ in range(2):
+        frames.write(Frame())
+    with pytest.raises(wio.OutputError) as failed:
+        frames.close()
+    frames.abort()
+    assert (tmp_path / "00.png").read_bytes() == SENTINEL
+    assert "01.png: it is a directory; the existing frames" in str(failed.value)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["00.png", "01.png"]
+    assert wio.live_temporaries() == []
+
+
 def test_partial_names_never_replace_files(tmp_path):
     from wgpu_il.writers import partial_path
 
@@ -345,6 +369,76 @@ def test_partial_names_never_replace_files(tmp_path):
     assert partial_path(target).name == "v.partial.mp4"
     (tmp_path / "v.partial.mp4").write_bytes(b"x")
     assert partial_path(target).name == "v.partial-2.mp4"
+
+
+@pytest.mark.parametrize("name, data, says", [
+    ("x.npy", [1.0, 2.0], "writes a numpy array, got list"),  # an AttributeError
+    ("x.exr", np.zeros((4, 4, 3), np.complex64), "complex64; .exr holds real numbers"),
+    ("x.png", np.zeros((4, 4, 7), np.uint8), "not shape (4, 4, 7)"),  # "read back as 7×4"
+    ("x.npy", np.array([None, 1]), "numbers, not Python objects"),  # pickled
+])
+def test_data_a_format_cannot_hold_is_one_line_before_writing(tmp_path, name, data, says):
+    """save() of data its format cannot hold is refused up front: complex numbers to .exr
+    were a raw ComplexWarning, their imaginary parts dropped."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        with pytest.raises(SettingsError, match=re.escape(says)):
+            wio.save(tmp_path / name, data)
+    assert list(tmp_path.iterdir()) == [] and wio.live_temporaries() == []
+
+
+def test_a_symlinked_output_is_written_through_the_link(tmp_path):
+    """`-o link.png` updates the file the link names (as cp and `>` do): the rename onto the
+    link replaced it with a regular file and left its target stale. The temporary goes
+    beside the target, whose folder may be another file system's."""
+    from wgpu_il.scenes.builtins import builtin_scene
+    from wgpu_il.scenes.export import export_gltf
+
+    (tmp_path / "real").mkdir()
+    for name, write in (("img.png", lambda p: wio.save(p, np.full((4, 4, 3), 9, np.uint8))),
+                        ("scene.glb", lambda p: export_gltf(builtin_scene("cornell"), p))):
+        target, link = tmp_path / "real" / name, tmp_path / name
+        target.write_bytes(SENTINEL)
+        link.symlink_to(target)
+        write(link)
+        assert link.is_symlink() and link.resolve() == target
+        assert target.read_bytes() != SENTINEL and target.stat().st_size > 0
+    assert sorted(p.name for p in (tmp_path / "real").iterdir()) == ["img.png", "scene.glb"]
+    assert wio.live_temporaries() == []
+    # a link into a missing folder: the message names that folder, not the link's
+    from wgpu_il.errors import SceneError
+
+    (tmp_path / "lost.glb").symlink_to(tmp_path / "gone" / "x.glb")
+    with pytest.raises(SceneError, match=f"folder '{tmp_path / 'gone'}'"):
+        export_gltf(builtin_scene("cornell"), tmp_path / "lost.glb")
+    (tmp_path / "lost.png").symlink_to(tmp_path / "gone" / "x.png")
+    with pytest.raises(wio.OutputError, match=f"folder {tmp_path / 'gone'} does not exist"):
+        wio.save(tmp_path / "lost.png", np.full((4, 4, 3), 9, np.uint8))
+
+
+def test_a_long_file_name_is_written(tmp_path):
+    """A 250-byte name is a valid file name; its temporary's (".NAME.XXXXXXXX.png") is not, and
+    `-o` of it failed with "file name too long" after the render: the temporary's name is
+    cut to fit. A batch job's stale temporaries are still found under the cut name."""
+    from types import SimpleNamespace
+
+    from wgpu_il.batch.spec import Output
+    from wgpu_il.batch.worker import remove_stale_temporaries
+    from wgpu_il.scenes.builtins import builtin_scene
+    from wgpu_il.scenes.export import export_gltf
+
+    stem = "é" * 60 + "x" * (250 - 120 - 4)  # 2-byte characters: the cut is in bytes
+    png, glb = tmp_path / f"{stem}.png", tmp_path / f"{stem}.glb"
+    assert len(png.name.encode()) == 250
+    wio.save(png, np.full((4, 4, 3), 9, np.uint8))
+    export_gltf(builtin_scene("cornell"), glb)
+    assert sorted(tmp_path.iterdir()) == [glb, png] and wio.live_temporaries() == []
+    job = SimpleNamespace(id="job", outputs=[Output(stem, "npy")])
+    (tmp_path / "job").mkdir()
+    stale = wio.make_temporary(tmp_path / "job" / f"{stem}.npy")
+    assert len(stale.name.encode()) <= 255
+    assert remove_stale_temporaries(tmp_path, job) == 1 and not stale.exists()
+    wio.discard_temporary(stale)
 
 
 # ----------------------------------------------------------------------------- messages

@@ -19,7 +19,9 @@ from pathlib import Path
 
 import numpy as np
 
+from ..arguments import check_scene_argument
 from ..errors import SceneError
+from ..io import temporary_prefix, written_path
 from ..scene import Camera, DirectionalLight, PointLight, Scene, SpotLight, look_at_matrix
 from .gltf_extensions import EMISSIVE_STRENGTH
 
@@ -29,6 +31,12 @@ _ARRAY_BUFFER, _ELEMENT_ARRAY_BUFFER = 34962, 34963
 
 def export_gltf(scene: Scene, path) -> Path:
     """Write `scene` to `path` (.gltf: JSON with a base64 buffer; .glb: binary) atomically."""
+    # the arguments' types in one line, as Renderer.render's: a scene's name ("cornell") was
+    # "'str' object has no attribute 'name'", a path of None a TypeError from pathlib
+    check_scene_argument(scene, "export_gltf()")
+    if not isinstance(path, (str, os.PathLike)):
+        raise SceneError(f"export_gltf() writes to a path (a str or Path), got "
+                         f"{type(path).__name__}")
     path = Path(path)
     suffix = path.suffix.lower()
     if suffix not in (".gltf", ".glb"):
@@ -320,19 +328,23 @@ def _write_atomically(path: Path, data: bytes):
     old file or the new one, never half of one, and a failure leaves no stray file behind."""
     if path.is_dir():
         raise SceneError(f"cannot export to '{path}': it is a directory")
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.{secrets.token_hex(4)}.tmp")
+    # a symlink's target is what gets replaced (not the link: see io.written_path), and the
+    # temporary's name is cut to fit beside a long file name (io.temporary_prefix)
+    target = written_path(path)
+    tail = f"{os.getpid()}.{secrets.token_hex(4)}.tmp"
+    tmp = target.with_name(temporary_prefix(target.name, tail) + tail)
     try:
         # os.open (not mkstemp) so the file gets the usual umask-based permissions, not 0600.
         fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666)
     except OSError as e:
         raise SceneError(f"cannot export to '{path}': {e.strerror} "
-                         f"(folder '{path.parent}')") from e
+                         f"(folder '{target.parent}')") from e
     try:
         with os.fdopen(fd, "wb") as f:
             f.write(data)
             f.flush()
             os.fsync(f.fileno())
-        os.replace(tmp, path)
+        os.replace(tmp, target)
     except BaseException as e:
         try:
             os.unlink(tmp)
