@@ -143,13 +143,9 @@ class LightSpec:
         if unknown:
             raise LightSpecError(f"a {self.type} light has no key(s) {unknown}; its keys: "
                                  f"{[f.name for f in self.fields]}")
-        from .numeric import check_light  # (it imports lights, which imports this module)
-
         light = self._normalise(entry, lambda f: repr(f.name))
         try:
-            # and what a frame checks of it (colour × intensity within float32's range, a
-            # position within ±1e9): a batch refused such a light only in each job it lit
-            check_light(self.make(light))
+            self.make(light)
         except SceneError as e:
             raise LightSpecError(str(e)) from None
         return light

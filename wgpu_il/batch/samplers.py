@@ -21,6 +21,7 @@ import numpy as np
 from ..errors import SceneError
 from ..light_specs import LightSpecError, is_finite_number
 from ..lights import PLUGIN_GROUP, light_spec, light_specs
+from ..numeric import check_light as check_light_values
 from ..scene import Camera
 
 #: generator streams, so cameras and lights of the same index draw different numbers
@@ -213,9 +214,13 @@ def check_light(entry: dict) -> dict:
                            f"{'/'.join(repr(name) for name in LIGHT_SAMPLERS)}), got type "
                            f"{entry.get('type')!r}")
     try:
-        return spec.normalise(entry)
-    except LightSpecError as e:
+        light = spec.normalise(entry)
+        # and what a frame checks of it (colour × intensity within float32's range, a
+        # position within ±1e9): a batch refused such a light only in each job it lit
+        check_light_values(spec.make(light))
+    except (LightSpecError, SceneError) as e:
         raise SamplerError(str(e)) from None
+    return light
 
 
 def make_camera(c: dict) -> Camera | None:
