@@ -174,14 +174,30 @@ def test_texture_transform_matches_a_numpy_reference(tmp_path, ext):
                             texture=_halves_texture(), texture_ext=ext,
                             extensions_used=["KHR_texture_transform"])
     (mesh,) = load_scene(path, light=LIGHT).meshes
-    # the extension's README, written out: T·R·S with R = [[cos, -sin], [sin, cos]]
+    # T·R·S with R = [[cos, sin], [-sin, cos]]: counter-clockwise in v-down UV space, as the
+    # sample model TextureTransformTest and three.js/Babylon.js/CesiumGltf read it (the README's
+    # GLSL listing has the opposite sign: KhronosGroup/glTF issue 1563)
     ox, oy = ext.get("offset", [0, 0])
     sx, sy = ext.get("scale", [1, 1])
     r = ext.get("rotation", 0.0)
     u, v = QUAD_UVS[:, 0] * sx, QUAD_UVS[:, 1] * sy
-    expected = np.stack([math.cos(r) * u - math.sin(r) * v + ox, math.sin(r) * u + math.cos(r) * v + oy], 1)
+    expected = np.stack([math.cos(r) * u + math.sin(r) * v + ox, -math.sin(r) * u + math.cos(r) * v + oy], 1)
     # per triangle corner: the file has no normals, so each triangle has its own (flat) vertices
     assert np.allclose(mesh.uvs[mesh.indices.ravel()], expected[np.ravel(QUAD_INDICES)], atol=1e-6)
+
+
+def test_texture_rotation_turns_uv_counter_clockwise_in_v_down_space(tmp_path):
+    # a quarter turn "counter-clockwise" in glTF's UV space (u right, v DOWN) takes +u to −v:
+    # uv (1, 0) → (0, −1) and (0, 1) → (1, 0), as CesiumGltf's u' = u cos + v sin,
+    # v' = v cos − u sin (the README's GLSL listing, sign flipped, gave (0, 1) and (−1, 0))
+    path = _write_pygltflib(tmp_path / "rot.glb", QUAD_POSITIONS, QUAD_INDICES, QUAD_UVS,
+                            texture=_halves_texture(), texture_ext={"rotation": math.pi / 2},
+                            extensions_used=["KHR_texture_transform"])
+    (mesh,) = load_scene(path, light=LIGHT).meshes
+    uv_of = {tuple(QUAD_UVS[i]): tuple(mesh.uvs[j]) for i, j in
+             zip(np.ravel(QUAD_INDICES), mesh.indices.ravel())}
+    assert np.allclose(uv_of[(1.0, 0.0)], (0.0, -1.0), atol=1e-6), uv_of
+    assert np.allclose(uv_of[(0.0, 1.0)], (1.0, 0.0), atol=1e-6), uv_of
 
 
 def test_texture_offset_swaps_the_rendered_halves(tmp_path):

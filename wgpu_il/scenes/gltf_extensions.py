@@ -111,9 +111,11 @@ def _draco_attribute(mesh, unique_id) -> np.ndarray | None:
 
 
 def texture_transform_matrix(transform: dict, where: str) -> np.ndarray:
-    """KHR_texture_transform's 3×3 matrix T·R·S: uv' = M @ (u, v, 1). The extension's README
-    writes R in GLSL as mat3(cos, sin, 0, -sin, cos, 0, 0, 0, 1), column-major: as rows that is
-    [[cos, -sin], [sin, cos]]."""
+    """KHR_texture_transform's 3×3 matrix T·R·S: uv' = M @ (u, v, 1), R = [[cos, sin], [-sin,
+    cos]] as rows: "counter-clockwise" in UV space, whose v axis points down. The README's GLSL
+    listing (mat3(cos, sin, 0, -sin, cos, 0, 0, 0, 1), column-major: rows [[cos, -sin], [sin,
+    cos]]) turns the other way and is known wrong (KhronosGroup/glTF issue 1563); the sample
+    model TextureTransformTest, three.js, Babylon.js, Blender and CesiumGltf all use this R."""
     try:
         ox, oy = (float(x) for x in transform.get("offset", [0.0, 0.0]))
         sx, sy = (float(x) for x in transform.get("scale", [1.0, 1.0]))
@@ -125,7 +127,7 @@ def texture_transform_matrix(transform: dict, where: str) -> np.ndarray:
         raise ValueError(f"{where}.{TEXTURE_TRANSFORM} has a non-finite offset, scale or rotation")
     c, s = math.cos(angle), math.sin(angle)
     translation = np.array([[1, 0, ox], [0, 1, oy], [0, 0, 1]], np.float64)
-    rotation = np.array([[c, -s, 0], [s, c, 0], [0, 0, 1]], np.float64)
+    rotation = np.array([[c, s, 0], [-s, c, 0], [0, 0, 1]], np.float64)
     scale = np.array([[sx, 0, 0], [0, sy, 0], [0, 0, 1]], np.float64)
     return translation @ rotation @ scale
 
