@@ -167,6 +167,33 @@ def test_a_skinned_mesh_is_drawn_at_its_joints_pose(tmp_path):
     np.testing.assert_allclose(scene.meshes[0].world_positions()[mesh.indices[0]], world, atol=1e-6)
 
 
+@pytest.mark.parametrize("scale", [[1, 4, 1], [-1, 4, 1]])
+def test_a_skinned_normal_goes_through_the_inverse_transpose(tmp_path, scale):
+    """A normal is carried by (M⁻¹)ᵀ, through a joint's matrix as through a node's: the sloped
+    plane x + y = 1 under a joint scaled (1, 4, 1) is x + y/4 = 1, normal ∝ (1, 1/4, 0). The
+    skinned normals went through the blended matrix itself, ∝ (1, 4, 0): tilted the wrong way
+    (shaded as if facing up), unlike the same mesh under a node of that scale."""
+    plane = [[1, 0, 0], [0, 1, 0], [1, 0, 1]]
+    normals = np.tile(np.float32([1, 1, 0]) / np.sqrt(2), (3, 1))
+    loaded = []
+    for skinned in (True, False):
+        b = GltfBuilder()
+        skin = dict(JOINTS_0=b.accessor(np.zeros((3, 4), np.uint8), 5121, kind="VEC4"),
+                    WEIGHTS_0=b.accessor(np.float32([[1, 0, 0, 0]] * 3), kind="VEC4"))
+        prim = b.primitive(positions=plane, NORMAL=b.accessor(normals), **(skin if skinned else {}))
+        if skinned:
+            b.add("skins", {"joints": [b.add("nodes", {"scale": scale})]})
+            b.add("nodes", {"mesh": b.mesh(prim), "skin": 0})
+        else:
+            b.add("nodes", {"mesh": b.mesh(prim), "scale": scale})
+        mesh, = load_scene(b.write(tmp_path, f"skinned{skinned}")).meshes
+        loaded.append(mesh)
+    expected = np.float64([scale[0], 1 / scale[1], 0])  # (M⁻¹)ᵀ·(1, 1, 0), M = diag(scale)
+    for mesh in loaded:
+        np.testing.assert_allclose(mesh.world_normals(), np.tile(expected / np.linalg.norm(expected),
+                                                                 (3, 1)), atol=1e-6)
+
+
 def test_unsharing_for_flat_normals_is_checked_against_the_memory_budget(tmp_path, monkeypatch):
     """A small file of many indices into few vertices unshares into ~100 B an index: refused
     in one line before allocating, beyond the budget (here 1 MiB), naming the fix."""

@@ -8,10 +8,10 @@ Skins: a skinned mesh's vertices go through its joints' world matrices, and the 
 the node carrying the mesh is ignored, as the spec requires. Linear blend skinning on the CPU:
 v' = Σ_k w_k · (world(joint_k) · inverseBind_k) · v, over every JOINTS_n / WEIGHTS_n set.
 
-Normals are carried by the blended 3×3 (exact for rotations and uniform scale; Mesh normalises
-them), and a triangle whose blended matrix mirrors has its winding reversed, as a mirroring node
-transform does. Animations move nodes, not the skinned vertices: a skinned mesh stays at the
-file's pose (animation.py; the reader says so).
+Normals are carried by the inverse transpose of the blended 3×3 (as a node's transform carries
+them; Mesh normalises them), and a triangle whose blended matrix mirrors has its winding
+reversed, as a mirroring node transform does. Animations move nodes, not the skinned
+vertices: a skinned mesh stays at the file's pose (animation.py; the reader says so).
 """
 
 from __future__ import annotations
@@ -67,10 +67,19 @@ def skin_vertices(reader, attributes: dict, matrices: np.ndarray, positions, nor
     p += blended[:, :3, 3]
     if not np.all(np.isfinite(p)):
         raise reader.error(f"{what}: skinned positions are not finite")
+    m3 = blended[:, :3, :3]
+    det = np.linalg.det(m3)
+    mirrored = det < 0
     if normals is not None:
-        normals = np.einsum("vij,vj->vi", blended[:, :3, :3],
-                            normals.astype(np.float64)).astype(np.float32)
-    mirrored = np.linalg.det(blended[:, :3, :3]) < 0
+        # Normals go through the inverse transpose, as a node's transform carries them
+        # (scene.normal_matrix): the blended 3×3 itself tilts a sloped face's normal the wrong
+        # way under a non-uniformly scaled joint (squash and stretch). The cofactor matrix with
+        # det's sign is |det|·(M⁻¹)ᵀ (Mesh normalises the length) and stays defined for a
+        # singular blend.
+        a, b, c = m3[:, :, 0], m3[:, :, 1], m3[:, :, 2]
+        cofactor = np.stack([np.cross(b, c), np.cross(c, a), np.cross(a, b)], axis=2)
+        cofactor[mirrored] *= -1
+        normals = np.einsum("vij,vj->vi", cofactor, normals.astype(np.float64)).astype(np.float32)
     return p.astype(np.float32), normals, mirrored
 
 
