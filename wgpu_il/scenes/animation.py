@@ -20,12 +20,12 @@ from __future__ import annotations
 
 import math
 import numbers
-import warnings
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from ..errors import SceneError
+from .gltf_not_drawn import MORPH_WEIGHTS, NO_TARGET, NotDrawn
 from .transforms import decompose, posed, quat_matrix, slerp, trs_matrix
 
 INTERPOLATIONS = ("LINEAR", "STEP", "CUBICSPLINE")
@@ -346,13 +346,17 @@ def read_gltf(reader, attached: dict[int, list]) -> tuple[list[Node], list[Anima
         for c in nodes[i].children:
             nodes[c].parent = i
     animations = []
+    # the channels skipped, one warning line per kind for the whole file (a facial rig's
+    # dozens of weights channels were a line each)
+    skipped = NotDrawn(reader.path.name)
     for a_index, anim in enumerate(reader.entries("animations")):
         reader.context = f"animations[{a_index}]"
-        animations.append(_read_animation(reader, a_index, anim, len(nodes)))
+        animations.append(_read_animation(reader, a_index, anim, len(nodes), skipped))
+    skipped.warn()
     return nodes, animations
 
 
-def _read_animation(reader, a_index, anim, node_count) -> Animation:
+def _read_animation(reader, a_index, anim, node_count, skipped: NotDrawn) -> Animation:
     where = f"animations[{a_index}]"
     if not isinstance(anim, dict):
         raise reader.error(f"{where} must be a JSON object")
@@ -387,11 +391,10 @@ def _read_animation(reader, a_index, anim, node_count) -> Animation:
         node, path = target.get("node"), target.get("path")
         what = f"{where}.channels[{c_index}]"
         if path == "weights":
-            warnings.warn(f"{reader.path.name}: {what} animates morph-target weights, which are "
-                          "not supported: skipped")
+            skipped.note(MORPH_WEIGHTS, what)
             continue
         if node is None:  # e.g. KHR_animation_pointer: the target lives in an extension
-            warnings.warn(f"{reader.path.name}: {what} has no target node: skipped")
+            skipped.note(NO_TARGET, what)
             continue
         if not isinstance(node, int) or not 0 <= node < node_count:
             raise reader.error(f"{what} targets nodes[{node!r}], but the file has {node_count}")

@@ -2,9 +2,10 @@
 kind, naming where (never dropped without a word): points and lines, primitives without
 positions, vertex colours, alpha modes, samplers other
 than the renderer's one (GpuScene: REPEAT both ways, linear filtering, no mipmaps), textures on
-primitives without the UV set they read, base colours above 1, and material properties the
+primitives without the UV set they read, base colours above 1, material properties the
 Lambertian shading does not use (metallic/roughness, normal and occlusion maps, material
-extensions)."""
+extensions), and animation channels that are not played (morph weights, targets that are no
+node: animation.py keeps a NotDrawn of its own, since it reads after the meshes' is warned)."""
 
 from __future__ import annotations
 
@@ -20,6 +21,7 @@ NEAREST_FILTERS = (9728, 9984, 9986)  # NEAREST, NEAREST_MIPMAP_NEAREST, NEAREST
 VERTEX_COLOURS, ALPHA, SAMPLER, NO_UVS = "vertex colours", "alpha", "sampler", "no uvs"
 NOT_TRIANGLES, NO_POSITIONS = "not triangles", "no positions"
 SKIN_ANIMATION, SKINNED_DRACO = "skin animation", "skinned draco"
+MORPH_WEIGHTS, NO_TARGET = "morph weights animated", "no target node"
 BRIGHT_BASE = "base colour above 1"
 MESSAGES = {
     BRIGHT_BASE: "baseColorFactor components above 1 (glTF keeps them in [0, 1]) are drawn as "
@@ -28,6 +30,10 @@ MESSAGES = {
                     "{where}",
     SKINNED_DRACO: "Draco-compressed skinned meshes are drawn unskinned, through their node's "
                    "transform: {where}",
+    MORPH_WEIGHTS: "animated morph-target weights are not played (morph targets stay at their "
+                   "default weights): skipped: {where}",
+    NO_TARGET: "animation channels without a target node (e.g. KHR_animation_pointer) are "
+               "skipped: {where}",
     NOT_TRIANGLES: "only triangles (TRIANGLES, strips, fans) are drawn; skipped: {where}",
     NO_POSITIONS: "primitives without a POSITION attribute are skipped: {where}",
     NO_UVS: "a texture is sampled at uv (0, 0) all over where its primitive lacks the UV set it "
