@@ -168,6 +168,25 @@ def test_nested_node_transforms_trs_and_matrix(tmp_path, mode):
     assert scene.name == f"scene.{'glb' if mode == 'glb' else 'gltf'}"
 
 
+def test_a_node_with_both_matrix_and_trs_is_placed_by_its_matrix_and_said(tmp_path):
+    """glTF 5.25: a node has a matrix or TRS, not both. Such a file is read as three.js and
+    Blender read it (the matrix, here rotated and non-uniformly scaled, places the node), and the
+    TRS it drops is said in one line; it was dropped without a word."""
+    b = GltfBuilder()
+    matrix = np.eye(4)
+    matrix[:3, :3] = rot_y(30) @ np.diag([1.0, 2.0, 3.0])
+    matrix[:3, 3] = [1, 2, 3]
+    b.add("nodes", {"mesh": b.mesh(), "matrix": matrix.T.reshape(-1).tolist()})  # column-major
+    b.add("nodes", {"mesh": b.mesh(), "matrix": matrix.T.reshape(-1).tolist(),
+                    "translation": [5, 5, 5], "scale": [2, 2, 2]})
+    with pytest.warns(UserWarning, match=r"both a matrix and translation.*placed by their "
+                                         r"matrix.*: nodes\[1\]$") as caught:
+        scene = load_scene(b.write(tmp_path))
+    assert len(caught) == 1
+    for mesh in scene.meshes:
+        np.testing.assert_allclose(mesh.transform, matrix, atol=1e-12)
+
+
 def test_default_scene_and_root_nodes(tmp_path):
     b = GltfBuilder()
     b.add("nodes", {"name": "a", "mesh": b.mesh()})

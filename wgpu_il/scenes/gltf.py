@@ -34,6 +34,7 @@ from .files import decode_image, resolve_inside, unique_name
 from .gltf_lights import GltfLights, node_rotation
 from .gltf_not_drawn import (
     ALPHA,
+    MATRIX_AND_TRS,
     NO_POSITIONS,
     NO_UVS,
     NOT_TRIANGLES,
@@ -481,6 +482,9 @@ class GltfReader:
                                  "or a node with two parents")
             seen.add(index)
             self.parents[index] = parent_index
+            if "matrix" in node and any(key in node for key in ("translation", "rotation", "scale")):
+                # not valid glTF (5.25); read as three.js and Blender read it, said out loud
+                self.not_drawn.note(MATRIX_AND_TRS, f"nodes[{index}]")
             world = parent @ self.local_matrix(node, index)
             yield index, node, world
             stack.extend((c, world, index) for c in reversed(node.get("children", [])))

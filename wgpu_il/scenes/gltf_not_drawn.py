@@ -4,8 +4,9 @@ positions, vertex colours, alpha modes, samplers other
 than the renderer's one (GpuScene: REPEAT both ways, linear filtering, no mipmaps), textures on
 primitives without the UV set they read, base colours above 1, material properties the
 Lambertian shading does not use (metallic/roughness, normal and occlusion maps, material
-extensions), and animation channels that are not played (morph weights, targets that are no
-node: animation.py keeps a NotDrawn of its own, since it reads after the meshes' is warned)."""
+extensions), nodes whose matrix overrides their TRS, and animation channels that are not
+played (morph weights, targets that are no node: animation.py keeps a NotDrawn of its own,
+since it reads after the meshes' is warned)."""
 
 from __future__ import annotations
 
@@ -22,6 +23,7 @@ VERTEX_COLOURS, ALPHA, SAMPLER, NO_UVS = "vertex colours", "alpha", "sampler", "
 NOT_TRIANGLES, NO_POSITIONS = "not triangles", "no positions"
 SKIN_ANIMATION, SKINNED_DRACO = "skin animation", "skinned draco"
 MORPH_WEIGHTS, NO_TARGET = "morph weights animated", "no target node"
+MATRIX_AND_TRS = "matrix and trs"
 BRIGHT_BASE = "base colour above 1"
 MESSAGES = {
     BRIGHT_BASE: "baseColorFactor components above 1 (glTF keeps them in [0, 1]) are drawn as "
@@ -34,6 +36,8 @@ MESSAGES = {
                    "default weights): skipped: {where}",
     NO_TARGET: "animation channels without a target node (e.g. KHR_animation_pointer) are "
                "skipped: {where}",
+    MATRIX_AND_TRS: "nodes that give both a matrix and translation/rotation/scale (glTF allows "
+                    "one or the other) are placed by their matrix, the rest ignored: {where}",
     NOT_TRIANGLES: "only triangles (TRIANGLES, strips, fans) are drawn; skipped: {where}",
     NO_POSITIONS: "primitives without a POSITION attribute are skipped: {where}",
     NO_UVS: "a texture is sampled at uv (0, 0) all over where its primitive lacks the UV set it "
