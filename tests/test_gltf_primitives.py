@@ -8,8 +8,9 @@ import warnings
 
 import numpy as np
 import pytest
-from test_loader import GltfBuilder
+from test_loader import TRIANGLE, GltfBuilder
 
+from wgpu_il.errors import SceneError
 from wgpu_il.scenes.load import load_scene
 
 #: a floor triangle (face normal +Y) and a wall triangle (face normal −Z) sharing the edge 0–1
@@ -188,6 +189,30 @@ def test_a_skinned_mesh_is_drawn_at_its_joints_pose(tmp_path):
         scene = load_scene(b.write(tmp_path, "animated"))
     scene.evaluate(1.0)
     np.testing.assert_allclose(scene.meshes[0].world_positions()[mesh.indices[0]], world, atol=1e-6)
+
+
+@pytest.mark.parametrize("extra", [1, 3])
+def test_an_inverse_bind_accessor_longer_than_the_joints_is_valid(tmp_path, extra):
+    """glTF's skin schema: inverseBindMatrices' `accessor.count` MUST be greater than or equal
+    to the number of joints; joint k takes matrix k. A longer accessor (one shared by several
+    skins) was refused as malformed ("must be 1 MAT4, one per joint"); a shorter one still is."""
+    ibm = np.tile(np.eye(4), (1 + extra, 1, 1))
+    ibm[0, :3, 3] = (0, 0, -2)  # joint 0 stands at z = 2 in the bind pose
+    ibm[1:, :3, 3] = (99, 99, 99)  # never used: no joint 1
+    b = GltfBuilder()
+    ibm_accessor = b.accessor(ibm.transpose(0, 2, 1).reshape(-1, 16), kind="MAT4")
+    prim = b.primitive(JOINTS_0=b.accessor(np.zeros((3, 4), np.uint8), 5121, kind="VEC4"),
+                       WEIGHTS_0=b.accessor(np.float32([[1, 0, 0, 0]] * 3), kind="VEC4"))
+    b.add("skins", {"joints": [b.add("nodes", {"translation": [0, 0, 2]})],
+                    "inverseBindMatrices": ibm_accessor})
+    b.add("nodes", {"mesh": b.mesh(prim), "skin": 0})
+    mesh, = load_scene(b.write(tmp_path)).meshes
+    np.testing.assert_allclose(mesh.world_positions(), TRIANGLE, atol=1e-6)
+
+    b.doc["nodes"] += [{} for _ in range(extra + 1)]  # joints 1.. (roots of the scene)
+    b.doc["skins"][0]["joints"] = [0] + list(range(2, 3 + extra))  # more joints than matrices
+    with pytest.raises(SceneError, match=r"inverseBindMatrices must be at least"):
+        load_scene(b.write(tmp_path, "short"))
 
 
 @pytest.mark.parametrize("scale", [[1, 4, 1], [-1, 4, 1]])

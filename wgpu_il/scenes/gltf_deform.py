@@ -34,10 +34,12 @@ def joint_matrices(reader, skin_index, worlds: dict, node_index: int) -> np.ndar
     else:
         raw = reader.accessor(skin["inverseBindMatrices"], f"skins[{skin_index}] "
                               "inverseBindMatrices").astype(np.float64)
-        if raw.shape != (len(joints), 16):
-            raise reader.error(f"skins[{skin_index}].inverseBindMatrices must be {len(joints)} "
-                               f"MAT4, one per joint; has shape {raw.shape}")
-        inverse_bind = raw.reshape(-1, 4, 4).transpose(0, 2, 1)  # column-major in the file
+        # glTF (skin.schema.json): the accessor's count MUST be at least the joints' (one file
+        # may share a longer accessor between skins): joint k takes matrix k, the rest unused
+        if raw.shape[1:] != (16,) or len(raw) < len(joints):
+            raise reader.error(f"skins[{skin_index}].inverseBindMatrices must be at least "
+                               f"{len(joints)} MAT4, one per joint; has shape {raw.shape}")
+        inverse_bind = raw[:len(joints)].reshape(-1, 4, 4).transpose(0, 2, 1)  # column-major
         if not np.all(np.isfinite(inverse_bind)):
             raise reader.error(f"skins[{skin_index}].inverseBindMatrices are not finite")
     return np.stack([worlds[j] for j in joints]) @ inverse_bind
