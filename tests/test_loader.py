@@ -295,6 +295,37 @@ def test_a_mirrored_node_aims_its_light_and_camera_along_its_transformed_minus_z
     np.testing.assert_allclose(scene.light.direction, along, atol=1e-12)
 
 
+def test_a_sheared_node_aims_its_lights_and_camera_along_its_transformed_minus_z(tmp_path):
+    """KHR_lights_punctual: spot and directional lights "emit light in the direction of the
+    local -z axis", scale counting "for its effect on the inherited node orientation": under a
+    parent scaled (1, 4, 1) a child turned 45° about X has its −Z at 76° above the horizon, not
+    45°. The pose was the polar decomposition's nearest rotation, which under shear is neither:
+    the lights shone (and the camera looked) 31° away from the node's −Z."""
+    a = math.radians(45)
+    along = np.diag([1.0, 4.0, 1.0]) @ [0, math.sin(a), -math.cos(a)]
+    along /= np.linalg.norm(along)
+    b = GltfBuilder()
+    b.add("nodes", {"mesh": b.mesh()})
+    b.doc["extensions"] = {"KHR_lights_punctual": {"lights": [{"type": "spot"},
+                                                             {"type": "directional"}]}}
+    b.add("cameras", {"type": "perspective", "perspective": {"yfov": 0.7, "znear": 0.05}})
+    child = {"rotation": [math.sin(a / 2), 0, 0, math.cos(a / 2)]}
+    for carried in ({"extensions": {"KHR_lights_punctual": {"light": 0}}},
+                    {"extensions": {"KHR_lights_punctual": {"light": 1}}}, {"camera": 0}):
+        b.add("nodes", {"scale": [1, 4, 1], "children": [len(b.doc["nodes"]) + 1]})
+        b.add("nodes", {**child, **carried})
+    scene = load_scene(b.write(tmp_path))
+    for light in scene.lights:
+        np.testing.assert_allclose(light.direction, along, atol=1e-12)
+    np.testing.assert_allclose(scene.camera.forward, along, atol=1e-12)
+    camera = scene.camera.world_from_camera[:3, :3]
+    np.testing.assert_allclose(camera.T @ camera, np.eye(3), atol=1e-12)
+    assert np.linalg.det(camera) > 0
+    # posed again (an animation frame recomposes the world matrices), the same aim
+    scene.evaluate(0.0)
+    np.testing.assert_allclose(scene.lights[0].direction, along, atol=1e-12)
+
+
 def test_a_point_light_alone_is_enough(tmp_path):
     b = GltfBuilder()
     b.add("nodes", {"mesh": b.mesh()})

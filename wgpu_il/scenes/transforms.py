@@ -75,30 +75,35 @@ def decompose(matrix) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 def rigid(m: np.ndarray) -> np.ndarray:
     """`m` with scale (and shear) removed: a proper rotation and the same translation, the pose
     of a camera or light on that node (cameras and lights must not be scaled, but files do it
-    anyway). Without a mirror, the nearest rotation (polar decomposition). With one (det < 0),
-    the rotation that keeps the node's −Z axis exactly (where a light shines, as
-    KHR_lights_punctual lights inherit their node's transform, and a camera looks) and its +Y
-    as near as it can (Gram–Schmidt), so X flips: a rigid pose cannot mirror an image. (The
-    polar decomposition's nearest proper rotation, used for mirrors before, flipped whichever
-    axis its SVD listed last: a mirrored light shone up to 180° away from its node's −Z.)"""
+    anyway): the rotation that keeps the node's −Z axis exactly (where a light shines, as
+    KHR_lights_punctual lights inherit their node's transform and "emit light in the direction
+    of the local -z axis", scale counting "for its effect on the inherited node orientation";
+    and where a camera looks) and its +Y as near as it can (Gram–Schmidt). Without shear that
+    is the nearest rotation; with a mirror (det < 0) X flips: a rigid pose cannot mirror an
+    image. (The polar decomposition's nearest rotation, used before, turned the axis away from
+    −Z wherever the matrix shears, a non-uniformly scaled parent over a rotated child: a spot
+    under a parent scaled (1, 4, 1) shone 31° from its transformed −Z; and for mirrors its
+    nearest proper rotation flipped whichever axis its SVD listed last: up to 180° away.)"""
     m = np.asarray(m, np.float64)
     out = np.eye(4)
     out[:3, 3] = m[:3, 3]
     u, _, vt = np.linalg.svd(m[:3, :3])
-    out[:3, :3] = u @ vt
-    if np.linalg.det(u @ vt) > 0:
-        return out
+    out[:3, :3] = polar = u @ vt
     z, y = m[:3, 2], m[:3, 1]
     z_length = float(np.linalg.norm(z))
     if z_length > 1e-12 and np.isfinite(z_length):
         z = z / z_length
+        if np.linalg.det(polar) > 0 and np.allclose(polar[:, 2], z, rtol=0, atol=1e-12):
+            return out  # no mirror, and no shear turns −Z: the nearest rotation (as it was)
         y = y - float(np.dot(y, z)) * z
         y_length = float(np.linalg.norm(y))
         if y_length > 1e-9 * float(np.linalg.norm(m[:3, 1])):
             y = y / y_length
             out[:3, :3] = np.column_stack([np.cross(y, z), y, z])
             return out
-    u[:, -1] *= -1  # a degenerate mirror (a zero-scale axis): some proper rotation near it
+    # degenerate (a zero-scale axis): some proper rotation near it, the polar decomposition's
+    if np.linalg.det(polar) < 0:
+        u[:, -1] *= -1
     out[:3, :3] = u @ vt
     return out
 
