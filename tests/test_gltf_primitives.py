@@ -101,6 +101,28 @@ def test_a_texture_on_uvs_the_primitive_lacks_is_warned(tmp_path, info):
     assert f"meshes[0].primitives[1] (no {name})" in str(caught[0].message)
 
 
+@pytest.mark.parametrize("indexed", [False, True])
+@pytest.mark.parametrize("left_over", [1, 2])
+def test_a_partial_last_triangle_is_left_out_and_said(tmp_path, indexed, left_over):
+    """TRIANGLES with 3n + 1 or 3n + 2 indices (or vertices): the Khronos validator warns
+    (MESH_PRIMITIVE_INCOMPATIBLE_MODE), it does not refuse, and viewers draw the n whole
+    triangles (WebGL's drawElements leaves the rest). The whole file was refused ("has 7
+    indices, not a multiple of 3")."""
+    quad = [[0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0], [0.5, 2, 0]]
+    order = [0, 1, 2, 0, 2, 3, 4, 3][:6 + left_over]
+    b = GltfBuilder()
+    if indexed:
+        prim = b.primitive(positions=quad, indices=order)
+    else:
+        prim = b.primitive(positions=np.float32(quad)[order], indices=None)
+    b.add("nodes", {"mesh": b.mesh(prim)})
+    with pytest.warns(UserWarning, match=r"not a multiple of 3 are drawn without the 1 or 2 left "
+                                         rf"over: meshes\[0\]\.primitives\[0\] \({6 + left_over} "):
+        mesh, = load_scene(b.write(tmp_path)).meshes
+    np.testing.assert_array_equal(mesh.positions[mesh.indices].reshape(-1, 3, 3),
+                                  np.float32(quad)[[[0, 1, 2], [0, 2, 3]]])
+
+
 def test_many_skipped_primitives_are_one_line(tmp_path):
     """A CAD export with hundreds of LINES primitives printed a warning line for each."""
     b = GltfBuilder()

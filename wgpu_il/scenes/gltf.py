@@ -38,6 +38,7 @@ from .gltf_not_drawn import (
     NO_POSITIONS,
     NO_UVS,
     NOT_TRIANGLES,
+    PARTIAL_TRIANGLE,
     SKIN_ANIMATION,
     SKINNED_DRACO,
     VERTEX_COLOURS,
@@ -542,6 +543,12 @@ class GltfReader:
             else:  # non-indexed: the vertices in order
                 indices = np.arange(n, dtype=np.uint32)
             indices = _triangle_list(mode, indices)
+            if len(indices) % 3:
+                # TRIANGLES with 3n + 1 or 3n + 2 indices: the Khronos validator warns
+                # (MESH_PRIMITIVE_INCOMPATIBLE_MODE), it does not refuse; viewers draw the n whole
+                # triangles, as WebGL's drawElements does. The file was refused.
+                self.not_drawn.note(PARTIAL_TRIANGLE, f"{what} ({len(indices)} indices)")
+                indices = indices[:len(indices) - len(indices) % 3]
             if skin is not None and len(indices) % 3 == 0 and len(indices):
                 flip = np.repeat(mirrored[indices[0::3].astype(np.int64)], 3)
                 swapped = indices.reshape(-1, 3)[:, [0, 2, 1]].reshape(-1)

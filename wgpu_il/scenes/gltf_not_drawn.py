@@ -1,6 +1,6 @@
 """What a glTF file may ask for that the renderer does not draw, said in one warning line per
 kind, naming where (never dropped without a word): points and lines, primitives without
-positions, vertex colours, alpha modes, samplers other
+positions, vertex colours, a partial last triangle, alpha modes, samplers other
 than the renderer's one (GpuScene: REPEAT both ways, linear filtering, no mipmaps), textures on
 primitives without the UV set they read, base colours above 1, material properties the
 Lambertian shading does not use (metallic/roughness, normal and occlusion maps, material
@@ -24,6 +24,7 @@ NOT_TRIANGLES, NO_POSITIONS = "not triangles", "no positions"
 SKIN_ANIMATION, SKINNED_DRACO = "skin animation", "skinned draco"
 MORPH_WEIGHTS, NO_TARGET = "morph weights animated", "no target node"
 MATRIX_AND_TRS = "matrix and trs"
+PARTIAL_TRIANGLE = "partial triangle"
 BRIGHT_BASE = "base colour above 1"
 MESSAGES = {
     BRIGHT_BASE: "baseColorFactor components above 1 (glTF keeps them in [0, 1]) are drawn as "
@@ -38,6 +39,8 @@ MESSAGES = {
                "skipped: {where}",
     MATRIX_AND_TRS: "nodes that give both a matrix and translation/rotation/scale (glTF allows "
                     "one or the other) are placed by their matrix, the rest ignored: {where}",
+    PARTIAL_TRIANGLE: "TRIANGLES primitives whose index or vertex count is not a multiple of "
+                      "3 are drawn without the 1 or 2 left over: {where}",
     NOT_TRIANGLES: "only triangles (TRIANGLES, strips, fans) are drawn; skipped: {where}",
     NO_POSITIONS: "primitives without a POSITION attribute are skipped: {where}",
     NO_UVS: "a texture is sampled at uv (0, 0) all over where its primitive lacks the UV set it "
