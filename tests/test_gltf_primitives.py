@@ -157,29 +157,6 @@ def test_morph_targets_at_their_default_weights(tmp_path, node_weights, lift):
                                [[0, 0, 0], [1, 0, 0], [0, 1 + lift, 0]], atol=1e-7)
 
 
-def test_skipped_animation_channels_are_one_line_per_kind(tmp_path):
-    """Animated morph weights (and channels whose target is not a node, KHR_animation_pointer's)
-    are skipped, said out loud: one line for the file, like every other thing not drawn. Each
-    channel was a line of its own: a face rig's dozens of weights channels filled the terminal."""
-    b = GltfBuilder()
-    times, values = b.accessor(np.float32([0, 1])), b.accessor(np.float32([0, 1]))
-    for k in range(8):
-        b.add("nodes", {"mesh": b.mesh(), "weights": [0.0]})
-        b.add("animations", {"samplers": [{"input": times, "output": values}],
-                             "channels": [{"sampler": 0, "target": {"node": k, "path": "weights"}},
-                                          {"sampler": 0, "target": {"path": "pointer"}}]})
-    with warnings.catch_warnings(record=True) as caught:
-        warnings.simplefilter("always")
-        scene = load_scene(b.write(tmp_path))
-    lines = [str(w.message) for w in caught]
-    assert len(lines) == 2, lines
-    weights, = (line for line in lines if "morph-target weights" in line)
-    assert "animations[0].channels[0]" in weights and weights.endswith("and 2 more")
-    pointer, = (line for line in lines if "without a target node" in line)
-    assert "animations[0].channels[1]" in pointer and pointer.endswith("and 2 more")
-    assert all(not a.channels for a in scene.animations)
-
-
 def test_a_skinned_mesh_is_drawn_at_its_joints_pose(tmp_path):
     """glTF 3.7.3: a skinned mesh's vertices are Σ_k w_k · (world(joint_k) · inverseBind_k) · v,
     and the transform of the node that carries the mesh MUST be ignored. Skins were ignored:

@@ -11,9 +11,10 @@ next key; LINEAR interpolates translation and scale linearly and rotation by sph
 interpolation along the shorter arc; CUBICSPLINE is the Hermite spline through the keys with
 the file's in/out tangents (scaled by the key interval), rotations normalised afterwards.
 Before the first key a channel holds the first value, after the last the last one (or, with
-`loop=True`, time wraps over the animation's [start, end]). Morph-target `weights` channels
-are not supported (morph targets are drawn at their default weights, when the file is read):
-they are skipped with a warning.
+`loop=True`, time wraps over the animation's [start, end]). The key a time falls at is found
+at float32 precision, as the file stores key times (t = 0.1 s is at the key "0.1"). Morph-target
+`weights` channels are not supported (morph targets are drawn at their default weights, when
+the file is read): they are skipped, with one warning line for the file.
 """
 
 from __future__ import annotations
@@ -207,14 +208,19 @@ class Sampler:
     def sample(self, t: float, rotation: bool = False) -> np.ndarray:
         ts = self.input
         values = self.output[:, 1] if self.interpolation == "CUBICSPLINE" else self.output
-        if len(ts) == 1 or t <= ts[0]:
+        # A glTF file's key times are float32: its key "0.1" is 0.100000001490116, so t = 0.1 s
+        # fell 1.5e-9 s before it and a STEP channel showed the previous key's value on the very
+        # frame of the key (about half the keys, as they round up). The key is found with t at
+        # the keys' precision; the interpolation weight stays t's own.
+        tk = float(np.float32(t)) if abs(t) < 1e38 else t
+        if len(ts) == 1 or tk <= ts[0]:
             v = values[0]
-        elif t >= ts[-1]:
+        elif tk >= ts[-1]:
             v = values[-1]
         else:
-            k = int(np.searchsorted(ts, t, side="right")) - 1  # ts[k] <= t < ts[k+1]
+            k = int(np.searchsorted(ts, tk, side="right")) - 1  # ts[k] <= tk < ts[k+1]
             dt = ts[k + 1] - ts[k]
-            u = (t - ts[k]) / dt
+            u = min(max((t - ts[k]) / dt, 0.0), 1.0)
             if self.interpolation == "STEP":
                 v = values[k]
             elif self.interpolation == "LINEAR":
