@@ -242,6 +242,45 @@ def test_draco_mesh_decodes_to_the_source_arrays_and_renders(tmp_path):
     assert albedo[16, 4, 0] > 0.4 and albedo[16, 27, 1] > 0.6  # red half × 0.5, green half × 0.7
 
 
+def test_draco_reads_the_attributes_and_morph_targets_outside_its_data(tmp_path):
+    """KHR_draco_mesh_compression: "If additional attributes are defined in primitive's
+    attributes, but not defined in KHR_draco_mesh_compression's attributes, then the loader
+    must process the additional attributes as usual"; morph targets are ordinary accessors too.
+    A NORMAL and TEXCOORD_0 outside the Draco data were dropped (flat normals, uv (0, 0) with a
+    warning), and morph targets at non-zero weights without a word."""
+    DracoPy = pytest.importorskip("DracoPy")
+    from test_loader import GltfBuilder
+
+    encoded = DracoPy.encode(QUAD_POSITIONS.astype(np.float64),
+                             QUAD_INDICES.reshape(-1, 3).astype(np.int64), quantization_bits=16,
+                             preserve_order=True)
+    decoded = DracoPy.decode(encoded)
+    order = np.asarray(decoded.points, np.float32).reshape(-1, 3)  # the decoded vertex order
+    index = [int(np.argmin(np.abs(QUAD_POSITIONS - p).sum(1))) for p in order]
+    normals = np.float32([[0, 1, 0], [0.6, 0.8, 0], [0, 0.8, 0.6], [-0.6, 0.8, 0]])[index]
+    uvs, lift = QUAD_UVS[index], np.float32([[0, 0.5 * k, 0] for k in range(4)])[index]
+    b = GltfBuilder()
+    position_id = decoded.attributes[0]["unique_id"]
+    prim = {"attributes": {"POSITION": b.add("accessors", {"componentType": 5126, "count": 4,
+                                                           "type": "VEC3"}),
+                           "NORMAL": b.accessor(normals), "TEXCOORD_0": b.accessor(uvs)},
+            "indices": b.add("accessors", {"componentType": 5125, "count": 6, "type": "SCALAR"}),
+            "targets": [{"POSITION": b.accessor(lift)}],
+            "extensions": {"KHR_draco_mesh_compression": {
+                "bufferView": b.view(encoded), "attributes": {"POSITION": position_id}}}}
+    b.add("textures", {"source": b.png(np.full((2, 2, 3), 200))})
+    b.add("materials", {"pbrMetallicRoughness": {"baseColorTexture": {"index": 0}}})
+    prim["material"] = 0
+    b.add("nodes", {"mesh": b.add("meshes", {"primitives": [prim], "weights": [0.5]})})
+    b.doc["extensionsUsed"] = b.doc["extensionsRequired"] = ["KHR_draco_mesh_compression"]
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # nothing dropped, nothing to say
+        mesh, = load_scene(b.write(tmp_path), light=LIGHT).meshes
+    np.testing.assert_allclose(mesh.positions, order + 0.5 * lift, atol=4e-5)
+    np.testing.assert_allclose(mesh.normals, normals, atol=1e-6)
+    np.testing.assert_array_equal(mesh.uvs, uvs)
+
+
 def test_draco_without_dracopy_names_the_package(tmp_path, monkeypatch):
     pytest.importorskip("DracoPy")
     path = _write_pygltflib(tmp_path / "d.glb", QUAD_POSITIONS, QUAD_INDICES, draco=True,

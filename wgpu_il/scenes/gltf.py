@@ -525,7 +525,14 @@ class GltfReader:
         if draco is not None:  # the accessors only describe the decoded data
             positions, indices, decoded = self._draco_primitive(draco, what)
             n = len(positions)
-            normals, uvs = decoded.get("NORMAL"), decoded.get(uv_key)
+            # KHR_draco_mesh_compression: attributes of the primitive that the Draco data does
+            # not hold "must" be read "as usual", and so are morph targets (ordinary accessors
+            # in the decoded vertex order); both were dropped without a word
+            normals = decoded["NORMAL"] if "NORMAL" in decoded else \
+                self.vertex_attribute(attributes, "NORMAL", 3, what, n)
+            uvs = decoded[uv_key] if uv_key in decoded else \
+                self.vertex_attribute(attributes, uv_key, 2, what, n)
+            positions, normals = deform.morphed(self, prim, weights, positions, normals, what)
         else:
             positions = self.vertex_attribute(attributes, "POSITION", 3, what)
             n = len(positions)
