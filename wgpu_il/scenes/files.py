@@ -1,8 +1,10 @@
-"""What the scene readers share: paths a scene file may refer to, texture images as 8-bit RGBA
-(and decoding them from a file's bytes), and unique mesh names."""
+"""What the scene readers share: paths a scene file may refer to (and base64 data: URIs), texture
+images as 8-bit RGBA (and decoding them from a file's bytes), and unique mesh names."""
 
 from __future__ import annotations
 
+import base64
+import binascii
 import io
 import os
 import urllib.parse
@@ -12,6 +14,17 @@ import numpy as np
 
 from ..errors import SceneError
 from ..limits import ResourceLimitError, check_image_size
+
+
+def decode_data_uri(uri: str, where: str) -> bytes:
+    header, sep, payload = uri.partition(",")
+    if not sep or not header.endswith(";base64"):
+        raise SceneError(f"{where} has a data: URI that is not base64-encoded; only "
+                         "'data:<type>;base64,...' is supported")
+    try:
+        return base64.b64decode(payload, validate=True)
+    except (binascii.Error, ValueError) as e:
+        raise SceneError(f"{where} has a data: URI with invalid base64: {e}") from e
 
 
 def resolve_inside(folder: Path, uri: str, where: str) -> Path:

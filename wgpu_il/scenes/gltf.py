@@ -16,8 +16,6 @@ a second, independent exporter instead.
 
 from __future__ import annotations
 
-import base64
-import binascii
 import json
 import struct
 import warnings
@@ -30,7 +28,7 @@ from ..limits import check_allocation, check_declared_elements
 from ..scene import Camera, Material, Mesh, Scene
 from . import gltf_deform as deform
 from . import gltf_extensions as extensions
-from .files import decode_image, resolve_inside, unique_name
+from .files import decode_data_uri, decode_image, resolve_inside, unique_name
 from .gltf_lights import GltfLights, node_rotation
 from .gltf_not_drawn import (
     ALPHA,
@@ -51,17 +49,6 @@ def _same_matrix(a, b) -> bool:
     if a is None or b is None:
         return a is None and b is None
     return bool(np.allclose(a, b, rtol=0, atol=1e-12))
-
-
-def _decode_data_uri(uri: str, where: str) -> bytes:
-    header, sep, payload = uri.partition(",")
-    if not sep or not header.endswith(";base64"):
-        raise SceneError(f"{where} has a data: URI that is not base64-encoded; only "
-                         "'data:<type>;base64,...' is supported")
-    try:
-        return base64.b64decode(payload, validate=True)
-    except (binascii.Error, ValueError) as e:
-        raise SceneError(f"{where} has a data: URI with invalid base64: {e}") from e
 
 
 # ----------------------------------------------------------------------------- glTF
@@ -224,7 +211,7 @@ class GltfReader:
                                  "the GLB BIN chunk")
             data = self.bin_chunk
         elif uri.startswith("data:"):
-            data = _decode_data_uri(uri, self._where(where))
+            data = decode_data_uri(uri, self._where(where))
         else:
             data = resolve_inside(self.folder, uri, self._where(where)).read_bytes()
         length = buf.get("byteLength")
@@ -333,7 +320,7 @@ class GltfReader:
             data = bytes(data)
         elif isinstance(img.get("uri"), str):
             uri = img["uri"]
-            data = (_decode_data_uri(uri, where) if uri.startswith("data:")
+            data = (decode_data_uri(uri, where) if uri.startswith("data:")
                     else resolve_inside(self.folder, uri, where).read_bytes())
         else:
             raise self.error(f"images[{index}] has neither a uri nor a bufferView")
