@@ -8,8 +8,9 @@ import warnings
 
 import numpy as np
 import pytest
-from test_loader import GltfBuilder
+from test_loader import TRIANGLE, GltfBuilder
 
+from wgpu_il.errors import SceneError
 from wgpu_il.scenes.load import load_scene
 
 #: a floor triangle (face normal +Y) and a wall triangle (face normal −Z) sharing the edge 0–1
@@ -100,6 +101,28 @@ def test_a_texture_on_uvs_the_primitive_lacks_is_warned(tmp_path, info):
     assert f"meshes[0].primitives[1] (no {name})" in str(caught[0].message)
 
 
+@pytest.mark.parametrize("indexed", [False, True])
+@pytest.mark.parametrize("left_over", [1, 2])
+def test_a_partial_last_triangle_is_left_out_and_said(tmp_path, indexed, left_over):
+    """TRIANGLES with 3n + 1 or 3n + 2 indices (or vertices): the Khronos validator warns
+    (MESH_PRIMITIVE_INCOMPATIBLE_MODE), it does not refuse, and viewers draw the n whole
+    triangles (WebGL's drawElements leaves the rest). The whole file was refused ("has 7
+    indices, not a multiple of 3")."""
+    quad = [[0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0], [0.5, 2, 0]]
+    order = [0, 1, 2, 0, 2, 3, 4, 3][:6 + left_over]
+    b = GltfBuilder()
+    if indexed:
+        prim = b.primitive(positions=quad, indices=order)
+    else:
+        prim = b.primitive(positions=np.float32(quad)[order], indices=None)
+    b.add("nodes", {"mesh": b.mesh(prim)})
+    with pytest.warns(UserWarning, match=r"not a multiple of 3 are drawn without the 1 or 2 left "
+                                         rf"over: meshes\[0\]\.primitives\[0\] \({6 + left_over} "):
+        mesh, = load_scene(b.write(tmp_path)).meshes
+    np.testing.assert_array_equal(mesh.positions[mesh.indices].reshape(-1, 3, 3),
+                                  np.float32(quad)[[[0, 1, 2], [0, 2, 3]]])
+
+
 def test_many_skipped_primitives_are_one_line(tmp_path):
     """A CAD export with hundreds of LINES primitives printed a warning line for each."""
     b = GltfBuilder()
@@ -165,6 +188,57 @@ def test_a_skinned_mesh_is_drawn_at_its_joints_pose(tmp_path):
         scene = load_scene(b.write(tmp_path, "animated"))
     scene.evaluate(1.0)
     np.testing.assert_allclose(scene.meshes[0].world_positions()[mesh.indices[0]], world, atol=1e-6)
+
+
+@pytest.mark.parametrize("extra", [1, 3])
+def test_an_inverse_bind_accessor_longer_than_the_joints_is_valid(tmp_path, extra):
+    """glTF's skin schema: inverseBindMatrices' `accessor.count` MUST be greater than or equal
+    to the number of joints; joint k takes matrix k. A longer accessor (one shared by several
+    skins) was refused as malformed ("must be 1 MAT4, one per joint"); a shorter one still is."""
+    ibm = np.tile(np.eye(4), (1 + extra, 1, 1))
+    ibm[0, :3, 3] = (0, 0, -2)  # joint 0 stands at z = 2 in the bind pose
+    ibm[1:, :3, 3] = (99, 99, 99)  # never used: no joint 1
+    b = GltfBuilder()
+    ibm_accessor = b.accessor(ibm.transpose(0, 2, 1).reshape(-1, 16), kind="MAT4")
+    prim = b.primitive(JOINTS_0=b.accessor(np.zeros((3, 4), np.uint8), 5121, kind="VEC4"),
+                       WEIGHTS_0=b.accessor(np.float32([[1, 0, 0, 0]] * 3), kind="VEC4"))
+    b.add("skins", {"joints": [b.add("nodes", {"translation": [0, 0, 2]})],
+                    "inverseBindMatrices": ibm_accessor})
+    b.add("nodes", {"mesh": b.mesh(prim), "skin": 0})
+    mesh, = load_scene(b.write(tmp_path)).meshes
+    np.testing.assert_allclose(mesh.world_positions(), TRIANGLE, atol=1e-6)
+
+    b.doc["nodes"] += [{} for _ in range(extra + 1)]  # joints 1.. (roots of the scene)
+    b.doc["skins"][0]["joints"] = [0] + list(range(2, 3 + extra))  # more joints than matrices
+    with pytest.raises(SceneError, match=r"inverseBindMatrices must be at least"):
+        load_scene(b.write(tmp_path, "short"))
+
+
+@pytest.mark.parametrize("scale", [[1, 4, 1], [-1, 4, 1]])
+def test_a_skinned_normal_goes_through_the_inverse_transpose(tmp_path, scale):
+    """A normal is carried by (M⁻¹)ᵀ, through a joint's matrix as through a node's: the sloped
+    plane x + y = 1 under a joint scaled (1, 4, 1) is x + y/4 = 1, normal ∝ (1, 1/4, 0). The
+    skinned normals went through the blended matrix itself, ∝ (1, 4, 0): tilted the wrong way
+    (shaded as if facing up), unlike the same mesh under a node of that scale."""
+    plane = [[1, 0, 0], [0, 1, 0], [1, 0, 1]]
+    normals = np.tile(np.float32([1, 1, 0]) / np.sqrt(2), (3, 1))
+    loaded = []
+    for skinned in (True, False):
+        b = GltfBuilder()
+        skin = dict(JOINTS_0=b.accessor(np.zeros((3, 4), np.uint8), 5121, kind="VEC4"),
+                    WEIGHTS_0=b.accessor(np.float32([[1, 0, 0, 0]] * 3), kind="VEC4"))
+        prim = b.primitive(positions=plane, NORMAL=b.accessor(normals), **(skin if skinned else {}))
+        if skinned:
+            b.add("skins", {"joints": [b.add("nodes", {"scale": scale})]})
+            b.add("nodes", {"mesh": b.mesh(prim), "skin": 0})
+        else:
+            b.add("nodes", {"mesh": b.mesh(prim), "scale": scale})
+        mesh, = load_scene(b.write(tmp_path, f"skinned{skinned}")).meshes
+        loaded.append(mesh)
+    expected = np.float64([scale[0], 1 / scale[1], 0])  # (M⁻¹)ᵀ·(1, 1, 0), M = diag(scale)
+    for mesh in loaded:
+        np.testing.assert_allclose(mesh.world_normals(), np.tile(expected / np.linalg.norm(expected),
+                                                                 (3, 1)), atol=1e-6)
 
 
 def test_unsharing_for_flat_normals_is_checked_against_the_memory_budget(tmp_path, monkeypatch):

@@ -11,21 +11,22 @@ next key; LINEAR interpolates translation and scale linearly and rotation by sph
 interpolation along the shorter arc; CUBICSPLINE is the Hermite spline through the keys with
 the file's in/out tangents (scaled by the key interval), rotations normalised afterwards.
 Before the first key a channel holds the first value, after the last the last one (or, with
-`loop=True`, time wraps over the animation's [start, end]). Morph-target `weights` channels
-are not supported (morph targets are drawn at their default weights, when the file is read):
-they are skipped with a warning.
+`loop=True`, time wraps over the animation's [start, end]). The key a time falls at is found
+at float32 precision, as the file stores key times (t = 0.1 s is at the key "0.1"). Morph-target
+`weights` channels are not supported (morph targets are drawn at their default weights, when
+the file is read): they are skipped, with one warning line for the file.
 """
 
 from __future__ import annotations
 
 import math
 import numbers
-import warnings
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from ..errors import SceneError
+from .gltf_not_drawn import MORPH_WEIGHTS, NO_TARGET, NotDrawn
 from .transforms import decompose, posed, quat_matrix, slerp, trs_matrix
 
 INTERPOLATIONS = ("LINEAR", "STEP", "CUBICSPLINE")
@@ -207,14 +208,19 @@ class Sampler:
     def sample(self, t: float, rotation: bool = False) -> np.ndarray:
         ts = self.input
         values = self.output[:, 1] if self.interpolation == "CUBICSPLINE" else self.output
-        if len(ts) == 1 or t <= ts[0]:
+        # A glTF file's key times are float32: its key "0.1" is 0.100000001490116, so t = 0.1 s
+        # fell 1.5e-9 s before it and a STEP channel showed the previous key's value on the very
+        # frame of the key (about half the keys, as they round up). The key is found with t at
+        # the keys' precision; the interpolation weight stays t's own.
+        tk = float(np.float32(t)) if abs(t) < 1e38 else t
+        if len(ts) == 1 or tk <= ts[0]:
             v = values[0]
-        elif t >= ts[-1]:
+        elif tk >= ts[-1]:
             v = values[-1]
         else:
-            k = int(np.searchsorted(ts, t, side="right")) - 1  # ts[k] <= t < ts[k+1]
+            k = int(np.searchsorted(ts, tk, side="right")) - 1  # ts[k] <= tk < ts[k+1]
             dt = ts[k + 1] - ts[k]
-            u = (t - ts[k]) / dt
+            u = min(max((t - ts[k]) / dt, 0.0), 1.0)
             if self.interpolation == "STEP":
                 v = values[k]
             elif self.interpolation == "LINEAR":
@@ -346,13 +352,17 @@ def read_gltf(reader, attached: dict[int, list]) -> tuple[list[Node], list[Anima
         for c in nodes[i].children:
             nodes[c].parent = i
     animations = []
+    # the channels skipped, one warning line per kind for the whole file (a facial rig's
+    # dozens of weights channels were a line each)
+    skipped = NotDrawn(reader.path.name)
     for a_index, anim in enumerate(reader.entries("animations")):
         reader.context = f"animations[{a_index}]"
-        animations.append(_read_animation(reader, a_index, anim, len(nodes)))
+        animations.append(_read_animation(reader, a_index, anim, len(nodes), skipped))
+    skipped.warn()
     return nodes, animations
 
 
-def _read_animation(reader, a_index, anim, node_count) -> Animation:
+def _read_animation(reader, a_index, anim, node_count, skipped: NotDrawn) -> Animation:
     where = f"animations[{a_index}]"
     if not isinstance(anim, dict):
         raise reader.error(f"{where} must be a JSON object")
@@ -387,11 +397,10 @@ def _read_animation(reader, a_index, anim, node_count) -> Animation:
         node, path = target.get("node"), target.get("path")
         what = f"{where}.channels[{c_index}]"
         if path == "weights":
-            warnings.warn(f"{reader.path.name}: {what} animates morph-target weights, which are "
-                          "not supported: skipped")
+            skipped.note(MORPH_WEIGHTS, what)
             continue
         if node is None:  # e.g. KHR_animation_pointer: the target lives in an extension
-            warnings.warn(f"{reader.path.name}: {what} has no target node: skipped")
+            skipped.note(NO_TARGET, what)
             continue
         if not isinstance(node, int) or not 0 <= node < node_count:
             raise reader.error(f"{what} targets nodes[{node!r}], but the file has {node_count}")

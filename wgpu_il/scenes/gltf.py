@@ -16,8 +16,6 @@ a second, independent exporter instead.
 
 from __future__ import annotations
 
-import base64
-import binascii
 import json
 import struct
 import warnings
@@ -30,13 +28,15 @@ from ..limits import check_allocation, check_declared_elements
 from ..scene import Camera, Material, Mesh, Scene
 from . import gltf_deform as deform
 from . import gltf_extensions as extensions
-from .files import decode_image, resolve_inside, unique_name
+from .files import decode_data_uri, decode_image, resolve_inside, unique_name
 from .gltf_lights import GltfLights, node_rotation
 from .gltf_not_drawn import (
     ALPHA,
+    MATRIX_AND_TRS,
     NO_POSITIONS,
     NO_UVS,
     NOT_TRIANGLES,
+    PARTIAL_TRIANGLE,
     SKIN_ANIMATION,
     SKINNED_DRACO,
     VERTEX_COLOURS,
@@ -49,17 +49,6 @@ def _same_matrix(a, b) -> bool:
     if a is None or b is None:
         return a is None and b is None
     return bool(np.allclose(a, b, rtol=0, atol=1e-12))
-
-
-def _decode_data_uri(uri: str, where: str) -> bytes:
-    header, sep, payload = uri.partition(",")
-    if not sep or not header.endswith(";base64"):
-        raise SceneError(f"{where} has a data: URI that is not base64-encoded; only "
-                         "'data:<type>;base64,...' is supported")
-    try:
-        return base64.b64decode(payload, validate=True)
-    except (binascii.Error, ValueError) as e:
-        raise SceneError(f"{where} has a data: URI with invalid base64: {e}") from e
 
 
 # ----------------------------------------------------------------------------- glTF
@@ -222,7 +211,7 @@ class GltfReader:
                                  "the GLB BIN chunk")
             data = self.bin_chunk
         elif uri.startswith("data:"):
-            data = _decode_data_uri(uri, self._where(where))
+            data = decode_data_uri(uri, self._where(where))
         else:
             data = resolve_inside(self.folder, uri, self._where(where)).read_bytes()
         length = buf.get("byteLength")
@@ -331,7 +320,7 @@ class GltfReader:
             data = bytes(data)
         elif isinstance(img.get("uri"), str):
             uri = img["uri"]
-            data = (_decode_data_uri(uri, where) if uri.startswith("data:")
+            data = (decode_data_uri(uri, where) if uri.startswith("data:")
                     else resolve_inside(self.folder, uri, where).read_bytes())
         else:
             raise self.error(f"images[{index}] has neither a uri nor a bufferView")
@@ -481,6 +470,9 @@ class GltfReader:
                                  "or a node with two parents")
             seen.add(index)
             self.parents[index] = parent_index
+            if "matrix" in node and any(key in node for key in ("translation", "rotation", "scale")):
+                # not valid glTF (5.25); read as three.js and Blender read it, said out loud
+                self.not_drawn.note(MATRIX_AND_TRS, f"nodes[{index}]")
             world = parent @ self.local_matrix(node, index)
             yield index, node, world
             stack.extend((c, world, index) for c in reversed(node.get("children", [])))
@@ -520,7 +512,14 @@ class GltfReader:
         if draco is not None:  # the accessors only describe the decoded data
             positions, indices, decoded = self._draco_primitive(draco, what)
             n = len(positions)
-            normals, uvs = decoded.get("NORMAL"), decoded.get(uv_key)
+            # KHR_draco_mesh_compression: attributes of the primitive that the Draco data does
+            # not hold "must" be read "as usual", and so are morph targets (ordinary accessors
+            # in the decoded vertex order); both were dropped without a word
+            normals = decoded["NORMAL"] if "NORMAL" in decoded else \
+                self.vertex_attribute(attributes, "NORMAL", 3, what, n)
+            uvs = decoded[uv_key] if uv_key in decoded else \
+                self.vertex_attribute(attributes, uv_key, 2, what, n)
+            positions, normals = deform.morphed(self, prim, weights, positions, normals, what)
         else:
             positions = self.vertex_attribute(attributes, "POSITION", 3, what)
             n = len(positions)
@@ -538,6 +537,12 @@ class GltfReader:
             else:  # non-indexed: the vertices in order
                 indices = np.arange(n, dtype=np.uint32)
             indices = _triangle_list(mode, indices)
+            if len(indices) % 3:
+                # TRIANGLES with 3n + 1 or 3n + 2 indices: the Khronos validator warns
+                # (MESH_PRIMITIVE_INCOMPATIBLE_MODE), it does not refuse; viewers draw the n whole
+                # triangles, as WebGL's drawElements does. The file was refused.
+                self.not_drawn.note(PARTIAL_TRIANGLE, f"{what} ({len(indices)} indices)")
+                indices = indices[:len(indices) - len(indices) % 3]
             if skin is not None and len(indices) % 3 == 0 and len(indices):
                 flip = np.repeat(mirrored[indices[0::3].astype(np.int64)], 3)
                 swapped = indices.reshape(-1, 3)[:, [0, 2, 1]].reshape(-1)
