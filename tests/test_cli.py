@@ -35,6 +35,28 @@ def test_render_png_exr_npy(tmp_path, capsys):
     np.testing.assert_allclose(rgb, linear, rtol=1e-6)
 
 
+def test_a_file_cameras_other_aspect_ratio_is_said(tmp_path, capsys):
+    """A glTF camera with aspectRatio 2 rendered at 48×40: one warning line naming the size that
+    frames it as the file does; at 80×40 (its own ratio) nothing is said."""
+    from wgpu_il import load_scene
+    from wgpu_il.scene import Camera
+    from wgpu_il.scenes.export import export_gltf
+
+    scene = load_scene("cornell")
+    scene.cameras = [Camera(scene.camera.world_from_camera, scene.camera.yfov, aspect=2.0)]
+    path = export_gltf(scene, tmp_path / "wide.gltf")
+    light = ["--il", "off", "-o", str(tmp_path / "w.npy")]
+    code, _, err = run(capsys, "render", str(path), *SMALL, *light)
+    assert code == 0 and err.count("\n") == 1, err
+    assert err.startswith("wgpu-il: warning: the camera's aspect ratio 2 (the file's "
+                          "aspectRatio) is not the image's 48×40 (1.2): the image keeps the "
+                          "camera's vertical field of view and shows less at the sides than the "
+                          "file frames; --width 80 --height 40 frames it as the file does"), err
+    code, _, err = run(capsys, "render", str(path), "--width", "80", "--height", "40",
+                       "--rsm-size", "64", *light)
+    assert code == 0 and "aspect" not in err, err
+
+
 def test_render_buffer(tmp_path, capsys):
     code, out, err = run(capsys, "render", "cornell", "--buffer", "gbuffer.normal",
                          "-o", str(tmp_path / "n.npy"), *SMALL)

@@ -40,7 +40,31 @@ def load_scene_from_args(args):
     lights = [parse_light_spec(spec) for spec in light_specs(args)]
     scene = load_scene(args.scene, camera=camera, lights=lights)
     require_camera_and_light(scene)
+    warn_of_camera_aspect(scene.camera, getattr(args, "width", None), getattr(args, "height", None))
     return choose_lights(scene, getattr(args, "lights", None), len(lights))
+
+
+#: how far a file camera's aspectRatio may be from the image's before it is said (1 %)
+ASPECT_TOLERANCE = 0.01
+
+
+def warn_of_camera_aspect(camera, width, height) -> None:
+    """The image has the size asked for and the camera's vertical field of view, as glTF
+    viewers draw a camera into their viewport; a file camera's own aspectRatio then frames
+    otherwise, which is said in one line with the size that frames it as the file does."""
+    aspect = getattr(camera, "aspect", None)
+    if aspect is None or not width or not height:
+        return
+    image = width / height
+    if abs(image / aspect - 1) > ASPECT_TOLERANCE:
+        from ..messages import warning
+
+        side = "more" if image > aspect else "less"
+        warning(f"the camera's aspect ratio {aspect:.4g} (the file's aspectRatio) is not the "
+                f"image's {width}×{height} ({image:.4g}): the image keeps the camera's vertical "
+                f"field of view and shows {side} at the sides than the file frames; "
+                f"--width {max(1, round(height * aspect))} --height {height} frames it as the "
+                "file does")
 
 
 def light_specs(args) -> list[str]:
