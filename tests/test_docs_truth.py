@@ -127,3 +127,218 @@ def test_arrays_are_compared_by_identity_as_the_docs_say(gpu):
     np.testing.assert_array_equal(renderer.render(scene, buffers=()).color, before)
     box.positions = box.positions + np.float32([0.1, 0.0, 0.0])  # a new array: seen
     assert not np.array_equal(renderer.render(scene, buffers=()).color, before)
+
+
+def _shell_commands(text: str) -> list[str]:
+    """The `wgpu-il ...` lines of a document's shell blocks (``` or ```sh fences; not python),
+    continuations joined, comments cut."""
+    commands, blocks, fence = [], [], None
+    for line in text.splitlines():
+        if line.startswith("```"):
+            if fence is None:
+                fence = line.strip()
+                blocks.append([])
+            else:
+                fence = None
+        elif fence in ("```", "```sh", "```bash"):
+            blocks[-1].append(line)
+    for lines in blocks:
+        for line in "\n".join(lines).replace("\\\n", " ").splitlines():
+            line = line.split(" #", 1)[0].strip()
+            if line.startswith("wgpu-il "):
+                commands.append(line)
+    return commands
+
+
+def _parse(argv: list[str]):
+    """The command line's parse of argv: its namespace, or the exit status and the error."""
+    import contextlib
+    import io
+
+    from wgpu_il.cli.parser import build_parser
+
+    err = io.StringIO()
+    with contextlib.redirect_stderr(err), contextlib.redirect_stdout(io.StringIO()):
+        try:
+            return build_parser().parse_args(argv), None
+        except SystemExit as e:
+            return None, (e.code, err.getvalue().strip())
+
+
+def test_every_command_in_the_docs_shell_blocks_parses():
+    """A command with an option its subcommand lacks, or a value out of its choices, fails as
+    written: every `wgpu-il` line of a shell block in the README and docs/ parses (`--help`
+    lines exit 0; a synopsis with [OPTIONAL] parts is not a command)."""
+    import shlex
+
+    bad = []
+    for doc in DOCS:
+        commands = _shell_commands(doc.read_text(encoding="utf-8"))
+        assert commands or doc.name in ("ARCHITECTURE.md", "PIPELINE.md", "VPL_FORM_FACTOR.md"), doc
+        for command in commands:
+            if " [" in command:
+                continue  # a synopsis: `wgpu-il render [SCENE] [-o OUT.png|.exr|.npy]`
+            parsed, failed = _parse(shlex.split(command)[1:])
+            if failed and not (failed[0] == 0 and "--help" in command):
+                bad.append((doc.name, command, failed))
+    assert bad == []
+
+
+def test_every_option_the_docs_give_a_subcommand_is_one_of_its_options():
+    """Inline `wgpu-il SUB ... --option` spans too: each option is SUB's."""
+    import argparse
+
+    from wgpu_il.cli.parser import build_parser
+
+    subparsers = next(a for a in build_parser()._actions if isinstance(a, argparse._SubParsersAction))
+    options = {name: {o for a in p._actions for o in a.option_strings}
+               for name, p in subparsers.choices.items()}
+    wrong = []
+    for doc in DOCS:
+        text = doc.read_text(encoding="utf-8")
+        for command in re.findall(r"`(wgpu-il [^`]+)`", text) + _shell_commands(text):
+            words = command.split()
+            if words[1] not in options:
+                continue  # prose such as `wgpu-il render: error: ...`
+            wrong += [(doc.name, words[1], w) for w in words[2:]
+                      if re.fullmatch(r"--[a-z][a-z0-9-]*", w) and w not in options[words[1]]]
+    assert wrong == []
+
+
+def test_the_readmes_scene_list_is_the_built_in_scenes():
+    """The README's render line listed cornell, occluder and cornell_lamp of the five."""
+    from wgpu_il.scenes.builtins import BUILTIN_SCENES
+
+    text = (ROOT / "README.md").read_text(encoding="utf-8")
+    line = text.split("# SCENE: ", 1)[1].split("\n# SCENE", 1)[0].split("wgpu-il render cornell", 1)[0]
+    listed = re.findall(r"\b(\w+)(?:\[:N\])?[,)]", " ".join(line.replace("#", " ").split()))
+    assert sorted(listed) == sorted(BUILTIN_SCENES)
+
+
+def _readme_table(heading: str) -> list[list[str]]:
+    text = (ROOT / "README.md").read_text(encoding="utf-8")
+    table = text.split(heading, 1)[1].split("\n\n", 1)[0]
+    return [[c.strip() for c in row.strip("|").split("|")] for row in table.splitlines()[2:]]
+
+
+def test_the_readmes_lavapipe_frame_loop_table_is_its_results_file():
+    """The table came without the gather it measured (`--il kernel`, then the default) under a
+    section whose H100 table is the hybrid gather's: each figure is the results file's."""
+    import json
+
+    results = json.loads((ROOT / "benchmarks/results/frameloop-lavapipe.json").read_text())
+    assert results["options"]["il"] == ["kernel"]
+    text = (ROOT / "README.md").read_text(encoding="utf-8")
+    assert "`--il kernel`, the default gather then" in " ".join(text.split())
+    rows = {(r["scene"], r["settings"]["shadows"]): r for r in results["results"]}
+    names = {"Cornell box": "cornell", "atrium 81k": "atrium", "no shadows": "off", "grid shadows": "grid"}
+    table = _readme_table("| lavapipe, 160×128, kernel |")
+    assert len(table) == 4
+    for label, gpu_fps, real, wall, cpu in table:
+        scene, shadows = (names[part.strip()] for part in label.split(","))
+        r = rows[(scene, shadows)]
+        piped = r["pipelined"]
+        assert gpu_fps == f"{r['fps']:.1f}", label
+        assert real == f"{piped['wall_fps']:.1f} ({piped['wall_over_gpu_fps']:.2f})", label
+        assert float(wall) == pytest.approx(r["wall_ms"]["median"], abs=0.051 if "." in wall else 0.51)
+        assert cpu == f"{piped['cpu_ms']['median']:.2f}", label  # pipelined, median
+
+
+def test_the_readmes_h100_table_is_its_results_file():
+    """The H100 rows against benchmarks/results/h100-2026-12-17/frameloop.json (and the BVH
+    row's bvh-curve.json): FPS, real FPS and ratio, IL + upsampling (near, far field and both
+    upsamplers), segments/s."""
+    import json
+
+    folder = ROOT / "benchmarks/results/h100-2026-12-17"
+    rows = {(r["scene_spec"], r["settings"]["il"], r["settings"]["shadows"]): r
+            for r in json.loads((folder / "frameloop.json").read_text())["results"]}
+    names = {"Cornell box": "cornell", "atrium 81k": "atrium@100k"}
+    table = [row for row in _readme_table("| scene, gather | frame, no shadows |") if "talk" not in row[0]]
+    assert len(table) == 4
+    for label, fps, real, il_ms, fps_shadowed, real_shadowed, segments in table:
+        scene, il = (part.strip() for part in label.split(","))
+        off, grid = rows[(names[scene], il, "off")], rows[(names[scene], il, "grid")]
+        for cell, r in ((fps, off), (fps_shadowed, grid)):
+            assert cell.split(" FPS")[0] == f"{r['fps']:.0f}", (label, cell)
+        for cell, r in ((real, off), (real_shadowed, grid)):
+            p = r["pipelined"]
+            assert re.match(rf"{p['wall_fps']:.0f} \({p['wall_over_gpu_fps']:.2f}[);]", cell), (label, cell)
+        passes = ("indirect", "far_field", "upsample", "far_upsample")
+        il_sum = sum(off["passes"][p]["median"] for p in passes if p in off["passes"])
+        assert il_ms == f"{il_sum:.2f} ms", (label, il_ms, il_sum)
+        assert segments.split(" G")[0] in (f"{grid['segments_traced_per_s'] / 1e9:.1f}",
+                                           f"{grid['segments_traced_per_s'] / 1e9:.2f}"), (label, segments)
+    bvh = {r["settings"]["shadows"]: r for r in json.loads((folder / "bvh-curve.json").read_text())["results"]}
+    atrium = next(row for row in table if row[0] == "atrium 81k, kernel")
+    assert f"({bvh['bvh']['fps']:.0f} with `--shadows bvh`)" in atrium[4]
+    assert f"{bvh['bvh']['pipelined']['wall_fps']:.0f} with the BVH" in atrium[5]
+    assert f"({bvh['bvh']['segments_traced_per_s'] / 1e9:.2f} G)" in atrium[6]
+
+
+@pytest.mark.parametrize("results, out", [
+    ("shadow_structures-lavapipe.md", "benchmarks/results/shadow_structures-lavapipe.json"),
+    ("shadow_structures-h100.md", "OUTDIR/h100-structures-small.json"),
+    ("shadow_structures-h100-atrium.md", "OUTDIR/h100-structures-atrium.json")])
+def test_the_structure_docs_commands_are_the_ones_their_results_record(results, out):
+    """docs/SHADOW_STRUCTURES.md gave `compare-shadows --size 160x128 --kernel 5 --rsm-size 64`
+    for a table of five structures under the kernel gather: run today, that command adds bvh
+    and proxies and gathers hybrid. Each command is now the one its results file records
+    (what it writes aside)."""
+    import shlex
+
+    text = (ROOT / "docs" / "SHADOW_STRUCTURES.md").read_text(encoding="utf-8")
+    documented = [c for c in _shell_commands(text) if c.split()[1] == "compare-shadows" and out in c]
+    recorded = re.search(r"command: `(wgpu-il compare-shadows [^`]+)`",
+                         (ROOT / "benchmarks" / "results" / results).read_text(encoding="utf-8")).group(1)
+    assert len(documented) == 1
+    a, b = (vars(_parse(shlex.split(c)[1:])[0]) for c in (documented[0], recorded))
+    for parsed in (a, b):
+        parsed.pop("out"), parsed.pop("markdown")
+    assert a == b
+
+
+def test_the_readmes_fidelity_figures_are_docs_fidelity_tables():
+    """The README gave `--il kernel` with grid shadows 0 %, 18 % and 69 % of the Cornell box's
+    one-bounce energy by thirds; docs/FIDELITY.md's table has 0 %, 19 % and 67 %."""
+    table = {}
+    fidelity = (ROOT / "docs" / "FIDELITY.md").read_text(encoding="utf-8")
+    for row in fidelity.split("<!-- fidelity-table -->", 1)[1].split("<!--", 1)[0].splitlines()[3:]:
+        cells = [c.strip() for c in row.strip("|").split("|")]
+        if len(cells) > 8:
+            table[tuple(cells[:3])] = cells
+    readme = " ".join((ROOT / "README.md").read_text(encoding="utf-8").split())
+    kernel = table[("cornell", "kernel", "grid")]
+    hybrid = table[("cornell", "hybrid (default)", "auto")]
+    full = table[("cornell", "full (RSM 128²)", "grid")]
+    thirds = "{}, {} and {}".format(*kernel[6:9])
+    assert f"`--il kernel` has {thirds} of the path tracer's one-bounce energy" in readme
+    assert f"({', '.join(hybrid[6:9])}; indirect rel. RMSE {float(kernel[4]):.2f} → {hybrid[4]})" in readme
+    assert f"(the reference: {full[4]} at a 128² RSM)" in readme
+
+
+def test_the_readmes_render_and_export_commands_run_as_written(gpu, tmp_path, monkeypatch, capsys):
+    """Each `wgpu-il render` and `export-scene` line of the README's command-line block, run at
+    32×24 (only the size replaced; `scene.glb` is the exported Cornell box): exit 0, the file
+    it names written. (animate, bench, batch and the references are GPU-time or Mitsuba-time
+    work, run by hand for the audit: their options are checked by the parse test above.)"""
+    import shlex
+
+    from wgpu_il.cli import main
+
+    text = (ROOT / "README.md").read_text(encoding="utf-8")
+    block = text.split("## Command line", 1)[1].split("```sh\n", 1)[1].split("```", 1)[0]
+    commands = [c for c in _shell_commands(f"```sh\n{block}```")
+                if c.split()[1] in ("render", "export-scene") and " [" not in c and "--help" not in c]
+    assert len(commands) >= 8
+    monkeypatch.chdir(tmp_path)
+    assert main(["export-scene", "cornell", "scene.glb"]) == 0
+    for command in commands:
+        argv = shlex.split(command)[1:]
+        if argv[0] == "render":
+            argv += ["--width", "32", "--height", "24"]
+        code = main(argv)
+        out, err = capsys.readouterr()
+        assert code == 0, (command, err)
+        written = out.split("wrote ", 1)[1].split(" ", 1)[0]
+        assert (tmp_path / written).stat().st_size > 0, command
