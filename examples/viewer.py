@@ -1,16 +1,16 @@
 """Interactive viewer: explore a scene in a window, move the light, switch IL modes, shadow
 structures and debug views, and read the per-pass GPU timings.
 
-    python examples/viewer.py [SCENE]        # SCENE: cornell (default), occluder, or a .gltf/.glb/.obj
+    python examples/viewer.py [SCENE]        # SCENE: a built-in (cornell, the default) or a .gltf/.glb/.obj
 
 Keys and mouse: drag orbits, right/middle/Shift-drag pans, the wheel zooms, F flies (WASD), Ctrl-drag
 aims the light, Alt-drag moves it, [ ] cone, , . intensity, V cycles debug views, I toggles
 indirect light, X indirect shadows, P screenshot, H HUD, Esc quits (the HUD lists them all).
 
 How it is tested: tests/test_viewer.py imports `setup()` and drives it on rendercanvas's
-offscreen canvas with synthetic events (test_example_viewer_setup); the window loop under
-`__main__` is the one `wgpu-il view` runs, tested under Xvfb with the glfw backend
-(test_window_under_xvfb).
+offscreen canvas with synthetic events (test_example_viewer_setup); `__main__` opens the window
+`wgpu-il view` opens (wgpu_il/viewer/window.py `run_window`: glfw, uncapped frame rate), tested
+under Xvfb (test_window_under_xvfb).
 """
 
 from wgpu_il.viewer import Viewer
@@ -26,9 +26,8 @@ def setup(canvas, scene_name="cornell", **settings):
 if __name__ == "__main__":
     import sys
 
-    from rendercanvas.glfw import RenderCanvas, loop
+    from wgpu_il.viewer.window import run_window
 
-    canvas = RenderCanvas(size=(800, 600), title="wgpu_il viewer", update_mode="continuous",
-                          max_fps=60, vsync=False)
-    setup(canvas, sys.argv[1] if len(sys.argv) > 1 else "cornell")
-    loop.run()
+    # `wgpu-il view`'s own window: a rendercanvas glfw canvas with a Viewer on it, as setup()
+    # attaches one; it closes on Escape or q
+    run_window(sys.argv[1] if len(sys.argv) > 1 else "cornell", 800, 600)
