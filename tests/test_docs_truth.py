@@ -342,3 +342,20 @@ def test_the_readmes_render_and_export_commands_run_as_written(gpu, tmp_path, mo
         assert code == 0, (command, err)
         written = out.split("wrote ", 1)[1].split(" ", 1)[0]
         assert (tmp_path / written).stat().st_size > 0, command
+
+
+def test_a_name_the_docs_place_in_a_file_is_in_that_file():
+    """docs/VPL_FORM_FACTOR.md put `MIN_PATCH_COSINE` in rsm.wgsl; it is rsm_unpack.wgsl's
+    (the unpack derives the patch area). Every "FILE `NAME`" of the README and docs/ (a .py or
+    .wgsl file followed by a name) names something that file has."""
+    pairs, wrong = 0, []
+    for doc in DOCS:
+        text = " ".join(doc.read_text(encoding="utf-8").split())
+        for name, ident in re.findall(r"`?([\w/]+\.(?:wgsl|py))`?(?:'s)? \(?`([A-Za-z_]\w*)", text):
+            candidates = [p for d in ("wgpu_il", "wgsl", "examples", "tests", "benchmarks")
+                          for p in (ROOT / d).rglob(Path(name).name)
+                          if str(p.relative_to(ROOT)).endswith(name)]
+            pairs += 1
+            if not any(ident in p.read_text(encoding="utf-8") for p in candidates):
+                wrong.append((doc.name, name, ident))
+    assert pairs >= 5 and wrong == []
