@@ -24,7 +24,7 @@ override SUBTRACT_BLOCKED: bool = false;  // indirect shadows on: E1 = IL − bl
 override SPLIT_COS: f32 = 0.5;     // far_vpl_split.wgsl's cone of group A
 const LANES: u32 = 64u;
 // |cos θ| between the view ray and the surface below which a pixel's footprint stops growing
-// (rsm.wgsl's MIN_PATCH_COSINE for the RSM's texels: an edge-on pixel covers an unbounded area)
+// (rsm_unpack.wgsl's MIN_PATCH_COSINE for the RSM's texels: an edge-on pixel covers an unbounded area)
 const MIN_VIEW_COSINE: f32 = 0.1;
 
 var<workgroup> lane_a: array<vec4f, 64>;
