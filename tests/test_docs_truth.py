@@ -359,3 +359,28 @@ def test_a_name_the_docs_place_in_a_file_is_in_that_file():
             if not any(ident in p.read_text(encoding="utf-8") for p in candidates):
                 wrong.append((doc.name, name, ident))
     assert pairs >= 5 and wrong == []
+
+
+def test_every_quoted_section_the_docs_point_to_exists():
+    """`docs/X.md "Section"`, `README "Section"` and `"Section" below/above` name a heading (or a
+    bold paragraph title) of that document."""
+    docs = {doc.name: doc.read_text(encoding="utf-8") for doc in DOCS}
+    titles = {name: [h.strip("# ").lower() for h in text.splitlines() if h.startswith("#")]
+              + [b.lower().rstrip(".") for b in re.findall(r"\*\*([^*]+)\*\*", text)]
+              for name, text in docs.items()}
+
+    def found(name, section):
+        return any(section.lower().rstrip(".") in t for t in titles[name])
+
+    pointers, missing = 0, []
+    for name, text in docs.items():
+        text = " ".join(text.split())
+        for m in re.finditer(r"(?:(?:docs/)?([A-Z_]+\.md)|README),? \"([^\"]{3,80})\"", text):
+            pointers += 1
+            if not found(m.group(1) or "README.md", m.group(2)):
+                missing.append((name, m.group(0)))
+        for m in re.finditer(r"\"([^\"]{3,60})\" (?:below|above)", text):
+            pointers += 1
+            if not found(name, m.group(1)):
+                missing.append((name, m.group(0)))
+    assert pointers >= 20 and missing == []
