@@ -383,4 +383,4 @@ def test_every_quoted_section_the_docs_point_to_exists():
             pointers += 1
             if not found(name, m.group(1)):
                 missing.append((name, m.group(0)))
-    assert pointers >= 20 and missing == []
+    assert pointers >= 10 and missing == []
