@@ -384,3 +384,18 @@ def test_every_quoted_section_the_docs_point_to_exists():
             if not found(name, m.group(1)):
                 missing.append((name, m.group(0)))
     assert pointers >= 10 and missing == []
+
+
+def test_every_option_the_docs_give_a_script_is_one_it_reads():
+    """`benchmarks/X.py --option` and `examples/X.py --option` in the README and docs/: the
+    script declares each option."""
+    uses, wrong = 0, []
+    for doc in DOCS:
+        text = " ".join(doc.read_text(encoding="utf-8").split())
+        for m in re.finditer(r"((?:benchmarks|examples)/\w+\.py)((?: --?[\w-]+(?: [^\s`-][^\s`]*)?)+)", text):
+            source = (ROOT / m.group(1)).read_text(encoding="utf-8")
+            for option in re.findall(r"(?<![\w-])(--[\w-]+)", m.group(2)):
+                uses += 1
+                if f'"{option}"' not in source:
+                    wrong.append((doc.name, m.group(1), option))
+    assert uses >= 3 and wrong == []
