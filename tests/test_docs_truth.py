@@ -399,3 +399,27 @@ def test_every_option_the_docs_give_a_script_is_one_it_reads():
                 if f'"{option}"' not in source:
                     wrong.append((doc.name, m.group(1), option))
     assert uses >= 3 and wrong == []
+
+
+def test_the_viewer_examples_window_is_wgpu_il_views(monkeypatch):
+    """examples/viewer.py said its `__main__` window loop was the one `wgpu-il view` runs and
+    was tested under Xvfb; it built its own canvas, capped at 60 FPS, which no test ran. It now
+    opens `wgpu-il view`'s window (viewer/window.py run_window, which test_viewer.py's
+    test_window_under_xvfb runs), with the scene from its command line."""
+    import runpy
+    import sys
+    import types
+
+    from wgpu_il.viewer import window
+
+    def own_canvas(*args, **kwargs):
+        raise AssertionError("examples/viewer.py made a window of its own")
+
+    # a glfw canvas of its own would need a display (and crash the process without one)
+    monkeypatch.setitem(sys.modules, "rendercanvas.glfw",
+                        types.SimpleNamespace(RenderCanvas=own_canvas, loop=None))
+    opened = []
+    monkeypatch.setattr(window, "run_window", lambda *a, **k: opened.append((a, k)))
+    monkeypatch.setattr(sys, "argv", ["viewer.py", "occluder"])
+    runpy.run_path(str(ROOT / "examples" / "viewer.py"), run_name="__main__")
+    assert [a[0] for a, _ in opened] == ["occluder"]
