@@ -28,9 +28,10 @@ def shadow_modes() -> tuple[str, ...]:
     """"off" and every registered indirect-shadow structure (passes/structures: "grid", a
     world-space 3D grid of triangle lists; "lightmap", a 2D map of triangle lists in the light's
     projection; "lightmap-buckets", the same split into light-space depth buckets; "occupancy",
-    one bit per grid cell, approximate; "bvh", a linear BVH built on the GPU every frame;
-    "brute", every segment against every blocker triangle: the reference), then the aliases
-    that choose one per frame ("auto": grid or BVH by the blocker triangle count).
+    one bit per grid cell, approximate; "bvh", a linear BVH built on the GPU (when the
+    blockers change: structure_builds); "brute", every segment against every blocker
+    triangle: the reference), then the aliases that choose one per frame ("auto": grid or BVH
+    by the blocker triangle count).
     docs/SHADOW_STRUCTURES.md compares them."""
     return ("off", *mode_names())
 
