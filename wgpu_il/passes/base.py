@@ -32,6 +32,13 @@ class Output:
     loaded: bool = False
 
 
+#: bind groups one pass keeps per texture generation (ComputePass.bind): a frame uses a few,
+#: one per set of resources it binds (the light sum's ping-pong pairs: ~20 with many lights);
+#: the cap bounds what a sequence of scenes leaves behind (each scene's emission buffer binds
+#: anew: 30 scenes kept 30 bind groups, and the GPU buffers they bind)
+BIND_GROUPS_KEPT = 64
+
+
 class Textures:
     """Named textures of the frame, (re)allocated when a resolution changes, and named storage
     buffers that a pass writes and later passes of the frame bind (`buffer`)."""
@@ -275,15 +282,24 @@ class ComputePass(Pass):
     def bind(self, key, resources: dict):
         """Group 0 from named `resources`, rebuilt only when `key` (texture generation) or the
         resources bound change. Several lights per frame bind their own uniform buffers to the
-        same pass: one bind group is kept per (key, resources), all dropped when `key` changes."""
-        full_key = (key, tuple(map(id, resources.values())))
+        same pass: one bind group is kept per (key, resources), all dropped when `key` changes,
+        the oldest when more than BIND_GROUPS_KEPT are."""
+        values = tuple(resources.values())
+        full_key = (key, tuple(map(id, values)))
         if key != self._bind_key:
             self._bind_groups = {}
             self._bind_key = key
-        group = self._bind_groups.get(full_key)
-        if group is None:
-            group = self._bind_groups[full_key] = self.group.bind_group(self.device, resources)
-        return group
+        cached = self._bind_groups.get(full_key)
+        if cached is None:
+            if len(self._bind_groups) >= BIND_GROUPS_KEPT:
+                del self._bind_groups[next(iter(self._bind_groups))]
+            # the entry keeps the resources it binds, so that none of their ids can be reused
+            # while it exists: the composite binds each scene's emission buffer, and a new
+            # scene's buffer at a freed one's address found that scene's bind group (a fresh
+            # red emitter drew the green of a scene rendered before it)
+            cached = self._bind_groups[full_key] = (
+                self.group.bind_group(self.device, resources), values)
+        return cached[0]
 
     def dispatch(self, encoder, ctx, bind_group, width: int, height: int, offsets=(), extra=None,
                  pipeline=None):
