@@ -136,3 +136,28 @@ def test_the_renderer_and_the_viewer_name_an_unknown_setting(gpu):
                                                                    kernl=9)):
         with pytest.raises(SettingsError, match=r"did you mean 'kernel'\?"):
             make()
+
+
+def test_a_renderers_settings_are_changed_by_configure_not_in_place(gpu):
+    """`renderer.settings.kernel = 5` (API audit 13) was taken without validation, and unseen by
+    the caches keyed by the settings object: a KeyError from the pass cache, `rsm_size =
+    5000000` a wgpu validation error, `exposure = nan` a black image without a word."""
+    from wgpu_il import Renderer
+    from wgpu_il.scenes.builtins import builtin_scene
+
+    renderer = Renderer(32, 24, il="kernel", shadows="off", rsm_size=32, kernel=3)
+    for name, value in (("kernel", 5), ("rsm_size", 5000000), ("exposure", float("nan"))):
+        with pytest.raises(SettingsError, match=rf"^RenderSettings are read-only: renderer\."
+                                                rf"configure\({name}=.*\) changes a renderer's"):
+            setattr(renderer.settings, name, value)
+    assert renderer.settings.kernel == 3
+    renderer.configure(kernel=5)  # the way to change them, validated
+    assert renderer.settings.kernel == 5
+    assert renderer.render(builtin_scene("cornell"), buffers=()).color.mean() > 0
+    # made whole by replace() and pickling (batch workers) alike, and read-only the same way
+    import pickle
+
+    copy = pickle.loads(pickle.dumps(renderer.settings.replace(kernel=3)))
+    assert copy.kernel == 3
+    with pytest.raises(SettingsError, match="read-only"):
+        copy.kernel = 7

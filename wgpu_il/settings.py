@@ -344,6 +344,18 @@ class RenderSettings:
     def __post_init__(self):
         self._plain_numbers()
         self.validate()
+        object.__setattr__(self, "_made", True)
+
+    def __setattr__(self, name, value):
+        """Settings are read-only once made and validated: a renderer keeps what it built from
+        them (passes, pipelines, textures) by the settings object, so `renderer.settings.kernel
+        = 5` went unvalidated and unseen (a KeyError from the pass cache; rsm_size = 5000000
+        a wgpu validation error; exposure = nan a black image without a word)."""
+        if getattr(self, "_made", False):
+            raise SettingsError(
+                f"RenderSettings are read-only: renderer.configure({name}={value!r}) changes a "
+                f"renderer's settings (settings.replace({name}=...) makes new ones)")
+        object.__setattr__(self, name, value)
 
     def _plain_numbers(self):
         """numpy scalars as Python ints and floats: sizes taken from an array's shape are
