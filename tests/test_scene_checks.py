@@ -246,6 +246,9 @@ def test_a_material_edited_as_its_constructor_accepts_renders_as_one_made_so(ren
 @pytest.mark.parametrize("edit, match", [
     (lambda m: setattr(m, "transform", np.eye(3)),
      r"^mesh 'floor': transform must be a 4×4 matrix, got an array of shape \(3, 3\)$"),
+    (lambda m: setattr(m, "transform", np.array([[1, 0, 0, 0], [0, 1, 0, 0], [0, 0, 1, 0],
+                                                  [0.2, 0, 0, 1.0]])),
+     r"^mesh 'floor': transform must be affine, its last row 0, 0, 0, 1, got 0\.2, 0, 0, 1$"),
     (lambda m: setattr(m, "positions", m.positions.tolist()),
      r"^mesh 'floor': positions must be a numpy array \(assign np\.asarray\(\.\.\.\)\), got list$"),
 ])
@@ -287,6 +290,16 @@ def _mesh(positions=((0, 0, 0), (1, 0, 0), (0, 1, 0)), indices=(0, 1, 2), **kw):
     (lambda: _mesh(transform=np.eye(3)), r"^mesh 'm': transform must be a 4×4 matrix"),
     (lambda: _mesh(material="x"), r"^mesh 'm': material must be an index into Scene\.materials"),
     (lambda: _mesh(normals=np.zeros((3, 4))), r"^mesh 'm': normals must be an N×3 array"),
+    # API audit 13: uint32 wrapped 2^40 to 0 and 2^32 + 1 to 1, a triangle of other vertices
+    (lambda: _mesh(indices=np.array([0, 1, 2 ** 40])),
+     r"^mesh 'm': an index \(1099511627776\) is beyond 2\^32 − 1, the largest a uint32 index "
+     r"buffer holds$"),
+    (lambda: _mesh(indices=np.array([0, 1, 2 ** 32 + 1], np.uint64)), r"is beyond 2\^32 − 1"),
+    # the upper 3×4 alone places the vertices: a projective last row was dropped unseen
+    (lambda: _mesh(transform=[[1, 0, 0, 0], [0, 1, 0, 0], [0, 0, 1, 0], [0, 0, 0.5, 1]]),
+     r"^mesh 'm': transform must be affine, its last row 0, 0, 0, 1, got 0, 0, 0\.5, 1$"),
+    (lambda: _mesh(transform=np.full((4, 4), np.nan)),
+     r"^mesh 'm': transform must be finite numbers, got \[\[nan"),
 ])
 def test_a_mesh_of_wrong_shapes_is_refused_not_reinterpreted(make, match):
     with pytest.raises(SceneError, match=match):
@@ -311,6 +324,13 @@ def test_flat_and_whole_float_arrays_are_still_meshes():
     ("Material(base_color='red')", r"^material 'default': base colour must be 3 or 4"),
     ("Material(emissive_strength=None)", r"^material 'default': emissive strength must be a number"),
     ("Scene(meshes='abc')", r"^Scene meshes must be a list of Mesh objects, got 'abc'$"),
+    # API audit 13: "'SpotLight' object is not iterable", "'Camera' object is not
+    # subscriptable" at the first frame
+    ("Scene(lights=SpotLight((0, 1, 0), (0, -1, 0)))",
+     r"^Scene lights must be a list of lights, got one SpotLight: Scene\(lights=\[\.\.\.\]\)$"),
+    ("Scene(cameras=Camera())",
+     r"^Scene cameras must be a list of Camera objects, got one Camera: Scene\(cameras=\[\.\.\.\]\)$"),
+    ("Scene(lights=5)", r"^Scene lights must be a list of lights, got 5$"),
     # numpy's "operands could not be broadcast" / "could not convert string to float"
     ("Camera.look_at((0, 0, 1), (0, 0))", r"^target must be 3 finite numbers, got \(0, 0\)$"),
     ("SpotLight.look_at((0, 1, 0), 'x')", r"^spot light target must be 3 finite numbers, got 'x'$"),
@@ -351,3 +371,27 @@ def test_an_uploaded_texture_is_read_only(renderer):
     renderer.render(scene, buffers=())
     with pytest.raises(ValueError, match="read-only"):
         scene.materials[0].texture[0, 0] = 0
+
+
+def test_a_scene_takes_any_iterable_of_meshes_and_keeps_a_list_given():
+    """Scene(meshes=(m for m in ...)): the type check consumed the generator, and the scene
+    rendered as one without triangles (API audit 13)."""
+    from wgpu_il import Scene
+
+    cornell = builtin_scene("cornell")
+    meshes, materials = cornell.meshes, cornell.materials
+    scene = Scene((m for m in meshes), iter(materials))
+    assert scene.meshes == meshes and scene.materials == materials and scene.triangle_count > 0
+    lights = [LIGHT]
+    assert Scene(meshes, materials, lights=lights).lights is lights  # the caller's list stays
+    assert Scene(tuple(meshes), tuple(materials), lights=(LIGHT,)).lights == [LIGHT]
+
+
+def test_a_gltf_node_matrix_with_a_projective_row_is_refused(tmp_path):
+    """Dropped without a word before: the mesh rendered untransformed (API audit 13)."""
+    b = GltfBuilder()
+    b.add("nodes", {"mesh": b.mesh(b.primitive(QUAD, (0, 1, 2, 1, 3, 2))),
+                    "matrix": [1, 0, 0, 0.5, 0, 1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1]})
+    with pytest.raises(SceneError, match=r"nodes\[0\] has a malformed transform: matrix must "
+                                         r"have 16 finite numbers, its last row 0, 0, 0, 1"):
+        load_scene(b.write(tmp_path, "p"), light=LIGHT)

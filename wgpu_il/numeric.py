@@ -26,9 +26,9 @@ from .scene import (
     Camera,
     Material,
     Mesh,
+    affine4,
     camera_numbers,
     is_distance,
-    matrix4,
     real_number,
     vertex_normals,
 )
@@ -188,7 +188,7 @@ def check_synced(scene, gpu_scene, moved) -> bool:
 
 def check_placement(mesh) -> None:
     """`mesh`'s node transform and world-space bounds: finite and within ±MAX_COORDINATE."""
-    m = matrix4(mesh.transform, f"mesh {mesh.name!r}: transform")  # as Mesh reads it
+    m = affine4(mesh.transform, f"mesh {mesh.name!r}: transform")  # as Mesh reads it
     _check_vector(m, f"mesh {mesh.name!r}: node transform")
     if len(mesh.positions):
         lo, hi = mesh.positions.min(axis=0).astype(np.float64), mesh.positions.max(axis=0)

@@ -63,6 +63,20 @@ def matrix4(m, what: str) -> np.ndarray:
     return a.reshape(4, 4)
 
 
+def affine4(m, what: str) -> np.ndarray:
+    """matrix4(m) whose last row is 0, 0, 0, 1 (as glTF's node matrices are), else a SceneError:
+    vertices are placed by the upper 3×4 alone, so a projective last row was dropped without
+    a word (an image of the untransformed mesh)."""
+    a = matrix4(m, what)
+    if not np.all(np.isfinite(a)):
+        raise SceneError(f"{what} must be finite numbers, got {a.tolist()}")
+    # (within rounding: an inverse or a product computed in float32 is off by an ulp or so)
+    if not np.all(np.abs(a[3] - (0.0, 0.0, 0.0, 1.0)) <= 1e-6):
+        raise SceneError(f"{what} must be affine, its last row 0, 0, 0, 1, got "
+                         f"{', '.join(f'{v:g}' for v in a[3])}")
+    return a
+
+
 def check_cone(inner, outer, what: str = "spot") -> None:
     """A spot's cone angles (radians): 0 ≤ inner ≤ outer ≤ 85°, the widest one shadow map and
     RSM hold. SpotLight checks them when it is made and numeric.check_light again before a
@@ -224,6 +238,10 @@ def _indices(values, what: str) -> np.ndarray:
         raise SceneError(f"{what}: indices must be whole numbers ≥ 0")
     if a.size and a.dtype.kind != "u" and a.min() < 0:
         raise SceneError(f"{what}: indices must be whole numbers ≥ 0, got {a.min()}")
+    if a.size and a.dtype.itemsize > 4 and a.max() > 0xFFFFFFFF:
+        # uint32 wrapped it: index 2^40 became 0, a triangle of other vertices without a word
+        raise SceneError(f"{what}: an index ({a.max():.0f}) is beyond 2^32 − 1, the largest a "
+                         "uint32 index buffer holds")
     return np.ascontiguousarray(a, np.uint32).reshape(-1, 3)
 
 
@@ -255,7 +273,7 @@ class Mesh:
         self.uvs = _rows(self.uvs, 2, f"mesh {self.name!r}: uvs")
         if len(self.normals) != n or len(self.uvs) != n:
             raise SceneError(f"mesh {self.name!r}: normals/uvs must have one entry per vertex")
-        self.transform = matrix4(self.transform, f"mesh {self.name!r}: transform")
+        self.transform = affine4(self.transform, f"mesh {self.name!r}: transform")
         if not isinstance(self.material, numbers.Integral) or isinstance(self.material, bool):
             raise SceneError(f"mesh {self.name!r}: material must be an index into "
                              f"Scene.materials, got {self.material!r}")
@@ -491,15 +509,34 @@ class Scene:
     animations: list = field(default_factory=list)
 
     def __post_init__(self):
+        for what in ("meshes", "materials", "cameras", "lights"):
+            setattr(self, what, self._list(what, getattr(self, what)))
         for what, items, cls in (("meshes", self.meshes, Mesh), ("materials", self.materials,
                                                                  Material)):
-            if isinstance(items, (str, bytes)) or not all(isinstance(x, cls) for x in items):
+            if not all(isinstance(x, cls) for x in items):
                 raise SceneError(f"Scene {what} must be a list of {cls.__name__} objects, got "
                                  f"{items!r:.80}")
         for m in self.meshes:
             if not 0 <= m.material < len(self.materials):
                 raise SceneError(f"mesh {m.name!r} refers to material {m.material}, "
                                  f"but the scene has {len(self.materials)}")
+
+    @staticmethod
+    def _list(what: str, items) -> list:
+        """`items` as a list (a list given stays that list): a generator was consumed by the
+        type check, leaving a scene without meshes ("has no triangles"), and one light or
+        camera given for the list failed at the first frame ("'SpotLight' object is not
+        iterable", "'Camera' object is not subscriptable")."""
+        if isinstance(items, list):
+            return items
+        of = {"meshes": "Mesh objects", "materials": "Material objects",
+              "cameras": "Camera objects", "lights": "lights"}[what]
+        if isinstance(items, (Mesh, Material, Camera)) or hasattr(items, "intensity"):
+            raise SceneError(f"Scene {what} must be a list of {of}, got one "
+                             f"{type(items).__name__}: Scene({what}=[...])")
+        if isinstance(items, (str, bytes)) or not hasattr(items, "__iter__"):
+            raise SceneError(f"Scene {what} must be a list of {of}, got {items!r:.80}")
+        return list(items)
 
     @property
     def camera(self) -> Camera | None:
@@ -548,8 +585,8 @@ class Scene:
     def set_transform(self, mesh_name: str, matrix) -> Mesh:
         """Place mesh `mesh_name` in the world with the 4×4 world-from-object `matrix`. The
         next render re-uploads only this mesh's vertices. Returns the mesh."""
-        m = np.array(matrix, np.float64)
-        if m.shape != (4, 4) or not np.all(np.isfinite(m)):
+        m = np.array(affine4(matrix, f"transform of mesh {mesh_name!r}"))
+        if not np.all(np.isfinite(m)):
             raise SceneError(f"transform of mesh {mesh_name!r} must be a finite 4×4 matrix")
         if abs(np.linalg.det(m[:3, :3])) < 1e-12:
             raise SceneError(f"transform of mesh {mesh_name!r} is singular (zero scale)")

@@ -431,8 +431,8 @@ class GltfReader:
         try:
             if "matrix" in node:
                 m = np.asarray(node["matrix"], np.float64)
-                if m.shape != (16,) or not np.all(np.isfinite(m)):
-                    raise ValueError("matrix must have 16 finite numbers")
+                if m.shape != (16,) or not np.all(np.isfinite(m)) or np.abs(m[3::4] - (0, 0, 0, 1)).max() > 1e-6:
+                    raise ValueError("matrix must have 16 finite numbers, its last row 0, 0, 0, 1")
                 return m.reshape(4, 4).T  # glTF stores matrices column-major
             t = np.asarray(node.get("translation", [0, 0, 0]), np.float64).reshape(3)
             q = np.asarray(node.get("rotation", [0, 0, 0, 1]), np.float64).reshape(4)
