@@ -99,3 +99,17 @@ def test_an_undefined_usemtl_is_warned(tmp_path):
     assert scene.triangle_count == 2
     assert caught == ["um.obj: usemtl 'nosuch' not defined in its .mtl files: drawn with the "
                       "default material"]
+
+
+def test_mtl_kd_above_one_is_drawn_as_one_and_said(tmp_path):
+    """API audit 13: Kd 2 was drawn as 1 without a word (glTF's baseColorFactor above 1 is
+    warned); a Material now refuses components above 1, so the loader clamps them and says so."""
+    _write(tmp_path, "k.mtl", "newmtl hot\nKd 2 0.5 1.5\nnewmtl fine\nKd 0.5 0.5 0.5\n")
+    path = _write(tmp_path, "k.obj", "mtllib k.mtl\n" + QUAD + "usemtl hot\nf 1 3 2\n"
+                  "usemtl fine\nf 1 4 3\n")
+    scene, caught = _load(path)
+    assert caught == ["k.obj: Kd components above 1 (a diffuse albedo) are drawn as 1: "
+                      "'hot' (2, 0.5, 1.5)"]
+    by_name = {m.name: m for m in scene.materials}
+    assert by_name["hot"].base_color[:3].tolist() == [1, 0.5, 1]
+    assert by_name["fine"].base_color[:3].tolist() == [0.5, 0.5, 0.5]

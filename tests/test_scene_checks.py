@@ -213,6 +213,14 @@ def test_a_spot_edited_past_its_classs_rules_is_refused_by_the_next_frame(attr, 
     (lambda m: setattr(m, "texture", np.full((4, 4, 4), 0.5, np.float32)),
      r"texture must be an H×W×3/4 uint8 image"),
     (lambda m: setattr(m, "base_color", "red"), "base colour must be 3 or 4 non-negative numbers, got 'red'"),
+    # API audit 13: drawn as 1 without a word (5, 1, 1: white), an empty image a wgpu error,
+    # double_sided="no" truthy (drawn two-sided)
+    (lambda m: setattr(m, "base_color", np.array([5, 1, 1.0])),
+     r"base colour components must be at most 1 \(an albedo; they are drawn as 1\), got 5, 1, 1: "
+     r"brighten the light instead$"),
+    (lambda m: setattr(m, "texture", np.zeros((0, 4, 4), np.uint8)),
+     r"texture has no pixels \(shape \(0, 4, 4\)\): give at least 1×1, or None$"),
+    (lambda m: setattr(m, "double_sided", "no"), r"double_sided must be True or False, got 'no'$"),
 ])
 def test_a_material_edited_past_its_classs_rules_is_refused_by_the_next_frame(renderer, edit, match):
     """A NaN or negative base colour, a negative emissive strength and a float texture
@@ -395,3 +403,27 @@ def test_a_gltf_node_matrix_with_a_projective_row_is_refused(tmp_path):
     with pytest.raises(SceneError, match=r"nodes\[0\] has a malformed transform: matrix must "
                                          r"have 16 finite numbers, its last row 0, 0, 0, 1"):
         load_scene(b.write(tmp_path, "p"), light=LIGHT)
+
+
+@pytest.mark.parametrize("make, match", [
+    (lambda M: M(base_color=(1.2, 0.5, 0.5)), r"base colour components must be at most 1"),
+    (lambda M: M(emissive_texture=np.zeros((4, 0, 3), np.uint8)), r"emissive texture has no pixels"),
+    (lambda M: M(double_sided=None), r"double_sided must be True or False, got None$"),
+])
+def test_a_material_refuses_what_it_would_not_draw_as_given(make, match):
+    from wgpu_il import Material
+
+    with pytest.raises(SceneError, match=rf"^material 'default': {match}"):
+        make(Material)
+    assert Material(double_sided=np.bool_(True)).double_sided is True
+
+
+def test_a_gltf_base_colour_above_one_is_held_as_drawn(tmp_path):
+    """The loader warns that it is drawn as 1 (test_gltf_materials), and holds it so: the
+    material is valid as the renderer checks it, and an export writes what was drawn."""
+    b = GltfBuilder()
+    b.add("materials", {"pbrMetallicRoughness": {"baseColorFactor": [5, 0.5, 1, 1]}})
+    b.add("nodes", {"mesh": b.mesh(b.primitive(QUAD, (0, 1, 2, 1, 3, 2), material=0))})
+    with pytest.warns(UserWarning, match="drawn as 1"):
+        scene = load_scene(b.write(tmp_path, "b"), light=LIGHT)
+    assert scene.materials[0].base_color.tolist() == [1, 0.5, 1, 1]

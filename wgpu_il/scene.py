@@ -119,6 +119,8 @@ def _texture_rgba(texture, what: str) -> np.ndarray | None:
         t = np.stack([t, t, t, np.full_like(t, 255)], axis=-1)
     if t.ndim != 3 or t.shape[2] not in (3, 4) or t.dtype != np.uint8:
         raise SceneError(f"{what} must be an H×W×3/4 uint8 image")
+    if t.shape[0] == 0 or t.shape[1] == 0:  # wgpu's "Dimension Y is zero" at the upload
+        raise SceneError(f"{what} has no pixels (shape {t.shape}): give at least 1×1, or None")
     if t.shape[2] == 3:
         t = np.concatenate([t, np.full(t.shape[:2] + (1,), 255, np.uint8)], axis=-1)
     return np.ascontiguousarray(t)
@@ -175,8 +177,18 @@ class Material:
             c = np.append(c, np.float32(1.0))
         if c.shape != (4,) or not np.all(np.isfinite(c)) or np.any(c < 0):
             raise SceneError(f"material {self.name!r}: base colour must be 3 or 4 non-negative numbers")
+        if np.any(c[:3] > 1):
+            # the shaders draw a component above 1 as 1: (5, 1, 1) was white without a word (the
+            # loaders clamp a file's and say so: gltf_not_drawn.BRIGHT_BASE, obj.py)
+            raise SceneError(f"material {self.name!r}: base colour components must be at most 1 "
+                             f"(an albedo; they are drawn as 1), got "
+                             f"{', '.join(f'{v:g}' for v in c[:3])}: brighten the light instead")
         self.base_color = c
         self.texture = _texture_rgba(self.texture, f"material {self.name!r}: texture")
+        if not isinstance(self.double_sided, (bool, np.bool_)):  # "no" was truthy: two-sided
+            raise SceneError(f"material {self.name!r}: double_sided must be True or False, got "
+                             f"{self.double_sided!r}")
+        self.double_sided = bool(self.double_sided)
         e = _float32_vector(self.emissive, f"material {self.name!r}: emissive",
                             "3 non-negative numbers")
         if e.shape != (3,) or not np.all(np.isfinite(e)) or np.any(e < 0):

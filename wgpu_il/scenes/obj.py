@@ -119,6 +119,18 @@ def _check_elements(path: Path, text: str, materials: dict) -> None:
                       "the default material")
 
 
+def _clamp_bright(path: Path, colours: dict) -> None:
+    """`Kd` components above 1 drawn as 1 (Material takes at most 1, the shaders draw no more),
+    said in one line naming the materials, as the glTF loader says it of baseColorFactor."""
+    bright = [name for name, colour in colours.items() if max(colour[:3]) > 1]
+    if bright:
+        names = ", ".join(f"{n!r} ({', '.join(f'{c:g}' for c in colours[n][:3])})"
+                          for n in bright[:6]) + (f" and {len(bright) - 6} more" if len(bright) > 6 else "")
+        warnings.warn(f"{path.name}: Kd components above 1 (a diffuse albedo) are drawn as 1: {names}")
+        for name in bright:
+            colours[name][:3] = [min(c, 1.0) for c in colours[name][:3]]
+
+
 def _faces_in_range(text: str) -> bool:
     """True when every face index is certainly in range, read with numpy (a line loop in
     Python took as long as trimesh's parse of a 180k-face file; this takes a tenth of it);
@@ -182,6 +194,7 @@ def load_obj(path: Path) -> Scene:
 
     text = path.read_text(errors="replace")
     colours, emission = _parse_mtl_colours(path, _mtl_files(path, text))
+    _clamp_bright(path, colours)
     _check_elements(path, text, colours)
     # trimesh computes normals when a file has none; keep ours (area-weighted) in that case,
     # and the file's own when it has `vn` lines.
