@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 
 from wgpu_il.errors import SceneError, SettingsError
+from wgpu_il.frameloop import FrameRequest
 from wgpu_il.scenes.builtins import builtin_scene
 from wgpu_il.scenes.load import load_scene
 
@@ -63,6 +64,11 @@ def _with_lights(scene, lights):
     (lambda r, s: r.render(s, lights=[s.light, None]), SceneError,
      r"^lights= holds None at index 1: pass lights, or leave light= and lights= out"),
     (lambda r, s: r.render(s, light=[None]), SceneError, r"^lights= holds None at index 0"),
+    # API audit 13: "scene 'cornell' has no light", of a scene with a light
+    (lambda r, s: r.render(s, lights=[], buffers=()), SceneError,
+     r"^lights=\[\] is empty and scene 'cornell' has no emitting meshes to light it: pass "
+     r"lights=\[SpotLight\(\.\.\.\), \.\.\.\], or leave lights= out for the scene's own$"),
+    (lambda r, s: list(r.frames(s, [FrameRequest(lights=())])), SceneError, r"^lights=\[\] is empty"),
     (lambda r, s: r.render(_with_lights(s, [None]), buffers=()),
      SceneError, r"^scene 'cornell''s lights holds None at index 0"),
     (lambda r, s: s.set_node_transform("floor", np.eye(4)), SceneError,  # "it has []"
@@ -152,3 +158,13 @@ def test_export_gltf_arguments_are_one_line(tmp_path, cornell):
                                          r"Path\), got NoneType$"):
         export_gltf(cornell, None)
     assert list(tmp_path.iterdir()) == []
+
+
+def test_no_lights_in_a_scene_of_emitters_is_the_emitters_frame(renderer):
+    """lights=[] where the scene's emitters light it stays a frame of those alone, as a scene
+    without lights renders (the error above is for a scene that nothing would light)."""
+    lamp = builtin_scene("cornell_lamp")
+    without = builtin_scene("cornell_lamp")
+    without.lights.clear()
+    np.testing.assert_array_equal(renderer.render(lamp, lights=[], buffers=()).color,
+                                  renderer.render(without, buffers=()).color)

@@ -40,6 +40,11 @@ def requested_lights(scene, settings, light=None, lights=None, stacklevel: int =
     if None in lights:  # dropped silently before: the frame rendered short of a light
         raise SceneError(f"{where} holds None at index {lights.index(None)}: pass lights, or "
                          "leave light= and lights= out for the scene's own")
+    if not lights and where == "lights=" and not any(m.emits for m in scene.materials):
+        # LightPlan's "scene 'cornell' has no light" was untrue of a scene with lights
+        raise SceneError(f"lights=[] is empty and scene {scene.name!r} has no emitting meshes to "
+                         "light it: pass lights=[SpotLight(...), ...], or leave lights= out for "
+                         "the scene's own")
     return lights or unlit_lights(scene, settings, stacklevel)
 
 
