@@ -371,7 +371,8 @@ class GltfReader:
             raise self.error(f"materials[{index}].extensions.{extensions.EMISSIVE_STRENGTH}"
                              ".emissiveStrength must be a number")
         try:
-            return Material(name=mat.get("name") or f"material{index}", base_color=np.minimum(factor, 1),
+            return Material(name=mat.get("name") or f"material{index}",  # as drawn (warned); inf: refused
+                            base_color=factor if max(factor) > np.finfo(np.float32).max else np.minimum(factor, 1),
                             texture=texture, double_sided=bool(mat.get("doubleSided", False)),
                             emissive=emissive, emissive_texture=emissive_texture,
                             emissive_strength=strength)
