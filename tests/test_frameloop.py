@@ -377,3 +377,23 @@ def test_wall_clock_starts_at_the_first_submit():
     assert len(frames) == 2 and total >= 0.5
     assert loop.last_done - loop.first_submit < total - 0.45
     assert loop.wall_fps() == pytest.approx(2 / (loop.last_done - loop.first_submit))
+
+
+def test_a_frame_loop_used_out_of_order_says_what_to_do():
+    """API audit 13: FrameLoop(depth="2") ended in "'<' not supported between instances of 'str'
+    and 'int'", and collect() with nothing in flight in deque's "pop from an empty deque"."""
+    from wgpu_il import Renderer
+    from wgpu_il.errors import SettingsError
+
+    r = Renderer(16, 16, shadows="off", **SMALL)
+    for depth in ("2", 0, 1.5):
+        with pytest.raises(SettingsError, match=r"^frames in flight \(depth\) must be an integer ≥ 1"):
+            FrameLoop(r, depth=depth)
+    loop = FrameLoop(r, depth=np.int64(2))
+    with pytest.raises(RuntimeError, match=r"^no frame in flight to collect: submit\(\) one first$"):
+        loop.collect()
+    scene = make_cornell()
+    loop.submit(scene)
+    assert loop.collect().color.shape == (16, 16, 3)
+    with pytest.raises(RuntimeError, match="no frame in flight"):
+        loop.collect()

@@ -38,7 +38,7 @@ import numpy as np
 import wgpu
 
 from . import gpu as g
-from .arguments import prepared_pair, request_pair
+from .arguments import frames_in_flight, prepared_pair, request_pair
 from .errors import SceneError, SettingsError
 from .frame_counters import CounterLayout, frame_counters, state_key
 from .passes.base import temporal_on
@@ -177,8 +177,7 @@ class FrameLoop:
 
     def __init__(self, renderer, depth: int = 3, buffers=(), read_image: bool = True,
                  recover: str = "rerender"):
-        if depth < 1:
-            raise SettingsError(f"frames in flight must be at least 1, got {depth}")
+        depth = frames_in_flight(depth)  # an int ≥ 1 ("2" met `<` in a raw TypeError)
         if recover not in ("rerender", "flag"):
             raise SettingsError(f"recover must be 'rerender' or 'flag', got {recover!r}")
         self.renderer = renderer
@@ -272,6 +271,8 @@ class FrameLoop:
         """The oldest frame in flight as a Frame (waits for it if it is not done yet)."""
         if self.ready:
             return self.ready.popleft()
+        if not self.pending:  # deque's "pop from an empty deque" named neither cause nor fix
+            raise RuntimeError("no frame in flight to collect: submit() one first")
         frame = self.pending.popleft()
         for promise in frame.promises:
             promise.sync_wait()
