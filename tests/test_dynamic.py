@@ -562,3 +562,10 @@ def test_node_edits_and_times_of_the_wrong_type_are_one_line_and_change_nothing(
     np.testing.assert_array_equal(mover.scale, before[1])
     with pytest.raises(SceneError, match=r"^animation time must be a number of seconds, got 'x'$"):
         scene.evaluate("x")
+    # API audit 13: a projective matrix was taken, and its row dropped from the mesh placed
+    projective = np.eye(4)
+    projective[3, 1] = 0.5
+    with pytest.raises(SceneError, match=r"^transform of node 'mover' must be affine, its last "
+                                         r"row 0, 0, 0, 1, got 0, 0\.5, 0, 1$"):
+        scene.set_node_transform("mover", projective)
+    assert mover.matrix is None and np.array_equal(mover.translation, before[0])

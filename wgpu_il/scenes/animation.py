@@ -26,6 +26,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..errors import SceneError
+from ..scene import affine4
 from .gltf_not_drawn import MORPH_WEIGHTS, NO_TARGET, NotDrawn
 from .transforms import decompose, posed, quat_matrix, slerp, trs_matrix
 
@@ -137,6 +138,7 @@ def set_node_transform(scene, name, matrix=None, *, translation=None, rotation=N
         m = _numbers(matrix, f"transform of node {name!r} must be a finite 4×4 matrix")
         if m.shape != (4, 4) or not np.all(np.isfinite(m)):
             raise SceneError(f"transform of node {name!r} must be a finite 4×4 matrix")
+        affine4(m, f"transform of node {name!r}")  # before the node changes: its meshes' rule
         node.translation, node.rotation, node.scale = decompose(m)
         node.matrix = m
     else:
