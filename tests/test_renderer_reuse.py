@@ -54,3 +54,32 @@ def test_scenes_rendered_one_after_another_leave_a_bounded_cache(renderer):
         frame = renderer.render(_emitter_scene((1, 0, 0) if i % 2 else (0, 1, 0)), buffers=())
         np.testing.assert_allclose(frame.color[12, 16], (1, 0, 0) if i % 2 else (0, 1, 0))
     assert len(renderer.passes["composite"]._bind_groups) <= BIND_GROUPS_KEPT
+
+
+def test_a_camera_aspect_the_image_does_not_have_is_said_once(renderer, recwarn):
+    """Camera(aspect=2) rendered at 32×24 framed as aspect None does, without a word (API audit
+    13; the CLI said it of a file camera, the Python API did not): one warning naming the size
+    that frames it, at the caller's line, once per aspect and image size."""
+    import warnings
+
+    from wgpu_il.scenes.builtins import builtin_scene
+    from wgpu_il.view_uniforms import CameraAspectWarning
+
+    scene = builtin_scene("cornell")
+    camera = scene.camera
+    wide = Camera(camera.world_from_camera, camera.yfov, aspect=2.0)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        for _ in range(2):
+            renderer.render(scene, camera=wide, buffers=())
+        renderer.render(scene, camera=Camera(camera.world_from_camera, camera.yfov, aspect=4 / 3),
+                        buffers=())  # the image's own: nothing to say
+    assert [str(w.message) for w in caught] == [
+        "the camera's aspect 2 is not the image's 32×24 (1.333): the image keeps the camera's "
+        "vertical field of view and shows less at the sides than the camera frames; a 48×24 "
+        "image frames it as the camera does (Renderer.resize)"]
+    assert caught[0].category is CameraAspectWarning and caught[0].filename == __file__
+    renderer.resize(48, 24)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        renderer.render(scene, camera=wide, buffers=())

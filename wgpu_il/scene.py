@@ -379,7 +379,9 @@ class Camera:
 
     world_from_camera: np.ndarray = field(default_factory=lambda: np.eye(4))
     yfov: float = math.radians(45.0)  # vertical field of view, radians
-    aspect: float | None = None  # None: the output image's aspect
+    #: glTF's aspectRatio. The image keeps its own aspect and the vertical field of view (as
+    #: glTF viewers draw a camera): one that differs is said (view_uniforms.py), not used
+    aspect: float | None = None
     znear: float = 0.01
     zfar: float | None = None  # None: infinite far plane (glTF allows it)
 

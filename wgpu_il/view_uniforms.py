@@ -8,11 +8,21 @@ projection with its look-at matrix and the pack ~0.1 ms a light
 
 from __future__ import annotations
 
+import warnings
+
 import numpy as np
 
 from .layouts import CAMERA
 from .numeric import check_camera, check_light
 from .projection import camera_clip_from_world, camera_ray_basis
+
+#: how far a camera's `aspect` may be from the image's before it is said (1 %, as the CLI)
+ASPECT_TOLERANCE = 0.01
+
+
+class CameraAspectWarning(UserWarning):
+    """A camera's `aspect` frames otherwise than the image (the image keeps its own aspect and
+    the camera's vertical field of view). The CLI says it with its options instead."""
 
 
 def value_key(obj) -> tuple:
@@ -31,12 +41,14 @@ class ViewUniforms:
         #: (light's kind and values, scene bounds, RSM and shadow map sizes) → [(projection,
         #: packed uniforms, view power)] per view, for the lights of the last frame
         self._lights: dict = {}
+        self._aspects_said: set = set()  # (camera aspect, width, height) warned of
 
     def camera(self, camera, width: int, height: int) -> bytes:
         """The camera's packed CameraUniforms for a `width`×`height` image."""
         key = (value_key(camera), width, height)
         if self._camera is None or self._camera[0] != key:
             check_camera(camera)  # new values (an edited camera too): before they are packed
+            self._say_aspect(camera.aspect, width, height)
             clip = camera_clip_from_world(camera, width / height)
             raw = CAMERA.pack(
                 clip_from_world=clip, world_from_clip=np.linalg.inv(clip),
@@ -44,6 +56,22 @@ class ViewUniforms:
                 **camera_ray_basis(camera, width / height)).tobytes()
             self._camera = (key, raw, clip)
         return self._camera[1]
+
+    def _say_aspect(self, aspect, width: int, height: int) -> None:
+        """Camera.aspect is not what the image is framed by (as glTF viewers draw a camera into
+        their viewport, the image keeps its size and the vertical field of view): an aspect
+        given that differs was ignored without a word. Said once per aspect and image size."""
+        image = width / height
+        if aspect is None or abs(image / aspect - 1) <= ASPECT_TOLERANCE \
+                or (aspect, width, height) in self._aspects_said:
+            return
+        self._aspects_said.add((aspect, width, height))
+        side = "more" if image > aspect else "less"
+        warnings.warn(f"the camera's aspect {aspect:.4g} is not the image's {width}×{height} "
+                      f"({image:.4g}): the image keeps the camera's vertical field of view and "
+                      f"shows {side} at the sides than the camera frames; a "
+                      f"{max(1, round(height * aspect))}×{height} image frames it as the camera "
+                      "does (Renderer.resize)", CameraAspectWarning, stacklevel=5)
 
     @property
     def clip_from_world(self):

@@ -4,6 +4,7 @@ standalone `main` for `python -m` entry points."""
 from __future__ import annotations
 
 import sys
+import warnings
 
 from ..messages import OneLineParser
 from ..safety import run_safely
@@ -55,6 +56,11 @@ def warn_of_camera_aspect(camera, width, height) -> None:
     aspect = getattr(camera, "aspect", None)
     if aspect is None or not width or not height:
         return
+    from ..view_uniforms import CameraAspectWarning
+
+    # said here, with the options that frame it: not again by the renderer (the session's
+    # warning filters are restored when the command ends: messages.cli_session)
+    warnings.filterwarnings("ignore", category=CameraAspectWarning)
     image = width / height
     if abs(image / aspect - 1) > ASPECT_TOLERANCE:
         from ..messages import warning
