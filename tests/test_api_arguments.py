@@ -168,3 +168,16 @@ def test_no_lights_in_a_scene_of_emitters_is_the_emitters_frame(renderer):
     without.lights.clear()
     np.testing.assert_array_equal(renderer.render(lamp, lights=[], buffers=()).color,
                                   renderer.render(without, buffers=()).color)
+
+
+def test_a_frame_and_a_mesh_show_as_one_line(renderer, cornell):
+    """Their dataclass reprs printed every array: a 64×48 frame with its buffers was 71 KB in
+    1,686 lines, cornell's Scene 9 KB (API audit 13: a list of frames in a notebook drowned)."""
+    frame = renderer.render(cornell, buffers=["direct", "rsm.flux"])
+    text = repr(frame)
+    assert "\n" not in text and text.startswith("Frame(32×24, buffers=[direct, rsm.flux]")
+    assert "\n" not in repr(renderer.render(cornell)) and len(repr(renderer.render(cornell))) < 300
+    assert repr(renderer.render(cornell, buffers=(), read_image=False)).startswith(
+        "Frame(no image, buffers=[]")
+    assert repr(cornell.meshes[0]) == "Mesh('floor', 4 vertices, 2 triangles, material=0)"
+    assert len(repr(cornell)) < 3000

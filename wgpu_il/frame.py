@@ -28,6 +28,16 @@ class Frame:
     stats: dict[str, float] = field(default_factory=dict)
     cpu_ms: float = 0.0
 
+    def __repr__(self) -> str:
+        """One line: the dataclass's repr printed every array, 71 KB and 1,686 lines for a
+        64×48 frame with its buffers (a list of frames in a notebook or a REPL drowned)."""
+        image = self.color if self.color is not None else self.image
+        size = "no image" if image is None else f"{image.shape[1]}×{image.shape[0]}"
+        names = ", ".join(self.buffers) if len(self.buffers) <= 6 else \
+            f"{', '.join(list(self.buffers)[:6])}, … ({len(self.buffers)})"
+        gpu = f", {self.timings['frame']:.3g} ms GPU" if "frame" in self.timings else ""
+        return f"Frame({size}, buffers=[{names}]{gpu}, cpu_ms={self.cpu_ms:.2f})"
+
     def _repr_png_(self) -> bytes | None:
         """Jupyter shows a Frame as its display image (PNG bytes; None without an image)."""
         if self.image is None:

@@ -291,6 +291,11 @@ class Mesh:
                              f"Scene.materials, got {self.material!r}")
         self.material = int(self.material)
 
+    def __repr__(self) -> str:
+        """One line: the dataclass's repr printed its four arrays (cornell's Scene: 9 KB)."""
+        return (f"Mesh({self.name!r}, {len(self.positions)} vertices, {len(self.indices)} "
+                f"triangles, material={self.material})")
+
     @property
     def triangle_count(self) -> int:
         return len(self.indices)
