@@ -569,3 +569,31 @@ def test_node_edits_and_times_of_the_wrong_type_are_one_line_and_change_nothing(
                                          r"row 0, 0, 0, 1, got 0, 0\.5, 0, 1$"):
         scene.set_node_transform("mover", projective)
     assert mover.matrix is None and np.array_equal(mover.translation, before[0])
+
+
+def test_render_sequence_checks_its_python_arguments_at_the_call(tmp_path, gpu):
+    """API audit 13: render_sequence("cornell", ...) ended in "'str' object has no attribute
+    'animations'", a renderer given as a string in "... no attribute 'settings'", fps="24" in a
+    raw '>' TypeError, and frames=np.int64(2) (a count from an array) was refused with the
+    command line's "--frames must be a positive integer, got np.int64(2)"."""
+    from wgpu_il import Renderer
+
+    scene = load_scene("cornell")
+    r = Renderer(16, 12, rsm_size=16, kernel=3, shadows="off")
+    out = str(tmp_path / "f%04d.png")
+    for call, error, match in [
+        (lambda: animate.render_sequence("cornell", out, r, frames=1), SceneError,
+         r"^render_sequence\(\) takes a wgpu_il\.Scene, got str: load it first"),
+        (lambda: animate.render_sequence(scene, out, "r", frames=1), SettingsError,
+         r"^render_sequence\(\) takes a wgpu_il\.Renderer, got str$"),
+        (lambda: animate.render_sequence(scene, out, r, frames=1, fps="24"), SettingsError,
+         r"^fps must be a positive number, got '24'$"),
+        (lambda: animate.render_sequence(scene, out, r, frames=1.5), SettingsError,
+         r"^frames must be a positive integer \(None: the animations' length\), got 1\.5$"),
+        (lambda: animate.render_sequence(scene, out, r, frames=1, camera="front", orbit=True),
+         SettingsError, r"^camera= must be a wgpu_il\.Camera, got str$"),
+    ]:
+        with pytest.raises(error, match=match):
+            call()
+    assert not list(tmp_path.iterdir())
+    assert animate.render_sequence(scene, out, r, frames=np.int64(2)).frames == 2

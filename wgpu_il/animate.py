@@ -29,6 +29,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import numbers
 import sys
 import time
 import warnings
@@ -146,13 +147,26 @@ def render_sequence(scene, output: str, renderer, frames: int | None = None, fps
     DEFAULT_FRAMES without animations). `camera` / `light` override the scene's (they still
     orbit and sweep). On KeyboardInterrupt the output is left as the module docstring says and
     a KeyboardInterrupt is raised again, its message saying what was kept."""
+    from .arguments import check_scene_argument
     from .limits import MAX_FRAMES, check_frame_plan
+    from .renderer import Renderer
+    from .scene import Camera
     from .scenes.animation import duration as anim_duration
     from .scenes.animation import find_animation
     from .scenes.load import require_camera_and_light
 
-    if not (fps > 0 and math.isfinite(fps)):
-        raise SettingsError(f"fps must be a positive number, got {fps}")
+    # the Python caller's arguments, at the call: render_sequence("cornell", ...) ended in
+    # "'str' object has no attribute 'animations'", fps="24" in a raw '>' TypeError and
+    # frames=np.int64(2) in "--frames must be a positive integer, got np.int64(2)"
+    check_scene_argument(scene, "render_sequence()")
+    if not isinstance(renderer, Renderer):
+        raise SettingsError(f"render_sequence() takes a wgpu_il.Renderer, got "
+                            f"{type(renderer).__name__}")
+    if camera is not None and not isinstance(camera, Camera):
+        raise SettingsError(f"camera= must be a wgpu_il.Camera, got {type(camera).__name__}")
+    if not (isinstance(fps, numbers.Real) and not isinstance(fps, bool) and fps > 0
+            and math.isfinite(fps)):
+        raise SettingsError(f"fps must be a positive number, got {fps!r}")
     if animation is not None:
         find_animation(scene, animation)  # a clear error for an unknown name, before any work
     animated = bool(scene.animations)
@@ -162,8 +176,10 @@ def render_sequence(scene, output: str, renderer, frames: int | None = None, fps
         if end > start and span > MAX_FRAMES:
             check_frame_plan(math.ceil(min(span, 1e300)), fps, f"the animation ({end - start:.3g} s)")
         frames = (int(math.floor(span + 1e-9)) + 1 if end > start else DEFAULT_FRAMES)
-    if not isinstance(frames, int) or frames < 1:
-        raise SettingsError(f"--frames must be a positive integer, got {frames!r}")
+    if not isinstance(frames, numbers.Integral) or isinstance(frames, bool) or frames < 1:
+        raise SettingsError(f"frames must be a positive integer (None: the animations' length), "
+                            f"got {frames!r}")
+    frames = int(frames)
     writer = open_output(str(output), fps, linear, quality)
     if camera is None or light is None:
         require_camera_and_light(scene)
