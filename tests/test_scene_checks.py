@@ -11,7 +11,7 @@ import pytest
 from test_loader import GltfBuilder
 
 from wgpu_il.errors import SceneError
-from wgpu_il.scene import PointLight, SpotLight
+from wgpu_il.scene import Mesh, PointLight, SpotLight
 from wgpu_il.scenes.builtins import builtin_scene
 from wgpu_il.scenes.load import load_scene
 
@@ -306,6 +306,12 @@ def _mesh(positions=((0, 0, 0), (1, 0, 0), (0, 1, 0)), indices=(0, 1, 2), **kw):
     # the upper 3×4 alone places the vertices: a projective last row was dropped unseen
     (lambda: _mesh(transform=[[1, 0, 0, 0], [0, 1, 0, 0], [0, 0, 1, 0], [0, 0, 0.5, 1]]),
      r"^mesh 'm': transform must be affine, its last row 0, 0, 0, 1, got 0, 0, 0\.5, 1$"),
+    # numpy's raw ComplexWarning, the imaginary parts dropped; a float64 1e39 called NaN
+    (lambda: Mesh("m", np.zeros((3, 3), complex), [0, 1, 2]),
+     r"^mesh 'm': positions must be an N×3 array of numbers, got complex numbers \(take \.real, "
+     r"or abs\(\)\)$"),
+    (lambda: _mesh(np.array([[0, 0, 0], [1e39, 0, 0], [0, 1, 0]])),
+     r"^mesh 'm': positions contain NaN or infinity \(in float32: beyond ±3\.4e38\)$"),
     (lambda: _mesh(transform=np.full((4, 4), np.nan)),
      r"^mesh 'm': transform must be finite numbers, got \[\[nan"),
 ])

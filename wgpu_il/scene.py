@@ -32,6 +32,8 @@ def real_number(value, what: str) -> float:
 def _floats(v, what: str, shape: str) -> np.ndarray:
     """`v` as a float64 array, or a SceneError saying what `what` must be (`shape`): numpy's
     own "could not convert string to float" names neither the value nor the fix."""
+    if isinstance(v, np.ndarray) and v.dtype.kind == "c":  # numpy's ComplexWarning, parts dropped
+        raise SceneError(f"{what} must be {shape}, got complex numbers (take .real, or abs())")
     try:
         return np.asarray(v, dtype=np.float64)
     except (TypeError, ValueError):
@@ -270,13 +272,17 @@ class Mesh:
     transform: np.ndarray = field(default_factory=lambda: np.eye(4))  # world from object
 
     def __post_init__(self):
-        self.positions = _rows(self.positions, 3, f"mesh {self.name!r}: positions")
+        given = self.positions
+        self.positions = _rows(given, 3, f"mesh {self.name!r}: positions")
         self.indices = _indices(self.indices, f"mesh {self.name!r}")
         n = len(self.positions)
         if len(self.indices) and int(self.indices.max()) >= n:
             raise SceneError(f"mesh {self.name!r}: an index refers past its {n} vertices")
         if not np.all(np.isfinite(self.positions)):
-            raise SceneError(f"mesh {self.name!r}: positions contain NaN or infinity")
+            # finite as given, but past float32's range (1e39 in float64 arrays)
+            past = np.all(np.isfinite(np.asarray(given, np.float64)))
+            raise SceneError(f"mesh {self.name!r}: positions contain NaN or infinity"
+                             + (" (in float32: beyond ±3.4e38)" if past else ""))
         if self.normals is None:
             self.normals = vertex_normals(self.positions, self.indices)
         self.normals = _rows(self.normals, 3, f"mesh {self.name!r}: normals")
