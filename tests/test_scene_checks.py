@@ -316,8 +316,12 @@ def _mesh(positions=((0, 0, 0), (1, 0, 0), (0, 1, 0)), indices=(0, 1, 2), **kw):
      r"^mesh 'm': transform must be finite numbers, got \[\[nan"),
 ])
 def test_a_mesh_of_wrong_shapes_is_refused_not_reinterpreted(make, match):
-    with pytest.raises(SceneError, match=match):
-        make()
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # one line, no raw numpy warning before it
+        with pytest.raises(SceneError, match=match):
+            make()
 
 
 def test_flat_and_whole_float_arrays_are_still_meshes():

@@ -234,7 +234,8 @@ def _rows(values, width: int, what: str) -> np.ndarray:
     if not (a.ndim == 2 and a.shape[1] == width) and not (a.ndim == 1 and a.size % width == 0):
         raise SceneError(f"{what} must be an N×{width} array (or N·{width} flat values), got "
                          f"shape {a.shape}")
-    return np.ascontiguousarray(a, np.float32).reshape(-1, width)
+    with np.errstate(over="ignore"):  # numpy's raw note; what overflows is refused by name
+        return np.ascontiguousarray(a, np.float32).reshape(-1, width)
 
 
 def _indices(values, what: str) -> np.ndarray:
