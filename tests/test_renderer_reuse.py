@@ -83,3 +83,19 @@ def test_a_camera_aspect_the_image_does_not_have_is_said_once(renderer, recwarn)
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         renderer.render(scene, camera=wide, buffers=())
+
+
+def test_the_light_budget_warning_names_the_callers_line(gpu):
+    """It named render()'s own line in renderer.py ("ctx, passes = self.begin_frame(...)"),
+    not the caller's, as the other frame warnings do (API audit 13)."""
+    import warnings
+
+    from wgpu_il import Renderer
+    from wgpu_il.scenes.builtins import builtin_scene
+
+    renderer = Renderer(32, 24, il="kernel", shadows="off", rsm_size=32, kernel=3, max_il_lights=1)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        renderer.render(builtin_scene("cornell4"), buffers=())
+    assert [w.filename for w in caught] == [__file__], [str(w.message) for w in caught]
+    assert "lit directly only" in str(caught[0].message)

@@ -176,6 +176,7 @@ class BudgetWarning:
         if key != self._warned:  # (the message only then: every frame asks)
             message = budget.message(settings)
             if message is not None:
-                # stacklevel 3: the caller of begin_frame (render() or FrameLoop.submit)
-                warnings.warn(message, stacklevel=3)
+                # stacklevel 4: the caller of render() (or of FrameLoop.submit); 3 named
+                # render()'s own line in renderer.py, inside the package
+                warnings.warn(message, stacklevel=4)
         self._warned = key
