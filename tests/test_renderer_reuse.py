@@ -99,3 +99,62 @@ def test_the_light_budget_warning_names_the_callers_line(gpu):
         renderer.render(builtin_scene("cornell4"), buffers=())
     assert [w.filename for w in caught] == [__file__], [str(w.message) for w in caught]
     assert "lit directly only" in str(caught[0].message)
+
+
+def _held_without_cycles(make):
+    """What `make()` leaves alive once dropped, counted with the cyclic collector off (as it is
+    between its rare full passes): the GPU objects a reference cycle keeps."""
+    from wgpu import diagnostics
+
+    gc.collect()
+    gc.disable()
+    try:
+        before = diagnostics.object_counts.get_dict()
+        make()
+        after = diagnostics.object_counts.get_dict()
+    finally:
+        gc.enable()
+        gc.collect()
+    return {kind: after[kind]["count"] - before[kind]["count"]
+            for kind in ("Texture", "Buffer") if after[kind]["count"] != before[kind]["count"]}
+
+
+def test_a_deleted_renderer_frees_its_gpu_memory_without_the_cyclic_collector(gpu):
+    """`del renderer` freed none of its textures until Python's cyclic collector ran: the
+    renderer held a bound method of itself (ViewStructures), and each frame's context listed
+    itself among its light views (API audit 13: 4 renderers of 256², 72 MB after their del)."""
+    from wgpu_il import Renderer
+    from wgpu_il.scenes.builtins import builtin_scene
+
+    scene = builtin_scene("cornell")
+
+    def render_and_drop():
+        renderer = Renderer(64, 48, rsm_size=32, kernel=3, shadows="grid")
+        renderer.render(scene, buffers=())
+        del renderer
+
+    render_and_drop()  # the shaders' and pipelines' caches, made once per process
+    assert _held_without_cycles(render_and_drop) == {}
+
+
+def test_a_sequence_of_scenes_keeps_only_the_current_ones_gpu_copy(renderer):
+    """Each replaced scene's GPU copy (vertex buffers, material textures) stayed alive until the
+    cyclic collector ran: GpuScene and its NearGeometry held each other (13 of 60 scenes were
+    still held in a run through one renderer)."""
+    from wgpu_il.gpu_scene import GpuScene
+
+    def scenes():
+        for _ in range(6):
+            renderer.render(_emitter_scene((1, 0, 0)), buffers=())
+
+    renderer.render(_emitter_scene((1, 0, 0)), buffers=())
+    held = _held_without_cycles(scenes)
+    # one small buffer a scene stays, on purpose: the composite's cached bind groups keep the
+    # emission buffers they bind (at most BIND_GROUPS_KEPT: the first test above)
+    assert held.get("Texture", 0) == 0 and held.get("Buffer", 0) <= 6, held
+    gc.disable()
+    try:
+        scenes()
+        assert sum(isinstance(o, GpuScene) for o in gc.get_objects()) == 1
+    finally:
+        gc.enable()

@@ -35,6 +35,7 @@ default near plane. The Cornell box's spot: ~0.1 ms.
 from __future__ import annotations
 
 import math
+import weakref
 
 import numpy as np
 
@@ -94,9 +95,16 @@ class NearGeometry:
     mesh is written again (GpuScene.mesh_versions)."""
 
     def __init__(self, gpu_scene):
-        self.gpu_scene = gpu_scene
+        # weakly: the GpuScene holds this (its near_geometry), and the cycle kept every
+        # replaced scene's GPU copy (vertex buffers, textures) alive until Python's cyclic
+        # collector ran (13 of them in a sequence of 60 scenes through one renderer)
+        self._gpu_scene = weakref.ref(gpu_scene)
         self._boxes: dict = {}  # mesh index → (its write version, triangle lo, triangle hi)
         self._meshes = None  # (the latest mesh version, every mesh's lo, hi)
+
+    @property
+    def gpu_scene(self):
+        return self._gpu_scene()
 
     def _triangle_boxes(self, index: int):
         scene = self.gpu_scene

@@ -11,6 +11,8 @@ checks every instance after the frame (render() and the pipelined loop alike).""
 
 from __future__ import annotations
 
+import weakref
+
 
 def traces_shadows(view) -> bool:
     """Light view `view` (a FrameContext) records the blocked IL, and so needs its own map: it
@@ -24,16 +26,22 @@ class ViewStructures:
     renderer's own `structure_for(mode)`), made on first use and kept."""
 
     def __init__(self, structure_for):
-        self._structure_for = structure_for
+        # held weakly when it is a method (the renderer's): a bound method held here made a
+        # cycle (renderer → view_structures → method → renderer), so `del renderer` freed
+        # none of its GPU memory until Python's cyclic collector ran (gc.disable(): 4
+        # renderers of 256² held 72 MB after their del)
+        self._structure_for = (weakref.WeakMethod(structure_for)
+                               if hasattr(structure_for, "__self__") else lambda: structure_for)
         self._instances: dict[tuple, object] = {}  # (shadows mode, view index ≥ 1) → instance
 
     def instance(self, mode: str, index: int):
         """Light view `index`'s instance of light-space structure `mode`."""
+        structure_for = self._structure_for()
         if index == 0:
-            return self._structure_for(mode)
+            return structure_for(mode)
         key = (mode, index)
         if key not in self._instances:
-            self._instances[key] = self._structure_for(mode).for_another_view()
+            self._instances[key] = structure_for(mode).for_another_view()
         return self._instances[key]
 
     def prepare(self, contexts: list):

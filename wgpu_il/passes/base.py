@@ -150,14 +150,31 @@ class FrameContext:
     trace_thinning: int = 1
     #: the emissive meshes' view (emissive.py): its own VPLs and passes, no direct light
     emissive_view: bool = False
-    #: the frame's light views, this context first (Renderer.begin_frame; () outside a frame)
-    light_views: tuple = dataclasses.field(default=(), repr=False, compare=False)
+    #: the frame's light views after this context (set through `light_views`); None: not a
+    #: frame's context
+    other_views: tuple | None = dataclasses.field(default=None, repr=False, compare=False)
     #: (lights, light views, lights casting IL, views casting IL, shadowed lights) for the
     #: frame's stats
     light_stats: tuple = (1, 1, 1, 1, 1)
     #: `uniforms` slots the frame's camera and light views fill (begin_frame); the passes' params
     #: follow them (recording the frame again starts over from here)
     uniform_mark: int = 0
+
+    @property
+    def light_views(self) -> tuple:
+        """The frame's light views, this context first (Renderer.begin_frame; () outside a
+        frame). Not a stored tuple holding this context: that was a cycle (ctx → tuple → ctx)
+        that kept each frame's context, and with it the scene's GPU copy and the textures,
+        alive until Python's cyclic collector ran (up to 14 old scenes' GPU copies in a
+        sequence of scenes; all of a deleted renderer's textures)."""
+        return () if self.other_views is None else (self, *self.other_views)
+
+    @light_views.setter
+    def light_views(self, views):
+        views = tuple(views)
+        if views and views[0] is not self:
+            raise ValueError("a frame's light views begin with its own context")
+        self.other_views = views[1:] if views else None
 
     @property
     def full(self):
