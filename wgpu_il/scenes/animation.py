@@ -26,7 +26,6 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..errors import SceneError
-from ..scene import affine4
 from .gltf_not_drawn import MORPH_WEIGHTS, NO_TARGET, NotDrawn
 from .transforms import decompose, posed, quat_matrix, slerp, trs_matrix
 
@@ -138,7 +137,9 @@ def set_node_transform(scene, name, matrix=None, *, translation=None, rotation=N
         m = _numbers(matrix, f"transform of node {name!r} must be a finite 4×4 matrix")
         if m.shape != (4, 4) or not np.all(np.isfinite(m)):
             raise SceneError(f"transform of node {name!r} must be a finite 4×4 matrix")
-        affine4(m, f"transform of node {name!r}")  # before the node changes: its meshes' rule
+        if not np.all(np.abs(m[3] - (0, 0, 0, 1)) <= 1e-6):  # scene.affine4's rule for its meshes
+            raise SceneError(f"transform of node {name!r} must be affine, its last row 0, 0, 0, 1, "
+                             f"got {', '.join(f'{v:g}' for v in m[3])}")
         node.translation, node.rotation, node.scale = decompose(m)
         node.matrix = m
     else:
