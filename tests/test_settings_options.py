@@ -161,3 +161,8 @@ def test_a_renderers_settings_are_changed_by_configure_not_in_place(gpu):
     assert copy.kernel == 3
     with pytest.raises(SettingsError, match="read-only"):
         copy.kernel = 7
+    with pytest.raises(SettingsError, match=r"configure\(kernl=7\)"):  # no new attribute either
+        copy.kernl = 7
+    # nothing but the settings in the instance: they make a renderer again as given
+    assert sorted(vars(copy)) == sorted(f.name for f in dataclasses.fields(copy))
+    assert Renderer(**vars(copy)).settings == copy

@@ -344,14 +344,15 @@ class RenderSettings:
     def __post_init__(self):
         self._plain_numbers()
         self.validate()
-        object.__setattr__(self, "_made", True)
 
     def __setattr__(self, name, value):
         """Settings are read-only once made and validated: a renderer keeps what it built from
         them (passes, pipelines, textures) by the settings object, so `renderer.settings.kernel
         = 5` went unvalidated and unseen (a KeyError from the pass cache; rsm_size = 5000000
-        a wgpu validation error; exposure = nan a black image without a word)."""
-        if getattr(self, "_made", False):
+        a wgpu validation error; exposure = nan a black image without a word). __init__ sets
+        each field once; a field set already, or a name that is no field, is refused (no flag
+        of our own in the instance's __dict__: vars(settings) stays the settings)."""
+        if name in self.__dict__ or name not in self.__dataclass_fields__:
             raise SettingsError(
                 f"RenderSettings are read-only: renderer.configure({name}={value!r}) changes a "
                 f"renderer's settings (settings.replace({name}=...) makes new ones)")
@@ -366,9 +367,9 @@ class RenderSettings:
             if v is None or isinstance(v, (bool, str)) or type(v) in (int, float):
                 continue
             if isinstance(v, numbers.Integral):
-                setattr(self, f.name, int(v))
+                object.__setattr__(self, f.name, int(v))  # (past the read-only __setattr__)
             elif isinstance(v, numbers.Real) and f.name not in _BOOLS:
-                setattr(self, f.name, float(v))
+                object.__setattr__(self, f.name, float(v))
 
     @classmethod
     def create(cls, **values) -> RenderSettings:
