@@ -437,3 +437,23 @@ def test_a_gltf_base_colour_above_one_is_held_as_drawn(tmp_path):
     with pytest.warns(UserWarning, match="drawn as 1"):
         scene = load_scene(b.write(tmp_path, "b"), light=LIGHT)
     assert scene.materials[0].base_color.tolist() == [1, 0.5, 1, 1]
+
+
+def test_a_trimesh_mesh_given_for_a_mesh_is_told_how_to_wrap_it(renderer):
+    """API audit 13: "must be a list of Mesh objects" named neither the stranger nor the fix."""
+    import trimesh
+
+    from wgpu_il import Scene
+
+    box = trimesh.creation.box(extents=(0.1, 0.1, 0.1))
+    with pytest.raises(SceneError, match=r"; wrap a trimesh mesh as Mesh\(name, mesh\.vertices, "
+                                         r"mesh\.faces\)$"):
+        Scene([box])
+    scene = builtin_scene("cornell")
+    scene.meshes.append(box)
+    with pytest.raises(SceneError, match=r"^scene 'cornell': meshes\[7\] must be a wgpu_il\.Mesh, "
+                                         r"got Trimesh \(wrap it: Mesh\(name, mesh\.vertices, "
+                                         r"mesh\.faces\)\)$"):
+        renderer.render(scene, buffers=())
+    scene.meshes[7] = Mesh("box", box.vertices, box.faces)  # as it says: rendered
+    assert renderer.render(scene, buffers=()).stats["triangles"] == 34 + 12

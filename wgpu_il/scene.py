@@ -540,8 +540,11 @@ class Scene:
         for what, items, cls in (("meshes", self.meshes, Mesh), ("materials", self.materials,
                                                                  Material)):
             if not all(isinstance(x, cls) for x in items):
+                # a trimesh mesh is the likeliest stranger: say how to wrap it
+                hint = ("; wrap a trimesh mesh as Mesh(name, mesh.vertices, mesh.faces)"
+                        if any(type(x).__name__ == "Trimesh" for x in items) else "")
                 raise SceneError(f"Scene {what} must be a list of {cls.__name__} objects, got "
-                                 f"{items!r:.80}")
+                                 f"{items!r:.80}{hint}")
         for m in self.meshes:
             if not 0 <= m.material < len(self.materials):
                 raise SceneError(f"mesh {m.name!r} refers to material {m.material}, "
