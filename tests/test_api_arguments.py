@@ -181,3 +181,24 @@ def test_a_frame_and_a_mesh_show_as_one_line(renderer, cornell):
         "Frame(no image, buffers=[]")
     assert repr(cornell.meshes[0]) == "Mesh('floor', 4 vertices, 2 triangles, material=0)"
     assert len(repr(cornell)) < 3000
+
+
+def test_a_renderer_too_large_for_the_memory_budget_is_refused_as_the_cli_refuses_it(
+        gpu, monkeypatch):
+    """The command line checks the frame against the memory budget before allocating; the
+    Python API did not, so Renderer(16384, 16384) on lavapipe (GPU memory: the host's) ended in
+    the OOM killer (API audit 13)."""
+    from wgpu_il import Renderer
+    from wgpu_il.limits import ResourceLimitError
+
+    monkeypatch.setenv("WGPU_IL_MEMORY_BUDGET_MB", "64")
+    with pytest.raises(ResourceLimitError, match=r"^a 4000×4000 frame with a 32² RSM needs "
+                                                 r"2,929\.8 MiB, beyond the memory budget of 64\.0 "
+                                                 r"MiB .*; lower the width and height, rsm_size or "
+                                                 r"shadow_map_size$"):
+        Renderer(4000, 4000, rsm_size=32, kernel=3)
+    small = Renderer(32, 24, rsm_size=32, kernel=3, shadows="off")
+    with pytest.raises(ResourceLimitError, match="beyond the memory budget"):
+        small.resize(4000, 4000)
+    assert (small.settings.width, small.settings.height) == (32, 24)  # unchanged, still renders
+    assert small.render(builtin_scene("cornell"), buffers=()).color.shape == (24, 32, 3)

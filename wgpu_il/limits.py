@@ -115,11 +115,14 @@ BYTES_PER_RSM_TEXEL = 120
 
 
 def check_render_memory(width: int, height: int, rsm_size: int,
-                        shadow_map_size: int | None = None) -> None:
+                        shadow_map_size: int | None = None,
+                        fix: str = "lower --width/--height, --rsm-size or --shadow-map-size") -> None:
     """The frame's buffers against the memory budget, before creating them (lavapipe's GPU
     memory is the host's: an oversized frame ends in the OOM killer, not an error). The GPU's
     texture limit is checked first: it is the more specific message. `shadow_map_size`: the
-    direct light's S×S depth map (4 B a texel) when set; its default (≤ 2048²) is small."""
+    direct light's S×S depth map (4 B a texel) when set; its default (≤ 2048²) is small.
+    `fix`: what the message tells to lower (the command line's options, or the Renderer's
+    settings)."""
     from .device import get_gpu
 
     gpu = get_gpu()
@@ -132,8 +135,7 @@ def check_render_memory(width: int, height: int, rsm_size: int,
     check_allocation(width * height * BYTES_PER_PIXEL + rsm_size * rsm_size * BYTES_PER_RSM_TEXEL
                      + shadow_map,
                      f"a {width}×{height} frame with a {rsm_size}² RSM"
-                     + (f" and a {shadow_map_size}² shadow map" if shadow_map else ""),
-                     "lower --width/--height, --rsm-size or --shadow-map-size")
+                     + (f" and a {shadow_map_size}² shadow map" if shadow_map else ""), fix)
 
 
 # ----------------------------------------------------------------------------- GPU

@@ -32,6 +32,7 @@ from .frame_sizes import frame_sizes
 from .gpu_scene import CAMERA_VIEW, LIGHT_VIEW, GpuScene, material_key, material_layout
 from .light_loop import light_view_passes, record_light_views
 from .lights import SPOT
+from .limits import check_render_memory
 from .numeric import check_scene, check_synced
 from .passes.base import FrameContext, Textures, shadows_on, temporal_on
 from .passes.blocked import BlockedLightPass, StructureBuildPass
@@ -169,10 +170,10 @@ class Renderer:
         self.configure(width=width, height=height)
 
     def _check_limits(self, s: RenderSettings):
-        self.gpu.check_texture_size(s.width, s.height, "image size")
-        self.gpu.check_texture_size(s.rsm_size, s.rsm_size, "RSM size")
-        if s.shadow_map_size is not None:
-            self.gpu.check_texture_size(s.shadow_map_size, s.shadow_map_size, "shadow map size")
+        # the GPU's texture limits, then the frame against the memory budget as the command
+        # line checks it (Renderer(16384, 16384) on lavapipe ended in the OOM killer)
+        check_render_memory(s.width, s.height, s.rsm_size, s.shadow_map_size,
+                            "lower the width and height, rsm_size or shadow_map_size")
         cluster = s.vpl_size // s.far_size
         if s.il == "hybrid" and (s.vpl_size % s.far_size or cluster & (cluster - 1)):
             # after the texture limits: an RSM too large for the GPU is the first thing to fix
