@@ -166,3 +166,8 @@ def test_a_renderers_settings_are_changed_by_configure_not_in_place(gpu):
     # nothing but the settings in the instance: they make a renderer again as given
     assert sorted(vars(copy)) == sorted(f.name for f in dataclasses.fields(copy))
     assert Renderer(**vars(copy)).settings == copy
+    # a settings object given whole: "unknown setting(s) ['settings']" said nothing of the way
+    with pytest.raises(SettingsError, match=r"^Renderer takes its settings as keywords: "
+                                            r"Renderer\(\*\*vars\(settings\)\) \(width and height "
+                                            r"included\)$"):
+        Renderer(settings=copy)

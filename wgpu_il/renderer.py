@@ -111,6 +111,9 @@ FRAME_PASSES = (
 
 class Renderer:
     def __init__(self, width: int = 640, height: int = 512, **settings):
+        if isinstance(settings.get("settings"), RenderSettings):  # "unknown setting 'settings'"
+            raise SettingsError("Renderer takes its settings as keywords: Renderer(**vars(settings))"
+                                " (width and height included)")
         self.gpu = get_gpu()
         self.device = self.gpu.device
         self.settings = RenderSettings.create(width=width, height=height, **settings)
