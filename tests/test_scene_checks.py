@@ -457,3 +457,24 @@ def test_a_trimesh_mesh_given_for_a_mesh_is_told_how_to_wrap_it(renderer):
         renderer.render(scene, buffers=())
     scene.meshes[7] = Mesh("box", box.vertices, box.faces)  # as it says: rendered
     assert renderer.render(scene, buffers=()).stats["triangles"] == 34 + 12
+
+
+def test_set_transform_takes_a_tiny_scale_and_a_zero_one(renderer):
+    """set_transform refused |det| < 1e-12 as "singular (zero scale)" (API audit 13): a model in
+    micrometres scaled by 1e-6 to metres (det 1e-18) with it, and a zero scale, which glTF and
+    `mesh.transform = ...` take (it hides the mesh)."""
+    from wgpu_il import Renderer
+
+    flat = Renderer(32, 24, il="off", shadows="off")
+    cornell = builtin_scene("cornell")
+    box = cornell.meshes[5]
+    micro = builtin_scene("cornell")
+    micro.meshes[5] = Mesh("box_um", box.positions * np.float32(1e6), box.indices, box.material)
+    micro.set_transform("box_um", box.transform @ np.diag([1e-6, 1e-6, 1e-6, 1.0]))
+    np.testing.assert_array_equal(flat.render(micro, buffers=()).color,
+                                  flat.render(cornell, buffers=()).color)
+    hidden, without = builtin_scene("cornell"), builtin_scene("cornell")
+    hidden.set_transform(box.name, np.diag([0.0, 0.0, 0.0, 1.0]))
+    del without.meshes[5]
+    np.testing.assert_array_equal(flat.render(hidden, buffers=()).color,
+                                  flat.render(without, buffers=()).color)

@@ -613,12 +613,10 @@ class Scene:
 
     def set_transform(self, mesh_name: str, matrix) -> Mesh:
         """Place mesh `mesh_name` in the world with the 4×4 world-from-object `matrix`. The
-        next render re-uploads only this mesh's vertices. Returns the mesh."""
-        m = np.array(affine4(matrix, f"transform of mesh {mesh_name!r}"))
-        if not np.all(np.isfinite(m)):
-            raise SceneError(f"transform of mesh {mesh_name!r} must be a finite 4×4 matrix")
-        if abs(np.linalg.det(m[:3, :3])) < 1e-12:
-            raise SceneError(f"transform of mesh {mesh_name!r} is singular (zero scale)")
+        next render re-uploads only this mesh's vertices. Returns the mesh. A zero scale is
+        taken, as by `mesh.transform` and glTF (it hides the mesh): |det| < 1e-12 was refused
+        as "singular (zero scale)", and with it a model in micrometres scaled by 1e-6 to metres."""
+        m = np.array(affine4(matrix, f"transform of mesh {mesh_name!r}"))  # finite, affine
         mesh = self.mesh(mesh_name)
         mesh.transform = m
         return mesh
