@@ -202,3 +202,12 @@ def test_a_renderer_too_large_for_the_memory_budget_is_refused_as_the_cli_refuse
         small.resize(4000, 4000)
     assert (small.settings.width, small.settings.height) == (32, 24)  # unchanged, still renders
     assert small.render(builtin_scene("cornell"), buffers=()).color.shape == (24, 32, 3)
+
+
+def test_the_lazy_names_are_listed_for_completion():
+    """Renderer, Frame and RenderSettings are imported on first use (the GPU side lazily), and
+    dir(wgpu_il), which a notebook's completion reads, did not list them (API audit 13)."""
+    import wgpu_il
+
+    assert {"Renderer", "Frame", "RenderSettings", "load_scene", "Mesh"} <= set(dir(wgpu_il))
+    assert all(hasattr(wgpu_il, name) for name in wgpu_il.__all__)

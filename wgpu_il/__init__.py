@@ -29,3 +29,9 @@ def __getattr__(name):  # the GPU side is imported lazily so that scene tools wo
 
         return RenderSettings
     raise AttributeError(name)
+
+
+def __dir__():
+    # the lazy names too: without them a notebook's wgpu_il.<Tab> offered no Renderer, Frame
+    # or RenderSettings (dir() lists a module's globals only)
+    return sorted(set(globals()) | set(__all__))
