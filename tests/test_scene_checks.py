@@ -478,3 +478,17 @@ def test_set_transform_takes_a_tiny_scale_and_a_zero_one(renderer):
     del without.meshes[5]
     np.testing.assert_array_equal(flat.render(hidden, buffers=()).color,
                                   flat.render(without, buffers=()).color)
+
+
+def test_a_mesh_name_two_meshes_share_is_refused_where_one_is_asked_for():
+    """set_transform("m", ...) moved the first of two meshes named "m" without a word (API
+    audit 13): names need not be unique in a scene built in code, one asked for must be."""
+    from wgpu_il import Scene
+
+    first, second = (Mesh("m", QUAD, [0, 1, 2]) for _ in range(2))
+    scene = Scene([first, second])
+    with pytest.raises(SceneError, match=r"^scene 'scene' has 2 meshes named 'm': give them "
+                                         r"distinct names, or set mesh\.transform on the one meant$"):
+        scene.set_transform("m", np.eye(4))
+    second.name = "n"
+    assert scene.set_transform("n", np.eye(4)) is second and scene.mesh("m") is first

@@ -587,9 +587,15 @@ class Scene:
         return pts.min(axis=0).astype(np.float64), pts.max(axis=0).astype(np.float64)
 
     def mesh(self, name: str) -> Mesh:
-        for m in self.meshes:
-            if m.name == name:
-                return m
+        """The mesh named `name`. Names need not be unique in a scene built in code, but one
+        asked for must be: set_transform("m", ...) moved the first of two meshes named "m"
+        without a word (the loaders give unique names)."""
+        found = [m for m in self.meshes if m.name == name]
+        if len(found) > 1:
+            raise SceneError(f"scene {self.name!r} has {len(found)} meshes named {name!r}: give "
+                             "them distinct names, or set mesh.transform on the one meant")
+        if found:
+            return found[0]
         raise SceneError(f"scene {self.name!r} has no mesh named {name!r}; "
                          f"it has {[m.name for m in self.meshes]}")
 
