@@ -411,7 +411,7 @@ class Renderer:
         """Render a sequence of `scene` with `depth` frames in flight (frameloop.FrameLoop):
         yields one Frame per request, in order, each bit for bit what render() gives.
         `requests`: an iterable of frameloop.FrameRequest, (camera, light) pairs or None (the
-        scene's own camera and light), each taken just before its frame is recorded. `recover`:
+        scene's own camera and lights), each taken just before its frame is recorded. `recover`:
         "rerender" re-renders an overflowed frame with render() before yielding it (offscreen
         sequences); "flag" yields it with stats["overflowed"] set (live loops)."""
         from .frameloop import FrameLoop
