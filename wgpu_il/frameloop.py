@@ -53,7 +53,10 @@ class FrameRequest:
     rendered once more after an overflow), for what changes the scene itself (an animation's
     time, mesh transforms); when it returns a (camera, light) pair, those are the frame's.
     `lights` (a list) renders several lights, as render(lights=...); `light` may be one light
-    or a list too (prepare may return (camera, [lights])). None: the scene's lights."""
+    or a list too (prepare may return (camera, [lights])). None: the scene's lights. `tag`: the
+    caller's own, kept on the request while it is in flight (`FrameLoop.pending[i].request`,
+    the viewer's); the Frame does not carry it: frames come back in request order, and
+    Frame.stats["frame_index"] is the request's index."""
 
     camera: object = None
     light: object = None
