@@ -303,6 +303,7 @@ def _mesh(positions=((0, 0, 0), (1, 0, 0), (0, 1, 0)), indices=(0, 1, 2), **kw):
      r"^mesh 'm': an index \(1099511627776\) is beyond 2\^32 − 1, the largest a uint32 index "
      r"buffer holds$"),
     (lambda: _mesh(indices=np.array([0, 1, 2 ** 32 + 1], np.uint64)), r"is beyond 2\^32 − 1"),
+    (lambda: _mesh(indices=np.array([0, 1, 2 ** 33], np.float32)), r"is beyond 2\^32 − 1"),
     # the upper 3×4 alone places the vertices: a projective last row was dropped unseen
     (lambda: _mesh(transform=[[1, 0, 0, 0], [0, 1, 0, 0], [0, 0, 1, 0], [0, 0, 0.5, 1]]),
      r"^mesh 'm': transform must be affine, its last row 0, 0, 0, 1, got 0, 0, 0\.5, 1$"),

@@ -253,7 +253,7 @@ def _indices(values, what: str) -> np.ndarray:
         raise SceneError(f"{what}: indices must be whole numbers ≥ 0")
     if a.size and a.dtype.kind != "u" and a.min() < 0:
         raise SceneError(f"{what}: indices must be whole numbers ≥ 0, got {a.min()}")
-    if a.size and a.dtype.itemsize > 4 and a.max() > 0xFFFFFFFF:
+    if a.size and (a.dtype.itemsize > 4 or a.dtype.kind == "f") and a.max() > 0xFFFFFFFF:
         # uint32 wrapped it: index 2^40 became 0, a triangle of other vertices without a word
         raise SceneError(f"{what}: an index ({a.max():.0f}) is beyond 2^32 − 1, the largest a "
                          "uint32 index buffer holds")
