@@ -211,3 +211,14 @@ def test_the_lazy_names_are_listed_for_completion():
 
     assert {"Renderer", "Frame", "RenderSettings", "load_scene", "Mesh"} <= set(dir(wgpu_il))
     assert all(hasattr(wgpu_il, name) for name in wgpu_il.__all__)
+
+
+def test_load_scene_takes_a_list_for_light_as_render_does(cornell):
+    """render(light=[A, B]) renders both; load_scene("cornell", light=[A, B]) refused the list
+    as a light of type list (API audit 13)."""
+    from wgpu_il import PointLight
+
+    a, b = cornell.light, PointLight((0.1, 0.3, 0.0), intensity=0.1)
+    scene = load_scene("cornell", light=[a, b])
+    assert scene.lights[:2] == [a, b] and len(scene.lights) == 3
+    assert load_scene("cornell", light=(b,)).lights[0] is b

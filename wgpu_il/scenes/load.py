@@ -24,11 +24,15 @@ SCENE_SUFFIXES = (".gltf", ".glb", ".obj")
 def load_scene(path_or_name, camera: Camera | None = None, light=None, lights=()) -> Scene:
     """Load a scene file (.gltf, .glb, .obj) or a built-in scene (see `builtins.BUILTIN_SCENES`).
 
-    `camera` / `light` (or several `lights`), when given, go first in `scene.cameras` /
-    `scene.lights`, so they are the ones `scene.camera` / `scene.light` return; the file's own
-    follow them (`choose_lights` picks which of them a frame renders).
+    `camera` / `light` (one, or a list as render(light=...) takes; or several `lights`), when
+    given, go first in `scene.cameras` / `scene.lights`, so they are the ones `scene.camera` /
+    `scene.light` return; the file's own follow them. render(scene) renders every one of them
+    (the command line's `choose_lights` picks among them: `--lights`).
     """
-    given = ([light] if light is not None else []) + light_list(lights)
+    # light= may be a list, as render(light=[...]) and FrameRequest(light=[...]) take it (here
+    # it was one light named "list": "light must be a SpotLight, ... got list")
+    one = list(light) if isinstance(light, (list, tuple)) else [light] if light is not None else []
+    given = one + light_list(lights)
     if camera is not None and not isinstance(camera, Camera):
         raise SettingsError(f"camera must be a Camera, got {type(camera).__name__}")
     for each in given:
