@@ -413,7 +413,9 @@ class Renderer:
         `requests`: an iterable of frameloop.FrameRequest, (camera, light) pairs or None (the
         scene's own camera and lights), each taken just before its frame is recorded. `recover`:
         "rerender" re-renders an overflowed frame with render() before yielding it (offscreen
-        sequences); "flag" yields it with stats["overflowed"] set (live loops)."""
+        sequences); "flag" yields it with stats["overflowed"] set (live loops). `buffers` as
+        render()'s, but "all" leaves out the structure's debug view (grid.occupancy: read
+        after the frame, render() only; asked by name, it is an error)."""
         from .frameloop import FrameLoop
 
         check_scene_argument(scene, "frames()")  # here, not at the first frame the caller pulls
