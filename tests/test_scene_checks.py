@@ -493,3 +493,23 @@ def test_a_mesh_name_two_meshes_share_is_refused_where_one_is_asked_for():
         scene.set_transform("m", np.eye(4))
     second.name = "n"
     assert scene.set_transform("n", np.eye(4)) is second and scene.mesh("m") is first
+
+
+def test_the_array_given_to_a_mesh_is_read_only_once_uploaded_as_the_mesh_is(renderer):
+    """Mesh keeps a float32 (N, 3) array as a view of it (and uint32 indices so): the upload
+    froze the view, not the caller's array, so `verts += d` after a frame went through and the
+    next frame drew the old geometry without a word, while a new renderer drew the new (API
+    audit 13; closing note 11 had called it rare: it is every float32 array given)."""
+    from wgpu_il import Scene
+
+    cornell = builtin_scene("cornell")
+    verts = np.array(QUAD, np.float32) * np.float32(0.2)
+    faces = np.array([[0, 2, 1], [1, 2, 3]], np.uint32)
+    scene = Scene([Mesh("quad", verts, faces)] + cornell.meshes, cornell.materials,
+                  cornell.cameras, cornell.lights)
+    assert np.shares_memory(verts, scene.meshes[0].positions)
+    renderer.render(scene, buffers=())
+    with pytest.raises(ValueError, match="read-only"):
+        verts += np.float32([0, 0.1, 0])  # refused at the caller's line, not ignored
+    with pytest.raises(ValueError, match="read-only"):
+        faces[0, 0] = 1

@@ -166,10 +166,14 @@ def freeze(*arrays) -> None:
     textures by identity (hashing them every frame would cost more than the frame), so an edit
     in place was not seen: the old geometry rendered without a word. Read-only, the edit fails
     at the caller's line (numpy's "assignment destination is read-only"); assigning a new array
-    (`mesh.positions = moved`) re-uploads."""
+    (`mesh.positions = moved`) re-uploads. The arrays they view are marked too: Mesh keeps
+    a float32 (N, 3) array given as a view of it (reshape), so the caller's own array stayed
+    writable and `verts += d` after a frame rendered the old geometry without a word (a new
+    renderer drew the new one)."""
     for a in arrays:
-        if isinstance(a, np.ndarray):
+        while isinstance(a, np.ndarray):
             a.flags.writeable = False
+            a = a.base
 
 
 def _structure_key(scene: Scene) -> tuple:
