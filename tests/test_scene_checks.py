@@ -513,3 +513,25 @@ def test_the_array_given_to_a_mesh_is_read_only_once_uploaded_as_the_mesh_is(ren
         verts += np.float32([0, 0.1, 0])  # refused at the caller's line, not ignored
     with pytest.raises(ValueError, match="read-only"):
         faces[0, 0] = 1
+
+
+@pytest.mark.parametrize("make, edit", [
+    (lambda: SpotLight.look_at((0, 0.5, 0), (0, 0, 0)),
+     {"color": [1.0, 0.5, 0.25], "position": (0.05, 0.5, 0.0), "intensity": np.float32(2)}),
+    (lambda: PointLight((0, 0.4, 0), intensity=0.2), {"color": (1, 0.5, 0.25), "position": [0, 0.3, 0]}),
+    (lambda: __import__("wgpu_il").DirectionalLight((0.2, -1, 0.1)), {"color": [0.5, 1, 1]}),
+])
+def test_a_light_edited_to_lists_renders_as_one_made_with_them(renderer, make, edit):
+    """check_light takes 3 numbers of any sequence, but a colour assigned as a list or tuple
+    then ended in "can't multiply sequence by non-int of type 'float'" (radiant_color; API
+    audit 13). The edited light renders as one constructed with the same values."""
+    import dataclasses
+
+    scene = builtin_scene("cornell")
+    light = make()
+    renderer.render(scene, light=light, buffers=())
+    for name, value in edit.items():
+        setattr(light, name, value)
+    edited = renderer.render(scene, light=light, buffers=()).color
+    made = dataclasses.replace(make(), **edit)
+    np.testing.assert_array_equal(edited, renderer.render(scene, light=made, buffers=()).color)

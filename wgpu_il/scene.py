@@ -464,7 +464,9 @@ class SpotLight:
 
     @property
     def radiant_color(self) -> np.ndarray:
-        return self.color * self.intensity
+        # asarray: a colour assigned as a list or tuple since (numeric.check_light takes 3
+        # numbers of any sequence) ended in "can't multiply sequence by non-int of type 'float'"
+        return np.asarray(self.color, np.float64) * float(self.intensity)
 
 
 @dataclass
@@ -482,7 +484,9 @@ class DirectionalLight:
 
     @property
     def radiant_color(self) -> np.ndarray:
-        return self.color * self.intensity
+        # asarray: a colour assigned as a list or tuple since (numeric.check_light takes 3
+        # numbers of any sequence) ended in "can't multiply sequence by non-int of type 'float'"
+        return np.asarray(self.color, np.float64) * float(self.intensity)
 
 
 @dataclass
@@ -503,7 +507,9 @@ class PointLight:
 
     @property
     def radiant_color(self) -> np.ndarray:
-        return self.color * self.intensity
+        # asarray: a colour assigned as a list or tuple since (numeric.check_light takes 3
+        # numbers of any sequence) ended in "can't multiply sequence by non-int of type 'float'"
+        return np.asarray(self.color, np.float64) * float(self.intensity)
 
 
 Light = SpotLight | DirectionalLight | PointLight
