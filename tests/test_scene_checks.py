@@ -535,3 +535,14 @@ def test_a_light_edited_to_lists_renders_as_one_made_with_them(renderer, make, e
     edited = renderer.render(scene, light=light, buffers=()).color
     made = dataclasses.replace(make(), **edit)
     np.testing.assert_array_equal(edited, renderer.render(scene, light=made, buffers=()).color)
+
+
+def test_a_camera_matrix_edited_to_a_list_renders_as_the_array_does(renderer):
+    """cam.world_from_camera = matrix.tolist() passed the camera checks and ended in "list
+    indices must be integers or slices, not tuple" (Camera.position; API audit 13). It is
+    taken as Camera takes it."""
+    scene = builtin_scene("cornell")
+    before = renderer.render(scene, buffers=()).color
+    scene.cameras[0].world_from_camera = scene.cameras[0].world_from_camera.tolist()
+    np.testing.assert_array_equal(renderer.render(scene, buffers=()).color, before)
+    assert isinstance(scene.camera.world_from_camera, np.ndarray)

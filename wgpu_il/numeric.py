@@ -29,6 +29,7 @@ from .scene import (
     affine4,
     camera_numbers,
     is_distance,
+    matrix4,
     real_number,
     vertex_normals,
 )
@@ -108,6 +109,10 @@ def check_camera(camera, what: str = "camera") -> None:
         raise SceneError(f"{what} must be a wgpu_il.Camera (Camera.look_at(eye, target)), got "
                          f"{type(camera).__name__}")
     camera_numbers(camera, what)  # as Camera checks them: the API may have assigned a string
+    if not isinstance(camera.world_from_camera, np.ndarray):
+        # a list assigned since, taken as Camera takes it: Camera.position indexes the matrix
+        # ("list indices must be integers or slices, not tuple")
+        camera.world_from_camera = matrix4(camera.world_from_camera, f"{what} world_from_camera")
     _check_vector(camera.world_from_camera, f"{what} position/orientation")
     if not _is_rigid(camera.world_from_camera):
         raise SceneError(f"{what}: world_from_camera must be a rotation and a translation (no "
