@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 
 from wgpu_il.errors import SceneError, SettingsError
+from wgpu_il.frameloop import FrameRequest
 from wgpu_il.scenes.builtins import builtin_scene
 from wgpu_il.scenes.load import load_scene
 
@@ -63,6 +64,11 @@ def _with_lights(scene, lights):
     (lambda r, s: r.render(s, lights=[s.light, None]), SceneError,
      r"^lights= holds None at index 1: pass lights, or leave light= and lights= out"),
     (lambda r, s: r.render(s, light=[None]), SceneError, r"^lights= holds None at index 0"),
+    # API audit 13: "scene 'cornell' has no light", of a scene with a light
+    (lambda r, s: r.render(s, lights=[], buffers=()), SceneError,
+     r"^lights=\[\] is empty and scene 'cornell' has no emitting meshes to light it: pass "
+     r"lights=\[SpotLight\(\.\.\.\), \.\.\.\], or leave lights= out for the scene's own$"),
+    (lambda r, s: list(r.frames(s, [FrameRequest(lights=())])), SceneError, r"^lights=\[\] is empty"),
     (lambda r, s: r.render(_with_lights(s, [None]), buffers=()),
      SceneError, r"^scene 'cornell''s lights holds None at index 0"),
     (lambda r, s: s.set_node_transform("floor", np.eye(4)), SceneError,  # "it has []"
@@ -152,3 +158,67 @@ def test_export_gltf_arguments_are_one_line(tmp_path, cornell):
                                          r"Path\), got NoneType$"):
         export_gltf(cornell, None)
     assert list(tmp_path.iterdir()) == []
+
+
+def test_no_lights_in_a_scene_of_emitters_is_the_emitters_frame(renderer):
+    """lights=[] where the scene's emitters light it stays a frame of those alone, as a scene
+    without lights renders (the error above is for a scene that nothing would light)."""
+    lamp = builtin_scene("cornell_lamp")
+    without = builtin_scene("cornell_lamp")
+    without.lights.clear()
+    np.testing.assert_array_equal(renderer.render(lamp, lights=[], buffers=()).color,
+                                  renderer.render(without, buffers=()).color)
+
+
+def test_a_frame_and_a_mesh_show_as_one_line(renderer, cornell):
+    """Their dataclass reprs printed every array: a 64×48 frame with its buffers was 71 KB in
+    1,686 lines, cornell's Scene 9 KB (API audit 13: a list of frames in a notebook drowned)."""
+    frame = renderer.render(cornell, buffers=["direct", "rsm.flux"])
+    text = repr(frame)
+    assert "\n" not in text and text.startswith("Frame(32×24, buffers=[direct, rsm.flux]")
+    assert "\n" not in repr(renderer.render(cornell)) and len(repr(renderer.render(cornell))) < 300
+    assert repr(renderer.render(cornell, buffers=(), read_image=False)).startswith(
+        "Frame(no image, buffers=[]")
+    assert repr(cornell.meshes[0]) == "Mesh('floor', 4 vertices, 2 triangles, material=0)"
+    assert len(repr(cornell)) < 3000
+
+
+def test_a_renderer_too_large_for_the_memory_budget_is_refused_as_the_cli_refuses_it(
+        gpu, monkeypatch):
+    """The command line checks the frame against the memory budget before allocating; the
+    Python API did not, so Renderer(16384, 16384) on lavapipe (GPU memory: the host's) ended in
+    the OOM killer (API audit 13)."""
+    from wgpu_il import Renderer
+    from wgpu_il.limits import ResourceLimitError
+
+    monkeypatch.setenv("WGPU_IL_MEMORY_BUDGET_MB", "64")
+    with pytest.raises(ResourceLimitError, match=r"^a 4000×4000 frame with a 32² RSM needs "
+                                                 r"2,929\.8 MiB, beyond the memory budget of 64\.0 "
+                                                 r"MiB .*; lower the width and height, rsm_size or "
+                                                 r"shadow_map_size$"):
+        Renderer(4000, 4000, rsm_size=32, kernel=3)
+    small = Renderer(32, 24, rsm_size=32, kernel=3, shadows="off")
+    with pytest.raises(ResourceLimitError, match="beyond the memory budget"):
+        small.resize(4000, 4000)
+    assert (small.settings.width, small.settings.height) == (32, 24)  # unchanged, still renders
+    assert small.render(builtin_scene("cornell"), buffers=()).color.shape == (24, 32, 3)
+
+
+def test_the_lazy_names_are_listed_for_completion():
+    """Renderer, Frame and RenderSettings are imported on first use (the GPU side lazily), and
+    dir(wgpu_il), which a notebook's completion reads, did not list them (API audit 13)."""
+    import wgpu_il
+
+    assert {"Renderer", "Frame", "RenderSettings", "load_scene", "Mesh"} <= set(dir(wgpu_il))
+    assert all(hasattr(wgpu_il, name) for name in wgpu_il.__all__)
+
+
+def test_load_scene_takes_a_list_for_light_as_render_does(cornell):
+    """render(light=[A, B]) renders both; load_scene("cornell", light=[A, B]) refused the list
+    as a light of type list (API audit 13)."""
+    from wgpu_il import PointLight
+
+    a, b = cornell.light, PointLight((0.1, 0.3, 0.0), intensity=0.1)
+    scene = load_scene("cornell", light=[a, b])
+    assert scene.lights[:2] == [a, b] and len(scene.lights) == 3
+    assert load_scene("cornell", light=(b,)).lights[0] is b

@@ -11,7 +11,7 @@ import pytest
 from test_loader import GltfBuilder
 
 from wgpu_il.errors import SceneError
-from wgpu_il.scene import PointLight, SpotLight
+from wgpu_il.scene import Mesh, PointLight, SpotLight
 from wgpu_il.scenes.builtins import builtin_scene
 from wgpu_il.scenes.load import load_scene
 
@@ -213,6 +213,14 @@ def test_a_spot_edited_past_its_classs_rules_is_refused_by_the_next_frame(attr, 
     (lambda m: setattr(m, "texture", np.full((4, 4, 4), 0.5, np.float32)),
      r"texture must be an H×W×3/4 uint8 image"),
     (lambda m: setattr(m, "base_color", "red"), "base colour must be 3 or 4 non-negative numbers, got 'red'"),
+    # API audit 13: drawn as 1 without a word (5, 1, 1: white), an empty image a wgpu error,
+    # double_sided="no" truthy (drawn two-sided)
+    (lambda m: setattr(m, "base_color", np.array([5, 1, 1.0])),
+     r"base colour components must be at most 1 \(an albedo; they are drawn as 1\), got 5, 1, 1: "
+     r"brighten the light instead$"),
+    (lambda m: setattr(m, "texture", np.zeros((0, 4, 4), np.uint8)),
+     r"texture has no pixels \(shape \(0, 4, 4\)\): give at least 1×1, or None$"),
+    (lambda m: setattr(m, "double_sided", "no"), r"double_sided must be True or False, got 'no'$"),
 ])
 def test_a_material_edited_past_its_classs_rules_is_refused_by_the_next_frame(renderer, edit, match):
     """A NaN or negative base colour, a negative emissive strength and a float texture
@@ -246,6 +254,9 @@ def test_a_material_edited_as_its_constructor_accepts_renders_as_one_made_so(ren
 @pytest.mark.parametrize("edit, match", [
     (lambda m: setattr(m, "transform", np.eye(3)),
      r"^mesh 'floor': transform must be a 4×4 matrix, got an array of shape \(3, 3\)$"),
+    (lambda m: setattr(m, "transform", np.array([[1, 0, 0, 0], [0, 1, 0, 0], [0, 0, 1, 0],
+                                                  [0.2, 0, 0, 1.0]])),
+     r"^mesh 'floor': transform must be affine, its last row 0, 0, 0, 1, got 0\.2, 0, 0, 1$"),
     (lambda m: setattr(m, "positions", m.positions.tolist()),
      r"^mesh 'floor': positions must be a numpy array \(assign np\.asarray\(\.\.\.\)\), got list$"),
 ])
@@ -287,10 +298,31 @@ def _mesh(positions=((0, 0, 0), (1, 0, 0), (0, 1, 0)), indices=(0, 1, 2), **kw):
     (lambda: _mesh(transform=np.eye(3)), r"^mesh 'm': transform must be a 4×4 matrix"),
     (lambda: _mesh(material="x"), r"^mesh 'm': material must be an index into Scene\.materials"),
     (lambda: _mesh(normals=np.zeros((3, 4))), r"^mesh 'm': normals must be an N×3 array"),
+    # API audit 13: uint32 wrapped 2^40 to 0 and 2^32 + 1 to 1, a triangle of other vertices
+    (lambda: _mesh(indices=np.array([0, 1, 2 ** 40])),
+     r"^mesh 'm': an index \(1099511627776\) is beyond 2\^32 − 1, the largest a uint32 index "
+     r"buffer holds$"),
+    (lambda: _mesh(indices=np.array([0, 1, 2 ** 32 + 1], np.uint64)), r"is beyond 2\^32 − 1"),
+    (lambda: _mesh(indices=np.array([0, 1, 2 ** 33], np.float32)), r"is beyond 2\^32 − 1"),
+    # the upper 3×4 alone places the vertices: a projective last row was dropped unseen
+    (lambda: _mesh(transform=[[1, 0, 0, 0], [0, 1, 0, 0], [0, 0, 1, 0], [0, 0, 0.5, 1]]),
+     r"^mesh 'm': transform must be affine, its last row 0, 0, 0, 1, got 0, 0, 0\.5, 1$"),
+    # numpy's raw ComplexWarning, the imaginary parts dropped; a float64 1e39 called NaN
+    (lambda: Mesh("m", np.zeros((3, 3), complex), [0, 1, 2]),
+     r"^mesh 'm': positions must be an N×3 array of numbers, got complex numbers \(take \.real, "
+     r"or abs\(\)\)$"),
+    (lambda: _mesh(np.array([[0, 0, 0], [1e39, 0, 0], [0, 1, 0]])),
+     r"^mesh 'm': positions contain NaN or infinity \(in float32: beyond ±3\.4e38\)$"),
+    (lambda: _mesh(transform=np.full((4, 4), np.nan)),
+     r"^mesh 'm': transform must be finite numbers, got \[\[nan"),
 ])
 def test_a_mesh_of_wrong_shapes_is_refused_not_reinterpreted(make, match):
-    with pytest.raises(SceneError, match=match):
-        make()
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # one line, no raw numpy warning before it
+        with pytest.raises(SceneError, match=match):
+            make()
 
 
 def test_flat_and_whole_float_arrays_are_still_meshes():
@@ -311,6 +343,13 @@ def test_flat_and_whole_float_arrays_are_still_meshes():
     ("Material(base_color='red')", r"^material 'default': base colour must be 3 or 4"),
     ("Material(emissive_strength=None)", r"^material 'default': emissive strength must be a number"),
     ("Scene(meshes='abc')", r"^Scene meshes must be a list of Mesh objects, got 'abc'$"),
+    # API audit 13: "'SpotLight' object is not iterable", "'Camera' object is not
+    # subscriptable" at the first frame
+    ("Scene(lights=SpotLight((0, 1, 0), (0, -1, 0)))",
+     r"^Scene lights must be a list of lights, got one SpotLight: Scene\(lights=\[\.\.\.\]\)$"),
+    ("Scene(cameras=Camera())",
+     r"^Scene cameras must be a list of Camera objects, got one Camera: Scene\(cameras=\[\.\.\.\]\)$"),
+    ("Scene(lights=5)", r"^Scene lights must be a list of lights, got 5$"),
     # numpy's "operands could not be broadcast" / "could not convert string to float"
     ("Camera.look_at((0, 0, 1), (0, 0))", r"^target must be 3 finite numbers, got \(0, 0\)$"),
     ("SpotLight.look_at((0, 1, 0), 'x')", r"^spot light target must be 3 finite numbers, got 'x'$"),
@@ -351,3 +390,159 @@ def test_an_uploaded_texture_is_read_only(renderer):
     renderer.render(scene, buffers=())
     with pytest.raises(ValueError, match="read-only"):
         scene.materials[0].texture[0, 0] = 0
+
+
+def test_a_scene_takes_any_iterable_of_meshes_and_keeps_a_list_given():
+    """Scene(meshes=(m for m in ...)): the type check consumed the generator, and the scene
+    rendered as one without triangles (API audit 13)."""
+    from wgpu_il import Scene
+
+    cornell = builtin_scene("cornell")
+    meshes, materials = cornell.meshes, cornell.materials
+    scene = Scene((m for m in meshes), iter(materials))
+    assert scene.meshes == meshes and scene.materials == materials and scene.triangle_count > 0
+    lights = [LIGHT]
+    assert Scene(meshes, materials, lights=lights).lights is lights  # the caller's list stays
+    assert Scene(tuple(meshes), tuple(materials), lights=(LIGHT,)).lights == [LIGHT]
+
+
+def test_a_gltf_node_matrix_with_a_projective_row_is_refused(tmp_path):
+    """Dropped without a word before: the mesh rendered untransformed (API audit 13)."""
+    b = GltfBuilder()
+    b.add("nodes", {"mesh": b.mesh(b.primitive(QUAD, (0, 1, 2, 1, 3, 2))),
+                    "matrix": [1, 0, 0, 0.5, 0, 1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1]})
+    with pytest.raises(SceneError, match=r"nodes\[0\] has a malformed transform: matrix must "
+                                         r"have 16 finite numbers, its last row 0, 0, 0, 1"):
+        load_scene(b.write(tmp_path, "p"), light=LIGHT)
+
+
+@pytest.mark.parametrize("make, match", [
+    (lambda M: M(base_color=(1.2, 0.5, 0.5)), r"base colour components must be at most 1"),
+    (lambda M: M(emissive_texture=np.zeros((4, 0, 3), np.uint8)), r"emissive texture has no pixels"),
+    (lambda M: M(double_sided=None), r"double_sided must be True or False, got None$"),
+])
+def test_a_material_refuses_what_it_would_not_draw_as_given(make, match):
+    from wgpu_il import Material
+
+    with pytest.raises(SceneError, match=rf"^material 'default': {match}"):
+        make(Material)
+    assert Material(double_sided=np.bool_(True)).double_sided is True
+
+
+def test_a_gltf_base_colour_above_one_is_held_as_drawn(tmp_path):
+    """The loader warns that it is drawn as 1 (test_gltf_materials), and holds it so: the
+    material is valid as the renderer checks it, and an export writes what was drawn."""
+    b = GltfBuilder()
+    b.add("materials", {"pbrMetallicRoughness": {"baseColorFactor": [5, 0.5, 1, 1]}})
+    b.add("nodes", {"mesh": b.mesh(b.primitive(QUAD, (0, 1, 2, 1, 3, 2), material=0))})
+    with pytest.warns(UserWarning, match="drawn as 1"):
+        scene = load_scene(b.write(tmp_path, "b"), light=LIGHT)
+    assert scene.materials[0].base_color.tolist() == [1, 0.5, 1, 1]
+
+
+def test_a_trimesh_mesh_given_for_a_mesh_is_told_how_to_wrap_it(renderer):
+    """API audit 13: "must be a list of Mesh objects" named neither the stranger nor the fix."""
+    import trimesh
+
+    from wgpu_il import Scene
+
+    box = trimesh.creation.box(extents=(0.1, 0.1, 0.1))
+    with pytest.raises(SceneError, match=r"; wrap a trimesh mesh as Mesh\(name, mesh\.vertices, "
+                                         r"mesh\.faces\)$"):
+        Scene([box])
+    scene = builtin_scene("cornell")
+    scene.meshes.append(box)
+    with pytest.raises(SceneError, match=r"^scene 'cornell': meshes\[7\] must be a wgpu_il\.Mesh, "
+                                         r"got Trimesh \(wrap it: Mesh\(name, mesh\.vertices, "
+                                         r"mesh\.faces\)\)$"):
+        renderer.render(scene, buffers=())
+    scene.meshes[7] = Mesh("box", box.vertices, box.faces)  # as it says: rendered
+    assert renderer.render(scene, buffers=()).stats["triangles"] == 34 + 12
+
+
+def test_set_transform_takes_a_tiny_scale_and_a_zero_one(renderer):
+    """set_transform refused |det| < 1e-12 as "singular (zero scale)" (API audit 13): a model in
+    micrometres scaled by 1e-6 to metres (det 1e-18) with it, and a zero scale, which glTF and
+    `mesh.transform = ...` take (it hides the mesh)."""
+    from wgpu_il import Renderer
+
+    flat = Renderer(32, 24, il="off", shadows="off")
+    cornell = builtin_scene("cornell")
+    box = cornell.meshes[5]
+    micro = builtin_scene("cornell")
+    micro.meshes[5] = Mesh("box_um", box.positions * np.float32(1e6), box.indices, box.material)
+    micro.set_transform("box_um", box.transform @ np.diag([1e-6, 1e-6, 1e-6, 1.0]))
+    np.testing.assert_array_equal(flat.render(micro, buffers=()).color,
+                                  flat.render(cornell, buffers=()).color)
+    hidden, without = builtin_scene("cornell"), builtin_scene("cornell")
+    hidden.set_transform(box.name, np.diag([0.0, 0.0, 0.0, 1.0]))
+    del without.meshes[5]
+    np.testing.assert_array_equal(flat.render(hidden, buffers=()).color,
+                                  flat.render(without, buffers=()).color)
+
+
+def test_a_mesh_name_two_meshes_share_is_refused_where_one_is_asked_for():
+    """set_transform("m", ...) moved the first of two meshes named "m" without a word (API
+    audit 13): names need not be unique in a scene built in code, one asked for must be."""
+    from wgpu_il import Scene
+
+    first, second = (Mesh("m", QUAD, [0, 1, 2]) for _ in range(2))
+    scene = Scene([first, second])
+    with pytest.raises(SceneError, match=r"^scene 'scene' has 2 meshes named 'm': give them "
+                                         r"distinct names, or set mesh\.transform on the one meant$"):
+        scene.set_transform("m", np.eye(4))
+    second.name = "n"
+    assert scene.set_transform("n", np.eye(4)) is second and scene.mesh("m") is first
+
+
+def test_the_array_given_to_a_mesh_is_read_only_once_uploaded_as_the_mesh_is(renderer):
+    """Mesh keeps a float32 (N, 3) array as a view of it (and uint32 indices so): the upload
+    froze the view, not the caller's array, so `verts += d` after a frame went through and the
+    next frame drew the old geometry without a word, while a new renderer drew the new (API
+    audit 13; closing note 11 had called it rare: it is every float32 array given)."""
+    from wgpu_il import Scene
+
+    cornell = builtin_scene("cornell")
+    verts = np.array(QUAD, np.float32) * np.float32(0.2)
+    faces = np.array([[0, 2, 1], [1, 2, 3]], np.uint32)
+    scene = Scene([Mesh("quad", verts, faces)] + cornell.meshes, cornell.materials,
+                  cornell.cameras, cornell.lights)
+    assert np.shares_memory(verts, scene.meshes[0].positions)
+    renderer.render(scene, buffers=())
+    with pytest.raises(ValueError, match="read-only"):
+        verts += np.float32([0, 0.1, 0])  # refused at the caller's line, not ignored
+    with pytest.raises(ValueError, match="read-only"):
+        faces[0, 0] = 1
+
+
+@pytest.mark.parametrize("make, edit", [
+    (lambda: SpotLight.look_at((0, 0.5, 0), (0, 0, 0)),
+     {"color": [1.0, 0.5, 0.25], "position": (0.05, 0.5, 0.0), "intensity": np.float32(2)}),
+    (lambda: PointLight((0, 0.4, 0), intensity=0.2), {"color": (1, 0.5, 0.25), "position": [0, 0.3, 0]}),
+    (lambda: __import__("wgpu_il").DirectionalLight((0.2, -1, 0.1)), {"color": [0.5, 1, 1]}),
+])
+def test_a_light_edited_to_lists_renders_as_one_made_with_them(renderer, make, edit):
+    """check_light takes 3 numbers of any sequence, but a colour assigned as a list or tuple
+    then ended in "can't multiply sequence by non-int of type 'float'" (radiant_color; API
+    audit 13). The edited light renders as one constructed with the same values."""
+    import dataclasses
+
+    scene = builtin_scene("cornell")
+    light = make()
+    renderer.render(scene, light=light, buffers=())
+    for name, value in edit.items():
+        setattr(light, name, value)
+    edited = renderer.render(scene, light=light, buffers=()).color
+    made = dataclasses.replace(make(), **edit)
+    np.testing.assert_array_equal(edited, renderer.render(scene, light=made, buffers=()).color)
+
+
+def test_a_camera_matrix_edited_to_a_list_renders_as_the_array_does(renderer):
+    """cam.world_from_camera = matrix.tolist() passed the camera checks and ended in "list
+    indices must be integers or slices, not tuple" (Camera.position; API audit 13). It is
+    taken as Camera takes it."""
+    scene = builtin_scene("cornell")
+    before = renderer.render(scene, buffers=()).color
+    scene.cameras[0].world_from_camera = scene.cameras[0].world_from_camera.tolist()
+    np.testing.assert_array_equal(renderer.render(scene, buffers=()).color, before)
+    assert isinstance(scene.camera.world_from_camera, np.ndarray)

@@ -26,6 +26,7 @@ from .scene import (
     Camera,
     Material,
     Mesh,
+    affine4,
     camera_numbers,
     is_distance,
     matrix4,
@@ -108,6 +109,10 @@ def check_camera(camera, what: str = "camera") -> None:
         raise SceneError(f"{what} must be a wgpu_il.Camera (Camera.look_at(eye, target)), got "
                          f"{type(camera).__name__}")
     camera_numbers(camera, what)  # as Camera checks them: the API may have assigned a string
+    if not isinstance(camera.world_from_camera, np.ndarray):
+        # a list assigned since, taken as Camera takes it: Camera.position indexes the matrix
+        # ("list indices must be integers or slices, not tuple")
+        camera.world_from_camera = matrix4(camera.world_from_camera, f"{what} world_from_camera")
     _check_vector(camera.world_from_camera, f"{what} position/orientation")
     if not _is_rigid(camera.world_from_camera):
         raise SceneError(f"{what}: world_from_camera must be a rotation and a translation (no "
@@ -188,7 +193,7 @@ def check_synced(scene, gpu_scene, moved) -> bool:
 
 def check_placement(mesh) -> None:
     """`mesh`'s node transform and world-space bounds: finite and within ±MAX_COORDINATE."""
-    m = matrix4(mesh.transform, f"mesh {mesh.name!r}: transform")  # as Mesh reads it
+    m = affine4(mesh.transform, f"mesh {mesh.name!r}: transform")  # as Mesh reads it
     _check_vector(m, f"mesh {mesh.name!r}: node transform")
     if len(mesh.positions):
         lo, hi = mesh.positions.min(axis=0).astype(np.float64), mesh.positions.max(axis=0)

@@ -32,6 +32,7 @@ from .frame_sizes import frame_sizes
 from .gpu_scene import CAMERA_VIEW, LIGHT_VIEW, GpuScene, material_key, material_layout
 from .light_loop import light_view_passes, record_light_views
 from .lights import SPOT
+from .limits import check_render_memory
 from .numeric import check_scene, check_synced
 from .passes.base import FrameContext, Textures, shadows_on, temporal_on
 from .passes.blocked import BlockedLightPass, StructureBuildPass
@@ -110,6 +111,9 @@ FRAME_PASSES = (
 
 class Renderer:
     def __init__(self, width: int = 640, height: int = 512, **settings):
+        if isinstance(settings.get("settings"), RenderSettings):  # "unknown setting 'settings'"
+            raise SettingsError("Renderer takes its settings as keywords: Renderer(**vars(settings))"
+                                " (width and height included)")
         self.gpu = get_gpu()
         self.device = self.gpu.device
         self.settings = RenderSettings.create(width=width, height=height, **settings)
@@ -169,10 +173,10 @@ class Renderer:
         self.configure(width=width, height=height)
 
     def _check_limits(self, s: RenderSettings):
-        self.gpu.check_texture_size(s.width, s.height, "image size")
-        self.gpu.check_texture_size(s.rsm_size, s.rsm_size, "RSM size")
-        if s.shadow_map_size is not None:
-            self.gpu.check_texture_size(s.shadow_map_size, s.shadow_map_size, "shadow map size")
+        # the GPU's texture limits, then the frame against the memory budget as the command
+        # line checks it (Renderer(16384, 16384) on lavapipe ended in the OOM killer)
+        check_render_memory(s.width, s.height, s.rsm_size, s.shadow_map_size,
+                            "lower the width and height, rsm_size or shadow_map_size")
         cluster = s.vpl_size // s.far_size
         if s.il == "hybrid" and (s.vpl_size % s.far_size or cluster & (cluster - 1)):
             # after the texture limits: an RSM too large for the GPU is the first thing to fix
@@ -407,9 +411,11 @@ class Renderer:
         """Render a sequence of `scene` with `depth` frames in flight (frameloop.FrameLoop):
         yields one Frame per request, in order, each bit for bit what render() gives.
         `requests`: an iterable of frameloop.FrameRequest, (camera, light) pairs or None (the
-        scene's own camera and light), each taken just before its frame is recorded. `recover`:
+        scene's own camera and lights), each taken just before its frame is recorded. `recover`:
         "rerender" re-renders an overflowed frame with render() before yielding it (offscreen
-        sequences); "flag" yields it with stats["overflowed"] set (live loops)."""
+        sequences); "flag" yields it with stats["overflowed"] set (live loops). `buffers` as
+        render()'s, but "all" leaves out the structure's debug view (grid.occupancy: read
+        after the frame, render() only; asked by name, it is an error)."""
         from .frameloop import FrameLoop
 
         check_scene_argument(scene, "frames()")  # here, not at the first frame the caller pulls

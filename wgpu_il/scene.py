@@ -32,6 +32,8 @@ def real_number(value, what: str) -> float:
 def _floats(v, what: str, shape: str) -> np.ndarray:
     """`v` as a float64 array, or a SceneError saying what `what` must be (`shape`): numpy's
     own "could not convert string to float" names neither the value nor the fix."""
+    if isinstance(v, np.ndarray) and v.dtype.kind == "c":  # numpy's ComplexWarning, parts dropped
+        raise SceneError(f"{what} must be {shape}, got complex numbers (take .real, or abs())")
     try:
         return np.asarray(v, dtype=np.float64)
     except (TypeError, ValueError):
@@ -61,6 +63,20 @@ def matrix4(m, what: str) -> np.ndarray:
     if a.size != 16:
         raise SceneError(f"{what} must be a 4×4 matrix, got an array of shape {a.shape}")
     return a.reshape(4, 4)
+
+
+def affine4(m, what: str) -> np.ndarray:
+    """matrix4(m) whose last row is 0, 0, 0, 1 (as glTF's node matrices are), else a SceneError:
+    vertices are placed by the upper 3×4 alone, so a projective last row was dropped without
+    a word (an image of the untransformed mesh)."""
+    a = matrix4(m, what)
+    if not np.all(np.isfinite(a)):
+        raise SceneError(f"{what} must be finite numbers, got {a.tolist()}")
+    # (within rounding: an inverse or a product computed in float32 is off by an ulp or so)
+    if not np.all(np.abs(a[3] - (0.0, 0.0, 0.0, 1.0)) <= 1e-6):
+        raise SceneError(f"{what} must be affine, its last row 0, 0, 0, 1, got "
+                         f"{', '.join(f'{v:g}' for v in a[3])}")
+    return a
 
 
 def check_cone(inner, outer, what: str = "spot") -> None:
@@ -105,6 +121,8 @@ def _texture_rgba(texture, what: str) -> np.ndarray | None:
         t = np.stack([t, t, t, np.full_like(t, 255)], axis=-1)
     if t.ndim != 3 or t.shape[2] not in (3, 4) or t.dtype != np.uint8:
         raise SceneError(f"{what} must be an H×W×3/4 uint8 image")
+    if t.shape[0] == 0 or t.shape[1] == 0:  # wgpu's "Dimension Y is zero" at the upload
+        raise SceneError(f"{what} has no pixels (shape {t.shape}): give at least 1×1, or None")
     if t.shape[2] == 3:
         t = np.concatenate([t, np.full(t.shape[:2] + (1,), 255, np.uint8)], axis=-1)
     return np.ascontiguousarray(t)
@@ -161,8 +179,18 @@ class Material:
             c = np.append(c, np.float32(1.0))
         if c.shape != (4,) or not np.all(np.isfinite(c)) or np.any(c < 0):
             raise SceneError(f"material {self.name!r}: base colour must be 3 or 4 non-negative numbers")
+        if np.any(c[:3] > 1):
+            # the shaders draw a component above 1 as 1: (5, 1, 1) was white without a word (the
+            # loaders clamp a file's and say so: gltf_not_drawn.BRIGHT_BASE, obj.py)
+            raise SceneError(f"material {self.name!r}: base colour components must be at most 1 "
+                             f"(an albedo; they are drawn as 1), got "
+                             f"{', '.join(f'{v:g}' for v in c[:3])}: brighten the light instead")
         self.base_color = c
         self.texture = _texture_rgba(self.texture, f"material {self.name!r}: texture")
+        if not isinstance(self.double_sided, (bool, np.bool_)):  # "no" was truthy: two-sided
+            raise SceneError(f"material {self.name!r}: double_sided must be True or False, got "
+                             f"{self.double_sided!r}")
+        self.double_sided = bool(self.double_sided)
         e = _float32_vector(self.emissive, f"material {self.name!r}: emissive",
                             "3 non-negative numbers")
         if e.shape != (3,) or not np.all(np.isfinite(e)) or np.any(e < 0):
@@ -206,7 +234,8 @@ def _rows(values, width: int, what: str) -> np.ndarray:
     if not (a.ndim == 2 and a.shape[1] == width) and not (a.ndim == 1 and a.size % width == 0):
         raise SceneError(f"{what} must be an N×{width} array (or N·{width} flat values), got "
                          f"shape {a.shape}")
-    return np.ascontiguousarray(a, np.float32).reshape(-1, width)
+    with np.errstate(over="ignore"):  # numpy's raw note; what overflows is refused by name
+        return np.ascontiguousarray(a, np.float32).reshape(-1, width)
 
 
 def _indices(values, what: str) -> np.ndarray:
@@ -224,6 +253,10 @@ def _indices(values, what: str) -> np.ndarray:
         raise SceneError(f"{what}: indices must be whole numbers ≥ 0")
     if a.size and a.dtype.kind != "u" and a.min() < 0:
         raise SceneError(f"{what}: indices must be whole numbers ≥ 0, got {a.min()}")
+    if a.size and (a.dtype.itemsize > 4 or a.dtype.kind == "f") and a.max() > 0xFFFFFFFF:
+        # uint32 wrapped it: index 2^40 became 0, a triangle of other vertices without a word
+        raise SceneError(f"{what}: an index ({a.max():.0f}) is beyond 2^32 − 1, the largest a "
+                         "uint32 index buffer holds")
     return np.ascontiguousarray(a, np.uint32).reshape(-1, 3)
 
 
@@ -240,13 +273,17 @@ class Mesh:
     transform: np.ndarray = field(default_factory=lambda: np.eye(4))  # world from object
 
     def __post_init__(self):
-        self.positions = _rows(self.positions, 3, f"mesh {self.name!r}: positions")
+        given = self.positions
+        self.positions = _rows(given, 3, f"mesh {self.name!r}: positions")
         self.indices = _indices(self.indices, f"mesh {self.name!r}")
         n = len(self.positions)
         if len(self.indices) and int(self.indices.max()) >= n:
             raise SceneError(f"mesh {self.name!r}: an index refers past its {n} vertices")
         if not np.all(np.isfinite(self.positions)):
-            raise SceneError(f"mesh {self.name!r}: positions contain NaN or infinity")
+            # finite as given, but past float32's range (1e39 in float64 arrays)
+            past = np.all(np.isfinite(np.asarray(given, np.float64)))
+            raise SceneError(f"mesh {self.name!r}: positions contain NaN or infinity"
+                             + (" (in float32: beyond ±3.4e38)" if past else ""))
         if self.normals is None:
             self.normals = vertex_normals(self.positions, self.indices)
         self.normals = _rows(self.normals, 3, f"mesh {self.name!r}: normals")
@@ -255,11 +292,16 @@ class Mesh:
         self.uvs = _rows(self.uvs, 2, f"mesh {self.name!r}: uvs")
         if len(self.normals) != n or len(self.uvs) != n:
             raise SceneError(f"mesh {self.name!r}: normals/uvs must have one entry per vertex")
-        self.transform = matrix4(self.transform, f"mesh {self.name!r}: transform")
+        self.transform = affine4(self.transform, f"mesh {self.name!r}: transform")
         if not isinstance(self.material, numbers.Integral) or isinstance(self.material, bool):
             raise SceneError(f"mesh {self.name!r}: material must be an index into "
                              f"Scene.materials, got {self.material!r}")
         self.material = int(self.material)
+
+    def __repr__(self) -> str:
+        """One line: the dataclass's repr printed its four arrays (cornell's Scene: 9 KB)."""
+        return (f"Mesh({self.name!r}, {len(self.positions)} vertices, {len(self.indices)} "
+                f"triangles, material={self.material})")
 
     @property
     def triangle_count(self) -> int:
@@ -349,7 +391,9 @@ class Camera:
 
     world_from_camera: np.ndarray = field(default_factory=lambda: np.eye(4))
     yfov: float = math.radians(45.0)  # vertical field of view, radians
-    aspect: float | None = None  # None: the output image's aspect
+    #: glTF's aspectRatio. The image keeps its own aspect and the vertical field of view (as
+    #: glTF viewers draw a camera): one that differs is said (view_uniforms.py), not used
+    aspect: float | None = None
     znear: float = 0.01
     zfar: float | None = None  # None: infinite far plane (glTF allows it)
 
@@ -420,7 +464,9 @@ class SpotLight:
 
     @property
     def radiant_color(self) -> np.ndarray:
-        return self.color * self.intensity
+        # asarray: a colour assigned as a list or tuple since (numeric.check_light takes 3
+        # numbers of any sequence) ended in "can't multiply sequence by non-int of type 'float'"
+        return np.asarray(self.color, np.float64) * float(self.intensity)
 
 
 @dataclass
@@ -438,7 +484,9 @@ class DirectionalLight:
 
     @property
     def radiant_color(self) -> np.ndarray:
-        return self.color * self.intensity
+        # asarray: a colour assigned as a list or tuple since (numeric.check_light takes 3
+        # numbers of any sequence) ended in "can't multiply sequence by non-int of type 'float'"
+        return np.asarray(self.color, np.float64) * float(self.intensity)
 
 
 @dataclass
@@ -459,7 +507,9 @@ class PointLight:
 
     @property
     def radiant_color(self) -> np.ndarray:
-        return self.color * self.intensity
+        # asarray: a colour assigned as a list or tuple since (numeric.check_light takes 3
+        # numbers of any sequence) ended in "can't multiply sequence by non-int of type 'float'"
+        return np.asarray(self.color, np.float64) * float(self.intensity)
 
 
 Light = SpotLight | DirectionalLight | PointLight
@@ -491,15 +541,37 @@ class Scene:
     animations: list = field(default_factory=list)
 
     def __post_init__(self):
+        for what in ("meshes", "materials", "cameras", "lights"):
+            setattr(self, what, self._list(what, getattr(self, what)))
         for what, items, cls in (("meshes", self.meshes, Mesh), ("materials", self.materials,
                                                                  Material)):
-            if isinstance(items, (str, bytes)) or not all(isinstance(x, cls) for x in items):
+            if not all(isinstance(x, cls) for x in items):
+                # a trimesh mesh is the likeliest stranger: say how to wrap it
+                hint = ("; wrap a trimesh mesh as Mesh(name, mesh.vertices, mesh.faces)"
+                        if any(type(x).__name__ == "Trimesh" for x in items) else "")
                 raise SceneError(f"Scene {what} must be a list of {cls.__name__} objects, got "
-                                 f"{items!r:.80}")
+                                 f"{items!r:.80}{hint}")
         for m in self.meshes:
             if not 0 <= m.material < len(self.materials):
                 raise SceneError(f"mesh {m.name!r} refers to material {m.material}, "
                                  f"but the scene has {len(self.materials)}")
+
+    @staticmethod
+    def _list(what: str, items) -> list:
+        """`items` as a list (a list given stays that list): a generator was consumed by the
+        type check, leaving a scene without meshes ("has no triangles"), and one light or
+        camera given for the list failed at the first frame ("'SpotLight' object is not
+        iterable", "'Camera' object is not subscriptable")."""
+        if isinstance(items, list):
+            return items
+        of = {"meshes": "Mesh objects", "materials": "Material objects",
+              "cameras": "Camera objects", "lights": "lights"}[what]
+        if isinstance(items, (Mesh, Material, Camera)) or hasattr(items, "intensity"):
+            raise SceneError(f"Scene {what} must be a list of {of}, got one "
+                             f"{type(items).__name__}: Scene({what}=[...])")
+        if isinstance(items, (str, bytes)) or not hasattr(items, "__iter__"):
+            raise SceneError(f"Scene {what} must be a list of {of}, got {items!r:.80}")
+        return list(items)
 
     @property
     def camera(self) -> Camera | None:
@@ -521,9 +593,15 @@ class Scene:
         return pts.min(axis=0).astype(np.float64), pts.max(axis=0).astype(np.float64)
 
     def mesh(self, name: str) -> Mesh:
-        for m in self.meshes:
-            if m.name == name:
-                return m
+        """The mesh named `name`. Names need not be unique in a scene built in code, but one
+        asked for must be: set_transform("m", ...) moved the first of two meshes named "m"
+        without a word (the loaders give unique names)."""
+        found = [m for m in self.meshes if m.name == name]
+        if len(found) > 1:
+            raise SceneError(f"scene {self.name!r} has {len(found)} meshes named {name!r}: give "
+                             "them distinct names, or set mesh.transform on the one meant")
+        if found:
+            return found[0]
         raise SceneError(f"scene {self.name!r} has no mesh named {name!r}; "
                          f"it has {[m.name for m in self.meshes]}")
 
@@ -547,12 +625,10 @@ class Scene:
 
     def set_transform(self, mesh_name: str, matrix) -> Mesh:
         """Place mesh `mesh_name` in the world with the 4×4 world-from-object `matrix`. The
-        next render re-uploads only this mesh's vertices. Returns the mesh."""
-        m = np.array(matrix, np.float64)
-        if m.shape != (4, 4) or not np.all(np.isfinite(m)):
-            raise SceneError(f"transform of mesh {mesh_name!r} must be a finite 4×4 matrix")
-        if abs(np.linalg.det(m[:3, :3])) < 1e-12:
-            raise SceneError(f"transform of mesh {mesh_name!r} is singular (zero scale)")
+        next render re-uploads only this mesh's vertices. Returns the mesh. A zero scale is
+        taken, as by `mesh.transform` and glTF (it hides the mesh): |det| < 1e-12 was refused
+        as "singular (zero scale)", and with it a model in micrometres scaled by 1e-6 to metres."""
+        m = np.array(affine4(matrix, f"transform of mesh {mesh_name!r}"))  # finite, affine
         mesh = self.mesh(mesh_name)
         mesh.transform = m
         return mesh

@@ -346,6 +346,19 @@ class RenderSettings:
         self._plain_numbers()
         self.validate()
 
+    def __setattr__(self, name, value):
+        """Settings are read-only once made and validated: a renderer keeps what it built from
+        them (passes, pipelines, textures) by the settings object, so `renderer.settings.kernel
+        = 5` went unvalidated and unseen (a KeyError from the pass cache; rsm_size = 5000000
+        a wgpu validation error; exposure = nan a black image without a word). __init__ sets
+        each field once; a field set already, or a name that is no field, is refused (no flag
+        of our own in the instance's __dict__: vars(settings) stays the settings)."""
+        if name in self.__dict__ or name not in self.__dataclass_fields__:
+            raise SettingsError(
+                f"RenderSettings are read-only: renderer.configure({name}={value!r}) changes a "
+                f"renderer's settings (settings.replace({name}=...) makes new ones)")
+        object.__setattr__(self, name, value)
+
     def _plain_numbers(self):
         """numpy scalars as Python ints and floats: sizes taken from an array's shape are
         np.int64, and "width must be an integer, got np.int64(32)" refused an integer (bools
@@ -355,9 +368,9 @@ class RenderSettings:
             if v is None or isinstance(v, (bool, str)) or type(v) in (int, float):
                 continue
             if isinstance(v, numbers.Integral):
-                setattr(self, f.name, int(v))
+                object.__setattr__(self, f.name, int(v))  # (past the read-only __setattr__)
             elif isinstance(v, numbers.Real) and f.name not in _BOOLS:
-                setattr(self, f.name, float(v))
+                object.__setattr__(self, f.name, float(v))
 
     @classmethod
     def create(cls, **values) -> RenderSettings:

@@ -32,6 +32,13 @@ class Output:
     loaded: bool = False
 
 
+#: bind groups one pass keeps per texture generation (ComputePass.bind): a frame uses a few,
+#: one per set of resources it binds (the light sum's ping-pong pairs: ~20 with many lights);
+#: the cap bounds what a sequence of scenes leaves behind (each scene's emission buffer binds
+#: anew: 30 scenes kept 30 bind groups, and the GPU buffers they bind)
+BIND_GROUPS_KEPT = 64
+
+
 class Textures:
     """Named textures of the frame, (re)allocated when a resolution changes, and named storage
     buffers that a pass writes and later passes of the frame bind (`buffer`)."""
@@ -143,14 +150,31 @@ class FrameContext:
     trace_thinning: int = 1
     #: the emissive meshes' view (emissive.py): its own VPLs and passes, no direct light
     emissive_view: bool = False
-    #: the frame's light views, this context first (Renderer.begin_frame; () outside a frame)
-    light_views: tuple = dataclasses.field(default=(), repr=False, compare=False)
+    #: the frame's light views after this context (set through `light_views`); None: not a
+    #: frame's context
+    other_views: tuple | None = dataclasses.field(default=None, repr=False, compare=False)
     #: (lights, light views, lights casting IL, views casting IL, shadowed lights) for the
     #: frame's stats
     light_stats: tuple = (1, 1, 1, 1, 1)
     #: `uniforms` slots the frame's camera and light views fill (begin_frame); the passes' params
     #: follow them (recording the frame again starts over from here)
     uniform_mark: int = 0
+
+    @property
+    def light_views(self) -> tuple:
+        """The frame's light views, this context first (Renderer.begin_frame; () outside a
+        frame). Not a stored tuple holding this context: that was a cycle (ctx → tuple → ctx)
+        that kept each frame's context, and with it the scene's GPU copy and the textures,
+        alive until Python's cyclic collector ran (up to 14 old scenes' GPU copies in a
+        sequence of scenes; all of a deleted renderer's textures)."""
+        return () if self.other_views is None else (self, *self.other_views)
+
+    @light_views.setter
+    def light_views(self, views):
+        views = tuple(views)
+        if views and views[0] is not self:
+            raise ValueError("a frame's light views begin with its own context")
+        self.other_views = views[1:] if views else None
 
     @property
     def full(self):
@@ -275,15 +299,24 @@ class ComputePass(Pass):
     def bind(self, key, resources: dict):
         """Group 0 from named `resources`, rebuilt only when `key` (texture generation) or the
         resources bound change. Several lights per frame bind their own uniform buffers to the
-        same pass: one bind group is kept per (key, resources), all dropped when `key` changes."""
-        full_key = (key, tuple(map(id, resources.values())))
+        same pass: one bind group is kept per (key, resources), all dropped when `key` changes,
+        the oldest when more than BIND_GROUPS_KEPT are."""
+        values = tuple(resources.values())
+        full_key = (key, tuple(map(id, values)))
         if key != self._bind_key:
             self._bind_groups = {}
             self._bind_key = key
-        group = self._bind_groups.get(full_key)
-        if group is None:
-            group = self._bind_groups[full_key] = self.group.bind_group(self.device, resources)
-        return group
+        cached = self._bind_groups.get(full_key)
+        if cached is None:
+            if len(self._bind_groups) >= BIND_GROUPS_KEPT:
+                del self._bind_groups[next(iter(self._bind_groups))]
+            # the entry keeps the resources it binds, so that none of their ids can be reused
+            # while it exists: the composite binds each scene's emission buffer, and a new
+            # scene's buffer at a freed one's address found that scene's bind group (a fresh
+            # red emitter drew the green of a scene rendered before it)
+            cached = self._bind_groups[full_key] = (
+                self.group.bind_group(self.device, resources), values)
+        return cached[0]
 
     def dispatch(self, encoder, ctx, bind_group, width: int, height: int, offsets=(), extra=None,
                  pipeline=None):

@@ -137,6 +137,9 @@ def set_node_transform(scene, name, matrix=None, *, translation=None, rotation=N
         m = _numbers(matrix, f"transform of node {name!r} must be a finite 4×4 matrix")
         if m.shape != (4, 4) or not np.all(np.isfinite(m)):
             raise SceneError(f"transform of node {name!r} must be a finite 4×4 matrix")
+        if not np.all(np.abs(m[3] - (0, 0, 0, 1)) <= 1e-6):  # scene.affine4's rule for its meshes
+            raise SceneError(f"transform of node {name!r} must be affine, its last row 0, 0, 0, 1, "
+                             f"got {', '.join(f'{v:g}' for v in m[3])}")
         node.translation, node.rotation, node.scale = decompose(m)
         node.matrix = m
     else:

@@ -1,0 +1,160 @@
+"""One Renderer reused across many scenes, as a notebook or a dataset script does (API audit
+13): what a frame caches must neither grow with the number of scenes nor be found again by a
+later scene that happens to reuse a freed object's id."""
+
+from __future__ import annotations
+
+import gc
+import weakref
+
+import numpy as np
+import pytest
+
+from wgpu_il import Camera, Material, Mesh, Scene, SpotLight
+
+
+def _emitter_scene(emissive) -> Scene:
+    quad = Mesh("quad", np.array([[-1, -1, 0], [1, -1, 0], [1, 1, 0], [-1, 1, 0]], np.float32),
+                np.array([[0, 1, 2], [0, 2, 3]]))
+    return Scene([quad], [Material("lamp", emissive=emissive)],
+                 [Camera.look_at((0, 0, 2), (0, 0, 0))],
+                 [SpotLight.look_at((0, 0, 1.5), (0, 0, 0), intensity=0.0)])
+
+
+@pytest.fixture()
+def renderer(gpu):
+    from wgpu_il import Renderer
+
+    return Renderer(32, 24, il="off", shadows="off", rsm_size=32, kernel=3)
+
+
+def test_a_cached_bind_group_keeps_what_it_binds(renderer):
+    """The composite pass binds each scene's emission buffer and kept its bind groups by the
+    buffers' ids alone: once a scene was freed, the next scene's buffer could take its id and
+    be drawn with the freed scene's bind group (a fresh red emitter came out green, the colour
+    of a scene rendered before it; 2 of 40 alternating scenes on lavapipe). The cache now holds
+    the resources it binds, so no id it is keyed by can be reused."""
+    red = _emitter_scene((1, 0, 0))
+    renderer.render(red, buffers=())
+    emission = weakref.ref(renderer.gpu_scene.emission)
+    renderer.render(_emitter_scene((0, 1, 0)), buffers=())
+    del red
+    gc.collect()
+    assert emission() is not None  # alive while a bind group keyed by its id is cached
+    colour = renderer.render(_emitter_scene((1, 0, 0)), buffers=()).color[12, 16]
+    np.testing.assert_allclose(colour, [1, 0, 0])
+
+
+def test_scenes_rendered_one_after_another_leave_a_bounded_cache(renderer):
+    """30 scenes through one renderer kept 30 composite bind groups (and the emission buffers
+    they bind) until the image size changed."""
+    from wgpu_il.passes.base import BIND_GROUPS_KEPT
+
+    for i in range(BIND_GROUPS_KEPT + 6):
+        frame = renderer.render(_emitter_scene((1, 0, 0) if i % 2 else (0, 1, 0)), buffers=())
+        np.testing.assert_allclose(frame.color[12, 16], (1, 0, 0) if i % 2 else (0, 1, 0))
+    assert len(renderer.passes["composite"]._bind_groups) <= BIND_GROUPS_KEPT
+
+
+def test_a_camera_aspect_the_image_does_not_have_is_said_once(renderer, recwarn):
+    """Camera(aspect=2) rendered at 32×24 framed as aspect None does, without a word (API audit
+    13; the CLI said it of a file camera, the Python API did not): one warning naming the size
+    that frames it, at the caller's line, once per aspect and image size."""
+    import warnings
+
+    from wgpu_il.scenes.builtins import builtin_scene
+    from wgpu_il.view_uniforms import CameraAspectWarning
+
+    scene = builtin_scene("cornell")
+    camera = scene.camera
+    wide = Camera(camera.world_from_camera, camera.yfov, aspect=2.0)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        for _ in range(2):
+            renderer.render(scene, camera=wide, buffers=())
+        renderer.render(scene, camera=Camera(camera.world_from_camera, camera.yfov, aspect=4 / 3),
+                        buffers=())  # the image's own: nothing to say
+    assert [str(w.message) for w in caught] == [
+        "the camera's aspect 2 is not the image's 32×24 (1.333): the image keeps the camera's "
+        "vertical field of view and shows less at the sides than the camera frames; a 48×24 "
+        "image frames it as the camera does (Renderer.resize)"]
+    assert caught[0].category is CameraAspectWarning and caught[0].filename == __file__
+    renderer.resize(48, 24)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        renderer.render(scene, camera=wide, buffers=())
+
+
+def test_the_light_budget_warning_names_the_callers_line(gpu):
+    """It named render()'s own line in renderer.py ("ctx, passes = self.begin_frame(...)"),
+    not the caller's, as the other frame warnings do (API audit 13)."""
+    import warnings
+
+    from wgpu_il import Renderer
+    from wgpu_il.scenes.builtins import builtin_scene
+
+    renderer = Renderer(32, 24, il="kernel", shadows="off", rsm_size=32, kernel=3, max_il_lights=1)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        renderer.render(builtin_scene("cornell4"), buffers=())
+    assert [w.filename for w in caught] == [__file__], [str(w.message) for w in caught]
+    assert "lit directly only" in str(caught[0].message)
+
+
+def _held_without_cycles(make):
+    """What `make()` leaves alive once dropped, counted with the cyclic collector off (as it is
+    between its rare full passes): the GPU objects a reference cycle keeps."""
+    from wgpu import diagnostics
+
+    gc.collect()
+    gc.disable()
+    try:
+        before = diagnostics.object_counts.get_dict()
+        make()
+        after = diagnostics.object_counts.get_dict()
+    finally:
+        gc.enable()
+        gc.collect()
+    return {kind: after[kind]["count"] - before[kind]["count"]
+            for kind in ("Texture", "Buffer") if after[kind]["count"] != before[kind]["count"]}
+
+
+def test_a_deleted_renderer_frees_its_gpu_memory_without_the_cyclic_collector(gpu):
+    """`del renderer` freed none of its textures until Python's cyclic collector ran: the
+    renderer held a bound method of itself (ViewStructures), and each frame's context listed
+    itself among its light views (API audit 13: 4 renderers of 256², 72 MB after their del)."""
+    from wgpu_il import Renderer
+    from wgpu_il.scenes.builtins import builtin_scene
+
+    scene = builtin_scene("cornell")
+
+    def render_and_drop():
+        renderer = Renderer(64, 48, rsm_size=32, kernel=3, shadows="grid")
+        renderer.render(scene, buffers=())
+        del renderer
+
+    render_and_drop()  # the shaders' and pipelines' caches, made once per process
+    assert _held_without_cycles(render_and_drop) == {}
+
+
+def test_a_sequence_of_scenes_keeps_only_the_current_ones_gpu_copy(renderer):
+    """Each replaced scene's GPU copy (vertex buffers, material textures) stayed alive until the
+    cyclic collector ran: GpuScene and its NearGeometry held each other (13 of 60 scenes were
+    still held in a run through one renderer)."""
+    from wgpu_il.gpu_scene import GpuScene
+
+    def scenes():
+        for _ in range(6):
+            renderer.render(_emitter_scene((1, 0, 0)), buffers=())
+
+    renderer.render(_emitter_scene((1, 0, 0)), buffers=())
+    held = _held_without_cycles(scenes)
+    # one small buffer a scene stays, on purpose: the composite's cached bind groups keep the
+    # emission buffers they bind (at most BIND_GROUPS_KEPT: the first test above)
+    assert held.get("Texture", 0) == 0 and held.get("Buffer", 0) <= 6, held
+    gc.disable()
+    try:
+        scenes()
+        assert sum(isinstance(o, GpuScene) for o in gc.get_objects()) == 1
+    finally:
+        gc.enable()
