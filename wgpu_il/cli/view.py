@@ -46,6 +46,7 @@ def run(args):
     from ..numeric import check_render_options
     from ..scenes.load import choose_lights, load_scene, parse_camera_spec, parse_light_spec
     from ..settings import RenderSettings
+    from ..viewer.options import check_window_size
     from ..viewer.window import run_window
 
     # every setting before the window opens (else a window flashed up, then the error)
@@ -66,6 +67,9 @@ def run(args):
     lights = [parse_light_spec(spec) for spec in light_specs(args)]
     scene = choose_lights(load_scene(args.scene, camera=camera, lights=lights),
                           getattr(args, "lights", None), len(lights))
+    # the window's size and its frame's against the GPU and the memory budget, before it opens
+    check_window_size(args.width, args.height, args.scale, args.rsm_size,
+                      getattr(args, "shadow_map_size", None))
     run_window(scene, args.width, args.height, frames=args.frames, screenshot=args.screenshot,
                max_fps=args.max_fps, vsync=args.vsync,
                hud=args.hud, render_scale=args.scale, screenshot_dir=args.screenshot_dir,

@@ -9,7 +9,7 @@ import numbers
 import os
 from pathlib import Path
 
-from ..errors import WgpuIlError
+from ..errors import SettingsError, WgpuIlError
 
 
 def _count(value) -> bool:
@@ -31,3 +31,35 @@ def check_viewer_options(size, renderer, screenshot_dir, frames_in_flight) -> tu
         raise WgpuIlError(f"frames_in_flight must be 'auto' or an integer ≥ 1, got "
                           f"{frames_in_flight!r}")
     return (int(size[0]), int(size[1])), Path(screenshot_dir)
+
+
+def default_render_scale(gpu) -> float:
+    """The render resolution as a fraction of the window when none is asked for: 0.5 on a CPU
+    adapter such as lavapipe (whose frames cost the host's cores), else 1."""
+    return 0.5 if gpu.info.get("adapter_type") == "CPU" else 1.0
+
+
+def check_window_size(width: int, height: int, render_scale: float | None, rsm_size: int,
+                      shadow_map_size: int | None = None) -> None:
+    """`wgpu-il view --width W --height H [--scale S]` before the window opens: S in (0, 4] (NaN
+    was an internal error), the window's own W×H surface texture within the GPU's texture
+    limit, and the frame at W·S×H·S within it and the memory budget. Else the window opened
+    and every draw failed, a "Draw error" line again and again with no end, even with --frames."""
+    from ..device import get_gpu
+    from ..limits import check_render_memory
+
+    if render_scale is not None and not 0 < render_scale <= 4:
+        raise SettingsError(f"--scale must be in (0, 4] (a fraction of the window), got "
+                            f"{render_scale}")
+    gpu = get_gpu()
+    try:
+        gpu.check_texture_size(width, height, "window size")
+    except WgpuIlError as e:
+        raise type(e)(f"{e}: ask for a smaller --width/--height") from None
+    scale = default_render_scale(gpu) if render_scale is None else render_scale
+    w, h = max(1, round(width * scale)), max(1, round(height * scale))
+    try:
+        check_render_memory(w, h, rsm_size, shadow_map_size)
+    except WgpuIlError as e:
+        raise type(e)(f"{e} (the {width}×{height} window renders at --scale {scale:g}: "
+                      f"{w}×{h}; --scale lowers it)") from None

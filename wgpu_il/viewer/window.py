@@ -2,13 +2,18 @@
 
 from __future__ import annotations
 
+import contextlib
 import os
+import signal
 import sys
 import time
 
 from ..errors import WgpuIlError
 from .app import Viewer
 from .controls import as_scene
+
+#: the signals that end the window as Ctrl-C does (exit status 130, 128 + SIGTERM/SIGHUP's)
+WINDOW_SIGNALS = ("SIGINT", "SIGTERM", "SIGHUP")
 
 
 def _glfw_backend():
@@ -32,13 +37,92 @@ def canvas_options(max_fps: float | None = None, vsync: bool = False) -> dict:
     return {"update_mode": "continuous", "max_fps": float(max_fps), "vsync": bool(vsync)}
 
 
+class WindowSession:
+    """What ends the window besides its own keys and close button, and how: a signal or an
+    exception in a draw closes it between two draws, and `end()` raises that after the loop
+    (the CLI makes it one line: ours as they are, a GPU error through limits.gpu_error).
+
+    Why: rendercanvas logs an exception in a draw and draws again, so an error that every frame
+    meets (a window beyond the GPU's texture limit) was a "Draw error" line forever, and
+    `--frames N` never ended. And its loop hooks SIGINT to close the window wherever the main
+    thread is: mid-draw, which then failed to present ("Draw error"), and the viewer exited 0
+    after Ctrl-C; SIGTERM/SIGHUP (the CLI's io.Terminated) were raised inside one of its tasks:
+    an asyncio "Task exception was never retrieved" line. Here a signal is only noted, and the
+    window closes at the loop's next turn; a second one of the same kind acts at once (a GPU
+    wait that never ends stays interruptible)."""
+
+    def __init__(self, viewer, loop):
+        self.viewer, self.loop = viewer, loop
+        self.signals: list[int] = []
+        self.error: Exception | None = None
+        self.previous: dict = {}
+
+    def _interrupt(self, signum: int) -> KeyboardInterrupt:
+        from ..io import Terminated
+
+        return KeyboardInterrupt() if signum == signal.SIGINT else Terminated(signum)
+
+    def _note(self, signum, frame):
+        if signum in self.signals:
+            raise self._interrupt(signum)
+        self.signals.append(signum)
+        self.loop.call_soon_threadsafe(self.check)
+
+    def take_signals(self):
+        """Install the handlers (after rendercanvas's loop has hooked SIGINT: call it from the
+        running loop). The handlers in place before are `self.previous`, put back by end()."""
+        for name in WINDOW_SIGNALS:
+            sig = getattr(signal, name, None)
+            if sig is not None:
+                with contextlib.suppress(ValueError, OSError):  # not the main thread
+                    signal.signal(sig, self._note)
+
+    def save_handlers(self):
+        for name in WINDOW_SIGNALS:
+            sig = getattr(signal, name, None)
+            if sig is not None:
+                self.previous[sig] = signal.getsignal(sig)
+
+    def fail(self, error: Exception):
+        self.error = self.error or error
+        self.check()
+
+    def check(self):
+        """Close the window if a signal or an error asked for it (between draws)."""
+        if (self.signals or self.error is not None) and not self.viewer.closed:
+            self.viewer.close()
+
+    def end(self):
+        """Back to the handlers from before (rendercanvas's loop puts back others: it saves
+        SIGINT's handler where SIGTERM's belongs), then raise what ended the window."""
+        for sig, handler in self.previous.items():
+            with contextlib.suppress(ValueError, OSError, TypeError):
+                signal.signal(sig, handler if handler is not None else signal.SIG_DFL)
+        if self.signals:
+            raise self._interrupt(self.signals[0])
+        if self.error is not None:
+            raise self.error
+
+
+def frame_rate_summary(frames: int, elapsed: float, first: float | None) -> str:
+    """'N frames in T s (R FPS after the first frame, F s)': the rate of the frames after the
+    first, which waits for the window, the pipelines' compilation and the first uploads (2 s
+    of a 4 s run on lavapipe: the whole run's average said 10 FPS where the HUD said 22)."""
+    text = f"{frames} frames in {elapsed:.1f} s"
+    if first is None or frames < 2 or elapsed <= first:
+        return text
+    return f"{text} ({(frames - 1) / (elapsed - first):.1f} FPS after the first frame, {first:.1f} s)"
+
+
 def run_window(scene="cornell", width: int = 640, height: int = 512, *, frames: int | None = None,
                screenshot: bool = False, max_fps: float | None = None, vsync: bool = False,
                **viewer_options) -> Viewer:
     """Open the viewer in a glfw window and run until it is closed (Escape, Q, the window's close
-    button) or, with `frames`, until that many frames are drawn: then the screenshot key (if
-    `screenshot`) and Escape go through the canvas's event queue like real key presses.
-    Uncapped by default (canvas_options); `max_fps` and `vsync` cap it."""
+    button, SIGINT/SIGTERM/SIGHUP: raised as KeyboardInterrupt / io.Terminated once the window
+    is closed) or, with `frames`, until that many frames are drawn: then the screenshot key (if
+    `screenshot`) and Escape go through the canvas's event queue like real key presses. An
+    exception in a draw closes the window and is raised. Uncapped by default (canvas_options);
+    `max_fps` and `vsync` cap it."""
     options = canvas_options(max_fps, vsync)
     if sys.platform.startswith("linux") and not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
         raise WgpuIlError("no display (neither DISPLAY nor WAYLAND_DISPLAY is set): run the viewer "
@@ -53,19 +137,34 @@ def run_window(scene="cornell", width: int = 640, height: int = 512, *, frames: 
     # GPU, nothing read back (Viewer present="gpu")
     viewer = Viewer(canvas, scene, **{"frames_in_flight": "auto", "present": "gpu",
                                       **viewer_options})
-    if frames is not None:
-        def draw_counted():
-            viewer.draw()
-            if viewer.frames == frames:
-                if screenshot:
-                    canvas.submit_event({"event_type": "key_down", "key": "p", "modifiers": ()})
-                canvas.submit_event({"event_type": "key_down", "key": "Escape", "modifiers": ()})
-
-        canvas.request_draw(draw_counted)
+    session = WindowSession(viewer, loop)
     start = time.perf_counter()
-    loop.run()
+    first = None
+
+    def draw():
+        nonlocal first
+        try:
+            viewer.draw()
+        except Exception as e:  # rendercanvas would log it and draw again, forever
+            session.fail(e)
+            return
+        if first is None:
+            first = time.perf_counter() - start
+        if frames is not None and viewer.frames == frames:
+            if screenshot:
+                canvas.submit_event({"event_type": "key_down", "key": "p", "modifiers": ()})
+            canvas.submit_event({"event_type": "key_down", "key": "Escape", "modifiers": ()})
+        session.check()
+
+    canvas.request_draw(draw)
+    session.save_handlers()
+    loop.call_soon(session.take_signals)
+    try:
+        loop.run()
+    finally:
+        session.end()
     elapsed = time.perf_counter() - start
     shots = "".join(f", saved {p}" for p in viewer.screenshots)
-    print(f"wgpu-il view: {viewer.frames} frames in {elapsed:.1f} s "
-          f"({viewer.frames / max(elapsed, 1e-9):.1f} FPS) on {viewer.gpu.name}{shots}")
+    print(f"wgpu-il view: {frame_rate_summary(viewer.frames, elapsed, first)} on "
+          f"{viewer.gpu.name}{shots}")
     return viewer
