@@ -265,3 +265,66 @@ def test_the_panels_light_view_list_selects_the_light_it_shows(make_viewer):
     assert viewer.lights.selected == 0
     _panel_body(viewer, _FakeImgui(("light view", target)))
     assert viewer.view == "light2/rsm.flux" and viewer.lights.selected == 2
+
+
+def test_b_starts_at_the_selected_light_and_says_so(make_viewer):
+    """After 3 (or j) had selected the sun, b showed light 1's RSM and selected light 1 again,
+    while the status line still said the sun was selected. From the final image b now shows
+    the selected light's first view and B the view before it; the status names what is shown."""
+    viewer = make_viewer()
+    key(viewer, "3")
+    key(viewer, "b")
+    assert viewer.view == "light2/rsm.flux" and viewer.lights.selected == 2
+    assert viewer.status == 'selected light 3 directional "sun" of 3, on: its rsm.flux'
+    key(viewer, "V", "Shift")  # back to the final image (from a light view: the buffers' cycle)
+    viewer.set_view("final")
+    key(viewer, "2")
+    key(viewer, "B", "Shift")  # the view before light 2's first: light 1's shadow map
+    assert viewer.view == "light0/shadow_map.depth" and viewer.lights.selected == 0
+    assert "its shadow_map.depth" in viewer.status
+    for _ in range(9):  # round the cycle: after the last view, final, then light 1 again
+        key(viewer, "b")
+    assert viewer.view == "final" and viewer.status.startswith("view: final")
+    key(viewer, "b")
+    assert viewer.view == "light0/rsm.flux"
+    for n in "123":  # every light off: nothing to show, and b says why
+        key(viewer, n)
+        key(viewer, "o")
+    viewer.set_view("final")
+    key(viewer, "b")
+    assert viewer.view == "final" and "no light has a debug view" in viewer.status
+
+
+@pytest.mark.parametrize("number, keys, message", [
+    ("2", [("ArrowLeft",), ("ArrowUp",)], 'light 2 point "bulb" shines every way: nothing to aim'),
+    ("3", [("ArrowLeft", "Shift"), ("PageUp",), ("PageDown",)],
+     'light 3 directional "sun" lights from a direction, from no place: nothing to move'),
+    ("2", [("[",), ("]",)], 'light 2 point "bulb" has no cone'),
+    ("3", [("[",)], 'light 3 directional "sun" has no cone'),
+])
+def test_a_light_key_the_light_has_nothing_for_says_so(make_viewer, number, keys, message):
+    """A point light's arrows (aim), a sun's Shift-arrows and PgUp/PgDn (move) and either one's
+    [ ] (cone) changed nothing and said nothing: keys that seemed broken. The events alone."""
+    viewer = make_viewer()
+    key(viewer, number)
+    before = viewer.light_ctl.light()
+    for name, *mods in keys:
+        viewer.status = ""
+        key(viewer, name, *mods)
+        assert viewer.status.startswith(message), (name, viewer.status)
+        assert viewer.light_ctl.light() is before  # nothing changed
+    # the wheel and the drags say the same
+    viewer.status = ""
+    viewer.handle_event({"event_type": "wheel", "dy": 100, "modifiers": ("Control",)})
+    assert viewer.status.endswith("has no cone: [ ] and Ctrl-wheel set a spot light's")
+    drag_mode = ("Alt",) if "move" in message else ("Control",)
+    viewer.status = ""
+    for event in ({"event_type": "pointer_down", "x": 5, "y": 5, "button": 1},
+                  {"event_type": "pointer_move", "x": 25, "y": 9, "buttons": (1,)}):
+        viewer.handle_event({**event, "modifiers": drag_mode})
+    if "cone" not in message:
+        assert viewer.status.startswith(message), viewer.status
+    # what the light has still works, silently
+    viewer.status = ""
+    key(viewer, "." if "cone" in message else ("PageUp" if "aim" in message else "ArrowLeft"))
+    assert viewer.light_ctl.light() is not before and viewer.status == ""

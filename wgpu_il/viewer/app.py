@@ -60,7 +60,7 @@ from .light_views import (
     light_debug_image,
     parse_light_view,
 )
-from .options import check_viewer_options
+from .options import check_viewer_options, default_render_scale
 from .presentation import Presenter
 from .state import (
     EXTRA_VIEW_PREFIXES,
@@ -116,7 +116,7 @@ class Viewer(LightActions):
         self.device = renderer.device
         self.home_settings = renderer.settings
         if render_scale is None:
-            render_scale = 0.5 if self.gpu.info.get("adapter_type") == "CPU" else 1.0
+            render_scale = default_render_scale(self.gpu)
         if not 0 < render_scale <= 4:
             raise WgpuIlError(f"render scale must be in (0, 4], got {render_scale}")
         self.render_scale = float(render_scale)
@@ -290,9 +290,9 @@ class Viewer(LightActions):
             cam.look(dx, dy)
         elif mode == "pan":
             cam.pan(dx, dy, self.logical_size[1])
-        elif mode == "aim_light":
+        elif mode == "aim_light" and self.light_can("aim"):
             self.light_ctl.aim(dx * AIM_RADIANS_PER_PIXEL, dy * AIM_RADIANS_PER_PIXEL, cam.right, cam.up)
-        elif mode == "move_light" and self.light_ctl.has_position:
+        elif mode == "move_light" and self.light_can("move"):
             depth = float(np.dot(self.light_ctl.position - cam.eye, cam.forward))
             s = cam.metres_per_pixel(self.logical_size[1], depth if depth > 0 else None)
             self.light_ctl.move((dx * cam.right - dy * cam.up) * s)
@@ -303,7 +303,7 @@ class Viewer(LightActions):
         if not notches:
             return False
         if "Control" in mods:
-            self.light_ctl.step_cone(-notches * CONE_STEP)
+            self.step_cone(-notches)
         elif "Alt" in mods:
             self.light_ctl.scale_intensity(INTENSITY_STEP ** -notches)
         elif self.camera_ctl.fly:
@@ -333,6 +333,8 @@ class Viewer(LightActions):
     def _light_key(self, name: str, shift: bool, amount: float):
         """One arrow / PageUp / PageDown step (amount 1) or a fraction of one while held."""
         cam, light = self.camera_ctl, self.light_ctl
+        if not self.light_can("move" if name in VERTICAL_KEYS or shift else "aim"):
+            return
         if name in VERTICAL_KEYS:
             light.move(np.array([0.0, 1.0, 0.0]) * VERTICAL_KEYS[name] * KEY_MOVE_STEP * light.extent * amount)
             return
@@ -392,8 +394,9 @@ class Viewer(LightActions):
         self.light_ctl.reset()
         self._say(f"{self.lights.describe()}: reset")
 
-    def step_cone(self, sign: int):
-        self.light_ctl.step_cone(sign * CONE_STEP)
+    def step_cone(self, sign: float):
+        if self.light_can("cone"):
+            self.light_ctl.step_cone(sign * CONE_STEP)
 
     def step_intensity(self, sign: int):
         self.light_ctl.scale_intensity(INTENSITY_STEP ** sign)

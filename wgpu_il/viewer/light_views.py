@@ -241,7 +241,7 @@ def light_debug_image(capture: LightCapture, channel: str, exposure_ev: float = 
 class LightActions:
     """The Viewer's light actions (keys j/J, 1-9, o, b/B and the panel): select a light,
     switch one on or off, cycle the lights' debug views. A mixin of `app.Viewer`, which has
-    `lights` (LightSet), `renderer`, `view`, `set_view`, `_say` and `_capture`."""
+    `lights` (LightSet), `light_ctl`, `renderer`, `view`, `set_view`, `_say` and `_capture`."""
 
     def select_light(self, step: int = 1):
         """Select the next (previous) light: the light controls act on it from now on. A light
@@ -290,21 +290,58 @@ class LightActions:
         return views
 
     def next_light_view(self, step: int = 1):
-        """The next (previous) light debug view; the light it shows becomes the selected one."""
+        """The next (previous) light debug view; the light it shows becomes the selected one.
+        The final image sits in the cycle just before the selected light's first view: from a
+        view of no light, b shows the selected light's first view and B the view before it.
+        (b started at light 1 whatever was selected: after j / 1-9 had picked light 3, b showed
+        light 1's RSM and selected light 1 again, while the status line said light 3.)"""
         views = self.available_light_views()
-        i = views.index(self.view) if self.view in views else 0
-        if self.view not in views and step < 0:
-            i = 0
-        self.show_light_view(views[(i + step) % len(views)])
+        if len(views) == 1:
+            self._say("no light has a debug view now (every light is off, or beyond the "
+                      "--max-il-lights and --max-shadowed-lights budgets)")
+            return
+        if parse_light_view(self.view) is not None and self.view in views:
+            shown = views[(views.index(self.view) + step) % len(views)]
+            if shown == "final":  # round the cycle: the first light next
+                self.lights.select(parse_light_view(views[1])[0])
+            self.show_light_view(shown)
+            return
+        own = [k for k, v in enumerate(views) if (parse_light_view(v) or (None,))[0]
+               == self.lights.selected]
+        k = own[0] if own else 1
+        self.show_light_view(views[k if step > 0 else (k - 1 if k > 1 else -1)])
 
     def show_light_view(self, name: str):
         """Show `name` ("final" or a light's debug view, light_view_name); the light it shows
         becomes the selected one, as with the b key (the panel's "light view" list left the
-        light controls on another light than the one shown)."""
+        light controls on another light than the one shown), and the status line says so."""
         self.set_view(name)
         parsed = parse_light_view(self.view)
         if parsed is not None and parsed[0] < len(self.lights):
             self.lights.select(parsed[0])
+            if parsed[1] in self.light_channels(parsed[0]):
+                self._say(f"selected {self.lights.describe()}: its {parsed[1]}")
+        elif self.view == "final":
+            self._say(f"view: final (b: {self.lights.describe()}, selected)")
+
+    def light_can(self, what: str) -> bool:
+        """Whether the selected light has what a light control changes ("aim": a direction,
+        "move": a position, "cone": a spot's cone); if not, the status line says so and which
+        controls it has. A point light's arrows, a sun's PgUp and either one's [ ] did nothing
+        without a word: a key that seemed broken."""
+        c = self.light_ctl
+        if (c.has_direction, c.has_position, c.is_spot)[("aim", "move", "cone").index(what)]:
+            return True
+        light = light_label(c.home, self.lights.selected)
+        if what == "aim":
+            why = "shines every way: nothing to aim (Shift-arrows, PgUp/PgDn, Alt-drag move it)"
+        elif what == "move":
+            why = ("lights from a direction, from no place: nothing to move (the arrows and "
+                   "Ctrl-drag aim it)")
+        else:
+            why = "has no cone: [ ] and Ctrl-wheel set a spot light's"
+        self._say(f"light {light} {why}")
+        return False
 
     def _aim_capture(self, lights, indices, parsed):
         """Have the frame copy out the shown light's RSM and shadow map (light_views.py)."""
