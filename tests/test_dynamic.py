@@ -562,3 +562,24 @@ def test_node_edits_and_times_of_the_wrong_type_are_one_line_and_change_nothing(
     np.testing.assert_array_equal(mover.scale, before[1])
     with pytest.raises(SceneError, match=r"^animation time must be a number of seconds, got 'x'$"):
         scene.evaluate("x")
+
+
+def test_animate_from_past_the_animations_end_is_refused_unless_something_moves(tmp_path, capsys):
+    """`--start 5` on a 2 s animation, without --frames: 48 frames of its last pose were written
+    without a word (the GIF kept one, 48 × 40 ms long). Refused, naming the fixes; with --frames,
+    --loop or --orbit something is asked for, and written."""
+    path = _write_animated_gltf(tmp_path / "anim.gltf")
+    out = tmp_path / "still.gif"
+    for start in ("5", "2"):
+        code, _, err = run_animate(capsys, str(path), "-o", str(out), "--start", start, *TINY)
+        assert code == 1, err
+        assert err.strip() == (f"wgpu-il: error: --start {start} s is at or past the end of the "
+                               "animation (2 s): every frame would be its last pose; start before "
+                               "2 s, add --loop, or give --frames N for that still"), err
+    assert not out.exists()
+    for extra in (["--frames", "2"], ["--loop", "--frames", "2"], ["--orbit", "--frames", "2"]):
+        code, _, err = run_animate(capsys, str(path), "-o", str(out), "--start", "5", *extra, *TINY)
+        assert code == 0, (extra, err)
+    code, out_text, err = run_animate(capsys, str(path), "-o", str(tmp_path / "f%02d.png"),
+                                      "--start", "1.5", "--fps", "2", *TINY)
+    assert code == 0 and len(list(tmp_path.glob("f*.png"))) == 2, err  # 1.5 and 2.0 s

@@ -143,9 +143,11 @@ def render_sequence(scene, output: str, renderer, frames: int | None = None, fps
     """Render `frames` frames of `scene` into `output` (see the module docstring).
 
     `frames` None: enough to play the animation(s) from `start` to their end at `fps` (or
-    DEFAULT_FRAMES without animations). `camera` / `light` override the scene's (they still
-    orbit and sweep). On KeyboardInterrupt the output is left as the module docstring says and
-    a KeyboardInterrupt is raised again, its message saying what was kept."""
+    DEFAULT_FRAMES without animations, or from a `start` at or past their end while something
+    else moves: `loop`, `orbit`, `light_sweep`; with nothing moving that is a SettingsError).
+    `camera` / `light` override the scene's (they still orbit and sweep). On KeyboardInterrupt
+    the output is left as the module docstring says and a KeyboardInterrupt is raised again,
+    its message saying what was kept."""
     from .limits import MAX_FRAMES, check_frame_plan
     from .scenes.animation import duration as anim_duration
     from .scenes.animation import find_animation
@@ -161,6 +163,13 @@ def render_sequence(scene, output: str, renderer, frames: int | None = None, fps
         span = (end - start) * fps
         if end > start and span > MAX_FRAMES:
             check_frame_plan(math.ceil(min(span, 1e300)), fps, f"the animation ({end - start:.3g} s)")
+        if animated and end <= start and not (loop or orbit or light_sweep):
+            # "the animation's length" from there is none: DEFAULT_FRAMES copies of its last
+            # pose were written without a word (a GIF of one frame, 48 × 40 ms long)
+            raise SettingsError(
+                f"--start {start:g} s is at or past the end of the animation "
+                f"({end:g} s): every frame would be its last pose; start before {end:g} s, "
+                "add --loop, or give --frames N for that still")
         frames = (int(math.floor(span + 1e-9)) + 1 if end > start else DEFAULT_FRAMES)
     if not isinstance(frames, int) or frames < 1:
         raise SettingsError(f"--frames must be a positive integer, got {frames!r}")
