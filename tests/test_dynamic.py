@@ -583,3 +583,19 @@ def test_animate_from_past_the_animations_end_is_refused_unless_something_moves(
     code, out_text, err = run_animate(capsys, str(path), "-o", str(tmp_path / "f%02d.png"),
                                       "--start", "1.5", "--fps", "2", *TINY)
     assert code == 0 and len(list(tmp_path.glob("f*.png"))) == 2, err  # 1.5 and 2.0 s
+
+
+def test_a_shorter_sequence_over_a_longer_one_names_the_older_frames(tmp_path, capsys):
+    """Frames 0002-0003 of an earlier 4-frame run stayed after a 2-frame run into the same
+    pattern without a word: a player (or ffmpeg -i %04d.png) took them as its ending. Named in
+    one warning line, and kept (they are the user's files)."""
+    pattern = str(tmp_path / "f" / "%04d.png")
+    assert run_animate(capsys, "cornell", "-o", pattern, "--frames", "4", *TINY)[0] == 0
+    code, _, err = run_animate(capsys, "cornell", "-o", pattern, "--frames", "2", *TINY)
+    assert code == 0, err
+    assert err.strip() == (f"wgpu-il: warning: {tmp_path / 'f' / '0002.png'} to 0003.png: frames "
+                           "of an earlier, longer sequence follow this one's 2; remove them "
+                           f"before playing {pattern}"), err
+    assert sorted(p.name for p in (tmp_path / "f").iterdir()) == [f"{i:04d}.png" for i in range(4)]
+    code, _, err = run_animate(capsys, "cornell", "-o", pattern, "--frames", "4", *TINY)
+    assert code == 0 and "warning" not in err, err

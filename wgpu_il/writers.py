@@ -4,7 +4,8 @@ Every writer stages its output in hidden temporary files beside the target (regi
 `io` for removal on SIGTERM/SIGHUP/SIGINT), checks it, and renames it into place only when the
 whole sequence is done:
 - numbered frames are staged one hidden file per frame, renamed onto `frames/0000.png`, ... at
-  the end;
+  the end (frames numbered on past the new last one, an earlier and longer sequence's, are
+  named in a warning and left alone);
 - an MP4 is encoded by ffmpeg into a hidden file; ffmpeg's messages go to a log (not our
   stderr), and the result is re-read (`count_frames_and_secs`) to check it holds every frame;
 - a GIF is bounded by the memory budget first (pillow keeps every frame), then read back.
@@ -35,6 +36,8 @@ FRAME_SUFFIXES = (".png", ".exr", ".npy")
 LINEAR_SUFFIXES = (".exr", ".npy")
 INSTALL_HINT = "pip install imageio-ffmpeg (or the package's extra: pip install 'wgpu_il[anim]')"
 MAX_NAME_BYTES = 255  # one path component on Linux/macOS file systems
+#: how far past a sequence's last frame older frames are counted (a warning names the range)
+MAX_STALE_SCAN = 100_000
 
 
 def _lazy_imageio_ffmpeg():
@@ -146,7 +149,25 @@ class FrameSequence:
         for staged, final in self.staged:
             io.publish(staged, final)
         self.published, self.staged = self.count, []
+        self._warn_of_older_frames()
         return f"{self.count} frames {self.pattern}"
+
+    def _warn_of_older_frames(self):
+        """Frames numbered on from this sequence's end are an earlier, longer sequence's: a
+        player or `ffmpeg -i frames/%04d.png` takes them as this one's ending, without a word
+        (they are the user's files: named, not removed)."""
+        import warnings
+
+        later = self.count
+        while later < self.count + MAX_STALE_SCAN and os.path.lexists(self.pattern % later):
+            later += 1
+        if later > self.count:
+            more = "" if later == self.count + 1 else f" to {Path(self.pattern % (later - 1)).name}"
+            if later == self.count + MAX_STALE_SCAN:
+                more += " and on"
+            warnings.warn(f"{self.pattern % self.count}{more}: frames of an earlier, longer "
+                          f"sequence follow this one's {self.count}; remove them before playing "
+                          f"{self.pattern}", stacklevel=2)
 
     def _partial_pattern(self) -> str:
         """Rename the staged frames to `NAME.partial.EXT` (or `.partial-2`, ...: the first tag
