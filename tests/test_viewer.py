@@ -585,6 +585,22 @@ def test_frames_in_flight_show_the_previous_draws_frame(make_viewer):
     assert "FPS" in piped.hud_lines()[0]
 
 
+def test_the_hud_names_the_view_of_the_frame_it_shows(make_viewer):
+    """With frames in flight the draw after a view switch shows a frame rendered before it: the
+    HUD's view line named the new view over the old view's picture (and the screenshot key then
+    saved the old view, as shown). It names the shown view, and the next one."""
+    viewer, _ = make_viewer(frames_in_flight=2)
+    viewer.draw()
+    viewer.draw()
+    key(viewer, "v")
+    viewer.draw()
+    assert viewer.last_view == "final"
+    assert viewer.hud_lines()[3] == "view: final (next: gbuffer.position)"
+    viewer.draw()
+    assert viewer.last_view == "gbuffer.position"
+    assert viewer.hud_lines()[3] == "view: gbuffer.position"
+
+
 def test_three_frames_in_flight_collect_the_oldest(make_viewer, monkeypatch):
     """frames_in_flight="auto" (the window's) keeps 3 in flight on a GPU, 2 on lavapipe
     (app.WINDOW_FRAMES_IN_FLIGHT: the poll thread resolves read-backs a submission late, so 2

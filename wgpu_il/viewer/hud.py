@@ -30,8 +30,14 @@ def hud_lines(viewer, timings: bool = True) -> list[str]:
     lines.append(f"{viewer.scene.name}: {viewer.scene.triangle_count} triangles, "
                  f"{s.width}x{s.height} of {cw}x{ch}")
     view = viewer.effective_view()
-    lines.append(f"view: {view_label(viewer, view)}"
-                 + ("" if view == viewer.view else f" ({viewer.view} not produced)"))
+    # the view of the frame shown: with frames in flight the frames after a switch of view
+    # were rendered before it, and the line named the new view over the old one's picture
+    shown = getattr(viewer, "last_view", None) or view
+    if shown != view:
+        lines.append(f"view: {view_label(viewer, shown)} (next: {view_label(viewer, view)})")
+    else:
+        lines.append(f"view: {view_label(viewer, view)}"
+                     + ("" if view == viewer.view else f" ({viewer.view} not produced)"))
     il = "off" if s.il == "off" else f"{s.il} K={s.kernel} L={s.vpl_map_level} scale {s.il_scale:g}"
     lines.append(f"IL {il}")
     n = grid_value(viewer.renderer)
