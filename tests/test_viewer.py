@@ -901,3 +901,16 @@ def test_keys_typed_into_the_imgui_panel_are_not_the_viewers(make_viewer, render
     io.want_capture_keyboard = False
     key(viewer, "-")
     assert renderer.settings.exposure == exposure - 0.5
+
+
+@pytest.mark.parametrize("shadows, note", [("grid", False), ("occupancy", False),
+                                           ("lightmap", True), ("bvh", True), ("off", True)])
+def test_the_grid_key_says_when_the_grid_changes_nothing(make_viewer, renderer, shadows, note):
+    """g / G with the light map's (or the BVH's, or no) indirect shadows set a grid size no
+    structure in use reads, and said "grid = 16" as if it did: the status line says so."""
+    viewer, _ = make_viewer()
+    renderer.configure(shadows=shadows)
+    key(viewer, "g")
+    assert viewer.status.startswith("grid = "), viewer.status
+    said = f"(no effect with shadows {shadows}: the grid and occupancy structures use it)"
+    assert viewer.status.endswith(said) == note, viewer.status

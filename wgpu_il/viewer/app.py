@@ -67,6 +67,7 @@ from .state import (
     GRID_SETTING,
     HIDDEN_BUFFERS,
     VIEW_ORDER,
+    grid_note,
     grid_value,
     produced_buffers,
     setting_choices,
@@ -463,7 +464,8 @@ class Viewer(LightActions):
 
     def step_grid(self, sign: int):
         n = grid_value(self.renderer) or 32
-        self.set_setting(GRID_SETTING, max(1, n * 2 if sign > 0 else n // 2))
+        if self.set_setting(GRID_SETTING, max(1, n * 2 if sign > 0 else n // 2)):
+            self._say(self.status + grid_note(self.renderer))
 
     def step_exposure(self, sign: int):
         e = float(np.clip(self.renderer.settings.exposure + sign * EXPOSURE_STEP, -40, 40))

@@ -43,6 +43,19 @@ def grid_value(renderer) -> int:
     return renderer.grid_size()
 
 
+def grid_note(renderer) -> str:
+    """" (...)" when the grid size (the g key, the panel's slider) changes nothing with the
+    current shadow structure: only those built on a grid (grid, occupancy; "auto" where it
+    picks the grid) read it, and the status line said "grid = 16" for a light map's shadows."""
+    from ..passes.structures import GridPass, OccupancyPass, structure_class
+
+    mode = renderer.settings.shadows
+    if mode == "auto" or (mode != "off" and issubclass(structure_class(mode),
+                                                       (GridPass, OccupancyPass))):
+        return ""
+    return f" (no effect with shadows {mode}: the grid and occupancy structures use it)"
+
+
 def shadows_traced(renderer) -> bool:
     return renderer.shadows_on()
 
