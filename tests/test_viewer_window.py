@@ -125,5 +125,5 @@ def test_the_closing_line_rates_the_frames_after_the_first():
 
     assert frame_rate_summary(40, 3.8, 1.9) == "40 frames in 3.8 s (20.5 FPS after the first " \
                                                "frame, 1.9 s)"
-    assert frame_rate_summary(1, 2.0, 2.0) == "1 frames in 2.0 s"
+    assert frame_rate_summary(1, 2.0, 2.0) == "1 frame in 2.0 s"
     assert frame_rate_summary(5, 2.0, None) == "5 frames in 2.0 s"

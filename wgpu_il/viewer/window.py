@@ -108,7 +108,7 @@ def frame_rate_summary(frames: int, elapsed: float, first: float | None) -> str:
     """'N frames in T s (R FPS after the first frame, F s)': the rate of the frames after the
     first, which waits for the window, the pipelines' compilation and the first uploads (2 s
     of a 4 s run on lavapipe: the whole run's average said 10 FPS where the HUD said 22)."""
-    text = f"{frames} frames in {elapsed:.1f} s"
+    text = f"{frames} frame{'' if frames == 1 else 's'} in {elapsed:.1f} s"
     if first is None or frames < 2 or elapsed <= first:
         return text
     return f"{text} ({(frames - 1) / (elapsed - first):.1f} FPS after the first frame, {first:.1f} s)"
