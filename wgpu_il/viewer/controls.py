@@ -53,8 +53,8 @@ BINDINGS = (
     *(("", "", ((str(n), None),), "select_light_number", (n,)) for n in range(1, 10)),
     ("o", "selected light on/off", (("o", False),), "toggle_light", ()),
     ("b / B", "next / previous light debug view, from the selected light's: per light its RSM "
-     "flux, normal, depth and shadow map (a point light's six faces side by side)", (("b", False),), "next_light_view",
-     (1,)),
+     "flux, normal, depth and shadow map (a point light's six faces side by side)",
+     (("b", False),), "next_light_view", (1,)),
     ("", "", (("B", True),), "next_light_view", (-1,)),
     ("v / V", "next / previous debug view", (("v", False), ("Tab", False)), "next_view", (1,)),
     ("", "", (("V", True), ("Tab", True)), "next_view", (-1,)),
