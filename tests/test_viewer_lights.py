@@ -328,3 +328,22 @@ def test_a_light_key_the_light_has_nothing_for_says_so(make_viewer, number, keys
     viewer.status = ""
     key(viewer, "." if "cone" in message else ("PageUp" if "aim" in message else "ArrowLeft"))
     assert viewer.light_ctl.light() is not before and viewer.status == ""
+
+
+def test_a_light_key_for_a_light_that_is_off_says_it_is_off(make_viewer):
+    """The selected light switched off (cornell_lamp's added spot starts so): the arrows, the
+    cone and intensity keys changed it with nothing to see and nothing said. The change is kept
+    and the status line says the light is off."""
+    viewer = make_viewer()
+    key(viewer, "o")
+    for name, *mods in [("ArrowLeft",), ("PageUp",), ("[",), (".",)]:
+        viewer.status = ""
+        before = viewer.light_ctl.light()
+        key(viewer, name, *mods)
+        assert viewer.status.startswith("light 1 spot"), (name, viewer.status)
+        assert viewer.status.endswith("is off (o switches it on): the change is kept"), name
+        assert viewer.light_ctl.light() is not before  # kept
+    key(viewer, "o")
+    viewer.status = ""
+    key(viewer, ".")
+    assert viewer.status == ""  # on: the change shows, nothing to say

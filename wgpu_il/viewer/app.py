@@ -306,7 +306,7 @@ class Viewer(LightActions):
         if "Control" in mods:
             self.step_cone(-notches)
         elif "Alt" in mods:
-            self.light_ctl.scale_intensity(INTENSITY_STEP ** -notches)
+            self.step_intensity(-notches)
         elif self.camera_ctl.fly:
             self.camera_ctl.fly_speed *= ZOOM_PER_NOTCH ** -notches
         else:
@@ -399,8 +399,9 @@ class Viewer(LightActions):
         if self.light_can("cone"):
             self.light_ctl.step_cone(sign * CONE_STEP)
 
-    def step_intensity(self, sign: int):
-        self.light_ctl.scale_intensity(INTENSITY_STEP ** sign)
+    def step_intensity(self, sign: float):
+        if self.light_can("intensity"):
+            self.light_ctl.scale_intensity(INTENSITY_STEP ** sign)
 
     def set_setting(self, name: str, value) -> bool:
         """Change one render setting; an invalid value leaves everything as it was and says why."""

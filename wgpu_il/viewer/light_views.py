@@ -326,13 +326,17 @@ class LightActions:
 
     def light_can(self, what: str) -> bool:
         """Whether the selected light has what a light control changes ("aim": a direction,
-        "move": a position, "cone": a spot's cone); if not, the status line says so and which
-        controls it has. A point light's arrows, a sun's PgUp and either one's [ ] did nothing
-        without a word: a key that seemed broken."""
+        "move": a position, "cone": a spot's cone, "intensity"); if not, the status line says
+        so and which controls it has, and it says when the light is off. A point light's
+        arrows, a sun's PgUp and either one's [ ] did nothing without a word, and so did every
+        key for a light that is off (cornell_lamp's added spot, selected and off): keys that
+        seemed broken."""
         c = self.light_ctl
-        if (c.has_direction, c.has_position, c.is_spot)[("aim", "move", "cone").index(what)]:
-            return True
         light = light_label(c.home, self.lights.selected)
+        if {"aim": c.has_direction, "move": c.has_position, "cone": c.is_spot}.get(what, True):
+            if not self.lights.enabled[self.lights.selected]:  # the change shows nowhere yet
+                self._say(f"light {light} is off (o switches it on): the change is kept")
+            return True
         if what == "aim":
             why = "shines every way: nothing to aim (Shift-arrows, PgUp/PgDn, Alt-drag move it)"
         elif what == "move":
