@@ -597,3 +597,40 @@ def test_render_sequence_checks_its_python_arguments_at_the_call(tmp_path, gpu):
             call()
     assert not list(tmp_path.iterdir())
     assert animate.render_sequence(scene, out, r, frames=np.int64(2)).frames == 2
+
+
+def test_animate_from_past_the_animations_end_is_refused_unless_something_moves(tmp_path, capsys):
+    """`--start 5` on a 2 s animation, without --frames: 48 frames of its last pose were written
+    without a word (the GIF kept one, 48 × 40 ms long). Refused, naming the fixes; with --frames,
+    --loop or --orbit something is asked for, and written."""
+    path = _write_animated_gltf(tmp_path / "anim.gltf")
+    out = tmp_path / "still.gif"
+    for start in ("5", "2"):
+        code, _, err = run_animate(capsys, str(path), "-o", str(out), "--start", start, *TINY)
+        assert code == 1, err
+        assert err.strip() == (f"wgpu-il: error: --start {start} s is at or past the end of the "
+                               "animation (2 s): every frame would be its last pose; start before "
+                               "2 s, add --loop, or give --frames N for that still"), err
+    assert not out.exists()
+    for extra in (["--frames", "2"], ["--loop", "--frames", "2"], ["--orbit", "--frames", "2"]):
+        code, _, err = run_animate(capsys, str(path), "-o", str(out), "--start", "5", *extra, *TINY)
+        assert code == 0, (extra, err)
+    code, out_text, err = run_animate(capsys, str(path), "-o", str(tmp_path / "f%02d.png"),
+                                      "--start", "1.5", "--fps", "2", *TINY)
+    assert code == 0 and len(list(tmp_path.glob("f*.png"))) == 2, err  # 1.5 and 2.0 s
+
+
+def test_a_shorter_sequence_over_a_longer_one_names_the_older_frames(tmp_path, capsys):
+    """Frames 0002-0003 of an earlier 4-frame run stayed after a 2-frame run into the same
+    pattern without a word: a player (or ffmpeg -i %04d.png) took them as its ending. Named in
+    one warning line, and kept (they are the user's files)."""
+    pattern = str(tmp_path / "f" / "%04d.png")
+    assert run_animate(capsys, "cornell", "-o", pattern, "--frames", "4", *TINY)[0] == 0
+    code, _, err = run_animate(capsys, "cornell", "-o", pattern, "--frames", "2", *TINY)
+    assert code == 0, err
+    assert err.strip() == (f"wgpu-il: warning: {tmp_path / 'f' / '0002.png'} to 0003.png: frames "
+                           "of an earlier, longer sequence follow this one's 2; remove them "
+                           f"before playing {pattern}"), err
+    assert sorted(p.name for p in (tmp_path / "f").iterdir()) == [f"{i:04d}.png" for i in range(4)]
+    code, _, err = run_animate(capsys, "cornell", "-o", pattern, "--frames", "4", *TINY)
+    assert code == 0 and "warning" not in err, err

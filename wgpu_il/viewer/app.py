@@ -60,13 +60,14 @@ from .light_views import (
     light_debug_image,
     parse_light_view,
 )
-from .options import check_viewer_options
+from .options import check_viewer_options, default_render_scale
 from .presentation import Presenter
 from .state import (
     EXTRA_VIEW_PREFIXES,
     GRID_SETTING,
     HIDDEN_BUFFERS,
     VIEW_ORDER,
+    grid_note,
     grid_value,
     produced_buffers,
     setting_choices,
@@ -116,7 +117,7 @@ class Viewer(LightActions):
         self.device = renderer.device
         self.home_settings = renderer.settings
         if render_scale is None:
-            render_scale = 0.5 if self.gpu.info.get("adapter_type") == "CPU" else 1.0
+            render_scale = default_render_scale(self.gpu)
         if not 0 < render_scale <= 4:
             raise WgpuIlError(f"render scale must be in (0, 4], got {render_scale}")
         self.render_scale = float(render_scale)
@@ -290,9 +291,9 @@ class Viewer(LightActions):
             cam.look(dx, dy)
         elif mode == "pan":
             cam.pan(dx, dy, self.logical_size[1])
-        elif mode == "aim_light":
+        elif mode == "aim_light" and self.light_can("aim"):
             self.light_ctl.aim(dx * AIM_RADIANS_PER_PIXEL, dy * AIM_RADIANS_PER_PIXEL, cam.right, cam.up)
-        elif mode == "move_light" and self.light_ctl.has_position:
+        elif mode == "move_light" and self.light_can("move"):
             depth = float(np.dot(self.light_ctl.position - cam.eye, cam.forward))
             s = cam.metres_per_pixel(self.logical_size[1], depth if depth > 0 else None)
             self.light_ctl.move((dx * cam.right - dy * cam.up) * s)
@@ -303,9 +304,9 @@ class Viewer(LightActions):
         if not notches:
             return False
         if "Control" in mods:
-            self.light_ctl.step_cone(-notches * CONE_STEP)
+            self.step_cone(-notches)
         elif "Alt" in mods:
-            self.light_ctl.scale_intensity(INTENSITY_STEP ** -notches)
+            self.step_intensity(-notches)
         elif self.camera_ctl.fly:
             self.camera_ctl.fly_speed *= ZOOM_PER_NOTCH ** -notches
         else:
@@ -333,6 +334,8 @@ class Viewer(LightActions):
     def _light_key(self, name: str, shift: bool, amount: float):
         """One arrow / PageUp / PageDown step (amount 1) or a fraction of one while held."""
         cam, light = self.camera_ctl, self.light_ctl
+        if not self.light_can("move" if name in VERTICAL_KEYS or shift else "aim"):
+            return
         if name in VERTICAL_KEYS:
             light.move(np.array([0.0, 1.0, 0.0]) * VERTICAL_KEYS[name] * KEY_MOVE_STEP * light.extent * amount)
             return
@@ -392,11 +395,13 @@ class Viewer(LightActions):
         self.light_ctl.reset()
         self._say(f"{self.lights.describe()}: reset")
 
-    def step_cone(self, sign: int):
-        self.light_ctl.step_cone(sign * CONE_STEP)
+    def step_cone(self, sign: float):
+        if self.light_can("cone"):
+            self.light_ctl.step_cone(sign * CONE_STEP)
 
-    def step_intensity(self, sign: int):
-        self.light_ctl.scale_intensity(INTENSITY_STEP ** sign)
+    def step_intensity(self, sign: float):
+        if self.light_can("intensity"):
+            self.light_ctl.scale_intensity(INTENSITY_STEP ** sign)
 
     def set_setting(self, name: str, value) -> bool:
         """Change one render setting; an invalid value leaves everything as it was and says why."""
@@ -460,7 +465,8 @@ class Viewer(LightActions):
 
     def step_grid(self, sign: int):
         n = grid_value(self.renderer) or 32
-        self.set_setting(GRID_SETTING, max(1, n * 2 if sign > 0 else n // 2))
+        if self.set_setting(GRID_SETTING, max(1, n * 2 if sign > 0 else n // 2)):
+            self._say(self.status + grid_note(self.renderer))
 
     def step_exposure(self, sign: int):
         e = float(np.clip(self.renderer.settings.exposure + sign * EXPOSURE_STEP, -40, 40))
