@@ -21,6 +21,7 @@ import warnings
 from multiprocessing import connection
 from pathlib import Path
 
+from .. import io
 from ..errors import WgpuIlError
 from ..io import restore_signal_handlers
 from .manifest import LOCK
@@ -58,9 +59,16 @@ def run_inline(jobs, out_dir, base_dir, on_record, adapter_index=None):
     jobs = iter(jobs)
     events = worker.stream(lambda block: next(jobs, END))
     try:
-        for event in events:
-            if event[0] == "record":
-                on_record(event[2])
+        # This process renders: a Ctrl-C or SIGTERM raised wherever the main thread is landed
+        # inside wgpu-py (a buffer being mapped, a frame half recorded) and left a GPU wait
+        # that never ends: 2 of 14 signalled 400-job batches hung at 100 % CPU until a second
+        # signal. Noted instead, it is raised between two events of the stream, where no
+        # GPU call is under way (a second signal still acts at once).
+        with io.deferred_interrupts():
+            for event in events:
+                if event[0] == "record":
+                    on_record(event[2])
+                io.raise_pending_interrupt()
     finally:
         events.close()  # an interrupt: the writes under way end before this returns
 

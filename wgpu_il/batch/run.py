@@ -19,7 +19,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from ..errors import WgpuIlError
-from ..io import make_folder
+from ..io import OutputError, Terminated, make_folder, os_error_text
 from ..lights import load_light_kind_plugins
 from . import engines
 from .manifest import LOCK, Manifest, is_complete, revision
@@ -42,7 +42,9 @@ class BatchResult:
 
 
 def _sigterm_as_interrupt(signum, frame):
-    raise KeyboardInterrupt
+    # io.Terminated (a KeyboardInterrupt carrying the signal): the CLI then exits 143 as the
+    # README says of SIGTERM; a plain KeyboardInterrupt made it 130, a Ctrl-C's status
+    raise Terminated(signum)
 
 
 def run_batch(spec_path, out_dir, workers: int | None = None, ray: bool = False,
@@ -209,7 +211,11 @@ def _lock(out_dir: Path):
     the process dies): two batches filling one folder would redo and overwrite each other."""
     import fcntl
 
-    handle = open(out_dir / LOCK, "a")  # noqa: SIM115 — held open until the batch ends
+    try:
+        handle = open(out_dir / LOCK, "a")  # noqa: SIM115 — held open until the batch ends
+    except OSError as e:  # a read-only folder was "internal error: OSError: [Errno 30]"
+        raise OutputError(f"--out {out_dir}: cannot write {out_dir / LOCK}: "
+                          f"{os_error_text(e)}; give a folder this batch can write") from None
     try:
         fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
     except OSError:

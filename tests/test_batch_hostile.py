@@ -1,0 +1,121 @@
+"""`wgpu-il batch` used the way a demanding dataset builder uses it: signals mid-batch, a full
+disk, specs that multiply to millions of jobs, a changed spec rerun into the same folder.
+Each test fails without the fix it names (tiny renders: 32² on lavapipe)."""
+
+import json
+import re
+import signal
+import threading
+import time
+from pathlib import Path
+
+import pytest
+from test_batch_local_requeue import TINY
+
+from wgpu_il import io
+from wgpu_il.batch import engines, pipeline
+from wgpu_il.batch.manifest import read_records
+from wgpu_il.batch.run import run_batch
+from wgpu_il.cli import main
+
+
+def spec_file(folder, spec=None, name="spec.json"):
+    path = folder / name
+    path.write_text(json.dumps(TINY if spec is None else spec))
+    return path
+
+
+# ----------------------------------------------------------------------------- signals
+
+
+def test_sigterm_exits_143_as_the_readme_says(monkeypatch, tmp_path, capsys):
+    """The batch's own SIGTERM handler raised a plain KeyboardInterrupt: the CLI exited 130
+    (a Ctrl-C's status) instead of 143."""
+
+    def terminated_mid_batch(*args, **kw):
+        signal.raise_signal(signal.SIGTERM)
+        time.sleep(10)  # the handler raises before this ends
+
+    monkeypatch.setattr(engines, "run_inline", terminated_mid_batch)
+    code = main(["batch", str(spec_file(tmp_path)), "--out", str(tmp_path / "out"),
+                 "--no-progress"])
+    assert code == 143, capsys.readouterr()
+
+
+def test_an_interrupt_never_lands_inside_a_frame_being_recorded(monkeypatch, tmp_path):
+    """A SIGTERM that arrives while the in-process engine records a job's frame is raised
+    after that call, between two jobs: raised where it landed (inside wgpu-py, mapping a
+    buffer), it left a GPU wait that never ended (2 of 14 signalled 400-job batches hung at
+    100 % CPU). The batch then ends with io.Terminated, every recorded job whole."""
+    submit, finished = pipeline.JobPipeline._submit, []
+
+    def submit_then_signalled(self, entry):
+        if entry.job.index == 2:
+            signal.pthread_kill(threading.main_thread().ident, signal.SIGTERM)
+        submit(self, entry)  # raised inside here, or before it, without the deferral
+        finished.append(entry.job.index)
+
+    monkeypatch.setattr(pipeline.JobPipeline, "_submit", submit_then_signalled)
+    out = tmp_path / "out"
+    with pytest.raises(io.Terminated) as raised:
+        run_batch(spec_file(tmp_path), out, progress=False)
+    assert raised.value.signum == signal.SIGTERM
+    assert 2 in finished, "the interrupt was raised inside the job's frame"
+    records, bad = read_records(out / "manifest.jsonl")
+    assert bad == 0 and len(records) < 6
+    for record in records:
+        assert record["status"] == "done"
+        for name, info in record["files"].items():
+            assert (out / record["job"] / name).stat().st_size == info["bytes"]
+    assert not list(out.rglob(".*")), "temporary files left behind"
+
+
+# ----------------------------------------------------------------------------- disk
+
+
+@pytest.mark.skipif(not Path("/dev/full").exists(), reason="needs /dev/full (Linux)")
+def test_a_manifest_on_a_full_disk_is_one_line(tmp_path, capsys):
+    """manifest.jsonl on a full disk (a link to /dev/full: every write is ENOSPC) was
+    'internal error: OSError: [Errno 28] No space left on device'; now one line naming the
+    manifest and what to do."""
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / "manifest.jsonl").symlink_to("/dev/full")
+    code = main(["batch", str(spec_file(tmp_path)), "--out", str(out), "--no-progress"])
+    err = capsys.readouterr().err
+    assert code == 1 and "internal error" not in err, err
+    assert re.search(r"cannot record job 00000_\S+ in .*manifest\.jsonl: no space left on "
+                     r"the device; .*run the same command again", err), err
+    assert len(err.strip().splitlines()) == 1, err
+
+
+def test_a_short_manifest_write_is_carried_on(monkeypatch, tmp_path):
+    """os.write may write part of a line (a disk filling up): the rest was dropped, and the
+    next line glued to the cut one made both unreadable (a done job lost to the rerun)."""
+    from wgpu_il.batch import manifest as manifest_module
+
+    real, calls = manifest_module.os.write, []
+
+    def half_first(fd, data):
+        calls.append(len(data))
+        return real(fd, bytes(data)[:max(1, len(data) // 2)] if len(calls) == 1 else data)
+
+    monkeypatch.setattr(manifest_module.os, "write", half_first)
+    m = manifest_module.Manifest(tmp_path)
+    m.append({"job": "a", "status": "done"})
+    m.append({"job": "b", "status": "done"})
+    m.close()
+    monkeypatch.undo()
+    assert read_records(tmp_path / "manifest.jsonl") == (
+        [{"job": "a", "status": "done"}, {"job": "b", "status": "done"}], 0)
+
+
+def test_a_folder_whose_lock_cannot_be_opened_is_one_line(tmp_path, capsys):
+    """DIR/manifest.lock not writable (here a folder stands there; a read-only file system
+    gives the same OSError) was 'internal error: OSError: [Errno 30] Read-only file system'."""
+    out = tmp_path / "out"
+    (out / "manifest.lock").mkdir(parents=True)
+    code = main(["batch", str(spec_file(tmp_path)), "--out", str(out), "--no-progress"])
+    err = capsys.readouterr().err
+    assert code == 1 and "internal error" not in err, err
+    assert "cannot write" in err and "manifest.lock" in err and "give a folder" in err, err
