@@ -78,9 +78,20 @@ class Manifest:
         self._fd = None
 
     def append(self, record: dict):
-        if self._fd is None:
-            self._fd = os.open(self.path, os.O_WRONLY | os.O_APPEND | os.O_CREAT, 0o666)
-        os.write(self._fd, (json.dumps(record) + "\n").encode())
+        """One line for `record`. A full disk or a lost permission is one line naming the
+        manifest (it was "internal error: OSError: [Errno 28]"), and a short write is carried
+        on, not left as half a line that the next line would be glued to."""
+        line = memoryview((json.dumps(record) + "\n").encode())
+        try:
+            if self._fd is None:
+                self._fd = os.open(self.path, os.O_WRONLY | os.O_APPEND | os.O_CREAT, 0o666)
+            while line:
+                line = line[os.write(self._fd, line):]
+        except OSError as e:
+            raise io.OutputError(
+                f"cannot record job {record['job']} in {self.path}: {io.os_error_text(e)}; the "
+                "jobs recorded before it are kept (a line cut short is dropped by the next "
+                "run): make room or fix the folder and run the same command again") from None
         self.records[record["job"]] = record
 
     def close(self):
