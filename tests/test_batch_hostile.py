@@ -119,3 +119,41 @@ def test_a_folder_whose_lock_cannot_be_opened_is_one_line(tmp_path, capsys):
     err = capsys.readouterr().err
     assert code == 1 and "internal error" not in err, err
     assert "cannot write" in err and "manifest.lock" in err and "give a folder" in err, err
+
+
+# ----------------------------------------------------------------------------- job counts
+
+
+def test_a_spec_of_millions_of_jobs_is_one_line_at_once(tmp_path, capsys):
+    """A sweep of 100 × 100 × 100 values: the batch listed and checked every combination
+    (a RenderSettings each, 0.75 ms) before a word: minutes with no output, then a
+    manifest of gigabytes. Refused at once, with its factors."""
+    spec = dict(TINY, sweep={"exposure": [i / 100 for i in range(100)],
+                             "d_min": [i / 1000 for i in range(100)],
+                             "temporal": [i / 100 for i in range(100)]})
+    t0 = time.perf_counter()
+    code = main(["batch", str(spec_file(tmp_path, spec)), "--out", str(tmp_path / "out")])
+    err = capsys.readouterr().err
+    assert code == 1 and time.perf_counter() - t0 < 5, err
+    assert ("the spec multiplies to 6,000,000 jobs (1 scene(s) × 3 camera(s) × 2 light(s) × "
+            "1,000,000 sweep combination(s)); a batch holds at most 1,000,000") in err, err
+    assert not (tmp_path / "out").exists()
+
+
+def test_a_large_batch_expands_in_seconds_with_ids_in_job_order(tmp_path):
+    """200,000 jobs (2000 cameras × 100 lights): 30,000 took 22 s to expand, each job's
+    settings checked again; now once per sweep combination. Past 100,000 jobs the ids get a
+    sixth digit for all, so that listing the folder by name lists the jobs in order."""
+    from wgpu_il.batch import expand_jobs, parse_spec
+
+    spec = dict(TINY, cameras=[dict(TINY["cameras"][0], count=2000)],
+                lights=[{"sampler": "spot", "count": 100}], sweep={"shadows": ["off"]})
+    t0 = time.perf_counter()
+    jobs = expand_jobs(parse_spec(spec, tmp_path))
+    assert time.perf_counter() - t0 < 15  # ~1 s here; ~30 s before
+    assert len(jobs) == 200_000
+    assert jobs[0].id == "000000_cornell_c0_l0_s0" and jobs[-1].id.startswith("199999_")
+    ids = [j.id for j in jobs]
+    assert sorted(ids) == ids
+    small = expand_jobs(parse_spec(TINY, tmp_path))
+    assert small[0].id == "00000_cornell_c0_l0_s0"  # batches as before keep their ids

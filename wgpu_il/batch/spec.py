@@ -14,9 +14,11 @@ value of a sweep sees the same camera and light. See docs/BATCH.md for the forma
 from __future__ import annotations
 
 import dataclasses
+import functools
 import hashlib
 import itertools
 import json
+import math
 import re
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -76,7 +78,7 @@ class Job:
                 "camera": self.camera, "light": self.light, "settings": self.settings,
                 "outputs": [o.filename for o in self.outputs]}
 
-    @property
+    @functools.cached_property  # asked by the resume check and each record: 40 µs a job
     def key(self) -> str:
         """Hash of what the job renders: a resumed batch redoes a job whose key changed."""
         text = json.dumps(self.describe(), sort_keys=True)
@@ -93,6 +95,9 @@ class BatchSpec:
     sweep: dict[str, list]
     outputs: list[Output]
     base_dir: Path  # relative scene paths are relative to the spec file
+    #: the RenderSettings fields of each sweep combination, in sweep_combinations() order,
+    #: checked once (parse_spec); every job of a combination shares its dict, read only
+    resolved: list[dict] = field(default_factory=list)
 
     def sweep_combinations(self) -> list[dict]:
         keys = list(self.sweep)
@@ -178,9 +183,42 @@ def parse_spec(data, base_dir=".") -> BatchSpec:
     spec = BatchSpec(seed=seed, scenes=scenes, cameras=cameras, lights=lights,
                      settings=dict(settings), sweep=dict(sweep),
                      outputs=_outputs(data.get("outputs")), base_dir=Path(base_dir))
-    for combo in spec.sweep_combinations():
-        resolved_settings(spec.settings, combo)  # every combination must be valid settings
+    _check_job_count(spec)  # before the sweep's product is listed: it may not fit in memory
+    # every combination must be valid settings; each is checked once here, not once per job
+    # (30,000 jobs took 22 s in RenderSettings checks before the first one rendered)
+    spec.resolved = [resolved_settings(spec.settings, combo)
+                     for combo in spec.sweep_combinations()]
     return spec
+
+
+#: jobs one spec may expand to. Each job is held in memory from the start (~2 KB with its
+#: settings) and is a manifest line of ~2.5 KB, so a million jobs are a 2.5 GB manifest that
+#: every rerun reads; a spec multiplying to more (a sweep of 100 × 100 × 100 values, two
+#: samplers of 3000 draws) is split into specs of their own folders
+MAX_JOBS = 1_000_000
+
+
+def _job_factors(spec: BatchSpec) -> list[tuple[str, int]]:
+    def draws(entries) -> int:
+        return sum(e.count if isinstance(e, samplers.Sampler) else 1 for e in entries)
+
+    return [("scene(s)", len(spec.scenes)), ("camera(s)", draws(spec.cameras)),
+            ("light(s)", draws(spec.lights)),
+            ("sweep combination(s)", math.prod(len(v) for v in spec.sweep.values()))]
+
+
+def _job_count(spec: BatchSpec) -> int:
+    return math.prod(n for _, n in _job_factors(spec))
+
+
+def _check_job_count(spec: BatchSpec) -> None:
+    factors = _job_factors(spec)
+    total = math.prod(n for _, n in factors)
+    if total > MAX_JOBS:
+        raise SpecError(f"the spec multiplies to {total:,} jobs ("
+                        + " × ".join(f"{n:,} {what}" for what, n in factors)
+                        + f"); a batch holds at most {MAX_JOBS:,}: split it into several specs, "
+                        "each with its own --out")
 
 
 @dataclass(frozen=True)
@@ -261,10 +299,13 @@ def _outputs(value) -> list[Output]:
     return outputs
 
 
+_SETTING_NAMES = tuple(f.name for f in dataclasses.fields(RenderSettings))
+
+
 def resolved_settings(base: dict, combo: dict) -> dict:
     """The RenderSettings fields of one sweep combination, validated (one-line errors)."""
     merged = {**base, **combo}
-    known = {f.name for f in dataclasses.fields(RenderSettings)}
+    known = set(_SETTING_NAMES)
     unknown = sorted(set(merged) - known)
     if unknown:
         raise SpecError(f"unknown setting(s) {unknown}; RenderSettings has {sorted(known)}")
@@ -274,7 +315,8 @@ def resolved_settings(base: dict, combo: dict) -> dict:
         settings = RenderSettings(**merged)
     except WgpuIlError as e:
         raise SpecError(f"settings {combo or base}: {e}") from None
-    fields = dataclasses.asdict(settings)
+    # the fields as they are (flat values): dataclasses.asdict's deep copy took half the time
+    fields = {name: getattr(settings, name) for name in _SETTING_NAMES}
     if fields["shadow_blockers"] is not None:
         fields["shadow_blockers"] = list(fields["shadow_blockers"])
     return fields
@@ -303,6 +345,10 @@ def expand_jobs(spec: BatchSpec) -> list[Job]:
     """Every job of the batch, in index order. Loads each scene once (CPU only) for its bounds,
     which the samplers need."""
     combos = spec.sweep_combinations()
+    settings = spec.resolved or [resolved_settings(spec.settings, c) for c in combos]
+    # ids keep job order when listed by name: 5 digits, more for a batch of more jobs
+    # ("100000_..." sorted before "10001_...")
+    digits = max(5, len(str(_job_count(spec) - 1)))
     jobs = []
     for scene_index, scene_ref in enumerate(spec.scenes):
         scene = load_job_scene(scene_ref, spec.base_dir)
@@ -319,12 +365,12 @@ def expand_jobs(spec: BatchSpec) -> list[Job]:
             raise SpecError(f"scene {scene_ref!r} has no light of its own: give 'lights' "
                             "explicitly or through the spot/point/sun samplers")
         label = scene_label(scene_ref)
-        for (ci, camera), (li, light), (si, combo) in itertools.product(
-                enumerate(cameras), enumerate(lights), enumerate(combos)):
+        for (ci, camera), (li, light), si in itertools.product(
+                enumerate(cameras), enumerate(lights), range(len(combos))):
             index = len(jobs)
-            jobs.append(Job(index=index, id=f"{index:05d}_{label}_c{ci}_l{li}_s{si}",
+            jobs.append(Job(index=index, id=f"{index:0{digits}d}_{label}_c{ci}_l{li}_s{si}",
                             scene=scene_ref, seed=spec.seed, camera=camera, light=light,
-                            settings=resolved_settings(spec.settings, combo),
+                            settings=settings[si],
                             outputs=list(spec.outputs)))
     return jobs
 
