@@ -157,3 +157,54 @@ def test_a_large_batch_expands_in_seconds_with_ids_in_job_order(tmp_path):
     assert sorted(ids) == ids
     small = expand_jobs(parse_spec(TINY, tmp_path))
     assert small[0].id == "00000_cornell_c0_l0_s0"  # batches as before keep their ids
+
+
+# ----------------------------------------------------------------------------- changed specs
+
+
+def test_a_changed_spec_rerun_into_the_same_folder_is_refused_or_updated(tmp_path, capsys):
+    """6 jobs rendered; the spec then has 2 cameras (4 jobs), then drops an output. Before, a
+    rerun kept jobs 4 and 5 (folders and manifest lines) beside the new spec's, and the
+    dropped output's files beside the new images: a dataset of two specs, without a word.
+    Now each rerun is refused in one line naming --update; with it, DIR becomes what a fresh
+    batch of the new spec writes, and its manifest lists only that spec's jobs."""
+    from test_batch import tree_digest
+
+    out = tmp_path / "out"
+    assert run_batch(spec_file(tmp_path), out, progress=False).done == 6
+    fewer = dict(TINY, cameras=[dict(TINY["cameras"][0], count=2)])
+    path = spec_file(tmp_path, fewer, "fewer.json")
+    code = main(["batch", str(path), "--out", str(out), "--no-progress"])
+    err = capsys.readouterr().err
+    assert code == 1 and len(err.strip().splitlines()) == 1, err
+    assert ("holds the dataset of another spec: 2 job(s) this spec does not have (e.g. "
+            "00004_cornell_c2_l0_s0); give another --out, or --update") in err, err
+    assert (out / "00004_cornell_c2_l0_s0" / "image.png").is_file()  # refused: untouched
+    result = run_batch(path, out, progress=False, update=True)
+    assert (result.skipped, result.done) == (4, 0)
+    assert sorted(p.name for p in out.iterdir() if p.is_dir()) == [
+        "00000_cornell_c0_l0_s0", "00001_cornell_c0_l1_s0", "00002_cornell_c1_l0_s0",
+        "00003_cornell_c1_l1_s0"]
+    assert len({r["job"] for r in read_records(out / "manifest.jsonl")[0]}) == 4
+
+    images = spec_file(tmp_path, dict(fewer, outputs=["image"]), "images.json")
+    code = main(["batch", str(images), "--out", str(out), "--no-progress"])
+    err = capsys.readouterr().err
+    assert code == 1 and "4 job(s) rendered otherwise (e.g. 00000_cornell_c0_l0_s0: " in err
+    assert main(["batch", str(images), "--out", str(out), "--no-progress", "--update"]) == 0
+    fresh = tmp_path / "fresh"
+    run_batch(images, fresh, progress=False)
+    assert tree_digest(out) == tree_digest(fresh)  # no direct.npy left over
+    assert run_batch(images, out, progress=False).skipped == 4  # and no longer refused
+
+
+def test_update_never_removes_outside_the_folder(tmp_path):
+    """A hand-edited manifest line naming '../victim' as a job or a file is left alone."""
+    from wgpu_il.batch.manifest import remove_job_files
+
+    out, victim = tmp_path / "out", tmp_path / "victim.png"
+    (out / "job").mkdir(parents=True)
+    victim.write_bytes(b"keep")
+    assert remove_job_files(out, {"job": "..", "files": {"victim.png": {}}}) == 0
+    assert remove_job_files(out, {"job": "job", "files": {"../../victim.png": {}}}) == 0
+    assert victim.read_bytes() == b"keep"

@@ -7,8 +7,10 @@ rewrites the file without it (atomically). The last record of a job id wins.
 
 from __future__ import annotations
 
+import glob
 import json
 import os
+import re
 import subprocess
 from pathlib import Path
 
@@ -77,6 +79,15 @@ class Manifest:
         self.dropped_lines = bad
         self._fd = None
 
+    def keep_only(self, job_ids) -> None:
+        """Rewrite the manifest (atomically) without the lines of jobs not in `job_ids`."""
+        keep = set(job_ids)
+        records, _ = read_records(self.path)
+        with io.atomic_path(self.path) as tmp:
+            Path(tmp).write_text("".join(json.dumps(r) + "\n" for r in records
+                                         if r["job"] in keep))
+        self.records = {job: r for job, r in self.records.items() if job in keep}
+
     def append(self, record: dict):
         """One line for `record`. A full disk or a lost permission is one line naming the
         manifest (it was "internal error: OSError: [Errno 28]"), and a short write is carried
@@ -115,3 +126,33 @@ def revision() -> str:
     from .. import __version__
 
     return f"wgpu_il {__version__}"
+
+
+#: what a job id or a file name the manifest lists may be before a rerun removes it: a
+#: manifest is a text file anyone can edit, and "../x" there must not reach outside DIR
+_SAFE_NAME = re.compile(r"^(?!\.\.?$)[A-Za-z0-9_.\-]+$")
+
+
+def remove_job_files(out_dir: Path, record: dict, names=None) -> int:
+    """Remove the files `record` lists (or those of `names` among them) and their temporaries
+    from its job's folder, then the folder if nothing else is left in it; the number removed.
+    Names that could leave DIR (a hand-edited manifest) are left alone."""
+    job = record.get("job")
+    if not isinstance(job, str) or not _SAFE_NAME.match(job):
+        return 0
+    folder = Path(out_dir) / job
+    listed = set(record.get("files") or {}) | set(record.get("outputs") or [])
+    wanted = listed if names is None else listed & set(names)
+    removed = 0
+    for name in wanted:
+        if not isinstance(name, str) or not _SAFE_NAME.match(name):
+            continue
+        paths = [folder / name] + sorted(folder.glob(glob.escape(
+            io.temporary_prefix(name, Path(name).suffix)) + "*"))
+        for path in paths:
+            if path.is_file() or path.is_symlink():
+                path.unlink()
+                removed += 1
+    if names is None and folder.is_dir() and not any(folder.iterdir()):
+        folder.rmdir()
+    return removed

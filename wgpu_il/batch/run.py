@@ -22,7 +22,7 @@ from ..errors import WgpuIlError
 from ..io import OutputError, Terminated, make_folder, os_error_text
 from ..lights import load_light_kind_plugins
 from . import engines
-from .manifest import LOCK, Manifest, is_complete, revision
+from .manifest import LOCK, Manifest, is_complete, remove_job_files, revision
 from .spec import expand_jobs, load_spec
 from .worker import remove_stale_temporaries
 
@@ -50,14 +50,16 @@ def _sigterm_as_interrupt(signum, frame):
 def run_batch(spec_path, out_dir, workers: int | None = None, ray: bool = False,
               ray_address: str | None = None, progress: bool = True, limit: int | None = None,
               adapter_indices: list[int] | None = None,
-              job_timeout: float | None = None) -> BatchResult:
+              job_timeout: float | None = None, update: bool = False) -> BatchResult:
     """Render the spec's jobs that are not complete in `out_dir`. `workers`: local worker
     processes (default one per GPU, 1 on lavapipe; 1 renders in this process). `ray`: Ray
     actors instead, on `ray_address` or a Ray instance started here. `limit`: render at most
     this many of the pending jobs (benchmarks, tests). `job_timeout`: seconds one job may take
     before its worker counts as hung, is killed and its jobs go to the others (a hang never
     ends a batch otherwise); one worker then runs in a process of its own, since this process
-    cannot kill a render of its own that never returns."""
+    cannot kill a render of its own that never returns. `update`: `out_dir` holds the dataset
+    of another spec (jobs this one does not have, or rendered otherwise), to be made this
+    spec's: the first are removed, the others render again (without it, that is refused)."""
     _check_counts(workers, limit, job_timeout)
     load_light_kind_plugins()  # the spec's lights may be of an installed kind
     for what, path in (("the spec's path", spec_path), ("the dataset folder", out_dir)):
@@ -74,7 +76,7 @@ def run_batch(spec_path, out_dir, workers: int | None = None, ray: bool = False,
     lock = _lock(out_dir)
     try:
         return _run_locked(spec, jobs, out_dir, workers, ray, ray_address, progress, limit,
-                           adapter_indices, job_timeout)
+                           adapter_indices, job_timeout, update)
     finally:
         lock.close()
 
@@ -95,8 +97,9 @@ def _check_counts(workers, limit, job_timeout) -> None:
 
 
 def _run_locked(spec, jobs, out_dir, workers, ray, ray_address, progress, limit,
-                adapter_indices, job_timeout) -> BatchResult:
+                adapter_indices, job_timeout, update) -> BatchResult:
     manifest = Manifest(out_dir)
+    _same_dataset(jobs, manifest, out_dir, update)
     pending = [j for j in jobs if not is_complete(j, manifest.records.get(j.id), out_dir)]
     result = BatchResult(total=len(jobs), skipped=len(jobs) - len(pending))
     for job in pending:
@@ -151,6 +154,38 @@ def _run_locked(spec, jobs, out_dir, workers, ray, ray_address, progress, limit,
         bar.close()
         manifest.close()
     return result
+
+
+def _same_dataset(jobs, manifest: Manifest, out_dir: Path, update: bool) -> None:
+    """DIR holds this spec's dataset (or part of it), or, with `update`, is made to. A rerun
+    with a changed spec (another seed, fewer cameras, other outputs) kept the jobs the spec no
+    longer has, their folders and manifest lines, beside the new ones, and the files of
+    outputs it no longer lists: a dataset mixed of two specs, without a word."""
+    by_id = {job.id: job for job in jobs}
+    gone = [r for job_id, r in manifest.records.items() if job_id not in by_id]
+    changed = [r for job_id, r in manifest.records.items()
+               if job_id in by_id and r.get("status") == "done"
+               and r.get("key") != by_id[job_id].key]
+    if not gone and not changed:
+        return
+    if not update:
+        parts = []
+        if gone:
+            parts.append(f"{len(gone)} job(s) this spec does not have (e.g. {gone[0]['job']})")
+        if changed:
+            parts.append(f"{len(changed)} job(s) rendered otherwise (e.g. {changed[0]['job']}: "
+                         "its seed, scene, camera, light, settings or outputs differ)")
+        fate = " and ".join(f"the {len(x)} {what}" for x, what in
+                            ((changed, "render again"), (gone, "are removed")) if x)
+        raise WgpuIlError(f"{out_dir} holds the dataset of another spec: {' and '.join(parts)}; "
+                          f"give another --out, or --update to make it this spec's ({fate})")
+    for record in gone:
+        remove_job_files(out_dir, record)
+    for record in changed:  # the files of outputs the job no longer has
+        job = by_id[record["job"]]
+        remove_job_files(out_dir, record,
+                         set(record.get("files") or {}) - {o.filename for o in job.outputs})
+    manifest.keep_only(by_id)
 
 
 def _progress_bar(total: int, initial: int, enabled: bool):

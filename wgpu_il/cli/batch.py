@@ -32,6 +32,11 @@ def add_parser(sub) -> argparse.ArgumentParser:
                    help="kill a worker (process or Ray actor) that takes longer than this over "
                         "one job, as hung, and give its jobs to the others (a job that hangs "
                         "every worker fails after 3 attempts); default: no limit")
+    p.add_argument("--update", action="store_true",
+                   help="DIR holds the dataset of another spec (other jobs, or the same jobs "
+                        "rendered otherwise): make it this spec's, removing the jobs the spec "
+                        "no longer has and rendering the changed ones again (without it, that "
+                        "is refused, so two specs never mix in one folder)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(func=cmd_batch)
     return p
@@ -42,7 +47,8 @@ def cmd_batch(args):
 
     result = run_batch(args.spec, args.out, workers=args.workers, ray=args.ray is not None,
                        ray_address=args.ray or None, progress=not args.no_progress,
-                       limit=args.limit, job_timeout=args.job_timeout)
+                       limit=args.limit, job_timeout=args.job_timeout,
+                       update=args.update)
     report(f"batch: {result.done} rendered, {result.skipped} already done, {result.failed} failed "
            f"of {result.total} jobs in {result.seconds:.1f} s ({result.jobs_per_second:.2f} jobs/s) "
            f"→ {args.out}")
