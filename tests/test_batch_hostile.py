@@ -208,3 +208,54 @@ def test_update_never_removes_outside_the_folder(tmp_path):
     assert remove_job_files(out, {"job": "..", "files": {"victim.png": {}}}) == 0
     assert remove_job_files(out, {"job": "job", "files": {"../../victim.png": {}}}) == 0
     assert victim.read_bytes() == b"keep"
+
+
+# ----------------------------------------------------------------------------- scene files
+
+#: a floor and a box as OBJ text; `lift` raises the box's top (the bounds stay those of the
+#: floor's corners and the box's foot, the camera and the light are explicit)
+OBJ = """v -1 0 -1\nv 1 0 -1\nv 1 0 1\nv -1 0 1
+v -0.2 0 -0.2\nv 0.2 0 -0.2\nv 0.2 0 0.2\nv -0.2 0 0.2
+v -0.2 {top} -0.2\nv 0.2 {top} -0.2\nv 0.2 {top} 0.2\nv -0.2 {top} 0.2
+v 0 1 0
+f 1 3 2\nf 1 4 3\nf 9 11 10\nf 9 12 11\nf 5 6 10\nf 5 10 9\nf 8 12 11\nf 8 11 7
+f 5 9 12\nf 5 12 8\nf 6 7 11\nf 6 11 10
+"""
+OBJ_SPEC = dict(TINY, scenes=["box.obj"],
+                cameras=[{"eye": [0, 0.8, 2], "target": [0, 0.2, 0], "yfov_deg": 50}],
+                lights=[{"type": "spot", "position": [0, 0.9, 0.5], "target": [0, 0, 0],
+                         "intensity": 3, "outer_deg": 60}])
+
+
+def test_a_scene_file_edited_in_place_is_a_changed_job(tmp_path, capsys):
+    """The job key names a scene by its path: after the box was edited, a rerun said "1
+    already done" and kept the old box's image. Now the manifest records the file's sha256,
+    a rerun is refused as rendered otherwise, and --update renders the new box."""
+    (tmp_path / "box.obj").write_text(OBJ.format(top=0.3))
+    path, out = spec_file(tmp_path, OBJ_SPEC), tmp_path / "out"
+    assert run_batch(path, out, progress=False).done == 1
+    (record,), _ = read_records(out / "manifest.jsonl")
+    assert len(record["scene_sha256"]) == 64
+    image = out / record["job"] / "image.png"
+    before = image.read_bytes()
+    (tmp_path / "box.obj").write_text(OBJ.format(top=0.6))
+    code = main(["batch", str(path), "--out", str(out), "--no-progress"])
+    err = capsys.readouterr().err
+    assert code == 1 and "1 job(s) rendered otherwise" in err and "scene file" in err, err
+    result = run_batch(path, out, progress=False, update=True)
+    assert (result.done, result.skipped) == (1, 0)
+    assert image.read_bytes() != before
+
+
+def test_a_scene_file_changed_mid_batch_fails_its_jobs(tmp_path):
+    """The file changes after the batch drew its jobs and before a worker loads it: its jobs
+    fail in one line each instead of rendering other content than their lines record."""
+    from wgpu_il.batch import expand_jobs, parse_spec
+
+    (tmp_path / "box.obj").write_text(OBJ.format(top=0.3))
+    jobs = expand_jobs(parse_spec(OBJ_SPEC, tmp_path))
+    (tmp_path / "box.obj").write_text(OBJ.format(top=0.6))
+    records = []
+    engines.run_inline(jobs, tmp_path / "out", tmp_path, records.append)
+    assert [r["status"] for r in records] == ["failed"]
+    assert "scene file box.obj changed since the batch began" in records[0]["error"]

@@ -51,10 +51,18 @@ def latest_by_job(records: list[dict]) -> dict[str, dict]:
     return latest
 
 
+def scene_changed(job: Job, record: dict) -> bool:
+    """The job's scene file is not what it was when `record`'s job was rendered (records
+    made before scene digests were recorded say nothing)."""
+    return "scene_sha256" in record and record["scene_sha256"] != job.scene_sha256
+
+
 def is_complete(job: Job, record: dict | None, out_dir: Path) -> bool:
     """The job is done: its last record says so for the same job key (what it renders), and
     every file it lists is there with the recorded size."""
     if not record or record.get("status") != "done" or record.get("key") != job.key:
+        return False
+    if scene_changed(job, record):
         return False
     files = record.get("files") or {}
     if sorted(files) != sorted(o.filename for o in job.outputs):

@@ -22,7 +22,7 @@ from ..errors import WgpuIlError
 from ..io import OutputError, Terminated, make_folder, os_error_text
 from ..lights import load_light_kind_plugins
 from . import engines
-from .manifest import LOCK, Manifest, is_complete, remove_job_files, revision
+from .manifest import LOCK, Manifest, is_complete, remove_job_files, revision, scene_changed
 from .spec import expand_jobs, load_spec
 from .worker import remove_stale_temporaries
 
@@ -113,7 +113,8 @@ def _run_locked(spec, jobs, out_dir, workers, ray, ray_address, progress, limit,
 
     def on_record(record: dict):
         job = by_id[record["job"]]
-        full = {**job.describe(), "key": job.key, "status": record["status"],
+        full = {**job.describe(), "key": job.key, "scene_sha256": job.scene_sha256,
+                "status": record["status"],
                 "error": record.get("error"), "files": record.get("files", {}),
                 "timings": record.get("timings", {}), "device": record.get("device"),
                 "adapter_index": record.get("adapter_index"),
@@ -165,7 +166,7 @@ def _same_dataset(jobs, manifest: Manifest, out_dir: Path, update: bool) -> None
     gone = [r for job_id, r in manifest.records.items() if job_id not in by_id]
     changed = [r for job_id, r in manifest.records.items()
                if job_id in by_id and r.get("status") == "done"
-               and r.get("key") != by_id[job_id].key]
+               and (r.get("key") != by_id[job_id].key or scene_changed(by_id[job_id], r))]
     if not gone and not changed:
         return
     if not update:
@@ -174,7 +175,8 @@ def _same_dataset(jobs, manifest: Manifest, out_dir: Path, update: bool) -> None
             parts.append(f"{len(gone)} job(s) this spec does not have (e.g. {gone[0]['job']})")
         if changed:
             parts.append(f"{len(changed)} job(s) rendered otherwise (e.g. {changed[0]['job']}: "
-                         "its seed, scene, camera, light, settings or outputs differ)")
+                         "its seed, scene or scene file, camera, light, settings or outputs "
+                         "differ)")
         fate = " and ".join(f"the {len(x)} {what}" for x, what in
                             ((changed, "render again"), (gone, "are removed")) if x)
         raise WgpuIlError(f"{out_dir} holds the dataset of another spec: {' and '.join(parts)}; "

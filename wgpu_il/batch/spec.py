@@ -72,6 +72,9 @@ class Job:
     light: dict  # {"type": "spot", ...} / {"type": "directional", ...} / {"scene": true}
     settings: dict  # RenderSettings fields (width and height included)
     outputs: list[Output] = field(default_factory=list)
+    #: scene_digest() of its scene file when the batch began (None: a built-in scene); kept
+    #: out of the key, so that datasets made before it keep theirs, and recorded beside it
+    scene_sha256: str | None = None
 
     def describe(self) -> dict:
         return {"job": self.id, "index": self.index, "scene": self.scene, "seed": self.seed,
@@ -331,14 +334,54 @@ def scene_label(scene: str) -> str:
     return re.sub(r"[^A-Za-z0-9_\-]+", "-", label).strip("-") or "scene"
 
 
+def job_scene_path(scene: str, base_dir: Path) -> Path | None:
+    """The file of a scene reference (relative paths: from the spec's folder); None for a
+    built-in scene's name."""
+    path = Path(scene)
+    if not path.suffix:
+        return None
+    return path if path.is_absolute() else Path(base_dir) / path
+
+
 def load_job_scene(scene: str, base_dir: Path):
     """Load a scene by name or path (relative paths: from the spec's folder)."""
     from ..scenes.load import load_scene
 
-    path = Path(scene)
-    if path.suffix and not path.is_absolute():
-        path = base_dir / path
-    return load_scene(str(path) if path.suffix else scene)
+    path = job_scene_path(scene, base_dir)
+    return load_scene(scene if path is None else str(path))
+
+
+def scene_digest(scene: str, base_dir: Path) -> str | None:
+    """sha256 of a scene file's bytes and, for a .gltf, of the buffer and image files its URIs
+    name (a .obj's .mtl and textures are not followed); None for a built-in scene. The key
+    names the scene by its path only: a scene file edited in place gave a rerun nothing to
+    render, its jobs "done" with the old content."""
+    path = job_scene_path(scene, base_dir)
+    if path is None:
+        return None
+    sha = hashlib.sha256()
+    try:
+        data = path.read_bytes()
+    except OSError:
+        return None  # the loader says why, in one line
+    sha.update(data)
+    if path.suffix.lower() == ".gltf":
+        try:
+            doc = json.loads(data)
+        except (ValueError, RecursionError):
+            doc = {}
+        uris = [item.get("uri") for key in ("buffers", "images")
+                for item in (doc.get(key) or []) if isinstance(doc, dict) and isinstance(item, dict)]
+        for uri in uris:
+            if isinstance(uri, str) and not uri.startswith("data:"):
+                from urllib.parse import unquote
+
+                sha.update(uri.encode())
+                try:
+                    sha.update((path.parent / unquote(uri)).read_bytes())
+                except OSError:
+                    pass  # the loader said so, or its glTF does not need the file
+    return sha.hexdigest()
 
 
 def expand_jobs(spec: BatchSpec) -> list[Job]:
@@ -365,13 +408,14 @@ def expand_jobs(spec: BatchSpec) -> list[Job]:
             raise SpecError(f"scene {scene_ref!r} has no light of its own: give 'lights' "
                             "explicitly or through the spot/point/sun samplers")
         label = scene_label(scene_ref)
+        digest = scene_digest(scene_ref, spec.base_dir)
         for (ci, camera), (li, light), si in itertools.product(
                 enumerate(cameras), enumerate(lights), range(len(combos))):
             index = len(jobs)
             jobs.append(Job(index=index, id=f"{index:0{digits}d}_{label}_c{ci}_l{li}_s{si}",
                             scene=scene_ref, seed=spec.seed, camera=camera, light=light,
                             settings=settings[si],
-                            outputs=list(spec.outputs)))
+                            outputs=list(spec.outputs), scene_sha256=digest))
     return jobs
 
 

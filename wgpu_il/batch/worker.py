@@ -16,8 +16,9 @@ from pathlib import Path
 
 from .. import io
 from ..device import ADAPTER_INDEX_ENV
+from ..errors import SceneError
 from .pipeline import JOBS_IN_FLIGHT, JobPipeline
-from .spec import Job, load_job_scene
+from .spec import Job, load_job_scene, scene_digest
 from .writing import job_folder
 
 #: what a stream's `take` returns once no job will come
@@ -54,6 +55,7 @@ class Worker:
         self.adapter_index = adapter_index
         self.renderer = None
         self.scenes: dict[str, object] = {}
+        self.digests: dict[str, str | None] = {}  # scene_digest of each file as it was loaded
         self.pipeline = JobPipeline(self)
 
     def renderer_for(self, settings: dict):
@@ -67,9 +69,17 @@ class Worker:
         self.renderer.reset_history()
         return self.renderer
 
-    def scene(self, ref: str):
+    def scene(self, ref: str, digest: str | None = None):
+        """The scene `ref`, loaded once; `digest`: its file's scene_digest when the batch
+        began, which the file loaded must still have (else the job would render other content
+        than its manifest line says, and a rerun would take it as done)."""
         if ref not in self.scenes:
+            self.digests[ref] = scene_digest(ref, self.base_dir) if digest else None
             self.scenes[ref] = load_job_scene(ref, self.base_dir)
+        if digest and self.digests[ref] != digest:
+            raise SceneError(f"scene file {ref} changed since the batch began (its sha256 is "
+                             f"not the one its jobs were drawn for): run the batch again "
+                             "(with --update) once the file is as it should be")
         return self.scenes[ref]
 
     @property
