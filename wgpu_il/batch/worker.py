@@ -74,8 +74,11 @@ class Worker:
         began, which the file loaded must still have (else the job would render other content
         than its manifest line says, and a rerun would take it as done)."""
         if ref not in self.scenes:
+            # loaded, then hashed: a file gone says so (the loader's line), and one that
+            # changes between the two fails its jobs rather than passing with the old digest
+            scene = load_job_scene(ref, self.base_dir)
             self.digests[ref] = scene_digest(ref, self.base_dir) if digest else None
-            self.scenes[ref] = load_job_scene(ref, self.base_dir)
+            self.scenes[ref] = scene
         if digest and self.digests[ref] != digest:
             raise SceneError(f"scene file {ref} changed since the batch began (its sha256 is "
                              f"not the one its jobs were drawn for): run the batch again "
