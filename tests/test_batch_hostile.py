@@ -259,3 +259,27 @@ def test_a_scene_file_changed_mid_batch_fails_its_jobs(tmp_path):
     engines.run_inline(jobs, tmp_path / "out", tmp_path, records.append)
     assert [r["status"] for r in records] == ["failed"]
     assert "scene file box.obj changed since the batch began" in records[0]["error"]
+
+
+# ----------------------------------------------------------------------------- outputs
+
+
+def test_an_output_no_frame_has_is_refused_with_the_spec(tmp_path, capsys):
+    """'gbuffer.normals' (a typo) rendered and failed every job of the batch, each with the
+    frame's list of buffers; now the spec is refused at once, naming the near name. A name
+    only some frames have (emissive.blocked_lowres, grid.occupancy, il.temporal) is still
+    the jobs' to check (a job that lacks it fails alone)."""
+    from wgpu_il.batch import SpecError, parse_spec
+
+    code = main(["batch", str(spec_file(tmp_path, dict(TINY, outputs=["image", "gbuffer.normals"]))),
+                 "--out", str(tmp_path / "out")])
+    err = capsys.readouterr().err
+    assert code == 1 and "output 'gbuffer.normals' is no buffer of any frame (did you mean " \
+        "'gbuffer.normal'?)" in err and len(err.strip().splitlines()) == 1, err
+    assert not (tmp_path / "out").exists()
+    with pytest.raises(SpecError, match="no buffer of any frame"):
+        parse_spec(dict(TINY, outputs=[".."]), tmp_path)
+    spec = parse_spec(dict(TINY, outputs=["emissive.blocked_lowres", "grid.occupancy",
+                                          "il.temporal", "lightmap.occupancy", "rsm.flux"]),
+                      tmp_path)
+    assert len(spec.outputs) == 5

@@ -14,6 +14,7 @@ value of a sweep sees the same camera and light. See docs/BATCH.md for the forma
 from __future__ import annotations
 
 import dataclasses
+import difflib
 import functools
 import hashlib
 import itertools
@@ -299,7 +300,51 @@ def _outputs(value) -> list[Output]:
     names = [o.filename for o in outputs]
     if len(set(names)) != len(names):
         raise SpecError(f"outputs list a file twice: {names}")
+    known = known_buffer_names()
+    for o in outputs:
+        if o.is_buffer and o.name not in known:
+            # a typo ("gbuffer.normals") rendered and failed every job, each with the list of
+            # that frame's buffers; no frame of any settings has it, so the spec is wrong
+            near = difflib.get_close_matches(o.name, sorted(known), n=1)
+            hint = f" (did you mean {near[0]!r}?)" if near else ""
+            raise SpecError(f"output {o.name!r} is no buffer of any frame{hint}: outputs are "
+                            f"'image', 'color' or one of {sorted(known)}")
     return outputs
+
+
+def known_buffer_names() -> set[str]:
+    """Every buffer name some frame can read back: the outputs of each render pass class
+    (passes/, and any defined by a loaded plugin or registered structure) that are not
+    scratch, and each shadow structure's debug view. Which of them a job's frame has depends
+    on its settings, scene and light (Renderer.buffer_names; a job asking for one its frame
+    lacks fails alone)."""
+    import importlib
+    import pkgutil
+
+    from .. import passes
+    from ..passes import structures
+    from ..passes.base import Output as PassOutput
+    from ..passes.base import Pass
+    from ..passes.structures.base import ShadowStructure
+
+    for package in (passes, structures):
+        for module in pkgutil.iter_modules(package.__path__, package.__name__ + "."):
+            importlib.import_module(module.name)
+    importlib.import_module("wgpu_il.emissive")  # the emissive view's passes live there
+
+    def subclasses(cls):
+        for sub in cls.__subclasses__():
+            yield sub
+            yield from subclasses(sub)
+
+    names = set()
+    for cls in subclasses(Pass):
+        outputs = getattr(cls, "outputs", ())
+        if isinstance(outputs, (tuple, list)):
+            names |= {o.name for o in outputs if isinstance(o, PassOutput) and not o.scratch}
+    names |= {cls.debug_buffer for cls in subclasses(ShadowStructure)
+              if isinstance(getattr(cls, "debug_buffer", None), str)}
+    return names
 
 
 _SETTING_NAMES = tuple(f.name for f in dataclasses.fields(RenderSettings))
