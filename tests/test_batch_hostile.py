@@ -283,3 +283,32 @@ def test_an_output_no_frame_has_is_refused_with_the_spec(tmp_path, capsys):
                                           "il.temporal", "lightmap.occupancy", "rsm.flux"]),
                       tmp_path)
     assert len(spec.outputs) == 5
+
+
+# ----------------------------------------------------------------------------- spec text
+
+
+def test_a_key_given_twice_or_a_sweep_value_listed_twice_is_refused(tmp_path):
+    """JSON and PyYAML keep the last of two equal keys without a word: a second "sweep" or
+    "seed" further down replaced the first. A sweep value listed twice made jobs that render
+    the same files again under other ids. A YAML merge key's values may still be overridden."""
+    from wgpu_il.batch import SpecError, load_spec, parse_spec
+
+    text = json.dumps(TINY)[:-1] + ', "seed": 4}'
+    (tmp_path / "twice.json").write_text(text)
+    with pytest.raises(SpecError, match=r"twice\.json: key 'seed' is given twice in one "
+                                        r"mapping \(only the last would count\): keep one"):
+        load_spec(tmp_path / "twice.json")
+    with pytest.raises(SpecError, match=r"sweep 'exposure' lists 1 more than once"):
+        parse_spec(dict(TINY, sweep={"exposure": [1, 2, 1]}), tmp_path)
+    pytest.importorskip("yaml")
+    (tmp_path / "twice.yaml").write_text(
+        "scenes: [cornell]\noutputs: [image]\nsettings: {width: 32, height: 32}\n"
+        "settings:\n  width: 16\n")
+    with pytest.raises(SpecError, match=r"twice\.yaml: line 4: key 'settings' is given twice"):
+        load_spec(tmp_path / "twice.yaml")
+    (tmp_path / "merge.yaml").write_text(
+        "name: &size {width: 32, height: 32}\nscenes: [cornell]\noutputs: [image]\n"
+        "settings:\n  <<: *size\n  height: 16\n  rsm_size: 32\n  kernel: 5\n")
+    assert load_spec(tmp_path / "merge.yaml").settings == {"width": 32, "height": 16,
+                                                           "rsm_size": 32, "kernel": 5}

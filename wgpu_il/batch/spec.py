@@ -125,16 +125,32 @@ def load_spec(path) -> BatchSpec:
                             "spec as JSON") from None
         try:
             data = yaml.load(text, Loader=_yaml_loader(yaml))  # noqa: S506 — a SafeLoader
+        except SpecError as e:
+            raise SpecError(f"{path}: {e}") from None
         except yaml.YAMLError as e:
             mark = getattr(e, "problem_mark", None)
             where = f" at line {mark.line + 1}" if mark else ""
             raise SpecError(f"{path}: not valid YAML{where}: {getattr(e, 'problem', e)}") from None
     else:
         try:
-            data = json.loads(text)
+            data = json.loads(text, object_pairs_hook=_no_duplicate_keys)
+        except SpecError as e:
+            raise SpecError(f"{path}: {e}") from None
         except json.JSONDecodeError as e:
             raise SpecError(f"{path}: not valid JSON at line {e.lineno} column {e.colno}: {e.msg}") from None
     return parse_spec(data, base_dir=path.parent)
+
+
+def _no_duplicate_keys(pairs) -> dict:
+    """A JSON object, refusing a key given twice: json (and PyYAML) keep the last silently, so
+    a second "sweep" or "seed" further down replaced the first without a word."""
+    data = {}
+    for key, value in pairs:
+        if key in data:
+            raise SpecError(f"key {key!r} is given twice in one mapping (only the last would "
+                            "count): keep one")
+        data[key] = value
+    return data
 
 
 def _yaml_loader(yaml):
@@ -146,6 +162,21 @@ def _yaml_loader(yaml):
     class SpecLoader(yaml.SafeLoader):
         pass
 
+    def mapping(loader, node, deep=False):
+        # the keys written in this mapping, once each; those a merge (<<: *base) brings may
+        # be overridden, as YAML says
+        seen = []
+        for key_node, _ in node.value:
+            if key_node.tag == "tag:yaml.org,2002:merge":
+                continue
+            key = loader.construct_object(key_node, deep=deep)
+            if key in seen:
+                raise SpecError(f"line {key_node.start_mark.line + 1}: key {key!r} is given "
+                                "twice in one mapping (only the last would count): keep one")
+            seen.append(key)
+        return loader.construct_mapping(node, deep=deep)
+
+    SpecLoader.add_constructor("tag:yaml.org,2002:map", mapping)
     SpecLoader.add_implicit_resolver(
         "tag:yaml.org,2002:float",
         re.compile(r"""^[-+]?(?:[0-9][0-9_]*(?:\.[0-9_]*)?|\.[0-9_]+)[eE][-+]?[0-9]+$""", re.X),
@@ -182,6 +213,11 @@ def parse_spec(data, base_dir=".") -> BatchSpec:
     for key, values in sweep.items():
         if not isinstance(values, list) or not values:
             raise SpecError(f"sweep {key!r} must be a non-empty list of values, got {values!r}")
+        seen = [json.dumps(v, sort_keys=True) for v in values]
+        twice = next((v for v, text in zip(values, seen) if seen.count(text) > 1), None)
+        if twice is not None or len(set(seen)) != len(seen):
+            # each copy is a job that renders the same files again under another id
+            raise SpecError(f"sweep {key!r} lists {twice!r} more than once: keep one")
         if key in settings:
             raise SpecError(f"setting {key!r} is both in 'settings' and in 'sweep': keep one")
     spec = BatchSpec(seed=seed, scenes=scenes, cameras=cameras, lights=lights,
