@@ -312,3 +312,23 @@ def test_a_key_given_twice_or_a_sweep_value_listed_twice_is_refused(tmp_path):
         "settings:\n  <<: *size\n  height: 16\n  rsm_size: 32\n  kernel: 5\n")
     assert load_spec(tmp_path / "merge.yaml").settings == {"width": 32, "height": 16,
                                                            "rsm_size": 32, "kernel": 5}
+
+
+# ----------------------------------------------------------------------------- manifest
+
+
+def test_an_installed_package_records_its_version_not_a_surrounding_repository(tmp_path):
+    """wgpu_il installed in a project's .venv inside a git repository: `git describe` run in
+    site-packages named that project's commit as the renderer's revision."""
+    import subprocess
+
+    from wgpu_il import __version__
+    from wgpu_il.batch.manifest import revision
+
+    subprocess.run(["git", "init", "-q", str(tmp_path)], check=True)
+    subprocess.run(["git", "-C", str(tmp_path), "-c", "user.name=t", "-c", "user.email=t@t",
+                    "commit", "-q", "--allow-empty", "-m", "a project"], check=True)
+    site = tmp_path / ".venv" / "lib" / "site-packages"
+    (site / "wgpu_il").mkdir(parents=True)
+    assert revision(site) == f"wgpu_il {__version__}"
+    assert revision() not in ("", None)  # this source tree: its git describe

@@ -119,11 +119,17 @@ class Manifest:
             self._fd = None
 
 
-def revision() -> str:
+def revision(root: Path | None = None) -> str:
     """WGPU_IL_REVISION, else `git describe` of the source tree, else the package version."""
     if os.environ.get(REVISION_ENV):
         return os.environ[REVISION_ENV]
-    root = Path(__file__).resolve().parents[2]
+    root = Path(__file__).resolve().parents[2] if root is None else Path(root)
+    if not (root / ".git").exists() or not (root / "wgpu_il").is_dir():
+        # installed (site-packages): git would describe whatever repository holds the
+        # environment (a project's .venv), and the manifest would name its commit as ours
+        from .. import __version__
+
+        return f"wgpu_il {__version__}"
     try:
         out = subprocess.run(["git", "describe", "--always", "--dirty", "--tags"], cwd=root, check=False,
                              capture_output=True, text=True, timeout=10)
