@@ -332,3 +332,32 @@ def test_an_installed_package_records_its_version_not_a_surrounding_repository(t
     (site / "wgpu_il").mkdir(parents=True)
     assert revision(site) == f"wgpu_il {__version__}"
     assert revision() not in ("", None)  # this source tree: its git describe
+
+
+# ----------------------------------------------------------------------------- progress
+
+
+class _ClosedPipe:
+    """stderr whose reader has gone (`wgpu-il batch ... 2>&1 | head`)."""
+
+    def isatty(self):
+        return False
+
+    def write(self, text):
+        raise BrokenPipeError(32, "Broken pipe")
+
+    def flush(self):
+        raise BrokenPipeError(32, "Broken pipe")
+
+
+def test_progress_into_a_closed_pipe_does_not_end_the_batch(monkeypatch, tmp_path):
+    """The first progress or failure line into a pipe nobody reads raised BrokenPipeError,
+    which ended the batch (the CLI then exited 0, as for `bench | head`) with jobs left
+    unrendered: 387 of 400 in the run that found it. The batch now finishes without its log."""
+    spec = dict(TINY, outputs=["image", "shadow.blocked"], sweep={"shadows": ["off", "grid"]})
+    monkeypatch.setattr("sys.stderr", _ClosedPipe())
+    result = run_batch(spec_file(tmp_path, spec), tmp_path / "out", progress=True)
+    monkeypatch.undo()
+    assert (result.done, result.failed) == (6, 6)  # the "off" jobs lack shadow.blocked
+    records, _ = read_records(tmp_path / "out" / "manifest.jsonl")
+    assert len(records) == 12

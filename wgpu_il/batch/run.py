@@ -214,7 +214,14 @@ class _LogProgress:
         self.t0 = self.last = time.perf_counter()
 
     def write(self, text: str):
-        print(text, file=self.stream, flush=True)
+        if self.stream is None:
+            return
+        try:
+            print(text, file=self.stream, flush=True)
+        except OSError:
+            # nobody reads the log any more (`wgpu-il batch ... 2>&1 | head`): the batch goes
+            # on without it; the BrokenPipeError ended it with status 0, jobs left unrendered
+            self.stream = None
 
     def set_postfix(self, failed: int = 0, refresh: bool = False):
         self.failed = failed
