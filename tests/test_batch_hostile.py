@@ -361,3 +361,19 @@ def test_progress_into_a_closed_pipe_does_not_end_the_batch(monkeypatch, tmp_pat
     assert (result.done, result.failed) == (6, 6)  # the "off" jobs lack shadow.blocked
     records, _ = read_records(tmp_path / "out" / "manifest.jsonl")
     assert len(records) == 12
+
+
+def test_a_spec_not_in_utf8_a_bom_or_a_folder_is_one_line(tmp_path):
+    """Latin-1 bytes were 'internal error: UnicodeDecodeError'; a UTF-8 byte-order mark (as
+    Windows editors write) was refused as invalid JSON; a folder given as the spec 'did not
+    exist'."""
+    from wgpu_il.batch import SpecError, load_spec
+
+    (tmp_path / "latin1.json").write_bytes(json.dumps(dict(TINY, name="café")).encode("latin-1"))
+    with pytest.raises(SpecError, match=r"latin1\.json: not UTF-8 text \(byte 0xe9 at offset "
+                                        r"\d+\): save the spec as UTF-8"):
+        load_spec(tmp_path / "latin1.json")
+    (tmp_path / "bom.json").write_bytes(b"\xef\xbb\xbf" + json.dumps(TINY).encode())
+    assert load_spec(tmp_path / "bom.json").scenes == ["cornell"]
+    with pytest.raises(SpecError, match=r"batch spec .* is not a file"):
+        load_spec(tmp_path)

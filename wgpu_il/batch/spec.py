@@ -26,6 +26,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .. import io
 from ..errors import SettingsError, WgpuIlError
 from ..settings import RenderSettings
 from . import samplers
@@ -115,8 +116,16 @@ def load_spec(path) -> BatchSpec:
     """Read and validate a spec file (.json, or .yaml/.yml with PyYAML)."""
     path = Path(path)
     if not path.is_file():
-        raise SpecError(f"batch spec {path} does not exist")
-    text = path.read_text()
+        raise SpecError(f"batch spec {path} " + ("is not a file" if path.exists()
+                                                  else "does not exist"))
+    try:
+        # utf-8-sig: a byte-order mark (Windows editors write one) is no reason to refuse
+        text = path.read_bytes().decode("utf-8-sig")
+    except UnicodeDecodeError as e:  # was "internal error: UnicodeDecodeError"
+        raise SpecError(f"{path}: not UTF-8 text (byte 0x{e.object[e.start]:02x} at offset "
+                        f"{e.start}): save the spec as UTF-8 JSON or YAML") from None
+    except OSError as e:
+        raise SpecError(f"cannot read batch spec {path}: {io.os_error_text(e)}") from None
     if path.suffix.lower() in (".yaml", ".yml"):
         try:
             import yaml
