@@ -369,7 +369,7 @@ def test_a_spec_not_in_utf8_a_bom_or_a_folder_is_one_line(tmp_path):
     exist'."""
     from wgpu_il.batch import SpecError, load_spec
 
-    (tmp_path / "latin1.json").write_bytes(json.dumps(dict(TINY, name="café")).encode("latin-1"))
+    (tmp_path / "latin1.json").write_bytes(json.dumps(dict(TINY, name="café"), ensure_ascii=False).encode("latin-1"))
     with pytest.raises(SpecError, match=r"latin1\.json: not UTF-8 text \(byte 0xe9 at offset "
                                         r"\d+\): save the spec as UTF-8"):
         load_spec(tmp_path / "latin1.json")
