@@ -377,3 +377,19 @@ def test_a_spec_not_in_utf8_a_bom_or_a_folder_is_one_line(tmp_path):
     assert load_spec(tmp_path / "bom.json").scenes == ["cornell"]
     with pytest.raises(SpecError, match=r"batch spec .* is not a file"):
         load_spec(tmp_path)
+
+
+def test_resuming_with_another_revision_says_the_dataset_mixes_renderers(monkeypatch, tmp_path,
+                                                                      capsys):
+    """Half a batch rendered by one wgpu_il revision, the rest after an upgrade: the job keys
+    match, so the batch resumed without a word and the folder mixed two renderers."""
+    path, out = spec_file(tmp_path), tmp_path / "out"
+    monkeypatch.setenv("WGPU_IL_REVISION", "v1")
+    run_batch(path, out, progress=False, limit=2)
+    monkeypatch.setenv("WGPU_IL_REVISION", "v2")
+    assert main(["batch", str(path), "--out", str(out), "--no-progress"]) == 0
+    err = capsys.readouterr().err
+    assert ("wgpu-il: warning: the dataset's done jobs were rendered by other wgpu_il "
+            "revisions (2 by v1); the 4 job(s) left render with v2") in err, err
+    assert run_batch(path, out, progress=False).skipped == 6  # nothing left: no warning
+    assert "revisions" not in capsys.readouterr().err

@@ -15,6 +15,7 @@ import os
 import platform
 import signal
 import time
+import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -108,6 +109,8 @@ def _run_locked(spec, jobs, out_dir, workers, ray, ray_address, progress, limit,
         pending = pending[:limit]
 
     rev, host = revision(), platform.node()
+    if pending:
+        _warn_of_other_revisions(jobs, manifest, rev, len(pending))
     by_id = {job.id: job for job in pending}
     bar = _progress_bar(result.total, result.skipped, progress)
 
@@ -188,6 +191,25 @@ def _same_dataset(jobs, manifest: Manifest, out_dir: Path, update: bool) -> None
         remove_job_files(out_dir, record,
                          set(record.get("files") or {}) - {o.filename for o in job.outputs})
     manifest.keep_only(by_id)
+
+
+def _warn_of_other_revisions(jobs, manifest: Manifest, rev: str, pending: int) -> None:
+    """One line when the jobs kept were rendered by another wgpu_il revision than the one about
+    to render the rest: the job key names what is rendered, not the renderer, so a batch
+    resumed after an upgrade mixed two renderers' images without a word. They are kept (a
+    resume after each commit of a checkout is the common case); the manifest says which is
+    which."""
+    others = {}
+    for job in jobs:
+        record = manifest.records.get(job.id)
+        if record and record.get("status") == "done" and record.get("revision") != rev:
+            others[record.get("revision")] = others.get(record.get("revision"), 0) + 1
+    if others:
+        kept = ", ".join(f"{n} by {name}" for name, n in sorted(others.items(), key=str))
+        warnings.warn(f"the dataset's done jobs were rendered by other wgpu_il revisions "
+                      f"({kept}); the {pending} job(s) left render with {rev}, so it mixes "
+                      "renderers (each manifest line names its revision): render into a new "
+                      "--out for one", stacklevel=4)
 
 
 def _progress_bar(total: int, initial: int, enabled: bool):
