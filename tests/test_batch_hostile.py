@@ -198,6 +198,13 @@ def test_a_changed_spec_rerun_into_the_same_folder_is_refused_or_updated(tmp_pat
     assert run_batch(images, out, progress=False).skipped == 4  # and no longer refused
 
 
+def test_update_takes_a_bool_only(tmp_path):
+    from wgpu_il.errors import WgpuIlError
+
+    with pytest.raises(WgpuIlError, match=r"update=\.\.\.\) takes True or False, got 'no'"):
+        run_batch(spec_file(tmp_path), tmp_path / "out", update="no")
+
+
 def test_update_never_removes_outside_the_folder(tmp_path):
     """A hand-edited manifest line naming '../victim' as a job or a file is left alone."""
     from wgpu_il.batch.manifest import remove_job_files

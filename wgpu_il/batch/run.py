@@ -62,6 +62,8 @@ def run_batch(spec_path, out_dir, workers: int | None = None, ray: bool = False,
     of another spec (jobs this one does not have, or rendered otherwise), to be made this
     spec's: the first are removed, the others render again (without it, that is refused)."""
     _check_counts(workers, limit, job_timeout)
+    if not isinstance(update, bool):  # it removes files: "no" or 0.0 must not read as yes
+        raise WgpuIlError(f"run_batch(update=...) takes True or False, got {update!r}")
     load_light_kind_plugins()  # the spec's lights may be of an installed kind
     for what, path in (("the spec's path", spec_path), ("the dataset folder", out_dir)):
         if not isinstance(path, (str, os.PathLike)):
