@@ -400,3 +400,16 @@ def test_resuming_with_another_revision_says_the_dataset_mixes_renderers(monkeyp
             "revisions (2 by v1); the 4 job(s) left render with v2") in err, err
     assert run_batch(path, out, progress=False).skipped == 6  # nothing left: no warning
     assert "revisions" not in capsys.readouterr().err
+
+
+def test_a_scene_file_with_a_long_name_gets_ids_a_folder_can_have(tmp_path):
+    """A scene file named with 245 characters (a valid file name): its jobs' ids, folder
+    names, passed 255 bytes and the batch ended in 'internal error: OSError: [Errno 36] File
+    name too long'. The label is cut to what the id leaves."""
+    name = "r" * 245 + ".obj"
+    (tmp_path / name).write_text(OBJ.format(top=0.3))
+    path, out = spec_file(tmp_path, dict(OBJ_SPEC, scenes=[name])), tmp_path / "out"
+    assert run_batch(path, out, progress=False).done == 1
+    (folder,) = [p for p in out.iterdir() if p.is_dir()]
+    assert len(folder.name) <= 255 and folder.name.startswith("00000_rrrr")
+    assert (folder / "image.png").is_file()

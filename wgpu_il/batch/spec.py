@@ -497,7 +497,12 @@ def expand_jobs(spec: BatchSpec) -> list[Job]:
         if wants_own and scene.light is None:
             raise SpecError(f"scene {scene_ref!r} has no light of its own: give 'lights' "
                             "explicitly or through the spot/point/sun samplers")
-        label = scene_label(scene_ref)
+        # the id is a folder's name: a label as long as a file name left no room for the
+        # rest (255 bytes; "internal error: OSError: [Errno 36] File name too long"), so a
+        # long one is cut to what the longest id of this scene leaves (labels are ASCII)
+        widest = len(f"{_job_count(spec):0{digits}d}__c{len(cameras)}_l{len(lights)}"
+                     f"_s{len(combos)}")
+        label = scene_label(scene_ref)[:io.MAX_NAME_BYTES - widest]
         digest = scene_digest(scene_ref, spec.base_dir)
         for (ci, camera), (li, light), si in itertools.product(
                 enumerate(cameras), enumerate(lights), range(len(combos))):
