@@ -17,6 +17,7 @@ from wgpu_il.batch import engines, pipeline
 from wgpu_il.batch.manifest import read_records
 from wgpu_il.batch.run import run_batch
 from wgpu_il.cli import main
+from wgpu_il.errors import WgpuIlError
 
 
 def spec_file(folder, spec=None, name="spec.json"):
@@ -199,8 +200,6 @@ def test_a_changed_spec_rerun_into_the_same_folder_is_refused_or_updated(tmp_pat
 
 
 def test_update_takes_a_bool_only(tmp_path):
-    from wgpu_il.errors import WgpuIlError
-
     with pytest.raises(WgpuIlError, match=r"update=\.\.\.\) takes True or False, got 'no'"):
         run_batch(spec_file(tmp_path), tmp_path / "out", update="no")
 
@@ -413,3 +412,24 @@ def test_a_scene_file_with_a_long_name_gets_ids_a_folder_can_have(tmp_path):
     (folder,) = [p for p in out.iterdir() if p.is_dir()]
     assert len(folder.name) <= 255 and folder.name.startswith("00000_rrrr")
     assert (folder / "image.png").is_file()
+
+
+def test_hand_edited_manifest_lines_are_no_internal_error(tmp_path):
+    """A line whose job id is a list was 'internal error: TypeError: unhashable type'; one
+    whose file entry is a number, matching a job's key, was 'AttributeError: 'int' object has
+    no attribute 'get''. The first is no line of ours (dropped), the second no proof that the
+    job is done (it renders again), and --update copes with a foreign line's odd fields."""
+    path, out = spec_file(tmp_path), tmp_path / "out"
+    run_batch(path, out, progress=False)
+    manifest = out / "manifest.jsonl"
+    first = json.loads(manifest.read_text().splitlines()[0])
+    odd = [{"job": ["a"], "status": "done"},
+           dict(first, files={name: 5 for name in first["files"]}),
+           dict(first, job="zz", files=7, outputs=[[1]])]
+    with open(manifest, "a") as f:
+        f.write("".join(json.dumps(r) + "\n" for r in odd))
+    with pytest.raises(WgpuIlError, match="zz") as raised:
+        run_batch(path, out, progress=False)
+    assert "holds the dataset of another spec" in str(raised.value)
+    result = run_batch(path, out, progress=False, update=True)
+    assert (result.done, result.skipped) == (1, 5)

@@ -37,7 +37,9 @@ def read_records(path: Path) -> tuple[list[dict], int]:
         except json.JSONDecodeError:
             bad += 1
             continue
-        if isinstance(record, dict) and "job" in record:
+        # a job id that is no string (a hand-edited or foreign line) is not one of ours: it
+        # met a dict's hash as "internal error: TypeError: unhashable type: 'list'"
+        if isinstance(record, dict) and isinstance(record.get("job"), str):
             records.append(record)
         else:
             bad += 1
@@ -65,12 +67,14 @@ def is_complete(job: Job, record: dict | None, out_dir: Path) -> bool:
     if scene_changed(job, record):
         return False
     files = record.get("files") or {}
-    if sorted(files) != sorted(o.filename for o in job.outputs):
+    if not isinstance(files, dict) or sorted(files) != sorted(o.filename for o in job.outputs):
         return False
     folder = Path(out_dir) / job.id
     for name, info in files.items():
         path = folder / name
-        if not path.is_file() or path.stat().st_size != info.get("bytes"):
+        # (a line whose file entry is no mapping is not a record this batch wrote: render)
+        if (not isinstance(info, dict) or not path.is_file()
+                or path.stat().st_size != info.get("bytes")):
             return False
     return True
 
@@ -147,6 +151,14 @@ def revision(root: Path | None = None) -> str:
 _SAFE_NAME = re.compile(r"^(?!\.\.?$)[A-Za-z0-9_.\-]+$")
 
 
+def recorded_names(value) -> set[str]:
+    """The file names a record's `files` (a mapping) or `outputs` (a list) hold; nothing for
+    anything else (a hand-edited line)."""
+    if not isinstance(value, (dict, list)):
+        return set()
+    return {name for name in value if isinstance(name, str)}
+
+
 def remove_job_files(out_dir: Path, record: dict, names=None) -> int:
     """Remove the files `record` lists (or those of `names` among them) and their temporaries
     from its job's folder, then the folder if nothing else is left in it; the number removed.
@@ -155,7 +167,7 @@ def remove_job_files(out_dir: Path, record: dict, names=None) -> int:
     if not isinstance(job, str) or not _SAFE_NAME.match(job):
         return 0
     folder = Path(out_dir) / job
-    listed = set(record.get("files") or {}) | set(record.get("outputs") or [])
+    listed = recorded_names(record.get("files")) | recorded_names(record.get("outputs"))
     wanted = listed if names is None else listed & set(names)
     removed = 0
     for name in wanted:

@@ -23,7 +23,7 @@ from ..errors import WgpuIlError
 from ..io import OutputError, Terminated, make_folder, os_error_text
 from ..lights import load_light_kind_plugins
 from . import engines
-from .manifest import LOCK, Manifest, is_complete, remove_job_files, revision, scene_changed
+from .manifest import LOCK, Manifest, is_complete, recorded_names, remove_job_files, revision, scene_changed
 from .spec import expand_jobs, load_spec
 from .worker import remove_stale_temporaries
 
@@ -183,7 +183,8 @@ def _same_dataset(jobs, manifest: Manifest, out_dir: Path, update: bool) -> None
                          "its seed, scene or scene file, camera, light, settings or outputs "
                          "differ)")
         fate = " and ".join(f"the {len(x)} {what}" for x, what in
-                            ((changed, "render again"), (gone, "are removed")) if x)
+                            ((changed, "rendered otherwise render again"),
+                             (gone, "it does not have are removed")) if x)
         raise WgpuIlError(f"{out_dir} holds the dataset of another spec: {' and '.join(parts)}; "
                           f"give another --out, or --update to make it this spec's ({fate})")
     for record in gone:
@@ -191,7 +192,7 @@ def _same_dataset(jobs, manifest: Manifest, out_dir: Path, update: bool) -> None
     for record in changed:  # the files of outputs the job no longer has
         job = by_id[record["job"]]
         remove_job_files(out_dir, record,
-                         set(record.get("files") or {}) - {o.filename for o in job.outputs})
+                         recorded_names(record.get("files")) - {o.filename for o in job.outputs})
     manifest.keep_only(by_id)
 
 
