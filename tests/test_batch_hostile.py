@@ -415,21 +415,41 @@ def test_a_scene_file_with_a_long_name_gets_ids_a_folder_can_have(tmp_path):
 
 
 def test_hand_edited_manifest_lines_are_no_internal_error(tmp_path):
-    """A line whose job id is a list was 'internal error: TypeError: unhashable type'; one
-    whose file entry is a number, matching a job's key, was 'AttributeError: 'int' object has
-    no attribute 'get''. The first is no line of ours (dropped), the second no proof that the
-    job is done (it renders again), and --update copes with a foreign line's odd fields."""
+    """A line whose job id is a list was 'internal error: TypeError: unhashable type': it is
+    no line of ours, refused in one line with the file untouched. A line whose file entry is a
+    number, matching a job's key, was 'AttributeError: 'int' object has no attribute 'get'':
+    it is no proof that the job is done (it renders again), and --update copes with a line's
+    odd fields."""
     path, out = spec_file(tmp_path), tmp_path / "out"
     run_batch(path, out, progress=False)
     manifest = out / "manifest.jsonl"
-    first = json.loads(manifest.read_text().splitlines()[0])
-    odd = [{"job": ["a"], "status": "done"},
-           dict(first, files={name: 5 for name in first["files"]}),
+    good = manifest.read_text()
+    manifest.write_text(good + json.dumps({"job": ["a"], "status": "done"}) + "\n")
+    with pytest.raises(io.OutputError, match=r"has 1 line\(s\) that are no batch record "
+                                             r"\(line 7 first\)"):
+        run_batch(path, out, progress=False)
+    first = json.loads(good.splitlines()[0])
+    odd = [dict(first, files={name: 5 for name in first["files"]}),
            dict(first, job="zz", files=7, outputs=[[1]])]
-    with open(manifest, "a") as f:
-        f.write("".join(json.dumps(r) + "\n" for r in odd))
+    manifest.write_text(good + "".join(json.dumps(r) + "\n" for r in odd))
     with pytest.raises(WgpuIlError, match="zz") as raised:
         run_batch(path, out, progress=False)
     assert "holds the dataset of another spec" in str(raised.value)
     result = run_batch(path, out, progress=False, update=True)
     assert (result.done, result.skipped) == (1, 5)
+
+
+def test_another_tools_manifest_in_the_folder_is_never_rewritten(tmp_path, capsys):
+    """--out at a folder holding another tool's manifest.jsonl: its lines, no batch records,
+    were dropped as "cut short" (the file rewritten without them, and the batch's own lines
+    appended). Refused in one line; the file stays as it was. A last line cut short by a kill
+    (no newline after it) is still dropped."""
+    out = tmp_path / "photos"
+    out.mkdir()
+    theirs = '{"name": "a.jpg", "label": 3}\n{"name": "b.jpg", "label": 1}\n'
+    (out / "manifest.jsonl").write_text(theirs)
+    code = main(["batch", str(spec_file(tmp_path)), "--out", str(out), "--no-progress"])
+    err = capsys.readouterr().err
+    assert code == 1 and "has 2 line(s) that are no batch record (line 1 first)" in err, err
+    assert (out / "manifest.jsonl").read_text() == theirs
+    assert not [p for p in out.iterdir() if p.is_dir()]

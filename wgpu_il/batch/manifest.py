@@ -26,24 +26,32 @@ REVISION_ENV = "WGPU_IL_REVISION"
 
 def read_records(path: Path) -> tuple[list[dict], int]:
     """The manifest's records in file order, and the number of unreadable (cut-off) lines."""
+    records, bad, _ = _parse(path)
+    return records, len(bad)
+
+
+def _parse(path: Path) -> tuple[list[dict], list[int], bool]:
+    """(records in file order, the numbers of the lines that are no record, whether the last
+    line is cut short: no newline after it, as a kill in the middle of a write leaves it)."""
     if not path.is_file():
-        return [], 0
-    records, bad = [], 0
-    for line in path.read_text(errors="replace").splitlines():
+        return [], [], False
+    text = path.read_text(errors="replace")
+    records, bad = [], []
+    for number, line in enumerate(text.splitlines(), 1):
         if not line.strip():
             continue
         try:
             record = json.loads(line)
         except json.JSONDecodeError:
-            bad += 1
+            bad.append(number)
             continue
         # a job id that is no string (a hand-edited or foreign line) is not one of ours: it
         # met a dict's hash as "internal error: TypeError: unhashable type: 'list'"
         if isinstance(record, dict) and isinstance(record.get("job"), str):
             records.append(record)
         else:
-            bad += 1
-    return records, bad
+            bad.append(number)
+    return records, bad, bool(text) and not text.endswith("\n")
 
 
 def latest_by_job(records: list[dict]) -> dict[str, dict]:
@@ -82,13 +90,23 @@ def is_complete(job: Job, record: dict | None, out_dir: Path) -> bool:
 class Manifest:
     def __init__(self, out_dir: Path):
         self.path = Path(out_dir) / MANIFEST
-        records, bad = read_records(self.path)
+        records, bad, cut = _parse(self.path)
+        last = len(self.path.read_text(errors="replace").splitlines()) if bad else 0
+        foreign = [n for n in bad if not (cut and n == last)]
+        if foreign:
+            # only a cut-off last line is what a kill leaves; anything else is no line this
+            # batch wrote (another tool's manifest.jsonl in --out, a hand edit), and the
+            # rewrite below deleted it without a word
+            raise io.OutputError(
+                f"{self.path} has {len(foreign)} line(s) that are no batch record (line "
+                f"{foreign[0]} first): it is not a wgpu-il batch manifest or was edited; give "
+                "another --out, or remove those lines")
         if bad:
             # a kill cut the last line short: keep the whole ones, atomically
             with io.atomic_path(self.path) as tmp:
                 Path(tmp).write_text("".join(json.dumps(r) + "\n" for r in records))
         self.records = latest_by_job(records)
-        self.dropped_lines = bad
+        self.dropped_lines = len(bad)
         self._fd = None
 
     def keep_only(self, job_ids) -> None:
