@@ -453,3 +453,17 @@ def test_another_tools_manifest_in_the_folder_is_never_rewritten(tmp_path, capsy
     assert code == 1 and "has 2 line(s) that are no batch record (line 1 first)" in err, err
     assert (out / "manifest.jsonl").read_text() == theirs
     assert not [p for p in out.iterdir() if p.is_dir()]
+
+
+def test_a_gltf_scene_digest_covers_the_buffers_it_names(tmp_path):
+    """A .gltf's geometry is in the .bin its URI names (percent-encoded): editing the .bin
+    alone changes the scene's digest, as editing the .gltf does."""
+    from wgpu_il.batch.spec import scene_digest
+
+    (tmp_path / "my buf.bin").write_bytes(b"\0" * 12)
+    doc = {"asset": {"version": "2.0"}, "buffers": [{"uri": "my%20buf.bin", "byteLength": 12}]}
+    (tmp_path / "s.gltf").write_text(json.dumps(doc))
+    before = scene_digest("s.gltf", tmp_path)
+    (tmp_path / "my buf.bin").write_bytes(b"\0" * 11 + b"\1")
+    assert scene_digest("s.gltf", tmp_path) != before
+    assert scene_digest("cornell", tmp_path) is None
