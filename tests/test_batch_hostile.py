@@ -467,3 +467,23 @@ def test_a_gltf_scene_digest_covers_the_buffers_it_names(tmp_path):
     (tmp_path / "my buf.bin").write_bytes(b"\0" * 11 + b"\1")
     assert scene_digest("s.gltf", tmp_path) != before
     assert scene_digest("cornell", tmp_path) is None
+
+
+# ----------------------------------------------------------------------------- Ray
+
+
+def test_a_ray_address_nothing_listens_at_is_one_line_at_once(tmp_path):
+    """--ray HOST:PORT with no cluster there: ray.init waited past 2 minutes, printing Ray's
+    multi-line retry logs; now one line within seconds."""
+    import socket
+
+    pytest.importorskip("ray")
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]  # free once closed: nothing listens there
+    t0 = time.perf_counter()
+    with pytest.raises(WgpuIlError, match=rf"cannot reach the Ray cluster at 127\.0\.0\.1:{port} "
+                                          r"\(connection refused\): start it with `ray start"):
+        run_batch(spec_file(tmp_path), tmp_path / "out", ray=True,
+                  ray_address=f"127.0.0.1:{port}", progress=False)
+    assert time.perf_counter() - t0 < 30

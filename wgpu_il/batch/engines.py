@@ -354,6 +354,8 @@ def _connect_ray(ray, address: str | None, workers: int | None) -> bool:
     if ray.is_initialized():
         return False
     address = address or os.environ.get("RAY_ADDRESS") or None
+    if address:
+        _check_reachable(address)
     # ray.init installs its own SIGTERM handler (sys.exit(15)) and never puts the previous one
     # back: the batch's SIGTERM-as-interrupt (exit 143, temporaries removed) would be lost
     handlers = {sig: signal.getsignal(sig) for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)}
@@ -372,6 +374,23 @@ def _connect_ray(ray, address: str | None, workers: int | None) -> bool:
     finally:
         restore_signal_handlers(handlers)
     return True
+
+
+def _check_reachable(address: str, timeout: float = 5.0) -> None:
+    """A HOST:PORT (or ray://HOST:PORT) that takes no TCP connection is one line at once:
+    ray.init waited for it for minutes (past 2 here), printing Ray's own multi-line retry
+    logs, before it gave up. "auto" and other forms are left to Ray."""
+    target = address.removeprefix("ray://")
+    host, _, port = target.rpartition(":")
+    if not host or not port.isdigit():
+        return
+    try:
+        socket.create_connection((host.strip("[]"), int(port)), timeout=timeout).close()
+    except OSError as e:
+        why = "no answer" if isinstance(e, TimeoutError) else (e.strerror or str(e)).lower()
+        raise WgpuIlError(f"cannot reach the Ray cluster at {address} ({why}): start it with "
+                          "`ray start --head --port=PORT` there, or leave the address out for "
+                          "a Ray instance of this batch") from None
 
 
 def ray_actor_count(ray, workers: int | None) -> tuple[int, bool]:
