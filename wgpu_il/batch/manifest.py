@@ -30,28 +30,34 @@ def read_records(path: Path) -> tuple[list[dict], int]:
     return records, len(bad)
 
 
-def _parse(path: Path) -> tuple[list[dict], list[int], bool]:
-    """(records in file order, the numbers of the lines that are no record, whether the last
-    line is cut short: no newline after it, as a kill in the middle of a write leaves it)."""
+def _parse(path: Path) -> tuple[list[dict], list[int], int | None]:
+    """(records in file order, the numbers of the lines that are no record, the number of the
+    last line if it is cut short: no newline after it, as a kill in the middle of a write
+    leaves it). Read line by line: a million jobs' manifest is ~2.5 GB, which a read of the
+    whole text held twice (the text and its lines) beside the records."""
     if not path.is_file():
-        return [], [], False
-    text = path.read_text(errors="replace")
-    records, bad = [], []
-    for number, line in enumerate(text.splitlines(), 1):
-        if not line.strip():
-            continue
-        try:
-            record = json.loads(line)
-        except json.JSONDecodeError:
-            bad.append(number)
-            continue
-        # a job id that is no string (a hand-edited or foreign line) is not one of ours: it
-        # met a dict's hash as "internal error: TypeError: unhashable type: 'list'"
-        if isinstance(record, dict) and isinstance(record.get("job"), str):
-            records.append(record)
-        else:
-            bad.append(number)
-    return records, bad, bool(text) and not text.endswith("\n")
+        return [], [], None
+    records, bad, number, line = [], [], 0, "\n"
+    with open(path, errors="replace", newline="\n") as f:
+        for number, line in enumerate(f, 1):  # noqa: B007 — the last is wanted after
+            if line.strip():
+                _take(line, number, records, bad)
+    return records, bad, None if line.endswith("\n") else number
+
+
+def _take(line: str, number: int, records: list, bad: list) -> None:
+    """The record of manifest line `number`, or its number among the bad ones."""
+    try:
+        record = json.loads(line)
+    except json.JSONDecodeError:
+        bad.append(number)
+        return
+    # a job id that is no string (a hand-edited or foreign line) is not one of ours: it met
+    # a dict's hash as "internal error: TypeError: unhashable type: 'list'"
+    if isinstance(record, dict) and isinstance(record.get("job"), str):
+        records.append(record)
+    else:
+        bad.append(number)
 
 
 def latest_by_job(records: list[dict]) -> dict[str, dict]:
@@ -91,8 +97,7 @@ class Manifest:
     def __init__(self, out_dir: Path):
         self.path = Path(out_dir) / MANIFEST
         records, bad, cut = _parse(self.path)
-        last = len(self.path.read_text(errors="replace").splitlines()) if bad else 0
-        foreign = [n for n in bad if not (cut and n == last)]
+        foreign = [n for n in bad if n != cut]
         if foreign:
             # only a cut-off last line is what a kill leaves; anything else is no line this
             # batch wrote (another tool's manifest.jsonl in --out, a hand edit), and the
