@@ -182,7 +182,7 @@ def test_a_changed_spec_rerun_into_the_same_folder_is_refused_or_updated(tmp_pat
             "00004_cornell_c2_l0_s0); give another --out, or --update") in err, err
     assert (out / "00004_cornell_c2_l0_s0" / "image.png").is_file()  # refused: untouched
     result = run_batch(path, out, progress=False, update=True)
-    assert (result.skipped, result.done) == (4, 0)
+    assert (result.skipped, result.done, result.removed) == (4, 0, 2)
     assert sorted(p.name for p in out.iterdir() if p.is_dir()) == [
         "00000_cornell_c0_l0_s0", "00001_cornell_c0_l1_s0", "00002_cornell_c1_l0_s0",
         "00003_cornell_c1_l1_s0"]
@@ -193,6 +193,8 @@ def test_a_changed_spec_rerun_into_the_same_folder_is_refused_or_updated(tmp_pat
     err = capsys.readouterr().err
     assert code == 1 and "4 job(s) rendered otherwise (e.g. 00000_cornell_c0_l0_s0: " in err
     assert main(["batch", str(images), "--out", str(out), "--no-progress", "--update"]) == 0
+    said = capsys.readouterr().out
+    assert "batch: 4 rendered, 0 already done, 0 failed of 4 jobs in " in said, said
     fresh = tmp_path / "fresh"
     run_batch(images, fresh, progress=False)
     assert tree_digest(out) == tree_digest(fresh)  # no direct.npy left over

@@ -36,6 +36,7 @@ class BatchResult:
     failed: int = 0
     errors: list[str] = field(default_factory=list)  # "job id: error", in the order they ended
     seconds: float = 0.0
+    removed: int = 0  # jobs of another spec that --update took out of the folder
 
     @property
     def jobs_per_second(self) -> float:
@@ -102,9 +103,9 @@ def _check_counts(workers, limit, job_timeout) -> None:
 def _run_locked(spec, jobs, out_dir, workers, ray, ray_address, progress, limit,
                 adapter_indices, job_timeout, update) -> BatchResult:
     manifest = Manifest(out_dir)
-    _same_dataset(jobs, manifest, out_dir, update)
+    removed = _same_dataset(jobs, manifest, out_dir, update)
     pending = [j for j in jobs if not is_complete(j, manifest.records.get(j.id), out_dir)]
-    result = BatchResult(total=len(jobs), skipped=len(jobs) - len(pending))
+    result = BatchResult(total=len(jobs), skipped=len(jobs) - len(pending), removed=removed)
     for job in pending:
         remove_stale_temporaries(out_dir, job)
     if limit is not None:
@@ -162,18 +163,19 @@ def _run_locked(spec, jobs, out_dir, workers, ray, ray_address, progress, limit,
     return result
 
 
-def _same_dataset(jobs, manifest: Manifest, out_dir: Path, update: bool) -> None:
+def _same_dataset(jobs, manifest: Manifest, out_dir: Path, update: bool) -> int:
     """DIR holds this spec's dataset (or part of it), or, with `update`, is made to. A rerun
     with a changed spec (another seed, fewer cameras, other outputs) kept the jobs the spec no
     longer has, their folders and manifest lines, beside the new ones, and the files of
-    outputs it no longer lists: a dataset mixed of two specs, without a word."""
+    outputs it no longer lists: a dataset mixed of two specs, without a word. Returns the
+    number of jobs removed."""
     by_id = {job.id: job for job in jobs}
     gone = [r for job_id, r in manifest.records.items() if job_id not in by_id]
     changed = [r for job_id, r in manifest.records.items()
                if job_id in by_id and r.get("status") == "done"
                and (r.get("key") != by_id[job_id].key or scene_changed(by_id[job_id], r))]
     if not gone and not changed:
-        return
+        return 0
     if not update:
         parts = []
         if gone:
@@ -194,6 +196,7 @@ def _same_dataset(jobs, manifest: Manifest, out_dir: Path, update: bool) -> None
         remove_job_files(out_dir, record,
                          recorded_names(record.get("files")) - {o.filename for o in job.outputs})
     manifest.keep_only(by_id)
+    return len(gone)
 
 
 def _warn_of_other_revisions(jobs, manifest: Manifest, rev: str, pending: int) -> None:

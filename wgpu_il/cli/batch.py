@@ -49,9 +49,10 @@ def cmd_batch(args):
                        ray_address=args.ray or None, progress=not args.no_progress,
                        limit=args.limit, job_timeout=args.job_timeout,
                        update=args.update)
+    removed = f", {result.removed} of another spec removed" if result.removed else ""
     report(f"batch: {result.done} rendered, {result.skipped} already done, {result.failed} failed "
-           f"of {result.total} jobs in {result.seconds:.1f} s ({result.jobs_per_second:.2f} jobs/s) "
-           f"→ {args.out}")
+           f"of {result.total} jobs{removed} in {result.seconds:.1f} s "
+           f"({result.jobs_per_second:.2f} jobs/s) → {args.out}")
     if result.failed:
         raise WgpuIlError(f"{result.failed} job(s) failed, first: {result.errors[0]} "
                           f"(all errors in {args.out}/manifest.jsonl; a rerun retries them)")
