@@ -489,3 +489,19 @@ def test_a_ray_address_nothing_listens_at_is_one_line_at_once(tmp_path):
         run_batch(spec_file(tmp_path), tmp_path / "out", ray=True,
                   ray_address=f"127.0.0.1:{port}", progress=False)
     assert time.perf_counter() - t0 < 30
+
+
+def test_yaml_reads_off_and_no_as_text_as_json_would(tmp_path):
+    """The docs' sweep `shadows: ["off", "grid"]` written as YAML (`shadows: [off, grid]`):
+    YAML 1.1 read `off` as false, refused as "shadows must be one of [...], got False".
+    true/false stay booleans; PyYAML's own loader is left as it is."""
+    yaml = pytest.importorskip("yaml")
+    from wgpu_il.batch import load_spec
+
+    (tmp_path / "s.yaml").write_text(
+        "name: no\nscenes: [cornell]\noutputs: [image]\nsettings: {width: 32, height: 32,"
+        " rsm_size: 32, kernel: 5, bvh_refit: true}\nsweep:\n  shadows: [off, grid]\n")
+    spec = load_spec(tmp_path / "s.yaml")
+    assert spec.sweep == {"shadows": ["off", "grid"]}
+    assert spec.settings["bvh_refit"] is True
+    assert yaml.safe_load("a: off") == {"a": False}

@@ -163,9 +163,9 @@ def _no_duplicate_keys(pairs) -> dict:
 
 
 def _yaml_loader(yaml):
-    """PyYAML's SafeLoader, reading floats as YAML 1.2 and JSON do: PyYAML follows YAML 1.1,
-    where `1e3` and `2E-4` (no dot) are strings, so `exposure: 1e3` would fail as "not a
-    number" in a spec that looks right."""
+    """PyYAML's SafeLoader, reading floats and booleans as YAML 1.2 and JSON do: PyYAML follows
+    YAML 1.1, where `1e3` and `2E-4` (no dot) are strings, so `exposure: 1e3` would fail as
+    "not a number" in a spec that looks right, and `off` is false."""
     import re
 
     class SpecLoader(yaml.SafeLoader):
@@ -186,6 +186,15 @@ def _yaml_loader(yaml):
         return loader.construct_mapping(node, deep=deep)
 
     SpecLoader.add_constructor("tag:yaml.org,2002:map", mapping)
+    # booleans as YAML 1.2 and JSON have them (true/false): YAML 1.1 also reads on/off/yes/no
+    # as booleans, so `shadows: [off, grid]`, the docs' sweep written as YAML, was refused as
+    # "shadows must be one of [...], got False"
+    bool_tag = "tag:yaml.org,2002:bool"
+    SpecLoader.yaml_implicit_resolvers = {
+        first: [(tag, regexp) for tag, regexp in resolvers if tag != bool_tag]
+        for first, resolvers in yaml.SafeLoader.yaml_implicit_resolvers.items()}
+    SpecLoader.add_implicit_resolver(
+        bool_tag, re.compile(r"^(?:true|True|TRUE|false|False|FALSE)$"), list("tTfF"))
     SpecLoader.add_implicit_resolver(
         "tag:yaml.org,2002:float",
         re.compile(r"""^[-+]?(?:[0-9][0-9_]*(?:\.[0-9_]*)?|\.[0-9_]+)[eE][-+]?[0-9]+$""", re.X),
