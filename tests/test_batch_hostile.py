@@ -492,11 +492,11 @@ def test_a_ray_address_nothing_listens_at_is_one_line_at_once(tmp_path):
 
 
 def test_yaml_reads_off_and_no_as_text_as_json_would(tmp_path):
-    """The docs' sweep `shadows: ["off", "grid"]` written as YAML (`shadows: [off, grid]`):
+    """(And 010 as ten.) The docs' sweep `shadows: ["off", "grid"]` written as YAML (`shadows: [off, grid]`):
     YAML 1.1 read `off` as false, refused as "shadows must be one of [...], got False".
     true/false stay booleans; PyYAML's own loader is left as it is."""
     yaml = pytest.importorskip("yaml")
-    from wgpu_il.batch import load_spec
+    from wgpu_il.batch import SpecError, load_spec
 
     (tmp_path / "s.yaml").write_text(
         "name: no\nscenes: [cornell]\noutputs: [image]\nsettings: {width: 32, height: 32,"
@@ -505,3 +505,9 @@ def test_yaml_reads_off_and_no_as_text_as_json_would(tmp_path):
     assert spec.sweep == {"shadows": ["off", "grid"]}
     assert spec.settings["bvh_refit"] is True
     assert yaml.safe_load("a: off") == {"a": False}
+    # integers as written: YAML 1.1 made `seed: 010` octal 8 and `seed: 1:30` base-60 90
+    (tmp_path / "seed.yaml").write_text("seed: 010\nscenes: [cornell]\noutputs: [image]\n")
+    assert load_spec(tmp_path / "seed.yaml").seed == 10
+    (tmp_path / "seed.yaml").write_text("seed: 1:30\nscenes: [cornell]\noutputs: [image]\n")
+    with pytest.raises(SpecError, match="'seed' must be a non-negative integer, got '1:30'"):
+        load_spec(tmp_path / "seed.yaml")

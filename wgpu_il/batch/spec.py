@@ -165,7 +165,7 @@ def _no_duplicate_keys(pairs) -> dict:
 def _yaml_loader(yaml):
     """PyYAML's SafeLoader, reading floats and booleans as YAML 1.2 and JSON do: PyYAML follows
     YAML 1.1, where `1e3` and `2E-4` (no dot) are strings, so `exposure: 1e3` would fail as
-    "not a number" in a spec that looks right, and `off` is false."""
+    "not a number" in a spec that looks right, `off` is false and `010` is eight."""
     import re
 
     class SpecLoader(yaml.SafeLoader):
@@ -189,12 +189,24 @@ def _yaml_loader(yaml):
     # booleans as YAML 1.2 and JSON have them (true/false): YAML 1.1 also reads on/off/yes/no
     # as booleans, so `shadows: [off, grid]`, the docs' sweep written as YAML, was refused as
     # "shadows must be one of [...], got False"
-    bool_tag = "tag:yaml.org,2002:bool"
+    bool_tag, int_tag = "tag:yaml.org,2002:bool", "tag:yaml.org,2002:int"
     SpecLoader.yaml_implicit_resolvers = {
-        first: [(tag, regexp) for tag, regexp in resolvers if tag != bool_tag]
+        first: [(tag, regexp) for tag, regexp in resolvers if tag not in (bool_tag, int_tag)]
         for first, resolvers in yaml.SafeLoader.yaml_implicit_resolvers.items()}
     SpecLoader.add_implicit_resolver(
         bool_tag, re.compile(r"^(?:true|True|TRUE|false|False|FALSE)$"), list("tTfF"))
+    # integers too: YAML 1.1 reads `seed: 010` as octal 8 and `seed: 1:30` as 90 (base 60),
+    # silently another seed than the one written; here 010 is ten, 0o10 eight, 0x10 sixteen
+    SpecLoader.add_implicit_resolver(
+        int_tag, re.compile(r"^(?:[-+]?[0-9][0-9_]*|0o[0-7_]+|0x[0-9a-fA-F_]+)$"),
+        list("-+0123456789"))
+
+    def integer(loader, node):
+        text = loader.construct_scalar(node).replace("_", "")
+        base = {"0o": 8, "0x": 16}.get(text[:2], 10)
+        return int(text[2:] if base != 10 else text, base)
+
+    SpecLoader.add_constructor(int_tag, integer)
     SpecLoader.add_implicit_resolver(
         "tag:yaml.org,2002:float",
         re.compile(r"""^[-+]?(?:[0-9][0-9_]*(?:\.[0-9_]*)?|\.[0-9_]+)[eE][-+]?[0-9]+$""", re.X),
