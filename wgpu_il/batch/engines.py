@@ -21,6 +21,7 @@ import warnings
 from multiprocessing import connection
 from pathlib import Path
 
+from .. import io
 from ..errors import WgpuIlError
 from ..io import restore_signal_handlers
 from .manifest import LOCK
@@ -58,9 +59,16 @@ def run_inline(jobs, out_dir, base_dir, on_record, adapter_index=None):
     jobs = iter(jobs)
     events = worker.stream(lambda block: next(jobs, END))
     try:
-        for event in events:
-            if event[0] == "record":
-                on_record(event[2])
+        # This process renders: a Ctrl-C or SIGTERM raised wherever the main thread is landed
+        # inside wgpu-py (a buffer being mapped, a frame half recorded) and left a GPU wait
+        # that never ends: 2 of 14 signalled 400-job batches hung at 100 % CPU until a second
+        # signal. Noted instead, it is raised between two events of the stream, where no
+        # GPU call is under way (a second signal still acts at once).
+        with io.deferred_interrupts():
+            for event in events:
+                if event[0] == "record":
+                    on_record(event[2])
+                io.raise_pending_interrupt()
     finally:
         events.close()  # an interrupt: the writes under way end before this returns
 
@@ -346,6 +354,8 @@ def _connect_ray(ray, address: str | None, workers: int | None) -> bool:
     if ray.is_initialized():
         return False
     address = address or os.environ.get("RAY_ADDRESS") or None
+    if address:
+        _check_reachable(address)
     # ray.init installs its own SIGTERM handler (sys.exit(15)) and never puts the previous one
     # back: the batch's SIGTERM-as-interrupt (exit 143, temporaries removed) would be lost
     handlers = {sig: signal.getsignal(sig) for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)}
@@ -364,6 +374,23 @@ def _connect_ray(ray, address: str | None, workers: int | None) -> bool:
     finally:
         restore_signal_handlers(handlers)
     return True
+
+
+def _check_reachable(address: str, timeout: float = 5.0) -> None:
+    """A HOST:PORT (or ray://HOST:PORT) that takes no TCP connection is one line at once:
+    ray.init waited for it for minutes (past 2 here), printing Ray's own multi-line retry
+    logs, before it gave up. "auto" and other forms are left to Ray."""
+    target = address.removeprefix("ray://")
+    host, _, port = target.rpartition(":")
+    if not host or not port.isdigit():
+        return
+    try:
+        socket.create_connection((host.strip("[]"), int(port)), timeout=timeout).close()
+    except OSError as e:
+        why = "no answer" if isinstance(e, TimeoutError) else (e.strerror or str(e)).lower()
+        raise WgpuIlError(f"cannot reach the Ray cluster at {address} ({why}): start it with "
+                          "`ray start --head --port=PORT` there, or leave the address out for "
+                          "a Ray instance of this batch") from None
 
 
 def ray_actor_count(ray, workers: int | None) -> tuple[int, bool]:

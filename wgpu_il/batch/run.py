@@ -15,14 +15,15 @@ import os
 import platform
 import signal
 import time
+import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
 
 from ..errors import WgpuIlError
-from ..io import make_folder
+from ..io import OutputError, Terminated, make_folder, os_error_text
 from ..lights import load_light_kind_plugins
 from . import engines
-from .manifest import LOCK, Manifest, is_complete, revision
+from .manifest import LOCK, Manifest, is_complete, recorded_names, remove_job_files, revision, scene_changed
 from .spec import expand_jobs, load_spec
 from .worker import remove_stale_temporaries
 
@@ -35,6 +36,7 @@ class BatchResult:
     failed: int = 0
     errors: list[str] = field(default_factory=list)  # "job id: error", in the order they ended
     seconds: float = 0.0
+    removed: int = 0  # jobs of another spec that --update took out of the folder
 
     @property
     def jobs_per_second(self) -> float:
@@ -42,21 +44,27 @@ class BatchResult:
 
 
 def _sigterm_as_interrupt(signum, frame):
-    raise KeyboardInterrupt
+    # io.Terminated (a KeyboardInterrupt carrying the signal): the CLI then exits 143 as the
+    # README says of SIGTERM; a plain KeyboardInterrupt made it 130, a Ctrl-C's status
+    raise Terminated(signum)
 
 
 def run_batch(spec_path, out_dir, workers: int | None = None, ray: bool = False,
               ray_address: str | None = None, progress: bool = True, limit: int | None = None,
               adapter_indices: list[int] | None = None,
-              job_timeout: float | None = None) -> BatchResult:
+              job_timeout: float | None = None, update: bool = False) -> BatchResult:
     """Render the spec's jobs that are not complete in `out_dir`. `workers`: local worker
     processes (default one per GPU, 1 on lavapipe; 1 renders in this process). `ray`: Ray
     actors instead, on `ray_address` or a Ray instance started here. `limit`: render at most
     this many of the pending jobs (benchmarks, tests). `job_timeout`: seconds one job may take
     before its worker counts as hung, is killed and its jobs go to the others (a hang never
     ends a batch otherwise); one worker then runs in a process of its own, since this process
-    cannot kill a render of its own that never returns."""
+    cannot kill a render of its own that never returns. `update`: `out_dir` holds the dataset
+    of another spec (jobs this one does not have, or rendered otherwise), to be made this
+    spec's: the first are removed, the others render again (without it, that is refused)."""
     _check_counts(workers, limit, job_timeout)
+    if not isinstance(update, bool):  # it removes files: "no" or 0.0 must not read as yes
+        raise WgpuIlError(f"run_batch(update=...) takes True or False, got {update!r}")
     load_light_kind_plugins()  # the spec's lights may be of an installed kind
     for what, path in (("the spec's path", spec_path), ("the dataset folder", out_dir)):
         if not isinstance(path, (str, os.PathLike)):
@@ -72,7 +80,7 @@ def run_batch(spec_path, out_dir, workers: int | None = None, ray: bool = False,
     lock = _lock(out_dir)
     try:
         return _run_locked(spec, jobs, out_dir, workers, ray, ray_address, progress, limit,
-                           adapter_indices, job_timeout)
+                           adapter_indices, job_timeout, update)
     finally:
         lock.close()
 
@@ -93,22 +101,26 @@ def _check_counts(workers, limit, job_timeout) -> None:
 
 
 def _run_locked(spec, jobs, out_dir, workers, ray, ray_address, progress, limit,
-                adapter_indices, job_timeout) -> BatchResult:
+                adapter_indices, job_timeout, update) -> BatchResult:
     manifest = Manifest(out_dir)
+    removed = _same_dataset(jobs, manifest, out_dir, update)
     pending = [j for j in jobs if not is_complete(j, manifest.records.get(j.id), out_dir)]
-    result = BatchResult(total=len(jobs), skipped=len(jobs) - len(pending))
+    result = BatchResult(total=len(jobs), skipped=len(jobs) - len(pending), removed=removed)
     for job in pending:
         remove_stale_temporaries(out_dir, job)
     if limit is not None:
         pending = pending[:limit]
 
     rev, host = revision(), platform.node()
+    if pending:
+        _warn_of_other_revisions(jobs, manifest, rev, len(pending))
     by_id = {job.id: job for job in pending}
     bar = _progress_bar(result.total, result.skipped, progress)
 
     def on_record(record: dict):
         job = by_id[record["job"]]
-        full = {**job.describe(), "key": job.key, "status": record["status"],
+        full = {**job.describe(), "key": job.key, "scene_sha256": job.scene_sha256,
+                "status": record["status"],
                 "error": record.get("error"), "files": record.get("files", {}),
                 "timings": record.get("timings", {}), "device": record.get("device"),
                 "adapter_index": record.get("adapter_index"),
@@ -151,6 +163,61 @@ def _run_locked(spec, jobs, out_dir, workers, ray, ray_address, progress, limit,
     return result
 
 
+def _same_dataset(jobs, manifest: Manifest, out_dir: Path, update: bool) -> int:
+    """DIR holds this spec's dataset (or part of it), or, with `update`, is made to. A rerun
+    with a changed spec (another seed, fewer cameras, other outputs) kept the jobs the spec no
+    longer has, their folders and manifest lines, beside the new ones, and the files of
+    outputs it no longer lists: a dataset mixed of two specs, without a word. Returns the
+    number of jobs removed."""
+    by_id = {job.id: job for job in jobs}
+    gone = [r for job_id, r in manifest.records.items() if job_id not in by_id]
+    changed = [r for job_id, r in manifest.records.items()
+               if job_id in by_id and r.get("status") == "done"
+               and (r.get("key") != by_id[job_id].key or scene_changed(by_id[job_id], r))]
+    if not gone and not changed:
+        return 0
+    if not update:
+        parts = []
+        if gone:
+            parts.append(f"{len(gone)} job(s) this spec does not have (e.g. {gone[0]['job']})")
+        if changed:
+            parts.append(f"{len(changed)} job(s) rendered otherwise (e.g. {changed[0]['job']}: "
+                         "its seed, scene or scene file, camera, light, settings or outputs "
+                         "differ)")
+        fate = " and ".join(f"the {len(x)} {what}" for x, what in
+                            ((changed, "rendered otherwise render again"),
+                             (gone, "it does not have are removed")) if x)
+        raise WgpuIlError(f"{out_dir} holds the dataset of another spec: {' and '.join(parts)}; "
+                          f"give another --out, or --update to make it this spec's ({fate})")
+    for record in gone:
+        remove_job_files(out_dir, record)
+    for record in changed:  # the files of outputs the job no longer has
+        job = by_id[record["job"]]
+        remove_job_files(out_dir, record,
+                         recorded_names(record.get("files")) - {o.filename for o in job.outputs})
+    manifest.keep_only(by_id)
+    return len(gone)
+
+
+def _warn_of_other_revisions(jobs, manifest: Manifest, rev: str, pending: int) -> None:
+    """One line when the jobs kept were rendered by another wgpu_il revision than the one about
+    to render the rest: the job key names what is rendered, not the renderer, so a batch
+    resumed after an upgrade mixed two renderers' images without a word. They are kept (a
+    resume after each commit of a checkout is the common case); the manifest says which is
+    which."""
+    others = {}
+    for job in jobs:
+        record = manifest.records.get(job.id)
+        if record and record.get("status") == "done" and record.get("revision") != rev:
+            others[record.get("revision")] = others.get(record.get("revision"), 0) + 1
+    if others:
+        kept = ", ".join(f"{n} by {name}" for name, n in sorted(others.items(), key=str))
+        warnings.warn(f"the dataset's done jobs were rendered by other wgpu_il revisions "
+                      f"({kept}); the {pending} job(s) left render with {rev}, so it mixes "
+                      "renderers (each manifest line names its revision): render into a new "
+                      "--out for one", stacklevel=4)
+
+
 def _progress_bar(total: int, initial: int, enabled: bool):
     """tqdm's bar on a terminal. Into a log (a pipe, a file, CI) tqdm's carriage-return redraws
     pile up on one line, its last state twice; there a line every few seconds says the same."""
@@ -175,7 +242,14 @@ class _LogProgress:
         self.t0 = self.last = time.perf_counter()
 
     def write(self, text: str):
-        print(text, file=self.stream, flush=True)
+        if self.stream is None:
+            return
+        try:
+            print(text, file=self.stream, flush=True)
+        except OSError:
+            # nobody reads the log any more (`wgpu-il batch ... 2>&1 | head`): the batch goes
+            # on without it; the BrokenPipeError ended it with status 0, jobs left unrendered
+            self.stream = None
 
     def set_postfix(self, failed: int = 0, refresh: bool = False):
         self.failed = failed
@@ -209,7 +283,11 @@ def _lock(out_dir: Path):
     the process dies): two batches filling one folder would redo and overwrite each other."""
     import fcntl
 
-    handle = open(out_dir / LOCK, "a")  # noqa: SIM115 — held open until the batch ends
+    try:
+        handle = open(out_dir / LOCK, "a")  # noqa: SIM115 — held open until the batch ends
+    except OSError as e:  # a read-only folder was "internal error: OSError: [Errno 30]"
+        raise OutputError(f"--out {out_dir}: cannot write {out_dir / LOCK}: "
+                          f"{os_error_text(e)}; give a folder this batch can write") from None
     try:
         fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
     except OSError:

@@ -14,15 +14,19 @@ value of a sweep sees the same camera and light. See docs/BATCH.md for the forma
 from __future__ import annotations
 
 import dataclasses
+import difflib
+import functools
 import hashlib
 import itertools
 import json
+import math
 import re
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
+from .. import io
 from ..errors import SettingsError, WgpuIlError
 from ..settings import RenderSettings
 from . import samplers
@@ -70,13 +74,16 @@ class Job:
     light: dict  # {"type": "spot", ...} / {"type": "directional", ...} / {"scene": true}
     settings: dict  # RenderSettings fields (width and height included)
     outputs: list[Output] = field(default_factory=list)
+    #: scene_digest() of its scene file when the batch began (None: a built-in scene); kept
+    #: out of the key, so that datasets made before it keep theirs, and recorded beside it
+    scene_sha256: str | None = None
 
     def describe(self) -> dict:
         return {"job": self.id, "index": self.index, "scene": self.scene, "seed": self.seed,
                 "camera": self.camera, "light": self.light, "settings": self.settings,
                 "outputs": [o.filename for o in self.outputs]}
 
-    @property
+    @functools.cached_property  # asked by the resume check and each record: 40 µs a job
     def key(self) -> str:
         """Hash of what the job renders: a resumed batch redoes a job whose key changed."""
         text = json.dumps(self.describe(), sort_keys=True)
@@ -93,6 +100,9 @@ class BatchSpec:
     sweep: dict[str, list]
     outputs: list[Output]
     base_dir: Path  # relative scene paths are relative to the spec file
+    #: the RenderSettings fields of each sweep combination, in sweep_combinations() order,
+    #: checked once (parse_spec); every job of a combination shares its dict, read only
+    resolved: list[dict] = field(default_factory=list)
 
     def sweep_combinations(self) -> list[dict]:
         keys = list(self.sweep)
@@ -106,8 +116,16 @@ def load_spec(path) -> BatchSpec:
     """Read and validate a spec file (.json, or .yaml/.yml with PyYAML)."""
     path = Path(path)
     if not path.is_file():
-        raise SpecError(f"batch spec {path} does not exist")
-    text = path.read_text()
+        raise SpecError(f"batch spec {path} " + ("is not a file" if path.exists()
+                                                  else "does not exist"))
+    try:
+        # utf-8-sig: a byte-order mark (Windows editors write one) is no reason to refuse
+        text = path.read_bytes().decode("utf-8-sig")
+    except UnicodeDecodeError as e:  # was "internal error: UnicodeDecodeError"
+        raise SpecError(f"{path}: not UTF-8 text (byte 0x{e.object[e.start]:02x} at offset "
+                        f"{e.start}): save the spec as UTF-8 JSON or YAML") from None
+    except OSError as e:
+        raise SpecError(f"cannot read batch spec {path}: {io.os_error_text(e)}") from None
     if path.suffix.lower() in (".yaml", ".yml"):
         try:
             import yaml
@@ -116,27 +134,79 @@ def load_spec(path) -> BatchSpec:
                             "spec as JSON") from None
         try:
             data = yaml.load(text, Loader=_yaml_loader(yaml))  # noqa: S506 — a SafeLoader
+        except SpecError as e:
+            raise SpecError(f"{path}: {e}") from None
         except yaml.YAMLError as e:
             mark = getattr(e, "problem_mark", None)
             where = f" at line {mark.line + 1}" if mark else ""
             raise SpecError(f"{path}: not valid YAML{where}: {getattr(e, 'problem', e)}") from None
     else:
         try:
-            data = json.loads(text)
+            data = json.loads(text, object_pairs_hook=_no_duplicate_keys)
+        except SpecError as e:
+            raise SpecError(f"{path}: {e}") from None
         except json.JSONDecodeError as e:
             raise SpecError(f"{path}: not valid JSON at line {e.lineno} column {e.colno}: {e.msg}") from None
     return parse_spec(data, base_dir=path.parent)
 
 
+def _no_duplicate_keys(pairs) -> dict:
+    """A JSON object, refusing a key given twice: json (and PyYAML) keep the last silently, so
+    a second "sweep" or "seed" further down replaced the first without a word."""
+    data = {}
+    for key, value in pairs:
+        if key in data:
+            raise SpecError(f"key {key!r} is given twice in one mapping (only the last would "
+                            "count): keep one")
+        data[key] = value
+    return data
+
+
 def _yaml_loader(yaml):
-    """PyYAML's SafeLoader, reading floats as YAML 1.2 and JSON do: PyYAML follows YAML 1.1,
-    where `1e3` and `2E-4` (no dot) are strings, so `exposure: 1e3` would fail as "not a
-    number" in a spec that looks right."""
+    """PyYAML's SafeLoader, reading floats and booleans as YAML 1.2 and JSON do: PyYAML follows
+    YAML 1.1, where `1e3` and `2E-4` (no dot) are strings, so `exposure: 1e3` would fail as
+    "not a number" in a spec that looks right, `off` is false and `010` is eight."""
     import re
 
     class SpecLoader(yaml.SafeLoader):
         pass
 
+    def mapping(loader, node, deep=False):
+        # the keys written in this mapping, once each; those a merge (<<: *base) brings may
+        # be overridden, as YAML says
+        seen = []
+        for key_node, _ in node.value:
+            if key_node.tag == "tag:yaml.org,2002:merge":
+                continue
+            key = loader.construct_object(key_node, deep=deep)
+            if key in seen:
+                raise SpecError(f"line {key_node.start_mark.line + 1}: key {key!r} is given "
+                                "twice in one mapping (only the last would count): keep one")
+            seen.append(key)
+        return loader.construct_mapping(node, deep=deep)
+
+    SpecLoader.add_constructor("tag:yaml.org,2002:map", mapping)
+    # booleans as YAML 1.2 and JSON have them (true/false): YAML 1.1 also reads on/off/yes/no
+    # as booleans, so `shadows: [off, grid]`, the docs' sweep written as YAML, was refused as
+    # "shadows must be one of [...], got False"
+    bool_tag, int_tag = "tag:yaml.org,2002:bool", "tag:yaml.org,2002:int"
+    SpecLoader.yaml_implicit_resolvers = {
+        first: [(tag, regexp) for tag, regexp in resolvers if tag not in (bool_tag, int_tag)]
+        for first, resolvers in yaml.SafeLoader.yaml_implicit_resolvers.items()}
+    SpecLoader.add_implicit_resolver(
+        bool_tag, re.compile(r"^(?:true|True|TRUE|false|False|FALSE)$"), list("tTfF"))
+    # integers too: YAML 1.1 reads `seed: 010` as octal 8 and `seed: 1:30` as 90 (base 60),
+    # silently another seed than the one written; here 010 is ten, 0o10 eight, 0x10 sixteen
+    SpecLoader.add_implicit_resolver(
+        int_tag, re.compile(r"^(?:[-+]?[0-9][0-9_]*|0o[0-7_]+|0x[0-9a-fA-F_]+)$"),
+        list("-+0123456789"))
+
+    def integer(loader, node):
+        text = loader.construct_scalar(node).replace("_", "")
+        base = {"0o": 8, "0x": 16}.get(text[:2], 10)
+        return int(text[2:] if base != 10 else text, base)
+
+    SpecLoader.add_constructor(int_tag, integer)
     SpecLoader.add_implicit_resolver(
         "tag:yaml.org,2002:float",
         re.compile(r"""^[-+]?(?:[0-9][0-9_]*(?:\.[0-9_]*)?|\.[0-9_]+)[eE][-+]?[0-9]+$""", re.X),
@@ -173,14 +243,52 @@ def parse_spec(data, base_dir=".") -> BatchSpec:
     for key, values in sweep.items():
         if not isinstance(values, list) or not values:
             raise SpecError(f"sweep {key!r} must be a non-empty list of values, got {values!r}")
+        seen = [json.dumps(v, sort_keys=True) for v in values]
+        twice = next((v for v, text in zip(values, seen) if seen.count(text) > 1), None)
+        if twice is not None or len(set(seen)) != len(seen):
+            # each copy is a job that renders the same files again under another id
+            raise SpecError(f"sweep {key!r} lists {twice!r} more than once: keep one")
         if key in settings:
             raise SpecError(f"setting {key!r} is both in 'settings' and in 'sweep': keep one")
     spec = BatchSpec(seed=seed, scenes=scenes, cameras=cameras, lights=lights,
                      settings=dict(settings), sweep=dict(sweep),
                      outputs=_outputs(data.get("outputs")), base_dir=Path(base_dir))
-    for combo in spec.sweep_combinations():
-        resolved_settings(spec.settings, combo)  # every combination must be valid settings
+    _check_job_count(spec)  # before the sweep's product is listed: it may not fit in memory
+    # every combination must be valid settings; each is checked once here, not once per job
+    # (30,000 jobs took 22 s in RenderSettings checks before the first one rendered)
+    spec.resolved = [resolved_settings(spec.settings, combo)
+                     for combo in spec.sweep_combinations()]
     return spec
+
+
+#: jobs one spec may expand to. Each job is held in memory from the start (~2 KB with its
+#: settings) and is a manifest line of ~2.5 KB, so a million jobs are a 2.5 GB manifest that
+#: every rerun reads; a spec multiplying to more (a sweep of 100 × 100 × 100 values, two
+#: samplers of 3000 draws) is split into specs of their own folders
+MAX_JOBS = 1_000_000
+
+
+def _job_factors(spec: BatchSpec) -> list[tuple[str, int]]:
+    def draws(entries) -> int:
+        return sum(e.count if isinstance(e, samplers.Sampler) else 1 for e in entries)
+
+    return [("scene(s)", len(spec.scenes)), ("camera(s)", draws(spec.cameras)),
+            ("light(s)", draws(spec.lights)),
+            ("sweep combination(s)", math.prod(len(v) for v in spec.sweep.values()))]
+
+
+def _job_count(spec: BatchSpec) -> int:
+    return math.prod(n for _, n in _job_factors(spec))
+
+
+def _check_job_count(spec: BatchSpec) -> None:
+    factors = _job_factors(spec)
+    total = math.prod(n for _, n in factors)
+    if total > MAX_JOBS:
+        raise SpecError(f"the spec multiplies to {total:,} jobs ("
+                        + " × ".join(f"{n:,} {what}" for what, n in factors)
+                        + f"); a batch holds at most {MAX_JOBS:,}: split it into several specs, "
+                        "each with its own --out")
 
 
 @dataclass(frozen=True)
@@ -258,13 +366,60 @@ def _outputs(value) -> list[Output]:
     names = [o.filename for o in outputs]
     if len(set(names)) != len(names):
         raise SpecError(f"outputs list a file twice: {names}")
+    known = known_buffer_names()
+    for o in outputs:
+        if o.is_buffer and o.name not in known:
+            # a typo ("gbuffer.normals") rendered and failed every job, each with the list of
+            # that frame's buffers; no frame of any settings has it, so the spec is wrong
+            near = difflib.get_close_matches(o.name, sorted(known), n=1)
+            hint = f" (did you mean {near[0]!r}?)" if near else ""
+            raise SpecError(f"output {o.name!r} is no buffer of any frame{hint}: outputs are "
+                            f"'image', 'color' or one of {sorted(known)}")
     return outputs
+
+
+def known_buffer_names() -> set[str]:
+    """Every buffer name some frame can read back: the outputs of each render pass class
+    (passes/, and any defined by a loaded plugin or registered structure) that are not
+    scratch, and each shadow structure's debug view. Which of them a job's frame has depends
+    on its settings, scene and light (Renderer.buffer_names; a job asking for one its frame
+    lacks fails alone)."""
+    import importlib
+    import pkgutil
+
+    from .. import passes
+    from ..passes import structures
+    from ..passes.base import Output as PassOutput
+    from ..passes.base import Pass
+    from ..passes.structures.base import ShadowStructure
+
+    for package in (passes, structures):
+        for module in pkgutil.iter_modules(package.__path__, package.__name__ + "."):
+            importlib.import_module(module.name)
+    importlib.import_module("wgpu_il.emissive")  # the emissive view's passes live there
+
+    def subclasses(cls):
+        for sub in cls.__subclasses__():
+            yield sub
+            yield from subclasses(sub)
+
+    names = set()
+    for cls in subclasses(Pass):
+        outputs = getattr(cls, "outputs", ())
+        if isinstance(outputs, (tuple, list)):
+            names |= {o.name for o in outputs if isinstance(o, PassOutput) and not o.scratch}
+    names |= {cls.debug_buffer for cls in subclasses(ShadowStructure)
+              if isinstance(getattr(cls, "debug_buffer", None), str)}
+    return names
+
+
+_SETTING_NAMES = tuple(f.name for f in dataclasses.fields(RenderSettings))
 
 
 def resolved_settings(base: dict, combo: dict) -> dict:
     """The RenderSettings fields of one sweep combination, validated (one-line errors)."""
     merged = {**base, **combo}
-    known = {f.name for f in dataclasses.fields(RenderSettings)}
+    known = set(_SETTING_NAMES)
     unknown = sorted(set(merged) - known)
     if unknown:
         raise SpecError(f"unknown setting(s) {unknown}; RenderSettings has {sorted(known)}")
@@ -274,7 +429,8 @@ def resolved_settings(base: dict, combo: dict) -> dict:
         settings = RenderSettings(**merged)
     except WgpuIlError as e:
         raise SpecError(f"settings {combo or base}: {e}") from None
-    fields = dataclasses.asdict(settings)
+    # the fields as they are (flat values): dataclasses.asdict's deep copy took half the time
+    fields = {name: getattr(settings, name) for name in _SETTING_NAMES}
     if fields["shadow_blockers"] is not None:
         fields["shadow_blockers"] = list(fields["shadow_blockers"])
     return fields
@@ -289,20 +445,64 @@ def scene_label(scene: str) -> str:
     return re.sub(r"[^A-Za-z0-9_\-]+", "-", label).strip("-") or "scene"
 
 
+def job_scene_path(scene: str, base_dir: Path) -> Path | None:
+    """The file of a scene reference (relative paths: from the spec's folder); None for a
+    built-in scene's name."""
+    path = Path(scene)
+    if not path.suffix:
+        return None
+    return path if path.is_absolute() else Path(base_dir) / path
+
+
 def load_job_scene(scene: str, base_dir: Path):
     """Load a scene by name or path (relative paths: from the spec's folder)."""
     from ..scenes.load import load_scene
 
-    path = Path(scene)
-    if path.suffix and not path.is_absolute():
-        path = base_dir / path
-    return load_scene(str(path) if path.suffix else scene)
+    path = job_scene_path(scene, base_dir)
+    return load_scene(scene if path is None else str(path))
+
+
+def scene_digest(scene: str, base_dir: Path) -> str | None:
+    """sha256 of a scene file's bytes and, for a .gltf, of the buffer and image files its URIs
+    name (a .obj's .mtl and textures are not followed); None for a built-in scene. The key
+    names the scene by its path only: a scene file edited in place gave a rerun nothing to
+    render, its jobs "done" with the old content."""
+    path = job_scene_path(scene, base_dir)
+    if path is None:
+        return None
+    sha = hashlib.sha256()
+    try:
+        data = path.read_bytes()
+    except OSError:
+        return None  # the loader says why, in one line
+    sha.update(data)
+    if path.suffix.lower() == ".gltf":
+        try:
+            doc = json.loads(data)
+        except (ValueError, RecursionError):
+            doc = {}
+        uris = [item.get("uri") for key in ("buffers", "images")
+                for item in (doc.get(key) or []) if isinstance(doc, dict) and isinstance(item, dict)]
+        for uri in uris:
+            if isinstance(uri, str) and not uri.startswith("data:"):
+                from urllib.parse import unquote
+
+                sha.update(uri.encode())
+                try:
+                    sha.update((path.parent / unquote(uri)).read_bytes())
+                except OSError:
+                    pass  # the loader said so, or its glTF does not need the file
+    return sha.hexdigest()
 
 
 def expand_jobs(spec: BatchSpec) -> list[Job]:
     """Every job of the batch, in index order. Loads each scene once (CPU only) for its bounds,
     which the samplers need."""
     combos = spec.sweep_combinations()
+    settings = spec.resolved or [resolved_settings(spec.settings, c) for c in combos]
+    # ids keep job order when listed by name: 5 digits, more for a batch of more jobs
+    # ("100000_..." sorted before "10001_...")
+    digits = max(5, len(str(_job_count(spec) - 1)))
     jobs = []
     for scene_index, scene_ref in enumerate(spec.scenes):
         scene = load_job_scene(scene_ref, spec.base_dir)
@@ -318,14 +518,20 @@ def expand_jobs(spec: BatchSpec) -> list[Job]:
         if wants_own and scene.light is None:
             raise SpecError(f"scene {scene_ref!r} has no light of its own: give 'lights' "
                             "explicitly or through the spot/point/sun samplers")
-        label = scene_label(scene_ref)
-        for (ci, camera), (li, light), (si, combo) in itertools.product(
-                enumerate(cameras), enumerate(lights), enumerate(combos)):
+        # the id is a folder's name: a label as long as a file name left no room for the
+        # rest (255 bytes; "internal error: OSError: [Errno 36] File name too long"), so a
+        # long one is cut to what the longest id of this scene leaves (labels are ASCII)
+        widest = len(f"{_job_count(spec):0{digits}d}__c{len(cameras)}_l{len(lights)}"
+                     f"_s{len(combos)}")
+        label = scene_label(scene_ref)[:io.MAX_NAME_BYTES - widest]
+        digest = scene_digest(scene_ref, spec.base_dir)
+        for (ci, camera), (li, light), si in itertools.product(
+                enumerate(cameras), enumerate(lights), range(len(combos))):
             index = len(jobs)
-            jobs.append(Job(index=index, id=f"{index:05d}_{label}_c{ci}_l{li}_s{si}",
+            jobs.append(Job(index=index, id=f"{index:0{digits}d}_{label}_c{ci}_l{li}_s{si}",
                             scene=scene_ref, seed=spec.seed, camera=camera, light=light,
-                            settings=resolved_settings(spec.settings, combo),
-                            outputs=list(spec.outputs)))
+                            settings=settings[si],
+                            outputs=list(spec.outputs), scene_sha256=digest))
     return jobs
 
 

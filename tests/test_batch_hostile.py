@@ -1,0 +1,513 @@
+"""`wgpu-il batch` used the way a demanding dataset builder uses it: signals mid-batch, a full
+disk, specs that multiply to millions of jobs, a changed spec rerun into the same folder.
+Each test fails without the fix it names (tiny renders: 32² on lavapipe)."""
+
+import json
+import re
+import signal
+import threading
+import time
+from pathlib import Path
+
+import pytest
+from test_batch_local_requeue import TINY
+
+from wgpu_il import io
+from wgpu_il.batch import engines, pipeline
+from wgpu_il.batch.manifest import read_records
+from wgpu_il.batch.run import run_batch
+from wgpu_il.cli import main
+from wgpu_il.errors import WgpuIlError
+
+
+def spec_file(folder, spec=None, name="spec.json"):
+    path = folder / name
+    path.write_text(json.dumps(TINY if spec is None else spec))
+    return path
+
+
+# ----------------------------------------------------------------------------- signals
+
+
+def test_sigterm_exits_143_as_the_readme_says(monkeypatch, tmp_path, capsys):
+    """The batch's own SIGTERM handler raised a plain KeyboardInterrupt: the CLI exited 130
+    (a Ctrl-C's status) instead of 143."""
+
+    def terminated_mid_batch(*args, **kw):
+        signal.raise_signal(signal.SIGTERM)
+        time.sleep(10)  # the handler raises before this ends
+
+    monkeypatch.setattr(engines, "run_inline", terminated_mid_batch)
+    code = main(["batch", str(spec_file(tmp_path)), "--out", str(tmp_path / "out"),
+                 "--no-progress"])
+    assert code == 143, capsys.readouterr()
+
+
+def test_an_interrupt_never_lands_inside_a_frame_being_recorded(monkeypatch, tmp_path):
+    """A SIGTERM that arrives while the in-process engine records a job's frame is raised
+    after that call, between two jobs: raised where it landed (inside wgpu-py, mapping a
+    buffer), it left a GPU wait that never ended (2 of 14 signalled 400-job batches hung at
+    100 % CPU). The batch then ends with io.Terminated, every recorded job whole."""
+    submit, finished = pipeline.JobPipeline._submit, []
+
+    def submit_then_signalled(self, entry):
+        if entry.job.index == 2:
+            signal.pthread_kill(threading.main_thread().ident, signal.SIGTERM)
+        submit(self, entry)  # raised inside here, or before it, without the deferral
+        finished.append(entry.job.index)
+
+    monkeypatch.setattr(pipeline.JobPipeline, "_submit", submit_then_signalled)
+    out = tmp_path / "out"
+    with pytest.raises(io.Terminated) as raised:
+        run_batch(spec_file(tmp_path), out, progress=False)
+    assert raised.value.signum == signal.SIGTERM
+    assert 2 in finished, "the interrupt was raised inside the job's frame"
+    records, bad = read_records(out / "manifest.jsonl")
+    assert bad == 0 and len(records) < 6
+    for record in records:
+        assert record["status"] == "done"
+        for name, info in record["files"].items():
+            assert (out / record["job"] / name).stat().st_size == info["bytes"]
+    assert not list(out.rglob(".*")), "temporary files left behind"
+
+
+# ----------------------------------------------------------------------------- disk
+
+
+@pytest.mark.skipif(not Path("/dev/full").exists(), reason="needs /dev/full (Linux)")
+def test_a_manifest_on_a_full_disk_is_one_line(tmp_path, capsys):
+    """manifest.jsonl on a full disk (a link to /dev/full: every write is ENOSPC) was
+    'internal error: OSError: [Errno 28] No space left on device'; now one line naming the
+    manifest and what to do."""
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / "manifest.jsonl").symlink_to("/dev/full")
+    code = main(["batch", str(spec_file(tmp_path)), "--out", str(out), "--no-progress"])
+    err = capsys.readouterr().err
+    assert code == 1 and "internal error" not in err, err
+    assert re.search(r"cannot record job 00000_\S+ in .*manifest\.jsonl: no space left on "
+                     r"the device; .*run the same command again", err), err
+    assert len(err.strip().splitlines()) == 1, err
+
+
+def test_a_short_manifest_write_is_carried_on(monkeypatch, tmp_path):
+    """os.write may write part of a line (a disk filling up): the rest was dropped, and the
+    next line glued to the cut one made both unreadable (a done job lost to the rerun)."""
+    from wgpu_il.batch import manifest as manifest_module
+
+    real, calls = manifest_module.os.write, []
+
+    def half_first(fd, data):
+        calls.append(len(data))
+        return real(fd, bytes(data)[:max(1, len(data) // 2)] if len(calls) == 1 else data)
+
+    monkeypatch.setattr(manifest_module.os, "write", half_first)
+    m = manifest_module.Manifest(tmp_path)
+    m.append({"job": "a", "status": "done"})
+    m.append({"job": "b", "status": "done"})
+    m.close()
+    monkeypatch.undo()
+    assert read_records(tmp_path / "manifest.jsonl") == (
+        [{"job": "a", "status": "done"}, {"job": "b", "status": "done"}], 0)
+
+
+def test_a_folder_whose_lock_cannot_be_opened_is_one_line(tmp_path, capsys):
+    """DIR/manifest.lock not writable (here a folder stands there; a read-only file system
+    gives the same OSError) was 'internal error: OSError: [Errno 30] Read-only file system'."""
+    out = tmp_path / "out"
+    (out / "manifest.lock").mkdir(parents=True)
+    code = main(["batch", str(spec_file(tmp_path)), "--out", str(out), "--no-progress"])
+    err = capsys.readouterr().err
+    assert code == 1 and "internal error" not in err, err
+    assert "cannot write" in err and "manifest.lock" in err and "give a folder" in err, err
+
+
+# ----------------------------------------------------------------------------- job counts
+
+
+def test_a_spec_of_millions_of_jobs_is_one_line_at_once(tmp_path, capsys):
+    """A sweep of 100 × 100 × 100 values: the batch listed and checked every combination
+    (a RenderSettings each, 0.75 ms) before a word: minutes with no output, then a
+    manifest of gigabytes. Refused at once, with its factors."""
+    spec = dict(TINY, sweep={"exposure": [i / 100 for i in range(100)],
+                             "d_min": [i / 1000 for i in range(100)],
+                             "temporal": [i / 100 for i in range(100)]})
+    t0 = time.perf_counter()
+    code = main(["batch", str(spec_file(tmp_path, spec)), "--out", str(tmp_path / "out")])
+    err = capsys.readouterr().err
+    assert code == 1 and time.perf_counter() - t0 < 5, err
+    assert ("the spec multiplies to 6,000,000 jobs (1 scene(s) × 3 camera(s) × 2 light(s) × "
+            "1,000,000 sweep combination(s)); a batch holds at most 1,000,000") in err, err
+    assert not (tmp_path / "out").exists()
+
+
+def test_a_large_batch_expands_in_seconds_with_ids_in_job_order(tmp_path):
+    """200,000 jobs (2000 cameras × 100 lights): 30,000 took 22 s to expand, each job's
+    settings checked again; now once per sweep combination. Past 100,000 jobs the ids get a
+    sixth digit for all, so that listing the folder by name lists the jobs in order."""
+    from wgpu_il.batch import expand_jobs, parse_spec
+
+    spec = dict(TINY, cameras=[dict(TINY["cameras"][0], count=2000)],
+                lights=[{"sampler": "spot", "count": 100}], sweep={"shadows": ["off"]})
+    t0 = time.perf_counter()
+    jobs = expand_jobs(parse_spec(spec, tmp_path))
+    assert time.perf_counter() - t0 < 15  # ~1 s here; ~30 s before
+    assert len(jobs) == 200_000
+    assert jobs[0].id == "000000_cornell_c0_l0_s0" and jobs[-1].id.startswith("199999_")
+    ids = [j.id for j in jobs]
+    assert sorted(ids) == ids
+    small = expand_jobs(parse_spec(TINY, tmp_path))
+    assert small[0].id == "00000_cornell_c0_l0_s0"  # batches as before keep their ids
+
+
+# ----------------------------------------------------------------------------- changed specs
+
+
+def test_a_changed_spec_rerun_into_the_same_folder_is_refused_or_updated(tmp_path, capsys):
+    """6 jobs rendered; the spec then has 2 cameras (4 jobs), then drops an output. Before, a
+    rerun kept jobs 4 and 5 (folders and manifest lines) beside the new spec's, and the
+    dropped output's files beside the new images: a dataset of two specs, without a word.
+    Now each rerun is refused in one line naming --update; with it, DIR becomes what a fresh
+    batch of the new spec writes, and its manifest lists only that spec's jobs."""
+    from test_batch import tree_digest
+
+    out = tmp_path / "out"
+    assert run_batch(spec_file(tmp_path), out, progress=False).done == 6
+    fewer = dict(TINY, cameras=[dict(TINY["cameras"][0], count=2)])
+    path = spec_file(tmp_path, fewer, "fewer.json")
+    code = main(["batch", str(path), "--out", str(out), "--no-progress"])
+    err = capsys.readouterr().err
+    assert code == 1 and len(err.strip().splitlines()) == 1, err
+    assert ("holds the dataset of another spec: 2 job(s) this spec does not have (e.g. "
+            "00004_cornell_c2_l0_s0); give another --out, or --update") in err, err
+    assert (out / "00004_cornell_c2_l0_s0" / "image.png").is_file()  # refused: untouched
+    result = run_batch(path, out, progress=False, update=True)
+    assert (result.skipped, result.done, result.removed) == (4, 0, 2)
+    assert sorted(p.name for p in out.iterdir() if p.is_dir()) == [
+        "00000_cornell_c0_l0_s0", "00001_cornell_c0_l1_s0", "00002_cornell_c1_l0_s0",
+        "00003_cornell_c1_l1_s0"]
+    assert len({r["job"] for r in read_records(out / "manifest.jsonl")[0]}) == 4
+
+    images = spec_file(tmp_path, dict(fewer, outputs=["image"]), "images.json")
+    code = main(["batch", str(images), "--out", str(out), "--no-progress"])
+    err = capsys.readouterr().err
+    assert code == 1 and "4 job(s) rendered otherwise (e.g. 00000_cornell_c0_l0_s0: " in err
+    assert main(["batch", str(images), "--out", str(out), "--no-progress", "--update"]) == 0
+    said = capsys.readouterr().out
+    assert "batch: 4 rendered, 0 already done, 0 failed of 4 jobs in " in said, said
+    fresh = tmp_path / "fresh"
+    run_batch(images, fresh, progress=False)
+    assert tree_digest(out) == tree_digest(fresh)  # no direct.npy left over
+    assert run_batch(images, out, progress=False).skipped == 4  # and no longer refused
+
+
+def test_update_takes_a_bool_only(tmp_path):
+    with pytest.raises(WgpuIlError, match=r"update=\.\.\.\) takes True or False, got 'no'"):
+        run_batch(spec_file(tmp_path), tmp_path / "out", update="no")
+
+
+def test_update_never_removes_outside_the_folder(tmp_path):
+    """A hand-edited manifest line naming '../victim' as a job or a file is left alone."""
+    from wgpu_il.batch.manifest import remove_job_files
+
+    out, victim = tmp_path / "out", tmp_path / "victim.png"
+    (out / "job").mkdir(parents=True)
+    victim.write_bytes(b"keep")
+    assert remove_job_files(out, {"job": "..", "files": {"victim.png": {}}}) == 0
+    assert remove_job_files(out, {"job": "job", "files": {"../../victim.png": {}}}) == 0
+    assert victim.read_bytes() == b"keep"
+
+
+# ----------------------------------------------------------------------------- scene files
+
+#: a floor and a box as OBJ text; `lift` raises the box's top (the bounds stay those of the
+#: floor's corners and the box's foot, the camera and the light are explicit)
+OBJ = """v -1 0 -1\nv 1 0 -1\nv 1 0 1\nv -1 0 1
+v -0.2 0 -0.2\nv 0.2 0 -0.2\nv 0.2 0 0.2\nv -0.2 0 0.2
+v -0.2 {top} -0.2\nv 0.2 {top} -0.2\nv 0.2 {top} 0.2\nv -0.2 {top} 0.2
+v 0 1 0
+f 1 3 2\nf 1 4 3\nf 9 11 10\nf 9 12 11\nf 5 6 10\nf 5 10 9\nf 8 12 11\nf 8 11 7
+f 5 9 12\nf 5 12 8\nf 6 7 11\nf 6 11 10
+"""
+OBJ_SPEC = dict(TINY, scenes=["box.obj"],
+                cameras=[{"eye": [0, 0.8, 2], "target": [0, 0.2, 0], "yfov_deg": 50}],
+                lights=[{"type": "spot", "position": [0, 0.9, 0.5], "target": [0, 0, 0],
+                         "intensity": 3, "outer_deg": 60}])
+
+
+def test_a_scene_file_edited_in_place_is_a_changed_job(tmp_path, capsys):
+    """The job key names a scene by its path: after the box was edited, a rerun said "1
+    already done" and kept the old box's image. Now the manifest records the file's sha256,
+    a rerun is refused as rendered otherwise, and --update renders the new box."""
+    (tmp_path / "box.obj").write_text(OBJ.format(top=0.3))
+    path, out = spec_file(tmp_path, OBJ_SPEC), tmp_path / "out"
+    assert run_batch(path, out, progress=False).done == 1
+    (record,), _ = read_records(out / "manifest.jsonl")
+    assert len(record["scene_sha256"]) == 64
+    image = out / record["job"] / "image.png"
+    before = image.read_bytes()
+    (tmp_path / "box.obj").write_text(OBJ.format(top=0.6))
+    code = main(["batch", str(path), "--out", str(out), "--no-progress"])
+    err = capsys.readouterr().err
+    assert code == 1 and "1 job(s) rendered otherwise" in err and "scene file" in err, err
+    result = run_batch(path, out, progress=False, update=True)
+    assert (result.done, result.skipped) == (1, 0)
+    assert image.read_bytes() != before
+
+
+def test_a_scene_file_changed_mid_batch_fails_its_jobs(tmp_path):
+    """The file changes after the batch drew its jobs and before a worker loads it: its jobs
+    fail in one line each instead of rendering other content than their lines record."""
+    from wgpu_il.batch import expand_jobs, parse_spec
+
+    (tmp_path / "box.obj").write_text(OBJ.format(top=0.3))
+    jobs = expand_jobs(parse_spec(OBJ_SPEC, tmp_path))
+    (tmp_path / "box.obj").write_text(OBJ.format(top=0.6))
+    records = []
+    engines.run_inline(jobs, tmp_path / "out", tmp_path, records.append)
+    assert [r["status"] for r in records] == ["failed"]
+    assert "scene file box.obj changed since the batch began" in records[0]["error"]
+
+
+# ----------------------------------------------------------------------------- outputs
+
+
+def test_an_output_no_frame_has_is_refused_with_the_spec(tmp_path, capsys):
+    """'gbuffer.normals' (a typo) rendered and failed every job of the batch, each with the
+    frame's list of buffers; now the spec is refused at once, naming the near name. A name
+    only some frames have (emissive.blocked_lowres, grid.occupancy, il.temporal) is still
+    the jobs' to check (a job that lacks it fails alone)."""
+    from wgpu_il.batch import SpecError, parse_spec
+
+    code = main(["batch", str(spec_file(tmp_path, dict(TINY, outputs=["image", "gbuffer.normals"]))),
+                 "--out", str(tmp_path / "out")])
+    err = capsys.readouterr().err
+    assert code == 1 and "output 'gbuffer.normals' is no buffer of any frame (did you mean " \
+        "'gbuffer.normal'?)" in err and len(err.strip().splitlines()) == 1, err
+    assert not (tmp_path / "out").exists()
+    with pytest.raises(SpecError, match="no buffer of any frame"):
+        parse_spec(dict(TINY, outputs=[".."]), tmp_path)
+    spec = parse_spec(dict(TINY, outputs=["emissive.blocked_lowres", "grid.occupancy",
+                                          "il.temporal", "lightmap.occupancy", "rsm.flux"]),
+                      tmp_path)
+    assert len(spec.outputs) == 5
+
+
+# ----------------------------------------------------------------------------- spec text
+
+
+def test_a_key_given_twice_or_a_sweep_value_listed_twice_is_refused(tmp_path):
+    """JSON and PyYAML keep the last of two equal keys without a word: a second "sweep" or
+    "seed" further down replaced the first. A sweep value listed twice made jobs that render
+    the same files again under other ids. A YAML merge key's values may still be overridden."""
+    from wgpu_il.batch import SpecError, load_spec, parse_spec
+
+    text = json.dumps(TINY)[:-1] + ', "seed": 4}'
+    (tmp_path / "twice.json").write_text(text)
+    with pytest.raises(SpecError, match=r"twice\.json: key 'seed' is given twice in one "
+                                        r"mapping \(only the last would count\): keep one"):
+        load_spec(tmp_path / "twice.json")
+    with pytest.raises(SpecError, match=r"sweep 'exposure' lists 1 more than once"):
+        parse_spec(dict(TINY, sweep={"exposure": [1, 2, 1]}), tmp_path)
+    pytest.importorskip("yaml")
+    (tmp_path / "twice.yaml").write_text(
+        "scenes: [cornell]\noutputs: [image]\nsettings: {width: 32, height: 32}\n"
+        "settings:\n  width: 16\n")
+    with pytest.raises(SpecError, match=r"twice\.yaml: line 4: key 'settings' is given twice"):
+        load_spec(tmp_path / "twice.yaml")
+    (tmp_path / "merge.yaml").write_text(
+        "name: &size {width: 32, height: 32}\nscenes: [cornell]\noutputs: [image]\n"
+        "settings:\n  <<: *size\n  height: 16\n  rsm_size: 32\n  kernel: 5\n")
+    assert load_spec(tmp_path / "merge.yaml").settings == {"width": 32, "height": 16,
+                                                           "rsm_size": 32, "kernel": 5}
+
+
+# ----------------------------------------------------------------------------- manifest
+
+
+def test_an_installed_package_records_its_version_not_a_surrounding_repository(tmp_path):
+    """wgpu_il installed in a project's .venv inside a git repository: `git describe` run in
+    site-packages named that project's commit as the renderer's revision."""
+    import subprocess
+
+    from wgpu_il import __version__
+    from wgpu_il.batch.manifest import revision
+
+    subprocess.run(["git", "init", "-q", str(tmp_path)], check=True)
+    subprocess.run(["git", "-C", str(tmp_path), "-c", "user.name=t", "-c", "user.email=t@t",
+                    "commit", "-q", "--allow-empty", "-m", "a project"], check=True)
+    site = tmp_path / ".venv" / "lib" / "site-packages"
+    (site / "wgpu_il").mkdir(parents=True)
+    assert revision(site) == f"wgpu_il {__version__}"
+    assert revision() not in ("", None)  # this source tree: its git describe
+
+
+# ----------------------------------------------------------------------------- progress
+
+
+class _ClosedPipe:
+    """stderr whose reader has gone (`wgpu-il batch ... 2>&1 | head`)."""
+
+    def isatty(self):
+        return False
+
+    def write(self, text):
+        raise BrokenPipeError(32, "Broken pipe")
+
+    def flush(self):
+        raise BrokenPipeError(32, "Broken pipe")
+
+
+def test_progress_into_a_closed_pipe_does_not_end_the_batch(monkeypatch, tmp_path):
+    """The first progress or failure line into a pipe nobody reads raised BrokenPipeError,
+    which ended the batch (the CLI then exited 0, as for `bench | head`) with jobs left
+    unrendered: 387 of 400 in the run that found it. The batch now finishes without its log."""
+    spec = dict(TINY, outputs=["image", "shadow.blocked"], sweep={"shadows": ["off", "grid"]})
+    monkeypatch.setattr("sys.stderr", _ClosedPipe())
+    result = run_batch(spec_file(tmp_path, spec), tmp_path / "out", progress=True)
+    monkeypatch.undo()
+    assert (result.done, result.failed) == (6, 6)  # the "off" jobs lack shadow.blocked
+    records, _ = read_records(tmp_path / "out" / "manifest.jsonl")
+    assert len(records) == 12
+
+
+def test_a_spec_not_in_utf8_a_bom_or_a_folder_is_one_line(tmp_path):
+    """Latin-1 bytes were 'internal error: UnicodeDecodeError'; a UTF-8 byte-order mark (as
+    Windows editors write) was refused as invalid JSON; a folder given as the spec 'did not
+    exist'."""
+    from wgpu_il.batch import SpecError, load_spec
+
+    (tmp_path / "latin1.json").write_bytes(json.dumps(dict(TINY, name="café"), ensure_ascii=False).encode("latin-1"))
+    with pytest.raises(SpecError, match=r"latin1\.json: not UTF-8 text \(byte 0xe9 at offset "
+                                        r"\d+\): save the spec as UTF-8"):
+        load_spec(tmp_path / "latin1.json")
+    (tmp_path / "bom.json").write_bytes(b"\xef\xbb\xbf" + json.dumps(TINY).encode())
+    assert load_spec(tmp_path / "bom.json").scenes == ["cornell"]
+    with pytest.raises(SpecError, match=r"batch spec .* is not a file"):
+        load_spec(tmp_path)
+
+
+def test_resuming_with_another_revision_says_the_dataset_mixes_renderers(monkeypatch, tmp_path,
+                                                                      capsys):
+    """Half a batch rendered by one wgpu_il revision, the rest after an upgrade: the job keys
+    match, so the batch resumed without a word and the folder mixed two renderers."""
+    path, out = spec_file(tmp_path), tmp_path / "out"
+    monkeypatch.setenv("WGPU_IL_REVISION", "v1")
+    run_batch(path, out, progress=False, limit=2)
+    monkeypatch.setenv("WGPU_IL_REVISION", "v2")
+    assert main(["batch", str(path), "--out", str(out), "--no-progress"]) == 0
+    err = capsys.readouterr().err
+    assert ("wgpu-il: warning: the dataset's done jobs were rendered by other wgpu_il "
+            "revisions (2 by v1); the 4 job(s) left render with v2") in err, err
+    assert run_batch(path, out, progress=False).skipped == 6  # nothing left: no warning
+    assert "revisions" not in capsys.readouterr().err
+
+
+def test_a_scene_file_with_a_long_name_gets_ids_a_folder_can_have(tmp_path):
+    """A scene file named with 245 characters (a valid file name): its jobs' ids, folder
+    names, passed 255 bytes and the batch ended in 'internal error: OSError: [Errno 36] File
+    name too long'. The label is cut to what the id leaves."""
+    name = "r" * 245 + ".obj"
+    (tmp_path / name).write_text(OBJ.format(top=0.3))
+    path, out = spec_file(tmp_path, dict(OBJ_SPEC, scenes=[name])), tmp_path / "out"
+    assert run_batch(path, out, progress=False).done == 1
+    (folder,) = [p for p in out.iterdir() if p.is_dir()]
+    assert len(folder.name) <= 255 and folder.name.startswith("00000_rrrr")
+    assert (folder / "image.png").is_file()
+
+
+def test_hand_edited_manifest_lines_are_no_internal_error(tmp_path):
+    """A line whose job id is a list was 'internal error: TypeError: unhashable type': it is
+    no line of ours, refused in one line with the file untouched. A line whose file entry is a
+    number, matching a job's key, was 'AttributeError: 'int' object has no attribute 'get'':
+    it is no proof that the job is done (it renders again), and --update copes with a line's
+    odd fields."""
+    path, out = spec_file(tmp_path), tmp_path / "out"
+    run_batch(path, out, progress=False)
+    manifest = out / "manifest.jsonl"
+    good = manifest.read_text()
+    manifest.write_text(good + json.dumps({"job": ["a"], "status": "done"}) + "\n")
+    with pytest.raises(io.OutputError, match=r"has 1 line\(s\) that are no batch record "
+                                             r"\(line 7 first\)"):
+        run_batch(path, out, progress=False)
+    first = json.loads(good.splitlines()[0])
+    odd = [dict(first, files={name: 5 for name in first["files"]}),
+           dict(first, job="zz", files=7, outputs=[[1]])]
+    manifest.write_text(good + "".join(json.dumps(r) + "\n" for r in odd))
+    with pytest.raises(WgpuIlError, match="zz") as raised:
+        run_batch(path, out, progress=False)
+    assert "holds the dataset of another spec" in str(raised.value)
+    result = run_batch(path, out, progress=False, update=True)
+    assert (result.done, result.skipped) == (1, 5)
+
+
+def test_another_tools_manifest_in_the_folder_is_never_rewritten(tmp_path, capsys):
+    """--out at a folder holding another tool's manifest.jsonl: its lines, no batch records,
+    were dropped as "cut short" (the file rewritten without them, and the batch's own lines
+    appended). Refused in one line; the file stays as it was. A last line cut short by a kill
+    (no newline after it) is still dropped."""
+    out = tmp_path / "photos"
+    out.mkdir()
+    theirs = '{"name": "a.jpg", "label": 3}\n{"name": "b.jpg", "label": 1}\n'
+    (out / "manifest.jsonl").write_text(theirs)
+    code = main(["batch", str(spec_file(tmp_path)), "--out", str(out), "--no-progress"])
+    err = capsys.readouterr().err
+    assert code == 1 and "has 2 line(s) that are no batch record (line 1 first)" in err, err
+    assert (out / "manifest.jsonl").read_text() == theirs
+    assert not [p for p in out.iterdir() if p.is_dir()]
+
+
+def test_a_gltf_scene_digest_covers_the_buffers_it_names(tmp_path):
+    """A .gltf's geometry is in the .bin its URI names (percent-encoded): editing the .bin
+    alone changes the scene's digest, as editing the .gltf does."""
+    from wgpu_il.batch.spec import scene_digest
+
+    (tmp_path / "my buf.bin").write_bytes(b"\0" * 12)
+    doc = {"asset": {"version": "2.0"}, "buffers": [{"uri": "my%20buf.bin", "byteLength": 12}]}
+    (tmp_path / "s.gltf").write_text(json.dumps(doc))
+    before = scene_digest("s.gltf", tmp_path)
+    (tmp_path / "my buf.bin").write_bytes(b"\0" * 11 + b"\1")
+    assert scene_digest("s.gltf", tmp_path) != before
+    assert scene_digest("cornell", tmp_path) is None
+
+
+# ----------------------------------------------------------------------------- Ray
+
+
+def test_a_ray_address_nothing_listens_at_is_one_line_at_once(tmp_path):
+    """--ray HOST:PORT with no cluster there: ray.init waited past 2 minutes, printing Ray's
+    multi-line retry logs; now one line within seconds."""
+    import socket
+
+    pytest.importorskip("ray")
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]  # free once closed: nothing listens there
+    t0 = time.perf_counter()
+    with pytest.raises(WgpuIlError, match=rf"cannot reach the Ray cluster at 127\.0\.0\.1:{port} "
+                                          r"\(connection refused\): start it with `ray start"):
+        run_batch(spec_file(tmp_path), tmp_path / "out", ray=True,
+                  ray_address=f"127.0.0.1:{port}", progress=False)
+    assert time.perf_counter() - t0 < 30
+
+
+def test_yaml_reads_off_and_no_as_text_as_json_would(tmp_path):
+    """(And 010 as ten.) The docs' sweep `shadows: ["off", "grid"]` written as YAML (`shadows: [off, grid]`):
+    YAML 1.1 read `off` as false, refused as "shadows must be one of [...], got False".
+    true/false stay booleans; PyYAML's own loader is left as it is."""
+    yaml = pytest.importorskip("yaml")
+    from wgpu_il.batch import SpecError, load_spec
+
+    (tmp_path / "s.yaml").write_text(
+        "name: no\nscenes: [cornell]\noutputs: [image]\nsettings: {width: 32, height: 32,"
+        " rsm_size: 32, kernel: 5, bvh_refit: true}\nsweep:\n  shadows: [off, grid]\n")
+    spec = load_spec(tmp_path / "s.yaml")
+    assert spec.sweep == {"shadows": ["off", "grid"]}
+    assert spec.settings["bvh_refit"] is True
+    assert yaml.safe_load("a: off") == {"a": False}
+    # integers as written: YAML 1.1 made `seed: 010` octal 8 and `seed: 1:30` base-60 90
+    (tmp_path / "seed.yaml").write_text("seed: 010\nscenes: [cornell]\noutputs: [image]\n")
+    assert load_spec(tmp_path / "seed.yaml").seed == 10
+    (tmp_path / "seed.yaml").write_text("seed: 1:30\nscenes: [cornell]\noutputs: [image]\n")
+    with pytest.raises(SpecError, match="'seed' must be a non-negative integer, got '1:30'"):
+        load_spec(tmp_path / "seed.yaml")
