@@ -132,10 +132,13 @@ def test_blender_hard_edge_spot_direct_light_is_the_gltf_falloff():
     """The hard-edged spot's direct light on the plane: ρ/π·I·f(α)·cosθ/r² with the glTF
     falloff's scale 1/max(1e-3, cos inner − cos outer), inside the cone to 1 %, zero outside."""
     from wgpu_il import Renderer
+    from wgpu_il.view_uniforms import CameraAspectWarning
 
     scene, _ = _load(FIXTURE / "edge_spots.glb")
     hard = scene.lights[0]
-    frame = Renderer(96, 96, il="off", poison=True).render(scene, lights=[hard])
+    # the file's camera is 16:9; the check is per pixel, so the square image only has to say so
+    with pytest.warns(CameraAspectWarning, match=r"a 171×96 image frames it as the camera does"):
+        frame = Renderer(96, 96, il="off", poison=True).render(scene, lights=[hard])
     direct = frame.buffers["direct"][..., :3]
     assert not np.isnan(direct).any()
     x = frame.buffers["gbuffer.position"][..., :3].astype(np.float64)
