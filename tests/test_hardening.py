@@ -656,6 +656,28 @@ def test_a_reader_that_goes_away_is_not_an_error():
     assert proc.returncode == 0 and err == b"", err
 
 
+def test_a_second_signal_during_the_cleanup_is_no_traceback():
+    """A second Ctrl-C (or a SIGTERM) ~20 ms after the first landed in run_safely's gc.collect()
+    and printed a traceback. Once the command is over, signals wait until the cleanup is done;
+    the handlers from before the command are back afterwards."""
+    import subprocess
+
+    code = ("import gc, os, signal, sys\nfrom wgpu_il.safety import run_safely\n"
+            "real = gc.collect\n"
+            "def collect(*a):\n"
+            "    os.kill(os.getpid(), signal.SIGINT); os.kill(os.getpid(), signal.SIGTERM)\n"
+            "    return real(*a)\n"
+            "gc.collect = collect\n"
+            "def interrupted():\n    raise KeyboardInterrupt\n"
+            "status = run_safely(interrupted)\n"
+            "print(signal.getsignal(signal.SIGINT) is signal.default_int_handler,\n"
+            "      signal.getsignal(signal.SIGTERM) == signal.SIG_DFL)\n"
+            "sys.exit(status)")
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, timeout=60)
+    assert proc.stderr == b"wgpu-il: interrupted\n", proc.stderr.decode()
+    assert proc.returncode == 130 and proc.stdout == b"True True\n", proc.stdout
+
+
 def test_triangles_too_large_for_lavapipe_are_warned_about(renderer):
     """lavapipe drops parts of triangles over ~4e5 m (a ±1e6 m floor of two triangles rendered
     black, exit 0): on a CPU adapter such a scene is named in a warning; a scene whose

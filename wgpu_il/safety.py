@@ -65,22 +65,40 @@ def _status_of(func) -> int:
     return 0
 
 
+def _ignore_signals() -> dict:
+    """Ignore SIGINT, SIGTERM and SIGHUP; return the handlers they had."""
+    held = {}
+    for name in io.DEFERRED_SIGNALS:
+        sig = getattr(signal, name, None)
+        if sig is None:
+            continue
+        try:
+            held[sig] = signal.signal(sig, signal.SIG_IGN)
+        except (ValueError, OSError):  # not the main thread
+            pass
+    return held
+
+
 def run_safely(func) -> int:
     """Run `func()`; return the exit status."""
     previous = io.install_signal_handlers()
+    held: dict = {}
     try:
         with messages.cli_session():
             try:
                 return _status_of(func)
             finally:
+                # The command is over: a second signal (a Ctrl-C pressed twice, ~20 ms apart)
+                # must not interrupt the collection or the cleanup below; it printed a
+                # traceback from inside gc.collect().
+                held = _ignore_signals()
                 # An interrupt can land inside a GPU object's constructor (wgpu's GPUBuffer):
                 # the half-built object is reachable only through the traceback's reference
                 # cycles, and its __del__ fails. Collect it now, while that stays quiet, not
                 # at interpreter exit with Python's multi-line "Exception ignored" report.
                 gc.collect()
     finally:
-        # A signal arriving now must not interrupt the cleanup itself.
-        for sig in previous:
-            signal.signal(sig, signal.SIG_IGN)
+        held = held or _ignore_signals()
         io.remove_temporaries()
-        io.restore_signal_handlers(previous)
+        io.restore_signal_handlers(held)  # SIGINT's own handler; SIGTERM/SIGHUP's ours, then
+        io.restore_signal_handlers(previous)  # theirs from before the command
