@@ -620,6 +620,33 @@ def test_animate_from_past_the_animations_end_is_refused_unless_something_moves(
     assert code == 0 and len(list(tmp_path.glob("f*.png"))) == 2, err  # 1.5 and 2.0 s
 
 
+def test_an_animation_of_one_key_time_is_a_still_not_refused(tmp_path, capsys):
+    """A glTF animation of one key at t = 0 (a pose; exporters write them) has no length: from
+    the default --start 0 the scene is as still as one without animations, and `animate` wrote
+    DEFAULT_FRAMES of it. The refusal of a --start past an animation's end took it for one
+    started at its end ("start before 0 s"). Written again, as a scene without animations is."""
+    import sys
+
+    sys.path.insert(0, str(Path(__file__).parent))
+    from test_loader import GltfBuilder
+
+    b = GltfBuilder()
+    node = b.add("nodes", {"name": "tri", "mesh": b.mesh()})
+    b.add("animations", {"samplers": [{"input": b.accessor(np.float32([0.0])),
+                                       "output": b.accessor(np.float32([[0, 0.5, 0]])),
+                                       "interpolation": "LINEAR"}],
+                         "channels": [{"sampler": 0, "target": {"node": node,
+                                                                "path": "translation"}}]})
+    b.add("scenes", {"nodes": [node]})
+    b.doc["scene"] = 0
+    path = b.write(tmp_path, "pose")
+    pattern = str(tmp_path / "f" / "%02d.npy")
+    code, _, err = run_animate(capsys, str(path), "-o", pattern, "--fps", "2", "--camera",
+                               "0,0.3,2:0,0.3,0", "--light", "point:0,1,1:5", *TINY)
+    assert code == 0, err
+    assert len(list((tmp_path / "f").glob("*.npy"))) == animate.DEFAULT_FRAMES
+
+
 def test_a_shorter_sequence_over_a_longer_one_names_the_older_frames(tmp_path, capsys):
     """Frames 0002-0003 of an earlier 4-frame run stayed after a 2-frame run into the same
     pattern without a word: a player (or ffmpeg -i %04d.png) took them as its ending. Named in

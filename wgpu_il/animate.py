@@ -144,8 +144,9 @@ def render_sequence(scene, output: str, renderer, frames: int | None = None, fps
     """Render `frames` frames of `scene` into `output` (see the module docstring).
 
     `frames` None: enough to play the animation(s) from `start` to their end at `fps` (or
-    DEFAULT_FRAMES without animations, or from a `start` at or past their end while something
-    else moves: `loop`, `orbit`, `light_sweep`; with nothing moving that is a SettingsError).
+    DEFAULT_FRAMES without animations or with animations of one key time, or from a `start` at
+    or past their end while something else moves: `loop`, `orbit`, `light_sweep`; with nothing
+    moving that is a SettingsError).
     `camera` / `light` override the scene's (they still orbit and sweep). On KeyboardInterrupt
     the output is left as the module docstring says and a KeyboardInterrupt is raised again,
     its message saying what was kept."""
@@ -177,9 +178,13 @@ def render_sequence(scene, output: str, renderer, frames: int | None = None, fps
         span = (end - start) * fps
         if end > start and span > MAX_FRAMES:
             check_frame_plan(math.ceil(min(span, 1e300)), fps, f"the animation ({end - start:.3g} s)")
-        if animated and end <= start and not (loop or orbit or light_sweep):
+        played = scene.animations if animation is None else [find_animation(scene, animation)]
+        moves = animated and end > min(a.start for a in played)
+        if moves and end <= start and not (loop or orbit or light_sweep):
             # "the animation's length" from there is none: DEFAULT_FRAMES copies of its last
-            # pose were written without a word (a GIF of one frame, 48 × 40 ms long)
+            # pose were written without a word (a GIF of one frame, 48 × 40 ms long). Not for
+            # an animation of one key time (a pose, no length of its own): that scene is as
+            # still as one without animations, and DEFAULT_FRAMES of it are what was asked
             raise SettingsError(
                 f"--start {start:g} s is at or past the end of the animation "
                 f"({end:g} s): every frame would be its last pose; start before {end:g} s, "

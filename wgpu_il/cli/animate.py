@@ -29,8 +29,8 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
                         "frames/%%04d.png (sRGB) or frames/%%04d.exr (linear radiance)")
     p.add_argument("--frames", type=int,
                    help=f"number of frames (default: the animation's length from --start at "
-                        f"--fps, or {DEFAULT_FRAMES} without animations or with --loop, --orbit "
-                        "or --light-sweep from a --start past its end)")
+                        f"--fps, or {DEFAULT_FRAMES} without animations, with ones of one key time, "
+                        "or with --loop, --orbit or --light-sweep from a --start past its end)")
     p.add_argument("--fps", type=float, default=24.0,
                    help="frames per second: of the video, and the animation time step 1/FPS "
                         "(default %(default)s; a GIF's delays are 10 ms steps, so it plays at "
