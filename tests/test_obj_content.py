@@ -113,3 +113,15 @@ def test_mtl_kd_above_one_is_drawn_as_one_and_said(tmp_path):
     by_name = {m.name: m for m in scene.materials}
     assert by_name["hot"].base_color[:3].tolist() == [1, 0.5, 1]
     assert by_name["fine"].base_color[:3].tolist() == [0.5, 0.5, 0.5]
+
+
+@pytest.mark.parametrize("kd", ["inf 0.5 0.5", "1e39 0.5 0.5"])
+def test_mtl_kd_past_float32_is_refused_not_drawn_as_one(tmp_path, kd):
+    """Review 13: the clamp of Kd above 1 took `Kd inf` and `Kd 1e39` (infinite in float32) for
+    albedos above 1 and rendered them white with exit 0, where Material refused them before (and
+    glTF's baseColorFactor past float32 still is: tests/hostile, material-colour-huge)."""
+    _write(tmp_path, "k.mtl", f"newmtl hot\nKd {kd}\n")
+    path = _write(tmp_path, "k.obj", "mtllib k.mtl\n" + QUAD + "usemtl hot\nf 1 3 2\n")
+    with pytest.raises(SceneError, match=r"^k\.obj: material 'hot': base colour must be 3 or 4 "
+                                         r"non-negative numbers"):
+        _load(path)

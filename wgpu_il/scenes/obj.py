@@ -121,8 +121,11 @@ def _check_elements(path: Path, text: str, materials: dict) -> None:
 
 def _clamp_bright(path: Path, colours: dict) -> None:
     """`Kd` components above 1 drawn as 1 (Material takes at most 1, the shaders draw no more),
-    said in one line naming the materials, as the glTF loader says it of baseColorFactor."""
-    bright = [name for name, colour in colours.items() if max(colour[:3]) > 1]
+    said in one line naming the materials, as the glTF loader says it of baseColorFactor.
+    Not one past float32 (inf, 1e39): that is refused by Material, as before and as glTF's
+    baseColorFactor is (clamped, `Kd inf 1 1` rendered white with exit 0)."""
+    top = float(np.finfo(np.float32).max)
+    bright = [name for name, colour in colours.items() if 1 < max(colour[:3]) <= top]
     if bright:
         names = ", ".join(f"{n!r} ({', '.join(f'{c:g}' for c in colours[n][:3])})"
                           for n in bright[:6]) + (f" and {len(bright) - 6} more" if len(bright) > 6 else "")
