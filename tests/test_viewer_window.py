@@ -127,3 +127,45 @@ def test_the_closing_line_rates_the_frames_after_the_first():
                                                "frame, 1.9 s)"
     assert frame_rate_summary(1, 2.0, 2.0) == "1 frame in 2.0 s"
     assert frame_rate_summary(5, 2.0, None) == "5 frames in 2.0 s"
+
+
+def test_a_file_cameras_aspect_is_said_once_with_the_windows_options(monkeypatch, capsys,
+                                                                     tmp_path):
+    """Review 13: `wgpu-il view` of a file whose camera's aspectRatio the window lacks said it
+    through the renderer: of the frame at --scale (32×24 for a 64×48 window on lavapipe), with
+    "Renderer.resize" for the fix, and again at each new size while the window was resized.
+    Said once now, as `render` says it, naming --width/--height."""
+    from test_loader import GltfBuilder
+
+    from wgpu_il.cli.view import main
+    from wgpu_il.renderer import Renderer
+    from wgpu_il.viewer import window
+
+    b = GltfBuilder()
+    nodes = [b.add("nodes", {"mesh": b.mesh()})]
+    b.add("cameras", {"type": "perspective", "perspective": {"yfov": 0.8, "znear": 0.01,
+                                                             "aspectRatio": 2.0}})
+    nodes.append(b.add("nodes", {"camera": 0, "translation": [0.3, 0.3, 2]}))
+    b.doc["extensionsUsed"] = ["KHR_lights_punctual"]
+    b.doc["extensions"] = {"KHR_lights_punctual": {"lights": [{"type": "point", "intensity": 5}]}}
+    nodes.append(b.add("nodes", {"extensions": {"KHR_lights_punctual": {"light": 0}},
+                                 "translation": [0, 1, 1]}))
+    b.add("scenes", {"nodes": nodes})
+    b.doc["scene"] = 0
+    path = b.write(tmp_path, "wide")
+
+    def frames_at_sizes(scene, width, height, **options):  # the window's draws, resized twice
+        renderer = Renderer(width // 2, height // 2, rsm_size=32, kernel=3)
+        for w, h in ((width // 2, height // 2), (40, 24), (44, 26)):
+            renderer.resize(w, h)
+            renderer.render(scene, buffers=())
+
+    monkeypatch.setattr(window, "run_window", frames_at_sizes)
+    assert main([str(path), "--width", "64", "--height", "48", "--rsm-size", "32",
+                 "--kernel", "3", "--frames", "1"]) == 0
+    err = capsys.readouterr().err
+    assert err.strip().splitlines() == [
+        "wgpu-il: warning: the camera's aspect ratio 2 (the file's aspectRatio) is not the "
+        "image's 64×48 (1.333): the image keeps the camera's vertical field of view and shows "
+        "less at the sides than the file frames; --width 96 --height 48 frames it as the file "
+        "does"], err

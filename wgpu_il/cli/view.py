@@ -6,7 +6,7 @@ import argparse
 from pathlib import Path
 
 from ..errors import WgpuIlError
-from .common import light_specs, run_alone
+from .common import light_specs, run_alone, warn_of_camera_aspect
 from .options import add_render_options, builtin_scene_names, settings_from_args
 
 
@@ -67,6 +67,10 @@ def run(args):
     lights = [parse_light_spec(spec) for spec in light_specs(args)]
     scene = choose_lights(load_scene(args.scene, camera=camera, lights=lights),
                           getattr(args, "lights", None), len(lights))
+    # a file camera's aspectRatio that the window does not have: said once, with the options
+    # that frame it, as `render` says it (the renderer said it with "Renderer.resize", of the
+    # frame at --scale, and again at every new size while the window was being resized)
+    warn_of_camera_aspect(scene.camera, args.width, args.height)
     # the window's size and its frame's against the GPU and the memory budget, before it opens
     check_window_size(args.width, args.height, args.scale, args.rsm_size,
                       getattr(args, "shadow_map_size", None))
