@@ -418,7 +418,7 @@ def obj_cases() -> list[Case]:
     add("mtllib-missing", b"mtllib missing.mtl\n" + _OBJ_BOX, "ok")
     add("mtl-kd-nan", b"mtllib m.mtl\nusemtl a\n" + _OBJ_BOX, "any",
         {"m.mtl": b"newmtl a\nKd nan 1 1\n"})
-    add("mtl-kd-huge", b"mtllib m.mtl\nusemtl a\n" + _OBJ_BOX, "any",
+    add("mtl-kd-huge", b"mtllib m.mtl\nusemtl a\n" + _OBJ_BOX, "error",  # as glTF's 1e39
         {"m.mtl": b"newmtl a\nKd 1e39 1 1\n"})
     add("mtl-kd-text", b"mtllib m.mtl\nusemtl a\n" + _OBJ_BOX, "error",
         {"m.mtl": b"newmtl a\nKd one two three\n"})
