@@ -419,6 +419,34 @@ def test_scene_without_camera_or_light_gets_defaults():
     assert image.shape == (H, W, 3) and image.std() > 5 and viewer.hud == "off"
 
 
+def test_a_camera_aspect_is_said_once_by_a_viewer_not_at_every_window_size():
+    """Review 13: a scene camera's aspect that the window lacks was said by the renderer again
+    at every new size as a window was resized, with the API's hint (Renderer.resize). The
+    viewer frames by the window: said once, at the caller's line, and the camera drawn as one
+    without an aspect."""
+    import warnings
+
+    from wgpu_il.scenes.builtins import builtin_scene
+    from wgpu_il.view_uniforms import CameraAspectWarning
+    from wgpu_il.viewer import Viewer
+
+    scene = builtin_scene("cornell")
+    scene.cameras[0] = dataclasses.replace(scene.camera, aspect=2.0)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        viewer = Viewer(None, scene, size=(W, H), render_scale=1.0, **BASE)  # headless
+        for size in ((W, H), (2 * W, H), (W, 2 * H)):
+            viewer.size = size
+            assert viewer.draw().shape == (size[1], size[0], 3)
+    said = [w for w in caught if w.category is CameraAspectWarning]
+    assert [str(w.message) for w in said] == [
+        "the camera's aspect 2 is not used by the viewer: a window frames by its own size and "
+        "the camera's vertical field of view (size the window to that aspect to see what the "
+        "camera frames)"], [str(w.message) for w in said]
+    assert said[0].filename == __file__
+    assert viewer.camera_ctl.camera().aspect is None
+
+
 @pytest.fixture(scope="module")
 def x_display():
     """An X display: $DISPLAY, or an Xvfb started here."""

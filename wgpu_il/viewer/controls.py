@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import warnings
 
 import numpy as np
 
@@ -132,6 +133,17 @@ class OrbitCamera:
     """
 
     def __init__(self, home: Camera, bounds):
+        if home.aspect is not None:
+            # A window frames by its own size (and the camera's vertical field of view), which
+            # changes as it is resized: the renderer said a file camera's other aspect again
+            # at every new size, with an API's hint (Renderer.resize). Said once here instead.
+            from ..view_uniforms import CameraAspectWarning
+
+            warnings.warn(f"the camera's aspect {home.aspect:.4g} is not used by the viewer: a "
+                          "window frames by its own size and the camera's vertical field of "
+                          "view (size the window to that aspect to see what the camera frames)",
+                          CameraAspectWarning, stacklevel=3)
+            home = dataclasses.replace(home, aspect=None)
         self.home = home
         lo, hi = (np.asarray(b, np.float64) for b in bounds)
         self.centre = (lo + hi) / 2
