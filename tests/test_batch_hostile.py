@@ -511,3 +511,25 @@ def test_yaml_reads_off_and_no_as_text_as_json_would(tmp_path):
     (tmp_path / "seed.yaml").write_text("seed: 1:30\nscenes: [cornell]\noutputs: [image]\n")
     with pytest.raises(SpecError, match="'seed' must be a non-negative integer, got '1:30'"):
         load_spec(tmp_path / "seed.yaml")
+
+
+def test_a_scene_cameras_other_aspect_names_the_specs_size(tmp_path, capsys):
+    """A glTF camera of aspectRatio 2 in a 32×24 batch: the renderer's line named only
+    Renderer.resize, which a batch user has no hand on; it names the spec's width and height."""
+    from wgpu_il import load_scene
+    from wgpu_il.scene import Camera
+    from wgpu_il.scenes.export import export_gltf
+
+    scene = load_scene("cornell")
+    scene.cameras = [Camera(scene.camera.world_from_camera, scene.camera.yfov, aspect=2.0)]
+    export_gltf(scene, tmp_path / "wide.gltf")
+    spec = spec_file(tmp_path, {"scenes": ["wide.gltf"], "cameras": ["scene"],
+                                "lights": ["scene"], "outputs": ["image"],
+                                "settings": {"width": 32, "height": 24, "rsm_size": 32,
+                                             "kernel": 3, "il": "off"}})
+    assert main(["batch", str(spec), "--out", str(tmp_path / "ds")]) == 0
+    said = [line for line in capsys.readouterr().err.splitlines() if "aspect" in line]
+    assert said == ["wgpu-il: warning: the camera's aspect 2 is not the image's 32×24 (1.333): "
+                    "the image keeps the camera's vertical field of view and shows less at the "
+                    "sides than the camera frames; a 48×24 image frames it as the camera does "
+                    "(Renderer.resize; in a batch spec, its width and height)"], said

@@ -77,7 +77,8 @@ def test_a_camera_aspect_the_image_does_not_have_is_said_once(renderer, recwarn)
     assert [str(w.message) for w in caught] == [
         "the camera's aspect 2 is not the image's 32×24 (1.333): the image keeps the camera's "
         "vertical field of view and shows less at the sides than the camera frames; a 48×24 "
-        "image frames it as the camera does (Renderer.resize)"]
+        "image frames it as the camera does (Renderer.resize; in a batch spec, its width and "
+        "height)"]
     assert caught[0].category is CameraAspectWarning and caught[0].filename == __file__
     renderer.resize(48, 24)
     with warnings.catch_warnings():

@@ -71,7 +71,8 @@ class ViewUniforms:
                       f"({image:.4g}): the image keeps the camera's vertical field of view and "
                       f"shows {side} at the sides than the camera frames; a "
                       f"{max(1, round(height * aspect))}×{height} image frames it as the camera "
-                      "does (Renderer.resize)", CameraAspectWarning, stacklevel=5)
+                      "does (Renderer.resize; in a batch spec, its width and height)",
+                      CameraAspectWarning, stacklevel=5)
 
     @property
     def clip_from_world(self):
