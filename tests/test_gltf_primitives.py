@@ -123,6 +123,23 @@ def test_a_partial_last_triangle_is_left_out_and_said(tmp_path, indexed, left_ov
                                   np.float32(quad)[[[0, 1, 2], [0, 2, 3]]])
 
 
+@pytest.mark.parametrize("kind", ["VEC3", "VEC2"])
+def test_indices_that_are_not_scalar_are_refused_naming_the_accessor(tmp_path, kind):
+    """glTF 3.7.2.1: a primitive's indices accessor MUST be SCALAR. A VEC3 (or VEC2) one was
+    flattened into a triangle list and drawn, a guess another reader need not share (one that
+    honours its element count draws a third of it): refused in one line naming the accessor."""
+    b = GltfBuilder()
+    prim = b.primitive(positions=[[0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0]], indices=None)
+    order = np.uint32([0, 1, 2, 0, 2, 3]).reshape(-1, int(kind[-1]))
+    prim["indices"] = b.accessor(order, 5125, kind=kind)
+    b.add("nodes", {"mesh": b.mesh(prim)})
+    with pytest.raises(SceneError, match=rf"meshes\[0\]\.primitives\[0\]\.indices is accessors"
+                                         rf"\[{prim['indices']}\] of type '{kind}', but glTF "
+                                         r"requires indices to be SCALAR") as info:
+        load_scene(b.write(tmp_path))
+    assert "\n" not in str(info.value)
+
+
 def test_many_skipped_primitives_are_one_line(tmp_path):
     """A CAD export with hundreds of LINES primitives printed a warning line for each."""
     b = GltfBuilder()

@@ -29,6 +29,7 @@ from ..scene import Camera, Material, Mesh, Scene
 from . import gltf_deform as deform
 from . import gltf_extensions as extensions
 from .files import decode_data_uri, decode_image, resolve_inside, unique_name
+from .gltf_indices import MODE_NAMES, TRIANGLE_MODES, triangle_indices
 from .gltf_lights import GltfLights, node_rotation
 from .gltf_not_drawn import (
     ALPHA,
@@ -36,7 +37,6 @@ from .gltf_not_drawn import (
     NO_POSITIONS,
     NO_UVS,
     NOT_TRIANGLES,
-    PARTIAL_TRIANGLE,
     SKIN_ANIMATION,
     SKINNED_DRACO,
     VERTEX_COLOURS,
@@ -57,26 +57,6 @@ _COMPONENT_DTYPES = {5120: "<i1", 5121: "<u1", 5122: "<i2", 5123: "<u2", 5125: "
 _TYPE_COMPONENTS = {"SCALAR": 1, "VEC2": 2, "VEC3": 3, "VEC4": 4, "MAT2": 4, "MAT3": 9, "MAT4": 16}
 # Normalized integers map to [0, 1] / [-1, 1] (glTF 3.11): signed ones clamp the extra value.
 _NORMALIZE_DIVISOR = {5120: 127.0, 5121: 255.0, 5122: 32767.0, 5123: 65535.0, 5125: 4294967295.0}
-_MODE_NAMES = {0: "POINTS", 1: "LINES", 2: "LINE_LOOP", 3: "LINE_STRIP", 4: "TRIANGLES",
-               5: "TRIANGLE_STRIP", 6: "TRIANGLE_FAN"}
-
-_TRIANGLE_MODES = (4, 5, 6)  # TRIANGLES, TRIANGLE_STRIP, TRIANGLE_FAN
-
-
-def _triangle_list(mode: int, vertices: np.ndarray) -> np.ndarray:
-    """The triangles (flat, 3 per triangle) of a primitive's vertex sequence in `mode`, by glTF
-    3.7.2.1's formulas: strip p_i = {v_i, v_(i+1+i%2), v_(i+2-i%2)} (every other triangle
-    swapped, so all keep the strip's winding), fan p_i = {v_(i+1), v_(i+2), v_0}."""
-    if mode == 4:
-        return vertices
-    i = np.arange(max(len(vertices) - 2, 0))
-    if mode == 5:
-        corners = np.stack([i, i + 1 + i % 2, i + 2 - i % 2], axis=1)
-    else:
-        corners = np.stack([i + 1, i + 2, np.zeros_like(i)], axis=1)
-    return vertices[corners].reshape(-1)
-
-
 _GLB_MAGIC = b"glTF"
 _CHUNK_JSON = 0x4E4F534A
 _CHUNK_BIN = 0x004E4942
@@ -487,9 +467,9 @@ class GltfReader:
         matrices (gltf_deform), which replace the node's transform."""
         what = f"meshes[{mesh_index}].primitives[{prim_index}]"
         mode = prim.get("mode", 4)
-        if mode not in _TRIANGLE_MODES:
+        if mode not in TRIANGLE_MODES:
             self.not_drawn.note(NOT_TRIANGLES, f"{what} (mode {mode}, "
-                                               f"{_MODE_NAMES.get(mode, 'unknown')})")
+                                               f"{MODE_NAMES.get(mode, 'unknown')})")
             return None
         attributes = prim.get("attributes", {})
         if any(isinstance(key, str) and key.startswith("COLOR_") for key in attributes):
@@ -531,19 +511,7 @@ class GltfReader:
                 positions, normals, mirrored = deform.skin_vertices(self, attributes, skin,
                                                                    positions, normals, what)
                 world = np.eye(4)  # glTF 3.7.3: the skinned mesh node's transform is ignored
-            if "indices" in prim:
-                indices = self.accessor(prim["indices"], f"{what}.indices", as_float=False).reshape(-1)
-                if indices.dtype.kind != "u":
-                    raise self.error(f"{what}.indices must be unsigned integers")
-            else:  # non-indexed: the vertices in order
-                indices = np.arange(n, dtype=np.uint32)
-            indices = _triangle_list(mode, indices)
-            if len(indices) % 3:
-                # TRIANGLES with 3n + 1 or 3n + 2 indices: the Khronos validator warns
-                # (MESH_PRIMITIVE_INCOMPATIBLE_MODE), it does not refuse; viewers draw the n whole
-                # triangles, as WebGL's drawElements does. The file was refused.
-                self.not_drawn.note(PARTIAL_TRIANGLE, f"{what} ({len(indices)} indices)")
-                indices = indices[:len(indices) - len(indices) % 3]
+            indices = triangle_indices(self, prim, mode, n, what)
             if skin is not None and len(indices) % 3 == 0 and len(indices):
                 flip = np.repeat(mirrored[indices[0::3].astype(np.int64)], 3)
                 swapped = indices.reshape(-1, 3)[:, [0, 2, 1]].reshape(-1)
