@@ -93,6 +93,19 @@ def test_what_the_renderer_does_not_draw_is_said_in_one_line_each(tmp_path):
     assert "CLAMP_TO_EDGE" in sampler and "MIRRORED_REPEAT" in sampler and "NEAREST" in sampler
 
 
+def test_the_vertex_colour_line_names_the_colour_sets_the_file_has(tmp_path):
+    """A primitive with COLOR_1 and no COLOR_0 was warned as "vertex colours (COLOR_0) are not
+    drawn": the line named a set the file does not have. Each primitive is named with its own."""
+    b = GltfBuilder()
+    colours = b.accessor(np.float32([[1, 0, 0], [0, 1, 0], [0, 0, 1]]))
+    b.add("nodes", {"mesh": b.mesh(b.primitive(COLOR_1=colours),
+                                   b.primitive(COLOR_0=colours, COLOR_1=colours))})
+    messages = load_warnings(b.write(tmp_path))
+    assert messages == ["scene.gltf: vertex colours are not drawn, only the material's base "
+                        "colour: meshes[0].primitives[0] (COLOR_1), meshes[0].primitives[1] "
+                        "(COLOR_0, COLOR_1)"], messages
+
+
 def test_a_plain_file_has_nothing_to_say(tmp_path):
     b = GltfBuilder()
     b.add("samplers", {"wrapS": 10497, "magFilter": 9729, "minFilter": 9987})

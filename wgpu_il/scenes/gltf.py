@@ -472,8 +472,9 @@ class GltfReader:
                                                f"{MODE_NAMES.get(mode, 'unknown')})")
             return None
         attributes = prim.get("attributes", {})
-        if any(isinstance(key, str) and key.startswith("COLOR_") for key in attributes):
-            self.not_drawn.note(VERTEX_COLOURS, what)
+        colours = [k for k in attributes if isinstance(k, str) and k.startswith("COLOR_")]
+        if colours:  # named as the file has them: COLOR_1 alone was warned as COLOR_0
+            self.not_drawn.note(VERTEX_COLOURS, f"{what} ({', '.join(colours)})")
         if "POSITION" not in attributes:
             self.not_drawn.note(NO_POSITIONS, what)
             return None
