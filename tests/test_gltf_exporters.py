@@ -281,6 +281,61 @@ def test_draco_reads_the_attributes_and_morph_targets_outside_its_data(tmp_path)
     np.testing.assert_array_equal(mesh.uvs, uvs)
 
 
+@pytest.mark.parametrize("weights_in", ["draco float", "draco normalized uint8", "accessor"])
+def test_a_skinned_draco_mesh_is_drawn_at_its_joints_pose(tmp_path, weights_in):
+    """A KHR_draco_mesh_compression primitive on a skinned node, its JOINTS_0 (and WEIGHTS_0)
+    in the Draco data, was drawn unskinned in its bind pose through its node's transform (here
+    10 m off its skeleton), with a warning, though the decoded data holds what skinning needs:
+    it is skinned as the same primitive without Draco is (test_gltf_primitives). WEIGHTS_0 is
+    read from the Draco data (float, or normalized unsigned bytes as its accessor says), or
+    from an ordinary accessor outside it."""
+    DracoPy = pytest.importorskip("DracoPy")
+    from test_loader import TRIANGLE, GltfBuilder
+
+    joints = np.uint8([[0, 0, 0, 0], [1, 0, 0, 0], [0, 1, 0, 0]])
+    weights = np.float32([[1, 0, 0, 0], [1, 0, 0, 0], [0.5, 0.5, 0, 0]])
+    in_draco = {"JOINTS_0": (5, joints)}
+    weights_accessor = {"componentType": 5126, "count": 3, "type": "VEC4"}
+    if weights_in == "draco float":
+        in_draco["WEIGHTS_0"] = (6, weights)
+    elif weights_in == "draco normalized uint8":
+        in_draco["WEIGHTS_0"] = (6, np.uint8(np.round(weights * 255)))
+        weights_accessor.update(componentType=5121, normalized=True)
+    encoded = DracoPy.encode(np.float64(TRIANGLE), np.int64([[0, 1, 2]]), quantization_bits=16,
+                             preserve_order=True,
+                             generic_attributes={i: a for i, a in in_draco.values()})
+    decoded = DracoPy.decode(encoded)
+    np.testing.assert_allclose(np.reshape(decoded.points, (-1, 3)), TRIANGLE, atol=4e-5)
+    b = GltfBuilder()
+    ibm = np.stack([np.eye(4), np.eye(4)])
+    ibm[1, :3, 3] = (0, 0, -2)  # joint 1 stands at z = 2 in the bind pose
+    ibm_accessor = b.accessor(ibm.transpose(0, 2, 1).reshape(2, 16), kind="MAT4")
+    ids = {"POSITION": decoded.get_attribute_by_type(DracoPy.AttributeType.POSITION)["unique_id"],
+           **{key: i for key, (i, _) in in_draco.items()}}
+    attributes = {"POSITION": b.add("accessors", {"componentType": 5126, "count": 3, "type": "VEC3"}),
+                  "JOINTS_0": b.add("accessors", {"componentType": 5121, "count": 3, "type": "VEC4"}),
+                  "WEIGHTS_0": (b.add("accessors", weights_accessor) if "WEIGHTS_0" in in_draco
+                                else b.accessor(weights, kind="VEC4"))}
+    prim = {"attributes": attributes,
+            "indices": b.add("accessors", {"componentType": 5125, "count": 3, "type": "SCALAR"}),
+            "extensions": {"KHR_draco_mesh_compression": {"bufferView": b.view(encoded),
+                                                          "attributes": ids}}}
+    skeleton = b.add("nodes", {"translation": [0, 1, 0], "children": [2]})  # joint 0
+    b.add("skins", {"joints": [0, 2], "inverseBindMatrices": ibm_accessor})
+    b.add("nodes", {"mesh": b.mesh(prim), "skin": 0, "translation": [10, 0, 0]})
+    b.add("nodes", {"translation": [0, -1, 2]})  # joint 1, world (0, 0, 2)
+    b.doc["scenes"] = [{"nodes": [skeleton, 1]}]
+    b.doc["extensionsUsed"] = b.doc["extensionsRequired"] = ["KHR_draco_mesh_compression"]
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # nothing dropped, nothing to say
+        mesh, = load_scene(b.write(tmp_path), light=LIGHT).meshes
+    # vertex 2: w·(0, 2, 0) through joint 0 + w·(0, 1, 0) through joint 1, w = 0.5 (128/255
+    # as normalized bytes); 16-bit positions over 1 m
+    w = 128 / 255 if weights_in == "draco normalized uint8" else 0.5
+    np.testing.assert_allclose(mesh.world_positions()[mesh.indices[0]],
+                               [[0, 1, 0], [1, 0, 0], [0, 3 * w, 0]], atol=1e-4)
+
+
 def test_draco_without_dracopy_names_the_package(tmp_path, monkeypatch):
     pytest.importorskip("DracoPy")
     path = _write_pygltflib(tmp_path / "d.glb", QUAD_POSITIONS, QUAD_INDICES, draco=True,

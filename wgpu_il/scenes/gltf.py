@@ -38,7 +38,6 @@ from .gltf_not_drawn import (
     NO_UVS,
     NOT_TRIANGLES,
     SKIN_ANIMATION,
-    SKINNED_DRACO,
     VERTEX_COLOURS,
     NotDrawn,
 )
@@ -488,11 +487,8 @@ class GltfReader:
         uv_set, uv_matrix = self._uv_set(texture_material)
         uv_key = f"TEXCOORD_{uv_set}"
         draco = prim.get("extensions", {}).get(extensions.DRACO)
-        if draco is not None and skin is not None:
-            self.not_drawn.note(SKINNED_DRACO, what)
-            skin = None
         if draco is not None:  # the accessors only describe the decoded data
-            positions, indices, decoded = self._draco_primitive(draco, what)
+            positions, indices, decoded = self._draco_primitive(draco, attributes, what)
             n = len(positions)
             # KHR_draco_mesh_compression: attributes of the primitive that the Draco data does
             # not hold "must" be read "as usual", and so are morph targets (ordinary accessors
@@ -501,22 +497,19 @@ class GltfReader:
                 self.vertex_attribute(attributes, "NORMAL", 3, what, n)
             uvs = decoded[uv_key] if uv_key in decoded else \
                 self.vertex_attribute(attributes, uv_key, 2, what, n)
-            positions, normals = deform.morphed(self, prim, weights, positions, normals, what)
         else:
+            decoded = {}
             positions = self.vertex_attribute(attributes, "POSITION", 3, what)
             n = len(positions)
             normals = self.vertex_attribute(attributes, "NORMAL", 3, what, n)
             uvs = self.vertex_attribute(attributes, uv_key, 2, what, n)
-            positions, normals = deform.morphed(self, prim, weights, positions, normals, what)
-            if skin is not None:
-                positions, normals, mirrored = deform.skin_vertices(self, attributes, skin,
-                                                                   positions, normals, what)
-                world = np.eye(4)  # glTF 3.7.3: the skinned mesh node's transform is ignored
             indices = triangle_indices(self, prim, mode, n, what)
-            if skin is not None and len(indices) % 3 == 0 and len(indices):
-                flip = np.repeat(mirrored[indices[0::3].astype(np.int64)], 3)
-                swapped = indices.reshape(-1, 3)[:, [0, 2, 1]].reshape(-1)
-                indices = np.where(flip, swapped, indices)  # a mirroring blend, as a node's
+        positions, normals = deform.morphed(self, prim, weights, positions, normals, what)
+        if skin is not None:  # a Draco primitive's JOINTS_n/WEIGHTS_n are in `decoded`
+            positions, normals, mirrored = deform.skin_vertices(self, attributes, skin, positions,
+                                                               normals, what, decoded)
+            world = np.eye(4)  # glTF 3.7.3: the skinned mesh node's transform is ignored
+            indices = deform.unmirrored(indices, mirrored)
         if uvs is not None and uv_matrix is not None:
             uvs = extensions.apply_texture_transform(uvs, uv_matrix)
         if uvs is None and self._has_texture(texture_material):
@@ -541,9 +534,10 @@ class GltfReader:
         except SceneError as e:
             raise self.error(str(e)) from e
 
-    def _draco_primitive(self, draco, what):
+    def _draco_primitive(self, draco, attributes, what):
         """(positions, indices, {attribute: values}) of a KHR_draco_mesh_compression primitive;
-        the accessors of such a primitive only describe the decoded data."""
+        the accessors of such a primitive only describe the decoded data: float32 (normalized
+        where the accessor says so), JOINTS_n the decoded unsigned integers."""
         where = f"{what}.extensions.{extensions.DRACO}"
         ids = draco.get("attributes") if isinstance(draco, dict) else None
         if not isinstance(ids, dict) or not all(isinstance(v, int) for v in ids.values()):
@@ -556,6 +550,14 @@ class GltfReader:
         for key, values in decoded.items():
             if len(values) != len(positions):
                 raise self.error(f"{where} {key} has {len(values)} entries for {len(positions)} vertices")
+            if key.startswith("JOINTS_"):
+                continue
+            acc = self.item("accessors", attributes[key], f"{what} {key}") if key in attributes else {}
+            divisor = _NORMALIZE_DIVISOR.get(acc.get("componentType"))
+            if acc.get("normalized") and divisor and values.dtype.kind in "iu":
+                decoded[key] = np.maximum(values / np.float32(divisor), -1.0).astype(np.float32)
+            else:
+                decoded[key] = values.astype(np.float32)
         return positions, indices, decoded  # the caller checks the indices as for any primitive
 
     def vertex_attribute(self, attributes, key, ncomp, what, count=None):

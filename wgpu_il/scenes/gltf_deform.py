@@ -45,15 +45,23 @@ def joint_matrices(reader, skin_index, worlds: dict, node_index: int) -> np.ndar
     return np.stack([worlds[j] for j in joints]) @ inverse_bind
 
 
-def skin_vertices(reader, attributes: dict, matrices: np.ndarray, positions, normals, what):
-    """World-space (positions, normals, mirrored per vertex) of a skinned primitive."""
+def skin_vertices(reader, attributes: dict, matrices: np.ndarray, positions, normals, what,
+                  decoded=None):
+    """World-space (positions, normals, mirrored per vertex) of a skinned primitive; `decoded`:
+    the attributes a KHR_draco_mesh_compression primitive's Draco data holds, read in place of
+    their accessors (which only describe the decoded data). Such a primitive was drawn in its
+    bind pose through its node's transform (said in a warning), though its joints and weights
+    are in the decoded data."""
+    def read(key, as_float):
+        if decoded and key in decoded:
+            return decoded[key]
+        return reader.accessor(attributes[key], f"{what} {key}", as_float=as_float)
+
     n = len(positions)
     blended = np.zeros((n, 4, 4))
     sets = 0
     while f"JOINTS_{sets}" in attributes and f"WEIGHTS_{sets}" in attributes:
-        joints = reader.accessor(attributes[f"JOINTS_{sets}"], f"{what} JOINTS_{sets}",
-                                 as_float=False)
-        weights = reader.accessor(attributes[f"WEIGHTS_{sets}"], f"{what} WEIGHTS_{sets}")
+        joints, weights = read(f"JOINTS_{sets}", False), read(f"WEIGHTS_{sets}", True)
         if joints.shape != (n, 4) or weights.shape != (n, 4):
             raise reader.error(f"{what} JOINTS_{sets} and WEIGHTS_{sets} must be VEC4, one per "
                                "vertex")
@@ -83,6 +91,16 @@ def skin_vertices(reader, attributes: dict, matrices: np.ndarray, positions, nor
         cofactor[mirrored] *= -1
         normals = np.einsum("vij,vj->vi", cofactor, normals.astype(np.float64)).astype(np.float32)
     return p.astype(np.float32), normals, mirrored
+
+
+def unmirrored(indices: np.ndarray, mirrored: np.ndarray) -> np.ndarray:
+    """Triangle-list `indices` with the winding of each triangle whose first vertex's blended
+    matrix mirrors reversed, as a mirroring node transform's is."""
+    if len(indices) == 0 or len(indices) % 3:
+        return indices
+    flip = np.repeat(mirrored[indices[0::3].astype(np.int64)], 3)
+    swapped = indices.reshape(-1, 3)[:, [0, 2, 1]].reshape(-1)
+    return np.where(flip, swapped, indices)
 
 
 def morphed(reader, prim, weights, positions, normals, what):

@@ -69,7 +69,7 @@ def ignored_used(doc: dict) -> list[str]:
 
 def decode_draco(data: bytes, attribute_ids: dict, where: str):
     """Decode one Draco-compressed primitive. Returns (positions, indices, {glTF attribute name:
-    float32 array}). `attribute_ids` is the extension's map from glTF attribute name to Draco
+    array as decoded}). `attribute_ids` is the extension's map from glTF attribute name to Draco
     unique id; attributes are looked up by that id, so a file with two TEXCOORD sets gets each
     its own. Raises ValueError (turned into a SceneError by the reader) for undecodable bytes."""
     try:
@@ -95,18 +95,17 @@ def decode_draco(data: bytes, attribute_ids: dict, where: str):
 
 
 def _draco_attribute(mesh, unique_id) -> np.ndarray | None:
-    """The attribute with Draco unique id `unique_id`, as float32 N×C."""
+    """The attribute with Draco unique id `unique_id`, N×C as decoded (the reader converts:
+    JOINTS_n stay integers, the rest float32, normalized as their accessor says)."""
     getter = getattr(mesh, "get_attribute_by_unique_id", None)
     if getter is not None:
         attr = getter(int(unique_id))
         if attr is None:
             return None
-        data = np.asarray(attr["data"], np.float32)
-        count = len(mesh.points)
-        return data.reshape(count, -1)
+        return np.asarray(attr["data"]).reshape(len(mesh.points), -1)
     for attr in getattr(mesh, "attributes", []) or []:  # older DracoPy: a list of dicts
         if attr.get("unique_id") == unique_id:
-            return np.asarray(attr["data"], np.float32).reshape(len(mesh.points), -1)
+            return np.asarray(attr["data"]).reshape(len(mesh.points), -1)
     return None
 
 

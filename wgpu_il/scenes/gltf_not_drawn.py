@@ -21,7 +21,7 @@ NEAREST_FILTERS = (9728, 9984, 9986)  # NEAREST, NEAREST_MIPMAP_NEAREST, NEAREST
 
 VERTEX_COLOURS, ALPHA, SAMPLER, NO_UVS = "vertex colours", "alpha", "sampler", "no uvs"
 NOT_TRIANGLES, NO_POSITIONS = "not triangles", "no positions"
-SKIN_ANIMATION, SKINNED_DRACO = "skin animation", "skinned draco"
+SKIN_ANIMATION = "skin animation"
 MORPH_WEIGHTS, NO_TARGET = "morph weights animated", "no target node"
 MATRIX_AND_TRS = "matrix and trs"
 PARTIAL_TRIANGLE = "partial triangle"
@@ -31,8 +31,6 @@ MESSAGES = {
                  "1: {where}",
     SKIN_ANIMATION: "skinned meshes are drawn at the file's pose: animations do not move them: "
                     "{where}",
-    SKINNED_DRACO: "Draco-compressed skinned meshes are drawn unskinned, through their node's "
-                   "transform: {where}",
     MORPH_WEIGHTS: "animated morph-target weights are not played (morph targets stay at their "
                    "default weights): skipped: {where}",
     NO_TARGET: "animation channels without a target node (e.g. KHR_animation_pointer) are "
