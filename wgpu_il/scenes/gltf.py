@@ -29,6 +29,7 @@ from ..scene import Camera, Material, Mesh, Scene
 from . import gltf_deform as deform
 from . import gltf_extensions as extensions
 from .files import decode_data_uri, decode_image, resolve_inside, unique_name
+from .gltf_indices import MODE_NAMES, TRIANGLE_MODES, triangle_indices
 from .gltf_lights import GltfLights, node_rotation
 from .gltf_not_drawn import (
     ALPHA,
@@ -36,9 +37,7 @@ from .gltf_not_drawn import (
     NO_POSITIONS,
     NO_UVS,
     NOT_TRIANGLES,
-    PARTIAL_TRIANGLE,
     SKIN_ANIMATION,
-    SKINNED_DRACO,
     VERTEX_COLOURS,
     NotDrawn,
 )
@@ -57,26 +56,6 @@ _COMPONENT_DTYPES = {5120: "<i1", 5121: "<u1", 5122: "<i2", 5123: "<u2", 5125: "
 _TYPE_COMPONENTS = {"SCALAR": 1, "VEC2": 2, "VEC3": 3, "VEC4": 4, "MAT2": 4, "MAT3": 9, "MAT4": 16}
 # Normalized integers map to [0, 1] / [-1, 1] (glTF 3.11): signed ones clamp the extra value.
 _NORMALIZE_DIVISOR = {5120: 127.0, 5121: 255.0, 5122: 32767.0, 5123: 65535.0, 5125: 4294967295.0}
-_MODE_NAMES = {0: "POINTS", 1: "LINES", 2: "LINE_LOOP", 3: "LINE_STRIP", 4: "TRIANGLES",
-               5: "TRIANGLE_STRIP", 6: "TRIANGLE_FAN"}
-
-_TRIANGLE_MODES = (4, 5, 6)  # TRIANGLES, TRIANGLE_STRIP, TRIANGLE_FAN
-
-
-def _triangle_list(mode: int, vertices: np.ndarray) -> np.ndarray:
-    """The triangles (flat, 3 per triangle) of a primitive's vertex sequence in `mode`, by glTF
-    3.7.2.1's formulas: strip p_i = {v_i, v_(i+1+i%2), v_(i+2-i%2)} (every other triangle
-    swapped, so all keep the strip's winding), fan p_i = {v_(i+1), v_(i+2), v_0}."""
-    if mode == 4:
-        return vertices
-    i = np.arange(max(len(vertices) - 2, 0))
-    if mode == 5:
-        corners = np.stack([i, i + 1 + i % 2, i + 2 - i % 2], axis=1)
-    else:
-        corners = np.stack([i + 1, i + 2, np.zeros_like(i)], axis=1)
-    return vertices[corners].reshape(-1)
-
-
 _GLB_MAGIC = b"glTF"
 _CHUNK_JSON = 0x4E4F534A
 _CHUNK_BIN = 0x004E4942
@@ -487,13 +466,14 @@ class GltfReader:
         matrices (gltf_deform), which replace the node's transform."""
         what = f"meshes[{mesh_index}].primitives[{prim_index}]"
         mode = prim.get("mode", 4)
-        if mode not in _TRIANGLE_MODES:
+        if mode not in TRIANGLE_MODES:
             self.not_drawn.note(NOT_TRIANGLES, f"{what} (mode {mode}, "
-                                               f"{_MODE_NAMES.get(mode, 'unknown')})")
+                                               f"{MODE_NAMES.get(mode, 'unknown')})")
             return None
         attributes = prim.get("attributes", {})
-        if any(isinstance(key, str) and key.startswith("COLOR_") for key in attributes):
-            self.not_drawn.note(VERTEX_COLOURS, what)
+        colours = [k for k in attributes if isinstance(k, str) and k.startswith("COLOR_")]
+        if colours:  # named as the file has them: COLOR_1 alone was warned as COLOR_0
+            self.not_drawn.note(VERTEX_COLOURS, f"{what} ({', '.join(colours)})")
         if "POSITION" not in attributes:
             self.not_drawn.note(NO_POSITIONS, what)
             return None
@@ -507,11 +487,8 @@ class GltfReader:
         uv_set, uv_matrix = self._uv_set(texture_material)
         uv_key = f"TEXCOORD_{uv_set}"
         draco = prim.get("extensions", {}).get(extensions.DRACO)
-        if draco is not None and skin is not None:
-            self.not_drawn.note(SKINNED_DRACO, what)
-            skin = None
         if draco is not None:  # the accessors only describe the decoded data
-            positions, indices, decoded = self._draco_primitive(draco, what)
+            positions, indices, decoded = self._draco_primitive(draco, attributes, what)
             n = len(positions)
             # KHR_draco_mesh_compression: attributes of the primitive that the Draco data does
             # not hold "must" be read "as usual", and so are morph targets (ordinary accessors
@@ -520,34 +497,19 @@ class GltfReader:
                 self.vertex_attribute(attributes, "NORMAL", 3, what, n)
             uvs = decoded[uv_key] if uv_key in decoded else \
                 self.vertex_attribute(attributes, uv_key, 2, what, n)
-            positions, normals = deform.morphed(self, prim, weights, positions, normals, what)
         else:
+            decoded = {}
             positions = self.vertex_attribute(attributes, "POSITION", 3, what)
             n = len(positions)
             normals = self.vertex_attribute(attributes, "NORMAL", 3, what, n)
             uvs = self.vertex_attribute(attributes, uv_key, 2, what, n)
-            positions, normals = deform.morphed(self, prim, weights, positions, normals, what)
-            if skin is not None:
-                positions, normals, mirrored = deform.skin_vertices(self, attributes, skin,
-                                                                   positions, normals, what)
-                world = np.eye(4)  # glTF 3.7.3: the skinned mesh node's transform is ignored
-            if "indices" in prim:
-                indices = self.accessor(prim["indices"], f"{what}.indices", as_float=False).reshape(-1)
-                if indices.dtype.kind != "u":
-                    raise self.error(f"{what}.indices must be unsigned integers")
-            else:  # non-indexed: the vertices in order
-                indices = np.arange(n, dtype=np.uint32)
-            indices = _triangle_list(mode, indices)
-            if len(indices) % 3:
-                # TRIANGLES with 3n + 1 or 3n + 2 indices: the Khronos validator warns
-                # (MESH_PRIMITIVE_INCOMPATIBLE_MODE), it does not refuse; viewers draw the n whole
-                # triangles, as WebGL's drawElements does. The file was refused.
-                self.not_drawn.note(PARTIAL_TRIANGLE, f"{what} ({len(indices)} indices)")
-                indices = indices[:len(indices) - len(indices) % 3]
-            if skin is not None and len(indices) % 3 == 0 and len(indices):
-                flip = np.repeat(mirrored[indices[0::3].astype(np.int64)], 3)
-                swapped = indices.reshape(-1, 3)[:, [0, 2, 1]].reshape(-1)
-                indices = np.where(flip, swapped, indices)  # a mirroring blend, as a node's
+            indices = triangle_indices(self, prim, mode, n, what)
+        positions, normals = deform.morphed(self, prim, weights, positions, normals, what)
+        if skin is not None:  # a Draco primitive's JOINTS_n/WEIGHTS_n are in `decoded`
+            positions, normals, mirrored = deform.skin_vertices(self, attributes, skin, positions,
+                                                               normals, what, decoded)
+            world = np.eye(4)  # glTF 3.7.3: the skinned mesh node's transform is ignored
+            indices = deform.unmirrored(indices, mirrored)
         if uvs is not None and uv_matrix is not None:
             uvs = extensions.apply_texture_transform(uvs, uv_matrix)
         if uvs is None and self._has_texture(texture_material):
@@ -572,9 +534,10 @@ class GltfReader:
         except SceneError as e:
             raise self.error(str(e)) from e
 
-    def _draco_primitive(self, draco, what):
+    def _draco_primitive(self, draco, attributes, what):
         """(positions, indices, {attribute: values}) of a KHR_draco_mesh_compression primitive;
-        the accessors of such a primitive only describe the decoded data."""
+        the accessors of such a primitive only describe the decoded data: float32 (normalized
+        where the accessor says so), JOINTS_n the decoded unsigned integers."""
         where = f"{what}.extensions.{extensions.DRACO}"
         ids = draco.get("attributes") if isinstance(draco, dict) else None
         if not isinstance(ids, dict) or not all(isinstance(v, int) for v in ids.values()):
@@ -587,6 +550,14 @@ class GltfReader:
         for key, values in decoded.items():
             if len(values) != len(positions):
                 raise self.error(f"{where} {key} has {len(values)} entries for {len(positions)} vertices")
+            if key.startswith("JOINTS_"):
+                continue
+            acc = self.item("accessors", attributes[key], f"{what} {key}") if key in attributes else {}
+            divisor = _NORMALIZE_DIVISOR.get(acc.get("componentType"))
+            if acc.get("normalized") and divisor and values.dtype.kind in "iu":
+                decoded[key] = np.maximum(values / np.float32(divisor), -1.0).astype(np.float32)
+            else:
+                decoded[key] = values.astype(np.float32)
         return positions, indices, decoded  # the caller checks the indices as for any primitive
 
     def vertex_attribute(self, attributes, key, ncomp, what, count=None):
