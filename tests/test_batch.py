@@ -305,6 +305,19 @@ def test_yaml_spec_reads_exponent_floats_as_numbers(tmp_path):
         expand_jobs(load_spec(tmp_path / "q.yaml"))
 
 
+def test_yaml_spec_reads_signed_dot_floats_as_numbers(tmp_path):
+    """YAML 1.2 (and JSON-minded writers) read `-.5` and `+.25` as numbers; PyYAML's YAML 1.1
+    float pattern only allows a dot-first float unsigned (`.5`), so `exposure: -.5` was the
+    text '-.5' and refused as "not a number" in a spec that looks right."""
+    pytest.importorskip("yaml")
+    text = ("scenes: [cornell]\ncameras: [scene]\nlights: [scene]\noutputs: [image]\n"
+            "settings: {width: 64, height: 64, rsm_size: 64, exposure: -.5, d_min: +.25,"
+            " il_scale: .5}\n")
+    (tmp_path / "s.yaml").write_text(text)
+    settings = expand_jobs(load_spec(tmp_path / "s.yaml"))[0].settings
+    assert (settings["exposure"], settings["d_min"], settings["il_scale"]) == (-0.5, 0.25, 0.5)
+
+
 # ----------------------------------------------------------------------------- rendering
 
 

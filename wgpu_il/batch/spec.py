@@ -211,6 +211,10 @@ def _yaml_loader(yaml):
         "tag:yaml.org,2002:float",
         re.compile(r"""^[-+]?(?:[0-9][0-9_]*(?:\.[0-9_]*)?|\.[0-9_]+)[eE][-+]?[0-9]+$""", re.X),
         list("-+0123456789."))
+    # YAML 1.1 allows a float that starts with its dot only unsigned (.5): `exposure: -.5`
+    # was the text '-.5', refused as not a number; YAML 1.2 and JSON-minded writers sign it
+    SpecLoader.add_implicit_resolver(
+        "tag:yaml.org,2002:float", re.compile(r"^[-+]\.[0-9][0-9_]*$"), list("-+"))
     return SpecLoader
 
 
