@@ -111,6 +111,22 @@ def test_a_short_manifest_write_is_carried_on(monkeypatch, tmp_path):
         [{"job": "a", "status": "done"}, {"job": "b", "status": "done"}], 0)
 
 
+def test_a_whole_last_line_without_its_newline_gets_one_before_the_next(tmp_path):
+    """A manifest whose last record is whole but lacks its newline (a kill between the two
+    writes of a short write, an editor that drops the final newline): the next record was
+    glued to it, and that line, no longer the last, stopped every later run of the batch as
+    'no batch record' (a folder this batch wrote refused as another tool's)."""
+    from wgpu_il.batch import manifest as manifest_module
+
+    (tmp_path / "manifest.jsonl").write_text(json.dumps({"job": "a", "status": "done"}))
+    m = manifest_module.Manifest(tmp_path)
+    m.append({"job": "b", "status": "done"})
+    m.close()
+    assert read_records(tmp_path / "manifest.jsonl") == (
+        [{"job": "a", "status": "done"}, {"job": "b", "status": "done"}], 0)
+    manifest_module.Manifest(tmp_path).close()  # the next run reads it
+
+
 def test_a_folder_whose_lock_cannot_be_opened_is_one_line(tmp_path, capsys):
     """DIR/manifest.lock not writable (here a folder stands there; a read-only file system
     gives the same OSError) was 'internal error: OSError: [Errno 30] Read-only file system'."""

@@ -106,8 +106,11 @@ class Manifest:
                 f"{self.path} has {len(foreign)} line(s) that are no batch record (line "
                 f"{foreign[0]} first): it is not a wgpu-il batch manifest or was edited; give "
                 "another --out, or remove those lines")
-        if bad:
-            # a kill cut the last line short: keep the whole ones, atomically
+        if bad or cut is not None:
+            # a kill cut the last line short: keep the whole ones, atomically. A whole last
+            # record without its newline (a kill between the writes of a short write, an
+            # editor) is rewritten too: the next record appended was glued to it, and that
+            # line, no longer the last, stopped every later run as "no batch record"
             with io.atomic_path(self.path) as tmp:
                 Path(tmp).write_text("".join(json.dumps(r) + "\n" for r in records))
         self.records = latest_by_job(records)
