@@ -127,6 +127,32 @@ def test_a_whole_last_line_without_its_newline_gets_one_before_the_next(tmp_path
     manifest_module.Manifest(tmp_path).close()  # the next run reads it
 
 
+def test_only_our_temporaries_are_removed_beside_a_jobs_files(tmp_path):
+    """A resume (worker.remove_stale_temporaries) and --update (manifest.remove_job_files)
+    remove the temporaries a killed writer left, `.image.png.XXXXXXXX.png`; the pattern
+    `.image.png.*` also took a file of the user's such as `.image.png.bak` or
+    `.image.png.notes.txt`."""
+    from wgpu_il.batch.manifest import remove_job_files
+    from wgpu_il.batch.spec import Job, Output
+    from wgpu_il.batch.worker import remove_stale_temporaries
+
+    job = Job(id="00000_x", index=0, scene="cornell", seed=1, camera={}, light={},
+              settings={}, outputs=[Output("image", "png")])
+    folder = tmp_path / job.id
+    folder.mkdir()
+    mine = [folder / ".image.png.bak", folder / ".image.png.notes.txt"]
+    for path in mine:
+        path.write_text("the user's")
+    made = io.make_temporary(folder / "image.png")
+    io._live_temporaries.discard(made)  # left by a killed writer: this process never made it
+    assert remove_stale_temporaries(tmp_path, job) == 1 and not made.exists()
+    made = io.make_temporary(folder / "image.png")
+    io._live_temporaries.discard(made)
+    (folder / "image.png").write_bytes(b"png")
+    assert remove_job_files(tmp_path, {"job": job.id, "files": {"image.png": 3}}) == 2
+    assert not made.exists() and all(p.read_text() == "the user's" for p in mine)
+
+
 def test_a_folder_whose_lock_cannot_be_opened_is_one_line(tmp_path, capsys):
     """DIR/manifest.lock not writable (here a folder stands there; a read-only file system
     gives the same OSError) was 'internal error: OSError: [Errno 30] Read-only file system'."""

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import contextlib
 import errno
+import glob
 import os
 import re
 import signal
@@ -212,6 +213,14 @@ def temporary_prefix(name: str, suffix: str) -> str:
     temporary's name alone."""
     room = MAX_NAME_BYTES - len(os.fsencode(suffix)) - 8 - 2
     return "." + os.fsdecode(os.fsencode(name)[:max(room, 1)]) + "."
+
+
+def temporary_glob(name: str) -> str:
+    """A glob for the temporaries `make_temporary` makes beside the file `name` (the prefix,
+    mkstemp's 8 characters, the suffix), for removing what a killed writer left: `.NAME.*`
+    also matched a file of the user's such as `.image.png.bak`, which a resume deleted."""
+    suffix = Path(name).suffix
+    return glob.escape(temporary_prefix(name, suffix)) + "?" * 8 + glob.escape(suffix)
 
 
 def make_temporary(path: Path, suffix: str | None = None) -> Path:

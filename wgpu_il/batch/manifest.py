@@ -7,7 +7,6 @@ rewrites the file without it (atomically). The last record of a job id wins.
 
 from __future__ import annotations
 
-import glob
 import json
 import os
 import re
@@ -199,8 +198,7 @@ def remove_job_files(out_dir: Path, record: dict, names=None) -> int:
     for name in wanted:
         if not isinstance(name, str) or not _SAFE_NAME.match(name):
             continue
-        paths = [folder / name] + sorted(folder.glob(glob.escape(
-            io.temporary_prefix(name, Path(name).suffix)) + "*"))
+        paths = [folder / name] + sorted(folder.glob(io.temporary_glob(name)))
         for path in paths:
             if path.is_file() or path.is_symlink():
                 path.unlink()

@@ -10,7 +10,6 @@ jobs in flight, the GPU rendering the next while threads write the files of the 
 
 from __future__ import annotations
 
-import glob
 import os
 from pathlib import Path
 
@@ -33,8 +32,7 @@ def remove_stale_temporaries(out_dir: Path, job: Job) -> int:
     if not folder.is_dir():
         return 0
     for output in job.outputs:
-        prefix = io.temporary_prefix(output.filename, Path(output.filename).suffix)
-        for stale in folder.glob(glob.escape(prefix) + "*"):
+        for stale in folder.glob(io.temporary_glob(output.filename)):
             stale.unlink(missing_ok=True)
             removed += 1
     return removed
