@@ -445,6 +445,22 @@ def test_resuming_with_another_revision_says_the_dataset_mixes_renderers(monkeyp
     assert "revisions" not in capsys.readouterr().err
 
 
+def test_done_jobs_that_render_again_are_no_other_revisions(monkeypatch, tmp_path, capsys):
+    """A done job of another revision whose files are gone (or that --update renders again)
+    is rendered by this one: the warning counted it as kept, saying the folder mixes two
+    renderers when every file would be this revision's."""
+    path, out = spec_file(tmp_path), tmp_path / "out"
+    monkeypatch.setenv("WGPU_IL_REVISION", "v1")
+    run_batch(path, out, progress=False, limit=2)
+    for record in read_records(out / "manifest.jsonl")[0]:
+        (out / record["job"] / "image.png").unlink()
+    monkeypatch.setenv("WGPU_IL_REVISION", "v2")
+    assert main(["batch", str(path), "--out", str(out), "--no-progress"]) == 0
+    err = capsys.readouterr().err
+    assert "revisions" not in err, err
+    assert run_batch(path, out, progress=False).skipped == 6  # all six are v2's now
+
+
 def test_a_scene_file_with_a_long_name_gets_ids_a_folder_can_have(tmp_path):
     """A scene file named with 245 characters (a valid file name): its jobs' ids, folder
     names, passed 255 bytes and the batch ended in 'internal error: OSError: [Errno 36] File

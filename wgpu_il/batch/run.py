@@ -108,12 +108,16 @@ def _run_locked(spec, jobs, out_dir, workers, ray, ray_address, progress, limit,
     result = BatchResult(total=len(jobs), skipped=len(jobs) - len(pending), removed=removed)
     for job in pending:
         remove_stale_temporaries(out_dir, job)
+    # only the done jobs kept count as another renderer's: one whose files are gone or that
+    # --update renders again is this revision's once the batch is over
+    redone = {job.id for job in pending}
+    kept = [job for job in jobs if job.id not in redone]
     if limit is not None:
         pending = pending[:limit]
 
     rev, host = revision(), platform.node()
     if pending:
-        _warn_of_other_revisions(jobs, manifest, rev, len(pending))
+        _warn_of_other_revisions(kept, manifest, rev, len(pending))
     by_id = {job.id: job for job in pending}
     bar = _progress_bar(result.total, result.skipped, progress)
 
