@@ -441,8 +441,10 @@ def test_resuming_with_another_revision_says_the_dataset_mixes_renderers(monkeyp
     err = capsys.readouterr().err
     assert ("wgpu-il: warning: the dataset's done jobs were rendered by other wgpu_il "
             "revisions (2 by v1); the 4 job(s) left render with v2") in err, err
-    assert run_batch(path, out, progress=False).skipped == 6  # nothing left: no warning
-    assert "revisions" not in capsys.readouterr().err
+    # nothing left: no warning (through main: run_batch's warnings do not reach stderr)
+    assert main(["batch", str(path), "--out", str(out), "--no-progress"]) == 0
+    out_text, err = capsys.readouterr()
+    assert "0 rendered, 6 already done" in out_text + err and "revisions" not in err, err
 
 
 def test_done_jobs_that_render_again_are_no_other_revisions(monkeypatch, tmp_path, capsys):
