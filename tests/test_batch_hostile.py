@@ -111,6 +111,48 @@ def test_a_short_manifest_write_is_carried_on(monkeypatch, tmp_path):
         [{"job": "a", "status": "done"}, {"job": "b", "status": "done"}], 0)
 
 
+def test_a_whole_last_line_without_its_newline_gets_one_before_the_next(tmp_path):
+    """A manifest whose last record is whole but lacks its newline (a kill between the two
+    writes of a short write, an editor that drops the final newline): the next record was
+    glued to it, and that line, no longer the last, stopped every later run of the batch as
+    'no batch record' (a folder this batch wrote refused as another tool's)."""
+    from wgpu_il.batch import manifest as manifest_module
+
+    (tmp_path / "manifest.jsonl").write_text(json.dumps({"job": "a", "status": "done"}))
+    m = manifest_module.Manifest(tmp_path)
+    m.append({"job": "b", "status": "done"})
+    m.close()
+    assert read_records(tmp_path / "manifest.jsonl") == (
+        [{"job": "a", "status": "done"}, {"job": "b", "status": "done"}], 0)
+    manifest_module.Manifest(tmp_path).close()  # the next run reads it
+
+
+def test_only_our_temporaries_are_removed_beside_a_jobs_files(tmp_path):
+    """A resume (worker.remove_stale_temporaries) and --update (manifest.remove_job_files)
+    remove the temporaries a killed writer left, `.image.png.XXXXXXXX.png`; the pattern
+    `.image.png.*` also took a file of the user's such as `.image.png.bak` or
+    `.image.png.notes.txt`."""
+    from wgpu_il.batch.manifest import remove_job_files
+    from wgpu_il.batch.spec import Job, Output
+    from wgpu_il.batch.worker import remove_stale_temporaries
+
+    job = Job(id="00000_x", index=0, scene="cornell", seed=1, camera={}, light={},
+              settings={}, outputs=[Output("image", "png")])
+    folder = tmp_path / job.id
+    folder.mkdir()
+    mine = [folder / ".image.png.bak", folder / ".image.png.notes.txt"]
+    for path in mine:
+        path.write_text("the user's")
+    made = io.make_temporary(folder / "image.png")
+    io._live_temporaries.discard(made)  # left by a killed writer: this process never made it
+    assert remove_stale_temporaries(tmp_path, job) == 1 and not made.exists()
+    made = io.make_temporary(folder / "image.png")
+    io._live_temporaries.discard(made)
+    (folder / "image.png").write_bytes(b"png")
+    assert remove_job_files(tmp_path, {"job": job.id, "files": {"image.png": 3}}) == 2
+    assert not made.exists() and all(p.read_text() == "the user's" for p in mine)
+
+
 def test_a_folder_whose_lock_cannot_be_opened_is_one_line(tmp_path, capsys):
     """DIR/manifest.lock not writable (here a folder stands there; a read-only file system
     gives the same OSError) was 'internal error: OSError: [Errno 30] Read-only file system'."""
@@ -399,8 +441,26 @@ def test_resuming_with_another_revision_says_the_dataset_mixes_renderers(monkeyp
     err = capsys.readouterr().err
     assert ("wgpu-il: warning: the dataset's done jobs were rendered by other wgpu_il "
             "revisions (2 by v1); the 4 job(s) left render with v2") in err, err
-    assert run_batch(path, out, progress=False).skipped == 6  # nothing left: no warning
-    assert "revisions" not in capsys.readouterr().err
+    # nothing left: no warning (through main: run_batch's warnings do not reach stderr)
+    assert main(["batch", str(path), "--out", str(out), "--no-progress"]) == 0
+    out_text, err = capsys.readouterr()
+    assert "0 rendered, 6 already done" in out_text + err and "revisions" not in err, err
+
+
+def test_done_jobs_that_render_again_are_no_other_revisions(monkeypatch, tmp_path, capsys):
+    """A done job of another revision whose files are gone (or that --update renders again)
+    is rendered by this one: the warning counted it as kept, saying the folder mixes two
+    renderers when every file would be this revision's."""
+    path, out = spec_file(tmp_path), tmp_path / "out"
+    monkeypatch.setenv("WGPU_IL_REVISION", "v1")
+    run_batch(path, out, progress=False, limit=2)
+    for record in read_records(out / "manifest.jsonl")[0]:
+        (out / record["job"] / "image.png").unlink()
+    monkeypatch.setenv("WGPU_IL_REVISION", "v2")
+    assert main(["batch", str(path), "--out", str(out), "--no-progress"]) == 0
+    err = capsys.readouterr().err
+    assert "revisions" not in err, err
+    assert run_batch(path, out, progress=False).skipped == 6  # all six are v2's now
 
 
 def test_a_scene_file_with_a_long_name_gets_ids_a_folder_can_have(tmp_path):
