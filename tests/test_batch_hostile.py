@@ -258,6 +258,13 @@ def test_update_never_removes_outside_the_folder(tmp_path):
     assert remove_job_files(out, {"job": "..", "files": {"victim.png": {}}}) == 0
     assert remove_job_files(out, {"job": "job", "files": {"../../victim.png": {}}}) == 0
     assert victim.read_bytes() == b"keep"
+    # review 13b: a job folder linked elsewhere had the listed files inside its target removed
+    elsewhere = tmp_path / "elsewhere"
+    elsewhere.mkdir()
+    (elsewhere / "image.png").write_bytes(b"keep")
+    (out / "linked").symlink_to(elsewhere, target_is_directory=True)
+    assert remove_job_files(out, {"job": "linked", "files": {"image.png": {}}}) == 0
+    assert (elsewhere / "image.png").read_bytes() == b"keep" and (out / "linked").is_symlink()
 
 
 # ----------------------------------------------------------------------------- scene files

@@ -187,11 +187,15 @@ def recorded_names(value) -> set[str]:
 def remove_job_files(out_dir: Path, record: dict, names=None) -> int:
     """Remove the files `record` lists (or those of `names` among them) and their temporaries
     from its job's folder, then the folder if nothing else is left in it; the number removed.
-    Names that could leave DIR (a hand-edited manifest) are left alone."""
+    Names that could leave DIR (a hand-edited manifest) are left alone, and so is a job folder
+    that is a symbolic link (a batch makes real folders: one linked elsewhere is the user's,
+    and `--update` removed the files listed inside its target, outside DIR)."""
     job = record.get("job")
     if not isinstance(job, str) or not _SAFE_NAME.match(job):
         return 0
     folder = Path(out_dir) / job
+    if folder.is_symlink():
+        return 0
     listed = recorded_names(record.get("files")) | recorded_names(record.get("outputs"))
     wanted = listed if names is None else listed & set(names)
     removed = 0
