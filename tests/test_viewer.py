@@ -445,6 +445,11 @@ def test_a_camera_aspect_is_said_once_by_a_viewer_not_at_every_window_size():
         "camera frames)"], [str(w.message) for w in said]
     assert said[0].filename == __file__
     assert viewer.camera_ctl.camera().aspect is None
+    # a window of the camera's own aspect frames it as the camera does: nothing to say
+    scene.cameras[0] = dataclasses.replace(scene.camera, aspect=W / H)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", CameraAspectWarning)
+        Viewer(None, scene, size=(W, H), render_scale=1.0, **BASE).draw()
 
 
 @pytest.fixture(scope="module")

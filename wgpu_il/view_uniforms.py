@@ -25,6 +25,18 @@ class CameraAspectWarning(UserWarning):
     the camera's vertical field of view). The CLI says it with its options instead."""
 
 
+def aspect_mismatch(aspect, width, height) -> tuple[str, int] | None:
+    """None when a camera's `aspect` is unset or frames a `width`×`height` image as it is
+    (within ASPECT_TOLERANCE); else whether the image shows "more" or "less" at the sides than
+    the camera frames, and the width that frames it as the camera does at this height."""
+    if aspect is None or not width or not height:
+        return None
+    image = width / height
+    if abs(image / aspect - 1) <= ASPECT_TOLERANCE:
+        return None
+    return ("more" if image > aspect else "less"), max(1, round(height * aspect))
+
+
 def value_key(obj) -> tuple:
     """A comparable key of a camera's or light's values (numpy arrays by their bytes; a list
     comprehension: 3.5 -> 2.5 µs a light on lavapipe, twice a frame)."""
@@ -61,17 +73,16 @@ class ViewUniforms:
         """Camera.aspect is not what the image is framed by (as glTF viewers draw a camera into
         their viewport, the image keeps its size and the vertical field of view): an aspect
         given that differs was ignored without a word. Said once per aspect and image size."""
-        image = width / height
-        if aspect is None or abs(image / aspect - 1) <= ASPECT_TOLERANCE \
-                or (aspect, width, height) in self._aspects_said:
+        mismatch = aspect_mismatch(aspect, width, height)
+        if mismatch is None or (aspect, width, height) in self._aspects_said:
             return
         self._aspects_said.add((aspect, width, height))
-        side = "more" if image > aspect else "less"
+        side, framing_width = mismatch
         warnings.warn(f"the camera's aspect {aspect:.4g} is not the image's {width}×{height} "
-                      f"({image:.4g}): the image keeps the camera's vertical field of view and "
-                      f"shows {side} at the sides than the camera frames; a "
-                      f"{max(1, round(height * aspect))}×{height} image frames it as the camera "
-                      "does (Renderer.resize; in a batch spec, its width and height)",
+                      f"({width / height:.4g}): the image keeps the camera's vertical field of "
+                      f"view and shows {side} at the sides than the camera frames; a "
+                      f"{framing_width}×{height} image frames it as the camera does "
+                      "(Renderer.resize; in a batch spec, its width and height)",
                       CameraAspectWarning, stacklevel=5)
 
     @property

@@ -45,10 +45,6 @@ def load_scene_from_args(args):
     return choose_lights(scene, getattr(args, "lights", None), len(lights))
 
 
-#: how far a file camera's aspectRatio may be from the image's before it is said (1 %)
-ASPECT_TOLERANCE = 0.01
-
-
 def warn_of_camera_aspect(camera, width, height) -> None:
     """The image has the size asked for and the camera's vertical field of view, as glTF
     viewers draw a camera into their viewport; a file camera's own aspectRatio then frames
@@ -56,21 +52,20 @@ def warn_of_camera_aspect(camera, width, height) -> None:
     aspect = getattr(camera, "aspect", None)
     if aspect is None or not width or not height:
         return
-    from ..view_uniforms import CameraAspectWarning
+    from ..view_uniforms import CameraAspectWarning, aspect_mismatch
 
     # said here, with the options that frame it: not again by the renderer (the session's
     # warning filters are restored when the command ends: messages.cli_session)
     warnings.filterwarnings("ignore", category=CameraAspectWarning)
-    image = width / height
-    if abs(image / aspect - 1) > ASPECT_TOLERANCE:
+    mismatch = aspect_mismatch(aspect, width, height)
+    if mismatch is not None:
         from ..messages import warning
 
-        side = "more" if image > aspect else "less"
+        side, framing_width = mismatch
         warning(f"the camera's aspect ratio {aspect:.4g} (the file's aspectRatio) is not the "
-                f"image's {width}×{height} ({image:.4g}): the image keeps the camera's vertical "
-                f"field of view and shows {side} at the sides than the file frames; "
-                f"--width {max(1, round(height * aspect))} --height {height} frames it as the "
-                "file does")
+                f"image's {width}×{height} ({width / height:.4g}): the image keeps the camera's "
+                f"vertical field of view and shows {side} at the sides than the file frames; "
+                f"--width {framing_width} --height {height} frames it as the file does")
 
 
 def light_specs(args) -> list[str]:

@@ -126,7 +126,7 @@ class Viewer(LightActions):
         self.present_mode = present
         self._direct = False  # this draw's frame is shown from the display texture
         bounds = self.scene.bounds()
-        self.camera_ctl = OrbitCamera(self.scene.camera, bounds)
+        self.camera_ctl = OrbitCamera(self.scene.camera, bounds, self.size)
         #: every scene light with its controller; the selected one is `light_ctl`
         self.lights = LightSet(self.scene.lights, self.camera_ctl.extent,
                                emits=any(m.emits for m in self.scene.materials))

@@ -132,17 +132,19 @@ class OrbitCamera:
     turns it about the fixed eye; either way eye = target − forward · distance.
     """
 
-    def __init__(self, home: Camera, bounds):
+    def __init__(self, home: Camera, bounds, size=None):
         if home.aspect is not None:
             # A window frames by its own size (and the camera's vertical field of view), which
             # changes as it is resized: the renderer said a file camera's other aspect again
-            # at every new size, with an API's hint (Renderer.resize). Said once here instead.
-            from ..view_uniforms import CameraAspectWarning
+            # at every new size, with an API's hint (Renderer.resize). Said once here (when the
+            # window's first `size` frames otherwise) instead.
+            from ..view_uniforms import CameraAspectWarning, aspect_mismatch
 
-            warnings.warn(f"the camera's aspect {home.aspect:.4g} is not used by the viewer: a "
-                          "window frames by its own size and the camera's vertical field of "
-                          "view (size the window to that aspect to see what the camera frames)",
-                          CameraAspectWarning, stacklevel=3)
+            if size is not None and aspect_mismatch(home.aspect, *size) is not None:
+                warnings.warn(f"the camera's aspect {home.aspect:.4g} is not used by the "
+                              "viewer: a window frames by its own size and the camera's "
+                              "vertical field of view (size the window to that aspect to see "
+                              "what the camera frames)", CameraAspectWarning, stacklevel=3)
             home = dataclasses.replace(home, aspect=None)
         self.home = home
         lo, hi = (np.asarray(b, np.float64) for b in bounds)
