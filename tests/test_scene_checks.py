@@ -453,8 +453,8 @@ def test_a_trimesh_mesh_given_for_a_mesh_is_told_how_to_wrap_it(renderer):
     scene = builtin_scene("cornell")
     scene.meshes.append(box)
     with pytest.raises(SceneError, match=r"^scene 'cornell': meshes\[7\] must be a wgpu_il\.Mesh, "
-                                         r"got Trimesh \(wrap it: Mesh\(name, mesh\.vertices, "
-                                         r"mesh\.faces\)\)$"):
+                                         r"got Trimesh; wrap a trimesh mesh as Mesh\(name, "
+                                         r"mesh\.vertices, mesh\.faces\)$"):
         renderer.render(scene, buffers=())
     scene.meshes[7] = Mesh("box", box.vertices, box.faces)  # as it says: rendered
     assert renderer.render(scene, buffers=()).stats["triangles"] == 34 + 12

@@ -11,7 +11,7 @@ import os
 from itertools import repeat
 
 from .errors import SceneError, SettingsError
-from .scene import Camera, Material, Mesh, Scene
+from .scene import Camera, Material, Mesh, Scene, trimesh_hint
 
 
 def check_scene_argument(scene, call: str = "render()") -> None:
@@ -28,8 +28,7 @@ def check_scene_argument(scene, call: str = "render()") -> None:
         if all(map(isinstance, items, repeat(cls))):  # a C loop: 10k meshes in ~0.3 ms
             continue
         i, item = next((i, x) for i, x in enumerate(items) if not isinstance(x, cls))
-        hint = (" (wrap it: Mesh(name, mesh.vertices, mesh.faces))"
-                if type(item).__name__ == "Trimesh" else "")
+        hint = trimesh_hint([item], "; ")
         raise SceneError(f"scene {scene.name!r}: {what}[{i}] must be a wgpu_il."
                          f"{cls.__name__}, got {type(item).__name__}{hint}")
 

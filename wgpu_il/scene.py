@@ -65,6 +65,15 @@ def matrix4(m, what: str) -> np.ndarray:
     return a.reshape(4, 4)
 
 
+#: the fix named where a trimesh mesh stands for a Mesh (the likeliest stranger in a scene)
+TRIMESH_HINT = "wrap a trimesh mesh as Mesh(name, mesh.vertices, mesh.faces)"
+
+
+def trimesh_hint(items, prefix: str) -> str:
+    """`prefix` + TRIMESH_HINT when one of `items` is a trimesh mesh, else ""."""
+    return prefix + TRIMESH_HINT if any(type(x).__name__ == "Trimesh" for x in items) else ""
+
+
 def affine4(m, what: str) -> np.ndarray:
     """matrix4(m) whose last row is 0, 0, 0, 1 (as glTF's node matrices are), else a SceneError:
     vertices are placed by the upper 3×4 alone, so a projective last row was dropped without
@@ -436,6 +445,13 @@ def check_spot_cone(light, what: str = "spot") -> None:
     check_cone(light.inner_cone_angle, light.outer_cone_angle, what)
 
 
+def radiant_color(light) -> np.ndarray:
+    """A light's colour × intensity. asarray: a colour assigned as a list or tuple since
+    (numeric.check_light takes 3 numbers of any sequence) ended in "can't multiply sequence by
+    non-int of type 'float'"."""
+    return np.asarray(light.color, np.float64) * float(light.intensity)
+
+
 @dataclass
 class SpotLight:
     """glTF KHR_lights_punctual spot light; cone angles in radians, 0 ≤ inner ≤ outer ≤ π/2
@@ -464,9 +480,7 @@ class SpotLight:
 
     @property
     def radiant_color(self) -> np.ndarray:
-        # asarray: a colour assigned as a list or tuple since (numeric.check_light takes 3
-        # numbers of any sequence) ended in "can't multiply sequence by non-int of type 'float'"
-        return np.asarray(self.color, np.float64) * float(self.intensity)
+        return radiant_color(self)
 
 
 @dataclass
@@ -484,9 +498,7 @@ class DirectionalLight:
 
     @property
     def radiant_color(self) -> np.ndarray:
-        # asarray: a colour assigned as a list or tuple since (numeric.check_light takes 3
-        # numbers of any sequence) ended in "can't multiply sequence by non-int of type 'float'"
-        return np.asarray(self.color, np.float64) * float(self.intensity)
+        return radiant_color(self)
 
 
 @dataclass
@@ -507,9 +519,7 @@ class PointLight:
 
     @property
     def radiant_color(self) -> np.ndarray:
-        # asarray: a colour assigned as a list or tuple since (numeric.check_light takes 3
-        # numbers of any sequence) ended in "can't multiply sequence by non-int of type 'float'"
-        return np.asarray(self.color, np.float64) * float(self.intensity)
+        return radiant_color(self)
 
 
 Light = SpotLight | DirectionalLight | PointLight
@@ -546,11 +556,8 @@ class Scene:
         for what, items, cls in (("meshes", self.meshes, Mesh), ("materials", self.materials,
                                                                  Material)):
             if not all(isinstance(x, cls) for x in items):
-                # a trimesh mesh is the likeliest stranger: say how to wrap it
-                hint = ("; wrap a trimesh mesh as Mesh(name, mesh.vertices, mesh.faces)"
-                        if any(type(x).__name__ == "Trimesh" for x in items) else "")
                 raise SceneError(f"Scene {what} must be a list of {cls.__name__} objects, got "
-                                 f"{items!r:.80}{hint}")
+                                 f"{items!r:.80}{trimesh_hint(items, '; ')}")
         for m in self.meshes:
             if not 0 <= m.material < len(self.materials):
                 raise SceneError(f"mesh {m.name!r} refers to material {m.material}, "
