@@ -119,7 +119,9 @@ _pending_signals: list[int] | None = None
 DEFERRED_SIGNALS = ("SIGINT", "SIGTERM", "SIGHUP")
 
 
-def _interrupt_for(signum: int) -> KeyboardInterrupt:
+def interrupt_for(signum: int) -> KeyboardInterrupt:
+    """The interrupt a noted signal is raised as: KeyboardInterrupt for SIGINT, else
+    Terminated (SIGTERM, SIGHUP: exit status 128 + the signal's number)."""
     return KeyboardInterrupt() if signum == signal.SIGINT else Terminated(signum)
 
 
@@ -127,7 +129,7 @@ def _note_signal(signum, frame):
     """Inside deferred_interrupts: remember the signal; a second one of the same kind while
     the first waits acts at once (a GPU wait that never ends stays interruptible)."""
     if _pending_signals is None or signum in _pending_signals:
-        raise _interrupt_for(signum)
+        raise interrupt_for(signum)
     _pending_signals.append(signum)
 
 
@@ -137,7 +139,7 @@ def raise_pending_interrupt() -> None:
     if _pending_signals:
         signum = _pending_signals[0]
         _pending_signals.clear()
-        raise _interrupt_for(signum)
+        raise interrupt_for(signum)
 
 
 @contextlib.contextmanager
@@ -170,7 +172,7 @@ def deferred_interrupts():
         pending, _pending_signals = _pending_signals, None
         restore_signal_handlers(previous)
     if pending:
-        raise _interrupt_for(pending[0])
+        raise interrupt_for(pending[0])
 
 
 def _umask() -> int:

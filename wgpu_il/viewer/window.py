@@ -9,11 +9,12 @@ import sys
 import time
 
 from ..errors import WgpuIlError
+from ..io import DEFERRED_SIGNALS, interrupt_for
 from .app import Viewer
 from .controls import as_scene
 
 #: the signals that end the window as Ctrl-C does (exit status 130, 128 + SIGTERM/SIGHUP's)
-WINDOW_SIGNALS = ("SIGINT", "SIGTERM", "SIGHUP")
+WINDOW_SIGNALS = DEFERRED_SIGNALS  # as the batch and animate defer them (io.deferred_interrupts)
 
 
 def _glfw_backend():
@@ -57,14 +58,9 @@ class WindowSession:
         self.error: Exception | None = None
         self.previous: dict = {}
 
-    def _interrupt(self, signum: int) -> KeyboardInterrupt:
-        from ..io import Terminated
-
-        return KeyboardInterrupt() if signum == signal.SIGINT else Terminated(signum)
-
     def _note(self, signum, frame):
         if signum in self.signals:
-            raise self._interrupt(signum)
+            raise interrupt_for(signum)
         self.signals.append(signum)
         self.loop.call_soon_threadsafe(self.check)
 
@@ -99,7 +95,7 @@ class WindowSession:
             with contextlib.suppress(ValueError, OSError, TypeError):
                 signal.signal(sig, handler if handler is not None else signal.SIG_DFL)
         if self.signals:
-            raise self._interrupt(self.signals[0])
+            raise interrupt_for(self.signals[0])
         if self.error is not None:
             raise self.error
 
