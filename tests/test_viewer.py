@@ -225,6 +225,19 @@ def test_key_toggles_indirect_light(make_viewer, renderer):
     np.testing.assert_array_equal(shot(canvas), with_il)
 
 
+def test_il_key_from_il_off_switches_on_the_default_gather(renderer, tmp_path):
+    """A viewer started with --il off: i switches IL on in the default mode (the hybrid, the
+    full gather's energy), not the kernel alone, which misses most of a Cornell box's bounce."""
+    from wgpu_il.settings import RenderSettings
+    from wgpu_il.viewer import Viewer
+
+    renderer.configure(**dataclasses.asdict(RenderSettings(width=W, height=H, **{**BASE, "il": "off"})))
+    viewer = Viewer(OffscreenRenderCanvas(size=(W, H)), "cornell", renderer=renderer, hud="off",
+                    screenshot_dir=tmp_path, render_scale=1.0)
+    key(viewer, "i")
+    assert renderer.settings.il == RenderSettings().il == "hybrid"
+
+
 def test_settings_keys_change_the_renderer(make_viewer, renderer):
     viewer, canvas = make_viewer()
     shot(canvas)

@@ -290,7 +290,7 @@ class EmissiveLight:
 
     @staticmethod
     def wanted(settings, scene) -> bool:
-        return (settings.emissive_vpls > 0 and settings.il != "off"
+        return (settings.emissive_vpls > 0 and settings.gather.gathers
                 and any(m.emits for m in scene.materials))
 
     def prepare(self, scene, gpu_scene, textures, count: int) -> EmissiveVpls | None:

@@ -57,11 +57,11 @@ def frame_stats(ctx, vpl_evaluations_per_pixel: int, emissive_vpls: int) -> dict
     s, full, low, rsm = ctx.settings, ctx.sizes["full"], ctx.sizes["il"], ctx.sizes["rsm"]
     stats = {"pixels": full[0] * full[1], "triangles": ctx.gpu_scene.triangle_count,
              "rsm_texels": rsm[0] * rsm[1], "rsm_texel_side": ctx.projection.texel_side}
-    if s.il != "off":
+    if s.gather.gathers:
         stats["il_pixels"] = low[0] * low[1]
         stats["vpl_evaluations"] = low[0] * low[1] * vpl_evaluations_per_pixel
         stats["vpl_evaluations"] *= ctx.light_stats[3]
-        if s.il == "hybrid":
+        if s.gather.far_field:
             far = far_field_size(*full)
             stats["far_field_pixels"] = far[0] * far[1]
             # each IL view's far field at its light kind's C (LightKind.far_divisor)

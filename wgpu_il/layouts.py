@@ -227,9 +227,9 @@ ALL = [CAMERA, LIGHT_VIEW, SPOT_LIGHT, DIRECTIONAL_LIGHT, POINT_LIGHT, MATERIAL,
 
 
 #: numeric codes shared by host and shaders, emitted as WGSL `const`s by `#include <layouts>`
-#: (so the two sides cannot disagree). IL modes: the gather's override IL_MODE.
+#: (so the two sides cannot disagree). IL modes: the gather's override IL_MODE (each `il`
+#: mode's code is its entry in gathers.py)
 IL_KERNEL, IL_NAIVE4, IL_FULL, IL_HYBRID = 0, 1, 2, 3
-IL_MODE_CODES = {"kernel": IL_KERNEL, "naive4": IL_NAIVE4, "full": IL_FULL, "hybrid": IL_HYBRID}
 #: state[1] overflow bits of the structure builds (common/structure_build.wgsl)
 NODES_FULL, BIG_FULL = 1, 2
 #: the end of a linked list (list heads are cleared to it)

@@ -70,12 +70,12 @@ def _always(settings) -> bool:
 
 
 def _il_on(settings) -> bool:
-    return settings.il != "off"
+    return settings.gather.gathers
 
 
 def _single_gather(settings) -> bool:
     """IL on, gathered by the indirect pass alone (not the hybrid's near + far)."""
-    return settings.il not in ("off", "hybrid")
+    return settings.gather.single_pass
 
 
 #: The frame, in docs/PIPELINE.md's order: (pass class, enabled(settings)). Passes that are on
@@ -178,7 +178,7 @@ class Renderer:
         check_render_memory(s.width, s.height, s.rsm_size, s.shadow_map_size,
                             "lower the width and height, rsm_size or shadow_map_size")
         cluster = s.vpl_size // s.far_size
-        if s.il == "hybrid" and (s.vpl_size % s.far_size or cluster & (cluster - 1)):
+        if s.gather.far_field and (s.vpl_size % s.far_size or cluster & (cluster - 1)):
             # after the texture limits: an RSM too large for the GPU is the first thing to fix
             raise SettingsError(f"far_vpls {s.far_vpls} must divide the VPL map's side "
                                 f"{s.vpl_size} (rsm_size / 2^vpl_level) into power-of-two "
@@ -529,8 +529,8 @@ class Renderer:
         its passes declare (frame_counters.py: the second bounce's VPL count), each read from
         this frame's own values."""
         hdr, display = split_image(data, buffers)
-        per_pixel = (self._instance_of(IndirectLightPass, ctx.settings).vpl_evaluations_per_pixel(
-            ctx.vpls[1]) if ctx.settings.il != "off" else 0)
+        s = ctx.settings
+        per_pixel = s.gather.vpl_evaluations_per_pixel(s.kernel, ctx.vpls[1]) if s.gather.gathers else 0
         stats = frame_stats(ctx, per_pixel, self._emissive.count(ctx))
         stats.update(counter_stats)
         stats.update(shadow_stats)

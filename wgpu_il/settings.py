@@ -14,6 +14,7 @@ import numbers
 from dataclasses import dataclass
 
 from .errors import SettingsError
+from .gathers import GATHERS, Gather
 from .passes.structures import mode_names
 from .trace_budget import TRACE_BUDGETS
 
@@ -60,7 +61,8 @@ def setting(default, *, help: str | None = None, flag: str | None = None, choice
 def _names(text: str) -> list[str]:
     return text.split(",")
 
-IL_MODES = ("hybrid", "kernel", "naive4", "full", "off")
+#: the `il` choices: the gather registry's modes (gathers.py), the default first
+IL_MODES = tuple(GATHERS)
 IL_SCALES = (1.0, 0.5, 0.25)
 TONEMAPS = ("aces", "reinhard", "clamp")
 SHADOW_SCALES = (1.0, 0.5, 0.25)
@@ -419,7 +421,7 @@ class RenderSettings:
                                     f"{self.vpl_map_level}, its default here)")
             raise SettingsError(f"vpl_level {self.vpl_map_level} must be ≥ 0 and 2^level must divide "
                                 f"rsm_size {self.rsm_size}")
-        if self.il in ("kernel", "naive4", "hybrid") and self.kernel > self.vpl_size:
+        if self.gather.kernel_based and self.kernel > self.vpl_size:
             raise SettingsError(
                 f"kernel size K={self.kernel} exceeds the VPL map ({self.vpl_size}² texels = "
                 f"rsm_size {self.rsm_size} / 2^vpl_level {self.vpl_map_level}); lower vpl_level or K")
@@ -430,7 +432,7 @@ class RenderSettings:
             raise SettingsError(f"bounce2_grid must be in 1..64 (screen tiles per side), got "
                                 f"{self.bounce2_grid}")
         tile = -(-self.width // self.bounce2_grid) * -(-self.height // self.bounce2_grid)
-        if self.bounces == 2 and self.il != "off" and tile > BOUNCE2_MAX_TILE:
+        if self.bounces == 2 and self.gather.gathers and tile > BOUNCE2_MAX_TILE:
             raise SettingsError(f"bounce2_grid {self.bounce2_grid} makes {tile}-pixel tiles of a "
                                 f"{self.width}×{self.height} image (at most "
                                 f"{BOUNCE2_MAX_TILE}): raise it")
@@ -486,6 +488,11 @@ class RenderSettings:
         return (-(-self.width // step), -(-self.height // step))
 
     @property
+    def gather(self) -> Gather:
+        """The `il` mode's entry in the gather registry (gathers.py): what it gathers."""
+        return GATHERS[self.il]
+
+    @property
     def far_size(self) -> int:
         """il="hybrid": the far field's coarse VPLs per side, far_vpls or the VPL map's side."""
         return min(self.far_vpls, self.vpl_size)
@@ -496,7 +503,7 @@ class RenderSettings:
         rsm_size ≥ 256 and 2 otherwise (vpl_level says why)."""
         if self.vpl_level is not None:
             return self.vpl_level
-        return 1 if self.il == "hybrid" and self.rsm_size >= 256 else 2
+        return 1 if self.gather.far_field and self.rsm_size >= 256 else 2
 
     @property
     def vpl_size(self) -> int:

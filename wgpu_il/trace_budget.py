@@ -72,7 +72,7 @@ def view_thinning(settings, views, traced) -> list[int]:
     1 for every view unless trace_budget="shared" with il="hybrid" and more than one view
     whose blocked IL is traced (`traced[i]`); an untraced view 1 (it traces nothing)."""
     ones = [1] * len(views)
-    if settings.trace_budget != "shared" or settings.il != "hybrid" or sum(traced) < 2:
+    if settings.trace_budget != "shared" or not settings.gather.far_field or sum(traced) < 2:
         return ones
     powers = [view[4] for view, t in zip(views, traced) if t]
     shares = iter(thinning_for(powers))

@@ -213,11 +213,11 @@ class FrameContext:
 
 def shadows_on(settings) -> bool:
     """Indirect shadows are traced (they need indirect light to subtract from)."""
-    return settings.shadows != "off" and settings.il != "off"
+    return settings.shadows != "off" and settings.gather.gathers
 
 
 def temporal_on(settings) -> bool:
-    return settings.temporal > 0 and settings.il != "off"
+    return settings.temporal > 0 and settings.gather.gathers
 
 
 class Pass:

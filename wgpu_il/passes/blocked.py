@@ -20,7 +20,8 @@ from .. import gpu as g
 from ..bindings import FRAME, FRAME_GROUP, Group, Storage, StorageTexture, Texture, Uniform, compute_pipelines, merge
 from ..errors import DeviceLimitError
 from ..frame_counters import BLOCKED_STATS_BYTES, STATE_BYTES, Counter, state_key
-from ..layouts import BLOCKED_PARAMS, COARSE_VPL_RECORD, IL_KERNEL, IL_MODE_CODES, IL_PARAMS
+from ..gathers import gather
+from ..layouts import BLOCKED_PARAMS, COARSE_VPL_RECORD, IL_PARAMS
 from ..uniforms import Packed
 from ..view_structures import frame_structures
 from .base import Output, Pass
@@ -30,10 +31,6 @@ from .structures import structure_class
 from .structures.base import BRUTE_BINDINGS, LIST_CHUNK, dispatch_2d
 from .structures.base import WORKGROUP as LINEAR_WORKGROUP
 
-#: naive4's per-texel weights (four bilinearly blended K×K kernels) sum to the nine-block ones,
-#: so the blocked pass weighs both the same way; "hybrid" traces the kernel's (K+1)² VPLs, then
-#: the far field's 2C² coarse ones (two orientation groups per cluster, passes/far_field.py)
-IL_MODES = {**IL_MODE_CODES, "naive4": IL_KERNEL}
 #: 8×8 pixels per workgroup, as the other image passes
 WORKGROUP = 8
 #: VPLs one invocation traces (the dispatch's z spreads a pixel's VPLs over several invocations).
@@ -142,7 +139,7 @@ class BlockedLightPass(Pass):
         """il="hybrid" adds the far field's C and q (coarse VPLs per side, fine texels per coarse
         VPL side), far_shadow_stride and near_shadows' (G, S, split): its segments are the kernel's
         ((K+1)/G)² units then the 2C²."""
-        hybrid = settings.il == "hybrid"
+        hybrid = settings.gather.far_field
         far = far_field_shape(settings) if hybrid else (1, 1)
         stride = settings.far_shadow_stride if hybrid else 1
         near = NEAR_SHADOW_UNITS[settings.near_shadows] if hybrid else (1, 1, 0.0)
@@ -157,6 +154,11 @@ class BlockedLightPass(Pass):
         self.gpu = gpu
         self.device = d = gpu.device
         self.mode, self.kernel_size, self.structure = il_mode, kernel_size, structure
+        #: its gather (gathers.py): naive4's per-texel weights (four bilinearly blended K×K
+        #: kernels) sum to the nine-block ones, so its trace weighs both the same way
+        #: (blocked_code); the hybrid's traces the kernel's (K+1)² VPLs, then the far field's 2C²
+        #: coarse ones (two orientation groups per cluster, passes/far_field.py)
+        self.gather = gather(il_mode)
         self.stride = stride
         self.loop_advice = structure_class(structure).loop_advice
         #: (C, q) of a light kind's far field (LightKind.far_divisor) → its coarse VPL records'
@@ -175,7 +177,7 @@ class BlockedLightPass(Pass):
         self.retraces = 0
         self.partial = None
         #: what the other modes bind as the coarse VPL records (C = 1: two, never read)
-        self.no_coarse_vpls = None if il_mode == "hybrid" else d.create_buffer(
+        self.no_coarse_vpls = None if self.gather.far_field else d.create_buffer(
             label="blocked: no coarse VPLs", size=self.records.count * COARSE_VPL_RECORD.size,
             usage=wgpu.BufferUsage.STORAGE | wgpu.BufferUsage.UNIFORM)
         #: far_out of the traces that do not write the far field (FUSED_FAR off)
@@ -191,7 +193,7 @@ class BlockedLightPass(Pass):
         self.recorded = TraceLayout(VPL_CHUNK, VPL_CHUNK, 1, 0, 0)
 
     def _far_shape(self, light_kind, thin: bool = False) -> tuple[int, int]:
-        return (far_field_shape(self.settings, light_kind, thin) if self.mode == "hybrid"
+        return (far_field_shape(self.settings, light_kind, thin) if self.gather.far_field
                 else (1, 1))
 
     def records_for(self, light_kind, thin: bool = False) -> CoarseVplRecords:
@@ -238,7 +240,7 @@ class BlockedLightPass(Pass):
                 {0: BINDINGS, FRAME_GROUP: FRAME, STRUCTURE_GROUP: cls.trace_group(),
                  RECORDS_GROUP: records.group},
                 ["clear_stats", "trace", "resolve"], includes={"structure": cls.trace_shader, **records.includes},
-                WORKGROUP=WORKGROUP, IL_MODE=IL_MODES[self.mode], KERNEL_SIZE=self.kernel_size,
+                WORKGROUP=WORKGROUP, IL_MODE=self.gather.blocked_code, KERNEL_SIZE=self.kernel_size,
                 LIST_CHUNK=LIST_CHUNK, EPS_T=EPS_T, FAR_SIZE=far[0], CLUSTER=far[1],
                 FAR_TRACE_STRIDE=far_stride, FAR_IMPORTANCE=FAR_IMPORTANCE, FAR_STRONG_STRIDE=strong,
                 NEAR_GROUP=self.near_group, NEAR_STRIDE=near_stride, NEAR_SPLIT=self.near_split,
@@ -249,10 +251,10 @@ class BlockedLightPass(Pass):
         """(VPLs per pixel, their row length): the (K+1)² union of the kernels as ((K+1)/G)²
         units of G×G texels (G = 1 but in hybrid, NEAR_SHADOW_UNITS; hybrid: then the 2C² coarse
         VPLs of a view of `light_kind`), or every texel of the VPL map (`full`: the RSM)."""
-        if self.mode == "full":
+        if self.gather.near == "full":
             return map_size * map_size, map_size
         row = -(-(self.kernel_size + 1) // self.near_group)
-        if self.mode == "hybrid":
+        if self.gather.far_field:
             far = self._far_shape(light_kind, thin)[0]
             return row * row + 2 * far ** 2, row
         return row * row, row

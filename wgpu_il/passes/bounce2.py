@@ -37,7 +37,7 @@ VPL_OUTPUTS = tuple(Output(f"bounce2.{name}", "rgba32float", "bounce2_vpl")
 
 def bounce2_on(settings) -> bool:
     """The second bounce runs: bounces=2 and an indirect light to bounce."""
-    return settings.bounces == 2 and settings.il != "off"
+    return settings.bounces == 2 and settings.gather.gathers
 
 
 def bounce2_vpl_size(settings) -> tuple[int, int]:

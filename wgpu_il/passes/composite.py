@@ -35,7 +35,7 @@ class CompositePass(ComputePass):
         s, t = ctx.settings, ctx.textures
         temporal = temporal_on(s)
         irradiance = "il.temporal" if temporal else "il.upsampled"
-        flags = (int(s.il != "off"), int(shadows_on(s) and not temporal))
+        flags = (int(s.gather.gathers), int(shadows_on(s) and not temporal))
         params = self.param_slot(ctx, flags, lambda: COMPOSITE_PARAMS.pack(flags=[*flags, 0, 0]))
         bg = self.bind((ctx.generation, irradiance), {
             "params": ctx.uniforms, "direct": t["direct"], "il_irradiance": t[irradiance],

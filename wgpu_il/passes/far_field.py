@@ -43,14 +43,14 @@ FUSE_FAR_FIELD = os.environ.get("WGPU_IL_SEPARATE_FAR_FIELD", "") in ("", "0")
 
 
 def hybrid_on(settings) -> bool:
-    return settings.il == "hybrid"
+    return settings.gather.far_field
 
 
 def far_field_fused(settings, light_shadowed: bool = True) -> bool:
     """Whether a light view's far field comes from its blocked-IL trace (FUSE_FAR_FIELD): the
     hybrid gather with indirect shadows traced for the view (`light_shadowed`: within the
     shadow budget), at the far field's resolution (shadow_scale ¼)."""
-    return (FUSE_FAR_FIELD and settings.il == "hybrid" and shadows_on(settings) and light_shadowed
+    return (FUSE_FAR_FIELD and settings.gather.far_field and shadows_on(settings) and light_shadowed
             and settings.shadow_scale == FAR_FIELD_SCALE)
 
 

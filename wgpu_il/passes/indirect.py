@@ -9,7 +9,7 @@ import math
 import wgpu
 
 from ..bindings import Storage, StorageTexture, Texture, Uniform
-from ..layouts import IL_MODE_CODES, IL_PARAMS
+from ..layouts import IL_PARAMS
 from .base import ComputePass, Output
 
 #: VPLs one invocation of the full gather evaluates per dispatch: lavapipe stops an invocation's
@@ -17,12 +17,6 @@ from .base import ComputePass, Output
 #: are summed over ceil(R² / chunk) dispatches, each a band of whole RSM rows. A quarter of the
 #: limit leaves room for the loops around it; on GPUs the extra dispatches cost microseconds.
 FULL_GATHER_CHUNK = 16384
-
-
-def gather_mode(il: str) -> str:
-    """The indirect pass's own mode: "hybrid"'s near field is the kernel, unchanged
-    (passes/far_field.py adds the far field)."""
-    return "kernel" if il == "hybrid" else il
 
 
 def receiver_step(low_size, full_size) -> tuple[int, int]:
@@ -45,14 +39,16 @@ class IndirectLightPass(ComputePass):
 
     @staticmethod
     def key(settings):
-        return (gather_mode(settings.il), settings.kernel)
+        # the pass's own gather (gathers.py `near`): "hybrid"'s near field is the kernel's
+        # pipeline, shared with il="kernel" (passes/far_field.py adds the far field)
+        return (settings.gather.near, settings.kernel)
 
     def constants(self, settings):
-        return {"IL_MODE": IL_MODE_CODES[gather_mode(settings.il)], "KERNEL_SIZE": settings.kernel}
+        return {"IL_MODE": settings.gather.shader_code, "KERNEL_SIZE": settings.kernel}
 
     def __init__(self, gpu, settings, light_kind=None):
         super().__init__(gpu, settings)
-        self.mode, self.kernel_size = gather_mode(settings.il), settings.kernel
+        self.mode, self.kernel_size = settings.gather.near, settings.kernel
         self.partial_sum = None
 
     def row_chunks(self, side: int) -> list[tuple[int, int]]:
@@ -60,11 +56,6 @@ class IndirectLightPass(ComputePass):
             return [(0, 0)]
         rows = max(1, FULL_GATHER_CHUNK // side)
         return [(r, min(r + rows, side)) for r in range(0, side, rows)]
-
-    def vpl_evaluations_per_pixel(self, rsm_size: int) -> int:
-        """VPLs evaluated per receiver (texels outside the map or empty are counted too)."""
-        return {"kernel": (self.kernel_size + 1) ** 2, "naive4": 4 * self.kernel_size ** 2,
-                "full": rsm_size ** 2}[self.mode]
 
     def record(self, encoder, ctx):
         """Gathers the VPLs of ctx.vpls: (prefix, side), ("rsm", R) or ("vpl", R / 2^L)."""

@@ -52,8 +52,8 @@ def summed_textures(settings, lowres: bool = False) -> list[str]:
     """The textures the frame sums over light views with these settings: `direct`, then the
     IL and blocked IL at full resolution, or (`lowres`) at the resolutions they are gathered."""
     names = ["direct"]
-    if settings.il != "off":
-        names += ["il.lowres", "il.far_lowres"][:1 + (settings.il == "hybrid")] if lowres \
+    if settings.gather.gathers:
+        names += ["il.lowres", "il.far_lowres"][:1 + settings.gather.far_field] if lowres \
             else ["il.upsampled"]
     if shadows_on(settings):
         names.append("shadow.blocked_lowres" if lowres else "shadow.blocked")

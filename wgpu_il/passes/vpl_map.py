@@ -10,7 +10,7 @@ from .base import ComputePass, Output
 
 def vpl_map_on(settings) -> bool:
     """The kernel gathers from a merged level (the full gather reads the RSM itself)."""
-    return settings.il in ("kernel", "naive4", "hybrid") and settings.vpl_map_level > 0
+    return settings.gather.kernel_based and settings.vpl_map_level > 0
 
 
 class VplMapPass(ComputePass):

@@ -142,7 +142,7 @@ class Viewer(LightActions):
         self.last_display = None    # the same with a text HUD drawn in, when hud == "text"
         self.screenshots: list[Path] = []
         self.closed = False
-        self._last_il = self.home_settings.il if self.home_settings.il != "off" else "kernel"
+        self._last_il = self.home_settings.il if self.home_settings.gather.gathers else "hybrid"  # default
         self._last_shadows = self.home_settings.shadows if self.home_settings.shadows != "off" else None
         self._drag = None  # (mode, last x, last y)
         self._held: dict[str, float] = {}  # key (lower case) → time it went down
@@ -416,7 +416,7 @@ class Viewer(LightActions):
             self._last_shadows = value
         note = ""
         if name in ("shadows", "il") and self.renderer.settings.shadows != "off" \
-                and self.renderer.settings.il == "off":
+                and not self.renderer.settings.gather.gathers:
             note = " (indirect shadows need indirect light: press i)"
         self._say(f"{name} = {value}{note}")
         return True
@@ -437,7 +437,7 @@ class Viewer(LightActions):
 
     def toggle_il(self):
         s = self.renderer.settings
-        self.set_setting("il", "off" if s.il != "off" else self._last_il)
+        self.set_setting("il", "off" if s.gather.gathers else self._last_il)
 
     def toggle_shadows(self):
         s = self.renderer.settings

@@ -38,7 +38,7 @@ def hud_lines(viewer, timings: bool = True) -> list[str]:
     else:
         lines.append(f"view: {view_label(viewer, view)}"
                      + ("" if view == viewer.view else f" ({viewer.view} not produced)"))
-    il = "off" if s.il == "off" else f"{s.il} K={s.kernel} L={s.vpl_map_level} scale {s.il_scale:g}"
+    il = f"{s.il} K={s.kernel} L={s.vpl_map_level} scale {s.il_scale:g}" if s.gather.gathers else "off"
     lines.append(f"IL {il}")
     n = grid_value(viewer.renderer)
     # the grid N of a structure built on a grid (its setup has one: grid, occupancy)
