@@ -509,6 +509,24 @@ def test_window_under_xvfb(x_display, tmp_path):
 # ----------------------------------------------------------------------------- CLI, examples
 
 
+def test_view_hud_imgui_without_imgui_bundle_is_refused_before_the_window(monkeypatch, capsys):
+    """`--hud imgui` without imgui-bundle was found only by the Viewer, once its window had
+    appeared (the window flashed up, then the error): now one line naming the install, exit 1,
+    and no window."""
+    from wgpu_il.cli.view import main
+    from wgpu_il.viewer import window
+
+    monkeypatch.setitem(sys.modules, "imgui_bundle", None)  # its import raises ImportError
+    opened = []
+    monkeypatch.setattr(window, "run_window", lambda *a, **k: opened.append(a))
+    code = main(["cornell", "--hud", "imgui", "--width", "32", "--height", "24"])
+    err = capsys.readouterr().err
+    assert code == 1 and not opened, err
+    assert err.count("\n") == 1 and "pip install 'wgpu_il[view]'" in err and "--hud text" in err
+    assert main(["cornell", "--hud", "auto", "--width", "32", "--height", "24"]) == 0
+    assert opened  # "auto" falls back to the text HUD: the window opens
+
+
 def test_view_subcommand_parser(capsys):
     from wgpu_il.cli.view import add_parser as add_view_parser
     from wgpu_il.cli.view import run as cmd_view

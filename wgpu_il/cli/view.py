@@ -46,10 +46,11 @@ def run(args):
     from ..numeric import check_render_options
     from ..scenes.load import choose_lights, load_scene, parse_camera_spec, parse_light_spec
     from ..settings import RenderSettings
-    from ..viewer.options import check_window_size
+    from ..viewer.options import check_imgui_hud, check_window_size
     from ..viewer.window import run_window
 
     # every setting before the window opens (else a window flashed up, then the error)
+    check_imgui_hud(args.hud)
     check_render_options(args)
     RenderSettings(width=args.width, height=args.height, **settings_from_args(args))
     if args.frames is not None and args.frames < 1:

@@ -60,7 +60,7 @@ from .light_views import (
     light_debug_image,
     parse_light_view,
 )
-from .options import check_viewer_options, default_render_scale
+from .options import check_imgui_hud, check_viewer_options, default_render_scale, imgui_missing
 from .presentation import Presenter
 from .state import (
     EXTRA_VIEW_PREFIXES,
@@ -188,13 +188,8 @@ class Viewer(LightActions):
         if hud not in ("auto", "imgui", "text", "off"):
             raise WgpuIlError(f"hud must be auto, imgui, text or off, got {hud!r}")
         if hud in ("auto", "imgui"):
-            try:
-                import imgui_bundle  # noqa: F401
-                from wgpu.utils.imgui import ImguiRenderer  # noqa: F401
-            except ImportError as e:
-                if hud == "imgui":
-                    raise WgpuIlError(f"the imgui HUD needs imgui-bundle ({e}); "
-                                      "pip install 'wgpu_il[view]', or use --hud text") from None
+            if imgui_missing(hud) is not None:
+                check_imgui_hud(hud)  # "imgui": one line naming the install
                 return "text"
             return "imgui" if self.canvas is not None else ("text" if hud == "imgui" else "off")
         return hud

@@ -33,6 +33,29 @@ def check_viewer_options(size, renderer, screenshot_dir, frames_in_flight) -> tu
     return (int(size[0]), int(size[1])), Path(screenshot_dir)
 
 
+def imgui_missing(hud: str) -> str | None:
+    """Why the imgui HUD cannot be had (None: it can, or `hud` does not ask for it): imgui-bundle
+    and wgpu's imgui renderer must import. One place for the CLI, which asks before the window
+    opens (the Viewer found out only once its window was up: the window flashed, then the
+    error), and for the Viewer's own "auto"/"imgui" choice."""
+    if hud not in ("auto", "imgui"):
+        return None
+    try:
+        import imgui_bundle  # noqa: F401
+        from wgpu.utils.imgui import ImguiRenderer  # noqa: F401
+    except ImportError as e:
+        return str(e) or type(e).__name__
+    return None
+
+
+def check_imgui_hud(hud: str) -> None:
+    """WgpuIlError naming the install when `hud` is "imgui" and imgui-bundle does not import."""
+    why = imgui_missing(hud) if hud == "imgui" else None
+    if why is not None:
+        raise WgpuIlError(f"the imgui HUD needs imgui-bundle ({why}): pip install "
+                          "'wgpu_il[view]', or use --hud text")
+
+
 def default_render_scale(gpu) -> float:
     """The render resolution as a fraction of the window when none is asked for: 0.5 on a CPU
     adapter such as lavapipe (whose frames cost the host's cores), else 1."""
