@@ -468,6 +468,74 @@ def test_interrupted_animate_keeps_complete_frames_only(tmp_path, capsys, monkey
         assert _video_frames(tmp_path / partial) == 3
 
 
+def _interrupt_in_the_encode(monkeypatch, suffix: str, signal_it: bool = False) -> list:
+    """Make the final encode of a `suffix` video meet Ctrl-C once: raised inside it (imageio's
+    GIF write; the wait for ffmpeg to finish the MP4), or with `signal_it` sent as a real SIGINT
+    from inside it (noted by io.deferred_interrupts, as a first Ctrl-C is). Returns the list of
+    the encodes run (one entry per GIF write or ffmpeg wait)."""
+    import os
+    import signal
+    import subprocess
+
+    from wgpu_il import writers
+
+    calls = []
+
+    def interrupt():
+        if signal_it:
+            os.kill(os.getpid(), signal.SIGINT)
+        else:
+            raise KeyboardInterrupt
+
+    if suffix == ".gif":
+        import imageio.v3 as iio
+
+        real = iio.imwrite
+
+        def imwrite(*a, **kw):
+            calls.append(1)
+            if len(calls) == 1:
+                interrupt()
+            return real(*a, **kw)
+
+        monkeypatch.setattr(iio, "imwrite", imwrite)
+    else:
+        real = subprocess.Popen.wait
+
+        def wait(self, timeout=None):
+            if timeout == writers.FFMPEG_FINISH_SECONDS:  # ours, for ffmpeg to finish the file
+                calls.append(1)
+                if len(calls) == 1:
+                    interrupt()
+            return real(self, timeout)
+
+        monkeypatch.setattr(subprocess.Popen, "wait", wait)
+    return calls
+
+
+@pytest.mark.parametrize("signal_it", [False, True], ids=["raised-inside", "sigint"])
+@pytest.mark.parametrize("suffix", [".gif", ".mp4"])
+def test_an_interrupt_during_the_final_encode_keeps_every_rendered_frame(
+        tmp_path, capsys, monkeypatch, suffix, signal_it):
+    """Ctrl-C during a GIF's encode (or while ffmpeg finished the MP4) threw the rendered
+    frames away with the temporary file (writer.abort()): they are kept as clip.partial.*,
+    whole, the existing clip.* untouched, and the line says so. A first Ctrl-C (deferred) lets
+    the encode finish once; one raised inside it is encoded again under the partial name."""
+    out = tmp_path / f"clip{suffix}"
+    out.write_bytes(b"the user's earlier clip")
+    calls = _interrupt_in_the_encode(monkeypatch, suffix, signal_it)
+    code, _, err = run_animate(capsys, "cornell", "-o", str(out), "--frames", "4", "--orbit",
+                               *TINY)
+    partial = tmp_path / f"clip.partial{suffix}"
+    assert code == 130, err
+    assert "interrupted while encoding" in err and "after all 4 frames were rendered" in err, err
+    assert f"{partial} holds the 4 frames" in err and err.count("\n") == 1, err
+    assert out.read_bytes() == b"the user's earlier clip"
+    assert sorted(p.name for p in tmp_path.iterdir()) == sorted([out.name, partial.name])
+    assert _video_frames(partial) == 4
+    assert len(calls) == (1 if signal_it else 2)  # a deferred Ctrl-C: encoded once
+
+
 def test_interrupt_before_any_frame_writes_no_video(tmp_path, capsys, monkeypatch):
     _interrupt_after(monkeypatch, 0)
     code, _, err = run_animate(capsys, "cornell", "-o", str(tmp_path / "c.mp4"), *TINY)

@@ -20,7 +20,9 @@ Outputs, by the name given to -o:
 
 Interrupting (Ctrl-C, SIGTERM, SIGHUP) never replaces an existing output: the frames finished
 so far are kept under a distinct name (`out.partial.mp4`, `frames/0000.partial.png`, ...) and
-the message says so; with no frame finished nothing is written. Every output is staged in
+the message says so; with no frame finished nothing is written. During the final encode (a
+GIF's, or ffmpeg finishing the MP4) the encode runs to its end and every rendered frame is
+kept so, under the partial name. Every output is staged in
 hidden temporary files and renamed into place only when complete and checked (writers.py).
 The command then exits with status 130 (128 + the signal's number for SIGTERM/SIGHUP).
 """
@@ -253,13 +255,29 @@ def render_sequence(scene, output: str, renderer, frames: int | None = None, fps
             bar.close()
         writer.abort()
         raise
+    if bar is not None:
+        bar.close()
+    what = None
     try:
-        what = writer.close()
+        # the final encode (a GIF's whole file, ffmpeg's last frames) with signals deferred: a
+        # Ctrl-C there lets it finish, and the file is then kept as the partial output (it
+        # ended in abort(): every rendered frame thrown away); one that lands inside all the
+        # same (a second Ctrl-C) leaves the frames for interrupted() to encode again
+        with io.deferred_interrupts():
+            writer.encode()
+            io.raise_pending_interrupt()
+            what = writer.close()  # renamed into place
+    except KeyboardInterrupt as e:
+        if what is not None:  # it came while the finished output was renamed into place
+            interrupt = KeyboardInterrupt(f"interrupted once every frame was written: {what}")
+        else:
+            kept = writer.interrupted()
+            interrupt = KeyboardInterrupt(f"interrupted while encoding {output}, after all "
+                                          f"{writer.count} frames were rendered: {kept}")
+        interrupt.signum = getattr(e, "signum", None)
+        raise interrupt from None
     except BaseException:
         writer.abort()
         raise
-    finally:
-        if bar is not None:
-            bar.close()
     return SequenceResult(writer.count, frames, time.perf_counter() - t0, what,
                           fps=getattr(writer, "played_fps", fps))

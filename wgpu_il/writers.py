@@ -12,8 +12,13 @@ whole sequence is done:
 
 Interrupted (Ctrl-C, SIGTERM, SIGHUP): an existing output is never replaced. The finished
 frames are kept under a distinct name, `out.partial.mp4` / `frames/0000.partial.png` (or
-`.partial-2`, ... if that exists too), and the message says so. A failure (disk full, a broken
-encoder) removes the temporaries and leaves the existing output as it was.
+`.partial-2`, ... if that exists too), and the message says so. That holds during the final
+encode too (`encode()`: a GIF's whole file, ffmpeg's last frames): an interrupt inside it
+leaves the frames in hand (a GIF's in memory, ffmpeg running on), and `interrupted()` encodes
+them again under the partial name (it threw them away with the temporary file). animate.py
+defers the first signal there, so the encode runs once; a second one, raised inside it, starts
+a GIF's encode over, and a third gives up (nothing written, the existing output untouched).
+A failure (disk full, a broken encoder) removes the temporaries and leaves the existing output as it was.
 """
 
 from __future__ import annotations
@@ -103,6 +108,7 @@ class FrameSequence:
 
     def open(self, size):
         self.created = []  # folders we make, outermost first: removed if left empty
+        self.encoded = False
         self._make_folder(Path(self.pattern % 0).parent)
 
     def _make_folder(self, folder: Path):
@@ -137,6 +143,10 @@ class FrameSequence:
     def count(self) -> int:
         """Frames written whole: those published plus those staged."""
         return self.published + len(self.staged)
+
+    def encode(self):
+        """Nothing to finish: every frame is a whole staged file already (the writers' final
+        step, `_TempVideo.encode`)."""
 
     def close(self) -> str:
         # every name checked before any frame is renamed into place: a folder in the way of
@@ -214,6 +224,7 @@ class _TempVideo:
         self.fps = fps
         self.count = 0
         self.tmp: Path | None = None
+        self.encoded = False  # the temporary holds every frame, checked (encode())
         if not path.parent.is_dir():
             raise OutputError(f"cannot write {path}: folder {path.parent} does not exist")
         if path.is_dir():
@@ -227,7 +238,12 @@ class _TempVideo:
             raise OutputError(f"cannot write {self.path}: the encoder wrote nothing (disk "
                               "full?); the existing file is untouched")
 
-    def _finish(self, target: Path):
+    def encode(self):
+        """Finish the file in its temporary (a GIF's whole encode, ffmpeg's last frames) and
+        check it. An interrupt inside leaves what it needs to run again (the GIF's frames,
+        ffmpeg's process): `interrupted()` then encodes the frames under the partial name."""
+        if self.encoded:
+            return
         self._close_writer()
         try:
             self._verify()
@@ -236,6 +252,10 @@ class _TempVideo:
         except Exception as e:
             raise OutputError(f"cannot write {self.path}: the encoded file does not read back "
                               f"({os_error_text(e)}); the existing file is untouched") from None
+        self.encoded = True
+
+    def _finish(self, target: Path):
+        self.encode()
         io.publish(self.tmp, target)
         self.tmp = None
 
@@ -379,12 +399,12 @@ class Mp4Video(_TempVideo):
         FFMPEG_FINISH_SECONDS, or at once when `quietly`: the file is discarded anyway)."""
         import subprocess
 
-        process, self.process = self.process, None
+        process = self.process
         try:
             if process is None:
                 return
             try:
-                process.stdin.close()
+                process.stdin.close()  # again after an interrupt in the wait: a no-op
             except OSError:
                 pass  # ffmpeg already gone: its exit status says how it went
             if quietly:
@@ -395,6 +415,9 @@ class Mp4Video(_TempVideo):
                 process.kill()
                 process.wait()
                 code = None
+            # only once it has ended: an interrupt in the wait left ffmpeg finishing a file of
+            # every frame, which interrupted() waits for again and keeps (it was dropped)
+            self.process = None
             if code != 0 and not quietly:
                 why = "did not finish in time" if code is None else f"failed (exit status {code})"
                 raise OutputError(f"cannot write {self.path}: the encoder {why}"
@@ -473,18 +496,21 @@ class GifVideo(_TempVideo):
         return written[:-1] + "".join(f"; {n}" for n in notes) + ")"
 
     def _close_writer(self, quietly=False):
-        frames, self.frames = self.frames, []
-        if not frames:
+        if quietly or not self.frames:  # abort: the file is discarded, nothing to encode
+            self.frames = []
             return
         try:
             import imageio.v3 as iio
 
-            iio.imwrite(self.tmp, np.stack(frames), extension=".gif", plugin="pillow",
+            iio.imwrite(self.tmp, np.stack(self.frames), extension=".gif", plugin="pillow",
                         duration=self.delay_ms, loop=0)
         except Exception as e:
-            if not quietly:
-                raise OutputError(f"cannot write {self.path}: {os_error_text(e)}; the existing "
-                                  "file is untouched") from None
+            self.frames = []
+            raise OutputError(f"cannot write {self.path}: {os_error_text(e)}; the existing "
+                              "file is untouched") from None
+        # dropped only once encoded: an interrupt inside the encode keeps them for
+        # interrupted(), which writes them again as the partial GIF (they were lost)
+        self.frames = []
 
 
 def open_output(output: str, fps: float, linear: bool = False, quality: float = 8.0):
