@@ -62,6 +62,7 @@ from .light_views import (
 )
 from .options import check_imgui_hud, check_viewer_options, default_render_scale, imgui_missing
 from .presentation import Presenter
+from .screenshots import ScreenshotActions
 from .state import (
     EXTRA_VIEW_PREFIXES,
     GRID_SETTING,
@@ -83,7 +84,7 @@ from .state import (
 WINDOW_FRAMES_IN_FLIGHT = {"GPU": 3, "CPU": 2}
 
 
-class Viewer(LightActions):
+class Viewer(LightActions, ScreenshotActions):
     """The interactive viewer. `canvas` is a rendercanvas canvas (glfw window, offscreen canvas)
     or None to run headless: then `draw()` just returns the display image.
 
@@ -632,62 +633,6 @@ class Viewer(LightActions):
         """The last frame was read back (a screenshot can be taken of it)."""
         return (self.last_frame is not None and self.last_image is not None
                 and (self.last_view != "final" or self.last_frame.image is not None))
-
-    # -- screenshots ---------------------------------------------------------------------
-
-    def request_screenshot(self):
-        """Save the last frame now, or the next one if nothing was drawn yet (the key, the
-        panel's button). A failure (a missing or unwritable folder, a full disk) is the HUD's
-        status line, not an exception: raised inside the window's event or draw handler it was
-        a traceback on the terminal (rendercanvas logs it) and the viewer went on anyway."""
-        if self.last_frame is None:
-            self._screenshot_pending = True
-            return
-        if not self._has_picture():  # shown from the GPU (present="gpu"): read it back now
-            frame = self.renderer.render(self.scene, camera=self.camera_ctl.camera(),
-                                         lights=self.lights.frame_lights()[0], buffers=())
-            self.last_frame, self.last_view = frame, "final"
-            self.last_image = np.ascontiguousarray(frame.image[..., :3], np.uint8)
-        self._save_screenshot()
-
-    def _save_screenshot(self):
-        try:
-            self.screenshot()
-        except WgpuIlError:
-            pass  # screenshot() said why in the status line
-
-    def screenshot(self, stem: str | Path | None = None) -> tuple[Path, Path]:
-        """Write STEM.png (the view's display image, no HUD) and STEM.exr (its linear data:
-        radiance for the final image, the raw buffer for a debug view)."""
-        from .. import io
-
-        if self.last_frame is None:
-            raise WgpuIlError("nothing drawn yet: no screenshot")
-        view = self.last_view
-        def named(stem: Path, extension: str) -> Path:
-            # STEM + extension, not Path.with_suffix: a scene loaded from a file is named after
-            # it ("cornell.glb"), and with_suffix took ".glb-final-000" for the stem's suffix
-            return stem.with_name(stem.name + extension)
-
-        if stem is None:
-            tag = view.replace(".", "-").replace("/", "-")
-            n = 0
-            while True:
-                stem = self.screenshot_dir / f"{self.scene.name}-{tag}-{n:03d}"
-                if not (named(stem, ".png").exists() or named(stem, ".exr").exists()):
-                    break
-                n += 1
-        stem = Path(stem)
-        linear = self.last_frame.color if view == "final" else self.last_frame.buffers[view]
-        try:
-            png = io.save(named(stem, ".png"), self.last_image)
-            exr = io.save(named(stem, ".exr"), np.asarray(linear, np.float32))
-        except WgpuIlError as e:
-            self._say(f"screenshot failed: {e}")
-            raise
-        self.screenshots += [png, exr]
-        self._say(f"saved {png} + {exr.name}")
-        return png, exr
 
     # -- HUD -----------------------------------------------------------------------------
 
