@@ -6,6 +6,8 @@ structures and debug views, and read the per-pass GPU timings.
 Keys and mouse: drag orbits, right/middle/Shift-drag pans, the wheel zooms, F flies (WASD), Ctrl-drag
 aims the light, Alt-drag moves it, [ ] cone, , . intensity, V cycles debug views, I toggles
 indirect light, X indirect shadows, P screenshot, H HUD, Esc quits (the HUD lists them all).
+A scene with glTF animations plays them: Space/Enter play/pause, ; and ' step, Home rewinds
+(`Viewer(canvas, scene, animation=NAME, play=False, loop=False, start=S)` picks and starts).
 
 How it is tested: tests/test_viewer.py imports `setup()` and drives it on rendercanvas's
 offscreen canvas with synthetic events (test_example_viewer_setup); `__main__` opens the window

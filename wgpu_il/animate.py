@@ -156,8 +156,8 @@ def render_sequence(scene, output: str, renderer, frames: int | None = None, fps
     from .limits import MAX_FRAMES, check_frame_plan
     from .renderer import Renderer
     from .scene import Camera
+    from .scenes.animation import animation_option, find_animation
     from .scenes.animation import duration as anim_duration
-    from .scenes.animation import find_animation
     from .scenes.load import require_camera_and_light
 
     # the Python caller's arguments, at the call: render_sequence("cornell", ...) ended in
@@ -172,8 +172,9 @@ def render_sequence(scene, output: str, renderer, frames: int | None = None, fps
     if not (isinstance(fps, numbers.Real) and not isinstance(fps, bool) and fps > 0
             and math.isfinite(fps)):
         raise SettingsError(f"fps must be a positive number, got {fps!r}")
-    if animation is not None:
-        find_animation(scene, animation)  # a clear error for an unknown name, before any work
+    # a clear error for an unknown name or a scene without animations, before any work; a
+    # whole number that is no animation's name is its index (as `wgpu-il view` reads it)
+    animation = animation_option(scene, animation)
     animated = bool(scene.animations)
     if frames is None:
         end = anim_duration(scene, animation) if animated else 0.0

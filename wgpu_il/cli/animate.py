@@ -40,8 +40,9 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     p.add_argument("--loop", action="store_true",
                    help="wrap animation time over the animation's length instead of holding the "
                         "last pose")
-    p.add_argument("--animation", metavar="NAME",
-                   help="play only this glTF animation (default: all of them at once)")
+    p.add_argument("--animation", metavar="NAME|INDEX",
+                   help="play only this glTF animation, by name or index (default: all of them "
+                        "at once)")
     p.add_argument("--orbit", action="store_true",
                    help="circle the camera about the vertical axis through what it looks at")
     p.add_argument("--orbit-degrees", type=float, default=360.0,

@@ -35,6 +35,17 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
                    help="cap the frame rate (default: none, as fast as the GPU renders)")
     p.add_argument("--vsync", action="store_true",
                    help="wait for the display's refresh (default: off where the display allows)")
+    # the animation options as `animate` names them (the viewer loops by default: --no-loop)
+    p.add_argument("--animation", metavar="NAME|INDEX",
+                   help="play only this glTF animation (default: all of them at once; a scene "
+                        "with animations plays from the start, Space/Enter pauses)")
+    p.add_argument("--start", type=float, default=0.0,
+                   help="animation time to start at, seconds (default %(default)s)")
+    p.add_argument("--loop", action=argparse.BooleanOptionalAction, default=True,
+                   help="wrap animation time at the end of the animation (default: on; "
+                        "--no-loop stops at the last pose)")
+    p.add_argument("--no-play", dest="play", action="store_false",
+                   help="open with the animation paused at --start")
     p.add_argument("--frames", type=int, default=None, help="close after N frames (tests, CI)")
     p.add_argument("--screenshot", action="store_true",
                    help="with --frames: take a screenshot before closing")
@@ -43,7 +54,8 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
 
 
 def run(args):
-    from ..numeric import check_render_options
+    from ..numeric import check_render_options, finite_option
+    from ..scenes.animation import animation_option
     from ..scenes.load import choose_lights, load_scene, parse_camera_spec, parse_light_spec
     from ..settings import RenderSettings
     from ..viewer.options import check_imgui_hud, check_window_size
@@ -52,6 +64,7 @@ def run(args):
     # every setting before the window opens (else a window flashed up, then the error)
     check_imgui_hud(args.hud)
     check_render_options(args)
+    finite_option(args.start, "--start", -1e9, 1e9)
     RenderSettings(width=args.width, height=args.height, **settings_from_args(args))
     if args.frames is not None and args.frames < 1:
         raise WgpuIlError(f"--frames must be at least 1, got {args.frames}")
@@ -72,12 +85,16 @@ def run(args):
     # that frame it, as `render` says it (the renderer said it with "Renderer.resize", of the
     # frame at --scale, and again at every new size while the window was being resized)
     warn_of_camera_aspect(scene.camera, args.width, args.height)
+    # an unknown --animation (the scene's names listed), or one of a scene without any: one
+    # line before the window opens (the Viewer reads it the same way)
+    animation_option(scene, args.animation)
     # the window's size and its frame's against the GPU and the memory budget, before it opens
     check_window_size(args.width, args.height, args.scale, args.rsm_size,
                       getattr(args, "shadow_map_size", None))
     run_window(scene, args.width, args.height, frames=args.frames, screenshot=args.screenshot,
                max_fps=args.max_fps, vsync=args.vsync,
                hud=args.hud, render_scale=args.scale, screenshot_dir=args.screenshot_dir,
+               animation=args.animation, start=args.start, loop=args.loop, play=args.play,
                **settings_from_args(args))
 
 

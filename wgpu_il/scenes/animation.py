@@ -293,13 +293,34 @@ def find_animation(scene, which) -> Animation:
     if isinstance(which, int) and not isinstance(which, bool):
         if 0 <= which < len(scene.animations):
             return scene.animations[which]
-        raise SceneError(f"scene {scene.name!r} has {len(scene.animations)} animation(s); "
-                         f"there is no animation {which}")
+        raise SceneError(f"scene {scene.name!r} has {len(scene.animations)} animation(s), "
+                         f"{[a.name for a in scene.animations]}; there is no animation {which}")
     for a in scene.animations:
         if a.name == which:
             return a
     raise SceneError(f"scene {scene.name!r} has no animation named {which!r}; it has "
                      f"{[a.name for a in scene.animations] or 'none'}")
+
+
+def animation_option(scene, which) -> Animation | None:
+    """The animation an `--animation NAME|INDEX` option (or an `animation=` argument) names:
+    None for all of them at once; a name, else a whole number as the index, or an Animation.
+    One SceneError line otherwise: the scene's names for an unknown one, or that the scene has
+    none (`wgpu-il view` and `animate` both read it so)."""
+    if which is None or isinstance(which, Animation):
+        return which
+    if not scene.animations:
+        raise SceneError(f"scene {scene.name!r} has no animations: there is no animation "
+                         f"{which!r} to play (leave out --animation)")
+    if isinstance(which, str) and not any(a.name == which for a in scene.animations):
+        text = which.strip()
+        if text.isdigit():
+            which = int(text)
+        else:
+            raise SceneError(f"scene {scene.name!r} has no animation named {which!r}; it has "
+                             f"{[a.name for a in scene.animations]} (or give an index, 0 to "
+                             f"{len(scene.animations) - 1})")
+    return find_animation(scene, which)
 
 
 def evaluate(scene, t: float, animation=None, loop: bool = False) -> None:

@@ -61,6 +61,7 @@ from .light_views import (
     parse_light_view,
 )
 from .options import check_imgui_hud, check_viewer_options, default_render_scale, imgui_missing
+from .playback import Playback, PlaybackActions
 from .presentation import Presenter
 from .screenshots import ScreenshotActions
 from .state import (
@@ -84,7 +85,7 @@ from .state import (
 WINDOW_FRAMES_IN_FLIGHT = {"GPU": 3, "CPU": 2}
 
 
-class Viewer(LightActions, ScreenshotActions):
+class Viewer(LightActions, PlaybackActions, ScreenshotActions):
     """The interactive viewer. `canvas` is a rendercanvas canvas (glfw window, offscreen canvas)
     or None to run headless: then `draw()` just returns the display image.
 
@@ -98,16 +99,21 @@ class Viewer(LightActions, ScreenshotActions):
     each frame's display image read back into numpy (`last_image`; the text HUD and the debug
     views always take this path), "gpu" (the window's) blits the renderer's display texture
     onto the canvas on the GPU for the final view, reading nothing back but for a screenshot.
+    The scene's glTF animation plays from the start (playback.py): `animation` (a name or
+    index; None: all at once), `start` (seconds), `loop` (wrap at the end, else stop there) and
+    `play` (False: paused at `start`), as `wgpu-il view --animation/--start/--no-loop/--no-play`.
     Every other keyword is a render setting (`RenderSettings`)."""
 
     def __init__(self, canvas=None, scene="cornell", *, size=(640, 480), renderer=None, hud="auto",
                  render_scale=None, screenshot_dir=".", frames_in_flight: int = 1,
-                 present: str = "image", **settings):
+                 present: str = "image", animation=None, play: bool = True, loop: bool = True,
+                 start: float = 0.0, **settings):
         from ..renderer import Renderer
 
         self.size, self.screenshot_dir = check_viewer_options(size, renderer, screenshot_dir,
                                                               frames_in_flight)
         self.scene = as_scene(scene)
+        self.playback = Playback(self.scene, animation, play=play, loop=loop, start=start)
         self.canvas = canvas
         if renderer is None:
             renderer = Renderer(*self.size, **settings)
@@ -131,6 +137,7 @@ class Viewer(LightActions, ScreenshotActions):
         #: every scene light with its controller; the selected one is `light_ctl`
         self.lights = LightSet(self.scene.lights, self.camera_ctl.extent,
                                emits=any(m.emits for m in self.scene.materials))
+        self._pose_scene()  # at `start`: the first frame shows the animation's pose
         self._capture = None  # LightCapture, made when a light's debug view is first shown
         self.view = "final"
         self.hud_visible = True
@@ -343,11 +350,14 @@ class Viewer(LightActions, ScreenshotActions):
             light.aim(sx * KEY_AIM_STEP * amount, sy * KEY_AIM_STEP * amount, cam.right, cam.up)
 
     def update(self, dt: float):
-        """Advance held-key motion by dt seconds (fly WASD, held arrows)."""
+        """Advance the animation and held-key motion by dt seconds (fly WASD, held arrows,
+        held step keys)."""
+        self.playback.advance(dt)  # the wall clock's (playback.MAX_PLAY_DT caps it)
         dt = min(max(dt, 0.0), MAX_DT)
         if dt == 0 or not self._held:
             return
         now = time.perf_counter()
+        self._scrub(self._held, now, dt, HOLD_DELAY, self._shift)
         if self.camera_ctl.fly:
             move = np.zeros(3)
             for k in self._held:
@@ -603,6 +613,7 @@ class Viewer(LightActions, ScreenshotActions):
             if dt > 0:
                 self.fps = 1 / dt if self.fps == 0 else 0.9 * self.fps + 0.1 / dt
         self._last_draw_time = now
+        self._pose_scene()
         shown = self.last_frame
         image = self.render_view()
         if self.last_frame is not shown:  # a new frame is presented

@@ -73,6 +73,14 @@ BINDINGS = (
     ("t", "tonemap operator", (("t", False),), "cycle_setting", ("tonemap", 1)),
     ("p / F12", "screenshot: PNG of the view + EXR of its linear data",
      (("p", False), ("F12", None), ("PrintScreen", None)), "request_screenshot", ()),
+    ("Space / Enter", "animation play / pause (in fly mode Space flies up: Enter)",
+     ((" ", None), ("Enter", None)), "toggle_play", ()),
+    ("; / '", "animation time back / on a frame (1/24 s; Shift: 1 s; held: scrub)",
+     ((";", False),), "step_time", (-1,)),
+    ("", "", (("'", False),), "step_time", (1,)),
+    ("", "", ((";", True),), "step_time", (-24,)),
+    ("", "", (("'", True),), "step_time", (24,)),
+    ("Home", "animation back to its start", (("Home", None),), "rewind", ()),
     ("h / F1", "show/hide the HUD", (("h", False), ("F1", None)), "toggle_hud", ()),
     ("Esc / q", "quit", (("Escape", None), ("q", False)), "close", ()),
 )
@@ -153,6 +161,15 @@ class OrbitCamera:
         self.fly = False
         self.fly_speed = 0.5 * self.extent  # metres per second
         self.reset()
+
+    def follow(self, camera: Camera):
+        """`camera` (the scene's, posed by its animation) is home from now on: a view at home
+        moves with it; one moved by hand stays where it is, and reset() comes back to it."""
+        if camera.aspect is not None:  # as __init__ takes it: the window frames by its size
+            camera = dataclasses.replace(camera, aspect=None)
+        self.home = camera
+        if self.at_home:
+            self.reset()
 
     def reset(self):
         """Back to the home camera, exactly (its own matrix until the next change)."""

@@ -57,6 +57,9 @@ def hud_lines(viewer, timings: bool = True) -> list[str]:
     selected = lights.describe() if lights is not None else "light"
     lines.append(f"{selected}: {light.intensity:.3g} {light.unit}{cone}")
     lines.append("camera: fly (WASD)" if viewer.camera_ctl.fly else "camera: orbit")
+    playback = getattr(viewer, "playback", None)
+    if playback is not None and playback.active:
+        lines.append(playback.describe())
     if timings and f is not None:
         lines += [f"  {name:<12}{ms:7.3f} ms" for name, ms in f.timings.items() if name != "frame"]
     if viewer.status:
@@ -152,6 +155,19 @@ def _panel_body(viewer, imgui):
             light.set_cone(v)
     if imgui.button("reset light"):
         viewer.reset_light()
+
+    playback = viewer.playback
+    if playback.active:
+        imgui.separator_text("Animation")
+        imgui.text(playback.label)
+        changed, _ = imgui.checkbox("play", playback.playing)
+        if changed:
+            viewer.toggle_play()
+        changed, t = imgui.slider_float("time (s)", playback.time, playback.begin,
+                                        max(playback.end, playback.begin + 1e-3), "%.2f")
+        if changed:
+            playback.playing = False  # scrubbing holds the pose dragged to
+            viewer.set_time(t)
 
     imgui.separator_text("Camera")
     changed, fly = imgui.checkbox("fly mode (WASD)", viewer.camera_ctl.fly)

@@ -133,6 +133,9 @@ def run_window(scene="cornell", width: int = 640, height: int = 512, *, frames: 
     # GPU, nothing read back (Viewer present="gpu")
     viewer = Viewer(canvas, scene, **{"frames_in_flight": "auto", "present": "gpu",
                                       **viewer_options})
+    if viewer.playback.active:  # said at the start: the HUD may be hidden or off
+        print(f"wgpu-il view: {viewer.playback.describe()} (Space/Enter: play/pause, ; and ': "
+              "step, Home: start)", flush=True)
     session = WindowSession(viewer, loop)
     start = time.perf_counter()
     first = None

@@ -1,0 +1,232 @@
+"""The viewer plays a scene's glTF animation (viewer/playback.py): it plays by default, the frame
+shown after the clock advanced is what Renderer.render gives of the same pose (blockers moved,
+world-space shadow structures rebuilt or refitted), keys play, pause, step and scrub, the HUD
+and the window's first line say what plays, and wrong `--animation` values are one line each.
+On rendercanvas's offscreen canvas, and the window under Xvfb."""
+
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+pytest.importorskip("rendercanvas", reason="the viewer needs the 'view' extra (rendercanvas)")
+
+from rendercanvas.offscreen import OffscreenRenderCanvas  # noqa: E402
+from test_viewer import x_display  # noqa: E402, F401  (the fixture)
+
+from wgpu_il.errors import SceneError  # noqa: E402
+from wgpu_il.scenes.load import load_scene  # noqa: E402
+
+ROOT = Path(__file__).resolve().parent.parent
+W, H = 48, 36
+SETTINGS = dict(rsm_size=32, kernel=3, il="kernel", vpl_level=2, exposure=0.0)
+
+
+def animated_occluder(path: Path) -> Path:
+    """The occluder as a .glb whose blocker hangs on a node with two animations: 'slide'
+    (translation, 0.8 m along −X over 2 s) and 'tilt' (rotation, 40° about +Y over 1 s)."""
+    from wgpu_il.scenes.animation import Animation, Channel, Node, Sampler
+    from wgpu_il.scenes.export import export_gltf
+
+    scene = load_scene("occluder")
+    scene.nodes = [Node(m.name, matrix=m.transform.copy(), meshes=[m]) for m in scene.meshes]
+    b = [m.name for m in scene.meshes].index("blocker")
+    home = scene.meshes[b].transform[:3, 3]
+    s20 = np.sin(np.radians(20))
+    scene.animations = [
+        Animation("slide", [Channel(b, "translation",
+                                    Sampler([0.0, 2.0], [home, home + (-0.8, 0.0, 0.0)]))]),
+        Animation("tilt", [Channel(b, "rotation", Sampler([0.0, 1.0], [[0, 0, 0, 1],
+                                                                        [0, s20, 0, np.cos(np.radians(20))]]))]),
+    ]
+    return export_gltf(scene, path)
+
+
+@pytest.fixture(scope="module")
+def scene_path(tmp_path_factory):
+    return animated_occluder(tmp_path_factory.mktemp("anim") / "anim.glb")
+
+
+class FakeClock:
+    def __init__(self, start=100.0):
+        self.now = start
+
+    def perf_counter(self):
+        return self.now
+
+
+@pytest.fixture
+def clock(monkeypatch):
+    import wgpu_il.viewer.app as app
+
+    fake = FakeClock()
+    monkeypatch.setattr(app, "time", fake)
+    return fake
+
+
+def make_viewer(scene, **options):
+    from wgpu_il.viewer import Viewer
+
+    canvas = OffscreenRenderCanvas(size=(W, H))
+    viewer = Viewer(canvas, scene, hud=options.pop("hud", "off"), render_scale=1.0,
+                    **{**SETTINGS, **options})
+    return viewer, canvas
+
+
+def shot(canvas) -> np.ndarray:
+    return np.asarray(canvas.draw())[..., :3].copy()
+
+
+def key(viewer, name, *modifiers):
+    viewer.handle_event({"event_type": "key_down", "key": name, "modifiers": modifiers})
+    viewer.handle_event({"event_type": "key_up", "key": name, "modifiers": modifiers})
+
+
+@pytest.mark.parametrize("structure", [dict(shadows="grid"), dict(shadows="bvh", bvh_refit=True)],
+                         ids=["grid", "bvh-refit"])
+def test_the_frame_shown_after_time_advances_is_the_render_of_that_pose(scene_path, clock,
+                                                                        structure):
+    """`wgpu-il view` of an animated file showed its rest pose only. Now it plays from t = 0:
+    after two draws 0.2 s apart the canvas shows what Renderer.render gives of the scene posed
+    at the viewer's time by Scene.evaluate (animate's sampler), with the indirect-shadow
+    structure rebuilt (grid) or refitted (BVH) around the moved blocker."""
+    from wgpu_il.renderer import Renderer
+
+    viewer, canvas = make_viewer(str(scene_path), **structure)
+    assert viewer.playback.playing and viewer.playback.time == 0.0
+    rest = shot(canvas)
+    clock.now += 0.2
+    shot(canvas)
+    clock.now += 0.2
+    shown = shot(canvas)
+    assert viewer.playback.time == pytest.approx(0.4)
+    np.testing.assert_allclose(viewer.scene.mesh("blocker").transform[0, 3], -0.16, atol=1e-6)
+
+    posed = load_scene(scene_path)
+    posed.evaluate(viewer.playback.time)
+    reference = Renderer(W, H, **SETTINGS, **structure).render(posed)
+    np.testing.assert_array_equal(shown, reference.image[..., :3])
+    assert not np.array_equal(shown, rest)  # the blocker and its shadows moved
+
+
+def test_keys_play_pause_step_scrub_and_rewind(scene_path, clock):
+    viewer, _ = make_viewer(str(scene_path), hud="text", animation="slide")
+    pb = viewer.playback
+    assert pb.playing and pb.label == "animation 'slide'" and (pb.begin, pb.end) == (0.0, 2.0)
+    assert "animation 'slide': 0.00 / 2.00 s, playing, loops" in viewer.hud_lines()
+    key(viewer, " ")
+    assert not pb.playing and "paused" in viewer.hud_lines()[-1]
+    viewer.draw()
+    clock.now += 0.2
+    viewer.draw()
+    assert pb.time == 0.0  # paused: the clock stands
+    key(viewer, "Enter")
+    assert pb.playing
+    key(viewer, "'")  # a step pauses, one frame on
+    assert not pb.playing and pb.time == pytest.approx(1 / 24)
+    key(viewer, "'", "Shift")  # a second on
+    assert pb.time == pytest.approx(1 + 1 / 24)
+    key(viewer, ";")
+    key(viewer, ";")
+    assert pb.time == pytest.approx(1 - 1 / 24)
+    key(viewer, "Home")
+    assert pb.time == 0.0
+    key(viewer, ";")  # before the start: wrapped, the animation loops
+    assert pb.time == pytest.approx(2 - 1 / 24)
+    # held, the step key scrubs after the hold delay (one second of animation a second)
+    viewer.handle_event({"event_type": "key_down", "key": "'", "modifiers": ()})
+    clock.now += 0.5
+    before = pb.time
+    viewer.update(0.1)
+    viewer.handle_event({"event_type": "key_up", "key": "'", "modifiers": ()})
+    assert pb.time == pytest.approx((before + 0.1) % 2.0)
+    # in fly mode Space flies up: Enter still plays
+    key(viewer, "f")
+    key(viewer, " ")
+    assert not pb.playing
+    key(viewer, "Enter")
+    assert pb.playing
+
+
+def test_the_viewer_api_options_as_the_cli_names_them(scene_path, clock):
+    from wgpu_il.viewer import Viewer
+
+    paused = Viewer(None, str(scene_path), size=(W, H), animation=1, play=False, start=0.5,
+                    hud="off", **SETTINGS)
+    pb = paused.playback
+    assert not pb.playing and pb.label == "animation 'tilt'" and pb.time == 0.5
+    assert "tilt" in paused.scene.animations[1].name
+    once = Viewer(None, str(scene_path), size=(W, H), loop=False, hud="off", **SETTINGS)
+    pb = once.playback
+    assert pb.label == "2 animations at once" and pb.end == 2.0
+    pb.seek(1.9)
+    pb.advance(0.2)  # past the end without loop: the last pose, stopped
+    assert pb.time == 2.0 and not pb.playing
+    once.toggle_play()  # plays again from the start
+    assert pb.playing and pb.time == 0.0
+    with pytest.raises(SceneError, match=r"no animation named 'dance'; it has \['slide', 'tilt'\]"):
+        Viewer(None, str(scene_path), size=(W, H), animation="dance", hud="off", **SETTINGS)
+
+
+def test_a_scene_without_animation_gets_no_playback(clock):
+    from wgpu_il.viewer import Viewer
+
+    viewer = Viewer(None, "cornell", size=(W, H), hud="text", **SETTINGS)
+    assert not viewer.playback.active and not viewer.playback.playing
+    viewer.draw()
+    key(viewer, " ")
+    assert viewer.status == "the scene has no animation to play"
+    assert not any("animation" in line for line in viewer.hud_lines()[:-1])
+    with pytest.raises(SceneError, match=r"^scene 'cornell' has no animations: there is no "
+                                         r"animation 'x' to play \(leave out --animation\)$"):
+        Viewer(None, "cornell", size=(W, H), animation="x", hud="off", **SETTINGS)
+
+
+def test_view_animation_options_are_checked_before_the_window(scene_path, monkeypatch, capsys):
+    """An unknown --animation: one line listing the scene's, exit 1, no window; on a scene
+    without animations, one line saying it has none; a valid one (name or index) and
+    --start/--no-loop/--no-play reach the window's Viewer."""
+    from wgpu_il.cli.view import main
+    from wgpu_il.viewer import window
+
+    opened = []
+    monkeypatch.setattr(window, "run_window", lambda *a, **k: opened.append(k))
+    small = ["--width", "32", "--height", "24"]
+    assert main([str(scene_path), "--animation", "dance", *small]) == 1
+    err = capsys.readouterr().err
+    assert err == ("wgpu-il: error: scene 'anim.glb' has no animation named 'dance'; it has "
+                   "['slide', 'tilt'] (or give an index, 0 to 1)\n")
+    assert main([str(scene_path), "--animation", "7", *small]) == 1
+    assert "there is no animation 7" in capsys.readouterr().err
+    assert main(["cornell", "--animation", "slide", *small]) == 1
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "scene 'cornell' has no animations" in err
+    assert main([str(scene_path), "--start", "inf", *small]) == 1
+    assert "--start must be a finite number" in capsys.readouterr().err
+    assert not opened
+    assert main([str(scene_path), "--animation", "1", "--start", "0.25", "--no-loop",
+                 "--no-play", *small]) == 0
+    (options,) = opened
+    assert (options["animation"], options["start"], options["loop"], options["play"]) == \
+        ("1", 0.25, False, False)
+
+
+def test_the_window_says_what_plays(x_display, scene_path, tmp_path):  # noqa: F811
+    """The window's first line names the animation and the keys (the HUD may be off)."""
+    pytest.importorskip("glfw", reason="the window test needs glfw")
+    env = {k: v for k, v in os.environ.items() if k != "WAYLAND_DISPLAY"}
+    env.update(DISPLAY=x_display, PYTHONPATH=os.pathsep.join([str(ROOT), env.get("PYTHONPATH", "")]))
+    env.setdefault("XDG_RUNTIME_DIR", "/tmp")
+    proc = subprocess.run(
+        [sys.executable, "-m", "wgpu_il.viewer", str(scene_path), "--width", "48", "--height",
+         "36", "--rsm-size", "32", "--kernel", "3", "--hud", "off", "--frames", "4",
+         "--animation", "slide"], env=env, capture_output=True, text=True, timeout=120,
+        cwd=tmp_path)
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    first = proc.stdout.splitlines()[0]
+    assert first == ("wgpu-il view: animation 'slide': 0.00 / 2.00 s, playing, loops "
+                     "(Space/Enter: play/pause, ; and ': step, Home: start)"), proc.stdout
+    assert "4 frames" in proc.stdout and "Traceback" not in proc.stderr
