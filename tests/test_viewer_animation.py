@@ -230,3 +230,33 @@ def test_the_window_says_what_plays(x_display, scene_path, tmp_path):  # noqa: F
     assert first == ("wgpu-il view: animation 'slide': 0.00 / 2.00 s, playing, loops "
                      "(Space/Enter: play/pause, ; and ': step, Home: start)"), proc.stdout
     assert "4 frames" in proc.stdout and "Traceback" not in proc.stderr
+
+
+def test_lights_and_the_view_at_home_follow_the_animation_until_moved_by_hand(tmp_path, clock):
+    """test_dynamic's file hangs the camera under 'mover' and the spot light under 'spinner':
+    the view at home and the untouched light follow their nodes (their controllers too, so a
+    hand edit starts from where they are); an orbit makes the view the user's, and r follows
+    the animation again; an aimed light holds where it was put until reset."""
+    from test_dynamic import _write_animated_gltf
+
+    from wgpu_il.viewer import Viewer
+
+    viewer = Viewer(None, str(_write_animated_gltf(tmp_path / "anim.gltf")), size=(W, H),
+                    play=False, hud="off", **SETTINGS)
+    viewer.set_time(1.5)  # 'move': mover at (2, 2, 0), spinner turned 67.5° about +Y
+    viewer.draw()
+    np.testing.assert_allclose(viewer.camera_ctl.camera().position, (2, 3, 5), atol=1e-6)
+    np.testing.assert_allclose(viewer.light_ctl.position, (3, 2, 0), atol=1e-6)
+    np.testing.assert_allclose(viewer.lights.frame_lights()[0][0].position, (3, 2, 0), atol=1e-6)
+    np.testing.assert_allclose(viewer.camera_ctl.eye, (2, 3, 5), atol=1e-6)  # orbits from there
+    viewer.camera_ctl.orbit(40, 0)
+    viewer.light_ctl.move(np.array([0.0, 0.5, 0.0]))
+    mine = viewer.camera_ctl.camera().position.copy()
+    viewer.set_time(0.5)
+    viewer.draw()
+    np.testing.assert_allclose(viewer.camera_ctl.camera().position, mine)
+    np.testing.assert_allclose(viewer.lights.frame_lights()[0][0].position, (3, 2.5, 0), atol=1e-6)
+    key(viewer, "r")
+    key(viewer, "R", "Shift")
+    np.testing.assert_allclose(viewer.camera_ctl.camera().position, (1, 1, 5), atol=1e-6)
+    np.testing.assert_allclose(viewer.lights.frame_lights()[0][0].position, (2, 0, 0), atol=1e-6)
