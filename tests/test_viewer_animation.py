@@ -260,3 +260,26 @@ def test_lights_and_the_view_at_home_follow_the_animation_until_moved_by_hand(tm
     key(viewer, "R", "Shift")
     np.testing.assert_allclose(viewer.camera_ctl.camera().position, (1, 1, 5), atol=1e-6)
     np.testing.assert_allclose(viewer.lights.frame_lights()[0][0].position, (2, 0, 0), atol=1e-6)
+
+
+def test_the_panel_plays_pauses_and_scrubs(scene_path, clock):
+    """The imgui panel's animation section: its play box and time slider act on the playback
+    (imgui stood in for: every other widget unchanged)."""
+    from test_viewer_lights import _FakeImgui
+
+    from wgpu_il.viewer import Viewer
+    from wgpu_il.viewer.hud import _panel_body
+
+    class Panel(_FakeImgui):
+        def __getattr__(self, name):
+            if name == "slider_float":
+                return lambda label, value, *a: (True, 1.25) if label == "time (s)" else (False, value)
+            if name == "checkbox":
+                return lambda label, value: (True, not value) if label == "play" else (False, value)
+            return super().__getattr__(name)
+
+    viewer = Viewer(None, str(scene_path), size=(W, H), hud="off", **SETTINGS)
+    assert viewer.playback.playing
+    _panel_body(viewer, Panel(("", 0)))
+    # the play box paused it, then the slider (dragged) held the pose at 1.25 s
+    assert not viewer.playback.playing and viewer.playback.time == 1.25

@@ -18,7 +18,7 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     p = subparsers.add_parser(
         "view", help="explore a scene in a window: camera, light, settings, debug views, GPU timings",
         description="Open the interactive viewer (rendercanvas + glfw; on Linux without a screen "
-                    "run it under Xvfb).", epilog="keys and mouse:\n" + keys,
+                    "run it under Xvfb). A scene with glTF animations plays them.", epilog="keys and mouse:\n" + keys,
         formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("scene", nargs="?", default="cornell",
                    help=f"a .gltf/.glb/.obj file or a built-in scene: {builtin_scene_names()} "

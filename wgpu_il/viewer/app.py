@@ -12,7 +12,9 @@ the buffer the current view shows. With a canvas, `draw()` then uploads the view
 into a texture and blits it onto the canvas (presentation.py), or with present="gpu" (the
 window's) blits the renderer's display texture itself, and the HUD (imgui-bundle through
 `wgpu.utils.imgui`, or text drawn into the image with Pillow) goes on top. On rendercanvas's
-offscreen canvas `canvas.draw()` returns exactly what a window would show.
+offscreen canvas `canvas.draw()` returns exactly what a window would show. A scene's glTF
+animations play (playback.py): before each frame the scene is posed by Scene.evaluate, as
+`animate` poses its frames, and the renderer re-uploads what moved.
 
 `wgpu-il view [SCENE]` opens it in a glfw window (cli/view.py, window.py: `run_window`);
 `python -m wgpu_il.viewer [SCENE]` does the same. The key bindings are in `BINDINGS` (shown in
