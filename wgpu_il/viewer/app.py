@@ -572,23 +572,28 @@ class Viewer(LightActions, PlaybackActions, ScreenshotActions):
         if self.frames_in_flight <= 1 or (debug is not None and view == debug):
             if self._loop is not None and (self._loop.pending or self._loop.ready):
                 self._loop.drain()  # older than this frame: not shown
-            return self.renderer.render(self.scene, camera=camera, lights=lights, buffers=buffers,
-                                        read_image=not direct)
+            frame = self.renderer.render(self.scene, camera=camera, lights=lights,
+                                         buffers=buffers, read_image=not direct)
+            frame.stats["animation_time"] = self.playback.time
+            return frame
         from ..frameloop import FrameLoop, FrameRequest
 
         if self._loop is None or self._loop.renderer is not self.renderer:
             self._loop = FrameLoop(self.renderer, depth=self.frames_in_flight, recover="flag")
         loop = self._loop
         loop.read_image = not direct  # read when this frame is submitted (FrameLoop.submit)
-        loop.submit(self.scene, FrameRequest(camera, lights=lights, tag=view), buffers=buffers)
+        # the tag: the view and animation time the frame is rendered for (the HUD says the shown
+        # frame's, not the newest submitted one's)
+        loop.submit(self.scene, FrameRequest(camera, lights=lights, tag=(view, self.playback.time)),
+                    buffers=buffers)
         # keep `depth` in flight once something can be shown meanwhile: the display texture
         # (it holds the newest frame) or the last image
         showable = self.last_frame is not None if direct else self.last_image is not None
         if len(loop.pending) < loop.depth and showable:
             return None
-        tag = loop.pending[0].request.tag
+        tag, frame_time = loop.pending[0].request.tag
         frame = loop.collect()
-        frame.stats["view"] = tag  # the view that frame was rendered for
+        frame.stats["view"], frame.stats["animation_time"] = tag, frame_time
         return frame
 
     def _presents_texture(self, view) -> bool:

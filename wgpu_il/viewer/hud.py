@@ -58,8 +58,8 @@ def hud_lines(viewer, timings: bool = True) -> list[str]:
     lines.append(f"{selected}: {light.intensity:.3g} {light.unit}{cone}")
     lines.append("camera: fly (WASD)" if viewer.camera_ctl.fly else "camera: orbit")
     playback = getattr(viewer, "playback", None)
-    if playback is not None and playback.active:
-        lines.append(playback.describe())
+    if playback is not None and playback.active:  # the time of the frame shown
+        lines.append(playback.describe(f.stats.get("animation_time") if f else None))
     if timings and f is not None:
         lines += [f"  {name:<12}{ms:7.3f} ms" for name, ms in f.timings.items() if name != "frame"]
     if viewer.status:

@@ -120,11 +120,13 @@ class Playback:
         self._posed = self.time
         return True
 
-    def describe(self) -> str:
-        """The HUD's line: what plays, the time, and the state."""
+    def describe(self, shown: float | None = None) -> str:
+        """The HUD's line: what plays, the time (`shown`: that of the frame on screen, which
+        with frames in flight is a draw behind the clock), and the state."""
+        t = self.time if shown is None else shown
         state = ("playing" if self.playing else "paused") if self.moves else "a pose (one key time)"
         loop = ", loops" if self.loop and self.moves else ""
-        return f"{self.label}: {self.time:.2f} / {self.end:.2f} s, {state}{loop}"
+        return f"{self.label}: {t:.2f} / {self.end:.2f} s, {state}{loop}"
 
 
 class PlaybackActions:
