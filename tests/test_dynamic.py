@@ -536,6 +536,28 @@ def test_an_interrupt_during_the_final_encode_keeps_every_rendered_frame(
     assert len(calls) == (1 if signal_it else 2)  # a deferred Ctrl-C: encoded once
 
 
+def test_an_interrupt_as_the_frames_are_renamed_into_place_lets_them_all_land(tmp_path, capsys,
+                                                                            monkeypatch):
+    """The final renames of a frame sequence run with signals deferred (a Ctrl-C among them
+    left some frames published and dropped the rest): they all land, and the line says so."""
+    import os
+    import signal
+
+    from wgpu_il.writers import FrameSequence
+
+    real = FrameSequence.close
+
+    def close(self):
+        os.kill(os.getpid(), signal.SIGINT)  # noted: the renames go on
+        return real(self)
+
+    monkeypatch.setattr(FrameSequence, "close", close)
+    code, _, err = run_animate(capsys, "cornell", "-o", str(tmp_path / "%02d.png"), "--frames",
+                               "3", *TINY)
+    assert code == 130 and "interrupted once every frame was written: 3 frames" in err, err
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["00.png", "01.png", "02.png"]
+
+
 def test_interrupt_before_any_frame_writes_no_video(tmp_path, capsys, monkeypatch):
     _interrupt_after(monkeypatch, 0)
     code, _, err = run_animate(capsys, "cornell", "-o", str(tmp_path / "c.mp4"), *TINY)
