@@ -302,3 +302,19 @@ def test_with_frames_in_flight_the_hud_gives_the_shown_frames_time(scene_path, c
     posed = load_scene(scene_path)
     posed.evaluate(0.2)
     np.testing.assert_array_equal(shown, Renderer(W, H, **SETTINGS).render(posed).image[..., :3])
+
+
+def test_slow_frames_play_in_real_time_and_a_stall_is_no_jump(scene_path, clock):
+    """On lavapipe a frame takes 0.1-0.7 s: the clock follows the wall clock through such frames
+    (a cap of 0.25 s played the animation slower than real time), and a stall (a compile) moves
+    it by at most playback.MAX_PLAY_DT."""
+    from wgpu_il.viewer.playback import MAX_PLAY_DT
+
+    viewer, canvas = make_viewer(str(scene_path), animation="slide", loop=False)
+    viewer.draw()
+    clock.now += 0.6
+    viewer.draw()
+    assert viewer.playback.time == pytest.approx(0.6)
+    clock.now += 30.0
+    viewer.draw()
+    assert viewer.playback.time == pytest.approx(0.6 + MAX_PLAY_DT) and MAX_PLAY_DT <= 1.0

@@ -15,7 +15,7 @@ Time runs over the played animations' span [first key, last key]: with `loop` (t
 default) the clock wraps at the end of the longest one (shorter ones repeat within it, as
 `animate --loop` plays them), without it playback stops at the last pose (play again restarts
 it). The clock is the wall clock's, so a slow frame rate skips poses rather than slowing the
-animation, but a stall (a compile, a window drag) advances it by at most MAX_PLAY_DT.
+animation, but a stall (a compile, a window drag) advances it by at most MAX_PLAY_DT (1 s).
 """
 
 from __future__ import annotations
@@ -31,8 +31,10 @@ STEP_SECONDS = 1 / 24
 #: animation seconds per wall second while a step key is held (Shift: SCRUB_FAST times that)
 SCRUB_RATE = 1.0
 SCRUB_FAST = 4.0
-#: the most a frame advances the clock: a stall is not a jump through the animation
-MAX_PLAY_DT = 0.25
+#: the most a frame advances the clock: a stall (a compile, a window drag) is not a jump through
+#: the animation. A second, not less: on lavapipe a frame takes 0.1-0.7 s (a 400×300 window of
+#: the occluder at its 0.5 scale: 0.4 s), and a cap of 0.25 s played the animation slower there
+MAX_PLAY_DT = 1.0
 #: the step keys (rendercanvas names) and their direction: held, they scrub (Viewer.update)
 SCRUB_KEYS = {";": -1, "'": 1}
 
