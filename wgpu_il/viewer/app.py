@@ -12,7 +12,9 @@ the buffer the current view shows. With a canvas, `draw()` then uploads the view
 into a texture and blits it onto the canvas (presentation.py), or with present="gpu" (the
 window's) blits the renderer's display texture itself, and the HUD (imgui-bundle through
 `wgpu.utils.imgui`, or text drawn into the image with Pillow) goes on top. On rendercanvas's
-offscreen canvas `canvas.draw()` returns exactly what a window would show.
+offscreen canvas `canvas.draw()` returns exactly what a window would show. A scene's glTF
+animations play (playback.py): before each frame the scene is posed by Scene.evaluate, as
+`animate` poses its frames, and the renderer re-uploads what moved.
 
 `wgpu-il view [SCENE]` opens it in a glfw window (cli/view.py, window.py: `run_window`);
 `python -m wgpu_il.viewer [SCENE]` does the same. The key bindings are in `BINDINGS` (shown in
@@ -60,8 +62,10 @@ from .light_views import (
     light_debug_image,
     parse_light_view,
 )
-from .options import check_viewer_options, default_render_scale
+from .options import check_imgui_hud, check_viewer_options, default_render_scale, imgui_missing
+from .playback import Playback, PlaybackActions
 from .presentation import Presenter
+from .screenshots import ScreenshotActions
 from .state import (
     EXTRA_VIEW_PREFIXES,
     GRID_SETTING,
@@ -83,7 +87,7 @@ from .state import (
 WINDOW_FRAMES_IN_FLIGHT = {"GPU": 3, "CPU": 2}
 
 
-class Viewer(LightActions):
+class Viewer(LightActions, PlaybackActions, ScreenshotActions):
     """The interactive viewer. `canvas` is a rendercanvas canvas (glfw window, offscreen canvas)
     or None to run headless: then `draw()` just returns the display image.
 
@@ -97,16 +101,21 @@ class Viewer(LightActions):
     each frame's display image read back into numpy (`last_image`; the text HUD and the debug
     views always take this path), "gpu" (the window's) blits the renderer's display texture
     onto the canvas on the GPU for the final view, reading nothing back but for a screenshot.
+    The scene's glTF animation plays from the start (playback.py): `animation` (a name or
+    index; None: all at once), `start` (seconds), `loop` (wrap at the end, else stop there) and
+    `play` (False: paused at `start`), as `wgpu-il view --animation/--start/--no-loop/--no-play`.
     Every other keyword is a render setting (`RenderSettings`)."""
 
     def __init__(self, canvas=None, scene="cornell", *, size=(640, 480), renderer=None, hud="auto",
                  render_scale=None, screenshot_dir=".", frames_in_flight: int = 1,
-                 present: str = "image", **settings):
+                 present: str = "image", animation=None, play: bool = True, loop: bool = True,
+                 start: float = 0.0, **settings):
         from ..renderer import Renderer
 
         self.size, self.screenshot_dir = check_viewer_options(size, renderer, screenshot_dir,
                                                               frames_in_flight)
         self.scene = as_scene(scene)
+        self.playback = Playback(self.scene, animation, play=play, loop=loop, start=start)
         self.canvas = canvas
         if renderer is None:
             renderer = Renderer(*self.size, **settings)
@@ -130,6 +139,7 @@ class Viewer(LightActions):
         #: every scene light with its controller; the selected one is `light_ctl`
         self.lights = LightSet(self.scene.lights, self.camera_ctl.extent,
                                emits=any(m.emits for m in self.scene.materials))
+        self._pose_scene()  # at `start`: the first frame shows the animation's pose
         self._capture = None  # LightCapture, made when a light's debug view is first shown
         self.view = "final"
         self.hud_visible = True
@@ -188,13 +198,8 @@ class Viewer(LightActions):
         if hud not in ("auto", "imgui", "text", "off"):
             raise WgpuIlError(f"hud must be auto, imgui, text or off, got {hud!r}")
         if hud in ("auto", "imgui"):
-            try:
-                import imgui_bundle  # noqa: F401
-                from wgpu.utils.imgui import ImguiRenderer  # noqa: F401
-            except ImportError as e:
-                if hud == "imgui":
-                    raise WgpuIlError(f"the imgui HUD needs imgui-bundle ({e}); "
-                                      "pip install 'wgpu_il[view]', or use --hud text") from None
+            if imgui_missing(hud) is not None:
+                check_imgui_hud(hud)  # "imgui": one line naming the install
                 return "text"
             return "imgui" if self.canvas is not None else ("text" if hud == "imgui" else "off")
         return hud
@@ -347,11 +352,14 @@ class Viewer(LightActions):
             light.aim(sx * KEY_AIM_STEP * amount, sy * KEY_AIM_STEP * amount, cam.right, cam.up)
 
     def update(self, dt: float):
-        """Advance held-key motion by dt seconds (fly WASD, held arrows)."""
+        """Advance the animation and held-key motion by dt seconds (fly WASD, held arrows,
+        held step keys)."""
+        self.playback.advance(dt)  # the wall clock's (playback.MAX_PLAY_DT caps it)
         dt = min(max(dt, 0.0), MAX_DT)
         if dt == 0 or not self._held:
             return
         now = time.perf_counter()
+        self._scrub(self._held, now, dt, HOLD_DELAY, self._shift)
         if self.camera_ctl.fly:
             move = np.zeros(3)
             for k in self._held:
@@ -564,23 +572,28 @@ class Viewer(LightActions):
         if self.frames_in_flight <= 1 or (debug is not None and view == debug):
             if self._loop is not None and (self._loop.pending or self._loop.ready):
                 self._loop.drain()  # older than this frame: not shown
-            return self.renderer.render(self.scene, camera=camera, lights=lights, buffers=buffers,
-                                        read_image=not direct)
+            frame = self.renderer.render(self.scene, camera=camera, lights=lights,
+                                         buffers=buffers, read_image=not direct)
+            frame.stats["animation_time"] = self.playback.time
+            return frame
         from ..frameloop import FrameLoop, FrameRequest
 
         if self._loop is None or self._loop.renderer is not self.renderer:
             self._loop = FrameLoop(self.renderer, depth=self.frames_in_flight, recover="flag")
         loop = self._loop
         loop.read_image = not direct  # read when this frame is submitted (FrameLoop.submit)
-        loop.submit(self.scene, FrameRequest(camera, lights=lights, tag=view), buffers=buffers)
+        # the tag: the view and animation time the frame is rendered for (the HUD says the shown
+        # frame's, not the newest submitted one's)
+        loop.submit(self.scene, FrameRequest(camera, lights=lights, tag=(view, self.playback.time)),
+                    buffers=buffers)
         # keep `depth` in flight once something can be shown meanwhile: the display texture
         # (it holds the newest frame) or the last image
         showable = self.last_frame is not None if direct else self.last_image is not None
         if len(loop.pending) < loop.depth and showable:
             return None
-        tag = loop.pending[0].request.tag
+        tag, frame_time = loop.pending[0].request.tag
         frame = loop.collect()
-        frame.stats["view"] = tag  # the view that frame was rendered for
+        frame.stats["view"], frame.stats["animation_time"] = tag, frame_time
         return frame
 
     def _presents_texture(self, view) -> bool:
@@ -607,6 +620,7 @@ class Viewer(LightActions):
             if dt > 0:
                 self.fps = 1 / dt if self.fps == 0 else 0.9 * self.fps + 0.1 / dt
         self._last_draw_time = now
+        self._pose_scene()
         shown = self.last_frame
         image = self.render_view()
         if self.last_frame is not shown:  # a new frame is presented
@@ -637,62 +651,6 @@ class Viewer(LightActions):
         """The last frame was read back (a screenshot can be taken of it)."""
         return (self.last_frame is not None and self.last_image is not None
                 and (self.last_view != "final" or self.last_frame.image is not None))
-
-    # -- screenshots ---------------------------------------------------------------------
-
-    def request_screenshot(self):
-        """Save the last frame now, or the next one if nothing was drawn yet (the key, the
-        panel's button). A failure (a missing or unwritable folder, a full disk) is the HUD's
-        status line, not an exception: raised inside the window's event or draw handler it was
-        a traceback on the terminal (rendercanvas logs it) and the viewer went on anyway."""
-        if self.last_frame is None:
-            self._screenshot_pending = True
-            return
-        if not self._has_picture():  # shown from the GPU (present="gpu"): read it back now
-            frame = self.renderer.render(self.scene, camera=self.camera_ctl.camera(),
-                                         lights=self.lights.frame_lights()[0], buffers=())
-            self.last_frame, self.last_view = frame, "final"
-            self.last_image = np.ascontiguousarray(frame.image[..., :3], np.uint8)
-        self._save_screenshot()
-
-    def _save_screenshot(self):
-        try:
-            self.screenshot()
-        except WgpuIlError:
-            pass  # screenshot() said why in the status line
-
-    def screenshot(self, stem: str | Path | None = None) -> tuple[Path, Path]:
-        """Write STEM.png (the view's display image, no HUD) and STEM.exr (its linear data:
-        radiance for the final image, the raw buffer for a debug view)."""
-        from .. import io
-
-        if self.last_frame is None:
-            raise WgpuIlError("nothing drawn yet: no screenshot")
-        view = self.last_view
-        def named(stem: Path, extension: str) -> Path:
-            # STEM + extension, not Path.with_suffix: a scene loaded from a file is named after
-            # it ("cornell.glb"), and with_suffix took ".glb-final-000" for the stem's suffix
-            return stem.with_name(stem.name + extension)
-
-        if stem is None:
-            tag = view.replace(".", "-").replace("/", "-")
-            n = 0
-            while True:
-                stem = self.screenshot_dir / f"{self.scene.name}-{tag}-{n:03d}"
-                if not (named(stem, ".png").exists() or named(stem, ".exr").exists()):
-                    break
-                n += 1
-        stem = Path(stem)
-        linear = self.last_frame.color if view == "final" else self.last_frame.buffers[view]
-        try:
-            png = io.save(named(stem, ".png"), self.last_image)
-            exr = io.save(named(stem, ".exr"), np.asarray(linear, np.float32))
-        except WgpuIlError as e:
-            self._say(f"screenshot failed: {e}")
-            raise
-        self.screenshots += [png, exr]
-        self._say(f"saved {png} + {exr.name}")
-        return png, exr
 
     # -- HUD -----------------------------------------------------------------------------
 
