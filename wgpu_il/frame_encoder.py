@@ -14,7 +14,7 @@ two timestamps 22 µs (10 one-workgroup dispatches, medians of 300 recordings). 
 records 14-17 compute passes and now begins 3-4: encode_frame + finish fell 1.12 → 0.97 ms
 without shadows and 1.25 → 1.06 ms with grid shadows (cornell 16×16, interleaved medians;
 issue 14's target for a frame's CPU: 0.7 ms). Since the raster passes come first
-(renderer.FRAME_PASSES) and the blocked trace zeroes its counters by a dispatch, the
+(frame_passes.FRAME_PASSES) and the blocked trace zeroes its counters by a dispatch, the
 single-light frame begins one; with `timer`, consecutive passes in it share their boundary
 timestamp (GpuTimer.share: 12 compute-pass timestamps instead of 22 in cornell's grid frame).
 WebGPU orders the dispatches of one compute pass as it orders separate passes (each dispatch is

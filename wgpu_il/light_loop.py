@@ -5,20 +5,17 @@ docs/ARCHITECTURE.md, "Several lights per frame"."""
 
 from __future__ import annotations
 
+from .frame_passes import AFTER_LIGHTS, added_passes
 from .frame_replay import record_pass
 from .passes.base import shadows_on
 from .passes.blocked import BlockedLightPass, StructureBuildPass
 from .passes.blocked_blur import BlockedBlurPass
-from .passes.bounce2 import BOUNCE2_PASSES
-from .passes.composite import CompositePass
 from .passes.direct import DirectLightPass, UnshadowedDirectPass
 from .passes.direct_traced import DirectTracedPass
 from .passes.far_field import FarUpsamplePass, NearUpsamplePass
 from .passes.gbuffer import GBufferPass
 from .passes.light_sum import LightSumPass
 from .passes.shadow_map import ShadowMapPass
-from .passes.temporal import TemporalFilterPass, TemporalHistoryPass
-from .passes.tonemap import TonemapPass
 from .passes.upsample import BilateralUpsamplePass
 from .view_structures import builds_per_view
 
@@ -27,8 +24,7 @@ from .view_structures import builds_per_view
 #: is per light view: view_structures.py); the second bounce, temporal filter, composite and
 #: tonemap of the light-summed textures. Every other pass runs once per light.
 ONCE_BEFORE_LIGHTS = (GBufferPass, StructureBuildPass)
-ONCE_AFTER_LIGHTS = (*BOUNCE2_PASSES, TemporalFilterPass, CompositePass, TemporalHistoryPass,
-                     TonemapPass)
+ONCE_AFTER_LIGHTS = AFTER_LIGHTS  # frame_passes.py: where an added pass may go
 #: with several light views, recorded once on the punctual views' low-res sums (light_sum.py)
 UPSAMPLING_PASSES = (BilateralUpsamplePass, NearUpsamplePass, FarUpsamplePass, BlockedBlurPass)
 #: what a light over the `max_il_lights` budget records: its direct light only
@@ -37,6 +33,12 @@ DIRECT_PASSES = (ShadowMapPass, DirectLightPass, DirectTracedPass)
 #: shadowed direct light (UnshadowedDirectPass instead) and its blocked IL
 SHADOW_PASSES = (ShadowMapPass, DirectLightPass, DirectTracedPass, BlockedLightPass,
                  BlockedBlurPass, StructureBuildPass)
+
+
+def after_lights() -> tuple:
+    """The passes recorded once after the light loop: ONCE_AFTER_LIGHTS and every pass added
+    by frame_passes.register_pass."""
+    return ONCE_AFTER_LIGHTS + added_passes()
 
 
 def record_light_views(renderer, encoder, contexts):
@@ -49,7 +51,8 @@ def record_light_views(renderer, encoder, contexts):
     renderer._light_kind = first.light_kind
     before = tuple(cls for cls in ONCE_BEFORE_LIGHTS  # a light map: built per light view
                    if not (cls is StructureBuildPass and builds_per_view(first)))
-    once = before + ONCE_AFTER_LIGHTS + UPSAMPLING_PASSES
+    after = after_lights()
+    once = before + after + UPSAMPLING_PASSES
     for p in renderer.active_passes():
         if isinstance(p, before):
             record_pass(encoder, p, first)  # the structure's build: live in a replay
@@ -78,7 +81,7 @@ def record_light_views(renderer, encoder, contexts):
         # not the second bounce's upsampler, a FarUpsamplePass too: recorded here, before this
         # frame's second bounce, it added the last frame's into il.upsampled, and a reused
         # renderer's frames of several views drifted brighter (4–9 %, 47 % after a mesh moved)
-        if isinstance(p, UPSAMPLING_PASSES) and not isinstance(p, ONCE_AFTER_LIGHTS):
+        if isinstance(p, UPSAMPLING_PASSES) and not isinstance(p, after):
             record_pass(encoder, p, first)
     if emissive is not None:  # its own passes, no direct light (emissive.py)
         light_sum.add_light(encoder, first, direct=False)
@@ -86,7 +89,7 @@ def record_light_views(renderer, encoder, contexts):
             BlockedLightPass, first.settings) if shadows_on(emissive.settings) else None)
     light_sum.finish(encoder, first)
     for p in renderer.active_passes():
-        if isinstance(p, ONCE_AFTER_LIGHTS):
+        if isinstance(p, after):
             record_pass(encoder, p, first)
 
 

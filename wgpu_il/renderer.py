@@ -1,6 +1,7 @@
 """The renderer: owns the passes, the shadow structures and the frame's textures, and records one
-frame from FRAME_PASSES, the one ordered list of (pass, enabled(settings)) that follows
-docs/PIPELINE.md's frame table and drives both texture allocation and recording."""
+frame from frame_passes.py's ordered list of (pass, enabled(settings)) (FRAME_PASSES, which
+follows docs/PIPELINE.md's frame table, and the passes added by register_pass), which drives
+both texture allocation and recording."""
 
 from __future__ import annotations
 
@@ -26,6 +27,8 @@ from .errors import PoolOverflowError, SceneError, SettingsError
 from .frame import Frame, frame_stats  # Frame: wgpu_il.renderer.Frame, as before frame.py
 from .frame_counters import frame_counters, read_counter_stats
 from .frame_encoder import encode, merges_compute_passes
+from .frame_passes import frame_passes
+from .frame_passes import version as passes_version
 from .frame_plan import BudgetWarning, LightPlan, LightPlans, requested_lights
 from .frame_replay import FrameReplay
 from .frame_sizes import frame_sizes
@@ -35,24 +38,14 @@ from .lights import SPOT
 from .limits import check_render_memory
 from .numeric import check_scene, check_synced
 from .passes.base import FrameContext, Textures, shadows_on, temporal_on
-from .passes.blocked import BlockedLightPass, StructureBuildPass
-from .passes.blocked_blur import BlockedBlurPass
-from .passes.bounce2 import BOUNCE2_PASSES, bounce2_on
+from .passes.blocked import BlockedLightPass
 from .passes.composite import CompositePass
-from .passes.direct import DirectLightPass
-from .passes.direct_traced import DirectTracedPass, direct_map_on, direct_traced_on
-from .passes.far_field import FarFieldPass, FarUpsamplePass, FarVplMapPass, NearUpsamplePass, hybrid_on
-from .passes.gbuffer import GBufferPass
-from .passes.indirect import IndirectLightPass
+from .passes.direct_traced import DirectTracedPass, direct_traced_on
 from .passes.light_sum import LightSumPass
-from .passes.rsm import RsmPass, RsmUnpackPass
-from .passes.shadow_map import ShadowMapPass, shadow_map_side
+from .passes.shadow_map import shadow_map_side
 from .passes.structures import STRUCTURES, is_alias, resolve, structure_class
 from .passes.structures.base import blocker_triangle_count
-from .passes.temporal import TemporalFilterPass, TemporalHistoryPass
-from .passes.tonemap import TonemapPass
-from .passes.upsample import BilateralUpsamplePass
-from .passes.vpl_map import VplMapPass, vpl_map_on
+from .passes.vpl_map import vpl_map_on
 from .readback import readback_names, split_image, texture_names
 from .scene import Camera, Scene
 from .settings import RenderSettings
@@ -63,50 +56,6 @@ from .view_uniforms import ViewUniforms
 #: frames re-recorded at most per render for indirect shadows: one grid pool growth (to 1.25×
 #: the nodes counted) plus up to three VPL-chunk splits (64 → 16 → 4 → 1) always suffice
 MAX_SHADOW_REBUILDS = 8
-
-
-def _always(settings) -> bool:
-    return True
-
-
-def _il_on(settings) -> bool:
-    return settings.gather.gathers
-
-
-def _single_gather(settings) -> bool:
-    """IL on, gathered by the indirect pass alone (not the hybrid's near + far)."""
-    return settings.gather.single_pass
-
-
-#: The frame, in docs/PIPELINE.md's order: (pass class, enabled(settings)). Passes that are on
-#: get their textures allocated and are recorded in this order (docs/ARCHITECTURE.md).
-FRAME_PASSES = (
-    # the raster passes first, the G-buffer's (its unpack a compute pass) last: the compute
-    # passes after it then share one WebGPU compute pass (frame_encoder.py), one fewer to begin
-    (RsmPass, _always),                   # 2. RSM from the light (VPLs)
-    (ShadowMapPass, direct_map_on),       # 2c. the direct light's shadow map (depth, own size)
-    (GBufferPass, _always),               # 1. G-buffer from the camera (+ its unpack)
-    (RsmUnpackPass, _always),             # 2. the RSM's packed texels → position, normal, flux
-    (DirectLightPass, direct_map_on),     # direct light: G-buffer and shadow map only
-    (DirectTracedPass, direct_traced_on), # or its shadows traced through the BVH (built here)
-    (VplMapPass, vpl_map_on),             # 2b. RSM texels merged into the VPL map
-    (IndirectLightPass, _il_on),          # 3. indirect light at low resolution (hybrid: near field)
-    (BilateralUpsamplePass, _single_gather),  # 4. bilateral upsampling
-    (NearUpsamplePass, hybrid_on),        # 4. hybrid: the near field's upsampling
-    (FarVplMapPass, hybrid_on),           # 3b. hybrid: the coarse VPL map of the far field
-    (FarFieldPass, hybrid_on),            # 3b. hybrid: the far field at ¼ res (or by pass 6)
-    (StructureBuildPass, shadows_on),     # 5. the shadow structure's build (passes/structures)
-    (BlockedLightPass, shadows_on),       # 6. blocked IL at low resolution (+ far field: fused)
-    (FarUpsamplePass, hybrid_on),         # 4b. hybrid: near + upsampled far → il.upsampled
-    (BlockedBlurPass, shadows_on),        # 7. its bilateral blur + upsampling
-    *((cls, bounce2_on) for cls in BOUNCE2_PASSES),  # 7c. bounces=2: passes/bounce2.py
-    (TemporalFilterPass, temporal_on),    # 7b. net IL blended with last frame's, reprojected
-    (CompositePass, _always),             # 8. composite
-    (TemporalHistoryPass, temporal_on),   # 7b. this frame becomes next frame's history
-    (TonemapPass, _always),               # 9. tonemap
-)
-
-
 
 
 class Renderer:
@@ -130,7 +79,7 @@ class Renderer:
         self._pass_cache: dict[tuple, object] = {}  # (class, key(settings), light kind) → pass
         #: (settings, {light kind: [passes]}) of the last resolves: a frame of several kinds
         #: asks for each kind's every frame
-        self._active = (None, {})
+        self._active = (None, {}, -1)
         self._structures: dict[str, object] = {}  # shadows mode → ShadowStructure
         #: a light-space structure's instances of light views 1.. (view_structures.py)
         self.view_structures = ViewStructures(self.structure_for)
@@ -211,13 +160,13 @@ class Renderer:
         return self._resolved[1]
 
     def active_passes(self) -> list:
-        """The passes the current settings run, in frame order (FRAME_PASSES)."""
+        """The passes the current settings run, in frame order (frame_passes.py)."""
         s, kind = self.frame_settings, self._light_kind
-        if self._active[0] is not s:
-            self._active = (s, {})
+        if self._active[0] is not s or self._active[2] != passes_version():  # register_pass
+            self._active = (s, {}, passes_version())
         passes = self._active[1].get(id(kind))  # the kinds are lights.py's, never freed
         if passes is None:
-            passes = self._active[1][id(kind)] = [self._instance(cls) for cls, on in FRAME_PASSES
+            passes = self._active[1][id(kind)] = [self._instance(cls) for cls, on in frame_passes()
                                               if on(s)]
         return passes
 
@@ -581,7 +530,7 @@ class Renderer:
         return self._temporal_state
 
     def _record_frame(self, encoder, ctx):
-        """The frame: FRAME_PASSES that are on, in order; with several lights, the per-light
+        """The frame: the passes that are on (frame_passes.py), in order; with several lights, the per-light
         ones once per light (light_loop.record_light_views)."""
         # the passes' params are added again from the frame's light views on (a frame recorded
         # once more after an overflow gets the same slots), then written with one write_buffer

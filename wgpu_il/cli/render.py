@@ -59,10 +59,10 @@ def warn_if_one_view(renderer, name: str, views: int):
     (passes/light_sum.py); the G-buffer and the passes after the light loop run once."""
     import warnings
 
-    from ..light_loop import ONCE_AFTER_LIGHTS, ONCE_BEFORE_LIGHTS, UPSAMPLING_PASSES
+    from ..light_loop import ONCE_BEFORE_LIGHTS, UPSAMPLING_PASSES, after_lights
     from ..passes.light_sum import LOWRES_SUMMED, SUMMED
 
-    once = ONCE_BEFORE_LIGHTS + ONCE_AFTER_LIGHTS + UPSAMPLING_PASSES
+    once = ONCE_BEFORE_LIGHTS + after_lights() + UPSAMPLING_PASSES
     per_view = {o.name for p in renderer.active_passes() if not isinstance(p, once)
                 for o in p.outputs} - set(SUMMED) - set(LOWRES_SUMMED)
     if views > 1 and name in per_view:

@@ -1,0 +1,145 @@
+"""examples/add_pass.py: a pass added outside the package (one module, one WGSL file, one
+registry line: frame_passes.register_pass) runs in every renderer's frame, once after the light
+loop, and its buffer is the numpy share of the same frame's `indirect` and `hdr`, on fresh
+random scenes, with several lights and through the pipelined frames() loop."""
+
+import importlib.util
+from pathlib import Path
+
+import numpy as np
+import pytest
+from test_indirect import random_scene, seeds
+
+from wgpu_il.errors import SettingsError
+
+pytestmark = pytest.mark.gpu
+
+EXAMPLE = Path(__file__).resolve().parent.parent / "examples" / "add_pass.py"
+KW = dict(rsm_size=32, kernel=5, vpl_level=1, poison=True)
+
+
+@pytest.fixture(scope="module")
+def example():
+    from wgpu_il import frame_passes
+
+    spec = importlib.util.spec_from_file_location("add_pass", EXAMPLE)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)  # registers IndirectSharePass
+    try:
+        assert module.IndirectSharePass in frame_passes.added_passes()
+        yield module
+    finally:
+        frame_passes.unregister_pass(module.IndirectSharePass)
+    assert not frame_passes.added_passes()
+
+
+def _check_share(example, frame):
+    share = frame.buffers["indirect_share"][..., 0]
+    want = example.numpy_share(frame.buffers["indirect"], frame.buffers["hdr"])
+    assert not np.isnan(share).any()
+    np.testing.assert_allclose(share, want, rtol=1e-5, atol=1e-6)
+    assert share.max() > 0.05, "a scene with bounced light has a share to show"
+
+
+def test_added_pass_equals_numpy_on_random_scenes(example):
+    from wgpu_il import Renderer
+
+    for seed in seeds(2):
+        frame = Renderer(40, 32, shadows="grid", **KW).render(
+            random_scene(seed), buffers=["indirect_share", "indirect", "hdr"])
+        try:
+            _check_share(example, frame)
+        except AssertionError as e:
+            raise AssertionError(f"seed {seed}: {e}") from None
+        assert "indirect_share" in frame.timings or not frame.timings
+        names = [cls.name for cls in frame_pass_order()]
+        assert names.index("indirect_share") == names.index("composite") + 1
+
+
+def frame_pass_order():
+    from wgpu_il.frame_passes import frame_passes
+
+    return [cls for cls, _ in frame_passes()]
+
+
+def test_added_pass_runs_once_on_the_sum_of_several_lights(example):
+    """Three lights (spot, point, sun): the pass reads the light-summed composite, so its share
+    is that of the whole frame, not of the last light view."""
+    from wgpu_il import DirectionalLight, PointLight, Renderer
+
+    scene = random_scene(seeds(1)[0])
+    scene.lights = [scene.light, PointLight(position=(0.3, 1.2, 0.4), intensity=0.5),
+                    DirectionalLight(direction=(0.3, -1.0, 0.2), intensity=0.5)]
+    renderer = Renderer(40, 32, shadows="grid", **KW)
+    frame = renderer.render(scene, buffers=["indirect_share", "indirect", "hdr"])
+    assert frame.stats["lights"] == 3
+    _check_share(example, frame)
+    assert [p.name for p in renderer.active_passes()].count("indirect_share") == 1
+
+
+def test_added_pass_through_the_frame_loop(example):
+    """frames() (several frames in flight) gives each frame its own share, as render() does."""
+    from wgpu_il import Renderer
+    from wgpu_il.scenes.builtins import builtin_scene
+
+    renderer = Renderer(32, 24, **KW)
+    scene = builtin_scene("cornell")
+    frames = list(renderer.frames(scene, [None] * 4, depth=2,
+                                  buffers=["indirect_share", "indirect", "hdr"]))
+    for frame in frames:
+        _check_share(example, frame)
+    single = renderer.render(scene, buffers=["indirect_share"])
+    np.testing.assert_array_equal(frames[-1].buffers["indirect_share"], single.buffers["indirect_share"])
+
+
+def test_enabled_unregister_and_refusals(example):
+    from wgpu_il import Renderer
+    from wgpu_il.frame_passes import register_pass, unregister_pass
+    from wgpu_il.passes.base import ComputePass, Output
+    from wgpu_il.passes.rsm import RsmPass
+    from wgpu_il.passes.tonemap import TonemapPass
+    from wgpu_il.scenes.builtins import builtin_scene
+
+    scene = builtin_scene("cornell")
+    renderer = Renderer(24, 20, **KW)
+    assert "indirect_share" in renderer.render(scene, buffers=["indirect_share"]).buffers
+
+    class Twice(example.IndirectSharePass):  # same outputs: refused, they'd be two passes' keys
+        name = "indirect_share_2"
+
+    with pytest.raises(SettingsError, match="another pass's"):
+        register_pass(Twice)
+    with pytest.raises(SettingsError, match="already one of the frame's passes"):
+        register_pass(example.IndirectSharePass)
+    with pytest.raises(SettingsError, match="after the light loop"):
+        register_pass(type("Early", (ComputePass,), {"name": "early", "outputs": ()}), after=RsmPass)
+    with pytest.raises(SettingsError, match="ComputePass subclass"):
+        register_pass(object)
+
+    # a pass after an added one, enabled only with il on; removed with the pass it follows
+    class Darkness(example.IndirectSharePass):
+        name = "darkness"
+        outputs = (Output("darkness", "r32float", "full"),)
+
+        def record(self, encoder, ctx):
+            t = ctx.textures
+            bg = self.bind(ctx.generation, {"indirect": t["indirect"], "hdr": t["hdr"],
+                                            "share_out": t["darkness"]})
+            self.dispatch(encoder, ctx, bg, *ctx.full)
+
+    register_pass(Darkness, enabled=lambda s: s.gather.gathers, after=example.IndirectSharePass)
+    try:
+        order = frame_pass_order()
+        assert order.index(Darkness) == order.index(example.IndirectSharePass) + 1
+        assert order.index(TonemapPass) > order.index(Darkness)
+        f = renderer.render(scene, buffers=["darkness", "indirect_share"])
+        np.testing.assert_array_equal(f.buffers["darkness"], f.buffers["indirect_share"])
+        renderer.configure(il="off")
+        assert "darkness" not in [p.name for p in renderer.active_passes()]
+        assert "indirect_share" in [p.name for p in renderer.active_passes()]
+        renderer.configure(il="kernel")
+    finally:
+        unregister_pass(Darkness)
+    assert Darkness not in frame_pass_order()
+    with pytest.raises(SettingsError, match="not an added pass"):
+        unregister_pass(Darkness)
