@@ -45,7 +45,7 @@ class IndirectSharePass(ComputePass):
     def record(self, encoder, ctx):
         t = ctx.textures
         bg = self.bind(ctx.generation, {"indirect": t["indirect"], "hdr": t["hdr"],
-                                        "share_out": t["indirect_share"]})
+                                        "share_out": t[self.outputs[0].name]})
         self.dispatch(encoder, ctx, bg, *ctx.full)
 
 

@@ -117,15 +117,9 @@ def test_enabled_unregister_and_refusals(example):
         register_pass(object)
 
     # a pass after an added one, enabled only with il on; removed with the pass it follows
-    class Darkness(example.IndirectSharePass):
+    class Darkness(example.IndirectSharePass):  # the same share, into a buffer of its own
         name = "darkness"
         outputs = (Output("darkness", "r32float", "full"),)
-
-        def record(self, encoder, ctx):
-            t = ctx.textures
-            bg = self.bind(ctx.generation, {"indirect": t["indirect"], "hdr": t["hdr"],
-                                            "share_out": t["darkness"]})
-            self.dispatch(encoder, ctx, bg, *ctx.full)
 
     register_pass(Darkness, enabled=lambda s: s.gather.gathers, after=example.IndirectSharePass)
     try:
