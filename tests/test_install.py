@@ -80,3 +80,81 @@ def test_readme_names_the_extra_its_mp4_example_needs():
     assert "[anim]" in comment, comment
     extras = importlib.metadata.metadata("wgpu_il").get_all("Provides-Extra")
     assert "anim" in extras and "imageio-ffmpeg" not in core_requirements()
+
+
+def _pyproject() -> dict:
+    import tomllib
+
+    return tomllib.loads((ROOT / "pyproject.toml").read_text(encoding="utf-8"))
+
+
+def test_the_build_backend_floor_reads_the_license_field():
+    """pyproject asked for setuptools>=68, but `license = "MIT"` (an SPDX string, PEP 639) is
+    read from setuptools 77 on: `pip wheel --no-build-isolation .` with setuptools 65..76
+    failed with "project.license must be valid exactly by one definition"."""
+    project = _pyproject()
+    assert isinstance(project["project"]["license"], str)
+    (setuptools,) = [r for r in project["build-system"]["requires"] if r.startswith("setuptools")]
+    floor = re.fullmatch(r"setuptools>=(\d+)(?:\.\d+)*", setuptools)
+    assert floor and int(floor.group(1)) >= 77, setuptools
+
+
+def test_wgpu_il_version_is_the_packages_version(capsys):
+    """`wgpu-il --version` said "the following arguments are required: command", and the
+    version was written twice (pyproject and wgpu_il.__version__): one now, shown by --version."""
+    import wgpu_il
+    from wgpu_il.cli import main
+
+    project = _pyproject()["project"]
+    assert "version" not in project and "version" in project["dynamic"]
+    assert _pyproject()["tool"]["setuptools"]["dynamic"]["version"] == {"attr": "wgpu_il.__version__"}
+    with pytest.raises(SystemExit) as exit_:
+        main(["--version"])
+    assert exit_.value.code == 0
+    assert capsys.readouterr().out.strip() == f"wgpu-il {wgpu_il.__version__}"
+    assert importlib.metadata.version("wgpu_il") == wgpu_il.__version__
+
+
+def _opened_package_data() -> set[str]:
+    """What the code opens at run time, as paths inside the installed package (wgpu_il/...):
+    each WGSL file a Python module names in a string, each `#include "..."` of a WGSL file, the
+    light kinds' and structures' shaders (every file of wgsl/), and the fidelity references
+    (`resources.files("wgpu_il.fidelity") / "references"`: every file there)."""
+    shaders = {p.relative_to(ROOT / "wgsl").as_posix() for p in (ROOT / "wgsl").rglob("*.wgsl")}
+    named = set()
+    for source in (ROOT / "wgpu_il").rglob("*.py"):
+        code = "\n".join(line.split("#", 1)[0] for line in source.read_text(encoding="utf-8").splitlines())
+        named |= set(re.findall(r"[\"']((?:[\w]+/)*\w+\.wgsl)[\"']", code)) - {"wgpu_il.wgsl"}  # the package
+    for wgsl in (ROOT / "wgsl").rglob("*.wgsl"):
+        named |= set(re.findall(r'^\s*#include\s+"([^"]+)"', wgsl.read_text(encoding="utf-8"), re.M))
+    assert len(named) > 30 and named <= shaders, named - shaders  # a named shader that is not there
+    references = ROOT / "wgpu_il" / "fidelity" / "references"
+    assert "references" in (ROOT / "wgpu_il" / "fidelity" / "reference.py").read_text(encoding="utf-8")
+    return ({f"wgpu_il/wgsl/{s}" for s in shaders}
+            | {p.relative_to(ROOT).as_posix() for p in references.iterdir() if p.is_file()})
+
+
+def test_the_wheels_package_data_covers_every_file_the_code_opens():
+    """Each shader and data file the code opens matches a [tool.setuptools.package-data]
+    pattern of its package (a new wgsl/ subfolder, or a reference of another extension, would
+    render from the checkout and fail from the wheel), and every subpackage is listed."""
+    import glob
+
+    tool = _pyproject()["tool"]["setuptools"]
+    package_dir = tool.get("package-dir", {})
+
+    def folder(package):
+        return ROOT / package_dir[package] if package in package_dir else ROOT / package.replace(".", "/")
+
+    shipped = set()
+    for package, patterns in tool["package-data"].items():
+        assert package in tool["packages"], package
+        base = folder(package)
+        for pattern in patterns:  # setuptools globs each pattern within the package's folder
+            shipped |= {f"{package.replace('.', '/')}/{Path(m).as_posix()}"
+                        for m in glob.glob(pattern, root_dir=base, recursive=True)}
+    opened = _opened_package_data()
+    assert opened - shipped == set()
+    subpackages = {p.parent.relative_to(ROOT).as_posix().replace("/", ".")
+                   for p in (ROOT / "wgpu_il").rglob("__init__.py")}
+    assert subpackages - set(tool["packages"]) == set()

@@ -19,6 +19,10 @@ def build_parser() -> argparse.ArgumentParser:
     parser = OneLineParser(
         prog="wgpu-il", description="One-bounce indirect illumination from Reflective Shadow "
         "Maps with indirect shadows, on WebGPU. Set WGPU_IL_ADAPTER=<name> to pick a GPU.")
+    from .. import __version__
+
+    # the installed version (pyproject reads it from wgpu_il.__version__): what a bug report names
+    parser.add_argument("--version", action="version", version=f"wgpu-il {__version__}")
     sub = parser.add_subparsers(dest="command", required=True)
     for command in SUBCOMMANDS:
         command.add_parser(sub)
