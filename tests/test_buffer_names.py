@@ -65,3 +65,52 @@ def test_listed_buffers_are_exactly_the_readable_ones(case):
         assert {"bounce2.position", "bounce2.normal", "bounce2.flux", "bounce2.lowres"} <= rendered
     # a list of every listed name reads back too (render() checks a list against the same names)
     assert set(r.render(scene, buffers=listed).buffers) >= set(listed)
+
+
+#: settings (and scene) under which each of readback.MADE_WITH's entries' names is made, as its
+#: text says: (a name of the entry, the settings its text names, the scene)
+MADE_WITH_CASES = [
+    ("il.far_lowres", dict(il="hybrid"), "cornell"),
+    ("vpl.position", dict(il="kernel", vpl_level=1), "cornell"),
+    ("il.temporal", dict(temporal=0.5), "cornell"),
+    ("il.lowres", dict(il="full"), "cornell"),
+    ("shadow.blocked", dict(shadows="auto"), "cornell"),
+    ("bounce2.lowres", dict(bounces=2), "cornell"),
+    ("emissive.il_lowres", dict(shadows="brute"), "cornell_lamp"),
+    ("grid.occupancy", dict(shadows="grid"), "cornell"),
+    ("lightmap.occupancy", dict(shadows="lightmap"), "cornell"),
+    ("shadow_map.depth", dict(direct_shadows="map", shadows="bvh"), "cornell"),
+]
+
+
+@pytest.mark.gpu
+def test_a_buffer_these_settings_do_not_make_is_refused_naming_the_settings_that_do():
+    """`render --il off --buffer il.lowres` said "unknown buffer(s) ['il.lowres']", as of a
+    typo: a newcomer could not tell a misspelt name from one another mode makes. Now the
+    message names the settings that make it (readback.MADE_WITH), which do; a typo gets the
+    near name; and every name some frame lacks has an entry."""
+    import warnings
+
+    import wgpu_il
+    from wgpu_il import Renderer
+    from wgpu_il.errors import SceneError
+    from wgpu_il.readback import MADE_WITH, known_buffer_names
+
+    bare = Renderer(16, 12, il="off", shadows="off", rsm_size=32, kernel=3)
+    sometimes = known_buffer_names() - set(bare.buffer_names(wgpu_il.load_scene("cornell")))
+    assert [n for n in sorted(sometimes) if not any(n.startswith(p) for p, _ in MADE_WITH)] == []
+    assert all(any(n.startswith(p) for n, *_ in MADE_WITH_CASES) for p, _ in MADE_WITH)  # each tried
+    for name, settings, scene_name in MADE_WITH_CASES:
+        scene = wgpu_il.load_scene(scene_name)
+        off = dict(il="off") if name != "shadow_map.depth" else dict(shadows="bvh")
+        with pytest.raises(SceneError) as refused, warnings.catch_warnings():
+            warnings.simplefilter("ignore")  # cornell_lamp with il="off": its emitters' warning
+            Renderer(16, 12, rsm_size=32, kernel=3, **off).render(scene, buffers=[name])
+        text = str(refused.value)
+        needs = next(t for prefixes, t in MADE_WITH if name.startswith(prefixes))
+        assert text.startswith(f"buffer {name!r} is not made with these settings: it needs {needs};")
+        made = Renderer(16, 12, rsm_size=32, kernel=3, **settings).buffer_names(scene)
+        assert name in made, (name, settings)
+    with pytest.raises(SceneError, match=r"^unknown buffer 'gbuffer\.normals' \(did you mean "
+                                         r"'gbuffer\.normal'\?\); this frame has \["):
+        bare.render(wgpu_il.load_scene("cornell"), buffers=["gbuffer.normals"])

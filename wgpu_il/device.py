@@ -20,6 +20,8 @@ from .errors import DeviceLimitError
 ADAPTER_ENV = "WGPU_IL_ADAPTER"
 ADAPTER_INDEX_ENV = "WGPU_IL_ADAPTER_INDEX"
 BACKEND_ENV = "WGPU_IL_BACKEND"
+#: WGPU_IL_BACKEND's values: an adapter's backend_type (lowercased), or any
+BACKENDS = ("vulkan", "opengl", "opengles", "metal", "d3d12", "d3d11", "any")
 
 #: Features used when the adapter has them. Timestamps give per-pass GPU times; without them
 #: Frame.timings is empty. Timestamps inside passes let a frame's compute passes share one
@@ -78,9 +80,18 @@ def candidate_adapters(wgpu=None) -> list:
 
         prepare_environment()  # before wgpu loads (see get_gpu)
         import wgpu
+    backend = os.environ.get(BACKEND_ENV, "").strip().lower() or "vulkan"
+    if backend not in BACKENDS:
+        # "gl" matched no adapter's backend_type and was refused as "no gl GPU adapter found
+        # (available: llvmpipe (OpenGL))", with advice to install lavapipe
+        import difflib
+
+        near = difflib.get_close_matches(backend, BACKENDS, n=1, cutoff=0.5)
+        raise DeviceLimitError(f"{BACKEND_ENV}={backend!r} is not a backend"
+                               + (f" (did you mean {near[0]!r}?)" if near else "")
+                               + f": use {', '.join(BACKENDS)}, or unset it for Vulkan")
     adapters = wgpu.gpu.enumerate_adapters_sync()
     wanted = os.environ.get(ADAPTER_ENV, "").strip().lower()
-    backend = os.environ.get(BACKEND_ENV, "vulkan").strip().lower()
     candidates = [a for a in adapters
                   if backend == "any" or a.info.get("backend_type", "").lower() == backend]
     described = ", ".join(f"{a.info.get('device')} ({a.info.get('backend_type')})" for a in adapters)
@@ -89,11 +100,16 @@ def candidate_adapters(wgpu=None) -> list:
                       or wanted in a.info.get("description", "").lower()]
         if not candidates:
             raise DeviceLimitError(f"no adapter matches {ADAPTER_ENV}={wanted!r} "
-                                   f"(backend {backend}); available: {described or 'none'}")
+                                   f"(backend {backend}); available: {described or 'none'}: set "
+                                   f"{ADAPTER_ENV} to part of one of these names, or unset it")
     if not candidates:
-        raise DeviceLimitError(
-            f"no {backend} GPU adapter found (available: {described or 'none'}). On Debian/Ubuntu "
-            "without a GPU install lavapipe: apt-get install mesa-vulkan-drivers")
+        if backend != "vulkan":  # lavapipe is no fix for a backend the user chose
+            fix = f"Unset {BACKEND_ENV} (Vulkan) or set {BACKEND_ENV}=any"
+        else:
+            fix = "On Debian/Ubuntu without a GPU install lavapipe: apt-get install mesa-vulkan-drivers"
+            if any(str(a.info.get("backend_type", "")).lower() == "opengl" for a in adapters):
+                fix += f"; or try the OpenGL adapter: {BACKEND_ENV}=opengl"
+        raise DeviceLimitError(f"no {backend} GPU adapter found (available: {described or 'none'}). {fix}")
     # Prefer real GPUs over CPU rasterisers; stable order otherwise.
     rank = {"DiscreteGPU": 0, "IntegratedGPU": 1, "VirtualGPU": 2, "CPU": 3}
     return sorted(candidates, key=lambda a: rank.get(a.info.get("adapter_type"), 4))

@@ -12,6 +12,72 @@ from .errors import SceneError
 IMAGE = ("hdr", "display")
 
 
+#: The settings that make the buffers a frame records only for some settings, for a request of
+#: one the frame lacks (it said "unknown buffer(s) ['il.lowres']" of --il off's frame, as of a
+#: typo); first match of the name or its prefix. tests/test_buffer_names.py renders with each.
+MADE_WITH = (
+    (("il.far_lowres", "il.near_upsampled", "vplfar."), "il='hybrid' (--il hybrid)"),
+    (("vpl.",), "il='hybrid', 'kernel' or 'naive4' with vpl_level >= 1"),
+    (("il.temporal",), "temporal > 0 (--temporal ALPHA) with indirect light on"),
+    (("il.",), "indirect light on: il='hybrid', 'kernel', 'naive4' or 'full' (--il)"),
+    (("shadow.",), "indirect light and indirect shadows on: shadows other than 'off' (--shadows auto)"),
+    (("bounce2.",), "bounces=2 (--bounces 2) with indirect light on"),
+    (("emissive.",), "a scene whose materials emit (e.g. cornell_lamp) and indirect shadows on"),
+    (("grid.occupancy",), "shadows='grid' (--shadows grid) with indirect light on"),
+    (("lightmap.occupancy",), "shadows='lightmap' (--shadows lightmap) with indirect light on"),
+    (("shadow_map.depth",), "a shadow-mapped direct light: direct_shadows='map' (--direct-shadows map)"),
+)
+
+
+def missing_buffer_text(name: str) -> str:
+    """Why a frame has no buffer `name`, naming the fix: the settings that make it, or, for a
+    name no frame has, the near one."""
+    import difflib
+
+    known = known_buffer_names()
+    if name in known:
+        needs = next((text for prefixes, text in MADE_WITH if name.startswith(prefixes)), None)
+        return (f"buffer {name!r} is not made with these settings"
+                + (f": it needs {needs}" if needs else ""))
+    near = difflib.get_close_matches(name, sorted(known), n=1)
+    return f"unknown buffer {name!r}" + (f" (did you mean {near[0]!r}?)" if near else "")
+
+
+def known_buffer_names() -> set[str]:
+    """Every buffer name some frame can read back: the outputs of each render pass class
+    (passes/, and any defined by a loaded plugin or registered structure) that are not
+    scratch, and each shadow structure's debug view. Which of them a job's frame has depends
+    on its settings, scene and light (Renderer.buffer_names; a job asking for one its frame
+    lacks fails alone)."""
+    import importlib
+    import pkgutil
+
+    from . import passes
+    from .passes import structures
+    from .passes.base import Output as PassOutput
+    from .passes.base import Pass
+    from .passes.structures.base import ShadowStructure
+
+    for package in (passes, structures):
+        for module in pkgutil.iter_modules(package.__path__, package.__name__ + "."):
+            importlib.import_module(module.name)
+    importlib.import_module("wgpu_il.emissive")  # the emissive view's passes live there
+
+    def subclasses(cls):
+        for sub in cls.__subclasses__():
+            yield sub
+            yield from subclasses(sub)
+
+    names = set()
+    for cls in subclasses(Pass):
+        outputs = getattr(cls, "outputs", ())
+        if isinstance(outputs, (tuple, list)):
+            names |= {o.name for o in outputs if isinstance(o, PassOutput) and not o.scratch}
+    names |= {cls.debug_buffer for cls in subclasses(ShadowStructure)
+              if isinstance(getattr(cls, "debug_buffer", None), str)}
+    return names
+
+
 def texture_names(passes) -> list[str]:
     """The readable textures `passes` write, once each, in frame order (scratch ones are
     internal: they hold nothing meaningful once the frame is done)."""
@@ -29,7 +95,8 @@ def readback_names(passes, buffers, read_image: bool = True) -> list[str]:
         wanted = list(buffers)
         unknown = [n for n in wanted if n not in produced]
         if unknown:
-            raise SceneError(f"unknown buffer(s) {unknown}; this frame has {produced}")
+            raise SceneError(f"{'; '.join(missing_buffer_text(n) for n in unknown)}; this frame "
+                             f"has {produced}")
         if not read_image and any(n in image for n in wanted):
             raise SceneError("buffers 'hdr' and 'display' are the image itself: "
                              "render(read_image=False) does not read them back")

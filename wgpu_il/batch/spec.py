@@ -28,6 +28,7 @@ import numpy as np
 
 from .. import io
 from ..errors import SettingsError, WgpuIlError
+from ..readback import known_buffer_names
 from ..settings import RenderSettings
 from . import samplers
 
@@ -380,41 +381,6 @@ def _outputs(value) -> list[Output]:
             raise SpecError(f"output {o.name!r} is no buffer of any frame{hint}: outputs are "
                             f"'image', 'color' or one of {sorted(known)}")
     return outputs
-
-
-def known_buffer_names() -> set[str]:
-    """Every buffer name some frame can read back: the outputs of each render pass class
-    (passes/, and any defined by a loaded plugin or registered structure) that are not
-    scratch, and each shadow structure's debug view. Which of them a job's frame has depends
-    on its settings, scene and light (Renderer.buffer_names; a job asking for one its frame
-    lacks fails alone)."""
-    import importlib
-    import pkgutil
-
-    from .. import passes
-    from ..passes import structures
-    from ..passes.base import Output as PassOutput
-    from ..passes.base import Pass
-    from ..passes.structures.base import ShadowStructure
-
-    for package in (passes, structures):
-        for module in pkgutil.iter_modules(package.__path__, package.__name__ + "."):
-            importlib.import_module(module.name)
-    importlib.import_module("wgpu_il.emissive")  # the emissive view's passes live there
-
-    def subclasses(cls):
-        for sub in cls.__subclasses__():
-            yield sub
-            yield from subclasses(sub)
-
-    names = set()
-    for cls in subclasses(Pass):
-        outputs = getattr(cls, "outputs", ())
-        if isinstance(outputs, (tuple, list)):
-            names |= {o.name for o in outputs if isinstance(o, PassOutput) and not o.scratch}
-    names |= {cls.debug_buffer for cls in subclasses(ShadowStructure)
-              if isinstance(getattr(cls, "debug_buffer", None), str)}
-    return names
 
 
 _SETTING_NAMES = tuple(f.name for f in dataclasses.fields(RenderSettings))

@@ -18,13 +18,13 @@ def add_parser(subparsers):
 def run(args):
     from ..scenes.builtins import BUILTIN_SCENES, builtin_scene
     from ..scenes.export import export_gltf
+    from ..scenes.load import builtin_hint
 
-    if args.name.split(":")[0] not in BUILTIN_SCENES:
-        raise WgpuIlError(f"unknown built-in scene {args.name!r}; built-ins: {sorted(BUILTIN_SCENES)}")
     scene = builtin_scene(args.name)
-    if scene is None:  # "cornell:3": a parameter for a scene that takes none
-        raise WgpuIlError(f"built-in scene {args.name.split(':')[0]!r} takes no ':' parameter "
-                          f"(got {args.name!r})")
+    if scene is None:  # "cornel", or "cornell:3": a parameter for a scene that takes none
+        hint = builtin_hint(args.name).removeprefix("no built-in scene has that name: ")
+        raise WgpuIlError(f"unknown built-in scene {args.name!r}{': ' + hint if hint else ''} "
+                          f"(built-in scenes: {', '.join(sorted(BUILTIN_SCENES))})")
     export_gltf(scene, args.output)
     report(f"wrote {args.output} ({scene.triangle_count} triangles, {len(scene.lights)} light(s), "
            f"{len(scene.cameras)} camera(s))")

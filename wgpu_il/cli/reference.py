@@ -62,8 +62,13 @@ def cmd_reference(args):
         raise SettingsError(f"--seed must be in 0..{MAX_SEED} (the path tracer's seeds are "
                             f"32-bit), got {args.seed}")
     folder = Path(args.output)
+    if folder.is_file() or folder.suffix.lower() in (".npz", ".json"):
+        # `-o cornell.npz`, as `render -o` takes a file: say what -o is here
+        raise SettingsError(f"-o {folder}: -o takes a folder, not a file (the reference is "
+                            f"written there as SCENE.npz and SCENE.json): give one, e.g. -o {folder.parent}")
     if not folder.is_dir():
-        raise SettingsError(f"-o {folder}: no such folder (it must exist)")
+        raise SettingsError(f"-o {folder}: no such folder; create it (mkdir -p {folder}) or give "
+                            "an existing one")
     scene = load_scene_from_args(args)
     name = _scene_name(args.scene)
 

@@ -337,6 +337,9 @@ def _write_atomically(path: Path, data: bytes):
         # os.open (not mkstemp) so the file gets the usual umask-based permissions, not 0600.
         fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666)
     except OSError as e:
+        if not target.parent.exists():  # what render's -o says of a missing folder
+            raise SceneError(f"cannot export to '{path}': folder '{target.parent}' does not "
+                             f"exist; create it (mkdir -p {target.parent}) or write elsewhere") from e
         raise SceneError(f"cannot export to '{path}': {e.strerror} "
                          f"(folder '{target.parent}')") from e
     try:

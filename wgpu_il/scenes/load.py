@@ -10,7 +10,7 @@ from ..errors import SceneError, SettingsError
 from ..lights import light_kind, light_type_names
 from ..numeric import check_scene
 from ..scene import Camera, Scene, light_list
-from .builtins import BUILTIN_SCENES, builtin_scene
+from .builtins import BUILTIN_SCENES, PARAMETRIC_SCENES, builtin_scene
 from .gltf import load_gltf
 from .obj import load_obj
 from .specs import CAMERA_SPEC, light_spec_forms, parse_camera_spec, parse_light_spec
@@ -64,9 +64,10 @@ def _load(path_or_name, light_given: bool) -> Scene:
         scene = builtin_scene(path_or_name)
         if scene is not None:
             return scene
+    builtins = ", ".join(sorted(BUILTIN_SCENES))
     if not path.exists():
-        raise SceneError(f"scene file '{path}' does not exist "
-                         f"(built-in scenes: {', '.join(sorted(BUILTIN_SCENES))})")
+        raise SceneError(f"scene file '{path}' does not exist{_did_you_mean(path)} "
+                         f"(built-in scenes: {builtins})")
     if not path.is_file():
         raise SceneError(f"scene file '{path}' is not a regular file")
     suffix = path.suffix.lower()
@@ -74,8 +75,42 @@ def _load(path_or_name, light_given: bool) -> Scene:
         return load_gltf(path, light_given)
     if suffix == ".obj":
         return load_obj(path)
+    if str(path_or_name).partition(":")[0] in BUILTIN_SCENES:
+        # the file wins over the built-in (above): say so, or "unknown extension ''" is a riddle
+        fix = (f"; this file hides the built-in scene {str(path_or_name)!r}: run from another "
+               "folder to render the built-in")
+    else:
+        # .fbx, .blend, .dae, .usd, .stl, .ply ...: Blender reads them all and writes glTF
+        fix = "; convert it to glTF 2.0 (e.g. in Blender: import it, then File > Export > glTF 2.0 (.glb))"
     raise SceneError(f"scene file '{path}' has an unknown extension '{path.suffix}': "
-                     f"expected one of {', '.join(SCENE_SUFFIXES)}")
+                     f"expected one of {', '.join(SCENE_SUFFIXES)}{fix}")
+
+
+def _did_you_mean(path: Path) -> str:
+    """For a name with no scene extension that slips from a built-in scene's name:
+    " and no built-in scene has that name: did you mean 'cornell'?"; else ""."""
+    if path.suffix.lower() in SCENE_SUFFIXES or len(path.parts) > 1:
+        return ""  # a file name or a path: the file is what is missing
+    hint = builtin_hint(path.name)
+    return f" and {hint}" if hint else ""
+
+
+def builtin_hint(spec: str) -> str:
+    """What is wrong with `spec` as a built-in scene's name ("cornel", "Cornell", "cornell-lamp",
+    "cornell:4"), naming the fix ("no built-in scene has that name: did you mean 'cornell'?");
+    "" when it is no near miss of one."""
+    import difflib
+
+    name, sep, arg = spec.partition(":")
+    folded = {n.lower().replace("-", "_"): n for n in BUILTIN_SCENES}
+    close = folded.get(name.lower().replace("-", "_")) or next(
+        iter(difflib.get_close_matches(name.lower(), list(BUILTIN_SCENES), n=1, cutoff=0.75)), None)
+    if close is None:
+        return ""
+    if close == name:  # "cornell:4": the name is right, the parameter is not its
+        return (f"the built-in scene '{name}' takes no ':' parameter (only "
+                f"{', '.join(f'{n}:N' for n in sorted(PARAMETRIC_SCENES))} do)")
+    return f"no built-in scene has that name: did you mean '{close}{sep}{arg}'?"
 
 
 def choose_lights(scene: Scene, choice: str | None = None, given: int = 0) -> Scene:

@@ -1,0 +1,133 @@
+"""The mistakes a newcomer makes first, each a one-line error that names the fix (exit status 1):
+a misspelt built-in scene, a scene file of a format we do not read, a file that hides a
+built-in, export-scene and reference into a folder that is not there (or reference given a
+file name), a misspelt or unavailable WGPU_IL_BACKEND. (A buffer the settings do not make:
+tests/test_buffer_names.py; --width 0, a missing -o folder for render, a scene without a
+light or camera, view without a display: tests/test_cli.py, test_cli_commands.py,
+test_viewer.py.)"""
+
+import pytest
+
+from wgpu_il.cli import main
+
+
+def run(capsys, *argv):
+    code = main(list(argv))
+    out, err = capsys.readouterr()
+    assert "Traceback" not in err and len(err.strip().splitlines()) <= 1, err
+    return code, out, err.strip()
+
+
+@pytest.mark.parametrize("given, meant", [
+    ("cornel", "cornell"), ("Cornell", "cornell"), ("cornell-lamp", "cornell_lamp"),
+    ("atrim:4", "atrium:4"), ("occluders", "occluder")])
+def test_a_misspelt_built_in_scene_names_the_one_meant(tmp_path, capsys, monkeypatch, given, meant):
+    """`render cornel` said "scene file 'cornel' does not exist (built-in scenes: ...)", and
+    `export-scene cornel` "unknown built-in scene 'cornel'; built-ins: [...]": now both say
+    "did you mean 'cornell'?"."""
+    monkeypatch.chdir(tmp_path)
+    code, _, err = run(capsys, "render", given, "--width", "8", "--height", "8")
+    assert code == 1 and f"did you mean '{meant}'?" in err, err
+    code, _, err = run(capsys, "export-scene", given, "s.glb")
+    assert code == 1 and err.endswith(f"unknown built-in scene {given!r}: did you mean '{meant}'? "
+                                      "(built-in scenes: atrium, cornell, cornell4, cornell_lamp, occluder)"), err
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_a_parameter_for_a_built_in_that_takes_none_names_the_ones_that_do(tmp_path, capsys, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    code, _, err = run(capsys, "render", "cornell:4", "--width", "8", "--height", "8")
+    assert code == 1 and "the built-in scene 'cornell' takes no ':' parameter (only atrium:N do)" in err
+    code, _, err = run(capsys, "render", "kitchen", "--width", "8", "--height", "8")
+    assert code == 1 and "did you mean" not in err and "built-in scenes: atrium" in err  # no near miss
+
+
+@pytest.mark.parametrize("suffix", [".fbx", ".blend", ".dae", ".stl"])
+def test_a_scene_format_we_do_not_read_names_the_conversion(tmp_path, capsys, suffix):
+    """An .fbx was "has an unknown extension '.fbx': expected one of .gltf, .glb, .obj", and
+    no word of how to get one of those."""
+    path = tmp_path / f"model{suffix}"
+    path.write_bytes(b"Kaydara FBX Binary  \x00")
+    code, _, err = run(capsys, "render", str(path), "--width", "8", "--height", "8")
+    assert code == 1 and f"unknown extension '{suffix}'" in err
+    assert "convert it to glTF 2.0 (e.g. in Blender: import it, then File > Export > glTF 2.0 (.glb))" in err
+
+
+def test_a_file_that_hides_a_built_in_scene_says_so(tmp_path, capsys, monkeypatch):
+    """A file named `cornell` in the current folder wins over the built-in (the user may mean
+    it), but the message was "unknown extension ''", a riddle."""
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "cornell").write_text("notes\n")
+    code, _, err = run(capsys, "render", "cornell", "--width", "8", "--height", "8")
+    assert code == 1 and "this file hides the built-in scene 'cornell': run from another folder" in err, err
+
+
+def test_export_scene_into_a_missing_folder_names_mkdir(tmp_path, capsys):
+    """It said "cannot export to 'nodir/s.glb': No such file or directory (folder 'nodir')";
+    render's -o says how to fix the same mistake."""
+    out = tmp_path / "nodir" / "s.glb"
+    code, _, err = run(capsys, "export-scene", "cornell", str(out))
+    assert code == 1 and err.endswith(f"cannot export to '{out}': folder '{out.parent}' does not exist; "
+                                      f"create it (mkdir -p {out.parent}) or write elsewhere"), err
+    assert not out.parent.exists()
+
+
+@pytest.mark.parametrize("name", ["cornell.npz", "refs/cornell.json"])
+def test_reference_given_a_file_name_says_o_takes_a_folder(tmp_path, capsys, name):
+    """`reference cornell -o cornell.npz` (as `render -o` takes a file) said "-o cornell.npz:
+    no such folder (it must exist)": true, and no help. It fails before Mitsuba is imported."""
+    out = tmp_path / name
+    code, _, err = run(capsys, "reference", "cornell", "-o", str(out))
+    assert code == 1 and "-o takes a folder, not a file (the reference is written there as SCENE.npz " \
+                         f"and SCENE.json): give one, e.g. -o {out.parent}" in err, err
+    code, _, err = run(capsys, "reference", "cornell", "-o", str(tmp_path / "refs"))
+    assert code == 1 and f"no such folder; create it (mkdir -p {tmp_path / 'refs'})" in err, err
+
+
+def _fake_wgpu(*backends):
+    import types
+
+    adapters = [types.SimpleNamespace(info={"device": "llvmpipe", "backend_type": b, "adapter_type": "CPU"})
+                for b in backends]
+    return types.SimpleNamespace(gpu=types.SimpleNamespace(enumerate_adapters_sync=lambda: adapters))
+
+
+@pytest.mark.parametrize("env, backends, message", [
+    # misspelt: it was "no gl GPU adapter found (available: llvmpipe (OpenGL)). ... install lavapipe"
+    ({"WGPU_IL_BACKEND": "gl"}, ("Vulkan", "OpenGL"),
+     "WGPU_IL_BACKEND='gl' is not a backend (did you mean 'opengl'?): use vulkan, opengl, opengles, "
+     "metal, d3d12, d3d11, any, or unset it for Vulkan"),
+    # a backend this machine lacks: lavapipe is no fix for it
+    ({"WGPU_IL_BACKEND": "metal"}, ("Vulkan",),
+     "no metal GPU adapter found (available: llvmpipe (Vulkan)). Unset WGPU_IL_BACKEND (Vulkan) or "
+     "set WGPU_IL_BACKEND=any"),
+    # no Vulkan driver (VK_ICD_FILENAMES=/none.json does it for real), an OpenGL one: name both fixes
+    ({}, ("OpenGL",), "no vulkan GPU adapter found (available: llvmpipe (OpenGL)). On Debian/Ubuntu "
+     "without a GPU install lavapipe: apt-get install mesa-vulkan-drivers; or try the OpenGL "
+     "adapter: WGPU_IL_BACKEND=opengl"),
+    ({}, (), "no vulkan GPU adapter found (available: none). On Debian/Ubuntu without a GPU install "
+     "lavapipe: apt-get install mesa-vulkan-drivers"),
+    ({"WGPU_IL_ADAPTER": "nvidia"}, ("Vulkan",), "no adapter matches WGPU_IL_ADAPTER='nvidia' (backend "
+     "vulkan); available: llvmpipe (Vulkan): set WGPU_IL_ADAPTER to part of one of these names, or unset it"),
+])
+def test_no_adapter_names_the_fix(monkeypatch, env, backends, message):
+    from wgpu_il.device import candidate_adapters
+    from wgpu_il.errors import DeviceLimitError
+
+    for name in ("WGPU_IL_BACKEND", "WGPU_IL_ADAPTER"):
+        monkeypatch.delenv(name, raising=False)
+    for name, value in env.items():
+        monkeypatch.setenv(name, value)
+    with pytest.raises(DeviceLimitError) as refused:
+        candidate_adapters(_fake_wgpu(*backends))
+    assert str(refused.value) == message
+
+
+def test_the_backend_names_are_wgpus(monkeypatch):
+    """Each WGPU_IL_BACKEND value but `any` is an adapter's backend_type as wgpu-native spells it."""
+    from wgpu.backends.wgpu_native import _mappings
+
+    from wgpu_il.device import BACKENDS
+
+    spelled = {name.lower() for name in _mappings.enum_str2int["BackendType"]}
+    assert set(BACKENDS) - {"any"} <= spelled, spelled
