@@ -423,3 +423,44 @@ def test_the_viewer_examples_window_is_wgpu_il_views(monkeypatch):
     monkeypatch.setattr(sys, "argv", ["viewer.py", "occluder"])
     runpy.run_path(str(ROOT / "examples" / "viewer.py"), run_name="__main__")
     assert [a[0] for a, _ in opened] == ["occluder"]
+
+
+def _python_blocks() -> list[tuple[str, str]]:
+    """(document, source) of every ```python block of the README and docs/."""
+    return [(doc.name, block) for doc in DOCS
+            for block in re.findall(r"^```python\n(.*?)^```", doc.read_text(encoding="utf-8"), re.M | re.S)]
+
+
+def test_every_python_block_of_the_docs_runs(gpu, tmp_path, monkeypatch):
+    """A newcomer copies the docs' Python blocks: only the README's API block was run (above).
+    docs/ARCHITECTURE.md's bindings block declared the upsampling's params uniform without
+    `dynamic=True`, which that pass's is (its uniform changes per frame: the paragraph after
+    it); docs/BATCH.md's run_batch block was never run. Each block now runs as written (the
+    batch block on a one-job copy of examples/batch_cornell.json in a scratch folder, the name
+    it gives), and a new block fails this test until it is run here too."""
+    import json
+
+    blocks = _python_blocks()
+    assert sorted(doc for doc, _ in blocks) == ["ARCHITECTURE.md", "BATCH.md", "README.md"], blocks
+    (bindings_block,) = [b for doc, b in blocks if doc == "ARCHITECTURE.md"]
+    from wgpu_il import bindings, layouts
+    from wgpu_il.passes.upsample import BilateralUpsamplePass
+
+    namespace = {**vars(bindings), **vars(layouts)}
+    exec(compile(bindings_block, "ARCHITECTURE.md", "exec"), namespace)
+    assert namespace["bindings"] == BilateralUpsamplePass.bindings
+
+    (batch_block,) = [b for doc, b in blocks if doc == "BATCH.md"]
+    spec = json.loads((ROOT / "examples" / "batch_cornell.json").read_text(encoding="utf-8"))
+    spec["cameras"][0]["count"] = 1
+    spec["lights"] = ["scene"]
+    spec["sweep"] = {"shadows": ["off"]}
+    spec["settings"] = dict(spec["settings"], width=24, height=24, rsm_size=32, kernel=3)
+    (tmp_path / "examples").mkdir()
+    (tmp_path / "examples" / "batch_cornell.json").write_text(json.dumps(spec))
+    monkeypatch.chdir(tmp_path)
+    namespace = {}
+    exec(compile(batch_block, "BATCH.md", "exec"), namespace)
+    result = namespace["result"]
+    assert (result.total, result.done, result.skipped, result.failed, result.errors) == (1, 1, 0, 0, [])
+    assert (tmp_path / "cornell-set" / "manifest.jsonl").is_file()
