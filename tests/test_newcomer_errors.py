@@ -6,6 +6,8 @@ tests/test_buffer_names.py; --width 0, a missing -o folder for render, a scene w
 light or camera, view without a display: tests/test_cli.py, test_cli_commands.py,
 test_viewer.py.)"""
 
+import re
+
 import pytest
 
 from wgpu_il.cli import main
@@ -131,3 +133,17 @@ def test_the_backend_names_are_wgpus(monkeypatch):
 
     spelled = {name.lower() for name in _mappings.enum_str2int["BackendType"]}
     assert set(BACKENDS) - {"any"} <= spelled, spelled
+
+
+def test_every_backend_value_the_docs_give_is_one_the_code_takes():
+    """Now that a value the code does not know is refused, the README's `WGPU_IL_BACKEND=X`
+    (and `metal`, `d3d12` of the same list) must be ones it knows."""
+    from pathlib import Path
+
+    from wgpu_il.device import BACKENDS
+
+    root = Path(__file__).resolve().parents[1]
+    text = " ".join(p.read_text(encoding="utf-8") for p in [root / "README.md", *(root / "docs").glob("*.md")])
+    named = set(re.findall(r"WGPU_IL_BACKEND=(\w+)", text))
+    assert "opengl" in named and named <= set(BACKENDS), named
+    assert "`WGPU_IL_BACKEND=opengl`, `metal`, `d3d12` or `any`" in text and {"metal", "d3d12"} <= set(BACKENDS)
