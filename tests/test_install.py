@@ -158,3 +158,23 @@ def test_the_wheels_package_data_covers_every_file_the_code_opens():
     subpackages = {p.parent.relative_to(ROOT).as_posix().replace("/", ".")
                    for p in (ROOT / "wgpu_il").rglob("__init__.py")}
     assert subpackages - set(tool["packages"]) == set()
+
+
+def test_bench_provenance_of_an_installed_package_is_its_version(tmp_path, monkeypatch):
+    """bench and compare-shadows record `git rev-parse HEAD` of the folder above the package:
+    installed in a project's .venv, that named the project's commit (and its dirt) as wgpu_il's
+    revision. An installed package (no pyproject.toml beside it) records its version, as the
+    batch manifest does."""
+    import wgpu_il
+    from wgpu_il.bench.provenance import git_revision
+
+    monkeypatch.delenv("WGPU_IL_REVISION", raising=False)
+    site = tmp_path / "project" / ".venv" / "lib" / "site-packages"
+    (site / "wgpu_il").mkdir(parents=True)
+    if shutil.which("git"):
+        subprocess.run(["git", "init", "-q", str(tmp_path / "project")], check=True)
+        subprocess.run(["git", "-C", str(tmp_path / "project"), "-c", "user.email=a@b", "-c", "user.name=a",
+                        "commit", "-q", "--allow-empty", "-m", "the user's project"], check=True)
+    assert git_revision(site) == {"revision": f"wgpu_il {wgpu_il.__version__}", "dirty": None,
+                                  "from": "installed package"}
+    assert git_revision(ROOT)["revision"] not in ("unknown", f"wgpu_il {wgpu_il.__version__}")  # a checkout
