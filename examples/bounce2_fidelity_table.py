@@ -58,8 +58,14 @@ def main(argv=None):
         print(f"\n{r['scene']}: the second bounce is {100 * r['reference_bounce2_fraction']:.1f} % "
               f"of the reference's indirect light; reference noise {r['reference_noise']}")
     if args.json:
-        with open(args.json, "w") as f:
-            json.dump(rows, f, indent=1)
+        from pathlib import Path
+
+        from wgpu_il.io import atomic_path
+
+        # whole or not at all, as every writer of the package: a failure keeps the last table
+        with atomic_path(Path(args.json)) as tmp:
+            tmp.write_text(json.dumps(rows, indent=1) + "\n")
+    return rows
 
 
 if __name__ == "__main__":
