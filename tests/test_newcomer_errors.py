@@ -14,7 +14,10 @@ from wgpu_il.cli import main
 
 
 def run(capsys, *argv):
-    code = main(list(argv))
+    try:
+        code = main(list(argv))
+    except SystemExit as e:  # a usage error: argparse exits (status 1: messages.OneLineParser)
+        code = e.code
     out, err = capsys.readouterr()
     assert "Traceback" not in err and len(err.strip().splitlines()) <= 1, err
     return code, out, err.strip()
@@ -147,3 +150,25 @@ def test_every_backend_value_the_docs_give_is_one_the_code_takes():
     named = set(re.findall(r"WGPU_IL_BACKEND=(\w+)", text))
     assert "opengl" in named and named <= set(BACKENDS), named
     assert "`WGPU_IL_BACKEND=opengl`, `metal`, `d3d12` or `any`" in text and {"metal", "d3d12"} <= set(BACKENDS)
+
+
+@pytest.mark.parametrize("argv, hint", [
+    (["render", "cornell", "--widht", "32"], "unrecognized arguments: --widht 32; did you mean --width?"),
+    (["render", "cornell", "--il", "kernal"], "(choose from 'hybrid', 'kernel', 'naive4', 'full', 'off'); "
+                                              "did you mean 'kernel'?"),
+    (["render", "cornell", "--shadows", "Grid"], "did you mean 'grid'?"),
+    (["rendr", "cornell"], "did you mean 'render'?"),
+    (["view", "--hud", "txt"], "did you mean 'text'?"),
+])
+def test_a_misspelt_option_or_value_names_the_one_meant(capsys, argv, hint):
+    """`--widht 32` was "unrecognized arguments: --widht 32", and a misspelt choice a list of
+    every choice: each now names the near one, before the usual "(see ... --help)"."""
+    code, _, err = run(capsys, *argv)
+    assert code == 1 and hint in err and err.endswith("--help)"), err
+
+
+def test_an_option_or_value_near_nothing_gets_no_guess(capsys):
+    code, _, err = run(capsys, "render", "cornell", "--frobnicate", "3")
+    assert code == 1 and "did you mean" not in err and "unrecognized arguments: --frobnicate 3" in err
+    code, _, err = run(capsys, "render", "cornell", "--il", "xyz")
+    assert code == 1 and "did you mean" not in err and "invalid choice: 'xyz'" in err

@@ -197,6 +197,34 @@ def cli_session():
             root.removeHandler(handler)
 
 
+def _near(word: str, candidates) -> str | None:
+    import difflib
+
+    return next(iter(difflib.get_close_matches(word, list(candidates), n=1, cutoff=0.7)), None)
+
+
+def _near_option(parser: argparse.ArgumentParser, extra: list[str]) -> str:
+    """"; did you mean --width?" for a misspelt option among `extra` (`--widht 32` was
+    "unrecognized arguments: --widht 32" and no more), else ""."""
+    options = [o for a in parser._actions for o in a.option_strings if o.startswith("--")]
+    for word in extra:
+        if word.startswith("--"):
+            near = _near(word.split("=", 1)[0], options)
+            if near:
+                return f"; did you mean {near}?"
+    return ""
+
+
+def _near_choice(message: str) -> str:
+    """" (did you mean 'kernel'?)" for argparse's "invalid choice: 'kernal' (choose from ...)",
+    else "": the list names every choice, the near one names the slip."""
+    m = re.search(r"invalid choice: '([^']*)' \(choose from (.*)\)", message)
+    # Python ≤ 3.12 quotes the choices, later ones may not
+    choices = m and (re.findall(r"'([^']*)'", m.group(2)) or [c.strip() for c in m.group(2).split(",")])
+    near = m and _near(m.group(1).lower(), choices)
+    return f"; did you mean '{near}'?" if near else ""
+
+
 class OneLineParser(argparse.ArgumentParser):
     """An ArgumentParser whose usage errors are one line (`wgpu-il render: error: ... (see
     wgpu-il render --help)`) and exit with status 1, as every other bad input does (the
@@ -211,7 +239,8 @@ class OneLineParser(argparse.ArgumentParser):
         self._negative_number_matcher = re.compile(r"^-\.?\d")
 
     def error(self, message):
-        _stderr_line(f"{self.prog}: error: {one_line(message)} (see {self.prog} --help)")
+        _stderr_line(f"{self.prog}: error: {one_line(message)}{_near_choice(message)} "
+                     f"(see {self.prog} --help)")
         self.exit(1)
 
     def parse_args(self, args=None, namespace=None):
@@ -220,7 +249,8 @@ class OneLineParser(argparse.ArgumentParser):
         # not list them: report them from the subcommand that was given instead.
         parsed, extra = self.parse_known_args(args, namespace)
         if extra:
-            self._parser_of(parsed).error(f"unrecognized arguments: {' '.join(extra)}")
+            parser = self._parser_of(parsed)
+            parser.error(f"unrecognized arguments: {' '.join(extra)}{_near_option(parser, extra)}")
         return parsed
 
     def _parser_of(self, parsed) -> argparse.ArgumentParser:
