@@ -108,7 +108,7 @@ def test_a_buffer_these_settings_do_not_make_is_refused_naming_the_settings_that
             Renderer(16, 12, rsm_size=32, kernel=3, **off).render(scene, buffers=[name])
         text = str(refused.value)
         needs = next(t for prefixes, t in MADE_WITH if name.startswith(prefixes))
-        assert text.startswith(f"buffer {name!r} is not made with these settings: it needs {needs};")
+        assert text.startswith(f"buffer {name!r} is not produced with these settings: it needs {needs};")
         made = Renderer(16, 12, rsm_size=32, kernel=3, **settings).buffer_names(scene)
         assert name in made, (name, settings)
     with pytest.raises(SceneError, match=r"^unknown buffer 'gbuffer\.normals' \(did you mean "

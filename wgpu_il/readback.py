@@ -37,7 +37,7 @@ def missing_buffer_text(name: str) -> str:
     known = known_buffer_names()
     if name in known:
         needs = next((text for prefixes, text in MADE_WITH if name.startswith(prefixes)), None)
-        return (f"buffer {name!r} is not made with these settings"
+        return (f"buffer {name!r} is not produced with these settings"
                 + (f": it needs {needs}" if needs else ""))
     near = difflib.get_close_matches(name, sorted(known), n=1)
     return f"unknown buffer {name!r}" + (f" (did you mean {near[0]!r}?)" if near else "")

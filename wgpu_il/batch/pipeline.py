@@ -121,8 +121,10 @@ class JobPipeline:
         available = renderer.buffer_names(scene, light=light)  # as render() below
         missing = [n for n in wanted if n not in available]
         if missing:
-            raise JobError(f"output(s) {missing} are not produced with these settings; this "
-                           f"frame has {available}")
+            from ..readback import missing_buffer_text  # names the settings that produce each
+
+            raise JobError(f"{'; '.join(missing_buffer_text(n) for n in missing)}; this frame "
+                           f"has {available}")
         structure = renderer.structure
         if structure is not None and structure.debug_buffer in wanted:
             # read from the structure's buffers after the frame: render() only
