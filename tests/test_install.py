@@ -178,3 +178,20 @@ def test_bench_provenance_of_an_installed_package_is_its_version(tmp_path, monke
     assert git_revision(site) == {"revision": f"wgpu_il {wgpu_il.__version__}", "dirty": None,
                                   "from": "installed package"}
     assert git_revision(ROOT)["revision"] not in ("unknown", f"wgpu_il {wgpu_il.__version__}")  # a checkout
+
+
+def test_the_readmes_extras_table_is_pyprojects():
+    """The README named four of the seven extras in passing ([view], [anim], [reference],
+    [distributed]) and no way to install the package outside setup.sh; its table now lists
+    every extra with what it adds, as pyproject declares them."""
+    extras = _pyproject()["project"]["optional-dependencies"]
+    text = (ROOT / "README.md").read_text(encoding="utf-8")
+    table = text.split("| extra | adds | for |", 1)[1].split("\n\n", 1)[0]
+    rows = {m.group(1): m.group(2) for m in re.finditer(r"^\| `\[(\w+)\]` \| ([^|]+) \|", table, re.M)}
+    assert sorted(rows) == sorted(extras)
+    for name, adds in rows.items():
+        if name == "test":
+            continue
+        listed = {a.strip().lower().replace("_", "-") for a in adds.split(",")}
+        declared = {re.split(r"[\s<>=!~;\[]", r, maxsplit=1)[0].lower().replace("_", "-") for r in extras[name]}
+        assert listed == declared - {"rendercanvas", "glfw"}, (name, listed, declared)  # those two are core
