@@ -172,3 +172,33 @@ def test_an_option_or_value_near_nothing_gets_no_guess(capsys):
     assert code == 1 and "did you mean" not in err and "unrecognized arguments: --frobnicate 3" in err
     code, _, err = run(capsys, "render", "cornell", "--il", "xyz")
     assert code == 1 and "did you mean" not in err and "invalid choice: 'xyz'" in err
+
+
+def test_a_misspelt_setting_value_in_python_names_the_one_meant():
+    """Renderer(il="kernal") said "il must be one of [...], got 'kernal'"; the command line's
+    choices now name the near one, and so does the Python API."""
+    from wgpu_il.errors import SettingsError
+    from wgpu_il.settings import RenderSettings
+
+    with pytest.raises(SettingsError, match=r"^il must be one of \[.*\], got 'kernal' \(did you mean 'kernel'\?\)$"):
+        RenderSettings.create(width=8, height=8, il="kernal")
+    with pytest.raises(SettingsError, match=r"got 'sideways'$"):  # near nothing: no guess
+        RenderSettings.create(width=8, height=8, il="sideways")
+
+
+@pytest.mark.gpu
+def test_a_buffer_the_frame_did_not_read_back_says_how_to_ask_for_it():
+    """After render(scene, buffers=()) (the fast path), frame.buffers["il.lowres"] was a bare
+    KeyError('il.lowres'); the README's own example reads it from a frame of buffers="all"."""
+    import wgpu_il
+    from wgpu_il import Renderer
+
+    scene = wgpu_il.load_scene("cornell")
+    frame = Renderer(16, 12, rsm_size=32, kernel=3, shadows="off").render(scene, buffers=["direct"])
+    assert frame.buffers["direct"].shape[:2] == (12, 16) and frame.buffers.get("il.lowres") is None
+    with pytest.raises(KeyError) as missing:
+        frame.buffers["il.lowres"]
+    assert missing.value.args[0] == (
+        "'il.lowres' was not read back by this frame (it read: direct): ask for it, render(scene, "
+        "buffers=['il.lowres']) or buffers='all' (renderer.buffer_names(scene) lists the names a frame has)")
+    assert "il.lowres" not in frame.buffers and list(frame.buffers) == ["direct"]

@@ -11,6 +11,18 @@ import numpy as np
 from .passes.far_field import far_field_fused, far_field_size, far_vpl_evaluations, view_far_thinned
 
 
+class Buffers(dict):
+    """Frame.buffers: name → array, as read back. A name the frame did not read back was a
+    bare KeyError('il.lowres') after render(..., buffers=()) (the fast path the viewer and the
+    examples use); it now says how to ask for it."""
+
+    def __missing__(self, name):
+        read = ", ".join(self) or "none"
+        raise KeyError(f"{name!r} was not read back by this frame (it read: {read}): ask for it, "
+                       f"render(scene, buffers=[{name!r}]) or buffers='all' "
+                       "(renderer.buffer_names(scene) lists the names a frame has)")
+
+
 @dataclass
 class Frame:
     """One rendered frame: linear radiance, the display image, named buffers and GPU timings.
@@ -27,6 +39,10 @@ class Frame:
     timings: dict[str, float] = field(default_factory=dict)  # pass → GPU ms; empty if unsupported
     stats: dict[str, float] = field(default_factory=dict)
     cpu_ms: float = 0.0
+
+    def __post_init__(self):
+        if not isinstance(self.buffers, Buffers):
+            self.buffers = Buffers(self.buffers)
 
     def __repr__(self) -> str:
         """One line: the dataclass's repr printed every array, 71 KB and 1,686 lines for a

@@ -385,8 +385,13 @@ class RenderSettings:
 
     def validate(self):
         def choice(name, options):
-            if getattr(self, name) not in options:
-                raise SettingsError(f"{name} must be one of {list(options)}, got {getattr(self, name)!r}")
+            value = getattr(self, name)
+            if value not in options:
+                # the command line's choices say "did you mean", so does Renderer(il="kernal")
+                near = (difflib.get_close_matches(value.lower(), [str(o) for o in options], n=1, cutoff=0.7)
+                        if isinstance(value, str) else [])
+                raise SettingsError(f"{name} must be one of {list(options)}, got {value!r}"
+                                    + (f" (did you mean {near[0]!r}?)" if near else ""))
 
         for name in ("width", "height", "rsm_size", "kernel", "pcf_radius", "vpl_level",
                      "far_vpls", "emissive_vpls", "far_shadow_stride", "bounces", "bounce2_grid"):
