@@ -64,3 +64,16 @@ def test_the_two_bounce_table_example_runs_and_writes_its_json_whole(tmp_path, c
     with pytest.raises(OutputError, match="the existing file is untouched"):
         example.main(["--grid", "16", "--scenes", "cornell", "--json", str(out)])
     assert out.read_bytes() == before and sorted(p.name for p in tmp_path.iterdir()) == ["b2.json"]
+
+
+def test_every_example_is_run_by_a_test():
+    """Each examples/ script is loaded by some test (by its file name, or by its stem as the
+    tests' example loaders take it), and each other file of examples/ (a shader, a spec) by a
+    test or by such a script: the two table scripts above ran in none."""
+    tests = "\n".join(p.read_text(encoding="utf-8") for p in (ROOT / "tests").glob("test_*.py"))
+    scripts = sorted((ROOT / "examples").glob("*.py"))
+    run = {p.name for p in scripts if p.name in tests or f'"{p.stem}"' in tests}
+    assert sorted(p.name for p in scripts if p.name not in run) == []
+    by_scripts = "\n".join((ROOT / "examples" / name).read_text(encoding="utf-8") for name in run)
+    others = [p.name for p in sorted((ROOT / "examples").iterdir()) if p.is_file() and p.suffix != ".py"]
+    assert [n for n in others if n not in tests and n not in by_scripts] == []
