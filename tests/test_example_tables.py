@@ -67,9 +67,11 @@ def test_the_two_bounce_table_example_runs_and_writes_its_json_whole(tmp_path, c
 
 
 def test_every_example_is_run_by_a_test():
-    """Each examples/ script is loaded by some test (by its file name, or by its stem as the
-    tests' example loaders take it), and each other file of examples/ (a shader, a spec) by a
-    test or by such a script: the two table scripts above ran in none."""
+    """A guard for new examples: each examples/ script is named by some test (its file name, or
+    its stem as the tests' example loaders take it), and each other file of examples/ (a
+    shader, a spec) by a test or by such a script. (A name in a comment counts too: the two
+    table scripts above were named in test_fidelity.py's and test_bounce2_fidelity.py's
+    comments and run by neither, which this would not have caught.)"""
     tests = "\n".join(p.read_text(encoding="utf-8") for p in (ROOT / "tests").glob("test_*.py"))
     scripts = sorted((ROOT / "examples").glob("*.py"))
     run = {p.name for p in scripts if p.name in tests or f'"{p.stem}"' in tests}
