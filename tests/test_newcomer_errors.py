@@ -202,3 +202,24 @@ def test_a_buffer_the_frame_did_not_read_back_says_how_to_ask_for_it():
         "'il.lowres' was not read back by this frame (it read: direct): ask for it, render(scene, "
         "buffers=['il.lowres']) or buffers='all' (renderer.buffer_names(scene) lists the names a frame has)")
     assert "il.lowres" not in frame.buffers and list(frame.buffers) == ["direct"]
+
+
+def test_view_with_a_display_that_is_not_there_says_so(tmp_path):
+    """With DISPLAY naming no X server (an ssh session's left-over one), `wgpu-il view` printed
+    glfw's warnings and died of glfw's assertion (`window != NULL`, exit status 134); the check
+    for an unset DISPLAY did not see it. Now: one line naming the fix, status 1. (A process of
+    its own: glfw, once initialised on a real display, would not look at DISPLAY again.)"""
+    import os
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[1]
+    env = {k: v for k, v in os.environ.items() if k not in ("WAYLAND_DISPLAY", "DISPLAY")}
+    env.update(DISPLAY=":4717", PYTHONPATH=os.pathsep.join([str(root), env.get("PYTHONPATH", "")]))
+    proc = subprocess.run([sys.executable, "-m", "wgpu_il", "view", "cornell", "--frames", "1"], env=env,
+                          cwd=tmp_path, capture_output=True, text=True, timeout=120, check=False)
+    assert proc.returncode == 1, (proc.returncode, proc.stderr)
+    assert proc.stderr == ("wgpu-il: error: cannot open the display (DISPLAY=:4717: X11: Failed to open "
+                           "display :4717): set DISPLAY to a running X server (ssh -X, or the desktop's), or "
+                           "run under Xvfb (xvfb-run wgpu-il view); `wgpu-il render` works without one\n")

@@ -26,6 +26,26 @@ def _glfw_backend():
     return RenderCanvas, loop
 
 
+def _check_display():
+    """That glfw opens the display: with a DISPLAY that names no X server (an ssh session's
+    left-over one, an Xvfb gone) glfw made no window, and the canvas's first call on it aborted
+    the process (glfw's assertion `window != NULL`: exit status 134, no message of ours)."""
+    import re
+    import warnings
+
+    import glfw
+
+    with warnings.catch_warnings(record=True) as said:
+        warnings.simplefilter("always")  # glfw reports its errors as warnings
+        opened = glfw.init()
+    if not opened:
+        why = "; ".join(re.sub(r"^\(\d+\) b?['\"](.*)['\"]$", r"\1", str(w.message)) for w in said)
+        display = ", ".join(f"{k}={os.environ[k]}" for k in ("DISPLAY", "WAYLAND_DISPLAY") if os.environ.get(k))
+        raise WgpuIlError(f"cannot open the display ({display or 'none set'}: {why or 'glfw.init() failed'}): "
+                          "set DISPLAY to a running X server (ssh -X, or the desktop's), or run under Xvfb "
+                          "(xvfb-run wgpu-il view); `wgpu-il render` works without one")
+
+
 def canvas_options(max_fps: float | None = None, vsync: bool = False) -> dict:
     """rendercanvas scheduling for the viewer's window: as fast as the GPU goes (rendercanvas's
     "fastest" mode, vsync off where the surface offers an unsynchronised present mode) unless
@@ -125,6 +145,7 @@ def run_window(scene="cornell", width: int = 640, height: int = 512, *, frames: 
                           "on a desktop, or under Xvfb (xvfb-run wgpu-il view); "
                           "`wgpu-il render` works without one")
     RenderCanvas, loop = _glfw_backend()
+    _check_display()
     scene = as_scene(scene)
     canvas = RenderCanvas(size=(width, height), title=f"wgpu-il view: {scene.name} ($fps FPS)",
                           **options)
