@@ -195,3 +195,24 @@ def test_the_readmes_extras_table_is_pyprojects():
         listed = {a.strip().lower().replace("_", "-") for a in adds.split(",")}
         declared = {re.split(r"[\s<>=!~;\[]", r, maxsplit=1)[0].lower().replace("_", "-") for r in extras[name]}
         assert listed == declared - {"rendercanvas", "glfw"}, (name, listed, declared)  # those two are core
+
+
+def test_every_extra_a_message_or_the_docs_name_is_pyprojects():
+    """`pip install 'wgpu_il[X]'` in a message or a document installs X's extra: X is one of
+    pyproject's, and where the message also names the package itself ("(or pip install
+    DracoPy)"), that package is in X."""
+    extras = {k: {re.split(r"[\s<>=!~;\[]", r, maxsplit=1)[0].lower().replace("_", "-") for r in v}
+              for k, v in _pyproject()["project"]["optional-dependencies"].items()}
+    files = [*(ROOT / "wgpu_il").rglob("*.py"), ROOT / "README.md", *(ROOT / "docs").glob("*.md"),
+             *(ROOT / "examples").glob("*.py")]
+    named, pairs = set(), []
+    for path in files:
+        text = " ".join(path.read_text(encoding="utf-8").split())
+        named |= set(re.findall(r"wgpu_il\[(\w+)\]", text))
+        # "pip install 'wgpu_il[gltf]' (or pip install DracoPy)", across a string split in two
+        pairs += re.findall(r"wgpu_il\[(\w+)\]'[\s\"]*\(or pip install ([\w-]+)\)", text)
+        # "pip install imageio-ffmpeg (or the package's extra: pip install 'wgpu_il[anim]')"
+        pairs += [(x, p) for p, x in re.findall(
+            r"pip install ([\w-]+) \(or the package's extra: pip install 'wgpu_il\[(\w+)\]'\)", text)]
+    assert len(named) >= 6 and named <= set(extras), named - set(extras)
+    assert len(pairs) >= 4 and [(x, p) for x, p in pairs if p.lower().replace("_", "-") not in extras[x]] == []
