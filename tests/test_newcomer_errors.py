@@ -223,3 +223,17 @@ def test_view_with_a_display_that_is_not_there_says_so(tmp_path):
     assert proc.stderr == ("wgpu-il: error: cannot open the display (DISPLAY=:4717: X11: Failed to open "
                            "display :4717): set DISPLAY to a running X server (ssh -X, or the desktop's), or "
                            "run under Xvfb (xvfb-run wgpu-il view); `wgpu-il render` works without one\n")
+
+
+@pytest.mark.parametrize("given, buffer, suggested", [
+    ("DIR", None, "DIR/cornell.png"), ("new/", None, "new/cornell.png"), ("DIR", "direct", "DIR/cornell.direct.png")])
+def test_render_into_a_directory_names_a_file_in_it(tmp_path, capsys, monkeypatch, given, buffer, suggested):
+    """`render cornell -o out/` (meaning: into out/) said "output out: unknown extension ''"."""
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "DIR").mkdir()
+    argv = ["render", "cornell", "-o", given, "--width", "8", "--height", "8"]
+    argv += ["--buffer", buffer] if buffer else []
+    code, _, err = run(capsys, *argv)
+    verb = "is" if given == "DIR" else "names"
+    assert code == 1 and err.endswith(f"-o {given} {verb} a directory; -o takes a file name: e.g. -o {suggested}"), err
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["DIR"] and not any((tmp_path / "DIR").iterdir())

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 import time
 from pathlib import Path
 
@@ -79,8 +80,12 @@ def run(args):
     name = Path(args.scene).stem if Path(args.scene).suffix else args.scene
     # a buffer's default name is its own: SCENE.png is the final image's, which a buffer
     # written there would replace
-    out = io.check_output_path(args.output or (f"{name}.{args.buffer}.png" if args.buffer
-                                               else f"{name}.png"))
+    default = f"{name}.{args.buffer}.png" if args.buffer else f"{name}.png"
+    if args.output and (os.path.isdir(args.output) or args.output.endswith(("/", os.sep))):
+        # `-o out/` meaning "into out/": it was "unknown extension ''"
+        raise SettingsError(f"-o {args.output} {'is' if os.path.isdir(args.output) else 'names'} a "
+                            f"directory; -o takes a file name: e.g. -o {Path(args.output) / default}")
+    out = io.check_output_path(args.output or default)
     folder = out.parent
     if not folder.is_dir():  # else found only when the finished frame is written
         raise SettingsError(f"-o {out}: folder {folder} does not exist; create it "
