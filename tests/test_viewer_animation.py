@@ -285,22 +285,26 @@ def test_the_panel_plays_pauses_and_scrubs(scene_path, clock):
     assert not viewer.playback.playing and viewer.playback.time == 1.25
 
 
-def test_with_frames_in_flight_the_hud_gives_the_shown_frames_time(scene_path, clock):
-    """The window keeps 2 frames in flight on lavapipe: the frame on screen was posed a draw
-    before the clock's time. The HUD says the time of the frame shown, and that frame is the
-    render of its pose."""
+@pytest.mark.parametrize("present, shown_time", [("image", 0.2), ("gpu", 0.4)])
+def test_with_frames_in_flight_the_hud_gives_the_shown_frames_time(scene_path, clock, present,
+                                                                   shown_time):
+    """The window keeps 2 frames in flight on lavapipe. Read back (present="image"), the frame
+    on screen is the one collected, posed a draw before the clock's time; blitted from the
+    display texture (present="gpu", the window's), it is the newest submission, posed at the
+    clock's time (the HUD gave the collected frame's time there, a draw behind the picture).
+    The HUD says the time of the frame shown, and that frame is the render of its pose."""
     from wgpu_il.renderer import Renderer
 
-    viewer, canvas = make_viewer(str(scene_path), frames_in_flight=2)
+    viewer, canvas = make_viewer(str(scene_path), frames_in_flight=2, present=present)
     for _ in range(2):
         shot(canvas)
         clock.now += 0.2
     shown = shot(canvas)
     assert viewer.playback.time == pytest.approx(0.4)
-    assert viewer.last_frame.stats["animation_time"] == pytest.approx(0.2)
-    assert "2 animations at once: 0.20 / 2.00 s, playing, loops" in viewer.hud_lines()
+    assert viewer.last_frame.stats["animation_time"] == pytest.approx(0.2)  # the one collected
+    assert f"2 animations at once: {shown_time:.2f} / 2.00 s, playing, loops" in viewer.hud_lines()
     posed = load_scene(scene_path)
-    posed.evaluate(0.2)
+    posed.evaluate(shown_time)
     np.testing.assert_array_equal(shown, Renderer(W, H, **SETTINGS).render(posed).image[..., :3])
 
 

@@ -150,6 +150,7 @@ class Viewer(LightActions, PlaybackActions, ScreenshotActions):
         self.last_view = None       # the view it shows (the chosen one, or "final" if unavailable)
         self.last_image = None      # H×W×3 uint8: that view's picture (no HUD)
         self.last_display = None    # the same with a text HUD drawn in, when hud == "text"
+        self.shown_time = None      # the animation time of the picture on the canvas
         self.screenshots: list[Path] = []
         self.closed = False
         self._last_il = self.home_settings.il if self.home_settings.gather.gathers else "hybrid"  # default
@@ -534,6 +535,10 @@ class Viewer(LightActions, PlaybackActions, ScreenshotActions):
             self.renderer.resize(w, h)
         view = self.effective_view()
         frame = self._render_frame(view)
+        if self._direct and (frame is None or frame.image is None):
+            # blitted from the display texture, which holds the newest submission (this
+            # draw's), not the frame collected a draw (or depth-1) before it
+            self.shown_time = self.playback.time
         if frame is None:  # the first frame in flight: nothing new to show yet
             return None if self._direct else self.last_image
         view = frame.stats.get("view", view)
@@ -553,6 +558,7 @@ class Viewer(LightActions, PlaybackActions, ScreenshotActions):
             image = picture(view, frame.buffers[view], self.renderer.settings.exposure)
         self.last_frame, self.last_view = frame, view
         self.last_image = np.ascontiguousarray(image[..., :3], np.uint8)
+        self.shown_time = frame.stats.get("animation_time")
         return self.last_image
 
     def _render_frame(self, view):

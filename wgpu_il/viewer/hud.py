@@ -59,7 +59,7 @@ def hud_lines(viewer, timings: bool = True) -> list[str]:
     lines.append("camera: fly (WASD)" if viewer.camera_ctl.fly else "camera: orbit")
     playback = getattr(viewer, "playback", None)
     if playback is not None and playback.active:  # the time of the frame shown
-        lines.append(playback.describe(f.stats.get("animation_time") if f else None))
+        lines.append(playback.describe(getattr(viewer, "shown_time", None)))
     if timings and f is not None:
         lines += [f"  {name:<12}{ms:7.3f} ms" for name, ms in f.timings.items() if name != "frame"]
     if viewer.status:
