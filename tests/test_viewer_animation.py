@@ -167,6 +167,15 @@ def test_the_viewer_api_options_as_the_cli_names_them(scene_path, clock):
     assert pb.time == 2.0 and not pb.playing
     once.toggle_play()  # plays again from the start
     assert pb.playing and pb.time == 0.0
+    # --start at or past the end without --loop: paused at the last pose, not "playing"
+    # (it never moved), and play starts it over
+    late = Viewer(None, str(scene_path), size=(W, H), loop=False, start=5.0, hud="off",
+                  **SETTINGS)
+    pb = late.playback
+    assert pb.time == 2.0 and not pb.playing
+    assert pb.describe() == "2 animations at once: 2.00 / 2.00 s, paused"
+    late.toggle_play()
+    assert pb.playing and pb.time == 0.0
     with pytest.raises(SceneError, match=r"no animation named 'dance'; it has \['slide', 'tilt'\]"):
         Viewer(None, str(scene_path), size=(W, H), animation="dance", hud="off", **SETTINGS)
 

@@ -58,7 +58,10 @@ class Playback:
         self.loop = bool(loop)
         self.playing = False
         self.time = self._within(float(start))
-        self.playing = bool(play) and self.moves
+        # at the end of an animation that does not loop (--start past it) nothing would move:
+        # paused there (the window's first line said "playing" of a pose that never changed;
+        # play starts it over, as at any end)
+        self.playing = bool(play) and self.moves and (self.loop or self.time < self.end)
         self._posed = None  # the time the scene was last posed at
 
     @property
