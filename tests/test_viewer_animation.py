@@ -331,3 +331,50 @@ def test_slow_frames_play_in_real_time_and_a_stall_is_no_jump(scene_path, clock)
     clock.now += 30.0
     viewer.draw()
     assert viewer.playback.time == pytest.approx(0.6 + MAX_PLAY_DT) and MAX_PLAY_DT <= 1.0
+
+
+def test_playback_loops_and_toggles_over_a_thousand_frames_make_nothing_new(scene_path, clock):
+    """~1,000 frames of the window's set-up (2 frames in flight, blitted from the display
+    texture) while the animation loops (2 s at 0.1 s a frame: 47 loops), keys toggle IL,
+    shadows, views, light views, the tonemap and the HUD, and the window is resized (a 1×1
+    one among the sizes): over six rounds of that cycle the GPU objects
+    (texture, bind group, buffer, ...), GPU memory and Python objects do not climb."""
+    import gc
+
+    import wgpu
+
+    viewer, canvas = make_viewer(str(scene_path), frames_in_flight=2, present="gpu",
+                                 shadows="grid", grid=4)
+    cycle = [("i",), ("i",), ("x",), ("x",), ("v",), ("V", "Shift"), ("t",), ("t",), ("t",),
+             ("b",), ("B", "Shift"), ("h",), ("h",)]
+    sizes = [(W, H), (30, 20), (1, 1), (W, H)]
+
+    def frames(n):
+        for i in range(n):
+            clock.now += 0.1
+            if i % 3 == 0:
+                key(viewer, *cycle[(i // 3) % len(cycle)])
+            canvas.set_logical_size(*sizes[(i // 3) % len(sizes)])
+            canvas.draw()
+
+    def counts():
+        gc.collect()
+        d = wgpu.diagnostics.object_counts.get_dict()
+        gpu = {k: v["count"] for k, v in d.items() if k != "total"}
+        return gpu, d["total"].get("resource_mem"), len(gc.get_objects())
+
+    period = 3 * len(cycle) * len(sizes)  # every key at every size
+    rounds = []
+    for _ in range(6):
+        frames(period)
+        rounds.append(counts())
+    assert viewer.frames == 6 * period == 936
+    # the counts swing with the phase of the 2 s loop against the cycle (textures 34-140 here:
+    # wgpu-native releases replaced ones late) but do not climb: the last three rounds stay
+    # within what the first three reached
+    for k in rounds[0][0]:
+        first, last = max(r[0][k] for r in rounds[:3]), max(r[0][k] for r in rounds[3:])
+        assert last <= first * 1.25 + 8, (k, [r[0][k] for r in rounds])
+    assert max(r[1] for r in rounds[3:]) <= 1.25 * max(r[1] for r in rounds[:3])
+    grown = rounds[-1][2] - rounds[2][2]
+    assert grown < 200, grown  # Python objects: none per frame over the last 468
