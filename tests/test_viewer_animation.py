@@ -167,6 +167,15 @@ def test_the_viewer_api_options_as_the_cli_names_them(scene_path, clock):
     assert pb.time == 2.0 and not pb.playing
     once.toggle_play()  # plays again from the start
     assert pb.playing and pb.time == 0.0
+    # --start at or past the end without --loop: paused at the last pose, not "playing"
+    # (it never moved), and play starts it over
+    late = Viewer(None, str(scene_path), size=(W, H), loop=False, start=5.0, hud="off",
+                  **SETTINGS)
+    pb = late.playback
+    assert pb.time == 2.0 and not pb.playing
+    assert pb.describe() == "2 animations at once: 2.00 / 2.00 s, paused"
+    late.toggle_play()
+    assert pb.playing and pb.time == 0.0
     with pytest.raises(SceneError, match=r"no animation named 'dance'; it has \['slide', 'tilt'\]"):
         Viewer(None, str(scene_path), size=(W, H), animation="dance", hud="off", **SETTINGS)
 
@@ -285,22 +294,26 @@ def test_the_panel_plays_pauses_and_scrubs(scene_path, clock):
     assert not viewer.playback.playing and viewer.playback.time == 1.25
 
 
-def test_with_frames_in_flight_the_hud_gives_the_shown_frames_time(scene_path, clock):
-    """The window keeps 2 frames in flight on lavapipe: the frame on screen was posed a draw
-    before the clock's time. The HUD says the time of the frame shown, and that frame is the
-    render of its pose."""
+@pytest.mark.parametrize("present, shown_time", [("image", 0.2), ("gpu", 0.4)])
+def test_with_frames_in_flight_the_hud_gives_the_shown_frames_time(scene_path, clock, present,
+                                                                   shown_time):
+    """The window keeps 2 frames in flight on lavapipe. Read back (present="image"), the frame
+    on screen is the one collected, posed a draw before the clock's time; blitted from the
+    display texture (present="gpu", the window's), it is the newest submission, posed at the
+    clock's time (the HUD gave the collected frame's time there, a draw behind the picture).
+    The HUD says the time of the frame shown, and that frame is the render of its pose."""
     from wgpu_il.renderer import Renderer
 
-    viewer, canvas = make_viewer(str(scene_path), frames_in_flight=2)
+    viewer, canvas = make_viewer(str(scene_path), frames_in_flight=2, present=present)
     for _ in range(2):
         shot(canvas)
         clock.now += 0.2
     shown = shot(canvas)
     assert viewer.playback.time == pytest.approx(0.4)
-    assert viewer.last_frame.stats["animation_time"] == pytest.approx(0.2)
-    assert "2 animations at once: 0.20 / 2.00 s, playing, loops" in viewer.hud_lines()
+    assert viewer.last_frame.stats["animation_time"] == pytest.approx(0.2)  # the one collected
+    assert f"2 animations at once: {shown_time:.2f} / 2.00 s, playing, loops" in viewer.hud_lines()
     posed = load_scene(scene_path)
-    posed.evaluate(0.2)
+    posed.evaluate(shown_time)
     np.testing.assert_array_equal(shown, Renderer(W, H, **SETTINGS).render(posed).image[..., :3])
 
 
@@ -318,3 +331,50 @@ def test_slow_frames_play_in_real_time_and_a_stall_is_no_jump(scene_path, clock)
     clock.now += 30.0
     viewer.draw()
     assert viewer.playback.time == pytest.approx(0.6 + MAX_PLAY_DT) and MAX_PLAY_DT <= 1.0
+
+
+def test_playback_loops_and_toggles_over_a_thousand_frames_make_nothing_new(scene_path, clock):
+    """~1,000 frames of the window's set-up (2 frames in flight, blitted from the display
+    texture) while the animation loops (2 s at 0.1 s a frame: 47 loops), keys toggle IL,
+    shadows, views, light views, the tonemap and the HUD, and the window is resized (a 1×1
+    one among the sizes): over six rounds of that cycle the GPU objects
+    (texture, bind group, buffer, ...), GPU memory and Python objects do not climb."""
+    import gc
+
+    import wgpu
+
+    viewer, canvas = make_viewer(str(scene_path), frames_in_flight=2, present="gpu",
+                                 shadows="grid", grid=4)
+    cycle = [("i",), ("i",), ("x",), ("x",), ("v",), ("V", "Shift"), ("t",), ("t",), ("t",),
+             ("b",), ("B", "Shift"), ("h",), ("h",)]
+    sizes = [(W, H), (30, 20), (1, 1), (W, H)]
+
+    def frames(n):
+        for i in range(n):
+            clock.now += 0.1
+            if i % 3 == 0:
+                key(viewer, *cycle[(i // 3) % len(cycle)])
+            canvas.set_logical_size(*sizes[(i // 3) % len(sizes)])
+            canvas.draw()
+
+    def counts():
+        gc.collect()
+        d = wgpu.diagnostics.object_counts.get_dict()
+        gpu = {k: v["count"] for k, v in d.items() if k != "total"}
+        return gpu, d["total"].get("resource_mem"), len(gc.get_objects())
+
+    period = 3 * len(cycle) * len(sizes)  # every key at every size
+    rounds = []
+    for _ in range(6):
+        frames(period)
+        rounds.append(counts())
+    assert viewer.frames == 6 * period == 936
+    # the counts swing with the phase of the 2 s loop against the cycle (textures 34-140 here:
+    # wgpu-native releases replaced ones late) but do not climb: the last three rounds stay
+    # within what the first three reached
+    for k in rounds[0][0]:
+        first, last = max(r[0][k] for r in rounds[:3]), max(r[0][k] for r in rounds[3:])
+        assert last <= first * 1.25 + 8, (k, [r[0][k] for r in rounds])
+    assert max(r[1] for r in rounds[3:]) <= 1.25 * max(r[1] for r in rounds[:3])
+    grown = rounds[-1][2] - rounds[2][2]
+    assert grown < 200, grown  # Python objects: none per frame over the last 468
