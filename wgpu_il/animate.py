@@ -32,7 +32,6 @@ import math
 import numbers
 import sys
 import time
-import warnings
 from dataclasses import dataclass
 
 import numpy as np
@@ -40,6 +39,7 @@ import numpy as np
 from . import io
 from .errors import SettingsError
 from .frameloop import FrameRequest
+from .messages import warn
 
 # The writers (staged temporaries, verified, renamed into place; interrupted runs keep their
 # frames under a distinct name) live in writers.py; open_output stays importable from here.
@@ -130,7 +130,7 @@ def _progress(total: int, enabled: bool | None):
     try:
         from tqdm import tqdm
     except ImportError:
-        warnings.warn(f"no progress bar: the tqdm package is missing ({INSTALL_HINT})")
+        warn(f"no progress bar: the tqdm package is missing ({INSTALL_HINT})")
         return None
     return tqdm(total=total, unit="frame", file=sys.stderr, dynamic_ncols=True, leave=True)
 

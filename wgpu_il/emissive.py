@@ -209,17 +209,17 @@ def emissive_irradiance(vpls: EmissiveVpls, x, n, d_min: float = 0.0) -> np.ndar
     return total
 
 
-def unlit_lights(scene, settings, stacklevel: int = 4) -> list:
+def unlit_lights(scene, settings) -> list:
     """The lights of a frame whose scene has none: [UNLIT] when it emits (its emitters light it;
     the punctual passes need a light), with a warning when they cannot (il off or no emissive
-    VPLs), `stacklevel` naming the user's call; else [] (the renderer's "no light" error)."""
+    VPLs), at the user's call (messages.warn); else [] (the renderer's "no light" error)."""
     if not any(m.emits for m in scene.materials):
         return []
     if not EmissiveLight.wanted(settings, scene):
-        import warnings
+        from .messages import warn
 
-        warnings.warn(f"scene {scene.name!r} has no light, and with il='off' or emissive_vpls=0 "
-                      "its emitters light nothing: only they show", stacklevel=stacklevel)
+        warn(f"scene {scene.name!r} has no light, and with il='off' or emissive_vpls=0 "
+             "its emitters light nothing: only they show")
     return [UNLIT]
 
 

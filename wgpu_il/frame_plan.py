@@ -8,23 +8,23 @@ to list the emissive view's texture, so that the listing and the read-back agree
 
 from __future__ import annotations
 
-import warnings
 from dataclasses import dataclass
 
 from .emissive import EMISSIVE_MESHES, UNLIT, EmissiveLight, unlit_lights
 from .errors import SceneError
 from .light_budget import LightBudget, has_direct_light
 from .lights import light_kind, registry_version
+from .messages import warn
 from .passes.base import shadows_on
 from .scene import light_list
 from .trace_budget import view_thinning
 
 
-def requested_lights(scene, settings, light=None, lights=None, stacklevel: int = 5) -> list:
+def requested_lights(scene, settings, light=None, lights=None) -> list:
     """The punctual lights a frame of `scene` is asked for: `light` (one, or a list as
     `lights`), else `lights`, else the scene's; [UNLIT] for a scene without any that emits
     (its emitters light it: emissive.unlit_lights, whose warning names the caller of render()
-    or frames() at the default `stacklevel`); else [] (LightPlan.of's error)."""
+    or frames()); else [] (LightPlan.of's error)."""
     if isinstance(light, (list, tuple)):
         if lights is not None:
             raise SceneError("pass light= (one light) or lights=[...], not both")
@@ -45,7 +45,7 @@ def requested_lights(scene, settings, light=None, lights=None, stacklevel: int =
         raise SceneError(f"lights=[] is empty and scene {scene.name!r} has no emitting meshes to "
                          "light it: pass lights=[SpotLight(...), ...], or leave lights= out for "
                          "the scene's own")
-    return lights or unlit_lights(scene, settings, stacklevel)
+    return lights or unlit_lights(scene, settings)
 
 
 @dataclass(frozen=True)
@@ -73,10 +73,9 @@ class LightPlan:
         if len(lights) == 1 and lights[0] is UNLIT and EmissiveLight.wanted(settings, scene) \
                 and not wanted:
             # lit by its emitters alone, which have no area: not a frame of the emitters' light
-            # (as unlit_lights warns when il="off" or emissive_vpls=0 leave them dark);
-            # stacklevel 4: the caller of render() or frames()
-            warnings.warn(f"scene {scene.name!r} has no light, and its emitting meshes have no "
-                          "area: nothing lights it", stacklevel=4)
+            # (as unlit_lights warns when il="off" or emissive_vpls=0 leave them dark)
+            warn(f"scene {scene.name!r} has no light, and its emitting meshes have no "
+                 "area: nothing lights it")
         budget = LightBudget.of(settings, [each for each in lights if each is not UNLIT],
                                 EMISSIVE_MESHES if wanted else None)
         return cls(tuple(lights), tuple(light_kind(each) for each in lights), budget,
@@ -176,7 +175,5 @@ class BudgetWarning:
         if key != self._warned:  # (the message only then: every frame asks)
             message = budget.message(settings)
             if message is not None:
-                # stacklevel 4: the caller of render() (or of FrameLoop.submit); 3 named
-                # render()'s own line in renderer.py, inside the package
-                warnings.warn(message, stacklevel=4)
+                warn(message)
         self._warned = key

@@ -3,13 +3,13 @@
 from __future__ import annotations
 
 import os
-import warnings
 
 import numpy as np
 import wgpu
 
 from . import shaders
 from .errors import DeviceLimitError
+from .messages import warn
 
 #: WGPU_IL_PASS_LABELS=1 names the frame's compute and render passes (for GPU captures and
 #: validation messages). Off by default: a labelled pass cost ~6 µs more to begin on lavapipe
@@ -227,7 +227,7 @@ class GpuTimer:
         if self.max_passes >= self.LIMIT_PASSES:
             if not self._warned_untimed:
                 self._warned_untimed = True
-                warnings.warn(
+                warn(
                     f"a frame records {self._wanted} timed passes and a timestamp query set "
                     f"holds {self.LIMIT_PASSES}: the last {self.untimed} are untimed, so its GPU "
                     "ms cover only the timed ones (Frame.stats['untimed_passes']); lower the "

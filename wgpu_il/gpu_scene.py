@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import itertools
 import time
-import warnings
 from dataclasses import dataclass
 
 import numpy as np
@@ -21,6 +20,7 @@ from .layouts import CAMERA, EMISSIVE_NONE, MATERIAL
 from .light_near import NearGeometry
 from .lights import UNIFORM_BYTES
 from .limits import check_scene_for_gpu, mib
+from .messages import warn
 from .scene import Scene, matrix4, normal_matrix
 
 VERTEX_BUFFERS = [
@@ -154,11 +154,11 @@ def warn_of_huge_triangles(scene: Scene, positions: np.ndarray, triangles: np.nd
     corners = positions[triangles]  # T×3×3
     longest = float(np.max(np.abs(corners - np.roll(corners, 1, axis=1)).max(axis=2), initial=0))
     if longest > CPU_MAX_EDGE_M:
-        warnings.warn(f"scene {scene.name!r} has triangles with edges up to {longest:.3g} m: "
-                      f"lavapipe (llvmpipe) drops parts of triangles this large (a 1e6 m floor "
-                      f"of two triangles rendered black); subdivide them to under "
-                      f"{CPU_MAX_EDGE_M:g} m (e.g. trimesh's subdivide_to_size), or render on "
-                      "a GPU", stacklevel=2)
+        warn(f"scene {scene.name!r} has triangles with edges up to {longest:.3g} m: "
+             f"lavapipe (llvmpipe) drops parts of triangles this large (a 1e6 m floor "
+             f"of two triangles rendered black); subdivide them to under "
+             f"{CPU_MAX_EDGE_M:g} m (e.g. trimesh's subdivide_to_size), or render on "
+             "a GPU")
 
 
 def freeze(*arrays) -> None:

@@ -35,6 +35,42 @@ def one_line(text) -> str:
     return line if len(line) <= MAX_LINE else line[: MAX_LINE - 1] + "…"
 
 
+#: this package's directory: the frames warn() skips to reach the user's line
+PACKAGE_DIR = os.path.dirname(os.path.abspath(__file__)) + os.sep
+
+
+def warn(message, category: type[Warning] = UserWarning) -> None:
+    """`warnings.warn(message, category)` attributed to the first caller outside wgpu_il: the
+    user's line that called render(), frames(), configure(), load_scene(), ..., whichever path
+    inside the package raised it. A fixed `stacklevel` named a line of the package as soon as
+    the path was one call longer or shorter (a warning raised while frames()' generator records
+    a frame pointed into frameloop.py). Python ≥ 3.12 skips the package's frames itself
+    (`skip_file_prefixes`); before, the frames are counted here. No caller outside the package
+    (a thread the package started): the outermost frame."""
+    if sys.version_info >= (3, 12):
+        warnings.warn(message, category, skip_file_prefixes=(PACKAGE_DIR,))
+        return
+    # each stacklevel past 1 is the next frame that is not importlib's bootstrap (as Python
+    # counts them), from this one (level 1)
+    frame, level = sys._getframe(0), 1
+    while True:
+        outer = frame.f_back
+        while outer is not None and _is_import_machinery(outer):
+            outer = outer.f_back
+        if outer is None:  # the outermost frame is the package's own
+            break
+        frame, level = outer, level + 1
+        if not frame.f_code.co_filename.startswith(PACKAGE_DIR):
+            break
+    warnings.warn(message, category, stacklevel=level)
+
+
+def _is_import_machinery(frame) -> bool:
+    """A frame of importlib's bootstrap, which warnings.warn leaves out of its stacklevel."""
+    name = frame.f_code.co_filename
+    return "importlib" in name and "_bootstrap" in name
+
+
 def _stderr_line(line: str):
     try:
         print(line, file=sys.stderr, flush=True)

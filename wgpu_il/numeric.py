@@ -16,12 +16,12 @@ made, only where something changed.
 from __future__ import annotations
 
 import math
-import warnings
 
 import numpy as np
 
 from .errors import SceneError, SettingsError, WgpuIlError
 from .lights import light_kind
+from .messages import warn
 from .scene import (
     Camera,
     Material,
@@ -70,8 +70,8 @@ def repair_normals(mesh) -> int:
         geometric = vertex_normals(mesh.positions, mesh.indices)
         fixed = np.where(bad[:, None], geometric, n).astype(np.float32)
         mesh.normals = np.ascontiguousarray(fixed)
-        warnings.warn(f"mesh {mesh.name!r}: {count} of {len(n)} normals are NaN, infinite or "
-                      "zero-length; regenerated from the geometry")
+        warn(f"mesh {mesh.name!r}: {count} of {len(n)} normals are NaN, infinite or "
+             "zero-length; regenerated from the geometry")
     return count
 
 

@@ -8,11 +8,10 @@ projection with its look-at matrix and the pack ~0.1 ms a light
 
 from __future__ import annotations
 
-import warnings
-
 import numpy as np
 
 from .layouts import CAMERA
+from .messages import warn
 from .numeric import check_camera, check_light
 from .projection import camera_clip_from_world, camera_ray_basis
 
@@ -78,12 +77,12 @@ class ViewUniforms:
             return
         self._aspects_said.add((aspect, width, height))
         side, framing_width = mismatch
-        warnings.warn(f"the camera's aspect {aspect:.4g} is not the image's {width}×{height} "
-                      f"({width / height:.4g}): the image keeps the camera's vertical field of "
-                      f"view and shows {side} at the sides than the camera frames; a "
-                      f"{framing_width}×{height} image frames it as the camera does "
-                      "(Renderer.resize; in a batch spec, its width and height)",
-                      CameraAspectWarning, stacklevel=5)
+        warn(f"the camera's aspect {aspect:.4g} is not the image's {width}×{height} "
+             f"({width / height:.4g}): the image keeps the camera's vertical field of "
+             f"view and shows {side} at the sides than the camera frames; a "
+             f"{framing_width}×{height} image frames it as the camera does "
+             "(Renderer.resize; in a batch spec, its width and height)",
+             CameraAspectWarning)
 
     @property
     def clip_from_world(self):

@@ -156,7 +156,7 @@ class FrameSequence:
         """Frames numbered on from this sequence's end are an earlier, longer sequence's: a
         player or `ffmpeg -i frames/%04d.png` takes them as this one's ending, without a word
         (they are the user's files: named, not removed)."""
-        import warnings
+        from .messages import warn
 
         later = self.count
         while later < self.count + MAX_STALE_SCAN and os.path.lexists(self.pattern % later):
@@ -165,9 +165,9 @@ class FrameSequence:
             more = "" if later == self.count + 1 else f" to {Path(self.pattern % (later - 1)).name}"
             if later == self.count + MAX_STALE_SCAN:
                 more += " and on"
-            warnings.warn(f"{self.pattern % self.count}{more}: frames of an earlier, longer "
-                          f"sequence follow this one's {self.count}; remove them before playing "
-                          f"{self.pattern}", stacklevel=2)
+            warn(f"{self.pattern % self.count}{more}: frames of an earlier, longer "
+                 f"sequence follow this one's {self.count}; remove them before playing "
+                 f"{self.pattern}")
 
     def _partial_pattern(self) -> str:
         """Rename the staged frames to `NAME.partial.EXT` (or `.partial-2`, ...: the first tag

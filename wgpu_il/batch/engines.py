@@ -17,13 +17,13 @@ import signal
 import socket
 import sys
 import time
-import warnings
 from multiprocessing import connection
 from pathlib import Path
 
 from .. import io
 from ..errors import WgpuIlError
 from ..io import restore_signal_handlers
+from ..messages import warn
 from .manifest import LOCK
 from .schedule import JobQueue
 from .worker import END, Worker, remove_stale_temporaries
@@ -247,8 +247,7 @@ def run_processes(jobs, out_dir, base_dir, on_record, workers: int, adapter_indi
                  if rendering else "before it started a job")
         adapter = "" if worker.adapter_index is None else f" (adapter {worker.adapter_index})"
         ended = "hung" if worker.hung else "died"
-        warnings.warn(f"worker process {pid}{adapter} {ended} ({how}) {doing}; {fate}",
-                      stacklevel=3)
+        warn(f"worker process {pid}{adapter} {ended} ({how}) {doing}; {fate}")
         for job in rendering:  # a write it cut short left a temporary file; it is dead
             remove_stale_temporaries(out_dir, job)
         for job in reversed(list(line.held[slot])):  # last first: they stay in their order
@@ -420,9 +419,9 @@ def ray_actor_count(ray, workers: int | None) -> tuple[int, bool]:
     count = min(wanted, possible)
     if count < wanted:
         asked = f"--workers {workers}" if workers else f"one actor per GPU ({gpus})"
-        warnings.warn(f"{asked}: the Ray cluster has {gpus} GPU(s) and {cpus} CPU(s), "
-                      f"room for {count} actor(s) (a GPU and a CPU of one node each with GPUs); "
-                      f"starting {count}", stacklevel=2)
+        warn(f"{asked}: the Ray cluster has {gpus} GPU(s) and {cpus} CPU(s), "
+             f"room for {count} actor(s) (a GPU and a CPU of one node each with GPUs); "
+             f"starting {count}")
     return count, gpus > 0
 
 
@@ -528,8 +527,8 @@ def _schedule_on_actors(ray, actors, jobs, on_record, job_timeout: float | None 
             if slot not in line.closed:
                 line.close(slot)
                 left = line.open_slots
-                warnings.warn(f"{lost}; its jobs go to the {left} Ray actor(s) left" if left
-                              else f"{lost}; no Ray actor is left", stacklevel=3)
+                warn(f"{lost}; its jobs go to the {left} Ray actor(s) left" if left
+                     else f"{lost}; no Ray actor is left")
             if line.retry(slot, job):  # next in line, for an actor that is left
                 fill()
                 continue

@@ -15,13 +15,13 @@ import os
 import platform
 import signal
 import time
-import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
 
 from ..errors import WgpuIlError
 from ..io import OutputError, Terminated, make_folder, os_error_text
 from ..lights import load_light_kind_plugins
+from ..messages import warn
 from . import engines
 from .manifest import LOCK, Manifest, is_complete, recorded_names, remove_job_files, revision, scene_changed
 from .spec import expand_jobs, load_spec
@@ -216,10 +216,10 @@ def _warn_of_other_revisions(jobs, manifest: Manifest, rev: str, pending: int) -
             others[record.get("revision")] = others.get(record.get("revision"), 0) + 1
     if others:
         kept = ", ".join(f"{n} by {name}" for name, n in sorted(others.items(), key=str))
-        warnings.warn(f"the dataset's done jobs were rendered by other wgpu_il revisions "
-                      f"({kept}); the {pending} job(s) left render with {rev}, so it mixes "
-                      "renderers (each manifest line names its revision): render into a new "
-                      "--out for one", stacklevel=4)
+        warn(f"the dataset's done jobs were rendered by other wgpu_il revisions "
+             f"({kept}); the {pending} job(s) left render with {rev}, so it mixes "
+             "renderers (each manifest line names its revision): render into a new "
+             "--out for one")
 
 
 def _progress_bar(total: int, initial: int, enabled: bool):

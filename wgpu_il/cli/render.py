@@ -57,19 +57,18 @@ def warn_if_one_view(renderer, name: str, views: int):
     views: every per-light pass (RSM, shadow map, VPL maps) writes the same textures view after
     view; the direct light, the IL and blocked IL (low-res and upsampled) are summed over them
     (passes/light_sum.py); the G-buffer and the passes after the light loop run once."""
-    import warnings
-
     from ..light_loop import ONCE_AFTER_LIGHTS, ONCE_BEFORE_LIGHTS, UPSAMPLING_PASSES
+    from ..messages import warn
     from ..passes.light_sum import LOWRES_SUMMED, SUMMED
 
     once = ONCE_BEFORE_LIGHTS + ONCE_AFTER_LIGHTS + UPSAMPLING_PASSES
     per_view = {o.name for p in renderer.active_passes() if not isinstance(p, once)
                 for o in p.outputs} - set(SUMMED) - set(LOWRES_SUMMED)
     if views > 1 and name in per_view:
-        warnings.warn(f"buffer {name} holds the last of the frame's {views} light views only "
-                      "(a point light has six, one per cube face): render one light with one "
-                      "view (--light spot:... or directional:...) to see it whole, or see each "
-                      "light's own in `wgpu-il view`", stacklevel=2)
+        warn(f"buffer {name} holds the last of the frame's {views} light views only "
+             "(a point light has six, one per cube face): render one light with one "
+             "view (--light spot:... or directional:...) to see it whole, or see each "
+             "light's own in `wgpu-il view`")
 
 
 def run(args):

@@ -18,13 +18,13 @@ from __future__ import annotations
 
 import json
 import struct
-import warnings
 from pathlib import Path
 
 import numpy as np
 
 from ..errors import SceneError
 from ..limits import check_allocation, check_declared_elements
+from ..messages import warn
 from ..scene import Camera, Material, Mesh, Scene
 from . import gltf_deform as deform
 from . import gltf_extensions as extensions
@@ -171,8 +171,8 @@ class GltfReader:
                    if e not in self.doc.get("extensionsRequired", [])
                    and e not in extensions.on_materials(self.doc)]
         if ignored:  # messages.cli_session prints this as one `wgpu-il: warning:` line
-            warnings.warn(f"{self.path.name}: uses glTF extension(s) {', '.join(ignored)}, which "
-                          "wgpu_il does not read: the scene may differ from the author's viewer")
+            warn(f"{self.path.name}: uses glTF extension(s) {', '.join(ignored)}, which "
+                 "wgpu_il does not read: the scene may differ from the author's viewer")
 
     # --- buffers, views, accessors
 
@@ -316,7 +316,7 @@ class GltfReader:
             source = next((e.get("source") for e in tex.get("extensions", {}).values()
                            if isinstance(e, dict) and "source" in e), None)
         if source is None:
-            warnings.warn(f"{self.path.name}: textures[{tex_index}] has no image source; ignored")
+            warn(f"{self.path.name}: textures[{tex_index}] has no image source; ignored")
             return None
         return self.image(source, f"textures[{tex_index}]")
 
@@ -374,9 +374,9 @@ class GltfReader:
             chosen = self._texture_uv_set(base, f"materials[{material_index}].baseColorTexture")
             other = self._texture_uv_set(emissive, f"materials[{material_index}].emissiveTexture")
             if chosen[0] != other[0] or not _same_matrix(chosen[1], other[1]):
-                warnings.warn(f"{self.path.name}: materials[{material_index}].emissiveTexture reads "
-                              "other UVs (texCoord or KHR_texture_transform) than its "
-                              "baseColorTexture; it is sampled with the base colour's UVs")
+                warn(f"{self.path.name}: materials[{material_index}].emissiveTexture reads "
+                     "other UVs (texCoord or KHR_texture_transform) than its "
+                     "baseColorTexture; it is sampled with the base colour's UVs")
             return chosen
         if base is None and emissive is not None:
             return self._texture_uv_set(emissive, f"materials[{material_index}].emissiveTexture")
@@ -575,8 +575,8 @@ class GltfReader:
     def camera(self, node_index, cam_index, world) -> Camera | None:
         cam = self.item("cameras", cam_index, f"nodes[{node_index}]")
         if cam.get("type") != "perspective":
-            warnings.warn(f"{self.path.name}: cameras[{cam_index}] is {cam.get('type')!r}; only "
-                          "perspective cameras are supported: skipped")
+            warn(f"{self.path.name}: cameras[{cam_index}] is {cam.get('type')!r}; only "
+                 "perspective cameras are supported: skipped")
             return None
         p = cam.get("perspective", {})
         try:

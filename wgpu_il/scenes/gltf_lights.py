@@ -24,11 +24,11 @@ depends on the render's settings, not on the file.
 from __future__ import annotations
 
 import math
-import warnings
 
 import numpy as np
 
 from ..errors import SceneError
+from ..messages import warn
 from ..scene import MAX_SPOT_OUTER_CONE, DirectionalLight, PointLight, SpotLight
 from .transforms import decompose, posed, quat_matrix, rigid
 
@@ -155,7 +155,7 @@ class GltfLights:
             else:
                 self._note(index, NOT_RENDERED, "on no node")
         if self.notes:
-            warnings.warn(self.message(), stacklevel=4)
+            warn(self.message())
 
     def message(self) -> str:
         """`FILE: K of its N lights are not rendered in full: KIND: 'name' (lights[i]: detail),

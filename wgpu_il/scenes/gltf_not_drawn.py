@@ -10,7 +10,7 @@ since it reads after the meshes' is warned)."""
 
 from __future__ import annotations
 
-import warnings
+from ..messages import warn
 
 #: the material extension whose data is read (Material.emissive_strength): never named
 EMISSIVE_STRENGTH = "KHR_materials_emissive_strength"
@@ -92,12 +92,12 @@ class NotDrawn:
 
     def warn(self):
         for kind, places in self.places.items():
-            warnings.warn(f"{self.file_name}: {MESSAGES[kind].format(where=_listed(places))}")
+            warn(f"{self.file_name}: {MESSAGES[kind].format(where=_listed(places))}")
         if self.unshaded:  # one line for every material: grouped by what each sets
             groups = "; ".join(f"{', '.join(ignored)} of {_listed(materials)}"
                                for ignored, materials in self.unshaded.items())
-            warnings.warn(f"{self.file_name}: material properties ignored (wgpu_il shades "
-                          f"Lambertian diffuse: base colour and emission only): {groups}")
+            warn(f"{self.file_name}: material properties ignored (wgpu_il shades "
+                 f"Lambertian diffuse: base colour and emission only): {groups}")
 
 
 def _listed(places: list[str]) -> str:

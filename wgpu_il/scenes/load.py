@@ -108,14 +108,14 @@ def choose_lights(scene: Scene, choice: str | None = None, given: int = 0) -> Sc
             raise SettingsError(f"--lights {choice}: {what}; ask for at most {have} (or all)")
     dropped = scene.lights[keep:]
     if dropped and choice is not None:
-        import warnings
+        from ..messages import warn
 
         why = f"--lights {choice}"
         names = ", ".join(getattr(each, "name", "") or type(each).__name__ for each in dropped)
         of = (f"{len(scene.lights)} lights{_given_first(given, len(scene.lights))}" if given
               else f"the scene's {len(scene.lights)} lights")
-        warnings.warn(f"rendering {keep} of {of} ({why}); "
-                      f"not rendered: {names} (--lights all renders every one)", stacklevel=2)
+        warn(f"rendering {keep} of {of} ({why}); "
+             f"not rendered: {names} (--lights all renders every one)")
     del scene.lights[keep:]
     return scene
 

@@ -4,12 +4,12 @@ from __future__ import annotations
 
 import io
 import re
-import warnings
 from pathlib import Path
 
 import numpy as np
 
 from ..errors import SceneError
+from ..messages import warn
 from ..scene import Material, Mesh, Scene
 from .files import resolve_inside, rgba8, unique_name
 
@@ -22,7 +22,7 @@ def _obj_side_file(obj_path: Path, name: str, what: str) -> Path | None:
     except SceneError as e:
         if "does not exist" not in str(e):
             raise  # escaping the folder is refused, not tolerated
-        warnings.warn(str(e))
+        warn(str(e))
         return None
 
 
@@ -111,12 +111,12 @@ def _check_elements(path: Path, text: str, materials: dict) -> None:
     if skipped["l"] or skipped["p"]:
         what = ", ".join(f"{n} {'line' if k == 'l' else 'point'} element{'' if n == 1 else 's'} "
                          f"({k})" for k, n in skipped.items() if n)
-        warnings.warn(f"{path.name}: only faces are drawn; skipped: {what}")
+        warn(f"{path.name}: only faces are drawn; skipped: {what}")
     if undefined:
         names = ", ".join(repr(n) for n in undefined[:6]) + (
             f" and {len(undefined) - 6} more" if len(undefined) > 6 else "")
-        warnings.warn(f"{path.name}: usemtl {names} not defined in its .mtl files: drawn with "
-                      "the default material")
+        warn(f"{path.name}: usemtl {names} not defined in its .mtl files: drawn with "
+             "the default material")
 
 
 def _clamp_bright(path: Path, colours: dict) -> None:
@@ -129,7 +129,7 @@ def _clamp_bright(path: Path, colours: dict) -> None:
     if bright:
         names = ", ".join(f"{n!r} ({', '.join(f'{c:g}' for c in colours[n][:3])})"
                           for n in bright[:6]) + (f" and {len(bright) - 6} more" if len(bright) > 6 else "")
-        warnings.warn(f"{path.name}: Kd components above 1 (a diffuse albedo) are drawn as 1: {names}")
+        warn(f"{path.name}: Kd components above 1 (a diffuse albedo) are drawn as 1: {names}")
         for name in bright:
             colours[name][:3] = [min(c, 1.0) for c in colours[name][:3]]
 

@@ -6,10 +6,10 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import warnings
 
 import numpy as np
 
+from ..messages import warn
 from ..scene import Camera, Scene, SpotLight
 
 ORBIT_RADIANS_PER_PIXEL = 0.006   # 180° for a 520-pixel drag
@@ -141,10 +141,10 @@ class OrbitCamera:
             from ..view_uniforms import CameraAspectWarning, aspect_mismatch
 
             if size is not None and aspect_mismatch(home.aspect, *size) is not None:
-                warnings.warn(f"the camera's aspect {home.aspect:.4g} is not used by the "
-                              "viewer: a window frames by its own size and the camera's "
-                              "vertical field of view (size the window to that aspect to see "
-                              "what the camera frames)", CameraAspectWarning, stacklevel=3)
+                warn(f"the camera's aspect {home.aspect:.4g} is not used by the "
+                     "viewer: a window frames by its own size and the camera's "
+                     "vertical field of view (size the window to that aspect to see "
+                     "what the camera frames)", CameraAspectWarning)
             home = dataclasses.replace(home, aspect=None)
         self.home = home
         lo, hi = (np.asarray(b, np.float64) for b in bounds)
