@@ -65,3 +65,67 @@ def test_listed_buffers_are_exactly_the_readable_ones(case):
         assert {"bounce2.position", "bounce2.normal", "bounce2.flux", "bounce2.lowres"} <= rendered
     # a list of every listed name reads back too (render() checks a list against the same names)
     assert set(r.render(scene, buffers=listed).buffers) >= set(listed)
+
+
+# -- a name checked at the call (API audit 14): 'indirekt' was reported at the first frame
+# (frames(): when the caller pulled it), after the upload, the recording and the GPU's work
+
+
+@pytest.mark.gpu
+@pytest.mark.parametrize("call", ["frames", "render", "FrameLoop"])
+def test_an_unknown_buffer_is_refused_at_the_call_naming_the_nearest(call):
+    from wgpu_il import Renderer
+    from wgpu_il.errors import SceneError
+    from wgpu_il.frameloop import FrameLoop, FrameRequest
+
+    r = Renderer(24, 16, **SMALL, shadows="off")
+    scene = cornell()
+    prepared = []
+    request = FrameRequest(prepare=lambda s: prepared.append(s))
+    start = {"frames": lambda: r.frames(scene, [request], buffers=["rsm.flux", "indirekt"]),
+             "render": lambda: r.render(scene, buffers=["rsm.flux", "indirekt"]),
+             "FrameLoop": lambda: FrameLoop(r, buffers=["rsm.flux", "indirekt"])}[call]
+    with pytest.raises(SceneError, match=r"^unknown buffer\(s\) \['indirekt'\] \('indirekt': did "
+                                         r"you mean 'indirect'\?\); a frame of these settings "
+                                         r"can have \['rsm\.depth'.*'rsm\.flux'"):
+        start()  # frames(): the call itself, not the first next()
+    assert prepared == [] and r.gpu_scene is None  # no frame was begun: nothing uploaded
+
+
+@pytest.mark.gpu
+def test_a_debug_view_asked_of_frames_is_refused_at_the_call():
+    from wgpu_il import Renderer
+    from wgpu_il.errors import SceneError
+
+    r = Renderer(24, 16, **SMALL, shadows="grid")
+    with pytest.raises(SceneError, match=r"^buffer 'grid\.occupancy' is read from the structure "
+                                         r"after the frame: use render\(\)"):
+        r.frames(cornell(), [None], buffers=["grid.occupancy"])
+    with pytest.raises(SceneError, match=r"^buffers 'hdr' and 'display' are the image itself"):
+        r.frames(cornell(), [None], buffers=["hdr"], read_image=False)
+    assert r.gpu_scene is None
+
+
+@pytest.mark.gpu
+def test_a_name_only_some_requests_have_passes_the_call_and_is_checked_per_frame():
+    """emissive.blocked_lowres: the emitters' traced view, within max_shadowed_lights=1 when they
+    light the frame alone (lights=[]), beyond it beside the spot: the call lets the name through
+    (some request of the sequence has it), the frame without it says so at that frame."""
+    import warnings
+
+    from wgpu_il import Renderer
+    from wgpu_il.errors import SceneError
+    from wgpu_il.frameloop import FrameRequest
+
+    r = Renderer(24, 16, **SMALL, shadows="brute", max_shadowed_lights=1)
+    scene = lamp_scene(light=True, blocker=True)
+    frames = r.frames(scene, [FrameRequest(lights=[]), FrameRequest()], depth=1,
+                      buffers=["emissive.blocked_lowres"])
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # the budget's warning of the second frame
+        first = next(frames)
+        assert set(first.buffers) == {"emissive.blocked_lowres"}
+        with pytest.raises(SceneError, match=r"^buffer\(s\) \['emissive\.blocked_lowres'\] are "
+                                             r"not in this frame, which its lights and scene "
+                                             r"decide .*max_shadowed_lights.*; it has \['rsm"):
+            next(frames)

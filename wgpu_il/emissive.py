@@ -260,6 +260,17 @@ class EmissiveBlurPass(BlockedBlurPass):
     lowres, lowres_size = EmissiveBlockedPass.lowres, EmissiveBlockedPass.lowres_size
 
 
+def view_pass_classes(settings, shadowed: bool = True) -> list:
+    """The emissive view's pass classes, in frame order, for its full-gather `settings`: the
+    trace and its blur only with indirect shadows on and the view `shadowed`."""
+    from .passes.base import shadows_on
+
+    chosen = [EmissiveIndirectPass, EmissiveUpsamplePass]
+    if shadows_on(settings) and shadowed:
+        chosen += [EmissiveBlockedPass, EmissiveBlurPass]
+    return chosen
+
+
 def full_gather_settings(settings):
     """The emissive view's settings: every VPL gathered ("full"), the rest as the frame's."""
     return dataclasses.replace(settings, il="full")
@@ -338,13 +349,8 @@ class EmissiveLight:
         """The view's passes, in frame order, for the frame's `settings` (full gather); the
         trace and its blur only with indirect shadows on and the view `shadowed` (within
         `max_shadowed_lights`)."""
-        from .passes.base import shadows_on
-
         full = full_gather_settings(settings)
-        chosen = [EmissiveIndirectPass, EmissiveUpsamplePass]
-        if shadows_on(full) and shadowed:
-            chosen += [EmissiveBlockedPass, EmissiveBlurPass]
-        return [self._instance(cls, full) for cls in chosen]
+        return [self._instance(cls, full) for cls in view_pass_classes(full, shadowed)]
 
     def record(self, encoder, ctx, light_sum, frame_blocked=None):
         """The view: gather, upsample and (shadows on) trace and blur, then its IL and blocked

@@ -38,11 +38,12 @@ import numpy as np
 import wgpu
 
 from . import gpu as g
-from .arguments import frames_in_flight, prepared_pair, request_pair
+from .arguments import buffer_request, frames_in_flight, prepared_pair, read_image_flag, request_pair
 from .errors import SceneError, SettingsError
 from .frame_counters import CounterLayout, frame_counters, state_key
 from .passes.base import temporal_on
 from .passes.direct_traced import DirectTracedPass
+from .readback import DEBUG_IN_FRAMES
 from .scene import light_list
 
 
@@ -183,6 +184,8 @@ class FrameLoop:
         depth = frames_in_flight(depth)  # an int ≥ 1 ("2" met `<` in a raw TypeError)
         if recover not in ("rerender", "flag"):
             raise SettingsError(f"recover must be 'rerender' or 'flag', got {recover!r}")
+        buffers, read_image = buffer_request(buffers), read_image_flag(read_image)
+        renderer.check_buffers(buffers, read_image, pipelined=True)  # before the first frame
         self.renderer = renderer
         self.depth = depth
         self.buffers = buffers
@@ -261,8 +264,7 @@ class FrameLoop:
     def _texture_names(self, passes, structure, buffers) -> list[str]:
         debug = structure.debug_buffer if structure is not None else None
         if debug is not None and buffers != "all" and debug in buffers:
-            raise SceneError(f"buffer {debug!r} is read from the structure after the frame: "
-                             "use render(), not the pipelined frames()")
+            raise SceneError(f"buffer {debug!r} {DEBUG_IN_FRAMES}")
         # the same passes and buffers as the last frame: the same names (walking every pass's
         # outputs again took 7 µs a frame on lavapipe; the key holds the passes themselves)
         key = (tuple(passes), buffers if isinstance(buffers, str) else tuple(buffers))

@@ -6,10 +6,17 @@ so a name is listed exactly when it can be read."""
 
 from __future__ import annotations
 
+import dataclasses
+import difflib
+
 from .errors import SceneError
 
 #: the frame's image itself (Frame.color, Frame.image), read back unless read_image=False
 IMAGE = ("hdr", "display")
+IMAGE_NOT_READ = ("buffers 'hdr' and 'display' are the image itself: render(read_image=False) "
+                  "does not read them back")
+#: what the pipelined loop says of a structure's debug view asked for by name
+DEBUG_IN_FRAMES = "is read from the structure after the frame: use render(), not the pipelined frames()"
 
 
 def texture_names(passes) -> list[str]:
@@ -18,9 +25,10 @@ def texture_names(passes) -> list[str]:
     return list(dict.fromkeys(o.name for p in passes for o in p.outputs if not o.scratch))
 
 
-def readback_names(passes, buffers, read_image: bool = True) -> list[str]:
+def readback_names(passes, buffers, read_image: bool = True, possible=None) -> list[str]:
     """The textures a frame of `passes` reads back for `buffers` ("all" or a list of names)
-    and, with `read_image`, the image."""
+    and, with `read_image`, the image. `possible`: possible_names of the frame's settings, when
+    known: a name another frame could have is not called unknown (nor a typo of another)."""
     produced = texture_names(passes)
     image = list(IMAGE)
     if buffers == "all":
@@ -28,11 +36,15 @@ def readback_names(passes, buffers, read_image: bool = True) -> list[str]:
     else:
         wanted = list(buffers)
         unknown = [n for n in wanted if n not in produced]
+        elsewhere = [n for n in unknown if possible is not None and n in possible[0]]
+        if elsewhere:
+            raise SceneError(f"buffer(s) {elsewhere} are not in this frame, which its lights and "
+                             "scene decide (whether it emits, the light budget: max_il_lights, "
+                             f"max_shadowed_lights; shadows='auto''s pick); it has {produced}")
         if unknown:
-            raise SceneError(f"unknown buffer(s) {unknown}; this frame has {produced}")
+            raise SceneError(f"{unknown_names(unknown, produced)}; this frame has {produced}")
         if not read_image and any(n in image for n in wanted):
-            raise SceneError("buffers 'hdr' and 'display' are the image itself: "
-                             "render(read_image=False) does not read them back")
+            raise SceneError(IMAGE_NOT_READ)
     return list(dict.fromkeys(wanted + (image if read_image else [])))
 
 
@@ -44,3 +56,55 @@ def split_image(data: dict, buffers) -> tuple:
         if value is not None and (buffers == "all" or name in buffers):
             data[name] = value
     return hdr, display
+
+
+def unknown_names(unknown, known) -> str:
+    """`unknown buffer(s) [...]` with the nearest known name of each (a typo: 'indirekt')."""
+    near = {n: difflib.get_close_matches(n, known, n=1) for n in unknown}
+    hint = "".join(f" ({n!r}: did you mean {m[0]!r}?)" for n, m in near.items() if m)
+    return f"unknown buffer(s) {list(unknown)}{hint}"
+
+
+def possible_names(frame_passes, settings) -> tuple[list[str], list[str]]:
+    """(every name a frame with `settings` can read back whatever its lights and scene, the
+    structures' debug views among them): the union over the requests a sequence may make.
+    `frame_passes`: the renderer's (class, enabled(settings)) pairs; their outputs are the
+    classes' own (a light kind changes which instance records, never what it writes).
+    The emissive view's passes are counted in: a frame has their textures when its scene emits
+    and the budget traces the view (a request's lights or prepare() decide that). A `shadows`
+    alias ("auto") may pick any structure, each with its own passes (the direct light's shadow
+    map or trace) and debug view."""
+    from .emissive import full_gather_settings, view_pass_classes
+    from .passes.base import shadows_on
+    from .passes.structures import STRUCTURES, is_alias, structure_class
+
+    candidates = ([dataclasses.replace(settings, shadows=mode) for mode in STRUCTURES]
+                  if is_alias(settings.shadows) else [settings])
+    classes, debug = [], []
+    for s in candidates:
+        classes += [cls for cls, on in frame_passes if on(s)]
+        if s.emissive_vpls > 0 and s.il != "off":
+            classes += view_pass_classes(full_gather_settings(s))
+        if shadows_on(s) and structure_class(s.shadows).debug_buffer:
+            debug.append(structure_class(s.shadows).debug_buffer)
+    return texture_names(classes), list(dict.fromkeys(debug))
+
+
+def check_request(buffers, read_image: bool, possible: tuple, pipelined: bool) -> None:
+    """`buffers` (buffer_request's: "all" or names) against `possible` (possible_names), at the
+    call: an unknown name was reported only at the first frame, after its work (and, from
+    frames(), after the frames before it). Each frame still checks its own names (readback_
+    names: a name of the emissive view is there only when the frame's lights let it be)."""
+    if buffers == "all":
+        return
+    names, debug = possible
+    for name in buffers:
+        if pipelined and name in debug:
+            raise SceneError(f"buffer {name!r} {DEBUG_IN_FRAMES}")
+    unknown = [n for n in buffers if n not in names and n not in debug]
+    if unknown:
+        known = names + (debug if not pipelined else [])
+        raise SceneError(f"{unknown_names(unknown, known)}; a frame of these settings can have "
+                         f"{known} (Renderer.buffer_names(scene) lists a scene's)")
+    if not read_image and any(n in IMAGE for n in buffers):
+        raise SceneError(IMAGE_NOT_READ)

@@ -53,7 +53,7 @@ from .passes.temporal import TemporalFilterPass, TemporalHistoryPass
 from .passes.tonemap import TonemapPass
 from .passes.upsample import BilateralUpsamplePass
 from .passes.vpl_map import VplMapPass, vpl_map_on
-from .readback import readback_names, split_image, texture_names
+from .readback import check_request, possible_names, readback_names, split_image, texture_names
 from .scene import Camera, Scene
 from .settings import RenderSettings
 from .uniforms import FrameUniforms
@@ -145,6 +145,7 @@ class Renderer:
         self._scene_cache: tuple | None = None
         self._views = ViewUniforms()  # the camera's and light views' packed uniforms
         self._sizes_cache = None   # (settings, the frame's sizes by name)
+        self._possible = (None, None)  # (settings, readback.possible_names of them)
         self._textures_key = None  # (passes, several lights, sizes, textures) last ensured
         self._fence = None  # a 4-byte buffer read back to wait for the GPU (no timestamps)
         self._light_sum = None
@@ -371,6 +372,7 @@ class Renderer:
         render() waits for its frame (checks, read-backs); `frames()` keeps several in flight."""
         t0 = time.perf_counter()
         buffers, read_image = buffer_request(buffers), read_image_flag(read_image)
+        self.check_buffers(buffers, read_image)
         ctx, passes = self.begin_frame(scene, camera, light, lights)
         structure = ctx.structure
         self.device.queue.submit([self.encode_frame(ctx).finish()])
@@ -632,6 +634,15 @@ class Renderer:
         listing (buffer_names) and the read-back (readable_passes) take them from."""
         return list(passes) + self._emissive.passes(settings, shadowed)
 
+    def check_buffers(self, buffers, read_image: bool = True, pipelined: bool = False):
+        """`buffers` against the names any frame of these settings may read back, at the call
+        (before any work: readback.check_request); `pipelined`: frames()' (no debug view)."""
+        if buffers != "all" and buffers:  # render(buffers=()) every frame: nothing to look up
+            if self._possible[0] is not self.settings:
+                self._possible = (self.settings, possible_names(FRAME_PASSES, self.settings))
+            check_request(buffers, read_image, self._possible[1], pipelined)
+
     def readback_names(self, passes, buffers, read_image=True) -> list[str]:
         """The textures a frame of `passes` reads back for `buffers` (and the image)."""
-        return readback_names(passes, buffers, read_image)
+        possible = self._possible[1] if self._possible[0] is self.settings else None
+        return readback_names(passes, buffers, read_image, possible)
