@@ -204,6 +204,89 @@ def test_a_renderer_too_large_for_the_memory_budget_is_refused_as_the_cli_refuse
     assert small.render(builtin_scene("cornell"), buffers=()).color.shape == (24, 32, 3)
 
 
+@pytest.fixture
+def memory(monkeypatch):
+    """The memory probes set by the test (bytes), not this machine's: set(total=, available=)."""
+    from wgpu_il import limits
+
+    monkeypatch.delenv(limits.BUDGET_ENV, raising=False)
+
+    def set_memory(total, available):
+        monkeypatch.setattr(limits, "_total_memory", lambda: total)
+        monkeypatch.setattr(limits, "_available_memory", lambda: available)
+
+    return set_memory
+
+
+def test_settings_beyond_the_memory_free_now_are_a_warning_at_the_callers_line(gpu, memory):
+    """configure()/resize() compared the frame's estimate with the memory *available now*: a
+    settings change was refused under a moment's memory pressure, one that would fit once it
+    passed (API audit 14). Now: beyond what is free, a warning (at the caller's line), and
+    the settings change."""
+    import warnings
+
+    from wgpu_il import Renderer
+    from wgpu_il.limits import MemoryPressureWarning
+
+    memory(total=64 << 30, available=300 << 10)
+    renderer = Renderer(32, 24, rsm_size=32, kernel=3, shadows="off")  # 0.26 MiB: nothing said
+    for change in (lambda: renderer.resize(64, 48), lambda: renderer.configure(rsm_size=128)):
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            change()
+        assert [(w.category, w.filename) for w in caught] == [(MemoryPressureWarning, __file__)]
+        assert str(caught[0].message).endswith(
+            " MiB of memory available now: it may swap or be ended by the OOM killer (free memory "
+            "first, or render a smaller frame or RSM)")
+    assert (renderer.settings.width, renderer.settings.rsm_size) == (64, 128)
+
+
+def test_settings_beyond_the_machines_memory_are_refused(gpu, memory):
+    from wgpu_il import Renderer
+    from wgpu_il.limits import ResourceLimitError
+
+    memory(total=100 << 20, available=100 << 20)  # a budget of half: 50 MiB
+    renderer = Renderer(32, 24, rsm_size=32, kernel=3, shadows="off")
+    with pytest.raises(ResourceLimitError, match=r"^a 4000×4000 frame with a 32² RSM needs "
+                                                 r"2,929\.8 MiB, beyond the memory budget of "
+                                                 r"50\.0 MiB"):
+        renderer.resize(4000, 4000)
+    assert (renderer.settings.width, renderer.settings.height) == (32, 24)
+
+
+def test_the_command_line_holds_the_frame_to_the_same_rule(gpu, memory, tmp_path, capsys):
+    """The CLI checks its options with the same check_render_memory: a warning under memory
+    pressure (and the image written), an error beyond the machine's memory."""
+    from wgpu_il.cli import main
+
+    out = tmp_path / "c.png"
+    args = ["render", "cornell", "-o", str(out), "--width", "32", "--height", "24",
+            "--rsm-size", "32", "--kernel", "3", "--shadows", "off"]
+    memory(total=64 << 30, available=64 << 10)
+    assert main(args) == 0 and out.exists()
+    err = capsys.readouterr().err
+    assert err.startswith("wgpu-il: warning: a 32×24 frame with a 32² RSM needs up to 0.3 MiB, "
+                          "more than the 0.1 MiB of memory available now") and err.count("\n") == 1
+    out.unlink()
+    memory(total=256 << 10, available=256 << 10)
+    assert main(args) == 1 and not out.exists()
+    err = capsys.readouterr().err
+    assert err.startswith("wgpu-il: error: a 32×24 frame with a 32² RSM needs 0.3 MiB, beyond the "
+                          "memory budget of 0.1 MiB") and err.count("\n") == 1
+
+
+def test_a_budget_set_is_the_rule_whatever_is_free(gpu, memory, monkeypatch):
+    import warnings
+
+    from wgpu_il import Renderer
+
+    memory(total=64 << 30, available=1 << 10)
+    monkeypatch.setenv("WGPU_IL_MEMORY_BUDGET_MB", "64")
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        Renderer(32, 24, rsm_size=32, kernel=3, shadows="off").resize(64, 48)
+
+
 def test_the_lazy_names_are_listed_for_completion():
     """Renderer, Frame and RenderSettings are imported on first use (the GPU side lazily), and
     dir(wgpu_il), which a notebook's completion reads, did not list them (API audit 13)."""

@@ -26,43 +26,79 @@ class ResourceLimitError(WgpuIlError):
     """A declared size, count or duration exceeds the memory budget or a sane bound."""
 
 
-def _available_memory() -> int | None:
+class MemoryPressureWarning(UserWarning):
+    """A frame's settings fit this machine's memory but not what is free of it now: the frame
+    may swap, or end in the OOM killer, unless memory is freed first."""
+
+
+def _meminfo(key: str) -> int | None:
+    """/proc/meminfo's `key` (MemAvailable, MemTotal) in bytes; None where it cannot be read."""
     try:
         with open("/proc/meminfo") as f:
             for line in f:
-                if line.startswith("MemAvailable:"):
+                if line.startswith(key + ":"):
                     return int(line.split()[1]) * 1024
     except (OSError, ValueError, IndexError):
         pass
     return None
 
 
-def memory_budget() -> int:
-    """Bytes one allocation from declared input may take: $WGPU_IL_MEMORY_BUDGET_MB, else half of
-    the smaller of the memory available now and this process's address-space limit."""
+def _available_memory() -> int | None:
+    return _meminfo("MemAvailable")
+
+
+def _total_memory() -> int | None:
+    return _meminfo("MemTotal")
+
+
+def _budget_from_env() -> int | None:
+    """$WGPU_IL_MEMORY_BUDGET_MB in bytes, None when unset."""
     env = os.environ.get(BUDGET_ENV, "").strip()
-    if env:
-        try:
-            budget = float(env)
-        except ValueError:
-            budget = math.nan
-        if not 0 < budget < math.inf:  # 0 or -1 was clamped to 1 MiB without a word; NaN, inf
-            raise WgpuIlError(f"{BUDGET_ENV}={env!r} is not a positive number of MiB")
-        return max(int(budget * (1 << 20)), 1 << 20)
-    candidates = [m for m in (_available_memory(),) if m]
+    if not env:
+        return None
+    try:
+        budget = float(env)
+    except ValueError:
+        budget = math.nan
+    if not 0 < budget < math.inf:  # 0 or -1 was clamped to 1 MiB without a word; NaN, inf
+        raise WgpuIlError(f"{BUDGET_ENV}={env!r} is not a positive number of MiB")
+    return max(int(budget * (1 << 20)), 1 << 20)
+
+
+def _half_of(memory: int | None) -> int:
+    """Half the smaller of `memory` and this process's address-space limit (DEFAULT_BUDGET when
+    neither is known)."""
+    candidates = [m for m in (memory,) if m]
     soft, _ = resource.getrlimit(resource.RLIMIT_AS)
     if soft not in (resource.RLIM_INFINITY, -1) and soft > 0:
         candidates.append(soft)
     return (min(candidates) // 2) if candidates else DEFAULT_BUDGET
 
 
+def memory_budget() -> int:
+    """Bytes one allocation from declared input may take: $WGPU_IL_MEMORY_BUDGET_MB, else half of
+    the smaller of the memory available now and this process's address-space limit."""
+    env = _budget_from_env()
+    return env if env is not None else _half_of(_available_memory())
+
+
+def settings_memory_budget() -> int:
+    """Bytes a frame's settings may estimate: $WGPU_IL_MEMORY_BUDGET_MB, else half of the
+    smaller of this machine's total memory and the address-space limit. Of the total, not of
+    what is available now (memory_budget): settings are the user's choice, fixed for the whole
+    session, and a Renderer's resize() was refused, or a command line that ran a minute ago,
+    under a moment's memory pressure (check_render_memory warns of that instead)."""
+    env = _budget_from_env()
+    return env if env is not None else _half_of(_total_memory())
+
+
 def mib(n: int) -> str:
     return f"{n / (1 << 20):,.1f} MiB" if n < (1 << 40) else f"{n / (1 << 40):,.3g} TiB"
 
 
-def check_allocation(nbytes: int, what: str, fix: str = "") -> None:
-    """Refuse to allocate `nbytes` for `what` beyond the memory budget."""
-    budget = memory_budget()
+def check_allocation(nbytes: int, what: str, fix: str = "", budget: int | None = None) -> None:
+    """Refuse to allocate `nbytes` for `what` beyond the memory budget (`budget`: that one)."""
+    budget = memory_budget() if budget is None else budget
     if nbytes > budget:
         hint = f"; {fix}" if fix else ""
         raise ResourceLimitError(f"{what} needs {mib(nbytes)}, beyond the memory budget of "
@@ -122,7 +158,9 @@ def check_render_memory(width: int, height: int, rsm_size: int,
     texture limit is checked first: it is the more specific message. `shadow_map_size`: the
     direct light's S×S depth map (4 B a texel) when set; its default (≤ 2048²) is small.
     `fix`: what the message tells to lower (the command line's options, or the Renderer's
-    settings)."""
+    settings). One rule for the command line, Renderer(), configure() and resize(): refused
+    beyond settings_memory_budget (the machine's total memory, or $WGPU_IL_MEMORY_BUDGET_MB);
+    beyond what is available now (and no budget set), a MemoryPressureWarning."""
     from .device import get_gpu
 
     gpu = get_gpu()
@@ -132,10 +170,19 @@ def check_render_memory(width: int, height: int, rsm_size: int,
     if shadow_map_size is not None:
         gpu.check_texture_size(shadow_map_size, shadow_map_size, "shadow map size")
         shadow_map = shadow_map_size * shadow_map_size * 4
-    check_allocation(width * height * BYTES_PER_PIXEL + rsm_size * rsm_size * BYTES_PER_RSM_TEXEL
-                     + shadow_map,
-                     f"a {width}×{height} frame with a {rsm_size}² RSM"
-                     + (f" and a {shadow_map_size}² shadow map" if shadow_map else ""), fix)
+    nbytes = width * height * BYTES_PER_PIXEL + rsm_size * rsm_size * BYTES_PER_RSM_TEXEL + shadow_map
+    what = (f"a {width}×{height} frame with a {rsm_size}² RSM"
+            + (f" and a {shadow_map_size}² shadow map" if shadow_map else ""))
+    check_allocation(nbytes, what, fix, settings_memory_budget())
+    available = _available_memory() if _budget_from_env() is None else None
+    if available is not None and nbytes > available:
+        from .messages import warn
+
+        # the same words whatever `fix` names: the command line checks its options, then the
+        # Renderer its settings, and says it once (messages.cli_session)
+        warn(f"{what} needs up to {mib(nbytes)}, more than the {mib(available)} of memory "
+             "available now: it may swap or be ended by the OOM killer (free memory first, or "
+             "render a smaller frame or RSM)", MemoryPressureWarning)
 
 
 # ----------------------------------------------------------------------------- GPU
