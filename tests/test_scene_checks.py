@@ -507,7 +507,9 @@ def test_the_array_given_to_a_mesh_is_read_only_once_uploaded_as_the_mesh_is(ren
     faces = np.array([[0, 2, 1], [1, 2, 3]], np.uint32)
     scene = Scene([Mesh("quad", verts, faces)] + cornell.meshes, cornell.materials,
                   cornell.cameras, cornell.lights)
-    assert np.shares_memory(verts, scene.meshes[0].positions)
+    # the mesh's own copy (scene.own_array, API audit 14: other views of the caller's memory
+    # cannot be frozen), and the array given read-only all the same
+    assert not np.shares_memory(verts, scene.meshes[0].positions)
     renderer.render(scene, buffers=())
     with pytest.raises(ValueError, match="read-only"):
         verts += np.float32([0, 0.1, 0])  # refused at the caller's line, not ignored
@@ -546,3 +548,63 @@ def test_a_camera_matrix_edited_to_a_list_renders_as_the_array_does(renderer):
     scene.cameras[0].world_from_camera = scene.cameras[0].world_from_camera.tolist()
     np.testing.assert_array_equal(renderer.render(scene, buffers=()).color, before)
     assert isinstance(scene.camera.world_from_camera, np.ndarray)
+
+
+def _base_edits():
+    """(what the caller gives a Mesh as positions, an edit of the memory behind it through an
+    object the mesh cannot freeze) pairs: another view of the same base, a view of the array
+    given, a bytearray behind np.frombuffer."""
+    big = np.zeros((8, 3), np.float32)
+    big[:4] = np.array(QUAD, np.float32) * np.float32(0.2)
+    sibling = big[:4]  # the caller's second view of big, made before the Mesh
+
+    def edit_sibling():
+        sibling[:, 1] += np.float32(0.3)
+
+    owned = np.array(QUAD, np.float32) * np.float32(0.2)
+    flat = owned.reshape(-1)  # a view of the array given, made before the Mesh
+
+    def edit_flat():
+        flat[1::3] += np.float32(0.3)
+
+    raw = bytearray((np.array(QUAD, np.float32) * np.float32(0.2)).tobytes())
+
+    def edit_raw():
+        moved = np.frombuffer(raw, np.float32).copy()
+        moved[1::3] += np.float32(0.3)
+        raw[:] = moved.tobytes()
+
+    return {"another view of the base": (big[:4], edit_sibling),
+            "a view of the array given": (owned, edit_flat),
+            "a bytearray under np.frombuffer": (np.frombuffer(raw, np.float32), edit_raw)}
+
+
+@pytest.mark.parametrize("assigned", [False, True], ids=["given", "assigned"])
+@pytest.mark.parametrize("case", list(_base_edits()))
+def test_editing_the_memory_behind_a_meshs_array_cannot_make_a_stale_image(renderer, case,
+                                                                          assigned):
+    """Mesh froze the arrays it viewed and their base, but the caller's other views of that
+    memory (and a bytearray behind np.frombuffer) stayed writable: an edit through them after a
+    frame changed the mesh unseen, and the next frame drew the stale upload while a new
+    renderer drew the edited mesh (API audit 14). The mesh now holds its own copy: every
+    renderer draws what the mesh holds, before and after the edit; an array assigned to a made
+    mesh (`mesh.positions = v`) as one given to the constructor."""
+    from wgpu_il import Renderer, Scene
+
+    given, edit = _base_edits()[case]
+    cornell = builtin_scene("cornell")
+    faces = np.array([[0, 2, 1], [1, 2, 3]], np.uint32)
+    if assigned:
+        quad = Mesh("quad", np.array(QUAD, np.float32), faces)
+        quad.positions = given.reshape(-1, 3)  # assigned arrays are N×3 (numeric.check_synced)
+    else:
+        quad = Mesh("quad", given, faces)
+    scene = Scene([quad] + cornell.meshes, cornell.materials, cornell.cameras, cornell.lights)
+    held = quad.positions.copy()
+    before = renderer.render(scene, buffers=()).color
+    edit()
+    np.testing.assert_array_equal(quad.positions, held)  # the edit did not reach the mesh
+    again = renderer.render(scene, buffers=()).color
+    fresh = Renderer(**vars(renderer.settings)).render(scene, buffers=()).color
+    np.testing.assert_array_equal(again, fresh)  # no stale upload: what the mesh holds
+    np.testing.assert_array_equal(again, before)

@@ -21,7 +21,7 @@ from .light_near import NearGeometry
 from .lights import UNIFORM_BYTES
 from .limits import check_scene_for_gpu, mib
 from .messages import warn
-from .scene import Scene, matrix4, normal_matrix
+from .scene import Scene, freeze, matrix4, normal_matrix
 
 VERTEX_BUFFERS = [
     {"array_stride": 12, "attributes": [{"shader_location": 0, "format": "float32x3", "offset": 0}]},
@@ -159,21 +159,6 @@ def warn_of_huge_triangles(scene: Scene, positions: np.ndarray, triangles: np.nd
              f"of two triangles rendered black); subdivide them to under "
              f"{CPU_MAX_EDGE_M:g} m (e.g. trimesh's subdivide_to_size), or render on "
              "a GPU")
-
-
-def freeze(*arrays) -> None:
-    """Mark uploaded arrays read-only. The upload compares a mesh's arrays and a material's
-    textures by identity (hashing them every frame would cost more than the frame), so an edit
-    in place was not seen: the old geometry rendered without a word. Read-only, the edit fails
-    at the caller's line (numpy's "assignment destination is read-only"); assigning a new array
-    (`mesh.positions = moved`) re-uploads. The arrays they view are marked too: Mesh keeps
-    a float32 (N, 3) array given as a view of it (reshape), so the caller's own array stayed
-    writable and `verts += d` after a frame rendered the old geometry without a word (a new
-    renderer drew the new one)."""
-    for a in arrays:
-        while isinstance(a, np.ndarray):
-            a.flags.writeable = False
-            a = a.base
 
 
 def _structure_key(scene: Scene) -> tuple:
@@ -343,6 +328,10 @@ class GpuScene:
             self.ranges.append(MeshRange(vertex, len(m.positions), triangle, len(m.indices)))
             vertex, triangle = vertex + len(m.positions), triangle + len(m.indices)
         self._structure = _structure_key(scene)
+        # the upload compares a mesh's arrays and a material's textures by identity (hashing
+        # them every frame would cost more than the frame): read-only, an edit in place fails
+        # at its line instead of rendering the old geometry. A Mesh's own arrays are read-only
+        # since it was made (scene.own_array); this covers what bypassed it (object.__setattr__)
         for m in scene.meshes:
             freeze(m.positions, m.normals, m.uvs, m.indices)
         self._transforms = [np.asarray(m.transform).tobytes() for m in scene.meshes]
