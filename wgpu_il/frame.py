@@ -1,6 +1,6 @@
 """What a rendered frame returns: `Frame` (wgpu_il.renderer.Frame, re-exported there) and the
 statistics of Frame.stats that follow from the frame's settings, sizes and light plan (the
-indirect shadows' come from their counters: Renderer.shadow_stats)."""
+indirect shadows' come from their counters: shadow_stats)."""
 
 from __future__ import annotations
 
@@ -83,4 +83,24 @@ def frame_stats(ctx, vpl_evaluations_per_pixel: int, emissive_vpls: int) -> dict
         # the frame's blocked IL traced fewer segments for
         stats["trace_thinning"] = thinning
     stats["emissive_vpls"] = emissive_vpls
+    return stats
+
+
+def shadow_stats(ctx, traces, st: dict, structures) -> dict:
+    """Frame.stats of the indirect shadows of the frame of `ctx` from its trace passes' shared
+    counters `st` (Renderer.trace_passes) and the structures it traced (frame_structures)."""
+    s, structure = ctx.settings, ctx.structure
+    stats = {"segments_traced": st["segments"], "shadow_pixels": s.shadow_size[0] * s.shadow_size[1],
+             "shadow_offset": structure.offset,
+             "max_dda_steps": st["max_steps"],
+             "max_triangle_tests": st["max_visits"],
+             # per traced segment, on average: where the trace's time goes
+             "mean_dda_steps": st["steps"] / max(st["segments"], 1),
+             "mean_triangle_tests": st["visits"] / max(st["segments"], 1)}
+    for trace in traces:  # vpl_chunk, blocked_retraces; emissive_vpl_chunk, ...
+        stats.update(trace.chunk_stats())
+    stats.update(structure.stats_over_views(structures))
+    if ctx.shadow_structure_why is not None:  # the frame's shadows were "auto": its pick, why
+        stats.update(shadow_structure=s.shadows,  # (the frame's own: frames in flight)
+                     shadow_structure_why=ctx.shadow_structure_why)
     return stats

@@ -23,7 +23,7 @@ from .bindings import FRAME, frame_resources
 from .device import get_gpu
 from .emissive import EmissiveLight
 from .errors import PoolOverflowError, SceneError, SettingsError
-from .frame import Frame, frame_stats  # Frame: wgpu_il.renderer.Frame, as before frame.py
+from .frame import Frame, frame_stats, shadow_stats  # Frame: wgpu_il.renderer.Frame, as before
 from .frame_counters import frame_counters, read_counter_stats
 from .frame_encoder import encode, merges_compute_passes
 from .frame_plan import BudgetWarning, LightPlan, LightPlans, requested_lights
@@ -105,8 +105,6 @@ FRAME_PASSES = (
     (TemporalHistoryPass, temporal_on),   # 7b. this frame becomes next frame's history
     (TonemapPass, _always),               # 9. tonemap
 )
-
-
 
 
 class Renderer:
@@ -309,21 +307,7 @@ class Renderer:
 
     def shadow_stats(self, ctx, traces, st: dict) -> dict:
         """Frame.stats of the indirect shadows from the trace_passes' shared counters `st`."""
-        s, structure = ctx.settings, ctx.structure
-        stats = {"segments_traced": st["segments"], "shadow_pixels": s.shadow_size[0] * s.shadow_size[1],
-                 "shadow_offset": structure.offset,
-                 "max_dda_steps": st["max_steps"],
-                 "max_triangle_tests": st["max_visits"],
-                 # per traced segment, on average: where the trace's time goes
-                 "mean_dda_steps": st["steps"] / max(st["segments"], 1),
-                 "mean_triangle_tests": st["visits"] / max(st["segments"], 1)}
-        for trace in traces:  # vpl_chunk, blocked_retraces; emissive_vpl_chunk, ...
-            stats.update(trace.chunk_stats())
-        stats.update(structure.stats_over_views(self.frame_structures(ctx)))
-        if ctx.shadow_structure_why is not None:  # the frame's shadows were "auto": its pick, why
-            stats.update(shadow_structure=s.shadows,  # (the frame's own: frames in flight)
-                         shadow_structure_why=ctx.shadow_structure_why)
-        return stats
+        return shadow_stats(ctx, traces, st, self.frame_structures(ctx))
 
     def frame_structures(self, ctx) -> list:
         """The structure instances frame `ctx` builds and traces, view 0's first (one per light
