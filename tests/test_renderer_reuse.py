@@ -159,3 +159,45 @@ def test_a_sequence_of_scenes_keeps_only_the_current_ones_gpu_copy(renderer):
         assert sum(isinstance(o, GpuScene) for o in gc.get_objects()) == 1
     finally:
         gc.enable()
+
+
+def test_a_renderer_used_from_two_threads_renders_each_frame_whole(gpu):
+    """Two threads rendering two cameras with one Renderer (render() in one, frames() in the
+    other) got each other's frames now and then, without a word (2 of 30 images wrong on
+    lavapipe, API audit 14): a frame is prepared in the renderer's shared uniforms, textures
+    and packed views. Its methods now hold the renderer's lock (threads.serialized): every
+    frame is the one its thread asked for."""
+    import threading
+
+    from wgpu_il import Renderer
+    from wgpu_il.scenes.builtins import builtin_scene
+
+    renderer = Renderer(32, 24, il="kernel", shadows="off", rsm_size=32, kernel=3)
+    scene = builtin_scene("cornell")
+    cameras = [scene.camera, Camera.look_at((0.3, 0.5, 1.5), (0, 0.4, 0))]
+    expected = [renderer.render(scene, camera=c, buffers=()).color for c in cameras]
+    wrong, errors, rounds = [], [], 20
+
+    def by_render():
+        for i in range(rounds):
+            if not np.array_equal(renderer.render(scene, camera=cameras[0], buffers=()).color,
+                                  expected[0]):
+                wrong.append(("render", i))
+
+    def by_frames():
+        for i, frame in enumerate(renderer.frames(scene, [(cameras[1], None)] * rounds, depth=2)):
+            if not np.array_equal(frame.color, expected[1]):
+                wrong.append(("frames", i))
+
+    def run(work):
+        try:
+            work()
+        except Exception as e:  # noqa: BLE001 - reported by the assertion below
+            errors.append(repr(e))
+
+    threads = [threading.Thread(target=run, args=(work,)) for work in (by_render, by_frames)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    assert errors == [] and wrong == [], (errors, wrong)

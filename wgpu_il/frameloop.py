@@ -45,6 +45,7 @@ from .passes.base import temporal_on
 from .passes.direct_traced import DirectTracedPass
 from .readback import DEBUG_IN_FRAMES
 from .scene import light_list
+from .threads import serialized
 
 
 @dataclass
@@ -204,8 +205,14 @@ class FrameLoop:
         self.first_submit: float | None = None
         self.last_done: float | None = None
 
+    @property
+    def lock(self):
+        """The renderer's: a loop's frames and the renderer's own are made one at a time."""
+        return self.renderer.lock
+
     # -- one frame -----------------------------------------------------------------------------
 
+    @serialized
     def submit(self, scene, request=None, buffers=None) -> _InFlight:
         """Record and submit the next frame (the ring must have room: `collect` the oldest
         first). `buffers`: this frame's Frame.buffers, if not the loop's."""
@@ -272,6 +279,7 @@ class FrameLoop:
             self._names = (key, self.renderer.readback_names(passes, buffers, self.read_image))
         return self._names[1]
 
+    @serialized
     def collect(self):
         """The oldest frame in flight as a Frame (waits for it if it is not done yet)."""
         if self.ready:

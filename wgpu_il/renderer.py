@@ -5,6 +5,7 @@ docs/PIPELINE.md's frame table and drives both texture allocation and recording.
 from __future__ import annotations
 
 import dataclasses
+import threading
 import time
 import warnings
 
@@ -56,6 +57,7 @@ from .passes.vpl_map import VplMapPass, vpl_map_on
 from .readback import check_request, possible_names, readback_names, split_image, texture_names
 from .scene import Camera, Scene
 from .settings import RenderSettings
+from .threads import serialized
 from .uniforms import FrameUniforms
 from .view_structures import ViewStructures, frame_structures
 from .view_uniforms import ViewUniforms
@@ -114,6 +116,7 @@ class Renderer:
                                 " (width and height included)")
         self.gpu = get_gpu()
         self.device = self.gpu.device
+        self.lock = threading.RLock()  # one thread at a time (threads.serialized)
         self.settings = RenderSettings.create(width=width, height=height, **settings)
         self._check_limits(self.settings)
         d = self.device
@@ -162,6 +165,7 @@ class Renderer:
 
     # -- configuration -------------------------------------------------------------------------
 
+    @serialized
     def configure(self, **changes):
         """Change settings between frames (validated; textures follow on the next render)."""
         new = self.settings.replace(**changes)
@@ -343,6 +347,7 @@ class Renderer:
 
     # -- the frame -----------------------------------------------------------------------------
 
+    @serialized
     def render(self, scene: Scene, camera: Camera | None = None, light=None,
                buffers="all", read_image: bool = True, lights=None) -> Frame:
         """Render one frame. `light` (one) or `lights` (a list) replace the scene's lights;
@@ -586,6 +591,7 @@ class Renderer:
         self.timer.resolve(encoder)
         self.uniforms.flush(self.device.queue)
 
+    @serialized
     def buffer_names(self, scene: Scene | None = None, light=None, lights=None) -> list[str]:
         """Every name `render(scene, light=light, lights=lights, buffers=[...])` accepts with
         the current settings (frames() the same but the structure's debug buffer): the textures
