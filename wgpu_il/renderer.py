@@ -56,7 +56,7 @@ from .passes.upsample import BilateralUpsamplePass
 from .passes.vpl_map import VplMapPass, vpl_map_on
 from .readback import check_request, possible_names, readback_names, split_image, texture_names
 from .scene import Camera, Scene
-from .settings import RenderSettings
+from .settings import CheckedSettings, RenderSettings
 from .threads import serialized
 from .uniforms import FrameUniforms
 from .view_structures import ViewStructures, frame_structures
@@ -110,6 +110,8 @@ FRAME_PASSES = (
 
 
 class Renderer:
+    settings = CheckedSettings()  # assigned: checked as configure() checks (settings.py)
+
     def __init__(self, width: int = 640, height: int = 512, **settings):
         if isinstance(settings.get("settings"), RenderSettings):  # "unknown setting 'settings'"
             raise SettingsError("Renderer takes its settings as keywords: Renderer(**vars(settings))"
@@ -118,7 +120,6 @@ class Renderer:
         self.device = self.gpu.device
         self.lock = threading.RLock()  # one thread at a time (threads.serialized)
         self.settings = RenderSettings.create(width=width, height=height, **settings)
-        self._check_limits(self.settings)
         d = self.device
         self.material_bgl = material_layout(d)
         #: every per-frame uniform (camera, light views, pass params): one buffer, one write
@@ -168,9 +169,7 @@ class Renderer:
     @serialized
     def configure(self, **changes):
         """Change settings between frames (validated; textures follow on the next render)."""
-        new = self.settings.replace(**changes)
-        self._check_limits(new)
-        self.settings = new
+        self.settings = self.settings.replace(**changes)  # checked (CheckedSettings)
 
     def resize(self, width: int, height: int):
         self.configure(width=width, height=height)

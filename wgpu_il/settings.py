@@ -540,3 +540,31 @@ def choices(name: str) -> tuple | None:
     not a choice among fixed values."""
     allowed = field(name).metadata.get("choices")
     return tuple(allowed()) if callable(allowed) else allowed
+
+
+class CheckedSettings:
+    """A renderer's `settings` attribute: assigning it (`renderer.settings = s.replace(...)`,
+    as natural as configure()) goes through the owner's `_check_limits`, as configure() and
+    resize() do: assigned, a RenderSettings skipped the GPU's limits and the memory budget
+    (a 20000² frame went on to allocate), and anything else (None, a dict) failed deep in the
+    next frame. The same object again costs no check (a frame loop's re-render sets and
+    restores it); assigned between another thread's frames, as configure() is."""
+
+    def __set_name__(self, owner, name):
+        self.slot = "_" + name
+
+    def __get__(self, obj, owner=None):
+        return self if obj is None else obj.__dict__[self.slot]
+
+    def __set__(self, obj, value):
+        if not isinstance(value, RenderSettings):
+            raise SettingsError(f"settings must be a RenderSettings, got {type(value).__name__}: "
+                                "change them with renderer.configure(name=value, ...) or "
+                                "renderer.resize(width, height)")
+        import contextlib
+
+        # between another thread's frames, as configure() is (threads.serialized)
+        with obj.__dict__.get("lock") or contextlib.nullcontext():
+            if value is not obj.__dict__.get(self.slot):
+                obj._check_limits(value)
+            obj.__dict__[self.slot] = value
