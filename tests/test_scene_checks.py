@@ -149,6 +149,8 @@ def test_a_light_edited_after_a_frame_is_checked_by_the_next(attr, value, match)
     (lambda c: c.world_from_camera.__setitem__((3, 0), 0.5), "must be a rotation"),
     (lambda c: setattr(c, "yfov", 1e-9), "below the smallest"),
     (lambda c: setattr(c, "yfov", 4.0), "must be below 180°"),
+    (lambda c: setattr(c, "yfov", float("nan")),
+     r"^camera field of view must be a finite angle in radians, got nan$"),
     (lambda c: setattr(c, "znear", -1.0), "znear"),
     (lambda c: setattr(c, "zfar", 1e-3), r"zfar \(0.001\) must exceed znear"),
     (lambda c: setattr(c, "aspect", float("inf")), "aspect ratio"),

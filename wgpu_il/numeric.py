@@ -118,6 +118,9 @@ def check_camera(camera, what: str = "camera") -> None:
         raise SceneError(f"{what}: world_from_camera must be a rotation and a translation (no "
                          "scale, mirror or projection); build it with Camera.look_at or "
                          "wgpu_il.scenes.transforms.rigid")
+    if not math.isfinite(camera.yfov):  # NaN was said to be "nan° below the smallest 0.01°"
+        raise SceneError(f"{what} field of view must be a finite angle in radians, got "
+                         f"{camera.yfov}")
     if not camera.yfov >= MIN_YFOV:
         raise SceneError(f"{what} field of view {math.degrees(camera.yfov):.3g}° is below the "
                          f"smallest supported {math.degrees(MIN_YFOV):g}°")
