@@ -287,6 +287,28 @@ def test_a_budget_set_is_the_rule_whatever_is_free(gpu, memory, monkeypatch):
         Renderer(32, 24, rsm_size=32, kernel=3, shadows="off").resize(64, 48)
 
 
+def test_settings_assigned_are_checked_as_configure_checks_them(gpu, monkeypatch):
+    """`renderer.settings = dataclasses.replace(renderer.settings, ...)` skipped the GPU's limits
+    and the memory budget that configure() and resize() check (a 4000² frame allocated), and
+    `renderer.settings = None` failed deep inside the next frame (API audit 14)."""
+    import dataclasses
+
+    from wgpu_il import Renderer
+    from wgpu_il.limits import ResourceLimitError
+
+    renderer = Renderer(32, 24, rsm_size=32, kernel=3, shadows="off")
+    before = renderer.settings
+    with pytest.raises(SettingsError, match=r"^settings must be a RenderSettings, got NoneType: "
+                                            r"change them with renderer\.configure\(name=value"):
+        renderer.settings = None
+    monkeypatch.setenv("WGPU_IL_MEMORY_BUDGET_MB", "64")
+    with pytest.raises(ResourceLimitError, match="a 4000×4000 frame .* beyond the memory budget"):
+        renderer.settings = dataclasses.replace(before, width=4000, height=4000)
+    assert renderer.settings is before
+    renderer.settings = dataclasses.replace(before, width=16, height=12)
+    assert renderer.render(builtin_scene("cornell"), buffers=()).color.shape == (12, 16, 3)
+
+
 def test_the_lazy_names_are_listed_for_completion():
     """Renderer, Frame and RenderSettings are imported on first use (the GPU side lazily), and
     dir(wgpu_il), which a notebook's completion reads, did not list them (API audit 13)."""
@@ -305,3 +327,25 @@ def test_load_scene_takes_a_list_for_light_as_render_does(cornell):
     scene = load_scene("cornell", light=[a, b])
     assert scene.lights[:2] == [a, b] and len(scene.lights) == 3
     assert load_scene("cornell", light=(b,)).lights[0] is b
+
+
+def test_frame_buffers_are_as_frames_docstring_says(renderer, cornell):
+    """Frame.buffers had no word on their dtypes and shapes (API audit 14): the docstring now
+    says them, and this holds every buffer of a frame to it."""
+    from wgpu_il import Frame, Renderer
+
+    assert "uint8 RGBA" in Frame.__doc__ and "float32 with C = 4" in Frame.__doc__
+    grid = Renderer(32, 24, il="kernel", shadows="grid", rsm_size=32, kernel=3, grid=8)
+    for frame in (renderer.render(cornell), grid.render(cornell)):
+        for name, array in frame.buffers.items():
+            assert array.ndim == 3 and array.flags.writeable, name
+            if name == "display":
+                assert array.dtype == np.uint8 and array.shape == (24, 32, 4)
+                assert (array[..., 3] == 255).all() and (array[..., :3] == frame.image).all()
+            elif name == "grid.occupancy":
+                assert array.dtype == np.uint32 and array.shape == (8, 8, 8)
+            else:
+                assert array.dtype == np.float32, name
+                assert array.shape[2] == (1 if name.endswith(".depth") else 4), name
+        assert np.array_equal(frame.buffers["hdr"][..., :3], frame.color)
+        assert frame.buffers["rsm.flux"].shape == (32, 32, 4)

@@ -19,7 +19,15 @@ class Frame:
     cube faces) `direct`, the IL and the blocked IL (il.lowres, il.far_lowres,
     shadow.blocked_lowres, il.upsampled, shadow.blocked) are summed over them, but the per-view
     intermediates (rsm.*, shadow_map.depth, vpl.*, vplfar.*) hold the last view's only;
-    Renderer.light_view_hooks (viewer/light_views.LightCapture) copy out each view's."""
+    Renderer.light_view_hooks (viewer/light_views.LightCapture) copy out each view's.
+
+    `buffers`: name → the frame's own numpy array (writable; Renderer.buffer_names(scene) lists
+    the names), rows top to bottom, (H, W, C) at the buffer's own resolution (rsm.* R×R,
+    il.lowres the IL's, shadow_map.depth S×S): float32 with C = 4 (xyz and a fourth value of
+    the pass's, e.g. rsm.flux.w the patch's area; G-buffer and RSM depths C = 1); "hdr" the
+    image as float32 RGBA and "display" as uint8 RGBA (alpha 1 and 255: `color` and `image`
+    are their RGB); a structure's debug view uint32 (grid.occupancy N×N×N, docs/
+    SHADOW_STRUCTURES.md)."""
 
     color: np.ndarray | None  # H×W×3 float32 linear radiance, W/(sr·m²) per unit RGB
     image: np.ndarray | None  # H×W×3 uint8 sRGB (both None from render(read_image=False))
