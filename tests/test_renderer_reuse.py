@@ -201,3 +201,59 @@ def test_a_renderer_used_from_two_threads_renders_each_frame_whole(gpu):
     for t in threads:
         t.join()
     assert errors == [] and wrong == [], (errors, wrong)
+
+
+def test_close_frees_the_gpu_memory_and_any_later_call_says_it_was_closed(gpu):
+    """A renderer held its textures and buffers until the garbage collector came for it, with no
+    way to free them while a name (a notebook's `r`, a list of renderers) still held it (API
+    audit 14). close() frees them now; every later call is one WgpuIlError line."""
+    from wgpu import diagnostics
+
+    from wgpu_il import Renderer
+    from wgpu_il.errors import WgpuIlError
+    from wgpu_il.scenes.builtins import builtin_scene
+
+    scene = builtin_scene("cornell")
+
+    def counts():
+        gc.collect()
+        now = diagnostics.object_counts.get_dict()
+        return {kind: now[kind]["count"] for kind in ("Texture", "Buffer")}
+
+    before = counts()
+    renderer = Renderer(64, 48, rsm_size=32, kernel=3, shadows="grid")
+    renderer.render(scene, buffers=())
+    pending = renderer.frames(scene, [None] * 3, depth=2)
+    next(pending)
+    assert counts()["Texture"] > before["Texture"]
+    renderer.close()
+    del pending  # its ring's read-back buffers are the loop's
+    assert counts() == before  # the renderer itself still held
+    closed = r"^this Renderer was closed \(Renderer\.close\(\)\): make a new Renderer$"
+    for call in (lambda: renderer.render(scene), lambda: renderer.frames(scene, [None]),
+                 lambda: renderer.configure(kernel=5), lambda: renderer.resize(32, 24),
+                 lambda: renderer.buffer_names(scene), lambda: renderer.gpu_scene,
+                 lambda: renderer.passes,
+                 lambda: setattr(renderer, "settings", renderer.settings.replace(kernel=5))):
+        with pytest.raises(WgpuIlError, match=closed):
+            call()
+    renderer.close()  # a second close does nothing
+    assert renderer.settings.width == 64  # what it was made with, still to read
+    with Renderer(32, 24, rsm_size=32, kernel=3, shadows="off") as scoped:
+        assert scoped.render(scene, buffers=()).color.shape == (24, 32, 3)
+    with pytest.raises(WgpuIlError, match=closed):
+        scoped.render(scene)
+    assert counts() == before
+
+
+def test_a_sequence_in_flight_when_its_renderer_closes_says_so(gpu):
+    from wgpu_il import Renderer
+    from wgpu_il.errors import WgpuIlError
+    from wgpu_il.scenes.builtins import builtin_scene
+
+    renderer = Renderer(32, 24, rsm_size=32, kernel=3, shadows="off")
+    frames = renderer.frames(builtin_scene("cornell"), [None] * 4, depth=2)
+    next(frames)
+    renderer.close()
+    with pytest.raises(WgpuIlError, match=r"^this Renderer was closed"):
+        next(frames)

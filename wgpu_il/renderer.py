@@ -5,7 +5,6 @@ docs/PIPELINE.md's frame table and drives both texture allocation and recording.
 from __future__ import annotations
 
 import dataclasses
-import threading
 import time
 import warnings
 
@@ -57,7 +56,7 @@ from .passes.vpl_map import VplMapPass, vpl_map_on
 from .readback import check_request, possible_names, readback_names, split_image, texture_names
 from .scene import Camera, Scene
 from .settings import CheckedSettings, RenderSettings
-from .threads import serialized
+from .threads import Closable, RendererLock, serialized
 from .uniforms import FrameUniforms
 from .view_structures import ViewStructures, frame_structures
 from .view_uniforms import ViewUniforms
@@ -109,7 +108,7 @@ FRAME_PASSES = (
 )
 
 
-class Renderer:
+class Renderer(Closable):  # close(), `with Renderer(...) as r:` (threads.py)
     settings = CheckedSettings()  # assigned: checked as configure() checks (settings.py)
 
     def __init__(self, width: int = 640, height: int = 512, **settings):
@@ -118,7 +117,7 @@ class Renderer:
                                 " (width and height included)")
         self.gpu = get_gpu()
         self.device = self.gpu.device
-        self.lock = threading.RLock()  # one thread at a time (threads.serialized)
+        self.lock = RendererLock()  # one thread at a time, none after close() (threads.py)
         self.settings = RenderSettings.create(width=width, height=height, **settings)
         d = self.device
         self.material_bgl = material_layout(d)
@@ -396,6 +395,7 @@ class Renderer:
                                                     usage=wgpu.BufferUsage.COPY_SRC)
         self.device.queue.read_buffer(self._fence)
 
+    @serialized  # a closed renderer refused at the call, not at the first frame
     def frames(self, scene: Scene, requests, depth: int = 3, buffers=(), read_image: bool = True,
                recover: str = "rerender"):
         """Render a sequence of `scene` with `depth` frames in flight (frameloop.FrameLoop):

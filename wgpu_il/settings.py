@@ -554,7 +554,12 @@ class CheckedSettings:
         self.slot = "_" + name
 
     def __get__(self, obj, owner=None):
-        return self if obj is None else obj.__dict__[self.slot]
+        if obj is None:
+            return self
+        try:
+            return obj.__dict__[self.slot]
+        except KeyError:  # before __init__ set it
+            raise AttributeError(self.slot[1:]) from None
 
     def __set__(self, obj, value):
         if not isinstance(value, RenderSettings):
