@@ -275,6 +275,29 @@ def test_the_command_line_holds_the_frame_to_the_same_rule(gpu, memory, tmp_path
                           "memory budget of 0.1 MiB") and err.count("\n") == 1
 
 
+def test_a_scene_on_the_gpu_is_held_to_the_same_rule(gpu, memory):
+    """The scene's GPU copy was checked against half the memory available now (a render
+    refused under a moment's pressure): now refused beyond the machine, a warning beyond what
+    is free, as a frame's settings are."""
+    import warnings
+
+    from wgpu_il import Renderer
+    from wgpu_il.limits import MemoryPressureWarning, ResourceLimitError
+
+    renderer = Renderer(32, 24, rsm_size=32, kernel=3, shadows="off")  # this machine's memory
+    memory(total=64 << 30, available=1 << 10)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        assert renderer.render(builtin_scene("cornell"), buffers=()).color.shape == (24, 32, 3)
+    assert [(w.category, w.filename) for w in caught] == [(MemoryPressureWarning, __file__)]
+    assert str(caught[0].message).startswith("scene 'cornell' (34 triangles) on the GPU needs up "
+                                             "to ")
+    memory(total=8 << 10, available=8 << 10)
+    with pytest.raises(ResourceLimitError, match=r"^scene 'cornell' \(34 triangles\) on the GPU "
+                                                 r"needs .*, beyond the memory budget of 0\.0 MiB"):
+        renderer.render(builtin_scene("cornell"), buffers=())
+
+
 def test_a_budget_set_is_the_rule_whatever_is_free(gpu, memory, monkeypatch):
     import warnings
 

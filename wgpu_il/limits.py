@@ -173,16 +173,23 @@ def check_render_memory(width: int, height: int, rsm_size: int,
     nbytes = width * height * BYTES_PER_PIXEL + rsm_size * rsm_size * BYTES_PER_RSM_TEXEL + shadow_map
     what = (f"a {width}×{height} frame with a {rsm_size}² RSM"
             + (f" and a {shadow_map_size}² shadow map" if shadow_map else ""))
+    check_chosen_memory(nbytes, what, fix, "render a smaller frame or RSM")
+
+
+def check_chosen_memory(nbytes: int, what: str, fix: str, smaller: str) -> None:
+    """What the user chose (a frame's settings, a scene on the GPU) against the machine:
+    refused beyond settings_memory_budget, a MemoryPressureWarning beyond what is available
+    now (unless $WGPU_IL_MEMORY_BUDGET_MB sets the budget). `smaller`: the warning's other
+    remedy, in the same words whatever `fix` names (the command line checks its options, then
+    the Renderer its settings: said once, messages.cli_session)."""
     check_allocation(nbytes, what, fix, settings_memory_budget())
     available = _available_memory() if _budget_from_env() is None else None
     if available is not None and nbytes > available:
         from .messages import warn
 
-        # the same words whatever `fix` names: the command line checks its options, then the
-        # Renderer its settings, and says it once (messages.cli_session)
         warn(f"{what} needs up to {mib(nbytes)}, more than the {mib(available)} of memory "
-             "available now: it may swap or be ended by the OOM killer (free memory first, or "
-             "render a smaller frame or RSM)", MemoryPressureWarning)
+             f"available now: it may swap or be ended by the OOM killer (free memory first, or "
+             f"{smaller})", MemoryPressureWarning)
 
 
 # ----------------------------------------------------------------------------- GPU
@@ -214,7 +221,10 @@ def check_scene_for_gpu(scene, gpu) -> None:
         raise DeviceLimitError(
             f"scene {scene.name!r}: {vertices:,} vertices / {triangles:,} triangles exceed this "
             f"GPU's largest buffer ({mib(largest)}, {gpu.name})")
-    check_allocation(2 * nbytes, f"scene {scene.name!r} ({triangles:,} triangles) on the GPU")
+    # what the scene holds is in memory already: refused beyond the machine, not a moment's
+    # pressure (then a warning), as a frame's settings are
+    check_chosen_memory(2 * nbytes, f"scene {scene.name!r} ({triangles:,} triangles) on the GPU",
+                        "", "decimate it")
 
 
 def gpu_error(exc: BaseException) -> WgpuIlError | None:
