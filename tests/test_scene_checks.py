@@ -509,7 +509,7 @@ def test_the_array_given_to_a_mesh_is_read_only_once_uploaded_as_the_mesh_is(ren
     faces = np.array([[0, 2, 1], [1, 2, 3]], np.uint32)
     scene = Scene([Mesh("quad", verts, faces)] + cornell.meshes, cornell.materials,
                   cornell.cameras, cornell.lights)
-    # the mesh's own copy (scene.own_array, API audit 14: other views of the caller's memory
+    # the mesh's own copy (arrays.own_array, API audit 14: other views of the caller's memory
     # cannot be frozen), and the array given read-only all the same
     assert not np.shares_memory(verts, scene.meshes[0].positions)
     renderer.render(scene, buffers=())

@@ -14,6 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 import wgpu
 
+from .arrays import freeze
 from .bindings import Group, Sampler, Texture, Uniform
 from .errors import DeviceLimitError, SceneError
 from .layouts import CAMERA, EMISSIVE_NONE, MATERIAL
@@ -21,7 +22,7 @@ from .light_near import NearGeometry
 from .lights import UNIFORM_BYTES
 from .limits import check_scene_for_gpu, mib
 from .messages import warn
-from .scene import Scene, freeze, matrix4, normal_matrix
+from .scene import Scene, matrix4, normal_matrix
 
 VERTEX_BUFFERS = [
     {"array_stride": 12, "attributes": [{"shader_location": 0, "format": "float32x3", "offset": 0}]},
@@ -331,7 +332,7 @@ class GpuScene:
         # the upload compares a mesh's arrays and a material's textures by identity (hashing
         # them every frame would cost more than the frame): read-only, an edit in place fails
         # at its line instead of rendering the old geometry. A Mesh's own arrays are read-only
-        # since it was made (scene.own_array); this covers what bypassed it (object.__setattr__)
+        # since it was made (arrays.own_array); this covers what bypassed it (object.__setattr__)
         for m in scene.meshes:
             freeze(m.positions, m.normals, m.uvs, m.indices)
         self._transforms = [np.asarray(m.transform).tobytes() for m in scene.meshes]
