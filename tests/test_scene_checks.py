@@ -610,3 +610,27 @@ def test_editing_the_memory_behind_a_meshs_array_cannot_make_a_stale_image(rende
     fresh = Renderer(**vars(renderer.settings)).render(scene, buffers=()).color
     np.testing.assert_array_equal(again, fresh)  # no stale upload: what the mesh holds
     np.testing.assert_array_equal(again, before)
+
+
+@pytest.mark.parametrize("assigned", [False, True], ids=["given", "assigned"])
+def test_editing_the_image_behind_a_texture_cannot_make_a_stale_image(renderer, assigned):
+    """A texture given as a view (one image of an atlas) was frozen with its base at the upload,
+    but another view of that image the caller held stayed writable: an edit through it after a
+    frame changed the texture unseen (the next frame drew the stale upload, a new renderer the
+    edit; API audit 14). The material holds its own copy, also of an image assigned later."""
+    from wgpu_il import Renderer
+    from wgpu_il.scene import Material
+
+    atlas = np.full((2, 4, 4, 4), 200, np.uint8)
+    sibling = atlas[0]  # the caller's second view of the atlas's first image
+    scene = builtin_scene("cornell")
+    if assigned:
+        scene.materials[0].texture = atlas[0]
+    else:
+        scene.materials[0] = Material(texture=atlas[0])
+    before = renderer.render(scene, buffers=()).color
+    sibling[...] = 20
+    again = renderer.render(scene, buffers=()).color
+    fresh = Renderer(**vars(renderer.settings)).render(scene, buffers=()).color
+    np.testing.assert_array_equal(again, fresh)
+    np.testing.assert_array_equal(again, before)

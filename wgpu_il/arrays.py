@@ -35,23 +35,26 @@ MESH_ARRAYS = frozenset({"positions", "normals", "uvs", "indices"})
 
 
 def own_array(a: np.ndarray, given=None) -> np.ndarray:
-    """`a` (made from `given`, what the caller passed) as a mesh's array: memory nobody else can
-    write, read-only. `a` itself when it is that already (a read-only view of read-only memory:
-    the loaders' of a file's bytes) or was made from `given` by a conversion (float64 to
-    float32: memory only `a` views), else a copy. Why a copy of the caller's memory: freezing
-    an array freezes it and the array owning its memory, never the other views of that memory
-    the caller may hold (`v = big[:n]` given as `v` went on being writable, as did a
-    bytearray or mmap behind np.frombuffer, and any `flat = verts.reshape(-1)`): an edit
-    through them changed what the mesh holds unseen, and the renderer drew its stale upload
-    (numpy can neither find nor freeze them). `given` and what it views are frozen too, so an
-    edit of the caller's own array fails at its line rather than being ignored. The cost: a
-    mesh of 1M triangles (500k vertices, normals and uvs given) was made in 1.5 ms, 10 ms
-    with its 28 MB copied (the lavapipe machine); without normals given, computing them takes
-    1.8 s."""
+    """`a` (made from `given`, what the caller passed) as a mesh's array or a material's
+    texture: memory nobody else can write, read-only. `a` itself when it is that already (a
+    read-only view of read-only memory: the loaders' of a file's bytes) or was made from
+    `given` by a conversion (float64 to float32: memory only `a` views), else a copy.
+
+    Why a copy of the caller's memory: freezing an array freezes it and the array owning its
+    memory, never the other views of that memory the caller may hold (`v = big[:n]` given as
+    `v` went on being writable, as did a bytearray or mmap behind np.frombuffer, and any
+    `flat = verts.reshape(-1)`): an edit through them changed what the mesh holds unseen, and
+    the renderer drew its stale upload (numpy can neither find nor freeze them). `given` and
+    what it views are frozen too when `a` was a view of them (as the upload froze them
+    before), so an edit of the caller's own array fails at its line rather than being
+    ignored; an array converted (float64 given for float32) stays the caller's to edit.
+
+    The cost: a mesh of 1M triangles (500k vertices, normals and uvs given) was made in
+    1.5 ms, 10 ms with its 28 MB copied (the lavapipe machine); without normals given,
+    computing them takes 1.8 s."""
     if not _read_only_memory(a):
         if isinstance(given, np.ndarray) and np.may_share_memory(a, given):
             a = a.copy()
+            freeze(given)
         freeze(a)  # (a conversion's temporary, which `a` may view, has no other holder)
-    if isinstance(given, np.ndarray):
-        freeze(given)
     return a

@@ -135,7 +135,10 @@ def _texture_rgba(texture, what: str) -> np.ndarray | None:
         raise SceneError(f"{what} has no pixels (shape {t.shape}): give at least 1×1, or None")
     if t.shape[2] == 3:
         t = np.concatenate([t, np.full(t.shape[:2] + (1,), 255, np.uint8)], axis=-1)
-    return np.ascontiguousarray(t)
+    # the material's own, read-only (as a mesh's arrays): the upload compares it by identity,
+    # and another view of the caller's image could edit it unseen; check_material runs this
+    # on every edited material, so an image assigned since (`m.texture = image`) is owned too
+    return own_array(np.ascontiguousarray(t), texture)
 
 
 def _light_colour(color, intensity) -> np.ndarray:
