@@ -188,6 +188,8 @@ class FrameLoop:
         buffers, read_image = buffer_request(buffers), read_image_flag(read_image)
         renderer.check_buffers(buffers, read_image, pipelined=True)  # before the first frame
         self.renderer = renderer
+        #: the renderer's (threads.py): a loop's frames and the renderer's own, one at a time
+        self.lock = renderer.lock
         self.depth = depth
         self.buffers = buffers
         self.read_image = read_image
@@ -204,11 +206,6 @@ class FrameLoop:
         self._counters = None  # the last frame's CounterLayout
         self.first_submit: float | None = None
         self.last_done: float | None = None
-
-    @property
-    def lock(self):
-        """The renderer's: a loop's frames and the renderer's own are made one at a time."""
-        return self.renderer.lock
 
     # -- one frame -----------------------------------------------------------------------------
 

@@ -55,7 +55,7 @@ from .passes.upsample import BilateralUpsamplePass
 from .passes.vpl_map import VplMapPass, vpl_map_on
 from .readback import check_request, possible_names, readback_names, split_image, texture_names
 from .scene import Camera, Scene
-from .settings import CheckedSettings, RenderSettings
+from .settings import RenderSettings, checked_settings
 from .threads import Closable, RendererLock, serialized
 from .uniforms import FrameUniforms
 from .view_structures import ViewStructures, frame_structures
@@ -109,7 +109,7 @@ FRAME_PASSES = (
 
 
 class Renderer(Closable):  # close(), `with Renderer(...) as r:` (threads.py)
-    settings = CheckedSettings()  # assigned: checked as configure() checks (settings.py)
+    settings = checked_settings()  # assigned: checked as configure() checks (settings.py)
 
     def __init__(self, width: int = 640, height: int = 512, **settings):
         if isinstance(settings.get("settings"), RenderSettings):  # "unknown setting 'settings'"
@@ -168,7 +168,7 @@ class Renderer(Closable):  # close(), `with Renderer(...) as r:` (threads.py)
     @serialized
     def configure(self, **changes):
         """Change settings between frames (validated; textures follow on the next render)."""
-        self.settings = self.settings.replace(**changes)  # checked (CheckedSettings)
+        self.settings = self.settings.replace(**changes)  # checked (checked_settings)
 
     def resize(self, width: int, height: int):
         self.configure(width=width, height=height)

@@ -542,34 +542,27 @@ def choices(name: str) -> tuple | None:
     return tuple(allowed()) if callable(allowed) else allowed
 
 
-class CheckedSettings:
-    """A renderer's `settings` attribute: assigning it (`renderer.settings = s.replace(...)`,
+def checked_settings() -> property:
+    """A renderer's `settings` attribute, whose assignment (`renderer.settings = s.replace(...)`,
     as natural as configure()) goes through the owner's `_check_limits`, as configure() and
     resize() do: assigned, a RenderSettings skipped the GPU's limits and the memory budget
     (a 20000² frame went on to allocate), and anything else (None, a dict) failed deep in the
     next frame. The same object again costs no check (a frame loop's re-render sets and
-    restores it); assigned between another thread's frames, as configure() is."""
+    restores it); assigned between another thread's frames, as configure() is. Read through
+    a C getter (operator.attrgetter): a frame reads it ~16 times, and a Python-level getter
+    cost ~1 µs a read on the lavapipe machine."""
+    import contextlib
+    import operator
 
-    def __set_name__(self, owner, name):
-        self.slot = "_" + name
-
-    def __get__(self, obj, owner=None):
-        if obj is None:
-            return self
-        try:
-            return obj.__dict__[self.slot]
-        except KeyError:  # before __init__ set it
-            raise AttributeError(self.slot[1:]) from None
-
-    def __set__(self, obj, value):
+    def assign(obj, value):
         if not isinstance(value, RenderSettings):
             raise SettingsError(f"settings must be a RenderSettings, got {type(value).__name__}: "
                                 "change them with renderer.configure(name=value, ...) or "
                                 "renderer.resize(width, height)")
-        import contextlib
-
-        # between another thread's frames, as configure() is (threads.serialized)
-        with obj.__dict__.get("lock") or contextlib.nullcontext():
-            if value is not obj.__dict__.get(self.slot):
+        with obj.__dict__.get("lock") or contextlib.nullcontext():  # (threads.serialized)
+            if value is not obj.__dict__.get("_settings"):
                 obj._check_limits(value)
-            obj.__dict__[self.slot] = value
+            obj._settings = value
+
+    return property(operator.attrgetter("_settings"), assign,
+                    doc="The renderer's RenderSettings (frozen; assigned: checked)")

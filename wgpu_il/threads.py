@@ -25,18 +25,18 @@ class RendererLock:
     """`with lock:` waits for the other threads' frames, then refuses a closed renderer's."""
 
     def __init__(self):
-        self._lock = threading.RLock()
+        self.rlock = threading.RLock()
         self.closed = False
 
     def __enter__(self):
-        self._lock.acquire()
+        self.rlock.acquire()
         if self.closed:
-            self._lock.release()
+            self.rlock.release()
             raise WgpuIlError(CLOSED)
         return self
 
     def __exit__(self, *exc):
-        self._lock.release()
+        self.rlock.release()
 
 
 def serialized(method):
@@ -44,7 +44,10 @@ def serialized(method):
 
     @functools.wraps(method)
     def locked(self, *args, **kwargs):
-        with self.lock:
+        lock = self.lock
+        with lock.rlock:  # the RLock's own C-level enter and exit: a few calls every frame
+            if lock.closed:
+                raise WgpuIlError(CLOSED)
             return method(self, *args, **kwargs)
 
     return locked
