@@ -257,3 +257,24 @@ def test_a_sequence_in_flight_when_its_renderer_closes_says_so(gpu):
     renderer.close()
     with pytest.raises(WgpuIlError, match=r"^this Renderer was closed"):
         next(frames)
+
+
+def test_a_renderer_pickled_or_copied_is_one_line_naming_what_to_do(gpu, capfd):
+    """pickle.dumps(renderer) (a multiprocessing pool's argument) and copy.deepcopy of an object
+    holding one reached the device's cffi handles ("cannot pickle '_cffi_backend._CDataBase'
+    object"), then the half-made adapter copies' finalizers printed "Exception ignored"
+    tracebacks (API audit 14)."""
+    import copy
+    import pickle
+
+    from wgpu_il import Renderer
+
+    renderer = Renderer(32, 24, rsm_size=32, kernel=3, shadows="off")
+    for call in (pickle.dumps, copy.deepcopy, copy.copy):
+        with pytest.raises(TypeError, match=r"^a Renderer holds GPU objects: it cannot be pickled "
+                                            r"or copied; make one where it is used \(Renderer\("
+                                            r"\*\*vars\(renderer\.settings\)\)"):
+            call(renderer)
+    gc.collect()
+    assert "Exception ignored" not in capfd.readouterr().err
+    assert Renderer(**vars(renderer.settings)).settings == renderer.settings

@@ -55,7 +55,7 @@ def serialized(method):
 
 class Closable:
     """close() and `with Renderer(...) as renderer:` for a class whose state lives in its
-    __dict__ beside a RendererLock named `lock`."""
+    __dict__ beside a RendererLock named `lock`; neither pickled nor copied (GPU objects)."""
 
     #: what close() keeps: the lock (which says it is closed), the settings, the shared device
     KEPT = ("lock", "_settings", "gpu", "device")
@@ -78,6 +78,14 @@ class Closable:
 
     def __exit__(self, *exc):
         self.close()
+
+    def __reduce_ex__(self, protocol):
+        # pickle and copy.copy/deepcopy reached the device's cffi handles: "cannot pickle
+        # '_cffi_backend._CDataBase' object", and the half-made GPUAdapter copies' finalizers
+        # printed "Exception ignored ... has no attribute '_internal'" tracebacks after it
+        raise TypeError(f"a {type(self).__name__} holds GPU objects: it cannot be pickled or "
+                        f"copied; make one where it is used ({type(self).__name__}"
+                        "(**vars(renderer.settings)) makes one of the same settings)")
 
     def __getattr__(self, name):
         # only for a name not found: after close(), the state it dropped
