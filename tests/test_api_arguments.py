@@ -372,3 +372,16 @@ def test_frame_buffers_are_as_frames_docstring_says(renderer, cornell):
                 assert array.shape[2] == (1 if name.endswith(".depth") else 4), name
         assert np.array_equal(frame.buffers["hdr"][..., :3], frame.color)
         assert frame.buffers["rsm.flux"].shape == (32, 32, 4)
+
+
+def test_a_frame_and_a_scene_pickle_and_the_scene_renders_again(renderer, cornell):
+    """What the README says travels to another process (a dataset's worker): a Frame whole, a
+    Scene that renders as the original (its meshes own read-only arrays: arrays.own_array)."""
+    import pickle
+
+    frame = renderer.render(cornell, buffers=["rsm.flux"])
+    back = pickle.loads(pickle.dumps(frame))
+    assert np.array_equal(back.color, frame.color) and back.stats == frame.stats
+    assert np.array_equal(back.buffers["rsm.flux"], frame.buffers["rsm.flux"])
+    scene = pickle.loads(pickle.dumps(cornell))
+    assert np.array_equal(renderer.render(scene, buffers=()).color, frame.color)
