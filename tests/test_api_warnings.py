@@ -24,11 +24,15 @@ def renderer(gpu):
 
 
 def _caught(call):
-    """The warnings `call()` raises, each as (filename, message)."""
+    """The warnings `call()` raises, each as (filename, message); each is the package's own
+    category (WgpuIlWarning: filtered by it, since `module=` now names the caller's)."""
+    from wgpu_il import WgpuIlWarning
+
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         call()
     assert caught, "no warning was raised"
+    assert all(issubclass(w.category, WgpuIlWarning) for w in caught), caught
     return [(w.filename, str(w.message)) for w in caught]
 
 
@@ -111,3 +115,16 @@ def test_warn_counts_the_package_frames_of_any_depth():
 
     for depth in (0, 3):
         assert [f for f, _ in _caught(nested(depth))] == [__file__]
+
+
+def test_the_packages_warnings_are_filtered_by_their_category(tmp_path):
+    """All of them pointed at the caller's line, `warnings.filterwarnings(module="wgpu_il")`
+    no longer reaches them: their category does."""
+    from wgpu_il import WgpuIlWarning, load_scene
+
+    path = tmp_path / "tri.obj"
+    path.write_text("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\nl 1 2\n")
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        warnings.simplefilter("ignore", WgpuIlWarning)
+        load_scene(path)  # "only faces are drawn": ignored, not raised

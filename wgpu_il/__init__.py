@@ -1,7 +1,14 @@
 """wgpu_il: one-bounce indirect illumination from Reflective Shadow Maps with ray-traced
 indirect shadows (after Gruen & Thibieroz, GDC 2010), on WebGPU through wgpu-py."""
 
-from .errors import DeviceLimitError, PoolOverflowError, SceneError, SettingsError, WgpuIlError
+from .errors import (
+    DeviceLimitError,
+    PoolOverflowError,
+    SceneError,
+    SettingsError,
+    WgpuIlError,
+    WgpuIlWarning,
+)
 from .scene import Camera, DirectionalLight, Material, Mesh, PointLight, Scene, SpotLight
 
 __version__ = "0.1.0"
@@ -9,7 +16,7 @@ __version__ = "0.1.0"
 __all__ = ["Camera", "DirectionalLight", "Material", "Mesh", "PointLight", "Scene", "SpotLight",
            "load_scene",
            "Renderer", "Frame", "RenderSettings", "WgpuIlError", "SceneError", "SettingsError",
-           "DeviceLimitError", "PoolOverflowError"]
+           "DeviceLimitError", "PoolOverflowError", "WgpuIlWarning"]
 
 
 def load_scene(path_or_name, **kw):

@@ -6,6 +6,13 @@ class WgpuIlError(Exception):
     """Base class: the CLI prints these as one line and exits with status 1."""
 
 
+class WgpuIlWarning(UserWarning):
+    """Base class of the package's warnings (a light skipped, a camera's aspect, memory
+    pressure, ...). messages.warn raises each at the caller's own line, so `module=` filters
+    name the caller's module: filter the package's by this category instead,
+    `warnings.simplefilter("ignore", wgpu_il.WgpuIlWarning)`."""
+
+
 class SceneError(WgpuIlError):
     """A scene file is missing, malformed, unsupported or incomplete."""
 

@@ -12,7 +12,7 @@ import math
 import os
 import resource
 
-from .errors import DeviceLimitError, WgpuIlError
+from .errors import DeviceLimitError, WgpuIlError, WgpuIlWarning
 
 BUDGET_ENV = "WGPU_IL_MEMORY_BUDGET_MB"
 #: Frames one `animate` run may plan: 100,000 is 69 minutes at 24 fps. A file whose keys span
@@ -26,7 +26,7 @@ class ResourceLimitError(WgpuIlError):
     """A declared size, count or duration exceeds the memory budget or a sane bound."""
 
 
-class MemoryPressureWarning(UserWarning):
+class MemoryPressureWarning(WgpuIlWarning):
     """A frame's settings fit this machine's memory but not what is free of it now: the frame
     may swap, or end in the OOM killer, unless memory is freed first."""
 

@@ -17,6 +17,8 @@ import re
 import sys
 import warnings
 
+from .errors import WgpuIlWarning
+
 PROG = "wgpu-il"
 
 
@@ -39,7 +41,7 @@ def one_line(text) -> str:
 PACKAGE_DIR = os.path.dirname(os.path.abspath(__file__)) + os.sep
 
 
-def warn(message, category: type[Warning] = UserWarning) -> None:
+def warn(message, category: type[Warning] = WgpuIlWarning) -> None:
     """`warnings.warn(message, category)` attributed to the first caller outside wgpu_il: the
     user's line that called render(), frames(), configure(), load_scene(), ..., whichever path
     inside the package raised it. A fixed `stacklevel` named a line of the package as soon as

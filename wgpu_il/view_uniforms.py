@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from .errors import WgpuIlWarning
 from .layouts import CAMERA
 from .messages import warn
 from .numeric import check_camera, check_light
@@ -19,7 +20,7 @@ from .projection import camera_clip_from_world, camera_ray_basis
 ASPECT_TOLERANCE = 0.01
 
 
-class CameraAspectWarning(UserWarning):
+class CameraAspectWarning(WgpuIlWarning):
     """A camera's `aspect` frames otherwise than the image (the image keeps its own aspect and
     the camera's vertical field of view). The CLI says it with its options instead."""
 
