@@ -598,7 +598,7 @@ def test_editing_the_memory_behind_a_meshs_array_cannot_make_a_stale_image(rende
     faces = np.array([[0, 2, 1], [1, 2, 3]], np.uint32)
     if assigned:
         quad = Mesh("quad", np.array(QUAD, np.float32), faces)
-        quad.positions = given.reshape(-1, 3)  # assigned arrays are N×3 (numeric.check_synced)
+        quad.positions = given.reshape(-1, 3)  # assigned arrays are N×3 (numeric.check_mesh)
     else:
         quad = Mesh("quad", given, faces)
     scene = Scene([quad] + cornell.meshes, cornell.materials, cornell.cameras, cornell.lights)
@@ -634,3 +634,47 @@ def test_editing_the_image_behind_a_texture_cannot_make_a_stale_image(renderer, 
     fresh = Renderer(**vars(renderer.settings)).render(scene, buffers=()).color
     np.testing.assert_array_equal(again, fresh)
     np.testing.assert_array_equal(again, before)
+
+
+@pytest.mark.parametrize("edit, match", [
+    (lambda m: setattr(m, "material", 7), r"^mesh 'floor' refers to material 7, but the scene "
+                                          r"has 3$"),
+    (lambda m: setattr(m, "material", 1.5), r"^mesh 'floor': material must be an index into "
+                                            r"Scene\.materials, got 1\.5$"),
+    (lambda m: setattr(m, "material", "1"), r"^mesh 'floor': material must be an index"),
+    (lambda m: setattr(m, "indices", np.array([[0, 1, 2.5]])),
+     r"^mesh 'floor': indices must be an integer array \(assign np\.asarray\(\.\.\., "
+     r"np\.uint32\)\), got dtype float64$"),
+    (lambda m: setattr(m, "positions", np.zeros((4, 2), np.float32)),
+     r"^mesh 'floor': positions must be N×3 and indices M×3 arrays$"),
+    (lambda m: setattr(m, "uvs", [[0, 0]] * 4), r"^mesh 'floor': uvs must be a numpy array"),
+])
+def test_a_mesh_edited_after_a_frame_is_refused_by_name_before_its_upload(renderer, edit, match):
+    """The upload of a scene rendered before wrote what changed, then checked it: a material
+    index of 7 ended in "list index out of range", 1.5 or "1" in a TypeError, float indices in
+    numpy's IndexError, an N×2 positions array in a matmul ValueError, uvs assigned as a list
+    in wgpu's "Invalid data_length" (API audit 14). Checked first now, the scene renders again
+    once the edit is undone."""
+    scene = builtin_scene("cornell")
+    before = renderer.render(scene, buffers=()).color
+    floor = scene.meshes[0]
+    kept = {name: getattr(floor, name) for name in ("material", "indices", "positions", "uvs")}
+    edit(floor)
+    with pytest.raises(SceneError, match=match):
+        renderer.render(scene, buffers=())
+    for name, value in kept.items():
+        setattr(floor, name, value)
+    np.testing.assert_array_equal(renderer.render(scene, buffers=()).color, before)
+
+
+def test_a_transform_assigned_as_a_list_renders_as_the_array(renderer):
+    """Its winding test indexed the list ("list indices must be integers or slices, not
+    tuple"); check_placement takes it as Mesh does."""
+    scene = builtin_scene("cornell")
+    renderer.render(scene, buffers=())
+    moved = np.eye(4)
+    moved[0, 3] = 0.05
+    scene.meshes[5].transform = moved.tolist()
+    as_list = renderer.render(scene, buffers=()).color
+    scene.meshes[5].transform = moved
+    np.testing.assert_array_equal(renderer.render(scene, buffers=()).color, as_list)

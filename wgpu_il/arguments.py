@@ -2,7 +2,7 @@
 buffer_names; FrameRequest items): a wrong type gets one line naming the fix, not an error
 from deep inside (render("cornell") ended in "'str' object has no attribute 'camera'",
 camera="front" in vars() of view_uniforms.py, buffers="rsm.flux" was read as the names
-'r', 's', 'm', ...). What the scene holds is numeric.py's (check_scene, check_synced)."""
+'r', 's', 'm', ...). What the scene holds is numeric.py's (check_scene, check_placement)."""
 
 from __future__ import annotations
 

@@ -111,8 +111,8 @@ def world_attributes(mesh) -> tuple[np.ndarray, np.ndarray]:
     world_normals give, with fewer temporaries: this runs for every moved mesh every frame).
     Both the full upload and the per-mesh update use it, so a mesh moved back to where it was
     gets bit-identical vertices."""
-    # checked here, before numeric.check_synced sees the moved mesh: an assigned 3×3 rotation
-    # ended in an IndexError below
+    # checked here too (GpuScene.sync checks a moved mesh first, but a tool may call this
+    # directly): an assigned 3×3 rotation ended in an IndexError below
     m = matrix4(mesh.transform, f"mesh {mesh.name!r}: transform")
     positions = mesh.positions @ m[:3, :3].T  # float32 @ float64: computed in float64
     positions += m[:3, 3]
@@ -167,9 +167,14 @@ def _structure_key(scene: Scene) -> tuple:
     Arrays are compared by identity: assign new arrays to a Mesh rather than editing them in
     place (or call `GpuScene.upload_geometry`)."""
     materials = scene.materials
-    return [(id(m), id(m.positions), id(m.normals), id(m.uvs), id(m.indices),
-             len(m.positions), len(m.indices), m.material, materials[m.material].double_sided)
-            for m in scene.meshes]
+    try:
+        return [(id(m), id(m.positions), id(m.normals), id(m.uvs), id(m.indices),
+                 len(m.positions), len(m.indices), m.material, materials[m.material].double_sided)
+                for m in scene.meshes]
+    except (IndexError, TypeError, AttributeError):
+        # a material index (or array) the Python API assigned that no upload has: a key that
+        # differs, so that GpuScene.sync's check names it before anything is uploaded
+        return None
 
 
 def material_key(materials) -> tuple:
@@ -241,10 +246,16 @@ class GpuScene:
 
     # -- keeping the GPU copy current ----------------------------------------------------------
 
-    def sync(self, scene: Scene) -> list[int]:
+    def sync(self, scene: Scene, check_all=None, check_moved=None) -> list[int]:
         """Upload what changed since the last call; returns the indices of the meshes written
-        (empty when nothing changed)."""
+        (empty when nothing changed). `check_all(scene)` before a full upload, `check_moved(mesh)`
+        before a moved mesh's (the renderer's numeric checks: before, not after, so that what
+        the Python API assigned since is refused by name rather than failing in the upload:
+        a mesh's material set to 7 ended in "list index out of range", a list assigned as its
+        transform or uvs in a TypeError or "Invalid data_length")."""
         if _structure_key(scene) != self._structure:
+            if check_all is not None:
+                check_all(scene)
             self.upload_geometry(scene)
             return list(range(len(scene.meshes)))
         transforms = [np.asarray(m.transform).tobytes() for m in scene.meshes]
@@ -252,6 +263,8 @@ class GpuScene:
         changed = ([] if transforms == self._transforms else
                    [i for i, raw in enumerate(transforms) if raw != self._transforms[i]])
         if changed:
+            for i in changed if check_moved is not None else ():
+                check_moved(scene.meshes[i])
             self.update_meshes(scene, changed)
         else:
             self.last_upload = UploadStats()

@@ -8,14 +8,16 @@ Also: normals that are NaN or zero-length are regenerated from the geometry (wit
 a zero-scale node (legal glTF, used to hide things) gets an invertible-free normal matrix, a
 scene whose triangles all have zero area is refused, and the final image is checked for NaN/Inf
 before anything is written. The renderer checks again what the Python API may have edited
-since loading (check_synced; check_light where view_uniforms packs a light's new values;
-check_material when the materials changed), by the rules the scene classes check when they are
-made, only where something changed.
+since loading (check_scene and check_placement before GpuScene.sync uploads what changed;
+check_light where view_uniforms packs a light's new values; check_material when the materials
+changed), by the rules the scene classes check when they are made, only where something
+changed.
 """
 
 from __future__ import annotations
 
 import math
+import numbers
 
 import numpy as np
 
@@ -175,28 +177,13 @@ def check_light(light, what: str = "light") -> None:
         raise SceneError(f"{name}: range must be a positive finite number, got {rng!r}")
 
 
-def check_synced(scene, gpu_scene, moved) -> bool:
-    """check_scene on the render path, for scenes the Python API edits after load_scene
-    checked them (a NaN position ended in "cannot convert float NaN to integer" from the grid,
-    an index past a mesh's vertices rendered silently), at near-zero cost a frame: after
-    `gpu_scene.sync(scene)` (`moved`: the mesh indices it returned), the whole scene when it
-    uploaded everything (new mesh arrays or a new mesh list), the moved meshes' placement when
-    only transforms changed, nothing for a still scene (Renderer.upload checks a scene it
-    uploads afresh with check_scene before the upload). True when normals were repaired, so
-    the caller syncs again to upload them; on an error the caller forgets its GPU copy, so
-    that the next frame checks the scene again."""
-    if not moved:
-        return False
-    if gpu_scene.last_upload.full:
-        return check_scene(scene) > 0
-    for i in moved:
-        check_placement(scene.meshes[i])
-    return False
-
-
 def check_placement(mesh) -> None:
-    """`mesh`'s node transform and world-space bounds: finite and within ±MAX_COORDINATE."""
+    """`mesh`'s node transform and world-space bounds: finite and within ±MAX_COORDINATE. A
+    transform assigned as a list is taken as Mesh takes it (an array; its winding test
+    indexed the list: "list indices must be integers or slices, not tuple")."""
     m = affine4(mesh.transform, f"mesh {mesh.name!r}: transform")  # as Mesh reads it
+    if not isinstance(mesh.transform, np.ndarray):
+        mesh.transform = m
     _check_vector(m, f"mesh {mesh.name!r}: node transform")
     if len(mesh.positions):
         lo, hi = mesh.positions.min(axis=0).astype(np.float64), mesh.positions.max(axis=0)
@@ -226,6 +213,13 @@ def check_mesh(mesh, materials: int) -> int:
         raise SceneError(f"mesh {mesh.name!r}: an index refers past its {n} vertices")
     if len(mesh.normals) != n or len(mesh.uvs) != n:
         raise SceneError(f"mesh {mesh.name!r}: normals/uvs must have one entry per vertex")
+    if not np.issubdtype(mesh.indices.dtype, np.integer):  # 2.5 assigned: an upload IndexError
+        raise SceneError(f"mesh {mesh.name!r}: indices must be an integer array (assign "
+                         f"np.asarray(..., np.uint32)), got dtype {mesh.indices.dtype}")
+    if not isinstance(mesh.material, numbers.Integral) or isinstance(mesh.material, bool):
+        # as Mesh checks it: 1.5 or "1" assigned failed in the upload's list indexing
+        raise SceneError(f"mesh {mesh.name!r}: material must be an index into Scene.materials, "
+                         f"got {mesh.material!r}")
     if not 0 <= mesh.material < materials:
         raise SceneError(f"mesh {mesh.name!r} refers to material {mesh.material}, but the "
                          f"scene has {materials}")

@@ -33,7 +33,7 @@ from .gpu_scene import CAMERA_VIEW, LIGHT_VIEW, GpuScene, material_key, material
 from .light_loop import light_view_passes, record_light_views
 from .lights import SPOT
 from .limits import check_render_memory
-from .numeric import check_scene, check_synced
+from .numeric import check_placement, check_scene
 from .passes.base import FrameContext, Textures, shadows_on, temporal_on
 from .passes.blocked import BlockedLightPass, StructureBuildPass
 from .passes.blocked_blur import BlockedBlurPass
@@ -321,14 +321,14 @@ class Renderer(Closable):  # close(), `with Renderer(...) as r:` (threads.py)
     def upload(self, scene: Scene) -> GpuScene:
         """The scene's GPU copy; only meshes moved since the last frame are re-uploaded (GpuScene.sync:
         `last_upload`, `version`); edited materials (gpu_scene.material_key): all afresh."""
-        # the scene checked again (numeric.check_synced): the API may have edited it since
-        # load_scene checked it; a still scene costs nothing
+        # what changed checked again before it is uploaded (the API may have edited it since
+        # load_scene checked it): the whole scene for a full upload, a moved mesh's placement;
+        # a still scene costs nothing
         if (self._scene_cache and self._scene_cache[0] is scene
                 and self._scene_cache[1].material_key == material_key(scene.materials)):
             gpu_scene = self._scene_cache[1]
             try:
-                if check_synced(scene, gpu_scene, gpu_scene.sync(scene)):
-                    gpu_scene.sync(scene)  # the repaired normals
+                gpu_scene.sync(scene, check_scene, check_placement)
             except SceneError:
                 self._scene_cache = None  # its GPU copy holds what was refused
                 raise
