@@ -678,3 +678,29 @@ def test_a_transform_assigned_as_a_list_renders_as_the_array(renderer):
     as_list = renderer.render(scene, buffers=()).color
     scene.meshes[5].transform = moved
     np.testing.assert_array_equal(renderer.render(scene, buffers=()).color, as_list)
+
+
+def test_scene_objects_compare_by_identity_so_lists_of_them_work():
+    """`scene.lights.remove(light)`, `.index(light)` and `light in lights` raised numpy's "truth
+    value of an array ... is ambiguous" for any two lights (the dataclass == met their position
+    arrays), so did `==` of two cameras and the list methods over two meshes of one name, and
+    no light could be a set member or a dict key (API audit 14)."""
+    from wgpu_il import Camera, DirectionalLight, Material, PointLight
+
+    spots = [SpotLight.look_at((0, 1, 0), (0, 0, 0)), SpotLight.look_at((1, 1, 0), (0, 0, 0))]
+    points = [PointLight((0, 1, 0)), PointLight((0, 2, 0))]
+    suns = [DirectionalLight((0, -1, 0)), DirectionalLight((0.1, -1, 0))]
+    boxes = [Mesh("box", np.array(QUAD, np.float32), [[0, 2, 1]]),
+             Mesh("box", np.array(QUAD, np.float32) + np.float32(1), [[0, 2, 1]])]
+    cameras = [Camera.look_at((0, 0, 1), (0, 0, 0)), Camera.look_at((0, 0, 2), (0, 0, 0))]
+    materials = [Material("m", texture=np.zeros((2, 2, 4), np.uint8)),
+                 Material("m", texture=np.ones((2, 2, 4), np.uint8))]
+    for pair in (spots, points, suns, boxes, cameras, materials):
+        assert pair.index(pair[1]) == 1 and pair[1] in pair and pair[0] != pair[1]
+        assert len({pair[0], pair[1]}) == 2 and pair[0] == pair[0]
+        pair.remove(pair[1])
+        assert len(pair) == 1
+    scene = builtin_scene("cornell4")
+    light = scene.lights[2]
+    scene.lights.remove(light)
+    assert light not in scene.lights and len(scene.lights) == 3

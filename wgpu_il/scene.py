@@ -167,7 +167,11 @@ def _light_range(reach, what: str) -> float | None:
     return float(reach)
 
 
-@dataclass
+#: Material, Mesh, Camera and the lights compare by identity (and hash): by value, the
+#: dataclass == met their numpy arrays, so `scene.lights.remove(light)`, `.index(...)` and
+#: `light in lights` raised numpy's "truth value of an array ... is ambiguous" for any two
+#: lights (and any two meshes of one name), and none could be a set member or a dict key
+@dataclass(eq=False)  # by identity (above)
 class Material:
     name: str = "default"
     #: linear RGBA factor (glTF baseColorFactor), multiplied with the texture
@@ -273,7 +277,7 @@ def _indices(values, what: str) -> np.ndarray:
     return np.ascontiguousarray(a, np.uint32).reshape(-1, 3)
 
 
-@dataclass
+@dataclass(eq=False)  # by identity (Material says why)
 class Mesh:
     """A triangle mesh in object space plus the node transform that places it in the world.
     Its arrays are its own and read-only (own_array): assign new ones (`mesh.positions =
@@ -411,7 +415,7 @@ def camera_numbers(camera, what: str = "camera") -> None:
             real_number(value, f"{what} {name}")
 
 
-@dataclass
+@dataclass(eq=False)  # by identity (Material says why)
 class Camera:
     """A perspective camera (glTF `perspective`)."""
 
@@ -469,7 +473,7 @@ def radiant_color(light) -> np.ndarray:
     return np.asarray(light.color, np.float64) * float(light.intensity)
 
 
-@dataclass
+@dataclass(eq=False)  # by identity (Material says why)
 class SpotLight:
     """glTF KHR_lights_punctual spot light; cone angles in radians, 0 ≤ inner ≤ outer ≤ π/2
     (inner = outer: a hard edge)."""
@@ -500,7 +504,7 @@ class SpotLight:
         return radiant_color(self)
 
 
-@dataclass
+@dataclass(eq=False)  # by identity (Material says why)
 class DirectionalLight:
     """glTF KHR_lights_punctual directional light; `direction` is where the light travels."""
 
@@ -518,7 +522,7 @@ class DirectionalLight:
         return radiant_color(self)
 
 
-@dataclass
+@dataclass(eq=False)  # by identity (Material says why)
 class PointLight:
     """glTF KHR_lights_punctual point light: intensity in candela in every direction. Its RSM and
     shadow map are a cube of six 90° faces (lights.py POINT)."""
