@@ -385,3 +385,13 @@ def test_a_frame_and_a_scene_pickle_and_the_scene_renders_again(renderer, cornel
     assert np.array_equal(back.buffers["rsm.flux"], frame.buffers["rsm.flux"])
     scene = pickle.loads(pickle.dumps(cornell))
     assert np.array_equal(renderer.render(scene, buffers=()).color, frame.color)
+
+
+def test_frames_compare_by_identity_so_lists_of_them_work(renderer, cornell):
+    """`frame in frames` and `frames.index(frame)` raised numpy's "truth value of an array ...
+    is ambiguous" (the dataclass == compared their images), and a Frame could be no set member
+    (API audit 14): compared by identity now, as the scene's objects are."""
+    frames = list(renderer.frames(cornell, [None, None], buffers=()))
+    assert frames.index(frames[1]) == 1 and frames[0] != frames[1] and frames[0] == frames[0]
+    assert len({frames[0], frames[1]}) == 2
+    assert np.array_equal(frames[0].color, frames[1].color)  # what comparing their images is

@@ -11,7 +11,7 @@ import numpy as np
 from .passes.far_field import far_field_fused, far_field_size, far_vpl_evaluations, view_far_thinned
 
 
-@dataclass
+@dataclass(eq=False)  # by identity: the value == met its arrays ("truth value ... ambiguous")
 class Frame:
     """One rendered frame: linear radiance, the display image, named buffers and GPU timings.
 
