@@ -230,7 +230,8 @@ def test_settings_beyond_the_memory_free_now_are_a_warning_at_the_callers_line(g
 
     memory(total=64 << 30, available=300 << 10)
     renderer = Renderer(32, 24, rsm_size=32, kernel=3, shadows="off")  # 0.26 MiB: nothing said
-    for change in (lambda: renderer.resize(64, 48), lambda: renderer.configure(rsm_size=128)):
+    for change in (lambda: renderer.resize(64, 48), lambda: renderer.configure(rsm_size=128),
+                   lambda: Renderer(64, 48, rsm_size=32, kernel=3, shadows="off")):
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always")
             change()
@@ -239,6 +240,11 @@ def test_settings_beyond_the_memory_free_now_are_a_warning_at_the_callers_line(g
             " MiB of memory available now: it may swap or be ended by the OOM killer (free memory "
             "first, or render a smaller frame or RSM)")
     assert (renderer.settings.width, renderer.settings.rsm_size) == (64, 128)
+    renderer.settings = renderer.settings.replace(width=32, height=24, rsm_size=32)
+    with warnings.catch_warnings(record=True) as caught:  # assigned: the same rule
+        warnings.simplefilter("always")
+        renderer.settings = renderer.settings.replace(width=64, height=48)
+    assert [(w.category, w.filename) for w in caught] == [(MemoryPressureWarning, __file__)]
 
 
 def test_settings_beyond_the_machines_memory_are_refused(gpu, memory):
