@@ -159,3 +159,122 @@ def test_a_sequence_of_scenes_keeps_only_the_current_ones_gpu_copy(renderer):
         assert sum(isinstance(o, GpuScene) for o in gc.get_objects()) == 1
     finally:
         gc.enable()
+
+
+def test_a_renderer_used_from_two_threads_renders_each_frame_whole(gpu):
+    """Two threads rendering two cameras with one Renderer (render() in one, frames() in the
+    other) got each other's frames now and then, without a word (2 of 30 images wrong on
+    lavapipe, API audit 14): a frame is prepared in the renderer's shared uniforms, textures
+    and packed views. Its methods now hold the renderer's lock (threads.serialized): every
+    frame is the one its thread asked for."""
+    import threading
+
+    from wgpu_il import Renderer
+    from wgpu_il.scenes.builtins import builtin_scene
+
+    renderer = Renderer(32, 24, il="kernel", shadows="off", rsm_size=32, kernel=3)
+    scene = builtin_scene("cornell")
+    cameras = [scene.camera, Camera.look_at((0.3, 0.5, 1.5), (0, 0.4, 0))]
+    expected = [renderer.render(scene, camera=c, buffers=()).color for c in cameras]
+    wrong, errors, rounds = [], [], 20
+
+    def by_render():
+        for i in range(rounds):
+            if not np.array_equal(renderer.render(scene, camera=cameras[0], buffers=()).color,
+                                  expected[0]):
+                wrong.append(("render", i))
+
+    def by_frames():
+        for i, frame in enumerate(renderer.frames(scene, [(cameras[1], None)] * rounds, depth=2)):
+            if not np.array_equal(frame.color, expected[1]):
+                wrong.append(("frames", i))
+
+    def run(work):
+        try:
+            work()
+        except Exception as e:  # noqa: BLE001 - reported by the assertion below
+            errors.append(repr(e))
+
+    threads = [threading.Thread(target=run, args=(work,)) for work in (by_render, by_frames)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    assert errors == [] and wrong == [], (errors, wrong)
+
+
+def test_close_frees_the_gpu_memory_and_any_later_call_says_it_was_closed(gpu):
+    """A renderer held its textures and buffers until the garbage collector came for it, with no
+    way to free them while a name (a notebook's `r`, a list of renderers) still held it (API
+    audit 14). close() frees them now; every later call is one WgpuIlError line."""
+    from wgpu import diagnostics
+
+    from wgpu_il import Renderer
+    from wgpu_il.errors import WgpuIlError
+    from wgpu_il.scenes.builtins import builtin_scene
+
+    scene = builtin_scene("cornell")
+
+    def counts():
+        gc.collect()
+        now = diagnostics.object_counts.get_dict()
+        return {kind: now[kind]["count"] for kind in ("Texture", "Buffer")}
+
+    before = counts()
+    renderer = Renderer(64, 48, rsm_size=32, kernel=3, shadows="grid")
+    renderer.render(scene, buffers=())
+    pending = renderer.frames(scene, [None] * 3, depth=2)
+    next(pending)
+    assert counts()["Texture"] > before["Texture"]
+    renderer.close()
+    del pending  # its ring's read-back buffers are the loop's
+    assert counts() == before  # the renderer itself still held
+    closed = r"^this Renderer was closed \(Renderer\.close\(\)\): make a new Renderer$"
+    for call in (lambda: renderer.render(scene), lambda: renderer.frames(scene, [None]),
+                 lambda: renderer.configure(kernel=5), lambda: renderer.resize(32, 24),
+                 lambda: renderer.buffer_names(scene), lambda: renderer.gpu_scene,
+                 lambda: renderer.passes,
+                 lambda: setattr(renderer, "settings", renderer.settings.replace(kernel=5))):
+        with pytest.raises(WgpuIlError, match=closed):
+            call()
+    renderer.close()  # a second close does nothing
+    assert renderer.settings.width == 64  # what it was made with, still to read
+    with Renderer(32, 24, rsm_size=32, kernel=3, shadows="off") as scoped:
+        assert scoped.render(scene, buffers=()).color.shape == (24, 32, 3)
+    with pytest.raises(WgpuIlError, match=closed):
+        scoped.render(scene)
+    assert counts() == before
+
+
+def test_a_sequence_in_flight_when_its_renderer_closes_says_so(gpu):
+    from wgpu_il import Renderer
+    from wgpu_il.errors import WgpuIlError
+    from wgpu_il.scenes.builtins import builtin_scene
+
+    renderer = Renderer(32, 24, rsm_size=32, kernel=3, shadows="off")
+    frames = renderer.frames(builtin_scene("cornell"), [None] * 4, depth=2)
+    next(frames)
+    renderer.close()
+    with pytest.raises(WgpuIlError, match=r"^this Renderer was closed"):
+        next(frames)
+
+
+def test_a_renderer_pickled_or_copied_is_one_line_naming_what_to_do(gpu, capfd):
+    """pickle.dumps(renderer) (a multiprocessing pool's argument) and copy.deepcopy of an object
+    holding one reached the device's cffi handles ("cannot pickle '_cffi_backend._CDataBase'
+    object"), then the half-made adapter copies' finalizers printed "Exception ignored"
+    tracebacks (API audit 14)."""
+    import copy
+    import pickle
+
+    from wgpu_il import Renderer
+
+    renderer = Renderer(32, 24, rsm_size=32, kernel=3, shadows="off")
+    for call in (pickle.dumps, copy.deepcopy, copy.copy):
+        with pytest.raises(TypeError, match=r"^a Renderer holds GPU objects: it cannot be pickled "
+                                            r"or copied; make one where it is used \(Renderer\("
+                                            r"\*\*vars\(renderer\.settings\)\)"):
+            call(renderer)
+    gc.collect()
+    assert "Exception ignored" not in capfd.readouterr().err
+    assert Renderer(**vars(renderer.settings)).settings == renderer.settings

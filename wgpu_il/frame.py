@@ -1,6 +1,6 @@
 """What a rendered frame returns: `Frame` (wgpu_il.renderer.Frame, re-exported there) and the
 statistics of Frame.stats that follow from the frame's settings, sizes and light plan (the
-indirect shadows' come from their counters: Renderer.shadow_stats)."""
+indirect shadows' come from their counters: shadow_stats)."""
 
 from __future__ import annotations
 
@@ -23,7 +23,7 @@ class Buffers(dict):
                        "(renderer.buffer_names(scene) lists the names a frame has)")
 
 
-@dataclass
+@dataclass(eq=False)  # by identity: the value == met its arrays ("truth value ... ambiguous")
 class Frame:
     """One rendered frame: linear radiance, the display image, named buffers and GPU timings.
 
@@ -31,7 +31,15 @@ class Frame:
     cube faces) `direct`, the IL and the blocked IL (il.lowres, il.far_lowres,
     shadow.blocked_lowres, il.upsampled, shadow.blocked) are summed over them, but the per-view
     intermediates (rsm.*, shadow_map.depth, vpl.*, vplfar.*) hold the last view's only;
-    Renderer.light_view_hooks (viewer/light_views.LightCapture) copy out each view's."""
+    Renderer.light_view_hooks (viewer/light_views.LightCapture) copy out each view's.
+
+    `buffers`: name → the frame's own numpy array (writable; Renderer.buffer_names(scene) lists
+    the names), rows top to bottom, (H, W, C) at the buffer's own resolution (rsm.* R×R,
+    il.lowres the IL's, shadow_map.depth S×S): float32 with C = 4 (xyz and a fourth value of
+    the pass's, e.g. rsm.flux.w the patch's area; G-buffer and RSM depths C = 1); "hdr" the
+    image as float32 RGBA and "display" as uint8 RGBA (alpha 1 and 255: `color` and `image`
+    are their RGB); a structure's debug view uint32 (grid.occupancy N×N×N, docs/
+    SHADOW_STRUCTURES.md)."""
 
     color: np.ndarray | None  # H×W×3 float32 linear radiance, W/(sr·m²) per unit RGB
     image: np.ndarray | None  # H×W×3 uint8 sRGB (both None from render(read_image=False))
@@ -99,4 +107,24 @@ def frame_stats(ctx, vpl_evaluations_per_pixel: int, emissive_vpls: int) -> dict
         # the frame's blocked IL traced fewer segments for
         stats["trace_thinning"] = thinning
     stats["emissive_vpls"] = emissive_vpls
+    return stats
+
+
+def shadow_stats(ctx, traces, st: dict, structures) -> dict:
+    """Frame.stats of the indirect shadows of the frame of `ctx` from its trace passes' shared
+    counters `st` (Renderer.trace_passes) and the structures it traced (frame_structures)."""
+    s, structure = ctx.settings, ctx.structure
+    stats = {"segments_traced": st["segments"], "shadow_pixels": s.shadow_size[0] * s.shadow_size[1],
+             "shadow_offset": structure.offset,
+             "max_dda_steps": st["max_steps"],
+             "max_triangle_tests": st["max_visits"],
+             # per traced segment, on average: where the trace's time goes
+             "mean_dda_steps": st["steps"] / max(st["segments"], 1),
+             "mean_triangle_tests": st["visits"] / max(st["segments"], 1)}
+    for trace in traces:  # vpl_chunk, blocked_retraces; emissive_vpl_chunk, ...
+        stats.update(trace.chunk_stats())
+    stats.update(structure.stats_over_views(structures))
+    if ctx.shadow_structure_why is not None:  # the frame's shadows were "auto": its pick, why
+        stats.update(shadow_structure=s.shadows,  # (the frame's own: frames in flight)
+                     shadow_structure_why=ctx.shadow_structure_why)
     return stats

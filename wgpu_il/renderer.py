@@ -24,7 +24,7 @@ from .bindings import FRAME, frame_resources
 from .device import get_gpu
 from .emissive import EmissiveLight
 from .errors import PoolOverflowError, SceneError, SettingsError
-from .frame import Frame, frame_stats  # Frame: wgpu_il.renderer.Frame, as before frame.py
+from .frame import Frame, frame_stats, shadow_stats  # Frame: wgpu_il.renderer.Frame, as before
 from .frame_counters import frame_counters, read_counter_stats
 from .frame_encoder import encode, merges_compute_passes
 from .frame_passes import frame_passes
@@ -36,7 +36,7 @@ from .gpu_scene import CAMERA_VIEW, LIGHT_VIEW, GpuScene, material_key, material
 from .light_loop import light_view_passes, record_light_views
 from .lights import SPOT
 from .limits import check_render_memory
-from .numeric import check_scene, check_synced
+from .numeric import check_placement, check_scene
 from .passes.base import FrameContext, Textures, shadows_on, temporal_on
 from .passes.blocked import BlockedLightPass
 from .passes.composite import CompositePass
@@ -46,9 +46,10 @@ from .passes.shadow_map import shadow_map_side
 from .passes.structures import STRUCTURES, is_alias, resolve, structure_class
 from .passes.structures.base import blocker_triangle_count
 from .passes.vpl_map import vpl_map_on
-from .readback import readback_names, split_image, texture_names
+from .readback import check_request, possible_names, readback_names, split_image, texture_names
 from .scene import Camera, Scene
-from .settings import RenderSettings
+from .settings import RenderSettings, checked_settings
+from .threads import Closable, RendererLock, serialized
 from .uniforms import FrameUniforms
 from .view_structures import ViewStructures, frame_structures
 from .view_uniforms import ViewUniforms
@@ -58,15 +59,17 @@ from .view_uniforms import ViewUniforms
 MAX_SHADOW_REBUILDS = 8
 
 
-class Renderer:
+class Renderer(Closable):  # close(), `with Renderer(...) as r:` (threads.py)
+    settings = checked_settings()  # assigned: checked as configure() checks (settings.py)
+
     def __init__(self, width: int = 640, height: int = 512, **settings):
         if isinstance(settings.get("settings"), RenderSettings):  # "unknown setting 'settings'"
             raise SettingsError("Renderer takes its settings as keywords: Renderer(**vars(settings))"
                                 " (width and height included)")
         self.gpu = get_gpu()
         self.device = self.gpu.device
+        self.lock = RendererLock()  # one thread at a time, none after close() (threads.py)
         self.settings = RenderSettings.create(width=width, height=height, **settings)
-        self._check_limits(self.settings)
         d = self.device
         self.material_bgl = material_layout(d)
         #: every per-frame uniform (camera, light views, pass params): one buffer, one write
@@ -94,6 +97,8 @@ class Renderer:
         self._scene_cache: tuple | None = None
         self._views = ViewUniforms()  # the camera's and light views' packed uniforms
         self._sizes_cache = None   # (settings, the frame's sizes by name)
+        #: (settings, readback.possible_names of them, frame_passes.version() they were read at)
+        self._possible = (None, None, -1)
         self._textures_key = None  # (passes, several lights, sizes, textures) last ensured
         self._fence = None  # a 4-byte buffer read back to wait for the GPU (no timestamps)
         self._light_sum = None
@@ -112,11 +117,10 @@ class Renderer:
 
     # -- configuration -------------------------------------------------------------------------
 
+    @serialized
     def configure(self, **changes):
         """Change settings between frames (validated; textures follow on the next render)."""
-        new = self.settings.replace(**changes)
-        self._check_limits(new)
-        self.settings = new
+        self.settings = self.settings.replace(**changes)  # checked (checked_settings)
 
     def resize(self, width: int, height: int):
         self.configure(width=width, height=height)
@@ -257,21 +261,7 @@ class Renderer:
 
     def shadow_stats(self, ctx, traces, st: dict) -> dict:
         """Frame.stats of the indirect shadows from the trace_passes' shared counters `st`."""
-        s, structure = ctx.settings, ctx.structure
-        stats = {"segments_traced": st["segments"], "shadow_pixels": s.shadow_size[0] * s.shadow_size[1],
-                 "shadow_offset": structure.offset,
-                 "max_dda_steps": st["max_steps"],
-                 "max_triangle_tests": st["max_visits"],
-                 # per traced segment, on average: where the trace's time goes
-                 "mean_dda_steps": st["steps"] / max(st["segments"], 1),
-                 "mean_triangle_tests": st["visits"] / max(st["segments"], 1)}
-        for trace in traces:  # vpl_chunk, blocked_retraces; emissive_vpl_chunk, ...
-            stats.update(trace.chunk_stats())
-        stats.update(structure.stats_over_views(self.frame_structures(ctx)))
-        if ctx.shadow_structure_why is not None:  # the frame's shadows were "auto": its pick, why
-            stats.update(shadow_structure=s.shadows,  # (the frame's own: frames in flight)
-                         shadow_structure_why=ctx.shadow_structure_why)
-        return stats
+        return shadow_stats(ctx, traces, st, self.frame_structures(ctx))
 
     def frame_structures(self, ctx) -> list:
         """The structure instances frame `ctx` builds and traces, view 0's first (one per light
@@ -283,14 +273,14 @@ class Renderer:
     def upload(self, scene: Scene) -> GpuScene:
         """The scene's GPU copy; only meshes moved since the last frame are re-uploaded (GpuScene.sync:
         `last_upload`, `version`); edited materials (gpu_scene.material_key): all afresh."""
-        # the scene checked again (numeric.check_synced): the API may have edited it since
-        # load_scene checked it; a still scene costs nothing
+        # what changed checked again before it is uploaded (the API may have edited it since
+        # load_scene checked it): the whole scene for a full upload, a moved mesh's placement;
+        # a still scene costs nothing
         if (self._scene_cache and self._scene_cache[0] is scene
                 and self._scene_cache[1].material_key == material_key(scene.materials)):
             gpu_scene = self._scene_cache[1]
             try:
-                if check_synced(scene, gpu_scene, gpu_scene.sync(scene)):
-                    gpu_scene.sync(scene)  # the repaired normals
+                gpu_scene.sync(scene, check_scene, check_placement)
             except SceneError:
                 self._scene_cache = None  # its GPU copy holds what was refused
                 raise
@@ -307,6 +297,7 @@ class Renderer:
 
     # -- the frame -----------------------------------------------------------------------------
 
+    @serialized
     def render(self, scene: Scene, camera: Camera | None = None, light=None,
                buffers="all", read_image: bool = True, lights=None) -> Frame:
         """Render one frame. `light` (one) or `lights` (a list) replace the scene's lights;
@@ -320,6 +311,7 @@ class Renderer:
         render() waits for its frame (checks, read-backs); `frames()` keeps several in flight."""
         t0 = time.perf_counter()
         buffers, read_image = buffer_request(buffers), read_image_flag(read_image)
+        self.check_buffers(buffers, read_image)
         ctx, passes = self.begin_frame(scene, camera, light, lights)
         structure = ctx.structure
         self.device.queue.submit([self.encode_frame(ctx).finish()])
@@ -355,6 +347,7 @@ class Renderer:
                                                     usage=wgpu.BufferUsage.COPY_SRC)
         self.device.queue.read_buffer(self._fence)
 
+    @serialized  # a closed renderer refused at the call, not at the first frame
     def frames(self, scene: Scene, requests, depth: int = 3, buffers=(), read_image: bool = True,
                recover: str = "rerender"):
         """Render a sequence of `scene` with `depth` frames in flight (frameloop.FrameLoop):
@@ -549,6 +542,7 @@ class Renderer:
         self.timer.resolve(encoder)
         self.uniforms.flush(self.device.queue)
 
+    @serialized
     def buffer_names(self, scene: Scene | None = None, light=None, lights=None) -> list[str]:
         """Every name `render(scene, light=light, lights=lights, buffers=[...])` accepts with
         the current settings (frames() the same but the structure's debug buffer): the textures
@@ -581,6 +575,17 @@ class Renderer:
         listing (buffer_names) and the read-back (readable_passes) take them from."""
         return list(passes) + self._emissive.passes(settings, shadowed)
 
+    def check_buffers(self, buffers, read_image: bool = True, pipelined: bool = False):
+        """`buffers` against the names any frame of these settings may read back, at the call
+        (before any work: readback.check_request); `pipelined`: frames()' (no debug view)."""
+        if buffers != "all" and buffers:  # render(buffers=()) every frame: nothing to look up
+            if self._possible[0] is not self.settings or self._possible[2] != passes_version():
+                self._possible = (self.settings, possible_names(frame_passes(), self.settings),
+                                  passes_version())
+            check_request(buffers, read_image, self._possible[1], pipelined)
+
     def readback_names(self, passes, buffers, read_image=True) -> list[str]:
         """The textures a frame of `passes` reads back for `buffers` (and the image)."""
-        return readback_names(passes, buffers, read_image)
+        fresh = self._possible[0] is self.settings and self._possible[2] == passes_version()
+        possible = self._possible[1] if fresh else None
+        return readback_names(passes, buffers, read_image, possible)

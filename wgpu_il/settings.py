@@ -552,3 +552,29 @@ def choices(name: str) -> tuple | None:
     not a choice among fixed values."""
     allowed = field(name).metadata.get("choices")
     return tuple(allowed()) if callable(allowed) else allowed
+
+
+def checked_settings() -> property:
+    """A renderer's `settings` attribute, whose assignment (`renderer.settings = s.replace(...)`,
+    as natural as configure()) goes through the owner's `_check_limits`, as configure() and
+    resize() do: assigned, a RenderSettings skipped the GPU's limits and the memory budget
+    (a 20000² frame went on to allocate), and anything else (None, a dict) failed deep in the
+    next frame. The same object again costs no check (a frame loop's re-render sets and
+    restores it); assigned between another thread's frames, as configure() is. Read through
+    a C getter (operator.attrgetter): a frame reads it ~16 times, and a Python-level getter
+    cost ~1 µs a read on the lavapipe machine."""
+    import contextlib
+    import operator
+
+    def assign(obj, value):
+        if not isinstance(value, RenderSettings):
+            raise SettingsError(f"settings must be a RenderSettings, got {type(value).__name__}: "
+                                "change them with renderer.configure(name=value, ...) or "
+                                "renderer.resize(width, height)")
+        with obj.__dict__.get("lock") or contextlib.nullcontext():  # (threads.serialized)
+            if value is not obj.__dict__.get("_settings"):
+                obj._check_limits(value)
+            obj._settings = value
+
+    return property(operator.attrgetter("_settings"), assign,
+                    doc="The renderer's RenderSettings (frozen; assigned: checked)")
