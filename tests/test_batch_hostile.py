@@ -538,6 +538,53 @@ def test_a_gltf_scene_digest_covers_the_buffers_it_names(tmp_path):
     assert scene_digest("cornell", tmp_path) is None
 
 
+def test_an_obj_scene_digest_covers_its_mtl_and_textures(tmp_path):
+    """An .obj's colours and textures are in the .mtl and the images its map_* lines name:
+    editing either in place left the digest (the .obj's bytes alone) as it was, so a rerun
+    kept the old colours' images as "done". They are followed as the OBJ loader resolves
+    them (a map_ line's last word, after its options; a name with a space); an .obj naming
+    no .mtl keeps the digest of its bytes alone, as datasets recorded it."""
+    import hashlib
+
+    from PIL import Image
+
+    from wgpu_il.batch.spec import scene_digest
+
+    (tmp_path / "plain.obj").write_text(OBJ.format(top=0.3))
+    assert scene_digest("plain.obj", tmp_path) == hashlib.sha256(
+        (tmp_path / "plain.obj").read_bytes()).hexdigest()
+    (tmp_path / "tex").mkdir()
+    Image.new("RGB", (2, 2), (200, 10, 10)).save(tmp_path / "tex" / "wood 1.png")
+    (tmp_path / "my box.mtl").write_text("newmtl m\nKd 0.8 0.8 0.8\n"
+                                         "map_Kd -s 1 1 1 tex/wood%201.png\n")
+    (tmp_path / "box.obj").write_text("mtllib my box.mtl\nusemtl m\n" + OBJ.format(top=0.3))
+    digests = [scene_digest("box.obj", tmp_path)]
+    (tmp_path / "my box.mtl").write_text("newmtl m\nKd 0.2 0.8 0.8\n"
+                                         "map_Kd -s 1 1 1 tex/wood%201.png\n")
+    digests.append(scene_digest("box.obj", tmp_path))
+    Image.new("RGB", (2, 2), (10, 200, 10)).save(tmp_path / "tex" / "wood 1.png")
+    digests.append(scene_digest("box.obj", tmp_path))
+    assert len(set(digests)) == 3, digests
+    # a texture gone or outside the folder: the digest is still made (the loader says why)
+    (tmp_path / "my box.mtl").write_text("newmtl m\nmap_Kd ../outside.png\nmap_Ks gone.png\n")
+    assert len(scene_digest("box.obj", tmp_path)) == 64
+
+
+def test_an_mtl_edited_in_place_is_a_changed_job(tmp_path, capsys):
+    """The batch end to end: the box's .mtl colour edited in place, a rerun said "1 already
+    done" and kept the old colour's image; it is refused as rendered otherwise, and --update
+    renders the new colour."""
+    (tmp_path / "box.mtl").write_text("newmtl m\nKd 0.8 0.8 0.8\n")
+    (tmp_path / "box.obj").write_text("mtllib box.mtl\nusemtl m\n" + OBJ.format(top=0.3))
+    path, out = spec_file(tmp_path, OBJ_SPEC), tmp_path / "out"
+    assert run_batch(path, out, progress=False).done == 1
+    (tmp_path / "box.mtl").write_text("newmtl m\nKd 0.8 0.1 0.1\n")
+    code = main(["batch", str(path), "--out", str(out), "--no-progress"])
+    err = capsys.readouterr().err
+    assert code == 1 and "1 job(s) rendered otherwise" in err, err
+    assert run_batch(path, out, progress=False, update=True).done == 1
+
+
 # ----------------------------------------------------------------------------- Ray
 
 

@@ -468,9 +468,10 @@ def load_job_scene(scene: str, base_dir: Path):
 
 def scene_digest(scene: str, base_dir: Path) -> str | None:
     """sha256 of a scene file's bytes and, for a .gltf, of the buffer and image files its URIs
-    name (a .obj's .mtl and textures are not followed); None for a built-in scene. The key
-    names the scene by its path only: a scene file edited in place gave a rerun nothing to
-    render, its jobs "done" with the old content."""
+    name, for a .obj, of its .mtl files and their texture maps (each side file's name and
+    bytes); None for a built-in scene. The key names the scene by its path only: a scene file
+    edited in place gave a rerun nothing to render, its jobs "done" with the old content, and
+    so did an .obj's .mtl or texture edited in place until they were followed here."""
     path = job_scene_path(scene, base_dir)
     if path is None:
         return None
@@ -496,6 +497,20 @@ def scene_digest(scene: str, base_dir: Path) -> str | None:
                     sha.update((path.parent / unquote(uri)).read_bytes())
                 except OSError:
                     pass  # the loader said so, or its glTF does not need the file
+    elif path.suffix.lower() == ".obj":
+        from ..scenes.obj import side_files
+
+        # resolved as the loader resolves them (one resolution, scenes/obj.py), each named by
+        # its path from the .obj's folder: a texture renamed is another scene too. An .obj
+        # naming none keeps the digest of its bytes alone, as recorded before.
+        root = path.parent.resolve()
+        for side in side_files(path):
+            try:
+                data = side.read_bytes()
+            except OSError:
+                continue  # the loader says why
+            sha.update(f"{side.relative_to(root).as_posix()}\0{len(data)}\0".encode())
+            sha.update(data)
     return sha.hexdigest()
 
 

@@ -14,19 +14,22 @@ from ..scene import Material, Mesh, Scene
 from .files import resolve_inside, rgba8, unique_name
 
 
-def _obj_side_file(obj_path: Path, name: str, what: str) -> Path | None:
+def _obj_side_file(obj_path: Path, name: str, what: str, quiet: bool = False) -> Path | None:
     """A file an OBJ/MTL refers to (mtllib, map_Kd), inside the OBJ's folder; None (with a
-    warning) when it is missing, since OBJ viewers render such files anyway."""
+    warning) when it is missing, since OBJ viewers render such files anyway. `quiet`: None,
+    without a word, also for one outside the folder (side_files: the loader says so)."""
     try:
         return resolve_inside(obj_path.parent, name, f"{obj_path.name}: {what}")
     except SceneError as e:
+        if quiet:
+            return None
         if "does not exist" not in str(e):
             raise  # escaping the folder is refused, not tolerated
         warnings.warn(str(e))
         return None
 
 
-def _mtl_files(obj_path: Path, text: str) -> list[Path]:
+def _mtl_files(obj_path: Path, text: str, quiet: bool = False) -> list[Path]:
     """The .mtl files an OBJ names with `mtllib`, refusing any outside the OBJ's folder."""
     files = []
     for line in text.splitlines():
@@ -36,8 +39,38 @@ def _mtl_files(obj_path: Path, text: str) -> list[Path]:
         whole = line.strip()[len("mtllib"):].strip()
         # `mtllib a.mtl b.mtl` lists several files; a single name may also contain spaces.
         names = [whole] if len(words) == 2 or (obj_path.parent / whole).is_file() else words[1:]
-        files += [f for f in (_obj_side_file(obj_path, n, "mtllib") for n in names) if f]
+        files += [f for f in (_obj_side_file(obj_path, n, "mtllib", quiet) for n in names) if f]
     return files
+
+
+def _map_file(obj_path: Path, mtl: Path, words: list[str], quiet: bool = False) -> Path | None:
+    """The texture a `map_*` line of `mtl` (split into `words`) names: its last word (the
+    options such as `-s 1 1 1` come before it), inside the OBJ's folder; None for any other
+    line."""
+    if not (words[0].startswith("map_") and len(words) > 1):
+        return None
+    return _obj_side_file(obj_path, words[-1], f"{mtl.name} {words[0]}", quiet)
+
+
+def side_files(obj_path: Path) -> list[Path]:
+    """Every file the OBJ scene at `obj_path` reads besides itself, as load_obj resolves them:
+    its .mtl files (mtllib) and their texture maps (map_*), in the order they are named. Those
+    missing, outside the OBJ's folder or unreadable are left out without a word: loading the
+    scene says so (the batch's scene digest lists what the scene is made of)."""
+    try:
+        text = Path(obj_path).read_text(errors="replace")
+    except OSError:
+        return []
+    mtls = _mtl_files(obj_path, text, quiet=True)
+    maps = []
+    for mtl in mtls:
+        try:
+            lines = mtl.read_text(errors="replace").splitlines()
+        except OSError:
+            continue
+        maps += [m for m in (_map_file(obj_path, mtl, line.split(), quiet=True)
+                             for line in lines if line.split()) if m]
+    return list(dict.fromkeys(mtls + maps))
 
 
 def _parse_mtl_colours(obj_path: Path, files: list[Path]):
@@ -62,8 +95,8 @@ def _parse_mtl_colours(obj_path: Path, files: list[Path]):
                     colours[current][3] = float(words[1])
                 elif words[0] == "Ke" and current is not None and len(words) >= 4:
                     emission[current] = [float(w) for w in words[1:4]]
-                elif words[0].startswith("map_") and len(words) > 1:
-                    _obj_side_file(obj_path, words[-1], f"{f.name} {words[0]}")
+                elif words[0].startswith("map_"):
+                    _map_file(obj_path, f, words)
             except ValueError as e:
                 raise SceneError(f"{f.name}: malformed line {line.strip()!r}: {e}") from e
     return colours, emission
