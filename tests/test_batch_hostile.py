@@ -610,7 +610,7 @@ def test_yaml_reads_off_and_no_as_text_as_json_would(tmp_path):
     YAML 1.1 read `off` as false, refused as "shadows must be one of [...], got False".
     true/false stay booleans; PyYAML's own loader is left as it is."""
     yaml = pytest.importorskip("yaml")
-    from wgpu_il.batch import SpecError, load_spec
+    from wgpu_il.batch import load_spec
 
     (tmp_path / "s.yaml").write_text(
         "name: no\nscenes: [cornell]\noutputs: [image]\nsettings: {width: 32, height: 32,"
@@ -622,9 +622,36 @@ def test_yaml_reads_off_and_no_as_text_as_json_would(tmp_path):
     # integers as written: YAML 1.1 made `seed: 010` octal 8 and `seed: 1:30` base-60 90
     (tmp_path / "seed.yaml").write_text("seed: 010\nscenes: [cornell]\noutputs: [image]\n")
     assert load_spec(tmp_path / "seed.yaml").seed == 10
-    (tmp_path / "seed.yaml").write_text("seed: 1:30\nscenes: [cornell]\noutputs: [image]\n")
-    with pytest.raises(SpecError, match="'seed' must be a non-negative integer, got '1:30'"):
-        load_spec(tmp_path / "seed.yaml")
+
+
+@pytest.mark.parametrize("line, where, number", [
+    ("seed: 1:30", "seed", "90"),
+    ("settings: {exposure: 1:30.5}", "settings.exposure", "90.5"),
+    ("lights: [{type: point, position: [0, 0.5, 0], intensity: 1:30.5}]",
+     "lights[0].intensity", "90.5"),
+    ("sweep: {kernel: [5, 1:05]}", "sweep.kernel[1]", "65")])
+def test_yaml_base60_numbers_are_one_line_naming_them(tmp_path, capsys, line, where, number):
+    """YAML 1.1's base-60 numbers: PyYAML's float resolver read `intensity: 1:30.5` as 90.5,
+    silently another light than a YAML 1.2 reader sees, and `seed: 1:30` was text refused as
+    "'seed' must be a non-negative integer, got '1:30'" without saying why it is text. One
+    line names the key, the line, how it is read and what to write; quoted, or in the free
+    text `name`, it stays text."""
+    pytest.importorskip("yaml")
+    from wgpu_il.batch import SpecError, load_spec
+
+    spec = tmp_path / "s.yaml"
+    spec.write_text(f"name: run at 12:30\nscenes: [cornell]\noutputs: [image]\n{line}\n")
+    value = line.rsplit(" ", 1)[1].strip("]}")
+    message = (f"line 4: {where}: {value} is read as YAML 1.2, where it is text, not YAML 1.1's "
+               f"base-60 number {number}; write {number} for that number, or quote it "
+               f"('{value}') where text is meant")
+    with pytest.raises(SpecError) as raised:
+        load_spec(spec)
+    assert str(raised.value) == f"{spec}: {message}"
+    assert main(["batch", str(spec), "--out", str(tmp_path / "out")]) == 1
+    assert capsys.readouterr().err == f"wgpu-il: error: {spec}: {message}\n"
+    spec.write_text("name: 12:30\nscenes: [cornell]\noutputs: [image]\n")
+    assert load_spec(spec).seed == 0
 
 
 def test_a_scene_cameras_other_aspect_names_the_specs_size(tmp_path, capsys):

@@ -134,6 +134,7 @@ def load_spec(path) -> BatchSpec:
                             "spec as JSON") from None
         try:
             data = yaml.load(text, Loader=_yaml_loader(yaml))  # noqa: S506 — a SafeLoader
+            _refuse_base60(data)
         except SpecError as e:
             raise SpecError(f"{path}: {e}") from None
         except yaml.YAMLError as e:
@@ -160,6 +161,49 @@ def _no_duplicate_keys(pairs) -> dict:
                             "count): keep one")
         data[key] = value
     return data
+
+
+class _Base60(str):
+    """A plain YAML scalar such as `1:30` or `1:30.5`: text in YAML 1.2 (how a spec is read),
+    the base-60 number 90 or 90.5 in YAML 1.1. Kept as text with its line and YAML 1.1's
+    number, for `_refuse_base60`'s message."""
+
+    line: int
+    number: float
+
+
+#: the plain scalars YAML 1.1 (PyYAML's resolver) reads as base-60 integers and floats
+_BASE60 = re.compile(r"^[-+]?(?:[1-9][0-9_]*(?::[0-5]?[0-9])+"
+                     r"|[0-9][0-9_]*(?::[0-5]?[0-9])+\.[0-9_]*)$")
+
+
+def _base60_number(text: str):
+    """YAML 1.1's value of a `_BASE60` scalar: 1:30 is 90, -1:30.5 is -90.5."""
+    sign = -1 if text.startswith("-") else 1
+    parts = text.lstrip("+-").replace("_", "").split(":")
+    value = 0.0 if "." in parts[-1] else 0
+    for part in parts:
+        value = value * 60 + (float(part) if "." in part else int(part))
+    return sign * value
+
+
+def _refuse_base60(data, where: str = "") -> None:
+    """A base-60 scalar anywhere but the free-text `name` is refused in one line naming it:
+    PyYAML's YAML 1.1 float resolver read `exposure: 1:30.5` as 90.5, silently another
+    number than a YAML 1.2 reader (or its writer) sees, and `seed: 1:30` was text that failed
+    as "must be a non-negative integer, got '1:30'", without saying why it is text."""
+    if isinstance(data, dict):
+        for key, value in data.items():
+            if not (where == "" and key == "name"):
+                _refuse_base60(value, f"{where}.{key}" if where else str(key))
+    elif isinstance(data, list):
+        for i, value in enumerate(data):
+            _refuse_base60(value, f"{where}[{i}]")
+    elif isinstance(data, _Base60):
+        number = repr(data.number)  # 685230, not :g's 685230 or 6.8523e+06
+        raise SpecError(f"line {data.line}: {where}: {data} is read as YAML 1.2, where it is text, "
+                        f"not YAML 1.1's base-60 number {number}; write {number} for that "
+                        f"number, or quote it ('{data}') where text is meant")
 
 
 def _yaml_loader(yaml):
@@ -207,6 +251,18 @@ def _yaml_loader(yaml):
         return int(text[2:] if base != 10 else text, base)
 
     SpecLoader.add_constructor(int_tag, integer)
+    # base-60 (`1:30`), ahead of SafeLoader's float resolver, which reads `1:30.5` as 90.5:
+    # text here, as in YAML 1.2, and kept as a _Base60 for _refuse_base60's line
+    base60_tag = "tag:wgpu-il,2025:base60"
+    for first in "-+0123456789":
+        SpecLoader.yaml_implicit_resolvers.setdefault(first, []).insert(0, (base60_tag, _BASE60))
+
+    def base60(loader, node):
+        text = _Base60(loader.construct_scalar(node))
+        text.line, text.number = node.start_mark.line + 1, _base60_number(text)
+        return text
+
+    SpecLoader.add_constructor(base60_tag, base60)
     SpecLoader.add_implicit_resolver(
         "tag:yaml.org,2002:float",
         re.compile(r"""^[-+]?(?:[0-9][0-9_]*(?:\.[0-9_]*)?|\.[0-9_]+)[eE][-+]?[0-9]+$""", re.X),
