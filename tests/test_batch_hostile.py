@@ -674,3 +674,59 @@ def test_a_scene_cameras_other_aspect_names_the_specs_size(tmp_path, capsys):
                     "the image keeps the camera's vertical field of view and shows less at the "
                     "sides than the camera frames; a 48×24 image frames it as the camera does "
                     "(Renderer.resize; in a batch spec, its width and height)"], said
+
+
+# ----------------------------------------------------------------------------- output kinds
+
+
+def test_the_display_buffer_never_becomes_an_exr_of_0_to_255(tmp_path, capsys, monkeypatch):
+    """`display` is the 8-bit sRGB display image (rgba8unorm): as display:exr in a batch, or
+    `wgpu-il render --buffer display -o d.exr`, it was written as floats 0–255, which every EXR
+    reader takes as linear radiance (white 255 times too bright, sRGB-encoded). Refused in one
+    line naming what to write: with the spec (before anything renders), before the render on
+    the command line, and by io.save itself (no file left). What each kind becomes instead,
+    read back: display:npy its own 8-bit values (image.png's pixels, with alpha), hdr:exr and
+    color:exr linear float32 radiance (the same pixels)."""
+    import imageio.v3 as iio
+    import numpy as np
+    import OpenEXR
+
+    from wgpu_il.batch import SpecError, load_spec
+    from wgpu_il.renderer import Renderer
+
+    spec = dict(TINY, cameras=[TINY["cameras"][0] | {"count": 1}], lights=["scene"])
+    with pytest.raises(SpecError, match=r"output 'display:exr': display is the 8-bit sRGB "
+                                        r"display image .* write display:npy"):
+        load_spec(spec_file(tmp_path, dict(spec, outputs=["image", "display:exr"])))
+
+    def no_render(*args, **kw):
+        raise AssertionError("rendered before the output was checked")
+
+    with monkeypatch.context() as m:
+        m.setattr(Renderer, "__init__", no_render)
+        code = main(["render", "cornell", "--width", "32", "--height", "24", "--buffer",
+                     "display", "-o", str(tmp_path / "d.exr")])
+    err = capsys.readouterr().err
+    assert code == 1 and err.startswith("wgpu-il: error: --buffer display is the 8-bit sRGB "
+                                        "display image") and "--buffer hdr" in err, err
+    assert err.count("\n") == 1 and not (tmp_path / "d.exr").exists()
+    with pytest.raises(WgpuIlError, match=r"8-bit data such as the display image"):
+        io.save(tmp_path / "d.exr", np.full((4, 5, 4), 255, np.uint8))
+    assert list(tmp_path.glob("*d.exr*")) == []
+
+    out = tmp_path / "out"
+    outputs = ["image", "display:npy", "hdr:exr", "color:exr"]
+    assert run_batch(spec_file(tmp_path, dict(spec, outputs=outputs)), out,
+                     progress=False).done == 1
+    (folder,) = [p for p in out.iterdir() if p.is_dir()]
+    image = iio.imread(folder / "image.png")
+    display = np.load(folder / "display.npy")
+    assert display.dtype == np.uint8 and display.shape == (32, 32, 4)
+    np.testing.assert_array_equal(display[..., :3], image)
+    with OpenEXR.File(str(folder / "hdr.exr")) as f:
+        hdr = f.channels()["RGBA"].pixels
+    with OpenEXR.File(str(folder / "color.exr")) as f:
+        color = f.channels()["RGB"].pixels
+    assert hdr.dtype == color.dtype == np.float32
+    np.testing.assert_array_equal(hdr[..., :3], color)
+    assert 0 < color.max() < 50  # radiance, not 0–255 display values

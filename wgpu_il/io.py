@@ -434,6 +434,15 @@ def save(path, array: np.ndarray, shown_as=None):
         raise SettingsError(f"{path}: the data is of type {array.dtype}; {suffix} holds "
                             + ("numbers, not Python objects" if array.dtype.hasobject
                                else "real numbers (write .npy)"))
+    if suffix == ".exr" and array.dtype == np.uint8:
+        # 8-bit data is the display image (buffer `display`, Frame.image): sRGB-encoded 0–255.
+        # An EXR is read as linear floats, so it held radiance 0–255 (a white of 255 times too
+        # bright, and sRGB-encoded); /255 would still be sRGB-encoded values that every EXR
+        # reader takes as linear: refused, naming the linear buffers
+        raise SettingsError(f"{shown_as or path}: 8-bit data such as the display image "
+                            "(sRGB-encoded, 0–255) would be read from an EXR as linear radiance; "
+                            "write it as .png or .npy (its 8-bit values), or write the linear "
+                            "radiance (buffer hdr, Frame.color) as .exr")
     if suffix == ".png" and array.dtype != np.uint8:
         raise SettingsError(f"{path}: PNG holds 8-bit display images; use .exr or .npy for float data")
     if suffix == ".png" and not (array.ndim == 2 or (array.ndim == 3 and array.shape[2] in (3, 4))):

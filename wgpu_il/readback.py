@@ -10,6 +10,9 @@ from .errors import SceneError
 
 #: the frame's image itself (Frame.color, Frame.image), read back unless read_image=False
 IMAGE = ("hdr", "display")
+#: the 8-bit buffers (rgba8unorm): `display`, the tonemapped sRGB-encoded image. No EXR holds
+#: them (io.save refuses; the CLI and the batch spec before rendering): an EXR is read as linear
+EIGHT_BIT = ("display",)
 
 
 def texture_names(passes) -> list[str]:

@@ -28,6 +28,7 @@ import numpy as np
 
 from .. import io
 from ..errors import SettingsError, WgpuIlError
+from ..readback import EIGHT_BIT
 from ..settings import RenderSettings
 from . import samplers
 
@@ -422,6 +423,11 @@ def _outputs(value) -> list[Output]:
         if fmt == "exr" and name in VOLUME_BUFFERS:
             raise SpecError(f"output {entry!r}: {name} is a 3D volume (N×N×N cells), which a 2D "
                             f"EXR image cannot hold; write {name}:npy")
+        if fmt == "exr" and name in EIGHT_BIT:  # held 0–255 floats, read as radiance
+            raise SpecError(f"output {entry!r}: {name} is the 8-bit sRGB display image (image's "
+                            "pixels, with alpha), and an EXR is read as linear radiance: write "
+                            f"{name}:npy (its 8-bit values) or image, or hdr:exr / color:exr "
+                            "for the linear radiance")
         outputs.append(Output(name, fmt))
     names = [o.filename for o in outputs]
     if len(set(names)) != len(names):

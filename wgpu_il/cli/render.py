@@ -9,6 +9,7 @@ from ..errors import SettingsError
 from ..limits import check_render_memory, check_scene_for_gpu
 from ..messages import check_gpu_errors, report
 from ..numeric import check_image, check_render_options
+from ..readback import EIGHT_BIT
 from .common import load_scene_from_args
 from .options import add_render_options, builtin_scene_names, output_path, settings_from_args
 
@@ -85,6 +86,11 @@ def run(args):
     if not folder.is_dir():  # else found only when the finished frame is written
         raise SettingsError(f"-o {out}: folder {folder} does not exist; create it "
                             f"(mkdir -p {folder}) or write elsewhere")
+    if args.buffer in EIGHT_BIT and out.suffix.lower() == ".exr":  # before the render: io.save refuses it
+        raise SettingsError(f"--buffer {args.buffer} is the 8-bit sRGB display image, which an "
+                            f"EXR would hold as linear radiance 0–255: write -o "
+                            f"{out.with_suffix('.png')} or .npy (its 8-bit values), or --buffer "
+                            "hdr (or no --buffer) as .exr for the linear radiance")
     check_render_options(args)
     check_render_memory(args.width, args.height, args.rsm_size, args.shadow_map_size)  # before anything is allocated
     scene = load_scene_from_args(args)
