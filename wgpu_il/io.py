@@ -243,22 +243,104 @@ def make_temporary(path: Path, suffix: str | None = None) -> Path:
     return register_temporary(tmp)
 
 
-def publish(tmp: Path, path: Path) -> None:
-    """Give `tmp` the usual permissions and rename it onto `path` (a symlink: onto its
-    target, see `written_path`)."""
+def replaced_mode(target: Path) -> int:
+    """The permission bits the file written at `target` gets: those of the file it replaces
+    (`chmod 640 out.png` stayed 640 through a rerun as it does through `>`: the temporary's
+    mode won, and an output made private became the umask's), else 0666 less the umask (as
+    open() makes one; mkstemp makes 0600). Only the rwx bits: a set-user-ID or sticky bit is
+    nothing an image file is given anew."""
     try:
-        os.chmod(tmp, 0o666 & ~_umask())  # mkstemp makes 0600
-        os.replace(tmp, written_path(path))
+        st = os.stat(target)
+    except OSError:
+        return 0o666 & ~_umask()
+    import stat
+
+    return stat.S_IMODE(st.st_mode) & 0o777 if stat.S_ISREG(st.st_mode) else 0o666 & ~_umask()
+
+
+_hard_link_warned = False
+
+
+def warn_of_hard_links(target: Path) -> None:
+    """Once a process: the file being replaced has other hard links. The rename that makes a
+    write whole-or-nothing gives `target` a new file, so the other names keep the old content
+    (as `cp --remove-destination` or an editor's safe save do): kept, since writing in place
+    would let a failure or a kill leave a half-written file under every name, but no longer
+    silent (a dataset snapshot made with `cp -al` is the case it is right for: the snapshot
+    keeps the old files)."""
+    global _hard_link_warned
+    if _hard_link_warned:
+        return
+    try:
+        links = os.stat(target).st_nlink
+    except OSError:
+        return
+    if links > 1:
+        import warnings
+
+        _hard_link_warned = True
+        warnings.warn(f"{target} has {links - 1} other hard link(s): it is replaced by a new "
+                      "file (written whole, then renamed into place), and the other names keep "
+                      "the old content; said once, for every file this run replaces",
+                      stacklevel=3)
+
+
+def sync_folder(folder) -> None:
+    """fsync a folder, so that a rename into it survives a power cut; where the OS cannot
+    (no O_DIRECTORY, as on Windows, or a file system that refuses: EINVAL), nothing."""
+    flag = getattr(os, "O_DIRECTORY", None)
+    if flag is None:
+        return
+    try:
+        fd = os.open(folder, os.O_RDONLY | flag)
+    except OSError:
+        return
+    try:
+        os.fsync(fd)
+    except OSError:
+        pass
+    finally:
+        os.close(fd)
+
+
+def publish(tmp: Path, path: Path, sync: bool = True) -> None:
+    """Rename `tmp` onto `path` (a symlink: onto its target, see `written_path`), with the
+    replaced file's permissions (replaced_mode), its bytes on the disk first, and the folder's
+    entry after (`sync`: False where the caller syncs the folder once after many renames).
+
+    Why the fsyncs: renamed without one, a power cut can leave the good name holding an empty
+    or zero-filled file on ext4 without data=ordered (and on XFS, btrfs), the new file's
+    blocks not yet written when the rename was: "whole or not at all" is only true of what
+    reached the disk. Cost, measured on the 2-core lavapipe development machine (ext4 on a VM
+    disk, shared and loaded): a batch of 100 jobs of 32² (image.png + direct.npy: 200 files,
+    300 fsyncs with the batch's one folder sync a job) spent 0.56 s and 1.01 s in fsync in two
+    runs, 2.8–5.1 ms a file, of batches of 6.4–8.0 s (6.9–9.1 s without the fsyncs: the load's
+    noise is larger than their cost); writing the same 200 files alone, 0.8–1.1 ms a file
+    without fsync, ~3 ms more for the file's and ~3 ms for the folder's when each file syncs
+    its folder (so the batch syncs a job's folder once, batch/writing.py)."""
+    target = written_path(path)
+    try:
+        os.chmod(tmp, replaced_mode(target))
+        fd = os.open(tmp, os.O_RDONLY)
+        try:
+            os.fsync(fd)
+        finally:
+            os.close(fd)
+        warn_of_hard_links(target)
+        os.replace(tmp, target)
     except OSError as e:
         raise OutputError(f"cannot write {path}: {os_error_text(e)}") from None
     _live_temporaries.discard(Path(tmp))
+    if sync:
+        sync_folder(target.parent if str(target.parent) else ".")
 
 
 @contextlib.contextmanager
-def atomic_path(path: Path, verify=None, shown_as=None):
+def atomic_path(path: Path, verify=None, shown_as=None, sync: bool = True):
     """Yields a temporary path beside `path`; on success checks it (`verify(tmp)` raising
-    anything means "broken") and renames it into place. On any failure the temporary file is
-    removed and `path` keeps what it had. Messages name `shown_as` (default: `path`)."""
+    anything means "broken") and renames it into place (publish; `sync`: its folder fsync'd
+    after). On any failure the temporary file is removed and `path` keeps what it had.
+    Messages name `shown_as` (default: `path`)."""
     path = Path(path)
     shown = shown_as or path
     tmp = make_temporary(path)
@@ -280,7 +362,7 @@ def atomic_path(path: Path, verify=None, shown_as=None):
             raise OutputError(f"cannot write {shown}: {reason}; the existing file "
                               "is untouched") from None
         try:
-            publish(tmp, path)
+            publish(tmp, path, sync)
         except OutputError as e:
             raise OutputError(str(e).replace(str(path), str(shown))) from None
     finally:
@@ -399,7 +481,7 @@ def npy_parts(array: np.ndarray) -> list:
     return [header.getvalue(), memoryview(a.reshape(-1)).cast("B")]
 
 
-def save_bytes(path, parts, shown_as=None) -> Path:
+def save_bytes(path, parts, shown_as=None, sync: bool = True) -> Path:
     """Write the already encoded `parts` (bytes-like, in order) to `path` whole or not at all
     (atomic_path): the file is checked to hold exactly their length before it is renamed into
     place, which is what save()'s read-back checks catch of a cut-short write."""
@@ -412,16 +494,17 @@ def save_bytes(path, parts, shown_as=None) -> Path:
                               f"{size} bytes written (disk full?); the existing file is "
                               "untouched")
 
-    with atomic_path(path, verify, shown_as) as tmp:
+    with atomic_path(path, verify, shown_as, sync) as tmp:
         with open(tmp, "wb") as f:
             for part in parts:
                 f.write(part)
     return path
 
 
-def save(path, array: np.ndarray, shown_as=None):
+def save(path, array: np.ndarray, shown_as=None, sync: bool = True):
     """Write `array` to `path`: uint8 H×W×3/4 → PNG; float arrays → EXR or NPY as given.
-    Messages name `shown_as` (default: `path`), e.g. the final name of a staged frame."""
+    Messages name `shown_as` (default: `path`), e.g. the final name of a staged frame.
+    `sync`: fsync the folder after the rename (publish)."""
     path = check_output_path(path)
     suffix = path.suffix.lower()
     # what each format cannot hold is refused here, in one line: a list was an AttributeError,
@@ -451,7 +534,7 @@ def save(path, array: np.ndarray, shown_as=None):
     if suffix == ".exr":
         check_exr_shape(array, path)
     verify = {".png": _verify_png, ".exr": _verify_exr, ".npy": _verify_npy}[suffix](array.shape)
-    with atomic_path(path, verify, shown_as) as tmp:
+    with atomic_path(path, verify, shown_as, sync) as tmp:
         if suffix == ".png":
             import imageio.v3 as iio
 

@@ -125,7 +125,9 @@ class FrameSequence:
         self._make_folder(final.parent)
         staged = io.make_temporary(final)
         try:
-            io.save(staged, frame.color if self.linear else frame.image, shown_as=final)
+            # (no folder fsync: `staged` is a temporary; close() renames it and syncs)
+            io.save(staged, frame.color if self.linear else frame.image, shown_as=final,
+                    sync=False)
         except BaseException:  # an interrupt mid-save: this frame is not one of the finished
             io.discard_temporary(staged)
             raise
@@ -147,7 +149,10 @@ class FrameSequence:
                 raise OutputError(f"cannot write {final}: it is a directory; the existing "
                                   f"frames of {self.pattern} are untouched")
         for staged, final in self.staged:
-            io.publish(staged, final)
+            io.publish(staged, final, sync=False)
+        # each folder once for all its frames (an fsync of a folder was ~3 ms, io.publish)
+        for folder in dict.fromkeys(io.written_path(final).parent for _, final in self.staged):
+            io.sync_folder(folder)
         self.published, self.staged = self.count, []
         self._warn_of_older_frames()
         return f"{self.count} frames {self.pattern}"

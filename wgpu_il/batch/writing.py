@@ -86,8 +86,14 @@ def write_job_files(out_dir: Path, job: Job, frame) -> tuple[dict, float]:
         data = output_data(frame, output)
         parts = encoded(path, data)
         if parts is None:
-            files[output.filename] = file_digest(io.save(path, data))
+            files[output.filename] = file_digest(io.save(path, data, sync=False))
         else:
-            io.save_bytes(path, parts)
+            io.save_bytes(path, parts, sync=False)
             files[output.filename] = parts_digest(parts)
+    # each file's bytes were fsync'd before its rename (io.publish); the folder's entries once
+    # here, for all of them, before the manifest line says the job is done: a power cut then
+    # never leaves a "done" line over a rename that did not reach the disk (an .npy of the
+    # same size rendered again by --update would pass as the new one). Once a job, not once a
+    # file: each folder fsync was ~3 ms on this machine (measured in io.publish)
+    io.sync_folder(folder)
     return files, (time.perf_counter() - t0) * 1e3

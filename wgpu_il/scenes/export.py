@@ -21,7 +21,7 @@ import numpy as np
 
 from ..arguments import check_scene_argument
 from ..errors import SceneError
-from ..io import temporary_prefix, written_path
+from ..io import replaced_mode, sync_folder, temporary_prefix, warn_of_hard_links, written_path
 from ..scene import Camera, DirectionalLight, PointLight, Scene, SpotLight, look_at_matrix
 from .gltf_extensions import EMISSIVE_STRENGTH
 
@@ -344,7 +344,12 @@ def _write_atomically(path: Path, data: bytes):
             f.write(data)
             f.flush()
             os.fsync(f.fileno())
+        # as io.publish does: the replaced file's permissions kept (the new one's were the
+        # umask's), a hard-linked one said once, the rename itself synced to the disk after
+        os.chmod(tmp, replaced_mode(target))
+        warn_of_hard_links(target)
         os.replace(tmp, target)
+        sync_folder(target.parent)
     except BaseException as e:
         try:
             os.unlink(tmp)
