@@ -730,3 +730,32 @@ def test_the_display_buffer_never_becomes_an_exr_of_0_to_255(tmp_path, capsys, m
     assert hdr.dtype == color.dtype == np.float32
     np.testing.assert_array_equal(hdr[..., :3], color)
     assert 0 < color.max() < 50  # radiance, not 0–255 display values
+
+
+def test_a_worker_process_warning_is_one_line_said_once(tmp_path, capfd):
+    """A warning raised in a worker process (the scene's load warnings, an output replaced
+    over a hard link) went to its stderr as Python's two lines with a source line, once per
+    worker, the load warnings after the batch process had said them already. Now each worker
+    sends it to the batch process, which says each distinct one once, as `wgpu-il: warning:`."""
+    import os
+
+    (tmp_path / "box.obj").write_text("mtllib gone.mtl\n" + OBJ.format(top=0.3))
+    spec = dict(OBJ_SPEC, sweep={"shadows": ["off", "grid"]})
+    path, out = spec_file(tmp_path, spec), tmp_path / "out"
+    assert main(["batch", str(path), "--out", str(out), "--workers", "2", "--no-progress"]) == 0
+    err = capfd.readouterr().err
+    said = [line for line in err.splitlines() if "gone.mtl" in line]
+    assert said == [f"wgpu-il: warning: box.obj: mtllib refers to 'gone.mtl', which does not "
+                    f"exist (looked for {tmp_path / 'gone.mtl'})"], err
+    assert "UserWarning" not in err
+    # rendered again over a file that has another name too: the writer thread's warning
+    (first,) = [r["job"] for r in read_records(out / "manifest.jsonl")[0] if r["index"] == 0]
+    os.link(out / first / "image.png", tmp_path / "kept.png")
+    (out / "manifest.jsonl").unlink()
+    assert main(["batch", str(path), "--out", str(out), "--workers", "2", "--no-progress"]) == 0
+    err = capfd.readouterr().err
+    assert [line for line in err.splitlines() if "hard link" in line] == [
+        f"wgpu-il: warning: {out / first / 'image.png'} has 1 other hard link(s): it is "
+        "replaced by a new file (written whole, then renamed into place), and the other names "
+        "keep the old content; said once, for every file this run replaces"], err
+    assert "UserWarning" not in err

@@ -9,6 +9,7 @@ says, so an environment that hides CUDA devices does not keep two Vulkan process
 
 from __future__ import annotations
 
+import contextlib
 import ctypes
 import logging
 import multiprocessing
@@ -94,8 +95,24 @@ def worker_process_main(out_dir, base_dir, adapter_index, jobs, results):
     written (Worker.stream), so two jobs may be started at once, except a job sent `alone`,
     which it renders with no other in flight; it takes a job only when the pipe has one
     ready, else it finishes the oldest, whose record brings the next."""
+    import threading
+
     _die_with_parent()
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the batch process's to handle
+    sending = threading.Lock()  # writer threads warn too (io.publish): one message at a time
+
+    def send(message):
+        with sending:
+            results.send(message)
+
+    def forward_warning(message, category, filename, lineno, file=None, line=None):
+        # to the batch process, which says it as its own (one line, each distinct one once):
+        # printed here, a warning was Python's two lines with a source line, once per worker
+        # (a scene's load warnings, which the batch process had said already, N times more)
+        with contextlib.suppress(OSError):
+            send(("warning", None, str(message)))
+
+    warnings.showwarning = forward_warning
     worker = Worker(out_dir, base_dir, adapter_index)
 
     def take(block: bool):
@@ -109,7 +126,7 @@ def worker_process_main(out_dir, base_dir, adapter_index, jobs, results):
 
     try:
         for event in worker.stream(take):
-            results.send((event[0], event[1].index, *event[2:]))
+            send((event[0], event[1].index, *event[2:]))
     except OSError:  # BrokenPipeError: the batch process is gone (PR_SET_PDEATHSIG kills us)
         return
 
@@ -216,7 +233,9 @@ def run_processes(jobs, out_dir, base_dir, on_record, workers: int, adapter_indi
 
     def take(worker, message):
         kind, index = message[0], message[1]
-        if kind == "start":
+        if kind == "warning":  # the worker's (forward_warning): said here, once
+            warnings.warn(message[2], stacklevel=2)
+        elif kind == "start":
             worker.rendering[index] = time.monotonic()
             line.attempt(by_index[index])
         else:
