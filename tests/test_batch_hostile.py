@@ -759,3 +759,29 @@ def test_a_worker_process_warning_is_one_line_said_once(tmp_path, capfd):
         "replaced by a new file (written whole, then renamed into place), and the other names "
         "keep the old content; said once, for every file this run replaces"], err
     assert "UserWarning" not in err
+
+
+def test_a_scene_path_written_from_the_current_folder_names_the_one_to_write(tmp_path,
+                                                                             monkeypatch, capsys):
+    """Scene paths are read from the spec's folder: `wgpu-il batch specs/s.json` naming
+    `models/box.obj` (a path from the current folder) said "scene file 'specs/models/box.obj'
+    does not exist", not why it looked there nor what to write."""
+    (tmp_path / "models").mkdir()
+    (tmp_path / "specs").mkdir()
+    (tmp_path / "models" / "box.obj").write_text(OBJ.format(top=0.3))
+    spec_file(tmp_path / "specs", dict(OBJ_SPEC, scenes=["models/box.obj"]), "s.json")
+    spec_file(tmp_path / "specs", dict(OBJ_SPEC, scenes=["nowhere/box.obj"]), "t.json")
+    monkeypatch.chdir(tmp_path)
+    assert main(["batch", "specs/s.json", "--out", "out", "--no-progress"]) == 1
+    assert capsys.readouterr().err == (
+        "wgpu-il: error: scenes[0] 'models/box.obj': no such file in specs, the spec's folder, "
+        "which relative scene paths are read from; models/box.obj from the current folder "
+        "exists: write it as '../models/box.obj' (from the spec's folder) or as an absolute "
+        "path\n")
+    assert main(["batch", "specs/t.json", "--out", "out", "--no-progress"]) == 1
+    assert capsys.readouterr().err == (
+        "wgpu-il: error: scenes[0] 'nowhere/box.obj': no such file in specs, the spec's "
+        "folder, which relative scene paths are read from\n")
+    assert not (tmp_path / "out").exists()
+    spec_file(tmp_path / "specs", dict(OBJ_SPEC, scenes=["../models/box.obj"]), "s.json")
+    assert main(["batch", "specs/s.json", "--out", "out", "--no-progress"]) == 0

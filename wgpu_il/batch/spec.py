@@ -520,6 +520,28 @@ def job_scene_path(scene: str, base_dir: Path) -> Path | None:
     return path if path.is_absolute() else Path(base_dir) / path
 
 
+def check_scene_file(index: int, scene: str, base_dir: Path) -> None:
+    """A relative scene path that names no file from the spec's folder, where relative paths
+    are read from, is one line saying so, and naming the path to write where the file is
+    there from the current folder: `wgpu-il batch specs/s.json` with `models/box.obj` (beside
+    `specs/`, as a shell path from the current folder) was "scene file 'specs/models/box.obj'
+    does not exist", the path it had looked in but not why there."""
+    import os
+
+    path = job_scene_path(scene, base_dir)
+    if path is None or Path(scene).is_absolute() or os.path.lexists(path):
+        return
+    folder = str(base_dir) if str(base_dir) not in ("", ".") else "the current folder"
+    here = Path(scene)
+    hint = ""
+    if here.is_file():
+        rel = Path(os.path.relpath(here.resolve(), Path(base_dir).resolve())).as_posix()
+        hint = (f"; {scene} from the current folder exists: write it as {rel!r} (from the "
+                "spec's folder) or as an absolute path")
+    raise SpecError(f"scenes[{index}] {scene!r}: no such file in {folder}, the spec's folder, "
+                    f"which relative scene paths are read from{hint}")
+
+
 def load_job_scene(scene: str, base_dir: Path):
     """Load a scene by name or path (relative paths: from the spec's folder)."""
     from ..scenes.load import load_scene
@@ -586,6 +608,7 @@ def expand_jobs(spec: BatchSpec) -> list[Job]:
     digits = max(5, len(str(_job_count(spec) - 1)))
     jobs = []
     for scene_index, scene_ref in enumerate(spec.scenes):
+        check_scene_file(scene_index, scene_ref, spec.base_dir)
         scene = load_job_scene(scene_ref, spec.base_dir)
         lo, hi = scene.bounds()
         bounds = (np.asarray(lo, np.float64), np.asarray(hi, np.float64))
