@@ -785,3 +785,17 @@ def test_a_scene_path_written_from_the_current_folder_names_the_one_to_write(tmp
     assert not (tmp_path / "out").exists()
     spec_file(tmp_path / "specs", dict(OBJ_SPEC, scenes=["../models/box.obj"]), "s.json")
     assert main(["batch", "specs/s.json", "--out", "out", "--no-progress"]) == 0
+
+
+def test_a_manifest_rewrite_killed_midway_leaves_no_temporary_behind(tmp_path):
+    """A kill during the manifest's atomic rewrite (dropping a cut-off line, or --update's
+    keep_only) left `.manifest.jsonl.XXXXXXXX.jsonl`, as big as the manifest, which no later
+    run removed. The next run removes it (it holds the folder's lock: no live writer owns
+    one); a file of the user's such as `.manifest.jsonl.bak` stays."""
+    path, out = spec_file(tmp_path), tmp_path / "out"
+    out.mkdir()
+    stale, kept = out / ".manifest.jsonl.k2j4_x9q.jsonl", out / ".manifest.jsonl.bak"
+    stale.write_text('{"job": "00000_cornell_c0_l0_s0"}\n' * 1000)
+    kept.write_text("mine\n")
+    assert run_batch(path, out, progress=False, limit=1).done == 1
+    assert not stale.exists() and kept.read_text() == "mine\n"

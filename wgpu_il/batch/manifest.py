@@ -94,7 +94,13 @@ def is_complete(job: Job, record: dict | None, out_dir: Path) -> bool:
 
 class Manifest:
     def __init__(self, out_dir: Path):
+        """Read DIR's manifest; made under the batch's lock (run._lock), so that no writer
+        but a dead one can have left the manifest's own temporaries: they are removed (a
+        kill in the middle of a rewrite below, or of keep_only's, left one beside it, as big
+        as the manifest: 2.5 GB for a million jobs, which no later run took away)."""
         self.path = Path(out_dir) / MANIFEST
+        for stale in Path(out_dir).glob(io.temporary_glob(MANIFEST)):
+            stale.unlink(missing_ok=True)
         records, bad, cut = _parse(self.path)
         foreign = [n for n in bad if n != cut]
         if foreign:
