@@ -799,3 +799,20 @@ def test_a_manifest_rewrite_killed_midway_leaves_no_temporary_behind(tmp_path):
     kept.write_text("mine\n")
     assert run_batch(path, out, progress=False, limit=1).done == 1
     assert not stale.exists() and kept.read_text() == "mine\n"
+
+
+@pytest.mark.parametrize("scenes, says", [
+    (["cornell", "occluder", "cornell"], "scenes[2] 'cornell' is scenes[0] 'cornell' again"),
+    (["box.obj", "./box.obj"], "scenes[1] './box.obj' is scenes[0] 'box.obj' again")])
+def test_a_scene_listed_twice_is_refused_as_a_sweep_value_is(tmp_path, scenes, says):
+    """`scenes: ["cornell", "cornell"]` (or one file written two ways) with the scene's own
+    camera and light: every job of the copy rendered the first's images again under another
+    id, as a sweep value listed twice did before it was refused."""
+    from wgpu_il.batch import SpecError, load_spec
+
+    (tmp_path / "box.obj").write_text(OBJ.format(top=0.3))
+    with pytest.raises(SpecError, match=re.escape(says) + r": each of its jobs would render "
+                                                          r"the same scene again"):
+        load_spec(spec_file(tmp_path, {"scenes": scenes, "outputs": ["image"]}))
+    assert load_spec(spec_file(tmp_path, {"scenes": ["atrium", "atrium:4"],
+                                          "outputs": ["image"]})).scenes == ["atrium", "atrium:4"]

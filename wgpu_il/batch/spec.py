@@ -291,6 +291,7 @@ def parse_spec(data, base_dir=".") -> BatchSpec:
     if not isinstance(scenes, list) or not scenes or not all(isinstance(s, str) and s for s in scenes):
         raise SpecError("'scenes' must be a non-empty list of built-in scene names or file paths, "
                         f"e.g. [\"cornell\"]; got {scenes!r}")
+    _check_scenes_once(scenes, Path(base_dir))
     cameras = _entries(data.get("cameras", ["scene"]), "cameras", samplers.CAMERA_SAMPLERS,
                        samplers.check_camera)
     lights = _entries(data.get("lights", ["scene"]), "lights", samplers.LIGHT_SAMPLERS,
@@ -320,6 +321,26 @@ def parse_spec(data, base_dir=".") -> BatchSpec:
     spec.resolved = [resolved_settings(spec.settings, combo)
                      for combo in spec.sweep_combinations()]
     return spec
+
+
+def _check_scenes_once(scenes: list[str], base_dir: Path) -> None:
+    """A scene listed twice (the same name, or the same file however written: `box.obj` and
+    `./box.obj`) is refused, as a sweep value listed twice is: with explicit or the scene's
+    own cameras and lights, every job of the second copy rendered the first's images again
+    under other ids (sampler draws differ by scene index, which a sampler's `count` gives
+    without a copy)."""
+    import os
+
+    seen: dict[str, int] = {}
+    for i, scene in enumerate(scenes):
+        path = job_scene_path(scene, base_dir)
+        same = scene if path is None else os.path.normcase(os.path.abspath(path))
+        if same in seen:
+            raise SpecError(f"scenes[{i}] {scene!r} is scenes[{seen[same]}] "
+                            f"{scenes[seen[same]]!r} again: each of its jobs would render the "
+                            "same scene again under another id; keep one (a sampler's 'count' "
+                            "draws more cameras or lights)")
+        seen[same] = i
 
 
 #: jobs one spec may expand to. Each job is held in memory from the start (~2 KB with its
