@@ -144,3 +144,30 @@ def test_an_exported_scene_keeps_the_replaced_files_permissions(tmp_path):
     os.chmod(target, 0o600)
     export_gltf(builtin_scene("cornell"), target)
     assert mode(target) == 0o600 and sorted(tmp_path.iterdir()) == [target]
+
+
+@pytest.mark.parametrize("code, fails", [(28, "no space left on the device"), (5, "input/output"),
+                                         (22, None), (38, None)])
+def test_what_fsync_raises_fails_the_write_unless_the_disk_cannot_sync(tmp_path, monkeypatch,
+                                                                        code, fails):
+    """ENOSPC (NFS may report a full disk only at fsync) or EIO from the file's fsync fails the
+    write in one line, the old file untouched and no temporary left; EINVAL or ENOSYS (a file
+    system that cannot sync, some FUSE mounts) is no reason to refuse a write that worked."""
+    import errno
+
+    target = tmp_path / "a.npy"
+    io.save(target, np.zeros(3))
+
+    def fsync(fd):
+        raise OSError(code, os.strerror(code))
+
+    monkeypatch.setattr(os, "fsync", fsync)
+    if fails:
+        with pytest.raises(io.OutputError, match=f"cannot write {target}: {fails}"):
+            io.save(target, np.ones(3))
+        assert np.load(target).tolist() == [0, 0, 0]
+    else:
+        assert code in (errno.EINVAL, errno.ENOSYS)
+        io.save(target, np.ones(3))
+        assert np.load(target).tolist() == [1, 1, 1]
+    assert sorted(tmp_path.iterdir()) == [target] and io.live_temporaries() == []

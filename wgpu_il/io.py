@@ -303,6 +303,23 @@ def sync_folder(folder) -> None:
         os.close(fd)
 
 
+#: what fsync raises on a file system that cannot sync (some FUSE mounts, special files):
+#: nothing more can be done there, so the write goes on as it did before it synced. Any other
+#: error (EIO; ENOSPC or EDQUOT, which NFS may report only here) fails the write.
+_CANNOT_SYNC = {errno.EINVAL, errno.ENOSYS, errno.ENOTSUP, errno.EOPNOTSUPP}
+
+
+def _sync_file(path) -> None:
+    fd = os.open(path, os.O_RDONLY)
+    try:
+        os.fsync(fd)
+    except OSError as e:
+        if e.errno not in _CANNOT_SYNC:
+            raise
+    finally:
+        os.close(fd)
+
+
 def publish(tmp: Path, path: Path, sync: bool = True) -> None:
     """Rename `tmp` onto `path` (a symlink: onto its target, see `written_path`), with the
     replaced file's permissions (replaced_mode), its bytes on the disk first, and the folder's
@@ -321,11 +338,7 @@ def publish(tmp: Path, path: Path, sync: bool = True) -> None:
     target = written_path(path)
     try:
         os.chmod(tmp, replaced_mode(target))
-        fd = os.open(tmp, os.O_RDONLY)
-        try:
-            os.fsync(fd)
-        finally:
-            os.close(fd)
+        _sync_file(tmp)
         warn_of_hard_links(target)
         os.replace(tmp, target)
     except OSError as e:
