@@ -538,6 +538,32 @@ def test_a_gltf_scene_digest_covers_the_buffers_it_names(tmp_path):
     assert scene_digest("cornell", tmp_path) is None
 
 
+def test_a_glb_scene_digest_covers_the_files_its_uris_name(tmp_path):
+    """A .glb may keep buffers past the first, and images, in files its URIs name (glTF 4.4):
+    only a .gltf's were followed, so a .glb's external texture edited in place left its jobs
+    "done". A .glb naming no file keeps the digest of its bytes alone."""
+    import hashlib
+    import struct
+
+    from wgpu_il.batch.spec import scene_digest
+
+    def glb(doc) -> bytes:
+        text = json.dumps(doc).encode()
+        text += b" " * (-len(text) % 4)
+        body = struct.pack("<II", len(text), 0x4E4F534A) + text
+        return struct.pack("<4sII", b"glTF", 2, 12 + len(body)) + body
+
+    (tmp_path / "plain.glb").write_bytes(glb({"asset": {"version": "2.0"}}))
+    assert scene_digest("plain.glb", tmp_path) == hashlib.sha256(
+        (tmp_path / "plain.glb").read_bytes()).hexdigest()
+    (tmp_path / "wood.png").write_bytes(b"one")
+    (tmp_path / "s.glb").write_bytes(glb({"asset": {"version": "2.0"},
+                                          "images": [{"uri": "wood.png"}]}))
+    before = scene_digest("s.glb", tmp_path)
+    (tmp_path / "wood.png").write_bytes(b"two")
+    assert scene_digest("s.glb", tmp_path) != before
+
+
 def test_an_obj_scene_digest_covers_its_mtl_and_textures(tmp_path):
     """An .obj's colours and textures are in the .mtl and the images its map_* lines name:
     editing either in place left the digest (the .obj's bytes alone) as it was, so a rerun

@@ -572,8 +572,8 @@ def load_job_scene(scene: str, base_dir: Path):
 
 
 def scene_digest(scene: str, base_dir: Path) -> str | None:
-    """sha256 of a scene file's bytes and, for a .gltf, of the buffer and image files its URIs
-    name, for a .obj, of its .mtl files and their texture maps (each side file's name and
+    """sha256 of a scene file's bytes and, for a .gltf or .glb, of the buffer and image files
+    its URIs name, for a .obj, of its .mtl files and their texture maps (each side file's name and
     bytes); None for a built-in scene. The key names the scene by its path only: a scene file
     edited in place gave a rerun nothing to render, its jobs "done" with the old content, and
     so did an .obj's .mtl or texture edited in place until they were followed here."""
@@ -586,11 +586,23 @@ def scene_digest(scene: str, base_dir: Path) -> str | None:
     except OSError:
         return None  # the loader says why, in one line
     sha.update(data)
-    if path.suffix.lower() == ".gltf":
-        try:
-            doc = json.loads(data)
-        except (ValueError, RecursionError):
-            doc = {}
+    if path.suffix.lower() in (".gltf", ".glb"):
+        if path.suffix.lower() == ".glb":
+            # a .glb's buffers past the first and its images may be files its URIs name too
+            # (glTF 4.4): they were left out. Its JSON chunk as the loader reads it; a .glb
+            # naming no file keeps the digest of its bytes alone, as datasets recorded it
+            from ..errors import SceneError
+            from ..scenes.gltf import GltfReader
+
+            try:
+                doc = GltfReader(path).doc
+            except SceneError:
+                doc = {}  # the loader says why
+        else:
+            try:
+                doc = json.loads(data)
+            except (ValueError, RecursionError):
+                doc = {}
         uris = [item.get("uri") for key in ("buffers", "images")
                 for item in (doc.get(key) or []) if isinstance(doc, dict) and isinstance(item, dict)]
         for uri in uris:
