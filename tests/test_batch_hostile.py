@@ -842,3 +842,29 @@ def test_a_scene_listed_twice_is_refused_as_a_sweep_value_is(tmp_path, scenes, s
         load_spec(spec_file(tmp_path, {"scenes": scenes, "outputs": ["image"]}))
     assert load_spec(spec_file(tmp_path, {"scenes": ["atrium", "atrium:4"],
                                           "outputs": ["image"]})).scenes == ["atrium", "atrium:4"]
+
+
+def test_yaml_aliases_that_make_a_spec_endless_are_one_line_at_once(tmp_path):
+    """`kernel: &r [*r]` (a list inside itself) was "internal error: ValueError: Circular
+    reference detected"; forty levels of `&b [*a, *a]` under `sweep` (2⁴⁰ values from a 1 KB
+    file) were a batch that never started. Both are one line within a second or so; an alias
+    used twice, as aliases are meant to be, is read as written."""
+    pytest.importorskip("yaml")
+    from wgpu_il.batch import SpecError, load_spec
+
+    head = "scenes: [cornell]\noutputs: [image]\n"
+    spec = tmp_path / "s.yaml"
+    spec.write_text(head + "sweep:\n  kernel: &r [3, *r]\n")
+    with pytest.raises(SpecError, match="a YAML alias .* puts a list or mapping inside itself"):
+        load_spec(spec)
+    levels = "".join(f"  a{i}: &a{i} [*a{i - 1}, *a{i - 1}]\n" for i in range(1, 40))
+    spec.write_text(head + "name:\n  a0: &a0 [3, 5]\n" + levels + "sweep:\n  kernel: *a39\n")
+    t0 = time.perf_counter()
+    with pytest.raises(SpecError, match=r"stand for more than 10,000,000 values"):
+        load_spec(spec)
+    assert time.perf_counter() - t0 < 5
+    spec.write_text("scenes: &s [cornell]\nname: *s\noutputs: [image]\n"
+                    "settings: {width: 32, height: 32, rsm_size: 32, kernel: 5}\n"
+                    "lights: [&l {type: point, position: [0, 0.5, 0]}, {group: [*l, *l]}]\n")
+    loaded = load_spec(spec)
+    assert loaded.scenes == ["cornell"] and len(loaded.lights) == 2

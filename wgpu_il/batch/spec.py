@@ -135,6 +135,7 @@ def load_spec(path) -> BatchSpec:
                             "spec as JSON") from None
         try:
             data = yaml.load(text, Loader=_yaml_loader(yaml))  # noqa: S506 — a SafeLoader
+            _check_aliases(data)
             _refuse_base60(data)
         except SpecError as e:
             raise SpecError(f"{path}: {e}") from None
@@ -188,18 +189,69 @@ def _base60_number(text: str):
     return sign * value
 
 
-def _refuse_base60(data, where: str = "") -> None:
+#: values a YAML spec may stand for with its aliases (*name) written out: a spec is read
+#: and checked as if written out (a sweep's values are compared as JSON text, each job's are
+#: recorded), far beyond what any spec writes (a million jobs of a sweep list is a million)
+MAX_SPEC_VALUES = 10_000_000
+
+
+def _check_aliases(data) -> None:
+    """YAML aliases that make the spec endless: a list or mapping inside itself (`&a [*a]`,
+    "internal error: ValueError: Circular reference detected"), or one standing for more
+    than MAX_SPEC_VALUES values (ten levels of `&b [*a, *a]` are 2¹⁰ copies: forty levels in
+    a sweep were a batch that never started, its values being compared). Each list and
+    mapping is looked into once: its size with the aliases written out is summed from its
+    items' (iteratively, with no recursion to run out of)."""
+    sizes: dict[int, int] = {}  # id → values it stands for, aliases written out
+    open_ids: set[int] = set()  # the lists and mappings around the one being looked into
+    stack = [(data, False)]
+
+    def items(node):
+        return list(node.values()) if isinstance(node, dict) else node
+
+    while stack:
+        node, closing = stack.pop()
+        key = id(node)
+        if closing:
+            open_ids.discard(key)
+            sizes[key] = 1 + sum(sizes.get(id(item), 1) for item in items(node))
+            if sizes[key] > MAX_SPEC_VALUES:
+                raise SpecError(f"its YAML aliases (*name) make it stand for more than "
+                                f"{MAX_SPEC_VALUES:,} values (an alias of an alias of ...): "
+                                "write the values out, or fewer of them")
+            continue
+        if key in sizes:
+            continue
+        open_ids.add(key)
+        stack.append((node, True))
+        for item in items(node):
+            if isinstance(item, (dict, list)):
+                if id(item) in open_ids:
+                    raise SpecError("a YAML alias (*name) puts a list or mapping inside itself, "
+                                    "which no spec can be: write its values out")
+                if id(item) not in sizes:
+                    stack.append((item, False))
+
+
+def _refuse_base60(data, where: str = "", seen: set | None = None) -> None:
     """A base-60 scalar anywhere but the free-text `name` is refused in one line naming it:
     PyYAML's YAML 1.1 float resolver read `exposure: 1:30.5` as 90.5, silently another
     number than a YAML 1.2 reader (or its writer) sees, and `seed: 1:30` was text that failed
-    as "must be a non-negative integer, got '1:30'", without saying why it is text."""
+    as "must be a non-negative integer, got '1:30'", without saying why it is text. Each
+    mapping and list is looked into once: YAML aliases share them (ten levels of `[*a, *a]`
+    are 2¹⁰ paths to one list, a "billion laughs" spec; `&a [*a]` is a list inside itself)."""
+    seen = set() if seen is None else seen
+    if isinstance(data, (dict, list)):
+        if id(data) in seen:
+            return
+        seen.add(id(data))
     if isinstance(data, dict):
         for key, value in data.items():
             if not (where == "" and key == "name"):
-                _refuse_base60(value, f"{where}.{key}" if where else str(key))
+                _refuse_base60(value, f"{where}.{key}" if where else str(key), seen)
     elif isinstance(data, list):
         for i, value in enumerate(data):
-            _refuse_base60(value, f"{where}[{i}]")
+            _refuse_base60(value, f"{where}[{i}]", seen)
     elif isinstance(data, _Base60):
         number = repr(data.number)  # 685230, not :g's 685230 or 6.8523e+06
         raise SpecError(f"line {data.line}: {where}: {data} is read as YAML 1.2, where it is text, "
