@@ -868,3 +868,12 @@ def test_yaml_aliases_that_make_a_spec_endless_are_one_line_at_once(tmp_path):
                     "lights: [&l {type: point, position: [0, 0.5, 0]}, {group: [*l, *l]}]\n")
     loaded = load_spec(spec)
     assert loaded.scenes == ["cornell"] and len(loaded.lights) == 2
+
+
+def test_batch_takes_minus_o_as_render_and_animate_do(tmp_path, capsys):
+    """`wgpu-il batch spec.json -o set` (-o as every other command writes its output) was
+    "the following arguments are required: --out", the -o given not named."""
+    out = tmp_path / "set"
+    assert main(["batch", str(spec_file(tmp_path)), "-o", str(out), "--limit", "1",
+                 "--no-progress"]) == 0, capsys.readouterr().err
+    assert len(read_records(out / "manifest.jsonl")[0]) == 1

@@ -17,7 +17,10 @@ def add_parser(sub) -> argparse.ArgumentParser:
             "per job and DIR/manifest.jsonl. A rerun skips finished jobs. docs/BATCH.md "
             "describes the spec."))
     p.add_argument("spec", help="job spec file (.json, .yaml); see examples/batch_cornell.json")
-    p.add_argument("--out", required=True, metavar="DIR", type=output_path, help="dataset folder (made if missing)")
+    # -o as render, animate and reference have it: `wgpu-il batch spec.json -o set` was
+    # "the following arguments are required: --out", the -o given not named
+    p.add_argument("-o", "--out", required=True, metavar="DIR", type=output_path,
+                   help="dataset folder (made if missing)")
     p.add_argument("--workers", type=int, metavar="N",
                    help="worker processes (with --ray: actors), each with its own Renderer "
                         "and adapter (default: one per GPU; without GPUs 1 process, or with "
