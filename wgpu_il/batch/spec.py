@@ -639,22 +639,17 @@ def scene_digest(scene: str, base_dir: Path) -> str | None:
         return None  # the loader says why, in one line
     sha.update(data)
     if path.suffix.lower() in (".gltf", ".glb"):
-        if path.suffix.lower() == ".glb":
-            # a .glb's buffers past the first and its images may be files its URIs name too
-            # (glTF 4.4): they were left out. Its JSON chunk as the loader reads it; a .glb
-            # naming no file keeps the digest of its bytes alone, as datasets recorded it
-            from ..errors import SceneError
-            from ..scenes.gltf import GltfReader
+        # the document as the loader reads it (its reader, from the bytes read here): a .glb's
+        # buffers past the first and its images may be files its URIs name too (glTF 4.4),
+        # and were left out, as were a .gltf's behind a byte-order mark (json.loads refused
+        # it); a file naming none keeps the digest of its bytes alone, as datasets recorded it
+        from ..errors import SceneError
+        from ..scenes.gltf import GltfReader
 
-            try:
-                doc = GltfReader(path).doc
-            except SceneError:
-                doc = {}  # the loader says why
-        else:
-            try:
-                doc = json.loads(data)
-            except (ValueError, RecursionError):
-                doc = {}
+        try:
+            doc = GltfReader(path, raw=data).doc
+        except SceneError:
+            doc = {}  # the loader says why
         uris = [item.get("uri") for key in ("buffers", "images")
                 for item in (doc.get(key) or []) if isinstance(doc, dict) and isinstance(item, dict)]
         for uri in uris:

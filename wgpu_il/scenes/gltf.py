@@ -62,12 +62,13 @@ _CHUNK_BIN = 0x004E4942
 
 
 class GltfReader:
-    def __init__(self, path: Path):
+    def __init__(self, path: Path, raw: bytes | None = None):
+        """`raw`: the file's bytes, already read (the batch's scene digest has them)."""
         self.context = "the file"  # what is being read, for errors no check anticipates
         self.path = path
         self.folder = path.parent
         self.bin_chunk: bytes | None = None
-        raw = self._read_bytes()
+        raw = self._read_bytes() if raw is None else raw
         self.source_bytes = len(raw)  # what declared sizes are checked against (limits.py)
         is_glb = path.suffix.lower() == ".glb" or raw[:4] == _GLB_MAGIC
         json_bytes = self._split_glb(raw) if is_glb else raw
