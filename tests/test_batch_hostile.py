@@ -562,8 +562,7 @@ def test_a_glb_scene_digest_covers_the_files_its_uris_name(tmp_path):
     before = scene_digest("s.glb", tmp_path)
     (tmp_path / "wood.png").write_bytes(b"two")
     assert scene_digest("s.glb", tmp_path) != before
-    # a .gltf saved with a byte-order mark (the loader reads it): json.loads refused it, and
-    # its files were left out of the digest
+    # a .gltf saved with a byte-order mark, read by the same reader: its files are followed
     (tmp_path / "bom.gltf").write_bytes(b"\xef\xbb\xbf" + json.dumps(
         {"asset": {"version": "2.0"}, "images": [{"uri": "wood.png"}]}).encode())
     before = scene_digest("bom.gltf", tmp_path)

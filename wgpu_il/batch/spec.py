@@ -641,8 +641,8 @@ def scene_digest(scene: str, base_dir: Path) -> str | None:
     if path.suffix.lower() in (".gltf", ".glb"):
         # the document as the loader reads it (its reader, from the bytes read here): a .glb's
         # buffers past the first and its images may be files its URIs name too (glTF 4.4),
-        # and were left out, as were a .gltf's behind a byte-order mark (json.loads refused
-        # it); a file naming none keeps the digest of its bytes alone, as datasets recorded it
+        # and were left out; a file naming none keeps the digest of its bytes alone, as
+        # datasets recorded it
         from ..errors import SceneError
         from ..scenes.gltf import GltfReader
 
