@@ -883,3 +883,27 @@ def test_batch_takes_minus_o_as_render_and_animate_do(tmp_path, capsys):
     assert main(["batch", str(spec_file(tmp_path)), "-o", str(out), "--limit", "1",
                  "--no-progress"]) == 0, capsys.readouterr().err
     assert len(read_records(out / "manifest.jsonl")[0]) == 1
+
+
+@pytest.mark.parametrize("line, says", [
+    ("sweep: {exposure: [!!binary aGVsbG8=]}",
+     "sweep.exposure[0]: b'hello' is a YAML bytes, which no spec value is"),
+    ("sweep: {exposure: [0, !!set {a}]}", "sweep.exposure[1]: {'a'} is a YAML set"),
+    ("settings: {1: 2, width: 32}", "settings: the key 1 is not text"),
+    ("settings: {exposure: !!timestamp 2001-12-14}",
+     "settings.exposure: datetime.date(2001, 12, 14) is a YAML date")])
+def test_yaml_values_no_json_spec_could_hold_are_one_line(tmp_path, line, says):
+    """PyYAML's explicit tags and number keys: in a sweep they were "internal error:
+    TypeError: Object of type bytes is not JSON serializable", a number key beside a text one
+    "'<' not supported between instances of 'str' and 'int'". A plain `2001-12-14` is text,
+    as YAML 1.2 reads it (a YAML 1.1 date in a sweep was that internal error too)."""
+    pytest.importorskip("yaml")
+    from wgpu_il.batch import SpecError, load_spec
+
+    spec = tmp_path / "s.yaml"
+    spec.write_text(f"scenes: [cornell]\noutputs: [image]\n{line}\n")
+    with pytest.raises(SpecError, match=re.escape(f"{spec}: {says}")):
+        load_spec(spec)
+    spec.write_text("scenes: [cornell]\noutputs: [image]\nsweep: {exposure: [2001-12-14]}\n")
+    with pytest.raises(SpecError, match="exposure must be a number, got '2001-12-14'"):
+        load_spec(spec)

@@ -136,7 +136,7 @@ def load_spec(path) -> BatchSpec:
         try:
             data = yaml.load(text, Loader=_yaml_loader(yaml))  # noqa: S506 — a SafeLoader
             _check_aliases(data)
-            _refuse_base60(data)
+            _check_yaml_values(data)
         except SpecError as e:
             raise SpecError(f"{path}: {e}") from None
         except yaml.YAMLError as e:
@@ -168,7 +168,7 @@ def _no_duplicate_keys(pairs) -> dict:
 class _Base60(str):
     """A plain YAML scalar such as `1:30` or `1:30.5`: text in YAML 1.2 (how a spec is read),
     the base-60 number 90 or 90.5 in YAML 1.1. Kept as text with its line and YAML 1.1's
-    number, for `_refuse_base60`'s message."""
+    number, for `_check_yaml_values`'s message."""
 
     line: int
     number: float
@@ -233,13 +233,21 @@ def _check_aliases(data) -> None:
                     stack.append((item, False))
 
 
-def _refuse_base60(data, where: str = "", seen: set | None = None) -> None:
-    """A base-60 scalar anywhere but the free-text `name` is refused in one line naming it:
-    PyYAML's YAML 1.1 float resolver read `exposure: 1:30.5` as 90.5, silently another
-    number than a YAML 1.2 reader (or its writer) sees, and `seed: 1:30` was text that failed
-    as "must be a non-negative integer, got '1:30'", without saying why it is text. Each
-    mapping and list is looked into once: YAML aliases share them (ten levels of `[*a, *a]`
-    are 2¹⁰ paths to one list, a "billion laughs" spec; `&a [*a]` is a list inside itself)."""
+def _check_yaml_values(data, where: str = "", seen: set | None = None) -> None:
+    """What a YAML spec holds that a JSON one could not, refused in one line naming its key,
+    anywhere but the free-text `name`:
+
+    - a base-60 scalar: PyYAML's YAML 1.1 float resolver read `exposure: 1:30.5` as 90.5,
+      silently another number than a YAML 1.2 reader (or its writer) sees, and `seed: 1:30`
+      was text that failed as "must be a non-negative integer, got '1:30'", without saying
+      why it is text;
+    - values of explicit tags (`!!binary`, `!!set`, `!!omap`, `!!timestamp`) and keys that
+      are not text: in a sweep they were "internal error: TypeError: Object of type bytes is
+      not JSON serializable", a number key beside a text one "'<' not supported between
+      instances of 'str' and 'int'".
+
+    Each mapping and list is looked into once: YAML aliases share them (ten levels of
+    `[*a, *a]` are 2¹⁰ paths to one list; _check_aliases has refused cycles)."""
     seen = set() if seen is None else seen
     if isinstance(data, (dict, list)):
         if id(data) in seen:
@@ -247,16 +255,23 @@ def _refuse_base60(data, where: str = "", seen: set | None = None) -> None:
         seen.add(id(data))
     if isinstance(data, dict):
         for key, value in data.items():
+            if not isinstance(key, str):
+                raise SpecError(f"{where or 'the spec'}: the key {key!r} is not text; a spec's "
+                                "keys are names (quote it if it is one)")
             if not (where == "" and key == "name"):
-                _refuse_base60(value, f"{where}.{key}" if where else str(key), seen)
+                _check_yaml_values(value, f"{where}.{key}" if where else key, seen)
     elif isinstance(data, list):
         for i, value in enumerate(data):
-            _refuse_base60(value, f"{where}[{i}]", seen)
+            _check_yaml_values(value, f"{where}[{i}]", seen)
     elif isinstance(data, _Base60):
         number = repr(data.number)  # 685230, not :g's 685230 or 6.8523e+06
         raise SpecError(f"line {data.line}: {where}: {data} is read as YAML 1.2, where it is text, "
                         f"not YAML 1.1's base-60 number {number}; write {number} for that "
                         f"number, or quote it ('{data}') where text is meant")
+    elif not isinstance(data, (str, int, float, type(None))):  # (bool is an int)
+        raise SpecError(f"{where}: {data!r}"[:200] + f" is a YAML {type(data).__name__}, which "
+                        "no spec value is (a JSON spec could not hold it either): write text, "
+                        "a number, true/false, null, a list or a mapping")
 
 
 def _yaml_loader(yaml):
@@ -287,8 +302,12 @@ def _yaml_loader(yaml):
     # as booleans, so `shadows: [off, grid]`, the docs' sweep written as YAML, was refused as
     # "shadows must be one of [...], got False"
     bool_tag, int_tag = "tag:yaml.org,2002:bool", "tag:yaml.org,2002:int"
+    # and no timestamps (YAML 1.2 has none: `2001-12-14` is text): a date in a sweep was
+    # "internal error: TypeError: Object of type date is not JSON serializable", elsewhere
+    # "got datetime.date(2001, 12, 14)"
+    dropped = (bool_tag, int_tag, "tag:yaml.org,2002:timestamp")
     SpecLoader.yaml_implicit_resolvers = {
-        first: [(tag, regexp) for tag, regexp in resolvers if tag not in (bool_tag, int_tag)]
+        first: [(tag, regexp) for tag, regexp in resolvers if tag not in dropped]
         for first, resolvers in yaml.SafeLoader.yaml_implicit_resolvers.items()}
     SpecLoader.add_implicit_resolver(
         bool_tag, re.compile(r"^(?:true|True|TRUE|false|False|FALSE)$"), list("tTfF"))
@@ -305,7 +324,7 @@ def _yaml_loader(yaml):
 
     SpecLoader.add_constructor(int_tag, integer)
     # base-60 (`1:30`), ahead of SafeLoader's float resolver, which reads `1:30.5` as 90.5:
-    # text here, as in YAML 1.2, and kept as a _Base60 for _refuse_base60's line
+    # text here, as in YAML 1.2, and kept as a _Base60 for _check_yaml_values's line
     base60_tag = "tag:wgpu-il,2025:base60"
     for first in "-+0123456789":
         SpecLoader.yaml_implicit_resolvers.setdefault(first, []).insert(0, (base60_tag, _BASE60))
