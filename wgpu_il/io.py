@@ -326,7 +326,7 @@ def publish(tmp: Path, path: Path, sync: bool = True) -> None:
     entry after (`sync`: False where the caller syncs the folder once after many renames).
 
     Why the fsyncs: renamed without one, a power cut can leave the good name holding an empty
-    or zero-filled file on ext4 without data=ordered (and on XFS, btrfs), the new file's
+    or zero-filled file on ext4 without data=ordered (and on XFS), the new file's
     blocks not yet written when the rename was: "whole or not at all" is only true of what
     reached the disk. Cost, measured on the 2-core lavapipe development machine (ext4 on a VM
     disk, shared and loaded): a batch of 100 jobs of 32² (image.png + direct.npy: 200 files,
