@@ -36,7 +36,7 @@ def test_a_replaced_file_keeps_its_permissions(tmp_path, write):
         write(tmp_path / "new")
         (new,) = tmp_path.iterdir()
         assert mode(new) == 0o644
-        for kept in (0o640, 0o444, 0o600):
+        for kept in (0o640, 0o444, 0o600, 0o200):  # (0o200: unreadable, but by root)
             os.chmod(new, kept)
             write(tmp_path / "new")
             assert mode(new) == kept, oct(mode(new))
@@ -171,3 +171,34 @@ def test_what_fsync_raises_fails_the_write_unless_the_disk_cannot_sync(tmp_path,
         io.save(target, np.ones(3))
         assert np.load(target).tolist() == [1, 1, 1]
     assert sorted(tmp_path.iterdir()) == [target] and io.live_temporaries() == []
+
+
+def test_a_replaced_write_only_file_is_replaced_by_its_owner():
+    """The replaced file's mode was given to the temporary before it was opened to be synced:
+    replacing an output of mode 0200 (or 0) failed "permission denied" for anyone but root.
+    Run as an unprivileged user (nobody, through setpriv: the tests run as root here)."""
+    import shutil
+    import subprocess
+    import sys
+
+    if os.geteuid() != 0 or shutil.which("setpriv") is None:
+        pytest.skip("needs root and setpriv to run a write as an unprivileged user")
+    import tempfile
+
+    # (pytest's tmp_path lies in a folder only root may enter)
+    folder = Path(tempfile.mkdtemp(prefix="wgpu-il-nobody-"))
+    os.chmod(folder, 0o755)
+    os.chown(folder, 65534, 65534)
+    script = ("import os, sys, numpy as np\n"
+              f"sys.path.insert(0, {str(Path(__file__).resolve().parents[1])!r})\n"
+              "from wgpu_il import io\n"
+              f"p = {str(folder / 'a.npy')!r}\n"
+              "io.save(p, np.zeros(3)); os.chmod(p, 0o200)\n"
+              "io.save(p, np.ones(3)); print(oct(os.stat(p).st_mode & 0o777))\n")
+    try:
+        done = subprocess.run(["setpriv", "--reuid=65534", "--regid=65534", "--clear-groups",
+                               sys.executable, "-c", script], capture_output=True, text=True,
+                              timeout=120)
+    finally:
+        shutil.rmtree(folder)
+    assert done.returncode == 0 and done.stdout.strip() == "0o200", done.stderr[-500:]

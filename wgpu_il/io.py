@@ -337,8 +337,8 @@ def publish(tmp: Path, path: Path, sync: bool = True) -> None:
     its folder (so the batch syncs a job's folder once, batch/writing.py)."""
     target = written_path(path)
     try:
-        os.chmod(tmp, replaced_mode(target))
-        _sync_file(tmp)
+        _sync_file(tmp)  # before the chmod: a replaced file of mode 0200 or 0 gives one we
+        os.chmod(tmp, replaced_mode(target))  # could no longer open to sync (not being root)
         warn_of_hard_links(target)
         os.replace(tmp, target)
     except OSError as e:
