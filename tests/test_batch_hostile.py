@@ -907,3 +907,44 @@ def test_yaml_values_no_json_spec_could_hold_are_one_line(tmp_path, line, says):
     spec.write_text("scenes: [cornell]\noutputs: [image]\nsweep: {exposure: [2001-12-14]}\n")
     with pytest.raises(SpecError, match="exposure must be a number, got '2001-12-14'"):
         load_spec(spec)
+
+
+def test_a_gpu_error_wgpu_only_logs_fails_the_jobs_in_flight(tmp_path, monkeypatch, capsys):
+    """wgpu logs (not raises) a GPU error it cannot pin on the call that caused it; `render`
+    then refuses to write the frame (messages.check_gpu_errors), but the batch wrote the
+    files of the frames in flight and recorded them done: images not to be trusted, kept by
+    every rerun. They fail with the error (one line), the others are done, and a rerun
+    renders the failed ones. Through run_batch from Python (no CLI session) and the CLI."""
+    import logging
+
+    from wgpu_il.frameloop import FrameLoop
+
+    real, logged = FrameLoop.collect, []
+
+    def collect(self):
+        frame = real(self)
+        if not logged:
+            logged.append(1)
+            logging.getLogger("wgpu").error("Validation Error\nCaused by: buffer too large")
+        return frame
+
+    path, out = spec_file(tmp_path), tmp_path / "out"
+    with monkeypatch.context() as m:
+        m.setattr(FrameLoop, "collect", collect)
+        result = run_batch(path, out, progress=False)
+    records = read_records(out / "manifest.jsonl")[0]
+    failed = [r for r in records if r["status"] == "failed"]
+    assert 1 <= result.failed == len(failed) <= 2 and result.done == 6 - len(failed)
+    assert {r["error"] for r in failed} == {
+        "GpuError: the GPU reported an error while its frame was in flight, so its files are "
+        "not written: Validation Error; Caused by: buffer too large"}
+    assert all(not (out / r["job"] / "image.png").exists() for r in failed)
+    assert run_batch(path, out, progress=False).done == len(failed)
+
+    logged.clear()
+    out2 = tmp_path / "out2"
+    with monkeypatch.context() as m:
+        m.setattr(FrameLoop, "collect", collect)
+        assert main(["batch", str(path), "--out", str(out2), "--no-progress"]) == 1
+    err = capsys.readouterr().err
+    assert "GPU reported an error while its frame was in flight" in err, err

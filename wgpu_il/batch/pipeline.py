@@ -35,6 +35,7 @@ from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from .. import messages
 from ..errors import WgpuIlError
 from .samplers import make_camera, make_light
 from .spec import Job
@@ -87,6 +88,11 @@ class JobPipeline:
         self.loop = None  # frameloop.FrameLoop of the current (settings, scene)
         self.loop_key = None
         self.writers = None  # ThreadPoolExecutor, made for the first write
+        messages.watch_gpu_errors()
+        #: messages.gpu_errors already held against a job, and the jobs whose frames were in
+        #: flight when a new one came, which fail with it (a logged error names no frame)
+        self.gpu_errors_seen = len(messages.gpu_errors)
+        self.gpu_error_for: dict[_Entry, str] = {}
 
     def __len__(self) -> int:
         return len(self.entries)
@@ -179,7 +185,26 @@ class JobPipeline:
                 continue
             self._write(entry, frame)
 
+    def _gpu_error(self, entry: _Entry) -> str | None:
+        """The GPU error wgpu logged (instead of raising it) while `entry`'s frame was in
+        flight, if one was: the batch wrote such a frame's files and recorded it done (the
+        CLI's render refuses to write one, messages.check_gpu_errors). Which frame it
+        belongs to is not known, so every job then in flight fails with it; a rerun renders
+        them again."""
+        if len(messages.gpu_errors) > self.gpu_errors_seen:
+            said = messages.gpu_errors[self.gpu_errors_seen]
+            self.gpu_errors_seen = len(messages.gpu_errors)
+            for other in self.on_gpu:
+                self.gpu_error_for[other] = said
+            return said
+        return self.gpu_error_for.pop(entry, None)
+
     def _write(self, entry: _Entry, frame) -> None:
+        said = self._gpu_error(entry)
+        if said is not None:
+            entry.error = (f"GpuError: the GPU reported an error while its frame was in flight, "
+                           f"so its files are not written: {said}")
+            return
         entry.timings["render_ms"] = (time.perf_counter() - entry.submitted) * 1e3
         if frame.timings.get("frame") is not None:
             entry.timings["gpu_frame_ms"] = frame.timings["frame"]
@@ -234,4 +259,5 @@ class JobPipeline:
             self.writers = None
         self.entries.clear()
         self.on_gpu.clear()
+        self.gpu_error_for.clear()
         self.loop = self.loop_key = None
