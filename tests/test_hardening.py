@@ -695,3 +695,18 @@ def test_triangles_too_large_for_lavapipe_are_warned_about(renderer):
     floor.transform = np.diag([2 * CPU_MAX_EDGE_M / 0.556, 1.0, 1.0, 1.0]) @ floor.transform
     with pytest.warns(UserWarning, match=r"'cornell'.*edges up to 2e\+05 m.*subdivide"):
         renderer.render(huge, buffers=())
+
+
+def test_a_cli_sessions_gpu_errors_end_with_it():
+    """A GPU error wgpu logged during one CLI call (`main([...])` from Python, a test) stayed
+    in messages.gpu_errors after it: every frame written from Python later in the process
+    (writers' check of each frame) refused with that old error."""
+    import logging
+
+    from wgpu_il import messages
+
+    with messages.cli_session():
+        logging.getLogger("wgpu").error("Validation Error\nCaused by: buffer too large")
+        with pytest.raises(WgpuIlError, match="buffer too large"):
+            messages.check_gpu_errors()
+    messages.check_gpu_errors()  # no error of this code's

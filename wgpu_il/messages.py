@@ -155,32 +155,8 @@ class _OneLineLogHandler(logging.Handler):
             warning(f"{record.name}: {record.getMessage()}")
 
 
-#: GPU errors wgpu logged (instead of raising) during this CLI session (or since
-#: watch_gpu_errors, outside one).
+#: GPU errors wgpu logged (instead of raising) during this CLI session.
 gpu_errors: list[str] = []
-
-
-class _GpuErrorHandler(logging.Handler):
-    """Only the GPU errors wgpu logs, into gpu_errors (the rest is left to other handlers)."""
-
-    def emit(self, record):
-        with contextlib.suppress(Exception):
-            if record.name.split(".")[0] == "wgpu":
-                gpu_errors.append(one_line(record.getMessage())[:300])
-
-
-_gpu_error_handler: _GpuErrorHandler | None = None
-
-
-def watch_gpu_errors() -> None:
-    """Collect the GPU errors wgpu logs into gpu_errors from now on, also outside a
-    cli_session (a batch's worker process, run_batch called from Python), where they went
-    to logging's last-resort stderr line or nowhere, and the batch wrote the frame's files as
-    a good job's. Installed once a process, on the root logger (as cli_session's handler)."""
-    global _gpu_error_handler
-    if _gpu_error_handler is None:
-        _gpu_error_handler = _GpuErrorHandler(logging.ERROR)
-        logging.getLogger().addHandler(_gpu_error_handler)
 
 
 def check_gpu_errors() -> None:
@@ -219,6 +195,10 @@ def cli_session():
             warnings.showwarning = old_show
             sys.unraisablehook = old_hook
             root.removeHandler(handler)
+            # the session's: left behind, they made every frame written from Python after a
+            # CLI call in the same process refuse (writers._check_frame), a GPU error of
+            # another render long gone
+            gpu_errors.clear()
 
 
 class OneLineParser(argparse.ArgumentParser):

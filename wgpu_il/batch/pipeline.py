@@ -26,6 +26,8 @@ which the pipelined loop cannot give, renders with render() after the frames in 
 
 from __future__ import annotations
 
+import contextlib
+import logging
 import os
 import socket
 import time
@@ -35,8 +37,8 @@ from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from .. import messages
 from ..errors import WgpuIlError
+from ..messages import one_line
 from .samplers import make_camera, make_light
 from .spec import Job
 from .writing import write_job_files
@@ -47,6 +49,33 @@ FRAMES_IN_FLIGHT = 2
 WRITER_THREADS = 3
 #: jobs a worker holds at once (on the GPU or being written): the bound on its memory
 JOBS_IN_FLIGHT = 5
+
+
+#: GPU errors wgpu logged (instead of raising them) in this process, one line each, from the
+#: first JobPipeline on. The batch's own list, not messages.gpu_errors: that one is a CLI
+#: session's, and fed outside one it made every later frame written from Python refuse
+logged_gpu_errors: list[str] = []
+
+
+class _GpuErrorLog(logging.Handler):
+    def emit(self, record):
+        with contextlib.suppress(Exception):
+            if record.name.split(".")[0] == "wgpu":
+                logged_gpu_errors.append(one_line(record.getMessage())[:300])
+
+
+_gpu_error_log: _GpuErrorLog | None = None
+
+
+def watch_gpu_errors() -> None:
+    """Collect the GPU errors wgpu logs into logged_gpu_errors, once a process, on the root
+    logger (never creating wgpu's logger: it insists on its own class). Outside a CLI session
+    (a worker process, run_batch from Python) they went to logging's last-resort stderr line
+    or nowhere, and inside one nobody asked: the batch wrote the frames' files as good jobs'."""
+    global _gpu_error_log
+    if _gpu_error_log is None:
+        _gpu_error_log = _GpuErrorLog(logging.ERROR)
+        logging.getLogger().addHandler(_gpu_error_log)
 
 
 class JobError(WgpuIlError):
@@ -88,10 +117,10 @@ class JobPipeline:
         self.loop = None  # frameloop.FrameLoop of the current (settings, scene)
         self.loop_key = None
         self.writers = None  # ThreadPoolExecutor, made for the first write
-        messages.watch_gpu_errors()
-        #: messages.gpu_errors already held against a job, and the jobs whose frames were in
+        watch_gpu_errors()
+        #: logged_gpu_errors already held against a job, and the jobs whose frames were in
         #: flight when a new one came, which fail with it (a logged error names no frame)
-        self.gpu_errors_seen = len(messages.gpu_errors)
+        self.gpu_errors_seen = len(logged_gpu_errors)
         self.gpu_error_for: dict[_Entry, str] = {}
 
     def __len__(self) -> int:
@@ -191,9 +220,9 @@ class JobPipeline:
         CLI's render refuses to write one, messages.check_gpu_errors). Which frame it
         belongs to is not known, so every job then in flight fails with it; a rerun renders
         them again."""
-        if len(messages.gpu_errors) > self.gpu_errors_seen:
-            said = messages.gpu_errors[self.gpu_errors_seen]
-            self.gpu_errors_seen = len(messages.gpu_errors)
+        if len(logged_gpu_errors) > self.gpu_errors_seen:
+            said = logged_gpu_errors[self.gpu_errors_seen]
+            self.gpu_errors_seen = len(logged_gpu_errors)
             for other in self.on_gpu:
                 self.gpu_error_for[other] = said
             return said
