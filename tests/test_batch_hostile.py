@@ -815,6 +815,13 @@ def test_a_scene_path_written_from_the_current_folder_names_the_one_to_write(tmp
         "wgpu-il: error: scenes[0] 'nowhere/box.obj': no such file in specs, the spec's "
         "folder, which relative scene paths are read from\n")
     assert not (tmp_path / "out").exists()
+    # `~` is a shell's: nothing expands it in a spec
+    monkeypatch.setenv("HOME", str(tmp_path))
+    spec_file(tmp_path / "specs", dict(OBJ_SPEC, scenes=["~/models/box.obj"]), "u.json")
+    assert main(["batch", "specs/u.json", "--out", "out", "--no-progress"]) == 1
+    assert capsys.readouterr().err.endswith(
+        "which relative scene paths are read from; a spec's paths are not expanded as a "
+        f"shell's (~ is no home folder here): write '{tmp_path / 'models' / 'box.obj'}'\n")
     spec_file(tmp_path / "specs", dict(OBJ_SPEC, scenes=["../models/box.obj"]), "s.json")
     assert main(["batch", "specs/s.json", "--out", "out", "--no-progress"]) == 0
 

@@ -407,7 +407,11 @@ def check_scene_file(index: int, scene: str, base_dir: Path) -> None:
     folder = str(base_dir) if str(base_dir) not in ("", ".") else "the current folder"
     here = Path(scene)
     hint = ""
-    if here.is_file():
+    if scene.startswith("~") and Path(scene).expanduser().is_file():
+        # a shell expands ~ on the command line; nothing does in a spec's text
+        hint = (f"; a spec's paths are not expanded as a shell's (~ is no home folder here): "
+                f"write {str(Path(scene).expanduser())!r}")
+    elif here.is_file():
         rel = Path(os.path.relpath(here.resolve(), Path(base_dir).resolve())).as_posix()
         hint = (f"; {scene} from the current folder exists: write it as {rel!r} (from the "
                 "spec's folder) or as an absolute path")
