@@ -233,6 +233,10 @@ def cli_session():
             warnings.showwarning = old_show
             sys.unraisablehook = old_hook
             root.removeHandler(handler)
+            # the session's: left behind, they made every frame written from Python after a
+            # CLI call in the same process refuse (writers._check_frame), a GPU error of
+            # another render long gone
+            gpu_errors.clear()
 
 
 def _near(word: str, candidates) -> str | None:

@@ -85,6 +85,11 @@ def known_buffer_names() -> set[str]:
     return names
 
 
+#: the 8-bit buffers (rgba8unorm): `display`, the tonemapped sRGB-encoded image. No EXR holds
+#: them (io.save refuses; the CLI and the batch spec before rendering): an EXR is read as linear
+EIGHT_BIT = ("display",)
+
+
 def texture_names(passes) -> list[str]:
     """The readable textures `passes` write, once each, in frame order (scratch ones are
     internal: they hold nothing meaningful once the frame is done)."""
