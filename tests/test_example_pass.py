@@ -137,3 +137,50 @@ def test_enabled_unregister_and_refusals(example):
     assert Darkness not in frame_pass_order()
     with pytest.raises(SettingsError, match="not an added pass"):
         unregister_pass(Darkness)
+
+
+def test_unregistered_pass_is_dropped_by_renderers_and_frames_in_flight_keep_theirs(example):
+    """unregister_pass: a renderer that ran the pass lets go of its instance (pipeline, bind
+    groups) and its output texture at its next frame (it kept them for good, one set per pass
+    ever added); a frame recorded before the unregister, still in flight, reads its buffer back
+    whole, and the frames after it have none."""
+    import gc
+    import weakref
+
+    from wgpu_il import Renderer
+    from wgpu_il.frame_passes import added_passes, register_pass, unregister_pass
+    from wgpu_il.passes.base import Output
+    from wgpu_il.scenes.builtins import builtin_scene
+
+    class Dropped(example.IndirectSharePass):
+        name = "dropped_share"
+        outputs = (Output("dropped_share", "r32float", "full"),)
+
+    scene = builtin_scene("cornell")
+    renderer = Renderer(24, 20, **KW)
+    register_pass(Dropped)
+    try:
+        renderer.render(scene, buffers=["dropped_share"])
+        alive = weakref.ref(next(p for p in renderer.active_passes() if type(p) is Dropped))
+    finally:
+        unregister_pass(Dropped)
+    renderer.render(scene)
+    gc.collect()
+    assert alive() is None, "the renderer kept the unregistered pass's instance"
+    assert "dropped_share" not in renderer.textures.textures
+
+    register_pass(Dropped)  # again: made anew, and unregistered with two frames in flight
+    had = []
+    try:
+        for i, frame in enumerate(renderer.frames(scene, [None] * 5, depth=2, buffers="all")):
+            if "dropped_share" in frame.buffers:
+                np.testing.assert_allclose(frame.buffers["dropped_share"][..., 0], example.numpy_share(
+                    frame.buffers["indirect"], frame.buffers["hdr"]), rtol=1e-5, atol=1e-6)
+            had.append("dropped_share" in frame.buffers)
+            if i == 0:
+                unregister_pass(Dropped)
+    finally:
+        if Dropped in added_passes():
+            unregister_pass(Dropped)
+    assert had[0] and not had[-1], had
+    assert "dropped_share" not in renderer.textures.textures

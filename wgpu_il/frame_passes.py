@@ -14,6 +14,8 @@ only the built-in passes, whose record() reads nothing but what its key holds).
 
 from __future__ import annotations
 
+import weakref
+
 from .errors import SettingsError
 from .passes.base import ComputePass, shadows_on, temporal_on
 from .passes.blocked import BlockedLightPass, StructureBuildPass
@@ -80,6 +82,8 @@ AFTER_LIGHTS = (*BOUNCE2_PASSES, TemporalFilterPass, CompositePass, TemporalHist
 
 #: passes added by register_pass: class → (enabled, the class it follows)
 _added: dict[type, tuple] = {}
+#: passes unregistered (and not registered again): what renderers drop from their caches
+_removed: weakref.WeakSet = weakref.WeakSet()
 _version = 0
 _ordered: tuple[int, tuple] | None = None
 
@@ -110,6 +114,7 @@ def register_pass(cls: type, enabled=_always, after: type = CompositePass) -> ty
                             f"times it and its outputs are Frame.buffers keys, so each is one pass's")
     _changed()
     _added[cls] = (enabled, after)
+    _removed.discard(cls)
     return cls
 
 
@@ -121,6 +126,7 @@ def unregister_pass(cls: type) -> None:
     for follower in [c for c, (_, after) in _added.items() if after is cls]:
         unregister_pass(follower)
     del _added[cls]
+    _removed.add(cls)
 
 
 def _changed():
@@ -131,6 +137,20 @@ def _changed():
 def version() -> int:
     """Changes whenever a pass is added or removed: what a renderer's active passes are keyed by."""
     return _version
+
+
+def drop_removed(pass_cache: dict, textures) -> bool:
+    """Take the instances of unregistered passes out of a renderer's pass cache (keys
+    (class, ...)) and their outputs out of its textures: each renderer kept the pipeline, bind
+    groups and full-size textures of every pass ever added (a notebook re-running its cell made
+    a new one each time). Frames in flight keep what they recorded (wgpu frees it once they
+    are done). True if anything was dropped."""
+    gone = [key for key in pass_cache if key[0] in _removed]
+    for key in gone:
+        for out in pass_cache.pop(key).outputs:
+            for table in (textures.textures, textures.specs, textures.views):
+                table.pop(out.name, None)
+    return bool(gone)
 
 
 def added_passes() -> tuple[type, ...]:

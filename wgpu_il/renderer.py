@@ -27,7 +27,7 @@ from .errors import PoolOverflowError, SceneError, SettingsError
 from .frame import Frame, frame_stats  # Frame: wgpu_il.renderer.Frame, as before frame.py
 from .frame_counters import frame_counters, read_counter_stats
 from .frame_encoder import encode, merges_compute_passes
-from .frame_passes import frame_passes
+from .frame_passes import drop_removed, frame_passes
 from .frame_passes import version as passes_version
 from .frame_plan import BudgetWarning, LightPlan, LightPlans, requested_lights
 from .frame_replay import FrameReplay
@@ -161,9 +161,11 @@ class Renderer:
 
     def active_passes(self) -> list:
         """The passes the current settings run, in frame order (frame_passes.py)."""
-        s, kind = self.frame_settings, self._light_kind
-        if self._active[0] is not s or self._active[2] != passes_version():  # register_pass
-            self._active = (s, {}, passes_version())
+        s, kind, version = self.frame_settings, self._light_kind, passes_version()
+        if self._active[0] is not s or self._active[2] != version:  # register_pass
+            if self._active[2] != version and drop_removed(self._pass_cache, self.textures):
+                self._textures_key = None  # the dropped passes' ids may be new ones' now
+            self._active = (s, {}, version)
         passes = self._active[1].get(id(kind))  # the kinds are lights.py's, never freed
         if passes is None:
             passes = self._active[1][id(kind)] = [self._instance(cls) for cls, on in frame_passes()
