@@ -194,6 +194,21 @@ def test_a_scene_without_animation_gets_no_playback(clock):
         Viewer(None, "cornell", size=(W, H), animation="x", hud="off", **SETTINGS)
 
 
+def test_set_time_refuses_a_time_that_is_not_finite_at_the_call(scene_path, clock):
+    """Viewer.set_time (and Playback.seek) of NaN, ±inf or a non-number: one SceneError at the
+    call, the clock as it was. It was taken: the next draw's Scene.evaluate raised instead,
+    inside the canvas's draw (a traceback per frame) and the playback stuck at NaN."""
+    viewer, canvas = make_viewer(str(scene_path), play=False, start=0.5)
+    for bad in (float("nan"), float("inf"), "1", None):
+        with pytest.raises(SceneError, match=r"^the animation time must be a finite number of "
+                                             r"seconds, got "):
+            viewer.set_time(bad)
+        assert viewer.playback.time == 0.5
+    viewer.set_time(1.25)
+    shot(canvas)
+    assert viewer.playback.time == 1.25
+
+
 def test_view_animation_options_are_checked_before_the_window(scene_path, monkeypatch, capsys):
     """An unknown --animation: one line listing the scene's, exit 1, no window; on a scene
     without animations, one line saying it has none; a valid one (name or index) and

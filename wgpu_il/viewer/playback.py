@@ -39,6 +39,12 @@ MAX_PLAY_DT = 1.0
 SCRUB_KEYS = {";": -1, "'": 1}
 
 
+def _seconds(t, what: str) -> float:
+    if not (isinstance(t, numbers.Real) and not isinstance(t, bool) and math.isfinite(t)):
+        raise SceneError(f"{what} must be a finite number of seconds, got {t!r}")
+    return float(t)
+
+
 class Playback:
     """Where the scene's animation is: `time` (seconds), `playing`, and what is played
     (`animation`: an Animation, or None for all of them). A scene without animations has an
@@ -46,10 +52,7 @@ class Playback:
 
     def __init__(self, scene, animation=None, *, play: bool = True, loop: bool = True,
                  start: float = 0.0):
-        if not (isinstance(start, numbers.Real) and not isinstance(start, bool)
-                and math.isfinite(start)):
-            raise SceneError(f"the animation's start time must be a finite number of seconds, "
-                             f"got {start!r}")
+        _seconds(start, "the animation's start time")
         self.scene = scene
         self.animation = animation_option(scene, animation)  # one line for a wrong one
         played = scene.animations if self.animation is None else [self.animation]
@@ -101,7 +104,9 @@ class Playback:
         self.time = self._within(t)
 
     def seek(self, t: float) -> None:
-        self.time = self._within(float(t))
+        # checked here, at the call (Viewer.set_time): a NaN reached Scene.evaluate only in the
+        # next draw, whose SceneError the canvas printed as a traceback, every frame after
+        self.time = self._within(_seconds(t, "the animation time"))
 
     def step(self, seconds: float) -> None:
         """Move the clock by `seconds` (a step key: playback pauses, so the step is seen)."""
