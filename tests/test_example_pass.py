@@ -184,3 +184,19 @@ def test_unregistered_pass_is_dropped_by_renderers_and_frames_in_flight_keep_the
             unregister_pass(Dropped)
     assert had[0] and not had[-1], had
     assert "dropped_share" not in renderer.textures.textures
+
+
+@pytest.mark.parametrize("taken", ["lights.sum0.direct", "temporal.history", "gbuffer.packed",
+                                   "emissive.il_lowres", "grid.occupancy"])
+def test_a_name_only_other_parts_of_the_frame_write_is_refused(example, taken):
+    """The clash check knew the frame list's outputs only: an added pass writing a light sum's
+    texture (several lights), a scratch one, the emissive view's or a structure's debug buffer
+    was taken, and it and the package's pass then wrote one texture (a silently wrong frame)."""
+    from wgpu_il.frame_passes import added_passes, register_pass
+    from wgpu_il.passes.base import Output
+
+    cls = type("Taker", (example.IndirectSharePass,),
+               {"name": "taker", "outputs": (Output(taken, "r32float", "full"),)})
+    with pytest.raises(SettingsError, match=r"names \['" + taken.replace(".", r"\.") + r"'\] are another pass's"):
+        register_pass(cls)
+    assert cls not in added_passes()

@@ -33,6 +33,7 @@ from .passes.temporal import TemporalFilterPass, TemporalHistoryPass
 from .passes.tonemap import TonemapPass
 from .passes.upsample import BilateralUpsamplePass
 from .passes.vpl_map import VplMapPass, vpl_map_on
+from .readback import known_buffer_names
 
 
 def _always(settings) -> bool:
@@ -107,7 +108,11 @@ def register_pass(cls: type, enabled=_always, after: type = CompositePass) -> ty
     if not callable(enabled):
         raise SettingsError(f"register_pass's enabled must be a function of the settings, got {enabled!r}")
     names = {c.name for c, _ in FRAME_PASSES} | {c.name for c in _added}
-    outputs = {o.name for c, _ in frame_passes() for o in c.outputs}
+    # every texture the package's passes may write, not only the frame list's: a light sum's
+    # (lights.sum0.direct), the emissive view's, a scratch one. Two passes writing one
+    # texture of that name made a silently wrong frame (the clash check knew FRAME_PASSES only)
+    outputs = ({o.name for c, _ in frame_passes() for o in c.outputs}
+               | known_buffer_names(package_only=True))
     clash = ([cls.name] if cls.name in names else []) + [o.name for o in cls.outputs if o.name in outputs]
     if clash:
         raise SettingsError(f"{cls.__name__}'s names {clash} are another pass's: a pass's name "

@@ -43,12 +43,13 @@ def missing_buffer_text(name: str) -> str:
     return f"unknown buffer {name!r}" + (f" (did you mean {near[0]!r}?)" if near else "")
 
 
-def known_buffer_names() -> set[str]:
+def known_buffer_names(package_only: bool = False) -> set[str]:
     """Every buffer name some frame can read back: the outputs of each render pass class
     (passes/, and any defined by a loaded plugin or registered structure) that are not
     scratch, and each shadow structure's debug view. Which of them a job's frame has depends
     on its settings, scene and light (Renderer.buffer_names; a job asking for one its frame
-    lacks fails alone)."""
+    lacks fails alone). `package_only`: every texture name wgpu_il's own passes may hold, their
+    scratch ones too (the names a pass added by frame_passes.register_pass must not take)."""
     import importlib
     import pkgutil
 
@@ -65,14 +66,16 @@ def known_buffer_names() -> set[str]:
 
     def subclasses(cls):
         for sub in cls.__subclasses__():
-            yield sub
+            if not package_only or sub.__module__.startswith(__package__ + "."):
+                yield sub
             yield from subclasses(sub)
 
     names = set()
     for cls in subclasses(Pass):
         outputs = getattr(cls, "outputs", ())
         if isinstance(outputs, (tuple, list)):
-            names |= {o.name for o in outputs if isinstance(o, PassOutput) and not o.scratch}
+            names |= {o.name for o in outputs if isinstance(o, PassOutput)
+                      and (package_only or not o.scratch)}
     names |= {cls.debug_buffer for cls in subclasses(ShadowStructure)
               if isinstance(getattr(cls, "debug_buffer", None), str)}
     return names
