@@ -209,6 +209,24 @@ def test_set_time_refuses_a_time_that_is_not_finite_at_the_call(scene_path, cloc
     assert viewer.playback.time == 1.25
 
 
+@pytest.mark.parametrize("loop", [True, False])
+def test_an_animation_keyed_after_zero_opens_at_its_first_key(loop):
+    """Keys over [1/24 s, 2 s] (an exporter's frame 1), the default start 0: the clock opens at
+    the first key, looping or not. Looping, it wrapped 0 onto the span and opened a frame
+    before the end (1.958 s): the first draw showed the animation's last pose."""
+    from wgpu_il.scenes.animation import Animation, Channel, Sampler
+    from wgpu_il.viewer.playback import Playback
+
+    scene = load_scene("cornell")
+    scene.animations = [Animation("late", [Channel(0, "translation", Sampler(
+        [1 / 24, 2.0], [[0.0, 0.0, 0.0], [0.1, 0.0, 0.0]]))])]
+    pb = Playback(scene, loop=loop)
+    assert pb.time == pytest.approx(1 / 24) and pb.playing
+    assert Playback(scene, loop=loop, start=1.5).time == 1.5
+    pb.step(-0.5)  # stepping back from the start still wraps (or holds, without loop)
+    assert pb.time == pytest.approx(2.0 - 0.5 if loop else 1 / 24)
+
+
 def test_view_animation_options_are_checked_before_the_window(scene_path, monkeypatch, capsys):
     """An unknown --animation: one line listing the scene's, exit 1, no window; on a scene
     without animations, one line saying it has none; a valid one (name or index) and

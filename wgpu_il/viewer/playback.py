@@ -60,7 +60,10 @@ class Playback:
         self.end = max((a.end for a in played), default=0.0)
         self.loop = bool(loop)
         self.playing = False
-        self.time = self._within(float(start))
+        # a start before the first key is the first key (glTF holds it there): wrapped, the
+        # default 0 of an animation keyed over [1/24 s, 2 s] (Blender's frame 1) opened
+        # looping a frame before its end, not at its start
+        self.time = self._within(max(float(start), self.begin))
         # at the end of an animation that does not loop (--start past it) nothing would move:
         # paused there (the window's first line said "playing" of a pose that never changed;
         # play starts it over, as at any end)
