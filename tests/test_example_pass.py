@@ -200,3 +200,13 @@ def test_a_name_only_other_parts_of_the_frame_write_is_refused(example, taken):
     with pytest.raises(SettingsError, match=r"names \['" + taken.replace(".", r"\.") + r"'\] are another pass's"):
         register_pass(cls)
     assert cls not in added_passes()
+
+
+def test_the_example_s_main_runs_as_its_docstring_says(example, capsys):
+    """`python examples/add_pass.py [WIDTH HEIGHT]`: no test ran main() (the tests above use
+    its pass and numpy_share only): one line per gather, the pass equal to numpy."""
+    frames = example.main(24, 20)
+    lines = capsys.readouterr().out.splitlines()
+    assert [line.split(":")[0] for line in lines] == ["il=hybrid", "il=kernel"], lines
+    assert all(float(line.rsplit("= ", 1)[1]) < 1e-5 for line in lines), lines
+    assert set(frames) == {"hybrid", "kernel"}
