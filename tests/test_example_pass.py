@@ -210,3 +210,17 @@ def test_the_example_s_main_runs_as_its_docstring_says(example, capsys):
     assert [line.split(":")[0] for line in lines] == ["il=hybrid", "il=kernel"], lines
     assert all(float(line.rsplit("= ", 1)[1]) < 1e-5 for line in lines), lines
     assert set(frames) == {"hybrid", "kernel"}
+
+
+@pytest.mark.parametrize("taken", ["light_sum", "emissive_indirect", "gbuffer_unpack"])
+def test_a_pass_name_only_other_parts_of_the_frame_use_is_refused(example, taken):
+    """A pass's name times it (Frame.timings): the check knew the frame list's names only, so
+    a pass named as the light sum's or the emissive view's merged their times with its own."""
+    from wgpu_il.frame_passes import added_passes, register_pass
+    from wgpu_il.passes.base import Output
+
+    cls = type("Named", (example.IndirectSharePass,),
+               {"name": taken, "outputs": (Output("named_share", "r32float", "full"),)})
+    with pytest.raises(SettingsError, match=r"names \['" + taken + r"'\] are another pass's"):
+        register_pass(cls)
+    assert cls not in added_passes()

@@ -33,7 +33,7 @@ from .passes.temporal import TemporalFilterPass, TemporalHistoryPass
 from .passes.tonemap import TonemapPass
 from .passes.upsample import BilateralUpsamplePass
 from .passes.vpl_map import VplMapPass, vpl_map_on
-from .readback import known_buffer_names
+from .readback import known_buffer_names, package_pass_names
 
 
 def _always(settings) -> bool:
@@ -107,7 +107,8 @@ def register_pass(cls: type, enabled=_always, after: type = CompositePass) -> ty
             f"{[c.__name__ for c in AFTER_LIGHTS]} or an added pass, got {getattr(after, '__name__', after)!r}")
     if not callable(enabled):
         raise SettingsError(f"register_pass's enabled must be a function of the settings, got {enabled!r}")
-    names = {c.name for c, _ in FRAME_PASSES} | {c.name for c in _added}
+    # the package's own pass names (the light sum's too: Frame.timings keys) and those added
+    names = package_pass_names() | {c.name for c, _ in FRAME_PASSES} | {c.name for c in _added}
     # every texture the package's passes may write, not only the frame list's: a light sum's
     # (lights.sum0.direct), the emissive view's, a scratch one. Two passes writing one
     # texture of that name made a silently wrong frame (the clash check knew FRAME_PASSES only)

@@ -43,19 +43,14 @@ def missing_buffer_text(name: str) -> str:
     return f"unknown buffer {name!r}" + (f" (did you mean {near[0]!r}?)" if near else "")
 
 
-def known_buffer_names(package_only: bool = False) -> set[str]:
-    """Every buffer name some frame can read back: the outputs of each render pass class
-    (passes/, and any defined by a loaded plugin or registered structure) that are not
-    scratch, and each shadow structure's debug view. Which of them a job's frame has depends
-    on its settings, scene and light (Renderer.buffer_names; a job asking for one its frame
-    lacks fails alone). `package_only`: every texture name wgpu_il's own passes may hold, their
-    scratch ones too (the names a pass added by frame_passes.register_pass must not take)."""
+def _classes(package_only: bool) -> tuple[list, list]:
+    """(render pass classes, shadow structure classes) defined so far, every module of passes/
+    imported first; `package_only`: those of wgpu_il itself."""
     import importlib
     import pkgutil
 
     from . import passes
     from .passes import structures
-    from .passes.base import Output as PassOutput
     from .passes.base import Pass
     from .passes.structures.base import ShadowStructure
 
@@ -70,15 +65,35 @@ def known_buffer_names(package_only: bool = False) -> set[str]:
                 yield sub
             yield from subclasses(sub)
 
+    return list(subclasses(Pass)), list(subclasses(ShadowStructure))
+
+
+def known_buffer_names(package_only: bool = False) -> set[str]:
+    """Every buffer name some frame can read back: the outputs of each render pass class
+    (passes/, and any defined by a loaded plugin or registered structure) that are not
+    scratch, and each shadow structure's debug view. Which of them a job's frame has depends
+    on its settings, scene and light (Renderer.buffer_names; a job asking for one its frame
+    lacks fails alone). `package_only`: every texture name wgpu_il's own passes may hold, their
+    scratch ones too (the names a pass added by frame_passes.register_pass must not take)."""
+    from .passes.base import Output as PassOutput
+
+    pass_classes, structure_classes = _classes(package_only)
     names = set()
-    for cls in subclasses(Pass):
+    for cls in pass_classes:
         outputs = getattr(cls, "outputs", ())
         if isinstance(outputs, (tuple, list)):
             names |= {o.name for o in outputs if isinstance(o, PassOutput)
                       and (package_only or not o.scratch)}
-    names |= {cls.debug_buffer for cls in subclasses(ShadowStructure)
+    names |= {cls.debug_buffer for cls in structure_classes
               if isinstance(getattr(cls, "debug_buffer", None), str)}
     return names
+
+
+def package_pass_names() -> set[str]:
+    """The names of wgpu_il's own passes (each times its pass: Frame.timings keys), those the
+    frame list leaves out too (the light sum's, the emissive view's, the G-buffer's unpack)."""
+    return {n for n in (getattr(cls, "name", "") for cls in _classes(True)[0])
+            if isinstance(n, str) and n}
 
 
 def texture_names(passes) -> list[str]:
