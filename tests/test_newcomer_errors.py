@@ -184,6 +184,10 @@ def test_a_misspelt_setting_value_in_python_names_the_one_meant():
         RenderSettings.create(width=8, height=8, il="kernal")
     with pytest.raises(SettingsError, match=r"got 'sideways'$"):  # near nothing: no guess
         RenderSettings.create(width=8, height=8, il="sideways")
+    # a numeric choice given as text: the number, not "did you mean '0.5'?" (the text again)
+    with pytest.raises(SettingsError, match=r"^il_scale must be one of \[1\.0, 0\.5, 0\.25\], got '0\.5' "
+                                            r"\(give the number 0\.5, not the text\)$"):
+        RenderSettings.create(width=8, height=8, il_scale="0.5")
 
 
 @pytest.mark.gpu

@@ -390,10 +390,13 @@ class RenderSettings:
             value = getattr(self, name)
             if value not in options:
                 # the command line's choices say "did you mean", so does Renderer(il="kernal")
-                near = (difflib.get_close_matches(value.lower(), [str(o) for o in options], n=1, cutoff=0.7)
+                texts = {str(o): o for o in options}
+                near = (difflib.get_close_matches(value.lower(), list(texts), n=1, cutoff=0.7)
                         if isinstance(value, str) else [])
-                raise SettingsError(f"{name} must be one of {list(options)}, got {value!r}"
-                                    + (f" (did you mean {near[0]!r}?)" if near else ""))
+                # il_scale="0.5": the choice is the number (it said "did you mean '0.5'?")
+                hint = ("" if not near else f" (did you mean {near[0]!r}?)"
+                        if isinstance(texts[near[0]], str) else f" (give the number {texts[near[0]]!r}, not the text)")
+                raise SettingsError(f"{name} must be one of {list(options)}, got {value!r}{hint}")
 
         for name in ("width", "height", "rsm_size", "kernel", "pcf_radius", "vpl_level",
                      "far_vpls", "emissive_vpls", "far_shadow_stride", "bounces", "bounce2_grid"):
