@@ -97,7 +97,10 @@ def test_a_buffer_these_settings_do_not_make_is_refused_naming_the_settings_that
     from wgpu_il.readback import MADE_WITH, known_buffer_names
 
     bare = Renderer(16, 12, il="off", shadows="off", rsm_size=32, kernel=3)
-    sometimes = known_buffer_names() - set(bare.buffer_names(wgpu_il.load_scene("cornell")))
+    # the package's own names: a pass class a test defined (test_example_pass's, alive once it
+    # ran: this failed after it) is no name of the package's, MADE_WITH or not
+    sometimes = ((known_buffer_names() & known_buffer_names(package_only=True))
+                 - set(bare.buffer_names(wgpu_il.load_scene("cornell"))))
     assert [n for n in sorted(sometimes) if not any(n.startswith(p) for p, _ in MADE_WITH)] == []
     assert all(any(n.startswith(p) for n, *_ in MADE_WITH_CASES) for p, _ in MADE_WITH)  # each tried
     for name, settings, scene_name in MADE_WITH_CASES:
