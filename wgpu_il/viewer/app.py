@@ -34,6 +34,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import WgpuIlError
+from ..settings import IL_MODES
 from ..views import picture
 from .controls import (
     AIM_RADIANS_PER_PIXEL,
@@ -153,7 +154,8 @@ class Viewer(LightActions, PlaybackActions, ScreenshotActions):
         self.shown_time = None      # the animation time of the picture on the canvas
         self.screenshots: list[Path] = []
         self.closed = False
-        self._last_il = self.home_settings.il if self.home_settings.gather.gathers else "hybrid"  # default
+        # i switches IL back on in the mode it had (from --il off: the default gather)
+        self._last_il = self.home_settings.il if self.home_settings.gather.gathers else IL_MODES[0]
         self._last_shadows = self.home_settings.shadows if self.home_settings.shadows != "off" else None
         self._drag = None  # (mode, last x, last y)
         self._held: dict[str, float] = {}  # key (lower case) → time it went down
