@@ -65,7 +65,16 @@ def skin_vertices(reader, attributes: dict, matrices: np.ndarray, positions, nor
         if joints.shape != (n, 4) or weights.shape != (n, 4):
             raise reader.error(f"{what} JOINTS_{sets} and WEIGHTS_{sets} must be VEC4, one per "
                                "vertex")
-        if joints.dtype.kind != "u" or (joints.size and int(joints.max()) >= len(matrices)):
+        if joints.dtype.kind != "u":
+            # joint numbers stored as floats or signed integers (a Draco attribute of
+            # DT_FLOAT32, an accessor of FLOAT) were refused as "refers past its joints"
+            source = "its Draco data holds" if decoded and f"JOINTS_{sets}" in decoded \
+                else "its accessor holds"
+            kind = "floats" if joints.dtype.kind == "f" else "signed integers"
+            raise reader.error(f"{what} JOINTS_{sets}: {source} {kind} ({joints.dtype}), but joint "
+                               "numbers must be unsigned integers (glTF: UNSIGNED_BYTE or "
+                               "UNSIGNED_SHORT); re-export the skin with integer joints")
+        if joints.size and int(joints.max()) >= len(matrices):
             raise reader.error(f"{what} JOINTS_{sets} refers past its skin's {len(matrices)} "
                                "joints")
         blended += np.einsum("vc,vcij->vij", weights.astype(np.float64),
