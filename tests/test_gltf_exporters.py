@@ -336,6 +336,197 @@ def test_a_skinned_draco_mesh_is_drawn_at_its_joints_pose(tmp_path, weights_in):
                                [[0, 1, 0], [1, 0, 0], [0, 3 * w, 0]], atol=1e-4)
 
 
+def test_draco_joints_stored_as_floats_are_refused_for_what_they_are(tmp_path):
+    """JOINTS_0 in the Draco data as float32 (a Draco DT_FLOAT32 attribute) was refused as
+    "refers past its skin's 2 joints", though every joint number is 0 or 1: the wrong reason,
+    and no hint at the fix. As is a JOINTS_0 accessor of FLOAT outside Draco."""
+    DracoPy = pytest.importorskip("DracoPy")
+    from test_loader import TRIANGLE, GltfBuilder
+
+    joints = np.float32([[0, 0, 0, 0], [1, 0, 0, 0], [0, 1, 0, 0]])
+    weights = np.float32([[1, 0, 0, 0], [1, 0, 0, 0], [0.5, 0.5, 0, 0]])
+    for in_draco in (True, False):
+        encoded = DracoPy.encode(np.float64(TRIANGLE), np.int64([[0, 1, 2]]), preserve_order=True,
+                                 generic_attributes={5: joints} if in_draco else None)
+        decoded = DracoPy.decode(encoded)
+        b = GltfBuilder()
+        ids = {"POSITION": decoded.get_attribute_by_type(DracoPy.AttributeType.POSITION)["unique_id"]}
+        if in_draco:
+            ids["JOINTS_0"] = 5
+        attributes = {"POSITION": b.add("accessors", {"componentType": 5126, "count": 3, "type": "VEC3"}),
+                      "JOINTS_0": (b.add("accessors", {"componentType": 5121, "count": 3, "type": "VEC4"})
+                                   if in_draco else b.accessor(joints, kind="VEC4")),
+                      "WEIGHTS_0": b.accessor(weights, kind="VEC4")}
+        prim = {"attributes": attributes,
+                "indices": b.add("accessors", {"componentType": 5125, "count": 3, "type": "SCALAR"}),
+                "extensions": {"KHR_draco_mesh_compression": {"bufferView": b.view(encoded),
+                                                              "attributes": ids}}}
+        b.add("skins", {"joints": [1, 2]})
+        b.add("nodes", {"mesh": b.mesh(prim), "skin": 0})
+        b.add("nodes", {})
+        b.add("nodes", {"translation": [0, 0, 2]})
+        b.doc["scenes"] = [{"nodes": [0, 1, 2]}]
+        b.doc["extensionsUsed"] = b.doc["extensionsRequired"] = ["KHR_draco_mesh_compression"]
+        source = "its Draco data" if in_draco else "its accessor"
+        with pytest.raises(SceneError, match=rf"JOINTS_0: {source} holds floats \(float32\), but "
+                           r"joint numbers must be unsigned integers") as info:
+            load_scene(b.write(tmp_path), light=LIGHT)
+        assert "refers past" not in str(info.value)
+
+
+def _signed_draco(values, normalized_flag, data_type=1, attribute_id=5):
+    """Draco bytes of TRIANGLE with a generic attribute `values` (N×2, |v| <= 127) stored as a
+    signed Draco type (1: DT_INT8, 3: DT_INT16), its Draco normalized flag as given. DracoPy
+    encodes no signed attributes: it writes them as DT_UINT8 and the attribute header (type,
+    data type, components, normalized, id) is patched; the integer decoder reads the same
+    values back."""
+    import DracoPy
+    from test_loader import TRIANGLE
+
+    stored = np.asarray(values)
+    assert stored.min() >= 0  # the unsigned bytes DracoPy encodes; negatives are patched below
+    encoded = bytearray(DracoPy.encode(np.float64(TRIANGLE), np.int64([[0, 1, 2]]), preserve_order=True,
+                                       generic_attributes={attribute_id: np.uint8(stored)}))
+    header = bytes([4, 2, stored.shape[1], 0, attribute_id])
+    at = encoded.index(header)
+    assert encoded.find(header, at + 1) < 0
+    encoded[at + 1], encoded[at + 3] = data_type, int(normalized_flag)
+    return bytes(encoded)
+
+
+@pytest.mark.parametrize("draco_flag", [True, False])
+def test_draco_signed_normalized_uvs_follow_the_accessor_whatever_dracos_flag(tmp_path, draco_flag):
+    """A BYTE normalized TEXCOORD_0 (KHR_mesh_quantization) in Draco DT_INT8 data: DracoPy
+    hands signed Draco attributes over as floats, divided by 127 only when the encoder set
+    Draco's own normalized flag. Without that flag the UVs came out as 0..100 instead of
+    0..100/127; the accessor ("must match the decompressed data") now decides."""
+    DracoPy = pytest.importorskip("DracoPy")
+    from test_loader import GltfBuilder
+
+    stored = np.int8([[0, 0], [100, 0], [0, 50]])
+    encoded = _signed_draco(stored, draco_flag)
+    decoded = DracoPy.decode(encoded)
+    raw = np.asarray(decoded.get_attribute_by_unique_id(5)["data"]).reshape(3, 2)
+    np.testing.assert_allclose(raw, stored / 127 if draco_flag else stored, rtol=1e-6)  # as DracoPy gives
+    b = GltfBuilder()
+    ids = {"POSITION": decoded.get_attribute_by_type(DracoPy.AttributeType.POSITION)["unique_id"],
+           "TEXCOORD_0": 5}
+    prim = {"attributes": {
+                "POSITION": b.add("accessors", {"componentType": 5126, "count": 3, "type": "VEC3"}),
+                "TEXCOORD_0": b.add("accessors", {"componentType": 5120, "normalized": True,
+                                                  "count": 3, "type": "VEC2"})},
+            "indices": b.add("accessors", {"componentType": 5125, "count": 3, "type": "SCALAR"}),
+            "extensions": {"KHR_draco_mesh_compression": {"bufferView": b.view(encoded),
+                                                          "attributes": ids}}}
+    b.add("nodes", {"mesh": b.mesh(prim)})
+    b.doc["extensionsUsed"] = b.doc["extensionsRequired"] = ["KHR_draco_mesh_compression",
+                                                             "KHR_mesh_quantization"]
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # told apart: nothing to say
+        mesh, = load_scene(b.write(tmp_path), light=LIGHT).meshes
+    np.testing.assert_allclose(mesh.uvs, stored / 127, rtol=1e-6)
+
+
+def test_draco_unsigned_positions_are_read_by_id_as_their_accessor_says(tmp_path):
+    """POSITION came from DracoPy's `points`, floats that skip the accessor: UNSIGNED_SHORT
+    normalized positions (KHR_mesh_quantization) stored as Draco integers were drawn 65535
+    times too large. They are read by their id, as the integers stored, then normalized."""
+    DracoPy = pytest.importorskip("DracoPy")
+    from test_loader import GltfBuilder
+
+    stored = np.uint32([[0, 0, 0], [65535, 0, 0], [0, 32768, 0]])
+    encoded = DracoPy.encode(stored, np.int64([[0, 1, 2]]), preserve_order=True)
+    position_id = DracoPy.decode(encoded).get_attribute_by_type(DracoPy.AttributeType.POSITION)["unique_id"]
+    b = GltfBuilder()
+    prim = {"attributes": {"POSITION": b.add("accessors", {"componentType": 5123, "normalized": True,
+                                                           "count": 3, "type": "VEC3"})},
+            "indices": b.add("accessors", {"componentType": 5125, "count": 3, "type": "SCALAR"}),
+            "extensions": {"KHR_draco_mesh_compression": {"bufferView": b.view(encoded),
+                                                          "attributes": {"POSITION": position_id}}}}
+    b.add("nodes", {"mesh": b.mesh(prim)})
+    b.doc["extensionsUsed"] = b.doc["extensionsRequired"] = ["KHR_draco_mesh_compression",
+                                                             "KHR_mesh_quantization"]
+    mesh, = load_scene(b.write(tmp_path), light=LIGHT).meshes
+    np.testing.assert_allclose(mesh.positions, stored / 65535, rtol=1e-6)
+
+
+def test_draco_accessor_values_recover_signed_integers_and_say_the_ambiguous_case():
+    """extensions.draco_accessor_values on hand-built decoded attributes, as DracoPy gives a
+    Draco DT_INT8 / DT_INT16 attribute (floats: ÷ the type's maximum when Draco's normalized
+    flag is set). A fraction means Draco divided, |v| > 1 that it did not; values all in
+    {-1, 0, 1} fit both, are read as the accessor's normalized says and warned."""
+    from wgpu_il.scenes.gltf_extensions import draco_accessor_values
+
+    byte_norm = {"componentType": 5120, "normalized": True}
+    stored = np.float64([[-127, 0], [64, 127], [-128, 5]])
+    for draco_flag in (True, False):
+        given = (stored / 127 if draco_flag else stored).astype(np.float32)
+        values, warning = draco_accessor_values(given, 1, byte_norm, "t")
+        np.testing.assert_allclose(values, np.maximum(stored / 127, -1), rtol=1e-6)
+        assert warning is None
+        # the same integers under a BYTE accessor that is not normalized: the integers
+        values, warning = draco_accessor_values(given, 1, {"componentType": 5120}, "t")
+        np.testing.assert_allclose(values, stored, atol=1e-4)
+    short = np.float64([[-32767, 1000], [3, 0]])
+    values, _ = draco_accessor_values((short / 32767).astype(np.float32), 3,
+                                      {"componentType": 5122, "normalized": True}, "t")
+    np.testing.assert_allclose(values, short / 32767, rtol=1e-5)
+    # all -1, 0 or 1: stored ±1 (no flag) or ±127 (flag): as the accessor says, said aloud
+    unit = np.float32([[1, 0], [0, -1]])
+    values, warning = draco_accessor_values(unit, 1, byte_norm, "t TEXCOORD_0")
+    np.testing.assert_array_equal(values, unit)
+    assert warning and "t TEXCOORD_0" in warning and "int8" in warning and "re-encode" in warning
+    values, warning = draco_accessor_values(unit, 1, {"componentType": 5120}, "t")
+    np.testing.assert_array_equal(values, unit)
+    assert warning
+    zeros, warning = draco_accessor_values(np.zeros((2, 2), np.float32), 1, byte_norm, "t")
+    assert warning is None and not zeros.any()  # both readings agree
+    # unsigned Draco data come as integers: no guess, normalized by the accessor's type
+    values, warning = draco_accessor_values(np.uint8([[255, 0]]), 2,
+                                            {"componentType": 5121, "normalized": True}, "t")
+    np.testing.assert_allclose(values, [[1, 0]])
+    assert warning is None
+    # float data or a FLOAT accessor: as decoded
+    values, _ = draco_accessor_values(np.float32([[0.25, 3]]), 9, byte_norm, "t")
+    np.testing.assert_array_equal(values, [[0.25, 3]])
+    # integers the accessor's type cannot hold: the accessor does not match the data
+    with pytest.raises(ValueError, match=r"t: the Draco data holds values from 0 to 300, outside "
+                                         r"its accessor's componentType 5121"):
+        draco_accessor_values(np.uint32([[300, 0]]), 4, {"componentType": 5121, "normalized": True}, "t")
+
+
+def test_an_ambiguous_signed_draco_uv_set_is_warned_through_the_loader(tmp_path):
+    """Through the reader: a DT_INT8 TEXCOORD_0 stored as 0 and 127 with Draco's flag set
+    reaches us as 0.0 and 1.0, which stored 0 and 1 without the flag would too: one warning
+    naming the file and the attribute, read as its normalized accessor says."""
+    DracoPy = pytest.importorskip("DracoPy")
+    from test_loader import GltfBuilder
+
+    stored = np.uint8([[0, 0], [127, 0], [0, 127]])
+    encoded = _signed_draco(stored, normalized_flag=True)
+    decoded = DracoPy.decode(encoded)
+    b = GltfBuilder()
+    ids = {"POSITION": decoded.get_attribute_by_type(DracoPy.AttributeType.POSITION)["unique_id"],
+           "TEXCOORD_0": 5}
+    prim = {"attributes": {
+                "POSITION": b.add("accessors", {"componentType": 5126, "count": 3, "type": "VEC3"}),
+                "TEXCOORD_0": b.add("accessors", {"componentType": 5120, "normalized": True,
+                                                  "count": 3, "type": "VEC2"})},
+            "indices": b.add("accessors", {"componentType": 5125, "count": 3, "type": "SCALAR"}),
+            "extensions": {"KHR_draco_mesh_compression": {"bufferView": b.view(encoded),
+                                                          "attributes": ids}}}
+    b.add("nodes", {"mesh": b.mesh(prim)})
+    b.doc["extensionsUsed"] = b.doc["extensionsRequired"] = ["KHR_draco_mesh_compression",
+                                                             "KHR_mesh_quantization"]
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        mesh, = load_scene(b.write(tmp_path), light=LIGHT).meshes
+    texts = [str(w.message) for w in caught]
+    assert len(texts) == 1 and texts[0].startswith("scene.gltf: meshes[0].primitives[0] TEXCOORD_0: "
+                                                   "its Draco data holds int8 values"), texts
+    np.testing.assert_allclose(mesh.uvs, stored / 127, rtol=1e-6)
+
+
 def test_draco_without_dracopy_names_the_package(tmp_path, monkeypatch):
     pytest.importorskip("DracoPy")
     path = _write_pygltflib(tmp_path / "d.glb", QUAD_POSITIONS, QUAD_INDICES, draco=True,

@@ -537,27 +537,38 @@ class GltfReader:
     def _draco_primitive(self, draco, attributes, what):
         """(positions, indices, {attribute: values}) of a KHR_draco_mesh_compression primitive;
         the accessors of such a primitive only describe the decoded data: float32 (normalized
-        where the accessor says so), JOINTS_n the decoded unsigned integers."""
+        where the accessor says so, extensions.draco_accessor_values), JOINTS_n the decoded
+        integers (skin_vertices checks that they are unsigned)."""
         where = f"{what}.extensions.{extensions.DRACO}"
         ids = draco.get("attributes") if isinstance(draco, dict) else None
-        if not isinstance(ids, dict) or not all(isinstance(v, int) for v in ids.values()):
+        if not isinstance(ids, dict) or not all(isinstance(v, int) and not isinstance(v, bool)
+                                                for v in ids.values()):
             raise self.error(f"{where} needs a bufferView and an attributes map of integer ids")
         data, _ = self.buffer_view(draco.get("bufferView"), where)
         try:
-            positions, indices, decoded = extensions.decode_draco(bytes(data), ids, where)
+            positions, indices, found = extensions.decode_draco(bytes(data), ids, where)
         except (ImportError, ValueError) as e:
             raise self.error(str(e)) from None
-        for key, values in decoded.items():
+        decoded = {}
+        for key, (values, data_type) in found.items():
             if len(values) != len(positions):
                 raise self.error(f"{where} {key} has {len(values)} entries for {len(positions)} vertices")
             if key.startswith("JOINTS_"):
+                decoded[key] = values
                 continue
             acc = self.item("accessors", attributes[key], f"{what} {key}") if key in attributes else {}
-            divisor = _NORMALIZE_DIVISOR.get(acc.get("componentType"))
-            if acc.get("normalized") and divisor and values.dtype.kind in "iu":
-                decoded[key] = np.maximum(values / np.float32(divisor), -1.0).astype(np.float32)
-            else:
-                decoded[key] = values.astype(np.float32)
+            try:
+                decoded[key], warning = extensions.draco_accessor_values(values, data_type, acc,
+                                                                         f"{what} {key}")
+            except ValueError as e:
+                raise self.error(str(e)) from None
+            # a normal's length does not matter (Mesh normalises it): both readings agree
+            if warning and key != "NORMAL":
+                warnings.warn(f"{self.path.name}: {warning}")
+        if "POSITION" in decoded:  # by its id: the stored integers, read as the accessor says
+            positions = decoded.pop("POSITION")
+            if positions.shape[1:] != (3,):
+                raise self.error(f"{where} POSITION must have 3 components, has {positions.shape[1]}")
         return positions, indices, decoded  # the caller checks the indices as for any primitive
 
     def vertex_attribute(self, attributes, key, ncomp, what, count=None):

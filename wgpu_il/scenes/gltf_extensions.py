@@ -69,9 +69,12 @@ def ignored_used(doc: dict) -> list[str]:
 
 def decode_draco(data: bytes, attribute_ids: dict, where: str):
     """Decode one Draco-compressed primitive. Returns (positions, indices, {glTF attribute name:
-    array as decoded}). `attribute_ids` is the extension's map from glTF attribute name to Draco
-    unique id; attributes are looked up by that id, so a file with two TEXCOORD sets gets each
-    its own. Raises ValueError (turned into a SceneError by the reader) for undecodable bytes."""
+    (array as decoded, Draco data type or None)}). `attribute_ids` is the extension's map from
+    glTF attribute name to Draco unique id; attributes are looked up by that id, so a file with
+    two TEXCOORD sets gets each its own, and POSITION is among them when the map names it (its
+    integers as stored: DracoPy's `points` are floats, divided by the type's maximum only when
+    Draco's own normalized flag is set). Raises ValueError (turned into a SceneError by the
+    reader) for undecodable bytes."""
     try:
         import DracoPy
     except ImportError:
@@ -87,26 +90,84 @@ def decode_draco(data: bytes, attribute_ids: dict, where: str):
     indices = np.asarray(faces, np.uint32).reshape(-1)
     attributes = {}
     for name, unique_id in attribute_ids.items():
-        values = _draco_attribute(mesh, unique_id)
-        if values is None:
+        found = _draco_attribute(mesh, unique_id)
+        if found is None:
             raise ValueError(f"{where}: the Draco data has no attribute with id {unique_id} ({name})")
-        attributes[name] = values
+        attributes[name] = found
     return positions, indices, attributes
 
 
-def _draco_attribute(mesh, unique_id) -> np.ndarray | None:
-    """The attribute with Draco unique id `unique_id`, N×C as decoded (the reader converts:
-    JOINTS_n stay integers, the rest float32, normalized as their accessor says)."""
+def _draco_attribute(mesh, unique_id) -> tuple[np.ndarray, int | None] | None:
+    """(values N×C as decoded, Draco data type) of the attribute with Draco unique id
+    `unique_id` (the reader converts: JOINTS_n stay integers, the rest float32, normalized as
+    their accessor says: draco_accessor_values)."""
     getter = getattr(mesh, "get_attribute_by_unique_id", None)
     if getter is not None:
         attr = getter(int(unique_id))
-        if attr is None:
-            return None
-        return np.asarray(attr["data"]).reshape(len(mesh.points), -1)
-    for attr in getattr(mesh, "attributes", []) or []:  # older DracoPy: a list of dicts
-        if attr.get("unique_id") == unique_id:
-            return np.asarray(attr["data"]).reshape(len(mesh.points), -1)
-    return None
+    else:  # older DracoPy: a list of dicts
+        attr = next((a for a in getattr(mesh, "attributes", []) or []
+                     if a.get("unique_id") == unique_id), None)
+    if attr is None:
+        return None
+    data_type = attr.get("data_type")
+    return (np.asarray(attr["data"]).reshape(len(mesh.points), -1),
+            data_type if isinstance(data_type, int) else None)
+
+
+#: Draco's signed integer data types (draco_types.h: DT_INT8, DT_INT16, DT_INT32) and their
+#: maxima. DracoPy hands these over as float32, divided by the maximum only when the Draco
+#: attribute's own normalized flag is set, and does not say whether it was.
+DRACO_SIGNED = {1: ("int8", 127.0), 3: ("int16", 32767.0), 5: ("int32", 2147483647.0)}
+#: glTF componentType → (smallest, largest) value and the divisor of a normalized one (3.11).
+_COMPONENT_RANGE = {5120: (-128, 127, 127.0), 5121: (0, 255, 255.0), 5122: (-32768, 32767, 32767.0),
+                    5123: (0, 65535, 65535.0), 5125: (0, 4294967295, 4294967295.0)}
+
+
+def draco_accessor_values(values: np.ndarray, data_type, accessor: dict, what: str):
+    """A decoded Draco attribute as its glTF accessor describes it: float32, normalized where
+    the accessor says so. Returns (values, warning or None).
+
+    KHR_draco_mesh_compression: the accessors "must match the decompressed data", so the
+    accessor's componentType and normalized say how the decoded integers are read, whatever
+    Draco's own normalized flag says. DracoPy gives unsigned integers as they are, but signed
+    ones (DRACO_SIGNED) as floats scaled by Draco's flag, which it does not report; the
+    integers are recovered from the values: a fraction means Draco scaled them, a magnitude
+    above 1 that it did not. Values that are all -1, 0 or 1 fit both readings (a stored ±1 or
+    a stored ±127 scaled): read as if Draco's flag matches the accessor's normalized, as an
+    encoder that copies it writes them, and said in the returned warning."""
+    ctype = accessor.get("componentType")
+    normalized = bool(accessor.get("normalized")) and ctype in _COMPONENT_RANGE
+    warning = None
+    if values.dtype.kind in "iu":
+        integers = values.astype(np.float64)
+    elif data_type in DRACO_SIGNED and ctype in _COMPONENT_RANGE:
+        name, maximum = DRACO_SIGNED[data_type]
+        f = values.astype(np.float64)
+        if not np.all(np.isfinite(f)):
+            raise ValueError(f"{what}: the Draco data holds non-finite values")
+        if np.any(f != np.round(f)):
+            integers = np.round(f * maximum)  # Draco's flag set: DracoPy divided them
+        elif np.abs(f).max(initial=0) > 1 or not np.any(f):
+            integers = f  # Draco's flag not set: the integers themselves
+        else:
+            integers = f * maximum if normalized else f
+            warning = (f"{what}: its Draco data holds {name} values that are all -1, 0 or 1, "
+                       "which DracoPy does not tell apart from ±1 stored and ±"
+                       f"{int(maximum)} stored with Draco's normalized flag; read as "
+                       f"{'±1 (normalized)' if normalized else 'the integers ±1'}, as its "
+                       "accessor's normalized says; if the mesh looks wrong, re-encode it with "
+                       "Draco's normalized flag matching the accessor")
+    else:  # float data, or an accessor of floats: the values as they are
+        return values.astype(np.float32), None
+    if ctype in _COMPONENT_RANGE and integers.size:
+        low, high, _ = _COMPONENT_RANGE[ctype]
+        if integers.min() < low or integers.max() > high:
+            raise ValueError(f"{what}: the Draco data holds values from {integers.min():.0f} to "
+                             f"{integers.max():.0f}, outside its accessor's componentType "
+                             f"{ctype} ({low}..{high}); the accessor must match the decoded data")
+    if normalized:
+        return np.maximum(integers / _COMPONENT_RANGE[ctype][2], -1.0).astype(np.float32), warning
+    return integers.astype(np.float32), warning
 
 
 def texture_transform_matrix(transform: dict, where: str) -> np.ndarray:
