@@ -125,3 +125,22 @@ def test_mtl_kd_past_float32_is_refused_not_drawn_as_one(tmp_path, kd):
     with pytest.raises(SceneError, match=r"^k\.obj: material 'hot': base colour must be 3 or 4 "
                                          r"non-negative numbers"):
         _load(path)
+
+
+def test_an_obj_whose_name_and_folder_are_not_utf8_loads_with_its_mtl(tmp_path):
+    """A Latin-1 file name (os.fsdecode gives it surrogates) ended in an internal error:
+    trimesh names the geometry after the file and hashes its scene graph as UTF-8. The MTL
+    beside it, in a folder whose name is not UTF-8 either, is still found."""
+    import os
+
+    folder = tmp_path / os.fsdecode(b"d\xe9j\xe0")
+    folder.mkdir()
+    (folder / "m.mtl").write_text("newmtl a\nKd 0.25 0.5 0.75\n")
+    path = folder / os.fsdecode(b"caf\xe9-\xff.obj")
+    path.write_text("mtllib m.mtl\nusemtl a\nv 0 0 0\nv 1 0 0\nv 1 1 0\nf 1 2 3\n")
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        scene = load_scene(path)
+    mesh, = scene.meshes
+    assert np.asarray(mesh.indices).size == 3 and "\ufffd" in mesh.name
+    np.testing.assert_allclose(scene.materials[mesh.material].base_color[:3], [0.25, 0.5, 0.75])

@@ -206,8 +206,13 @@ def load_obj(path: Path) -> Scene:
         # Decoded here (UTF-8, undecodable bytes replaced) and handed over as UTF-8: trimesh's
         # own fallback decoding needs charset_normalizer, and one Latin-1 byte in a comment
         # would end in "No module named 'charset_normalizer'".
+        # The resolver finds the mtllib and map_Kd files in the OBJ's folder, and trimesh
+        # names the geometry after its file name: a name that is not UTF-8 (surrogates, from a
+        # Latin-1 file system) ended in trimesh hashing its scene graph as UTF-8, an internal
+        # error. The folder is kept as it is (only opened), the name made UTF-8.
+        name = path.name.encode("utf-8", "surrogateescape").decode("utf-8", "replace")
         tm = trimesh.load(io.BytesIO(text.encode("utf-8")), file_type="obj", force="scene",
-                          process=False, resolver=trimesh.resolvers.FilePathResolver(path))
+                          process=False, resolver=trimesh.resolvers.FilePathResolver(path.parent / name))
     except Exception as e:  # trimesh raises assorted errors for broken files
         raise SceneError(f"{path.name}: could not be parsed as OBJ: {e} (in {path})") from e
 
