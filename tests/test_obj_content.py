@@ -144,3 +144,60 @@ def test_an_obj_whose_name_and_folder_are_not_utf8_loads_with_its_mtl(tmp_path):
     mesh, = scene.meshes
     assert np.asarray(mesh.indices).size == 3 and "\ufffd" in mesh.name
     np.testing.assert_allclose(scene.materials[mesh.material].base_color[:3], [0.25, 0.5, 0.75])
+
+
+def _textured_obj(tmp_path, png: bytes):
+    (tmp_path / "m.mtl").write_text("newmtl a\nKd 0.5 0.6 0.7\nmap_Kd t.png\n")
+    (tmp_path / "t.png").write_bytes(png)
+    path = tmp_path / "s.obj"
+    path.write_text("mtllib m.mtl\nusemtl a\nv 0 0 0\nv 1 0 0\nv 1 1 0\nvt 0 0\nvt 1 0\nvt 1 1\n"
+                    "f 1/1 2/2 3/3\n")
+    return path
+
+
+def _png(width, height) -> bytes:
+    import io
+
+    from PIL import Image
+
+    out = io.BytesIO()
+    Image.new("RGB", (width, height), (200, 120, 40)).save(out, "PNG")
+    return out.getvalue()
+
+
+@pytest.mark.parametrize("damage", ["not an image", "truncated stream"])
+def test_an_undecodable_map_kd_is_refused_not_dropped(tmp_path, damage):
+    """trimesh drops a map_Kd it cannot open (a log line below the CLI's level): the
+    material was drawn untextured without a word. A stream damaged past its header failed
+    later, in our conversion, as an internal error (OSError). Both are one SceneError naming
+    the MTL's map_Kd, as a glTF image that does not decode is."""
+    good = _png(64, 64)
+    png = b"garbage\n" if damage == "not an image" else good[:60] + b"\xff" * 40 + good[100:]
+    path = _textured_obj(tmp_path, png)
+    with pytest.raises(SceneError, match=r"s\.obj: .*m\.mtl map_Kd t\.png is not a decodable PNG "
+                                         r"or JPEG image") as info:
+        load_scene(path)
+    assert "\n" not in str(info.value)
+
+
+def test_a_map_kd_bomb_is_refused_from_its_header(tmp_path):
+    """A PNG declaring 20000×20000 texels (400 M, beyond 16384²) whose data is a few bytes:
+    PIL refuses it when opening (DecompressionBombError), and trimesh dropped the texture
+    without a word. Refused in one line from the header, before any decoding, as a glTF
+    image is (decode_image)."""
+    import struct
+    import zlib
+
+    def chunk(kind, data):
+        return struct.pack(">I", len(data)) + kind + data + struct.pack(">I", zlib.crc32(kind + data))
+    bomb = (b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", struct.pack(">IIBBBBB", 20000, 20000, 8, 2, 0, 0, 0))
+            + chunk(b"IDAT", zlib.compress(b"\0" * 64)) + chunk(b"IEND", b""))
+    with pytest.raises(SceneError, match=r"map_Kd t\.png is not a decodable PNG or JPEG image "
+                                         r"\(DecompressionBombError: Image size \(400000000 pixels"):
+        load_scene(_textured_obj(tmp_path, bomb))
+
+
+def test_a_good_map_kd_still_loads(tmp_path):
+    scene = load_scene(_textured_obj(tmp_path, _png(3, 2)))
+    texture = scene.materials[0].texture
+    assert texture.shape == (2, 3, 4) and tuple(texture[0, 0]) == (200, 120, 40, 255)

@@ -11,7 +11,8 @@ import numpy as np
 
 from ..errors import SceneError
 from ..scene import Material, Mesh, Scene
-from .files import resolve_inside, rgba8, unique_name
+from ..limits import check_image_size
+from .files import decode_image, resolve_inside, rgba8, unique_name
 
 
 def _obj_side_file(obj_path: Path, name: str, what: str) -> Path | None:
@@ -41,11 +42,13 @@ def _mtl_files(obj_path: Path, text: str) -> list[Path]:
 
 
 def _parse_mtl_colours(obj_path: Path, files: list[Path]):
-    """(name -> [Kd r, g, b, d], name -> Ke r, g, b) read as floats: trimesh rounds Kd to 8
-    bits, we want it exact, and it drops Ke. Texture maps are only checked here (that they stay
-    inside the folder); trimesh loads them."""
+    """(name -> [Kd r, g, b, d], name -> Ke r, g, b, name -> (map_Kd file, where)) read as
+    floats: trimesh rounds Kd to 8 bits, we want it exact, and it drops Ke. Texture maps are
+    checked here (that they stay inside the folder); trimesh loads them, and map_Kd is
+    decoded by us where it did not (_texture)."""
     colours: dict[str, list[float]] = {}
     emission: dict[str, list[float]] = {}
+    textures: dict[str, tuple[Path, str]] = {}
     current = None
     for f in files:
         for line in f.read_text(errors="replace").splitlines():
@@ -63,13 +66,36 @@ def _parse_mtl_colours(obj_path: Path, files: list[Path]):
                 elif words[0] == "Ke" and current is not None and len(words) >= 4:
                     emission[current] = [float(w) for w in words[1:4]]
                 elif words[0].startswith("map_") and len(words) > 1:
-                    _obj_side_file(obj_path, words[-1], f"{f.name} {words[0]}")
+                    where = f"{f.name} {words[0]} {words[-1]}"
+                    found = _obj_side_file(obj_path, words[-1], where)
+                    if words[0] == "map_Kd" and current is not None and found is not None:
+                        textures[current] = (found, where)
             except ValueError as e:
                 raise SceneError(f"{f.name}: malformed line {line.strip()!r}: {e}") from e
-    return colours, emission
+    return colours, emission, textures
 
 
-def _obj_material(tm_material, colours, emission, materials, by_name) -> int:
+def _texture(tm_material, name, textures) -> np.ndarray | None:
+    """The base colour texels of material `name`: trimesh's image, size-checked before it is
+    decoded; else the MTL's map_Kd decoded by us. trimesh drops an image it cannot open (a
+    corrupt or truncated file, or one PIL refuses as a decompression bomb) with a log line
+    below the CLI's level: such a material was drawn untextured without a word."""
+    image = getattr(tm_material, "image", None)
+    if image is None:
+        if name not in textures:
+            return None
+        path, where = textures[name]
+        return decode_image(path.read_bytes(), where)  # SceneError saying why it failed
+    where = f"material {name!r}: {textures[name][1] if name in textures else 'map_Kd'}"
+    check_image_size(image.width, image.height, where)  # from the header, before decoding
+    try:
+        return rgba8(image)
+    except Exception as e:  # PIL decodes lazily: a damaged stream fails only here (OSError)
+        raise SceneError(f"{where} is not a decodable PNG or JPEG image "
+                         f"({type(e).__name__}: {e})") from e
+
+
+def _obj_material(tm_material, colours, emission, textures, materials, by_name) -> int:
     name = getattr(tm_material, "name", None) if tm_material is not None else None
     key = name or "default"
     if key in by_name:
@@ -80,8 +106,7 @@ def _obj_material(tm_material, colours, emission, materials, by_name) -> int:
         base = np.asarray(tm_material.diffuse, np.float32) / 255.0  # only the 8-bit copy exists
     else:
         base = [1.0, 1.0, 1.0, 1.0]
-    image = getattr(tm_material, "image", None)
-    texture = rgba8(image) if image is not None else None
+    texture = _texture(tm_material, name, textures)
     # OBJ has no face-culling convention, and real-world OBJ files often mix windings:
     # culling back faces would punch holes into them, so OBJ materials are double-sided.
     # MTL's Ke has no unit of its own: it is read as glTF's emissiveFactor × emissiveStrength
@@ -196,7 +221,7 @@ def load_obj(path: Path) -> Scene:
     import trimesh  # imported here: it is slow to import and only OBJ files need it
 
     text = path.read_text(errors="replace")
-    colours, emission = _parse_mtl_colours(path, _mtl_files(path, text))
+    colours, emission, textures = _parse_mtl_colours(path, _mtl_files(path, text))
     _clamp_bright(path, colours)
     _check_elements(path, text, colours)
     # trimesh computes normals when a file has none; keep ours (area-weighted) in that case,
@@ -233,7 +258,7 @@ def load_obj(path: Path) -> Scene:
                 name=unique_name(str(geom_name), used), positions=geom.vertices,
                 indices=geom.faces, normals=geom.vertex_normals if has_normals else None, uvs=uv,
                 material=_obj_material(getattr(visual, "material", None), colours, emission,
-                                       materials, by_name),
+                                       textures, materials, by_name),
                 transform=transform))
         except SceneError as e:
             raise SceneError(f"{path.name}: {e} (in {path})") from e
