@@ -10,8 +10,8 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import SceneError
-from ..scene import Material, Mesh, Scene
 from ..limits import check_image_size
+from ..scene import Material, Mesh, Scene
 from .files import decode_image, resolve_inside, rgba8, unique_name
 
 
