@@ -72,6 +72,16 @@ def test_render_buffer(tmp_path, capsys):
     assert code == 1 and "unknown buffer" in err and "gbuffer.normal" in err
 
 
+@pytest.mark.parametrize("name", ["", " "])
+def test_an_empty_buffer_name_is_refused_not_read_as_no_buffer(tmp_path, capsys, name):
+    """`--buffer ""` (an unset shell variable) rendered and wrote the final image, exit 0,
+    where a buffer was asked for."""
+    code, out, err = run(capsys, "render", "cornell", "--buffer", name, "-o",
+                         str(tmp_path / "x.npy"), *SMALL)
+    assert code == 1 and err.startswith("wgpu-il: error: --buffer needs a buffer's name"), err
+    assert len(err.strip().splitlines()) == 1 and not (tmp_path / "x.npy").exists() and not out
+
+
 def test_a_buffer_of_one_light_view_says_which_view_it_holds(tmp_path, capsys):
     """With several light views (a point light's six faces, several lights) the per-view
     intermediates (rsm.*, shadow_map.depth, vpl.*, ...) hold only the last view's: --buffer

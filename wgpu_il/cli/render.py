@@ -76,6 +76,10 @@ def run(args):
     from .. import io
     from ..renderer import Renderer
 
+    if args.buffer is not None and not args.buffer.strip():
+        # `--buffer ""` (an unset shell variable) wrote the final image where a buffer was asked for
+        raise SettingsError("--buffer needs a buffer's name, e.g. gbuffer.normal, rsm.flux, "
+                            "il.lowres or direct; leave it out for the final image")
     name = Path(args.scene).stem if Path(args.scene).suffix else args.scene
     # a buffer's default name is its own: SCENE.png is the final image's, which a buffer
     # written there would replace
