@@ -201,3 +201,20 @@ def test_a_good_map_kd_still_loads(tmp_path):
     scene = load_scene(_textured_obj(tmp_path, _png(3, 2)))
     texture = scene.materials[0].texture
     assert texture.shape == (2, 3, 4) and tuple(texture[0, 0]) == (200, 120, 40, 255)
+
+
+def test_corners_with_an_empty_last_part_load(tmp_path):
+    """`f 1/2/ 3/1/ 4/2/` after `v/vt/vn` faces: the same slashes and a number fewer per
+    corner, so the numpy index check's reshape raised ValueError (outside its try), an
+    internal error. The line loop reads them; trimesh draws both triangles."""
+    import logging
+
+    path = tmp_path / "s.obj"
+    path.write_text("v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nvt 0 0\nvt 1 0\nvn 0 0 1\n"
+                    "f 1/1/1 2/2/1 3/1/1\nf 1/2/ 3/1/ 4/2/\n")
+    logging.disable(logging.WARNING)  # trimesh's "unable to use sparse matrix" without scipy
+    try:
+        mesh, = load_scene(path).meshes
+    finally:
+        logging.disable(logging.NOTSET)
+    assert np.asarray(mesh.indices).shape == (2, 3)

@@ -172,9 +172,11 @@ def _faces_in_range(text: str) -> bool:
         return not corners
     try:  # `a//c` has no vt: -1 stands for it
         values = np.loadtxt([faces.replace("//", "/-1/").replace("/", " ")], np.int64, ndmin=1)
+        # a corner with an empty part (`1/2/`) has the slashes of `1/2/3` but a number fewer:
+        # the reshape failed, an internal error; the line loop reads such corners
+        values = values.reshape(len(corners), -1)
     except ValueError:
         return False
-    values = values.reshape(len(corners), -1)
     totals = [text.count(f"\n{key} ") + text.count(f"\n{key}\t") + text.startswith(f"{key} ")
               for key in ("v", "vt", "vn")]
     for column, total in zip(values.T, totals):
