@@ -306,3 +306,27 @@ def test_disk_full_for_every_writer(tiny_disk, capfd):
         assert "no space left" in lines[0].lower(), lines[0]
         assert target.read_bytes() == SENTINEL
         assert not [p.name for p in tiny_disk.rglob(".*")], name
+
+
+# ----------------------------------------------------------------------------- seeded fuzzing
+
+
+def test_seeded_fuzz_cases_are_clean(tmp_path):
+    """A few of hostile/fuzz.py's cases (fixed seed): mutated glTF/GLB/Draco/OBJ+MTL files and
+    odd `render` option values through the CLI's main() in one driver subprocess, each
+    clean by hostile/check.py (renders go to .npy: a NaN pixel fails). The full runs
+    (`python -m hostile.fuzz` from tests/, thousands of cases) are written down in
+    benchmarks/REPORT.md; this keeps the harness working and able to fail: both outcomes
+    must occur."""
+    from hostile import fuzz
+
+    cases = fuzz.loader_fuzz_cases(4, 24) + fuzz.option_fuzz_cases()[::25]
+    records = fuzz.run_cases("fuzz:4:24+options:25", len(cases), 1, tmp_path, env=_env(),
+                             batch_seconds=300)
+    pairs = list(zip(cases, records))
+    assert len(records) == len(pairs) and [c.name for c, _ in pairs] == [r["name"] for r in records]
+    failures = {c.name: (problems(c, r), r["stderr"][:300]) for c, r in pairs if problems(c, r)}
+    assert not failures, json.dumps(failures, indent=1)[:6000]
+    codes = collections.Counter(r["code"] for r in records)
+    assert codes[0] >= 5 and codes[1] >= 10, codes
+    assert all(r["output"].startswith("array:") for r in records if r["code"] == 0)

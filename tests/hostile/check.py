@@ -55,11 +55,13 @@ def problems(case, record: dict) -> list[str]:
         if len(warnings) > 10:
             found.append(f"{len(warnings)} warning lines")
         state = record["output"]
-        if code == 0 and state.startswith("image:") and float(state[6:]) < NOT_BLACK:
+        if code == 0 and state == "nonfinite":
+            found.append("exit 0 with NaN or infinite pixels")
+        elif code == 0 and state.startswith("image:") and float(state[6:]) < NOT_BLACK:
             found.append(f"the image is (nearly) black: mean {state[6:]}")
         elif code == 0 and state.startswith("video:") and int(state[6:]) < 1:
             found.append("the video holds no frame")
-        elif code == 0 and case.output and not (state.startswith(("image:", "video:"))
+        elif code == 0 and case.output and not (state.startswith(("image:", "video:", "array:"))
                                                 or state == "replaced"):
             found.append(f"no valid output: {state}")
     return found

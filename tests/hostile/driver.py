@@ -2,7 +2,10 @@
 once: ~1 s per process on lavapipe), recording per case the exit status, stdout, stderr, time,
 leftover temporary files and what happened to the pre-existing output.
 
-    python -m hostile.driver START END WORKDIR RESULTS.json   (from tests/)
+    python -m hostile.driver START END WORKDIR RESULTS.json [SOURCE]   (from tests/)
+
+SOURCE: the hostile cases (default), `fuzz:SEED:COUNT` (hostile/fuzz.py's mutated files) or
+`options[:K]` (its option values, every K-th), or several joined by `+`.
 
 The parent (test_hostile.py) runs it under RLIMIT_AS and a timeout.
 """
@@ -42,6 +45,16 @@ def _output_state(path: Path | None, sentinel: bytes) -> str:
     data = path.read_bytes()
     if data == sentinel:
         return "untouched"
+    if path.suffix == ".npy":  # a NaN or inf pixel is a silently wrong image
+        import numpy as np
+
+        try:
+            array = np.load(path, allow_pickle=False)
+        except Exception as e:
+            return f"unreadable:{type(e).__name__}"
+        if not np.all(np.isfinite(array)):
+            return "nonfinite"
+        return f"array:{float(np.asarray(array, np.float64).mean()):.4f}"
     if path.suffix == ".png":
         import imageio.v3 as iio
         import numpy as np
@@ -101,12 +114,25 @@ def run_case(case, folder: Path) -> dict:
                 output=_output_state(output, SENTINEL))
 
 
+def source_cases(source: str) -> list:
+    if "+" in source:  # several sources, one wgpu start
+        return [case for part in source.split("+") for case in source_cases(part)]
+    if source == "hostile":
+        from hostile.cases import all_cases
+
+        return all_cases()
+    from hostile import fuzz
+
+    if source.startswith("options"):  # options:K: every K-th of them
+        return fuzz.option_fuzz_cases()[::int(source.partition(":")[2] or 1)]
+    _, seed, count = source.split(":")
+    return fuzz.loader_fuzz_cases(int(seed), int(count))
+
+
 def main(argv):
     start, end, workdir, results = int(argv[0]), int(argv[1]), Path(argv[2]), Path(argv[3])
-    from hostile.cases import all_cases
-
     signal.signal(signal.SIGALRM, _alarm)
-    cases = all_cases()[start:end]
+    cases = source_cases(argv[4] if len(argv) > 4 else "hostile")[start:end]
     records = []
     for k, case in enumerate(cases, start):
         records.append(run_case(case, workdir / f"{k:04d}"))
