@@ -730,6 +730,8 @@ def test_bad_indices_and_references(tmp_path):
     ("sub/../../outside.bin", "outside the scene's folder"),
     ("https://example.com/x.bin", "scheme"),
     ("missing.bin", "missing.bin.*does not exist"),
+    ("sub", "'sub', which is a folder, not a file"),  # was "does not exist"
+    ("", "'', which is a folder, not a file"),  # the scene's own folder
 ])
 def test_buffer_uri_must_stay_inside_the_folder(tmp_path, uri, telling):
     folder = tmp_path / "scenes"
@@ -740,6 +742,62 @@ def test_buffer_uri_must_stay_inside_the_folder(tmp_path, uri, telling):
     path = _write(folder / "esc.gltf", json.dumps(doc))
     with pytest.raises(SceneError, match=rf"esc\.gltf.*buffers\[0\].*{telling}"):
         load_scene(path)
+
+
+def _unreadable(monkeypatch, name):
+    """Path.read_bytes raises PermissionError for files called `name`, as for a file of mode
+    000 when not root (these tests run as root too, where chmod would not do)."""
+    import pathlib
+
+    original = pathlib.Path.read_bytes
+
+    def read_bytes(self):
+        if self.name == name:
+            raise PermissionError(13, "Permission denied", str(self))
+        return original(self)
+    monkeypatch.setattr(pathlib.Path, "read_bytes", read_bytes)
+
+
+@pytest.mark.parametrize("unreadable", ["scene data.bin", "t.png"])
+def test_an_unreadable_gltf_side_file_is_one_scene_error(tmp_path, monkeypatch, unreadable):
+    """A buffer's .bin or an image's file without read permission: PermissionError reached
+    the CLI as an internal error."""
+    b = GltfBuilder()
+    b.add("nodes", {"mesh": b.mesh()})
+    Image.fromarray(np.full((2, 2, 3), 90, np.uint8)).save(tmp_path / "t.png")
+    b.add("images", {"uri": "t.png"})
+    b.add("textures", {"source": 0})
+    b.add("materials", {"pbrMetallicRoughness": {"baseColorTexture": {"index": 0}}})
+    b.doc["meshes"][0]["primitives"][0]["material"] = 0
+    path = b.write(tmp_path, mode="bin")
+    _unreadable(monkeypatch, unreadable)
+    with pytest.raises(SceneError, match=rf"scene\.gltf: .*cannot read .*{unreadable}: "
+                                         "Permission denied"):
+        load_scene(path)
+
+
+@pytest.mark.parametrize("unreadable", ["s.obj", "m.mtl", "t.png"])
+def test_an_unreadable_obj_mtl_or_texture_is_one_scene_error(tmp_path, monkeypatch, unreadable):
+    (tmp_path / "s.obj").write_text("mtllib m.mtl\nusemtl a\nv 0 0 0\nv 1 0 0\nv 1 1 0\n"
+                                    "vt 0 0\nvt 1 0\nvt 1 1\nf 1/1 2/2 3/3\n")
+    (tmp_path / "m.mtl").write_text("newmtl a\nKd 1 1 1\nmap_Kd t.png\n")
+    Image.fromarray(np.full((2, 2, 3), 90, np.uint8)).save(tmp_path / "t.png")
+    _unreadable(monkeypatch, unreadable)
+    if unreadable == "t.png":  # trimesh opens the texture itself and drops what it cannot
+        import PIL.Image
+        import trimesh.visual.material  # noqa: F401  (so the patch below finds PIL loaded)
+
+        monkeypatch.setattr(PIL.Image, "open", lambda *a, **k: (_ for _ in ()).throw(
+            PermissionError(13, "Permission denied")))
+    with pytest.raises(SceneError, match=rf"cannot read .*{unreadable}: Permission denied"):
+        load_scene(tmp_path / "s.obj")
+
+
+def test_an_obj_mtllib_naming_a_folder_is_warned_as_a_folder(tmp_path):
+    (tmp_path / "sub").mkdir()
+    (tmp_path / "s.obj").write_text("mtllib sub\nv 0 0 0\nv 1 0 0\nv 1 1 0\nf 1 2 3\n")
+    with pytest.warns(UserWarning, match=r"mtllib refers to 'sub', which is a folder, not a file"):
+        load_scene(tmp_path / "s.obj")
 
 
 def test_image_uri_must_stay_inside_the_folder(tmp_path):

@@ -27,6 +27,11 @@ def decode_data_uri(uri: str, where: str) -> bytes:
         raise SceneError(f"{where} has a data: URI with invalid base64: {e}") from e
 
 
+class NoSuchSideFile(SceneError):
+    """The file a scene refers to is not there, or is no file (a folder): glTF refuses it, an
+    OBJ's mtllib or map_Kd is drawn without, as OBJ viewers do (obj._obj_side_file)."""
+
+
 def resolve_inside(folder: Path, uri: str, where: str) -> Path:
     """Resolve a relative URI against the scene's folder, refusing anything that leaves it: a
     scene is data, and must not make us read (and maybe upload or echo) arbitrary files."""
@@ -44,8 +49,20 @@ def resolve_inside(folder: Path, uri: str, where: str) -> Path:
         raise SceneError(f"{where} refers to {rel!r}, which resolves outside the scene's folder "
                          f"({root}); refusing to read files outside it")
     if not target.is_file():
-        raise SceneError(f"{where} refers to {rel!r}, which does not exist (looked for {target})")
+        # a folder (or a URI of "" or ".", the scene's own folder) was said not to exist
+        why = ("is a folder, not a file" if target.is_dir() else "is not a regular file"
+               if target.exists() else "does not exist")
+        raise NoSuchSideFile(f"{where} refers to {rel!r}, which {why} (looked for {target})")
     return target
+
+
+def read_file(path: Path, where: str) -> bytes:
+    """The bytes of a file a scene is or refers to; an OSError (no read permission, an I/O
+    error) is a SceneError naming it: it reached the user as an internal error."""
+    try:
+        return path.read_bytes()
+    except OSError as e:
+        raise SceneError(f"{where}: cannot read {path}: {e.strerror or e}") from e
 
 
 def rgba8(image) -> np.ndarray:

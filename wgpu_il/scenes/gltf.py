@@ -28,7 +28,7 @@ from ..limits import check_allocation, check_declared_elements
 from ..scene import Camera, Material, Mesh, Scene
 from . import gltf_deform as deform
 from . import gltf_extensions as extensions
-from .files import decode_data_uri, decode_image, resolve_inside, unique_name
+from .files import decode_data_uri, decode_image, read_file, resolve_inside, unique_name
 from .gltf_indices import MODE_NAMES, TRIANGLE_MODES, triangle_indices
 from .gltf_lights import GltfLights, node_rotation
 from .gltf_not_drawn import (
@@ -192,7 +192,7 @@ class GltfReader:
         elif uri.startswith("data:"):
             data = decode_data_uri(uri, self._where(where))
         else:
-            data = resolve_inside(self.folder, uri, self._where(where)).read_bytes()
+            data = read_file(resolve_inside(self.folder, uri, self._where(where)), self._where(where))
         length = buf.get("byteLength")
         if not isinstance(length, int) or length < 0:
             raise self.error(f"{where} has no valid byteLength")
@@ -300,7 +300,7 @@ class GltfReader:
         elif isinstance(img.get("uri"), str):
             uri = img["uri"]
             data = (decode_data_uri(uri, where) if uri.startswith("data:")
-                    else resolve_inside(self.folder, uri, where).read_bytes())
+                    else read_file(resolve_inside(self.folder, uri, where), where))
         else:
             raise self.error(f"images[{index}] has neither a uri nor a bufferView")
         self._images[index] = pixels = decode_image(data, where)

@@ -12,7 +12,14 @@ import numpy as np
 from ..errors import SceneError
 from ..limits import check_image_size
 from ..scene import Material, Mesh, Scene
-from .files import decode_image, resolve_inside, rgba8, unique_name
+from .files import NoSuchSideFile, decode_image, read_file, resolve_inside, rgba8, unique_name
+
+
+def _read_text(path: Path, where: str) -> str:
+    """A text file as read_text(errors="replace") reads it (UTF-8, undecodable bytes replaced,
+    \r\n and \r as \n), but an OSError is a SceneError naming it (files.read_file)."""
+    text = read_file(path, where).decode("utf-8", "replace")
+    return text.replace("\r\n", "\n").replace("\r", "\n")
 
 
 def _obj_side_file(obj_path: Path, name: str, what: str) -> Path | None:
@@ -20,9 +27,7 @@ def _obj_side_file(obj_path: Path, name: str, what: str) -> Path | None:
     warning) when it is missing, since OBJ viewers render such files anyway."""
     try:
         return resolve_inside(obj_path.parent, name, f"{obj_path.name}: {what}")
-    except SceneError as e:
-        if "does not exist" not in str(e):
-            raise  # escaping the folder is refused, not tolerated
+    except NoSuchSideFile as e:  # escaping the folder is refused, not tolerated
         warnings.warn(str(e))
         return None
 
@@ -51,7 +56,7 @@ def _parse_mtl_colours(obj_path: Path, files: list[Path]):
     textures: dict[str, tuple[Path, str]] = {}
     current = None
     for f in files:
-        for line in f.read_text(errors="replace").splitlines():
+        for line in _read_text(f, obj_path.name).splitlines():
             words = line.split()
             if not words:
                 continue
@@ -85,7 +90,7 @@ def _texture(tm_material, name, textures) -> np.ndarray | None:
         if name not in textures:
             return None
         path, where = textures[name]
-        return decode_image(path.read_bytes(), where)  # SceneError saying why it failed
+        return decode_image(read_file(path, where), where)  # SceneError saying why it failed
     where = f"material {name!r}: {textures[name][1] if name in textures else 'map_Kd'}"
     check_image_size(image.width, image.height, where)  # from the header, before decoding
     try:
@@ -222,7 +227,7 @@ def _find_bad_index(path: Path, text: str) -> None:
 def load_obj(path: Path) -> Scene:
     import trimesh  # imported here: it is slow to import and only OBJ files need it
 
-    text = path.read_text(errors="replace")
+    text = _read_text(path, path.name)
     colours, emission, textures = _parse_mtl_colours(path, _mtl_files(path, text))
     _clamp_bright(path, colours)
     _check_elements(path, text, colours)
