@@ -218,3 +218,21 @@ def test_corners_with_an_empty_last_part_load(tmp_path):
     finally:
         logging.disable(logging.NOTSET)
     assert np.asarray(mesh.indices).shape == (2, 3)
+
+
+def test_a_vt_of_one_component_reads_v_as_zero(tmp_path):
+    """`vt u` alone (OBJ: v and w default to 0) gave trimesh N×1 UVs, and our v flip raised
+    IndexError, an internal error."""
+    path = tmp_path / "s.obj"
+    path.write_text("v 0 0 0\nv 1 0 0\nv 1 1 0\nvt 0.25\nvt 0.5\nvt 0.75\nf 1/1 2/2 3/3\n")
+    mesh, = load_scene(path).meshes
+    np.testing.assert_allclose(mesh.uvs, [[0.25, 1], [0.5, 1], [0.75, 1]])  # glTF's v is 1 - v
+
+
+def test_an_mtllib_name_with_a_nul_is_warned_as_missing(tmp_path):
+    """A NUL in an mtllib (or map_Kd) name: os.path raised ValueError ("embedded null byte"),
+    an internal error. No file has such a name: warned and skipped as a missing one is."""
+    path = tmp_path / "s.obj"
+    path.write_bytes(b"mtllib m.m\0tl\nv 0 0 0\nv 1 0 0\nv 1 1 0\nf 1 2 3\n")
+    with pytest.warns(UserWarning, match=r"mtllib refers to 'm\.m\\x00tl', a name with a NUL"):
+        mesh, = load_scene(path).meshes

@@ -350,9 +350,25 @@ def _byte_mutations(data: bytes, rng) -> tuple[bytes, str]:
     return bytes(data), how
 
 
+#: OBJ and MTL statements of unusual forms (the mutation inserts one of them into either)
+_ODD_OBJ_LINES = [
+    b"v 1 2 3 4", b"v 1 2 3 0.5 0.5 0.5", b"v 1 2", b"v", b"vt 0.5", b"vt 0 0 0", b"vn 1 0",
+    b"vn 0 0 0", b"f 1", b"f 1 2", b"f", b"f 1/1/1/1 2 3", b"f 1// 2// 3//", b"f //1 //2 //3",
+    b"f 1/ 2/ 3/", b"f -1 -2 -3", b"f 1 1 1", b"o", b"g", b"s off", b"s 1", b"usemtl",
+    b"usemtl nope", b"usemtl red lamp", b"mtllib", b"mtllib m.mtl m.mtl", b"mtllib nope.mtl",
+    b"mtllib /etc/passwd", b"mtllib ../m.mtl", b"mtllib .", b"mtllib http://x/m.mtl",
+    b"newmtl", b"newmtl red", b"Kd 0.5", b"Kd 1 2", b"Kd -1 -1 -1", b"Ke 1e39 0 0",
+    b"Ke -5 0 0", b"d 2", b"d -1", b"d nan", b"Tr 0.5", b"map_Kd", b"map_Kd -s 2 2 1 t.png",
+    b"map_Kd -clamp on t.png", b"map_Kd nope.png", b"map_Kd .", b"map_Kd ../t.png",
+    b"map_Ke t.png", b"bump t.png", b"illum 99", b"Ns -1", b"curv 0 1 1 2", b"cstype bspline",
+    b"\\", b"v 1 2 3 \\", b"#\xff\xfe", b"\x00\x00", b"f 1 2 3 # comment", b"l 1 2 3",
+    b"p 1"]
+
+
 def _obj_mutation(data: bytes, rng) -> tuple[bytes, str]:
     lines = data.split(b"\n")
-    how = rng.choice(["bytes", "line-swap", "extreme", "index", "polygon", "dup"])
+    how = rng.choice(["bytes", "line-swap", "extreme", "index", "polygon", "dup", "odd-line",
+                      "odd-line"])
     if how == "bytes":
         return _byte_mutations(data, rng)
     if how == "line-swap":
@@ -375,6 +391,8 @@ def _obj_mutation(data: bytes, rng) -> tuple[bytes, str]:
             words[rng.randrange(1, len(words))] = rng.choice(
                 [b"0", b"-1", b"-999", b"99999999999", b"1/2/3/4", b"1//", b"//1", b"a", b"1.5"])
         lines[k] = b" ".join(words)
+    elif how == "odd-line":  # a statement of an unusual form, anywhere
+        lines.insert(rng.randrange(len(lines) + 1), rng.choice(_ODD_OBJ_LINES))
     elif how == "polygon":
         n = rng.choice([3, 200, 20000])
         lines.append(b"f " + b" ".join(str(1 + k % 8).encode() for k in range(n)))

@@ -40,6 +40,9 @@ def resolve_inside(folder: Path, uri: str, where: str) -> Path:
         raise SceneError(f"{where} has URI {uri!r} with scheme '{parsed.scheme}:'; only data: URIs "
                          "and relative paths inside the scene's folder are allowed")
     rel = urllib.parse.unquote(uri)
+    if "\0" in rel:  # no file can have it: os.path raised ValueError, an internal error
+        raise NoSuchSideFile(f"{where} refers to {rel!r}, a name with a NUL character; no file "
+                         "has one")
     if os.path.isabs(rel) or rel.startswith(("/", "\\")) or (len(rel) > 1 and rel[1] == ":"):
         raise SceneError(f"{where} refers to the absolute path {rel!r}; refusing: external files "
                          "must be given relative to the scene's folder")

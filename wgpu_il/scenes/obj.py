@@ -257,7 +257,10 @@ def load_obj(path: Path) -> Scene:
         visual = geom.visual
         uv = getattr(visual, "uv", None)
         if uv is not None and len(uv) == len(geom.vertices):
-            uv = np.column_stack([uv[:, 0], 1.0 - uv[:, 1]])  # OBJ v goes up, glTF's goes down
+            uv = np.asarray(uv, np.float64).reshape(len(uv), -1)
+            # `vt u` alone: OBJ's v defaults to 0 (an IndexError here, an internal error)
+            v = uv[:, 1] if uv.shape[1] > 1 else np.zeros(len(uv))
+            uv = np.column_stack([uv[:, 0], 1.0 - v])  # OBJ v goes up, glTF's goes down
         else:
             uv = None
         try:
