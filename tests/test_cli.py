@@ -257,3 +257,12 @@ def test_export_scene_roundtrip(tmp_path, capsys):
     assert run(capsys, "render", "cornell", "-o", str(tmp_path / "b.npy"), *SMALL)[0] == 0
     np.testing.assert_allclose(np.load(tmp_path / "a.npy"), np.load(tmp_path / "b.npy"), atol=1e-4)
     assert run(capsys, "export-scene", "nosuch", str(path))[0] == 1
+
+
+def test_an_output_name_too_long_for_the_file_system_is_one_line(tmp_path, capsys):
+    """A 300-byte file name (ext4 and most file systems allow 255): Path.is_dir() raised
+    OSError ENAMETOOLONG, an internal error, before anything was rendered."""
+    out = tmp_path / ("x" * 300 + ".png")
+    code, _, err = run(capsys, "render", "cornell", "-o", str(out), *SMALL)
+    assert code == 1 and err.startswith("wgpu-il: error: cannot write ") and "internal" not in err
+    assert err.rstrip().endswith("File name too long") and len(err.strip().splitlines()) == 1

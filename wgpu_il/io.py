@@ -292,7 +292,11 @@ def check_output_path(path) -> Path:
     if path.suffix.lower() not in FORMATS:
         raise SettingsError(f"output {path}: unknown extension {path.suffix!r}; use one of "
                             f"{', '.join(FORMATS)} (.png is sRGB 8-bit, .exr/.npy linear float32)")
-    if path.is_dir():
+    try:
+        is_dir = path.is_dir()
+    except OSError as e:  # a name past the file system's 255 bytes: ENAMETOOLONG, an internal error
+        raise WgpuIlError(f"cannot write {path}: {e.strerror or e}") from None
+    if is_dir:
         raise WgpuIlError(f"cannot write {path}: it is a directory")
     return path
 

@@ -494,6 +494,16 @@ def option_fuzz_cases() -> list[Case]:
     for opt, values in _TEXT.items():
         for v in values:
             add(f"{opt}={v[:40]!r}", f"{opt}={v}")
+    for scene in ("", ":", "cornell:", "Cornell", "atrium:0", "atrium:-1", "atrium:1e9",
+                  "atrium:nan", "atrium:99", "cornell:1", "occluder:x", "{d}", "{d}/"):
+        cases.append(Case("fuzz-options", f"render scene {scene!r}", ["render", scene, "-o",
+                                                                      "{d}/out.npy", *TINY],
+                          {}, "any", output="out.npy"))
+    for out in ("", "{d}/.png", "{d}/out.PNG", "{d}/out.npy/", "{d}/" + "x" * 300 + ".png",
+                "/dev/full", "/dev/null", "{d}/out", "{d}/out.png.tmp", "-"):
+        cases.append(Case("fuzz-options", f"render -o {out[-40:]!r}", ["render", "cornell",
+                                                                       "-o", out, *TINY],
+                          {}, "any", output=None))
     return cases
 
 
