@@ -970,3 +970,10 @@ def test_occluder_light_hits_the_wall_not_the_blocker_or_regions():
     assert np.all(cam[:, 2] < 0)
     ndc = cam[:, :2] / (-cam[:, 2:3] * math.tan(scene.camera.yfov / 2))
     assert np.all(np.abs(ndc) < 0.9)
+
+
+def test_a_scene_name_too_long_for_the_file_system_is_one_scene_error(tmp_path):
+    """A 300-byte file name: Path.exists() raised OSError ENAMETOOLONG, an internal error."""
+    for name in (str(tmp_path / ("x" * 300 + ".gltf")), "y" * 300):
+        with pytest.raises(SceneError, match=r"cannot be read: File name too long \(built-in"):
+            load_scene(name)

@@ -58,16 +58,23 @@ def _load(path_or_name, light_given: bool) -> Scene:
         raise SceneError(f"load_scene() takes a scene file's path or a built-in scene's name "
                          f"({', '.join(sorted(BUILTIN_SCENES))}), got {path_or_name!r}")
     path = Path(path_or_name)
+    try:
+        exists, is_file = path.exists(), path.is_file()
+    except OSError as e:  # a name past the file system's 255 bytes (ENAMETOOLONG): no file
+        exists = is_file = False
+        why = f"cannot be read: {e.strerror or e}"
+    else:
+        why = "does not exist"
     # A real file wins over a built-in of the same name: the user asked for that file.
     # Built-ins may take a parameter: "atrium:4" is the atrium at detail 4.
-    if isinstance(path_or_name, str) and not path.exists():
+    if isinstance(path_or_name, str) and not exists:
         scene = builtin_scene(path_or_name)
         if scene is not None:
             return scene
-    if not path.exists():
-        raise SceneError(f"scene file '{path}' does not exist "
+    if not exists:
+        raise SceneError(f"scene file '{path}' {why} "
                          f"(built-in scenes: {', '.join(sorted(BUILTIN_SCENES))})")
-    if not path.is_file():
+    if not is_file:
         raise SceneError(f"scene file '{path}' is not a regular file")
     suffix = path.suffix.lower()
     if suffix in (".gltf", ".glb"):
