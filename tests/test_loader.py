@@ -732,6 +732,7 @@ def test_bad_indices_and_references(tmp_path):
     ("missing.bin", "missing.bin.*does not exist"),
     ("sub", "'sub', which is a folder, not a file"),  # was "does not exist"
     ("", "'', which is a folder, not a file"),  # the scene's own folder
+    ("x" * 300 + ".bin", r"cannot be read \(File name too long\)"),  # was an internal OSError
 ])
 def test_buffer_uri_must_stay_inside_the_folder(tmp_path, uri, telling):
     folder = tmp_path / "scenes"

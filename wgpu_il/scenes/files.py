@@ -51,12 +51,15 @@ def resolve_inside(folder: Path, uri: str, where: str) -> Path:
     if not target.is_relative_to(root):
         raise SceneError(f"{where} refers to {rel!r}, which resolves outside the scene's folder "
                          f"({root}); refusing to read files outside it")
-    if not target.is_file():
+    try:
+        if target.is_file():
+            return target
         # a folder (or a URI of "" or ".", the scene's own folder) was said not to exist
         why = ("is a folder, not a file" if target.is_dir() else "is not a regular file"
                if target.exists() else "does not exist")
-        raise NoSuchSideFile(f"{where} refers to {rel!r}, which {why} (looked for {target})")
-    return target
+    except OSError as e:  # a name past the file system's 255 bytes (ENAMETOOLONG): no file
+        why = f"cannot be read ({e.strerror or e})"
+    raise NoSuchSideFile(f"{where} refers to {rel!r}, which {why} (looked for {target})")
 
 
 def read_file(path: Path, where: str) -> bytes:
