@@ -164,3 +164,24 @@ def test_an_animated_zero_scale_node_keeps_its_rotation_for_its_light_and_camera
         np.testing.assert_allclose(look, down, atol=1e-9)
     # at t = 1 the child sits at (0, 4, 0) in its parent, which scales by 2 and turns 60°
     np.testing.assert_allclose(light.position, [-8 * math.sin(a), 8 * math.cos(a), 0], atol=1e-9)
+
+
+@pytest.mark.parametrize("value", ["false", 0, 1, None, []])
+def test_a_double_sided_that_is_no_boolean_is_refused(tmp_path, value):
+    """`"doubleSided": "false"` was read as bool("false"): the material drawn two-sided."""
+    b = GltfBuilder()
+    _triangles(b, [{"doubleSided": value}])
+    with pytest.raises(SceneError, match=r"materials\[0\]\.doubleSided must be true or false"):
+        load_scene(b.write(tmp_path), light=LIGHT)
+
+
+@pytest.mark.parametrize("mode, said", [("WEIRD", '"WEIRD", not a glTF alphaMode'),
+                                        ([], "[], not a glTF alphaMode"),
+                                        ("BLEND", "BLEND")])
+def test_an_alpha_mode_glTF_does_not_define_is_said_drawn_opaque(tmp_path, mode, said):
+    """An alphaMode other than OPAQUE, MASK or BLEND was drawn opaque without a word."""
+    b = GltfBuilder()
+    _triangles(b, [{"alphaMode": mode}])
+    texts = _warnings(b.write(tmp_path))
+    line, = [t for t in texts if "alphaMode" in t]
+    assert "rendered opaque" in line and said in line, line

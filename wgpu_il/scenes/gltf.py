@@ -329,9 +329,14 @@ class GltfReader:
                 or not all(isinstance(c, (int, float)) for c in factor)):
             raise self.error(f"materials[{index}].baseColorFactor must be 4 numbers")
         self.not_drawn.material(index, mat, pbr, factor)
-        if mat.get("alphaMode", "OPAQUE") in ("MASK", "BLEND"):
-            self.not_drawn.note(ALPHA, f"{mat.get('name') or f'materials[{index}]'!r} "
-                                       f"({mat['alphaMode']})")
+        mode = mat.get("alphaMode", "OPAQUE")
+        if mode != "OPAQUE":  # one glTF does not define ("WEIRD", []) was drawn opaque unsaid
+            known = mode if mode in ("MASK", "BLEND") else f"{json.dumps(mode)[:40]}, not a glTF alphaMode"
+            self.not_drawn.note(ALPHA, f"{mat.get('name') or f'materials[{index}]'!r} ({known})")
+        double_sided = mat.get("doubleSided", False)
+        if not isinstance(double_sided, bool):  # bool("false") drew it two-sided
+            raise self.error(f"materials[{index}].doubleSided must be true or false, got "
+                             f"{json.dumps(double_sided)[:40]}")
         texture = None
         if "baseColorTexture" in pbr:
             texture = self._texture_image(pbr["baseColorTexture"].get("index"),
@@ -352,7 +357,7 @@ class GltfReader:
         try:
             return Material(name=mat.get("name") or f"material{index}",  # as drawn (warned); inf: refused
                             base_color=factor if max(factor) > np.finfo(np.float32).max else np.minimum(factor, 1),
-                            texture=texture, double_sided=bool(mat.get("doubleSided", False)),
+                            texture=texture, double_sided=double_sided,
                             emissive=emissive, emissive_texture=emissive_texture,
                             emissive_strength=strength)
         except SceneError as e:

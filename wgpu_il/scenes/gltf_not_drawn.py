@@ -44,8 +44,8 @@ MESSAGES = {
     NO_UVS: "a texture is sampled at uv (0, 0) all over where its primitive lacks the UV set it "
             "reads: {where}",
     VERTEX_COLOURS: "vertex colours are not drawn, only the material's base colour: {where}",
-    ALPHA: "alpha (alphaMode MASK or BLEND) is not drawn, the material is rendered opaque: "
-           "{where}",
+    ALPHA: "alpha (alphaMode MASK or BLEND, or one glTF does not define) is not drawn, the "
+           "material is rendered opaque: {where}",
     SAMPLER: "textures are sampled with REPEAT wrapping and linear filtering, not as asked by "
              "{where}",
 }
