@@ -978,3 +978,15 @@ def test_a_scene_name_too_long_for_the_file_system_is_one_scene_error(tmp_path):
     for name in (str(tmp_path / ("x" * 300 + ".gltf")), "y" * 300):
         with pytest.raises(SceneError, match=r"cannot be read: File name too long \(built-in"):
             load_scene(name)
+
+
+@pytest.mark.parametrize("value", ["false", 0, None])
+def test_an_accessor_normalized_that_is_no_boolean_is_refused(tmp_path, value):
+    """`"normalized": "false"` was truthy: the integers were read divided by 255."""
+    b = GltfBuilder()
+    positions = b.accessor([[0, 0, 0], [200, 0, 0], [0, 200, 0]], 5121, normalized=value)
+    b.add("nodes", {"mesh": b.mesh({"attributes": {"POSITION": positions}})})
+    b.doc["extensionsUsed"] = ["KHR_mesh_quantization"]
+    with pytest.raises(SceneError, match=r"accessors\[0\] \(.*POSITION\): normalized must be "
+                                         r"true or false"):
+        load_scene(b.write(tmp_path), light=SpotLight.look_at((0, 3, 0), (0, 0, 0)))

@@ -265,12 +265,20 @@ class GltfReader:
             values = np.zeros((count, ncomp), dtype)
         if "sparse" in acc:
             self._apply_sparse(acc["sparse"], values, dtype, ncomp, what)
+        normalized = self._normalized(acc, what)
         if as_float:
             values = values.astype(np.float32)
-            if acc.get("normalized") and ctype != 5126:
+            if normalized and ctype != 5126:
                 values = np.maximum(values / np.float32(_NORMALIZE_DIVISOR[ctype]), -1.0)
         self._accessors[key] = values
         return values
+
+    def _normalized(self, acc: dict, what: str) -> bool:
+        value = acc.get("normalized", False)
+        if not isinstance(value, bool):  # "false" was truthy: the integers divided by 255
+            raise self.error(f"{what}: normalized must be true or false, got "
+                             f"{json.dumps(value)[:40]}")
+        return value
 
     def _apply_sparse(self, sparse, values, dtype, ncomp, what):
         n = sparse.get("count")
@@ -562,6 +570,7 @@ class GltfReader:
                 decoded[key] = values
                 continue
             acc = self.item("accessors", attributes[key], f"{what} {key}") if key in attributes else {}
+            self._normalized(acc, f"accessors[{attributes.get(key)}] ({what} {key})")
             try:
                 decoded[key], warning = extensions.draco_accessor_values(values, data_type, acc,
                                                                          f"{what} {key}")
