@@ -61,6 +61,16 @@ def test_lines_and_points_are_warned_as_skipped(tmp_path):
                       "1 point element (p)"]
 
 
+def test_faces_of_fewer_than_three_corners_are_warned_as_skipped(tmp_path):
+    """`f 1 4`, `f 2` and a bare `f`: trimesh dropped them without a word."""
+    text = QUAD + "f 1 3 2\nf 1 4\nf 2\nf\nf 1 2 4\n"
+    scene, caught = _load(_write(tmp_path, "short.obj", text))
+    assert scene.triangle_count == 2
+    line = QUAD.count("\n") + 2
+    assert caught == [f"short.obj: 3 faces with fewer than 3 corners skipped (the first on line "
+                      f"{line}: 'f 1 4')"]
+
+
 @pytest.mark.parametrize("face, what", [
     ("f 0 1 2", r"line 8 'f 0 1 2': v index 0 is out of range \(4 v elements; OBJ indices "
                 r"count from 1"),

@@ -45,7 +45,8 @@ TINY = ["--width", "16", "--height", "12", "--rsm-size", "32", "--kernel", "3"]
 #: values a mutated JSON field takes: other types, and numbers at and past every limit
 ODD_VALUES = [None, True, False, "x", "", [], {}, [[1]], {"a": 1}, -1, 0, 1, 2, 3, 7, 2**31,
               2**32 + 1, 2**63, 10**30, -(10**30), -0.0, 0.5, 1e-320, 1e39, -1e39, 1e308,
-              math.inf, -math.inf, math.nan, "NaN", [math.nan] * 4, [0] * 16, [1e39] * 3]
+              math.inf, -math.inf, math.nan, "NaN", [math.nan] * 4, [0] * 16, [1e39] * 3,
+              "x" * 300 + ".bin", "a\u0000b", ".", "sub/"]
 EXTREME_NUMBERS = [math.nan, math.inf, -math.inf, 1e39, -1e39, 3.4e38, 1e-45, 0.0, -0.0, 1e20]
 
 
@@ -362,7 +363,7 @@ _ODD_OBJ_LINES = [
     b"map_Kd -clamp on t.png", b"map_Kd nope.png", b"map_Kd .", b"map_Kd ../t.png",
     b"map_Ke t.png", b"bump t.png", b"illum 99", b"Ns -1", b"curv 0 1 1 2", b"cstype bspline",
     b"\\", b"v 1 2 3 \\", b"#\xff\xfe", b"\x00\x00", b"f 1 2 3 # comment", b"l 1 2 3",
-    b"p 1"]
+    b"p 1", b"mtllib " + b"x" * 300 + b".mtl", b"map_Kd " + b"y" * 300 + b".png"]
 
 
 def _obj_mutation(data: bytes, rng) -> tuple[bytes, str]:

@@ -124,8 +124,8 @@ def _obj_material(tm_material, colours, emission, textures, materials, by_name) 
 
 
 def _check_elements(path: Path, text: str, materials: dict) -> None:
-    """What trimesh reads silently, or wrongly: `l` / `p` elements are dropped (warned, as glTF
-    points and lines are), a `usemtl` the .mtl files do not define is drawn with the default
+    """What trimesh reads silently, or wrongly: `l` / `p` elements and faces of fewer than 3
+    corners are dropped (warned, as glTF points and lines are), a `usemtl` the .mtl files do not define is drawn with the default
     material (warned), and face indices trimesh does not check are refused in one line naming
     the line: 0 (OBJ counts from 1; trimesh took it as vertex 1, or the last) and `vt` / `vn`
     indices past the file's (the vertex index trimesh refuses itself)."""
@@ -138,6 +138,12 @@ def _check_elements(path: Path, text: str, materials: dict) -> None:
         name = " ".join(name.split())
         if name and name not in materials and name not in undefined:
             undefined.append(name)
+    short = list(re.finditer(r"^[ \t]*f(?:[ \t]+\S+){0,2}[ \t]*$", text, re.M))
+    if short:  # trimesh drops them without a word
+        line = text.count("\n", 0, short[0].start()) + 1
+        warnings.warn(f"{path.name}: {len(short)} face{'' if len(short) == 1 else 's'} with fewer "
+                      f"than 3 corners skipped (the first on line {line}: "
+                      f"{short[0].group().strip()[:40]!r})")
     if skipped["l"] or skipped["p"]:
         what = ", ".join(f"{n} {'line' if k == 'l' else 'point'} element{'' if n == 1 else 's'} "
                          f"({k})" for k, n in skipped.items() if n)
