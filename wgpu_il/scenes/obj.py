@@ -125,10 +125,11 @@ def _obj_material(tm_material, colours, emission, textures, materials, by_name) 
 
 def _check_elements(path: Path, text: str, materials: dict) -> None:
     """What trimesh reads silently, or wrongly: `l` / `p` elements and faces of fewer than 3
-    corners are dropped (warned, as glTF points and lines are), a `usemtl` the .mtl files do not define is drawn with the default
-    material (warned), and face indices trimesh does not check are refused in one line naming
-    the line: 0 (OBJ counts from 1; trimesh took it as vertex 1, or the last) and `vt` / `vn`
-    indices past the file's (the vertex index trimesh refuses itself)."""
+    corners are dropped (warned, as glTF points and lines are), a `usemtl` the .mtl files do
+    not define is drawn with the default material (warned), and face indices trimesh does
+    not check are refused in one line naming the line: 0 (OBJ counts from 1; trimesh took it
+    as vertex 1, or the last) and `vt` / `vn` indices past the file's (the vertex index
+    trimesh refuses itself)."""
     if not _faces_in_range(text):
         _find_bad_index(path, text)
     elements = re.findall(r"^[ \t]*([lp])[ \t]", text, re.M)
