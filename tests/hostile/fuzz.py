@@ -18,8 +18,9 @@ defect. A handful of file-system oddities (an empty file, a folder named like a 
 without read permission, a non-UTF-8 file name) run as real `python -m wgpu_il` processes,
 since a file name that cannot be encoded only fails when printed to a real stderr.
 
-`python -m hostile.fuzz` prints and writes every defect found; benchmarks/REPORT.md (section
-"Loader fuzzing") records the runs. tests/test_hostile.py runs a few seeded cases of it.
+`python -m hostile.fuzz` prints and writes every defect found (and every case's outcome) to
+--out; tests/hostile/FUZZ.md records the runs and what they found. tests/test_hostile.py runs
+47 seeded cases of it.
 """
 
 from __future__ import annotations
