@@ -151,12 +151,12 @@ def draco_accessor_values(values: np.ndarray, data_type, accessor: dict, what: s
             integers = f  # Draco's flag not set: the integers themselves
         else:
             integers = f * maximum if normalized else f
-            warning = (f"{what}: its Draco data holds {name} values that are all -1, 0 or 1, "
-                       "which DracoPy does not tell apart from ±1 stored and ±"
-                       f"{int(maximum)} stored with Draco's normalized flag; read as "
+            warning = (f"{what}: its Draco data holds {name} values that are all -1, 0 or 1: "
+                       f"±1 stored, or ±{int(maximum)} divided by Draco's normalized flag "
+                       "(DracoPy does not say which); read as "
                        f"{'±1 (normalized)' if normalized else 'the integers ±1'}, as its "
-                       "accessor's normalized says; if the mesh looks wrong, re-encode it with "
-                       "Draco's normalized flag matching the accessor")
+                       "accessor says; if the mesh looks wrong, re-encode it with Draco's "
+                       "normalized flag matching the accessor's")
     else:  # float data, or an accessor of floats: the values as they are
         return values.astype(np.float32), None
     if ctype in _COMPONENT_RANGE and integers.size:
