@@ -320,8 +320,8 @@ def test_seeded_fuzz_cases_are_clean(tmp_path):
     must occur."""
     from hostile import fuzz
 
-    cases = fuzz.loader_fuzz_cases(4, 24) + fuzz.option_fuzz_cases()[::25]
-    records = fuzz.run_cases("fuzz:4:24+options:25", len(cases), 1, tmp_path, env=_env(),
+    cases = fuzz.loader_fuzz_cases(6, 24) + fuzz.option_fuzz_cases()[::25]
+    records = fuzz.run_cases("fuzz:6:24+options:25", len(cases), 1, tmp_path, env=_env(),
                              batch_seconds=300)
     pairs = list(zip(cases, records))
     assert len(records) == len(pairs) and [c.name for c, _ in pairs] == [r["name"] for r in records]
