@@ -20,7 +20,7 @@ since a file name that cannot be encoded only fails when printed to a real stder
 
 `python -m hostile.fuzz` prints and writes every defect found (and every case's outcome) to
 --out; tests/hostile/FUZZ.md records the runs and what they found. tests/test_hostile.py runs
-47 seeded cases of it.
+48 seeded cases of it.
 """
 
 from __future__ import annotations
