@@ -246,3 +246,32 @@ def test_an_mtllib_name_with_a_nul_is_warned_as_missing(tmp_path):
     path.write_bytes(b"mtllib m.m\0tl\nv 0 0 0\nv 1 0 0\nv 1 1 0\nf 1 2 3\n")
     with pytest.warns(UserWarning, match=r"mtllib refers to 'm\.m\\x00tl', a name with a NUL"):
         mesh, = load_scene(path).meshes
+
+
+@pytest.mark.parametrize("mtllib", ["mtllib a.mtl b.mtl\n", "mtllib a.mtl\nmtllib b.mtl\n"])
+def test_every_mtllib_file_gives_its_materials(tmp_path, mtllib):
+    """trimesh reads the first `mtllib` line only, and `mtllib a.mtl b.mtl` as one file name:
+    the materials of b.mtl (or of both) were lost and their faces drawn white, unsaid."""
+    (tmp_path / "a.mtl").write_text("newmtl A\nKd 1 0 0\n")
+    (tmp_path / "b.mtl").write_text("newmtl B\nKd 0 1 0\n")
+    path = _write(tmp_path, "s.obj", mtllib + QUAD + "usemtl A\nf 1 2 3\nusemtl B\nf 1 3 4\n")
+    scene, caught = _load(path)
+    colours = sorted(scene.materials[m.material].base_color[:3].tolist() for m in scene.meshes)
+    assert colours == [[0, 1, 0], [1, 0, 0]] and caught == []
+
+
+def test_a_one_value_kd_or_ke_is_grey_and_keeps_the_file_s_materials(tmp_path):
+    """MTL: "g and b are optional; if only r is specified, g and b are assumed equal to r".
+    `Kd 0.5` was skipped by our reader and made trimesh drop every material of the file: the
+    meshes drawn with the default white material, and Ke 0.25 not emitted, unsaid."""
+    (tmp_path / "m.mtl").write_text("newmtl grey\nKd 0.5\nKe 0.25\nnewmtl red\nKd 1 0 0\n")
+    path = _write(tmp_path, "s.obj", "mtllib m.mtl\n" + QUAD + "usemtl grey\nf 1 2 3\n"
+                  "usemtl red\nf 1 3 4\n")
+    scene, caught = _load(path)
+    by_name = {scene.materials[m.material].name: scene.materials[m.material] for m in scene.meshes}
+    np.testing.assert_allclose(by_name["grey"].base_color, [0.5, 0.5, 0.5, 1])
+    np.testing.assert_allclose(by_name["grey"].emissive, [0.25, 0.25, 0.25])
+    np.testing.assert_allclose(by_name["red"].base_color, [1, 0, 0, 1])
+    with pytest.raises(SceneError, match=r"m\.mtl: malformed line 'Kd 0\.5 0\.5': Kd takes r, or r g b"):
+        (tmp_path / "m.mtl").write_text("newmtl grey\nKd 0.5 0.5\n")
+        load_scene(path)

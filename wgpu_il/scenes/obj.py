@@ -54,22 +54,25 @@ def _parse_mtl_colours(obj_path: Path, files: list[Path]):
     colours: dict[str, list[float]] = {}
     emission: dict[str, list[float]] = {}
     textures: dict[str, tuple[Path, str]] = {}
+    for_trimesh: list[str] = []
     current = None
     for f in files:
         for line in _read_text(f, obj_path.name).splitlines():
             words = line.split()
             if not words:
                 continue
+            if words[0] in ("newmtl", "map_Kd"):
+                for_trimesh.append(line.strip())
             try:
                 if words[0] == "newmtl" and len(words) > 1:
                     current = " ".join(words[1:])
                     colours[current] = [1.0, 1.0, 1.0, 1.0]
-                elif words[0] == "Kd" and current is not None and len(words) >= 4:
-                    colours[current][:3] = [float(w) for w in words[1:4]]
+                elif words[0] == "Kd" and current is not None and len(words) >= 2:
+                    colours[current][:3] = _mtl_rgb(words)
                 elif words[0] == "d" and current is not None and len(words) >= 2:
                     colours[current][3] = float(words[1])
-                elif words[0] == "Ke" and current is not None and len(words) >= 4:
-                    emission[current] = [float(w) for w in words[1:4]]
+                elif words[0] == "Ke" and current is not None and len(words) >= 2:
+                    emission[current] = _mtl_rgb(words)
                 elif words[0].startswith("map_") and len(words) > 1:
                     where = f"{f.name} {words[0]} {words[-1]}"
                     found = _obj_side_file(obj_path, words[-1], where)
@@ -77,7 +80,25 @@ def _parse_mtl_colours(obj_path: Path, files: list[Path]):
                         textures[current] = (found, where)
             except ValueError as e:
                 raise SceneError(f"{f.name}: malformed line {line.strip()!r}: {e}") from e
-    return colours, emission, textures
+    return colours, emission, textures, "\n".join(for_trimesh) + "\n"
+
+
+#: the one mtllib trimesh is given (_for_trimesh)
+_TRIMESH_MTL = "wgpu_il materials.mtl"
+
+
+def _for_trimesh(text: str, files: list[Path]) -> str:
+    """The OBJ text trimesh parses: one `mtllib` (_TRIMESH_MTL, first: trimesh takes the first
+    "mtllib" in the text) whose file holds the newmtl and map_Kd lines of every .mtl file in
+    order (what trimesh needs of them: the faces' materials and the texture it opens; Kd, d
+    and Ke are ours, _parse_mtl_colours). trimesh reads the first mtllib line only, takes
+    `mtllib a.mtl b.mtl` as one file name, and drops every material of a file when one line
+    does not convert (`Kd 0.5`): the meshes were drawn with the default material without a
+    word."""
+    if not files:
+        return text
+    lines = ["" if ln.split()[:1] == ["mtllib"] else ln for ln in text.split("\n")]
+    return f"mtllib {_TRIMESH_MTL}\n" + "\n".join(lines)
 
 
 def _texture(tm_material, name, textures) -> np.ndarray | None:
@@ -98,6 +119,16 @@ def _texture(tm_material, name, textures) -> np.ndarray | None:
     except Exception as e:  # PIL decodes lazily: a damaged stream fails only here (OSError)
         raise SceneError(f"{where} is not a decodable PNG or JPEG image "
                          f"({type(e).__name__}: {e})") from e
+
+
+def _mtl_rgb(words: list[str]) -> list[float]:
+    """The colour of an MTL `Kd r g b` / `Ke r g b` line. "g and b are optional: if only r is
+    specified, g and b are assumed equal to r" (the MTL format): `Kd 0.5` was skipped, the
+    material drawn white. Raises ValueError (a malformed line) for two numbers or text."""
+    values = [float(w) for w in words[1:4]]
+    if len(values) == 2:
+        raise ValueError(f"{words[0]} takes r, or r g b")
+    return values * 3 if len(values) == 1 else values
 
 
 def _obj_material(tm_material, colours, emission, textures, materials, by_name) -> int:
@@ -235,7 +266,8 @@ def load_obj(path: Path) -> Scene:
     import trimesh  # imported here: it is slow to import and only OBJ files need it
 
     text = _read_text(path, path.name)
-    colours, emission, textures = _parse_mtl_colours(path, _mtl_files(path, text))
+    files = _mtl_files(path, text)
+    colours, emission, textures, mtl = _parse_mtl_colours(path, files)
     _clamp_bright(path, colours)
     _check_elements(path, text, colours)
     # trimesh computes normals when a file has none; keep ours (area-weighted) in that case,
@@ -250,8 +282,14 @@ def load_obj(path: Path) -> Scene:
         # Latin-1 file system) ended in trimesh hashing its scene graph as UTF-8, an internal
         # error. The folder is kept as it is (only opened), the name made UTF-8.
         name = path.name.encode("utf-8", "surrogateescape").decode("utf-8", "replace")
-        tm = trimesh.load(io.BytesIO(text.encode("utf-8")), file_type="obj", force="scene",
-                          process=False, resolver=trimesh.resolvers.FilePathResolver(path.parent / name))
+
+        class Resolver(trimesh.resolvers.FilePathResolver):
+            def get(self, key):  # the merged .mtl (_for_trimesh), else the OBJ's folder
+                return mtl.encode("utf-8") if key.strip() == _TRIMESH_MTL else super().get(key)
+
+        tm = trimesh.load(io.BytesIO(_for_trimesh(text, files).encode("utf-8")),
+                          file_type="obj", force="scene", process=False,
+                          resolver=Resolver(path.parent / name))
     except Exception as e:  # trimesh raises assorted errors for broken files
         raise SceneError(f"{path.name}: could not be parsed as OBJ: {e} (in {path})") from e
 
