@@ -28,7 +28,7 @@ from ..messages import warn
 from ..scene import Camera, Material, Mesh, Scene
 from . import gltf_deform as deform
 from . import gltf_extensions as extensions
-from .files import decode_data_uri, decode_image, resolve_inside, unique_name
+from .files import decode_data_uri, decode_image, read_file, resolve_inside, unique_name
 from .gltf_indices import MODE_NAMES, TRIANGLE_MODES, triangle_indices
 from .gltf_lights import GltfLights, node_rotation
 from .gltf_not_drawn import (
@@ -193,7 +193,7 @@ class GltfReader:
         elif uri.startswith("data:"):
             data = decode_data_uri(uri, self._where(where))
         else:
-            data = resolve_inside(self.folder, uri, self._where(where)).read_bytes()
+            data = read_file(resolve_inside(self.folder, uri, self._where(where)), self._where(where))
         length = buf.get("byteLength")
         if not isinstance(length, int) or length < 0:
             raise self.error(f"{where} has no valid byteLength")
@@ -266,12 +266,20 @@ class GltfReader:
             values = np.zeros((count, ncomp), dtype)
         if "sparse" in acc:
             self._apply_sparse(acc["sparse"], values, dtype, ncomp, what)
+        normalized = self._normalized(acc, what)
         if as_float:
             values = values.astype(np.float32)
-            if acc.get("normalized") and ctype != 5126:
+            if normalized and ctype != 5126:
                 values = np.maximum(values / np.float32(_NORMALIZE_DIVISOR[ctype]), -1.0)
         self._accessors[key] = values
         return values
+
+    def _normalized(self, acc: dict, what: str) -> bool:
+        value = acc.get("normalized", False)
+        if not isinstance(value, bool):  # "false" was truthy: the integers divided by 255
+            raise self.error(f"{what}: normalized must be true or false, got "
+                             f"{json.dumps(value)[:40]}")
+        return value
 
     def _apply_sparse(self, sparse, values, dtype, ncomp, what):
         n = sparse.get("count")
@@ -301,7 +309,7 @@ class GltfReader:
         elif isinstance(img.get("uri"), str):
             uri = img["uri"]
             data = (decode_data_uri(uri, where) if uri.startswith("data:")
-                    else resolve_inside(self.folder, uri, where).read_bytes())
+                    else read_file(resolve_inside(self.folder, uri, where), where))
         else:
             raise self.error(f"images[{index}] has neither a uri nor a bufferView")
         self._images[index] = pixels = decode_image(data, where)
@@ -330,9 +338,14 @@ class GltfReader:
                 or not all(isinstance(c, (int, float)) for c in factor)):
             raise self.error(f"materials[{index}].baseColorFactor must be 4 numbers")
         self.not_drawn.material(index, mat, pbr, factor)
-        if mat.get("alphaMode", "OPAQUE") in ("MASK", "BLEND"):
-            self.not_drawn.note(ALPHA, f"{mat.get('name') or f'materials[{index}]'!r} "
-                                       f"({mat['alphaMode']})")
+        mode = mat.get("alphaMode", "OPAQUE")
+        if mode != "OPAQUE":  # one glTF does not define ("WEIRD", []) was drawn opaque unsaid
+            known = mode if mode in ("MASK", "BLEND") else f"{json.dumps(mode)[:40]}, not a glTF alphaMode"
+            self.not_drawn.note(ALPHA, f"{mat.get('name') or f'materials[{index}]'!r} ({known})")
+        double_sided = mat.get("doubleSided", False)
+        if not isinstance(double_sided, bool):  # bool("false") drew it two-sided
+            raise self.error(f"materials[{index}].doubleSided must be true or false, got "
+                             f"{json.dumps(double_sided)[:40]}")
         texture = None
         if "baseColorTexture" in pbr:
             texture = self._texture_image(pbr["baseColorTexture"].get("index"),
@@ -353,7 +366,7 @@ class GltfReader:
         try:
             return Material(name=mat.get("name") or f"material{index}",  # as drawn (warned); inf: refused
                             base_color=factor if max(factor) > np.finfo(np.float32).max else np.minimum(factor, 1),
-                            texture=texture, double_sided=bool(mat.get("doubleSided", False)),
+                            texture=texture, double_sided=double_sided,
                             emissive=emissive, emissive_texture=emissive_texture,
                             emissive_strength=strength)
         except SceneError as e:
@@ -538,27 +551,39 @@ class GltfReader:
     def _draco_primitive(self, draco, attributes, what):
         """(positions, indices, {attribute: values}) of a KHR_draco_mesh_compression primitive;
         the accessors of such a primitive only describe the decoded data: float32 (normalized
-        where the accessor says so), JOINTS_n the decoded unsigned integers."""
+        where the accessor says so, extensions.draco_accessor_values), JOINTS_n the decoded
+        integers (skin_vertices checks that they are unsigned)."""
         where = f"{what}.extensions.{extensions.DRACO}"
         ids = draco.get("attributes") if isinstance(draco, dict) else None
-        if not isinstance(ids, dict) or not all(isinstance(v, int) for v in ids.values()):
+        if not isinstance(ids, dict) or not all(isinstance(v, int) and not isinstance(v, bool)
+                                                for v in ids.values()):
             raise self.error(f"{where} needs a bufferView and an attributes map of integer ids")
         data, _ = self.buffer_view(draco.get("bufferView"), where)
         try:
-            positions, indices, decoded = extensions.decode_draco(bytes(data), ids, where)
+            positions, indices, found = extensions.decode_draco(bytes(data), ids, where)
         except (ImportError, ValueError) as e:
             raise self.error(str(e)) from None
-        for key, values in decoded.items():
+        decoded = {}
+        for key, (values, data_type) in found.items():
             if len(values) != len(positions):
                 raise self.error(f"{where} {key} has {len(values)} entries for {len(positions)} vertices")
             if key.startswith("JOINTS_"):
+                decoded[key] = values
                 continue
             acc = self.item("accessors", attributes[key], f"{what} {key}") if key in attributes else {}
-            divisor = _NORMALIZE_DIVISOR.get(acc.get("componentType"))
-            if acc.get("normalized") and divisor and values.dtype.kind in "iu":
-                decoded[key] = np.maximum(values / np.float32(divisor), -1.0).astype(np.float32)
-            else:
-                decoded[key] = values.astype(np.float32)
+            self._normalized(acc, f"accessors[{attributes.get(key)}] ({what} {key})")
+            try:
+                decoded[key], warning = extensions.draco_accessor_values(values, data_type, acc,
+                                                                         f"{what} {key}")
+            except ValueError as e:
+                raise self.error(str(e)) from None
+            # a normal's length does not matter (Mesh normalises it): both readings agree
+            if warning and key != "NORMAL":
+                warn(f"{self.path.name}: {warning}")
+        if "POSITION" in decoded:  # by its id: the stored integers, read as the accessor says
+            positions = decoded.pop("POSITION")
+            if positions.shape[1:] != (3,):
+                raise self.error(f"{where} POSITION must have 3 components, has {positions.shape[1]}")
         return positions, indices, decoded  # the caller checks the indices as for any primitive
 
     def vertex_attribute(self, attributes, key, ncomp, what, count=None):
