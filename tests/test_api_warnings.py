@@ -128,3 +128,24 @@ def test_the_packages_warnings_are_filtered_by_their_category(tmp_path):
         warnings.simplefilter("error")
         warnings.simplefilter("ignore", WgpuIlWarning)
         load_scene(path)  # "only faces are drawn": ignored, not raised
+
+
+def test_every_warning_of_the_package_goes_through_messages_warn():
+    """A `warnings.warn` of the package's own points into the package, not at the caller's line,
+    and its category is not WgpuIlWarning: three such came back in this session's merges of
+    branches written before messages.warn. Only messages.py may call it (and showwarning-style
+    hooks that print, not raise, are not calls of it)."""
+    import ast
+    from pathlib import Path
+
+    package = Path(__file__).resolve().parent.parent / "wgpu_il"
+    found = []
+    for path in sorted(package.rglob("*.py")):
+        if path.name == "messages.py":
+            continue
+        for node in ast.walk(ast.parse(path.read_text())):
+            if (isinstance(node, ast.Call) and isinstance(node.func, ast.Attribute)
+                    and node.func.attr == "warn" and isinstance(node.func.value, ast.Name)
+                    and node.func.value.id == "warnings"):
+                found.append(f"{path.relative_to(package)}:{node.lineno}")
+    assert not found, f"warnings.warn outside messages.py (use messages.warn): {found}"
