@@ -281,6 +281,28 @@ def test_the_command_line_holds_the_frame_to_the_same_rule(gpu, memory, tmp_path
                           "memory budget of 0.1 MiB") and err.count("\n") == 1
 
 
+def test_the_command_line_says_memory_pressure_once_as_memory_falls(gpu, memory, tmp_path,
+                                                                     capsys, monkeypatch):
+    """The CLI checks its options, loads the scene, then Renderer() checks its settings: the
+    memory available had fallen between the two (the scene loaded), so the warning's text
+    differed ("2.0 MiB available", then "1.8 MiB") and cli_session's once-each printed both."""
+    import itertools
+
+    from wgpu_il import limits
+    from wgpu_il.cli import main
+
+    memory(total=64 << 30, available=None)
+    falling = itertools.count()
+    monkeypatch.setattr(limits, "_available_memory", lambda: max(250 - 100 * next(falling), 50) << 10)
+    out = tmp_path / "c.png"
+    assert main(["render", "cornell", "-o", str(out), "--width", "32", "--height", "24",
+                 "--rsm-size", "32", "--kernel", "3", "--shadows", "off"]) == 0
+    err = capsys.readouterr().err
+    assert next(falling) > 2  # checked more than once, each time with less free
+    assert err.startswith("wgpu-il: warning: a 32×24 frame with a 32² RSM needs up to 0.3 MiB, "
+                          "more than the 0.2 MiB") and err.count("\n") == 1, err
+
+
 def test_a_scene_on_the_gpu_is_held_to_the_same_rule(gpu, memory):
     """The scene's GPU copy was checked against half the memory available now (a render
     refused under a moment's pressure): now refused beyond the machine, a warning beyond what

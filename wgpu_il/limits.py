@@ -189,7 +189,7 @@ def check_chosen_memory(nbytes: int, what: str, fix: str, smaller: str) -> None:
 
         warn(f"{what} needs up to {mib(nbytes)}, more than the {mib(available)} of memory "
              f"available now: it may swap or be ended by the OOM killer (free memory first, or "
-             f"{smaller})", MemoryPressureWarning)
+             f"{smaller})", MemoryPressureWarning, once_as=f"memory pressure: {what}")
 
 
 # ----------------------------------------------------------------------------- GPU

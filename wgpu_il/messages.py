@@ -41,14 +41,20 @@ def one_line(text) -> str:
 PACKAGE_DIR = os.path.dirname(os.path.abspath(__file__)) + os.sep
 
 
-def warn(message, category: type[Warning] = WgpuIlWarning) -> None:
+def warn(message, category: type[Warning] = WgpuIlWarning, once_as: str | None = None) -> None:
     """`warnings.warn(message, category)` attributed to the first caller outside wgpu_il: the
     user's line that called render(), frames(), configure(), load_scene(), ..., whichever path
     inside the package raised it. A fixed `stacklevel` named a line of the package as soon as
     the path was one call longer or shorter (a warning raised while frames()' generator records
     a frame pointed into frameloop.py). Python ≥ 3.12 skips the package's frames itself
     (`skip_file_prefixes`); before, the frames are counted here. No caller outside the package
-    (a thread the package started): the outermost frame."""
+    (a thread the package started): the outermost frame. `once_as`: what a cli_session says
+    once, where the text holds a number that changes from one check to the next (the memory
+    available now: the command line checks a frame's options, then the Renderer its settings,
+    and both lines were printed, "2.0 MiB available" and "1.8 MiB")."""
+    if once_as is not None:
+        message = category(message)
+        message.once_as = once_as
     if sys.version_info >= (3, 12):
         warnings.warn(message, category, skip_file_prefixes=(PACKAGE_DIR,))
         return
@@ -140,7 +146,7 @@ _shown: set[str] = set()
 
 
 def _show_warning(message, category, filename, lineno, file=None, line=None):
-    text = str(message)
+    text = getattr(message, "once_as", None) or str(message)  # (warn's once_as)
     if text not in _shown:
         _shown.add(text)
         warning(message)
