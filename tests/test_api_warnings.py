@@ -117,6 +117,40 @@ def test_warn_counts_the_package_frames_of_any_depth():
         assert [f for f, _ in _caught(nested(depth))] == [__file__]
 
 
+def test_a_warning_in_a_thread_names_a_package_line_not_the_thread_machinerys():
+    """From a thread whose only frames outside the package are the thread's machinery (the
+    batch's writer threads: io.publish's hard-link warning), the warning named
+    concurrent/futures/thread.py:58 or threading.py:982, lines that say nothing of it; now the
+    outermost package frame. A user's function run in a thread is still the line named."""
+    import concurrent.futures
+    import threading
+
+    from wgpu_il import numeric
+    from wgpu_il.messages import warn
+
+    code = compile("def f(text, warn):\n    return warn(text)\n", numeric.__file__, "exec")
+    space = {}
+    exec(code, space)
+    in_package = space["f"]
+
+    def in_pool():
+        with concurrent.futures.ThreadPoolExecutor(1) as pool:
+            pool.submit(in_package, "pool", warn).result()
+
+    def in_thread(target, args):
+        thread = threading.Thread(target=target, args=args)
+        thread.start()
+        thread.join()
+
+    def users_own():
+        in_package("user's", warn)  # this line: the user's frame in the thread
+
+    assert [f for f, _ in _caught(in_pool)] == [numeric.__file__]
+    assert [f for f, _ in _caught(lambda: in_thread(in_package, ("thread", warn)))] == [
+        numeric.__file__]
+    assert [f for f, _ in _caught(lambda: in_thread(users_own, ()))] == [__file__]
+
+
 def test_the_packages_warnings_are_filtered_by_their_category(tmp_path):
     """All of them pointed at the caller's line, `warnings.filterwarnings(module="wgpu_il")`
     no longer reaches them: their category does."""

@@ -47,30 +47,56 @@ def warn(message, category: type[Warning] = WgpuIlWarning, once_as: str | None =
     inside the package raised it. A fixed `stacklevel` named a line of the package as soon as
     the path was one call longer or shorter (a warning raised while frames()' generator records
     a frame pointed into frameloop.py). Python ≥ 3.12 skips the package's frames itself
-    (`skip_file_prefixes`); before, the frames are counted here. No caller outside the package
-    (a thread the package started): the outermost frame. `once_as`: what a cli_session says
+    (`skip_file_prefixes`); before, and in a thread, the frames are counted here (_caller_level).
+    No caller outside the package (a thread the package started, an atexit handler): the
+    outermost frame of the package. `once_as`: what a cli_session says
     once, where the text holds a number that changes from one check to the next (the memory
     available now: the command line checks a frame's options, then the Renderer its settings,
     and both lines were printed, "2.0 MiB available" and "1.8 MiB")."""
     if once_as is not None:
         message = category(message)
         message.once_as = once_as
-    if sys.version_info >= (3, 12):
+    import threading
+
+    if sys.version_info >= (3, 12) and threading.current_thread() is threading.main_thread():
         warnings.warn(message, category, skip_file_prefixes=(PACKAGE_DIR,))
         return
+    warnings.warn(message, category, stacklevel=_caller_level())
+
+
+def _caller_level() -> int:
+    """warn's stacklevel for warnings.warn: the first frame outside the package, counted from
+    warn's own (level 1) past warn and this function. In a thread whose frames outside the
+    package are only the thread's machinery (threading.py, concurrent.futures' pool: the
+    batch's writer threads, a thread the package started), the outermost package frame: the
+    first frame outside was threading.py's `self._target(...)` or the pool's `self.fn(...)`,
+    a line of the standard library that says nothing of where the warning came from (and, as
+    `module=`, a filter's module)."""
     # each stacklevel past 1 is the next frame that is not importlib's bootstrap (as Python
-    # counts them), from this one (level 1)
-    frame, level = sys._getframe(0), 1
+    # counts them), from warn's (level 1)
+    frame, level = sys._getframe(1), 1
     while True:
         outer = frame.f_back
         while outer is not None and _is_import_machinery(outer):
             outer = outer.f_back
         if outer is None:  # the outermost frame is the package's own
-            break
+            return level
+        if not outer.f_code.co_filename.startswith(PACKAGE_DIR):
+            return level if _only_thread_machinery(outer) else level + 1
         frame, level = outer, level + 1
-        if not frame.f_code.co_filename.startswith(PACKAGE_DIR):
-            break
-    warnings.warn(message, category, stacklevel=level)
+
+
+def _only_thread_machinery(frame) -> bool:
+    """`frame` and every frame outside it are the standard library's thread machinery."""
+    import threading
+
+    stdlib = os.path.dirname(threading.__file__)
+    machinery = (threading.__file__, os.path.join(stdlib, "concurrent", "futures", "thread.py"))
+    while frame is not None:
+        if frame.f_code.co_filename not in machinery:
+            return False
+        frame = frame.f_back
+    return True
 
 
 def _is_import_machinery(frame) -> bool:
