@@ -133,6 +133,28 @@ def test_a_hard_linked_output_is_replaced_with_one_warning(tmp_path, monkeypatch
     assert not Path(tmp_path / "snapshot").joinpath("c").exists()
 
 
+def test_a_hard_link_warning_made_an_error_refuses_every_such_file(tmp_path, monkeypatch):
+    """With the warning made an error (`warnings.simplefilter("error")`), the first hard-linked
+    file was refused, and the "once a run" flag, set before the warning, let the second be
+    replaced without a word (its snapshot's link broken)."""
+    from wgpu_il import WgpuIlWarning
+
+    monkeypatch.setattr(io, "_hard_link_warned", False)
+    (tmp_path / "snapshot").mkdir()
+    for name in ("a.npy", "b.npy"):
+        io.save(tmp_path / name, np.zeros(3))
+        os.link(tmp_path / name, tmp_path / "snapshot" / name)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        for name in ("a.npy", "b.npy"):
+            with pytest.raises(WgpuIlWarning, match="other hard link"):
+                io.save(tmp_path / name, np.ones(3))
+    for name in ("a.npy", "b.npy"):
+        assert np.load(tmp_path / name).tolist() == [0, 0, 0]
+        assert os.stat(tmp_path / name).st_nlink == 2
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["a.npy", "b.npy", "snapshot"]
+
+
 def test_an_exported_scene_keeps_the_replaced_files_permissions(tmp_path):
     """`wgpu-il export-scene` (scenes/export.py) writes its own temporary (os.open 0666 less
     the umask) and renamed it over a `chmod 600` scene.glb: it came back 644."""

@@ -278,10 +278,12 @@ def warn_of_hard_links(target: Path) -> None:
     if links > 1:
         from .messages import warn  # at the caller's line, as every warning of the package
 
-        _hard_link_warned = True
         warn(f"{target} has {links - 1} other hard link(s): it is replaced by a new file "
              "(written whole, then renamed into place), and the other names keep the old "
              "content; said once, for every file this run replaces")
+        # after the warning: one a filter made an error ("error") refused this file, and
+        # flagged first, the next file of more links was replaced without a word
+        _hard_link_warned = True
 
 
 def sync_folder(folder) -> None:
