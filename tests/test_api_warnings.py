@@ -100,6 +100,21 @@ def test_a_loader_warning_names_the_load_scene_line(tmp_path):
     assert "only faces are drawn" in caught[0][1]
 
 
+@pytest.mark.gpu
+def test_a_budget_warning_made_an_error_refuses_every_such_frame(gpu):
+    """With warnings made errors, the first render() over the light budget raised, and the
+    second, of the same lights, rendered without a word: BudgetWarning remembered the budget
+    as said before saying it."""
+    from wgpu_il import Renderer, WgpuIlWarning
+
+    renderer, scene = Renderer(32, 24, **dict(BASE, max_il_lights=1)), builtin_scene("cornell4")
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        for _ in range(2):  # the same lights: the same plan and budget (LightPlans)
+            with pytest.raises(WgpuIlWarning, match="max_il_lights"):
+                renderer.render(scene, buffers=())
+
+
 def test_warn_counts_the_package_frames_of_any_depth():
     """messages.warn from two and from four package frames deep both name this line."""
     from wgpu_il import numeric  # any package module: its frames are the package's

@@ -170,10 +170,11 @@ class BudgetWarning:
     def __call__(self, budget: LightBudget, settings):
         if budget is self._budget:  # the same key: said already, if at all
             return
-        self._budget = budget
         key = budget.key()
         if key != self._warned:  # (the message only then: every frame asks)
             message = budget.message(settings)
             if message is not None:
                 warn(message)
-        self._warned = key
+        # after the warning: one a filter made an error ("error") refused the frame, and
+        # remembered first, the next render() of the same lights went on without a word
+        self._budget, self._warned = budget, key
