@@ -3,6 +3,7 @@ disk, specs that multiply to millions of jobs, a changed spec rerun into the sam
 Each test fails without the fix it names (tiny renders: 32² on lavapipe)."""
 
 import json
+import os
 import re
 import signal
 import threading
@@ -914,6 +915,25 @@ def test_yaml_values_no_json_spec_could_hold_are_one_line(tmp_path, line, says):
     spec.write_text("scenes: [cornell]\noutputs: [image]\nsweep: {exposure: [2001-12-14]}\n")
     with pytest.raises(SpecError, match="exposure must be a number, got '2001-12-14'"):
         load_spec(spec)
+
+
+def test_watching_for_gpu_errors_leaves_the_callers_logging_alone():
+    """The batch's GPU-error handler was on the root logger: a handler there ends logging's
+    last resort for every logger, so after run_batch from Python (or in a worker process) an
+    unconfigured `logging.getLogger(...).error(...)` of the caller's printed nothing. (In a
+    subprocess: pytest's own handlers on the root logger would hide it here.)"""
+    import subprocess
+    import sys
+
+    code = ("import logging\n"
+            "from wgpu_il.batch import pipeline\n"
+            "pipeline.watch_gpu_errors()\n"
+            "logging.getLogger('users').error('still said')\n"
+            "logging.getLogger('wgpu').error('a GPU error')\n"
+            "assert pipeline.logged_gpu_errors == ['a GPU error'], pipeline.logged_gpu_errors\n")
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                          env=dict(os.environ, PYTHONPATH=str(Path(__file__).parents[1])))
+    assert done.returncode == 0 and done.stderr.splitlines()[:1] == ["still said"], done.stderr
 
 
 def test_a_gpu_error_wgpu_only_logs_fails_the_jobs_in_flight(tmp_path, monkeypatch, capsys):

@@ -68,14 +68,19 @@ _gpu_error_log: _GpuErrorLog | None = None
 
 
 def watch_gpu_errors() -> None:
-    """Collect the GPU errors wgpu logs into logged_gpu_errors, once a process, on the root
-    logger (never creating wgpu's logger: it insists on its own class). Outside a CLI session
-    (a worker process, run_batch from Python) they went to logging's last-resort stderr line
-    or nowhere, and inside one nobody asked: the batch wrote the frames' files as good jobs'."""
+    """Collect the GPU errors wgpu logs into logged_gpu_errors, once a process, on wgpu's own
+    logger (made by `import wgpu` first: wgpu insists on its own logger class). Outside a CLI
+    session (a worker process, run_batch from Python) they went to logging's last-resort
+    stderr line or nowhere, and inside one nobody asked: the batch wrote the frames' files as
+    good jobs'. Not on the root logger: a handler there ends logging's last resort for every
+    logger, so after a batch run from Python the caller's own `logging.error(...)` (and any
+    library's, unconfigured) printed nothing."""
     global _gpu_error_log
     if _gpu_error_log is None:
+        import wgpu  # noqa: F401 - its logger, of its class, before we ask for it
+
         _gpu_error_log = _GpuErrorLog(logging.ERROR)
-        logging.getLogger().addHandler(_gpu_error_log)
+        logging.getLogger("wgpu").addHandler(_gpu_error_log)
 
 
 class JobError(WgpuIlError):
