@@ -781,16 +781,19 @@ def test_a_worker_process_warning_is_one_line_said_once(tmp_path, capfd):
     assert said == [f"wgpu-il: warning: box.obj: mtllib refers to 'gone.mtl', which does not "
                     f"exist (looked for {tmp_path / 'gone.mtl'})"], err
     assert "UserWarning" not in err
-    # rendered again over a file that has another name too: the writer thread's warning
-    (first,) = [r["job"] for r in read_records(out / "manifest.jsonl")[0] if r["index"] == 0]
-    os.link(out / first / "image.png", tmp_path / "kept.png")
+    # rendered again over files that have another name too: the writer threads' warning,
+    # once a run although each worker warns of its own first such file
+    jobs = [r["job"] for r in read_records(out / "manifest.jsonl")[0]]
+    for k, job in enumerate(jobs):
+        os.link(out / job / "image.png", tmp_path / f"kept{k}.png")
     (out / "manifest.jsonl").unlink()
     assert main(["batch", str(path), "--out", str(out), "--workers", "2", "--no-progress"]) == 0
     err = capfd.readouterr().err
-    assert [line for line in err.splitlines() if "hard link" in line] == [
-        f"wgpu-il: warning: {out / first / 'image.png'} has 1 other hard link(s): it is "
-        "replaced by a new file (written whole, then renamed into place), and the other names "
-        "keep the old content; said once, for every file this run replaces"], err
+    said = [line for line in err.splitlines() if "hard link" in line]
+    assert len(said) == 1 and said[0].endswith(
+        "/image.png has 1 other hard link(s): it is replaced by a new file (written whole, "
+        "then renamed into place), and the other names keep the old content; said once, for "
+        "every file this run replaces"), err
     assert "UserWarning" not in err
 
 

@@ -155,6 +155,28 @@ def test_a_hard_link_warning_made_an_error_refuses_every_such_file(tmp_path, mon
     assert sorted(p.name for p in tmp_path.iterdir()) == ["a.npy", "b.npy", "snapshot"]
 
 
+def test_the_hard_link_warning_is_said_once_a_run_of_several_processes(tmp_path, monkeypatch,
+                                                                         capsys):
+    """Each batch worker warns of its own first hard-linked file, another path each: the
+    batch process said every distinct text once, so a run of N workers said "said once" N
+    times. It says it by `once_as` now (the flag reset here: another process's first)."""
+    from wgpu_il.messages import cli_session
+
+    (tmp_path / "snapshot").mkdir()
+    for name in ("a.npy", "b.npy"):
+        io.save(tmp_path / name, np.zeros(3))
+        os.link(tmp_path / name, tmp_path / "snapshot" / name)
+    with cli_session():
+        for name in ("a.npy", "b.npy"):
+            monkeypatch.setattr(io, "_hard_link_warned", False)
+            io.save(tmp_path / name, np.ones(3))
+    said = [line for line in capsys.readouterr().err.splitlines() if "hard link" in line]
+    assert said == [f"wgpu-il: warning: {tmp_path / 'a.npy'} has 1 other hard link(s): it is "
+                    "replaced by a new file (written whole, then renamed into place), and the "
+                    "other names keep the old content; said once, for every file this run "
+                    "replaces"]
+
+
 def test_an_exported_scene_keeps_the_replaced_files_permissions(tmp_path):
     """`wgpu-il export-scene` (scenes/export.py) writes its own temporary (os.open 0666 less
     the umask) and renamed it over a `chmod 600` scene.glb: it came back 644."""

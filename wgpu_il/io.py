@@ -280,7 +280,8 @@ def warn_of_hard_links(target: Path) -> None:
 
         warn(f"{target} has {links - 1} other hard link(s): it is replaced by a new file "
              "(written whole, then renamed into place), and the other names keep the old "
-             "content; said once, for every file this run replaces")
+             "content; said once, for every file this run replaces",
+             once_as="hard links replaced")  # once a run: each process's first file is another
         # after the warning: one a filter made an error ("error") refused this file, and
         # flagged first, the next file of more links was replaced without a word
         _hard_link_warned = True

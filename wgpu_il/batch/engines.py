@@ -111,7 +111,10 @@ def worker_process_main(out_dir, base_dir, adapter_index, jobs, results):
         # printed here, a warning was Python's two lines with a source line, once per worker
         # (a scene's load warnings, which the batch process had said already, N times more)
         with contextlib.suppress(OSError):
-            send(("warning", None, str(message)))
+            # with what the batch process says once by (messages.warn's once_as): each
+            # worker's first hard-linked file is another, and said once a run, it was once
+            # a worker
+            send(("warning", None, str(message), getattr(message, "once_as", None)))
 
     warnings.showwarning = forward_warning
     worker = Worker(out_dir, base_dir, adapter_index)
@@ -235,7 +238,7 @@ def run_processes(jobs, out_dir, base_dir, on_record, workers: int, adapter_indi
     def take(worker, message):
         kind, index = message[0], message[1]
         if kind == "warning":  # the worker's (forward_warning): said here, once
-            warn(message[2])
+            warn(message[2], once_as=message[3])
         elif kind == "start":
             worker.rendering[index] = time.monotonic()
             line.attempt(by_index[index])
