@@ -100,6 +100,21 @@ def test_a_loader_warning_names_the_load_scene_line(tmp_path):
     assert "only faces are drawn" in caught[0][1]
 
 
+@pytest.mark.gpu
+def test_a_budget_warning_made_an_error_refuses_every_such_frame(gpu):
+    """With warnings made errors, the first render() over the light budget raised, and the
+    second, of the same lights, rendered without a word: BudgetWarning remembered the budget
+    as said before saying it."""
+    from wgpu_il import Renderer, WgpuIlWarning
+
+    renderer, scene = Renderer(32, 24, **dict(BASE, max_il_lights=1)), builtin_scene("cornell4")
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        for _ in range(2):  # the same lights: the same plan and budget (LightPlans)
+            with pytest.raises(WgpuIlWarning, match="max_il_lights"):
+                renderer.render(scene, buffers=())
+
+
 def test_warn_counts_the_package_frames_of_any_depth():
     """messages.warn from two and from four package frames deep both name this line."""
     from wgpu_il import numeric  # any package module: its frames are the package's
@@ -115,6 +130,40 @@ def test_warn_counts_the_package_frames_of_any_depth():
 
     for depth in (0, 3):
         assert [f for f, _ in _caught(nested(depth))] == [__file__]
+
+
+def test_a_warning_in_a_thread_names_a_package_line_not_the_thread_machinerys():
+    """From a thread whose only frames outside the package are the thread's machinery (the
+    batch's writer threads: io.publish's hard-link warning), the warning named
+    concurrent/futures/thread.py:58 or threading.py:982, lines that say nothing of it; now the
+    outermost package frame. A user's function run in a thread is still the line named."""
+    import concurrent.futures
+    import threading
+
+    from wgpu_il import numeric
+    from wgpu_il.messages import warn
+
+    code = compile("def f(text, warn):\n    return warn(text)\n", numeric.__file__, "exec")
+    space = {}
+    exec(code, space)
+    in_package = space["f"]
+
+    def in_pool():
+        with concurrent.futures.ThreadPoolExecutor(1) as pool:
+            pool.submit(in_package, "pool", warn).result()
+
+    def in_thread(target, args):
+        thread = threading.Thread(target=target, args=args)
+        thread.start()
+        thread.join()
+
+    def users_own():
+        in_package("user's", warn)  # this line: the user's frame in the thread
+
+    assert [f for f, _ in _caught(in_pool)] == [numeric.__file__]
+    assert [f for f, _ in _caught(lambda: in_thread(in_package, ("thread", warn)))] == [
+        numeric.__file__]
+    assert [f for f, _ in _caught(lambda: in_thread(users_own, ()))] == [__file__]
 
 
 def test_the_packages_warnings_are_filtered_by_their_category(tmp_path):
