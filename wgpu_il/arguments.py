@@ -34,12 +34,18 @@ def check_scene_argument(scene, call: str = "render()") -> None:
 
 
 def frame_camera(scene: Scene, camera) -> Camera | None:
-    """The frame's camera: `camera`, else the scene's first (None when it has none: the
-    caller's error names the fix); either must be a Camera."""
+    """The frame's camera: `camera` (a Camera, or one of the scene's by name (str) or index
+    (int): scenes/cameras.py), else the scene's first (None when it has none: the caller's
+    error names the fix); either must be a Camera."""
+    if isinstance(camera, (str, numbers.Integral)) and not isinstance(camera, bool):
+        from .scenes.cameras import resolve_camera
+
+        camera = resolve_camera(scene, camera)
     chosen = scene.camera if camera is None else camera
     if chosen is not None and not isinstance(chosen, Camera):
         whose = "camera=" if camera is not None else f"the camera of scene {scene.name!r}"
-        raise SceneError(f"{whose} must be a wgpu_il.Camera (Camera.look_at(eye, target)), got "
+        raise SceneError(f"{whose} must be a wgpu_il.Camera (Camera.look_at(eye, target)) or a "
+                         "scene camera's name or index, got "
                          f"{type(chosen).__name__}")
     return chosen
 

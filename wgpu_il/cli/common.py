@@ -31,18 +31,38 @@ def load_scene_from_args(args):
     """args.scene with --camera/--light applied; SceneError unless it has a camera and a light."""
     from ..scenes.load import (
         choose_lights,
-        load_scene,
-        parse_camera_spec,
         parse_light_spec,
         require_camera_and_light,
     )
 
-    camera = parse_camera_spec(args.camera) if args.camera is not None else None  # '' is an error
-    lights = [parse_light_spec(spec) for spec in light_specs(args)]
-    scene = load_scene(args.scene, camera=camera, lights=lights)
+    lights = light_specs(args)
+    scene = load_scene_with_camera(args, [parse_light_spec(spec) for spec in lights])
     require_camera_and_light(scene)
     warn_of_camera_aspect(scene.camera, getattr(args, "width", None), getattr(args, "height", None))
     return choose_lights(scene, getattr(args, "lights", None), len(lights))
+
+
+def load_scene_with_camera(args, lights: list):
+    """args.scene loaded with `lights` and --camera: an explicit camera goes first; a scene
+    camera's NAME or INDEX is looked up once the scene is loaded (scenes/cameras.py); none
+    given, of several cameras, says which is used."""
+    from ..scene import Camera
+    from ..scenes.cameras import parse_camera_option, use_camera
+    from ..scenes.load import load_scene
+
+    # '' is an error, not left out
+    camera = parse_camera_option(args.camera) if args.camera is not None else None
+    explicit = camera if isinstance(camera, Camera) else None
+    scene = load_scene(args.scene, camera=explicit, lights=lights)
+    if explicit is None:
+        return use_camera(scene, camera)
+    if any(c.name == args.camera for c in scene.cameras[1:]):
+        from ..messages import warning
+
+        # the rule reads a text with ':' as E:T: said, so a camera so named is not missed
+        warning(f"--camera {args.camera} is read as a camera at E looking at T; the scene's "
+                f"camera of that name is --camera name:{args.camera}")
+    return scene
 
 
 def warn_of_camera_aspect(camera, width, height) -> None:

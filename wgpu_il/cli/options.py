@@ -10,6 +10,11 @@ import dataclasses
 from .. import settings as settings_module
 from ..scenes.specs import light_spec_forms
 
+#: --camera's help (the rule that keeps the two forms apart: scenes/cameras.py)
+CAMERA_HELP = ("camera at E looking at T (overrides the scene's), or one of the scene's cameras "
+               "by NAME or INDEX (0: the first; a text with ':' is E:T, so a name with ':' or "
+               "of digits is given as name:NAME)")
+
 #: settings that are not keyword arguments of Renderer(width, height, **settings)
 SIZE_SETTINGS = ("width", "height")
 
@@ -71,8 +76,8 @@ def add_render_options(parser: argparse.ArgumentParser, exclude=()):
         parser.add_argument(meta["flag"], dest=f.name, type=_value_type(f), default=f.default,
                             choices=_choices(f), metavar=meta.get("metavar"),
                             help=meta.get("help"))
-    parser.add_argument("--camera", metavar="EX,EY,EZ:TX,TY,TZ[:YFOV_DEG]",
-                        help="camera at E looking at T (overrides the scene's)")
+    parser.add_argument("--camera", metavar="EX,EY,EZ:TX,TY,TZ[:YFOV_DEG]|NAME|INDEX",
+                        help=CAMERA_HELP)
     add_light_options(parser)
 
 

@@ -22,6 +22,7 @@ from ..errors import SettingsError
 from ..fidelity.reference import DEFAULT_SEED, DEFAULT_SIZE, DEFAULT_SPP
 from .common import load_scene_from_args
 from .options import (
+    CAMERA_HELP,
     SIZE_SETTINGS,
     add_light_options,
     add_render_options,
@@ -129,8 +130,8 @@ def add_parser(sub):
     p.add_argument("--seed", type=int, default=DEFAULT_SEED,
                    help=f"random seed, 0..{MAX_SEED} (default %(default)s)")
     p.add_argument("--variant", help="Mitsuba variant (default: llvm_ad_rgb, else cuda_ad_rgb)")
-    p.add_argument("--camera", metavar="EX,EY,EZ:TX,TY,TZ[:YFOV_DEG]",
-                   help="camera at E looking at T (overrides the scene's)")
+    p.add_argument("--camera", metavar="EX,EY,EZ:TX,TY,TZ[:YFOV_DEG]|NAME|INDEX",
+                   help=CAMERA_HELP)
     # --light repeatable and --lights as for `render` (a second --light replaced the first,
     # silently: a one-light reference of a two-light command line)
     add_light_options(p)

@@ -6,7 +6,7 @@ import argparse
 from pathlib import Path
 
 from ..errors import WgpuIlError
-from .common import light_specs, run_alone, warn_of_camera_aspect
+from .common import light_specs, load_scene_with_camera, run_alone, warn_of_camera_aspect
 from .options import add_render_options, builtin_scene_names, settings_from_args
 
 
@@ -56,7 +56,7 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
 def run(args):
     from ..numeric import check_render_options, finite_option
     from ..scenes.animation import animation_option
-    from ..scenes.load import choose_lights, load_scene, parse_camera_spec, parse_light_spec
+    from ..scenes.load import choose_lights, parse_light_spec
     from ..settings import RenderSettings
     from ..viewer.options import check_imgui_hud, check_window_size
     from ..viewer.window import run_window
@@ -77,9 +77,8 @@ def run(args):
         raise WgpuIlError("--screenshot is taken when --frames N have been drawn: give --frames "
                           "too (in a window opened without it, press p)")
     # as `render` reads them: an empty --camera or --light is an error, not left out
-    camera = parse_camera_spec(args.camera) if args.camera is not None else None
     lights = [parse_light_spec(spec) for spec in light_specs(args)]
-    scene = choose_lights(load_scene(args.scene, camera=camera, lights=lights),
+    scene = choose_lights(load_scene_with_camera(args, lights),
                           getattr(args, "lights", None), len(lights))
     # a file camera's aspectRatio that the window does not have: said once, with the options
     # that frame it, as `render` says it (the renderer said it with "Renderer.resize", of the

@@ -267,14 +267,15 @@ class _GltfBuilder:
 
     def _camera(self, index: int, cam: Camera):
         perspective = {"yfov": float(cam.yfov), "znear": float(cam.znear)}
+        name = cam.name or f"camera{index}"  # the name --camera NAME picks it by when loaded
         if cam.aspect is not None:
             perspective["aspectRatio"] = float(cam.aspect)
         if cam.zfar is not None:
             perspective["zfar"] = float(cam.zfar)
         self.doc.setdefault("cameras", []).append(
-            {"name": f"camera{index}", "type": "perspective", "perspective": perspective})
+            {"name": name, "type": "perspective", "perspective": perspective})
         # world_from_camera already maps local −Z to the view direction (glTF's convention).
-        self._attach(cam, {"name": f"camera{index}", "camera": index,
+        self._attach(cam, {"name": name, "camera": index,
                            "matrix": _gltf_matrix(cam.world_from_camera),
                            "world": cam.world_from_camera})
 

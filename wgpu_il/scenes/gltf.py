@@ -572,7 +572,7 @@ class GltfReader:
 
     # --- cameras and lights
 
-    def camera(self, node_index, cam_index, world) -> Camera | None:
+    def camera(self, node_index, cam_index, world, used: set) -> Camera | None:
         cam = self.item("cameras", cam_index, f"nodes[{node_index}]")
         if cam.get("type") != "perspective":
             warnings.warn(f"{self.path.name}: cameras[{cam_index}] is {cam.get('type')!r}; only "
@@ -581,8 +581,13 @@ class GltfReader:
         p = cam.get("perspective", {})
         try:
             pose = posed(world, lambda: node_rotation(self, node_index))
+            # the node's name, as Blender and three.js name a camera object (the camera's own
+            # name is that of its shared lens data), made unique: --camera NAME picks one
+            node = self.entries("nodes")[node_index]
+            base = str(node.get("name") or cam.get("name") or f"camera{cam_index}")
             return Camera(world_from_camera=pose, yfov=float(p["yfov"]),
-                          aspect=p.get("aspectRatio"), znear=float(p["znear"]), zfar=p.get("zfar"))
+                          aspect=p.get("aspectRatio"), znear=float(p["znear"]), zfar=p.get("zfar"),
+                          name=unique_name(base, used))
         except KeyError as e:
             raise self.error(f"cameras[{cam_index}].perspective has no {e.args[0]}") from e
         except (SceneError, TypeError, ValueError) as e:
@@ -605,7 +610,7 @@ class GltfReader:
 
         lights_of_file = GltfLights(self)
         scene_nodes = set()
-        meshes, cameras, lights, used = [], [], [], set()
+        meshes, cameras, lights, used, camera_names = [], [], [], set(), set()
         skipped = 0
         attached = {}  # node index → (meshes, cameras, lights) made for it (animation.py)
         walked = list(self.walk())  # once: the skins' joints may be anywhere in it
@@ -629,7 +634,7 @@ class GltfReader:
                     else:
                         meshes.append(m)
             if "camera" in node:
-                cam = self.camera(index, node["camera"], world)
+                cam = self.camera(index, node["camera"], world, camera_names)
                 if cam is not None:
                     cameras.append(cam)
             scene_nodes.add(index)

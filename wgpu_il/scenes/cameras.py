@@ -1,0 +1,133 @@
+"""Choosing one of a scene's cameras by name or index: `--camera NAME|INDEX` (render, view,
+animate, compare-reference), a batch job's camera, `Renderer.render(scene, camera="Top")` and
+`Viewer(camera=1)`.
+
+The command line's rule, so that an explicit camera and a camera's name are never confused:
+a `--camera` text that starts with ``name:`` is a camera's name (whatever follows, colons and
+digits included: ``name:2``, ``name:1,2,3:0,0,0``); else one with a ``:`` is the explicit form
+EX,EY,EZ:TX,TY,TZ[:YFOV_DEG]; else whole digits are an index into the scene's cameras (0 is
+the first); else it is a name. In Python a str is always a name and an int an index."""
+
+from __future__ import annotations
+
+import numbers
+from dataclasses import dataclass
+
+from ..errors import SettingsError
+from ..scene import Camera, Scene
+from .specs import CAMERA_SPEC, parse_camera_spec
+
+NAME_PREFIX = "name:"
+
+
+@dataclass(frozen=True)
+class SceneCamera:
+    """A camera of the scene, by `name` (str) or `index` (int), resolved once it is loaded."""
+
+    choice: str | int
+    flag: str = "--camera"
+
+    def __str__(self) -> str:
+        return str(self.choice)
+
+
+def parse_camera_option(text: str) -> Camera | SceneCamera:
+    """A `--camera` text (module docstring's rule): an explicit Camera or a SceneCamera."""
+    text = str(text)
+    if text.startswith(NAME_PREFIX):
+        return SceneCamera(text[len(NAME_PREFIX):])
+    if ":" in text:
+        try:
+            return parse_camera_spec(text)
+        except SettingsError as e:
+            raise SettingsError(f"{e} (a scene camera whose name has a ':' is picked with "
+                                f"--camera {NAME_PREFIX}NAME)") from None
+    if text.isdigit() and text.isascii():
+        return SceneCamera(int(text))
+    if not text.strip():
+        raise SettingsError(f"--camera is empty: give {CAMERA_SPEC}, or a scene camera's "
+                            "NAME or INDEX")
+    return SceneCamera(text)
+
+
+def label(camera: Camera, index: int) -> str:
+    """"'Front' (0)", or "(0)" for a camera without a name."""
+    return f"{camera.name!r} ({index})" if camera.name else f"({index})"
+
+
+def camera_list(scene: Scene) -> str:
+    """The scene's cameras with their indices: "0 'Front', 1 'Top', 2 (no name)"."""
+    return ", ".join(f"{i} {c.name!r}" if c.name else f"{i} (no name)"
+                     for i, c in enumerate(scene.cameras))
+
+
+def find_camera(scene: Scene, choice, flag: str = "camera=") -> int:
+    """The index in `scene.cameras` of `choice` (a name, or an index), or SettingsError naming
+    the scene's cameras (and the near name meant, for a slip)."""
+    if isinstance(choice, SceneCamera):
+        choice, flag = choice.choice, choice.flag
+    asked = f"{flag}{choice!r}" if flag.endswith("=") else f"{flag} {choice}"
+    cameras = scene.cameras
+    if not cameras:
+        raise SettingsError(f"{asked}: scene {scene.name!r} has no camera of its own to pick by "
+                            f"name or index; give one as {CAMERA_SPEC} (Python: "
+                            "Camera.look_at(eye, target)), or add a camera to the file")
+    have = f"scene {scene.name!r} has {len(cameras)} camera{'' if len(cameras) == 1 else 's'}"
+    if isinstance(choice, numbers.Integral) and not isinstance(choice, bool):
+        if 0 <= choice < len(cameras):
+            return int(choice)
+        named = [i for i, c in enumerate(cameras) if c.name == str(choice)]
+        hint = (f"; the camera named '{choice}' is {flag} {NAME_PREFIX}{choice}"
+                if named and not flag.endswith("=") else "")
+        raise SettingsError(f"{asked}: {have} (indices 0 to {len(cameras) - 1}): "
+                            f"{camera_list(scene)}{hint}")
+    if not isinstance(choice, str):
+        raise SettingsError(f"{flag} takes a Camera, a scene camera's name (str) or index "
+                            f"(int), got {type(choice).__name__}")
+    found = [i for i, c in enumerate(cameras) if c.name == choice]
+    if len(found) > 1:  # only in a scene built in code: the loader makes names unique
+        raise SettingsError(f"{asked}: {have}, {len(found)} of them named {choice!r}: pick one "
+                            f"by index ({', '.join(map(str, found))})")
+    if found:
+        return found[0]
+    import difflib
+
+    names = [c.name for c in cameras if c.name]
+    folded = {n.lower(): n for n in names}
+    near = folded.get(choice.lower()) or next(
+        iter(difflib.get_close_matches(choice, names, n=1, cutoff=0.6)), None)
+    hint = f"; did you mean {near!r}?" if near else ""
+    if flag.endswith("=") and choice.isdigit() and int(choice) < len(cameras):
+        hint += f"; camera={choice} (an int) picks by index"
+    raise SettingsError(f"{asked}: {have} and none is named {choice!r}: "
+                        f"{camera_list(scene)}{hint}")
+
+
+def resolve_camera(scene: Scene, camera, flag: str = "camera="):
+    """`camera` as a Camera: a name or index (or SceneCamera) picks one of `scene.cameras`;
+    None and a Camera are returned as they are."""
+    if camera is None or isinstance(camera, Camera):
+        return camera
+    return scene.cameras[find_camera(scene, camera, flag)]
+
+
+def use_camera(scene: Scene, camera) -> Scene:
+    """Make the chosen scene camera `scene.camera` (moved first in `scene.cameras`: the same
+    object, so an animated camera node still poses it) for the commands that render
+    `scene.camera`; None leaves the scene as it is and, with several cameras, says which one
+    is used (once, here)."""
+    if camera is None:
+        if len(scene.cameras) > 1:
+            from ..messages import note
+
+            note(default_camera_note(scene))
+        return scene
+    index = find_camera(scene, camera)
+    scene.cameras.insert(0, scene.cameras.pop(index))
+    return scene
+
+
+def default_camera_note(scene: Scene) -> str:
+    """"scene has 3 cameras; using 'Front' (0): --camera NAME|INDEX picks another"."""
+    return (f"scene has {len(scene.cameras)} cameras; using {label(scene.cameras[0], 0)}: "
+            "--camera NAME|INDEX picks another")
