@@ -116,7 +116,7 @@ class JobPipeline:
             self.loop = FrameLoop(renderer, depth=FRAMES_IN_FLIGHT)
             self.loop_key = key
         renderer, scene = worker.renderer, worker.scene(job.scene, job.scene_sha256)
-        camera, light = make_camera(job.camera), make_light(job.light, scene)
+        camera, light = make_camera(job.camera, scene), make_light(job.light, scene)
         wanted = [o.name for o in job.outputs if o.is_buffer]
         available = renderer.buffer_names(scene, light=light)  # as render() below
         missing = [n for n in wanted if n not in available]

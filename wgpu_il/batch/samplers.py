@@ -223,10 +223,12 @@ def check_light(entry: dict) -> dict:
     return light
 
 
-def make_camera(c: dict) -> Camera | None:
-    """The Camera of a job's camera dict; None for {"scene": true} (the scene's own)."""
+def make_camera(c: dict, scene=None) -> Camera | None:
+    """The Camera of a job's camera dict; None for {"scene": true} (the scene's first camera);
+    with an "index", that one of `scene.cameras` (checked against the spec when it was
+    expanded, and the scene file's digest since: spec.scene_digest)."""
     if c.get("scene"):
-        return None
+        return scene.cameras[c["index"]] if "index" in c else None
     return Camera.look_at(c["eye"], c["target"], yfov_degrees=c["yfov_deg"])
 
 

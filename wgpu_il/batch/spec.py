@@ -71,7 +71,7 @@ class Job:
     id: str
     scene: str
     seed: int
-    camera: dict  # {"eye", "target", "yfov_deg"} or {"scene": true}
+    camera: dict  # {"eye", "target", "yfov_deg"}, {"scene": true} or with "index"/"name"
     light: dict  # {"type": "spot", ...} / {"type": "directional", ...} / {"scene": true}
     settings: dict  # RenderSettings fields (width and height included)
     outputs: list[Output] = field(default_factory=list)
@@ -95,7 +95,7 @@ class Job:
 class BatchSpec:
     seed: int
     scenes: list[str]
-    cameras: list  # entries: explicit dicts, sampler dicts or "scene"
+    cameras: list  # entries: explicit dicts, sampler dicts, "scene" or CameraPick
     lights: list
     settings: dict
     sweep: dict[str, list]
@@ -236,7 +236,7 @@ def parse_spec(data, base_dir=".") -> BatchSpec:
         raise SpecError("'scenes' must be a non-empty list of built-in scene names or file paths, "
                         f"e.g. [\"cornell\"]; got {scenes!r}")
     cameras = _entries(data.get("cameras", ["scene"]), "cameras", samplers.CAMERA_SAMPLERS,
-                       samplers.check_camera)
+                       samplers.check_camera, picks=True)
     lights = _entries(data.get("lights", ["scene"]), "lights", samplers.LIGHT_SAMPLERS,
                       samplers.check_light, groups=True)
     settings = data.get("settings", {})
@@ -305,8 +305,39 @@ class LightGroup:
     members: list
 
 
-def _entries(value, what, sampler_kinds, check_explicit, groups: bool = False) -> list:
-    if isinstance(value, (dict, str)):
+@dataclass(frozen=True)
+class CameraPick:
+    """A cameras entry naming the scene's own: `choice` a camera's name or index, or every
+    camera of the scene (`every`: the entry "all"), resolved per scene by expand_jobs."""
+
+    choice: str | int | None = None
+    every: bool = False
+
+
+def _camera_pick(entry, where: str):
+    """A CameraPick for "all", "NAME", an INDEX or {"scene": NAME|INDEX} (the form for a
+    camera named "scene" or "all"); None for any other entry."""
+    if entry == "all":
+        return CameraPick(every=True)
+    if isinstance(entry, dict) and set(entry) == {"scene"} and entry["scene"] is not True:
+        entry = entry["scene"]
+        if not (isinstance(entry, str) and entry) and not (
+                isinstance(entry, int) and not isinstance(entry, bool) and entry >= 0):
+            raise SpecError(f"{where}: {{\"scene\": ...}} takes true, a camera's name or its "
+                            f"index ≥ 0, got {entry!r}")
+        return CameraPick(entry)
+    if isinstance(entry, str) and entry and entry != "scene":
+        return CameraPick(entry)
+    if isinstance(entry, int) and not isinstance(entry, bool):
+        if entry < 0:
+            raise SpecError(f"{where}: a scene camera's index is ≥ 0 (0: the first), got {entry}")
+        return CameraPick(entry)
+    return None
+
+
+def _entries(value, what, sampler_kinds, check_explicit, groups: bool = False,
+             picks: bool = False) -> list:
+    if isinstance(value, (dict, str)) or (picks and isinstance(value, int)):
         value = [value]
     if not isinstance(value, list) or not value:
         raise SpecError(f"'{what}' must be a non-empty list of entries (explicit, sampler or "
@@ -316,6 +347,8 @@ def _entries(value, what, sampler_kinds, check_explicit, groups: bool = False) -
         where = f"{what}[{i}]"
         if entry == "scene":
             entries.append("scene")
+        elif picks and (pick := _camera_pick(entry, where)) is not None:
+            entries.append(pick)
         elif groups and isinstance(entry, dict) and "group" in entry:
             if set(entry) != {"group"}:
                 raise SpecError(f"{where}: a group is {{\"group\": [lights]}} alone, got the "
@@ -483,6 +516,15 @@ def expand_jobs(spec: BatchSpec) -> list[Job]:
         if any(c == {"scene": True} for c in cameras) and scene.camera is None:
             raise SpecError(f"scene {scene_ref!r} has no camera of its own: give 'cameras' "
                             "explicitly or through the orbit sampler")
+        cameras = _scene_cameras(cameras, scene, scene_ref)
+        if {"scene": True} in cameras and len(scene.cameras) > 1:
+            from ..messages import note
+            from ..scenes.cameras import label
+
+            # once per scene of the spec: the batch renders the first, the others are there
+            note(f"{scene_ref}: scene has {len(scene.cameras)} cameras; \"scene\" uses "
+                 f"{label(scene.cameras[0], 0)}: a cameras entry NAME, INDEX or \"all\" "
+                 "picks others")
         wants_own = [light for light in lights if light == {"scene": True}] + [
             m for light in lights for m in light.get("group", ()) if m == {"scene": True}]
         if wants_own and scene.light is None:
@@ -505,6 +547,32 @@ def expand_jobs(spec: BatchSpec) -> list[Job]:
     return jobs
 
 
+def _scene_cameras(cameras: list, scene, scene_ref: str) -> list:
+    """The CameraPick entries of `cameras` as job camera dicts {"scene": true, "index": I,
+    "name": N} of this scene's cameras ("all": one per camera), the others as they are; an
+    unknown name or index is a SpecError listing the scene's cameras."""
+    from ..errors import SettingsError
+    from ..scenes.cameras import find_camera
+
+    out = []
+    for camera in cameras:
+        if not isinstance(camera, CameraPick):
+            out.append(camera)
+            continue
+        if camera.every:
+            if not scene.cameras:
+                raise SpecError(f"cameras: \"all\": scene {scene_ref!r} has no camera of its "
+                                "own: give 'cameras' explicitly or through the orbit sampler")
+            indices = range(len(scene.cameras))
+        else:
+            try:
+                indices = [find_camera(scene, camera.choice, "camera")]
+            except SettingsError as e:
+                raise SpecError(f"cameras: {e}") from None
+        out += [{"scene": True, "index": k, "name": scene.cameras[k].name} for k in indices]
+    return out
+
+
 def _realise(entries, seed, scene_index, stream, bounds) -> list[dict]:
     """Explicit entries as they are; each sampler entry expanded into its `count` draws, draw j
     of entry e from the generator of (seed, scene index, stream, e, j) alone."""
@@ -512,6 +580,8 @@ def _realise(entries, seed, scene_index, stream, bounds) -> list[dict]:
     for e, entry in enumerate(entries):
         if entry == "scene":
             out.append({"scene": True})
+        elif isinstance(entry, CameraPick):  # this scene's cameras: _scene_cameras
+            out.append(entry)
         elif isinstance(entry, samplers.Sampler):
             for j in range(entry.count):
                 rng = np.random.default_rng([seed, scene_index, stream, e, j])

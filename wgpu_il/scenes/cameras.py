@@ -78,7 +78,7 @@ def find_camera(scene: Scene, choice, flag: str = "camera=") -> int:
             return int(choice)
         named = [i for i, c in enumerate(cameras) if c.name == str(choice)]
         hint = (f"; the camera named '{choice}' is {flag} {NAME_PREFIX}{choice}"
-                if named and not flag.endswith("=") else "")
+                if named and flag == "--camera" else "")
         raise SettingsError(f"{asked}: {have} (indices 0 to {len(cameras) - 1}): "
                             f"{camera_list(scene)}{hint}")
     if not isinstance(choice, str):
