@@ -1,0 +1,207 @@
+"""Choosing one of a multi-camera glTF's cameras: their names (node names, made unique), the
+--camera NAME|INDEX rule beside the explicit E:T form, the one-line errors, the note naming the
+camera used, render(camera=NAME|index), batch cameras entries and animate following an
+animated camera node."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+from test_loader import GltfBuilder
+
+from wgpu_il.batch import SpecError, expand_jobs, parse_spec
+from wgpu_il.cli import main
+from wgpu_il.errors import SettingsError
+from wgpu_il.scene import Camera
+from wgpu_il.scenes.cameras import SceneCamera, parse_camera_option
+from wgpu_il.scenes.load import load_scene
+
+SMALL = ["--width", "32", "--height", "24", "--rsm-size", "64", "--il", "off"]
+QUAD = [[-1, 0, -1], [1, 0, -1], [1, 0, 1], [-1, 0, 1]]
+#: a camera named like the explicit form: only `name:` picks it
+COLON_NAME = "1,2,3:0,0,0"
+
+
+def multi_camera_gltf(folder, animated: bool = False):
+    """A floor quad lit by a spot from above, seen by "Front", "Top", an unnamed camera whose
+    camera object is named "Lens", and one named COLON_NAME; `animated`: "Top" slides along
+    +X over one second."""
+    b = GltfBuilder()
+    b.add("meshes", {"name": "floor", "primitives": [b.primitive(QUAD, (0, 2, 1, 0, 3, 2))]})
+    b.add("nodes", {"mesh": 0, "name": "floor"})
+    persp = {"type": "perspective", "perspective": {"yfov": 0.8, "znear": 0.05}}
+    for name in ("Front", "Top", None, COLON_NAME):
+        cam = b.add("cameras", dict(persp, name="Lens" if name is None else "shared"))
+        node = {"camera": cam}
+        if name is not None:
+            node["name"] = name
+        b.add("nodes", node)
+    b.doc["nodes"][1].update(translation=[0, 0.5, 3])  # Front: looks down −Z at the floor
+    b.doc["nodes"][2].update(translation=[0, 3, 0], rotation=[-0.7071068, 0, 0, 0.7071068])
+    b.doc["nodes"][3].update(translation=[2, 1, 2])
+    b.doc["nodes"][4].update(translation=[-2, 1, 2])
+    b.doc["extensionsUsed"] = ["KHR_lights_punctual"]
+    b.doc["extensions"] = {"KHR_lights_punctual": {"lights": [
+        {"type": "spot", "intensity": 30, "spot": {"outerConeAngle": 0.9}}]}}
+    b.add("nodes", {"name": "lamp", "translation": [0, 2, 0],
+                    "rotation": [-0.7071068, 0, 0, 0.7071068],
+                    "extensions": {"KHR_lights_punctual": {"light": 0}}})
+    if animated:
+        times = b.accessor(np.array([0.0, 1.0]))
+        moves = b.accessor(np.array([[0, 3, 0], [0.8, 3, 0]]))
+        b.add("animations", {"name": "slide", "samplers": [{"input": times, "output": moves}],
+                             "channels": [{"sampler": 0, "target": {"node": 2,
+                                                                    "path": "translation"}}]})
+    b.doc["scenes"] = [{"nodes": list(range(len(b.doc["nodes"])))}]
+    return b.write(folder, "multi", "glb")
+
+
+def run(capsys, *argv):
+    code = main(list(argv))
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+def test_cameras_are_named_by_their_nodes_made_unique(tmp_path):
+    """The node's name, else the camera object's, else camera{i}; two of one name get _2."""
+    scene = load_scene(multi_camera_gltf(tmp_path))
+    assert [c.name for c in scene.cameras] == ["Front", "Top", "Lens", COLON_NAME]
+    b = GltfBuilder()
+    b.mesh()
+    b.add("cameras", {"type": "perspective", "perspective": {"yfov": 0.8, "znear": 0.05}})
+    b.add("nodes", {"mesh": 0})
+    for _ in range(2):
+        b.add("nodes", {"camera": 0, "name": "Cam", "translation": [0, 0, 2]})
+    b.add("nodes", {"camera": 0, "translation": [0, 0, 3]})
+    b.doc["scenes"] = [{"nodes": [0, 1, 2, 3]}]
+    b.doc["extensionsUsed"] = []
+    scene = load_scene(b.write(tmp_path, "dup"), light=None, lights=[])
+    assert [c.name for c in scene.cameras] == ["Cam", "Cam_2", "camera0"]
+
+
+def test_the_camera_option_rule_keeps_names_and_the_explicit_form_apart():
+    assert isinstance(parse_camera_option("0,1,3:0,0,0"), Camera)
+    assert parse_camera_option("2") == SceneCamera(2)
+    assert parse_camera_option("Top") == SceneCamera("Top")
+    assert parse_camera_option(f"name:{COLON_NAME}") == SceneCamera(COLON_NAME)
+    assert parse_camera_option("name:2") == SceneCamera("2")
+    with pytest.raises(SettingsError, match="name:NAME"):
+        parse_camera_option("1,2:0,0,0")
+    with pytest.raises(SettingsError, match="empty"):
+        parse_camera_option(" ")
+
+
+def test_render_picks_a_camera_by_name_or_index_and_says_which_by_default(tmp_path, capsys):
+    path = str(multi_camera_gltf(tmp_path))
+    images = {}
+    for choice in (None, "Top", "1", "Lens", f"name:{COLON_NAME}", COLON_NAME):
+        out = tmp_path / f"{len(images)}.npy"
+        extra = [] if choice is None else ["--camera", choice]
+        code, _, err = run(capsys, "render", path, *SMALL, "-o", str(out), *extra)
+        assert code == 0, err
+        images[choice] = np.load(out)
+        if choice is None:
+            assert err == ("wgpu-il: scene has 4 cameras; using 'Front' (0): --camera "
+                           "NAME|INDEX picks another\n"), err
+        elif choice == COLON_NAME:  # the explicit form, and said so
+            assert "read as a camera at E looking at T" in err and f"name:{COLON_NAME}" in err
+        else:
+            assert err == "", err
+    np.testing.assert_array_equal(images["Top"], images["1"])
+    for a, b in ((None, "Top"), ("Top", "Lens"), ("Lens", f"name:{COLON_NAME}"),
+                 (f"name:{COLON_NAME}", COLON_NAME)):
+        assert not np.array_equal(images[a], images[b]), (a, b)
+
+
+@pytest.mark.parametrize("choice, message", [
+    ("Topp", "wgpu-il: error: --camera Topp: scene 'multi.glb' has 4 cameras and none is named "
+             "'Topp': 0 'Front', 1 'Top', 2 'Lens', 3 '1,2,3:0,0,0'; did you mean 'Top'?"),
+    ("7", "wgpu-il: error: --camera 7: scene 'multi.glb' has 4 cameras (indices 0 to 3): "
+          "0 'Front', 1 'Top', 2 'Lens', 3 '1,2,3:0,0,0'"),
+])
+def test_an_unknown_camera_is_one_line_listing_the_scenes(tmp_path, capsys, choice, message):
+    path = str(multi_camera_gltf(tmp_path))
+    for command, out in (("render", "x.png"), ("animate", "x_%02d.png")):
+        code, _, err = run(capsys, command, path, *SMALL, "-o", str(tmp_path / out),
+                           "--camera", choice)
+        assert code == 1 and err == message + "\n", err
+    assert list(tmp_path.glob("x*")) == []
+
+
+def test_a_scene_without_cameras_says_it_has_none(tmp_path, capsys):
+    b = GltfBuilder()
+    b.mesh()
+    b.add("nodes", {"mesh": 0})
+    b.doc["scenes"] = [{"nodes": [0]}]
+    path = b.write(tmp_path, "bare")
+    code, _, err = run(capsys, "render", str(path), *SMALL, "--light", "point:0,1,1:5",
+                       "--camera", "Top")
+    assert code == 1 and err.count("\n") == 1
+    assert "--camera Top: scene 'bare.gltf' has no camera of its own" in err, err
+
+
+def test_python_render_takes_a_camera_name_or_index(tmp_path):
+    from wgpu_il import Renderer
+
+    scene = load_scene(multi_camera_gltf(tmp_path))
+    r = Renderer(32, 24, rsm_size=64, il="off")
+    by_name = r.render(scene, camera="Top").image
+    by_index = r.render(scene, camera=1).image
+    by_object = r.render(scene, camera=scene.cameras[1]).image
+    np.testing.assert_array_equal(by_name, by_index)
+    np.testing.assert_array_equal(by_name, by_object)
+    assert not np.array_equal(by_name, r.render(scene).image)
+    with pytest.raises(SettingsError, match=r"camera='Topp': .*did you mean 'Top'\?"):
+        r.render(scene, camera="Topp")
+    with pytest.raises(SettingsError, match=r"camera=9: .* \(indices 0 to 3\)"):
+        r.render(scene, camera=9)
+    with pytest.raises(SettingsError, match=r"camera='1'.*camera=1 \(an int\) picks by index"):
+        r.render(scene, camera="1")
+
+
+def test_batch_cameras_pick_the_scenes_own(tmp_path, capsys):
+    path = multi_camera_gltf(tmp_path)
+    spec = {"scenes": [path.name], "outputs": ["image"]}
+    jobs = expand_jobs(parse_spec({**spec, "cameras": ["all"]}, tmp_path))
+    assert [j.camera["name"] for j in jobs] == ["Front", "Top", "Lens", COLON_NAME]
+    jobs = expand_jobs(parse_spec({**spec, "cameras": ["Top", 0, {"scene": COLON_NAME}]},
+                                  tmp_path))
+    assert [j.camera["index"] for j in jobs] == [1, 0, 3]
+    assert capsys.readouterr().err == ""
+    expand_jobs(parse_spec({**spec, "cameras": ["scene"]}, tmp_path))
+    assert "scene has 4 cameras; \"scene\" uses 'Front' (0)" in capsys.readouterr().err
+    with pytest.raises(SpecError, match=r"none is named 'Topp'.*did you mean 'Top'\?"):
+        expand_jobs(parse_spec({**spec, "cameras": ["Topp"]}, tmp_path))
+    with pytest.raises(SpecError, match=r"indices 0 to 3"):
+        expand_jobs(parse_spec({**spec, "cameras": [4]}, tmp_path))
+    # the images: the batch's "Top" is render --camera Top
+    (tmp_path / "spec.json").write_text(json.dumps({**spec, "cameras": ["Top"], "settings": {
+        "width": 32, "height": 24, "rsm_size": 64, "il": "off"}}))
+    code, _, err = run(capsys, "batch", str(tmp_path / "spec.json"), "--out",
+                       str(tmp_path / "out"))
+    assert code == 0, err
+    code, _, err = run(capsys, "render", str(path), *SMALL, "--camera", "Top", "-o",
+                       str(tmp_path / "top.png"))
+    assert code == 0, err
+    from PIL import Image
+
+    written = next((tmp_path / "out").rglob("*.png"))
+    np.testing.assert_array_equal(np.asarray(Image.open(written)),
+                                  np.asarray(Image.open(tmp_path / "top.png")))
+
+
+def test_animate_follows_the_chosen_animated_camera(tmp_path, capsys):
+    """--camera Top of a file whose Top node slides: the frames differ (it moved), and its
+    first frame is render --camera Top's."""
+    path = str(multi_camera_gltf(tmp_path, animated=True))
+    code, _, err = run(capsys, "animate", path, *SMALL, "--camera", "Top", "--frames", "2",
+                       "--fps", "1", "-o", str(tmp_path / "f_%02d.npy"))
+    assert code == 0, err
+    first, second = (np.load(tmp_path / f"f_{i:02d}.npy") for i in range(2))
+    assert not np.array_equal(first, second)
+    code, _, err = run(capsys, "render", path, *SMALL, "--camera", "Top", "-o",
+                       str(tmp_path / "still.npy"))
+    assert code == 0, err
+    np.testing.assert_allclose(first, np.load(tmp_path / "still.npy"), atol=1e-6)
