@@ -42,10 +42,11 @@ def load_scene_from_args(args):
     return choose_lights(scene, getattr(args, "lights", None), len(lights))
 
 
-def load_scene_with_camera(args, lights: list):
+def load_scene_with_camera(args, lights: list, reorder: bool = True):
     """args.scene loaded with `lights` and --camera: an explicit camera goes first; a scene
-    camera's NAME or INDEX is looked up once the scene is loaded (scenes/cameras.py); none
-    given, of several cameras, says which is used."""
+    camera's NAME or INDEX is looked up once the scene is loaded (scenes/cameras.py) and made
+    `scene.camera`; none given, of several cameras, says which is used. `reorder` False (the
+    viewer's): (scene, the chosen camera's index or None), the cameras left in their order."""
     from ..scene import Camera
     from ..scenes.cameras import parse_camera_option, use_camera
     from ..scenes.load import load_scene
@@ -54,6 +55,10 @@ def load_scene_with_camera(args, lights: list):
     camera = parse_camera_option(args.camera) if args.camera is not None else None
     explicit = camera if isinstance(camera, Camera) else None
     scene = load_scene(args.scene, camera=explicit, lights=lights)
+    if explicit is None and not reorder:
+        from ..scenes.cameras import find_camera
+
+        return scene, (None if camera is None else find_camera(scene, camera))
     if explicit is None:
         return use_camera(scene, camera)
     if any(c.name == args.camera for c in scene.cameras[1:]):
@@ -62,7 +67,7 @@ def load_scene_with_camera(args, lights: list):
         # the rule reads a text with ':' as E:T: said, so a camera so named is not missed
         warning(f"--camera {args.camera} is read as a camera at E looking at T; the scene's "
                 f"camera of that name is --camera name:{args.camera}")
-    return scene
+    return scene if reorder else (scene, None)
 
 
 def warn_of_camera_aspect(camera, width, height) -> None:

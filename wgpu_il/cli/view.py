@@ -78,12 +78,15 @@ def run(args):
                           "too (in a window opened without it, press p)")
     # as `render` reads them: an empty --camera or --light is an error, not left out
     lights = [parse_light_spec(spec) for spec in light_specs(args)]
-    scene = choose_lights(load_scene_with_camera(args, lights),
-                          getattr(args, "lights", None), len(lights))
+    # a scene camera by NAME or INDEX stays where it is among the others: e / E cycle them
+    # from it, and the HUD gives its own index
+    scene, camera = load_scene_with_camera(args, lights, reorder=False)
+    scene = choose_lights(scene, getattr(args, "lights", None), len(lights))
     # a file camera's aspectRatio that the window does not have: said once, with the options
     # that frame it, as `render` says it (the renderer said it with "Renderer.resize", of the
     # frame at --scale, and again at every new size while the window was being resized)
-    warn_of_camera_aspect(scene.camera, args.width, args.height)
+    warn_of_camera_aspect(scene.cameras[camera] if camera is not None else scene.camera,
+                          args.width, args.height)
     # an unknown --animation (the scene's names listed), or one of a scene without any: one
     # line before the window opens (the Viewer reads it the same way)
     animation_option(scene, args.animation)
@@ -94,6 +97,7 @@ def run(args):
                max_fps=args.max_fps, vsync=args.vsync,
                hud=args.hud, render_scale=args.scale, screenshot_dir=args.screenshot_dir,
                animation=args.animation, start=args.start, loop=args.loop, play=args.play,
+               camera=camera,
                **settings_from_args(args))
 
 

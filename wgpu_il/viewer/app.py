@@ -35,6 +35,7 @@ import numpy as np
 
 from ..errors import WgpuIlError
 from ..views import picture
+from .cameras import CameraActions
 from .controls import (
     AIM_RADIANS_PER_PIXEL,
     ARROWS,
@@ -87,7 +88,7 @@ from .state import (
 WINDOW_FRAMES_IN_FLIGHT = {"GPU": 3, "CPU": 2}
 
 
-class Viewer(LightActions, PlaybackActions, ScreenshotActions):
+class Viewer(CameraActions, LightActions, PlaybackActions, ScreenshotActions):
     """The interactive viewer. `canvas` is a rendercanvas canvas (glfw window, offscreen canvas)
     or None to run headless: then `draw()` just returns the display image.
 
@@ -104,17 +105,19 @@ class Viewer(LightActions, PlaybackActions, ScreenshotActions):
     The scene's glTF animation plays from the start (playback.py): `animation` (a name or
     index; None: all at once), `start` (seconds), `loop` (wrap at the end, else stop there) and
     `play` (False: paused at `start`), as `wgpu-il view --animation/--start/--no-loop/--no-play`.
+    `camera`: the scene camera (name or index) the view starts at (e / E cycle them).
     Every other keyword is a render setting (`RenderSettings`)."""
 
     def __init__(self, canvas=None, scene="cornell", *, size=(640, 480), renderer=None, hud="auto",
                  render_scale=None, screenshot_dir=".", frames_in_flight: int = 1,
                  present: str = "image", animation=None, play: bool = True, loop: bool = True,
-                 start: float = 0.0, **settings):
+                 start: float = 0.0, camera=None, **settings):
         from ..renderer import Renderer
 
         self.size, self.screenshot_dir = check_viewer_options(size, renderer, screenshot_dir,
                                                               frames_in_flight)
-        self.scene = as_scene(scene)
+        self.scene = as_scene(scene, camera)
+        self._choose_camera(camera)  # a name or index of the scene's (viewer/cameras.py)
         self.playback = Playback(self.scene, animation, play=play, loop=loop, start=start)
         self.canvas = canvas
         if renderer is None:
@@ -135,7 +138,7 @@ class Viewer(LightActions, PlaybackActions, ScreenshotActions):
         self.present_mode = present
         self._direct = False  # this draw's frame is shown from the display texture
         bounds = self.scene.bounds()
-        self.camera_ctl = OrbitCamera(self.scene.camera, bounds, self.size)
+        self.camera_ctl = OrbitCamera(self.scene_camera, bounds, self.size)
         #: every scene light with its controller; the selected one is `light_ctl`
         self.lights = LightSet(self.scene.lights, self.camera_ctl.extent,
                                emits=any(m.emits for m in self.scene.materials))

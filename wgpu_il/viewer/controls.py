@@ -40,6 +40,9 @@ BINDINGS = (
     ("Ctrl/Alt-wheel", "light cone / intensity", (), "", ()),
     ("f", "fly mode on/off: WASD move, Space/C up/down", (("f", False),), "toggle_fly", ()),
     ("r / R", "reset camera / light", (("r", False),), "reset_camera", ()),
+    ("e / E", "next / previous scene camera (the view goes to it; r returns to it)",
+     (("e", False),), "next_camera", (1,)),
+    ("", "", (("E", True),), "next_camera", (-1,)),
     ("", "", (("R", True),), "reset_light", ()),
     ("arrows", "aim the light", (("ArrowLeft", False), ("ArrowRight", False),
                                  ("ArrowUp", False), ("ArrowDown", False)), "", ()),
@@ -356,15 +359,20 @@ class LightController:
         self.changed = True
 
 
-def as_scene(scene) -> Scene:
+def as_scene(scene, camera=None) -> Scene:
     """A Scene from a Scene, a file path or a built-in name; a missing camera or light gets a
     default one (the viewer is for exploring: it frames what is there and lights it; a scene
     lit by its emitters alone gets the light too, which the Viewer starts switched off, so
-    that it shows what `render` does)."""
+    that it shows what `render` does). `camera`: a name or index that must be one of the
+    scene's own cameras (SettingsError listing them)."""
     if not isinstance(scene, Scene):
         from ..scenes.load import load_scene
 
         scene = load_scene(scene)
+    if camera is not None:  # one of the scene's own, checked before a default camera is added
+        from ..scenes.cameras import find_camera
+
+        find_camera(scene, camera, "camera=")
     if scene.camera is None or scene.light is None:
         scene = scene.copy()
         if scene.camera is None:

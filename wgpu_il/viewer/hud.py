@@ -56,7 +56,9 @@ def hud_lines(viewer, timings: bool = True) -> list[str]:
     lights = getattr(viewer, "lights", None)
     selected = lights.describe() if lights is not None else "light"
     lines.append(f"{selected}: {light.intensity:.3g} {light.unit}{cone}")
-    lines.append("camera: fly (WASD)" if viewer.camera_ctl.fly else "camera: orbit")
+    chosen = viewer.camera_label() if hasattr(viewer, "camera_label") else ""
+    lines.append(f"camera{' ' + chosen if chosen else ''}: "
+                 + ("fly (WASD)" if viewer.camera_ctl.fly else "orbit"))
     playback = getattr(viewer, "playback", None)
     if playback is not None and playback.active:  # the time of the frame shown
         lines.append(playback.describe(getattr(viewer, "shown_time", None)))
@@ -170,6 +172,11 @@ def _panel_body(viewer, imgui):
             viewer.set_time(t)
 
     imgui.separator_text("Camera")
+    if len(viewer.scene.cameras) > 1:
+        imgui.text(f"scene camera {viewer.camera_label()}")
+        imgui.same_line()
+        if imgui.button("next camera (e)"):
+            viewer.next_camera(1)
     changed, fly = imgui.checkbox("fly mode (WASD)", viewer.camera_ctl.fly)
     if changed:
         viewer.toggle_fly()

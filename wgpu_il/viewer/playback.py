@@ -185,4 +185,4 @@ class PlaybackActions:
         for controller in self.lights.controllers:
             if not controller.changed:
                 controller.reset()
-        self.camera_ctl.follow(self.scene.camera)
+        self.camera_ctl.follow(self.scene_camera)  # the chosen one (viewer/cameras.py)

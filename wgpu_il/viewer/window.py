@@ -11,6 +11,7 @@ import time
 from ..errors import WgpuIlError
 from ..io import DEFERRED_SIGNALS, interrupt_for
 from .app import Viewer
+from .cameras import startup_line
 from .controls import as_scene
 
 #: the signals that end the window as Ctrl-C does (exit status 130, 128 + SIGTERM/SIGHUP's)
@@ -154,6 +155,8 @@ def run_window(scene="cornell", width: int = 640, height: int = 512, *, frames: 
     # GPU, nothing read back (Viewer present="gpu")
     viewer = Viewer(canvas, scene, **{"frames_in_flight": "auto", "present": "gpu",
                                       **viewer_options})
+    if (line := startup_line(viewer)) is not None:  # which of several cameras, and the keys
+        print(line, flush=True)
     if viewer.playback.active:  # said at the start: the HUD may be hidden or off
         print(f"wgpu-il view: {viewer.playback.describe()} (Space/Enter: play/pause, ; and ': "
               "step, Home: start)", flush=True)

@@ -1,0 +1,92 @@
+"""The viewer and a multi-camera glTF: Viewer(camera=NAME|INDEX) starts there, e / E cycle the
+scene's cameras (the view at home becomes the chosen one, an animated one followed), the HUD
+and the window's startup line name it, and `view --camera` checks it before any window."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+pytest.importorskip("rendercanvas", reason="the viewer needs the 'view' extra (rendercanvas)")
+
+from test_scene_cameras import COLON_NAME, multi_camera_gltf  # noqa: E402
+from test_viewer import key  # noqa: E402
+
+from wgpu_il.cli import main  # noqa: E402
+from wgpu_il.errors import SettingsError  # noqa: E402
+
+SETTINGS = dict(rsm_size=32, kernel=3, il="off", shadows="off")
+
+
+def viewer_of(path, **options):
+    from wgpu_il.viewer import Viewer
+
+    return Viewer(None, str(path), size=(32, 24), hud="off", **SETTINGS, **options)
+
+
+def test_the_viewer_starts_at_the_chosen_camera_and_e_cycles_them(tmp_path):
+    from wgpu_il.viewer.cameras import startup_line
+
+    viewer = viewer_of(multi_camera_gltf(tmp_path), camera="Top")
+    top = viewer.scene.cameras[1]
+    np.testing.assert_array_equal(viewer.camera_ctl.camera().world_from_camera,
+                                  top.world_from_camera)
+    assert "camera 'Top' (1 of 4): orbit" in viewer.hud_lines(timings=False)
+    assert startup_line(viewer).startswith("wgpu-il view: camera 'Top' (1 of 4) (e / E: next")
+    viewer.draw()
+    viewer.camera_ctl.orbit(60, 0)  # moved by hand: e still goes to the next camera, exactly
+    key(viewer, "e")
+    assert viewer.status == "camera 'Lens' (2 of 4)" and viewer.camera_ctl.at_home
+    np.testing.assert_array_equal(viewer.camera_ctl.camera().world_from_camera,
+                                  viewer.scene.cameras[2].world_from_camera)
+    key(viewer, "e")
+    key(viewer, "e")  # past the last: back to the first
+    assert viewer.camera_index == 0 and viewer.status == "camera 'Front' (0 of 4)"
+    key(viewer, "E", "Shift")
+    assert viewer.camera_index == 3 and viewer.scene_camera.name == COLON_NAME
+    viewer.camera_ctl.zoom(2)
+    key(viewer, "r")  # reset: to the chosen camera, not the scene's first
+    np.testing.assert_array_equal(viewer.camera_ctl.camera().world_from_camera,
+                                  viewer.scene.cameras[3].world_from_camera)
+    assert viewer_of(multi_camera_gltf(tmp_path), camera=2).scene_camera.name == "Lens"
+
+
+def test_a_single_camera_scene_says_there_is_nothing_to_cycle(tmp_path):
+    from wgpu_il.viewer.cameras import startup_line
+
+    viewer = viewer_of("cornell")
+    key(viewer, "e")
+    assert viewer.status == "the scene has one camera: nothing to cycle"
+    assert startup_line(viewer) is None and "camera: orbit" in viewer.hud_lines(timings=False)
+
+
+def test_an_animated_chosen_camera_is_followed(tmp_path):
+    viewer = viewer_of(multi_camera_gltf(tmp_path, animated=True), camera="Top", play=False)
+    viewer.set_time(0.5)  # (1.0 s is the looping clock's 0 again)
+    viewer.draw()
+    np.testing.assert_allclose(viewer.camera_ctl.camera().position, (0.4, 3, 0), atol=1e-6)
+
+
+def test_an_unknown_viewer_camera_is_an_error_listing_the_scenes(tmp_path):
+    with pytest.raises(SettingsError, match=r"camera='Topp': .* 0 'Front', 1 'Top'.*did you "
+                                            r"mean 'Top'\?"):
+        viewer_of(multi_camera_gltf(tmp_path), camera="Topp")
+    with pytest.raises(SettingsError, match=r"none is named 'Top': 0 \(no name\)$"):
+        viewer_of("cornell", camera="Top")  # cornell's one camera has no name
+    from wgpu_il import load_scene
+    from wgpu_il.scenes.export import export_gltf
+
+    scene = load_scene("cornell")
+    scene.cameras = []
+    bare = export_gltf(scene, tmp_path / "bare.gltf")
+    with pytest.raises(SettingsError, match="has no camera of its own"):
+        viewer_of(bare, camera=0)
+
+
+def test_view_checks_the_camera_before_any_window(tmp_path, capsys, monkeypatch):
+    monkeypatch.setenv("DISPLAY", ":99")  # never reached: the error comes first
+    code = main(["view", str(multi_camera_gltf(tmp_path)), "--camera", "9", "--width", "32",
+                 "--height", "24"])
+    err = capsys.readouterr().err
+    assert code == 1 and err.count("\n") == 1
+    assert "--camera 9: scene 'multi.glb' has 4 cameras (indices 0 to 3)" in err, err
