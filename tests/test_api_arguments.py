@@ -40,8 +40,13 @@ def _with_lights(scene, lights):
     (lambda r, s: r.render(None), SceneError, r"^render\(\) takes a wgpu_il\.Scene, got NoneType$"),
     (lambda r, s: r.buffer_names("cornell"), SceneError, r"^buffer_names\(\) takes a wgpu_il\.Scene"),
     (lambda r, s: r.frames("cornell", [None]), SceneError, r"^frames\(\) takes a wgpu_il\.Scene"),
-    (lambda r, s: r.render(s, camera="front"), SceneError,
-     r"^camera= must be a wgpu_il\.Camera \(Camera\.look_at\(eye, target\)\), got str$"),
+    # a str is one of the scene's cameras by name (scenes/cameras.py): cornell's has none
+    (lambda r, s: r.render(s, camera="front"), SettingsError,
+     r"^camera='front': scene 'cornell' has 1 camera and none is named 'front': 0 \(no name\); "
+     r"or pass a Camera \(Camera\.look_at\(eye, target\)\)$"),
+    (lambda r, s: r.render(s, camera=2.5), SceneError,
+     r"^camera= must be a wgpu_il\.Camera \(Camera\.look_at\(eye, target\)\) or a scene "
+     r"camera's name or index, got float$"),
     (lambda r, s: r.render(s, lights=s.lights[0]), SceneError,
      r"^lights= takes a list of lights, got one SpotLight: pass light=\.\.\. for one light"),
     (lambda r, s: r.render(s, buffers=None), SettingsError,

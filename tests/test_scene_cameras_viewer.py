@@ -71,7 +71,7 @@ def test_an_unknown_viewer_camera_is_an_error_listing_the_scenes(tmp_path):
     with pytest.raises(SettingsError, match=r"camera='Topp': .* 0 'Front', 1 'Top'.*did you "
                                             r"mean 'Top'\?"):
         viewer_of(multi_camera_gltf(tmp_path), camera="Topp")
-    with pytest.raises(SettingsError, match=r"none is named 'Top': 0 \(no name\)$"):
+    with pytest.raises(SettingsError, match=r"none is named 'Top': 0 \(no name\); or pass a Camera"):
         viewer_of("cornell", camera="Top")  # cornell's one camera has no name
     from wgpu_il import load_scene
     from wgpu_il.scenes.export import export_gltf

@@ -99,6 +99,9 @@ def find_camera(scene: Scene, choice, flag: str = "camera=") -> int:
     hint = f"; did you mean {near!r}?" if near else ""
     if flag.endswith("=") and choice.isdigit() and int(choice) < len(cameras):
         hint += f"; camera={choice} (an int) picks by index"
+    elif not near:  # perhaps no name was meant: the explicit form
+        hint += ("; or pass a Camera (Camera.look_at(eye, target))" if flag.endswith("=")
+                 else f"; or give a camera as {CAMERA_SPEC}" if flag == "--camera" else "")
     raise SettingsError(f"{asked}: {have} and none is named {choice!r}: "
                         f"{camera_list(scene)}{hint}")
 
