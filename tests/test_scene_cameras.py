@@ -205,3 +205,23 @@ def test_animate_follows_the_chosen_animated_camera(tmp_path, capsys):
                        str(tmp_path / "still.npy"))
     assert code == 0, err
     np.testing.assert_allclose(first, np.load(tmp_path / "still.npy"), atol=1e-6)
+
+
+def test_render_sequence_takes_a_camera_name_and_follows_its_node(tmp_path):
+    """render_sequence(camera="Top") is the CLI's animate --camera Top, frame for frame."""
+    from wgpu_il import Renderer
+    from wgpu_il.animate import render_sequence
+
+    path = multi_camera_gltf(tmp_path, animated=True)
+    r = Renderer(32, 24, rsm_size=64, il="off")
+    render_sequence(load_scene(path), str(tmp_path / "py_%02d.npy"), r, frames=2, fps=1.0,
+                    camera="Top", linear=True, progress=False)
+    assert main(["animate", str(path), *SMALL, "--camera", "1", "--frames", "2", "--fps", "1",
+                 "-o", str(tmp_path / "cli_%02d.npy")]) == 0
+    for i in range(2):
+        np.testing.assert_array_equal(np.load(tmp_path / f"py_{i:02d}.npy"),
+                                      np.load(tmp_path / f"cli_{i:02d}.npy"))
+    assert not np.array_equal(np.load(tmp_path / "py_00.npy"), np.load(tmp_path / "py_01.npy"))
+    with pytest.raises(SettingsError, match="none is named 'Topp'"):
+        render_sequence(load_scene(path), str(tmp_path / "x_%02d.npy"), r, frames=1,
+                        camera="Topp", progress=False)

@@ -149,7 +149,8 @@ def render_sequence(scene, output: str, renderer, frames: int | None = None, fps
     DEFAULT_FRAMES without animations or with animations of one key time, or from a `start` at
     or past their end while something else moves: `loop`, `orbit`, `light_sweep`; with nothing
     moving that is a SettingsError).
-    `camera` / `light` override the scene's (they still orbit and sweep). On KeyboardInterrupt
+    `camera` / `light` override the scene's (they still orbit and sweep); `camera` may name one
+    of the scene's cameras (a name or an index), which follows its animated node. On KeyboardInterrupt
     the output is left as the module docstring says and a KeyboardInterrupt is raised again,
     its message saying what was kept."""
     from .arguments import check_scene_argument
@@ -167,8 +168,14 @@ def render_sequence(scene, output: str, renderer, frames: int | None = None, fps
     if not isinstance(renderer, Renderer):
         raise SettingsError(f"render_sequence() takes a wgpu_il.Renderer, got "
                             f"{type(renderer).__name__}")
+    if isinstance(camera, (str, numbers.Integral)) and not isinstance(camera, bool):
+        from .scenes.cameras import resolve_camera
+
+        # the scene's own camera object: an animated camera node poses it, so it is followed
+        camera = resolve_camera(scene, camera)
     if camera is not None and not isinstance(camera, Camera):
-        raise SettingsError(f"camera= must be a wgpu_il.Camera, got {type(camera).__name__}")
+        raise SettingsError(f"camera= must be a wgpu_il.Camera or a scene camera's name or "
+                            f"index, got {type(camera).__name__}")
     if not (isinstance(fps, numbers.Real) and not isinstance(fps, bool) and fps > 0
             and math.isfinite(fps)):
         raise SettingsError(f"fps must be a positive number, got {fps!r}")
