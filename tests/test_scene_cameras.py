@@ -89,7 +89,7 @@ def test_the_camera_option_rule_keeps_names_and_the_explicit_form_apart():
     assert parse_camera_option("name:2") == SceneCamera("2")
     with pytest.raises(SettingsError, match="name:NAME"):
         parse_camera_option("1,2:0,0,0")
-    with pytest.raises(SettingsError, match="empty"):
+    with pytest.raises(SettingsError, match="nor a scene camera's NAME or INDEX"):
         parse_camera_option(" ")
 
 

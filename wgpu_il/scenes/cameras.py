@@ -45,8 +45,8 @@ def parse_camera_option(text: str) -> Camera | SceneCamera:
     if text.isdigit() and text.isascii():
         return SceneCamera(int(text))
     if not text.strip():
-        raise SettingsError(f"--camera is empty: give {CAMERA_SPEC}, or a scene camera's "
-                            "NAME or INDEX")
+        raise SettingsError(f"camera {text!r} is not of the form {CAMERA_SPEC} (e.g. "
+                            "0,1,3:0,0.5,0:40) nor a scene camera's NAME or INDEX")
     return SceneCamera(text)
 
 
