@@ -225,3 +225,18 @@ def test_render_sequence_takes_a_camera_name_and_follows_its_node(tmp_path):
     with pytest.raises(SettingsError, match="none is named 'Topp'"):
         render_sequence(load_scene(path), str(tmp_path / "x_%02d.npy"), r, frames=1,
                         camera="Topp", progress=False)
+
+
+def test_the_reference_commands_take_a_scene_camera_too(tmp_path, capsys):
+    """reference and compare-reference read --camera as render does: an unknown name is the
+    same one line, before any tracing or reference file is needed."""
+    path = str(multi_camera_gltf(tmp_path))
+    for argv in (["reference", path, "-o", str(tmp_path)], ["compare-reference", path]):
+        code, _, err = run(capsys, *argv, "--camera", "Topp")
+        assert code == 1 and err.count("\n") == 1, err
+        assert "none is named 'Topp': 0 'Front', 1 'Top'" in err and "did you mean 'Top'?" in err
+    for command in ("reference", "compare-reference"):
+        with pytest.raises(SystemExit):
+            main([command, "--help"])
+        help_text = capsys.readouterr().out
+        assert "NAME|INDEX" in help_text and "name:NAME" in " ".join(help_text.split())
