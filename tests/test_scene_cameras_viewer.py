@@ -81,6 +81,14 @@ def test_an_unknown_viewer_camera_is_an_error_listing_the_scenes(tmp_path):
     bare = export_gltf(scene, tmp_path / "bare.gltf")
     with pytest.raises(SettingsError, match="has no camera of its own"):
         viewer_of(bare, camera=0)
+    from rendercanvas.offscreen import OffscreenRenderCanvas
+
+    from wgpu_il.viewer import Viewer
+
+    # the notebook's viewer completes the scene first: the camera is checked before that
+    with pytest.raises(SettingsError, match="has no camera of its own"):
+        Viewer.show_in_notebook(str(bare), 32, 24, canvas_class=OffscreenRenderCanvas,
+                                camera="Top", hud="off")
 
 
 def test_view_checks_the_camera_before_any_window(tmp_path, capsys, monkeypatch):

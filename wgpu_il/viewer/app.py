@@ -184,7 +184,7 @@ class Viewer(CameraActions, LightActions, PlaybackActions, ScreenshotActions):
         canvas class instead (the tests use the offscreen one)."""
         from .notebook import notebook_canvas
 
-        scene = as_scene(scene)
+        scene = as_scene(scene, options.get("camera"))  # checked before a default camera
         canvas = notebook_canvas(f"wgpu-il: {scene.name}", width, height, canvas_class)
         return cls(canvas, scene, size=(width, height), **options)
 

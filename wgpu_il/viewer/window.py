@@ -147,7 +147,7 @@ def run_window(scene="cornell", width: int = 640, height: int = 512, *, frames: 
                           "`wgpu-il render` works without one")
     RenderCanvas, loop = _glfw_backend()
     _check_display()
-    scene = as_scene(scene)
+    scene = as_scene(scene, viewer_options.get("camera"))  # checked before a default camera
     canvas = RenderCanvas(size=(width, height), title=f"wgpu-il view: {scene.name} ($fps FPS)",
                           **options)
     # frames in flight (app.WINDOW_FRAMES_IN_FLIGHT: 3 on a GPU, 2 on lavapipe): a draw submits
