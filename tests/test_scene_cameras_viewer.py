@@ -4,17 +4,23 @@ and the window's startup line name it, and `view --camera` checks it before any 
 
 from __future__ import annotations
 
+import os
+import subprocess
+import sys
+from pathlib import Path
+
 import numpy as np
 import pytest
 
 pytest.importorskip("rendercanvas", reason="the viewer needs the 'view' extra (rendercanvas)")
 
 from test_scene_cameras import COLON_NAME, multi_camera_gltf  # noqa: E402
-from test_viewer import key  # noqa: E402
+from test_viewer import key, x_display  # noqa: E402, F401  (the fixture)
 
 from wgpu_il.cli import main  # noqa: E402
 from wgpu_il.errors import SettingsError  # noqa: E402
 
+ROOT = Path(__file__).resolve().parent.parent
 SETTINGS = dict(rsm_size=32, kernel=3, il="off", shadows="off")
 
 
@@ -98,3 +104,22 @@ def test_view_checks_the_camera_before_any_window(tmp_path, capsys, monkeypatch)
     err = capsys.readouterr().err
     assert code == 1 and err.count("\n") == 1
     assert "--camera 9: scene 'multi.glb' has 4 cameras (indices 0 to 3)" in err, err
+
+
+def test_the_window_names_its_camera_at_the_start(x_display, tmp_path):  # noqa: F811
+    """`view --camera Top`: a real window (Xvfb) opens at that camera and its first line says
+    which of the scene's cameras it is and the keys that cycle them."""
+    pytest.importorskip("glfw", reason="the window test needs glfw")
+    env = {k: v for k, v in os.environ.items() if k != "WAYLAND_DISPLAY"}
+    env.update(DISPLAY=x_display, PYTHONPATH=os.pathsep.join([str(ROOT), env.get("PYTHONPATH", "")]))
+    env.setdefault("XDG_RUNTIME_DIR", "/tmp")
+    proc = subprocess.run(
+        [sys.executable, "-m", "wgpu_il.viewer", str(multi_camera_gltf(tmp_path)), "--width",
+         "48", "--height", "36", "--rsm-size", "32", "--kernel", "3", "--hud", "off",
+         "--frames", "2", "--camera", "Top"], env=env, capture_output=True, text=True,
+        timeout=120, cwd=tmp_path)
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    assert proc.stdout.splitlines()[0] == (
+        "wgpu-il view: camera 'Top' (1 of 4) (e / E: next / previous camera, --camera "
+        "NAME|INDEX starts at another)"), proc.stdout
+    assert "Traceback" not in proc.stderr
