@@ -69,9 +69,11 @@ def find_camera(scene: Scene, choice, flag: str = "camera=") -> int:
     asked = f"{flag}{choice!r}" if flag.endswith("=") else f"{flag} {choice}"
     cameras = scene.cameras
     if not cameras:
+        given = ({"camera=": "pass camera=Camera.look_at(eye, target)",
+                  "--camera": f"give --camera {CAMERA_SPEC}"}.get(flag)
+                 or 'give an explicit {"eye", "target"} camera or the orbit sampler')
         raise SettingsError(f"{asked}: scene {scene.name!r} has no camera of its own to pick by "
-                            f"name or index; give one as {CAMERA_SPEC} (Python: "
-                            "Camera.look_at(eye, target)), or add a camera to the file")
+                            f"name or index: {given}, or add a camera to the file")
     have = f"scene {scene.name!r} has {len(cameras)} camera{'' if len(cameras) == 1 else 's'}"
     if isinstance(choice, numbers.Integral) and not isinstance(choice, bool):
         if 0 <= choice < len(cameras):
