@@ -680,8 +680,13 @@ def test_render_sequence_checks_its_python_arguments_at_the_call(tmp_path, gpu):
          r"^fps must be a positive number, got '24'$"),
         (lambda: animate.render_sequence(scene, out, r, frames=1.5), SettingsError,
          r"^frames must be a positive integer \(None: the animations' length\), got 1\.5$"),
+        # a str names one of the scene's cameras (scenes/cameras.py): cornell's has no name
         (lambda: animate.render_sequence(scene, out, r, frames=1, camera="front", orbit=True),
-         SettingsError, r"^camera= must be a wgpu_il\.Camera, got str$"),
+         SettingsError, r"^camera='front': scene 'cornell' has 1 camera and none is named "
+                        r"'front': 0 \(no name\); or pass a Camera"),
+        (lambda: animate.render_sequence(scene, out, r, frames=1, camera=1.5),
+         SettingsError, r"^camera= must be a wgpu_il\.Camera or a scene camera's name or "
+                        r"index, got float$"),
     ]:
         with pytest.raises(error, match=match):
             call()
