@@ -66,8 +66,16 @@ def run(capsys, *argv):
 
 def test_cameras_are_named_by_their_nodes_made_unique(tmp_path):
     """The node's name, else the camera object's, else camera{i}; two of one name get _2."""
+    from wgpu_il.scenes.export import export_gltf
+
     scene = load_scene(multi_camera_gltf(tmp_path))
     assert [c.name for c in scene.cameras] == ["Front", "Top", "Lens", COLON_NAME]
+    # export-scene keeps them (a camera made in code, without a name, is written camera{i})
+    again = load_scene(export_gltf(scene, tmp_path / "again.glb"))
+    assert [c.name for c in again.cameras] == ["Front", "Top", "Lens", COLON_NAME]
+    scene.cameras.append(Camera.look_at((0, 1, 4), (0, 0, 0)))
+    again = load_scene(export_gltf(scene, tmp_path / "again.glb"))
+    assert [c.name for c in again.cameras][-1] == "camera4"
     b = GltfBuilder()
     b.mesh()
     b.add("cameras", {"type": "perspective", "perspective": {"yfov": 0.8, "znear": 0.05}})
@@ -240,3 +248,15 @@ def test_the_reference_commands_take_a_scene_camera_too(tmp_path, capsys):
             main([command, "--help"])
         help_text = capsys.readouterr().out
         assert "NAME|INDEX" in help_text and "name:NAME" in " ".join(help_text.split())
+
+
+def test_cameras_all_is_held_to_the_job_limit_once_expanded(tmp_path, monkeypatch):
+    """"all" counts as one camera before the scenes are loaded; expanded, the limit holds."""
+    from wgpu_il.batch import spec as spec_module
+
+    path = multi_camera_gltf(tmp_path)
+    monkeypatch.setattr(spec_module, "MAX_JOBS", 3)
+    parsed = parse_spec({"scenes": [path.name], "cameras": ["all"], "outputs": ["image"]},
+                        tmp_path)  # 1 job as counted before loading: accepted
+    with pytest.raises(SpecError, match="4 camera\\(s\\) the spec expands past 3 jobs"):
+        expand_jobs(parsed)

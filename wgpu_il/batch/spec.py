@@ -517,6 +517,11 @@ def expand_jobs(spec: BatchSpec) -> list[Job]:
             raise SpecError(f"scene {scene_ref!r} has no camera of its own: give 'cameras' "
                             "explicitly or through the orbit sampler")
         cameras = _scene_cameras(cameras, scene, scene_ref)
+        if len(jobs) + len(cameras) * len(lights) * len(combos) > MAX_JOBS:
+            # "all" counted as one camera in _check_job_count, before the scenes were loaded
+            raise SpecError(f"with {scene_ref!r}'s {len(cameras)} camera(s) the spec expands "
+                            f"past {MAX_JOBS:,} jobs; a batch holds at most that: split it "
+                            "into several specs, each with its own --out")
         if {"scene": True} in cameras and len(scene.cameras) > 1:
             from ..messages import note
             from ..scenes.cameras import label
