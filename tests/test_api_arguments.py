@@ -209,6 +209,140 @@ def test_a_renderer_too_large_for_the_memory_budget_is_refused_as_the_cli_refuse
     assert small.render(builtin_scene("cornell"), buffers=()).color.shape == (24, 32, 3)
 
 
+@pytest.fixture
+def memory(monkeypatch):
+    """The memory probes set by the test (bytes), not this machine's: set(total=, available=)."""
+    from wgpu_il import limits
+
+    monkeypatch.delenv(limits.BUDGET_ENV, raising=False)
+
+    def set_memory(total, available):
+        monkeypatch.setattr(limits, "_total_memory", lambda: total)
+        monkeypatch.setattr(limits, "_available_memory", lambda: available)
+
+    return set_memory
+
+
+def test_settings_beyond_the_memory_free_now_are_a_warning_at_the_callers_line(gpu, memory):
+    """configure()/resize() compared the frame's estimate with the memory *available now*: a
+    settings change was refused under a moment's memory pressure, one that would fit once it
+    passed (API audit 14). Now: beyond what is free, a warning (at the caller's line), and
+    the settings change."""
+    import warnings
+
+    from wgpu_il import Renderer
+    from wgpu_il.limits import MemoryPressureWarning
+
+    memory(total=64 << 30, available=300 << 10)
+    renderer = Renderer(32, 24, rsm_size=32, kernel=3, shadows="off")  # 0.26 MiB: nothing said
+    for change in (lambda: renderer.resize(64, 48), lambda: renderer.configure(rsm_size=128),
+                   lambda: Renderer(64, 48, rsm_size=32, kernel=3, shadows="off")):
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            change()
+        assert [(w.category, w.filename) for w in caught] == [(MemoryPressureWarning, __file__)]
+        assert str(caught[0].message).endswith(
+            " MiB of memory available now: it may swap or be ended by the OOM killer (free memory "
+            "first, or render a smaller frame or RSM)")
+    assert (renderer.settings.width, renderer.settings.rsm_size) == (64, 128)
+    renderer.settings = renderer.settings.replace(width=32, height=24, rsm_size=32)
+    with warnings.catch_warnings(record=True) as caught:  # assigned: the same rule
+        warnings.simplefilter("always")
+        renderer.settings = renderer.settings.replace(width=64, height=48)
+    assert [(w.category, w.filename) for w in caught] == [(MemoryPressureWarning, __file__)]
+
+
+def test_settings_beyond_the_machines_memory_are_refused(gpu, memory):
+    from wgpu_il import Renderer
+    from wgpu_il.limits import ResourceLimitError
+
+    memory(total=100 << 20, available=100 << 20)  # a budget of half: 50 MiB
+    renderer = Renderer(32, 24, rsm_size=32, kernel=3, shadows="off")
+    with pytest.raises(ResourceLimitError, match=r"^a 4000×4000 frame with a 32² RSM needs "
+                                                 r"2,929\.8 MiB, beyond the memory budget of "
+                                                 r"50\.0 MiB"):
+        renderer.resize(4000, 4000)
+    assert (renderer.settings.width, renderer.settings.height) == (32, 24)
+
+
+def test_the_command_line_holds_the_frame_to_the_same_rule(gpu, memory, tmp_path, capsys):
+    """The CLI checks its options with the same check_render_memory: a warning under memory
+    pressure (and the image written), an error beyond the machine's memory."""
+    from wgpu_il.cli import main
+
+    out = tmp_path / "c.png"
+    args = ["render", "cornell", "-o", str(out), "--width", "32", "--height", "24",
+            "--rsm-size", "32", "--kernel", "3", "--shadows", "off"]
+    memory(total=64 << 30, available=64 << 10)
+    assert main(args) == 0 and out.exists()
+    err = capsys.readouterr().err
+    assert err.startswith("wgpu-il: warning: a 32×24 frame with a 32² RSM needs up to 0.3 MiB, "
+                          "more than the 0.1 MiB of memory available now") and err.count("\n") == 1
+    out.unlink()
+    memory(total=256 << 10, available=256 << 10)
+    assert main(args) == 1 and not out.exists()
+    err = capsys.readouterr().err
+    assert err.startswith("wgpu-il: error: a 32×24 frame with a 32² RSM needs 0.3 MiB, beyond the "
+                          "memory budget of 0.1 MiB") and err.count("\n") == 1
+
+
+def test_a_scene_on_the_gpu_is_held_to_the_same_rule(gpu, memory):
+    """The scene's GPU copy was checked against half the memory available now (a render
+    refused under a moment's pressure): now refused beyond the machine, a warning beyond what
+    is free, as a frame's settings are."""
+    import warnings
+
+    from wgpu_il import Renderer
+    from wgpu_il.limits import MemoryPressureWarning, ResourceLimitError
+
+    renderer = Renderer(32, 24, rsm_size=32, kernel=3, shadows="off")  # this machine's memory
+    memory(total=64 << 30, available=1 << 10)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        assert renderer.render(builtin_scene("cornell"), buffers=()).color.shape == (24, 32, 3)
+    assert [(w.category, w.filename) for w in caught] == [(MemoryPressureWarning, __file__)]
+    assert str(caught[0].message).startswith("scene 'cornell' (34 triangles) on the GPU needs up "
+                                             "to ")
+    memory(total=8 << 10, available=8 << 10)
+    with pytest.raises(ResourceLimitError, match=r"^scene 'cornell' \(34 triangles\) on the GPU "
+                                                 r"needs .*, beyond the memory budget of 0\.0 MiB"):
+        renderer.render(builtin_scene("cornell"), buffers=())
+
+
+def test_a_budget_set_is_the_rule_whatever_is_free(gpu, memory, monkeypatch):
+    import warnings
+
+    from wgpu_il import Renderer
+
+    memory(total=64 << 30, available=1 << 10)
+    monkeypatch.setenv("WGPU_IL_MEMORY_BUDGET_MB", "64")
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        Renderer(32, 24, rsm_size=32, kernel=3, shadows="off").resize(64, 48)
+
+
+def test_settings_assigned_are_checked_as_configure_checks_them(gpu, monkeypatch):
+    """`renderer.settings = dataclasses.replace(renderer.settings, ...)` skipped the GPU's limits
+    and the memory budget that configure() and resize() check (a 4000² frame allocated), and
+    `renderer.settings = None` failed deep inside the next frame (API audit 14)."""
+    import dataclasses
+
+    from wgpu_il import Renderer
+    from wgpu_il.limits import ResourceLimitError
+
+    renderer = Renderer(32, 24, rsm_size=32, kernel=3, shadows="off")
+    before = renderer.settings
+    with pytest.raises(SettingsError, match=r"^settings must be a RenderSettings, got NoneType: "
+                                            r"change them with renderer\.configure\(name=value"):
+        renderer.settings = None
+    monkeypatch.setenv("WGPU_IL_MEMORY_BUDGET_MB", "64")
+    with pytest.raises(ResourceLimitError, match="a 4000×4000 frame .* beyond the memory budget"):
+        renderer.settings = dataclasses.replace(before, width=4000, height=4000)
+    assert renderer.settings is before
+    renderer.settings = dataclasses.replace(before, width=16, height=12)
+    assert renderer.render(builtin_scene("cornell"), buffers=()).color.shape == (12, 16, 3)
+
+
 def test_the_lazy_names_are_listed_for_completion():
     """Renderer, Frame and RenderSettings are imported on first use (the GPU side lazily), and
     dir(wgpu_il), which a notebook's completion reads, did not list them (API audit 13)."""
@@ -227,3 +361,48 @@ def test_load_scene_takes_a_list_for_light_as_render_does(cornell):
     scene = load_scene("cornell", light=[a, b])
     assert scene.lights[:2] == [a, b] and len(scene.lights) == 3
     assert load_scene("cornell", light=(b,)).lights[0] is b
+
+
+def test_frame_buffers_are_as_frames_docstring_says(renderer, cornell):
+    """Frame.buffers had no word on their dtypes and shapes (API audit 14): the docstring now
+    says them, and this holds every buffer of a frame to it."""
+    from wgpu_il import Frame, Renderer
+
+    assert "uint8 RGBA" in Frame.__doc__ and "float32 with C = 4" in Frame.__doc__
+    grid = Renderer(32, 24, il="kernel", shadows="grid", rsm_size=32, kernel=3, grid=8)
+    for frame in (renderer.render(cornell), grid.render(cornell)):
+        for name, array in frame.buffers.items():
+            assert array.ndim == 3 and array.flags.writeable, name
+            if name == "display":
+                assert array.dtype == np.uint8 and array.shape == (24, 32, 4)
+                assert (array[..., 3] == 255).all() and (array[..., :3] == frame.image).all()
+            elif name == "grid.occupancy":
+                assert array.dtype == np.uint32 and array.shape == (8, 8, 8)
+            else:
+                assert array.dtype == np.float32, name
+                assert array.shape[2] == (1 if name.endswith(".depth") else 4), name
+        assert np.array_equal(frame.buffers["hdr"][..., :3], frame.color)
+        assert frame.buffers["rsm.flux"].shape == (32, 32, 4)
+
+
+def test_a_frame_and_a_scene_pickle_and_the_scene_renders_again(renderer, cornell):
+    """What the README says travels to another process (a dataset's worker): a Frame whole, a
+    Scene that renders as the original (its meshes own read-only arrays: arrays.own_array)."""
+    import pickle
+
+    frame = renderer.render(cornell, buffers=["rsm.flux"])
+    back = pickle.loads(pickle.dumps(frame))
+    assert np.array_equal(back.color, frame.color) and back.stats == frame.stats
+    assert np.array_equal(back.buffers["rsm.flux"], frame.buffers["rsm.flux"])
+    scene = pickle.loads(pickle.dumps(cornell))
+    assert np.array_equal(renderer.render(scene, buffers=()).color, frame.color)
+
+
+def test_frames_compare_by_identity_so_lists_of_them_work(renderer, cornell):
+    """`frame in frames` and `frames.index(frame)` raised numpy's "truth value of an array ...
+    is ambiguous" (the dataclass == compared their images), and a Frame could be no set member
+    (API audit 14): compared by identity now, as the scene's objects are."""
+    frames = list(renderer.frames(cornell, [None, None], buffers=()))
+    assert frames.index(frames[1]) == 1 and frames[0] != frames[1] and frames[0] == frames[0]
+    assert len({frames[0], frames[1]}) == 2
+    assert np.array_equal(frames[0].color, frames[1].color)  # what comparing their images is

@@ -538,6 +538,85 @@ def test_a_gltf_scene_digest_covers_the_buffers_it_names(tmp_path):
     assert scene_digest("cornell", tmp_path) is None
 
 
+def test_a_glb_scene_digest_covers_the_files_its_uris_name(tmp_path):
+    """A .glb may keep buffers past the first, and images, in files its URIs name (glTF 4.4):
+    only a .gltf's were followed, so a .glb's external texture edited in place left its jobs
+    "done". A .glb naming no file keeps the digest of its bytes alone."""
+    import hashlib
+    import struct
+
+    from wgpu_il.batch.spec import scene_digest
+
+    def glb(doc) -> bytes:
+        text = json.dumps(doc).encode()
+        text += b" " * (-len(text) % 4)
+        body = struct.pack("<II", len(text), 0x4E4F534A) + text
+        return struct.pack("<4sII", b"glTF", 2, 12 + len(body)) + body
+
+    (tmp_path / "plain.glb").write_bytes(glb({"asset": {"version": "2.0"}}))
+    assert scene_digest("plain.glb", tmp_path) == hashlib.sha256(
+        (tmp_path / "plain.glb").read_bytes()).hexdigest()
+    (tmp_path / "wood.png").write_bytes(b"one")
+    (tmp_path / "s.glb").write_bytes(glb({"asset": {"version": "2.0"},
+                                          "images": [{"uri": "wood.png"}]}))
+    before = scene_digest("s.glb", tmp_path)
+    (tmp_path / "wood.png").write_bytes(b"two")
+    assert scene_digest("s.glb", tmp_path) != before
+    # a .gltf saved with a byte-order mark, read by the same reader: its files are followed
+    (tmp_path / "bom.gltf").write_bytes(b"\xef\xbb\xbf" + json.dumps(
+        {"asset": {"version": "2.0"}, "images": [{"uri": "wood.png"}]}).encode())
+    before = scene_digest("bom.gltf", tmp_path)
+    (tmp_path / "wood.png").write_bytes(b"three")
+    assert scene_digest("bom.gltf", tmp_path) != before
+
+
+def test_an_obj_scene_digest_covers_its_mtl_and_textures(tmp_path):
+    """An .obj's colours and textures are in the .mtl and the images its map_* lines name:
+    editing either in place left the digest (the .obj's bytes alone) as it was, so a rerun
+    kept the old colours' images as "done". They are followed as the OBJ loader resolves
+    them (a map_ line's last word, after its options; a name with a space); an .obj naming
+    no .mtl keeps the digest of its bytes alone, as datasets recorded it."""
+    import hashlib
+
+    from PIL import Image
+
+    from wgpu_il.batch.spec import scene_digest
+
+    (tmp_path / "plain.obj").write_text(OBJ.format(top=0.3))
+    assert scene_digest("plain.obj", tmp_path) == hashlib.sha256(
+        (tmp_path / "plain.obj").read_bytes()).hexdigest()
+    (tmp_path / "tex").mkdir()
+    Image.new("RGB", (2, 2), (200, 10, 10)).save(tmp_path / "tex" / "wood 1.png")
+    (tmp_path / "my box.mtl").write_text("newmtl m\nKd 0.8 0.8 0.8\n"
+                                         "map_Kd -s 1 1 1 tex/wood%201.png\n")
+    (tmp_path / "box.obj").write_text("mtllib my box.mtl\nusemtl m\n" + OBJ.format(top=0.3))
+    digests = [scene_digest("box.obj", tmp_path)]
+    (tmp_path / "my box.mtl").write_text("newmtl m\nKd 0.2 0.8 0.8\n"
+                                         "map_Kd -s 1 1 1 tex/wood%201.png\n")
+    digests.append(scene_digest("box.obj", tmp_path))
+    Image.new("RGB", (2, 2), (10, 200, 10)).save(tmp_path / "tex" / "wood 1.png")
+    digests.append(scene_digest("box.obj", tmp_path))
+    assert len(set(digests)) == 3, digests
+    # a texture gone or outside the folder: the digest is still made (the loader says why)
+    (tmp_path / "my box.mtl").write_text("newmtl m\nmap_Kd ../outside.png\nmap_Ks gone.png\n")
+    assert len(scene_digest("box.obj", tmp_path)) == 64
+
+
+def test_an_mtl_edited_in_place_is_a_changed_job(tmp_path, capsys):
+    """The batch end to end: the box's .mtl colour edited in place, a rerun said "1 already
+    done" and kept the old colour's image; it is refused as rendered otherwise, and --update
+    renders the new colour."""
+    (tmp_path / "box.mtl").write_text("newmtl m\nKd 0.8 0.8 0.8\n")
+    (tmp_path / "box.obj").write_text("mtllib box.mtl\nusemtl m\n" + OBJ.format(top=0.3))
+    path, out = spec_file(tmp_path, OBJ_SPEC), tmp_path / "out"
+    assert run_batch(path, out, progress=False).done == 1
+    (tmp_path / "box.mtl").write_text("newmtl m\nKd 0.8 0.1 0.1\n")
+    code = main(["batch", str(path), "--out", str(out), "--no-progress"])
+    err = capsys.readouterr().err
+    assert code == 1 and "1 job(s) rendered otherwise" in err, err
+    assert run_batch(path, out, progress=False, update=True).done == 1
+
+
 # ----------------------------------------------------------------------------- Ray
 
 
@@ -563,7 +642,7 @@ def test_yaml_reads_off_and_no_as_text_as_json_would(tmp_path):
     YAML 1.1 read `off` as false, refused as "shadows must be one of [...], got False".
     true/false stay booleans; PyYAML's own loader is left as it is."""
     yaml = pytest.importorskip("yaml")
-    from wgpu_il.batch import SpecError, load_spec
+    from wgpu_il.batch import load_spec
 
     (tmp_path / "s.yaml").write_text(
         "name: no\nscenes: [cornell]\noutputs: [image]\nsettings: {width: 32, height: 32,"
@@ -575,9 +654,36 @@ def test_yaml_reads_off_and_no_as_text_as_json_would(tmp_path):
     # integers as written: YAML 1.1 made `seed: 010` octal 8 and `seed: 1:30` base-60 90
     (tmp_path / "seed.yaml").write_text("seed: 010\nscenes: [cornell]\noutputs: [image]\n")
     assert load_spec(tmp_path / "seed.yaml").seed == 10
-    (tmp_path / "seed.yaml").write_text("seed: 1:30\nscenes: [cornell]\noutputs: [image]\n")
-    with pytest.raises(SpecError, match="'seed' must be a non-negative integer, got '1:30'"):
-        load_spec(tmp_path / "seed.yaml")
+
+
+@pytest.mark.parametrize("line, where, number", [
+    ("seed: 1:30", "seed", "90"),
+    ("settings: {exposure: 1:30.5}", "settings.exposure", "90.5"),
+    ("lights: [{type: point, position: [0, 0.5, 0], intensity: 1:30.5}]",
+     "lights[0].intensity", "90.5"),
+    ("sweep: {kernel: [5, 1:05]}", "sweep.kernel[1]", "65")])
+def test_yaml_base60_numbers_are_one_line_naming_them(tmp_path, capsys, line, where, number):
+    """YAML 1.1's base-60 numbers: PyYAML's float resolver read `intensity: 1:30.5` as 90.5,
+    silently another light than a YAML 1.2 reader sees, and `seed: 1:30` was text refused as
+    "'seed' must be a non-negative integer, got '1:30'" without saying why it is text. One
+    line names the key, the line, how it is read and what to write; quoted, or in the free
+    text `name`, it stays text."""
+    pytest.importorskip("yaml")
+    from wgpu_il.batch import SpecError, load_spec
+
+    spec = tmp_path / "s.yaml"
+    spec.write_text(f"name: run at 12:30\nscenes: [cornell]\noutputs: [image]\n{line}\n")
+    value = line.rsplit(" ", 1)[1].strip("]}")
+    message = (f"line 4: {where}: {value} is read as YAML 1.2, where it is text, not YAML 1.1's "
+               f"base-60 number {number}; write {number} for that number, or quote it "
+               f"('{value}') where text is meant")
+    with pytest.raises(SpecError) as raised:
+        load_spec(spec)
+    assert str(raised.value) == f"{spec}: {message}"
+    assert main(["batch", str(spec), "--out", str(tmp_path / "out")]) == 1
+    assert capsys.readouterr().err == f"wgpu-il: error: {spec}: {message}\n"
+    spec.write_text("name: 12:30\nscenes: [cornell]\noutputs: [image]\n")
+    assert load_spec(spec).seed == 0
 
 
 def test_a_scene_cameras_other_aspect_names_the_specs_size(tmp_path, capsys):
@@ -600,3 +706,252 @@ def test_a_scene_cameras_other_aspect_names_the_specs_size(tmp_path, capsys):
                     "the image keeps the camera's vertical field of view and shows less at the "
                     "sides than the camera frames; a 48×24 image frames it as the camera does "
                     "(Renderer.resize; in a batch spec, its width and height)"], said
+
+
+# ----------------------------------------------------------------------------- output kinds
+
+
+def test_the_display_buffer_never_becomes_an_exr_of_0_to_255(tmp_path, capsys, monkeypatch):
+    """`display` is the 8-bit sRGB display image (rgba8unorm): as display:exr in a batch, or
+    `wgpu-il render --buffer display -o d.exr`, it was written as floats 0–255, which every EXR
+    reader takes as linear radiance (white 255 times too bright, sRGB-encoded). Refused in one
+    line naming what to write: with the spec (before anything renders), before the render on
+    the command line, and by io.save itself (no file left). What each kind becomes instead,
+    read back: display:npy its own 8-bit values (image.png's pixels, with alpha), hdr:exr and
+    color:exr linear float32 radiance (the same pixels)."""
+    import imageio.v3 as iio
+    import numpy as np
+    import OpenEXR
+
+    from wgpu_il.batch import SpecError, load_spec
+    from wgpu_il.renderer import Renderer
+
+    spec = dict(TINY, cameras=[TINY["cameras"][0] | {"count": 1}], lights=["scene"])
+    with pytest.raises(SpecError, match=r"output 'display:exr': display is the 8-bit sRGB "
+                                        r"display image .* write display:npy"):
+        load_spec(spec_file(tmp_path, dict(spec, outputs=["image", "display:exr"])))
+
+    def no_render(*args, **kw):
+        raise AssertionError("rendered before the output was checked")
+
+    with monkeypatch.context() as m:
+        m.setattr(Renderer, "__init__", no_render)
+        code = main(["render", "cornell", "--width", "32", "--height", "24", "--buffer",
+                     "display", "-o", str(tmp_path / "d.exr")])
+    err = capsys.readouterr().err
+    assert code == 1 and err.startswith("wgpu-il: error: --buffer display is the 8-bit sRGB "
+                                        "display image") and "--buffer hdr" in err, err
+    assert err.count("\n") == 1 and not (tmp_path / "d.exr").exists()
+    with pytest.raises(WgpuIlError, match=r"8-bit data such as the display image"):
+        io.save(tmp_path / "d.exr", np.full((4, 5, 4), 255, np.uint8))
+    assert list(tmp_path.glob("*d.exr*")) == []
+
+    out = tmp_path / "out"
+    outputs = ["image", "display:npy", "hdr:exr", "color:exr"]
+    assert run_batch(spec_file(tmp_path, dict(spec, outputs=outputs)), out,
+                     progress=False).done == 1
+    (folder,) = [p for p in out.iterdir() if p.is_dir()]
+    image = iio.imread(folder / "image.png")
+    display = np.load(folder / "display.npy")
+    assert display.dtype == np.uint8 and display.shape == (32, 32, 4)
+    np.testing.assert_array_equal(display[..., :3], image)
+    with OpenEXR.File(str(folder / "hdr.exr")) as f:
+        hdr = f.channels()["RGBA"].pixels
+    with OpenEXR.File(str(folder / "color.exr")) as f:
+        color = f.channels()["RGB"].pixels
+    assert hdr.dtype == color.dtype == np.float32
+    np.testing.assert_array_equal(hdr[..., :3], color)
+    assert 0 < color.max() < 50  # radiance, not 0–255 display values
+
+
+def test_a_worker_process_warning_is_one_line_said_once(tmp_path, capfd):
+    """A warning raised in a worker process (the scene's load warnings, an output replaced
+    over a hard link) went to its stderr as Python's two lines with a source line, once per
+    worker, the load warnings after the batch process had said them already. Now each worker
+    sends it to the batch process, which says each distinct one once, as `wgpu-il: warning:`."""
+    import os
+
+    (tmp_path / "box.obj").write_text("mtllib gone.mtl\n" + OBJ.format(top=0.3))
+    spec = dict(OBJ_SPEC, sweep={"shadows": ["off", "grid"]})
+    path, out = spec_file(tmp_path, spec), tmp_path / "out"
+    assert main(["batch", str(path), "--out", str(out), "--workers", "2", "--no-progress"]) == 0
+    err = capfd.readouterr().err
+    said = [line for line in err.splitlines() if "gone.mtl" in line]
+    assert said == [f"wgpu-il: warning: box.obj: mtllib refers to 'gone.mtl', which does not "
+                    f"exist (looked for {tmp_path / 'gone.mtl'})"], err
+    assert "UserWarning" not in err
+    # rendered again over a file that has another name too: the writer thread's warning
+    (first,) = [r["job"] for r in read_records(out / "manifest.jsonl")[0] if r["index"] == 0]
+    os.link(out / first / "image.png", tmp_path / "kept.png")
+    (out / "manifest.jsonl").unlink()
+    assert main(["batch", str(path), "--out", str(out), "--workers", "2", "--no-progress"]) == 0
+    err = capfd.readouterr().err
+    assert [line for line in err.splitlines() if "hard link" in line] == [
+        f"wgpu-il: warning: {out / first / 'image.png'} has 1 other hard link(s): it is "
+        "replaced by a new file (written whole, then renamed into place), and the other names "
+        "keep the old content; said once, for every file this run replaces"], err
+    assert "UserWarning" not in err
+
+
+def test_a_scene_path_written_from_the_current_folder_names_the_one_to_write(tmp_path,
+                                                                             monkeypatch, capsys):
+    """Scene paths are read from the spec's folder: `wgpu-il batch specs/s.json` naming
+    `models/box.obj` (a path from the current folder) said "scene file 'specs/models/box.obj'
+    does not exist", not why it looked there nor what to write."""
+    (tmp_path / "models").mkdir()
+    (tmp_path / "specs").mkdir()
+    (tmp_path / "models" / "box.obj").write_text(OBJ.format(top=0.3))
+    spec_file(tmp_path / "specs", dict(OBJ_SPEC, scenes=["models/box.obj"]), "s.json")
+    spec_file(tmp_path / "specs", dict(OBJ_SPEC, scenes=["nowhere/box.obj"]), "t.json")
+    monkeypatch.chdir(tmp_path)
+    assert main(["batch", "specs/s.json", "--out", "out", "--no-progress"]) == 1
+    assert capsys.readouterr().err == (
+        "wgpu-il: error: scenes[0] 'models/box.obj': no such file in specs, the spec's folder, "
+        "which relative scene paths are read from; models/box.obj from the current folder "
+        "exists: write it as '../models/box.obj' (from the spec's folder) or as an absolute "
+        "path\n")
+    assert main(["batch", "specs/t.json", "--out", "out", "--no-progress"]) == 1
+    assert capsys.readouterr().err == (
+        "wgpu-il: error: scenes[0] 'nowhere/box.obj': no such file in specs, the spec's "
+        "folder, which relative scene paths are read from\n")
+    assert not (tmp_path / "out").exists()
+    # `~` is a shell's: nothing expands it in a spec
+    monkeypatch.setenv("HOME", str(tmp_path))
+    spec_file(tmp_path / "specs", dict(OBJ_SPEC, scenes=["~/models/box.obj"]), "u.json")
+    assert main(["batch", "specs/u.json", "--out", "out", "--no-progress"]) == 1
+    assert capsys.readouterr().err.endswith(
+        "which relative scene paths are read from; a spec's paths are not expanded as a "
+        f"shell's (~ is no home folder here): write '{tmp_path / 'models' / 'box.obj'}'\n")
+    spec_file(tmp_path / "specs", dict(OBJ_SPEC, scenes=["../models/box.obj"]), "s.json")
+    assert main(["batch", "specs/s.json", "--out", "out", "--no-progress"]) == 0
+
+
+def test_a_manifest_rewrite_killed_midway_leaves_no_temporary_behind(tmp_path):
+    """A kill during the manifest's atomic rewrite (dropping a cut-off line, or --update's
+    keep_only) left `.manifest.jsonl.XXXXXXXX.jsonl`, as big as the manifest, which no later
+    run removed. The next run removes it (it holds the folder's lock: no live writer owns
+    one); a file of the user's such as `.manifest.jsonl.bak` stays."""
+    path, out = spec_file(tmp_path), tmp_path / "out"
+    out.mkdir()
+    stale, kept = out / ".manifest.jsonl.k2j4_x9q.jsonl", out / ".manifest.jsonl.bak"
+    stale.write_text('{"job": "00000_cornell_c0_l0_s0"}\n' * 1000)
+    kept.write_text("mine\n")
+    assert run_batch(path, out, progress=False, limit=1).done == 1
+    assert not stale.exists() and kept.read_text() == "mine\n"
+
+
+@pytest.mark.parametrize("scenes, says", [
+    (["cornell", "occluder", "cornell"], "scenes[2] 'cornell' is scenes[0] 'cornell' again"),
+    (["box.obj", "./box.obj"], "scenes[1] './box.obj' is scenes[0] 'box.obj' again")])
+def test_a_scene_listed_twice_is_refused_as_a_sweep_value_is(tmp_path, scenes, says):
+    """`scenes: ["cornell", "cornell"]` (or one file written two ways) with the scene's own
+    camera and light: every job of the copy rendered the first's images again under another
+    id, as a sweep value listed twice did before it was refused."""
+    from wgpu_il.batch import SpecError, load_spec
+
+    (tmp_path / "box.obj").write_text(OBJ.format(top=0.3))
+    with pytest.raises(SpecError, match=re.escape(says) + r": each of its jobs would render "
+                                                          r"the same scene again"):
+        load_spec(spec_file(tmp_path, {"scenes": scenes, "outputs": ["image"]}))
+    assert load_spec(spec_file(tmp_path, {"scenes": ["atrium", "atrium:4"],
+                                          "outputs": ["image"]})).scenes == ["atrium", "atrium:4"]
+
+
+def test_yaml_aliases_that_make_a_spec_endless_are_one_line_at_once(tmp_path):
+    """`kernel: &r [*r]` (a list inside itself) was "internal error: ValueError: Circular
+    reference detected"; forty levels of `&b [*a, *a]` under `sweep` (2⁴⁰ values from a 1 KB
+    file) were a batch that never started. Both are one line within a second or so; an alias
+    used twice, as aliases are meant to be, is read as written."""
+    pytest.importorskip("yaml")
+    from wgpu_il.batch import SpecError, load_spec
+
+    head = "scenes: [cornell]\noutputs: [image]\n"
+    spec = tmp_path / "s.yaml"
+    spec.write_text(head + "sweep:\n  kernel: &r [3, *r]\n")
+    with pytest.raises(SpecError, match="a YAML alias .* puts a list or mapping inside itself"):
+        load_spec(spec)
+    levels = "".join(f"  a{i}: &a{i} [*a{i - 1}, *a{i - 1}]\n" for i in range(1, 40))
+    spec.write_text(head + "name:\n  a0: &a0 [3, 5]\n" + levels + "sweep:\n  kernel: *a39\n")
+    t0 = time.perf_counter()
+    with pytest.raises(SpecError, match=r"stand for more than 10,000,000 values"):
+        load_spec(spec)
+    assert time.perf_counter() - t0 < 5
+    spec.write_text("scenes: &s [cornell]\nname: *s\noutputs: [image]\n"
+                    "settings: {width: 32, height: 32, rsm_size: 32, kernel: 5}\n"
+                    "lights: [&l {type: point, position: [0, 0.5, 0]}, {group: [*l, *l]}]\n")
+    loaded = load_spec(spec)
+    assert loaded.scenes == ["cornell"] and len(loaded.lights) == 2
+
+
+def test_batch_takes_minus_o_as_render_and_animate_do(tmp_path, capsys):
+    """`wgpu-il batch spec.json -o set` (-o as every other command writes its output) was
+    "the following arguments are required: --out", the -o given not named."""
+    out = tmp_path / "set"
+    assert main(["batch", str(spec_file(tmp_path)), "-o", str(out), "--limit", "1",
+                 "--no-progress"]) == 0, capsys.readouterr().err
+    assert len(read_records(out / "manifest.jsonl")[0]) == 1
+
+
+@pytest.mark.parametrize("line, says", [
+    ("sweep: {exposure: [!!binary aGVsbG8=]}",
+     "sweep.exposure[0]: b'hello' is a YAML bytes, which no spec value is"),
+    ("sweep: {exposure: [0, !!set {a}]}", "sweep.exposure[1]: {'a'} is a YAML set"),
+    ("settings: {1: 2, width: 32}", "settings: the key 1 is not text"),
+    ("settings: {exposure: !!timestamp 2001-12-14}",
+     "settings.exposure: datetime.date(2001, 12, 14) is a YAML date")])
+def test_yaml_values_no_json_spec_could_hold_are_one_line(tmp_path, line, says):
+    """PyYAML's explicit tags and number keys: in a sweep they were "internal error:
+    TypeError: Object of type bytes is not JSON serializable", a number key beside a text one
+    "'<' not supported between instances of 'str' and 'int'". A plain `2001-12-14` is text,
+    as YAML 1.2 reads it (a YAML 1.1 date in a sweep was that internal error too)."""
+    pytest.importorskip("yaml")
+    from wgpu_il.batch import SpecError, load_spec
+
+    spec = tmp_path / "s.yaml"
+    spec.write_text(f"scenes: [cornell]\noutputs: [image]\n{line}\n")
+    with pytest.raises(SpecError, match=re.escape(f"{spec}: {says}")):
+        load_spec(spec)
+    spec.write_text("scenes: [cornell]\noutputs: [image]\nsweep: {exposure: [2001-12-14]}\n")
+    with pytest.raises(SpecError, match="exposure must be a number, got '2001-12-14'"):
+        load_spec(spec)
+
+
+def test_a_gpu_error_wgpu_only_logs_fails_the_jobs_in_flight(tmp_path, monkeypatch, capsys):
+    """wgpu logs (not raises) a GPU error it cannot pin on the call that caused it; `render`
+    then refuses to write the frame (messages.check_gpu_errors), but the batch wrote the
+    files of the frames in flight and recorded them done: images not to be trusted, kept by
+    every rerun. They fail with the error (one line), the others are done, and a rerun
+    renders the failed ones. Through run_batch from Python (no CLI session) and the CLI."""
+    import logging
+
+    from wgpu_il.frameloop import FrameLoop
+
+    real, logged = FrameLoop.collect, []
+
+    def collect(self):
+        frame = real(self)
+        if not logged:
+            logged.append(1)
+            logging.getLogger("wgpu").error("Validation Error\nCaused by: buffer too large")
+        return frame
+
+    path, out = spec_file(tmp_path), tmp_path / "out"
+    with monkeypatch.context() as m:
+        m.setattr(FrameLoop, "collect", collect)
+        result = run_batch(path, out, progress=False)
+    records = read_records(out / "manifest.jsonl")[0]
+    failed = [r for r in records if r["status"] == "failed"]
+    assert 1 <= result.failed == len(failed) <= 2 and result.done == 6 - len(failed)
+    assert {r["error"] for r in failed} == {
+        "GpuError: the GPU reported an error while its frame was in flight, so its files are "
+        "not written: Validation Error; Caused by: buffer too large"}
+    assert all(not (out / r["job"] / "image.png").exists() for r in failed)
+    assert run_batch(path, out, progress=False).done == len(failed)
+
+    logged.clear()
+    out2 = tmp_path / "out2"
+    with monkeypatch.context() as m:
+        m.setattr(FrameLoop, "collect", collect)
+        assert main(["batch", str(path), "--out", str(out2), "--no-progress"]) == 1
+    err = capsys.readouterr().err
+    assert "GPU reported an error while its frame was in flight" in err, err

@@ -137,3 +137,90 @@ def test_enabled_unregister_and_refusals(example):
     assert Darkness not in frame_pass_order()
     with pytest.raises(SettingsError, match="not an added pass"):
         unregister_pass(Darkness)
+
+
+def test_unregistered_pass_is_dropped_by_renderers_and_frames_in_flight_keep_theirs(example):
+    """unregister_pass: a renderer that ran the pass lets go of its instance (pipeline, bind
+    groups) and its output texture at its next frame (it kept them for good, one set per pass
+    ever added); a frame recorded before the unregister, still in flight, reads its buffer back
+    whole, and the frames after it have none."""
+    import gc
+    import weakref
+
+    from wgpu_il import Renderer
+    from wgpu_il.frame_passes import added_passes, register_pass, unregister_pass
+    from wgpu_il.passes.base import Output
+    from wgpu_il.scenes.builtins import builtin_scene
+
+    class Dropped(example.IndirectSharePass):
+        name = "dropped_share"
+        outputs = (Output("dropped_share", "r32float", "full"),)
+
+    scene = builtin_scene("cornell")
+    renderer = Renderer(24, 20, **KW)
+    register_pass(Dropped)
+    try:
+        renderer.render(scene, buffers=["dropped_share"])
+        alive = weakref.ref(next(p for p in renderer.active_passes() if type(p) is Dropped))
+    finally:
+        unregister_pass(Dropped)
+    renderer.render(scene)
+    gc.collect()
+    assert alive() is None, "the renderer kept the unregistered pass's instance"
+    assert "dropped_share" not in renderer.textures.textures
+
+    register_pass(Dropped)  # again: made anew, and unregistered with two frames in flight
+    had = []
+    try:
+        for i, frame in enumerate(renderer.frames(scene, [None] * 5, depth=2, buffers="all")):
+            if "dropped_share" in frame.buffers:
+                np.testing.assert_allclose(frame.buffers["dropped_share"][..., 0], example.numpy_share(
+                    frame.buffers["indirect"], frame.buffers["hdr"]), rtol=1e-5, atol=1e-6)
+            had.append("dropped_share" in frame.buffers)
+            if i == 0:
+                unregister_pass(Dropped)
+    finally:
+        if Dropped in added_passes():
+            unregister_pass(Dropped)
+    assert had[0] and not had[-1], had
+    assert "dropped_share" not in renderer.textures.textures
+
+
+@pytest.mark.parametrize("taken", ["lights.sum0.direct", "temporal.history", "gbuffer.packed",
+                                   "emissive.il_lowres", "grid.occupancy"])
+def test_a_name_only_other_parts_of_the_frame_write_is_refused(example, taken):
+    """The clash check knew the frame list's outputs only: an added pass writing a light sum's
+    texture (several lights), a scratch one, the emissive view's or a structure's debug buffer
+    was taken, and it and the package's pass then wrote one texture (a silently wrong frame)."""
+    from wgpu_il.frame_passes import added_passes, register_pass
+    from wgpu_il.passes.base import Output
+
+    cls = type("Taker", (example.IndirectSharePass,),
+               {"name": "taker", "outputs": (Output(taken, "r32float", "full"),)})
+    with pytest.raises(SettingsError, match=r"names \['" + taken.replace(".", r"\.") + r"'\] are another pass's"):
+        register_pass(cls)
+    assert cls not in added_passes()
+
+
+def test_the_example_s_main_runs_as_its_docstring_says(example, capsys):
+    """`python examples/add_pass.py [WIDTH HEIGHT]`: no test ran main() (the tests above use
+    its pass and numpy_share only): one line per gather, the pass equal to numpy."""
+    frames = example.main(24, 20)
+    lines = capsys.readouterr().out.splitlines()
+    assert [line.split(":")[0] for line in lines] == ["il=hybrid", "il=kernel"], lines
+    assert all(float(line.rsplit("= ", 1)[1]) < 1e-5 for line in lines), lines
+    assert set(frames) == {"hybrid", "kernel"}
+
+
+@pytest.mark.parametrize("taken", ["light_sum", "emissive_indirect", "gbuffer_unpack"])
+def test_a_pass_name_only_other_parts_of_the_frame_use_is_refused(example, taken):
+    """A pass's name times it (Frame.timings): the check knew the frame list's names only, so
+    a pass named as the light sum's or the emissive view's merged their times with its own."""
+    from wgpu_il.frame_passes import added_passes, register_pass
+    from wgpu_il.passes.base import Output
+
+    cls = type("Named", (example.IndirectSharePass,),
+               {"name": taken, "outputs": (Output("named_share", "r32float", "full"),)})
+    with pytest.raises(SettingsError, match=r"names \['" + taken + r"'\] are another pass's"):
+        register_pass(cls)
+    assert cls not in added_passes()

@@ -149,6 +149,8 @@ def test_a_light_edited_after_a_frame_is_checked_by_the_next(attr, value, match)
     (lambda c: c.world_from_camera.__setitem__((3, 0), 0.5), "must be a rotation"),
     (lambda c: setattr(c, "yfov", 1e-9), "below the smallest"),
     (lambda c: setattr(c, "yfov", 4.0), "must be below 180°"),
+    (lambda c: setattr(c, "yfov", float("nan")),
+     r"^camera field of view must be a finite angle in radians, got nan$"),
     (lambda c: setattr(c, "znear", -1.0), "znear"),
     (lambda c: setattr(c, "zfar", 1e-3), r"zfar \(0.001\) must exceed znear"),
     (lambda c: setattr(c, "aspect", float("inf")), "aspect ratio"),
@@ -507,7 +509,9 @@ def test_the_array_given_to_a_mesh_is_read_only_once_uploaded_as_the_mesh_is(ren
     faces = np.array([[0, 2, 1], [1, 2, 3]], np.uint32)
     scene = Scene([Mesh("quad", verts, faces)] + cornell.meshes, cornell.materials,
                   cornell.cameras, cornell.lights)
-    assert np.shares_memory(verts, scene.meshes[0].positions)
+    # the mesh's own copy (arrays.own_array, API audit 14: other views of the caller's memory
+    # cannot be frozen), and the array given read-only all the same
+    assert not np.shares_memory(verts, scene.meshes[0].positions)
     renderer.render(scene, buffers=())
     with pytest.raises(ValueError, match="read-only"):
         verts += np.float32([0, 0.1, 0])  # refused at the caller's line, not ignored
@@ -546,3 +550,157 @@ def test_a_camera_matrix_edited_to_a_list_renders_as_the_array_does(renderer):
     scene.cameras[0].world_from_camera = scene.cameras[0].world_from_camera.tolist()
     np.testing.assert_array_equal(renderer.render(scene, buffers=()).color, before)
     assert isinstance(scene.camera.world_from_camera, np.ndarray)
+
+
+def _base_edits():
+    """(what the caller gives a Mesh as positions, an edit of the memory behind it through an
+    object the mesh cannot freeze) pairs: another view of the same base, a view of the array
+    given, a bytearray behind np.frombuffer."""
+    big = np.zeros((8, 3), np.float32)
+    big[:4] = np.array(QUAD, np.float32) * np.float32(0.2)
+    sibling = big[:4]  # the caller's second view of big, made before the Mesh
+
+    def edit_sibling():
+        sibling[:, 1] += np.float32(0.3)
+
+    owned = np.array(QUAD, np.float32) * np.float32(0.2)
+    flat = owned.reshape(-1)  # a view of the array given, made before the Mesh
+
+    def edit_flat():
+        flat[1::3] += np.float32(0.3)
+
+    raw = bytearray((np.array(QUAD, np.float32) * np.float32(0.2)).tobytes())
+
+    def edit_raw():
+        moved = np.frombuffer(raw, np.float32).copy()
+        moved[1::3] += np.float32(0.3)
+        raw[:] = moved.tobytes()
+
+    return {"another view of the base": (big[:4], edit_sibling),
+            "a view of the array given": (owned, edit_flat),
+            "a bytearray under np.frombuffer": (np.frombuffer(raw, np.float32), edit_raw)}
+
+
+@pytest.mark.parametrize("assigned", [False, True], ids=["given", "assigned"])
+@pytest.mark.parametrize("case", list(_base_edits()))
+def test_editing_the_memory_behind_a_meshs_array_cannot_make_a_stale_image(renderer, case,
+                                                                          assigned):
+    """Mesh froze the arrays it viewed and their base, but the caller's other views of that
+    memory (and a bytearray behind np.frombuffer) stayed writable: an edit through them after a
+    frame changed the mesh unseen, and the next frame drew the stale upload while a new
+    renderer drew the edited mesh (API audit 14). The mesh now holds its own copy: every
+    renderer draws what the mesh holds, before and after the edit; an array assigned to a made
+    mesh (`mesh.positions = v`) as one given to the constructor."""
+    from wgpu_il import Renderer, Scene
+
+    given, edit = _base_edits()[case]
+    cornell = builtin_scene("cornell")
+    faces = np.array([[0, 2, 1], [1, 2, 3]], np.uint32)
+    if assigned:
+        quad = Mesh("quad", np.array(QUAD, np.float32), faces)
+        quad.positions = given.reshape(-1, 3)  # assigned arrays are N×3 (numeric.check_mesh)
+    else:
+        quad = Mesh("quad", given, faces)
+    scene = Scene([quad] + cornell.meshes, cornell.materials, cornell.cameras, cornell.lights)
+    held = quad.positions.copy()
+    before = renderer.render(scene, buffers=()).color
+    edit()
+    np.testing.assert_array_equal(quad.positions, held)  # the edit did not reach the mesh
+    again = renderer.render(scene, buffers=()).color
+    fresh = Renderer(**vars(renderer.settings)).render(scene, buffers=()).color
+    np.testing.assert_array_equal(again, fresh)  # no stale upload: what the mesh holds
+    np.testing.assert_array_equal(again, before)
+
+
+@pytest.mark.parametrize("assigned", [False, True], ids=["given", "assigned"])
+def test_editing_the_image_behind_a_texture_cannot_make_a_stale_image(renderer, assigned):
+    """A texture given as a view (one image of an atlas) was frozen with its base at the upload,
+    but another view of that image the caller held stayed writable: an edit through it after a
+    frame changed the texture unseen (the next frame drew the stale upload, a new renderer the
+    edit; API audit 14). The material holds its own copy, also of an image assigned later."""
+    from wgpu_il import Renderer
+    from wgpu_il.scene import Material
+
+    atlas = np.full((2, 4, 4, 4), 200, np.uint8)
+    sibling = atlas[0]  # the caller's second view of the atlas's first image
+    scene = builtin_scene("cornell")
+    if assigned:
+        scene.materials[0].texture = atlas[0]
+    else:
+        scene.materials[0] = Material(texture=atlas[0])
+    before = renderer.render(scene, buffers=()).color
+    sibling[...] = 20
+    again = renderer.render(scene, buffers=()).color
+    fresh = Renderer(**vars(renderer.settings)).render(scene, buffers=()).color
+    np.testing.assert_array_equal(again, fresh)
+    np.testing.assert_array_equal(again, before)
+
+
+@pytest.mark.parametrize("edit, match", [
+    (lambda m: setattr(m, "material", 7), r"^mesh 'floor' refers to material 7, but the scene "
+                                          r"has 3$"),
+    (lambda m: setattr(m, "material", 1.5), r"^mesh 'floor': material must be an index into "
+                                            r"Scene\.materials, got 1\.5$"),
+    (lambda m: setattr(m, "material", "1"), r"^mesh 'floor': material must be an index"),
+    (lambda m: setattr(m, "indices", np.array([[0, 1, 2.5]])),
+     r"^mesh 'floor': indices must be an integer array \(assign np\.asarray\(\.\.\., "
+     r"np\.uint32\)\), got dtype float64$"),
+    (lambda m: setattr(m, "positions", np.zeros((4, 2), np.float32)),
+     r"^mesh 'floor': positions must be N×3 and indices M×3 arrays$"),
+    (lambda m: setattr(m, "uvs", [[0, 0]] * 4), r"^mesh 'floor': uvs must be a numpy array"),
+])
+def test_a_mesh_edited_after_a_frame_is_refused_by_name_before_its_upload(renderer, edit, match):
+    """The upload of a scene rendered before wrote what changed, then checked it: a material
+    index of 7 ended in "list index out of range", 1.5 or "1" in a TypeError, float indices in
+    numpy's IndexError, an N×2 positions array in a matmul ValueError, uvs assigned as a list
+    in wgpu's "Invalid data_length" (API audit 14). Checked first now, the scene renders again
+    once the edit is undone."""
+    scene = builtin_scene("cornell")
+    before = renderer.render(scene, buffers=()).color
+    floor = scene.meshes[0]
+    kept = {name: getattr(floor, name) for name in ("material", "indices", "positions", "uvs")}
+    edit(floor)
+    with pytest.raises(SceneError, match=match):
+        renderer.render(scene, buffers=())
+    for name, value in kept.items():
+        setattr(floor, name, value)
+    np.testing.assert_array_equal(renderer.render(scene, buffers=()).color, before)
+
+
+def test_a_transform_assigned_as_a_list_renders_as_the_array(renderer):
+    """Its winding test indexed the list ("list indices must be integers or slices, not
+    tuple"); check_placement takes it as Mesh does."""
+    scene = builtin_scene("cornell")
+    renderer.render(scene, buffers=())
+    moved = np.eye(4)
+    moved[0, 3] = 0.05
+    scene.meshes[5].transform = moved.tolist()
+    as_list = renderer.render(scene, buffers=()).color
+    scene.meshes[5].transform = moved
+    np.testing.assert_array_equal(renderer.render(scene, buffers=()).color, as_list)
+
+
+def test_scene_objects_compare_by_identity_so_lists_of_them_work():
+    """`scene.lights.remove(light)`, `.index(light)` and `light in lights` raised numpy's "truth
+    value of an array ... is ambiguous" for any two lights (the dataclass == met their position
+    arrays), so did `==` of two cameras and the list methods over two meshes of one name, and
+    no light could be a set member or a dict key (API audit 14)."""
+    from wgpu_il import Camera, DirectionalLight, Material, PointLight
+
+    spots = [SpotLight.look_at((0, 1, 0), (0, 0, 0)), SpotLight.look_at((1, 1, 0), (0, 0, 0))]
+    points = [PointLight((0, 1, 0)), PointLight((0, 2, 0))]
+    suns = [DirectionalLight((0, -1, 0)), DirectionalLight((0.1, -1, 0))]
+    boxes = [Mesh("box", np.array(QUAD, np.float32), [[0, 2, 1]]),
+             Mesh("box", np.array(QUAD, np.float32) + np.float32(1), [[0, 2, 1]])]
+    cameras = [Camera.look_at((0, 0, 1), (0, 0, 0)), Camera.look_at((0, 0, 2), (0, 0, 0))]
+    materials = [Material("m", texture=np.zeros((2, 2, 4), np.uint8)),
+                 Material("m", texture=np.ones((2, 2, 4), np.uint8))]
+    for pair in (spots, points, suns, boxes, cameras, materials):
+        assert pair.index(pair[1]) == 1 and pair[1] in pair and pair[0] != pair[1]
+        assert len({pair[0], pair[1]}) == 2 and pair[0] == pair[0]
+        pair.remove(pair[1])
+        assert len(pair) == 1
+    scene = builtin_scene("cornell4")
+    light = scene.lights[2]
+    scene.lights.remove(light)
+    assert light not in scene.lights and len(scene.lights) == 3

@@ -209,17 +209,17 @@ def emissive_irradiance(vpls: EmissiveVpls, x, n, d_min: float = 0.0) -> np.ndar
     return total
 
 
-def unlit_lights(scene, settings, stacklevel: int = 4) -> list:
+def unlit_lights(scene, settings) -> list:
     """The lights of a frame whose scene has none: [UNLIT] when it emits (its emitters light it;
     the punctual passes need a light), with a warning when they cannot (il off or no emissive
-    VPLs), `stacklevel` naming the user's call; else [] (the renderer's "no light" error)."""
+    VPLs), at the user's call (messages.warn); else [] (the renderer's "no light" error)."""
     if not any(m.emits for m in scene.materials):
         return []
     if not EmissiveLight.wanted(settings, scene):
-        import warnings
+        from .messages import warn
 
-        warnings.warn(f"scene {scene.name!r} has no light, and with il='off' or emissive_vpls=0 "
-                      "its emitters light nothing: only they show", stacklevel=stacklevel)
+        warn(f"scene {scene.name!r} has no light, and with il='off' or emissive_vpls=0 "
+             "its emitters light nothing: only they show")
     return [UNLIT]
 
 
@@ -258,6 +258,17 @@ class EmissiveBlockedPass(BlockedLightPass):
 class EmissiveBlurPass(BlockedBlurPass):
     name = "emissive_blocked_blur"
     lowres, lowres_size = EmissiveBlockedPass.lowres, EmissiveBlockedPass.lowres_size
+
+
+def view_pass_classes(settings, shadowed: bool = True) -> list:
+    """The emissive view's pass classes, in frame order, for its full-gather `settings`: the
+    trace and its blur only with indirect shadows on and the view `shadowed`."""
+    from .passes.base import shadows_on
+
+    chosen = [EmissiveIndirectPass, EmissiveUpsamplePass]
+    if shadows_on(settings) and shadowed:
+        chosen += [EmissiveBlockedPass, EmissiveBlurPass]
+    return chosen
 
 
 def full_gather_settings(settings):
@@ -338,13 +349,8 @@ class EmissiveLight:
         """The view's passes, in frame order, for the frame's `settings` (full gather); the
         trace and its blur only with indirect shadows on and the view `shadowed` (within
         `max_shadowed_lights`)."""
-        from .passes.base import shadows_on
-
         full = full_gather_settings(settings)
-        chosen = [EmissiveIndirectPass, EmissiveUpsamplePass]
-        if shadows_on(full) and shadowed:
-            chosen += [EmissiveBlockedPass, EmissiveBlurPass]
-        return [self._instance(cls, full) for cls in chosen]
+        return [self._instance(cls, full) for cls in view_pass_classes(full, shadowed)]
 
     def record(self, encoder, ctx, light_sum, frame_blocked=None):
         """The view: gather, upsample and (shadows on) trace and blur, then its IL and blocked

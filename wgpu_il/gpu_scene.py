@@ -9,18 +9,19 @@ from __future__ import annotations
 
 import itertools
 import time
-import warnings
 from dataclasses import dataclass
 
 import numpy as np
 import wgpu
 
+from .arrays import freeze
 from .bindings import Group, Sampler, Texture, Uniform
 from .errors import DeviceLimitError, SceneError
 from .layouts import CAMERA, EMISSIVE_NONE, MATERIAL
 from .light_near import NearGeometry
 from .lights import UNIFORM_BYTES
 from .limits import check_scene_for_gpu, mib
+from .messages import warn
 from .scene import Scene, matrix4, normal_matrix
 
 VERTEX_BUFFERS = [
@@ -110,8 +111,8 @@ def world_attributes(mesh) -> tuple[np.ndarray, np.ndarray]:
     world_normals give, with fewer temporaries: this runs for every moved mesh every frame).
     Both the full upload and the per-mesh update use it, so a mesh moved back to where it was
     gets bit-identical vertices."""
-    # checked here, before numeric.check_synced sees the moved mesh: an assigned 3×3 rotation
-    # ended in an IndexError below
+    # checked here too (GpuScene.sync checks a moved mesh first, but a tool may call this
+    # directly): an assigned 3×3 rotation ended in an IndexError below
     m = matrix4(mesh.transform, f"mesh {mesh.name!r}: transform")
     positions = mesh.positions @ m[:3, :3].T  # float32 @ float64: computed in float64
     positions += m[:3, 3]
@@ -154,26 +155,11 @@ def warn_of_huge_triangles(scene: Scene, positions: np.ndarray, triangles: np.nd
     corners = positions[triangles]  # T×3×3
     longest = float(np.max(np.abs(corners - np.roll(corners, 1, axis=1)).max(axis=2), initial=0))
     if longest > CPU_MAX_EDGE_M:
-        warnings.warn(f"scene {scene.name!r} has triangles with edges up to {longest:.3g} m: "
-                      f"lavapipe (llvmpipe) drops parts of triangles this large (a 1e6 m floor "
-                      f"of two triangles rendered black); subdivide them to under "
-                      f"{CPU_MAX_EDGE_M:g} m (e.g. trimesh's subdivide_to_size), or render on "
-                      "a GPU", stacklevel=2)
-
-
-def freeze(*arrays) -> None:
-    """Mark uploaded arrays read-only. The upload compares a mesh's arrays and a material's
-    textures by identity (hashing them every frame would cost more than the frame), so an edit
-    in place was not seen: the old geometry rendered without a word. Read-only, the edit fails
-    at the caller's line (numpy's "assignment destination is read-only"); assigning a new array
-    (`mesh.positions = moved`) re-uploads. The arrays they view are marked too: Mesh keeps
-    a float32 (N, 3) array given as a view of it (reshape), so the caller's own array stayed
-    writable and `verts += d` after a frame rendered the old geometry without a word (a new
-    renderer drew the new one)."""
-    for a in arrays:
-        while isinstance(a, np.ndarray):
-            a.flags.writeable = False
-            a = a.base
+        warn(f"scene {scene.name!r} has triangles with edges up to {longest:.3g} m: "
+             f"lavapipe (llvmpipe) drops parts of triangles this large (a 1e6 m floor "
+             f"of two triangles rendered black); subdivide them to under "
+             f"{CPU_MAX_EDGE_M:g} m (e.g. trimesh's subdivide_to_size), or render on "
+             "a GPU")
 
 
 def _structure_key(scene: Scene) -> tuple:
@@ -181,9 +167,14 @@ def _structure_key(scene: Scene) -> tuple:
     Arrays are compared by identity: assign new arrays to a Mesh rather than editing them in
     place (or call `GpuScene.upload_geometry`)."""
     materials = scene.materials
-    return [(id(m), id(m.positions), id(m.normals), id(m.uvs), id(m.indices),
-             len(m.positions), len(m.indices), m.material, materials[m.material].double_sided)
-            for m in scene.meshes]
+    try:
+        return [(id(m), id(m.positions), id(m.normals), id(m.uvs), id(m.indices),
+                 len(m.positions), len(m.indices), m.material, materials[m.material].double_sided)
+                for m in scene.meshes]
+    except (IndexError, TypeError, AttributeError):
+        # a material index (or array) the Python API assigned that no upload has: a key that
+        # differs, so that GpuScene.sync's check names it before anything is uploaded
+        return None
 
 
 def material_key(materials) -> tuple:
@@ -255,10 +246,16 @@ class GpuScene:
 
     # -- keeping the GPU copy current ----------------------------------------------------------
 
-    def sync(self, scene: Scene) -> list[int]:
+    def sync(self, scene: Scene, check_all=None, check_moved=None) -> list[int]:
         """Upload what changed since the last call; returns the indices of the meshes written
-        (empty when nothing changed)."""
+        (empty when nothing changed). `check_all(scene)` before a full upload, `check_moved(mesh)`
+        before a moved mesh's (the renderer's numeric checks: before, not after, so that what
+        the Python API assigned since is refused by name rather than failing in the upload:
+        a mesh's material set to 7 ended in "list index out of range", a list assigned as its
+        transform or uvs in a TypeError or "Invalid data_length")."""
         if _structure_key(scene) != self._structure:
+            if check_all is not None:
+                check_all(scene)
             self.upload_geometry(scene)
             return list(range(len(scene.meshes)))
         transforms = [np.asarray(m.transform).tobytes() for m in scene.meshes]
@@ -266,6 +263,8 @@ class GpuScene:
         changed = ([] if transforms == self._transforms else
                    [i for i, raw in enumerate(transforms) if raw != self._transforms[i]])
         if changed:
+            for i in changed if check_moved is not None else ():
+                check_moved(scene.meshes[i])
             self.update_meshes(scene, changed)
         else:
             self.last_upload = UploadStats()
@@ -343,6 +342,10 @@ class GpuScene:
             self.ranges.append(MeshRange(vertex, len(m.positions), triangle, len(m.indices)))
             vertex, triangle = vertex + len(m.positions), triangle + len(m.indices)
         self._structure = _structure_key(scene)
+        # the upload compares a mesh's arrays and a material's textures by identity (hashing
+        # them every frame would cost more than the frame): read-only, an edit in place fails
+        # at its line instead of rendering the old geometry. A Mesh's own arrays are read-only
+        # since it was made (arrays.own_array); this covers what bypassed it (object.__setattr__)
         for m in scene.meshes:
             freeze(m.positions, m.normals, m.uvs, m.indices)
         self._transforms = [np.asarray(m.transform).tobytes() for m in scene.meshes]

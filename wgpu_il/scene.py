@@ -17,6 +17,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .arrays import MESH_ARRAYS, own_array
 from .errors import SceneError
 
 
@@ -134,7 +135,10 @@ def _texture_rgba(texture, what: str) -> np.ndarray | None:
         raise SceneError(f"{what} has no pixels (shape {t.shape}): give at least 1×1, or None")
     if t.shape[2] == 3:
         t = np.concatenate([t, np.full(t.shape[:2] + (1,), 255, np.uint8)], axis=-1)
-    return np.ascontiguousarray(t)
+    # the material's own, read-only (as a mesh's arrays): the upload compares it by identity,
+    # and another view of the caller's image could edit it unseen; check_material runs this
+    # on every edited material, so an image assigned since (`m.texture = image`) is owned too
+    return own_array(np.ascontiguousarray(t), texture)
 
 
 def _light_colour(color, intensity) -> np.ndarray:
@@ -163,7 +167,11 @@ def _light_range(reach, what: str) -> float | None:
     return float(reach)
 
 
-@dataclass
+#: Material, Mesh, Camera and the lights compare by identity (and hash): by value, the
+#: dataclass == met their numpy arrays, so `scene.lights.remove(light)`, `.index(...)` and
+#: `light in lights` raised numpy's "truth value of an array ... is ambiguous" for any two
+#: lights (and any two meshes of one name), and none could be a set member or a dict key
+@dataclass(eq=False)  # by identity (above)
 class Material:
     name: str = "default"
     #: linear RGBA factor (glTF baseColorFactor), multiplied with the texture
@@ -269,9 +277,11 @@ def _indices(values, what: str) -> np.ndarray:
     return np.ascontiguousarray(a, np.uint32).reshape(-1, 3)
 
 
-@dataclass
+@dataclass(eq=False)  # by identity (Material says why)
 class Mesh:
-    """A triangle mesh in object space plus the node transform that places it in the world."""
+    """A triangle mesh in object space plus the node transform that places it in the world.
+    Its arrays are its own and read-only (own_array): assign new ones (`mesh.positions =
+    moved`) to change them; the arrays given are frozen too."""
 
     name: str
     positions: np.ndarray  # (N, 3) float32, object space
@@ -281,8 +291,16 @@ class Mesh:
     uvs: np.ndarray | None = None  # (N, 2) float32 (glTF TEXCOORD_0: origin top-left)
     transform: np.ndarray = field(default_factory=lambda: np.eye(4))  # world from object
 
+    def __setattr__(self, name, value):
+        # an array assigned once the mesh is made (`mesh.positions = moved`) is owned as the
+        # constructor's are: a view of the caller's writable memory would be edited unseen
+        if name in MESH_ARRAYS and isinstance(value, np.ndarray) and "_owned" in self.__dict__:
+            value = own_array(value, value)
+        object.__setattr__(self, name, value)
+
     def __post_init__(self):
         given = self.positions
+        given_arrays = {name: getattr(self, name) for name in MESH_ARRAYS}
         self.positions = _rows(given, 3, f"mesh {self.name!r}: positions")
         self.indices = _indices(self.indices, f"mesh {self.name!r}")
         n = len(self.positions)
@@ -306,6 +324,9 @@ class Mesh:
             raise SceneError(f"mesh {self.name!r}: material must be an index into "
                              f"Scene.materials, got {self.material!r}")
         self.material = int(self.material)
+        for name in MESH_ARRAYS:  # once every check has passed: a refused Mesh froze nothing
+            object.__setattr__(self, name, own_array(getattr(self, name), given_arrays[name]))
+        object.__setattr__(self, "_owned", True)
 
     def __repr__(self) -> str:
         """One line: the dataclass's repr printed its four arrays (cornell's Scene: 9 KB)."""
@@ -394,7 +415,7 @@ def camera_numbers(camera, what: str = "camera") -> None:
             real_number(value, f"{what} {name}")
 
 
-@dataclass
+@dataclass(eq=False)  # by identity (Material says why)
 class Camera:
     """A perspective camera (glTF `perspective`)."""
 
@@ -457,7 +478,7 @@ def radiant_color(light) -> np.ndarray:
     return np.asarray(light.color, np.float64) * float(light.intensity)
 
 
-@dataclass
+@dataclass(eq=False)  # by identity (Material says why)
 class SpotLight:
     """glTF KHR_lights_punctual spot light; cone angles in radians, 0 ≤ inner ≤ outer ≤ π/2
     (inner = outer: a hard edge)."""
@@ -488,7 +509,7 @@ class SpotLight:
         return radiant_color(self)
 
 
-@dataclass
+@dataclass(eq=False)  # by identity (Material says why)
 class DirectionalLight:
     """glTF KHR_lights_punctual directional light; `direction` is where the light travels."""
 
@@ -506,7 +527,7 @@ class DirectionalLight:
         return radiant_color(self)
 
 
-@dataclass
+@dataclass(eq=False)  # by identity (Material says why)
 class PointLight:
     """glTF KHR_lights_punctual point light: intensity in candela in every direction. Its RSM and
     shadow map are a cube of six 90° faces (lights.py POINT)."""

@@ -390,10 +390,13 @@ class RenderSettings:
             value = getattr(self, name)
             if value not in options:
                 # the command line's choices say "did you mean", so does Renderer(il="kernal")
-                near = (difflib.get_close_matches(value.lower(), [str(o) for o in options], n=1, cutoff=0.7)
+                texts = {str(o): o for o in options}
+                near = (difflib.get_close_matches(value.lower(), list(texts), n=1, cutoff=0.7)
                         if isinstance(value, str) else [])
-                raise SettingsError(f"{name} must be one of {list(options)}, got {value!r}"
-                                    + (f" (did you mean {near[0]!r}?)" if near else ""))
+                # il_scale="0.5": the choice is the number (it said "did you mean '0.5'?")
+                hint = ("" if not near else f" (did you mean {near[0]!r}?)"
+                        if isinstance(texts[near[0]], str) else f" (give the number {texts[near[0]]!r}, not the text)")
+                raise SettingsError(f"{name} must be one of {list(options)}, got {value!r}{hint}")
 
         for name in ("width", "height", "rsm_size", "kernel", "pcf_radius", "vpl_level",
                      "far_vpls", "emissive_vpls", "far_shadow_stride", "bounces", "bounce2_grid"):
@@ -552,3 +555,29 @@ def choices(name: str) -> tuple | None:
     not a choice among fixed values."""
     allowed = field(name).metadata.get("choices")
     return tuple(allowed()) if callable(allowed) else allowed
+
+
+def checked_settings() -> property:
+    """A renderer's `settings` attribute, whose assignment (`renderer.settings = s.replace(...)`,
+    as natural as configure()) goes through the owner's `_check_limits`, as configure() and
+    resize() do: assigned, a RenderSettings skipped the GPU's limits and the memory budget
+    (a 20000² frame went on to allocate), and anything else (None, a dict) failed deep in the
+    next frame. The same object again costs no check (a frame loop's re-render sets and
+    restores it); assigned between another thread's frames, as configure() is. Read through
+    a C getter (operator.attrgetter): a frame reads it ~16 times, and a Python-level getter
+    cost ~1 µs a read on the lavapipe machine."""
+    import contextlib
+    import operator
+
+    def assign(obj, value):
+        if not isinstance(value, RenderSettings):
+            raise SettingsError(f"settings must be a RenderSettings, got {type(value).__name__}: "
+                                "change them with renderer.configure(name=value, ...) or "
+                                "renderer.resize(width, height)")
+        with obj.__dict__.get("lock") or contextlib.nullcontext():  # (threads.serialized)
+            if value is not obj.__dict__.get("_settings"):
+                obj._check_limits(value)
+            obj._settings = value
+
+    return property(operator.attrgetter("_settings"), assign,
+                    doc="The renderer's RenderSettings (frozen; assigned: checked)")

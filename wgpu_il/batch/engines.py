@@ -9,6 +9,7 @@ says, so an environment that hides CUDA devices does not keep two Vulkan process
 
 from __future__ import annotations
 
+import contextlib
 import ctypes
 import logging
 import multiprocessing
@@ -24,6 +25,7 @@ from pathlib import Path
 from .. import io
 from ..errors import WgpuIlError
 from ..io import restore_signal_handlers
+from ..messages import warn
 from .manifest import LOCK
 from .schedule import JobQueue
 from .worker import END, Worker, remove_stale_temporaries
@@ -94,8 +96,24 @@ def worker_process_main(out_dir, base_dir, adapter_index, jobs, results):
     written (Worker.stream), so two jobs may be started at once, except a job sent `alone`,
     which it renders with no other in flight; it takes a job only when the pipe has one
     ready, else it finishes the oldest, whose record brings the next."""
+    import threading
+
     _die_with_parent()
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the batch process's to handle
+    sending = threading.Lock()  # writer threads warn too (io.publish): one message at a time
+
+    def send(message):
+        with sending:
+            results.send(message)
+
+    def forward_warning(message, category, filename, lineno, file=None, line=None):
+        # to the batch process, which says it as its own (one line, each distinct one once):
+        # printed here, a warning was Python's two lines with a source line, once per worker
+        # (a scene's load warnings, which the batch process had said already, N times more)
+        with contextlib.suppress(OSError):
+            send(("warning", None, str(message)))
+
+    warnings.showwarning = forward_warning
     worker = Worker(out_dir, base_dir, adapter_index)
 
     def take(block: bool):
@@ -109,7 +127,7 @@ def worker_process_main(out_dir, base_dir, adapter_index, jobs, results):
 
     try:
         for event in worker.stream(take):
-            results.send((event[0], event[1].index, *event[2:]))
+            send((event[0], event[1].index, *event[2:]))
     except OSError:  # BrokenPipeError: the batch process is gone (PR_SET_PDEATHSIG kills us)
         return
 
@@ -216,7 +234,9 @@ def run_processes(jobs, out_dir, base_dir, on_record, workers: int, adapter_indi
 
     def take(worker, message):
         kind, index = message[0], message[1]
-        if kind == "start":
+        if kind == "warning":  # the worker's (forward_warning): said here, once
+            warn(message[2])
+        elif kind == "start":
             worker.rendering[index] = time.monotonic()
             line.attempt(by_index[index])
         else:
@@ -247,8 +267,7 @@ def run_processes(jobs, out_dir, base_dir, on_record, workers: int, adapter_indi
                  if rendering else "before it started a job")
         adapter = "" if worker.adapter_index is None else f" (adapter {worker.adapter_index})"
         ended = "hung" if worker.hung else "died"
-        warnings.warn(f"worker process {pid}{adapter} {ended} ({how}) {doing}; {fate}",
-                      stacklevel=3)
+        warn(f"worker process {pid}{adapter} {ended} ({how}) {doing}; {fate}")
         for job in rendering:  # a write it cut short left a temporary file; it is dead
             remove_stale_temporaries(out_dir, job)
         for job in reversed(list(line.held[slot])):  # last first: they stay in their order
@@ -420,9 +439,9 @@ def ray_actor_count(ray, workers: int | None) -> tuple[int, bool]:
     count = min(wanted, possible)
     if count < wanted:
         asked = f"--workers {workers}" if workers else f"one actor per GPU ({gpus})"
-        warnings.warn(f"{asked}: the Ray cluster has {gpus} GPU(s) and {cpus} CPU(s), "
-                      f"room for {count} actor(s) (a GPU and a CPU of one node each with GPUs); "
-                      f"starting {count}", stacklevel=2)
+        warn(f"{asked}: the Ray cluster has {gpus} GPU(s) and {cpus} CPU(s), "
+             f"room for {count} actor(s) (a GPU and a CPU of one node each with GPUs); "
+             f"starting {count}")
     return count, gpus > 0
 
 
@@ -528,8 +547,8 @@ def _schedule_on_actors(ray, actors, jobs, on_record, job_timeout: float | None 
             if slot not in line.closed:
                 line.close(slot)
                 left = line.open_slots
-                warnings.warn(f"{lost}; its jobs go to the {left} Ray actor(s) left" if left
-                              else f"{lost}; no Ray actor is left", stacklevel=3)
+                warn(f"{lost}; its jobs go to the {left} Ray actor(s) left" if left
+                     else f"{lost}; no Ray actor is left")
             if line.retry(slot, job):  # next in line, for an actor that is left
                 fill()
                 continue

@@ -27,15 +27,11 @@ from pathlib import Path
 import numpy as np
 
 from .. import io
-from ..errors import SettingsError, WgpuIlError
-from ..readback import known_buffer_names
+from ..errors import WgpuIlError
+from ..readback import EIGHT_BIT, known_buffer_names
 from ..settings import RenderSettings
 from . import samplers
-
-
-class SpecError(SettingsError):
-    """The batch spec is malformed: the message names the key and what to write instead."""
-
+from .spec_text import SpecError, read_spec_text
 
 TOP_KEYS = ("seed", "scenes", "cameras", "lights", "settings", "sweep", "outputs", "name")
 #: output name → (what it is, the file formats it may be written as; the first is the default)
@@ -127,96 +123,8 @@ def load_spec(path) -> BatchSpec:
                         f"{e.start}): save the spec as UTF-8 JSON or YAML") from None
     except OSError as e:
         raise SpecError(f"cannot read batch spec {path}: {io.os_error_text(e)}") from None
-    if path.suffix.lower() in (".yaml", ".yml"):
-        try:
-            import yaml
-        except ImportError:
-            raise SpecError(f"{path}: YAML specs need PyYAML (pip install pyyaml), or write the "
-                            "spec as JSON") from None
-        try:
-            data = yaml.load(text, Loader=_yaml_loader(yaml))  # noqa: S506 — a SafeLoader
-        except SpecError as e:
-            raise SpecError(f"{path}: {e}") from None
-        except yaml.YAMLError as e:
-            mark = getattr(e, "problem_mark", None)
-            where = f" at line {mark.line + 1}" if mark else ""
-            raise SpecError(f"{path}: not valid YAML{where}: {getattr(e, 'problem', e)}") from None
-    else:
-        try:
-            data = json.loads(text, object_pairs_hook=_no_duplicate_keys)
-        except SpecError as e:
-            raise SpecError(f"{path}: {e}") from None
-        except json.JSONDecodeError as e:
-            raise SpecError(f"{path}: not valid JSON at line {e.lineno} column {e.colno}: {e.msg}") from None
+    data = read_spec_text(path, text)
     return parse_spec(data, base_dir=path.parent)
-
-
-def _no_duplicate_keys(pairs) -> dict:
-    """A JSON object, refusing a key given twice: json (and PyYAML) keep the last silently, so
-    a second "sweep" or "seed" further down replaced the first without a word."""
-    data = {}
-    for key, value in pairs:
-        if key in data:
-            raise SpecError(f"key {key!r} is given twice in one mapping (only the last would "
-                            "count): keep one")
-        data[key] = value
-    return data
-
-
-def _yaml_loader(yaml):
-    """PyYAML's SafeLoader, reading floats and booleans as YAML 1.2 and JSON do: PyYAML follows
-    YAML 1.1, where `1e3` and `2E-4` (no dot) are strings, so `exposure: 1e3` would fail as
-    "not a number" in a spec that looks right, `off` is false and `010` is eight."""
-    import re
-
-    class SpecLoader(yaml.SafeLoader):
-        pass
-
-    def mapping(loader, node, deep=False):
-        # the keys written in this mapping, once each; those a merge (<<: *base) brings may
-        # be overridden, as YAML says
-        seen = []
-        for key_node, _ in node.value:
-            if key_node.tag == "tag:yaml.org,2002:merge":
-                continue
-            key = loader.construct_object(key_node, deep=deep)
-            if key in seen:
-                raise SpecError(f"line {key_node.start_mark.line + 1}: key {key!r} is given "
-                                "twice in one mapping (only the last would count): keep one")
-            seen.append(key)
-        return loader.construct_mapping(node, deep=deep)
-
-    SpecLoader.add_constructor("tag:yaml.org,2002:map", mapping)
-    # booleans as YAML 1.2 and JSON have them (true/false): YAML 1.1 also reads on/off/yes/no
-    # as booleans, so `shadows: [off, grid]`, the docs' sweep written as YAML, was refused as
-    # "shadows must be one of [...], got False"
-    bool_tag, int_tag = "tag:yaml.org,2002:bool", "tag:yaml.org,2002:int"
-    SpecLoader.yaml_implicit_resolvers = {
-        first: [(tag, regexp) for tag, regexp in resolvers if tag not in (bool_tag, int_tag)]
-        for first, resolvers in yaml.SafeLoader.yaml_implicit_resolvers.items()}
-    SpecLoader.add_implicit_resolver(
-        bool_tag, re.compile(r"^(?:true|True|TRUE|false|False|FALSE)$"), list("tTfF"))
-    # integers too: YAML 1.1 reads `seed: 010` as octal 8 and `seed: 1:30` as 90 (base 60),
-    # silently another seed than the one written; here 010 is ten, 0o10 eight, 0x10 sixteen
-    SpecLoader.add_implicit_resolver(
-        int_tag, re.compile(r"^(?:[-+]?[0-9][0-9_]*|0o[0-7_]+|0x[0-9a-fA-F_]+)$"),
-        list("-+0123456789"))
-
-    def integer(loader, node):
-        text = loader.construct_scalar(node).replace("_", "")
-        base = {"0o": 8, "0x": 16}.get(text[:2], 10)
-        return int(text[2:] if base != 10 else text, base)
-
-    SpecLoader.add_constructor(int_tag, integer)
-    SpecLoader.add_implicit_resolver(
-        "tag:yaml.org,2002:float",
-        re.compile(r"""^[-+]?(?:[0-9][0-9_]*(?:\.[0-9_]*)?|\.[0-9_]+)[eE][-+]?[0-9]+$""", re.X),
-        list("-+0123456789."))
-    # YAML 1.1 allows a float that starts with its dot only unsigned (.5): `exposure: -.5`
-    # was the text '-.5', refused as not a number; YAML 1.2 and JSON-minded writers sign it
-    SpecLoader.add_implicit_resolver(
-        "tag:yaml.org,2002:float", re.compile(r"^[-+]\.[0-9][0-9_]*$"), list("-+"))
-    return SpecLoader
 
 
 def parse_spec(data, base_dir=".") -> BatchSpec:
@@ -235,6 +143,7 @@ def parse_spec(data, base_dir=".") -> BatchSpec:
     if not isinstance(scenes, list) or not scenes or not all(isinstance(s, str) and s for s in scenes):
         raise SpecError("'scenes' must be a non-empty list of built-in scene names or file paths, "
                         f"e.g. [\"cornell\"]; got {scenes!r}")
+    _check_scenes_once(scenes, Path(base_dir))
     cameras = _entries(data.get("cameras", ["scene"]), "cameras", samplers.CAMERA_SAMPLERS,
                        samplers.check_camera, picks=True)
     lights = _entries(data.get("lights", ["scene"]), "lights", samplers.LIGHT_SAMPLERS,
@@ -264,6 +173,26 @@ def parse_spec(data, base_dir=".") -> BatchSpec:
     spec.resolved = [resolved_settings(spec.settings, combo)
                      for combo in spec.sweep_combinations()]
     return spec
+
+
+def _check_scenes_once(scenes: list[str], base_dir: Path) -> None:
+    """A scene listed twice (the same name, or the same file however written: `box.obj` and
+    `./box.obj`) is refused, as a sweep value listed twice is: with explicit or the scene's
+    own cameras and lights, every job of the second copy rendered the first's images again
+    under other ids (sampler draws differ by scene index, which a sampler's `count` gives
+    without a copy)."""
+    import os
+
+    seen: dict[str, int] = {}
+    for i, scene in enumerate(scenes):
+        path = job_scene_path(scene, base_dir)
+        same = scene if path is None else os.path.normcase(os.path.abspath(path))
+        if same in seen:
+            raise SpecError(f"scenes[{i}] {scene!r} is scenes[{seen[same]}] "
+                            f"{scenes[seen[same]]!r} again: each of its jobs would render the "
+                            "same scene again under another id; keep one (a sampler's 'count' "
+                            "draws more cameras or lights)")
+        seen[same] = i
 
 
 #: jobs one spec may expand to. Each job is held in memory from the start (~2 KB with its
@@ -400,6 +329,11 @@ def _outputs(value) -> list[Output]:
         if fmt == "exr" and name in VOLUME_BUFFERS:
             raise SpecError(f"output {entry!r}: {name} is a 3D volume (N×N×N cells), which a 2D "
                             f"EXR image cannot hold; write {name}:npy")
+        if fmt == "exr" and name in EIGHT_BIT:  # held 0–255 floats, read as radiance
+            raise SpecError(f"output {entry!r}: {name} is the 8-bit sRGB display image (image's "
+                            "pixels, with alpha), and an EXR is read as linear radiance: write "
+                            f"{name}:npy (its 8-bit values) or image, or hdr:exr / color:exr "
+                            "for the linear radiance")
         outputs.append(Output(name, fmt))
     names = [o.filename for o in outputs]
     if len(set(names)) != len(names):
@@ -457,6 +391,32 @@ def job_scene_path(scene: str, base_dir: Path) -> Path | None:
     return path if path.is_absolute() else Path(base_dir) / path
 
 
+def check_scene_file(index: int, scene: str, base_dir: Path) -> None:
+    """A relative scene path that names no file from the spec's folder, where relative paths
+    are read from, is one line saying so, and naming the path to write where the file is
+    there from the current folder: `wgpu-il batch specs/s.json` with `models/box.obj` (beside
+    `specs/`, as a shell path from the current folder) was "scene file 'specs/models/box.obj'
+    does not exist", the path it had looked in but not why there."""
+    import os
+
+    path = job_scene_path(scene, base_dir)
+    if path is None or Path(scene).is_absolute() or os.path.lexists(path):
+        return
+    folder = str(base_dir) if str(base_dir) not in ("", ".") else "the current folder"
+    here = Path(scene)
+    hint = ""
+    if scene.startswith("~") and Path(scene).expanduser().is_file():
+        # a shell expands ~ on the command line; nothing does in a spec's text
+        hint = (f"; a spec's paths are not expanded as a shell's (~ is no home folder here): "
+                f"write {str(Path(scene).expanduser())!r}")
+    elif here.is_file():
+        rel = Path(os.path.relpath(here.resolve(), Path(base_dir).resolve())).as_posix()
+        hint = (f"; {scene} from the current folder exists: write it as {rel!r} (from the "
+                "spec's folder) or as an absolute path")
+    raise SpecError(f"scenes[{index}] {scene!r}: no such file in {folder}, the spec's folder, "
+                    f"which relative scene paths are read from{hint}")
+
+
 def load_job_scene(scene: str, base_dir: Path):
     """Load a scene by name or path (relative paths: from the spec's folder)."""
     from ..scenes.load import load_scene
@@ -466,10 +426,11 @@ def load_job_scene(scene: str, base_dir: Path):
 
 
 def scene_digest(scene: str, base_dir: Path) -> str | None:
-    """sha256 of a scene file's bytes and, for a .gltf, of the buffer and image files its URIs
-    name (a .obj's .mtl and textures are not followed); None for a built-in scene. The key
-    names the scene by its path only: a scene file edited in place gave a rerun nothing to
-    render, its jobs "done" with the old content."""
+    """sha256 of a scene file's bytes and, for a .gltf or .glb, of the buffer and image files
+    its URIs name, for a .obj, of its .mtl files and their texture maps (each side file's name and
+    bytes); None for a built-in scene. The key names the scene by its path only: a scene file
+    edited in place gave a rerun nothing to render, its jobs "done" with the old content, and
+    so did an .obj's .mtl or texture edited in place until they were followed here."""
     path = job_scene_path(scene, base_dir)
     if path is None:
         return None
@@ -479,11 +440,18 @@ def scene_digest(scene: str, base_dir: Path) -> str | None:
     except OSError:
         return None  # the loader says why, in one line
     sha.update(data)
-    if path.suffix.lower() == ".gltf":
+    if path.suffix.lower() in (".gltf", ".glb"):
+        # the document as the loader reads it (its reader, from the bytes read here): a .glb's
+        # buffers past the first and its images may be files its URIs name too (glTF 4.4),
+        # and were left out; a file naming none keeps the digest of its bytes alone, as
+        # datasets recorded it
+        from ..errors import SceneError
+        from ..scenes.gltf import GltfReader
+
         try:
-            doc = json.loads(data)
-        except (ValueError, RecursionError):
-            doc = {}
+            doc = GltfReader(path, raw=data).doc
+        except SceneError:
+            doc = {}  # the loader says why
         uris = [item.get("uri") for key in ("buffers", "images")
                 for item in (doc.get(key) or []) if isinstance(doc, dict) and isinstance(item, dict)]
         for uri in uris:
@@ -495,6 +463,20 @@ def scene_digest(scene: str, base_dir: Path) -> str | None:
                     sha.update((path.parent / unquote(uri)).read_bytes())
                 except OSError:
                     pass  # the loader said so, or its glTF does not need the file
+    elif path.suffix.lower() == ".obj":
+        from ..scenes.obj import side_files
+
+        # resolved as the loader resolves them (one resolution, scenes/obj.py), each named by
+        # its path from the .obj's folder: a texture renamed is another scene too. An .obj
+        # naming none keeps the digest of its bytes alone, as recorded before.
+        root = path.parent.resolve()
+        for side in side_files(path):
+            try:
+                data = side.read_bytes()
+            except OSError:
+                continue  # the loader says why
+            sha.update(f"{side.relative_to(root).as_posix()}\0{len(data)}\0".encode())
+            sha.update(data)
     return sha.hexdigest()
 
 
@@ -508,6 +490,7 @@ def expand_jobs(spec: BatchSpec) -> list[Job]:
     digits = max(5, len(str(_job_count(spec) - 1)))
     jobs = []
     for scene_index, scene_ref in enumerate(spec.scenes):
+        check_scene_file(scene_index, scene_ref, spec.base_dir)
         scene = load_job_scene(scene_ref, spec.base_dir)
         lo, hi = scene.bounds()
         bounds = (np.asarray(lo, np.float64), np.asarray(hi, np.float64))

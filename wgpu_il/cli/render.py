@@ -10,6 +10,7 @@ from ..errors import SettingsError
 from ..limits import check_render_memory, check_scene_for_gpu
 from ..messages import check_gpu_errors, report
 from ..numeric import check_image, check_render_options
+from ..readback import EIGHT_BIT
 from .common import load_scene_from_args
 from .options import add_render_options, builtin_scene_names, output_path, settings_from_args
 
@@ -58,19 +59,18 @@ def warn_if_one_view(renderer, name: str, views: int):
     views: every per-light pass (RSM, shadow map, VPL maps) writes the same textures view after
     view; the direct light, the IL and blocked IL (low-res and upsampled) are summed over them
     (passes/light_sum.py); the G-buffer and the passes after the light loop run once."""
-    import warnings
-
     from ..light_loop import ONCE_BEFORE_LIGHTS, UPSAMPLING_PASSES, after_lights
+    from ..messages import warn
     from ..passes.light_sum import LOWRES_SUMMED, SUMMED
 
     once = ONCE_BEFORE_LIGHTS + after_lights() + UPSAMPLING_PASSES
     per_view = {o.name for p in renderer.active_passes() if not isinstance(p, once)
                 for o in p.outputs} - set(SUMMED) - set(LOWRES_SUMMED)
     if views > 1 and name in per_view:
-        warnings.warn(f"buffer {name} holds the last of the frame's {views} light views only "
-                      "(a point light has six, one per cube face): render one light with one "
-                      "view (--light spot:... or directional:...) to see it whole, or see each "
-                      "light's own in `wgpu-il view`", stacklevel=2)
+        warn(f"buffer {name} holds the last of the frame's {views} light views only "
+             "(a point light has six, one per cube face): render one light with one "
+             "view (--light spot:... or directional:...) to see it whole, or see each "
+             "light's own in `wgpu-il view`")
 
 
 def run(args):
@@ -90,6 +90,11 @@ def run(args):
     if not folder.is_dir():  # else found only when the finished frame is written
         raise SettingsError(f"-o {out}: folder {folder} does not exist; create it "
                             f"(mkdir -p {folder}) or write elsewhere")
+    if args.buffer in EIGHT_BIT and out.suffix.lower() == ".exr":  # before the render: io.save refuses it
+        raise SettingsError(f"--buffer {args.buffer} is the 8-bit sRGB display image, which an "
+                            f"EXR would hold as linear radiance 0–255: write -o "
+                            f"{out.with_suffix('.png')} or .npy (its 8-bit values), or --buffer "
+                            "hdr (or no --buffer) as .exr for the linear radiance")
     check_render_options(args)
     check_render_memory(args.width, args.height, args.rsm_size, args.shadow_map_size)  # before anything is allocated
     scene = load_scene_from_args(args)
