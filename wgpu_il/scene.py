@@ -426,13 +426,9 @@ class Camera:
     aspect: float | None = None
     znear: float = 0.01
     zfar: float | None = None  # None: infinite far plane (glTF allows it)
-    #: what `--camera NAME` / render(camera="NAME") pick it by: a glTF camera's node name (else
-    #: the camera's own name); "" for a camera made in code (picked by its index)
-    name: str = ""
+    name: str = ""  # what --camera NAME / render(camera=NAME) pick (glTF: its node's name)
 
     def __post_init__(self):
-        if not isinstance(self.name, str):
-            raise SceneError(f"camera name must be a string, got {type(self.name).__name__}")
         self.world_from_camera = matrix4(self.world_from_camera, "camera world_from_camera")
         camera_numbers(self)
         if not (0.0 < self.yfov < math.pi):
