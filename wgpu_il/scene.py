@@ -426,6 +426,7 @@ class Camera:
     aspect: float | None = None
     znear: float = 0.01
     zfar: float | None = None  # None: infinite far plane (glTF allows it)
+    name: str = ""  # what --camera NAME / render(camera=NAME) pick (glTF: its node's name)
 
     def __post_init__(self):
         self.world_from_camera = matrix4(self.world_from_camera, "camera world_from_camera")
