@@ -271,11 +271,16 @@ def warn_of_hard_links(target: Path) -> None:
     global _hard_link_warned
     if _hard_link_warned:
         return
+    import stat
+
     try:
-        links = os.stat(target).st_nlink
+        st = os.stat(target)
     except OSError:
         return
-    if links > 1:
+    links = st.st_nlink
+    # a regular file's links only: a folder in the way (its own "." and its parent's entry:
+    # 2 or more) is refused by the write, and was said to have "1 other hard link(s)" first
+    if stat.S_ISREG(st.st_mode) and links > 1:
         from .messages import warn  # at the caller's line, as every warning of the package
 
         warn(f"{target} has {links - 1} other hard link(s): it is replaced by a new file "
