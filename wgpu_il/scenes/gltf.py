@@ -607,10 +607,9 @@ class GltfReader:
         p = cam.get("perspective", {})
         try:
             pose = posed(world, lambda: node_rotation(self, node_index))
-            # the node's name, as Blender and three.js name a camera object (the camera's own
-            # name is that of its shared lens data), made unique: --camera NAME picks one
-            node = self.entries("nodes")[node_index]
-            base = str(node.get("name") or cam.get("name") or f"camera{cam_index}")
+            # the node's name, as Blender and three.js name a camera object (the camera's own is
+            # its shared lens data's), made unique: --camera NAME picks one
+            base = str(self.entries("nodes")[node_index].get("name") or cam.get("name") or f"camera{cam_index}")
             return Camera(world_from_camera=pose, yfov=float(p["yfov"]),
                           aspect=p.get("aspectRatio"), znear=float(p["znear"]), zfar=p.get("zfar"),
                           name=unique_name(base, used))
