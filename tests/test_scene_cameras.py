@@ -260,3 +260,20 @@ def test_cameras_all_is_held_to_the_job_limit_once_expanded(tmp_path, monkeypatc
                         tmp_path)  # 1 job as counted before loading: accepted
     with pytest.raises(SpecError, match="4 camera\\(s\\) the spec expands past 3 jobs"):
         expand_jobs(parsed)
+
+
+def test_an_empty_camera_name_picks_no_camera():
+    """A camera without a name has name "": camera="" (or --camera name:) picked the first
+    such camera, as if it were its name."""
+    from wgpu_il.arguments import frame_camera
+    from wgpu_il.scene import Scene
+    from wgpu_il.scenes.cameras import SceneCamera, find_camera
+
+    scene = Scene(name="code", cameras=[Camera.look_at((0, 1, 3), (0, 0, 0), name="Front"),
+                                        Camera.look_at((0, 3, 0.1), (0, 0, 0))])
+    with pytest.raises(SettingsError, match=r"camera='': a camera's name is not empty: give "
+                                            r"one of 0 'Front', 1 \(no name\), or its index"):
+        frame_camera(scene, "")
+    with pytest.raises(SettingsError, match=r"^--camera name:: a camera's name is not empty"):
+        find_camera(scene, SceneCamera(""))
+    assert frame_camera(scene, 1) is scene.cameras[1]

@@ -86,6 +86,10 @@ def find_camera(scene: Scene, choice, flag: str = "camera=") -> int:
     if not isinstance(choice, str):
         raise SettingsError(f"{flag} takes a Camera, a scene camera's name (str) or index "
                             f"(int), got {type(choice).__name__}")
+    if not choice:  # every camera without a name has name "": it picked the first of those
+        asked = f"{flag} {NAME_PREFIX}" if flag == "--camera" else asked
+        raise SettingsError(f"{asked}: a camera's name is not empty: give one of "
+                            f"{camera_list(scene)}, or its index")
     found = [i for i, c in enumerate(cameras) if c.name == choice]
     if len(found) > 1:  # only in a scene built in code: the loader makes names unique
         raise SettingsError(f"{asked}: {have}, {len(found)} of them named {choice!r}: pick one "
