@@ -277,3 +277,12 @@ def test_an_empty_camera_name_picks_no_camera():
     with pytest.raises(SettingsError, match=r"^--camera name:: a camera's name is not empty"):
         find_camera(scene, SceneCamera(""))
     assert frame_camera(scene, 1) is scene.cameras[1]
+
+
+def test_a_camera_name_is_a_str():
+    """export-scene writes it as the glTF name, which is a string (a number there is invalid
+    glTF, and --camera NAME, a text, never found it)."""
+    from wgpu_il.errors import SceneError
+
+    with pytest.raises(SceneError, match="camera name must be a str, got int"):
+        Camera(name=3)

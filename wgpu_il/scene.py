@@ -431,6 +431,8 @@ class Camera:
     def __post_init__(self):
         self.world_from_camera = matrix4(self.world_from_camera, "camera world_from_camera")
         camera_numbers(self)
+        if not isinstance(self.name, str):  # export-scene wrote it as the glTF node's name
+            raise SceneError(f"camera name must be a str, got {type(self.name).__name__}")
         if not (0.0 < self.yfov < math.pi):
             raise SceneError(f"camera yfov must be in (0, π) radians, got {self.yfov}")
         if not self.znear > 0:
