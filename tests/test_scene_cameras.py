@@ -286,3 +286,29 @@ def test_a_camera_name_is_a_str():
 
     with pytest.raises(SceneError, match="camera name must be a str, got int"):
         Camera(name=3)
+
+
+def test_an_index_that_is_also_another_cameras_name_is_said(tmp_path, capsys):
+    """--camera 2 is the index 2 (the rule); a scene whose camera 1 is named "2" is told how to
+    pick that one, as the E:T form is, rather than silently rendering another camera."""
+    from argparse import Namespace
+
+    from wgpu_il.cli.common import load_scene_with_camera
+    from wgpu_il.scenes.export import export_gltf
+
+    scene = load_scene(multi_camera_gltf(tmp_path))
+    scene.cameras[1].name = "2"  # Front, "2", Lens, ...
+    path = str(export_gltf(scene, tmp_path / "digits.glb"))
+    for reorder in (True, False):
+        loaded = load_scene_with_camera(Namespace(scene=path, camera="2"), [], reorder=reorder)
+        err = capsys.readouterr().err
+        assert err == ("wgpu-il: warning: --camera 2 is read as the index of camera 'Lens' (2); "
+                       "the scene's camera named '2' is --camera name:2\n"), err
+        assert (loaded.camera.name if reorder else loaded[1]) == ("Lens" if reorder else 2)
+    # the camera named "2" by name, and an index whose camera is itself so named: nothing said
+    assert load_scene_with_camera(Namespace(scene=path, camera="name:2"), []).camera.name == "2"
+    scene.cameras[2].name = "2"
+    scene.cameras[1].name = "Top"
+    path = str(export_gltf(scene, tmp_path / "same.glb"))
+    assert load_scene_with_camera(Namespace(scene=path, camera="2"), []).camera.name == "2"
+    assert capsys.readouterr().err == ""

@@ -48,19 +48,27 @@ def load_scene_with_camera(args, lights: list, reorder: bool = True):
     `scene.camera`; none given, of several cameras, says which is used. `reorder` False (the
     viewer's): (scene, the chosen camera's index or None), the cameras left in their order."""
     from ..scene import Camera
-    from ..scenes.cameras import parse_camera_option, use_camera
+    from ..scenes.cameras import label, parse_camera_option, use_camera
     from ..scenes.load import load_scene
 
     # '' is an error, not left out
     camera = parse_camera_option(args.camera) if args.camera is not None else None
     explicit = camera if isinstance(camera, Camera) else None
     scene = load_scene(args.scene, camera=explicit, lights=lights)
-    if explicit is None and not reorder:
+    if explicit is None:
         from ..scenes.cameras import find_camera
 
-        return scene, (None if camera is None else find_camera(scene, camera))
-    if explicit is None:
-        return use_camera(scene, camera)
+        index = None if camera is None else find_camera(scene, camera)
+        if index is not None and isinstance(camera.choice, int) and any(
+                c.name == args.camera for i, c in enumerate(scene.cameras) if i != index):
+            from ..messages import warning
+
+            # the rule reads whole digits as an index: said, as the E:T form is below, so
+            # that a camera named "2" is not silently another camera's index
+            warning(f"--camera {args.camera} is read as the index of camera "
+                    f"{label(scene.cameras[index], index)}; the scene's camera named "
+                    f"'{args.camera}' is --camera name:{args.camera}")
+        return use_camera(scene, index) if reorder else (scene, index)
     if any(c.name == args.camera for c in scene.cameras[1:]):
         from ..messages import warning
 
