@@ -312,3 +312,25 @@ def test_an_index_that_is_also_another_cameras_name_is_said(tmp_path, capsys):
     path = str(export_gltf(scene, tmp_path / "same.glb"))
     assert load_scene_with_camera(Namespace(scene=path, camera="2"), []).camera.name == "2"
     assert capsys.readouterr().err == ""
+
+
+def test_batch_camera_entries_are_listed_and_a_slip_of_scene_or_all_is_named(tmp_path):
+    """A text entry is a camera's name now (before, anything but "scene" was refused as one):
+    "Scene" and "al" say which keyword was meant, and the messages listing the entries name
+    the new ones."""
+    path = multi_camera_gltf(tmp_path)
+    spec = {"scenes": [path.name], "outputs": ["image"]}
+    for slip, meant in (("Scene", "scene"), ("al", "all"), ("scnee", "scene")):
+        with pytest.raises(SpecError, match=f"none is named '{slip}': .*; did you mean "
+                                            f"\"{meant}\""):
+            expand_jobs(parse_spec({**spec, "cameras": [slip]}, tmp_path))
+    with pytest.raises(SpecError, match=r"did you mean 'Top'\?$"):  # a near camera: its hint
+        expand_jobs(parse_spec({**spec, "cameras": ["Topp"]}, tmp_path))
+    with pytest.raises(SpecError, match=r"^cameras\[0\] must be a mapping, \"scene\", \"all\", "
+                                        r"or a scene camera's name or index, got 1.5$"):
+        parse_spec({**spec, "cameras": [1.5]}, tmp_path)
+    with pytest.raises(SpecError, match=r"\(explicit, sampler, \"scene\", \"all\", or a scene "
+                                        r"camera's name or index\), got \[\]$"):
+        parse_spec({**spec, "cameras": []}, tmp_path)
+    with pytest.raises(SpecError, match=r"^lights\[0\] must be a mapping or \"scene\", got 1.5"):
+        parse_spec({**spec, "lights": [1.5]}, tmp_path)  # the lights' as they were

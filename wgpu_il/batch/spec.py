@@ -264,13 +264,18 @@ def _camera_pick(entry, where: str):
     return None
 
 
+#: the cameras entries beside those of the lights, for the messages that list the entries
+PICKS = ", \"all\", or a scene camera's name or index"
+
+
 def _entries(value, what, sampler_kinds, check_explicit, groups: bool = False,
              picks: bool = False) -> list:
     if isinstance(value, (dict, str)) or (picks and isinstance(value, int)):
         value = [value]
     if not isinstance(value, list) or not value:
-        raise SpecError(f"'{what}' must be a non-empty list of entries (explicit, sampler or "
-                        f"\"scene\"{', or a group' if groups else ''}), got {value!r}")
+        kinds = (f"explicit, sampler, \"scene\"{PICKS}" if picks else
+                 f"explicit, sampler or \"scene\"{', or a group' if groups else ''}")
+        raise SpecError(f"'{what}' must be a non-empty list of entries ({kinds}), got {value!r}")
     entries = []
     for i, entry in enumerate(value):
         where = f"{what}[{i}]"
@@ -307,7 +312,8 @@ def _entries(value, what, sampler_kinds, check_explicit, groups: bool = False,
             except samplers.SamplerError as e:
                 raise SpecError(f"{where}: {e}") from None
         else:
-            raise SpecError(f"{where} must be a mapping or \"scene\", got {entry!r}")
+            kinds = f"a mapping, \"scene\"{PICKS}" if picks else "a mapping or \"scene\""
+            raise SpecError(f"{where} must be {kinds}, got {entry!r}")
     return entries
 
 
@@ -556,9 +562,23 @@ def _scene_cameras(cameras: list, scene, scene_ref: str) -> list:
             try:
                 indices = [find_camera(scene, camera.choice, "camera")]
             except SettingsError as e:
-                raise SpecError(f"cameras: {e}") from None
+                raise SpecError(f"cameras: {e}{_keyword_hint(camera.choice, str(e))}") from None
         out += [{"scene": True, "index": k, "name": scene.cameras[k].name} for k in indices]
     return out
+
+
+def _keyword_hint(choice, message: str) -> str:
+    """"; did you mean "scene" ..." for a name that is a slip of "scene" or "all" (before
+    camera14 a text entry other than "scene" was refused as one; now it is a camera's name, and
+    "Scene" was only "none is named 'Scene'"), unless the message names a near camera."""
+    import difflib
+
+    if not isinstance(choice, str) or "did you mean" in message:
+        return ""
+    meant = {"scene": "the scene's first camera", "all": "every camera of the scene"}
+    near = next(iter(difflib.get_close_matches(choice.lower(), list(meant), n=1, cutoff=0.6)),
+                None)
+    return f"; did you mean \"{near}\" ({meant[near]})?" if near else ""
 
 
 def _realise(entries, seed, scene_index, stream, bounds) -> list[dict]:
