@@ -178,8 +178,17 @@ def test_batch_cameras_pick_the_scenes_own(tmp_path, capsys):
                                   tmp_path))
     assert [j.camera["index"] for j in jobs] == [1, 0, 3]
     assert capsys.readouterr().err == ""
+    # the command says which camera "scene" is; expand_jobs called from Python is quiet, as
+    # render(scene) is (a bare stderr line that no warning filter could silence)
+    from wgpu_il.messages import cli_session
+
     expand_jobs(parse_spec({**spec, "cameras": ["scene"]}, tmp_path))
-    assert "scene has 4 cameras; \"scene\" uses 'Front' (0)" in capsys.readouterr().err
+    assert capsys.readouterr().err == ""
+    with cli_session():
+        expand_jobs(parse_spec({**spec, "cameras": ["scene"]}, tmp_path))
+    assert capsys.readouterr().err == (
+        "wgpu-il: multi.glb: scene has 4 cameras; \"scene\" uses 'Front' (0): a cameras entry "
+        "NAME, INDEX or \"all\" picks others\n")
     with pytest.raises(SpecError, match=r"none is named 'Topp'.*did you mean 'Top'\?"):
         expand_jobs(parse_spec({**spec, "cameras": ["Topp"]}, tmp_path))
     with pytest.raises(SpecError, match=r"indices 0 to 3"):

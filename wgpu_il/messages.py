@@ -127,6 +127,19 @@ def note(text) -> None:
     _stderr_line(f"{PROG}: {one_line(text)}")
 
 
+#: how many cli_sessions are open (a command run inside another's, as the tests do, counts)
+_sessions = 0
+
+
+def command_note(text) -> None:
+    """`note`, from library code that a command runs (batch's expand_jobs): said inside a
+    cli_session only. Called from Python, the same library stays quiet, as render() is about
+    which of several cameras it renders: a bare stderr line there was neither a warning that
+    a filter could silence nor part of the result."""
+    if _sessions:
+        note(text)
+
+
 def _silence_stdout():
     """Point stdout at /dev/null so that the interpreter's final flush cannot fail again."""
     try:
@@ -259,9 +272,12 @@ def cli_session():
         _shown.clear()
         root = logging.getLogger()
         root.addHandler(handler)
+        global _sessions
+        _sessions += 1
         try:
             yield
         finally:
+            _sessions -= 1
             warnings.showwarning = old_show
             sys.unraisablehook = old_hook
             root.removeHandler(handler)

@@ -512,11 +512,12 @@ def expand_jobs(spec: BatchSpec) -> list[Job]:
                             f"past {MAX_JOBS:,} jobs; a batch holds at most that: split it "
                             "into several specs, each with its own --out")
         if {"scene": True} in cameras and len(scene.cameras) > 1:
-            from ..messages import note
+            from ..messages import command_note
             from ..scenes.cameras import label
 
             # once per scene of the spec: the batch renders the first, the others are there
-            note(f"{scene_ref}: scene has {len(scene.cameras)} cameras; \"scene\" uses "
+            # (the command says it; expand_jobs called from Python does not, as render())
+            command_note(f"{scene_ref}: scene has {len(scene.cameras)} cameras; \"scene\" uses "
                  f"{label(scene.cameras[0], 0)}: a cameras entry NAME, INDEX or \"all\" "
                  "picks others")
         wants_own = [light for light in lights if light == {"scene": True}] + [
