@@ -343,3 +343,14 @@ def test_batch_camera_entries_are_listed_and_a_slip_of_scene_or_all_is_named(tmp
         parse_spec({**spec, "cameras": []}, tmp_path)
     with pytest.raises(SpecError, match=r"^lights\[0\] must be a mapping or \"scene\", got 1.5"):
         parse_spec({**spec, "lights": [1.5]}, tmp_path)  # the lights' as they were
+
+
+def test_a_negative_index_on_the_command_line_names_the_indices(tmp_path, capsys):
+    """--camera -1 (Python's "the last") is a name by the rule: the line says what an index
+    is, rather than only that no camera is named '-1'."""
+    code, _, err = run(capsys, "render", str(multi_camera_gltf(tmp_path)), *SMALL, "-o",
+                       str(tmp_path / "x.png"), "--camera", "-1")
+    assert code == 1 and err == (
+        "wgpu-il: error: --camera -1: scene 'multi.glb' has 4 cameras and none is named '-1': "
+        "0 'Front', 1 'Top', 2 'Lens', 3 '1,2,3:0,0,0'; an index is 0 to 3 (0: the first)\n"), err
+    assert not (tmp_path / "x.png").exists()

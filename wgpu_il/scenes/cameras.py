@@ -105,6 +105,8 @@ def find_camera(scene: Scene, choice, flag: str = "camera=") -> int:
     hint = f"; did you mean {near!r}?" if near else ""
     if flag.endswith("=") and choice.isdigit() and int(choice) < len(cameras):
         hint += f"; camera={choice} (an int) picks by index"
+    elif choice[1:].isdigit() and choice[:1] == "-" and not near:  # Python's "the last": no
+        hint += f"; an index is 0 to {len(cameras) - 1} (0: the first)"
     elif not near:  # perhaps no name was meant: the explicit form
         hint += ("; or pass a Camera (Camera.look_at(eye, target))" if flag.endswith("=")
                  else f"; or give a camera as {CAMERA_SPEC}" if flag == "--camera" else "")
