@@ -354,3 +354,33 @@ def test_a_negative_index_on_the_command_line_names_the_indices(tmp_path, capsys
         "wgpu-il: error: --camera -1: scene 'multi.glb' has 4 cameras and none is named '-1': "
         "0 'Front', 1 'Top', 2 'Lens', 3 '1,2,3:0,0,0'; an index is 0 to 3 (0: the first)\n"), err
     assert not (tmp_path / "x.png").exists()
+
+
+def test_many_cameras_of_one_name_are_named_in_linear_time(tmp_path, monkeypatch):
+    """Cameras are named by their nodes, made unique: n nodes named "C" each searched C_2,
+    C_3, ... from 2 (n² lookups: a 1 MB file of 40,000 such nodes took minutes to load). The
+    names are those of that search, a name already taken ("C_3") skipped."""
+    from wgpu_il.scenes import files, gltf
+
+    lookups = []
+
+    class Counting(files.NameSet):
+        def __contains__(self, name):
+            lookups.append(name)
+            return super().__contains__(name)
+
+    monkeypatch.setattr(gltf, "NameSet", Counting)
+    n = 3000
+    b = GltfBuilder()
+    b.mesh()
+    b.add("cameras", {"type": "perspective", "perspective": {"yfov": 0.8, "znear": 0.05}})
+    b.add("nodes", {"mesh": 0})
+    b.add("nodes", {"camera": 0, "name": "C_3"})
+    for _ in range(n):
+        b.add("nodes", {"camera": 0, "name": "C"})
+    b.doc["scenes"] = [{"nodes": list(range(n + 2))}]
+    b.doc["extensionsUsed"] = []
+    scene = load_scene(b.write(tmp_path, "many"), light=None, lights=[])
+    assert [c.name for c in scene.cameras] == (
+        ["C_3", "C", "C_2"] + [f"C_{k}" for k in range(4, n + 2)])
+    assert len(lookups) < 4 * n, len(lookups)

@@ -99,9 +99,26 @@ def decode_image(data: bytes, where: str) -> np.ndarray:
         raise SceneError(f"{where} is not a decodable PNG or JPEG image{why}") from e
 
 
+class NameSet(set):
+    """The names unique_name has given out, with the next suffix to try for each base: a file
+    of n camera (or mesh) nodes of one name tried 2, 3, ... for each, n² in all (40,000
+    nodes named "C", a 1 MB glTF, took minutes to load). Names are never taken back, so every
+    suffix below a base's next one is in use and the names are those of the search from 2."""
+
+    def __init__(self):
+        super().__init__()
+        self.next_suffix: dict[str, int] = {}
+
+
 def unique_name(base: str, used: set) -> str:
-    name, k = base, 2
-    while name in used:
-        name, k = f"{base}_{k}", k + 1
+    """`base`, else `base_2`, `base_3`, ...: the first not in `used` (a NameSet remembers
+    where each base's search ended)."""
+    name = base
+    if name in used:
+        suffixes = getattr(used, "next_suffix", {})
+        k = suffixes.get(base, 2)
+        while (name := f"{base}_{k}") in used:
+            k += 1
+        suffixes[base] = k + 1
     used.add(name)
     return name

@@ -28,7 +28,14 @@ from ..messages import warn
 from ..scene import Camera, Material, Mesh, Scene
 from . import gltf_deform as deform
 from . import gltf_extensions as extensions
-from .files import decode_data_uri, decode_image, read_file, resolve_inside, unique_name
+from .files import (
+    NameSet,
+    decode_data_uri,
+    decode_image,
+    read_file,
+    resolve_inside,
+    unique_name,
+)
 from .gltf_indices import MODE_NAMES, TRIANGLE_MODES, triangle_indices
 from .gltf_lights import GltfLights, node_rotation
 from .gltf_not_drawn import (
@@ -636,7 +643,7 @@ class GltfReader:
 
         lights_of_file = GltfLights(self)
         scene_nodes = set()
-        meshes, cameras, lights, used, camera_names = [], [], [], set(), set()
+        meshes, cameras, lights, used, camera_names = [], [], [], NameSet(), NameSet()
         skipped = 0
         attached = {}  # node index → (meshes, cameras, lights) made for it (animation.py)
         walked = list(self.walk())  # once: the skins' joints may be anywhere in it

@@ -12,7 +12,15 @@ from ..errors import SceneError
 from ..limits import check_image_size
 from ..messages import warn
 from ..scene import Material, Mesh, Scene
-from .files import NoSuchSideFile, decode_image, read_file, resolve_inside, rgba8, unique_name
+from .files import (
+    NameSet,
+    NoSuchSideFile,
+    decode_image,
+    read_file,
+    resolve_inside,
+    rgba8,
+    unique_name,
+)
 
 
 def _read_text(path: Path, where: str) -> str:
@@ -326,7 +334,7 @@ def load_obj(path: Path) -> Scene:
     except Exception as e:  # trimesh raises assorted errors for broken files
         raise SceneError(f"{path.name}: could not be parsed as OBJ: {e} (in {path})") from e
 
-    materials, by_name, meshes, used = [], {}, [], set()
+    materials, by_name, meshes, used = [], {}, [], NameSet()
     for node in tm.graph.nodes_geometry:
         transform, geom_name = tm.graph[node]
         geom = tm.geometry[geom_name]
