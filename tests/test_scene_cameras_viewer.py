@@ -123,3 +123,16 @@ def test_the_window_names_its_camera_at_the_start(x_display, tmp_path):  # noqa:
         "wgpu-il view: camera 'Top' (1 of 4) (e / E: next / previous camera, --camera "
         "NAME|INDEX starts at another)"), proc.stdout
     assert "Traceback" not in proc.stderr
+
+
+def test_a_viewer_camera_that_is_not_a_name_or_index_says_what_is(tmp_path):
+    """The viewer's camera= picks one of the scene's cameras: a Camera (or 2.5) was refused
+    with "takes a Camera, ..., got Camera", which contradicts itself."""
+    from wgpu_il.scene import Camera
+
+    with pytest.raises(SettingsError, match=r"^camera= picks one of the scene's cameras by name "
+                                            r"\(str\) or index \(int\), got Camera \(a Camera of "
+                                            r"your own: put it in scene.cameras"):
+        viewer_of("cornell", camera=Camera.look_at((0, 1, 3), (0, 0, 0)))
+    with pytest.raises(SettingsError, match=r"by name \(str\) or index \(int\), got float$"):
+        viewer_of("cornell", camera=2.5)

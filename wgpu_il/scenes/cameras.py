@@ -84,8 +84,11 @@ def find_camera(scene: Scene, choice, flag: str = "camera=") -> int:
         raise SettingsError(f"{asked}: {have} (indices 0 to {len(cameras) - 1}): "
                             f"{camera_list(scene)}{hint}")
     if not isinstance(choice, str):
-        raise SettingsError(f"{flag} takes a Camera, a scene camera's name (str) or index "
-                            f"(int), got {type(choice).__name__}")
+        # (reached from the Viewer: render() and render_sequence() take a Camera before this)
+        own = (" (a Camera of your own: put it in scene.cameras and pick it by index)"
+               if isinstance(choice, Camera) else "")
+        raise SettingsError(f"{flag} picks one of the scene's cameras by name (str) or index "
+                            f"(int), got {type(choice).__name__}{own}")
     if not choice:  # every camera without a name has name "": it picked the first of those
         asked = f"{flag} {NAME_PREFIX}" if flag == "--camera" else asked
         raise SettingsError(f"{asked}: a camera's name is not empty: give one of "
