@@ -406,9 +406,8 @@ def look_at_matrix(eye, target, up=(0.0, 1.0, 0.0)) -> np.ndarray:
 
 
 def camera_numbers(camera, what: str = "camera") -> None:
-    """A camera's yfov and znear, and zfar and aspect when given, are real numbers: when it is
-    made and (numeric.check_camera) when a frame packs it (a string assigned since met the
-    range checks' `<`)."""
+    """A camera's yfov and znear, and zfar and aspect when given, are real numbers: when it is made
+    and (numeric.check_camera) when a frame packs it (a string assigned since met the range checks' `<`)."""
     for name in ("yfov", "znear", "zfar", "aspect"):
         value = getattr(camera, name)
         if value is not None or name in ("yfov", "znear"):

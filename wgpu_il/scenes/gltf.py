@@ -28,14 +28,7 @@ from ..messages import warn
 from ..scene import Camera, Material, Mesh, Scene
 from . import gltf_deform as deform
 from . import gltf_extensions as extensions
-from .files import (
-    NameSet,
-    decode_data_uri,
-    decode_image,
-    read_file,
-    resolve_inside,
-    unique_name,
-)
+from .files import NameSet, decode_data_uri, decode_image, read_file, resolve_inside, unique_name
 from .gltf_indices import MODE_NAMES, TRIANGLE_MODES, triangle_indices
 from .gltf_lights import GltfLights, node_rotation
 from .gltf_not_drawn import (
@@ -616,8 +609,7 @@ class GltfReader:
             pose = posed(world, lambda: node_rotation(self, node_index))
             # the node's name, as Blender and three.js name a camera object (the camera's own
             # name is that of its shared lens data), made unique: --camera NAME picks one
-            node = self.entries("nodes")[node_index]
-            base = str(node.get("name") or cam.get("name") or f"camera{cam_index}")
+            base = str(self.entries("nodes")[node_index].get("name") or cam.get("name") or f"camera{cam_index}")
             return Camera(world_from_camera=pose, yfov=float(p["yfov"]),
                           aspect=p.get("aspectRatio"), znear=float(p["znear"]), zfar=p.get("zfar"),
                           name=unique_name(base, used))
