@@ -333,6 +333,8 @@ def test_batch_camera_entries_are_listed_and_a_slip_of_scene_or_all_is_named(tmp
         with pytest.raises(SpecError, match=f"none is named '{slip}': .*; did you mean "
                                             f"\"{meant}\""):
             expand_jobs(parse_spec({**spec, "cameras": [slip]}, tmp_path))
+    with pytest.raises(SpecError, match=r"none is named 'Scene': [^;]*$"):  # a name on purpose
+        expand_jobs(parse_spec({**spec, "cameras": [{"scene": "Scene"}]}, tmp_path))
     with pytest.raises(SpecError, match=r"did you mean 'Top'\?$"):  # a near camera: its hint
         expand_jobs(parse_spec({**spec, "cameras": ["Topp"]}, tmp_path))
     with pytest.raises(SpecError, match=r"^cameras\[0\] must be a mapping, \"scene\", \"all\", "

@@ -241,6 +241,8 @@ class CameraPick:
 
     choice: str | int | None = None
     every: bool = False
+    #: given as {"scene": NAME}: a camera's name on purpose, never a slip of "scene" or "all"
+    keyed: bool = False
 
 
 def _camera_pick(entry, where: str):
@@ -254,7 +256,7 @@ def _camera_pick(entry, where: str):
                 isinstance(entry, int) and not isinstance(entry, bool) and entry >= 0):
             raise SpecError(f"{where}: {{\"scene\": ...}} takes true, a camera's name or its "
                             f"index ≥ 0, got {entry!r}")
-        return CameraPick(entry)
+        return CameraPick(entry, keyed=True)
     if isinstance(entry, str) and entry and entry != "scene":
         return CameraPick(entry)
     if isinstance(entry, int) and not isinstance(entry, bool):
@@ -563,7 +565,7 @@ def _scene_cameras(cameras: list, scene, scene_ref: str) -> list:
             try:
                 indices = [find_camera(scene, camera.choice, "camera")]
             except SettingsError as e:
-                raise SpecError(f"cameras: {e}{_keyword_hint(camera.choice, str(e))}") from None
+                raise SpecError(f"cameras: {e}{'' if camera.keyed else _keyword_hint(camera.choice, str(e))}") from None
         out += [{"scene": True, "index": k, "name": scene.cameras[k].name} for k in indices]
     return out
 
