@@ -178,8 +178,17 @@ def test_batch_cameras_pick_the_scenes_own(tmp_path, capsys):
                                   tmp_path))
     assert [j.camera["index"] for j in jobs] == [1, 0, 3]
     assert capsys.readouterr().err == ""
+    # the command says which camera "scene" is; expand_jobs called from Python is quiet, as
+    # render(scene) is (a bare stderr line that no warning filter could silence)
+    from wgpu_il.messages import cli_session
+
     expand_jobs(parse_spec({**spec, "cameras": ["scene"]}, tmp_path))
-    assert "scene has 4 cameras; \"scene\" uses 'Front' (0)" in capsys.readouterr().err
+    assert capsys.readouterr().err == ""
+    with cli_session():
+        expand_jobs(parse_spec({**spec, "cameras": ["scene"]}, tmp_path))
+    assert capsys.readouterr().err == (
+        "wgpu-il: multi.glb: scene has 4 cameras; \"scene\" uses 'Front' (0): a cameras entry "
+        "NAME, INDEX or \"all\" picks others\n")
     with pytest.raises(SpecError, match=r"none is named 'Topp'.*did you mean 'Top'\?"):
         expand_jobs(parse_spec({**spec, "cameras": ["Topp"]}, tmp_path))
     with pytest.raises(SpecError, match=r"indices 0 to 3"):
@@ -260,3 +269,120 @@ def test_cameras_all_is_held_to_the_job_limit_once_expanded(tmp_path, monkeypatc
                         tmp_path)  # 1 job as counted before loading: accepted
     with pytest.raises(SpecError, match="4 camera\\(s\\) the spec expands past 3 jobs"):
         expand_jobs(parsed)
+
+
+def test_an_empty_camera_name_picks_no_camera():
+    """A camera without a name has name "": camera="" (or --camera name:) picked the first
+    such camera, as if it were its name."""
+    from wgpu_il.arguments import frame_camera
+    from wgpu_il.scene import Scene
+    from wgpu_il.scenes.cameras import SceneCamera, find_camera
+
+    scene = Scene(name="code", cameras=[Camera.look_at((0, 1, 3), (0, 0, 0), name="Front"),
+                                        Camera.look_at((0, 3, 0.1), (0, 0, 0))])
+    with pytest.raises(SettingsError, match=r"camera='': a camera's name is not empty: give "
+                                            r"one of 0 'Front', 1 \(no name\), or its index"):
+        frame_camera(scene, "")
+    with pytest.raises(SettingsError, match=r"^--camera name:: a camera's name is not empty"):
+        find_camera(scene, SceneCamera(""))
+    assert frame_camera(scene, 1) is scene.cameras[1]
+
+
+def test_a_camera_name_is_a_str():
+    """export-scene writes it as the glTF name, which is a string (a number there is invalid
+    glTF, and --camera NAME, a text, never found it)."""
+    from wgpu_il.errors import SceneError
+
+    with pytest.raises(SceneError, match="camera name must be a str, got int"):
+        Camera(name=3)
+
+
+def test_an_index_that_is_also_another_cameras_name_is_said(tmp_path, capsys):
+    """--camera 2 is the index 2 (the rule); a scene whose camera 1 is named "2" is told how to
+    pick that one, as the E:T form is, rather than silently rendering another camera."""
+    from argparse import Namespace
+
+    from wgpu_il.cli.common import load_scene_with_camera
+    from wgpu_il.scenes.export import export_gltf
+
+    scene = load_scene(multi_camera_gltf(tmp_path))
+    scene.cameras[1].name = "2"  # Front, "2", Lens, ...
+    path = str(export_gltf(scene, tmp_path / "digits.glb"))
+    for reorder in (True, False):
+        loaded = load_scene_with_camera(Namespace(scene=path, camera="2"), [], reorder=reorder)
+        err = capsys.readouterr().err
+        assert err == ("wgpu-il: warning: --camera 2 is read as the index of camera 'Lens' (2); "
+                       "the scene's camera named '2' is --camera name:2\n"), err
+        assert (loaded.camera.name if reorder else loaded[1]) == ("Lens" if reorder else 2)
+    # the camera named "2" by name, and an index whose camera is itself so named: nothing said
+    assert load_scene_with_camera(Namespace(scene=path, camera="name:2"), []).camera.name == "2"
+    scene.cameras[2].name = "2"
+    scene.cameras[1].name = "Top"
+    path = str(export_gltf(scene, tmp_path / "same.glb"))
+    assert load_scene_with_camera(Namespace(scene=path, camera="2"), []).camera.name == "2"
+    assert capsys.readouterr().err == ""
+
+
+def test_batch_camera_entries_are_listed_and_a_slip_of_scene_or_all_is_named(tmp_path):
+    """A text entry is a camera's name now (before, anything but "scene" was refused as one):
+    "Scene" and "al" say which keyword was meant, and the messages listing the entries name
+    the new ones."""
+    path = multi_camera_gltf(tmp_path)
+    spec = {"scenes": [path.name], "outputs": ["image"]}
+    for slip, meant in (("Scene", "scene"), ("al", "all"), ("scnee", "scene")):
+        with pytest.raises(SpecError, match=f"none is named '{slip}': .*; did you mean "
+                                            f"\"{meant}\""):
+            expand_jobs(parse_spec({**spec, "cameras": [slip]}, tmp_path))
+    with pytest.raises(SpecError, match=r"none is named 'Scene': [^;]*$"):  # a name on purpose
+        expand_jobs(parse_spec({**spec, "cameras": [{"scene": "Scene"}]}, tmp_path))
+    with pytest.raises(SpecError, match=r"did you mean 'Top'\?$"):  # a near camera: its hint
+        expand_jobs(parse_spec({**spec, "cameras": ["Topp"]}, tmp_path))
+    with pytest.raises(SpecError, match=r"^cameras\[0\] must be a mapping, \"scene\", \"all\", "
+                                        r"or a scene camera's name or index, got 1.5$"):
+        parse_spec({**spec, "cameras": [1.5]}, tmp_path)
+    with pytest.raises(SpecError, match=r"\(explicit, sampler, \"scene\", \"all\", or a scene "
+                                        r"camera's name or index\), got \[\]$"):
+        parse_spec({**spec, "cameras": []}, tmp_path)
+    with pytest.raises(SpecError, match=r"^lights\[0\] must be a mapping or \"scene\", got 1.5"):
+        parse_spec({**spec, "lights": [1.5]}, tmp_path)  # the lights' as they were
+
+
+def test_a_negative_index_on_the_command_line_names_the_indices(tmp_path, capsys):
+    """--camera -1 (Python's "the last") is a name by the rule: the line says what an index
+    is, rather than only that no camera is named '-1'."""
+    code, _, err = run(capsys, "render", str(multi_camera_gltf(tmp_path)), *SMALL, "-o",
+                       str(tmp_path / "x.png"), "--camera", "-1")
+    assert code == 1 and err == (
+        "wgpu-il: error: --camera -1: scene 'multi.glb' has 4 cameras and none is named '-1': "
+        "0 'Front', 1 'Top', 2 'Lens', 3 '1,2,3:0,0,0'; an index is 0 to 3 (0: the first)\n"), err
+    assert not (tmp_path / "x.png").exists()
+
+
+def test_many_cameras_of_one_name_are_named_in_linear_time(tmp_path, monkeypatch):
+    """Cameras are named by their nodes, made unique: n nodes named "C" each searched C_2,
+    C_3, ... from 2 (n² lookups: a 1 MB file of 40,000 such nodes took minutes to load). The
+    names are those of that search, a name already taken ("C_3") skipped."""
+    from wgpu_il.scenes import files, gltf
+
+    lookups = []
+
+    class Counting(files.NameSet):
+        def __contains__(self, name):
+            lookups.append(name)
+            return super().__contains__(name)
+
+    monkeypatch.setattr(gltf, "NameSet", Counting)
+    n = 3000
+    b = GltfBuilder()
+    b.mesh()
+    b.add("cameras", {"type": "perspective", "perspective": {"yfov": 0.8, "znear": 0.05}})
+    b.add("nodes", {"mesh": 0})
+    b.add("nodes", {"camera": 0, "name": "C_3"})
+    for _ in range(n):
+        b.add("nodes", {"camera": 0, "name": "C"})
+    b.doc["scenes"] = [{"nodes": list(range(n + 2))}]
+    b.doc["extensionsUsed"] = []
+    scene = load_scene(b.write(tmp_path, "many"), light=None, lights=[])
+    assert [c.name for c in scene.cameras] == (
+        ["C_3", "C", "C_2"] + [f"C_{k}" for k in range(4, n + 2)])
+    assert len(lookups) < 4 * n, len(lookups)

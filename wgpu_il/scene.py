@@ -406,9 +406,8 @@ def look_at_matrix(eye, target, up=(0.0, 1.0, 0.0)) -> np.ndarray:
 
 
 def camera_numbers(camera, what: str = "camera") -> None:
-    """A camera's yfov and znear, and zfar and aspect when given, are real numbers: when it is
-    made and (numeric.check_camera) when a frame packs it (a string assigned since met the
-    range checks' `<`)."""
+    """A camera's yfov and znear, and zfar and aspect when given, are real numbers: when it is made
+    and (numeric.check_camera) when a frame packs it (a string assigned since met the range checks' `<`)."""
     for name in ("yfov", "znear", "zfar", "aspect"):
         value = getattr(camera, name)
         if value is not None or name in ("yfov", "znear"):
@@ -431,6 +430,8 @@ class Camera:
     def __post_init__(self):
         self.world_from_camera = matrix4(self.world_from_camera, "camera world_from_camera")
         camera_numbers(self)
+        if not isinstance(self.name, str):  # export-scene wrote it as the glTF node's name
+            raise SceneError(f"camera name must be a str, got {type(self.name).__name__}")
         if not (0.0 < self.yfov < math.pi):
             raise SceneError(f"camera yfov must be in (0, π) radians, got {self.yfov}")
         if not self.znear > 0:

@@ -241,6 +241,8 @@ class CameraPick:
 
     choice: str | int | None = None
     every: bool = False
+    #: given as {"scene": NAME}: a camera's name on purpose, never a slip of "scene" or "all"
+    keyed: bool = False
 
 
 def _camera_pick(entry, where: str):
@@ -254,7 +256,7 @@ def _camera_pick(entry, where: str):
                 isinstance(entry, int) and not isinstance(entry, bool) and entry >= 0):
             raise SpecError(f"{where}: {{\"scene\": ...}} takes true, a camera's name or its "
                             f"index ≥ 0, got {entry!r}")
-        return CameraPick(entry)
+        return CameraPick(entry, keyed=True)
     if isinstance(entry, str) and entry and entry != "scene":
         return CameraPick(entry)
     if isinstance(entry, int) and not isinstance(entry, bool):
@@ -264,13 +266,18 @@ def _camera_pick(entry, where: str):
     return None
 
 
+#: the cameras entries beside those of the lights, for the messages that list the entries
+PICKS = ", \"all\", or a scene camera's name or index"
+
+
 def _entries(value, what, sampler_kinds, check_explicit, groups: bool = False,
              picks: bool = False) -> list:
     if isinstance(value, (dict, str)) or (picks and isinstance(value, int)):
         value = [value]
     if not isinstance(value, list) or not value:
-        raise SpecError(f"'{what}' must be a non-empty list of entries (explicit, sampler or "
-                        f"\"scene\"{', or a group' if groups else ''}), got {value!r}")
+        kinds = (f"explicit, sampler, \"scene\"{PICKS}" if picks else
+                 f"explicit, sampler or \"scene\"{', or a group' if groups else ''}")
+        raise SpecError(f"'{what}' must be a non-empty list of entries ({kinds}), got {value!r}")
     entries = []
     for i, entry in enumerate(value):
         where = f"{what}[{i}]"
@@ -307,7 +314,8 @@ def _entries(value, what, sampler_kinds, check_explicit, groups: bool = False,
             except samplers.SamplerError as e:
                 raise SpecError(f"{where}: {e}") from None
         else:
-            raise SpecError(f"{where} must be a mapping or \"scene\", got {entry!r}")
+            kinds = f"a mapping, \"scene\"{PICKS}" if picks else "a mapping or \"scene\""
+            raise SpecError(f"{where} must be {kinds}, got {entry!r}")
     return entries
 
 
@@ -506,11 +514,12 @@ def expand_jobs(spec: BatchSpec) -> list[Job]:
                             f"past {MAX_JOBS:,} jobs; a batch holds at most that: split it "
                             "into several specs, each with its own --out")
         if {"scene": True} in cameras and len(scene.cameras) > 1:
-            from ..messages import note
+            from ..messages import command_note
             from ..scenes.cameras import label
 
             # once per scene of the spec: the batch renders the first, the others are there
-            note(f"{scene_ref}: scene has {len(scene.cameras)} cameras; \"scene\" uses "
+            # (the command says it; expand_jobs called from Python does not, as render())
+            command_note(f"{scene_ref}: scene has {len(scene.cameras)} cameras; \"scene\" uses "
                  f"{label(scene.cameras[0], 0)}: a cameras entry NAME, INDEX or \"all\" "
                  "picks others")
         wants_own = [light for light in lights if light == {"scene": True}] + [
@@ -556,9 +565,23 @@ def _scene_cameras(cameras: list, scene, scene_ref: str) -> list:
             try:
                 indices = [find_camera(scene, camera.choice, "camera")]
             except SettingsError as e:
-                raise SpecError(f"cameras: {e}") from None
+                raise SpecError(f"cameras: {e}{'' if camera.keyed else _keyword_hint(camera.choice, str(e))}") from None
         out += [{"scene": True, "index": k, "name": scene.cameras[k].name} for k in indices]
     return out
+
+
+def _keyword_hint(choice, message: str) -> str:
+    """"; did you mean "scene" ..." for a name that is a slip of "scene" or "all" (before
+    camera14 a text entry other than "scene" was refused as one; now it is a camera's name, and
+    "Scene" was only "none is named 'Scene'"), unless the message names a near camera."""
+    import difflib
+
+    if not isinstance(choice, str) or "did you mean" in message:
+        return ""
+    meant = {"scene": "the scene's first camera", "all": "every camera of the scene"}
+    near = next(iter(difflib.get_close_matches(choice.lower(), list(meant), n=1, cutoff=0.6)),
+                None)
+    return f"; did you mean \"{near}\" ({meant[near]})?" if near else ""
 
 
 def _realise(entries, seed, scene_index, stream, bounds) -> list[dict]:

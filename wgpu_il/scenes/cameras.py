@@ -84,8 +84,15 @@ def find_camera(scene: Scene, choice, flag: str = "camera=") -> int:
         raise SettingsError(f"{asked}: {have} (indices 0 to {len(cameras) - 1}): "
                             f"{camera_list(scene)}{hint}")
     if not isinstance(choice, str):
-        raise SettingsError(f"{flag} takes a Camera, a scene camera's name (str) or index "
-                            f"(int), got {type(choice).__name__}")
+        # (reached from the Viewer: render() and render_sequence() take a Camera before this)
+        own = (" (a Camera of your own: put it in scene.cameras and pick it by index)"
+               if isinstance(choice, Camera) else "")
+        raise SettingsError(f"{flag} picks one of the scene's cameras by name (str) or index "
+                            f"(int), got {type(choice).__name__}{own}")
+    if not choice:  # every camera without a name has name "": it picked the first of those
+        asked = f"{flag} {NAME_PREFIX}" if flag == "--camera" else asked
+        raise SettingsError(f"{asked}: a camera's name is not empty: give one of "
+                            f"{camera_list(scene)}, or its index")
     found = [i for i, c in enumerate(cameras) if c.name == choice]
     if len(found) > 1:  # only in a scene built in code: the loader makes names unique
         raise SettingsError(f"{asked}: {have}, {len(found)} of them named {choice!r}: pick one "
@@ -101,6 +108,8 @@ def find_camera(scene: Scene, choice, flag: str = "camera=") -> int:
     hint = f"; did you mean {near!r}?" if near else ""
     if flag.endswith("=") and choice.isdigit() and int(choice) < len(cameras):
         hint += f"; camera={choice} (an int) picks by index"
+    elif choice[1:].isdigit() and choice[:1] == "-" and not near:  # Python's "the last": no
+        hint += f"; an index is 0 to {len(cameras) - 1} (0: the first)"
     elif not near:  # perhaps no name was meant: the explicit form
         hint += ("; or pass a Camera (Camera.look_at(eye, target))" if flag.endswith("=")
                  else f"; or give a camera as {CAMERA_SPEC}" if flag == "--camera" else "")
