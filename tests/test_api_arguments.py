@@ -428,3 +428,57 @@ def test_frames_compare_by_identity_so_lists_of_them_work(renderer, cornell):
     assert frames.index(frames[1]) == 1 and frames[0] != frames[1] and frames[0] == frames[0]
     assert len({frames[0], frames[1]}) == 2
     assert np.array_equal(frames[0].color, frames[1].color)  # what comparing their images is
+
+
+def _fake_cgroups(tmp_path, monkeypatch, cgroup_lines, files, meminfo):
+    """A /proc/self/cgroup, a cgroup tree and a /proc/meminfo of the test's (limits' paths)."""
+    from wgpu_il import limits
+
+    (tmp_path / "cgroup").write_text("\n".join(cgroup_lines) + "\n")
+    for rel, value in files.items():
+        path = tmp_path / "fs" / rel
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_text(f"{value}\n")
+    monkeypatch.setattr(limits, "PROC_CGROUP", str(tmp_path / "cgroup"))
+    monkeypatch.setattr(limits, "CGROUP_ROOT", str(tmp_path / "fs"))
+    monkeypatch.setattr(limits, "_meminfo", lambda key: meminfo[key])
+    monkeypatch.delenv(limits.BUDGET_ENV, raising=False)
+
+
+GIB = 1 << 30
+
+
+@pytest.mark.parametrize("version", ["v2", "v1"])
+def test_a_containers_memory_limit_is_its_machines_memory(tmp_path, monkeypatch, version):
+    """In a container of 2 GiB on a 64 GiB host, /proc/meminfo shows the host: frames up to
+    32 GiB passed the settings' check, for the OOM killer to end. The tightest limit over the
+    process's cgroup and its parents is the total, and limit − usage caps what is free."""
+    from wgpu_il import limits
+
+    if version == "v2":
+        lines = ["0::/ci/job"]
+        files = {"memory.max": "max", "ci/memory.max": 2 * GIB, "ci/job/memory.max": "max",
+                 "ci/job/memory.current": GIB // 2, "ci/memory.current": GIB // 2 + 1}
+    else:
+        lines = ["5:cpu,cpuacct:/", "4:memory:/ci/job", "0::/"]
+        files = {"memory/ci/job/memory.limit_in_bytes": 2 * GIB,
+                 "memory/ci/job/memory.usage_in_bytes": GIB // 2,
+                 "memory/memory.limit_in_bytes": 9223372036854771712}  # v1's "no limit"
+    _fake_cgroups(tmp_path, monkeypatch, lines, files,
+                  {"MemTotal": 64 * GIB, "MemAvailable": 60 * GIB})
+    assert limits._total_memory() == 2 * GIB
+    assert limits.settings_memory_budget() <= GIB  # half of the container, not of the host
+    assert limits._available_memory() in (GIB + GIB // 2, GIB + GIB // 2 - 1)
+    assert limits.memory_budget() <= (GIB + GIB // 2) // 2
+
+
+def test_no_cgroup_limit_leaves_the_machines_memory(tmp_path, monkeypatch):
+    from wgpu_il import limits
+
+    _fake_cgroups(tmp_path, monkeypatch, ["4:memory:/a", "0::/a"],
+                  {"memory/a/memory.limit_in_bytes": 9223372036854771712, "a/memory.max": "max",
+                   "a/memory.current": 5 * GIB},
+                  {"MemTotal": 8 * GIB, "MemAvailable": 3 * GIB})
+    assert limits._total_memory() == 8 * GIB and limits._available_memory() == 3 * GIB
+    monkeypatch.setattr(limits, "PROC_CGROUP", str(tmp_path / "missing"))  # no cgroups at all
+    assert limits._total_memory() == 8 * GIB and limits._available_memory() == 3 * GIB

@@ -43,12 +43,68 @@ def _meminfo(key: str) -> int | None:
     return None
 
 
+#: where this process's control groups are named, and where their files are: a container's
+#: memory limit (`docker run --memory 2g`, a CI runner's) is its machine's memory, while
+#: /proc/meminfo shows the host's (64 GiB host, 2 GiB container: frames of up to 32 GiB were
+#: allowed without a word, then ended by the OOM killer)
+PROC_CGROUP = "/proc/self/cgroup"
+CGROUP_ROOT = "/sys/fs/cgroup"
+#: cgroup v1's "no limit" is 2^63 rounded down to a page; anything this large is none
+_NO_LIMIT = 1 << 60
+
+
+def _read_int(path: str) -> int | None:
+    try:
+        with open(path) as f:
+            text = f.read().strip()
+    except OSError:
+        return None
+    return int(text) if text.isdigit() else None  # v2's "max": no limit
+
+
+def _cgroup_memory() -> tuple[int, int | None] | None:
+    """(limit, usage) in bytes of the tightest memory limit over this process's cgroup and its
+    parents (v2: memory.max / memory.current; v1: the memory controller's limit_in_bytes /
+    usage_in_bytes); None without one, or where none can be read."""
+    try:
+        with open(PROC_CGROUP) as f:
+            lines = f.read().splitlines()
+    except OSError:
+        return None
+    best = None
+    for line in lines:
+        hierarchy, _, rest = line.partition(":")
+        controllers, _, path = rest.partition(":")
+        if hierarchy == "0" and controllers == "":
+            folder, files = CGROUP_ROOT, ("memory.max", "memory.current")
+        elif "memory" in controllers.split(","):
+            folder, files = f"{CGROUP_ROOT}/memory", ("memory.limit_in_bytes", "memory.usage_in_bytes")
+        else:
+            continue
+        parts = [q for q in path.split("/") if q]
+        for depth in range(len(parts), -1, -1):  # the group itself, then each parent
+            here = "/".join([folder, *parts[:depth]])
+            limit = _read_int(f"{here}/{files[0]}")
+            if limit is not None and 0 < limit < _NO_LIMIT and (best is None or limit < best[0]):
+                best = (limit, _read_int(f"{here}/{files[1]}"))
+    return best
+
+
 def _available_memory() -> int | None:
-    return _meminfo("MemAvailable")
+    """What is free now: MemAvailable, or less under a cgroup's limit (its limit − its usage)."""
+    available, group = _meminfo("MemAvailable"), _cgroup_memory()
+    if group is not None and group[1] is not None:
+        free = max(group[0] - group[1], 0)
+        available = free if available is None else min(available, free)
+    return available
 
 
 def _total_memory() -> int | None:
-    return _meminfo("MemTotal")
+    """This machine's memory: MemTotal, or a cgroup's limit where that is smaller."""
+    total, group = _meminfo("MemTotal"), _cgroup_memory()
+    if group is not None:
+        total = group[0] if total is None else min(total, group[0])
+    return total
 
 
 def _budget_from_env() -> int | None:
