@@ -159,6 +159,12 @@ def drop_removed(pass_cache: dict, textures) -> bool:
     return bool(gone)
 
 
+def after_lights() -> tuple[type, ...]:
+    """The passes recorded once after the light loop (light_loop.py): AFTER_LIGHTS and every
+    added pass."""
+    return AFTER_LIGHTS + tuple(_added)
+
+
 def added_passes() -> tuple[type, ...]:
     """The added pass classes (recorded once per frame, after the lights: light_loop.py)."""
     return tuple(_added)

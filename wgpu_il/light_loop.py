@@ -5,7 +5,7 @@ docs/ARCHITECTURE.md, "Several lights per frame"."""
 
 from __future__ import annotations
 
-from .frame_passes import AFTER_LIGHTS, added_passes
+from .frame_passes import after_lights
 from .frame_replay import record_pass
 from .passes.base import shadows_on
 from .passes.blocked import BlockedLightPass, StructureBuildPass
@@ -21,10 +21,10 @@ from .view_structures import builds_per_view
 
 #: passes recorded once per frame however many lights there are (before and after the light
 #: loop): the G-buffer and the world-space shadow structure's build (a light-space structure's
-#: is per light view: view_structures.py); the second bounce, temporal filter, composite and
-#: tonemap of the light-summed textures. Every other pass runs once per light.
+#: is per light view: view_structures.py); after it, frame_passes.after_lights(): the second
+#: bounce, temporal filter, composite and tonemap of the light-summed textures, and the passes
+#: added by register_pass. Every other pass runs once per light.
 ONCE_BEFORE_LIGHTS = (GBufferPass, StructureBuildPass)
-ONCE_AFTER_LIGHTS = AFTER_LIGHTS  # frame_passes.py: where an added pass may go
 #: with several light views, recorded once on the punctual views' low-res sums (light_sum.py)
 UPSAMPLING_PASSES = (BilateralUpsamplePass, NearUpsamplePass, FarUpsamplePass, BlockedBlurPass)
 #: what a light over the `max_il_lights` budget records: its direct light only
@@ -33,12 +33,6 @@ DIRECT_PASSES = (ShadowMapPass, DirectLightPass, DirectTracedPass)
 #: shadowed direct light (UnshadowedDirectPass instead) and its blocked IL
 SHADOW_PASSES = (ShadowMapPass, DirectLightPass, DirectTracedPass, BlockedLightPass,
                  BlockedBlurPass, StructureBuildPass)
-
-
-def after_lights() -> tuple:
-    """The passes recorded once after the light loop: ONCE_AFTER_LIGHTS and every pass added
-    by frame_passes.register_pass."""
-    return ONCE_AFTER_LIGHTS + added_passes()
 
 
 def record_light_views(renderer, encoder, contexts):

@@ -59,7 +59,8 @@ def warn_if_one_view(renderer, name: str, views: int):
     views: every per-light pass (RSM, shadow map, VPL maps) writes the same textures view after
     view; the direct light, the IL and blocked IL (low-res and upsampled) are summed over them
     (passes/light_sum.py); the G-buffer and the passes after the light loop run once."""
-    from ..light_loop import ONCE_BEFORE_LIGHTS, UPSAMPLING_PASSES, after_lights
+    from ..frame_passes import after_lights
+    from ..light_loop import ONCE_BEFORE_LIGHTS, UPSAMPLING_PASSES
     from ..messages import warn
     from ..passes.light_sum import LOWRES_SUMMED, SUMMED
 
