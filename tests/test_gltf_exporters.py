@@ -394,20 +394,12 @@ def _signed_draco(values, normalized_flag, data_type=1, attribute_id=5):
     return bytes(encoded)
 
 
-@pytest.mark.parametrize("draco_flag", [True, False])
-def test_draco_signed_normalized_uvs_follow_the_accessor_whatever_dracos_flag(tmp_path, draco_flag):
-    """A BYTE normalized TEXCOORD_0 (KHR_mesh_quantization) in Draco DT_INT8 data: DracoPy
-    hands signed Draco attributes over as floats, divided by 127 only when the encoder set
-    Draco's own normalized flag. Without that flag the UVs came out as 0..100 instead of
-    0..100/127; the accessor ("must match the decompressed data") now decides."""
-    DracoPy = pytest.importorskip("DracoPy")
+def _draco_uv_gltf(tmp_path, encoded, decoded):
+    """A glTF of one Draco triangle whose TEXCOORD_0 (Draco id 5) has a BYTE normalized accessor
+    (KHR_mesh_quantization), from `encoded` (and its DracoPy decoding, for POSITION's id)."""
+    import DracoPy
     from test_loader import GltfBuilder
 
-    stored = np.int8([[0, 0], [100, 0], [0, 50]])
-    encoded = _signed_draco(stored, draco_flag)
-    decoded = DracoPy.decode(encoded)
-    raw = np.asarray(decoded.get_attribute_by_unique_id(5)["data"]).reshape(3, 2)
-    np.testing.assert_allclose(raw, stored / 127 if draco_flag else stored, rtol=1e-6)  # as DracoPy gives
     b = GltfBuilder()
     ids = {"POSITION": decoded.get_attribute_by_type(DracoPy.AttributeType.POSITION)["unique_id"],
            "TEXCOORD_0": 5}
@@ -421,9 +413,26 @@ def test_draco_signed_normalized_uvs_follow_the_accessor_whatever_dracos_flag(tm
     b.add("nodes", {"mesh": b.mesh(prim)})
     b.doc["extensionsUsed"] = b.doc["extensionsRequired"] = ["KHR_draco_mesh_compression",
                                                              "KHR_mesh_quantization"]
+    return b.write(tmp_path)
+
+
+@pytest.mark.parametrize("draco_flag", [True, False])
+def test_draco_signed_normalized_uvs_follow_the_accessor_whatever_dracos_flag(tmp_path, draco_flag):
+    """A BYTE normalized TEXCOORD_0 (KHR_mesh_quantization) in Draco DT_INT8 data: DracoPy
+    hands signed Draco attributes over as floats, divided by 127 only when the encoder set
+    Draco's own normalized flag. Without that flag the UVs came out as 0..100 instead of
+    0..100/127; the accessor ("must match the decompressed data") now decides."""
+    DracoPy = pytest.importorskip("DracoPy")
+
+    stored = np.int8([[0, 0], [100, 0], [0, 50]])
+    encoded = _signed_draco(stored, draco_flag)
+    decoded = DracoPy.decode(encoded)
+    raw = np.asarray(decoded.get_attribute_by_unique_id(5)["data"]).reshape(3, 2)
+    np.testing.assert_allclose(raw, stored / 127 if draco_flag else stored, rtol=1e-6)  # as DracoPy gives
+    path = _draco_uv_gltf(tmp_path, encoded, decoded)
     with warnings.catch_warnings():
         warnings.simplefilter("error")  # told apart: nothing to say
-        mesh, = load_scene(b.write(tmp_path), light=LIGHT).meshes
+        mesh, = load_scene(path, light=LIGHT).meshes
     np.testing.assert_allclose(mesh.uvs, stored / 127, rtol=1e-6)
 
 
@@ -500,27 +509,14 @@ def test_an_ambiguous_signed_draco_uv_set_is_warned_through_the_loader(tmp_path)
     reaches us as 0.0 and 1.0, which stored 0 and 1 without the flag would too: one warning
     naming the file and the attribute, read as its normalized accessor says."""
     DracoPy = pytest.importorskip("DracoPy")
-    from test_loader import GltfBuilder
 
     stored = np.uint8([[0, 0], [127, 0], [0, 127]])
     encoded = _signed_draco(stored, normalized_flag=True)
     decoded = DracoPy.decode(encoded)
-    b = GltfBuilder()
-    ids = {"POSITION": decoded.get_attribute_by_type(DracoPy.AttributeType.POSITION)["unique_id"],
-           "TEXCOORD_0": 5}
-    prim = {"attributes": {
-                "POSITION": b.add("accessors", {"componentType": 5126, "count": 3, "type": "VEC3"}),
-                "TEXCOORD_0": b.add("accessors", {"componentType": 5120, "normalized": True,
-                                                  "count": 3, "type": "VEC2"})},
-            "indices": b.add("accessors", {"componentType": 5125, "count": 3, "type": "SCALAR"}),
-            "extensions": {"KHR_draco_mesh_compression": {"bufferView": b.view(encoded),
-                                                          "attributes": ids}}}
-    b.add("nodes", {"mesh": b.mesh(prim)})
-    b.doc["extensionsUsed"] = b.doc["extensionsRequired"] = ["KHR_draco_mesh_compression",
-                                                             "KHR_mesh_quantization"]
+    path = _draco_uv_gltf(tmp_path, encoded, decoded)
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
-        mesh, = load_scene(b.write(tmp_path), light=LIGHT).meshes
+        mesh, = load_scene(path, light=LIGHT).meshes
     texts = [str(w.message) for w in caught]
     assert len(texts) == 1 and texts[0].startswith("scene.gltf: meshes[0].primitives[0] TEXCOORD_0: "
                                                    "its Draco data holds int8 values"), texts
