@@ -622,9 +622,37 @@ def test_export_failure_keeps_the_old_file(tmp_path, monkeypatch):
         raise OSError(28, "No space left on device")
 
     monkeypatch.setattr(os, "replace", full_disk)
-    with pytest.raises(SceneError, match=r"scene\.glb.*No space"):
+    with pytest.raises(SceneError, match=r"scene\.glb.*no space left on the device"):
         export_gltf(make_cornell(), target)
     assert target.read_bytes() == b"old" and os.listdir(tmp_path) == ["scene.glb"]
+
+
+@pytest.mark.parametrize("code", [22, 38, 5, 28])  # EINVAL, ENOSYS: cannot sync; EIO, ENOSPC
+def test_export_where_fsync_fails(tmp_path, monkeypatch, code):
+    """export-scene writes through io.save_bytes, as every output does: a file system that
+    cannot sync (fsync's EINVAL or ENOSYS: some FUSE mounts) gets the whole file, where its
+    own bare os.fsync failed the export; a real failure there (EIO; ENOSPC, as NFS may report
+    a full disk) is one line, the good file already there untouched and no temporary left."""
+    from wgpu_il import io as wio
+
+    target = tmp_path / "scene.glb"
+    export_gltf(make_occluder(), target)
+    good = target.read_bytes()
+
+    def fsync(fd):
+        raise OSError(code, os.strerror(code))
+
+    monkeypatch.setattr(os, "fsync", fsync)
+    if code in (22, 38):
+        export_gltf(make_cornell(), target)
+        assert load_scene(target).name == "scene.glb" and target.read_bytes() != good
+        assert len(load_scene(target).meshes) == len(make_cornell().meshes)
+    else:
+        with pytest.raises(SceneError, match=rf"^cannot export to '{target}': "
+                                             r"(input/output error|no space left on the device)$"):
+            export_gltf(make_cornell(), target)
+        assert target.read_bytes() == good
+    assert os.listdir(tmp_path) == ["scene.glb"] and wio.live_temporaries() == []
 
 
 @pytest.mark.skipif(not hasattr(os, "geteuid") or os.geteuid() == 0,

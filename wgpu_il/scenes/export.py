@@ -13,7 +13,6 @@ import base64
 import io
 import json
 import os
-import secrets
 import struct
 from pathlib import Path
 
@@ -21,7 +20,7 @@ import numpy as np
 
 from ..arguments import check_scene_argument
 from ..errors import SceneError
-from ..io import replaced_mode, sync_folder, temporary_prefix, warn_of_hard_links, written_path
+from ..io import OutputError, save_bytes, written_path
 from ..scene import Camera, DirectionalLight, PointLight, Scene, SpotLight, look_at_matrix
 from .gltf_extensions import EMISSIVE_STRENGTH
 
@@ -325,40 +324,20 @@ def _glb_bytes(doc: dict, blob: bytes) -> bytes:
 
 
 def _write_atomically(path: Path, data: bytes):
-    """Write to a temporary file in the same folder, then rename it over `path`: readers see the
-    old file or the new one, never half of one, and a failure leaves no stray file behind."""
+    """Write `data` whole or not at all through io.save_bytes, as every output of the package
+    is: a registered temporary beside the target (removed on a signal), its size checked, then
+    io.publish (fsync'd, where the file system can sync: one that cannot, EINVAL, is no reason
+    to fail a write that worked; the replaced file's permissions kept; a symlink's target
+    replaced). Export had its own copy of that, whose bare os.fsync failed the export on such
+    a file system."""
     if path.is_dir():
         raise SceneError(f"cannot export to '{path}': it is a directory")
-    # a symlink's target is what gets replaced (not the link: see io.written_path), and the
-    # temporary's name is cut to fit beside a long file name (io.temporary_prefix)
-    target = written_path(path)
-    tail = f"{os.getpid()}.{secrets.token_hex(4)}.tmp"
-    tmp = target.with_name(temporary_prefix(target.name, tail) + tail)
+    folder = written_path(path).parent  # a symlink's target's folder is the one written in
+    if not folder.exists():  # what render's -o says of a missing folder
+        raise SceneError(f"cannot export to '{path}': folder '{folder}' does not exist; "
+                         f"create it (mkdir -p {folder}) or write elsewhere")
     try:
-        # os.open (not mkstemp) so the file gets the usual umask-based permissions, not 0600.
-        fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666)
-    except OSError as e:
-        if not target.parent.exists():  # what render's -o says of a missing folder
-            raise SceneError(f"cannot export to '{path}': folder '{target.parent}' does not "
-                             f"exist; create it (mkdir -p {target.parent}) or write elsewhere") from e
-        raise SceneError(f"cannot export to '{path}': {e.strerror} "
-                         f"(folder '{target.parent}')") from e
-    try:
-        with os.fdopen(fd, "wb") as f:
-            f.write(data)
-            f.flush()
-            os.fsync(f.fileno())
-        # as io.publish does: the replaced file's permissions kept (the new one's were the
-        # umask's), a hard-linked one said once, the rename itself synced to the disk after
-        os.chmod(tmp, replaced_mode(target))
-        warn_of_hard_links(target)
-        os.replace(tmp, target)
-        sync_folder(target.parent)
-    except BaseException as e:
-        try:
-            os.unlink(tmp)
-        except OSError:
-            pass
-        if isinstance(e, OSError):
-            raise SceneError(f"cannot export to '{path}': {e.strerror or e}") from e
-        raise
+        save_bytes(path, [data])
+    except OutputError as e:  # "cannot write PATH: why": export's own words for the same
+        raise SceneError(f"cannot export to '{path}': "
+                         f"{str(e).removeprefix(f'cannot write {path}: ')}") from None
