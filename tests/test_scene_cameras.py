@@ -89,6 +89,42 @@ def test_cameras_are_named_by_their_nodes_made_unique(tmp_path):
     assert [c.name for c in scene.cameras] == ["Cam", "Cam_2", "camera0"]
 
 
+def test_an_unnamed_camera_takes_no_name_another_camera_has(tmp_path):
+    """An unnamed camera was exported as camera{index}, which a camera of the scene may be
+    named: after the round trip two cameras were "camera1" (loaded as camera1 and camera1_2)
+    and --camera camera1 picked the unnamed one. Names given come first, in export-scene and
+    in the loader (whatever the order of the file's nodes): the unnamed one is camera1_2."""
+    from argparse import Namespace
+
+    from wgpu_il.cli.common import load_scene_with_camera
+    from wgpu_il.scenes.export import export_gltf
+
+    scene = load_scene(multi_camera_gltf(tmp_path))
+    scene.cameras[1].name = ""  # Front, (no name), Lens, COLON_NAME, camera1
+    scene.cameras.append(Camera.look_at((0, 1, 4), (0, 0, 0), name="camera1"))
+    path = export_gltf(scene, tmp_path / "clash.glb")
+    doc_names = [c["name"] for c in json.loads(path.read_bytes()[20:20 + int.from_bytes(
+        path.read_bytes()[12:16], "little")])["cameras"]]
+    assert doc_names == ["Front", "camera1_2", "Lens", COLON_NAME, "camera1"]
+    again = load_scene(path)
+    assert [c.name for c in again.cameras] == doc_names
+    picked = load_scene_with_camera(Namespace(scene=str(path), camera="camera1"), []).camera
+    np.testing.assert_allclose(picked.position, (0, 1, 4))
+    # a file whose unnamed camera comes before the one named "camera0": that one keeps it
+    b = GltfBuilder()
+    b.mesh()
+    b.add("cameras", {"type": "perspective", "perspective": {"yfov": 0.8, "znear": 0.05}})
+    b.add("nodes", {"mesh": 0})
+    b.add("nodes", {"camera": 0, "translation": [0, 0, 3]})
+    b.add("nodes", {"camera": 0, "name": "camera0", "translation": [0, 0, 2]})
+    b.doc["scenes"] = [{"nodes": [0, 1, 2]}]
+    b.doc["extensionsUsed"] = []
+    loaded = load_scene(b.write(tmp_path, "first"), light=None, lights=[])
+    assert [c.name for c in loaded.cameras] == ["camera0_2", "camera0"]
+    assert [c.name for c in load_scene(export_gltf(loaded, tmp_path / "back.glb"), light=None,
+                                       lights=[]).cameras] == ["camera0_2", "camera0"]
+
+
 def test_the_camera_option_rule_keeps_names_and_the_explicit_form_apart():
     assert isinstance(parse_camera_option("0,1,3:0,0,0"), Camera)
     assert parse_camera_option("2") == SceneCamera(2)

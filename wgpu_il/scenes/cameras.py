@@ -50,6 +50,31 @@ def parse_camera_option(text: str) -> Camera | SceneCamera:
     return SceneCamera(text)
 
 
+def unique_camera_names(cameras) -> list[str]:
+    """The names of `cameras`, (given name or "", fallback index) pairs in the scene's order,
+    as the loader names a glTF file's cameras and export-scene writes them: a camera's own
+    name, a repeated one made unique with _2, _3, ... (files.unique_name); a camera without
+    one is camera{index} (its glTF cameras[] index), made unique against every name given.
+    Given names go first: a camera named "camera1" keeps that name wherever an unnamed camera
+    1 stands, whose "camera1" made `--camera camera1` pick the unnamed one after a round trip
+    through export-scene (and named the file's own "camera1" camera1_2)."""
+    from .files import NameSet, unique_name
+
+    cameras = list(cameras)
+    used = NameSet()
+    names = [unique_name(name, used) if name else "" for name, _ in cameras]
+    return [name or unique_name(f"camera{index}", used)
+            for name, (_, index) in zip(names, cameras)]
+
+
+def named_cameras(cameras: list[Camera], given: list[tuple[str, int]]) -> list[Camera]:
+    """`cameras` (the glTF loader's, in the scene's order) named by unique_camera_names of
+    their (given name or "", glTF cameras[] index) pairs `given`."""
+    for camera, name in zip(cameras, unique_camera_names(given)):
+        camera.name = name
+    return cameras
+
+
 def label(camera: Camera, index: int) -> str:
     """"'Front' (0)", or "(0)" for a camera without a name."""
     return f"{camera.name!r} ({index})" if camera.name else f"({index})"

@@ -22,6 +22,7 @@ from ..arguments import check_scene_argument
 from ..errors import SceneError
 from ..io import OutputError, save_bytes, written_path
 from ..scene import Camera, DirectionalLight, PointLight, Scene, SpotLight, look_at_matrix
+from .cameras import unique_camera_names
 from .gltf_extensions import EMISSIVE_STRENGTH
 
 _FLOAT, _UINT32 = 5126, 5125
@@ -76,8 +77,9 @@ class _GltfBuilder:
         for mesh in self.scene.meshes:
             if id(mesh) not in self._attached:
                 self._mesh(mesh)
-        for i, cam in enumerate(self.scene.cameras):
-            self._camera(i, cam)
+        names = unique_camera_names((cam.name, i) for i, cam in enumerate(self.scene.cameras))
+        for i, (cam, name) in enumerate(zip(self.scene.cameras, names)):
+            self._camera(i, cam, name)
         if self.scene.lights:
             self._lights()
         if self.scene.animations:
@@ -264,9 +266,10 @@ class _GltfBuilder:
         if out:
             self.doc["animations"] = out
 
-    def _camera(self, index: int, cam: Camera):
+    def _camera(self, index: int, cam: Camera, name: str):
+        """`name`: unique among the scene's cameras (the loader's names: unique_camera_names),
+        the name --camera NAME picks it by when loaded."""
         perspective = {"yfov": float(cam.yfov), "znear": float(cam.znear)}
-        name = cam.name or f"camera{index}"  # the name --camera NAME picks it by when loaded
         if cam.aspect is not None:
             perspective["aspectRatio"] = float(cam.aspect)
         if cam.zfar is not None:

@@ -28,6 +28,7 @@ from ..messages import warn
 from ..scene import Camera, Material, Mesh, Scene
 from . import gltf_deform as deform
 from . import gltf_extensions as extensions
+from .cameras import named_cameras
 from .files import NameSet, decode_data_uri, decode_image, read_file, resolve_inside, unique_name
 from .gltf_indices import MODE_NAMES, TRIANGLE_MODES, triangle_indices
 from .gltf_lights import GltfLights, node_rotation
@@ -598,7 +599,7 @@ class GltfReader:
 
     # --- cameras and lights
 
-    def camera(self, node_index, cam_index, world, used: set) -> Camera | None:
+    def camera(self, node_index, cam_index, world, named: list) -> Camera | None:
         cam = self.item("cameras", cam_index, f"nodes[{node_index}]")
         if cam.get("type") != "perspective":
             warn(f"{self.path.name}: cameras[{cam_index}] is {cam.get('type')!r}; only "
@@ -608,11 +609,10 @@ class GltfReader:
         try:
             pose = posed(world, lambda: node_rotation(self, node_index))
             # the node's name, as Blender and three.js name a camera object (the camera's own is
-            # its shared lens data's), made unique: --camera NAME picks one
-            base = str(self.entries("nodes")[node_index].get("name") or cam.get("name") or f"camera{cam_index}")
+            # its shared lens data's); named once all are known (load: named_cameras)
+            named.append((str(self.entries("nodes")[node_index].get("name") or cam.get("name") or ""), cam_index))
             return Camera(world_from_camera=pose, yfov=float(p["yfov"]),
-                          aspect=p.get("aspectRatio"), znear=float(p["znear"]), zfar=p.get("zfar"),
-                          name=unique_name(base, used))
+                          aspect=p.get("aspectRatio"), znear=float(p["znear"]), zfar=p.get("zfar"))
         except KeyError as e:
             raise self.error(f"cameras[{cam_index}].perspective has no {e.args[0]}") from e
         except (SceneError, TypeError, ValueError) as e:
@@ -635,7 +635,7 @@ class GltfReader:
 
         lights_of_file = GltfLights(self)
         scene_nodes = set()
-        meshes, cameras, lights, used, camera_names = [], [], [], NameSet(), NameSet()
+        meshes, cameras, lights, used, camera_names = [], [], [], NameSet(), []
         skipped = 0
         attached = {}  # node index → (meshes, cameras, lights) made for it (animation.py)
         walked = list(self.walk())  # once: the skins' joints may be anywhere in it
@@ -677,8 +677,8 @@ class GltfReader:
         if not meshes:
             detail = f" ({skipped} non-triangle primitives skipped)" if skipped else ""
             raise self.error(f"contains no triangle meshes{detail}")
-        scene = Scene(meshes=meshes, materials=materials, cameras=cameras, lights=lights,
-                      name=self.path.name)
+        scene = Scene(meshes=meshes, materials=materials, lights=lights, name=self.path.name,
+                      cameras=named_cameras(cameras, camera_names))  # (scenes/cameras.py)
         from .animation import read_gltf  # the node hierarchy and animations, for evaluate(t)
 
         scene.nodes, scene.animations = read_gltf(self, attached)
