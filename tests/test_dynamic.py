@@ -684,9 +684,9 @@ def test_render_sequence_checks_its_python_arguments_at_the_call(tmp_path, gpu):
         (lambda: animate.render_sequence(scene, out, r, frames=1, camera="front", orbit=True),
          SettingsError, r"^camera='front': scene 'cornell' has 1 camera and none is named "
                         r"'front': 0 \(no name\); or pass a Camera"),
-        (lambda: animate.render_sequence(scene, out, r, frames=1, camera=1.5),
-         SettingsError, r"^camera= must be a wgpu_il\.Camera or a scene camera's name or "
-                        r"index, got float$"),
+        (lambda: animate.render_sequence(scene, out, r, frames=1, camera=1.5),  # as render()
+         SceneError, r"^camera= must be a wgpu_il\.Camera \(Camera\.look_at\(eye, target\)\) "
+                     r"or a scene camera's name or index, got float$"),
     ]:
         with pytest.raises(error, match=match):
             call()

@@ -280,6 +280,39 @@ def test_render_sequence_takes_a_camera_name_and_follows_its_node(tmp_path):
                         camera="Topp", progress=False)
 
 
+def test_render_and_render_sequence_say_the_same_of_a_wrong_camera(tmp_path, capsys):
+    """render_sequence read camera= with its own copy of render()'s code: a wrong type was
+    another error, in other words ("camera= must be a wgpu_il.Camera or ..."). Both read it
+    with scenes/cameras.camera_argument now: one message each, the same for both, said before
+    any frame is rendered or file written."""
+    from wgpu_il import Renderer
+    from wgpu_il.animate import render_sequence
+    from wgpu_il.errors import SceneError
+
+    scene = load_scene(multi_camera_gltf(tmp_path))
+    r = Renderer(16, 12, rsm_size=16, il="off")
+    for wrong in ("Topp", 9, "1", "", 2.5, True, (0, 1, 3)):
+        said = []
+        for call in (lambda w: r.render(scene, camera=w),
+                     lambda w: render_sequence(scene, str(tmp_path / "s_%02d.npy"), r, frames=1,
+                                               camera=w, progress=False)):
+            with pytest.raises((SettingsError, SceneError)) as e:
+                call(wrong)
+            said.append((type(e.value), str(e.value)))
+        assert said[0] == said[1] and "\n" not in said[0][1], (wrong, said)
+        assert said[0][1].startswith(f"camera={wrong!r}" if isinstance(wrong, (str, int))
+                                     and not isinstance(wrong, bool) else "camera= "), said
+    assert said[0] == (SceneError, "camera= must be a wgpu_il.Camera (Camera.look_at(eye, "
+                                   "target)) or a scene camera's name or index, got tuple")
+    assert list(tmp_path.iterdir()) == [tmp_path / "multi.glb"]
+    # and the commands: render and animate --camera Topp, the same line
+    lines = {run(capsys, command, str(tmp_path / "multi.glb"), *SMALL, "--camera", "Topp", "-o",
+                 str(tmp_path / out))[1:] for command, out in (("render", "x.npy"),
+                                                               ("animate", "x_%02d.npy"))}
+    assert len(lines) == 1 and next(iter(lines))[1].count("\n") == 1, lines
+    assert "did you mean 'Top'?" in next(iter(lines))[1]
+
+
 def test_the_reference_commands_take_a_scene_camera_too(tmp_path, capsys):
     """reference and compare-reference read --camera as render does: an unknown name is the
     same one line, before any tracing or reference file is needed."""

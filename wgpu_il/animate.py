@@ -156,9 +156,9 @@ def render_sequence(scene, output: str, renderer, frames: int | None = None, fps
     from .arguments import check_scene_argument
     from .limits import MAX_FRAMES, check_frame_plan
     from .renderer import Renderer
-    from .scene import Camera
     from .scenes.animation import animation_option, find_animation
     from .scenes.animation import duration as anim_duration
+    from .scenes.cameras import camera_argument
     from .scenes.load import require_camera_and_light
 
     # the Python caller's arguments, at the call: render_sequence("cornell", ...) ended in
@@ -168,14 +168,10 @@ def render_sequence(scene, output: str, renderer, frames: int | None = None, fps
     if not isinstance(renderer, Renderer):
         raise SettingsError(f"render_sequence() takes a wgpu_il.Renderer, got "
                             f"{type(renderer).__name__}")
-    if isinstance(camera, (str, numbers.Integral)) and not isinstance(camera, bool):
-        from .scenes.cameras import resolve_camera
-
-        # the scene's own camera object: an animated camera node poses it, so it is followed
-        camera = resolve_camera(scene, camera)
-    if camera is not None and not isinstance(camera, Camera):
-        raise SettingsError(f"camera= must be a wgpu_il.Camera or a scene camera's name or "
-                            f"index, got {type(camera).__name__}")
+    # render()'s reading of camera= (scenes/cameras.py), None kept: the scene's camera then. A
+    # name or index is the scene's own camera object: an animated camera node poses it, so it
+    # is followed
+    camera = camera_argument(scene, camera)
     if not (isinstance(fps, numbers.Real) and not isinstance(fps, bool) and fps > 0
             and math.isfinite(fps)):
         raise SettingsError(f"fps must be a positive number, got {fps!r}")

@@ -37,16 +37,13 @@ def frame_camera(scene: Scene, camera) -> Camera | None:
     """The frame's camera: `camera` (a Camera, or one of the scene's by name (str) or index
     (int): scenes/cameras.py), else the scene's first (None when it has none: the caller's
     error names the fix); either must be a Camera."""
-    if isinstance(camera, (str, numbers.Integral)) and not isinstance(camera, bool):
-        from .scenes.cameras import resolve_camera
+    from .scenes.cameras import camera_argument  # render_sequence's camera= too
 
-        camera = resolve_camera(scene, camera)
+    camera = camera_argument(scene, camera)
     chosen = scene.camera if camera is None else camera
-    if chosen is not None and not isinstance(chosen, Camera):
-        whose = "camera=" if camera is not None else f"the camera of scene {scene.name!r}"
-        raise SceneError(f"{whose} must be a wgpu_il.Camera (Camera.look_at(eye, target)) or a "
-                         "scene camera's name or index, got "
-                         f"{type(chosen).__name__}")
+    if chosen is not None and not isinstance(chosen, Camera):  # the scene's own
+        raise SceneError(f"the camera of scene {scene.name!r} must be a wgpu_il.Camera "
+                         f"(Camera.look_at(eye, target)), got {type(chosen).__name__}")
     return chosen
 
 

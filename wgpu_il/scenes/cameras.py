@@ -13,7 +13,7 @@ from __future__ import annotations
 import numbers
 from dataclasses import dataclass
 
-from ..errors import SettingsError
+from ..errors import SceneError, SettingsError
 from ..scene import Camera, Scene
 from .specs import CAMERA_SPEC, parse_camera_spec
 
@@ -148,6 +148,21 @@ def resolve_camera(scene: Scene, camera, flag: str = "camera="):
     if camera is None or isinstance(camera, Camera):
         return camera
     return scene.cameras[find_camera(scene, camera, flag)]
+
+
+def camera_argument(scene: Scene, camera, flag: str = "camera="):
+    """A Python call's `camera=` (Renderer.render through arguments.frame_camera, the frames
+    it records, render_sequence): a name or index picks one of `scene.cameras` (find_camera's
+    SettingsError for an unknown one), None (the scene's own) and a Camera are as given,
+    anything else is one SceneError line. One function, so that render() and
+    render_sequence() say the same of the same mistake (render_sequence had its own copy,
+    whose words for a wrong type were not render()'s)."""
+    if isinstance(camera, (str, numbers.Integral)) and not isinstance(camera, bool):
+        camera = resolve_camera(scene, camera, flag)
+    if camera is not None and not isinstance(camera, Camera):
+        raise SceneError(f"{flag} must be a wgpu_il.Camera (Camera.look_at(eye, target)) or a "
+                         f"scene camera's name or index, got {type(camera).__name__}")
+    return camera
 
 
 def use_camera(scene: Scene, camera) -> Scene:
