@@ -205,6 +205,28 @@ def test_python_render_takes_a_camera_name_or_index(tmp_path):
         r.render(scene, camera="1")
 
 
+def test_a_frame_names_the_camera_it_was_seen_from(tmp_path, capsys):
+    """render() of a scene of several cameras without camera= rendered the first without a word
+    (the command line says which in one line; Python code was told nothing): Frame.stats
+    names it, as it does a camera picked by name or index, and says None for a Camera of the
+    caller's own. Nothing on stderr, and frames() says the same of each frame."""
+    from wgpu_il import Renderer
+
+    scene = load_scene(multi_camera_gltf(tmp_path))
+    r = Renderer(16, 12, rsm_size=16, il="off")
+    capsys.readouterr()
+    for camera, index, name in ((None, 0, "Front"), ("Top", 1, "Top"), (2, 2, "Lens"),
+                                (scene.cameras[3], 3, COLON_NAME)):
+        stats = r.render(scene, camera=camera, buffers=()).stats
+        assert (stats["camera"], stats["camera_name"]) == (index, name), camera
+    own = Camera.look_at((0, 1, 4), (0, 0, 0))
+    assert (r.render(scene, camera=own).stats["camera"], own.name) == (None, "")
+    frames = list(r.frames(scene, [None, (scene.cameras[1], None), (own, None)]))
+    assert [(f.stats["camera"], f.stats["camera_name"]) for f in frames] == [
+        (0, "Front"), (1, "Top"), (None, "")]
+    assert capsys.readouterr().err == ""
+
+
 def test_batch_cameras_pick_the_scenes_own(tmp_path, capsys):
     path = multi_camera_gltf(tmp_path)
     spec = {"scenes": [path.name], "outputs": ["image"]}

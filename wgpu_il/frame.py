@@ -71,6 +71,16 @@ class Frame:
         return iio.imwrite("<bytes>", self.image, extension=".png")
 
 
+def camera_stats(scene, camera) -> dict:
+    """Frame.stats["camera"] (the index in `scene.cameras` of the frame's `camera`; None for a
+    Camera of the caller's own, an orbit's, the viewer's) and ["camera_name"] (its name, ""
+    for none). render() without camera= renders the scene's first camera (scene.camera)
+    without a word on stderr, where the command line says which of several it uses: the
+    Frame says it (by identity: the scene's own object, as an animated node poses it)."""
+    index = next((i for i, c in enumerate(scene.cameras) if c is camera), None)
+    return {"camera": index, "camera_name": camera.name}
+
+
 def frame_stats(ctx, vpl_evaluations_per_pixel: int, emissive_vpls: int) -> dict:
     """Frame.stats of the frame of `ctx` but its indirect shadows': pixels, triangles, RSM
     texels, the VPL evaluations of the IL gathers (`vpl_evaluations_per_pixel`: the indirect
@@ -107,6 +117,7 @@ def frame_stats(ctx, vpl_evaluations_per_pixel: int, emissive_vpls: int) -> dict
         # the frame's blocked IL traced fewer segments for
         stats["trace_thinning"] = thinning
     stats["emissive_vpls"] = emissive_vpls
+    stats.update(ctx.camera_stats)
     return stats
 
 

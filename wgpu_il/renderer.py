@@ -24,7 +24,7 @@ from .bindings import FRAME, frame_resources
 from .device import get_gpu
 from .emissive import EmissiveLight
 from .errors import PoolOverflowError, SceneError, SettingsError
-from .frame import Frame, frame_stats, shadow_stats  # Frame: wgpu_il.renderer.Frame, as before
+from .frame import Frame, camera_stats, frame_stats, shadow_stats  # Frame: wgpu_il.renderer.Frame, as before
 from .frame_counters import frame_counters, read_counter_stats
 from .frame_encoder import encode, merges_compute_passes
 from .frame_passes import drop_removed, frame_passes
@@ -302,7 +302,11 @@ class Renderer(Closable):  # close(), `with Renderer(...) as r:` (threads.py)
     @serialized
     def render(self, scene: Scene, camera: Camera | None = None, light=None,
                buffers="all", read_image: bool = True, lights=None) -> Frame:
-        """Render one frame. `light` (one) or `lights` (a list) replace the scene's lights;
+        """Render one frame. `camera`: a Camera, or one of `scene.cameras` by name (str) or index
+        (int); None renders the scene's first camera (scene.camera), of several too, without a
+        word (the command line says which in one line): Frame.stats["camera"] (its index in
+        scene.cameras, None for a Camera of your own) and ["camera_name"] say which camera
+        a frame is seen from. `light` (one) or `lights` (a list) replace the scene's lights;
         by default every light of `scene.lights` is rendered, each with its own shadow map, RSM,
         IL and blocked IL, summed (passes/light_sum.py). `buffers`: "all" reads every intermediate buffer back into
         Frame.buffers, a name or a list names the ones wanted, () none (fastest: benchmarks, viewer).
@@ -424,7 +428,8 @@ class Renderer(Closable):  # close(), `with Renderer(...) as r:` (threads.py)
             frame_group=self._frame_bind_group(), scene=scene, gpu_scene=gpu_scene, light=light,
             light_kind=kind, projection=views[0][2], structure=structure,
             vpls=self.vpl_source(), light_count=len(views), uniform_mark=uniforms.mark(),
-            shadow_structure_why=self._shadow_choice_why if is_alias(self.settings.shadows) else None)
+            shadow_structure_why=self._shadow_choice_why if is_alias(self.settings.shadows) else None,
+            camera_stats=camera_stats(scene, camera))
         if direct_traced_on(s):
             # one BVH instance: the indirect shadows' own when shadows="bvh" (one build a frame)
             ctx.direct_bvh = self.structure_for("bvh")

@@ -159,6 +159,8 @@ class FrameContext:
     #: `uniforms` slots the frame's camera and light views fill (begin_frame); the passes' params
     #: follow them (recording the frame again starts over from here)
     uniform_mark: int = 0
+    #: the camera the frame is seen from, as Frame.stats names it (frame.camera_stats)
+    camera_stats: dict = dataclasses.field(default_factory=dict)
 
     @property
     def light_views(self) -> tuple:
