@@ -327,6 +327,48 @@ def test_the_panel_plays_pauses_and_scrubs(scene_path, clock):
     assert not viewer.playback.playing and viewer.playback.time == 1.25
 
 
+@pytest.mark.parametrize("animation", ["slide", None])
+def test_the_slider_at_the_end_of_a_loop_shows_the_last_pose(scene_path, clock, animation):
+    """Looping (the default), the panel's time slider dragged to its end (the animation's
+    end, 2.00 s) showed the first pose, and the slider jumped back to 0.00: the clock wrapped
+    the end itself, and Scene.evaluate's loop wraps it too. The end is the loop's last pose
+    now (all at once: 'tilt', 1 s, at its own end in its second repeat), the slider stays
+    there, and playing on wraps to the start."""
+    from test_viewer_lights import _FakeImgui
+
+    from wgpu_il.viewer import Viewer
+    from wgpu_il.viewer.hud import _panel_body
+
+    given = []
+
+    class Panel(_FakeImgui):
+        def __getattr__(self, name):
+            if name == "slider_float":
+                def slider(label, value, *a):
+                    if label != "time (s)":
+                        return False, value
+                    given.append(value)
+                    return (True, 2.0) if len(given) == 1 else (False, value)
+                return slider
+            return super().__getattr__(name)
+
+    viewer = Viewer(None, str(scene_path), size=(W, H), hud="off", animation=animation,
+                    **SETTINGS)
+    assert viewer.playback.loop and viewer.playback.end == 2.0
+    _panel_body(viewer, Panel(("", 0)))
+    viewer._pose_scene()
+    _panel_body(viewer, Panel(("", 0)))
+    assert given == [0.0, 2.0] and viewer.playback.time == 2.0
+    last = load_scene(scene_path)
+    last.evaluate(2.0, animation, loop=False)  # every animation at its last key
+    np.testing.assert_array_equal(viewer.scene.mesh("blocker").transform,
+                                  last.mesh("blocker").transform)
+    assert "2.00 / 2.00 s, paused, loops" in viewer.playback.describe()
+    viewer.playback.toggle()
+    viewer.playback.advance(0.25)
+    assert viewer.playback.time == pytest.approx(0.25)
+
+
 @pytest.mark.parametrize("present, shown_time", [("image", 0.2), ("gpu", 0.4)])
 def test_with_frames_in_flight_the_hud_gives_the_shown_frames_time(scene_path, clock, present,
                                                                    shown_time):

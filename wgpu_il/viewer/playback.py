@@ -13,7 +13,8 @@ makes it the user's, and r goes back to following.
 
 Time runs over the played animations' span [first key, last key]: with `loop` (the viewer's
 default) the clock wraps at the end of the longest one (shorter ones repeat within it, as
-`animate --loop` plays them), without it playback stops at the last pose (play again restarts
+`animate --loop` plays them; the end itself, where the panel's slider goes, shows the pose
+the loop reaches there, its last, not the first again), without it playback stops at the last pose (play again restarts
 it). The clock is the wall clock's, so a slow frame rate skips poses rather than slowing the
 animation, but a stall (a compile, a window drag) advances it by at most MAX_PLAY_DT (1 s).
 """
@@ -88,11 +89,12 @@ class Playback:
                 else f"{n} animations at once")
 
     def _within(self, t: float) -> float:
-        """`t` on the clock's span: wrapped with `loop`, else held at its ends."""
+        """`t` on the clock's span: wrapped with `loop` (a time on the span as it is: its end
+        too, the panel slider's end, which wrapped to the first pose), else held at its ends."""
         span = self.end - self.begin
         if span <= 0:
             return self.begin
-        if self.loop:
+        if self.loop and not self.begin <= t <= self.end:
             return self.begin + (t - self.begin) % span
         return min(max(t, self.begin), self.end)
 
@@ -129,7 +131,14 @@ class Playback:
         """Pose the scene at `time` if it is not posed there yet; True if it was posed now."""
         if not self.active or self._posed == self.time:
             return False
-        self.scene.evaluate(self.time, self.animation, self.loop)
+        t = self.time
+        if self.loop and t >= self.end > self.begin:
+            # the end of a loop is the pose the loop reaches there, its last, as the slider and
+            # the HUD say: evaluate's loop wraps the end itself to the first key. Just before
+            # it, at float64 precision, is each animation's pose there (a shorter one's, in its
+            # own repeat) and, at the float32 precision of key times, the last key itself
+            t = math.nextafter(self.end, -math.inf)
+        self.scene.evaluate(t, self.animation, self.loop)
         self._posed = self.time
         return True
 
