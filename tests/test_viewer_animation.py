@@ -369,6 +369,39 @@ def test_the_slider_at_the_end_of_a_loop_shows_the_last_pose(scene_path, clock, 
     assert viewer.playback.time == pytest.approx(0.25)
 
 
+def test_with_frames_in_flight_the_slider_gives_the_shown_frames_time(scene_path, clock):
+    """Read back with 2 frames in flight, the picture is posed a draw before the clock: at the
+    end of a loop the clock had wrapped to the start, and the panel's slider (the clock's)
+    stood there while the picture still showed the end. The slider gives the shown frame's
+    time, as the HUD line does."""
+    from test_viewer_lights import _FakeImgui
+
+    from wgpu_il.viewer.hud import _panel_body
+
+    given = []
+
+    class Panel(_FakeImgui):
+        def __getattr__(self, name):
+            if name == "slider_float":
+                def slider(label, value, *a):
+                    if label == "time (s)":
+                        given.append(value)
+                    return False, value
+                return slider
+            return super().__getattr__(name)
+
+    viewer, canvas = make_viewer(str(scene_path), frames_in_flight=2, present="image")
+    for step in (0.95, 0.95, 0.2):  # the clock: 0.95, 1.9, then past the end: 0.1
+        shot(canvas)
+        clock.now += step
+    shot(canvas)
+    assert viewer.playback.time == pytest.approx(0.1)
+    assert viewer.last_frame.stats["animation_time"] == pytest.approx(1.9)  # on screen
+    _panel_body(viewer, Panel(("", 0)))
+    assert given == [pytest.approx(1.9)]
+    assert any("2 animations at once: 1.90 / 2.00 s" in line for line in viewer.hud_lines())
+
+
 @pytest.mark.parametrize("present, shown_time", [("image", 0.2), ("gpu", 0.4)])
 def test_with_frames_in_flight_the_hud_gives_the_shown_frames_time(scene_path, clock, present,
                                                                    shown_time):

@@ -165,8 +165,13 @@ def _panel_body(viewer, imgui):
         changed, _ = imgui.checkbox("play", playback.playing)
         if changed:
             viewer.toggle_play()
-        changed, t = imgui.slider_float("time (s)", playback.time, playback.begin,
-                                        max(playback.end, playback.begin + 1e-3), "%.2f")
+        # the time of the frame on screen, as the HUD line's: read back with frames in flight,
+        # the picture is a draw behind the clock, and the slider stood at the start while the
+        # picture still showed the end of the loop
+        shown = getattr(viewer, "shown_time", None)
+        changed, t = imgui.slider_float("time (s)", playback.time if shown is None else shown,
+                                        playback.begin, max(playback.end, playback.begin + 1e-3),
+                                        "%.2f")
         if changed:
             playback.playing = False  # scrubbing holds the pose dragged to
             viewer.set_time(t)
