@@ -89,6 +89,42 @@ def test_cameras_are_named_by_their_nodes_made_unique(tmp_path):
     assert [c.name for c in scene.cameras] == ["Cam", "Cam_2", "camera0"]
 
 
+def test_an_unnamed_camera_takes_no_name_another_camera_has(tmp_path):
+    """An unnamed camera was exported as camera{index}, which a camera of the scene may be
+    named: after the round trip two cameras were "camera1" (loaded as camera1 and camera1_2)
+    and --camera camera1 picked the unnamed one. Names given come first, in export-scene and
+    in the loader (whatever the order of the file's nodes): the unnamed one is camera1_2."""
+    from argparse import Namespace
+
+    from wgpu_il.cli.common import load_scene_with_camera
+    from wgpu_il.scenes.export import export_gltf
+
+    scene = load_scene(multi_camera_gltf(tmp_path))
+    scene.cameras[1].name = ""  # Front, (no name), Lens, COLON_NAME, camera1
+    scene.cameras.append(Camera.look_at((0, 1, 4), (0, 0, 0), name="camera1"))
+    path = export_gltf(scene, tmp_path / "clash.glb")
+    doc_names = [c["name"] for c in json.loads(path.read_bytes()[20:20 + int.from_bytes(
+        path.read_bytes()[12:16], "little")])["cameras"]]
+    assert doc_names == ["Front", "camera1_2", "Lens", COLON_NAME, "camera1"]
+    again = load_scene(path)
+    assert [c.name for c in again.cameras] == doc_names
+    picked = load_scene_with_camera(Namespace(scene=str(path), camera="camera1"), []).camera
+    np.testing.assert_allclose(picked.position, (0, 1, 4))
+    # a file whose unnamed camera comes before the one named "camera0": that one keeps it
+    b = GltfBuilder()
+    b.mesh()
+    b.add("cameras", {"type": "perspective", "perspective": {"yfov": 0.8, "znear": 0.05}})
+    b.add("nodes", {"mesh": 0})
+    b.add("nodes", {"camera": 0, "translation": [0, 0, 3]})
+    b.add("nodes", {"camera": 0, "name": "camera0", "translation": [0, 0, 2]})
+    b.doc["scenes"] = [{"nodes": [0, 1, 2]}]
+    b.doc["extensionsUsed"] = []
+    loaded = load_scene(b.write(tmp_path, "first"), light=None, lights=[])
+    assert [c.name for c in loaded.cameras] == ["camera0_2", "camera0"]
+    assert [c.name for c in load_scene(export_gltf(loaded, tmp_path / "back.glb"), light=None,
+                                       lights=[]).cameras] == ["camera0_2", "camera0"]
+
+
 def test_the_camera_option_rule_keeps_names_and_the_explicit_form_apart():
     assert isinstance(parse_camera_option("0,1,3:0,0,0"), Camera)
     assert parse_camera_option("2") == SceneCamera(2)
@@ -169,6 +205,28 @@ def test_python_render_takes_a_camera_name_or_index(tmp_path):
         r.render(scene, camera="1")
 
 
+def test_a_frame_names_the_camera_it_was_seen_from(tmp_path, capsys):
+    """render() of a scene of several cameras without camera= rendered the first without a word
+    (the command line says which in one line; Python code was told nothing): Frame.stats
+    names it, as it does a camera picked by name or index, and says None for a Camera of the
+    caller's own. Nothing on stderr, and frames() says the same of each frame."""
+    from wgpu_il import Renderer
+
+    scene = load_scene(multi_camera_gltf(tmp_path))
+    r = Renderer(16, 12, rsm_size=16, il="off")
+    capsys.readouterr()
+    for camera, index, name in ((None, 0, "Front"), ("Top", 1, "Top"), (2, 2, "Lens"),
+                                (scene.cameras[3], 3, COLON_NAME)):
+        stats = r.render(scene, camera=camera, buffers=()).stats
+        assert (stats["camera"], stats["camera_name"]) == (index, name), camera
+    own = Camera.look_at((0, 1, 4), (0, 0, 0))
+    assert (r.render(scene, camera=own).stats["camera"], own.name) == (None, "")
+    frames = list(r.frames(scene, [None, (scene.cameras[1], None), (own, None)]))
+    assert [(f.stats["camera"], f.stats["camera_name"]) for f in frames] == [
+        (0, "Front"), (1, "Top"), (None, "")]
+    assert capsys.readouterr().err == ""
+
+
 def test_batch_cameras_pick_the_scenes_own(tmp_path, capsys):
     path = multi_camera_gltf(tmp_path)
     spec = {"scenes": [path.name], "outputs": ["image"]}
@@ -242,6 +300,39 @@ def test_render_sequence_takes_a_camera_name_and_follows_its_node(tmp_path):
     with pytest.raises(SettingsError, match="none is named 'Topp'"):
         render_sequence(load_scene(path), str(tmp_path / "x_%02d.npy"), r, frames=1,
                         camera="Topp", progress=False)
+
+
+def test_render_and_render_sequence_say_the_same_of_a_wrong_camera(tmp_path, capsys):
+    """render_sequence read camera= with its own copy of render()'s code: a wrong type was
+    another error, in other words ("camera= must be a wgpu_il.Camera or ..."). Both read it
+    with scenes/cameras.camera_argument now: one message each, the same for both, said before
+    any frame is rendered or file written."""
+    from wgpu_il import Renderer
+    from wgpu_il.animate import render_sequence
+    from wgpu_il.errors import SceneError
+
+    scene = load_scene(multi_camera_gltf(tmp_path))
+    r = Renderer(16, 12, rsm_size=16, il="off")
+    for wrong in ("Topp", 9, "1", "", 2.5, True, (0, 1, 3)):
+        said = []
+        for call in (lambda w: r.render(scene, camera=w),
+                     lambda w: render_sequence(scene, str(tmp_path / "s_%02d.npy"), r, frames=1,
+                                               camera=w, progress=False)):
+            with pytest.raises((SettingsError, SceneError)) as e:
+                call(wrong)
+            said.append((type(e.value), str(e.value)))
+        assert said[0] == said[1] and "\n" not in said[0][1], (wrong, said)
+        assert said[0][1].startswith(f"camera={wrong!r}" if isinstance(wrong, (str, int))
+                                     and not isinstance(wrong, bool) else "camera= "), said
+    assert said[0] == (SceneError, "camera= must be a wgpu_il.Camera (Camera.look_at(eye, "
+                                   "target)) or a scene camera's name or index, got tuple")
+    assert list(tmp_path.iterdir()) == [tmp_path / "multi.glb"]
+    # and the commands: render and animate --camera Topp, the same line
+    lines = {run(capsys, command, str(tmp_path / "multi.glb"), *SMALL, "--camera", "Topp", "-o",
+                 str(tmp_path / out))[1:] for command, out in (("render", "x.npy"),
+                                                               ("animate", "x_%02d.npy"))}
+    assert len(lines) == 1 and next(iter(lines))[1].count("\n") == 1, lines
+    assert "did you mean 'Top'?" in next(iter(lines))[1]
 
 
 def test_the_reference_commands_take_a_scene_camera_too(tmp_path, capsys):

@@ -13,7 +13,7 @@ from __future__ import annotations
 import numbers
 from dataclasses import dataclass
 
-from ..errors import SettingsError
+from ..errors import SceneError, SettingsError
 from ..scene import Camera, Scene
 from .specs import CAMERA_SPEC, parse_camera_spec
 
@@ -48,6 +48,31 @@ def parse_camera_option(text: str) -> Camera | SceneCamera:
         raise SettingsError(f"camera {text!r} is not of the form {CAMERA_SPEC} (e.g. "
                             "0,1,3:0,0.5,0:40) nor a scene camera's NAME or INDEX")
     return SceneCamera(text)
+
+
+def unique_camera_names(cameras) -> list[str]:
+    """The names of `cameras`, (given name or "", fallback index) pairs in the scene's order,
+    as the loader names a glTF file's cameras and export-scene writes them: a camera's own
+    name, a repeated one made unique with _2, _3, ... (files.unique_name); a camera without
+    one is camera{index} (its glTF cameras[] index), made unique against every name given.
+    Given names go first: a camera named "camera1" keeps that name wherever an unnamed camera
+    1 stands, whose "camera1" made `--camera camera1` pick the unnamed one after a round trip
+    through export-scene (and named the file's own "camera1" camera1_2)."""
+    from .files import NameSet, unique_name
+
+    cameras = list(cameras)
+    used = NameSet()
+    names = [unique_name(name, used) if name else "" for name, _ in cameras]
+    return [name or unique_name(f"camera{index}", used)
+            for name, (_, index) in zip(names, cameras)]
+
+
+def named_cameras(cameras: list[Camera], given: list[tuple[str, int]]) -> list[Camera]:
+    """`cameras` (the glTF loader's, in the scene's order) named by unique_camera_names of
+    their (given name or "", glTF cameras[] index) pairs `given`."""
+    for camera, name in zip(cameras, unique_camera_names(given)):
+        camera.name = name
+    return cameras
 
 
 def label(camera: Camera, index: int) -> str:
@@ -123,6 +148,21 @@ def resolve_camera(scene: Scene, camera, flag: str = "camera="):
     if camera is None or isinstance(camera, Camera):
         return camera
     return scene.cameras[find_camera(scene, camera, flag)]
+
+
+def camera_argument(scene: Scene, camera, flag: str = "camera="):
+    """A Python call's `camera=` (Renderer.render through arguments.frame_camera, the frames
+    it records, render_sequence): a name or index picks one of `scene.cameras` (find_camera's
+    SettingsError for an unknown one), None (the scene's own) and a Camera are as given,
+    anything else is one SceneError line. One function, so that render() and
+    render_sequence() say the same of the same mistake (render_sequence had its own copy,
+    whose words for a wrong type were not render()'s)."""
+    if isinstance(camera, (str, numbers.Integral)) and not isinstance(camera, bool):
+        camera = resolve_camera(scene, camera, flag)
+    if camera is not None and not isinstance(camera, Camera):
+        raise SceneError(f"{flag} must be a wgpu_il.Camera (Camera.look_at(eye, target)) or a "
+                         f"scene camera's name or index, got {type(camera).__name__}")
+    return camera
 
 
 def use_camera(scene: Scene, camera) -> Scene:
