@@ -99,6 +99,15 @@ def test_the_build_backend_floor_reads_the_license_field():
     assert floor and int(floor.group(1)) >= 77, setuptools
 
 
+def test_the_license_the_package_declares_is_the_text_it_ships():
+    """pyproject said `license = "MIT"` with no license text in the repository or the wheel
+    (the MIT terms require the notice to go with every copy)."""
+    project = _pyproject()["project"]
+    assert project["license"] == "MIT" and project["license-files"] == ["LICENSE"]
+    text = (ROOT / "LICENSE").read_text(encoding="utf-8")
+    assert text.startswith("MIT License\n") and "Permission is hereby granted" in text
+
+
 def test_wgpu_il_version_is_the_packages_version(capsys):
     """`wgpu-il --version` said "the following arguments are required: command", and the
     version was written twice (pyproject and wgpu_il.__version__): one now, shown by --version."""
