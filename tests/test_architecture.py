@@ -4,6 +4,7 @@ another module, no module longer than MAX_LINES (the renderer: RENDERER_MAX_LINE
 inside functions count too: a lazy import still ties the two modules together."""
 
 import ast
+import functools
 from pathlib import Path
 
 PACKAGE = Path(__file__).resolve().parent.parent / "wgpu_il"
@@ -38,12 +39,21 @@ def in_group(name: str, group) -> bool:
     return any(name == g or name.startswith(g + ".") for g in group)
 
 
+@functools.cache
+def _import_nodes(path: Path) -> tuple[ast.Import | ast.ImportFrom, ...]:
+    """Every import statement of the module, at any depth: five tests read every module's
+    imports, and walking each module's whole tree again for each was nearly all of this file's
+    time (~0.7 s a test); the source does not change during a run."""
+    return tuple(node for node in ast.walk(ast.parse(path.read_text(encoding="utf-8")))
+                 if isinstance(node, (ast.Import, ast.ImportFrom)))
+
+
 def imports(name: str, path: Path, known) -> list[tuple[str, str | None, int]]:
     """(imported module, imported name or None, line) for every import of a wgpu_il module."""
     is_package = path.name == "__init__.py"
     package = name if is_package else name.rpartition(".")[0]
     out = []
-    for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+    for node in _import_nodes(path):
         if isinstance(node, ast.Import):
             out += [(a.name, None, node.lineno) for a in node.names if a.name.split(".")[0] == "wgpu_il"]
         elif isinstance(node, ast.ImportFrom):
