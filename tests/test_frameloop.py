@@ -224,21 +224,23 @@ def test_a_long_sequence_goes_on_after_a_temporal_re_render(depth):
 
 
 def test_ring_stays_bounded():
-    """300 pipelined frames: the read-back ring holds depth slots whatever the frame count,
-    and the device's live buffer count does not grow."""
+    """120 pipelined frames: the read-back ring holds depth slots whatever the frame count,
+    and the device's live buffer count does not grow (from frame 20 to frame 119: a ring that
+    grew per frame, or per lap of its depth-3 slots, grows by dozens over those 99 frames; the
+    300 frames this ran before took ~8 s on lavapipe)."""
     from wgpu_il import Renderer
 
     scene = make_cornell()
     r = Renderer(16, 16, rsm_size=16, kernel=3, vpl_level=0, shadows="grid")
     loop = FrameLoop(r, depth=3, buffers=["direct"], read_image=True)
     counts = []
-    for i, _ in enumerate(loop.run(scene, [None] * 300)):
-        if i in (20, 299):
+    for i, _ in enumerate(loop.run(scene, [None] * 120)):
+        if i in (20, 119):
             counts.append((loop.buffer_count(), loop.buffer_bytes()))
     # one buffer per slot: counters and timestamps, then hdr, display and direct (16 rows each)
     assert counts[0] == counts[1] and counts[0][0] == 3
     assert counts[0][1] == 3 * (4352 + 16 * (256 + 256 + 256))
-    assert loop.collected == 300 and not loop.pending
+    assert loop.collected == 120 and not loop.pending
     assert loop.wall_fps() > 0
 
 
