@@ -282,12 +282,23 @@ def test_shadow_structures_do_not_leak_host_memory():
     ~370-450 KB per frame with each of these structures, ~30 MB over these frames. Measured in a
     fresh process: one that freed memory before (other tests) hides part of a leak in its heap."""
     frames = 80
-    out = subprocess.run([sys.executable, "-c", _RSS_CHILD, str(frames), "grid", "occupancy",
-                          "lightmap", "bvh", "proxies", "il-full"], capture_output=True, text=True,
-                         timeout=150,
-                         check=False, cwd=Path(__file__).resolve().parents[1])
-    assert out.returncode == 0, out.stderr[-3000:]
-    grown = {name: int(b) for name, b in (line.split() for line in out.stdout.splitlines())}
+    # two children at once, three structures each: most of a child's time is compiling its
+    # structures' pipelines on one core (~41 s for all six in one child), and CI has two cores;
+    # each child measures only its own VmRSS, so the other's memory cannot hide a leak
+    children = [subprocess.Popen([sys.executable, "-c", _RSS_CHILD, str(frames), *structures],
+                                 stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                                 cwd=Path(__file__).resolve().parents[1])
+                for structures in (("grid", "occupancy", "lightmap"), ("bvh", "proxies", "il-full"))]
+    grown = {}
+    for child in children:
+        try:
+            stdout, stderr = child.communicate(timeout=150)
+        except subprocess.TimeoutExpired:
+            for other in children:
+                other.kill()
+            raise
+        assert child.returncode == 0, stderr[-3000:]
+        grown.update((name, int(b)) for name, b in (line.split() for line in stdout.splitlines()))
     print({name: f"+{b >> 10} KiB" for name, b in grown.items()}, f"over {frames} frames")
     assert len(grown) == 6
     leaking = {name: f"{b / 2**20:.1f} MiB" for name, b in grown.items() if b >= 8 << 20}
