@@ -49,7 +49,7 @@ def digest(folder: Path) -> dict:
 def single_renderer(spec_path: Path, repeats: int = 1, depth: int = 3) -> dict:
     from wgpu_il.batch.samplers import make_camera, make_light
     from wgpu_il.batch.spec import load_job_scene
-    from wgpu_il.frameloop import FrameRequest
+    from wgpu_il.frame.loop import FrameRequest
     from wgpu_il.renderer import Renderer
 
     spec = load_spec(spec_path)

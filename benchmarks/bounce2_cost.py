@@ -60,7 +60,7 @@ def main(argv=None):
         result = {"command": "benchmarks/bounce2_cost.py", "rows": measure(args)}
     if args.out:
         sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
-        from wgpu_il.io import atomic_path
+        from wgpu_il.output.files import atomic_path
 
         with atomic_path(args.out) as tmp:
             tmp.write_text(json.dumps(result, indent=1) + "\n")

@@ -37,7 +37,7 @@ def main():
     args = ap.parse_args()
 
     from wgpu_il import Camera, Scene, SpotLight
-    from wgpu_il.gpu_scene import GpuScene
+    from wgpu_il.gpu.scene import GpuScene
     from wgpu_il.renderer import Renderer
 
     r = Renderer(64, 48, rsm_size=64, kernel=5)

@@ -47,6 +47,16 @@ def native_calls(run_frames) -> int:
                if k[0] == _helpers.__file__ and k[2] == "proxy_func")
 
 
+def frame_loop_module():
+    """wgpu_il.frame.loop, or wgpu_il.frameloop in a `--tree` from before the modules moved into
+    folders."""
+    try:
+        from wgpu_il.frame import loop
+    except ImportError:
+        from wgpu_il import frameloop as loop
+    return loop
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser()
     ap.add_argument("--tree", default=None)
@@ -69,13 +79,13 @@ def main(argv=None):
         import time
         import types
 
-        from wgpu_il import frameloop
-
+        frameloop = frame_loop_module()
         frameloop.time = types.SimpleNamespace(perf_counter=time.thread_time)
     from wgpu_il import Renderer
     from wgpu_il.bench.options import resolve_scene_spec
-    from wgpu_il.frameloop import FrameLoop
     from wgpu_il.scenes.load import load_scene
+
+    FrameLoop = frame_loop_module().FrameLoop
 
     print(f"# wgpu_il from {wgpu_il.__file__}", flush=True)
     w, h = (int(v) for v in a.size.split("x"))
@@ -92,7 +102,7 @@ def main(argv=None):
                 return [f.cpu_ms for f in loop.run(scene, [None] * n)]
 
             frames(2 * a.depth)  # the ring's buffers made
-            replay = getattr(r, "replay", None)  # frame_replay.py (absent before it)
+            replay = getattr(r, "replay", None)  # frame/replay.py (absent before it)
             replayed = replay.replayed if replay is not None else 0
             calls = native_calls(lambda: frames(10))
             if replay is not None and replay.last is not None:  # its calls skip wgpu-py's wrapper

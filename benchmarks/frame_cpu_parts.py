@@ -28,45 +28,45 @@ import time
 
 #: (module, qualified name, depth): the parts, in the order a frame runs them
 PARTS = (
-    ("wgpu_il.frameloop", "FrameLoop.submit", 0),
-    ("wgpu_il.frameloop", "prepared", 1),
+    ("wgpu_il.frame.loop", "FrameLoop.submit", 0),
+    ("wgpu_il.frame.loop", "prepared", 1),
     ("wgpu_il.renderer", "Renderer.begin_frame", 1),
     ("wgpu_il.renderer", "requested_lights", 2),
-    ("wgpu_il.frame_plan", "LightPlans.__call__", 2),
-    ("wgpu_il.frame_plan", "LightPlan.of", 3),
+    ("wgpu_il.frame.plan", "LightPlans.__call__", 2),
+    ("wgpu_il.frame.plan", "LightPlan.of", 3),
     ("wgpu_il.renderer", "Renderer.upload", 2),
-    ("wgpu_il.gpu_scene", "GpuScene.sync", 3),
+    ("wgpu_il.gpu.scene", "GpuScene.sync", 3),
     ("wgpu_il.renderer", "check_synced", 3),
     ("wgpu_il.renderer", "material_key", 3),
-    ("wgpu_il.view_uniforms", "ViewUniforms.light_views", 2),
-    ("wgpu_il.frame_plan", "BudgetWarning.__call__", 2),
+    ("wgpu_il.frame.view_uniforms", "ViewUniforms.light_views", 2),
+    ("wgpu_il.frame.plan", "BudgetWarning.__call__", 2),
     ("wgpu_il.renderer", "Renderer.active_passes", 2),
     ("wgpu_il.renderer", "Renderer._sizes", 2),
-    ("wgpu_il.view_uniforms", "ViewUniforms.camera", 2),
-    ("wgpu_il.uniforms", "FrameUniforms.begin", 2),
+    ("wgpu_il.frame.view_uniforms", "ViewUniforms.camera", 2),
+    ("wgpu_il.gpu.uniforms", "FrameUniforms.begin", 2),
     ("wgpu_il.renderer", "Renderer._view_groups", 2),
     ("wgpu_il.renderer", "Renderer._frame_bind_group", 2),
     ("wgpu_il.passes.base", "FrameContext.__init__", 2),
-    ("wgpu_il.frame_plan", "LightPlan.view_contexts", 2),
-    ("wgpu_il.view_structures", "ViewStructures.prepare", 2),
-    ("wgpu_il.frame_plan", "LightPlan.light_stats", 2),
+    ("wgpu_il.frame.plan", "LightPlan.view_contexts", 2),
+    ("wgpu_il.lights.view_structures", "ViewStructures.prepare", 2),
+    ("wgpu_il.frame.plan", "LightPlan.light_stats", 2),
     ("wgpu_il.passes.structures.grid", "GridPass.prepare_frame", 2),
     ("wgpu_il.renderer", "Renderer._prepare_history", 2),
-    ("wgpu_il.frameloop", "FrameLoop._texture_names", 1),
+    ("wgpu_il.frame.loop", "FrameLoop._texture_names", 1),
     ("wgpu_il.renderer", "Renderer.encode_frame", 1),
-    ("wgpu_il.frame_encoder", "create_command_encoder", 2),
-    ("wgpu_il.uniforms", "FrameUniforms.rewind", 2),
-    ("wgpu_il.frame_replay", "FrameReplay.key", 2),
-    ("wgpu_il.frame_replay", "FrameReplay._replay", 2),
-    ("wgpu_il.frame_replay", "FrameReplay._record", 2),
-    ("wgpu_il.gpu", "GpuTimer.resolve", 2),
-    ("wgpu_il.uniforms", "FrameUniforms.flush", 2),
-    ("wgpu_il.frameloop", "CounterLayout.__init__", 1),
-    ("wgpu_il.frameloop", "frame_counters", 1),
-    ("wgpu_il.frameloop", "_Slot.layout", 1),
-    ("wgpu_il.gpu", "GpuTimer.copy_to", 1),
-    ("wgpu_il.frame_counters", "CounterLayout.copy", 1),
-    ("wgpu_il.frame_encoder", "FrameEncoder.finish", 1),
+    ("wgpu_il.frame.encoder", "create_command_encoder", 2),
+    ("wgpu_il.gpu.uniforms", "FrameUniforms.rewind", 2),
+    ("wgpu_il.frame.replay", "FrameReplay.key", 2),
+    ("wgpu_il.frame.replay", "FrameReplay._replay", 2),
+    ("wgpu_il.frame.replay", "FrameReplay._record", 2),
+    ("wgpu_il.gpu.resources", "GpuTimer.resolve", 2),
+    ("wgpu_il.gpu.uniforms", "FrameUniforms.flush", 2),
+    ("wgpu_il.frame.loop", "CounterLayout.__init__", 1),
+    ("wgpu_il.frame.loop", "frame_counters", 1),
+    ("wgpu_il.frame.loop", "_Slot.layout", 1),
+    ("wgpu_il.gpu.resources", "GpuTimer.copy_to", 1),
+    ("wgpu_il.frame.counters", "CounterLayout.copy", 1),
+    ("wgpu_il.frame.encoder", "FrameEncoder.finish", 1),
 )
 
 
@@ -81,13 +81,32 @@ def _wrap(fn, times, clock):
     return timed
 
 
-def instrument(parts=PARTS, clock=time.perf_counter) -> dict:
-    """Wrap every part that exists: (module, name) → list of its call times (seconds)."""
+#: where the parts' modules were before they moved into folders (wgpu_il/frame/, gpu/, lights/):
+#: `--tree` compares against trees from before the move too
+BEFORE_FOLDERS = {"wgpu_il.frame.loop": "wgpu_il.frameloop", "wgpu_il.frame.plan": "wgpu_il.frame_plan",
+                  "wgpu_il.gpu.scene": "wgpu_il.gpu_scene", "wgpu_il.frame.view_uniforms": "wgpu_il.view_uniforms",
+                  "wgpu_il.gpu.uniforms": "wgpu_il.uniforms", "wgpu_il.lights.view_structures":
+                  "wgpu_il.view_structures", "wgpu_il.frame.encoder": "wgpu_il.frame_encoder",
+                  "wgpu_il.frame.replay": "wgpu_il.frame_replay", "wgpu_il.gpu.resources": "wgpu_il.gpu",
+                  "wgpu_il.frame.counters": "wgpu_il.frame_counters"}
+
+
+def import_part_module(module: str):
     import importlib
 
+    try:
+        return importlib.import_module(module)
+    except ImportError:
+        if module not in BEFORE_FOLDERS:
+            raise
+        return importlib.import_module(BEFORE_FOLDERS[module])
+
+
+def instrument(parts=PARTS, clock=time.perf_counter) -> dict:
+    """Wrap every part that exists: (module, name) → list of its call times (seconds)."""
     found = {}
     for module, name, _ in parts:
-        mod = importlib.import_module(module)
+        mod = import_part_module(module)
         owner, attr = mod, name
         if "." in name:
             cls_name, attr = name.split(".")
@@ -124,7 +143,7 @@ def main(argv=None):
     import wgpu_il
     from wgpu_il import Renderer
     from wgpu_il.bench.options import resolve_scene_spec
-    from wgpu_il.frameloop import FrameLoop
+    from wgpu_il.frame.loop import FrameLoop
     from wgpu_il.scenes.load import load_scene
 
     print(f"# wgpu_il from {wgpu_il.__file__}", flush=True)
@@ -140,7 +159,7 @@ def main(argv=None):
         times.clear()
     loop = FrameLoop(r, depth=a.depth, read_image=False, recover="flag")
     if a.isolated:
-        from wgpu_il import frameloop
+        from wgpu_il.frame import loop as frameloop
 
         r.device.queue.submit = lambda command_buffers: None
         frameloop.map_for_reading = lambda buffer: None

@@ -14,7 +14,7 @@ source benchmarks/device_steps.sh  # $R, $LOG, DEADLINE and step()
 FF="cornell occluder --sizes 1280x1024 --il hybrid --shadows off,grid --frames 15 --warmup 3 --pipelined 100 --depth 3"
 B="python3 -m wgpu_il.bench"
 nvidia-smi --query-gpu=name,clocks.sm,clocks.max.sm,temperature.gpu --format=csv >> $LOG 2>&1
-step 20 python3 -c "from wgpu_il.device import get_gpu; from wgpu_il import gpu as g; print('timestamp period ns', g.timestamp_period_ns(get_gpu().device))"
+step 20 python3 -c "from wgpu_il.gpu.device import get_gpu; from wgpu_il.gpu import resources as g; print('timestamp period ns', g.timestamp_period_ns(get_gpu().device))"
 for i in 1 2; do
   [ $i = 2 ] && step 200 python3 benchmarks/batch_throughput.py --spec benchmarks/batch_1000_gpu.json --workers 1 --no-kill --out $R/batch-1000.json
   step 40 bash -c "cd ${OTHER_TREE:?a tree to compare: see above} && python3 -c 'import wgpu_il; print(wgpu_il.__file__)' && $B $FF --out $R/ff-other-$i.json"

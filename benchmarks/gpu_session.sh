@@ -13,7 +13,7 @@ set -uo pipefail
 cd "$(dirname "$0")/.."
 OUTDIR=${1:?usage: gpu_session.sh OUTDIR [PREFIX]}
 PY=${PYTHON:-python3}
-P=${2:-$($PY -c 'import re; from wgpu_il.device import get_gpu
+P=${2:-$($PY -c 'import re; from wgpu_il.gpu.device import get_gpu
 name = get_gpu().info.get("device", "gpu").lower()
 model = re.search(r"\b(h100|h200|a100|l40s?)\b", name)
 print(model.group(1) if model else re.sub(r"[^a-z0-9]+", "-", name).strip("-"))' 2>/dev/null)}

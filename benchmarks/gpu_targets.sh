@@ -56,7 +56,7 @@ step() {  # step SECONDS COMMAND...: run with a cap (cut to the deadline), log h
 }
 $PY -m wgpu_il info 2>&1 | head -4 | tee -a "$LOG"
 nvidia-smi --query-gpu=name,clocks.sm,clocks.max.sm,temperature.gpu --format=csv 2>&1 | tee -a "$LOG"
-# shared compute passes (frame_encoder.py) against separate ones: if the frames differ here,
+# shared compute passes (frame/encoder.py) against separate ones: if the frames differ here,
 # every step runs separate passes (WGPU_IL_SEPARATE_PASSES=1) rather than measure a wrong frame
 echo "=== shared compute passes check" | tee -a "$LOG"
 shrink $PY benchmarks/shared_passes_check.py --size 320x256 --frames 5
@@ -80,7 +80,7 @@ all)
       --sizes 1280x1024 --il hybrid --shadows auto,off --set far_shadow_stride=4,8,1 --frames 20 \
       --warmup 3 --pipelined 0 --out "$OUT/issue13-default.json"
   fi
-  # frame_encoder.py: the same frames with one compute pass per pass (CPU ms, per-pass GPU ms)
+  # frame/encoder.py: the same frames with one compute pass per pass (CPU ms, per-pass GPU ms)
   step 40 env WGPU_IL_SEPARATE_PASSES=1 $B cornell --sizes 1280x1024 --il hybrid \
     --shadows off,grid --frames 15 --warmup 3 --pipelined 300 --depth 3 \
     --out "$OUT/separate-passes.json"

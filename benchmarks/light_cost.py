@@ -96,7 +96,7 @@ def main(argv=None):
     parser.add_argument("--pipelined", type=int, default=200)
     parser.add_argument("--variants", default="spot,spot+spot,point,directional,cornell4")
     parser.add_argument("--trace-budget", default="shared",
-                        help="comma list of trace_budget settings (wgpu_il/trace_budget.py); "
+                        help="comma list of trace_budget settings (wgpu_il/lights/trace_budget.py); "
                              "results other than shared's are keyed SHADOWS+BUDGET")
     parser.add_argument("--out", default=str(ROOT / "benchmarks" / "results" / "light-cost.json"))
     args = parser.parse_args(argv)
@@ -115,7 +115,7 @@ def main(argv=None):
             print(f"{key:>5} derived: " + ", ".join(
                 f"{k} {v:.3f}" for k, v in doc["results"][key]["derived"].items()
                 if v is not None and math.isfinite(v)), flush=True)
-    from wgpu_il.device import get_gpu
+    from wgpu_il.gpu.device import get_gpu
 
     doc["device"] = device_info(get_gpu())
     write_json(doc, args.out)

@@ -22,9 +22,9 @@ import time
 
 import numpy as np
 
-from wgpu_il import gpu as g
 from wgpu_il.fidelity import compare as fc
 from wgpu_il.fidelity.reference import load_reference
+from wgpu_il.gpu import resources as g
 from wgpu_il.passes.blocked import NEAR_SHADOW_UNITS
 from wgpu_il.renderer import Renderer
 from wgpu_il.scenes.builtins import builtin_scene

@@ -41,8 +41,12 @@ def main(argv=None):
     import wgpu
 
     import wgpu_il
-    from wgpu_il.device import get_gpu
-    from wgpu_il.gpu import GpuTimer
+    try:
+        from wgpu_il.gpu.device import get_gpu
+        from wgpu_il.gpu.resources import GpuTimer
+    except ImportError:  # a PYTHONPATH tree from before the modules moved into folders
+        from wgpu_il.device import get_gpu
+        from wgpu_il.gpu import GpuTimer
     from wgpu_il.passes import radix_sort as rs
 
     gpu = get_gpu()

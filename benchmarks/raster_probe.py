@@ -87,7 +87,7 @@ def main(argv=None):
     p.add_argument("--rounds", type=int, default=5)
     args = p.parse_args(argv)
 
-    from wgpu_il.device import get_gpu
+    from wgpu_il.gpu.device import get_gpu
 
     gpu = get_gpu()
     device = gpu.device

@@ -25,7 +25,7 @@ SHADOWS=${SHADOWS:-all}
 RSM=${RSM:-256}
 FRAMES=${FRAMES:-30}
 WARMUP=${WARMUP:-5}
-NAME=${1:-$("$PY" -c 'import re; from wgpu_il.device import get_gpu
+NAME=${1:-$("$PY" -c 'import re; from wgpu_il.gpu.device import get_gpu
 print(re.sub(r"[^a-z0-9]+", "-", get_gpu().info.get("device", "gpu").lower()).strip("-"))')}
 
 status=0

@@ -1,5 +1,5 @@
 """Before the GPU run's steps (gpu_targets.sh): does a frame of shared compute passes
-(frame_encoder.py) equal the frame of separate passes on this adapter, bit for bit, and what do
+(frame/encoder.py) equal the frame of separate passes on this adapter, bit for bit, and what do
 the two give as per-pass GPU ms? Exit status 1 if the frames differ or a mode fails, so that the
 run falls back to WGPU_IL_SEPARATE_PASSES=1 and still measures everything else.
 

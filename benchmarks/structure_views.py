@@ -137,7 +137,7 @@ def main(argv=None):
               + " ".join(f"{x:.2f}" for x in each) + ")"
               + (f", timestamps {stamp:8.3f} ms, frame {row['frame_timestamp_ms']:9.2f} ms"
                  if stamp is not None else ""), flush=True)
-    from wgpu_il.device import get_gpu
+    from wgpu_il.gpu.device import get_gpu
 
     write_json({"benchmark": "structure_views", "argv": sys.argv[1:], **git_revision(),
                 "host": host_info(), "device": device_info(get_gpu()), "size": [width, height],

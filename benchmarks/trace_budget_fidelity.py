@@ -1,4 +1,4 @@
-"""What the shared trace budget (wgpu_il/trace_budget.py) costs in fidelity and saves in
+"""What the shared trace budget (wgpu_il/lights/trace_budget.py) costs in fidelity and saves in
 segments: for each of light_cost.py's light sets, the frame traced per light and shared,
 against the same frame with every VPL traced (trace_budget per-light, far_shadow_stride 1,
 near_shadows "all"): traced segments, each view's thinning, and the indirect image's relative
@@ -70,7 +70,7 @@ def main(argv=None):
               f"{s['segments']:>8} ({s['segments'] / p['segments']:.2f}×) rel "
               f"{s['indirect_rel_rmse']:.4f} energy {s['indirect_energy']:.4f} "
               f"thinning {s['thinning']}", flush=True)
-    from wgpu_il.device import get_gpu
+    from wgpu_il.gpu.device import get_gpu
 
     write_json({"benchmark": "trace_budget_fidelity", "argv": sys.argv[1:], **git_revision(),
                 "host": host_info(), "device": device_info(get_gpu()), "size": list(size),

@@ -188,7 +188,7 @@ def main(argv=None) -> int:
     import ast
 
     from wgpu_il.bench.provenance import device_info, git_revision, host_info, write_json
-    from wgpu_il.device import get_gpu
+    from wgpu_il.gpu.device import get_gpu
     from wgpu_il.scenes.load import load_scene
 
     settings = {}

@@ -11,7 +11,7 @@ import sys
 
 PROBE = """
 import json, os, wgpu
-from wgpu_il.device import candidate_adapters
+from wgpu_il.gpu.device import candidate_adapters
 print(json.dumps({"all": [a.info["device"] + " / " + a.info["adapter_type"] + " / " + a.info["backend_type"]
                           for a in wgpu.gpu.enumerate_adapters_sync()],
                   "wgpu_il candidates": [a.info["device"] for a in candidate_adapters()]}))

@@ -17,7 +17,7 @@ one is 0.5. A Mitsuba scene's `spot` emitter and this kind light a surface alike
 E = I·f(α)·cos θ / d², L = ρ/π·E for a diffuse surface of albedo ρ.
 
 Its flux into the cone (`view_power`, the share of the frame's trace budget its view gets:
-trace_budget.py), in closed form, with c the cutoff and b the beam width:
+lights/trace_budget.py), in closed form, with c the cutoff and b the beam width:
 
     Φ = I·2π ∫₀^c f(α) sin α dα = I·2π·(1 − (sin c − sin b) / (c − b))
 
@@ -53,11 +53,11 @@ from pathlib import Path
 
 import numpy as np
 
+from wgpu_il.core.projection import spot_projection, unit_direction
 from wgpu_il.errors import SceneError
-from wgpu_il.layouts import LIGHT_VIEW_FIELDS, Struct
-from wgpu_il.light_specs import Field, LightSpec
-from wgpu_il.lights import LightKind, luminance, register_light_kind
-from wgpu_il.projection import spot_projection, unit_direction
+from wgpu_il.gpu.layouts import LIGHT_VIEW_FIELDS, Struct
+from wgpu_il.lights.kinds import LightKind, luminance, register_light_kind
+from wgpu_il.lights.specs import Field, LightSpec
 from wgpu_il.scene import MAX_SPOT_OUTER_CONE
 
 #: a hard edge (beam_width = cutoff_angle) ramps over this many radians: the shader's slope

@@ -27,8 +27,8 @@ from pathlib import Path
 
 import numpy as np
 
-from wgpu_il.bindings import StorageTexture, Texture
-from wgpu_il.frame_passes import register_pass
+from wgpu_il.frame.pass_list import register_pass
+from wgpu_il.gpu.bindings import StorageTexture, Texture
 from wgpu_il.passes.base import ComputePass, Output
 
 #: Rec. 709 luminance weights, as indirect_share.wgsl's LUMA

@@ -24,9 +24,9 @@ from pathlib import Path
 import numpy as np
 import wgpu
 
-from wgpu_il import gpu as g
-from wgpu_il.bindings import Storage
-from wgpu_il.layouts import GRID_PARAMS
+from wgpu_il.gpu import resources as g
+from wgpu_il.gpu.bindings import Storage
+from wgpu_il.gpu.layouts import GRID_PARAMS
 from wgpu_il.passes.structures import register
 from wgpu_il.passes.structures.base import BRUTE_BINDINGS, ShadowStructure, scene_offset
 

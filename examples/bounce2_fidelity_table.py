@@ -60,7 +60,7 @@ def main(argv=None):
     if args.json:
         from pathlib import Path
 
-        from wgpu_il.io import atomic_path
+        from wgpu_il.output.files import atomic_path
 
         # whole or not at all, as every writer of the package: a failure keeps the last table
         with atomic_path(Path(args.json)) as tmp:

@@ -26,10 +26,10 @@ import numpy as np
 
 from wgpu_il.fidelity import compare as fc
 from wgpu_il.fidelity.reference import check_reference_matches, load_reference
-from wgpu_il.io import atomic_path, save
+from wgpu_il.output.files import atomic_path, save
+from wgpu_il.output.views import srgb_encode, to_uint8
 from wgpu_il.renderer import Renderer
 from wgpu_il.scenes.builtins import builtin_scene
-from wgpu_il.views import srgb_encode, to_uint8
 
 #: the full gather reads every RSM texel for every pixel: a 128² RSM (16,384 VPLs) keeps it
 #: affordable on lavapipe, as the issue measured it

@@ -8,7 +8,8 @@ PNG it writes (test_example_offscreen).
 
 import sys
 
-from wgpu_il import io, load_scene
+from wgpu_il import load_scene
+from wgpu_il.output import files as io
 from wgpu_il.renderer import Renderer
 
 

@@ -71,7 +71,8 @@ def measure(scene_name: str, settings: dict, frames: int = 24, step_degrees: flo
     """Render `frames` frames with the light turning `step_degrees` per frame; returns
     {buffer: {region: statistics}} for the red channel (the walls' and floors' bounce colour
     is red-dominated in both scenes; green/blue behave alike)."""
-    from wgpu_il import animate, load_scene
+    from wgpu_il import load_scene
+    from wgpu_il.output import animate
     from wgpu_il.renderer import Renderer
 
     scene = load_scene(scene_name)
@@ -139,7 +140,7 @@ def main(argv=None):
     ap.add_argument("--write", help="also write the table (markdown) to this file")
     args = ap.parse_args(argv)
 
-    from wgpu_il.device import get_gpu
+    from wgpu_il.gpu.device import get_gpu
 
     lines = [f"Light turning {args.step:g}° per frame, {args.frames} frames, 128×96, on "
              f"{get_gpu().name}. Relative to the region's mean indirect radiance (red channel).",

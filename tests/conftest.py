@@ -44,7 +44,7 @@ def pytest_addoption(parser):
 
 @pytest.fixture(scope="session")
 def gpu():
-    from wgpu_il.device import get_gpu
+    from wgpu_il.gpu.device import get_gpu
 
     return get_gpu()
 

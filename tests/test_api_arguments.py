@@ -1,6 +1,6 @@
 """The Python API's call arguments of the wrong type get one line naming the fix at the call
 (audit 11, E): render("cornell") ended in "'str' object has no attribute 'camera'",
-camera="front" in vars() of view_uniforms.py, lights=<one light> in "'SpotLight' object is
+camera="front" in vars() of frame/view_uniforms.py, lights=<one light> in "'SpotLight' object is
 not iterable", buffers="rsm.flux" was read as the buffers 'r', 's', 'm', ..., and a frames()
 request of the wrong shape in "not enough values to unpack"."""
 
@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from wgpu_il.errors import SceneError, SettingsError
-from wgpu_il.frameloop import FrameRequest
+from wgpu_il.frame.loop import FrameRequest
 from wgpu_il.scenes.builtins import builtin_scene
 from wgpu_il.scenes.load import load_scene
 
@@ -99,7 +99,7 @@ def test_a_scene_holding_a_wrong_object_is_named(renderer):
 
 
 def test_a_frame_requests_prepare_must_return_a_pair(renderer, cornell):
-    from wgpu_il.frameloop import FrameRequest
+    from wgpu_il.frame.loop import FrameRequest
 
     with pytest.raises(SettingsError, match=r"^a FrameRequest's prepare\(scene\) must return None "
                                             r"or a \(camera, light\) pair, got 'x'$"):
@@ -194,7 +194,7 @@ def test_a_renderer_too_large_for_the_memory_budget_is_refused_as_the_cli_refuse
     Python API did not, so Renderer(16384, 16384) on lavapipe (GPU memory: the host's) ended in
     the OOM killer (API audit 13)."""
     from wgpu_il import Renderer
-    from wgpu_il.limits import ResourceLimitError
+    from wgpu_il.core.limits import ResourceLimitError
 
     monkeypatch.setenv("WGPU_IL_MEMORY_BUDGET_MB", "64")
     with pytest.raises(ResourceLimitError, match=r"^a 4000×4000 frame with a 32² RSM needs "
@@ -212,7 +212,7 @@ def test_a_renderer_too_large_for_the_memory_budget_is_refused_as_the_cli_refuse
 @pytest.fixture
 def memory(monkeypatch):
     """The memory probes set by the test (bytes), not this machine's: set(total=, available=)."""
-    from wgpu_il import limits
+    from wgpu_il.core import limits
 
     monkeypatch.delenv(limits.BUDGET_ENV, raising=False)
 
@@ -231,7 +231,7 @@ def test_settings_beyond_the_memory_free_now_are_a_warning_at_the_callers_line(g
     import warnings
 
     from wgpu_il import Renderer
-    from wgpu_il.limits import MemoryPressureWarning
+    from wgpu_il.core.limits import MemoryPressureWarning
 
     memory(total=64 << 30, available=300 << 10)
     renderer = Renderer(32, 24, rsm_size=32, kernel=3, shadows="off")  # 0.26 MiB: nothing said
@@ -254,7 +254,7 @@ def test_settings_beyond_the_memory_free_now_are_a_warning_at_the_callers_line(g
 
 def test_settings_beyond_the_machines_memory_are_refused(gpu, memory):
     from wgpu_il import Renderer
-    from wgpu_il.limits import ResourceLimitError
+    from wgpu_il.core.limits import ResourceLimitError
 
     memory(total=100 << 20, available=100 << 20)  # a budget of half: 50 MiB
     renderer = Renderer(32, 24, rsm_size=32, kernel=3, shadows="off")
@@ -293,8 +293,8 @@ def test_the_command_line_says_memory_pressure_once_as_memory_falls(gpu, memory,
     differed ("2.0 MiB available", then "1.8 MiB") and cli_session's once-each printed both."""
     import itertools
 
-    from wgpu_il import limits
     from wgpu_il.cli import main
+    from wgpu_il.core import limits
 
     memory(total=64 << 30, available=None)
     falling = itertools.count()
@@ -315,7 +315,7 @@ def test_a_scene_on_the_gpu_is_held_to_the_same_rule(gpu, memory):
     import warnings
 
     from wgpu_il import Renderer
-    from wgpu_il.limits import MemoryPressureWarning, ResourceLimitError
+    from wgpu_il.core.limits import MemoryPressureWarning, ResourceLimitError
 
     renderer = Renderer(32, 24, rsm_size=32, kernel=3, shadows="off")  # this machine's memory
     memory(total=64 << 30, available=1 << 10)
@@ -350,7 +350,7 @@ def test_settings_assigned_are_checked_as_configure_checks_them(gpu, monkeypatch
     import dataclasses
 
     from wgpu_il import Renderer
-    from wgpu_il.limits import ResourceLimitError
+    from wgpu_il.core.limits import ResourceLimitError
 
     renderer = Renderer(32, 24, rsm_size=32, kernel=3, shadows="off")
     before = renderer.settings
@@ -432,7 +432,7 @@ def test_frames_compare_by_identity_so_lists_of_them_work(renderer, cornell):
 
 def _fake_cgroups(tmp_path, monkeypatch, cgroup_lines, files, meminfo):
     """A /proc/self/cgroup, a cgroup tree and a /proc/meminfo of the test's (limits' paths)."""
-    from wgpu_il import limits
+    from wgpu_il.core import limits
 
     (tmp_path / "cgroup").write_text("\n".join(cgroup_lines) + "\n")
     for rel, value in files.items():
@@ -453,7 +453,7 @@ def test_a_containers_memory_limit_is_its_machines_memory(tmp_path, monkeypatch,
     """In a container of 2 GiB on a 64 GiB host, /proc/meminfo shows the host: frames up to
     32 GiB passed the settings' check, for the OOM killer to end. The tightest limit over the
     process's cgroup and its parents is the total, and limit − usage caps what is free."""
-    from wgpu_il import limits
+    from wgpu_il.core import limits
 
     if version == "v2":
         lines = ["0::/ci/job"]
@@ -473,7 +473,7 @@ def test_a_containers_memory_limit_is_its_machines_memory(tmp_path, monkeypatch,
 
 
 def test_no_cgroup_limit_leaves_the_machines_memory(tmp_path, monkeypatch):
-    from wgpu_il import limits
+    from wgpu_il.core import limits
 
     _fake_cgroups(tmp_path, monkeypatch, ["4:memory:/a", "0::/a"],
                   {"memory/a/memory.limit_in_bytes": 9223372036854771712, "a/memory.max": "max",

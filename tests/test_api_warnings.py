@@ -1,6 +1,6 @@
 """The project's warnings name the user's line, whichever path inside the package raises them
 (API audit 14): a warning raised while frames()' generator recorded a frame (the camera's
-aspect, the light budget, a scene lit by nothing) pointed into wgpu_il/frameloop.py, since
+aspect, the light budget, a scene lit by nothing) pointed into wgpu_il/frame/loop.py, since
 each call site counted its own fixed `stacklevel`; they all go through messages.warn now."""
 
 from __future__ import annotations
@@ -10,7 +10,7 @@ import warnings
 import pytest
 
 from wgpu_il import Camera
-from wgpu_il.frameloop import FrameLoop, FrameRequest
+from wgpu_il.frame.loop import FrameLoop, FrameRequest
 from wgpu_il.scenes.builtins import builtin_scene
 
 BASE = dict(il="kernel", shadows="off", rsm_size=32, kernel=3)
@@ -117,8 +117,8 @@ def test_a_budget_warning_made_an_error_refuses_every_such_frame(gpu):
 
 def test_warn_counts_the_package_frames_of_any_depth():
     """messages.warn from two and from four package frames deep both name this line."""
-    from wgpu_il import numeric  # any package module: its frames are the package's
-    from wgpu_il.messages import warn
+    from wgpu_il.core import numeric  # any package module: its frames are the package's
+    from wgpu_il.core.messages import warn
 
     def nested(depth):
         # package frames, as compiled into a package file: each calls the next
@@ -140,8 +140,8 @@ def test_a_warning_in_a_thread_names_a_package_line_not_the_thread_machinerys():
     import concurrent.futures
     import threading
 
-    from wgpu_il import numeric
-    from wgpu_il.messages import warn
+    from wgpu_il.core import numeric
+    from wgpu_il.core.messages import warn
 
     code = compile("def f(text, warn):\n    return warn(text)\n", numeric.__file__, "exec")
     space = {}
@@ -182,7 +182,7 @@ def test_the_packages_warnings_are_filtered_by_their_category(tmp_path):
 def test_every_warning_of_the_package_goes_through_messages_warn():
     """A `warnings.warn` of the package's own points into the package, not at the caller's line,
     and its category is not WgpuIlWarning: three such came back in this session's merges of
-    branches written before messages.warn. Only messages.py may call it (and showwarning-style
+    branches written before messages.warn. Only core/messages.py may call it (and showwarning-style
     hooks that print, not raise, are not calls of it)."""
     import ast
     from pathlib import Path
@@ -190,11 +190,11 @@ def test_every_warning_of_the_package_goes_through_messages_warn():
     package = Path(__file__).resolve().parent.parent / "wgpu_il"
     found = []
     for path in sorted(package.rglob("*.py")):
-        if path.name == "messages.py":
+        if path.relative_to(package).as_posix() == "core/messages.py":
             continue
         for node in ast.walk(ast.parse(path.read_text())):
             if (isinstance(node, ast.Call) and isinstance(node.func, ast.Attribute)
                     and node.func.attr == "warn" and isinstance(node.func.value, ast.Name)
                     and node.func.value.id == "warnings"):
                 found.append(f"{path.relative_to(package)}:{node.lineno}")
-    assert not found, f"warnings.warn outside messages.py (use messages.warn): {found}"
+    assert not found, f"warnings.warn outside core/messages.py (use messages.warn): {found}"

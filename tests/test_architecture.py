@@ -5,23 +5,26 @@ inside functions count too: a lazy import still ties the two modules together.""
 
 import ast
 import functools
+import re
 from pathlib import Path
 
 PACKAGE = Path(__file__).resolve().parent.parent / "wgpu_il"
-#: docs/STYLE.md: modules under ~700 lines
+#: ../shared/design/STYLE.md: modules under ~700 lines
 MAX_LINES = 700
-#: renderer.py was cut from 743 to 636 lines by moving the light plan (frame_plan.py), the size
-#: table (frame_sizes.py), read-back naming (readback.py) and Frame (frame.py) out of it; this
-#: keeps it from growing back (a new concern gets a module of its own, as those did)
+#: renderer.py was cut from 743 to 636 lines by moving the light plan (frame/plan.py), the size
+#: table (frame/sizes.py), read-back naming (frame/readback.py) and Frame (frame/result.py) out
+#: of it; this keeps it from growing back (a new concern gets a module of its own, as those did)
 RENDERER = PACKAGE / "renderer.py"
 RENDERER_MAX_LINES = 650
 #: the renderer and what it is built from; none of it may depend on a tool
-CORE = ("wgpu_il.renderer", "wgpu_il.passes", "wgpu_il.gpu", "wgpu_il.gpu_scene", "wgpu_il.scene",
-        "wgpu_il.settings", "wgpu_il.io", "wgpu_il.device", "wgpu_il.layouts", "wgpu_il.shaders",
-        "wgpu_il.reference", "wgpu_il.views", "wgpu_il.projection", "wgpu_il.errors",
-        "wgpu_il.frame", "wgpu_il.frame_plan", "wgpu_il.frame_sizes", "wgpu_il.readback")
+CORE = ("wgpu_il.renderer", "wgpu_il.scene", "wgpu_il.settings", "wgpu_il.errors", "wgpu_il.core",
+        "wgpu_il.gpu", "wgpu_il.frame", "wgpu_il.lights", "wgpu_il.passes", "wgpu_il.reference",
+        "wgpu_il.output.files", "wgpu_il.output.views", "wgpu_il.output.writers")
 #: the applications built on it
-TOOLS = ("wgpu_il.cli", "wgpu_il.bench", "wgpu_il.viewer", "wgpu_il.animate")
+TOOLS = ("wgpu_il.cli", "wgpu_il.bench", "wgpu_il.viewer", "wgpu_il.output.animate", "wgpu_il.batch")
+#: the modules at the package's top: its public API (the Python API's classes and their errors);
+#: everything else lives in a folder by role (docs/ARCHITECTURE.md "Where the code lives")
+TOP_LEVEL = {"__init__", "__main__", "renderer", "scene", "settings", "errors"}
 
 
 def module_name(path: Path) -> str:
@@ -157,3 +160,15 @@ def test_subcommands_do_not_import_the_command_line_main():
     bad = [f"{m} imports {t}" for m, targets in graph().items()
            if m not in main_modules and m != "wgpu_il.__main__" for t in targets if t in main_modules]
     assert bad == []
+
+
+def test_modules_live_in_folders_by_role():
+    """A new module goes into the folder of its role, not beside the public API; and the
+    architecture doc's folder table names every folder there is (and no folder that is gone)."""
+    top = {p.stem for p in PACKAGE.glob("*.py")}
+    assert top == TOP_LEVEL, f"top-level modules beyond the public API: {sorted(top - TOP_LEVEL)}"
+    folders = {p.parent.name for p in PACKAGE.glob("*/__init__.py")}
+    doc = (PACKAGE.parent / "docs" / "ARCHITECTURE.md").read_text(encoding="utf-8")
+    table = doc.split("## Where the code lives", 1)[1].split("\n## ", 1)[0]
+    listed = set(re.findall(r"^\| `(\w+)/` \|", table, re.M))
+    assert listed == folders

@@ -1,6 +1,6 @@
 """The smoke subset on wgpu's OpenGL/GLES backend (Mesa llvmpipe through EGL in CI).
 
-The GL device is probed for what the passes need (wgpu_il/backend_probe.py). On Mesa llvmpipe 15
+The GL device is probed for what the passes need (wgpu_il/gpu/backend_probe.py). On Mesa llvmpipe 15
 (Debian 12) rgba32float is not renderable, which no pass needs (the raster passes write packed
 integer targets); everything runs unchanged. Cornell at 64² (il=kernel; shadows off and grid) must
 then match the Vulkan render; a capability the probe finds missing must end the CLI with one line
@@ -30,8 +30,8 @@ GL_VS_VULKAN_RMSE = 1e-4
 
 _GL_ADAPTER = """
 import json, wgpu
-from wgpu_il.environment import prepare_environment
-from wgpu_il.backend_probe import probe
+from wgpu_il.gpu.environment import prepare_environment
+from wgpu_il.gpu.backend_probe import probe
 prepare_environment()
 gl = [a for a in wgpu.gpu.enumerate_adapters_sync() if a.info.get("backend_type") == "OpenGL"]
 found = probe(gl[0].request_device_sync()) if gl else None
@@ -42,7 +42,7 @@ print(json.dumps(found and {"device": gl[0].info["device"], "missing": found.mis
 # its features): the refusal path on a real driver, without a driver that lacks the others.
 _CLI_NEEDING_F16 = """
 import sys
-from wgpu_il import backend_probe
+from wgpu_il.gpu import backend_probe
 backend_probe.REQUIRED += (("16-bit floats in shaders", "this test",
     "enable f16;\\n@group(0) @binding(0) var<storage, read_write> o: array<f32>;\\n"
     "@compute @workgroup_size(1) fn main() { o[0] = f32(f16(1.5)); }\\n"),)
@@ -118,7 +118,7 @@ def test_gl_refusal_is_one_line_naming_the_missing_capability(tmp_path, gl_adapt
 def test_the_probes_pass_on_vulkan(gpu):
     """The probe pipelines are valid WebGPU: on the Vulkan device every one succeeds, so what GL
     lacks is the GL driver's, not a broken probe."""
-    from wgpu_il.backend_probe import RENDER_TARGETS, REQUIRED, probe
+    from wgpu_il.gpu.backend_probe import RENDER_TARGETS, REQUIRED, probe
 
     found = probe(gpu.device)
     assert len(REQUIRED) >= 3 and len(RENDER_TARGETS) == 2 and found.missing == []
@@ -148,7 +148,7 @@ class _RefusingDevice:
 def test_probe_work_arounds_and_refusals_are_one_line_and_quiet():
     import logging
 
-    from wgpu_il.backend_probe import REQUIRED, probe
+    from wgpu_il.gpu.backend_probe import REQUIRED, probe
 
     logger = logging.getLogger("wgpu")
     seen = []

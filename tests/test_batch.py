@@ -792,7 +792,7 @@ def test_a_file_in_the_way_of_a_job_folder_is_one_line(tmp_path):
 
     from wgpu_il.batch.spec import Output
     from wgpu_il.batch.writing import write_job_files
-    from wgpu_il.io import OutputError
+    from wgpu_il.output.files import OutputError
 
     (tmp_path / "job").write_bytes(b"")
     job = SimpleNamespace(id="job", outputs=[Output("image", "png")])

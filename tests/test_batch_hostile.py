@@ -13,12 +13,12 @@ from pathlib import Path
 import pytest
 from test_batch_local_requeue import TINY
 
-from wgpu_il import io
 from wgpu_il.batch import engines, pipeline
 from wgpu_il.batch.manifest import read_records
 from wgpu_il.batch.run import run_batch
 from wgpu_il.cli import main
 from wgpu_il.errors import WgpuIlError
+from wgpu_il.output import files as io
 
 
 def spec_file(folder, spec=None, name="spec.json"):
@@ -947,7 +947,7 @@ def test_a_gpu_error_wgpu_only_logs_fails_the_jobs_in_flight(tmp_path, monkeypat
     renders the failed ones. Through run_batch from Python (no CLI session) and the CLI."""
     import logging
 
-    from wgpu_il.frameloop import FrameLoop
+    from wgpu_il.frame.loop import FrameLoop
 
     real, logged = FrameLoop.collect, []
 

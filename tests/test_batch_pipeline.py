@@ -14,8 +14,8 @@ import numpy as np
 import pytest
 from test_batch_local_requeue import TINY
 
-from wgpu_il import io
 from wgpu_il.batch import engines, expand_jobs, parse_spec
+from wgpu_il.output import files as io
 
 
 def test_png_and_npy_bytes_decode_to_the_arrays_written():

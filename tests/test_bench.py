@@ -120,7 +120,7 @@ def test_json_has_every_field(results, capsys):
 
 def test_memory_count_matches_the_texture_registry(gpu):
     from wgpu_il import Renderer, load_scene
-    from wgpu_il.gpu import FORMATS
+    from wgpu_il.gpu.resources import FORMATS
 
     r = Renderer(32, 24, rsm_size=32, kernel=3)
     scene = load_scene("cornell")

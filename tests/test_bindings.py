@@ -1,12 +1,12 @@
-"""Bindings declared once (wgpu_il/bindings.py): the WGSL lines, layout and bind group come from
+"""Bindings declared once (wgpu_il/gpu/bindings.py): the WGSL lines, layout and bind group come from
 one tuple of named declarations; generated WGSL constants equal the Python ones on the GPU."""
 
 import numpy as np
 import pytest
 import wgpu
 
-from wgpu_il.bindings import Group, Storage, StorageTexture, Texture, Uniform, merge
-from wgpu_il.layouts import CAMERA, CONSTANTS
+from wgpu_il.gpu.bindings import Group, Storage, StorageTexture, Texture, Uniform, merge
+from wgpu_il.gpu.layouts import CAMERA, CONSTANTS
 
 
 def test_wgsl_lines_follow_declaration_order():
@@ -32,8 +32,8 @@ def test_bind_group_by_name_and_generated_constants(gpu):
     """A compute pipeline made from declarations alone (compute_pipelines) writes every constant
     of `#include <layouts>`; they equal layouts.CONSTANTS bit for bit. A missing resource is a
     KeyError naming it."""
-    from wgpu_il import shaders
-    from wgpu_il.bindings import compute_pipelines
+    from wgpu_il.gpu import shaders
+    from wgpu_il.gpu.bindings import compute_pipelines
 
     u32 = [(n, v) for n, t, v in CONSTANTS if t == "u32"]
     f32 = [(n, v) for n, t, v in CONSTANTS if t == "f32"]

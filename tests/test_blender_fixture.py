@@ -132,7 +132,7 @@ def test_blender_hard_edge_spot_direct_light_is_the_gltf_falloff():
     """The hard-edged spot's direct light on the plane: ρ/π·I·f(α)·cosθ/r² with the glTF
     falloff's scale 1/max(1e-3, cos inner − cos outer), inside the cone to 1 %, zero outside."""
     from wgpu_il import Renderer
-    from wgpu_il.view_uniforms import CameraAspectWarning
+    from wgpu_il.frame.view_uniforms import CameraAspectWarning
 
     scene, _ = _load(FIXTURE / "edge_spots.glb")
     hard = scene.lights[0]

@@ -111,7 +111,7 @@ LOOP_ONLY_STATS = ("frame_index", "overflowed", "submit_ms")
 
 def test_counters_of_frames_in_flight_travel_in_their_slot():
     """The second bounce's VPL count travels in the frame loop's slot with the other counters
-    (frame_counters.py): frames in flight (depth 3, 2 and 1, a camera and a spot light that move, so
+    (frame/counters.py): frames in flight (depth 3, 2 and 1, a camera and a spot light that move, so
     the count changes from frame to frame; indirect shadows on, so the blocked pass's counters
     and the grid's state block share the region) report every stat render() gives for the
     same frame, and no pass keeps a read-back buffer of its own (a per-frame one would grow
@@ -192,7 +192,7 @@ def test_uniform_floor_lights_the_wall_by_its_form_factor():
     ones = np.ones((128, 128, 4), np.float32)
     device.queue.write_texture({"texture": ctx.textures.texture("il.upsampled")}, ones,
                                {"bytes_per_row": 128 * 16, "rows_per_image": 128}, (128, 128, 1))
-    from wgpu_il import gpu as g
+    from wgpu_il.gpu import resources as g
     from wgpu_il.passes.bounce2 import BOUNCE2_PASSES
 
     encoder = device.create_command_encoder()

@@ -94,7 +94,7 @@ def test_a_buffer_these_settings_do_not_make_is_refused_naming_the_settings_that
     import wgpu_il
     from wgpu_il import Renderer
     from wgpu_il.errors import SceneError
-    from wgpu_il.readback import MADE_WITH, known_buffer_names
+    from wgpu_il.frame.readback import MADE_WITH, known_buffer_names
 
     bare = Renderer(16, 12, il="off", shadows="off", rsm_size=32, kernel=3)
     # the package's own names: a pass class a test defined (test_example_pass's, alive once it
@@ -129,7 +129,7 @@ def test_a_buffer_these_settings_do_not_make_is_refused_naming_the_settings_that
 def test_an_unknown_buffer_is_refused_at_the_call_naming_the_nearest(call):
     from wgpu_il import Renderer
     from wgpu_il.errors import SceneError
-    from wgpu_il.frameloop import FrameLoop, FrameRequest
+    from wgpu_il.frame.loop import FrameLoop, FrameRequest
 
     r = Renderer(24, 16, **SMALL, shadows="off")
     scene = cornell()
@@ -167,7 +167,7 @@ def test_a_name_only_some_requests_have_passes_the_call_and_is_checked_per_frame
 
     from wgpu_il import Renderer
     from wgpu_il.errors import SceneError
-    from wgpu_il.frameloop import FrameRequest
+    from wgpu_il.frame.loop import FrameRequest
 
     r = Renderer(24, 16, **SMALL, shadows="brute", max_shadowed_lights=1)
     scene = lamp_scene(light=True, blocker=True)

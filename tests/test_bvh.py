@@ -434,7 +434,7 @@ def test_driver_loop_limit_is_detected():
     (70,000 took 39,874 4-wide nodes and 140,000 took 60,453: within the limit). On lavapipe the
     loops are cut short after 65,535 iterations; the trace must say it is incomplete, not
     'clear'."""
-    from wgpu_il.device import get_gpu
+    from wgpu_il.gpu.device import get_gpu
     from wgpu_il.passes.blocked import trace_segments
 
     gpu = get_gpu()

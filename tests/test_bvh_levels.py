@@ -31,7 +31,7 @@ def build(gpu, tris, atomic, lo=None, hi=None, refit=False, max_groups=None):
 
 
 def packed_words(gpu, bvh):
-    from wgpu_il import gpu as g
+    from wgpu_il.gpu import resources as g
 
     return g.read_buffer(gpu.device, bvh.packed)
 

@@ -233,7 +233,7 @@ def test_unwritable_output(tmp_path, capsys):
 
 def test_output_never_half_written(tmp_path, monkeypatch):
     """A failure while writing leaves neither a partial file nor a temporary one behind."""
-    from wgpu_il import io
+    from wgpu_il.output import files as io
 
     target = tmp_path / "img.npy"
     target.write_bytes(b"previous")

@@ -216,7 +216,7 @@ def test_a_frame_pattern_may_number_folders(tmp_path):
     as needed, and an abort still removes the folders it made."""
     import numpy as np
 
-    from wgpu_il.writers import FrameSequence
+    from wgpu_il.output.writers import FrameSequence
 
     class Frame:
         image = np.full((4, 6, 3), 200, np.uint8)

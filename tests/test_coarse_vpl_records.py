@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 from test_indirect import random_scene, seeds, vpl_buffers
 
-from wgpu_il.layouts import COARSE_VPL_HAS_B, COARSE_VPL_LIVE, COARSE_VPL_RECORD
+from wgpu_il.gpu.layouts import COARSE_VPL_HAS_B, COARSE_VPL_LIVE, COARSE_VPL_RECORD
 from wgpu_il.passes import far_field
 
 #: a 64² RSM merged once (32² VPL map), C = 8 (4×4 texels per cluster), a 5-wide kernel
@@ -20,7 +20,7 @@ SMALL = dict(il="hybrid", rsm_size=64, vpl_level=1, far_vpls=8, kernel=5, poison
 
 def _records(renderer) -> np.ndarray:
     """The frame's records (C = SMALL's far_vpls), as numpy structured records."""
-    from wgpu_il import gpu as g
+    from wgpu_il.gpu import resources as g
 
     count = far_field.coarse_vpl_count(renderer.settings.far_size)
     buffer = renderer.textures.buffers[far_field.COARSE_VPLS]

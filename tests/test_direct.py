@@ -14,7 +14,7 @@ def test_vulkan_adapter(gpu):
 
 def test_gbuffer_matches_camera_rays(spot_over_plane):
     from wgpu_il import Renderer
-    from wgpu_il.projection import camera_clip_from_world
+    from wgpu_il.core.projection import camera_clip_from_world
 
     w, h = 64, 48
     frame = Renderer(w, h, il="off").render(spot_over_plane)

@@ -29,7 +29,7 @@ def test_the_light_kind_functions_the_architecture_names_are_each_kinds():
     listed = section.split("the functions", 1)[1].split("The passes", 1)[0]
     functions = re.findall(r"`(\w+)`", re.sub(r"\([^)]*\)", "", listed))  # not the asides
     assert "cone_falloff" in functions and "shadow_segment_end" in functions
-    from wgpu_il import shaders
+    from wgpu_il.gpu import shaders
 
     for wgsl in sorted((ROOT / "wgsl" / "lights").glob("*.wgsl")):  # with its includes
         source = shaders.load(f"lights/{wgsl.name}")
@@ -443,7 +443,7 @@ def test_every_python_block_of_the_docs_runs(gpu, tmp_path, monkeypatch):
     blocks = _python_blocks()
     assert sorted(doc for doc, _ in blocks) == ["ARCHITECTURE.md", "BATCH.md", "README.md"], blocks
     (bindings_block,) = [b for doc, b in blocks if doc == "ARCHITECTURE.md"]
-    from wgpu_il import bindings, layouts
+    from wgpu_il.gpu import bindings, layouts
     from wgpu_il.passes.upsample import BilateralUpsamplePass
 
     namespace = {**vars(bindings), **vars(layouts)}

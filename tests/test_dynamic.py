@@ -13,9 +13,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from wgpu_il import animate
 from wgpu_il.cli import animate as animate_cli
 from wgpu_il.errors import SceneError, SettingsError
+from wgpu_il.output import animate
 from wgpu_il.scene import Camera, SpotLight
 from wgpu_il.scenes.builtins import OCCLUDER_CLEAR_REGION, OCCLUDER_SHADOW_REGION
 from wgpu_il.scenes.load import load_scene
@@ -155,7 +155,7 @@ def test_sync_writes_only_the_changed_ranges(gpu):
     a new mesh list re-uploads everything."""
     import wgpu
 
-    from wgpu_il.gpu_scene import GpuScene, material_layout, world_geometry
+    from wgpu_il.gpu.scene import GpuScene, material_layout, world_geometry
 
     scene = load_scene("cornell")
     gs = GpuScene(gpu, scene, material_layout(gpu.device))
@@ -435,7 +435,7 @@ def _video_frames(path: Path) -> int:
 def _interrupt_after(monkeypatch, k: int):
     """Make the (k+1)-th frame raise KeyboardInterrupt, as Ctrl-C while waiting for it would
     (animate renders through the pipelined loop: a frame is done when it is collected)."""
-    from wgpu_il.frameloop import FrameLoop
+    from wgpu_il.frame.loop import FrameLoop
 
     real, calls = FrameLoop.collect, []
 
@@ -477,7 +477,7 @@ def _interrupt_in_the_encode(monkeypatch, suffix: str, signal_it: bool = False) 
     import signal
     import subprocess
 
-    from wgpu_il import writers
+    from wgpu_il.output import writers
 
     calls = []
 
@@ -543,7 +543,7 @@ def test_an_interrupt_as_the_frames_are_renamed_into_place_lets_them_all_land(tm
     import os
     import signal
 
-    from wgpu_il.writers import FrameSequence
+    from wgpu_il.output.writers import FrameSequence
 
     real = FrameSequence.close
 

@@ -10,8 +10,8 @@ import warnings
 import numpy as np
 import pytest
 
-from wgpu_il.emissive import EMISSIVE_MESHES
-from wgpu_il.light_budget import LightBudget
+from wgpu_il.lights.budget import LightBudget
+from wgpu_il.lights.emissive import EMISSIVE_MESHES
 from wgpu_il.settings import RenderSettings
 
 SIZE = (40, 40)
@@ -108,7 +108,7 @@ def test_emitters_over_the_shadow_budget_gather_untraced(monkeypatch):
     IL is the spot's alone, as in the frame without emissive VPLs. An emitters-only scene with
     both budgets at 1 is lit and traced in full, without a warning."""
     from wgpu_il import Renderer
-    from wgpu_il.emissive import EmissiveBlockedPass
+    from wgpu_il.lights.emissive import EmissiveBlockedPass
     from wgpu_il.scenes.builtins import make_cornell_lamp
 
     traced = []

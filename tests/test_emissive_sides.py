@@ -10,8 +10,8 @@ import numpy as np
 import pytest
 
 from wgpu_il import Material, Mesh, Scene
-from wgpu_il.emissive import emissive_irradiance, sample_emissive_vpls
-from wgpu_il.gpu_scene import MeshRange, world_geometry
+from wgpu_il.gpu.scene import MeshRange, world_geometry
+from wgpu_il.lights.emissive import emissive_irradiance, sample_emissive_vpls
 
 L_E = np.array([1.0, 2.0, 3.0])
 

@@ -9,7 +9,7 @@ import math
 import numpy as np
 import pytest
 
-from wgpu_il.emissive import emissive_irradiance, sample_emissive_vpls, vpl_side, vpl_texels
+from wgpu_il.lights.emissive import emissive_irradiance, sample_emissive_vpls, vpl_side, vpl_texels
 
 L_E = np.array([2.0, 3.0, 4.0])  # emitted radiance of the lamp, W/(sr·m²)
 HEIGHT = 0.6                     # the lamp's height above the floor
@@ -76,11 +76,11 @@ def test_vpls_are_area_weighted_stratified_and_carry_the_emitted_power():
                                                                     emissive_strength=2.0)])
 
     class Geometry:  # what sample_emissive_vpls reads of a GpuScene
-        from wgpu_il.gpu_scene import world_geometry
+        from wgpu_il.gpu.scene import world_geometry
         positions, _, _, world_triangles, _ = world_geometry(scene)
         world_positions = positions
 
-    from wgpu_il.gpu_scene import MeshRange
+    from wgpu_il.gpu.scene import MeshRange
 
     Geometry.ranges = [MeshRange(0, 3, 0, 1), MeshRange(3, 3, 1, 1), MeshRange(6, 3, 2, 1)]
     vpls = sample_emissive_vpls(scene, Geometry, 90)
@@ -241,7 +241,7 @@ def test_pipelined_frames_with_a_moving_emitter_equal_single_renders():
     """Frames in flight (depth 3) rebuild the emissive VPLs at each frame's own geometry: bit
     for bit what render() gives one frame at a time."""
     from wgpu_il import Renderer
-    from wgpu_il.frameloop import FrameRequest
+    from wgpu_il.frame.loop import FrameRequest
 
     def move(i):
         def prepare(scene):

@@ -21,8 +21,8 @@ UP = np.array([0.0, 1.0, 0.0])
 
 @pytest.fixture(scope="module")
 def example():
-    from wgpu_il import layouts
-    from wgpu_il.lights import LIGHT_KINDS, unregister_light_kind
+    from wgpu_il.gpu import layouts
+    from wgpu_il.lights.kinds import LIGHT_KINDS, unregister_light_kind
 
     spec = importlib.util.spec_from_file_location("add_light_kind", EXAMPLE)
     module = importlib.util.module_from_spec(spec)
@@ -145,7 +145,7 @@ def test_view_power_is_the_integral_of_the_falloff(example, beam, cutoff):
     """view_power = luminance(I)·2π∫f(α) sin α dα: against a midpoint rule of 400,000 steps in
     α; on a 15°–35° ramp, 18 % above the glTF spot's power with inner = beam, outer = cutoff (another
     curve: the test can tell them apart)."""
-    from wgpu_il.lights import SPOT, luminance
+    from wgpu_il.lights.kinds import SPOT, luminance
     from wgpu_il.scene import SpotLight
 
     light = _light(example, beam_width=math.radians(beam), cutoff_angle=math.radians(cutoff))
@@ -254,7 +254,7 @@ def test_unregistered_it_is_a_one_line_scene_error(example):
     registered again, it renders again (the renderer's cached plan does not keep the old kind)."""
     from wgpu_il import Renderer, load_scene
     from wgpu_il.errors import SceneError, SettingsError
-    from wgpu_il.lights import light_type_names, register_light_kind, unregister_light_kind
+    from wgpu_il.lights.kinds import light_type_names, register_light_kind, unregister_light_kind
 
     light = _light(example)
     scene = example.plane_scene(light)
@@ -290,7 +290,7 @@ def test_another_kind_under_its_name_gets_its_own_passes(example, tmp_path):
     import dataclasses
 
     from wgpu_il import Renderer
-    from wgpu_il.lights import register_light_kind, unregister_light_kind
+    from wgpu_il.lights.kinds import register_light_kind, unregister_light_kind
 
     source = Path(example.LINEAR_SPOT.shader).read_text()
     falloff = "return clamp((light.cone.x - alpha) * light.cone.y, 0.0, 1.0);"
@@ -341,8 +341,8 @@ def test_a_kind_that_cannot_work_is_refused(example):
     shader file."""
     import dataclasses
 
-    from wgpu_il.layouts import LIGHT_VIEW_FIELDS, Struct
-    from wgpu_il.lights import LIGHT_KINDS, UNIFORM_BYTES, register_light_kind
+    from wgpu_il.gpu.layouts import LIGHT_VIEW_FIELDS, Struct
+    from wgpu_il.lights.kinds import LIGHT_KINDS, UNIFORM_BYTES, register_light_kind
 
     class Other:
         pass

@@ -20,7 +20,7 @@ KW = dict(rsm_size=32, kernel=5, vpl_level=1, poison=True)
 
 @pytest.fixture(scope="module")
 def example():
-    from wgpu_il import frame_passes
+    from wgpu_il.frame import pass_list as frame_passes
 
     spec = importlib.util.spec_from_file_location("add_pass", EXAMPLE)
     module = importlib.util.module_from_spec(spec)
@@ -57,7 +57,7 @@ def test_added_pass_equals_numpy_on_random_scenes(example):
 
 
 def frame_pass_order():
-    from wgpu_il.frame_passes import frame_passes
+    from wgpu_il.frame.pass_list import frame_passes
 
     return [cls for cls, _ in frame_passes()]
 
@@ -94,7 +94,7 @@ def test_added_pass_through_the_frame_loop(example):
 
 def test_enabled_unregister_and_refusals(example):
     from wgpu_il import Renderer
-    from wgpu_il.frame_passes import register_pass, unregister_pass
+    from wgpu_il.frame.pass_list import register_pass, unregister_pass
     from wgpu_il.passes.base import ComputePass, Output
     from wgpu_il.passes.rsm import RsmPass
     from wgpu_il.passes.tonemap import TonemapPass
@@ -148,7 +148,7 @@ def test_unregistered_pass_is_dropped_by_renderers_and_frames_in_flight_keep_the
     import weakref
 
     from wgpu_il import Renderer
-    from wgpu_il.frame_passes import added_passes, register_pass, unregister_pass
+    from wgpu_il.frame.pass_list import added_passes, register_pass, unregister_pass
     from wgpu_il.passes.base import Output
     from wgpu_il.scenes.builtins import builtin_scene
 
@@ -192,7 +192,7 @@ def test_a_name_only_other_parts_of_the_frame_write_is_refused(example, taken):
     """The clash check knew the frame list's outputs only: an added pass writing a light sum's
     texture (several lights), a scratch one, the emissive view's or a structure's debug buffer
     was taken, and it and the package's pass then wrote one texture (a silently wrong frame)."""
-    from wgpu_il.frame_passes import added_passes, register_pass
+    from wgpu_il.frame.pass_list import added_passes, register_pass
     from wgpu_il.passes.base import Output
 
     cls = type("Taker", (example.IndirectSharePass,),
@@ -216,7 +216,7 @@ def test_the_example_s_main_runs_as_its_docstring_says(example, capsys):
 def test_a_pass_name_only_other_parts_of_the_frame_use_is_refused(example, taken):
     """A pass's name times it (Frame.timings): the check knew the frame list's names only, so
     a pass named as the light sum's or the emissive view's merged their times with its own."""
-    from wgpu_il.frame_passes import added_passes, register_pass
+    from wgpu_il.frame.pass_list import added_passes, register_pass
     from wgpu_il.passes.base import Output
 
     cls = type("Named", (example.IndirectSharePass,),

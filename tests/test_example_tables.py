@@ -54,7 +54,7 @@ def test_the_two_bounce_table_example_runs_and_writes_its_json_whole(tmp_path, c
         raise OSError(28, "No space left on device")
 
     from wgpu_il.fidelity import bounce2
-    from wgpu_il.io import OutputError
+    from wgpu_il.output.files import OutputError
 
     measured = {k: v for k, v in rows[0].items() if k not in ("scene", "settings")}
     monkeypatch.setattr(bounce2, "measure_two_bounce", lambda *a, **k: measured)  # no second render

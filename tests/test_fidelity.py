@@ -248,9 +248,9 @@ def _cli(capsys, *argv):
 def test_a_reference_pair_is_written_whole_or_not_at_all(tmp_path):
     """A NAME.json that cannot be written (here a folder of its name) leaves the existing
     NAME.npz as it was: the .npz was renamed into place first, beside the old .json."""
-    from wgpu_il import io as wio
     from wgpu_il.fidelity.bounce2 import save_two_bounce
     from wgpu_il.fidelity.reference import save_reference
+    from wgpu_il.output import files as wio
 
     h, w = 4, 5
     ref = Reference(direct=np.ones((h, w, 3), np.float32), indirect=np.zeros((h, w, 3), np.float32),

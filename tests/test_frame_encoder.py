@@ -1,4 +1,4 @@
-"""frame_encoder.py: a frame's consecutive compute passes share one WebGPU compute pass, with each
+"""frame/encoder.py: a frame's consecutive compute passes share one WebGPU compute pass, with each
 pass's own timestamps written inside it. The frame is bit for bit the frame of separate passes,
 Frame.timings names the same passes, and any other encoder command ends the shared pass."""
 
@@ -45,7 +45,7 @@ def record(encoder, names, first=0):
 
 
 def test_consecutive_passes_share_one_and_other_commands_end_it(monkeypatch):
-    from wgpu_il import frame_encoder
+    from wgpu_il.frame import encoder as frame_encoder
 
     raw = FakeEncoder()
     monkeypatch.setattr(frame_encoder, "write_timestamp",
@@ -143,7 +143,7 @@ def test_frames_of_more_passes_than_the_query_set_are_timed_whole():
     query set first holds: the frame is recorded again with a larger set, so render() and
     frames() give every pass's timing (before: RuntimeError 'too many timed passes in one
     frame'), and the frames in flight equal render()'s."""
-    from wgpu_il.frameloop import FrameRequest
+    from wgpu_il.frame.loop import FrameRequest
 
     scene, lights, r = four_point_lights()
     frame = r.render(scene, lights=lights, buffers=())
@@ -161,8 +161,8 @@ def test_passes_past_the_query_set_limit_are_counted_and_said_once(monkeypatch):
     every frame), and each such frame's stats count them, in render() and in frames()."""
     import warnings
 
-    from wgpu_il.frameloop import FrameRequest
-    from wgpu_il.gpu import GpuTimer
+    from wgpu_il.frame.loop import FrameRequest
+    from wgpu_il.gpu.resources import GpuTimer
 
     monkeypatch.setattr(GpuTimer, "LIMIT_PASSES", GpuTimer.MAX_PASSES)  # 256 < the 300 wanted
     scene, lights, r = four_point_lights()

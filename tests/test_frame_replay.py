@@ -1,4 +1,4 @@
-"""frame_replay.py: a frame's passes recorded once and replayed while its key holds. Replayed
+"""frame/replay.py: a frame's passes recorded once and replayed while its key holds. Replayed
 frames are bit for bit the frames recorded afresh (moving camera and light, with and without
 indirect shadows, a pool overflow in flight), whatever changes the key records again, and the
 check mode (every frame recorded and compared with what its key would replay) finds a key that
@@ -9,9 +9,11 @@ import dataclasses
 import numpy as np
 import pytest
 
-from wgpu_il import frame_encoder, frame_replay, render_passes
-from wgpu_il.frame_replay import FrameReplay, ReplayMismatch
-from wgpu_il.frameloop import FrameRequest
+from wgpu_il.frame import encoder as frame_encoder
+from wgpu_il.frame import replay as frame_replay
+from wgpu_il.frame.loop import FrameRequest
+from wgpu_il.frame.replay import FrameReplay, ReplayMismatch
+from wgpu_il.gpu import render_passes
 from wgpu_il.scene import Camera
 from wgpu_il.scenes.builtins import make_cornell, make_occluder
 

@@ -6,7 +6,7 @@ import dataclasses
 import numpy as np
 import pytest
 
-from wgpu_il.frameloop import FrameLoop, FrameRequest
+from wgpu_il.frame.loop import FrameLoop, FrameRequest
 from wgpu_il.scene import Camera
 from wgpu_il.scenes.builtins import make_cornell, make_occluder
 
@@ -252,7 +252,7 @@ def test_traced_direct_checks_read_the_frames_own_counters(shadows):
     the BVH's max walk is the copy's."""
     from wgpu_il import Renderer
     from wgpu_il.errors import DeviceLimitError
-    from wgpu_il.frame_counters import state_key
+    from wgpu_il.frame.counters import state_key
 
     scene = make_cornell()
     r = Renderer(24, 16, shadows=shadows, direct_shadows="traced", **SMALL)

@@ -1,4 +1,4 @@
-"""The gather registry (wgpu_il/gathers.py): it is the only list of `il` modes, the only place
+"""The gather registry (wgpu_il/frame/gathers.py): it is the only list of `il` modes, the only place
 that tells them apart by name, and what each entry says it gathers is what a frame does."""
 
 from __future__ import annotations
@@ -8,12 +8,12 @@ from pathlib import Path
 
 import pytest
 
-from wgpu_il.gathers import GATHERS
+from wgpu_il.frame.gathers import GATHERS
 
 PACKAGE = Path(__file__).resolve().parent.parent / "wgpu_il"
 #: the registry itself, and the numpy references, which mirror each mode independently of it
 #: on purpose (a test of a pass against its reference must not share the pass's tables)
-EXEMPT = ("gathers.py", "reference/")
+EXEMPT = ("frame/gathers.py", "reference/")
 
 
 def _compares_il_with_text(node: ast.Compare) -> bool:
@@ -59,7 +59,7 @@ def test_the_settings_and_the_command_line_offer_the_registry_s_modes():
 def test_shader_codes_are_those_of_layouts():
     """indirect.wgsl's and blocked_il.wgsl's IL_MODE: hybrid's near field is the kernel's
     gather, and naive4's trace weighs its texels as the kernel's (their weights sum alike)."""
-    from wgpu_il import layouts as lay
+    from wgpu_il.gpu import layouts as lay
 
     assert {n: g.shader_code for n, g in GATHERS.items()} == {
         "hybrid": lay.IL_KERNEL, "kernel": lay.IL_KERNEL, "naive4": lay.IL_NAIVE4,

@@ -5,7 +5,7 @@ code exact, the "drawn" flag set for every code)."""
 
 import numpy as np
 
-from wgpu_il import shaders
+from wgpu_il.gpu import shaders
 
 KERNEL = """
 @group(0) @binding(0) var<storage, read> inputs: array<vec4f>;   // normal xyz, distance; albedo, code
@@ -51,7 +51,7 @@ def np_round_trip(normal, albedo):
 def gpu_round_trip(normal, distance, albedo, code):
     import wgpu
 
-    from wgpu_il.device import get_gpu
+    from wgpu_il.gpu.device import get_gpu
 
     device = get_gpu().device
     source = shaders.load("common/gbuffer_packing.wgsl") + KERNEL

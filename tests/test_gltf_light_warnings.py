@@ -194,7 +194,7 @@ def test_a_file_with_only_an_unknown_light_type_is_an_error_naming_the_fix(tmp_p
 def test_many_lights_and_long_names_keep_the_warning_one_short_line(tmp_path):
     """A file of 40 area lights with 300-character names: one warning, under the line limit,
     naming the first few and counting the rest."""
-    from wgpu_il.messages import MAX_LINE, one_line
+    from wgpu_il.core.messages import MAX_LINE, one_line
 
     lights = [{"type": "area", "name": f"{k:02d}" + "x" * 300} for k in range(40)]
     path = _write(tmp_path, _document(lights + [{"type": "point"}], [40] + list(range(40))))

@@ -261,7 +261,7 @@ def test_a_skinned_normal_goes_through_the_inverse_transpose(tmp_path, scale):
 def test_unsharing_for_flat_normals_is_checked_against_the_memory_budget(tmp_path, monkeypatch):
     """A small file of many indices into few vertices unshares into ~100 B an index: refused
     in one line before allocating, beyond the budget (here 1 MiB), naming the fix."""
-    from wgpu_il.limits import BUDGET_ENV, ResourceLimitError
+    from wgpu_il.core.limits import BUDGET_ENV, ResourceLimitError
 
     b = GltfBuilder()
     prim = b.primitive(indices=None)

@@ -122,8 +122,8 @@ def test_a_plain_file_has_nothing_to_say(tmp_path):
 def test_an_emissive_texture_beyond_the_gpus_limit_is_one_line():
     """The GPU's texture limit was checked for base colour textures only: a wide emissive
     texture reached create_texture and ended in wgpu's validation error."""
+    from wgpu_il.core.limits import check_scene_for_gpu
     from wgpu_il.errors import DeviceLimitError
-    from wgpu_il.limits import check_scene_for_gpu
     from wgpu_il.scene import Material, Mesh, Scene
 
     class SmallGpu:  # what check_scene_for_gpu reads of a device.Gpu
@@ -144,9 +144,9 @@ def test_an_emissive_texture_beyond_the_gpus_limit_is_one_line():
 def test_every_upload_checks_the_textures_against_the_gpu():
     """The check ran in `wgpu-il render` and `animate` only: Renderer.render (the Python API,
     the viewer, batch) ended in wgpu's GPUValidationError for a texture past the limit."""
-    from wgpu_il.device import get_gpu
     from wgpu_il.errors import DeviceLimitError
-    from wgpu_il.gpu_scene import GpuScene, material_layout
+    from wgpu_il.gpu.device import get_gpu
+    from wgpu_il.gpu.scene import GpuScene, material_layout
     from wgpu_il.scene import Material, Mesh, Scene
 
     gpu = get_gpu()

@@ -5,7 +5,7 @@ driver and on lavapipe; 52.08 ns a tick on Intel GPUs, for example)."""
 import numpy as np
 import pytest
 
-from wgpu_il import gpu as g
+from wgpu_il.gpu import resources as g
 
 
 def raw(pairs):

@@ -16,8 +16,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from wgpu_il import io as wio
 from wgpu_il.errors import SettingsError, WgpuIlError
+from wgpu_il.output import files as wio
 
 sys.path.insert(0, str(Path(__file__).parent))
 from hostile.cases import SENTINEL  # noqa: E402
@@ -40,7 +40,7 @@ def _rel_rmse(a, b) -> float:
 
 
 def test_normal_matrix_is_the_inverse_transpose_and_survives_zero_scale():
-    from wgpu_il.numeric import normal_matrix
+    from wgpu_il.core.numeric import normal_matrix
 
     rng = np.random.default_rng(18)
     for _ in range(20):
@@ -117,7 +117,7 @@ def test_a_scene_of_only_mirrored_meshes_renders_mirrored(renderer):
 
 
 def test_nan_and_zero_normals_are_regenerated_with_a_warning(renderer):
-    from wgpu_il.numeric import check_scene
+    from wgpu_il.core.numeric import check_scene
 
     scene, _ = _cornell_without("tall_box")
     reference = renderer.render(scene, buffers=()).color
@@ -135,7 +135,7 @@ def test_nan_and_zero_normals_are_regenerated_with_a_warning(renderer):
 
 
 def test_non_finite_pixels_are_refused():
-    from wgpu_il.numeric import NonFiniteImageError, check_image
+    from wgpu_il.core.numeric import NonFiniteImageError, check_image
 
     image = np.ones((4, 5, 3), np.float32)
     check_image(image)
@@ -151,7 +151,7 @@ def test_non_finite_pixels_are_refused():
     (lambda: __import__("wgpu_il").Camera.look_at([1e12, 0, 1], [0, 0, 0]), "beyond"),
 ])
 def test_scene_numbers_out_of_float32_range_are_refused(make, match):
-    from wgpu_il.numeric import check_camera, check_light
+    from wgpu_il.core.numeric import check_camera, check_light
 
     obj = make()
     with pytest.raises(WgpuIlError, match=match):
@@ -163,7 +163,7 @@ def test_a_light_range_of_any_real_number_type_is_taken(reach):
     """A numpy scalar range (read from an array) is a range: check_light refused
     np.float32(2.5) and np.int64(3) with "range must be a positive finite number", which
     they are. Refused stay what is not a positive finite real (bool, NaN, 0, a string)."""
-    from wgpu_il.numeric import check_light
+    from wgpu_il.core.numeric import check_light
     from wgpu_il.scene import PointLight
 
     check_light(PointLight([0, 1, 0], range=reach))
@@ -178,7 +178,7 @@ def test_a_light_range_of_any_real_number_type_is_taken(reach):
 
 
 def test_declared_sizes_are_bounded_by_the_file_and_the_budget(monkeypatch):
-    from wgpu_il.limits import (
+    from wgpu_il.core.limits import (
         ResourceLimitError,
         check_allocation,
         check_declared_elements,
@@ -202,8 +202,8 @@ def test_a_memory_budget_not_above_zero_is_refused(monkeypatch, value):
     """WGPU_IL_MEMORY_BUDGET_MB=0 or -1 was clamped to 1 MiB without a word (every render then
     failed "beyond the memory budget of 1.0 MiB"), where abc was refused; inf was an internal
     error (OverflowError)."""
+    from wgpu_il.core.limits import memory_budget
     from wgpu_il.errors import WgpuIlError
-    from wgpu_il.limits import memory_budget
 
     monkeypatch.setenv("WGPU_IL_MEMORY_BUDGET_MB", value)
     with pytest.raises(WgpuIlError, match=f"WGPU_IL_MEMORY_BUDGET_MB='{value}' is not a "
@@ -220,7 +220,7 @@ def _enospc(*a, **k):
 
 @pytest.mark.parametrize("suffix, patch", [
     (".png", ("imageio.v3", "imwrite", _enospc)),
-    (".exr", ("wgpu_il.io", "write_exr", lambda *a: (_ for _ in ()).throw(
+    (".exr", ("wgpu_il.output.files", "write_exr", lambda *a: (_ for _ in ()).throw(
         RuntimeError('Failed to write pixel data to image file "x". No space left on device.')))),
     (".npy", ("numpy", "save", lambda *a, **k: (_ for _ in ()).throw(
         OSError("196608 requested and 2016 written")))),
@@ -290,7 +290,7 @@ def test_an_mp4_missing_frames_is_not_published(tmp_path, monkeypatch):
     back must match what was sent, or the old file stays."""
     import imageio_ffmpeg
 
-    from wgpu_il.writers import Mp4Video
+    from wgpu_il.output.writers import Mp4Video
 
     class Frame:
         image = np.zeros((16, 16, 3), np.uint8)
@@ -312,8 +312,8 @@ def test_an_mp4_missing_frames_is_not_published(tmp_path, monkeypatch):
 def test_a_frame_interrupted_mid_save_is_not_kept_as_finished(tmp_path, monkeypatch):
     """Ctrl-C while frame 3 is being written: the message's count and the kept files agree (2),
     and the half-written third leaves no file (it once made 3 files for "the 2 finished")."""
-    from wgpu_il import writers
-    from wgpu_il.writers import FrameSequence
+    from wgpu_il.output import writers
+    from wgpu_il.output.writers import FrameSequence
 
     class Frame:
         image = np.zeros((8, 8, 3), np.uint8)
@@ -341,7 +341,7 @@ def test_a_frame_interrupted_mid_save_is_not_kept_as_finished(tmp_path, monkeypa
 
 def test_a_frame_name_taken_by_a_folder_leaves_every_frame_as_it_was(tmp_path):
     """A folder in the way of frame 1 is found before frame 0 replaces the last sequence's."""
-    from wgpu_il.writers import FrameSequence
+    from wgpu_il.output.writers import FrameSequence
 
     class Frame:
         color = np.zeros((8, 8, 3), np.float32)
@@ -363,7 +363,7 @@ def test_a_frame_name_taken_by_a_folder_leaves_every_frame_as_it_was(tmp_path):
 
 
 def test_partial_names_never_replace_files(tmp_path):
-    from wgpu_il.writers import partial_path
+    from wgpu_il.output.writers import partial_path
 
     target = tmp_path / "v.mp4"
     assert partial_path(target).name == "v.partial.mp4"
@@ -445,7 +445,7 @@ def test_a_long_file_name_is_written(tmp_path):
 
 
 def test_warnings_speak_with_one_voice(capsys):
-    from wgpu_il.messages import cli_session
+    from wgpu_il.core.messages import cli_session
 
     with cli_session():
         warnings.warn("point light(s) skipped\nsecond line")
@@ -461,7 +461,7 @@ def test_an_interrupt_that_lands_in_a_finalizer_is_delivered_again(capsys, signa
     import signal
     import time
 
-    from wgpu_il.messages import cli_session
+    from wgpu_il.core.messages import cli_session
 
     signum = getattr(signal, signame)
 
@@ -485,7 +485,7 @@ def test_an_interrupt_that_lands_in_a_finalizer_is_delivered_again(capsys, signa
 
 
 def test_report_survives_a_closed_stdout(monkeypatch):
-    from wgpu_il import messages
+    from wgpu_il.core import messages
 
     class Closed:
         def write(self, s):
@@ -562,7 +562,7 @@ def test_the_loader_either_reads_clean_numbers_or_raises_our_error(tmp_path_fact
     another exception, never a huge allocation (the budget is 256 MiB here)."""
     import os
 
-    from wgpu_il.numeric import MAX_COORDINATE
+    from wgpu_il.core.numeric import MAX_COORDINATE
     from wgpu_il.scenes.load import load_scene
 
     global BASE
@@ -645,7 +645,7 @@ def test_a_reader_that_goes_away_is_not_an_error():
     run ends quietly with status 0 (it was not the command's failure)."""
     import subprocess
 
-    code = ("import sys\nfrom wgpu_il.safety import run_safely\n"
+    code = ("import sys\nfrom wgpu_il.cli.safety import run_safely\n"
             "def chatty():\n    for i in range(200000): print('line', i)\n"
             "sys.exit(run_safely(chatty))")
     proc = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE,
@@ -662,7 +662,7 @@ def test_a_second_signal_during_the_cleanup_is_no_traceback():
     the handlers from before the command are back afterwards."""
     import subprocess
 
-    code = ("import gc, os, signal, sys\nfrom wgpu_il.safety import run_safely\n"
+    code = ("import gc, os, signal, sys\nfrom wgpu_il.cli.safety import run_safely\n"
             "real = gc.collect\n"
             "def collect(*a):\n"
             "    os.kill(os.getpid(), signal.SIGINT); os.kill(os.getpid(), signal.SIGTERM)\n"
@@ -682,7 +682,7 @@ def test_triangles_too_large_for_lavapipe_are_warned_about(renderer):
     """lavapipe drops parts of triangles over ~4e5 m (a ±1e6 m floor of two triangles rendered
     black, exit 0): on a CPU adapter such a scene is named in a warning; a scene whose
     box is smaller than the limit is not measured at all."""
-    from wgpu_il.gpu_scene import CPU_MAX_EDGE_M
+    from wgpu_il.gpu.scene import CPU_MAX_EDGE_M
 
     scene, _ = _cornell_without("tall_box")
     if renderer.gpu.info.get("adapter_type") != "CPU":
@@ -703,7 +703,7 @@ def test_a_cli_sessions_gpu_errors_end_with_it():
     (writers' check of each frame) refused with that old error."""
     import logging
 
-    from wgpu_il import messages
+    from wgpu_il.core import messages
 
     with messages.cli_session():
         logging.getLogger("wgpu").error("Validation Error\nCaused by: buffer too large")

@@ -120,7 +120,7 @@ def random_scene(seed):
 
 def light_clip(renderer, scene):
     """The light's clip_from_world as the renderer builds it: from the GPU scene's bounds."""
-    from wgpu_il.lights import light_projection
+    from wgpu_il.lights.kinds import light_projection
 
     return light_projection(scene.light, renderer.upload(scene).bounds,
                             renderer.settings.rsm_size).clip_from_world
@@ -684,7 +684,7 @@ def test_full_gather_beyond_the_loop_budget():
     frame = renderer.render(scene)
     b = frame.buffers
     vpls = (b["rsm.position"], b["rsm.normal"], b["rsm.flux"])
-    from wgpu_il.lights import light_projection
+    from wgpu_il.lights.kinds import light_projection
 
     clip = light_projection(scene.light, renderer.upload(scene).bounds, r).clip_from_world
     expected = ref.gather("full", b["gbuffer.position"], b["gbuffer.normal"], vpls, clip, 1, 0.05)

@@ -250,9 +250,9 @@ def test_view_members_follow_the_lights_by_position():
     light object twice two members, UNLIT none (no GPU: views as light_views makes them)."""
     from types import SimpleNamespace
 
-    from wgpu_il.emissive import UNLIT
-    from wgpu_il.frame_plan import LightPlan
-    from wgpu_il.light_budget import LightBudget
+    from wgpu_il.frame.plan import LightPlan
+    from wgpu_il.lights.budget import LightBudget
+    from wgpu_il.lights.emissive import UNLIT
     from wgpu_il.scene import PointLight
     from wgpu_il.settings import RenderSettings
 

@@ -114,7 +114,7 @@ def test_a_plugin_that_fails_to_load_is_one_line(tmp_path):
 
 #: the example's kind, unregistered again: the entry point itself must give it
 UNREGISTERED = LINEAR_SPOT_PLUGIN + """
-from wgpu_il.lights import unregister_light_kind
+from wgpu_il.lights.kinds import unregister_light_kind
 unregister_light_kind(module.LINEAR_SPOT)
 """
 
@@ -131,7 +131,7 @@ unregister_light_kind(module.LINEAR_SPOT)
      "failed to load: TypeError: its function kinds() returned a dict, not a LightKind"),
     # review 12: a module that ends the process when imported ended the command silently, 3
     ("plugin_exits", "raise SystemExit(3)\n", "failed to load: SystemExit: 3; fix or uninstall"),
-    ("plugin_clash", UNREGISTERED + "import dataclasses\nfrom wgpu_il.lights import "
+    ("plugin_clash", UNREGISTERED + "import dataclasses\nfrom wgpu_il.lights.kinds import "
      "register_light_kind\nregister_light_kind(dataclasses.replace(module.LINEAR_SPOT, "
      "spec=dataclasses.replace(module.SPEC, type='SPOT')))\n",
      "failed to load: ValueError: light kind 'linear-spot': the light spec type 'SPOT' is taken"),
@@ -148,7 +148,7 @@ def test_an_entry_point_that_gives_no_light_kind_is_one_line(tmp_path, entry, te
 @pytest.mark.parametrize("entry, text", [
     ("plugin_kind:LINEAR_SPOT", UNREGISTERED + "LINEAR_SPOT = module.LINEAR_SPOT\n"),
     ("plugin_returns:kinds", UNREGISTERED + "def kinds():\n    return [module.LINEAR_SPOT]\n"),
-    ("plugin_registers:add", UNREGISTERED + "def add():\n    from wgpu_il.lights import "
+    ("plugin_registers:add", UNREGISTERED + "def add():\n    from wgpu_il.lights.kinds import "
      "register_light_kind\n    register_light_kind(module.LINEAR_SPOT)\n"),
 ])
 def test_an_entry_point_may_name_a_kind_or_a_function(tmp_path, entry, text):
@@ -164,7 +164,7 @@ def test_a_failed_plugin_fails_every_later_load_too(tmp_path):
     """run_batch() again in the same process (a notebook): the plugins after the one that
     failed never loaded, so the failure is said again (review 12: it went on without them)."""
     site = install(tmp_path / "site", "fake-broken", "no_such_module_anywhere")
-    code = ("from wgpu_il.lights import load_light_kind_plugins\n"
+    code = ("from wgpu_il.lights.kinds import load_light_kind_plugins\n"
             "for _ in range(2):\n"
             "    try:\n        load_light_kind_plugins()\n"
             "    except Exception as e:\n        print(type(e).__name__, e)\n")

@@ -1,4 +1,4 @@
-"""A light's near plane (light_near.py): a spot's or a point light's cube face's near plane comes
+"""A light's near plane (lights/near_plane.py): a spot's or a point light's cube face's near plane comes
 from the nearest geometry it sees, so that a light 1 mm from a surface loses none of it from its
 RSM or shadow map. The near plane used to be zfar·10⁻³ alone: 1.5 mm for the light below, whose
 +x face then clipped the floor between 1 and 1.5 mm in front of the light."""
@@ -46,7 +46,7 @@ def _lights():
 def test_near_plane_stops_short_of_the_nearest_geometry():
     """The bound is exact for a plane facing the view and for one seen at the frustum's edge,
     the default (10⁻³·zfar) stands when nothing is nearer, and the floor of 5·10⁻⁴·zfar holds."""
-    from wgpu_il.light_near import NEAR_MARGIN, nearest_depth_in_frustum
+    from wgpu_il.lights.near_plane import NEAR_MARGIN, nearest_depth_in_frustum
 
     view = np.eye(4)  # the light at the origin looking down −z
     # a floor 1 mm below the light, seen at the bottom edge of a 90° view: depth ≥ 1 mm there

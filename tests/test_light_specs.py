@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from wgpu_il.errors import SettingsError
-from wgpu_il.lights import light_specs
+from wgpu_il.lights.kinds import light_specs
 from wgpu_il.scene import DirectionalLight, PointLight, SpotLight
 from wgpu_il.scenes.specs import parse_light_spec
 
@@ -108,11 +108,11 @@ def test_point_light_option_renders_with_its_range(tmp_path, capsys):
     ("directional:0,-1,0.5:2", {"type": "directional", "direction": [0, -1, 0.5], "lux": 2}),
 ])
 def test_text_and_mapping_forms_give_the_same_light(text, mapping):
-    """One table of fields per kind (light_specs.py) reads both the command line's text and a
+    """One table of fields per kind (lights/specs.py) reads both the command line's text and a
     batch spec's mapping: the same light, field by field."""
     import dataclasses
 
-    from wgpu_il.lights import light_spec
+    from wgpu_il.lights.kinds import light_spec
 
     spec = light_spec(mapping["type"])
     a, b = parse_light_spec(text), spec.make(spec.normalise(mapping))
@@ -128,7 +128,7 @@ def test_text_and_mapping_forms_give_the_same_light(text, mapping):
 def test_a_kind_whose_spec_type_is_taken_is_refused():
     import dataclasses
 
-    from wgpu_il.lights import POINT, light_spec, register_light_kind
+    from wgpu_il.lights.kinds import POINT, light_spec, register_light_kind
 
     class OtherPoint(PointLight):
         pass
@@ -144,8 +144,8 @@ def test_null_is_none_only_where_none_is_the_default():
     """A mapping's null leaves out range and color (no cutoff, white), as leaving the key out
     does; for a field with a default of its own it is refused (review 12: `intensity: null`
     rendered 40 cd), and a required one says what it must be."""
-    from wgpu_il.light_specs import LightSpecError
-    from wgpu_il.lights import light_spec
+    from wgpu_il.lights.kinds import light_spec
+    from wgpu_il.lights.specs import LightSpecError
 
     spot = light_spec("spot")
     base = {"type": "spot", "position": [0, 1, 0], "target": [0, 0, 0]}
@@ -171,8 +171,8 @@ def test_null_is_none_only_where_none_is_the_default():
 def test_a_spec_that_cannot_be_read_is_refused_at_registration(change, says):
     import dataclasses
 
-    from wgpu_il.light_specs import Field
-    from wgpu_il.lights import POINT, light_spec, register_light_kind
+    from wgpu_il.lights.kinds import POINT, light_spec, register_light_kind
+    from wgpu_il.lights.specs import Field
 
     class OtherPoint(PointLight):
         pass
@@ -195,8 +195,8 @@ def test_a_far_light_is_refused_without_a_numpy_warning():
     refuses the position in one line."""
     import warnings
 
+    from wgpu_il.core.numeric import check_light
     from wgpu_il.errors import SceneError
-    from wgpu_il.numeric import check_light
 
     with warnings.catch_warnings():
         warnings.simplefilter("error")

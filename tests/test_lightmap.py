@@ -55,7 +55,7 @@ LIGHTS = {
 
 def build_lightmap(gpu, tris, light_name, size, buckets, capacity=None, **kw):
     from wgpu_il import SpotLight
-    from wgpu_il.lights import light_projection
+    from wgpu_il.lights.kinds import light_projection
     from wgpu_il.passes.structures.lightmap import LightmapPass, estimate_nodes, map_setup
 
     points, triangles, pos, idx = upload(gpu, tris)
@@ -160,7 +160,7 @@ def test_triangle_filling_the_whole_map(gpu):
 
     points, triangles, pos, idx = upload(gpu, tris)
     light = SpotLight(position=[0, 3, 0], direction=[0, -1, 0], outer_cone_angle=math.radians(45))
-    from wgpu_il.lights import light_projection
+    from wgpu_il.lights.kinds import light_projection
 
     proj = light_projection(light, (points.min(0), points.max(0)), 256)
     setup = map_setup(proj.clip_from_world, True, 256, 1, box_corners(points),

@@ -1,4 +1,4 @@
-"""Light kinds (wgpu_il/lights.py): one typed uniform struct per kind that begins with the
+"""Light kinds (wgpu_il/lights/kinds.py): one typed uniform struct per kind that begins with the
 shared light view, one registry that maps a scene light to its kind, and a renderer that
 switches kinds between frames with the same results as fresh renderers."""
 
@@ -7,13 +7,13 @@ import math
 import numpy as np
 import pytest
 
-from wgpu_il.layouts import LIGHT_VIEW, LIGHT_VIEW_FIELDS
+from wgpu_il.gpu.layouts import LIGHT_VIEW, LIGHT_VIEW_FIELDS
 
 
 def test_every_kind_begins_with_the_light_view():
     """The IL and blocked-IL passes bind any kind's buffer as LightView: same leading fields at
     the same offsets; one buffer of UNIFORM_BYTES holds every kind."""
-    from wgpu_il.lights import LIGHT_KINDS, UNIFORM_BYTES
+    from wgpu_il.lights.kinds import LIGHT_KINDS, UNIFORM_BYTES
 
     for kind in LIGHT_KINDS.values():
         assert kind.struct.fields[:len(LIGHT_VIEW_FIELDS)] == LIGHT_VIEW_FIELDS
@@ -24,7 +24,7 @@ def test_every_kind_begins_with_the_light_view():
 
 def test_unsupported_light_is_a_scene_error():
     from wgpu_il.errors import SceneError
-    from wgpu_il.lights import SPOT, light_kind
+    from wgpu_il.lights.kinds import SPOT, light_kind
     from wgpu_il.scene import SpotLight
 
     class Tinted(SpotLight):  # a subclass keeps its base's kind
@@ -39,7 +39,7 @@ def test_every_light_kind_is_importable_from_the_package():
     """`from wgpu_il import PointLight` works as it does for the other kinds (the no-light
     error tells users to pass PointLight(...)); before, it raised ImportError."""
     import wgpu_il
-    from wgpu_il.lights import LIGHT_KINDS
+    from wgpu_il.lights.kinds import LIGHT_KINDS
 
     for kind in LIGHT_KINDS.values():
         name = kind.scene_type.__name__
@@ -156,9 +156,9 @@ def test_a_spot_cone_edited_after_a_frame_is_checked_by_the_next(inner, outer, m
     view_uniforms packs new values: an outer cone edited to 2 rad between frames packed
     tan(2) < 0 into the spot's projection, a NaN one a NaN frame, with no error."""
     from wgpu_il.errors import SceneError
-    from wgpu_il.lights import light_kind
+    from wgpu_il.frame.view_uniforms import ViewUniforms
+    from wgpu_il.lights.kinds import light_kind
     from wgpu_il.scene import SpotLight
-    from wgpu_il.view_uniforms import ViewUniforms
 
     light = SpotLight.look_at((0, 1, 0), (0, 0, 0))
     views, bounds = ViewUniforms(), (np.full(3, -1.0), np.full(3, 1.0))

@@ -633,7 +633,7 @@ def test_export_where_fsync_fails(tmp_path, monkeypatch, code):
     cannot sync (fsync's EINVAL or ENOSYS: some FUSE mounts) gets the whole file, where its
     own bare os.fsync failed the export; a real failure there (EIO; ENOSPC, as NFS may report
     a full disk) is one line, the good file already there untouched and no temporary left."""
-    from wgpu_il import io as wio
+    from wgpu_il.output import files as wio
 
     target = tmp_path / "scene.glb"
     export_gltf(make_occluder(), target)

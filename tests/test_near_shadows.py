@@ -32,7 +32,7 @@ def test_every_choice_has_its_units():
 def near_partial(renderer) -> tuple[np.ndarray, int]:
     """The last trace's partial sums of the chunks that hold the near field's units only, summed
     per pixel (low-res H×W×4: blocked rgb, segments), and the VPLs per invocation."""
-    from wgpu_il import gpu as g
+    from wgpu_il.gpu import resources as g
 
     blocked = renderer.passes["blocked"]
     layout = blocked.recorded
@@ -55,7 +55,7 @@ def test_near_field_trace_matches_numpy(option, kernel, chunk):
     """The near chunks' blocked light and segments per pixel = numpy's Σ over the option's
     units (float64, brute-force visibility), up to segments that graze an edge."""
     from wgpu_il import Renderer
-    from wgpu_il.lights import light_projection
+    from wgpu_il.lights.kinds import light_projection
     from wgpu_il.passes.blocked import EPS_T
     from wgpu_il.reference.visibility import blocked_il
 

@@ -116,8 +116,8 @@ def _fake_wgpu(*backends):
      "vulkan); available: llvmpipe (Vulkan): set WGPU_IL_ADAPTER to part of one of these names, or unset it"),
 ])
 def test_no_adapter_names_the_fix(monkeypatch, env, backends, message):
-    from wgpu_il.device import candidate_adapters
     from wgpu_il.errors import DeviceLimitError
+    from wgpu_il.gpu.device import candidate_adapters
 
     for name in ("WGPU_IL_BACKEND", "WGPU_IL_ADAPTER"):
         monkeypatch.delenv(name, raising=False)
@@ -132,7 +132,7 @@ def test_the_backend_names_are_wgpus(monkeypatch):
     """Each WGPU_IL_BACKEND value but `any` is an adapter's backend_type as wgpu-native spells it."""
     from wgpu.backends.wgpu_native import _mappings
 
-    from wgpu_il.device import BACKENDS
+    from wgpu_il.gpu.device import BACKENDS
 
     spelled = {name.lower() for name in _mappings.enum_str2int["BackendType"]}
     assert set(BACKENDS) - {"any"} <= spelled, spelled
@@ -143,7 +143,7 @@ def test_every_backend_value_the_docs_give_is_one_the_code_takes():
     (and `metal`, `d3d12` of the same list) must be ones it knows."""
     from pathlib import Path
 
-    from wgpu_il.device import BACKENDS
+    from wgpu_il.gpu.device import BACKENDS
 
     root = Path(__file__).resolve().parents[1]
     text = " ".join(p.read_text(encoding="utf-8") for p in [root / "README.md", *(root / "docs").glob("*.md")])

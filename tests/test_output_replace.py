@@ -11,10 +11,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from wgpu_il import io
 from wgpu_il.batch.spec import Job, Output
 from wgpu_il.batch.writing import write_job_files
-from wgpu_il.writers import FrameSequence
+from wgpu_il.output import files as io
+from wgpu_il.output.writers import FrameSequence
 
 IMAGE = np.full((4, 5, 3), 7, np.uint8)
 
@@ -160,7 +160,7 @@ def test_the_hard_link_warning_is_said_once_a_run_of_several_processes(tmp_path,
     """Each batch worker warns of its own first hard-linked file, another path each: the
     batch process said every distinct text once, so a run of N workers said "said once" N
     times. It says it by `once_as` now (the flag reset here: another process's first)."""
-    from wgpu_il.messages import cli_session
+    from wgpu_il.core.messages import cli_session
 
     (tmp_path / "snapshot").mkdir()
     for name in ("a.npy", "b.npy"):
@@ -235,7 +235,7 @@ def test_a_replaced_write_only_file_is_replaced_by_its_owner():
     os.chown(folder, 65534, 65534)
     script = ("import os, sys, numpy as np\n"
               f"sys.path.insert(0, {str(Path(__file__).resolve().parents[1])!r})\n"
-              "from wgpu_il import io\n"
+              "from wgpu_il.output import files as io\n"
               f"p = {str(folder / 'a.npy')!r}\n"
               "io.save(p, np.zeros(3)); os.chmod(p, 0o200)\n"
               "io.save(p, np.ones(3)); print(oct(os.stat(p).st_mode & 0o777))\n")

@@ -1,4 +1,4 @@
-"""Point lights (lights.py POINT): a cube of six 90° faces, each one light view with its own
+"""Point lights (lights/kinds.py POINT): a cube of six 90° faces, each one light view with its own
 shadow map, RSM, IL and blocked IL; each face lights only the directions whose major axis is
 its own, so the faces partition the sphere."""
 
@@ -13,7 +13,7 @@ from conftest import box_mesh, plane_mesh
 def test_cube_texel_solid_angles_sum_to_four_pi():
     """ΔΩ = a²/(1+u²+v²)^{3/2} over the R² texel centres of each face, six faces: 4π (the
     midpoint rule's error falls as 1/R²)."""
-    from wgpu_il.lights import POINT
+    from wgpu_il.lights.kinds import POINT
     from wgpu_il.scene import PointLight
 
     light = PointLight(position=[0.1, 0.2, 0.3])
@@ -28,7 +28,7 @@ def test_cube_texel_solid_angles_sum_to_four_pi():
 
 
 def test_cube_faces_look_along_the_six_axes():
-    from wgpu_il.lights import POINT
+    from wgpu_il.lights.kinds import POINT
     from wgpu_il.scene import PointLight
 
     light = PointLight(position=[0.0, 1.0, 0.0])

@@ -1,4 +1,4 @@
-"""render_passes.py: a render pass begun from a cached C descriptor is the pass its descriptor
+"""gpu/render_passes.py: a render pass begun from a cached C descriptor is the pass its descriptor
 names: another view, load op, clear value or timestamp index is another descriptor, never the
 one built before (a stale entry would draw into a texture the frame no longer reads)."""
 
@@ -8,9 +8,9 @@ import pytest
 
 @pytest.mark.gpu
 def test_cached_descriptors_follow_their_attachments(gpu):
-    from wgpu_il import gpu as g
-    from wgpu_il.frame_encoder import FrameEncoder
-    from wgpu_il.render_passes import CACHED, RenderPassDescriptors
+    from wgpu_il.frame.encoder import FrameEncoder
+    from wgpu_il.gpu import resources as g
+    from wgpu_il.gpu.render_passes import CACHED, RenderPassDescriptors
 
     d = gpu.device
     a, b = (g.texture(d, name, (4, 2), "rgba32float", g.TARGET_RW) for name in ("a", "b"))

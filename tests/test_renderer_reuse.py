@@ -62,8 +62,8 @@ def test_a_camera_aspect_the_image_does_not_have_is_said_once(renderer, recwarn)
     that frames it, at the caller's line, once per aspect and image size."""
     import warnings
 
+    from wgpu_il.frame.view_uniforms import CameraAspectWarning
     from wgpu_il.scenes.builtins import builtin_scene
-    from wgpu_il.view_uniforms import CameraAspectWarning
 
     scene = builtin_scene("cornell")
     camera = scene.camera
@@ -142,7 +142,7 @@ def test_a_sequence_of_scenes_keeps_only_the_current_ones_gpu_copy(renderer):
     """Each replaced scene's GPU copy (vertex buffers, material textures) stayed alive until the
     cyclic collector ran: GpuScene and its NearGeometry held each other (13 of 60 scenes were
     still held in a run through one renderer)."""
-    from wgpu_il.gpu_scene import GpuScene
+    from wgpu_il.gpu.scene import GpuScene
 
     def scenes():
         for _ in range(6):

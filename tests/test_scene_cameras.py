@@ -238,7 +238,7 @@ def test_batch_cameras_pick_the_scenes_own(tmp_path, capsys):
     assert capsys.readouterr().err == ""
     # the command says which camera "scene" is; expand_jobs called from Python is quiet, as
     # render(scene) is (a bare stderr line that no warning filter could silence)
-    from wgpu_il.messages import cli_session
+    from wgpu_il.core.messages import cli_session
 
     expand_jobs(parse_spec({**spec, "cameras": ["scene"]}, tmp_path))
     assert capsys.readouterr().err == ""
@@ -285,7 +285,7 @@ def test_animate_follows_the_chosen_animated_camera(tmp_path, capsys):
 def test_render_sequence_takes_a_camera_name_and_follows_its_node(tmp_path):
     """render_sequence(camera="Top") is the CLI's animate --camera Top, frame for frame."""
     from wgpu_il import Renderer
-    from wgpu_il.animate import render_sequence
+    from wgpu_il.output.animate import render_sequence
 
     path = multi_camera_gltf(tmp_path, animated=True)
     r = Renderer(32, 24, rsm_size=64, il="off")
@@ -308,8 +308,8 @@ def test_render_and_render_sequence_say_the_same_of_a_wrong_camera(tmp_path, cap
     with scenes/cameras.camera_argument now: one message each, the same for both, said before
     any frame is rendered or file written."""
     from wgpu_il import Renderer
-    from wgpu_il.animate import render_sequence
     from wgpu_il.errors import SceneError
+    from wgpu_il.output.animate import render_sequence
 
     scene = load_scene(multi_camera_gltf(tmp_path))
     r = Renderer(16, 12, rsm_size=16, il="off")
@@ -365,7 +365,7 @@ def test_cameras_all_is_held_to_the_job_limit_once_expanded(tmp_path, monkeypatc
 def test_an_empty_camera_name_picks_no_camera():
     """A camera without a name has name "": camera="" (or --camera name:) picked the first
     such camera, as if it were its name."""
-    from wgpu_il.arguments import frame_camera
+    from wgpu_il.core.arguments import frame_camera
     from wgpu_il.scene import Scene
     from wgpu_il.scenes.cameras import SceneCamera, find_camera
 

@@ -101,7 +101,7 @@ def test_a_moved_mesh_is_checked_where_it_is_placed(renderer):
 def test_a_still_scene_is_not_checked_again(renderer, monkeypatch):
     """The whole check (numeric.check_scene) runs when the renderer uploads a scene afresh, not
     every frame: a still scene's frames pay ~0.4 µs for it (and still lights nothing)."""
-    import wgpu_il.numeric as numeric
+    import wgpu_il.core.numeric as numeric
     import wgpu_il.renderer as module
 
     calls = []
@@ -126,8 +126,8 @@ def test_a_still_scene_is_not_checked_again(renderer, monkeypatch):
 ])
 def test_a_light_edited_after_a_frame_is_checked_by_the_next(attr, value, match):
     """view_uniforms packs a light anew when its values change: there check_light runs."""
-    from wgpu_il.lights import light_kind
-    from wgpu_il.view_uniforms import ViewUniforms
+    from wgpu_il.frame.view_uniforms import ViewUniforms
+    from wgpu_il.lights.kinds import light_kind
 
     light = SpotLight.look_at((0, 1, 0), (0, 0, 0))
     views, bounds = ViewUniforms(), (np.full(3, -1.0), np.full(3, 1.0))
@@ -159,8 +159,8 @@ def test_a_camera_edited_after_a_frame_is_checked_by_the_next(edit, match):
     """view_uniforms packs the camera anew when its values change: there check_camera runs (a
     scaled matrix had drawn rays and raster of two different cameras; a singular one raised
     numpy's LinAlgError from the inverse)."""
+    from wgpu_il.frame.view_uniforms import ViewUniforms
     from wgpu_il.scene import Camera
-    from wgpu_il.view_uniforms import ViewUniforms
 
     camera, views = Camera.look_at((0, 1, 3), (0, 1, 0)), ViewUniforms()
     views.camera(camera, 64, 48)
@@ -195,9 +195,9 @@ def test_a_camera_passed_to_render_is_checked_and_a_good_one_renders_after(rende
 ])
 def test_a_spot_edited_past_its_classs_rules_is_refused_by_the_next_frame(attr, value, match):
     """A 172° cone and an inner angle past the outer one rendered without a word (SpotLight
-    refuses both); a 2-vector position ended in numpy's broadcast error in projection.py."""
-    from wgpu_il.lights import light_kind
-    from wgpu_il.view_uniforms import ViewUniforms
+    refuses both); a 2-vector position ended in numpy's broadcast error in core/projection.py."""
+    from wgpu_il.frame.view_uniforms import ViewUniforms
+    from wgpu_il.lights.kinds import light_kind
 
     light = SpotLight.look_at((0, 1, 0), (0, 0, 0))
     views, bounds = ViewUniforms(), (np.full(3, -1.0), np.full(3, 1.0))
@@ -235,7 +235,7 @@ def test_a_material_edited_past_its_classs_rules_is_refused_by_the_next_frame(re
 
 
 @pytest.mark.parametrize("attr, value", [
-    ("base_color", np.array([0.2, 0.5, 0.9])),         # RGB: numpy's broadcast error in layouts.py
+    ("base_color", np.array([0.2, 0.5, 0.9])),         # RGB: numpy's broadcast error in gpu/layouts.py
     ("texture", np.full((4, 4, 3), 90, np.uint8)),      # RGB: wgpu's "overrunning the bounds"
     ("emissive", (0.5, 0.25, 0.0)),                     # a tuple: "can't multiply sequence"
 ])
@@ -263,7 +263,7 @@ def test_a_material_edited_as_its_constructor_accepts_renders_as_one_made_so(ren
      r"^mesh 'floor': positions must be a numpy array \(assign np\.asarray\(\.\.\.\)\), got list$"),
 ])
 def test_a_mesh_edited_to_a_wrong_shape_or_type_is_one_line(renderer, edit, match):
-    """An IndexError from gpu_scene.world_attributes, an AttributeError from numeric.py."""
+    """An IndexError from gpu_scene.world_attributes, an AttributeError from core/numeric.py."""
     scene = builtin_scene("cornell")
     renderer.render(scene, buffers=())
     edit(scene.meshes[0])

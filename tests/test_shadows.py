@@ -45,7 +45,7 @@ def test_unblurred_blocked_il_matches_numpy(il, rsm, shadows):
     and numpy brute-force visibility: exact up to float32, except segments that graze an edge
     (either answer is right: bounded by their contribution)."""
     from wgpu_il import Renderer
-    from wgpu_il.lights import light_projection
+    from wgpu_il.lights.kinds import light_projection
     from wgpu_il.passes.blocked import EPS_T
     from wgpu_il.reference.visibility import blocked_il
 

@@ -6,7 +6,7 @@ moved, one at a time and in flight, and the build recorded exactly when somethin
 import numpy as np
 import pytest
 
-from wgpu_il.frameloop import FrameRequest
+from wgpu_il.frame.loop import FrameRequest
 from wgpu_il.scenes.builtins import make_cornell
 
 SETTINGS = dict(rsm_size=16, kernel=3, vpl_level=0, shadow_scale=0.5)

@@ -55,8 +55,8 @@ def test_temporal_filter_reduces_flicker_while_the_light_moves():
 def test_history_is_rejected_where_the_camera_sees_something_new():
     """After a jump of the camera, no pixel takes light from a surface it does not show."""
     from wgpu_il import Camera
+    from wgpu_il.core.projection import camera_clip_from_world
     from wgpu_il.passes.temporal import POSITION_TOLERANCE
-    from wgpu_il.projection import camera_clip_from_world
 
     scene = wgpu_il.load_scene("cornell")
     w, h = 48, 40

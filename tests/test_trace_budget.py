@@ -1,4 +1,4 @@
-"""The shared trace budget (wgpu_il/trace_budget.py): the light views of a frame thin their
+"""The shared trace budget (wgpu_il/lights/trace_budget.py): the light views of a frame thin their
 blocked-IL traces by their share of the lights' power. Pinned three ways: the kinds' view power
 against numeric integration of their radiometry, the thinning against its rule, and a
 several-light frame against the same frame traced per light and with every VPL traced: fewer
@@ -9,7 +9,7 @@ import math
 import numpy as np
 import pytest
 
-from wgpu_il.trace_budget import MAX_THINNING, thinning_for
+from wgpu_il.lights.trace_budget import MAX_THINNING, thinning_for
 
 
 def test_thinning_follows_the_share_of_power():
@@ -27,7 +27,7 @@ def test_view_power_matches_the_kinds_radiometry():
     """A spot's power is I·∫ falloff dΩ with spot.wgsl's falloff (numeric integration over the
     cone), a point face's I·4π/6, a directional view's E × its RSM's area."""
     from wgpu_il import DirectionalLight, PointLight, SpotLight
-    from wgpu_il.lights import light_kind, luminance
+    from wgpu_il.lights.kinds import light_kind, luminance
 
     bounds = ((-1.0, 0.0, -1.0), (1.0, 2.0, 1.0))
     for inner, outer in ((30, 50), (45, 60), (0, 40), (39.99, 40)):
@@ -105,7 +105,7 @@ def test_shared_budget_traces_less_and_changes_only_the_blocked_light():
 
     rel_shared, energy_shared = error("shared")
     rel_per, _ = error("per-light")
-    # measured at this size: per-light 0.0xx, shared 0.0xx (see trace_budget.py for 128²)
+    # measured at this size: per-light 0.0xx, shared 0.0xx (see lights/trace_budget.py for 128²)
     assert rel_shared < 0.05 and abs(energy_shared - 1) < 0.02, (rel_shared, energy_shared)
     assert rel_per < rel_shared < 6 * rel_per + 0.01, (rel_per, rel_shared)
 

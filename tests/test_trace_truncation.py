@@ -88,7 +88,7 @@ def test_frames_in_flight_check_each_trace_on_its_own_words():
     own word splits the emissive VPLs alone (the frame is incomplete), one in the lights' word
     the lights' alone, and the counts of both add up in Frame.stats' reading."""
     from wgpu_il import Renderer
-    from wgpu_il.frameloop import FrameLoop
+    from wgpu_il.frame.loop import FrameLoop
     from wgpu_il.passes.blocked import OWN_STATS_WORDS
 
     r = Renderer(24, 16, il="kernel", rsm_size=16, kernel=3, vpl_level=0, shadows="grid",

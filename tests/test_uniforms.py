@@ -1,4 +1,4 @@
-"""One uniform buffer with dynamic offsets (wgpu_il/uniforms.py, issue 14 "Cheaper recording"):
+"""One uniform buffer with dynamic offsets (wgpu_il/gpu/uniforms.py, issue 14 "Cheaper recording"):
 the slot arithmetic, one write a frame (none when nothing changed), growth in the middle of a
 frame, and the renderer's caches against fresh renderers when settings, size, camera, light or
 scene change between frames."""
@@ -8,11 +8,11 @@ import dataclasses
 import numpy as np
 import pytest
 
-from wgpu_il.bindings import Group, Texture, Uniform
-from wgpu_il.layouts import CAMERA, TONEMAP_PARAMS
+from wgpu_il.gpu.bindings import Group, Texture, Uniform
+from wgpu_il.gpu.layouts import CAMERA, TONEMAP_PARAMS
+from wgpu_il.gpu.uniforms import SLOT_ALIGNMENT, FrameUniforms, Packed
 from wgpu_il.scene import Camera, PointLight
 from wgpu_il.scenes.builtins import make_cornell, make_cornell_lamp, make_occluder
-from wgpu_il.uniforms import SLOT_ALIGNMENT, FrameUniforms, Packed
 
 #: shadows pinned off (the default "auto" traces the grid): the cache test turns them on as a change
 SMALL = dict(rsm_size=32, kernel=5, shadows="off")
@@ -95,7 +95,7 @@ def _moved_camera(scene, dx):
 
 @pytest.mark.gpu
 def test_add_slots_adds_a_recorded_frames_slots_at_their_offsets(gpu):
-    """add_slots (a replayed frame's params, frame_replay.py) leaves the uniforms as the same
+    """add_slots (a replayed frame's params, frame/replay.py) leaves the uniforms as the same
     add()s one by one do, and adds nothing where one of them would not land at its recorded
     offset: a slot already there (add would share it), another start, past the capacity."""
     d = gpu.device

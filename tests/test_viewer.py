@@ -21,8 +21,8 @@ pytest.importorskip("rendercanvas", reason="the viewer needs the 'view' extra (r
 from rendercanvas.offscreen import OffscreenRenderCanvas  # noqa: E402
 
 from wgpu_il import settings as settings_module  # noqa: E402
+from wgpu_il.output.views import debug_view, occupancy_mosaic  # noqa: E402
 from wgpu_il.viewer.state import GRID_SETTING, UNSHOWN_SETTINGS, grid_value, setting_choices  # noqa: E402
-from wgpu_il.views import debug_view, occupancy_mosaic  # noqa: E402
 
 ROOT = Path(__file__).resolve().parent.parent
 W, H = 64, 48
@@ -439,8 +439,8 @@ def test_a_camera_aspect_is_said_once_by_a_viewer_not_at_every_window_size():
     without an aspect."""
     import warnings
 
+    from wgpu_il.frame.view_uniforms import CameraAspectWarning
     from wgpu_il.scenes.builtins import builtin_scene
-    from wgpu_il.view_uniforms import CameraAspectWarning
     from wgpu_il.viewer import Viewer
 
     scene = builtin_scene("cornell")
@@ -604,8 +604,8 @@ def test_every_listed_buffer_renders_as_a_picture():
     to an H×W×3 picture, for every shadow structure (2D and 3D debug views included)."""
     import wgpu_il
     from wgpu_il import Renderer
+    from wgpu_il.output.views import picture
     from wgpu_il.settings import SHADOW_MODES
-    from wgpu_il.views import picture
 
     scene = wgpu_il.load_scene("cornell")
     for mode in SHADOW_MODES:

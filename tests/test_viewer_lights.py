@@ -9,7 +9,7 @@ import math
 import numpy as np
 import pytest
 
-from wgpu_il.views import debug_view
+from wgpu_il.output.views import debug_view
 
 W, H = 48, 40
 #: small and fast; a 64² shadow map (not the 1024² default) keeps the read-backs cheap
@@ -95,7 +95,7 @@ def test_light_debug_views_are_the_textures_read_back(make_viewer, renderer, sce
 
     # the point light: 3 columns (X, Y, Z) × 2 rows (+, −) of its cube faces; a face's shadow
     # map is the top left 1/shadow_map_divisor of the texture (lights.POINT), shown cropped
-    from wgpu_il.lights import POINT
+    from wgpu_il.lights.kinds import POINT
 
     alone = renderer.render(scene, lights=[point], buffers=list(CHANNELS)).buffers
     for channel in CHANNELS:

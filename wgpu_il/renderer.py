@@ -1,5 +1,5 @@
 """The renderer: owns the passes, the shadow structures and the frame's textures, and records one
-frame from frame_passes.py's ordered list of (pass, enabled(settings)) (FRAME_PASSES, which
+frame from frame/pass_list.py's ordered list of (pass, enabled(settings)) (FRAME_PASSES, which
 follows docs/PIPELINE.md's frame table, and the passes added by register_pass), which drives
 both texture allocation and recording."""
 
@@ -11,8 +11,7 @@ import warnings
 
 import wgpu
 
-from . import gpu as g
-from .arguments import (
+from .core.arguments import (
     buffer_request,
     check_scene_argument,
     frame_camera,
@@ -20,23 +19,29 @@ from .arguments import (
     read_image_flag,
     request_iterator,
 )
-from .bindings import FRAME, frame_resources
-from .device import get_gpu
-from .emissive import EmissiveLight
+from .core.limits import check_render_memory
+from .core.numeric import check_placement, check_scene
+from .core.threads import Closable, RendererLock, serialized
 from .errors import PoolOverflowError, SceneError, SettingsError
-from .frame import Frame, camera_stats, frame_stats, shadow_stats  # Frame: wgpu_il.renderer.Frame, as before
-from .frame_counters import frame_counters, read_counter_stats
-from .frame_encoder import encode, merges_compute_passes
-from .frame_passes import drop_removed, frame_passes
-from .frame_passes import version as passes_version
-from .frame_plan import BudgetWarning, LightPlan, LightPlans, requested_lights
-from .frame_replay import FrameReplay
-from .frame_sizes import frame_sizes
-from .gpu_scene import CAMERA_VIEW, LIGHT_VIEW, GpuScene, material_key, material_layout
-from .light_loop import light_view_passes, record_light_views
-from .lights import SPOT
-from .limits import check_render_memory
-from .numeric import check_placement, check_scene
+from .frame.counters import frame_counters, read_counter_stats
+from .frame.encoder import encode, merges_compute_passes
+from .frame.pass_list import drop_removed, frame_passes
+from .frame.pass_list import version as passes_version
+from .frame.plan import BudgetWarning, LightPlan, LightPlans, requested_lights
+from .frame.readback import check_request, possible_names, readback_names, split_image, texture_names
+from .frame.replay import FrameReplay
+from .frame.result import Frame, camera_stats, frame_stats, shadow_stats  # Frame: wgpu_il.renderer.Frame, as before
+from .frame.sizes import frame_sizes
+from .frame.view_uniforms import ViewUniforms
+from .gpu import resources as g
+from .gpu.bindings import FRAME, frame_resources
+from .gpu.device import get_gpu
+from .gpu.scene import CAMERA_VIEW, LIGHT_VIEW, GpuScene, material_key, material_layout
+from .gpu.uniforms import FrameUniforms
+from .lights.emissive import EmissiveLight
+from .lights.kinds import SPOT
+from .lights.loop import light_view_passes, record_light_views
+from .lights.view_structures import ViewStructures, frame_structures
 from .passes.base import FrameContext, Textures, shadows_on, temporal_on
 from .passes.blocked import BlockedLightPass
 from .passes.composite import CompositePass
@@ -46,20 +51,15 @@ from .passes.shadow_map import shadow_map_side
 from .passes.structures import STRUCTURES, is_alias, resolve, structure_class
 from .passes.structures.base import blocker_triangle_count
 from .passes.vpl_map import vpl_map_on
-from .readback import check_request, possible_names, readback_names, split_image, texture_names
 from .scene import Camera, Scene
 from .settings import RenderSettings, checked_settings
-from .threads import Closable, RendererLock, serialized
-from .uniforms import FrameUniforms
-from .view_structures import ViewStructures, frame_structures
-from .view_uniforms import ViewUniforms
 
 #: frames re-recorded at most per render for indirect shadows: one grid pool growth (to 1.25×
 #: the nodes counted) plus up to three VPL-chunk splits (64 → 16 → 4 → 1) always suffice
 MAX_SHADOW_REBUILDS = 8
 
 
-class Renderer(Closable):  # close(), `with Renderer(...) as r:` (threads.py)
+class Renderer(Closable):  # close(), `with Renderer(...) as r:` (core/threads.py)
     settings = checked_settings()  # assigned: checked as configure() checks (settings.py)
 
     def __init__(self, width: int = 640, height: int = 512, **settings):
@@ -68,7 +68,7 @@ class Renderer(Closable):  # close(), `with Renderer(...) as r:` (threads.py)
                                 " (width and height included)")
         self.gpu = get_gpu()
         self.device = self.gpu.device
-        self.lock = RendererLock()  # one thread at a time, none after close() (threads.py)
+        self.lock = RendererLock()  # one thread at a time, none after close() (core/threads.py)
         self.settings = RenderSettings.create(width=width, height=height, **settings)
         d = self.device
         self.material_bgl = material_layout(d)
@@ -78,13 +78,13 @@ class Renderer(Closable):  # close(), `with Renderer(...) as r:` (threads.py)
         self.textures = Textures(d)
         self.timer = g.GpuTimer(self.gpu)
         self.shared_compute_passes = merges_compute_passes(self.gpu, self.timer)
-        self.replay = FrameReplay()  # a still frame's passes replayed (frame_replay.py)
+        self.replay = FrameReplay()  # a still frame's passes replayed (frame/replay.py)
         self._pass_cache: dict[tuple, object] = {}  # (class, key(settings), light kind) → pass
         #: (settings, {light kind: [passes]}) of the last resolves: a frame of several kinds
         #: asks for each kind's every frame
         self._active = (None, {}, -1)
         self._structures: dict[str, object] = {}  # shadows mode → ShadowStructure
-        #: a light-space structure's instances of light views 1.. (view_structures.py)
+        #: a light-space structure's instances of light views 1.. (lights/view_structures.py)
         self.view_structures = ViewStructures(self.structure_for)
         self._frame_group = None  # (texture generation, FRAME bind group)
         self._light_kind = SPOT  # of the last frame (passes are resolved for it before one)
@@ -102,10 +102,10 @@ class Renderer(Closable):  # close(), `with Renderer(...) as r:` (threads.py)
         self._textures_key = None  # (passes, several lights, sizes, textures) last ensured
         self._fence = None  # a 4-byte buffer read back to wait for the GPU (no timestamps)
         self._light_sum = None
-        #: one warning per set of lights over the light budget (frame_plan.py)
+        #: one warning per set of lights over the light budget (frame/plan.py)
         self._warn_budget = BudgetWarning()
         self._plans = LightPlans()  # LightPlan.of, the last one while its inputs repeat
-        self._emissive = EmissiveLight(self.gpu)  # emissive meshes as a light view (emissive.py)
+        self._emissive = EmissiveLight(self.gpu)  # emissive meshes as a light view (lights/emissive.py)
         #: the FrameContext of each light of the last frame (one: the single-light frame)
         self._frame_lights: list[FrameContext] = []
         #: the last frame's FrameContext (tools record single passes from it)
@@ -164,13 +164,13 @@ class Renderer(Closable):  # close(), `with Renderer(...) as r:` (threads.py)
         return self._resolved[1]
 
     def active_passes(self) -> list:
-        """The passes the current settings run, in frame order (frame_passes.py)."""
+        """The passes the current settings run, in frame order (frame/pass_list.py)."""
         s, kind, version = self.frame_settings, self._light_kind, passes_version()
         if self._active[0] is not s or self._active[2] != version:  # register_pass
             if self._active[2] != version and drop_removed(self._pass_cache, self.textures):
                 self._textures_key = None  # the dropped passes' ids may be new ones' now
             self._active = (s, {}, version)
-        passes = self._active[1].get(id(kind))  # the kinds are lights.py's, never freed
+        passes = self._active[1].get(id(kind))  # the kinds are lights/kinds.py's, never freed
         if passes is None:
             passes = self._active[1][id(kind)] = [self._instance(cls) for cls, on in frame_passes()
                                               if on(s)]
@@ -267,7 +267,7 @@ class Renderer(Closable):  # close(), `with Renderer(...) as r:` (threads.py)
 
     def frame_structures(self, ctx) -> list:
         """The structure instances frame `ctx` builds and traces, view 0's first (one per light
-        view for a light-space structure: view_structures.py); each is checked after it."""
+        view for a light-space structure: lights/view_structures.py); each is checked after it."""
         return frame_structures(ctx)
 
     # -- scene ---------------------------------------------------------------------------------
@@ -364,7 +364,7 @@ class Renderer(Closable):  # close(), `with Renderer(...) as r:` (threads.py)
         sequences); "flag" yields it with stats["overflowed"] set (live loops). `buffers` as
         render()'s, but "all" leaves out the structure's debug view (grid.occupancy: read
         after the frame, render() only; asked by name, it is an error)."""
-        from .frameloop import FrameLoop
+        from .frame.loop import FrameLoop
 
         check_scene_argument(scene, "frames()")  # here, not at the first frame the caller pulls
         loop = FrameLoop(self, depth=frames_in_flight(depth), buffers=buffer_request(buffers),
@@ -382,7 +382,7 @@ class Renderer(Closable):  # close(), `with Renderer(...) as r:` (threads.py)
         if camera is None:
             raise SceneError(f"scene {scene.name!r} has no camera: pass camera=Camera.look_at(...) "
                              "(CLI: --camera EX,EY,EZ:TX,TY,TZ[:YFOV_DEG])")
-        # which lights, their kinds and the light budget (frame_plan.py)
+        # which lights, their kinds and the light budget (frame/plan.py)
         plan = self._plans(self.settings, scene, lights, self._emissive.has_area)
         lights, light, budget, emissive = plan.lights, plan.lights[0], plan.budget, plan.emissive
         self._light_kind = kind = plan.kinds[0]
@@ -458,7 +458,7 @@ class Renderer(Closable):  # close(), `with Renderer(...) as r:` (threads.py)
         return ctx, passes
 
     def _sizes(self) -> dict:
-        """The frame's resolutions by name (frame_sizes.py), made once per (frame) settings."""
+        """The frame's resolutions by name (frame/sizes.py), made once per (frame) settings."""
         s = self.frame_settings
         if self._sizes_cache is None or self._sizes_cache[0] is not s:
             self._sizes_cache = (s, frame_sizes(s, self.shadow_map_size()))
@@ -466,7 +466,7 @@ class Renderer(Closable):  # close(), `with Renderer(...) as r:` (threads.py)
 
     def encode_frame(self, ctx, label: str = "frame"):
         """A command encoder with the frame recorded (not finished): its consecutive compute
-        passes share one where the per-pass timestamps allow (frame_encoder.py), every pass
+        passes share one where the per-pass timestamps allow (frame/encoder.py), every pass
         timed (a frame of more passes than the query set held is recorded again)."""
         return encode(self.device, self.shared_compute_passes, self.timer,
                       lambda encoder: self._record_frame(encoder, ctx), label)
@@ -475,7 +475,7 @@ class Renderer(Closable):  # close(), `with Renderer(...) as r:` (threads.py)
                    cpu_ms: float, counter_stats: dict) -> Frame:
         """The Frame of `ctx` from its read-back textures (`data`: name → array, "hdr" and
         "display" the image), GPU timings, shadow statistics and the statistics of the counters
-        its passes declare (frame_counters.py: the second bounce's VPL count), each read from
+        its passes declare (frame/counters.py: the second bounce's VPL count), each read from
         this frame's own values."""
         hdr, display = split_image(data, buffers)
         s = ctx.settings
@@ -530,7 +530,7 @@ class Renderer(Closable):  # close(), `with Renderer(...) as r:` (threads.py)
         return self._temporal_state
 
     def _record_frame(self, encoder, ctx):
-        """The frame: the passes that are on (frame_passes.py), in order; with several lights, the per-light
+        """The frame: the passes that are on (frame/pass_list.py), in order; with several lights, the per-light
         ones once per light (light_loop.record_light_views)."""
         # the passes' params are added again from the frame's light views on (a frame recorded
         # once more after an overflow gets the same slots), then written with one write_buffer
@@ -539,12 +539,12 @@ class Renderer(Closable):  # close(), `with Renderer(...) as r:` (threads.py)
         # the frame's own views (ctx.light_views, made by begin_frame): a frame in flight keeps
         # them even once the next frame has begun
         contexts = ctx.light_views or (ctx,)
-        if len(contexts) > 1:  # recorded, or replayed (frame_replay.py)
+        if len(contexts) > 1:  # recorded, or replayed (frame/replay.py)
             views = list(contexts)
             self.replay.record_views(encoder, ctx, views, light_view_passes(self, views),
                                      lambda: record_light_views(self, encoder, views),
                                      self.light_view_hooks)
-        else:  # recorded, or the last frame's recording replayed (frame_replay.py)
+        else:  # recorded, or the last frame's recording replayed (frame/replay.py)
             self.replay.record(encoder, ctx, self.active_passes(), self.light_view_hooks)
         self.timer.resolve(encoder)
         self.uniforms.flush(self.device.queue)
@@ -554,7 +554,7 @@ class Renderer(Closable):  # close(), `with Renderer(...) as r:` (threads.py)
         """Every name `render(scene, light=light, lights=lights, buffers=[...])` accepts with
         the current settings (frames() the same but the structure's debug buffer): the textures
         of the passes readable_passes gives, with the emissive view's when the light plan the
-        frame would make has it (frame_plan.py), and the structure's debug view. Without a
+        frame would make has it (frame/plan.py), and the structure's debug view. Without a
         scene: those of a scene that does not emit."""
         passes = self.active_passes()
         if scene is not None:

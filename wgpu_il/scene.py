@@ -17,7 +17,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .arrays import MESH_ARRAYS, own_array
+from .core.arrays import MESH_ARRAYS, own_array
 from .errors import SceneError
 
 
@@ -421,7 +421,7 @@ class Camera:
     world_from_camera: np.ndarray = field(default_factory=lambda: np.eye(4))
     yfov: float = math.radians(45.0)  # vertical field of view, radians
     #: glTF's aspectRatio. The image keeps its own aspect and the vertical field of view (as
-    #: glTF viewers draw a camera): one that differs is said (view_uniforms.py), not used
+    #: glTF viewers draw a camera): one that differs is said (frame/view_uniforms.py), not used
     aspect: float | None = None
     znear: float = 0.01
     zfar: float | None = None  # None: infinite far plane (glTF allows it)
@@ -527,7 +527,7 @@ class DirectionalLight:
 @dataclass(eq=False)  # by identity (Material says why)
 class PointLight:
     """glTF KHR_lights_punctual point light: intensity in candela in every direction. Its RSM and
-    shadow map are a cube of six 90° faces (lights.py POINT)."""
+    shadow map are a cube of six 90° faces (lights/kinds.py POINT)."""
 
     position: np.ndarray
     color: np.ndarray = field(default_factory=lambda: np.ones(3))

@@ -14,9 +14,9 @@ import numbers
 from dataclasses import dataclass
 
 from .errors import SettingsError
-from .gathers import GATHERS, Gather
+from .frame.gathers import GATHERS, Gather
+from .lights.trace_budget import TRACE_BUDGETS
 from .passes.structures import mode_names
-from .trace_budget import TRACE_BUDGETS
 
 #: bounces=2: the most pixels a screen tile may hold. Each lane of bounce2_vpls.wgsl's 64 runs
 #: 4 loops of ⌈tile/64⌉ iterations and 4 reductions of 6, and lavapipe ends an invocation's
@@ -61,7 +61,7 @@ def setting(default, *, help: str | None = None, flag: str | None = None, choice
 def _names(text: str) -> list[str]:
     return text.split(",")
 
-#: the `il` choices: the gather registry's modes (gathers.py), the default first
+#: the `il` choices: the gather registry's modes (frame/gathers.py), the default first
 IL_MODES = tuple(GATHERS)
 IL_SCALES = (1.0, 0.5, 0.25)
 TONEMAPS = ("aces", "reinhard", "clamp")
@@ -297,7 +297,7 @@ class RenderSettings:
              "light)")
     #: several lights, il="hybrid" with indirect shadows: "shared" traces about one light's
     #: segments for the whole frame, each light view thinning its weak far VPLs and kernel
-    #: units by the inverse of its share of the lights' power (trace_budget.py); "per-light"
+    #: units by the inverse of its share of the lights' power (lights/trace_budget.py); "per-light"
     #: traces each view as if it were alone. Lavapipe 128², grid, against every VPL traced:
     #: cornell4 114,793 segments (0.37× per-light's) at indirect rel. RMSE 0.0205 (per-light
     #: 0.0073), a point light alone 0.46× at 0.0128 (0.0028); the time saved is a GPU's to say
@@ -309,7 +309,7 @@ class RenderSettings:
              "(per-light) (default %(default)s)")
     #: VPLs sampled on the emissive meshes (area-weighted, stratified, fixed seed), which light
     #: the scene as one more light view: every VPL gathered for every receiver and traced for
-    #: indirect shadows (emissive.py); 0 = emitters are only seen, not lit from. 256 (16², the
+    #: indirect shadows (lights/emissive.py); 0 = emitters are only seen, not lit from. 256 (16², the
     #: far field's count): under a 0.6 m square lamp 0.6 m up (tests/test_emissive_vpls.py)
     #: the VPL sum's rel. RMSE against the form-factor integral is 2.2 % at 16, 0.7 % at 64,
     #: 0.16 % at 256, 0.04 % at 1024; the frame's floor, upsampling included, 1.2 % at 256.
@@ -497,7 +497,7 @@ class RenderSettings:
 
     @property
     def gather(self) -> Gather:
-        """The `il` mode's entry in the gather registry (gathers.py): what it gathers."""
+        """The `il` mode's entry in the gather registry (frame/gathers.py): what it gathers."""
         return GATHERS[self.il]
 
     @property

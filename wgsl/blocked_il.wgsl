@@ -35,7 +35,7 @@ override FAR_TRACE_STRIDE: u32 = 1u;
 override FAR_IMPORTANCE: f32 = 1.0;
 // and one in FAR_STRONG_STRIDE of its strong ones (1: all), the untraced ones blocked in the ratio
 // of the traced strong ones (else of the traced weak ones): a view with a small share of the
-// frame's power under the shared trace budget (trace_budget.py, passes/blocked.py STRONG_SHARE)
+// frame's power under the shared trace budget (lights/trace_budget.py, passes/blocked.py STRONG_SHARE)
 override FAR_STRONG_STRIDE: u32 = 1u;
 // the kernel's (K+1)² VPLs (passes/blocked.py NEAR_SHADOWS): NEAR_GROUP² texels merged into one
 // segment (1: each its own), and one in NEAR_STRIDE of those units traced (1: all)
@@ -423,7 +423,7 @@ fn add_wide_global(i: u32, low: u32, high: u32) {
 
 // The frame's first trace zeroes the shared stats block itself (one invocation a word), a
 // dispatch before its trace inside the compute pass the frame's passes share: a clear_buffer
-// there ended that pass and began another (frame_encoder.py; passes/blocked.py says what that
+// there ended that pass and began another (frame/encoder.py; passes/blocked.py says what that
 // cost).
 @compute @workgroup_size(12)
 fn clear_stats(@builtin(local_invocation_index) local: u32) {

@@ -93,7 +93,7 @@ const LEAF: u32 = 0x40000000u;
 const WIDE_EMPTY: u32 = 0xffffffffu;
 const QUANT_MAX: f32 = 255.0;
 
-// Bindings (BvhStructure.build_bindings): bvh (BvhParams, layouts.py), positions, indices,
+// Bindings (BvhStructure.build_bindings): bvh (BvhParams, gpu/layouts.py), positions, indices,
 // blocker_ranges; keys, values (n Morton codes / triangle indices, sorted in place by
 // radix_sort.wgsl); children (n − 1, ≥ 1), parents (2n − 1); bounds (per node 8 atomic words:
 // min x y z, max x y z as order-preserving bits, 2 unused); packed (u32 words: the 4-wide trace

@@ -40,7 +40,7 @@ fn light_visibility(x: vec3f, n: vec3f, to_light: vec3f) -> f32 {
     // PCF taps on a (2r+1)² grid in the receiver's tangent plane, spanning a radius fixed in
     // world units at x: the penumbra is the same for any map size, and each tap lies on the
     // receiver's own plane, so a sloped receiver needs no more depth bias for wide kernels. A map
-    // too coarse for the radius gets 0.35 of a texel instead (lights.py PCF_REFERENCE_SIZE: the
+    // too coarse for the radius gets 0.35 of a texel instead (lights/kinds.py PCF_REFERENCE_SIZE: the
     // Cornell box's direct light at 1024² is 0.0290 rel. RMSE from the path tracer, 0.0301 with
     // half a texel; fewer metres would alias).
     let radius = max(light.shadow.z, 0.35 * light.shadow.y) * to_world;

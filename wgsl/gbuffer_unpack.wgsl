@@ -8,7 +8,7 @@ override WORKGROUP: u32 = 8;
 // `depth`: cleared to 1 and written where a surface was drawn: the packed target is not cleared
 // (a clear cost as much as the drawing on the H100), so its texels elsewhere are stale. It is
 // bound as an unfilterable-float texture, not texture_depth_2d: wgpu's GL backend cannot
-// translate textureLoad from a depth texture to GLSL (backend_probe.py).
+// translate textureLoad from a depth texture to GLSL (gpu/backend_probe.py).
 
 // Unit direction from the eye through the centre of pixel p: where the rasteriser sampled.
 fn pixel_ray(p: vec2u) -> vec3f {

@@ -33,7 +33,7 @@ fn fs_main(in: Varyings, @builtin(front_facing) front_facing: bool) -> RsmOut {
     let albedo = material_albedo(in.uv);
     // The rasteriser's slope-scaled bias (m = max |∂z/∂x|, |∂z/∂y|), kept in front of the far
     // plane: a directional light's far plane hugs the scene (a spot's and a cube face's is at
-    // infinity, projection.py, but a steep enough slope still reaches 1), and the far ends of
+    // infinity, core/projection.py, but a steep enough slope still reaches 1), and the far ends of
     // sloped surfaces (a floor's far side under a tilted light) would otherwise be biased past
     // 1 and dropped by the depth test, flux and shadow-map depth with them. A
     // clamped depth still lies behind the surface, so the shadow test is unchanged there.

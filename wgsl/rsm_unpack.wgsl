@@ -1,6 +1,6 @@
 // RSM unpack: the raster's packed texel (common/rsm_packing.wgsl) → the world position, normal
 // and reflected flux Φ_j (rgba32float) that the VPL map, the IL gathers and the blocked IL read.
-// The flux depends on the light kind (its <light> include, lights.py): one pipeline per kind.
+// The flux depends on the light kind (its <light> include, lights/kinds.py): one pipeline per kind.
 #include <layouts>
 #include <bindings>
 #include <light>

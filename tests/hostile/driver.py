@@ -81,8 +81,8 @@ def _output_state(path: Path | None, sentinel: bytes) -> str:
 
 def run_case(case, folder: Path) -> dict:
     from hostile.cases import SENTINEL
-    from wgpu_il import io as wio
     from wgpu_il.cli import main
+    from wgpu_il.output import files as wio
 
     folder.mkdir(parents=True, exist_ok=True)
     for name, data in case.files.items():

@@ -22,10 +22,10 @@ import warnings
 from multiprocessing import connection
 from pathlib import Path
 
-from .. import io
+from ..core.messages import warn
 from ..errors import WgpuIlError
-from ..io import restore_signal_handlers
-from ..messages import warn
+from ..output import files as io
+from ..output.files import restore_signal_handlers
 from .manifest import LOCK
 from .schedule import JobQueue
 from .worker import END, Worker, remove_stale_temporaries
@@ -38,7 +38,7 @@ NO_WORKER_LEFT = "no worker process is left to render it (each died: see the war
 
 def gpu_adapter_count() -> int:
     """Real GPU adapters among those WGPU_IL_BACKEND/WGPU_IL_ADAPTER allow (0 on lavapipe)."""
-    from ..device import candidate_adapters
+    from ..gpu.device import candidate_adapters
 
     return sum(a.info.get("adapter_type") != "CPU" for a in candidate_adapters())
 

@@ -13,7 +13,7 @@ import re
 import subprocess
 from pathlib import Path
 
-from .. import io
+from ..output import files as io
 from .spec import Job
 
 MANIFEST = "manifest.jsonl"

@@ -37,8 +37,8 @@ from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from ..core.messages import one_line
 from ..errors import WgpuIlError
-from ..messages import one_line
 from .samplers import make_camera, make_light
 from .spec import Job
 from .writing import write_job_files
@@ -142,7 +142,7 @@ class JobPipeline:
             entry.error = error_text(e)
 
     def _submit(self, entry: _Entry) -> None:
-        from ..frameloop import FrameLoop, FrameRequest
+        from ..frame.loop import FrameLoop, FrameRequest
 
         job, worker = entry.job, self.worker
         t0 = time.perf_counter()
@@ -161,7 +161,7 @@ class JobPipeline:
         available = renderer.buffer_names(scene, light=light)  # as render() below
         missing = [n for n in wanted if n not in available]
         if missing:
-            from ..readback import missing_buffer_text  # names the settings that produce each
+            from ..frame.readback import missing_buffer_text  # names the settings that produce each
 
             raise JobError(f"{'; '.join(missing_buffer_text(n) for n in missing)}; this frame "
                            f"has {available}")

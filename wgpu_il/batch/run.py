@@ -18,10 +18,10 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from ..core.messages import warn
 from ..errors import WgpuIlError
-from ..io import OutputError, Terminated, make_folder, os_error_text
-from ..lights import load_light_kind_plugins
-from ..messages import warn
+from ..lights.kinds import load_light_kind_plugins
+from ..output.files import OutputError, Terminated, make_folder, os_error_text
 from . import engines
 from .manifest import LOCK, Manifest, is_complete, recorded_names, remove_job_files, revision, scene_changed
 from .spec import expand_jobs, load_spec

@@ -18,10 +18,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..core.numeric import check_light as check_light_values
 from ..errors import SceneError
-from ..light_specs import LightSpecError, is_finite_number
-from ..lights import PLUGIN_GROUP, light_spec, light_specs
-from ..numeric import check_light as check_light_values
+from ..lights.kinds import PLUGIN_GROUP, light_spec, light_specs
+from ..lights.specs import LightSpecError, is_finite_number
 from ..scene import Camera
 
 #: generator streams, so cameras and lights of the same index draw different numbers
@@ -204,7 +204,7 @@ def check_camera(entry: dict) -> dict:
 
 def check_light(entry: dict) -> dict:
     """An explicit light {"type": TYPE, ...}: any registered kind's mapping form
-    (light_specs.py: spot {"position", "target", "intensity" (cd), "outer_deg", "inner_deg",
+    (lights/specs.py: spot {"position", "target", "intensity" (cd), "outer_deg", "inner_deg",
     "range", "color"}, point {"position", "intensity" (cd), "range", "color"}, directional
     {"direction", "lux", "color"}), normalised and checked."""
     spec = light_spec(entry.get("type", "")) if isinstance(entry.get("type"), str) else None

@@ -26,9 +26,9 @@ from pathlib import Path
 
 import numpy as np
 
-from .. import io
 from ..errors import WgpuIlError
-from ..readback import EIGHT_BIT, known_buffer_names
+from ..frame.readback import EIGHT_BIT, known_buffer_names
+from ..output import files as io
 from ..settings import RenderSettings
 from . import samplers
 from .spec_text import SpecError, read_spec_text
@@ -514,7 +514,7 @@ def expand_jobs(spec: BatchSpec) -> list[Job]:
                             f"past {MAX_JOBS:,} jobs; a batch holds at most that: split it "
                             "into several specs, each with its own --out")
         if {"scene": True} in cameras and len(scene.cameras) > 1:
-            from ..messages import command_note
+            from ..core.messages import command_note
             from ..scenes.cameras import label
 
             # once per scene of the spec: the batch renders the first, the others are there

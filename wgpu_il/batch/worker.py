@@ -1,7 +1,7 @@
 """One batch worker: a Renderer on one adapter, rendering jobs and writing their files.
 
 Local worker processes and Ray actors both wrap this class, so the engines render and write
-the same bytes. The adapter is chosen by index (WGPU_IL_ADAPTER_INDEX, device.py) before the
+the same bytes. The adapter is chosen by index (WGPU_IL_ADAPTER_INDEX, gpu/device.py) before the
 first Renderer is made; docs/BATCH.md says why CUDA_VISIBLE_DEVICES cannot do that for Vulkan.
 `run(job)` renders one job and returns its record (Ray actors); `stream(take)` keeps several
 jobs in flight, the GPU rendering the next while threads write the files of the last
@@ -13,9 +13,9 @@ from __future__ import annotations
 import os
 from pathlib import Path
 
-from .. import io
-from ..device import ADAPTER_INDEX_ENV
 from ..errors import SceneError
+from ..gpu.device import ADAPTER_INDEX_ENV
+from ..output import files as io
 from .pipeline import JOBS_IN_FLIGHT, JobPipeline
 from .spec import Job, load_job_scene, scene_digest
 from .writing import job_folder
@@ -45,7 +45,7 @@ class Worker:
     def __init__(self, out_dir, base_dir=".", adapter_index: int | None = None):
         if adapter_index is not None:
             os.environ[ADAPTER_INDEX_ENV] = str(adapter_index)
-        from ..lights import load_light_kind_plugins
+        from ..lights.kinds import load_light_kind_plugins
 
         load_light_kind_plugins()  # a spawned process or actor has only the installed kinds
         self.out_dir = Path(out_dir)

@@ -20,7 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .. import io
+from ..output import files as io
 from .spec import Job
 
 #: zlib level of the batch's PNGs. 1 rather than zlib's default 6: a 512² Cornell box render

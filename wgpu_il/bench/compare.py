@@ -164,7 +164,7 @@ def brute_feasible(gpu, triangles: int) -> tuple[bool, str]:
 
 def compare_scene(spec: str, settings: dict, structures, frames, warmup, repeat, log=print) -> dict:
     """Every structure on one scene: the rows of the table for it."""
-    from ..device import get_gpu
+    from ..gpu.device import get_gpu
     from ..scenes.load import load_scene
 
     gpu = get_gpu()
@@ -272,8 +272,8 @@ def markdown_table(doc: dict) -> list[str]:
 
 def run_compare(scenes, width, height, structures, settings, scene_settings, frames, warmup,
                 repeat, out, markdown, command, log=print) -> dict:
-    from ..device import get_gpu
-    from ..io import atomic_path
+    from ..gpu.device import get_gpu
+    from ..output.files import atomic_path
 
     gpu = get_gpu()
     for spec in scenes:  # validate every configuration before the first frame

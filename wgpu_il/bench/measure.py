@@ -135,7 +135,7 @@ def pipelined_frames(renderer, scene, frames: int = DEFAULT_PIPELINED,
                      depth: int = DEFAULT_DEPTH) -> PipelinedSeries:
     """`frames` frames of `scene` through the pipelined loop (nothing read back but timestamps
     and counters), after 2·depth frames that fill the ring; the renderer is warm already."""
-    from ..frameloop import FrameLoop
+    from ..frame.loop import FrameLoop
 
     for _ in FrameLoop(renderer, depth=depth, read_image=False, recover="flag").run(
             scene, [None] * (2 * depth)):

@@ -91,7 +91,7 @@ def jsonable(v):
 
 def write_json(doc: dict, path) -> Path:
     """Write `doc` to `path` atomically (a temporary file beside it, then os.replace)."""
-    from ..io import atomic_path
+    from ..output.files import atomic_path
 
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)

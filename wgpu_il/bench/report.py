@@ -9,7 +9,7 @@ import math
 from pathlib import Path
 
 from ..errors import SettingsError, WgpuIlError
-from ..io import atomic_path, make_folder
+from ..output.files import atomic_path, make_folder
 from ..settings import RenderSettings
 
 SCHEMA = "wgpu_il.bench/1"

@@ -229,7 +229,7 @@ def _label(spec: str, kw: dict) -> str:
 def run_bench(options: BenchOptions, out=None, command=None, log=print) -> dict:
     """Run every configuration of `options`; returns the results document (and writes it to
     `out` after every configuration when given). Failed configurations carry "error"."""
-    from ..device import get_gpu
+    from ..gpu.device import get_gpu
     from ..scenes.load import load_scene, require_camera_and_light
 
     configs = options.configurations()

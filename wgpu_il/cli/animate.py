@@ -1,15 +1,15 @@
 """`wgpu-il animate`: a frame sequence or video of a scene's glTF animations, a camera orbit and
-a light sweep (wgpu_il/animate.py renders and writes it)."""
+a light sweep (wgpu_il/output/animate.py renders and writes it)."""
 
 from __future__ import annotations
 
 import argparse
 
-from ..animate import DEFAULT_FRAMES
+from ..core.limits import check_render_memory, check_scene_for_gpu
+from ..core.messages import note, report
+from ..core.numeric import check_animate_options, check_render_options
 from ..errors import SettingsError
-from ..limits import check_render_memory, check_scene_for_gpu
-from ..messages import note, report
-from ..numeric import check_animate_options, check_render_options
+from ..output.animate import DEFAULT_FRAMES
 from .common import load_scene_from_args, run_alone
 from .options import add_render_options, builtin_scene_names, output_path, settings_from_args
 
@@ -63,7 +63,7 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
 
 
 def run(args):
-    from ..animate import check_light_sweep, open_output, render_sequence
+    from ..output.animate import check_light_sweep, open_output, render_sequence
     from ..renderer import Renderer
 
     if args.frames is not None and args.frames < 1:

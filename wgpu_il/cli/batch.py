@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import argparse
 
+from ..core.messages import report
 from ..errors import WgpuIlError
-from ..messages import report
 from .options import output_path
 
 

@@ -27,8 +27,8 @@ from ..bench.provenance import write_json
 from ..bench.report import make_report
 from ..bench.run import run_bench
 from ..errors import SettingsError, WgpuIlError
-from ..io import make_folder
-from ..writers import partial_path
+from ..output.files import make_folder
+from ..output.writers import partial_path
 from .common import run_alone
 from .options import output_path
 

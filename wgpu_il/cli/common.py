@@ -6,19 +6,19 @@ from __future__ import annotations
 import sys
 import warnings
 
-from ..messages import OneLineParser
-from ..safety import run_safely
+from ..core.messages import OneLineParser
+from .safety import run_safely
 
 
 def run_parsed(args) -> int:
     """Run a parsed subcommand: our errors print one line and exit 1; Ctrl-C exits 130,
-    SIGTERM/SIGHUP 128 + the signal's number, leaving no temporary file (safety.py)."""
+    SIGTERM/SIGHUP 128 + the signal's number, leaving no temporary file (cli/safety.py)."""
     return run_safely(lambda: args.func(args))
 
 
 def run_alone(add_parser, command: str, argv=None) -> int:
     """`wgpu-il COMMAND ARGV` with only this subcommand registered (for `python -m ...`)."""
-    from ..lights import load_light_kind_plugins
+    from ..lights.kinds import load_light_kind_plugins
 
     if code := run_safely(load_light_kind_plugins):  # before the help that lists their forms
         return code
@@ -61,7 +61,7 @@ def load_scene_with_camera(args, lights: list, reorder: bool = True):
         index = None if camera is None else find_camera(scene, camera)
         if index is not None and isinstance(camera.choice, int) and any(
                 c.name == args.camera for i, c in enumerate(scene.cameras) if i != index):
-            from ..messages import warning
+            from ..core.messages import warning
 
             # the rule reads whole digits as an index: said, as the E:T form is below, so
             # that a camera named "2" is not silently another camera's index
@@ -70,7 +70,7 @@ def load_scene_with_camera(args, lights: list, reorder: bool = True):
                     f"'{args.camera}' is --camera name:{args.camera}")
         return use_camera(scene, index) if reorder else (scene, index)
     if any(c.name == args.camera for c in scene.cameras[1:]):
-        from ..messages import warning
+        from ..core.messages import warning
 
         # the rule reads a text with ':' as E:T: said, so a camera so named is not missed
         warning(f"--camera {args.camera} is read as a camera at E looking at T; the scene's "
@@ -85,14 +85,14 @@ def warn_of_camera_aspect(camera, width, height) -> None:
     aspect = getattr(camera, "aspect", None)
     if aspect is None or not width or not height:
         return
-    from ..view_uniforms import CameraAspectWarning, aspect_mismatch
+    from ..frame.view_uniforms import CameraAspectWarning, aspect_mismatch
 
     # said here, with the options that frame it: not again by the renderer (the session's
     # warning filters are restored when the command ends: messages.cli_session)
     warnings.filterwarnings("ignore", category=CameraAspectWarning)
     mismatch = aspect_mismatch(aspect, width, height)
     if mismatch is not None:
-        from ..messages import warning
+        from ..core.messages import warning
 
         side, framing_width = mismatch
         warning(f"the camera's aspect ratio {aspect:.4g} (the file's aspectRatio) is not the "

@@ -12,9 +12,9 @@ from .. import settings as settings_module
 from ..bench.compare import SCENE_SETTINGS, SCENES, STRUCTURES, markdown_table, run_compare
 from ..bench.options import parse_sizes, parse_value
 from ..errors import SettingsError
-from ..io import make_folder, publish
+from ..output.files import make_folder, publish
+from ..output.writers import partial_path
 from ..settings import RenderSettings
-from ..writers import partial_path
 from .common import run_alone
 from .options import output_path
 

@@ -2,8 +2,8 @@
 
 from __future__ import annotations
 
+from ..core.messages import report
 from ..errors import WgpuIlError
-from ..messages import report
 from .options import builtin_scene_names, output_path
 
 

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from ..messages import report
+from ..core.messages import report
 
 
 def add_parser(subparsers):
@@ -12,6 +12,6 @@ def add_parser(subparsers):
 
 
 def run(args):
-    from ..device import describe
+    from ..gpu.device import describe
 
     report(describe())

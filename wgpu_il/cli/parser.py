@@ -5,11 +5,11 @@ from __future__ import annotations
 import argparse
 import sys
 
-from ..lights import load_light_kind_plugins
-from ..messages import OneLineParser
-from ..safety import run_safely
+from ..core.messages import OneLineParser
+from ..lights.kinds import load_light_kind_plugins
 from . import animate, batch, bench, compare_shadows, export_scene, info, reference, render, view
 from .common import run_parsed
+from .safety import run_safely
 
 #: in `wgpu-il --help` order
 SUBCOMMANDS = (info, render, export_scene, bench, compare_shadows, view, animate, batch, reference)

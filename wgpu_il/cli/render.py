@@ -6,11 +6,11 @@ import os
 import time
 from pathlib import Path
 
+from ..core.limits import check_render_memory, check_scene_for_gpu
+from ..core.messages import check_gpu_errors, report
+from ..core.numeric import check_image, check_render_options
 from ..errors import SettingsError
-from ..limits import check_render_memory, check_scene_for_gpu
-from ..messages import check_gpu_errors, report
-from ..numeric import check_image, check_render_options
-from ..readback import EIGHT_BIT
+from ..frame.readback import EIGHT_BIT
 from .common import load_scene_from_args
 from .options import add_render_options, builtin_scene_names, output_path, settings_from_args
 
@@ -34,7 +34,7 @@ def buffer_picture(name: str, data, exposure: float):
     log heat map (black: empty)."""
     import numpy as np
 
-    from ..views import heat, picture, to_uint8
+    from ..output.views import heat, picture, to_uint8
 
     if data.ndim == 2:
         top = float(data.max())
@@ -59,9 +59,9 @@ def warn_if_one_view(renderer, name: str, views: int):
     views: every per-light pass (RSM, shadow map, VPL maps) writes the same textures view after
     view; the direct light, the IL and blocked IL (low-res and upsampled) are summed over them
     (passes/light_sum.py); the G-buffer and the passes after the light loop run once."""
-    from ..frame_passes import after_lights
-    from ..light_loop import ONCE_BEFORE_LIGHTS, UPSAMPLING_PASSES
-    from ..messages import warn
+    from ..core.messages import warn
+    from ..frame.pass_list import after_lights
+    from ..lights.loop import ONCE_BEFORE_LIGHTS, UPSAMPLING_PASSES
     from ..passes.light_sum import LOWRES_SUMMED, SUMMED
 
     once = ONCE_BEFORE_LIGHTS + after_lights() + UPSAMPLING_PASSES
@@ -75,7 +75,7 @@ def warn_if_one_view(renderer, name: str, views: int):
 
 
 def run(args):
-    from .. import io
+    from ..output import files as io
     from ..renderer import Renderer
 
     if args.buffer is not None and not args.buffer.strip():

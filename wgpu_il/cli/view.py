@@ -54,7 +54,7 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
 
 
 def run(args):
-    from ..numeric import check_render_options, finite_option
+    from ..core.numeric import check_render_options, finite_option
     from ..scenes.animation import animation_option
     from ..scenes.load import choose_lights, parse_light_spec
     from ..settings import RenderSettings

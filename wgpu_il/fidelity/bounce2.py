@@ -27,7 +27,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..io import atomic_path
+from ..output.files import atomic_path
 from ..scene import Scene
 from .reference import (
     DEFAULT_SEED,

@@ -35,8 +35,8 @@ import math
 import numpy as np
 
 from ..errors import WgpuIlError
-from ..gpu_scene import world_attributes
-from ..lights import light_kind
+from ..gpu.scene import world_attributes
+from ..lights.kinds import light_kind
 from ..scene import Scene
 
 #: Mitsuba variants in order of preference. The reference needs a vectorised (JIT) variant:
@@ -367,7 +367,7 @@ def _directional_dict(mi, light) -> dict:
             "irradiance": {"type": "rgb", "value": [float(x) for x in light.radiant_color]}}
 
 
-#: the built-in light kinds' emitters (lights.py kind name → (mi, light) → emitter dict); a kind
+#: the built-in light kinds' emitters (lights/kinds.py kind name → (mi, light) → emitter dict); a kind
 #: added outside the package brings its own (LightKind.mitsuba)
 EMITTERS = {"spot": _spot_dict, "point": _point_dict, "directional": _directional_dict}
 

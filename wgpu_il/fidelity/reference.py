@@ -40,7 +40,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import WgpuIlError
-from ..io import atomic_path
+from ..output.files import atomic_path
 from ..scene import DirectionalLight, PointLight, Scene, SpotLight
 
 SCHEMA = "wgpu_il.reference/1"
@@ -103,7 +103,7 @@ def scene_fingerprint(scene: Scene, light=None, camera=None) -> str:
     normals, uvs, triangles), materials, the lights (`light`, else every one of scene.lights)
     and the camera. Names do not count. (A spot or directional light without a range hashes
     as it did when references had one light, so the committed fingerprints still hold.)"""
-    from ..gpu_scene import world_attributes
+    from ..gpu.scene import world_attributes
 
     h = hashlib.sha256()
 
@@ -346,7 +346,7 @@ def render_reference(scene: Scene, width: int = DEFAULT_SIZE[0], height: int = D
 
 
 # The path-traced reference of a scene lit by its emissive meshes alone (issue 15): what our
-# emissive light view (wgpu_il/emissive.py) is measured against.
+# emissive light view (wgpu_il/lights/emissive.py) is measured against.
 #
 # Mitsuba's `path` integrator with the emissive materials as `area` emitters
 # (mitsuba_scene.emitter_dict, front side only), driven with our pixel-centre camera rays:

@@ -11,11 +11,11 @@ from dataclasses import dataclass
 import numpy as np
 import wgpu
 
-from .. import gpu as g
-from .. import shaders
-from ..bindings import FRAME, FRAME_GROUP, Group, compute_pipelines, wgsl_for
-from ..gpu_scene import VERTEX_BUFFERS
-from ..uniforms import Packed
+from ..gpu import resources as g
+from ..gpu import shaders
+from ..gpu.bindings import FRAME, FRAME_GROUP, Group, compute_pipelines, wgsl_for
+from ..gpu.scene import VERTEX_BUFFERS
+from ..gpu.uniforms import Packed
 
 
 @dataclass(frozen=True)
@@ -119,7 +119,7 @@ class FrameContext:
     #: the frame's uniform slots (uniforms.FrameUniforms): camera, light views, pass params
     uniforms: object
     camera_offset: int          # CameraUniforms' slot in `uniforms`
-    light_offset: int           # this light view's uniforms' slot (its kind's struct, lights.py)
+    light_offset: int           # this light view's uniforms' slot (its kind's struct, lights/kinds.py)
     camera_view: object         # raster group 0 of the G-buffer: the camera uniform (dynamic)
     light_view: object          # raster group 0 of the RSM: the light uniform (dynamic)
     frame_group: object         # bindings.FRAME: camera, light, G-buffer (group 1 of screen passes)
@@ -145,10 +145,10 @@ class FrameContext:
     #: this light view has its shadow map (or traced direct shadows) and its blocked IL (false
     #: beyond the `max_shadowed_lights` budget: lit with visibility 1, renderer.SHADOW_PASSES)
     light_shadowed: bool = True
-    #: this light view's share of the frame's trace budget (trace_budget.py): its blocked IL
+    #: this light view's share of the frame's trace budget (lights/trace_budget.py): its blocked IL
     #: thins its units this many times more than a light alone would (1: as alone)
     trace_thinning: int = 1
-    #: the emissive meshes' view (emissive.py): its own VPLs and passes, no direct light
+    #: the emissive meshes' view (lights/emissive.py): its own VPLs and passes, no direct light
     emissive_view: bool = False
     #: the frame's light views after this context (set through `light_views`); None: not a
     #: frame's context

@@ -16,14 +16,24 @@ from dataclasses import dataclass
 import numpy as np
 import wgpu
 
-from .. import gpu as g
-from ..bindings import FRAME, FRAME_GROUP, Group, Storage, StorageTexture, Texture, Uniform, compute_pipelines, merge
 from ..errors import DeviceLimitError
-from ..frame_counters import BLOCKED_STATS_BYTES, STATE_BYTES, Counter, state_key
-from ..gathers import gather
-from ..layouts import BLOCKED_PARAMS, COARSE_VPL_RECORD, IL_PARAMS
-from ..uniforms import Packed
-from ..view_structures import frame_structures
+from ..frame.counters import BLOCKED_STATS_BYTES, STATE_BYTES, Counter, state_key
+from ..frame.gathers import gather
+from ..gpu import resources as g
+from ..gpu.bindings import (
+    FRAME,
+    FRAME_GROUP,
+    Group,
+    Storage,
+    StorageTexture,
+    Texture,
+    Uniform,
+    compute_pipelines,
+    merge,
+)
+from ..gpu.layouts import BLOCKED_PARAMS, COARSE_VPL_RECORD, IL_PARAMS
+from ..gpu.uniforms import Packed
+from ..lights.view_structures import frame_structures
 from .base import Output, Pass
 from .far_field import CoarseVplRecords, far_field_fused, far_field_shape, view_far_thinned
 from .indirect import receiver_step
@@ -60,7 +70,7 @@ EPS_T = 1e-4
 #: at 256², grid, stride 4 (settings.py): 1.0 cut 44 % / 46 % of the segments, 2.0 52 % / 58 %,
 #: with indirect rel. RMSE 0.077 → 0.078 and 0.083 → 0.083 either way
 FAR_IMPORTANCE = 2.0
-#: a view thinned m times by the shared trace budget (trace_budget.py) traces one in m / this of
+#: a view thinned m times by the shared trace budget (lights/trace_budget.py) traces one in m / this of
 #: its strong far VPLs, in their own ratio: cornell4 at 128² (thinning 2, then 16) traced 0.37× the
 #: per-light segments at indirect rel. RMSE 0.0205 (strong ones untouched: 0.56×, 0.0181; m / 2:
 #: 0.33×, 0.0255; counted weak instead, their ratio the weak ones': 0.28×, 0.0449)
@@ -86,7 +96,7 @@ STRUCTURE_GROUP = 2
 RECORDS_GROUP = 3
 #: where each trace of a frame keeps its own three words of the shared `stats` block (its most DDA
 #: steps of one segment, most triangles of one segment, invocations cut short): the lights'
-#: trace at 2, the emissive view's (emissive.py) at 9, so that each pass checks, splits and
+#: trace at 2, the emissive view's (lights/emissive.py) at 9, so that each pass checks, splits and
 #: names the fix of its own trace; the sums (segments, steps, visits) are shared
 OWN_STATS_WORDS = (2, 9)
 #: group 0 of blocked_il.wgsl
@@ -154,7 +164,7 @@ class BlockedLightPass(Pass):
         self.gpu = gpu
         self.device = d = gpu.device
         self.mode, self.kernel_size, self.structure = il_mode, kernel_size, structure
-        #: its gather (gathers.py): naive4's per-texel weights (four bilinearly blended K×K
+        #: its gather (frame/gathers.py): naive4's per-texel weights (four bilinearly blended K×K
         #: kernels) sum to the nine-block ones, so its trace weighs both the same way
         #: (blocked_code); the hybrid's traces the kernel's (K+1)² VPLs, then the far field's 2C²
         #: coarse ones (two orientation groups per cluster, passes/far_field.py)
@@ -207,7 +217,7 @@ class BlockedLightPass(Pass):
 
     def thinned(self, far_size: int, thinning: int) -> tuple[int, int, int]:
         """(FAR_TRACE_STRIDE, NEAR_STRIDE, FAR_STRONG_STRIDE) of a view thinned `thinning` times
-        (trace_budget.py): its far and near strides times `thinning`, and one in
+        (lights/trace_budget.py): its far and near strides times `thinning`, and one in
         thinning / STRONG_SHARE of its strong far VPLs traced. The strides interleave by
         diagonals, the far field's (c.x + c.y, 2C − 1 of them; the strong ones' c.x + 2c.y) and
         the near units' (2·row − 1), so each is capped at C and at the row: a larger one leaves
@@ -284,7 +294,7 @@ class BlockedLightPass(Pass):
         pixels = low_size[0] * low_size[1]
         fused = far_field_fused(ctx.settings, ctx.light_shadowed)
         chunk, chunks = self._layout_chunks(count, pixels, fused)
-        # this record's chunking, for its check (a frame in flight keeps its own: frameloop.py)
+        # this record's chunking, for its check (a frame in flight keeps its own: frame/loop.py)
         self.recorded = TraceLayout(self.chunk, chunk, chunks, pixels, count)
         lift = structure.offset
         params = ctx.uniforms.add(self.params((count, chunk, chunks, row, lift), lambda: (
@@ -299,7 +309,7 @@ class BlockedLightPass(Pass):
             self.partial = d.create_buffer(label="blocked partial sums", size=size,
                                            usage=wgpu.BufferUsage.STORAGE
                                            | wgpu.BufferUsage.COPY_SRC)
-        # the stats buffer too: the emissive view's trace binds the lights' (emissive.py), which
+        # the stats buffer too: the emissive view's trace binds the lights' (lights/emissive.py), which
         # another frame's settings may swap for another instance's
         key = (ctx.generation, id(self.partial), id(self.stats), prefix, fused)
         if key != self._bind_key:

@@ -4,8 +4,8 @@ composite subtracts from the upsampled IL."""
 
 from __future__ import annotations
 
-from ..bindings import StorageTexture, Texture, Uniform
-from ..layouts import BLUR_PARAMS
+from ..gpu.bindings import StorageTexture, Texture, Uniform
+from ..gpu.layouts import BLUR_PARAMS
 from .base import ComputePass, Output
 from .upsample import DEPTH_SHARPNESS, MIN_WEIGHT, NORMAL_POWER
 

@@ -22,9 +22,9 @@ from __future__ import annotations
 import numpy as np
 import wgpu
 
-from ..bindings import Storage, StorageTexture, Texture, Uniform
-from ..frame_counters import Counter
-from ..layouts import IL_PARAMS, UPSAMPLE_PARAMS
+from ..frame.counters import Counter
+from ..gpu.bindings import Storage, StorageTexture, Texture, Uniform
+from ..gpu.layouts import IL_PARAMS, UPSAMPLE_PARAMS
 from .base import ComputePass, Output, shadows_on
 from .far_field import FarUpsamplePass
 from .indirect import receiver_step
@@ -170,7 +170,7 @@ class Bounce2GatherPass(ComputePass):
         self.compact = Bounce2CompactPass(gpu, settings)
 
     def frame_counters(self, ctx):
-        """The list's count, read back with the frame (frame_counters.py: with frames in flight
+        """The list's count, read back with the frame (frame/counters.py: with frames in flight
         the count buffer holds a later frame's by the time this one is collected, so the frame
         carries its own copy) into its Frame.stats (`count_stats`)."""
         settings = ctx.settings

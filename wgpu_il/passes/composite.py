@@ -8,8 +8,8 @@ a storage buffer (GpuScene.emission) and, for textured ones, the texel from the 
 
 from __future__ import annotations
 
-from ..bindings import Storage, StorageTexture, Texture, Uniform
-from ..layouts import COMPOSITE_PARAMS
+from ..gpu.bindings import Storage, StorageTexture, Texture, Uniform
+from ..gpu.layouts import COMPOSITE_PARAMS
 from .base import ComputePass, Output, shadows_on, temporal_on
 
 #: what the composite binds that no pass may have written this frame (indirect light or

@@ -1,12 +1,12 @@
 """Pass 8a, direct light: the light's shadow-mapped radiance at every G-buffer pixel, from the
 direct light's own shadow map (passes/shadow_map.py) with PCF taps over a world-size radius in
-the receiver's tangent plane. Its radiometry is the light kind's (`<light>`, lights.py): one
+the receiver's tangent plane. Its radiometry is the light kind's (`<light>`, lights/kinds.py): one
 pipeline per kind and PCF radius."""
 
 from __future__ import annotations
 
-from ..bindings import Sampler, StorageTexture, Texture, Uniform
-from ..lights import UNIFORM_BYTES
+from ..gpu.bindings import Sampler, StorageTexture, Texture, Uniform
+from ..lights.kinds import UNIFORM_BYTES
 from .base import ComputePass, Output
 
 

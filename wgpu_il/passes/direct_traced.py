@@ -15,13 +15,13 @@ from __future__ import annotations
 import numpy as np
 import wgpu
 
-from .. import gpu as g
-from ..bindings import FRAME, FRAME_GROUP, Group, Storage, StorageTexture, Uniform, compute_pipelines
 from ..errors import DeviceLimitError
-from ..frame_counters import DIRECT_STATS_BYTES, STATE_BYTES, Counter, state_key
-from ..layouts import DIRECT_TRACED_PARAMS
-from ..lights import UNIFORM_BYTES
-from ..uniforms import Packed
+from ..frame.counters import DIRECT_STATS_BYTES, STATE_BYTES, Counter, state_key
+from ..gpu import resources as g
+from ..gpu.bindings import FRAME, FRAME_GROUP, Group, Storage, StorageTexture, Uniform, compute_pipelines
+from ..gpu.layouts import DIRECT_TRACED_PARAMS
+from ..gpu.uniforms import Packed
+from ..lights.kinds import UNIFORM_BYTES
 from .base import Output, Pass, shadows_on
 from .blocked import EPS_T
 from .structures.base import LIST_CHUNK
@@ -129,7 +129,7 @@ class DirectTracedPass(Pass):
 
     def check(self, ctx, stats_words=None) -> None:
         """After the frame: the BVH build's check, and raise when any pixel's trace was cut
-        short. `stats_words`: a frame in flight's copy of `stats` (frameloop.py; the BVH's
+        short. `stats_words`: a frame in flight's copy of `stats` (frame/loop.py; the BVH's
         late_state set likewise), None to read the buffer now."""
         ctx.direct_bvh.check()
         words = g.read_buffer(self.device, self.stats) if stats_words is None else stats_words

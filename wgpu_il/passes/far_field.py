@@ -20,8 +20,8 @@ from __future__ import annotations
 
 import os
 
-from ..bindings import Group, Storage, StorageTexture, Texture, Uniform, compute_pipelines
-from ..layouts import COARSE_VPL_RECORD, IL_PARAMS, UPSAMPLE_PARAMS
+from ..gpu.bindings import Group, Storage, StorageTexture, Texture, Uniform, compute_pipelines
+from ..gpu.layouts import COARSE_VPL_RECORD, IL_PARAMS, UPSAMPLE_PARAMS
 from .base import ComputePass, Output, shadows_on
 from .indirect import receiver_step
 from .upsample import DEPTH_SHARPNESS, MIN_WEIGHT, NORMAL_POWER, BilateralUpsamplePass
@@ -70,7 +70,7 @@ def far_field_shape(settings, light_kind=None, thin: bool = False) -> tuple[int,
 
 
 #: WGPU_IL_FAR_THIN=1 (an A/B for a GPU, off by default): a light view the shared trace budget
-#: thins FAR_THIN_AT times or more (trace_budget.py: it carries ~1/8 of the frame's light power
+#: thins FAR_THIN_AT times or more (lights/trace_budget.py: it carries ~1/8 of the frame's light power
 #: or less) gathers its far field at half its kind's C per side, when the far field comes from
 #: its blocked-IL trace (far_field_fused), which then walks a quarter of its coarse VPLs. After
 #: the budget the fused far field still walks every view's 2C² coarse VPLs (cornell4: 2,304 a

@@ -15,11 +15,11 @@ the UVs, which the G-buffer does not keep (keeping them would cost 4-8 bytes too
 
 from __future__ import annotations
 
-from .. import gpu as g
-from ..bindings import StorageTexture, Texture, Uniform
-from ..gpu_scene import CAMERA_VIEW, MATERIAL_GROUP
-from ..layouts import CAMERA
-from ..render_passes import RenderPassDescriptors
+from ..gpu import resources as g
+from ..gpu.bindings import StorageTexture, Texture, Uniform
+from ..gpu.layouts import CAMERA
+from ..gpu.render_passes import RenderPassDescriptors
+from ..gpu.scene import CAMERA_VIEW, MATERIAL_GROUP
 from .base import ComputePass, Output, Pass, scene_pipelines
 
 #: the G-buffer's targets for a scene with an emissive texture (fs_emissive)

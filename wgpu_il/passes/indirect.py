@@ -8,8 +8,8 @@ import math
 
 import wgpu
 
-from ..bindings import Storage, StorageTexture, Texture, Uniform
-from ..layouts import IL_PARAMS
+from ..gpu.bindings import Storage, StorageTexture, Texture, Uniform
+from ..gpu.layouts import IL_PARAMS
 from .base import ComputePass, Output
 
 #: VPLs one invocation of the full gather evaluates per dispatch: lavapipe stops an invocation's
@@ -33,13 +33,13 @@ class IndirectLightPass(ComputePass):
     bindings = (Uniform("params", IL_PARAMS, dynamic=True), Texture("rsm_position"), Texture("rsm_normal"),
                 Texture("rsm_flux"), StorageTexture("il_out"),
                 Storage("partial_sum", "array<vec4f>", rw=True))
-    #: the low-res IL it writes (the emissive view's gather has its own, emissive.py)
+    #: the low-res IL it writes (the emissive view's gather has its own, lights/emissive.py)
     target = "il.lowres"
     outputs = (Output(target, "rgba32float", "il"),)
 
     @staticmethod
     def key(settings):
-        # the pass's own gather (gathers.py `near`): "hybrid"'s near field is the kernel's
+        # the pass's own gather (frame/gathers.py `near`): "hybrid"'s near field is the kernel's
         # pipeline, shared with il="kernel" (passes/far_field.py adds the far field)
         return (settings.gather.near, settings.kernel)
 

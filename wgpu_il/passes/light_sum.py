@@ -28,7 +28,7 @@ never reaches this pass (bit-identical frames)."""
 
 from __future__ import annotations
 
-from ..bindings import StorageTexture, Texture, compute_pipelines
+from ..gpu.bindings import StorageTexture, Texture, compute_pipelines
 from .base import ComputePass, Output, shadows_on
 
 #: the full-res textures summed over light views, each with its two ping-pong sums

@@ -15,9 +15,9 @@ import os
 import numpy as np
 import wgpu
 
-from ..bindings import Group, Storage, Uniform, compute_pipelines
 from ..errors import DeviceLimitError
-from ..layouts import RADIX_PARAMS
+from ..gpu.bindings import Group, Storage, Uniform, compute_pipelines
+from ..gpu.layouts import RADIX_PARAMS
 
 #: digit width by default, and the widest radix_sort.wgsl holds (its workgroup arrays: 32 digits'
 #: histogram, a 16 × 128-word rank table of u16 pairs); blocks of 2048 keys (128 threads × 16)

@@ -9,16 +9,16 @@ rgba32float textures every later pass reads. The H100's raster output costs ~0.0
 pixel at 1.3 MP (the project brief, benchmarks/raster_probe.py): the 48 bytes of three float
 targets took 0.114 ms a 256² view (rev 2bc4562, light-cost.json: 0.71 ms of a point light's six
 faces), 24 bytes should take about half, and compute writes cost ~100× less. The flux depends on
-the light kind (its `<light>` include, lights.py): one unpack pipeline per kind; the raster needs
+the light kind (its `<light>` include, lights/kinds.py): one unpack pipeline per kind; the raster needs
 only the light's view."""
 
 from __future__ import annotations
 
-from .. import gpu as g
-from ..bindings import StorageTexture, Texture, Uniform
-from ..gpu_scene import LIGHT_VIEW, MATERIAL_GROUP
-from ..lights import UNIFORM_BYTES
-from ..render_passes import RenderPassDescriptors
+from ..gpu import resources as g
+from ..gpu.bindings import StorageTexture, Texture, Uniform
+from ..gpu.render_passes import RenderPassDescriptors
+from ..gpu.scene import LIGHT_VIEW, MATERIAL_GROUP
+from ..lights.kinds import UNIFORM_BYTES
 from .base import ComputePass, Output, Pass, scene_pipelines
 
 #: the raster's packed targets (common/rsm_packing.wgsl)

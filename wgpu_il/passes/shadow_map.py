@@ -10,9 +10,9 @@ costs ~0.05 ms per byte per pixel at 1.3 MP, i.e. ~0.04 ms/MB: a 2048² map (4.2
 
 from __future__ import annotations
 
-from .. import gpu as g
-from ..gpu_scene import LIGHT_VIEW, MATERIAL_GROUP
-from ..render_passes import RenderPassDescriptors
+from ..gpu import resources as g
+from ..gpu.render_passes import RenderPassDescriptors
+from ..gpu.scene import LIGHT_VIEW, MATERIAL_GROUP
 from .base import Output, Pass, scene_pipelines
 from .rsm import SLOPE_BIAS
 
@@ -22,7 +22,7 @@ from .rsm import SLOPE_BIAS
 #: and bought little: the Cornell box's direct light is 0.0290 rel. RMSE from the path tracer at
 #: 1024² (with direct.wgsl's PCF floor of 0.35 texels; 0.0301 at half a texel), 0.0185 at 2048²
 #: (target ≤ 0.03). The PCF radius, a fixed world size whatever S is, and
-#: the normal offset are lights.py's (PCF_REFERENCE_SIZE, SHADOW_NORMAL_OFFSET).
+#: the normal offset are lights/kinds.py's (PCF_REFERENCE_SIZE, SHADOW_NORMAL_OFFSET).
 DEFAULT_SIZE_GPU, DEFAULT_SIZE_CPU = 1024, 1024
 
 

@@ -10,8 +10,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..bindings import StorageTexture, Texture, Uniform
-from ..layouts import TEMPORAL_PARAMS
+from ..gpu.bindings import StorageTexture, Texture, Uniform
+from ..gpu.layouts import TEMPORAL_PARAMS
 from .base import ComputePass, Output, Pass, shadows_on
 
 #: history is reused where last frame saw a point within this fraction of the eye distance

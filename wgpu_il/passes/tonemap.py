@@ -2,8 +2,8 @@
 
 from __future__ import annotations
 
-from ..bindings import StorageTexture, Texture, Uniform
-from ..layouts import TONEMAP_CODES, TONEMAP_PARAMS
+from ..gpu.bindings import StorageTexture, Texture, Uniform
+from ..gpu.layouts import TONEMAP_CODES, TONEMAP_PARAMS
 from .base import ComputePass, Output
 
 OPERATORS = TONEMAP_CODES

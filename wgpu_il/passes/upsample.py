@@ -2,8 +2,8 @@
 
 from __future__ import annotations
 
-from ..bindings import StorageTexture, Texture, Uniform
-from ..layouts import UPSAMPLE_PARAMS
+from ..gpu.bindings import StorageTexture, Texture, Uniform
+from ..gpu.layouts import UPSAMPLE_PARAMS
 from .base import ComputePass, Output
 
 #: exponent on n·n_i: at 16 a 20° normal difference keeps 38% of the weight, 45° keeps 0.4%

@@ -4,7 +4,7 @@ skips this pass and the kernel gathers the RSM itself."""
 
 from __future__ import annotations
 
-from ..bindings import StorageTexture, Texture
+from ..gpu.bindings import StorageTexture, Texture
 from .base import ComputePass, Output
 
 

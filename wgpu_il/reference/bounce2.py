@@ -8,7 +8,7 @@ import math
 
 import numpy as np
 
-from ..projection import camera_ray_basis
+from ..core.projection import camera_ray_basis
 from .indirect import lowres_receivers, vpl_irradiance
 
 SPLIT_COS = 0.5

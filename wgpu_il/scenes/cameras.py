@@ -172,7 +172,7 @@ def use_camera(scene: Scene, camera) -> Scene:
     is used (once, here)."""
     if camera is None:
         if len(scene.cameras) > 1:
-            from ..messages import note
+            from ..core.messages import note
 
             note(default_camera_note(scene))
         return scene

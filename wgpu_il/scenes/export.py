@@ -18,9 +18,9 @@ from pathlib import Path
 
 import numpy as np
 
-from ..arguments import check_scene_argument
+from ..core.arguments import check_scene_argument
 from ..errors import SceneError
-from ..io import OutputError, save_bytes, written_path
+from ..output.files import OutputError, save_bytes, written_path
 from ..scene import Camera, DirectionalLight, PointLight, Scene, SpotLight, look_at_matrix
 from .cameras import unique_camera_names
 from .gltf_extensions import EMISSIVE_STRENGTH

@@ -12,8 +12,8 @@ from pathlib import Path
 
 import numpy as np
 
+from ..core.limits import ResourceLimitError, check_image_size
 from ..errors import SceneError
-from ..limits import ResourceLimitError, check_image_size
 
 
 def decode_data_uri(uri: str, where: str) -> bytes:

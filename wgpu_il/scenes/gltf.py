@@ -10,7 +10,7 @@ gltf_extensions.py; extensions we read nothing from are warned (extensionsUsed) 
 pygltflib was evaluated for the document and GLB chunks and not adopted: it parses the same JSON
 and chunks but accepts malformed files silently (wrong chunk lengths, missing asset.version) and
 materializes whole buffers before any size check, which would lose the precise one-line errors
-and the resource limits (limits.py) this reader enforces before allocating. The tests use it as
+and the resource limits (core/limits.py) this reader enforces before allocating. The tests use it as
 a second, independent exporter instead.
 """
 
@@ -22,9 +22,9 @@ from pathlib import Path
 
 import numpy as np
 
+from ..core.limits import check_allocation, check_declared_elements
+from ..core.messages import warn
 from ..errors import SceneError
-from ..limits import check_allocation, check_declared_elements
-from ..messages import warn
 from ..scene import Camera, Material, Mesh, Scene
 from . import gltf_deform as deform
 from . import gltf_extensions as extensions
@@ -70,7 +70,7 @@ class GltfReader:
         self.folder = path.parent
         self.bin_chunk: bytes | None = None
         raw = self._read_bytes() if raw is None else raw
-        self.source_bytes = len(raw)  # what declared sizes are checked against (limits.py)
+        self.source_bytes = len(raw)  # what declared sizes are checked against (core/limits.py)
         is_glb = path.suffix.lower() == ".glb" or raw[:4] == _GLB_MAGIC
         json_bytes = self._split_glb(raw) if is_glb else raw
         self.doc = self._parse_json(json_bytes)

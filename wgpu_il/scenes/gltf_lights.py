@@ -27,8 +27,8 @@ import math
 
 import numpy as np
 
+from ..core.messages import warn
 from ..errors import SceneError
-from ..messages import warn
 from ..scene import MAX_SPOT_OUTER_CONE, DirectionalLight, PointLight, SpotLight
 from .transforms import decompose, posed, quat_matrix, rigid
 

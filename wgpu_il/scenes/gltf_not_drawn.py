@@ -10,7 +10,7 @@ since it reads after the meshes' is warned)."""
 
 from __future__ import annotations
 
-from ..messages import warn
+from ..core.messages import warn
 
 #: the material extension whose data is read (Material.emissive_strength): never named
 EMISSIVE_STRENGTH = "KHR_materials_emissive_strength"

@@ -6,9 +6,9 @@ from __future__ import annotations
 import os
 from pathlib import Path
 
+from ..core.numeric import check_scene
 from ..errors import SceneError, SettingsError
-from ..lights import light_kind, light_type_names
-from ..numeric import check_scene
+from ..lights.kinds import light_kind, light_type_names
 from ..scene import Camera, Scene, light_list
 from .builtins import BUILTIN_SCENES, PARAMETRIC_SCENES, builtin_scene
 from .gltf import load_gltf
@@ -150,7 +150,7 @@ def choose_lights(scene: Scene, choice: str | None = None, given: int = 0) -> Sc
             raise SettingsError(f"--lights {choice}: {what}; ask for at most {have} (or all)")
     dropped = scene.lights[keep:]
     if dropped and choice is not None:
-        from ..messages import warn
+        from ..core.messages import warn
 
         why = f"--lights {choice}"
         names = ", ".join(getattr(each, "name", "") or type(each).__name__ for each in dropped)

@@ -8,9 +8,9 @@ from pathlib import Path
 
 import numpy as np
 
+from ..core.limits import check_image_size
+from ..core.messages import warn
 from ..errors import SceneError
-from ..limits import check_image_size
-from ..messages import warn
 from ..scene import Material, Mesh, Scene
 from .files import (
     NameSet,

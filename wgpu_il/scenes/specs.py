@@ -5,7 +5,7 @@ from __future__ import annotations
 import math
 
 from ..errors import SceneError, SettingsError
-from ..lights import light_spec, light_specs
+from ..lights.kinds import light_spec, light_specs
 from ..scene import Camera
 
 CAMERA_SPEC = "EX,EY,EZ:TX,TY,TZ[:YFOV_DEG]"
@@ -48,7 +48,7 @@ def parse_camera_spec(text: str) -> Camera:
 def parse_light_spec(text: str):
     """`TYPE:…` -> the scene light, through the registered kind whose spec is TYPE (any case):
     `spot:PX,PY,PZ:TX,TY,TZ:CANDELA[:OUTER_DEG[:INNER_DEG[:RANGE]]]`,
-    `point:PX,PY,PZ:CANDELA[:RANGE]`, `directional:DX,DY,DZ:LUX` (light_specs.py). RANGE is
+    `point:PX,PY,PZ:CANDELA[:RANGE]`, `directional:DX,DY,DZ:LUX` (lights/specs.py). RANGE is
     glTF's: the light fades smoothly to zero there (none: no cutoff)."""
     spec = light_spec(str(text).split(":")[0])
     if spec is None:

@@ -34,8 +34,8 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import WgpuIlError
+from ..output.views import picture
 from ..settings import IL_MODES
-from ..views import picture
 from .cameras import CameraActions
 from .controls import (
     AIM_RADIANS_PER_PIXEL,
@@ -587,7 +587,7 @@ class Viewer(CameraActions, LightActions, PlaybackActions, ScreenshotActions):
                                          buffers=buffers, read_image=not direct)
             frame.stats["animation_time"] = self.playback.time
             return frame
-        from ..frameloop import FrameLoop, FrameRequest
+        from ..frame.loop import FrameLoop, FrameRequest
 
         if self._loop is None or self._loop.renderer is not self.renderer:
             self._loop = FrameLoop(self.renderer, depth=self.frames_in_flight, recover="flag")

@@ -9,7 +9,7 @@ import math
 
 import numpy as np
 
-from ..messages import warn
+from ..core.messages import warn
 from ..scene import Camera, Scene, SpotLight
 
 ORBIT_RADIANS_PER_PIXEL = 0.006   # 180° for a 520-pixel drag
@@ -149,7 +149,7 @@ class OrbitCamera:
             # changes as it is resized: the renderer said a file camera's other aspect again
             # at every new size, with an API's hint (Renderer.resize). Said once here (when the
             # window's first `size` frames otherwise) instead.
-            from ..view_uniforms import CameraAspectWarning, aspect_mismatch
+            from ..frame.view_uniforms import CameraAspectWarning, aspect_mismatch
 
             if size is not None and aspect_mismatch(home.aspect, *size) is not None:
                 warn(f"the camera's aspect {home.aspect:.4g} is not used by the "

@@ -19,7 +19,7 @@ import dataclasses
 
 import numpy as np
 
-from ..views import debug_view
+from ..output.views import debug_view
 from .controls import DEFAULT_LIGHT_NAME, LightController
 
 #: the per-light debug views, in cycling order: the RSM's flux, normals and depth, then the
@@ -159,7 +159,7 @@ class LightCapture:
         """The hook: after one light view's passes (ctx.light, ctx.projection.face)."""
         if self.target is None or ctx.light is not self.target or not self.names:
             return
-        from .. import gpu as g
+        from ..gpu import resources as g
 
         cube_face = int(getattr(ctx.projection, "face", -1))  # −1: one view (spot, directional)
         face = max(cube_face, 0)
@@ -190,7 +190,7 @@ class LightCapture:
         is 0 for a spot or directional light, 0..5 for a point light's cube faces."""
         import wgpu
 
-        from .. import gpu as g
+        from ..gpu import resources as g
 
         if self.buffer is None or not self.layout:
             return {}

@@ -68,8 +68,8 @@ def check_window_size(width: int, height: int, render_scale: float | None, rsm_s
     was an internal error), the window's own W×H surface texture within the GPU's texture
     limit, and the frame at W·S×H·S within it and the memory budget. Else the window opened
     and every draw failed, a "Draw error" line again and again with no end, even with --frames."""
-    from ..device import get_gpu
-    from ..limits import check_render_memory
+    from ..core.limits import check_render_memory
+    from ..gpu.device import get_gpu
 
     if render_scale is not None and not 0 < render_scale <= 4:
         raise SettingsError(f"--scale must be in (0, 4] (a fraction of the window), got "

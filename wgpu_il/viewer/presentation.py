@@ -15,7 +15,7 @@ class Presenter:
     def __init__(self, device, canvas):
         import wgpu
 
-        from .. import gpu as g
+        from ..gpu import resources as g
 
         self.wgpu = wgpu
         self.device = device

@@ -39,7 +39,7 @@ class ScreenshotActions:
     def screenshot(self, stem: str | Path | None = None) -> tuple[Path, Path]:
         """Write STEM.png (the view's display image, no HUD) and STEM.exr (its linear data:
         radiance for the final image, the raw buffer for a debug view)."""
-        from .. import io
+        from ..output import files as io
 
         if self.last_frame is None:
             raise WgpuIlError("nothing drawn yet: no screenshot")

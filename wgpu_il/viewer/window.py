@@ -9,7 +9,7 @@ import sys
 import time
 
 from ..errors import WgpuIlError
-from ..io import DEFERRED_SIGNALS, interrupt_for
+from ..output.files import DEFERRED_SIGNALS, interrupt_for
 from .app import Viewer
 from .cameras import startup_line
 from .controls import as_scene

@@ -1,6 +1,6 @@
 // The hybrid gather's coarse VPLs as the far field (far_field.wgsl) and the blocked IL
 // (blocked_il.wgsl) gather them (their <coarse_vpls>): from the records far_vpl_split.wgsl writes
-// beside the coarse map (CoarseVplRecord, layouts.py), bound as `coarse_vpls`, an array of
+// beside the coarse map (CoarseVplRecord, gpu/layouts.py), bound as `coarse_vpls`, an array of
 // CoarseVplRecord in their own bind group: a uniform array when the 2C² records fit one
 // (C ≤ 16), else storage (passes/far_field.py CoarseVplRecords, records_binding). Every
 // invocation reads the same record at the same time: a broadcast from the constant cache (or

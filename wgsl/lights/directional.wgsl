@@ -1,4 +1,4 @@
-// Light kind "directional" (wgpu_il/lights.py): parallel light of a given illuminance, its RSM an
+// Light kind "directional" (wgpu_il/lights/kinds.py): parallel light of a given illuminance, its RSM an
 // orthographic projection fitted to the scene. Defines LightUniforms and the kind's radiometry
 // for the passes that include <light> (RSM, direct light).
 #include "common/lighting.wgsl"

@@ -1,4 +1,4 @@
-// Light kind "point" (wgpu_il/lights.py): one face of the point light's cube, a 90° square
+// Light kind "point" (wgpu_il/lights/kinds.py): one face of the point light's cube, a 90° square
 // perspective view along ±axis. Each face lights only the directions whose major axis is its
 // own (ties to the lower axis index), so the six faces partition the sphere and every
 // direction is lit exactly once however the frame sums them.

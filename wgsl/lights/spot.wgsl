@@ -1,4 +1,4 @@
-// Light kind "spot" (wgpu_il/lights.py): a point light with the glTF cone, its RSM a perspective
+// Light kind "spot" (wgpu_il/lights/kinds.py): a point light with the glTF cone, its RSM a perspective
 // projection over the outer cone. Defines LightUniforms and the kind's radiometry for the passes
 // that include <light> (RSM, direct light): its falloff here, the rest a perspective light's.
 #include "common/perspective_light.wgsl"

@@ -21,10 +21,10 @@ import math
 import numpy as np
 import wgpu
 
-from ... import gpu as g
-from ...bindings import Group, Storage, Uniform, compute_pipelines
 from ...errors import DeviceLimitError, PoolOverflowError, SceneError
-from ...layouts import BIG_FULL, GRID_PARAMS, LIST_END, NODES_FULL
+from ...gpu import resources as g
+from ...gpu.bindings import Group, Storage, Uniform, compute_pipelines
+from ...gpu.layouts import BIG_FULL, GRID_PARAMS, LIST_END, NODES_FULL
 
 NODE_BYTES = 8  # {triangle, next}: two u32
 #: workgroup size of the 1D build dispatches: 64 invocations fill a wave on every vendor
@@ -151,7 +151,7 @@ class ShadowStructure:
     #: light's VPLs
     light_space = False
     #: what the frame's build was set up with (grid N and box, pool size, offset, ...), which
-    #: the pipelined loop keeps per frame in flight for its late check (frameloop.py); None
+    #: the pipelined loop keeps per frame in flight for its late check (frame/loop.py); None
     #: for a structure that builds nothing on the GPU (proxies)
     setup = None
 
@@ -201,7 +201,7 @@ class ShadowStructure:
     def keeps(self, ctx) -> bool:
         """Whether the frame of `ctx` traces the last build (record_frame then keeps it): what a
         build would be of is what the last one recorded was of, with structure_builds
-        "on-change" (frame_replay.py keys a replay on it too)."""
+        "on-change" (frame/replay.py keys a replay on it too)."""
         key = self.build_key()
         return (ctx.settings.structure_builds == "on-change" and key is not None
                 and key == self._built_key)

@@ -8,8 +8,8 @@ from __future__ import annotations
 import numpy as np
 import wgpu
 
-from ... import gpu as g
-from ...layouts import GRID_PARAMS
+from ...gpu import resources as g
+from ...gpu.layouts import GRID_PARAMS
 from .base import BRUTE_BINDINGS, ShadowStructure, blocker_ranges, scene_offset
 
 

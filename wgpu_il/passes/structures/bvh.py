@@ -47,13 +47,13 @@ from dataclasses import dataclass
 import numpy as np
 import wgpu
 
-from ... import gpu as g
-from ...bindings import Group, Storage, Uniform, compute_pipelines
+from ...core.limits import mib
 from ...errors import DeviceLimitError, PoolOverflowError
-from ...layouts import BVH_PARAMS, GRID_PARAMS
-from ...limits import mib
+from ...gpu import resources as g
+from ...gpu.bindings import Group, Storage, Uniform, compute_pipelines
+from ...gpu.layouts import BVH_PARAMS, GRID_PARAMS
+from ...gpu.uniforms import Packed
 from ...reference import bvh as reference
-from ...uniforms import Packed
 from ..radix_sort import RADIX_BITS, RadixSort, counts_bytes, sort_blocks
 from .base import (
     LIST_CHUNK,

@@ -16,11 +16,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ... import gpu as g
-from ...bindings import Storage, Uniform
 from ...errors import DeviceLimitError
-from ...layouts import GRID_PARAMS
-from ...uniforms import Packed
+from ...gpu import resources as g
+from ...gpu.bindings import Storage, Uniform
+from ...gpu.layouts import GRID_PARAMS
+from ...gpu.uniforms import Packed
 from .base import (
     BIG_CAPACITY,
     LIST_CHUNK,

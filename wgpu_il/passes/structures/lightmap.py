@@ -31,10 +31,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ... import gpu as g
-from ...bindings import Storage, Uniform
 from ...errors import DeviceLimitError
-from ...layouts import GRID_PARAMS, LIGHTMAP_PARAMS
+from ...gpu import resources as g
+from ...gpu.bindings import Storage, Uniform
+from ...gpu.layouts import GRID_PARAMS, LIGHTMAP_PARAMS
 from .base import (
     LIST_CHUNK,
     NODE_BYTES,

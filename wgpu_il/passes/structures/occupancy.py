@@ -14,10 +14,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from ... import gpu as g
-from ...bindings import Storage, Uniform
 from ...errors import DeviceLimitError
-from ...layouts import GRID_PARAMS
+from ...gpu import resources as g
+from ...gpu.bindings import Storage, Uniform
+from ...gpu.layouts import GRID_PARAMS
 from .base import (
     STORAGE_RW,
     StructureBuild,

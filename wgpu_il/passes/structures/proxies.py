@@ -13,10 +13,10 @@ from __future__ import annotations
 import numpy as np
 import wgpu
 
-from ... import gpu as g
-from ...bindings import Storage
 from ...errors import SceneError
-from ...layouts import GRID_PARAMS
+from ...gpu import resources as g
+from ...gpu.bindings import Storage
+from ...gpu.layouts import GRID_PARAMS
 from ...reference import proxies as reference
 from .base import ShadowStructure, blocker_ranges, scene_offset
 

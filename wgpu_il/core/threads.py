@@ -1,0 +1,95 @@
+"""One thread at a time in a Renderer and its frame loops, and none after close().
+
+`serialized` methods hold the renderer's `RendererLock` (an RLock: a FrameLoop's collect
+re-renders an overflowed frame with render()). Why: a frame is prepared in the renderer's
+shared state (its uniforms, textures, packed views, last light plan), so two threads' render()
+calls interleaved there and returned each other's frames without a word (two cameras from two
+threads: 2 of 30 images wrong on lavapipe). Held, the frames are rendered one after the other,
+each whole; an uncontended lock costs ~0.2 µs.
+
+`Closable.close()` frees a renderer's GPU memory when the caller says so (a notebook's
+renderers held theirs until the garbage collector came), and any later use is one line saying
+so: the lock refuses it, and what close() dropped is named by `__getattr__`."""
+
+from __future__ import annotations
+
+import functools
+import threading
+
+from ..errors import WgpuIlError
+
+CLOSED = "this Renderer was closed (Renderer.close()): make a new Renderer"
+
+
+class RendererLock:
+    """`with lock:` waits for the other threads' frames, then refuses a closed renderer's."""
+
+    def __init__(self):
+        self.rlock = threading.RLock()
+        self.closed = False
+
+    def __enter__(self):
+        self.rlock.acquire()
+        if self.closed:
+            self.rlock.release()
+            raise WgpuIlError(CLOSED)
+        return self
+
+    def __exit__(self, *exc):
+        self.rlock.release()
+
+
+def serialized(method):
+    """`method` run holding `self.lock` (a RendererLock shared by a renderer and its loops)."""
+
+    @functools.wraps(method)
+    def locked(self, *args, **kwargs):
+        lock = self.lock
+        with lock.rlock:  # the RLock's own C-level enter and exit: a few calls every frame
+            if lock.closed:
+                raise WgpuIlError(CLOSED)
+            return method(self, *args, **kwargs)
+
+    return locked
+
+
+class Closable:
+    """close() and `with Renderer(...) as renderer:` for a class whose state lives in its
+    __dict__ beside a RendererLock named `lock`; neither pickled nor copied (GPU objects)."""
+
+    #: what close() keeps: the lock (which says it is closed), the settings, the shared device
+    KEPT = ("lock", "_settings", "gpu", "device")
+
+    def close(self) -> None:
+        """Free the GPU memory held (textures, buffers, passes, the scene's copy) now, not when
+        the garbage collector gets to it; afterwards any call raises WgpuIlError in one line.
+        A second close() does nothing."""
+        lock = self.__dict__.get("lock")
+        if lock is None or lock.closed:
+            return
+        with lock:  # after a frame another thread is making
+            lock.closed = True
+            kept = {name: self.__dict__[name] for name in self.KEPT if name in self.__dict__}
+            self.__dict__.clear()  # no reference cycle holds them (test_renderer_reuse)
+            self.__dict__.update(kept)
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+
+    def __reduce_ex__(self, protocol):
+        # pickle and copy.copy/deepcopy reached the device's cffi handles: "cannot pickle
+        # '_cffi_backend._CDataBase' object", and the half-made GPUAdapter copies' finalizers
+        # printed "Exception ignored ... has no attribute '_internal'" tracebacks after it
+        raise TypeError(f"a {type(self).__name__} holds GPU objects: it cannot be pickled or "
+                        f"copied; make one where it is used ({type(self).__name__}"
+                        "(**vars(renderer.settings)) makes one of the same settings)")
+
+    def __getattr__(self, name):
+        # only for a name not found: after close(), the state it dropped
+        lock = self.__dict__.get("lock")
+        if lock is not None and lock.closed:
+            raise WgpuIlError(CLOSED)
+        raise AttributeError(f"{type(self).__name__!r} object has no attribute {name!r}")

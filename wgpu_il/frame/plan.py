@@ -1,0 +1,180 @@
+"""The frame's light plan, decided before anything is recorded: which lights the frame renders
+(those passed, the scene's, or emissive.UNLIT for a scene lit by its emitters alone), their
+kinds, the light budget with the emissive meshes as its last member (lights/budget.py), the
+flags each light view's context carries, and the light counts of Frame.stats.
+
+Renderer.begin_frame records what the plan says, and Renderer.buffer_names reads the same plan
+to list the emissive view's texture, so that the listing and the read-back agree."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from ..core.messages import warn
+from ..errors import SceneError
+from ..lights.budget import LightBudget, has_direct_light
+from ..lights.emissive import EMISSIVE_MESHES, UNLIT, EmissiveLight, unlit_lights
+from ..lights.kinds import light_kind, registry_version
+from ..lights.trace_budget import view_thinning
+from ..passes.base import shadows_on
+from ..scene import light_list
+
+
+def requested_lights(scene, settings, light=None, lights=None) -> list:
+    """The punctual lights a frame of `scene` is asked for: `light` (one, or a list as
+    `lights`), else `lights`, else the scene's; [UNLIT] for a scene without any that emits
+    (its emitters light it: emissive.unlit_lights, whose warning names the caller of render()
+    or frames()); else [] (LightPlan.of's error)."""
+    if isinstance(light, (list, tuple)):
+        if lights is not None:
+            raise SceneError("pass light= (one light) or lights=[...], not both")
+        light, lights = None, list(light)
+    if light is not None and lights is not None:
+        raise SceneError("pass light= (one light) or lights=[...], not both")
+    where = "lights="
+    if lights is None:
+        where = f"scene {scene.name!r}'s lights" if light is None else "light="
+        lights = [light] if light is not None else list(scene.lights)
+    else:
+        lights = light_list(lights)
+    if None in lights:  # dropped silently before: the frame rendered short of a light
+        raise SceneError(f"{where} holds None at index {lights.index(None)}: pass lights, or "
+                         "leave light= and lights= out for the scene's own")
+    if not lights and where == "lights=" and not any(m.emits for m in scene.materials):
+        # LightPlan's "scene 'cornell' has no light" was untrue of a scene with lights
+        raise SceneError(f"lights=[] is empty and scene {scene.name!r} has no emitting meshes to "
+                         "light it: pass lights=[SpotLight(...), ...], or leave lights= out for "
+                         "the scene's own")
+    return lights or unlit_lights(scene, settings)
+
+
+@dataclass(frozen=True)
+class LightPlan:
+    lights: tuple        # the frame's punctual lights, in order (UNLIT: emitters alone)
+    kinds: tuple         # their lights.LightKind
+    budget: LightBudget  # the punctual lights and, last, the emissive meshes when wanted
+    emissive: bool       # the emissive view is recorded: wanted and within max_il_lights
+
+    @classmethod
+    def of(cls, settings, scene, lights: list, emitters_have_area) -> LightPlan:
+        """The plan of a frame of `scene` lit by `lights` (requested_lights) with `settings`;
+        no light at all is an error naming the fix. `emitters_have_area(scene)` (the renderer's
+        cached EmissiveLight.has_area): emitting materials on meshes of no area light nothing,
+        so they are no member of the budget (no warning names them, the stats do not count
+        them)."""
+        if not lights:
+            raise SceneError(f"scene {scene.name!r} has no light: pass light=SpotLight(...), "
+                             "PointLight(...) or DirectionalLight(...) (CLI: --light "
+                             "spot:PX,PY,PZ:TX,TY,TZ:CANDELA, point:PX,PY,PZ:CANDELA or "
+                             "directional:DX,DY,DZ:LUX)")
+        # the emissive meshes: the budget's last light (emissive.EmissiveMeshes); UNLIT, the
+        # zero light of an emitters-only scene, is no member (it lights nothing to budget)
+        wanted = EmissiveLight.wanted(settings, scene) and emitters_have_area(scene)
+        if len(lights) == 1 and lights[0] is UNLIT and EmissiveLight.wanted(settings, scene) \
+                and not wanted:
+            # lit by its emitters alone, which have no area: not a frame of the emitters' light
+            # (as unlit_lights warns when il="off" or emissive_vpls=0 leave them dark)
+            warn(f"scene {scene.name!r} has no light, and its emitting meshes have no "
+                 "area: nothing lights it")
+        budget = LightBudget.of(settings, [each for each in lights if each is not UNLIT],
+                                EMISSIVE_MESHES if wanted else None)
+        return cls(tuple(lights), tuple(light_kind(each) for each in lights), budget,
+                   wanted and budget.casts_il(EMISSIVE_MESHES))
+
+    @property
+    def emissive_shadowed(self) -> bool:
+        """The emissive view is within `max_shadowed_lights` (its trace recorded)."""
+        return self.budget.is_shadowed(EMISSIVE_MESHES)
+
+    def view_contexts(self, ctx, views, view_offsets) -> list:
+        """The FrameContext of each light view (`views`: ViewUniforms.light_views), `ctx` the
+        first's: each at its uniform slot, with what the budget records for its light."""
+        if len(views) == 1:  # the single-light frame: its context alone
+            return [ctx]
+        members = self.view_members(views)
+        il = [m is not None and self.budget.casts_il_at(m) for m in members]
+        shadowed = [m is not None and self.budget.is_shadowed_at(m) for m in members]
+        il[0] = shadowed[0] = True  # the first light always gets everything (LightBudget)
+        thinning = view_thinning(ctx.settings, views, [
+            a and b for a, b in zip(il, shadowed)] if shadows_on(ctx.settings) else [False] * len(views))
+        ctx.trace_thinning = thinning[0]
+        return [ctx] + [
+            ctx.replace(light=view[0], light_kind=view[1], projection=view[2],
+                        light_offset=view_offsets[i], light_index=i, light_il=il[i],
+                        light_shadowed=shadowed[i], trace_thinning=thinning[i])
+            for i, view in enumerate(views) if i > 0]
+
+    def view_members(self, views) -> list:
+        """Each view's light as its position among the budget's members (None: UNLIT, no
+        member). The views follow `lights` in order, one per light and six for a point light
+        (projection.face 0..5), so a light's first view (face −1 or 0) starts the next light:
+        by position, not identity, as lights=[L, L] renders L twice (lights/budget.py)."""
+        members, light, member = [], -1, -1
+        for view in views:
+            if view[2].face <= 0:
+                light += 1
+                if self.lights[light] is not UNLIT:
+                    member += 1
+            members.append(None if self.lights[light] is UNLIT else member)
+        return members
+
+    def light_stats(self, views, indirect_shadows: bool = True) -> tuple:
+        """FrameContext.light_stats: lights, IL and shadowed lights count the budget's members
+        (the emissive meshes one of them); of the views, those that gather an RSM: the first
+        always. A member without direct light (the emissive meshes) is shadowed only by its
+        traced indirect shadows, so without them (`indirect_shadows` False: shadows="off" or
+        il="off") it is not counted as shadowed; a punctual light keeps its shadow map."""
+        budget, members = self.budget, self.view_members(views)
+        shadowed = sum(indirect_shadows or has_direct_light(x) for x in budget.shadowed)
+        return (len(budget.lights), len(views), len(budget.il_lights),
+                1 + sum(m is not None and budget.casts_il_at(m) for m in members[1:]),
+                shadowed)
+
+
+class LightPlans:
+    """LightPlan.of, the last frame's plan again when its inputs are: the same settings object,
+    the same lights (by identity, in order: a plan depends on their kinds and positions, never
+    their values), the same light-kind registry and the same answer to whether the emissive
+    meshes are wanted (their
+    materials' emission and area, asked every frame). Why: the plan's budget and dataclasses
+    took ~10 µs of every frame's preparation on lavapipe. A frame of UNLIT (its warning is the
+    plan's own) is planned afresh."""
+
+    def __init__(self):
+        self._last = None  # (settings, lights, wanted, LightPlan)
+
+    def __call__(self, settings, scene, lights: list, emitters_have_area) -> LightPlan:
+        if not lights or any(each is UNLIT for each in lights):
+            return LightPlan.of(settings, scene, lights, emitters_have_area)
+        wanted = (EmissiveLight.wanted(settings, scene) and emitters_have_area(scene),
+                  registry_version())  # a kind (un)registered since: its lights looked up again
+        last = self._last
+        if (last is not None and last[0] is settings and last[2] == wanted
+                and len(last[1]) == len(lights)
+                and all(a is b for a, b in zip(last[1], lights))):
+            return last[3]
+        plan = LightPlan.of(settings, scene, lights, emitters_have_area)
+        self._last = (settings, tuple(lights), wanted, plan)
+        return plan
+
+
+class BudgetWarning:
+    """One warning per renderer and set of lights over the light budget, saying what was done
+    to each (lights/budget.py): never dropped silently, never a warning every frame. The CLI
+    prints it as one `wgpu-il: warning:` line (messages.cli_session)."""
+
+    def __init__(self):
+        self._warned = None  # LightBudget.key() of the last frame
+        self._budget = None  # the last frame's budget (LightPlans gives the same again)
+
+    def __call__(self, budget: LightBudget, settings):
+        if budget is self._budget:  # the same key: said already, if at all
+            return
+        key = budget.key()
+        if key != self._warned:  # (the message only then: every frame asks)
+            message = budget.message(settings)
+            if message is not None:
+                warn(message)
+        # after the warning: one a filter made an error ("error") refused the frame, and
+        # remembered first, the next render() of the same lights went on without a word
+        self._budget, self._warned = budget, key

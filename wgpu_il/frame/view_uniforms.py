@@ -1,0 +1,119 @@
+"""The frame's views as packed uniform slots (gpu/uniforms.py): the camera's CameraUniforms and
+every light view's uniforms (its kind's struct, lights/kinds.py), packed again only when their inputs
+change. Out of renderer.py, which adds them to the frame's uniforms first (Renderer.begin_frame).
+
+Why cached: packing the camera with its 4×4 inverse costs ~0.05 ms of Python, a spot light's
+projection with its look-at matrix and the pack ~0.1 ms a light
+(benchmarks/results/frameloop-profile-lavapipe.md); most frames of a sequence repeat both."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..core.messages import warn
+from ..core.numeric import check_camera, check_light
+from ..core.projection import camera_clip_from_world, camera_ray_basis
+from ..errors import WgpuIlWarning
+from ..gpu.layouts import CAMERA
+
+#: how far a camera's `aspect` may be from the image's before it is said (1 %, as the CLI)
+ASPECT_TOLERANCE = 0.01
+
+
+class CameraAspectWarning(WgpuIlWarning):
+    """A camera's `aspect` frames otherwise than the image (the image keeps its own aspect and
+    the camera's vertical field of view). The CLI says it with its options instead."""
+
+
+def aspect_mismatch(aspect, width, height) -> tuple[str, int] | None:
+    """None when a camera's `aspect` is unset or frames a `width`×`height` image as it is
+    (within ASPECT_TOLERANCE); else whether the image shows "more" or "less" at the sides than
+    the camera frames, and the width that frames it as the camera does at this height."""
+    if aspect is None or not width or not height:
+        return None
+    image = width / height
+    if abs(image / aspect - 1) <= ASPECT_TOLERANCE:
+        return None
+    return ("more" if image > aspect else "less"), max(1, round(height * aspect))
+
+
+def value_key(obj) -> tuple:
+    """A comparable key of a camera's or light's values (numpy arrays by their bytes; a list
+    comprehension: 3.5 -> 2.5 µs a light on lavapipe, twice a frame)."""
+    return (type(obj), *[v.tobytes() if isinstance(v, np.ndarray)
+                         else repr(v) if isinstance(v, (list, dict)) else v
+                         for v in vars(obj).values()])
+
+
+class ViewUniforms:
+    """The last frame's packed camera and light views (one per renderer)."""
+
+    def __init__(self):
+        self._camera = None  # (camera and image size, its packed uniforms, clip_from_world)
+        #: (light's kind and values, scene bounds, RSM and shadow map sizes) → [(projection,
+        #: packed uniforms, view power)] per view, for the lights of the last frame
+        self._lights: dict = {}
+        self._aspects_said: set = set()  # (camera aspect, width, height) warned of
+
+    def camera(self, camera, width: int, height: int) -> bytes:
+        """The camera's packed CameraUniforms for a `width`×`height` image."""
+        key = (value_key(camera), width, height)
+        if self._camera is None or self._camera[0] != key:
+            check_camera(camera)  # new values (an edited camera too): before they are packed
+            self._say_aspect(camera.aspect, width, height)
+            clip = camera_clip_from_world(camera, width / height)
+            raw = CAMERA.pack(
+                clip_from_world=clip, world_from_clip=np.linalg.inv(clip),
+                eye=[*camera.position, 1.0], viewport=[width, height, 1 / width, 1 / height],
+                **camera_ray_basis(camera, width / height)).tobytes()
+            self._camera = (key, raw, clip)
+        return self._camera[1]
+
+    def _say_aspect(self, aspect, width: int, height: int) -> None:
+        """Camera.aspect is not what the image is framed by (as glTF viewers draw a camera into
+        their viewport, the image keeps its size and the vertical field of view): an aspect
+        given that differs was ignored without a word. Said once per aspect and image size."""
+        mismatch = aspect_mismatch(aspect, width, height)
+        if mismatch is None or (aspect, width, height) in self._aspects_said:
+            return
+        self._aspects_said.add((aspect, width, height))
+        side, framing_width = mismatch
+        warn(f"the camera's aspect {aspect:.4g} is not the image's {width}×{height} "
+             f"({width / height:.4g}): the image keeps the camera's vertical field of "
+             f"view and shows {side} at the sides than the camera frames; a "
+             f"{framing_width}×{height} image frames it as the camera does "
+             "(Renderer.resize; in a batch spec, its width and height)",
+             CameraAspectWarning)
+
+    @property
+    def clip_from_world(self):
+        """The clip_from_world of the camera last packed."""
+        return self._camera[2]
+
+    def light_views(self, lights, kinds, bounds, rsm_size: int, shadow_map_size: int,
+                    near=None, geometry_version=None) -> list:
+        """Every light's views, (light, kind, projection, packed uniforms, the power it sends
+        into the view: LightKind.view_power, the trace budget's share): one for a spot or
+        directional light, six for a point light. `near`: the scene's light_near.NearGeometry
+        (the perspective views' near planes), whose triangles are those of `geometry_version`,
+        which `bounds` are the bounds of too when it is given (GpuScene: its bounds change
+        with its version, so they are keyed by it, not by their bytes)."""
+        box = geometry_version if geometry_version is not None else np.asarray(bounds).tobytes()
+        sizes = (box, rsm_size, shadow_map_size, geometry_version)
+        cache, self._lights = self._lights, {}
+        views = []
+        for light, kind in zip(lights, kinds):
+            key = (kind.key, value_key(light), sizes)
+            packed = cache.get(key) or self._lights.get(key)
+            if packed is None:
+                # values no frame of this renderer has rendered: checked as the loader checks
+                # them (the Python API may edit a light between frames: `L.intensity = nan`
+                # gave a NaN frame), here where a still light costs nothing
+                check_light(light)  # the shared checks, then the kind's (kind.check)
+                packed = [(projection, kind.pack(light, projection, rsm_size,
+                                                 shadow_map_size).tobytes(),
+                           kind.view_power(light, projection))
+                          for projection in kind.projections(light, bounds, rsm_size, near)]
+            self._lights[key] = packed
+            views += [(light, kind, *view) for view in packed]
+        return views

@@ -1,0 +1,207 @@
+"""Every per-frame uniform in one buffer: slots at dynamic offsets, one write_buffer a frame.
+
+The camera, each light view's uniforms and every pass's params of a frame are appended to one
+byte array (`FrameUniforms.add` returns the slot's offset), which is written into one uniform
+buffer with a single `queue.write_buffer` before the frame's submit (`flush`), and skipped
+when its bytes equal the last ones written (a still camera and light: no write at all). The
+bind groups bind that buffer once, with `Uniform(..., dynamic=True)` declarations
+(gpu/bindings.py), and each `set_bind_group` passes the slots' offsets.
+
+Why: with one buffer per pass (and per light view) a frame made one write_buffer per uniform
+that changed and one bind group per light view and pass; wgpu-py's Python side is ~10–30 µs
+per native call (benchmarks/results/frameloop-profile-lavapipe.md).
+
+Frames in flight share the buffer: a write_buffer is ordered after every submission before it
+(WebGPU queue order), so frame i−1, already submitted, still reads its own values.
+
+Identical slots are stored once (keyed by their bytes: a pass's params repeat over light
+views), so a slot's offset depends only on the bytes added before it in the frame. The frame's
+camera and light views are added first (Renderer.begin_frame): their offsets stay the same
+from frame to frame, which the render bundles that bake them (GpuScene.draw_bundled) rely on.
+
+A pass adds its slots before it binds: adding one may outgrow the buffer, and the bind group
+made after it then binds the new buffer (`generation`, part of FrameContext.generation). The
+commands recorded before a growth bind the old buffer, which `flush` writes as far as it goes.
+"""
+
+from __future__ import annotations
+
+import itertools
+
+import numpy as np
+import wgpu
+
+#: slots are at least this far apart (WebGPU's default minUniformBufferOffsetAlignment; a device
+#: that asks for more gets its own): the same layout on every adapter (lavapipe allows 32)
+SLOT_ALIGNMENT = 256
+#: initial capacity: 64 slots hold a single-light frame (camera, light, ~12 params) several
+#: times over; more lights or the full gather's chunks grow it (doubling)
+INITIAL_BYTES = 64 * SLOT_ALIGNMENT
+
+
+class FrameUniforms:
+    """The frame's uniform slots (see the module docstring). `begin()` starts a frame,
+    `add(raw)` appends a slot (or finds an identical one), `mark()` / `rewind(mark)` re-record
+    from a point (a frame recorded again after a shadow-pool overflow), `flush(queue)` writes
+    the frame. Outside a frame (after flush), `add` of bytes already there returns their slot,
+    and new bytes are written at once (a tool recording a single pass from the last frame)."""
+
+    def __init__(self, device, initial_bytes: int = INITIAL_BYTES, label: str = "frame uniforms"):
+        self.device = device
+        self.alignment = max(SLOT_ALIGNMENT,
+                             int(device.limits["min-uniform-buffer-offset-alignment"]))
+        self.label = label
+        self._zeros = bytes(self.alignment)
+        self.data = bytearray()
+        self._slots: dict[bytes, int] = {}
+        self._order: list[bytes] = []  # slots in offset order (rewind drops the tail)
+        self._ends: list[int] = []     # len(data) after each of them
+        self._written: bytes | None = None  # what the buffer holds
+        self._retired: list = []  # (buffer, bytes it must hold) outgrown during this frame
+        self._open = False
+        #: changes when the buffer is replaced (bind groups on it go stale); unique across
+        #: instances, so a renderer given a new FrameUniforms rebuilds its groups too
+        self.generation = 0
+        self.buffer = self._new_buffer(max(initial_bytes, self.alignment))
+        self.writes = 0  # write_buffer calls made (tests, benchmarks)
+
+    _generations = itertools.count(1)
+
+    def _new_buffer(self, size: int):
+        self.generation = next(FrameUniforms._generations)
+        self._capacity = size
+        return self.device.create_buffer(label=self.label, size=size,
+                                         usage=wgpu.BufferUsage.UNIFORM | wgpu.BufferUsage.COPY_DST
+                                         | wgpu.BufferUsage.COPY_SRC)  # COPY_SRC: tests read it
+
+    @property
+    def capacity(self) -> int:
+        return self._capacity
+
+    def begin(self):
+        """A new frame: no slots yet."""
+        self.data = bytearray()
+        self._slots = {}
+        self._order = []
+        self._ends = []
+        self._open = True
+
+    def mark(self) -> int:
+        return len(self._order)
+
+    def slots_since(self, mark: int) -> list[tuple[bytes, int]]:
+        """(bytes, offset) of each slot added after `mark`, in order (adding them again after a
+        rewind to `mark` rebuilds the same frame: frame/replay.py)."""
+        return [(raw, self._slots[raw]) for raw in self._order[mark:]]
+
+    def end_of(self, mark: int) -> int:
+        """Bytes the first `mark` slots take."""
+        return self._ends[mark - 1] if mark else 0
+
+    @property
+    def outgrown(self) -> bool:
+        """A buffer was outgrown during this frame (its commands bind two buffers)."""
+        return bool(self._retired)
+
+    def rewind(self, mark: int):
+        """Drop the slots added after `mark` (and reopen the frame): recording again from there
+        adds the same slots at the same offsets."""
+        for raw in self._order[mark:]:
+            del self._slots[raw]
+        del self._order[mark:], self._ends[mark:]
+        del self.data[self._ends[-1] if self._ends else 0:]
+        self._open = True
+
+    def add(self, raw: bytes) -> int:
+        """The dynamic offset of a slot holding `raw` (bytes of one uniform struct)."""
+        offset = self._slots.get(raw)
+        if offset is not None:
+            return offset
+        data = self.data
+        offset = len(data)
+        self._slots[raw] = offset
+        self._order.append(raw)
+        data += raw
+        pad = -len(raw) % self.alignment
+        if pad:
+            data += self._zeros[:pad]
+        end = len(data)
+        self._ends.append(end)
+        if end > self._capacity:
+            # the commands recorded so far bind the old buffer with offsets inside it: it is
+            # written too at flush (its part), and a new bind-group generation binds the new one
+            self._retired.append(self.buffer)
+            size = self._capacity
+            while size < end:
+                size *= 2
+            self.buffer = self._new_buffer(size)
+        if not self._open:
+            self.flush(self.device.queue)
+        return offset
+
+    def add_slots(self, slots) -> bool:
+        """add() of each of `slots` ((bytes, offset) in order, as slots_since gave them for a
+        frame recorded before) at once, when each would land at its recorded offset: the first
+        where the frame's bytes end now, none of them a slot already (add would find it
+        there), all inside the buffer. Else False, and nothing added. A replayed frame adds
+        ~10 slots: one by one ~1.5 µs each on lavapipe."""
+        if not slots:
+            return True
+        data, found = self.data, self._slots
+        if slots[0][1] != len(data) or any(raw in found for raw, _ in slots):
+            return False
+        ends, blob = [], bytearray()
+        for raw, offset in slots:
+            if offset != len(data) + len(blob):
+                return False
+            blob += raw
+            pad = -len(raw) % self.alignment
+            if pad:
+                blob += self._zeros[:pad]
+            ends.append(len(data) + len(blob))
+        if ends[-1] > self._capacity or not self._open:
+            return False
+        data += blob
+        found.update(slots)
+        self._order.extend(raw for raw, _ in slots)
+        self._ends.extend(ends)
+        return True
+
+    def pack(self, struct, **values) -> int:
+        """add() of `struct` packed from `values` (not cached: prefer a pass's Packed)."""
+        return self.add(struct.pack(**values).tobytes())
+
+    def flush(self, queue):
+        """Write the frame's slots with one write_buffer (none when unchanged); closes it."""
+        self._open = False
+        raw = bytes(self.data)
+        for old in self._retired:
+            queue.write_buffer(old, 0, raw[:old.size])
+            self.writes += 1
+        if self._retired:
+            self._retired = []
+            self._written = None
+        if raw and raw != self._written:
+            queue.write_buffer(self.buffer, 0, raw)
+            self.writes += 1
+            self._written = raw
+
+
+class Packed:
+    """One uniform struct's bytes, packed again only when its inputs (`key`) change: packing
+    through numpy costs ~25 µs a struct, comparing a small tuple well under 1 µs. The key must
+    hold every input of `make` (numbers, tuples, bytes; no numpy arrays)."""
+
+    __slots__ = ("key", "raw")
+
+    _UNSET = object()
+
+    def __init__(self):
+        self.key = Packed._UNSET
+        self.raw = b""
+
+    def __call__(self, key, make) -> bytes:
+        if key != self.key:
+            self.raw = np.asarray(make()).tobytes()
+            self.key = key
+        return self.raw
