@@ -67,7 +67,7 @@ HARD_EDGE = 1e-6
 
 def check_angles(light, what: str = "linear spot") -> None:
     """Its angles, when it is made and (the kind's `check`) when a frame packs values edited
-    since; colour × intensity, position and direction are numeric.check_light's."""
+    since; colour × intensity, position and direction are core.numeric.check_light's."""
     b, c = light.beam_width, light.cutoff_angle
     if not (0.0 <= b <= c <= MAX_SPOT_OUTER_CONE and c > 0.0):
         raise SceneError(

@@ -409,7 +409,7 @@ def test_frame_buffers_are_as_frames_docstring_says(renderer, cornell):
 
 def test_a_frame_and_a_scene_pickle_and_the_scene_renders_again(renderer, cornell):
     """What the README says travels to another process (a dataset's worker): a Frame whole, a
-    Scene that renders as the original (its meshes own read-only arrays: arrays.own_array)."""
+    Scene that renders as the original (its meshes own read-only arrays: core.arrays.own_array)."""
     import pickle
 
     frame = renderer.render(cornell, buffers=["rsm.flux"])

@@ -1,7 +1,7 @@
 """The project's warnings name the user's line, whichever path inside the package raises them
 (API audit 14): a warning raised while frames()' generator recorded a frame (the camera's
 aspect, the light budget, a scene lit by nothing) pointed into wgpu_il/frame/loop.py, since
-each call site counted its own fixed `stacklevel`; they all go through messages.warn now."""
+each call site counted its own fixed `stacklevel`; they all go through core.messages.warn now."""
 
 from __future__ import annotations
 
@@ -116,7 +116,7 @@ def test_a_budget_warning_made_an_error_refuses_every_such_frame(gpu):
 
 
 def test_warn_counts_the_package_frames_of_any_depth():
-    """messages.warn from two and from four package frames deep both name this line."""
+    """core.messages.warn from two and from four package frames deep both name this line."""
     from wgpu_il.core import numeric  # any package module: its frames are the package's
     from wgpu_il.core.messages import warn
 
@@ -134,7 +134,7 @@ def test_warn_counts_the_package_frames_of_any_depth():
 
 def test_a_warning_in_a_thread_names_a_package_line_not_the_thread_machinerys():
     """From a thread whose only frames outside the package are the thread's machinery (the
-    batch's writer threads: io.publish's hard-link warning), the warning named
+    batch's writer threads: output.files.publish's hard-link warning), the warning named
     concurrent/futures/thread.py:58 or threading.py:982, lines that say nothing of it; now the
     outermost package frame. A user's function run in a thread is still the line named."""
     import concurrent.futures
@@ -182,7 +182,7 @@ def test_the_packages_warnings_are_filtered_by_their_category(tmp_path):
 def test_every_warning_of_the_package_goes_through_messages_warn():
     """A `warnings.warn` of the package's own points into the package, not at the caller's line,
     and its category is not WgpuIlWarning: three such came back in this session's merges of
-    branches written before messages.warn. Only core/messages.py may call it (and showwarning-style
+    branches written before core.messages.warn. Only core/messages.py may call it (and showwarning-style
     hooks that print, not raise, are not calls of it)."""
     import ast
     from pathlib import Path

@@ -430,7 +430,7 @@ def test_failed_job_is_recorded_and_the_batch_goes_on(tmp_path, capsys):
     assert [r["settings"]["shadows"] for r in failed] == ["off", "off"]
     for r in failed:
         assert "shadow.blocked" in r["error"] and "not produced" in r["error"] and "\n" not in r["error"]
-        # the settings that produce it, as render's message names them (readback.MADE_WITH)
+        # the settings that produce it, as render's message names them (frame.readback.MADE_WITH)
         assert "it needs indirect light and indirect shadows on: shadows other than 'off'" in r["error"]
         assert r["files"] == {} and not (out / r["job"] / "image.png").exists()
     done = [r for r in records if r["status"] == "done"]

@@ -941,7 +941,7 @@ def test_watching_for_gpu_errors_leaves_the_callers_logging_alone():
 
 def test_a_gpu_error_wgpu_only_logs_fails_the_jobs_in_flight(tmp_path, monkeypatch, capsys):
     """wgpu logs (not raises) a GPU error it cannot pin on the call that caused it; `render`
-    then refuses to write the frame (messages.check_gpu_errors), but the batch wrote the
+    then refuses to write the frame (core.messages.check_gpu_errors), but the batch wrote the
     files of the frames in flight and recorded them done: images not to be trusted, kept by
     every rerun. They fail with the error (one line), the others are done, and a rerun
     renders the failed ones. Through run_batch from Python (no CLI session) and the CLI."""

@@ -30,7 +30,7 @@ def test_declaration_mistakes_are_caught():
 @pytest.mark.gpu
 def test_bind_group_by_name_and_generated_constants(gpu):
     """A compute pipeline made from declarations alone (compute_pipelines) writes every constant
-    of `#include <layouts>`; they equal layouts.CONSTANTS bit for bit. A missing resource is a
+    of `#include <layouts>`; they equal gpu.layouts.CONSTANTS bit for bit. A missing resource is a
     KeyError naming it."""
     from wgpu_il.gpu import shaders
     from wgpu_il.gpu.bindings import compute_pipelines

@@ -67,7 +67,7 @@ def test_listed_buffers_are_exactly_the_readable_ones(case):
     assert set(r.render(scene, buffers=listed).buffers) >= set(listed)
 
 
-#: settings (and scene) under which each of readback.MADE_WITH's entries' names is made, as its
+#: settings (and scene) under which each of frame.readback.MADE_WITH's entries' names is made, as its
 #: text says: (a name of the entry, the settings its text names, the scene)
 MADE_WITH_CASES = [
     ("il.far_lowres", dict(il="hybrid"), "cornell"),
@@ -87,7 +87,7 @@ MADE_WITH_CASES = [
 def test_a_buffer_these_settings_do_not_make_is_refused_naming_the_settings_that_do():
     """`render --il off --buffer il.lowres` said "unknown buffer(s) ['il.lowres']", as of a
     typo: a newcomer could not tell a misspelt name from one another mode makes. Now the
-    message names the settings that make it (readback.MADE_WITH), which do; a typo gets the
+    message names the settings that make it (frame.readback.MADE_WITH), which do; a typo gets the
     near name; and every name some frame lacks has an entry."""
     import warnings
 

@@ -484,7 +484,7 @@ def test_auto_shadows_report_each_frames_own_choice_with_frames_in_flight(monkey
 
 def test_refit_first_frame_recorded_twice_is_built():
     """A frame recorded again because it timed more passes than the query set held
-    (frame_encoder.encode drops the first recording) still holds the full build: with
+    (frame.encoder.encode drops the first recording) still holds the full build: with
     bvh_refit the dropped recording had marked the hierarchy built, so the submitted one only
     refit a never-built tree (before: DeviceLimitError, 65 invocations 'cut short' walking
     zeroed nodes; and bvh_builds 2 for one frame without refit)."""

@@ -1,4 +1,4 @@
-"""The hybrid far field's coarse VPL records (layouts.COARSE_VPL_RECORD, passes/far_field.py
+"""The hybrid far field's coarse VPL records (gpu.layouts.COARSE_VPL_RECORD, passes/far_field.py
 CoarseVplRecords): what FarVplMapPass writes there is the coarse map of its textures bit for
 bit (which test_hybrid.py compares with the numpy split), and the far field and the blocked IL
 read the same light whether they bind the records as a uniform array (C ≤ 16), as storage

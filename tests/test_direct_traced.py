@@ -43,7 +43,7 @@ def expected_visibility(frame, renderer, scene, light):
 @pytest.mark.parametrize("make,light", [
     (make_cornell, None), (make_occluder, None),
     (make_occluder, DirectionalLight([0.3, -1.0, 0.6], intensity=2.0)),
-    # a point light's six cube faces, each drawing half the shadow map's side (lights.POINT)
+    # a point light's six cube faces, each drawing half the shadow map's side (lights.kinds.POINT)
     (make_cornell, PointLight([0.12, 0.36, 0.1], intensity=0.3))])
 def test_traced_direct_shadows_equal_brute_force_visibility(make, light):
     """Every non-grazing pixel is lit exactly when float64 brute force finds the light's segment

@@ -471,7 +471,7 @@ def test_interrupted_animate_keeps_complete_frames_only(tmp_path, capsys, monkey
 def _interrupt_in_the_encode(monkeypatch, suffix: str, signal_it: bool = False) -> list:
     """Make the final encode of a `suffix` video meet Ctrl-C once: raised inside it (imageio's
     GIF write; the wait for ffmpeg to finish the MP4), or with `signal_it` sent as a real SIGINT
-    from inside it (noted by io.deferred_interrupts, as a first Ctrl-C is). Returns the list of
+    from inside it (noted by output.files.deferred_interrupts, as a first Ctrl-C is). Returns the list of
     the encodes run (one entry per GIF write or ffmpeg wait)."""
     import os
     import signal

@@ -41,7 +41,7 @@ def test_the_fidelity_table_example_writes_its_rows_and_pictures(tmp_path):
 @pytest.mark.gpu
 def test_the_two_bounce_table_example_runs_and_writes_its_json_whole(tmp_path, capsys, monkeypatch):
     """--json was written with open(..., "w"): a failure while writing left a cut file where
-    the last table was. It is staged and renamed (io.atomic_path) now."""
+    the last table was. It is staged and renamed (output.files.atomic_path) now."""
     example = _example("bounce2_fidelity_table")
     out = tmp_path / "b2.json"
     rows = example.main(["--grid", "16", "--scenes", "cornell", "--json", str(out)])

@@ -126,7 +126,7 @@ def test_an_emissive_texture_beyond_the_gpus_limit_is_one_line():
     from wgpu_il.errors import DeviceLimitError
     from wgpu_il.scene import Material, Mesh, Scene
 
-    class SmallGpu:  # what check_scene_for_gpu reads of a device.Gpu
+    class SmallGpu:  # what check_scene_for_gpu reads of a gpu.device.Gpu
         name, limits = "a GPU of 4096² textures", {}
 
         def limit(self, name):

@@ -70,7 +70,7 @@ def test_a_copied_scene_moves_its_lights_on_their_own():
 @pytest.mark.parametrize("make", ["spot", "point"])
 def test_a_range_that_is_no_distance_is_refused_when_the_light_is_made(make):
     """glTF `range` is a distance > 0 (None: no cutoff). A light built in Python with range
-    −2 or 0 rendered with no cutoff at all (lights.inverse_range reads "not > 0" as none) and
+    −2 or 0 rendered with no cutoff at all (lights.kinds.inverse_range reads "not > 0" as none) and
     range "3" raised a raw TypeError at render time; now each is a one-line SceneError when
     the light is made, and a numpy scalar is kept as a float."""
     from wgpu_il.errors import SceneError
@@ -152,7 +152,7 @@ def test_switching_light_kinds_matches_fresh_renderers(spot_over_plane):
     (0.1, 2.0, "must satisfy 0 ≤ inner ≤ outer ≤ π/2"), (0.1, float("nan"), "must satisfy"),
     (0.9, 0.5, "must satisfy"), (0.1, math.radians(88), "is above 85°")])
 def test_a_spot_cone_edited_after_a_frame_is_checked_by_the_next(inner, outer, match):
-    """lights.SPOT's `check` (scene.check_spot_cone, SpotLight's own check when made) runs where
+    """lights.kinds.SPOT's `check` (scene.check_spot_cone, SpotLight's own check when made) runs where
     view_uniforms packs new values: an outer cone edited to 2 rad between frames packed
     tan(2) < 0 into the spot's projection, a NaN one a NaN frame, with no error."""
     from wgpu_il.errors import SceneError

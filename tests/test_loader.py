@@ -629,7 +629,7 @@ def test_export_failure_keeps_the_old_file(tmp_path, monkeypatch):
 
 @pytest.mark.parametrize("code", [22, 38, 5, 28])  # EINVAL, ENOSYS: cannot sync; EIO, ENOSPC
 def test_export_where_fsync_fails(tmp_path, monkeypatch, code):
-    """export-scene writes through io.save_bytes, as every output does: a file system that
+    """export-scene writes through output.files.save_bytes, as every output does: a file system that
     cannot sync (fsync's EINVAL or ENOSYS: some FUSE mounts) gets the whole file, where its
     own bare os.fsync failed the export; a real failure there (EIO; ENOSPC, as NFS may report
     a full disk) is one line, the good file already there untouched and no temporary left."""

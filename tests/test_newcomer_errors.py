@@ -16,7 +16,7 @@ from wgpu_il.cli import main
 def run(capsys, *argv):
     try:
         code = main(list(argv))
-    except SystemExit as e:  # a usage error: argparse exits (status 1: messages.OneLineParser)
+    except SystemExit as e:  # a usage error: argparse exits (status 1: core.messages.OneLineParser)
         code = e.code
     out, err = capsys.readouterr()
     assert "Traceback" not in err and len(err.strip().splitlines()) <= 1, err

@@ -97,7 +97,7 @@ def test_point_light_in_a_closed_box_is_seamless():
     R = 64): direct 1.1e-5 max rel.; largest step between neighbouring pixels 1.7% of the mean
     (full), 2.9% (hybrid); hybrid vs full 12.9% max of the mean (6.0% when each face's far
     field had a whole light's C: 16 per side of a 16² VPL map, every coarse VPL one texel;
-    a face has C/2 now, lights.POINT far_divisor)."""
+    a face has C/2 now, lights.kinds.POINT far_divisor)."""
     from wgpu_il import Renderer
 
     scene = _room_with_point_light()

@@ -165,7 +165,7 @@ def test_a_renderer_used_from_two_threads_renders_each_frame_whole(gpu):
     """Two threads rendering two cameras with one Renderer (render() in one, frames() in the
     other) got each other's frames now and then, without a word (2 of 30 images wrong on
     lavapipe, API audit 14): a frame is prepared in the renderer's shared uniforms, textures
-    and packed views. Its methods now hold the renderer's lock (threads.serialized): every
+    and packed views. Its methods now hold the renderer's lock (core.threads.serialized): every
     frame is the one its thread asked for."""
     import threading
 

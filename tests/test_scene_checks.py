@@ -99,7 +99,7 @@ def test_a_moved_mesh_is_checked_where_it_is_placed(renderer):
 
 
 def test_a_still_scene_is_not_checked_again(renderer, monkeypatch):
-    """The whole check (numeric.check_scene) runs when the renderer uploads a scene afresh, not
+    """The whole check (core.numeric.check_scene) runs when the renderer uploads a scene afresh, not
     every frame: a still scene's frames pay ~0.4 µs for it (and still lights nothing)."""
     import wgpu_il.core.numeric as numeric
     import wgpu_il.renderer as module
@@ -263,7 +263,7 @@ def test_a_material_edited_as_its_constructor_accepts_renders_as_one_made_so(ren
      r"^mesh 'floor': positions must be a numpy array \(assign np\.asarray\(\.\.\.\)\), got list$"),
 ])
 def test_a_mesh_edited_to_a_wrong_shape_or_type_is_one_line(renderer, edit, match):
-    """An IndexError from gpu_scene.world_attributes, an AttributeError from core/numeric.py."""
+    """An IndexError from gpu.scene.world_attributes, an AttributeError from core/numeric.py."""
     scene = builtin_scene("cornell")
     renderer.render(scene, buffers=())
     edit(scene.meshes[0])
@@ -509,7 +509,7 @@ def test_the_array_given_to_a_mesh_is_read_only_once_uploaded_as_the_mesh_is(ren
     faces = np.array([[0, 2, 1], [1, 2, 3]], np.uint32)
     scene = Scene([Mesh("quad", verts, faces)] + cornell.meshes, cornell.materials,
                   cornell.cameras, cornell.lights)
-    # the mesh's own copy (arrays.own_array, API audit 14: other views of the caller's memory
+    # the mesh's own copy (core.arrays.own_array, API audit 14: other views of the caller's memory
     # cannot be frozen), and the array given read-only all the same
     assert not np.shares_memory(verts, scene.meshes[0].positions)
     renderer.render(scene, buffers=())
@@ -598,7 +598,7 @@ def test_editing_the_memory_behind_a_meshs_array_cannot_make_a_stale_image(rende
     faces = np.array([[0, 2, 1], [1, 2, 3]], np.uint32)
     if assigned:
         quad = Mesh("quad", np.array(QUAD, np.float32), faces)
-        quad.positions = given.reshape(-1, 3)  # assigned arrays are N×3 (numeric.check_mesh)
+        quad.positions = given.reshape(-1, 3)  # assigned arrays are N×3 (core.numeric.check_mesh)
     else:
         quad = Mesh("quad", given, faces)
     scene = Scene([quad] + cornell.meshes, cornell.materials, cornell.cameras, cornell.lights)

@@ -94,7 +94,7 @@ def test_light_debug_views_are_the_textures_read_back(make_viewer, renderer, sce
     assert not np.array_equal(spot_map, sun_map)
 
     # the point light: 3 columns (X, Y, Z) × 2 rows (+, −) of its cube faces; a face's shadow
-    # map is the top left 1/shadow_map_divisor of the texture (lights.POINT), shown cropped
+    # map is the top left 1/shadow_map_divisor of the texture (lights.kinds.POINT), shown cropped
     from wgpu_il.lights.kinds import POINT
 
     alone = renderer.render(scene, lights=[point], buffers=list(CHANNELS)).buffers

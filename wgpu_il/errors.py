@@ -8,7 +8,7 @@ class WgpuIlError(Exception):
 
 class WgpuIlWarning(UserWarning):
     """Base class of the package's warnings (a light skipped, a camera's aspect, memory
-    pressure, ...). messages.warn raises each at the caller's own line, so `module=` filters
+    pressure, ...). core.messages.warn raises each at the caller's own line, so `module=` filters
     name the caller's module: filter the package's by this category instead,
     `warnings.simplefilter("ignore", wgpu_il.WgpuIlWarning)`."""
 

@@ -97,7 +97,7 @@ class Renderer(Closable):  # close(), `with Renderer(...) as r:` (core/threads.p
         self._scene_cache: tuple | None = None
         self._views = ViewUniforms()  # the camera's and light views' packed uniforms
         self._sizes_cache = None   # (settings, the frame's sizes by name)
-        #: (settings, readback.possible_names of them, frame_passes.version() they were read at)
+        #: (settings, frame.readback.possible_names of them, frame_passes.version() they were read at)
         self._possible = (None, None, -1)
         self._textures_key = None  # (passes, several lights, sizes, textures) last ensured
         self._fence = None  # a 4-byte buffer read back to wait for the GPU (no timestamps)
@@ -274,7 +274,7 @@ class Renderer(Closable):  # close(), `with Renderer(...) as r:` (core/threads.p
 
     def upload(self, scene: Scene) -> GpuScene:
         """The scene's GPU copy; only meshes moved since the last frame are re-uploaded (GpuScene.sync:
-        `last_upload`, `version`); edited materials (gpu_scene.material_key): all afresh."""
+        `last_upload`, `version`); edited materials (gpu.scene.material_key): all afresh."""
         # what changed checked again before it is uploaded (the API may have edited it since
         # load_scene checked it): the whole scene for a full upload, a moved mesh's placement;
         # a still scene costs nothing
@@ -356,9 +356,9 @@ class Renderer(Closable):  # close(), `with Renderer(...) as r:` (core/threads.p
     @serialized  # a closed renderer refused at the call, not at the first frame
     def frames(self, scene: Scene, requests, depth: int = 3, buffers=(), read_image: bool = True,
                recover: str = "rerender"):
-        """Render a sequence of `scene` with `depth` frames in flight (frameloop.FrameLoop):
+        """Render a sequence of `scene` with `depth` frames in flight (frame.loop.FrameLoop):
         yields one Frame per request, in order, each bit for bit what render() gives.
-        `requests`: an iterable of frameloop.FrameRequest, (camera, light) pairs or None (the
+        `requests`: an iterable of frame.loop.FrameRequest, (camera, light) pairs or None (the
         scene's own camera and lights), each taken just before its frame is recorded. `recover`:
         "rerender" re-renders an overflowed frame with render() before yielding it (offscreen
         sequences); "flag" yields it with stats["overflowed"] set (live loops). `buffers` as
@@ -531,7 +531,7 @@ class Renderer(Closable):  # close(), `with Renderer(...) as r:` (core/threads.p
 
     def _record_frame(self, encoder, ctx):
         """The frame: the passes that are on (frame/pass_list.py), in order; with several lights, the per-light
-        ones once per light (light_loop.record_light_views)."""
+        ones once per light (lights.loop.record_light_views)."""
         # the passes' params are added again from the frame's light views on (a frame recorded
         # once more after an overflow gets the same slots), then written with one write_buffer
         self.uniforms.rewind(ctx.uniform_mark)
@@ -584,7 +584,7 @@ class Renderer(Closable):  # close(), `with Renderer(...) as r:` (core/threads.p
 
     def check_buffers(self, buffers, read_image: bool = True, pipelined: bool = False):
         """`buffers` against the names any frame of these settings may read back, at the call
-        (before any work: readback.check_request); `pipelined`: frames()' (no debug view)."""
+        (before any work: frame.readback.check_request); `pipelined`: frames()' (no debug view)."""
         if buffers != "all" and buffers:  # render(buffers=()) every frame: nothing to look up
             if self._possible[0] is not self.settings or self._possible[2] != passes_version():
                 self._possible = (self.settings, possible_names(frame_passes(), self.settings),

@@ -42,7 +42,7 @@ def _floats(v, what: str, shape: str) -> np.ndarray:
 
 
 def _float32_vector(v, what: str, shape: str) -> np.ndarray:
-    """`v` as a flat float32 array: `v` itself when it is one already (numeric.check_material
+    """`v` as a flat float32 array: `v` itself when it is one already (core.numeric.check_material
     runs Material's checks again on edited materials, and an array the caller holds stays the
     material's)."""
     if isinstance(v, np.ndarray) and v.dtype == np.float32 and v.ndim == 1:
@@ -91,7 +91,7 @@ def affine4(m, what: str) -> np.ndarray:
 
 def check_cone(inner, outer, what: str = "spot") -> None:
     """A spot's cone angles (radians): 0 ≤ inner ≤ outer ≤ 85°, the widest one shadow map and
-    RSM hold. SpotLight checks them when it is made and numeric.check_light again before a
+    RSM hold. SpotLight checks them when it is made and core.numeric.check_light again before a
     frame packs them (an edited `outer_cone_angle = 3.0` rendered a 172° cone without a word)."""
     inner, outer = real_number(inner, f"{what} inner cone angle"), real_number(
         outer, f"{what} outer cone angle")
@@ -226,7 +226,7 @@ class Material:
     @property
     def emissive_radiance(self) -> np.ndarray:
         """emissive × strength (float32 RGB): L_e where the emissive texture is white."""
-        # asarray: the Python API may have assigned a tuple since (numeric.check_material
+        # asarray: the Python API may have assigned a tuple since (core.numeric.check_material
         # makes it an array, but the light plan asks before the upload checks it)
         return (np.asarray(self.emissive, np.float32)
                 * np.float32(self.emissive_strength)).astype(np.float32)
@@ -236,7 +236,7 @@ class Material:
         """Some texel of this material emits light (the texture may still be black)."""
         if self.emissive_strength == 0 or not any(np.asarray(self.emissive).tolist()):
             # a zero factor emits nothing: answered without numpy's reductions, since every
-            # frame asks each material (frame_plan.LightPlan; 3 materials: 34 -> 8 us, lavapipe)
+            # frame asks each material (frame.plan.LightPlan; 3 materials: 34 -> 8 us, lavapipe)
             return False
         return bool(np.any(self.emissive_radiance > 0))
 
@@ -407,7 +407,7 @@ def look_at_matrix(eye, target, up=(0.0, 1.0, 0.0)) -> np.ndarray:
 
 def camera_numbers(camera, what: str = "camera") -> None:
     """A camera's yfov and znear, and zfar and aspect when given, are real numbers: when it is made
-    and (numeric.check_camera) when a frame packs it (a string assigned since met the range checks' `<`)."""
+    and (core.numeric.check_camera) when a frame packs it (a string assigned since met the range checks' `<`)."""
     for name in ("yfov", "znear", "zfar", "aspect"):
         value = getattr(camera, name)
         if value is not None or name in ("yfov", "znear"):
@@ -462,7 +462,7 @@ MAX_SPOT_OUTER_CONE = math.radians(MAX_SPOT_OUTER_DEGREES)
 
 
 def check_spot_cone(light, what: str = "spot") -> None:
-    """A SpotLight's cone angles (check_cone), when it is made and (lights.SPOT's `check`) when
+    """A SpotLight's cone angles (check_cone), when it is made and (lights.kinds.SPOT's `check`) when
     a frame packs values edited since: an outer cone edited to 2 rad between frames packed
     tan(2) < 0 into its projection, and a NaN one a NaN frame."""
     check_cone(light.inner_cone_angle, light.outer_cone_angle, what)
@@ -470,7 +470,7 @@ def check_spot_cone(light, what: str = "spot") -> None:
 
 def radiant_color(light) -> np.ndarray:
     """A light's colour × intensity. asarray: a colour assigned as a list or tuple since
-    (numeric.check_light takes 3 numbers of any sequence) ended in "can't multiply sequence by
+    (core.numeric.check_light takes 3 numbers of any sequence) ended in "can't multiply sequence by
     non-int of type 'float'"."""
     return np.asarray(light.color, np.float64) * float(light.intensity)
 

@@ -574,7 +574,7 @@ def checked_settings() -> property:
             raise SettingsError(f"settings must be a RenderSettings, got {type(value).__name__}: "
                                 "change them with renderer.configure(name=value, ...) or "
                                 "renderer.resize(width, height)")
-        with obj.__dict__.get("lock") or contextlib.nullcontext():  # (threads.serialized)
+        with obj.__dict__.get("lock") or contextlib.nullcontext():  # (core.threads.serialized)
             if value is not obj.__dict__.get("_settings"):
                 obj._check_limits(value)
             obj._settings = value

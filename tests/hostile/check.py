@@ -29,7 +29,7 @@ def problems(case, record: dict) -> list[str]:
     warnings = [ln for ln in lines if WARNING_LINE.match(ln)]
     others = [ln for ln in lines if not WARNING_LINE.match(ln)]
     if expect in ("error", "usage"):
-        if code != 1:  # bad input of every kind exits 1 (messages.OneLineParser says why)
+        if code != 1:  # bad input of every kind exits 1 (core.messages.OneLineParser says why)
             found.append(f"exit {code}, expected 1")
         if expect == "usage" and "--help" not in err:
             found.append("a usage error that does not name --help")

@@ -111,7 +111,7 @@ def worker_process_main(out_dir, base_dir, adapter_index, jobs, results):
         # printed here, a warning was Python's two lines with a source line, once per worker
         # (a scene's load warnings, which the batch process had said already, N times more)
         with contextlib.suppress(OSError):
-            # with what the batch process says once by (messages.warn's once_as): each
+            # with what the batch process says once by (core.messages.warn's once_as): each
             # worker's first hard-linked file is another, and said once a run, it was once
             # a worker
             send(("warning", None, str(message), getattr(message, "once_as", None)))

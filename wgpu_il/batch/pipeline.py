@@ -6,7 +6,7 @@ and its read-backs), then wrote and hashed its files, then began the next: on an
 worker did 9.18 jobs/s of 512² (image + 4 AOVs) against 27.5 frames/s of a single renderer
 reading the same buffers back and writing nothing. Here:
 
-* frames go through the renderer's pipelined loop (frameloop.FrameLoop, FRAMES_IN_FLIGHT deep):
+* frames go through the renderer's pipelined loop (frame.loop.FrameLoop, FRAMES_IN_FLIGHT deep):
   job N+1 is recorded and submitted while job N is on the GPU, each frame bit for bit what
   render() gives (the loop's contract, checked by tests/test_batch.py against render());
   every frame starts from a fresh temporal history (FrameRequest.prepare resets it, also
@@ -52,7 +52,7 @@ JOBS_IN_FLIGHT = 5
 
 
 #: GPU errors wgpu logged (instead of raising them) in this process, one line each, from the
-#: first JobPipeline on. The batch's own list, not messages.gpu_errors: that one is a CLI
+#: first JobPipeline on. The batch's own list, not core.messages.gpu_errors: that one is a CLI
 #: session's, and fed outside one it made every later frame written from Python refuse
 logged_gpu_errors: list[str] = []
 
@@ -119,7 +119,7 @@ class JobPipeline:
         self.worker = worker
         self.entries: deque[_Entry] = deque()  # in job order
         self.on_gpu: deque[_Entry] = deque()  # those whose frame is in self.loop, in order
-        self.loop = None  # frameloop.FrameLoop of the current (settings, scene)
+        self.loop = None  # frame.loop.FrameLoop of the current (settings, scene)
         self.loop_key = None
         self.writers = None  # ThreadPoolExecutor, made for the first write
         watch_gpu_errors()
@@ -224,7 +224,7 @@ class JobPipeline:
     def _gpu_error(self, entry: _Entry) -> str | None:
         """The GPU error wgpu logged (instead of raising it) while `entry`'s frame was in
         flight, if one was: the batch wrote such a frame's files and recorded it done (the
-        CLI's render refuses to write one, messages.check_gpu_errors). Which frame it
+        CLI's render refuses to write one, core.messages.check_gpu_errors). Which frame it
         belongs to is not known, so every job then in flight fails with it; a rerun renders
         them again."""
         if len(logged_gpu_errors) > self.gpu_errors_seen:

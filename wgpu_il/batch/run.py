@@ -44,7 +44,7 @@ class BatchResult:
 
 
 def _sigterm_as_interrupt(signum, frame):
-    # io.Terminated (a KeyboardInterrupt carrying the signal): the CLI then exits 143 as the
+    # output.files.Terminated (a KeyboardInterrupt carrying the signal): the CLI then exits 143 as the
     # README says of SIGTERM; a plain KeyboardInterrupt made it 130, a Ctrl-C's status
     raise Terminated(signum)
 

@@ -88,7 +88,7 @@ def warn_of_camera_aspect(camera, width, height) -> None:
     from ..frame.view_uniforms import CameraAspectWarning, aspect_mismatch
 
     # said here, with the options that frame it: not again by the renderer (the session's
-    # warning filters are restored when the command ends: messages.cli_session)
+    # warning filters are restored when the command ends: core.messages.cli_session)
     warnings.filterwarnings("ignore", category=CameraAspectWarning)
     mismatch = aspect_mismatch(aspect, width, height)
     if mismatch is not None:

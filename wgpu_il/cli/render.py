@@ -30,7 +30,7 @@ def add_parser(subparsers):
 
 
 def buffer_picture(name: str, data, exposure: float):
-    """The PNG of a buffer: views.picture, except the light map's S×S list counts, shown as a
+    """The PNG of a buffer: output.views.picture, except the light map's S×S list counts, shown as a
     log heat map (black: empty)."""
     import numpy as np
 

@@ -3,7 +3,7 @@ left behind.
 
 - `WgpuIlError`s print ``wgpu-il: error: ...`` and exit 1;
 - GPU out-of-memory/validation errors and MemoryError become the same kind of line
-  (`limits.gpu_error`), and so does a JSON nested too deeply for Python (RecursionError);
+  (`core.limits.gpu_error`), and so does a JSON nested too deeply for Python (RecursionError);
 - Ctrl-C exits 130, SIGTERM/SIGHUP 128 + the signal's number (they are raised as
   `io.Terminated` so every writer's interrupt path runs), after removing every registered
   temporary file;

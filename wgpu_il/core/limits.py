@@ -237,7 +237,7 @@ def check_chosen_memory(nbytes: int, what: str, fix: str, smaller: str) -> None:
     refused beyond settings_memory_budget, a MemoryPressureWarning beyond what is available
     now (unless $WGPU_IL_MEMORY_BUDGET_MB sets the budget). `smaller`: the warning's other
     remedy, in the same words whatever `fix` names (the command line checks its options, then
-    the Renderer its settings: said once, messages.cli_session)."""
+    the Renderer its settings: said once, core.messages.cli_session)."""
     check_allocation(nbytes, what, fix, settings_memory_budget())
     available = _available_memory() if _budget_from_env() is None else None
     if available is not None and nbytes > available:

@@ -282,7 +282,7 @@ def cli_session():
             sys.unraisablehook = old_hook
             root.removeHandler(handler)
             # the session's: left behind, they made every frame written from Python after a
-            # CLI call in the same process refuse (writers._check_frame), a GPU error of
+            # CLI call in the same process refuse (output.writers._check_frame), a GPU error of
             # another render long gone
             gpu_errors.clear()
 

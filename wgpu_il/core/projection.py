@@ -82,7 +82,7 @@ class LightProjection:
 
 
 def near_plane(light, view, tan_half: float, zfar: float, near_geometry) -> float:
-    """A perspective light view's near distance: light_near.NearGeometry's (the nearest
+    """A perspective light view's near distance: lights.near_plane.NearGeometry's (the nearest
     geometry the view sees, within depth precision's bounds), or without the scene's
     triangles (near_geometry None: the tests' projections of a bare box) NEAR_FAR_RATIO·zfar."""
     if near_geometry is None:

@@ -134,7 +134,7 @@ def scene_fingerprint(scene: Scene, light=None, camera=None) -> str:
             add(np.round(np.concatenate([[1.0], each.position, each.radiant_color]), 6))
         elif isinstance(each, DirectionalLight):
             add(np.round(np.concatenate([each.direction, each.radiant_color]), 6))
-        else:  # a kind added outside the package (lights.register_light_kind): its class's name
+        else:  # a kind added outside the package (lights.kinds.register_light_kind): its class's name
             # and every number of its fields (the built-in kinds' above stay as the committed
             # references' fingerprints were made)
             h.update(type(each).__name__.encode())

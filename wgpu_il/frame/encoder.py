@@ -14,13 +14,13 @@ two timestamps 22 µs (10 one-workgroup dispatches, medians of 300 recordings). 
 records 14-17 compute passes and now begins 3-4: encode_frame + finish fell 1.12 → 0.97 ms
 without shadows and 1.25 → 1.06 ms with grid shadows (cornell 16×16, interleaved medians;
 issue 14's target for a frame's CPU: 0.7 ms). Since the raster passes come first
-(frame_passes.FRAME_PASSES) and the blocked trace zeroes its counters by a dispatch, the
+(frame.pass_list.FRAME_PASSES) and the blocked trace zeroes its counters by a dispatch, the
 single-light frame begins one; with `timer`, consecutive passes in it share their boundary
 timestamp (GpuTimer.share: 12 compute-pass timestamps instead of 22 in cornell's grid frame).
 WebGPU orders the dispatches of one compute pass as it orders separate passes (each dispatch is
 its own usage scope), so the frame is bit for bit the same (tests/test_frame_encoder.py).
 
-While a frame_replay.FrameReplay records a frame, `FrameEncoder.log` is a list and every command
+While a frame.replay.FrameReplay records a frame, `FrameEncoder.log` is a list and every command
 made through the encoder is logged too (LoggedPass, LoggedCommands), with the objects it binds,
 so that the next frame of the same key can make the same calls without running the passes.
 
@@ -76,7 +76,7 @@ def encode(device, merge: bool, timer, record, label: str) -> FrameEncoder:
 class FrameEncoder:
     """`encoder` (a GPUCommandEncoder) with consecutive compute passes merged into one (`merge`).
     Every attribute but begin_compute_pass is the encoder's, after the shared pass is ended.
-    With the frame's `timer` (gpu.GpuTimer), a pass that begins in the shared pass right after
+    With the frame's `timer` (gpu.resources.GpuTimer), a pass that begins in the shared pass right after
     another ended there begins at that one's end timestamp (GpuTimer.share)."""
 
     def __init__(self, encoder, merge: bool, frame=None, timer=None):
@@ -89,7 +89,7 @@ class FrameEncoder:
         self.frame = frame if frame is not None else object()
         self._open = None  # the shared compute pass, while one is open
         self.compute_passes = 0  # real compute passes begun (tests, benchmarks)
-        #: while a frame_replay.FrameReplay records: the list every command is logged to, in
+        #: while a frame.replay.FrameReplay records: the list every command is logged to, in
         #: order, with the objects it binds (frame/replay.py replays it); None otherwise
         self.log = None
 

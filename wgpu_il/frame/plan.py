@@ -1,5 +1,5 @@
 """The frame's light plan, decided before anything is recorded: which lights the frame renders
-(those passed, the scene's, or emissive.UNLIT for a scene lit by its emitters alone), their
+(those passed, the scene's, or lights.emissive.UNLIT for a scene lit by its emitters alone), their
 kinds, the light budget with the emissive meshes as its last member (lights/budget.py), the
 flags each light view's context carries, and the light counts of Frame.stats.
 
@@ -23,7 +23,7 @@ from ..scene import light_list
 def requested_lights(scene, settings, light=None, lights=None) -> list:
     """The punctual lights a frame of `scene` is asked for: `light` (one, or a list as
     `lights`), else `lights`, else the scene's; [UNLIT] for a scene without any that emits
-    (its emitters light it: emissive.unlit_lights, whose warning names the caller of render()
+    (its emitters light it: lights.emissive.unlit_lights, whose warning names the caller of render()
     or frames()); else [] (LightPlan.of's error)."""
     if isinstance(light, (list, tuple)):
         if lights is not None:
@@ -51,7 +51,7 @@ def requested_lights(scene, settings, light=None, lights=None) -> list:
 @dataclass(frozen=True)
 class LightPlan:
     lights: tuple        # the frame's punctual lights, in order (UNLIT: emitters alone)
-    kinds: tuple         # their lights.LightKind
+    kinds: tuple         # their lights.kinds.LightKind
     budget: LightBudget  # the punctual lights and, last, the emissive meshes when wanted
     emissive: bool       # the emissive view is recorded: wanted and within max_il_lights
 
@@ -67,7 +67,7 @@ class LightPlan:
                              "PointLight(...) or DirectionalLight(...) (CLI: --light "
                              "spot:PX,PY,PZ:TX,TY,TZ:CANDELA, point:PX,PY,PZ:CANDELA or "
                              "directional:DX,DY,DZ:LUX)")
-        # the emissive meshes: the budget's last light (emissive.EmissiveMeshes); UNLIT, the
+        # the emissive meshes: the budget's last light (lights.emissive.EmissiveMeshes); UNLIT, the
         # zero light of an emitters-only scene, is no member (it lights nothing to budget)
         wanted = EmissiveLight.wanted(settings, scene) and emitters_have_area(scene)
         if len(lights) == 1 and lights[0] is UNLIT and EmissiveLight.wanted(settings, scene) \
@@ -161,7 +161,7 @@ class LightPlans:
 class BudgetWarning:
     """One warning per renderer and set of lights over the light budget, saying what was done
     to each (lights/budget.py): never dropped silently, never a warning every frame. The CLI
-    prints it as one `wgpu-il: warning:` line (messages.cli_session)."""
+    prints it as one `wgpu-il: warning:` line (core.messages.cli_session)."""
 
     def __init__(self):
         self._warned = None  # LightBudget.key() of the last frame

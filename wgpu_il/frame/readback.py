@@ -81,7 +81,7 @@ def known_buffer_names(package_only: bool = False) -> set[str]:
     scratch, and each shadow structure's debug view. Which of them a job's frame has depends
     on its settings, scene and light (Renderer.buffer_names; a job asking for one its frame
     lacks fails alone). `package_only`: every texture name wgpu_il's own passes may hold, their
-    scratch ones too (the names a pass added by frame_passes.register_pass must not take)."""
+    scratch ones too (the names a pass added by frame.pass_list.register_pass must not take)."""
     from ..passes.base import Output as PassOutput
 
     pass_classes, structure_classes = _classes(package_only)
@@ -97,7 +97,7 @@ def known_buffer_names(package_only: bool = False) -> set[str]:
 
 
 #: the 8-bit buffers (rgba8unorm): `display`, the tonemapped sRGB-encoded image. No EXR holds
-#: them (io.save refuses; the CLI and the batch spec before rendering): an EXR is read as linear
+#: them (output.files.save refuses; the CLI and the batch spec before rendering): an EXR is read as linear
 EIGHT_BIT = ("display",)
 
 

@@ -8,7 +8,7 @@ of cornell's 64×64 grid frame on lavapipe, more than the ~0.3 ms its native cal
 wgpu-native's finish take; a replay of the same frame is its native calls, ~0.3 µs of Python
 each, and the key (~35 µs); benchmarks/results/frame-cpu-lavapipe-2026-12-17b.md
 has the loop's CPU ms before and after. FrameReplay logs what the passes record
-(frame_encoder.FrameEncoder.log: every compute-pass, render-pass and encoder command, with the
+(frame.encoder.FrameEncoder.log: every compute-pass, render-pass and encoder command, with the
 objects it binds), the uniform slots they add (FrameUniforms.add, in order), the timer's pass
 names and each blocked-IL trace's chunking; the next frame with the same `key` makes the same
 native calls from that log instead of running the passes (a loop over prepared cffi
@@ -34,9 +34,9 @@ frame whose recording logged a command the log cannot repeat (a plain render pas
 taken directly, a uniform buffer grown mid-frame), or that changed its own key (a buffer a
 pass made on its first frame), is recorded again next frame.
 
-A frame of several light views (light_loop.record_light_views: each view's passes, the light
+A frame of several light views (lights.loop.record_light_views: each view's passes, the light
 sums between them) replays the same way: its key is the single frame's over every pass instance
-it records (light_loop.light_view_passes) plus each view's kind, uniform slot, budget flags,
+it records (lights.loop.light_view_passes) plus each view's kind, uniform slot, budget flags,
 trace thinning and VPL source (views_key). Why: cornell4's nine views recorded ~600 native
 calls through ~110 passes' Python, 4.5 ms of a 6.3 ms isolated frame on the lavapipe host
 (benchmarks/results/frame-cpu-lavapipe-2026-12-17d.md has before and after).
@@ -78,7 +78,7 @@ REPLAYABLE = frozenset((
     GBufferPass, RsmPass, RsmUnpackPass, ShadowMapPass, DirectLightPass, VplMapPass, IndirectLightPass,
     BilateralUpsamplePass, NearUpsamplePass, FarVplMapPass, FarFieldPass, FarUpsamplePass,
     StructureBuildPass, BlockedLightPass, BlockedBlurPass, CompositePass, TonemapPass,
-    # several light views (light_loop.record_light_views): their sums, and the direct light of
+    # several light views (lights.loop.record_light_views): their sums, and the direct light of
     # a view over the shadow budget
     LightSumPass, UnshadowedDirectPass))
 #: passes run at their place in every replay (they decide per frame, and record nothing then)
@@ -251,7 +251,7 @@ class FrameReplay:
 
     def views_key(self, encoder, ctx, contexts, passes, hooks):
         """key() of a frame of several light views (`contexts`, ctx first; `passes`: every pass
-        instance it records, light_loop.light_view_passes): the single frame's key of those
+        instance it records, lights.loop.light_view_passes): the single frame's key of those
         passes, and each view's kind, uniform slot, index, budget flags, trace thinning and
         VPL source. Not with the emissive view (its own recording path), traced direct light,
         light-space structures (one per view, built in the loop) or light-view hooks."""
@@ -311,7 +311,7 @@ class FrameReplay:
 
     def record_views(self, encoder, ctx, contexts, passes, body, hooks=()):
         """The same for a frame of several light views: `body()` records them
-        (light_loop.record_light_views), `passes` every pass instance it records."""
+        (lights.loop.record_light_views), `passes` every pass instance it records."""
         self._record_or_replay(encoder, ctx, passes, lambda: self.views_key(
             encoder, ctx, contexts, passes, hooks), body)
 

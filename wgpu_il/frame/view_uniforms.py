@@ -94,7 +94,7 @@ class ViewUniforms:
                     near=None, geometry_version=None) -> list:
         """Every light's views, (light, kind, projection, packed uniforms, the power it sends
         into the view: LightKind.view_power, the trace budget's share): one for a spot or
-        directional light, six for a point light. `near`: the scene's light_near.NearGeometry
+        directional light, six for a point light. `near`: the scene's lights.near_plane.NearGeometry
         (the perspective views' near planes), whose triangles are those of `geometry_version`,
         which `bounds` are the bounds of too when it is given (GpuScene: its bounds change
         with its version, so they are keyed by it, not by their bytes)."""

@@ -52,7 +52,7 @@ def _fails(make) -> bool:
     """Whether `make()` raises. wgpu-py raises GPUValidationError (and friends) synchronously
     from pipeline creation. The GL backend also logs its shader-translation report (several
     lines) through wgpu's logger first: a probe's failure is the answer, not something to print
-    (nor a GPU error of the session: messages.cli_session counts logged errors)."""
+    (nor a GPU error of the session: core.messages.cli_session counts logged errors)."""
     logger = logging.getLogger("wgpu")
     was_disabled, logger.disabled = logger.disabled, True
     try:

@@ -11,7 +11,7 @@ the bind group, built from a dict of named resources (`Group.bind_group`). Host 
 cannot disagree on a binding's number or type, and no pass counts binding indices by hand.
 
 A per-frame uniform is declared `Uniform(name, struct, dynamic=True)`: its bind group binds
-the frame's one uniform buffer (uniforms.FrameUniforms) once, one struct wide, and each
+the frame's one uniform buffer (gpu.uniforms.FrameUniforms) once, one struct wide, and each
 set_bind_group passes the slot's offset (`dynamic_offsets`, in declaration order).
 
 `FRAME` is the one group every screen pass shares (group 1): the camera uniforms, the light's
@@ -33,7 +33,7 @@ COMPUTE = wgpu.ShaderStage.COMPUTE
 
 @dataclass(frozen=True)
 class Uniform:
-    """A uniform buffer of `struct` (a layouts.Struct, or the WGSL type name of one chosen per
+    """A uniform buffer of `struct` (a gpu.layouts.Struct, or the WGSL type name of one chosen per
     pipeline, e.g. "LightUniforms": the light kind's struct, aliased by its `<light>` include).
     `dynamic`: a slot of the frame's uniform buffer at a dynamic offset (gpu/uniforms.py), bound
     `size` bytes wide (default the struct's; required for a struct named by type only)."""

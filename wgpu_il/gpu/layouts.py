@@ -268,7 +268,7 @@ def _wgsl_value(wgsl_type: str, value) -> str:
 
 
 #: structs declared by `#include <layouts>` besides ALL: those of light kinds registered from
-#: outside the package (lights.register_light_kind), by name
+#: outside the package (lights.kinds.register_light_kind), by name
 DECLARED: dict[str, Struct] = {}
 
 

@@ -59,7 +59,7 @@ class RenderPassDescriptors:
     def begin(self, encoder, *, label: str = "", color_attachments,
               depth_stencil_attachment=None, timestamp_writes=None):
         """`encoder.begin_render_pass(...)` (`encoder`: a GPUCommandEncoder or a
-        frame_encoder.FrameEncoder), from the struct built for the same descriptor before."""
+        frame.encoder.FrameEncoder), from the struct built for the same descriptor before."""
         if not CACHED:
             return encoder.begin_render_pass(
                 label=label, color_attachments=color_attachments,

@@ -79,7 +79,7 @@ class MeshRange:
 
 
 def emissive_code(materials, index: int) -> int:
-    """The G-buffer's emissive code of material `index` (layouts.EMISSIVE_NONE: it does not
+    """The G-buffer's emissive code of material `index` (gpu.layouts.EMISSIVE_NONE: it does not
     emit): 16 bits of the packed texel, so at most 65,534 materials can emit."""
     if not materials[index].emits:
         return EMISSIVE_NONE
@@ -188,7 +188,7 @@ def material_key(materials) -> tuple:
                      for m in materials)
     except (TypeError, ValueError):
         # a value the Python API assigned that is no number ("red"): a key no upload has, so
-        # that Renderer.upload checks the materials (numeric.check_material names it)
+        # that Renderer.upload checks the materials (core.numeric.check_material names it)
         return None
 
 
@@ -345,7 +345,7 @@ class GpuScene:
         # the upload compares a mesh's arrays and a material's textures by identity (hashing
         # them every frame would cost more than the frame): read-only, an edit in place fails
         # at its line instead of rendering the old geometry. A Mesh's own arrays are read-only
-        # since it was made (arrays.own_array); this covers what bypassed it (object.__setattr__)
+        # since it was made (core.arrays.own_array); this covers what bypassed it (object.__setattr__)
         for m in scene.meshes:
             freeze(m.positions, m.normals, m.uvs, m.indices)
         self._transforms = [np.asarray(m.transform).tobytes() for m in scene.meshes]

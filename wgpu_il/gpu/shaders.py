@@ -1,7 +1,7 @@
 """Loads WGSL sources from the top-level `wgsl/` folder (shipped in the wheel as
 `wgpu_il.wgsl`). A line `#include "common/x.wgsl"` pastes that file (once per shader). Generated
 includes: `#include <layouts>` pastes the structs and constants generated from `gpu/layouts.py`,
-`#include <bindings>` the pipeline's `var` declarations (from its `bindings.Group`s), and any
+`#include <bindings>` the pipeline's `var` declarations (from its `gpu.bindings.Group`s), and any
 other `#include <name>` the file given for `name` when the pipeline is made (the blocked-IL pass
 includes `<structure>`: the chosen shadow structure's trace). A missing one is an error."""
 
@@ -41,7 +41,7 @@ def load(name, bindings: str | None = None, **includes) -> str:
 
 def clear_cache() -> None:
     """Forget the sources loaded so far: `#include <layouts>` declares other structs now (a
-    light kind was registered or unregistered: lights.register_light_kind)."""
+    light kind was registered or unregistered: lights.kinds.register_light_kind)."""
     _load.cache_clear()
 
 

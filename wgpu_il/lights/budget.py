@@ -1,7 +1,7 @@
 """The light budget (docs/ARCHITECTURE.md "The light budget"): which of a frame's lights cast
 indirect light (`max_il_lights`) and which are shadowed (`max_shadowed_lights`: a direct shadow
 map or traced direct shadows, and indirect shadows), in scene order, a point light counting
-once for its six faces, the emissive meshes (emissive.EMISSIVE_MESHES: one light view of every
+once for its six faces, the emissive meshes (lights.emissive.EMISSIVE_MESHES: one light view of every
 emitter's VPLs) once, last; and the one message that says what was done to the others.
 
 A member may say what the budgets take from it (`over_il_budget`, `over_shadow_budget`: a few
@@ -30,7 +30,7 @@ def light_names(lights, note: str | None = None) -> str:
 
 def has_direct_light(light) -> bool:
     """A punctual light has direct light to shadow; a member saying `direct_light = False`
-    (emissive.EmissiveMeshes) has only the IL it casts."""
+    (lights.emissive.EmissiveMeshes) has only the IL it casts."""
     return getattr(light, "direct_light", True)
 
 

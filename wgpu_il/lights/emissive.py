@@ -171,7 +171,7 @@ def sample_emissive_vpls(scene, gpu_scene, count: int, seed: int = SEED) -> Emis
 def emitters_have_area(scene) -> bool:
     """Some emitting triangle has area in the world: sample_emissive_vpls finds VPLs to place
     (the emissive view exists), told from the CPU scene before any upload, with the float32
-    world positions the GPU copy holds (gpu_scene.world_attributes) and the same test."""
+    world positions the GPU copy holds (gpu.scene.world_attributes) and the same test."""
     from ..gpu.scene import world_attributes
 
     for mesh in scene.meshes:
@@ -212,7 +212,7 @@ def emissive_irradiance(vpls: EmissiveVpls, x, n, d_min: float = 0.0) -> np.ndar
 def unlit_lights(scene, settings) -> list:
     """The lights of a frame whose scene has none: [UNLIT] when it emits (its emitters light it;
     the punctual passes need a light), with a warning when they cannot (il off or no emissive
-    VPLs), at the user's call (messages.warn); else [] (the renderer's "no light" error)."""
+    VPLs), at the user's call (core.messages.warn); else [] (the renderer's "no light" error)."""
     if not any(m.emits for m in scene.materials):
         return []
     if not EmissiveLight.wanted(settings, scene):

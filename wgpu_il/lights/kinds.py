@@ -77,7 +77,7 @@ class LightKind:
     #: the <light> include: a path under wgsl/ ("lights/<name>.wgsl"), or an absolute path (a
     #: kind added outside the package: shaders.read)
     shader: str
-    #: (light, scene bounds, RSM size, light_near.NearGeometry or None) → list of RSM
+    #: (light, scene bounds, RSM size, lights.near_plane.NearGeometry or None) → list of RSM
     #: projections (one for spot and directional; six for a cube)
     projections: Callable[..., list[LightProjection]]
     #: (light, projection) → the kind's own fields of `struct` (besides the view's)
@@ -100,12 +100,12 @@ class LightKind:
     #: kind from outside without one has no reference (a one-line error says so)
     mitsuba: Callable[..., dict] | None = None
     #: (light, what) → None, or a SceneError whose message begins with `what` (the light's
-    #: name): the kind's own checks of a light's values (its cone), which numeric.check_light
+    #: name): the kind's own checks of a light's values (its cone), which core.numeric.check_light
     #: runs after its shared ones (colour × intensity, position, direction, range) at load and
     #: where view_uniforms packs values no frame has rendered (an edit between frames too)
     check: Callable[..., None] | None = None
     #: the kind's light as text (`--light type:…`) and as a mapping (a batch spec's light):
-    #: light_specs.LightSpec; None: the Python API only
+    #: lights.specs.LightSpec; None: the Python API only
     spec: LightSpec | None = None
 
     def __post_init__(self):
@@ -231,7 +231,7 @@ LIGHT_KINDS: dict[type, LightKind] = {}
 #: SLOT_ALIGNMENT apart anyway (gpu/uniforms.py), so a binding this wide always lies inside the buffer
 UNIFORM_BYTES = SLOT_ALIGNMENT
 
-#: changes with every registration: caches keyed by the lights' identity (frame_plan.LightPlans)
+#: changes with every registration: caches keyed by the lights' identity (frame.plan.LightPlans)
 #: add it, so a light whose kind was unregistered is looked up (and refused) again
 _registry_version = 0
 

@@ -21,7 +21,7 @@ from .view_structures import builds_per_view
 
 #: passes recorded once per frame however many lights there are (before and after the light
 #: loop): the G-buffer and the world-space shadow structure's build (a light-space structure's
-#: is per light view: lights/view_structures.py); after it, frame_passes.after_lights(): the second
+#: is per light view: lights/view_structures.py); after it, frame.pass_list.after_lights(): the second
 #: bounce, temporal filter, composite and tonemap of the light-summed textures, and the passes
 #: added by register_pass. Every other pass runs once per light.
 ONCE_BEFORE_LIGHTS = (GBufferPass, StructureBuildPass)

@@ -467,7 +467,7 @@ def png_bytes(array: np.ndarray, compress_level: int = 1) -> bytes:
     so writer threads encode in parallel with the renderer, and it is deterministic (the
     same bytes for the same array and zlib). A 512² Cornell box render on the loaded 2-core
     lavapipe machine: 40 ms and 171 KB at level 1, against 64 ms and 160 KB for Pillow at
-    level 1 and 240 ms and 114 KB for imageio/Pillow at its default level 6 (what io.save
+    level 1 and 240 ms and 114 KB for imageio/Pillow at its default level 6 (what output.files.save
     writes)."""
     import struct
     import zlib

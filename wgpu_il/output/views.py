@@ -57,7 +57,7 @@ def debug_view(name: str, array: np.ndarray, exposure_ev: float = 0.0) -> np.nda
 
 
 def picture(name: str, array: np.ndarray, exposure_ev: float = 0.0) -> np.ndarray:
-    """The H×W×3 uint8 picture of a buffer: `views.debug_view`, except for 3D cell-count
+    """The H×W×3 uint8 picture of a buffer: `output.views.debug_view`, except for 3D cell-count
     volumes (grid.occupancy, N×N×N [z, y, x]), shown as a mosaic of their horizontal slices."""
     if "occupancy" in name and array.ndim == 3 and array.shape[-1] not in (1, 3, 4):
         return occupancy_mosaic(array)

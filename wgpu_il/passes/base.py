@@ -116,18 +116,18 @@ class FrameContext:
     textures: Textures
     timer: object
     sizes: dict                 # "full", "il", "rsm", "vpl", "shadow" → (width, height)
-    #: the frame's uniform slots (uniforms.FrameUniforms): camera, light views, pass params
+    #: the frame's uniform slots (gpu.uniforms.FrameUniforms): camera, light views, pass params
     uniforms: object
     camera_offset: int          # CameraUniforms' slot in `uniforms`
     light_offset: int           # this light view's uniforms' slot (its kind's struct, lights/kinds.py)
     camera_view: object         # raster group 0 of the G-buffer: the camera uniform (dynamic)
     light_view: object          # raster group 0 of the RSM: the light uniform (dynamic)
-    frame_group: object         # bindings.FRAME: camera, light, G-buffer (group 1 of screen passes)
+    frame_group: object         # gpu.bindings.FRAME: camera, light, G-buffer (group 1 of screen passes)
     scene: object = None
     gpu_scene: object = None
     light: object = None        # the scene light
-    light_kind: object = None   # lights.LightKind
-    projection: object = None   # its RSM projection (projection.LightProjection)
+    light_kind: object = None   # lights.kinds.LightKind
+    projection: object = None   # its RSM projection (core.projection.LightProjection)
     structure: object = None    # the ShadowStructure traced this frame (None: shadows off)
     #: shadows="auto": why it picked `structure` for this frame (frames in flight report it);
     #: None when the frame's shadows setting names a structure
@@ -159,7 +159,7 @@ class FrameContext:
     #: `uniforms` slots the frame's camera and light views fill (begin_frame); the passes' params
     #: follow them (recording the frame again starts over from here)
     uniform_mark: int = 0
-    #: the camera the frame is seen from, as Frame.stats names it (frame.camera_stats)
+    #: the camera the frame is seen from, as Frame.stats names it (frame.result.camera_stats)
     camera_stats: dict = dataclasses.field(default_factory=dict)
 
     @property
@@ -241,7 +241,7 @@ class Pass:
         raise NotImplementedError
 
     def frame_counters(self, ctx: FrameContext) -> tuple:
-        """The counters (frame_counters.Counter) the frame of `ctx` reads back from this pass:
+        """The counters (frame.counters.Counter) the frame of `ctx` reads back from this pass:
         none unless the pass keeps some."""
         return ()
 
@@ -256,7 +256,7 @@ class ComputePass(Pass):
     uses_frame = True
 
     def extra_groups(self, settings) -> dict:
-        """Bind groups the pipeline has after group 0 and FRAME: index → bindings.Group (the far
+        """Bind groups the pipeline has after group 0 and FRAME: index → gpu.bindings.Group (the far
         field's coarse VPL records); `dispatch(..., extra=...)` binds them."""
         return {}
 
@@ -347,7 +347,7 @@ def scene_pipelines(device, shader: str, targets: list[str], groups: dict, label
                     includes: dict | None = None, fragment_entry: str = "fs_main",
                     cull_single_sided: bool = True, sided_constant: str | None = None):
     """Rasterisation pipelines for the scene: {double_sided: pipeline}, on the layouts of
-    `groups` (index → bindings.Group, declared to the shader by `#include <bindings>`).
+    `groups` (index → gpu.bindings.Group, declared to the shader by `#include <bindings>`).
     Single-sided glTF surfaces are culled from behind; double-sided ones are drawn from both
     sides. `constants`: WGSL override constants of the fragment stage. No `targets`: a depth-only
     pipeline without a fragment stage (the direct light's shadow map). `fragment_entry`: the

@@ -221,6 +221,6 @@ class Bounce2UpsamplePass(FarUpsamplePass):
         self.dispatch(encoder, ctx, bg, *full, (params,))
 
 
-#: the second bounce's passes, in frame order (frame_passes.FRAME_PASSES, after the blocked IL's
+#: the second bounce's passes, in frame order (frame.pass_list.FRAME_PASSES, after the blocked IL's
 #: blur; recorded once per frame after the light loop)
 BOUNCE2_PASSES = (Bounce2VplPass, Bounce2GatherPass, Bounce2UpsamplePass)

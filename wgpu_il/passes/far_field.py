@@ -111,7 +111,7 @@ def coarse_vpl_count(far_size: int) -> int:
 
 
 def coarse_vpl_records(ctx, far_size: int):
-    """The frame's buffer of the 2C² coarse VPL records (layouts.COARSE_VPL_RECORD), C =
+    """The frame's buffer of the 2C² coarse VPL records (gpu.layouts.COARSE_VPL_RECORD), C =
     `far_size`: the same buffer for the pass that writes them and those that read them."""
     return ctx.textures.buffer(COARSE_VPLS, coarse_vpl_count(far_size) * COARSE_VPL_RECORD.size)
 
@@ -147,7 +147,7 @@ RECORD_SOURCES = {"uniform": "common/coarse_vpl_buffer.wgsl",
 MAP_TEXTURES = {"far_position": "vplfar.position", "far_normal": "vplfar.normal",
                 "far_flux_map": "vplfar.flux"}
 #: (C, binding) → the bind group the readers bind the records in (made once: pipelines made
-#: later reuse the same layouts, bindings.compute_pipelines)
+#: later reuse the same layouts, gpu.bindings.compute_pipelines)
 _RECORD_GROUPS: dict[tuple[int, str], Group] = {}
 
 

@@ -44,7 +44,7 @@ class ShadowMapPass(Pass):
     def __init__(self, gpu, settings=None, light_kind=None):
         self.device = gpu.device
         self.render_passes = RenderPassDescriptors()  # the same every frame: built once
-        #: the kind's views draw S / divisor per side, into the map's top left (lights.POINT)
+        #: the kind's views draw S / divisor per side, into the map's top left (lights.kinds.POINT)
         self.divisor = light_kind.shadow_map_divisor
         # The rasteriser's slope-scaled bias, in depth slopes per texel as the RSM's (rsm.py):
         # PCF taps in the receiver's tangent plane compare against texels up to ~1 texel off

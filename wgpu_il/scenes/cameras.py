@@ -151,7 +151,7 @@ def resolve_camera(scene: Scene, camera, flag: str = "camera="):
 
 
 def camera_argument(scene: Scene, camera, flag: str = "camera="):
-    """A Python call's `camera=` (Renderer.render through arguments.frame_camera, the frames
+    """A Python call's `camera=` (Renderer.render through core.arguments.frame_camera, the frames
     it records, render_sequence): a name or index picks one of `scene.cameras` (find_camera's
     SettingsError for an unknown one), None (the scene's own) and a Camera are as given,
     anything else is one SceneError line. One function, so that render() and

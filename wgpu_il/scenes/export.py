@@ -327,9 +327,9 @@ def _glb_bytes(doc: dict, blob: bytes) -> bytes:
 
 
 def _write_atomically(path: Path, data: bytes):
-    """Write `data` whole or not at all through io.save_bytes, as every output of the package
+    """Write `data` whole or not at all through output.files.save_bytes, as every output of the package
     is: a registered temporary beside the target (removed on a signal), its size checked, then
-    io.publish (fsync'd, where the file system can sync: one that cannot, EINVAL, is no reason
+    output.files.publish (fsync'd, where the file system can sync: one that cannot, EINVAL, is no reason
     to fail a write that worked; the replaced file's permissions kept; a symlink's target
     replaced). Export had its own copy of that, whose bare os.fsync failed the export on such
     a file system."""

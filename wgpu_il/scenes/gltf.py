@@ -172,7 +172,7 @@ class GltfReader:
         ignored = [e for e in extensions.ignored_used(self.doc)
                    if e not in self.doc.get("extensionsRequired", [])
                    and e not in extensions.on_materials(self.doc)]
-        if ignored:  # messages.cli_session prints this as one `wgpu-il: warning:` line
+        if ignored:  # core.messages.cli_session prints this as one `wgpu-il: warning:` line
             warn(f"{self.path.name}: uses glTF extension(s) {', '.join(ignored)}, which "
                  "wgpu_il does not read: the scene may differ from the author's viewer")
 

@@ -16,7 +16,7 @@ renderer cannot render as written. What each case does:
   the file's `scene`): not rendered (it has no place), listed.
 
 Numbers that cannot be rendered at all (NaN, negative intensity or range, a cone below 0)
-remain errors: the file is malformed, and numeric.check_scene says so in one line. The light
+remain errors: the file is malformed, and core.numeric.check_scene says so in one line. The light
 budget (`max_il_lights`, `max_shadowed_lights`) is the renderer's, which warns on its own: it
 depends on the render's settings, not on the file.
 """
@@ -43,7 +43,7 @@ CLAMPED = (f"outer cone clamped to {math.degrees(MAX_SPOT_OUTER_CONE):.4g}° (on
 HARD = "inner cone wider than the outer (not glTF): a hard edge at the outer cone"
 NO_EXTENSIONS = "rendered without the light's own extensions"
 #: lights named per kind at most, and characters of a name: the warning stays one line
-#: (messages.MAX_LINE) however many lights a file holds and however long their names are
+#: (core.messages.MAX_LINE) however many lights a file holds and however long their names are
 NAMED_PER_KIND, NAME_CHARS = 6, 40
 
 
@@ -137,7 +137,7 @@ class GltfLights:
 
     def warn_unrendered(self, scene_nodes: set[int], nodes: list):
         """After every node of the scene: the lights no node of it carried are noted, then every
-        note goes out as ONE warning (messages.cli_session prints it as one line)."""
+        note goes out as ONE warning (core.messages.cli_session prints it as one line)."""
         carriers: dict[int, list[int]] = {}
         for k, node in enumerate(nodes):
             ext = node.get("extensions", {}) if isinstance(node, dict) else {}

@@ -37,7 +37,7 @@ def load_scene(path_or_name, camera: Camera | None = None, light=None, lights=()
         raise SettingsError(f"camera must be a Camera, got {type(camera).__name__}")
     for each in given:
         try:
-            light_kind(each)  # a registered kind's light (lights.register_light_kind)
+            light_kind(each)  # a registered kind's light (lights.kinds.register_light_kind)
         except SceneError:
             *most, last = light_type_names()
             raise SettingsError(f"light must be a {', '.join(most)} or {last}, got "

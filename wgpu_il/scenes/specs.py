@@ -13,7 +13,7 @@ CAMERA_SPEC = "EX,EY,EZ:TX,TY,TZ[:YFOV_DEG]"
 
 def light_spec_forms(last: str = " or ", between: str = ", ") -> str:
     """Every registered light kind's --light form as one phrase: 'spot:..., point:... or
-    directional:...' (lights.light_specs)."""
+    directional:...' (lights.kinds.light_specs)."""
     forms = [spec.form for spec in light_specs()]
     return between.join(forms[:-1]) + last + forms[-1] if len(forms) > 1 else "".join(forms)
 

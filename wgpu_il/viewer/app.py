@@ -98,7 +98,7 @@ class Viewer(CameraActions, LightActions, PlaybackActions, ScreenshotActions):
     (render resolution as a fraction of the canvas; None: 0.5 on a CPU adapter such as
     lavapipe, else 1), `screenshot_dir`, `frames_in_flight` (1: every draw shows the frame it
     rendered; N > 1: a draw submits a frame and collects the oldest of N in flight, so CPU and
-    GPU work at once — frameloop.FrameLoop, overflowed frames flagged on the HUD and fixed from
+    GPU work at once — frame.loop.FrameLoop, overflowed frames flagged on the HUD and fixed from
     the next one; "auto", the window's: WINDOW_FRAMES_IN_FLIGHT). `present`: "image" shows
     each frame's display image read back into numpy (`last_image`; the text HUD and the debug
     views always take this path), "gpu" (the window's) blits the renderer's display texture

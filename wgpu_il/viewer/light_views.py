@@ -26,7 +26,7 @@ from .controls import DEFAULT_LIGHT_NAME, LightController
 #: direct light's shadow map
 CHANNELS = ("rsm.flux", "rsm.normal", "rsm.depth", "shadow_map.depth")
 RSM_CHANNELS = CHANNELS[:3]
-#: a point light's faces in its atlas (lights.POINT, projection.CUBE_FACES order: +X −X +Y −Y
+#: a point light's faces in its atlas (lights.kinds.POINT, core.projection.CUBE_FACES order: +X −X +Y −Y
 #: +Z −Z): 3 columns (X, Y, Z) × 2 rows (+, −)
 FACE_NAMES = ("+X", "-X", "+Y", "-Y", "+Z", "-Z")
 VIEW_PREFIX = "light"
@@ -229,7 +229,7 @@ def light_debug_data(capture: LightCapture, channel: str) -> np.ndarray | None:
 
 def light_debug_image(capture: LightCapture, channel: str, exposure_ev: float = 0.0):
     """(H×W×3 uint8 picture, its float data) of the captured light's `channel`, mapped as the
-    frame's own buffers are (views.debug_view: flux scaled to its 99th percentile, normals
+    frame's own buffers are (output.views.debug_view: flux scaled to its 99th percentile, normals
     ½n+½, depth a heat ramp over its covered range; a cube's faces over one range, so their
     seams compare); (None, None) if not captured."""
     data = light_debug_data(capture, channel)

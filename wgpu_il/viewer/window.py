@@ -15,7 +15,7 @@ from .cameras import startup_line
 from .controls import as_scene
 
 #: the signals that end the window as Ctrl-C does (exit status 130, 128 + SIGTERM/SIGHUP's)
-WINDOW_SIGNALS = DEFERRED_SIGNALS  # as the batch and animate defer them (io.deferred_interrupts)
+WINDOW_SIGNALS = DEFERRED_SIGNALS  # as the batch and animate defer them (output.files.deferred_interrupts)
 
 
 def _glfw_backend():
@@ -62,13 +62,13 @@ def canvas_options(max_fps: float | None = None, vsync: bool = False) -> dict:
 class WindowSession:
     """What ends the window besides its own keys and close button, and how: a signal or an
     exception in a draw closes it between two draws, and `end()` raises that after the loop
-    (the CLI makes it one line: ours as they are, a GPU error through limits.gpu_error).
+    (the CLI makes it one line: ours as they are, a GPU error through core.limits.gpu_error).
 
     Why: rendercanvas logs an exception in a draw and draws again, so an error that every frame
     meets (a window beyond the GPU's texture limit) was a "Draw error" line forever, and
     `--frames N` never ended. And its loop hooks SIGINT to close the window wherever the main
     thread is: mid-draw, which then failed to present ("Draw error"), and the viewer exited 0
-    after Ctrl-C; SIGTERM/SIGHUP (the CLI's io.Terminated) were raised inside one of its tasks:
+    after Ctrl-C; SIGTERM/SIGHUP (the CLI's output.files.Terminated) were raised inside one of its tasks:
     an asyncio "Task exception was never retrieved" line. Here a signal is only noted, and the
     window closes at the loop's next turn; a second one of the same kind acts at once (a GPU
     wait that never ends stays interruptible)."""
@@ -135,7 +135,7 @@ def run_window(scene="cornell", width: int = 640, height: int = 512, *, frames: 
                screenshot: bool = False, max_fps: float | None = None, vsync: bool = False,
                **viewer_options) -> Viewer:
     """Open the viewer in a glfw window and run until it is closed (Escape, Q, the window's close
-    button, SIGINT/SIGTERM/SIGHUP: raised as KeyboardInterrupt / io.Terminated once the window
+    button, SIGINT/SIGTERM/SIGHUP: raised as KeyboardInterrupt / output.files.Terminated once the window
     is closed) or, with `frames`, until that many frames are drawn: then the screenshot key (if
     `screenshot`) and Escape go through the canvas's event queue like real key presses. An
     exception in a draw closes the window and is raised. Uncapped by default (canvas_options);

@@ -184,7 +184,7 @@ class ShadowStructure:
     def record_frame(self, encoder, ctx) -> None:
         """Pass 5's call (StructureBuildPass): `record`, unless structure_builds="on-change"
         and what a build would be of (`build_key`) is what the last one recorded was of: then
-        `keep` (the frame traces that build). A frame recorded again (frame_encoder.encode:
+        `keep` (the frame traces that build). A frame recorded again (frame.encoder.encode:
         the timer's query set grew) had its first recording dropped: what that one changed
         (`frame_state`) is restored first, so that it records what the dropped one would have."""
         frame = getattr(encoder, "frame", None)
