@@ -430,7 +430,7 @@ def test_failed_job_is_recorded_and_the_batch_goes_on(tmp_path, capsys):
     assert [r["settings"]["shadows"] for r in failed] == ["off", "off"]
     for r in failed:
         assert "shadow.blocked" in r["error"] and "not produced" in r["error"] and "\n" not in r["error"]
-        # the settings that produce it, as render's message names them (readback.MADE_WITH)
+        # the settings that produce it, as render's message names them (frame.readback.MADE_WITH)
         assert "it needs indirect light and indirect shadows on: shadows other than 'off'" in r["error"]
         assert r["files"] == {} and not (out / r["job"] / "image.png").exists()
     done = [r for r in records if r["status"] == "done"]
@@ -792,7 +792,7 @@ def test_a_file_in_the_way_of_a_job_folder_is_one_line(tmp_path):
 
     from wgpu_il.batch.spec import Output
     from wgpu_il.batch.writing import write_job_files
-    from wgpu_il.io import OutputError
+    from wgpu_il.output.files import OutputError
 
     (tmp_path / "job").write_bytes(b"")
     job = SimpleNamespace(id="job", outputs=[Output("image", "png")])

@@ -434,7 +434,7 @@ def test_driver_loop_limit_is_detected():
     (70,000 took 39,874 4-wide nodes and 140,000 took 60,453: within the limit). On lavapipe the
     loops are cut short after 65,535 iterations; the trace must say it is incomplete, not
     'clear'."""
-    from wgpu_il.device import get_gpu
+    from wgpu_il.gpu.device import get_gpu
     from wgpu_il.passes.blocked import trace_segments
 
     gpu = get_gpu()
@@ -484,7 +484,7 @@ def test_auto_shadows_report_each_frames_own_choice_with_frames_in_flight(monkey
 
 def test_refit_first_frame_recorded_twice_is_built():
     """A frame recorded again because it timed more passes than the query set held
-    (frame_encoder.encode drops the first recording) still holds the full build: with
+    (frame.encoder.encode drops the first recording) still holds the full build: with
     bvh_refit the dropped recording had marked the hierarchy built, so the submitted one only
     refit a never-built tree (before: DeviceLimitError, 65 invocations 'cut short' walking
     zeroed nodes; and bvh_builds 2 for one frame without refit)."""

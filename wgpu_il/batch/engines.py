@@ -22,10 +22,10 @@ import warnings
 from multiprocessing import connection
 from pathlib import Path
 
-from .. import io
+from ..core.messages import warn
 from ..errors import WgpuIlError
-from ..io import restore_signal_handlers
-from ..messages import warn
+from ..output import files as io
+from ..output.files import restore_signal_handlers
 from .manifest import LOCK
 from .schedule import JobQueue
 from .worker import END, Worker, remove_stale_temporaries
@@ -38,7 +38,7 @@ NO_WORKER_LEFT = "no worker process is left to render it (each died: see the war
 
 def gpu_adapter_count() -> int:
     """Real GPU adapters among those WGPU_IL_BACKEND/WGPU_IL_ADAPTER allow (0 on lavapipe)."""
-    from ..device import candidate_adapters
+    from ..gpu.device import candidate_adapters
 
     return sum(a.info.get("adapter_type") != "CPU" for a in candidate_adapters())
 
@@ -111,7 +111,7 @@ def worker_process_main(out_dir, base_dir, adapter_index, jobs, results):
         # printed here, a warning was Python's two lines with a source line, once per worker
         # (a scene's load warnings, which the batch process had said already, N times more)
         with contextlib.suppress(OSError):
-            # with what the batch process says once by (messages.warn's once_as): each
+            # with what the batch process says once by (core.messages.warn's once_as): each
             # worker's first hard-linked file is another, and said once a run, it was once
             # a worker
             send(("warning", None, str(message), getattr(message, "once_as", None)))

@@ -18,10 +18,10 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from ..core.messages import warn
 from ..errors import WgpuIlError
-from ..io import OutputError, Terminated, make_folder, os_error_text
-from ..lights import load_light_kind_plugins
-from ..messages import warn
+from ..lights.kinds import load_light_kind_plugins
+from ..output.files import OutputError, Terminated, make_folder, os_error_text
 from . import engines
 from .manifest import LOCK, Manifest, is_complete, recorded_names, remove_job_files, revision, scene_changed
 from .spec import expand_jobs, load_spec
@@ -44,7 +44,7 @@ class BatchResult:
 
 
 def _sigterm_as_interrupt(signum, frame):
-    # io.Terminated (a KeyboardInterrupt carrying the signal): the CLI then exits 143 as the
+    # output.files.Terminated (a KeyboardInterrupt carrying the signal): the CLI then exits 143 as the
     # README says of SIGTERM; a plain KeyboardInterrupt made it 130, a Ctrl-C's status
     raise Terminated(signum)
 

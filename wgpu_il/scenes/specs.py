@@ -5,7 +5,7 @@ from __future__ import annotations
 import math
 
 from ..errors import SceneError, SettingsError
-from ..lights import light_spec, light_specs
+from ..lights.kinds import light_spec, light_specs
 from ..scene import Camera
 
 CAMERA_SPEC = "EX,EY,EZ:TX,TY,TZ[:YFOV_DEG]"
@@ -13,7 +13,7 @@ CAMERA_SPEC = "EX,EY,EZ:TX,TY,TZ[:YFOV_DEG]"
 
 def light_spec_forms(last: str = " or ", between: str = ", ") -> str:
     """Every registered light kind's --light form as one phrase: 'spot:..., point:... or
-    directional:...' (lights.light_specs)."""
+    directional:...' (lights.kinds.light_specs)."""
     forms = [spec.form for spec in light_specs()]
     return between.join(forms[:-1]) + last + forms[-1] if len(forms) > 1 else "".join(forms)
 
@@ -48,7 +48,7 @@ def parse_camera_spec(text: str) -> Camera:
 def parse_light_spec(text: str):
     """`TYPE:…` -> the scene light, through the registered kind whose spec is TYPE (any case):
     `spot:PX,PY,PZ:TX,TY,TZ:CANDELA[:OUTER_DEG[:INNER_DEG[:RANGE]]]`,
-    `point:PX,PY,PZ:CANDELA[:RANGE]`, `directional:DX,DY,DZ:LUX` (light_specs.py). RANGE is
+    `point:PX,PY,PZ:CANDELA[:RANGE]`, `directional:DX,DY,DZ:LUX` (lights/specs.py). RANGE is
     glTF's: the light fades smoothly to zero there (none: no cutoff)."""
     spec = light_spec(str(text).split(":")[0])
     if spec is None:

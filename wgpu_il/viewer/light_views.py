@@ -19,14 +19,14 @@ import dataclasses
 
 import numpy as np
 
-from ..views import debug_view
+from ..output.views import debug_view
 from .controls import DEFAULT_LIGHT_NAME, LightController
 
 #: the per-light debug views, in cycling order: the RSM's flux, normals and depth, then the
 #: direct light's shadow map
 CHANNELS = ("rsm.flux", "rsm.normal", "rsm.depth", "shadow_map.depth")
 RSM_CHANNELS = CHANNELS[:3]
-#: a point light's faces in its atlas (lights.POINT, projection.CUBE_FACES order: +X −X +Y −Y
+#: a point light's faces in its atlas (lights.kinds.POINT, core.projection.CUBE_FACES order: +X −X +Y −Y
 #: +Z −Z): 3 columns (X, Y, Z) × 2 rows (+, −)
 FACE_NAMES = ("+X", "-X", "+Y", "-Y", "+Z", "-Z")
 VIEW_PREFIX = "light"
@@ -159,7 +159,7 @@ class LightCapture:
         """The hook: after one light view's passes (ctx.light, ctx.projection.face)."""
         if self.target is None or ctx.light is not self.target or not self.names:
             return
-        from .. import gpu as g
+        from ..gpu import resources as g
 
         cube_face = int(getattr(ctx.projection, "face", -1))  # −1: one view (spot, directional)
         face = max(cube_face, 0)
@@ -190,7 +190,7 @@ class LightCapture:
         is 0 for a spot or directional light, 0..5 for a point light's cube faces."""
         import wgpu
 
-        from .. import gpu as g
+        from ..gpu import resources as g
 
         if self.buffer is None or not self.layout:
             return {}
@@ -229,7 +229,7 @@ def light_debug_data(capture: LightCapture, channel: str) -> np.ndarray | None:
 
 def light_debug_image(capture: LightCapture, channel: str, exposure_ev: float = 0.0):
     """(H×W×3 uint8 picture, its float data) of the captured light's `channel`, mapped as the
-    frame's own buffers are (views.debug_view: flux scaled to its 99th percentile, normals
+    frame's own buffers are (output.views.debug_view: flux scaled to its 99th percentile, normals
     ½n+½, depth a heat ramp over its covered range; a cube's faces over one range, so their
     seams compare); (None, None) if not captured."""
     data = light_debug_data(capture, channel)
