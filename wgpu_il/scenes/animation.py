@@ -353,25 +353,31 @@ def read_gltf(reader, attached: dict[int, list]) -> tuple[list[Node], list[Anima
     of the scene's hierarchy (the ones the loader walked)."""
     docs = reader.entries("nodes")
     walked = set(attached)
+    read = reader.node_values  # the walk's arrays (gltf_nodes.walk), where it made them
     nodes = []
     for i, nd in enumerate(docs):
         name = nd.get("name") if isinstance(nd, dict) else None
-        node = Node(name if isinstance(name, str) and name else f"node{i}")
-        if i in walked:  # validated by the loader's walk
-            node.children = list(nd.get("children", []))
-            if "matrix" in nd:
-                node.matrix = reader.local_matrix(nd, i)
-            else:
-                node.translation = np.asarray(nd.get("translation", [0, 0, 0]), np.float64).reshape(3)
-                # kept as written (normalised when used), so the world matrices come out
-                # bit-identical to the loader's and a first evaluate uploads nothing
-                node.rotation = np.asarray(nd.get("rotation", [0, 0, 0, 1]), np.float64).reshape(4)
-                node.scale = np.asarray(nd.get("scale", [1, 1, 1]), np.float64).reshape(3)
-            meshes, cameras, lights = attached.get(i, ((), (), ()))
-            node.meshes += meshes
-            node.cameras += cameras
-            node.lights += lights
-        nodes.append(node)
+        name = name if isinstance(name, str) and name else f"node{i}"
+        if i not in walked:
+            nodes.append(Node(name))
+            continue
+        # validated by the loader's walk; the values made once and passed in (a Node's
+        # defaults are five arrays made only to be replaced: 50,000 nodes, a quarter second)
+        meshes, cameras, lights = attached.get(i, ((), (), ()))
+        matrix = None
+        if "matrix" in nd:
+            matrix = read[i] if i in read else reader.local_matrix(nd, i)
+            t, r, s = np.zeros(3), np.array([0.0, 0.0, 0.0, 1.0]), np.ones(3)
+        elif i in read:
+            t, r, s = read[i]
+        else:
+            t = np.asarray(nd.get("translation", [0, 0, 0]), np.float64).reshape(3)
+            # kept as written (normalised when used), so the world matrices come out
+            # bit-identical to the loader's and a first evaluate uploads nothing
+            r = np.asarray(nd.get("rotation", [0, 0, 0, 1]), np.float64).reshape(4)
+            s = np.asarray(nd.get("scale", [1, 1, 1]), np.float64).reshape(3)
+        nodes.append(Node(name, t, r, s, matrix, None, list(nd.get("children", [])),
+                          list(meshes), list(cameras), list(lights), {}))
     for i in walked:
         for c in nodes[i].children:
             nodes[c].parent = i

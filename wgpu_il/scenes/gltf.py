@@ -28,13 +28,13 @@ from ..errors import SceneError
 from ..scene import Camera, Material, Mesh, Scene
 from . import gltf_deform as deform
 from . import gltf_extensions as extensions
+from . import gltf_nodes
 from .cameras import named_cameras
-from .files import NameSet, decode_data_uri, decode_image, read_file, resolve_inside, unique_name
+from .files import NameSet, collector_paused, decode_data_uri, decode_image, read_file, resolve_inside, unique_name
 from .gltf_indices import MODE_NAMES, TRIANGLE_MODES, triangle_indices
 from .gltf_lights import GltfLights, node_rotation
 from .gltf_not_drawn import (
     ALPHA,
-    MATRIX_AND_TRS,
     NO_POSITIONS,
     NO_UVS,
     NOT_TRIANGLES,
@@ -42,7 +42,7 @@ from .gltf_not_drawn import (
     VERTEX_COLOURS,
     NotDrawn,
 )
-from .transforms import posed, quat_matrix
+from .transforms import posed
 
 
 def _same_matrix(a, b) -> bool:
@@ -79,6 +79,8 @@ class GltfReader:
         self._accessors: dict[tuple[int, bool], np.ndarray] = {}
         self._images: dict[int, np.ndarray] = {}
         self.parents: dict[int, int | None] = {}  # walked node → its parent (walk)
+        #: walked node → its (translation, rotation, scale) or matrix as read (walk)
+        self.node_values: dict[int, tuple | np.ndarray] = {}
         #: what the file asks for that the renderer does not draw (warned after the whole file)
         self.not_drawn = NotDrawn(path.name)
 
@@ -423,54 +425,11 @@ class GltfReader:
     # --- nodes
 
     def local_matrix(self, node: dict, index: int) -> np.ndarray:
-        try:
-            if "matrix" in node:
-                m = np.asarray(node["matrix"], np.float64)
-                if m.shape != (16,) or not np.all(np.isfinite(m)) or np.abs(m[3::4] - (0, 0, 0, 1)).max() > 1e-6:
-                    raise ValueError("matrix must have 16 finite numbers, its last row 0, 0, 0, 1")
-                return m.reshape(4, 4).T  # glTF stores matrices column-major
-            t = np.asarray(node.get("translation", [0, 0, 0]), np.float64).reshape(3)
-            q = np.asarray(node.get("rotation", [0, 0, 0, 1]), np.float64).reshape(4)
-            s = np.asarray(node.get("scale", [1, 1, 1]), np.float64).reshape(3)
-        except (ValueError, TypeError) as e:
-            raise self.error(f"nodes[{index}] has a malformed transform: {e}") from e
-        if not (np.all(np.isfinite(t)) and np.all(np.isfinite(q)) and np.all(np.isfinite(s))):
-            raise self.error(f"nodes[{index}] has a non-finite translation, rotation or scale")
-        norm = np.linalg.norm(q)
-        if not norm > 1e-12:
-            raise self.error(f"nodes[{index}].rotation is not a unit quaternion")
-        m = np.eye(4)
-        m[:3, :3] = quat_matrix(q / norm) * s  # columns scaled: R @ diag(s)
-        m[:3, 3] = t
-        return m
+        return gltf_nodes.local_matrix(self, node, index)
 
-    def _root_nodes(self) -> list[int]:
-        scenes = self.entries("scenes")
-        if scenes:
-            index = self.doc.get("scene", 0)
-            return list(self.item("scenes", index, "the default 'scene'").get("nodes", []))
-        # No scenes: every node that is nobody's child is a root.
-        children = {c for n in self.entries("nodes") for c in n.get("children", [])}
-        return [i for i in range(len(self.entries("nodes"))) if i not in children]
-
-    def walk(self):
-        """Yield (node index, node, world matrix) depth-first, in document order."""
-        stack = [(i, np.eye(4), None) for i in reversed(self._root_nodes())]
-        seen = set()
-        while stack:
-            index, parent, parent_index = stack.pop()
-            node = self.item("nodes", index, "a scene or node")
-            if index in seen:
-                raise self.error(f"nodes[{index}] is reached twice: the node hierarchy has a cycle "
-                                 "or a node with two parents")
-            seen.add(index)
-            self.parents[index] = parent_index
-            if "matrix" in node and any(key in node for key in ("translation", "rotation", "scale")):
-                # not valid glTF (5.25); read as three.js and Blender read it, said out loud
-                self.not_drawn.note(MATRIX_AND_TRS, f"nodes[{index}]")
-            world = parent @ self.local_matrix(node, index)
-            yield index, node, world
-            stack.extend((c, world, index) for c in reversed(node.get("children", [])))
+    def walk(self) -> list[tuple[int, dict, np.ndarray]]:
+        """(node index, node, world matrix) depth-first, in document order (gltf_nodes.py)."""
+        return gltf_nodes.walk(self)
 
     # --- meshes
 
@@ -638,7 +597,7 @@ class GltfReader:
         meshes, cameras, lights, used, camera_names = [], [], [], NameSet(), []
         skipped = 0
         attached = {}  # node index → (meshes, cameras, lights) made for it (animation.py)
-        walked = list(self.walk())  # once: the skins' joints may be anywhere in it
+        walked = self.walk()  # once: the skins' joints may be anywhere in it
         worlds = {index: world for index, _, world in walked}
         for index, node, world in walked:
             self.context = f"nodes[{index}]"
@@ -690,8 +649,9 @@ def load_gltf(path: Path, light_given: bool) -> Scene:
     `light_given`: the caller brings its own light, so a file without one is fine."""
     reader = None
     try:
-        reader = GltfReader(path)
-        return reader.load(light_given)
+        with collector_paused():  # (files.py says why)
+            reader = GltfReader(path)
+            return reader.load(light_given)
     except (TypeError, AttributeError, KeyError, IndexError, ValueError, OverflowError) as e:
         # Valid JSON of the wrong shape (a string where an object belongs, ...): the
         # checks above cover the likely mistakes, this keeps the rest a SceneError too.

@@ -138,6 +138,8 @@ class GltfLights:
     def warn_unrendered(self, scene_nodes: set[int], nodes: list):
         """After every node of the scene: the lights no node of it carried are noted, then every
         note goes out as ONE warning (messages.cli_session prints it as one line)."""
+        if not self.defs:  # no light to place or note (a file of 50,000 nodes: 0.1 s)
+            return
         carriers: dict[int, list[int]] = {}
         for k, node in enumerate(nodes):
             ext = node.get("extensions", {}) if isinstance(node, dict) else {}
