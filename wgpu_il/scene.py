@@ -80,10 +80,10 @@ def affine4(m, what: str) -> np.ndarray:
     vertices are placed by the upper 3×4 alone, so a projective last row was dropped without
     a word (an image of the untransformed mesh)."""
     a = matrix4(m, what)
-    if not np.all(np.isfinite(a)):
+    if not np.isfinite(a).all():
         raise SceneError(f"{what} must be finite numbers, got {a.tolist()}")
     # (within rounding: an inverse or a product computed in float32 is off by an ulp or so)
-    if not np.all(np.abs(a[3] - (0.0, 0.0, 0.0, 1.0)) <= 1e-6):
+    if not all(abs(v - want) <= 1e-6 for v, want in zip(a[3].tolist(), (0.0, 0.0, 0.0, 1.0))):
         raise SceneError(f"{what} must be affine, its last row 0, 0, 0, 1, got "
                          f"{', '.join(f'{v:g}' for v in a[3])}")
     return a
@@ -306,7 +306,7 @@ class Mesh:
         n = len(self.positions)
         if len(self.indices) and int(self.indices.max()) >= n:
             raise SceneError(f"mesh {self.name!r}: an index refers past its {n} vertices")
-        if not np.all(np.isfinite(self.positions)):
+        if not np.isfinite(self.positions).all():
             # finite as given, but past float32's range (1e39 in float64 arrays)
             past = np.all(np.isfinite(np.asarray(given, np.float64)))
             raise SceneError(f"mesh {self.name!r}: positions contain NaN or infinity"

@@ -61,9 +61,13 @@ def finite_option(value: float, name: str, low: float, high: float) -> float:
     return float(value)
 
 
-def repair_normals(mesh) -> int:
+def repair_normals(mesh, seen: dict | None = None) -> int:
     """Replace NaN, infinite or zero-length normals of `mesh` by geometric (area-weighted)
-    vertex normals; returns how many were replaced (and warns when any were)."""
+    vertex normals; returns how many were replaced (and warns when any were). `seen`:
+    check_scene's record of the arrays already found sound (_passed)."""
+    memory = _memory(mesh.normals) if seen is not None else None
+    if _passed(seen, "normals", memory):
+        return 0
     n = np.asarray(mesh.normals, np.float64)
     length = np.linalg.norm(n, axis=1) if len(n) else np.zeros(0)
     bad = ~np.isfinite(length) | (length < 1e-12)
@@ -74,14 +78,36 @@ def repair_normals(mesh) -> int:
         mesh.normals = np.ascontiguousarray(fixed)
         warn(f"mesh {mesh.name!r}: {count} of {len(n)} normals are NaN, infinite or "
              "zero-length; regenerated from the geometry")
+    else:
+        _record(seen, "normals", memory, mesh.normals)
     return count
+
+
+def _memory(a: np.ndarray) -> tuple:
+    """What an array's values are within one check_scene call: its memory, as it reads it
+    (meshes instanced from one glTF mesh hold views of the same arrays, a view object each)."""
+    return a.__array_interface__["data"][0], a.shape, a.strides, a.dtype.str
+
+
+def _passed(seen: dict | None, what: str, memory: tuple) -> bool:
+    """Whether check `what` already passed for the values at `memory` in this check_scene
+    call. Nothing writes a mesh's arrays during it (a repair assigns new ones), and `seen`
+    holds each array it names, so that memory cannot be freed and reused meanwhile."""
+    return seen is not None and (what, memory) in seen
+
+
+def _record(seen: dict | None, what: str, memory: tuple, a: np.ndarray, value=None):
+    if seen is not None:
+        seen[what, memory] = (a, value)
 
 
 def _check_vector(v, what: str, limit: float = MAX_COORDINATE):
     a = np.asarray(v, np.float64)
-    if not np.all(np.isfinite(a)):
-        raise SceneError(f"{what} is not finite")
+    # one reduction for both checks (it runs twice a mesh): the largest |value| is NaN or
+    # infinite exactly when some value is
     top = float(np.abs(a).max()) if a.size else 0.0
+    if not math.isfinite(top):
+        raise SceneError(f"{what} is not finite")
     if top > limit:
         raise SceneError(f"{what} reaches {top:.3g}, beyond ±{limit:g} (float32 rendering "
                          "cannot resolve it); move or scale it closer to the origin")
@@ -177,16 +203,25 @@ def check_light(light, what: str = "light") -> None:
         raise SceneError(f"{name}: range must be a positive finite number, got {rng!r}")
 
 
-def check_placement(mesh) -> None:
+def check_placement(mesh, seen: dict | None = None, memory: tuple | None = None) -> None:
     """`mesh`'s node transform and world-space bounds: finite and within ±MAX_COORDINATE. A
     transform assigned as a list is taken as Mesh takes it (an array; its winding test
-    indexed the list: "list indices must be integers or slices, not tuple")."""
+    indexed the list: "list indices must be integers or slices, not tuple"). `seen`:
+    check_scene's record, which keeps the bounds of positions another mesh shares (`memory`:
+    theirs, _memory)."""
     m = affine4(mesh.transform, f"mesh {mesh.name!r}: transform")  # as Mesh reads it
     if not isinstance(mesh.transform, np.ndarray):
         mesh.transform = m
     _check_vector(m, f"mesh {mesh.name!r}: node transform")
     if len(mesh.positions):
-        lo, hi = mesh.positions.min(axis=0).astype(np.float64), mesh.positions.max(axis=0)
+        if seen is not None and memory is None:
+            memory = _memory(mesh.positions)
+        known = seen.get(("bounds", memory)) if seen is not None else None
+        if known is None:
+            lo, hi = mesh.positions.min(axis=0).astype(np.float64), mesh.positions.max(axis=0)
+            _record(seen, "bounds", memory, mesh.positions, (lo, hi))
+        else:
+            lo, hi = known[1]
         # the farthest corner of the placed bounding box along each axis: |centre| + half
         # extent, without the eight corners (this runs for every moved mesh, every frame)
         centre = m[:3, :3] @ ((lo + hi) / 2) + m[:3, 3]
@@ -194,28 +229,38 @@ def check_placement(mesh) -> None:
                       f"mesh {mesh.name!r}: its world-space bounds")
 
 
-def check_mesh(mesh, materials: int) -> int:
+def check_mesh(mesh, materials: int, seen: dict | None = None) -> int:
     """What Mesh checks when it is made, again (the Python API may assign new arrays or
-    indices later), and its placement; bad normals repaired: returns how many."""
+    indices later), and its placement; bad normals repaired: returns how many. `seen`:
+    check_scene's record of the arrays already found sound, so that the meshes of one glTF
+    mesh instanced on 20,000 nodes check its arrays once (each array check here was its
+    own numpy pass: ~100 µs a mesh, 2 s for such a file)."""
     if not isinstance(mesh, Mesh):
         raise SceneError(f"scene meshes must be wgpu_il.Mesh objects, got {type(mesh).__name__}")
     for attr in ("positions", "indices", "normals", "uvs"):
         if not isinstance(getattr(mesh, attr), np.ndarray):  # a list assigned: no .min()
             raise SceneError(f"mesh {mesh.name!r}: {attr} must be a numpy array (assign "
                              f"np.asarray(...)), got {type(getattr(mesh, attr)).__name__}")
-    n = len(mesh.positions)
-    if np.shape(mesh.positions) != (n, 3) or np.ndim(mesh.indices) != 2 \
-            or np.shape(mesh.indices)[1] != 3:
+    positions, indices = mesh.positions, mesh.indices
+    n = len(positions)
+    if positions.shape != (n, 3) or indices.ndim != 2 or indices.shape[1] != 3:
         raise SceneError(f"mesh {mesh.name!r}: positions must be N×3 and indices M×3 arrays")
-    if not np.all(np.isfinite(mesh.positions)):
-        raise SceneError(f"mesh {mesh.name!r}: positions contain NaN or infinity")
-    if len(mesh.indices) and not 0 <= int(mesh.indices.min()) <= int(mesh.indices.max()) < n:
-        raise SceneError(f"mesh {mesh.name!r}: an index refers past its {n} vertices")
+    at = _memory(positions) if seen is not None else None
+    if not _passed(seen, "positions", at):
+        if not np.isfinite(positions).all():
+            raise SceneError(f"mesh {mesh.name!r}: positions contain NaN or infinity")
+        _record(seen, "positions", at, positions)
+    if len(indices):
+        index_at = (_memory(indices), n) if seen is not None else None  # (checked against n)
+        if not _passed(seen, "indices", index_at):
+            if not 0 <= int(indices.min()) <= int(indices.max()) < n:
+                raise SceneError(f"mesh {mesh.name!r}: an index refers past its {n} vertices")
+            _record(seen, "indices", index_at, indices)
     if len(mesh.normals) != n or len(mesh.uvs) != n:
         raise SceneError(f"mesh {mesh.name!r}: normals/uvs must have one entry per vertex")
-    if not np.issubdtype(mesh.indices.dtype, np.integer):  # 2.5 assigned: an upload IndexError
+    if indices.dtype.kind not in "iu":  # 2.5 assigned: an upload IndexError
         raise SceneError(f"mesh {mesh.name!r}: indices must be an integer array (assign "
-                         f"np.asarray(..., np.uint32)), got dtype {mesh.indices.dtype}")
+                         f"np.asarray(..., np.uint32)), got dtype {indices.dtype}")
     if not isinstance(mesh.material, numbers.Integral) or isinstance(mesh.material, bool):
         # as Mesh checks it: 1.5 or "1" assigned failed in the upload's list indexing
         raise SceneError(f"mesh {mesh.name!r}: material must be an index into Scene.materials, "
@@ -223,10 +268,13 @@ def check_mesh(mesh, materials: int) -> int:
     if not 0 <= mesh.material < materials:
         raise SceneError(f"mesh {mesh.name!r} refers to material {mesh.material}, but the "
                          f"scene has {materials}")
-    check_placement(mesh)
-    repaired = repair_normals(mesh)
-    if not np.all(np.isfinite(mesh.uvs)):
-        raise SceneError(f"mesh {mesh.name!r}: texture coordinates contain NaN or infinity")
+    check_placement(mesh, seen, at)
+    repaired = repair_normals(mesh, seen)
+    uvs_at = _memory(mesh.uvs) if seen is not None else None
+    if not _passed(seen, "uvs", uvs_at):
+        if not np.isfinite(mesh.uvs).all():
+            raise SceneError(f"mesh {mesh.name!r}: texture coordinates contain NaN or infinity")
+        _record(seen, "uvs", uvs_at, mesh.uvs)
     return repaired
 
 
@@ -267,7 +315,8 @@ def check_scene(scene) -> int:
     (and brought to their canonical form) as Material does it."""
     for i, material in enumerate(scene.materials):
         check_material(material, i)
-    repaired = sum(check_mesh(mesh, len(scene.materials)) for mesh in scene.meshes)
+    seen = {}  # the arrays found sound, for the meshes that share them (check_mesh)
+    repaired = sum(check_mesh(mesh, len(scene.materials), seen) for mesh in scene.meshes)
     check_area(scene)
     for i, camera in enumerate(scene.cameras):
         check_camera(camera, f"camera {i}")

@@ -78,6 +78,7 @@ class GltfReader:
         self._buffers: dict[int, memoryview] = {}
         self._accessors: dict[tuple[int, bool], np.ndarray] = {}
         self._images: dict[int, np.ndarray] = {}
+        self._drawn: dict[tuple, Mesh] = {}  # a primitive's first Mesh (primitive_mesh)
         self.parents: dict[int, int | None] = {}  # walked node → its parent (walk)
         #: walked node → its (translation, rotation, scale) or matrix as read (walk)
         self.node_values: dict[int, tuple | np.ndarray] = {}
@@ -502,11 +503,22 @@ class GltfReader:
             positions = positions[indices]
             uvs = uvs[indices] if uvs is not None else None
             indices = np.arange(len(indices), dtype=np.uint32)
+        # A primitive drawn again (its mesh on another node, at the same morph weights,
+        # unskinned) has the values it had the first time: it takes that Mesh's arrays, read-
+        # only, instead of its own copies (20,000 nodes of 100 meshes: 100 sets of arrays, and
+        # check_scene checks each set once)
+        key = (mesh_index, prim_index, tuple(weights)) if skin is None else None
+        first = self._drawn.get(key)
+        if first is not None:
+            positions, indices, normals, uvs = first.positions, first.indices, first.normals, first.uvs
         try:
-            return Mesh(name=name, positions=positions, indices=indices, material=material,
+            mesh = Mesh(name=name, positions=positions, indices=indices, material=material,
                         normals=normals, uvs=uvs, transform=world)
         except SceneError as e:
             raise self.error(str(e)) from e
+        if key is not None and first is None:
+            self._drawn[key] = mesh
+        return mesh
 
     def _draco_primitive(self, draco, attributes, what):
         """(positions, indices, {attribute: values}) of a KHR_draco_mesh_compression primitive;

@@ -135,6 +135,8 @@ def morphed(reader, prim, weights, positions, normals, what):
 def node_weights(reader, node: dict, mesh: dict, index: int) -> list[float]:
     """The morph weights node `index` renders its mesh with: its own, else the mesh's."""
     weights = node.get("weights", mesh.get("weights", []))
+    if type(weights) is list and not weights:  # the usual case, without numpy's checks
+        return []
     if (not isinstance(weights, list) or not all(isinstance(w, (int, float))
                                                  and not isinstance(w, bool) for w in weights)
             or not np.all(np.isfinite(np.asarray(weights, np.float64)))):
