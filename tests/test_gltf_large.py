@@ -239,3 +239,40 @@ def test_big_hierarchies_refused_in_the_same_words(tmp_path, edit, says):
         load_scene(path)
     assert says in str(e.value)
     assert "\n" not in str(e.value)
+
+
+def test_check_scene_checks_shared_memory_per_view():
+    """check_scene checks an array's values once for the meshes that share them (instances):
+    keyed by the memory each view reads, so another part of the same memory, another
+    placement of the same positions or shared bad normals are still found, mesh by mesh."""
+    from wgpu_il import Material, Mesh, Scene
+    from wgpu_il.core.numeric import check_scene
+
+    big = np.zeros((16, 3), np.float32)
+    big[:8] = np.array(np.meshgrid([0, 1], [0, 1], [0, 1])).reshape(3, -1).T
+    big[8:] = big[:8]
+    big[12] = np.nan
+    big.flags.writeable = False  # read-only memory: the meshes view it, uncopied
+    faces = np.array(FACES, np.uint32).reshape(-1, 3)
+
+    def scene(*meshes):
+        return Scene(meshes=list(meshes), materials=[Material()])
+
+    a, b = Mesh("a", big[:8], faces), Mesh("b", big[:8], faces)
+    assert np.shares_memory(a.positions, big) and np.shares_memory(b.positions, big)
+    check_scene(scene(a, b))
+    b.positions = big[8:]  # the same array's other half: NaN
+    with pytest.raises(SceneError, match="mesh 'b': positions contain NaN"):
+        check_scene(scene(a, b))
+    placed = np.diag([6e8, 1, 1, 1])
+    placed[0, 3] = 6e8  # the node within ±1e9, its box (0..1 → 6e8..1.2e9) not
+    c = Mesh("c", a.positions, faces, transform=placed)
+    with pytest.raises(SceneError, match="mesh 'c': its world-space bounds reaches 1.2e\\+09"):
+        check_scene(scene(a, c))
+    flat = np.zeros((8, 3), np.float32)
+    flat.flags.writeable = False
+    d, e = (Mesh(name, a.positions, faces, normals=np.ones((8, 3), np.float32)) for name in "de")
+    d.normals = e.normals = flat  # zero-length: regenerated for each mesh, each said
+    with pytest.warns(UserWarning) as said:
+        assert check_scene(scene(d, e)) == 16
+    assert [str(w.message).split(":")[0] for w in said] == ["mesh 'd'", "mesh 'e'"]

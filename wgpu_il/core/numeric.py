@@ -85,8 +85,17 @@ def repair_normals(mesh, seen: dict | None = None) -> int:
 
 def _memory(a: np.ndarray) -> tuple:
     """What an array's values are within one check_scene call: its memory, as it reads it
-    (meshes instanced from one glTF mesh hold views of the same arrays, a view object each)."""
-    return a.__array_interface__["data"][0], a.shape, a.strides, a.dtype.str
+    (meshes instanced from one glTF mesh hold views of the same arrays, a view object each).
+    An array that owns its memory, or views all of an array that does, is known by that
+    owner; any other view by its data address (__array_interface__: a few µs, as much as
+    the check it saves on a small mesh)."""
+    base = a.base
+    if base is None:
+        return "owner", id(a), a.shape, a.strides, a.dtype.str
+    if (type(base) is np.ndarray and base.base is None and base.nbytes == a.nbytes
+            and a.flags.c_contiguous and base.flags.c_contiguous):  # (so: from its first byte)
+        return "owner", id(base), a.shape, a.strides, a.dtype.str
+    return "address", a.__array_interface__["data"][0], a.shape, a.strides, a.dtype.str
 
 
 def _passed(seen: dict | None, what: str, memory: tuple) -> bool:

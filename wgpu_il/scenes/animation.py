@@ -363,7 +363,7 @@ def read_gltf(reader, attached: dict[int, list]) -> tuple[list[Node], list[Anima
             continue
         # validated by the loader's walk; the values made once and passed in (a Node's
         # defaults are five arrays made only to be replaced: 50,000 nodes, a quarter second)
-        meshes, cameras, lights = attached.get(i, ((), (), ()))
+        meshes, cameras, lights = attached[i]  # lists the loader made for this node alone
         matrix = None
         if "matrix" in nd:
             matrix = read[i] if i in read else reader.local_matrix(nd, i)
@@ -377,7 +377,7 @@ def read_gltf(reader, attached: dict[int, list]) -> tuple[list[Node], list[Anima
             r = np.asarray(nd.get("rotation", [0, 0, 0, 1]), np.float64).reshape(4)
             s = np.asarray(nd.get("scale", [1, 1, 1]), np.float64).reshape(3)
         nodes.append(Node(name, t, r, s, matrix, None, list(nd.get("children", [])),
-                          list(meshes), list(cameras), list(lights), {}))
+                          meshes, cameras, lights, {}))
     for i in walked:
         for c in nodes[i].children:
             nodes[c].parent = i
