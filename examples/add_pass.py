@@ -17,7 +17,8 @@ share computed in numpy from the frame's `indirect` and `hdr` buffers.
 
 How it is tested: tests/test_example_pass.py imports this file, renders with the pass on
 lavapipe (one light, several lights, the pipelined frames() loop) against the numpy share of
-the same frame's buffers, and checks enabled(), unregister_pass and the registry's refusals.
+the same frame's buffers, checks enabled(), unregister_pass and the registry's refusals, and
+that frames with the pass are replayed (`replayable = True`) bit for bit as recorded ones.
 """
 
 from __future__ import annotations
@@ -41,6 +42,10 @@ class IndirectSharePass(ComputePass):
     uses_frame = False                          # it reads no camera, light or G-buffer
     bindings = (Texture("indirect"), Texture("hdr"), StorageTexture("share_out", "r32float"))
     outputs = (Output("indirect_share", "r32float", "full"),)
+    # its record() reads the frame's textures (by name), their generation, the full size and
+    # the timer: what a replay's key holds (wgpu_il/frame/replay.py), so its frames may be
+    # replayed; a pass that binds or packs by anything else returns that from replay_key(ctx)
+    replayable = True
 
     def record(self, encoder, ctx):
         t = ctx.textures

@@ -1,16 +1,20 @@
 """examples/add_pass.py: a pass added outside the package (one module, one WGSL file, one
 registry line: frame_passes.register_pass) runs in every renderer's frame, once after the light
 loop, and its buffer is the numpy share of the same frame's `indirect` and `hdr`, on fresh
-random scenes, with several lights and through the pipelined frames() loop."""
+random scenes, with several lights and through the pipelined frames() loop; its frames are
+replayed (it says `replayable = True`) bit for bit as recorded ones, a changed replay_key or
+pass list records the frame again, and a pass whose word is wrong is found."""
 
 import importlib.util
 from pathlib import Path
 
 import numpy as np
 import pytest
+from test_frame_replay import REPLAYS
 from test_indirect import random_scene, seeds
 
 from wgpu_il.errors import SettingsError
+from wgpu_il.passes.base import ComputePass, Output
 
 pytestmark = pytest.mark.gpu
 
@@ -224,3 +228,232 @@ def test_a_pass_name_only_other_parts_of_the_frame_use_is_refused(example, taken
     with pytest.raises(SettingsError, match=r"names \['" + taken + r"'\] are another pass's"):
         register_pass(cls)
     assert cls not in added_passes()
+
+
+# -- replay (wgpu_il/frame/replay.py): the example's pass says `replayable = True` -----------------
+
+replays = pytest.mark.skipif(not REPLAYS, reason="frames are recorded every time here")
+
+
+def _replaying(renderer, on=True):
+    """`renderer` with replay on (or off), counting replays: a suite run with
+    WGPU_IL_CHECK_REPLAY=1 records every frame, but where a test turns check mode on itself."""
+    renderer.replay.enabled, renderer.replay.check = on, False
+    return renderer
+
+
+def _sourced(example):
+    """A replayable pass that reads a texture picked by an attribute (`source`), its share of the
+    frame's radiance, held by its replay_key."""
+
+    class Sourced(example.IndirectSharePass):
+        name = "sourced_share"
+        outputs = (Output("sourced_share", "r32float", "full"),)
+        source = "indirect"
+        replayable = True  # its own record(): it says so itself
+
+        def record(self, encoder, ctx):
+            t = ctx.textures
+            bg = self.bind(ctx.generation, {"indirect": t[self.source], "hdr": t["hdr"],
+                                            "share_out": t[self.outputs[0].name]})
+            self.dispatch(encoder, ctx, bg, *ctx.full)
+
+        def replay_key(self, ctx):
+            return self.source
+
+    return Sourced
+
+
+def _frame(renderer, scene, buffers):
+    """render() once: the frame, and whether it was replayed."""
+    before = renderer.replay.replayed
+    frame = renderer.render(scene, buffers=buffers)
+    return frame, renderer.replay.replayed > before
+
+
+@replays
+@pytest.mark.parametrize("lights", [1, 3])
+def test_frames_with_the_added_pass_are_replayed_as_recorded(example, lights):
+    """Still frames, then a moving camera and light(s), through the pipelined loop, with the
+    example's pass (replayable = True): every frame but the first three is replayed (the first
+    makes the passes' buffers, the second is recorded for replay, the third is recorded once
+    more and compared with it before the pass's word is taken), and every image, the pass's
+    buffer and the composite's equal the same frames recorded every time."""
+    from test_frame_replay import light_set_requests, requests
+
+    from wgpu_il import Renderer
+    from wgpu_il.scenes.builtins import make_cornell
+
+    scene = make_cornell()
+    seq = requests(scene, 4) if lights == 1 else light_set_requests(scene, 3)
+    buffers = ("indirect_share", "indirect", "hdr")
+    recorded = _replaying(Renderer(40, 32, shadows="grid", **KW), on=False)
+    expected = list(recorded.frames(scene, seq, buffers=buffers))
+    replayed = _replaying(Renderer(40, 32, shadows="grid", **KW))
+    got = list(replayed.frames(scene, seq, buffers=buffers))
+    assert recorded.replay.replayed == 0
+    assert replayed.replay.replayed == len(seq) - 3 and replayed.replay.verified == 1
+    assert "indirect_share" in [p.name for p in replayed.active_passes()]
+    for i, (a, b) in enumerate(zip(got, expected)):
+        np.testing.assert_array_equal(a.image, b.image, err_msg=f"frame {i}")
+        for name in buffers:
+            np.testing.assert_array_equal(a.buffers[name], b.buffers[name], err_msg=f"frame {i}: {name}")
+        _check_share(example, a)
+    assert not np.array_equal(got[0].buffers["indirect_share"], got[-1].buffers["indirect_share"])
+
+
+@replays
+def test_a_changed_replay_key_records_the_frame_again(example):
+    """A replayable pass that binds by an attribute (its replay_key): replayed while it holds,
+    the frame after it changes is recorded (the new source's share appears), then replayed
+    again; the same attribute left out of replay_key is found by the comparison before the
+    first replay (one warning; its frames recorded every time from then on, never stale) and
+    at any frame by check mode (ReplayMismatch)."""
+    from wgpu_il import Renderer, WgpuIlWarning
+    from wgpu_il.frame.pass_list import register_pass, replays, unregister_pass
+    from wgpu_il.frame.replay import ReplayMismatch
+    from wgpu_il.scenes.builtins import builtin_scene
+
+    scene = builtin_scene("cornell")
+    buffers = ["sourced_share", "indirect", "direct", "hdr"]
+    Sourced = register_pass(_sourced(example))
+    try:
+        r = _replaying(Renderer(32, 24, **KW))
+        done = [_frame(r, scene, buffers)[1] for _ in range(5)]
+        assert done == [False, False, False, True, True], done
+        pass_ = r.passes["sourced_share"]
+        for source in ("direct", "indirect"):
+            pass_.source = source
+            f, replayed = _frame(r, scene, buffers)
+            assert not replayed, source
+            share = example.numpy_share(f.buffers[source], f.buffers["hdr"])
+            np.testing.assert_allclose(f.buffers["sourced_share"][..., 0], share, rtol=1e-5, atol=1e-6)
+            done = [_frame(r, scene, buffers) for _ in range(3)]
+            assert [d[1] for d in done] == [False, True, True], source  # compared, then replayed
+            np.testing.assert_array_equal(done[-1][0].buffers["sourced_share"], f.buffers["sourced_share"])
+    finally:
+        unregister_pass(Sourced)
+
+    class Blind(_sourced(example)):  # the same pass, its source not in its replay key
+        name, outputs = "blind_share", (Output("blind_share", "r32float", "full"),)
+        replayable = True  # its own replay_key(): it says so itself (wrongly)
+
+        def replay_key(self, ctx):
+            return ()
+
+    buffers = ["blind_share", "direct", "hdr"]
+    register_pass(Blind)
+    try:
+        r = _replaying(Renderer(32, 24, **KW))
+        for _ in range(3):  # until a frame is kept for replay
+            if r.replay.last is not None:
+                break
+            _frame(r, scene, buffers)
+        assert r.replay.last is not None and not r.replay.last.verified
+        r.passes["blind_share"].source = "direct"
+        with pytest.warns(WgpuIlWarning, match=r"added pass Blind says replayable = True, but two "
+                                               r"frames of the same replay key recorded differently"):
+            f, replayed = _frame(r, scene, buffers)
+        assert not replayed and not replays(Blind)
+        for _ in range(3):  # recorded every time: each frame the source it names
+            f, replayed = _frame(r, scene, buffers)
+            assert not replayed
+            np.testing.assert_allclose(f.buffers["blind_share"][..., 0], example.numpy_share(
+                f.buffers["direct"], f.buffers["hdr"]), rtol=1e-5, atol=1e-6)
+    finally:
+        unregister_pass(Blind)
+
+    register_pass(Blind)  # trusted again; in check mode a change at any frame is found
+    try:
+        r = _replaying(Renderer(32, 24, **KW))
+        r.replay.check = True
+        for _ in range(4):
+            _frame(r, scene, buffers)
+        assert r.replay.checked >= 2
+        r.passes["blind_share"].source = "direct"
+        with pytest.raises(ReplayMismatch, match="command"):
+            _frame(r, scene, buffers)
+    finally:
+        unregister_pass(Blind)
+
+
+@replays
+def test_registering_and_unregistering_a_pass_records_the_frame_again(example):
+    """A pass added while frames replay is in the next frame (recorded, its buffer right), and
+    one removed is gone from it (recorded: a replay of the old log would still run it); each
+    then replays again."""
+    from wgpu_il import Renderer
+    from wgpu_il.frame.pass_list import register_pass, unregister_pass
+    from wgpu_il.scenes.builtins import builtin_scene
+
+    scene = builtin_scene("cornell")
+    buffers = "all"
+    r = _replaying(Renderer(32, 24, **KW))
+    done = [_frame(r, scene, buffers)[1] for _ in range(5)]
+    assert done[-2:] == [True, True], done
+    Sourced = _sourced(example)
+    register_pass(Sourced)
+    try:
+        f, replayed = _frame(r, scene, buffers)
+        assert not replayed
+        np.testing.assert_allclose(f.buffers["sourced_share"][..., 0], f.buffers["indirect_share"][..., 0])
+        done = [_frame(r, scene, buffers) for _ in range(4)]
+        assert done[-1][1] and "sourced_share" in done[-1][0].buffers
+        np.testing.assert_array_equal(done[-1][0].buffers["sourced_share"], f.buffers["sourced_share"])
+    finally:
+        unregister_pass(Sourced)
+    f, replayed = _frame(r, scene, buffers)
+    assert not replayed and "sourced_share" not in f.buffers
+    assert "sourced_share" not in [p.name for p in r.active_passes()]
+    done = [_frame(r, scene, buffers)[1] for _ in range(4)]
+    assert done[-1], done
+
+
+@replays
+def test_only_a_pass_that_says_so_is_replayed(example):
+    """The default is recorded every time: an added pass that does not say `replayable`, and a
+    subclass of a replayable pass with its own record() that does not say so itself (its
+    parent's word is about its parent's record); `replayable` must be a bool."""
+    from wgpu_il import Renderer
+    from wgpu_il.frame.pass_list import register_pass, replays, unregister_pass
+    from wgpu_il.scenes.builtins import builtin_scene
+
+    Sourced = _sourced(example)
+
+    class Unsaid(example.IndirectSharePass):  # its own record(), inheriting the word
+        name, outputs = "unsaid_share", (Output("unsaid_share", "r32float", "full"),)
+
+        def record(self, encoder, ctx):
+            super().record(encoder, ctx)
+
+    class Keyless(Sourced):  # its own replay_key(), inheriting the word
+        name, outputs = "keyless_share", (Output("keyless_share", "r32float", "full"),)
+
+        def replay_key(self, ctx):
+            return ()
+
+    class Default(ComputePass):  # never said
+        name, outputs = "default_share", (Output("default_share", "r32float", "full"),)
+        shader, bindings = example.IndirectSharePass.shader, example.IndirectSharePass.bindings
+        uses_frame = False
+        record = example.IndirectSharePass.record
+
+    class Inherits(example.IndirectSharePass):  # the same record(): the parent's word holds
+        name, outputs = "inherits_share", (Output("inherits_share", "r32float", "full"),)
+
+    scene = builtin_scene("cornell")
+    for cls, replayed in ((Unsaid, False), (Keyless, False), (Default, False), (Inherits, True)):
+        register_pass(cls)
+        try:
+            assert replays(cls) == replayed, cls.__name__
+            r = _replaying(Renderer(24, 20, **KW))
+            frames = [_frame(r, scene, [cls.name, "indirect", "hdr"]) for _ in range(5)]
+            assert any(d for _, d in frames) == replayed, cls.__name__
+            f = frames[-1][0]
+            np.testing.assert_allclose(f.buffers[cls.name][..., 0], example.numpy_share(
+                f.buffers["indirect"], f.buffers["hdr"]), rtol=1e-5, atol=1e-6)
+        finally:
+            unregister_pass(cls)
+    Odd = type("Odd", (Sourced,), {"name": "odd", "outputs": (), "replayable": "yes"})
+    with pytest.raises(SettingsError, match=r"Odd\.replayable must be True or False, got 'yes'"):
+        register_pass(Odd)

@@ -8,14 +8,20 @@ post-process or analysis pass that reads the frame's textures by name and writes
 outputs, which then are `Frame.buffers` keys like any pass's. `examples/add_pass.py` adds one
 (docs/ARCHITECTURE.md "How to add a pass"; tested by tests/test_example_pass.py).
 
-A frame with an added pass is recorded every time rather than replayed (frame/replay.py replays
-only the built-in passes, whose record() reads nothing but what its key holds).
+A frame with an added pass is replayed (frame/replay.py) only when the pass says its record()
+reads nothing but what the replay's key holds (`replayable = True`) and what its
+`replay_key(ctx)` returns, on the class that defines its record() (`replays`); then before its
+first replay the frame is recorded once more and compared with the recording it would replay,
+and a pass whose two recordings differ is recorded every time from then on, said in one
+warning (`distrust`). Otherwise it is recorded every time, as the built-in passes outside
+frame.replay.REPLAYABLE are.
 """
 
 from __future__ import annotations
 
 import weakref
 
+from ..core.messages import warn
 from ..errors import SettingsError
 from ..passes.base import ComputePass, shadows_on, temporal_on
 from ..passes.blocked import BlockedLightPass, StructureBuildPass
@@ -83,6 +89,9 @@ AFTER_LIGHTS = (*BOUNCE2_PASSES, TemporalFilterPass, CompositePass, TemporalHist
 
 #: passes added by register_pass: class → (enabled, the class it follows)
 _added: dict[type, tuple] = {}
+#: the added passes whose frames are replayed (register_pass: `replays`), less those whose
+#: recording a frame found not to repeat (`distrust`)
+_replayable: set = set()
 #: passes unregistered (and not registered again): what renderers drop from their caches
 _removed: weakref.WeakSet = weakref.WeakSet()
 _version = 0
@@ -107,6 +116,8 @@ def register_pass(cls: type, enabled=_always, after: type = CompositePass) -> ty
             f"{[c.__name__ for c in AFTER_LIGHTS]} or an added pass, got {getattr(after, '__name__', after)!r}")
     if not callable(enabled):
         raise SettingsError(f"register_pass's enabled must be a function of the settings, got {enabled!r}")
+    if not isinstance(cls.replayable, bool):
+        raise SettingsError(f"{cls.__name__}.replayable must be True or False, got {cls.replayable!r}")
     # the package's own pass names (the light sum's too: Frame.timings keys) and those added
     names = package_pass_names() | {c.name for c, _ in FRAME_PASSES} | {c.name for c in _added}
     # every texture the package's passes may write, not only the frame list's: a light sum's
@@ -121,7 +132,40 @@ def register_pass(cls: type, enabled=_always, after: type = CompositePass) -> ty
     _changed()
     _added[cls] = (enabled, after)
     _removed.discard(cls)
+    if _opted_in(cls):
+        _replayable.add(cls)
     return cls
+
+
+def _opted_in(cls) -> bool:
+    """`cls.replayable` is True where the class that says so defines record() and
+    replay_key() or inherits them: a subclass that records otherwise (its own record(), or a
+    replay_key() holding less) is not replayed on its parent's word, it says so itself."""
+    def owner(name):
+        return next(c for c in cls.__mro__ if name in c.__dict__)
+
+    said = owner("replayable")
+    return said.replayable is True and all(issubclass(said, owner(m)) for m in ("record", "replay_key"))
+
+
+def replays(cls) -> bool:
+    """Frames with this added pass may be replayed (frame/replay.py's key asks)."""
+    return cls in _replayable
+
+
+def distrust(classes, what: str) -> None:
+    """The frame of these added passes recorded differently from the recording its key would
+    have replayed (`what` differs; frame/replay.py compares them before a first replay): the
+    built-in passes are tested to repeat, so one of these read something its replay_key does
+    not hold. Their frames are recorded every time from now on, said in one warning."""
+    names = sorted(c.__name__ for c in classes if c in _replayable)
+    if names:  # before they are dropped: a warning made an error says so again next frame
+        which = (f"added pass {names[0]} says" if len(names) == 1
+                 else f"added passes {', '.join(names)} say")
+        warn(f"{which} replayable = True, but two frames of the same replay key recorded "
+             f"differently ({what.split(':')[0]}): such frames are recorded every time from now "
+             f"on (return what record() reads from replay_key(ctx), or set replayable = False)")
+    _replayable.difference_update(classes)
 
 
 def unregister_pass(cls: type) -> None:
@@ -132,6 +176,7 @@ def unregister_pass(cls: type) -> None:
     for follower in [c for c, (_, after) in _added.items() if after is cls]:
         unregister_pass(follower)
     del _added[cls]
+    _replayable.discard(cls)
     _removed.add(cls)
 
 

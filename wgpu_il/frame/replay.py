@@ -70,10 +70,12 @@ from ..passes.tonemap import TonemapPass
 from ..passes.upsample import BilateralUpsamplePass
 from ..passes.vpl_map import VplMapPass
 from . import encoder as fe
+from . import pass_list
 from .encoder import UNREPLAYABLE
 
 #: the pass classes (exactly these, not subclasses) whose record() reads nothing but what the
-#: key holds; a frame with any other pass is recorded every time
+#: key holds; a frame with any other pass is recorded every time, but for the added passes that
+#: say theirs does (pass_list.replays: `replayable = True`, their replay_key(ctx) in the key)
 REPLAYABLE = frozenset((
     GBufferPass, RsmPass, RsmUnpackPass, ShadowMapPass, DirectLightPass, VplMapPass, IndirectLightPass,
     BilateralUpsamplePass, NearUpsamplePass, FarVplMapPass, FarFieldPass, FarUpsamplePass,
@@ -113,12 +115,18 @@ class Recording:
     """One frame's log (FrameEncoder.log) and what else its passes set: the uniform slots added
     (bytes and offsets, in order), the timer's names and wanted count, each trace's layout."""
 
-    __slots__ = ("key", "keep", "log", "slots", "timer", "layouts", "ops")
+    __slots__ = ("key", "keep", "log", "slots", "timer", "layouts", "ops", "added", "verified",
+                 "mark")
 
-    def __init__(self, key, keep, log, slots, timer, layouts):
+    def __init__(self, key, keep, log, slots, timer, layouts, added=(), mark=0):
         self.key, self.keep, self.log, self.slots = key, keep, log, slots
+        self.mark = mark  # the uniform slots before the recording's first (`slots` follow)
         self.timer, self.layouts = timer, layouts
         self.ops = None  # compile(): the native calls a replay makes
+        #: the added passes it recorded (register_pass); until a frame of the same key recorded
+        #: the same (`verified`), it is not replayed: their word is checked once
+        self.added = added
+        self.verified = not added
 
     def same(self, other) -> str | None:
         """None when `other` recorded what this did, else what differs first."""
@@ -131,11 +139,35 @@ class Recording:
         if len(self.log) != len(other.log):
             return f"{len(self.log)} commands recorded, {len(other.log)} replayed"
         for i, (a, b) in enumerate(zip(self.log, other.log)):
-            if a[0] == "rbegin":  # the descriptor struct by what it was built from
-                a, b = a[:3], b[:3]
-            if len(a) != len(b) or any(x is not y and x != y for x, y in zip(a, b)):
+            if not _same_command(a, b):
                 return f"command {i}: {a!r} recorded, {b!r} replayed"
         return None
+
+    def spans(self) -> list:
+        """(pass, log slice, uniform slots) of each added pass's part of the recording, from
+        the marks record_pass logged around it."""
+        out, start = [], None
+        for i, op in enumerate(self.log):
+            if op[0] == "added":
+                if op[1] is not None:
+                    start = (op[1], i, op[2])
+                else:
+                    p, i0, m0 = start
+                    out.append((p, slice(i0, i + 1), self.slots[m0 - self.mark:op[2] - self.mark]))
+        return out
+
+    def at_fault(self, other) -> tuple:
+        """The added pass classes whose part of the log or uniform slots differs from other's
+        (same() found a difference); all of them where it lies outside their parts (no
+        built-in pass records differently for one key: tests/test_frame_replay.py)."""
+        mine, theirs = self.spans(), other.spans()
+        if len(mine) == len(theirs):
+            found = {type(p): None for (p, a, slots), (q, b, other_slots) in zip(mine, theirs)
+                     if p is not q or slots != other_slots or len(self.log[a]) != len(other.log[b])
+                     or not all(map(_same_command, self.log[a], other.log[b]))}
+            if found:
+                return tuple(found)
+        return self.added
 
     @property
     def raw_calls(self) -> int:
@@ -194,6 +226,8 @@ class Recording:
                 ops.append((8,))
             elif tag == "live":
                 ops.append((7, op[1]))
+            elif tag == "added":  # record_pass's marks around an added pass: no call
+                continue
             else:  # another render-pass command, or UNREPLAYABLE: recorded every frame
                 return None
         # consecutive compute-pass calls as one op of (function, arguments) pairs: the replay
@@ -210,6 +244,12 @@ class Recording:
         return grouped
 
 
+def _same_command(a, b) -> bool:
+    if a[0] == "rbegin":  # the descriptor struct by what it was built from
+        a, b = a[:3], b[:3]
+    return len(a) == len(b) and all(x is y or x == y for x, y in zip(a, b))
+
+
 def replayable_encoder(encoder) -> bool:
     """The frame's encoder merges compute passes and calls wgpu-native directly (the calls the
     replay makes)."""
@@ -219,10 +259,18 @@ def replayable_encoder(encoder) -> bool:
 
 def record_pass(encoder, p, ctx):
     """`p.record(encoder, ctx)`; while a recording logs (encoder.log), a LIVE pass is logged as
-    itself, to run at its place in every replay, and as UNREPLAYABLE if it recorded anything."""
+    itself, to run at its place in every replay, and as UNREPLAYABLE if it recorded anything;
+    an added pass between two marks ("added", pass or None, uniform slots so far), so that a
+    frame that records differently for one key names the pass whose part differs
+    (Recording.at_fault)."""
     log = getattr(encoder, "log", None)
     if log is None or type(p) not in LIVE:
+        if log is None or type(p) in REPLAYABLE:
+            p.record(encoder, ctx)
+            return
+        log.append(("added", p, ctx.uniforms.mark()))
         p.record(encoder, ctx)
+        log.append(("added", None, ctx.uniforms.mark()))
         return
     log.append(("live", p))
     n = len(log)
@@ -241,6 +289,8 @@ class FrameReplay:
         self.replayed = 0  # frames replayed (tests, benchmarks)
         self.recorded = 0  # frames recorded
         self.checked = 0  # check mode: recordings compared with the log they would replay
+        #: frames with added passes recorded once more and compared before their first replay
+        self.verified = 0
 
     def key(self, encoder, ctx, passes, hooks):
         """(key, objects it names by id), or (None, None): this frame is recorded."""
@@ -272,8 +322,10 @@ class FrameReplay:
         for p in passes:
             cls = type(p)
             if cls not in REPLAYABLE:
-                return None, None
-            if cls is BlockedLightPass:
+                if not pass_list.replays(cls):
+                    return None, None
+                state.append(p.replay_key(ctx))  # an added pass's own (it said so)
+            elif cls is BlockedLightPass:
                 keep += (p.partial, p.stats)
                 state.append((p.chunk, id(p.partial), id(p.stats)))
             elif cls is IndirectLightPass:
@@ -319,7 +371,7 @@ class FrameReplay:
         key, keep = key_of()
         last = self.last
         hit = key is not None and last is not None and last.key == key
-        if hit and not self.check and self._replay(last, encoder, ctx):
+        if hit and not self.check and last.verified and self._replay(last, encoder, ctx):
             self.replayed += 1
             return
         recording = self._record(encoder, ctx, passes, key, keep, key_of, body)
@@ -329,6 +381,18 @@ class FrameReplay:
             if what is not None:
                 raise ReplayMismatch(f"a frame of the same replay key recorded differently: "
                                      f"{what}")
+        elif hit and not last.verified and recording is not None:
+            # an added pass's first replay of this key: recorded once more instead, and
+            # replayed from the next frame on only if both recordings are the same (a pass that
+            # packs or binds by something its replay_key misses records differently, mostly
+            # from one frame to the next); else its frames are recorded every time from now on
+            self.verified += 1
+            what = recording.same(last)
+            if what is None:
+                recording.verified = True
+            else:
+                pass_list.distrust(recording.at_fault(last), what)
+                recording = None
         self.last = recording
         self.recorded += 1
 
@@ -349,7 +413,8 @@ class FrameReplay:
             return None
         slots = u.slots_since(mark)
         layouts = [(p, p.recorded) for p in passes if type(p) is BlockedLightPass]
-        rec = Recording(key, keep, log, slots, timer.frame_state(), layouts)
+        added = tuple({type(p): None for p in passes if type(p) not in REPLAYABLE})
+        rec = Recording(key, keep, log, slots, timer.frame_state(), layouts, added, mark)
         return rec if rec.compile() is not None else None
 
     def _replay(self, rec: Recording, encoder, ctx) -> bool:

@@ -232,6 +232,12 @@ class Pass:
     name = ""
     outputs: tuple[Output, ...] = ()
     light_dependent = False
+    #: a pass added by frame.pass_list.register_pass says True when its record() reads nothing
+    #: but what a frame replay's key holds (frame/replay.py: the settings, textures and their
+    #: generation, sizes, timer, the frame's uniforms and bind groups) and what its
+    #: replay_key(ctx) returns: its frames are then replayed (docs/ARCHITECTURE.md "How to add
+    #: a pass"). The built-in passes are listed in frame.replay.REPLAYABLE instead.
+    replayable = False
 
     @staticmethod
     def key(settings):
@@ -239,6 +245,12 @@ class Pass:
 
     def record(self, encoder, ctx: FrameContext):
         raise NotImplementedError
+
+    def replay_key(self, ctx: FrameContext):
+        """What else a `replayable` added pass's record() reads (an attribute it picks a
+        texture or packs a value by), hashable: a recording is replayed only while this equals
+        what it was when the frame was recorded. Objects, not their ids (the key keeps them)."""
+        return ()
 
     def frame_counters(self, ctx: FrameContext) -> tuple:
         """The counters (frame_counters.Counter) the frame of `ctx` reads back from this pass:
