@@ -34,6 +34,21 @@ frame whose recording logged a command the log cannot repeat (a plain render pas
 taken directly, a uniform buffer grown mid-frame), or that changed its own key (a buffer a
 pass made on its first frame), is recorded again next frame.
 
+A pass added from outside the package (pass_list.register_pass) is replayed when it says its
+record() reads nothing but what the key holds (`replayable = True`, on the class that defines
+its record() and replay_key()) and what its `replay_key(ctx)` returns (in the key); any other
+added pass records its frames every time. Its word is checked: a recording with added passes is
+not replayed until the next frame of its key, recorded once more, recorded the same
+(`Recording.verified`); where they differ, the added pass whose part of the log or uniform
+slots differs (record_pass logs marks around each, Recording.at_fault) is recorded every time
+from then on, said in one warning (pass_list.distrust). That finds an input the key misses
+that changes from frame to frame (a time or a frame count it packs); one that changes only
+after the first replay (an attribute it picks a texture by, set later) makes a stale frame,
+found only by check mode (below), at any frame: replay_key must return it. Why: one added pass made every frame
+run the whole frame's Python: cornell's 64×64 frame with examples/add_pass.py's pass took 0.75
+ms of CPU recorded, 0.42 replayed (isolated, lavapipe host;
+benchmarks/results/added-pass-replay-lavapipe-2026-12-18.md).
+
 A frame of several light views (light_loop.record_light_views: each view's passes, the light
 sums between them) replays the same way: its key is the single frame's over every pass instance
 it records (light_loop.light_view_passes) plus each view's kind, uniform slot, budget flags,

@@ -1,0 +1,111 @@
+"""CPU ms per frame with a pass added from outside the package (examples/add_pass.py's
+IndirectSharePass), recorded every frame and replayed (wgpu_il/frame/replay.py), and without it.
+
+    python benchmarks/added_pass_cpu.py [--size 64x64] [--scene cornell] [--shadows grid]
+        [--il hybrid] [--frames 300] [--rounds 5] [--isolated] [--modes M,...] [--tree PATH]
+
+Modes, each its own Renderer at the defaults but the size, measured in turn within each round
+(interleaved: a machine whose load drifts shifts all of a round's modes alike):
+`recorded` (the example's pass registered, replay off: every frame runs every pass's Python,
+what a frame with an added pass did before added passes could say `replayable = True`),
+`replayed` (the pass registered, replay on) and `builtin` (the pass unregistered, replay on:
+the built-in frame alone). Each round a mode runs `frames` frames through FrameLoop (3 in
+flight, nothing read back but timestamps and counters, as benchmarks/frame_cpu.py) after
+2×depth frames of warm-up; printed: the median Frame.cpu_ms of each round, and how many of the
+round's frames were replayed. `--isolated`: nothing is submitted or mapped (as
+frame_cpu_parts.py's): the frame's CPU work alone, lavapipe's frames in flight not competing for
+the cores. `--tree PATH` imports wgpu_il from another source tree (`git archive REV wgpu_il |
+tar -x -C PATH`): there, `replayed` is what that revision does with the pass registered.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib.util
+import statistics
+import sys
+from pathlib import Path
+
+EXAMPLE = Path(__file__).resolve().parent.parent / "examples" / "add_pass.py"
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--tree", default=None)
+    ap.add_argument("--size", default="64x64")
+    ap.add_argument("--scene", default="cornell")
+    ap.add_argument("--shadows", default="grid")
+    ap.add_argument("--il", default="hybrid")
+    ap.add_argument("--frames", type=int, default=300)
+    ap.add_argument("--rounds", type=int, default=5)
+    ap.add_argument("--depth", type=int, default=3)
+    ap.add_argument("--isolated", action="store_true")
+    ap.add_argument("--modes", default="recorded,replayed,builtin")
+    a = ap.parse_args(argv)
+    if a.tree:
+        sys.path.insert(0, a.tree)
+    import wgpu_il
+    from wgpu_il import Renderer
+    from wgpu_il.bench.options import resolve_scene_spec
+    from wgpu_il.frame import loop as frameloop
+    from wgpu_il.frame.pass_list import register_pass, unregister_pass
+    from wgpu_il.scenes.load import load_scene
+
+    spec = importlib.util.spec_from_file_location("add_pass", EXAMPLE)
+    example = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(example)  # registers IndirectSharePass
+    pass_cls = example.IndirectSharePass
+
+    print(f"# wgpu_il from {wgpu_il.__file__}", flush=True)
+    w, h = (int(v) for v in a.size.split("x"))
+    scene = load_scene(resolve_scene_spec(a.scene))
+    modes = a.modes.split(",")
+    renderers = {}
+    for mode in modes:
+        r = Renderer(w, h, il=a.il, shadows=a.shadows)
+        r.replay.enabled = mode != "recorded"
+        r.replay.check = False
+        renderers[mode] = r
+    if a.isolated:
+        for r in renderers.values():
+            r.device.queue.submit = lambda command_buffers: None
+        frameloop.map_for_reading = lambda buffer: None
+
+    def run(mode, n):
+        r = renderers[mode]
+        loop = frameloop.FrameLoop(r, depth=a.depth, read_image=False, recover="flag")
+        if not a.isolated:
+            return [f.cpu_ms for f in loop.run(scene, [None] * n)]
+        cpu = []
+        for _ in range(n):
+            cpu.append(loop.submit(scene).cpu_ms)
+            loop.pending.clear()
+        return cpu
+
+    results = {mode: [] for mode in modes}
+    replays = {mode: [] for mode in modes}
+    for _ in range(a.rounds):
+        for mode in modes:
+            builtin = mode == "builtin"
+            if builtin:
+                unregister_pass(pass_cls)
+            try:
+                r = renderers[mode]
+                run(mode, 2 * a.depth)  # warm: the pass list's change, the ring's buffers
+                before = r.replay.replayed
+                results[mode].append(statistics.median(run(mode, a.frames)))
+                replays[mode].append(r.replay.replayed - before)
+            finally:
+                if builtin:
+                    register_pass(pass_cls)
+    where = ", isolated" if a.isolated else ""
+    for mode in modes:
+        rounds = results[mode]
+        print(f"{a.scene} {a.size} il={a.il} shadows={a.shadows}{where} {mode:>8}: CPU ms per "
+              f"frame, median of {a.frames}, rounds: " + " ".join(f"{m:.3f}" for m in rounds)
+              + f"; median {statistics.median(rounds):.3f}; frames replayed per round "
+              + ",".join(map(str, replays[mode])), flush=True)
+
+
+if __name__ == "__main__":
+    main()
