@@ -457,3 +457,30 @@ def test_only_a_pass_that_says_so_is_replayed(example):
     Odd = type("Odd", (Sourced,), {"name": "odd", "outputs": (), "replayable": "yes"})
     with pytest.raises(SettingsError, match=r"Odd\.replayable must be True or False, got 'yes'"):
         register_pass(Odd)
+
+
+@replays
+def test_an_unhashable_replay_key_is_refused_in_one_line(example):
+    """A replay_key of a numpy array (a value the pass packs) raised numpy's "truth value of an
+    array is ambiguous" from inside the replay's key comparison; a list could change in place
+    after the key kept it. Refused with what to return instead."""
+    from wgpu_il import Renderer
+    from wgpu_il.frame.pass_list import register_pass, unregister_pass
+    from wgpu_il.scenes.builtins import builtin_scene
+
+    class Arrayed(_sourced(example)):
+        name, outputs = "arrayed_share", (Output("arrayed_share", "r32float", "full"),)
+        replayable = True
+
+        def replay_key(self, ctx):
+            return np.array([1.0, 2.0])
+
+    register_pass(Arrayed)
+    try:
+        r, scene = _replaying(Renderer(24, 20, **KW)), builtin_scene("cornell")
+        with pytest.raises(SettingsError, match=r"^Arrayed\.replay_key returned an unhashable "
+                                                r"ndarray: return a tuple of numbers"):
+            for _ in range(3):  # (a frame compares its key with the last one's)
+                r.render(scene, buffers=())
+    finally:
+        unregister_pass(Arrayed)

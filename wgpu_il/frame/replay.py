@@ -70,6 +70,7 @@ from __future__ import annotations
 
 import os
 
+from ..errors import SettingsError
 from ..lights.view_structures import builds_per_view
 from ..passes.blocked import BlockedLightPass, StructureBuildPass
 from ..passes.blocked_blur import BlockedBlurPass
@@ -259,6 +260,20 @@ class Recording:
         return grouped
 
 
+def _replay_key(p, ctx):
+    """An added pass's replay_key(ctx), refused unless hashable: the key is compared with `==`,
+    and a numpy array in it (a value the pass packs) raised numpy's "truth value of an array is
+    ambiguous" from inside the replay, and a list could change in place after it was kept."""
+    extra = p.replay_key(ctx)
+    try:
+        hash(extra)
+    except TypeError:
+        raise SettingsError(f"{type(p).__name__}.replay_key returned an unhashable "
+                            f"{type(extra).__name__}: return a tuple of numbers, strings or objects "
+                            f"(a numpy array as tuple(a.tolist()) or a.tobytes())") from None
+    return extra
+
+
 def _same_command(a, b) -> bool:
     if a[0] == "rbegin":  # the descriptor struct by what it was built from
         a, b = a[:3], b[:3]
@@ -339,7 +354,7 @@ class FrameReplay:
             if cls not in REPLAYABLE:
                 if not pass_list.replays(cls):
                     return None, None
-                state.append(p.replay_key(ctx))  # an added pass's own (it said so)
+                state.append(_replay_key(p, ctx))  # an added pass's own (it said so)
             elif cls is BlockedLightPass:
                 keep += (p.partial, p.stats)
                 state.append((p.chunk, id(p.partial), id(p.stats)))
