@@ -398,10 +398,9 @@ class Renderer(Closable):  # close(), `with Renderer(...) as r:` (core/threads.p
                                         (id(gpu_scene), gpu_scene.version))
         self._warn_budget(budget, self.settings)
         passes = self.active_passes()
-        for other in dict.fromkeys(plan.kinds[1:]):
-            if other is not kind:
-                self._light_kind = other
-                passes = passes + self.active_passes()
+        for other in plan.other_kinds:
+            self._light_kind = other
+            passes = passes + self.active_passes()
         self._light_kind = kind
         sizes = self._sizes()
         # the same passes, views and sizes as the last frame: every texture is there already
@@ -419,7 +418,7 @@ class Renderer(Closable):  # close(), `with Renderer(...) as r:` (core/threads.p
         uniforms = self.uniforms
         uniforms.begin()
         camera_offset = uniforms.add(self._views.camera(camera, s.width, s.height))
-        view_offsets = [uniforms.add(view[3]) for view in views]
+        view_offsets = uniforms.add_all([view[3] for view in views])
         camera_view, light_view = self._view_groups()
         ctx = FrameContext(
             gpu=self.gpu, settings=s, textures=self.textures, timer=self.timer, sizes=sizes,
@@ -573,7 +572,7 @@ class Renderer(Closable):  # close(), `with Renderer(...) as r:` (core/threads.p
     def readable_passes(self, ctx, passes) -> list:
         """The passes whose textures the frame of `ctx` can read back: `passes` and, when the
         frame has the emissive view, that view's (emissive.blocked_lowres)."""
-        view = next((c for c in ctx.light_views if c.emissive_view), None)
+        view = ctx.emissive_context
         return passes if view is None else self._with_emissive(passes, ctx.settings,
                                                                view.light_shadowed)
 

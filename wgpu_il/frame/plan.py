@@ -8,7 +8,8 @@ to list the emissive view's texture, so that the listing and the read-back agree
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
+from functools import cached_property
 
 from ..core.messages import warn
 from ..errors import SceneError
@@ -54,6 +55,8 @@ class LightPlan:
     kinds: tuple         # their lights.LightKind
     budget: LightBudget  # the punctual lights and, last, the emissive meshes when wanted
     emissive: bool       # the emissive view is recorded: wanted and within max_il_lights
+    #: the views' flags of the last set of views (_view_flags)
+    _memo: dict = field(default_factory=dict, compare=False, repr=False)
 
     @classmethod
     def of(cls, settings, scene, lights: list, emitters_have_area) -> LightPlan:
@@ -91,18 +94,32 @@ class LightPlan:
         first's: each at its uniform slot, with what the budget records for its light."""
         if len(views) == 1:  # the single-light frame: its context alone
             return [ctx]
-        members = self.view_members(views)
-        il = [m is not None and self.budget.casts_il_at(m) for m in members]
-        shadowed = [m is not None and self.budget.is_shadowed_at(m) for m in members]
-        il[0] = shadowed[0] = True  # the first light always gets everything (LightBudget)
+        il, shadowed = self._view_flags(views)
         thinning = view_thinning(ctx.settings, views, [
             a and b for a, b in zip(il, shadowed)] if shadows_on(ctx.settings) else [False] * len(views))
         ctx.trace_thinning = thinning[0]
-        return [ctx] + [
-            ctx.replace(light=view[0], light_kind=view[1], projection=view[2],
-                        light_offset=view_offsets[i], light_index=i, light_il=il[i],
-                        light_shadowed=shadowed[i], trace_thinning=thinning[i])
-            for i, view in enumerate(views) if i > 0]
+        return [ctx] + ctx.copies([
+            {"light": view[0], "light_kind": view[1], "projection": view[2],
+             "light_offset": view_offsets[i], "light_index": i, "light_il": il[i],
+             "light_shadowed": shadowed[i], "trace_thinning": thinning[i]}
+            for i, view in enumerate(views) if i > 0])
+
+    def _view_flags(self, views) -> tuple:
+        """Each view's (casts IL, is shadowed) lists, the first view's always true (LightBudget),
+        kept for the views' faces: the plan's lights and budget never change, so neither do
+        their views' flags while the views do not (a light's kind decides its views; a scene
+        of 1,500 views spent ~3 ms of every frame here, benchmarks/many_lights.py)."""
+        faces = tuple(view[2].face for view in views)
+        flags = self._memo.get(faces)
+        if flags is None:
+            members = self.view_members(views)
+            il = [m is not None and self.budget.casts_il_at(m) for m in members]
+            shadowed = [m is not None and self.budget.is_shadowed_at(m) for m in members]
+            il[0] = shadowed[0] = True  # the first light always gets everything (LightBudget)
+            flags = (il, shadowed)
+            self._memo.clear()  # one set of views at a time
+            self._memo[faces] = flags
+        return flags
 
     def view_members(self, views) -> list:
         """Each view's light as its position among the budget's members (None: UNLIT, no
@@ -124,11 +141,21 @@ class LightPlan:
         always. A member without direct light (the emissive meshes) is shadowed only by its
         traced indirect shadows, so without them (`indirect_shadows` False: shadows="off" or
         il="off") it is not counted as shadowed; a punctual light keeps its shadow map."""
-        budget, members = self.budget, self.view_members(views)
+        budget = self.budget
         shadowed = sum(indirect_shadows or has_direct_light(x) for x in budget.shadowed)
-        return (len(budget.lights), len(views), len(budget.il_lights),
-                1 + sum(m is not None and budget.casts_il_at(m) for m in members[1:]),
-                shadowed)
+        il_views = sum(self._view_flags(views)[0]) if len(views) > 1 else 1
+        return (len(budget.lights), len(views), len(budget.il_lights), il_views, shadowed)
+
+    @cached_property
+    def other_kinds(self) -> tuple:
+        """The frame's light kinds after the first light's, each once, in order (by identity:
+        the kinds are lights/kinds.py's; hashing a LightKind dataclass cost ~20 µs, each of a
+        frame's 1,000 lights every frame)."""
+        first, seen = self.kinds[0], {}
+        for kind in self.kinds[1:]:
+            if kind is not first:
+                seen.setdefault(id(kind), kind)
+        return tuple(seen.values())
 
 
 class LightPlans:

@@ -256,7 +256,7 @@ class FrameReplay:
         VPL source. Not with the emissive view (its own recording path), traced direct light,
         light-space structures (one per view, built in the loop) or light-view hooks."""
         if (not self.enabled or hooks or ctx.direct_bvh is not None or builds_per_view(ctx)
-                or any(c.emissive_view for c in contexts) or not replayable_encoder(encoder)):
+                or contexts[-1].emissive_view or not replayable_encoder(encoder)):
             return None, None
         key, keep = self._key(ctx, passes)
         if key is None:

@@ -53,6 +53,9 @@ class ViewUniforms:
         #: (light's kind and values, scene bounds, RSM and shadow map sizes) → [(projection,
         #: packed uniforms, view power)] per view, for the lights of the last frame
         self._lights: dict = {}
+        #: (the keys of the last frame's lights in order, its views, its lights): a frame of
+        #: the same lights with the same values gets the same list again (light_views)
+        self._last: tuple = ((), [], ())
         self._aspects_said: set = set()  # (camera aspect, width, height) warned of
 
     def camera(self, camera, width: int, height: int) -> bytes:
@@ -100,10 +103,17 @@ class ViewUniforms:
         with its version, so they are keyed by it, not by their bytes)."""
         box = geometry_version if geometry_version is not None else np.asarray(bounds).tobytes()
         sizes = (box, rsm_size, shadow_map_size, geometry_version)
+        keys = [(kind.key, value_key(light), sizes) for light, kind in zip(lights, kinds)]
+        last_keys, last_views, last_lights = self._last
+        if keys == last_keys and all(a is b for a, b in zip(lights, last_lights)):
+            # every light as the last frame had it (values, kinds, sizes, and the same light
+            # objects, which the views hold): its views again, not a look-up and a list of
+            # views per light (~4 ms of every frame of 1,000 lights on lavapipe,
+            # benchmarks/many_lights.py). The list is the caller's to read, not to change.
+            return last_views
         cache, self._lights = self._lights, {}
         views = []
-        for light, kind in zip(lights, kinds):
-            key = (kind.key, value_key(light), sizes)
+        for light, kind, key in zip(lights, kinds, keys):
             packed = cache.get(key) or self._lights.get(key)
             if packed is None:
                 # values no frame of this renderer has rendered: checked as the loader checks
@@ -116,4 +126,5 @@ class ViewUniforms:
                           for projection in kind.projections(light, bounds, rsm_size, near)]
             self._lights[key] = packed
             views += [(light, kind, *view) for view in packed]
+        self._last = (keys, views, tuple(lights))
         return views

@@ -139,6 +139,35 @@ class FrameUniforms:
             self.flush(self.device.queue)
         return offset
 
+    def add_all(self, raws) -> list[int]:
+        """add() of each of `raws` in order, their offsets: the same slots, with one growth of
+        the buffer at the end (nothing is recorded between them to bind the one outgrown).
+        Why: a frame's light views are added one slot each, and add() one by one cost ~1.5 µs
+        a view on lavapipe (2 ms of a frame of 1,500 views, benchmarks/many_lights.py)."""
+        data, found, order, ends = self.data, self._slots, self._order, self._ends
+        alignment, zeros, offsets, start = self.alignment, self._zeros, [], len(data)
+        for raw in raws:
+            offset = found.get(raw)
+            if offset is None:
+                offset = found[raw] = len(data)
+                order.append(raw)
+                data += raw
+                pad = -len(raw) % alignment
+                if pad:
+                    data += zeros[:pad]
+                ends.append(len(data))
+            offsets.append(offset)
+        end = len(data)
+        if end > self._capacity:
+            self._retired.append(self.buffer)
+            size = self._capacity
+            while size < end:
+                size *= 2
+            self.buffer = self._new_buffer(size)
+        if not self._open and end > start:  # as add(): new bytes outside a frame, written
+            self.flush(self.device.queue)
+        return offsets
+
     def add_slots(self, slots) -> bool:
         """add() of each of `slots` ((bytes, offset) in order, as slots_since gave them for a
         frame recorded before) at once, when each would land at its recorded offset: the first

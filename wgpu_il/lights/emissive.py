@@ -367,7 +367,8 @@ class EmissiveLight:
         """The view's trace pass, in a list, when frame `ctx` records it (an emissive view
         within max_shadowed_lights, indirect shadows on), else []: the checks after the frame
         ask it about its own invocations."""
-        if not any(c.emissive_view and c.light_shadowed for c in ctx.light_views):
+        view = ctx.emissive_context
+        if view is None or not view.light_shadowed:
             return []
         return [p for p in self.passes(ctx.settings) if isinstance(p, EmissiveBlockedPass)]
 
@@ -376,4 +377,5 @@ class EmissiveLight:
         emissive_vpls (sample_emissive_vpls places exactly that many), 0 without the view.
         From the frame's own settings, not `vpls`: a frame in flight is collected after later
         frames sampled theirs."""
-        return next((c.settings.emissive_vpls for c in ctx.light_views if c.emissive_view), 0)
+        view = ctx.emissive_context
+        return 0 if view is None else view.settings.emissive_vpls

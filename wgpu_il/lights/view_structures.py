@@ -61,6 +61,8 @@ class ViewStructures:
 def frame_structures(ctx) -> list:
     """The structure instances frame `ctx` builds and traces, view 0's first: one per light view
     casting IL for a light-space structure, else ctx.structure alone."""
+    if not builds_per_view(ctx):  # one structure every view traces (the views' copies of ctx's)
+        return [] if ctx.structure is None else [ctx.structure]
     views = ctx.light_views or (ctx,)
     return list({id(c.structure): c.structure for c in views
                  if c.structure is not None and (c is views[0] or traces_shadows(c))}.values())

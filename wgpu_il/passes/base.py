@@ -179,6 +179,15 @@ class FrameContext:
         self.other_views = views[1:] if views else None
 
     @property
+    def emissive_context(self) -> FrameContext | None:
+        """The frame's emissive view (lights/emissive.py), None without one: always the last
+        of its light views (Renderer.begin_frame appends it after the punctual ones), so not a
+        search of every view (a frame of 1,000 lights searched its views four times).
+        """
+        other = self.other_views
+        return other[-1] if other and other[-1].emissive_view else None
+
+    @property
     def full(self):
         return self.sizes["full"]
 
@@ -211,6 +220,22 @@ class FrameContext:
         new = copy.copy(self)
         new.__dict__.update(changes)
         return new
+
+    def copies(self, changes) -> list[FrameContext]:
+        """One shallow copy per dict of `changes` (replace's, without its field check per copy:
+        they are the light views' own fields, LightPlan.view_contexts). Why: copy.copy's
+        __reduce_ex__ cost ~8 µs a view on lavapipe, 12 ms of every frame of 1,500 light views
+        (benchmarks/many_lights.py)."""
+        if changes:
+            unknown = changes[0].keys() - self.__dataclass_fields__.keys()
+            if unknown:
+                raise TypeError(f"FrameContext has no field {', '.join(sorted(unknown))}")
+        cls, base, out = type(self), self.__dict__, []
+        for each in changes:
+            new = object.__new__(cls)
+            new.__dict__ = {**base, **each}
+            out.append(new)
+        return out
 
 
 def shadows_on(settings) -> bool:

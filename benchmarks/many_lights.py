@@ -1,0 +1,210 @@
+"""How the CPU side of a frame, and of loading a scene, scales with its number of lights: N
+punctual lights (a deterministic mix of spots, point lights and directional lights) in a tiny
+built-in scene, at each N the first frame's wall time, the steady CPU ms per frame of the
+pipelined loop (Frame.cpu_ms, as benchmarks/frame_cpu.py) and of render() (perf_counter around
+it), and the load time of a glTF file of the same scene and lights (KHR_lights_punctual,
+written by the exporter into a temp dir).
+
+    python benchmarks/many_lights.py [--counts 1,10,100,1000] [--size 32x24] [--scene cornell]
+        [--max-il-lights 4] [--max-shadowed-lights 4] [--frames 20] [--renders 5]
+        [--profile N] [--tree PATH] [--json OUT]
+
+Many lights are rendered with a light budget (the defaults: 4 lights cast IL and 4 are
+shadowed; the others are direct-only and unshadowed), as a scene of hundreds of lights would
+be: each IL light costs about a single-light frame. The pipelined CPU ms is wall time, and on
+lavapipe the frames in flight run on the same cores (it counts their preemption); the isolated
+CPU ms submits nothing (as benchmarks/frame_cpu_parts.py --isolated): the frame's own CPU
+work. `--profile N`: a cProfile of the isolated frames at N lights, top entries by own and
+cumulative time. `--tree` imports wgpu_il from another source tree (`git archive REV wgpu_il
+wgsl | tar -x -C DIR`): run before and after alternately (A B A B) on a shared machine.
+"""
+
+from __future__ import annotations
+
+import argparse
+import cProfile
+import io
+import json
+import math
+import os
+import pstats
+import statistics
+import sys
+import tempfile
+import time
+import warnings
+
+
+def make_lights(n: int, bounds=((-0.25, 0.05, -0.25), (0.25, 0.5, 0.25))):
+    """`n` lights, the same for every run: 8 in 10 spots, 1 in 10 point lights (six views
+    each), 1 in 10 directional lights, of small power each (their sum stays about one light's),
+    inside the cornell box's volume."""
+    import numpy as np
+
+    from wgpu_il import DirectionalLight, PointLight, SpotLight
+
+    rng = np.random.default_rng(1234)
+    lo, hi = (np.asarray(b, float) for b in bounds)
+    power = 1.0 / max(1, n) ** 0.5
+    lights = []
+    for i in range(n):
+        position = lo + (hi - lo) * rng.random(3)
+        color = 0.5 + 0.5 * rng.random(3)
+        kind = i % 10
+        if kind == 5:
+            lights.append(PointLight(position=position, color=color, intensity=0.05 * power,
+                                     range=float(1 + rng.random()), name=f"point{i}"))
+        elif kind == 9:
+            d = rng.normal(size=3)
+            d[1] = -abs(d[1]) - 0.5
+            lights.append(DirectionalLight(direction=d / np.linalg.norm(d), color=color,
+                                           intensity=0.3 * power, name=f"sun{i}"))
+        else:
+            target = rng.random(3) * 0.5 - 0.25
+            target[1] = 0.0
+            outer = math.radians(25 + 30 * rng.random())
+            lights.append(SpotLight(position=position, direction=target - position,
+                                    color=color, intensity=0.5 * power,
+                                    outer_cone_angle=outer, inner_cone_angle=0.6 * outer,
+                                    name=f"spot{i}"))
+    return lights
+
+
+def scene_with(base, lights):
+    import copy
+
+    scene = copy.copy(base)
+    scene.lights = list(lights)
+    return scene
+
+
+def measure(scene_name, n, size, settings, frames, renders, tmp):
+    from wgpu_il import Renderer
+    from wgpu_il.scenes.export import export_gltf
+    from wgpu_il.scenes.load import load_scene
+
+    try:
+        from wgpu_il.frame.loop import FrameLoop
+    except ImportError:  # a tree from before the folders
+        from wgpu_il.frameloop import FrameLoop
+
+    base = load_scene(scene_name)
+    scene = scene_with(base, make_lights(n))
+    path = os.path.join(tmp, f"lights{n}.gltf")
+    export_gltf(scene, path)
+    loads = []
+    for _ in range(3):
+        t0 = time.perf_counter()
+        loaded = load_scene(path)
+        loads.append((time.perf_counter() - t0) * 1e3)
+    assert len(loaded.lights) == n, (len(loaded.lights), n)
+    w, h = size
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # the budget's one warning: expected
+        t0 = time.perf_counter()
+        r = Renderer(w, h, **settings)
+        first = r.render(scene, buffers=(), read_image=False)
+        first_ms = (time.perf_counter() - t0) * 1e3
+        views = first.stats["light_views"]
+        walls = []
+        for _ in range(renders):
+            t0 = time.perf_counter()
+            r.render(scene, buffers=(), read_image=False)
+            walls.append((time.perf_counter() - t0) * 1e3)
+        loop = FrameLoop(r, depth=3, read_image=False, recover="flag")
+        cpu = [f.cpu_ms for f in loop.run(scene, [None] * frames)]
+        isolated = isolated_cpu(r, scene, frames)
+    return {"lights": n, "light_views": views, "load_ms": min(loads),
+            "first_frame_ms": first_ms, "render_ms": statistics.median(walls),
+            "frame_cpu_ms": statistics.median(cpu[3:] or cpu),
+            "isolated_cpu_ms": statistics.median(isolated)}
+
+
+def isolated_cpu(r, scene, frames, profiler=None):
+    """Frame.cpu_ms of `frames` frames of the pipelined loop with nothing submitted or mapped
+    (as benchmarks/frame_cpu_parts.py --isolated): no frame runs on lavapipe, on the same two
+    cores, while the next is recorded, so this is the frame's own CPU work. Leaves `r` unable
+    to submit: the last measurement of a renderer."""
+    try:
+        from wgpu_il.frame import loop as frameloop
+    except ImportError:
+        from wgpu_il import frameloop
+    loop = frameloop.FrameLoop(r, depth=3, read_image=False, recover="flag")
+    r.device.queue.submit = lambda command_buffers: None
+    frameloop.map_for_reading = lambda buffer: None
+    out = []
+    for i in range(frames + 2):
+        if profiler is not None and i == 2:
+            profiler.enable()
+        out.append(loop.submit(scene).cpu_ms)
+        loop.pending.clear()
+    if profiler is not None:
+        profiler.disable()
+    return out[2:]
+
+
+def profile(scene_name, n, size, settings, frames, top):
+    from wgpu_il import Renderer
+    from wgpu_il.scenes.load import load_scene
+
+    scene = scene_with(load_scene(scene_name), make_lights(n))
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        r = Renderer(*size, **settings)
+        r.render(scene, buffers=(), read_image=False)
+        prof = cProfile.Profile()
+        isolated_cpu(r, scene, frames, prof)
+    out = io.StringIO()
+    st = pstats.Stats(prof, stream=out)
+    st.sort_stats("tottime").print_stats(top)
+    st.sort_stats("cumulative").print_stats("wgpu_il", top)
+    return out.getvalue()
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--counts", default="1,10,100,1000")
+    ap.add_argument("--size", default="32x24")
+    ap.add_argument("--scene", default="cornell")
+    ap.add_argument("--max-il-lights", type=int, default=4)
+    ap.add_argument("--max-shadowed-lights", type=int, default=4)
+    ap.add_argument("--shadows", default="grid")
+    ap.add_argument("--rsm-size", type=int, default=64)
+    ap.add_argument("--frames", type=int, default=20)
+    ap.add_argument("--renders", type=int, default=5)
+    ap.add_argument("--profile", type=int, default=0, help="cProfile at this many lights")
+    ap.add_argument("--profile-frames", type=int, default=5)
+    ap.add_argument("--top", type=int, default=30)
+    ap.add_argument("--tree", default=None)
+    ap.add_argument("--json", default=None)
+    a = ap.parse_args(argv)
+    if a.tree:
+        sys.path.insert(0, os.path.abspath(a.tree))
+    import wgpu_il
+
+    size = tuple(int(v) for v in a.size.split("x"))
+    settings = dict(max_il_lights=a.max_il_lights, max_shadowed_lights=a.max_shadowed_lights,
+                    shadows=a.shadows, rsm_size=a.rsm_size)
+    print(f"# wgpu_il from {wgpu_il.__file__}; {a.scene} {a.size} {settings}", flush=True)
+    rows = []
+    with tempfile.TemporaryDirectory() as tmp:
+        if a.profile:
+            print(profile(a.scene, a.profile, size, settings, a.profile_frames, a.top), flush=True)
+            return
+        print("| lights | views | glTF load ms | first frame ms | render() ms | frame CPU ms "
+              "(pipelined) | frame CPU ms (isolated) |")
+        print("|---:|---:|---:|---:|---:|---:|---:|", flush=True)
+        for n in (int(v) for v in a.counts.split(",")):
+            row = measure(a.scene, n, size, settings, a.frames, a.renders, tmp)
+            rows.append(row)
+            print(f"| {n} | {row['light_views']} | {row['load_ms']:.1f} | "
+                  f"{row['first_frame_ms']:.0f} | {row['render_ms']:.1f} | "
+                  f"{row['frame_cpu_ms']:.2f} | {row['isolated_cpu_ms']:.2f} |", flush=True)
+    if a.json:
+        with open(a.json, "w") as f:
+            json.dump({"settings": settings, "size": a.size, "scene": a.scene,
+                       "rows": rows}, f, indent=1)
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,203 @@
+"""Frames of many lights (benchmarks/many_lights.py) keep the per-light work of a frame out of
+the frames whose lights did not change: the light views' list (ViewUniforms.light_views), their
+uniform slots at once (FrameUniforms.add_all), the views' budget flags (LightPlan._view_flags),
+the views' contexts (FrameContext.copies), the frame's other light kinds (LightPlan.other_kinds)
+and the emissive view as the last one (FrameContext.emissive_context). These pin that the image
+is what it was: many lights at once equal each alone summed, and a light edited between frames
+(in place, numbers or arrays; or replaced by an equal copy) renders as a fresh renderer does."""
+
+import math
+
+import numpy as np
+import pytest
+
+from wgpu_il.gpu.uniforms import SLOT_ALIGNMENT, FrameUniforms
+
+SMALL = dict(rsm_size=32, kernel=5, shadows="grid")
+
+
+def _lights(n):
+    """`n` lights of every kind (a point light every fifth: six views), deterministic."""
+    from wgpu_il import DirectionalLight, PointLight, SpotLight
+
+    rng = np.random.default_rng(7)
+    out = []
+    for i in range(n):
+        p = rng.random(3) * [0.5, 0.4, 0.5] + [-0.25, 0.1, -0.25]  # in the box
+        c = 0.5 + 0.5 * rng.random(3)
+        if i % 5 == 2:
+            out.append(PointLight(position=p, color=c, intensity=0.02, name=f"point{i}"))
+        elif i % 5 == 4:
+            out.append(DirectionalLight(direction=(rng.random() - 0.5, -1, rng.random() - 0.5),
+                                        color=c, intensity=0.1, name=f"sun{i}"))
+        else:
+            out.append(SpotLight(position=p, direction=(rng.random() - 0.5, -1, rng.random() - 0.5), color=c,
+                                 intensity=0.2, outer_cone_angle=math.radians(50),
+                                 inner_cone_angle=math.radians(30), name=f"spot{i}"))
+    return out
+
+
+def _direct(renderer, scene, lights):
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # the light budget's one warning
+        frame = renderer.render(scene, lights=lights, buffers=["direct", "hdr"])
+    return frame.buffers["direct"][..., :3], frame
+
+
+@pytest.mark.gpu
+def test_many_direct_only_lights_are_the_sum_of_each_alone():
+    """12 lights (3 point lights: 22 views) over both budgets: the direct light of all of them
+    at once equals each one's alone, summed (each view at its own uniform slot, kind and
+    flags), unshadowed beyond max_shadowed_lights as alone with max_shadowed_lights=1 is not:
+    alone, each light is the first and shadowed, so the lights beyond the budget are compared
+    against a renderer whose every light is unshadowed but the first."""
+    from wgpu_il import Renderer
+    from wgpu_il.scenes.builtins import make_cornell
+
+    scene, lights = make_cornell(), _lights(12)
+    budget = Renderer(32, 24, il="off", max_il_lights=2, max_shadowed_lights=3, **SMALL)
+    together, frame = _direct(budget, scene, lights)
+    assert frame.stats["lights"] == 12 and frame.stats["light_views"] == 22
+    assert frame.stats["shadowed_lights"] == 3
+    alone = Renderer(32, 24, il="off", **SMALL)
+    # a light beyond the shadow budget: lit as the second light of a frame whose first is dark
+    from wgpu_il import DirectionalLight
+
+    dark = DirectionalLight(direction=(0, -1, 0), intensity=0.0, name="dark")
+    unshadowed = Renderer(32, 24, il="off", max_shadowed_lights=1, **SMALL)
+    summed, lit = np.zeros_like(together), 0
+    for i, light in enumerate(lights):
+        if i < 3:
+            part = _direct(alone, scene, [light])[0]
+        else:
+            part = _direct(unshadowed, scene, [dark, light])[0]
+        lit += part.max() > 0  # (a spot low by the back wall lights what the camera can't see)
+        summed += part
+    assert lit >= 9 and lit < 12 or lit == 12, lit  # most lights show: the test can fail
+    rel = np.abs(together - summed).max() / summed.max()
+    assert rel < 1e-5, rel
+
+
+@pytest.mark.gpu
+@pytest.mark.parametrize("edit", ["intensity", "position in place", "color in place",
+                                  "equal copy", "kind", "order"])
+def test_a_light_changed_between_frames_is_rendered(edit):
+    """The same renderer, frame after frame of the same 9 lights, then one edited: the next frame
+    is a fresh renderer's of the edited lights (the light views' list is kept only while every
+    light has its values, kind and identity of the last frame)."""
+    import copy
+
+    from wgpu_il import PointLight, Renderer
+    from wgpu_il.scenes.builtins import make_cornell
+
+    scene, lights = make_cornell(), _lights(9)
+    settings = dict(max_il_lights=2, max_shadowed_lights=2, **SMALL)
+    r = Renderer(32, 24, **settings)
+    before = [_direct(r, scene, lights)[1].buffers["hdr"] for _ in range(2)]
+    np.testing.assert_array_equal(before[0], before[1])
+    spot = lights[6]  # beyond both budgets: direct-only, unshadowed; it lights the floor
+    if edit == "intensity":
+        spot.intensity *= 4
+    elif edit == "position in place":
+        spot.position[1] -= 0.2  # the same array object, new values
+    elif edit == "color in place":
+        spot.color[:] = (1.0, 0.1, 0.1)
+    elif edit == "equal copy":
+        lights[6] = copy.deepcopy(spot)
+    elif edit == "kind":
+        lights[6] = PointLight(position=spot.position.copy(), intensity=0.5, name="now a point")
+    else:
+        lights[3], lights[6] = lights[6], lights[3]
+    got, frame = _direct(r, scene, lights)
+    want, fresh = _direct(Renderer(32, 24, **settings), scene, lights)
+    assert frame.stats["light_views"] == fresh.stats["light_views"]
+    np.testing.assert_array_equal(got, want)
+    np.testing.assert_array_equal(frame.buffers["hdr"], fresh.buffers["hdr"])
+    if edit != "equal copy":
+        assert not np.array_equal(frame.buffers["hdr"], before[0])  # the edit shows
+
+
+@pytest.mark.gpu
+def test_the_pipelined_loop_picks_up_a_light_edited_between_frames():
+    """frames(): the lights edited between two requests (the loop records frame i+1 while frame
+    i is in flight) render as a fresh renderer's frame of them."""
+    from wgpu_il import Renderer
+    from wgpu_il.scenes.builtins import make_cornell
+
+    scene = make_cornell()
+    scene.lights = _lights(8)
+    settings = dict(max_il_lights=2, max_shadowed_lights=2, **SMALL)
+    r = Renderer(32, 24, **settings)
+
+    def requests():
+        for i in range(4):
+            if i == 2:
+                scene.lights[6].intensity *= 3  # a direct-only, unshadowed light
+                scene.lights[6].position[0] += 0.1
+            yield None
+
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        frames = list(r.frames(scene, requests(), buffers=["direct"]))
+        want = Renderer(32, 24, **settings).render(scene, buffers=["direct"])
+    np.testing.assert_array_equal(frames[1].buffers["direct"], frames[0].buffers["direct"])
+    assert not np.array_equal(frames[2].buffers["direct"], frames[1].buffers["direct"])
+    np.testing.assert_array_equal(frames[3].buffers["direct"], want.buffers["direct"])
+
+
+def test_light_views_are_kept_only_while_every_light_is_the_same():
+    from wgpu_il.frame.view_uniforms import ViewUniforms
+    from wgpu_il.lights.kinds import light_kind
+
+    lights = _lights(6)
+    kinds = [light_kind(x) for x in lights]
+    views = ViewUniforms()
+    bounds = np.array([[-1, 0, -1], [1, 1, 1]], np.float32)
+    first = views.light_views(lights, kinds, bounds, 32, 64)
+    assert len(first) == 5 + 6
+    assert views.light_views(lights, kinds, bounds, 32, 64) is first
+    lights[0].position[0] += 0.25  # in place: the same object, new values
+    moved = views.light_views(lights, kinds, bounds, 32, 64)
+    assert moved is not first and moved[0][3] != first[0][3]
+    assert moved[1:] == first[1:]
+    assert views.light_views(lights, kinds, bounds, 32, 128) is not moved  # a new size
+    import copy
+
+    again = views.light_views(lights, kinds, bounds, 32, 128)
+    twin = copy.deepcopy(lights[1])
+    swapped = views.light_views([lights[0], twin, *lights[2:]], kinds, bounds, 32, 128)
+    assert swapped is not again and swapped[1][0] is twin  # the views name the frame's lights
+
+
+def test_add_all_is_add_one_by_one(gpu):
+    """add_all: the offsets and bytes of add() of each in turn, equal slots once, one growth
+    past the capacity (both buffers written at flush), and outside a frame a write at once."""
+    d = gpu.device
+    raws = [np.full(n, v, np.float32).tobytes() for n, v in
+            ((52, 1.0), (4, 2.0), (52, 1.0), (4, 3.0), (64, 4.0), (4, 2.0))]
+    one = FrameUniforms(d, initial_bytes=2 * SLOT_ALIGNMENT)
+    bulk = FrameUniforms(d, initial_bytes=2 * SLOT_ALIGNMENT)
+    for u in (one, bulk):
+        u.begin()
+        u.add(raws[1])
+    expected = [one.add(raw) for raw in raws]
+    old = bulk.buffer
+    assert bulk.add_all(raws) == expected
+    assert bytes(bulk.data) == bytes(one.data) and bulk.mark() == one.mark()
+    assert bulk.slots_since(0) == one.slots_since(0)
+    assert bulk.capacity == one.capacity and bulk.buffer is not old and bulk.outgrown
+    bulk.flush(d.queue)
+    assert bulk.writes == 2  # the new buffer and the outgrown one's part
+    assert d.queue.read_buffer(bulk.buffer)[:len(bulk.data)] == bytes(bulk.data)
+    one.flush(d.queue)
+    new = np.full(4, 9.0, np.float32).tobytes()
+    assert bulk.add_all([raws[0]]) == [expected[0]] and bulk.writes == 2  # found: no write
+    writes = one.writes
+    assert bulk.add_all([new]) == [one.add(new)]  # new bytes: written at once, as add() does
+    assert bulk.writes - 2 == one.writes - writes > 0
+    offset = bulk.slots_since(0)[-1][1]
+    assert d.queue.read_buffer(bulk.buffer)[offset:offset + 16] == new
