@@ -123,23 +123,28 @@ def measure(scene_name, n, size, settings, frames, renders, tmp):
 def isolated_cpu(r, scene, frames, profiler=None):
     """Frame.cpu_ms of `frames` frames of the pipelined loop with nothing submitted or mapped
     (as benchmarks/frame_cpu_parts.py --isolated): no frame runs on lavapipe, on the same two
-    cores, while the next is recorded, so this is the frame's own CPU work. Leaves `r` unable
-    to submit: the last measurement of a renderer."""
+    cores, while the next is recorded, so this is the frame's own CPU work. The frames it
+    records are never run: the last measurement of a renderer."""
     try:
         from wgpu_il.frame import loop as frameloop
     except ImportError:
         from wgpu_il import frameloop
     loop = frameloop.FrameLoop(r, depth=3, read_image=False, recover="flag")
-    r.device.queue.submit = lambda command_buffers: None
+    queue, mapping = r.device.queue, frameloop.map_for_reading
+    queue.submit = lambda command_buffers: None  # the device is every renderer's: put back
     frameloop.map_for_reading = lambda buffer: None
     out = []
-    for i in range(frames + 2):
-        if profiler is not None and i == 2:
-            profiler.enable()
-        out.append(loop.submit(scene).cpu_ms)
-        loop.pending.clear()
-    if profiler is not None:
-        profiler.disable()
+    try:
+        for i in range(frames + 2):
+            if profiler is not None and i == 2:
+                profiler.enable()
+            out.append(loop.submit(scene).cpu_ms)
+            loop.pending.clear()
+    finally:
+        if profiler is not None:
+            profiler.disable()
+        del queue.submit  # the class's again
+        frameloop.map_for_reading = mapping
     return out[2:]
 
 

@@ -201,3 +201,21 @@ def test_add_all_is_add_one_by_one(gpu):
     assert bulk.writes - 2 == one.writes - writes > 0
     offset = bulk.slots_since(0)[-1][1]
     assert d.queue.read_buffer(bulk.buffer)[offset:offset + 16] == new
+
+
+def test_look_at_cross_products_are_numpys_bit_for_bit():
+    """scene._cross (look_at_matrix's, every light view packed) is np.cross to the bit: the
+    light views' matrices, and so the image, are what they were."""
+    from wgpu_il.scene import _cross, _normalized, look_at_matrix
+
+    rng = np.random.default_rng(3)
+    for _ in range(2000):
+        a = rng.normal(size=3) * 10.0 ** rng.integers(-6, 7)
+        b = rng.normal(size=3) * 10.0 ** rng.integers(-6, 7)
+        assert np.array_equal(_cross(a, b), np.cross(a, b))
+    m = look_at_matrix((0.1, 0.5, 0.2), (0.3, 0.0, -0.1))
+    forward = _normalized(np.array([0.3, 0.0, -0.1]) - [0.1, 0.5, 0.2], "forward")
+    right = np.cross(forward, [0.0, 1.0, 0.0])
+    right /= np.linalg.norm(right)
+    np.testing.assert_array_equal(m[:3, 0], right)
+    np.testing.assert_array_equal(m[:3, 1], np.cross(right, forward))
