@@ -7,15 +7,18 @@ written by the exporter into a temp dir).
 
     python benchmarks/many_lights.py [--counts 1,10,100,1000] [--size 32x24] [--scene cornell]
         [--max-il-lights 4] [--max-shadowed-lights 4] [--frames 20] [--renders 5]
-        [--profile N] [--tree PATH] [--json OUT]
+        [--clock thread|wall] [--profile N] [--tree PATH] [--json OUT]
 
 Many lights are rendered with a light budget (the defaults: 4 lights cast IL and 4 are
 shadowed; the others are direct-only and unshadowed), as a scene of hundreds of lights would
-be: each IL light costs about a single-light frame. The pipelined CPU ms is wall time, and on
-lavapipe the frames in flight run on the same cores (it counts their preemption); the isolated
-CPU ms submits nothing (as benchmarks/frame_cpu_parts.py --isolated): the frame's own CPU
-work. `--profile N`: a cProfile of the isolated frames at N lights, top entries by own and
-cumulative time. `--tree` imports wgpu_il from another source tree (`git archive REV wgpu_il
+be: each IL light costs about a single-light frame. The frame CPU ms are Frame.cpu_ms in this
+thread's CPU time (`--clock thread`, the default; `wall` as the loop takes it): on lavapipe the
+frames in flight run on the same cores, and on a shared host other jobs, and wall time counts
+their preemption of the recording. Pipelined: frames through FrameLoop; isolated: nothing
+submitted (as benchmarks/frame_cpu_parts.py --isolated), the frame's own CPU work. The first
+frame and render() are wall time, with this thread's CPU time in brackets (lavapipe's threads,
+the GPU's work, not counted). `--profile N`: a cProfile of the isolated frames at N lights,
+top entries by own and cumulative time. `--tree` imports wgpu_il from another source tree (`git archive REV wgpu_il
 wgsl | tar -x -C DIR`): run before and after alternately (A B A B) on a shared machine.
 """
 
@@ -101,21 +104,24 @@ def measure(scene_name, n, size, settings, frames, renders, tmp):
     w, h = size
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # the budget's one warning: expected
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.thread_time()
         r = Renderer(w, h, **settings)
         first = r.render(scene, buffers=(), read_image=False)
         first_ms = (time.perf_counter() - t0) * 1e3
+        first_thread_ms = (time.thread_time() - c0) * 1e3
         views = first.stats["light_views"]
-        walls = []
+        walls, threads = [], []
         for _ in range(renders):
-            t0 = time.perf_counter()
+            t0, c0 = time.perf_counter(), time.thread_time()
             r.render(scene, buffers=(), read_image=False)
             walls.append((time.perf_counter() - t0) * 1e3)
+            threads.append((time.thread_time() - c0) * 1e3)
         loop = FrameLoop(r, depth=3, read_image=False, recover="flag")
         cpu = [f.cpu_ms for f in loop.run(scene, [None] * frames)]
         isolated = isolated_cpu(r, scene, frames)
     return {"lights": n, "light_views": views, "load_ms": min(loads),
-            "first_frame_ms": first_ms, "render_ms": statistics.median(walls),
+            "first_frame_ms": first_ms, "first_frame_thread_ms": first_thread_ms,
+            "render_ms": statistics.median(walls), "render_thread_ms": statistics.median(threads),
             "frame_cpu_ms": statistics.median(cpu[3:] or cpu),
             "isolated_cpu_ms": statistics.median(isolated)}
 
@@ -182,33 +188,44 @@ def main(argv=None):
     ap.add_argument("--top", type=int, default=30)
     ap.add_argument("--tree", default=None)
     ap.add_argument("--json", default=None)
+    ap.add_argument("--clock", choices=("wall", "thread"), default="thread")
     a = ap.parse_args(argv)
     if a.tree:
         sys.path.insert(0, os.path.abspath(a.tree))
     import wgpu_il
+    if a.clock == "thread":  # Frame.cpu_ms in this thread's CPU time (benchmarks/frame_cpu.py)
+        import types
+
+        try:
+            from wgpu_il.frame import loop as frameloop
+        except ImportError:
+            from wgpu_il import frameloop
+        frameloop.time = types.SimpleNamespace(perf_counter=time.thread_time)
 
     size = tuple(int(v) for v in a.size.split("x"))
     settings = dict(max_il_lights=a.max_il_lights, max_shadowed_lights=a.max_shadowed_lights,
                     shadows=a.shadows, rsm_size=a.rsm_size)
-    print(f"# wgpu_il from {wgpu_il.__file__}; {a.scene} {a.size} {settings}", flush=True)
+    print(f"# wgpu_il from {wgpu_il.__file__}; {a.scene} {a.size} {settings}; frame CPU in "
+          f"{a.clock} time", flush=True)
     rows = []
     with tempfile.TemporaryDirectory() as tmp:
         if a.profile:
             print(profile(a.scene, a.profile, size, settings, a.profile_frames, a.top), flush=True)
             return
-        print("| lights | views | glTF load ms | first frame ms | render() ms | frame CPU ms "
-              "(pipelined) | frame CPU ms (isolated) |")
+        print("| lights | views | glTF load ms | first frame ms (thread) | render() ms (thread) "
+              "| frame CPU ms, pipelined | frame CPU ms, isolated |")
         print("|---:|---:|---:|---:|---:|---:|---:|", flush=True)
         for n in (int(v) for v in a.counts.split(",")):
             row = measure(a.scene, n, size, settings, a.frames, a.renders, tmp)
             rows.append(row)
             print(f"| {n} | {row['light_views']} | {row['load_ms']:.1f} | "
-                  f"{row['first_frame_ms']:.0f} | {row['render_ms']:.1f} | "
+                  f"{row['first_frame_ms']:.0f} ({row['first_frame_thread_ms']:.0f}) | "
+                  f"{row['render_ms']:.1f} ({row['render_thread_ms']:.1f}) | "
                   f"{row['frame_cpu_ms']:.2f} | {row['isolated_cpu_ms']:.2f} |", flush=True)
     if a.json:
         with open(a.json, "w") as f:
             json.dump({"settings": settings, "size": a.size, "scene": a.scene,
-                       "rows": rows}, f, indent=1)
+                       "clock": a.clock, "rows": rows}, f, indent=1)
 
 
 if __name__ == "__main__":

@@ -219,3 +219,26 @@ def test_look_at_cross_products_are_numpys_bit_for_bit():
     right /= np.linalg.norm(right)
     np.testing.assert_array_equal(m[:3, 0], right)
     np.testing.assert_array_equal(m[:3, 1], np.cross(right, forward))
+
+
+def test_the_budget_warning_of_many_lights_stays_one_line():
+    """1,000 lights over both budgets: the one warning names the first six of each and how
+    many more (and the emissive meshes, last, by their own words), so both sentences fit a
+    message line (messages.MAX_LINE). Named in full, 996 names made a 10 kB warning whose
+    CLI line, cut at MAX_LINE, lost the max_shadowed_lights sentence."""
+    from wgpu_il.core.messages import MAX_LINE, one_line
+    from wgpu_il.lights.budget import LightBudget
+    from wgpu_il.lights.emissive import EMISSIVE_MESHES
+    from wgpu_il.settings import RenderSettings
+
+    lights = _lights(1000)
+    lights[7].name = "a light whose name goes on and on " * 4
+    s = RenderSettings(max_il_lights=4, max_shadowed_lights=2)
+    message = LightBudget.of(s, lights, EMISSIVE_MESHES).message(s)
+    assert len(message) <= MAX_LINE and one_line(message) == message
+    long = "a light whose name goes on and on a lig…"  # its first 39 characters
+    assert message == (
+        "max_il_lights=4: 997 of 1001 lights are lit directly only (no indirect light): sun4, "
+        f"spot5, spot6, {long}, spot8, sun9, emissive meshes (seen, lighting nothing) and 990 "
+        "more; max_shadowed_lights=2: 998 of 1001 lights are lit without shadows (no shadow "
+        f"map, no indirect shadows): point2, spot3, sun4, spot5, spot6, {long} and 992 more")

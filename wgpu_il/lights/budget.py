@@ -18,14 +18,29 @@ def among(light, lights) -> bool:
     return any(light is each for each in lights)
 
 
+#: lights named at most, and characters of a name, per budget sentence (as the glTF loader's
+#: warning: scenes/gltf_lights.py): the message stays one line within messages.MAX_LINE however
+#: many lights a frame has. 996 lights named made a 10 kB warning, and the CLI's line, cut at
+#: MAX_LINE, lost the max_shadowed_lights sentence after it.
+NAMED, NAME_CHARS = 6, 40
+
+
 def light_names(lights, note: str | None = None) -> str:
-    """The lights by name; with `note`, each one's own words for it (an attribute) in brackets."""
+    """The lights by name, the first NAMED of them and any later one with its own words (the
+    emissive meshes), then how many more; with `note`, each one's own words for it (an
+    attribute) in brackets."""
+    def words(each):
+        return getattr(each, note, None) if note else None
+
     def name(each):
         text = getattr(each, "name", "") or type(each).__name__
-        words = getattr(each, note, None) if note else None
-        return f"{text} ({words})" if words else text
+        if len(text) > NAME_CHARS:
+            text = text[:NAME_CHARS - 1] + "…"
+        return f"{text} ({words(each)})" if words(each) else text
 
-    return ", ".join(map(name, lights))
+    shown = [each for i, each in enumerate(lights) if i < NAMED or words(each)]
+    more = len(lights) - len(shown)
+    return ", ".join(map(name, shown)) + (f" and {more} more" if more > 0 else "")
 
 
 def has_direct_light(light) -> bool:
