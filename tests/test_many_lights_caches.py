@@ -204,9 +204,10 @@ def test_add_all_is_add_one_by_one(gpu):
 
 
 def test_look_at_cross_products_are_numpys_bit_for_bit():
-    """scene._cross (look_at_matrix's, every light view packed) is np.cross to the bit: the
+    """core.arrays.cross3 (look_at_matrix's, every light view packed) is np.cross to the bit: the
     light views' matrices, and so the image, are what they were."""
-    from wgpu_il.scene import _cross, _normalized, look_at_matrix
+    from wgpu_il.core.arrays import cross3 as _cross
+    from wgpu_il.scene import _normalized, look_at_matrix
 
     rng = np.random.default_rng(3)
     for _ in range(2000):

@@ -17,7 +17,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .core.arrays import MESH_ARRAYS, own_array
+from .core.arrays import MESH_ARRAYS, cross3, own_array
 from .errors import SceneError
 
 
@@ -390,15 +390,6 @@ def vertex_normals(positions: np.ndarray, indices: np.ndarray) -> np.ndarray:
     return normals.astype(np.float32)
 
 
-def _cross(a, b) -> np.ndarray:
-    """np.cross of two 3-vectors, the same products and differences (the same bits) without
-    its axis handling: ~15 µs a call on lavapipe's host, two a light view packed (a frame of
-    1,000 new or moving lights packs 1,500 views, benchmarks/many_lights.py)."""
-    a0, a1, a2 = a.tolist()
-    b0, b1, b2 = b.tolist()
-    return np.array([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0])
-
-
 def look_at_matrix(eye, target, up=(0.0, 1.0, 0.0)) -> np.ndarray:
     """World-from-local matrix of an object at `eye` whose −Z axis points at `target`."""
     eye = _vec3(eye, "eye")
@@ -406,9 +397,9 @@ def look_at_matrix(eye, target, up=(0.0, 1.0, 0.0)) -> np.ndarray:
     up = _normalized(up, "up")
     if abs(float(np.dot(forward, up))) > 0.999:  # looking along up: pick another up
         up = np.array([0.0, 0.0, -1.0]) if abs(forward[2]) < 0.9 else np.array([1.0, 0.0, 0.0])
-    right = _cross(forward, up)
+    right = cross3(forward, up)
     right /= np.linalg.norm(right)
-    true_up = _cross(right, forward)
+    true_up = cross3(right, forward)
     m = np.eye(4)
     m[:3, 0], m[:3, 1], m[:3, 2], m[:3, 3] = right, true_up, -forward, eye
     return m

@@ -58,3 +58,13 @@ def own_array(a: np.ndarray, given=None) -> np.ndarray:
             freeze(given)
         freeze(a)  # (a conversion's temporary, which `a` may view, has no other holder)
     return a
+
+
+def cross3(a, b) -> np.ndarray:
+    """np.cross of two 3-vectors, the same products and differences (the same bits) without
+    its axis handling: 35 → 1.3 µs a call on lavapipe's host; scene.look_at_matrix makes two a
+    light view packed, and a frame of 1,000 new or moving lights packs 1,500 views
+    (benchmarks/many_lights.py)."""
+    a0, a1, a2 = a.tolist()
+    b0, b1, b2 = b.tolist()
+    return np.array([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0])
