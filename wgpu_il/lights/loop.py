@@ -97,17 +97,15 @@ def light_view_passes(renderer, contexts) -> list:
     """Every pass instance a frame of several light views records (record_light_views): each
     of its light kinds' active passes, the light sum, and the unshadowed direct light of a view
     over the shadow budget; what FrameReplay.views_key keys a replay by."""
-    kinds, unshadowed = {}, set()  # one walk over the views (a frame may have thousands)
+    kinds = {}
     for c in contexts:
         kinds.setdefault(c.light_kind.key, c.light_kind)
-        if not c.light_shadowed:
-            unshadowed.add(id(c.light_kind))
     saved, passes = renderer._light_kind, []
     try:
         for kind in kinds.values():
             renderer._light_kind = kind
             passes += renderer.active_passes()
-            if id(kind) in unshadowed:
+            if any(not c.light_shadowed and c.light_kind is kind for c in contexts):
                 passes.append(renderer._instance(UnshadowedDirectPass))
     finally:
         renderer._light_kind = saved
