@@ -109,10 +109,13 @@ def test_a_light_changed_between_frames_is_rendered(edit):
     elif edit == "kind":
         lights[6] = PointLight(position=spot.position.copy(), intensity=0.5, name="now a point")
     else:
-        lights[3], lights[6] = lights[6], lights[3]
+        # a spot within both budgets trades places with the point light beyond them: as many
+        # views, six of them casting IL now and not one (the views' flags follow the faces)
+        lights[1], lights[2] = lights[2], lights[1]
     got, frame = _direct(r, scene, lights)
     want, fresh = _direct(Renderer(32, 24, **settings), scene, lights)
-    assert frame.stats["light_views"] == fresh.stats["light_views"]
+    for stat in ("lights", "light_views", "il_lights", "shadowed_lights"):
+        assert frame.stats[stat] == fresh.stats[stat], stat
     np.testing.assert_array_equal(got, want)
     np.testing.assert_array_equal(frame.buffers["hdr"], fresh.buffers["hdr"])
     if edit != "equal copy":
