@@ -246,3 +246,21 @@ def test_the_budget_warning_of_many_lights_stays_one_line():
         f"spot5, spot6, {long}, spot8, sun9, emissive meshes (seen, lighting nothing) and 990 "
         "more; max_shadowed_lights=2: 998 of 1001 lights are lit without shadows (no shadow "
         f"map, no indirect shadows): point2, spot3, sun4, spot5, spot6, {long} and 992 more")
+
+
+def test_lights_left_out_of_many_are_named_in_one_line():
+    """--lights 4 of 1,000: the warning names the first six left out and how many more, and
+    keeps its fix (--lights all) within the line the CLI prints (messages.MAX_LINE)."""
+    from wgpu_il.core.messages import MAX_LINE
+    from wgpu_il.scenes.builtins import make_cornell
+    from wgpu_il.scenes.load import choose_lights
+
+    scene = make_cornell()
+    scene.lights = _lights(1000)
+    with pytest.warns(UserWarning) as caught:
+        choose_lights(scene, "4")
+    (message,) = [str(w.message) for w in caught]
+    assert len(scene.lights) == 4 and len(message) <= MAX_LINE
+    assert message == ("rendering 4 of the scene's 1000 lights (--lights 4); not rendered: sun4, "
+                       "spot5, spot6, point7, spot8, sun9 and 990 more (--lights all renders "
+                       "every one)")

@@ -151,9 +151,12 @@ def choose_lights(scene: Scene, choice: str | None = None, given: int = 0) -> Sc
     dropped = scene.lights[keep:]
     if dropped and choice is not None:
         from ..core.messages import warn
+        from ..lights.budget import light_names
 
         why = f"--lights {choice}"
-        names = ", ".join(getattr(each, "name", "") or type(each).__name__ for each in dropped)
+        # the first six and how many more (light_names): every name of a file of 1,000 lights
+        # made a line the CLI cut at 600 characters, the fix at its end with it
+        names = light_names(dropped)
         of = (f"{len(scene.lights)} lights{_given_first(given, len(scene.lights))}" if given
               else f"the scene's {len(scene.lights)} lights")
         warn(f"rendering {keep} of {of} ({why}); "
