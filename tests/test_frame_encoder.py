@@ -167,7 +167,10 @@ def test_passes_past_the_query_set_limit_are_counted_and_said_once(monkeypatch):
     monkeypatch.setattr(GpuTimer, "LIMIT_PASSES", GpuTimer.MAX_PASSES)  # 256 < the 300 wanted
     scene, lights, r = four_point_lights()
     assert r.render(scene, buffers=()).stats["untimed_passes"] == 0  # one spot: all timed
-    with pytest.warns(UserWarning, match=r"records 300 timed passes .* last 44 are untimed"):
+    # the fix names fewer lights too: 1,000 lights beyond both budgets still record ~3,000
+    # passes, and a lower budget alone could not time them (benchmarks/many_lights.py)
+    with pytest.warns(UserWarning, match=r"records 300 timed passes .* last 44 are untimed.* "
+                                         r"or render fewer lights \(--lights N\)"):
         frame = r.render(scene, lights=lights, buffers=())
     assert frame.stats["untimed_passes"] == 44 and len(r.timer.names) == 256
     with warnings.catch_warnings():

@@ -231,7 +231,9 @@ class GpuTimer:
                     f"a frame records {self._wanted} timed passes and a timestamp query set "
                     f"holds {self.LIMIT_PASSES}: the last {self.untimed} are untimed, so its GPU "
                     "ms cover only the timed ones (Frame.stats['untimed_passes']); lower the "
-                    "light budget (max_shadowed_lights, max_il_lights) to time them all")
+                    "light budget (max_shadowed_lights, max_il_lights) or render fewer lights "
+                    "(--lights N) to time them all: a light view beyond both budgets still "
+                    "records two (its direct light and its sum)")
             return False
         while self.max_passes < min(self._wanted, self.LIMIT_PASSES):
             self.max_passes *= 2
