@@ -17,7 +17,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .core.arrays import MESH_ARRAYS, own_array
+from .core.arrays import MESH_ARRAYS, cross3, own_array
 from .errors import SceneError
 
 
@@ -397,9 +397,9 @@ def look_at_matrix(eye, target, up=(0.0, 1.0, 0.0)) -> np.ndarray:
     up = _normalized(up, "up")
     if abs(float(np.dot(forward, up))) > 0.999:  # looking along up: pick another up
         up = np.array([0.0, 0.0, -1.0]) if abs(forward[2]) < 0.9 else np.array([1.0, 0.0, 0.0])
-    right = np.cross(forward, up)
+    right = cross3(forward, up)
     right /= np.linalg.norm(right)
-    true_up = np.cross(right, forward)
+    true_up = cross3(right, forward)
     m = np.eye(4)
     m[:3, 0], m[:3, 1], m[:3, 2], m[:3, 3] = right, true_up, -forward, eye
     return m
