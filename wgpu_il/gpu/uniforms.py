@@ -127,17 +127,21 @@ class FrameUniforms:
             data += self._zeros[:pad]
         end = len(data)
         self._ends.append(end)
+        self._grow_to(end)
+        if not self._open:
+            self.flush(self.device.queue)
+        return offset
+
+    def _grow_to(self, end: int) -> None:
+        """A buffer of at least `end` bytes (doubling). The commands recorded so far bind the
+        old buffer with offsets inside it: it is written too at flush (its part), and a new
+        bind-group generation binds the new one."""
         if end > self._capacity:
-            # the commands recorded so far bind the old buffer with offsets inside it: it is
-            # written too at flush (its part), and a new bind-group generation binds the new one
             self._retired.append(self.buffer)
             size = self._capacity
             while size < end:
                 size *= 2
             self.buffer = self._new_buffer(size)
-        if not self._open:
-            self.flush(self.device.queue)
-        return offset
 
     def add_all(self, raws) -> list[int]:
         """add() of each of `raws` in order, their offsets: the same slots, with one growth of
@@ -158,12 +162,7 @@ class FrameUniforms:
                 ends.append(len(data))
             offsets.append(offset)
         end = len(data)
-        if end > self._capacity:
-            self._retired.append(self.buffer)
-            size = self._capacity
-            while size < end:
-                size *= 2
-            self.buffer = self._new_buffer(size)
+        self._grow_to(end)
         if not self._open and end > start:  # as add(): new bytes outside a frame, written
             self.flush(self.device.queue)
         return offsets
