@@ -76,6 +76,7 @@ from ..passes.blocked import BlockedLightPass, StructureBuildPass
 from ..passes.blocked_blur import BlockedBlurPass
 from ..passes.composite import CompositePass
 from ..passes.direct import DirectLightPass, UnshadowedDirectPass
+from ..passes.direct_batch import DirectBatchPass
 from ..passes.far_field import FarFieldPass, FarUpsamplePass, FarVplMapPass, NearUpsamplePass
 from ..passes.gbuffer import GBufferPass
 from ..passes.indirect import IndirectLightPass
@@ -97,8 +98,9 @@ REPLAYABLE = frozenset((
     BilateralUpsamplePass, NearUpsamplePass, FarVplMapPass, FarFieldPass, FarUpsamplePass,
     StructureBuildPass, BlockedLightPass, BlockedBlurPass, CompositePass, TonemapPass,
     # several light views (lights.loop.record_light_views): their sums, and the direct light of
-    # a view over the shadow budget
-    LightSumPass, UnshadowedDirectPass))
+    # a view over the shadow budget, and the batch of those over both budgets (its records are
+    # the views' slots, which views_key holds: passes/direct_batch.py)
+    LightSumPass, UnshadowedDirectPass, DirectBatchPass))
 #: passes run at their place in every replay (they decide per frame, and record nothing then)
 LIVE = frozenset((StructureBuildPass,))
 

@@ -221,9 +221,15 @@ COARSE_VPL_RECORD = Struct("CoarseVplRecord", [
     ("unused", "f32"),
 ])
 
+#: one dispatch of the direct-only lights' batch (passes/direct_batch.py)
+DIRECT_BATCH_PARAMS = Struct("DirectBatchParams", [
+    ("lights", "vec4u"),         # x: the dispatch's first record, y: its records; zw: unused
+])
+
 ALL = [CAMERA, LIGHT_VIEW, SPOT_LIGHT, DIRECTIONAL_LIGHT, POINT_LIGHT, MATERIAL, IL_PARAMS, UPSAMPLE_PARAMS,
        COMPOSITE_PARAMS, TEMPORAL_PARAMS, TONEMAP_PARAMS, GRID_PARAMS, BLOCKED_PARAMS, BLUR_PARAMS,
-       LIGHTMAP_PARAMS, BVH_PARAMS, RADIX_PARAMS, DIRECT_TRACED_PARAMS, COARSE_VPL_RECORD]
+       LIGHTMAP_PARAMS, BVH_PARAMS, RADIX_PARAMS, DIRECT_TRACED_PARAMS, COARSE_VPL_RECORD,
+       DIRECT_BATCH_PARAMS]
 
 
 #: numeric codes shared by host and shaders, emitted as WGSL `const`s by `#include <layouts>`

@@ -72,7 +72,10 @@ class FrameUniforms:
         self._capacity = size
         return self.device.create_buffer(label=self.label, size=size,
                                          usage=wgpu.BufferUsage.UNIFORM | wgpu.BufferUsage.COPY_DST
-                                         | wgpu.BufferUsage.COPY_SRC)  # COPY_SRC: tests read it
+                                         | wgpu.BufferUsage.COPY_SRC  # COPY_SRC: tests read it
+                                         # STORAGE: the direct-only lights' batch reads the
+                                         # light views' slots as an array (passes/direct_batch.py)
+                                         | wgpu.BufferUsage.STORAGE)
 
     @property
     def capacity(self) -> int:

@@ -11,6 +11,7 @@ from ..passes.base import shadows_on
 from ..passes.blocked import BlockedLightPass, StructureBuildPass
 from ..passes.blocked_blur import BlockedBlurPass
 from ..passes.direct import DirectLightPass, UnshadowedDirectPass
+from ..passes.direct_batch import DirectBatchPass, batch_kinds, batched_views, record_batch
 from ..passes.direct_traced import DirectTracedPass
 from ..passes.far_field import FarUpsamplePass, NearUpsamplePass
 from ..passes.gbuffer import GBufferPass
@@ -52,9 +53,13 @@ def record_light_views(renderer, encoder, contexts):
             record_pass(encoder, p, first)  # the structure's build: live in a replay
     light_sum = light_sum_pass(renderer)
     light_sum.begin()
+    # the direct-only views of the built-in kinds: lit together after the loop, not one by one
+    batched = {id(c) for c in batched_views(renderer, contexts)}
     for c in contexts:
         if c.emissive_view:  # the last view: after the punctual views' upsampling
             emissive = c
+            continue
+        if id(c) in batched:
             continue
         renderer._light_kind = c.light_kind
         for p in renderer.active_passes():
@@ -69,6 +74,9 @@ def record_light_views(renderer, encoder, contexts):
         for hook in renderer.light_view_hooks:
             hook(encoder, c)
         light_sum.add_light(encoder, c, il=c.light_il, blocked=c.light_shadowed, lowres=True)
+    if batched:  # their direct light, a few dispatches for them all (passes/direct_batch.py)
+        record_batch(renderer, encoder, first, [c for c in contexts if id(c) in batched],
+                     light_sum)
     light_sum.finish_lowres(encoder, first)
     renderer._light_kind = first.light_kind
     for p in renderer.active_passes():
@@ -95,18 +103,25 @@ def light_sum_pass(renderer) -> LightSumPass:
 
 def light_view_passes(renderer, contexts) -> list:
     """Every pass instance a frame of several light views records (record_light_views): each
-    of its light kinds' active passes, the light sum, and the unshadowed direct light of a view
-    over the shadow budget; what FrameReplay.views_key keys a replay by."""
+    of its light kinds' active passes, the light sum, the unshadowed direct light of a view
+    over the shadow budget and the batch of direct-only views (passes/direct_batch.py); what
+    FrameReplay.views_key keys a replay by."""
     kinds = {}
     for c in contexts:
         kinds.setdefault(c.light_kind.key, c.light_kind)
+    batched = batched_views(renderer, contexts)
+    ids = {id(c) for c in batched}
     saved, passes = renderer._light_kind, []
     try:
         for kind in kinds.values():
             renderer._light_kind = kind
             passes += renderer.active_passes()
-            if any(not c.light_shadowed and c.light_kind is kind for c in contexts):
+            if any(not c.light_shadowed and c.light_kind is kind and id(c) not in ids
+                   for c in contexts):
                 passes.append(renderer._instance(UnshadowedDirectPass))
+        for kind in batch_kinds(batched):
+            renderer._light_kind = kind
+            passes.append(renderer._instance(DirectBatchPass))
     finally:
         renderer._light_kind = saved
     passes.append(light_sum_pass(renderer))

@@ -79,10 +79,11 @@ class Textures:
         the texture generation, which would restart the temporal history)."""
         buffer = self.buffers.get(name)
         if buffer is None or buffer.size < size:
-            # written as storage, read as storage or as a uniform array (the coarse VPL records)
+            # written as storage or by the queue (COPY_DST: the direct-only lights' records,
+            # passes/direct_batch.py), read as storage or as a uniform array (the coarse VPLs)
             buffer = self.buffers[name] = self.device.create_buffer(
                 label=name, size=size, usage=wgpu.BufferUsage.STORAGE | wgpu.BufferUsage.UNIFORM
-                | wgpu.BufferUsage.COPY_SRC)
+                | wgpu.BufferUsage.COPY_SRC | wgpu.BufferUsage.COPY_DST)
         return buffer
 
     def texture(self, name):

@@ -35,3 +35,8 @@ fn rsm_texel_measure(light: LightUniforms, cos_beta: f32) -> f32 {
 fn shadow_segment_end(light: LightUniforms, x: vec3f, beyond: f32) -> vec3f {
     return x - light.direction.xyz * beyond;
 }
+
+// The light of a direct-only record (direct_batch.wgsl) as it lights x: the record itself.
+fn whole_light(light: LightUniforms, x: vec3f) -> LightUniforms {
+    return light;
+}

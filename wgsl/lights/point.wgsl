@@ -45,3 +45,16 @@ fn rsm_texel_measure(light: LightUniforms, cos_beta: f32) -> f32 {
 fn shadow_segment_end(light: LightUniforms, x: vec3f, beyond: f32) -> vec3f {
     return light.position.xyz;
 }
+
+// The light of a direct-only record (direct_batch.wgsl: one record a point light, its first
+// face's uniforms) as it lights x: the face whose share holds the direction to x, so that
+// sample_light lights x as that face's view would, and the one record lights the whole sphere.
+fn whole_light(light: LightUniforms, x: vec3f) -> LightUniforms {
+    var face = light;
+    let d = x - light.position.xyz;
+    let axis = major_axis(d);
+    var direction = vec4f(0.0, 0.0, 0.0, f32(axis));
+    direction[axis] = select(-1.0, 1.0, d[axis] >= 0.0);
+    face.direction = direction;
+    return face;
+}

@@ -12,3 +12,8 @@ fn cone_falloff(light: LightUniforms, cos_alpha: f32) -> f32 {
     let t = clamp(cos_alpha * scale - light.cone.y * scale, 0.0, 1.0);
     return t * t;
 }
+
+// The light of a direct-only record (direct_batch.wgsl) as it lights x: the record itself.
+fn whole_light(light: LightUniforms, x: vec3f) -> LightUniforms {
+    return light;
+}
