@@ -1,0 +1,191 @@
+"""The direct-only lights' batch (passes/direct_batch.py): the lights beyond both budgets of the
+built-in kinds lit in a few dispatches, a loop per pixel over their uniform slots. Pinned: its
+image is the numpy reference's (wgpu_il/reference/direct.py) for spot, point and directional
+lights mixed, with the list split across dispatches too; the same frame as the per-view path
+(ENABLED False); a replayed frame picks up a light edited between frames; a light kind added
+from outside keeps the per-view path."""
+
+import math
+import warnings
+
+import numpy as np
+import pytest
+
+from wgpu_il.passes import direct_batch
+
+SMALL = dict(rsm_size=32, kernel=5, shadows="grid")
+
+
+def _lights(n, seed=3):
+    """`n` lights of the three built-in kinds, some with a glTF range, lighting the box."""
+    from wgpu_il import DirectionalLight, PointLight, SpotLight
+
+    rng = np.random.default_rng(seed)
+    out = []
+    for i in range(n):
+        p = rng.random(3) * [0.5, 0.3, 0.5] + [-0.25, 0.2, -0.25]
+        c = 0.5 + 0.5 * rng.random(3)
+        rng_range = float(0.4 + rng.random()) if i % 2 else None
+        if i % 3 == 1:
+            out.append(PointLight(position=p, color=c, intensity=0.05, range=rng_range,
+                                  name=f"point{i}"))
+        elif i % 3 == 2:
+            out.append(DirectionalLight(direction=(rng.random() - 0.5, -1, rng.random() - 0.5),
+                                        color=c, intensity=0.2, name=f"sun{i}"))
+        else:
+            out.append(SpotLight(position=p, direction=(rng.random() - 0.5, -1,
+                                                        rng.random() - 0.5),
+                                 color=c, intensity=0.3, range=rng_range,
+                                 outer_cone_angle=math.radians(55),
+                                 inner_cone_angle=math.radians(25), name=f"spot{i}"))
+    return out
+
+
+def _render(renderer, scene, lights, names=("direct", "hdr")):
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # the light budget's one warning
+        return renderer.render(scene, lights=lights, buffers=list(names))
+
+
+def _batches(renderer) -> int:
+    """How many DirectBatchPass instances (one per kind) the renderer made."""
+    return sum(isinstance(p, direct_batch.DirectBatchPass) for p in renderer._pass_cache.values())
+
+
+def _against_reference(lights, **settings):
+    """The direct light of a dark first light (shadowed, the budgets' one) and `lights`, all
+    beyond both budgets, against the numpy reference: relative to the brightest pixel."""
+    from wgpu_il import DirectionalLight, Renderer
+    from wgpu_il.reference.direct import unshadowed_direct
+    from wgpu_il.scenes.builtins import make_cornell
+
+    dark = DirectionalLight(direction=(0, -1, 0), intensity=0.0, name="dark")
+    r = Renderer(32, 24, il="off", max_il_lights=1, max_shadowed_lights=1, **SMALL, **settings)
+    frame = _render(r, make_cornell(), [dark, *lights],
+                    ("direct", "gbuffer.position", "gbuffer.normal", "gbuffer.albedo"))
+    b = frame.buffers
+    want = unshadowed_direct(lights, b["gbuffer.position"], b["gbuffer.normal"],
+                             b["gbuffer.albedo"])
+    got = b["direct"][..., :3]
+    assert want.max() > 0 and (want > 0).mean() > 0.3  # the lights light most of the image
+    return r, np.abs(got - want).max() / want.max()
+
+
+@pytest.mark.gpu
+def test_the_batch_is_the_reference_for_spot_point_and_directional_lights():
+    lights = _lights(9)
+    r, rel = _against_reference(lights)
+    assert _batches(r) == 3  # one pipeline per kind: the batch lit them, not the views
+    assert rel < 1e-4, rel
+
+
+@pytest.mark.gpu
+def test_more_lights_than_one_dispatch_holds_are_split(monkeypatch):
+    """LIGHTS_PER_DISPATCH lowered to 2: 7 spots in 4 dispatches, 4 point lights in 2, each
+    dispatch's share added to the sum; the image is still the reference's."""
+    monkeypatch.setattr(direct_batch, "LIGHTS_PER_DISPATCH", 2)
+    calls = []
+    record = direct_batch.DirectBatchPass.dispatch
+
+    def counted(self, *args, **kwargs):
+        calls.append(self)
+        return record(self, *args, **kwargs)
+
+    monkeypatch.setattr(direct_batch.DirectBatchPass, "dispatch", counted)
+    lights = [each for each in _lights(21) if type(each).__name__ != "DirectionalLight"]
+    spots = sum(type(each).__name__ == "SpotLight" for each in lights)
+    points = len(lights) - spots
+    r, rel = _against_reference(lights)
+    assert len(calls) == -(-spots // 2) + -(-points // 2), (len(calls), spots, points)
+    assert rel < 1e-4, rel
+
+
+@pytest.mark.gpu
+@pytest.mark.parametrize("il", ["kernel", "off"])
+def test_the_batch_renders_what_the_per_view_path_does(il, monkeypatch):
+    """30 lights over budgets of 2 and 3 (IL, shadows and the direct-only lights in one frame):
+    the batch's frame is the per-view path's within float rounding, and the light counts in
+    the stats are the same."""
+    from wgpu_il import Renderer
+    from wgpu_il.scenes.builtins import make_cornell
+
+    scene, lights, frames = make_cornell(), _lights(30, seed=5), {}
+    for on in (False, True):
+        monkeypatch.setattr(direct_batch, "ENABLED", on)
+        r = Renderer(32, 24, il=il, max_il_lights=2, max_shadowed_lights=3, **SMALL)
+        frames[on] = _render(r, scene, lights)
+        assert _batches(r) == (3 if on else 0)
+    for name in ("direct", "hdr"):
+        a, b = frames[True].buffers[name][..., :3], frames[False].buffers[name][..., :3]
+        assert b.max() > 0
+        rel = np.abs(a - b).max() / b.max()
+        assert rel < 1e-5, (name, rel)
+    for stat in ("lights", "light_views", "il_lights", "shadowed_lights"):
+        assert frames[True].stats[stat] == frames[False].stats[stat], stat
+
+
+@pytest.mark.gpu
+@pytest.mark.parametrize("edit", ["spot", "point", "directional"])
+def test_a_replayed_frame_shows_a_batched_light_edited_in_place(edit):
+    """Frames of the same lights are replayed (the batch's record is not run); a batched light
+    of each kind edited in place between two of them (the same slots: the frame is replayed
+    still) renders as a fresh renderer's frame of the edited lights."""
+    from wgpu_il import Renderer
+    from wgpu_il.scenes.builtins import make_cornell
+
+    scene, lights = make_cornell(), _lights(12, seed=11)
+    settings = dict(max_il_lights=2, max_shadowed_lights=2, **SMALL)
+    r = Renderer(32, 24, **settings)
+    before = [_render(r, scene, lights).buffers["hdr"] for _ in range(3)]
+    np.testing.assert_array_equal(before[0], before[2])
+    assert r.replay.replayed >= 1  # the third frame replayed the second's recording
+    kind = {"spot": "SpotLight", "point": "PointLight", "directional": "DirectionalLight"}[edit]
+    light = [each for each in lights[3:] if type(each).__name__ == kind][0]  # beyond both
+    light.intensity *= 6
+    light.color[:] = (1.0, 0.2, 0.1)
+    replayed = r.replay.replayed
+    got = _render(r, scene, lights)
+    assert r.replay.replayed == replayed + 1  # replayed, not recorded: the slots are read anew
+    want = _render(Renderer(32, 24, **settings), scene, lights)
+    np.testing.assert_array_equal(got.buffers["direct"], want.buffers["direct"])
+    np.testing.assert_array_equal(got.buffers["hdr"], want.buffers["hdr"])
+    assert not np.array_equal(got.buffers["hdr"], before[0])  # the edit shows
+
+
+@pytest.mark.gpu
+def test_a_light_kind_from_outside_keeps_the_per_view_path(monkeypatch):
+    """A kind registered from outside the package (its WGSL need not define whole_light) over
+    both budgets is lit by its own views' passes, the built-in kinds' by the batch; the frame
+    is the per-view path's."""
+    from wgpu_il import Renderer, SpotLight
+    from wgpu_il.lights import loop
+    from wgpu_il.lights.kinds import SPOT, LightKind, register_light_kind, unregister_light_kind
+    from wgpu_il.scenes.builtins import make_cornell
+
+    class OtherSpot(SpotLight):
+        pass
+
+    kind = register_light_kind(LightKind("other_spot", OtherSpot, SPOT.struct, SPOT.shader,
+                                         SPOT.projections, SPOT.fields))
+    try:
+        spots = [each for each in _lights(12) if type(each) is SpotLight]
+        other = OtherSpot(position=spots[1].position, direction=spots[1].direction,
+                          intensity=0.5, name="other")
+        lights = [spots[0], other, *spots[2:]]
+        frames, seen = {}, []
+        batched_views = loop.batched_views
+        monkeypatch.setattr(loop, "batched_views", lambda *a: seen.append(batched_views(*a))
+                            or seen[-1])
+        for on in (False, True):
+            monkeypatch.setattr(direct_batch, "ENABLED", on)
+            r = Renderer(32, 24, il="off", max_il_lights=1, max_shadowed_lights=1, **SMALL)
+            frames[on] = _render(r, make_cornell(), lights).buffers["direct"][..., :3]
+            batched = seen[-1]
+            assert all(c.light_kind is SPOT for c in batched)
+            assert len(batched) == (len(lights) - 2 if on else 0)
+            assert _batches(r) == on
+        rel = np.abs(frames[True] - frames[False]).max() / frames[False].max()
+        assert rel < 1e-5, rel
+    finally:
+        unregister_light_kind(kind)
+
