@@ -111,13 +111,14 @@ def light_view_passes(renderer, contexts) -> list:
         kinds.setdefault(c.light_kind.key, c.light_kind)
     batched = batched_views(renderer, contexts)
     ids = {id(c) for c in batched}
+    # the kinds of the views over the shadow budget that the batch does not light, in one walk
+    unshadowed = {id(c.light_kind) for c in contexts if not c.light_shadowed and id(c) not in ids}
     saved, passes = renderer._light_kind, []
     try:
         for kind in kinds.values():
             renderer._light_kind = kind
             passes += renderer.active_passes()
-            if any(not c.light_shadowed and c.light_kind is kind and id(c) not in ids
-                   for c in contexts):
+            if id(kind) in unshadowed:
                 passes.append(renderer._instance(UnshadowedDirectPass))
         for kind in batch_kinds(batched):
             renderer._light_kind = kind

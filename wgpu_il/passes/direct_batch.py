@@ -42,6 +42,7 @@ LIGHTS_PER_DISPATCH = 4096
 ENABLED = True
 #: the kinds whose WGSL defines `whole_light` (wgsl/lights/*.wgsl)
 BATCHED_KINDS = (SPOT, POINT, DIRECTIONAL)
+_BATCHED_IDS = frozenset(map(id, BATCHED_KINDS))
 #: the storage buffer of the lights' slot indices (Textures.buffer)
 RECORDS = "lights.direct_batch"
 #: the shader's LightSlot is 256 bytes (@size(256)): the slots' spacing, a multiple of it
@@ -57,8 +58,9 @@ def batched_views(renderer, contexts) -> list:
     first = contexts[0]
     if first.uniforms.buffer.size > first.gpu.limit("max-storage-buffer-binding-size"):
         return []  # ~500,000 views: the per-view path, which binds one slot at a time
+    kinds = _BATCHED_IDS  # by identity, a set: twice a frame over every view (1,500 at 1,000 lights)
     return [c for c in contexts if not (c.light_il or c.light_shadowed or c.emissive_view)
-            and any(c.light_kind is kind for kind in BATCHED_KINDS)]
+            and id(c.light_kind) in kinds]
 
 
 def batch_kinds(views) -> list:
