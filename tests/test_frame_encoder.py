@@ -167,8 +167,9 @@ def test_passes_past_the_query_set_limit_are_counted_and_said_once(monkeypatch):
     monkeypatch.setattr(GpuTimer, "LIMIT_PASSES", GpuTimer.MAX_PASSES)  # 256 < the 300 wanted
     scene, lights, r = four_point_lights()
     assert r.render(scene, buffers=()).stats["untimed_passes"] == 0  # one spot: all timed
-    # the fix names fewer lights too: 1,000 lights beyond both budgets still record ~3,000
-    # passes, and a lower budget alone could not time them (benchmarks/many_lights.py)
+    # the fix names fewer lights too: 1,000 lights of a kind added from outside, beyond both
+    # budgets, still record ~3,000 passes (the built-in kinds' are batched:
+    # passes/direct_batch.py), and a lower budget alone could not time them
     with pytest.warns(UserWarning, match=r"records 300 timed passes .* last 44 are untimed.* "
                                          r"or render fewer lights \(--lights N\)"):
         frame = r.render(scene, lights=lights, buffers=())

@@ -232,8 +232,9 @@ class GpuTimer:
                     f"holds {self.LIMIT_PASSES}: the last {self.untimed} are untimed, so its GPU "
                     "ms cover only the timed ones (Frame.stats['untimed_passes']); lower the "
                     "light budget (max_shadowed_lights, max_il_lights) or render fewer lights "
-                    "(--lights N) to time them all: a light view beyond both budgets still "
-                    "records two (its direct light and its sum)")
+                    "(--lights N) to time them all: a view within a budget records several, "
+                    "one beyond both budgets of a light kind added from outside two (its "
+                    "direct light and its sum; the built-in kinds' are lit together)")
             return False
         while self.max_passes < min(self._wanted, self.LIMIT_PASSES):
             self.max_passes *= 2
