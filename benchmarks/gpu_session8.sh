@@ -130,5 +130,9 @@ step 75 bash -c "cd ${BASE_TREE:?} && python3 $LC --out $R/light-cost-base-2.jso
 step 100 python3 $LC --trace-budget shared,per-light --out $R/light-cost-this-2.json
 step 50 python3 $CPU --tree ${S6_TREE:?} --json $R/frame-cpu-s6-2.json
 step 50 python3 $CPU --json $R/frame-cpu-this-2.json
+# (fifteenth session) many lights: the lights beyond both budgets in one pass a kind
+# (DirectBatchPass) against the per-view path it replaced (lavapipe 32x24, 1,000 lights:
+# 3,038 -> 52 dispatches, frame CPU 25.2 -> 12.5 ms); render() wall and frame CPU at 1280x1024
+step 90 python3 benchmarks/many_lights.py --size 1280x1024 --rsm-size 256 --counts 1,100,1000 --frames 30 --renders 3 --clock wall --json $R/many-lights.json
 echo "done at $SECONDS s" >> $LOG
 tar -czf $OUT/ab.tar.gz.tmp -C $R . && mv $OUT/ab.tar.gz.tmp $OUT/ab.tar.gz
