@@ -19,7 +19,9 @@
 #   6. issue 13: the shared-memory far field (OTHER_TREE) against this tree's; the viewer's
 #      present path at 3 frames in flight;
 #   (ninth session) light_cost.py with the shared trace budget against per-light, and the BVH's
-#   radix sort alone against PRE_TREE's.
+#   radix sort alone against PRE_TREE's;
+#   (fifteenth session, last) many lights at 1280x1024: benchmarks/many_lights.py, 1/100/1,000
+#   lights, the direct-only ones in one pass a kind.
 # Prepare (here):
 #   mkdir -p .other/base .other/tree .other/s6 .other/pre
 #   git archive 9259bc3 wgpu_il wgsl benchmarks | tar -x -C .other/base
