@@ -189,3 +189,82 @@ def test_a_light_kind_from_outside_keeps_the_per_view_path(monkeypatch):
     finally:
         unregister_light_kind(kind)
 
+
+
+_FACES_SHADER = """
+#include <layouts>
+#include "lights/point.wgsl"
+
+@group(0) @binding(0) var<storage, read> xs: array<vec4f>;
+@group(0) @binding(1) var<storage, read_write> lit: array<vec2u>;
+
+fn lights_x(light: LightUniforms, x: vec3f) -> bool {
+    return cone_falloff(light, sample_light(light, x).cos_alpha) > 0.0;
+}
+
+@compute @workgroup_size(64)
+fn main(@builtin(global_invocation_id) id: vec3u) {
+    if (id.x >= arrayLength(&xs)) {
+        return;
+    }
+    let x = xs[id.x].xyz;
+    var face: LightUniforms;  // the light at the origin, no range: position 0
+    var faces = 0u;
+    for (var f = 0u; f < 6u; f++) {  // core/projection.py CUBE_FACES: (axis, +1), (axis, -1)
+        var direction = vec4f(0.0, 0.0, 0.0, f32(f / 2u));
+        direction[f / 2u] = select(1.0, -1.0, f % 2u == 1u);
+        face.direction = direction;
+        faces += u32(lights_x(face, x));
+    }
+    face.direction = vec4f(1.0, 0.0, 0.0, 0.0);  // the batch's record: face 0
+    lit[id.x] = vec2u(faces, u32(lights_x(whole_light(face, x), x)));
+}
+"""
+
+
+@pytest.mark.gpu
+def test_a_point_lights_whole_record_lights_what_its_faces_do_at_cube_edges(gpu, tmp_path):
+    """At directions of near-equal major components (the cube's edges and corners), the face
+    whole_light picks lights x exactly where one of the six faces does: sample_light picks a
+    face's share from the *normalised* direction, where rounding can make two components equal
+    (a tie goes to the lower axis) that were not in x − position; a choice from the
+    unnormalised one left such pixels dark in the batch."""
+    import wgpu
+
+    from wgpu_il.gpu import shaders
+
+    path = tmp_path / "faces.wgsl"
+    path.write_text(_FACES_SHADER, encoding="utf-8")
+    device = gpu.device
+    module = device.create_shader_module(code=shaders.load(str(path)))
+    pipeline = device.create_compute_pipeline(layout="auto",
+                                              compute={"module": module, "entry_point": "main"})
+    # directions of two major components one float32 step apart, in every axis pair and sign,
+    # of lengths below 1 (1/|d| scales them onto a coarser grid, where rounding can tie them),
+    # and near-corners of three such components
+    rng = np.random.default_rng(7)
+    xs = []
+    for _ in range(3000):
+        v = (rng.random(3, dtype=np.float32) * np.float32(1.6) - np.float32(0.8))
+        i, j = rng.permutation(3)[:2]
+        v[j] = np.copysign(np.nextafter(abs(v[i]), np.float32(2)), v[j])
+        if rng.random() < 0.2:
+            v[3 - i - j] = np.copysign(np.nextafter(abs(v[j]), np.float32(2)), v[3 - i - j])
+        xs.append([*v, 0.0])
+    xs = np.asarray(xs, np.float32)
+    src = device.create_buffer_with_data(data=xs.tobytes(), usage=wgpu.BufferUsage.STORAGE)
+    out = device.create_buffer(size=len(xs) * 8,
+                               usage=wgpu.BufferUsage.STORAGE | wgpu.BufferUsage.COPY_SRC)
+    bg = device.create_bind_group(layout=pipeline.get_bind_group_layout(0), entries=[
+        {"binding": 0, "resource": {"buffer": src}}, {"binding": 1, "resource": {"buffer": out}}])
+    encoder = device.create_command_encoder()
+    cpass = encoder.begin_compute_pass()
+    cpass.set_pipeline(pipeline)
+    cpass.set_bind_group(0, bg)
+    cpass.dispatch_workgroups(-(-len(xs) // 64))
+    cpass.end()
+    device.queue.submit([encoder.finish()])
+    lit = np.frombuffer(device.queue.read_buffer(out), np.uint32).reshape(-1, 2)
+    assert (lit[:, 0] == 1).all()  # the six faces partition the sphere: each x lit once
+    wrong = np.flatnonzero(lit[:, 1] != 1)
+    assert wrong.size == 0, (wrong.size, xs[wrong[:4]])
