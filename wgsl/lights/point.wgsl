@@ -49,9 +49,12 @@ fn shadow_segment_end(light: LightUniforms, x: vec3f, beyond: f32) -> vec3f {
 // The light of a direct-only record (direct_batch.wgsl: one record a point light, its first
 // face's uniforms) as it lights x: the face whose share holds the direction to x, so that
 // sample_light lights x as that face's view would, and the one record lights the whole sphere.
+// The face is picked from the direction exactly as sample_light computes it (normalised):
+// normalising can round two near-equal components to a tie (which goes to the lower axis), so
+// a pick from x − position gave the face whose share does not hold x, and left x dark.
 fn whole_light(light: LightUniforms, x: vec3f) -> LightUniforms {
     var face = light;
-    let d = x - light.position.xyz;
+    let d = -positional_light_sample(light.position, x).to_light;
     let axis = major_axis(d);
     var direction = vec4f(0.0, 0.0, 0.0, f32(axis));
     direction[axis] = select(-1.0, 1.0, d[axis] >= 0.0);
