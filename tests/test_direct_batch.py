@@ -268,3 +268,42 @@ def test_a_point_lights_whole_record_lights_what_its_faces_do_at_cube_edges(gpu,
     assert (lit[:, 0] == 1).all()  # the six faces partition the sphere: each x lit once
     wrong = np.flatnonzero(lit[:, 1] != 1)
     assert wrong.size == 0, (wrong.size, xs[wrong[:4]])
+
+
+@pytest.mark.gpu
+def test_the_lights_slots_are_bound_within_the_storage_limit_when_the_batch_grows_the_buffer(
+        monkeypatch):
+    """The batch is taken while the frame's uniform buffer fits a storage binding, but its own
+    params are added after that check: a buffer they grow past the limit (doubling) was bound
+    whole as storage, beyond max-storage-buffer-binding-size (a validation error on a device
+    at its limit). The lights' slots all lie below the size checked: only that much is bound.
+    Here the limit is lowered to the buffer's size after a first frame, and one light a
+    dispatch makes the batch's params outgrow it; the frame is still a fresh renderer's."""
+    from wgpu_il import Renderer
+    from wgpu_il.scenes.builtins import make_cornell
+
+    key = "max-storage-buffer-binding-size"
+    # 150 spots (one view each): the views and params fit the first 64 KiB buffer, and 149
+    # params more (one a light) outgrow it
+    scene = make_cornell()
+    lights = [each for each in _lights(450, seed=2) if type(each).__name__ == "SpotLight"]
+    settings = dict(il="off", max_il_lights=1, max_shadowed_lights=1, **SMALL)
+    r = Renderer(32, 24, **settings)
+    _render(r, scene, lights)
+    limit = r.uniforms.capacity
+    monkeypatch.setitem(r.gpu.limits, key, limit)
+    monkeypatch.setattr(direct_batch, "LIGHTS_PER_DISPATCH", 1)
+    bound, bind = [], direct_batch.DirectBatchPass.bind
+
+    def seen(self, k, resources):
+        slots = resources["slots"]
+        bound.append(slots["size"] if isinstance(slots, dict) else slots.size)
+        return bind(self, k, resources)
+
+    monkeypatch.setattr(direct_batch.DirectBatchPass, "bind", seen)
+    got = _render(r, scene, lights).buffers["direct"]
+    assert r.uniforms.capacity > limit  # the batch's params outgrew the buffer checked
+    assert bound and max(bound) <= limit, (max(bound), limit)
+    monkeypatch.setattr(direct_batch.DirectBatchPass, "bind", bind)
+    want = _render(Renderer(32, 24, **settings), scene, lights).buffers["direct"]
+    np.testing.assert_array_equal(got, want)
