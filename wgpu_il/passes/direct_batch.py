@@ -90,10 +90,23 @@ class DirectBatchPass(ComputePass):
             slot = self.param_slot(ctx, (start, n), lambda start=start, n=n: DIRECT_BATCH_PARAMS.pack(
                 lights=[start, n, 0, 0]), name=f"batch{start}")
             # bound after the slot is added: a slot that grew the buffer binds the new one
-            bg = self.bind(ctx.generation, {"batch": ctx.uniforms, "slots": ctx.uniforms.buffer,
+            bg = self.bind(ctx.generation, {"batch": ctx.uniforms, "slots": _slots(ctx),
                                             "records": records, "direct_out": t["direct"]})
             self.dispatch(encoder, ctx, bg, *ctx.full, (slot,))
             light_sum.add_light(encoder, ctx, il=False, blocked=False)
+
+
+def _slots(ctx):
+    """The frame's uniform buffer as the `slots` binding: whole, or its first
+    max-storage-buffer-binding-size bytes where the batch's own params (added after
+    batched_views checked the buffer's size) grew it past that limit by doubling; every light
+    view's slot lies below the size checked. Bound whole, such a buffer was a validation error
+    on a device at its limit."""
+    buffer = ctx.uniforms.buffer
+    limit = ctx.gpu.limit("max-storage-buffer-binding-size")
+    if buffer.size <= limit:
+        return buffer  # the bind groups' cache keys it by identity: one group a buffer
+    return {"buffer": buffer, "offset": 0, "size": limit // SLOT_ALIGNMENT * SLOT_ALIGNMENT}
 
 
 def record_batch(renderer, encoder, ctx, views, light_sum):
