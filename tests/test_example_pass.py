@@ -460,6 +460,28 @@ def test_only_a_pass_that_says_so_is_replayed(example):
 
 
 @replays
+def test_a_pass_that_says_replayable_false_after_registering_is_recorded(example):
+    """The word is read where frames ask (pass_list.replays), not only at register_pass: a
+    pass class set to replayable = False after it was registered (its record() now reads what
+    its key does not hold) was still replayed, its frames stale."""
+    from wgpu_il import Renderer
+    from wgpu_il.frame.pass_list import register_pass, replays, unregister_pass
+    from wgpu_il.scenes.builtins import builtin_scene
+
+    scene = builtin_scene("cornell")
+    Sourced = register_pass(_sourced(example))
+    try:
+        r = _replaying(Renderer(24, 20, **KW))
+        buffers = ["sourced_share", "indirect", "hdr"]
+        assert [_frame(r, scene, buffers)[1] for _ in range(5)][-1]  # replayed
+        Sourced.replayable = False
+        assert not any(_frame(r, scene, buffers)[1] for _ in range(3))
+        assert not replays(Sourced)
+    finally:
+        unregister_pass(Sourced)
+
+
+@replays
 def test_an_unhashable_replay_key_is_refused_in_one_line(example):
     """A replay_key of a numpy array (a value the pass packs) raised numpy's "truth value of an
     array is ambiguous" from inside the replay's key comparison; a list could change in place
