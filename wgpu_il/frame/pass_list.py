@@ -149,8 +149,10 @@ def _opted_in(cls) -> bool:
 
 
 def replays(cls) -> bool:
-    """Frames with this added pass may be replayed (frame/replay.py's key asks)."""
-    return cls in _replayable
+    """Frames with this added pass may be replayed (frame/replay.py's key asks): registered
+    opted in, and saying so still (`replayable` read here too: a class set to False after
+    register_pass, its record() now reading what its key does not hold, was replayed stale)."""
+    return cls in _replayable and cls.replayable is True
 
 
 def distrust(classes, what: str) -> None:
