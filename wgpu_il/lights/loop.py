@@ -54,7 +54,8 @@ def record_light_views(renderer, encoder, contexts):
     light_sum = light_sum_pass(renderer)
     light_sum.begin()
     # the direct-only views of the built-in kinds: lit together after the loop, not one by one
-    batched = {id(c) for c in batched_views(renderer, contexts)}
+    batched_list = batched_views(renderer, contexts)
+    batched = {id(c) for c in batched_list}
     for c in contexts:
         if c.emissive_view:  # the last view: after the punctual views' upsampling
             emissive = c
@@ -75,8 +76,7 @@ def record_light_views(renderer, encoder, contexts):
             hook(encoder, c)
         light_sum.add_light(encoder, c, il=c.light_il, blocked=c.light_shadowed, lowres=True)
     if batched:  # their direct light, a few dispatches for them all (passes/direct_batch.py)
-        record_batch(renderer, encoder, first, [c for c in contexts if id(c) in batched],
-                     light_sum)
+        record_batch(renderer, encoder, first, batched_list, light_sum)
     light_sum.finish_lowres(encoder, first)
     renderer._light_kind = first.light_kind
     for p in renderer.active_passes():
