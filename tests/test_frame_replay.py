@@ -366,3 +366,71 @@ def test_light_view_changes_record_again_and_check_mode_agrees():
             assert done[0::3] == ["recorded"] * len(steps), done
             assert done[2::3] == ["replayed"] * len(steps), done
     assert thinning[0] != thinning[1]  # the brighter sun took more of the trace budget
+
+
+def _switched_frames(module, name, value, kw, lights=None):
+    """Frames of a renderer whose replay is on, with the module switch `name` flipped to
+    `value` between two of them: (replayed?, frame) of each frame after the flip, and a fresh
+    renderer's frame with the switch so (the flip restored after)."""
+    import warnings
+
+    from wgpu_il import Renderer
+
+    scene, buffers = make_cornell(), ("direct", "il.upsampled", "indirect")
+    old = getattr(module, name)
+    r = Renderer(40, 32, **{**SMALL, **kw})
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # the light budget's one warning
+        try:
+            for _ in range(3):
+                r.render(scene, lights=lights, buffers=buffers)
+            assert r.replay.replayed == 1
+            setattr(module, name, value)
+            got = []
+            for _ in range(3):
+                before = r.replay.replayed
+                f = r.render(scene, lights=lights, buffers=buffers)
+                got.append((r.replay.replayed > before, f))
+            want = Renderer(40, 32, **{**SMALL, **kw}).render(scene, lights=lights, buffers=buffers)
+        finally:
+            setattr(module, name, old)
+    return got, want, buffers
+
+
+@pytest.mark.parametrize("switch", ["FUSE_FAR_FIELD", "FAR_THIN", "LIGHTS_PER_DISPATCH",
+                                    "direct_batch.ENABLED"])
+def test_a_module_switch_flipped_between_frames_records_the_next_frame(switch):
+    """The passes read a few module switches where they record (environment variables at
+    import, which tests and notebooks set on the module): the far field fused into the blocked
+    IL's trace, a thinned view's far field at half its C, the direct-only lights' batch and its
+    lights per dispatch. Flipped between two frames of one renderer, the next frame was a
+    replay of the recording made before (FUSE_FAR_FIELD: no far field pass, the fused trace's
+    far field; LIGHTS_PER_DISPATCH: the old split) while nothing else changed: now it is
+    recorded, it is a fresh renderer's frame with the switch so, and the frames after replay
+    again."""
+    from test_direct_batch import _lights as batch_lights
+    from test_trace_budget import _lights as budget_lights
+
+    from wgpu_il.passes import direct_batch, far_field
+
+    hybrid = dict(il="hybrid", shadows="grid", rsm_size=64, vpl_level=1)
+    module, name, value, kw, lights = {
+        "FUSE_FAR_FIELD": (far_field, "FUSE_FAR_FIELD", not far_field.FUSE_FAR_FIELD, hybrid, None),
+        "FAR_THIN": (far_field, "FAR_THIN", not far_field.FAR_THIN, hybrid, budget_lights()[1]),
+        "LIGHTS_PER_DISPATCH": (direct_batch, "LIGHTS_PER_DISPATCH", 1,
+                                dict(max_il_lights=2, max_shadowed_lights=2), batch_lights(12)),
+        "direct_batch.ENABLED": (direct_batch, "ENABLED", not direct_batch.ENABLED,
+                                 dict(max_il_lights=2, max_shadowed_lights=2), batch_lights(12)),
+    }[switch]
+    got, want, buffers = _switched_frames(module, name, value, kw, lights)
+    done = [replayed for replayed, _ in got]
+    assert not done[0] and done[-1], (switch, done)  # recorded (then kept, or once more), replayed
+    def passes(frame):  # the fresh renderer's first frame also builds the grid
+        return [k for k in frame.timings if k not in ("frame", "grid_build")]
+
+    for i, (_, f) in enumerate(got):
+        assert passes(f) == passes(want), (switch, i)
+        np.testing.assert_array_equal(f.image, want.image, err_msg=f"{switch} {i}")
+        for each in buffers:
+            np.testing.assert_array_equal(f.buffers[each], want.buffers[each],
+                                          err_msg=f"{switch} {i}: {each}")

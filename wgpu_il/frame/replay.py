@@ -24,8 +24,12 @@ object, light kind and passes, the texture and uniform-buffer generations, the b
 sizes of the FrameContext, how many uniform slots and bytes its camera and light views take
 (not what they hold: those passes read the camera and the light through the slots' offsets
 only, so a moving camera or light replays), the scene's geometry buffers and version, the
-timer's query set, the frame's storage buffers and the per-frame state of the passes that keep some (the
-blocked pass's VPL chunk and buffers, the indirect pass's partial sums). The structure's build
+timer's query set, the frame's storage buffers, the per-frame state of the passes that keep some (the
+blocked pass's VPL chunk and buffers, the indirect pass's partial sums) and the module switches
+they read as they record (passes/far_field.py FUSE_FAR_FIELD and FAR_THIN, passes/direct_batch.py
+ENABLED and LIGHTS_PER_DISPATCH, gpu/resources.py PASS_LABELS: each set from an environment
+variable at import, and by tests on the module between two frames of one renderer, which then
+replayed the recording of the other setting). The structure's build
 pass is never replayed: it runs at its place in the log every frame (StructureBuildPass.record,
 so its keep-or-build decision and its `kept` count are the frame's own), and a frame is kept
 for replay only when that pass recorded nothing (a kept build, or brute force); the key holds
@@ -71,7 +75,9 @@ from __future__ import annotations
 import os
 
 from ..errors import SettingsError
+from ..gpu import resources as gpu_resources
 from ..lights.view_structures import builds_per_view
+from ..passes import direct_batch, far_field
 from ..passes.blocked import BlockedLightPass, StructureBuildPass
 from ..passes.blocked_blur import BlockedBlurPass
 from ..passes.composite import CompositePass
@@ -345,7 +351,10 @@ class FrameReplay:
             return None, None
         views = tuple((c.light_kind.key, c.light_offset, c.light_index, c.light_il,
                        c.light_shadowed, c.trace_thinning, c.vpls) for c in contexts)
-        return (key, views), keep
+        # the batch's module switches, read where it records (passes/direct_batch.py): whether
+        # it lights the direct-only views (the pass list holds that too: its instance is in
+        # `passes` only when it does) and how many lights a dispatch sums (tests lower it)
+        return (key, views, direct_batch.ENABLED, direct_batch.LIGHTS_PER_DISPATCH), keep
 
     def _key(self, ctx, passes):
         keep = [ctx.settings, ctx.light_kind, ctx.frame_group, ctx.camera_view, ctx.light_view,
@@ -374,11 +383,16 @@ class FrameReplay:
         scene = (gs, gs.positions, gs.normals, gs.uvs, gs.indices, gs.draws, gs.materials,
                  gs.emission, timer.query_set, *ctx.textures.buffers.values())
         keep += scene
+        # and the module switches the passes read where they record (each from an environment
+        # variable at import, which a test or a notebook may set on the module between two
+        # frames of one renderer): the far field fused into the blocked IL's trace, a thinned
+        # view's far field at half its C (passes/far_field.py), the passes' debug labels
         key = (tuple(map(id, keep)), tuple(state), ctx.generation, ctx.vpls, ctx.camera_offset,
                ctx.light_offset, ctx.light_index, ctx.light_count, ctx.light_il,
                ctx.light_shadowed, gs.version, gs.emissive_textured, timer.enabled,
                timer.max_passes, len(ctx.textures.buffers), mark,
-               u.end_of(mark))
+               u.end_of(mark), far_field.FUSE_FAR_FIELD, far_field.FAR_THIN,
+               gpu_resources.PASS_LABELS)
         return key, keep
 
     def record(self, encoder, ctx, passes, hooks=()):
