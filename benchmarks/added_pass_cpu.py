@@ -3,6 +3,7 @@ IndirectSharePass), recorded every frame and replayed (wgpu_il/frame/replay.py),
 
     python benchmarks/added_pass_cpu.py [--size 64x64] [--scene cornell] [--shadows grid]
         [--il hybrid] [--frames 300] [--rounds 5] [--isolated] [--modes M,...] [--tree PATH]
+        [--reverify N]
 
 Modes, each its own Renderer at the defaults but the size, measured in turn within each round
 (interleaved: a machine whose load drifts shifts all of a round's modes alike):
@@ -11,8 +12,13 @@ what a frame with an added pass did before added passes could say `replayable = 
 `replayed` (the pass registered, replay on) and `builtin` (the pass unregistered, replay on:
 the built-in frame alone). Each round a mode runs `frames` frames through FrameLoop (3 in
 flight, nothing read back but timestamps and counters, as benchmarks/frame_cpu.py) after
-2×depth frames of warm-up; printed: the median Frame.cpu_ms of each round, and how many of the
-round's frames were replayed. `--isolated`: nothing is submitted or mapped (as
+2×depth frames of warm-up; printed: the median Frame.cpu_ms of each round and its mean (the mean
+counts the frames a replayed recording with the added pass is recorded and compared again,
+frame/replay.py REVERIFY_EVERY, which the median does not see), and how many of the round's
+frames were replayed. `--reverify N`: FrameReplay.reverify_every (the package's default
+otherwise; a tree without it ignores it); a mode `replayed/N` is `replayed` with
+reverify_every N (`replayed/never`: never re-verified, the replay before re-verification), its
+own renderer, interleaved with the others. `--isolated`: nothing is submitted or mapped (as
 frame_cpu_parts.py's): the frame's CPU work alone, lavapipe's frames in flight not competing for
 the cores. `--tree PATH` imports wgpu_il from another source tree (`git archive REV wgpu_il |
 tar -x -C PATH`): there, `replayed` is what that revision does with the pass registered.
@@ -41,6 +47,7 @@ def main(argv=None):
     ap.add_argument("--depth", type=int, default=3)
     ap.add_argument("--isolated", action="store_true")
     ap.add_argument("--modes", default="recorded,replayed,builtin")
+    ap.add_argument("--reverify", type=int, default=None)
     a = ap.parse_args(argv)
     if a.tree:
         sys.path.insert(0, a.tree)
@@ -65,6 +72,12 @@ def main(argv=None):
         r = Renderer(w, h, il=a.il, shadows=a.shadows)
         r.replay.enabled = mode != "recorded"
         r.replay.check = False
+        base, _, every = mode.partition("/")
+        if base not in ("recorded", "replayed", "builtin") or (every and base != "replayed"):
+            ap.error(f"unknown mode {mode!r}")
+        every = every or a.reverify
+        if every is not None:  # "never": as many frames as a run makes, and more
+            r.replay.reverify_every = 1 << 62 if every == "never" else int(every)
         renderers[mode] = r
     if a.isolated:
         for r in renderers.values():
@@ -83,6 +96,7 @@ def main(argv=None):
         return cpu
 
     results = {mode: [] for mode in modes}
+    means = {mode: [] for mode in modes}
     replays = {mode: [] for mode in modes}
     for _ in range(a.rounds):
         for mode in modes:
@@ -93,7 +107,9 @@ def main(argv=None):
                 r = renderers[mode]
                 run(mode, 2 * a.depth)  # warm: the pass list's change, the ring's buffers
                 before = r.replay.replayed
-                results[mode].append(statistics.median(run(mode, a.frames)))
+                cpu = run(mode, a.frames)
+                results[mode].append(statistics.median(cpu))
+                means[mode].append(statistics.fmean(cpu))
                 replays[mode].append(r.replay.replayed - before)
             finally:
                 if builtin:
@@ -103,7 +119,9 @@ def main(argv=None):
         rounds = results[mode]
         print(f"{a.scene} {a.size} il={a.il} shadows={a.shadows}{where} {mode:>8}: CPU ms per "
               f"frame, median of {a.frames}, rounds: " + " ".join(f"{m:.3f}" for m in rounds)
-              + f"; median {statistics.median(rounds):.3f}; frames replayed per round "
+              + f"; median {statistics.median(rounds):.3f}; means: "
+              + " ".join(f"{m:.3f}" for m in means[mode])
+              + f"; median of means {statistics.median(means[mode]):.3f}; frames replayed per round "
               + ",".join(map(str, replays[mode])), flush=True)
 
 

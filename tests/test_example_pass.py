@@ -506,3 +506,92 @@ def test_an_unhashable_replay_key_is_refused_in_one_line(example):
                 r.render(scene, buffers=())
     finally:
         unregister_pass(Arrayed)
+
+
+def _shares_right(example, frame, source, name):
+    """The pass's buffer is the share of `source` in this frame (not a stale recording's)."""
+    want = example.numpy_share(frame.buffers[source], frame.buffers["hdr"])
+    return bool(np.allclose(frame.buffers[name][..., 0], want, rtol=1e-5, atol=1e-6))
+
+
+@replays
+@pytest.mark.parametrize("late", [0, 3])
+def test_an_input_the_key_misses_changed_after_verification_is_caught_within_n_frames(example, late):
+    """A pass whose replay_key omits its `source`, changed only after the first comparison (so
+    that comparison passed): the replays after the change are stale, but at most
+    reverify_every − 1 of them (`late` replays into the window: fewer), then the frame
+    recorded and compared again is right, the one warning fires, and every frame after it is
+    recorded, right."""
+    import warnings
+
+    from wgpu_il import Renderer, WgpuIlWarning
+    from wgpu_il.frame.pass_list import register_pass, replays, unregister_pass
+    from wgpu_il.scenes.builtins import builtin_scene
+
+    class Blind(_sourced(example)):  # its source not in its replay key
+        name, outputs = "blind_share", (Output("blind_share", "r32float", "full"),)
+        replayable = True
+
+        def replay_key(self, ctx):
+            return ()
+
+    scene, n = builtin_scene("cornell"), 6
+    buffers = ["blind_share", "indirect", "direct", "hdr"]
+    register_pass(Blind)
+    try:
+        r = _replaying(Renderer(32, 24, **KW))
+        r.replay.reverify_every = n
+        done = [_frame(r, scene, buffers)[1] for _ in range(4 + late)]  # then replays
+        assert done == [False, False, False] + [True] * (1 + late), done
+        assert r.replay.verified == 1 and r.replay.reverified == 0
+        r.passes["blind_share"].source = "direct"  # changes after the comparison it passed
+        got = []
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            for _ in range(n + 3):
+                before = len(caught)
+                f, replayed = _frame(r, scene, buffers)
+                warned = [str(w.message) for w in caught[before:]
+                          if issubclass(w.category, WgpuIlWarning)]
+                got.append((_shares_right(example, f, "direct", "blind_share"), replayed, len(warned)))
+                if warned:
+                    assert warned[0].startswith("added pass Blind says replayable = True, but "
+                                                "two frames of the same replay key recorded "
+                                                "differently"), warned
+        stale = n - 2 - late  # the replays left in the window when it changed
+        assert got[:stale] == [(False, True, 0)] * stale, got  # stale, replayed
+        assert got[stale] == (True, False, 1), got  # recorded, compared: right, one warning
+        assert got[stale + 1:] == [(True, False, 0)] * (len(got) - stale - 1), got
+        assert stale <= n - 1 and not replays(Blind) and r.replay.reverified == 1
+    finally:
+        unregister_pass(Blind)
+
+
+@replays
+def test_an_honest_pass_is_recorded_only_at_the_reverifications_and_never_warns(example):
+    """The example's pass, whose key holds everything it reads: over 3·N frames of a still
+    scene, the frames recorded are the first two, its first comparison and one comparison
+    every N frames after it; nothing warns and every frame's share is right. A frame of
+    built-in passes alone is never recorded again (tests/test_frame_replay.py)."""
+    import warnings
+
+    from wgpu_il import Renderer
+    from wgpu_il.frame.pass_list import replays
+    from wgpu_il.scenes.builtins import builtin_scene
+
+    scene, n, frames = builtin_scene("cornell"), 5, 18
+    buffers = ["indirect_share", "indirect", "hdr"]
+    r = _replaying(Renderer(32, 24, **KW))
+    r.replay.reverify_every = n
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        done = []
+        for _ in range(frames):
+            f, replayed = _frame(r, scene, buffers)
+            _check_share(example, f)
+            done.append(replayed)
+    # R R (kept) V, then (N − 1 replays, V) ...: frame 2 + k·N compared
+    want = [False, False] + [(i % n) != 0 for i in range(frames - 2)]
+    assert done == want, done
+    assert r.replay.verified == 1 and r.replay.reverified == (frames - 3) // n
+    assert replays(example.IndirectSharePass)

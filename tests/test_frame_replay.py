@@ -368,6 +368,20 @@ def test_light_view_changes_record_again_and_check_mode_agrees():
     assert thinning[0] != thinning[1]  # the brighter sun took more of the trace budget
 
 
+def test_frames_of_built_in_passes_are_never_recorded_again():
+    """The re-verification of recordings with added passes (FrameReplay.reverify_every) costs
+    a frame of built-in passes alone nothing: however low it is set, every still frame after
+    the first two replays, one light or several."""
+    scene = make_cornell()
+    for lights in (None, light_set_requests(scene, 0, still=1)[0].lights):
+        r = renderer(True, shadows="grid")
+        r.replay.reverify_every = 2
+        for _ in range(8):
+            r.render(scene, lights=lights, buffers=())
+        assert (r.replay.recorded, r.replay.replayed) == (2, 6), lights
+        assert r.replay.verified == r.replay.reverified == 0
+
+
 def _switched_frames(module, name, value, kw, lights=None):
     """Frames of a renderer whose replay is on, with the module switch `name` flipped to
     `value` between two of them: (replayed?, frame) of each frame after the flip, and a fresh

@@ -112,6 +112,13 @@ LIVE = frozenset((StructureBuildPass,))
 
 ENABLED = os.environ.get("WGPU_IL_FRAME_REPLAY", "") != "0"
 CHECK = os.environ.get("WGPU_IL_CHECK_REPLAY", "") not in ("", "0")
+#: a verified recording with added passes is replayed at most REVERIFY_EVERY − 1 frames in a
+#: row: the next frame of its key is recorded once more and compared, as its first
+#: verification was (FrameReplay.reverify_every; the module docstring says why and what it
+#: costs). A recording of built-in passes alone is replayed for as long as its key holds
+REVERIFY_EVERY = 64
+#: `Recording.left` of a recording of built-in passes alone: never re-verified
+_TRUSTED = 1 << 62
 
 
 class ReplayError(RuntimeError):
@@ -140,7 +147,7 @@ class Recording:
     (bytes and offsets, in order), the timer's names and wanted count, each trace's layout."""
 
     __slots__ = ("key", "keep", "log", "slots", "timer", "layouts", "ops", "added", "verified",
-                 "mark")
+                 "mark", "left")
 
     def __init__(self, key, keep, log, slots, timer, layouts, added=(), mark=0):
         self.key, self.keep, self.log, self.slots = key, keep, log, slots
@@ -148,9 +155,13 @@ class Recording:
         self.timer, self.layouts = timer, layouts
         self.ops = None  # compile(): the native calls a replay makes
         #: the added passes it recorded (register_pass); until a frame of the same key recorded
-        #: the same (`verified`), it is not replayed: their word is checked once
+        #: the same (`verified`), it is not replayed: their word is checked, and checked again
+        #: every REVERIFY_EVERY frames
         self.added = added
         self.verified = not added
+        #: replays left before a frame of its key is recorded and compared instead (0: the
+        #: next one is; FrameReplay sets it when a comparison finds the recording the same)
+        self.left = 0 if added else _TRUSTED
 
     def same(self, other) -> str | None:
         """None when `other` recorded what this did, else what differs first."""
@@ -162,6 +173,11 @@ class Recording:
             return "trace layouts"
         if len(self.log) != len(other.log):
             return f"{len(self.log)} commands recorded, {len(other.log)} replayed"
+        try:  # the logs equal as lists (~70 tuples compared in C, not _same_command's Python)
+            if self.log == other.log:
+                return None
+        except (TypeError, ValueError):  # a value that does not compare as a whole
+            pass
         for i, (a, b) in enumerate(zip(self.log, other.log)):
             if not _same_command(a, b):
                 return f"command {i}: {a!r} recorded, {b!r} replayed"
@@ -329,6 +345,11 @@ class FrameReplay:
         self.checked = 0  # check mode: recordings compared with the log they would replay
         #: frames with added passes recorded once more and compared before their first replay
         self.verified = 0
+        #: ... and after every reverify_every − 1 replays of a verified recording
+        self.reverified = 0
+        #: a verified recording with added passes is replayed this many frames in a row at most
+        #: (REVERIFY_EVERY; 1: recorded and compared every frame)
+        self.reverify_every = REVERIFY_EVERY
 
     def key(self, encoder, ctx, passes, hooks):
         """(key, objects it names by id), or (None, None): this frame is recorded."""
@@ -417,32 +438,43 @@ class FrameReplay:
         key, keep = key_of()
         last = self.last
         hit = key is not None and last is not None and last.key == key
-        if hit and not self.check and last.verified and self._replay(last, encoder, ctx):
+        if hit and not self.check and last.left and self._replay(last, encoder, ctx):
+            last.left -= 1
             self.replayed += 1
             return
-        recording = self._record(encoder, ctx, passes, key, keep, key_of, body)
+        # a recording with added passes due to be compared (below) is not compiled: the same,
+        # `last` is kept (compiled already); else it is dropped
+        due = hit and not self.check and not last.left
+        recording = self._record(encoder, ctx, passes, key, keep, key_of, body, compiled=not due)
         if hit and self.check:
             self.checked += 1
             what = recording.same(last) if recording is not None else "not replayable"
             if what is not None:
                 raise ReplayMismatch(f"a frame of the same replay key recorded differently: "
                                      f"{what}")
-        elif hit and not last.verified and recording is not None:
-            # an added pass's first replay of this key: recorded once more instead, and
-            # replayed from the next frame on only if both recordings are the same (a pass that
-            # packs or binds by something its replay_key misses records differently, mostly
-            # from one frame to the next); else its frames are recorded every time from now on
-            self.verified += 1
+        elif due and recording is not None:
+            # a recording with added passes, due to be compared: its first replay (recorded
+            # once more instead: a pass that packs or binds by something its replay_key misses
+            # records differently, mostly from one frame to the next), or the frame after
+            # reverify_every − 1 replays of it (an input the key misses that changed after the
+            # first comparison: those replays were stale, this frame is recorded, so right).
+            # The same: replayed again from the next frame on; else its frames are recorded
+            # every time from now on (one warning)
+            if last.verified:
+                self.reverified += 1
+            else:
+                self.verified += 1
             what = recording.same(last)
-            if what is None:
-                recording.verified = True
+            if what is None:  # `last` recorded all of this (the same objects: the same key)
+                recording, last.verified = last, True
+                last.left = max(0, self.reverify_every - 1)
             else:
                 pass_list.distrust(recording.at_fault(last), what)
                 recording = None
         self.last = recording
         self.recorded += 1
 
-    def _record(self, encoder, ctx, passes, key, keep, key_of, body):
+    def _record(self, encoder, ctx, passes, key, keep, key_of, body, compiled=True):
         u, timer = ctx.uniforms, ctx.timer
         mark, generation = u.mark(), u.generation
         log = encoder.log = [] if key is not None else None
@@ -461,7 +493,7 @@ class FrameReplay:
         layouts = [(p, p.recorded) for p in passes if type(p) is BlockedLightPass]
         added = tuple({type(p): None for p in passes if type(p) not in REPLAYABLE})
         rec = Recording(key, keep, log, slots, timer.frame_state(), layouts, added, mark)
-        return rec if rec.compile() is not None else None
+        return rec if not compiled or rec.compile() is not None else None
 
     def _replay(self, rec: Recording, encoder, ctx) -> bool:
         """Replay `rec`; False (nothing recorded) when a uniform slot would not be where the
