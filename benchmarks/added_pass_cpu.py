@@ -15,7 +15,9 @@ flight, nothing read back but timestamps and counters, as benchmarks/frame_cpu.p
 2×depth frames of warm-up; printed: the median Frame.cpu_ms of each round and its mean (the mean
 counts the frames a replayed recording with the added pass is recorded and compared again,
 frame/replay.py REVERIFY_EVERY, which the median does not see), and how many of the round's
-frames were replayed. `--reverify N`: FrameReplay.reverify_every (the package's default
+frames were replayed; isolated, also the median CPU of the frames replayed and of those
+recorded (a replayed mode's: its re-verifications).
+`--reverify N`: FrameReplay.reverify_every (the package's default
 otherwise; a tree without it ignores it); a mode `replayed/N` is `replayed` with
 reverify_every N (`replayed/never`: never re-verified, the replay before re-verification), its
 own renderer, interleaved with the others. `--isolated`: nothing is submitted or mapped (as
@@ -84,20 +86,27 @@ def main(argv=None):
             r.device.queue.submit = lambda command_buffers: None
         frameloop.map_for_reading = lambda buffer: None
 
-    def run(mode, n):
+    def run(mode, n, measured=True):
         r = renderers[mode]
         loop = frameloop.FrameLoop(r, depth=a.depth, read_image=False, recover="flag")
         if not a.isolated:
             return [f.cpu_ms for f in loop.run(scene, [None] * n)]
         cpu = []
         for _ in range(n):
-            cpu.append(loop.submit(scene).cpu_ms)
+            before = r.replay.replayed
+            ms = loop.submit(scene).cpu_ms
+            cpu.append(ms)
+            if measured:
+                (replayed if r.replay.replayed > before else recorded)[mode].append(ms)
             loop.pending.clear()
         return cpu
 
     results = {mode: [] for mode in modes}
     means = {mode: [] for mode in modes}
     replays = {mode: [] for mode in modes}
+    # isolated: each measured frame's CPU by whether it was replayed
+    replayed = {mode: [] for mode in modes}
+    recorded = {mode: [] for mode in modes}
     for _ in range(a.rounds):
         for mode in modes:
             builtin = mode == "builtin"
@@ -105,7 +114,7 @@ def main(argv=None):
                 unregister_pass(pass_cls)
             try:
                 r = renderers[mode]
-                run(mode, 2 * a.depth)  # warm: the pass list's change, the ring's buffers
+                run(mode, 2 * a.depth, measured=False)  # warm: the pass list's change, the ring's buffers
                 before = r.replay.replayed
                 cpu = run(mode, a.frames)
                 results[mode].append(statistics.median(cpu))
@@ -122,7 +131,10 @@ def main(argv=None):
               + f"; median {statistics.median(rounds):.3f}; means: "
               + " ".join(f"{m:.3f}" for m in means[mode])
               + f"; median of means {statistics.median(means[mode]):.3f}; frames replayed per round "
-              + ",".join(map(str, replays[mode])), flush=True)
+              + ",".join(map(str, replays[mode]))
+              + "".join(f"; {len(v)} {what} frames' median {statistics.median(v):.3f}"
+                        for what, v in (("replayed", replayed[mode]), ("recorded", recorded[mode]))
+                        if v), flush=True)
 
 
 if __name__ == "__main__":
