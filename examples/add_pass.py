@@ -18,7 +18,9 @@ share computed in numpy from the frame's `indirect` and `hdr` buffers.
 How it is tested: tests/test_example_pass.py imports this file, renders with the pass on
 lavapipe (one light, several lights, the pipelined frames() loop) against the numpy share of
 the same frame's buffers, checks enabled(), unregister_pass and the registry's refusals, and
-that frames with the pass are replayed (`replayable = True`) bit for bit as recorded ones.
+that frames with the pass are replayed (`replayable = True`) bit for bit as recorded ones,
+recorded again only at the comparisons that check its word (one frame in 64), never warned
+about.
 """
 
 from __future__ import annotations
@@ -44,7 +46,12 @@ class IndirectSharePass(ComputePass):
     outputs = (Output("indirect_share", "r32float", "full"),)
     # its record() reads the frame's textures (by name), their generation, the full size and
     # the timer: what a replay's key holds (wgpu_il/frame/replay.py), so its frames may be
-    # replayed; a pass that binds or packs by anything else returns that from replay_key(ctx)
+    # replayed; a pass that binds or packs by anything else returns that from replay_key(ctx).
+    # The word is checked: the frame after a recording is recorded once more and compared
+    # before it is replayed, and again every 64 frames (frame.replay.REVERIFY_EVERY); a pass
+    # whose recordings differ gets one warning and is recorded every frame from then on. An
+    # input replay_key misses thus shows at most 63 stale frames in a row before it is caught
+    # (WGPU_IL_CHECK_REPLAY=1 compares every frame: the way to test a pass's word)
     replayable = True
 
     def record(self, encoder, ctx):

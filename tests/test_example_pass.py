@@ -3,7 +3,9 @@ registry line: frame_passes.register_pass) runs in every renderer's frame, once 
 loop, and its buffer is the numpy share of the same frame's `indirect` and `hdr`, on fresh
 random scenes, with several lights and through the pipelined frames() loop; its frames are
 replayed (it says `replayable = True`) bit for bit as recorded ones, a changed replay_key or
-pass list records the frame again, and a pass whose word is wrong is found."""
+pass list records the frame again, and a pass whose word is wrong is found: before its first
+replay, or within reverify_every − 1 stale frames of an input changing later (an honest pass
+is recorded only at those comparisons, and never warned about)."""
 
 import importlib.util
 from pathlib import Path

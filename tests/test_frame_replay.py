@@ -1,7 +1,8 @@
 """frame/replay.py: a frame's passes recorded once and replayed while its key holds. Replayed
 frames are bit for bit the frames recorded afresh (moving camera and light, with and without
-indirect shadows, a pool overflow in flight), whatever changes the key records again, and the
-check mode (every frame recorded and compared with what its key would replay) finds a key that
+indirect shadows, a pool overflow in flight), whatever changes the key records again (the
+module switches the passes read too), frames of built-in passes are never compared again, and
+the check mode (every frame recorded and compared with what its key would replay) finds a key that
 misses an input."""
 
 import dataclasses

@@ -11,10 +11,11 @@ outputs, which then are `Frame.buffers` keys like any pass's. `examples/add_pass
 A frame with an added pass is replayed (frame/replay.py) only when the pass says its record()
 reads nothing but what the replay's key holds (`replayable = True`) and what its
 `replay_key(ctx)` returns, on the class that defines its record() (`replays`); then before its
-first replay the frame is recorded once more and compared with the recording it would replay,
-and a pass whose two recordings differ is recorded every time from then on, said in one
-warning (`distrust`). Otherwise it is recorded every time, as the built-in passes outside
-frame.replay.REPLAYABLE are.
+first replay, and again after every 63 replays (frame.replay.REVERIFY_EVERY), the frame is
+recorded once more and compared with the recording it would replay, and a pass whose two
+recordings differ is recorded every time from then on, said in one warning (`distrust`): an
+input its replay_key misses shows at most 63 stale frames in a row. Otherwise it is recorded
+every time, as the built-in passes outside frame.replay.REPLAYABLE are.
 """
 
 from __future__ import annotations
@@ -157,9 +158,10 @@ def replays(cls) -> bool:
 
 def distrust(classes, what: str) -> None:
     """The frame of these added passes recorded differently from the recording its key would
-    have replayed (`what` differs; frame/replay.py compares them before a first replay): the
-    built-in passes are tested to repeat, so one of these read something its replay_key does
-    not hold. Their frames are recorded every time from now on, said in one warning."""
+    have replayed (`what` differs; frame/replay.py compares them before a first replay and
+    every REVERIFY_EVERY frames after it): the built-in passes are tested to repeat, so one of
+    these read something its replay_key does not hold. Their frames are recorded every time
+    from now on, said in one warning."""
     names = sorted(c.__name__ for c in classes if c in _replayable)
     if names:  # before they are dropped: a warning made an error says so again next frame
         which = (f"added pass {names[0]} says" if len(names) == 1

@@ -46,12 +46,26 @@ not replayed until the next frame of its key, recorded once more, recorded the s
 (`Recording.verified`); where they differ, the added pass whose part of the log or uniform
 slots differs (record_pass logs marks around each, Recording.at_fault) is recorded every time
 from then on, said in one warning (pass_list.distrust). That finds an input the key misses
-that changes from frame to frame (a time or a frame count it packs); one that changes only
-after the first replay (an attribute it picks a texture by, set later) makes a stale frame,
-found only by check mode (below), at any frame: replay_key must return it. Why: one added
-pass made every frame run the whole frame's Python: cornell's 64×64 frame with
-examples/add_pass.py's pass took 0.75 ms of CPU recorded, 0.42 replayed (isolated, lavapipe
-host; benchmarks/results/added-pass-replay-lavapipe-2026-12-18.md).
+that changes from frame to frame (a time or a frame count it packs). One that changes only
+after that first comparison (an attribute it picks a texture by, set later) is found by the
+same comparison made again: a verified recording with added passes is replayed at most
+REVERIFY_EVERY − 1 = 63 frames in a row (`Recording.left`), and the next frame of its key is
+recorded and compared with it. The guarantee: a frame is stale at most 63 frames in a row
+(those replayed after such an input changed, before the next comparison); the compared frame
+is recorded, so right, finds the difference, warns once, and from then on the pass's frames
+are recorded every time, right. An input that changes and changes back between two
+comparisons is not found (its frames in between were stale, at most 63); check mode (below)
+finds it at the first frame. replay_key must return every such input: the net is a bound on
+the damage, not a licence. A recording of built-in passes alone is never compared again (they
+are tested to record the same for one key: tests/test_frame_replay.py). What it costs: a
+compared frame is a recorded one plus the comparison (the logs as lists, ~70 tuples; the
+recording kept is the compiled one already replayed), on cornell's 64×64 isolated frame with
+examples/add_pass.py's pass ~0.9 ms against 0.41 replayed: ~0.008 ms a frame amortised over
+64 (~2 %), ~0.09 ms (~6 %) with cornell4's nine light views
+(benchmarks/results/added-pass-reverify-lavapipe-2026-12-18.md has the figures, and N = 32
+and 128). Why replayed at all: one added pass made every frame run the whole frame's
+Python: cornell's 64×64 frame with examples/add_pass.py's pass took 0.75 ms of CPU recorded,
+0.42 replayed (isolated, lavapipe host; benchmarks/results/added-pass-replay-lavapipe-2026-12-18.md).
 
 A frame of several light views (lights.loop.record_light_views: each view's passes, the light
 sums between them) replays the same way: its key is the single frame's over every pass instance

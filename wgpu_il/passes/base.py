@@ -262,7 +262,13 @@ class Pass:
     #: but what a frame replay's key holds (frame/replay.py: the settings, textures and their
     #: generation, sizes, timer, the frame's uniforms and bind groups) and what its
     #: replay_key(ctx) returns: its frames are then replayed (docs/ARCHITECTURE.md "How to add
-    #: a pass"). The built-in passes are listed in frame.replay.REPLAYABLE instead.
+    #: a pass"). The word is checked: a recording is compared with the next frame's, recorded
+    #: once more, before its first replay and again every frame.replay.REVERIFY_EVERY (64)
+    #: frames; where they differ the pass is recorded every frame from then on, with one
+    #: warning. So an input the key misses shows stale frames at most 63 in a row, from its
+    #: change to the next comparison (one that changes back before it: not found; check mode,
+    #: WGPU_IL_CHECK_REPLAY=1, compares every frame). The built-in passes are listed in
+    #: frame.replay.REPLAYABLE instead, and never compared again.
     replayable = False
 
     @staticmethod
@@ -275,7 +281,9 @@ class Pass:
     def replay_key(self, ctx: FrameContext):
         """What else a `replayable` added pass's record() reads (an attribute it picks a
         texture or packs a value by), hashable: a recording is replayed only while this equals
-        what it was when the frame was recorded. Objects, not their ids (the key keeps them)."""
+        what it was when the frame was recorded. Objects, not their ids (the key keeps them).
+        An input left out is caught by the comparisons (`replayable`), but only after up to 63
+        stale frames: return every one."""
         return ()
 
     def frame_counters(self, ctx: FrameContext) -> tuple:
