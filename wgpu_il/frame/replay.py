@@ -29,7 +29,8 @@ blocked pass's VPL chunk and buffers, the indirect pass's partial sums) and the 
 they read as they record (passes/far_field.py FUSE_FAR_FIELD and FAR_THIN, passes/direct_batch.py
 ENABLED and LIGHTS_PER_DISPATCH, gpu/resources.py PASS_LABELS: each set from an environment
 variable at import, and by tests on the module between two frames of one renderer, which then
-replayed the recording of the other setting). The structure's build
+replayed the other setting's recording; ENABLED the pass list held already, the batch's pass
+being one of `passes` only where it lights). The structure's build
 pass is never replayed: it runs at its place in the log every frame (StructureBuildPass.record,
 so its keep-or-build decision and its `kept` count are the frame's own), and a frame is kept
 for replay only when that pass recorded nothing (a kept build, or brute force); the key holds
@@ -50,7 +51,7 @@ that changes from frame to frame (a time or a frame count it packs). One that ch
 after that first comparison (an attribute it picks a texture by, set later) is found by the
 same comparison made again: a verified recording with added passes is replayed at most
 REVERIFY_EVERY − 1 = 63 frames in a row (`Recording.left`), and the next frame of its key is
-recorded and compared with it. The guarantee: a frame is stale at most 63 frames in a row
+recorded and compared with it. The guarantee: frames are stale at most 63 in a row
 (those replayed after such an input changed, before the next comparison); the compared frame
 is recorded, so right, finds the difference, warns once, and from then on the pass's frames
 are recorded every time, right. An input that changes and changes back between two
