@@ -517,17 +517,18 @@ def _shares_right(example, frame, source, name):
 
 
 @replays
-@pytest.mark.parametrize("late", [0, 3])
-def test_an_input_the_key_misses_changed_after_verification_is_caught_within_n_frames(example, late):
+@pytest.mark.parametrize("n, late", [(6, 0), (6, 3), (None, 6)])
+def test_an_input_the_key_misses_changed_after_verification_is_caught_within_n_frames(example, n, late):
     """A pass whose replay_key omits its `source`, changed only after the first comparison (so
     that comparison passed): the replays after the change are stale, but at most
     reverify_every − 1 of them (`late` replays into the window: fewer), then the frame
     recorded and compared again is right, the one warning fires, and every frame after it is
-    recorded, right."""
+    recorded, right. n None: the default (REVERIFY_EVERY), the input changed at frame 10."""
     import warnings
 
     from wgpu_il import Renderer, WgpuIlWarning
     from wgpu_il.frame.pass_list import register_pass, replays, unregister_pass
+    from wgpu_il.frame.replay import REVERIFY_EVERY
     from wgpu_il.scenes.builtins import builtin_scene
 
     class Blind(_sourced(example)):  # its source not in its replay key
@@ -537,11 +538,13 @@ def test_an_input_the_key_misses_changed_after_verification_is_caught_within_n_f
         def replay_key(self, ctx):
             return ()
 
-    scene, n = builtin_scene("cornell"), 6
+    scene = builtin_scene("cornell")
     buffers = ["blind_share", "indirect", "direct", "hdr"]
     register_pass(Blind)
     try:
         r = _replaying(Renderer(32, 24, **KW))
+        if n is None:
+            n = REVERIFY_EVERY
         r.replay.reverify_every = n
         done = [_frame(r, scene, buffers)[1] for _ in range(4 + late)]  # then replays
         assert done == [False, False, False] + [True] * (1 + late), done
