@@ -75,8 +75,10 @@ def main(argv=None):
         r.replay.enabled = mode != "recorded"
         r.replay.check = False
         base, _, every = mode.partition("/")
-        if base not in ("recorded", "replayed", "builtin") or (every and base != "replayed"):
-            ap.error(f"unknown mode {mode!r}")
+        if (base not in ("recorded", "replayed", "builtin") or (every and base != "replayed")
+                or (every and every != "never" and not every.isdigit())):
+            ap.error(f"unknown mode {mode!r} (recorded, replayed, replayed/N, replayed/never, "
+                     f"builtin)")
         every = every or a.reverify
         if every is not None:  # "never": as many frames as a run makes, and more
             r.replay.reverify_every = 1 << 62 if every == "never" else int(every)
