@@ -191,8 +191,8 @@ class Recording:
         try:  # the logs equal as lists (~70 tuples compared in C, not _same_command's Python)
             if self.log == other.log:
                 return None
-        except (TypeError, ValueError):  # a value that does not compare as a whole
-            pass
+        except Exception:  # a value that does not compare as a whole (a numpy array's
+            pass  # ValueError, or a warning made an error): the command-by-command answer
         for i, (a, b) in enumerate(zip(self.log, other.log)):
             if not _same_command(a, b):
                 return f"command {i}: {a!r} recorded, {b!r} replayed"
