@@ -24,8 +24,13 @@ object, light kind and passes, the texture and uniform-buffer generations, the b
 sizes of the FrameContext, how many uniform slots and bytes its camera and light views take
 (not what they hold: those passes read the camera and the light through the slots' offsets
 only, so a moving camera or light replays), the scene's geometry buffers and version, the
-timer's query set, the frame's storage buffers and the per-frame state of the passes that keep some (the
-blocked pass's VPL chunk and buffers, the indirect pass's partial sums). The structure's build
+timer's query set, the frame's storage buffers, the per-frame state of the passes that keep some (the
+blocked pass's VPL chunk and buffers, the indirect pass's partial sums) and the module switches
+they read as they record (passes/far_field.py FUSE_FAR_FIELD and FAR_THIN, passes/direct_batch.py
+ENABLED and LIGHTS_PER_DISPATCH, gpu/resources.py PASS_LABELS: each set from an environment
+variable at import, and by tests on the module between two frames of one renderer, which then
+replayed the other setting's recording; ENABLED the pass list held already, the batch's pass
+being one of `passes` only where it lights). The structure's build
 pass is never replayed: it runs at its place in the log every frame (StructureBuildPass.record,
 so its keep-or-build decision and its `kept` count are the frame's own), and a frame is kept
 for replay only when that pass recorded nothing (a kept build, or brute force); the key holds
@@ -42,12 +47,26 @@ not replayed until the next frame of its key, recorded once more, recorded the s
 (`Recording.verified`); where they differ, the added pass whose part of the log or uniform
 slots differs (record_pass logs marks around each, Recording.at_fault) is recorded every time
 from then on, said in one warning (pass_list.distrust). That finds an input the key misses
-that changes from frame to frame (a time or a frame count it packs); one that changes only
-after the first replay (an attribute it picks a texture by, set later) makes a stale frame,
-found only by check mode (below), at any frame: replay_key must return it. Why: one added
-pass made every frame run the whole frame's Python: cornell's 64×64 frame with
-examples/add_pass.py's pass took 0.75 ms of CPU recorded, 0.42 replayed (isolated, lavapipe
-host; benchmarks/results/added-pass-replay-lavapipe-2026-12-18.md).
+that changes from frame to frame (a time or a frame count it packs). One that changes only
+after that first comparison (an attribute it picks a texture by, set later) is found by the
+same comparison made again: a verified recording with added passes is replayed at most
+REVERIFY_EVERY − 1 = 63 frames in a row (`Recording.left`), and the next frame of its key is
+recorded and compared with it. The guarantee: frames are stale at most 63 in a row
+(those replayed after such an input changed, before the next comparison); the compared frame
+is recorded, so right, finds the difference, warns once, and from then on the pass's frames
+are recorded every time, right. An input that changes and changes back between two
+comparisons is not found (its frames in between were stale, at most 63); check mode (below)
+finds it at the first frame. replay_key must return every such input: the net is a bound on
+the damage, not a licence. A recording of built-in passes alone is never compared again (they
+are tested to record the same for one key: tests/test_frame_replay.py). What it costs: a
+compared frame is a recorded one plus the comparison (the logs as lists, ~70 tuples; the
+recording kept is the compiled one already replayed), on cornell's 64×64 isolated frame with
+examples/add_pass.py's pass ~0.9 ms against 0.41 replayed: ~0.008 ms a frame amortised over
+64 (~2 %), ~0.09 ms (~6 %) with cornell4's nine light views
+(benchmarks/results/added-pass-reverify-lavapipe-2026-12-18.md has the figures, and N = 32
+and 128). Why replayed at all: one added pass made every frame run the whole frame's
+Python: cornell's 64×64 frame with examples/add_pass.py's pass took 0.75 ms of CPU recorded,
+0.42 replayed (isolated, lavapipe host; benchmarks/results/added-pass-replay-lavapipe-2026-12-18.md).
 
 A frame of several light views (lights.loop.record_light_views: each view's passes, the light
 sums between them) replays the same way: its key is the single frame's over every pass instance
@@ -71,7 +90,9 @@ from __future__ import annotations
 import os
 
 from ..errors import SettingsError
+from ..gpu import resources as gpu_resources
 from ..lights.view_structures import builds_per_view
+from ..passes import direct_batch, far_field
 from ..passes.blocked import BlockedLightPass, StructureBuildPass
 from ..passes.blocked_blur import BlockedBlurPass
 from ..passes.composite import CompositePass
@@ -106,6 +127,13 @@ LIVE = frozenset((StructureBuildPass,))
 
 ENABLED = os.environ.get("WGPU_IL_FRAME_REPLAY", "") != "0"
 CHECK = os.environ.get("WGPU_IL_CHECK_REPLAY", "") not in ("", "0")
+#: a verified recording with added passes is replayed at most REVERIFY_EVERY − 1 frames in a
+#: row: the next frame of its key is recorded once more and compared, as its first
+#: verification was (FrameReplay.reverify_every; the module docstring says why and what it
+#: costs). A recording of built-in passes alone is replayed for as long as its key holds
+REVERIFY_EVERY = 64
+#: `Recording.left` of a recording of built-in passes alone: never re-verified
+_TRUSTED = 1 << 62
 
 
 class ReplayError(RuntimeError):
@@ -134,7 +162,7 @@ class Recording:
     (bytes and offsets, in order), the timer's names and wanted count, each trace's layout."""
 
     __slots__ = ("key", "keep", "log", "slots", "timer", "layouts", "ops", "added", "verified",
-                 "mark")
+                 "mark", "left")
 
     def __init__(self, key, keep, log, slots, timer, layouts, added=(), mark=0):
         self.key, self.keep, self.log, self.slots = key, keep, log, slots
@@ -142,9 +170,13 @@ class Recording:
         self.timer, self.layouts = timer, layouts
         self.ops = None  # compile(): the native calls a replay makes
         #: the added passes it recorded (register_pass); until a frame of the same key recorded
-        #: the same (`verified`), it is not replayed: their word is checked once
+        #: the same (`verified`), it is not replayed: their word is checked, and checked again
+        #: every REVERIFY_EVERY frames
         self.added = added
         self.verified = not added
+        #: replays left before a frame of its key is recorded and compared instead (0: the
+        #: next one is; FrameReplay sets it when a comparison finds the recording the same)
+        self.left = 0 if added else _TRUSTED
 
     def same(self, other) -> str | None:
         """None when `other` recorded what this did, else what differs first."""
@@ -156,6 +188,11 @@ class Recording:
             return "trace layouts"
         if len(self.log) != len(other.log):
             return f"{len(self.log)} commands recorded, {len(other.log)} replayed"
+        try:  # the logs equal as lists (~70 tuples compared in C, not _same_command's Python)
+            if self.log == other.log:
+                return None
+        except Exception:  # a value that does not compare as a whole (a numpy array's
+            pass  # ValueError, or a warning made an error): the command-by-command answer
         for i, (a, b) in enumerate(zip(self.log, other.log)):
             if not _same_command(a, b):
                 return f"command {i}: {a!r} recorded, {b!r} replayed"
@@ -323,6 +360,11 @@ class FrameReplay:
         self.checked = 0  # check mode: recordings compared with the log they would replay
         #: frames with added passes recorded once more and compared before their first replay
         self.verified = 0
+        #: ... and after every reverify_every − 1 replays of a verified recording
+        self.reverified = 0
+        #: a verified recording with added passes is replayed this many frames in a row at most
+        #: (REVERIFY_EVERY; 1: recorded and compared every frame)
+        self.reverify_every = REVERIFY_EVERY
 
     def key(self, encoder, ctx, passes, hooks):
         """(key, objects it names by id), or (None, None): this frame is recorded."""
@@ -345,7 +387,10 @@ class FrameReplay:
             return None, None
         views = tuple((c.light_kind.key, c.light_offset, c.light_index, c.light_il,
                        c.light_shadowed, c.trace_thinning, c.vpls) for c in contexts)
-        return (key, views), keep
+        # the batch's module switches, read where it records (passes/direct_batch.py): whether
+        # it lights the direct-only views (the pass list holds that too: its instance is in
+        # `passes` only when it does) and how many lights a dispatch sums (tests lower it)
+        return (key, views, direct_batch.ENABLED, direct_batch.LIGHTS_PER_DISPATCH), keep
 
     def _key(self, ctx, passes):
         keep = [ctx.settings, ctx.light_kind, ctx.frame_group, ctx.camera_view, ctx.light_view,
@@ -374,11 +419,16 @@ class FrameReplay:
         scene = (gs, gs.positions, gs.normals, gs.uvs, gs.indices, gs.draws, gs.materials,
                  gs.emission, timer.query_set, *ctx.textures.buffers.values())
         keep += scene
+        # and the module switches the passes read where they record (each from an environment
+        # variable at import, which a test or a notebook may set on the module between two
+        # frames of one renderer): the far field fused into the blocked IL's trace, a thinned
+        # view's far field at half its C (passes/far_field.py), the passes' debug labels
         key = (tuple(map(id, keep)), tuple(state), ctx.generation, ctx.vpls, ctx.camera_offset,
                ctx.light_offset, ctx.light_index, ctx.light_count, ctx.light_il,
                ctx.light_shadowed, gs.version, gs.emissive_textured, timer.enabled,
                timer.max_passes, len(ctx.textures.buffers), mark,
-               u.end_of(mark))
+               u.end_of(mark), far_field.FUSE_FAR_FIELD, far_field.FAR_THIN,
+               gpu_resources.PASS_LABELS)
         return key, keep
 
     def record(self, encoder, ctx, passes, hooks=()):
@@ -403,32 +453,43 @@ class FrameReplay:
         key, keep = key_of()
         last = self.last
         hit = key is not None and last is not None and last.key == key
-        if hit and not self.check and last.verified and self._replay(last, encoder, ctx):
+        if hit and not self.check and last.left and self._replay(last, encoder, ctx):
+            last.left -= 1
             self.replayed += 1
             return
-        recording = self._record(encoder, ctx, passes, key, keep, key_of, body)
+        # a recording with added passes due to be compared (below) is not compiled: the same,
+        # `last` is kept (compiled already); else it is dropped
+        due = hit and not self.check and not last.left
+        recording = self._record(encoder, ctx, passes, key, keep, key_of, body, compiled=not due)
         if hit and self.check:
             self.checked += 1
             what = recording.same(last) if recording is not None else "not replayable"
             if what is not None:
                 raise ReplayMismatch(f"a frame of the same replay key recorded differently: "
                                      f"{what}")
-        elif hit and not last.verified and recording is not None:
-            # an added pass's first replay of this key: recorded once more instead, and
-            # replayed from the next frame on only if both recordings are the same (a pass that
-            # packs or binds by something its replay_key misses records differently, mostly
-            # from one frame to the next); else its frames are recorded every time from now on
-            self.verified += 1
+        elif due and recording is not None:
+            # a recording with added passes, due to be compared: its first replay (recorded
+            # once more instead: a pass that packs or binds by something its replay_key misses
+            # records differently, mostly from one frame to the next), or the frame after
+            # reverify_every − 1 replays of it (an input the key misses that changed after the
+            # first comparison: those replays were stale, this frame is recorded, so right).
+            # The same: replayed again from the next frame on; else its frames are recorded
+            # every time from now on (one warning)
+            if last.verified:
+                self.reverified += 1
+            else:
+                self.verified += 1
             what = recording.same(last)
-            if what is None:
-                recording.verified = True
+            if what is None:  # `last` recorded all of this (the same objects: the same key)
+                recording, last.verified = last, True
+                last.left = max(0, self.reverify_every - 1)
             else:
                 pass_list.distrust(recording.at_fault(last), what)
                 recording = None
         self.last = recording
         self.recorded += 1
 
-    def _record(self, encoder, ctx, passes, key, keep, key_of, body):
+    def _record(self, encoder, ctx, passes, key, keep, key_of, body, compiled=True):
         u, timer = ctx.uniforms, ctx.timer
         mark, generation = u.mark(), u.generation
         log = encoder.log = [] if key is not None else None
@@ -447,7 +508,7 @@ class FrameReplay:
         layouts = [(p, p.recorded) for p in passes if type(p) is BlockedLightPass]
         added = tuple({type(p): None for p in passes if type(p) not in REPLAYABLE})
         rec = Recording(key, keep, log, slots, timer.frame_state(), layouts, added, mark)
-        return rec if rec.compile() is not None else None
+        return rec if not compiled or rec.compile() is not None else None
 
     def _replay(self, rec: Recording, encoder, ctx) -> bool:
         """Replay `rec`; False (nothing recorded) when a uniform slot would not be where the
