@@ -35,6 +35,7 @@ from ..scene import (
     vertex_normals,
 )
 from ..scene import normal_matrix as normal_matrix  # re-exported: it lives with the Mesh it serves
+from .mesh_checks import sound_meshes
 from .messages import warn
 
 #: Largest world coordinate, metres (positions, camera and light placement). 1e9 m: squared
@@ -325,7 +326,12 @@ def check_scene(scene) -> int:
     for i, material in enumerate(scene.materials):
         check_material(material, i)
     seen = {}  # the arrays found sound, for the meshes that share them (check_mesh)
-    repaired = sum(check_mesh(mesh, len(scene.materials), seen) for mesh in scene.meshes)
+    # the meshes certainly sound, found for all at once (one numpy call a mesh was most of a
+    # 20,000-mesh file's check); every other one is checked, repaired or refused by check_mesh
+    # in scene order, as before: the same error names the same mesh
+    sound = sound_meshes(scene.meshes, len(scene.materials), MAX_COORDINATE)
+    repaired = sum(check_mesh(mesh, len(scene.materials), seen)
+                   for mesh, known in zip(scene.meshes, sound) if not known)
     check_area(scene)
     for i, camera in enumerate(scene.cameras):
         check_camera(camera, f"camera {i}")
