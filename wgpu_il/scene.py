@@ -43,8 +43,7 @@ def _floats(v, what: str, shape: str) -> np.ndarray:
 
 def _float32_vector(v, what: str, shape: str) -> np.ndarray:
     """`v` as a flat float32 array: `v` itself when it is one already (core.numeric.check_material
-    runs Material's checks again on edited materials, and an array the caller holds stays the
-    material's)."""
+    runs Material's checks again on edited materials: an array given stays the material's)."""
     if isinstance(v, np.ndarray) and v.dtype == np.float32 and v.ndim == 1:
         return v
     return _floats(v, what, shape).astype(np.float32).reshape(-1)
@@ -151,8 +150,7 @@ def _light_colour(color, intensity) -> np.ndarray:
 
 
 def is_distance(value) -> bool:
-    """A positive finite real number of any type (numpy scalars too: a range read from an
-    array), not a bool."""
+    """A positive finite real number of any type, not a bool (numpy scalars too: a range)."""
     real = isinstance(value, numbers.Real) and not isinstance(value, (bool, np.bool_))
     return real and math.isfinite(value) and value > 0
 
@@ -242,15 +240,17 @@ class Material:
 
 
 def _rows(values, width: int, what: str) -> np.ndarray:
-    """An (N, width) C-ordered float32 array from N×width or N·width flat values. Any other
-    shape is refused: reshape(-1, 3) alone read 3 homogeneous (x, y, z, w) points as 4
-    points of garbage, without a word."""
+    """An (N, width) C-ordered float32 array from N×width or N·width flat values (one that is
+    already: itself, no view). Any other shape is refused: reshape(-1, 3) alone read 3
+    homogeneous (x, y, z, w) points as 4 points of garbage, without a word."""
     a = values
     if not isinstance(a, np.ndarray) or a.dtype.kind not in "iuf":  # float32 stays uncopied
         a = _floats(values, what, f"an N×{width} array of numbers")
     if not (a.ndim == 2 and a.shape[1] == width) and not (a.ndim == 1 and a.size % width == 0):
         raise SceneError(f"{what} must be an N×{width} array (or N·{width} flat values), got "
                          f"shape {a.shape}")
+    if a.dtype == np.float32 and a.ndim == 2 and a.flags.c_contiguous:
+        return a  # (a loader's: 8,000 primitives made ~24,000 views and errstates)
     with np.errstate(over="ignore"):  # numpy's raw note; what overflows is refused by name
         return np.ascontiguousarray(a, np.float32).reshape(-1, width)
 

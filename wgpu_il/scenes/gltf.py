@@ -22,10 +22,11 @@ from pathlib import Path
 
 import numpy as np
 
+from ..core.arrays import freeze
 from ..core.limits import check_allocation, check_declared_elements
 from ..core.messages import warn
 from ..errors import SceneError
-from ..scene import Camera, Material, Mesh, Scene
+from ..scene import Camera, Material, Mesh, Scene, affine4
 from . import gltf_deform as deform
 from . import gltf_extensions as extensions
 from . import gltf_nodes
@@ -43,6 +44,17 @@ from .gltf_not_drawn import (
     NotDrawn,
 )
 from .transforms import posed
+
+
+def instance(first: Mesh, name: str, world) -> Mesh:
+    """`first` placed by `world` and named `name`: a Mesh of its arrays (the same read-only
+    objects: their checks passed when `first` was made, for the same values) and material, of
+    which only the transform is new and checked, as Mesh checks it (the same message)."""
+    transform = affine4(world, f"mesh {name!r}: transform")
+    mesh = object.__new__(Mesh)
+    mesh.__dict__.update(first.__dict__)  # (what Mesh.__post_init__ made of the same input)
+    mesh.__dict__.update(name=name, transform=transform)
+    return mesh
 
 
 def _same_matrix(a, b) -> bool:
@@ -272,7 +284,7 @@ class GltfReader:
             self._apply_sparse(acc["sparse"], values, dtype, ncomp, what)
         normalized = self._normalized(acc, what)
         if as_float:
-            values = values.astype(np.float32)
+            values = values.astype(np.float32, copy=False)  # (_elements' copy is its own)
             if normalized and ctype != 5126:
                 values = np.maximum(values / np.float32(_NORMALIZE_DIVISOR[ctype]), -1.0)
         self._accessors[key] = values
@@ -439,6 +451,17 @@ class GltfReader:
         """One Mesh for a triangle primitive, or None (with a warning) for anything else;
         `weights`: its morph targets' (the node's, else the mesh's); `skin`: its node's joint
         matrices (gltf_deform), which replace the node's transform."""
+        # A primitive drawn again (its mesh on another node, at the same morph weights,
+        # unskinned) reads as it did the first time (the same notes, checks and arrays): it
+        # is that Mesh with its own name and transform (instance), its read-only arrays the
+        # same objects (20,000 nodes of 100 meshes: 100 sets, which check_scene checks once)
+        key = (mesh_index, prim_index, tuple(weights)) if skin is None else None
+        first = self._drawn.get(key)
+        if first is not None:
+            try:
+                return instance(first, name, world)
+            except SceneError as e:
+                raise self.error(str(e)) from e
         what = f"meshes[{mesh_index}].primitives[{prim_index}]"
         mode = prim.get("mode", 4)
         if mode not in TRIANGLE_MODES:
@@ -503,20 +526,15 @@ class GltfReader:
             positions = positions[indices]
             uvs = uvs[indices] if uvs is not None else None
             indices = np.arange(len(indices), dtype=np.uint32)
-        # A primitive drawn again (its mesh on another node, at the same morph weights,
-        # unskinned) has the values it had the first time: it takes that Mesh's arrays, read-
-        # only, instead of its own copies (20,000 nodes of 100 meshes: 100 sets of arrays, and
-        # check_scene checks each set once)
-        key = (mesh_index, prim_index, tuple(weights)) if skin is None else None
-        first = self._drawn.get(key)
-        if first is not None:
-            positions, indices, normals, uvs = first.positions, first.indices, first.normals, first.uvs
+        # read-only first: Mesh takes them as they are (as own_array would have frozen them,
+        # and copied them): nothing writes what the reader read
+        freeze(positions, normals, uvs)
         try:
             mesh = Mesh(name=name, positions=positions, indices=indices, material=material,
                         normals=normals, uvs=uvs, transform=world)
         except SceneError as e:
             raise self.error(str(e)) from e
-        if key is not None and first is None:
+        if key is not None:
             self._drawn[key] = mesh
         return mesh
 
