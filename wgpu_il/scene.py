@@ -75,14 +75,15 @@ def trimesh_hint(items, prefix: str) -> str:
 
 
 def affine4(m, what: str) -> np.ndarray:
-    """matrix4(m) whose last row is 0, 0, 0, 1 (as glTF's node matrices are), else a SceneError:
-    vertices are placed by the upper 3×4 alone, so a projective last row was dropped without
-    a word (an image of the untransformed mesh)."""
+    """matrix4(m) whose last row is 0, 0, 0, 1 (as glTF's node matrices are), else a SceneError: vertices
+    are placed by the upper 3×4 alone, so a projective last row was dropped without a word."""
     a = matrix4(m, what)
-    if not np.isfinite(a).all():
+    values = a.ravel().tolist()  # plain floats: 5 -> 1.5 µs a call, once a mesh (20,000 in a file)
+    if not all(map(math.isfinite, values)):
         raise SceneError(f"{what} must be finite numbers, got {a.tolist()}")
     # (within rounding: an inverse or a product computed in float32 is off by an ulp or so)
-    if not all(abs(v - want) <= 1e-6 for v, want in zip(a[3].tolist(), (0.0, 0.0, 0.0, 1.0))):
+    if values[12:] != [0.0, 0.0, 0.0, 1.0] and not all(
+            abs(v - want) <= 1e-6 for v, want in zip(values[12:], (0.0, 0.0, 0.0, 1.0))):
         raise SceneError(f"{what} must be affine, its last row 0, 0, 0, 1, got "
                          f"{', '.join(f'{v:g}' for v in a[3])}")
     return a
@@ -240,9 +241,8 @@ class Material:
 
 
 def _rows(values, width: int, what: str) -> np.ndarray:
-    """An (N, width) C-ordered float32 array from N×width or N·width flat values (one that is
-    already: itself, no view). Any other shape is refused: reshape(-1, 3) alone read 3
-    homogeneous (x, y, z, w) points as 4 points of garbage, without a word."""
+    """An (N, width) C-ordered float32 array from N×width or N·width flat values (one already: itself).
+    Any other shape is refused: reshape(-1, 3) alone read 3 (x, y, z, w) points as 4 of garbage."""
     a = values
     if not isinstance(a, np.ndarray) or a.dtype.kind not in "iuf":  # float32 stays uncopied
         a = _floats(values, what, f"an N×{width} array of numbers")
