@@ -350,3 +350,10 @@ def test_mesh_takes_a_read_only_float32_array_as_it_is():
     assert mesh.positions is p
     q = box(0.2)
     assert Mesh("n", q, np.array(FACES, np.uint32).reshape(-1, 3)).positions is not q
+    # a subclass (np.matrix, np.memmap, ...) is still made a plain array, as before
+
+    class Sub(np.ndarray):
+        pass
+
+    m = Mesh("s", box(0.2).view(Sub), np.array(FACES, np.uint32).reshape(-1, 3))
+    assert type(m.positions) is np.ndarray and m.positions.shape == (8, 3)

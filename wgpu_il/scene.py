@@ -249,8 +249,8 @@ def _rows(values, width: int, what: str) -> np.ndarray:
     if not (a.ndim == 2 and a.shape[1] == width) and not (a.ndim == 1 and a.size % width == 0):
         raise SceneError(f"{what} must be an N×{width} array (or N·{width} flat values), got "
                          f"shape {a.shape}")
-    if a.dtype == np.float32 and a.ndim == 2 and a.flags.c_contiguous:
-        return a  # (a loader's: 8,000 primitives made ~24,000 views and errstates)
+    if type(a) is np.ndarray and a.dtype == np.float32 and a.ndim == 2 and a.flags.c_contiguous:
+        return a  # (a loader's: 8,000 primitives made ~24,000 views and errstates; no subclass)
     with np.errstate(over="ignore"):  # numpy's raw note; what overflows is refused by name
         return np.ascontiguousarray(a, np.float32).reshape(-1, width)
 
