@@ -253,6 +253,8 @@ def reach(limit_offset):
 
 EDITS = {
     "positions NaN": nan_positions,
+    "positions infinite": lambda m: object.__setattr__(
+        m, "positions", np.where(np.arange(8)[:, None] == 6, np.float32(np.inf), m.positions)),
     "index past the vertices": index_past,
     "zero-length normal (repaired)": zero_normal,
     "NaN normal (repaired)": nan_normal,
@@ -304,7 +306,7 @@ def test_check_scene_as_one_mesh_at_a_time(edit, where):
     EDITS[edit](a.meshes[where])
     EDITS[edit](b.meshes[where])
     batch = outcome(check_scene, a)
-    assert batch[:2] == outcome(one_at_a_time, b)[:2]
+    assert batch == outcome(one_at_a_time, b)  # (and no raw numpy warning from the batch)
     if batch[0] is not None:
         assert f"'m{where}'" in batch[0] and "\n" not in batch[0]
 
