@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 
 from wgpu_il import Material, Mesh, Scene, SceneError, load_scene
-from wgpu_il.core import numeric
+from wgpu_il.core import mesh_checks, numeric
 from wgpu_il.core.mesh_checks import sound_meshes
 from wgpu_il.core.numeric import MAX_COORDINATE, check_mesh, check_scene
 from wgpu_il.gpu.scene import world_geometry
@@ -270,6 +270,8 @@ EDITS = {
     "material a bool": lambda m: setattr(m, "material", True),
     "material a float": lambda m: setattr(m, "material", 1.0),
     "positions a list": lambda m: object.__setattr__(m, "positions", m.positions.tolist()),
+    "positions None": lambda m: object.__setattr__(m, "positions", None),
+    "normals a scalar": lambda m: object.__setattr__(m, "normals", np.float32(1.0)),
     "positions float64": lambda m: object.__setattr__(m, "positions",
                                                       m.positions.astype(np.float64)),
     "indices int64": lambda m: object.__setattr__(m, "indices", m.indices.astype(np.int64)),
@@ -341,6 +343,27 @@ def test_sound_meshes_is_conservative_at_the_limit():
     reach(-1e-3)(scene.meshes[1])
     assert sound_meshes(scene.meshes, 2, MAX_COORDINATE) == [True, False, True]
     assert check_scene(scene) == 0
+
+
+def test_sound_meshes_in_bounded_batches(monkeypatch):
+    """The batch concatenates at most _BATCH_ROWS distinct rows at a time (its temporaries, ~90
+    bytes a row, stay bounded for a scene of many small meshes), and leaves an array over
+    _MOST_ROWS to check_mesh (which checks a big mesh in the memory it took before)."""
+    faces = np.array(FACES, np.uint32).reshape(-1, 3)
+    scene = Scene(meshes=[Mesh(f"m{k}", box(0.3, (k, 0, 0)), faces) for k in range(10)])
+    batches = []
+    real = mesh_checks._sound
+    monkeypatch.setattr(mesh_checks, "_sound", lambda g, lim: batches.append(len(g)) or real(g, lim))
+    monkeypatch.setattr(mesh_checks, "_BATCH_ROWS", 20)  # 8 rows a mesh: 3 meshes a batch
+    assert sound_meshes(scene.meshes, 1, MAX_COORDINATE) == [True] * 10
+    assert batches == [3, 3, 3, 1]
+    EDITS["positions NaN"](scene.meshes[7])
+    assert sound_meshes(scene.meshes, 1, MAX_COORDINATE) == [True] * 7 + [False] + [True] * 2
+    with pytest.raises(SceneError, match="^mesh 'm7': positions contain NaN or infinity$"):
+        check_scene(scene)
+    monkeypatch.setattr(mesh_checks, "_MOST_ROWS", 4)  # every array "big": check_mesh's
+    assert sound_meshes(scene.meshes[:7], 1, MAX_COORDINATE) == [False] * 7
+    assert check_scene(Scene(meshes=scene.meshes[:7])) == 0
 
 
 def test_mesh_takes_a_read_only_float32_array_as_it_is():

@@ -13,6 +13,10 @@ any other form (a list assigned, another dtype, an empty mesh, a transform not a
 the limit, is left to check_mesh, which checks it as before and raises the same one-line
 error naming the mesh and the fix (or repairs its normals, with the same warning). So what
 check_scene refuses, repairs and says is unchanged; only the sound meshes cost less.
+
+Only small arrays are batched (a big one's checks cost check_mesh their work, not its calls),
+and at most _BATCH_ROWS distinct rows at a time: the batch's copies stay bounded however many
+meshes a scene has, and a big mesh is checked in the memory it took before.
 """
 
 from __future__ import annotations
@@ -26,6 +30,12 @@ from ..scene import Mesh
 #: The batched products may round differently from check_placement's 3×3 @ 3 (another order
 #: of the three terms, FMA): that moves the result by a few ulp of those sums, far below this.
 _SLACK = 1e-9
+#: the largest array the batch reads: a bigger one costs check_mesh nothing but its work, and
+#: is left to it (its memory as before: the batch would copy it, its normals in float64)
+_MOST_ROWS = 1 << 16
+#: the distinct rows one batch concatenates (~90 bytes a row of temporaries: ~24 MB), so that a
+#: scene of many small meshes is checked in bounded memory, a batch at a time
+_BATCH_ROWS = 1 << 18
 
 
 def _distinct(arrays: list) -> tuple[list, np.ndarray]:
@@ -43,7 +53,7 @@ def _of_form(arrays: list, width: int, dtype) -> tuple[list[int], np.ndarray]:
     usable, lengths = [], np.full(len(arrays), -1, np.int64)
     for k, a in enumerate(arrays):
         if (type(a) is np.ndarray and a.dtype == dtype and a.ndim == 2 and a.shape[1] == width
-                and len(a)):
+                and 0 < len(a) <= _MOST_ROWS):
             usable.append(k)
             lengths[k] = len(a)
     return usable, lengths
@@ -63,16 +73,26 @@ def sound_meshes(meshes: list, materials: int, limit: float) -> list[bool]:
     finite, one normal and uv a vertex; the material an index of the scene's; the transform
     finite, affine, within ±limit; the placed bounds within ±limit."""
     sound = [False] * len(meshes)
-    chosen = []
+    chosen, rows, known = [], 0, set()
     for k, mesh in enumerate(meshes):
         if isinstance(mesh, Mesh):
             t, m = mesh.transform, mesh.material
             if (type(t) is np.ndarray and t.shape == (4, 4) and t.dtype == np.float64
                     and type(m) is int and 0 <= m < materials):
                 chosen.append(k)
-    if not chosen:
-        return sound
-    group = [meshes[k] for k in chosen]
+                p = mesh.positions  # (what it is: _sound finds out; a list, None, ...)
+                if type(p) is np.ndarray and id(p) not in known and len(p) <= _MOST_ROWS:
+                    known.add(id(p))  # (the arrays this batch holds so far)
+                    rows += len(p)
+        if rows > _BATCH_ROWS or (k == len(meshes) - 1 and chosen):
+            for j, passed in zip(chosen, _sound([meshes[j] for j in chosen], limit)):
+                sound[j] = passed
+            chosen, rows, known = [], 0, set()
+    return sound
+
+
+def _sound(group: list, limit: float) -> list[bool]:
+    """sound_meshes of `group`, meshes of eligible types, transforms and materials."""
     positions, p_of = _distinct([m.positions for m in group])
     indices, i_of = _distinct([m.indices for m in group])
     normals, n_of = _distinct([m.normals for m in group])
@@ -127,6 +147,4 @@ def sound_meshes(meshes: list, materials: int, limit: float) -> list[bool]:
         # what rounding can move: a fraction of the sums of the terms' magnitudes
         terms = np.einsum("kij,kj->ki", np.abs(m3), np.abs(mid) + half) + np.abs(move)
         ok &= (reach + _SLACK * terms).max(axis=1) <= limit
-    for k, passed in zip(chosen, ok.tolist()):
-        sound[k] = passed
-    return sound
+    return ok.tolist()
