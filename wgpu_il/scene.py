@@ -43,8 +43,7 @@ def _floats(v, what: str, shape: str) -> np.ndarray:
 
 def _float32_vector(v, what: str, shape: str) -> np.ndarray:
     """`v` as a flat float32 array: `v` itself when it is one already (core.numeric.check_material
-    runs Material's checks again on edited materials, and an array the caller holds stays the
-    material's)."""
+    runs Material's checks again on edited materials: an array given stays the material's)."""
     if isinstance(v, np.ndarray) and v.dtype == np.float32 and v.ndim == 1:
         return v
     return _floats(v, what, shape).astype(np.float32).reshape(-1)
@@ -76,14 +75,15 @@ def trimesh_hint(items, prefix: str) -> str:
 
 
 def affine4(m, what: str) -> np.ndarray:
-    """matrix4(m) whose last row is 0, 0, 0, 1 (as glTF's node matrices are), else a SceneError:
-    vertices are placed by the upper 3×4 alone, so a projective last row was dropped without
-    a word (an image of the untransformed mesh)."""
+    """matrix4(m) whose last row is 0, 0, 0, 1 (as glTF's node matrices are), else a SceneError: vertices
+    are placed by the upper 3×4 alone, so a projective last row was dropped without a word."""
     a = matrix4(m, what)
-    if not np.isfinite(a).all():
+    values = a.ravel().tolist()  # plain floats: 5 -> 1.5 µs a call, once a mesh (20,000 in a file)
+    if not all(map(math.isfinite, values)):
         raise SceneError(f"{what} must be finite numbers, got {a.tolist()}")
     # (within rounding: an inverse or a product computed in float32 is off by an ulp or so)
-    if not all(abs(v - want) <= 1e-6 for v, want in zip(a[3].tolist(), (0.0, 0.0, 0.0, 1.0))):
+    if values[12:] != [0.0, 0.0, 0.0, 1.0] and not all(
+            abs(v - want) <= 1e-6 for v, want in zip(values[12:], (0.0, 0.0, 0.0, 1.0))):
         raise SceneError(f"{what} must be affine, its last row 0, 0, 0, 1, got "
                          f"{', '.join(f'{v:g}' for v in a[3])}")
     return a
@@ -151,8 +151,7 @@ def _light_colour(color, intensity) -> np.ndarray:
 
 
 def is_distance(value) -> bool:
-    """A positive finite real number of any type (numpy scalars too: a range read from an
-    array), not a bool."""
+    """A positive finite real number of any type, not a bool (numpy scalars too: a range)."""
     real = isinstance(value, numbers.Real) and not isinstance(value, (bool, np.bool_))
     return real and math.isfinite(value) and value > 0
 
@@ -242,15 +241,16 @@ class Material:
 
 
 def _rows(values, width: int, what: str) -> np.ndarray:
-    """An (N, width) C-ordered float32 array from N×width or N·width flat values. Any other
-    shape is refused: reshape(-1, 3) alone read 3 homogeneous (x, y, z, w) points as 4
-    points of garbage, without a word."""
+    """An (N, width) C-ordered float32 array from N×width or N·width flat values (one already: itself).
+    Any other shape is refused: reshape(-1, 3) alone read 3 (x, y, z, w) points as 4 of garbage."""
     a = values
     if not isinstance(a, np.ndarray) or a.dtype.kind not in "iuf":  # float32 stays uncopied
         a = _floats(values, what, f"an N×{width} array of numbers")
     if not (a.ndim == 2 and a.shape[1] == width) and not (a.ndim == 1 and a.size % width == 0):
         raise SceneError(f"{what} must be an N×{width} array (or N·{width} flat values), got "
                          f"shape {a.shape}")
+    if type(a) is np.ndarray and a.dtype == np.float32 and a.ndim == 2 and a.flags.c_contiguous:
+        return a  # (a loader's: 8,000 primitives made ~24,000 views and errstates; no subclass)
     with np.errstate(over="ignore"):  # numpy's raw note; what overflows is refused by name
         return np.ascontiguousarray(a, np.float32).reshape(-1, width)
 
