@@ -247,10 +247,11 @@ def test_bench_report_with_out_is_refused(tmp_path, capsys):
 
 
 @pytest.mark.parametrize("command", ["render", "view", "animate", "export-scene", "reference",
-                                     "compare-reference"])
+                                     "compare-reference", "bench"])
 def test_scene_help_names_every_built_in_scene(capsys, command):
     """The SCENE help of render, export-scene and reference said "a built-in scene: cornell,
-    occluder", two of the five (cornell4, cornell_lamp and atrium were missing)."""
+    occluder", two of the five (cornell4, cornell_lamp and atrium were missing); bench's
+    (which compare-shadows refers to) still named three, without cornell4 and cornell_lamp."""
     from wgpu_il.scenes.builtins import BUILTIN_SCENES
 
     with pytest.raises(SystemExit):

@@ -30,7 +30,7 @@ from ..errors import SettingsError, WgpuIlError
 from ..output.files import make_folder
 from ..output.writers import partial_path
 from .common import run_alone
-from .options import output_path
+from .options import builtin_scene_names, output_path
 
 
 def options_from_args(args) -> BenchOptions:
@@ -104,7 +104,7 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
         "(median and spread), FPS, CPU time, VPL evaluations/s, traced segments/s and GPU memory; "
         "or, with --report, turn result files into REPORT.md and plots.")
     p.add_argument("scenes", nargs="*", metavar="SCENE",
-                   help="cornell, occluder, atrium, atrium:N (detail N), atrium@100k (~100k "
+                   help=f"a built-in scene: {builtin_scene_names()}, atrium@100k (~100k "
                    "triangles), or a .gltf/.glb/.obj file (default: cornell)")
     p.add_argument("--sizes", default=DEFAULT_SIZES, help="WxH list (default %(default)s)")
     p.add_argument("--kernel", default=str(DEFAULTS.kernel), help="kernel sizes K, odd (default %(default)s)")
