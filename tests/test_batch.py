@@ -778,7 +778,7 @@ def test_a_scenes_load_warning_is_printed_once(tmp_path, capsys):
 
 def test_the_volume_buffers_are_the_grids_debug_views():
     """VOLUME_BUFFERS is a list beside the structures: it must name their 3D debug buffers."""
-    from wgpu_il.batch.spec import VOLUME_BUFFERS
+    from wgpu_il.frame.readback import VOLUME_BUFFERS
     from wgpu_il.passes.structures.grid import GridPass
     from wgpu_il.passes.structures.occupancy import OccupancyPass
 

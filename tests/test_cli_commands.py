@@ -2,8 +2,10 @@
 or contradictory option is one line naming the fix and exit status 1, found before any frame
 is rendered where it can be; no traceback, no "internal error"."""
 
+import math
 import sys
 
+import numpy as np
 import pytest
 
 from wgpu_il.cli import main
@@ -447,3 +449,27 @@ def test_a_bad_size_names_the_option_given(capsys, command, option, value, messa
     a size of no pixels is a WIDTHxHEIGHT)."""
     code, _, err = run(capsys, command, "cornell", option, value)
     assert (code, err.strip()) == (1, f"wgpu-il: error: {message}")
+
+
+@pytest.mark.parametrize("n", [1, 3, 4])
+def test_a_small_grid_volume_is_a_volume(tmp_path, capsys, n):
+    """grid.occupancy of a grid of N ≤ 4 cells a side (N×N×N) was told from an image by its
+    shape: `--grid 4 --buffer grid.occupancy -o x.exr` wrote a 4×4 EXR of 4 channels (the
+    README: a 3D buffer is refused for .exr), the .png was a 4×4 picture of the first slices as
+    colour channels instead of the slices' mosaic, and the line said "4×4, 4 channels"."""
+    from wgpu_il.output.views import occupancy_mosaic, picture
+
+    counts = np.arange(n ** 3, dtype=np.uint32).reshape(n, n, n)
+    np.testing.assert_array_equal(picture("grid.occupancy", counts), occupancy_mosaic(counts))
+    grid = [*TINY, "--shadows", "grid", "--grid", str(n), "--buffer", "grid.occupancy"]
+    code, _, err = run(capsys, "render", "cornell", "-o", str(tmp_path / "v.exr"), *grid)
+    assert code == 1 and "3D volume" in err and "v.npy" in err, err
+    assert len(err.strip().splitlines()) == 1 and list(tmp_path.iterdir()) == []
+    code, out, err = run(capsys, "render", "cornell", "-o", str(tmp_path / "v.png"), *grid)
+    assert code == 0, err
+    assert f"{n}×{n}×{n} volume, as a picture (.npy keeps its values)" in out, out
+    import imageio.v3 as iio
+
+    side = math.ceil(math.sqrt(n))  # the mosaic: one N×N tile per layer, lines between
+    assert iio.imread(tmp_path / "v.png").shape[:2] == (math.ceil(n / side) * (n + 1) + 1,
+                                                        side * (n + 1) + 1)

@@ -27,7 +27,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import WgpuIlError
-from ..frame.readback import EIGHT_BIT, known_buffer_names
+from ..frame.readback import EIGHT_BIT, VOLUME_BUFFERS, known_buffer_names
 from ..output import files as io
 from ..settings import RenderSettings
 from . import samplers
@@ -38,10 +38,6 @@ TOP_KEYS = ("seed", "scenes", "cameras", "lights", "settings", "sweep", "outputs
 IMAGE_OUTPUTS = {"image": ("tonemapped sRGB image", ("png",)),
                  "color": ("linear radiance, float32", ("exr", "npy"))}
 AOV_FORMATS = ("npy", "exr")
-#: the 3D buffers (the grids' N×N×N debug views, passes/structures grid.py and occupancy.py):
-#: a 2D EXR image cannot hold them, so NAME:exr is refused with the spec, before anything
-#: renders (it failed every job after rendering it, with io.check_exr_shape's error)
-VOLUME_BUFFERS = ("grid.occupancy",)
 _NAME = re.compile(r"^[A-Za-z0-9_.\-]+$")
 
 
@@ -334,6 +330,8 @@ def _outputs(value) -> list[Output]:
         fmt = fmt or formats[0]
         if fmt not in formats:
             raise SpecError(f"output {entry!r}: {name} can be written as {', '.join(formats)}")
+        # a volume as NAME:exr is refused here, before anything renders (it failed every job
+        # after rendering it, with io.check_exr_shape's error; and a grid of N ≤ 4 was written)
         if fmt == "exr" and name in VOLUME_BUFFERS:
             raise SpecError(f"output {entry!r}: {name} is a 3D volume (N×N×N cells), which a 2D "
                             f"EXR image cannot hold; write {name}:npy")

@@ -10,7 +10,7 @@ from ..core.limits import check_render_memory, check_scene_for_gpu
 from ..core.messages import check_gpu_errors, report
 from ..core.numeric import check_image, check_render_options
 from ..errors import SettingsError
-from ..frame.readback import EIGHT_BIT
+from ..frame.readback import EIGHT_BIT, VOLUME_BUFFERS
 from .common import load_scene_from_args
 from .options import add_render_options, builtin_scene_names, output_path, settings_from_args
 
@@ -43,13 +43,14 @@ def buffer_picture(name: str, data, exposure: float):
     return picture(name, data, exposure)
 
 
-def buffer_shape(data) -> str:
+def buffer_shape(data, volume: bool = False) -> str:
     """A buffer's own size for the "wrote ..." line (not the frame's: the RSM, the light map and
-    the grid have theirs): "256×256, 4 channels", "128×128" or "8×8×8 volume"."""
+    the grid have theirs): "256×256, 4 channels", "128×128" or "8×8×8 volume" (`volume`: a
+    VOLUME_BUFFERS one, whose shape is no test: a 4×4×4 grid read "4×4, 4 channels")."""
     shape = data.shape
     if data.ndim == 2:
         return f"{shape[1]}×{shape[0]}"
-    if data.ndim == 3 and shape[2] <= 4:
+    if data.ndim == 3 and shape[2] <= 4 and not volume:
         return f"{shape[1]}×{shape[0]}, {shape[2]} channel{'' if shape[2] == 1 else 's'}"
     return "×".join(str(n) for n in shape[::-1]) + " volume"
 
@@ -100,6 +101,12 @@ def run(args):
                             f"EXR would hold as linear radiance 0–255: write -o "
                             f"{out.with_suffix('.png')} or .npy (its 8-bit values), or --buffer "
                             "hdr (or no --buffer) as .exr for the linear radiance")
+    if args.buffer in VOLUME_BUFFERS and out.suffix.lower() == ".exr":
+        # before the render, by name: io.save's shape check passed a grid of N ≤ 4 (N×N×N is
+        # also an N×N image of N channels), and refused a larger one only after the frame
+        raise SettingsError(f"--buffer {args.buffer} is a 3D volume (N×N×N cells), which a 2D "
+                            f"EXR image cannot hold: write -o {out.with_suffix('.npy')} (all "
+                            "of it) or .png (a mosaic of its slices)")
     check_render_options(args)
     check_render_memory(args.width, args.height, args.rsm_size, args.shadow_map_size)  # before anything is allocated
     scene = load_scene_from_args(args)
@@ -118,9 +125,11 @@ def run(args):
         # a .png of a buffer of numbers is a picture of it (normals as colours, depths and
         # counts as heat maps, radiance scaled to its 99th percentile, a 4th channel left
         # out), not its values: said, where the line read as if the buffer had been written
-        shown = (", as a picture (.exr or .npy keep its values)"
+        volume = args.buffer in VOLUME_BUFFERS
+        keep = ".npy keeps" if volume else ".exr or .npy keep"  # no EXR holds a volume
+        shown = (f", as a picture ({keep} its values)"
                  if png and data.dtype != "uint8" else "")
-        what = f"buffer {args.buffer}, {buffer_shape(data)}{shown}; frame {size}"
+        what = f"buffer {args.buffer}, {buffer_shape(data, volume)}{shown}; frame {size}"
     else:
         check_image(frame.color)  # NaN/Inf pixels are an error to report, not a file to write
         check_gpu_errors()

@@ -99,6 +99,12 @@ def known_buffer_names(package_only: bool = False) -> set[str]:
 #: the 8-bit buffers (rgba8unorm): `display`, the tonemapped sRGB-encoded image. No EXR holds
 #: them (output.files.save refuses; the CLI and the batch spec before rendering): an EXR is read as linear
 EIGHT_BIT = ("display",)
+#: the 3D buffers (the grids' N×N×N debug views, passes/structures grid.py and occupancy.py),
+#: known by name: their shape cannot tell them from an image when N ≤ 4 (a 4×4×4 grid is
+#: also "4×4, 4 channels"), which an EXR then held as an image and a PNG drew as one. A 2D
+#: EXR image cannot hold them (the CLI and the batch spec refuse NAME as .exr before
+#: anything renders); a PNG of one is a mosaic of its slices (output.views.picture)
+VOLUME_BUFFERS = ("grid.occupancy",)
 
 
 def package_pass_names() -> set[str]:

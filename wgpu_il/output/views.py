@@ -6,6 +6,8 @@ import math
 
 import numpy as np
 
+from ..frame.readback import VOLUME_BUFFERS
+
 
 def srgb_encode(linear: np.ndarray) -> np.ndarray:
     c = np.clip(linear, 0.0, 1.0)
@@ -58,8 +60,10 @@ def debug_view(name: str, array: np.ndarray, exposure_ev: float = 0.0) -> np.nda
 
 def picture(name: str, array: np.ndarray, exposure_ev: float = 0.0) -> np.ndarray:
     """The H×W×3 uint8 picture of a buffer: `output.views.debug_view`, except for 3D cell-count
-    volumes (grid.occupancy, N×N×N [z, y, x]), shown as a mosaic of their horizontal slices."""
-    if "occupancy" in name and array.ndim == 3 and array.shape[-1] not in (1, 3, 4):
+    volumes (grid.occupancy, N×N×N [z, y, x]), shown as a mosaic of their horizontal slices.
+    A volume is known by its name: by its shape alone, a grid of N = 1, 3 or 4 was drawn as an
+    N×N image of N channels."""
+    if name in VOLUME_BUFFERS and array.ndim == 3:
         return occupancy_mosaic(array)
     return debug_view(name, array, exposure_ev)
 
