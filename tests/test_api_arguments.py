@@ -482,3 +482,25 @@ def test_no_cgroup_limit_leaves_the_machines_memory(tmp_path, monkeypatch):
     assert limits._total_memory() == 8 * GIB and limits._available_memory() == 3 * GIB
     monkeypatch.setattr(limits, "PROC_CGROUP", str(tmp_path / "missing"))  # no cgroups at all
     assert limits._total_memory() == 8 * GIB and limits._available_memory() == 3 * GIB
+
+
+def test_one_camera_or_light_as_a_request_is_one_line_naming_the_pair(renderer, cornell):
+    """A Camera given for a frames() request (a (camera, light) pair) was "got Camera(world_from
+    _camera=array([[ 1., 0., ..." over several lines (its matrix's repr), naming no fix; a light
+    the same. Each is one line saying how to give it; anything else still shows what it was."""
+    from wgpu_il import Camera
+
+    camera = Camera.look_at((0, 1, 3), (0, 1, 0))
+    for item, fix in ((camera, r"one Camera: give it as \(camera, None\), or "
+                               r"FrameRequest\(camera=camera\)$"),
+                      (cornell.lights[0], r"one SpotLight: give it as \(None, light\), or "
+                                          r"FrameRequest\(light=light\)$"),
+                      ((camera,), r"\(Camera\(world_from_camera=array\(\[\[")):
+        with pytest.raises(SettingsError, match=r"^each frames\(\) request must be a "
+                                                r"FrameRequest, .* got " + fix) as info:
+            list(renderer.frames(cornell, [item]))
+        assert "\n" not in str(info.value)
+        with pytest.raises(SettingsError, match=r"^a FrameRequest's prepare\(scene\) .* got "
+                                                + fix) as info:
+            list(renderer.frames(cornell, [FrameRequest(prepare=lambda s, item=item: item)]))
+        assert "\n" not in str(info.value)

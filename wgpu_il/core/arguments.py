@@ -87,11 +87,23 @@ def request_iterator(requests):
                             f"light) pairs or None), got {type(requests).__name__}") from None
 
 
+def _not_a_pair(item) -> str:
+    """What a request that is not a (camera, light) pair was, on one line: a Camera's or a
+    light's repr spans lines (its numpy matrix: "got Camera(world_from_camera=array([[ 1., ...")
+    and named no fix for the likeliest slip, one camera or one light given for the pair."""
+    if isinstance(item, Camera):
+        return "one Camera: give it as (camera, None), or FrameRequest(camera=camera)"
+    if hasattr(item, "intensity"):  # a light of any kind (one registered from outside too)
+        return (f"one {type(item).__name__}: give it as (None, light), or "
+                "FrameRequest(light=light)")
+    return " ".join(f"{item!r:.80}".split())
+
+
 def request_pair(item) -> tuple:
     """A frames() request given as a pair: (camera, light or list of lights)."""
     if not (isinstance(item, (tuple, list)) and len(item) == 2):
         raise SettingsError("each frames() request must be a FrameRequest, a (camera, light) "
-                            f"pair or None (the scene's camera and lights), got {item!r:.80}")
+                            f"pair or None (the scene's camera and lights), got {_not_a_pair(item)}")
     return tuple(item)
 
 
@@ -99,5 +111,5 @@ def prepared_pair(chosen) -> tuple:
     """What a FrameRequest's prepare(scene) returned, when not None: (camera, light(s))."""
     if not (isinstance(chosen, (tuple, list)) and len(chosen) == 2):
         raise SettingsError("a FrameRequest's prepare(scene) must return None or a (camera, "
-                            f"light) pair, got {chosen!r:.80}")
+                            f"light) pair, got {_not_a_pair(chosen)}")
     return tuple(chosen)
