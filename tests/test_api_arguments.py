@@ -504,3 +504,17 @@ def test_one_camera_or_light_as_a_request_is_one_line_naming_the_pair(renderer, 
                                                 + fix) as info:
             list(renderer.frames(cornell, [FrameRequest(prepare=lambda s, item=item: item)]))
         assert "\n" not in str(info.value)
+
+
+@pytest.mark.parametrize("camera", [1, "Top"])
+def test_load_scene_camera_by_name_or_index_names_render(camera):
+    """render(scene, camera=1) and camera="Top" pick a camera of the scene; load_scene(...,
+    camera=1) said "camera must be a Camera, got int" without a word of where an index goes."""
+    with pytest.raises(SettingsError, match=r"^load_scene\(\)'s camera= adds a camera and must be "
+                                            r"a Camera \(Camera\.look_at\(eye, target\)\), got "
+                                            rf"{type(camera).__name__}; to render the scene's "
+                                            rf"camera {camera!r}, pass it to render\(scene, "
+                                            rf"camera={camera!r}\)"):
+        load_scene("cornell", camera=camera)
+    with pytest.raises(SettingsError, match=r"got float$"):
+        load_scene("cornell", camera=1.5)

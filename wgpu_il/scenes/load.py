@@ -34,7 +34,14 @@ def load_scene(path_or_name, camera: Camera | None = None, light=None, lights=()
     one = list(light) if isinstance(light, (list, tuple)) else [light] if light is not None else []
     given = one + light_list(lights)
     if camera is not None and not isinstance(camera, Camera):
-        raise SettingsError(f"camera must be a Camera, got {type(camera).__name__}")
+        # render(camera=1) and render(camera="Top") pick a camera of the scene; here camera= adds
+        # one, so a name or an index is the render()'s (it said "camera must be a Camera, got
+        # int", where render() of the same took it)
+        pick = (f"; to render the scene's camera {camera!r}, pass it to render(scene, "
+                f"camera={camera!r}) (or --camera on the command line)"
+                if isinstance(camera, (str, int)) and not isinstance(camera, bool) else "")
+        raise SettingsError(f"load_scene()'s camera= adds a camera and must be a Camera "
+                            f"(Camera.look_at(eye, target)), got {type(camera).__name__}{pick}")
     for each in given:
         try:
             light_kind(each)  # a registered kind's light (lights.kinds.register_light_kind)
