@@ -151,6 +151,27 @@ def test_viewer_options_of_the_wrong_type_are_one_line(gpu, options, match):
         Viewer(None, "cornell", **{"size": (32, 24), **options}, rsm_size=32, kernel=3)
 
 
+def test_a_scene_given_for_the_viewers_canvas_is_one_line(gpu, cornell):
+    """Viewer(scene, camera="Top") (the README's own example) took the scene for the canvas:
+    "'Scene' object has no attribute 'get_wgpu_context'" (an AttributeError, from inside);
+    width= and height= (render settings, as Renderer takes them) met the size the viewer
+    gives Renderer(): "Renderer.__init__() got multiple values for argument 'width'"."""
+    from wgpu_il.errors import WgpuIlError
+    from wgpu_il.viewer import Viewer
+
+    first = r"^Viewer's first argument is the canvas \(a rendercanvas canvas, or None to run " \
+            r"headless\), got {}: pass the scene after it, Viewer\(canvas, scene, \.\.\.\), or as scene=$"
+    for canvas, what in ((cornell, "a Scene"), ("cornell", "'cornell'"), (3, "int")):
+        with pytest.raises(WgpuIlError, match=first.format(what)):
+            Viewer(canvas, camera=0, size=(32, 24), rsm_size=32, kernel=3)
+    with pytest.raises(WgpuIlError, match=r"^Viewer takes its size as size=\(width, height\) "
+                                          r"\(headless; a canvas has its own\), not width= or height=$"):
+        Viewer(None, cornell, width=32, height=24)
+    viewer = Viewer(None, scene=cornell, camera=0, size=(32, 24), rsm_size=32, kernel=3,
+                    hud="off", render_scale=1)  # as the README says: the scene after the canvas
+    assert viewer.draw().shape == (24, 32, 3)
+
+
 def test_export_gltf_arguments_are_one_line(tmp_path, cornell):
     """export_gltf("cornell", ...) was "'str' object has no attribute 'name'", a path of None
     a TypeError from pathlib."""

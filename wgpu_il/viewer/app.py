@@ -116,7 +116,7 @@ class Viewer(CameraActions, LightActions, PlaybackActions, ScreenshotActions):
         from ..renderer import Renderer
 
         self.size, self.screenshot_dir = check_viewer_options(size, renderer, screenshot_dir,
-                                                              frames_in_flight)
+                                                              frames_in_flight, canvas, settings)
         self.scene = as_scene(scene, camera)
         self._choose_camera(camera)  # a name or index of the scene's (viewer/cameras.py)
         self.playback = Playback(self.scene, animation, play=play, loop=loop, start=start)

@@ -16,10 +16,28 @@ def _count(value) -> bool:
     return isinstance(value, numbers.Integral) and not isinstance(value, bool) and value >= 1
 
 
-def check_viewer_options(size, renderer, screenshot_dir, frames_in_flight) -> tuple:
-    """(size as two ints, screenshot_dir as a Path), or a WgpuIlError naming the option."""
-    from ..renderer import Renderer
+def check_viewer_options(size, renderer, screenshot_dir, frames_in_flight, canvas=None,
+                         settings=()) -> tuple:
+    """(size as two ints, screenshot_dir as a Path), or a WgpuIlError naming the option.
 
+    `canvas` first: a scene given first, as Viewer(scene, camera="Top") (once the README's own
+    example), was taken as the canvas and ended in "'Scene' object has no attribute
+    'get_wgpu_context'". `settings` (the render settings among the keywords): width= and
+    height= met the size the viewer passes Renderer(), in "Renderer.__init__() got multiple
+    values for argument 'width'"."""
+    from ..renderer import Renderer
+    from ..scene import Scene
+
+    if canvas is not None and not hasattr(canvas, "get_physical_size"):
+        what = ("a Scene" if isinstance(canvas, Scene) else f"{canvas!r:.40}"
+                if isinstance(canvas, (str, os.PathLike)) else type(canvas).__name__)
+        raise WgpuIlError(f"Viewer's first argument is the canvas (a rendercanvas canvas, or None "
+                          f"to run headless), got {what}: pass the scene after it, "
+                          "Viewer(canvas, scene, ...), or as scene=")
+    given = [name for name in ("width", "height") if name in settings]
+    if given:
+        raise WgpuIlError(f"Viewer takes its size as size=(width, height) (headless; a canvas "
+                          f"has its own), not {' or '.join(n + '=' for n in given)}")
     if not (isinstance(size, (tuple, list)) and len(size) == 2 and all(map(_count, size))):
         raise WgpuIlError(f"size must be (width, height) in whole pixels ≥ 1, got {size!r}")
     if renderer is not None and not isinstance(renderer, Renderer):
