@@ -214,6 +214,24 @@ def test_invalid_options(tmp_path, capsys, argv, message):
         bench_cli.run(_local_parser().parse_args(args + argv))
 
 
+def test_set_names_what_it_takes_and_the_option_of_the_rest():
+    """`--set kernl=3` listed kernel, il, width ... among the settings --set "knows", which
+    --set then refused for their own options, naming all six options at once."""
+    from wgpu_il.bench import options
+
+    with pytest.raises(SettingsError, match=r"^--set: unknown setting 'kernl' \(did you mean "
+                                            r"--kernel\?\); known: \[") as info:
+        options.parse_set(["kernl=3"])
+    known = str(info.value).partition("known: ")[2]
+    assert "'pcf_radius'" in known and all(f"'{n}'" not in known for n in options.OWN_OPTIONS)
+    with pytest.raises(SettingsError, match=r"did you mean 'pcf_radius'\?"):
+        options.parse_set(["pcf_radios=1"])
+    with pytest.raises(SettingsError, match=r"^--set rsm_size: use its own option, --rsm-size$"):
+        options.parse_set(["rsm_size=64"])
+    with pytest.raises(SettingsError, match=r"^--set height: use its own option, --sizes$"):
+        options.parse_set(["height=64"])
+
+
 def test_unknown_scene(tmp_path, capsys):
     assert run_cli(["bench", "nowhere.glb", *TINY, "--out", str(tmp_path / "r.json")]) == 1
     assert "does not exist" in capsys.readouterr().err

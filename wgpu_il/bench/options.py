@@ -4,6 +4,7 @@ RenderSettings field, scene specs (`atrium@100k`), and BenchOptions (the swept c
 from __future__ import annotations
 
 import dataclasses
+import difflib
 import itertools
 import re
 
@@ -71,12 +72,17 @@ def parse_shadows(text: str, modes=None) -> list[str]:
     return out
 
 
+#: the settings the bench sweeps with options of their own, which --set refuses
+OWN_OPTIONS = {"width": "--sizes", "height": "--sizes", "kernel": "--kernel",
+               "shadows": "--shadows", "rsm_size": "--rsm-size", "il": "--il",
+               "il_scale": "--il-scale"}
+
+
 def parse_set(items: list[str]) -> dict[str, list]:
     """`--set NAME=V1,V2`: sweep any RenderSettings field, values typed by the field's
     annotation (int, float, bool, str; `none` for optional fields; tuples as A+B+C). A
     repeated NAME sweeps the values of all its --set options, each value once."""
     fields = {f.name: f for f in dataclasses.fields(RenderSettings)}
-    dedicated = {"width", "height", "kernel", "shadows", "rsm_size", "il", "il_scale"}
     out: dict[str, list] = {}
     for item in items:
         name, sep, values = item.partition("=")
@@ -84,10 +90,16 @@ def parse_set(items: list[str]) -> dict[str, list]:
         if not sep or not values:
             raise SettingsError(f"--set {item!r}: expected NAME=V1[,V2...]")
         if name not in fields:
-            raise SettingsError(f"--set: unknown setting {name!r}; known: {sorted(fields)}")
-        if name in dedicated:
-            raise SettingsError(f"--set {name}: use its own option (--sizes, --kernel, --shadows, "
-                                "--rsm-size, --il, --il-scale)")
+            # the known ones are those --set takes (they listed kernel, il, width ..., which
+            # --set refuses for their own options), with the near one, as a setting's typo
+            # says elsewhere
+            known = sorted(set(fields) - set(OWN_OPTIONS))
+            near = difflib.get_close_matches(name, list(fields), n=1, cutoff=0.7)
+            hint = ("" if not near else f" (did you mean {OWN_OPTIONS[near[0]]}?)"
+                    if near[0] in OWN_OPTIONS else f" (did you mean {near[0]!r}?)")
+            raise SettingsError(f"--set: unknown setting {name!r}{hint}; known: {known}")
+        if name in OWN_OPTIONS:
+            raise SettingsError(f"--set {name}: use its own option, {OWN_OPTIONS[name]}")
         annotation = fields[name].type
         if not isinstance(annotation, str):
             annotation = getattr(annotation, "__name__", str(annotation))
