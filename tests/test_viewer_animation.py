@@ -241,6 +241,10 @@ def test_view_animation_options_are_checked_before_the_window(scene_path, monkey
     err = capsys.readouterr().err
     assert err == ("wgpu-il: error: scene 'anim.glb' has no animation named 'dance'; it has "
                    "['slide', 'tilt'] (or give an index, 0 to 1)\n")
+    assert main([str(scene_path), "--animation", "slid", *small]) == 1  # a near name is named
+    assert capsys.readouterr().err == ("wgpu-il: error: scene 'anim.glb' has no animation named "
+                                       "'slid' (did you mean 'slide'?); it has ['slide', 'tilt'] "
+                                       "(or give an index, 0 to 1)\n")
     assert main([str(scene_path), "--animation", "7", *small]) == 1
     assert "there is no animation 7" in capsys.readouterr().err
     assert main(["cornell", "--animation", "slide", *small]) == 1

@@ -317,8 +317,14 @@ def animation_option(scene, which) -> Animation | None:
         if text.isdigit():
             which = int(text)
         else:
-            raise SceneError(f"scene {scene.name!r} has no animation named {which!r}; it has "
-                             f"{[a.name for a in scene.animations]} (or give an index, 0 to "
+            import difflib
+
+            # a near name, as --camera and the settings say (--animation gro named none)
+            near = difflib.get_close_matches(text, [a.name for a in scene.animations], n=1,
+                                             cutoff=0.7)
+            hint = f" (did you mean {near[0]!r}?)" if near else ""
+            raise SceneError(f"scene {scene.name!r} has no animation named {which!r}{hint}; it "
+                             f"has {[a.name for a in scene.animations]} (or give an index, 0 to "
                              f"{len(scene.animations) - 1})")
     return find_animation(scene, which)
 
