@@ -45,6 +45,10 @@ def test_animate_light_sweep_needs_a_first_light_with_a_direction(tmp_path, caps
     (["--markdown", "{tmp}/c.json"], "is the results file"),
     (["--structures", ","], "--structures: none given"),
     (["--scene-set", "occluder:rsm_size=32"], "'occluder' is not one of the scenes compared"),
+    # --set kernel=5 replaced --kernel 3 without a word: --set is for the other settings
+    (["--set", "kernel=5"], "--set kernel: use its own option, --kernel (or --scene-set "
+                            "SCENE:kernel=VALUE for one scene)"),
+    (["--set", "il=full"], "--set il: use its own option, --il"),
 ])
 def test_compare_shadows_refuses_bad_counts_and_outputs_before_measuring(tmp_path, capsys,
                                                                          options, message):

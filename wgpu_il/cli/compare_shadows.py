@@ -18,6 +18,9 @@ from ..settings import RenderSettings
 from .common import run_alone
 from .options import output_path
 
+#: the settings compare-shadows takes as options of their own, which --set refuses
+OWN_OPTIONS = {"kernel": "--kernel", "rsm_size": "--rsm-size", "il": "--il"}
+
 
 def parse_assignment(text: str, option: str) -> tuple[str, object]:
     """`NAME=VALUE` → (field, value typed by the RenderSettings field's annotation)."""
@@ -26,9 +29,16 @@ def parse_assignment(text: str, option: str) -> tuple[str, object]:
     name = name.strip().replace("-", "_")
     if not sep or not value:
         raise SettingsError(f"{option} {text!r}: expected NAME=VALUE")
+    # --set is for "any other render setting": one with an option of its own replaced that
+    # option's value without a word (--kernel 9 --set kernel=5 compared K = 5); --scene-set
+    # SCENE:kernel=5 still sets one scene's (the occluder's il and rsm_size are set so)
+    own = OWN_OPTIONS if option == "--set" else {}
+    if name in own:
+        raise SettingsError(f"{option} {name}: use its own option, {own[name]} (or --scene-set "
+                            f"SCENE:{name}=VALUE for one scene)")
     if name not in fields or name in ("width", "height", "shadows"):
         raise SettingsError(f"{option}: {name!r} is not a setting this command varies; known: "
-                            f"{sorted(set(fields) - {'width', 'height', 'shadows'})}")
+                            f"{sorted(set(fields) - {'width', 'height', 'shadows'} - set(own))}")
     annotation = fields[name].type
     if not isinstance(annotation, str):
         annotation = getattr(annotation, "__name__", str(annotation))
