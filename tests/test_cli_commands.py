@@ -477,3 +477,18 @@ def test_a_small_grid_volume_is_a_volume(tmp_path, capsys, n):
     side = math.ceil(math.sqrt(n))  # the mosaic: one N×N tile per layer, lines between
     assert iio.imread(tmp_path / "v.png").shape[:2] == (math.ceil(n / side) * (n + 1) + 1,
                                                         side * (n + 1) + 1)
+
+
+@pytest.mark.parametrize("output, kind", [("v.gif", "not an .mp4"),
+                                          ("f/%04d.png", "a frame sequence")])
+def test_animate_quality_is_for_an_mp4(tmp_path, capsys, output, kind):
+    """--quality (libx264's compression) given for a GIF or frames was ignored without a word;
+    it is refused before anything renders. An .mp4 still takes it (checked in range)."""
+    code, out, err = run(capsys, "animate", "cornell", "-o", str(tmp_path / output),
+                         "--frames", "2", "--quality", "5", *TINY)
+    assert code == 1 and out == "" and list(tmp_path.iterdir()) == [], err
+    assert err == (f"wgpu-il: error: --quality sets an .mp4's compression; {tmp_path / output} "
+                   f"is {kind}, which has none: leave out --quality, or write an .mp4\n")
+    code, _, err = run(capsys, "animate", "cornell", "-o", str(tmp_path / "v.mp4"),
+                       "--frames", "2", "--quality", "11", *TINY)
+    assert code == 1 and "--quality must be a finite number in [1, 10], got 11.0" in err, err

@@ -10,6 +10,7 @@ from ..core.messages import note, report
 from ..core.numeric import check_animate_options, check_render_options
 from ..errors import SettingsError
 from ..output.animate import DEFAULT_FRAMES
+from ..output.writers import DEFAULT_QUALITY
 from .common import load_scene_from_args, run_alone
 from .options import add_render_options, builtin_scene_names, output_path, settings_from_args
 
@@ -55,8 +56,10 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
                         "(default %(default)s)")
     p.add_argument("--linear", action="store_true",
                    help="write linear float radiance frames (needs an .exr or .npy frame pattern)")
-    p.add_argument("--quality", type=float, default=8.0,
-                   help="mp4 quality, 1 (smallest) to 10 (best) (default %(default)s)")
+    # default None: a --quality given for a GIF or frames (which have no such setting) was
+    # ignored without a word; run() refuses it there and takes DEFAULT_QUALITY for an .mp4
+    p.add_argument("--quality", type=float, default=None,
+                   help=f"mp4 quality, 1 (smallest) to 10 (best) (default {DEFAULT_QUALITY:g})")
     add_render_options(p)
     p.set_defaults(func=run)
     return p
@@ -68,6 +71,13 @@ def run(args):
 
     if args.frames is not None and args.frames < 1:
         raise SettingsError(f"--frames must be at least 1, got {args.frames}")
+    video = "%" not in args.output and args.output.lower().endswith(".mp4")
+    if args.quality is not None and not video:
+        raise SettingsError(f"--quality sets an .mp4's compression; {args.output} is "
+                            f"{'a frame sequence' if '%' in args.output else 'not an .mp4'}, "
+                            "which has none: leave out --quality, or write an .mp4")
+    if args.quality is None:
+        args.quality = DEFAULT_QUALITY
     check_animate_options(args)
     open_output(args.output, args.fps, args.linear, args.quality)  # fail fast: name, ffmpeg
     check_render_options(args)

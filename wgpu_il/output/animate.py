@@ -45,7 +45,7 @@ from . import files as io
 
 # The writers (staged temporaries, verified, renamed into place; interrupted runs keep their
 # frames under a distinct name) live in output/writers.py; open_output stays importable from here.
-from .writers import INSTALL_HINT, check_plan, open_output
+from .writers import DEFAULT_QUALITY, INSTALL_HINT, check_plan, open_output
 
 DEFAULT_FRAMES = 48  # without an animation to set the length: 2 s at 24 fps
 #: frames recorded ahead of the one being written (each image's read-back is mapped while the
@@ -141,7 +141,7 @@ def render_sequence(scene, output: str, renderer, frames: int | None = None, fps
                     *, start: float = 0.0, animation=None, loop: bool = False,
                     orbit: bool = False, orbit_degrees: float = 360.0,
                     light_sweep: bool = False, sweep_degrees: float = 30.0,
-                    linear: bool = False, quality: float = 8.0, progress: bool | None = None,
+                    linear: bool = False, quality: float = DEFAULT_QUALITY, progress: bool | None = None,
                     camera=None, light=None) -> SequenceResult:
     """Render `frames` frames of `scene` into `output` (see the module docstring).
 

@@ -298,6 +298,10 @@ class _TempVideo:
 FFMPEG_FINISH_SECONDS = 60
 
 
+#: an .mp4's quality on imageio-ffmpeg's 1..10 scale (`wgpu-il animate --quality`'s default)
+DEFAULT_QUALITY = 8.0
+
+
 def libx264_crf(quality: float) -> int:
     """imageio-ffmpeg's mapping of quality 1..10 to libx264's constant rate factor (51..0)."""
     return int((1 - quality / 10.0) * 51)
@@ -317,7 +321,7 @@ class Mp4Video(_TempVideo):
     between fork and exec, with no Python code in the child. ffmpeg's messages go to a log file
     of our own (not our stderr), read for the error message when it fails."""
 
-    def __init__(self, path: Path, fps: float, quality: float = 8.0):
+    def __init__(self, path: Path, fps: float, quality: float = DEFAULT_QUALITY):
         super().__init__(path, fps)
         _lazy_imageio_ffmpeg()
         if not (isinstance(quality, (int, float)) and 1 <= quality <= 10):
@@ -518,7 +522,7 @@ class GifVideo(_TempVideo):
         self.frames = []
 
 
-def open_output(output: str, fps: float, linear: bool = False, quality: float = 8.0):
+def open_output(output: str, fps: float, linear: bool = False, quality: float = DEFAULT_QUALITY):
     """The writer for `output`: a frame pattern (contains %), .mp4 or .gif."""
     if "%" in output:
         return FrameSequence(output, linear)
