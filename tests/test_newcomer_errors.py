@@ -138,6 +138,17 @@ def test_the_backend_names_are_wgpus(monkeypatch):
     assert set(BACKENDS) - {"any"} <= spelled, spelled
 
 
+def test_info_says_a_field_the_driver_leaves_empty_is_not_reported():
+    """The GL backend reports no vendor: `wgpu-il info` printed "vendor:    (CPU)"."""
+    from wgpu_il.gpu.device import Gpu, describe
+
+    info = {"device": "llvmpipe", "vendor": "", "adapter_type": "CPU", "backend_type": "OpenGL",
+            "description": None}
+    lines = describe(Gpu(None, None, info, frozenset(), {})).splitlines()
+    assert lines[:4] == ["adapter:  llvmpipe", "vendor:   (not reported) (CPU)",
+                         "backend:  OpenGL", "driver:   (not reported)"]
+
+
 def test_every_backend_value_the_docs_give_is_one_the_code_takes():
     """Now that a value the code does not know is refused, the README's `WGPU_IL_BACKEND=X`
     (and `metal`, `d3d12` of the same list) must be ones it knows."""

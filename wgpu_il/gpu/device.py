@@ -162,10 +162,15 @@ def get_gpu() -> Gpu:
 def describe(gpu: Gpu | None = None) -> str:
     """Human-readable adapter report for `wgpu-il info`."""
     gpu = gpu or get_gpu()
-    lines = [f"adapter:  {gpu.info.get('device')}",
-             f"vendor:   {gpu.info.get('vendor')} ({gpu.info.get('adapter_type')})",
-             f"backend:  {gpu.info.get('backend_type')}",
-             f"driver:   {gpu.info.get('description')}",
+
+    def field(name: str) -> str:
+        # a driver may leave a field empty: the GL backend's vendor read "vendor:    (CPU)"
+        return str(gpu.info.get(name) or "").strip() or "(not reported)"
+
+    lines = [f"adapter:  {field('device')}",
+             f"vendor:   {field('vendor')} ({field('adapter_type')})",
+             f"backend:  {field('backend_type')}",
+             f"driver:   {field('description')}",
              f"features: {', '.join(sorted(gpu.features))}"]
     lines += ["limits:"]
     lines += [f"  {k}: {v}" for k, v in sorted(gpu.limits.items())]
