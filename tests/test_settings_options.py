@@ -171,3 +171,14 @@ def test_a_renderers_settings_are_changed_by_configure_not_in_place(gpu):
                                             r"Renderer\(\*\*vars\(settings\)\) \(width and height "
                                             r"included\)$"):
         Renderer(settings=copy)
+
+
+@pytest.mark.parametrize("blockers", [["floor", ""], ("",), ["", ""]])
+def test_an_empty_shadow_blocker_name_is_refused_with_the_settings(blockers):
+    """`--shadow-blockers floor,` (a stray comma) gave the mesh name "", refused only once the
+    scene was loaded as "shadow_blockers ['floor', ''] are not meshes of scene ..."."""
+    with pytest.raises(SettingsError, match=r"^shadow_blockers has an empty mesh name, .*: name "
+                                            r"each mesh \(--shadow-blockers A,B: no stray comma\)$"):
+        RenderSettings(shadow_blockers=blockers)
+    assert RenderSettings(shadow_blockers=["floor", "tall_box"]).shadow_blockers == ["floor",
+                                                                                    "tall_box"]

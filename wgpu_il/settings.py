@@ -480,6 +480,11 @@ class RenderSettings:
                 or not all(isinstance(b, str) for b in self.shadow_blockers)):
             raise SettingsError("shadow_blockers must be None or a non-empty list of mesh names, "
                                 f"got {self.shadow_blockers!r}")
+        if self.shadow_blockers is not None and not all(self.shadow_blockers):
+            # --shadow-blockers floor, (a stray comma) was "shadow_blockers ['floor', ''] are not
+            # meshes of scene ...", after the scene was loaded: no mesh is named ""
+            raise SettingsError(f"shadow_blockers has an empty mesh name, {self.shadow_blockers!r}: "
+                                "name each mesh (--shadow-blockers A,B: no stray comma)")
 
     @property
     def shadow_size(self) -> tuple[int, int]:
