@@ -151,6 +151,27 @@ def test_viewer_options_of_the_wrong_type_are_one_line(gpu, options, match):
         Viewer(None, "cornell", **{"size": (32, 24), **options}, rsm_size=32, kernel=3)
 
 
+def test_a_scene_given_for_the_viewers_canvas_is_one_line(gpu, cornell):
+    """Viewer(scene, camera="Top") (the README's own example) took the scene for the canvas:
+    "'Scene' object has no attribute 'get_wgpu_context'" (an AttributeError, from inside);
+    width= and height= (render settings, as Renderer takes them) met the size the viewer
+    gives Renderer(): "Renderer.__init__() got multiple values for argument 'width'"."""
+    from wgpu_il.errors import WgpuIlError
+    from wgpu_il.viewer import Viewer
+
+    first = r"^Viewer's first argument is the canvas \(a rendercanvas canvas, or None to run " \
+            r"headless\), got {}: pass the scene after it, Viewer\(canvas, scene, \.\.\.\), or as scene=$"
+    for canvas, what in ((cornell, "a Scene"), ("cornell", "'cornell'"), (3, "int")):
+        with pytest.raises(WgpuIlError, match=first.format(what)):
+            Viewer(canvas, camera=0, size=(32, 24), rsm_size=32, kernel=3)
+    with pytest.raises(WgpuIlError, match=r"^Viewer takes its size as size=\(width, height\) "
+                                          r"\(headless; a canvas has its own\), not width= or height=$"):
+        Viewer(None, cornell, width=32, height=24)
+    viewer = Viewer(None, scene=cornell, camera=0, size=(32, 24), rsm_size=32, kernel=3,
+                    hud="off", render_scale=1)  # as the README says: the scene after the canvas
+    assert viewer.draw().shape == (24, 32, 3)
+
+
 def test_export_gltf_arguments_are_one_line(tmp_path, cornell):
     """export_gltf("cornell", ...) was "'str' object has no attribute 'name'", a path of None
     a TypeError from pathlib."""
@@ -482,3 +503,39 @@ def test_no_cgroup_limit_leaves_the_machines_memory(tmp_path, monkeypatch):
     assert limits._total_memory() == 8 * GIB and limits._available_memory() == 3 * GIB
     monkeypatch.setattr(limits, "PROC_CGROUP", str(tmp_path / "missing"))  # no cgroups at all
     assert limits._total_memory() == 8 * GIB and limits._available_memory() == 3 * GIB
+
+
+def test_one_camera_or_light_as_a_request_is_one_line_naming_the_pair(renderer, cornell):
+    """A Camera given for a frames() request (a (camera, light) pair) was "got Camera(world_from
+    _camera=array([[ 1., 0., ..." over several lines (its matrix's repr), naming no fix; a light
+    the same. Each is one line saying how to give it; anything else still shows what it was."""
+    from wgpu_il import Camera
+
+    camera = Camera.look_at((0, 1, 3), (0, 1, 0))
+    for item, fix in ((camera, r"one Camera: give it as \(camera, None\), or "
+                               r"FrameRequest\(camera=camera\)$"),
+                      (cornell.lights[0], r"one SpotLight: give it as \(None, light\), or "
+                                          r"FrameRequest\(light=light\)$"),
+                      ((camera,), r"\(Camera\(world_from_camera=array\(\[\[")):
+        with pytest.raises(SettingsError, match=r"^each frames\(\) request must be a "
+                                                r"FrameRequest, .* got " + fix) as info:
+            list(renderer.frames(cornell, [item]))
+        assert "\n" not in str(info.value)
+        with pytest.raises(SettingsError, match=r"^a FrameRequest's prepare\(scene\) .* got "
+                                                + fix) as info:
+            list(renderer.frames(cornell, [FrameRequest(prepare=lambda s, item=item: item)]))
+        assert "\n" not in str(info.value)
+
+
+@pytest.mark.parametrize("camera", [1, "Top"])
+def test_load_scene_camera_by_name_or_index_names_render(camera):
+    """render(scene, camera=1) and camera="Top" pick a camera of the scene; load_scene(...,
+    camera=1) said "camera must be a Camera, got int" without a word of where an index goes."""
+    with pytest.raises(SettingsError, match=r"^load_scene\(\)'s camera= adds a camera and must be "
+                                            r"a Camera \(Camera\.look_at\(eye, target\)\), got "
+                                            rf"{type(camera).__name__}; to render the scene's "
+                                            rf"camera {camera!r}, pass it to render\(scene, "
+                                            rf"camera={camera!r}\)"):
+        load_scene("cornell", camera=camera)
+    with pytest.raises(SettingsError, match=r"got float$"):
+        load_scene("cornell", camera=1.5)

@@ -2,8 +2,10 @@
 or contradictory option is one line naming the fix and exit status 1, found before any frame
 is rendered where it can be; no traceback, no "internal error"."""
 
+import math
 import sys
 
+import numpy as np
 import pytest
 
 from wgpu_il.cli import main
@@ -43,6 +45,10 @@ def test_animate_light_sweep_needs_a_first_light_with_a_direction(tmp_path, caps
     (["--markdown", "{tmp}/c.json"], "is the results file"),
     (["--structures", ","], "--structures: none given"),
     (["--scene-set", "occluder:rsm_size=32"], "'occluder' is not one of the scenes compared"),
+    # --set kernel=5 replaced --kernel 3 without a word: --set is for the other settings
+    (["--set", "kernel=5"], "--set kernel: use its own option, --kernel (or --scene-set "
+                            "SCENE:kernel=VALUE for one scene)"),
+    (["--set", "il=full"], "--set il: use its own option, --il"),
 ])
 def test_compare_shadows_refuses_bad_counts_and_outputs_before_measuring(tmp_path, capsys,
                                                                          options, message):
@@ -247,10 +253,11 @@ def test_bench_report_with_out_is_refused(tmp_path, capsys):
 
 
 @pytest.mark.parametrize("command", ["render", "view", "animate", "export-scene", "reference",
-                                     "compare-reference"])
+                                     "compare-reference", "bench"])
 def test_scene_help_names_every_built_in_scene(capsys, command):
     """The SCENE help of render, export-scene and reference said "a built-in scene: cornell,
-    occluder", two of the five (cornell4, cornell_lamp and atrium were missing)."""
+    occluder", two of the five (cornell4, cornell_lamp and atrium were missing); bench's
+    (which compare-shadows refers to) still named three, without cornell4 and cornell_lamp."""
     from wgpu_il.scenes.builtins import BUILTIN_SCENES
 
     with pytest.raises(SystemExit):
@@ -446,3 +453,42 @@ def test_a_bad_size_names_the_option_given(capsys, command, option, value, messa
     a size of no pixels is a WIDTHxHEIGHT)."""
     code, _, err = run(capsys, command, "cornell", option, value)
     assert (code, err.strip()) == (1, f"wgpu-il: error: {message}")
+
+
+@pytest.mark.parametrize("n", [1, 3, 4])
+def test_a_small_grid_volume_is_a_volume(tmp_path, capsys, n):
+    """grid.occupancy of a grid of N ≤ 4 cells a side (N×N×N) was told from an image by its
+    shape: `--grid 4 --buffer grid.occupancy -o x.exr` wrote a 4×4 EXR of 4 channels (the
+    README: a 3D buffer is refused for .exr), the .png was a 4×4 picture of the first slices as
+    colour channels instead of the slices' mosaic, and the line said "4×4, 4 channels"."""
+    from wgpu_il.output.views import occupancy_mosaic, picture
+
+    counts = np.arange(n ** 3, dtype=np.uint32).reshape(n, n, n)
+    np.testing.assert_array_equal(picture("grid.occupancy", counts), occupancy_mosaic(counts))
+    grid = [*TINY, "--shadows", "grid", "--grid", str(n), "--buffer", "grid.occupancy"]
+    code, _, err = run(capsys, "render", "cornell", "-o", str(tmp_path / "v.exr"), *grid)
+    assert code == 1 and "3D volume" in err and "v.npy" in err, err
+    assert len(err.strip().splitlines()) == 1 and list(tmp_path.iterdir()) == []
+    code, out, err = run(capsys, "render", "cornell", "-o", str(tmp_path / "v.png"), *grid)
+    assert code == 0, err
+    assert f"{n}×{n}×{n} volume, as a picture (.npy keeps its values)" in out, out
+    import imageio.v3 as iio
+
+    side = math.ceil(math.sqrt(n))  # the mosaic: one N×N tile per layer, lines between
+    assert iio.imread(tmp_path / "v.png").shape[:2] == (math.ceil(n / side) * (n + 1) + 1,
+                                                        side * (n + 1) + 1)
+
+
+@pytest.mark.parametrize("output, kind", [("v.gif", "not an .mp4"),
+                                          ("f/%04d.png", "a frame sequence")])
+def test_animate_quality_is_for_an_mp4(tmp_path, capsys, output, kind):
+    """--quality (libx264's compression) given for a GIF or frames was ignored without a word;
+    it is refused before anything renders. An .mp4 still takes it (checked in range)."""
+    code, out, err = run(capsys, "animate", "cornell", "-o", str(tmp_path / output),
+                         "--frames", "2", "--quality", "5", *TINY)
+    assert code == 1 and out == "" and list(tmp_path.iterdir()) == [], err
+    assert err == (f"wgpu-il: error: --quality sets an .mp4's compression; {tmp_path / output} "
+                   f"is {kind}, which has none: leave out --quality, or write an .mp4\n")
+    code, _, err = run(capsys, "animate", "cornell", "-o", str(tmp_path / "v.mp4"),
+                       "--frames", "2", "--quality", "11", *TINY)
+    assert code == 1 and "--quality must be a finite number in [1, 10], got 11.0" in err, err
