@@ -11,7 +11,7 @@ import pytest
 from test_loader import GltfBuilder
 
 from wgpu_il.errors import SceneError
-from wgpu_il.scene import Mesh, PointLight, SpotLight
+from wgpu_il.scene import DirectionalLight, Mesh, PointLight, SpotLight
 from wgpu_il.scenes.builtins import builtin_scene
 from wgpu_il.scenes.load import load_scene
 
@@ -704,3 +704,25 @@ def test_scene_objects_compare_by_identity_so_lists_of_them_work():
     light = scene.lights[2]
     scene.lights.remove(light)
     assert light not in scene.lights and len(scene.lights) == 3
+
+
+@pytest.mark.parametrize("make, said", [
+    (lambda: PointLight((0, 1, 0), intensity=float("nan")), "intensity nan"),
+    (lambda: DirectionalLight((0, -1, 0), intensity=float("inf")), "intensity inf"),
+    (lambda: SpotLight.look_at((0, 1, 0), (0, 0, 0), intensity=-2.0), "intensity -2.0"),
+    (lambda: PointLight((0, 1, 0), color=(1, -1, 1)), "colour [1.0, -1.0, 1.0]"),
+])
+def test_a_new_light_s_bad_intensity_is_told_as_it_is(make, said):
+    """A NaN or infinite intensity was told "must be non-negative", which says the wrong thing:
+    the message says finite too, and gives the values."""
+    with pytest.raises(SceneError, match="must be finite and non-negative") as raised:
+        make()
+    assert said in str(raised.value)
+
+
+def test_a_mistyped_mesh_name_gets_the_nearest():
+    scene = builtin_scene("cornell")
+    with pytest.raises(SceneError, match=r"no mesh named 'flor' \(did you mean 'floor'\?\)"):
+        scene.mesh("flor")
+    with pytest.raises(SceneError, match=r"no mesh named 'zzzz'; it has"):
+        scene.mesh("zzzz")

@@ -11,6 +11,7 @@ W/(sr·m²)).
 from __future__ import annotations
 
 import dataclasses
+import difflib
 import math
 import numbers
 from dataclasses import dataclass, field
@@ -142,11 +143,11 @@ def _texture_rgba(texture, what: str) -> np.ndarray | None:
 
 
 def _light_colour(color, intensity) -> np.ndarray:
-    """A light's colour as a float64 3-vector; colour and intensity checked non-negative."""
-    color = _vec3(color, "light colour")
-    intensity = real_number(intensity, "light intensity")
+    """A light's colour as a float64 3-vector, colour and intensity finite and non-negative."""
+    color, intensity = _vec3(color, "light colour"), real_number(intensity, "light intensity")
     if np.any(color < 0) or not (intensity >= 0 and math.isfinite(intensity)):
-        raise SceneError("light colour and intensity must be non-negative")
+        raise SceneError("light colour and intensity must be finite and non-negative, got "
+                         f"colour {color.tolist()} and intensity {intensity!r}")
     return color
 
 
@@ -182,8 +183,7 @@ class Material:
     #: linear RGB emission factor (glTF emissiveFactor); emitted radiance L_e = emissive ×
     #: emissive_texture × emissive_strength in W/(sr·m²) per unit of RGB
     emissive: np.ndarray = field(default_factory=lambda: np.zeros(3, np.float32))
-    #: H×W×4 uint8 image, sRGB-encoded (glTF emissiveTexture), or None; read with the same UVs
-    #: as the base colour texture
+    #: H×W×4 sRGB uint8 image (glTF emissiveTexture) or None, read with the base colour's UVs
     emissive_texture: np.ndarray | None = None
     #: KHR_materials_emissive_strength: a scalar on emissive (glTF keeps the factor in [0, 1])
     emissive_strength: float = 1.0
@@ -469,9 +469,8 @@ def check_spot_cone(light, what: str = "spot") -> None:
 
 
 def radiant_color(light) -> np.ndarray:
-    """A light's colour × intensity. asarray: a colour assigned as a list or tuple since
-    (core.numeric.check_light takes 3 numbers of any sequence) ended in "can't multiply sequence by
-    non-int of type 'float'"."""
+    """A light's colour × intensity; asarray: a colour assigned as a list (check_light takes any
+    3 numbers) ended in "can't multiply sequence by non-int of type 'float'"."""
     return np.asarray(light.color, np.float64) * float(light.intensity)
 
 
@@ -623,17 +622,18 @@ class Scene:
         return pts.min(axis=0).astype(np.float64), pts.max(axis=0).astype(np.float64)
 
     def mesh(self, name: str) -> Mesh:
-        """The mesh named `name`. Names need not be unique in a scene built in code, but one
-        asked for must be: set_transform("m", ...) moved the first of two meshes named "m"
-        without a word (the loaders give unique names)."""
+        """The mesh named `name`, which must be unique (set_transform("m", ...) moved the first
+        of two meshes named "m" without a word; the loaders give unique names)."""
         found = [m for m in self.meshes if m.name == name]
         if len(found) > 1:
             raise SceneError(f"scene {self.name!r} has {len(found)} meshes named {name!r}: give "
                              "them distinct names, or set mesh.transform on the one meant")
         if found:
             return found[0]
-        raise SceneError(f"scene {self.name!r} has no mesh named {name!r}; "
-                         f"it has {[m.name for m in self.meshes]}")
+        near = "".join(f" (did you mean {n!r}?)" for n in difflib.get_close_matches(
+            str(name), [m.name for m in self.meshes], n=1))
+        raise SceneError(f"scene {self.name!r} has no mesh named {name!r}{near}; it has "
+                         f"{[m.name for m in self.meshes]}")
 
     def copy(self) -> Scene:
         """A copy that can be moved independently: new meshes (sharing the vertex arrays),
