@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from wgpu_il.cli import main
-from wgpu_il.errors import SettingsError
+from wgpu_il.errors import SettingsError, WgpuIlError
 
 TINY = ["--width", "16", "--height", "16", "--rsm-size", "16", "--kernel", "3"]
 
@@ -119,16 +119,34 @@ def test_bench_repeated_set_sweeps_every_value():
 
 @pytest.mark.parametrize("seed", ["-1", "5000"])
 def test_reference_seed_out_of_the_samplers_range(tmp_path, capsys, seed):
-    """The path tracer seeds wavefront k with seed·1,000,003 + 1 + k, a 32-bit integer: --seed -1
+    """The path tracer seeds wavefront k with seed·SEED_STRIDE + 1 + k, a 32-bit integer: --seed -1
     or 5000 was an internal error (TypeError: seed(): incompatible function arguments) once
     Mitsuba had loaded the scene. Now refused first, naming the range."""
     from wgpu_il.cli.reference import MAX_SEED
+    from wgpu_il.fidelity.reference import SEED_STRIDE
 
-    assert MAX_SEED * 1_000_003 + 1 + 10**6 < 2**32  # room for a million wavefronts
+    assert (MAX_SEED + 1) * SEED_STRIDE < 2**32  # room for SEED_STRIDE - 1 wavefronts
     code, out, err = run(capsys, "reference", "cornell", "--seed", seed, "--size", "8x8",
                          "--spp", "2", "-o", str(tmp_path), "-q")
     assert code == 1 and f"--seed must be in 0..{MAX_SEED}" in err and "internal" not in err, err
     assert list(tmp_path.iterdir()) == []
+
+
+def test_reference_spp_beyond_the_seeds_is_refused_first(tmp_path, capsys):
+    """`--spp 1000000000000` was taken (an ETA of centuries, its wavefronts' seeds running into
+    the next seed's): refused before Mitsuba loads, naming the most spp that fit."""
+    from wgpu_il.fidelity.reference import SEED_STRIDE, wavefront_count, wavefront_spp
+
+    code, out, err = run(capsys, "reference", "cornell", "--size", "8x8",
+                         "--spp", "1000000000000", "-o", str(tmp_path), "-q")
+    assert code == 1 and "wavefronts, more than the 1,000,002" in err, err
+    assert len(err.strip().splitlines()) == 1 and list(tmp_path.iterdir()) == []
+    most = int(err.rsplit("at most ", 1)[1].split()[0].replace(",", ""))
+    chunk = wavefront_spp(most, 64)
+    assert wavefront_count(most, 64) < SEED_STRIDE  # the figure named fits, and is the last
+    with pytest.raises(WgpuIlError, match="wavefronts, more than"):
+        wavefront_count(most + 2 * chunk, 64)  # one pair of wavefronts more does not
+    assert wavefront_count(64, 8 * 8, lights=3) == 3 * 2 * -(-64 // (2 * wavefront_spp(64, 64)))
 
 
 def test_reference_without_mitsuba_names_the_extra(tmp_path, capsys, monkeypatch):

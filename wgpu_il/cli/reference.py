@@ -19,7 +19,7 @@ import sys
 from pathlib import Path
 
 from ..errors import SettingsError
-from ..fidelity.reference import DEFAULT_SEED, DEFAULT_SIZE, DEFAULT_SPP
+from ..fidelity.reference import DEFAULT_SEED, DEFAULT_SIZE, DEFAULT_SPP, SEED_STRIDE
 from .common import load_scene_from_args
 from .options import (
     CAMERA_HELP,
@@ -43,9 +43,9 @@ def _size(text: str) -> tuple[int, int]:
 
 
 #: the largest --seed: fidelity/reference.py seeds the sampler of wavefront k with
-#: seed·1,000,003 + 1 + k, a Dr.Jit UInt32, so the seed times 1,000,003 must leave room below
+#: seed·SEED_STRIDE + 1 + k, a Dr.Jit UInt32, so the seed times SEED_STRIDE must leave room below
 #: 2^32 (--seed 5000, or -1, was an internal error: a TypeError from Sampler.seed)
-MAX_SEED = (2**32 - 1) // 1_000_003 - 1
+MAX_SEED = (2**32 - 1) // SEED_STRIDE - 1
 
 
 def _scene_name(spec: str) -> str:

@@ -50,6 +50,9 @@ DEFAULT_SIZE = (256, 256)
 DEFAULT_SEED = 1
 #: rays per wavefront: 4 M lanes of the path integrator take ~1 GB in the LLVM backend
 WAVEFRONT_LANES = 1 << 23
+#: the sampler of wavefront k of a reference is seeded seed·SEED_STRIDE + 1 + k: the wavefronts
+#: of one seed (over all its lights) must stay below it, or they repeat the next seed's samples
+SEED_STRIDE = 1_000_003
 #: an edge pixel is one whose 3×3 neighbourhood sees another mesh, another plane (normals apart
 #: by more than ~2.6°) or nothing: there the rasteriser's coverage and a pixel-centre ray may
 #: disagree, and one pixel's error is not the renderer's fidelity
@@ -211,6 +214,20 @@ def wavefront_spp(spp: int, pixels: int) -> int:
     return n * n
 
 
+def wavefront_count(spp: int, pixels: int, lights: int = 1) -> int:
+    """The wavefronts a reference of `spp` samples a pixel traces over `lights` lights (spp
+    rounded up to two halves of whole wavefronts), checked to fit in one seed's SEED_STRIDE:
+    `--spp 1000000000000` was taken, with an ETA of centuries and repeated samples."""
+    chunk = wavefront_spp(spp, pixels)
+    count = 2 * -(-spp // (2 * chunk)) * lights
+    if count >= SEED_STRIDE:
+        most = (SEED_STRIDE - 1) // (2 * lights) * 2 * chunk
+        raise ReferenceDataError(f"spp {spp:,} at {pixels:,} pixels and {lights} light(s) is "
+                                 f"{count:,} wavefronts, more than the {SEED_STRIDE - 1:,} the "
+                                 f"seeds keep apart: give at most {most:,} spp")
+    return count
+
+
 def _trace(mi, dr, scene_mi, camera, width, height, max_depth, spp, seed, hide_emitters=True):
     """Sum over `spp` samples per pixel of the path integrator's radiance (H×W×3 float64)."""
     from .mitsuba_scene import camera_rays
@@ -276,6 +293,7 @@ def render_reference(scene: Scene, width: int = DEFAULT_SIZE[0], height: int = D
                                  "noisy)")
     if camera is None or not lights:
         raise ReferenceDataError(f"scene {scene.name!r} needs a camera and a light for a reference")
+    wavefront_count(spp, width * height, len(lights))  # before Mitsuba is imported
     mi = import_mitsuba(variant)
     import drjit as dr  # after import_mitsuba, whose ImportError names the extra
     t0 = time.perf_counter()
@@ -306,7 +324,7 @@ def render_reference(scene: Scene, width: int = DEFAULT_SIZE[0], height: int = D
             # alternate wavefronts fill half A and half B: two independent estimates (light 0
             # draws the seeds a one-light reference always drew)
             total = _trace(mi, dr, scene_mi, camera, width, height, 3, chunk,
-                           seed * 1_000_003 + 1 + k + index * wavefronts)
+                           seed * SEED_STRIDE + 1 + k + index * wavefronts)
             halves[k % 2] += total - chunk * light_direct
             if progress is not None:
                 progress((index * wavefronts + k + 1) * chunk, spp * len(lights),
@@ -372,6 +390,7 @@ def render_emitter_reference(scene: Scene, width: int, height: int, spp: int, se
     pixel (rounded up to whole wavefronts, two halves)."""
     from .mitsuba_scene import import_mitsuba, mitsuba_scene
 
+    wavefront_count(spp, width * height)  # before Mitsuba is imported
     mi = import_mitsuba(variant)
     import drjit as dr  # after import_mitsuba, whose ImportError names the extra
     t0 = time.perf_counter()
@@ -385,7 +404,7 @@ def render_emitter_reference(scene: Scene, width: int, height: int, spp: int, se
     halves = [np.zeros((height, width, 3)), np.zeros((height, width, 3))]
     for k in range(2 * per_half):
         halves[k % 2] += _trace(mi, dr, scene_mi, camera, width, height, 2, chunk,
-                                seed * 1_000_003 + 1 + k, hide_emitters=True)
+                                seed * SEED_STRIDE + 1 + k, hide_emitters=True)
         if progress is not None:
             progress((k + 1) * chunk, spp, time.perf_counter() - t0)
     a, b = (half / (per_half * chunk) for half in halves)
