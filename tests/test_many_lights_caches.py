@@ -176,6 +176,119 @@ def test_light_views_are_kept_only_while_every_light_is_the_same():
     assert swapped is not again and swapped[1][0] is twin  # the views name the frame's lights
 
 
+def _views_of(views, lights):
+    """light_views of `lights` at the test's sizes, by `views` (a ViewUniforms)."""
+    from wgpu_il.lights.kinds import light_kind
+
+    bounds = np.array([[-1, 0, -1], [1, 1, 1]], np.float32)
+    return views.light_views(lights, tuple(light_kind(x) for x in lights), bounds, 32, 64)
+
+
+def _edit_position_strided(lights):
+    lights[0].position[1] -= 0.125  # a strided view: value_key's tobytes, no bytes join
+
+
+def _strided(lights):
+    lights[0].position = np.arange(9.0)[::3] * 0.01 + 0.2  # not C-contiguous
+    return lights
+
+
+@pytest.mark.parametrize("edit", [
+    "position in place", "direction in place", "colour in place", "intensity",
+    "intensity to an equal float", "colour as a list", "colour list in place",
+    "range", "name", "attribute added", "light added", "light removed", "reordered",
+    "kind", "equal copy", "strided position in place"])
+def test_light_views_see_every_edit_of_a_frame_of_the_same_lights(edit):
+    """The frame of the same lights (by identity) sees that none changed without a value_key
+    each (ViewUniforms._Held): every edit that changes a light's values is still seen at the
+    next frame, its views those of a fresh ViewUniforms, and a frame of nothing changed gets
+    the same list again (also where the colour is a list, or a position not C-contiguous)."""
+    import copy
+
+    from wgpu_il import PointLight
+    from wgpu_il.frame.view_uniforms import ViewUniforms
+
+    lights = _lights(6)  # spot, spot, point, spot, sun, spot
+    if edit == "colour list in place":
+        lights[1].color = [1.0, 0.5, 0.25]
+    if edit == "strided position in place":
+        _strided(lights)
+    kept = ViewUniforms()
+    first = _views_of(kept, lights)
+    assert _views_of(kept, lights) is first and _views_of(kept, list(lights)) is first
+    spot, point = lights[1], lights[2]
+    if edit == "position in place":
+        spot.position[0] += 0.125
+    elif edit == "direction in place":
+        spot.direction[:] = spot.direction[[2, 1, 0]]
+    elif edit == "colour in place":
+        point.color[2] = 0.125
+    elif edit == "intensity":
+        spot.intensity *= 2
+    elif edit == "intensity to an equal float":
+        spot.intensity = float(str(spot.intensity))  # another object, the same value
+    elif edit == "colour as a list":
+        spot.color = [1.0, 0.25, 0.125]
+    elif edit == "colour list in place":
+        spot.color[1] = 0.125
+    elif edit == "range":
+        point.range = 0.75
+    elif edit == "name":
+        spot.name = "renamed"
+    elif edit == "attribute added":
+        spot.note = "new"
+    elif edit == "light added":
+        lights.append(copy.deepcopy(lights[0]))
+    elif edit == "light removed":
+        del lights[3]
+    elif edit == "reordered":
+        lights[0], lights[1] = lights[1], lights[0]
+    elif edit == "kind":
+        lights[1] = PointLight(position=spot.position, color=spot.color, intensity=0.2)
+    elif edit == "equal copy":
+        lights[1] = copy.deepcopy(spot)
+    else:
+        _edit_position_strided(lights)
+    got, want = _views_of(kept, lights), _views_of(ViewUniforms(), lights)
+    assert len(got) == len(want)
+    for a, b in zip(got, want):
+        assert a[0] is b[0] and a[1] is b[1] and a[3] == b[3] and a[4] == b[4]
+        assert np.array_equal(a[2].clip_from_world, b[2].clip_from_world) and a[2].face == b[2].face
+    if edit in ("intensity to an equal float", "name", "attribute added", "equal copy"):
+        assert [v[3] for v in got] == [v[3] for v in first]  # nothing packed differs
+    else:
+        assert [v[3] for v in got] != [v[3] for v in first]  # the edit shows
+    if edit == "intensity to an equal float":
+        assert got is first  # its value_key is the last frame's (equal values)
+    else:
+        assert got is not first
+    assert _views_of(kept, lights) is got  # and kept again from then on
+
+
+def test_a_light_edited_to_nan_is_refused_every_frame_until_put_right():
+    """A light made NaN after frames of nothing changed is refused by the next frame, and by
+    every frame after while it stays NaN (nothing of the failed frame is kept as seen), and
+    rendered again once its old value is back."""
+    from wgpu_il.errors import SceneError
+    from wgpu_il.frame.view_uniforms import ViewUniforms
+
+    lights, kept = _lights(5), ViewUniforms()
+    first = _views_of(kept, lights)
+    assert _views_of(kept, lights) is first
+    old = lights[3].intensity
+    lights[3].intensity = float("nan")
+    for _ in range(2):
+        with pytest.raises(SceneError, match="not finite"):
+            _views_of(kept, lights)
+    lights[3].position[0] = np.inf  # in place, while refused
+    lights[3].intensity = old
+    with pytest.raises(SceneError, match="position is not finite"):
+        _views_of(kept, lights)
+    lights[3].position[0] = 0.0
+    got = _views_of(kept, lights)
+    assert [v[3] for v in got] == [v[3] for v in _views_of(ViewUniforms(), lights)]
+
+
 def test_add_all_is_add_one_by_one(gpu):
     """add_all: the offsets and bytes of add() of each in turn, equal slots once, one growth
     past the capacity (both buffers written at flush), and outside a frame a write at once."""

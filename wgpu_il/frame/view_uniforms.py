@@ -8,6 +8,8 @@ projection with its look-at matrix and the pack ~0.1 ms a light
 
 from __future__ import annotations
 
+from operator import is_
+
 import numpy as np
 
 from ..core.messages import warn
@@ -56,6 +58,10 @@ class ViewUniforms:
         #: (the keys of the last frame's lights in order, its views, its lights): a frame of
         #: the same lights with the same values gets the same list again (light_views)
         self._last: tuple = ((), [], ())
+        #: what the last frame's lights held, to see at once that none changed (_unchanged):
+        #: None where a light's arrays have no bytes to join (then every frame builds its keys)
+        self._held: _Held | None = None
+        self._packed: tuple = ((), ())  # (views, their packed uniforms): light_slots
         self._aspects_said: set = set()  # (camera aspect, width, height) warned of
 
     def camera(self, camera, width: int, height: int) -> bytes:
@@ -103,14 +109,20 @@ class ViewUniforms:
         with its version, so they are keyed by it, not by their bytes)."""
         box = geometry_version if geometry_version is not None else np.asarray(bounds).tobytes()
         sizes = (box, rsm_size, shadow_map_size, geometry_version)
-        keys = [(kind.key, value_key(light), sizes) for light, kind in zip(lights, kinds)]
         last_keys, last_views, last_lights = self._last
+        held = self._held
+        if held is not None and held.unchanged(lights, kinds, sizes):
+            return last_views  # as below, without a key a light (_Held says why)
+        now = _Held.of(lights, kinds, sizes)  # before the keys: what they are made from
+        keys = [(kind.key, value_key(light), sizes) for light, kind in zip(lights, kinds)]
         if keys == last_keys and all(a is b for a, b in zip(lights, last_lights)):
             # every light as the last frame had it (values, kinds, sizes, and the same light
             # objects, which the views hold): its views again, not a look-up and a list of
             # views per light (~4 ms of every frame of 1,000 lights on lavapipe,
             # benchmarks/many_lights.py). The list is the caller's to read, not to change.
+            self._held = now
             return last_views
+        self._held = None  # until the views of these lights are made (a light may fail)
         cache, self._lights = self._lights, {}
         views = []
         for light, kind, key in zip(lights, kinds, keys):
@@ -127,4 +139,80 @@ class ViewUniforms:
             self._lights[key] = packed
             views += [(light, kind, *view) for view in packed]
         self._last = (keys, views, tuple(lights))
+        self._held = now
         return views
+
+    def light_slots(self, views) -> tuple:
+        """The packed uniforms of `views` (light_views' list), in order: the same tuple again
+        for the same list, which FrameUniforms.add_all then adds as one block."""
+        if views is not self._packed[0]:
+            self._packed = (views, tuple(view[3] for view in views))
+        return self._packed[1]
+
+
+#: between one light's values and the next's in _Held.values: no light's value is this object
+_NEXT = object()
+
+
+class _Held:
+    """What a frame's lights held (kinds, sizes, the light objects and their types, and every
+    value of theirs by identity, their arrays' bytes joined, the repr of their lists and dicts),
+    so that a frame of the same lights sees that none changed without a value_key of each: an
+    equal value_key of every light is implied (a value of the same identity; an array,
+    list or dict of the same bytes or repr, as value_key compares them). Why: value_key's
+    comprehension cost ~3 ms of every frame of 1,000 lights on lavapipe
+    (benchmarks/results/many-lights-lavapipe-2026-12-18b.md); a list of their values and one
+    bytes join ~0.6 ms. Anything else (a value rebound, even to an equal one, an array edited
+    in place, a light added, removed, reordered or of another kind) misses, and light_views
+    builds the keys as before, which decide."""
+
+    __slots__ = ("lights", "kinds", "sizes", "types", "values", "arrays", "raw", "others",
+                 "texts")
+
+    @staticmethod
+    def values_of(lights) -> list:
+        out = []
+        add, extend = out.append, out.extend
+        for light in lights:
+            add(_NEXT)  # where each light's values begin: none shifts into the next's
+            extend(vars(light).values())
+        return out
+
+    @classmethod
+    def of(cls, lights, kinds, sizes) -> _Held | None:
+        """What `lights` hold now; None when their arrays' bytes cannot be joined (an array
+        that is not C-contiguous: value_key's tobytes alone reads it) or a light has no vars."""
+        held = cls()
+        try:
+            held.values = cls.values_of(lights)
+            held.arrays = [v for v in held.values if isinstance(v, np.ndarray)]
+            held.raw = b"".join(held.arrays)
+        except (TypeError, ValueError, BufferError):
+            return None
+        held.others = [v for v in held.values if isinstance(v, (list, dict))]
+        held.texts = [repr(v) for v in held.others]
+        held.lights, held.kinds, held.sizes = tuple(lights), tuple(kinds), sizes
+        held.types = list(map(type, lights))
+        return held
+
+    def unchanged(self, lights, kinds, sizes) -> bool:
+        """`lights` (of `kinds`, at `sizes`) hold what they held, by the rules above."""
+        if lights is not self.lights and (len(lights) != len(self.lights) or not all(
+                map(is_, lights, self.lights))):
+            return False
+        if (kinds is not self.kinds and (len(kinds) != len(self.kinds)
+                                         or not all(map(is_, kinds, self.kinds)))) \
+                or sizes != self.sizes or list(map(type, lights)) != self.types:
+            return False
+        try:
+            values = self.values_of(lights)
+        except TypeError:
+            return False
+        if len(values) != len(self.values) or not all(map(is_, values, self.values)):
+            return False
+        try:  # the same arrays (by the identity above): an edit in place changes their bytes
+            if b"".join(self.arrays) != self.raw:
+                return False
+        except (TypeError, ValueError, BufferError):  # one made non-contiguous in place
+            return False
+        return [repr(v) for v in self.others] == self.texts
