@@ -289,6 +289,25 @@ def test_a_light_edited_to_nan_is_refused_every_frame_until_put_right():
     assert [v[3] for v in got] == [v[3] for v in _views_of(ViewUniforms(), lights)]
 
 
+def test_held_values_do_not_run_on_into_the_next_lights():
+    """_Held compares the frame's values as one list: a value leaving one light's end for the
+    next light's beginning (the same objects in the same order) is a change, as value_key sees
+    it (one light has a value fewer)."""
+    from wgpu_il.frame.view_uniforms import _Held
+
+    class Light:
+        def __init__(self, **values):
+            self.__dict__.update(values)
+
+    moved = object()
+    a, b = Light(x=1.5, y=moved), Light(z=2.5)
+    held = _Held.of([a, b], ("kind", "kind"), ())
+    assert held.unchanged([a, b], ("kind", "kind"), ())
+    del a.y
+    b.__dict__ = {"w": moved, "z": b.z}
+    assert not held.unchanged([a, b], ("kind", "kind"), ())
+
+
 def test_add_all_is_add_one_by_one(gpu):
     """add_all: the offsets and bytes of add() of each in turn, equal slots once, one growth
     past the capacity (both buffers written at flush), and outside a frame a write at once."""
