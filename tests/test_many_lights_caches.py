@@ -163,8 +163,11 @@ def test_light_views_are_kept_only_while_every_light_is_the_same():
     first = views.light_views(lights, kinds, bounds, 32, 64)
     assert len(first) == 5 + 6
     assert views.light_views(lights, kinds, bounds, 32, 64) is first
+    slots = views.light_slots(first)  # their packed uniforms, one tuple while they are kept
+    assert slots == tuple(v[3] for v in first) and views.light_slots(first) is slots
     lights[0].position[0] += 0.25  # in place: the same object, new values
     moved = views.light_views(lights, kinds, bounds, 32, 64)
+    assert views.light_slots(moved) == tuple(v[3] for v in moved) != slots
     assert moved is not first and moved[0][3] != first[0][3]
     assert moved[1:] == first[1:]
     assert views.light_views(lights, kinds, bounds, 32, 128) is not moved  # a new size
@@ -336,6 +339,37 @@ def test_add_all_is_add_one_by_one(gpu):
     assert bulk.writes - 2 == one.writes - writes > 0
     offset = bulk.slots_since(0)[-1][1]
     assert d.queue.read_buffer(bulk.buffer)[offset:offset + 16] == new
+
+
+def test_add_all_of_the_last_tuple_again_is_add_one_by_one(gpu):
+    """add_all of the tuple it was given last (a frame's light views, ViewUniforms.light_slots),
+    after the same slots as then, adds the block it made then: the offsets, bytes, slots and
+    growth of add() of each in turn; after other slots (a new camera, one of them equal to a
+    light view's) it adds them one by one again."""
+    d = gpu.device
+    raws = tuple(np.full(n, v, np.float32).tobytes() for n, v in
+                 ((52, 1.0), (4, 2.0), (52, 1.0), (4, 3.0), (64, 4.0), (4, 2.0), (8, 5.0)))
+    camera, other = np.full(40, 7.0, np.float32).tobytes(), raws[3]
+    bulk = FrameUniforms(d, initial_bytes=2 * SLOT_ALIGNMENT)
+    blocks = []
+    add_block = bulk._add_block
+    bulk._add_block = lambda block: blocks.append(1) or add_block(block)
+    for i, first in enumerate((camera, camera, other, other, camera, camera)):
+        one = FrameUniforms(d, initial_bytes=2 * SLOT_ALIGNMENT)
+        for u in (one, bulk):
+            u.begin()
+            u.add(first)
+        expected = [one.add(raw) for raw in raws]
+        got = bulk.add_all(raws)
+        assert got == expected and bytes(bulk.data) == bytes(one.data)
+        assert bulk.slots_since(0) == one.slots_since(0) and bulk.end_of(3) == one.end_of(3)
+        assert bulk.capacity == one.capacity
+        got.append(-1)  # the caller's list: the next frame's offsets are not changed by it
+        extra = np.full(4, 9.0 + i, np.float32).tobytes()
+        assert bulk.add(extra) == one.add(extra) and bulk.add(raws[4]) == one.add(raws[4])
+        bulk.flush(d.queue)
+    assert len(blocks) == 3  # the second frame of each camera: its block again
+    assert d.queue.read_buffer(bulk.buffer)[:len(bulk.data)] == bytes(bulk.data)
 
 
 def test_look_at_cross_products_are_numpys_bit_for_bit():

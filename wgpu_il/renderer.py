@@ -418,7 +418,7 @@ class Renderer(Closable):  # close(), `with Renderer(...) as r:` (core/threads.p
         uniforms = self.uniforms
         uniforms.begin()
         camera_offset = uniforms.add(self._views.camera(camera, s.width, s.height))
-        view_offsets = uniforms.add_all([view[3] for view in views])
+        view_offsets = uniforms.add_all(self._views.light_slots(views))
         camera_view, light_view = self._view_groups()
         ctx = FrameContext(
             gpu=self.gpu, settings=s, textures=self.textures, timer=self.timer, sizes=sizes,

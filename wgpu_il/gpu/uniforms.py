@@ -58,6 +58,9 @@ class FrameUniforms:
         self._ends: list[int] = []     # len(data) after each of them
         self._written: bytes | None = None  # what the buffer holds
         self._retired: list = []  # (buffer, bytes it must hold) outgrown during this frame
+        #: (raws, the slots before them, the bytes, slots, ends and offsets they added): the
+        #: last add_all of a tuple (add_all)
+        self._block: tuple | None = None
         self._open = False
         #: changes when the buffer is replaced (bind groups on it go stale); unique across
         #: instances, so a renderer given a new FrameUniforms rebuilds its groups too
@@ -150,9 +153,20 @@ class FrameUniforms:
         """add() of each of `raws` in order, their offsets: the same slots, with one growth of
         the buffer at the end (nothing is recorded between them to bind the one outgrown).
         Why: a frame's light views are added one slot each, and add() one by one cost ~1.5 µs
-        a view on lavapipe (2 ms of a frame of 1,500 views, benchmarks/many_lights.py)."""
+        a view on lavapipe (2 ms of a frame of 1,500 views, benchmarks/many_lights.py).
+
+        The same tuple of `raws` as the last add_all's, after the same slots as then (a frame's
+        light views after its camera, ViewUniforms.light_slots): the block of bytes and slots
+        it added then, added again at once (a tuple's bytes cannot have changed, and the slots
+        before it decide every offset): the loop below still cost ~0.7 ms of every frame of
+        1,500 views."""
+        block = self._block
+        if block is not None and raws is block[0] and self._order == block[1]:
+            return self._add_block(block)
         data, found, order, ends = self.data, self._slots, self._order, self._ends
+        before = order[:] if type(raws) is tuple else None
         alignment, zeros, offsets, start = self.alignment, self._zeros, [], len(data)
+        mark = len(order)
         for raw in raws:
             offset = found.get(raw)
             if offset is None:
@@ -165,10 +179,28 @@ class FrameUniforms:
                 ends.append(len(data))
             offsets.append(offset)
         end = len(data)
+        if before is not None:
+            added = order[mark:]
+            self._block = (raws, before, bytes(data[start:]), added, ends[mark:],
+                           dict(zip(added, (found[raw] for raw in added))), offsets[:])
         self._grow_to(end)
         if not self._open and end > start:  # as add(): new bytes outside a frame, written
             self.flush(self.device.queue)
         return offsets
+
+    def _add_block(self, block) -> list[int]:
+        """add_all of the block it made last (see there): the same bytes, slots and offsets."""
+        _, _, blob, added, ends, slots, offsets = block
+        start = len(self.data)
+        self.data += blob
+        self._slots.update(slots)
+        self._order.extend(added)
+        self._ends.extend(ends)
+        end = len(self.data)
+        self._grow_to(end)
+        if not self._open and end > start:
+            self.flush(self.device.queue)
+        return offsets[:]
 
     def add_slots(self, slots) -> bool:
         """add() of each of `slots` ((bytes, offset) in order, as slots_since gave them for a
