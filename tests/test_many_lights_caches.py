@@ -311,6 +311,95 @@ def test_held_values_do_not_run_on_into_the_next_lights():
     assert not held.unchanged([a, b], ("kind", "kind"), ())
 
 
+def _plan_and_views(lights, settings):
+    from wgpu_il.frame.plan import LightPlan
+    from wgpu_il.frame.view_uniforms import ViewUniforms
+    from wgpu_il.scenes.builtins import make_cornell
+
+    plan = LightPlan.of(settings, make_cornell(), lights, lambda scene: False)
+    views = ViewUniforms()
+    bounds = np.array([[-1, 0, -1], [1, 1, 1]], np.float32)
+    return plan, views, lambda: views.light_views(plan.lights, plan.kinds, bounds, 32, 64)
+
+
+_FIELDS = {n: object() for n in ("gpu", "textures", "timer", "sizes", "uniforms", "camera_view",
+                                  "light_view", "frame_group")}
+
+
+def _frame_context(**fields):
+    from wgpu_il.passes.base import FrameContext
+
+    return FrameContext(**{**_FIELDS, "camera_offset": 0, "light_offset": 256, **fields})
+
+
+def _copied_as_before(ctx, views, offsets, plan):
+    """What view_contexts made before ViewContexts: FrameContext.copies of each view's fields."""
+    from wgpu_il.lights.trace_budget import view_thinning
+    from wgpu_il.passes.base import shadows_on
+
+    il, shadowed = plan._view_flags(views)
+    traced = [a and b for a, b in zip(il, shadowed)] if shadows_on(ctx.settings) else [False] * len(views)
+    thinning = view_thinning(ctx.settings, views, traced)
+    ctx.trace_thinning = thinning[0]
+    return [ctx] + ctx.copies([
+        {"light": view[0], "light_kind": view[1], "projection": view[2],
+         "light_offset": offsets[i], "light_index": i, "light_il": il[i],
+         "light_shadowed": shadowed[i], "trace_thinning": thinning[i]}
+        for i, view in enumerate(views) if i > 0])
+
+
+def _same_contexts(got, want):
+    assert len(got) == len(want) and got[0] is want[0]
+    for a, b in zip(got[1:], want[1:]):
+        assert type(a) is type(b) and list(vars(a)) == list(vars(b))
+        assert all(x is y for x, y in zip(vars(a).values(), vars(b).values())), [
+            k for k in vars(a) if vars(a)[k] is not vars(b)[k]]
+
+
+def test_view_contexts_of_the_last_frames_views_are_made_as_before():
+    """LightPlan.view_contexts copies a frame of the same views from the last frame's
+    (ViewContexts): every context is what FrameContext.copies made before, field for field (the
+    same objects, in the same order), whatever of the first context changed (the camera's
+    stats, the scene, a field added), a new list of new contexts every frame, and a context a
+    pass changed leaves the next frame's as they were; new views, slots or settings make
+    them afresh."""
+    from wgpu_il.settings import RenderSettings
+
+    settings = RenderSettings(max_il_lights=3, max_shadowed_lights=2, il="hybrid",
+                              shadows="grid", trace_budget="shared")
+    lights = _lights(9)
+    plan, views, light_views = _plan_and_views(lights, settings)
+    v = light_views()
+    offsets = [256 * (i + 1) for i in range(len(v))]
+    shared = dict(settings=settings, scene=object(), gpu_scene=object())
+    frames = []
+    for i in range(9):
+        fields = dict(shared, camera_stats={"camera": i})
+        if i == 3:
+            offsets = [o + 256 for o in offsets]  # the same views at other slots
+        if i == 4:
+            fields["light_offset"] = 0  # view 0's own fields: never the later views'
+            fields["light"] = object()
+        if i == 5:
+            fields["scene"] = object()  # a new scene: the field changes in every context
+        if i == 7:
+            fields["settings"] = settings = RenderSettings(
+                max_il_lights=3, max_shadowed_lights=2, il="hybrid", shadows="grid",
+                trace_budget="per-light")
+        ctx = _frame_context(**fields)
+        if i == 6:
+            ctx.extra = "a field of its own"
+        if i == 8:
+            lights[5].intensity *= 2  # new views
+            v, offsets = light_views(), offsets[::-1]
+        got = plan.view_contexts(ctx, v, offsets)
+        _same_contexts(got, _copied_as_before(ctx, v, offsets, plan))
+        assert not any(c is d for c in got for prev in frames for d in prev)
+        got[2].light_il, got[3].structure = "changed", "by a pass"  # leave the next frame alone
+        frames.append(got)
+    assert {c.trace_thinning for c in frames[6]} != {1} and {c.trace_thinning for c in frames[7]} == {1}
+
+
 def test_add_all_is_add_one_by_one(gpu):
     """add_all: the offsets and bytes of add() of each in turn, equal slots once, one growth
     past the capacity (both buffers written at flush), and outside a frame a write at once."""

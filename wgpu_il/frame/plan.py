@@ -57,6 +57,8 @@ class LightPlan:
     emissive: bool       # the emissive view is recorded: wanted and within max_il_lights
     #: the views' flags of the last set of views (_view_flags)
     _memo: dict = field(default_factory=dict, compare=False, repr=False)
+    #: "last": the ViewContexts of the last frame's views (view_contexts)
+    _contexts: dict = field(default_factory=dict, compare=False, repr=False)
 
     @classmethod
     def of(cls, settings, scene, lights: list, emitters_have_area) -> LightPlan:
@@ -91,18 +93,17 @@ class LightPlan:
 
     def view_contexts(self, ctx, views, view_offsets) -> list:
         """The FrameContext of each light view (`views`: ViewUniforms.light_views), `ctx` the
-        first's: each at its uniform slot, with what the budget records for its light."""
+        first's: each at its uniform slot, with what the budget records for its light. A new
+        list of new contexts every frame (ViewContexts: those of the same views as the last
+        frame's are made from its, which is quicker)."""
         if len(views) == 1:  # the single-light frame: its context alone
             return [ctx]
-        il, shadowed = self._view_flags(views)
-        thinning = view_thinning(ctx.settings, views, [
-            a and b for a, b in zip(il, shadowed)] if shadows_on(ctx.settings) else [False] * len(views))
-        ctx.trace_thinning = thinning[0]
-        return [ctx] + ctx.copies([
-            {"light": view[0], "light_kind": view[1], "projection": view[2],
-             "light_offset": view_offsets[i], "light_index": i, "light_il": il[i],
-             "light_shadowed": shadowed[i], "trace_thinning": thinning[i]}
-            for i, view in enumerate(views) if i > 0])
+        flags = self._view_flags(views)
+        made = self._contexts.get("last")
+        if made is None or not made.fits(views, view_offsets, flags, ctx.settings):
+            made = self._contexts["last"] = ViewContexts(views, view_offsets, flags, ctx.settings)
+        ctx.trace_thinning = made.thinning[0]
+        return [ctx] + made.copies(ctx)
 
     def _view_flags(self, views) -> tuple:
         """Each view's (casts IL, is shadowed) lists, the first view's always true (LightBudget),
@@ -156,6 +157,70 @@ class LightPlan:
             if kind is not first:
                 seen.setdefault(id(kind), kind)
         return tuple(seen.values())
+
+
+#: the fields a later light view's context has of its own (ViewContexts.changes); every other
+#: field is the frame's first context's
+VIEW_FIELDS = ("light", "light_kind", "projection", "light_offset", "light_index", "light_il",
+               "light_shadowed", "trace_thinning")
+
+
+class ViewContexts:
+    """The later views' contexts of a frame of `views` at `offsets` with the budget's `flags`
+    (LightPlan._view_flags) and `settings` (read-only: the trace thinning is theirs): made as
+    FrameContext.copies makes them, and kept as dicts (`templates`, never given out: a pass may
+    change a context it is given) from which the next frame of the same views copies its own,
+    the fields of the first context that changed since (the camera's stats, a new scene's
+    GpuScene ...) set in them first. Each context is then what FrameContext.copies would make,
+    field for field and in the same order. Why: copies' dict merge of ~30 fields and the
+    changes' dicts cost ~3.5 ms of every frame of 1,500 views on lavapipe, a dict copy each
+    ~1.3 ms (benchmarks/results/many-lights-lavapipe-2026-12-18b.md)."""
+
+    __slots__ = ("views", "offsets", "flags", "settings", "thinning", "cls", "keys", "base",
+                 "templates")
+
+    def __init__(self, views, offsets, flags, settings):
+        self.views, self.offsets, self.flags, self.settings = views, list(offsets), flags, settings
+        il, shadowed = flags
+        self.thinning = view_thinning(settings, views, [
+            a and b for a, b in zip(il, shadowed)] if shadows_on(settings) else [False] * len(views))
+        self.cls = self.keys = self.base = self.templates = None
+
+    def fits(self, views, offsets, flags, settings) -> bool:
+        """The views' own fields are these: the same views (ViewUniforms gives the same list
+        while no light changed), slots, flags and settings."""
+        return (views is self.views and flags is self.flags and settings is self.settings
+                and offsets == self.offsets)
+
+    def changes(self) -> list:
+        il, shadowed = self.flags
+        offsets, thinning = self.offsets, self.thinning
+        return [{"light": view[0], "light_kind": view[1], "projection": view[2],
+                 "light_offset": offsets[i], "light_index": i, "light_il": il[i],
+                 "light_shadowed": shadowed[i], "trace_thinning": thinning[i]}
+                for i, view in enumerate(self.views) if i > 0]
+
+    def copies(self, ctx) -> list:
+        """The contexts of views 1.. of the frame of `ctx` (view 0's)."""
+        base = ctx.__dict__
+        if self.templates is None or type(ctx) is not self.cls or list(base) != self.keys:
+            out = ctx.copies(self.changes())
+            self.cls, self.keys, self.base = type(ctx), list(base), dict(base)
+            self.templates = [c.__dict__.copy() for c in out]
+            return out
+        old = self.base
+        changed = {k: v for k, v in base.items() if v is not old[k] and k not in VIEW_FIELDS}
+        if changed:
+            old.update(changed)
+            for template in self.templates:
+                template.update(changed)
+        new, cls, out = object.__new__, self.cls, []
+        add = out.append
+        for template in self.templates:
+            c = new(cls)
+            c.__dict__ = template.copy()
+            add(c)
+        return out
 
 
 class LightPlans:
