@@ -400,6 +400,69 @@ def test_view_contexts_of_the_last_frames_views_are_made_as_before():
     assert {c.trace_thinning for c in frames[6]} != {1} and {c.trace_thinning for c in frames[7]} == {1}
 
 
+def _light_view_passes_as_before(renderer, contexts) -> list:
+    """lights.loop.light_view_passes as it was: a walk over every view for each of its sets."""
+    from wgpu_il.lights.loop import light_sum_pass
+    from wgpu_il.passes.direct import UnshadowedDirectPass
+    from wgpu_il.passes.direct_batch import DirectBatchPass, batch_kinds, batched_views
+
+    kinds = {}
+    for c in contexts:
+        kinds.setdefault(c.light_kind.key, c.light_kind)
+    batched = batched_views(renderer, contexts)
+    ids = {id(c) for c in batched}
+    unshadowed = {id(c.light_kind) for c in contexts if not c.light_shadowed and id(c) not in ids}
+    saved, passes = renderer._light_kind, []
+    try:
+        for kind in kinds.values():
+            renderer._light_kind = kind
+            passes += renderer.active_passes()
+            if id(kind) in unshadowed:
+                passes.append(renderer._instance(UnshadowedDirectPass))
+        for kind in batch_kinds(batched):
+            renderer._light_kind = kind
+            passes.append(renderer._instance(DirectBatchPass))
+    finally:
+        renderer._light_kind = saved
+    passes.append(light_sum_pass(renderer))
+    return list({id(p): p for p in passes}.values())
+
+
+@pytest.mark.gpu
+def test_light_view_passes_are_those_of_every_views_walk(monkeypatch):
+    """light_view_passes walks each distinct kind and (kind, flags) once: the same passes, in the
+    same order, as the walks over every view of before, with the batch on and off, with a
+    light-view hook, and with views whose flags were changed after the plan made them."""
+    import warnings
+
+    from wgpu_il import Renderer
+    from wgpu_il.lights import loop
+    from wgpu_il.passes import direct_batch
+    from wgpu_il.scenes.builtins import make_cornell
+
+    r = Renderer(32, 24, max_il_lights=3, max_shadowed_lights=2, **SMALL)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        r.render(make_cornell(), lights=_lights(12), buffers=())
+    views = list(r.frame_context.light_views)
+    edited = [views[0]] + [c.replace(light_shadowed=not c.light_shadowed) if i % 3 == 0
+                           else c.replace(light_il=True) if i % 3 == 1 else c
+                           for i, c in enumerate(views[1:])]
+    edited[-1] = edited[-1].replace(emissive_view=True, light_il=False, light_shadowed=False)
+    seen = set()
+    for hooks in ([], [lambda encoder, c: None]):
+        r.light_view_hooks[:] = hooks
+        for on in (True, False):
+            monkeypatch.setattr(direct_batch, "ENABLED", on)
+            for contexts in (views, edited):
+                got = loop.light_view_passes(r, contexts)
+                want = _light_view_passes_as_before(r, contexts)
+                assert [id(p) for p in got] == [id(p) for p in want]
+                seen.add(tuple(type(p).__name__ for p in got))
+    r.light_view_hooks[:] = []
+    assert len(seen) >= 3  # the batch, the unshadowed direct light, neither: all were met
+
+
 def test_add_all_is_add_one_by_one(gpu):
     """add_all: the offsets and bytes of add() of each in turn, equal slots once, one growth
     past the capacity (both buffers written at flush), and outside a frame a write at once."""

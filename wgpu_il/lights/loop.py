@@ -11,7 +11,7 @@ from ..passes.base import shadows_on
 from ..passes.blocked import BlockedLightPass, StructureBuildPass
 from ..passes.blocked_blur import BlockedBlurPass
 from ..passes.direct import DirectLightPass, UnshadowedDirectPass
-from ..passes.direct_batch import DirectBatchPass, batch_kinds, batched_views, record_batch
+from ..passes.direct_batch import BATCHED_KINDS, DirectBatchPass, batched_views, batches, batching, record_batch
 from ..passes.direct_traced import DirectTracedPass
 from ..passes.far_field import FarUpsamplePass, NearUpsamplePass
 from ..passes.gbuffer import GBufferPass
@@ -106,13 +106,23 @@ def light_view_passes(renderer, contexts) -> list:
     of its light kinds' active passes, the light sum, the unshadowed direct light of a view
     over the shadow budget and the batch of direct-only views (passes/direct_batch.py); what
     FrameReplay.views_key keys a replay by."""
+    # each distinct kind, and each distinct (kind, flags): what decides what a view records,
+    # then walked once each, not every view's (the walks over every view cost ~0.9 ms of every
+    # frame of 1,500 views on lavapipe, benchmarks/many_lights.py). Kinds by identity: hashing
+    # a LightKind dataclass costs ~20 µs (frame/plan.py other_kinds)
+    view_kinds = [c.light_kind for c in contexts]
+    distinct = dict(zip(map(id, view_kinds), view_kinds))  # in the order first seen
     kinds = {}
-    for c in contexts:
-        kinds.setdefault(c.light_kind.key, c.light_kind)
-    batched = batched_views(renderer, contexts)
-    ids = {id(c) for c in batched}
-    # the kinds of the views over the shadow budget that the batch does not light, in one walk
-    unshadowed = {id(c.light_kind) for c in contexts if not c.light_shadowed and id(c) not in ids}
+    for kind in distinct.values():
+        kinds.setdefault(kind.key, kind)
+    sorts = {(id(c.light_kind), c.light_il, c.light_shadowed, c.emissive_view) for c in contexts}
+    on = batching(renderer, contexts)
+    batched, unshadowed = set(), set()  # kinds by id: the batch's; those over the shadow budget
+    for kind, il, shadowed, emissive in sorts:
+        if on and batches(distinct[kind], il, shadowed, emissive):
+            batched.add(kind)
+        elif not shadowed:  # over the shadow budget and not the batch's: lit unshadowed
+            unshadowed.add(kind)
     saved, passes = renderer._light_kind, []
     try:
         for kind in kinds.values():
@@ -120,7 +130,7 @@ def light_view_passes(renderer, contexts) -> list:
             passes += renderer.active_passes()
             if id(kind) in unshadowed:
                 passes.append(renderer._instance(UnshadowedDirectPass))
-        for kind in batch_kinds(batched):
+        for kind in (each for each in BATCHED_KINDS if id(each) in batched):  # batch_kinds'
             renderer._light_kind = kind
             passes.append(renderer._instance(DirectBatchPass))
     finally:

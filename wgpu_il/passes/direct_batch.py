@@ -49,15 +49,28 @@ RECORDS = "lights.direct_batch"
 assert SLOT_ALIGNMENT == 256
 
 
+def batching(renderer, contexts) -> bool:
+    """The batch may light views of the frame of `contexts`: it is on (ENABLED), the frame has
+    no light-view hooks and several views, and its uniform buffer fits a storage binding."""
+    if not ENABLED or renderer.light_view_hooks or len(contexts) < 2:
+        return False
+    first = contexts[0]
+    # ~500,000 views past it: the per-view path, which binds one slot at a time
+    return first.uniforms.buffer.size <= first.gpu.limit("max-storage-buffer-binding-size")
+
+
+def batches(kind, il, shadowed, emissive) -> bool:
+    """A view of `kind` with these flags (FrameContext's light_il, light_shadowed, emissive_view)
+    is the batch's, in a frame it is batching: beyond both budgets, of a built-in kind."""
+    return not (il or shadowed or emissive) and id(kind) in _BATCHED_IDS
+
+
 def batched_views(renderer, contexts) -> list:
     """The light views of `contexts` the batch lights (in order): those beyond both budgets, of
     a built-in kind, with no light-view hooks, while the frame's uniform buffer fits a storage
     binding. [] when the batch is off (ENABLED)."""
-    if not ENABLED or renderer.light_view_hooks or len(contexts) < 2:
+    if not batching(renderer, contexts):
         return []
-    first = contexts[0]
-    if first.uniforms.buffer.size > first.gpu.limit("max-storage-buffer-binding-size"):
-        return []  # ~500,000 views: the per-view path, which binds one slot at a time
     kinds = _BATCHED_IDS  # by identity, a set: twice a frame over every view (1,500 at 1,000 lights)
     return [c for c in contexts if not (c.light_il or c.light_shadowed or c.emissive_view)
             and id(c.light_kind) in kinds]
