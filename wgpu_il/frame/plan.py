@@ -10,6 +10,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from functools import cached_property
+from itertools import repeat
+from operator import is_
 
 from ..core.messages import warn
 from ..errors import SceneError
@@ -110,7 +112,7 @@ class LightPlan:
         kept for the views' faces: the plan's lights and budget never change, so neither do
         their views' flags while the views do not (a light's kind decides its views; a scene
         of 1,500 views spent ~3 ms of every frame here, benchmarks/many_lights.py)."""
-        faces = tuple(view[2].face for view in views)
+        faces = tuple([view[2].face for view in views])  # (a list first: ~2× a generator's speed)
         flags = self._memo.get(faces)
         if flags is None:
             members = self.view_members(views)
@@ -236,14 +238,14 @@ class LightPlans:
         self._last = None  # (settings, lights, wanted, LightPlan)
 
     def __call__(self, settings, scene, lights: list, emitters_have_area) -> LightPlan:
-        if not lights or any(each is UNLIT for each in lights):
+        if not lights or any(map(is_, lights, repeat(UNLIT))):  # (in C: 1,000 lights a frame)
             return LightPlan.of(settings, scene, lights, emitters_have_area)
         wanted = (EmissiveLight.wanted(settings, scene) and emitters_have_area(scene),
                   registry_version())  # a kind (un)registered since: its lights looked up again
         last = self._last
         if (last is not None and last[0] is settings and last[2] == wanted
                 and len(last[1]) == len(lights)
-                and all(a is b for a, b in zip(last[1], lights))):
+                and all(map(is_, last[1], lights))):
             return last[3]
         plan = LightPlan.of(settings, scene, lights, emitters_have_area)
         self._last = (settings, tuple(lights), wanted, plan)
