@@ -463,6 +463,27 @@ def test_light_view_passes_are_those_of_every_views_walk(monkeypatch):
     assert len(seen) >= 3  # the batch, the unshadowed direct light, neither: all were met
 
 
+def test_camera_stats_are_the_last_frames_dict_while_equal():
+    """ViewUniforms.camera_stats: the same dict while the frame's camera stats are equal (the
+    light views' kept contexts then change nothing), a new one when they differ."""
+    from wgpu_il.frame.result import camera_stats
+    from wgpu_il.frame.view_uniforms import ViewUniforms
+    from wgpu_il.scenes.builtins import make_cornell
+
+    from wgpu_il.scene import Camera
+
+    scene, views, camera = make_cornell(), ViewUniforms(), Camera.look_at((0, 1, 3), (0, 1, 0))
+    scene.cameras = [camera]
+    first = views.camera_stats(scene, camera)
+    assert first == camera_stats(scene, camera) and first["camera"] == 0
+    assert views.camera_stats(scene, camera) is first
+    camera.name = "renamed"
+    renamed = views.camera_stats(scene, camera)
+    assert renamed == {"camera": 0, "camera_name": "renamed"} and renamed is not first
+    scene.cameras = []
+    assert views.camera_stats(scene, camera) == {"camera": None, "camera_name": "renamed"}
+
+
 def test_add_all_is_add_one_by_one(gpu):
     """add_all: the offsets and bytes of add() of each in turn, equal slots once, one growth
     past the capacity (both buffers written at flush), and outside a frame a write at once."""

@@ -30,7 +30,7 @@ from .frame.pass_list import version as passes_version
 from .frame.plan import BudgetWarning, LightPlan, LightPlans, requested_lights
 from .frame.readback import check_request, possible_names, readback_names, split_image, texture_names
 from .frame.replay import FrameReplay
-from .frame.result import Frame, camera_stats, frame_stats, shadow_stats  # Frame: wgpu_il.renderer.Frame, as before
+from .frame.result import Frame, frame_stats, shadow_stats  # Frame: wgpu_il.renderer.Frame, as before
 from .frame.sizes import frame_sizes
 from .frame.view_uniforms import ViewUniforms
 from .gpu import resources as g
@@ -428,7 +428,7 @@ class Renderer(Closable):  # close(), `with Renderer(...) as r:` (core/threads.p
             light_kind=kind, projection=views[0][2], structure=structure,
             vpls=self.vpl_source(), light_count=len(views), uniform_mark=uniforms.mark(),
             shadow_structure_why=self._shadow_choice_why if is_alias(self.settings.shadows) else None,
-            camera_stats=camera_stats(scene, camera))
+            camera_stats=self._views.camera_stats(scene, camera))
         if direct_traced_on(s):
             # one BVH instance: the indirect shadows' own when shadows="bvh" (one build a frame)
             ctx.direct_bvh = self.structure_for("bvh")

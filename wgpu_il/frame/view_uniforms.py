@@ -17,6 +17,7 @@ from ..core.numeric import check_camera, check_light
 from ..core.projection import camera_clip_from_world, camera_ray_basis
 from ..errors import WgpuIlWarning
 from ..gpu.layouts import CAMERA
+from .result import camera_stats
 
 #: how far a camera's `aspect` may be from the image's before it is said (1 %, as the CLI)
 ASPECT_TOLERANCE = 0.01
@@ -63,6 +64,7 @@ class ViewUniforms:
         self._held: _Held | None = None
         self._packed: tuple = ((), ())  # (views, their packed uniforms): light_slots
         self._aspects_said: set = set()  # (camera aspect, width, height) warned of
+        self._camera_stats: dict | None = None  # the last frame's (camera_stats)
 
     def camera(self, camera, width: int, height: int) -> bytes:
         """The camera's packed CameraUniforms for a `width`×`height` image."""
@@ -93,6 +95,17 @@ class ViewUniforms:
              f"{framing_width}×{height} image frames it as the camera does "
              "(Renderer.resize; in a batch spec, its width and height)",
              CameraAspectWarning)
+
+    def camera_stats(self, scene, camera) -> dict:
+        """frame.result.camera_stats of the frame, the last frame's dict again while it is equal:
+        every light view's context holds it, and a new one every frame was set anew in each of
+        the kept contexts of frame/plan.py ViewContexts (1,500 a frame of 1,000 lights). Read,
+        never changed: Frame.stats copies it."""
+        stats = camera_stats(scene, camera)
+        if stats == self._camera_stats:
+            return self._camera_stats
+        self._camera_stats = stats
+        return stats
 
     @property
     def clip_from_world(self):
