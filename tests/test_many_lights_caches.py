@@ -348,12 +348,19 @@ def _copied_as_before(ctx, views, offsets, plan):
         for i, view in enumerate(views) if i > 0])
 
 
+def _same_value(x, y) -> bool:
+    """The same object, or equal numbers, strings or tuples of them (ViewContexts keeps the last
+    frame's of those: plan._same)."""
+    plain = (int, float, bool, str, tuple, type(None))
+    return x is y or (type(x) is type(y) and isinstance(x, plain) and x == y)
+
+
 def _same_contexts(got, want):
     assert len(got) == len(want) and got[0] is want[0]
     for a, b in zip(got[1:], want[1:]):
         assert type(a) is type(b) and list(vars(a)) == list(vars(b))
-        assert all(x is y for x, y in zip(vars(a).values(), vars(b).values())), [
-            k for k in vars(a) if vars(a)[k] is not vars(b)[k]]
+        assert all(_same_value(x, y) for x, y in zip(vars(a).values(), vars(b).values())), [
+            k for k in vars(a) if not _same_value(vars(a)[k], vars(b)[k])]
 
 
 def test_view_contexts_of_the_last_frames_views_are_made_as_before():
@@ -374,7 +381,9 @@ def test_view_contexts_of_the_last_frames_views_are_made_as_before():
     shared = dict(settings=settings, scene=object(), gpu_scene=object())
     frames = []
     for i in range(9):
-        fields = dict(shared, camera_stats={"camera": i})
+        # made anew every frame: the camera's stats, equal numbers and tuples (kept: plan._same)
+        fields = dict(shared, camera_stats={"camera": i}, light_count=int("1500"),
+                      vpls=("rsm", int("64") * (2 if i == 4 else 1)))
         if i == 3:
             offsets = [o + 256 for o in offsets]  # the same views at other slots
         if i == 4:
@@ -394,6 +403,8 @@ def test_view_contexts_of_the_last_frames_views_are_made_as_before():
             v, offsets = light_views(), offsets[::-1]
         got = plan.view_contexts(ctx, v, offsets)
         _same_contexts(got, _copied_as_before(ctx, v, offsets, plan))
+        if i == 1:  # an equal tuple made anew: the kept one, nothing set anew in the kept dicts
+            assert got[1].vpls is frames[0][1].vpls is not ctx.vpls
         assert not any(c is d for c in got for prev in frames for d in prev)
         got[2].light_il, got[3].structure = "changed", "by a pass"  # leave the next frame alone
         frames.append(got)
@@ -468,9 +479,8 @@ def test_camera_stats_are_the_last_frames_dict_while_equal():
     light views' kept contexts then change nothing), a new one when they differ."""
     from wgpu_il.frame.result import camera_stats
     from wgpu_il.frame.view_uniforms import ViewUniforms
-    from wgpu_il.scenes.builtins import make_cornell
-
     from wgpu_il.scene import Camera
+    from wgpu_il.scenes.builtins import make_cornell
 
     scene, views, camera = make_cornell(), ViewUniforms(), Camera.look_at((0, 1, 3), (0, 1, 0))
     scene.cameras = [camera]

@@ -167,13 +167,33 @@ VIEW_FIELDS = ("light", "light_kind", "projection", "light_offset", "light_index
                "light_shadowed", "trace_thinning")
 
 
+#: values whose equal copies are the same value (immutable, compared without numpy)
+_PLAIN = frozenset({int, float, bool, str, bytes, type(None)})
+
+
+def _same(value, old) -> bool:
+    """`value` is `old`, or an equal plain value (a number, string, or a tuple of them: a frame
+    makes `light_count` (1,500 is no cached int) and `vpls` anew every frame), which the kept
+    contexts need not be given anew."""
+    if value is old:
+        return True
+    kind = type(value)
+    if kind is not type(old):
+        return False
+    if kind is tuple:
+        return (len(value) == len(old)
+                and all(type(v) in _PLAIN and type(v) is type(o) for v, o in zip(value, old))
+                and value == old)
+    return kind in _PLAIN and value == old
+
+
 class ViewContexts:
     """The later views' contexts of a frame of `views` at `offsets` with the budget's `flags`
     (LightPlan._view_flags) and `settings` (read-only: the trace thinning is theirs): made as
     FrameContext.copies makes them, and kept as dicts (`templates`, never given out: a pass may
     change a context it is given) from which the next frame of the same views copies its own,
-    the fields of the first context that changed since (the camera's stats, a new scene's
-    GpuScene ...) set in them first. Each context is then what FrameContext.copies would make,
+    the fields of the first context that changed since (a new scene's GpuScene ...; not a
+    plain value made anew equal, _same) set in them first. Each context is then what FrameContext.copies would make,
     field for field and in the same order. Why: copies' dict merge of ~30 fields and the
     changes' dicts cost ~3.5 ms of every frame of 1,500 views on lavapipe, a dict copy each
     ~1.3 ms (benchmarks/results/many-lights-lavapipe-2026-12-18b.md)."""
@@ -211,7 +231,7 @@ class ViewContexts:
             self.templates = [c.__dict__.copy() for c in out]
             return out
         old = self.base
-        changed = {k: v for k, v in base.items() if v is not old[k] and k not in VIEW_FIELDS}
+        changed = {k: v for k, v in base.items() if k not in VIEW_FIELDS and not _same(v, old[k])}
         if changed:
             old.update(changed)
             for template in self.templates:
