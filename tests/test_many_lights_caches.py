@@ -268,6 +268,22 @@ def test_light_views_see_every_edit_of_a_frame_of_the_same_lights(edit):
     assert _views_of(kept, lights) is got  # and kept again from then on
 
 
+def test_what_lights_hold_is_kept_from_their_second_frame_on():
+    """A frame whose lights change every frame (one light moving) keeps nothing for the next
+    (it would pay for it every frame): what the lights hold (_Held) is kept from the second
+    frame of the same values on (so are the slots' block and the views' contexts: the add_all
+    and view_contexts tests count from their second frame)."""
+    from wgpu_il.frame.view_uniforms import ViewUniforms
+
+    lights, kept = _lights(5), ViewUniforms()
+    for _ in range(3):
+        lights[3].position[0] += 0.01  # moving
+        views = _views_of(kept, lights)
+        assert kept._held is None
+    assert _views_of(kept, lights) is views and kept._held is not None  # the second frame
+    assert _views_of(kept, lights) is views
+
+
 def test_a_light_edited_to_nan_is_refused_every_frame_until_put_right():
     """A light made NaN after frames of nothing changed is refused by the next frame, and by
     every frame after while it stays NaN (nothing of the failed frame is kept as seen), and
@@ -380,35 +396,35 @@ def test_view_contexts_of_the_last_frames_views_are_made_as_before():
     offsets = [256 * (i + 1) for i in range(len(v))]
     shared = dict(settings=settings, scene=object(), gpu_scene=object())
     frames = []
-    for i in range(9):
+    for i in range(10):
         # made anew every frame: the camera's stats, equal numbers and tuples (kept: plan._same)
         fields = dict(shared, camera_stats={"camera": i}, light_count=int("1500"),
-                      vpls=("rsm", int("64") * (2 if i == 4 else 1)))
-        if i == 3:
-            offsets = [o + 256 for o in offsets]  # the same views at other slots
+                      vpls=("rsm", int("64") * (2 if i == 6 else 1)))
         if i == 4:
+            offsets = [o + 256 for o in offsets]  # the same views at other slots
+        if i == 5:
             fields["light_offset"] = 0  # view 0's own fields: never the later views'
             fields["light"] = object()
-        if i == 5:
+        if i == 6:
             fields["scene"] = object()  # a new scene: the field changes in every context
-        if i == 7:
+        if i == 8:
             fields["settings"] = settings = RenderSettings(
                 max_il_lights=3, max_shadowed_lights=2, il="hybrid", shadows="grid",
                 trace_budget="per-light")
         ctx = _frame_context(**fields)
-        if i == 6:
+        if i == 7:
             ctx.extra = "a field of its own"
-        if i == 8:
+        if i == 9:
             lights[5].intensity *= 2  # new views
             v, offsets = light_views(), offsets[::-1]
         got = plan.view_contexts(ctx, v, offsets)
         _same_contexts(got, _copied_as_before(ctx, v, offsets, plan))
-        if i == 1:  # an equal tuple made anew: the kept one, nothing set anew in the kept dicts
-            assert got[1].vpls is frames[0][1].vpls is not ctx.vpls
+        if i == 2:  # an equal tuple made anew: the kept one, nothing set anew in the kept dicts
+            assert got[1].vpls is frames[1][1].vpls is not ctx.vpls
         assert not any(c is d for c in got for prev in frames for d in prev)
         got[2].light_il, got[3].structure = "changed", "by a pass"  # leave the next frame alone
         frames.append(got)
-    assert {c.trace_thinning for c in frames[6]} != {1} and {c.trace_thinning for c in frames[7]} == {1}
+    assert {c.trace_thinning for c in frames[7]} != {1} and {c.trace_thinning for c in frames[8]} == {1}
 
 
 def _light_view_passes_as_before(renderer, contexts) -> list:
@@ -551,7 +567,9 @@ def test_add_all_of_the_last_tuple_again_is_add_one_by_one(gpu):
         extra = np.full(4, 9.0 + i, np.float32).tobytes()
         assert bulk.add(extra) == one.add(extra) and bulk.add(raws[4]) == one.add(raws[4])
         bulk.flush(d.queue)
-    assert len(blocks) == 3  # the second frame of each camera: its block again
+    # kept from the second time on: the first camera's second frame keeps it, the other's
+    # then its own (the same tuple again), each next frame adds it as one block
+    assert len(blocks) == 2
     assert d.queue.read_buffer(bulk.buffer)[:len(bulk.data)] == bytes(bulk.data)
 
 

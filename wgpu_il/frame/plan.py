@@ -190,8 +190,9 @@ def _same(value, old) -> bool:
 class ViewContexts:
     """The later views' contexts of a frame of `views` at `offsets` with the budget's `flags`
     (LightPlan._view_flags) and `settings` (read-only: the trace thinning is theirs): made as
-    FrameContext.copies makes them, and kept as dicts (`templates`, never given out: a pass may
-    change a context it is given) from which the next frame of the same views copies its own,
+    FrameContext.copies makes them, and from the second frame of the same views on kept as dicts
+    (`templates`, never given out: a pass may change a context it is given) from which the next
+    frame of the same views copies its own,
     the fields of the first context that changed since (a new scene's GpuScene ...; not a
     plain value made anew equal, _same) set in them first. Each context is then what FrameContext.copies would make,
     field for field and in the same order. Why: copies' dict merge of ~30 fields and the
@@ -199,7 +200,7 @@ class ViewContexts:
     ~1.3 ms (benchmarks/results/many-lights-lavapipe-2026-12-18b.md)."""
 
     __slots__ = ("views", "offsets", "flags", "settings", "thinning", "cls", "keys", "base",
-                 "templates")
+                 "templates", "seen")
 
     def __init__(self, views, offsets, flags, settings):
         self.views, self.offsets, self.flags, self.settings = views, list(offsets), flags, settings
@@ -207,6 +208,7 @@ class ViewContexts:
         self.thinning = view_thinning(settings, views, [
             a and b for a, b in zip(il, shadowed)] if shadows_on(settings) else [False] * len(views))
         self.cls = self.keys = self.base = self.templates = None
+        self.seen = False  # a frame of these views was made (copies)
 
     def fits(self, views, offsets, flags, settings) -> bool:
         """The views' own fields are these: the same views (ViewUniforms gives the same list
@@ -227,8 +229,11 @@ class ViewContexts:
         base = ctx.__dict__
         if self.templates is None or type(ctx) is not self.cls or list(base) != self.keys:
             out = ctx.copies(self.changes())
-            self.cls, self.keys, self.base = type(ctx), list(base), dict(base)
-            self.templates = [c.__dict__.copy() for c in out]
+            if self.seen:  # kept from the second frame of these views on: not for views that
+                # change every frame (a light moving), which would pay for keeping them
+                self.cls, self.keys, self.base = type(ctx), list(base), dict(base)
+                self.templates = [c.__dict__.copy() for c in out]
+            self.seen = True
             return out
         old = self.base
         changed = {k: v for k, v in base.items() if k not in VIEW_FIELDS and not _same(v, old[k])}

@@ -59,8 +59,9 @@ class ViewUniforms:
         #: (the keys of the last frame's lights in order, its views, its lights): a frame of
         #: the same lights with the same values gets the same list again (light_views)
         self._last: tuple = ((), [], ())
-        #: what the last frame's lights held, to see at once that none changed (_unchanged):
-        #: None where a light's arrays have no bytes to join (then every frame builds its keys)
+        #: what the last frame's lights held, to see at once that none changed (_Held): from
+        #: the second frame of the same values on; None before, and where a light's arrays
+        #: have no bytes to join (then every frame builds its keys)
         self._held: _Held | None = None
         self._packed: tuple = ((), ())  # (views, their packed uniforms): light_slots
         self._aspects_said: set = set()  # (camera aspect, width, height) warned of
@@ -126,16 +127,17 @@ class ViewUniforms:
         held = self._held
         if held is not None and held.unchanged(lights, kinds, sizes):
             return last_views  # as below, without a key a light (_Held says why)
-        now = _Held.of(lights, kinds, sizes)  # before the keys: what they are made from
         keys = [(kind.key, value_key(light), sizes) for light, kind in zip(lights, kinds)]
         if keys == last_keys and all(a is b for a, b in zip(lights, last_lights)):
             # every light as the last frame had it (values, kinds, sizes, and the same light
             # objects, which the views hold): its views again, not a look-up and a list of
             # views per light (~4 ms of every frame of 1,000 lights on lavapipe,
             # benchmarks/many_lights.py). The list is the caller's to read, not to change.
-            self._held = now
+            # What they hold is kept from this second frame of the same values on (what the
+            # keys were just made from): a frame whose lights change every frame makes none
+            self._held = _Held.of(lights, kinds, sizes)
             return last_views
-        self._held = None  # until the views of these lights are made (a light may fail)
+        self._held = None
         cache, self._lights = self._lights, {}
         views = []
         for light, kind, key in zip(lights, kinds, keys):
@@ -152,7 +154,6 @@ class ViewUniforms:
             self._lights[key] = packed
             views += [(light, kind, *view) for view in packed]
         self._last = (keys, views, tuple(lights))
-        self._held = now
         return views
 
     def light_slots(self, views) -> tuple:

@@ -61,6 +61,7 @@ class FrameUniforms:
         #: (raws, the slots before them, the bytes, slots, ends and offsets they added): the
         #: last add_all of a tuple (add_all)
         self._block: tuple | None = None
+        self._seen: tuple | None = None  # the last add_all's tuple
         self._open = False
         #: changes when the buffer is replaced (bind groups on it go stale); unique across
         #: instances, so a renderer given a new FrameUniforms rebuilds its groups too
@@ -155,16 +156,19 @@ class FrameUniforms:
         Why: a frame's light views are added one slot each, and add() one by one cost ~1.5 µs
         a view on lavapipe (2 ms of a frame of 1,500 views, benchmarks/many_lights.py).
 
-        The same tuple of `raws` as the last add_all's, after the same slots as then (a frame's
-        light views after its camera, ViewUniforms.light_slots): the block of bytes and slots
-        it added then, added again at once (a tuple's bytes cannot have changed, and the slots
-        before it decide every offset): the loop below still cost ~0.7 ms of every frame of
-        1,500 views."""
+        The same tuple of `raws` as an add_all's before, after the same slots as then (a
+        frame's light views after its camera, ViewUniforms.light_slots; kept from its second
+        time on): the block of bytes and slots it added then, added again at once (a tuple's
+        bytes cannot have changed, and the slots before it decide every offset): the loop
+        below still cost ~0.7 ms of every frame of 1,500 views."""
         block = self._block
         if block is not None and raws is block[0] and self._order == block[1]:
             return self._add_block(block)
         data, found, order, ends = self.data, self._slots, self._order, self._ends
-        before = order[:] if type(raws) is tuple else None
+        # the block is kept from the second time the same tuple comes on: not for slots that
+        # change every frame (a light moving), which would pay for keeping it
+        before = order[:] if raws is self._seen and type(raws) is tuple else None
+        self._seen = raws if type(raws) is tuple else None
         alignment, zeros, offsets, start = self.alignment, self._zeros, [], len(data)
         mark = len(order)
         for raw in raws:
