@@ -176,7 +176,7 @@ class _Held:
     list or dict of the same bytes or repr, as value_key compares them). Why: value_key's
     comprehension cost ~3 ms of every frame of 1,000 lights on lavapipe
     (benchmarks/results/many-lights-lavapipe-2026-12-18b.md); a list of their values and one
-    bytes join ~0.6 ms. Anything else (a value rebound, even to an equal one, an array edited
+    bytes join ~0.75 ms. Anything else (a value rebound, even to an equal one, an array edited
     in place, a light added, removed, reordered or of another kind) misses, and light_views
     builds the keys as before, which decide."""
 
