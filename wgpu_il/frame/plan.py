@@ -190,14 +190,14 @@ def _same(value, old) -> bool:
 class ViewContexts:
     """The later views' contexts of a frame of `views` at `offsets` with the budget's `flags`
     (LightPlan._view_flags) and `settings` (read-only: the trace thinning is theirs): made as
-    FrameContext.copies makes them, and from the second frame of the same views on kept as dicts
-    (`templates`, never given out: a pass may change a context it is given) from which the next
-    frame of the same views copies its own,
-    the fields of the first context that changed since (a new scene's GpuScene ...; not a
-    plain value made anew equal, _same) set in them first. Each context is then what FrameContext.copies would make,
-    field for field and in the same order. Why: copies' dict merge of ~30 fields and the
-    changes' dicts cost ~3.5 ms of every frame of 1,500 views on lavapipe, a dict copy each
-    ~1.3 ms (benchmarks/results/many-lights-lavapipe-2026-12-18b.md)."""
+    FrameContext.copies makes them, and from the second frame of the same views on kept as
+    dicts (`templates`, never given out: a pass may change a context it is given), from which
+    each next frame of the same views copies its own, the fields of the first context that
+    changed since (a new scene's GpuScene ...; not a plain value made anew equal, _same) set
+    in them first. Each context is then what FrameContext.copies would make, field for field
+    and in the same order, and a new object (a frame in flight keeps its own). Why: copies'
+    dict merge of ~30 fields and the changes' dicts cost ~3.6 ms of every frame of 1,500 views
+    on lavapipe, a dict copy each ~1.2 ms (benchmarks/results/many-lights-lavapipe-2026-12-18b.md)."""
 
     __slots__ = ("views", "offsets", "flags", "settings", "thinning", "cls", "keys", "base",
                  "templates", "seen")
