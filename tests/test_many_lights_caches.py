@@ -163,8 +163,11 @@ def test_light_views_are_kept_only_while_every_light_is_the_same():
     first = views.light_views(lights, kinds, bounds, 32, 64)
     assert len(first) == 5 + 6
     assert views.light_views(lights, kinds, bounds, 32, 64) is first
+    slots = views.light_slots(first)  # their packed uniforms, one tuple while they are kept
+    assert slots == tuple(v[3] for v in first) and views.light_slots(first) is slots
     lights[0].position[0] += 0.25  # in place: the same object, new values
     moved = views.light_views(lights, kinds, bounds, 32, 64)
+    assert views.light_slots(moved) == tuple(v[3] for v in moved) != slots
     assert moved is not first and moved[0][3] != first[0][3]
     assert moved[1:] == first[1:]
     assert views.light_views(lights, kinds, bounds, 32, 128) is not moved  # a new size
@@ -174,6 +177,337 @@ def test_light_views_are_kept_only_while_every_light_is_the_same():
     twin = copy.deepcopy(lights[1])
     swapped = views.light_views([lights[0], twin, *lights[2:]], kinds, bounds, 32, 128)
     assert swapped is not again and swapped[1][0] is twin  # the views name the frame's lights
+
+
+def _views_of(views, lights):
+    """light_views of `lights` at the test's sizes, by `views` (a ViewUniforms)."""
+    from wgpu_il.lights.kinds import light_kind
+
+    bounds = np.array([[-1, 0, -1], [1, 1, 1]], np.float32)
+    return views.light_views(lights, tuple(light_kind(x) for x in lights), bounds, 32, 64)
+
+
+def _edit_position_strided(lights):
+    lights[0].position[1] -= 0.125  # a strided view: value_key's tobytes, no bytes join
+
+
+def _strided(lights):
+    lights[0].position = np.arange(9.0)[::3] * 0.01 + 0.2  # not C-contiguous
+    return lights
+
+
+@pytest.mark.parametrize("edit", [
+    "position in place", "direction in place", "colour in place", "intensity",
+    "intensity to an equal float", "colour as a list", "colour list in place",
+    "range", "name", "attribute added", "light added", "light removed", "reordered",
+    "kind", "equal copy", "strided position in place"])
+def test_light_views_see_every_edit_of_a_frame_of_the_same_lights(edit):
+    """The frame of the same lights (by identity) sees that none changed without a value_key
+    each (ViewUniforms._Held): every edit that changes a light's values is still seen at the
+    next frame, its views those of a fresh ViewUniforms, and a frame of nothing changed gets
+    the same list again (also where the colour is a list, or a position not C-contiguous)."""
+    import copy
+
+    from wgpu_il import PointLight
+    from wgpu_il.frame.view_uniforms import ViewUniforms
+
+    lights = _lights(6)  # spot, spot, point, spot, sun, spot
+    if edit == "colour list in place":
+        lights[1].color = [1.0, 0.5, 0.25]
+    if edit == "strided position in place":
+        _strided(lights)
+    kept = ViewUniforms()
+    first = _views_of(kept, lights)
+    assert _views_of(kept, lights) is first and _views_of(kept, list(lights)) is first
+    spot, point = lights[1], lights[2]
+    if edit == "position in place":
+        spot.position[0] += 0.125
+    elif edit == "direction in place":
+        spot.direction[:] = spot.direction[[2, 1, 0]]
+    elif edit == "colour in place":
+        point.color[2] = 0.125
+    elif edit == "intensity":
+        spot.intensity *= 2
+    elif edit == "intensity to an equal float":
+        spot.intensity = float(str(spot.intensity))  # another object, the same value
+    elif edit == "colour as a list":
+        spot.color = [1.0, 0.25, 0.125]
+    elif edit == "colour list in place":
+        spot.color[1] = 0.125
+    elif edit == "range":
+        point.range = 0.75
+    elif edit == "name":
+        spot.name = "renamed"
+    elif edit == "attribute added":
+        spot.note = "new"
+    elif edit == "light added":
+        lights.append(copy.deepcopy(lights[0]))
+    elif edit == "light removed":
+        del lights[3]
+    elif edit == "reordered":
+        lights[0], lights[1] = lights[1], lights[0]
+    elif edit == "kind":
+        lights[1] = PointLight(position=spot.position, color=spot.color, intensity=0.2)
+    elif edit == "equal copy":
+        lights[1] = copy.deepcopy(spot)
+    else:
+        _edit_position_strided(lights)
+    got, want = _views_of(kept, lights), _views_of(ViewUniforms(), lights)
+    assert len(got) == len(want)
+    for a, b in zip(got, want):
+        assert a[0] is b[0] and a[1] is b[1] and a[3] == b[3] and a[4] == b[4]
+        assert np.array_equal(a[2].clip_from_world, b[2].clip_from_world) and a[2].face == b[2].face
+    if edit in ("intensity to an equal float", "name", "attribute added", "equal copy"):
+        assert [v[3] for v in got] == [v[3] for v in first]  # nothing packed differs
+    else:
+        assert [v[3] for v in got] != [v[3] for v in first]  # the edit shows
+    if edit == "intensity to an equal float":
+        assert got is first  # its value_key is the last frame's (equal values)
+    else:
+        assert got is not first
+    assert _views_of(kept, lights) is got  # and kept again from then on
+
+
+def test_what_lights_hold_is_kept_from_their_second_frame_on():
+    """A frame whose lights change every frame (one light moving) keeps nothing for the next
+    (it would pay for it every frame): what the lights hold (_Held) is kept from the second
+    frame of the same values on (so are the slots' block and the views' contexts: the add_all
+    and view_contexts tests count from their second frame)."""
+    from wgpu_il.frame.view_uniforms import ViewUniforms
+
+    lights, kept = _lights(5), ViewUniforms()
+    for _ in range(3):
+        lights[3].position[0] += 0.01  # moving
+        views = _views_of(kept, lights)
+        assert kept._held is None
+    assert _views_of(kept, lights) is views and kept._held is not None  # the second frame
+    assert _views_of(kept, lights) is views
+
+
+def test_a_light_edited_to_nan_is_refused_every_frame_until_put_right():
+    """A light made NaN after frames of nothing changed is refused by the next frame, and by
+    every frame after while it stays NaN (nothing of the failed frame is kept as seen), and
+    rendered again once its old value is back."""
+    from wgpu_il.errors import SceneError
+    from wgpu_il.frame.view_uniforms import ViewUniforms
+
+    lights, kept = _lights(5), ViewUniforms()
+    first = _views_of(kept, lights)
+    assert _views_of(kept, lights) is first
+    old = lights[3].intensity
+    lights[3].intensity = float("nan")
+    for _ in range(2):
+        with pytest.raises(SceneError, match="not finite"):
+            _views_of(kept, lights)
+    lights[3].position[0] = np.inf  # in place, while refused
+    lights[3].intensity = old
+    with pytest.raises(SceneError, match="position is not finite"):
+        _views_of(kept, lights)
+    lights[3].position[0] = 0.0
+    got = _views_of(kept, lights)
+    assert [v[3] for v in got] == [v[3] for v in _views_of(ViewUniforms(), lights)]
+
+
+def test_held_values_do_not_run_on_into_the_next_lights():
+    """_Held compares the frame's values as one list: a value leaving one light's end for the
+    next light's beginning (the same objects in the same order) is a change, as value_key sees
+    it (one light has a value fewer)."""
+    from wgpu_il.frame.view_uniforms import _Held
+
+    class Light:
+        def __init__(self, **values):
+            self.__dict__.update(values)
+
+    moved = object()
+    a, b = Light(x=1.5, y=moved), Light(z=2.5)
+    held = _Held.of([a, b], ("kind", "kind"), ())
+    assert held.unchanged([a, b], ("kind", "kind"), ())
+    del a.y
+    b.__dict__ = {"w": moved, "z": b.z}
+    assert not held.unchanged([a, b], ("kind", "kind"), ())
+
+
+def _plan_and_views(lights, settings):
+    from wgpu_il.frame.plan import LightPlan
+    from wgpu_il.frame.view_uniforms import ViewUniforms
+    from wgpu_il.scenes.builtins import make_cornell
+
+    plan = LightPlan.of(settings, make_cornell(), lights, lambda scene: False)
+    views = ViewUniforms()
+    bounds = np.array([[-1, 0, -1], [1, 1, 1]], np.float32)
+    return plan, views, lambda: views.light_views(plan.lights, plan.kinds, bounds, 32, 64)
+
+
+_FIELDS = {n: object() for n in ("gpu", "textures", "timer", "sizes", "uniforms", "camera_view",
+                                  "light_view", "frame_group")}
+
+
+def _frame_context(**fields):
+    from wgpu_il.passes.base import FrameContext
+
+    return FrameContext(**{**_FIELDS, "camera_offset": 0, "light_offset": 256, **fields})
+
+
+def _copied_as_before(ctx, views, offsets, plan):
+    """What view_contexts made before ViewContexts: FrameContext.copies of each view's fields."""
+    from wgpu_il.lights.trace_budget import view_thinning
+    from wgpu_il.passes.base import shadows_on
+
+    il, shadowed = plan._view_flags(views)
+    traced = [a and b for a, b in zip(il, shadowed)] if shadows_on(ctx.settings) else [False] * len(views)
+    thinning = view_thinning(ctx.settings, views, traced)
+    ctx.trace_thinning = thinning[0]
+    return [ctx] + ctx.copies([
+        {"light": view[0], "light_kind": view[1], "projection": view[2],
+         "light_offset": offsets[i], "light_index": i, "light_il": il[i],
+         "light_shadowed": shadowed[i], "trace_thinning": thinning[i]}
+        for i, view in enumerate(views) if i > 0])
+
+
+def _same_value(x, y) -> bool:
+    """The same object, or equal numbers, strings or tuples of them (ViewContexts keeps the last
+    frame's of those: plan._same)."""
+    plain = (int, float, bool, str, tuple, type(None))
+    return x is y or (type(x) is type(y) and isinstance(x, plain) and x == y)
+
+
+def _same_contexts(got, want):
+    assert len(got) == len(want) and got[0] is want[0]
+    for a, b in zip(got[1:], want[1:]):
+        assert type(a) is type(b) and list(vars(a)) == list(vars(b))
+        assert all(_same_value(x, y) for x, y in zip(vars(a).values(), vars(b).values())), [
+            k for k in vars(a) if not _same_value(vars(a)[k], vars(b)[k])]
+
+
+def test_view_contexts_of_the_last_frames_views_are_made_as_before():
+    """LightPlan.view_contexts copies a frame of the same views from the last frame's
+    (ViewContexts): every context is what FrameContext.copies made before, field for field (the
+    same objects, in the same order), whatever of the first context changed (the camera's
+    stats, the scene, a field added), a new list of new contexts every frame, and a context a
+    pass changed leaves the next frame's as they were; new views, slots or settings make
+    them afresh."""
+    from wgpu_il.settings import RenderSettings
+
+    settings = RenderSettings(max_il_lights=3, max_shadowed_lights=2, il="hybrid",
+                              shadows="grid", trace_budget="shared")
+    lights = _lights(9)
+    plan, views, light_views = _plan_and_views(lights, settings)
+    v = light_views()
+    offsets = [256 * (i + 1) for i in range(len(v))]
+    shared = dict(settings=settings, scene=object(), gpu_scene=object())
+    frames = []
+    for i in range(10):
+        # made anew every frame: the camera's stats, equal numbers and tuples (kept: plan._same)
+        fields = dict(shared, camera_stats={"camera": i}, light_count=int("1500"),
+                      vpls=("rsm", int("64") * (2 if i == 6 else 1)))
+        if i == 4:
+            offsets = [o + 256 for o in offsets]  # the same views at other slots
+        if i == 5:
+            fields["light_offset"] = 0  # view 0's own fields: never the later views'
+            fields["light"] = object()
+        if i == 6:
+            fields["scene"] = object()  # a new scene: the field changes in every context
+        if i == 8:
+            fields["settings"] = settings = RenderSettings(
+                max_il_lights=3, max_shadowed_lights=2, il="hybrid", shadows="grid",
+                trace_budget="per-light")
+        ctx = _frame_context(**fields)
+        if i == 7:
+            ctx.extra = "a field of its own"
+        if i == 9:
+            lights[5].intensity *= 2  # new views
+            v, offsets = light_views(), offsets[::-1]
+        got = plan.view_contexts(ctx, v, offsets)
+        _same_contexts(got, _copied_as_before(ctx, v, offsets, plan))
+        if i == 2:  # an equal tuple made anew: the kept one, nothing set anew in the kept dicts
+            assert got[1].vpls is frames[1][1].vpls is not ctx.vpls
+        assert not any(c is d for c in got for prev in frames for d in prev)
+        got[2].light_il, got[3].structure = "changed", "by a pass"  # leave the next frame alone
+        frames.append(got)
+    assert {c.trace_thinning for c in frames[7]} != {1} and {c.trace_thinning for c in frames[8]} == {1}
+
+
+def _light_view_passes_as_before(renderer, contexts) -> list:
+    """lights.loop.light_view_passes as it was: a walk over every view for each of its sets."""
+    from wgpu_il.lights.loop import light_sum_pass
+    from wgpu_il.passes.direct import UnshadowedDirectPass
+    from wgpu_il.passes.direct_batch import DirectBatchPass, batch_kinds, batched_views
+
+    kinds = {}
+    for c in contexts:
+        kinds.setdefault(c.light_kind.key, c.light_kind)
+    batched = batched_views(renderer, contexts)
+    ids = {id(c) for c in batched}
+    unshadowed = {id(c.light_kind) for c in contexts if not c.light_shadowed and id(c) not in ids}
+    saved, passes = renderer._light_kind, []
+    try:
+        for kind in kinds.values():
+            renderer._light_kind = kind
+            passes += renderer.active_passes()
+            if id(kind) in unshadowed:
+                passes.append(renderer._instance(UnshadowedDirectPass))
+        for kind in batch_kinds(batched):
+            renderer._light_kind = kind
+            passes.append(renderer._instance(DirectBatchPass))
+    finally:
+        renderer._light_kind = saved
+    passes.append(light_sum_pass(renderer))
+    return list({id(p): p for p in passes}.values())
+
+
+@pytest.mark.gpu
+def test_light_view_passes_are_those_of_every_views_walk(monkeypatch):
+    """light_view_passes walks each distinct kind and (kind, flags) once: the same passes, in the
+    same order, as the walks over every view of before, with the batch on and off, with a
+    light-view hook, and with views whose flags were changed after the plan made them."""
+    import warnings
+
+    from wgpu_il import Renderer
+    from wgpu_il.lights import loop
+    from wgpu_il.passes import direct_batch
+    from wgpu_il.scenes.builtins import make_cornell
+
+    r = Renderer(32, 24, max_il_lights=3, max_shadowed_lights=2, **SMALL)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        r.render(make_cornell(), lights=_lights(12), buffers=())
+    views = list(r.frame_context.light_views)
+    edited = [views[0]] + [c.replace(light_shadowed=not c.light_shadowed) if i % 3 == 0
+                           else c.replace(light_il=True) if i % 3 == 1 else c
+                           for i, c in enumerate(views[1:])]
+    edited[-1] = edited[-1].replace(emissive_view=True, light_il=False, light_shadowed=False)
+    seen = set()
+    for hooks in ([], [lambda encoder, c: None]):
+        r.light_view_hooks[:] = hooks
+        for on in (True, False):
+            monkeypatch.setattr(direct_batch, "ENABLED", on)
+            for contexts in (views, edited):
+                got = loop.light_view_passes(r, contexts)
+                want = _light_view_passes_as_before(r, contexts)
+                assert [id(p) for p in got] == [id(p) for p in want]
+                seen.add(tuple(type(p).__name__ for p in got))
+    r.light_view_hooks[:] = []
+    assert len(seen) >= 3  # the batch, the unshadowed direct light, neither: all were met
+
+
+def test_camera_stats_are_the_last_frames_dict_while_equal():
+    """ViewUniforms.camera_stats: the same dict while the frame's camera stats are equal (the
+    light views' kept contexts then change nothing), a new one when they differ."""
+    from wgpu_il.frame.result import camera_stats
+    from wgpu_il.frame.view_uniforms import ViewUniforms
+    from wgpu_il.scene import Camera
+    from wgpu_il.scenes.builtins import make_cornell
+
+    scene, views, camera = make_cornell(), ViewUniforms(), Camera.look_at((0, 1, 3), (0, 1, 0))
+    scene.cameras = [camera]
+    first = views.camera_stats(scene, camera)
+    assert first == camera_stats(scene, camera) and first["camera"] == 0
+    assert views.camera_stats(scene, camera) is first
+    camera.name = "renamed"
+    renamed = views.camera_stats(scene, camera)
+    assert renamed == {"camera": 0, "camera_name": "renamed"} and renamed is not first
+    scene.cameras = []
+    assert views.camera_stats(scene, camera) == {"camera": None, "camera_name": "renamed"}
 
 
 def test_add_all_is_add_one_by_one(gpu):
@@ -204,6 +538,39 @@ def test_add_all_is_add_one_by_one(gpu):
     assert bulk.writes - 2 == one.writes - writes > 0
     offset = bulk.slots_since(0)[-1][1]
     assert d.queue.read_buffer(bulk.buffer)[offset:offset + 16] == new
+
+
+def test_add_all_of_the_last_tuple_again_is_add_one_by_one(gpu):
+    """add_all of the tuple it was given last (a frame's light views, ViewUniforms.light_slots),
+    after the same slots as then, adds the block it made then: the offsets, bytes, slots and
+    growth of add() of each in turn; after other slots (a new camera, one of them equal to a
+    light view's) it adds them one by one again."""
+    d = gpu.device
+    raws = tuple(np.full(n, v, np.float32).tobytes() for n, v in
+                 ((52, 1.0), (4, 2.0), (52, 1.0), (4, 3.0), (64, 4.0), (4, 2.0), (8, 5.0)))
+    camera, other = np.full(40, 7.0, np.float32).tobytes(), raws[3]
+    bulk = FrameUniforms(d, initial_bytes=2 * SLOT_ALIGNMENT)
+    blocks = []
+    add_block = bulk._add_block
+    bulk._add_block = lambda block: blocks.append(1) or add_block(block)
+    for i, first in enumerate((camera, camera, other, other, camera, camera)):
+        one = FrameUniforms(d, initial_bytes=2 * SLOT_ALIGNMENT)
+        for u in (one, bulk):
+            u.begin()
+            u.add(first)
+        expected = [one.add(raw) for raw in raws]
+        got = bulk.add_all(raws)
+        assert got == expected and bytes(bulk.data) == bytes(one.data)
+        assert bulk.slots_since(0) == one.slots_since(0) and bulk.end_of(3) == one.end_of(3)
+        assert bulk.capacity == one.capacity
+        got.append(-1)  # the caller's list: the next frame's offsets are not changed by it
+        extra = np.full(4, 9.0 + i, np.float32).tobytes()
+        assert bulk.add(extra) == one.add(extra) and bulk.add(raws[4]) == one.add(raws[4])
+        bulk.flush(d.queue)
+    # kept from the second time on: the first camera's second frame keeps it, the other's
+    # then its own (the same tuple again), each next frame adds it as one block
+    assert len(blocks) == 2
+    assert d.queue.read_buffer(bulk.buffer)[:len(bulk.data)] == bytes(bulk.data)
 
 
 def test_look_at_cross_products_are_numpys_bit_for_bit():

@@ -10,6 +10,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from functools import cached_property
+from itertools import repeat
+from operator import is_
 
 from ..core.messages import warn
 from ..errors import SceneError
@@ -57,6 +59,8 @@ class LightPlan:
     emissive: bool       # the emissive view is recorded: wanted and within max_il_lights
     #: the views' flags of the last set of views (_view_flags)
     _memo: dict = field(default_factory=dict, compare=False, repr=False)
+    #: "last": the ViewContexts of the last frame's views (view_contexts)
+    _contexts: dict = field(default_factory=dict, compare=False, repr=False)
 
     @classmethod
     def of(cls, settings, scene, lights: list, emitters_have_area) -> LightPlan:
@@ -91,25 +95,24 @@ class LightPlan:
 
     def view_contexts(self, ctx, views, view_offsets) -> list:
         """The FrameContext of each light view (`views`: ViewUniforms.light_views), `ctx` the
-        first's: each at its uniform slot, with what the budget records for its light."""
+        first's: each at its uniform slot, with what the budget records for its light. A new
+        list of new contexts every frame (ViewContexts: those of the same views as the last
+        frame's are made from its, which is quicker)."""
         if len(views) == 1:  # the single-light frame: its context alone
             return [ctx]
-        il, shadowed = self._view_flags(views)
-        thinning = view_thinning(ctx.settings, views, [
-            a and b for a, b in zip(il, shadowed)] if shadows_on(ctx.settings) else [False] * len(views))
-        ctx.trace_thinning = thinning[0]
-        return [ctx] + ctx.copies([
-            {"light": view[0], "light_kind": view[1], "projection": view[2],
-             "light_offset": view_offsets[i], "light_index": i, "light_il": il[i],
-             "light_shadowed": shadowed[i], "trace_thinning": thinning[i]}
-            for i, view in enumerate(views) if i > 0])
+        flags = self._view_flags(views)
+        made = self._contexts.get("last")
+        if made is None or not made.fits(views, view_offsets, flags, ctx.settings):
+            made = self._contexts["last"] = ViewContexts(views, view_offsets, flags, ctx.settings)
+        ctx.trace_thinning = made.thinning[0]
+        return [ctx] + made.copies(ctx)
 
     def _view_flags(self, views) -> tuple:
         """Each view's (casts IL, is shadowed) lists, the first view's always true (LightBudget),
         kept for the views' faces: the plan's lights and budget never change, so neither do
         their views' flags while the views do not (a light's kind decides its views; a scene
         of 1,500 views spent ~3 ms of every frame here, benchmarks/many_lights.py)."""
-        faces = tuple(view[2].face for view in views)
+        faces = tuple([view[2].face for view in views])  # (a list first: ~2× a generator's speed)
         flags = self._memo.get(faces)
         if flags is None:
             members = self.view_members(views)
@@ -158,6 +161,95 @@ class LightPlan:
         return tuple(seen.values())
 
 
+#: the fields a later light view's context has of its own (ViewContexts.changes); every other
+#: field is the frame's first context's
+VIEW_FIELDS = ("light", "light_kind", "projection", "light_offset", "light_index", "light_il",
+               "light_shadowed", "trace_thinning")
+
+
+#: values whose equal copies are the same value (immutable, compared without numpy)
+_PLAIN = frozenset({int, float, bool, str, bytes, type(None)})
+
+
+def _same(value, old) -> bool:
+    """`value` is `old`, or an equal plain value (a number, string, or a tuple of them: a frame
+    makes `light_count` (1,500 is no cached int) and `vpls` anew every frame), which the kept
+    contexts need not be given anew."""
+    if value is old:
+        return True
+    kind = type(value)
+    if kind is not type(old):
+        return False
+    if kind is tuple:
+        return (len(value) == len(old)
+                and all(type(v) in _PLAIN and type(v) is type(o) for v, o in zip(value, old))
+                and value == old)
+    return kind in _PLAIN and value == old
+
+
+class ViewContexts:
+    """The later views' contexts of a frame of `views` at `offsets` with the budget's `flags`
+    (LightPlan._view_flags) and `settings` (read-only: the trace thinning is theirs): made as
+    FrameContext.copies makes them, and from the second frame of the same views on kept as
+    dicts (`templates`, never given out: a pass may change a context it is given), from which
+    each next frame of the same views copies its own, the fields of the first context that
+    changed since (a new scene's GpuScene ...; not a plain value made anew equal, _same) set
+    in them first. Each context is then what FrameContext.copies would make, field for field
+    and in the same order, and a new object (a frame in flight keeps its own). Why: copies'
+    dict merge of ~30 fields and the changes' dicts cost ~3.6 ms of every frame of 1,500 views
+    on lavapipe, a dict copy each ~1.2 ms (benchmarks/results/many-lights-lavapipe-2026-12-18b.md)."""
+
+    __slots__ = ("views", "offsets", "flags", "settings", "thinning", "cls", "keys", "base",
+                 "templates", "seen")
+
+    def __init__(self, views, offsets, flags, settings):
+        self.views, self.offsets, self.flags, self.settings = views, list(offsets), flags, settings
+        il, shadowed = flags
+        self.thinning = view_thinning(settings, views, [
+            a and b for a, b in zip(il, shadowed)] if shadows_on(settings) else [False] * len(views))
+        self.cls = self.keys = self.base = self.templates = None
+        self.seen = False  # a frame of these views was made (copies)
+
+    def fits(self, views, offsets, flags, settings) -> bool:
+        """The views' own fields are these: the same views (ViewUniforms gives the same list
+        while no light changed), slots, flags and settings."""
+        return (views is self.views and flags is self.flags and settings is self.settings
+                and offsets == self.offsets)
+
+    def changes(self) -> list:
+        il, shadowed = self.flags
+        offsets, thinning = self.offsets, self.thinning
+        return [{"light": view[0], "light_kind": view[1], "projection": view[2],
+                 "light_offset": offsets[i], "light_index": i, "light_il": il[i],
+                 "light_shadowed": shadowed[i], "trace_thinning": thinning[i]}
+                for i, view in enumerate(self.views) if i > 0]
+
+    def copies(self, ctx) -> list:
+        """The contexts of views 1.. of the frame of `ctx` (view 0's)."""
+        base = ctx.__dict__
+        if self.templates is None or type(ctx) is not self.cls or list(base) != self.keys:
+            out = ctx.copies(self.changes())
+            if self.seen:  # kept from the second frame of these views on: not for views that
+                # change every frame (a light moving), which would pay for keeping them
+                self.cls, self.keys, self.base = type(ctx), list(base), dict(base)
+                self.templates = [c.__dict__.copy() for c in out]
+            self.seen = True
+            return out
+        old = self.base
+        changed = {k: v for k, v in base.items() if k not in VIEW_FIELDS and not _same(v, old[k])}
+        if changed:
+            old.update(changed)
+            for template in self.templates:
+                template.update(changed)
+        new, cls, out = object.__new__, self.cls, []
+        add = out.append
+        for template in self.templates:
+            c = new(cls)
+            c.__dict__ = template.copy()
+            add(c)
+        return out
+
+
 class LightPlans:
     """LightPlan.of, the last frame's plan again when its inputs are: the same settings object,
     the same lights (by identity, in order: a plan depends on their kinds and positions, never
@@ -171,14 +263,14 @@ class LightPlans:
         self._last = None  # (settings, lights, wanted, LightPlan)
 
     def __call__(self, settings, scene, lights: list, emitters_have_area) -> LightPlan:
-        if not lights or any(each is UNLIT for each in lights):
+        if not lights or any(map(is_, lights, repeat(UNLIT))):  # (in C: 1,000 lights a frame)
             return LightPlan.of(settings, scene, lights, emitters_have_area)
         wanted = (EmissiveLight.wanted(settings, scene) and emitters_have_area(scene),
                   registry_version())  # a kind (un)registered since: its lights looked up again
         last = self._last
         if (last is not None and last[0] is settings and last[2] == wanted
                 and len(last[1]) == len(lights)
-                and all(a is b for a, b in zip(last[1], lights))):
+                and all(map(is_, last[1], lights))):
             return last[3]
         plan = LightPlan.of(settings, scene, lights, emitters_have_area)
         self._last = (settings, tuple(lights), wanted, plan)
