@@ -432,27 +432,29 @@ class Mp4Video(_TempVideo):
                 raise OutputError(f"cannot write {self.path}: the encoder {why}"
                                   f"{self._ffmpeg_said()}; the existing file is untouched")
         finally:
-            if quietly and self.log is not None:
-                io.discard_temporary(self.log)
+            if quietly:
+                self._discard_log()
+
+    def _discard_log(self):
+        """Remove ffmpeg's stderr log: nothing reads it once the video is kept or dropped."""
+        if self.log is not None:
+            io.discard_temporary(self.log)
 
     def abort(self):
         super().abort()
-        if self.log is not None:
-            io.discard_temporary(self.log)
+        self._discard_log()
 
     def close(self) -> str:
         try:
             return super().close()
         finally:
-            if self.log is not None:
-                io.discard_temporary(self.log)
+            self._discard_log()
 
     def interrupted(self) -> str:
         try:
             return super().interrupted()
         finally:
-            if self.log is not None:
-                io.discard_temporary(self.log)
+            self._discard_log()
 
 
 #: A GIF frame delay is a 16-bit count of 10 ms steps: at most 655.35 s per frame.
