@@ -36,6 +36,7 @@ sys.path.insert(0, str(ROOT))
 from wgpu_il.bench.measure import median  # noqa: E402
 from wgpu_il.bench.options import parse_sizes  # noqa: E402
 from wgpu_il.bench.provenance import device_info, git_revision, host_info, write_json  # noqa: E402
+from wgpu_il.gpu.resources import NoTimer  # noqa: E402
 from wgpu_il.scene import PointLight  # noqa: E402
 from wgpu_il.scenes.builtins import make_cornell, make_cornell4  # noqa: E402
 
@@ -60,11 +61,6 @@ def variants() -> dict:
             "point": with_lights([point]), "cornell4": make_cornell4()}
 
 
-class _Untimed:
-    def writes(self, name):
-        return None
-
-
 def frame_builds(renderer) -> list:
     """The structure instances the last frame built: one per view for a light-space structure."""
     return renderer.frame_structures(renderer.frame_context)
@@ -81,7 +77,7 @@ def wall_ms(renderer, structure, repeat: int) -> float:
         t0 = time.perf_counter()
         encoder = device.create_command_encoder(label="build timing")
         for _ in range(builds):
-            structure.record(encoder, _Untimed())
+            structure.record(encoder, NoTimer())
         device.queue.submit([encoder.finish()])
         device.queue.read_buffer(probe)
         return time.perf_counter() - t0

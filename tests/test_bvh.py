@@ -6,14 +6,10 @@ import numpy as np
 import pytest
 import wgpu
 
+from wgpu_il.gpu.resources import NoTimer
 from wgpu_il.reference import bvh as ref
 
 from conftest import grazing_segments, move_blocker, triangle_soup
-
-
-class NoTimer:
-    def writes(self, name):
-        return None
 
 
 def random_scene(rng, count):

@@ -5,15 +5,12 @@ import numpy as np
 import pytest
 import wgpu
 
+from wgpu_il.gpu.resources import NoTimer
+
 from conftest import triangle_soup
 
 #: every test here runs shaders (lavapipe in CI): `pytest -m "not gpu"` skips them
 pytestmark = pytest.mark.gpu
-
-
-class NoTimer:
-    def writes(self, name):
-        return None
 
 
 def soup(rng, n_small=120, n_big=8, n_face=24, size=8):

@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 import wgpu
 
+from wgpu_il.gpu.resources import NoTimer
 from wgpu_il.passes.structures import structure_names
 from wgpu_il.scenes.builtins import make_cornell, make_occluder
 
@@ -15,11 +16,6 @@ from conftest import grazing_segments, triangle_soup
 
 #: every test here runs shaders (lavapipe in CI): `pytest -m "not gpu"` skips them
 pytestmark = pytest.mark.gpu
-
-
-class NoTimer:
-    def writes(self, name):
-        return None
 
 
 def upload(gpu, tris):

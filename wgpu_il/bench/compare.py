@@ -50,6 +50,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import DeviceLimitError, WgpuIlError
+from ..gpu.resources import NoTimer
 from ..passes.structures import structure_names
 from ..settings import RenderSettings
 from .measure import median, renderer_for, timed_frames
@@ -68,11 +69,6 @@ TRACE_PASS = "blocked"
 #: a brute-force segment loops over every blocker triangle: past this many, a driver that stops
 #: an invocation's loops after 65,535 iterations (lavapipe) cannot run it
 CPU_LOOP_LIMIT = 65535
-
-
-class _NoTimer:
-    def writes(self, name):
-        return None
 
 
 def structure_bytes(renderer) -> int:
@@ -137,11 +133,11 @@ def measure_structure(scene, mode: str, settings: dict, frames: int, warmup: int
         out["trace_gpu_ms"] = median(t.get(TRACE_PASS) for t in timings)
         overhead = float(np.median([_round_trip(d, blocked.stats) for _ in range(repeat)]))
         if structure is not None:
-            raw = _isolated(d, lambda e: structure.record(e, _NoTimer()), structure.state, repeat)
+            raw = _isolated(d, lambda e: structure.record(e, NoTimer()), structure.state, repeat)
             out["build_wall_ms"] = max(raw - overhead, 0.0)
         else:
             out["build_wall_ms"] = 0.0
-        untimed = renderer.frame_context.replace(timer=_NoTimer())
+        untimed = renderer.frame_context.replace(timer=NoTimer())
 
         def record_trace(encoder):
             blocked.record(encoder, untimed)

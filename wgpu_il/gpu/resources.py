@@ -132,6 +132,14 @@ def read_buffer(device, buffer, dtype=np.uint32) -> np.ndarray:
     return np.frombuffer(device.queue.read_buffer(buffer), dtype).copy()
 
 
+class NoTimer:
+    """A timer that times nothing (GpuTimer's `writes`, no query written): for passes recorded
+    outside a frame's timing, such as a shadow structure built alone or timed by wall clock."""
+
+    def writes(self, name: str):
+        return None
+
+
 class GpuTimer:
     """Per-pass GPU time from timestamp queries (beginning and end of each pass). A pass that
     begins right where the one before it ended, inside one shared compute pass with nothing
