@@ -59,14 +59,12 @@ def renderer(replay: bool, **kw):
     return r
 
 
-@pytest.mark.parametrize("shadows", ["off", "grid"])
-def test_replayed_frames_equal_recorded_ones(shadows):
-    """Three still frames, then five of a moving camera and light, through the pipelined loop:
-    with replay, all but the first two frames are replayed (the first makes the passes' buffers
-    and builds the grid, the second is recorded for replay), and every image and buffer equals
-    the frames recorded every time."""
-    scene = make_cornell()
-    seq = requests(scene, 5)
+def recorded_and_replayed(scene, make_requests, shadows: str, count: int):
+    """(replayed frames, recorded ones, buffers read) of `make_requests(scene, count)`, rendered
+    by a renderer that records every frame and by one that replays all but the first two (the
+    first makes the passes' buffers and builds the structure, the second is recorded): with
+    indirect shadows the blocked IL is read back too."""
+    seq = make_requests(scene, count)
     buffers = BUFFERS + (("shadow.blocked",) if shadows != "off" else ())
     recorded = renderer(False, shadows=shadows)
     expected = list(recorded.frames(scene, seq, buffers=buffers))
@@ -74,6 +72,16 @@ def test_replayed_frames_equal_recorded_ones(shadows):
     got = list(replayed.frames(scene, seq, buffers=buffers))
     assert recorded.replay.replayed == 0
     assert replayed.replay.replayed == len(seq) - 2
+    return got, expected, buffers
+
+
+@pytest.mark.parametrize("shadows", ["off", "grid"])
+def test_replayed_frames_equal_recorded_ones(shadows):
+    """Three still frames, then five of a moving camera and light, through the pipelined loop:
+    with replay, all but the first two frames are replayed (the first makes the passes' buffers
+    and builds the grid, the second is recorded for replay), and every image and buffer equals
+    the frames recorded every time."""
+    got, expected, buffers = recorded_and_replayed(make_cornell(), requests, shadows, 5)
     for i, (a, b) in enumerate(zip(got, expected)):
         np.testing.assert_array_equal(a.image, b.image, err_msg=f"frame {i}")
         for name in buffers:
@@ -316,14 +324,7 @@ def test_several_light_views_replay_as_recorded(shadows):
     the light sums between them: eight views) replays too: all but the first two frames of a sequence with
     moving lights, every image and buffer bit for bit the frames recorded every time, and the
     light views' stats (the shared trace budget's thinning among them) the same."""
-    scene = make_cornell()
-    seq = light_set_requests(scene, 4)
-    buffers = BUFFERS + (("shadow.blocked",) if shadows != "off" else ())
-    recorded = renderer(False, shadows=shadows)
-    expected = list(recorded.frames(scene, seq, buffers=buffers))
-    replayed = renderer(True, shadows=shadows)
-    got = list(replayed.frames(scene, seq, buffers=buffers))
-    assert replayed.replay.replayed == len(seq) - 2
+    got, expected, buffers = recorded_and_replayed(make_cornell(), light_set_requests, shadows, 4)
     for i, (a, b) in enumerate(zip(got, expected)):
         assert a.stats["light_views"] == 8
         np.testing.assert_array_equal(a.image, b.image, err_msg=f"frame {i}")
