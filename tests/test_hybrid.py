@@ -70,29 +70,22 @@ def _ambiguous_clusters(fine_vpls, cluster: int, far: int) -> np.ndarray:
     """(far, far) bool: clusters whose split (far_ref.split_clusters) has a decision within
     SPLIT_MARGIN of flipping: the brightest texel's choice, a texel against the split cosine,
     a texel between the two group normals."""
-    fp, fn, ff = (np.asarray(a, float) for a in fine_vpls)
     out = np.zeros((far, far), bool)
-    for cy in range(far):
-        for cx in range(far):
-            block = (slice(cy * cluster, (cy + 1) * cluster), slice(cx * cluster, (cx + 1) * cluster))
-            p, n, f = (a[block].reshape(-1, 4) for a in (fp, fn, ff))
-            live = p[:, 3] != 0
-            if not live.any():
-                continue
-            n, w = n[live, :3], f[live, :3] @ far_ref.LUMINANCE
-            seed = n[int(np.argmax(w))]
-            # texels about as bright as the brightest, facing elsewhere: either may seed
-            rivals = w >= w.max() * (1 - SPLIT_MARGIN)
-            near_tie = bool(np.any(np.abs(n[rivals] - seed).max(-1) > 1e-6))
-            at_cos = np.abs(n @ seed - far_ref.SPLIT_COS).min() < SPLIT_MARGIN
-            in_a = n @ seed >= far_ref.SPLIT_COS
-            between = False
-            if (~in_a).any():
-                na = (w[in_a, None] * n[in_a]).sum(0)
-                nb = (w[~in_a, None] * n[~in_a]).sum(0)
-                na, nb = (v / max(np.linalg.norm(v), 1e-30) for v in (na, nb))
-                between = np.abs(n @ na - n @ nb).min() < SPLIT_MARGIN
-            out[cy, cx] = near_tie or at_cos or between
+    for cy, cx, _, n, f in far_ref.live_clusters(fine_vpls, cluster):
+        w = f[:, :3] @ far_ref.LUMINANCE
+        seed = n[int(np.argmax(w))]
+        # texels about as bright as the brightest, facing elsewhere: either may seed
+        rivals = w >= w.max() * (1 - SPLIT_MARGIN)
+        near_tie = bool(np.any(np.abs(n[rivals] - seed).max(-1) > 1e-6))
+        at_cos = np.abs(n @ seed - far_ref.SPLIT_COS).min() < SPLIT_MARGIN
+        in_a = n @ seed >= far_ref.SPLIT_COS
+        between = False
+        if (~in_a).any():
+            na = (w[in_a, None] * n[in_a]).sum(0)
+            nb = (w[~in_a, None] * n[~in_a]).sum(0)
+            na, nb = (v / max(np.linalg.norm(v), 1e-30) for v in (na, nb))
+            between = np.abs(n @ na - n @ nb).min() < SPLIT_MARGIN
+        out[cy, cx] = near_tie or at_cos or between
     return out
 
 

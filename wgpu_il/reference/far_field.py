@@ -6,6 +6,7 @@ inside or outside the kernel.
 - `kernel_weights`  w(t) of every fine texel for one receiver: the nine-block weights in the
                     (K+1)² union, 0 elsewhere (0 everywhere when the receiver has no kernel)
 - `far_fluxes`      Φ_c − Σ_{t∈c} w(t)·Φ_t per cluster and channel (= Φ_c·(1 − w̄_c))
+- `live_clusters`   each cluster's live fine texels, in the order the split reads them
 - `split_clusters`  the coarse VPL map (far_vpl_split.wgsl): up to two orientation groups of
                     fine texels per cluster, 2C×C
 - `group_fluxes`    Φ_g − Σ_{t∈g} w(t)·Φ_t per group and channel
@@ -70,40 +71,47 @@ def _mean_normal(w, normals, sel, fallback):
     return m / length if length > 0 else fallback
 
 
-def split_clusters(fine_vpls, cluster: int):
-    """The 2C×C coarse VPL map from the fine one (position, normal, flux: S×S×4 each): cluster c's
-    group A at [cy, cx], group B at [cy, cx + C]. Returns (position, normal, flux) and, per
-    cluster, (na, nb, has_b) as the far field's group test reads them."""
+def live_clusters(fine_vpls, cluster: int):
+    """Each C×C cluster of the fine VPL map (position, normal, flux: S×S×4 each) that holds a
+    live texel (position w ≠ 0), in row order: (cy, cx, positions N×4, normals N×3, fluxes
+    N×4) of its N live texels, in the texels' row order."""
     fp, fn, ff = (np.asarray(a, float) for a in fine_vpls)
     c = fp.shape[0] // cluster
-    pos, nor, flux = (np.zeros((c, 2 * c, 4)) for _ in range(3))
     for cy in range(c):
         for cx in range(c):
             block = (slice(cy * cluster, (cy + 1) * cluster), slice(cx * cluster, (cx + 1) * cluster))
             p, n, f = (a[block].reshape(-1, 4) for a in (fp, fn, ff))
             live = p[:, 3] != 0
-            if not live.any():
-                continue
-            p, n, f = p[live], n[live, :3], f[live]
-            w = f[:, :3] @ LUMINANCE
-            seed = n[int(np.argmax(w))]  # the first brightest texel in row order, as the shader
-            in_a = n @ seed >= SPLIT_COS
+            if live.any():
+                yield cy, cx, p[live], n[live, :3], f[live]
 
-            na = _mean_normal(w, n, in_a, seed)
-            nb, has_b = _mean_normal(w, n, ~in_a, -seed), bool((~in_a).any())
-            groups = texel_groups(n, na, nb, has_b)
-            for g, normal in ((0, na), (1, nb)):
-                out = (cy, cx + g * c)
-                nor[out][:3] = normal
-                sel = groups == g
-                if not sel.any():
-                    continue
-                ws = w[sel]
-                mean = ((ws[:, None] * p[sel, :3]).sum(0) / ws.sum() if ws.sum() > 0
-                        else p[sel, :3].mean(0))
-                members = p[sel, :3]
-                pos[out] = [*members[np.argmin(((members - mean) ** 2).sum(1))], 1.0]
-                flux[out] = f[sel].sum(0)
+
+def split_clusters(fine_vpls, cluster: int):
+    """The 2C×C coarse VPL map from the fine one (position, normal, flux: S×S×4 each): cluster c's
+    group A at [cy, cx], group B at [cy, cx + C]. Returns (position, normal, flux) and, per
+    cluster, (na, nb, has_b) as the far field's group test reads them."""
+    c = len(fine_vpls[0]) // cluster
+    pos, nor, flux = (np.zeros((c, 2 * c, 4)) for _ in range(3))
+    for cy, cx, p, n, f in live_clusters(fine_vpls, cluster):
+        w = f[:, :3] @ LUMINANCE
+        seed = n[int(np.argmax(w))]  # the first brightest texel in row order, as the shader
+        in_a = n @ seed >= SPLIT_COS
+
+        na = _mean_normal(w, n, in_a, seed)
+        nb, has_b = _mean_normal(w, n, ~in_a, -seed), bool((~in_a).any())
+        groups = texel_groups(n, na, nb, has_b)
+        for g, normal in ((0, na), (1, nb)):
+            out = (cy, cx + g * c)
+            nor[out][:3] = normal
+            sel = groups == g
+            if not sel.any():
+                continue
+            ws = w[sel]
+            mean = ((ws[:, None] * p[sel, :3]).sum(0) / ws.sum() if ws.sum() > 0
+                    else p[sel, :3].mean(0))
+            members = p[sel, :3]
+            pos[out] = [*members[np.argmin(((members - mean) ** 2).sum(1))], 1.0]
+            flux[out] = f[sel].sum(0)
     return pos, nor, flux
 
 
