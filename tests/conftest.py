@@ -49,6 +49,16 @@ def gpu():
     return get_gpu()
 
 
+def build_once(gpu, structure):
+    """Record a shadow structure's build (`structure.record`, untimed) alone and submit it; its
+    results are read back afterwards (read_state, check, occupancy...)."""
+    from wgpu_il.gpu.resources import NoTimer
+
+    encoder = gpu.device.create_command_encoder()
+    structure.record(encoder, NoTimer())
+    gpu.device.queue.submit([encoder.finish()])
+
+
 def plane_mesh(half=10.0, y=0.0, name="plane"):
     from wgpu_il import Mesh
 

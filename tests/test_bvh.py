@@ -6,10 +6,9 @@ import numpy as np
 import pytest
 import wgpu
 
-from wgpu_il.gpu.resources import NoTimer
 from wgpu_il.reference import bvh as ref
 
-from conftest import grazing_segments, move_blocker, triangle_soup
+from conftest import build_once, grazing_segments, move_blocker, triangle_soup
 
 
 def random_scene(rng, count):
@@ -39,9 +38,7 @@ def build(gpu, tris, refit=False, max_groups=None, storage_limit=None):
 
 
 def record(gpu, bvh):
-    encoder = gpu.device.create_command_encoder()
-    bvh.record(encoder, NoTimer())
-    gpu.device.queue.submit([encoder.finish()])
+    build_once(gpu, bvh)
     assert bvh.check()
 
 

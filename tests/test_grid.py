@@ -5,9 +5,7 @@ import numpy as np
 import pytest
 import wgpu
 
-from wgpu_il.gpu.resources import NoTimer
-
-from conftest import triangle_soup
+from conftest import build_once, triangle_soup
 
 #: every test here runs shaders (lavapipe in CI): `pytest -m "not gpu"` skips them
 pytestmark = pytest.mark.gpu
@@ -51,9 +49,7 @@ def build(gpu, tris, n, origin, cell, capacity=None, **grid_kw):
                                        np.array([[0, len(triangles)]], np.uint32), 0.0,
                                        len(triangles), est))
     grid.reserve(capacity)
-    encoder = gpu.device.create_command_encoder()
-    grid.record(encoder, NoTimer())
-    gpu.device.queue.submit([encoder.finish()])
+    build_once(gpu, grid)
     return grid, points, triangles
 
 
@@ -136,9 +132,7 @@ def test_node_pool_overflow_is_reported(gpu):
     state = grid.read_state()
     assert state["overflow"] & 1 and state["nodes"] > 10
     assert grid.check() is False and grid.capacity >= 1.25 * state["nodes"]
-    encoder = gpu.device.create_command_encoder()
-    grid.record(encoder, NoTimer())
-    gpu.device.queue.submit([encoder.finish()])
+    build_once(gpu, grid)
     assert grid.check() is True
     compare_with_voxelisation(grid, points, triangles, 8, origin, cell)
 

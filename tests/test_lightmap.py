@@ -8,11 +8,10 @@ import numpy as np
 import pytest
 import wgpu
 
-from wgpu_il.gpu.resources import NoTimer
 from wgpu_il.passes.structures import structure_names
 from wgpu_il.scenes.builtins import make_cornell, make_occluder
 
-from conftest import grazing_segments, triangle_soup
+from conftest import build_once, grazing_segments, triangle_soup
 
 #: every test here runs shaders (lavapipe in CI): `pytest -m "not gpu"` skips them
 pytestmark = pytest.mark.gpu
@@ -64,9 +63,7 @@ def build_lightmap(gpu, tris, light_name, size, buckets, capacity=None, **kw):
     lm = LightmapPass(gpu, **kw)
     lm.configure(pos, idx, setup)
     lm.reserve(capacity)
-    encoder = gpu.device.create_command_encoder()
-    lm.record(encoder, NoTimer())
-    gpu.device.queue.submit([encoder.finish()])
+    build_once(gpu, lm)
     return lm, points, triangles
 
 
@@ -166,9 +163,7 @@ def test_triangle_filling_the_whole_map(gpu):
     lm = LightmapPass(gpu)
     lm.configure(pos, idx, setup)
     lm.reserve(None)
-    encoder = gpu.device.create_command_encoder()
-    lm.record(encoder, NoTimer())
-    gpu.device.queue.submit([encoder.finish()])
+    build_once(gpu, lm)
     occupancy = lm.occupancy()
     assert lm.read_state()["big"] == 2 and lm.read_state()["overflow"] == 0
     assert (occupancy >= 1).all() and occupancy.sum() > 256 * 256
@@ -248,9 +243,7 @@ def test_node_pool_overflow_grows_and_limit_raises(gpu):
     state = lm.read_state()
     assert state["overflow"] & 1 and state["nodes"] > 10
     assert lm.check() is False and lm.capacity >= 1.25 * state["nodes"]
-    encoder = gpu.device.create_command_encoder()
-    lm.record(encoder, NoTimer())
-    gpu.device.queue.submit([encoder.finish()])
+    build_once(gpu, lm)
     assert lm.check() is True
     compare_with_footprint(lm, points, triangles)
     # 30 big triangles under a 2 KiB binding limit: the head (16² + 1 lists) and the packed
@@ -338,9 +331,7 @@ def test_occupancy_bits_match_cpu_voxelisation(gpu):
     occ = OccupancyPass(gpu, big_cells=27)
     occ.configure(pos, idx, GridSetup(n, origin, cell, np.array([[0, len(triangles)]], np.uint32),
                                       0.0, len(triangles), 0))
-    encoder = gpu.device.create_command_encoder()
-    occ.record(encoder, NoTimer())
-    gpu.device.queue.submit([encoder.finish()])
+    build_once(gpu, occ)
     assert occ.check() and occ.read_state()["big"] > 0
     flags = occ.occupancy().ravel()
     assert flags.sum() == occ.read_state()["occupied"]
@@ -383,9 +374,7 @@ def test_occupancy_blocks_every_hit_outside_the_end_cells(gpu, scene, n, skip):
         tris = points[triangles]
         offset = SHADOW_OFFSET * float(np.linalg.norm(np.subtract(*gpu_scene.bounds)))
         p0, p1 = surface_segments(rng, points, triangles, 3000, offset)
-    encoder = gpu.device.create_command_encoder()
-    occ.record(encoder, NoTimer())
-    gpu.device.queue.submit([encoder.finish()])
+    build_once(gpu, occ)
     missed, grazing, over, clear, r = check_occupancy(occ, p0, p1, tris)
     blocked = int(r["brute"].sum())
     print(f"{scene} N={n} skip={skip}: {len(p0)} segments, {blocked} blocked by brute force; "
