@@ -1,3 +1,4 @@
+import json
 import math
 import os
 import signal
@@ -66,15 +67,54 @@ def plane_mesh(half=10.0, y=0.0, name="plane"):
     return Mesh(name, positions=p, indices=[[0, 2, 1], [0, 3, 2]])  # counter-clockwise from +Y
 
 
+#: the 12 outward (counter-clockwise) triangles of a box's 8 corners, corner i at (x, y, z) of
+#: (lo, hi) with x varying slowest and z fastest; flat, as a glTF index buffer
+BOX_FACES = [0, 1, 3, 0, 3, 2, 4, 6, 7, 4, 7, 5, 0, 4, 5, 0, 5, 1,
+             2, 3, 7, 2, 7, 6, 0, 2, 6, 0, 6, 4, 1, 5, 7, 1, 7, 3]
+
+
 def box_mesh(lo, hi, name="box", material=0):
     """Closed axis-aligned box with outward-facing (counter-clockwise) triangles."""
     from wgpu_il import Mesh
 
     lo, hi = np.asarray(lo, float), np.asarray(hi, float)
     c = np.array([[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2])])
-    quads = [(0, 1, 3, 2), (4, 6, 7, 5), (0, 4, 5, 1), (2, 3, 7, 6), (0, 2, 6, 4), (1, 5, 7, 3)]
-    tris = [t for a, b, cc, d in quads for t in ((a, b, cc), (a, cc, d))]
-    return Mesh(name, positions=c, indices=tris, material=material)
+    return Mesh(name, positions=c, indices=np.reshape(BOX_FACES, (-1, 3)), material=material)
+
+
+class GltfDoc:
+    """A glTF document built by hand with one base64 buffer: `accessor` appends an array as a
+    buffer view of its own, `write` saves the .gltf."""
+
+    def __init__(self, materials: list):
+        self.blob = bytearray()
+        self.doc = {"asset": {"version": "2.0"}, "scene": 0, "scenes": [{"nodes": []}],
+                    "nodes": [], "meshes": [], "accessors": [], "bufferViews": [],
+                    "materials": materials}
+
+    def accessor(self, values: np.ndarray, ctype: int, atype: str) -> int:
+        """The accessor of `values` (count: rows, or elements of a flat array), 4-byte aligned
+        in the buffer; a float VEC3 one carries its min and max, as glTF's POSITION must."""
+        data = values.tobytes()
+        self.blob += b"\0" * (-len(self.blob) % 4)
+        self.doc["bufferViews"].append({"buffer": 0, "byteOffset": len(self.blob),
+                                        "byteLength": len(data)})
+        self.blob += data
+        count = len(values) if values.ndim > 1 else values.size
+        acc = {"bufferView": len(self.doc["bufferViews"]) - 1, "componentType": ctype,
+               "count": count, "type": atype}
+        if atype == "VEC3" and ctype == 5126:
+            acc["min"], acc["max"] = values.min(0).tolist(), values.max(0).tolist()
+        self.doc["accessors"].append(acc)
+        return len(self.doc["accessors"]) - 1
+
+    def write(self, path):
+        import base64
+
+        self.doc["buffers"] = [{"byteLength": len(self.blob), "uri": "data:application/"
+                                "octet-stream;base64," + base64.b64encode(self.blob).decode()}]
+        path.write_text(json.dumps(self.doc))
+        return path
 
 
 @pytest.fixture

@@ -4,9 +4,7 @@ written here (axis-angle rotations by Rodrigues' formula, the hierarchy walked b
 links), not the loader's own code. And the hierarchy's refusals, the same on big files.
 No timing here: the figures are benchmarks/gltf_load.py's."""
 
-import json
 import math
-import struct
 import warnings
 
 import numpy as np
@@ -14,6 +12,8 @@ import pytest
 
 from wgpu_il import SceneError, load_scene
 from wgpu_il.scenes.animation import evaluate
+
+from conftest import BOX_FACES, GltfDoc
 
 
 def rodrigues(axis, angle) -> np.ndarray:
@@ -28,54 +28,26 @@ def quaternion(axis, angle) -> list[float]:
     return [axis[0] * s, axis[1] * s, axis[2] * s, math.cos(angle / 2)]
 
 
-FACES = [0, 1, 3, 0, 3, 2, 4, 6, 7, 4, 7, 5, 0, 4, 5, 0, 5, 1,
-         2, 3, 7, 2, 7, 6, 0, 2, 6, 0, 6, 4, 1, 5, 7, 1, 7, 3]
-
-
-class Doc:
+class Doc(GltfDoc):
     """A glTF document with one base64 buffer: `meshes` boxes of different sizes, `materials`
     base colours."""
 
     def __init__(self, meshes: int, materials: int):
-        self.blob = bytearray()
-        self.doc = {"asset": {"version": "2.0"}, "scene": 0, "scenes": [{"nodes": []}],
-                    "nodes": [], "meshes": [], "accessors": [], "bufferViews": [],
-                    "materials": [{"name": f"mat{k}", "pbrMetallicRoughness": {
-                        "baseColorFactor": [(k + 1) / (materials + 1), 0.5, 1 - k / materials, 1.0]}}
-                        for k in range(materials)]}
+        super().__init__([{"name": f"mat{k}", "pbrMetallicRoughness": {
+            "baseColorFactor": [(k + 1) / (materials + 1), 0.5, 1 - k / materials, 1.0]}}
+            for k in range(materials)])
         self.corners = []
         for m in range(meshes):
             size = 0.1 + 0.01 * m
             corners = np.array([(x, y, z) for x in (-size, size) for y in (-size, 2 * size)
                                 for z in (-size, size)], np.float32)
-            prims = [{"attributes": {"POSITION": self.accessor(corners.tobytes(), 5126, "VEC3", 8)},
-                      "indices": self.accessor(struct.pack("<36H", *FACES), 5123, "SCALAR", 36),
+            prims = [{"attributes": {"POSITION": self.accessor(corners, 5126, "VEC3")},
+                      "indices": self.accessor(np.array(BOX_FACES, "<u2"), 5123, "SCALAR"),
                       "material": m % materials}]
             if m % 5 == 4:  # a second primitive, its own material
                 prims.append(dict(prims[0], material=(m + 1) % materials))
             self.doc["meshes"].append({"name": f"box{m}", "primitives": prims})
             self.corners.append(corners)
-
-    def accessor(self, data: bytes, ctype: int, atype: str, count: int) -> int:
-        self.blob += b"\0" * (-len(self.blob) % 4)
-        self.doc["bufferViews"].append({"buffer": 0, "byteOffset": len(self.blob),
-                                        "byteLength": len(data)})
-        self.blob += data
-        acc = {"bufferView": len(self.doc["bufferViews"]) - 1, "componentType": ctype,
-               "count": count, "type": atype}
-        if atype == "VEC3":
-            values = np.frombuffer(data, np.float32).reshape(-1, 3)
-            acc["min"], acc["max"] = values.min(0).tolist(), values.max(0).tolist()
-        self.doc["accessors"].append(acc)
-        return len(self.doc["accessors"]) - 1
-
-    def write(self, path):
-        import base64
-
-        self.doc["buffers"] = [{"byteLength": len(self.blob), "uri": "data:application/"
-                                "octet-stream;base64," + base64.b64encode(self.blob).decode()}]
-        path.write_text(json.dumps(self.doc))
-        return path
 
 
 def random_node(rng, k: int, spread: float) -> tuple[dict, np.ndarray]:
@@ -132,7 +104,7 @@ def check_meshes(scene, doc: Doc, worlds, mesh_of: dict):
             np.testing.assert_allclose(mesh.transform, worlds[node], rtol=0, atol=1e-9)
             # (no NORMAL: each triangle its own corners, for its flat normal)
             np.testing.assert_array_equal(mesh.positions[mesh.indices].reshape(-1, 3),
-                                          doc.corners[m][FACES])
+                                          doc.corners[m][BOX_FACES])
             assert mesh.triangle_count == 12
             want = doc.doc["materials"][prim["material"]]["pbrMetallicRoughness"]["baseColorFactor"]
             np.testing.assert_allclose(scene.materials[mesh.material].base_color, want, atol=1e-7)
@@ -253,7 +225,7 @@ def test_check_scene_checks_shared_memory_per_view():
     big[8:] = big[:8]
     big[12] = np.nan
     big.flags.writeable = False  # read-only memory: the meshes view it, uncopied
-    faces = np.array(FACES, np.uint32).reshape(-1, 3)
+    faces = np.array(BOX_FACES, np.uint32).reshape(-1, 3)
 
     def scene(*meshes):
         return Scene(meshes=list(meshes), materials=[Material()])

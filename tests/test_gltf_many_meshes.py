@@ -4,9 +4,7 @@ every refusal, repair and message of check_scene is the one-mesh-at-a-time check
 the same mesh. No timing here: the figures are benchmarks/gltf_load.py's
 (benchmarks/results/gltf-load-cpu-2026-12-18b.md)."""
 
-import base64
 import hashlib
-import json
 import math
 import warnings
 
@@ -19,8 +17,7 @@ from wgpu_il.core.mesh_checks import sound_meshes
 from wgpu_il.core.numeric import MAX_COORDINATE, check_mesh, check_scene
 from wgpu_il.gpu.scene import world_geometry
 
-FACES = [0, 1, 3, 0, 3, 2, 4, 6, 7, 4, 7, 5, 0, 4, 5, 0, 5, 1,
-         2, 3, 7, 2, 7, 6, 0, 2, 6, 0, 6, 4, 1, 5, 7, 1, 7, 3]
+from conftest import BOX_FACES, GltfDoc
 
 
 def box(size: float, offset=(0.0, 0.0, 0.0)) -> np.ndarray:
@@ -28,35 +25,12 @@ def box(size: float, offset=(0.0, 0.0, 0.0)) -> np.ndarray:
                      for y in (-size, 2 * size) for z in (-size, size)], np.float32)
 
 
-class Doc:
-    """A glTF document with one base64 buffer."""
+class Doc(GltfDoc):
+    """A glTF document with one base64 buffer, two materials (the second double-sided)."""
 
     def __init__(self):
-        self.blob = bytearray()
-        self.doc = {"asset": {"version": "2.0"}, "scene": 0, "scenes": [{"nodes": []}],
-                    "nodes": [], "meshes": [], "accessors": [], "bufferViews": [],
-                    "materials": [{"pbrMetallicRoughness": {"baseColorFactor": [0.8, 0.5, 0.2, 1]}},
-                                  {"doubleSided": True}]}
-
-    def accessor(self, values: np.ndarray, ctype: int, atype: str) -> int:
-        data = values.tobytes()
-        self.blob += b"\0" * (-len(self.blob) % 4)
-        self.doc["bufferViews"].append({"buffer": 0, "byteOffset": len(self.blob),
-                                        "byteLength": len(data)})
-        self.blob += data
-        count = len(values) if values.ndim > 1 else values.size
-        acc = {"bufferView": len(self.doc["bufferViews"]) - 1, "componentType": ctype,
-               "count": count, "type": atype}
-        if atype == "VEC3" and ctype == 5126:
-            acc["min"], acc["max"] = values.min(0).tolist(), values.max(0).tolist()
-        self.doc["accessors"].append(acc)
-        return len(self.doc["accessors"]) - 1
-
-    def write(self, path):
-        self.doc["buffers"] = [{"byteLength": len(self.blob), "uri": "data:application/"
-                                "octet-stream;base64," + base64.b64encode(self.blob).decode()}]
-        path.write_text(json.dumps(self.doc))
-        return path
+        super().__init__([{"pbrMetallicRoughness": {"baseColorFactor": [0.8, 0.5, 0.2, 1]}},
+                          {"doubleSided": True}])
 
 
 def many_meshes(path):
@@ -68,7 +42,7 @@ def many_meshes(path):
     corners = box(0.2)
     normals = corners / np.linalg.norm(corners, axis=1, keepdims=True)
     uvs = (corners[:, :2] + 0.5).astype(np.float32)
-    faces16 = np.array(FACES, np.uint16)
+    faces16 = np.array(BOX_FACES, np.uint16)
     p0, n0, t0 = (d.accessor(a, 5126, kind) for a, kind in
                   ((corners, "VEC3"), (normals, "VEC3"), (uvs, "VEC2")))
     i16 = d.accessor(faces16, 5123, "SCALAR")
@@ -187,7 +161,7 @@ def test_packed_arrays_as_before(tmp_path):
 
 def city(count: int = 30) -> Scene:
     """`count` meshes sharing one set of arrays, each its own transform (a glTF instance)."""
-    first = Mesh("m0", box(0.3), np.array(FACES, np.uint32).reshape(-1, 3), 0,
+    first = Mesh("m0", box(0.3), np.array(BOX_FACES, np.uint32).reshape(-1, 3), 0,
                  uvs=np.zeros((8, 2), np.float32))
     meshes = [first]
     for k in range(1, count):
@@ -349,7 +323,7 @@ def test_sound_meshes_in_bounded_batches(monkeypatch):
     """The batch concatenates at most _BATCH_ROWS distinct rows at a time (its temporaries, ~90
     bytes a row, stay bounded for a scene of many small meshes), and leaves an array over
     _MOST_ROWS to check_mesh (which checks a big mesh in the memory it took before)."""
-    faces = np.array(FACES, np.uint32).reshape(-1, 3)
+    faces = np.array(BOX_FACES, np.uint32).reshape(-1, 3)
     scene = Scene(meshes=[Mesh(f"m{k}", box(0.3, (k, 0, 0)), faces) for k in range(10)])
     batches = []
     real = mesh_checks._sound
@@ -371,14 +345,14 @@ def test_mesh_takes_a_read_only_float32_array_as_it_is():
     (8,000 primitives made 24,000 of each); a writable one is still copied."""
     p = box(0.2)
     p.flags.writeable = False
-    mesh = Mesh("m", p, np.array(FACES, np.uint32).reshape(-1, 3))
+    mesh = Mesh("m", p, np.array(BOX_FACES, np.uint32).reshape(-1, 3))
     assert mesh.positions is p
     q = box(0.2)
-    assert Mesh("n", q, np.array(FACES, np.uint32).reshape(-1, 3)).positions is not q
+    assert Mesh("n", q, np.array(BOX_FACES, np.uint32).reshape(-1, 3)).positions is not q
     # a subclass (np.matrix, np.memmap, ...) is still made a plain array, as before
 
     class Sub(np.ndarray):
         pass
 
-    m = Mesh("s", box(0.2).view(Sub), np.array(FACES, np.uint32).reshape(-1, 3))
+    m = Mesh("s", box(0.2).view(Sub), np.array(BOX_FACES, np.uint32).reshape(-1, 3))
     assert type(m.positions) is np.ndarray and m.positions.shape == (8, 3)
