@@ -60,6 +60,30 @@ def build_once(gpu, structure):
     gpu.device.queue.submit([encoder.finish()])
 
 
+def run_kernel(device, source: str, inputs: np.ndarray, out_bytes: int, invocations: int) -> bytes:
+    """Run a test kernel's `main` (@workgroup_size(64), at least `invocations` of it) on `inputs`,
+    the read-only storage buffer at binding 0, into a fresh `out_bytes` one at binding 1, poisoned
+    with NaN first so that a word the kernel leaves unwritten shows; the output's bytes."""
+    import wgpu
+
+    pipeline = device.create_compute_pipeline(layout="auto", compute={
+        "module": device.create_shader_module(code=source), "entry_point": "main"})
+    src = device.create_buffer_with_data(data=inputs.tobytes(), usage=wgpu.BufferUsage.STORAGE)
+    out = device.create_buffer(size=out_bytes, usage=wgpu.BufferUsage.STORAGE
+                               | wgpu.BufferUsage.COPY_SRC | wgpu.BufferUsage.COPY_DST)
+    device.queue.write_buffer(out, 0, np.full(out_bytes // 4, np.nan, np.float32).tobytes())
+    bg = device.create_bind_group(layout=pipeline.get_bind_group_layout(0), entries=[
+        {"binding": 0, "resource": {"buffer": src}}, {"binding": 1, "resource": {"buffer": out}}])
+    encoder = device.create_command_encoder()
+    cp = encoder.begin_compute_pass()
+    cp.set_pipeline(pipeline)
+    cp.set_bind_group(0, bg)
+    cp.dispatch_workgroups(-(-invocations // 64))
+    cp.end()
+    device.queue.submit([encoder.finish()])
+    return device.queue.read_buffer(out)
+
+
 def plane_mesh(half=10.0, y=0.0, name="plane"):
     from wgpu_il import Mesh
 

@@ -13,6 +13,8 @@ import pytest
 
 from wgpu_il.passes import direct_batch
 
+from conftest import run_kernel
+
 SMALL = dict(rsm_size=32, kernel=5, shadows="grid")
 
 
@@ -229,16 +231,10 @@ def test_a_point_lights_whole_record_lights_what_its_faces_do_at_cube_edges(gpu,
     face's share from the *normalised* direction, where rounding can make two components equal
     (a tie goes to the lower axis) that were not in x − position; a choice from the
     unnormalised one left such pixels dark in the batch."""
-    import wgpu
-
     from wgpu_il.gpu import shaders
 
     path = tmp_path / "faces.wgsl"
     path.write_text(_FACES_SHADER, encoding="utf-8")
-    device = gpu.device
-    module = device.create_shader_module(code=shaders.load(str(path)))
-    pipeline = device.create_compute_pipeline(layout="auto",
-                                              compute={"module": module, "entry_point": "main"})
     # directions of two major components one float32 step apart, in every axis pair and sign,
     # of lengths below 1 (1/|d| scales them onto a coarser grid, where rounding can tie them),
     # and near-corners of three such components
@@ -252,19 +248,8 @@ def test_a_point_lights_whole_record_lights_what_its_faces_do_at_cube_edges(gpu,
             v[3 - i - j] = np.copysign(np.nextafter(abs(v[j]), np.float32(2)), v[3 - i - j])
         xs.append([*v, 0.0])
     xs = np.asarray(xs, np.float32)
-    src = device.create_buffer_with_data(data=xs.tobytes(), usage=wgpu.BufferUsage.STORAGE)
-    out = device.create_buffer(size=len(xs) * 8,
-                               usage=wgpu.BufferUsage.STORAGE | wgpu.BufferUsage.COPY_SRC)
-    bg = device.create_bind_group(layout=pipeline.get_bind_group_layout(0), entries=[
-        {"binding": 0, "resource": {"buffer": src}}, {"binding": 1, "resource": {"buffer": out}}])
-    encoder = device.create_command_encoder()
-    cpass = encoder.begin_compute_pass()
-    cpass.set_pipeline(pipeline)
-    cpass.set_bind_group(0, bg)
-    cpass.dispatch_workgroups(-(-len(xs) // 64))
-    cpass.end()
-    device.queue.submit([encoder.finish()])
-    lit = np.frombuffer(device.queue.read_buffer(out), np.uint32).reshape(-1, 2)
+    out = run_kernel(gpu.device, shaders.load(str(path)), xs, len(xs) * 8, len(xs))
+    lit = np.frombuffer(out, np.uint32).reshape(-1, 2)
     assert (lit[:, 0] == 1).all()  # the six faces partition the sphere: each x lit once
     wrong = np.flatnonzero(lit[:, 1] != 1)
     assert wrong.size == 0, (wrong.size, xs[wrong[:4]])

@@ -7,6 +7,8 @@ import numpy as np
 
 from wgpu_il.gpu import shaders
 
+from conftest import run_kernel
+
 KERNEL = """
 @group(0) @binding(0) var<storage, read> inputs: array<vec4f>;   // normal xyz, distance; albedo, code
 @group(0) @binding(1) var<storage, read_write> outputs: array<vec4f>;
@@ -49,30 +51,13 @@ def np_round_trip(normal, albedo):
 
 
 def gpu_round_trip(normal, distance, albedo, code):
-    import wgpu
-
     from wgpu_il.gpu.device import get_gpu
 
-    device = get_gpu().device
     source = shaders.load("common/gbuffer_packing.wgsl") + KERNEL
-    pipeline = device.create_compute_pipeline(layout="auto", compute={
-        "module": device.create_shader_module(code=source), "entry_point": "main"})
     data = np.zeros((len(normal), 2, 4), np.float32)
     data[:, 0, :3], data[:, 0, 3], data[:, 1, :3], data[:, 1, 3] = normal, distance, albedo, code
-    src = device.create_buffer_with_data(data=data.tobytes(), usage=wgpu.BufferUsage.STORAGE)
-    out = device.create_buffer(size=data.nbytes, usage=wgpu.BufferUsage.STORAGE
-                               | wgpu.BufferUsage.COPY_SRC | wgpu.BufferUsage.COPY_DST)
-    device.queue.write_buffer(out, 0, np.full(data.size, np.nan, np.float32).tobytes())  # poison
-    bg = device.create_bind_group(layout=pipeline.get_bind_group_layout(0), entries=[
-        {"binding": 0, "resource": {"buffer": src}}, {"binding": 1, "resource": {"buffer": out}}])
-    encoder = device.create_command_encoder()
-    cp = encoder.begin_compute_pass()
-    cp.set_pipeline(pipeline)
-    cp.set_bind_group(0, bg)
-    cp.dispatch_workgroups(-(-len(normal) // 64))
-    cp.end()
-    device.queue.submit([encoder.finish()])
-    result = np.frombuffer(device.queue.read_buffer(out), np.float32).reshape(-1, 2, 4)
+    out = run_kernel(get_gpu().device, source, data, data.nbytes, len(normal))
+    result = np.frombuffer(out, np.float32).reshape(-1, 2, 4)
     return result[:, 0, :3], result[:, 0, 3], result[:, 1, :3], result[:, 1, 3]
 
 
