@@ -253,6 +253,14 @@ class ShadowStructure:
     def offset(self) -> float:
         return self.setup.offset
 
+    def _set_ranges(self, ranges: np.ndarray):
+        """Upload the blocker ranges (BRUTE_BINDINGS' `blocker_ranges`) unless the last setup
+        had the same ones: `configure` of a structure whose buffers hold `device`, `setup`."""
+        if self.setup is None or not np.array_equal(self.setup.ranges, ranges):
+            self.ranges = self.device.create_buffer_with_data(
+                label=f"{self.label} blocker ranges", data=np.ascontiguousarray(ranges, np.uint32),
+                usage=wgpu.BufferUsage.STORAGE)
+
 
 class StructureBuild(ShadowStructure):
     """What the grid, light-map and occupancy builds share: one shader whose entry points
@@ -308,12 +316,6 @@ class StructureBuild(ShadowStructure):
             self.big = self.device.create_buffer(label=f"{self.label} big triangles",
                                                  size=4 * capacity, usage=STORAGE_RW)
             self.big_capacity = capacity
-
-    def _set_ranges(self, ranges: np.ndarray):
-        if self.setup is None or not np.array_equal(self.setup.ranges, ranges):
-            self.ranges = self.device.create_buffer_with_data(
-                label=f"{self.label} blocker ranges", data=np.ascontiguousarray(ranges, np.uint32),
-                usage=wgpu.BufferUsage.STORAGE)
 
     def _bind(self, key, resources: dict):
         """The build's bind group from named resources, rebuilt only when `key` changes."""

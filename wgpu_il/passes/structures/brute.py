@@ -6,7 +6,6 @@ blocker ranges."""
 from __future__ import annotations
 
 import numpy as np
-import wgpu
 
 from ...gpu import resources as g
 from ...gpu.layouts import GRID_PARAMS
@@ -44,10 +43,7 @@ class BrutePass(ShadowStructure):
                        BruteSetup(ranges, scene_offset(gpu_scene), int(ranges[:, 1].sum())))
 
     def configure(self, positions, indices, setup: BruteSetup):
-        if self.setup is None or not np.array_equal(self.setup.ranges, setup.ranges):
-            self.ranges = self.device.create_buffer_with_data(
-                label="brute blocker ranges", data=np.ascontiguousarray(setup.ranges, np.uint32),
-                usage=wgpu.BufferUsage.STORAGE)
+        self._set_ranges(setup.ranges)
         self._geometry = (positions, indices)
         self.setup = setup
         self.write_params()

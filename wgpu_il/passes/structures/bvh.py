@@ -310,10 +310,7 @@ class BvhStructure(ShadowStructure):
                             for k, v in sizes.items()}
             self.leaves = n
             self._built_for = None
-        if self.setup is None or not np.array_equal(self.setup.ranges, setup.ranges):
-            self.ranges = self.device.create_buffer_with_data(
-                label="bvh blocker ranges", data=np.ascontiguousarray(setup.ranges, np.uint32),
-                usage=wgpu.BufferUsage.STORAGE)
+        self._set_ranges(setup.ranges)
         self._geometry = (positions, indices)
         self.setup = setup
         if topology != self._topology:
