@@ -15,6 +15,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from .visibility import plane_crossings
+
 
 def _clip_polygon(v: np.ndarray, w_clip: float | None) -> np.ndarray:
     """Sutherland–Hodgman of one triangle (3, K) whose column 2 is clip w against w ≥ w_clip;
@@ -151,20 +153,10 @@ def lightmap_footprint(points, triangles, clip_from_world, size: int, w_near: fl
 def segment_hit_params(p0, p1, tris, eps_t: float = 1e-4):
     """Every crossing of segments p0 → p1 (S, 3) with triangles (T, 3, 3) at t ∈ (eps_t, 1 − eps_t):
     (segment index, triangle index, t) arrays, float64 plane/barycentric form."""
-    p0, p1, tris = (np.asarray(a, np.float64) for a in (p0, p1, tris))
-    v0, e1, e2 = tris[:, 0], tris[:, 1] - tris[:, 0], tris[:, 2] - tris[:, 0]
-    n = np.cross(e1, e2)
-    nn = np.sum(n * n, -1)
     out_s, out_t, out_param = [], [], []
-    for s in range(0, len(p0), 1024):
-        o, d = p0[s:s + 1024, None], (p1 - p0)[s:s + 1024, None]
-        denom = np.einsum("sk,tk->st", d[:, 0], n)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            t = np.einsum("tk,stk->st", n, v0[None] - o) / denom
-            x = o + t[..., None] * d - v0[None]
-            u = np.einsum("stk,tk->st", np.cross(x, e2[None]), n) / nn
-            v = np.einsum("stk,tk->st", np.cross(e1[None], x), n) / nn
-            hit = (denom != 0) & (nn > 0) & (u >= 0) & (v >= 0) & (u + v <= 1) & (t > eps_t) & (t < 1 - eps_t)
+    for s, t, u, v, valid in plane_crossings(p0, p1, tris, 1024):
+        with np.errstate(invalid="ignore"):
+            hit = valid & (u >= 0) & (v >= 0) & (u + v <= 1) & (t > eps_t) & (t < 1 - eps_t)
         si, ti = np.nonzero(hit)
         out_s.append(si + s)
         out_t.append(ti)

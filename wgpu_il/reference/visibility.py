@@ -2,6 +2,7 @@
 
 - `voxelize`: the (cell, triangle) pairs of a grid, by an exact separating-axis test per
   candidate cell, with each pair's separation margin so tests can tell rounding from bugs;
+- `plane_crossings`: where segments cross triangles' planes, and the barycentrics there;
 - `segment_hits`: brute-force segment/triangle visibility with a grazing margin per segment;
 - `blocked_il`: Σ of the blocked VPL contributions of every low-res pixel, from read-back
   G-buffer and RSM buffers, with the kernel's weights (docs/PIPELINE.md "The smooth kernel");
@@ -71,6 +72,28 @@ def voxelize(points: np.ndarray, triangles: np.ndarray, origin, cell, n: int, tr
 # ----------------------------------------------------------------------------- visibility
 
 
+def plane_crossings(p0, p1, tris, chunk: int):
+    """Segments p0 → p1 (S, 3) against triangles (T, 3, 3) in float64, the textbook plane form
+    rather than Möller–Trumbore, `chunk` segments at a time: (the chunk's first segment, t, u,
+    v, valid), each (≤ chunk, T): t the segment parameter where it crosses the triangle's plane,
+    (u, v) the crossing's barycentrics along v1 − v0 and v2 − v0, valid where the segment is not
+    parallel to the plane and the triangle not degenerate."""
+    p0, p1, tris = (np.asarray(a, np.float64) for a in (p0, p1, tris))
+    v0, e1, e2 = tris[:, 0], tris[:, 1] - tris[:, 0], tris[:, 2] - tris[:, 0]
+    normal = np.cross(e1, e2)
+    nn = np.sum(normal * normal, -1)
+    for s in range(0, len(p0), chunk):
+        o, d = p0[s:s + chunk, None, :], (p1 - p0)[s:s + chunk, None, :]
+        denom = np.einsum("sk,tk->st", d[:, 0], normal)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            t = np.einsum("tk,stk->st", normal, v0[None] - o) / denom
+            x = o + t[..., None] * d - v0[None]
+            u = np.einsum("stk,tk->st", np.cross(x, e2[None]), normal) / nn
+            v = np.einsum("stk,tk->st", np.cross(e1[None], x), normal) / nn
+        # outside the errstate: the caller runs between the chunks
+        yield s, t, u, v, (denom != 0) & np.isfinite(t) & (nn > 0)
+
+
 def segment_hits(p0: np.ndarray, p1: np.ndarray, tris: np.ndarray, eps_t: float = 1e-4,
                  edge_tol: float = 2e-5, t_tol: float = 2e-5, chunk: int = 2048):
     """Brute force: does segment p0 → p1 (S, 3) hit any triangle (T, 3, 3) at a parameter
@@ -85,25 +108,16 @@ def segment_hits(p0: np.ndarray, p1: np.ndarray, tris: np.ndarray, eps_t: float 
     p0, p1, tris = (np.asarray(a, np.float64) for a in (p0, p1, tris))
     hit = np.zeros(len(p0), bool)
     graze = np.full(len(p0), np.inf)
-    v0, e1, e2 = tris[:, 0], tris[:, 1] - tris[:, 0], tris[:, 2] - tris[:, 0]
+    e1, e2 = tris[:, 1] - tris[:, 0], tris[:, 2] - tris[:, 0]
     normal = np.cross(e1, e2)
-    nn = np.sum(normal * normal, -1)  # |n|² = (2·area)²
-    area2 = np.sqrt(nn)
+    area2 = np.sqrt(np.sum(normal * normal, -1))  # |n| = 2·area
     # heights: distance from the edge line where a barycentric is 0 to where it is 1
     with np.errstate(divide="ignore", invalid="ignore"):
         heights = area2[:, None] / np.stack([np.linalg.norm(e2, axis=-1), np.linalg.norm(e1, axis=-1),
                                              np.linalg.norm(e2 - e1, axis=-1)], -1)
-    for s in range(0, len(p0), chunk):
-        o, d = p0[s:s + chunk, None, :], (p1 - p0)[s:s + chunk, None, :]
-        # Plane crossing and barycentrics (the textbook plane form rather than Möller–Trumbore).
-        denom = np.einsum("sk,tk->st", d[:, 0], normal)
+    for s, t, u, v, valid in plane_crossings(p0, p1, tris, chunk):
         with np.errstate(divide="ignore", invalid="ignore"):
-            t = np.einsum("tk,stk->st", normal, v0[None] - o) / denom
-            x = o + t[..., None] * d - v0[None]
-            u = np.einsum("stk,tk->st", np.cross(x, e2[None]), normal) / nn
-            v = np.einsum("stk,tk->st", np.cross(e1[None], x), normal) / nn
             w = 1 - u - v
-            valid = (denom != 0) & np.isfinite(t) & (nn > 0)
             inside = valid & (u >= 0) & (v >= 0) & (w >= 0)
             hit[s:s + chunk] = np.any(inside & (t > eps_t) & (t < 1 - eps_t), axis=1)
             # signed distance of the crossing to the triangle's boundary: |min| of the three
