@@ -1,3 +1,4 @@
+import json
 import math
 import os
 import signal
@@ -49,11 +50,51 @@ def gpu():
     return get_gpu()
 
 
+def build_once(gpu, structure):
+    """Record a shadow structure's build (`structure.record`, untimed) alone and submit it; its
+    results are read back afterwards (read_state, check, occupancy...)."""
+    from wgpu_il.gpu.resources import NoTimer
+
+    encoder = gpu.device.create_command_encoder()
+    structure.record(encoder, NoTimer())
+    gpu.device.queue.submit([encoder.finish()])
+
+
+def run_kernel(device, source: str, inputs: np.ndarray, out_bytes: int, invocations: int) -> bytes:
+    """Run a test kernel's `main` (@workgroup_size(64), at least `invocations` of it) on `inputs`,
+    the read-only storage buffer at binding 0, into a fresh `out_bytes` one at binding 1, poisoned
+    with NaN first so that a word the kernel leaves unwritten shows; the output's bytes."""
+    import wgpu
+
+    pipeline = device.create_compute_pipeline(layout="auto", compute={
+        "module": device.create_shader_module(code=source), "entry_point": "main"})
+    src = device.create_buffer_with_data(data=inputs.tobytes(), usage=wgpu.BufferUsage.STORAGE)
+    out = device.create_buffer(size=out_bytes, usage=wgpu.BufferUsage.STORAGE
+                               | wgpu.BufferUsage.COPY_SRC | wgpu.BufferUsage.COPY_DST)
+    device.queue.write_buffer(out, 0, np.full(out_bytes // 4, np.nan, np.float32).tobytes())
+    bg = device.create_bind_group(layout=pipeline.get_bind_group_layout(0), entries=[
+        {"binding": 0, "resource": {"buffer": src}}, {"binding": 1, "resource": {"buffer": out}}])
+    encoder = device.create_command_encoder()
+    cp = encoder.begin_compute_pass()
+    cp.set_pipeline(pipeline)
+    cp.set_bind_group(0, bg)
+    cp.dispatch_workgroups(-(-invocations // 64))
+    cp.end()
+    device.queue.submit([encoder.finish()])
+    return device.queue.read_buffer(out)
+
+
 def plane_mesh(half=10.0, y=0.0, name="plane"):
     from wgpu_il import Mesh
 
     p = [[-half, y, -half], [half, y, -half], [half, y, half], [-half, y, half]]
     return Mesh(name, positions=p, indices=[[0, 2, 1], [0, 3, 2]])  # counter-clockwise from +Y
+
+
+#: the 12 outward (counter-clockwise) triangles of a box's 8 corners, corner i at (x, y, z) of
+#: (lo, hi) with x varying slowest and z fastest; flat, as a glTF index buffer
+BOX_FACES = [0, 1, 3, 0, 3, 2, 4, 6, 7, 4, 7, 5, 0, 4, 5, 0, 5, 1,
+             2, 3, 7, 2, 7, 6, 0, 2, 6, 0, 6, 4, 1, 5, 7, 1, 7, 3]
 
 
 def box_mesh(lo, hi, name="box", material=0):
@@ -62,9 +103,42 @@ def box_mesh(lo, hi, name="box", material=0):
 
     lo, hi = np.asarray(lo, float), np.asarray(hi, float)
     c = np.array([[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2])])
-    quads = [(0, 1, 3, 2), (4, 6, 7, 5), (0, 4, 5, 1), (2, 3, 7, 6), (0, 2, 6, 4), (1, 5, 7, 3)]
-    tris = [t for a, b, cc, d in quads for t in ((a, b, cc), (a, cc, d))]
-    return Mesh(name, positions=c, indices=tris, material=material)
+    return Mesh(name, positions=c, indices=np.reshape(BOX_FACES, (-1, 3)), material=material)
+
+
+class GltfDoc:
+    """A glTF document built by hand with one base64 buffer: `accessor` appends an array as a
+    buffer view of its own, `write` saves the .gltf."""
+
+    def __init__(self, materials: list):
+        self.blob = bytearray()
+        self.doc = {"asset": {"version": "2.0"}, "scene": 0, "scenes": [{"nodes": []}],
+                    "nodes": [], "meshes": [], "accessors": [], "bufferViews": [],
+                    "materials": materials}
+
+    def accessor(self, values: np.ndarray, ctype: int, atype: str) -> int:
+        """The accessor of `values` (count: rows, or elements of a flat array), 4-byte aligned
+        in the buffer; a float VEC3 one carries its min and max, as glTF's POSITION must."""
+        data = values.tobytes()
+        self.blob += b"\0" * (-len(self.blob) % 4)
+        self.doc["bufferViews"].append({"buffer": 0, "byteOffset": len(self.blob),
+                                        "byteLength": len(data)})
+        self.blob += data
+        count = len(values) if values.ndim > 1 else values.size
+        acc = {"bufferView": len(self.doc["bufferViews"]) - 1, "componentType": ctype,
+               "count": count, "type": atype}
+        if atype == "VEC3" and ctype == 5126:
+            acc["min"], acc["max"] = values.min(0).tolist(), values.max(0).tolist()
+        self.doc["accessors"].append(acc)
+        return len(self.doc["accessors"]) - 1
+
+    def write(self, path):
+        import base64
+
+        self.doc["buffers"] = [{"byteLength": len(self.blob), "uri": "data:application/"
+                                "octet-stream;base64," + base64.b64encode(self.blob).decode()}]
+        path.write_text(json.dumps(self.doc))
+        return path
 
 
 @pytest.fixture

@@ -5,15 +5,10 @@ import numpy as np
 import pytest
 import wgpu
 
-from conftest import triangle_soup
+from conftest import build_once, triangle_soup
 
 #: every test here runs shaders (lavapipe in CI): `pytest -m "not gpu"` skips them
 pytestmark = pytest.mark.gpu
-
-
-class NoTimer:
-    def writes(self, name):
-        return None
 
 
 def soup(rng, n_small=120, n_big=8, n_face=24, size=8):
@@ -54,9 +49,7 @@ def build(gpu, tris, n, origin, cell, capacity=None, **grid_kw):
                                        np.array([[0, len(triangles)]], np.uint32), 0.0,
                                        len(triangles), est))
     grid.reserve(capacity)
-    encoder = gpu.device.create_command_encoder()
-    grid.record(encoder, NoTimer())
-    gpu.device.queue.submit([encoder.finish()])
+    build_once(gpu, grid)
     return grid, points, triangles
 
 
@@ -139,9 +132,7 @@ def test_node_pool_overflow_is_reported(gpu):
     state = grid.read_state()
     assert state["overflow"] & 1 and state["nodes"] > 10
     assert grid.check() is False and grid.capacity >= 1.25 * state["nodes"]
-    encoder = gpu.device.create_command_encoder()
-    grid.record(encoder, NoTimer())
-    gpu.device.queue.submit([encoder.finish()])
+    build_once(gpu, grid)
     assert grid.check() is True
     compare_with_voxelisation(grid, points, triangles, 8, origin, cell)
 
