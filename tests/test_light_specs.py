@@ -44,7 +44,12 @@ def test_point_and_ranged_specs():
     # a cone one shadow map cannot hold: says the limit and what to use instead
     ("spot:0,2,0:0,0,0:10:89", "89° is above 85°.*at most 85°.*point light"),
     # an unknown type: every form
-    ("area:0,1,0:3", "is not of the form spot:.*, point:PX,PY,PZ:CANDELA\\[:RANGE\\] or directional:"),
+    ("area:0,1,0:3", "is not of the form spot:.*, point:PX,PY,PZ:CANDELA\\[:RANGE\\] or "
+     "directional:DX,DY,DZ:LUX$"),
+    # another tool's name of a kind, or a typo of one: the kind meant, after every form
+    ("sun:0,-1,0:3", "or directional:DX,DY,DZ:LUX: did you mean directional:...\\?$"),
+    ("Omni:0,1,0:3", ": did you mean point:...\\?$"),
+    ("spto:0,1,0:0,0,0:3", ": did you mean spot:...\\?$"),
 ])
 def test_bad_specs_say_what_is_wrong_in_one_line(bad, says):
     import re

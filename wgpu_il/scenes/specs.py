@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import difflib
 import math
 
 from ..errors import SceneError, SettingsError
@@ -50,7 +51,18 @@ def parse_light_spec(text: str):
     `spot:PX,PY,PZ:TX,TY,TZ:CANDELA[:OUTER_DEG[:INNER_DEG[:RANGE]]]`,
     `point:PX,PY,PZ:CANDELA[:RANGE]`, `directional:DX,DY,DZ:LUX` (lights/specs.py). RANGE is
     glTF's: the light fades smoothly to zero there (none: no cutoff)."""
-    spec = light_spec(str(text).split(":")[0])
+    kind = str(text).split(":")[0]
+    spec = light_spec(kind)
     if spec is None:
-        raise SettingsError(f"light {text!r} is not of the form {light_spec_forms()}")
+        types = [each.type for each in light_specs()]
+        near = KIND_HINTS.get(kind.lower()) or next(iter(difflib.get_close_matches(
+            kind.lower(), types, n=1, cutoff=0.6)), None)
+        hint = f": did you mean {near}:...?" if near in types else ""
+        raise SettingsError(f"light {text!r} is not of the form {light_spec_forms()}{hint}")
     return spec.from_text(text)
+
+
+#: what other tools call the kinds (glTF's "sun" in Blender, "omni"): named in the hint of a
+#: --light of that type, which is not taken (one name a kind, as in KHR_lights_punctual)
+KIND_HINTS = {"sun": "directional", "dir": "directional", "distant": "directional",
+              "omni": "point", "spotlight": "spot", "cone": "spot"}
