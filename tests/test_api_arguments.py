@@ -539,3 +539,16 @@ def test_load_scene_camera_by_name_or_index_names_render(camera):
         load_scene("cornell", camera=camera)
     with pytest.raises(SettingsError, match=r"got float$"):
         load_scene("cornell", camera=1.5)
+
+
+def test_frames_gives_the_frames_before_a_bad_request_then_its_error(renderer, cornell):
+    """With frames in flight, a bad third request raised before the two good frames before it
+    were given: rendered, then lost. Now they come first, each as render() gives it."""
+    got = []
+    with pytest.raises(SettingsError, match=r"^each frames\(\) request"):
+        for frame in renderer.frames(cornell, [None, None, "bad", None], depth=3):
+            got.append(frame)
+    assert len(got) == 2
+    alone = renderer.render(cornell)
+    assert all(np.array_equal(f.image, alone.image) for f in got)
+    assert list(renderer.frames(cornell, [None])), "the renderer renders on after the error"

@@ -363,7 +363,8 @@ class Renderer(Closable):  # close(), `with Renderer(...) as r:` (core/threads.p
         "rerender" re-renders an overflowed frame with render() before yielding it (offscreen
         sequences); "flag" yields it with stats["overflowed"] set (live loops). `buffers` as
         render()'s, but "all" leaves out the structure's debug view (grid.occupancy: read
-        after the frame, render() only; asked by name, it is an error)."""
+        after the frame, render() only; asked by name, it is an error). A request refused (the
+        project's errors) is raised after the frames before it are yielded."""
         from .frame.loop import FrameLoop
 
         check_scene_argument(scene, "frames()")  # here, not at the first frame the caller pulls

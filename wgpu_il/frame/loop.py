@@ -39,7 +39,7 @@ import wgpu
 
 from ..core.arguments import buffer_request, frames_in_flight, prepared_pair, read_image_flag, request_pair
 from ..core.threads import serialized
-from ..errors import SceneError, SettingsError
+from ..errors import SceneError, SettingsError, WgpuIlError
 from ..gpu import resources as g
 from ..passes.base import temporal_on
 from ..passes.direct_traced import DirectTracedPass
@@ -411,10 +411,18 @@ class FrameLoop:
             # collect of one of them frees no slot, and the next submit found the ring full
             while self.ready or len(self.pending) >= self.depth:
                 yield self.collect()
-            request = next(requests, _END)
-            if request is _END:
-                break
-            self.submit(scene, request)
+            try:
+                request = next(requests, _END)
+                if request is _END:
+                    break
+                self.submit(scene, request)
+            except WgpuIlError:
+                # a bad request (or scene edit) refused: the frames in flight before it were
+                # right, and are given before the error (they were rendered, then lost: with
+                # 3 in flight, a sequence's last two good frames before it)
+                while self.pending or self.ready:
+                    yield self.collect()
+                raise
         while self.pending or self.ready:
             yield self.collect()
 
