@@ -464,3 +464,39 @@ def test_every_python_block_of_the_docs_runs(gpu, tmp_path, monkeypatch):
     result = namespace["result"]
     assert (result.total, result.done, result.skipped, result.failed, result.errors) == (1, 1, 0, 0, [])
     assert (tmp_path / "cornell-set" / "manifest.jsonl").is_file()
+
+
+def _constant(name: str):
+    """The value of the module constant the docs write as `NAME` or `module.path.NAME`: the
+    one module of wgpu_il that assigns it at its top (None when none or several do)."""
+    import importlib
+
+    *path, name = name.split(".")
+    if path:
+        return getattr(importlib.import_module(".".join(["wgpu_il", *path])), name, None)
+    owners = [p for p in (ROOT / "wgpu_il").rglob("*.py")
+              if re.search(rf"^{name}\b(?:\s*:[^=\n]*)?\s*=|^(?:\w+, )+{name}\b.*=",
+                           p.read_text(encoding="utf-8"), re.M)]
+    if len(owners) != 1:
+        return None
+    module = ".".join(owners[0].relative_to(ROOT).with_suffix("").parts)
+    return getattr(importlib.import_module(module), name, None)
+
+
+def test_a_constants_value_the_docs_quote_is_its_value():
+    """`NAME` = 64, `NAME` (4,096 ...) and 1,000,000 jobs (`NAME` ...) in the README and docs/:
+    the module constant has that value (a changed constant left its old number in the text)."""
+    number = r"(-?\d[\d,]*(?:\.\d+)?)(?![\d.])"
+    name = r"`((?:[a-z_]+\.)*[A-Z][A-Z0-9_]+)`"
+    forms = [rf"{name}(?: = | \(){number}", rf"{number} [a-z]+ \({name}"]
+    quoted, wrong = 0, []
+    for doc in DOCS:
+        text = " ".join(doc.read_text(encoding="utf-8").split())
+        for i, form in enumerate(forms):
+            for m in re.finditer(form, text):
+                constant, value = (m.group(1), m.group(2)) if i == 0 else (m.group(2), m.group(1))
+                actual = _constant(constant)
+                quoted += 1
+                if not (isinstance(actual, (int, float)) and actual == float(value.replace(",", ""))):
+                    wrong.append((doc.name, m.group(0), actual))
+    assert quoted >= 5 and wrong == []
