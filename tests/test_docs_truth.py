@@ -23,6 +23,20 @@ def test_every_python_file_the_docs_name_exists():
     assert {(doc, m) for doc, m in named if Path(m).name not in present} == set()
 
 
+def test_every_file_path_the_docs_name_is_that_path():
+    """The check above matches names only: after the package moved into folders by role, a
+    `wgpu_il/messages.py` (now core/messages.py) would pass it. A path with a folder names a
+    file at that path from the repository, wgpu_il/, wgsl/ or one of the package's folders
+    (a table row's `structures/bvh.py` under passes/)."""
+    bases = [ROOT, ROOT / "wgpu_il", ROOT / "wgsl",
+             *(p for p in (ROOT / "wgpu_il").iterdir() if p.is_dir())]
+    missing = [(doc.name, m) for doc in DOCS
+               for m in sorted(set(re.findall(r"(?<![\w/.-])((?:[\w-]+/)+[\w-]+\.(?:py|wgsl))\b",
+                                              doc.read_text(encoding="utf-8"))))
+               if not any((base / m).is_file() for base in bases)]
+    assert missing == []
+
+
 def test_the_light_kind_functions_the_architecture_names_are_each_kinds():
     text = (ROOT / "docs" / "ARCHITECTURE.md").read_text(encoding="utf-8")
     section = text.split("## How to add a light kind", 1)[1].split("\n## ", 1)[0]
