@@ -514,3 +514,36 @@ def test_a_constants_value_the_docs_quote_is_its_value():
                 if not (isinstance(actual, (int, float)) and actual == float(value.replace(",", ""))):
                     wrong.append((doc.name, m.group(0), actual))
     assert quoted >= 5 and wrong == []
+
+
+def test_a_settings_default_the_docs_quote_is_its_default():
+    """`il="hybrid"`, the default; `lightmap_buckets` (default 4); (`bounce2_grid`, 32) in the
+    README and docs/: RenderSettings' default (for a field whose default is None, resolved
+    later, the value its help names as the default: `shadow_map_size`: 1024)."""
+    import dataclasses
+
+    from wgpu_il.settings import RenderSettings, field
+
+    defaults = {f.name: getattr(RenderSettings(), f.name) for f in dataclasses.fields(RenderSettings)}
+    forms = (r'`(\w+)="([^"`]+)"`[,;]? \(?(?:the )?default\b',
+             r"`(\w+)` \((?:default|by default) (-?\d[\d,.]*)(?![\d.])",
+             r"`(\w+)`[:,] (-?\d[\d,.]*)\)")
+    quoted, wrong = 0, []
+    for doc in DOCS:
+        text = " ".join(doc.read_text(encoding="utf-8").split())
+        for form in forms:
+            for m in re.finditer(form, text):
+                name, value = m.groups()
+                if name not in defaults:
+                    continue
+                quoted += 1
+                default = defaults[name]
+                if default is None:
+                    ok = re.search(rf"default:? {re.escape(value)}\b", field(name).metadata["help"] or "")
+                elif isinstance(default, str):
+                    ok = default == value
+                else:
+                    ok = float(value.replace(",", "")) == default
+                if not ok:
+                    wrong.append((doc.name, m.group(0), default))
+    assert quoted >= 8 and wrong == []
