@@ -23,6 +23,20 @@ def test_every_python_file_the_docs_name_exists():
     assert {(doc, m) for doc, m in named if Path(m).name not in present} == set()
 
 
+def test_every_file_path_the_docs_name_is_that_path():
+    """The check above matches names only: after the package moved into folders by role, a
+    `wgpu_il/messages.py` (now core/messages.py) would pass it. A path with a folder names a
+    file at that path from the repository, wgpu_il/, wgsl/ or one of the package's folders
+    (a table row's `structures/bvh.py` under passes/)."""
+    bases = [ROOT, ROOT / "wgpu_il", ROOT / "wgsl",
+             *(p for p in (ROOT / "wgpu_il").iterdir() if p.is_dir())]
+    missing = [(doc.name, m) for doc in DOCS
+               for m in sorted(set(re.findall(r"(?<![\w/.-])((?:[\w-]+/)+[\w-]+\.(?:py|wgsl))\b",
+                                              doc.read_text(encoding="utf-8"))))
+               if not any((base / m).is_file() for base in bases)]
+    assert missing == []
+
+
 def test_the_light_kind_functions_the_architecture_names_are_each_kinds():
     text = (ROOT / "docs" / "ARCHITECTURE.md").read_text(encoding="utf-8")
     section = text.split("## How to add a light kind", 1)[1].split("\n## ", 1)[0]
@@ -464,3 +478,72 @@ def test_every_python_block_of_the_docs_runs(gpu, tmp_path, monkeypatch):
     result = namespace["result"]
     assert (result.total, result.done, result.skipped, result.failed, result.errors) == (1, 1, 0, 0, [])
     assert (tmp_path / "cornell-set" / "manifest.jsonl").is_file()
+
+
+def _constant(name: str):
+    """The value of the module constant the docs write as `NAME` or `module.path.NAME`: the
+    one module of wgpu_il that assigns it at its top (None when none or several do)."""
+    import importlib
+
+    *path, name = name.split(".")
+    if path:
+        return getattr(importlib.import_module(".".join(["wgpu_il", *path])), name, None)
+    owners = [p for p in (ROOT / "wgpu_il").rglob("*.py")
+              if re.search(rf"^{name}\b(?:\s*:[^=\n]*)?\s*=|^(?:\w+, )+{name}\b.*=",
+                           p.read_text(encoding="utf-8"), re.M)]
+    if len(owners) != 1:
+        return None
+    module = ".".join(owners[0].relative_to(ROOT).with_suffix("").parts)
+    return getattr(importlib.import_module(module), name, None)
+
+
+def test_a_constants_value_the_docs_quote_is_its_value():
+    """`NAME` = 64, `NAME` (4,096 ...) and 1,000,000 jobs (`NAME` ...) in the README and docs/:
+    the module constant has that value (a changed constant left its old number in the text)."""
+    number = r"(-?\d[\d,]*(?:\.\d+)?)(?![\d.])"
+    name = r"`((?:[a-z_]+\.)*[A-Z][A-Z0-9_]+)`"
+    forms = [rf"{name}(?: = | \(){number}", rf"{number} [a-z]+ \({name}"]
+    quoted, wrong = 0, []
+    for doc in DOCS:
+        text = " ".join(doc.read_text(encoding="utf-8").split())
+        for i, form in enumerate(forms):
+            for m in re.finditer(form, text):
+                constant, value = (m.group(1), m.group(2)) if i == 0 else (m.group(2), m.group(1))
+                actual = _constant(constant)
+                quoted += 1
+                if not (isinstance(actual, (int, float)) and actual == float(value.replace(",", ""))):
+                    wrong.append((doc.name, m.group(0), actual))
+    assert quoted >= 5 and wrong == []
+
+
+def test_a_settings_default_the_docs_quote_is_its_default():
+    """`il="hybrid"`, the default; `lightmap_buckets` (default 4); (`bounce2_grid`, 32) in the
+    README and docs/: RenderSettings' default (for a field whose default is None, resolved
+    later, the value its help names as the default: `shadow_map_size`: 1024)."""
+    import dataclasses
+
+    from wgpu_il.settings import RenderSettings, field
+
+    defaults = {f.name: getattr(RenderSettings(), f.name) for f in dataclasses.fields(RenderSettings)}
+    forms = (r'`(\w+)="([^"`]+)"`[,;]? \(?(?:the )?default\b',
+             r"`(\w+)` \((?:default|by default) (-?\d[\d,.]*)(?![\d.])",
+             r"`(\w+)`[:,] (-?\d[\d,.]*)\)")
+    quoted, wrong = 0, []
+    for doc in DOCS:
+        text = " ".join(doc.read_text(encoding="utf-8").split())
+        for form in forms:
+            for m in re.finditer(form, text):
+                name, value = m.groups()
+                if name not in defaults:
+                    continue
+                quoted += 1
+                default = defaults[name]
+                if default is None:
+                    ok = re.search(rf"default:? {re.escape(value)}\b", field(name).metadata["help"] or "")
+                elif isinstance(default, str):
+                    ok = default == value
+                else:
+                    ok = float(value.replace(",", "")) == default
+                if not ok:
+                    wrong.append((doc.name, m.group(0), default))
+    assert quoted >= 8 and wrong == []
