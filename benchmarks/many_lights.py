@@ -15,7 +15,8 @@ be: each IL light costs about a single-light frame. The frame CPU ms are Frame.c
 thread's CPU time (`--clock thread`, the default; `wall` as the loop takes it): on lavapipe the
 frames in flight run on the same cores, and on a shared host other jobs, and wall time counts
 their preemption of the recording. Pipelined: frames through FrameLoop; isolated: nothing
-submitted (as benchmarks/frame_cpu_parts.py --isolated), the frame's own CPU work. The first
+submitted (as benchmarks/frame_cpu_parts.py --isolated), the frame's own CPU work; "one light
+moving": the same with scene.lights[-2] (a spot) moved before every frame. The first
 frame and render() are wall time, with this thread's CPU time in brackets (lavapipe's threads,
 the GPU's work, not counted). `--profile N`: a cProfile of the isolated frames at N lights,
 top entries by own and cumulative time. `--tree` imports wgpu_il from another source tree (`git archive REV wgpu_il
@@ -119,18 +120,22 @@ def measure(scene_name, n, size, settings, frames, renders, tmp):
         loop = FrameLoop(r, depth=3, read_image=False, recover="flag")
         cpu = [f.cpu_ms for f in loop.run(scene, [None] * frames)]
         isolated = isolated_cpu(r, scene, frames)
+        # one light moving every frame, the rest still (an animated lamp among many)
+        moving = isolated_cpu(r, scene, frames, moving=scene.lights[-2]) if n > 1 else [math.nan]
     return {"lights": n, "light_views": views, "load_ms": min(loads),
             "first_frame_ms": first_ms, "first_frame_thread_ms": first_thread_ms,
             "render_ms": statistics.median(walls), "render_thread_ms": statistics.median(threads),
             "frame_cpu_ms": statistics.median(cpu[3:] or cpu),
-            "isolated_cpu_ms": statistics.median(isolated)}
+            "isolated_cpu_ms": statistics.median(isolated),
+            "moving_cpu_ms": statistics.median(moving)}
 
 
-def isolated_cpu(r, scene, frames, profiler=None):
+def isolated_cpu(r, scene, frames, profiler=None, moving=None):
     """Frame.cpu_ms of `frames` frames of the pipelined loop with nothing submitted or mapped
     (as benchmarks/frame_cpu_parts.py --isolated): no frame runs on lavapipe, on the same two
     cores, while the next is recorded, so this is the frame's own CPU work. The frames it
-    records are never run: the last measurement of a renderer."""
+    records are never run: the last measurement of a renderer. `moving`: a light of the scene
+    (one with a position) moved by ±0.1 mm before every frame."""
     try:
         from wgpu_il.frame import loop as frameloop
     except ImportError:
@@ -144,6 +149,8 @@ def isolated_cpu(r, scene, frames, profiler=None):
         for i in range(frames + 2):
             if profiler is not None and i == 2:
                 profiler.enable()
+            if moving is not None:
+                moving.position[0] += 1e-4 if i % 2 else -1e-4
             out.append(loop.submit(scene).cpu_ms)
             loop.pending.clear()
     finally:
@@ -213,15 +220,16 @@ def main(argv=None):
             print(profile(a.scene, a.profile, size, settings, a.profile_frames, a.top), flush=True)
             return
         print("| lights | views | glTF load ms | first frame ms (thread) | render() ms (thread) "
-              "| frame CPU ms, pipelined | frame CPU ms, isolated |")
-        print("|---:|---:|---:|---:|---:|---:|---:|", flush=True)
+              "| frame CPU ms, pipelined | frame CPU ms, isolated | isolated, one light moving |")
+        print("|---:|---:|---:|---:|---:|---:|---:|---:|", flush=True)
         for n in (int(v) for v in a.counts.split(",")):
             row = measure(a.scene, n, size, settings, a.frames, a.renders, tmp)
             rows.append(row)
             print(f"| {n} | {row['light_views']} | {row['load_ms']:.1f} | "
                   f"{row['first_frame_ms']:.0f} ({row['first_frame_thread_ms']:.0f}) | "
                   f"{row['render_ms']:.1f} ({row['render_thread_ms']:.1f}) | "
-                  f"{row['frame_cpu_ms']:.2f} | {row['isolated_cpu_ms']:.2f} |", flush=True)
+                  f"{row['frame_cpu_ms']:.2f} | {row['isolated_cpu_ms']:.2f} | "
+                  f"{row['moving_cpu_ms']:.2f} |", flush=True)
     if a.json:
         with open(a.json, "w") as f:
             json.dump({"settings": settings, "size": a.size, "scene": a.scene,

@@ -427,6 +427,49 @@ def test_view_contexts_of_the_last_frames_views_are_made_as_before():
     assert {c.trace_thinning for c in frames[7]} != {1} and {c.trace_thinning for c in frames[8]} == {1}
 
 
+def test_view_contexts_of_lights_moving_are_made_as_before():
+    """A frame of the same lights, one or two of them moved or dimmed (new views: ViewContexts
+    follows them, its kept dicts given the moved views' projections and every view's trace
+    thinning anew): every context is what FrameContext.copies made before, field for field, from
+    the first frame on; a light added, or another order, makes them afresh."""
+    from wgpu_il.settings import RenderSettings
+
+    settings = RenderSettings(max_il_lights=4, max_shadowed_lights=4, il="hybrid",
+                              shadows="grid", trace_budget="shared")
+    lights = _lights(9)
+    plan, views, light_views = _plan_and_views(lights, settings)
+    shared = dict(settings=settings, scene=object(), gpu_scene=object())
+    made, thinnings, others_rethinned = set(), [], False
+    for i in range(12):
+        moving = lights[1 + i % 3]  # an IL light, a shadowed one, one of neither, in turn
+        if hasattr(moving, "position"):
+            moving.position[0] += 0.01
+        moving.intensity *= 8.0 if i % 2 else 0.125  # its power: every traced view's thinning
+        if i == 7:
+            lights[0].position[2] -= 0.01  # view 0's light too (its context is the frame's)
+        v = light_views()
+        offsets = [256 * (k + 1) for k in range(len(v))]
+        ctx = _frame_context(**shared)
+        got = plan.view_contexts(ctx, v, offsets)
+        _same_contexts(got, _copied_as_before(ctx, v, offsets, plan))
+        made.add(id(plan._contexts["last"]))
+        thinning = tuple(c.trace_thinning for c in got)
+        if thinnings:  # a view of a light that did not move, thinned anew by the others' power
+            others_rethinned |= any(a != b and c.light is not moving  # (view 0's is ctx's)
+                                    for a, b, c in zip(thinning[1:], thinnings[-1][1:], got[1:]))
+        thinnings.append(thinning)
+    assert len(made) == 1, "the same lights moving: one ViewContexts followed them"
+    assert others_rethinned, "a still light's view thinned anew as the others' powers moved"
+    # and a light added: not followed (the plan of other lights is another plan: the same plan
+    # given a view list of another length, as a kind's views would be, makes them afresh)
+    v = light_views()
+    ctx = _frame_context(**shared)
+    shorter, offsets = v[:-1], [256 * (k + 1) for k in range(len(v) - 1)]
+    got = plan.view_contexts(ctx, shorter, offsets)
+    _same_contexts(got, _copied_as_before(ctx, shorter, offsets, plan))
+    assert id(plan._contexts["last"]) not in made
+
+
 def _light_view_passes_as_before(renderer, contexts) -> list:
     """lights.loop.light_view_passes as it was: a walk over every view for each of its sets."""
     from wgpu_il.lights.loop import light_sum_pass

@@ -102,7 +102,8 @@ class LightPlan:
             return [ctx]
         flags = self._view_flags(views)
         made = self._contexts.get("last")
-        if made is None or not made.fits(views, view_offsets, flags, ctx.settings):
+        if made is None or not (made.fits(views, view_offsets, flags, ctx.settings)
+                                or made.follows(views, view_offsets, flags, ctx.settings)):
             made = self._contexts["last"] = ViewContexts(views, view_offsets, flags, ctx.settings)
         ctx.trace_thinning = made.thinning[0]
         return [ctx] + made.copies(ctx)
@@ -199,14 +200,15 @@ class ViewContexts:
     dict merge of ~30 fields and the changes' dicts cost ~3.6 ms of every frame of 1,500 views
     on lavapipe, a dict copy each ~1.2 ms (benchmarks/results/many-lights-lavapipe-2026-12-18b.md)."""
 
-    __slots__ = ("views", "offsets", "flags", "settings", "thinning", "cls", "keys", "base",
-                 "templates", "seen")
+    __slots__ = ("views", "offsets", "flags", "settings", "traced", "thinning", "cls", "keys",
+                 "base", "templates", "seen")
 
     def __init__(self, views, offsets, flags, settings):
         self.views, self.offsets, self.flags, self.settings = views, list(offsets), flags, settings
         il, shadowed = flags
-        self.thinning = view_thinning(settings, views, [
-            a and b for a, b in zip(il, shadowed)] if shadows_on(settings) else [False] * len(views))
+        self.traced = [a and b for a, b in zip(il, shadowed)] if shadows_on(settings) else [
+            False] * len(views)  # the views whose blocked IL is traced (view_thinning)
+        self.thinning = view_thinning(settings, views, self.traced)
         self.cls = self.keys = self.base = self.templates = None
         self.seen = False  # a frame of these views was made (copies)
 
@@ -215,6 +217,35 @@ class ViewContexts:
         while no light changed), slots, flags and settings."""
         return (views is self.views and flags is self.flags and settings is self.settings
                 and offsets == self.offsets)
+
+    def follows(self, views, offsets, flags, settings) -> bool:
+        """`views` are these views' lights and kinds in order, at the same slots with the same
+        flags and settings, some of them with other values (a light moved, dimmed: a new list
+        from ViewUniforms, the same light and kind objects, another projection or power): the
+        kept templates take those views' own fields anew (`VIEW_FIELDS`: the light, its kind,
+        its projection and the trace thinning, which the views' powers decide; the offset, index
+        and flags are the same), and True. False for anything else (a light added, removed,
+        reordered, of another kind): made anew. Why: a frame of 1,000 lights with one moving
+        made every view's context anew, ~4 ms of ~15 on lavapipe
+        (benchmarks/results/many-lights-lavapipe-2026-12-18c.md). The templates are kept from
+        the second frame of these lights on (copies), moving or not."""
+        old, templates = self.views, self.templates
+        if (flags is not self.flags or settings is not self.settings or len(views) != len(old)
+                or offsets != self.offsets):
+            return False
+        moved = [i for i in range(1, len(views))
+                 if views[i][2] is not old[i][2] or views[i][4] is not old[i][4]]
+        if any(views[i][0] is not old[i][0] or views[i][1] is not old[i][1]
+               for i in range(len(views))):
+            return False
+        thinning = view_thinning(settings, views, self.traced)
+        if templates is not None:
+            rethinned = (i for i in range(1, len(views)) if thinning[i] != self.thinning[i])
+            for i in set(moved).union(rethinned):
+                template = templates[i - 1]
+                template["projection"], template["trace_thinning"] = views[i][2], thinning[i]
+        self.views, self.thinning = views, thinning
+        return True
 
     def changes(self) -> list:
         il, shadowed = self.flags
