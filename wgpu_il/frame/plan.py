@@ -233,17 +233,14 @@ class ViewContexts:
         if (flags is not self.flags or settings is not self.settings or len(views) != len(old)
                 or offsets != self.offsets):
             return False
-        moved = [i for i in range(1, len(views))
-                 if views[i][2] is not old[i][2] or views[i][4] is not old[i][4]]
-        if any(views[i][0] is not old[i][0] or views[i][1] is not old[i][1]
-               for i in range(len(views))):
+        if any(new[0] is not was[0] or new[1] is not was[1] for new, was in zip(views, old)):
             return False
         thinning = view_thinning(settings, views, self.traced)
-        if templates is not None:
-            rethinned = (i for i in range(1, len(views)) if thinning[i] != self.thinning[i])
-            for i in set(moved).union(rethinned):
-                template = templates[i - 1]
-                template["projection"], template["trace_thinning"] = views[i][2], thinning[i]
+        if templates is not None:  # (a power changed: only through the thinning, compared)
+            for i in range(1, len(views)):
+                if views[i][2] is not old[i][2] or thinning[i] != self.thinning[i]:
+                    template = templates[i - 1]
+                    template["projection"], template["trace_thinning"] = views[i][2], thinning[i]
         self.views, self.thinning = views, thinning
         return True
 
