@@ -214,18 +214,25 @@ def wavefront_spp(spp: int, pixels: int) -> int:
     return n * n
 
 
-def wavefront_count(spp: int, pixels: int, lights: int = 1) -> int:
-    """The wavefronts a reference of `spp` samples a pixel traces over `lights` lights (spp
-    rounded up to two halves of whole wavefronts), checked to fit in one seed's SEED_STRIDE:
-    `--spp 1000000000000` was taken, with an ETA of centuries and repeated samples."""
+def wavefront_halves(spp: int, pixels: int, lights: int = 1) -> tuple[int, int]:
+    """(samples a pixel in one wavefront, wavefronts in each of the two halves) of a reference
+    of `spp` samples a pixel (rounded up to 2·per_half·chunk), checked to fit over `lights`
+    lights in one seed's SEED_STRIDE: `--spp 1000000000000` was taken, with an ETA of centuries
+    and repeated samples."""
     chunk = wavefront_spp(spp, pixels)
-    count = 2 * -(-spp // (2 * chunk)) * lights
+    per_half = -(-spp // (2 * chunk))
+    count = 2 * per_half * lights
     if count >= SEED_STRIDE:
         most = (SEED_STRIDE - 1) // (2 * lights) * 2 * chunk
         raise ReferenceDataError(f"spp {spp:,} at {pixels:,} pixels and {lights} light(s) is "
                                  f"{count:,} wavefronts, more than the {SEED_STRIDE - 1:,} the "
                                  f"seeds keep apart: give at most {most:,} spp")
-    return count
+    return chunk, per_half
+
+
+def wavefront_count(spp: int, pixels: int, lights: int = 1) -> int:
+    """The wavefronts a reference of `spp` samples a pixel traces over `lights` lights."""
+    return 2 * wavefront_halves(spp, pixels, lights)[1] * lights
 
 
 def _trace(mi, dr, scene_mi, camera, width, height, max_depth, spp, seed, hide_emitters=True):
@@ -293,7 +300,7 @@ def render_reference(scene: Scene, width: int = DEFAULT_SIZE[0], height: int = D
                                  "noisy)")
     if camera is None or not lights:
         raise ReferenceDataError(f"scene {scene.name!r} needs a camera and a light for a reference")
-    wavefront_count(spp, width * height, len(lights))  # before Mitsuba is imported
+    chunk, per_half = wavefront_halves(spp, width * height, len(lights))  # before Mitsuba
     mi = import_mitsuba(variant)
     import drjit as dr  # after import_mitsuba, whose ImportError names the extra
     t0 = time.perf_counter()
@@ -314,9 +321,7 @@ def render_reference(scene: Scene, width: int = DEFAULT_SIZE[0], height: int = D
         direct_lights.append(direct)
     direct = np.sum(direct_lights, axis=0)
 
-    chunk = wavefront_spp(spp, width * height)
-    per_half = -(-spp // (2 * chunk))  # wavefronts per half: spp rounds up to 2·per_half·chunk
-    spp = 2 * per_half * chunk if indirect else 0
+    spp = 2 * per_half * chunk if indirect else 0  # spp rounded up to whole wavefronts
     halves = [np.zeros((height, width, 3)), np.zeros((height, width, 3))]
     wavefronts = 2 * per_half if indirect else 0
     for index, (scene_mi, light_direct) in enumerate(zip(scenes_mi, direct_lights)):
@@ -390,7 +395,7 @@ def render_emitter_reference(scene: Scene, width: int, height: int, spp: int, se
     pixel (rounded up to whole wavefronts, two halves)."""
     from .mitsuba_scene import import_mitsuba, mitsuba_scene
 
-    wavefront_count(spp, width * height)  # before Mitsuba is imported
+    chunk, per_half = wavefront_halves(spp, width * height)  # before Mitsuba is imported
     mi = import_mitsuba(variant)
     import drjit as dr  # after import_mitsuba, whose ImportError names the extra
     t0 = time.perf_counter()
@@ -398,8 +403,6 @@ def render_emitter_reference(scene: Scene, width: int, height: int, spp: int, se
     scene_mi = mitsuba_scene(mi, scene, emitters=True)
     mesh, normal, position, _ = _primary(mi, scene_mi, scene, camera, width, height)
     seen = _trace(mi, dr, scene_mi, camera, width, height, 1, 1, seed, hide_emitters=False)
-    chunk = wavefront_spp(spp, width * height)
-    per_half = -(-spp // (2 * chunk))
     spp = 2 * per_half * chunk
     halves = [np.zeros((height, width, 3)), np.zeros((height, width, 3))]
     for k in range(2 * per_half):
