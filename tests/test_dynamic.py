@@ -756,3 +756,84 @@ def test_a_shorter_sequence_over_a_longer_one_names_the_older_frames(tmp_path, c
     assert sorted(p.name for p in (tmp_path / "f").iterdir()) == [f"{i:04d}.png" for i in range(4)]
     code, _, err = run_animate(capsys, "cornell", "-o", pattern, "--frames", "4", *TINY)
     assert code == 0 and "warning" not in err, err
+
+
+# ----------------------------------------------------------------------------- frame times
+
+
+def _mover_at(scene, t, loop):
+    scene.evaluate(t, "move", loop)
+    return tuple(np.round(scene.mesh("mover").transform[:3, 3], 9))
+
+
+def test_a_loop_is_seamless_and_a_sequence_ends_on_the_end_pose(tmp_path):
+    """`animate --loop` over 'move' (2 s, mover 0 → (2, 0, 0) → (2, 4, 0)) at 2 fps wrote
+    t = 0, 0.5, ..., 2.0: the last frame, at the end, is the first pose again under the loop's
+    wrap, so a looping GIF showed frame 0 twice at its seam. One loop is t = i·T/N now, N =
+    round(T·fps); without --loop the last frame is the end pose, also where the span is no
+    whole number of frames (from 0.25 s: 0.25 ... 1.75 s stopped short of it)."""
+    from wgpu_il.output.timeline import plan_timeline
+    from wgpu_il.scenes.animation import Animation, Channel, Node, Sampler
+
+    scene = load_scene(_write_animated_gltf(tmp_path / "anim.gltf"))
+    move = scene.animation("move")
+
+    def plan(fps, start=0.0, loop=False, frames=None, animation=move, on=scene):
+        return plan_timeline(on, frames, fps, start, animation, loop, False)
+
+    loop = plan(2.0, loop=True)
+    assert loop.times() == [0.0, 0.5, 1.0, 1.5]
+    poses = [_mover_at(scene, t, True) for t in loop.times()]
+    assert poses == [(0, 0, 0), (1, 0, 0), (2, 0, 0), (2, 2, 0)]  # four poses, none twice
+    assert _mover_at(scene, loop.time(loop.frames), True) == poses[0]  # the seam: frame 0 next
+    assert plan(2.2, loop=True).times() == [0.0, 0.5, 1.0, 1.5]  # 4.4 frames: 4 of T/4
+    assert plan(2.0, start=0.75, loop=True).times() == [0.75, 1.25, 1.75, 2.25]  # wraps to 0.25
+    assert plan(2.0, loop=True, frames=6).times() == [0.0, 0.5, 1.0, 1.5, 2.0, 2.5]  # --frames
+
+    still = plan(2.0)
+    assert still.times() == [0.0, 0.5, 1.0, 1.5, 2.0]
+    assert _mover_at(scene, still.times()[-1], False) == (2, 4, 0)  # the end pose, last
+    late = plan(2.0, start=0.25)
+    assert late.times() == [0.25, 0.75, 1.25, 1.75, 2.25]
+    assert _mover_at(scene, late.times()[-2], False) == (2, 3, 0)
+    assert _mover_at(scene, late.times()[-1], False) == (2, 4, 0)
+
+    # a float32 key "0.1" (0.100000001 s) at 10 fps: t = 0.1 is at it (the sampler reads times
+    # at the keys' precision), so 2 frames, not a third of the same end pose; a loop keyed from
+    # 1/24 s starts there, not at the default 0 (which wraps to a frame before the end)
+    tiny = load_scene(_write_animated_gltf(tmp_path / "tiny.gltf"))
+    tiny.nodes = [Node("n", meshes=[tiny.meshes[0]])]
+    tiny.animations = [Animation("a", [Channel(0, "translation", Sampler(
+        [0.0, float(np.float32(0.1))], [[0, 0, 0], [1, 0, 0]]))]),
+        Animation("b", [Channel(0, "scale", Sampler([1 / 24, 2.0], [[1, 1, 1], [2, 2, 2]]))])]
+    assert plan(10.0, animation=tiny.animations[0], on=tiny).times() == [0.0, 0.1]
+    keyed = plan(24.0, loop=True, animation=tiny.animations[1], on=tiny)
+    assert keyed.frames == 47 and keyed.start == 1 / 24
+    assert keyed.time(46) == pytest.approx(2.0 - 1 / 24)
+
+
+def test_animate_loop_renders_one_loop_without_the_first_pose_again(tmp_path, capsys,
+                                                                   monkeypatch):
+    """The command line's frame times and poses: --loop writes t = 0, 0.5, 1, 1.5 (not the
+    wrapped 2.0, the first pose), and without it the last of 5 frames is the end pose."""
+    from wgpu_il.scenes import animation as anim
+
+    path = _write_animated_gltf(tmp_path / "anim.gltf")
+    posed = []
+    evaluate = anim.evaluate
+
+    def recorded(scene, t, animation=None, loop=False):
+        evaluate(scene, t, animation, loop)
+        posed.append((t, tuple(np.round(scene.mesh("mover").transform[:3, 3], 9))))
+
+    monkeypatch.setattr(anim, "evaluate", recorded)
+    for extra, files, last in ((["--loop"], 4, (1.5, (2, 2, 0))), ([], 5, (2.0, (2, 4, 0)))):
+        posed.clear()
+        out = tmp_path / ("loop" if extra else "once")
+        code, _, err = run_animate(capsys, str(path), "-o", str(out / "%02d.npy"), "--fps", "2",
+                                   "--animation", "move", *extra, *TINY)
+        assert code == 0, err
+        assert len(list(out.glob("*.npy"))) == files, extra
+        times = sorted({t for t, _ in posed})
+        assert times == [0.5 * i for i in range(files)], (extra, posed)
+        assert max(posed) == last, extra

@@ -9,7 +9,7 @@ from ..core.limits import check_render_memory, check_scene_for_gpu
 from ..core.messages import note, report
 from ..core.numeric import check_animate_options, check_render_options
 from ..errors import SettingsError
-from ..output.animate import DEFAULT_FRAMES
+from ..output.timeline import DEFAULT_FRAMES
 from ..output.writers import DEFAULT_QUALITY
 from .common import load_scene_from_args, run_alone
 from .options import add_render_options, builtin_scene_names, output_path, settings_from_args
@@ -29,18 +29,23 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
                    help="out.mp4 (needs imageio-ffmpeg), out.gif, or numbered frames such as "
                         "frames/%%04d.png (sRGB) or frames/%%04d.exr (linear radiance)")
     p.add_argument("--frames", type=int,
-                   help=f"number of frames (default: the animation's length from --start at "
-                        f"--fps, or {DEFAULT_FRAMES} without animations, with ones of one key time, "
-                        "or with --loop, --orbit or --light-sweep from a --start past its end)")
+                   help=f"number of frames (default: the animation from --start to its end "
+                        f"at --fps, the last frame its end pose; with --loop one loop of it, "
+                        f"round(length × fps) frames that loop seamlessly; or {DEFAULT_FRAMES} "
+                        "without animations, with ones of one key time, or with --orbit or "
+                        "--light-sweep from a --start past its end)")
     p.add_argument("--fps", type=float, default=24.0,
                    help="frames per second: of the video, and the animation time step 1/FPS "
-                        "(default %(default)s; a GIF's delays are 10 ms steps, so it plays at "
-                        "the nearest such rate: 24 as 25)")
+                        "(with --loop and no --frames: the loop's length over its whole number "
+                        "of frames; default %(default)s; a GIF's delays are 10 ms steps, so it "
+                        "plays at the nearest such rate: 24 as 25)")
     p.add_argument("--start", type=float, default=0.0,
-                   help="animation time of the first frame, seconds (default %(default)s)")
+                   help="animation time of the first frame, seconds (default %(default)s; with "
+                        "--loop, the first key time where it is later)")
     p.add_argument("--loop", action="store_true",
                    help="wrap animation time over the animation's length instead of holding the "
-                        "last pose")
+                        "last pose; without --frames, write one loop: N frames at t = start + "
+                        "i × length/N, i = 0..N-1, so the first pose is not repeated at the seam")
     p.add_argument("--animation", metavar="NAME|INDEX",
                    help="play only this glTF animation, by name or index (default: all of them "
                         "at once)")

@@ -1,7 +1,9 @@
 """`wgpu-il animate` (its options: wgpu_il/cli/animate.py): render a sequence of frames to a video
 (mp4, gif) or numbered images.
 
-What moves, per frame i of N at time t = start + i / fps:
+What moves, per frame i of N at animation time t (output/timeline.py: t = start + i / fps, the
+last frame of an animation at or past its end, the end pose; with --loop and no --frames, one
+seamless loop of length T at t = start + i·T/N, no frame repeated at the seam):
 - glTF animations (`Scene.animations`, all at once or `--animation NAME`), sampled at t;
 - `--orbit`: the camera circles the vertical axis through the point it looks at (nearest the
   scene's centre along its view ray), `--orbit-degrees` over the N frames (360: a seamless loop);
@@ -45,9 +47,9 @@ from . import files as io
 
 # The writers (staged temporaries, verified, renamed into place; interrupted runs keep their
 # frames under a distinct name) live in output/writers.py; open_output stays importable from here.
+from .timeline import DEFAULT_FRAMES, plan_timeline  # noqa: F401  (DEFAULT_FRAMES: importable here too)
 from .writers import DEFAULT_QUALITY, INSTALL_HINT, check_plan, open_output
 
-DEFAULT_FRAMES = 48  # without an animation to set the length: 2 s at 24 fps
 #: frames recorded ahead of the one being written (each image's read-back is mapped while the
 #: GPU renders the next ones)
 FRAMES_IN_FLIGHT = 2
@@ -145,19 +147,18 @@ def render_sequence(scene, output: str, renderer, frames: int | None = None, fps
                     camera=None, light=None) -> SequenceResult:
     """Render `frames` frames of `scene` into `output` (see the module docstring).
 
-    `frames` None: enough to play the animation(s) from `start` to their end at `fps` (or
+    `frames` None: enough to play the animation(s) from `start` to their end at `fps`, the
+    last frame showing the end pose; with `loop`, one loop of them, seamless (output/timeline.py);
     DEFAULT_FRAMES without animations or with animations of one key time, or from a `start` at
-    or past their end while something else moves: `loop`, `orbit`, `light_sweep`; with nothing
-    moving that is a SettingsError).
+    or past their end while `orbit` or `light_sweep` moves something (with nothing moving
+    that is a SettingsError).
     `camera` / `light` override the scene's (they still orbit and sweep); `camera` may name one
     of the scene's cameras (a name or an index), which follows its animated node. On KeyboardInterrupt
     the output is left as the module docstring says and a KeyboardInterrupt is raised again,
     its message saying what was kept."""
     from ..core.arguments import check_scene_argument
-    from ..core.limits import MAX_FRAMES, check_frame_plan
     from ..renderer import Renderer
-    from ..scenes.animation import animation_option, find_animation
-    from ..scenes.animation import duration as anim_duration
+    from ..scenes.animation import animation_option
     from ..scenes.cameras import camera_argument
     from ..scenes.load import require_camera_and_light
 
@@ -179,27 +180,15 @@ def render_sequence(scene, output: str, renderer, frames: int | None = None, fps
     # whole number that is no animation's name is its index (as `wgpu-il view` reads it)
     animation = animation_option(scene, animation)
     animated = bool(scene.animations)
-    if frames is None:
-        end = anim_duration(scene, animation) if animated else 0.0
-        span = (end - start) * fps
-        if end > start and span > MAX_FRAMES:
-            check_frame_plan(math.ceil(min(span, 1e300)), fps, f"the animation ({end - start:.3g} s)")
-        played = scene.animations if animation is None else [find_animation(scene, animation)]
-        moves = animated and end > min(a.start for a in played)
-        if moves and end <= start and not (loop or orbit or light_sweep):
-            # "the animation's length" from there is none: DEFAULT_FRAMES copies of its last
-            # pose were written without a word (a GIF of one frame, 48 × 40 ms long). Not for
-            # an animation of one key time (a pose, no length of its own): that scene is as
-            # still as one without animations, and DEFAULT_FRAMES of it are what was asked
-            raise SettingsError(
-                f"--start {start:g} s is at or past the end of the animation "
-                f"({end:g} s): every frame would be its last pose; start before {end:g} s, "
-                "add --loop, or give --frames N for that still")
-        frames = (int(math.floor(span + 1e-9)) + 1 if end > start else DEFAULT_FRAMES)
-    if not isinstance(frames, numbers.Integral) or isinstance(frames, bool) or frames < 1:
+    if not (frames is None or isinstance(frames, numbers.Integral)
+            and not isinstance(frames, bool) and frames >= 1):
         raise SettingsError(f"frames must be a positive integer (None: the animations' length), "
                             f"got {frames!r}")
-    frames = int(frames)
+    # how many frames and each one's animation time (output/timeline.py: the end pose last,
+    # or one seamless loop)
+    timeline = plan_timeline(scene, None if frames is None else int(frames), fps, start,
+                             animation, loop, orbit or light_sweep)
+    frames, start = timeline.frames, timeline.start
     writer = open_output(str(output), fps, linear, quality)
     if camera is None or light is None:
         require_camera_and_light(scene)
@@ -217,7 +206,7 @@ def render_sequence(scene, output: str, renderer, frames: int | None = None, fps
     def frame_request(i: int) -> FrameRequest:
         def prepare(scene):  # at the frame's recording (and again if it must be re-rendered)
             if animated:
-                scene.evaluate(start + i / fps, animation, loop)
+                scene.evaluate(timeline.time(i), animation, loop)
             cam, lit = camera or scene.camera, light or scene.light
             if orbit:
                 cam = orbit_camera(cam, centre, math.radians(orbit_degrees) * i / frames)

@@ -11,7 +11,10 @@ next key; LINEAR interpolates translation and scale linearly and rotation by sph
 interpolation along the shorter arc; CUBICSPLINE is the Hermite spline through the keys with
 the file's in/out tangents (scaled by the key interval), rotations normalised afterwards.
 Before the first key a channel holds the first value, after the last the last one (or, with
-`loop=True`, time wraps over the animation's [start, end]). The key a time falls at is found
+`loop=True`, time wraps over the animation's [start, end): the end itself is the next loop's
+start, the first pose, as t = start + duration is. A sequence of one loop samples [start, end)
+(`animate --loop`: output/timeline.py); the end pose is loop=False's, or the viewer's at the
+end of its slider, viewer/playback.py). The key a time falls at is found
 at float32 precision, as the file stores key times (t = 0.1 s is at the key "0.1"). Morph-target
 `weights` channels are not supported (morph targets are drawn at their default weights, when
 the file is read): they are skipped, with one warning line for the file.
@@ -275,7 +278,7 @@ class Animation:
         return self.end - self.start
 
     def pose(self, t: float, loop: bool = False) -> dict[int, dict[str, np.ndarray]]:
-        """node → {path: value} at time t."""
+        """node → {path: value} at time t (with `loop`, t wrapped onto [start, end))."""
         if loop and self.duration > 0:
             t = self.start + (t - self.start) % self.duration
         out: dict[int, dict[str, np.ndarray]] = {}
