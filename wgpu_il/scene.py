@@ -693,8 +693,8 @@ class Scene:
 
     def evaluate(self, t: float, animation=None, loop: bool = False):
         """Pose the scene at time `t` seconds: animated nodes take their sampled translation,
-        rotation and scale, and meshes, cameras and lights attached to nodes follow.
-        `animation`: a name, an index, an Animation, or None for all animations at once."""
+        rotation and scale, and meshes, cameras and lights attached to nodes follow. `animation`:
+        a name, an index, an Animation, or None for all at once; `loop`: t wraps onto [start, end)."""
         from .scenes.animation import evaluate
 
         evaluate(self, t, animation, loop)
