@@ -76,6 +76,56 @@ def test_gpu_present_shows_the_frame_a_read_back_shows(tmp_path):
         viewer.close()
 
 
+@pytest.mark.gpu
+@pytest.mark.parametrize("frames_in_flight", [1, 2])
+def test_a_gpu_present_screenshot_is_the_frame_on_screen(tmp_path, frames_in_flight):
+    """present="gpu" took its screenshot by rendering a new frame from the camera and lights
+    as they were at the request: a zoom between the draw and the key (events come between
+    draws) was in it, the picture of the next draw, not of the one on screen. The screenshot
+    is the texture blitted: the frame shown, byte for byte, and its own linear radiance."""
+    import dataclasses
+
+    import imageio.v3 as iio
+    import OpenEXR
+    from rendercanvas.offscreen import OffscreenRenderCanvas
+
+    from wgpu_il.renderer import Renderer
+    from wgpu_il.scenes.builtins import make_cornell
+    from wgpu_il.viewer import Viewer
+
+    scene = make_cornell()
+    renderer = Renderer(W, H, **BASE)
+    canvas = OffscreenRenderCanvas(size=(W, H))
+    viewer = Viewer(canvas, scene, renderer=renderer, hud="off", render_scale=1.0,
+                    frames_in_flight=frames_in_flight, present="gpu", screenshot_dir=tmp_path)
+    for _ in range(3):
+        shown = np.asarray(canvas.draw())[..., :3].copy()
+    camera = dataclasses.replace(viewer.camera_ctl.camera())  # the one of the frame shown
+    assert viewer.last_frame.image is None  # blitted, nothing read back
+    viewer.handle_event({"event_type": "wheel", "dx": 0, "dy": -300, "x": W / 2, "y": H / 2,
+                         "modifiers": ()})  # zoomed: the next draw's camera
+    for event in ("key_down", "key_up"):
+        viewer.handle_event({"event_type": event, "key": "p", "modifiers": ()})
+    png, exr = viewer.screenshots
+    np.testing.assert_array_equal(iio.imread(png)[..., :3], shown)
+    with OpenEXR.File(str(exr)) as f:
+        rgb = f.channels()["RGB"].pixels
+    np.testing.assert_array_equal(rgb, renderer.render(scene, camera=camera).color)
+    after = np.asarray(canvas.draw())[..., :3]
+    assert not np.array_equal(after, shown)  # the zoom, in the frames after the key
+    # the textures shown replaced before the key (another caller rendered at another size):
+    # the next frame is read back and saved, the one on screen then
+    renderer.resize(W // 2, H // 2)
+    renderer.render(scene, buffers=())
+    for event in ("key_down", "key_up"):
+        viewer.handle_event({"event_type": event, "key": "p", "modifiers": ()})
+    assert len(viewer.screenshots) == 2 and viewer._screenshot_pending
+    later = np.asarray(canvas.draw())[..., :3]
+    assert len(viewer.screenshots) == 4
+    np.testing.assert_array_equal(iio.imread(viewer.screenshots[2])[..., :3], later)
+    viewer.close()
+
+
 def _load_benchmark():
     spec = importlib.util.spec_from_file_location("viewer_present",
                                                   ROOT / "benchmarks" / "viewer_present.py")

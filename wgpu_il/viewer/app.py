@@ -102,7 +102,8 @@ class Viewer(CameraActions, LightActions, PlaybackActions, ScreenshotActions):
     the next one; "auto", the window's: WINDOW_FRAMES_IN_FLIGHT). `present`: "image" shows
     each frame's display image read back into numpy (`last_image`; the text HUD and the debug
     views always take this path), "gpu" (the window's) blits the renderer's display texture
-    onto the canvas on the GPU for the final view, reading nothing back but for a screenshot.
+    onto the canvas on the GPU for the final view, reading nothing back but for a screenshot
+    (of the frame shown: those textures, read back).
     The scene's glTF animation plays from the start (playback.py): `animation` (a name or
     index; None: all at once), `start` (seconds), `loop` (wrap at the end, else stop there) and
     `play` (False: paused at `start`), as `wgpu-il view --animation/--start/--no-loop/--no-play`.
@@ -171,6 +172,7 @@ class Viewer(CameraActions, LightActions, PlaybackActions, ScreenshotActions):
         self.frames_in_flight = int(frames_in_flight)  # checked: check_viewer_options
         self._loop = None  # the FrameLoop when frames_in_flight > 1
         self._screenshot_pending = False
+        self._shown_textures = None  # (hdr, display) textures the last draw blitted
         self.logical_size = tuple(float(v) for v in self.size)
         self._present = None
         self._imgui = None
@@ -611,7 +613,7 @@ class Viewer(CameraActions, LightActions, PlaybackActions, ScreenshotActions):
         """This frame goes onto the canvas from the display texture, not read back."""
         return (self.present_mode == "gpu" and self._present is not None
                 and self._present.can_present_textures and view == "final"
-                and self.hud != "text" and not self._screenshot_pending)
+                and self.hud != "text")
 
     def real_fps(self) -> float:
         """Frames presented per wall second, over the last second (over the last two frames
@@ -647,15 +649,21 @@ class Viewer(CameraActions, LightActions, PlaybackActions, ScreenshotActions):
         self.last_display = display
         if self._present is not None:
             if display is None:  # present="gpu": the newest frame, straight from the GPU
-                self._present.present_texture(self.renderer.textures.texture("display"))
+                textures = self.renderer.textures
+                self._present.present_texture(textures.texture("display"))
+                # what a screenshot reads back: the shown frame (screenshots._shown_frame). No
+                # image of it in numpy: an older one was shown, and saved, in its place
+                self._shown_textures = (textures.texture("hdr"), textures.texture("display"))
+                self.last_image = None
             else:
                 self._present.present(display)
+                self._shown_textures = None
             if self._imgui is not None:
                 self._imgui.render()
         self.frames += 1
-        if self._screenshot_pending and self._has_picture():
+        if self._screenshot_pending and self.last_frame is not None:
             self._screenshot_pending = False
-            self._save_screenshot()
+            self.request_screenshot()  # of the frame just shown (read back if blitted)
         return display
 
     def _has_picture(self) -> bool:

@@ -74,7 +74,7 @@ BINDINGS = (
     ("- / =", "exposure -/+ 0.5 EV", (("-", None),), "step_exposure", (-1,)),
     ("", "", (("=", None), ("+", None)), "step_exposure", (1,)),
     ("t", "tonemap operator", (("t", False),), "cycle_setting", ("tonemap", 1)),
-    ("p / F12", "screenshot: PNG of the view + EXR of its linear data",
+    ("p / F12", "screenshot of the frame on screen: PNG of the view + EXR of its linear data",
      (("p", False), ("F12", None), ("PrintScreen", None)), "request_screenshot", ()),
     ("Space / Enter", "animation play / pause (in fly mode Space flies up: Enter)",
      ((" ", None), ("Enter", None)), "toggle_play", ()),

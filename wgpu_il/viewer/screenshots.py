@@ -1,7 +1,9 @@
 """The viewer's screenshots (the p / F12 key, the panel's button): the view's display image as
-PNG and its linear data as EXR. A mixin of `app.Viewer` (moved out of app.py, at its line cap),
+PNG and its linear data as EXR, of the frame on the canvas at the request (with present="gpu",
+read back from the textures blitted: `_shown_frame`). A mixin of `app.Viewer` (moved out of app.py, at its line cap),
 which has `last_frame`, `last_view`, `last_image`, `renderer`, `scene`, `camera_ctl`, `lights`,
-`screenshot_dir`, `screenshots`, `_screenshot_pending`, `_has_picture` and `_say`."""
+`screenshot_dir`, `screenshots`, `_screenshot_pending`, `_shown_textures`, `_has_picture` and
+`_say`."""
 
 from __future__ import annotations
 
@@ -16,19 +18,43 @@ class ScreenshotActions:
     """Screenshots of the view shown (see the module docstring)."""
 
     def request_screenshot(self):
-        """Save the last frame now, or the next one if nothing was drawn yet (the key, the
-        panel's button). A failure (a missing or unwritable folder, a full disk) is the HUD's
-        status line, not an exception: raised inside the window's event or draw handler it was
-        a traceback on the terminal (rendercanvas logs it) and the viewer went on anyway."""
+        """Save the frame on screen now (blitted from the GPU: read back for it), or the next one
+        if nothing was drawn yet (the key, the panel's button). A failure (a missing or
+        unwritable folder, a full disk) is the HUD's status line, not an exception: raised
+        inside the window's event or draw handler it was a traceback on the terminal
+        (rendercanvas logs it) and the viewer went on anyway."""
         if self.last_frame is None:
             self._screenshot_pending = True
             return
         if not self._has_picture():  # shown from the GPU (present="gpu"): read it back now
-            frame = self.renderer.render(self.scene, camera=self.camera_ctl.camera(),
-                                         lights=self.lights.frame_lights()[0], buffers=())
+            frame = self._shown_frame()
+            if frame is None:  # its textures were replaced since: the next frame, read back
+                self._screenshot_pending = True
+                return
             self.last_frame, self.last_view = frame, "final"
-            self.last_image = np.ascontiguousarray(frame.image[..., :3], np.uint8)
+            self.last_image = frame.image
         self._save_screenshot()
+
+    def _shown_frame(self):
+        """The frame on the canvas, read back from the textures the last draw blitted (its
+        display image and the HDR radiance it was tonemapped from: the newest frame submitted,
+        which the canvas shows). Not a new render: that was from the camera and lights as they
+        were at the request, so a zoom or a light's move between the draw and the key (events
+        come between draws) was in it, the picture of the next draw. None where the textures
+        were replaced since (a resize or a new setting before the key)."""
+        import dataclasses
+
+        from ..frame.readback import IMAGE
+        from ..gpu import resources as g
+
+        shown = getattr(self, "_shown_textures", None)
+        current = self.renderer.textures.textures
+        if shown is None or any(current.get(n) is not t for n, t in zip(IMAGE, shown)):
+            return None
+        with self.renderer.lock:  # a copy after the frames submitted: it waits for them
+            data = g.read_textures(self.device, dict(zip(IMAGE, shown)))
+        return dataclasses.replace(self.last_frame, color=data["hdr"][..., :3].copy(),
+                                   image=np.ascontiguousarray(data["display"][..., :3]))
 
     def _save_screenshot(self):
         try:
