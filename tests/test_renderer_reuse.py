@@ -203,6 +203,63 @@ def test_a_renderer_used_from_two_threads_renders_each_frame_whole(gpu):
     assert errors == [] and wrong == [], (errors, wrong)
 
 
+@pytest.mark.parametrize("lights", [1, 2])  # the single-light frame's hooks, the light loop's
+def test_a_light_view_hook_that_waits_for_the_renderer_is_an_error_not_a_deadlock(
+        gpu, monkeypatch, lights):
+    """A light-view hook runs inside the frame with the renderer's lock held: one that waited
+    for another thread using the renderer waited for ever (that thread waited for the lock),
+    which the docs only warned of. That thread now raises one WgpuIlError line once the hook
+    has held the lock past HOOK_WAIT_S, the hook goes on and the frame ends; a use of the
+    renderer from inside the hook itself is refused in one line (it began a frame inside the
+    frame being encoded)."""
+    import copy
+    import threading
+
+    from wgpu_il import Renderer
+    from wgpu_il.core import threads
+    from wgpu_il.errors import WgpuIlError
+    from wgpu_il.scenes.builtins import builtin_scene
+
+    monkeypatch.setattr(threads, "HOOK_WAIT_S", 0.3)
+    renderer = Renderer(32, 24, il="kernel", shadows="off", rsm_size=32, kernel=3)
+    scene = builtin_scene("cornell")
+    if lights == 2:
+        scene.lights.append(copy.deepcopy(scene.light))  # a second view: the light loop
+    expected = renderer.render(scene, buffers=()).color
+    errors, waited = [], []
+
+    def other():
+        try:
+            renderer.render(scene, buffers=())
+        except WgpuIlError as e:
+            errors.append(str(e))
+
+    def waits_for_a_thread(encoder, ctx):
+        if waited:
+            return
+        thread = threading.Thread(target=other)
+        thread.start()
+        thread.join(timeout=20)  # without the error: 20 s, and the thread still waiting
+        waited.append(thread.is_alive())
+
+    renderer.light_view_hooks.append(waits_for_a_thread)
+    frame = renderer.render(scene, buffers=())
+    assert waited == [False] and np.array_equal(frame.color, expected), waited
+    assert len(errors) == 1 and errors[0].startswith("waited 0.3 s for this Renderer while a "
+                                                     "light-view hook"), errors
+    assert "deadlock" in errors[0] and "\n" not in errors[0]
+
+    def uses_the_renderer(encoder, ctx):
+        renderer.configure(kernel=5)
+
+    renderer.light_view_hooks[:] = [uses_the_renderer]
+    with pytest.raises(WgpuIlError, match=r"^Renderer\.configure\(\) called from a light-view hook"):
+        renderer.render(scene, buffers=())
+    renderer.light_view_hooks.clear()
+    assert renderer.settings.kernel == 3
+    np.testing.assert_array_equal(renderer.render(scene, buffers=()).color, expected)
+
+
 def test_close_frees_the_gpu_memory_and_any_later_call_says_it_was_closed(gpu):
     """A renderer held its textures and buffers until the garbage collector came for it, with no
     way to free them while a name (a notebook's `r`, a list of renderers) still held it (API

@@ -6,6 +6,7 @@ both texture allocation and recording."""
 from __future__ import annotations
 
 import dataclasses
+import functools
 import time
 import warnings
 
@@ -545,7 +546,10 @@ class Renderer(Closable):  # close(), `with Renderer(...) as r:` (core/threads.p
                                      lambda: record_light_views(self, encoder, views),
                                      self.light_view_hooks)
         else:  # recorded, or the last frame's recording replayed (frame/replay.py)
-            self.replay.record(encoder, ctx, self.active_passes(), self.light_view_hooks)
+            # each hook run as the lock's (core/threads.py: a use of the renderer from it, or
+            # a thread it waits for, is an error, not a deadlock)
+            hooks = [functools.partial(self.lock.run_hook, h) for h in self.light_view_hooks]
+            self.replay.record(encoder, ctx, self.active_passes(), hooks)
         self.timer.resolve(encoder)
         self.uniforms.flush(self.device.queue)
 

@@ -15,24 +15,59 @@ from __future__ import annotations
 
 import functools
 import threading
+import time
 
 from ..errors import WgpuIlError
 
 CLOSED = "this Renderer was closed (Renderer.close()): make a new Renderer"
+#: how long a thread waits for a renderer whose lock a light-view hook of another thread has
+#: held, before it raises instead (HOOK_WAITS). A hook records a few GPU commands (~µs): one
+#: that holds the lock this long waits for something, likely this very thread
+HOOK_WAIT_S = 10.0
+HOOK_WAITS = ("waited {:g} s for this Renderer while a light-view hook (Renderer.light_view_hooks) "
+              "of another thread held it: a hook runs inside that thread's frame with the "
+              "renderer's lock held, so a hook that waits for a thread using this renderer never "
+              "returns (a deadlock); do that work after the frame, once render() returns")
+IN_HOOK = ("Renderer.{}() called from a light-view hook (Renderer.light_view_hooks): a hook "
+           "records into the frame being encoded (its encoder and ctx); it cannot use the "
+           "renderer itself: do that after the frame, once render() returns")
 
 
 class RendererLock:
-    """`with lock:` waits for the other threads' frames, then refuses a closed renderer's."""
+    """`with lock:` waits for the other threads' frames, then refuses a closed renderer's.
+    While a light-view hook runs (`run_hook`) the lock knows it: a use of the renderer from the
+    hook itself is refused (IN_HOOK), and another thread that waits past HOOK_WAIT_S for a hook
+    raises (HOOK_WAITS) rather than wait for ever, where the hook waits for that thread."""
 
     def __init__(self):
         self.rlock = threading.RLock()
         self.closed = False
+        #: (thread id, monotonic start) of the light-view hook running with the lock held
+        self.hook = None
+
+    def acquire(self):
+        """Take the lock (see the class docstring for a hook that holds it)."""
+        rlock = self.rlock
+        if rlock.acquire(blocking=False):
+            return
+        while not rlock.acquire(timeout=min(0.25, HOOK_WAIT_S)):  # woken to look at the hook
+            hook = self.hook  # one read: a tuple, set and cleared whole
+            if hook is not None and time.monotonic() - hook[1] > HOOK_WAIT_S:
+                raise WgpuIlError(HOOK_WAITS.format(HOOK_WAIT_S))
+
+    def run_hook(self, hook, *args):
+        """Run light-view hook `hook(*args)` inside a frame (lock held)."""
+        self.hook = (threading.get_ident(), time.monotonic())
+        try:
+            hook(*args)
+        finally:
+            self.hook = None
 
     def __enter__(self):
-        self.rlock.acquire()
-        if self.closed:
+        self.acquire()
+        if self.closed or self.hook is not None:
             self.rlock.release()
-            raise WgpuIlError(CLOSED)
+            raise WgpuIlError(CLOSED if self.closed else IN_HOOK.format("close"))
         return self
 
     def __exit__(self, *exc):
@@ -42,13 +77,22 @@ class RendererLock:
 def serialized(method):
     """`method` run holding `self.lock` (a RendererLock shared by a renderer and its loops)."""
 
+    name = method.__name__
+
     @functools.wraps(method)
     def locked(self, *args, **kwargs):
         lock = self.lock
-        with lock.rlock:  # the RLock's own C-level enter and exit: a few calls every frame
+        rlock = lock.rlock
+        if not rlock.acquire(False):  # uncontended: one C call, as `with rlock:` was
+            lock.acquire()
+        try:
             if lock.closed:
                 raise WgpuIlError(CLOSED)
+            if lock.hook is not None:  # held here, so by this thread: from inside its hook
+                raise WgpuIlError(IN_HOOK.format(name))
             return method(self, *args, **kwargs)
+        finally:
+            rlock.release()
 
     return locked
 

@@ -72,8 +72,8 @@ def record_light_views(renderer, encoder, contexts):
                     renderer._instance(UnshadowedDirectPass).record(encoder, c)
                 continue
             record_pass(encoder, p, c)
-        for hook in renderer.light_view_hooks:
-            hook(encoder, c)
+        for hook in renderer.light_view_hooks:  # the lock knows (core/threads.py: no deadlock)
+            renderer.lock.run_hook(hook, encoder, c)
         light_sum.add_light(encoder, c, il=c.light_il, blocked=c.light_shadowed, lowres=True)
     if batched:  # their direct light, a few dispatches for them all (passes/direct_batch.py)
         record_batch(renderer, encoder, first, batched_list, light_sum)
