@@ -89,6 +89,7 @@ def test_a_gpu_present_screenshot_is_the_frame_on_screen(tmp_path, frames_in_fli
     import OpenEXR
     from rendercanvas.offscreen import OffscreenRenderCanvas
 
+    from wgpu_il.errors import WgpuIlError
     from wgpu_il.renderer import Renderer
     from wgpu_il.scenes.builtins import make_cornell
     from wgpu_il.viewer import Viewer
@@ -111,18 +112,24 @@ def test_a_gpu_present_screenshot_is_the_frame_on_screen(tmp_path, frames_in_fli
     with OpenEXR.File(str(exr)) as f:
         rgb = f.channels()["RGB"].pixels
     np.testing.assert_array_equal(rgb, renderer.render(scene, camera=camera).color)
-    after = np.asarray(canvas.draw())[..., :3]
+    after = np.asarray(canvas.draw())[..., :3].copy()
     assert not np.array_equal(after, shown)  # the zoom, in the frames after the key
+    # Viewer.screenshot(STEM), the API, of a blitted frame: save() refused its image, None
+    api_png, _ = viewer.screenshot(tmp_path / "api")
+    np.testing.assert_array_equal(iio.imread(api_png)[..., :3], after)
+    canvas.draw()
     # the textures shown replaced before the key (another caller rendered at another size):
     # the next frame is read back and saved, the one on screen then
     renderer.resize(W // 2, H // 2)
     renderer.render(scene, buffers=())
     for event in ("key_down", "key_up"):
         viewer.handle_event({"event_type": event, "key": "p", "modifiers": ()})
-    assert len(viewer.screenshots) == 2 and viewer._screenshot_pending
+    assert len(viewer.screenshots) == 4 and viewer._screenshot_pending
+    with pytest.raises(WgpuIlError, match="^the frame shown is no longer on the GPU"):
+        viewer.screenshot(tmp_path / "gone")
     later = np.asarray(canvas.draw())[..., :3]
-    assert len(viewer.screenshots) == 4
-    np.testing.assert_array_equal(iio.imread(viewer.screenshots[2])[..., :3], later)
+    assert len(viewer.screenshots) == 6
+    np.testing.assert_array_equal(iio.imread(viewer.screenshots[4])[..., :3], later)
     viewer.close()
 
 

@@ -651,8 +651,9 @@ class Viewer(CameraActions, LightActions, PlaybackActions, ScreenshotActions):
             if display is None:  # present="gpu": the newest frame, straight from the GPU
                 textures = self.renderer.textures
                 self._present.present_texture(textures.texture("display"))
-                # what a screenshot reads back: the shown frame (screenshots._shown_frame). No
-                # image of it in numpy: an older one was shown, and saved, in its place
+                # what a screenshot reads back: the shown frame (screenshots._read_shown). No
+                # numpy image of it: a stale one stood in (shown by a read-back draw with
+                # frames in flight, saved by a screenshot)
                 self._shown_textures = (textures.texture("hdr"), textures.texture("display"))
                 self.last_image = None
             else:

@@ -1,9 +1,9 @@
-"""The viewer's screenshots (the p / F12 key, the panel's button): the view's display image as
-PNG and its linear data as EXR, of the frame on the canvas at the request (with present="gpu",
-read back from the textures blitted: `_shown_frame`). A mixin of `app.Viewer` (moved out of app.py, at its line cap),
-which has `last_frame`, `last_view`, `last_image`, `renderer`, `scene`, `camera_ctl`, `lights`,
-`screenshot_dir`, `screenshots`, `_screenshot_pending`, `_shown_textures`, `_has_picture` and
-`_say`."""
+"""The viewer's screenshots (the p / F12 key, the panel's button, `Viewer.screenshot`): the
+display image of the view on the canvas at the request as PNG and its linear data as EXR (with
+present="gpu", read back from the textures blitted: `_read_shown`). A mixin of `app.Viewer`
+(moved out of app.py, at its line cap), which has `last_frame`, `last_view`, `last_image`,
+`renderer`, `device`, `scene`, `screenshot_dir`, `screenshots`, `_screenshot_pending`,
+`_shown_textures`, `_has_picture` and `_say`."""
 
 from __future__ import annotations
 
@@ -23,38 +23,35 @@ class ScreenshotActions:
         unwritable folder, a full disk) is the HUD's status line, not an exception: raised
         inside the window's event or draw handler it was a traceback on the terminal
         (rendercanvas logs it) and the viewer went on anyway."""
-        if self.last_frame is None:
+        if self.last_frame is None or not (self._has_picture() or self._read_shown()):
+            # nothing drawn yet, or the textures shown were replaced since: the next frame
             self._screenshot_pending = True
             return
-        if not self._has_picture():  # shown from the GPU (present="gpu"): read it back now
-            frame = self._shown_frame()
-            if frame is None:  # its textures were replaced since: the next frame, read back
-                self._screenshot_pending = True
-                return
-            self.last_frame, self.last_view = frame, "final"
-            self.last_image = frame.image
         self._save_screenshot()
 
-    def _shown_frame(self):
-        """The frame on the canvas, read back from the textures the last draw blitted (its
-        display image and the HDR radiance it was tonemapped from: the newest frame submitted,
-        which the canvas shows). Not a new render: that was from the camera and lights as they
-        were at the request, so a zoom or a light's move between the draw and the key (events
-        come between draws) was in it, the picture of the next draw. None where the textures
-        were replaced since (a resize or a new setting before the key)."""
+    def _read_shown(self) -> bool:
+        """Read the frame on the canvas back, where the last draw blitted it from the GPU
+        (present="gpu"): its display image and the HDR radiance it was tonemapped from, the
+        newest frame submitted, which the canvas shows; it becomes `last_frame`/`last_image`.
+        Not a new render: that was from the camera and lights as they were at the request, so
+        a zoom or a light's move between the draw and the key (events come between draws) was
+        in it, the picture of the next draw. False where nothing was blitted, or its textures
+        were replaced since (another caller of the renderer rendered at another size)."""
         import dataclasses
 
         from ..frame.readback import IMAGE
         from ..gpu import resources as g
 
-        shown = getattr(self, "_shown_textures", None)
+        shown = self._shown_textures
         current = self.renderer.textures.textures
         if shown is None or any(current.get(n) is not t for n, t in zip(IMAGE, shown)):
-            return None
+            return False
         with self.renderer.lock:  # a copy after the frames submitted: it waits for them
             data = g.read_textures(self.device, dict(zip(IMAGE, shown)))
-        return dataclasses.replace(self.last_frame, color=data["hdr"][..., :3].copy(),
-                                   image=np.ascontiguousarray(data["display"][..., :3]))
+        self.last_frame = dataclasses.replace(self.last_frame, color=data["hdr"][..., :3].copy(),
+                                              image=np.ascontiguousarray(data["display"][..., :3]))
+        self.last_view, self.last_image = "final", self.last_frame.image
+        return True
 
     def _save_screenshot(self):
         try:
@@ -63,12 +60,16 @@ class ScreenshotActions:
             pass  # screenshot() said why in the status line
 
     def screenshot(self, stem: str | Path | None = None) -> tuple[Path, Path]:
-        """Write STEM.png (the view's display image, no HUD) and STEM.exr (its linear data:
-        radiance for the final image, the raw buffer for a debug view)."""
+        """Write STEM.png (the display image of the view on screen, no HUD) and STEM.exr (its
+        linear data: radiance for the final image, the raw buffer for a debug view)."""
         from ..output import files as io
 
         if self.last_frame is None:
             raise WgpuIlError("nothing drawn yet: no screenshot")
+        if not (self._has_picture() or self._read_shown()):  # blitted: read back (it failed
+            # with save()'s "got NoneType" for the image never read)
+            raise WgpuIlError("the frame shown is no longer on the GPU (the renderer rendered "
+                              "another size since): draw again for a screenshot")
         view = self.last_view
         def named(stem: Path, extension: str) -> Path:
             # STEM + extension, not Path.with_suffix: a scene loaded from a file is named after
