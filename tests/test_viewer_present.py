@@ -118,10 +118,9 @@ def test_a_gpu_present_screenshot_is_the_frame_on_screen(tmp_path, frames_in_fli
     api_png, _ = viewer.screenshot(tmp_path / "api")
     np.testing.assert_array_equal(iio.imread(api_png)[..., :3], after)
     canvas.draw()
-    # the textures shown replaced before the key (another caller rendered at another size):
-    # the next frame is read back and saved, the one on screen then
-    renderer.resize(W // 2, H // 2)
-    renderer.render(scene, buffers=())
+    # another caller's frame in the textures shown, before the key (the same size: the same
+    # textures): the next frame is saved, the one on screen then
+    renderer.render(scene, camera=camera, buffers=())
     for event in ("key_down", "key_up"):
         viewer.handle_event({"event_type": event, "key": "p", "modifiers": ()})
     assert len(viewer.screenshots) == 4 and viewer._screenshot_pending

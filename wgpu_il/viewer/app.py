@@ -172,7 +172,7 @@ class Viewer(CameraActions, LightActions, PlaybackActions, ScreenshotActions):
         self.frames_in_flight = int(frames_in_flight)  # checked: check_viewer_options
         self._loop = None  # the FrameLoop when frames_in_flight > 1
         self._screenshot_pending = False
-        self._shown_textures = None  # (hdr, display) textures the last draw blitted
+        self._shown_textures = None  # (FrameContext, hdr, display) of the frame last blitted
         self.logical_size = tuple(float(v) for v in self.size)
         self._present = None
         self._imgui = None
@@ -654,7 +654,8 @@ class Viewer(CameraActions, LightActions, PlaybackActions, ScreenshotActions):
                 # what a screenshot reads back: the shown frame (screenshots._read_shown). No
                 # numpy image of it: a stale one stood in (shown by a read-back draw with
                 # frames in flight, saved by a screenshot)
-                self._shown_textures = (textures.texture("hdr"), textures.texture("display"))
+                self._shown_textures = (self.renderer.frame_context, textures.texture("hdr"),
+                                        textures.texture("display"))
                 self.last_image = None
             else:
                 self._present.present(display)

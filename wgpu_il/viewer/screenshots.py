@@ -35,19 +35,22 @@ class ScreenshotActions:
         newest frame submitted, which the canvas shows; it becomes `last_frame`/`last_image`.
         Not a new render: that was from the camera and lights as they were at the request, so
         a zoom or a light's move between the draw and the key (events come between draws) was
-        in it, the picture of the next draw. False where nothing was blitted, or its textures
-        were replaced since (another caller of the renderer rendered at another size)."""
+        in it, the picture of the next draw. False where nothing was blitted, or the renderer
+        began another frame since (another caller's: the textures hold that one now)."""
         import dataclasses
 
         from ..frame.readback import IMAGE
         from ..gpu import resources as g
 
-        shown = self._shown_textures
-        current = self.renderer.textures.textures
-        if shown is None or any(current.get(n) is not t for n, t in zip(IMAGE, shown)):
+        shown = self._shown_textures  # (the frame's FrameContext, its hdr and display)
+        if shown is None:
             return False
         with self.renderer.lock:  # a copy after the frames submitted: it waits for them
-            data = g.read_textures(self.device, dict(zip(IMAGE, shown)))
+            current = self.renderer.textures.textures
+            if self.renderer.frame_context is not shown[0] or any(
+                    current.get(n) is not t for n, t in zip(IMAGE, shown[1:])):
+                return False
+            data = g.read_textures(self.device, dict(zip(IMAGE, shown[1:])))
         self.last_frame = dataclasses.replace(self.last_frame, color=data["hdr"][..., :3].copy(),
                                               image=np.ascontiguousarray(data["display"][..., :3]))
         self.last_view, self.last_image = "final", self.last_frame.image
@@ -69,7 +72,7 @@ class ScreenshotActions:
         if not (self._has_picture() or self._read_shown()):  # blitted: read back (it failed
             # with save()'s "got NoneType" for the image never read)
             raise WgpuIlError("the frame shown is no longer on the GPU (the renderer rendered "
-                              "another size since): draw again for a screenshot")
+                              "another frame since): draw again for a screenshot")
         view = self.last_view
         def named(stem: Path, extension: str) -> Path:
             # STEM + extension, not Path.with_suffix: a scene loaded from a file is named after
