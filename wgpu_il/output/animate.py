@@ -45,9 +45,11 @@ from ..errors import SettingsError
 from ..frame.loop import FrameRequest
 from . import files as io
 
+# the frame count and times (DEFAULT_FRAMES stays importable from here)
+from .timeline import DEFAULT_FRAMES, plan_timeline  # noqa: F401
+
 # The writers (staged temporaries, verified, renamed into place; interrupted runs keep their
 # frames under a distinct name) live in output/writers.py; open_output stays importable from here.
-from .timeline import DEFAULT_FRAMES, plan_timeline  # noqa: F401  (DEFAULT_FRAMES: importable here too)
 from .writers import DEFAULT_QUALITY, INSTALL_HINT, check_plan, open_output
 
 #: frames recorded ahead of the one being written (each image's read-back is mapped while the
