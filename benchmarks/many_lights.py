@@ -7,7 +7,7 @@ written by the exporter into a temp dir).
 
     python benchmarks/many_lights.py [--counts 1,10,100,1000] [--size 32x24] [--scene cornell]
         [--max-il-lights 4] [--max-shadowed-lights 4] [--frames 20] [--renders 5]
-        [--clock thread|wall] [--profile N] [--tree PATH] [--json OUT]
+        [--clock thread|wall] [--profile N [--profile-moving]] [--tree PATH] [--json OUT]
 
 Many lights are rendered with a light budget (the defaults: 4 lights cast IL and 4 are
 shadowed; the others are direct-only and unshadowed), as a scene of hundreds of lights would
@@ -19,7 +19,8 @@ submitted (as benchmarks/frame_cpu_parts.py --isolated), the frame's own CPU wor
 moving": the same with scene.lights[-2] (a spot) moved before every frame. The first
 frame and render() are wall time, with this thread's CPU time in brackets (lavapipe's threads,
 the GPU's work, not counted). `--profile N`: a cProfile of the isolated frames at N lights,
-top entries by own and cumulative time. `--tree` imports wgpu_il from another source tree (`git archive REV wgpu_il
+top entries by own and cumulative time (`--profile-moving`: of frames with one light moving,
+the last column). `--tree` imports wgpu_il from another source tree (`git archive REV wgpu_il
 wgsl | tar -x -C DIR`): run before and after alternately (A B A B) on a shared machine.
 """
 
@@ -161,7 +162,7 @@ def isolated_cpu(r, scene, frames, profiler=None, moving=None):
     return out[2:]
 
 
-def profile(scene_name, n, size, settings, frames, top):
+def profile(scene_name, n, size, settings, frames, top, moving=False):
     from wgpu_il import Renderer
     from wgpu_il.scenes.load import load_scene
 
@@ -171,7 +172,7 @@ def profile(scene_name, n, size, settings, frames, top):
         r = Renderer(*size, **settings)
         r.render(scene, buffers=(), read_image=False)
         prof = cProfile.Profile()
-        isolated_cpu(r, scene, frames, prof)
+        isolated_cpu(r, scene, frames, prof, moving=scene.lights[-2] if moving else None)
     out = io.StringIO()
     st = pstats.Stats(prof, stream=out)
     st.sort_stats("tottime").print_stats(top)
@@ -192,6 +193,8 @@ def main(argv=None):
     ap.add_argument("--renders", type=int, default=5)
     ap.add_argument("--profile", type=int, default=0, help="cProfile at this many lights")
     ap.add_argument("--profile-frames", type=int, default=5)
+    ap.add_argument("--profile-moving", action="store_true",
+                    help="profile frames with one light moving (as the last column)")
     ap.add_argument("--top", type=int, default=30)
     ap.add_argument("--tree", default=None)
     ap.add_argument("--json", default=None)
@@ -217,7 +220,8 @@ def main(argv=None):
     rows = []
     with tempfile.TemporaryDirectory() as tmp:
         if a.profile:
-            print(profile(a.scene, a.profile, size, settings, a.profile_frames, a.top), flush=True)
+            print(profile(a.scene, a.profile, size, settings, a.profile_frames, a.top,
+                          a.profile_moving), flush=True)
             return
         print("| lights | views | glTF load ms | first frame ms (thread) | render() ms (thread) "
               "| frame CPU ms, pipelined | frame CPU ms, isolated | isolated, one light moving |")
