@@ -196,54 +196,64 @@ def _strided(lights):
     return lights
 
 
-@pytest.mark.parametrize("edit", [
-    "position in place", "direction in place", "colour in place", "intensity",
-    "intensity to an equal float", "colour as a list", "colour list in place",
-    "range", "name", "attribute added", "light added", "light removed", "reordered",
-    "kind", "equal copy", "strided position in place"])
-def test_light_views_see_every_edit_of_a_frame_of_the_same_lights(edit):
-    """The frame of the same lights (by identity) sees that none changed without a value_key
-    each (ViewUniforms._Held): every edit that changes a light's values is still seen at the
-    next frame, its views those of a fresh ViewUniforms, and a frame of nothing changed gets
-    the same list again (also where the colour is a list, or a position not C-contiguous)."""
+def _edit(edit, lights, step=0):
+    """`edit` made to `lights` (spot, spot, point, spot, sun, spot), `step` its how-many-th."""
     import copy
 
     from wgpu_il import PointLight
-    from wgpu_il.frame.view_uniforms import ViewUniforms
 
-    lights = _lights(6)  # spot, spot, point, spot, sun, spot
-    if edit == "colour list in place":
-        lights[1].color = [1.0, 0.5, 0.25]
-    if edit == "strided position in place":
-        _strided(lights)
-    kept = ViewUniforms()
-    first = _views_of(kept, lights)
-    assert _views_of(kept, lights) is first and _views_of(kept, list(lights)) is first
     spot, point = lights[1], lights[2]
+    sign = -1 if step % 2 else 1  # (in place: back and forth, a frame's values again too)
     if edit == "position in place":
-        spot.position[0] += 0.125
+        spot.position[0] += 0.125 * sign
     elif edit == "direction in place":
         spot.direction[:] = spot.direction[[2, 1, 0]]
     elif edit == "colour in place":
-        point.color[2] = 0.125
+        point.color[2] = 0.125 * (step + 1)
     elif edit == "intensity":
         spot.intensity *= 2
     elif edit == "intensity to an equal float":
         spot.intensity = float(str(spot.intensity))  # another object, the same value
     elif edit == "colour as a list":
-        spot.color = [1.0, 0.25, 0.125]
+        spot.color = [1.0, 0.25, 0.125 * (step + 1)]
     elif edit == "colour list in place":
-        spot.color[1] = 0.125
+        spot.color[1] = 0.125 * (step + 1)
+    elif edit == "colour list rebound":  # a new list where a list was, then edited in place
+        if step % 2:
+            spot.color[0] = 0.5 / step
+        else:
+            spot.color = [0.75, 0.5, 0.25 / (step + 1)]
+    elif edit == "position rebound":  # a new array of the same size, then edited in place
+        if step % 2:
+            spot.position[1] -= 0.0625
+        else:
+            spot.position = spot.position + 0.0625
+    elif edit == "position rebound equal":
+        spot.position = spot.position.copy()  # a new array, the same values
+    elif edit == "position as a tuple":
+        spot.position = tuple(np.add(spot.position, 0.0625 * sign))  # no array where one was
+    elif edit == "position of float32":
+        spot.position = spot.position.astype(np.float32) + 0.0625 * sign  # 12 bytes, not 24
+    elif edit == "two lights":
+        spot.position[2] -= 0.0625
+        point.color[0] = 0.25 * (step + 1)
+    elif edit == "value moved to the next light":  # as many values in all, one light's fewer
+        if "name" in vars(spot):
+            del spot.name
+            point.note = "one more"
+        else:
+            spot.name = "back"
+            del point.note
     elif edit == "range":
-        point.range = 0.75
+        point.range = 0.75 + step
     elif edit == "name":
-        spot.name = "renamed"
+        spot.name = f"renamed{step}"
     elif edit == "attribute added":
-        spot.note = "new"
+        spot.note = f"new{step}"
     elif edit == "light added":
         lights.append(copy.deepcopy(lights[0]))
     elif edit == "light removed":
-        del lights[3]
+        del lights[3 if len(lights) > 4 else -1]
     elif edit == "reordered":
         lights[0], lights[1] = lights[1], lights[0]
     elif edit == "kind":
@@ -252,36 +262,101 @@ def test_light_views_see_every_edit_of_a_frame_of_the_same_lights(edit):
         lights[1] = copy.deepcopy(spot)
     else:
         _edit_position_strided(lights)
-    got, want = _views_of(kept, lights), _views_of(ViewUniforms(), lights)
+
+
+def _same_views(got, want):
     assert len(got) == len(want)
     for a, b in zip(got, want):
         assert a[0] is b[0] and a[1] is b[1] and a[3] == b[3] and a[4] == b[4]
         assert np.array_equal(a[2].clip_from_world, b[2].clip_from_world) and a[2].face == b[2].face
-    if edit in ("intensity to an equal float", "name", "attribute added", "equal copy"):
+
+
+EDITS = ["position in place", "direction in place", "colour in place", "intensity",
+         "intensity to an equal float", "colour as a list", "colour list in place",
+         "colour list rebound", "position rebound", "position rebound equal",
+         "position as a tuple", "position of float32", "two lights",
+         "value moved to the next light", "range", "name", "attribute added", "light added",
+         "light removed", "reordered", "kind", "equal copy", "strided position in place"]
+
+
+@pytest.mark.parametrize("edit", EDITS)
+def test_light_views_see_every_edit_of_a_frame_of_the_same_lights(edit):
+    """The frame of the same lights (by identity) finds the lights that may have changed
+    without a value_key each (ViewUniforms._Held, _follow): every edit that changes a light's
+    values is still seen at the next frame, its views those of a fresh ViewUniforms, and a
+    frame of nothing changed gets the same list again (also where the colour is a list, or a
+    position not C-contiguous); so are the same edit again and a light moving in place in the
+    frames after it (each found from what the last frame's lights held)."""
+    from wgpu_il.frame.view_uniforms import ViewUniforms
+
+    lights = _lights(6)  # spot, spot, point, spot, sun, spot
+    if edit in ("colour list in place", "colour list rebound"):
+        lights[1].color = [1.0, 0.5, 0.25]
+    if edit == "strided position in place":
+        _strided(lights)
+    kept = ViewUniforms()
+    first = _views_of(kept, lights)
+    assert _views_of(kept, lights) is first and _views_of(kept, list(lights)) is first
+    _edit(edit, lights)
+    got, want = _views_of(kept, lights), _views_of(ViewUniforms(), lights)
+    _same_views(got, want)
+    if edit in ("intensity to an equal float", "name", "attribute added", "equal copy",
+                "position rebound equal", "value moved to the next light"):
         assert [v[3] for v in got] == [v[3] for v in first]  # nothing packed differs
     else:
         assert [v[3] for v in got] != [v[3] for v in first]  # the edit shows
-    if edit == "intensity to an equal float":
+    if edit in ("intensity to an equal float", "position rebound equal"):
         assert got is first  # its value_key is the last frame's (equal values)
     else:
         assert got is not first
     assert _views_of(kept, lights) is got  # and kept again from then on
+    for step in range(1, 4):  # the edit again, with the first and last lights moving in place
+        _edit(edit, lights, step)
+        lights[0].position[1] += 0.03125
+        last = lights[-1]
+        (last.position if hasattr(last, "position") else last.direction)[0] -= 0.03125
+        got = _views_of(kept, lights)
+        _same_views(got, _views_of(ViewUniforms(), lights))
+        held = kept._held  # what the frame's lights hold now: none flagged at the next
+        assert held is None or held.changed(lights, held.kinds, held.sizes)[0] == []
+        assert _views_of(kept, lights) is got
 
 
-def test_what_lights_hold_is_kept_from_their_second_frame_on():
-    """A frame whose lights change every frame (one light moving) keeps nothing for the next
-    (it would pay for it every frame): what the lights hold (_Held) is kept from the second
-    frame of the same values on (so are the slots' block and the views' contexts: the add_all
-    and view_contexts tests count from their second frame)."""
+def test_what_lights_hold_is_kept_from_their_second_frame_on(monkeypatch):
+    """What the lights hold (_Held) is kept from the second frame of the same light objects on,
+    moving or not; then a frame with one of them moved makes that light's value_key alone
+    (ViewUniforms._follow), its views put in a copy of the last list, the others the same
+    tuples. A frame of new light objects every frame (equal values) keeps nothing (it would
+    pay for it every frame)."""
+    import copy
+
+    from wgpu_il.frame import view_uniforms
     from wgpu_il.frame.view_uniforms import ViewUniforms
 
+    keyed = []
+    value_key = view_uniforms.value_key
+    monkeypatch.setattr(view_uniforms, "value_key", lambda x: keyed.append(x) or value_key(x))
     lights, kept = _lights(5), ViewUniforms()
     for _ in range(3):
-        lights[3].position[0] += 0.01  # moving
-        views = _views_of(kept, lights)
+        _views_of(kept, copy.deepcopy(lights))
         assert kept._held is None
-    assert _views_of(kept, lights) is views and kept._held is not None  # the second frame
-    assert _views_of(kept, lights) is views
+    views = _views_of(kept, lights)
+    assert kept._held is None
+    for frame in range(4):
+        lights[3].position[0] += 0.01  # moving
+        keyed.clear()
+        moved = _views_of(kept, lights)
+        assert kept._held is not None
+        if frame:  # from the third frame of these lights on: the moved light's key alone
+            assert keyed == [lights[3]]
+            assert [a is b for a, b in zip(moved, views)] == [v[0] is not lights[3] for v in views]
+        views = moved
+    keyed.clear()
+    assert _views_of(kept, lights) is views and keyed == []  # still: no key at all
+    for _ in range(40):  # the keys of a light's old positions are not kept without end
+        lights[3].position[0] += 0.01
+        _views_of(kept, lights)
+    assert len(kept._lights) <= 2 * len(lights) + 16
 
 
 def test_a_light_edited_to_nan_is_refused_every_frame_until_put_right():
@@ -311,7 +386,9 @@ def test_a_light_edited_to_nan_is_refused_every_frame_until_put_right():
 def test_held_values_do_not_run_on_into_the_next_lights():
     """_Held compares the frame's values as one list: a value leaving one light's end for the
     next light's beginning (the same objects in the same order) is a change, as value_key sees
-    it (one light has a value fewer)."""
+    it (one light has a value fewer); and where a light gains a value its next light loses (as
+    many values in all), the light that gained it is not taken for the next (`changed`: None,
+    every key made)."""
     from wgpu_il.frame.view_uniforms import _Held
 
     class Light:
@@ -322,9 +399,21 @@ def test_held_values_do_not_run_on_into_the_next_lights():
     a, b = Light(x=1.5, y=moved), Light(z=2.5)
     held = _Held.of([a, b], ("kind", "kind"), ())
     assert held.unchanged([a, b], ("kind", "kind"), ())
+    assert held.changed([a, b], ("kind", "kind"), ())[0] == []
     del a.y
     b.__dict__ = {"w": moved, "z": b.z}
     assert not held.unchanged([a, b], ("kind", "kind"), ())
+    a, b = Light(p=np.zeros(3)), Light(q=np.ones(3), r=1.0)
+    held = _Held.of([a, b], ("kind", "kind"), ())
+    a.s = np.full(3, 2.0)  # [a: p, s | b: q] where [a: p | b: q, r] was
+    del b.r
+    seen = held.changed([a, b], ("kind", "kind"), ())
+    assert seen is None or 0 in seen[0]
+    c = Light(p=np.zeros(3), t="x")
+    held = _Held.of([a, c], ("kind", "kind"), ())
+    c.p[1] = 0.5  # in place, and a value of the other light rebound: each flagged
+    a.s = np.full(3, 3.0)
+    assert held.changed([a, c], ("kind", "kind"), ())[0] == [0, 1]
 
 
 def _plan_and_views(lights, settings):
@@ -452,7 +541,7 @@ def test_view_contexts_of_lights_moving_are_made_as_before():
         ctx = _frame_context(**shared)
         got = plan.view_contexts(ctx, v, offsets)
         _same_contexts(got, _copied_as_before(ctx, v, offsets, plan))
-        made.add(id(plan._contexts["last"]))
+        made.add(plan._contexts["last"])  # (the objects: an id alone may be a new one's)
         thinning = tuple(c.trace_thinning for c in got)
         if thinnings:  # a view of a light that did not move, thinned anew by the others' power
             others_rethinned |= any(a != b and c.light is not moving  # (view 0's is ctx's)
@@ -460,6 +549,16 @@ def test_view_contexts_of_lights_moving_are_made_as_before():
         thinnings.append(thinning)
     assert len(made) == 1, "the same lights moving: one ViewContexts followed them"
     assert others_rethinned, "a still light's view thinned anew as the others' powers moved"
+    # another light object in a view's place (an equal copy, its kind): its own contexts
+    import copy
+
+    v = light_views()
+    offsets, twin = [256 * (k + 1) for k in range(len(v))], copy.deepcopy(v[3][0])
+    for views in (v, [*v[:3], (twin, *v[3][1:]), *v[4:]]):
+        ctx = _frame_context(**shared)
+        got = plan.view_contexts(ctx, views, offsets)
+        _same_contexts(got, _copied_as_before(ctx, views, offsets, plan))
+    assert got[3].light is twin and plan._contexts["last"] not in made
     # and a light added: not followed (the plan of other lights is another plan: the same plan
     # given a view list of another length, as a kind's views would be, makes them afresh)
     v = light_views()
@@ -467,7 +566,7 @@ def test_view_contexts_of_lights_moving_are_made_as_before():
     shorter, offsets = v[:-1], [256 * (k + 1) for k in range(len(v) - 1)]
     got = plan.view_contexts(ctx, shorter, offsets)
     _same_contexts(got, _copied_as_before(ctx, shorter, offsets, plan))
-    assert id(plan._contexts["last"]) not in made
+    assert plan._contexts["last"] not in made
 
 
 def _light_view_passes_as_before(renderer, contexts) -> list:
@@ -614,6 +713,60 @@ def test_add_all_of_the_last_tuple_again_is_add_one_by_one(gpu):
     # then its own (the same tuple again), each next frame adds it as one block
     assert len(blocks) == 2
     assert d.queue.read_buffer(bulk.buffer)[:len(bulk.data)] == bytes(bulk.data)
+
+
+def test_add_all_of_a_few_slots_changed_is_add_one_by_one(gpu):
+    """add_all of a tuple of as many raws as the kept block's, a few of them others (a light
+    moved: its views' slots), puts them in the block's place where each is the only raw at
+    its slot (FrameUniforms._patched), and is add() of each in turn: the offsets, bytes, slots
+    and growth; one refers to a slot others share, equals the camera's or another raw's, two
+    new ones equal, another length: added one by one, as add() would."""
+    d = gpu.device
+    f = [np.full(n, v, np.float32).tobytes() for n, v in
+         ((52, 1.0), (4, 2.0), (52, 3.0), (64, 4.0), (4, 5.0), (8, 6.0))]
+    camera = np.full(52, 7.0, np.float32).tobytes()
+
+    def new(v, n=52):
+        return np.full(n, v, np.float32).tobytes()
+
+    def at(raws, **changed):
+        out = list(raws)
+        for i, raw in changed.items():
+            out[int(i[1:])] = raw
+        return tuple(out)
+
+    base = (f[0], f[1], f[0], f[2], f[3], f[4], f[5], new(30.0))  # f[0] twice: a shared slot
+    moved = at(base, i3=new(8.0))
+    frames = [base, base, moved, at(moved, i3=new(9.0)), at(base, i3=new(10.0), i6=new(11.0, 8)),
+              tuple(list(base)), base,  # another tuple of the same objects; the first again
+              at(base, i0=new(12.0)),  # a raw whose slot another raw shares
+              at(base, i3=new(15.0, 40)),  # another length
+              at(base, i3=camera),  # the camera's bytes
+              at(base, i3=f[0]),  # another raw's bytes
+              at(base, i3=new(13.0), i7=new(13.0)),  # two new raws equal
+              at(base, i3=new(14.0)), base]
+    bulk = FrameUniforms(d, initial_bytes=2 * SLOT_ALIGNMENT)
+    patched = []
+    patch = bulk._patched
+    bulk._patched = lambda block, raws: (lambda got: patched.append(got is not None) or got)(
+        patch(block, raws))
+    for i, raws in enumerate(frames):
+        one = FrameUniforms(d, initial_bytes=2 * SLOT_ALIGNMENT)
+        for u in (one, bulk):
+            u.begin()
+            u.add(camera)
+        expected = [one.add(raw) for raw in raws]
+        got = bulk.add_all(raws)
+        assert got == expected, i
+        assert bytes(bulk.data) == bytes(one.data) and bulk.slots_since(0) == one.slots_since(0)
+        assert bulk.mark() == one.mark() and bulk.end_of(one.mark()) == one.end_of(one.mark())
+        extra = new(20.0 + i, 4)
+        assert bulk.add(extra) == one.add(extra) and bulk.add(f[3]) == one.add(f[3])
+        assert bulk.capacity >= len(bulk.data) == len(one.data)
+        bulk.flush(d.queue)
+        assert d.queue.read_buffer(bulk.buffer)[:len(bulk.data)] == bytes(bulk.data)
+    # moved, again, two, back, the same objects; the five others one by one; moved, back
+    assert patched == [True] * 5 + [False] * 5 + [True] * 2, patched
 
 
 def test_look_at_cross_products_are_numpys_bit_for_bit():

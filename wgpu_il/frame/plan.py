@@ -10,8 +10,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from functools import cached_property
-from itertools import repeat
-from operator import is_
+from itertools import compress, repeat
+from operator import is_, is_not, ne
 
 from ..core.messages import warn
 from ..errors import SceneError
@@ -233,12 +233,19 @@ class ViewContexts:
         if (flags is not self.flags or settings is not self.settings or len(views) != len(old)
                 or offsets != self.offsets):
             return False
-        if any(new[0] is not was[0] or new[1] is not was[1] for new, was in zip(views, old)):
+        # the views that are not the last frame's tuples (ViewUniforms keeps a still light's:
+        # a frame of one light moving has that light's alone, found here in C, ~0.1 ms of
+        # 1,500 views where a walk over them all in Python cost ~0.4 ms on lavapipe)
+        moved = list(compress(range(len(views)), map(is_not, views, old)))
+        if any(views[i][0] is not old[i][0] or views[i][1] is not old[i][1] for i in moved):
             return False
         thinning = view_thinning(settings, views, self.traced)
         if templates is not None:  # (a power changed: only through the thinning, compared)
-            for i in range(1, len(views)):
-                if views[i][2] is not old[i][2] or thinning[i] != self.thinning[i]:
+            if thinning != self.thinning:
+                moved = sorted({*moved, *compress(range(len(views)),
+                                                  map(ne, thinning, self.thinning))})
+            for i in moved:
+                if i and (views[i][2] is not old[i][2] or thinning[i] != self.thinning[i]):
                     template = templates[i - 1]
                     template["projection"], template["trace_thinning"] = views[i][2], thinning[i]
         self.views, self.thinning = views, thinning

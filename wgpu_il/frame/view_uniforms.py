@@ -8,6 +8,7 @@ projection with its look-at matrix and the pack ~0.1 ms a light
 
 from __future__ import annotations
 
+from bisect import bisect_left
 from operator import is_
 
 import numpy as np
@@ -63,6 +64,10 @@ class ViewUniforms:
         #: the second frame of the same values on; None before, and where a light's arrays
         #: have no bytes to join (then every frame builds its keys)
         self._held: _Held | None = None
+        #: each of the last frame's lights' first view in its views (and the end), and its
+        #: [(projection, packed, power)] (_follow puts a changed light's views in their place)
+        self._starts: list = [0]
+        self._packs: list = []
         self._packed: tuple = ((), ())  # (views, their packed uniforms): light_slots
         self._aspects_said: set = set()  # (camera aspect, width, height) warned of
         self._camera_stats: dict | None = None  # the last frame's (camera_stats)
@@ -123,37 +128,100 @@ class ViewUniforms:
         with its version, so they are keyed by it, not by their bytes)."""
         box = geometry_version if geometry_version is not None else np.asarray(bounds).tobytes()
         sizes = (box, rsm_size, shadow_map_size, geometry_version)
-        last_keys, last_views, last_lights = self._last
         held = self._held
-        if held is not None and held.unchanged(lights, kinds, sizes):
-            return last_views  # as below, without a key a light (_Held says why)
+        if held is not None:
+            seen = held.changed(lights, kinds, sizes)
+            if seen is not None:  # the same lights: those `seen` flags may differ (_Held)
+                views = self._follow(held, seen, lights, kinds, sizes, bounds, rsm_size,
+                                     shadow_map_size, near)
+                if views is not None:
+                    return views
+        last_keys, last_views, last_lights = self._last
+        same_lights = len(lights) == len(last_lights) and all(map(is_, lights, last_lights))
         keys = [(kind.key, value_key(light), sizes) for light, kind in zip(lights, kinds)]
-        if keys == last_keys and all(a is b for a, b in zip(lights, last_lights)):
+        if keys == last_keys and same_lights:
             # every light as the last frame had it (values, kinds, sizes, and the same light
             # objects, which the views hold): its views again, not a look-up and a list of
             # views per light (~4 ms of every frame of 1,000 lights on lavapipe,
             # benchmarks/many_lights.py). The list is the caller's to read, not to change.
-            # What they hold is kept from this second frame of the same values on (what the
-            # keys were just made from): a frame whose lights change every frame makes none
-            self._held = _Held.of(lights, kinds, sizes)
+            self._held = _Held.of(lights, kinds, sizes)  # what the keys were just made from
             return last_views
         self._held = None
         cache, self._lights = self._lights, {}
-        views = []
+        views, starts, packs = [], [], []
         for light, kind, key in zip(lights, kinds, keys):
             packed = cache.get(key) or self._lights.get(key)
             if packed is None:
-                # values no frame of this renderer has rendered: checked as the loader checks
-                # them (the Python API may edit a light between frames: `L.intensity = nan`
-                # gave a NaN frame), here where a still light costs nothing
-                check_light(light)  # the shared checks, then the kind's (kind.check)
-                packed = [(projection, kind.pack(light, projection, rsm_size,
-                                                 shadow_map_size).tobytes(),
-                           kind.view_power(light, projection))
-                          for projection in kind.projections(light, bounds, rsm_size, near)]
+                packed = self._pack(light, kind, bounds, rsm_size, shadow_map_size, near)
             self._lights[key] = packed
+            starts.append(len(views))
+            packs.append(packed)
             views += [(light, kind, *view) for view in packed]
+        starts.append(len(views))
         self._last = (keys, views, tuple(lights))
+        self._starts, self._packs = starts, packs
+        if same_lights:
+            # the same light objects as the last frame's, some of their values changed (a light
+            # moving): what they hold is kept from this second frame of theirs on, so the next
+            # frame finds the lights that changed without a key a light (_follow). A frame of
+            # other light objects every frame (a list of new lights each frame) keeps nothing
+            self._held = _Held.of(lights, kinds, sizes)
+        return views
+
+    @staticmethod
+    def _pack(light, kind, bounds, rsm_size: int, shadow_map_size: int, near) -> list:
+        """A light's [(projection, packed uniforms, view power)] per view, for values no frame
+        of this renderer has rendered: checked first as the loader checks them (the Python API
+        may edit a light between frames: `L.intensity = nan` gave a NaN frame), here where a
+        still light costs nothing."""
+        check_light(light)  # the shared checks, then the kind's (kind.check)
+        return [(projection, kind.pack(light, projection, rsm_size, shadow_map_size).tobytes(),
+                 kind.view_power(light, projection))
+                for projection in kind.projections(light, bounds, rsm_size, near)]
+
+    def _follow(self, held, seen, lights, kinds, sizes, bounds, rsm_size, shadow_map_size,
+                near) -> list | None:
+        """The views of a frame of the last frame's lights (by identity, in order, of the same
+        kinds, at the same sizes), of which only the lights `seen` flags (_Held.changed) may
+        hold other values: their keys alone are made, and a light whose key changed is packed
+        (or found) and its views put in a copy of the last frame's list, the other views
+        there as they were (the same tuples: ViewContexts.follows and add_all find the changed
+        ones by identity). None where more than half the lights are flagged (their keys are
+        then about what every light's costs), or a changed light has another number of views:
+        the caller makes them all. Why: a frame of 1,000 lights with one moving made every
+        light's value_key and views anew, ~6.5 ms of its ~16 on lavapipe
+        (benchmarks/results/many-lights-lavapipe-2026-12-18d.md). Nothing is kept until every
+        changed light is packed: one refused (check_light) is flagged and refused again."""
+        flagged, state = seen
+        keys, views, _ = self._last
+        if len(flagged) > len(lights) // 2:
+            return None
+        starts, found, patches = self._starts, self._lights, []
+        for i in flagged:
+            light, kind = lights[i], kinds[i]
+            key = (kind.key, value_key(light), sizes)
+            if key == keys[i]:
+                continue  # rebound to equal values (or edited back): its views as they were
+            packed = found.get(key)
+            if packed is None:
+                packed = self._pack(light, kind, bounds, rsm_size, shadow_map_size, near)
+            if len(packed) != starts[i + 1] - starts[i]:
+                return None
+            patches.append((i, key, packed))
+        if not held.follow(state):  # (a value rebound to an array of another size ...)
+            self._held = _Held.of(lights, kinds, sizes)
+        if not patches:
+            return views  # every key as the last frame's: the same list
+        views, keys, packs = views[:], keys[:], self._packs[:]
+        for i, key, packed in patches:
+            light, kind = lights[i], kinds[i]
+            keys[i], packs[i] = key, packed
+            found[key] = packed
+            views[starts[i]:starts[i + 1]] = [(light, kind, *view) for view in packed]
+        if len(found) > 2 * len(keys) + 16:  # the old keys of lights moving: the frame's alone
+            self._lights = dict(zip(keys, packs))
+        self._last = (keys, views, self._last[2])
+        self._packs = packs
         return views
 
     def light_slots(self, views) -> tuple:
@@ -166,22 +234,30 @@ class ViewUniforms:
 
 #: between one light's values and the next's in _Held.values: no light's value is this object
 _NEXT = object()
+#: what value_key compares by more than identity: an array's bytes, a list's or dict's repr
+_CONTAINERS = (np.ndarray, list, dict)
+
+
+def _bytes_of(array) -> int:
+    """The bytes an array adds to a bytes join (it is C-contiguous: the join took it)."""
+    return memoryview(array).nbytes
 
 
 class _Held:
     """What a frame's lights held (kinds, sizes, the light objects and their types, and every
     value of theirs by identity, their arrays' bytes joined, the repr of their lists and dicts),
-    so that a frame of the same lights sees that none changed without a value_key of each: an
-    equal value_key of every light is implied (a value of the same identity; an array,
-    list or dict of the same bytes or repr, as value_key compares them). Why: value_key's
-    comprehension cost ~3 ms of every frame of 1,000 lights on lavapipe
-    (benchmarks/results/many-lights-lavapipe-2026-12-18b.md); a list of their values and one
-    bytes join ~0.75 ms. Anything else (a value rebound, even to an equal one, an array edited
-    in place, a light added, removed, reordered or of another kind) misses, and light_views
-    builds the keys as before, which decide."""
+    with which light each value, array and list is of, so that a frame of the same lights
+    finds the lights whose values may have changed without a value_key of each (`changed`):
+    for every other light an equal value_key is implied (a value of the same identity; an
+    array, list or dict of the same bytes or repr, as value_key compares them), and the
+    flagged ones' keys decide. Why: value_key's comprehension cost ~3 ms of every frame of
+    1,000 lights on lavapipe (benchmarks/results/many-lights-lavapipe-2026-12-18b.md); a list
+    of their values and one bytes join ~0.75 ms. A light added, removed, reordered or of
+    another kind, a value added to or taken from a light, an array made non-contiguous: None,
+    and light_views builds every key as before."""
 
-    __slots__ = ("lights", "kinds", "sizes", "types", "values", "arrays", "raw", "others",
-                 "texts")
+    __slots__ = ("lights", "kinds", "sizes", "types", "values", "firsts", "arrays", "at",
+                 "raw", "ends", "array_light", "others", "other_at", "other_light", "texts")
 
     @staticmethod
     def values_of(lights) -> list:
@@ -198,35 +274,103 @@ class _Held:
         that is not C-contiguous: value_key's tobytes alone reads it) or a light has no vars."""
         held = cls()
         try:
-            held.values = cls.values_of(lights)
-            held.arrays = [v for v in held.values if isinstance(v, np.ndarray)]
+            values = held.values = cls.values_of(lights)
+            held.at = [i for i, v in enumerate(values) if isinstance(v, np.ndarray)]
+            held.arrays = [values[i] for i in held.at]
             held.raw = b"".join(held.arrays)
         except (TypeError, ValueError, BufferError):
             return None
-        held.others = [v for v in held.values if isinstance(v, (list, dict))]
+        held.firsts = np.flatnonzero([v is _NEXT for v in values])  # each light's _NEXT
+        held.ends = np.cumsum([_bytes_of(a) for a in held.arrays], dtype=np.int64)
+        held.array_light = held.light_at(held.at)
+        held.other_at = [i for i, v in enumerate(values) if isinstance(v, (list, dict))]
+        held.others = [values[i] for i in held.other_at]
+        held.other_light = held.light_at(held.other_at)
         held.texts = [repr(v) for v in held.others]
         held.lights, held.kinds, held.sizes = tuple(lights), tuple(kinds), sizes
         held.types = list(map(type, lights))
         return held
 
+    def light_at(self, positions) -> list:
+        """The light (its index) of each of `positions` in `values`."""
+        return (np.searchsorted(self.firsts, positions, side="right") - 1).tolist()
+
     def unchanged(self, lights, kinds, sizes) -> bool:
         """`lights` (of `kinds`, at `sizes`) hold what they held, by the rules above."""
+        seen = self.changed(lights, kinds, sizes)
+        return seen is not None and not seen[0]
+
+    def changed(self, lights, kinds, sizes) -> tuple | None:
+        """None unless `lights` are these lights, in order, of these kinds and types at these
+        sizes, each with as many values; else (the lights, by index and in order, that may
+        hold values other than they held, and what `follow` keeps of them). A light not
+        flagged has every value it had (by identity) and the same bytes in its arrays, the
+        same repr of its lists and dicts."""
         if lights is not self.lights and (len(lights) != len(self.lights) or not all(
                 map(is_, lights, self.lights))):
-            return False
+            return None
         if (kinds is not self.kinds and (len(kinds) != len(self.kinds)
                                          or not all(map(is_, kinds, self.kinds)))) \
                 or sizes != self.sizes or list(map(type, lights)) != self.types:
-            return False
+            return None
         try:
             values = self.values_of(lights)
         except TypeError:
-            return False
-        if len(values) != len(self.values) or not all(map(is_, values, self.values)):
-            return False
-        try:  # the same arrays (by the identity above): an edit in place changes their bytes
-            if b"".join(self.arrays) != self.raw:
-                return False
+            return None
+        old = self.values
+        if len(values) != len(old):
+            return None
+        flagged, rebound = set(), []
+        if not all(map(is_, values, old)):  # some value rebound: whose, by where it is
+            rebound = np.flatnonzero([a is not b for a, b in zip(values, old)]).tolist()
+            if any(values[i] is _NEXT or old[i] is _NEXT for i in rebound):
+                return None  # a value moved from one light to the next
+            flagged.update(self.light_at(rebound))
+        try:  # the same arrays (by identity): an edit in place changes their bytes
+            raw = b"".join(self.arrays)
         except (TypeError, ValueError, BufferError):  # one made non-contiguous in place
-            return False
-        return [repr(v) for v in self.others] == self.texts
+            return None
+        if raw != self.raw:
+            if len(raw) != len(self.raw):
+                return None
+            bytes_at = np.flatnonzero(np.frombuffer(raw, np.uint8)
+                                      != np.frombuffer(self.raw, np.uint8))
+            arrays = np.unique(np.searchsorted(self.ends, bytes_at, side="right"))
+            flagged.update(self.array_light[k] for k in arrays.tolist())
+        texts = [repr(v) for v in self.others]
+        if texts != self.texts:
+            flagged.update(self.other_light[k] for k, (a, b) in enumerate(zip(texts, self.texts))
+                           if a != b)
+        return sorted(flagged), (values, rebound, raw, texts)
+
+    def follow(self, state) -> bool:
+        """Hold what `changed` saw (`state`) from now on: the values, arrays' bytes and reprs
+        of this frame. False where a value rebound was or is an array, list or dict whose
+        place this cannot take (another size of bytes, a list become an array ...): made anew."""
+        values, rebound, raw, texts = state
+        old = self.values
+        for i in rebound:  # (the arrays', lists' and dicts' own lists hold the objects)
+            new, was = values[i], old[i]
+            if not isinstance(new, _CONTAINERS) and not isinstance(was, _CONTAINERS):
+                continue  # a number, a string ...: only `values` holds it
+            if isinstance(was, np.ndarray) and type(new) is type(was):
+                k = bisect_left(self.at, i)  # (in order: where i is)
+                try:
+                    fits = _bytes_of(new) == self.ends[k] - (self.ends[k - 1] if k else 0)
+                except (TypeError, ValueError, BufferError):
+                    return False
+                if not fits:
+                    return False
+                self.arrays[k] = new
+            elif isinstance(was, (list, dict)) and type(new) is type(was):
+                k = bisect_left(self.other_at, i)
+                self.others[k], texts[k] = new, repr(new)
+            else:
+                return False
+        if rebound and any(isinstance(values[i], np.ndarray) for i in rebound):
+            try:
+                raw = b"".join(self.arrays)
+            except (TypeError, ValueError, BufferError):
+                return False
+        self.values, self.raw, self.texts = values, raw, texts
+        return True

@@ -27,6 +27,9 @@ commands recorded before a growth bind the old buffer, which `flush` writes as f
 from __future__ import annotations
 
 import itertools
+from collections import Counter
+from itertools import compress
+from operator import is_not
 
 import numpy as np
 import wgpu
@@ -58,8 +61,8 @@ class FrameUniforms:
         self._ends: list[int] = []     # len(data) after each of them
         self._written: bytes | None = None  # what the buffer holds
         self._retired: list = []  # (buffer, bytes it must hold) outgrown during this frame
-        #: (raws, the slots before them, the bytes, slots, ends and offsets they added): the
-        #: last add_all of a tuple (add_all)
+        #: (raws, the slots before them, the bytes, slots, ends and offsets they added, ...):
+        #: the last add_all of a tuple (add_all, _new_block)
         self._block: tuple | None = None
         self._seen: tuple | None = None  # the last add_all's tuple
         self._open = False
@@ -160,10 +163,17 @@ class FrameUniforms:
         frame's light views after its camera, ViewUniforms.light_slots; kept from its second
         time on): the block of bytes and slots it added then, added again at once (a tuple's
         bytes cannot have changed, and the slots before it decide every offset): the loop
-        below still cost ~0.7 ms of every frame of 1,500 views."""
+        below still cost ~0.7 ms of every frame of 1,500 views. A tuple of as many `raws`, a
+        few of them others (a light moved: its views' slots), where the block can take them
+        in place (_patched): the block with those slots' bytes put in, added at once."""
         block = self._block
-        if block is not None and raws is block[0] and self._order == block[1]:
-            return self._add_block(block)
+        if block is not None and self._order == block[1]:
+            if raws is block[0]:
+                return self._add_block(block)
+            patched = self._patched(block, raws)
+            if patched is not None:
+                self._block, self._seen = patched, raws
+                return self._add_block(patched)
         data, found, order, ends = self.data, self._slots, self._order, self._ends
         # the block is kept from the second time the same tuple comes on: not for slots that
         # change every frame (a light moving), which would pay for keeping it
@@ -184,17 +194,66 @@ class FrameUniforms:
             offsets.append(offset)
         end = len(data)
         if before is not None:
-            added = order[mark:]
-            self._block = (raws, before, bytes(data[start:]), added, ends[mark:],
-                           dict(zip(added, (found[raw] for raw in added))), offsets[:])
+            self._block = self._new_block(raws, before, start, mark, offsets)
         self._grow_to(end)
         if not self._open and end > start:  # as add(): new bytes outside a frame, written
             self.flush(self.device.queue)
         return offsets
 
+    def _new_block(self, raws, before, start, mark, offsets) -> tuple:
+        """The block add_all of `raws` just added from slot `mark` (byte `start`) on, after
+        the slots `before`: (raws, before, its bytes, the slots it added in order, their ends,
+        {slot bytes: offset}, every raw's offset, {the index of a raw that alone refers to the
+        slot it added: that slot's index in the added ones}, start)."""
+        found, added = self._slots, self._order[mark:]
+        slots = dict(zip(added, (found[raw] for raw in added)))
+        index = {offset: k for k, offset in enumerate(slots.values())}
+        refs = Counter(offsets)
+        alone = {i: index[offset] for i, offset in enumerate(offsets)
+                 if refs[offset] == 1 and offset in index}
+        return (raws, before, bytes(self.data[start:]), added, self._ends[mark:], slots,
+                offsets[:], alone, start)
+
+    def _patched(self, block, raws) -> tuple | None:
+        """`block` (_new_block's) as add_all of `raws` makes it, when `raws` are a tuple of as
+        many as its raws, those not the same objects (at most a quarter) of the length of
+        the raw they replace, each the only raw at its slot then and now (a raw that no other
+        raw of the frame, before it or in it, equals; nor any new raw another): then each new
+        raw takes its slot's place, every offset as it was. Else None (add one by one), and
+        the block as it was. The slots' bytes are compared (`==`) where their objects differ.
+        The block is changed in place (it is this object's alone). Why: a frame of 1,000 lights
+        with one moving added its 1,500 views' slots one by one, ~0.85 ms on lavapipe; this
+        ~0.2 ms (benchmarks/results/many-lights-lavapipe-2026-12-18d.md)."""
+        old = block[0]
+        if type(raws) is not tuple or len(raws) != len(old):
+            return None
+        at = list(compress(range(len(raws)), map(is_not, raws, old)))
+        if len(at) > len(raws) // 4 + 1:
+            return None
+        _, before, blob, added, ends, slots, offsets, alone, start = block
+        found, new_ones, moves = self._slots, set(), []
+        for i in at:
+            new, was = raws[i], old[i]
+            if new == was:
+                continue
+            k = alone.get(i)
+            if (k is None or len(new) != len(was) or new in found or new in slots
+                    or new in new_ones):
+                return None
+            new_ones.add(new)
+            moves.append((k, new, was))
+        if moves and type(blob) is not bytearray:
+            blob = bytearray(blob)
+        for k, new, was in moves:
+            offset = slots.pop(was)
+            slots[new] = offset
+            added[k] = new
+            blob[offset - start:offset - start + len(new)] = new
+        return (raws, before, blob, added, ends, slots, offsets, alone, start)
+
     def _add_block(self, block) -> list[int]:
         """add_all of the block it made last (see there): the same bytes, slots and offsets."""
-        _, _, blob, added, ends, slots, offsets = block
+        _, _, blob, added, ends, slots, offsets = block[:7]
         start = len(self.data)
         self.data += blob
         self._slots.update(slots)
