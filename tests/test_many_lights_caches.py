@@ -468,6 +468,27 @@ def _same_contexts(got, want):
             k for k in vars(a) if not _same_value(vars(a)[k], vars(b)[k])]
 
 
+def test_view_flags_are_those_of_the_views_faces():
+    """LightPlan._view_flags gives the last flags again for the same list, or one whose views
+    that differ (other tuples: a light moved) have the same faces; views of other faces (as
+    many of them) get their own, what a fresh plan makes."""
+    from wgpu_il.frame.plan import LightPlan
+    from wgpu_il.scenes.builtins import make_cornell
+    from wgpu_il.settings import RenderSettings
+
+    settings = RenderSettings(max_il_lights=2, max_shadowed_lights=3)
+    lights = _lights(6)
+    plan, _, light_views = _plan_and_views(lights, settings)
+    v = light_views()
+    first = plan._view_flags(v)
+    assert plan._view_flags(v) is first and plan._view_flags(list(v)) is first
+    lights[0].position[0] += 0.01  # moved: its view another tuple, the same face
+    assert plan._view_flags(light_views()) is first
+    swapped = [*v[:2], *v[8:], *v[2:8]]  # the point light's six faces last
+    fresh = LightPlan.of(settings, make_cornell(), lights, lambda scene: False)
+    assert plan._view_flags(swapped) == fresh._view_flags(swapped) != first
+
+
 def test_view_contexts_of_the_last_frames_views_are_made_as_before():
     """LightPlan.view_contexts copies a frame of the same views from the last frame's
     (ViewContexts): every context is what FrameContext.copies made before, field for field (the
@@ -685,8 +706,9 @@ def test_add_all_is_add_one_by_one(gpu):
 def test_add_all_of_the_last_tuple_again_is_add_one_by_one(gpu):
     """add_all of the tuple it was given last (a frame's light views, ViewUniforms.light_slots),
     after the same slots as then, adds the block it made then: the offsets, bytes, slots and
-    growth of add() of each in turn; after other slots (a new camera, one of them equal to a
-    light view's) it adds them one by one again."""
+    growth of add() of each in turn; so it does after a camera of other bytes (a camera
+    moving), where none of its raws found the camera's slot; after a camera equal to a light
+    view's, or a block made after one, or one of another length, it adds them one by one."""
     d = gpu.device
     raws = tuple(np.full(n, v, np.float32).tobytes() for n, v in
                  ((52, 1.0), (4, 2.0), (52, 1.0), (4, 3.0), (64, 4.0), (4, 2.0), (8, 5.0)))
@@ -695,7 +717,10 @@ def test_add_all_of_the_last_tuple_again_is_add_one_by_one(gpu):
     blocks = []
     add_block = bulk._add_block
     bulk._add_block = lambda block: blocks.append(1) or add_block(block)
-    for i, first in enumerate((camera, camera, other, other, camera, camera)):
+    moved = [np.full(40, 7.0 + k, np.float32).tobytes() for k in (1, 2, 3)]
+    longer = np.full(80, 6.0, np.float32).tobytes()  # two slots' length: the offsets move
+    for i, first in enumerate((camera, camera, other, other, camera, camera, *moved, longer,
+                               raws[0])):
         one = FrameUniforms(d, initial_bytes=2 * SLOT_ALIGNMENT)
         for u in (one, bulk):
             u.begin()
@@ -710,17 +735,20 @@ def test_add_all_of_the_last_tuple_again_is_add_one_by_one(gpu):
         assert bulk.add(extra) == one.add(extra) and bulk.add(raws[4]) == one.add(raws[4])
         bulk.flush(d.queue)
     # kept from the second time on: the first camera's second frame keeps it, the other's
-    # then its own (the same tuple again), each next frame adds it as one block
-    assert len(blocks) == 2
+    # then its own (the same tuple again: it found the other's slot), each next frame adds
+    # it as one block; then the camera's own, which the cameras moving add too
+    assert len(blocks) == 5
     assert d.queue.read_buffer(bulk.buffer)[:len(bulk.data)] == bytes(bulk.data)
 
 
-def test_add_all_of_a_few_slots_changed_is_add_one_by_one(gpu):
+def test_add_all_of_a_few_slots_changed_is_add_one_by_one(gpu, monkeypatch):
     """add_all of a tuple of as many raws as the kept block's, a few of them others (a light
     moved: its views' slots), puts them in the block's place where each is the only raw at
-    its slot (FrameUniforms._patched), and is add() of each in turn: the offsets, bytes, slots
+    its slot (gpu.uniforms._Block.patched), and is add() of each in turn: the offsets, bytes, slots
     and growth; one refers to a slot others share, equals the camera's or another raw's, two
     new ones equal, another length: added one by one, as add() would."""
+    from wgpu_il.gpu import uniforms as gpu_uniforms
+
     d = gpu.device
     f = [np.full(n, v, np.float32).tobytes() for n, v in
          ((52, 1.0), (4, 2.0), (52, 3.0), (64, 4.0), (4, 5.0), (8, 6.0))]
@@ -745,28 +773,40 @@ def test_add_all_of_a_few_slots_changed_is_add_one_by_one(gpu):
               at(base, i3=f[0]),  # another raw's bytes
               at(base, i3=new(13.0), i7=new(13.0)),  # two new raws equal
               at(base, i3=new(14.0)), base]
-    bulk = FrameUniforms(d, initial_bytes=2 * SLOT_ALIGNMENT)
     patched = []
-    patch = bulk._patched
-    bulk._patched = lambda block, raws: (lambda got: patched.append(got is not None) or got)(
-        patch(block, raws))
-    for i, raws in enumerate(frames):
-        one = FrameUniforms(d, initial_bytes=2 * SLOT_ALIGNMENT)
-        for u in (one, bulk):
-            u.begin()
-            u.add(camera)
-        expected = [one.add(raw) for raw in raws]
-        got = bulk.add_all(raws)
-        assert got == expected, i
-        assert bytes(bulk.data) == bytes(one.data) and bulk.slots_since(0) == one.slots_since(0)
-        assert bulk.mark() == one.mark() and bulk.end_of(one.mark()) == one.end_of(one.mark())
-        extra = new(20.0 + i, 4)
-        assert bulk.add(extra) == one.add(extra) and bulk.add(f[3]) == one.add(f[3])
-        assert bulk.capacity >= len(bulk.data) == len(one.data)
-        bulk.flush(d.queue)
-        assert d.queue.read_buffer(bulk.buffer)[:len(bulk.data)] == bytes(bulk.data)
+    patch = gpu_uniforms._Block.patched
+    monkeypatch.setattr(gpu_uniforms._Block, "patched", lambda block, raws, found: patched.append(
+        patch(block, raws, found)) or patched[-1])
+
+    def added(frames):
+        bulk = FrameUniforms(d, initial_bytes=2 * SLOT_ALIGNMENT)
+        for i, raws in enumerate(frames):
+            one = FrameUniforms(d, initial_bytes=2 * SLOT_ALIGNMENT)
+            for u in (one, bulk):
+                u.begin()
+                u.add(camera)
+            expected = [one.add(raw) for raw in raws]
+            got = bulk.add_all(raws)
+            assert got == expected, i
+            assert bytes(bulk.data) == bytes(one.data)
+            assert bulk.slots_since(0) == one.slots_since(0)
+            assert bulk.mark() == one.mark() and bulk.end_of(one.mark()) == one.end_of(one.mark())
+            extra = new(20.0 + i, 4)
+            assert bulk.add(extra) == one.add(extra) and bulk.add(f[3]) == one.add(f[3])
+            assert bulk.capacity >= len(bulk.data) == len(one.data)
+            bulk.flush(d.queue)
+            assert d.queue.read_buffer(bulk.buffer)[:len(bulk.data)] == bytes(bulk.data)
+        out = patched[:]
+        patched.clear()
+        return out
+
     # moved, again, two, back, the same objects; the five others one by one; moved, back
-    assert patched == [True] * 5 + [False] * 5 + [True] * 2, patched
+    assert added(frames) == [True] * 5 + [False] * 5 + [True] * 2
+    # a light moving from the first frame on: its block kept at the second, patched from the
+    # third; then a light more (its second frame keeps a block of as many raws)
+    moving = [at(base, i3=new(40.0 + k)) for k in range(4)]
+    more = [(*raws, new(60.0 + k)) for k, raws in enumerate(moving)]
+    assert added(moving + more) == [True, True, False, False, True, True]
 
 
 def test_look_at_cross_products_are_numpys_bit_for_bit():

@@ -113,6 +113,15 @@ class LightPlan:
         kept for the views' faces: the plan's lights and budget never change, so neither do
         their views' flags while the views do not (a light's kind decides its views; a scene
         of 1,500 views spent ~3 ms of every frame here, benchmarks/many_lights.py)."""
+        last = self._memo.get("views")  # (the last views and their flags)
+        if last is not None and len(views) == len(last[0]):
+            # the same list (a still frame), or one whose views that are not the last list's
+            # tuples (a light moved: ViewUniforms keeps the others') have their faces: the
+            # faces tuple of 1,500 views cost ~0.15 ms, twice a frame (view_contexts, light_stats)
+            if views is last[0] or all(views[i][2].face == last[0][i][2].face for i in compress(
+                    range(len(views)), map(is_not, views, last[0]))):
+                self._memo["views"] = (views, last[1])
+                return last[1]
         faces = tuple([view[2].face for view in views])  # (a list first: ~2× a generator's speed)
         flags = self._memo.get(faces)
         if flags is None:
@@ -123,6 +132,7 @@ class LightPlan:
             flags = (il, shadowed)
             self._memo.clear()  # one set of views at a time
             self._memo[faces] = flags
+        self._memo["views"] = (views, flags)
         return flags
 
     def view_members(self, views) -> list:

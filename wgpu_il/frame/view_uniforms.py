@@ -9,7 +9,8 @@ projection with its look-at matrix and the pack ~0.1 ms a light
 from __future__ import annotations
 
 from bisect import bisect_left
-from operator import is_
+from itertools import chain, compress
+from operator import is_, is_not
 
 import numpy as np
 
@@ -232,8 +233,6 @@ class ViewUniforms:
         return self._packed[1]
 
 
-#: between one light's values and the next's in _Held.values: no light's value is this object
-_NEXT = object()
 #: what value_key compares by more than identity: an array's bytes, a list's or dict's repr
 _CONTAINERS = (np.ndarray, list, dict)
 
@@ -256,17 +255,17 @@ class _Held:
     another kind, a value added to or taken from a light, an array made non-contiguous: None,
     and light_views builds every key as before."""
 
-    __slots__ = ("lights", "kinds", "sizes", "types", "values", "firsts", "arrays", "at",
-                 "raw", "ends", "array_light", "others", "other_at", "other_light", "texts")
+    __slots__ = ("lights", "kinds", "sizes", "types", "counts", "values", "firsts", "arrays",
+                 "at", "raw", "ends", "array_light", "others", "other_at", "other_light", "texts")
 
     @staticmethod
-    def values_of(lights) -> list:
-        out = []
-        add, extend = out.append, out.extend
-        for light in lights:
-            add(_NEXT)  # where each light's values begin: none shifts into the next's
-            extend(vars(light).values())
-        return out
+    def values_of(lights) -> tuple[list, list]:
+        """How many values each light has, and all their values in order, in C (map and
+        chain: a loop over the lights in Python cost ~0.35 ms of every frame of 1,000 on
+        lavapipe, this ~0.1 ms). The counts keep a value from leaving one light for the next
+        unseen (one light's fewer, the next's more)."""
+        dicts = list(map(vars, lights))
+        return list(map(len, dicts)), list(chain.from_iterable(map(dict.values, dicts)))
 
     @classmethod
     def of(cls, lights, kinds, sizes) -> _Held | None:
@@ -274,13 +273,14 @@ class _Held:
         that is not C-contiguous: value_key's tobytes alone reads it) or a light has no vars."""
         held = cls()
         try:
-            values = held.values = cls.values_of(lights)
+            held.counts, values = cls.values_of(lights)
+            held.values = values
             held.at = [i for i, v in enumerate(values) if isinstance(v, np.ndarray)]
             held.arrays = [values[i] for i in held.at]
             held.raw = b"".join(held.arrays)
         except (TypeError, ValueError, BufferError):
             return None
-        held.firsts = np.flatnonzero([v is _NEXT for v in values])  # each light's _NEXT
+        held.firsts = np.cumsum([0, *held.counts[:-1]])  # where each light's values begin
         held.ends = np.cumsum([_bytes_of(a) for a in held.arrays], dtype=np.int64)
         held.array_light = held.light_at(held.at)
         held.other_at = [i for i, v in enumerate(values) if isinstance(v, (list, dict))]
@@ -314,17 +314,15 @@ class _Held:
                 or sizes != self.sizes or list(map(type, lights)) != self.types:
             return None
         try:
-            values = self.values_of(lights)
-        except TypeError:
+            counts, values = self.values_of(lights)
+        except TypeError:  # a light without vars, or not a dict of them
+            return None
+        if counts != self.counts:  # (a value added to a light, or taken from it)
             return None
         old = self.values
-        if len(values) != len(old):
-            return None
         flagged, rebound = set(), []
         if not all(map(is_, values, old)):  # some value rebound: whose, by where it is
-            rebound = np.flatnonzero([a is not b for a, b in zip(values, old)]).tolist()
-            if any(values[i] is _NEXT or old[i] is _NEXT for i in rebound):
-                return None  # a value moved from one light to the next
+            rebound = list(compress(range(len(values)), map(is_not, values, old)))
             flagged.update(self.light_at(rebound))
         try:  # the same arrays (by identity): an edit in place changes their bytes
             raw = b"".join(self.arrays)

@@ -61,9 +61,7 @@ class FrameUniforms:
         self._ends: list[int] = []     # len(data) after each of them
         self._written: bytes | None = None  # what the buffer holds
         self._retired: list = []  # (buffer, bytes it must hold) outgrown during this frame
-        #: (raws, the slots before them, the bytes, slots, ends and offsets they added, ...):
-        #: the last add_all of a tuple (add_all, _new_block)
-        self._block: tuple | None = None
+        self._block: _Block | None = None  # what the last add_all of a tuple added (add_all)
         self._seen: tuple | None = None  # the last add_all's tuple
         self._open = False
         #: changes when the buffer is replaced (bind groups on it go stale); unique across
@@ -159,26 +157,26 @@ class FrameUniforms:
         Why: a frame's light views are added one slot each, and add() one by one cost ~1.5 µs
         a view on lavapipe (2 ms of a frame of 1,500 views, benchmarks/many_lights.py).
 
-        The same tuple of `raws` as an add_all's before, after the same slots as then (a
-        frame's light views after its camera, ViewUniforms.light_slots; kept from its second
-        time on): the block of bytes and slots it added then, added again at once (a tuple's
-        bytes cannot have changed, and the slots before it decide every offset): the loop
-        below still cost ~0.7 ms of every frame of 1,500 views. A tuple of as many `raws`, a
-        few of them others (a light moved: its views' slots), where the block can take them
-        in place (_patched): the block with those slots' bytes put in, added at once."""
+        The same tuple of `raws` as an add_all's before (a frame's light views after its
+        camera, ViewUniforms.light_slots; kept from its second time on), where it lands as
+        then (_Block.fits): the block of bytes and slots it added then, added again at once (a
+        tuple's bytes cannot have changed): the loop below still cost ~0.7 ms of every frame of
+        1,500 views. A tuple of as many `raws`, a few of them others (a light moved: its views'
+        slots), where the block can take them in place (_Block.patched): the block with those
+        slots' bytes put in, added at once."""
         block = self._block
-        if block is not None and self._order == block[1]:
-            if raws is block[0]:
+        if block is not None and block.fits(self):
+            if raws is block.raws or block.patched(raws, self._slots):
+                self._seen = raws
                 return self._add_block(block)
-            patched = self._patched(block, raws)
-            if patched is not None:
-                self._block, self._seen = patched, raws
-                return self._add_block(patched)
         data, found, order, ends = self.data, self._slots, self._order, self._ends
-        # the block is kept from the second time the same tuple comes on: not for slots that
-        # change every frame (a light moving), which would pay for keeping it
-        before = order[:] if raws is self._seen and type(raws) is tuple else None
-        self._seen = raws if type(raws) is tuple else None
+        # the block is kept from the second time the same tuple comes on, or a tuple of as
+        # many raws where no block of as many is kept (a light moving from the first frame
+        # on: patched from the third): not every frame for raws it then cannot take
+        seen, self._seen = self._seen, raws if type(raws) is tuple else None
+        again = seen is not None and (raws is seen or len(raws) == len(seen) and (
+            block is None or len(block.raws) != len(raws)))
+        before = order[:] if again and type(raws) is tuple else None
         alignment, zeros, offsets, start = self.alignment, self._zeros, [], len(data)
         mark = len(order)
         for raw in raws:
@@ -194,76 +192,24 @@ class FrameUniforms:
             offsets.append(offset)
         end = len(data)
         if before is not None:
-            self._block = self._new_block(raws, before, start, mark, offsets)
+            self._block = _Block(self, raws, before, start, mark, offsets)
         self._grow_to(end)
         if not self._open and end > start:  # as add(): new bytes outside a frame, written
             self.flush(self.device.queue)
         return offsets
 
-    def _new_block(self, raws, before, start, mark, offsets) -> tuple:
-        """The block add_all of `raws` just added from slot `mark` (byte `start`) on, after
-        the slots `before`: (raws, before, its bytes, the slots it added in order, their ends,
-        {slot bytes: offset}, every raw's offset, {the index of a raw that alone refers to the
-        slot it added: that slot's index in the added ones}, start)."""
-        found, added = self._slots, self._order[mark:]
-        slots = dict(zip(added, (found[raw] for raw in added)))
-        index = {offset: k for k, offset in enumerate(slots.values())}
-        refs = Counter(offsets)
-        alone = {i: index[offset] for i, offset in enumerate(offsets)
-                 if refs[offset] == 1 and offset in index}
-        return (raws, before, bytes(self.data[start:]), added, self._ends[mark:], slots,
-                offsets[:], alone, start)
-
-    def _patched(self, block, raws) -> tuple | None:
-        """`block` (_new_block's) as add_all of `raws` makes it, when `raws` are a tuple of as
-        many as its raws, those not the same objects (at most a quarter) of the length of
-        the raw they replace, each the only raw at its slot then and now (a raw that no other
-        raw of the frame, before it or in it, equals; nor any new raw another): then each new
-        raw takes its slot's place, every offset as it was. Else None (add one by one), and
-        the block as it was. The slots' bytes are compared (`==`) where their objects differ.
-        The block is changed in place (it is this object's alone). Why: a frame of 1,000 lights
-        with one moving added its 1,500 views' slots one by one, ~0.85 ms on lavapipe; this
-        ~0.2 ms (benchmarks/results/many-lights-lavapipe-2026-12-18d.md)."""
-        old = block[0]
-        if type(raws) is not tuple or len(raws) != len(old):
-            return None
-        at = list(compress(range(len(raws)), map(is_not, raws, old)))
-        if len(at) > len(raws) // 4 + 1:
-            return None
-        _, before, blob, added, ends, slots, offsets, alone, start = block
-        found, new_ones, moves = self._slots, set(), []
-        for i in at:
-            new, was = raws[i], old[i]
-            if new == was:
-                continue
-            k = alone.get(i)
-            if (k is None or len(new) != len(was) or new in found or new in slots
-                    or new in new_ones):
-                return None
-            new_ones.add(new)
-            moves.append((k, new, was))
-        if moves and type(blob) is not bytearray:
-            blob = bytearray(blob)
-        for k, new, was in moves:
-            offset = slots.pop(was)
-            slots[new] = offset
-            added[k] = new
-            blob[offset - start:offset - start + len(new)] = new
-        return (raws, before, blob, added, ends, slots, offsets, alone, start)
-
     def _add_block(self, block) -> list[int]:
         """add_all of the block it made last (see there): the same bytes, slots and offsets."""
-        _, _, blob, added, ends, slots, offsets = block[:7]
         start = len(self.data)
-        self.data += blob
-        self._slots.update(slots)
-        self._order.extend(added)
-        self._ends.extend(ends)
+        self.data += block.blob
+        self._slots.update(block.slots)
+        self._order.extend(block.added)
+        self._ends.extend(block.ends)
         end = len(self.data)
         self._grow_to(end)
         if not self._open and end > start:
             self.flush(self.device.queue)
-        return offsets[:]
+        return block.offsets[:]
 
     def add_slots(self, slots) -> bool:
         """add() of each of `slots` ((bytes, offset) in order, as slots_since gave them for a
@@ -311,6 +257,75 @@ class FrameUniforms:
             queue.write_buffer(self.buffer, 0, raw)
             self.writes += 1
             self._written = raw
+
+
+class _Block:
+    """What an add_all of a tuple of raws added (FrameUniforms.add_all, from slot `mark`, byte
+    `start` on, after the slots `before`): the raws, the bytes, the slots it added in order
+    and their ends, {slot bytes: offset}, every raw's offset, and {the index of a raw that
+    alone refers to the slot it added: that slot's index in the added ones}."""
+
+    __slots__ = ("raws", "before", "start", "blob", "added", "ends", "slots", "offsets",
+                 "alone", "inside")
+
+    def __init__(self, uniforms, raws, before, start: int, mark: int, offsets: list):
+        found, added = uniforms._slots, uniforms._order[mark:]
+        self.raws, self.before, self.start, self.offsets = raws, before, start, offsets[:]
+        self.blob, self.added, self.ends = bytes(uniforms.data[start:]), added, uniforms._ends[mark:]
+        self.slots = dict(zip(added, (found[raw] for raw in added)))
+        index = {offset: k for k, offset in enumerate(self.slots.values())}
+        refs = Counter(offsets)
+        self.alone = {i: index[offset] for i, offset in enumerate(offsets)
+                      if refs[offset] == 1 and offset in index}
+        #: every raw at a slot of its own block's (none was found among the slots before it)
+        self.inside = not offsets or min(offsets) >= start
+
+    def fits(self, uniforms) -> bool:
+        """Added now, every raw lands where it did: after the same slots; or, where it found
+        none of those, after slots of the same length none of which is one of its own (a
+        camera moved: its slot's bytes change every frame, the block's offsets do not)."""
+        order = uniforms._order
+        if order == self.before:
+            return True
+        return (self.inside and len(uniforms.data) == self.start
+                and not any(raw in self.slots for raw in order))
+
+    def patched(self, raws, found) -> bool:
+        """Made the block of `raws` (a tuple of as many as its raws, those not the same objects
+        at most a quarter, `found` the frame's slots before it), when each raw that differs
+        (by its bytes) has the length of the one it replaces, was the only raw at its slot
+        and is now (no slot before it, no raw of the block, nor another new raw, equals it):
+        each takes its slot's place in the bytes, every offset as it was. Else False, and the
+        block as it was. Why: a frame of 1,000 lights with one moving added its 1,500 views'
+        slots one by one, ~0.85 ms on lavapipe; this ~0.2 ms
+        (benchmarks/results/many-lights-lavapipe-2026-12-18d.md)."""
+        old = self.raws
+        if type(raws) is not tuple or len(raws) != len(old):
+            return False
+        at = list(compress(range(len(raws)), map(is_not, raws, old)))
+        if len(at) > len(raws) // 4 + 1:
+            return False
+        slots, new_ones, moves = self.slots, set(), []
+        for i in at:
+            new, was = raws[i], old[i]
+            if new == was:
+                continue
+            k = self.alone.get(i)
+            if (k is None or len(new) != len(was) or new in found or new in slots
+                    or new in new_ones):
+                return False
+            new_ones.add(new)
+            moves.append((k, new, was))
+        if moves and type(self.blob) is not bytearray:
+            self.blob = bytearray(self.blob)
+        blob, start = self.blob, self.start
+        for k, new, was in moves:
+            offset = slots.pop(was)
+            slots[new] = offset
+            self.added[k] = new
+            blob[offset - start:offset - start + len(new)] = new
+        self.raws = raws
+        return True
 
 
 class Packed:
