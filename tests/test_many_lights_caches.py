@@ -177,6 +177,12 @@ def test_light_views_are_kept_only_while_every_light_is_the_same():
     twin = copy.deepcopy(lights[1])
     swapped = views.light_views([lights[0], twin, *lights[2:]], kinds, bounds, 32, 128)
     assert swapped is not again and swapped[1][0] is twin  # the views name the frame's lights
+    # their slots after a light moved, where the last views' slots were never asked for
+    assert views.light_views(lights, kinds, bounds, 32, 128) is views.light_views(
+        lights, kinds, bounds, 32, 128)
+    lights[4].direction[0] += 0.25
+    moved = views.light_views(lights, kinds, bounds, 32, 128)
+    assert views.light_slots(moved) == tuple(v[3] for v in moved)
 
 
 def _views_of(views, lights):
@@ -297,6 +303,7 @@ def test_light_views_see_every_edit_of_a_frame_of_the_same_lights(edit):
     kept = ViewUniforms()
     first = _views_of(kept, lights)
     assert _views_of(kept, lights) is first and _views_of(kept, list(lights)) is first
+    kept.light_slots(first)
     _edit(edit, lights)
     got, want = _views_of(kept, lights), _views_of(ViewUniforms(), lights)
     _same_views(got, want)
@@ -317,6 +324,7 @@ def test_light_views_see_every_edit_of_a_frame_of_the_same_lights(edit):
         (last.position if hasattr(last, "position") else last.direction)[0] -= 0.03125
         got = _views_of(kept, lights)
         _same_views(got, _views_of(ViewUniforms(), lights))
+        assert kept.light_slots(got) == tuple(v[3] for v in got)  # (patched with the views)
         held = kept._held  # what the frame's lights hold now: none flagged at the next
         assert held is None or held.changed(lights, held.kinds, held.sizes)[0] == []
         assert _views_of(kept, lights) is got

@@ -213,12 +213,18 @@ class ViewUniforms:
             self._held = _Held.of(lights, kinds, sizes)
         if not patches:
             return views  # every key as the last frame's: the same list
+        last, (slotted, slots) = views, self._packed
         views, keys, packs = views[:], keys[:], self._packs[:]
+        slots = list(slots) if slotted is last else None  # (light_slots' of the last views)
         for i, key, packed in patches:
             light, kind = lights[i], kinds[i]
             keys[i], packs[i] = key, packed
             found[key] = packed
             views[starts[i]:starts[i + 1]] = [(light, kind, *view) for view in packed]
+            if slots is not None:
+                slots[starts[i]:starts[i + 1]] = [view[1] for view in packed]
+        if slots is not None:  # (its tuple patched: a walk over every view's cost ~0.08 ms)
+            self._packed = (views, tuple(slots))
         if len(found) > 2 * len(keys) + 16:  # the old keys of lights moving: the frame's alone
             self._lights = dict(zip(keys, packs))
         self._last = (keys, views, self._last[2])
