@@ -16,7 +16,8 @@ thread's CPU time (`--clock thread`, the default; `wall` as the loop takes it): 
 frames in flight run on the same cores, and on a shared host other jobs, and wall time counts
 their preemption of the recording. Pipelined: frames through FrameLoop; isolated: nothing
 submitted (as benchmarks/frame_cpu_parts.py --isolated), the frame's own CPU work; "one light
-moving": the same with scene.lights[-2] (a spot) moved before every frame. The first
+moving": the same with scene.lights[-2] (a spot) moved before every frame; "camera moving":
+with the scene's camera moved before every frame (its world_from_camera in place). The first
 frame and render() are wall time, with this thread's CPU time in brackets (lavapipe's threads,
 the GPU's work, not counted). `--profile N`: a cProfile of the isolated frames at N lights,
 top entries by own and cumulative time (`--profile-moving`: of frames with one light moving,
@@ -123,12 +124,15 @@ def measure(scene_name, n, size, settings, frames, renders, tmp):
         isolated = isolated_cpu(r, scene, frames)
         # one light moving every frame, the rest still (an animated lamp among many)
         moving = isolated_cpu(r, scene, frames, moving=scene.lights[-2]) if n > 1 else [math.nan]
+        # the camera moving, every light still (a fly-through of a scene of many lights)
+        camera = isolated_cpu(r, scene, frames, moving=scene.camera)
     return {"lights": n, "light_views": views, "load_ms": min(loads),
             "first_frame_ms": first_ms, "first_frame_thread_ms": first_thread_ms,
             "render_ms": statistics.median(walls), "render_thread_ms": statistics.median(threads),
             "frame_cpu_ms": statistics.median(cpu[3:] or cpu),
             "isolated_cpu_ms": statistics.median(isolated),
-            "moving_cpu_ms": statistics.median(moving)}
+            "moving_cpu_ms": statistics.median(moving),
+            "camera_moving_cpu_ms": statistics.median(camera)}
 
 
 def isolated_cpu(r, scene, frames, profiler=None, moving=None):
@@ -136,7 +140,8 @@ def isolated_cpu(r, scene, frames, profiler=None, moving=None):
     (as benchmarks/frame_cpu_parts.py --isolated): no frame runs on lavapipe, on the same two
     cores, while the next is recorded, so this is the frame's own CPU work. The frames it
     records are never run: the last measurement of a renderer. `moving`: a light of the scene
-    (one with a position) moved by ±0.1 mm before every frame."""
+    (one with a position) moved by 0.01 mm further before every frame, or the scene's camera (its
+    world_from_camera's translation, in place)."""
     try:
         from wgpu_il.frame import loop as frameloop
     except ImportError:
@@ -151,7 +156,13 @@ def isolated_cpu(r, scene, frames, profiler=None, moving=None):
             if profiler is not None and i == 2:
                 profiler.enable()
             if moving is not None:
-                moving.position[0] += 1e-4 if i % 2 else -1e-4
+                # on and on, never back to a frame's values (a renderer may keep packed values
+                # of a light's last positions: one going back and forth would find them)
+                step = 1e-5
+                if hasattr(moving, "world_from_camera"):  # (a camera's position is computed)
+                    moving.world_from_camera[0, 3] += step
+                else:
+                    moving.position[0] += step
             out.append(loop.submit(scene).cpu_ms)
             loop.pending.clear()
     finally:
@@ -224,8 +235,9 @@ def main(argv=None):
                           a.profile_moving), flush=True)
             return
         print("| lights | views | glTF load ms | first frame ms (thread) | render() ms (thread) "
-              "| frame CPU ms, pipelined | frame CPU ms, isolated | isolated, one light moving |")
-        print("|---:|---:|---:|---:|---:|---:|---:|---:|", flush=True)
+              "| frame CPU ms, pipelined | frame CPU ms, isolated | isolated, one light moving "
+              "| isolated, camera moving |")
+        print("|---:|---:|---:|---:|---:|---:|---:|---:|---:|", flush=True)
         for n in (int(v) for v in a.counts.split(",")):
             row = measure(a.scene, n, size, settings, a.frames, a.renders, tmp)
             rows.append(row)
@@ -233,7 +245,8 @@ def main(argv=None):
                   f"{row['first_frame_ms']:.0f} ({row['first_frame_thread_ms']:.0f}) | "
                   f"{row['render_ms']:.1f} ({row['render_thread_ms']:.1f}) | "
                   f"{row['frame_cpu_ms']:.2f} | {row['isolated_cpu_ms']:.2f} | "
-                  f"{row['moving_cpu_ms']:.2f} |", flush=True)
+                  f"{row['moving_cpu_ms']:.2f} | {row['camera_moving_cpu_ms']:.2f} |",
+                  flush=True)
     if a.json:
         with open(a.json, "w") as f:
             json.dump({"settings": settings, "size": a.size, "scene": a.scene,
