@@ -477,9 +477,9 @@ def _same_contexts(got, want):
 
 
 def test_view_flags_are_those_of_the_views_faces():
-    """LightPlan._view_flags gives the last flags again for the same list, or one whose views
-    that differ (other tuples: a light moved) have the same faces; views of other faces (as
-    many of them) get their own, what a fresh plan makes."""
+    """LightPlan._view_flags gives the last flags again for the same list, or another of the
+    same faces (a light moved); views of other faces (as many of them) get their own, what a
+    fresh plan makes, and the list of them again its own too."""
     from wgpu_il.frame.plan import LightPlan
     from wgpu_il.scenes.builtins import make_cornell
     from wgpu_il.settings import RenderSettings
@@ -495,6 +495,7 @@ def test_view_flags_are_those_of_the_views_faces():
     swapped = [*v[:2], *v[8:], *v[2:8]]  # the point light's six faces last
     fresh = LightPlan.of(settings, make_cornell(), lights, lambda scene: False)
     assert plan._view_flags(swapped) == fresh._view_flags(swapped) != first
+    assert plan._view_flags(swapped) == fresh._view_flags(swapped)
 
 
 def test_view_contexts_of_the_last_frames_views_are_made_as_before():

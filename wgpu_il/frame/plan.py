@@ -113,15 +113,12 @@ class LightPlan:
         kept for the views' faces: the plan's lights and budget never change, so neither do
         their views' flags while the views do not (a light's kind decides its views; a scene
         of 1,500 views spent ~3 ms of every frame here, benchmarks/many_lights.py)."""
-        last = self._memo.get("views")  # (the last views and their flags)
-        if last is not None and len(views) == len(last[0]):
-            # the same list (a still frame), or one whose views that are not the last list's
-            # tuples (a light moved: ViewUniforms keeps the others') have their faces: the
-            # faces tuple of 1,500 views cost ~0.15 ms, twice a frame (view_contexts, light_stats)
-            if views is last[0] or all(views[i][2].face == last[0][i][2].face for i in compress(
-                    range(len(views)), map(is_not, views, last[0]))):
-                self._memo["views"] = (views, last[1])
-                return last[1]
+        last = self._memo.get("views")  # (the last list of views and their flags)
+        if last is not None and views is last[0]:
+            # the same list (a still frame: ViewUniforms gives it again, never changed): not
+            # the faces tuple of every view, ~0.05 ms of 1,500 twice a frame on lavapipe
+            # (view_contexts, light_stats)
+            return last[1]
         faces = tuple([view[2].face for view in views])  # (a list first: ~2× a generator's speed)
         flags = self._memo.get(faces)
         if flags is None:
@@ -244,8 +241,9 @@ class ViewContexts:
                 or offsets != self.offsets):
             return False
         # the views that are not the last frame's tuples (ViewUniforms keeps a still light's:
-        # a frame of one light moving has that light's alone, found here in C, ~0.1 ms of
-        # 1,500 views where a walk over them all in Python cost ~0.4 ms on lavapipe)
+        # a frame of one light moving has that light's alone), found in C: follows took
+        # ~0.5-0.6 ms of 1,500 views with the walks over them all in Python, ~0.2 ms now
+        # on lavapipe (benchmarks/results/many-lights-lavapipe-2026-12-18d.md)
         moved = list(compress(range(len(views)), map(is_not, views, old)))
         if any(views[i][0] is not old[i][0] or views[i][1] is not old[i][1] for i in moved):
             return False

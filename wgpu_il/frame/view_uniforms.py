@@ -267,9 +267,9 @@ class _Held:
     @staticmethod
     def values_of(lights) -> tuple[list, list]:
         """How many values each light has, and all their values in order, in C (map and
-        chain: a loop over the lights in Python cost ~0.35 ms of every frame of 1,000 on
-        lavapipe, this ~0.1 ms). The counts keep a value from leaving one light for the next
-        unseen (one light's fewer, the next's more)."""
+        chain: ~0.44 ms of 1,000 lights on lavapipe where a loop in Python that put a marker
+        between lights took ~0.51). The counts keep a value from leaving one light for the
+        next unseen (one light's fewer, the next's more), and say where each light's begin."""
         dicts = list(map(vars, lights))
         return list(map(len, dicts)), list(chain.from_iterable(map(dict.values, dicts)))
 
