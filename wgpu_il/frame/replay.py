@@ -385,8 +385,9 @@ class FrameReplay:
         key, keep = self._key(ctx, passes)
         if key is None:
             return None, None
-        views = tuple((c.light_kind.key, c.light_offset, c.light_index, c.light_il,
-                       c.light_shadowed, c.trace_thinning, c.vpls) for c in contexts)
+        # (a list first: 0.36 -> 0.25 ms of 1,500 views on lavapipe, every frame of them)
+        views = tuple([(c.light_kind.key, c.light_offset, c.light_index, c.light_il,
+                        c.light_shadowed, c.trace_thinning, c.vpls) for c in contexts])
         # the batch's module switches, read where it records (passes/direct_batch.py): whether
         # it lights the direct-only views (the pass list holds that too: its instance is in
         # `passes` only when it does) and how many lights a dispatch sums (tests lower it)
