@@ -7,7 +7,7 @@ written by the exporter into a temp dir).
 
     python benchmarks/many_lights.py [--counts 1,10,100,1000] [--size 32x24] [--scene cornell]
         [--max-il-lights 4] [--max-shadowed-lights 4] [--frames 20] [--renders 5]
-        [--clock thread|wall] [--profile N] [--tree PATH] [--json OUT]
+        [--clock thread|wall] [--profile N [--profile-moving]] [--tree PATH] [--json OUT]
 
 Many lights are rendered with a light budget (the defaults: 4 lights cast IL and 4 are
 shadowed; the others are direct-only and unshadowed), as a scene of hundreds of lights would
@@ -16,10 +16,12 @@ thread's CPU time (`--clock thread`, the default; `wall` as the loop takes it): 
 frames in flight run on the same cores, and on a shared host other jobs, and wall time counts
 their preemption of the recording. Pipelined: frames through FrameLoop; isolated: nothing
 submitted (as benchmarks/frame_cpu_parts.py --isolated), the frame's own CPU work; "one light
-moving": the same with scene.lights[-2] (a spot) moved before every frame. The first
+moving": the same with scene.lights[-2] (a spot) moved before every frame; "camera moving":
+with the scene's camera moved before every frame (its world_from_camera in place). The first
 frame and render() are wall time, with this thread's CPU time in brackets (lavapipe's threads,
 the GPU's work, not counted). `--profile N`: a cProfile of the isolated frames at N lights,
-top entries by own and cumulative time. `--tree` imports wgpu_il from another source tree (`git archive REV wgpu_il
+top entries by own and cumulative time (`--profile-moving`: of frames with one light moving,
+the last column). `--tree` imports wgpu_il from another source tree (`git archive REV wgpu_il
 wgsl | tar -x -C DIR`): run before and after alternately (A B A B) on a shared machine.
 """
 
@@ -122,12 +124,15 @@ def measure(scene_name, n, size, settings, frames, renders, tmp):
         isolated = isolated_cpu(r, scene, frames)
         # one light moving every frame, the rest still (an animated lamp among many)
         moving = isolated_cpu(r, scene, frames, moving=scene.lights[-2]) if n > 1 else [math.nan]
+        # the camera moving, every light still (a fly-through of a scene of many lights)
+        camera = isolated_cpu(r, scene, frames, moving=scene.camera)
     return {"lights": n, "light_views": views, "load_ms": min(loads),
             "first_frame_ms": first_ms, "first_frame_thread_ms": first_thread_ms,
             "render_ms": statistics.median(walls), "render_thread_ms": statistics.median(threads),
             "frame_cpu_ms": statistics.median(cpu[3:] or cpu),
             "isolated_cpu_ms": statistics.median(isolated),
-            "moving_cpu_ms": statistics.median(moving)}
+            "moving_cpu_ms": statistics.median(moving),
+            "camera_moving_cpu_ms": statistics.median(camera)}
 
 
 def isolated_cpu(r, scene, frames, profiler=None, moving=None):
@@ -135,7 +140,8 @@ def isolated_cpu(r, scene, frames, profiler=None, moving=None):
     (as benchmarks/frame_cpu_parts.py --isolated): no frame runs on lavapipe, on the same two
     cores, while the next is recorded, so this is the frame's own CPU work. The frames it
     records are never run: the last measurement of a renderer. `moving`: a light of the scene
-    (one with a position) moved by ±0.1 mm before every frame."""
+    (one with a position) moved by 0.01 mm further before every frame, or the scene's camera (its
+    world_from_camera's translation, in place)."""
     try:
         from wgpu_il.frame import loop as frameloop
     except ImportError:
@@ -150,7 +156,13 @@ def isolated_cpu(r, scene, frames, profiler=None, moving=None):
             if profiler is not None and i == 2:
                 profiler.enable()
             if moving is not None:
-                moving.position[0] += 1e-4 if i % 2 else -1e-4
+                # on and on, never back to a frame's values (a renderer may keep packed values
+                # of a light's last positions: one going back and forth would find them)
+                step = 1e-5
+                if hasattr(moving, "world_from_camera"):  # (a camera's position is computed)
+                    moving.world_from_camera[0, 3] += step
+                else:
+                    moving.position[0] += step
             out.append(loop.submit(scene).cpu_ms)
             loop.pending.clear()
     finally:
@@ -161,7 +173,7 @@ def isolated_cpu(r, scene, frames, profiler=None, moving=None):
     return out[2:]
 
 
-def profile(scene_name, n, size, settings, frames, top):
+def profile(scene_name, n, size, settings, frames, top, moving=False):
     from wgpu_il import Renderer
     from wgpu_il.scenes.load import load_scene
 
@@ -171,7 +183,7 @@ def profile(scene_name, n, size, settings, frames, top):
         r = Renderer(*size, **settings)
         r.render(scene, buffers=(), read_image=False)
         prof = cProfile.Profile()
-        isolated_cpu(r, scene, frames, prof)
+        isolated_cpu(r, scene, frames, prof, moving=scene.lights[-2] if moving else None)
     out = io.StringIO()
     st = pstats.Stats(prof, stream=out)
     st.sort_stats("tottime").print_stats(top)
@@ -192,6 +204,8 @@ def main(argv=None):
     ap.add_argument("--renders", type=int, default=5)
     ap.add_argument("--profile", type=int, default=0, help="cProfile at this many lights")
     ap.add_argument("--profile-frames", type=int, default=5)
+    ap.add_argument("--profile-moving", action="store_true",
+                    help="profile frames with one light moving (as the last column)")
     ap.add_argument("--top", type=int, default=30)
     ap.add_argument("--tree", default=None)
     ap.add_argument("--json", default=None)
@@ -217,11 +231,13 @@ def main(argv=None):
     rows = []
     with tempfile.TemporaryDirectory() as tmp:
         if a.profile:
-            print(profile(a.scene, a.profile, size, settings, a.profile_frames, a.top), flush=True)
+            print(profile(a.scene, a.profile, size, settings, a.profile_frames, a.top,
+                          a.profile_moving), flush=True)
             return
         print("| lights | views | glTF load ms | first frame ms (thread) | render() ms (thread) "
-              "| frame CPU ms, pipelined | frame CPU ms, isolated | isolated, one light moving |")
-        print("|---:|---:|---:|---:|---:|---:|---:|---:|", flush=True)
+              "| frame CPU ms, pipelined | frame CPU ms, isolated | isolated, one light moving "
+              "| isolated, camera moving |")
+        print("|---:|---:|---:|---:|---:|---:|---:|---:|---:|", flush=True)
         for n in (int(v) for v in a.counts.split(",")):
             row = measure(a.scene, n, size, settings, a.frames, a.renders, tmp)
             rows.append(row)
@@ -229,7 +245,8 @@ def main(argv=None):
                   f"{row['first_frame_ms']:.0f} ({row['first_frame_thread_ms']:.0f}) | "
                   f"{row['render_ms']:.1f} ({row['render_thread_ms']:.1f}) | "
                   f"{row['frame_cpu_ms']:.2f} | {row['isolated_cpu_ms']:.2f} | "
-                  f"{row['moving_cpu_ms']:.2f} |", flush=True)
+                  f"{row['moving_cpu_ms']:.2f} | {row['camera_moving_cpu_ms']:.2f} |",
+                  flush=True)
     if a.json:
         with open(a.json, "w") as f:
             json.dump({"settings": settings, "size": a.size, "scene": a.scene,

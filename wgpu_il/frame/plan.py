@@ -10,8 +10,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from functools import cached_property
-from itertools import repeat
-from operator import is_
+from itertools import compress, repeat
+from operator import is_, is_not, ne
 
 from ..core.messages import warn
 from ..errors import SceneError
@@ -113,6 +113,12 @@ class LightPlan:
         kept for the views' faces: the plan's lights and budget never change, so neither do
         their views' flags while the views do not (a light's kind decides its views; a scene
         of 1,500 views spent ~3 ms of every frame here, benchmarks/many_lights.py)."""
+        last = self._memo.get("views")  # (the last list of views and their flags)
+        if last is not None and views is last[0]:
+            # the same list (a still frame: ViewUniforms gives it again, never changed): not
+            # the faces tuple of every view, ~0.05 ms of 1,500 twice a frame on lavapipe
+            # (view_contexts, light_stats)
+            return last[1]
         faces = tuple([view[2].face for view in views])  # (a list first: ~2× a generator's speed)
         flags = self._memo.get(faces)
         if flags is None:
@@ -123,6 +129,7 @@ class LightPlan:
             flags = (il, shadowed)
             self._memo.clear()  # one set of views at a time
             self._memo[faces] = flags
+        self._memo["views"] = (views, flags)
         return flags
 
     def view_members(self, views) -> list:
@@ -233,12 +240,20 @@ class ViewContexts:
         if (flags is not self.flags or settings is not self.settings or len(views) != len(old)
                 or offsets != self.offsets):
             return False
-        if any(new[0] is not was[0] or new[1] is not was[1] for new, was in zip(views, old)):
+        # the views that are not the last frame's tuples (ViewUniforms keeps a still light's:
+        # a frame of one light moving has that light's alone), found in C: follows took
+        # ~0.5-0.6 ms of 1,500 views with the walks over them all in Python, ~0.2 ms now
+        # on lavapipe (benchmarks/results/many-lights-lavapipe-2026-12-18d.md)
+        moved = list(compress(range(len(views)), map(is_not, views, old)))
+        if any(views[i][0] is not old[i][0] or views[i][1] is not old[i][1] for i in moved):
             return False
         thinning = view_thinning(settings, views, self.traced)
         if templates is not None:  # (a power changed: only through the thinning, compared)
-            for i in range(1, len(views)):
-                if views[i][2] is not old[i][2] or thinning[i] != self.thinning[i]:
+            if thinning != self.thinning:
+                moved = sorted({*moved, *compress(range(len(views)),
+                                                  map(ne, thinning, self.thinning))})
+            for i in moved:
+                if i and (views[i][2] is not old[i][2] or thinning[i] != self.thinning[i]):
                     template = templates[i - 1]
                     template["projection"], template["trace_thinning"] = views[i][2], thinning[i]
         self.views, self.thinning = views, thinning
