@@ -13,6 +13,7 @@ The parent (test_hostile.py) runs it under RLIMIT_AS and a timeout.
 from __future__ import annotations
 
 import contextlib
+import gc
 import io as stdio
 import json
 import signal
@@ -136,6 +137,12 @@ def main(argv):
     records = []
     for k, case in enumerate(cases, start):
         records.append(run_case(case, workdir / f"{k:04d}"))
+        # main() ends with a full gc.collect() (cli/safety.py), which walks every object of
+        # this long-lived process (wgpu's, the earlier cases' caches): 40-80 ms a case on
+        # lavapipe, half the batch's time, where a real `wgpu-il` run starts from an empty
+        # heap. What survives that collection is live; freezing it leaves the next case's
+        # collection the objects that case makes, as a fresh process's would be.
+        gc.freeze()
         results.write_text(json.dumps(records))  # what finished survives a crash of the batch
     return 0
 
