@@ -135,6 +135,9 @@ def get_gpu() -> Gpu:
     prepare_environment()  # before wgpu loads: a private XDG_RUNTIME_DIR against Mesa's noise
     import wgpu
 
+    from .cffi_types import prefill_wgpu
+
+    prefill_wgpu()  # 84 struct types wgpu-py would parse one by one: 2-5 s on lavapipe
     adapter = _pick_adapter(wgpu)
     features = [f for f in OPTIONAL_FEATURES if f in adapter.features]
     limits = {k: adapter.limits[k] for k in ADAPTER_LIMITS if k in adapter.limits}
