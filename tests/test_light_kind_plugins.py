@@ -174,3 +174,27 @@ def test_a_failed_plugin_fails_every_later_load_too(tmp_path):
     lines = done.stdout.splitlines()
     assert len(lines) == 2 and lines[0] == lines[1], done.stdout + done.stderr
     assert lines[0].startswith("WgpuIlError light kind plugin 'fake-broken'")
+
+
+def test_a_second_command_in_one_process_skips_the_plugin_loading_session(monkeypatch, capsys):
+    """main() loads the plugins under run_safely once a process: a later main() (the tests',
+    the hostile-case drivers') runs only its command's session, and one full gc.collect() (the
+    empty loading session's took ~50-180 ms a command). A failed load is still said by every
+    later command, in one line."""
+    import gc
+
+    from wgpu_il.cli import main
+    from wgpu_il.lights import kinds
+
+    assert main(["render", "cornell", "--width", "0"]) == 1  # loaded here, if not before
+    assert kinds.light_kind_plugins_loaded()
+    collections = []
+    real = gc.collect
+    monkeypatch.setattr(gc, "collect", lambda *a: collections.append(a) or real(*a))
+    assert main(["render", "cornell", "--width", "0"]) == 1
+    assert len(collections) == 1
+    capsys.readouterr()
+    monkeypatch.setattr(kinds, "_plugin_failure", "light kind plugin 'x' failed to load: E")
+    for _ in range(2):
+        assert main(["render", "cornell", "--width", "0"]) == 1
+        assert capsys.readouterr().err == "wgpu-il: error: light kind plugin 'x' failed to load: E\n"

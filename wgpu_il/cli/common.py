@@ -10,6 +10,16 @@ from ..core.messages import OneLineParser
 from .safety import run_safely
 
 
+def load_plugins_safely() -> int:
+    """load_light_kind_plugins() under run_safely (a plugin that fails is one error line, exit
+    1): its status, 0 at once where they were loaded already. A second main() in one process
+    (the tests', the hostile-case drivers') skipped the run_safely that did nothing but its
+    final full gc.collect(): ~50-180 ms a command in a long-lived process."""
+    from ..lights.kinds import light_kind_plugins_loaded, load_light_kind_plugins
+
+    return 0 if light_kind_plugins_loaded() else run_safely(load_light_kind_plugins)
+
+
 def run_parsed(args) -> int:
     """Run a parsed subcommand: our errors print one line and exit 1; Ctrl-C exits 130,
     SIGTERM/SIGHUP 128 + the signal's number, leaving no temporary file (cli/safety.py)."""
@@ -18,9 +28,7 @@ def run_parsed(args) -> int:
 
 def run_alone(add_parser, command: str, argv=None) -> int:
     """`wgpu-il COMMAND ARGV` with only this subcommand registered (for `python -m ...`)."""
-    from ..lights.kinds import load_light_kind_plugins
-
-    if code := run_safely(load_light_kind_plugins):  # before the help that lists their forms
+    if code := load_plugins_safely():  # before the help that lists their forms
         return code
     parser = OneLineParser(prog="wgpu-il")
     add_parser(parser.add_subparsers(dest="command", required=True))

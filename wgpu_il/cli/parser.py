@@ -6,10 +6,8 @@ import argparse
 import sys
 
 from ..core.messages import OneLineParser
-from ..lights.kinds import load_light_kind_plugins
 from . import animate, batch, bench, compare_shadows, export_scene, info, reference, render, view
-from .common import run_parsed
-from .safety import run_safely
+from .common import load_plugins_safely, run_parsed
 
 #: in `wgpu-il --help` order
 SUBCOMMANDS = (info, render, export_scene, bench, compare_shadows, view, animate, batch, reference)
@@ -31,7 +29,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv=None) -> int:
     # the installed light kinds first: --light's help lists their forms
-    return run_safely(load_light_kind_plugins) or run_parsed(build_parser().parse_args(argv))
+    return load_plugins_safely() or run_parsed(build_parser().parse_args(argv))
 
 
 if __name__ == "__main__":

@@ -319,6 +319,12 @@ _plugins_loaded = False
 _plugin_failure: str | None = None
 
 
+def light_kind_plugins_loaded() -> bool:
+    """True once load_light_kind_plugins() loaded them all in this process (a later call
+    returns at once); False before, and after a failure (each call raises it again)."""
+    return _plugins_loaded and _plugin_failure is None
+
+
 def load_light_kind_plugins() -> None:
     """Load the installed packages' light kinds (PLUGIN_GROUP), once per process. A plugin that
     fails to load is a one-line WgpuIlError naming it and its package: a kind half there would
