@@ -181,3 +181,41 @@ def test_a_name_only_some_requests_have_passes_the_call_and_is_checked_per_frame
                                              r"not in this frame, which its lights and scene "
                                              r"decide .*max_shadowed_lights.*; it has \['rsm"):
             next(frames)
+
+
+def cornell_with_hidden_detail():
+    """The Cornell box with a 16,562-triangle sheet under its floor: past AUTO_BVH_MIN_TRIANGLES
+    and _CPU, so shadows="auto" picks the BVH (and, with it, traced direct shadows)."""
+    import numpy as np
+
+    from wgpu_il import Mesh
+
+    scene = cornell()
+    n = 91
+    xs = np.linspace(-0.25, 0.25, n + 1)
+    grid = np.stack(np.meshgrid(xs, xs, indexing="ij"), -1).reshape(-1, 2)
+    positions = np.column_stack([grid[:, 0], np.full(len(grid), -0.05), grid[:, 1]])
+    corner = (np.arange(n)[:, None] * (n + 1) + np.arange(n)[None, :]).reshape(-1)
+    quads = np.stack([corner, corner + 1, corner + n + 2, corner, corner + n + 2, corner + n + 1], 1)
+    scene.meshes.append(Mesh("sheet", positions.astype(np.float32),
+                             quads.reshape(-1, 3).astype(np.uint32)))
+    return scene
+
+
+@pytest.mark.gpu
+def test_buffer_names_of_a_scene_follow_the_auto_shadows_pick_for_that_scene():
+    """shadows="auto" picks grid or BVH by each frame's blocker triangles, but buffer_names(scene)
+    answered with the renderer's last pick: a fresh renderer listed a big scene's frame
+    grid.occupancy and shadow_map.depth, which its BVH frame (direct shadows traced) lacks, so
+    render(big, buffers=r.buffer_names(big)) was refused; after that frame, the small scene's
+    list lacked its grid.occupancy."""
+    from wgpu_il import Renderer
+
+    small, big = cornell(), cornell_with_hidden_detail()
+    r = Renderer(16, 12, rsm_size=32, kernel=3)
+    listed = r.buffer_names(big)
+    assert "grid.occupancy" not in listed and "shadow_map.depth" not in listed
+    frame = r.render(big, buffers=listed)
+    assert frame.stats["shadow_structure"] == "bvh" and set(frame.buffers) == set(listed)
+    assert "grid.occupancy" in r.buffer_names(small)
+    assert r.frame_settings.shadows == "bvh"  # listing another scene leaves the frame's pick

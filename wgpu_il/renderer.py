@@ -139,9 +139,9 @@ class Renderer(Closable):  # close(), `with Renderer(...) as r:` (core/threads.p
 
     # -- the passes ----------------------------------------------------------------------------
 
-    def _instance(self, cls):
+    def _instance(self, cls, settings: RenderSettings | None = None):
         kind = self._light_kind.key if getattr(cls, "light_dependent", False) else None
-        s = self.frame_settings
+        s = self.frame_settings if settings is None else settings
         key = (cls, cls.key(s), kind)
         p = self._pass_cache.get(key)
         if p is None:
@@ -155,13 +155,26 @@ class Renderer(Closable):  # close(), `with Renderer(...) as r:` (core/threads.p
         s = self.settings
         if not is_alias(s.shadows):
             return s
-        mode, why = resolve(s.shadows, self._blocker_triangles, self.gpu.info.get("adapter_type")
-                            == "CPU", self.gpu.limit("max-storage-buffer-binding-size"))
+        mode, why = self._resolve(self._blocker_triangles)
         if self._resolved is None or self._resolved[0] is not s or self._resolved[1].shadows != mode:
             # the same object while the choice stands, so the pass cache and active list hold
             self._resolved = (s, dataclasses.replace(s, shadows=mode))
         self._shadow_choice_why = why
         return self._resolved[1]
+
+    def _resolve(self, blocker_triangles: int) -> tuple[str, str | None]:
+        return resolve(self.settings.shadows, blocker_triangles, self.gpu.info.get("adapter_type")
+                       == "CPU", self.gpu.limit("max-storage-buffer-binding-size"))
+
+    def scene_frame_settings(self, scene: Scene) -> RenderSettings:
+        """frame_settings as a frame of `scene` would resolve a `shadows` alias: by its own
+        blocker triangles, not the last frame's (buffer_names named the last scene's pick)."""
+        s, current = self.settings, self.frame_settings
+        if not (is_alias(s.shadows) and self.shadows_on()):
+            return current
+        mode, _ = self._resolve(sum(m.triangle_count for m in scene.meshes if s.shadow_blockers
+                                    is None or m.name in s.shadow_blockers))
+        return current if mode == current.shadows else dataclasses.replace(s, shadows=mode)
 
     def active_passes(self) -> list:
         """The passes the current settings run, in frame order (frame/pass_list.py)."""
@@ -556,18 +569,19 @@ class Renderer(Closable):  # close(), `with Renderer(...) as r:` (core/threads.p
         of the passes readable_passes gives, with the emissive view's when the light plan the
         frame would make has it (frame/plan.py), and the structure's debug view. Without a
         scene: those of a scene that does not emit."""
-        passes = self.active_passes()
+        passes, s = self.active_passes(), self.frame_settings
         if scene is not None:
             check_scene_argument(scene, "buffer_names()")
+            if (s := self.scene_frame_settings(scene)) is not self.frame_settings:  # auto's pick
+                passes = [self._instance(cls, s) for cls, on in frame_passes() if on(s)]
             with warnings.catch_warnings():  # the frame warns of its lights, not its listing
                 warnings.simplefilter("ignore")
                 plan = LightPlan.of(self.settings, scene,
                                     requested_lights(scene, self.settings, light, lights),
                                     self._emissive.has_area)
             if plan.emissive:  # planned: wanted, with emitting area, within max_il_lights
-                passes = self._with_emissive(passes, self.frame_settings, plan.emissive_shadowed)
-        structure = self.structure
-        debug = structure.debug_buffer if structure is not None else None
+                passes = self._with_emissive(passes, s, plan.emissive_shadowed)
+        debug = structure_class(s.shadows).debug_buffer if shadows_on(s) else None
         return texture_names(passes) + ([debug] if debug else [])
 
     def readable_passes(self, ctx, passes) -> list:
