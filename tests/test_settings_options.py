@@ -173,6 +173,18 @@ def test_a_renderers_settings_are_changed_by_configure_not_in_place(gpu):
         Renderer(settings=copy)
 
 
+def test_d_min_takes_its_whole_command_line_range():
+    """`--d-min 1000` passed the command line's check, "a finite number in [0, 1000]", and was
+    then refused by the settings as "d_min must be ≥ 0 metres, got 1000.0" (the bound was < 1e3
+    and the message named the other end); NaN got the same message."""
+    from wgpu_il.settings import MAX_D_MIN
+
+    assert RenderSettings(d_min=MAX_D_MIN).d_min == 1000.0
+    for bad in (-0.5, 1000.5, float("nan")):
+        with pytest.raises(SettingsError, match=r"^d_min must be in \[0, 1000\] metres, got "):
+            RenderSettings(d_min=bad)
+
+
 @pytest.mark.parametrize("blockers", [["floor", ""], ("",), ["", ""]])
 def test_an_empty_shadow_blocker_name_is_refused_with_the_settings(blockers):
     """`--shadow-blockers floor,` (a stray comma) gave the mesh name "", refused only once the

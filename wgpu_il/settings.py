@@ -18,6 +18,8 @@ from .frame.gathers import GATHERS, Gather
 from .lights.trace_budget import TRACE_BUDGETS
 from .passes.structures import mode_names
 
+#: the largest VPL distance clamp d_min, metres (the command line's --d-min range too)
+MAX_D_MIN = 1e3
 #: bounces=2: the most pixels a screen tile may hold. Each lane of bounce2_vpls.wgsl's 64 runs
 #: 4 loops of ⌈tile/64⌉ iterations and 4 reductions of 6, and lavapipe ends an invocation's
 #: loops after 65,535 iterations in all: 4·⌈tile/64⌉ + 24 ≤ 65,535 (2^20 pixels would be 65,560,
@@ -452,8 +454,8 @@ class RenderSettings:
             raise SettingsError(f"emissive_vpls must be in 0..16384 (128²), got {self.emissive_vpls}")
         if not 0 <= self.pcf_radius <= 4:
             raise SettingsError(f"pcf_radius must be in 0..4, got {self.pcf_radius}")
-        if not (self.d_min >= 0 and self.d_min < 1e3):
-            raise SettingsError(f"d_min must be ≥ 0 metres, got {self.d_min}")
+        if not 0 <= self.d_min <= MAX_D_MIN:  # (NaN too; 1000 was "must be ≥ 0 metres")
+            raise SettingsError(f"d_min must be in [0, {MAX_D_MIN:g}] metres, got {self.d_min}")
         if not (isinstance(self.temporal, (int, float)) and 0 <= self.temporal < 1):
             raise SettingsError(f"temporal (history weight) must be in [0, 1), got {self.temporal!r}")
         for name, why in (("max_il_lights", "il='off' for none"),

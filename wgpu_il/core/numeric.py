@@ -35,6 +35,7 @@ from ..scene import (
     vertex_normals,
 )
 from ..scene import normal_matrix as normal_matrix  # re-exported: it lives with the Mesh it serves
+from ..settings import MAX_D_MIN
 from .mesh_checks import sound_meshes
 from .messages import warn
 
@@ -373,5 +374,5 @@ def check_animate_options(args) -> None:
 def check_render_options(args) -> None:
     """The render options that are floats: finite (argparse's float() accepts 'nan', 'inf')."""
     finite_option(args.exposure, "--exposure", -40.0, 40.0)
-    finite_option(args.d_min, "--d-min", 0.0, 1e3)
+    finite_option(args.d_min, "--d-min", 0.0, MAX_D_MIN)
     finite_option(args.temporal, "--temporal", 0.0, 0.999)
