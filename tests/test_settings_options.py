@@ -173,6 +173,16 @@ def test_a_renderers_settings_are_changed_by_configure_not_in_place(gpu):
         Renderer(settings=copy)
 
 
+@pytest.mark.parametrize("name", ["il_scale", "shadow_scale", "emissive_shadow_scale"])
+def test_a_bool_is_no_scale_choice(name):
+    """True == 1.0, so shadow_scale=True (a batch spec's `"shadow_scale": true`) passed the
+    choice check as the scale 1.0, where every other number setting refuses a bool."""
+    with pytest.raises(SettingsError, match=rf"^{name} must be one of \[1.0, 0.5, 0.25\], got "
+                                            r"True$"):
+        RenderSettings(**{name: True})
+    assert getattr(RenderSettings(**{name: 1.0}), name) == 1.0
+
+
 def test_d_min_takes_its_whole_command_line_range():
     """`--d-min 1000` passed the command line's check, "a finite number in [0, 1000]", and was
     then refused by the settings as "d_min must be ≥ 0 metres, got 1000.0" (the bound was < 1e3

@@ -390,7 +390,8 @@ class RenderSettings:
     def validate(self):
         def choice(name, options):
             value = getattr(self, name)
-            if value not in options:
+            # True == 1.0: shadow_scale=True passed as the choice 1.0 (bools are no numbers here)
+            if value not in options or isinstance(value, bool) and bool not in map(type, options):
                 # the command line's choices say "did you mean", so does Renderer(il="kernal")
                 texts = {str(o): o for o in options}
                 near = (difflib.get_close_matches(value.lower(), list(texts), n=1, cutoff=0.7)
