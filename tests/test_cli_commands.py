@@ -49,6 +49,11 @@ def test_animate_light_sweep_needs_a_first_light_with_a_direction(tmp_path, caps
     (["--set", "kernel=5"], "--set kernel: use its own option, --kernel (or --scene-set "
                             "SCENE:kernel=VALUE for one scene)"),
     (["--set", "il=full"], "--set il: use its own option, --il"),
+    # an internal KeyError: 'blocked' after the baseline's frames; grid measured twice
+    (["--il", "off"], "cornell: il='off' has no indirect light, so no indirect shadows to "
+                      "compare: give --il hybrid, kernel, naive4 or full"),
+    (["--scene-set", "cornell:il=off"], "cornell: il='off' has no indirect light"),
+    (["--structures", "grid,bvh,grid"], "--structures: grid named twice; name each once"),
 ])
 def test_compare_shadows_refuses_bad_counts_and_outputs_before_measuring(tmp_path, capsys,
                                                                          options, message):

@@ -49,7 +49,8 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import DeviceLimitError, WgpuIlError
+from ..errors import DeviceLimitError, SettingsError, WgpuIlError
+from ..frame.gathers import GATHERS
 from ..gpu.resources import NoTimer
 from ..passes.structures import structure_names
 from ..settings import RenderSettings
@@ -273,8 +274,13 @@ def run_compare(scenes, width, height, structures, settings, scene_settings, fra
 
     gpu = get_gpu()
     for spec in scenes:  # validate every configuration before the first frame
-        RenderSettings(width=width, height=height, **{**settings, **scene_settings.get(spec, {}),
-                                                      "shadows": "grid"})
+        s = RenderSettings(width=width, height=height, **{**settings, **scene_settings.get(spec, {}),
+                                                          "shadows": "grid"})
+        if not s.gather.gathers:  # no indirect light, no indirect shadows: an internal KeyError
+            gathering = [m for m, g in GATHERS.items() if g.gathers]  # after the baseline's frames
+            raise SettingsError(f"{spec}: il={s.il!r} has no indirect light, so no indirect "
+                                f"shadows to compare: give --il {', '.join(gathering[:-1])} or "
+                                f"{gathering[-1]}")
     doc = {"schema": SCHEMA,
            "created": datetime.datetime.now(datetime.UTC).isoformat(timespec="seconds"),
            "command": list(command), "git": git_revision(), "host": host_info(),

@@ -79,6 +79,9 @@ def run(args):
         raise SettingsError(f"--structures: unknown {unknown}; this build has {known}")
     if not structures:  # else an empty table after the baseline's frames
         raise SettingsError(f"--structures: none given; name one or more of {known}")
+    twice = sorted({s for s in structures if structures.count(s) > 1})
+    if twice:  # each was measured again, its rows repeated in the table
+        raise SettingsError(f"--structures: {', '.join(twice)} named twice; name each once")
     settings = {"kernel": args.kernel, "rsm_size": args.rsm_size, "il": args.il}
     settings.update(parse_assignment(item, "--set") for item in args.set)
     scene_settings = {k: dict(v) for k, v in SCENE_SETTINGS.items()}
