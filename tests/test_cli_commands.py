@@ -167,6 +167,31 @@ def test_reference_without_mitsuba_names_the_extra(tmp_path, capsys, monkeypatch
     assert list(tmp_path.iterdir()) == []
 
 
+@pytest.mark.parametrize("variant, llvm, says, not_said", [
+    ("bogus", True, "bogus: not built into this Mitsuba", "libLLVM"),
+    ("scalar_rgb", True, "scalar_rgb: a scalar variant cannot", "libLLVM"),
+    (None, False, "llvm_ad_rgb: no libLLVM ≥ 16 found", "give the variant"),
+])
+def test_an_unusable_mitsuba_variant_names_its_own_fix(monkeypatch, variant, llvm, says,
+                                                       not_said):
+    """Every unusable variant ended in "llvm_ad_rgb needs libLLVM ≥ 16 (Debian 12: apt-get
+    install libllvm19)": `--variant bogus` too, on a machine where llvm_ad_rgb worked."""
+    import types
+
+    from wgpu_il.fidelity import mitsuba_scene
+
+    fake = types.SimpleNamespace(variants=lambda: ["scalar_rgb", "llvm_ad_rgb"])
+    monkeypatch.setitem(sys.modules, "mitsuba", fake)
+    monkeypatch.setitem(sys.modules, "drjit", types.SimpleNamespace())
+    monkeypatch.setattr(mitsuba_scene, "_choose_libllvm", lambda: llvm)
+    with pytest.raises(mitsuba_scene.ReferenceUnavailable) as e:
+        mitsuba_scene.import_mitsuba(variant)
+    text = str(e.value)
+    assert says in text and not_said not in text, text
+    assert ("give the variant llvm_ad_rgb or cuda_ad_rgb (--variant)" in text) == bool(variant)
+    assert ("apt-get install libllvm19" in text) == (not llvm)
+
+
 def test_render_into_a_missing_folder_is_refused_before_rendering(tmp_path, capsys, monkeypatch):
     """-o into a folder that does not exist failed only when the finished frame was written:
     the whole render (minutes for a large scene on lavapipe) was lost first."""

@@ -95,11 +95,12 @@ def import_mitsuba(variant: str | None = None):
             "(or pip install mitsuba)") from None
     available = mi.variants()
     candidates = [variant] if variant else [v for v in VARIANTS if v in available]
-    errors = []
+    errors, llvm_failed = [], False
     for name in candidates:
         if name not in available:
             errors.append(f"{name}: not built into this Mitsuba (it has {available})")
             continue
+        llvm_failed |= name.startswith("llvm_")  # tried and (below) failed: past it, returned
         if name.startswith("llvm_") and not llvm_ok:
             errors.append(f"{name}: no libLLVM ≥ {MIN_LLVM} found")
             continue
@@ -118,9 +119,17 @@ def import_mitsuba(variant: str | None = None):
             mi.register_emitter(POINT_PLUGIN, _point_plugin_class(mi, dr, spot))
             _registered.add(name)
         return mi
+    # the fix of what failed: the libLLVM advice followed every failure, a --variant that is
+    # not built in or a scalar one too, where llvm_ad_rgb itself worked
+    fixes = [f"llvm_ad_rgb needs libLLVM ≥ {MIN_LLVM} (Debian 12: apt-get install libllvm19)"
+             ] if llvm_failed else []
+    if variant and variant not in VARIANTS:
+        fixes.append(f"give the variant {' or '.join(VARIANTS)} (--variant), or none for the "
+                     "first that works")
     raise ReferenceUnavailable(
-        "no usable Mitsuba variant for the reference (" + "; ".join(errors or ["none found"])
-        + f"): llvm_ad_rgb needs libLLVM ≥ {MIN_LLVM} (Debian 12: apt-get install libllvm19)")
+        "no usable Mitsuba variant for the reference ("
+        + "; ".join(errors or [f"this Mitsuba has neither {' nor '.join(VARIANTS)} (it has "
+                               f"{available})"]) + ")" + (": " if fixes else "") + "; ".join(fixes))
 
 
 def _spot_plugin_class(mi, dr):
