@@ -165,6 +165,22 @@ def test_a_folder_whose_lock_cannot_be_opened_is_one_line(tmp_path, capsys):
     assert "cannot write" in err and "manifest.lock" in err and "give a folder" in err, err
 
 
+def test_a_manifest_that_cannot_be_written_stops_the_batch_before_any_job(tmp_path, capsys,
+                                                                          monkeypatch):
+    """A manifest.jsonl that cannot be opened for writing (read-only, a folder in its place)
+    was found at the first record, after that job had rendered and its files had replaced the
+    ones there; now before any job, the folder as it was."""
+    out = tmp_path / "out"
+    (out / "manifest.jsonl").mkdir(parents=True)
+    monkeypatch.setattr(engines, "run_inline", lambda *a, **kw: pytest.fail("a job rendered"))
+    code = main(["batch", str(spec_file(tmp_path)), "--out", str(out), "--no-progress"])
+    err = capsys.readouterr().err
+    assert code == 1 and "internal error" not in err and len(err.strip().splitlines()) == 1, err
+    assert re.search(r"cannot write .*manifest\.jsonl: is a directory; nothing was rendered: "
+                     r"fix it, or give another --out$", err.strip()), err
+    assert sorted(p.name for p in out.iterdir()) == ["manifest.jsonl", "manifest.lock"]
+
+
 # ----------------------------------------------------------------------------- job counts
 
 

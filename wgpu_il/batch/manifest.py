@@ -131,6 +131,17 @@ class Manifest:
                                          if r["job"] in keep))
         self.records = {job: r for job, r in self.records.items() if job in keep}
 
+    def open(self):
+        """The manifest opened for its records before any job renders: one that cannot be
+        written (read-only, a folder in its place) stopped the batch at the first record,
+        after that job's files had replaced the ones there."""
+        if self._fd is None:
+            try:
+                self._fd = os.open(self.path, os.O_WRONLY | os.O_APPEND | os.O_CREAT, 0o666)
+            except OSError as e:
+                raise io.OutputError(f"cannot write {self.path}: {io.os_error_text(e)}; nothing "
+                                     "was rendered: fix it, or give another --out") from None
+
     def append(self, record: dict):
         """One line for `record`. A full disk or a lost permission is one line naming the
         manifest (it was "internal error: OSError: [Errno 28]"), and a short write is carried

@@ -106,6 +106,8 @@ def _run_locked(spec, jobs, out_dir, workers, ray, ray_address, progress, limit,
     removed = _same_dataset(jobs, manifest, out_dir, update)
     pending = [j for j in jobs if not is_complete(j, manifest.records.get(j.id), out_dir)]
     result = BatchResult(total=len(jobs), skipped=len(jobs) - len(pending), removed=removed)
+    if pending:
+        manifest.open()  # before any job's files replace those there
     for job in pending:
         remove_stale_temporaries(out_dir, job)
     # only the done jobs kept count as another renderer's: one whose files are gone or that
