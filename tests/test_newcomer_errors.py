@@ -217,6 +217,12 @@ def test_a_buffer_the_frame_did_not_read_back_says_how_to_ask_for_it():
         "'il.lowres' was not read back by this frame (it read: direct): ask for it, render(scene, "
         "buffers=['il.lowres']) or buffers='all' (renderer.buffer_names(scene) lists the names a frame has)")
     assert "il.lowres" not in frame.buffers and list(frame.buffers) == ["direct"]
+    # a typo was told to ask for itself, render(scene, buffers=['direkt']), which no frame has
+    with pytest.raises(KeyError) as typo:
+        frame.buffers["direkt"]
+    assert typo.value.args[0] == ("unknown buffer 'direkt' (did you mean 'direct'?): no frame "
+                                  "has it (renderer.buffer_names(scene) lists the names a frame "
+                                  "has)")
 
 
 def test_view_with_a_display_that_is_not_there_says_so(tmp_path):

@@ -17,6 +17,12 @@ class Buffers(dict):
     examples use); it now says how to ask for it."""
 
     def __missing__(self, name):
+        from .readback import known_buffer_names, missing_buffer_text
+
+        if isinstance(name, str) and name not in known_buffer_names():
+            # a typo was told "ask for it, render(scene, buffers=['indirekt'])", which no frame has
+            raise KeyError(f"{missing_buffer_text(name, self)}: no frame has it "
+                           "(renderer.buffer_names(scene) lists the names a frame has)")
         read = ", ".join(self) or "none"
         raise KeyError(f"{name!r} was not read back by this frame (it read: {read}): ask for it, "
                        f"render(scene, buffers=[{name!r}]) or buffers='all' "
