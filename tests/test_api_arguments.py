@@ -118,6 +118,19 @@ def test_one_buffer_name_as_a_string_is_that_buffer(renderer, cornell):
     np.testing.assert_array_equal(frame.buffers["rsm.flux"], listed.buffers["rsm.flux"])
 
 
+def test_a_numpy_array_of_buffer_names_is_a_list_of_names(renderer, cornell):
+    """buffers=np.array(names) (names picked with numpy, a pandas column) met `== "all"`
+    elementwise: a raw "The truth value of an array ... is ambiguous" ValueError, from render()
+    and frames() alike; the names are the frame's plain str keys."""
+    names = np.array(["rsm.flux", "direct"])
+    frame = renderer.render(cornell, buffers=names)
+    assert sorted(frame.buffers) == ["direct", "rsm.flux"]
+    assert {type(k) for k in frame.buffers} == {str}
+    piped, = renderer.frames(cornell, [None], buffers=names)
+    assert sorted(piped.buffers) == ["direct", "rsm.flux"]
+    assert renderer.render(cornell, buffers=np.array([], dtype=str)).buffers == {}
+
+
 def test_requests_of_every_documented_form_and_a_numpy_depth_render(renderer, cornell):
     frames = list(renderer.frames(cornell, [None, (None, None), (cornell.camera, cornell.lights)],
                                   depth=np.int64(2)))

@@ -49,11 +49,10 @@ def frame_camera(scene: Scene, camera) -> Camera | None:
 
 def buffer_request(buffers):
     """`buffers` of render()/frames(): "all", one buffer name, or an iterable of names (() for
-    none) as a tuple."""
-    if buffers == "all":
-        return buffers
-    if isinstance(buffers, str):  # one name, as the CLI's --buffer NAME
-        return (buffers,)
+    none) as a tuple of str. A str is tested first: a numpy array of names met `== "all"`
+    elementwise ("The truth value of an array ... is ambiguous")."""
+    if isinstance(buffers, str):  # "all", or one name, as the CLI's --buffer NAME
+        return buffers if buffers == "all" else (buffers,)
     try:
         names = tuple(buffers)
     except TypeError:
@@ -61,7 +60,7 @@ def buffer_request(buffers):
     if names is None or not all(isinstance(n, str) for n in names):
         raise SettingsError(f"buffers must be 'all', a buffer name or a list of names (() for "
                             f"none; Renderer.buffer_names(scene) lists them), got {buffers!r}")
-    return names
+    return tuple(str(n) for n in names)  # (np.str_ names as plain keys of Frame.buffers)
 
 
 def read_image_flag(read_image) -> bool:
