@@ -173,6 +173,23 @@ def test_a_renderers_settings_are_changed_by_configure_not_in_place(gpu):
         Renderer(settings=copy)
 
 
+def test_an_integer_given_to_a_float_setting_is_that_float():
+    """exposure=1 stayed the int 1: a batch spec's `"exposure": 1` gave every job another key
+    than `"exposure": 1.0` (the same render), so the folder of one was refused as "the dataset
+    of another spec" to the other."""
+    import numpy as np
+
+    from wgpu_il.batch.spec import expand_jobs, parse_spec
+
+    s = RenderSettings(exposure=1, temporal=0, d_min=np.int64(0), il_scale=1, shadow_scale=1)
+    assert all(type(getattr(s, n)) is float
+               for n in ("exposure", "temporal", "d_min", "il_scale", "shadow_scale"))
+    keys = {expand_jobs(parse_spec({"scenes": ["cornell"], "outputs": ["image"],
+                                    "settings": {"width": 16, "height": 16, "exposure": e,
+                                                 "il_scale": e}}))[0].key for e in (1, 1.0)}
+    assert len(keys) == 1
+
+
 @pytest.mark.parametrize("name", ["il_scale", "shadow_scale", "emissive_shadow_scale"])
 def test_a_bool_is_no_scale_choice(name):
     """True == 1.0, so shadow_scale=True (a batch spec's `"shadow_scale": true`) passed the

@@ -366,12 +366,18 @@ class RenderSettings:
     def _plain_numbers(self):
         """numpy scalars as Python ints and floats: sizes taken from an array's shape are
         np.int64, and "width must be an integer, got np.int64(32)" refused an integer (bools
-        stay what they are, for validate to refuse where a number is wanted)."""
+        stay what they are, for validate to refuse where a number is wanted). A float setting
+        given an integer is that float: exposure=1 and exposure=1.0 are one setting, and a
+        batch spec's `"exposure": 1` gave its jobs other keys than `1.0` (another spec's)."""
         for f in dataclasses.fields(self):
             v = getattr(self, f.name)
-            if v is None or isinstance(v, (bool, str)) or type(v) in (int, float):
+            if v is None or isinstance(v, (bool, str)) or type(v) is float:
                 continue
-            if isinstance(v, numbers.Integral):
+            if f.name in _FLOATS and isinstance(v, numbers.Integral) and abs(int(v)) < 10 ** 308:
+                object.__setattr__(self, f.name, float(v))  # (beyond: validate refuses it)
+            elif type(v) is int:
+                continue
+            elif isinstance(v, numbers.Integral):
                 object.__setattr__(self, f.name, int(v))  # (past the read-only __setattr__)
             elif isinstance(v, numbers.Real) and f.name not in _BOOLS:
                 object.__setattr__(self, f.name, float(v))
@@ -533,6 +539,9 @@ class RenderSettings:
 
 #: the settings that are True or False
 _BOOLS = frozenset({"bvh_refit", "poison"})
+#: the settings that are floats (or None): an integer given is made that float
+_FLOATS = frozenset(f.name for f in dataclasses.fields(RenderSettings)
+                    if str(f.type).split(" |")[0] == "float")
 
 
 def unknown_settings(names) -> None:
