@@ -265,6 +265,52 @@ def test_update_takes_a_bool_only(tmp_path):
         run_batch(spec_file(tmp_path), tmp_path / "out", update="no")
 
 
+def test_update_that_cannot_remove_a_file_is_one_line(tmp_path, capsys, monkeypatch):
+    """--update removing the jobs of another spec from a read-only job folder was "internal
+    error: PermissionError: [Errno 13]"; now one line naming the file, before anything renders,
+    the manifest still listing the job for the rerun that can remove it."""
+    out = tmp_path / "out"
+    (out / "00009_other_c0_l0_s0").mkdir(parents=True)
+    stuck = out / "00009_other_c0_l0_s0" / "image.png"
+    stuck.write_bytes(b"png")
+    line = json.dumps({"job": stuck.parent.name, "status": "done", "key": "x",
+                       "files": {"image.png": {"bytes": 3}}}) + "\n"
+    (out / "manifest.jsonl").write_text(line)
+    real_unlink = Path.unlink
+
+    def read_only(path, *args, **kwargs):
+        if path == stuck:
+            raise PermissionError(13, "Permission denied", str(path))
+        return real_unlink(path, *args, **kwargs)
+
+    monkeypatch.setattr(Path, "unlink", read_only)
+    monkeypatch.setattr(engines, "run_inline", lambda *a, **kw: pytest.fail("a job rendered"))
+    code = main(["batch", str(spec_file(tmp_path)), "--out", str(out), "--no-progress",
+                 "--update"])
+    err = capsys.readouterr().err
+    assert code == 1 and "internal error" not in err and len(err.strip().splitlines()) == 1, err
+    assert f"--update cannot remove {stuck}: permission denied" in err, err
+    assert stuck.exists() and (out / "manifest.jsonl").read_text() == line
+
+
+def test_a_stale_temporary_that_cannot_be_removed_is_left_to_the_jobs_write(tmp_path,
+                                                                            monkeypatch):
+    """A killed writer's temporary in a job folder made read-only since: the resume's clean-up
+    was an internal PermissionError before any job rendered; it is left, and the job's own
+    write says what is wrong with the folder."""
+    from wgpu_il.batch.spec import Job, Output
+    from wgpu_il.batch.worker import remove_stale_temporaries
+
+    job = Job(id="00000_x", index=0, scene="cornell", seed=1, camera={}, light={},
+              settings={}, outputs=[Output("image", "png")])
+    (tmp_path / job.id).mkdir()
+    made = io.make_temporary(tmp_path / job.id / "image.png")
+    io._live_temporaries.discard(made)
+    monkeypatch.setattr(Path, "unlink", lambda *a, **kw: (_ for _ in ()).throw(
+        PermissionError(13, "Permission denied")))
+    assert remove_stale_temporaries(tmp_path, job) == 0 and made.exists()
+
+
 def test_update_never_removes_outside_the_folder(tmp_path):
     """A hand-edited manifest line naming '../victim' as a job or a file is left alone."""
     from wgpu_il.batch.manifest import remove_job_files

@@ -222,8 +222,20 @@ def remove_job_files(out_dir: Path, record: dict, names=None) -> int:
         paths = [folder / name] + sorted(folder.glob(io.temporary_glob(name)))
         for path in paths:
             if path.is_file() or path.is_symlink():
-                path.unlink()
+                _remove(path.unlink, path)
                 removed += 1
     if names is None and folder.is_dir() and not any(folder.iterdir()):
-        folder.rmdir()
+        _remove(folder.rmdir, folder)
     return removed
+
+
+def _remove(remove, path: Path) -> None:
+    """`remove()` of `path`; an OSError (a read-only job folder) is one line, before the
+    manifest is rewritten (it was an internal PermissionError), so a rerun finds the same jobs
+    to remove."""
+    try:
+        remove()
+    except OSError as e:
+        raise io.OutputError(f"--update cannot remove {path}: {io.os_error_text(e)}; the jobs of "
+                             "the other spec stay listed until it can: fix the folder and run "
+                             "the same command again") from None

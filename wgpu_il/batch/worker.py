@@ -10,6 +10,7 @@ jobs in flight, the GPU rendering the next while threads write the files of the 
 
 from __future__ import annotations
 
+import contextlib
 import os
 from pathlib import Path
 
@@ -33,8 +34,9 @@ def remove_stale_temporaries(out_dir: Path, job: Job) -> int:
         return 0
     for output in job.outputs:
         for stale in folder.glob(io.temporary_glob(output.filename)):
-            stale.unlink(missing_ok=True)
-            removed += 1
+            with contextlib.suppress(OSError):  # (a read-only folder: the job's write says so)
+                stale.unlink(missing_ok=True)
+                removed += 1
     return removed
 
 
