@@ -293,6 +293,25 @@ def test_update_that_cannot_remove_a_file_is_one_line(tmp_path, capsys, monkeypa
     assert stuck.exists() and (out / "manifest.jsonl").read_text() == line
 
 
+def test_a_manifest_that_cannot_be_read_is_one_line(tmp_path, capsys, monkeypatch):
+    """An unreadable manifest.jsonl (another user's, mode 000) was "internal error:
+    PermissionError: [Errno 13]"."""
+    from wgpu_il.batch import manifest as manifest_module
+
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / "manifest.jsonl").write_text(json.dumps({"job": "x", "status": "done"}) + "\n")
+
+    def unreadable(*args, **kwargs):
+        raise PermissionError(13, "Permission denied")
+
+    monkeypatch.setattr(manifest_module, "open", unreadable, raising=False)
+    code = main(["batch", str(spec_file(tmp_path)), "--out", str(out), "--no-progress"])
+    err = capsys.readouterr().err
+    assert code == 1 and "internal error" not in err and len(err.strip().splitlines()) == 1, err
+    assert "cannot read" in err and "manifest.jsonl: permission denied" in err, err
+
+
 def test_a_stale_temporary_that_cannot_be_removed_is_left_to_the_jobs_write(tmp_path,
                                                                             monkeypatch):
     """A killed writer's temporary in a job folder made read-only since: the resume's clean-up

@@ -37,10 +37,15 @@ def _parse(path: Path) -> tuple[list[dict], list[int], int | None]:
     if not path.is_file():
         return [], [], None
     records, bad, number, line = [], [], 0, "\n"
-    with open(path, errors="replace", newline="\n") as f:
-        for number, line in enumerate(f, 1):  # noqa: B007 — the last is wanted after
-            if line.strip():
-                _take(line, number, records, bad)
+    try:
+        with open(path, errors="replace", newline="\n") as f:
+            for number, line in enumerate(f, 1):  # noqa: B007 — the last is wanted after
+                if line.strip():
+                    _take(line, number, records, bad)
+    except OSError as e:  # an unreadable manifest was an internal PermissionError
+        raise io.OutputError(f"cannot read {path}: {io.os_error_text(e)}; the batch needs to "
+                             "read its manifest to resume: fix its permissions, or give "
+                             "another --out") from None
     return records, bad, None if line.endswith("\n") else number
 
 
