@@ -312,6 +312,25 @@ def test_a_manifest_that_cannot_be_read_is_one_line(tmp_path, capsys, monkeypatc
     assert "cannot read" in err and "manifest.jsonl: permission denied" in err, err
 
 
+def test_a_done_job_whose_folder_cannot_be_read_renders_again(tmp_path, monkeypatch):
+    """The resume's check of a done job's files in a folder the user cannot read (mode 000)
+    was an internal PermissionError before any job rendered; such a job is not known to be
+    done: it renders again, and its write says what is wrong with the folder."""
+    from wgpu_il.batch.manifest import is_complete
+    from wgpu_il.batch.spec import Job, Output
+
+    job = Job(id="00000_x", index=0, scene="cornell", seed=1, camera={}, light={},
+              settings={}, outputs=[Output("image", "png")])
+    (tmp_path / job.id).mkdir()
+    (tmp_path / job.id / "image.png").write_bytes(b"png")
+    record = {"job": job.id, "status": "done", "key": job.key,
+              "files": {"image.png": {"bytes": 3}}}
+    assert is_complete(job, record, tmp_path)
+    monkeypatch.setattr(Path, "stat", lambda *a, **kw: (_ for _ in ()).throw(
+        PermissionError(13, "Permission denied")))
+    assert not is_complete(job, record, tmp_path)
+
+
 def test_a_stale_temporary_that_cannot_be_removed_is_left_to_the_jobs_write(tmp_path,
                                                                             monkeypatch):
     """A killed writer's temporary in a job folder made read-only since: the resume's clean-up

@@ -91,9 +91,12 @@ def is_complete(job: Job, record: dict | None, out_dir: Path) -> bool:
     for name, info in files.items():
         path = folder / name
         # (a line whose file entry is no mapping is not a record this batch wrote: render)
-        if (not isinstance(info, dict) or not path.is_file()
-                or path.stat().st_size != info.get("bytes")):
-            return False
+        try:
+            if (not isinstance(info, dict) or not path.is_file()
+                    or path.stat().st_size != info.get("bytes")):
+                return False
+        except OSError:  # an unreadable job folder was an internal PermissionError: render,
+            return False  # and the job's write says what is wrong with the folder
     return True
 
 
