@@ -4,6 +4,7 @@ is rendered where it can be; no traceback, no "internal error"."""
 
 import math
 import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -18,6 +19,44 @@ def run(capsys, *argv):
     code = main(list(argv))
     out, err = capsys.readouterr()
     return code, out, err
+
+
+@pytest.mark.parametrize("argv", [
+    ["render", "cornell", "-o", "{ro}/x.png", *TINY],
+    ["animate", "cornell", "--frames", "2", "-o", "{ro}/a.gif", *TINY],
+    ["bench", "cornell", "--sizes", "8x8", "--frames", "1", "--warmup", "0", "--pipelined", "0",
+     "--out", "{ro}/b.json"],
+    ["compare-shadows", "cornell", "--size", "8x8", "--structures", "grid", "--frames", "1",
+     "--warmup", "0", "--repeat", "1", "--out", "{ro}/c.json"],
+    ["reference", "cornell", "-o", "{ro}", "--spp", "2", "--size", "8x8", "-q"],
+])
+def test_an_output_folder_that_cannot_be_written_is_refused_before_the_work(tmp_path, capsys,
+                                                                           monkeypatch, argv):
+    """A read-only output folder was found only when the result was written: after the
+    render, the animation's frames, the benchmark's or compare-shadows' measurements or the
+    path tracer's minutes, all lost ("cannot write ...: permission denied" at the end)."""
+    from wgpu_il import renderer
+    from wgpu_il.fidelity import reference
+    from wgpu_il.output import files
+
+    ro = tmp_path / "ro"
+    ro.mkdir()
+    real = files.make_temporary
+
+    def read_only(path, *args, **kwargs):
+        if Path(path).parent == ro:
+            raise files.OutputError(f"cannot write {path}: permission denied")
+        return real(path, *args, **kwargs)
+
+    def no_work(*args, **kwargs):
+        raise AssertionError("the work began before the output folder was checked")
+
+    monkeypatch.setattr(files, "make_temporary", read_only)
+    monkeypatch.setattr(renderer.Renderer, "__init__", no_work)
+    monkeypatch.setattr(reference, "render_reference", no_work)
+    code, out, err = run(capsys, *(a.replace("{ro}", str(ro)) for a in argv))
+    assert code == 1 and f"cannot write {ro}" in err and "permission denied" in err, err
+    assert len(err.strip().splitlines()) == 1 and list(ro.iterdir()) == []
 
 
 @pytest.mark.parametrize("scene, lights, named", [

@@ -27,7 +27,7 @@ from ..bench.provenance import write_json
 from ..bench.report import make_report
 from ..bench.run import run_bench
 from ..errors import SettingsError, WgpuIlError
-from ..output.files import make_folder
+from ..output.files import check_writable, make_folder
 from ..output.writers import partial_path
 from .common import run_alone
 from .options import builtin_scene_names, output_path
@@ -65,6 +65,7 @@ def run(args):
     if out.is_dir():
         raise SettingsError(f"--out {out} is a directory")
     make_folder(out.parent, f"--out {out}")  # before the run, whose results are written there
+    check_writable(out)
     command = ["wgpu-il", "bench", *options.scenes, "--sizes", args.sizes, "--kernel", args.kernel,
                "--shadows", args.shadows, "--rsm-size", args.rsm_size, "--il", args.il,
                "--il-scale", args.il_scale, *(a for s in args.set for a in ("--set", s)),

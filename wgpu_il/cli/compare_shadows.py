@@ -12,7 +12,7 @@ from .. import settings as settings_module
 from ..bench.compare import SCENE_SETTINGS, SCENES, STRUCTURES, markdown_table, run_compare
 from ..bench.options import parse_sizes, parse_value
 from ..errors import SettingsError
-from ..output.files import make_folder, publish
+from ..output.files import check_writable, make_folder, publish
 from ..output.writers import partial_path
 from ..settings import RenderSettings
 from .common import run_alone
@@ -100,6 +100,7 @@ def run(args):
         if path.is_dir():
             raise SettingsError(f"{option} {path} is a directory: name a file in it")
         make_folder(path.parent, f"{option} {path}")
+        check_writable(path)
     if markdown.resolve() == out.resolve():
         raise SettingsError(f"--markdown {markdown} is the results file (--out): name another "
                             "file, or leave --markdown out (--out with .md)")

@@ -72,6 +72,9 @@ def cmd_reference(args):
                             "an existing one")
     scene = load_scene_from_args(args)
     name = _scene_name(args.scene)
+    from ..output.files import check_writable
+
+    check_writable(folder / f"{name}.npz")  # a read-only folder lost the traced minutes
 
     def progress(done, spp, seconds):
         eta = seconds / done * (spp - done)

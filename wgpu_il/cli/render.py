@@ -96,6 +96,7 @@ def run(args):
     if not folder.is_dir():  # else found only when the finished frame is written
         raise SettingsError(f"-o {out}: folder {folder} does not exist; create it "
                             f"(mkdir -p {folder}) or write elsewhere")
+    io.check_writable(out)  # a read-only folder: found after the frame, which was lost
     if args.buffer in EIGHT_BIT and out.suffix.lower() == ".exr":  # before the render: io.save refuses it
         raise SettingsError(f"--buffer {args.buffer} is the 8-bit sRGB display image, which an "
                             f"EXR would hold as linear radiance 0–255: write -o "

@@ -389,6 +389,16 @@ def atomic_path(path: Path, verify=None, shown_as=None, sync: bool = True):
         discard_temporary(tmp)
 
 
+def check_writable(path) -> None:
+    """A file can be written at `path` (beside it: its folder, a symlink target's), probed with
+    a temporary made and removed there before the work whose result goes there: a read-only
+    folder was found only once the result was written (a render's frame, a benchmark's or
+    compare-shadows' measurements, an animation's frames: lost)."""
+    tmp = make_temporary(Path(path))  # OutputError "cannot write PATH: permission denied"
+    Path(tmp).unlink(missing_ok=True)
+    discard_temporary(tmp)
+
+
 def check_output_path(path) -> Path:
     path = Path(path)
     if path.suffix.lower() not in FORMATS:

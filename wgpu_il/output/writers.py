@@ -234,6 +234,7 @@ class _TempVideo:
             raise OutputError(f"cannot write {path}: folder {path.parent} does not exist")
         if path.is_dir():
             raise OutputError(f"cannot write {path}: it is a directory")
+        io.check_writable(path)  # before the frames: a read-only folder lost them all
 
     def _make_tmp(self):
         self.tmp = io.make_temporary(self.path)
