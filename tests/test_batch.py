@@ -215,6 +215,8 @@ BAD_SPECS = [
      "unknown setting(s) ['kernal']"),
     ({"scenes": ["cornell"], "outputs": ["image"], "sweep": {"kernel": [5, 4]}},
      "settings {'kernel': 4}: kernel size K must be odd"),
+    ({"scenes": ["cornell"], "outputs": ["image"], "sweep": {"exposure": [1, 1.0]}},
+     "sweep 'exposure' lists 1 more than once: keep one"),  # the same render, two job ids
     ({"scenes": ["cornell"], "outputs": ["image"], "sweep": {"kernel": []}},
      "sweep 'kernel' must be a non-empty list"),
     ({"scenes": ["cornell"], "outputs": ["image"], "settings": {"kernel": 5}, "sweep": {"kernel": [3]}},

@@ -373,7 +373,7 @@ class RenderSettings:
             v = getattr(self, f.name)
             if v is None or isinstance(v, (bool, str)) or type(v) is float:
                 continue
-            if f.name in _FLOATS and isinstance(v, numbers.Integral) and abs(int(v)) < 10 ** 308:
+            if f.name in FLOAT_SETTINGS and isinstance(v, numbers.Integral) and abs(int(v)) < 10 ** 308:
                 object.__setattr__(self, f.name, float(v))  # (beyond: validate refuses it)
             elif type(v) is int:
                 continue
@@ -540,7 +540,7 @@ class RenderSettings:
 #: the settings that are True or False
 _BOOLS = frozenset({"bvh_refit", "poison"})
 #: the settings that are floats (or None): an integer given is made that float
-_FLOATS = frozenset(f.name for f in dataclasses.fields(RenderSettings)
+FLOAT_SETTINGS = frozenset(f.name for f in dataclasses.fields(RenderSettings)
                     if str(f.type).split(" |")[0] == "float")
 
 

@@ -29,7 +29,7 @@ import numpy as np
 from ..errors import WgpuIlError
 from ..frame.readback import EIGHT_BIT, VOLUME_BUFFERS, known_buffer_names
 from ..output import files as io
-from ..settings import RenderSettings
+from ..settings import FLOAT_SETTINGS, RenderSettings
 from . import samplers
 from .spec_text import SpecError, read_spec_text
 
@@ -153,7 +153,9 @@ def parse_spec(data, base_dir=".") -> BatchSpec:
     for key, values in sweep.items():
         if not isinstance(values, list) or not values:
             raise SpecError(f"sweep {key!r} must be a non-empty list of values, got {values!r}")
-        seen = [json.dumps(v, sort_keys=True) for v in values]
+        # 1 and 1.0 of a float setting are one value (RenderSettings makes the int a float)
+        seen = [json.dumps(float(v) if key in FLOAT_SETTINGS and type(v) is int else v,
+                           sort_keys=True) for v in values]
         twice = next((v for v, text in zip(values, seen) if seen.count(text) > 1), None)
         if twice is not None or len(set(seen)) != len(seen):
             # each copy is a job that renders the same files again under another id
