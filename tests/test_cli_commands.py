@@ -93,6 +93,9 @@ def test_animate_light_sweep_needs_a_first_light_with_a_direction(tmp_path, caps
                       "compare: give --il hybrid, kernel, naive4 or full"),
     (["--scene-set", "cornell:il=off"], "cornell: il='off' has no indirect light"),
     (["--structures", "grid,bvh,grid"], "--structures: grid named twice; name each once"),
+    # every structure "failed" with it, and a table of none was written, exit status 0
+    (["--set", "shadow_blockers=flor"], "cornell: shadow_blockers ['flor'] are not meshes of "
+                                        "scene 'cornell'; its meshes: ['floor', "),
 ])
 def test_compare_shadows_refuses_bad_counts_and_outputs_before_measuring(tmp_path, capsys,
                                                                          options, message):

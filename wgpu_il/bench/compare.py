@@ -166,6 +166,11 @@ def compare_scene(spec: str, settings: dict, structures, frames, warmup, repeat,
 
     gpu = get_gpu()
     scene = load_scene(resolve_scene_spec(spec))
+    names = [m.name for m in scene.meshes]
+    unknown = [b for b in settings.get("shadow_blockers") or () if b not in names]
+    if unknown:  # else every structure "failed" with it, and the run wrote a table of none
+        raise SettingsError(f"{spec}: shadow_blockers {unknown} are not meshes of scene "
+                            f"{scene.name!r}; its meshes: {names}")
     log(f"{spec}: {scene.triangle_count:,} triangles, settings {settings}")
     off = measure_structure(scene, "off", settings, frames, warmup, repeat)
     log(f"  off: frame {off['wall_ms']:.1f} ms wall")
