@@ -492,6 +492,32 @@ def test_compare_reference_names_a_missing_json_and_has_no_none_defaults(tmp_pat
     assert "None" not in text and "--width WIDTH image width in pixels: the reference's" in text
 
 
+def test_compare_reference_finds_a_reference_by_its_json_or_stem_and_refuses_an_empty_one(
+        tmp_path, capsys):
+    """`--reference ref/cornell.json` (or ref/cornell) was read as the folder ref/cornell.json/
+    ("no reference ... cornell.json/cornell.json.npz"); a reference whose every pixel is an
+    edge (`reference --size 3x3`) compared as "indirect rel. RMSE 0.0000 ... over 0 pixels",
+    exit status 0: a perfect score of nothing."""
+    import shutil
+    from importlib import resources
+
+    from wgpu_il.fidelity.reference import load_reference
+
+    for suffix in (".npz", ".json"):
+        with resources.as_file(resources.files("wgpu_il.fidelity") / "references"
+                               / f"cornell{suffix}") as f:
+            shutil.copy(f, tmp_path / f"ref{suffix}")
+    size = load_reference(tmp_path / "ref.npz").size
+    assert load_reference(tmp_path / "ref.json").size == load_reference(tmp_path / "ref").size == size
+    with np.load(tmp_path / "ref.npz") as data:
+        arrays = {k: data[k] for k in data.files}
+    np.savez(tmp_path / "ref.npz", **{**arrays, "valid": np.zeros_like(arrays["valid"])})
+    code, out, err = run(capsys, "compare-reference", "cornell", "--reference",
+                         str(tmp_path / "ref.json"))
+    assert code == 1 and len(err.strip().splitlines()) == 1, err
+    assert f"({size[0]}×{size[1]}) has no pixel to compare" in err and "--size 64x64" in err, err
+
+
 @pytest.mark.parametrize("options, message", [
     # --limit -1 rendered all jobs but the last (pending[:-1]) and exited 0
     (["--limit", "-1"], "--limit must be an integer of at least 1, got -1 (leave it out for every "

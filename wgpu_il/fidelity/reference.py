@@ -490,7 +490,10 @@ def load_reference(path_or_name) -> Reference:
     text = str(path_or_name)
     if text.endswith(".npz") or "/" in text or Path(text).is_dir():
         path = Path(text)
-        npz = path if path.suffix == ".npz" else path / f"{path.name}.npz"
+        # NAME.json names its pair too; a path without either (ref/cornell) is ref/cornell.npz:
+        # it was read as the folder ref/cornell/cornell.npz ("no reference ... cornell.json/
+        # cornell.json.npz")
+        npz = path.with_suffix(".npz") if path.suffix in (".npz", ".json") else Path(text + ".npz")
         if path.is_dir():
             raise ReferenceDataError(f"{path} is a folder: name the reference's .npz file in it")
         npz_file, json_file = npz, npz.with_suffix(".json")
@@ -530,6 +533,12 @@ def check_reference_matches(ref: Reference, scene: Scene):
             f"reference {ref.info.get('scene')!r} was made of another version of scene "
             f"{scene.name!r} (geometry, materials, light or camera differ): regenerate it with "
             f"`wgpu-il reference {scene.name} -o DIR`")
+    if not ref.valid.any():  # else "rel. RMSE 0.0000 over 0 pixels": a perfect score of nothing
+        w, h = ref.size
+        raise ReferenceDataError(
+            f"reference {ref.info.get('scene')!r} ({w}×{h}) has no pixel to compare: each lies "
+            "on a geometric edge or the background (edge_free); make it larger, e.g. "
+            f"`wgpu-il reference {scene.name} --size 64x64 -o DIR`")
 
 
 #: the tracing helpers under public names, for the two-bounce reference (bounce2.py)
