@@ -54,9 +54,12 @@ def _with_lights(scene, lights):
     (lambda r, s: r.render(s, buffers=[1]), SettingsError, r"^buffers must be 'all'"),
     (lambda r, s: r.frames(s, None), SettingsError, r"^frames\(\) takes an iterable of requests"),
     (lambda r, s: r.frames(s, [None], depth=2.5), SettingsError,
-     r"^frames in flight \(depth\) must be an integer ≥ 1, got 2\.5$"),
-    (lambda r, s: r.frames(s, [None], depth="3"), SettingsError, r"must be an integer ≥ 1, got '3'"),
-    (lambda r, s: r.frames(s, [None], depth=0), SettingsError, r"must be an integer ≥ 1, got 0"),
+     r"^frames in flight \(depth\) must be an integer in 1\.\.8 \(2 or 3 keep a GPU fed\), got 2\.5$"),
+    (lambda r, s: r.frames(s, [None], depth="3"), SettingsError, r"must be an integer in 1..8 "
+                                                                 r"\(2 or 3 keep a GPU fed\), got '3'"),
+    (lambda r, s: r.frames(s, [None], depth=0), SettingsError, r"must be an integer in 1..8 .*, got 0"),
+    # review19: depth=10**6 of an endless stream grew without bound, never yielding a frame
+    (lambda r, s: r.frames(s, [None], depth=10 ** 6), SettingsError, r"in 1..8 .*, got 1000000$"),
     (lambda r, s: list(r.frames(s, [{}])), SettingsError,
      r"^each frames\(\) request must be a FrameRequest, a \(camera, light\) pair or None"),
     (lambda r, s: list(r.frames(s, [s.lights[0]])), SettingsError, r"^each frames\(\) request"),
@@ -149,8 +152,9 @@ def test_load_scene_of_no_path_or_name_is_one_line(value):
 
 
 @pytest.mark.parametrize("options, match", [
-    ({"frames_in_flight": 0}, r"^frames_in_flight must be 'auto' or an integer ≥ 1, got 0$"),  # was 1
-    ({"frames_in_flight": "x"}, r"^frames_in_flight must be 'auto' or an integer ≥ 1, got 'x'$"),
+    ({"frames_in_flight": 0}, r"^frames_in_flight must be 'auto' or an integer in 1\.\.8, got 0$"),  # was 1
+    ({"frames_in_flight": "x"}, r"^frames_in_flight must be 'auto' or an integer in 1\.\.8, got 'x'$"),
+    ({"frames_in_flight": 9}, r"^frames_in_flight must be 'auto' or an integer in 1\.\.8, got 9$"),
     ({"renderer": "x"}, r"^renderer must be a wgpu_il\.Renderer \(or None: a new one\), got str$"),
     ({"size": (32,)}, r"^size must be \(width, height\) in whole pixels ≥ 1, got \(32,\)$"),
     ({"size": "ab"}, r"^size must be \(width, height\) in whole pixels ≥ 1, got 'ab'$"),

@@ -389,7 +389,7 @@ def test_a_frame_loop_used_out_of_order_says_what_to_do():
 
     r = Renderer(16, 16, shadows="off", **SMALL)
     for depth in ("2", 0, 1.5):
-        with pytest.raises(SettingsError, match=r"^frames in flight \(depth\) must be an integer ≥ 1"):
+        with pytest.raises(SettingsError, match=r"^frames in flight \(depth\) must be an integer in 1"):
             FrameLoop(r, depth=depth)
     loop = FrameLoop(r, depth=np.int64(2))
     with pytest.raises(RuntimeError, match=r"^no frame in flight to collect: submit\(\) one first$"):

@@ -9,6 +9,7 @@ import itertools
 import re
 
 from .. import settings as settings_module
+from ..core.arguments import MAX_FRAMES_IN_FLIGHT
 from ..errors import SettingsError
 from ..settings import RenderSettings
 
@@ -186,8 +187,9 @@ class BenchOptions:
             raise SettingsError(f"--frames must be an integer ≥ 1, got {self.frames!r}")
         if not isinstance(self.pipelined, int) or self.pipelined < 0:
             raise SettingsError(f"--pipelined must be an integer ≥ 0, got {self.pipelined!r}")
-        if not isinstance(self.depth, int) or not 1 <= self.depth <= 8:
-            raise SettingsError(f"--depth must be an integer in 1…8, got {self.depth!r}")
+        if not isinstance(self.depth, int) or not 1 <= self.depth <= MAX_FRAMES_IN_FLIGHT:
+            raise SettingsError(f"--depth must be an integer in 1…{MAX_FRAMES_IN_FLIGHT}, got "
+                                f"{self.depth!r}")
         if not isinstance(self.warmup, int) or self.warmup < 0:
             raise SettingsError(f"--warmup must be an integer ≥ 0, got {self.warmup!r}")
         for name in ("sizes", "kernels", "shadows", "rsm_sizes", "il", "il_scales"):

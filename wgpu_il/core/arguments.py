@@ -70,10 +70,18 @@ def read_image_flag(read_image) -> bool:
     return read_image
 
 
+#: the most frames in flight (frames()' depth, the bench's --depth, the viewer's): each holds
+#: its read-backs, and the loop fills its ring before it yields a frame, so depth=10**6 of an
+#: endless request stream grew by ~180 MB/s (64×48, every buffer) and never yielded one
+MAX_FRAMES_IN_FLIGHT = 8
+
+
 def frames_in_flight(depth) -> int:
-    """frames()'s `depth` as an int ≥ 1."""
-    if not isinstance(depth, numbers.Integral) or isinstance(depth, bool) or depth < 1:
-        raise SettingsError(f"frames in flight (depth) must be an integer ≥ 1, got {depth!r}")
+    """frames()'s `depth` as an int in 1..MAX_FRAMES_IN_FLIGHT."""
+    if (not isinstance(depth, numbers.Integral) or isinstance(depth, bool)
+            or not 1 <= depth <= MAX_FRAMES_IN_FLIGHT):
+        raise SettingsError(f"frames in flight (depth) must be an integer in "
+                            f"1..{MAX_FRAMES_IN_FLIGHT} (2 or 3 keep a GPU fed), got {depth!r}")
     return int(depth)
 
 

@@ -9,6 +9,7 @@ import numbers
 import os
 from pathlib import Path
 
+from ..core.arguments import MAX_FRAMES_IN_FLIGHT
 from ..errors import SettingsError, WgpuIlError
 
 
@@ -45,9 +46,10 @@ def check_viewer_options(size, renderer, screenshot_dir, frames_in_flight, canva
                           f"{type(renderer).__name__}")
     if not isinstance(screenshot_dir, (str, os.PathLike)):
         raise WgpuIlError(f"screenshot_dir must be a folder's path, got {screenshot_dir!r}")
-    if frames_in_flight != "auto" and not _count(frames_in_flight):
-        raise WgpuIlError(f"frames_in_flight must be 'auto' or an integer ≥ 1, got "
-                          f"{frames_in_flight!r}")
+    if frames_in_flight != "auto" and not (_count(frames_in_flight)
+                                           and frames_in_flight <= MAX_FRAMES_IN_FLIGHT):
+        raise WgpuIlError(f"frames_in_flight must be 'auto' or an integer in "
+                          f"1..{MAX_FRAMES_IN_FLIGHT}, got {frames_in_flight!r}")
     return (int(size[0]), int(size[1])), Path(screenshot_dir)
 
 
