@@ -88,6 +88,22 @@ def test_a_wrong_argument_is_one_line_at_the_call(renderer, cornell, call, error
         call(renderer, cornell)
 
 
+@pytest.mark.parametrize("what, value", [("lights", "light"), ("lights", None),
+                                         ("meshes", "mesh"), ("materials", None),
+                                         ("cameras", "camera")])
+def test_a_scene_list_assigned_one_object_is_named(renderer, what, value):
+    """scene.lights = light (or None, or the same of meshes, materials, cameras), assigned after
+    the Scene was made, was a raw TypeError at the frame ("'SpotLight' object is not
+    iterable", "'Camera' object is not subscriptable")."""
+    scene = builtin_scene("cornell")
+    one = {"light": scene.lights[0], "mesh": scene.meshes[0], "camera": scene.cameras[0]}
+    setattr(scene, what, one.get(value))
+    kind = type(one.get(value)).__name__
+    with pytest.raises(SceneError, match=rf"^scene 'cornell': scene\.{what} must be a list "
+                                         rf"\(scene\.{what} = \[.*, \.\.\.\]\), got {kind}$"):
+        renderer.render(scene, buffers=())
+
+
 def test_a_scene_holding_a_wrong_object_is_named(renderer):
     """The light plan reads the materials before the upload checks them."""
     scene = builtin_scene("cornell")

@@ -23,6 +23,14 @@ def check_scene_argument(scene, call: str = "render()") -> None:
         hint = (f": load it first, scene = wgpu_il.load_scene({os.fspath(scene)!r})"
                 if isinstance(scene, (str, os.PathLike)) else "")
         raise SceneError(f"{call} takes a wgpu_il.Scene, got {type(scene).__name__}{hint}")
+    for what in ("meshes", "materials", "cameras", "lights"):
+        # assigned after the Scene was made (scene.lights = light, scene.meshes = None), each
+        # was a raw TypeError: "'SpotLight' object is not iterable"
+        items = getattr(scene, what)
+        if not isinstance(items, (list, tuple)):
+            one = what[:-1] if what != "meshes" else "mesh"
+            raise SceneError(f"scene {scene.name!r}: scene.{what} must be a list (scene.{what} "
+                             f"= [{one}, ...]), got {type(items).__name__}")
     for what, items, cls in (("meshes", scene.meshes, Mesh), ("materials", scene.materials,
                                                               Material)):
         if all(map(isinstance, items, repeat(cls))):  # a C loop: 10k meshes in ~0.3 ms
