@@ -647,6 +647,9 @@ def test_editing_the_image_behind_a_texture_cannot_make_a_stale_image(renderer, 
      r"np\.uint32\)\), got dtype float64$"),
     (lambda m: setattr(m, "positions", np.zeros((4, 2), np.float32)),
      r"^mesh 'floor': positions must be N×3 and indices M×3 arrays$"),
+    # as Mesh() says it; it was "an index refers past its 4 vertices" (review19)
+    (lambda m: setattr(m, "indices", np.array([[0, 1, -1]])),
+     r"^mesh 'floor': indices must be whole numbers ≥ 0, got -1$"),
     (lambda m: setattr(m, "uvs", [[0, 0]] * 4), r"^mesh 'floor': uvs must be a numpy array"),
 ])
 def test_a_mesh_edited_after_a_frame_is_refused_by_name_before_its_upload(renderer, edit, match):

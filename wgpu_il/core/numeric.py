@@ -264,7 +264,10 @@ def check_mesh(mesh, materials: int, seen: dict | None = None) -> int:
     if len(indices):
         index_at = (_memory(indices), n) if seen is not None else None  # (checked against n)
         if not _passed(seen, "indices", index_at):
-            if not 0 <= int(indices.min()) <= int(indices.max()) < n:
+            low = int(indices.min())
+            if low < 0:  # as Mesh() says it (it was "an index refers past its 4 vertices")
+                raise SceneError(f"mesh {mesh.name!r}: indices must be whole numbers ≥ 0, got {low}")
+            if int(indices.max()) >= n:
                 raise SceneError(f"mesh {mesh.name!r}: an index refers past its {n} vertices")
             _record(seen, "indices", index_at, indices)
     if len(mesh.normals) != n or len(mesh.uvs) != n:
