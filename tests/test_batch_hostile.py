@@ -738,6 +738,19 @@ def test_a_ray_address_nothing_listens_at_is_one_line_at_once(tmp_path):
     assert time.perf_counter() - t0 < 30
 
 
+@pytest.mark.parametrize("address", ["127.0.0.1", "127.0.0.1:abc", ":6379"])
+def test_a_ray_address_ray_cannot_parse_is_one_line(tmp_path, capsys, address):
+    """--ray 127.0.0.1 (no port), a port that is no number, no host: Ray's ValueError
+    ("Invalid address format: 127.0.0.1") was an internal error."""
+    pytest.importorskip("ray")
+    code = main(["batch", str(spec_file(tmp_path)), "--out", str(tmp_path / "out"), "--ray",
+                 address, "--no-progress"])
+    err = capsys.readouterr().err
+    assert code == 1 and "internal error" not in err and len(err.strip().splitlines()) == 1, err
+    assert f"--ray {address!r} is no Ray address (" in err, err
+    assert "give HOST:PORT (e.g. 10.0.0.1:6379), ray://HOST:PORT or auto" in err, err
+
+
 def test_yaml_reads_off_and_no_as_text_as_json_would(tmp_path):
     """(And 010 as ten.) The docs' sweep `shadows: ["off", "grid"]` written as YAML (`shadows: [off, grid]`):
     YAML 1.1 read `off` as false, refused as "shadows must be one of [...], got False".

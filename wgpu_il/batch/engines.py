@@ -375,6 +375,7 @@ def _connect_ray(ray, address: str | None, workers: int | None) -> bool:
     here; True when this call started the connection (and so must end it)."""
     if ray.is_initialized():
         return False
+    given = "--ray" if address else "RAY_ADDRESS"
     address = address or os.environ.get("RAY_ADDRESS") or None
     if address:
         _check_reachable(address)
@@ -384,7 +385,12 @@ def _connect_ray(ray, address: str | None, workers: int | None) -> bool:
     try:
         if address:
             # WARNING: no "Connecting to existing Ray cluster" INFO lines in the CLI's output
-            ray.init(address=address, log_to_driver=False, logging_level=logging.WARNING)
+            try:
+                ray.init(address=address, log_to_driver=False, logging_level=logging.WARNING)
+            except ValueError as e:  # Ray's parse of it ("Invalid address format: 10.0.0.1"):
+                # an internal error before
+                raise WgpuIlError(f"{given} {address!r} is no Ray address ({e}): give HOST:PORT "
+                                  "(e.g. 10.0.0.1:6379), ray://HOST:PORT or auto") from None
         else:
             # "local": a fresh instance even where `ray start` runs on this machine; plain
             # ray.init() would join that cluster and then refuse num_cpus (a ValueError)
