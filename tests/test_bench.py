@@ -179,6 +179,12 @@ def test_shadow_modes_are_the_settings_choices():
 
 def test_option_parsing():
     assert options.parse_sizes("640x512, 1280x1024") == [(640, 512), (1280, 1024)]
+    # a value given twice measured its configuration twice, its rows repeated (--shadows and
+    # --set took each once already)
+    assert options.parse_sizes("64x48,64x48,32x24") == [(64, 48), (32, 24)]
+    assert options.parse_ints("9,9,3", "--kernel") == [9, 3]
+    assert options.parse_floats("0.5,0.50", "--il-scale") == [0.5]
+    assert options.once(["hybrid", "kernel", "hybrid"]) == ["hybrid", "kernel"]
     assert options.parse_count("100k") == 1e5 and options.parse_count("1M") == 1e6
     assert options.resolve_scene_spec("atrium@1M") == "atrium:16"
     assert options.resolve_scene_spec("cornell") == "cornell"

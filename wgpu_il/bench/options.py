@@ -34,19 +34,19 @@ def parse_sizes(text: str, option: str = "--sizes") -> list[tuple[int, int]]:
         if int(m[1]) < 1 or int(m[2]) < 1:  # a size, of no pixels
             raise SettingsError(f"{option}: {item!r}: width and height must be at least 1")
         sizes.append((int(m[1]), int(m[2])))
-    return sizes
+    return once(sizes)
 
 
 def parse_ints(text: str, option: str) -> list[int]:
     try:
-        return [int(v) for v in split_items(text, option)]
+        return once(int(v) for v in split_items(text, option))
     except ValueError:
         raise SettingsError(f"{option}: expected comma-separated integers, got {text!r}") from None
 
 
 def parse_floats(text: str, option: str) -> list[float]:
     try:
-        return [float(v) for v in split_items(text, option)]
+        return once(float(v) for v in split_items(text, option))
     except ValueError:
         raise SettingsError(f"{option}: expected comma-separated numbers, got {text!r}") from None
 
@@ -143,6 +143,13 @@ def parse_count(text: str) -> float:
     if not m:
         raise SettingsError(f"{text!r} is not a count (e.g. 10k, 100k, 1M)")
     return float(m[1]) * {"": 1, "k": 1e3, "m": 1e6}[m[2].lower()]
+
+
+def once(values) -> list:
+    """`values` in order, each once, as --shadows and --set take theirs: `--sizes 64x64,64x64`
+    (or `--kernel 9,9`, `--il hybrid,hybrid`) measured one configuration twice, its rows
+    repeated in the results."""
+    return list(dict.fromkeys(values))
 
 
 def split_items(text: str, option: str) -> list[str]:

@@ -16,6 +16,7 @@ from ..bench.options import (
     DEFAULT_WARMUP,
     DEFAULTS,
     BenchOptions,
+    once,
     parse_floats,
     parse_ints,
     parse_set,
@@ -40,7 +41,7 @@ def options_from_args(args) -> BenchOptions:
         kernels=parse_ints(args.kernel, "--kernel"),
         shadows=parse_shadows(args.shadows),
         rsm_sizes=parse_ints(args.rsm_size, "--rsm-size"),
-        il=split_items(args.il, "--il"),
+        il=once(split_items(args.il, "--il")),
         il_scales=parse_floats(args.il_scale, "--il-scale"),
         extra=parse_set(args.set),
         frames=args.frames, warmup=args.warmup, pipelined=args.pipelined, depth=args.depth)
