@@ -215,6 +215,17 @@ BAD_SPECS = [
      "unknown setting(s) ['kernal']"),
     ({"scenes": ["cornell"], "outputs": ["image"], "sweep": {"kernel": [5, 4]}},
      "settings {'kernel': 4}: kernel size K must be odd"),
+    # the same files again under another id, as a scene or a sweep value twice (review19)
+    ({"scenes": ["cornell"], "outputs": ["image"], "cameras": ["scene", "scene"]},
+     "cameras[1] is cameras[0] again: each of its jobs would render the same files as that "
+     "entry's under another id; keep one"),
+    ({"scenes": ["cornell"], "outputs": ["image"],
+      "lights": [{"type": "point", "position": [0, 1, 0]}, "scene",
+                 {"type": "point", "position": [0, 1.0, 0.0], "intensity": 40}]},
+     "lights[2] is lights[0] again"),
+    ({"scenes": ["cornell"], "outputs": ["image"], "lights": [{"group": ["scene"]},
+                                                              {"group": ["scene"]}]},
+     "lights[1] is lights[0] again"),
     ({"scenes": ["cornell"], "outputs": ["image"], "sweep": {"exposure": [1, 1.0]}},
      "sweep 'exposure' lists 1 more than once: keep one"),  # the same render, two job ids
     ({"scenes": ["cornell"], "outputs": ["image"], "sweep": {"kernel": []}},
@@ -270,6 +281,17 @@ def test_bad_spec_is_one_line_error(spec, message, tmp_path, capsys):
     code = main(["batch", str(write_spec(tmp_path, spec)), "--out", str(tmp_path / "out")])
     err = capsys.readouterr().err
     assert code == 1 and message in err and "Traceback" not in err and len(err.strip().splitlines()) == 1
+
+
+def test_entries_that_draw_anew_may_repeat():
+    """Two equal samplers draw each their own values, and so do groups holding one; a group's
+    own members may repeat (the same light listed twice in a frame is twice as bright)."""
+    spec = parse_spec({"scenes": ["cornell"], "outputs": ["image"],
+                       "cameras": [{"sampler": "orbit"}, {"sampler": "orbit"}],
+                       "lights": [{"sampler": "spot"}, {"sampler": "spot"},
+                                  {"group": [{"sampler": "point"}]},
+                                  {"group": [{"sampler": "point"}]}, {"group": ["scene", "scene"]}]})
+    assert len(spec.cameras) == 2 and len(spec.lights) == 5
 
 
 def test_bad_spec_files_are_one_line_errors(tmp_path, capsys):

@@ -144,6 +144,8 @@ def parse_spec(data, base_dir=".") -> BatchSpec:
                        samplers.check_camera, picks=True)
     lights = _entries(data.get("lights", ["scene"]), "lights", samplers.LIGHT_SAMPLERS,
                       samplers.check_light, groups=True)
+    _check_entries_once(cameras, "cameras")
+    _check_entries_once(lights, "lights")
     settings = data.get("settings", {})
     if not isinstance(settings, dict):
         raise SpecError(f"'settings' must be a mapping of RenderSettings fields, got {settings!r}")
@@ -315,6 +317,24 @@ def _entries(value, what, sampler_kinds, check_explicit, groups: bool = False,
             kinds = f"a mapping, \"scene\"{PICKS}" if picks else "a mapping or \"scene\""
             raise SpecError(f"{where} must be {kinds}, got {entry!r}")
     return entries
+
+
+def _check_entries_once(entries: list, what: str) -> None:
+    """Two entries that render the same (an explicit camera or light, "scene", a camera pick or
+    a group of such, given twice): each copy is a job that renders the same files again under
+    another id, as a scene or a sweep value listed twice would (both refused). A sampler draws
+    anew for each entry, and so does a group holding one; a group's own members may repeat
+    (the same light listed twice in a frame is twice as bright)."""
+    seen: dict[str, int] = {}
+    for i, entry in enumerate(entries):
+        fixed = entry.members if isinstance(entry, LightGroup) else [entry]
+        if not all(isinstance(e, (str, dict, CameraPick)) for e in fixed):
+            continue
+        key = json.dumps(fixed, sort_keys=True, default=repr)
+        if key in seen:
+            raise SpecError(f"{what}[{i}] is {what}[{seen[key]}] again: each of its jobs would "
+                            "render the same files as that entry's under another id; keep one")
+        seen[key] = i
 
 
 def _outputs(value) -> list[Output]:
