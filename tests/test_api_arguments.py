@@ -54,9 +54,12 @@ def _with_lights(scene, lights):
     (lambda r, s: r.render(s, buffers=[1]), SettingsError, r"^buffers must be 'all'"),
     (lambda r, s: r.frames(s, None), SettingsError, r"^frames\(\) takes an iterable of requests"),
     (lambda r, s: r.frames(s, [None], depth=2.5), SettingsError,
-     r"^frames in flight \(depth\) must be an integer ≥ 1, got 2\.5$"),
-    (lambda r, s: r.frames(s, [None], depth="3"), SettingsError, r"must be an integer ≥ 1, got '3'"),
-    (lambda r, s: r.frames(s, [None], depth=0), SettingsError, r"must be an integer ≥ 1, got 0"),
+     r"^frames in flight \(depth\) must be an integer in 1\.\.8 \(2 or 3 keep a GPU fed\), got 2\.5$"),
+    (lambda r, s: r.frames(s, [None], depth="3"), SettingsError, r"must be an integer in 1..8 "
+                                                                 r"\(2 or 3 keep a GPU fed\), got '3'"),
+    (lambda r, s: r.frames(s, [None], depth=0), SettingsError, r"must be an integer in 1..8 .*, got 0"),
+    # review19: depth=10**6 of an endless stream grew without bound, never yielding a frame
+    (lambda r, s: r.frames(s, [None], depth=10 ** 6), SettingsError, r"in 1..8 .*, got 1000000$"),
     (lambda r, s: list(r.frames(s, [{}])), SettingsError,
      r"^each frames\(\) request must be a FrameRequest, a \(camera, light\) pair or None"),
     (lambda r, s: list(r.frames(s, [s.lights[0]])), SettingsError, r"^each frames\(\) request"),
@@ -83,6 +86,22 @@ def _with_lights(scene, lights):
 def test_a_wrong_argument_is_one_line_at_the_call(renderer, cornell, call, error, match):
     with pytest.raises(error, match=match):
         call(renderer, cornell)
+
+
+@pytest.mark.parametrize("what, value", [("lights", "light"), ("lights", None),
+                                         ("meshes", "mesh"), ("materials", None),
+                                         ("cameras", "camera")])
+def test_a_scene_list_assigned_one_object_is_named(renderer, what, value):
+    """scene.lights = light (or None, or the same of meshes, materials, cameras), assigned after
+    the Scene was made, was a raw TypeError at the frame ("'SpotLight' object is not
+    iterable", "'Camera' object is not subscriptable")."""
+    scene = builtin_scene("cornell")
+    one = {"light": scene.lights[0], "mesh": scene.meshes[0], "camera": scene.cameras[0]}
+    setattr(scene, what, one.get(value))
+    kind = type(one.get(value)).__name__
+    with pytest.raises(SceneError, match=rf"^scene 'cornell': scene\.{what} must be a list "
+                                         rf"\(scene\.{what} = \[.*, \.\.\.\]\), got {kind}$"):
+        renderer.render(scene, buffers=())
 
 
 def test_a_scene_holding_a_wrong_object_is_named(renderer):
@@ -118,6 +137,19 @@ def test_one_buffer_name_as_a_string_is_that_buffer(renderer, cornell):
     np.testing.assert_array_equal(frame.buffers["rsm.flux"], listed.buffers["rsm.flux"])
 
 
+def test_a_numpy_array_of_buffer_names_is_a_list_of_names(renderer, cornell):
+    """buffers=np.array(names) (names picked with numpy, a pandas column) met `== "all"`
+    elementwise: a raw "The truth value of an array ... is ambiguous" ValueError, from render()
+    and frames() alike; the names are the frame's plain str keys."""
+    names = np.array(["rsm.flux", "direct"])
+    frame = renderer.render(cornell, buffers=names)
+    assert sorted(frame.buffers) == ["direct", "rsm.flux"]
+    assert {type(k) for k in frame.buffers} == {str}
+    piped, = renderer.frames(cornell, [None], buffers=names)
+    assert sorted(piped.buffers) == ["direct", "rsm.flux"]
+    assert renderer.render(cornell, buffers=np.array([], dtype=str)).buffers == {}
+
+
 def test_requests_of_every_documented_form_and_a_numpy_depth_render(renderer, cornell):
     frames = list(renderer.frames(cornell, [None, (None, None), (cornell.camera, cornell.lights)],
                                   depth=np.int64(2)))
@@ -136,8 +168,9 @@ def test_load_scene_of_no_path_or_name_is_one_line(value):
 
 
 @pytest.mark.parametrize("options, match", [
-    ({"frames_in_flight": 0}, r"^frames_in_flight must be 'auto' or an integer ≥ 1, got 0$"),  # was 1
-    ({"frames_in_flight": "x"}, r"^frames_in_flight must be 'auto' or an integer ≥ 1, got 'x'$"),
+    ({"frames_in_flight": 0}, r"^frames_in_flight must be 'auto' or an integer in 1\.\.8, got 0$"),  # was 1
+    ({"frames_in_flight": "x"}, r"^frames_in_flight must be 'auto' or an integer in 1\.\.8, got 'x'$"),
+    ({"frames_in_flight": 9}, r"^frames_in_flight must be 'auto' or an integer in 1\.\.8, got 9$"),
     ({"renderer": "x"}, r"^renderer must be a wgpu_il\.Renderer \(or None: a new one\), got str$"),
     ({"size": (32,)}, r"^size must be \(width, height\) in whole pixels ≥ 1, got \(32,\)$"),
     ({"size": "ab"}, r"^size must be \(width, height\) in whole pixels ≥ 1, got 'ab'$"),

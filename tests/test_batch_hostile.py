@@ -165,6 +165,22 @@ def test_a_folder_whose_lock_cannot_be_opened_is_one_line(tmp_path, capsys):
     assert "cannot write" in err and "manifest.lock" in err and "give a folder" in err, err
 
 
+def test_a_manifest_that_cannot_be_written_stops_the_batch_before_any_job(tmp_path, capsys,
+                                                                          monkeypatch):
+    """A manifest.jsonl that cannot be opened for writing (read-only, a folder in its place)
+    was found at the first record, after that job had rendered and its files had replaced the
+    ones there; now before any job, the folder as it was."""
+    out = tmp_path / "out"
+    (out / "manifest.jsonl").mkdir(parents=True)
+    monkeypatch.setattr(engines, "run_inline", lambda *a, **kw: pytest.fail("a job rendered"))
+    code = main(["batch", str(spec_file(tmp_path)), "--out", str(out), "--no-progress"])
+    err = capsys.readouterr().err
+    assert code == 1 and "internal error" not in err and len(err.strip().splitlines()) == 1, err
+    assert re.search(r"cannot write .*manifest\.jsonl: is a directory; nothing was rendered: "
+                     r"fix it, or give another --out$", err.strip()), err
+    assert sorted(p.name for p in out.iterdir()) == ["manifest.jsonl", "manifest.lock"]
+
+
 # ----------------------------------------------------------------------------- job counts
 
 
@@ -247,6 +263,90 @@ def test_a_changed_spec_rerun_into_the_same_folder_is_refused_or_updated(tmp_pat
 def test_update_takes_a_bool_only(tmp_path):
     with pytest.raises(WgpuIlError, match=r"update=\.\.\.\) takes True or False, got 'no'"):
         run_batch(spec_file(tmp_path), tmp_path / "out", update="no")
+
+
+def test_update_that_cannot_remove_a_file_is_one_line(tmp_path, capsys, monkeypatch):
+    """--update removing the jobs of another spec from a read-only job folder was "internal
+    error: PermissionError: [Errno 13]"; now one line naming the file, before anything renders,
+    the manifest still listing the job for the rerun that can remove it."""
+    out = tmp_path / "out"
+    (out / "00009_other_c0_l0_s0").mkdir(parents=True)
+    stuck = out / "00009_other_c0_l0_s0" / "image.png"
+    stuck.write_bytes(b"png")
+    line = json.dumps({"job": stuck.parent.name, "status": "done", "key": "x",
+                       "files": {"image.png": {"bytes": 3}}}) + "\n"
+    (out / "manifest.jsonl").write_text(line)
+    real_unlink = Path.unlink
+
+    def read_only(path, *args, **kwargs):
+        if path == stuck:
+            raise PermissionError(13, "Permission denied", str(path))
+        return real_unlink(path, *args, **kwargs)
+
+    monkeypatch.setattr(Path, "unlink", read_only)
+    monkeypatch.setattr(engines, "run_inline", lambda *a, **kw: pytest.fail("a job rendered"))
+    code = main(["batch", str(spec_file(tmp_path)), "--out", str(out), "--no-progress",
+                 "--update"])
+    err = capsys.readouterr().err
+    assert code == 1 and "internal error" not in err and len(err.strip().splitlines()) == 1, err
+    assert f"--update cannot remove {stuck}: permission denied" in err, err
+    assert stuck.exists() and (out / "manifest.jsonl").read_text() == line
+
+
+def test_a_manifest_that_cannot_be_read_is_one_line(tmp_path, capsys, monkeypatch):
+    """An unreadable manifest.jsonl (another user's, mode 000) was "internal error:
+    PermissionError: [Errno 13]"."""
+    from wgpu_il.batch import manifest as manifest_module
+
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / "manifest.jsonl").write_text(json.dumps({"job": "x", "status": "done"}) + "\n")
+
+    def unreadable(*args, **kwargs):
+        raise PermissionError(13, "Permission denied")
+
+    monkeypatch.setattr(manifest_module, "open", unreadable, raising=False)
+    code = main(["batch", str(spec_file(tmp_path)), "--out", str(out), "--no-progress"])
+    err = capsys.readouterr().err
+    assert code == 1 and "internal error" not in err and len(err.strip().splitlines()) == 1, err
+    assert "cannot read" in err and "manifest.jsonl: permission denied" in err, err
+
+
+def test_a_done_job_whose_folder_cannot_be_read_renders_again(tmp_path, monkeypatch):
+    """The resume's check of a done job's files in a folder the user cannot read (mode 000)
+    was an internal PermissionError before any job rendered; such a job is not known to be
+    done: it renders again, and its write says what is wrong with the folder."""
+    from wgpu_il.batch.manifest import is_complete
+    from wgpu_il.batch.spec import Job, Output
+
+    job = Job(id="00000_x", index=0, scene="cornell", seed=1, camera={}, light={},
+              settings={}, outputs=[Output("image", "png")])
+    (tmp_path / job.id).mkdir()
+    (tmp_path / job.id / "image.png").write_bytes(b"png")
+    record = {"job": job.id, "status": "done", "key": job.key,
+              "files": {"image.png": {"bytes": 3}}}
+    assert is_complete(job, record, tmp_path)
+    monkeypatch.setattr(Path, "stat", lambda *a, **kw: (_ for _ in ()).throw(
+        PermissionError(13, "Permission denied")))
+    assert not is_complete(job, record, tmp_path)
+
+
+def test_a_stale_temporary_that_cannot_be_removed_is_left_to_the_jobs_write(tmp_path,
+                                                                            monkeypatch):
+    """A killed writer's temporary in a job folder made read-only since: the resume's clean-up
+    was an internal PermissionError before any job rendered; it is left, and the job's own
+    write says what is wrong with the folder."""
+    from wgpu_il.batch.spec import Job, Output
+    from wgpu_il.batch.worker import remove_stale_temporaries
+
+    job = Job(id="00000_x", index=0, scene="cornell", seed=1, camera={}, light={},
+              settings={}, outputs=[Output("image", "png")])
+    (tmp_path / job.id).mkdir()
+    made = io.make_temporary(tmp_path / job.id / "image.png")
+    io._live_temporaries.discard(made)
+    monkeypatch.setattr(Path, "unlink", lambda *a, **kw: (_ for _ in ()).throw(
+        PermissionError(13, "Permission denied")))
+    assert remove_stale_temporaries(tmp_path, job) == 0 and made.exists()
 
 
 def test_update_never_removes_outside_the_folder(tmp_path):
@@ -636,6 +736,19 @@ def test_a_ray_address_nothing_listens_at_is_one_line_at_once(tmp_path):
         run_batch(spec_file(tmp_path), tmp_path / "out", ray=True,
                   ray_address=f"127.0.0.1:{port}", progress=False)
     assert time.perf_counter() - t0 < 30
+
+
+@pytest.mark.parametrize("address", ["127.0.0.1", "127.0.0.1:abc", ":6379"])
+def test_a_ray_address_ray_cannot_parse_is_one_line(tmp_path, capsys, address):
+    """--ray 127.0.0.1 (no port), a port that is no number, no host: Ray's ValueError
+    ("Invalid address format: 127.0.0.1") was an internal error."""
+    pytest.importorskip("ray")
+    code = main(["batch", str(spec_file(tmp_path)), "--out", str(tmp_path / "out"), "--ray",
+                 address, "--no-progress"])
+    err = capsys.readouterr().err
+    assert code == 1 and "internal error" not in err and len(err.strip().splitlines()) == 1, err
+    assert f"--ray {address!r} is no Ray address (" in err, err
+    assert "give HOST:PORT (e.g. 10.0.0.1:6379), ray://HOST:PORT or auto" in err, err
 
 
 def test_yaml_reads_off_and_no_as_text_as_json_would(tmp_path):

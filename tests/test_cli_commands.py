@@ -4,6 +4,7 @@ is rendered where it can be; no traceback, no "internal error"."""
 
 import math
 import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -18,6 +19,44 @@ def run(capsys, *argv):
     code = main(list(argv))
     out, err = capsys.readouterr()
     return code, out, err
+
+
+@pytest.mark.parametrize("argv", [
+    ["render", "cornell", "-o", "{ro}/x.png", *TINY],
+    ["animate", "cornell", "--frames", "2", "-o", "{ro}/a.gif", *TINY],
+    ["bench", "cornell", "--sizes", "8x8", "--frames", "1", "--warmup", "0", "--pipelined", "0",
+     "--out", "{ro}/b.json"],
+    ["compare-shadows", "cornell", "--size", "8x8", "--structures", "grid", "--frames", "1",
+     "--warmup", "0", "--repeat", "1", "--out", "{ro}/c.json"],
+    ["reference", "cornell", "-o", "{ro}", "--spp", "2", "--size", "8x8", "-q"],
+])
+def test_an_output_folder_that_cannot_be_written_is_refused_before_the_work(tmp_path, capsys,
+                                                                           monkeypatch, argv):
+    """A read-only output folder was found only when the result was written: after the
+    render, the animation's frames, the benchmark's or compare-shadows' measurements or the
+    path tracer's minutes, all lost ("cannot write ...: permission denied" at the end)."""
+    from wgpu_il import renderer
+    from wgpu_il.fidelity import reference
+    from wgpu_il.output import files
+
+    ro = tmp_path / "ro"
+    ro.mkdir()
+    real = files.make_temporary
+
+    def read_only(path, *args, **kwargs):
+        if Path(path).parent == ro:
+            raise files.OutputError(f"cannot write {path}: permission denied")
+        return real(path, *args, **kwargs)
+
+    def no_work(*args, **kwargs):
+        raise AssertionError("the work began before the output folder was checked")
+
+    monkeypatch.setattr(files, "make_temporary", read_only)
+    monkeypatch.setattr(renderer.Renderer, "__init__", no_work)
+    monkeypatch.setattr(reference, "render_reference", no_work)
+    code, out, err = run(capsys, *(a.replace("{ro}", str(ro)) for a in argv))
+    assert code == 1 and f"cannot write {ro}" in err and "permission denied" in err, err
+    assert len(err.strip().splitlines()) == 1 and list(ro.iterdir()) == []
 
 
 @pytest.mark.parametrize("scene, lights, named", [
@@ -49,6 +88,14 @@ def test_animate_light_sweep_needs_a_first_light_with_a_direction(tmp_path, caps
     (["--set", "kernel=5"], "--set kernel: use its own option, --kernel (or --scene-set "
                             "SCENE:kernel=VALUE for one scene)"),
     (["--set", "il=full"], "--set il: use its own option, --il"),
+    # an internal KeyError: 'blocked' after the baseline's frames; grid measured twice
+    (["--il", "off"], "cornell: il='off' has no indirect light, so no indirect shadows to "
+                      "compare: give --il hybrid, kernel, naive4 or full"),
+    (["--scene-set", "cornell:il=off"], "cornell: il='off' has no indirect light"),
+    (["--structures", "grid,bvh,grid"], "--structures: grid named twice; name each once"),
+    # every structure "failed" with it, and a table of none was written, exit status 0
+    (["--set", "shadow_blockers=flor"], "cornell: shadow_blockers ['flor'] are not meshes of "
+                                        "scene 'cornell'; its meshes: ['floor', "),
 ])
 def test_compare_shadows_refuses_bad_counts_and_outputs_before_measuring(tmp_path, capsys,
                                                                          options, message):
@@ -160,6 +207,31 @@ def test_reference_without_mitsuba_names_the_extra(tmp_path, capsys, monkeypatch
     assert code == 1 and "pip install 'wgpu_il[reference]'" in err, err
     assert "internal error" not in err and len(err.strip().splitlines()) == 1, err
     assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize("variant, llvm, says, not_said", [
+    ("bogus", True, "bogus: not built into this Mitsuba", "libLLVM"),
+    ("scalar_rgb", True, "scalar_rgb: a scalar variant cannot", "libLLVM"),
+    (None, False, "llvm_ad_rgb: no libLLVM ≥ 16 found", "give the variant"),
+])
+def test_an_unusable_mitsuba_variant_names_its_own_fix(monkeypatch, variant, llvm, says,
+                                                       not_said):
+    """Every unusable variant ended in "llvm_ad_rgb needs libLLVM ≥ 16 (Debian 12: apt-get
+    install libllvm19)": `--variant bogus` too, on a machine where llvm_ad_rgb worked."""
+    import types
+
+    from wgpu_il.fidelity import mitsuba_scene
+
+    fake = types.SimpleNamespace(variants=lambda: ["scalar_rgb", "llvm_ad_rgb"])
+    monkeypatch.setitem(sys.modules, "mitsuba", fake)
+    monkeypatch.setitem(sys.modules, "drjit", types.SimpleNamespace())
+    monkeypatch.setattr(mitsuba_scene, "_choose_libllvm", lambda: llvm)
+    with pytest.raises(mitsuba_scene.ReferenceUnavailable) as e:
+        mitsuba_scene.import_mitsuba(variant)
+    text = str(e.value)
+    assert says in text and not_said not in text, text
+    assert ("give the variant llvm_ad_rgb or cuda_ad_rgb (--variant)" in text) == bool(variant)
+    assert ("apt-get install libllvm19" in text) == (not llvm)
 
 
 def test_render_into_a_missing_folder_is_refused_before_rendering(tmp_path, capsys, monkeypatch):
@@ -418,6 +490,32 @@ def test_compare_reference_names_a_missing_json_and_has_no_none_defaults(tmp_pat
         main(["compare-reference", "--help"])
     text = " ".join(capsys.readouterr().out.split())
     assert "None" not in text and "--width WIDTH image width in pixels: the reference's" in text
+
+
+def test_compare_reference_finds_a_reference_by_its_json_or_stem_and_refuses_an_empty_one(
+        tmp_path, capsys):
+    """`--reference ref/cornell.json` (or ref/cornell) was read as the folder ref/cornell.json/
+    ("no reference ... cornell.json/cornell.json.npz"); a reference whose every pixel is an
+    edge (`reference --size 3x3`) compared as "indirect rel. RMSE 0.0000 ... over 0 pixels",
+    exit status 0: a perfect score of nothing."""
+    import shutil
+    from importlib import resources
+
+    from wgpu_il.fidelity.reference import load_reference
+
+    for suffix in (".npz", ".json"):
+        with resources.as_file(resources.files("wgpu_il.fidelity") / "references"
+                               / f"cornell{suffix}") as f:
+            shutil.copy(f, tmp_path / f"ref{suffix}")
+    size = load_reference(tmp_path / "ref.npz").size
+    assert load_reference(tmp_path / "ref.json").size == load_reference(tmp_path / "ref").size == size
+    with np.load(tmp_path / "ref.npz") as data:
+        arrays = {k: data[k] for k in data.files}
+    np.savez(tmp_path / "ref.npz", **{**arrays, "valid": np.zeros_like(arrays["valid"])})
+    code, out, err = run(capsys, "compare-reference", "cornell", "--reference",
+                         str(tmp_path / "ref.json"))
+    assert code == 1 and len(err.strip().splitlines()) == 1, err
+    assert f"({size[0]}×{size[1]}) has no pixel to compare" in err and "--size 64x64" in err, err
 
 
 @pytest.mark.parametrize("options, message", [

@@ -18,6 +18,8 @@ from .frame.gathers import GATHERS, Gather
 from .lights.trace_budget import TRACE_BUDGETS
 from .passes.structures import mode_names
 
+#: the largest VPL distance clamp d_min, metres (the command line's --d-min range too)
+MAX_D_MIN = 1e3
 #: bounces=2: the most pixels a screen tile may hold. Each lane of bounce2_vpls.wgsl's 64 runs
 #: 4 loops of ⌈tile/64⌉ iterations and 4 reductions of 6, and lavapipe ends an invocation's
 #: loops after 65,535 iterations in all: 4·⌈tile/64⌉ + 24 ≤ 65,535 (2^20 pixels would be 65,560,
@@ -364,12 +366,18 @@ class RenderSettings:
     def _plain_numbers(self):
         """numpy scalars as Python ints and floats: sizes taken from an array's shape are
         np.int64, and "width must be an integer, got np.int64(32)" refused an integer (bools
-        stay what they are, for validate to refuse where a number is wanted)."""
+        stay what they are, for validate to refuse where a number is wanted). A float setting
+        given an integer is that float: exposure=1 and exposure=1.0 are one setting, and a
+        batch spec's `"exposure": 1` gave its jobs other keys than `1.0` (another spec's)."""
         for f in dataclasses.fields(self):
             v = getattr(self, f.name)
-            if v is None or isinstance(v, (bool, str)) or type(v) in (int, float):
+            if v is None or isinstance(v, (bool, str)) or type(v) is float:
                 continue
-            if isinstance(v, numbers.Integral):
+            if f.name in FLOAT_SETTINGS and isinstance(v, numbers.Integral) and abs(int(v)) < 10 ** 308:
+                object.__setattr__(self, f.name, float(v))  # (beyond: validate refuses it)
+            elif type(v) is int:
+                continue
+            elif isinstance(v, numbers.Integral):
                 object.__setattr__(self, f.name, int(v))  # (past the read-only __setattr__)
             elif isinstance(v, numbers.Real) and f.name not in _BOOLS:
                 object.__setattr__(self, f.name, float(v))
@@ -388,7 +396,8 @@ class RenderSettings:
     def validate(self):
         def choice(name, options):
             value = getattr(self, name)
-            if value not in options:
+            # True == 1.0: shadow_scale=True passed as the choice 1.0 (bools are no numbers here)
+            if value not in options or isinstance(value, bool) and bool not in map(type, options):
                 # the command line's choices say "did you mean", so does Renderer(il="kernal")
                 texts = {str(o): o for o in options}
                 near = (difflib.get_close_matches(value.lower(), list(texts), n=1, cutoff=0.7)
@@ -452,8 +461,8 @@ class RenderSettings:
             raise SettingsError(f"emissive_vpls must be in 0..16384 (128²), got {self.emissive_vpls}")
         if not 0 <= self.pcf_radius <= 4:
             raise SettingsError(f"pcf_radius must be in 0..4, got {self.pcf_radius}")
-        if not (self.d_min >= 0 and self.d_min < 1e3):
-            raise SettingsError(f"d_min must be ≥ 0 metres, got {self.d_min}")
+        if not 0 <= self.d_min <= MAX_D_MIN:  # (NaN too; 1000 was "must be ≥ 0 metres")
+            raise SettingsError(f"d_min must be in [0, {MAX_D_MIN:g}] metres, got {self.d_min}")
         if not (isinstance(self.temporal, (int, float)) and 0 <= self.temporal < 1):
             raise SettingsError(f"temporal (history weight) must be in [0, 1), got {self.temporal!r}")
         for name, why in (("max_il_lights", "il='off' for none"),
@@ -530,6 +539,9 @@ class RenderSettings:
 
 #: the settings that are True or False
 _BOOLS = frozenset({"bvh_refit", "poison"})
+#: the settings that are floats (or None): an integer given is made that float
+FLOAT_SETTINGS = frozenset(f.name for f in dataclasses.fields(RenderSettings)
+                    if str(f.type).split(" |")[0] == "float")
 
 
 def unknown_settings(names) -> None:

@@ -37,10 +37,15 @@ def _parse(path: Path) -> tuple[list[dict], list[int], int | None]:
     if not path.is_file():
         return [], [], None
     records, bad, number, line = [], [], 0, "\n"
-    with open(path, errors="replace", newline="\n") as f:
-        for number, line in enumerate(f, 1):  # noqa: B007 — the last is wanted after
-            if line.strip():
-                _take(line, number, records, bad)
+    try:
+        with open(path, errors="replace", newline="\n") as f:
+            for number, line in enumerate(f, 1):  # noqa: B007 — the last is wanted after
+                if line.strip():
+                    _take(line, number, records, bad)
+    except OSError as e:  # an unreadable manifest was an internal PermissionError
+        raise io.OutputError(f"cannot read {path}: {io.os_error_text(e)}; the batch needs to "
+                             "read its manifest to resume: fix its permissions, or give "
+                             "another --out") from None
     return records, bad, None if line.endswith("\n") else number
 
 
@@ -86,9 +91,12 @@ def is_complete(job: Job, record: dict | None, out_dir: Path) -> bool:
     for name, info in files.items():
         path = folder / name
         # (a line whose file entry is no mapping is not a record this batch wrote: render)
-        if (not isinstance(info, dict) or not path.is_file()
-                or path.stat().st_size != info.get("bytes")):
-            return False
+        try:
+            if (not isinstance(info, dict) or not path.is_file()
+                    or path.stat().st_size != info.get("bytes")):
+                return False
+        except OSError:  # an unreadable job folder was an internal PermissionError: render,
+            return False  # and the job's write says what is wrong with the folder
     return True
 
 
@@ -130,6 +138,17 @@ class Manifest:
             Path(tmp).write_text("".join(json.dumps(r) + "\n" for r in records
                                          if r["job"] in keep))
         self.records = {job: r for job, r in self.records.items() if job in keep}
+
+    def open(self):
+        """The manifest opened for its records before any job renders: one that cannot be
+        written (read-only, a folder in its place) stopped the batch at the first record,
+        after that job's files had replaced the ones there."""
+        if self._fd is None:
+            try:
+                self._fd = os.open(self.path, os.O_WRONLY | os.O_APPEND | os.O_CREAT, 0o666)
+            except OSError as e:
+                raise io.OutputError(f"cannot write {self.path}: {io.os_error_text(e)}; nothing "
+                                     "was rendered: fix it, or give another --out") from None
 
     def append(self, record: dict):
         """One line for `record`. A full disk or a lost permission is one line naming the
@@ -211,8 +230,20 @@ def remove_job_files(out_dir: Path, record: dict, names=None) -> int:
         paths = [folder / name] + sorted(folder.glob(io.temporary_glob(name)))
         for path in paths:
             if path.is_file() or path.is_symlink():
-                path.unlink()
+                _remove(path.unlink, path)
                 removed += 1
     if names is None and folder.is_dir() and not any(folder.iterdir()):
-        folder.rmdir()
+        _remove(folder.rmdir, folder)
     return removed
+
+
+def _remove(remove, path: Path) -> None:
+    """`remove()` of `path`; an OSError (a read-only job folder) is one line, before the
+    manifest is rewritten (it was an internal PermissionError), so a rerun finds the same jobs
+    to remove."""
+    try:
+        remove()
+    except OSError as e:
+        raise io.OutputError(f"--update cannot remove {path}: {io.os_error_text(e)}; the jobs of "
+                             "the other spec stay listed until it can: fix the folder and run "
+                             "the same command again") from None

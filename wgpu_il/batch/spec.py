@@ -29,7 +29,7 @@ import numpy as np
 from ..errors import WgpuIlError
 from ..frame.readback import EIGHT_BIT, VOLUME_BUFFERS, known_buffer_names
 from ..output import files as io
-from ..settings import RenderSettings
+from ..settings import FLOAT_SETTINGS, RenderSettings
 from . import samplers
 from .spec_text import SpecError, read_spec_text
 
@@ -144,6 +144,8 @@ def parse_spec(data, base_dir=".") -> BatchSpec:
                        samplers.check_camera, picks=True)
     lights = _entries(data.get("lights", ["scene"]), "lights", samplers.LIGHT_SAMPLERS,
                       samplers.check_light, groups=True)
+    _check_entries_once(cameras, "cameras")
+    _check_entries_once(lights, "lights")
     settings = data.get("settings", {})
     if not isinstance(settings, dict):
         raise SpecError(f"'settings' must be a mapping of RenderSettings fields, got {settings!r}")
@@ -153,7 +155,9 @@ def parse_spec(data, base_dir=".") -> BatchSpec:
     for key, values in sweep.items():
         if not isinstance(values, list) or not values:
             raise SpecError(f"sweep {key!r} must be a non-empty list of values, got {values!r}")
-        seen = [json.dumps(v, sort_keys=True) for v in values]
+        # 1 and 1.0 of a float setting are one value (RenderSettings makes the int a float)
+        seen = [json.dumps(float(v) if key in FLOAT_SETTINGS and type(v) is int else v,
+                           sort_keys=True) for v in values]
         twice = next((v for v, text in zip(values, seen) if seen.count(text) > 1), None)
         if twice is not None or len(set(seen)) != len(seen):
             # each copy is a job that renders the same files again under another id
@@ -313,6 +317,24 @@ def _entries(value, what, sampler_kinds, check_explicit, groups: bool = False,
             kinds = f"a mapping, \"scene\"{PICKS}" if picks else "a mapping or \"scene\""
             raise SpecError(f"{where} must be {kinds}, got {entry!r}")
     return entries
+
+
+def _check_entries_once(entries: list, what: str) -> None:
+    """Two entries that render the same (an explicit camera or light, "scene", a camera pick or
+    a group of such, given twice): each copy is a job that renders the same files again under
+    another id, as a scene or a sweep value listed twice would (both refused). A sampler draws
+    anew for each entry, and so does a group holding one; a group's own members may repeat
+    (the same light listed twice in a frame is twice as bright)."""
+    seen: dict[str, int] = {}
+    for i, entry in enumerate(entries):
+        fixed = entry.members if isinstance(entry, LightGroup) else [entry]
+        if not all(isinstance(e, (str, dict, CameraPick)) for e in fixed):
+            continue
+        key = json.dumps(fixed, sort_keys=True, default=repr)
+        if key in seen:
+            raise SpecError(f"{what}[{i}] is {what}[{seen[key]}] again: each of its jobs would "
+                            "render the same files as that entry's under another id; keep one")
+        seen[key] = i
 
 
 def _outputs(value) -> list[Output]:

@@ -49,7 +49,8 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import DeviceLimitError, WgpuIlError
+from ..errors import DeviceLimitError, SettingsError, WgpuIlError
+from ..frame.gathers import GATHERS
 from ..gpu.resources import NoTimer
 from ..passes.structures import structure_names
 from ..settings import RenderSettings
@@ -165,6 +166,11 @@ def compare_scene(spec: str, settings: dict, structures, frames, warmup, repeat,
 
     gpu = get_gpu()
     scene = load_scene(resolve_scene_spec(spec))
+    names = [m.name for m in scene.meshes]
+    unknown = [b for b in settings.get("shadow_blockers") or () if b not in names]
+    if unknown:  # else every structure "failed" with it, and the run wrote a table of none
+        raise SettingsError(f"{spec}: shadow_blockers {unknown} are not meshes of scene "
+                            f"{scene.name!r}; its meshes: {names}")
     log(f"{spec}: {scene.triangle_count:,} triangles, settings {settings}")
     off = measure_structure(scene, "off", settings, frames, warmup, repeat)
     log(f"  off: frame {off['wall_ms']:.1f} ms wall")
@@ -273,8 +279,13 @@ def run_compare(scenes, width, height, structures, settings, scene_settings, fra
 
     gpu = get_gpu()
     for spec in scenes:  # validate every configuration before the first frame
-        RenderSettings(width=width, height=height, **{**settings, **scene_settings.get(spec, {}),
-                                                      "shadows": "grid"})
+        s = RenderSettings(width=width, height=height, **{**settings, **scene_settings.get(spec, {}),
+                                                          "shadows": "grid"})
+        if not s.gather.gathers:  # no indirect light, no indirect shadows: an internal KeyError
+            gathering = [m for m, g in GATHERS.items() if g.gathers]  # after the baseline's frames
+            raise SettingsError(f"{spec}: il={s.il!r} has no indirect light, so no indirect "
+                                f"shadows to compare: give --il {', '.join(gathering[:-1])} or "
+                                f"{gathering[-1]}")
     doc = {"schema": SCHEMA,
            "created": datetime.datetime.now(datetime.UTC).isoformat(timespec="seconds"),
            "command": list(command), "git": git_revision(), "host": host_info(),

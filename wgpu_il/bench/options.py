@@ -9,6 +9,7 @@ import itertools
 import re
 
 from .. import settings as settings_module
+from ..core.arguments import MAX_FRAMES_IN_FLIGHT
 from ..errors import SettingsError
 from ..settings import RenderSettings
 
@@ -33,19 +34,19 @@ def parse_sizes(text: str, option: str = "--sizes") -> list[tuple[int, int]]:
         if int(m[1]) < 1 or int(m[2]) < 1:  # a size, of no pixels
             raise SettingsError(f"{option}: {item!r}: width and height must be at least 1")
         sizes.append((int(m[1]), int(m[2])))
-    return sizes
+    return once(sizes)
 
 
 def parse_ints(text: str, option: str) -> list[int]:
     try:
-        return [int(v) for v in split_items(text, option)]
+        return once(int(v) for v in split_items(text, option))
     except ValueError:
         raise SettingsError(f"{option}: expected comma-separated integers, got {text!r}") from None
 
 
 def parse_floats(text: str, option: str) -> list[float]:
     try:
-        return [float(v) for v in split_items(text, option)]
+        return once(float(v) for v in split_items(text, option))
     except ValueError:
         raise SettingsError(f"{option}: expected comma-separated numbers, got {text!r}") from None
 
@@ -144,6 +145,13 @@ def parse_count(text: str) -> float:
     return float(m[1]) * {"": 1, "k": 1e3, "m": 1e6}[m[2].lower()]
 
 
+def once(values) -> list:
+    """`values` in order, each once, as --shadows and --set take theirs: `--sizes 64x64,64x64`
+    (or `--kernel 9,9`, `--il hybrid,hybrid`) measured one configuration twice, its rows
+    repeated in the results."""
+    return list(dict.fromkeys(values))
+
+
 def split_items(text: str, option: str) -> list[str]:
     items = [t.strip() for t in str(text).split(",") if t.strip()]
     if not items:
@@ -186,8 +194,9 @@ class BenchOptions:
             raise SettingsError(f"--frames must be an integer ≥ 1, got {self.frames!r}")
         if not isinstance(self.pipelined, int) or self.pipelined < 0:
             raise SettingsError(f"--pipelined must be an integer ≥ 0, got {self.pipelined!r}")
-        if not isinstance(self.depth, int) or not 1 <= self.depth <= 8:
-            raise SettingsError(f"--depth must be an integer in 1…8, got {self.depth!r}")
+        if not isinstance(self.depth, int) or not 1 <= self.depth <= MAX_FRAMES_IN_FLIGHT:
+            raise SettingsError(f"--depth must be an integer in 1…{MAX_FRAMES_IN_FLIGHT}, got "
+                                f"{self.depth!r}")
         if not isinstance(self.warmup, int) or self.warmup < 0:
             raise SettingsError(f"--warmup must be an integer ≥ 0, got {self.warmup!r}")
         for name in ("sizes", "kernels", "shadows", "rsm_sizes", "il", "il_scales"):

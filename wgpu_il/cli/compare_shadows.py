@@ -12,7 +12,7 @@ from .. import settings as settings_module
 from ..bench.compare import SCENE_SETTINGS, SCENES, STRUCTURES, markdown_table, run_compare
 from ..bench.options import parse_sizes, parse_value
 from ..errors import SettingsError
-from ..output.files import make_folder, publish
+from ..output.files import check_writable, make_folder, publish
 from ..output.writers import partial_path
 from ..settings import RenderSettings
 from .common import run_alone
@@ -79,6 +79,9 @@ def run(args):
         raise SettingsError(f"--structures: unknown {unknown}; this build has {known}")
     if not structures:  # else an empty table after the baseline's frames
         raise SettingsError(f"--structures: none given; name one or more of {known}")
+    twice = sorted({s for s in structures if structures.count(s) > 1})
+    if twice:  # each was measured again, its rows repeated in the table
+        raise SettingsError(f"--structures: {', '.join(twice)} named twice; name each once")
     settings = {"kernel": args.kernel, "rsm_size": args.rsm_size, "il": args.il}
     settings.update(parse_assignment(item, "--set") for item in args.set)
     scene_settings = {k: dict(v) for k, v in SCENE_SETTINGS.items()}
@@ -97,6 +100,7 @@ def run(args):
         if path.is_dir():
             raise SettingsError(f"{option} {path} is a directory: name a file in it")
         make_folder(path.parent, f"{option} {path}")
+        check_writable(path)
     if markdown.resolve() == out.resolve():
         raise SettingsError(f"--markdown {markdown} is the results file (--out): name another "
                             "file, or leave --markdown out (--out with .md)")

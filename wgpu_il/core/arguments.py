@@ -23,6 +23,14 @@ def check_scene_argument(scene, call: str = "render()") -> None:
         hint = (f": load it first, scene = wgpu_il.load_scene({os.fspath(scene)!r})"
                 if isinstance(scene, (str, os.PathLike)) else "")
         raise SceneError(f"{call} takes a wgpu_il.Scene, got {type(scene).__name__}{hint}")
+    for what in ("meshes", "materials", "cameras", "lights"):
+        # assigned after the Scene was made (scene.lights = light, scene.meshes = None), each
+        # was a raw TypeError: "'SpotLight' object is not iterable"
+        items = getattr(scene, what)
+        if not isinstance(items, (list, tuple)):
+            one = what[:-1] if what != "meshes" else "mesh"
+            raise SceneError(f"scene {scene.name!r}: scene.{what} must be a list (scene.{what} "
+                             f"= [{one}, ...]), got {type(items).__name__}")
     for what, items, cls in (("meshes", scene.meshes, Mesh), ("materials", scene.materials,
                                                               Material)):
         if all(map(isinstance, items, repeat(cls))):  # a C loop: 10k meshes in ~0.3 ms
@@ -49,11 +57,10 @@ def frame_camera(scene: Scene, camera) -> Camera | None:
 
 def buffer_request(buffers):
     """`buffers` of render()/frames(): "all", one buffer name, or an iterable of names (() for
-    none) as a tuple."""
-    if buffers == "all":
-        return buffers
-    if isinstance(buffers, str):  # one name, as the CLI's --buffer NAME
-        return (buffers,)
+    none) as a tuple of str. A str is tested first: a numpy array of names met `== "all"`
+    elementwise ("The truth value of an array ... is ambiguous")."""
+    if isinstance(buffers, str):  # "all", or one name, as the CLI's --buffer NAME
+        return buffers if buffers == "all" else (buffers,)
     try:
         names = tuple(buffers)
     except TypeError:
@@ -61,7 +68,7 @@ def buffer_request(buffers):
     if names is None or not all(isinstance(n, str) for n in names):
         raise SettingsError(f"buffers must be 'all', a buffer name or a list of names (() for "
                             f"none; Renderer.buffer_names(scene) lists them), got {buffers!r}")
-    return names
+    return tuple(str(n) for n in names)  # (np.str_ names as plain keys of Frame.buffers)
 
 
 def read_image_flag(read_image) -> bool:
@@ -71,10 +78,18 @@ def read_image_flag(read_image) -> bool:
     return read_image
 
 
+#: the most frames in flight (frames()' depth, the bench's --depth, the viewer's): each holds
+#: its read-backs, and the loop fills its ring before it yields a frame, so depth=10**6 of an
+#: endless request stream grew by ~180 MB/s (64×48, every buffer) and never yielded one
+MAX_FRAMES_IN_FLIGHT = 8
+
+
 def frames_in_flight(depth) -> int:
-    """frames()'s `depth` as an int ≥ 1."""
-    if not isinstance(depth, numbers.Integral) or isinstance(depth, bool) or depth < 1:
-        raise SettingsError(f"frames in flight (depth) must be an integer ≥ 1, got {depth!r}")
+    """frames()'s `depth` as an int in 1..MAX_FRAMES_IN_FLIGHT."""
+    if (not isinstance(depth, numbers.Integral) or isinstance(depth, bool)
+            or not 1 <= depth <= MAX_FRAMES_IN_FLIGHT):
+        raise SettingsError(f"frames in flight (depth) must be an integer in "
+                            f"1..{MAX_FRAMES_IN_FLIGHT} (2 or 3 keep a GPU fed), got {depth!r}")
     return int(depth)
 
 

@@ -35,6 +35,7 @@ from ..scene import (
     vertex_normals,
 )
 from ..scene import normal_matrix as normal_matrix  # re-exported: it lives with the Mesh it serves
+from ..settings import MAX_D_MIN
 from .mesh_checks import sound_meshes
 from .messages import warn
 
@@ -263,7 +264,10 @@ def check_mesh(mesh, materials: int, seen: dict | None = None) -> int:
     if len(indices):
         index_at = (_memory(indices), n) if seen is not None else None  # (checked against n)
         if not _passed(seen, "indices", index_at):
-            if not 0 <= int(indices.min()) <= int(indices.max()) < n:
+            low = int(indices.min())
+            if low < 0:  # as Mesh() says it (it was "an index refers past its 4 vertices")
+                raise SceneError(f"mesh {mesh.name!r}: indices must be whole numbers ≥ 0, got {low}")
+            if int(indices.max()) >= n:
                 raise SceneError(f"mesh {mesh.name!r}: an index refers past its {n} vertices")
             _record(seen, "indices", index_at, indices)
     if len(mesh.normals) != n or len(mesh.uvs) != n:
@@ -373,5 +377,5 @@ def check_animate_options(args) -> None:
 def check_render_options(args) -> None:
     """The render options that are floats: finite (argparse's float() accepts 'nan', 'inf')."""
     finite_option(args.exposure, "--exposure", -40.0, 40.0)
-    finite_option(args.d_min, "--d-min", 0.0, 1e3)
+    finite_option(args.d_min, "--d-min", 0.0, MAX_D_MIN)
     finite_option(args.temporal, "--temporal", 0.0, 0.999)
