@@ -818,6 +818,28 @@ def test_add_all_of_a_few_slots_changed_is_add_one_by_one(gpu, monkeypatch):
     assert added(moving + more) == [True, True, False, False, True, True]
 
 
+
+def test_a_block_patched_after_another_camera_is_add_one_by_one_after_its_own(gpu):
+    """A block made after camera C, patched after camera D (a raw now equal to C's bytes: found
+    after D nowhere), then added after C again: the raw equal to C finds C's slot, as add()
+    does, not the block's own (_Block.patched refuses a raw equal to a slot of its `before`).
+    The fuzzer that found it compared add_all with add() over random tuples and cameras."""
+    d = gpu.device
+    c, other = np.full(52, 7.0, np.float32).tobytes(), np.full(52, 8.0, np.float32).tobytes()
+    a, b = (np.full(52, v, np.float32).tobytes() for v in (1.0, 2.0))
+    bulk = FrameUniforms(d, initial_bytes=2 * SLOT_ALIGNMENT)
+    moved = (a, c)  # (the same tuple twice: the block patched to it is added as it is)
+    for camera, raws in ((c, (a, b)), (c, (a, b)), (other, moved), (c, moved)):
+        one = FrameUniforms(d, initial_bytes=2 * SLOT_ALIGNMENT)
+        for u in (one, bulk):
+            u.begin()
+            u.add(camera)
+        expected = [one.add(raw) for raw in raws]
+        assert bulk.add_all(raws) == expected
+        assert bytes(bulk.data) == bytes(one.data) and bulk.slots_since(0) == one.slots_since(0)
+        bulk.flush(d.queue)
+
+
 def test_look_at_cross_products_are_numpys_bit_for_bit():
     """core.arrays.cross3 (look_at_matrix's, every light view packed) is np.cross to the bit: the
     light views' matrices, and so the image, are what they were."""

@@ -294,7 +294,8 @@ class _Block:
         """Made the block of `raws` (a tuple of as many as its raws, those not the same objects
         at most a quarter, `found` the frame's slots before it), when each raw that differs
         (by its bytes) has the length of the one it replaces, was the only raw at its slot
-        and is now (no slot before it, no raw of the block, nor another new raw, equals it):
+        and is now (no slot before it, nor of the block's `before`, no raw of the block, nor
+        another new raw, equals it):
         each takes its slot's place in the bytes, every offset as it was. Else False, and the
         block as it was. Why: a frame of 1,000 lights with one moving added its 1,500 views'
         slots one by one, ~0.85 ms on lavapipe; this ~0.2 ms
@@ -311,8 +312,11 @@ class _Block:
             if new == was:
                 continue
             k = self.alone.get(i)
+            # `before` too, not only this frame's `found`: a block patched after other slots
+            # (a camera moved) is added again after its own `before` (fits), where a raw equal
+            # to one of those must find that slot, as add() would (its offset, not the block's)
             if (k is None or len(new) != len(was) or new in found or new in slots
-                    or new in new_ones):
+                    or new in new_ones or new in self.before):
                 return False
             new_ones.add(new)
             moves.append((k, new, was))
