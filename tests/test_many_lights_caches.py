@@ -238,6 +238,13 @@ def _edit(edit, lights, step=0):
         spot.position = spot.position.copy()  # a new array, the same values
     elif edit == "position as a tuple":
         spot.position = tuple(np.add(spot.position, 0.0625 * sign))  # no array where one was
+    elif edit == "position tuple of 0-d arrays in place":  # (a tuple holding arrays)
+        spot.position[0][...] = spot.position[0] + 0.125 * sign
+    elif edit == "a set attribute":  # (no hash: its key's dict ended in "unhashable type")
+        if step:
+            spot.tags.add(f"tag{step}")  # in place
+        else:
+            spot.tags = {"hero"}
     elif edit == "position of float32":
         spot.position = spot.position.astype(np.float32) + 0.0625 * sign  # 12 bytes, not 24
     elif edit == "two lights":
@@ -280,7 +287,8 @@ def _same_views(got, want):
 EDITS = ["position in place", "direction in place", "colour in place", "intensity",
          "intensity to an equal float", "colour as a list", "colour list in place",
          "colour list rebound", "position rebound", "position rebound equal",
-         "position as a tuple", "position of float32", "two lights",
+         "position as a tuple", "position tuple of 0-d arrays in place", "a set attribute",
+         "position of float32", "two lights",
          "value moved to the next light", "range", "name", "attribute added", "light added",
          "light removed", "reordered", "kind", "equal copy", "strided position in place"]
 
@@ -300,6 +308,8 @@ def test_light_views_see_every_edit_of_a_frame_of_the_same_lights(edit):
         lights[1].color = [1.0, 0.5, 0.25]
     if edit == "strided position in place":
         _strided(lights)
+    if edit == "position tuple of 0-d arrays in place":
+        lights[1].position = tuple(map(np.array, lights[1].position))
     kept = ViewUniforms()
     first = _views_of(kept, lights)
     assert _views_of(kept, lights) is first and _views_of(kept, list(lights)) is first
@@ -308,7 +318,7 @@ def test_light_views_see_every_edit_of_a_frame_of_the_same_lights(edit):
     got, want = _views_of(kept, lights), _views_of(ViewUniforms(), lights)
     _same_views(got, want)
     if edit in ("intensity to an equal float", "name", "attribute added", "equal copy",
-                "position rebound equal", "value moved to the next light"):
+                "position rebound equal", "value moved to the next light", "a set attribute"):
         assert [v[3] for v in got] == [v[3] for v in first]  # nothing packed differs
     else:
         assert [v[3] for v in got] != [v[3] for v in first]  # the edit shows

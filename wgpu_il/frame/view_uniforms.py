@@ -42,12 +42,31 @@ def aspect_mismatch(aspect, width, height) -> tuple[str, int] | None:
     return ("more" if image > aspect else "less"), max(1, round(height * aspect))
 
 
+#: values value_key takes by their repr: those that may change in place (lists, dicts) and
+#: tuples, which may hold such values (a position as a tuple of 0-d arrays)
+_BY_REPR = (list, dict, tuple)
+
+
+def by_repr(cls) -> bool:
+    """A value of type `cls` is keyed by its repr (value_key), not by itself: a list, dict or
+    tuple, or any value without a hash (a set, a user's @dataclass): kept as themselves, they
+    made the key unhashable, and `light.tags = {"hero"}` ended the frame in "unhashable type:
+    'set'" (the packed views' dict); and an edit in place was not seen."""
+    return issubclass(cls, _BY_REPR) or cls.__hash__ is None
+
+
+#: the values value_key keeps as they are, found by their type first (most of a light's):
+#: 1.79 -> 1.25 ms of 1,000 lights' keys where every value met the by_repr tests (lavapipe host)
+_KEPT = frozenset({float, int, str, bool, type(None)})
+
+
 def value_key(obj) -> tuple:
-    """A comparable key of a camera's or light's values (numpy arrays by their bytes; a list
-    comprehension: 3.5 -> 2.5 µs a light on lavapipe, twice a frame)."""
-    return (type(obj), *[v.tobytes() if isinstance(v, np.ndarray)
-                         else repr(v) if isinstance(v, (list, dict)) else v
-                         for v in vars(obj).values()])
+    """A comparable, hashable key of a camera's or light's values (numpy arrays by their bytes,
+    the by_repr values by their repr; a list comprehension: 3.5 -> 2.5 µs a light on lavapipe,
+    twice a frame)."""
+    return (type(obj), *[v if type(v) in _KEPT else v.tobytes() if isinstance(v, np.ndarray)
+                         else repr(v) if isinstance(v, _BY_REPR) or type(v).__hash__ is None
+                         else v for v in vars(obj).values()])
 
 
 class ViewUniforms:
@@ -239,8 +258,11 @@ class ViewUniforms:
         return self._packed[1]
 
 
-#: what value_key compares by more than identity: an array's bytes, a list's or dict's repr
-_CONTAINERS = (np.ndarray, list, dict)
+
+def _code(cls) -> int:
+    """How _Held compares a value of type `cls` as value_key does: 1 an array (its bytes), 2 by
+    its repr (by_repr), 0 by identity (numbers, strings: immutable)."""
+    return 1 if issubclass(cls, np.ndarray) else 2 if by_repr(cls) else 0
 
 
 def _bytes_of(array) -> int:
@@ -251,11 +273,11 @@ def _bytes_of(array) -> int:
 
 class _Held:
     """What a frame's lights held (kinds, sizes, the light objects and their types, and every
-    value of theirs by identity, their arrays' bytes joined, the repr of their lists and dicts),
+    value of theirs by identity, their arrays' bytes joined, the repr of their by_repr values),
     with which light each value, array and list is of, so that a frame of the same lights
     finds the lights whose values may have changed without a value_key of each (`changed`):
     for every other light an equal value_key is implied (a value of the same identity; an
-    array, list or dict of the same bytes or repr, as value_key compares them), and the
+    array of the same bytes, a by_repr value of the same repr, as value_key compares them), and the
     flagged ones' keys decide. Why: value_key's comprehension cost ~3 ms of every frame of
     1,000 lights on lavapipe (benchmarks/results/many-lights-lavapipe-2026-12-18b.md); a list
     of their values and one bytes join ~0.75 ms. A light added, removed, reordered or of
@@ -282,11 +304,10 @@ class _Held:
         try:
             held.counts, values = cls.values_of(lights)
             held.values = values
-            # which values are arrays (1), lists or dicts (2), by their types' codes, in C:
+            # which values are arrays (1), by_repr values (2), by their types' codes, in C:
             # ~0.6 ms of 1,000 lights on lavapipe where two walks with isinstance took ~1.7
             types = list(map(type, values))
-            code = {t: 1 if issubclass(t, np.ndarray) else 2 if issubclass(t, (list, dict))
-                    else 0 for t in set(types)}
+            code = {t: _code(t) for t in set(types)}
             codes = np.fromiter(map(code.__getitem__, types), np.int8, len(types))
             held.at = np.flatnonzero(codes == 1).tolist()
             held.arrays = list(map(values.__getitem__, held.at))
@@ -318,7 +339,7 @@ class _Held:
         sizes, each with as many values (and where most of them rebound a value); else (the
         lights, by index and in order, that may hold values other than they held, and what
         `follow` keeps of them). A light not flagged has every value it had (by identity) and
-        the same bytes in its arrays, the same repr of its lists and dicts."""
+        the same bytes in its arrays, the same repr of its by_repr values."""
         if lights is not self.lights and (len(lights) != len(self.lights) or not all(
                 map(is_, lights, self.lights))):
             return None
@@ -358,15 +379,16 @@ class _Held:
 
     def follow(self, state) -> bool:
         """Hold what `changed` saw (`state`) from now on: the values, arrays' bytes and reprs
-        of this frame. False where a value rebound was or is an array, list or dict whose
+        of this frame. False where a value rebound was or is an array or a by_repr value whose
         place this cannot take (another size of bytes, a list become an array ...): made anew."""
         values, rebound, raw, texts = state
         old = self.values
         for i in rebound:  # (the arrays', lists' and dicts' own lists hold the objects)
             new, was = values[i], old[i]
-            if not isinstance(new, _CONTAINERS) and not isinstance(was, _CONTAINERS):
+            code = _code(type(was))
+            if code == 0 and _code(type(new)) == 0:
                 continue  # a number, a string ...: only `values` holds it
-            if isinstance(was, np.ndarray) and type(new) is type(was):
+            if code == 1 and type(new) is type(was):
                 k = bisect_left(self.at, i)  # (in order: where i is)
                 try:
                     fits = _bytes_of(new) == self.ends[k] - (self.ends[k - 1] if k else 0)
@@ -375,7 +397,7 @@ class _Held:
                 if not fits:
                     return False
                 self.arrays[k] = new
-            elif isinstance(was, (list, dict)) and type(new) is type(was):
+            elif code == 2 and type(new) is type(was):  # (a list, dict, tuple, set ...)
                 k = bisect_left(self.other_at, i)
                 self.others[k], texts[k] = new, repr(new)
             else:
