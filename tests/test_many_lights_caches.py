@@ -245,6 +245,12 @@ def _edit(edit, lights, step=0):
             spot.tags.add(f"tag{step}")  # in place
         else:
             spot.tags = {"hero"}
+    elif edit == "one colour of two lights in place":  # (lights[3] holds the same array)
+        spot.color[0] = 0.125 * (step + 1)
+    elif edit == "a light listed twice":  # (lights[-1] is lights[1] too)
+        spot.position[0] += 0.125 * sign
+    elif edit == "values swapped between lights":  # (back to a frame's values at each other)
+        spot.__dict__, lights[3].__dict__ = lights[3].__dict__, spot.__dict__
     elif edit == "position of float32":
         spot.position = spot.position.astype(np.float32) + 0.0625 * sign  # 12 bytes, not 24
     elif edit == "two lights":
@@ -288,7 +294,8 @@ EDITS = ["position in place", "direction in place", "colour in place", "intensit
          "intensity to an equal float", "colour as a list", "colour list in place",
          "colour list rebound", "position rebound", "position rebound equal",
          "position as a tuple", "position tuple of 0-d arrays in place", "a set attribute",
-         "position of float32", "two lights",
+         "one colour of two lights in place", "a light listed twice",
+         "values swapped between lights", "position of float32", "two lights",
          "value moved to the next light", "range", "name", "attribute added", "light added",
          "light removed", "reordered", "kind", "equal copy", "strided position in place"]
 
@@ -310,6 +317,10 @@ def test_light_views_see_every_edit_of_a_frame_of_the_same_lights(edit):
         _strided(lights)
     if edit == "position tuple of 0-d arrays in place":
         lights[1].position = tuple(map(np.array, lights[1].position))
+    if edit == "one colour of two lights in place":
+        lights[3].color = lights[1].color
+    if edit == "a light listed twice":
+        lights.append(lights[1])
     kept = ViewUniforms()
     first = _views_of(kept, lights)
     assert _views_of(kept, lights) is first and _views_of(kept, list(lights)) is first
