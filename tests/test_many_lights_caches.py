@@ -238,6 +238,19 @@ def _edit(edit, lights, step=0):
         spot.position = spot.position.copy()  # a new array, the same values
     elif edit == "position as a tuple":
         spot.position = tuple(np.add(spot.position, 0.0625 * sign))  # no array where one was
+    elif edit == "position tuple of 0-d arrays in place":  # (a tuple holding arrays)
+        spot.position[0][...] = spot.position[0] + 0.125 * sign
+    elif edit == "a set attribute":  # (no hash: its key's dict ended in "unhashable type")
+        if step:
+            spot.tags.add(f"tag{step}")  # in place
+        else:
+            spot.tags = {"hero"}
+    elif edit == "one colour of two lights in place":  # (lights[3] holds the same array)
+        spot.color[0] = 0.125 * (step + 1)
+    elif edit == "a light listed twice":  # (lights[-1] is lights[1] too)
+        spot.position[0] += 0.125 * sign
+    elif edit == "values swapped between lights":  # (back to a frame's values at each other)
+        spot.__dict__, lights[3].__dict__ = lights[3].__dict__, spot.__dict__
     elif edit == "position of float32":
         spot.position = spot.position.astype(np.float32) + 0.0625 * sign  # 12 bytes, not 24
     elif edit == "two lights":
@@ -280,7 +293,9 @@ def _same_views(got, want):
 EDITS = ["position in place", "direction in place", "colour in place", "intensity",
          "intensity to an equal float", "colour as a list", "colour list in place",
          "colour list rebound", "position rebound", "position rebound equal",
-         "position as a tuple", "position of float32", "two lights",
+         "position as a tuple", "position tuple of 0-d arrays in place", "a set attribute",
+         "one colour of two lights in place", "a light listed twice",
+         "values swapped between lights", "position of float32", "two lights",
          "value moved to the next light", "range", "name", "attribute added", "light added",
          "light removed", "reordered", "kind", "equal copy", "strided position in place"]
 
@@ -300,6 +315,12 @@ def test_light_views_see_every_edit_of_a_frame_of_the_same_lights(edit):
         lights[1].color = [1.0, 0.5, 0.25]
     if edit == "strided position in place":
         _strided(lights)
+    if edit == "position tuple of 0-d arrays in place":
+        lights[1].position = tuple(map(np.array, lights[1].position))
+    if edit == "one colour of two lights in place":
+        lights[3].color = lights[1].color
+    if edit == "a light listed twice":
+        lights.append(lights[1])
     kept = ViewUniforms()
     first = _views_of(kept, lights)
     assert _views_of(kept, lights) is first and _views_of(kept, list(lights)) is first
@@ -308,7 +329,7 @@ def test_light_views_see_every_edit_of_a_frame_of_the_same_lights(edit):
     got, want = _views_of(kept, lights), _views_of(ViewUniforms(), lights)
     _same_views(got, want)
     if edit in ("intensity to an equal float", "name", "attribute added", "equal copy",
-                "position rebound equal", "value moved to the next light"):
+                "position rebound equal", "value moved to the next light", "a set attribute"):
         assert [v[3] for v in got] == [v[3] for v in first]  # nothing packed differs
     else:
         assert [v[3] for v in got] != [v[3] for v in first]  # the edit shows
@@ -816,6 +837,28 @@ def test_add_all_of_a_few_slots_changed_is_add_one_by_one(gpu, monkeypatch):
     moving = [at(base, i3=new(40.0 + k)) for k in range(4)]
     more = [(*raws, new(60.0 + k)) for k, raws in enumerate(moving)]
     assert added(moving + more) == [True, True, False, False, True, True]
+
+
+
+def test_a_block_patched_after_another_camera_is_add_one_by_one_after_its_own(gpu):
+    """A block made after camera C, patched after camera D (a raw now equal to C's bytes: found
+    after D nowhere), then added after C again: the raw equal to C finds C's slot, as add()
+    does, not the block's own (_Block.patched refuses a raw equal to a slot of its `before`).
+    The fuzzer that found it compared add_all with add() over random tuples and cameras."""
+    d = gpu.device
+    c, other = np.full(52, 7.0, np.float32).tobytes(), np.full(52, 8.0, np.float32).tobytes()
+    a, b = (np.full(52, v, np.float32).tobytes() for v in (1.0, 2.0))
+    bulk = FrameUniforms(d, initial_bytes=2 * SLOT_ALIGNMENT)
+    moved = (a, c)  # (the same tuple twice: the block patched to it is added as it is)
+    for camera, raws in ((c, (a, b)), (c, (a, b)), (other, moved), (c, moved)):
+        one = FrameUniforms(d, initial_bytes=2 * SLOT_ALIGNMENT)
+        for u in (one, bulk):
+            u.begin()
+            u.add(camera)
+        expected = [one.add(raw) for raw in raws]
+        assert bulk.add_all(raws) == expected
+        assert bytes(bulk.data) == bytes(one.data) and bulk.slots_since(0) == one.slots_since(0)
+        bulk.flush(d.queue)
 
 
 def test_look_at_cross_products_are_numpys_bit_for_bit():
