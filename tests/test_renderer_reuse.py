@@ -303,6 +303,46 @@ def test_close_frees_the_gpu_memory_and_any_later_call_says_it_was_closed(gpu):
     assert counts() == before
 
 
+def test_a_sequence_closed_or_its_renderer_closed_frees_its_frames_in_flight_at_once(gpu):
+    """A frame in flight's pending map held its read-back buffer (wgpu-py keeps each unresolved
+    promise, its handler the buffer) until the GPU finished it: a frames() generator closed
+    mid-way, or a renderer closed with one still held, freed that buffer at some later moment
+    (the test above passed only because its slow gc.collect() gave the map time to finish; with
+    gc.freeze() it failed every time), and the ring's buffers stayed while the generator was
+    held. Counted here at once, the collector off: nothing may wait for it or for the GPU."""
+    from wgpu import diagnostics
+
+    from wgpu_il import Renderer
+    from wgpu_il.scenes.builtins import builtin_scene
+
+    def buffers():
+        return diagnostics.object_counts.get_dict()["Buffer"]["count"]
+
+    scene = builtin_scene("cornell")
+    gc.collect()
+    before = buffers()
+    renderer = Renderer(32, 24, rsm_size=32, kernel=3, shadows="off")
+    renderer.render(scene, buffers=())
+    frames = renderer.frames(scene, [None] * 4, depth=2)  # a warm-up: what frames() keeps
+    next(frames)
+    frames.close()
+    gc.collect()
+    own = buffers()  # the renderer's own
+    gc.disable()
+    try:
+        frames = renderer.frames(scene, [None] * 4, depth=2)
+        next(frames)  # frame 1 in flight, its map pending
+        assert buffers() == own + 2  # the ring's two slots
+        frames.close()
+        assert buffers() == own
+        held = renderer.frames(scene, [None] * 4, depth=2)
+        next(held)
+        renderer.close()  # with `held` still held: its ring freed too
+        assert buffers() == before
+    finally:
+        gc.enable()
+
+
 def test_a_sequence_in_flight_when_its_renderer_closes_says_so(gpu):
     from wgpu_il import Renderer
     from wgpu_il.errors import WgpuIlError

@@ -16,6 +16,7 @@ from __future__ import annotations
 import functools
 import threading
 import time
+import weakref
 
 from ..errors import WgpuIlError
 
@@ -44,6 +45,9 @@ class RendererLock:
         self.closed = False
         #: (thread id, monotonic start) of the light-view hook running with the lock held
         self.hook = None
+        #: the renderer's frame loops (frame/loop.py), weakly: close() releases their frames in
+        #: flight, whose pending maps held their read-back buffers past close()
+        self.loops = weakref.WeakSet()
 
     def acquire(self):
         """Take the lock (see the class docstring for a hook that holds it)."""
@@ -113,6 +117,8 @@ class Closable:
             return
         with lock:  # after a frame another thread is making
             lock.closed = True
+            for loop in list(lock.loops):  # their read-back buffers freed now, not at their maps
+                loop.release()
             kept = {name: self.__dict__[name] for name in self.KEPT if name in self.__dict__}
             self.__dict__.clear()  # no reference cycle holds them (test_renderer_reuse)
             self.__dict__.update(kept)

@@ -26,10 +26,19 @@ stats["overflowed"] = True and the next frames are right. The traced direct shad
 (direct_shadows="traced") are checked late too, on the frame's copies of their cut-trace counter
 and of the BVH's state block; what those find raises (DeviceLimitError, PoolOverflowError), as in
 render(). A structure without a state block is checked synchronously at collection.
+
+Teardown (`FrameLoop.release`): a frame in flight's pending map holds its read-back buffer
+(wgpu-py keeps every unresolved promise, and the promise's handler the buffer) until the GPU
+finishes it, so a sequence dropped or closed mid-way, or a renderer closed with one in flight,
+freed that buffer only at some later moment (a test passed only because a slow gc.collect() gave
+the map time to finish). release() waits for those maps, unmaps them and drops the ring's
+buffers: run() does it whenever its generator ends (done, an error, close() or dropped), and
+Renderer.close() for each of its loops (the RendererLock keeps them, weakly).
 """
 
 from __future__ import annotations
 
+import threading
 import time
 from collections import deque
 from dataclasses import dataclass, field
@@ -206,6 +215,8 @@ class FrameLoop:
         self._counters = None  # the last frame's CounterLayout
         self.first_submit: float | None = None
         self.last_done: float | None = None
+        self._releasing = threading.RLock()  # one release() at a time (a thread's, a finalizer's)
+        renderer.lock.loops.add(self)  # close() releases the frames in flight (release)
 
     # -- one frame -----------------------------------------------------------------------------
 
@@ -406,25 +417,68 @@ class FrameLoop:
         taken only after the oldest frame was collected (a re-render may have set the scene back
         to that frame's state)."""
         requests = iter(requests)
-        while True:
-            # the frames an overflow re-rendered (`ready`, older than any in flight) first: a
-            # collect of one of them frees no slot, and the next submit found the ring full
-            while self.ready or len(self.pending) >= self.depth:
-                yield self.collect()
-            try:
-                request = next(requests, _END)
-                if request is _END:
-                    break
-                self.submit(scene, request)
-            except WgpuIlError:
-                # a bad request (or scene edit) refused: the frames in flight before it were
-                # right, and are given before the error (they were rendered, then lost: with
-                # 3 in flight, a sequence's last two good frames before it)
-                while self.pending or self.ready:
+        try:
+            while True:
+                # the frames an overflow re-rendered (`ready`, older than any in flight) first: a
+                # collect of one of them frees no slot, and the next submit found the ring full
+                while self.ready or len(self.pending) >= self.depth:
                     yield self.collect()
-                raise
-        while self.pending or self.ready:
-            yield self.collect()
+                try:
+                    request = next(requests, _END)
+                    if request is _END:
+                        break
+                    self.submit(scene, request)
+                except WgpuIlError:
+                    # a bad request (or scene edit) refused: the frames in flight before it were
+                    # right, and are given before the error (they were rendered, then lost: with
+                    # 3 in flight, a sequence's last two good frames before it)
+                    while self.pending or self.ready:
+                        yield self.collect()
+                    raise
+            while self.pending or self.ready:
+                yield self.collect()
+        finally:  # done, raised, closed or dropped: nothing in flight outlives the generator
+            self.release()
+
+    def release(self) -> None:
+        """Drop the frames in flight and the ring's read-back buffers, freed now: each pending
+        map is waited for (its promise holds the buffer until it resolves) and unmapped. A later
+        submit allocates the slots again. One thread at a time (a renderer's close() and a
+        dropped generator's finalizer); a finalizer's run inside it, in the same thread, finds
+        the frames the outer one has not popped yet."""
+        # a generator collected in wgpu-py's poll thread (a gc there finds it in a cycle) must
+        # wait neither for a map only that thread resolves (there the buffer goes when it
+        # resolves) nor for a release() that waits for one
+        in_poller = type(threading.current_thread()).__name__ == "PollThread"
+        if not self._releasing.acquire(blocking=not in_poller):
+            return  # another thread's release() frees them
+        try:
+            self._release(wait=not in_poller)
+        finally:
+            self._releasing.release()
+
+    def _release(self, wait: bool) -> None:
+        self.ready.clear()
+        while self.pending:
+            try:
+                frame = self.pending.popleft()
+            except IndexError:  # a finalizer's release() within this one took the last
+                break
+            buffer = frame.slot.buffer  # its own: a slot is reallocated only once collected
+            if not wait or buffer is None:
+                continue
+            for promise in frame.promises:
+                try:
+                    promise.sync_wait()
+                except Exception:  # a map that failed holds nothing to unmap
+                    pass
+            if buffer.map_state == "mapped":
+                buffer.unmap()
+        for slot in self.slots:
+            slot.buffer = None  # the last reference: wgpu-native releases it
+        # caches rebuilt by the next submit, holding the passes (and so their buffers) of a
+        # renderer close() has dropped, for as long as the loop is held
+        self._names = self._counters = None
 
     def drain(self) -> list:
         """Collect every frame still in flight."""
