@@ -25,7 +25,8 @@
 # Prepare (here):
 #   mkdir -p .other/base .other/tree .other/s6 .other/pre
 #   git archive 9259bc3 wgpu_il wgsl benchmarks | tar -x -C .other/base
-#   git archive farfield-tiled wgpu_il wgsl | tar -x -C .other/tree
+#   git archive 19a4c38 wgpu_il wgsl | tar -x -C .other/tree  # branch farfield-tiled's tree: the
+#     commit before its revert 3f960ac holds both its commits (a fresh clone has no such branch)
 #   git archive c2ecafe wgpu_il wgsl benchmarks | tar -x -C .other/s6
 #   git archive fc34806 wgpu_il wgsl benchmarks | tar -x -C .other/pre
 # run: carry [".gl", ".whl", ".other"], command:
