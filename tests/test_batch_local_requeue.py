@@ -70,7 +70,9 @@ def test_a_worker_killed_mid_batch_hands_its_jobs_to_the_others(tmp_path, capsys
 
     def kill_a_worker_in_its_first_job():
         deadline = time.monotonic() + 120
-        while time.monotonic() < deadline and not (out / "manifest.jsonl").is_file():
+        # until the first record: the manifest itself is made before any job renders
+        manifest = out / "manifest.jsonl"
+        while time.monotonic() < deadline and not (manifest.is_file() and manifest.stat().st_size):
             for pid in worker_processes(os.getpid()):
                 if has_opened_vulkan(pid):
                     os.kill(pid, signal.SIGKILL)
