@@ -25,7 +25,6 @@ about.
 
 from __future__ import annotations
 
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -89,4 +88,6 @@ def main(width: int = 96, height: int = 80):
 
 
 if __name__ == "__main__":
-    main(*(int(a) for a in sys.argv[1:3]))
+    from wgpu_il.cli.script import run_with_arguments, whole
+
+    run_with_arguments(main, whole(1), whole(1))  # bad input: one line, exit status 1

@@ -12,13 +12,14 @@ each as rel. RMSE and energy share of the image's thirds (wgpu_il/fidelity/bounc
 
 from __future__ import annotations
 
-import argparse
 import json
+
+from wgpu_il.cli.script import comma_list, run_script, script_parser, whole
 
 
 def main(argv=None):
-    p = argparse.ArgumentParser()
-    p.add_argument("--grid", default="32")
+    p = script_parser()
+    p.add_argument("--grid", default="32", type=comma_list(whole(1, 64)))  # bounce2_grid's range
     p.add_argument("--scenes", default="cornell,occluder")
     p.add_argument("--json")
     args = p.parse_args(argv)
@@ -32,8 +33,7 @@ def main(argv=None):
     for name in args.scenes.split(","):
         scene = builtin_scene(name)
         two = load_two_bounce(name, scene)
-        configs = [{"bounces": 1}] + [{"bounces": 2, "bounce2_grid": int(g)}
-                                      for g in args.grid.split(",")]
+        configs = [{"bounces": 1}] + [{"bounces": 2, "bounce2_grid": g} for g in args.grid]
         for settings in configs:
             m = measure_two_bounce(scene, name, renderer, two, **settings)
             rows.append({"scene": name, "settings": settings, **m})
@@ -69,4 +69,4 @@ def main(argv=None):
 
 
 if __name__ == "__main__":
-    main()
+    run_script(main)  # bad input: one line, exit status 1

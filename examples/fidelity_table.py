@@ -15,15 +15,14 @@ several minutes: the full gather with brute-force shadows is most of it.
 
 from __future__ import annotations
 
-import argparse
 import json
 import re
-import sys
 import time
 from pathlib import Path
 
 import numpy as np
 
+from wgpu_il.cli.script import run_script, script_parser
 from wgpu_il.fidelity import compare as fc
 from wgpu_il.fidelity.reference import check_reference_matches, load_reference
 from wgpu_il.output.files import atomic_path, save
@@ -167,7 +166,7 @@ def write_markdown(path: Path, table: str, refs: dict):
 
 
 def main(argv=None) -> int:
-    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    p = script_parser(description=__doc__.split("\n\n")[0])
     p.add_argument("--markdown", type=Path, default=Path("docs/FIDELITY.md"))
     p.add_argument("--pictures", type=Path, default=Path("docs/fidelity"))
     p.add_argument("--scenes", default="cornell,occluder")
@@ -191,4 +190,4 @@ def main(argv=None) -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    run_script(main)  # bad input: one line, exit status 1

@@ -6,8 +6,6 @@ How it is tested: tests/test_viewer.py imports `main()` and checks the returned 
 PNG it writes (test_example_offscreen).
 """
 
-import sys
-
 from wgpu_il import load_scene
 from wgpu_il.output import files as io
 from wgpu_il.renderer import Renderer
@@ -26,5 +24,7 @@ def main(out_path="cornell.png", width=640, height=512):
 
 
 if __name__ == "__main__":
-    args = sys.argv[1:]
-    main(args[0] if args else "cornell.png", *(int(a) for a in args[1:3]))
+    from wgpu_il.cli.options import output_path
+    from wgpu_il.cli.script import run_with_arguments, whole
+
+    run_with_arguments(main, output_path, whole(1), whole(1))  # bad input: one line, exit status 1

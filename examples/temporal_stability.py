@@ -19,12 +19,14 @@ record the indirect radiance and report, relative to the region's mean indirect 
 
 from __future__ import annotations
 
-import argparse
 import math
 import sys
 import time
 
 import numpy as np
+
+from wgpu_il.cli.options import output_path
+from wgpu_il.cli.script import run_script, script_parser, whole
 
 
 def region_masks(scene_name: str, position: np.ndarray) -> dict[str, np.ndarray]:
@@ -134,10 +136,11 @@ def shadow_cases():
 
 
 def main(argv=None):
-    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--frames", type=int, default=24)
+    ap = script_parser(description=__doc__.split("\n")[0])
+    # three at least: `flicker` is a second difference (--frames 0 failed after the rendering)
+    ap.add_argument("--frames", type=whole(3), default=24)
     ap.add_argument("--step", type=float, default=0.25, help="light turn per frame, degrees")
-    ap.add_argument("--write", help="also write the table (markdown) to this file")
+    ap.add_argument("--write", type=output_path, help="also write the table (markdown) to this file")
     args = ap.parse_args(argv)
 
     from wgpu_il.gpu.device import get_gpu
@@ -166,4 +169,4 @@ def main(argv=None):
 
 
 if __name__ == "__main__":
-    main()
+    run_script(main)  # bad input: one line, exit status 1

@@ -26,10 +26,12 @@ def setup(canvas, scene_name="cornell", **settings):
 
 
 if __name__ == "__main__":
-    import sys
-
+    from wgpu_il.cli.script import run_with_arguments
     from wgpu_il.viewer.window import run_window
 
-    # `wgpu-il view`'s own window: a rendercanvas glfw canvas with a Viewer on it, as setup()
-    # attaches one; it closes on Escape or q
-    run_window(sys.argv[1] if len(sys.argv) > 1 else "cornell", 800, 600)
+    def main(scene="cornell"):
+        # `wgpu-il view`'s own window: a rendercanvas glfw canvas with a Viewer on it, as
+        # setup() attaches one; it closes on Escape or q
+        run_window(scene, 800, 600)
+
+    run_with_arguments(main, str)  # bad input (no display, no such scene): one line, exit 1
