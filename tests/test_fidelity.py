@@ -313,6 +313,38 @@ def test_cli_reference_errors_are_one_line(capsys, argv, message):
     assert code == 1 and message in err and err.count("\n") == 1 and "Traceback" not in err, err
 
 
+
+def test_a_reference_too_small_to_have_a_pixel_off_an_edge_is_refused_before_mitsuba(
+        capsys, monkeypatch, tmp_path):
+    """`reference --size 3x3` wrote a reference with no edge-free pixel (the Cornell box has
+    none below 8 rows), which only compare-reference refused: refused up front now, naming the
+    least size, before Mitsuba is imported (here it cannot be)."""
+    import sys
+
+    monkeypatch.setitem(sys.modules, "mitsuba", None)  # `import mitsuba` raises ImportError
+    monkeypatch.setitem(sys.modules, "drjit", None)
+    for size in ("3x3", "7x64", "64x7"):
+        code, out, err = _cli(capsys, "reference", "cornell", "--size", size, "--spp", "2",
+                              "-o", str(tmp_path), "-q")
+        assert (code, out, err.count("\n")) == (1, "", 1), err
+        assert f"--size '{size}': width and height must be in 8..8192" in err, err
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_a_scene_with_no_pixel_off_an_edge_is_refused_before_the_tracing(monkeypatch):
+    """At 8×8 and up a scene small in the picture may still have no edge-free pixel: refused
+    after the camera rays' hits, before a single light path is traced or a file written."""
+    _mitsuba()
+    from wgpu_il.errors import WgpuIlError
+    from wgpu_il.fidelity import reference
+    from wgpu_il.scenes.builtins import builtin_scene
+
+    monkeypatch.setattr(reference, "edge_free", lambda mesh, *a: np.zeros(mesh.shape, bool))
+    monkeypatch.setattr(reference, "_trace", lambda *a, **k: pytest.fail("traced"))
+    for name in ("cornell", "cornell_lamp"):  # a punctual light; emitters alone
+        with pytest.raises(WgpuIlError, match=r"at 8×8 has no pixel to compare: each lies"):
+            reference.render_reference(builtin_scene(name), 8, 8, 2)
+
 #: The renderer's fidelity against the committed references (docs/FIDELITY.md's table),
 #: measured on lavapipe at 256². A figure that slips back by more than MARGIN fails: rel. RMSEs
 #: may not grow, energy shares may not move further from 100 %. After an improvement, tighten

@@ -19,7 +19,13 @@ import sys
 from pathlib import Path
 
 from ..errors import SettingsError
-from ..fidelity.reference import DEFAULT_SEED, DEFAULT_SIZE, DEFAULT_SPP, SEED_STRIDE
+from ..fidelity.reference import (
+    DEFAULT_SEED,
+    DEFAULT_SIZE,
+    DEFAULT_SPP,
+    MIN_REFERENCE_SIDE,
+    SEED_STRIDE,
+)
 from .common import load_scene_from_args
 from .options import (
     CAMERA_HELP,
@@ -37,8 +43,11 @@ def _size(text: str) -> tuple[int, int]:
         w, h = (int(v) for v in text.lower().split("x"))
     except ValueError:
         raise SettingsError(f"--size {text!r}: expected WxH, e.g. 256x256") from None
-    if not (3 <= w <= 8192 and 3 <= h <= 8192):
-        raise SettingsError(f"--size {text!r}: width and height must be in 3..8192")
+    if not (MIN_REFERENCE_SIDE <= w <= 8192 and MIN_REFERENCE_SIDE <= h <= 8192):
+        # before Mitsuba is imported: a smaller one has no pixel to compare (reference.py)
+        raise SettingsError(f"--size {text!r}: width and height must be in "
+                            f"{MIN_REFERENCE_SIDE}..8192 (below {MIN_REFERENCE_SIDE}, few or no "
+                            "pixels lie off a geometric edge, where a reference is compared)")
     return w, h
 
 

@@ -60,6 +60,11 @@ EDGE_NORMAL_COS = 0.999
 #: a neighbour more than this fraction of the pixel's distance off the pixel's plane is a step
 EDGE_PLANE_TOLERANCE = 0.01
 NO_MESH = 255
+#: the fewest rows and columns of a reference (`wgpu-il reference --size`): only edge-free pixels
+#: are compared, and below 8 rows the built-in Cornell boxes have none, each pixel's 3×3
+#: neighbourhood spanning a wall's edge (3×3 to 7×7: 0 pixels, 8×8: 8; the occluder 0 at 3×3,
+#: 1 at 4×4). `--size 3x3` wrote a reference that only compare-reference then refused
+MIN_REFERENCE_SIDE = 8
 #: Mitsuba sampler: correlated multi-jittered stratifies each pixel's wavefront of samples in
 #: every 2D dimension (the bounce direction above all). At 256 spp on the Cornell box it gives
 #: the indirect light a relative noise of 0.072 where the independent sampler gives 0.148
@@ -180,6 +185,18 @@ def edge_free(mesh: np.ndarray, normal: np.ndarray, position: np.ndarray,
     return ok
 
 
+def _edge_free_or_refuse(scene: Scene, mesh, normal, position, eye) -> np.ndarray:
+    """edge_free(...), refused where no pixel is: before the tracing, not a reference written
+    that compare-reference then refuses (a scene small in the picture at 8×8 and up)."""
+    valid = edge_free(mesh, normal, position, eye)
+    if not valid.any():
+        h, w = mesh.shape
+        raise ReferenceDataError(
+            f"scene {scene.name!r} at {w}×{h} has no pixel to compare: each lies on a geometric "
+            "edge or the background (edge_free); make the reference larger")
+    return valid
+
+
 def _to_numpy(value, n: int, channels: int) -> np.ndarray:
     return np.stack([np.asarray(value[k], np.float32) for k in range(channels)], -1).reshape(n, channels)
 
@@ -280,8 +297,9 @@ def render_reference(scene: Scene, width: int = DEFAULT_SIZE[0], height: int = D
 
     if spp < 2:
         raise ReferenceDataError(f"spp must be ≥ 2 (two halves estimate the noise), got {spp}")
-    if width < 3 or height < 3:
-        raise ReferenceDataError(f"reference size must be at least 3×3, got {width}×{height}")
+    if min(width, height) < MIN_REFERENCE_SIDE:
+        raise ReferenceDataError(f"reference size must be at least {MIN_REFERENCE_SIDE}×"
+                                 f"{MIN_REFERENCE_SIDE}, got {width}×{height}")
     camera, lights = scene.camera, list(scene.lights)
     if any(m.emits for m in scene.materials):
         if not lights and camera is not None:  # lit by its emitters alone (issue 15)
@@ -306,6 +324,7 @@ def render_reference(scene: Scene, width: int = DEFAULT_SIZE[0], height: int = D
     t0 = time.perf_counter()
     scenes_mi = [mitsuba_scene(mi, scene, light) for light in lights]  # one light each
     mesh, normal, position, back = _primary(mi, scenes_mi[0], scene, camera, width, height)
+    valid = _edge_free_or_refuse(scene, mesh, normal, position, camera.position)
     single_sided_back = int(sum(
         np.count_nonzero(back & (mesh == i)) for i, m in enumerate(scene.meshes)
         if not scene.materials[m.material].double_sided))
@@ -339,7 +358,6 @@ def render_reference(scene: Scene, width: int = DEFAULT_SIZE[0], height: int = D
     indirect_light = (a + b) / 2
     seconds = time.perf_counter() - t0
 
-    valid = edge_free(mesh, normal, position, camera.position)
     noise = _relative(a - b, indirect_light, valid) / 2 if indirect else None
     info = {
         "schema": SCHEMA, "scene": scene.name, "fingerprint": scene_fingerprint(scene),
@@ -402,6 +420,7 @@ def render_emitter_reference(scene: Scene, width: int, height: int, spp: int, se
     camera = scene.camera
     scene_mi = mitsuba_scene(mi, scene, emitters=True)
     mesh, normal, position, _ = _primary(mi, scene_mi, scene, camera, width, height)
+    valid = _edge_free_or_refuse(scene, mesh, normal, position, camera.position)
     seen = _trace(mi, dr, scene_mi, camera, width, height, 1, 1, seed, hide_emitters=False)
     spp = 2 * per_half * chunk
     halves = [np.zeros((height, width, 3)), np.zeros((height, width, 3))]
@@ -412,7 +431,6 @@ def render_emitter_reference(scene: Scene, width: int, height: int, spp: int, se
             progress((k + 1) * chunk, spp, time.perf_counter() - t0)
     a, b = (half / (per_half * chunk) for half in halves)
     light = (a + b) / 2
-    valid = edge_free(mesh, normal, position, camera.position)
     noise = _relative(a - b, light, valid) / 2
     info = {
         "schema": SCHEMA, "scene": scene.name, "fingerprint": scene_fingerprint(scene),
