@@ -693,6 +693,26 @@ def test_three_frames_in_flight_collect_the_oldest(make_viewer, monkeypatch):
     assert len(piped._loop.pending) == 2
 
 
+
+def test_a_new_renderer_frees_the_old_loops_frames_in_flight_at_the_swap(make_viewer):
+    """`viewer.renderer = other` made the next draw start a FrameLoop of its own; the old one's
+    frames in flight (their pending maps holding its read-back buffers) and its ring stayed
+    until the old renderer was closed. Freed at the swap now (FrameLoop.release)."""
+    from wgpu_il.renderer import Renderer
+
+    viewer, _ = make_viewer(frames_in_flight=2)
+    viewer.draw()
+    viewer.draw()
+    old = viewer._loop
+    assert len(old.pending) == 1 and all(s.buffer is not None for s in old.slots)
+    with Renderer(W, H, **BASE) as other:
+        viewer.renderer = other
+        viewer.draw()
+        assert viewer._loop is not old and viewer._loop.renderer is other
+        assert len(old.pending) == 0 and [s.buffer for s in old.slots] == [None, None]
+        viewer.draw()  # the new loop's first frame collected
+        assert viewer.last_frame is not None and len(viewer._loop.pending) == 1
+
 # --- in a notebook (notebook.py): jupyter_rfb is not a test dependency (23 packages with
 # IPython and ipywidgets), so the canvas class is swapped for the offscreen one where it is missing
 

@@ -592,6 +592,9 @@ class Viewer(CameraActions, LightActions, PlaybackActions, ScreenshotActions):
         from ..frame.loop import FrameLoop, FrameRequest
 
         if self._loop is None or self._loop.renderer is not self.renderer:
+            if self._loop is not None:  # a new renderer: the old one's frames are not shown
+                # and its pending maps held their read-back buffers until it closed
+                self._loop.release()
             self._loop = FrameLoop(self.renderer, depth=self.frames_in_flight, recover="flag")
         loop = self._loop
         loop.read_image = not direct  # read when this frame is submitted (FrameLoop.submit)
