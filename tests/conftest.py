@@ -1,3 +1,4 @@
+import gc
 import json
 import math
 import os
@@ -36,6 +37,26 @@ def _signal_handlers_left_as_found():
                 signal.signal(sig, before[sig])
         pytest.fail(f"the test left signal handlers changed ({'; '.join(changed)}); restore "
                     "them", pytrace=False)
+
+
+def pytest_collection_finish(session):
+    """Freeze what collection made (pytest, the test modules, wgpu's import: ~120k objects) and,
+    where a collected test uses the GPU, the session's GPU made here first (the device, cffi's
+    prefilled types): every full gc.collect() after (one ends each in-process CLI command,
+    cli/safety.py; the tests' own) walked them all, 40-100 ms each, collecting none of them.
+    Nothing a test makes is frozen (no test has run yet), so the tests that count what gc frees
+    (weakref, object_counts, gc.get_objects(), which skips frozen objects) see all of theirs."""
+    if session.config.option.collectonly:
+        return
+    if any("gpu" in getattr(item, "fixturenames", ()) for item in session.items):
+        from wgpu_il.gpu.device import get_gpu
+
+        try:
+            get_gpu()
+        except Exception:  # noqa: BLE001 - not cached: the gpu fixture says it, test by test
+            pass
+    gc.collect()
+    gc.freeze()
 
 
 def pytest_addoption(parser):
