@@ -84,3 +84,23 @@ def test_a_noisier_run_does_not_replace_a_reference_without_force(tmp_path, caps
     assert len(err) == 1 and err[0].startswith("wgpu-il: error: ") and "made with 1452 spp" in err[0]
     assert "--force" in err[0] and json.loads(meta.read_text()) == {"spp": 1452}
     assert sorted(p.name for p in tmp_path.iterdir()) == ["cornell_bounce2.json"]
+
+
+def test_a_two_bounce_reference_too_small_for_an_edge_free_pixel_is_refused(tmp_path, capsys,
+                                                                            monkeypatch):
+    """`python -m wgpu_il.fidelity.bounce2 cornell --size 3` traced and wrote a reference of no
+    edge-free pixel (as `wgpu-il reference --size 3x3` did): refused, one line naming the
+    minimum, before Mitsuba is imported and nothing written."""
+    import sys
+
+    from wgpu_il.fidelity.bounce2 import main
+    from wgpu_il.fidelity.reference import MIN_REFERENCE_SIDE
+
+    monkeypatch.setitem(sys.modules, "mitsuba", None)  # an import of it would raise
+    with pytest.raises(SystemExit) as exit_:
+        main(["cornell", "--spp", "4", "--size", str(MIN_REFERENCE_SIDE - 1), "-o", str(tmp_path)])
+    assert exit_.value.code == 1
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("wgpu-il: error: ")
+    assert f"at least {MIN_REFERENCE_SIDE}×{MIN_REFERENCE_SIDE}" in err[0]
+    assert list(tmp_path.iterdir()) == []

@@ -31,6 +31,7 @@ from ..output.files import atomic_path
 from ..scene import Scene
 from .reference import (
     DEFAULT_SEED,
+    MIN_REFERENCE_SIDE,
     SCHEMA,
     ReferenceDataError,
     edge_free,
@@ -56,6 +57,10 @@ def render_two_bounce(scene: Scene, width: int = 256, height: int = 256,
 
     if spp < 2:
         raise ReferenceDataError(f"spp must be ≥ 2 (two halves estimate the noise), got {spp}")
+    if min(width, height) < MIN_REFERENCE_SIDE:  # as render_reference: below it no pixel is
+        # edge-free (measure_two_bounce scores those), and --size 3 wrote an empty reference
+        raise ReferenceDataError(f"reference size must be at least {MIN_REFERENCE_SIDE}×"
+                                 f"{MIN_REFERENCE_SIDE}, got {width}×{height}")
     camera, lights = scene.camera, list(scene.lights)
     if camera is None or len(lights) != 1 or any(m.emits for m in scene.materials):
         raise ReferenceDataError(f"scene {scene.name!r}: the two-bounce reference needs a camera, "
