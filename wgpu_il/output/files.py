@@ -394,9 +394,7 @@ def check_writable(path) -> None:
     a temporary made and removed there before the work whose result goes there: a read-only
     folder was found only once the result was written (a render's frame, a benchmark's or
     compare-shadows' measurements, an animation's frames: lost)."""
-    tmp = make_temporary(Path(path))  # OutputError "cannot write PATH: permission denied"
-    Path(tmp).unlink(missing_ok=True)
-    discard_temporary(tmp)
+    discard_temporary(make_temporary(Path(path)))  # OutputError "cannot write PATH: ..."
 
 
 def check_output_path(path) -> Path:
